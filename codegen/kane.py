@@ -1,0 +1,270 @@
+"""Kane's equations from POE twists (Chen et al. 2015, sections 1-2), in SymPy.
+
+Equation form::
+
+    M(q) q̈ + C(q, q̇) q̇ + G(q) = τ                                   (eq. 30, F = 0)
+
+Derivation, for links i = 1..n with COM frames g_sl_i(q) = e^{ξ̂₁q₁}⋯e^{ξ̂ᵢqᵢ} g_sl_i(0):
+
+- partial-velocity twists (body-Jacobian columns, eqs. 11-14)
+  ξ'_ij = Ad⁻¹_{g_sl_i(q)} ξˢ_j for j ≤ i (0 otherwise), with the spatial columns
+  ξˢ_j = Ad_{e^{ξ̂₁q₁}⋯e^{ξ̂_{j-1}q_{j-1}}} ξ_j;
+- body twist Vᵢ = Σ_j ξ'_ij q̇_j and acceleration V̇ᵢ = Σ_j ξ'_ij q̈_j + Σ_{j<k} [ξ'_ij, ξ'_ik] q̇_j q̇_k,
+  since ∂ξ'_ij/∂q_k = [ξ'_ij, ξ'_ik] for j < k ≤ i (Lie bracket), else 0;
+- generalized active force (17) F_j = τ_j + Σᵢ ξ'_ijᵀ [0; mᵢ Rᵢᵀ g]
+  (the joint torques act as equal and opposite wrench pairs on adjacent links, so
+  their net generalized force on coordinate j is τ_j);
+- generalized inertia force (18) F*_j = −Σᵢ ξ'_ijᵀ (𝓜ᵢ V̇ᵢ − ad_{Vᵢ}ᵀ 𝓜ᵢ Vᵢ), the body-frame
+  Newton-Euler wrench of eqs. (27)-(28), wrench order [moment; force];
+- Kane (19): F_j + F*_j = 0, i.e. τ = Σᵢ Jᵢᵀ (𝓜ᵢ V̇ᵢ − ad_{Vᵢ}ᵀ 𝓜ᵢ Vᵢ) + G.
+
+Hence M = Σᵢ Jᵢᵀ 𝓜ᵢ Jᵢ and G_j = −Σᵢ ξ'_ijᵀ [0; mᵢ Rᵢᵀ g]. C is the Christoffel
+matrix C_ab = Σ_k Γ_abk q̇_k, Γ_abk = ½(∂_k M_ab + ∂_b M_ak − ∂_a M_bk), with ∂_k M
+obtained from the brackets above (no symbolic differentiation), so Ṁ − 2C is
+skew-symmetric and C(q, 0) = 0.
+
+The result is a straight-line program: intermediate symbols defined in order
+(sin/cos of each joint once, poses, partial-velocity twists, ...) and the outputs
+written in them. Each intermediate is expanded when defined, so exact zeros of
+axes and home frames cancel, and identical subexpressions share one symbol.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import sympy as sp
+
+from codegen import lie
+from codegen.robot import Robot
+
+Matrix = sp.ImmutableMatrix
+Pose = tuple[Matrix, Matrix]
+
+#: Output names of :class:`KaneModel`, in the order they are documented.
+OUTPUTS = ("M", "C", "G", "h", "tau")
+
+
+@dataclass(frozen=True)
+class KaneModel:
+    """Kane's equations of one robot as named SymPy expressions (read-only).
+
+    Attributes
+    ----------
+    q, qd, qdd
+        Joint positions, velocities, accelerations: symbols ``q1..qn``, ``qd1..``, ``qdd1..``.
+    params
+        The runtime parameters' symbols, in the order of the robot description.
+    definitions
+        ``(symbol, expression)`` pairs in dependency order; each expression uses
+        inputs and earlier symbols only. The first are ``s_qi = sin(qi)``, ``c_qi = cos(qi)``.
+    M, C, G, h, tau
+        n×n, n×n, n×1, n×1, n×1 matrices in the inputs and the intermediate symbols:
+        mass matrix, Christoffel matrix, gravity, h = C q̇ + G, τ = M q̈ + h.
+    timings
+        Seconds spent in each derivation stage.
+    """
+
+    robot: Robot
+    q: tuple[sp.Symbol, ...]
+    qd: tuple[sp.Symbol, ...]
+    qdd: tuple[sp.Symbol, ...]
+    params: tuple[sp.Symbol, ...]
+    definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    M: Matrix
+    C: Matrix
+    G: Matrix
+    h: Matrix
+    tau: Matrix
+    timings: MappingProxyType = field(compare=False)
+
+    @property
+    def inputs(self) -> dict[str, tuple[sp.Symbol, ...]]:
+        """Input symbol groups by argument name: q, qd, qdd, p (documented order)."""
+        return {"q": self.q, "qd": self.qd, "qdd": self.qdd, "p": self.params}
+
+    def output(self, name: str) -> Matrix:
+        if name not in OUTPUTS:
+            raise KeyError(f"no output {name!r}; outputs are {', '.join(OUTPUTS)}")
+        return getattr(self, name)
+
+    def expanded(self, expr: sp.Expr | Matrix) -> sp.Expr | Matrix:
+        """``expr`` with every intermediate substituted: a function of the inputs only.
+
+        The result can be large; meant for small robots and tests.
+        """
+        for symbol, definition in reversed(self.definitions):
+            expr = expr.xreplace({symbol: definition})
+        return expr
+
+    def lambdify(self, outputs: Sequence[str], args: Sequence[str]) -> Callable:
+        """A numpy function ``f(*args) -> tuple of arrays`` evaluating ``outputs``.
+
+        ``args`` are input group names (``"q"``, ``"qd"``, ``"qdd"``, ``"p"``), each passed
+        as a 1-D array. Evaluation runs the straight-line program as printed by
+        :func:`sympy.lambdify`; it is the symbolic model's own reference evaluator.
+        """
+        definitions = list(self.definitions)
+        exprs = [self.output(name) for name in outputs]
+        groups = [list(self.inputs[a]) for a in args]
+        return sp.lambdify(groups, exprs, modules="numpy", cse=lambda e: (definitions, e))
+
+
+class _Program:
+    """Collects intermediate definitions; identical expressions share one symbol."""
+
+    def __init__(self) -> None:
+        self.definitions: list[tuple[sp.Symbol, sp.Expr]] = []
+        self._known: dict[sp.Expr, sp.Symbol] = {}
+
+    def let(self, expr: sp.Expr) -> sp.Expr:
+        expr = sp.expand(expr)
+        if expr.is_Atom or (expr.is_Mul and len(expr.args) == 2 and expr.args[0] == -1
+                            and expr.args[1].is_Atom):
+            return expr
+        if expr in self._known:
+            return self._known[expr]
+        if -expr in self._known:
+            return -self._known[-expr]
+        symbol = sp.Symbol(f"x{len(self.definitions)}", real=True)
+        self.definitions.append((symbol, expr))
+        self._known[expr] = symbol
+        return symbol
+
+    def vector(self, m: Matrix) -> Matrix:
+        return Matrix(m.shape[0], m.shape[1], [self.let(e) for e in m])
+
+    def pose(self, pose: Pose) -> Pose:
+        return self.vector(pose[0]), self.vector(pose[1])
+
+
+def derive(robot: Robot) -> KaneModel:
+    """Derive Kane's equations of ``robot`` (non-runtime parameters substituted first)."""
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+
+    def lap(stage: str) -> None:
+        nonlocal clock
+        now = time.perf_counter()
+        timings[stage] = now - clock
+        clock = now
+
+    robot = robot.resolved()
+    n = robot.dof
+    q = tuple(sp.Symbol(f"q{i + 1}", real=True) for i in range(n))
+    qd = tuple(sp.Symbol(f"qd{i + 1}", real=True) for i in range(n))
+    qdd = tuple(sp.Symbol(f"qdd{i + 1}", real=True) for i in range(n))
+    program = _Program()
+    for i, joint in enumerate(robot.joints):
+        if joint.type == "revolute":
+            for name, fn in (("s", sp.sin), ("c", sp.cos)):
+                program.definitions.append((sp.Symbol(f"{name}_q{i + 1}", real=True), fn(q[i])))
+
+    def sincos(i: int) -> tuple[sp.Expr, sp.Expr]:
+        return sp.Symbol(f"s_q{i + 1}", real=True), sp.Symbol(f"c_q{i + 1}", real=True)
+
+    # Kinematics (eq. 7): prefix products P_i, link poses g_i, spatial columns ξˢ_j.
+    prefix: Pose = (Matrix(sp.eye(3)), Matrix(sp.zeros(3, 1)))
+    spatial, poses = [], []
+    for i, joint in enumerate(robot.joints):
+        spatial.append(program.vector(lie.adjoint(prefix, joint.screw)))
+        s, c = sincos(i) if joint.type == "revolute" else (None, None)
+        step = lie.exp_twist(joint.screw, joint.type == "revolute", q[i], s, c)
+        prefix = program.pose(lie.compose(prefix, step))
+        home = joint.link.home
+        poses.append(program.pose(lie.compose(prefix, (home[:3, :3], home[:3, 3]))))
+    lap("kinematics")
+
+    # Partial-velocity twists ξ'_ij (eqs. 11-14) and their brackets [ξ'_ij, ξ'_ik].
+    xi = [[program.vector(lie.adjoint_inv(poses[i], spatial[j])) for j in range(i + 1)]
+          for i in range(n)]
+    brackets = {
+        (i, j, k): program.vector(lie.bracket(xi[i][j], xi[i][k]))
+        for i in range(n) for j in range(i + 1) for k in range(j + 1, i + 1)
+    }
+    inertia = [Matrix(j.link.spatial_inertia) for j in robot.joints]
+    m_xi = [[program.vector(inertia[i] * xi[i][j]) for j in range(i + 1)] for i in range(n)]
+    lap("partial velocities")
+
+    def dot(a: Matrix, b: Matrix) -> sp.Expr:
+        return (a.T * b)[0]
+
+    mass = [[sp.S.Zero] * n for _ in range(n)]
+    for a in range(n):
+        for b in range(a, n):
+            mass[a][b] = mass[b][a] = program.let(
+                sum((dot(xi[i][a], m_xi[i][b]) for i in range(b, n)), sp.S.Zero))
+    lap("mass matrix")
+
+    def d_xi(i: int, j: int, k: int) -> Matrix | None:
+        """∂ξ'_ij/∂q_k."""
+        return brackets[(i, j, k)] if j < k <= i else None
+
+    def d_mass(k: int, a: int, b: int) -> sp.Expr:
+        """∂M_ab/∂q_k = Σᵢ (𝓜ᵢξ'_ia)·∂_kξ'_ib + (𝓜ᵢξ'_ib)·∂_kξ'_ia."""
+        total = sp.S.Zero
+        for i in range(max(a, b, k), n):
+            if (d := d_xi(i, b, k)) is not None:
+                total += dot(m_xi[i][a], d)
+            if (d := d_xi(i, a, k)) is not None:
+                total += dot(m_xi[i][b], d)
+        return total
+
+    dm = {}
+    for k in range(n):
+        for a in range(n):
+            for b in range(a, n):
+                dm[k, a, b] = dm[k, b, a] = program.let(d_mass(k, a, b))
+    coriolis = [[program.let(sum(
+        (sp.Rational(1, 2) * (dm[k, a, b] + dm[b, a, k] - dm[a, b, k]) * qd[k]
+         for k in range(n)), sp.S.Zero)) for b in range(n)] for a in range(n)]
+    lap("christoffel")
+
+    gravity_wrench = [
+        Matrix.vstack(sp.zeros(3, 1), program.vector(poses[i][0].T * robot.gravity
+                                                     * robot.joints[i].link.mass))
+        for i in range(n)
+    ]
+    gravity = [program.let(-sum((dot(xi[i][a], gravity_wrench[i]) for i in range(a, n)),
+                                sp.S.Zero)) for a in range(n)]
+    lap("gravity")
+
+    def generalized_forces(accelerations: Sequence[sp.Expr]) -> list[sp.Expr]:
+        """τ_a = Σᵢ ξ'_iaᵀ (𝓜ᵢ V̇ᵢ − ad_{Vᵢ}ᵀ 𝓜ᵢ Vᵢ − F_g,i), Kane's equations (19)."""
+        wrenches = []
+        for i in range(n):
+            twist = program.vector(sum((xi[i][j] * qd[j] for j in range(i + 1)), sp.zeros(6, 1)))
+            m_twist = program.vector(sum((m_xi[i][j] * qd[j] for j in range(i + 1)),
+                                         sp.zeros(6, 1)))
+            velocity_product = sum(
+                (brackets[(i, j, k)] * (qd[j] * qd[k]) for j in range(i + 1)
+                 for k in range(j + 1, i + 1)), sp.zeros(6, 1))
+            m_accel = inertia[i] * program.vector(velocity_product) + sum(
+                (m_xi[i][j] * accelerations[j] for j in range(i + 1)), sp.zeros(6, 1))
+            wrenches.append(program.vector(
+                m_accel - lie.coadjoint(twist, m_twist) - gravity_wrench[i]))
+        return [program.let(sum((dot(xi[i][a], wrenches[i]) for i in range(a, n)), sp.S.Zero))
+                for a in range(n)]
+
+    h = generalized_forces([sp.S.Zero] * n)
+    lap("nonlinear effects")
+    tau = generalized_forces(qdd)
+    lap("inverse dynamics")
+
+    return KaneModel(
+        robot=robot,
+        q=q,
+        qd=qd,
+        qdd=qdd,
+        params=tuple(p.symbol for p in robot.runtime_parameters),
+        definitions=tuple(program.definitions),
+        M=Matrix(mass),
+        C=Matrix(coriolis),
+        G=Matrix(gravity),
+        h=Matrix(h),
+        tau=Matrix(tau),
+        timings=MappingProxyType(timings),
+    )
