@@ -9,7 +9,8 @@ Derivation, for links i = 1..n with COM frames g_sl_i(q) = e^{ξ̂₁q₁}⋯e^{
 - partial-velocity twists (body-Jacobian columns, eqs. 11-14)
   ξ'_ij = Ad⁻¹_{g_sl_i(q)} ξˢ_j for j ≤ i (0 otherwise), with the spatial columns
   ξˢ_j = Ad_{e^{ξ̂₁q₁}⋯e^{ξ̂_{j-1}q_{j-1}}} ξ_j;
-- body twist Vᵢ = Σ_j ξ'_ij q̇_j and acceleration V̇ᵢ = Σ_j ξ'_ij q̈_j + Σ_{j<k} [ξ'_ij, ξ'_ik] q̇_j q̇_k,
+- body twist Vᵢ = Σ_j ξ'_ij q̇_j and acceleration
+  V̇ᵢ = Σ_j ξ'_ij q̈_j + Σ_{j<k} [ξ'_ij, ξ'_ik] q̇_j q̇_k,
   since ∂ξ'_ij/∂q_k = [ξ'_ij, ξ'_ik] for j < k ≤ i (Lie bracket), else 0;
 - generalized active force (17) F_j = τ_j + Σᵢ ξ'_ijᵀ [0; mᵢ Rᵢᵀ g]
   (the joint torques act as equal and opposite wrench pairs on adjacent links, so

@@ -37,7 +37,8 @@ class RobotSpecError(ValueError):
 def shipped_robots() -> list[str]:
     """Names of the robots shipped in ``codegen/robots/``."""
     folder = resources.files("codegen") / "robots"
-    return sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml"))
+    names = (p.name for p in folder.iterdir())
+    return sorted(n.removesuffix(".toml") for n in names if n.endswith(".toml"))
 
 
 def shipped_path(name: str) -> Path:
@@ -83,7 +84,10 @@ class _Loader:
             raise self.error(key, f"expected a table, got {type(data).__name__}")
         missing = sorted(required - data.keys())
         if missing:
-            raise self.error(key, f"missing key(s) {', '.join(missing)}")
+            raise self.error(
+                f"{key}.{missing[0]}" if key else missing[0],
+                f"missing required key(s) {', '.join(missing)}; add it",
+            )
         unknown = sorted(data.keys() - required - optional)
         if unknown:
             allowed = ", ".join(sorted(required | optional))
@@ -213,7 +217,7 @@ class _Loader:
         axis = self.unit_vector(spec["axis"], f"{key}.axis")
         if kind == "revolute":
             if "point" not in spec:
-                raise self.error(key, "missing key point (a point on the revolute axis)")
+                raise self.error(f"{key}.point", "missing key point (a point on the revolute axis)")
             point = self.vector(spec["point"], f"{key}.point", 3)
         else:
             if "point" in spec:

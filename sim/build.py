@@ -72,7 +72,11 @@ OPT_FLAGS: tuple[str, ...] = ("-O3", "-march=native", "-fPIC")
 STD_FLAGS: tuple[str, ...] = ("-std=c99", "-Wall", "-Wextra")
 #: Strict flags the generated robot sources must pass (for tests/CI).
 STRICT_FLAGS: tuple[str, ...] = (
-    "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror",
+    "-std=c99",
+    "-Wall",
+    "-Wextra",
+    "-pedantic",
+    "-Werror",
 )
 
 # Bump to invalidate every cached build when the build procedure changes.
@@ -435,9 +439,7 @@ def compile_shared(
     """
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(
-        dir=output.parent, prefix=f".{output.name}.", suffix=".tmp"
-    )
+    fd, tmp_name = tempfile.mkstemp(dir=output.parent, prefix=f".{output.name}.", suffix=".tmp")
     os.close(fd)
     cmd = [
         *compiler_command(cc),
@@ -452,13 +454,9 @@ def compile_shared(
     ]
     try:
         try:
-            proc = subprocess.run(
-                cmd, capture_output=True, text=True, timeout=timeout, check=False
-            )
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
         except (OSError, subprocess.TimeoutExpired) as exc:
-            raise CompilerUnavailable(
-                f"could not run the C compiler: {exc}", cmd=cmd
-            ) from exc
+            raise CompilerUnavailable(f"could not run the C compiler: {exc}", cmd=cmd) from exc
         if proc.returncode != 0:
             raise CompilationFailed(
                 f"C compiler failed (exit status {proc.returncode}):\n"
@@ -627,8 +625,7 @@ def ensure_built(
         cflags=[*cflags, "-fvisibility=hidden"],
         cc=cmd,
     )
-    return BuildInfo(spec.module, target, key, compiled=True,
-                     seconds=time.perf_counter() - start)
+    return BuildInfo(spec.module, target, key, compiled=True, seconds=time.perf_counter() - start)
 
 
 def load_extension(path: Path | str, module: str) -> types.ModuleType:

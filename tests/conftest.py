@@ -1,0 +1,49 @@
+"""Shared fixtures: shipped robots, their derived models (derived once per session)."""
+
+from __future__ import annotations
+
+import functools
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from codegen.kane import KaneModel, derive
+from codegen.robot_toml import load_robot, shipped_robots
+
+SHIPPED = shipped_robots()
+
+
+@functools.cache
+def model_of(name: str) -> KaneModel:
+    return derive(load_robot(name))
+
+
+@functools.cache
+def evaluator_of(name: str):
+    """The symbolic model's reference evaluator f(q, qd, qdd, p) -> (M, C, G, h, tau)."""
+    return model_of(name).lambdify(["M", "C", "G", "h", "tau"], ["q", "qd", "qdd", "p"])
+
+
+def evaluate(model: KaneModel, f, q, qd, qdd, p) -> dict[str, np.ndarray]:
+    """Evaluate M, C (n×n) and G, h, τ (n,) with a :meth:`KaneModel.lambdify` function."""
+    names = ["M", "C", "G", "h", "tau"]
+    values = [np.asarray(v, dtype=float) for v in f(q, qd, qdd, p)]
+    return {k: v if k in ("M", "C") else v.reshape(-1) for k, v in zip(names, values, strict=True)}
+
+
+def default_params(model: KaneModel) -> np.ndarray:
+    return np.array([p.value for p in model.robot.runtime_parameters])
+
+
+@pytest.fixture(params=SHIPPED)
+def shipped(request) -> str:
+    return request.param
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20151212)

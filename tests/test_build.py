@@ -1,0 +1,479 @@
+"""Tests of sim/build.py and templates/extension.c.j2 on a hand-written toy."""
+
+from __future__ import annotations
+
+import inspect
+import os
+import sys
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from sim import build
+from sim.build import (
+    CompilationFailed,
+    CompilerUnavailable,
+    ExtensionSpec,
+    FunctionSpec,
+    InputSpec,
+    build_extension,
+    compile_shared,
+    ensure_built,
+    render_extension,
+)
+
+TOY_H = """\
+#ifndef TOY_H
+#define TOY_H
+void toy_mass_matrix(const double *q, const double *p, double *out);
+void toy_bias(const double *q, const double *qd, const double *p, double *out);
+void toy_energy(const double *q, const double *qd, double *out);
+#endif
+"""
+
+TOY_C = """\
+#include <math.h>
+#include "toy.h"
+
+void toy_mass_matrix(const double *q, const double *p, double *out)
+{
+    double c = cos(q[1]);
+    out[0] = p[0] + 2.0 * p[1] * c;
+    out[1] = p[2] + p[1] * c;
+    out[2] = out[1];
+    out[3] = p[2] + SCALE * q[0];
+}
+
+void toy_bias(const double *q, const double *qd, const double *p, double *out)
+{
+    out[0] = -p[1] * sin(q[1]) * qd[1] * (2.0 * qd[0] + qd[1]);
+    out[1] = p[1] * sin(q[1]) * qd[0] * qd[0];
+}
+
+void toy_energy(const double *q, const double *qd, double *out)
+{
+    out[0] = 0.5 * (qd[0] * qd[0] + qd[1] * qd[1]) + q[0] * q[1];
+}
+"""
+
+DEFAULTS = (1.5, 0.25, 0.75)
+
+
+def toy_c(scale: float = 0.0) -> str:
+    return f"#define SCALE {scale!r}\n" + TOY_C
+
+
+def toy_spec(module: str = "_toy_c") -> ExtensionSpec:
+    q, qd, p = InputSpec("q", 2), InputSpec("qd", 2), InputSpec("p", 3)
+    return ExtensionSpec(
+        module=module,
+        header="toy.h",
+        functions=(
+            FunctionSpec("mass_matrix", "toy_mass_matrix", "Toy mass matrix M(q).", (q, p), (2, 2)),
+            FunctionSpec("bias", "toy_bias", 'Toy "bias" forces C(q, qd) qd.', (q, qd, p), (2,)),
+            FunctionSpec("energy", "toy_energy", "Toy scalar energy.", (q, qd), ()),
+        ),
+        param_defaults=DEFAULTS,
+    )
+
+
+def ref_mass_matrix(q, p, scale=0.0):
+    q, p = np.asarray(q, float), np.asarray(p, float)
+    c = np.cos(q[..., 1])
+    m01 = p[..., 2] + p[..., 1] * c
+    rows = [
+        [p[..., 0] + 2.0 * p[..., 1] * c, m01],
+        [m01, p[..., 2] + scale * q[..., 0]],
+    ]
+    shape = np.broadcast_shapes(q.shape[:-1], p.shape[:-1])
+    return np.stack([np.stack([np.broadcast_to(x, shape) for x in r], -1) for r in rows], -2)
+
+
+def ref_bias(q, qd, p):
+    s = np.sin(q[..., 1])
+    a = -p[..., 1] * s * qd[..., 1] * (2.0 * qd[..., 0] + qd[..., 1])
+    b = p[..., 1] * s * qd[..., 0] ** 2
+    return np.stack(np.broadcast_arrays(a, b), -1)
+
+
+def ref_energy(q, qd):
+    return 0.5 * (qd[..., 0] ** 2 + qd[..., 1] ** 2) + q[..., 0] * q[..., 1]
+
+
+def write_toy(directory: Path, scale: float = 0.0) -> Path:
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / "toy.h").write_text(TOY_H)
+    (directory / "toy.c").write_text(toy_c(scale))
+    return directory
+
+
+@pytest.fixture(scope="session")
+def cache_dir(tmp_path_factory):
+    path = tmp_path_factory.mktemp("kanegen_cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(build.CACHE_ENV, str(path))
+        mp.delenv(build.CC_ENV, raising=False)
+        yield path
+
+
+@pytest.fixture(autouse=True)
+def _cache_env(cache_dir, monkeypatch):
+    monkeypatch.setenv(build.CACHE_ENV, str(cache_dir))
+    monkeypatch.delenv(build.CC_ENV, raising=False)
+
+
+@pytest.fixture(scope="session")
+def toy_dir(tmp_path_factory):
+    return write_toy(tmp_path_factory.mktemp("generated") / "toy")
+
+
+@pytest.fixture(scope="session")
+def ext(toy_dir, cache_dir):
+    return build_extension(toy_dir, toy_spec())
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(1234)
+
+
+# ---------------------------------------------------------------------------
+# Values
+# ---------------------------------------------------------------------------
+
+
+def test_single_call(ext, rng):
+    q, qd, p = rng.normal(size=2), rng.normal(size=2), rng.normal(size=3)
+    m = ext.mass_matrix(q, p)
+    assert m.shape == (2, 2) and m.dtype == np.float64
+    np.testing.assert_allclose(m, ref_mass_matrix(q, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.bias(q, qd, p), ref_bias(q, qd, p), rtol=1e-14)
+    e = ext.energy(q, qd)
+    assert e.shape == ()
+    np.testing.assert_allclose(e, ref_energy(q, qd), rtol=1e-14)
+
+
+def test_batched_call(ext, rng):
+    q, qd, p = rng.normal(size=(7, 2)), rng.normal(size=(7, 2)), rng.normal(size=(7, 3))
+    m = ext.mass_matrix(q, p)
+    assert m.shape == (7, 2, 2)
+    np.testing.assert_allclose(m, ref_mass_matrix(q, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.bias(q, qd, p), ref_bias(q, qd, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.energy(q, qd), ref_energy(q, qd), rtol=1e-14)
+
+
+def test_multidimensional_batch(ext, rng):
+    q, qd = rng.normal(size=(3, 4, 5, 2)), rng.normal(size=(3, 4, 5, 2))
+    p = rng.normal(size=(3, 4, 5, 3))
+    b = ext.bias(q, qd, p)
+    assert b.shape == (3, 4, 5, 2)
+    np.testing.assert_allclose(b, ref_bias(q, qd, p), rtol=1e-14)
+    assert ext.energy(q, qd).shape == (3, 4, 5)
+
+
+def test_shared_inputs_across_batch(ext, rng):
+    q, qd, p = rng.normal(size=(200, 2)), rng.normal(size=2), rng.normal(size=3)
+    np.testing.assert_allclose(ext.mass_matrix(q, p), ref_mass_matrix(q, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.bias(q, qd, p), ref_bias(q, qd, p), rtol=1e-14)
+    # batch taken from p when q is shared
+    q1, pb = rng.normal(size=2), rng.normal(size=(6, 3))
+    m = ext.mass_matrix(q1, pb)
+    assert m.shape == (6, 2, 2)
+    np.testing.assert_allclose(m, ref_mass_matrix(q1, pb), rtol=1e-14)
+
+
+def test_out_filled_in_place(ext, rng):
+    q, p = rng.normal(size=(5, 2)), rng.normal(size=3)
+    out = np.full((5, 2, 2), -1.0)
+    res = ext.mass_matrix(q, p, out=out)
+    assert res is out
+    np.testing.assert_allclose(out, ref_mass_matrix(q, p), rtol=1e-14)
+    out1 = np.empty(2)
+    assert ext.bias(q[0], q[1], p, out=out1) is out1
+    np.testing.assert_allclose(out1, ref_bias(q[0], q[1], p), rtol=1e-14)
+    assert ext.energy(q[0], q[1], out=None).shape == ()
+
+
+def test_default_parameters(ext, rng):
+    q = rng.normal(size=(4, 2))
+    expected = ref_mass_matrix(q, np.array(DEFAULTS))
+    np.testing.assert_allclose(ext.mass_matrix(q), expected, rtol=1e-14)
+    np.testing.assert_allclose(ext.mass_matrix(q, None), expected, rtol=1e-14)
+    np.testing.assert_allclose(ext.mass_matrix(q=q), expected, rtol=1e-14)
+    assert ext.PARAM_DEFAULTS == DEFAULTS
+
+
+def test_keyword_inputs(ext, rng):
+    q, qd, p = rng.normal(size=2), rng.normal(size=2), rng.normal(size=3)
+    expected = ref_bias(q, qd, p)
+    np.testing.assert_allclose(ext.bias(p=p, qd=qd, q=q), expected, rtol=1e-14)
+    np.testing.assert_allclose(ext.bias(q, p=p, qd=qd), expected, rtol=1e-14)
+
+
+def test_array_likes_accepted(ext):
+    q, p = [0.3, -0.2], [1, 2, 3]
+    np.testing.assert_allclose(ext.mass_matrix(q, p), ref_mass_matrix(q, p), rtol=1e-14)
+    np.testing.assert_allclose(
+        ext.mass_matrix((0.3, -0.2), np.array(p, np.int64)), ref_mass_matrix(q, p), rtol=1e-14
+    )
+    q32 = np.array([[0.3, -0.2]] * 3, dtype=np.float32)
+    np.testing.assert_allclose(
+        ext.mass_matrix(q32, p), ref_mass_matrix(q32.astype(float), p), rtol=1e-14
+    )
+    # non-contiguous and byte-swapped arrays are copied, not rejected
+    qs = np.asfortranarray(np.arange(12.0).reshape(6, 2))[::2]
+    np.testing.assert_allclose(ext.mass_matrix(qs, p), ref_mass_matrix(qs, p), rtol=1e-14)
+    qb = np.array([0.3, -0.2], dtype=">f8")
+    np.testing.assert_allclose(ext.mass_matrix(qb, p), ref_mass_matrix(q, p), rtol=1e-14)
+
+
+def test_nan_and_inf_propagate(ext):
+    m = ext.mass_matrix([np.nan, 0.0], [1.0, 2.0, 3.0])
+    assert np.isnan(m[1, 1]) and np.isfinite(m[0, 0])
+    e = ext.energy([0.0, 0.0], [np.inf, 0.0])
+    assert np.isinf(e)
+    b = ext.bias([[0.0, np.nan], [0.0, 0.1]], [1.0, 1.0], [1.0, 1.0, 1.0])
+    assert np.isnan(b[0]).all() and np.isfinite(b[1]).all()
+
+
+def test_empty_batch(ext):
+    m = ext.mass_matrix(np.empty((0, 2)))
+    assert m.shape == (0, 2, 2)
+
+
+def test_threads_match_serial(ext, rng):
+    qs = [rng.normal(size=(n, 2)) for n in (1, 10, 65, 1000, 5000) for _ in range(4)]
+    p = rng.normal(size=3)
+    serial = [ext.mass_matrix(q, p) for q in qs]
+    barrier = threading.Barrier(4)
+
+    def work(i):
+        barrier.wait()
+        return [ext.mass_matrix(q, p) for q in qs[i::4] * 20]
+
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(work, range(4)))
+    for i, res in enumerate(results):
+        expected = serial[i::4] * 20
+        for a, b in zip(res, expected, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_signature_and_docs(ext):
+    sig = inspect.signature(ext.mass_matrix)
+    assert list(sig.parameters) == ["q", "p", "out"]
+    assert sig.parameters["p"].default is None
+    assert sig.parameters["out"].kind is inspect.Parameter.KEYWORD_ONLY
+    assert list(inspect.signature(ext.energy).parameters) == ["q", "qd", "out"]
+    assert 'Toy "bias" forces' in ext.bias.__doc__
+    assert "NaN" in ext.__doc__
+
+
+# ---------------------------------------------------------------------------
+# Errors
+# ---------------------------------------------------------------------------
+
+
+def test_wrong_input_shape(ext):
+    with pytest.raises(
+        ValueError,
+        match=r"mass_matrix: q must have shape \(2,\) "
+        r"or \(\.\.\., 2\), got \(3,\)",
+    ):
+        ext.mass_matrix(np.zeros(3))
+    with pytest.raises(ValueError, match=r"bias: p must have shape \(3,\).*got \(4, 2\)"):
+        ext.bias(np.zeros(2), np.zeros(2), np.zeros((4, 2)))
+    with pytest.raises(ValueError, match=r"energy: qd .*got \(\)"):
+        ext.energy(np.zeros(2), 1.0)
+
+
+def test_mismatched_batch_shapes(ext):
+    with pytest.raises(
+        ValueError,
+        match=r"bias: batch shape of qd is \(4,\) but q "
+        r"has batch shape \(3,\)",
+    ):
+        ext.bias(np.zeros((3, 2)), np.zeros((4, 2)), np.zeros(3))
+    with pytest.raises(ValueError, match=r"mass_matrix: batch shape of p"):
+        ext.mass_matrix(np.zeros((3, 2)), np.zeros((1, 3)))
+    with pytest.raises(ValueError, match=r"energy: batch shape of qd is \(3, 1\)"):
+        ext.energy(np.zeros((3, 2)), np.zeros((3, 1, 2)))
+
+
+def test_bad_out(ext):
+    q = np.zeros((5, 2))
+    with pytest.raises(TypeError, match=r"mass_matrix: out must have dtype float64"):
+        ext.mass_matrix(q, out=np.zeros((5, 2, 2), np.float32))
+    with pytest.raises(TypeError, match=r"mass_matrix: out must be a numpy.ndarray"):
+        ext.mass_matrix(q, out=[[0.0] * 2] * 2)
+    with pytest.raises(
+        ValueError,
+        match=r"mass_matrix: out must have shape "
+        r"\(5, 2, 2\), got \(5, 4\)",
+    ):
+        ext.mass_matrix(q, out=np.zeros((5, 4)))
+    with pytest.raises(ValueError, match=r"mass_matrix: out must be a C-contiguous"):
+        ext.mass_matrix(q, out=np.zeros((5, 2, 4))[..., ::2])
+    with pytest.raises(ValueError, match=r"mass_matrix: out must be a C-contiguous"):
+        ext.mass_matrix(q, out=np.zeros((2, 2, 5)).transpose(2, 1, 0))
+    ro = np.zeros((5, 2, 2))
+    ro.flags.writeable = False
+    with pytest.raises(ValueError, match=r"mass_matrix: out must be writable"):
+        ext.mass_matrix(q, out=ro)
+    buf = np.zeros(4)
+    with pytest.raises(ValueError, match=r"energy: out must have shape \(\)"):
+        ext.energy(buf[:2], buf[2:], out=buf)
+    shared = np.zeros(2)
+    with pytest.raises(ValueError, match=r"bias: out must not share memory with input qd"):
+        ext.bias(np.zeros(2), shared, np.zeros(3), out=shared)
+
+
+def test_bad_arguments(ext):
+    with pytest.raises(TypeError, match=r"bias\(\) missing required argument 'qd'"):
+        ext.bias(np.zeros(2), p=np.zeros(3))
+    with pytest.raises(TypeError, match=r"mass_matrix\(\) takes at most 2 positional"):
+        ext.mass_matrix(np.zeros(2), np.zeros(3), np.zeros(4))
+    with pytest.raises(TypeError, match=r"energy\(\) got an unexpected keyword argument 'p'"):
+        ext.energy(np.zeros(2), np.zeros(2), p=np.zeros(3))
+    with pytest.raises(TypeError, match=r"mass_matrix\(\) got multiple values for argument 'q'"):
+        ext.mass_matrix(np.zeros(2), q=np.zeros(2))
+    with pytest.raises(TypeError, match=r"mass_matrix: p could not be converted"):
+        ext.mass_matrix(np.zeros(2), object())
+    with pytest.raises(ValueError, match=r"mass_matrix: q could not be converted"):
+        ext.mass_matrix("ab")
+    with pytest.raises(TypeError, match=r"energy: q could not be converted"):
+        ext.energy(np.zeros(2, complex), np.zeros(2))
+
+
+def test_spec_validation():
+    spec = toy_spec()
+    with pytest.raises(ValueError, match="param_defaults"):
+        ExtensionSpec.coerce(SimpleNamespace(**{**spec.__dict__, "param_defaults": (1.0,)}))
+    with pytest.raises(ValueError, match="not a valid C identifier"):
+        ExtensionSpec.coerce(SimpleNamespace(**{**spec.__dict__, "module": "bad-name"}))
+    with pytest.raises(ValueError, match="finite"):
+        ExtensionSpec.coerce(
+            SimpleNamespace(**{**spec.__dict__, "param_defaults": (1.0, np.nan, 2.0)})
+        )
+
+
+def test_duck_typed_spec_renders_identically():
+    spec = toy_spec()
+    ns = SimpleNamespace(
+        module=spec.module,
+        header=spec.header,
+        functions=[
+            SimpleNamespace(
+                name=f.name,
+                c_name=f.c_name,
+                doc=f.doc,
+                inputs=[SimpleNamespace(name=i.name, size=np.int64(i.size)) for i in f.inputs],
+                output_shape=list(f.output_shape),
+            )
+            for f in spec.functions
+        ],
+        param_defaults=list(np.array(spec.param_defaults)),
+    )
+    assert render_extension(ns) == render_extension(spec)
+
+
+# ---------------------------------------------------------------------------
+# Building and caching
+# ---------------------------------------------------------------------------
+
+
+def test_extension_source_compiles_without_warnings(toy_dir, tmp_path):
+    spec = toy_spec("_toy_strict")
+    ext_c = tmp_path / "ext.c"
+    ext_c.write_text(render_extension(spec))
+    compile_shared(
+        [ext_c],
+        tmp_path / "ext.so",
+        include_dirs=[toy_dir, *build._python_include_dirs()],
+        cflags=[
+            "-std=c99",
+            "-O2",
+            "-fPIC",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-Wshadow",
+            "-Wstrict-prototypes",
+        ],
+    )
+    # and the toy "generated" file passes the strict flags required of it
+    compile_shared(
+        [toy_dir / "toy.c"],
+        tmp_path / "toy.so",
+        cflags=[*build.STRICT_FLAGS, "-fPIC"],
+        extra_flags=["-lm"],
+    )
+
+
+def test_cache_reused_and_invalidated(tmp_path, ext):
+    src = write_toy(tmp_path / "toy")
+    first = ensure_built(src, toy_spec())
+    # same sources as the session build (other folder): cache hit, no compile
+    assert first.path == ext.__kanegen_build__.path
+    assert not first.compiled
+    mtime = first.path.stat().st_mtime_ns
+    again = ensure_built(src, toy_spec())
+    assert again.path == first.path and not again.compiled
+    assert first.path.stat().st_mtime_ns == mtime
+
+    write_toy(src, scale=2.0)  # change the generated source
+    changed = build_extension(src, toy_spec())
+    info = changed.__kanegen_build__
+    assert info.compiled and info.path != first.path and info.key != first.key
+    q, p = np.array([0.5, 0.1]), np.array(DEFAULTS)
+    np.testing.assert_allclose(changed.mass_matrix(q), ref_mass_matrix(q, p, 2.0), rtol=1e-14)
+    np.testing.assert_allclose(ext.mass_matrix(q), ref_mass_matrix(q, p), rtol=1e-14)
+    assert build_extension(src, toy_spec()) is changed
+    assert first.path.stat().st_mtime_ns == mtime
+    assert str(info.path).startswith(os.environ[build.CACHE_ENV])
+
+
+def test_concurrent_builds(tmp_path):
+    src = write_toy(tmp_path / "toy", scale=3.0)
+    cache = tmp_path / "cache"
+    with ThreadPoolExecutor(3) as pool:
+        infos = list(
+            pool.map(lambda _: ensure_built(src, toy_spec("_toy_conc"), cache_dir=cache), range(3))
+        )
+    assert len({i.path for i in infos}) == 1
+    leftovers = [f for f in infos[0].path.parent.iterdir() if f.name.endswith(".tmp")]
+    assert leftovers == []
+    mod = build_extension(src, toy_spec("_toy_conc"), cache_dir=cache)
+    assert not mod.__kanegen_build__.compiled
+    assert mod.mass_matrix([1.0, 0.0])[1, 1] == pytest.approx(DEFAULTS[2] + 3.0)
+
+
+def test_bogus_compiler_argument(toy_dir, tmp_path):
+    with pytest.raises(CompilerUnavailable, match="not found"):
+        build_extension(
+            toy_dir, toy_spec("_toy_nocc"), cc="/nonexistent/cc-kanegen", cache_dir=tmp_path
+        )
+
+
+def test_bogus_compiler_env(toy_dir, tmp_path, monkeypatch):
+    monkeypatch.setenv(build.CC_ENV, "no-such-compiler-kanegen -O2")
+    with pytest.raises(CompilerUnavailable) as info:
+        ensure_built(toy_dir, toy_spec("_toy_nocc"), cache_dir=tmp_path)
+    assert info.value.cmd[0] == "no-such-compiler-kanegen"
+
+
+def test_failing_compiler_reports_stderr(tmp_path):
+    src = write_toy(tmp_path / "toy")
+    (src / "toy.c").write_text(toy_c() + "\nthis is not C;\n")
+    with pytest.raises(CompilationFailed) as info:
+        build_extension(src, toy_spec("_toy_broken"))
+    assert isinstance(info.value, CompilerUnavailable)
+    assert info.value.returncode != 0
+    assert "error" in info.value.stderr and "toy.c" in info.value.stderr
+    assert not any(f.name.endswith(".tmp") for f in tmp_path.rglob("*"))
