@@ -114,10 +114,12 @@ class KaneModel:
         return sp.lambdify(groups, exprs, modules="numpy", cse=lambda e: (definitions, e))
 
 
-class _Program:
-    """Collects intermediate definitions; identical expressions share one symbol."""
+class Definitions:
+    """Collects intermediate definitions ``prefix0, prefix1, ...``; identical
+    expressions share one symbol, atoms and negated atoms get none."""
 
-    def __init__(self) -> None:
+    def __init__(self, prefix: str = "x") -> None:
+        self.prefix = prefix
         self.definitions: list[tuple[sp.Symbol, sp.Expr]] = []
         self._known: dict[sp.Expr, sp.Symbol] = {}
 
@@ -130,7 +132,7 @@ class _Program:
             return self._known[expr]
         if -expr in self._known:
             return -self._known[-expr]
-        symbol = sp.Symbol(f"x{len(self.definitions)}", real=True)
+        symbol = sp.Symbol(f"{self.prefix}{len(self.definitions)}", real=True)
         self.definitions.append((symbol, expr))
         self._known[expr] = symbol
         return symbol
@@ -158,7 +160,7 @@ def derive(robot: Robot) -> KaneModel:
     q = tuple(sp.Symbol(f"q{i + 1}", real=True) for i in range(n))
     qd = tuple(sp.Symbol(f"qd{i + 1}", real=True) for i in range(n))
     qdd = tuple(sp.Symbol(f"qdd{i + 1}", real=True) for i in range(n))
-    program = _Program()
+    program = Definitions()
     for i, joint in enumerate(robot.joints):
         if joint.type == "revolute":
             for name, fn in (("s", sp.sin), ("c", sp.cos)):

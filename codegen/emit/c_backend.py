@@ -1,0 +1,60 @@
+"""C99 backend: one ``<robot>.c`` and ``<robot>.h`` per robot, from Jinja templates.
+
+Each function is ``void <robot>_<name>(const double *in..., double *out)``: flat
+row-major arrays, no heap, no static state (re-entrant), ``-std=c99 -pedantic`` clean.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from codegen.emit.printers import CPrinter
+from codegen.emit.program import Program
+
+
+@dataclass(frozen=True)
+class CFunction:
+    """What the C templates need of one function."""
+
+    name: str
+    c_name: str
+    doc: str
+    inputs: tuple[tuple[str, int, str], ...]
+    output: tuple[str, tuple[int, ...], int]
+    operations: int
+    unpack: tuple[str, ...]
+    body: tuple[str, ...]
+    store: tuple[str, ...]
+
+    @property
+    def signature(self) -> str:
+        args = [f"const double *restrict {name}" for name, _, _ in self.inputs]
+        return f"void {self.c_name}({', '.join([*args, 'double *restrict out'])})"
+
+
+def c_function(robot: str, program: Program) -> CFunction:
+    """Print ``program`` as the statements of a C function body."""
+    printer = CPrinter()
+    used = set().union(*(e.free_symbols for _, e in program.assignments),
+                       *(e.free_symbols for e in program.output[1]))
+    unpack = tuple(
+        f"const double {symbol} = {arg.name}[{k}];"
+        for arg, symbols in program.inputs
+        for k, symbol in enumerate(symbols)
+        if symbol in used
+    )
+    body = tuple(f"const double {symbol} = {printer.doprint(expr)};"
+                 for symbol, expr in program.assignments)
+    out_arg, exprs = program.output
+    store = tuple(f"out[{k}] = {printer.doprint(expr)};" for k, expr in enumerate(exprs))
+    return CFunction(
+        name=program.name,
+        c_name=f"{robot}_{program.name}",
+        doc=program.doc,
+        inputs=tuple((arg.name, arg.size, arg.doc) for arg, _ in program.inputs),
+        output=(out_arg.name, out_arg.shape, out_arg.size),
+        operations=program.operations,
+        unpack=unpack,
+        body=body,
+        store=store,
+    )

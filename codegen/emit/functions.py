@@ -1,0 +1,108 @@
+"""The generated function set of a robot, as :class:`~codegen.emit.program.Program` objects.
+
+Names and argument order are the public API of ``generated.<robot>``:
+
+===================  ====================  ======  =====================================
+function             inputs                output  equation
+===================  ====================  ======  =====================================
+mass_matrix          q, p                  (n, n)  M(q)
+coriolis_matrix      q, qd, p              (n, n)  C(q, q̇), Christoffel
+gravity              q, p                  (n,)    G(q)
+nonlinear_effects    q, qd, p              (n,)    h = C(q, q̇) q̇ + G(q)
+inverse_dynamics     q, qd, qdd, p         (n,)    τ = M q̈ + C q̇ + G
+forward_dynamics     q, qd, tau, p         (n,)    q̈ = M⁻¹ (τ − h), unrolled LDLᵀ
+===================  ====================  ======  =====================================
+
+``p`` holds the runtime parameters in the order of the robot description and is
+absent when there are none.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import sympy as sp
+
+from codegen.emit.program import Argument, Program, build_program
+from codegen.kane import Definitions, KaneModel
+
+FUNCTION_NAMES = (
+    "mass_matrix",
+    "coriolis_matrix",
+    "gravity",
+    "nonlinear_effects",
+    "inverse_dynamics",
+    "forward_dynamics",
+)
+
+
+def ldlt_solve(
+    mass: sp.Matrix, rhs: Sequence[sp.Expr], defs: Definitions
+) -> list[sp.Expr]:
+    """x = M⁻¹ b as straight-line code: M = L D Lᵀ (L unit lower), then two sweeps.
+
+    D_j = M_jj − Σ_{k<j} L_jk² D_k;  L_ij = (M_ij − Σ_{k<j} L_ik L_jk D_k) / D_j;
+    L y = b;  Lᵀ x = D⁻¹ y. Exact zeros of M are kept, so sparsity carries through.
+    """
+    n = mass.shape[0]
+    lower = [[sp.S.Zero] * n for _ in range(n)]
+    inv_d: list[sp.Expr] = []
+    d: list[sp.Expr] = []
+    for j in range(n):
+        d_j = defs.let(mass[j, j] - sum((lower[j][k] ** 2 * d[k] for k in range(j)), sp.S.Zero))
+        d.append(d_j)
+        inv_d.append(defs.let(1 / d_j))
+        for i in range(j + 1, n):
+            lower[i][j] = defs.let((mass[i, j] - sum(
+                (lower[i][k] * lower[j][k] * d[k] for k in range(j)), sp.S.Zero)) * inv_d[j])
+    y: list[sp.Expr] = []
+    for i in range(n):
+        y.append(defs.let(rhs[i] - sum((lower[i][k] * y[k] for k in range(i)), sp.S.Zero)))
+    x: list[sp.Expr] = [sp.S.Zero] * n
+    for i in reversed(range(n)):
+        x[i] = defs.let(y[i] * inv_d[i] - sum(
+            (lower[k][i] * x[k] for k in range(i + 1, n)), sp.S.Zero))
+    return x
+
+
+def dynamics_programs(model: KaneModel) -> list[Program]:
+    """The six dynamics functions of ``model``, one CSE each."""
+    n = model.robot.dof
+    tau = tuple(sp.Symbol(f"tau{i + 1}", real=True) for i in range(n))
+    vec = (n,)
+    args = {
+        "q": (Argument("q", vec, "joint positions [rad or m]"), model.q),
+        "qd": (Argument("qd", vec, "joint velocities"), model.qd),
+        "qdd": (Argument("qdd", vec, "joint accelerations"), model.qdd),
+        "tau": (Argument("tau", vec, "joint torques/forces [N m or N]"), tau),
+    }
+    if model.params:
+        names = ", ".join(str(p) for p in model.params)
+        args["p"] = (Argument("p", (len(model.params),), f"runtime parameters ({names})"),
+                     model.params)
+
+    def inputs(*names: str) -> list:
+        return [args[k] for k in (*names, "p") if k in args]
+
+    extra = Definitions(prefix="fd")
+    qdd = ldlt_solve(model.M, [t - h for t, h in zip(tau, model.h, strict=True)], extra)
+    fd_definitions = list(model.definitions) + extra.definitions
+
+    table = [
+        ("mass_matrix", "Joint-space mass matrix M(q).", ("q",), model.M, (n, n), "M"),
+        ("coriolis_matrix", "Christoffel Coriolis matrix C(q, qd).", ("q", "qd"), model.C,
+         (n, n), "C"),
+        ("gravity", "Gravity torques G(q).", ("q",), model.G, vec, "G"),
+        ("nonlinear_effects", "h = C(q, qd) qd + G(q).", ("q", "qd"), model.h, vec, "h"),
+        ("inverse_dynamics", "tau = M(q) qdd + C(q, qd) qd + G(q).", ("q", "qd", "qdd"),
+         model.tau, vec, "tau"),
+    ]
+    programs = [
+        build_program(name, doc, inputs(*ins), model.definitions, Argument(out, shape),
+                      list(expr))
+        for name, doc, ins, expr, shape, out in table
+    ]
+    programs.append(build_program(
+        "forward_dynamics", "qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.",
+        inputs("q", "qd", "tau"), fd_definitions, Argument("qdd", vec), qdd))
+    return programs
