@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import importlib.machinery
 import importlib.util
+import keyword
 import math
 import os
 import platform
@@ -196,13 +197,22 @@ class ExtensionSpec:
     functions : tuple of FunctionSpec
         Functions to wrap.
     param_defaults : tuple of float
-        Default of the input named ``p`` (empty: ``p`` is required).
+        Default of the input named ``p``, the runtime-parameter vector.
+        When given, every function with an input ``p`` (which must be its
+        last) is called as ``f(q[, qd, ...], *, <name>=<default>, ...,
+        p=None, out=None)``: the other inputs positionally or by keyword,
+        the parameters keyword-only, each by its name or all at once as
+        ``p``.  Empty: an input named ``p`` is an ordinary required input.
+    param_names : tuple of str
+        Names of the entries of ``p`` (same length and order as
+        ``param_defaults``), accepted as keyword arguments.
     """
 
     module: str
     header: str
     functions: tuple[FunctionSpec, ...]
     param_defaults: tuple[float, ...] = field(default=())
+    param_names: tuple[str, ...] = field(default=())
 
     @property
     def robot(self) -> str:
@@ -219,7 +229,7 @@ class ExtensionSpec:
             Object with ``module``, ``header``, ``functions`` (each with
             ``name``, ``c_name``, ``doc``, ``inputs`` and ``output_shape``;
             inputs with ``name`` and ``size``) and optionally
-            ``param_defaults``.
+            ``param_defaults`` and ``param_names``.
 
         Returns
         -------
@@ -230,8 +240,9 @@ class ExtensionSpec:
         ------
         ValueError
             If a name is not a valid identifier, names clash, sizes are not
-            positive, a default is not finite, or ``param_defaults`` does not
-            match the size of ``p`` or ``p`` is not the last input.
+            positive, a default is not finite, ``param_names`` and
+            ``param_defaults`` differ in length, or ``param_defaults`` does
+            not match the size of ``p`` or ``p`` is not the last input.
         """
         functions = tuple(
             FunctionSpec(
@@ -248,6 +259,7 @@ class ExtensionSpec:
             header=str(spec.header),
             functions=functions,
             param_defaults=tuple(float(v) for v in getattr(spec, "param_defaults", ()) or ()),
+            param_names=tuple(str(n) for n in getattr(spec, "param_names", ()) or ()),
         )
         out.validate()
         return out
@@ -261,6 +273,20 @@ class ExtensionSpec:
             raise ValueError("spec.functions is empty")
         if not all(math.isfinite(v) for v in self.param_defaults):
             raise ValueError("param_defaults must be finite")
+        if len(self.param_names) != len(self.param_defaults):
+            raise ValueError(
+                f"{len(self.param_names)} param_names for "
+                f"{len(self.param_defaults)} param_defaults (one name per default)"
+            )
+        if len(set(self.param_names)) != len(self.param_names):
+            raise ValueError(f"duplicate param_names {list(self.param_names)}")
+        input_names = {i.name for f in self.functions for i in f.inputs}
+        for name in self.param_names:
+            _check_identifier(name, "parameter name")
+            if keyword.iskeyword(name):
+                raise ValueError(f"parameter name {name!r} is a Python keyword")
+            if name in ("p", "out") or name in input_names:
+                raise ValueError(f"parameter name {name!r} clashes with an argument name")
         seen: set[str] = set()
         for f in self.functions:
             _check_identifier(f.name, "function name")
@@ -324,6 +350,8 @@ def render_extension(spec: Any, templates_dir: Path | None = None) -> str:
         lstrip_blocks=True,
         undefined=jinja2.StrictUndefined,
     )
+    # Python float literal, for __text_signature__ and docstrings
+    env.filters["pyfloat"] = lambda v: repr(float(v))
     return env.get_template(TEMPLATE_NAME).render(spec=ExtensionSpec.coerce(spec))
 
 

@@ -22,6 +22,9 @@ from typing import Any
 from sim import build
 
 
+PROJECT = Path(__file__).resolve().parents[1]
+
+
 class StaleGenerationError(ImportError):
     """The generated folder does not match the robot description it came from."""
 
@@ -36,7 +39,7 @@ def read_manifest(folder: Path) -> dict:
 
 def check_fresh(folder: Path, manifest: dict) -> None:
     """Raise :class:`StaleGenerationError` if the description file changed since generation."""
-    source = folder / manifest["source"]
+    source = PROJECT / manifest["source"]  # relative to the project root, or absolute
     if not source.is_file():
         return
     digest = hashlib.sha256(source.read_bytes()).hexdigest()
@@ -63,7 +66,7 @@ def extension_spec(manifest: dict, prefix: str = "", module_suffix: str = "c") -
     ]
     return SimpleNamespace(
         module=f"_{robot}_{module_suffix}",
-        header=f"{robot}{'_' + prefix.rstrip('_') if prefix else ''}.h",
+        header=f"{robot}_casadi_adapter.h" if prefix else f"{robot}.h",
         functions=functions,
         param_defaults=[p["default"] for p in manifest["parameters"]],
         param_names=[p["name"] for p in manifest["parameters"]],

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import os
 import sys
@@ -63,6 +64,7 @@ void toy_energy(const double *q, const double *qd, double *out)
 """
 
 DEFAULTS = (1.5, 0.25, 0.75)
+PARAM_NAMES = ("m1", "l1", "g")
 
 
 def toy_c(scale: float = 0.0) -> str:
@@ -80,6 +82,7 @@ def toy_spec(module: str = "_toy_c") -> ExtensionSpec:
             FunctionSpec("energy", "toy_energy", "Toy scalar energy.", (q, qd), ()),
         ),
         param_defaults=DEFAULTS,
+        param_names=PARAM_NAMES,
     )
 
 
@@ -104,6 +107,11 @@ def ref_bias(q, qd, p):
 
 def ref_energy(q, qd):
     return 0.5 * (qd[..., 0] ** 2 + qd[..., 1] ** 2) + q[..., 0] * q[..., 1]
+
+
+def toy_spec_without_params(module: str = "_toy_noparams") -> ExtensionSpec:
+    """No param_defaults: p is an ordinary required (positional) input."""
+    return dataclasses.replace(toy_spec(module), param_defaults=(), param_names=())
 
 
 def write_toy(directory: Path, scale: float = 0.0) -> Path:
@@ -150,10 +158,10 @@ def rng():
 
 def test_single_call(ext, rng):
     q, qd, p = rng.normal(size=2), rng.normal(size=2), rng.normal(size=3)
-    m = ext.mass_matrix(q, p)
+    m = ext.mass_matrix(q, p=p)
     assert m.shape == (2, 2) and m.dtype == np.float64
     np.testing.assert_allclose(m, ref_mass_matrix(q, p), rtol=1e-14)
-    np.testing.assert_allclose(ext.bias(q, qd, p), ref_bias(q, qd, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.bias(q, qd, p=p), ref_bias(q, qd, p), rtol=1e-14)
     e = ext.energy(q, qd)
     assert e.shape == ()
     np.testing.assert_allclose(e, ref_energy(q, qd), rtol=1e-14)
@@ -161,17 +169,17 @@ def test_single_call(ext, rng):
 
 def test_batched_call(ext, rng):
     q, qd, p = rng.normal(size=(7, 2)), rng.normal(size=(7, 2)), rng.normal(size=(7, 3))
-    m = ext.mass_matrix(q, p)
+    m = ext.mass_matrix(q, p=p)
     assert m.shape == (7, 2, 2)
     np.testing.assert_allclose(m, ref_mass_matrix(q, p), rtol=1e-14)
-    np.testing.assert_allclose(ext.bias(q, qd, p), ref_bias(q, qd, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.bias(q, qd, p=p), ref_bias(q, qd, p), rtol=1e-14)
     np.testing.assert_allclose(ext.energy(q, qd), ref_energy(q, qd), rtol=1e-14)
 
 
 def test_multidimensional_batch(ext, rng):
     q, qd = rng.normal(size=(3, 4, 5, 2)), rng.normal(size=(3, 4, 5, 2))
     p = rng.normal(size=(3, 4, 5, 3))
-    b = ext.bias(q, qd, p)
+    b = ext.bias(q, qd, p=p)
     assert b.shape == (3, 4, 5, 2)
     np.testing.assert_allclose(b, ref_bias(q, qd, p), rtol=1e-14)
     assert ext.energy(q, qd).shape == (3, 4, 5)
@@ -179,11 +187,11 @@ def test_multidimensional_batch(ext, rng):
 
 def test_shared_inputs_across_batch(ext, rng):
     q, qd, p = rng.normal(size=(200, 2)), rng.normal(size=2), rng.normal(size=3)
-    np.testing.assert_allclose(ext.mass_matrix(q, p), ref_mass_matrix(q, p), rtol=1e-14)
-    np.testing.assert_allclose(ext.bias(q, qd, p), ref_bias(q, qd, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.mass_matrix(q, p=p), ref_mass_matrix(q, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.bias(q, qd, p=p), ref_bias(q, qd, p), rtol=1e-14)
     # batch taken from p when q is shared
     q1, pb = rng.normal(size=2), rng.normal(size=(6, 3))
-    m = ext.mass_matrix(q1, pb)
+    m = ext.mass_matrix(q1, p=pb)
     assert m.shape == (6, 2, 2)
     np.testing.assert_allclose(m, ref_mass_matrix(q1, pb), rtol=1e-14)
 
@@ -191,11 +199,11 @@ def test_shared_inputs_across_batch(ext, rng):
 def test_out_filled_in_place(ext, rng):
     q, p = rng.normal(size=(5, 2)), rng.normal(size=3)
     out = np.full((5, 2, 2), -1.0)
-    res = ext.mass_matrix(q, p, out=out)
+    res = ext.mass_matrix(q, p=p, out=out)
     assert res is out
     np.testing.assert_allclose(out, ref_mass_matrix(q, p), rtol=1e-14)
     out1 = np.empty(2)
-    assert ext.bias(q[0], q[1], p, out=out1) is out1
+    assert ext.bias(q[0], q[1], p=p, out=out1) is out1
     np.testing.assert_allclose(out1, ref_bias(q[0], q[1], p), rtol=1e-14)
     assert ext.energy(q[0], q[1], out=None).shape == ()
 
@@ -204,9 +212,44 @@ def test_default_parameters(ext, rng):
     q = rng.normal(size=(4, 2))
     expected = ref_mass_matrix(q, np.array(DEFAULTS))
     np.testing.assert_allclose(ext.mass_matrix(q), expected, rtol=1e-14)
-    np.testing.assert_allclose(ext.mass_matrix(q, None), expected, rtol=1e-14)
+    np.testing.assert_allclose(ext.mass_matrix(q, p=None), expected, rtol=1e-14)
     np.testing.assert_allclose(ext.mass_matrix(q=q), expected, rtol=1e-14)
     assert ext.PARAM_DEFAULTS == DEFAULTS
+    assert ext.PARAM_NAMES == PARAM_NAMES
+
+
+def test_named_parameters_equal_p(ext, rng):
+    q, qd = rng.normal(size=(5, 2)), rng.normal(size=2)
+    p = np.array([70.0, DEFAULTS[1], 9.81])  # l1 left at its default
+    m = ext.mass_matrix(q, m1=70.0, g=9.81)
+    np.testing.assert_array_equal(m, ext.mass_matrix(q, p=p))
+    np.testing.assert_allclose(m, ref_mass_matrix(q, p), rtol=1e-14)
+    all_named = dict(zip(PARAM_NAMES, p.tolist(), strict=True))
+    np.testing.assert_array_equal(ext.bias(q, qd, **all_named), ext.bias(q, qd, p=p))
+    # with the inputs by keyword, p=None, out=, ints and numpy scalars
+    out = np.empty(2)
+    res = ext.bias(qd=qd, q=q[0], l1=np.float32(0.5), m1=2, p=None, out=out)
+    assert res is out
+    np.testing.assert_allclose(out, ref_bias(q[0], qd, np.array([2.0, 0.5, DEFAULTS[2]])))
+    # the defaults are untouched by an earlier call with named parameters
+    np.testing.assert_array_equal(ext.mass_matrix(q), ext.mass_matrix(q, p=np.array(DEFAULTS)))
+    # non-finite values propagate like any other input
+    assert np.isnan(ext.mass_matrix(q[0], m1=float("nan"))[0, 0])
+
+
+def test_named_parameters_in_threads(ext, rng):
+    q = rng.normal(size=(100, 2))
+    values = rng.normal(size=(8, 3))
+
+    def work(v):
+        named = dict(zip(PARAM_NAMES, v.tolist(), strict=True))
+        return [ext.mass_matrix(q, **named) for _ in range(50)]
+
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(work, values))
+    for v, res in zip(values, results, strict=True):
+        for m in res:
+            np.testing.assert_array_equal(m, ext.mass_matrix(q, p=v))
 
 
 def test_keyword_inputs(ext, rng):
@@ -218,27 +261,27 @@ def test_keyword_inputs(ext, rng):
 
 def test_array_likes_accepted(ext):
     q, p = [0.3, -0.2], [1, 2, 3]
-    np.testing.assert_allclose(ext.mass_matrix(q, p), ref_mass_matrix(q, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.mass_matrix(q, p=p), ref_mass_matrix(q, p), rtol=1e-14)
     np.testing.assert_allclose(
-        ext.mass_matrix((0.3, -0.2), np.array(p, np.int64)), ref_mass_matrix(q, p), rtol=1e-14
+        ext.mass_matrix((0.3, -0.2), p=np.array(p, np.int64)), ref_mass_matrix(q, p), rtol=1e-14
     )
     q32 = np.array([[0.3, -0.2]] * 3, dtype=np.float32)
     np.testing.assert_allclose(
-        ext.mass_matrix(q32, p), ref_mass_matrix(q32.astype(float), p), rtol=1e-14
+        ext.mass_matrix(q32, p=p), ref_mass_matrix(q32.astype(float), p), rtol=1e-14
     )
     # non-contiguous and byte-swapped arrays are copied, not rejected
     qs = np.asfortranarray(np.arange(12.0).reshape(6, 2))[::2]
-    np.testing.assert_allclose(ext.mass_matrix(qs, p), ref_mass_matrix(qs, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.mass_matrix(qs, p=p), ref_mass_matrix(qs, p), rtol=1e-14)
     qb = np.array([0.3, -0.2], dtype=">f8")
-    np.testing.assert_allclose(ext.mass_matrix(qb, p), ref_mass_matrix(q, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.mass_matrix(qb, p=p), ref_mass_matrix(q, p), rtol=1e-14)
 
 
 def test_nan_and_inf_propagate(ext):
-    m = ext.mass_matrix([np.nan, 0.0], [1.0, 2.0, 3.0])
+    m = ext.mass_matrix([np.nan, 0.0], p=[1.0, 2.0, 3.0])
     assert np.isnan(m[1, 1]) and np.isfinite(m[0, 0])
     e = ext.energy([0.0, 0.0], [np.inf, 0.0])
     assert np.isinf(e)
-    b = ext.bias([[0.0, np.nan], [0.0, 0.1]], [1.0, 1.0], [1.0, 1.0, 1.0])
+    b = ext.bias([[0.0, np.nan], [0.0, 0.1]], [1.0, 1.0], p=[1.0, 1.0, 1.0])
     assert np.isnan(b[0]).all() and np.isfinite(b[1]).all()
 
 
@@ -250,12 +293,12 @@ def test_empty_batch(ext):
 def test_threads_match_serial(ext, rng):
     qs = [rng.normal(size=(n, 2)) for n in (1, 10, 65, 1000, 5000) for _ in range(4)]
     p = rng.normal(size=3)
-    serial = [ext.mass_matrix(q, p) for q in qs]
+    serial = [ext.mass_matrix(q, p=p) for q in qs]
     barrier = threading.Barrier(4)
 
     def work(i):
         barrier.wait()
-        return [ext.mass_matrix(q, p) for q in qs[i::4] * 20]
+        return [ext.mass_matrix(q, p=p) for q in qs[i::4] * 20]
 
     with ThreadPoolExecutor(4) as pool:
         results = list(pool.map(work, range(4)))
@@ -267,12 +310,16 @@ def test_threads_match_serial(ext, rng):
 
 def test_signature_and_docs(ext):
     sig = inspect.signature(ext.mass_matrix)
-    assert list(sig.parameters) == ["q", "p", "out"]
-    assert sig.parameters["p"].default is None
-    assert sig.parameters["out"].kind is inspect.Parameter.KEYWORD_ONLY
-    assert list(inspect.signature(ext.energy).parameters) == ["q", "qd", "out"]
+    assert str(sig) == "(q, *, m1=1.5, l1=0.25, g=0.75, p=None, out=None)"
+    kinds = {name: par.kind for name, par in sig.parameters.items()}
+    assert kinds.pop("q") is inspect.Parameter.POSITIONAL_OR_KEYWORD
+    assert set(kinds.values()) == {inspect.Parameter.KEYWORD_ONLY}
+    assert [sig.parameters[n].default for n in PARAM_NAMES] == list(DEFAULTS)
+    assert list(inspect.signature(ext.bias).parameters) == ["q", "qd", *PARAM_NAMES, "p", "out"]
+    assert str(inspect.signature(ext.energy)) == "(q, qd, *, out=None)"
     assert 'Toy "bias" forces' in ext.bias.__doc__
-    assert "NaN" in ext.__doc__
+    assert "l1 : float, default 0.25" in ext.mass_matrix.__doc__
+    assert "NaN" in ext.__doc__ and "PARAM_NAMES" in ext.__doc__
 
 
 # ---------------------------------------------------------------------------
@@ -288,7 +335,7 @@ def test_wrong_input_shape(ext):
     ):
         ext.mass_matrix(np.zeros(3))
     with pytest.raises(ValueError, match=r"bias: p must have shape \(3,\).*got \(4, 2\)"):
-        ext.bias(np.zeros(2), np.zeros(2), np.zeros((4, 2)))
+        ext.bias(np.zeros(2), np.zeros(2), p=np.zeros((4, 2)))
     with pytest.raises(ValueError, match=r"energy: qd .*got \(\)"):
         ext.energy(np.zeros(2), 1.0)
 
@@ -299,9 +346,9 @@ def test_mismatched_batch_shapes(ext):
         match=r"bias: batch shape of qd is \(4,\) but q "
         r"has batch shape \(3,\)",
     ):
-        ext.bias(np.zeros((3, 2)), np.zeros((4, 2)), np.zeros(3))
+        ext.bias(np.zeros((3, 2)), np.zeros((4, 2)), p=np.zeros(3))
     with pytest.raises(ValueError, match=r"mass_matrix: batch shape of p"):
-        ext.mass_matrix(np.zeros((3, 2)), np.zeros((1, 3)))
+        ext.mass_matrix(np.zeros((3, 2)), p=np.zeros((1, 3)))
     with pytest.raises(ValueError, match=r"energy: batch shape of qd is \(3, 1\)"):
         ext.energy(np.zeros((3, 2)), np.zeros((3, 1, 2)))
 
@@ -331,24 +378,80 @@ def test_bad_out(ext):
         ext.energy(buf[:2], buf[2:], out=buf)
     shared = np.zeros(2)
     with pytest.raises(ValueError, match=r"bias: out must not share memory with input qd"):
-        ext.bias(np.zeros(2), shared, np.zeros(3), out=shared)
+        ext.bias(np.zeros(2), shared, p=np.zeros(3), out=shared)
 
 
 def test_bad_arguments(ext):
     with pytest.raises(TypeError, match=r"bias\(\) missing required argument 'qd'"):
         ext.bias(np.zeros(2), p=np.zeros(3))
-    with pytest.raises(TypeError, match=r"mass_matrix\(\) takes at most 2 positional"):
+    with pytest.raises(TypeError, match=r"mass_matrix\(\) takes at most 1 positional"):
         ext.mass_matrix(np.zeros(2), np.zeros(3), np.zeros(4))
     with pytest.raises(TypeError, match=r"energy\(\) got an unexpected keyword argument 'p'"):
         ext.energy(np.zeros(2), np.zeros(2), p=np.zeros(3))
     with pytest.raises(TypeError, match=r"mass_matrix\(\) got multiple values for argument 'q'"):
         ext.mass_matrix(np.zeros(2), q=np.zeros(2))
     with pytest.raises(TypeError, match=r"mass_matrix: p could not be converted"):
-        ext.mass_matrix(np.zeros(2), object())
+        ext.mass_matrix(np.zeros(2), p=object())
     with pytest.raises(ValueError, match=r"mass_matrix: q could not be converted"):
         ext.mass_matrix("ab")
     with pytest.raises(TypeError, match=r"energy: q could not be converted"):
         ext.energy(np.zeros(2, complex), np.zeros(2))
+
+
+def test_positional_p_rejected(ext):
+    with pytest.raises(
+        TypeError,
+        match=r"mass_matrix\(\) takes at most 1 positional argument \(2 given\); "
+        r"p and the parameters are keyword-only",
+    ):
+        ext.mass_matrix(np.zeros(2), np.zeros(3))
+    with pytest.raises(TypeError, match=r"bias\(\) takes at most 2 positional arguments"):
+        ext.bias(np.zeros(2), np.zeros(2), None)
+
+
+def test_parameter_keyword_errors(ext):
+    q = np.zeros(2)
+    with pytest.raises(TypeError, match=r"mass_matrix: give the parameters either as p or by name"):
+        ext.mass_matrix(q, p=np.ones(3), m1=1.0)
+    with pytest.raises(TypeError, match=r"bias: give the parameters either as p or by name"):
+        ext.bias(q, q, g=1.0, p=[1.0, 2.0, 3.0])
+    with pytest.raises(
+        TypeError,
+        match=r"mass_matrix\(\) got an unexpected keyword argument 'mass' "
+        r"\(accepted: q, m1, l1, g, p, out\)",
+    ):
+        ext.mass_matrix(q, mass=1.0)
+    with pytest.raises(
+        TypeError, match=r"mass_matrix: parameter 'l1' must be a real number.*got str"
+    ) as info:
+        ext.mass_matrix(q, l1="0.5")
+    assert isinstance(info.value.__cause__, TypeError)
+    with pytest.raises(TypeError, match=r"bias: parameter 'g' must be a real number.*got list"):
+        ext.bias(q, q, g=[9.81])
+    with pytest.raises(TypeError, match=r"parameter 'm1' must be a real number.*got NoneType"):
+        ext.mass_matrix(q, m1=None)
+    with pytest.raises(OverflowError, match=r"mass_matrix: parameter 'm1' could not be converted"):
+        ext.mass_matrix(q, m1=10**400)
+    # functions without p take no parameter keywords
+    with pytest.raises(
+        TypeError,
+        match=r"energy\(\) got an unexpected keyword argument 'm1' \(accepted: q, qd, out\)",
+    ):
+        ext.energy(q, q, m1=1.0)
+
+
+def test_spec_without_parameters(toy_dir, rng):
+    mod = build_extension(toy_dir, toy_spec_without_params())
+    assert mod.PARAM_NAMES == () and mod.PARAM_DEFAULTS == ()
+    assert str(inspect.signature(mod.mass_matrix)) == "(q, p, *, out=None)"
+    q, p = rng.normal(size=(3, 2)), rng.normal(size=3)
+    np.testing.assert_allclose(mod.mass_matrix(q, p), ref_mass_matrix(q, p), rtol=1e-14)
+    with pytest.raises(TypeError, match=r"mass_matrix\(\) missing required argument 'p'"):
+        mod.mass_matrix(q)
+    with pytest.raises(
+        TypeError, match=r"unexpected keyword argument 'm1' \(accepted: q, p, out\)"
+    ):
+        mod.mass_matrix(q, p, m1=1.0)
 
 
 def test_spec_validation():
@@ -361,6 +464,20 @@ def test_spec_validation():
         ExtensionSpec.coerce(
             SimpleNamespace(**{**spec.__dict__, "param_defaults": (1.0, np.nan, 2.0)})
         )
+    for names, message in [
+        (("m1", "l1"), "2 param_names for 3 param_defaults"),
+        (("m1", "m1", "g"), "duplicate param_names"),
+        (("m1", "l-1", "g"), "not a valid C identifier"),
+        (("m1", "lambda", "g"), "Python keyword"),
+        (("m1", "qd", "g"), "'qd' clashes"),
+        (("m1", "p", "g"), "'p' clashes"),
+        (("out", "l1", "g"), "'out' clashes"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            ExtensionSpec.coerce(SimpleNamespace(**{**spec.__dict__, "param_names": names}))
+    missing = {k: v for k, v in spec.__dict__.items() if k != "param_names"}
+    with pytest.raises(ValueError, match="0 param_names for 3"):
+        ExtensionSpec.coerce(SimpleNamespace(**missing))
 
 
 def test_duck_typed_spec_renders_identically():
@@ -379,6 +496,7 @@ def test_duck_typed_spec_renders_identically():
             for f in spec.functions
         ],
         param_defaults=list(np.array(spec.param_defaults)),
+        param_names=[np.str_(n) for n in spec.param_names],
     )
     assert render_extension(ns) == render_extension(spec)
 
@@ -388,8 +506,9 @@ def test_duck_typed_spec_renders_identically():
 # ---------------------------------------------------------------------------
 
 
-def test_extension_source_compiles_without_warnings(toy_dir, tmp_path):
-    spec = toy_spec("_toy_strict")
+@pytest.mark.parametrize("make_spec", [toy_spec, toy_spec_without_params])
+def test_extension_source_compiles_without_warnings(toy_dir, tmp_path, make_spec):
+    spec = make_spec("_toy_strict")
     ext_c = tmp_path / "ext.c"
     ext_c.write_text(render_extension(spec))
     compile_shared(

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -28,7 +27,8 @@ from codegen.emit.writer import atomic_folder
 from codegen.kane import KaneModel, derive
 from codegen.robot import Robot
 
-TEMPLATES = Path(__file__).resolve().parents[2] / "templates"
+PROJECT = Path(__file__).resolve().parents[2]
+TEMPLATES = PROJECT / "templates"
 STAGES = ("derive", "cse", "emit", "casadi")
 
 
@@ -84,11 +84,13 @@ def spec_hash(robot: Robot) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def relative_source(robot: Robot, folder: Path) -> str:
+def relative_source(robot: Robot) -> str:
+    """The description's path, relative to the project root when inside it (deterministic)."""
     path = Path(robot.source)
     if not path.is_file():
         return robot.source
-    return Path(os.path.relpath(path.resolve(), folder.resolve())).as_posix()
+    path = path.resolve()
+    return path.relative_to(PROJECT).as_posix() if path.is_relative_to(PROJECT) else str(path)
 
 
 def manifest(spec: RenderSpec, programs: list[Program]) -> dict:
@@ -120,16 +122,18 @@ def manifest(spec: RenderSpec, programs: list[Program]) -> dict:
 
 def programs_of(model: KaneModel) -> list[Program]:
     """Every generated function of a model (dynamics; controllers join here)."""
-    return dynamics_programs(model)
+    from codegen.control import control_programs  # codegen.control imports codegen.emit
+
+    return dynamics_programs(model) + control_programs(model)
 
 
-def render(model: KaneModel, programs: list[Program], folder: Path) -> dict[str, str]:
+def render(model: KaneModel, programs: list[Program]) -> dict[str, str]:
     """The Jinja-rendered files of one robot, by file name."""
     robot = model.robot
     spec_kwargs = dict(
         robot=robot.name,
         description=robot.description,
-        source=relative_source(robot, folder),
+        source=relative_source(robot),
         spec_hash=spec_hash(robot),
         dof=robot.dof,
         joints=tuple(j.name for j in robot.joints),
@@ -178,7 +182,7 @@ def generate(
             programs = programs_of(model)
         report.operations = {p.name: p.operations for p in programs}
         with stage("emit"):
-            for name, text in render(model, programs, folder).items():
+            for name, text in render(model, programs).items():
                 (staging / name).write_text(text, encoding="utf-8")
         if casadi:
             with stage("casadi"):

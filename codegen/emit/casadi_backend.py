@@ -1,0 +1,331 @@
+"""CasADi backend: each :class:`~codegen.emit.program.Program` as a ``casadi.Function``.
+
+The straight-line program is rebuilt as a CasADi SX graph (SymPy nodes converted
+once each, so shared subexpressions stay shared), then written three ways:
+
+- ``<robot>_<name>.casadi``: the serialized ``casadi.Function`` (``Function.load``);
+- ``<robot>_casadi.c`` / ``.h``: C from ``casadi.CodeGenerator``, all functions in
+  one file, named ``<robot>_casadi_<name>_impl`` with CasADi's calling convention;
+- ``<robot>_casadi_adapter.c``: ``void <robot>_casadi_<name>(const double *q, ...,
+  double *out)``, the flat row-major signature of the Jinja C backend, calling the
+  CasADi code with work arrays on the stack (no heap, no static state).
+
+Inputs are column vectors, one per input argument; the output is one dense column
+vector holding the output matrix in row-major order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi
+import sympy as sp
+
+from codegen.emit.program import Program
+
+#: Options of ``casadi.CodeGenerator``: plain C99, double precision, with a header.
+CODEGEN_OPTIONS = {
+    "casadi_real": "double",
+    "casadi_int": "long long int",
+    "with_header": True,
+}
+
+ADAPTER_TEMPLATE = "c/casadi_adapter.c.j2"
+ADAPTER_HEADER_TEMPLATE = "c/casadi_adapter.h.j2"
+
+_UNARY: dict[type, Callable[[casadi.SX], casadi.SX]] = {
+    sp.sin: casadi.sin,
+    sp.cos: casadi.cos,
+    sp.tan: casadi.tan,
+    sp.asin: casadi.asin,
+    sp.acos: casadi.acos,
+    sp.atan: casadi.atan,
+    sp.sinh: casadi.sinh,
+    sp.cosh: casadi.cosh,
+    sp.tanh: casadi.tanh,
+    sp.exp: casadi.exp,
+    sp.log: casadi.log,
+    sp.Abs: casadi.fabs,
+    sp.sign: casadi.sign,
+}
+
+_BINARY: dict[type, Callable[[casadi.SX, casadi.SX], casadi.SX]] = {
+    sp.atan2: casadi.atan2,
+}
+
+
+class CasadiConversionError(ValueError):
+    """A SymPy expression that has no CasADi counterpart here."""
+
+
+# ---------------------------------------------------------------------------
+# SymPy -> SX
+# ---------------------------------------------------------------------------
+
+
+def _describe(node: sp.Basic) -> str:
+    text = str(node)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _number(node: sp.Expr) -> casadi.SX:
+    value = float(node)
+    if value != value or value in (float("inf"), float("-inf")):
+        raise CasadiConversionError(f"non-finite number {node} has no SX constant")
+    return casadi.SX(value)
+
+
+def _sum(terms: Sequence[casadi.SX]) -> casadi.SX:
+    total = terms[0]
+    for term in terms[1:]:
+        total = total + term
+    return total
+
+
+def _product(node: sp.Mul, factors: Sequence[casadi.SX]) -> casadi.SX:
+    """Product of the factors; a leading −1 becomes one negation, so a + (−b) is a − b."""
+    negate = node.args[0] is sp.S.NegativeOne
+    if negate:
+        factors = factors[1:]
+    product = factors[0]
+    for factor in factors[1:]:
+        product = product * factor
+    return -product if negate else product
+
+
+def _power(node: sp.Pow, base: casadi.SX, exponent: casadi.SX) -> casadi.SX:
+    """xᵏ for integer k by CasADi's squarings, x^(±1/2) as (1/)sqrt, else pow."""
+    k = node.exp
+    if k.is_Integer:
+        return base ** int(k)
+    if k == sp.S.Half:
+        return casadi.sqrt(base)
+    if k == -sp.S.Half:
+        return 1 / casadi.sqrt(base)
+    if k.is_Number:
+        return casadi.power(base, float(k))
+    return casadi.power(base, exponent)
+
+
+def _apply(node: sp.Basic, args: Sequence[casadi.SX]) -> casadi.SX:
+    """The SX of one SymPy node whose arguments are already converted."""
+    if node.is_Number or node.is_NumberSymbol:
+        return _number(node)
+    if node.is_Symbol:
+        raise CasadiConversionError(
+            f"free symbol {node} is neither an input nor an earlier assignment")
+    if node.is_Add:
+        return _sum(args)
+    if node.is_Mul:
+        return _product(node, args)
+    if node.is_Pow:
+        return _power(node, *args)
+    kind = type(node)
+    if kind in _UNARY and len(args) == 1:
+        return _UNARY[kind](args[0])
+    if kind in _BINARY and len(args) == 2:
+        return _BINARY[kind](*args)
+    raise CasadiConversionError(
+        f"unsupported SymPy node {kind.__name__} in {_describe(node)}")
+
+
+def sympy_to_sx(expr: sp.Expr, memo: dict[sp.Basic, casadi.SX]) -> casadi.SX:
+    """Convert ``expr`` to a scalar SX, each distinct node once.
+
+    Parameters
+    ----------
+    expr
+        The SymPy expression.
+    memo
+        SymPy node → SX, updated in place. It must hold every symbol of ``expr``
+        (inputs and earlier assignments); shared subtrees are then converted once,
+        so the cost is linear in the number of distinct nodes.
+
+    Returns
+    -------
+    casadi.SX
+        A 1×1 SX expression.
+
+    Raises
+    ------
+    CasadiConversionError
+        For a node with no CasADi counterpart, or an unknown free symbol.
+    """
+    stack: list[tuple[sp.Basic, bool]] = [(expr, False)]
+    while stack:
+        node, ready = stack.pop()
+        if node in memo:
+            continue
+        if ready or not node.args:
+            memo[node] = _apply(node, [memo[arg] for arg in node.args])
+            continue
+        stack.append((node, True))
+        stack.extend((arg, False) for arg in node.args if arg not in memo)
+    return memo[expr]
+
+
+def program_sx(program: Program) -> tuple[list[casadi.SX], casadi.SX]:
+    """The SX inputs (one column per input argument) and flat output of ``program``.
+
+    Returns
+    -------
+    inputs
+        ``casadi.SX.sym(name, size)`` for each input argument, in order.
+    output
+        A dense column of ``output.size`` elements, the row-major output matrix.
+    """
+    memo: dict[sp.Basic, casadi.SX] = {}
+    inputs = []
+    for arg, symbols in program.inputs:
+        sx = casadi.SX.sym(arg.name, arg.size)
+        inputs.append(sx)
+        memo.update((symbol, sx[k]) for k, symbol in enumerate(symbols))
+    for symbol, expr in program.assignments:
+        if symbol in memo:
+            raise CasadiConversionError(f"{program.name}: {symbol} is assigned twice")
+        memo[symbol] = sympy_to_sx(expr, memo)
+    out_arg, exprs = program.output
+    output = casadi.vertcat(*(sympy_to_sx(sp.sympify(e), memo) for e in exprs))
+    if output.numel() != out_arg.size or not output.is_dense():
+        raise CasadiConversionError(f"{program.name}: output is not {out_arg.size} dense values")
+    return inputs, output
+
+
+def _function(name: str, program: Program, inputs: list[casadi.SX],
+              output: casadi.SX) -> casadi.Function:
+    return casadi.Function(name, inputs, [output],
+                           [arg.name for arg, _ in program.inputs], [program.output[0].name])
+
+
+def to_casadi(program: Program, name: str | None = None) -> casadi.Function:
+    """``program`` as an SX ``casadi.Function``.
+
+    Parameters
+    ----------
+    program
+        The straight-line program.
+    name
+        Name of the Function; ``program.name`` by default.
+
+    Returns
+    -------
+    casadi.Function
+        ``f(*inputs) -> output``: one column input per argument (named as the
+        arguments), one column output of ``output.size`` values, row-major.
+    """
+    inputs, output = program_sx(program)
+    return _function(name or program.name, program, inputs, output)
+
+
+def casadi_operations(f: casadi.Function) -> int:
+    """Instructions of an SX Function that compute: not input, output or constant loads."""
+    skip = {casadi.OP_INPUT, casadi.OP_OUTPUT, casadi.OP_CONST, casadi.OP_PARAMETER}
+    return sum(1 for k in range(f.n_instructions()) if f.instruction_id(k) not in skip)
+
+
+# ---------------------------------------------------------------------------
+# Files
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class AdapterFunction:
+    """What the adapter template needs of one function."""
+
+    name: str
+    c_name: str
+    impl: str
+    doc: str
+    inputs: tuple[tuple[str, int, str], ...]
+    output: tuple[str, tuple[int, ...], int]
+    operations: int
+    instructions: int
+    sz_arg: int
+    sz_res: int
+    sz_iw: int
+    sz_w: int
+
+    @property
+    def signature(self) -> str:
+        args = [f"const double *restrict {name}" for name, _, _ in self.inputs]
+        return f"void {self.c_name}({', '.join([*args, 'double *restrict out'])})"
+
+
+@dataclass(frozen=True)
+class AdapterSpec:
+    """The one object the adapter template receives."""
+
+    robot: str
+    casadi_source: str
+    casadi_header: str
+    functions: tuple[AdapterFunction, ...]
+
+
+def adapter_function(robot: str, program: Program, impl: casadi.Function) -> AdapterFunction:
+    """Adapter description of ``program``, with work sizes taken from ``impl``."""
+    return AdapterFunction(
+        name=program.name,
+        c_name=f"{robot}_casadi_{program.name}",
+        impl=impl.name(),
+        doc=program.doc,
+        inputs=tuple((arg.name, arg.size, arg.doc) for arg, _ in program.inputs),
+        output=(program.output[0].name, program.output[0].shape, program.output[0].size),
+        operations=casadi_operations(impl),
+        instructions=impl.n_instructions(),
+        sz_arg=impl.sz_arg(),
+        sz_res=impl.sz_res(),
+        sz_iw=impl.sz_iw(),
+        sz_w=impl.sz_w(),
+    )
+
+
+def render_adapter(spec: AdapterSpec, template: str = ADAPTER_TEMPLATE) -> str:
+    """The C source of ``<robot>_casadi_adapter.c`` (or, with the header template, .h)."""
+    from codegen.emit.generate import environment
+
+    return environment().get_template(template).render(spec=spec)
+
+
+def write_casadi(programs: Iterable[Program], robot_name: str, folder: Path) -> list[Path]:
+    """Write the CasADi files of one robot into ``folder``.
+
+    Parameters
+    ----------
+    programs
+        The functions to write.
+    robot_name
+        Prefix of file and C names.
+    folder
+        Destination; created if missing.
+
+    Returns
+    -------
+    list of Path
+        ``<robot>_<name>.casadi`` per program, then ``<robot>_casadi.c``,
+        ``<robot>_casadi.h``, ``<robot>_casadi_adapter.c`` and ``.h``.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    unit = f"{robot_name}_casadi"
+    generator = casadi.CodeGenerator(unit, CODEGEN_OPTIONS)
+    written: list[Path] = []
+    functions = []
+    for program in programs:
+        inputs, output = program_sx(program)
+        path = folder / f"{robot_name}_{program.name}.casadi"
+        _function(program.name, program, inputs, output).save(str(path))
+        written.append(path)
+        impl = _function(f"{unit}_{program.name}_impl", program, inputs, output)
+        generator.add(impl)
+        functions.append(adapter_function(robot_name, program, impl))
+    generator.generate(str(folder) + "/")
+    written += [folder / f"{unit}.c", folder / f"{unit}.h"]
+    spec = AdapterSpec(robot_name, f"{unit}.c", f"{unit}.h", tuple(functions))
+    adapter = folder / f"{unit}_adapter.c"
+    adapter.write_text(render_adapter(spec), encoding="utf-8")
+    header = folder / f"{unit}_adapter.h"
+    header.write_text(render_adapter(spec, ADAPTER_HEADER_TEMPLATE), encoding="utf-8")
+    written += [adapter, header]
+    return written

@@ -1,0 +1,114 @@
+"""Generated folders: up to date, deterministic, atomic, strict C99, stale detection."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+from conftest import SHIPPED
+from generation import (
+    GENERATED,
+    REPO,
+    diff_folders,
+    folder_bytes,
+    generate_into,
+    import_generated,
+)
+
+from codegen.emit import generate as generate_module
+from codegen.robot_toml import load_robot
+from sim.loader import StaleGenerationError
+
+
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory):
+    """Every shipped robot generated anew into one temporary folder."""
+    root = tmp_path_factory.mktemp("fresh")
+    for name in SHIPPED:
+        generate_into(root, name)
+    return root
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_checked_in_generated_code_is_up_to_date(fresh, name):
+    checked_in = GENERATED / name
+    assert checked_in.is_dir(), f"generated/{name} is missing: run `make generate`"
+    diff = diff_folders(folder_bytes(checked_in), folder_bytes(fresh / name))
+    assert not diff, f"generated/{name} is out of date; run `make generate`.\n{diff}"
+
+
+def test_output_is_identical_whatever_the_hash_seed(fresh, tmp_path):
+    """Two other PYTHONHASHSEED values give the same bytes as this process."""
+    script = ("import sys; from pathlib import Path; from codegen.emit import generate; "
+              "from codegen.robot_toml import load_robot; "
+              "generate(load_robot(sys.argv[1]), Path(sys.argv[2]))")
+    for seed, name in (("1", "qianjiang3"), ("12345", "puma560")):
+        out = tmp_path / seed
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        subprocess.run([sys.executable, "-c", script, name, str(out)], check=True, env=env,
+                       cwd=REPO)
+        assert diff_folders(folder_bytes(fresh / name), folder_bytes(out / name)) == ""
+
+
+def test_interrupted_generation_leaves_previous_folder_intact(tmp_path, monkeypatch):
+    generate_into(tmp_path, "planar2", casadi=False)
+    before = folder_bytes(tmp_path / "planar2")
+
+    def explode(*args, **kwargs):
+        raise KeyboardInterrupt("injected")
+
+    import codegen.emit.generate as pipeline
+
+    monkeypatch.setattr(pipeline, "programs_of", explode)
+    with pytest.raises(KeyboardInterrupt):
+        generate_module(load_robot("planar2"), tmp_path)
+    assert folder_bytes(tmp_path / "planar2") == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["planar2"], "staging left behind"
+
+
+def test_interrupted_emission_midway_leaves_previous_folder_intact(tmp_path, monkeypatch):
+    """An error after some files are already written (here: in the CasADi stage)."""
+    generate_into(tmp_path, "planar2")
+    before = folder_bytes(tmp_path / "planar2")
+    import codegen.emit.casadi_backend as casadi_backend
+
+    def explode(*args, **kwargs):
+        raise RuntimeError("injected")
+
+    monkeypatch.setattr(casadi_backend, "write_casadi", explode)
+    with pytest.raises(RuntimeError, match="injected"):
+        generate_into(tmp_path, "planar2")
+    assert folder_bytes(tmp_path / "planar2") == before
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_generated_c_compiles_strictly(name, tmp_path):
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    source = GENERATED / name / f"{name}.c"
+    subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O1", "-c",
+                    str(source), "-o", str(tmp_path / "out.o")], check=True)
+
+
+def test_generated_c_has_no_mutable_static_state():
+    for name in SHIPPED:
+        text = (GENERATED / name / f"{name}.c").read_text()
+        assert "static" not in text, f"{name}.c declares static data"
+        assert "malloc" not in text
+
+
+def test_stale_folder_is_detected(tmp_path):
+    spec = tmp_path / "specs" / "tiny.toml"
+    spec.parent.mkdir()
+    spec.write_text((REPO / "codegen/robots/planar2.toml").read_text().replace(
+        'name = "planar2"', 'name = "tiny"'))
+    generate_module(load_robot(spec), tmp_path / "pkgs", casadi=False)
+    module = import_generated(tmp_path / "pkgs", "tiny")
+    assert module.DOF == 2
+    spec.write_text(spec.read_text().replace("value = 60.0", "value = 61.0"))
+    with pytest.raises(StaleGenerationError, match="make generate"):
+        import_generated(tmp_path / "pkgs", "tiny")
