@@ -1,53 +1,14 @@
-"""Build a Pinocchio model from a robot description through Pinocchio's own API.
-
-Independent of kanegen's kinematics: each joint becomes a Pinocchio joint placed at
-a point of its axis with the base orientation (so joint frames at home are pure
-translations), each link a ``pin.Inertia`` expressed in that joint frame.
-"""
+"""Pinocchio at one state, on the model :mod:`sim.pinocchio_model` builds through
+Pinocchio's own API (independent of kanegen's kinematics)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-import sympy as sp
 
-from codegen.robot import Robot
+from sim.pinocchio_model import pinocchio_model
 
-
-def _values(robot: Robot, overrides=None) -> dict:
-    return {p.symbol: sp.Float(v, 17) for p, v in
-            zip(robot.parameters, robot.values(overrides).values(), strict=True)}
-
-
-def _num(expr, subs) -> np.ndarray:
-    return np.array(sp.sympify(expr).xreplace(subs).evalf(17), dtype=float)
-
-
-def pinocchio_model(robot: Robot, overrides=None) -> pin.Model:
-    """A ``pin.Model`` of ``robot`` at the given parameter values."""
-    subs = _values(robot, overrides)
-    model = pin.Model()
-    parent, previous = 0, np.zeros(3)
-    for joint in robot.joints:
-        axis = _num(joint.axis, subs).ravel()
-        if joint.type == "revolute":
-            origin = _num(joint.point, subs).ravel()
-            joint_model = pin.JointModelRevoluteUnaligned(*axis)
-        else:
-            origin = previous
-            joint_model = pin.JointModelPrismaticUnaligned(*axis)
-        placement = pin.SE3(np.eye(3), origin - previous)
-        parent = model.addJoint(parent, joint_model, placement, joint.name)
-        link = joint.link
-        rot = _num(link.rotation, subs)
-        inertia = rot @ _num(link.inertia, subs) @ rot.T
-        com = _num(link.com, subs).ravel() - origin
-        model.appendBodyToJoint(
-            parent, pin.Inertia(float(_num(link.mass, subs)), com, inertia),
-            pin.SE3.Identity())
-        previous = origin
-    model.gravity.linear = _num(robot.gravity, subs).ravel()
-    return model
+__all__ = ["dynamics", "pinocchio_model"]
 
 
 def dynamics(model: pin.Model, q, qd, qdd) -> dict[str, np.ndarray]:

@@ -60,7 +60,7 @@ def test_interrupted_generation_leaves_previous_folder_intact(tmp_path, monkeypa
     def explode(*args, **kwargs):
         raise KeyboardInterrupt("injected")
 
-    import codegen.emit.generate as pipeline
+    import codegen.emit.pipeline as pipeline
 
     monkeypatch.setattr(pipeline, "programs_of", explode)
     with pytest.raises(KeyboardInterrupt):

@@ -1,5 +1,5 @@
 """Code emission: symbolic model → straight-line programs → C, numpy and CasADi sources."""
 
-from codegen.emit.generate import Report, generate
+from codegen.emit.pipeline import Report, generate
 
 __all__ = ["Report", "generate"]

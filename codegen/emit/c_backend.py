@@ -42,7 +42,8 @@ def c_function(robot: str, program: Program) -> CFunction:
         for arg, symbols in program.inputs
         for k, symbol in enumerate(symbols)
         if symbol in used
-    )
+    ) + tuple(f"(void) {arg.name};" for arg, symbols in program.inputs
+              if not used.intersection(symbols))
     body = tuple(f"const double {symbol} = {printer.doprint(expr)};"
                  for symbol, expr in program.assignments)
     out_arg, exprs = program.output

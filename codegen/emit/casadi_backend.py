@@ -283,7 +283,7 @@ def adapter_function(robot: str, program: Program, impl: casadi.Function) -> Ada
 
 def render_adapter(spec: AdapterSpec, template: str = ADAPTER_TEMPLATE) -> str:
     """The C source of ``<robot>_casadi_adapter.c`` (or, with the header template, .h)."""
-    from codegen.emit.generate import environment
+    from codegen.emit.pipeline import environment
 
     return environment().get_template(template).render(spec=spec)
 

@@ -1,0 +1,369 @@
+"""Terminal sliding-mode control laws (Chen et al. 2015, section 3) as Programs.
+
+Plant (eq. 30) ``M(q) q̈ + C(q, q̇) q̇ + G(q) = τ + F(t)``; per joint, elementwise,
+errors ``e1 = q_ref − q``, ``e2 = q̇_ref − q̇`` and scaled errors ``Ek = κ ek``
+(κ = 1 for radians, 180/π when the gains are tuned for errors in degrees, as the
+paper's section 4 values appear to be). ``sig(x)^a = sign(x)|x|^a``.
+
+Sliding surfaces, with c, β diagonal and positive, p, q positive odd, q < p < 2q, r > 1::
+
+    NTSM  (31)   s = E1 + c sig(E2)^{p/q}
+    FNTSM (34)   s = E1 + β sig(E1)^r + c sig(E2)^{p/q}
+
+Derivation. Since d/dx sig(x)^a = a|x|^{a−1}, ė1 = e2 and ė2 = q̈_ref − q̈::
+
+    ṡ = κ (1 + rβ|E1|^{r−1}) e2 + (p/q) c |E2|^{p/q−1} κ (q̈_ref − q̈).
+
+Take ``τ = M (q̈_ref + u) + C q̇ + G + K sw(s)``. With F = 0 the plant gives
+``q̈_ref − q̈ = −u − M⁻¹ K sw(s)``, and the choice::
+
+    u = (q/p) c⁻¹ (1 + rβ|E1|^{r−1}) e2 |E2|^{1−p/q}
+      = (q/p) c⁻¹ κ⁻¹ (1 + rβ|E1|^{r−1}) sig(E2)^{2−p/q}
+
+cancels the first term, leaving ``ṡ = −(p/q) c diag(|E2|^{p/q−1}) κ M⁻¹ K sw(s)``.
+This is eq. (35) read with sig()/|·| powers. Every power of |E| is positive
+(r − 1 > 0, p/q − 1 > 0, 2 − p/q > 0), so the law is finite everywhere, including
+e1 = 0, e2 = 0 and sign changes; NTSM is the case β = 0.
+
+Options (all runtime, in the ``gains`` input):
+
+- ``sw(s)``: ``sgn(s)`` when φ ≤ 0, the boundary layer ``sat(s/φ)`` when φ > 0;
+- mass-scaled switching: ``M K sw(s)`` instead of ``K sw(s)``, blended as
+  ``(1 − m) K sw + m M K sw`` with m ∈ {0, 1}; then ``ṡ = −(p/q) c diag(|E2|^{p/q−1}) κ K sw(s)``;
+- the error scale κ.
+
+Generated functions ``ntsm_torque`` and ``fntsm_torque`` take
+``q, qd, q_ref, qd_ref, qdd_ref`` (n each), ``gains`` (4n + 5, layout
+``[c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]``, see
+:meth:`Gains.vector`) and ``p`` (runtime parameters, if any), and return ``tau`` (n).
+Each is one CSE over the model's definitions, so M, C q̇ + G and the law share work.
+
+Printing. Only +, ×, ÷, ``Abs``, ``sign`` and powers are used, so the C (``fabs``,
+``pow``, a branch-free sign), numpy and CasADi backends all print them; max/min are
+written with ``Abs``: ``sat(z) = z / max(1, |z|)``, ``max(1, a) = (1 + a + |1 − a|)/2``,
+and the sgn/sat choice is the factor ``w = (sign φ + sign² φ)/2`` ∈ {0, 1}:
+``sw = w sat(s/(w φ + 1 − w)) + (1 − w) sgn(s)``, exact in floating point.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import sympy as sp
+
+from codegen.emit.program import Argument, Program, build_program
+from codegen.kane import KaneModel
+
+#: Law name → generated function name.
+PROGRAMS = {"ntsm": "ntsm_torque", "fntsm": "fntsm_torque"}
+SWITCHING = ("sign", "sat", "mass-scaled")
+UNITS = {"rad": 1.0, "deg": 180.0 / math.pi}
+GAINS_LAYOUT = "[c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]"
+
+
+def gains_size(dof: int) -> int:
+    """Length of the ``gains`` input: 4n + 5."""
+    return 4 * dof + 5
+
+
+# ---------------------------------------------------------------------------
+# Numeric gains
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Gains of the NTSM/FNTSM laws (numeric, validated, flattened by :meth:`vector`).
+
+    Attributes
+    ----------
+    c, beta, k, phi
+        Diagonals of c, β, K and the boundary-layer widths φ: n floats, or one
+        scalar broadcast to every joint. β is ignored by NTSM.
+    p, q
+        Positive odd integers with q < p < 2q (exponent p/q of E2).
+    r
+        Exponent of the fast term β sig(E1)^r, r > 1 (ignored by NTSM).
+    switching
+        ``"sign"``: K sgn(s) (φ ignored); ``"sat"``: K sat(s/φ), needs φ > 0;
+        ``"mass-scaled"``: M K sw(s), with sw = sat(s/φ) where φ > 0, else sgn(s).
+    units
+        ``"rad"`` (κ = 1) or ``"deg"`` (κ = 180/π): the unit of the errors the gains
+        were tuned for. The inputs and τ stay in radians and SI units.
+    """
+
+    c: float | Sequence[float]
+    beta: float | Sequence[float]
+    k: float | Sequence[float]
+    phi: float | Sequence[float] = 0.0
+    p: int = 5
+    q: int = 3
+    r: float = 3.0
+    switching: str = "sign"
+    units: str = "rad"
+
+    def _diagonal(self, name: str, dof: int) -> np.ndarray:
+        value = getattr(self, name)
+        try:
+            array = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"Gains.{name}: expected a number or a sequence of {dof} numbers, "
+                             f"got {value!r}") from None
+        if array.ndim == 0:
+            array = np.full(dof, float(array))
+        if array.shape != (dof,):
+            raise ValueError(f"Gains.{name}: expected {dof} values (one per joint) or a scalar, "
+                             f"got shape {array.shape}; give one value per joint of the robot")
+        if not np.all(np.isfinite(array)):
+            raise ValueError(f"Gains.{name}: values must be finite, got {array.tolist()}")
+        return array
+
+    def validate(self, dof: int) -> None:
+        """Raise ``ValueError`` naming the first bad field and how to fix it."""
+        for name in ("p", "q"):
+            value = getattr(self, name)
+            if (isinstance(value, bool) or not isinstance(value, numbers.Integral)
+                    or value <= 0 or value % 2 == 0):
+                raise ValueError(f"Gains.{name}: must be a positive odd integer, got {value!r} "
+                                 f"(e.g. p=5, q=3)")
+        if not self.q < self.p < 2 * self.q:
+            raise ValueError(f"Gains.p: need q < p < 2q so that 1 < p/q < 2, got p={self.p}, "
+                             f"q={self.q}; choose e.g. p=5, q=3")
+        if (isinstance(self.r, bool) or not isinstance(self.r, numbers.Real)
+                or not math.isfinite(self.r) or self.r <= 1):
+            raise ValueError(f"Gains.r: must be a finite number > 1, got {self.r!r}")
+        for name in ("c", "beta", "k"):
+            array = self._diagonal(name, dof)
+            if np.any(array <= 0):
+                raise ValueError(f"Gains.{name}: every value must be > 0, got {array.tolist()}")
+        phi = self._diagonal("phi", dof)
+        if self.switching not in SWITCHING:
+            raise ValueError(f"Gains.switching: must be one of {', '.join(SWITCHING)}, "
+                             f"got {self.switching!r}")
+        if self.switching == "sat" and np.any(phi <= 0):
+            raise ValueError(f"Gains.phi: switching 'sat' needs every phi > 0 (boundary-layer "
+                             f"width), got {phi.tolist()}; set phi or use switching='sign'")
+        if self.units not in UNITS:
+            raise ValueError(f"Gains.units: must be one of {', '.join(UNITS)}, "
+                             f"got {self.units!r}")
+
+    def vector(self, dof: int) -> np.ndarray:
+        """The ``gains`` input, shape (4n + 5,): ``[c, beta, k, phi, p, q, r, mass_scaled,
+        error_scale]``; φ is written as 0 (sgn) when ``switching == "sign"``."""
+        self.validate(dof)
+        phi = self._diagonal("phi", dof)
+        if self.switching == "sign":
+            phi = np.zeros(dof)
+        mass_scaled = 1.0 if self.switching == "mass-scaled" else 0.0
+        return np.concatenate([
+            self._diagonal("c", dof), self._diagonal("beta", dof), self._diagonal("k", dof), phi,
+            [float(self.p), float(self.q), float(self.r), mass_scaled, UNITS[self.units]],
+        ])
+
+
+#: Section 4 of the paper (Qianjiang-1 joints 2 and 3); errors taken in degrees, the
+#: unit of the paper's experiment (with radians the β sig(E1)^r term is negligible).
+PAPER_GAINS = Gains(c=(55.0, 58.0), beta=(22.0, 15.0), k=(10.0, 10.0), p=5, q=3, r=3.0,
+                    switching="sign", units="deg")
+
+
+# ---------------------------------------------------------------------------
+# Symbolic law
+# ---------------------------------------------------------------------------
+
+
+def _symbols(name: str, n: int) -> tuple[sp.Symbol, ...]:
+    return tuple(sp.Symbol(f"{name}{i + 1}", real=True) for i in range(n))
+
+
+@dataclass(frozen=True)
+class GainSymbols:
+    """The symbols of the ``gains`` input, in layout order (see :attr:`flat`)."""
+
+    c: tuple[sp.Symbol, ...]
+    beta: tuple[sp.Symbol, ...]
+    k: tuple[sp.Symbol, ...]
+    phi: tuple[sp.Symbol, ...]
+    p: sp.Symbol
+    q: sp.Symbol
+    r: sp.Symbol
+    mass_scaled: sp.Symbol
+    error_scale: sp.Symbol
+
+    @classmethod
+    def make(cls, dof: int) -> GainSymbols:
+        scalar = {name: sp.Symbol(f"gain_{name}", real=True)
+                  for name in ("p", "q", "r", "mass_scaled", "error_scale")}
+        return cls(*(_symbols(f"gain_{name}", dof) for name in ("c", "beta", "k", "phi")),
+                   **scalar)
+
+    @property
+    def flat(self) -> tuple[sp.Symbol, ...]:
+        return (*self.c, *self.beta, *self.k, *self.phi, self.p, self.q, self.r,
+                self.mass_scaled, self.error_scale)
+
+
+@dataclass(frozen=True)
+class ControlLaw:
+    """A control law as straight-line code: ``τ = M a + h + d``.
+
+    Attributes
+    ----------
+    definitions
+        ``(symbol, expression)`` pairs in dependency order (not expanded).
+    surface, switching
+        s and sw(s) per joint.
+    acceleration
+        The commanded acceleration ``a = q̈_ref + u + m K sw(s)`` per joint.
+    direct
+        The torque added outside the mass matrix, ``d = (1 − m) K sw(s)``.
+    """
+
+    definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    surface: tuple[sp.Expr, ...]
+    switching: tuple[sp.Expr, ...]
+    acceleration: tuple[sp.Expr, ...]
+    direct: tuple[sp.Expr, ...]
+
+    def torque(self, mass: sp.Matrix, h: Sequence[sp.Expr]) -> tuple[sp.Expr, ...]:
+        """τ = M a + h + d for a symbolic mass matrix and h = C q̇ + G."""
+        n = len(self.acceleration)
+        return tuple(
+            sum((mass[i, j] * self.acceleration[j] for j in range(n)), sp.S.Zero) + h[i]
+            + self.direct[i] for i in range(n))
+
+    def expanded(self, expr: sp.Expr) -> sp.Expr:
+        """``expr`` with every definition substituted."""
+        for symbol, definition in reversed(self.definitions):
+            expr = expr.xreplace({symbol: definition})
+        return expr
+
+
+@dataclass
+class _Straight:
+    prefix: str
+    definitions: list[tuple[sp.Symbol, sp.Expr]] = field(default_factory=list)
+
+    def let(self, expr: sp.Expr) -> sp.Expr:
+        expr = sp.sympify(expr)
+        if expr.is_Atom:
+            return expr
+        symbol = sp.Symbol(f"{self.prefix}{len(self.definitions)}", real=True)
+        self.definitions.append((symbol, expr))
+        return symbol
+
+
+def saturation(z: sp.Expr) -> sp.Expr:
+    """sat(z) = z / max(1, |z|) = clip(z, −1, 1), written with Abs only."""
+    a = sp.Abs(z)
+    return 2 * z / (1 + a + sp.Abs(1 - a))
+
+
+def control_law(
+    law: str,
+    q: Sequence[sp.Symbol],
+    qd: Sequence[sp.Symbol],
+    q_ref: Sequence[sp.Symbol],
+    qd_ref: Sequence[sp.Symbol],
+    qdd_ref: Sequence[sp.Symbol],
+    gains: GainSymbols,
+    prefix: str = "ctl",
+) -> ControlLaw:
+    """The NTSM (``law="ntsm"``) or FNTSM (``"fntsm"``) law, see the module docstring.
+
+    ``τ = M (q̈_ref + u + m K sw) + C q̇ + G + (1 − m) K sw``: the result holds the
+    commanded acceleration and the direct term, :meth:`ControlLaw.torque` applies any
+    M and h. The gains are the symbols ``gains``.
+    """
+    if law not in PROGRAMS:
+        raise ValueError(f"law must be one of {', '.join(PROGRAMS)}, got {law!r}")
+    fast = law == "fntsm"
+    n = len(q)
+    g = gains
+    prog = _Straight(prefix)
+    let = prog.let
+    kappa, m = g.error_scale, g.mass_scaled
+    ratio = let(g.p / g.q)                      # p/q
+    inv_ratio = let(g.q / g.p)                  # q/p
+    surface_exp = let(ratio - 1)                # p/q − 1 > 0
+    law_exp = let(2 - ratio)                    # 2 − p/q > 0
+    fast_exp = let(g.r - 1) if fast else None   # r − 1 > 0
+    surface, switching, accel, ksw = [], [], [], []
+    for i in range(n):
+        e1 = let(q_ref[i] - q[i])
+        e2 = let(qd_ref[i] - qd[i])
+        big1 = let(kappa * e1)
+        big2 = let(kappa * e2)
+        abs2 = let(sp.Abs(big2))
+        s_i = big1 + g.c[i] * big2 * abs2 ** surface_exp           # c sig(E2)^{p/q}
+        gain_1 = sp.S.One
+        if fast:
+            fast_pow = let(sp.Abs(big1) ** fast_exp)                # |E1|^{r−1}
+            s_i += g.beta[i] * big1 * fast_pow                      # β sig(E1)^r
+            gain_1 = 1 + g.r * g.beta[i] * fast_pow
+        s_i = let(s_i)
+        sgn = let(sp.sign(s_i))
+        sign_phi = sp.sign(g.phi[i])
+        # Blends with exact 0/1 weights, so sat and sgn come out unrounded.
+        use_sat = let((sign_phi + sign_phi**2) / 2)                 # 1 if φ > 0 else 0
+        use_sgn = let(1 - use_sat)
+        width = let(use_sat * g.phi[i] + use_sgn)                   # φ, or 1 when unused
+        sw = let(use_sat * saturation(s_i / width) + use_sgn * sgn)
+        u = inv_ratio / (g.c[i] * kappa) * gain_1 * sp.sign(big2) * abs2 ** law_exp
+        ksw_i = let(g.k[i] * sw)
+        accel.append(let(qdd_ref[i] + u + m * ksw_i))
+        surface.append(s_i)
+        switching.append(sw)
+        ksw.append(ksw_i)
+    return ControlLaw(tuple(prog.definitions), tuple(surface), tuple(switching), tuple(accel),
+                      tuple((1 - m) * ksw_i for ksw_i in ksw))
+
+
+def control_programs(model: KaneModel) -> list[Program]:
+    """``ntsm_torque`` and ``fntsm_torque`` of ``model``, one CSE each.
+
+    ``M a + C q̇ + G`` is the model's inverse dynamics τ(q, q̇, q̈ = a): the law's
+    definitions come first, then ``q̈ := a``, then the model's definitions, so the
+    Kane terms are computed once (about 8 % fewer operations than forming M and
+    h = C q̇ + G apart and multiplying M a for the PUMA 560).
+    """
+    n = model.robot.dof
+    vec = (n,)
+    refs = {name: _symbols(name, n) for name in ("q_ref", "qd_ref", "qdd_ref")}
+    gains = GainSymbols.make(n)
+    inputs = [
+        (Argument("q", vec, "joint positions [rad or m]"), model.q),
+        (Argument("qd", vec, "joint velocities"), model.qd),
+        (Argument("q_ref", vec, "reference positions"), refs["q_ref"]),
+        (Argument("qd_ref", vec, "reference velocities"), refs["qd_ref"]),
+        (Argument("qdd_ref", vec, "reference accelerations"), refs["qdd_ref"]),
+        (Argument("gains", (gains_size(n),), f"gains {GAINS_LAYOUT}; phi <= 0: sgn(s), "
+                  "phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi "
+                  "(deg)"), gains.flat),
+    ]
+    if model.params:
+        names = ", ".join(str(p) for p in model.params)
+        inputs.append((Argument("p", (len(model.params),), f"runtime parameters ({names})"),
+                       model.params))
+    docs = {
+        "ntsm": "NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G "
+                "+ (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), "
+                "u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.",
+        "fntsm": "FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G "
+                 "+ (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), "
+                 "u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.",
+    }
+    programs = []
+    for law, name in PROGRAMS.items():
+        result = control_law(law, model.q, model.qd, refs["q_ref"], refs["qd_ref"],
+                             refs["qdd_ref"], gains)
+        definitions = [*result.definitions, *zip(model.qdd, result.acceleration, strict=True),
+                       *model.definitions]
+        tau = [t + d for t, d in zip(model.tau, result.direct, strict=True)]
+        programs.append(build_program(name, docs[law], inputs, definitions,
+                                      Argument("tau", vec), tau))
+    return programs

@@ -1,0 +1,206 @@
+"""The backends called from Python, each giving a callable per function and mode.
+
+A backend's :meth:`Backend.callable` returns ``f(*state_inputs)`` for ``python-call``
+(one state: 1-D arrays) or ``python-batch`` (a leading batch axis), the runtime
+parameters at their defaults bound or omitted (the generated functions default to
+them); :meth:`Backend.output` turns what ``f`` returns into an array of the output's
+shape. :class:`Unavailable` says why a backend cannot run a function.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import ClassVar
+
+import numpy as np
+import sympy as sp
+
+from sim.bench.cases import Case, Function, numeric_function
+
+#: Expanding the symbolic expressions is affordable up to this many joints.
+LAMBDIFY_EXPANDED_MAX_DOF = 3
+
+
+class Unavailable(Exception):
+    """This backend cannot evaluate this function here (the message says why)."""
+
+
+class Backend:
+    """Base class: a name, its Python modes, a callable per function."""
+
+    name: ClassVar[str]
+    modes: ClassVar[tuple[str, ...]] = ("python-call",)
+
+    def callable(self, case: Case, function: Function, mode: str):
+        raise NotImplementedError
+
+    def output(self, case: Case, function: Function, value) -> np.ndarray:
+        return np.array(value, dtype=float).reshape(function.output_shape)
+
+    def note(self, case: Case, function: Function) -> str:
+        return ""
+
+
+class JinjaC(Backend):
+    """The Jinja-templated C behind the FASTCALL extension (``generated.<robot>``)."""
+
+    name = "jinja-c"
+    modes = ("python-call", "python-batch", "c-loop")
+
+    def module(self, case: Case):
+        if case.package.c is None:
+            raise Unavailable("no working C compiler: the package fell back to numpy")
+        return case.package.c
+
+    def callable(self, case, function, mode):
+        return getattr(self.module(case), function.name)
+
+
+class CasadiC(JinjaC):
+    """CasADi's generated C, behind the same extension wrapper."""
+
+    name = "casadi-c"
+
+    def module(self, case: Case):
+        from sim import build
+
+        try:
+            return case.package.casadi_c()
+        except (build.BuildError, FileNotFoundError) as exc:
+            raise Unavailable(f"CasADi C did not build: {str(exc).splitlines()[0]}") from None
+
+
+class CasadiVM(Backend):
+    """The serialized ``casadi.Function`` evaluated by CasADi's virtual machine."""
+
+    name = "casadi-vm"
+
+    def callable(self, case, function, mode):
+        try:
+            fn = case.package.casadi_functions()[function.name]
+        except (OSError, RuntimeError, KeyError) as exc:
+            raise Unavailable(f"no CasADi Function: {exc}") from None
+        if "p" not in function.inputs:
+            return fn
+        p = case.p
+        return lambda *args: fn(*args, p)
+
+
+class Numpy(Backend):
+    """The generated numpy module (``PACKAGE.numpy``)."""
+
+    name = "numpy"
+    modes = ("python-call", "python-batch")
+
+    def callable(self, case, function, mode):
+        return getattr(case.package.numpy, function.name)
+
+
+class Numeric(Backend):
+    """:mod:`sim.numeric`, the reference."""
+
+    name = "numeric"
+
+    def callable(self, case, function, mode):
+        ref = numeric_function(function.name)
+        return functools.partial(ref, case.numeric_robot)
+
+
+class Lambdify(Backend):
+    """``sympy.lambdify``: the naive baseline."""
+
+    name = "lambdify"
+    OUTPUTS: ClassVar[dict[str, str]] = {
+        "mass_matrix": "M", "coriolis_matrix": "C", "gravity": "G",
+        "nonlinear_effects": "h", "inverse_dynamics": "tau"}
+
+    def note(self, case, function):
+        how = ("expanded expressions" if case.dof <= LAMBDIFY_EXPANDED_MAX_DOF
+               else "KaneModel.lambdify, straight-line (expanding is too large)")
+        solve = "; M and h lambdified, np.linalg.solve" if function.name == "forward_dynamics" \
+            else ""
+        return how + solve
+
+    def callable(self, case, function, mode):
+        if function.name == "fntsm_torque":
+            raise Unavailable("the symbolic model has no control law")
+        model = _model(case.name)
+        groups = [a for a in ("q", "qd", "qdd") if a in function.inputs]
+        if function.name == "forward_dynamics":
+            groups = ["q", "qd"]
+        if model.params:
+            groups.append("p")
+        if function.name == "forward_dynamics":
+            f = _lambdified(case, ("M", "h"), tuple(groups))
+
+            def call(*args):
+                mass, h = f(*args[:2], *_p(case, model))
+                return np.linalg.solve(np.array(mass, dtype=float),
+                                       args[2] - np.array(h, dtype=float).ravel())
+            return call
+        f = _lambdified(case, (self.OUTPUTS[function.name],), tuple(groups))
+        if model.params:
+            p = case.p
+            return lambda *args: f(*args, p)[0]
+        return lambda *args: f(*args)[0]
+
+
+def _p(case, model) -> tuple:
+    return (case.p,) if model.params else ()
+
+
+@functools.cache
+def _model(name: str):
+    from codegen.kane import derive
+    from codegen.robot_toml import load_robot
+
+    return derive(load_robot(name))
+
+
+@functools.cache
+def _lambdified_for(name: str, dof: int, outputs: tuple[str, ...], groups: tuple[str, ...]):
+    model = _model(name)
+    args = [list(model.inputs[g]) for g in groups]
+    if dof <= LAMBDIFY_EXPANDED_MAX_DOF:
+        exprs = [model.expanded(model.output(o)) for o in outputs]
+        return sp.lambdify(args, exprs, modules="numpy")
+    return model.lambdify(list(outputs), list(groups))
+
+
+def _lambdified(case: Case, outputs, groups):
+    return _lambdified_for(case.name, case.dof, tuple(outputs), tuple(groups))
+
+
+class Pinocchio(Backend):
+    """Pinocchio from Python on the model :mod:`sim.pinocchio_model` builds."""
+
+    name = "pinocchio"
+    CALLS: ClassVar[dict[str, str]] = {
+        "mass_matrix": "crba", "coriolis_matrix": "computeCoriolisMatrix",
+        "gravity": "computeGeneralizedGravity", "nonlinear_effects": "nonLinearEffects",
+        "inverse_dynamics": "rnea", "forward_dynamics": "aba"}
+
+    def callable(self, case, function, mode):
+        if function.name not in self.CALLS:
+            raise Unavailable("no Pinocchio counterpart")
+        try:
+            import pinocchio as pin
+        except ImportError as exc:
+            raise Unavailable(f"pinocchio is not installed ({exc})") from None
+        model = case.pinocchio_model
+        return functools.partial(getattr(pin, self.CALLS[function.name]), model,
+                                 model.createData())
+
+    def output(self, case, function, value):
+        value = np.array(value, dtype=float).reshape(function.output_shape)
+        if function.name == "mass_matrix":   # crba fills the upper triangle only
+            value = np.triu(value) + np.triu(value, 1).T
+        return value
+
+    def note(self, case, function):
+        return f"pin.{self.CALLS.get(function.name, '-')}"
+
+
+#: Backends in table order; ``pinocchio-cpp`` (a C++ loop only) is in :mod:`sim.bench.cpp`.
+PYTHON_BACKENDS: dict[str, Backend] = {b.name: b for b in (
+    JinjaC(), CasadiC(), CasadiVM(), Numpy(), Numeric(), Lambdify(), Pinocchio())}

@@ -1,0 +1,80 @@
+"""The ``c-loop`` mode: generated C timed by a C harness (``templates/c/bench_loop.c.j2``).
+
+The harness is compiled with the generated sources and the extension's flags
+(-O3 -march=native), cached by content (:mod:`sim.bench.native`), fed the
+benchmark's states through a binary file, and prints, per function, ns per call
+over the repeats and its outputs at the first states, which are checked against
+the numeric path like every other backend.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from sim import build
+from sim.bench import native
+from sim.bench.cases import CHECK, POOL, Case
+
+#: backend -> (C name prefix, header, sources) of a generated folder.
+SOURCES = {
+    "jinja-c": ("", "{robot}.h", ("{robot}.c",)),
+    "casadi-c": ("casadi_", "{robot}_casadi_adapter.h",
+                 ("{robot}_casadi_adapter.c", "{robot}_casadi.c")),
+}
+FLAGS = (*build.OPT_FLAGS, *build.STD_FLAGS)
+
+
+@dataclass(frozen=True)
+class LoopResult:
+    """One function's timing from a native loop: ns per call per repeat, outputs."""
+
+    samples: tuple[float, ...]
+    calls: int
+    outputs: np.ndarray
+
+
+def harness_spec(case: Case, backend: str) -> SimpleNamespace:
+    """The one spec object of ``bench_loop.c.j2``."""
+    prefix, header, _ = SOURCES[backend]
+    robot = case.name
+    arrays: dict[str, int] = {}
+    functions = []
+    for f in case.functions.values():
+        for a in f.inputs:
+            arrays.setdefault(a, f.sizes[a])
+        functions.append(SimpleNamespace(
+            name=f.name, c_name=f"{robot}_{prefix}{f.name}", operations=f.operations,
+            out_size=f.output_size,
+            args=[SimpleNamespace(name=a, size=f.sizes[a]) for a in f.inputs]))
+    order = [a for a in ("q", "qd", "qdd", "tau", "q_ref", "qd_ref", "qdd_ref", "gains", "p")
+             if a in arrays]
+    return SimpleNamespace(
+        robot=robot, backend=backend, header=header.format(robot=robot), states=POOL,
+        check=CHECK, functions=functions,
+        arrays=[SimpleNamespace(name=a, size=arrays[a]) for a in order])
+
+
+def run_c_loop(case: Case, backend: str, repeats: int, target_ns: float
+               ) -> dict[str, LoopResult]:
+    """Build (or reuse) and run the harness of ``case``'s functions for ``backend``."""
+    spec = harness_spec(case, backend)
+    source = native.render("c/bench_loop.c.j2", spec)
+    folder = Path(case.package.folder)
+    sources = [folder / s.format(robot=case.name) for s in SOURCES[backend][2]]
+    cmd = build.compiler_command()
+    exe = native.executable(f"{case.name}_{backend.replace('-', '_')}_loop", source, ".c",
+                            cmd, FLAGS, inputs=sources, include_dirs=[folder], libs=["-lm"])
+    with tempfile.TemporaryDirectory(prefix="kanegen-bench-") as tmp:
+        states = Path(tmp) / "states.bin"
+        with open(states, "wb") as fh:
+            for a in spec.arrays:
+                np.ascontiguousarray(case.states[a.name][:POOL], dtype=np.float64).tofile(fh)
+        data = native.run_json([exe.path, states, f"{target_ns:.0f}", str(repeats)])
+    return {f["name"]: LoopResult(tuple(f["ns"]), int(f["calls"]),
+                                  np.asarray(f["outputs"], dtype=float))
+            for f in data["functions"]}

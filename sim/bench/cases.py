@@ -1,0 +1,180 @@
+"""What the benchmark evaluates: one robot's functions, its states and their references.
+
+A :class:`Case` holds a robot's generated package, its description, a pool of random
+states (every input of every function, ``MAX_BATCH`` rows; the first ``POOL`` rows are
+the single-call states, cycled by the timing loops) and the numeric path's outputs at
+the first ``CHECK`` states. Every backend is checked against those outputs first
+(:func:`max_error`, relative to max(1, |ref|)); a backend off by more than
+:data:`RTOL` is a mismatch and gets no time.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from codegen.robot import Robot
+from codegen.robot_toml import load_robot
+from sim import numeric
+
+#: The functions benchmarked, in table order (``fntsm_torque`` only when generated).
+FUNCTIONS = ("mass_matrix", "coriolis_matrix", "gravity", "nonlinear_effects",
+             "inverse_dynamics", "forward_dynamics", "fntsm_torque")
+RTOL = 1e-9
+POOL = 256      # single-call states, cycled
+CHECK = 8       # states every backend is checked on
+SEED = 20151212
+
+
+def max_error(values: Any, reference: np.ndarray) -> float:
+    """max |values − ref| / max(1, max |ref|) over the states (values: CHECK × output)."""
+    values = np.asarray(values, dtype=float).reshape(reference.shape)
+    scale = np.maximum(1.0, np.abs(reference).reshape(len(reference), -1).max(axis=1))
+    diff = np.abs(values - reference).reshape(len(reference), -1).max(axis=1)
+    err = diff / scale
+    return float(np.max(err)) if np.all(np.isfinite(err)) else float("inf")
+
+
+def bench_gains(dof: int) -> np.ndarray | None:
+    """Valid FNTSM gains (the paper's for two joints), or None without codegen.control."""
+    try:
+        control = importlib.import_module("codegen.control")
+    except ImportError:
+        return None
+    if dof == 2 and hasattr(control, "PAPER_GAINS"):
+        return control.PAPER_GAINS.vector(dof)
+    gains = control.Gains(c=55.0, beta=20.0, k=10.0, p=5, q=3, r=3.0, switching="sign",
+                          units="deg")
+    return gains.vector(dof)
+
+
+def fntsm_reference(robot, q, qd, q_ref, qd_ref, qdd_ref, gains) -> np.ndarray:
+    """The FNTSM law of :mod:`codegen.control` in numpy on the numeric path's M and h."""
+    n = len(q)
+    c, beta, k, phi = (gains[i * n:(i + 1) * n] for i in range(4))
+    p, qq, r, mass_scaled, kappa = gains[4 * n:]
+    ratio = p / qq
+    big1, big2 = kappa * (q_ref - q), kappa * (qd_ref - qd)
+    fast = np.abs(big1) ** (r - 1)
+    s = big1 + beta * big1 * fast + c * big2 * np.abs(big2) ** (ratio - 1)
+    sgn = np.sign(s)
+    use_sat = (np.sign(phi) + np.sign(phi) ** 2) / 2
+    width = use_sat * phi + 1 - use_sat
+    z = s / width
+    sw = sgn + use_sat * (z / np.maximum(1.0, np.abs(z)) - sgn)
+    u = (qq / p) / (c * kappa) * (1 + r * beta * fast) * np.sign(big2) * np.abs(big2) ** (2 - ratio)
+    ksw = k * sw
+    accel = qdd_ref + u + mass_scaled * ksw
+    return (numeric.mass_matrix(robot, q) @ accel + numeric.nonlinear_effects(robot, q, qd)
+            + (1 - mass_scaled) * ksw)
+
+
+def numeric_function(name: str):
+    """The numeric path's ``f(robot, **inputs)`` for a generated function name (no p)."""
+    if name == "fntsm_torque":
+        return fntsm_reference
+    return getattr(numeric, name)
+
+
+@dataclass
+class Function:
+    """One generated function of a robot, from the manifest."""
+
+    name: str
+    inputs: list[str]            # argument names in order, p included when present
+    sizes: dict[str, int]
+    output_shape: tuple[int, ...]
+    operations: int
+
+    @property
+    def state_inputs(self) -> list[str]:
+        return [a for a in self.inputs if a != "p"]
+
+    @property
+    def output_size(self) -> int:
+        return int(np.prod(self.output_shape))
+
+
+@dataclass
+class Case:
+    """A robot under benchmark: package, description, states, references."""
+
+    name: str
+    package: Any                 # sim.loader.GeneratedPackage
+    robot: Robot
+    functions: dict[str, Function]
+    states: dict[str, np.ndarray]       # input name -> (MAX_BATCH, size)
+    references: dict[str, np.ndarray] = field(default_factory=dict)  # CHECK × output
+    skipped: dict[str, str] = field(default_factory=dict)            # function -> why
+
+    @property
+    def dof(self) -> int:
+        return self.robot.dof
+
+    @functools.cached_property
+    def numeric_robot(self):
+        return self.robot.numeric()
+
+    @functools.cached_property
+    def pinocchio_model(self):
+        from sim.pinocchio_model import pinocchio_model
+
+        return pinocchio_model(self.robot)
+
+    def args(self, function: Function, k: int) -> list[np.ndarray]:
+        """The state inputs of ``function`` at state ``k`` (p apart)."""
+        return [self.states[a][k] for a in function.state_inputs]
+
+    def batch(self, function: Function, size: int) -> list[np.ndarray]:
+        return [self.states[a][:size] for a in function.state_inputs]
+
+    @property
+    def p(self) -> np.ndarray | None:
+        return self.states["p"][0] if "p" in self.states else None
+
+
+def load_case(name: str, functions: list[str] | None, max_batch: int) -> Case:
+    """Import ``generated.<name>``, draw the states and evaluate the numeric path."""
+    module = importlib.import_module(f"generated.{name}")
+    package = module.PACKAGE
+    robot = load_robot(name)
+    wanted = functions or list(FUNCTIONS)
+    table: dict[str, Function] = {}
+    for f in package.manifest["functions"]:
+        if f["name"] in FUNCTIONS and f["name"] in wanted:
+            sizes = {a["name"]: int(np.prod(a["shape"])) for a in f["inputs"]}
+            table[f["name"]] = Function(f["name"], [a["name"] for a in f["inputs"]], sizes,
+                                        tuple(f["output"]["shape"]), int(f["operations"]))
+    ordered = {n: table[n] for n in FUNCTIONS if n in table}
+    case = Case(name, package, robot, ordered, draw_states(package.manifest, max_batch))
+    if "fntsm_torque" in ordered and "gains" not in case.states:
+        case.skipped["fntsm_torque"] = "codegen.control has no valid gains"
+        del ordered["fntsm_torque"]
+    for f in ordered.values():
+        ref = numeric_function(f.name)
+        case.references[f.name] = np.array([
+            np.reshape(ref(case.numeric_robot, *case.args(f, k)), f.output_shape)
+            for k in range(CHECK)])
+    return case
+
+
+def draw_states(manifest: dict, size: int) -> dict[str, np.ndarray]:
+    """Random inputs: angles and rates in [−π, π], references near the state, p at defaults."""
+    rng = np.random.default_rng(SEED)
+    n = manifest["dof"]
+    size = max(size, POOL)
+    states = {name: rng.uniform(-np.pi, np.pi, (size, n)) for name in ("q", "qd", "qdd", "tau")}
+    states["q_ref"] = states["q"] + rng.normal(0.0, 0.1, (size, n))
+    states["qd_ref"] = states["qd"] + rng.normal(0.0, 0.1, (size, n))
+    states["qdd_ref"] = rng.uniform(-1.0, 1.0, (size, n))
+    gains = bench_gains(n)
+    if gains is not None:
+        states["gains"] = np.tile(gains, (size, 1))
+    defaults = [p["default"] for p in manifest["parameters"]]
+    if defaults:
+        states["p"] = np.tile(np.asarray(defaults, dtype=float), (size, 1))
+    return states

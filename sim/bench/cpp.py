@@ -1,0 +1,95 @@
+"""The ``pinocchio-cpp`` backend: Pinocchio in a C++ loop (``templates/cpp/pinocchio_loop.cpp.j2``).
+
+Header-only: compiled against the headers the ``pin`` wheel ships (``cmeel.prefix``,
+with Eigen from ``cmeel-eigen``), never linked with the wheel's prebuilt libraries, so
+-O3 -march=native is safe. The program builds the model itself, through Pinocchio's
+API, from :func:`sim.pinocchio_model.model_numbers`; it is the same binary for every
+robot. A header-only compile takes minutes and gigabytes, so the binary is cached by
+its inputs; ``allow_compile=False`` (``--quick``) uses only a cached one.
+"""
+
+from __future__ import annotations
+
+import os
+import site
+import sysconfig
+import tempfile
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from sim.bench import native
+from sim.bench.c_loop import LoopResult
+from sim.bench.cases import CHECK, POOL, Case
+from sim.pinocchio_model import JOINT_FIELDS, model_numbers
+
+CXX_ENV = "KANEGEN_CXX"
+FLAGS = ("-O3", "-march=native", "-DNDEBUG", "-std=c++17", "-w")
+#: function -> (the Pinocchio call on state k, the Data member it fills)
+CALLS = {
+    "mass_matrix": ("pinocchio::crba(model, data, s.q[k])", "data.M"),
+    "coriolis_matrix": ("pinocchio::computeCoriolisMatrix(model, data, s.q[k], s.qd[k])",
+                        "data.C"),
+    "gravity": ("pinocchio::computeGeneralizedGravity(model, data, s.q[k])", "data.g"),
+    "nonlinear_effects": ("pinocchio::nonLinearEffects(model, data, s.q[k], s.qd[k])",
+                          "data.nle"),
+    "inverse_dynamics": ("pinocchio::rnea(model, data, s.q[k], s.qd[k], s.qdd[k])", "data.tau"),
+    "forward_dynamics": ("pinocchio::aba(model, data, s.q[k], s.qd[k], s.tau[k])", "data.ddq"),
+}
+
+
+def include_dirs() -> list[Path]:
+    """``cmeel.prefix/include`` and its ``eigen3`` (raises NativeError naming what is missing)."""
+    roots = [Path(p) for p in (*site.getsitepackages(), sysconfig.get_paths()["purelib"])]
+    for root in roots:
+        include = root / "cmeel.prefix" / "include"
+        if (include / "pinocchio" / "multibody.hpp").is_file():
+            if not (include / "eigen3" / "Eigen" / "Core").is_file():
+                raise native.NativeError(
+                    f"no Eigen headers beside {include}; pip install cmeel-eigen")
+            return [include, include / "eigen3"]
+    raise native.NativeError("no Pinocchio headers (pinocchio/multibody.hpp) under "
+                             "cmeel.prefix/include in site-packages; pip install pin")
+
+
+def _identity(include: Path) -> str:
+    config = (include / "pinocchio" / "config.hpp").read_bytes()
+    eigen = (include / "eigen3" / "Eigen" / "src" / "Core" / "util" / "Macros.h")
+    return config.decode(errors="replace") + (eigen.read_text(errors="replace")[:4000]
+                                              if eigen.is_file() else "")
+
+
+def program() -> str:
+    spec = SimpleNamespace(joint_fields=JOINT_FIELDS, functions=[
+        SimpleNamespace(name=name, call=call, value=value, doc=call.split("(")[0])
+        for name, (call, value) in CALLS.items()])
+    return native.render("cpp/pinocchio_loop.cpp.j2", spec)
+
+
+def pinocchio_executable(allow_compile: bool) -> native.Executable:
+    """The cached binary, compiled now if allowed (minutes)."""
+    dirs = include_dirs()
+    cxx = os.environ.get(CXX_ENV) or sysconfig.get_config_var("CXX") or "c++"
+    cmd = cxx.split()
+    return native.executable("pinocchio_loop", program(), ".cpp", cmd, FLAGS,
+                             include_dirs=dirs, identity=_identity(dirs[0]),
+                             compile_allowed=allow_compile)
+
+
+def run_pinocchio_loop(case: Case, exe: native.Executable, repeats: int, target_ns: float
+                       ) -> dict[str, LoopResult]:
+    names = [f for f in case.functions if f in CALLS]
+    if not names:
+        return {}
+    with tempfile.TemporaryDirectory(prefix="kanegen-bench-") as tmp:
+        model_file, states = Path(tmp) / "model.bin", Path(tmp) / "states.bin"
+        model_numbers(case.robot).astype(np.float64).tofile(model_file)
+        with open(states, "wb") as fh:
+            for a in ("q", "qd", "qdd", "tau"):
+                np.ascontiguousarray(case.states[a][:POOL], dtype=np.float64).tofile(fh)
+        data = native.run_json([exe.path, model_file, states, str(POOL), f"{target_ns:.0f}",
+                                str(repeats), str(CHECK), *names])
+    return {f["name"]: LoopResult(tuple(f["ns"]), int(f["calls"]),
+                                  np.asarray(f["outputs"], dtype=float))
+            for f in data["functions"]}
