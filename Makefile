@@ -5,9 +5,9 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test derive lint clean
+.PHONY: run test derive generate lint clean
 
-run: derive
+run: generate
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,6 +17,10 @@ $(STAMP): pyproject.toml
 
 derive: $(STAMP)
 	$(BIN)/kanegen derive
+
+# Regenerate generated/<robot>/ for every shipped robot (checked in; a test checks it).
+generate: $(STAMP)
+	$(BIN)/kanegen generate
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2

@@ -21,7 +21,6 @@ from typing import Any
 
 from sim import build
 
-
 PROJECT = Path(__file__).resolve().parents[1]
 
 
