@@ -5,9 +5,9 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test derive generate lint clean
+.PHONY: run test derive generate bench paper lint clean
 
-run: generate
+run: generate bench paper
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,14 @@ derive: $(STAMP)
 # Regenerate generated/<robot>/ for every shipped robot (checked in; a test checks it).
 generate: $(STAMP)
 	$(BIN)/kanegen generate
+
+# Time every backend (each checked against the numeric path first) on the shipped robots.
+bench: $(STAMP)
+	$(BIN)/kanegen bench --json out/bench.json --markdown out/bench.md
+
+# The paper's section 4 experiment: Table 1, Figs. 3-5 and a settling sweep (docs/paper.md).
+paper: $(STAMP)
+	$(BIN)/kanegen paper --out out/paper
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2

@@ -25,6 +25,15 @@ def _load(name: str):
         raise click.ClickException(str(exc)) from None
 
 
+def _load_urdf(path: Path, tip: str | None, name: str | None, locked: tuple[str, ...]):
+    from codegen.urdf import load_urdf
+
+    try:
+        return load_urdf(path, tip=tip, name=name, lock=locked)
+    except RobotSpecError as exc:
+        raise click.ClickException(str(exc)) from None
+
+
 @click.group()
 def main() -> None:
     """Symbolic code generation of robot dynamics (POE + Kane) and sliding-mode control."""
@@ -60,21 +69,35 @@ def derive(robots: tuple[str, ...]) -> None:
               help="Also write the CasADi Functions and CasADi's C.")
 @click.option("--compile/--no-compile", "compile_", default=True, show_default=True,
               help="Compile the C into the extension cache right away.")
-def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: bool) -> None:
-    """Generate C, numpy and CasADi code for ROBOTS (shipped names or TOML paths;
-    default: all shipped) into OUT/<robot>/, atomically."""
+@click.option("--urdf", "urdf_file", type=click.Path(dir_okay=False, exists=True, path_type=Path),
+              help="Also (or, without ROBOTS, only) generate the serial chain of this URDF file.")
+@click.option("--tip", help="With --urdf: the chain's last link [default: the one leaf].")
+@click.option("--name", "urdf_name", help="With --urdf: the robot's name, i.e. the package "
+              "OUT/NAME [default: the URDF robot name].")
+@click.option("--lock", "locked", multiple=True, metavar="JOINT",
+              help="With --urdf: hold this joint at 0 as if fixed (repeatable).")
+def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: bool,
+             urdf_file: Path | None, tip: str | None, urdf_name: str | None,
+             locked: tuple[str, ...]) -> None:
+    """Generate C, numpy and CasADi code for ROBOTS (shipped names, TOML or URDF paths;
+    default: all shipped, or only --urdf FILE) into OUT/<robot>/, atomically."""
     from codegen.emit import generate as generate_robot
     from sim.loader import compile_folder
 
+    if urdf_file is None and (tip or urdf_name or locked):
+        raise click.UsageError("--tip, --name and --lock need --urdf FILE")
     table = Table(title=f"kanegen generate → {out_dir}")
     for column in ("robot", "dof", *STAGE_COLUMNS, "total s", "operations (M, C, G, h, τ, q̈)"):
         table.add_column(column, justify="right")
-    names = _robots(robots)
+    loaders = [lambda name=name: _load(name)
+               for name in (robots if urdf_file else _robots(robots))]
+    if urdf_file is not None:
+        loaders.append(lambda: _load_urdf(urdf_file, tip, urdf_name, locked))
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
                   TimeElapsedColumn(), console=console, transient=True) as progress:
-        task = progress.add_task("", total=len(names))
-        for name in names:
-            robot = _load(name)
+        task = progress.add_task("", total=len(loaders))
+        for loader in loaders:
+            robot = loader()
 
             def on_stage(stage: str, robot=robot) -> None:
                 progress.update(task, description=f"{robot.name}: {stage}")
@@ -94,6 +117,163 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
             table.add_row(robot.name, str(robot.dof), *seconds,
                           f"{sum(report.seconds.values()):.2f}", ops)
     console.print(table)
+
+
+@main.command()
+@click.option("--robot", "robots", multiple=True, help="Robot to benchmark (repeatable; "
+              "default: every shipped robot).")
+@click.option("--function", "functions", multiple=True, help="Function to time (repeatable; "
+              "default: all, fntsm_torque when generated).")
+@click.option("--backend", "backends", multiple=True, help="Backend (repeatable; default: all "
+              "of jinja-c, casadi-c, casadi-vm, numpy, numeric, lambdify, pinocchio, "
+              "pinocchio-cpp).")
+@click.option("--repeats", type=click.IntRange(1), default=None,
+              help="Timed repeats per measurement [default: 7, --quick: 3].")
+@click.option("--quick", is_flag=True, help="Few repeats, short loops, batch 1000 only, no "
+              "generation cost, pinocchio-cpp only if its binary is cached.")
+@click.option("--generation/--no-generation", default=None,
+              help="Also time code generation per robot [default: on, off with --quick].")
+@click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write the records as JSON.")
+@click.option("--markdown", "markdown_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write the tables as Markdown.")
+def bench(robots, functions, backends, repeats, quick, generation, json_path,
+          markdown_path) -> None:
+    """Time every backend of the generated code against the numeric path and Pinocchio;
+    each backend is checked equal to the numeric path (rtol 1e-9) before it is timed."""
+    from sim.bench import report
+    from sim.bench.runner import BACKENDS, PLAN, Options, check_names, run
+
+    opts = Options(
+        robots=list(robots) or shipped_robots(), functions=list(functions),
+        backends=list(dict.fromkeys(backends)) or list(BACKENDS),
+        repeats=repeats or (3 if quick else 7), quick=quick,
+        batches=(1000,) if quick else (1000, 100000),
+        target_ns=2e6 if quick else 20e6,
+        generation=(not quick) if generation is None else generation,
+        compile_pinocchio=not quick)
+    try:
+        check_names(opts)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc)) from None
+    steps = len(opts.robots) * (sum(len(PLAN[b]) for b in opts.backends) + opts.generation)
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                  TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
+                  console=console, transient=True) as progress:
+        task = progress.add_task("bench", total=steps)
+
+        def on_progress(description: str, advance: int) -> None:
+            progress.update(task, description=description, advance=advance)
+
+        try:
+            result = run(opts, on_progress)
+        except ImportError as exc:   # no generated package, or a stale one
+            raise click.ClickException(f"{exc} (kanegen bench times generated/<robot>/ "
+                                       "packages; run `kanegen generate` first)") from None
+    out = console if console.is_terminal else Console(width=220)   # logs: no wrapping
+    for table in report.rich_tables(result):
+        out.print(table)
+    out.print(report.machine_note(result))
+    for note in result.notes:
+        out.print(f"[yellow]{note}[/yellow]")
+    if json_path:
+        report.write_json(result, json_path)
+        console.print(f"wrote {json_path}")
+    if markdown_path:
+        report.write_markdown(result, markdown_path)
+        console.print(f"wrote {markdown_path}")
+
+
+@main.command()
+@click.option("--initial-offset", type=float, default=1.0, show_default=True, metavar="DEG",
+              help="q(0) = q_d(0) - DEG on both joints; q̇(0) = q̇_d(0) unless --from-rest.")
+@click.option("--from-rest", is_flag=True, help="Start with q̇(0) = 0 instead of q̇_d(0).")
+@click.option("--disturbance-amplitude", type=float, default=0.0, show_default=True,
+              metavar="A", help="F(t) = A [sin 2πt, cos 2πt] N·m.")
+@click.option("--surface-units", type=click.Choice(["deg", "rad"]), default="deg",
+              show_default=True, help="Unit of the errors the gains are tuned for.")
+@click.option("--duration", type=click.FloatRange(min=0, min_open=True), default=20.0,
+              show_default=True, metavar="S", help="Run length [s].")
+@click.option("--dt", type=click.FloatRange(min=0, min_open=True), default=1e-4,
+              show_default=True, metavar="S", help="RK4 step = control period [s].")
+@click.option("--band", type=click.FloatRange(min=0), default=0.1, show_default=True,
+              metavar="DEG", help="Settling band [°].")
+@click.option("--switching", default="sign", show_default=True,
+              help="sign | sat:PHI | mass-scaled[:PHI].")
+@click.option("--sweep/--no-sweep", default=True, show_default=True,
+              help="Also sweep the settling time against the initial offset.")
+@click.option("--sweep-offsets", default=None, metavar="DEG,DEG,...",
+              help="Offsets of the sweep [default: 0.15,0.2,0.3,0.5,1,2,5,10,20,30].")
+@click.option("--sweep-duration", type=click.FloatRange(min=0, min_open=True), default=60.0,
+              show_default=True, metavar="S", help="Run length of each sweep run [s].")
+@click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Results file [default: OUT/paper.json].")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("out/paper"), show_default=True, help="Folder of the figures.")
+def paper(initial_offset, from_rest, disturbance_amplitude, surface_units, duration, dt, band,
+          switching, sweep, sweep_offsets, sweep_duration, json_path, out_dir) -> None:
+    """The paper's section 4 experiment on planar2: NTSM vs FNTSM, Table 1 next to the
+    printed values, Figs. 3-5 as PNG, results as JSON."""
+    from sim import figures
+    from sim import paper as experiment
+    from sim.build import CompilerUnavailable
+    from sim.simulate import SimulationDiverged, Simulator
+
+    try:
+        experiment.parse_switching(switching)
+        offsets = (experiment.SWEEP_OFFSETS if sweep_offsets is None else
+                   tuple(float(v) for v in sweep_offsets.split(",") if v.strip()))
+    except ValueError as exc:
+        raise click.BadParameter(str(exc)) from None
+    scenario = experiment.PaperScenario(
+        initial_offset=initial_offset, from_rest=from_rest,
+        disturbance_amplitude=disturbance_amplitude, surface_units=surface_units,
+        duration=duration, dt=dt, band=band, switching=switching)
+    try:
+        simulator = Simulator(experiment.ROBOT)
+        with console.status("simulating NTSM and FNTSM"):
+            result = experiment.run_paper(scenario, simulator)
+        if sweep:
+            with console.status(f"sweeping {len(offsets)} initial offsets"):
+                result.sweep = experiment.settling_sweep(scenario, offsets, sweep_duration,
+                                                         simulator)
+    except (CompilerUnavailable, SimulationDiverged, ImportError) as exc:
+        raise click.ClickException(str(exc)) from None
+    paths = figures.paper_figures(result.trajectories, list(experiment.JOINTS), band, out_dir,
+                                  result.sweep)
+    json_path = json_path or out_dir / "paper.json"
+    result.figures = [str(p) for p in paths]
+    experiment.write_json(result, json_path)
+
+    out = console if console.is_terminal else Console(width=160)   # logs: no wrapping
+    table = Table(title=f"Table 1: simulated (sim) vs printed (paper); offset "
+                        f"{initial_offset:g}°, {duration:g} s, dt {dt:g} s, band {band:g}°")
+    for column in ("joint", "controller", "L2 sim (°)", "L2 paper", "e_M sim (°)",
+                   "e_M paper", "t_s sim (s)", "t_s paper"):
+        table.add_column(column, justify="right")
+    for i, row in enumerate(experiment.table_rows(result)):
+        table.add_row(*row, end_section=i % 2 == 1)
+    out.print(table)
+    steps = round(duration / dt)
+    for law, seconds in result.seconds.items():
+        out.print(f"{law}: {steps} RK4 steps in {seconds * 1e3:.1f} ms "
+                  f"({seconds / steps * 1e9:.0f} ns/step)")
+    if result.sweep:
+        sweep_table = Table(title=f"Settling time (s) into {band:g}° against the initial "
+                                  f"offset (runs of {sweep_duration:g} s; - = not settled)")
+        sweep_table.add_column("offset (°)", justify="right")
+        for law in result.sweep["settling"]:
+            for joint in experiment.JOINTS:
+                sweep_table.add_column(f"{law.upper()} {joint}", justify="right")
+        for k, offset in enumerate(result.sweep["offsets"]):
+            cells = [f"{offset:g}"]
+            for by_joint in result.sweep["settling"].values():
+                cells += [experiment.format_value(by_joint[j][k], "settling").replace("never", "-")
+                          for j in experiment.JOINTS]
+            sweep_table.add_row(*cells)
+        out.print(sweep_table)
+    for p in [*paths, json_path]:
+        out.print(f"wrote {p}")
 
 
 if __name__ == "__main__":

@@ -50,13 +50,13 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
 
 from codegen.emit.program import Argument, Program, build_program
-from codegen.kane import KaneModel
+from codegen.model import Definitions, DynamicsModel
 
 #: Law name → generated function name.
 PROGRAMS = {"ntsm": "ntsm_torque", "fntsm": "fntsm_torque"}
@@ -243,20 +243,6 @@ class ControlLaw:
         return expr
 
 
-@dataclass
-class _Straight:
-    prefix: str
-    definitions: list[tuple[sp.Symbol, sp.Expr]] = field(default_factory=list)
-
-    def let(self, expr: sp.Expr) -> sp.Expr:
-        expr = sp.sympify(expr)
-        if expr.is_Atom:
-            return expr
-        symbol = sp.Symbol(f"{self.prefix}{len(self.definitions)}", real=True)
-        self.definitions.append((symbol, expr))
-        return symbol
-
-
 def saturation(z: sp.Expr) -> sp.Expr:
     """sat(z) = z / max(1, |z|) = clip(z, −1, 1), written with Abs only."""
     a = sp.Abs(z)
@@ -284,7 +270,7 @@ def control_law(
     fast = law == "fntsm"
     n = len(q)
     g = gains
-    prog = _Straight(prefix)
+    prog = Definitions(prefix, expand=False)
     let = prog.let
     kappa, m = g.error_scale, g.mass_scaled
     ratio = let(g.p / g.q)                      # p/q
@@ -323,7 +309,7 @@ def control_law(
                       tuple((1 - m) * ksw_i for ksw_i in ksw))
 
 
-def control_programs(model: KaneModel) -> list[Program]:
+def control_programs(model: DynamicsModel) -> list[Program]:
     """``ntsm_torque`` and ``fntsm_torque`` of ``model``, one CSE each.
 
     ``M a + C q̇ + G`` is the model's inverse dynamics τ(q, q̇, q̈ = a): the law's

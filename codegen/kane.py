@@ -33,118 +33,23 @@ axes and home frames cancel, and identical subexpressions share one symbol.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
 from types import MappingProxyType
 
 import sympy as sp
 
 from codegen import lie
+from codegen.model import Definitions, DynamicsModel
 from codegen.robot import Robot
 
 Matrix = sp.ImmutableMatrix
 Pose = tuple[Matrix, Matrix]
 
-#: Output names of :class:`KaneModel`, in the order they are documented.
-OUTPUTS = ("M", "C", "G", "h", "tau")
+#: The former name of :class:`codegen.model.DynamicsModel`.
+KaneModel = DynamicsModel
 
 
-@dataclass(frozen=True)
-class KaneModel:
-    """Kane's equations of one robot as named SymPy expressions (read-only).
-
-    Attributes
-    ----------
-    q, qd, qdd
-        Joint positions, velocities, accelerations: symbols ``q1..qn``, ``qd1..``, ``qdd1..``.
-    params
-        The runtime parameters' symbols, in the order of the robot description.
-    definitions
-        ``(symbol, expression)`` pairs in dependency order; each expression uses
-        inputs and earlier symbols only. The first are ``s_qi = sin(qi)``, ``c_qi = cos(qi)``.
-    M, C, G, h, tau
-        n×n, n×n, n×1, n×1, n×1 matrices in the inputs and the intermediate symbols:
-        mass matrix, Christoffel matrix, gravity, h = C q̇ + G, τ = M q̈ + h.
-    timings
-        Seconds spent in each derivation stage.
-    """
-
-    robot: Robot
-    q: tuple[sp.Symbol, ...]
-    qd: tuple[sp.Symbol, ...]
-    qdd: tuple[sp.Symbol, ...]
-    params: tuple[sp.Symbol, ...]
-    definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]
-    M: Matrix
-    C: Matrix
-    G: Matrix
-    h: Matrix
-    tau: Matrix
-    timings: MappingProxyType = field(compare=False)
-
-    @property
-    def inputs(self) -> dict[str, tuple[sp.Symbol, ...]]:
-        """Input symbol groups by argument name: q, qd, qdd, p (documented order)."""
-        return {"q": self.q, "qd": self.qd, "qdd": self.qdd, "p": self.params}
-
-    def output(self, name: str) -> Matrix:
-        if name not in OUTPUTS:
-            raise KeyError(f"no output {name!r}; outputs are {', '.join(OUTPUTS)}")
-        return getattr(self, name)
-
-    def expanded(self, expr: sp.Expr | Matrix) -> sp.Expr | Matrix:
-        """``expr`` with every intermediate substituted: a function of the inputs only.
-
-        The result can be large; meant for small robots and tests.
-        """
-        for symbol, definition in reversed(self.definitions):
-            expr = expr.xreplace({symbol: definition})
-        return expr
-
-    def lambdify(self, outputs: Sequence[str], args: Sequence[str]) -> Callable:
-        """A numpy function ``f(*args) -> tuple of arrays`` evaluating ``outputs``.
-
-        ``args`` are input group names (``"q"``, ``"qd"``, ``"qdd"``, ``"p"``), each passed
-        as a 1-D array. Evaluation runs the straight-line program as printed by
-        :func:`sympy.lambdify`; it is the symbolic model's own reference evaluator.
-        """
-        definitions = list(self.definitions)
-        exprs = [self.output(name) for name in outputs]
-        groups = [list(self.inputs[a]) for a in args]
-        return sp.lambdify(groups, exprs, modules="numpy", cse=lambda e: (definitions, e))
-
-
-class Definitions:
-    """Collects intermediate definitions ``prefix0, prefix1, ...``; identical
-    expressions share one symbol, atoms and negated atoms get none."""
-
-    def __init__(self, prefix: str = "x") -> None:
-        self.prefix = prefix
-        self.definitions: list[tuple[sp.Symbol, sp.Expr]] = []
-        self._known: dict[sp.Expr, sp.Symbol] = {}
-
-    def let(self, expr: sp.Expr) -> sp.Expr:
-        expr = sp.expand(expr)
-        if expr.is_Atom or (expr.is_Mul and len(expr.args) == 2 and expr.args[0] == -1
-                            and expr.args[1].is_Atom):
-            return expr
-        if expr in self._known:
-            return self._known[expr]
-        if -expr in self._known:
-            return -self._known[-expr]
-        symbol = sp.Symbol(f"{self.prefix}{len(self.definitions)}", real=True)
-        self.definitions.append((symbol, expr))
-        self._known[expr] = symbol
-        return symbol
-
-    def vector(self, m: Matrix) -> Matrix:
-        return Matrix(m.shape[0], m.shape[1], [self.let(e) for e in m])
-
-    def pose(self, pose: Pose) -> Pose:
-        return self.vector(pose[0]), self.vector(pose[1])
-
-
-def derive(robot: Robot) -> KaneModel:
+def derive(robot: Robot) -> DynamicsModel:
     """Derive Kane's equations of ``robot`` (non-runtime parameters substituted first)."""
     timings: dict[str, float] = {}
     clock = time.perf_counter()
@@ -257,7 +162,7 @@ def derive(robot: Robot) -> KaneModel:
     tau = generalized_forces(qdd)
     lap("inverse dynamics")
 
-    return KaneModel(
+    return DynamicsModel(
         robot=robot,
         q=q,
         qd=qd,

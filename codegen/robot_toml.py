@@ -27,7 +27,8 @@ TOLERANCE = 1e-9
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 _ROBOT_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
 # Names the derivation uses for its own symbols, or the expression language's words.
-_RESERVED = re.compile(r"((q|qd|qdd|tau|s_q|c_q)\d+|pi|sqrt|sin|cos|p|out)\Z")
+_RESERVED = re.compile(
+    r"((q|qd|qdd|tau|s_q|c_q|q_ref|qd_ref|qdd_ref)\d+|gain_\w+|pi|sqrt|sin|cos|p|out|gains)\Z")
 
 
 class RobotSpecError(ValueError):
@@ -35,14 +36,22 @@ class RobotSpecError(ValueError):
 
 
 def shipped_robots() -> list[str]:
-    """Names of the robots shipped in ``codegen/robots/``."""
+    """Names of the robots shipped in ``codegen/robots/``: its TOML files (POE or DH)
+    and the URDF robots of :data:`codegen.urdf.SHIPPED_URDF`."""
+    from codegen.urdf import SHIPPED_URDF
+
     folder = resources.files("codegen") / "robots"
     names = (p.name for p in folder.iterdir())
-    return sorted(n.removesuffix(".toml") for n in names if n.endswith(".toml"))
+    tomls = [n.removesuffix(".toml") for n in names if n.endswith(".toml")]
+    return sorted({*tomls, *SHIPPED_URDF})
 
 
 def shipped_path(name: str) -> Path:
-    """Path of a shipped robot's TOML file."""
+    """Path of a shipped robot's description file (TOML, or URDF for ``ur5``, ``panda``)."""
+    from codegen.urdf import SHIPPED_URDF, shipped_urdf_path
+
+    if name in SHIPPED_URDF:
+        return shipped_urdf_path(name)
     path = Path(str(resources.files("codegen") / "robots" / f"{name}.toml"))
     if not path.is_file():
         raise RobotSpecError(f"no shipped robot {name!r}; shipped: {', '.join(shipped_robots())}")
@@ -50,16 +59,25 @@ def shipped_path(name: str) -> Path:
 
 
 def load_robot(source: str | Path) -> Robot:
-    """Load a robot from a TOML path, or a shipped robot by name (e.g. ``"planar2"``)."""
+    """Load a robot from a TOML (POE or DH, :mod:`codegen.dh`) or URDF
+    (:mod:`codegen.urdf`) path, or a shipped robot by name (e.g. ``"planar2"``, ``"ur5"``)."""
+    from codegen import dh, urdf
+
     path = Path(source)
     if not path.suffix and not path.exists():
+        if str(source) in urdf.SHIPPED_URDF:
+            return urdf.load_shipped_urdf(str(source))
         path = shipped_path(str(source))
+    if path.suffix.lower() == ".urdf":  # a shipped URDF file keeps its tip and locked joints
+        return urdf.load_urdf(path, **urdf.shipped_options(path))
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise RobotSpecError(f"{path}: file not found") from None
     except tomllib.TOMLDecodeError as exc:
         raise RobotSpecError(f"{path}: invalid TOML: {exc}") from None
+    if dh.is_dh(data):
+        return dh.robot_from_dh_dict(data, str(path))
     return _Loader(str(path)).robot(data)
 
 

@@ -186,7 +186,7 @@ def test_bad_inputs_raise_clear_errors(module_of):
 def test_non_finite_inputs_propagate_nan(module_of):
     module = module_of(package("planar2"))
     with np.errstate(invalid="ignore"):
-        out = module.mass_matrix(np.array([np.nan, 0.0]))
+        out = module.mass_matrix(np.array([0.0, np.nan]))  # M depends on q2 only
         assert np.isnan(out).any()
         out = module.forward_dynamics(np.zeros(2), np.array([np.inf, 0.0]), np.zeros(2))
         assert not np.isfinite(out).all()

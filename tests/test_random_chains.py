@@ -1,4 +1,4 @@
-"""Random serial chains (1-7 joints, prismatic included): the derivation is right."""
+"""Random serial chains (1-7 joints, prismatic included): both derivations are right."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from random_robots import chains, random_robot
 from test_kane import check_against_numeric
 from test_pinocchio import check_against_pinocchio
 
+from codegen import recursive
 from codegen.kane import derive
 
 
@@ -27,6 +28,11 @@ def test_random_chain(chain):
     p = np.zeros(0)
     check_physics(lambda q, qd, qdd: evaluate(model, f, q, qd, qdd, p),
                   model.robot.numeric(), q, qd, qdd)
+    fast = recursive.derive(robot)
+    g = fast.lambdify(["M", "C", "G", "h", "tau"], ["q", "qd", "qdd", "p"])
+    check_against_numeric(fast, g, fast.robot, rng, states=2)
+    check_physics(lambda q, qd, qdd: evaluate(fast, g, q, qd, qdd, p),
+                  fast.robot.numeric(), q, qd, qdd)
 
 
 def test_seven_joint_chain_with_prismatic_joints():

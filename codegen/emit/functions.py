@@ -24,7 +24,7 @@ from collections.abc import Sequence
 import sympy as sp
 
 from codegen.emit.program import Argument, Program, build_program
-from codegen.kane import Definitions, KaneModel
+from codegen.model import Definitions, DynamicsModel
 
 FUNCTION_NAMES = (
     "mass_matrix",
@@ -65,7 +65,7 @@ def ldlt_solve(
     return x
 
 
-def dynamics_programs(model: KaneModel) -> list[Program]:
+def dynamics_programs(model: DynamicsModel) -> list[Program]:
     """The six dynamics functions of ``model``, one CSE each."""
     n = model.robot.dof
     tau = tuple(sp.Symbol(f"tau{i + 1}", real=True) for i in range(n))

@@ -24,7 +24,8 @@ from codegen.emit.functions import dynamics_programs
 from codegen.emit.numpy_backend import py_function
 from codegen.emit.program import Program
 from codegen.emit.writer import atomic_folder
-from codegen.kane import KaneModel, derive
+from codegen.model import DynamicsModel
+from codegen.recursive import derive
 from codegen.robot import Robot
 
 PROJECT = Path(__file__).resolve().parents[2]
@@ -120,14 +121,14 @@ def manifest(spec: RenderSpec, programs: list[Program]) -> dict:
     }
 
 
-def programs_of(model: KaneModel) -> list[Program]:
+def programs_of(model: DynamicsModel) -> list[Program]:
     """Every generated function of a model (dynamics; controllers join here)."""
     from codegen.control import control_programs  # codegen.control imports codegen.emit
 
     return dynamics_programs(model) + control_programs(model)
 
 
-def render(model: KaneModel, programs: list[Program]) -> dict[str, str]:
+def render(model: DynamicsModel, programs: list[Program]) -> dict[str, str]:
     """The Jinja-rendered files of one robot, by file name."""
     robot = model.robot
     spec_kwargs = dict(

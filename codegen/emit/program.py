@@ -92,7 +92,7 @@ def build_program(
     kept = prune(definitions, expressions)
     exprs = [e for _, e in kept] + expressions
     replacements, reduced = sp.cse(
-        exprs, symbols=sp.numbered_symbols("t", real=True), order="canonical"
+        exprs, symbols=sp.numbered_symbols("_t", real=True), order="canonical"
     )
     pending = dict(replacements)
     assignments: list[tuple[sp.Symbol, sp.Expr]] = []

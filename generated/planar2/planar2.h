@@ -28,7 +28,7 @@
  *   q[2]: joint positions [rad or m]
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[4]: M, shape 2x2
- * Operations: 94. */
+ * Operations: 19. */
 void planar2_mass_matrix(const double *restrict q, const double *restrict p, double *restrict out);
 
 /* Christoffel Coriolis matrix C(q, qd).
@@ -36,14 +36,14 @@ void planar2_mass_matrix(const double *restrict q, const double *restrict p, dou
  *   qd[2]: joint velocities
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[4]: C, shape 2x2
- * Operations: 83. */
+ * Operations: 34. */
 void planar2_coriolis_matrix(const double *restrict q, const double *restrict qd, const double *restrict p, double *restrict out);
 
 /* Gravity torques G(q).
  *   q[2]: joint positions [rad or m]
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: G, shape 2
- * Operations: 96. */
+ * Operations: 27. */
 void planar2_gravity(const double *restrict q, const double *restrict p, double *restrict out);
 
 /* h = C(q, qd) qd + G(q).
@@ -51,7 +51,7 @@ void planar2_gravity(const double *restrict q, const double *restrict p, double 
  *   qd[2]: joint velocities
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: h, shape 2
- * Operations: 149. */
+ * Operations: 56. */
 void planar2_nonlinear_effects(const double *restrict q, const double *restrict qd, const double *restrict p, double *restrict out);
 
 /* tau = M(q) qdd + C(q, qd) qd + G(q).
@@ -60,7 +60,7 @@ void planar2_nonlinear_effects(const double *restrict q, const double *restrict 
  *   qdd[2]: joint accelerations
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: tau, shape 2
- * Operations: 167. */
+ * Operations: 77. */
 void planar2_inverse_dynamics(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict p, double *restrict out);
 
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
@@ -69,7 +69,7 @@ void planar2_inverse_dynamics(const double *restrict q, const double *restrict q
  *   tau[2]: joint torques/forces [N m or N]
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: qdd, shape 2
- * Operations: 185. */
+ * Operations: 91. */
 void planar2_forward_dynamics(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict p, double *restrict out);
 
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -81,7 +81,7 @@ void planar2_forward_dynamics(const double *restrict q, const double *restrict q
  *   gains[13]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: tau, shape 2
- * Operations: 270. */
+ * Operations: 180. */
 void planar2_ntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out);
 
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -93,7 +93,7 @@ void planar2_ntsm_torque(const double *restrict q, const double *restrict qd, co
  *   gains[13]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: tau, shape 2
- * Operations: 287. */
+ * Operations: 197. */
 void planar2_fntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out);
 
 #endif

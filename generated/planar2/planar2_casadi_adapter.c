@@ -14,12 +14,12 @@
  *   q[2]: joint positions [rad or m]
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[4]: M, shape 2x2
- * CasADi: planar2_casadi_mass_matrix_impl, 74 operations (87 instructions). */
+ * CasADi: planar2_casadi_mass_matrix_impl, 17 operations (30 instructions). */
 void planar2_casadi_mass_matrix(const double *restrict q, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[2] = {q, p};
     casadi_real *res[1] = {out};
-    casadi_real w[15];
+    casadi_real w[6];
     (void) planar2_casadi_mass_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -28,12 +28,12 @@ void planar2_casadi_mass_matrix(const double *restrict q, const double *restrict
  *   qd[2]: joint velocities
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[4]: C, shape 2x2
- * CasADi: planar2_casadi_coriolis_matrix_impl, 63 operations (76 instructions). */
+ * CasADi: planar2_casadi_coriolis_matrix_impl, 20 operations (31 instructions). */
 void planar2_casadi_coriolis_matrix(const double *restrict q, const double *restrict qd, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[15];
+    casadi_real w[10];
     (void) planar2_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -41,12 +41,12 @@ void planar2_casadi_coriolis_matrix(const double *restrict q, const double *rest
  *   q[2]: joint positions [rad or m]
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: G, shape 2
- * CasADi: planar2_casadi_gravity_impl, 67 operations (77 instructions). */
+ * CasADi: planar2_casadi_gravity_impl, 20 operations (30 instructions). */
 void planar2_casadi_gravity(const double *restrict q, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[2] = {q, p};
     casadi_real *res[1] = {out};
-    casadi_real w[15];
+    casadi_real w[7];
     (void) planar2_casadi_gravity_impl(arg, res, 0, w, 0);
 }
 
@@ -55,12 +55,12 @@ void planar2_casadi_gravity(const double *restrict q, const double *restrict p, 
  *   qd[2]: joint velocities
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: h, shape 2
- * CasADi: planar2_casadi_nonlinear_effects_impl, 116 operations (128 instructions). */
+ * CasADi: planar2_casadi_nonlinear_effects_impl, 45 operations (57 instructions). */
 void planar2_casadi_nonlinear_effects(const double *restrict q, const double *restrict qd, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[22];
+    casadi_real w[17];
     (void) planar2_casadi_nonlinear_effects_impl(arg, res, 0, w, 0);
 }
 
@@ -70,12 +70,12 @@ void planar2_casadi_nonlinear_effects(const double *restrict q, const double *re
  *   qdd[2]: joint accelerations
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: tau, shape 2
- * CasADi: planar2_casadi_inverse_dynamics_impl, 134 operations (150 instructions). */
+ * CasADi: planar2_casadi_inverse_dynamics_impl, 65 operations (81 instructions). */
 void planar2_casadi_inverse_dynamics(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[30];
+    casadi_real w[20];
     (void) planar2_casadi_inverse_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -85,12 +85,12 @@ void planar2_casadi_inverse_dynamics(const double *restrict q, const double *res
  *   tau[2]: joint torques/forces [N m or N]
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: qdd, shape 2
- * CasADi: planar2_casadi_forward_dynamics_impl, 145 operations (161 instructions). */
+ * CasADi: planar2_casadi_forward_dynamics_impl, 71 operations (88 instructions). */
 void planar2_casadi_forward_dynamics(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[1] = {out};
-    casadi_real w[29];
+    casadi_real w[21];
     (void) planar2_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -103,12 +103,12 @@ void planar2_casadi_forward_dynamics(const double *restrict q, const double *res
  *   gains[13]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: tau, shape 2
- * CasADi: planar2_casadi_ntsm_torque_impl, 220 operations (254 instructions). */
+ * CasADi: planar2_casadi_ntsm_torque_impl, 151 operations (185 instructions). */
 void planar2_casadi_ntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[34];
+    casadi_real w[25];
     (void) planar2_casadi_ntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -121,11 +121,11 @@ void planar2_casadi_ntsm_torque(const double *restrict q, const double *restrict
  *   gains[13]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: tau, shape 2
- * CasADi: planar2_casadi_fntsm_torque_impl, 237 operations (274 instructions). */
+ * CasADi: planar2_casadi_fntsm_torque_impl, 168 operations (205 instructions). */
 void planar2_casadi_fntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[34];
+    casadi_real w[27];
     (void) planar2_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }

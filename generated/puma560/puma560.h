@@ -20,7 +20,7 @@
  *   q[6]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[36]: M, shape 6x6
- * Operations: 1859. */
+ * Operations: 236. */
 void puma560_mass_matrix(const double *restrict q, const double *restrict p, double *restrict out);
 
 /* Christoffel Coriolis matrix C(q, qd).
@@ -28,14 +28,14 @@ void puma560_mass_matrix(const double *restrict q, const double *restrict p, dou
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[36]: C, shape 6x6
- * Operations: 4453. */
+ * Operations: 1043. */
 void puma560_coriolis_matrix(const double *restrict q, const double *restrict qd, const double *restrict p, double *restrict out);
 
 /* Gravity torques G(q).
  *   q[6]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[6]: G, shape 6
- * Operations: 1269. */
+ * Operations: 53. */
 void puma560_gravity(const double *restrict q, const double *restrict p, double *restrict out);
 
 /* h = C(q, qd) qd + G(q).
@@ -43,7 +43,7 @@ void puma560_gravity(const double *restrict q, const double *restrict p, double 
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[6]: h, shape 6
- * Operations: 3685. */
+ * Operations: 654. */
 void puma560_nonlinear_effects(const double *restrict q, const double *restrict qd, const double *restrict p, double *restrict out);
 
 /* tau = M(q) qdd + C(q, qd) qd + G(q).
@@ -52,7 +52,7 @@ void puma560_nonlinear_effects(const double *restrict q, const double *restrict 
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * Operations: 3919. */
+ * Operations: 691. */
 void puma560_inverse_dynamics(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict p, double *restrict out);
 
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
@@ -61,7 +61,7 @@ void puma560_inverse_dynamics(const double *restrict q, const double *restrict q
  *   tau[6]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[6]: qdd, shape 6
- * Operations: 4483. */
+ * Operations: 1140. */
 void puma560_forward_dynamics(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict p, double *restrict out);
 
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -73,7 +73,7 @@ void puma560_forward_dynamics(const double *restrict q, const double *restrict q
  *   gains[29]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * Operations: 4206. */
+ * Operations: 978. */
 void puma560_ntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out);
 
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -85,7 +85,7 @@ void puma560_ntsm_torque(const double *restrict q, const double *restrict qd, co
  *   gains[29]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * Operations: 4255. */
+ * Operations: 1027. */
 void puma560_fntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out);
 
 #endif

@@ -14,12 +14,12 @@
  *   q[6]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[36]: M, shape 6x6
- * CasADi: puma560_casadi_mass_matrix_impl, 1626 operations (1702 instructions). */
+ * CasADi: puma560_casadi_mass_matrix_impl, 209 operations (298 instructions). */
 void puma560_casadi_mass_matrix(const double *restrict q, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[2] = {q, p};
     casadi_real *res[1] = {out};
-    casadi_real w[183];
+    casadi_real w[39];
     (void) puma560_casadi_mass_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -28,12 +28,12 @@ void puma560_casadi_mass_matrix(const double *restrict q, const double *restrict
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[36]: C, shape 6x6
- * CasADi: puma560_casadi_coriolis_matrix_impl, 3935 operations (4028 instructions). */
+ * CasADi: puma560_casadi_coriolis_matrix_impl, 856 operations (991 instructions). */
 void puma560_casadi_coriolis_matrix(const double *restrict q, const double *restrict qd, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[289];
+    casadi_real w[113];
     (void) puma560_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -41,12 +41,12 @@ void puma560_casadi_coriolis_matrix(const double *restrict q, const double *rest
  *   q[6]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[6]: G, shape 6
- * CasADi: puma560_casadi_gravity_impl, 1016 operations (1049 instructions). */
+ * CasADi: puma560_casadi_gravity_impl, 47 operations (68 instructions). */
 void puma560_casadi_gravity(const double *restrict q, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[2] = {q, p};
     casadi_real *res[1] = {out};
-    casadi_real w[126];
+    casadi_real w[20];
     (void) puma560_casadi_gravity_impl(arg, res, 0, w, 0);
 }
 
@@ -55,12 +55,12 @@ void puma560_casadi_gravity(const double *restrict q, const double *restrict p, 
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[6]: h, shape 6
- * CasADi: puma560_casadi_nonlinear_effects_impl, 3110 operations (3163 instructions). */
+ * CasADi: puma560_casadi_nonlinear_effects_impl, 573 operations (633 instructions). */
 void puma560_casadi_nonlinear_effects(const double *restrict q, const double *restrict qd, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[186];
+    casadi_real w[115];
     (void) puma560_casadi_nonlinear_effects_impl(arg, res, 0, w, 0);
 }
 
@@ -70,12 +70,12 @@ void puma560_casadi_nonlinear_effects(const double *restrict q, const double *re
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * CasADi: puma560_casadi_inverse_dynamics_impl, 3344 operations (3404 instructions). */
+ * CasADi: puma560_casadi_inverse_dynamics_impl, 607 operations (674 instructions). */
 void puma560_casadi_inverse_dynamics(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[227];
+    casadi_real w[124];
     (void) puma560_casadi_inverse_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -85,12 +85,12 @@ void puma560_casadi_inverse_dynamics(const double *restrict q, const double *res
  *   tau[6]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[6]: qdd, shape 6
- * CasADi: puma560_casadi_forward_dynamics_impl, 3818 operations (3878 instructions). */
+ * CasADi: puma560_casadi_forward_dynamics_impl, 949 operations (1040 instructions). */
 void puma560_casadi_forward_dynamics(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[1] = {out};
-    casadi_real w[281];
+    casadi_real w[118];
     (void) puma560_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -103,12 +103,12 @@ void puma560_casadi_forward_dynamics(const double *restrict q, const double *res
  *   gains[29]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * CasADi: puma560_casadi_ntsm_torque_impl, 3590 operations (3688 instructions). */
+ * CasADi: puma560_casadi_ntsm_torque_impl, 850 operations (956 instructions). */
 void puma560_casadi_ntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[235];
+    casadi_real w[139];
     (void) puma560_casadi_ntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -121,11 +121,11 @@ void puma560_casadi_ntsm_torque(const double *restrict q, const double *restrict
  *   gains[29]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * CasADi: puma560_casadi_fntsm_torque_impl, 3639 operations (3744 instructions). */
+ * CasADi: puma560_casadi_fntsm_torque_impl, 899 operations (1012 instructions). */
 void puma560_casadi_fntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[235];
+    casadi_real w[141];
     (void) puma560_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }

@@ -39,7 +39,7 @@
  *   q[3]: joint positions [rad or m]
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[9]: M, shape 3x3
- * Operations: 405. */
+ * Operations: 69. */
 void qianjiang3_mass_matrix(const double *restrict q, const double *restrict p, double *restrict out);
 
 /* Christoffel Coriolis matrix C(q, qd).
@@ -47,14 +47,14 @@ void qianjiang3_mass_matrix(const double *restrict q, const double *restrict p, 
  *   qd[3]: joint velocities
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[9]: C, shape 3x3
- * Operations: 556. */
+ * Operations: 303. */
 void qianjiang3_coriolis_matrix(const double *restrict q, const double *restrict qd, const double *restrict p, double *restrict out);
 
 /* Gravity torques G(q).
  *   q[3]: joint positions [rad or m]
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: G, shape 3
- * Operations: 309. */
+ * Operations: 24. */
 void qianjiang3_gravity(const double *restrict q, const double *restrict p, double *restrict out);
 
 /* h = C(q, qd) qd + G(q).
@@ -62,7 +62,7 @@ void qianjiang3_gravity(const double *restrict q, const double *restrict p, doub
  *   qd[3]: joint velocities
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: h, shape 3
- * Operations: 709. */
+ * Operations: 204. */
 void qianjiang3_nonlinear_effects(const double *restrict q, const double *restrict qd, const double *restrict p, double *restrict out);
 
 /* tau = M(q) qdd + C(q, qd) qd + G(q).
@@ -71,7 +71,7 @@ void qianjiang3_nonlinear_effects(const double *restrict q, const double *restri
  *   qdd[3]: joint accelerations
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: tau, shape 3
- * Operations: 767. */
+ * Operations: 235. */
 void qianjiang3_inverse_dynamics(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict p, double *restrict out);
 
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
@@ -80,7 +80,7 @@ void qianjiang3_inverse_dynamics(const double *restrict q, const double *restric
  *   tau[3]: joint torques/forces [N m or N]
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: qdd, shape 3
- * Operations: 839. */
+ * Operations: 286. */
 void qianjiang3_forward_dynamics(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict p, double *restrict out);
 
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -92,7 +92,7 @@ void qianjiang3_forward_dynamics(const double *restrict q, const double *restric
  *   gains[17]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: tau, shape 3
- * Operations: 916. */
+ * Operations: 384. */
 void qianjiang3_ntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out);
 
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -104,7 +104,7 @@ void qianjiang3_ntsm_torque(const double *restrict q, const double *restrict qd,
  *   gains[17]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: tau, shape 3
- * Operations: 941. */
+ * Operations: 409. */
 void qianjiang3_fntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out);
 
 #endif

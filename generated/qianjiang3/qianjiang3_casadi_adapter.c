@@ -14,12 +14,12 @@
  *   q[3]: joint positions [rad or m]
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[9]: M, shape 3x3
- * CasADi: qianjiang3_casadi_mass_matrix_impl, 352 operations (378 instructions). */
+ * CasADi: qianjiang3_casadi_mass_matrix_impl, 66 operations (91 instructions). */
 void qianjiang3_casadi_mass_matrix(const double *restrict q, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[2] = {q, p};
     casadi_real *res[1] = {out};
-    casadi_real w[57];
+    casadi_real w[23];
     (void) qianjiang3_casadi_mass_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -28,12 +28,12 @@ void qianjiang3_casadi_mass_matrix(const double *restrict q, const double *restr
  *   qd[3]: joint velocities
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[9]: C, shape 3x3
- * CasADi: qianjiang3_casadi_coriolis_matrix_impl, 469 operations (499 instructions). */
+ * CasADi: qianjiang3_casadi_coriolis_matrix_impl, 245 operations (273 instructions). */
 void qianjiang3_casadi_coriolis_matrix(const double *restrict q, const double *restrict qd, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[66];
+    casadi_real w[46];
     (void) qianjiang3_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -41,12 +41,12 @@ void qianjiang3_casadi_coriolis_matrix(const double *restrict q, const double *r
  *   q[3]: joint positions [rad or m]
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: G, shape 3
- * CasADi: qianjiang3_casadi_gravity_impl, 252 operations (266 instructions). */
+ * CasADi: qianjiang3_casadi_gravity_impl, 22 operations (34 instructions). */
 void qianjiang3_casadi_gravity(const double *restrict q, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[2] = {q, p};
     casadi_real *res[1] = {out};
-    casadi_real w[42];
+    casadi_real w[8];
     (void) qianjiang3_casadi_gravity_impl(arg, res, 0, w, 0);
 }
 
@@ -55,12 +55,12 @@ void qianjiang3_casadi_gravity(const double *restrict q, const double *restrict 
  *   qd[3]: joint velocities
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: h, shape 3
- * CasADi: qianjiang3_casadi_nonlinear_effects_impl, 592 operations (615 instructions). */
+ * CasADi: qianjiang3_casadi_nonlinear_effects_impl, 171 operations (192 instructions). */
 void qianjiang3_casadi_nonlinear_effects(const double *restrict q, const double *restrict qd, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[73];
+    casadi_real w[44];
     (void) qianjiang3_casadi_nonlinear_effects_impl(arg, res, 0, w, 0);
 }
 
@@ -70,12 +70,12 @@ void qianjiang3_casadi_nonlinear_effects(const double *restrict q, const double 
  *   qdd[3]: joint accelerations
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: tau, shape 3
- * CasADi: qianjiang3_casadi_inverse_dynamics_impl, 650 operations (677 instructions). */
+ * CasADi: qianjiang3_casadi_inverse_dynamics_impl, 199 operations (224 instructions). */
 void qianjiang3_casadi_inverse_dynamics(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[79];
+    casadi_real w[48];
     (void) qianjiang3_casadi_inverse_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -85,12 +85,12 @@ void qianjiang3_casadi_inverse_dynamics(const double *restrict q, const double *
  *   tau[3]: joint torques/forces [N m or N]
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: qdd, shape 3
- * CasADi: qianjiang3_casadi_forward_dynamics_impl, 704 operations (731 instructions). */
+ * CasADi: qianjiang3_casadi_forward_dynamics_impl, 241 operations (266 instructions). */
 void qianjiang3_casadi_forward_dynamics(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[1] = {out};
-    casadi_real w[91];
+    casadi_real w[47];
     (void) qianjiang3_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -103,12 +103,12 @@ void qianjiang3_casadi_forward_dynamics(const double *restrict q, const double *
  *   gains[17]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: tau, shape 3
- * CasADi: qianjiang3_casadi_ntsm_torque_impl, 776 operations (826 instructions). */
+ * CasADi: qianjiang3_casadi_ntsm_torque_impl, 325 operations (374 instructions). */
 void qianjiang3_casadi_ntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[84];
+    casadi_real w[59];
     (void) qianjiang3_casadi_ntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -121,11 +121,11 @@ void qianjiang3_casadi_ntsm_torque(const double *restrict q, const double *restr
  *   gains[17]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: tau, shape 3
- * CasADi: qianjiang3_casadi_fntsm_torque_impl, 801 operations (855 instructions). */
+ * CasADi: qianjiang3_casadi_fntsm_torque_impl, 350 operations (403 instructions). */
 void qianjiang3_casadi_fntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[84];
+    casadi_real w[61];
     (void) qianjiang3_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }

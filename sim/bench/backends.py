@@ -125,28 +125,27 @@ class Lambdify(Backend):
         if function.name == "fntsm_torque":
             raise Unavailable("the symbolic model has no control law")
         model = _model(case.name)
-        groups = [a for a in ("q", "qd", "qdd") if a in function.inputs]
+        # every group is an argument (the straight-line program may use any of them);
+        # the ones a function does not take are zeros
+        groups = ("q", "qd", "qdd", "p") if model.params else ("q", "qd", "qdd")
+        zeros = np.zeros(case.dof)
+        fixed = {"p": case.p}
+        taken = [a for a in function.state_inputs if a in groups]
+
+        def arguments(args) -> list:
+            given = dict(zip(taken, args, strict=False))
+            return [given.get(g, fixed.get(g, zeros)) for g in groups]
+
         if function.name == "forward_dynamics":
-            groups = ["q", "qd"]
-        if model.params:
-            groups.append("p")
-        if function.name == "forward_dynamics":
-            f = _lambdified(case, ("M", "h"), tuple(groups))
+            f = _lambdified(case, ("M", "h"), groups)
 
             def call(*args):
-                mass, h = f(*args[:2], *_p(case, model))
+                mass, h = f(*arguments(args))
                 return np.linalg.solve(np.array(mass, dtype=float),
                                        args[2] - np.array(h, dtype=float).ravel())
             return call
-        f = _lambdified(case, (self.OUTPUTS[function.name],), tuple(groups))
-        if model.params:
-            p = case.p
-            return lambda *args: f(*args, p)[0]
-        return lambda *args: f(*args)[0]
-
-
-def _p(case, model) -> tuple:
-    return (case.p,) if model.params else ()
+        f = _lambdified(case, (self.OUTPUTS[function.name],), groups)
+        return lambda *args: f(*arguments(args))[0]
 
 
 @functools.cache

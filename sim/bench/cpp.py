@@ -25,7 +25,11 @@ from sim.bench.cases import CHECK, POOL, Case
 from sim.pinocchio_model import JOINT_FIELDS, model_numbers
 
 CXX_ENV = "KANEGEN_CXX"
-FLAGS = ("-O3", "-march=native", "-DNDEBUG", "-std=c++17", "-w")
+#: -O3 -march=native as the extension, plus the interface definitions of the wheel's
+#: CMake target (pinocchioTargets.cmake): the joint variant needs MPL containers of 30.
+FLAGS = ("-O3", "-march=native", "-DNDEBUG", "-std=c++17", "-w",
+         "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+         "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12")
 #: function -> (the Pinocchio call on state k, the Data member it fills)
 CALLS = {
     "mass_matrix": ("pinocchio::crba(model, data, s.q[k])", "data.M"),

@@ -113,7 +113,10 @@ def executable(name: str, source: str, suffix: str, cmd: Sequence[str], flags: S
         raise NativeError("not cached")
     folder.mkdir(parents=True, exist_ok=True)
     src = folder / f"{name}{suffix}"
-    src.write_text(source, encoding="utf-8")
+    fd, tmp_src = tempfile.mkstemp(dir=folder, prefix=f".{name}.", suffix=suffix)
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        fh.write(source)
+    os.replace(tmp_src, src)   # concurrent builds of one key write identical sources
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}.", suffix=".tmp")
     os.close(fd)
     argv = [*command, str(src), *(str(p) for p in inputs), "-o", tmp, *libs]

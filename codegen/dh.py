@@ -1,0 +1,200 @@
+"""Denavit-Hartenberg tables → the POE description of :mod:`codegen.robot`.
+
+A DH robot is a TOML file like the POE format (see the README) with
+``convention = "standard"`` or ``"modified"`` and, per joint, the DH row instead of
+an axis and a point::
+
+    [[joints]]
+    name = "joint1"
+    type = "revolute"          # or "prismatic"
+    a = 0                      # link length [m]
+    alpha = "pi/2"             # link twist [rad]
+    d = 0                      # link offset [m]; the offset of qᵢ if prismatic
+    theta = 0                  # joint angle offset [rad], optional (default 0)
+    limits = [-2.8, 2.8]       # optional, documentation only
+
+    [joints.link]
+    name = "link1"
+    mass = 1.0
+    com = [0, 0, 0]            # COM in DH link frame i
+    inertia = [[...]]          # about the COM, in DH link frame i (or in `rotation`)
+    rotation = [[...]]         # optional: COM-frame axes in DH frame i (default identity)
+
+The joint variable adds to θᵢ (revolute) or dᵢ (prismatic); q = 0 is the home
+configuration of the POE description.
+
+- ``standard`` (Denavit-Hartenberg; Spong, Corke's ``DHLink``):
+  ⁱ⁻¹Tᵢ = Rz(θᵢ) Tz(dᵢ) Tx(aᵢ) Rx(αᵢ); joint i moves about/along z of frame i-1.
+- ``modified`` (Craig; Corke's ``RevoluteMDH``): ⁱ⁻¹Tᵢ = Rx(αᵢ₋₁) Tx(aᵢ₋₁) Rz(θᵢ) Tz(dᵢ);
+  row i holds Craig's αᵢ₋₁, aᵢ₋₁, θᵢ, dᵢ; joint i moves about/along z of frame i.
+
+Conversion: ⁰Tᵢ(0) = ⁰T₁(0)⋯ⁱ⁻¹Tᵢ(0). Joint i's axis is the z-axis of its DH frame
+at home, its point that frame's origin (base frame = DH frame 0). Link i's COM frame
+is DH frame i (times ``rotation``) moved to the COM, so the inertia is used as given.
+An optional ``[tool]`` (position, rotation) is expressed in the last DH frame; the
+tool frame is ⁰Tₙ(0) times it. Computed with SymPy, exactly: ``alpha = "pi/2"``
+gives exact zeros; numbers within 1e-15 of 0 or ±1 are snapped.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import sympy as sp
+
+from codegen.robot import Joint, Link, Matrix, Robot
+from codegen.robot_toml import _IDENTIFIER, _ROBOT_NAME, RobotSpecError, _Loader
+
+CONVENTIONS = ("standard", "modified")
+SNAP = 1e-15
+
+
+def is_dh(data: Mapping[str, Any]) -> bool:
+    """Whether a parsed TOML document is a DH description (it has ``convention``)."""
+    return "convention" in data
+
+
+def load_dh(path: str | Path) -> Robot:
+    """Load a DH robot description from a TOML file."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise RobotSpecError(f"{path}: file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise RobotSpecError(f"{path}: invalid TOML: {exc}") from None
+    return robot_from_dh_dict(data, str(path))
+
+
+def robot_from_dh_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot:
+    """Build a robot from a parsed DH document (see the module docstring)."""
+    return _DHLoader(source).robot(data)
+
+
+def _clean(expr: sp.Expr) -> sp.Expr:
+    expr = sp.expand(expr)
+    if expr.is_Number:
+        for exact in (0, 1, -1):
+            if abs(float(expr) - exact) < SNAP:
+                return sp.Integer(exact)
+    return expr
+
+
+def _rot_z(angle: sp.Expr) -> Matrix:
+    c, s = sp.cos(angle), sp.sin(angle)
+    return Matrix([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+
+
+def _rot_x(angle: sp.Expr) -> Matrix:
+    c, s = sp.cos(angle), sp.sin(angle)
+    return Matrix([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]])
+
+
+def _translate(x: sp.Expr, y: sp.Expr, z: sp.Expr) -> Matrix:
+    return Matrix([[1, 0, 0, x], [0, 1, 0, y], [0, 0, 1, z], [0, 0, 0, 1]])
+
+
+def dh_transform(convention: str, a: sp.Expr, alpha: sp.Expr, d: sp.Expr,
+                 theta: sp.Expr) -> Matrix:
+    """ⁱ⁻¹Tᵢ of one DH row (``a``, ``alpha`` are aᵢ₋₁, αᵢ₋₁ in the modified convention)."""
+    if convention == "standard":
+        product = _rot_z(theta) * _translate(0, 0, d) * _translate(a, 0, 0) * _rot_x(alpha)
+    else:
+        product = _rot_x(alpha) * _translate(a, 0, 0) * _rot_z(theta) * _translate(0, 0, d)
+    return Matrix(product.applyfunc(_clean))
+
+
+class _DHLoader(_Loader):
+    def robot(self, data: Any) -> Robot:
+        doc = self.table(data, "", {"name", "gravity", "joints", "convention"},
+                         {"description", "parameters", "tool"})
+        name = doc["name"]
+        if not isinstance(name, str) or not _ROBOT_NAME.match(name):
+            raise self.error("name", f"{name!r} is not a valid robot name; use [a-z][a-z0-9_]*")
+        convention = doc["convention"]
+        if convention not in CONVENTIONS:
+            raise self.error("convention", f"{convention!r} is not 'standard' or 'modified' "
+                                           "(Craig)")
+        parameters = self.parameters(doc.get("parameters", {}))
+        rows = doc["joints"]
+        if not isinstance(rows, list) or not rows:
+            raise self.error("joints", "expected a non-empty array of [[joints]] tables")
+        frame = Matrix(sp.eye(4))  # DH frame i-1 at home, in the base frame
+        joints = []
+        seen: dict[str, set[str]] = {"joint": set(), "link": set()}
+        for i, row in enumerate(rows):
+            key = f"joints[{i}]"
+            spec = self.table(row, key, {"name", "type", "a", "alpha", "d", "link"},
+                              {"theta", "limits"})
+            joint_name = spec["name"]
+            if not isinstance(joint_name, str) or not _IDENTIFIER.match(joint_name):
+                raise self.error(f"{key}.name", f"{joint_name!r} is not an identifier")
+            kind = spec["type"]
+            if kind not in ("revolute", "prismatic"):
+                raise self.error(f"{key}.type", f"{kind!r} is not 'revolute' or 'prismatic'")
+            a, alpha, d = (self.expr(spec[k], f"{key}.{k}") for k in ("a", "alpha", "d"))
+            theta = self.expr(spec.get("theta", 0), f"{key}.theta")
+            for k, value in (("a", a), ("alpha", alpha), ("d", d), ("theta", theta)):
+                self.evaluate(value, f"{key}.{k}")
+            child = Matrix((frame * dh_transform(convention, a, alpha, d, theta))
+                           .applyfunc(_clean))
+            moving = frame if convention == "standard" else child
+            axis = Matrix(moving[:3, 2])
+            point = Matrix(moving[:3, 3]) if kind == "revolute" else None
+            link = self.dh_link(spec["link"], f"{key}.link", child)
+            for kind_name, value, where in (("joint", joint_name, f"{key}.name"),
+                                            ("link", link.name, f"{key}.link.name")):
+                if value in seen[kind_name]:
+                    raise self.error(where, f"duplicate {kind_name} name {value!r}; names "
+                                            "must be unique")
+                seen[kind_name].add(value)
+            joints.append(Joint(joint_name, kind, axis, point, link,
+                                self.limits(spec.get("limits"), f"{key}.limits")))
+            frame = child
+        tool = frame * self.tool(doc["tool"]) if "tool" in doc else frame
+        return Robot(
+            name=name,
+            joints=tuple(joints),
+            gravity=self.vector(doc["gravity"], "gravity", 3),
+            parameters=parameters,
+            tool=Matrix(tool.applyfunc(_clean)),
+            description=str(doc.get("description", "")),
+            source=self.source,
+        )
+
+    def limits(self, limits: Any, key: str) -> tuple[float, float] | None:
+        if limits is None:
+            return None
+        if not isinstance(limits, list) or len(limits) != 2:
+            raise self.error(key, "expected [lower, upper]")
+        lower, upper = (float(self.evaluate(self.expr(v, f"{key}[{i}]"), key))
+                        for i, v in enumerate(limits))
+        if not lower < upper:
+            raise self.error(key, f"lower {lower:g} is not below upper")
+        return lower, upper
+
+    def dh_link(self, data: Any, key: str, frame: Matrix) -> Link:
+        spec = self.table(data, key, {"name", "mass", "com", "inertia"}, {"rotation"})
+        name = spec["name"]
+        if not isinstance(name, str) or not _IDENTIFIER.match(name):
+            raise self.error(f"{key}.name", f"{name!r} is not an identifier")
+        mass = self.expr(spec["mass"], f"{key}.mass")
+        m = float(self.evaluate(mass, f"{key}.mass"))
+        if not m > 0:
+            raise self.error(f"{key}.mass", f"must be positive, got {m:g}")
+        local = (self.rotation(spec["rotation"], f"{key}.rotation") if "rotation" in spec
+                 else Matrix(sp.eye(3)))
+        inertia = self.matrix(spec["inertia"], f"{key}.inertia")
+        self.check_inertia(self.evaluate(inertia, f"{key}.inertia"), f"{key}.inertia")
+        com = self.vector(spec["com"], f"{key}.com", 3)
+        rotation = frame[:3, :3]
+        return Link(
+            name=name,
+            mass=mass,
+            com=Matrix((frame[:3, 3] + rotation * com).applyfunc(_clean)),
+            rotation=Matrix((rotation * local).applyfunc(_clean)),
+            inertia=inertia,
+        )

@@ -1,0 +1,123 @@
+"""The symbolic dynamics of a robot: a read-only straight-line program.
+
+Both derivations, :func:`codegen.kane.derive` (the paper's, the reference) and
+:func:`codegen.recursive.derive` (the generated code's), return a
+:class:`DynamicsModel` with the same input symbols and outputs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import sympy as sp
+
+from codegen.robot import Robot
+
+Matrix = sp.ImmutableMatrix
+Pose = tuple[Matrix, Matrix]
+
+#: Output names of :class:`DynamicsModel`, in the order they are documented.
+OUTPUTS = ("M", "C", "G", "h", "tau")
+
+
+@dataclass(frozen=True)
+class DynamicsModel:
+    """The dynamics M q̈ + C q̇ + G = τ of one robot as named SymPy expressions (read-only).
+
+    Attributes
+    ----------
+    q, qd, qdd
+        Joint positions, velocities, accelerations: symbols ``q1..qn``, ``qd1..``, ``qdd1..``.
+    params
+        The runtime parameters' symbols, in the order of the robot description.
+    definitions
+        ``(symbol, expression)`` pairs in dependency order; each expression uses
+        inputs and earlier symbols only. The first are ``s_qi = sin(qi)``, ``c_qi = cos(qi)``.
+    M, C, G, h, tau
+        n×n, n×n, n×1, n×1, n×1 matrices in the inputs and the intermediate symbols:
+        mass matrix, Christoffel matrix, gravity, h = C q̇ + G, τ = M q̈ + h.
+    timings
+        Seconds spent in each derivation stage.
+    """
+
+    robot: Robot
+    q: tuple[sp.Symbol, ...]
+    qd: tuple[sp.Symbol, ...]
+    qdd: tuple[sp.Symbol, ...]
+    params: tuple[sp.Symbol, ...]
+    definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    M: Matrix
+    C: Matrix
+    G: Matrix
+    h: Matrix
+    tau: Matrix
+    timings: MappingProxyType = field(compare=False)
+
+    @property
+    def inputs(self) -> dict[str, tuple[sp.Symbol, ...]]:
+        """Input symbol groups by argument name: q, qd, qdd, p (documented order)."""
+        return {"q": self.q, "qd": self.qd, "qdd": self.qdd, "p": self.params}
+
+    def output(self, name: str) -> Matrix:
+        if name not in OUTPUTS:
+            raise KeyError(f"no output {name!r}; outputs are {', '.join(OUTPUTS)}")
+        return getattr(self, name)
+
+    def expanded(self, expr: sp.Expr | Matrix) -> sp.Expr | Matrix:
+        """``expr`` with every intermediate substituted: a function of the inputs only.
+
+        The result can be large; meant for small robots and tests.
+        """
+        for symbol, definition in reversed(self.definitions):
+            expr = expr.xreplace({symbol: definition})
+        return expr
+
+    def lambdify(self, outputs: Sequence[str], args: Sequence[str]) -> Callable:
+        """A numpy function ``f(*args) -> tuple of arrays`` evaluating ``outputs``.
+
+        ``args`` are input group names (``"q"``, ``"qd"``, ``"qdd"``, ``"p"``), each passed
+        as a 1-D array. Evaluation runs the straight-line program as printed by
+        :func:`sympy.lambdify`; it is the symbolic model's own reference evaluator.
+        """
+        definitions = list(self.definitions)
+        exprs = [self.output(name) for name in outputs]
+        groups = [list(self.inputs[a]) for a in args]
+        return sp.lambdify(groups, exprs, modules="numpy", cse=lambda e: (definitions, e))
+
+
+class Definitions:
+    """Collects intermediate definitions ``_prefix0, _prefix1, ...``; identical
+    expressions share one symbol, atoms and negated atoms get none.
+
+    The leading underscore keeps intermediates apart from parameter names, which
+    cannot start with one. With ``expand`` (default) each expression is expanded
+    first, so exact zeros cancel.
+    """
+
+    def __init__(self, prefix: str = "x", expand: bool = True) -> None:
+        self.prefix = prefix
+        self.expand = expand
+        self.definitions: list[tuple[sp.Symbol, sp.Expr]] = []
+        self._known: dict[sp.Expr, sp.Symbol] = {}
+
+    def let(self, expr: sp.Expr) -> sp.Expr:
+        expr = sp.expand(expr) if self.expand else sp.sympify(expr)
+        if expr.is_Atom or (expr.is_Mul and len(expr.args) == 2 and expr.args[0] == -1
+                            and expr.args[1].is_Atom):
+            return expr
+        if expr in self._known:
+            return self._known[expr]
+        if -expr in self._known:
+            return -self._known[-expr]
+        symbol = sp.Symbol(f"_{self.prefix}{len(self.definitions)}", real=True)
+        self.definitions.append((symbol, expr))
+        self._known[expr] = symbol
+        return symbol
+
+    def vector(self, m: Matrix) -> Matrix:
+        return Matrix(m.shape[0], m.shape[1], [self.let(e) for e in m])
+
+    def pose(self, pose: Pose) -> Pose:
+        return self.vector(pose[0]), self.vector(pose[1])

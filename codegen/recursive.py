@@ -1,0 +1,344 @@
+"""The same dynamics in recursive form, for generated code with few operations.
+
+:mod:`codegen.kane` is the paper's derivation and the reference; this module
+derives the identical M, G, h and τ (tests check the two agree) by the recursive
+algorithms whose operation count grows linearly (τ, G) or quadratically (M) in
+the joints, in joint frames that keep the sparsity of the robot's axes:
+
+- Joint frame i sits on joint i's axis (at its point; a prismatic joint's frame
+  at its parent's origin) with the base orientation at home, so an axis along x,
+  y or z stays a unit vector and its rotation has four non-trivial entries.
+  Frame i is frame i−1 moved by Trans(rᵢ) Rot(ωᵢ, qᵢ) (revolute) or
+  Trans(rᵢ + dᵢqᵢ) (prismatic), rᵢ = oᵢ − oᵢ₋₁.
+- Spatial vectors in [ω; v] order at the frame origin; joint motion subspace
+  Sᵢ = [ωᵢ; 0] or [0; dᵢ]; link inertia as (m, h = m c, I_o) about the origin.
+- τ, h: recursive Newton-Euler (Featherstone, RBDA §5.3) with a₀ = [0; −g]:
+  vᵢ = Xᵢ vᵢ₋₁ + Sᵢq̇ᵢ, aᵢ = Xᵢ aᵢ₋₁ + Sᵢq̈ᵢ + vᵢ × Sᵢq̇ᵢ, fᵢ = 𝓘ᵢaᵢ + vᵢ ×* 𝓘ᵢvᵢ,
+  τᵢ = Sᵢᵀfᵢ, fᵢ₋₁ += Xᵢᵀ fᵢ.
+- M: composite rigid bodies (RBDA §6.2): 𝓘ᶜᵢ = 𝓘ᵢ + Xᵢ₊₁ᵀ 𝓘ᶜᵢ₊₁ Xᵢ₊₁ in the
+  10-parameter form, Mᵢᵢ = Sᵢᵀ𝓘ᶜᵢSᵢ, Mⱼᵢ = Sⱼᵀ (X…ᵀ 𝓘ᶜᵢSᵢ) for ancestors j.
+- G: Gᵢ = −Sᵢᵀ [hᶜᵢ × gᵢ; mᶜᵢ gᵢ] with the composite mass mᶜ and first moment hᶜ.
+"""
+
+from __future__ import annotations
+
+import time
+from types import MappingProxyType
+
+import sympy as sp
+
+from codegen.lie import hat
+from codegen.model import Definitions, DynamicsModel
+from codegen.robot import Robot
+
+Matrix = sp.ImmutableMatrix
+Vector = list  # a list of sympy expressions, one per coordinate
+
+
+def _cross(a: Vector, b: Vector) -> Vector:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _dot(a: Vector, b: Vector) -> sp.Expr:
+    return sum((x * y for x, y in zip(a, b, strict=True)), sp.S.Zero)
+
+
+def _matvec(m, v: Vector) -> Vector:
+    return [sum((m[i][k] * v[k] for k in range(3)), sp.S.Zero) for i in range(3)]
+
+
+def _transpose(m):
+    return [[m[k][i] for k in range(3)] for i in range(3)]
+
+
+class _Joint:
+    """Frame i relative to frame i−1: E (coordinates i−1 → i), r (origin of i in i−1)."""
+
+    def __init__(self, defs: Definitions, omega: Vector, d: Vector | None, r: Vector,
+                 q: sp.Symbol, s: sp.Symbol | None, c: sp.Symbol | None):
+        self.revolute = d is None
+        if self.revolute:
+            wh = hat(Matrix(omega))
+            rot = (sp.eye(3) - wh * s + wh * wh * (1 - c)).applyfunc(sp.expand)  # Rot(ω, q)ᵀ
+            self.E = [[defs.let(rot[i, k]) for k in range(3)] for i in range(3)]
+            self.r = list(r)
+            self.S = (list(omega), [sp.S.Zero] * 3)
+        else:
+            self.E = [[sp.S.One if i == k else sp.S.Zero for k in range(3)] for i in range(3)]
+            self.r = [defs.let(r[k] + d[k] * q) for k in range(3)]
+            self.S = ([sp.S.Zero] * 3, list(d))
+        self.Et = _transpose(self.E)
+
+    def motion_to_child(self, defs: Definitions, w: Vector, v: Vector) -> tuple[Vector, Vector]:
+        """ᶦX_{i-1} [ω; v] = [E ω; E (v − r × ω)]."""
+        rw = _cross(self.r, w)
+        return ([defs.let(x) for x in _matvec(self.E, w)],
+                [defs.let(x) for x in _matvec(self.E, [v[k] - rw[k] for k in range(3)])])
+
+    def force_to_parent(self, defs: Definitions, n: Vector, f: Vector) -> tuple[Vector, Vector]:
+        """ᶦX_{i-1}ᵀ [n; f] = [Eᵀn + r × Eᵀf; Eᵀf]."""
+        f0 = [defs.let(x) for x in _matvec(self.Et, f)]
+        rf = _cross(self.r, f0)
+        n0 = _matvec(self.Et, n)
+        return [defs.let(n0[k] + rf[k]) for k in range(3)], f0
+
+    def inertia_to_parent(self, defs: Definitions, m, h: Vector, inertia):
+        """(m, h, I_o) of a body from frame i to frame i−1: rotate, then parallel axis."""
+        h1 = [defs.let(x) for x in _matvec(self.Et, h)]
+        rot = Matrix(self.Et) * Matrix(inertia) * Matrix(self.E)
+        r = self.r
+        rh = _dot(r, h1)
+        rr = _dot(r, r)
+        out = [[sp.S.Zero] * 3 for _ in range(3)]
+        for i in range(3):
+            for k in range(i, 3):
+                delta = (2 * rh + m * rr) if i == k else sp.S.Zero
+                value = rot[i, k] + delta - (h1[i] * r[k] + r[i] * h1[k]) - m * r[i] * r[k]
+                out[i][k] = out[k][i] = defs.let(value)
+        return m, [defs.let(h1[k] + m * r[k]) for k in range(3)], out
+
+
+def _spatial_inertia_apply(m, h: Vector, inertia, w: Vector, v: Vector):
+    """𝓘 [ω; v] = [I_o ω + h × v; m v − h × ω]."""
+    hv, hw = _cross(h, v), _cross(h, w)
+    iw = _matvec(inertia, w)
+    return [iw[k] + hv[k] for k in range(3)], [m * v[k] - hw[k] for k in range(3)]
+
+
+def velocities(defs: Definitions, joints: list[_Joint], qd) -> list[tuple[Vector, Vector]]:
+    """Body velocities vᵢ = Xᵢ vᵢ₋₁ + Sᵢ q̇ᵢ in joint frames (the RNEA's forward pass)."""
+    w, v = [sp.S.Zero] * 3, [sp.S.Zero] * 3
+    out = []
+    for i, joint in enumerate(joints):
+        sw, sv = joint.S
+        w, v = joint.motion_to_child(defs, w, v)
+        w = [defs.let(w[k] + sw[k] * qd[i]) for k in range(3)]
+        v = [defs.let(v[k] + sv[k] * qd[i]) for k in range(3)]
+        out.append((w, v))
+    return out
+
+
+def _motion_cross(w: Vector, v: Vector, sw: Vector, sv: Vector) -> tuple[Vector, Vector]:
+    """[ω; v] × [ω₂; v₂] = [ω × ω₂; ω × v₂ + v × ω₂]."""
+    a, b, c = _cross(w, sw), _cross(w, sv), _cross(v, sw)
+    return a, [b[k] + c[k] for k in range(3)]
+
+
+def _skew_part(n: Vector):
+    """½ n̂."""
+    return [[0, -n[2] / 2, n[1] / 2], [n[2] / 2, 0, -n[0] / 2], [-n[1] / 2, n[0] / 2, 0]]
+
+
+def christoffel(defs: Definitions, joints, links, composite, vel) -> list[list[sp.Expr]]:
+    """The Christoffel matrix by composite bodies (Echeandia & Wensing 2021's factorization).
+
+    C = Σₖ Jₖᵀ (𝓘ₖ J̇ₖ + Bₖ Jₖ) with Bₖ = ½[(vₖ×*)𝓘ₖ − 𝓘ₖ(vₖ×) + (𝓘ₖvₖ)×̄*] is the
+    Christoffel matrix. In [ω; v] blocks B = [[B₁₁, 0], [−f̂, 0]] with f the linear
+    momentum and B₁₁ = ½(ω̂Ī − Īω̂ − ûĥ − ĥû − n̂), n the angular momentum; the
+    composite Bᶜᵢ = Σ_{k≥i} Bₖ keeps that form under a change of frame
+    (B₁₁ ← EᵀB₁₁E − r̂ hat(Eᵀf), f ← Eᵀf). With Ṡⱼ = vⱼ × Sⱼ:
+    C_ij = Sᵢ·(𝓘ᶜⱼṠⱼ + BᶜⱼSⱼ) for i < j and C_ij = Ṡⱼ·(𝓘ᶜᵢSᵢ) + Sⱼ·(BᶜᵢᵀSᵢ) for i ≥ j,
+    the force-like vectors carried up the chain to frame min(i, j).
+    """
+    n = len(joints)
+    blocks: list = [None] * n
+    for i in reversed(range(n)):
+        m, h, inertia = links[i]
+        w, u = vel[i]
+        ang, lin = _spatial_inertia_apply(m, h, inertia, w, u)
+        wi = Matrix(hat(Matrix(w))) * Matrix(inertia)
+        uh = Matrix(hat(Matrix(u))) * Matrix(hat(Matrix(h)))
+        half_n = _skew_part(ang)
+        b11 = [[defs.let((wi[a, b] + wi[b, a] - uh[a, b] - uh[b, a]) / 2 - half_n[a][b])
+                for b in range(3)] for a in range(3)]
+        f = [defs.let(x) for x in lin]
+        if i + 1 < n:
+            joint = joints[i + 1]
+            cb11, cf = blocks[i + 1]
+            f_parent = [defs.let(x) for x in _matvec(joint.Et, cf)]
+            rotated = Matrix(joint.Et) * Matrix(cb11) * Matrix(joint.E)
+            rf = Matrix(hat(Matrix(joint.r))) * Matrix(hat(Matrix(f_parent)))
+            b11 = [[defs.let(b11[a][b] + rotated[a, b] - rf[a, b]) for b in range(3)]
+                   for a in range(3)]
+            f = [defs.let(f[k] + f_parent[k]) for k in range(3)]
+        blocks[i] = (b11, f)
+
+    coriolis = [[sp.S.Zero] * n for _ in range(n)]
+    for j in range(n):
+        sw, sv = joints[j].S
+        w, u = vel[j]
+        dw, dv = _motion_cross(w, u, sw, sv)
+        dw, dv = [defs.let(x) for x in dw], [defs.let(x) for x in dv]
+        mc, hc, ic = composite[j]
+        b11, f = blocks[j]
+        # F_j = 𝓘ᶜⱼ Ṡⱼ + Bᶜⱼ Sⱼ, carried up to each ancestor i < j.
+        fa, fl = _spatial_inertia_apply(mc, hc, ic, dw, dv)
+        bs = _matvec(b11, sw)
+        fs = _cross(f, sw)
+        fn = [defs.let(fa[k] + bs[k]) for k in range(3)]
+        ff = [defs.let(fl[k] - fs[k]) for k in range(3)]
+        # G_j = 𝓘ᶜⱼ Sⱼ and H_j = Bᶜⱼᵀ Sⱼ, carried up to each ancestor (and paired at j).
+        ga, gl = _spatial_inertia_apply(mc, hc, ic, sw, sv)
+        ga, gl = [defs.let(x) for x in ga], [defs.let(x) for x in gl]
+        ha = [defs.let(x) for x in (
+            [a + b for a, b in zip(_matvec(_transpose(b11), sw), _cross(f, sv), strict=True)])]
+        coriolis[j][j] = defs.let(_dot(dw, ga) + _dot(dv, gl) + _dot(sw, ha))
+        for i in reversed(range(j)):
+            joint = joints[i + 1]
+            fn, ff = joint.force_to_parent(defs, fn, ff)
+            ga, gl = joint.force_to_parent(defs, ga, gl)
+            ha, _ = joint.force_to_parent(defs, ha, [sp.S.Zero] * 3)
+            swi, svi = joints[i].S
+            wi, ui = vel[i]
+            dwi, dvi = _motion_cross(wi, ui, swi, svi)
+            coriolis[i][j] = defs.let(_dot(swi, fn) + _dot(svi, ff))
+            coriolis[j][i] = defs.let(_dot(dwi, ga) + _dot(dvi, gl) + _dot(swi, ha))
+    return coriolis
+
+
+def derive(robot: Robot) -> DynamicsModel:
+    """M, C, G, h and τ of ``robot`` by the recursive algorithms.
+
+    Returns the same container as :func:`codegen.kane.derive`, with the same input
+    symbols, so backends and tests treat both alike.
+    """
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+
+    def lap(stage: str) -> None:
+        nonlocal clock
+        now = time.perf_counter()
+        timings[stage] = now - clock
+        clock = now
+
+    robot = robot.resolved()
+    n = robot.dof
+    q = tuple(sp.Symbol(f"q{i + 1}", real=True) for i in range(n))
+    qd = tuple(sp.Symbol(f"qd{i + 1}", real=True) for i in range(n))
+    qdd = tuple(sp.Symbol(f"qdd{i + 1}", real=True) for i in range(n))
+    defs = Definitions(prefix="r")
+    trig: list[tuple[sp.Symbol, sp.Expr]] = []
+    for i, joint in enumerate(robot.joints):
+        if joint.type == "revolute":
+            trig += [(sp.Symbol(f"s_q{i + 1}", real=True), sp.sin(q[i])),
+                     (sp.Symbol(f"c_q{i + 1}", real=True), sp.cos(q[i]))]
+
+    joints, links = [], []
+    previous = [sp.S.Zero] * 3
+    for i, joint in enumerate(robot.joints):
+        axis = list(joint.axis)
+        origin = list(joint.point) if joint.type == "revolute" else previous
+        r = [sp.expand(origin[k] - previous[k]) for k in range(3)]
+        s, c = sp.Symbol(f"s_q{i + 1}", real=True), sp.Symbol(f"c_q{i + 1}", real=True)
+        if joint.type == "revolute":
+            joints.append(_Joint(defs, axis, None, r, q[i], s, c))
+        else:
+            joints.append(_Joint(defs, [sp.S.Zero] * 3, axis, r, q[i], None, None))
+        link = joint.link
+        offset = [sp.expand(link.com[k] - origin[k]) for k in range(3)]
+        rot = link.rotation
+        inertia_c = (rot * link.inertia * rot.T).applyfunc(sp.expand)
+        m = link.mass
+        inertia_o = [[sp.expand(inertia_c[a, b] + m * ((_dot(offset, offset) if a == b else 0)
+                                                        - offset[a] * offset[b]))
+                      for b in range(3)] for a in range(3)]
+        links.append((m, [sp.expand(m * x) for x in offset], inertia_o))
+        previous = origin
+    lap("joint frames")
+
+    # Composite bodies (mᶜ, hᶜ, I_oᶜ) in each joint frame.
+    composite = [None] * n
+    for i in reversed(range(n)):
+        m, h, inertia = links[i]
+        if i + 1 < n:
+            mc, hc, ic = joints[i + 1].inertia_to_parent(defs, *composite[i + 1])
+            m = m + mc
+            h = [h[k] + hc[k] for k in range(3)]
+            inertia = [[inertia[a][b] + ic[a][b] for b in range(3)] for a in range(3)]
+        composite[i] = (defs.let(m), [defs.let(x) for x in h],
+                        [[defs.let(x) for x in row] for row in inertia])
+    lap("composite inertias")
+
+    mass = [[sp.S.Zero] * n for _ in range(n)]
+    for i in range(n):
+        w, v = joints[i].S
+        fn, ff = _spatial_inertia_apply(*composite[i], w, v)
+        fn, ff = [defs.let(x) for x in fn], [defs.let(x) for x in ff]
+        mass[i][i] = defs.let(_dot(w, fn) + _dot(v, ff))
+        for j in reversed(range(i)):
+            fn, ff = joints[j + 1].force_to_parent(defs, fn, ff)
+            wj, vj = joints[j].S
+            mass[i][j] = mass[j][i] = defs.let(_dot(wj, fn) + _dot(vj, ff))
+    lap("mass matrix")
+
+    gravity_in_frame = []
+    g = list(robot.gravity)
+    for i in range(n):
+        g = [defs.let(x) for x in _matvec(joints[i].E, g)]
+        gravity_in_frame.append(g)
+    gravity = []
+    for i in range(n):
+        mc, hc, _ = composite[i]
+        w, v = joints[i].S
+        g = gravity_in_frame[i]
+        gravity.append(defs.let(-(_dot(w, _cross(hc, g)) + mc * _dot(v, g))))
+    lap("gravity")
+
+    def rnea(accelerations) -> list[sp.Expr]:
+        w, v = [sp.S.Zero] * 3, [sp.S.Zero] * 3
+        aw, av = [sp.S.Zero] * 3, [-x for x in robot.gravity]
+        forces = []
+        for i in range(n):
+            joint = joints[i]
+            sw, sv = joint.S
+            w, v = joint.motion_to_child(defs, w, v)
+            aw, av = joint.motion_to_child(defs, aw, av)
+            w = [defs.let(w[k] + sw[k] * qd[i]) for k in range(3)]
+            v = [defs.let(v[k] + sv[k] * qd[i]) for k in range(3)]
+            # a += S q̈ + v × S q̇
+            cw = _cross(w, sw)
+            cv = [a + b for a, b in zip(_cross(w, sv), _cross(v, sw), strict=True)]
+            aw = [defs.let(aw[k] + sw[k] * accelerations[i] + cw[k] * qd[i]) for k in range(3)]
+            av = [defs.let(av[k] + sv[k] * accelerations[i] + cv[k] * qd[i]) for k in range(3)]
+            m, h, inertia = links[i]
+            iaw, iav = _spatial_inertia_apply(m, h, inertia, aw, av)
+            ivw, ivv = _spatial_inertia_apply(m, h, inertia, w, v)
+            ivw, ivv = [defs.let(x) for x in ivw], [defs.let(x) for x in ivv]
+            # v ×* (𝓘 v) = [ω × n + v × f; ω × f]
+            xw = [a + b for a, b in zip(_cross(w, ivw), _cross(v, ivv), strict=True)]
+            xv = _cross(w, ivv)
+            forces.append(([defs.let(iaw[k] + xw[k]) for k in range(3)],
+                           [defs.let(iav[k] + xv[k]) for k in range(3)]))
+        tau = [sp.S.Zero] * n
+        for i in reversed(range(n)):
+            fn, ff = forces[i]
+            sw, sv = joints[i].S
+            tau[i] = defs.let(_dot(sw, fn) + _dot(sv, ff))
+            if i > 0:
+                pn, pf = joints[i].force_to_parent(defs, fn, ff)
+                on, of = forces[i - 1]
+                forces[i - 1] = ([defs.let(on[k] + pn[k]) for k in range(3)],
+                                 [defs.let(of[k] + pf[k]) for k in range(3)])
+        return tau
+
+    h = rnea([sp.S.Zero] * n)
+    lap("nonlinear effects")
+    tau = rnea(list(qdd))
+    lap("inverse dynamics")
+    coriolis = christoffel(defs, joints, links, composite, velocities(defs, joints, qd))
+    lap("christoffel")
+
+    return DynamicsModel(
+        robot=robot,
+        q=q,
+        qd=qd,
+        qdd=qdd,
+        params=tuple(p.symbol for p in robot.runtime_parameters),
+        definitions=tuple(trig + defs.definitions),
+        M=Matrix(mass),
+        C=Matrix(coriolis),
+        G=Matrix(gravity),
+        h=Matrix(h),
+        tau=Matrix(tau),
+        timings=MappingProxyType(timings),
+    )

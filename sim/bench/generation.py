@@ -1,0 +1,29 @@
+"""Generation cost of a robot: derive, cse, emit, casadi (``codegen.emit.generate`` into
+a temporary folder) and compile (``sim.build.ensure_built(..., force=True)`` into a
+temporary cache), in seconds."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+from codegen.robot_toml import load_robot
+
+STAGES = ("derive", "cse", "emit", "casadi", "compile")
+
+
+def generation_cost(name: str) -> dict[str, float]:
+    from codegen.emit import generate
+    from sim import build
+    from sim.loader import extension_spec, read_manifest
+
+    with tempfile.TemporaryDirectory(prefix="kanegen-bench-gen-") as tmp:
+        report = generate(load_robot(name), Path(tmp) / "out", casadi=True)
+        seconds = dict(report.seconds)
+        try:
+            info = build.ensure_built(report.folder, extension_spec(read_manifest(report.folder)),
+                                      cache_dir=Path(tmp) / "cache", force=True)
+            seconds["compile"] = info.seconds
+        except build.BuildError:
+            seconds["compile"] = float("nan")
+    return {s: float(seconds.get(s, float("nan"))) for s in STAGES}

@@ -1,0 +1,179 @@
+"""Present benchmark results: a rich table, Markdown for the README, JSON records.
+
+Ratios are speed-ups (the reference's time over this row's, > 1 is faster):
+``× numeric`` against ``numeric`` python-call; ``× pinocchio`` against ``pinocchio-cpp``
+for ``c-loop`` rows and against ``pinocchio`` (Python) python-call for the others.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from rich.table import Table
+
+from sim.bench.generation import STAGES
+from sim.bench.runner import Record, Result
+
+COLUMNS = ("function", "ops", "backend", "mode", "batch", "median", "min – max", "× numeric",
+           "× pinocchio", "note")
+
+
+def format_ns(ns: float | None) -> str:
+    if ns is None:
+        return "-"
+    if ns < 1e3:
+        return f"{ns:.3g} ns"
+    if ns < 1e6:
+        return f"{ns / 1e3:.3g} µs"
+    if ns < 1e9:
+        return f"{ns / 1e6:.3g} ms"
+    return f"{ns / 1e9:.3g} s"
+
+
+def format_ratio(reference: float | None, ns: float | None) -> str:
+    if reference is None or ns is None or ns <= 0:
+        return "-"
+    ratio = reference / ns
+    return f"{ratio:.3g}×" if ratio < 1000 else f"{ratio:,.0f}×"
+
+
+def _lookup(records: list[Record]) -> dict[tuple[str, str, str, str], float]:
+    return {(r.robot, r.function, r.backend, r.mode): r.median_ns for r in records
+            if r.median_ns is not None and r.batch == 1}
+
+
+def rows(result: Result, robot: str) -> list[tuple[str, ...]]:
+    """The table rows of one robot (strings, in COLUMNS order)."""
+    ref = _lookup(result.records)
+    out = []
+    for r in result.records:
+        if r.robot != robot:
+            continue
+        numeric = ref.get((r.robot, r.function, "numeric", "python-call"))
+        if r.mode == "c-loop":
+            pin = ref.get((r.robot, r.function, "pinocchio-cpp", "c-loop"))
+        else:
+            pin = ref.get((r.robot, r.function, "pinocchio", "python-call"))
+        if r.median_ns is None:
+            timing = ("mismatch" if r.status == "mismatch" else "n/a", "-")
+            note = r.error or ""
+        else:
+            timing = (format_ns(r.median_ns), f"{format_ns(r.min_ns)} – {format_ns(r.max_ns)}")
+            note = r.note
+        out.append((r.function, str(r.operations or "-"), r.backend, r.mode,
+                    f"{r.batch:,}", *timing, format_ratio(numeric, r.median_ns),
+                    format_ratio(pin, r.median_ns), note))
+    return out
+
+
+SUMMARY = (("jinja-c", "c-loop"), ("casadi-c", "c-loop"), ("pinocchio-cpp", "c-loop"),
+           ("jinja-c", "python-call"), ("pinocchio", "python-call"), ("numeric", "python-call"))
+SUMMARY_COLUMNS = ("robot", "function", "ops", "jinja-c C loop", "casadi-c C loop",
+                   "pinocchio-cpp", "C loop vs pinocchio-cpp", "jinja-c from Python",
+                   "pinocchio from Python", "Python vs pinocchio", "numeric",
+                   "C loop vs numeric")
+
+
+def summary_rows(result: Result) -> list[tuple[str, ...]]:
+    """One row per robot and function: the headline medians and speed-ups."""
+    ref = _lookup(result.records)
+    out = []
+    seen = dict.fromkeys((r.robot, r.function, r.operations) for r in result.records)
+    for robot, function, ops in seen:
+        t = [ref.get((robot, function, b, m)) for b, m in SUMMARY]
+        out.append((robot, function, str(ops or "-"), format_ns(t[0]), format_ns(t[1]),
+                    format_ns(t[2]), format_ratio(t[2], t[0]), format_ns(t[3]),
+                    format_ns(t[4]), format_ratio(t[4], t[3]), format_ns(t[5]),
+                    format_ratio(t[5], t[0])))
+    return out
+
+
+def robots_of(result: Result) -> list[str]:
+    return list(dict.fromkeys(r.robot for r in result.records))
+
+
+def rich_tables(result: Result) -> list[Table]:
+    tables = []
+    for robot in robots_of(result):
+        table = Table(title=f"kanegen bench: {robot} (ns per evaluated state)")
+        for column in COLUMNS:
+            table.add_column(column, justify="left" if column in (
+                "function", "backend", "mode", "note") else "right",
+                overflow="fold", max_width=48 if column == "note" else None)
+        previous = None
+        for row in rows(result, robot):
+            if previous is not None and row[0] != previous:
+                table.add_section()
+            previous = row[0]
+            style = "red" if row[5] == "mismatch" else ("dim" if row[5] == "n/a" else None)
+            table.add_row(*row, style=style)
+        tables.append(table)
+    summary = Table(title="kanegen bench summary (median ns per state; speed-ups > 1 are faster)")
+    for column in SUMMARY_COLUMNS:
+        summary.add_column(column, justify="left" if column in ("robot", "function") else "right")
+    for row in summary_rows(result):
+        summary.add_row(*row)
+    tables.append(summary)
+    if result.generation:
+        table = Table(title="generation cost (seconds)")
+        for column in ("robot", *STAGES, "total"):
+            table.add_column(column, justify="right")
+        for robot, seconds in result.generation.items():
+            table.add_row(robot, *_seconds(seconds))
+        tables.append(table)
+    return tables
+
+
+def _seconds(seconds: dict[str, float]) -> list[str]:
+    values = [seconds.get(s, math.nan) for s in STAGES]
+    total = sum(v for v in values if not math.isnan(v))
+    return [f"{v:.2f}" for v in values] + [f"{total:.2f}"]
+
+
+def machine_note(result: Result) -> str:
+    return f"CPU: {result.cpu}; C compiler: {result.compiler}"
+
+
+def markdown(result: Result) -> str:
+    """The results as Markdown tables (one per robot, then the generation cost)."""
+    lines = [machine_note(result) + ".", "",
+             "Times are per evaluated state: median over the repeats, then min – max; "
+             "`× numeric` and `× pinocchio` are speed-ups (`c-loop` rows against "
+             "`pinocchio-cpp`, the others against Pinocchio from Python).", "",
+             "### summary", "", "| " + " | ".join(SUMMARY_COLUMNS) + " |",
+             "|---|---|" + "---:|" * (len(SUMMARY_COLUMNS) - 2)]
+    lines += ["| " + " | ".join(row) + " |" for row in summary_rows(result)]
+    lines.append("")
+    for robot in robots_of(result):
+        lines += [f"### {robot}", "", "| " + " | ".join(COLUMNS) + " |",
+                  "|" + "|".join("---" if c in ("function", "backend", "mode", "note")
+                                 else "---:" for c in COLUMNS) + "|"]
+        lines += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |"
+                  for row in rows(result, robot)]
+        lines.append("")
+    if result.generation:
+        lines += ["### generation cost (seconds)", "",
+                  "| robot | " + " | ".join(STAGES) + " | total |",
+                  "|---|" + "---:|" * (len(STAGES) + 1)]
+        lines += [f"| {robot} | " + " | ".join(_seconds(s)) + " |"
+                  for robot, s in result.generation.items()]
+        lines.append("")
+    if result.notes:
+        lines += [f"- {note}" for note in result.notes] + [""]
+    return "\n".join(lines)
+
+
+def write_json(result: Result, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    records = [r.as_dict() for r in result.records]
+    for rec in records:
+        if rec["max_error"] is not None and not math.isfinite(rec["max_error"]):
+            rec["max_error"] = None
+    path.write_text(json.dumps(records, indent=1) + "\n", encoding="utf-8")
+
+
+def write_markdown(result: Result, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(markdown(result), encoding="utf-8")

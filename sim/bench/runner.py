@@ -1,0 +1,266 @@
+"""Run the benchmark: every robot × function × backend × mode, checked, then timed.
+
+Each measurement is a :class:`Record`. A backend is first evaluated at the first
+``CHECK`` states and compared with the numeric path (:func:`sim.bench.cases.max_error`);
+a mismatch is recorded with its error and no time; a backend that cannot run here is
+recorded as unavailable with the reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim.bench import native
+from sim.bench.backends import PYTHON_BACKENDS, Unavailable
+from sim.bench.c_loop import LoopResult, run_c_loop
+from sim.bench.cases import CHECK, FUNCTIONS, POOL, RTOL, Case, load_case, max_error
+from sim.bench.timing import Timing, time_batch, time_call
+
+BACKENDS = ("jinja-c", "casadi-c", "casadi-vm", "numpy", "numeric", "lambdify", "pinocchio",
+            "pinocchio-cpp")
+MODES = ("python-call", "python-batch", "c-loop")
+#: backend -> (mode, batch size) measured; python-batch sizes are those of the options.
+PLAN = {
+    "jinja-c": ("python-call", "python-batch", "c-loop"),
+    "casadi-c": ("python-call", "python-batch", "c-loop"),
+    "casadi-vm": ("python-call",),
+    "numpy": ("python-call", "python-batch"),
+    "numeric": ("python-call",),
+    "lambdify": ("python-call",),
+    "pinocchio": ("python-call",),
+    "pinocchio-cpp": ("c-loop",),
+}
+NUMPY_BATCH = 1000
+
+
+@dataclass
+class Options:
+    robots: Sequence[str]
+    functions: Sequence[str] = ()
+    backends: Sequence[str] = BACKENDS
+    repeats: int = 7
+    quick: bool = False
+    batches: Sequence[int] = (1000, 100000)
+    target_ns: float = 20e6      # duration of one repeat
+    generation: bool = True
+    compile_pinocchio: bool = True
+
+
+@dataclass
+class Record:
+    """One measurement; times are nanoseconds per evaluated state."""
+
+    robot: str
+    function: str
+    backend: str
+    mode: str
+    batch: int
+    median_ns: float | None
+    min_ns: float | None
+    max_ns: float | None
+    repeats: int
+    checked: bool
+    max_error: float | None
+    status: str = "ok"               # ok | mismatch | unavailable
+    error: str | None = None
+    operations: int | None = None
+    calls: int | None = None
+    note: str = ""
+
+    def as_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        if d["error"] is None:
+            del d["error"]
+        return d
+
+
+@dataclass
+class Result:
+    records: list[Record] = field(default_factory=list)
+    generation: dict[str, dict[str, float]] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    cpu: str = ""
+    compiler: str = ""
+
+
+def _record(case: Case, fname: str, backend: str, mode: str, batch: int, repeats: int,
+            **kw) -> Record:
+    f = case.functions.get(fname)
+    base = dict(median_ns=None, min_ns=None, max_ns=None, checked=False, max_error=None,
+                operations=f.operations if f else None)
+    base.update(kw)
+    return Record(case.name, fname, backend, mode, batch, repeats=repeats, **base)
+
+
+def _timed(case, fname, backend, mode, batch, err, timing: Timing, repeats, note) -> Record:
+    return _record(case, fname, backend, mode, batch, repeats, median_ns=timing.median,
+                   min_ns=timing.min, max_ns=timing.max, checked=True, max_error=err,
+                   calls=timing.calls, note=note)
+
+
+def _mismatch(case, fname, backend, mode, batch, err, repeats, note="") -> Record:
+    return _record(case, fname, backend, mode, batch, repeats, checked=True, max_error=err,
+                   status="mismatch", note=note,
+                   error=f"max error {err:.3g} > rtol {RTOL:g} against the numeric path")
+
+
+def _unavailable(case, fname, backend, mode, batch, why, repeats) -> Record:
+    return _record(case, fname, backend, mode, batch, repeats, status="unavailable",
+                   error=why)
+
+
+def python_records(case: Case, backend_name: str, mode: str, opts: Options) -> list[Record]:
+    """Check, then time one Python backend in one mode for every function of ``case``."""
+    backend = PYTHON_BACKENDS[backend_name]
+    sizes = [1] if mode == "python-call" else (
+        [NUMPY_BATCH] if backend_name == "numpy" else list(opts.batches))
+    records = []
+    for fname, f in case.functions.items():
+        try:
+            fn = backend.callable(case, f, mode)
+        except Unavailable as exc:
+            records += [_unavailable(case, fname, backend_name, mode, n, str(exc), opts.repeats)
+                        for n in sizes]
+            continue
+        note = backend.note(case, f)
+        for n in sizes:
+            try:
+                if mode == "python-call":
+                    values = [backend.output(case, f, fn(*case.args(f, k))) for k in range(CHECK)]
+                else:
+                    out = np.asarray(fn(*case.batch(f, n)))
+                    values = [backend.output(case, f, out[k]) for k in range(CHECK)]
+                err = max_error(values, case.references[fname])
+            except Exception as exc:  # a backend failing at run time is reported, not fatal
+                records.append(_mismatch(case, fname, backend_name, mode, n, float("inf"),
+                                         opts.repeats, note))
+                records[-1].error = f"{type(exc).__name__}: {exc}"
+                continue
+            if not err <= RTOL:
+                records.append(_mismatch(case, fname, backend_name, mode, n, err,
+                                         opts.repeats, note))
+                continue
+            if mode == "python-call":
+                states = [tuple(case.args(f, k)) for k in range(POOL)]
+                timing = time_call(fn, states, opts.repeats, opts.target_ns)
+            else:
+                timing = time_batch(fn, case.batch(f, n), n, opts.repeats,
+                                    max(opts.target_ns, 1.0))
+            records.append(_timed(case, fname, backend_name, mode, n, err, timing,
+                                  opts.repeats, note))
+    return records
+
+
+def loop_records(case: Case, backend: str, results: dict[str, LoopResult], opts: Options,
+                 postprocess: Callable | None = None, note: str = "") -> list[Record]:
+    records = []
+    for fname, f in case.functions.items():
+        result = results.get(fname)
+        if result is None:
+            records.append(_unavailable(case, fname, backend, "c-loop", 1,
+                                        "no counterpart", opts.repeats))
+            continue
+        outputs = result.outputs.reshape((-1, *f.output_shape))
+        if postprocess is not None:
+            outputs = np.array([postprocess(fname, o) for o in outputs])
+        err = max_error(outputs, case.references[fname])
+        if not err <= RTOL:
+            records.append(_mismatch(case, fname, backend, "c-loop", 1, err, opts.repeats, note))
+            continue
+        timing = Timing(result.samples, result.calls)
+        records.append(_timed(case, fname, backend, "c-loop", 1, err, timing, opts.repeats, note))
+    return records
+
+
+def _symmetrize(fname: str, value: np.ndarray) -> np.ndarray:
+    if fname == "mass_matrix":       # crba fills the upper triangle only
+        return np.triu(value) + np.triu(value, 1).T
+    return value
+
+
+def native_records(case: Case, backend: str, opts: Options, state: dict) -> list[Record]:
+    """The c-loop of jinja-c / casadi-c, or the pinocchio-cpp loop."""
+    from sim.bench import cpp
+
+    try:
+        if backend == "pinocchio-cpp":
+            if "pinocchio_exe" not in state:
+                try:
+                    state["pinocchio_exe"] = cpp.pinocchio_executable(opts.compile_pinocchio)
+                except native.NativeError as exc:
+                    state["pinocchio_exe"] = exc
+            exe = state["pinocchio_exe"]
+            if isinstance(exe, Exception):
+                why = str(exe)
+                if why == "not cached":
+                    why = "skipped in --quick: the header-only build takes minutes; not cached"
+                raise native.NativeError(why)
+            results = cpp.run_pinocchio_loop(case, exe, opts.repeats, opts.target_ns)
+            return loop_records(case, backend, results, opts, _symmetrize, "C++, header-only")
+        results = run_c_loop(case, backend, opts.repeats, opts.target_ns)
+        return loop_records(case, backend, results, opts)
+    except Exception as exc:  # a harness that cannot be built or run is reported, not fatal
+        why = str(exc).strip() or type(exc).__name__
+        return [_unavailable(case, f, backend, "c-loop", 1, why, opts.repeats)
+                for f in case.functions]
+
+
+def run(opts: Options, progress: Callable[[str, int], None] | None = None) -> Result:
+    """Run the benchmark; ``progress(description, advance)`` is called as it goes."""
+    result = Result(cpu=native.cpu_name())
+    from sim import build
+
+    try:
+        result.compiler = native.compiler_version(build.compiler_command())
+    except build.CompilerUnavailable as exc:
+        result.compiler = f"none ({exc})"
+    state: dict = {}
+    max_batch = max([NUMPY_BATCH, *opts.batches])
+    for robot in opts.robots:
+        if progress:
+            progress(f"{robot}: states and numeric references", 0)
+        case = load_case(robot, list(opts.functions) or None, max_batch)
+        for fname, why in case.skipped.items():
+            result.notes.append(f"{robot} {fname}: skipped, {why}")
+        for backend in opts.backends:
+            for mode in PLAN[backend]:
+                if progress:
+                    progress(f"{robot}: {backend} {mode}", 0)
+                if mode == "c-loop":
+                    result.records += native_records(case, backend, opts, state)
+                else:
+                    result.records += python_records(case, backend, mode, opts)
+                if progress:
+                    progress(f"{robot}: {backend} {mode}", 1)
+        if opts.generation:
+            if progress:
+                progress(f"{robot}: generation cost", 0)
+            from sim.bench.generation import generation_cost
+
+            result.generation[robot] = generation_cost(robot)
+        if progress:
+            progress(robot, 1 if opts.generation else 0)
+    exe = state.get("pinocchio_exe")
+    if isinstance(exe, Exception):
+        why = ("skipped in --quick unless cached (the header-only build takes minutes)"
+               if str(exe) == "not cached" else f"unavailable: {exe}")
+        result.notes.append(f"pinocchio-cpp {why}")
+    elif exe is not None:
+        result.notes.append(f"pinocchio-cpp: {'cached' if exe.cached else 'compiled'} "
+                            f"binary {exe.path}")
+    return result
+
+
+def check_names(opts: Options) -> None:
+    """Raise ValueError for unknown backends or functions."""
+    for b in opts.backends:
+        if b not in BACKENDS:
+            raise ValueError(f"unknown backend {b!r}; choose from {', '.join(BACKENDS)}")
+    for f in opts.functions:
+        if f not in FUNCTIONS:
+            raise ValueError(f"unknown function {f!r}; choose from {', '.join(FUNCTIONS)}")
+

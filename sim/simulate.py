@@ -1,0 +1,408 @@
+"""Closed-loop simulation of ``M(q) q̈ + C(q, q̇) q̇ + G(q) = τ + F(t)`` under NTSM/FNTSM.
+
+The plant is the generated ``<robot>_forward_dynamics``, the controller the generated
+``<robot>_<law>_torque`` (:mod:`codegen.control`), both compiled C.
+
+Integration. Fixed-step RK4 with the controller sampled and held (zero-order hold):
+τ is computed once at the start of each step from the sampled state and reference,
+clipped to the torque limits, and held over the four RK4 stages. The RK4 step *is*
+the control period, as on a digital controller. An adaptive solver is the wrong
+tool here: the sgn(s) switching makes the right-hand side discontinuous on s = 0,
+so an error-controlled solver shrinks its step towards zero at every crossing and
+stalls; with the hold, the right-hand side within a step is smooth and RK4 is
+accurate to O(dt⁴) for the held torque.
+
+The inner loop runs in C: ``templates/c/simulate.c.j2`` renders a stepping kernel
+(``<robot>_simulate_<law>``) that includes the generated ``<robot>.h``, runs the N
+steps and writes the trajectory into arrays passed by the caller; it stops with a
+status code at the first non-finite state, raised here as :class:`SimulationDiverged`.
+It is compiled with the generated ``<robot>.c`` into the kanegen cache (keyed by a
+hash of the sources, the compiler and the flags) and called through ctypes once per
+simulation, so ctypes' per-call overhead (microseconds) is irrelevant.
+
+Everything here is in radians and SI units; :meth:`Trajectory.degrees` converts.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import math
+import os
+import platform
+import shlex
+import sys
+import threading
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from codegen.control import PROGRAMS, Gains, gains_size
+from sim import build
+from sim.loader import GeneratedPackage, check_fresh, read_manifest
+
+__all__ = [
+    "LAWS",
+    "SimulationDiverged",
+    "Simulator",
+    "Trajectory",
+    "simulate",
+]
+
+PROJECT = Path(__file__).resolve().parents[1]
+TEMPLATE = "c/simulate.c.j2"
+#: The control laws the kernel exposes.
+LAWS = tuple(PROGRAMS)
+FLAGS = (*build.OPT_FLAGS, *build.STRICT_FLAGS)
+_KERNEL_VERSION = "1"
+
+#: ``reference(t) -> (q_ref, qd_ref, qdd_ref)``, each (len(t), n), radians.
+Reference = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+#: ``disturbance(t) -> F``, (len(t), n), N·m or N.
+Disturbance = Callable[[np.ndarray], np.ndarray]
+
+
+class SimulationDiverged(RuntimeError):
+    """The state became non-finite (NaN or ±inf).
+
+    Attributes
+    ----------
+    step : int
+        The first sample k whose state is not finite (the step from k − 1 produced
+        it; 0 means the initial state).
+    time : float
+        Its time k·dt [s].
+    trajectory : Trajectory
+        The samples before ``step``.
+    """
+
+    def __init__(self, law: str, step: int, time: float, trajectory: Trajectory):
+        super().__init__(
+            f"{law} simulation diverged: the state is not finite at step {step} "
+            f"(t = {time:.6g} s)" + ("; the initial state is not finite" if step == 0 else
+                                     "; reduce dt, the gains or the torque demand"))
+        self.law = law
+        self.step = step
+        self.time = time
+        self.trajectory = trajectory
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A simulated trajectory on the grid t_k = k·dt, k = 0..N.
+
+    Attributes
+    ----------
+    t : (N + 1,)
+    q, qd : (N + 1, n)
+        Joint positions and velocities (``units``).
+    tau : (N + 1, n)
+        Applied torque: ``tau[k]`` is held over [t_k, t_k+1); ``tau[N]`` is what the
+        controller commands at the last sample. N·m, in every unit system.
+    q_ref, qd_ref : (N + 1, n)
+        The reference the controller was given at the samples (``units``).
+    units : str
+        ``"rad"`` or ``"deg"``.
+    law : str
+        ``"ntsm"`` or ``"fntsm"``.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    q_ref: np.ndarray
+    qd_ref: np.ndarray
+    units: str = "rad"
+    law: str = ""
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error e1 = q_ref − q, (N + 1, n)."""
+        return self.q_ref - self.q
+
+    @property
+    def error_rate(self) -> np.ndarray:
+        """e2 = q̇_ref − q̇, (N + 1, n)."""
+        return self.qd_ref - self.qd
+
+    def degrees(self) -> Trajectory:
+        """The same trajectory with angles in degrees (τ unchanged)."""
+        if self.units == "deg":
+            return self
+        k = 180.0 / math.pi
+        return replace(self, q=self.q * k, qd=self.qd * k, q_ref=self.q_ref * k,
+                       qd_ref=self.qd_ref * k, units="deg")
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+# ---------------------------------------------------------------------------
+# The compiled kernel
+# ---------------------------------------------------------------------------
+
+
+def _package_folder(robot: str | Path | GeneratedPackage) -> tuple[Path, dict]:
+    if isinstance(robot, GeneratedPackage):
+        return Path(robot.folder), robot.manifest
+    folder = Path(robot)
+    if not (folder / "manifest.json").is_file():
+        folder = PROJECT / "generated" / str(robot)
+    if not (folder / "manifest.json").is_file():
+        raise FileNotFoundError(f"no generated folder for {robot!r} (looked for {folder}/"
+                                f"manifest.json); run `kanegen generate {robot}`")
+    manifest = read_manifest(folder)
+    check_fresh(folder, manifest)
+    return folder, manifest
+
+
+def kernel_spec(manifest: dict) -> SimpleNamespace:
+    """The one spec object of ``templates/c/simulate.c.j2``."""
+    robot = manifest["robot"]
+    names = {f["name"] for f in manifest["functions"]}
+    missing = [f for f in ("forward_dynamics", *(PROGRAMS[law] for law in LAWS))
+               if f not in names]
+    if missing:
+        raise ValueError(f"{robot}: the generated folder lacks {', '.join(missing)}; "
+                         f"regenerate it with `kanegen generate {robot}`")
+    n = int(manifest["dof"])
+    num_params = len(manifest["parameters"])
+    return SimpleNamespace(robot=robot, header=f"{robot}.h", dof=n,
+                           has_params=num_params > 0, num_params=num_params,
+                           gains_size=gains_size(n), laws=list(LAWS))
+
+
+def render_kernel(spec: SimpleNamespace) -> str:
+    """The C source of the stepping kernel for ``spec``."""
+    import jinja2
+
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(build.TEMPLATES_DIR)),
+                             keep_trailing_newline=True, trim_blocks=True,
+                             lstrip_blocks=True, undefined=jinja2.StrictUndefined)
+    return env.get_template(TEMPLATE).render(spec=spec)
+
+
+_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+_ARGTYPES = [ctypes.c_long, ctypes.c_double, *[_DOUBLE_P] * 14, ctypes.POINTER(ctypes.c_long)]
+_libraries: dict[Path, ctypes.CDLL] = {}
+_lock = threading.Lock()
+
+
+def build_kernel(folder: Path, manifest: dict, cache_dir: Path | None = None) -> Path:
+    """Compile (or find in the cache) the kernel of a generated folder; its path.
+
+    Raises :class:`sim.build.CompilerUnavailable` without a working C compiler.
+    """
+    spec = kernel_spec(manifest)
+    source = render_kernel(spec)
+    cmd = build.compiler_command()
+    exe = os.stat(cmd[0])
+    digest = hashlib.sha256()
+    parts = [_KERNEL_VERSION, shlex.join(cmd), str(exe.st_size), str(exe.st_mtime_ns),
+             shlex.join(FLAGS), sys.platform, platform.machine(), platform.processor(), source]
+    for part in parts:
+        digest.update(part.encode() + b"\0")
+    for path in [folder / f"{spec.robot}.c", *sorted(folder.glob("*.h"))]:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    key = digest.hexdigest()[:24]
+    root = Path(cache_dir) if cache_dir else build.cache_root()
+    out_dir = root / "simulate" / f"{spec.robot}-{key}"
+    library = out_dir / f"lib{spec.robot}_simulate.so"
+    if library.exists():
+        return library
+    out_dir.mkdir(parents=True, exist_ok=True)
+    kernel = out_dir / f"{spec.robot}_simulate.c"
+    tmp = kernel.with_suffix(f".{os.getpid()}.tmp")
+    tmp.write_text(source, encoding="utf-8")
+    os.replace(tmp, kernel)
+    build.compile_shared([kernel, folder / f"{spec.robot}.c"], library,
+                         include_dirs=[folder], cflags=FLAGS, extra_flags=["-lm"], cc=cmd)
+    return library
+
+
+def _load(library: Path) -> ctypes.CDLL:
+    with _lock:
+        lib = _libraries.get(library)
+        if lib is None:
+            lib = ctypes.CDLL(str(library))
+            _libraries[library] = lib
+        return lib
+
+
+def _ptr(array: np.ndarray | None):
+    return None if array is None else array.ctypes.data_as(_DOUBLE_P)
+
+
+# ---------------------------------------------------------------------------
+# Simulator
+# ---------------------------------------------------------------------------
+
+
+class Simulator:
+    """Closed-loop simulator of one generated robot (compiled on construction).
+
+    Parameters
+    ----------
+    robot : str, path or GeneratedPackage
+        A shipped robot name (``generated/<robot>/``), a generated folder, or a
+        loaded package.
+    cache_dir : path, optional
+        Where the compiled kernel goes; default the kanegen cache
+        (``$KANEGEN_CACHE`` or ``~/.cache/kanegen``).
+    """
+
+    def __init__(self, robot: str | Path | GeneratedPackage = "planar2",
+                 cache_dir: Path | None = None):
+        self.folder, self.manifest = _package_folder(robot)
+        self.robot = self.manifest["robot"]
+        self.dof = int(self.manifest["dof"])
+        self.param_names = [p["name"] for p in self.manifest["parameters"]]
+        self.default_params = np.array([p["default"] for p in self.manifest["parameters"]],
+                                       dtype=float)
+        self.library = build_kernel(self.folder, self.manifest, cache_dir)
+        lib = _load(self.library)
+        self._entry = {}
+        for law in LAWS:
+            fn = getattr(lib, f"{self.robot}_simulate_{law}")
+            fn.argtypes = _ARGTYPES
+            fn.restype = ctypes.c_int
+            self._entry[law] = fn
+
+    def params(self, values: Mapping[str, float] | Sequence[float] | np.ndarray | None = None
+               ) -> np.ndarray:
+        """Runtime parameters: the defaults, updated by name from a mapping, or a full vector."""
+        p = self.default_params.copy()
+        if values is None:
+            return p
+        if isinstance(values, Mapping):
+            for name, value in values.items():
+                if name not in self.param_names:
+                    raise ValueError(f"{self.robot}: unknown parameter {name!r}; known: "
+                                     f"{', '.join(self.param_names)}")
+                p[self.param_names.index(name)] = float(value)
+            return p
+        array = np.asarray(values, dtype=float)
+        if array.shape != p.shape:
+            raise ValueError(f"{self.robot}: expected {p.size} parameters "
+                             f"({', '.join(self.param_names)}), got shape {array.shape}")
+        return array.copy()
+
+    def _vector(self, name: str, value, allow_scalar: bool = False) -> np.ndarray:
+        array = np.asarray(value, dtype=float)
+        if allow_scalar and array.ndim == 0:
+            array = np.full(self.dof, float(array))
+        if array.shape != (self.dof,):
+            raise ValueError(f"{name}: expected shape ({self.dof},), got {array.shape}")
+        return np.ascontiguousarray(array)
+
+    def _samples(self, name: str, array, rows: int) -> np.ndarray:
+        array = np.ascontiguousarray(np.asarray(array, dtype=float))
+        if array.shape != (rows, self.dof):
+            raise ValueError(f"{name}: expected shape ({rows}, {self.dof}), got {array.shape}")
+        return array
+
+    def run(
+        self,
+        law: str,
+        gains: Gains,
+        reference: Reference,
+        q0: Sequence[float] | np.ndarray,
+        qd0: Sequence[float] | np.ndarray,
+        *,
+        duration: float,
+        dt: float = 1e-4,
+        disturbance: Disturbance | None = None,
+        params: Mapping[str, float] | Sequence[float] | None = None,
+        plant_params: Mapping[str, float] | Sequence[float] | None = None,
+        torque_limit: float | Sequence[float] | None = None,
+    ) -> Trajectory:
+        """Simulate ``duration`` seconds of the closed loop; radians, SI units.
+
+        Parameters
+        ----------
+        law : ``"ntsm"`` or ``"fntsm"``
+        gains : Gains
+            Gains of the law (:class:`codegen.control.Gains`).
+        reference : callable
+            ``reference(t) -> (q_ref, qd_ref, qdd_ref)`` for an array of times, each
+            (len(t), n); sampled on the grid before the run.
+        q0, qd0 : (n,)
+            Initial state.
+        duration, dt : float
+            Run length and RK4 step = control period [s]; N = round(duration / dt).
+        disturbance : callable, optional
+            ``F(t)`` (len(t), n), sampled at t = j·dt/2, j = 0..2N (the RK4 stages).
+        params : optional
+            The controller's model parameters (mapping of overrides or full vector);
+            default the generated defaults.
+        plant_params : optional
+            The plant's parameters; default ``params`` (no model uncertainty).
+        torque_limit : float or (n,), optional
+            Symmetric limits: τ is clipped to [−limit, limit]; default none.
+
+        Raises
+        ------
+        SimulationDiverged
+            At the first sample whose state is not finite.
+        """
+        if law not in self._entry:
+            raise ValueError(f"law must be one of {', '.join(LAWS)}, got {law!r}")
+        if not (dt > 0 and math.isfinite(dt)) or not (duration > 0 and math.isfinite(duration)):
+            raise ValueError(f"need dt > 0 and duration > 0, got dt={dt}, duration={duration}")
+        steps = round(duration / dt)
+        if steps < 1:
+            raise ValueError(f"duration {duration} s is shorter than one step dt = {dt} s")
+        n = self.dof
+        t = np.arange(steps + 1) * dt
+        q_ref, qd_ref, qdd_ref = (self._samples(name, a, steps + 1) for name, a in
+                                  zip(("q_ref", "qd_ref", "qdd_ref"), reference(t), strict=True))
+        force = None
+        if disturbance is not None:
+            force = self._samples("disturbance", disturbance(np.arange(2 * steps + 1) * (dt / 2)),
+                                  2 * steps + 1)
+        p_ctrl = self.params(params)
+        p_plant = self.params(plant_params) if plant_params is not None else p_ctrl
+        limit = None
+        if torque_limit is not None:
+            limit = self._vector("torque_limit", torque_limit, allow_scalar=True)
+            if np.any(~(limit >= 0)):
+                raise ValueError(f"torque_limit: must be >= 0, got {limit.tolist()}")
+        gain_vector = np.ascontiguousarray(gains.vector(n))
+        x0 = self._vector("q0", q0), self._vector("qd0", qd0)
+        out_t = np.empty(steps + 1)
+        out = [np.full((steps + 1, n), np.nan) for _ in range(3)]
+        bad = ctypes.c_long(-1)
+        status = self._entry[law](
+            steps, dt, _ptr(x0[0]), _ptr(x0[1]), _ptr(q_ref), _ptr(qd_ref), _ptr(qdd_ref),
+            _ptr(force), _ptr(gain_vector), _ptr(p_ctrl), _ptr(p_plant), _ptr(limit),
+            _ptr(out_t), *(_ptr(a) for a in out), ctypes.byref(bad))
+        if status != 0:
+            k = int(bad.value)
+            partial = Trajectory(out_t[:k], out[0][:k], out[1][:k], out[2][:k], q_ref[:k],
+                                 qd_ref[:k], law=law)
+            raise SimulationDiverged(law, k, k * dt, partial)
+        return Trajectory(out_t, out[0], out[1], out[2], q_ref, qd_ref, law=law)
+
+
+_simulators: dict[str, Simulator] = {}
+
+
+def simulate(robot: str | Path | GeneratedPackage, law: str, gains: Gains,
+             reference: Reference, q0, qd0, **options) -> Trajectory:
+    """One closed-loop run; see :meth:`Simulator.run` for the arguments.
+
+    The :class:`Simulator` of ``robot`` (and its compiled kernel) is kept for the
+    next call.
+    """
+    key = str(robot.folder if isinstance(robot, GeneratedPackage) else robot)
+    with _lock:
+        sim = _simulators.get(key)
+    if sim is None:
+        sim = Simulator(robot)
+        with _lock:
+            _simulators[key] = sim
+    return sim.run(law, gains, reference, q0, qd0, **options)

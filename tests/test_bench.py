@@ -1,0 +1,73 @@
+"""`kanegen bench`: the JSON schema, every backend present and checked, mismatches reported.
+
+No timed assertions: only the structure of the results and the checks against the
+numeric path are tested.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from click.testing import CliRunner
+
+from codegen.cli import main
+from sim.bench import backends, runner
+
+KEYS = {"robot", "function", "backend", "mode", "batch", "median_ns", "min_ns", "max_ns",
+        "repeats", "checked", "max_error", "status"}
+
+
+def test_quick_bench_of_planar2_writes_checked_records(tmp_path):
+    out, md = tmp_path / "bench.json", tmp_path / "bench.md"
+    result = CliRunner().invoke(main, ["bench", "--quick", "--robot", "planar2", "--json",
+                                       str(out), "--markdown", str(md)])
+    assert result.exit_code == 0, result.output
+    records = json.loads(out.read_text())
+    assert isinstance(records, list) and records
+    for rec in records:
+        assert KEYS <= rec.keys(), rec
+        assert rec["robot"] == "planar2"
+        assert rec["mode"] in runner.MODES
+        assert rec["status"] in ("ok", "mismatch", "unavailable")
+        if rec["status"] == "ok":
+            assert rec["checked"] is True
+            assert rec["max_error"] <= 1e-9
+            assert 0 < rec["min_ns"] <= rec["median_ns"] <= rec["max_ns"]
+            assert rec["repeats"] == 3
+        else:
+            assert rec["median_ns"] is None and rec["error"]
+    ok = {r["backend"] for r in records if r["status"] == "ok"}
+    assert ok | {"pinocchio-cpp"} == set(runner.BACKENDS), ok
+    assert not [r for r in records if r["status"] == "mismatch"]
+    cpp = [r for r in records if r["backend"] == "pinocchio-cpp"]
+    assert cpp and all(r["status"] in ("ok", "unavailable") for r in cpp)
+    modes = {(r["backend"], r["mode"], r["batch"]) for r in records if r["status"] == "ok"}
+    for expected in [("jinja-c", "python-call", 1), ("jinja-c", "python-batch", 1000),
+                     ("jinja-c", "c-loop", 1), ("casadi-c", "c-loop", 1),
+                     ("numpy", "python-batch", 1000), ("numeric", "python-call", 1)]:
+        assert expected in modes
+    assert not any(r["batch"] == 100000 for r in records)     # --quick: N = 1000 only
+    assert "### planar2" in md.read_text()
+
+
+def test_a_wrong_backend_is_a_mismatch_without_time(monkeypatch):
+    honest = backends.Numpy.callable
+
+    def wrong(self, case, function, mode):
+        f = honest(self, case, function, mode)
+        return lambda *args: np.asarray(f(*args)) * (1 + 1e-6) + 1e-3
+
+    monkeypatch.setattr(backends.Numpy, "callable", wrong)
+    opts = runner.Options(robots=["planar2"], functions=["mass_matrix", "gravity"],
+                          backends=["numpy", "jinja-c"], repeats=1, quick=True,
+                          batches=(1000,), target_ns=1e5, generation=False)
+    records = runner.run(opts).records
+    wrong_ones = [r for r in records if r.backend == "numpy"]
+    assert {(r.mode, r.function) for r in wrong_ones} == {
+        (m, f) for m in ("python-call", "python-batch") for f in ("mass_matrix", "gravity")}
+    for r in wrong_ones:
+        assert r.status == "mismatch" and r.checked
+        assert r.median_ns is None and r.min_ns is None and r.max_ns is None
+        assert r.max_error > 1e-9 and "numeric" in r.error
+    assert all(r.status == "ok" and r.median_ns > 0 for r in records if r.backend == "jinja-c")
