@@ -16,6 +16,9 @@ from codegen.robot_toml import RobotSpecError, load_robot, shipped_robots
 console = Console()
 GENERATED = Path(__file__).resolve().parents[1] / "generated"
 STAGE_COLUMNS = ("derive", "cse", "emit", "casadi", "compile")
+OPS_HEADERS = {"mass_matrix": "M", "coriolis_matrix": "C", "gravity": "G",
+               "nonlinear_effects": "h", "inverse_dynamics": "τ", "forward_dynamics": "q̈",
+               "ntsm_torque": "NTSM", "fntsm_torque": "FNTSM"}
 
 
 def _load(name: str):
@@ -86,9 +89,11 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
 
     if urdf_file is None and (tip or urdf_name or locked):
         raise click.UsageError("--tip, --name and --lock need --urdf FILE")
-    table = Table(title=f"kanegen generate → {out_dir}")
-    for column in ("robot", "dof", *STAGE_COLUMNS, "total s", "operations (M, C, G, h, τ, q̈)"):
+    table = Table(title=f"kanegen generate → {out_dir}: seconds per stage")
+    for column in ("robot", "dof", *STAGE_COLUMNS, "total"):
         table.add_column(column, justify="right")
+    ops_table = Table(title="operations per generated function")
+    ops_table.add_column("robot")
     loaders = [lambda name=name: _load(name)
                for name in (robots if urdf_file else _robots(robots))]
     if urdf_file is not None:
@@ -113,10 +118,14 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
                                   "the numpy module will be used[/yellow]")
             progress.advance(task)
             seconds = [f"{report.seconds.get(s, 0.0):.2f}" for s in STAGE_COLUMNS]
-            ops = ", ".join(str(v) for v in report.operations.values())
             table.add_row(robot.name, str(robot.dof), *seconds,
-                          f"{sum(report.seconds.values()):.2f}", ops)
+                          f"{sum(report.seconds.values()):.2f}")
+            if len(ops_table.columns) == 1:
+                for name in report.operations:
+                    ops_table.add_column(OPS_HEADERS.get(name, name), justify="right")
+            ops_table.add_row(robot.name, *(str(v) for v in report.operations.values()))
     console.print(table)
+    console.print(ops_table)
 
 
 @main.command()

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import tomllib
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -177,24 +178,11 @@ class _DHLoader(_Loader):
         return lower, upper
 
     def dh_link(self, data: Any, key: str, frame: Matrix) -> Link:
-        spec = self.table(data, key, {"name", "mass", "com", "inertia"}, {"rotation"})
-        name = spec["name"]
-        if not isinstance(name, str) or not _IDENTIFIER.match(name):
-            raise self.error(f"{key}.name", f"{name!r} is not an identifier")
-        mass = self.expr(spec["mass"], f"{key}.mass")
-        m = float(self.evaluate(mass, f"{key}.mass"))
-        if not m > 0:
-            raise self.error(f"{key}.mass", f"must be positive, got {m:g}")
-        local = (self.rotation(spec["rotation"], f"{key}.rotation") if "rotation" in spec
-                 else Matrix(sp.eye(3)))
-        inertia = self.matrix(spec["inertia"], f"{key}.inertia")
-        self.check_inertia(self.evaluate(inertia, f"{key}.inertia"), f"{key}.inertia")
-        com = self.vector(spec["com"], f"{key}.com", 3)
+        """A link given in its DH frame, moved to the base frame at home by ``frame``."""
+        link = self.link(data, key)
         rotation = frame[:3, :3]
-        return Link(
-            name=name,
-            mass=mass,
-            com=Matrix((frame[:3, 3] + rotation * com).applyfunc(_clean)),
-            rotation=Matrix((rotation * local).applyfunc(_clean)),
-            inertia=inertia,
+        return replace(
+            link,
+            com=Matrix((frame[:3, 3] + rotation * link.com).applyfunc(_clean)),
+            rotation=Matrix((rotation * link.rotation).applyfunc(_clean)),
         )

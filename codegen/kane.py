@@ -32,44 +32,29 @@ axes and home frames cancel, and identical subexpressions share one symbol.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
 from types import MappingProxyType
 
 import sympy as sp
 
 from codegen import lie
-from codegen.model import Definitions, DynamicsModel
+from codegen.model import Definitions, DynamicsModel, Stopwatch, joint_symbols, trig_definitions
 from codegen.robot import Robot
 
 Matrix = sp.ImmutableMatrix
 Pose = tuple[Matrix, Matrix]
 
-#: The former name of :class:`codegen.model.DynamicsModel`.
-KaneModel = DynamicsModel
 
 
 def derive(robot: Robot) -> DynamicsModel:
     """Derive Kane's equations of ``robot`` (non-runtime parameters substituted first)."""
-    timings: dict[str, float] = {}
-    clock = time.perf_counter()
-
-    def lap(stage: str) -> None:
-        nonlocal clock
-        now = time.perf_counter()
-        timings[stage] = now - clock
-        clock = now
-
+    watch = Stopwatch()
+    lap = watch.lap
     robot = robot.resolved()
     n = robot.dof
-    q = tuple(sp.Symbol(f"q{i + 1}", real=True) for i in range(n))
-    qd = tuple(sp.Symbol(f"qd{i + 1}", real=True) for i in range(n))
-    qdd = tuple(sp.Symbol(f"qdd{i + 1}", real=True) for i in range(n))
+    q, qd, qdd = joint_symbols(n)
     program = Definitions()
-    for i, joint in enumerate(robot.joints):
-        if joint.type == "revolute":
-            for name, fn in (("s", sp.sin), ("c", sp.cos)):
-                program.definitions.append((sp.Symbol(f"{name}_q{i + 1}", real=True), fn(q[i])))
+    program.definitions.extend(trig_definitions(robot, q))
 
     def sincos(i: int) -> tuple[sp.Expr, sp.Expr]:
         return sp.Symbol(f"s_q{i + 1}", real=True), sp.Symbol(f"c_q{i + 1}", real=True)
@@ -174,5 +159,5 @@ def derive(robot: Robot) -> DynamicsModel:
         G=Matrix(gravity),
         h=Matrix(h),
         tau=Matrix(tau),
-        timings=MappingProxyType(timings),
+        timings=MappingProxyType(watch.seconds),
     )

@@ -7,6 +7,7 @@ Both derivations, :func:`codegen.kane.derive` (the paper's, the reference) and
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -20,6 +21,32 @@ Pose = tuple[Matrix, Matrix]
 
 #: Output names of :class:`DynamicsModel`, in the order they are documented.
 OUTPUTS = ("M", "C", "G", "h", "tau")
+
+
+def joint_symbols(n: int) -> tuple[tuple[sp.Symbol, ...], ...]:
+    """(q, q̇, q̈) symbols ``q1..qn``, ``qd1..``, ``qdd1..``: the documented input names."""
+    return tuple(tuple(sp.Symbol(f"{name}{i + 1}", real=True) for i in range(n))
+                 for name in ("q", "qd", "qdd"))
+
+
+def trig_definitions(robot: Robot, q: Sequence[sp.Symbol]) -> list[tuple[sp.Symbol, sp.Expr]]:
+    """``s_qi = sin(qi)``, ``c_qi = cos(qi)`` for each revolute joint: computed once."""
+    return [(sp.Symbol(f"{name}_q{i + 1}", real=True), fn(q[i]))
+            for i, joint in enumerate(robot.joints) if joint.type == "revolute"
+            for name, fn in (("s", sp.sin), ("c", sp.cos))]
+
+
+class Stopwatch:
+    """Seconds per named stage: ``lap(name)`` closes the stage that just ran."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+        self._clock = time.perf_counter()
+
+    def lap(self, stage: str) -> None:
+        now = time.perf_counter()
+        self.seconds[stage] = now - self._clock
+        self._clock = now
 
 
 @dataclass(frozen=True)

@@ -22,13 +22,12 @@ the joints, in joint frames that keep the sparsity of the robot's axes:
 
 from __future__ import annotations
 
-import time
 from types import MappingProxyType
 
 import sympy as sp
 
 from codegen.lie import hat
-from codegen.model import Definitions, DynamicsModel
+from codegen.model import Definitions, DynamicsModel, Stopwatch, joint_symbols, trig_definitions
 from codegen.robot import Robot
 
 Matrix = sp.ImmutableMatrix
@@ -202,26 +201,13 @@ def derive(robot: Robot) -> DynamicsModel:
     Returns the same container as :func:`codegen.kane.derive`, with the same input
     symbols, so backends and tests treat both alike.
     """
-    timings: dict[str, float] = {}
-    clock = time.perf_counter()
-
-    def lap(stage: str) -> None:
-        nonlocal clock
-        now = time.perf_counter()
-        timings[stage] = now - clock
-        clock = now
-
+    watch = Stopwatch()
+    lap = watch.lap
     robot = robot.resolved()
     n = robot.dof
-    q = tuple(sp.Symbol(f"q{i + 1}", real=True) for i in range(n))
-    qd = tuple(sp.Symbol(f"qd{i + 1}", real=True) for i in range(n))
-    qdd = tuple(sp.Symbol(f"qdd{i + 1}", real=True) for i in range(n))
+    q, qd, qdd = joint_symbols(n)
     defs = Definitions(prefix="r")
-    trig: list[tuple[sp.Symbol, sp.Expr]] = []
-    for i, joint in enumerate(robot.joints):
-        if joint.type == "revolute":
-            trig += [(sp.Symbol(f"s_q{i + 1}", real=True), sp.sin(q[i])),
-                     (sp.Symbol(f"c_q{i + 1}", real=True), sp.cos(q[i]))]
+    trig = trig_definitions(robot, q)
 
     joints, links = [], []
     previous = [sp.S.Zero] * 3
@@ -340,5 +326,5 @@ def derive(robot: Robot) -> DynamicsModel:
         G=Matrix(gravity),
         h=Matrix(h),
         tau=Matrix(tau),
-        timings=MappingProxyType(timings),
+        timings=MappingProxyType(watch.seconds),
     )

@@ -11,14 +11,15 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from codegen.kane import KaneModel, derive
+from codegen.kane import derive
+from codegen.model import DynamicsModel
 from codegen.robot_toml import load_robot, shipped_robots
 
 SHIPPED = shipped_robots()
 
 
 @functools.cache
-def model_of(name: str) -> KaneModel:
+def model_of(name: str) -> DynamicsModel:
     return derive(load_robot(name))
 
 
@@ -28,14 +29,14 @@ def evaluator_of(name: str):
     return model_of(name).lambdify(["M", "C", "G", "h", "tau"], ["q", "qd", "qdd", "p"])
 
 
-def evaluate(model: KaneModel, f, q, qd, qdd, p) -> dict[str, np.ndarray]:
-    """Evaluate M, C (n×n) and G, h, τ (n,) with a :meth:`KaneModel.lambdify` function."""
+def evaluate(model: DynamicsModel, f, q, qd, qdd, p) -> dict[str, np.ndarray]:
+    """Evaluate M, C (n×n) and G, h, τ (n,) with a :meth:`DynamicsModel.lambdify` function."""
     names = ["M", "C", "G", "h", "tau"]
     values = [np.asarray(v, dtype=float) for v in f(q, qd, qdd, p)]
     return {k: v if k in ("M", "C") else v.reshape(-1) for k, v in zip(names, values, strict=True)}
 
 
-def default_params(model: KaneModel) -> np.ndarray:
+def default_params(model: DynamicsModel) -> np.ndarray:
     return np.array([p.value for p in model.robot.runtime_parameters])
 
 

@@ -51,7 +51,7 @@ def random_state(robot: str, rng: np.random.Generator) -> dict[str, np.ndarray]:
 
 
 def reference(robot: str, name: str, state: dict[str, np.ndarray]) -> np.ndarray:
-    """The symbolic model evaluated by :meth:`KaneModel.lambdify`, flat row-major."""
+    """The symbolic model evaluated by :meth:`DynamicsModel.lambdify`, flat row-major."""
     model = model_of(robot)
     values = evaluate(model, evaluator_of(robot), state["q"], state["qd"], state["qdd"],
                       state["p"])

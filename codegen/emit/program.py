@@ -2,7 +2,7 @@
 
 A :class:`Program` is one generated function: named input groups, a list of
 assignments in dependency order, and flat output expressions (row-major). It is
-built from the definitions of a :class:`codegen.kane.KaneModel` by pruning what
+built from the definitions of a :class:`codegen.model.DynamicsModel` by pruning what
 the outputs do not need, then one common-subexpression pass (:func:`sympy.cse`)
 over the definitions and outputs together, so work shared between outputs is
 done once.

@@ -116,7 +116,7 @@ class Lambdify(Backend):
 
     def note(self, case, function):
         how = ("expanded expressions" if case.dof <= LAMBDIFY_EXPANDED_MAX_DOF
-               else "KaneModel.lambdify, straight-line (expanding is too large)")
+               else "DynamicsModel.lambdify, straight-line (expanding is too large)")
         solve = "; M and h lambdified, np.linalg.solve" if function.name == "forward_dynamics" \
             else ""
         return how + solve
