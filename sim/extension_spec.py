@@ -16,8 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from codegen.templating import TEMPLATES, render
+
 #: Folder holding ``extension.c.j2``.
-TEMPLATES_DIR = Path(__file__).resolve().parent.parent / "templates"
+TEMPLATES_DIR = TEMPLATES
 #: Name of the extension template inside the templates folder.
 TEMPLATE_NAME = "extension.c.j2"
 
@@ -230,15 +232,4 @@ def render_extension(spec: Any, templates_dir: Path | None = None) -> str:
     str
         The C source text.
     """
-    import jinja2
-
-    env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(templates_dir or TEMPLATES_DIR)),
-        keep_trailing_newline=True,
-        trim_blocks=True,
-        lstrip_blocks=True,
-        undefined=jinja2.StrictUndefined,
-    )
-    # Python float literal, for __text_signature__ and docstrings
-    env.filters["pyfloat"] = lambda v: repr(float(v))
-    return env.get_template(TEMPLATE_NAME).render(spec=ExtensionSpec.coerce(spec))
+    return render(TEMPLATE_NAME, ExtensionSpec.coerce(spec), Path(templates_dir or TEMPLATES_DIR))

@@ -51,7 +51,7 @@ def check_fresh(folder: Path, manifest: dict) -> None:
 
 
 def extension_spec(manifest: dict, prefix: str = "", module_suffix: str = "c") -> Any:
-    """The :class:`sim.build.ExtensionSpec` wrapping the manifest's functions."""
+    """The :class:`sim.extension_spec.ExtensionSpec` wrapping the manifest's functions."""
     robot = manifest["robot"]
     functions = [
         SimpleNamespace(

@@ -41,6 +41,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from codegen.control import PROGRAMS, Gains, gains_size
+from codegen.templating import render
 from sim import build
 from sim.loader import GeneratedPackage, check_fresh, read_manifest
 
@@ -178,12 +179,7 @@ def kernel_spec(manifest: dict) -> SimpleNamespace:
 
 def render_kernel(spec: SimpleNamespace) -> str:
     """The C source of the stepping kernel for ``spec``."""
-    import jinja2
-
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(build.TEMPLATES_DIR)),
-                             keep_trailing_newline=True, trim_blocks=True,
-                             lstrip_blocks=True, undefined=jinja2.StrictUndefined)
-    return env.get_template(TEMPLATE).render(spec=spec)
+    return render(TEMPLATE, spec)
 
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)

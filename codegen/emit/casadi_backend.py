@@ -24,6 +24,7 @@ import casadi
 import sympy as sp
 
 from codegen.emit.program import Program
+from codegen.templating import render
 
 #: Options of ``casadi.CodeGenerator``: plain C99, double precision, with a header.
 CODEGEN_OPTIONS = {
@@ -283,9 +284,7 @@ def adapter_function(robot: str, program: Program, impl: casadi.Function) -> Ada
 
 def render_adapter(spec: AdapterSpec, template: str = ADAPTER_TEMPLATE) -> str:
     """The C source of ``<robot>_casadi_adapter.c`` (or, with the header template, .h)."""
-    from codegen.emit.pipeline import environment
-
-    return environment().get_template(template).render(spec=spec)
+    return render(template, spec)
 
 
 def write_casadi(programs: Iterable[Program], robot_name: str, folder: Path) -> list[Path]:

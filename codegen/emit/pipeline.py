@@ -16,7 +16,6 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import jinja2
 import sympy as sp
 
 from codegen.emit.c_backend import c_function
@@ -27,9 +26,9 @@ from codegen.emit.writer import atomic_folder
 from codegen.model import DynamicsModel
 from codegen.recursive import derive
 from codegen.robot import Robot
+from codegen.templating import render
 
 PROJECT = Path(__file__).resolve().parents[2]
-TEMPLATES = PROJECT / "templates"
 STAGES = ("derive", "cse", "emit", "casadi")
 
 
@@ -63,17 +62,6 @@ class RenderSpec:
     @property
     def param_values(self) -> list[float]:
         return [p.value for p in self.params]
-
-
-def environment() -> jinja2.Environment:
-    return jinja2.Environment(
-        loader=jinja2.FileSystemLoader(TEMPLATES),
-        keep_trailing_newline=True,
-        trim_blocks=True,
-        lstrip_blocks=True,
-        undefined=jinja2.StrictUndefined,
-        autoescape=False,
-    )
 
 
 def spec_hash(robot: Robot) -> str:
@@ -128,7 +116,7 @@ def programs_of(model: DynamicsModel) -> list[Program]:
     return dynamics_programs(model) + control_programs(model)
 
 
-def render(model: DynamicsModel, programs: list[Program]) -> dict[str, str]:
+def render_files(model: DynamicsModel, programs: list[Program]) -> dict[str, str]:
     """The Jinja-rendered files of one robot, by file name."""
     robot = model.robot
     spec_kwargs = dict(
@@ -142,13 +130,11 @@ def render(model: DynamicsModel, programs: list[Program]) -> dict[str, str]:
     )
     c_spec = RenderSpec(**spec_kwargs, functions=tuple(c_function(robot.name, p) for p in programs))
     py_spec = RenderSpec(**spec_kwargs, functions=tuple(py_function(p) for p in programs))
-    env = environment()
     return {
-        f"{robot.name}.h": env.get_template("c/dynamics.h.j2").render(spec=c_spec),
-        f"{robot.name}.c": env.get_template("c/dynamics.c.j2").render(spec=c_spec),
-        f"{robot.name}_numpy.py": env.get_template("python/numpy_module.py.j2").render(
-            spec=py_spec),
-        "__init__.py": env.get_template("python/package.py.j2").render(spec=py_spec),
+        f"{robot.name}.h": render("c/dynamics.h.j2", c_spec),
+        f"{robot.name}.c": render("c/dynamics.c.j2", c_spec),
+        f"{robot.name}_numpy.py": render("python/numpy_module.py.j2", py_spec),
+        "__init__.py": render("python/package.py.j2", py_spec),
         "manifest.json": json.dumps(manifest(c_spec, programs), indent=1, sort_keys=True) + "\n",
     }
 
@@ -183,7 +169,7 @@ def generate(
             programs = programs_of(model)
         report.operations = {p.name: p.operations for p in programs}
         with stage("emit"):
-            for name, text in render(model, programs).items():
+            for name, text in render_files(model, programs).items():
                 (staging / name).write_text(text, encoding="utf-8")
         if casadi:
             with stage("casadi"):

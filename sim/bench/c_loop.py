@@ -16,6 +16,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from codegen.templating import render
 from sim import build
 from sim.bench import native
 from sim.bench.cases import CHECK, POOL, Case
@@ -63,7 +64,7 @@ def run_c_loop(case: Case, backend: str, repeats: int, target_ns: float
                ) -> dict[str, LoopResult]:
     """Build (or reuse) and run the harness of ``case``'s functions for ``backend``."""
     spec = harness_spec(case, backend)
-    source = native.render("c/bench_loop.c.j2", spec)
+    source = render("c/bench_loop.c.j2", spec)
     folder = Path(case.package.folder)
     sources = [folder / s.format(robot=case.name) for s in SOURCES[backend][2]]
     cmd = build.compiler_command()

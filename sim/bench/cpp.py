@@ -19,6 +19,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from codegen.templating import render
 from sim.bench import native
 from sim.bench.c_loop import LoopResult
 from sim.bench.cases import CHECK, POOL, Case
@@ -68,7 +69,7 @@ def program() -> str:
     spec = SimpleNamespace(joint_fields=JOINT_FIELDS, functions=[
         SimpleNamespace(name=name, call=call, value=value, doc=call.split("(")[0])
         for name, (call, value) in CALLS.items()])
-    return native.render("cpp/pinocchio_loop.cpp.j2", spec)
+    return render("cpp/pinocchio_loop.cpp.j2", spec)
 
 
 def pinocchio_executable(allow_compile: bool) -> native.Executable:

@@ -22,21 +22,9 @@ from pathlib import Path
 
 from sim import build
 
-TEMPLATES = build.TEMPLATES_DIR
-
 
 class NativeError(RuntimeError):
     """A harness could not be built or run (the message says why)."""
-
-
-def render(template: str, spec) -> str:
-    """Render ``templates/<template>`` with one spec object."""
-    import jinja2
-
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)),
-                             keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True,
-                             undefined=jinja2.StrictUndefined)
-    return env.get_template(template).render(spec=spec)
 
 
 @dataclass(frozen=True)
