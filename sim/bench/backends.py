@@ -30,6 +30,8 @@ class Backend:
 
     name: ClassVar[str]
     modes: ClassVar[tuple[str, ...]] = ("python-call",)
+    #: Whether ``out=`` is accepted; batches are then timed into a preallocated array.
+    takes_out: ClassVar[bool] = False
 
     def callable(self, case: Case, function: Function, mode: str):
         raise NotImplementedError
@@ -46,6 +48,7 @@ class JinjaC(Backend):
 
     name = "jinja-c"
     modes = ("python-call", "python-batch", "c-loop")
+    takes_out = True
 
     def module(self, case: Case):
         if case.package.c is None:
@@ -91,6 +94,7 @@ class Numpy(Backend):
 
     name = "numpy"
     modes = ("python-call", "python-batch")
+    takes_out = True
 
     def callable(self, case, function, mode):
         return getattr(case.package.numpy, function.name)

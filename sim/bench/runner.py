@@ -9,6 +9,7 @@ recorded as unavailable with the reason.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -148,7 +149,10 @@ def python_records(case: Case, backend_name: str, mode: str, opts: Options) -> l
                 states = [tuple(case.args(f, k)) for k in range(POOL)]
                 timing = time_call(fn, states, opts.repeats, opts.target_ns)
             else:
-                timing = time_batch(fn, case.batch(f, n), n, opts.repeats,
+                # A preallocated out= where the backend takes one: the batch then
+                # measures evaluation, not the page faults of a fresh 10 MB result.
+                timed = functools.partial(fn, out=np.empty_like(out)) if backend.takes_out else fn
+                timing = time_batch(timed, case.batch(f, n), n, opts.repeats,
                                     max(opts.target_ns, 1.0))
             records.append(_timed(case, fname, backend_name, mode, n, err, timing,
                                   opts.repeats, note))
