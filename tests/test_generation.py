@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -112,3 +113,33 @@ def test_stale_folder_is_detected(tmp_path):
     spec.write_text(spec.read_text().replace("value = 60.0", "value = 61.0"))
     with pytest.raises(StaleGenerationError, match="make generate"):
         import_generated(tmp_path / "pkgs", "tiny")
+
+
+def test_without_a_compiler_the_numpy_module_is_used_with_one_warning(tmp_path):
+    generate_module(load_robot("planar2"), tmp_path / "pkgs", casadi=False)
+    script = """
+import sys, warnings
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    import planar2
+from sim.loader import NumpyFallbackWarning
+fallback = [w for w in caught if issubclass(w.category, NumpyFallbackWarning)]
+assert planar2.BACKEND == "numpy", planar2.BACKEND
+assert len(fallback) == 1, [str(w.message) for w in caught]
+assert "no working C compiler" in str(fallback[0].message)
+import json
+print(json.dumps(planar2.mass_matrix(np.array([0.3, -0.2]), m2=50.0).tolist()))
+"""
+    env = dict(os.environ, KANEGEN_CC=str(tmp_path / "no-such-cc"),
+               KANEGEN_CACHE=str(tmp_path / "cache"))
+    result = subprocess.run([sys.executable, "-c", script, str(tmp_path / "pkgs")], env=env,
+                            cwd=REPO, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    import numpy as np
+
+    import generated.planar2 as compiled
+
+    expected = compiled.mass_matrix(np.array([0.3, -0.2]), m2=50.0)
+    np.testing.assert_allclose(json.loads(result.stdout), expected, rtol=1e-14)
