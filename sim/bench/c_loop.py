@@ -60,9 +60,13 @@ def harness_spec(case: Case, backend: str) -> SimpleNamespace:
         arrays=[SimpleNamespace(name=a, size=arrays[a]) for a in order])
 
 
-def run_c_loop(case: Case, backend: str, repeats: int, target_ns: float
+def run_c_loop(case: Case, backend: str, repeats: int, target_ns: float, count: int = POOL
                ) -> dict[str, LoopResult]:
-    """Build (or reuse) and run the harness of ``case``'s functions for ``backend``."""
+    """Build (or reuse) and run the harness of ``case``'s functions for ``backend``.
+
+    The loop cycles over the first ``count`` states: the default pool stays in cache;
+    a batch-sized count streams its states from memory as a batched call does.
+    """
     spec = harness_spec(case, backend)
     source = render("c/bench_loop.c.j2", spec)
     folder = Path(case.package.folder)
@@ -74,8 +78,8 @@ def run_c_loop(case: Case, backend: str, repeats: int, target_ns: float
         states = Path(tmp) / "states.bin"
         with open(states, "wb") as fh:
             for a in spec.arrays:
-                np.ascontiguousarray(case.states[a.name][:POOL], dtype=np.float64).tofile(fh)
-        data = native.run_json([exe.path, states, f"{target_ns:.0f}", str(repeats)])
+                np.ascontiguousarray(case.states[a.name][:count], dtype=np.float64).tofile(fh)
+        data = native.run_json([exe.path, states, f"{target_ns:.0f}", str(repeats), str(count)])
     return {f["name"]: LoopResult(tuple(f["ns"]), int(f["calls"]),
                                   np.asarray(f["outputs"], dtype=float))
             for f in data["functions"]}

@@ -160,12 +160,14 @@ def python_records(case: Case, backend_name: str, mode: str, opts: Options) -> l
 
 
 def loop_records(case: Case, backend: str, results: dict[str, LoopResult], opts: Options,
-                 postprocess: Callable | None = None, note: str = "") -> list[Record]:
+                 postprocess: Callable | None = None, note: str = "", batch: int = 1
+                 ) -> list[Record]:
+    """Records of one native loop; ``batch`` > 1 marks a loop over that many distinct states."""
     records = []
     for fname, f in case.functions.items():
         result = results.get(fname)
         if result is None:
-            records.append(_unavailable(case, fname, backend, "c-loop", 1,
+            records.append(_unavailable(case, fname, backend, "c-loop", batch,
                                         "no counterpart", opts.repeats))
             continue
         outputs = result.outputs.reshape((-1, *f.output_shape))
@@ -173,10 +175,12 @@ def loop_records(case: Case, backend: str, results: dict[str, LoopResult], opts:
             outputs = np.array([postprocess(fname, o) for o in outputs])
         err = max_error(outputs, case.references[fname])
         if not err <= RTOL:
-            records.append(_mismatch(case, fname, backend, "c-loop", 1, err, opts.repeats, note))
+            records.append(_mismatch(case, fname, backend, "c-loop", batch, err, opts.repeats,
+                                     note))
             continue
         timing = Timing(result.samples, result.calls)
-        records.append(_timed(case, fname, backend, "c-loop", 1, err, timing, opts.repeats, note))
+        records.append(_timed(case, fname, backend, "c-loop", batch, err, timing, opts.repeats,
+                              note))
     return records
 
 
@@ -206,7 +210,15 @@ def native_records(case: Case, backend: str, opts: Options, state: dict) -> list
             results = cpp.run_pinocchio_loop(case, exe, opts.repeats, opts.target_ns)
             return loop_records(case, backend, results, opts, _symmetrize, "C++, header-only")
         results = run_c_loop(case, backend, opts.repeats, opts.target_ns)
-        return loop_records(case, backend, results, opts)
+        records = loop_records(case, backend, results, opts)
+        # The same loop over as many distinct states as the largest batch: what a batched
+        # call costs once its states no longer fit in cache, without any Python.
+        count = max(opts.batches)
+        if count > POOL:
+            results = run_c_loop(case, backend, opts.repeats, opts.target_ns, count)
+            records += loop_records(case, backend, results, opts,
+                                    note=f"{count:,} distinct states", batch=count)
+        return records
     except Exception as exc:  # a harness that cannot be built or run is reported, not fatal
         why = str(exc).strip() or type(exc).__name__
         return [_unavailable(case, f, backend, "c-loop", 1, why, opts.repeats)
