@@ -142,11 +142,14 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
               "generation cost, pinocchio-cpp only if its binary is cached.")
 @click.option("--generation/--no-generation", default=None,
               help="Also time code generation per robot [default: on, off with --quick].")
+@click.option("--rounds", type=click.IntRange(1), default=1, show_default=True,
+              help="Run the whole benchmark this many times and report, per record, the "
+              "median of the rounds' medians (robust to a shared machine's slow phases).")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),
               help="Write the records as JSON.")
 @click.option("--markdown", "markdown_path", type=click.Path(dir_okay=False, path_type=Path),
               help="Write the tables as Markdown.")
-def bench(robots, functions, backends, repeats, quick, generation, json_path,
+def bench(robots, functions, backends, repeats, quick, generation, rounds, json_path,
           markdown_path) -> None:
     """Time every backend of the generated code against the numeric path and Pinocchio;
     each backend is checked equal to the numeric path (rtol 1e-9) before it is timed."""
@@ -160,12 +163,13 @@ def bench(robots, functions, backends, repeats, quick, generation, json_path,
         batches=(1000,) if quick else (1000, 100000),
         target_ns=2e6 if quick else 20e6,
         generation=(not quick) if generation is None else generation,
-        compile_pinocchio=not quick)
+        compile_pinocchio=not quick, rounds=rounds)
     try:
         check_names(opts)
     except ValueError as exc:
         raise click.BadParameter(str(exc)) from None
-    steps = len(opts.robots) * (sum(len(PLAN[b]) for b in opts.backends) + opts.generation)
+    steps = len(opts.robots) * (rounds * sum(len(PLAN[b]) for b in opts.backends)
+                                + opts.generation)
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
                   TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
                   console=console, transient=True) as progress:

@@ -71,3 +71,19 @@ def test_a_wrong_backend_is_a_mismatch_without_time(monkeypatch):
         assert r.median_ns is None and r.min_ns is None and r.max_ns is None
         assert r.max_error > 1e-9 and "numeric" in r.error
     assert all(r.status == "ok" and r.median_ns > 0 for r in records if r.backend == "jinja-c")
+
+
+def test_rounds_are_merged_per_record():
+    """Medians of the rounds' medians; min and max over all; a mismatch wins."""
+    from sim.bench.runner import Record, Result, merge_rounds
+
+    def rec(median):
+        return Record("r", "f", "b", "c-loop", 1, median, median - 1, median + 1, 3, True, 0.0)
+
+    merged = merge_rounds([Result([rec(10.0)]), Result([rec(30.0)]), Result([rec(11.0)])])
+    (only,) = merged.records
+    assert (only.median_ns, only.min_ns, only.max_ns, only.repeats) == (11.0, 9.0, 31.0, 9)
+    assert "median of 3 rounds" in only.note
+    wrong = Record("r", "f", "b", "c-loop", 1, None, None, None, 3, True, 1.0, status="mismatch")
+    bad = merge_rounds([Result([rec(10.0)]), Result([wrong])])
+    assert bad.records[0].status == "mismatch"

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import statistics
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -49,6 +50,7 @@ class Options:
     target_ns: float = 20e6      # duration of one repeat
     generation: bool = True
     compile_pinocchio: bool = True
+    rounds: int = 1              # whole-benchmark rounds, merged by merge_rounds
 
 
 @dataclass
@@ -225,8 +227,49 @@ def native_records(case: Case, backend: str, opts: Options, state: dict) -> list
                 for f in case.functions]
 
 
+def merge_rounds(rounds: Sequence[Result]) -> Result:
+    """One result from several rounds: per record, the median of the rounds' medians and
+    the min and max over all repeats; a mismatch in any round makes the record a mismatch.
+
+    Rounds run minutes apart, so a slow phase of a shared machine shifts one round's
+    medians, not the merged one (with three or more rounds).
+    """
+    merged = dataclasses.replace(rounds[0], records=[])
+    groups: dict[tuple, list[Record]] = {}
+    for result in rounds:
+        for r in result.records:
+            groups.setdefault((r.robot, r.function, r.backend, r.mode, r.batch), []).append(r)
+    for records in groups.values():
+        bad = [r for r in records if r.status != "ok"]
+        if bad:
+            merged.records.append(bad[0])
+            continue
+        first = records[0]
+        merged.records.append(dataclasses.replace(
+            first,
+            median_ns=statistics.median(r.median_ns for r in records),
+            min_ns=min(r.min_ns for r in records),
+            max_ns=max(r.max_ns for r in records),
+            repeats=sum(r.repeats for r in records),
+            max_error=max(r.max_error for r in records),
+            note="; ".join(filter(None, [first.note, f"median of {len(records)} rounds"]))
+            if len(records) > 1 else first.note))
+    return merged
+
+
 def run(opts: Options, progress: Callable[[str, int], None] | None = None) -> Result:
-    """Run the benchmark; ``progress(description, advance)`` is called as it goes."""
+    """Run the benchmark (``opts.rounds`` times, merged); ``progress(description,
+    advance)`` is called as it goes."""
+    if opts.rounds > 1:
+        rounds = [run_once(opts, progress)]
+        later = dataclasses.replace(opts, generation=False)
+        rounds += [run_once(later, progress) for _ in range(opts.rounds - 1)]
+        return merge_rounds(rounds)
+    return run_once(opts, progress)
+
+
+def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) -> Result:
+    """One round of the benchmark."""
     result = Result(cpu=native.cpu_name())
     from sim import build
 
