@@ -310,16 +310,21 @@ class BuildInfo:
     seconds: float
 
 
-def _cpu_id() -> str:
-    # -march=native: a cache shared between machines must not mix CPUs.
+def cpuinfo(keys: tuple[str, ...]) -> str | None:
+    """The value of the first /proc/cpuinfo line starting with one of ``keys``, or None."""
     try:
         with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
             for line in fh:
-                if line.startswith(("model name", "flags", "Features")):
+                if line.startswith(keys):
                     return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    return platform.processor()
+    return None
+
+
+def _cpu_id() -> str:
+    # -march=native: a cache shared between machines must not mix CPUs.
+    return cpuinfo(("model name", "flags", "Features")) or platform.processor()
 
 
 def _build_key(parts: Sequence[tuple[str, bytes]]) -> str:

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -242,12 +241,3 @@ def table_rows(result: PaperResult) -> list[list[str]]:
                         format_value(PAPER_TABLE[law][joint][metric], metric)]
             rows.append(row)
     return rows
-
-
-def reduction(result: PaperResult, joint: str, metric: str) -> float | None:
-    """FNTSM's reduction of ``metric`` relative to NTSM (the paper's "61.5 %"), or None."""
-    a = result.results["ntsm"][joint][metric]
-    b = result.results["fntsm"][joint][metric]
-    if a is None or b is None or not a > 0 or not math.isfinite(a):
-        return None
-    return 1.0 - b / a

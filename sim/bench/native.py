@@ -48,14 +48,8 @@ def compiler_version(cmd: Sequence[str]) -> str:
 
 def cpu_name() -> str:
     """The CPU's model name from /proc/cpuinfo (or the platform's processor string)."""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
-            for line in fh:
-                if line.startswith(("model name", "Model", "Hardware")):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
+    return (build.cpuinfo(("model name", "Model", "Hardware")) or platform.processor()
+            or platform.machine())
 
 
 def _key(parts: Sequence[tuple[str, bytes]]) -> str:
