@@ -28,6 +28,7 @@ from codegen.emit.casadi_backend import to_casadi
 from codegen.emit.pipeline import programs_of
 from codegen.emit.program import Program
 from codegen.robot_toml import load_robot
+from codegen.templating import render
 from sim import numeric
 
 ROBOT = "planar2"
@@ -269,7 +270,7 @@ def test_sliding_rate_by_finite_differences(law, switching, rng):
 
 
 def _c_source(programs_: list[Program]) -> str:
-    parts = ["#include <math.h>"]
+    parts = [render("c/sincos.c.j2", None)]
     for program in programs_:
         f = c_function(ROBOT, program)
         body = "\n".join(f"    {line}" for line in (*f.unpack, *f.body, *f.store))

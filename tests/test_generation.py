@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -98,7 +99,10 @@ def test_generated_c_compiles_strictly(name, tmp_path):
 def test_generated_c_has_no_mutable_static_state():
     for name in SHIPPED:
         text = (GENERATED / name / f"{name}.c").read_text()
-        assert "static" not in text, f"{name}.c declares static data"
+        statics = [line for line in text.splitlines() if "static" in line]
+        # the only statics are the inline trig kernels
+        assert all(re.fullmatch(r"static inline (void|double) kg_\w+\(.*\)", line)
+                   for line in statics), f"{name}.c declares static data: {statics}"
         assert "malloc" not in text
 
 

@@ -2,11 +2,15 @@
 
 Each function is ``void <robot>_<name>(const double *in..., double *out)``: flat
 row-major arrays, no heap, no static state (re-entrant), ``-std=c99 -pedantic`` clean.
+The sine and cosine of one argument are computed together by the branch-free
+``kg_sincos`` of ``templates/c/sincos.c.j2``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import sympy as sp
 
 from codegen.emit.printers import CPrinter
 from codegen.emit.program import Program
@@ -32,6 +36,29 @@ class CFunction:
         return f"void {self.c_name}({', '.join([*args, 'double *restrict out'])})"
 
 
+def _statements(printer: CPrinter, assignments) -> tuple[str, ...]:
+    """``const double x = ...;`` per assignment; a ``sin(a)`` and a ``cos(a)`` of the same
+    argument become one ``kg_sincos`` call where the first of them stood."""
+    trig: dict[sp.Expr, dict[str, sp.Symbol]] = {}
+    for symbol, expr in assignments:
+        if isinstance(expr, (sp.sin, sp.cos)):
+            trig.setdefault(expr.args[0], {})[type(expr).__name__] = symbol
+    lines, done = [], set()
+    for symbol, expr in assignments:
+        if isinstance(expr, (sp.sin, sp.cos)):
+            arg = expr.args[0]
+            pair = trig[arg]
+            if len(pair) == 2:
+                if arg not in done:
+                    done.add(arg)
+                    lines.append(f"double {pair['sin']}, {pair['cos']};")
+                    lines.append(f"kg_sincos({printer.doprint(arg)}, &{pair['sin']}, "
+                                 f"&{pair['cos']});")
+                continue
+        lines.append(f"const double {symbol} = {printer.doprint(expr)};")
+    return tuple(lines)
+
+
 def c_function(robot: str, program: Program) -> CFunction:
     """Print ``program`` as the statements of a C function body."""
     printer = CPrinter()
@@ -44,8 +71,7 @@ def c_function(robot: str, program: Program) -> CFunction:
         if symbol in used
     ) + tuple(f"(void) {arg.name};" for arg, symbols in program.inputs
               if not used.intersection(symbols))
-    body = tuple(f"const double {symbol} = {printer.doprint(expr)};"
-                 for symbol, expr in program.assignments)
+    body = _statements(printer, program.assignments)
     out_arg, exprs = program.output
     store = tuple(f"out[{k}] = {printer.doprint(expr)};" for k, expr in enumerate(exprs))
     return CFunction(

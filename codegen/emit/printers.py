@@ -2,6 +2,7 @@
 
 - Integer powers are written as products (x*x*x), negative ones as 1.0/(...): no
   ``pow`` calls for what a multiplication does exactly.
+- C: sin and cos are the branch-free ``kg_sin``/``kg_cos`` of the generated file.
 - Floats keep 17 significant digits, so the printed code is bit-faithful.
 """
 
@@ -27,7 +28,14 @@ def _power_as_product(printer, expr: sp.Pow) -> str | None:
 
 
 class CPrinter(C99CodePrinter):
-    """C99 printer: unrolled integer powers, sqrt for x**(1/2)."""
+    """C99 printer: unrolled integer powers, sqrt for x**(1/2), and ``kg_sin``/``kg_cos``
+    (the branch-free kernels of ``templates/c/sincos.c.j2``) for sin and cos."""
+
+    def _print_sin(self, expr: sp.sin) -> str:
+        return f"kg_sin({self._print(expr.args[0])})"
+
+    def _print_cos(self, expr: sp.cos) -> str:
+        return f"kg_cos({self._print(expr.args[0])})"
 
     def _print_Pow(self, expr: sp.Pow) -> str:
         printed = _power_as_product(self, expr)

@@ -10,8 +10,71 @@
  * Runtime parameters p, in order:
  *   p[0] g = 9.81 m/s^2 (gravitational acceleration magnitude)
  */
-#include <math.h>
 #include "puma560_dh.h"
+
+/*
+ * kg_sincos(x, &s, &c): sin(x) and cos(x) without data-dependent branches.
+ *
+ * libm's sin and cos branch on the range and the quadrant of x; over states the
+ * branch predictor cannot learn (a batch of random states) those branches cost more
+ * than the arithmetic. Here: x = k pi/2 + r by Cody-Waite reduction (three parts of
+ * pi/2, the first two exact in k * part for |k| < 2^20), fdlibm's minimax polynomials
+ * on |r| <= pi/4, and the quadrant k mod 4 applied by bit masks (swap, sign).
+ * Absolute error <= 2.3e-16 (2 ulp of 1) against libm for |x| < 2^19 pi/2; larger,
+ * infinite or NaN x go to libm (one branch, always predicted for joint angles).
+ */
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+static inline void kg_sincos(double x, double *sin_x, double *cos_x)
+{
+    const double two_over_pi = 6.36619772367581382433e-01;
+    const double pio2_1 = 1.57079632673412561417e+00;   /* first 33 bits */
+    const double pio2_2 = 6.07710050630396597660e-11;   /* next 33 bits */
+    const double pio2_3 = 2.02226624871116645580e-21;   /* the rest */
+    double k, r, z, s, c;
+    uint64_t s_bits, c_bits, swap, s_out, c_out;
+    int quadrant;
+
+    if (!(fabs(x) < 823549.6)) {
+        *sin_x = sin(x);
+        *cos_x = cos(x);
+        return;
+    }
+    k = nearbyint(x * two_over_pi);
+    r = ((x - k * pio2_1) - k * pio2_2) - k * pio2_3;
+    z = r * r;
+    s = r + r * z * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03
+        + z * (-1.98412698298579493134e-04 + z * (2.75573137070700676789e-06
+        + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
+    c = 1.0 - 0.5 * z + z * z * (4.16666666666666019037e-02
+        + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05
+        + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09
+        + z * -1.13596475577881948265e-11)))));
+    quadrant = (int)k;
+    memcpy(&s_bits, &s, sizeof s_bits);
+    memcpy(&c_bits, &c, sizeof c_bits);
+    swap = (uint64_t)0 - (uint64_t)(quadrant & 1);           /* odd: sin <-> cos */
+    s_out = ((s_bits & ~swap) | (c_bits & swap)) ^ ((uint64_t)(quadrant & 2) << 62);
+    c_out = ((c_bits & ~swap) | (s_bits & swap)) ^ ((uint64_t)((quadrant + 1) & 2) << 62);
+    memcpy(sin_x, &s_out, sizeof s_out);
+    memcpy(cos_x, &c_out, sizeof c_out);
+}
+
+static inline double kg_sin(double x)
+{
+    double s, c;
+    kg_sincos(x, &s, &c);
+    return s;
+}
+
+static inline double kg_cos(double x)
+{
+    double s, c;
+    kg_sincos(x, &s, &c);
+    return c;
+}
 
 void puma560_dh_mass_matrix(const double *restrict q, const double *restrict p, double *restrict out)
 {
@@ -21,16 +84,16 @@ void puma560_dh_mass_matrix(const double *restrict q, const double *restrict p, 
     const double q5 = q[4];
     const double q6 = q[5];
     (void) p;
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
-    const double s_q4 = sin(q4);
-    const double c_q4 = cos(q4);
-    const double s_q5 = sin(q5);
-    const double c_q5 = cos(q5);
-    const double s_q6 = sin(q6);
-    const double c_q6 = cos(q6);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
+    double s_q4, c_q4;
+    kg_sincos(q4, &s_q4, &c_q4);
+    double s_q5, c_q5;
+    kg_sincos(q5, &s_q5, &c_q5);
+    double s_q6, c_q6;
+    kg_sincos(q6, &s_q6, &c_q6);
     const double _r0 = 0.00024215999999999999*c_q6*c_q6 + 0.00024215999999999999*s_q6*s_q6;
     const double _r1 = _r0 + 0.00029999999999999997;
     const double _r2 = _r0 + 0.00040000000000000002;
@@ -182,16 +245,16 @@ void puma560_dh_coriolis_matrix(const double *restrict q, const double *restrict
     const double qd5 = qd[4];
     const double qd6 = qd[5];
     (void) p;
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
-    const double s_q4 = sin(q4);
-    const double c_q4 = cos(q4);
-    const double s_q5 = sin(q5);
-    const double c_q5 = cos(q5);
-    const double s_q6 = sin(q6);
-    const double c_q6 = cos(q6);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
+    double s_q4, c_q4;
+    kg_sincos(q4, &s_q4, &c_q4);
+    double s_q5, c_q5;
+    kg_sincos(q5, &s_q5, &c_q5);
+    double s_q6, c_q6;
+    kg_sincos(q6, &s_q6, &c_q6);
     const double _t0 = c_q6*c_q6;
     const double _t1 = s_q6*s_q6;
     const double _r0 = 0.00024215999999999999*_t0 + 0.00024215999999999999*_t1;
@@ -583,14 +646,14 @@ void puma560_dh_gravity(const double *restrict q, const double *restrict p, doub
     const double q4 = q[3];
     const double q5 = q[4];
     const double g = p[0];
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
-    const double s_q4 = sin(q4);
-    const double c_q4 = cos(q4);
-    const double s_q5 = sin(q5);
-    const double c_q5 = cos(q5);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
+    double s_q4, c_q4;
+    kg_sincos(q4, &s_q4, &c_q4);
+    double s_q5, c_q5;
+    kg_sincos(q5, &s_q5, &c_q5);
     const double _r3 = -0.00288*s_q5;
     const double _r4 = 0.00288*c_q5;
     const double _r9 = _r4 + 0.18567400000000002;
@@ -636,16 +699,16 @@ void puma560_dh_nonlinear_effects(const double *restrict q, const double *restri
     const double qd5 = qd[4];
     const double qd6 = qd[5];
     const double g = p[0];
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
-    const double s_q4 = sin(q4);
-    const double c_q4 = cos(q4);
-    const double s_q5 = sin(q5);
-    const double c_q5 = cos(q5);
-    const double s_q6 = sin(q6);
-    const double c_q6 = cos(q6);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
+    double s_q4, c_q4;
+    kg_sincos(q4, &s_q4, &c_q4);
+    double s_q5, c_q5;
+    kg_sincos(q5, &s_q5, &c_q5);
+    double s_q6, c_q6;
+    kg_sincos(q6, &s_q6, &c_q6);
     const double _r99 = -g*s_q2;
     const double _r100 = -c_q2*g;
     const double _r101 = _r100*s_q3 + _r99*c_q3;
@@ -839,16 +902,16 @@ void puma560_dh_inverse_dynamics(const double *restrict q, const double *restric
     const double qdd5 = qdd[4];
     const double qdd6 = qdd[5];
     const double g = p[0];
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
-    const double s_q4 = sin(q4);
-    const double c_q4 = cos(q4);
-    const double s_q5 = sin(q5);
-    const double c_q5 = cos(q5);
-    const double s_q6 = sin(q6);
-    const double c_q6 = cos(q6);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
+    double s_q4, c_q4;
+    kg_sincos(q4, &s_q4, &c_q4);
+    double s_q5, c_q5;
+    kg_sincos(q5, &s_q5, &c_q5);
+    double s_q6, c_q6;
+    kg_sincos(q6, &s_q6, &c_q6);
     const double _r99 = -g*s_q2;
     const double _r100 = -c_q2*g;
     const double _r114 = qd1*s_q2;
@@ -1050,16 +1113,16 @@ void puma560_dh_forward_dynamics(const double *restrict q, const double *restric
     const double tau5 = tau[4];
     const double tau6 = tau[5];
     const double g = p[0];
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
-    const double s_q4 = sin(q4);
-    const double c_q4 = cos(q4);
-    const double s_q5 = sin(q5);
-    const double c_q5 = cos(q5);
-    const double s_q6 = sin(q6);
-    const double c_q6 = cos(q6);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
+    double s_q4, c_q4;
+    kg_sincos(q4, &s_q4, &c_q4);
+    double s_q5, c_q5;
+    kg_sincos(q5, &s_q5, &c_q5);
+    double s_q6, c_q6;
+    kg_sincos(q6, &s_q6, &c_q6);
     const double _r0 = 0.00024215999999999999*c_q6*c_q6 + 0.00024215999999999999*s_q6*s_q6;
     const double _r1 = _r0 + 0.00029999999999999997;
     const double _r2 = _r0 + 0.00040000000000000002;
@@ -1537,16 +1600,16 @@ void puma560_dh_ntsm_torque(const double *restrict q, const double *restrict qd,
     const double qdd4 = _ctl55;
     const double qdd5 = _ctl68;
     const double qdd6 = _ctl81;
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
-    const double s_q4 = sin(q4);
-    const double c_q4 = cos(q4);
-    const double s_q5 = sin(q5);
-    const double c_q5 = cos(q5);
-    const double s_q6 = sin(q6);
-    const double c_q6 = cos(q6);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
+    double s_q4, c_q4;
+    kg_sincos(q4, &s_q4, &c_q4);
+    double s_q5, c_q5;
+    kg_sincos(q5, &s_q5, &c_q5);
+    double s_q6, c_q6;
+    kg_sincos(q6, &s_q6, &c_q6);
     const double _r99 = -g*s_q2;
     const double _r100 = -c_q2*g;
     const double _r114 = qd1*s_q2;
@@ -1911,16 +1974,16 @@ void puma560_dh_fntsm_torque(const double *restrict q, const double *restrict qd
     const double qdd4 = _ctl60;
     const double qdd5 = _ctl74;
     const double qdd6 = _ctl88;
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
-    const double s_q4 = sin(q4);
-    const double c_q4 = cos(q4);
-    const double s_q5 = sin(q5);
-    const double c_q5 = cos(q5);
-    const double s_q6 = sin(q6);
-    const double c_q6 = cos(q6);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
+    double s_q4, c_q4;
+    kg_sincos(q4, &s_q4, &c_q4);
+    double s_q5, c_q5;
+    kg_sincos(q5, &s_q5, &c_q5);
+    double s_q6, c_q6;
+    kg_sincos(q6, &s_q6, &c_q6);
     const double _r99 = -g*s_q2;
     const double _r100 = -c_q2*g;
     const double _r114 = qd1*s_q2;

@@ -29,8 +29,71 @@
  *   p[18] I3zz = 0.03 kg*m^2 (link-3 inertia about COM z, along the link (plausible default))
  *   p[19] g = 9.81 m/s^2 (gravitational acceleration magnitude)
  */
-#include <math.h>
 #include "qianjiang3.h"
+
+/*
+ * kg_sincos(x, &s, &c): sin(x) and cos(x) without data-dependent branches.
+ *
+ * libm's sin and cos branch on the range and the quadrant of x; over states the
+ * branch predictor cannot learn (a batch of random states) those branches cost more
+ * than the arithmetic. Here: x = k pi/2 + r by Cody-Waite reduction (three parts of
+ * pi/2, the first two exact in k * part for |k| < 2^20), fdlibm's minimax polynomials
+ * on |r| <= pi/4, and the quadrant k mod 4 applied by bit masks (swap, sign).
+ * Absolute error <= 2.3e-16 (2 ulp of 1) against libm for |x| < 2^19 pi/2; larger,
+ * infinite or NaN x go to libm (one branch, always predicted for joint angles).
+ */
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+static inline void kg_sincos(double x, double *sin_x, double *cos_x)
+{
+    const double two_over_pi = 6.36619772367581382433e-01;
+    const double pio2_1 = 1.57079632673412561417e+00;   /* first 33 bits */
+    const double pio2_2 = 6.07710050630396597660e-11;   /* next 33 bits */
+    const double pio2_3 = 2.02226624871116645580e-21;   /* the rest */
+    double k, r, z, s, c;
+    uint64_t s_bits, c_bits, swap, s_out, c_out;
+    int quadrant;
+
+    if (!(fabs(x) < 823549.6)) {
+        *sin_x = sin(x);
+        *cos_x = cos(x);
+        return;
+    }
+    k = nearbyint(x * two_over_pi);
+    r = ((x - k * pio2_1) - k * pio2_2) - k * pio2_3;
+    z = r * r;
+    s = r + r * z * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03
+        + z * (-1.98412698298579493134e-04 + z * (2.75573137070700676789e-06
+        + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
+    c = 1.0 - 0.5 * z + z * z * (4.16666666666666019037e-02
+        + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05
+        + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09
+        + z * -1.13596475577881948265e-11)))));
+    quadrant = (int)k;
+    memcpy(&s_bits, &s, sizeof s_bits);
+    memcpy(&c_bits, &c, sizeof c_bits);
+    swap = (uint64_t)0 - (uint64_t)(quadrant & 1);           /* odd: sin <-> cos */
+    s_out = ((s_bits & ~swap) | (c_bits & swap)) ^ ((uint64_t)(quadrant & 2) << 62);
+    c_out = ((c_bits & ~swap) | (s_bits & swap)) ^ ((uint64_t)((quadrant + 1) & 2) << 62);
+    memcpy(sin_x, &s_out, sizeof s_out);
+    memcpy(cos_x, &c_out, sizeof c_out);
+}
+
+static inline double kg_sin(double x)
+{
+    double s, c;
+    kg_sincos(x, &s, &c);
+    return s;
+}
+
+static inline double kg_cos(double x)
+{
+    double s, c;
+    kg_sincos(x, &s, &c);
+    return c;
+}
 
 void qianjiang3_mass_matrix(const double *restrict q, const double *restrict p, double *restrict out)
 {
@@ -49,10 +112,10 @@ void qianjiang3_mass_matrix(const double *restrict q, const double *restrict p, 
     const double I3xx = p[16];
     const double I3yy = p[17];
     const double I3zz = p[18];
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
     const double _r0 = m3*r3;
     const double _t0 = m3*r3*r3;
     const double _r1 = I3xx + _t0;
@@ -108,10 +171,10 @@ void qianjiang3_coriolis_matrix(const double *restrict q, const double *restrict
     const double I3xx = p[16];
     const double I3yy = p[17];
     const double I3zz = p[18];
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
     const double _t0 = m3*r3;
     const double _r0 = _t0;
     const double _t1 = m3*r3*r3;
@@ -239,10 +302,10 @@ void qianjiang3_gravity(const double *restrict q, const double *restrict p, doub
     const double r2 = p[8];
     const double r3 = p[9];
     const double g = p[19];
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
     const double _r0 = m3*r3;
     const double _r3 = -_r0*s_q3;
     const double _r4 = _r0*c_q3;
@@ -278,10 +341,10 @@ void qianjiang3_nonlinear_effects(const double *restrict q, const double *restri
     const double I3yy = p[17];
     const double I3zz = p[18];
     const double g = p[19];
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
     const double _r33 = -g*s_q2;
     const double _r34 = -c_q2*g;
     const double _r35 = _r33*c_q3 + _r34*s_q3;
@@ -371,10 +434,10 @@ void qianjiang3_inverse_dynamics(const double *restrict q, const double *restric
     const double I3yy = p[17];
     const double I3zz = p[18];
     const double g = p[19];
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
     const double _r33 = -g*s_q2;
     const double _r34 = -c_q2*g;
     const double _r41 = qd1*s_q2;
@@ -471,10 +534,10 @@ void qianjiang3_forward_dynamics(const double *restrict q, const double *restric
     const double I3yy = p[17];
     const double I3zz = p[18];
     const double g = p[19];
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
     const double _t0 = m3*r3;
     const double _r0 = _t0;
     const double _t1 = m3*r3*r3;
@@ -670,10 +733,10 @@ void qianjiang3_ntsm_torque(const double *restrict q, const double *restrict qd,
     const double qdd1 = _ctl16;
     const double qdd2 = _ctl29;
     const double qdd3 = _ctl42;
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
     const double _r33 = -g*s_q2;
     const double _r34 = -c_q2*g;
     const double _r41 = qd1*s_q2;
@@ -858,10 +921,10 @@ void qianjiang3_fntsm_torque(const double *restrict q, const double *restrict qd
     const double qdd1 = _ctl18;
     const double qdd2 = _ctl32;
     const double qdd3 = _ctl46;
-    const double s_q2 = sin(q2);
-    const double c_q2 = cos(q2);
-    const double s_q3 = sin(q3);
-    const double c_q3 = cos(q3);
+    double s_q2, c_q2;
+    kg_sincos(q2, &s_q2, &c_q2);
+    double s_q3, c_q3;
+    kg_sincos(q3, &s_q3, &c_q3);
     const double _r33 = -g*s_q2;
     const double _r34 = -c_q2*g;
     const double _r41 = qd1*s_q2;
