@@ -135,7 +135,7 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
               "default: all, fntsm_torque when generated).")
 @click.option("--backend", "backends", multiple=True, help="Backend (repeatable; default: all "
               "of jinja-c, casadi-c, casadi-vm, numpy, numeric, lambdify, pinocchio, "
-              "pinocchio-cpp).")
+              "pinocchio-cpp, trivial-ext).")
 @click.option("--repeats", type=click.IntRange(1), default=None,
               help="Timed repeats per measurement [default: 7, --quick: 3].")
 @click.option("--quick", is_flag=True, help="Few repeats, short loops, batch 1000 only, no "
@@ -168,7 +168,7 @@ def bench(robots, functions, backends, repeats, quick, generation, rounds, json_
         check_names(opts)
     except ValueError as exc:
         raise click.BadParameter(str(exc)) from None
-    steps = len(opts.robots) * (rounds * sum(len(PLAN[b]) for b in opts.backends)
+    steps = len(opts.robots) * (rounds * opts.repeats * sum(len(PLAN[b]) for b in opts.backends)
                                 + opts.generation)
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
                   TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),

@@ -401,20 +401,8 @@ def ensure_built(
     sources = [Path(s) if Path(s).is_absolute() else source_dir / s for s in sources]
     ext_source = render_extension(spec, templates_dir)
     cmd = compiler_command(cc)
-    exe_stat = os.stat(cmd[0])
     ext_suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
-
-    import numpy
-
-    parts: list[tuple[str, bytes]] = [
-        ("version", _BUILD_VERSION.encode()),
-        ("python", f"{sys.version}|{sys.implementation.cache_tag}|{ext_suffix}".encode()),
-        ("numpy", f"{numpy.__version__}|{numpy.get_include()}".encode()),
-        ("platform", f"{sys.platform}|{platform.machine()}|{_cpu_id()}".encode()),
-        ("cc", f"{shlex.join(cmd)}|{exe_stat.st_size}|{exe_stat.st_mtime_ns}".encode()),
-        ("cflags", shlex.join(cflags).encode()),
-        ("extension", ext_source.encode()),
-    ]
+    parts = [*_environment_parts(cmd, cflags), ("extension", ext_source.encode())]
     for src in sources:
         parts.append((f"source:{src.name}", src.read_bytes()))
     for hdr in sorted(source_dir.glob("*.h")):
@@ -439,6 +427,39 @@ def ensure_built(
         cc=cmd,
     )
     return BuildInfo(spec.module, target, key, compiled=True, seconds=time.perf_counter() - start)
+
+
+def _environment_parts(cmd: Sequence[str], cflags: Sequence[str]) -> list[tuple[str, bytes]]:
+    """Build-key parts of everything but the sources: Python, numpy, CPU, compiler, flags."""
+    import numpy
+
+    exe_stat = os.stat(cmd[0])
+    ext_suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
+    return [
+        ("version", _BUILD_VERSION.encode()),
+        ("python", f"{sys.version}|{sys.implementation.cache_tag}|{ext_suffix}".encode()),
+        ("numpy", f"{numpy.__version__}|{numpy.get_include()}".encode()),
+        ("platform", f"{sys.platform}|{platform.machine()}|{_cpu_id()}".encode()),
+        ("cc", f"{shlex.join(cmd)}|{exe_stat.st_size}|{exe_stat.st_mtime_ns}".encode()),
+        ("cflags", shlex.join(cflags).encode()),
+    ]
+
+
+def build_source_extension(module: str, source: str, *, cc: str | Sequence[str] | None = None,
+                           cflags: Sequence[str] = OPT_FLAGS + STD_FLAGS) -> types.ModuleType:
+    """Compile the one-file extension ``source`` (cached by content, like
+    :func:`ensure_built`) and import it; raises :class:`CompilerUnavailable`."""
+    cmd = compiler_command(cc)
+    key = _build_key([*_environment_parts(cmd, cflags), ("extension", source.encode())])
+    build_dir = cache_root() / module / key[:24]
+    target = build_dir / f"{module}{importlib.machinery.EXTENSION_SUFFIXES[0]}"
+    if not target.exists():
+        build_dir.mkdir(parents=True, exist_ok=True)
+        ext_file = build_dir / f"{module}.c"
+        _write_atomic(ext_file, source)
+        compile_shared([ext_file], target, include_dirs=_python_include_dirs(),
+                       cflags=[*cflags, "-fvisibility=hidden"], cc=cmd)
+    return load_extension(target, module)
 
 
 def load_extension(path: Path | str, module: str) -> types.ModuleType:

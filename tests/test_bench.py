@@ -31,8 +31,11 @@ def test_quick_bench_of_planar2_writes_checked_records(tmp_path):
         assert rec["mode"] in runner.MODES
         assert rec["status"] in ("ok", "mismatch", "unavailable")
         if rec["status"] == "ok":
-            assert rec["checked"] is True
-            assert rec["max_error"] <= 1e-9
+            if rec["backend"] == "trivial-ext":      # the baseline computes nothing
+                assert rec["checked"] is False and rec["max_error"] is None
+            else:
+                assert rec["checked"] is True
+                assert rec["max_error"] <= 1e-9
             assert 0 < rec["min_ns"] <= rec["median_ns"] <= rec["max_ns"]
             assert rec["repeats"] == 3
         else:
@@ -48,7 +51,8 @@ def test_quick_bench_of_planar2_writes_checked_records(tmp_path):
                      ("numpy", "python-batch", 1000), ("numeric", "python-call", 1)]:
         assert expected in modes
     assert not any(r["batch"] == 100000 for r in records)     # --quick: N = 1000 only
-    assert "### planar2" in md.read_text()
+    text = md.read_text()
+    assert "### planar2" in text and "call overhead" in text
 
 
 def test_a_wrong_backend_is_a_mismatch_without_time(monkeypatch):
@@ -87,3 +91,56 @@ def test_rounds_are_merged_per_record():
     wrong = Record("r", "f", "b", "c-loop", 1, None, None, None, 3, True, 1.0, status="mismatch")
     bad = merge_rounds([Result([rec(10.0)]), Result([wrong])])
     assert bad.records[0].status == "mismatch"
+
+
+def test_passes_interleave_every_backend(monkeypatch):
+    """Each of `repeats` passes times every backend once (one repeat), merged after."""
+    calls = []
+    honest = runner.robot_pass
+
+    def spy(case, opts, state, progress, label):
+        calls.append((label, opts.repeats))
+        return honest(case, opts, state, progress, label)
+
+    monkeypatch.setattr(runner, "robot_pass", spy)
+    opts = runner.Options(robots=["planar2"], functions=["gravity"],
+                          backends=["jinja-c", "trivial-ext"], repeats=4, quick=True,
+                          batches=(1000,), target_ns=1e5, generation=False)
+    records = runner.run(opts).records
+    assert calls == [(f"{k}/4", 1) for k in range(1, 5)]
+    assert records and all(r.repeats == 4 and r.status == "ok" for r in records)
+
+
+def test_trivial_extension_checks_its_arrays_and_returns_the_output_shape():
+    from sim.bench.baseline import trivial_module
+    from sim.bench.cases import load_case
+
+    case = load_case("planar2", ["mass_matrix", "inverse_dynamics"], 256)
+    module = trivial_module(case)
+    q, qd, qdd = (case.states[a][0] for a in ("q", "qd", "qdd"))
+    m = module.mass_matrix(q)
+    assert m.shape == (2, 2) and np.array_equal(m.ravel(), [*q, 0.0, 0.0])
+    assert np.array_equal(module.inverse_dynamics(q, qd, qdd), q)
+    for bad in ([(q.astype(np.float32),)], [(q[::-1].copy()[:1],)], [(q, qd)]):
+        try:
+            module.mass_matrix(*bad[0])
+        except TypeError:
+            continue
+        raise AssertionError(f"accepted {bad}")
+
+
+def test_call_rows_subtract_the_c_loop_and_divide_by_the_baseline():
+    from sim.bench.report import call_rows
+    from sim.bench.runner import Record, Result
+
+    def rec(backend, mode, batch, ns):
+        return Record("r", "f", backend, mode, batch, ns, ns, ns, 1, True, 0.0)
+
+    result = Result([rec("jinja-c", "python-call", 1, 300.0), rec("jinja-c", "c-loop", 1, 100.0),
+                     rec("trivial-ext", "python-call", 1, 80.0),
+                     rec("jinja-c", "python-batch", 1000, 90.0),
+                     rec("jinja-c", "python-batch", 100000, 130.0),
+                     rec("jinja-c", "c-loop", 100000, 120.0)])
+    (row,) = call_rows(result)
+    assert row[4:7] == ("200 ns", "80 ns", "2.50")
+    assert row[7:] == ("100,000", "130 ns", "1.30", "120 ns", "1.08")

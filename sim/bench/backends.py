@@ -32,6 +32,8 @@ class Backend:
     modes: ClassVar[tuple[str, ...]] = ("python-call",)
     #: Whether ``out=`` is accepted; batches are then timed into a preallocated array.
     takes_out: ClassVar[bool] = False
+    #: Whether its values are checked against the numeric path (baselines compute nothing).
+    checked: ClassVar[bool] = True
 
     def callable(self, case: Case, function: Function, mode: str):
         raise NotImplementedError
@@ -204,6 +206,26 @@ class Pinocchio(Backend):
         return f"pin.{self.CALLS.get(function.name, '-')}"
 
 
+class TrivialExtension(Backend):
+    """The call-overhead baseline of :mod:`sim.bench.baseline` (not the function's values)."""
+
+    name = "trivial-ext"
+    checked = False
+
+    def callable(self, case, function, mode):
+        from sim import build
+        from sim.bench.baseline import trivial_module
+
+        try:
+            return getattr(trivial_module(case), function.name)
+        except build.CompilerUnavailable as exc:
+            raise Unavailable(f"no C compiler: {str(exc).splitlines()[0]}") from None
+
+    def note(self, case, function):
+        return "baseline: same arrays in, same output shape out, no computation"
+
+
 #: Backends in table order; ``pinocchio-cpp`` (a C++ loop only) is in :mod:`sim.bench.cpp`.
 PYTHON_BACKENDS: dict[str, Backend] = {b.name: b for b in (
-    JinjaC(), CasadiC(), CasadiVM(), Numpy(), Numeric(), Lambdify(), Pinocchio())}
+    JinjaC(), CasadiC(), CasadiVM(), Numpy(), Numeric(), Lambdify(), Pinocchio(),
+    TrivialExtension())}

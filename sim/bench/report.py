@@ -1,8 +1,9 @@
 """Present benchmark results: a rich table, Markdown for the README, JSON records.
 
-Ratios are speed-ups (the reference's time over this row's, > 1 is faster):
-``× numeric`` against ``numeric`` python-call; ``× pinocchio`` against ``pinocchio-cpp``
-for ``c-loop`` rows and against ``pinocchio`` (Python) python-call for the others.
+Speed-ups (the reference's time over this row's, > 1 is faster): ``× numeric`` against
+``numeric`` python-call; ``× pinocchio`` against ``pinocchio-cpp`` for ``c-loop`` rows and
+against ``pinocchio`` (Python) python-call for the others. Cost ratios (``A / B``, this
+row's time over the reference's, < 1 is cheaper) in the summaries, as the goals are stated.
 """
 
 from __future__ import annotations
@@ -68,25 +69,63 @@ def rows(result: Result, robot: str) -> list[tuple[str, ...]]:
     return out
 
 
+def format_cost(ns: float | None, reference: float | None) -> str:
+    """``ns / reference`` as a plain number (a cost ratio: < 1 is cheaper)."""
+    if reference is None or ns is None or reference <= 0:
+        return "-"
+    return f"{ns / reference:.2f}"
+
+
 SUMMARY = (("jinja-c", "c-loop"), ("casadi-c", "c-loop"), ("pinocchio-cpp", "c-loop"),
            ("jinja-c", "python-call"), ("pinocchio", "python-call"), ("numeric", "python-call"))
 SUMMARY_COLUMNS = ("robot", "function", "ops", "jinja-c C loop", "casadi-c C loop",
-                   "pinocchio-cpp", "C loop vs pinocchio-cpp", "jinja-c from Python",
-                   "pinocchio from Python", "Python vs pinocchio", "numeric",
+                   "pinocchio-cpp", "C loop / pinocchio-cpp", "jinja-c from Python",
+                   "pinocchio from Python", "Python / pinocchio", "numeric",
                    "C loop vs numeric")
+CALL_COLUMNS = ("robot", "function", "python-call", "c-loop", "call overhead", "trivial-ext",
+                "overhead / trivial", "batch", "per state", "batch / c-loop",
+                "c-loop, distinct states", "batch / distinct")
 
 
 def summary_rows(result: Result) -> list[tuple[str, ...]]:
-    """One row per robot and function: the headline medians and speed-ups."""
+    """One row per robot and function: the headline medians, cost ratios (ours over
+    theirs) and the speed-up over the numeric path."""
     ref = _lookup(result.records)
     out = []
     seen = dict.fromkeys((r.robot, r.function, r.operations) for r in result.records)
     for robot, function, ops in seen:
         t = [ref.get((robot, function, b, m)) for b, m in SUMMARY]
         out.append((robot, function, str(ops or "-"), format_ns(t[0]), format_ns(t[1]),
-                    format_ns(t[2]), format_ratio(t[2], t[0]), format_ns(t[3]),
-                    format_ns(t[4]), format_ratio(t[4], t[3]), format_ns(t[5]),
+                    format_ns(t[2]), format_cost(t[0], t[2]), format_ns(t[3]),
+                    format_ns(t[4]), format_cost(t[3], t[4]), format_ns(t[5]),
                     format_ratio(t[5], t[0])))
+    return out
+
+
+def call_rows(result: Result, backend: str = "jinja-c") -> list[tuple[str, ...]]:
+    """Per robot and function of ``backend``: the call overhead (python-call − c-loop)
+    against the trivial extension's call, and the largest batch's cost per state against
+    the C loop (cached states) and the C loop over as many distinct states."""
+    ref = _lookup(result.records)
+    batches = {}
+    for r in result.records:
+        if r.backend == backend and r.median_ns is not None and r.batch > 1:
+            key = (r.robot, r.function, r.mode)
+            if r.batch >= batches.get(key, (0, None))[0]:
+                batches[key] = (r.batch, r.median_ns)
+    out = []
+    seen = dict.fromkeys((r.robot, r.function) for r in result.records if r.backend == backend)
+    for robot, function in seen:
+        call = ref.get((robot, function, backend, "python-call"))
+        loop = ref.get((robot, function, backend, "c-loop"))
+        trivial = ref.get((robot, function, "trivial-ext", "python-call"))
+        overhead = call - loop if call is not None and loop is not None else None
+        n, batch = batches.get((robot, function, "python-batch"), (None, None))
+        distinct = batches.get((robot, function, "c-loop"), (None, None))[1]
+        out.append((robot, function, format_ns(call), format_ns(loop), format_ns(overhead),
+                    format_ns(trivial), format_cost(overhead, trivial),
+                    f"{n:,}" if n else "-", format_ns(batch), format_cost(batch, loop),
+                    format_ns(distinct), format_cost(batch, distinct)))
     return out
 
 
@@ -116,6 +155,12 @@ def rich_tables(result: Result) -> list[Table]:
     for row in summary_rows(result):
         summary.add_row(*row)
     tables.append(summary)
+    calls = Table(title="jinja-c from Python: call overhead and batches (cost ratios)")
+    for column in CALL_COLUMNS:
+        calls.add_column(column, justify="left" if column in ("robot", "function") else "right")
+    for row in call_rows(result):
+        calls.add_row(*row)
+    tables.append(calls)
     if result.generation:
         table = Table(title="generation cost (seconds)")
         for column in ("robot", *STAGES, "total"):
@@ -139,12 +184,20 @@ def machine_note(result: Result) -> str:
 def markdown(result: Result) -> str:
     """The results as Markdown tables (one per robot, then the generation cost)."""
     lines = [machine_note(result) + ".", "",
-             "Times are per evaluated state: median over the repeats, then min – max; "
-             "`× numeric` and `× pinocchio` are speed-ups (`c-loop` rows against "
-             "`pinocchio-cpp`, the others against Pinocchio from Python).", "",
+             "Times are per evaluated state: median over the repeats, then min – max. The "
+             "repeats are interleaved: each pass over a robot times every backend once. "
+             "`A / B` columns are cost ratios (< 1: A is cheaper); `× numeric` and "
+             "`× pinocchio` are speed-ups (`c-loop` rows against `pinocchio-cpp`, the "
+             "others against Pinocchio from Python).", "",
              "### summary", "", "| " + " | ".join(SUMMARY_COLUMNS) + " |",
              "|---|---|" + "---:|" * (len(SUMMARY_COLUMNS) - 2)]
     lines += ["| " + " | ".join(row) + " |" for row in summary_rows(result)]
+    lines += ["", "### jinja-c from Python: call overhead and batches", "",
+              "Call overhead = `python-call` − `c-loop`; `trivial-ext` is a FASTCALL function "
+              "taking the same arrays and returning the output shape without computing.", "",
+              "| " + " | ".join(CALL_COLUMNS) + " |",
+              "|---|---|" + "---:|" * (len(CALL_COLUMNS) - 2)]
+    lines += ["| " + " | ".join(row) + " |" for row in call_rows(result)]
     lines.append("")
     for robot in robots_of(result):
         lines += [f"### {robot}", "", "| " + " | ".join(COLUMNS) + " |",

@@ -1,5 +1,8 @@
 """Run the benchmark: every robot × function × backend × mode, checked, then timed.
 
+The repeats are interleaved: per robot, each of ``repeats`` passes times every
+backend and mode once (one repeat), and a record's median is over the passes.
+
 Each measurement is a :class:`Record`. A backend is first evaluated at the first
 ``CHECK`` states and compared with the numeric path (:func:`sim.bench.cases.max_error`);
 a mismatch is recorded with its error and no time; a backend that cannot run here is
@@ -23,7 +26,7 @@ from sim.bench.cases import CHECK, FUNCTIONS, POOL, RTOL, Case, load_case, max_e
 from sim.bench.timing import Timing, time_batch, time_call
 
 BACKENDS = ("jinja-c", "casadi-c", "casadi-vm", "numpy", "numeric", "lambdify", "pinocchio",
-            "pinocchio-cpp")
+            "pinocchio-cpp", "trivial-ext")
 MODES = ("python-call", "python-batch", "c-loop")
 #: backend -> (mode, batch size) measured; python-batch sizes are those of the options.
 PLAN = {
@@ -35,6 +38,7 @@ PLAN = {
     "lambdify": ("python-call",),
     "pinocchio": ("python-call",),
     "pinocchio-cpp": ("c-loop",),
+    "trivial-ext": ("python-call",),
 }
 NUMPY_BATCH = 1000
 
@@ -131,6 +135,13 @@ def python_records(case: Case, backend_name: str, mode: str, opts: Options) -> l
             continue
         note = backend.note(case, f)
         for n in sizes:
+            if not backend.checked:
+                states = [tuple(case.args(f, k)) for k in range(POOL)]
+                timing = time_call(fn, states, opts.repeats, opts.target_ns)
+                records.append(_record(case, fname, backend_name, mode, n, opts.repeats,
+                                       median_ns=timing.median, min_ns=timing.min,
+                                       max_ns=timing.max, calls=timing.calls, note=note))
+                continue
             try:
                 if mode == "python-call":
                     values = [backend.output(case, f, fn(*case.args(f, k))) for k in range(CHECK)]
@@ -227,34 +238,42 @@ def native_records(case: Case, backend: str, opts: Options, state: dict) -> list
                 for f in case.functions]
 
 
-def merge_rounds(rounds: Sequence[Result]) -> Result:
-    """One result from several rounds: per record, the median of the rounds' medians and
-    the min and max over all repeats; a mismatch in any round makes the record a mismatch.
-
-    Rounds run minutes apart, so a slow phase of a shared machine shifts one round's
-    medians, not the merged one (with three or more rounds).
-    """
-    merged = dataclasses.replace(rounds[0], records=[])
+def merge_records(rounds: Sequence[Sequence[Record]], note: str = "") -> list[Record]:
+    """Per record key, the median of the rounds' medians and the min and max over all
+    repeats (with one repeat per round: the median of the samples); a mismatch or an
+    unavailable backend in any round makes the record so. ``note`` is appended."""
     groups: dict[tuple, list[Record]] = {}
-    for result in rounds:
-        for r in result.records:
+    for records in rounds:
+        for r in records:
             groups.setdefault((r.robot, r.function, r.backend, r.mode, r.batch), []).append(r)
+    merged = []
     for records in groups.values():
         bad = [r for r in records if r.status != "ok"]
         if bad:
-            merged.records.append(bad[0])
+            merged.append(bad[0])
             continue
         first = records[0]
-        merged.records.append(dataclasses.replace(
+        errors = [r.max_error for r in records if r.max_error is not None]
+        merged.append(dataclasses.replace(
             first,
             median_ns=statistics.median(r.median_ns for r in records),
             min_ns=min(r.min_ns for r in records),
             max_ns=max(r.max_ns for r in records),
             repeats=sum(r.repeats for r in records),
-            max_error=max(r.max_error for r in records),
-            note="; ".join(filter(None, [first.note, f"median of {len(records)} rounds"]))
-            if len(records) > 1 else first.note))
+            max_error=max(errors) if errors else None,
+            note="; ".join(filter(None, [first.note, note]))))
     return merged
+
+
+def merge_rounds(rounds: Sequence[Result]) -> Result:
+    """One result from several whole-benchmark rounds (:func:`merge_records`).
+
+    Rounds run minutes apart, so a slow phase of a shared machine shifts one round's
+    medians, not the merged one (with three or more rounds).
+    """
+    note = f"median of {len(rounds)} rounds" if len(rounds) > 1 else ""
+    return dataclasses.replace(rounds[0], records=merge_records(
+        [r.records for r in rounds], note))
 
 
 def run(opts: Options, progress: Callable[[str, int], None] | None = None) -> Result:
@@ -285,16 +304,12 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) 
         case = load_case(robot, list(opts.functions) or None, max_batch)
         for fname, why in case.skipped.items():
             result.notes.append(f"{robot} {fname}: skipped, {why}")
-        for backend in opts.backends:
-            for mode in PLAN[backend]:
-                if progress:
-                    progress(f"{robot}: {backend} {mode}", 0)
-                if mode == "c-loop":
-                    result.records += native_records(case, backend, opts, state)
-                else:
-                    result.records += python_records(case, backend, mode, opts)
-                if progress:
-                    progress(f"{robot}: {backend} {mode}", 1)
+        # Interleaved: each of ``repeats`` passes times every backend once, so a slow
+        # phase of the machine falls on all backends alike, not on one.
+        single = dataclasses.replace(opts, repeats=1)
+        passes = [robot_pass(case, single, state, progress, f"{k + 1}/{opts.repeats}")
+                  for k in range(opts.repeats)]
+        result.records += merge_records(passes)
         if opts.generation:
             if progress:
                 progress(f"{robot}: generation cost", 0)
@@ -312,6 +327,23 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) 
         result.notes.append(f"pinocchio-cpp: {'cached' if exe.cached else 'compiled'} "
                             f"binary {exe.path}")
     return result
+
+
+def robot_pass(case: Case, opts: Options, state: dict,
+               progress: Callable[[str, int], None] | None, label: str) -> list[Record]:
+    """Every backend and mode of ``case`` once, ``opts.repeats`` repeats each."""
+    records = []
+    for backend in opts.backends:
+        for mode in PLAN[backend]:
+            if progress:
+                progress(f"{case.name} pass {label}: {backend} {mode}", 0)
+            if mode == "c-loop":
+                records += native_records(case, backend, opts, state)
+            else:
+                records += python_records(case, backend, mode, opts)
+            if progress:
+                progress(f"{case.name} pass {label}: {backend} {mode}", 1)
+    return records
 
 
 def check_names(opts: Options) -> None:

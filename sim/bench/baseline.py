@@ -1,0 +1,38 @@
+"""The call-overhead baseline: a trivial FASTCALL function per benchmarked function.
+
+``trivial-ext`` takes the same arrays as the generated function (checked: aligned,
+C-contiguous float64 of the right size) and returns a new array of the same output
+shape holding the first input (``templates/c/trivial_extension.c.j2``): the least a C
+function taking and filling numpy arrays costs from Python. The generated functions'
+call overhead, their ``python-call`` time minus their ``c-loop`` time, is reported
+against it.
+"""
+
+from __future__ import annotations
+
+import functools
+from types import ModuleType, SimpleNamespace
+
+from codegen.templating import render
+from sim import build
+from sim.bench.cases import Case
+
+
+def source(case: Case, module: str) -> str:
+    """The rendered extension of ``case``'s function signatures."""
+    functions = [SimpleNamespace(name=f.name, in_sizes=[f.sizes[a] for a in f.state_inputs],
+                                 out_shape=list(f.output_shape))
+                 for f in case.functions.values()]
+    return render("c/trivial_extension.c.j2", SimpleNamespace(module=module,
+                                                              functions=functions))
+
+
+@functools.cache
+def _module(module: str, text: str) -> ModuleType:
+    return build.build_source_extension(module, text)
+
+
+def trivial_module(case: Case) -> ModuleType:
+    """The compiled baseline of ``case`` (cached); raises build.CompilerUnavailable."""
+    module = f"_kanegen_trivial_{case.name}"
+    return _module(module, source(case, module))
