@@ -276,7 +276,6 @@ def control_law(
     ratio = let(g.p / g.q)                      # p/q
     inv_ratio = let(g.q / g.p)                  # q/p
     surface_exp = let(ratio - 1)                # p/q − 1 > 0
-    law_exp = let(2 - ratio)                    # 2 − p/q > 0
     fast_exp = let(g.r - 1) if fast else None   # r − 1 > 0
     surface, switching, accel, ksw = [], [], [], []
     for i in range(n):
@@ -285,7 +284,8 @@ def control_law(
         big1 = let(kappa * e1)
         big2 = let(kappa * e2)
         abs2 = let(sp.Abs(big2))
-        s_i = big1 + g.c[i] * big2 * abs2 ** surface_exp           # c sig(E2)^{p/q}
+        surface_pow = let(abs2 ** surface_exp)                      # |E2|^{p/q−1}
+        s_i = big1 + g.c[i] * big2 * surface_pow                    # c sig(E2)^{p/q}
         gain_1 = sp.S.One
         if fast:
             fast_pow = let(sp.Abs(big1) ** fast_exp)                # |E1|^{r−1}
@@ -299,7 +299,10 @@ def control_law(
         use_sgn = let(1 - use_sat)
         width = let(use_sat * g.phi[i] + use_sgn)                   # φ, or 1 when unused
         sw = let(use_sat * saturation(s_i / width) + use_sgn * sgn)
-        u = inv_ratio / (g.c[i] * kappa) * gain_1 * sp.sign(big2) * abs2 ** law_exp
+        # |E2|^{2−p/q} = |E2| / |E2|^{p/q−1}: one pow per joint, not two; at E2 = 0 the
+        # denominator is 1 and the power 0, as 2 − p/q > 0 makes it
+        law_pow = abs2 / (surface_pow + 1 - sp.sign(abs2))
+        u = inv_ratio / (g.c[i] * kappa) * gain_1 * sp.sign(big2) * law_pow
         ksw_i = let(g.k[i] * sw)
         accel.append(let(qdd_ref[i] + u + m * ksw_i))
         surface.append(s_i)

@@ -103,7 +103,7 @@ void panda_casadi_forward_dynamics(const double *restrict q, const double *restr
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: panda_casadi_ntsm_torque_impl, 1282 operations (1438 instructions). */
+ * CasADi: panda_casadi_ntsm_torque_impl, 1302 operations (1457 instructions). */
 void panda_casadi_ntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
@@ -121,7 +121,7 @@ void panda_casadi_ntsm_torque(const double *restrict q, const double *restrict q
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: panda_casadi_fntsm_torque_impl, 1339 operations (1503 instructions). */
+ * CasADi: panda_casadi_fntsm_torque_impl, 1359 operations (1522 instructions). */
 void panda_casadi_fntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};

@@ -103,7 +103,7 @@ void planar2_casadi_forward_dynamics(const double *restrict q, const double *res
  *   gains[13]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: tau, shape 2
- * CasADi: planar2_casadi_ntsm_torque_impl, 151 operations (185 instructions). */
+ * CasADi: planar2_casadi_ntsm_torque_impl, 156 operations (189 instructions). */
 void planar2_casadi_ntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
@@ -121,7 +121,7 @@ void planar2_casadi_ntsm_torque(const double *restrict q, const double *restrict
  *   gains[13]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: tau, shape 2
- * CasADi: planar2_casadi_fntsm_torque_impl, 168 operations (205 instructions). */
+ * CasADi: planar2_casadi_fntsm_torque_impl, 173 operations (209 instructions). */
 void planar2_casadi_fntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};

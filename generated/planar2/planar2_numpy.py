@@ -333,7 +333,7 @@ def forward_dynamics(q, qd, tau, *, m1=60.0, m2=45.0, l1=0.55, l2=0.59, r1=0.31,
 def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=60.0, m2=45.0, l1=0.55, l2=0.59, r1=0.31, r2=0.35, I1=1.1, I2=1.45, g=9.8, p=None, out=None):
     """NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
 
-    Operations: 180. Output shape: batch + (2,).
+    Operations: 188. Output shape: batch + (2,).
     """
     q = _array("ntsm_torque", "q", q, 2)
     qd = _array("ntsm_torque", "qd", qd, 2)
@@ -375,13 +375,13 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=60.0, m2=45.0, l1=0.
     _ctl0 = gain_p/gain_q
     _ctl1 = gain_q/gain_p
     _ctl2 = _ctl0 - 1
-    _ctl3 = 2 - _ctl0
-    _ctl4 = -q1 + q_ref1
-    _ctl5 = -qd1 + qd_ref1
+    _ctl3 = -q1 + q_ref1
+    _ctl4 = -qd1 + qd_ref1
+    _ctl5 = _ctl3*gain_error_scale
     _ctl6 = _ctl4*gain_error_scale
-    _ctl7 = _ctl5*gain_error_scale
-    _ctl8 = abs(_ctl7)
-    _ctl9 = _ctl6 + _ctl7*_ctl8**_ctl2*gain_c1
+    _ctl7 = abs(_ctl6)
+    _ctl8 = _ctl7**_ctl2
+    _ctl9 = _ctl5 + _ctl6*_ctl8*gain_c1
     _ctl10 = numpy.sign(_ctl9)
     _t0 = numpy.sign(gain_phi1)
     _ctl11 = (1/2)*_t0*_t0 + (1/2)*_t0
@@ -392,25 +392,26 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=60.0, m2=45.0, l1=0.
     _ctl14 = _ctl10*_ctl12 + 2*_ctl11*_t1/(_t2 + abs(_t2 - 1) + 1)
     _ctl15 = _ctl14*gain_k1
     _t3 = _ctl1/gain_error_scale
-    _ctl16 = _ctl15*gain_mass_scaled + _ctl8**_ctl3*_t3*numpy.sign(_ctl7)/gain_c1 + qdd_ref1
+    _ctl16 = _ctl15*gain_mass_scaled + _ctl7*_t3*numpy.sign(_ctl6)/(gain_c1*(_ctl8 - numpy.sign(_ctl7) + 1)) + qdd_ref1
     _ctl17 = -q2 + q_ref2
     _ctl18 = -qd2 + qd_ref2
     _ctl19 = _ctl17*gain_error_scale
     _ctl20 = _ctl18*gain_error_scale
     _ctl21 = abs(_ctl20)
-    _ctl22 = _ctl19 + _ctl20*_ctl21**_ctl2*gain_c2
-    _ctl23 = numpy.sign(_ctl22)
+    _ctl22 = _ctl21**_ctl2
+    _ctl23 = _ctl19 + _ctl20*_ctl22*gain_c2
+    _ctl24 = numpy.sign(_ctl23)
     _t4 = numpy.sign(gain_phi2)
-    _ctl24 = (1/2)*_t4*_t4 + (1/2)*_t4
-    _ctl25 = 1 - _ctl24
-    _ctl26 = _ctl24*gain_phi2 + _ctl25
-    _t5 = _ctl22/_ctl26
+    _ctl25 = (1/2)*_t4*_t4 + (1/2)*_t4
+    _ctl26 = 1 - _ctl25
+    _ctl27 = _ctl25*gain_phi2 + _ctl26
+    _t5 = _ctl23/_ctl27
     _t6 = abs(_t5)
-    _ctl27 = _ctl23*_ctl25 + 2*_ctl24*_t5/(_t6 + abs(_t6 - 1) + 1)
-    _ctl28 = _ctl27*gain_k2
-    _ctl29 = _ctl21**_ctl3*_t3*numpy.sign(_ctl20)/gain_c2 + _ctl28*gain_mass_scaled + qdd_ref2
+    _ctl28 = _ctl24*_ctl26 + 2*_ctl25*_t5/(_t6 + abs(_t6 - 1) + 1)
+    _ctl29 = _ctl28*gain_k2
+    _ctl30 = _ctl21*_t3*numpy.sign(_ctl20)/(gain_c2*(_ctl22 - numpy.sign(_ctl21) + 1)) + _ctl29*gain_mass_scaled + qdd_ref2
     qdd1 = _ctl16
-    qdd2 = _ctl29
+    qdd2 = _ctl30
     s_q1 = numpy.sin(q1)
     c_q1 = numpy.cos(q1)
     s_q2 = numpy.sin(q2)
@@ -440,14 +441,14 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=60.0, m2=45.0, l1=0.
     _t10 = 1 - gain_mass_scaled
     out[...] = 0.0
     out[..., 0] = _ctl15*_t10 + _r56
-    out[..., 1] = _ctl28*_t10 + _r50
+    out[..., 1] = _ctl29*_t10 + _r50
     return out
 
 
 def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=60.0, m2=45.0, l1=0.55, l2=0.59, r1=0.31, r2=0.35, I1=1.1, I2=1.45, g=9.8, p=None, out=None):
     """FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
 
-    Operations: 197. Output shape: batch + (2,).
+    Operations: 205. Output shape: batch + (2,).
     """
     q = _array("fntsm_torque", "q", q, 2)
     qd = _array("fntsm_torque", "qd", qd, 2)
@@ -492,16 +493,16 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=60.0, m2=45.0, l1=0
     _ctl0 = gain_p/gain_q
     _ctl1 = gain_q/gain_p
     _ctl2 = _ctl0 - 1
-    _ctl3 = 2 - _ctl0
-    _ctl4 = gain_r - 1
-    _ctl5 = -q1 + q_ref1
-    _ctl6 = -qd1 + qd_ref1
+    _ctl3 = gain_r - 1
+    _ctl4 = -q1 + q_ref1
+    _ctl5 = -qd1 + qd_ref1
+    _ctl6 = _ctl4*gain_error_scale
     _ctl7 = _ctl5*gain_error_scale
-    _ctl8 = _ctl6*gain_error_scale
-    _ctl9 = abs(_ctl8)
-    _ctl10 = abs(_ctl7)**_ctl4
+    _ctl8 = abs(_ctl7)
+    _ctl9 = _ctl8**_ctl2
+    _ctl10 = abs(_ctl6)**_ctl3
     _t0 = _ctl10*gain_beta1
-    _ctl11 = _ctl7*_t0 + _ctl7 + _ctl8*_ctl9**_ctl2*gain_c1
+    _ctl11 = _ctl6*_t0 + _ctl6 + _ctl7*_ctl9*gain_c1
     _ctl12 = numpy.sign(_ctl11)
     _t1 = numpy.sign(gain_phi1)
     _ctl13 = (1/2)*_t1*_t1 + (1/2)*_t1
@@ -512,27 +513,28 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=60.0, m2=45.0, l1=0
     _ctl16 = _ctl12*_ctl14 + 2*_ctl13*_t2/(_t3 + abs(_t3 - 1) + 1)
     _ctl17 = _ctl16*gain_k1
     _t4 = _ctl1/gain_error_scale
-    _ctl18 = _ctl17*gain_mass_scaled + _ctl9**_ctl3*_t4*(_t0*gain_r + 1)*numpy.sign(_ctl8)/gain_c1 + qdd_ref1
+    _ctl18 = _ctl17*gain_mass_scaled + _ctl8*_t4*(_t0*gain_r + 1)*numpy.sign(_ctl7)/(gain_c1*(_ctl9 - numpy.sign(_ctl8) + 1)) + qdd_ref1
     _ctl19 = -q2 + q_ref2
     _ctl20 = -qd2 + qd_ref2
     _ctl21 = _ctl19*gain_error_scale
     _ctl22 = _ctl20*gain_error_scale
     _ctl23 = abs(_ctl22)
-    _ctl24 = abs(_ctl21)**_ctl4
-    _t5 = _ctl24*gain_beta2
-    _ctl25 = _ctl21*_t5 + _ctl21 + _ctl22*_ctl23**_ctl2*gain_c2
-    _ctl26 = numpy.sign(_ctl25)
+    _ctl24 = _ctl23**_ctl2
+    _ctl25 = abs(_ctl21)**_ctl3
+    _t5 = _ctl25*gain_beta2
+    _ctl26 = _ctl21*_t5 + _ctl21 + _ctl22*_ctl24*gain_c2
+    _ctl27 = numpy.sign(_ctl26)
     _t6 = numpy.sign(gain_phi2)
-    _ctl27 = (1/2)*_t6*_t6 + (1/2)*_t6
-    _ctl28 = 1 - _ctl27
-    _ctl29 = _ctl27*gain_phi2 + _ctl28
-    _t7 = _ctl25/_ctl29
+    _ctl28 = (1/2)*_t6*_t6 + (1/2)*_t6
+    _ctl29 = 1 - _ctl28
+    _ctl30 = _ctl28*gain_phi2 + _ctl29
+    _t7 = _ctl26/_ctl30
     _t8 = abs(_t7)
-    _ctl30 = _ctl26*_ctl28 + 2*_ctl27*_t7/(_t8 + abs(_t8 - 1) + 1)
-    _ctl31 = _ctl30*gain_k2
-    _ctl32 = _ctl23**_ctl3*_t4*(_t5*gain_r + 1)*numpy.sign(_ctl22)/gain_c2 + _ctl31*gain_mass_scaled + qdd_ref2
+    _ctl31 = _ctl27*_ctl29 + 2*_ctl28*_t7/(_t8 + abs(_t8 - 1) + 1)
+    _ctl32 = _ctl31*gain_k2
+    _ctl33 = _ctl23*_t4*(_t5*gain_r + 1)*numpy.sign(_ctl22)/(gain_c2*(_ctl24 - numpy.sign(_ctl23) + 1)) + _ctl32*gain_mass_scaled + qdd_ref2
     qdd1 = _ctl18
-    qdd2 = _ctl32
+    qdd2 = _ctl33
     s_q1 = numpy.sin(q1)
     c_q1 = numpy.cos(q1)
     s_q2 = numpy.sin(q2)
@@ -562,5 +564,5 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=60.0, m2=45.0, l1=0
     _t12 = 1 - gain_mass_scaled
     out[...] = 0.0
     out[..., 0] = _ctl17*_t12 + _r56
-    out[..., 1] = _ctl31*_t12 + _r50
+    out[..., 1] = _ctl32*_t12 + _r50
     return out

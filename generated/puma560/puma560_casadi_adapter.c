@@ -103,12 +103,12 @@ void puma560_casadi_forward_dynamics(const double *restrict q, const double *res
  *   gains[29]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * CasADi: puma560_casadi_ntsm_torque_impl, 850 operations (956 instructions). */
+ * CasADi: puma560_casadi_ntsm_torque_impl, 867 operations (972 instructions). */
 void puma560_casadi_ntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[139];
+    casadi_real w[138];
     (void) puma560_casadi_ntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -121,11 +121,11 @@ void puma560_casadi_ntsm_torque(const double *restrict q, const double *restrict
  *   gains[29]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * CasADi: puma560_casadi_fntsm_torque_impl, 899 operations (1012 instructions). */
+ * CasADi: puma560_casadi_fntsm_torque_impl, 916 operations (1028 instructions). */
 void puma560_casadi_fntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[141];
+    casadi_real w[140];
     (void) puma560_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }

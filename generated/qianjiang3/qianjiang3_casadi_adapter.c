@@ -103,12 +103,12 @@ void qianjiang3_casadi_forward_dynamics(const double *restrict q, const double *
  *   gains[17]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: tau, shape 3
- * CasADi: qianjiang3_casadi_ntsm_torque_impl, 325 operations (374 instructions). */
+ * CasADi: qianjiang3_casadi_ntsm_torque_impl, 333 operations (381 instructions). */
 void qianjiang3_casadi_ntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[59];
+    casadi_real w[58];
     (void) qianjiang3_casadi_ntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -121,11 +121,11 @@ void qianjiang3_casadi_ntsm_torque(const double *restrict q, const double *restr
  *   gains[17]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: tau, shape 3
- * CasADi: qianjiang3_casadi_fntsm_torque_impl, 350 operations (403 instructions). */
+ * CasADi: qianjiang3_casadi_fntsm_torque_impl, 358 operations (410 instructions). */
 void qianjiang3_casadi_fntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[61];
+    casadi_real w[60];
     (void) qianjiang3_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }

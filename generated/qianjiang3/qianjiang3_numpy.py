@@ -636,7 +636,7 @@ def forward_dynamics(q, qd, tau, *, d1=0.45, a1=0.15, l1=0.55, l2=0.6, m1=25.0, 
 def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=0.45, a1=0.15, l1=0.55, l2=0.6, m1=25.0, m2=15.0, m3=10.0, r1=0.25, r2=0.275, r3=0.3, I1xx=0.55, I1yy=0.55, I1zz=0.3, I2xx=0.4, I2yy=0.4, I2zz=0.05, I3xx=0.3, I3yy=0.3, I3zz=0.03, g=9.81, p=None, out=None):
     """NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
 
-    Operations: 384. Output shape: batch + (3,).
+    Operations: 397. Output shape: batch + (3,).
     """
     q = _array("ntsm_torque", "q", q, 3)
     qd = _array("ntsm_torque", "qd", qd, 3)
@@ -692,13 +692,13 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=0.45, a1=0.15, l1=0.
     _ctl0 = gain_p/gain_q
     _ctl1 = gain_q/gain_p
     _ctl2 = _ctl0 - 1
-    _ctl3 = 2 - _ctl0
-    _ctl4 = -q1 + q_ref1
-    _ctl5 = -qd1 + qd_ref1
+    _ctl3 = -q1 + q_ref1
+    _ctl4 = -qd1 + qd_ref1
+    _ctl5 = _ctl3*gain_error_scale
     _ctl6 = _ctl4*gain_error_scale
-    _ctl7 = _ctl5*gain_error_scale
-    _ctl8 = abs(_ctl7)
-    _ctl9 = _ctl6 + _ctl7*_ctl8**_ctl2*gain_c1
+    _ctl7 = abs(_ctl6)
+    _ctl8 = _ctl7**_ctl2
+    _ctl9 = _ctl5 + _ctl6*_ctl8*gain_c1
     _ctl10 = numpy.sign(_ctl9)
     _t0 = numpy.sign(gain_phi1)
     _ctl11 = (1/2)*_t0*_t0 + (1/2)*_t0
@@ -709,42 +709,44 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=0.45, a1=0.15, l1=0.
     _ctl14 = _ctl10*_ctl12 + 2*_ctl11*_t1/(_t2 + abs(_t2 - 1) + 1)
     _ctl15 = _ctl14*gain_k1
     _t3 = _ctl1/gain_error_scale
-    _ctl16 = _ctl15*gain_mass_scaled + _ctl8**_ctl3*_t3*numpy.sign(_ctl7)/gain_c1 + qdd_ref1
+    _ctl16 = _ctl15*gain_mass_scaled + _ctl7*_t3*numpy.sign(_ctl6)/(gain_c1*(_ctl8 - numpy.sign(_ctl7) + 1)) + qdd_ref1
     _ctl17 = -q2 + q_ref2
     _ctl18 = -qd2 + qd_ref2
     _ctl19 = _ctl17*gain_error_scale
     _ctl20 = _ctl18*gain_error_scale
     _ctl21 = abs(_ctl20)
-    _ctl22 = _ctl19 + _ctl20*_ctl21**_ctl2*gain_c2
-    _ctl23 = numpy.sign(_ctl22)
+    _ctl22 = _ctl21**_ctl2
+    _ctl23 = _ctl19 + _ctl20*_ctl22*gain_c2
+    _ctl24 = numpy.sign(_ctl23)
     _t4 = numpy.sign(gain_phi2)
-    _ctl24 = (1/2)*_t4*_t4 + (1/2)*_t4
-    _ctl25 = 1 - _ctl24
-    _ctl26 = _ctl24*gain_phi2 + _ctl25
-    _t5 = _ctl22/_ctl26
+    _ctl25 = (1/2)*_t4*_t4 + (1/2)*_t4
+    _ctl26 = 1 - _ctl25
+    _ctl27 = _ctl25*gain_phi2 + _ctl26
+    _t5 = _ctl23/_ctl27
     _t6 = abs(_t5)
-    _ctl27 = _ctl23*_ctl25 + 2*_ctl24*_t5/(_t6 + abs(_t6 - 1) + 1)
-    _ctl28 = _ctl27*gain_k2
-    _ctl29 = _ctl21**_ctl3*_t3*numpy.sign(_ctl20)/gain_c2 + _ctl28*gain_mass_scaled + qdd_ref2
-    _ctl30 = -q3 + q_ref3
-    _ctl31 = -qd3 + qd_ref3
-    _ctl32 = _ctl30*gain_error_scale
+    _ctl28 = _ctl24*_ctl26 + 2*_ctl25*_t5/(_t6 + abs(_t6 - 1) + 1)
+    _ctl29 = _ctl28*gain_k2
+    _ctl30 = _ctl21*_t3*numpy.sign(_ctl20)/(gain_c2*(_ctl22 - numpy.sign(_ctl21) + 1)) + _ctl29*gain_mass_scaled + qdd_ref2
+    _ctl31 = -q3 + q_ref3
+    _ctl32 = -qd3 + qd_ref3
     _ctl33 = _ctl31*gain_error_scale
-    _ctl34 = abs(_ctl33)
-    _ctl35 = _ctl32 + _ctl33*_ctl34**_ctl2*gain_c3
-    _ctl36 = numpy.sign(_ctl35)
+    _ctl34 = _ctl32*gain_error_scale
+    _ctl35 = abs(_ctl34)
+    _ctl36 = _ctl35**_ctl2
+    _ctl37 = _ctl33 + _ctl34*_ctl36*gain_c3
+    _ctl38 = numpy.sign(_ctl37)
     _t7 = numpy.sign(gain_phi3)
-    _ctl37 = (1/2)*_t7*_t7 + (1/2)*_t7
-    _ctl38 = 1 - _ctl37
-    _ctl39 = _ctl37*gain_phi3 + _ctl38
-    _t8 = _ctl35/_ctl39
+    _ctl39 = (1/2)*_t7*_t7 + (1/2)*_t7
+    _ctl40 = 1 - _ctl39
+    _ctl41 = _ctl39*gain_phi3 + _ctl40
+    _t8 = _ctl37/_ctl41
     _t9 = abs(_t8)
-    _ctl40 = _ctl36*_ctl38 + 2*_ctl37*_t8/(_t9 + abs(_t9 - 1) + 1)
-    _ctl41 = _ctl40*gain_k3
-    _ctl42 = _ctl34**_ctl3*_t3*numpy.sign(_ctl33)/gain_c3 + _ctl41*gain_mass_scaled + qdd_ref3
+    _ctl42 = _ctl38*_ctl40 + 2*_ctl39*_t8/(_t9 + abs(_t9 - 1) + 1)
+    _ctl43 = _ctl42*gain_k3
+    _ctl44 = _ctl35*_t3*numpy.sign(_ctl34)/(gain_c3*(_ctl36 - numpy.sign(_ctl35) + 1)) + _ctl43*gain_mass_scaled + qdd_ref3
     qdd1 = _ctl16
-    qdd2 = _ctl29
-    qdd3 = _ctl42
+    qdd2 = _ctl30
+    qdd3 = _ctl44
     s_q2 = numpy.sin(q2)
     c_q2 = numpy.cos(q2)
     s_q3 = numpy.sin(q3)
@@ -819,15 +821,15 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=0.45, a1=0.15, l1=0.
     _t20 = 1 - gain_mass_scaled
     out[...] = 0.0
     out[..., 0] = _ctl15*_t20 + _r142
-    out[..., 1] = _ctl28*_t20 + _r131
-    out[..., 2] = _ctl41*_t20 + _r120
+    out[..., 1] = _ctl29*_t20 + _r131
+    out[..., 2] = _ctl43*_t20 + _r120
     return out
 
 
 def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=0.45, a1=0.15, l1=0.55, l2=0.6, m1=25.0, m2=15.0, m3=10.0, r1=0.25, r2=0.275, r3=0.3, I1xx=0.55, I1yy=0.55, I1zz=0.3, I2xx=0.4, I2yy=0.4, I2zz=0.05, I3xx=0.3, I3yy=0.3, I3zz=0.03, g=9.81, p=None, out=None):
     """FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
 
-    Operations: 409. Output shape: batch + (3,).
+    Operations: 422. Output shape: batch + (3,).
     """
     q = _array("fntsm_torque", "q", q, 3)
     qd = _array("fntsm_torque", "qd", qd, 3)
@@ -887,16 +889,16 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=0.45, a1=0.15, l1=0
     _ctl0 = gain_p/gain_q
     _ctl1 = gain_q/gain_p
     _ctl2 = _ctl0 - 1
-    _ctl3 = 2 - _ctl0
-    _ctl4 = gain_r - 1
-    _ctl5 = -q1 + q_ref1
-    _ctl6 = -qd1 + qd_ref1
+    _ctl3 = gain_r - 1
+    _ctl4 = -q1 + q_ref1
+    _ctl5 = -qd1 + qd_ref1
+    _ctl6 = _ctl4*gain_error_scale
     _ctl7 = _ctl5*gain_error_scale
-    _ctl8 = _ctl6*gain_error_scale
-    _ctl9 = abs(_ctl8)
-    _ctl10 = abs(_ctl7)**_ctl4
+    _ctl8 = abs(_ctl7)
+    _ctl9 = _ctl8**_ctl2
+    _ctl10 = abs(_ctl6)**_ctl3
     _t0 = _ctl10*gain_beta1
-    _ctl11 = _ctl7*_t0 + _ctl7 + _ctl8*_ctl9**_ctl2*gain_c1
+    _ctl11 = _ctl6*_t0 + _ctl6 + _ctl7*_ctl9*gain_c1
     _ctl12 = numpy.sign(_ctl11)
     _t1 = numpy.sign(gain_phi1)
     _ctl13 = (1/2)*_t1*_t1 + (1/2)*_t1
@@ -907,46 +909,48 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=0.45, a1=0.15, l1=0
     _ctl16 = _ctl12*_ctl14 + 2*_ctl13*_t2/(_t3 + abs(_t3 - 1) + 1)
     _ctl17 = _ctl16*gain_k1
     _t4 = _ctl1/gain_error_scale
-    _ctl18 = _ctl17*gain_mass_scaled + _ctl9**_ctl3*_t4*(_t0*gain_r + 1)*numpy.sign(_ctl8)/gain_c1 + qdd_ref1
+    _ctl18 = _ctl17*gain_mass_scaled + _ctl8*_t4*(_t0*gain_r + 1)*numpy.sign(_ctl7)/(gain_c1*(_ctl9 - numpy.sign(_ctl8) + 1)) + qdd_ref1
     _ctl19 = -q2 + q_ref2
     _ctl20 = -qd2 + qd_ref2
     _ctl21 = _ctl19*gain_error_scale
     _ctl22 = _ctl20*gain_error_scale
     _ctl23 = abs(_ctl22)
-    _ctl24 = abs(_ctl21)**_ctl4
-    _t5 = _ctl24*gain_beta2
-    _ctl25 = _ctl21*_t5 + _ctl21 + _ctl22*_ctl23**_ctl2*gain_c2
-    _ctl26 = numpy.sign(_ctl25)
+    _ctl24 = _ctl23**_ctl2
+    _ctl25 = abs(_ctl21)**_ctl3
+    _t5 = _ctl25*gain_beta2
+    _ctl26 = _ctl21*_t5 + _ctl21 + _ctl22*_ctl24*gain_c2
+    _ctl27 = numpy.sign(_ctl26)
     _t6 = numpy.sign(gain_phi2)
-    _ctl27 = (1/2)*_t6*_t6 + (1/2)*_t6
-    _ctl28 = 1 - _ctl27
-    _ctl29 = _ctl27*gain_phi2 + _ctl28
-    _t7 = _ctl25/_ctl29
+    _ctl28 = (1/2)*_t6*_t6 + (1/2)*_t6
+    _ctl29 = 1 - _ctl28
+    _ctl30 = _ctl28*gain_phi2 + _ctl29
+    _t7 = _ctl26/_ctl30
     _t8 = abs(_t7)
-    _ctl30 = _ctl26*_ctl28 + 2*_ctl27*_t7/(_t8 + abs(_t8 - 1) + 1)
-    _ctl31 = _ctl30*gain_k2
-    _ctl32 = _ctl23**_ctl3*_t4*(_t5*gain_r + 1)*numpy.sign(_ctl22)/gain_c2 + _ctl31*gain_mass_scaled + qdd_ref2
-    _ctl33 = -q3 + q_ref3
-    _ctl34 = -qd3 + qd_ref3
-    _ctl35 = _ctl33*gain_error_scale
+    _ctl31 = _ctl27*_ctl29 + 2*_ctl28*_t7/(_t8 + abs(_t8 - 1) + 1)
+    _ctl32 = _ctl31*gain_k2
+    _ctl33 = _ctl23*_t4*(_t5*gain_r + 1)*numpy.sign(_ctl22)/(gain_c2*(_ctl24 - numpy.sign(_ctl23) + 1)) + _ctl32*gain_mass_scaled + qdd_ref2
+    _ctl34 = -q3 + q_ref3
+    _ctl35 = -qd3 + qd_ref3
     _ctl36 = _ctl34*gain_error_scale
-    _ctl37 = abs(_ctl36)
-    _ctl38 = abs(_ctl35)**_ctl4
-    _t9 = _ctl38*gain_beta3
-    _ctl39 = _ctl35*_t9 + _ctl35 + _ctl36*_ctl37**_ctl2*gain_c3
-    _ctl40 = numpy.sign(_ctl39)
+    _ctl37 = _ctl35*gain_error_scale
+    _ctl38 = abs(_ctl37)
+    _ctl39 = _ctl38**_ctl2
+    _ctl40 = abs(_ctl36)**_ctl3
+    _t9 = _ctl40*gain_beta3
+    _ctl41 = _ctl36*_t9 + _ctl36 + _ctl37*_ctl39*gain_c3
+    _ctl42 = numpy.sign(_ctl41)
     _t10 = numpy.sign(gain_phi3)
-    _ctl41 = (1/2)*_t10*_t10 + (1/2)*_t10
-    _ctl42 = 1 - _ctl41
-    _ctl43 = _ctl41*gain_phi3 + _ctl42
-    _t11 = _ctl39/_ctl43
+    _ctl43 = (1/2)*_t10*_t10 + (1/2)*_t10
+    _ctl44 = 1 - _ctl43
+    _ctl45 = _ctl43*gain_phi3 + _ctl44
+    _t11 = _ctl41/_ctl45
     _t12 = abs(_t11)
-    _ctl44 = _ctl40*_ctl42 + 2*_ctl41*_t11/(_t12 + abs(_t12 - 1) + 1)
-    _ctl45 = _ctl44*gain_k3
-    _ctl46 = _ctl37**_ctl3*_t4*(_t9*gain_r + 1)*numpy.sign(_ctl36)/gain_c3 + _ctl45*gain_mass_scaled + qdd_ref3
+    _ctl46 = _ctl42*_ctl44 + 2*_ctl43*_t11/(_t12 + abs(_t12 - 1) + 1)
+    _ctl47 = _ctl46*gain_k3
+    _ctl48 = _ctl38*_t4*(_t9*gain_r + 1)*numpy.sign(_ctl37)/(gain_c3*(_ctl39 - numpy.sign(_ctl38) + 1)) + _ctl47*gain_mass_scaled + qdd_ref3
     qdd1 = _ctl18
-    qdd2 = _ctl32
-    qdd3 = _ctl46
+    qdd2 = _ctl33
+    qdd3 = _ctl48
     s_q2 = numpy.sin(q2)
     c_q2 = numpy.cos(q2)
     s_q3 = numpy.sin(q3)
@@ -1021,6 +1025,6 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=0.45, a1=0.15, l1=0
     _t23 = 1 - gain_mass_scaled
     out[...] = 0.0
     out[..., 0] = _ctl17*_t23 + _r142
-    out[..., 1] = _ctl31*_t23 + _r131
-    out[..., 2] = _ctl45*_t23 + _r120
+    out[..., 1] = _ctl32*_t23 + _r131
+    out[..., 2] = _ctl47*_t23 + _r120
     return out

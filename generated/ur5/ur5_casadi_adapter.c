@@ -103,12 +103,12 @@ void ur5_casadi_forward_dynamics(const double *restrict q, const double *restric
  *   gains[29]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * CasADi: ur5_casadi_ntsm_torque_impl, 838 operations (933 instructions). */
+ * CasADi: ur5_casadi_ntsm_torque_impl, 855 operations (949 instructions). */
 void ur5_casadi_ntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[121];
+    casadi_real w[120];
     (void) ur5_casadi_ntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -121,7 +121,7 @@ void ur5_casadi_ntsm_torque(const double *restrict q, const double *restrict qd,
  *   gains[29]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * CasADi: ur5_casadi_fntsm_torque_impl, 887 operations (989 instructions). */
+ * CasADi: ur5_casadi_fntsm_torque_impl, 904 operations (1005 instructions). */
 void ur5_casadi_fntsm_torque(const double *restrict q, const double *restrict qd, const double *restrict q_ref, const double *restrict qd_ref, const double *restrict qdd_ref, const double *restrict gains, const double *restrict p, double *restrict out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
