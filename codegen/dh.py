@@ -38,7 +38,6 @@ gives exact zeros; numbers within 1e-15 of 0 or ±1 are snapped.
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -47,7 +46,7 @@ from typing import Any
 import sympy as sp
 
 from codegen.robot import Joint, Link, Matrix, Robot
-from codegen.robot_toml import _IDENTIFIER, _ROBOT_NAME, RobotSpecError, _Loader
+from codegen.robot_toml import _IDENTIFIER, _ROBOT_NAME, _Loader, read_toml
 
 CONVENTIONS = ("standard", "modified")
 SNAP = 1e-15
@@ -61,13 +60,7 @@ def is_dh(data: Mapping[str, Any]) -> bool:
 def load_dh(path: str | Path) -> Robot:
     """Load a DH robot description from a TOML file."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise RobotSpecError(f"{path}: file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise RobotSpecError(f"{path}: invalid TOML: {exc}") from None
-    return robot_from_dh_dict(data, str(path))
+    return robot_from_dh_dict(read_toml(path), str(path))
 
 
 def robot_from_dh_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot:

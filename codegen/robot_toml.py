@@ -58,6 +58,16 @@ def shipped_path(name: str) -> Path:
     return path
 
 
+def read_toml(path: Path) -> dict:
+    """The TOML document at ``path``; a missing file or bad TOML is a RobotSpecError."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise RobotSpecError(f"{path}: file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise RobotSpecError(f"{path}: invalid TOML: {exc}") from None
+
+
 def load_robot(source: str | Path) -> Robot:
     """Load a robot from a TOML (POE or DH, :mod:`codegen.dh`) or URDF
     (:mod:`codegen.urdf`) path, or a shipped robot by name (e.g. ``"planar2"``, ``"ur5"``)."""
@@ -70,12 +80,7 @@ def load_robot(source: str | Path) -> Robot:
         path = shipped_path(str(source))
     if path.suffix.lower() == ".urdf":  # a shipped URDF file keeps its tip and locked joints
         return urdf.load_urdf(path, **urdf.shipped_options(path))
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise RobotSpecError(f"{path}: file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise RobotSpecError(f"{path}: invalid TOML: {exc}") from None
+    data = read_toml(path)
     if dh.is_dh(data):
         return dh.robot_from_dh_dict(data, str(path))
     return _Loader(str(path)).robot(data)

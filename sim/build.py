@@ -322,12 +322,13 @@ def cpuinfo(keys: tuple[str, ...]) -> str | None:
     return None
 
 
-def _cpu_id() -> str:
-    # -march=native: a cache shared between machines must not mix CPUs.
+def cpu_id() -> str:
+    """The CPU's model and flags: -march=native builds must not be shared across CPUs."""
     return cpuinfo(("model name", "flags", "Features")) or platform.processor()
 
 
-def _build_key(parts: Sequence[tuple[str, bytes]]) -> str:
+def build_key(parts: Sequence[tuple[str, bytes]]) -> str:
+    """SHA-256 hex digest of labelled, length-prefixed byte strings (a cache key)."""
     h = hashlib.sha256()
     for label, data in parts:
         h.update(label.encode())
@@ -407,7 +408,7 @@ def ensure_built(
         parts.append((f"source:{src.name}", src.read_bytes()))
     for hdr in sorted(source_dir.glob("*.h")):
         parts.append((f"header:{hdr.name}", hdr.read_bytes()))
-    key = _build_key(parts)
+    key = build_key(parts)
 
     build_dir = Path(cache_dir).expanduser() if cache_dir else cache_root()
     build_dir = build_dir / spec.module / key[:24]
@@ -439,7 +440,7 @@ def _environment_parts(cmd: Sequence[str], cflags: Sequence[str]) -> list[tuple[
         ("version", _BUILD_VERSION.encode()),
         ("python", f"{sys.version}|{sys.implementation.cache_tag}|{ext_suffix}".encode()),
         ("numpy", f"{numpy.__version__}|{numpy.get_include()}".encode()),
-        ("platform", f"{sys.platform}|{platform.machine()}|{_cpu_id()}".encode()),
+        ("platform", f"{sys.platform}|{platform.machine()}|{cpu_id()}".encode()),
         ("cc", f"{shlex.join(cmd)}|{exe_stat.st_size}|{exe_stat.st_mtime_ns}".encode()),
         ("cflags", shlex.join(cflags).encode()),
     ]
@@ -450,7 +451,7 @@ def build_source_extension(module: str, source: str, *, cc: str | Sequence[str] 
     """Compile the one-file extension ``source`` (cached by content, like
     :func:`ensure_built`) and import it; raises :class:`CompilerUnavailable`."""
     cmd = compiler_command(cc)
-    key = _build_key([*_environment_parts(cmd, cflags), ("extension", source.encode())])
+    key = build_key([*_environment_parts(cmd, cflags), ("extension", source.encode())])
     build_dir = cache_root() / module / key[:24]
     target = build_dir / f"{module}{importlib.machinery.EXTENSION_SUFFIXES[0]}"
     if not target.exists():

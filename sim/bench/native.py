@@ -8,7 +8,6 @@ went into it changed. Compilation writes to a temporary file and renames it.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import platform
@@ -52,15 +51,6 @@ def cpu_name() -> str:
             or platform.machine())
 
 
-def _key(parts: Sequence[tuple[str, bytes]]) -> str:
-    h = hashlib.sha256()
-    for label, data in parts:
-        h.update(label.encode())
-        h.update(len(data).to_bytes(8, "little"))
-        h.update(data)
-    return h.hexdigest()
-
-
 def executable(name: str, source: str, suffix: str, cmd: Sequence[str], flags: Sequence[str],
                *, inputs: Sequence[Path] = (), include_dirs: Sequence[Path] = (),
                libs: Sequence[str] = (), identity: str = "", timeout: float = 1800.0,
@@ -78,14 +68,14 @@ def executable(name: str, source: str, suffix: str, cmd: Sequence[str], flags: S
     parts = [("source", source.encode()), ("cmd", shlex.join(cmd).encode()),
              ("exe", f"{exe}|{stat.st_size}|{stat.st_mtime_ns}".encode()),
              ("flags", shlex.join(flags).encode()), ("libs", shlex.join(libs).encode()),
-             ("cpu", build._cpu_id().encode()), ("identity", identity.encode())]
+             ("cpu", build.cpu_id().encode()), ("identity", identity.encode())]
     headers: set[Path] = set()
     for path in inputs:
         parts.append((f"input:{path.name}", path.read_bytes()))
         headers.update(path.parent.glob("*.h"))
     for path in sorted(headers):
         parts.append((f"header:{path.name}", path.read_bytes()))
-    key = _key(parts)
+    key = build.build_key(parts)
     folder = build.cache_root() / "bench" / name / key[:24]
     target = folder / name
     command = (exe, *flags, *(f"-I{d}" for d in include_dirs))
