@@ -69,8 +69,10 @@ CACHE_ENV = "KANEGEN_CACHE"
 #: Environment variable overriding the C compiler (a shell-style command).
 CC_ENV = "KANEGEN_CC"
 
-#: Optimisation and code-generation flags.
-OPT_FLAGS: tuple[str, ...] = ("-O3", "-march=native", "-fPIC")
+#: Optimisation and code-generation flags. ``-ffp-contract=fast`` lets the compiler fuse
+#: a*b + c into one FMA where the CPU has it: g++ does by default, but gcc in an ISO C
+#: mode (``-std=c99``) does not (panda's τ: 163 → 122 ns in a C loop).
+OPT_FLAGS: tuple[str, ...] = ("-O3", "-march=native", "-ffp-contract=fast", "-fPIC")
 #: Language and warning flags used for builds.
 STD_FLAGS: tuple[str, ...] = ("-std=c99", "-Wall", "-Wextra")
 #: Strict flags the generated robot sources must pass (for tests/CI).

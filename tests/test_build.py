@@ -64,6 +64,9 @@ void toy_energy(const double *q, const double *qd, double *out)
 """
 
 DEFAULTS = (1.5, 0.25, 0.75)
+#: Against the numpy references: the C fuses multiply-adds (-ffp-contract=fast), so entries
+#: that cancel to ~1e-3 differ from numpy's by ~1e-14 relative; absolute 1e-14 on O(1) terms.
+CLOSE = {"rtol": 1e-14, "atol": 1e-14}
 PARAM_NAMES = ("m1", "l1", "g")
 
 
@@ -160,20 +163,20 @@ def test_single_call(ext, rng):
     q, qd, p = rng.normal(size=2), rng.normal(size=2), rng.normal(size=3)
     m = ext.mass_matrix(q, p=p)
     assert m.shape == (2, 2) and m.dtype == np.float64
-    np.testing.assert_allclose(m, ref_mass_matrix(q, p), rtol=1e-14)
-    np.testing.assert_allclose(ext.bias(q, qd, p=p), ref_bias(q, qd, p), rtol=1e-14)
+    np.testing.assert_allclose(m, ref_mass_matrix(q, p), **CLOSE)
+    np.testing.assert_allclose(ext.bias(q, qd, p=p), ref_bias(q, qd, p), **CLOSE)
     e = ext.energy(q, qd)
     assert e.shape == ()
-    np.testing.assert_allclose(e, ref_energy(q, qd), rtol=1e-14)
+    np.testing.assert_allclose(e, ref_energy(q, qd), **CLOSE)
 
 
 def test_batched_call(ext, rng):
     q, qd, p = rng.normal(size=(7, 2)), rng.normal(size=(7, 2)), rng.normal(size=(7, 3))
     m = ext.mass_matrix(q, p=p)
     assert m.shape == (7, 2, 2)
-    np.testing.assert_allclose(m, ref_mass_matrix(q, p), rtol=1e-14)
-    np.testing.assert_allclose(ext.bias(q, qd, p=p), ref_bias(q, qd, p), rtol=1e-14)
-    np.testing.assert_allclose(ext.energy(q, qd), ref_energy(q, qd), rtol=1e-14)
+    np.testing.assert_allclose(m, ref_mass_matrix(q, p), **CLOSE)
+    np.testing.assert_allclose(ext.bias(q, qd, p=p), ref_bias(q, qd, p), **CLOSE)
+    np.testing.assert_allclose(ext.energy(q, qd), ref_energy(q, qd), **CLOSE)
 
 
 def test_multidimensional_batch(ext, rng):
@@ -181,19 +184,19 @@ def test_multidimensional_batch(ext, rng):
     p = rng.normal(size=(3, 4, 5, 3))
     b = ext.bias(q, qd, p=p)
     assert b.shape == (3, 4, 5, 2)
-    np.testing.assert_allclose(b, ref_bias(q, qd, p), rtol=1e-14)
+    np.testing.assert_allclose(b, ref_bias(q, qd, p), **CLOSE)
     assert ext.energy(q, qd).shape == (3, 4, 5)
 
 
 def test_shared_inputs_across_batch(ext, rng):
     q, qd, p = rng.normal(size=(200, 2)), rng.normal(size=2), rng.normal(size=3)
-    np.testing.assert_allclose(ext.mass_matrix(q, p=p), ref_mass_matrix(q, p), rtol=1e-14)
-    np.testing.assert_allclose(ext.bias(q, qd, p=p), ref_bias(q, qd, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.mass_matrix(q, p=p), ref_mass_matrix(q, p), **CLOSE)
+    np.testing.assert_allclose(ext.bias(q, qd, p=p), ref_bias(q, qd, p), **CLOSE)
     # batch taken from p when q is shared
     q1, pb = rng.normal(size=2), rng.normal(size=(6, 3))
     m = ext.mass_matrix(q1, p=pb)
     assert m.shape == (6, 2, 2)
-    np.testing.assert_allclose(m, ref_mass_matrix(q1, pb), rtol=1e-14)
+    np.testing.assert_allclose(m, ref_mass_matrix(q1, pb), **CLOSE)
 
 
 def test_out_filled_in_place(ext, rng):
@@ -201,19 +204,19 @@ def test_out_filled_in_place(ext, rng):
     out = np.full((5, 2, 2), -1.0)
     res = ext.mass_matrix(q, p=p, out=out)
     assert res is out
-    np.testing.assert_allclose(out, ref_mass_matrix(q, p), rtol=1e-14)
+    np.testing.assert_allclose(out, ref_mass_matrix(q, p), **CLOSE)
     out1 = np.empty(2)
     assert ext.bias(q[0], q[1], p=p, out=out1) is out1
-    np.testing.assert_allclose(out1, ref_bias(q[0], q[1], p), rtol=1e-14)
+    np.testing.assert_allclose(out1, ref_bias(q[0], q[1], p), **CLOSE)
     assert ext.energy(q[0], q[1], out=None).shape == ()
 
 
 def test_default_parameters(ext, rng):
     q = rng.normal(size=(4, 2))
     expected = ref_mass_matrix(q, np.array(DEFAULTS))
-    np.testing.assert_allclose(ext.mass_matrix(q), expected, rtol=1e-14)
-    np.testing.assert_allclose(ext.mass_matrix(q, p=None), expected, rtol=1e-14)
-    np.testing.assert_allclose(ext.mass_matrix(q=q), expected, rtol=1e-14)
+    np.testing.assert_allclose(ext.mass_matrix(q), expected, **CLOSE)
+    np.testing.assert_allclose(ext.mass_matrix(q, p=None), expected, **CLOSE)
+    np.testing.assert_allclose(ext.mass_matrix(q=q), expected, **CLOSE)
     assert ext.PARAM_DEFAULTS == DEFAULTS
     assert ext.PARAM_NAMES == PARAM_NAMES
 
@@ -223,7 +226,7 @@ def test_named_parameters_equal_p(ext, rng):
     p = np.array([70.0, DEFAULTS[1], 9.81])  # l1 left at its default
     m = ext.mass_matrix(q, m1=70.0, g=9.81)
     np.testing.assert_array_equal(m, ext.mass_matrix(q, p=p))
-    np.testing.assert_allclose(m, ref_mass_matrix(q, p), rtol=1e-14)
+    np.testing.assert_allclose(m, ref_mass_matrix(q, p), **CLOSE)
     all_named = dict(zip(PARAM_NAMES, p.tolist(), strict=True))
     np.testing.assert_array_equal(ext.bias(q, qd, **all_named), ext.bias(q, qd, p=p))
     # with the inputs by keyword, p=None, out=, ints and numpy scalars
@@ -255,13 +258,13 @@ def test_named_parameters_in_threads(ext, rng):
 def test_keyword_inputs(ext, rng):
     q, qd, p = rng.normal(size=2), rng.normal(size=2), rng.normal(size=3)
     expected = ref_bias(q, qd, p)
-    np.testing.assert_allclose(ext.bias(p=p, qd=qd, q=q), expected, rtol=1e-14)
-    np.testing.assert_allclose(ext.bias(q, p=p, qd=qd), expected, rtol=1e-14)
+    np.testing.assert_allclose(ext.bias(p=p, qd=qd, q=q), expected, **CLOSE)
+    np.testing.assert_allclose(ext.bias(q, p=p, qd=qd), expected, **CLOSE)
 
 
 def test_array_likes_accepted(ext):
     q, p = [0.3, -0.2], [1, 2, 3]
-    np.testing.assert_allclose(ext.mass_matrix(q, p=p), ref_mass_matrix(q, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.mass_matrix(q, p=p), ref_mass_matrix(q, p), **CLOSE)
     np.testing.assert_allclose(
         ext.mass_matrix((0.3, -0.2), p=np.array(p, np.int64)), ref_mass_matrix(q, p), rtol=1e-14
     )
@@ -271,9 +274,9 @@ def test_array_likes_accepted(ext):
     )
     # non-contiguous and byte-swapped arrays are copied, not rejected
     qs = np.asfortranarray(np.arange(12.0).reshape(6, 2))[::2]
-    np.testing.assert_allclose(ext.mass_matrix(qs, p=p), ref_mass_matrix(qs, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.mass_matrix(qs, p=p), ref_mass_matrix(qs, p), **CLOSE)
     qb = np.array([0.3, -0.2], dtype=">f8")
-    np.testing.assert_allclose(ext.mass_matrix(qb, p=p), ref_mass_matrix(q, p), rtol=1e-14)
+    np.testing.assert_allclose(ext.mass_matrix(qb, p=p), ref_mass_matrix(q, p), **CLOSE)
 
 
 def test_nan_and_inf_propagate(ext):
@@ -445,7 +448,7 @@ def test_spec_without_parameters(toy_dir, rng):
     assert mod.PARAM_NAMES == () and mod.PARAM_DEFAULTS == ()
     assert str(inspect.signature(mod.mass_matrix)) == "(q, p, *, out=None)"
     q, p = rng.normal(size=(3, 2)), rng.normal(size=3)
-    np.testing.assert_allclose(mod.mass_matrix(q, p), ref_mass_matrix(q, p), rtol=1e-14)
+    np.testing.assert_allclose(mod.mass_matrix(q, p), ref_mass_matrix(q, p), **CLOSE)
     with pytest.raises(TypeError, match=r"mass_matrix\(\) missing required argument 'p'"):
         mod.mass_matrix(q)
     with pytest.raises(
@@ -551,8 +554,8 @@ def test_cache_reused_and_invalidated(tmp_path, ext):
     info = changed.__kanegen_build__
     assert info.compiled and info.path != first.path and info.key != first.key
     q, p = np.array([0.5, 0.1]), np.array(DEFAULTS)
-    np.testing.assert_allclose(changed.mass_matrix(q), ref_mass_matrix(q, p, 2.0), rtol=1e-14)
-    np.testing.assert_allclose(ext.mass_matrix(q), ref_mass_matrix(q, p), rtol=1e-14)
+    np.testing.assert_allclose(changed.mass_matrix(q), ref_mass_matrix(q, p, 2.0), **CLOSE)
+    np.testing.assert_allclose(ext.mass_matrix(q), ref_mass_matrix(q, p), **CLOSE)
     assert build_extension(src, toy_spec()) is changed
     assert first.path.stat().st_mtime_ns == mtime
     assert str(info.path).startswith(os.environ[build.CACHE_ENV])

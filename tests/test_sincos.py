@@ -1,8 +1,8 @@
 """The branch-free ``kg_sincos`` of the generated C against libm (through numpy).
 
-Compiled as the generated code is (``-O3 -march=native``) and called through ctypes on
-arrays: the absolute error bound its comment states, over the reduction's range, near
-every multiple of π/2 up to a few thousand, and the hand-over to libm beyond.
+Compiled as the generated code is (``sim.build.OPT_FLAGS``) and called through ctypes
+on arrays: the absolute error bound its comment states, over the reduction's range,
+near every multiple of π/2 up to a few thousand, and the hand-over to libm beyond.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The ``c-loop`` mode: generated C timed by a C harness (``templates/c/bench_loop.c.j2``).
 
 The harness is compiled with the generated sources and the extension's flags
-(-O3 -march=native), cached by content (:mod:`sim.bench.native`), fed the
+(-O3 -march=native -ffp-contract=fast), cached by content (:mod:`sim.bench.native`), fed the
 benchmark's states through a binary file, and prints, per function, ns per call
 over the repeats and its outputs at the first states, which are checked against
 the numeric path like every other backend.
