@@ -1,8 +1,11 @@
 """Build a Pinocchio model from a robot description through Pinocchio's own API.
 
-Independent of kanegen's kinematics: each joint becomes a Pinocchio joint placed at
-a point of its axis with the base orientation (so joint frames at home are pure
-translations), each link a ``pin.Inertia`` expressed in that joint frame.
+Independent of kanegen's kinematics: each joint becomes Pinocchio's fastest joint
+type, a revolute or prismatic joint about its frame's z axis (``JointModelRZ``,
+``JointModelPZ``), its frame placed on the joint axis at home and turned so that z is
+the axis (a rotation about the parent's frame as small as possible: none when the axes
+agree); each link a ``pin.Inertia`` expressed in its joint's frame. This is the model
+Pinocchio's URDF parser builds from a URDF whose joint axes are z.
 
 :func:`model_numbers` gives those numbers as one flat array, the input of the C++
 timing loop (``templates/cpp/pinocchio_loop.cpp.j2``), which builds the same model
@@ -18,22 +21,21 @@ import sympy as sp
 
 from codegen.robot import Robot
 
-#: Doubles per joint in :meth:`JointNumbers.flat`: type, axis, translation, mass, com, inertia.
-JOINT_FIELDS = 1 + 3 + 3 + 1 + 3 + 9
+#: Doubles per joint in :meth:`JointNumbers.flat`: type, rotation, translation, mass, com,
+#: inertia (matrices row-major).
+JOINT_FIELDS = 1 + 9 + 3 + 1 + 3 + 9
 REVOLUTE, PRISMATIC = 0.0, 1.0
 
 
 @dataclass(frozen=True)
 class JointNumbers:
-    """One joint of the Pinocchio model, in its parent joint's frame.
-
-    ``translation`` places the joint frame (base orientation) relative to the parent's;
-    ``com`` and ``inertia`` (about the COM, base orientation) describe the link.
-    """
+    """One joint of the Pinocchio model: its placement in its parent joint's frame
+    (``rotation``, ``translation``), its type (about the local z axis), and its link's
+    mass, ``com`` and ``inertia`` (about the COM) in the joint's frame."""
 
     name: str
     prismatic: bool
-    axis: np.ndarray
+    rotation: np.ndarray
     translation: np.ndarray
     mass: float
     com: np.ndarray
@@ -41,8 +43,19 @@ class JointNumbers:
 
     def flat(self) -> np.ndarray:
         kind = PRISMATIC if self.prismatic else REVOLUTE
-        return np.concatenate([[kind], self.axis, self.translation, [self.mass], self.com,
-                               self.inertia.ravel()])
+        return np.concatenate([[kind], self.rotation.ravel(), self.translation, [self.mass],
+                               self.com, self.inertia.ravel()])
+
+
+def turn(u: np.ndarray, v: np.ndarray, perpendicular: np.ndarray) -> np.ndarray:
+    """The smallest rotation taking unit ``u`` to unit ``v`` (Rodrigues); by π about the
+    unit ``perpendicular`` (⊥ u) when v = −u."""
+    cross, dot = np.cross(u, v), float(u @ v)
+    if dot < -1 + 1e-12:
+        return 2 * np.outer(perpendicular, perpendicular) - np.eye(3)
+    k = np.array([[0, -cross[2], cross[1]], [cross[2], 0, -cross[0]],
+                  [-cross[1], cross[0], 0]])
+    return np.eye(3) + k + k @ k / (1 + dot)
 
 
 def _values(robot: Robot, overrides=None) -> dict:
@@ -57,18 +70,22 @@ def _num(expr, subs) -> np.ndarray:
 def joint_numbers(robot: Robot, overrides=None) -> tuple[list[JointNumbers], np.ndarray]:
     """The joints of the Pinocchio model of ``robot`` and the gravity vector."""
     subs = _values(robot, overrides)
-    joints, previous = [], np.zeros(3)
+    joints, previous, frame = [], np.zeros(3), np.eye(3)   # parent origin, orientation
     for joint in robot.joints:
         axis = _num(joint.axis, subs).ravel()
         prismatic = joint.type != "revolute"
         origin = previous if prismatic else _num(joint.point, subs).ravel()
+        oriented = frame if np.allclose(frame[:, 2], axis, rtol=0, atol=1e-15) else \
+            turn(frame[:, 2], axis, frame[:, 0]) @ frame
         link = joint.link
         rot = _num(link.rotation, subs)
+        inertia = rot @ _num(link.inertia, subs) @ rot.T          # about the COM, base axes
         joints.append(JointNumbers(
-            name=joint.name, prismatic=prismatic, axis=axis, translation=origin - previous,
-            mass=float(_num(link.mass, subs)), com=_num(link.com, subs).ravel() - origin,
-            inertia=rot @ _num(link.inertia, subs) @ rot.T))
-        previous = origin
+            name=joint.name, prismatic=prismatic, rotation=frame.T @ oriented,
+            translation=frame.T @ (origin - previous), mass=float(_num(link.mass, subs)),
+            com=oriented.T @ (_num(link.com, subs).ravel() - origin),
+            inertia=oriented.T @ inertia @ oriented))
+        previous, frame = origin, oriented
     return joints, _num(robot.gravity, subs).ravel()
 
 
@@ -86,9 +103,8 @@ def pinocchio_model(robot: Robot, overrides=None):
     model = pin.Model()
     parent = 0
     for j in joints:
-        joint_model = (pin.JointModelPrismaticUnaligned(*j.axis) if j.prismatic
-                       else pin.JointModelRevoluteUnaligned(*j.axis))
-        parent = model.addJoint(parent, joint_model, pin.SE3(np.eye(3), j.translation), j.name)
+        joint_model = pin.JointModelPZ() if j.prismatic else pin.JointModelRZ()
+        parent = model.addJoint(parent, joint_model, pin.SE3(j.rotation, j.translation), j.name)
         model.appendBodyToJoint(parent, pin.Inertia(j.mass, j.com, j.inertia),
                                 pin.SE3.Identity())
     model.gravity.linear = gravity
