@@ -6,6 +6,8 @@
  * Dynamics M(q) qdd + C(q, qd) qd + G(q) = tau, C the Christoffel matrix.
  * Conventions: twists [omega; v], wrenches [moment; force]; radians and SI units;
  * matrices are flat row-major arrays (M[i][j] at out[i*n + j]), n = 7.
+ * Build: C99 and libm; -O3 -march=native -ffp-contract=fast is what kanegen uses (gcc's
+ * -std=c99 alone does not fuse multiply-adds).
  * Joints, in order: panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7.
  * Runtime parameters p, in order:
  *   p[0] g = 9.81 m/s^2 (gravitational acceleration magnitude)

@@ -6,6 +6,8 @@
  * Dynamics M(q) qdd + C(q, qd) qd + G(q) = tau, C the Christoffel matrix.
  * Conventions: twists [omega; v], wrenches [moment; force]; radians and SI units;
  * matrices are flat row-major arrays (M[i][j] at out[i*n + j]), n = 6.
+ * Build: C99 and libm; -O3 -march=native -ffp-contract=fast is what kanegen uses (gcc's
+ * -std=c99 alone does not fuse multiply-adds).
  * Joints, in order: joint1, joint2, joint3, joint4, joint5, joint6.
  * Runtime parameters p, in order:
  *   p[0] g = 9.81 m/s^2 (gravitational acceleration magnitude)

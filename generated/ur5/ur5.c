@@ -6,6 +6,8 @@
  * Dynamics M(q) qdd + C(q, qd) qd + G(q) = tau, C the Christoffel matrix.
  * Conventions: twists [omega; v], wrenches [moment; force]; radians and SI units;
  * matrices are flat row-major arrays (M[i][j] at out[i*n + j]), n = 6.
+ * Build: C99 and libm; -O3 -march=native -ffp-contract=fast is what kanegen uses (gcc's
+ * -std=c99 alone does not fuse multiply-adds).
  * Joints, in order: shoulder_pan_joint, shoulder_lift_joint, elbow_joint, wrist_1_joint, wrist_2_joint, wrist_3_joint.
  * Runtime parameters p, in order:
  *   p[0] g = 9.81 m/s^2 (gravitational acceleration magnitude)
