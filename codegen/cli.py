@@ -137,7 +137,8 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
               "of jinja-c, casadi-c, casadi-vm, numpy, numeric, lambdify, pinocchio, "
               "pinocchio-cpp, trivial-ext).")
 @click.option("--repeats", type=click.IntRange(1), default=None,
-              help="Timed repeats per measurement [default: 7, --quick: 3].")
+              help="Timed repeats per measurement, interleaved: each is one pass over "
+              "every backend of a robot [default: 7, --quick: 3].")
 @click.option("--quick", is_flag=True, help="Few repeats, short loops, batch 1000 only, no "
               "generation cost, pinocchio-cpp only if its binary is cached.")
 @click.option("--generation/--no-generation", default=None,

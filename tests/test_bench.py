@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from click.testing import CliRunner
 
 from codegen.cli import main
@@ -121,12 +122,10 @@ def test_trivial_extension_checks_its_arrays_and_returns_the_output_shape():
     m = module.mass_matrix(q)
     assert m.shape == (2, 2) and np.array_equal(m.ravel(), [*q, 0.0, 0.0])
     assert np.array_equal(module.inverse_dynamics(q, qd, qdd), q)
-    for bad in ([(q.astype(np.float32),)], [(q[::-1].copy()[:1],)], [(q, qd)]):
-        try:
-            module.mass_matrix(*bad[0])
-        except TypeError:
-            continue
-        raise AssertionError(f"accepted {bad}")
+    strided = np.stack([q, qd], axis=1)[:, 0]            # not C-contiguous
+    for bad in [(q.astype(np.float32),), (q[:1],), (strided,), (q, qd), ([0.1, 0.2],)]:
+        with pytest.raises(TypeError):
+            module.mass_matrix(*bad)
 
 
 def test_call_rows_subtract_the_c_loop_and_divide_by_the_baseline():
