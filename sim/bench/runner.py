@@ -120,8 +120,33 @@ def _unavailable(case, fname, backend, mode, batch, why, repeats) -> Record:
                    error=why)
 
 
+def _check(backend, case: Case, f, fn, mode: str, n: int) -> tuple[float, np.ndarray | None]:
+    """Max error of ``fn`` against the numeric path at the CHECK states, and the batch
+    result (None for python-call)."""
+    if mode == "python-call":
+        values = [backend.output(case, f, fn(*case.args(f, k))) for k in range(CHECK)]
+        return max_error(values, case.references[f.name]), None
+    out = np.asarray(fn(*case.batch(f, n)))
+    values = [backend.output(case, f, out[k]) for k in range(CHECK)]
+    return max_error(values, case.references[f.name]), out
+
+
+def _time(backend, case: Case, f, fn, mode: str, n: int, out: np.ndarray | None,
+          opts: Options) -> Timing:
+    if mode == "python-call":
+        states = [tuple(case.args(f, k)) for k in range(POOL)]
+        return time_call(fn, states, opts.repeats, opts.target_ns)
+    # A preallocated out= where the backend takes one: the batch then measures
+    # evaluation, not the page faults of a fresh 10 MB result.
+    if backend.takes_out:
+        out = np.asarray(fn(*case.batch(f, n))) if out is None else out
+        fn = functools.partial(fn, out=np.empty_like(out))
+    return time_batch(fn, case.batch(f, n), n, opts.repeats, max(opts.target_ns, 1.0))
+
+
 def python_records(case: Case, backend_name: str, mode: str, opts: Options) -> list[Record]:
-    """Check, then time one Python backend in one mode for every function of ``case``."""
+    """Check (unless the backend is a baseline), then time one Python backend in one mode
+    for every function of ``case``."""
     backend = PYTHON_BACKENDS[backend_name]
     sizes = [1] if mode == "python-call" else (
         [NUMPY_BATCH] if backend_name == "numpy" else list(opts.batches))
@@ -135,40 +160,24 @@ def python_records(case: Case, backend_name: str, mode: str, opts: Options) -> l
             continue
         note = backend.note(case, f)
         for n in sizes:
-            if not backend.checked:
-                states = [tuple(case.args(f, k)) for k in range(POOL)]
-                timing = time_call(fn, states, opts.repeats, opts.target_ns)
-                records.append(_record(case, fname, backend_name, mode, n, opts.repeats,
-                                       median_ns=timing.median, min_ns=timing.min,
-                                       max_ns=timing.max, calls=timing.calls, note=note))
-                continue
-            try:
-                if mode == "python-call":
-                    values = [backend.output(case, f, fn(*case.args(f, k))) for k in range(CHECK)]
-                else:
-                    out = np.asarray(fn(*case.batch(f, n)))
-                    values = [backend.output(case, f, out[k]) for k in range(CHECK)]
-                err = max_error(values, case.references[fname])
-            except Exception as exc:  # a backend failing at run time is reported, not fatal
-                records.append(_mismatch(case, fname, backend_name, mode, n, float("inf"),
-                                         opts.repeats, note))
-                records[-1].error = f"{type(exc).__name__}: {exc}"
-                continue
-            if not err <= RTOL:
-                records.append(_mismatch(case, fname, backend_name, mode, n, err,
-                                         opts.repeats, note))
-                continue
-            if mode == "python-call":
-                states = [tuple(case.args(f, k)) for k in range(POOL)]
-                timing = time_call(fn, states, opts.repeats, opts.target_ns)
-            else:
-                # A preallocated out= where the backend takes one: the batch then
-                # measures evaluation, not the page faults of a fresh 10 MB result.
-                timed = functools.partial(fn, out=np.empty_like(out)) if backend.takes_out else fn
-                timing = time_batch(timed, case.batch(f, n), n, opts.repeats,
-                                    max(opts.target_ns, 1.0))
-            records.append(_timed(case, fname, backend_name, mode, n, err, timing,
-                                  opts.repeats, note))
+            err, out = None, None
+            if backend.checked:
+                try:
+                    err, out = _check(backend, case, f, fn, mode, n)
+                except Exception as exc:  # a backend failing at run time is reported
+                    records.append(_mismatch(case, fname, backend_name, mode, n, float("inf"),
+                                             opts.repeats, note))
+                    records[-1].error = f"{type(exc).__name__}: {exc}"
+                    continue
+                if not err <= RTOL:
+                    records.append(_mismatch(case, fname, backend_name, mode, n, err,
+                                             opts.repeats, note))
+                    continue
+            timing = _time(backend, case, f, fn, mode, n, out, opts)
+            records.append(_record(case, fname, backend_name, mode, n, opts.repeats,
+                                   median_ns=timing.median, min_ns=timing.min,
+                                   max_ns=timing.max, checked=backend.checked, max_error=err,
+                                   calls=timing.calls, note=note))
     return records
 
 
