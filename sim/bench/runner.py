@@ -27,7 +27,8 @@ from sim.bench.timing import Timing, time_batch, time_call
 
 BACKENDS = ("jinja-c", "casadi-c", "casadi-vm", "numpy", "numeric", "lambdify", "pinocchio",
             "pinocchio-cpp", "trivial-ext")
-MODES = ("python-call", "python-batch", "c-loop")
+#: Modes in the order a pass runs them.
+MODES = ("c-loop", "python-call", "python-batch")
 #: backend -> (mode, batch size) measured; python-batch sizes are those of the options.
 PLAN = {
     "jinja-c": ("python-call", "python-batch", "c-loop"),
@@ -340,10 +341,14 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) 
 
 def robot_pass(case: Case, opts: Options, state: dict,
                progress: Callable[[str, int], None] | None, label: str) -> list[Record]:
-    """Every backend and mode of ``case`` once, ``opts.repeats`` repeats each."""
+    """Every backend and mode of ``case`` once, ``opts.repeats`` repeats each.
+
+    Mode by mode (the C loops back to back, then the Python calls, then the batches), so
+    what is compared is timed seconds apart; the records come in table order.
+    """
     records = []
-    for backend in opts.backends:
-        for mode in PLAN[backend]:
+    for mode in MODES:
+        for backend in (b for b in opts.backends if mode in PLAN[b]):
             if progress:
                 progress(f"{case.name} pass {label}: {backend} {mode}", 0)
             if mode == "c-loop":
@@ -352,7 +357,8 @@ def robot_pass(case: Case, opts: Options, state: dict,
                 records += python_records(case, backend, mode, opts)
             if progress:
                 progress(f"{case.name} pass {label}: {backend} {mode}", 1)
-    return records
+    return sorted(records, key=lambda r: (BACKENDS.index(r.backend),
+                                          PLAN[r.backend].index(r.mode)))
 
 
 def check_names(opts: Options) -> None:
