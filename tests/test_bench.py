@@ -143,3 +143,7 @@ def test_call_rows_subtract_the_c_loop_and_divide_by_the_baseline():
     (row,) = call_rows(result)
     assert row[4:7] == ("200 ns", "80 ns", "2.50")
     assert row[7:] == ("100,000", "130 ns", "1.30", "120 ns", "1.08")
+
+
+def test_every_backend_has_a_place_in_a_pass():
+    assert sorted(runner.PASS_ORDER) == sorted(runner.BACKENDS) == sorted(runner.PLAN)

@@ -29,6 +29,9 @@ BACKENDS = ("jinja-c", "casadi-c", "casadi-vm", "numpy", "numeric", "lambdify", 
             "pinocchio-cpp", "trivial-ext")
 #: Modes in the order a pass runs them.
 MODES = ("c-loop", "python-call", "python-batch")
+#: Backends in the order a pass runs them within a mode: what is compared, adjacent.
+PASS_ORDER = ("jinja-c", "pinocchio-cpp", "trivial-ext", "pinocchio", "casadi-c", "casadi-vm",
+              "numpy", "numeric", "lambdify")
 #: backend -> (mode, batch size) measured; python-batch sizes are those of the options.
 PLAN = {
     "jinja-c": ("python-call", "python-batch", "c-loop"),
@@ -343,12 +346,13 @@ def robot_pass(case: Case, opts: Options, state: dict,
                progress: Callable[[str, int], None] | None, label: str) -> list[Record]:
     """Every backend and mode of ``case`` once, ``opts.repeats`` repeats each.
 
-    Mode by mode (the C loops back to back, then the Python calls, then the batches), so
-    what is compared is timed seconds apart; the records come in table order.
+    Mode by mode (the C loops back to back, then the Python calls, then the batches),
+    backends in PASS_ORDER, so what is compared is timed seconds apart; the records come
+    in table order (BACKENDS).
     """
     records = []
     for mode in MODES:
-        for backend in (b for b in opts.backends if mode in PLAN[b]):
+        for backend in (b for b in PASS_ORDER if b in opts.backends and mode in PLAN[b]):
             if progress:
                 progress(f"{case.name} pass {label}: {backend} {mode}", 0)
             if mode == "c-loop":
