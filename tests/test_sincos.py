@@ -15,7 +15,7 @@ import pytest
 from codegen.templating import render
 from sim import build
 
-BOUND = 2.3e-16          # the documented absolute error, 2 ulp of 1
+BOUND = 2.3e-16          # the documented absolute error, about 1 ulp of 1
 LIMIT = 2**19 * np.pi / 2
 WRAPPER = """
 void sincos_array(const double *x, long n, double *s, double *c)

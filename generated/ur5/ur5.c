@@ -22,8 +22,8 @@
  * than the arithmetic. Here: x = k pi/2 + r by Cody-Waite reduction (three parts of
  * pi/2, the first two exact in k * part for |k| < 2^20), fdlibm's minimax polynomials
  * on |r| <= pi/4, and the quadrant k mod 4 applied by bit masks (swap, sign).
- * Absolute error <= 2.3e-16 (2 ulp of 1) against libm for |x| < 2^19 pi/2; larger,
- * infinite or NaN x go to libm (one branch, always predicted for joint angles).
+ * Absolute error <= 2.3e-16 (about 1 ulp of 1) against libm for |x| < 2^19 pi/2;
+ * larger, infinite or NaN x go to libm (one branch, always predicted for joint angles).
  */
 #include <math.h>
 #include <stdint.h>
