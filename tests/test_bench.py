@@ -145,5 +145,7 @@ def test_call_rows_subtract_the_c_loop_and_divide_by_the_baseline():
     assert row[7:] == ("100,000", "130 ns", "1.30", "120 ns", "1.08")
 
 
-def test_every_backend_has_a_place_in_a_pass():
-    assert sorted(runner.PASS_ORDER) == sorted(runner.BACKENDS) == sorted(runner.PLAN)
+def test_a_pass_times_every_planned_mode_once():
+    planned = sorted((b, m) for b, modes in runner.PLAN.items() for m in modes)
+    assert sorted(runner.PASS) == planned
+    assert sorted(runner.PLAN) == sorted(runner.BACKENDS)

@@ -27,11 +27,15 @@ from sim.bench.timing import Timing, time_batch, time_call
 
 BACKENDS = ("jinja-c", "casadi-c", "casadi-vm", "numpy", "numeric", "lambdify", "pinocchio",
             "pinocchio-cpp", "trivial-ext")
-#: Modes in the order a pass runs them.
-MODES = ("c-loop", "python-call", "python-batch")
-#: Backends in the order a pass runs them within a mode: what is compared, adjacent.
-PASS_ORDER = ("jinja-c", "pinocchio-cpp", "trivial-ext", "pinocchio", "casadi-c", "casadi-vm",
-              "numpy", "numeric", "lambdify")
+MODES = ("python-call", "python-batch", "c-loop")
+#: (backend, mode) in the order a pass times them: what is compared stands adjacent —
+#: Pinocchio's C++ loop and ours, our Python call (minus the loop: the call overhead),
+#: the trivial baseline, Pinocchio's Python call.
+PASS = (("pinocchio-cpp", "c-loop"), ("jinja-c", "c-loop"), ("jinja-c", "python-call"),
+        ("trivial-ext", "python-call"), ("pinocchio", "python-call"),
+        ("jinja-c", "python-batch"), ("casadi-c", "c-loop"), ("casadi-c", "python-call"),
+        ("casadi-c", "python-batch"), ("casadi-vm", "python-call"), ("numpy", "python-call"),
+        ("numpy", "python-batch"), ("numeric", "python-call"), ("lambdify", "python-call"))
 #: backend -> (mode, batch size) measured; python-batch sizes are those of the options.
 PLAN = {
     "jinja-c": ("python-call", "python-batch", "c-loop"),
@@ -346,21 +350,19 @@ def robot_pass(case: Case, opts: Options, state: dict,
                progress: Callable[[str, int], None] | None, label: str) -> list[Record]:
     """Every backend and mode of ``case`` once, ``opts.repeats`` repeats each.
 
-    Mode by mode (the C loops back to back, then the Python calls, then the batches),
-    backends in PASS_ORDER, so what is compared is timed seconds apart; the records come
-    in table order (BACKENDS).
+    In the order of PASS, so what is compared is timed within a second or so; the
+    records come in table order (BACKENDS, then PLAN).
     """
     records = []
-    for mode in MODES:
-        for backend in (b for b in PASS_ORDER if b in opts.backends and mode in PLAN[b]):
-            if progress:
-                progress(f"{case.name} pass {label}: {backend} {mode}", 0)
-            if mode == "c-loop":
-                records += native_records(case, backend, opts, state)
-            else:
-                records += python_records(case, backend, mode, opts)
-            if progress:
-                progress(f"{case.name} pass {label}: {backend} {mode}", 1)
+    for backend, mode in (step for step in PASS if step[0] in opts.backends):
+        if progress:
+            progress(f"{case.name} pass {label}: {backend} {mode}", 0)
+        if mode == "c-loop":
+            records += native_records(case, backend, opts, state)
+        else:
+            records += python_records(case, backend, mode, opts)
+        if progress:
+            progress(f"{case.name} pass {label}: {backend} {mode}", 1)
     return sorted(records, key=lambda r: (BACKENDS.index(r.backend),
                                           PLAN[r.backend].index(r.mode)))
 
