@@ -48,3 +48,15 @@ def shipped(request) -> str:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20151212)
+
+
+@pytest.fixture(scope="module")
+def sim():
+    """planar2's closed-loop simulator (skips without a C compiler)."""
+    from sim import build
+    from sim.simulate import Simulator
+
+    try:
+        return Simulator("planar2")
+    except build.CompilerUnavailable as exc:
+        pytest.skip(f"no C compiler: {exc}")

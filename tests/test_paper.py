@@ -10,17 +10,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from sim import build
 from sim.paper import JOINTS, PAPER_TABLE, PaperScenario, parse_switching, run_paper
-from sim.simulate import Simulator
-
-
-@pytest.fixture(scope="module")
-def sim() -> Simulator:
-    try:
-        return Simulator("planar2")
-    except build.CompilerUnavailable as exc:
-        pytest.skip(f"no C compiler: {exc}")
 
 
 def test_cli_writes_table_figures_and_json(sim, tmp_path):

@@ -15,20 +15,11 @@ import numpy as np
 import pytest
 
 from codegen.control import PAPER_GAINS, Gains
-from sim import build
 from sim.metrics import l2_norm, max_error, settling_time, tracking_metrics
 from sim.reference import DEG, paper_reference, sinusoidal_disturbance
-from sim.simulate import SimulationDiverged, Simulator, Trajectory
+from sim.simulate import SimulationDiverged, Trajectory
 
 PARAMS = dict(m1=60.0, m2=45.0, l1=0.55, l2=0.59, r1=0.31, r2=0.35, I1=1.1, I2=1.45, g=9.8)
-
-
-@pytest.fixture(scope="module")
-def sim() -> Simulator:
-    try:
-        return Simulator("planar2")
-    except build.CompilerUnavailable as exc:
-        pytest.skip(f"no C compiler: {exc}")
 
 
 def initial_state(offset_deg: float) -> tuple[np.ndarray, np.ndarray]:

@@ -17,6 +17,7 @@ import pinocchio as pin
 import pytest
 from click.testing import CliRunner
 from conftest import evaluate
+from pinocchio_reference import dynamics
 from random_robots import random_inertia
 from tolerances import assert_close
 
@@ -74,18 +75,7 @@ def pin_dynamics(model: pin.Model, names, q, qd, qdd) -> dict[str, np.ndarray]:
     q_pin, v_pin = pin_state(model, names, q, qd)
     a_pin = np.zeros(model.nv)
     a_pin[order] = qdd
-    data = model.createData()
-    mass = pin.crba(model, data, q_pin)
-    mass = np.triu(mass) + np.triu(mass, 1).T
-    tau = pin.rnea(model, data, q_pin, v_pin, a_pin).copy()
-    out = {
-        "M": mass,
-        "C": pin.computeCoriolisMatrix(model, data, q_pin, v_pin).copy(),
-        "G": pin.computeGeneralizedGravity(model, data, q_pin).copy(),
-        "h": pin.nonLinearEffects(model, data, q_pin, v_pin).copy(),
-        "tau": tau,
-        "qdd": pin.aba(model, data, q_pin, v_pin, tau).copy(),
-    }
+    out = dynamics(model, q_pin, v_pin, a_pin)
     index = np.ix_(order, order)
     return {k: v[index] if v.ndim == 2 else v[order] for k, v in out.items()}
 

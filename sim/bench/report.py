@@ -149,18 +149,11 @@ def rich_tables(result: Result) -> list[Table]:
             style = "red" if row[5] == "mismatch" else ("dim" if row[5] == "n/a" else None)
             table.add_row(*row, style=style)
         tables.append(table)
-    summary = Table(title="kanegen bench summary (median ns per state; speed-ups > 1 are faster)")
-    for column in SUMMARY_COLUMNS:
-        summary.add_column(column, justify="left" if column in ("robot", "function") else "right")
-    for row in summary_rows(result):
-        summary.add_row(*row)
-    tables.append(summary)
-    calls = Table(title="jinja-c from Python: call overhead and batches (cost ratios)")
-    for column in CALL_COLUMNS:
-        calls.add_column(column, justify="left" if column in ("robot", "function") else "right")
-    for row in call_rows(result):
-        calls.add_row(*row)
-    tables.append(calls)
+    tables.append(_summary_table("kanegen bench summary (median ns per state; cost ratios "
+                                 "< 1 and speed-ups > 1 are faster)", SUMMARY_COLUMNS,
+                                 summary_rows(result)))
+    tables.append(_summary_table("jinja-c from Python: call overhead and batches (cost "
+                                 "ratios)", CALL_COLUMNS, call_rows(result)))
     if result.generation:
         table = Table(title="generation cost (seconds)")
         for column in ("robot", *STAGES, "total"):
@@ -169,6 +162,15 @@ def rich_tables(result: Result) -> list[Table]:
             table.add_row(robot, *_seconds(seconds))
         tables.append(table)
     return tables
+
+
+def _summary_table(title: str, columns, rows_) -> Table:
+    table = Table(title=title)
+    for column in columns:
+        table.add_column(column, justify="left" if column in ("robot", "function") else "right")
+    for row in rows_:
+        table.add_row(*row)
+    return table
 
 
 def _seconds(seconds: dict[str, float]) -> list[str]:
