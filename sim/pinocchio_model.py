@@ -1,11 +1,11 @@
 """Build a Pinocchio model from a robot description through Pinocchio's own API.
 
-Independent of kanegen's kinematics: each joint becomes Pinocchio's fastest joint
-type, a revolute or prismatic joint about its frame's z axis (``JointModelRZ``,
+Independent of kanegen's kinematics: each joint becomes Pinocchio's fastest joint type,
+a revolute or prismatic joint about its frame's z axis (``JointModelRZ``,
 ``JointModelPZ``), its frame placed on the joint axis at home and turned so that z is
-the axis (a rotation about the parent's frame as small as possible: none when the axes
-agree); each link a ``pin.Inertia`` expressed in its joint's frame. This is the model
-Pinocchio's URDF parser builds from a URDF whose joint axes are z.
+the axis (keeping the parent's x where it can: no turn when the axes agree); each link a
+``pin.Inertia`` expressed in its joint's frame. This is the model Pinocchio's URDF
+parser builds from a URDF whose joint axes are z.
 
 :func:`model_numbers` gives those numbers as one flat array, the input of the C++
 timing loop (``templates/cpp/pinocchio_loop.cpp.j2``), which builds the same model
@@ -47,15 +47,14 @@ class JointNumbers:
                                self.com, self.inertia.ravel()])
 
 
-def turn(u: np.ndarray, v: np.ndarray, perpendicular: np.ndarray) -> np.ndarray:
-    """The smallest rotation taking unit ``u`` to unit ``v`` (Rodrigues); by π about the
-    unit ``perpendicular`` (⊥ u) when v = −u."""
-    cross, dot = np.cross(u, v), float(u @ v)
-    if dot < -1 + 1e-12:
-        return 2 * np.outer(perpendicular, perpendicular) - np.eye(3)
-    k = np.array([[0, -cross[2], cross[1]], [cross[2], 0, -cross[0]],
-                  [-cross[1], cross[0], 0]])
-    return np.eye(3) + k + k @ k / (1 + dot)
+def axis_frame(frame: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """An orthonormal frame whose z is the unit ``axis``, its x the parent ``frame``'s x
+    (or y, if x is nearly along the axis) made orthogonal to it: ``frame`` itself when
+    its z is the axis. Gram-Schmidt, well conditioned for any axis."""
+    x = frame[:, 0] if abs(frame[:, 0] @ axis) < 0.9 else frame[:, 1]
+    x = x - (x @ axis) * axis
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(axis, x), axis])
 
 
 def _values(robot: Robot, overrides=None) -> dict:
@@ -75,8 +74,7 @@ def joint_numbers(robot: Robot, overrides=None) -> tuple[list[JointNumbers], np.
         axis = _num(joint.axis, subs).ravel()
         prismatic = joint.type != "revolute"
         origin = previous if prismatic else _num(joint.point, subs).ravel()
-        oriented = frame if np.allclose(frame[:, 2], axis, rtol=0, atol=1e-15) else \
-            turn(frame[:, 2], axis, frame[:, 0]) @ frame
+        oriented = axis_frame(frame, axis)
         link = joint.link
         rot = _num(link.rotation, subs)
         inertia = rot @ _num(link.inertia, subs) @ rot.T          # about the COM, base axes
