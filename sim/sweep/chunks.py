@@ -31,7 +31,6 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from sim.metrics import l2_norm, max_error, settling_time
 from sim.reference import DEG, paper_reference
 from sim.simulate import Simulator
 from sim.sweep.sampling import Run, gain_points, run_of
@@ -83,16 +82,47 @@ def disturbance_of(study: Study, amplitude: float, dof: int):
     return force
 
 
-def _measure(study: Study, t: np.ndarray, error_deg: np.ndarray, tau: np.ndarray):
-    l2, peak = l2_norm(t, error_deg), max_error(error_deg)
-    settle = [settling_time(t, error_deg[:, j], study.band) for j in range(error_deg.shape[1])]
-    return (l2, peak, np.array([math.nan if s is None else s for s in settle]),
-            np.max(np.abs(tau), axis=0))
+def measure_batch(t: np.ndarray, error_deg: np.ndarray, band: float):
+    """Per loop and joint ``(l2, settling)``, each (K, n), of K loops' errors
+    ``error_deg`` (K, M, n) [°] recorded at the samples ``t`` (M,).
+
+    The batched form of :func:`sim.metrics.l2_norm` (trapezoid rule) and
+    :func:`sim.metrics.settling_time` (NaN where that gives None): the time after the
+    last sample k with ``|e| > band`` (NaN counts as outside) at which the line from
+    sample k to k + 1 crosses the band; t[0] if there is none; NaN if k is the last
+    sample. (e_max and max |τ| are the kernel's own running maxima,
+    :class:`sim.batch.BatchResult`.)
+    """
+    # samples along the last, contiguous axis: the reductions run over contiguous memory
+    e = np.ascontiguousarray(np.moveaxis(error_deg, 1, 2))              # (K, n, M)
+    a = np.abs(e)
+    l2 = np.sqrt(np.trapezoid(e * e, t, axis=2) / (t[-1] - t[0]))
+    outside = ~(a <= band)
+    m = len(t)
+    last = m - 1 - np.argmax(outside[:, :, ::-1], axis=2)              # (K, n)
+    ever = np.any(outside, axis=2)
+    inner = np.minimum(last, m - 2)[..., None]
+    a0 = np.take_along_axis(a, inner, axis=2)[..., 0]
+    a1 = np.take_along_axis(a, inner + 1, axis=2)[..., 0]
+    inner = inner[..., 0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.where(np.isfinite(a0), (a0 - band) / (a0 - a1), 1.0)
+    crossing = t[inner] + frac * (t[inner + 1] - t[inner])
+    settling = np.where(~ever, t[0], np.where(last == m - 1, math.nan, crossing))
+    return l2, settling
 
 
-#: Loops per :meth:`~sim.simulate.Simulator.run_batch` call: bounds the recorded
-#: trajectories' memory (a 7-joint loop of 1.5 s at 1e-4 records ~4 MB).
-BATCH = 16
+#: Recorded trajectories per :meth:`~sim.simulate.Simulator.run_batch` call [bytes]: q,
+#: q̇ and τ of every loop (a 2-joint loop of 1 s at 1e-4 records 0.5 MB, a 7-joint loop
+#: of 1.5 s 2.5 MB). Large batches amortise the call and keep the W lanes full.
+BATCH_BYTES = 32 * 2**20
+
+
+def batch_size(sim: Simulator, steps: int) -> int:
+    """Loops per kernel call: a multiple of the SIMD width within :data:`BATCH_BYTES`."""
+    width = max(1, sim.simd_width)
+    per_loop = 3 * 8 * (steps + 1) * sim.dof
+    return width * max(1, BATCH_BYTES // (per_loop * width))
 
 
 def simulate_runs(study: Study, sim: Simulator, runs: Sequence[Run]) -> list[tuple]:
@@ -100,9 +130,9 @@ def simulate_runs(study: Study, sim: Simulator, runs: Sequence[Run]) -> list[tup
 
     The one place that calls the kernel: the runs of each controller go through
     :meth:`~sim.simulate.Simulator.run_batch` (the SIMD kernel where the package has one,
-    on one thread: the engine supplies the parallelism) in batches of :data:`BATCH`.
-    Every loop's arithmetic is the same whatever its batch, so the table does not depend
-    on the chunking.
+    on one thread: the engine supplies the parallelism) in batches of
+    :func:`batch_size`, measured by :func:`measure_batch`. Every loop's arithmetic is
+    the same whatever its batch, so the table does not depend on the chunking.
     """
     reference = reference_of(study, sim.dof)
     base = study.base_gains()
@@ -110,31 +140,31 @@ def simulate_runs(study: Study, sim: Simulator, runs: Sequence[Run]) -> list[tup
         np.asarray(study.torque_limit), (sim.dof,)))
     steps = study.steps
     t = np.arange(steps + 1) * study.dt
-    q_ref, qd_ref, _ = reference(t[:1])
+    refs = tuple(np.ascontiguousarray(x) for x in reference(t))
+    q_ref, qd_ref = refs[0], refs[1]
     # F_j(t) = A sin(2π f t + j π/2) at the RK4 stages t = j dt / 2: A times this
     unit = disturbance_of(study, 1.0, sim.dof)(np.arange(2 * steps + 1) * (study.dt / 2))
+    size = batch_size(sim, steps)
     out: dict[int, tuple] = {}
     for law in study.controllers:
         mine = [r for r in runs if r.controller == law]
-        for first in range(0, len(mine), BATCH):
-            group = mine[first:first + BATCH]
+        for first in range(0, len(mine), size):
+            group = mine[first:first + size]
             force = None
             if any(r.disturbance != 0.0 for r in group):
-                force = np.stack([r.disturbance * unit for r in group])
+                force = np.array([r.disturbance for r in group])[:, None, None] * unit
             result = sim.run_batch(
-                law, [dataclasses.replace(base, **r.gains) for r in group], reference,
+                law, [dataclasses.replace(base, **r.gains) for r in group], refs,
                 np.stack([q_ref[0] - r.offset * DEG for r in group]),
                 np.repeat(qd_ref[:1], len(group), axis=0), duration=study.duration,
                 dt=study.dt, disturbance=force, plant_params=np.stack([r.plant for r in group]),
                 torque_limit=limit, record_every=1, threads=1)
-            q_rec = result.q_ref if result.q_ref.ndim == 3 else result.q_ref[None]
+            l2, settling = measure_batch(t, (q_ref - result.q) / DEG, study.band)
+            metrics = (l2, result.error_max / DEG, settling, result.torque_max)
+            nan = np.full(sim.dof, math.nan)
             for k, run in enumerate(group):
-                if result.diverged[k]:
-                    nan = np.full(sim.dof, math.nan)
-                    out[run.index] = (nan, nan, nan, nan, True)
-                    continue
-                error = (q_rec[min(k, len(q_rec) - 1)] - result.q[k]) / DEG
-                out[run.index] = (*_measure(study, t, error, result.tau[k]), False)
+                out[run.index] = ((nan, nan, nan, nan, True) if result.diverged[k] else
+                                  (*(m[k] for m in metrics), False))
     return [out[r.index] for r in runs]
 
 
@@ -143,7 +173,8 @@ def run_chunk(study: Study, folder: str | Path, start: int, stop: int) -> pa.Tab
     sim = simulator(folder)
     names, joints = sim.param_names, joint_names(sim)
     points = gain_points(study)
-    runs = [run_of(study, r, names, sim.default_params, sim.dof, points)
+    samples: dict[int, tuple] = {}
+    runs = [run_of(study, r, names, sim.default_params, sim.dof, points, samples)
             for r in range(start, stop)]
     results = simulate_runs(study, sim, runs)
     columns: dict[str, pa.Array] = {

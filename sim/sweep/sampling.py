@@ -86,27 +86,42 @@ def gain_points(study: Study) -> tuple[tuple[str, ...], np.ndarray]:
     return names, np.exp(values) if study.vary.log else values
 
 
+def sample_of(study: Study, sample: int, names: list[str], nominal: np.ndarray,
+              dof: int) -> tuple[np.ndarray, dict[str, float], np.ndarray, float, float]:
+    """Draw ``sample``: ``(plant, deviations, offset, disturbance, payload)`` (see
+    :class:`Run`), shared by every controller and gain point."""
+    plant = np.array(nominal, dtype=float)
+    deviations = {}
+    for name in sorted(study.parameters):
+        delta = float(draw(study.parameters[name], _rng(study, sample, f"parameters.{name}")))
+        deviations[name] = delta
+        plant[names.index(name)] *= 1.0 + delta
+    payload = float(draw(study.payload, _rng(study, sample, "payload")))
+    if study.payload_parameter is not None:
+        plant[names.index(study.payload_parameter)] += payload
+    offset = np.asarray(draw(study.offset, _rng(study, sample, "initial.offset"), dof),
+                        dtype=float)
+    amplitude = float(draw(study.disturbance, _rng(study, sample, "disturbance.amplitude")))
+    return plant, deviations, offset, amplitude, payload
+
+
 def run_of(study: Study, index: int, names: list[str], nominal: np.ndarray, dof: int,
-           points: tuple[tuple[str, ...], np.ndarray] | None = None) -> Run:
+           points: tuple[tuple[str, ...], np.ndarray] | None = None,
+           samples: dict[int, tuple] | None = None) -> Run:
     """Run ``index`` of ``study`` on a robot with parameters ``names`` (defaults ``nominal``);
-    ``points`` is :func:`gain_points` of the study, computed here when not given."""
+    ``points`` is :func:`gain_points` of the study, computed here when not given;
+    ``samples`` caches :func:`sample_of` by sample (the draws of the runs that share it)."""
     if not 0 <= index < study.runs:
         raise IndexError(f"run {index} outside 0..{study.runs - 1}")
     c = index % len(study.controllers)
     s = (index // len(study.controllers)) % study.samples
     g = index // (len(study.controllers) * study.samples)
     gain_names, values = points or gain_points(study)
-    plant = np.array(nominal, dtype=float)
-    deviations = {}
-    for name in sorted(study.parameters):
-        delta = float(draw(study.parameters[name], _rng(study, s, f"parameters.{name}")))
-        deviations[name] = delta
-        plant[names.index(name)] *= 1.0 + delta
-    payload = float(draw(study.payload, _rng(study, s, "payload")))
-    if study.payload_parameter is not None:
-        plant[names.index(study.payload_parameter)] += payload
-    offset = np.asarray(draw(study.offset, _rng(study, s, "initial.offset"), dof), dtype=float)
-    amplitude = float(draw(study.disturbance, _rng(study, s, "disturbance.amplitude")))
+    if samples is None:
+        samples = {}
+    if s not in samples:
+        samples[s] = sample_of(study, s, names, nominal, dof)
+    plant, deviations, offset, amplitude, payload = samples[s]
     return Run(index, study.controllers[c], g, s,
                {n: float(x) for n, x in zip(gain_names, values[g], strict=True)}, plant,
                deviations, offset, amplitude, payload)
