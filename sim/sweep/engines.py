@@ -5,8 +5,10 @@ to ``on_chunk`` in the driver, which stores it (:mod:`sim.sweep.store`); an engi
 writes results itself, so a chunk lost with its worker is simply run again.
 
 - :class:`LocalEngine`: a :class:`concurrent.futures.ProcessPoolExecutor` of one process
-  per available CPU (``spawn``: no state inherited from the driver); each process compiles
-  (or finds in the kanegen cache) the kernel once.
+  per available CPU (``spawn``: no state inherited from the driver); each process imports
+  :mod:`sim.sweep.chunks` only (not the driver's ``__main__``, for the command line
+  ``codegen.cli`` and its dependencies, a second of start-up per process) and loads the
+  kernel once (compiled once per machine into the kanegen cache).
 - :class:`RayEngine`: one Ray task per chunk on the cluster at ``address`` (``ray.init``'s
   address, e.g. ``auto`` or ``ray://head:10001``), or on a local Ray instance without one.
   The code reaches the workers through the job's runtime environment, with no shared file
@@ -20,9 +22,12 @@ writes results itself, so a chunk lost with its worker is simply run again.
 from __future__ import annotations
 
 import concurrent.futures as futures
+import contextlib
 import importlib.util
 import multiprocessing
 import os
+import sys
+import types
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -50,6 +55,20 @@ def available_cpus() -> int:
         return os.cpu_count() or 1
 
 
+@contextlib.contextmanager
+def _bare_main():
+    """While workers are spawned, ``__main__`` is an empty module: ``spawn`` re-imports the
+    driver's main module in every child (``python -m codegen.cli`` / ``kanegen``: the
+    whole command line with click and rich), which a worker never uses."""
+    main = sys.modules.get("__main__")
+    sys.modules["__main__"] = types.ModuleType("__main__")
+    try:
+        yield
+    finally:
+        if main is not None:
+            sys.modules["__main__"] = main
+
+
 class LocalEngine:
     """Chunks on ``workers`` local processes (default: every available CPU)."""
 
@@ -66,8 +85,9 @@ class LocalEngine:
         context = multiprocessing.get_context("spawn")
         with futures.ProcessPoolExecutor(min(self.workers, len(chunks)),
                                          mp_context=context) as pool:
-            pending = {pool.submit(run_chunk, study, str(folder), start, stop): k
-                       for k, start, stop in chunks}
+            with _bare_main():   # the workers start on the first submissions
+                pending = {pool.submit(run_chunk, study, str(folder), start, stop): k
+                           for k, start, stop in chunks}
             try:
                 for done in futures.as_completed(pending):
                     k = pending[done]
