@@ -20,8 +20,12 @@ from sim.sweep.study import Study, StudyError, _error, check_against_robot
 #: Work per chunk: steps × dof² (a kernel step costs roughly dof² operations). 5e7 is a
 #: few seconds of one core: Ray's per-task cost (milliseconds) is well under 1 %.
 CHUNK_WORK = 5e7
-#: At least this many chunks per sweep when the runs allow (parallelism and progress).
-MIN_CHUNKS = 16
+#: At least this many chunks per sweep when the runs allow: the last wave of chunks
+#: leaves cores idle for up to one chunk's time, ≤ 1/64 of the sweep on 2 cores with 64
+#: chunks (16 chunks left a ~6 % idle tail); also the progress bar's resolution.
+MIN_CHUNKS = 64
+#: ... but no fewer runs per chunk than this (full SIMD batches, per-chunk costs < 1 %).
+MIN_RUNS = 32
 MAX_CHUNK = 2000
 
 
@@ -62,12 +66,12 @@ def resolve_package(study: Study, out: Path) -> Path:
 
 def auto_chunk(study: Study, dof: int) -> int:
     """Runs per chunk: the study's ``chunk``, else about :data:`CHUNK_WORK` of work, at
-    least :data:`MIN_CHUNKS` chunks where the runs allow. Depends on the study only, so
-    that a resumed sweep finds the same chunks."""
+    least :data:`MIN_CHUNKS` chunks of at least :data:`MIN_RUNS` runs where the runs
+    allow. Depends on the study only (and a resumed sweep keeps its recorded size)."""
     if study.chunk:
         return study.chunk
     size = max(1, min(MAX_CHUNK, round(CHUNK_WORK / (study.steps * dof * dof))))
-    return max(1, min(size, math.ceil(study.runs / MIN_CHUNKS)))
+    return max(1, min(size, max(MIN_RUNS, math.ceil(study.runs / MIN_CHUNKS))))
 
 
 def prepare(study: Study, out: Path) -> tuple[Path, Store]:
