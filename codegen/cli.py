@@ -627,25 +627,14 @@ def sweep(study_file, engine, address, out_dir, workers, bench) -> None:
 
 
 def _sweep_bench(study, address) -> None:
-    from sim.sweep.bench import bench
+    from sim.sweep.bench import bench, report
 
     with console.status("sweep bench") as status:
         result = bench(study, address=address,
                        on_stage=lambda text: status.update(f"sweep bench: {text}"))
     out = console if console.is_terminal else Console(width=160)
-    out.print(f"{result['study']}: {result['runs']} runs, chunks of {result['chunk']}, "
-              f"{result['cpus']} CPUs, load average {result['load_average']:.2f} before, "
-              f"{result['load_average_after']:.2f} after (other processes share the CPUs)")
-    out.print(f"single loop: {result['single']:.1f} runs/s, "
-              f"{result['single_cpu_per_run'] * 1e3:.2f} CPU ms/run")
-    out.print(f"local: {result['local']:.1f} runs/s = {result['local_over_cores_single']:.2f}"
-              f" x cores x single loop (goal >= 0.8); {result['local_cpu_per_run'] * 1e3:.2f} "
-              f"CPU ms/run = {result['single_cpu_per_run'] / result['local_cpu_per_run']:.2f}"
-              " x the single loop's CPU efficiency")
-    out.print(f"ray ({result['workers']} CPUs): {result['ray']:.1f} runs/s, overhead over "
-              f"local {result['ray_overhead']:+.1%} (goal <= 10 %); "
-              f"{result['ray_cpu_per_run'] * 1e3:.2f} CPU ms/run in Ray's processes = "
-              f"{result['ray_cpu_overhead']:+.1%} over the local engine's")
+    for line in report(result):
+        out.print(line)
 
 
 @main.command()

@@ -1,26 +1,33 @@
 """Runs per second of the sweep engines against the single-loop kernel (``kanegen sweep
 --bench``).
 
-Three figures on one study (default :data:`BENCH_STUDY`, planar2, 0.5 s runs):
+On one study (default :data:`BENCH_STUDY`: planar2, 10 000 runs of 1 s), all in runs/s:
 
-- *single loop*: :func:`sim.sweep.chunks.run_chunk` over :data:`SINGLE_RUNS` runs in this
-  process, after a warm-up run (the kernel compiled and loaded): the rate of one core;
+- *single loop*: :meth:`sim.simulate.Simulator.run` (the scalar kernel, one closed loop
+  per call) on the study's first :data:`SINGLE_RUNS` runs in this process, after a
+  warm-up run: the rate of one core running one loop at a time, the issue's reference;
+- *batched*: :func:`sim.sweep.chunks.run_chunk` on the study's first chunk in this
+  process: the engines' unit of work on one core (SIMD batches, metrics, table);
 - *local*: the whole study with :class:`~sim.sweep.engines.LocalEngine` into a temporary
-  folder, wall time from the call to the last chunk stored (process start-up included);
-  the goal is ≥ 0.8 × cores × the single-loop rate. On a shared machine the wall rates
-  measure the other processes too, so the CPU seconds per run are reported beside them
-  (this process for the single loop; the finished worker processes for the local engine,
-  start-up included): their ratio is the engine's own overhead;
+  folder, wall time from the call to the last chunk stored (the workers' start-up
+  included), run twice, before and after Ray (the mean is the figure: the machine's load
+  drifts). Goals: local ≥ 0.8 × cores × single; local / (cores × batched) is the
+  engine's parallel efficiency;
 - *ray*: the same with :class:`~sim.sweep.engines.RayEngine`, wall time from the first
   submitted task to the last chunk stored, on a connected instance whose workers have run
   one task each (cluster start-up excluded, as a cluster is started once for many
-  sweeps); the overhead is local rate / ray rate − 1, goal ≤ 10 %. Beside it, the CPU
-  seconds per run of every Ray process on the machine (workers, raylet, GCS; read from
-  /proc) against the local engine's: Ray's own cost, whatever the load.
+  sweeps); overhead = local / ray − 1, goal ≤ 10 %.
+
+On a shared machine wall rates measure the other processes too, so CPU seconds per run are
+reported beside them: this process for the single and batched loops; the finished worker
+processes for the local engine (start-up included); every Ray process on the machine
+(workers, raylet, GCS; read from /proc) for Ray. Their ratios are the engines' own cost
+whatever the load.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import resource
 import tempfile
@@ -28,13 +35,17 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from sim.sweep.chunks import run_chunk
+import numpy as np
+
+from sim.reference import DEG
+from sim.sweep.chunks import disturbance_of, reference_of, run_chunk, simulator
 from sim.sweep.engines import LocalEngine, RayEngine, available_cpus
 from sim.sweep.runner import prepare, run_sweep
+from sim.sweep.sampling import gain_points, run_of
 from sim.sweep.study import Study, load_study
 
 BENCH_STUDY = Path(__file__).parent / "studies" / "bench_planar2.toml"
-SINGLE_RUNS = 40
+SINGLE_RUNS = 100
 
 
 def _children_cpu() -> float:
@@ -61,31 +72,68 @@ def _ray_cpu() -> float:
     return total / tick
 
 
+def single_loop(study: Study, folder: Path, runs: int) -> tuple[float, float]:
+    """``(runs/s, CPU s/run)`` of :meth:`~sim.simulate.Simulator.run` on the study's first
+    ``runs`` runs (each its own controller, gains, plant, offset and disturbance)."""
+    sim = simulator(folder)
+    points = gain_points(study)
+    reference = reference_of(study, sim.dof)
+    q_ref, qd_ref, _ = reference(np.zeros(1))
+    limit = None if study.torque_limit is None else np.broadcast_to(
+        np.asarray(study.torque_limit), (sim.dof,))
+
+    def one(index: int) -> None:
+        run = run_of(study, index, sim.param_names, sim.default_params, sim.dof, points)
+        sim.run(run.controller, dataclasses.replace(study.base_gains(), **run.gains),
+                reference, q_ref[0] - run.offset * DEG, qd_ref[0], duration=study.duration,
+                dt=study.dt, disturbance=disturbance_of(study, run.disturbance, sim.dof),
+                plant_params=run.plant, torque_limit=limit)
+
+    one(0)
+    n = min(runs, study.runs)
+    start, cpu = time.perf_counter(), time.process_time()
+    for index in range(n):
+        one(index)
+    return n / (time.perf_counter() - start), (time.process_time() - cpu) / n
+
+
+def _local(study: Study, out: Path) -> tuple[float, float, float]:
+    """``(runs/s, CPU s/run of the workers, s to the first chunk stored)``."""
+    start, children, first = time.perf_counter(), _children_cpu(), []
+
+    def on_progress(done: int, total: int) -> None:
+        if done and not first:
+            first.append(time.perf_counter() - start)
+
+    run_sweep(study, out, LocalEngine(), on_progress)
+    return (study.runs / (time.perf_counter() - start),
+            (_children_cpu() - children) / study.runs, first[0])
+
+
 def bench(study: Study | None = None, engines: tuple[str, ...] = ("local", "ray"),
           address: str | None = None, on_stage=None) -> dict:
-    """The three rates [runs/s] and the two ratios (see the module docstring)."""
+    """The rates [runs/s], CPU s/run and ratios (see the module docstring)."""
     study = study or load_study(BENCH_STUDY)
     say = on_stage or (lambda text: None)
     result: dict = {"study": study.name, "runs": study.runs, "cpus": available_cpus(),
                     "load_average": os.getloadavg()[0]}
     with tempfile.TemporaryDirectory(prefix="kanegen-sweep-bench-") as tmp:
         folder, store = prepare(study, Path(tmp) / "probe")
-        result["chunk"] = store.chunk
+        result["chunk"], result["chunks"] = store.chunk, len(store.ranges)
         say("single loop")
+        result["single"], result["single_cpu_per_run"] = single_loop(study, folder,
+                                                                     SINGLE_RUNS)
+        say("batched, one process")
         run_chunk(study, folder, 0, 1)
-        n = min(SINGLE_RUNS, study.runs)
+        n = store.ranges[0][1]
         start, cpu = time.perf_counter(), time.process_time()
         run_chunk(study, folder, 0, n)
-        result["single"] = n / (time.perf_counter() - start)
-        result["single_cpu_per_run"] = (time.process_time() - cpu) / n
+        result["batched"] = n / (time.perf_counter() - start)
+        result["batched_cpu_per_run"] = (time.process_time() - cpu) / n
+        locals_ = []
         if "local" in engines:
             say("local engine")
-            start, children = time.perf_counter(), _children_cpu()
-            run_sweep(study, Path(tmp) / "local", LocalEngine())
-            result["local"] = study.runs / (time.perf_counter() - start)
-            result["local_cpu_per_run"] = (_children_cpu() - children) / study.runs
-            result["local_over_cores_single"] = result["local"] / (
-                result["cpus"] * result["single"])
+            locals_.append(_local(study, Path(tmp) / "local-1"))
         if "ray" in engines:
             say("ray engine (starting)")
             engine = RayEngine(address)
@@ -101,9 +149,50 @@ def bench(study: Study | None = None, engines: tuple[str, ...] = ("local", "ray"
                 result["workers"] = engine.workers
             finally:
                 engine.close()
-            if "local" in result:
-                result["ray_overhead"] = result["local"] / result["ray"] - 1
-                result["ray_cpu_overhead"] = (result["ray_cpu_per_run"]
-                                              / result["local_cpu_per_run"] - 1)
+            if "local" in engines:
+                say("local engine, again")
+                locals_.append(_local(study, Path(tmp) / "local-2"))
+        if locals_:
+            result["local_runs"] = [r[0] for r in locals_]
+            result["local"] = float(np.mean(result["local_runs"]))
+            result["local_cpu_per_run"] = float(np.mean([r[1] for r in locals_]))
+            result["local_first_chunk"] = float(np.mean([r[2] for r in locals_]))
+            cores = result["cpus"]
+            result["local_over_cores_single"] = result["local"] / (cores * result["single"])
+            result["local_over_cores_batched"] = result["local"] / (cores * result["batched"])
+        if "ray" in result and "local" in result:
+            result["ray_overhead"] = result["local"] / result["ray"] - 1
+            result["ray_cpu_overhead"] = result["ray_cpu_per_run"] / result[
+                "local_cpu_per_run"] - 1
     result["load_average_after"] = os.getloadavg()[0]
     return result
+
+
+def report(result: dict) -> list[str]:
+    """The bench's result as lines of text, the goals beside the figures."""
+    ms = 1e3
+    lines = [f"{result['study']}: {result['runs']} runs in {result['chunks']} chunks of "
+             f"{result['chunk']}, {result['cpus']} CPUs, load average "
+             f"{result['load_average']:.2f} before, {result['load_average_after']:.2f} after "
+             "(other processes share the CPUs)",
+             f"single loop (Simulator.run, scalar kernel): {result['single']:.1f} runs/s, "
+             f"{result['single_cpu_per_run'] * ms:.2f} CPU ms/run",
+             f"batched, one process (run_chunk, SIMD kernel): {result['batched']:.1f} runs/s, "
+             f"{result['batched_cpu_per_run'] * ms:.2f} CPU ms/run"]
+    if "local" in result:
+        runs = " and ".join(f"{r:.1f}" for r in result["local_runs"])
+        lines.append(
+            f"local: {result['local']:.1f} runs/s (runs: {runs}) = "
+            f"{result['local_over_cores_single']:.2f} x cores x single loop (goal >= 0.8) = "
+            f"{result['local_over_cores_batched']:.2f} x cores x batched; "
+            f"{result['local_cpu_per_run'] * ms:.2f} CPU ms/run (start-up included) = "
+            f"{result['local_cpu_per_run'] / result['batched_cpu_per_run']:.2f} x batched; "
+            f"first chunk stored after {result['local_first_chunk']:.2f} s")
+    if "ray" in result:
+        line = (f"ray ({result['workers']} CPUs): {result['ray']:.1f} runs/s, "
+                f"{result['ray_cpu_per_run'] * ms:.2f} CPU ms/run in Ray's processes")
+        if "ray_overhead" in result:
+            line += (f"; overhead over local {result['ray_overhead']:+.1%} in wall time "
+                     f"(goal <= 10 %), {result['ray_cpu_overhead']:+.1%} in CPU time")
+        lines.append(line)
+    return lines
