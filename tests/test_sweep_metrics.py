@@ -16,8 +16,14 @@ import numpy as np
 
 from sim.metrics import l2_norm, max_error, settling_time
 from sim.reference import DEG
-from sim.sweep.chunks import disturbance_of, joint_names, measure_batch, reference_of, \
-    run_chunk, simulator
+from sim.sweep.chunks import (
+    disturbance_of,
+    joint_names,
+    measure_batch,
+    reference_of,
+    run_chunk,
+    simulator,
+)
 from sim.sweep.sampling import gain_points, run_of
 from sim.sweep.study import parse_study
 

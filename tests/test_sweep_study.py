@@ -92,6 +92,25 @@ CASES = [
     ("disturbance.frequency", replace("[disturbance]", "[disturbance]\nfrequency = -1"),
      "must be >= 0"),
     ("payload.mass", replace("mass = { values = [0.0, 1.0] }", ""), "missing"),
+    # a relative deviation of -1 or less: a zero or negative mass
+    ("parameters.m1.values[1]", replace("m1 = { spread = 0.2 }", "m1 = { values = [0.1, -1.0] }"),
+     "<= -1 makes the parameter zero or negative"),
+    # a payload is a mass: never negative
+    ("payload.mass.distribution", replace("mass = { values = [0.0, 1.0] }",
+                                          'mass = { center = 2.0, spread = 0.5, '
+                                          'distribution = "normal" }'),
+     "a normal mass can be negative"),
+    ("payload.mass", replace("mass = { values = [0.0, 1.0] }",
+                             "mass = { center = 0.5, spread = 1.0 }"), "allows a negative mass"),
+    ("payload.mass.values[0]", replace("mass = { values = [0.0, 1.0] }",
+                                       "mass = { values = [-1.0, 1.0] }"), "must be >= 0"),
+    # per-joint gain ranges: one [low, high] per joint, for the per-joint gains only
+    ("gains.vary.ranges.r", replace("k = [5.0, 20.0]", "r = [[1.5, 2.0], [1.5, 3.0]]"),
+     "one number for every joint"),
+    ("gains.vary.ranges.k[1]", replace("k = [5.0, 20.0]", "k = [[5.0, 20.0], [20.0, 5.0]]"),
+     "low < high"),
+    ("gains.vary.ranges.k[0]", replace("k = [5.0, 20.0]", "k = [[5.0], [1.0, 2.0]]"),
+     "expected [low, high]"),
     ("colour", BASE + 'colour = "red"\n', "unknown key"),
     ("", "name = \n", "invalid TOML"),
 ]
@@ -116,6 +135,8 @@ def test_each_key_has_a_one_line_error_naming_file_and_key(tmp_path, key, text, 
     (replace("c = [55.0, 58.0]\nbeta = [22.0, 15.0]\nk = 10.0",
              "c = 55.0\nbeta = 22.0\nk = [1.0, 2.0, 3.0]"), "gains.k"),
     (replace('kind = "paper"', 'kind = "sine"\nhome = [0, 0, 0]'), "reference.home"),
+    (replace("k = [5.0, 20.0]", "k = [[5.0, 20.0], [5.0, 20.0], [5.0, 20.0]]"),
+     "gains.vary.ranges.k"),
 ])
 def test_checks_against_the_robot_name_the_key(tmp_path, text, key):
     path = write(tmp_path, text)
@@ -194,3 +215,31 @@ def test_a_diverging_run_is_flagged_with_nan_metrics_and_the_rest_measured():
                                                           "settling", "tau_peak"))
     assert not any(r["diverged"] for r in calm)
     assert all(np.isfinite(r["l2_joint2"]) and r["tau_max_joint2"] > 0 for r in calm)
+
+
+def test_per_joint_gain_ranges_vary_each_joint_on_its_own_axis(tmp_path):
+    """c = [[20, 40], [30, 50]] on a 2-point grid: 4 points, columns gain_c_<joint>; the
+    point (40, 30) runs exactly as a study with c = [40, 30] and nothing varied."""
+    from sim.sweep.chunks import run_chunk
+
+    grid = replace('method = "lhs"', 'method = "grid"').replace("points = 3", "points = 2")
+    varied = grid.replace("ranges = { c = [30.0, 60.0], k = [5.0, 20.0] }",
+                          "ranges = { c = [[20.0, 40.0], [30.0, 50.0]] }")
+    study = load_study(write(tmp_path, varied))
+    check_against_robot(study, 2, PLANAR2)
+    assert study.gain_points == 4 and study.runs == 2 * 4 * 4
+    names, values = gain_points(study)
+    assert names == ("c[0]", "c[1]")
+    assert sorted(map(tuple, values)) == [(20, 30), (20, 50), (40, 30), (40, 50)]
+    table = run_chunk(study, "generated/planar2", 0, study.runs).to_pylist()
+    point = [r for r in table if (r["gain_c_joint2"], r["gain_c_joint3"]) == (40.0, 30.0)]
+    assert len(point) == 2 * 4 and "gain_c" not in table[0]
+    fixed_text = varied.replace("c = [55.0, 58.0]", "c = [40.0, 30.0]").split("[gains.vary]")
+    fixed_text = fixed_text[0] + fixed_text[1].split("\n", 4)[-1]
+    fixed = load_study(write(tmp_path, fixed_text))
+    assert fixed.vary is None and fixed.runs == 2 * 4
+    reference = run_chunk(fixed, "generated/planar2", 0, fixed.runs).to_pylist()
+    for a, b in zip(point, reference, strict=True):
+        assert (a["sample"], a["controller"]) == (b["sample"], b["controller"])
+        for key in ("l2_joint2", "e_max_joint3", "tau_max_joint2", "settling_joint3"):
+            assert a[key] == b[key] or (np.isnan(a[key]) and np.isnan(b[key]))

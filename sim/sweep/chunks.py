@@ -16,8 +16,9 @@ Per run and joint j the table holds, with errors e = q_d − q in degrees:
   the largest joint settling time; ``tau_peak``: the largest ``tau_max_j``.
 
 Beside them: ``run``, ``controller``, ``gain_point``, ``sample``, the varied gains
-``gain_<name>``, the plant's drawn parameters ``param_<name>`` (absolute) and
-``delta_<name>`` (relative), ``offset_j`` [°], ``disturbance`` [N m] and ``payload`` [kg].
+``gain_<name>`` (``gain_<name>_<joint>`` for per-joint ranges), the plant's drawn
+parameters ``param_<name>`` (absolute) and ``delta_<name>`` (relative), ``offset_j`` [°],
+``disturbance`` [N m] and ``payload`` [kg].
 """
 
 from __future__ import annotations
@@ -183,8 +184,11 @@ def run_chunk(study: Study, folder: str | Path, start: int, stop: int) -> pa.Tab
         "gain_point": pa.array([r.gain_point for r in runs], pa.int32()),
         "sample": pa.array([r.sample for r in runs], pa.int32()),
     }
-    for name in points[0]:
-        columns[f"gain_{name}"] = pa.array([r.gains[name] for r in runs], pa.float64())
+    for label in points[0]:   # "c": one gain on every joint; "c[j]": joint j's
+        name, _, j = label.partition("[")
+        column = f"gain_{name}_{joints[int(j[:-1])]}" if j else f"gain_{name}"
+        columns[column] = pa.array([r.gains[name][int(j[:-1])] if j else r.gains[name]
+                                    for r in runs], pa.float64())
     varied = sorted({*study.parameters, *([study.payload_parameter]
                                           if study.payload_parameter else [])})
     for name in varied:

@@ -62,12 +62,14 @@ def _rng(study: Study, sample: int, name: str) -> np.random.Generator:
 
 
 def gain_points(study: Study) -> tuple[tuple[str, ...], np.ndarray]:
-    """The varied gains' names and their values at every gain point, (G, d)."""
+    """The varied axes' names and their values at every gain point, (G, d): ``c`` for a
+    gain on every joint, ``c[j]`` for joint j's (0-based) with per-joint ranges."""
     if study.vary is None:
         return (), np.zeros((1, 0))
-    names = tuple(study.vary.ranges)
-    low = np.array([study.vary.ranges[n][0] for n in names])
-    high = np.array([study.vary.ranges[n][1] for n in names])
+    axes = study.vary.axes
+    names = tuple(name if j is None else f"{name}[{j}]" for name, j, _, _ in axes)
+    low = np.array([axis[2] for axis in axes])
+    high = np.array([axis[3] for axis in axes])
     if study.vary.log:
         low, high = np.log(low), np.log(high)
     n, d = study.vary.points, len(names)
@@ -122,6 +124,24 @@ def run_of(study: Study, index: int, names: list[str], nominal: np.ndarray, dof:
     if s not in samples:
         samples[s] = sample_of(study, s, names, nominal, dof)
     plant, deviations, offset, amplitude, payload = samples[s]
-    return Run(index, study.controllers[c], g, s,
-               {n: float(x) for n, x in zip(gain_names, values[g], strict=True)}, plant,
-               deviations, offset, amplitude, payload)
+    return Run(index, study.controllers[c], g, s, point_gains(study, gain_names, values[g], dof),
+               plant, deviations, offset, amplitude, payload)
+
+
+def point_gains(study: Study, names: tuple[str, ...], values: np.ndarray,
+                dof: int) -> dict[str, float | tuple[float, ...]]:
+    """The :class:`codegen.gains.Gains` fields of one gain point: a float for a gain on
+    every joint; for per-joint axes ``c[j]``, the base gain per joint with those joints
+    replaced."""
+    gains: dict[str, float | list[float]] = {}
+    base = study.base_gains()
+    for label, x in zip(names, values, strict=True):
+        name, _, joint = label.partition("[")
+        if not joint:
+            gains[name] = float(x)
+            continue
+        if name not in gains:
+            gains[name] = [float(b) for b in np.broadcast_to(
+                np.asarray(getattr(base, name), dtype=float), (dof,))]
+        gains[name][int(joint[:-1])] = float(x)
+    return {n: tuple(x) if isinstance(x, list) else x for n, x in gains.items()}

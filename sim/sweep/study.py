@@ -35,12 +35,13 @@ Every problem is one line ``FILE: KEY: problem; fix`` (the style of
     method = "grid"                   # "grid" (points per axis), "random" or "lhs" (points)
     points = 5
     log = true                        # optional: spaced evenly in log(gain)
-    ranges = { c = [20.0, 80.0], k = [5.0, 20.0] }   # the gain on every joint
+    ranges = { c = [20.0, 80.0], k = [5.0, 20.0] }   # the gain on every joint, or per
+                                      # joint (one axis each): k = [[5, 20], [2, 10]]
 
     [parameters]                      # plant = nominal (1 + δ); the controller keeps nominal
     m1 = { spread = 0.2 }             # δ ~ U(-0.2, 0.2) (distribution = "uniform", default)
     m2 = { spread = 0.1, distribution = "normal" }   # δ ~ N(0, 0.1²)
-    l1 = { values = [-0.05, 0.0, 0.05] }              # δ drawn from the list
+    l1 = { values = [-0.05, 0.0, 0.05] }              # δ drawn from the list (each > -1)
 
     [initial]
     offset = { spread = 2.0 }         # q(0) = q_d(0) - offset, per joint [°]
@@ -51,7 +52,7 @@ Every problem is one line ``FILE: KEY: problem; fix`` (the style of
 
     [payload]                         # adds a mass [kg] to one plant parameter
     parameter = "m2"
-    mass = { center = 1.0, spread = 1.0 }
+    mass = { center = 1.0, spread = 1.0 }   # >= 0: uniform with center >= spread, or values
 
 A *spread* is ``{center = 0, spread = s, distribution = "uniform" | "normal"}`` (center ± s
 uniformly, or center + N(0, s²)) or ``{values = [...]}`` (one of the list, uniformly).
@@ -80,6 +81,7 @@ REQUIRED = ("name", "robot", "seed", "samples", "duration", "dt")
 DISTRIBUTIONS = ("uniform", "normal")
 METHODS = ("grid", "random", "lhs")
 VARIED_GAINS = ("c", "beta", "k", "phi", "r")
+PER_JOINT_GAINS = ("c", "beta", "k", "phi")
 GAIN_KEYS = ("c", "beta", "k", "phi", "p", "q", "r", "switching", "units")
 MAX_RUNS = 10**8
 MAX_STEPS = 10**8
@@ -105,12 +107,29 @@ class Spread:
     values: tuple[float, ...] = ()
 
 
+Bounds = tuple[float, float]
+
+
 @dataclass(frozen=True)
 class GainVariation:
+    """Gain points: ``ranges[name]`` is ``(low, high)`` (one axis: the gain on every
+    joint) or ``((low, high), ...)`` per joint (one axis per joint)."""
+
     method: str
     points: int
-    ranges: dict[str, tuple[float, float]]
+    ranges: dict[str, Bounds | tuple[Bounds, ...]]
     log: bool = False
+
+    @property
+    def axes(self) -> list[tuple[str, int | None, float, float]]:
+        """``(gain, joint index or None, low, high)`` of every varied axis, in order."""
+        out: list[tuple[str, int | None, float, float]] = []
+        for name, bounds in self.ranges.items():
+            if isinstance(bounds[0], tuple):
+                out += [(name, j, lo, hi) for j, (lo, hi) in enumerate(bounds)]
+            else:
+                out.append((name, None, *bounds))
+        return out
 
 
 @dataclass(frozen=True)
@@ -156,7 +175,7 @@ class Study:
         if self.vary is None:
             return 1
         if self.vary.method == "grid":
-            return self.vary.points ** len(self.vary.ranges)
+            return self.vary.points ** len(self.vary.axes)
         return self.vary.points
 
     @property
@@ -221,7 +240,10 @@ def _numbers(source: str, key: str, value: Any, **checks) -> tuple[float, ...]:
     return (_number(source, key, value, **checks),)
 
 
-def _spread(source: str, key: str, value: Any, relative: bool = False) -> Spread:
+def _spread(source: str, key: str, value: Any, relative: bool = False,
+            nonnegative: bool = False) -> Spread:
+    """A spread; ``relative``: a relative deviation δ (the value is nominal (1 + δ), so
+    δ > -1); ``nonnegative``: a mass, never negative."""
     spec = _table(source, key, value, {"distribution", "center", "spread", "values"})
     if "values" in spec:
         if set(spec) - {"values"}:
@@ -230,8 +252,14 @@ def _spread(source: str, key: str, value: Any, relative: bool = False) -> Spread
         values = spec["values"]
         if not isinstance(values, list) or not values:
             raise _error(source, f"{key}.values", "expected a non-empty list of numbers")
-        return Spread("list", values=tuple(_number(source, f"{key}.values[{i}]", x)
-                                           for i, x in enumerate(values)))
+        items = tuple(_number(source, f"{key}.values[{i}]", x, nonnegative=nonnegative)
+                      for i, x in enumerate(values))
+        for i, x in enumerate(items):
+            if relative and not x > -1:
+                raise _error(source, f"{key}.values[{i}]", f"a relative deviation {x:g} <= -1 "
+                                                           "makes the parameter zero or "
+                                                           "negative; use > -1")
+        return Spread("list", values=items)
     if "spread" not in spec:
         raise _error(source, f"{key}.spread", "missing; give spread (and distribution) or "
                                               "values = [...]")
@@ -243,11 +271,17 @@ def _spread(source: str, key: str, value: Any, relative: bool = False) -> Spread
     if relative and distribution == "uniform" and spread >= 1:
         raise _error(source, f"{key}.spread", f"a relative spread {spread:g} >= 1 allows a "
                                               "zero or negative value; use < 1")
+    if not relative and nonnegative and distribution == "normal":
+        raise _error(source, f"{key}.distribution", "a normal mass can be negative; use a "
+                                                    "uniform spread (center >= spread) or values")
+    center = _number(source, f"{key}.center", spec.get("center", 0.0))
+    if nonnegative and center - spread < 0:
+        raise _error(source, key, f"center - spread = {center - spread:g} allows a negative "
+                                  "mass; use center >= spread")
     if relative and distribution == "normal" and spread > 0.25:
         raise _error(source, f"{key}.spread", f"a normal relative spread {spread:g} > 0.25 "
                                               "gives negative values too often; use <= 0.25")
-    return Spread(distribution, _number(source, f"{key}.center", spec.get("center", 0.0)),
-                  spread)
+    return Spread(distribution, center, spread)
 
 
 def _gains(source: str, data: Any) -> tuple[dict[str, Any], GainVariation | None]:
@@ -290,19 +324,30 @@ def _gains(source: str, data: Any) -> tuple[dict[str, Any], GainVariation | None
     if not ranges:
         raise _error(source, "gains.vary.ranges", f"empty; give e.g. c = [20, 80] (of "
                                                   f"{', '.join(VARIED_GAINS)})")
-    out = {}
+    out: dict[str, Bounds | tuple[Bounds, ...]] = {}
     for name, bounds in ranges.items():
         key = f"gains.vary.ranges.{name}"
-        if not isinstance(bounds, list) or len(bounds) != 2:
-            raise _error(source, key, f"expected [low, high], got {v.quote(bounds)}")
-        low, high = (_number(source, f"{key}[{i}]", b, positive=True)
-                     for i, b in enumerate(bounds))
-        if not low < high:
-            raise _error(source, key, f"need low < high, got [{low:g}, {high:g}]")
-        if name == "r" and not low > 1:
-            raise _error(source, key, f"r must be > 1, got low {low:g}")
-        out[name] = (low, high)
+        if isinstance(bounds, list) and bounds and all(isinstance(b, list) for b in bounds):
+            if name not in PER_JOINT_GAINS:
+                raise _error(source, key, f"{name} is one number for every joint; give "
+                                          "[low, high]")
+            out[name] = tuple(_bounds(source, f"{key}[{j}]", name, b)
+                              for j, b in enumerate(bounds))
+        else:
+            out[name] = _bounds(source, key, name, bounds)
     return gains, GainVariation(method, points, out, log)
+
+
+def _bounds(source: str, key: str, name: str, bounds: Any) -> Bounds:
+    if not isinstance(bounds, list) or len(bounds) != 2:
+        raise _error(source, key, f"expected [low, high] (or one [low, high] per joint), got "
+                                  f"{v.quote(bounds)}")
+    low, high = (_number(source, f"{key}[{i}]", b, positive=True) for i, b in enumerate(bounds))
+    if not low < high:
+        raise _error(source, key, f"need low < high, got [{low:g}, {high:g}]")
+    if name == "r" and not low > 1:
+        raise _error(source, key, f"r must be > 1, got low {low:g}")
+    return low, high
 
 
 def _reference(source: str, data: Any) -> Reference:
@@ -380,9 +425,9 @@ def parse_study(data: Mapping[str, Any], source: str) -> Study:
         if not isinstance(payload_parameter, str):
             raise _error(source, "payload.parameter", f"expected a parameter name, got "
                                                       f"{v.quote(payload_parameter)}")
-        payload_mass = _spread(source, "payload.mass", payload["mass"])
+        payload_mass = _spread(source, "payload.mass", payload["mass"], nonnegative=True)
     runs = len(controllers) * samples * (1 if vary is None else (
-        vary.points ** len(vary.ranges) if vary.method == "grid" else vary.points))
+        vary.points ** len(vary.axes) if vary.method == "grid" else vary.points))
     if runs > MAX_RUNS:
         raise _error(source, "samples", f"{runs} runs (more than {MAX_RUNS:g}); fewer samples "
                                         "or gain points")
@@ -421,6 +466,11 @@ def check_against_robot(study: Study, dof: int, param_names: list[str]) -> None:
     if study.reference.kind == "paper" and dof != 2:
         raise _error(source, "reference.kind", f"'paper' (eq. 44) is for 2 joints, the robot "
                                                f"has {dof}; use kind = 'sine'")
+    for name, bounds in (study.vary.ranges.items() if study.vary else ()):
+        if isinstance(bounds[0], tuple) and len(bounds) != dof:
+            raise _error(source, f"gains.vary.ranges.{name}",
+                         f"{len(bounds)} ranges for a robot with {dof} joints; give one "
+                         f"[low, high] for every joint, or [low, high] for all")
     per_joint("reference.home", study.reference.home or None)
     per_joint("reference.amplitude", study.reference.amplitude or None)
     for name in study.parameters:
