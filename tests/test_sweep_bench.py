@@ -15,7 +15,7 @@ STUDY = {"name": "b", "robot": "planar2", "seed": 2, "samples": 20, "duration": 
 
 def test_bench_reports_the_three_rates_and_the_ratios():
     study = parse_study(STUDY, "b.toml")
-    result = bench(study, engines=("local",))
+    result = bench(study, engines=("local",), rounds=1)
     assert result["runs"] == 40 and result["chunks"] == math.ceil(40 / result["chunk"])
     for key in ("single", "batched", "local", "single_cpu_per_run", "batched_cpu_per_run",
                 "local_cpu_per_run", "local_first_chunk"):

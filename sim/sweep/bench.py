@@ -10,13 +10,16 @@ On one study (default :data:`BENCH_STUDY`: planar2, 10 000 runs of 1 s), all in 
   process: the engines' unit of work on one core (SIMD batches, metrics, table);
 - *local*: the whole study with :class:`~sim.sweep.engines.LocalEngine` into a temporary
   folder, wall time from the call to the last chunk stored (the workers' start-up
-  included), run twice, before and after Ray (the mean is the figure: the machine's load
-  drifts). Goals: local ≥ 0.8 × cores × single; local / (cores × batched) is the
+  included). Goals: local ≥ 0.8 × cores × single; local / (cores × batched) is the
   engine's parallel efficiency;
 - *ray*: the same with :class:`~sim.sweep.engines.RayEngine`, wall time from the first
   submitted task to the last chunk stored, on a connected instance whose workers have run
   one task each (cluster start-up excluded, as a cluster is started once for many
-  sweeps); overhead = local / ray − 1, goal ≤ 10 %.
+  sweeps), a new instance each round and closed before the local engine runs (its idle
+  daemons would slow the local engine); overhead = local / ray − 1, goal ≤ 10 %.
+
+The engines run :data:`ROUNDS` times, interleaved (local, Ray, local, Ray), and the means
+are the figures: the machine's load drifts between runs.
 
 On a shared machine wall rates measure the other processes too, so CPU seconds per run are
 reported beside them: this process for the single and batched loops; the finished worker
@@ -46,6 +49,8 @@ from sim.sweep.study import Study, load_study
 
 BENCH_STUDY = Path(__file__).parent / "studies" / "bench_planar2.toml"
 SINGLE_RUNS = 100
+#: Rounds of (local, Ray), interleaved; the figures are the means.
+ROUNDS = 2
 
 
 def _children_cpu() -> float:
@@ -110,8 +115,25 @@ def _local(study: Study, out: Path) -> tuple[float, float, float]:
             (_children_cpu() - children) / study.runs, first[0])
 
 
+def _ray(study: Study, out: Path, folder: Path, address: str | None
+         ) -> tuple[float, float, int]:
+    """``(runs/s, CPU s/run of every Ray process, workers)`` on a fresh connection whose
+    workers have run one task each (start-up excluded); the instance is closed after."""
+    engine = RayEngine(address)
+    try:
+        engine.connect(folder)
+        warm = replace(study, samples=max(1, engine.workers), vary=None, chunk=1)
+        run_sweep(warm, out / "warm", engine)
+        start, cpu = time.perf_counter(), _ray_cpu()
+        run_sweep(study, out / "study", engine)
+        return (study.runs / (time.perf_counter() - start), (_ray_cpu() - cpu) / study.runs,
+                engine.workers)
+    finally:
+        engine.close()
+
+
 def bench(study: Study | None = None, engines: tuple[str, ...] = ("local", "ray"),
-          address: str | None = None, on_stage=None) -> dict:
+          address: str | None = None, on_stage=None, rounds: int = ROUNDS) -> dict:
     """The rates [runs/s], CPU s/run and ratios (see the module docstring)."""
     study = study or load_study(BENCH_STUDY)
     say = on_stage or (lambda text: None)
@@ -130,28 +152,19 @@ def bench(study: Study | None = None, engines: tuple[str, ...] = ("local", "ray"
         run_chunk(study, folder, 0, n)
         result["batched"] = n / (time.perf_counter() - start)
         result["batched_cpu_per_run"] = (time.process_time() - cpu) / n
-        locals_ = []
-        if "local" in engines:
-            say("local engine")
-            locals_.append(_local(study, Path(tmp) / "local-1"))
-        if "ray" in engines:
-            say("ray engine (starting)")
-            engine = RayEngine(address)
-            try:
-                engine.connect(folder)
-                warm = replace(study, samples=max(1, engine.workers), vary=None, chunk=1)
-                run_sweep(warm, Path(tmp) / "ray-warm", engine)
-                say("ray engine")
-                start, cpu = time.perf_counter(), _ray_cpu()
-                run_sweep(study, Path(tmp) / "ray", engine)
-                result["ray"] = study.runs / (time.perf_counter() - start)
-                result["ray_cpu_per_run"] = (_ray_cpu() - cpu) / study.runs
-                result["workers"] = engine.workers
-            finally:
-                engine.close()
+        locals_, rays = [], []
+        for round_ in range(rounds):   # interleaved: the machine's load drifts
             if "local" in engines:
-                say("local engine, again")
-                locals_.append(_local(study, Path(tmp) / "local-2"))
+                say(f"local engine ({round_ + 1}/{rounds})")
+                locals_.append(_local(study, Path(tmp) / f"local-{round_}"))
+            if "ray" in engines:
+                say(f"ray engine ({round_ + 1}/{rounds}, starting)")
+                rays.append(_ray(study, Path(tmp) / f"ray-{round_}", folder, address))
+        if rays:
+            result["ray_runs"] = [r[0] for r in rays]
+            result["ray"] = float(np.mean(result["ray_runs"]))
+            result["ray_cpu_per_run"] = float(np.mean([r[1] for r in rays]))
+            result["workers"] = rays[0][2]
         if locals_:
             result["local_runs"] = [r[0] for r in locals_]
             result["local"] = float(np.mean(result["local_runs"]))
@@ -180,7 +193,7 @@ def report(result: dict) -> list[str]:
              f"batched, one process (run_chunk, SIMD kernel): {result['batched']:.1f} runs/s, "
              f"{result['batched_cpu_per_run'] * ms:.2f} CPU ms/run"]
     if "local" in result:
-        runs = " and ".join(f"{r:.1f}" for r in result["local_runs"])
+        runs = ", ".join(f"{r:.1f}" for r in result["local_runs"])
         lines.append(
             f"local: {result['local']:.1f} runs/s (runs: {runs}) = "
             f"{result['local_over_cores_single']:.2f} x cores x single loop (goal >= 0.8) = "
@@ -189,7 +202,8 @@ def report(result: dict) -> list[str]:
             f"{result['local_cpu_per_run'] / result['batched_cpu_per_run']:.2f} x batched; "
             f"first chunk stored after {result['local_first_chunk']:.2f} s")
     if "ray" in result:
-        line = (f"ray ({result['workers']} CPUs): {result['ray']:.1f} runs/s, "
+        runs = ", ".join(f"{r:.1f}" for r in result["ray_runs"])
+        line = (f"ray ({result['workers']} CPUs): {result['ray']:.1f} runs/s (runs: {runs}), "
                 f"{result['ray_cpu_per_run'] * ms:.2f} CPU ms/run in Ray's processes")
         if "ray_overhead" in result:
             line += (f"; overhead over local {result['ray_overhead']:+.1%} in wall time "
