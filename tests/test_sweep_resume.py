@@ -97,3 +97,35 @@ def test_store_refuses_a_folder_of_another_study(tmp_path):
     path.write_text(STUDY.replace("seed = 5", "seed = 6"), encoding="utf-8")
     with pytest.raises(StoreError, match="another study"):
         Store.open(tmp_path / "out", load_study(path), 4)
+
+
+DRIVER = """\
+import os
+import sys
+from pathlib import Path
+
+if __name__ != "__main__":   # imported again: spawn's __mp_main__ in a worker
+    with open(os.environ["KANEGEN_TEST_MARK"], "a", encoding="utf-8") as mark:
+        mark.write(__name__ + "\\n")
+else:
+    from sim.sweep.engines import LocalEngine
+    from sim.sweep.runner import run_sweep
+    from sim.sweep.study import load_study
+
+    run_sweep(load_study(sys.argv[1]), Path(sys.argv[2]), LocalEngine(2))
+"""
+
+
+def test_local_workers_do_not_import_the_drivers_main_module(tmp_path):
+    """spawn re-imports the driver's ``__main__`` in every worker (for the command line,
+    codegen.cli with click and rich); the local engine's workers do not."""
+    script, mark = tmp_path / "driver.py", tmp_path / "mark.txt"
+    script.write_text(DRIVER, encoding="utf-8")
+    study = tmp_path / "study.toml"
+    study.write_text(STUDY.replace("samples = 24", "samples = 8").replace(
+        "duration = 4.0", "duration = 0.05"), encoding="utf-8")
+    env = {**os.environ, "KANEGEN_TEST_MARK": str(mark), "PYTHONPATH": str(ROOT)}
+    subprocess.run([sys.executable, str(script), str(study), str(tmp_path / "out")],
+                   env=env, check=True, timeout=300, cwd=ROOT)
+    assert (tmp_path / "out" / "results.parquet").is_file()
+    assert not mark.exists()
