@@ -71,20 +71,32 @@ class StraightLinePrinter:
     ``base``, the backend's SymPy printer. The text is the same expression tree as
     ``base`` prints, with the same precedence rules: a sum's terms and a product's
     factors may stand in another order. Printed subtrees are memoised (shared
-    definitions are printed once for all the functions of a robot).
+    definitions are printed once for all the functions of a robot). ``trig`` names the
+    sine and cosine calls; ``broadcast`` (SIMD: ``kg_vset``) wraps a constant call
+    argument or value (:meth:`value`).
     """
 
     _LIMIT = 400_000
 
-    def __init__(self, base, c_trig: bool) -> None:
+    def __init__(self, base, c_trig: bool, trig: tuple[str, str] = ("kg_sin", "kg_cos"),
+                 broadcast: str | None = None) -> None:
         self.base = base
         self.c_trig = c_trig
+        self.trig = trig
+        self.broadcast = broadcast
         self._memo: dict[sp.Expr, tuple[str, int]] = {}
 
     def doprint(self, expr) -> str:
         if len(self._memo) > self._LIMIT:
             self._memo.clear()
         return self._print(sp.sympify(expr))[0]
+
+    def value(self, expr) -> str:
+        """:meth:`doprint`, a constant (no free symbol) wrapped in ``broadcast(...)``
+        when the printer has one (the SIMD backend's ``kg_vset``)."""
+        expr = sp.sympify(expr)
+        text = self.doprint(expr)
+        return text if self.broadcast is None or expr.free_symbols else f"{self.broadcast}({text})"
 
     def _print(self, expr: sp.Expr) -> tuple[str, int]:
         found = self._memo.get(expr)
@@ -118,8 +130,8 @@ class StraightLinePrinter:
                 return product, (_MUL if k > 1 else self._print(expr.base)[1])
             return (f"1.0/{product}" if abs(k) == 1 else f"1.0/({product})"), _MUL
         if self.c_trig and isinstance(expr, (sp.sin, sp.cos)):
-            name = "kg_sin" if isinstance(expr, sp.sin) else "kg_cos"
-            return f"{name}({self._print(expr.args[0])[0]})", _ATOM
+            name = self.trig[0] if isinstance(expr, sp.sin) else self.trig[1]
+            return f"{name}({self.value(expr.args[0])})", _ATOM
         if expr.is_Integer:
             return str(int(expr)), (_ATOM if expr >= 0 else _ADD)
         return self.base.doprint(expr), precedence(expr)

@@ -30,7 +30,7 @@ import sympy as sp
 
 from codegen.emit.c_backend import statements
 from codegen.emit.context import Printed
-from codegen.emit.printers import CPrinter
+from codegen.emit.printers import CPrinter, StraightLinePrinter
 from codegen.emit.program import Program
 from codegen.manifest import Function
 
@@ -96,15 +96,20 @@ SimdPrinter._print_Max = lambda self, expr: self._print_math_func(expr, nest=Tru
 SimdPrinter._print_Min = lambda self, expr: self._print_math_func(expr, nest=True)
 
 
-def _value(printer: SimdPrinter, expr: sp.Expr) -> str:
+#: One printer for every function (memoised: shared definitions are printed once), the
+#: scalar C's arithmetic in the scalar C's term order; other nodes go to SimdPrinter.
+_PRINTER = StraightLinePrinter(SimdPrinter(), c_trig=True, trig=("kg_vsin", "kg_vcos"),
+                               broadcast="kg_vset")
+
+
+def _value(expr: sp.Expr) -> str:
     """An expression as a vector: constants (no symbol) broadcast."""
-    return printer._vector(sp.sympify(expr))
+    return _PRINTER.value(expr)
 
 
 def simd_function(signature: Function, program: Program) -> Printed:
     """Print ``program`` (manifest entry ``signature``) as a SIMD function body;
     ``extra["signature"]`` is its C signature (:func:`simd_signature`)."""
-    printer = SimdPrinter()
     used = set().union(*(e.free_symbols for _, e in program.assignments),
                        *(e.free_symbols for e in program.output[1]))
     unpack = tuple(
@@ -114,8 +119,8 @@ def simd_function(signature: Function, program: Program) -> Printed:
         if symbol in used
     ) + tuple(f"(void) {arg.name};" for arg, symbols in program.inputs
               if not used.intersection(symbols))
-    body = statements(program.assignments, lambda e: _value(printer, e), VECTOR,
+    body = statements(program.assignments, _value, VECTOR,
                       "kg_vsincos")
-    store = tuple(f"out[{k}] = {_value(printer, expr)};"
+    store = tuple(f"out[{k}] = {_value(expr)};"
                   for k, expr in enumerate(program.output[1]))
     return Printed(signature, unpack, body, store, extra={"signature": simd_signature(signature)})
