@@ -27,7 +27,7 @@ import re
 import stat
 import tempfile
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,10 +35,9 @@ from codegen import paths
 from sim.build.compiler import (
     COMPILE_TIMEOUT,
     Kind,
+    build,
     check_compiler_variables,
-    command_line,
     compiler_command,
-    run_compiler,
     simd_flags,
 )
 from sim.build.errors import ConfigurationError, NotCached, UnsafeCache
@@ -239,7 +238,8 @@ def cached_build(name: str, sources: Sequence[Path | SourceText], *, kind: Kind,
                  cc: str | Sequence[str] | None = None, language: str = "c",
                  identity: str = "", cache_dir: Path | str | None = None,
                  compile: bool = True, force: bool = False,
-                 timeout: float = COMPILE_TIMEOUT, simd: bool | None = None) -> Artefact:
+                 timeout: float = COMPILE_TIMEOUT, simd: bool | None = None,
+                 unit_flags: Mapping[str, Sequence[str]] | None = None) -> Artefact:
     """The verified cached artefact of a build, compiling it if needed (and allowed).
 
     Parameters
@@ -276,6 +276,9 @@ def cached_build(name: str, sources: Sequence[Path | SourceText], *, kind: Kind,
         C builds: False compiles the scalar code only (``-DKG_SIMD=0``), True SIMD lanes
         where the target has them; None follows ``$KANEGEN_SIMD``
         (:func:`~sim.build.compiler.simd_flags`). Part of the key.
+    unit_flags : mapping of str to sequence of str, optional
+        Extra flags of one source, by file name (:func:`~sim.build.compiler.build`).
+        Part of the key.
 
     Raises
     ------
@@ -291,6 +294,9 @@ def cached_build(name: str, sources: Sequence[Path | SourceText], *, kind: Kind,
     files = [Path(s).resolve() for s in sources if not isinstance(s, SourceText)]
     hashed_dirs = list(dict.fromkeys([*(Path(d).resolve() for d in include_dirs),
                                       *(p.parent for p in files)]))
+    unit_flags = {unit: tuple(unit_flags[unit]) for unit in sorted(unit_flags or {})}
+    if unit_flags:
+        identity += "|unit flags " + json.dumps(unit_flags)
     key = build_key(kind, cmd, flags, [*texts, *files], header_dirs=hashed_dirs, libs=libs,
                     identity=identity)
     root = Path(cache_dir).expanduser() if cache_dir else cache_root()
@@ -315,11 +321,10 @@ def cached_build(name: str, sources: Sequence[Path | SourceText], *, kind: Kind,
         fd, tmp = tempfile.mkstemp(dir=entry, prefix=f".{artefact.name}.", suffix=".tmp")
         os.close(fd)
         try:
-            argv = command_line(cmd, kind, [*(entry / t.name for t in texts), *files], tmp,
-                                flags=flags, include_dirs=[*hashed_dirs, *system_include_dirs],
-                                libs=libs)
             start = time.perf_counter()
-            run_compiler(argv, f"{kind.value} {name}", timeout)
+            build(cmd, kind, [*(entry / t.name for t in texts), *files], tmp, flags=flags,
+                  include_dirs=[*hashed_dirs, *system_include_dirs], libs=libs,
+                  what=f"{kind.value} {name}", unit_flags=unit_flags, timeout=timeout)
             seconds = time.perf_counter() - start
             os.chmod(tmp, 0o755)
             record = {"key": key, "size": os.stat(tmp).st_size, "sha256": _sha256(Path(tmp))}

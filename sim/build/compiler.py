@@ -9,6 +9,7 @@ with an error is :class:`~sim.build.errors.CompilationFailed` with its message.
 
 from __future__ import annotations
 
+import concurrent.futures
 import enum
 import functools
 import importlib.machinery
@@ -19,7 +20,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 from sim.build.errors import CompilationFailed, CompilerUnavailable, ConfigurationError
@@ -32,6 +33,12 @@ CXX_ENV = "KANEGEN_CXX"
 #: a*b + c into one FMA where the CPU has it: g++ does by default, but gcc in an ISO C
 #: mode (``-std=c99``) does not (panda's τ: 163 → 122 ns in a C loop).
 OPT_FLAGS: tuple[str, ...] = ("-O3", "-march=native", "-ffp-contract=fast", "-fPIC")
+#: Flags of a package extension's own source (``<robot>_python.c``: the Python wrappers
+#: and the SIMD kernels of ``<robot>_simd.h``), after :data:`OPT_FLAGS`. At -O3 gcc 12
+#: doubles the SIMD kernels' code (general7's τ kernel: 2689 instructions, 1065 at -O2)
+#: and their compile time (general7: 9.0 → 4.5 s CPU), the critical path of generation's
+#: compile; the scalar C (``<robot>.c``, what the benchmark's C loop times) stays -O3.
+EXTENSION_UNIT_FLAGS: tuple[str, ...] = ("-O2",)
 #: Language and warning flags used for builds.
 STD_FLAGS: tuple[str, ...] = ("-std=c99", "-Wall", "-Wextra")
 #: Strict flags the generated robot sources must pass (for tests/CI).
@@ -228,6 +235,56 @@ def run_compiler(argv: Sequence[str], what: str, timeout: float = COMPILE_TIMEOU
                                   cmd=argv) from None
     if proc.returncode != 0:
         raise CompilationFailed(what, argv, proc.returncode, proc.stderr)
+
+
+def build_jobs() -> int:
+    """Compiler processes run at once: the CPUs this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def build(cmd: Sequence[str], kind: Kind, sources: Sequence[Path | str], output: Path | str,
+          *, flags: Sequence[str] = (), include_dirs: Iterable[Path | str] = (),
+          libs: Sequence[str] = (), what: str = "build",
+          unit_flags: Mapping[str, Sequence[str]] | None = None,
+          timeout: float = COMPILE_TIMEOUT) -> None:
+    """Build ``output`` from ``sources``: one compiler run for one source; for several
+    (or with ``unit_flags``), each translation unit compiled to an object file (``-c``)
+    by :func:`build_jobs` compilers at once, then one link.
+
+    ``unit_flags[file name]`` are added after ``flags`` for that source only (a later
+    ``-O`` wins). The objects are written beside ``output`` as
+    ``.<output name>.<k>.o.tmp`` and removed afterwards; the link adds nothing but the
+    kind's flags (``-shared``).
+
+    Raises
+    ------
+    CompilerUnavailable, CompilationFailed
+    """
+    sources = list(sources)
+    unit_flags = dict(unit_flags or {})
+    if len(sources) < 2 and not unit_flags:
+        run_compiler(command_line(cmd, kind, sources, output, flags=flags,
+                                  include_dirs=include_dirs, libs=libs), what, timeout)
+        return
+    output = Path(output)
+    objects = [output.with_name(f".{output.name}.{k}.o.tmp") for k in range(len(sources))]
+    code = [*flags, *(["-fPIC"] if kind is not Kind.EXECUTABLE else [])]
+    includes = [f"-I{d}" for d in include_dirs]
+    runs = [[*cmd, *code, *unit_flags.get(Path(src).name, ()), *includes, "-c", str(src),
+             "-o", str(obj)]
+            for src, obj in zip(sources, objects, strict=True)]
+    try:
+        with concurrent.futures.ThreadPoolExecutor(min(build_jobs(), len(runs))) as pool:
+            for done in [pool.submit(run_compiler, argv, what, timeout) for argv in runs]:
+                done.result()
+        run_compiler([*cmd, *flags, *kind.flags(), *(str(o) for o in objects), "-o",
+                      str(output), *kind.link_flags(), *libs], what, timeout)
+    finally:
+        for obj in objects:
+            obj.unlink(missing_ok=True)
 
 
 def compile_shared(sources: Iterable[Path | str], output: Path | str, *,
