@@ -398,3 +398,37 @@ def test_harness_not_cached_and_run(tmp_path):
     assert exe.compiled and native.run_json([exe.path]) == {"x": 7}
     again = native.executable("kg_json", source, ".c", ["-O1"], compile_allowed=False)
     assert again.path == exe.path and not again.compiled
+
+
+# ---------------------------------------------------------------------------
+# Several translation units: compiled apart (in parallel), per-unit flags, one link
+# ---------------------------------------------------------------------------
+
+UNIT_A = "int kg_unit_b(void);\nint kg_sum(void) { return UNIT + kg_unit_b(); }\n"
+UNIT_B = "int kg_unit_b(void) { return 10 * UNIT; }\n"
+
+
+def _units(unit_flags) -> build.Artefact:
+    return build.cached_build("kg_units", [build.SourceText("a.c", UNIT_A),
+                                           build.SourceText("b.c", UNIT_B)],
+                              kind=build.Kind.SHARED, flags=["-O2", "-DUNIT=1"],
+                              unit_flags=unit_flags)
+
+
+def test_units_are_compiled_apart_with_their_own_flags_and_linked():
+    import ctypes
+
+    same = _units(None)
+    own = _units({"b.c": ["-UUNIT", "-DUNIT=3"]})   # b.c alone sees UNIT = 3
+    assert same.key != own.key   # the unit flags are part of the key
+    assert ctypes.CDLL(str(same.path)).kg_sum() == 1 + 10
+    assert ctypes.CDLL(str(own.path)).kg_sum() == 1 + 30
+    assert {p.name for p in own.path.parent.glob(".*")} <= {".lock"}   # no object left
+
+
+def test_a_failing_unit_is_the_compilers_message():
+    with pytest.raises(build.CompilationFailed) as exc:
+        build.cached_build("kg_units_bad", [build.SourceText("a.c", UNIT_A),
+                                            build.SourceText("b.c", "int broken(")],
+                           kind=build.Kind.SHARED, flags=["-DUNIT=1"])
+    assert "b.c" in str(exc.value)
