@@ -33,12 +33,6 @@ CXX_ENV = "KANEGEN_CXX"
 #: a*b + c into one FMA where the CPU has it: g++ does by default, but gcc in an ISO C
 #: mode (``-std=c99``) does not (panda's τ: 163 → 122 ns in a C loop).
 OPT_FLAGS: tuple[str, ...] = ("-O3", "-march=native", "-ffp-contract=fast", "-fPIC")
-#: Flags of a package extension's own source (``<robot>_python.c``: the Python wrappers
-#: and the SIMD kernels of ``<robot>_simd.h``), after :data:`OPT_FLAGS`. At -O3 gcc 12
-#: doubles the SIMD kernels' code (general7's τ kernel: 2689 instructions, 1065 at -O2)
-#: and their compile time (general7: 9.0 → 4.5 s CPU), the critical path of generation's
-#: compile; the scalar C (``<robot>.c``, what the benchmark's C loop times) stays -O3.
-EXTENSION_UNIT_FLAGS: tuple[str, ...] = ("-O2",)
 #: Language and warning flags used for builds.
 STD_FLAGS: tuple[str, ...] = ("-std=c99", "-Wall", "-Wextra")
 #: Strict flags the generated robot sources must pass (for tests/CI).

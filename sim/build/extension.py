@@ -16,13 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from sim.build.cache import Artefact, SourceText, cached_build
-from sim.build.compiler import (
-    EXTENSION_UNIT_FLAGS,
-    OPT_FLAGS,
-    STD_FLAGS,
-    Kind,
-    python_include_dirs,
-)
+from sim.build.compiler import OPT_FLAGS, STD_FLAGS, Kind, python_include_dirs
 
 _loaded: dict[tuple[str, Path], types.ModuleType] = {}
 _loaded_lock = threading.Lock()
@@ -89,13 +83,9 @@ def ensure_built(source_dir: Path | str, module: str,
         C files to compile and link, relative to ``source_dir`` or absolute.
     **options
         ``cflags`` and :func:`~sim.build.cache.cached_build`'s ``cc``, ``cache_dir``,
-        ``force``, ``compile``, ``unit_flags`` (default: the first source, the
-        extension's own with the SIMD kernels, gets
-        :data:`~sim.build.compiler.EXTENSION_UNIT_FLAGS`).
+        ``force``, ``compile``, ``unit_flags``.
     """
     source_dir = Path(source_dir).resolve()
-    if sources and not isinstance(sources[0], SourceText):
-        options.setdefault("unit_flags", {Path(sources[0]).name: EXTENSION_UNIT_FLAGS})
     return ensure_module(module, _sources(source_dir, sources), include_dirs=[source_dir],
                          **options)
 
