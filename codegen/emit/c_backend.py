@@ -39,10 +39,11 @@ def statements(assignments, value: Callable[[sp.Expr], str], real: str = "double
             if len(pair) == 2:
                 if arg not in done:
                     done.add(arg)
-                    lines.append(f"{real} {pair['sin']}, {pair['cos']};")
-                    lines.append(f"{sincos}({value(arg)}, &{pair['sin']}, &{pair['cos']});")
+                    sin, cos = pair["sin"].name, pair["cos"].name
+                    lines.append(f"{real} {sin}, {cos};")
+                    lines.append(f"{sincos}({value(arg)}, &{sin}, &{cos});")
                 continue
-        lines.append(f"const {real} {symbol} = {value(expr)};")
+        lines.append(f"const {real} {symbol.name} = {value(expr)};")
     return tuple(lines)
 
 
@@ -52,7 +53,7 @@ def c_function(signature: Function, program: Program) -> Printed:
     used = set().union(*(e.free_symbols for _, e in program.assignments),
                        *(e.free_symbols for e in program.output[1]))
     unpack = tuple(
-        f"const double {symbol} = {arg.name}[{k}];"
+        f"const double {symbol.name} = {arg.name}[{k}];"
         for arg, symbols in program.inputs
         for k, symbol in enumerate(symbols)
         if symbol in used

@@ -28,12 +28,12 @@ def py_function(signature: Function, program: Program) -> Printed:
     used = set().union(*(e.free_symbols for _, e in program.assignments),
                        *(e.free_symbols for e in program.output[1]))
     unpack = tuple(
-        f"{symbol} = {arg.name}[..., {k}]"
+        f"{symbol.name} = {arg.name}[..., {k}]"
         for arg, symbols in program.inputs
         for k, symbol in enumerate(symbols)
         if symbol in used
     )
-    body = tuple(f"{symbol} = {printer.doprint(expr)}" for symbol, expr in program.assignments)
+    body = tuple(f"{symbol.name} = {printer.doprint(expr)}" for symbol, expr in program.assignments)
     out_arg, exprs = program.output
     store = tuple(f"out[{_index(out_arg.shape, k)}] = {printer.doprint(expr)}"
                   for k, expr in enumerate(exprs) if expr != 0)

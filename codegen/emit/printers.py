@@ -85,10 +85,12 @@ class StraightLinePrinter:
         self.trig = trig
         self.broadcast = broadcast
         self._memo: dict[sp.Expr, tuple[str, int]] = {}
+        self._constants: dict[sp.Expr, bool] = {}
 
     def doprint(self, expr) -> str:
         if len(self._memo) > self._LIMIT:
             self._memo.clear()
+            self._constants.clear()
         return self._print(sp.sympify(expr))[0]
 
     def value(self, expr) -> str:
@@ -96,7 +98,17 @@ class StraightLinePrinter:
         when the printer has one (the SIMD backend's ``kg_vset``)."""
         expr = sp.sympify(expr)
         text = self.doprint(expr)
-        return text if self.broadcast is None or expr.free_symbols else f"{self.broadcast}({text})"
+        if self.broadcast is None or not self._constant(expr):
+            return text
+        return f"{self.broadcast}({text})"
+
+    def _constant(self, expr: sp.Expr) -> bool:
+        """No symbol in ``expr`` (memoised: ``free_symbols`` walks the whole tree)."""
+        found = self._constants.get(expr)
+        if found is None:
+            found = self._constants[expr] = (not expr.is_Symbol if expr.is_Atom
+                                             else all(self._constant(a) for a in expr.args))
+        return found
 
     def _print(self, expr: sp.Expr) -> tuple[str, int]:
         found = self._memo.get(expr)
@@ -134,6 +146,8 @@ class StraightLinePrinter:
             return f"{name}({self.value(expr.args[0])})", _ATOM
         if expr.is_Integer:
             return str(int(expr)), (_ATOM if expr >= 0 else _ADD)
+        if expr.is_Symbol or expr.is_Float:   # base's text without doprint's set-up
+            return self.base._print(expr), precedence(expr)
         return self.base.doprint(expr), precedence(expr)
 
     def _mul(self, expr: sp.Mul) -> tuple[str, int]:

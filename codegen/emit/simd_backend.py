@@ -113,7 +113,7 @@ def simd_function(signature: Function, program: Program) -> Printed:
     used = set().union(*(e.free_symbols for _, e in program.assignments),
                        *(e.free_symbols for e in program.output[1]))
     unpack = tuple(
-        f"const {VECTOR} {symbol} = {arg.name}[{k}];"
+        f"const {VECTOR} {symbol.name} = {arg.name}[{k}];"
         for arg, symbols in program.inputs
         for k, symbol in enumerate(symbols)
         if symbol in used
