@@ -19,7 +19,8 @@ import sympy as sp
 from codegen.manifest import Argument
 from codegen.model import live_definitions
 
-__all__ = ["Argument", "Program", "build_program", "count_operations", "prune"]
+__all__ = ["Argument", "Program", "build_program", "count_operations", "prune",
+           "select_outputs"]
 
 
 @dataclass(frozen=True)
@@ -107,6 +108,18 @@ def build_program(
         assignments=tuple(assignments),
         output=(output, tuple(outputs)),
     )
+
+
+def select_outputs(program: Program, name: str, doc: str, output: Argument,
+                   indices: Sequence[int]) -> Program:
+    """``program`` restricted to its outputs ``indices`` (in that order), named ``name``:
+    the assignments those outputs need, pruned, without a CSE of its own (a CSE over a
+    subset of outputs finds nothing the whole set's did not: a temporary shared with a
+    dropped output is then read once, at the same cost). Same inputs."""
+    expressions = tuple(program.output[1][k] for k in indices)
+    return Program(name=name, doc=doc, inputs=program.inputs,
+                   assignments=tuple(prune(program.assignments, expressions)),
+                   output=(output, expressions))
 
 
 def _first_after(extra, after: set, inside: set) -> int:

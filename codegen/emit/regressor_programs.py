@@ -18,7 +18,7 @@ from __future__ import annotations
 import sympy as sp
 
 from codegen.base_parameters import base_parameters
-from codegen.emit.program import Argument, Program, build_program
+from codegen.emit.program import Argument, Program, build_program, select_outputs
 from codegen.model import DynamicsModel
 from codegen.regressor import LINK_PARAMETERS, derive_regressor, standard_parameters
 
@@ -47,32 +47,36 @@ def regressor_programs(model: DynamicsModel) -> list[Program]:
         (Argument("qdd", vec, "joint accelerations"), reg.qdd),
         *_parameter_input(reg.params),
     ]
+    regressor = build_program("regressor", f"Joint-torque regressor Y: tau = Y pi, pi "
+                              f"{LAYOUT}.", inputs, reg.definitions, Argument("Y", (n, size)),
+                              list(reg.Y))
     return [
-        build_program("regressor", f"Joint-torque regressor Y: tau = Y pi, pi {LAYOUT}.",
-                      inputs, reg.definitions, Argument("Y", (n, size)), list(reg.Y)),
+        regressor,
         build_program("standard_parameters", f"Standard parameters pi of the description "
                       f"({size}): {LAYOUT}.", _parameter_input(reg.params), [],
                       Argument("pi", (size,)), list(standard_parameters(model.robot))),
-        *base_programs(reg, inputs),
+        *base_programs(reg, regressor),
     ]
 
 
-def base_programs(reg, inputs) -> list[Program]:
-    """``base_regressor`` (Y's independent columns) and ``base_parameters`` (π → π_b)."""
+def base_programs(reg, regressor: Program) -> list[Program]:
+    """``base_regressor`` (Y's independent columns: ``regressor``'s code, pruned) and
+    ``base_parameters`` (π → π_b)."""
     base = base_parameters(reg.robot, reg)
     n = reg.Y.shape[0]
     b, size = base.rank, len(base.names)
     pi = tuple(sp.Symbol(f"pi{k + 1}", real=True) for k in range(size))
-    kept = [reg.Y[i, k] for i in range(n) for k in base.independent]
+    columns = reg.Y.shape[1]
+    kept = [i * columns + k for i in range(n) for k in base.independent]   # Y row-major
     how = "exact" if base.exact else "least squares at the default parameters"
     expressions = base.expressions(pi)
     used = set().union(*(sp.sympify(e).free_symbols for e in expressions)) & set(reg.params)
     pi_input = [(Argument("pi", (size,), "standard parameters (see standard_parameters)"), pi),
                 *(_parameter_input(reg.params) if used else [])]
     return [
-        build_program("base_regressor", f"Base regressor Y1 ({b} independent columns of Y, "
-                      f"rank tolerance {base.tolerance:.1e}): tau = Y1 pi_b.", inputs,
-                      reg.definitions, Argument("Y1", (n, b)), kept),
+        select_outputs(regressor, "base_regressor", f"Base regressor Y1 ({b} independent "
+                       f"columns of Y, rank tolerance {base.tolerance:.1e}): tau = Y1 pi_b.",
+                       Argument("Y1", (n, b)), kept),
         build_program("base_parameters", f"Base parameters pi_b = pi1 + K pi2 ({b} of "
                       f"{size}; K {how}).", pi_input, [], Argument("pi_b", (b,)),
                       expressions),
