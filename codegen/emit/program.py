@@ -10,8 +10,7 @@ done once.
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import sympy as sp
@@ -134,7 +133,9 @@ def _first_after(extra, after: set, inside: set) -> int:
 def _cse_in_order(kept, expressions, prefix: str):
     """One CSE over ``kept`` definitions and ``expressions``: (assignments, outputs)."""
     exprs = [e for _, e in kept] + list(expressions)
-    replacements, reduced = sp.cse(exprs, symbols=_numbered(prefix), order="canonical")
+    replacements, reduced = sp.cse(
+        exprs, symbols=sp.numbered_symbols(prefix, real=True), order="canonical"
+    )
     pending = dict(replacements)
     assignments: list[tuple[sp.Symbol, sp.Expr]] = []
     emitted: set[sp.Symbol] = set()
@@ -153,22 +154,6 @@ def _cse_in_order(kept, expressions, prefix: str):
     for expr in outputs:
         emit_dependencies(expr)
     return assignments, outputs
-
-
-#: Temporaries by name: ``Symbol(name, real=True)`` deduces its assumptions on every
-#: creation (SymPy's symbol cache holds only the last 1000), a third of the CSE time.
-_TEMPORARIES: dict[str, sp.Symbol] = {}
-
-
-def _numbered(prefix: str) -> Iterator[sp.Symbol]:
-    """``prefix0, prefix1, ...`` as real symbols, each created once per process (the same
-    symbols as ``sympy.numbered_symbols(prefix, real=True)``)."""
-    for k in itertools.count():
-        name = f"{prefix}{k}"
-        symbol = _TEMPORARIES.get(name)
-        if symbol is None:
-            symbol = _TEMPORARIES[name] = sp.Symbol(name, real=True)
-        yield symbol
 
 
 @dataclass(frozen=True)
