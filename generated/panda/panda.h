@@ -156,7 +156,7 @@ void panda_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT 
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[301]: Y1, shape 7x43
- * Operations: 1601. */
+ * Operations: 1603. */
 void panda_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (43 of 70; K exact).

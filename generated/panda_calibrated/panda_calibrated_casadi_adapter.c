@@ -241,7 +241,7 @@ void panda_calibrated_casadi_standard_parameters(const double *KG_RESTRICT p, do
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[315]: Y1, shape 7x45
- * CasADi: panda_calibrated_casadi_base_regressor_impl, 3576 operations (4242 instructions). */
+ * CasADi: panda_calibrated_casadi_base_regressor_impl, 3576 operations (4239 instructions). */
 void panda_calibrated_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};

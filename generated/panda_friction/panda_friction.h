@@ -163,7 +163,7 @@ void panda_friction_standard_parameters(const double *KG_RESTRICT p, double *KG_
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[448]: Y1, shape 7x64
- * Operations: 1615. */
+ * Operations: 1617. */
 void panda_friction_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (64 of 91; K exact).

@@ -55,7 +55,7 @@ static inline void planar2_friction_mass_matrix_simd(const kg_vd *KG_RESTRICT q,
     const kg_vd _r1 = I2 + _t1;
     const kg_vd _r3 = _r0*c_q2;
     const kg_vd _t4 = _r3*l1;
-    const kg_vd _r12 = -2*_t4 + l1*l1*m2;
+    const kg_vd _r12 = -2*_t4 + m2*l1*l1;
     const kg_vd _t6 = m1*r1*r1;
     const kg_vd _t7 = I1 + _r12 + _t6;
     const kg_vd _r15 = _r1 + _t7;
@@ -85,14 +85,14 @@ static inline void planar2_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRIC
     const kg_vd _r67 = -_t14*s_q2;
     const kg_vd _r68 = -_r67*_t0;
     const kg_vd _t16 = _r66*m2;
-    const kg_vd _r71 = _r35*_t0 + _t16;
+    const kg_vd _r71 = _t16 + _r35*_t0;
     const kg_vd _t17 = _r67*m2;
     const kg_vd _r72 = _t17;
     const kg_vd _r77 = _r71*s_q2 + _r72*c_q2;
     const kg_vd _t22 = _r77*l1;
     const kg_vd _r82 = _r68 - _t22;
-    const kg_vd _r87 = -_r0*_r67 + _r68;
-    const kg_vd _r88 = -_r72 + _t17;
+    const kg_vd _r87 = _r68 - _r0*_r67;
+    const kg_vd _r88 = _t17 - _r72;
     const kg_vd _r89 = _r71 - _t16;
     const kg_vd _r90 = _r88*c_q2 - _r89*s_q2;
     const kg_vd _r92 = _r87 + _r90*l1;
@@ -126,7 +126,7 @@ static inline void planar2_friction_gravity_simd(const kg_vd *KG_RESTRICT q, con
     const kg_vd _r20 = -g*s_q1;
     const kg_vd _r21 = -c_q1*g;
     const kg_vd _t8 = _r20*c_q2;
-    const kg_vd _r22 = _r21*s_q2 + _t8;
+    const kg_vd _r22 = _t8 + _r21*s_q2;
     const kg_vd _r24 = _r14*_r20 - _r2*_r21;
     const kg_vd _r25 = _r0*_r22;
     out[0] = _r24;
@@ -161,7 +161,7 @@ static inline void planar2_friction_nonlinear_effects_simd(const kg_vd *KG_RESTR
     const kg_vd _r28 = -_r20*m1;
     const kg_vd _r31 = _r28*r1;
     const kg_vd _r32 = -_r21 + l1*qd1*qd1;
-    const kg_vd _r33 = _r32*s_q2 - _t8;
+    const kg_vd _r33 = -_t8 + _r32*s_q2;
     const kg_vd _t11 = _r32*c_q2;
     const kg_vd _r34 = _t11 + _t9;
     const kg_vd _r35 = qd1 + qd2;
@@ -174,8 +174,8 @@ static inline void planar2_friction_nonlinear_effects_simd(const kg_vd *KG_RESTR
     const kg_vd _r42 = _r38*c_q2 - _r39*s_q2;
     const kg_vd _r44 = _r41 + _r42*l1;
     const kg_vd _r45 = _r31 + _r44;
-    out[0] = Fc1*kg_vsign(qd1) + Fv1*qd1 + _r45;
-    out[1] = Fc2*kg_vsign(qd2) + Fv2*qd2 + _r41;
+    out[0] = _r45 + Fc1*kg_vsign(qd1) + Fv1*qd1;
+    out[1] = _r41 + Fc2*kg_vsign(qd2) + Fv2*qd2;
 }
 
 /* tau = M(q) qdd + C(q, qd) qd + G(q) + tau_f(qd). */
@@ -215,7 +215,7 @@ static inline void planar2_friction_inverse_dynamics_simd(const kg_vd *KG_RESTRI
     const kg_vd _r50 = I1*qdd1 + _r49*r1;
     const kg_vd _r51 = -_r20 + l1*qdd1;
     const kg_vd _r52 = _r32*s_q2 + _r51*c_q2;
-    const kg_vd _r53 = -_r51*s_q2 + _t11;
+    const kg_vd _r53 = _t11 - _r51*s_q2;
     const kg_vd _r54 = qdd1 + qdd2;
     const kg_vd _r55 = _r52 + _r54*r2;
     const kg_vd _r56 = _r53 + _t12;
@@ -225,8 +225,8 @@ static inline void planar2_friction_inverse_dynamics_simd(const kg_vd *KG_RESTRI
     const kg_vd _r60 = _r57*c_q2 - _r58*s_q2;
     const kg_vd _r62 = _r59 + _r60*l1;
     const kg_vd _r63 = _r50 + _r62;
-    out[0] = Fc1*kg_vsign(qd1) + Fv1*qd1 + _r63;
-    out[1] = Fc2*kg_vsign(qd2) + Fv2*qd2 + _r59;
+    out[0] = _r63 + Fc1*kg_vsign(qd1) + Fv1*qd1;
+    out[1] = _r59 + Fc2*kg_vsign(qd2) + Fv2*qd2;
 }
 
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q) - tau_f(qd)), unrolled LDL^T. */
@@ -260,7 +260,7 @@ static inline void planar2_friction_forward_dynamics_simd(const kg_vd *KG_RESTRI
     const kg_vd _r1 = I2 + _t1;
     const kg_vd _r3 = _r0*c_q2;
     const kg_vd _t4 = _r3*l1;
-    const kg_vd _r12 = -2*_t4 + l1*l1*m2;
+    const kg_vd _r12 = -2*_t4 + m2*l1*l1;
     const kg_vd _t6 = m1*r1*r1;
     const kg_vd _t7 = I1 + _r12 + _t6;
     const kg_vd _r15 = _r1 + _t7;
@@ -272,7 +272,7 @@ static inline void planar2_friction_forward_dynamics_simd(const kg_vd *KG_RESTRI
     const kg_vd _r28 = -_r20*m1;
     const kg_vd _r31 = _r28*r1;
     const kg_vd _r32 = -_r21 + l1*qd1*qd1;
-    const kg_vd _r33 = _r32*s_q2 - _t8;
+    const kg_vd _r33 = -_t8 + _r32*s_q2;
     const kg_vd _t11 = _r32*c_q2;
     const kg_vd _r34 = _t11 + _t9;
     const kg_vd _r35 = qd1 + qd2;
@@ -287,10 +287,10 @@ static inline void planar2_friction_forward_dynamics_simd(const kg_vd *KG_RESTRI
     const kg_vd _r45 = _r31 + _r44;
     const kg_vd _fd0 = 1.0/_r15;
     const kg_vd _fd1 = _fd0*_r19;
-    const kg_vd _fd2 = -_fd1*_fd1*_r15 + _r1;
+    const kg_vd _fd2 = _r1 - _r15*_fd1*_fd1;
     const kg_vd _fd3 = 1.0/_fd2;
-    const kg_vd _fd4 = -Fc1*kg_vsign(qd1) - Fv1*qd1 - _r45 + tau1;
-    const kg_vd _fd5 = -Fc2*kg_vsign(qd2) - Fv2*qd2 - _fd1*_fd4 - _r41 + tau2;
+    const kg_vd _fd4 = tau1 - _r45 - Fc1*kg_vsign(qd1) - Fv1*qd1;
+    const kg_vd _fd5 = tau2 - _r41 - Fc2*kg_vsign(qd2) - Fv2*qd2 - _fd1*_fd4;
     const kg_vd _fd6 = _fd3*_fd5;
     const kg_vd _fd7 = _fd0*_fd4 - _fd1*_fd6;
     out[0] = _fd7;
@@ -346,22 +346,22 @@ static inline void planar2_friction_passivity_torque_simd(const kg_vd *KG_RESTRI
     const kg_vd _pt8 = -_t0*s_q2;
     const kg_vd _t1 = l1*qdd_r1;
     const kg_vd _pt9 = _pt0*c_q2 + _pt1*s_q2 + _t1*c_q2;
-    const kg_vd _pt10 = -_pt0*s_q2 + _pt1*c_q2 - _t1*s_q2;
+    const kg_vd _pt10 = _pt1*c_q2 - _pt0*s_q2 - _t1*s_q2;
     const kg_vd _pt11 = qd1 + qd2;
     const kg_vd _pt12 = qd_r1 + qd_r2;
     const kg_vd _pt13 = qdd_r1 + qdd_r2;
-    const kg_vd _pt14 = _pt8*qd_r2 + _pt9;
+    const kg_vd _pt14 = _pt9 + _pt8*qd_r2;
     const kg_vd _pt15 = _pt10 - _pt7*qd_r2;
-    const kg_vd _pt16 = _pt11*r2 + _pt7;
+    const kg_vd _pt16 = _pt7 + _pt11*r2;
     const kg_vd _t2 = _pt12*m2;
-    const kg_vd _pt17 = _pt13*m2*r2 + _pt14*m2 - _pt8*_t2;
+    const kg_vd _pt17 = _pt14*m2 - _pt8*_t2 + _pt13*m2*r2;
     const kg_vd _pt18 = _pt15*m2 + _pt16*_t2;
     const kg_vd _pt20 = I2*_pt13 + _pt17*r2;
     const kg_vd _pt21 = _pt17*c_q2 - _pt18*s_q2;
     const kg_vd _pt23 = _pt20 + _pt21*l1;
     const kg_vd _pt24 = _pt23 + _pt6;
-    out[0] = Fc1*kg_vsign(qd1) + Fv1*qd1 + _pt24;
-    out[1] = Fc2*kg_vsign(qd2) + Fv2*qd2 + _pt20;
+    out[0] = _pt24 + Fc1*kg_vsign(qd1) + Fv1*qd1;
+    out[1] = _pt20 + Fc2*kg_vsign(qd2) + Fv2*qd2;
 }
 
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction. */
@@ -401,9 +401,9 @@ static inline void planar2_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q,
     const kg_vd Fc2 = p[12];
     const kg_vd _ctl0 = gain_p/gain_q;
     const kg_vd _ctl1 = gain_q/gain_p;
-    const kg_vd _ctl2 = _ctl0 - 1;
-    const kg_vd _ctl3 = -q1 + q_ref1;
-    const kg_vd _ctl4 = -qd1 + qd_ref1;
+    const kg_vd _ctl2 = -1 + _ctl0;
+    const kg_vd _ctl3 = q_ref1 - q1;
+    const kg_vd _ctl4 = qd_ref1 - qd1;
     const kg_vd _ctl5 = _ctl3*gain_error_scale;
     const kg_vd _ctl6 = _ctl4*gain_error_scale;
     const kg_vd _ctl7 = kg_vfabs(_ctl6);
@@ -411,17 +411,17 @@ static inline void planar2_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q,
     const kg_vd _ctl9 = _ctl5 + _ctl6*_ctl8*gain_c1;
     const kg_vd _ctl10 = kg_vsign(_ctl9);
     const kg_vd _u0 = kg_vsign(gain_phi1);
-    const kg_vd _ctl11 = (1.0/2.0)*_u0*_u0 + (1.0/2.0)*_u0;
+    const kg_vd _ctl11 = (1.0/2.0)*_u0 + (1.0/2.0)*_u0*_u0;
     const kg_vd _ctl12 = 1 - _ctl11;
-    const kg_vd _ctl13 = _ctl11*gain_phi1 + _ctl12;
+    const kg_vd _ctl13 = _ctl12 + _ctl11*gain_phi1;
     const kg_vd _u1 = _ctl9/_ctl13;
     const kg_vd _u2 = kg_vfabs(_u1);
-    const kg_vd _ctl14 = _ctl10*_ctl12 + 2*_ctl11*_u1/(_u2 + kg_vfabs(_u2 - 1) + 1);
+    const kg_vd _ctl14 = _ctl10*_ctl12 + 2*_ctl11*_u1/(1 + _u2 + kg_vfabs(_u2 - 1));
     const kg_vd _ctl15 = _ctl14*gain_k1;
     const kg_vd _u3 = _ctl1/gain_error_scale;
-    const kg_vd _ctl16 = _ctl15*gain_mass_scaled + _ctl7*_u3*kg_vsign(_ctl6)/(gain_c1*(_ctl8 - kg_vsign(_ctl7) + 1)) + qdd_ref1;
-    const kg_vd _ctl17 = -q2 + q_ref2;
-    const kg_vd _ctl18 = -qd2 + qd_ref2;
+    const kg_vd _ctl16 = qdd_ref1 + _ctl15*gain_mass_scaled + _ctl7*_u3*kg_vsign(_ctl6)/(gain_c1*(1 + _ctl8 - kg_vsign(_ctl7)));
+    const kg_vd _ctl17 = q_ref2 - q2;
+    const kg_vd _ctl18 = qd_ref2 - qd2;
     const kg_vd _ctl19 = _ctl17*gain_error_scale;
     const kg_vd _ctl20 = _ctl18*gain_error_scale;
     const kg_vd _ctl21 = kg_vfabs(_ctl20);
@@ -429,14 +429,14 @@ static inline void planar2_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q,
     const kg_vd _ctl23 = _ctl19 + _ctl20*_ctl22*gain_c2;
     const kg_vd _ctl24 = kg_vsign(_ctl23);
     const kg_vd _u4 = kg_vsign(gain_phi2);
-    const kg_vd _ctl25 = (1.0/2.0)*_u4*_u4 + (1.0/2.0)*_u4;
+    const kg_vd _ctl25 = (1.0/2.0)*_u4 + (1.0/2.0)*_u4*_u4;
     const kg_vd _ctl26 = 1 - _ctl25;
-    const kg_vd _ctl27 = _ctl25*gain_phi2 + _ctl26;
+    const kg_vd _ctl27 = _ctl26 + _ctl25*gain_phi2;
     const kg_vd _u5 = _ctl23/_ctl27;
     const kg_vd _u6 = kg_vfabs(_u5);
-    const kg_vd _ctl28 = _ctl24*_ctl26 + 2*_ctl25*_u5/(_u6 + kg_vfabs(_u6 - 1) + 1);
+    const kg_vd _ctl28 = _ctl24*_ctl26 + 2*_ctl25*_u5/(1 + _u6 + kg_vfabs(_u6 - 1));
     const kg_vd _ctl29 = _ctl28*gain_k2;
-    const kg_vd _ctl30 = _ctl21*_u3*kg_vsign(_ctl20)/(gain_c2*(_ctl22 - kg_vsign(_ctl21) + 1)) + _ctl29*gain_mass_scaled + qdd_ref2;
+    const kg_vd _ctl30 = qdd_ref2 + _ctl29*gain_mass_scaled + _ctl21*_u3*kg_vsign(_ctl20)/(gain_c2*(1 + _ctl22 - kg_vsign(_ctl21)));
     const kg_vd qdd1 = _ctl16;
     const kg_vd qdd2 = _ctl30;
     const kg_vd _u7 = 1 - gain_mass_scaled;
@@ -456,7 +456,7 @@ static inline void planar2_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q,
     const kg_vd _r50 = I1*qdd1 + _r49*r1;
     const kg_vd _r51 = -_r20 + l1*qdd1;
     const kg_vd _r52 = _r32*s_q2 + _r51*c_q2;
-    const kg_vd _r53 = -_r51*s_q2 + _t11;
+    const kg_vd _r53 = _t11 - _r51*s_q2;
     const kg_vd _r54 = qdd1 + qdd2;
     const kg_vd _r55 = _r52 + _r54*r2;
     const kg_vd _r56 = _r53 + _t12;
@@ -466,8 +466,8 @@ static inline void planar2_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q,
     const kg_vd _r60 = _r57*c_q2 - _r58*s_q2;
     const kg_vd _r62 = _r59 + _r60*l1;
     const kg_vd _r63 = _r50 + _r62;
-    out[0] = Fc1*kg_vsign(qd1) + Fv1*qd1 + _ctl15*_u7 + _r63;
-    out[1] = Fc2*kg_vsign(qd2) + Fv2*qd2 + _ctl29*_u7 + _r59;
+    out[0] = _r63 + Fc1*kg_vsign(qd1) + Fv1*qd1 + _ctl15*_u7;
+    out[1] = _r59 + Fc2*kg_vsign(qd2) + Fv2*qd2 + _ctl29*_u7;
 }
 
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction. */
@@ -510,47 +510,47 @@ static inline void planar2_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q
     const kg_vd Fc2 = p[12];
     const kg_vd _ctl0 = gain_p/gain_q;
     const kg_vd _ctl1 = gain_q/gain_p;
-    const kg_vd _ctl2 = _ctl0 - 1;
-    const kg_vd _ctl3 = gain_r - 1;
-    const kg_vd _ctl4 = -q1 + q_ref1;
-    const kg_vd _ctl5 = -qd1 + qd_ref1;
+    const kg_vd _ctl2 = -1 + _ctl0;
+    const kg_vd _ctl3 = -1 + gain_r;
+    const kg_vd _ctl4 = q_ref1 - q1;
+    const kg_vd _ctl5 = qd_ref1 - qd1;
     const kg_vd _ctl6 = _ctl4*gain_error_scale;
     const kg_vd _ctl7 = _ctl5*gain_error_scale;
     const kg_vd _ctl8 = kg_vfabs(_ctl7);
     const kg_vd _ctl9 = kg_vpow(_ctl8, _ctl2);
     const kg_vd _ctl10 = kg_vpow(kg_vfabs(_ctl6), _ctl3);
     const kg_vd _u0 = _ctl10*gain_beta1;
-    const kg_vd _ctl11 = _ctl6*_u0 + _ctl6 + _ctl7*_ctl9*gain_c1;
+    const kg_vd _ctl11 = _ctl6 + _ctl6*_u0 + _ctl7*_ctl9*gain_c1;
     const kg_vd _ctl12 = kg_vsign(_ctl11);
     const kg_vd _u1 = kg_vsign(gain_phi1);
-    const kg_vd _ctl13 = (1.0/2.0)*_u1*_u1 + (1.0/2.0)*_u1;
+    const kg_vd _ctl13 = (1.0/2.0)*_u1 + (1.0/2.0)*_u1*_u1;
     const kg_vd _ctl14 = 1 - _ctl13;
-    const kg_vd _ctl15 = _ctl13*gain_phi1 + _ctl14;
+    const kg_vd _ctl15 = _ctl14 + _ctl13*gain_phi1;
     const kg_vd _u2 = _ctl11/_ctl15;
     const kg_vd _u3 = kg_vfabs(_u2);
-    const kg_vd _ctl16 = _ctl12*_ctl14 + 2*_ctl13*_u2/(_u3 + kg_vfabs(_u3 - 1) + 1);
+    const kg_vd _ctl16 = _ctl12*_ctl14 + 2*_ctl13*_u2/(1 + _u3 + kg_vfabs(_u3 - 1));
     const kg_vd _ctl17 = _ctl16*gain_k1;
     const kg_vd _u4 = _ctl1/gain_error_scale;
-    const kg_vd _ctl18 = _ctl17*gain_mass_scaled + _ctl8*_u4*(_u0*gain_r + 1)*kg_vsign(_ctl7)/(gain_c1*(_ctl9 - kg_vsign(_ctl8) + 1)) + qdd_ref1;
-    const kg_vd _ctl19 = -q2 + q_ref2;
-    const kg_vd _ctl20 = -qd2 + qd_ref2;
+    const kg_vd _ctl18 = qdd_ref1 + _ctl17*gain_mass_scaled + _ctl8*_u4*(1 + _u0*gain_r)*kg_vsign(_ctl7)/(gain_c1*(1 + _ctl9 - kg_vsign(_ctl8)));
+    const kg_vd _ctl19 = q_ref2 - q2;
+    const kg_vd _ctl20 = qd_ref2 - qd2;
     const kg_vd _ctl21 = _ctl19*gain_error_scale;
     const kg_vd _ctl22 = _ctl20*gain_error_scale;
     const kg_vd _ctl23 = kg_vfabs(_ctl22);
     const kg_vd _ctl24 = kg_vpow(_ctl23, _ctl2);
     const kg_vd _ctl25 = kg_vpow(kg_vfabs(_ctl21), _ctl3);
     const kg_vd _u5 = _ctl25*gain_beta2;
-    const kg_vd _ctl26 = _ctl21*_u5 + _ctl21 + _ctl22*_ctl24*gain_c2;
+    const kg_vd _ctl26 = _ctl21 + _ctl21*_u5 + _ctl22*_ctl24*gain_c2;
     const kg_vd _ctl27 = kg_vsign(_ctl26);
     const kg_vd _u6 = kg_vsign(gain_phi2);
-    const kg_vd _ctl28 = (1.0/2.0)*_u6*_u6 + (1.0/2.0)*_u6;
+    const kg_vd _ctl28 = (1.0/2.0)*_u6 + (1.0/2.0)*_u6*_u6;
     const kg_vd _ctl29 = 1 - _ctl28;
-    const kg_vd _ctl30 = _ctl28*gain_phi2 + _ctl29;
+    const kg_vd _ctl30 = _ctl29 + _ctl28*gain_phi2;
     const kg_vd _u7 = _ctl26/_ctl30;
     const kg_vd _u8 = kg_vfabs(_u7);
-    const kg_vd _ctl31 = _ctl27*_ctl29 + 2*_ctl28*_u7/(_u8 + kg_vfabs(_u8 - 1) + 1);
+    const kg_vd _ctl31 = _ctl27*_ctl29 + 2*_ctl28*_u7/(1 + _u8 + kg_vfabs(_u8 - 1));
     const kg_vd _ctl32 = _ctl31*gain_k2;
-    const kg_vd _ctl33 = _ctl23*_u4*(_u5*gain_r + 1)*kg_vsign(_ctl22)/(gain_c2*(_ctl24 - kg_vsign(_ctl23) + 1)) + _ctl32*gain_mass_scaled + qdd_ref2;
+    const kg_vd _ctl33 = qdd_ref2 + _ctl32*gain_mass_scaled + _ctl23*_u4*(1 + _u5*gain_r)*kg_vsign(_ctl22)/(gain_c2*(1 + _ctl24 - kg_vsign(_ctl23)));
     const kg_vd qdd1 = _ctl18;
     const kg_vd qdd2 = _ctl33;
     const kg_vd _u9 = 1 - gain_mass_scaled;
@@ -570,7 +570,7 @@ static inline void planar2_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q
     const kg_vd _r50 = I1*qdd1 + _r49*r1;
     const kg_vd _r51 = -_r20 + l1*qdd1;
     const kg_vd _r52 = _r32*s_q2 + _r51*c_q2;
-    const kg_vd _r53 = -_r51*s_q2 + _t11;
+    const kg_vd _r53 = _t11 - _r51*s_q2;
     const kg_vd _r54 = qdd1 + qdd2;
     const kg_vd _r55 = _r52 + _r54*r2;
     const kg_vd _r56 = _r53 + _t12;
@@ -580,8 +580,8 @@ static inline void planar2_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q
     const kg_vd _r60 = _r57*c_q2 - _r58*s_q2;
     const kg_vd _r62 = _r59 + _r60*l1;
     const kg_vd _r63 = _r50 + _r62;
-    out[0] = Fc1*kg_vsign(qd1) + Fv1*qd1 + _ctl17*_u9 + _r63;
-    out[1] = Fc2*kg_vsign(qd2) + Fv2*qd2 + _ctl32*_u9 + _r59;
+    out[0] = _r63 + Fc1*kg_vsign(qd1) + Fv1*qd1 + _ctl17*_u9;
+    out[1] = _r59 + Fc2*kg_vsign(qd2) + Fv2*qd2 + _ctl32*_u9;
 }
 
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
@@ -599,8 +599,8 @@ static inline void planar2_friction_forward_kinematics_simd(const kg_vd *KG_REST
     const kg_vd _k1 = -c_q1*s_q2 - c_q2*s_q1;
     const kg_vd _k2 = l1*s_q1;
     const kg_vd _k3 = -c_q1*l1;
-    const kg_vd _k4 = -_k1*l2 + _k2;
-    const kg_vd _k5 = -_k0*l2 + _k3;
+    const kg_vd _k4 = _k2 - _k1*l2;
+    const kg_vd _k5 = _k3 - _k0*l2;
     out[0] = kg_vset(1);
     out[1] = kg_vset(0);
     out[2] = kg_vset(0);
@@ -657,12 +657,12 @@ static inline void planar2_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT
     const kg_vd _k1 = -c_q1*s_q2 - c_q2*s_q1;
     const kg_vd _k2 = l1*s_q1;
     const kg_vd _k3 = -c_q1*l1;
-    const kg_vd _k4 = -_k1*l2 + _k2;
-    const kg_vd _k5 = -_k0*l2 + _k3;
+    const kg_vd _k4 = _k2 - _k1*l2;
+    const kg_vd _k5 = _k3 - _k0*l2;
     const kg_vd _k6 = -_k0*_k5 - _k1*_k4;
     const kg_vd _k7 = _k0*_k4 - _k1*_k5;
-    const kg_vd _k8 = -_k2 + _k4;
-    const kg_vd _k9 = -_k3 + _k5;
+    const kg_vd _k8 = _k4 - _k2;
+    const kg_vd _k9 = _k5 - _k3;
     const kg_vd _k10 = -_k0*_k9 - _k1*_k8;
     const kg_vd _k11 = _k0*_k8 - _k1*_k9;
     out[0] = kg_vset(1);
@@ -694,9 +694,9 @@ static inline void planar2_friction_jacobian_local_world_aligned_simd(const kg_v
     const kg_vd _k1 = -c_q1*s_q2 - c_q2*s_q1;
     const kg_vd _k2 = l1*s_q1;
     const kg_vd _k3 = -c_q1*l1;
-    const kg_vd _k4 = -_k1*l2 + _k2;
-    const kg_vd _k5 = -_k0*l2 + _k3;
-    const kg_vd _k8 = -_k2 + _k4;
+    const kg_vd _k4 = _k2 - _k1*l2;
+    const kg_vd _k5 = _k3 - _k0*l2;
+    const kg_vd _k8 = _k4 - _k2;
     const kg_vd _t0 = -_k5;
     const kg_vd _k9 = -_k3 - _t0;
     out[0] = kg_vset(1);
@@ -735,8 +735,8 @@ static inline void planar2_friction_jacobian_dot_qd_simd(const kg_vd *KG_RESTRIC
     const kg_vd _k15 = _k13*qd2;
     const kg_vd _k16 = -_k12*qd2;
     const kg_vd _k17 = _k12 + _k14*l2;
-    const kg_vd _k18 = -_k13*_k14 + _k15;
-    const kg_vd _k19 = _k14*_k17 + _k16;
+    const kg_vd _k18 = _k15 - _k13*_k14;
+    const kg_vd _k19 = _k16 + _k14*_k17;
     const kg_vd _k20 = _k0*_k18 + _k1*_k19;
     const kg_vd _k21 = _k0*_k19 - _k1*_k18;
     out[0] = kg_vset(0);
@@ -769,11 +769,11 @@ static inline void planar2_friction_regressor_simd(const kg_vd *KG_RESTRICT q, c
     const kg_vd _t2 = l1*s_q2;
     const kg_vd _y5 = -_t2*qd1;
     const kg_vd _y6 = _t1*qdd1 + _y0*c_q2 + _y1*s_q2;
-    const kg_vd _y7 = -_t2*qdd1 - _y0*s_q2 + _y1*c_q2;
+    const kg_vd _y7 = _y1*c_q2 - _t2*qdd1 - _y0*s_q2;
     const kg_vd _y8 = qd1 + qd2;
     const kg_vd _y9 = qdd1 + qdd2;
-    const kg_vd _y10 = _y5*qd2 + _y6;
-    const kg_vd _y11 = -_y4*qd2 + _y7;
+    const kg_vd _y10 = _y6 + _y5*qd2;
+    const kg_vd _y11 = _y7 - _y4*qd2;
     const kg_vd _y12 = _y10 - _y5*_y8;
     const kg_vd _y13 = _y11 + _y4*_y8;
     const kg_vd _t3 = _y8*_y8;
@@ -899,11 +899,11 @@ static inline void planar2_friction_base_regressor_simd(const kg_vd *KG_RESTRICT
     const kg_vd _t2 = l1*s_q2;
     const kg_vd _y5 = -_t2*qd1;
     const kg_vd _y6 = _t1*qdd1 + _y0*c_q2 + _y1*s_q2;
-    const kg_vd _y7 = -_t2*qdd1 - _y0*s_q2 + _y1*c_q2;
+    const kg_vd _y7 = _y1*c_q2 - _t2*qdd1 - _y0*s_q2;
     const kg_vd _y8 = qd1 + qd2;
     const kg_vd _y9 = qdd1 + qdd2;
-    const kg_vd _y10 = _y5*qd2 + _y6;
-    const kg_vd _y11 = -_y4*qd2 + _y7;
+    const kg_vd _y10 = _y6 + _y5*qd2;
+    const kg_vd _y11 = _y7 - _y4*qd2;
     const kg_vd _y12 = _y10 - _y5*_y8;
     const kg_vd _y13 = _y11 + _y4*_y8;
     const kg_vd _t3 = _y8*_y8;
@@ -954,8 +954,8 @@ static inline void planar2_friction_base_parameters_simd(const kg_vd *KG_RESTRIC
     const kg_vd pi26 = pi[25];
     const kg_vd l1 = p[2];
     out[0] = pi3;
-    out[1] = -l1*pi11 + pi4;
-    out[2] = l1*l1*pi11 + pi5;
+    out[1] = pi4 - l1*pi11;
+    out[2] = pi5 + pi11*l1*l1;
     out[3] = pi13;
     out[4] = pi14;
     out[5] = pi15;

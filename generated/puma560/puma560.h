@@ -156,7 +156,7 @@ void puma560_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRIC
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[216]: Y1, shape 6x36
- * Operations: 976. */
+ * Operations: 978. */
 void puma560_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (36 of 60; K exact).

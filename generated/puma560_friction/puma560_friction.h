@@ -163,7 +163,7 @@ void puma560_friction_standard_parameters(const double *KG_RESTRICT p, double *K
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[348]: Y1, shape 6x58
- * Operations: 982. */
+ * Operations: 984. */
 void puma560_friction_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (58 of 84; K exact).
