@@ -71,20 +71,44 @@ class StraightLinePrinter:
     ``base``, the backend's SymPy printer. The text is the same expression tree as
     ``base`` prints, with the same precedence rules: a sum's terms and a product's
     factors may stand in another order. Printed subtrees are memoised (shared
-    definitions are printed once for all the functions of a robot).
+    definitions are printed once for all the functions of a robot). ``trig`` names the
+    sine and cosine calls; ``broadcast`` (SIMD: ``kg_vset``) wraps a constant call
+    argument or value (:meth:`value`).
     """
 
     _LIMIT = 400_000
 
-    def __init__(self, base, c_trig: bool) -> None:
+    def __init__(self, base, c_trig: bool, trig: tuple[str, str] = ("kg_sin", "kg_cos"),
+                 broadcast: str | None = None) -> None:
         self.base = base
         self.c_trig = c_trig
+        self.trig = trig
+        self.broadcast = broadcast
         self._memo: dict[sp.Expr, tuple[str, int]] = {}
+        self._constants: dict[sp.Expr, bool] = {}
 
     def doprint(self, expr) -> str:
         if len(self._memo) > self._LIMIT:
             self._memo.clear()
+            self._constants.clear()
         return self._print(sp.sympify(expr))[0]
+
+    def value(self, expr) -> str:
+        """:meth:`doprint`, a constant (no free symbol) wrapped in ``broadcast(...)``
+        when the printer has one (the SIMD backend's ``kg_vset``)."""
+        expr = sp.sympify(expr)
+        text = self.doprint(expr)
+        if self.broadcast is None or not self._constant(expr):
+            return text
+        return f"{self.broadcast}({text})"
+
+    def _constant(self, expr: sp.Expr) -> bool:
+        """No symbol in ``expr`` (memoised: ``free_symbols`` walks the whole tree)."""
+        found = self._constants.get(expr)
+        if found is None:
+            found = self._constants[expr] = (not expr.is_Symbol if expr.is_Atom
+                                             else all(self._constant(a) for a in expr.args))
+        return found
 
     def _print(self, expr: sp.Expr) -> tuple[str, int]:
         found = self._memo.get(expr)
@@ -118,10 +142,12 @@ class StraightLinePrinter:
                 return product, (_MUL if k > 1 else self._print(expr.base)[1])
             return (f"1.0/{product}" if abs(k) == 1 else f"1.0/({product})"), _MUL
         if self.c_trig and isinstance(expr, (sp.sin, sp.cos)):
-            name = "kg_sin" if isinstance(expr, sp.sin) else "kg_cos"
-            return f"{name}({self._print(expr.args[0])[0]})", _ATOM
+            name = self.trig[0] if isinstance(expr, sp.sin) else self.trig[1]
+            return f"{name}({self.value(expr.args[0])})", _ATOM
         if expr.is_Integer:
             return str(int(expr)), (_ATOM if expr >= 0 else _ADD)
+        if expr.is_Symbol or expr.is_Float:   # base's text without doprint's set-up
+            return self.base._print(expr), precedence(expr)
         return self.base.doprint(expr), precedence(expr)
 
     def _mul(self, expr: sp.Mul) -> tuple[str, int]:

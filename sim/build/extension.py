@@ -83,7 +83,7 @@ def ensure_built(source_dir: Path | str, module: str,
         C files to compile and link, relative to ``source_dir`` or absolute.
     **options
         ``cflags`` and :func:`~sim.build.cache.cached_build`'s ``cc``, ``cache_dir``,
-        ``force``, ``compile``.
+        ``force``, ``compile``, ``unit_flags``.
     """
     source_dir = Path(source_dir).resolve()
     return ensure_module(module, _sources(source_dir, sources), include_dirs=[source_dir],
