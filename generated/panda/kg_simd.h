@@ -216,6 +216,54 @@ static inline void kg_vstore_rows(double *dst, long stride, const kg_vd *src, lo
 #endif
 }
 
+/*
+ * dst[i] = src[i] for i < n, the whole vectors of dst with non-temporal (streaming)
+ * stores: they write memory without first reading the line into the cache (no
+ * write-allocate), so an output larger than the cache costs its bytes once instead of
+ * twice, and does not evict the inputs. The doubles before dst's first vector-aligned
+ * address and after its last are plain stores. The stores are weakly ordered:
+ * kg_vstream_fence() before another thread may read dst.
+ */
+#if defined(__AVX512F__)
+#define KG_VSTREAM_BYTES 64
+#elif defined(__AVX__)
+#define KG_VSTREAM_BYTES 32
+#elif defined(__SSE2__)
+#define KG_VSTREAM_BYTES 16
+#else
+#define KG_VSTREAM_BYTES 0
+#endif
+
+static inline void kg_vstream(double *dst, const double *src, long n)
+{
+    long i = 0;
+#if KG_VSTREAM_BYTES > 0
+    const long per = KG_VSTREAM_BYTES / 8;
+    if (((uintptr_t)dst & 7u) == 0) {
+        for (; i < n && ((uintptr_t)(dst + i) & (KG_VSTREAM_BYTES - 1)) != 0; ++i)
+            dst[i] = src[i];
+        for (; i + per <= n; i += per) {
+#if defined(__AVX512F__)
+            _mm512_stream_pd(dst + i, _mm512_loadu_pd(src + i));
+#elif defined(__AVX__)
+            _mm256_stream_pd(dst + i, _mm256_loadu_pd(src + i));
+#else
+            _mm_stream_pd(dst + i, _mm_loadu_pd(src + i));
+#endif
+        }
+    }
+#endif
+    for (; i < n; ++i)
+        dst[i] = src[i];
+}
+
+static inline void kg_vstream_fence(void)
+{
+#if KG_VSTREAM_BYTES > 0
+    _mm_sfence();
+#endif
+}
+
 /* libm lane by lane: kg_v<name>(x) and kg_v<name>(x, y) (sin and cos: kg_vsin, kg_vcos). */
 #define KG_VLANES1(name)                                                      \
     static inline kg_vd kg_v##name(kg_vd x)                                   \

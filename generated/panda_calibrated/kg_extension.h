@@ -350,6 +350,12 @@ kg_overlaps(const double *a, npy_intp na, const double *b, npy_intp nb)
 #define KG_THREAD_MIN 2048
 /* Most threads of one call. */
 #define KG_MAX_THREADS 256
+/* Outputs of at least this many bytes (the whole call's) leave the SIMD lanes by
+   non-temporal stores (kg_vstream): beyond the cache they halve the memory traffic
+   (no write-allocate read); below, plain stores keep the result in cache. */
+#ifndef KG_STREAM_BYTES
+#define KG_STREAM_BYTES (16.0 * 1024 * 1024)
+#endif
 
 /* KG_SIMD_LANES(NAME, SFUNC, args...) defines kg_simd_NAME, the SIMD variant SFUNC
    called with the same argument list as KG_FUNCTION's (x[i]: input i's lanes, o: the
@@ -422,6 +428,7 @@ typedef struct {
     const npy_intp *step;
     npy_intp start, stop;   /* states [start, stop) */
     double *out;
+    int stream;             /* full blocks' rows to out by non-temporal stores */
     int failed;             /* 1: no memory for the lanes */
 } kg_job;
 
@@ -479,8 +486,13 @@ kg_simd_chunk(const kg_job *job)
         job->simd(in, o);
         if (count == KG_SIMD_W) {   /* the block's rows are contiguous in out */
             kg_vstore_rows(rows, (long)f->out_size, o, (long)f->out_size);
-            memcpy(job->out + b * f->out_size, rows,
-                   (size_t)(KG_SIMD_W * f->out_size) * sizeof(double));
+            if (job->stream) {
+                kg_vstream(job->out + b * f->out_size, rows, (long)(KG_SIMD_W * f->out_size));
+            }
+            else {
+                memcpy(job->out + b * f->out_size, rows,
+                       (size_t)(KG_SIMD_W * f->out_size) * sizeof(double));
+            }
             continue;
         }
         for (l = 0; l < count; ++l) {
@@ -489,6 +501,9 @@ kg_simd_chunk(const kg_job *job)
                 dst[k] = o[k][l];
             }
         }
+    }
+    if (job->stream) {
+        kg_vstream_fence();
     }
     free(lanes);
     return 0;
@@ -516,6 +531,17 @@ kg_run_job(void *arg)
     return NULL;
 }
 
+/* Blocks of `size` doubles that make a whole number of 4096-byte pages (at most 512). */
+static npy_intp
+kg_page_blocks(npy_intp size)
+{
+    npy_intp bytes = size * (npy_intp)sizeof(double), granule = 1;
+    while (granule < 512 && (granule * bytes) % 4096 != 0) {
+        granule *= 2;
+    }
+    return granule;
+}
+
 /* Evaluate n states (GIL released by the caller when threads may start); `threads`
    0 means the default. -1 (no exception set) when memory for the lanes ran out. */
 static int
@@ -526,8 +552,8 @@ kg_run_batch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd,
     kg_job jobs[KG_MAX_THREADS];
     pthread_t ids[KG_MAX_THREADS];
     int started[KG_MAX_THREADS];
-    npy_intp blocks, per, width = 1;
-    int t, count, failed = 0;
+    npy_intp blocks, per, granule, width = 1;
+    int t, count, stream, failed = 0;
 
 #if KG_SIMD_W > 1
     if (!KG_HAS_SIMD) {
@@ -549,6 +575,11 @@ kg_run_batch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd,
     }
     blocks = (n + width - 1) / width;
     per = (blocks + count - 1) / count;
+    if (count > 1) {   /* chunks of whole pages of out (relative to out) */
+        granule = kg_page_blocks(width * f->out_size);
+        per = (per + granule - 1) / granule * granule;
+    }
+    stream = (double)n * (double)f->out_size * sizeof(double) >= KG_STREAM_BYTES;
     for (t = 0; t < count; ++t) {
         npy_intp start = t * per * width, stop = (t + 1) * per * width;
         jobs[t].f = f;
@@ -559,6 +590,7 @@ kg_run_batch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd,
         jobs[t].start = start < n ? start : n;
         jobs[t].stop = stop < n ? stop : n;
         jobs[t].out = out;
+        jobs[t].stream = stream;
         jobs[t].failed = 0;
         started[t] = 0;
     }
