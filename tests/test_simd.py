@@ -138,6 +138,27 @@ def test_threads_give_identical_results(rng):
     np.testing.assert_array_equal(simd.forward_dynamics(q[5:6], qd[5:6], tau[5:6])[0], one[5])
 
 
+def test_streamed_output_any_alignment_and_threads(rng):
+    """Outputs of 16 MB or more leave the lanes by non-temporal stores (kg_vstream), with
+    plain stores before the first vector-aligned double of out and after the last: into
+    out= at every offset of a 64-byte line, for 1-3 threads, the bits are those of
+    small (cached, plainly stored) calls over the same states."""
+    simd, _ = modules("panda")
+    if simd.SIMD_WIDTH == 1:
+        pytest.skip("no SIMD lanes")
+    n = 45_003                                  # 17.6 MB of M, a tail block
+    q = rng.uniform(-2, 2, (n, 7))
+    want = np.concatenate([simd.mass_matrix(q[k:k + 1000]) for k in range(0, n, 1000)])
+    buffer = np.empty(n * 49 + 8)
+    first = (-buffer.ctypes.data // 8) % 8      # the buffer's first 64-byte-aligned double
+    for shift in range(8):
+        start = (first + shift) % 8
+        out = buffer[start:start + n * 49].reshape(n, 7, 7)
+        out[:] = np.nan
+        simd.mass_matrix(q, out=out, threads=1 + shift % 3)
+        np.testing.assert_array_equal(out, want, err_msg=f"out at {shift} doubles past a line")
+
+
 def test_threads_keyword_is_checked():
     simd, scalar = modules("planar2")
     q = np.zeros((3, 2))

@@ -4,7 +4,11 @@
 function of a package on N distinct random states three ways, in one process and
 interleaved: the scalar build (``simd=False``, one thread), the SIMD build on one thread
 (CPU time of the calling thread) and on every CPU (wall time), and prints ns per state,
-the ratios to the scalar build and the SIMD evaluations per second per core.
+the ratios to the scalar build and the SIMD evaluations per second per core. Each call
+writes its N outputs (one ``out=``), the scalar build's too: the issue's comparison.
+On a quiet machine, the two-core goals in wall time (scalar build on one thread,
+SIMD on one and on two threads, all wall clock):
+``python -m sim.bench.lanes --evaluate --functions goals --threads 2 --wall``.
 
 Batched closed-loop simulation cost: ``Simulator.run_batch`` against the scalar kernel.
 
@@ -93,9 +97,22 @@ def measure(robot: str = "panda", loops: int = 1024, duration: float = 1.0, dt: 
     return LaneCost(loops, steps, threads, sim.simd_width, one, many, scalar)
 
 
+#: The functions of the issue's goals (M, C, G, τ, q̈) and h.
+GOAL_FUNCTIONS = ("mass_matrix", "coriolis_matrix", "gravity", "nonlinear_effects",
+                  "inverse_dynamics", "forward_dynamics")
+
+
 def evaluation(robot: str = "panda", states: int = 100_000, repeats: int = 5,
-               seed: int = 1) -> list[str]:
-    """Lines of the ``--evaluate`` table (see the module)."""
+               seed: int = 1, functions: tuple[str, ...] | None = None,
+               threads: int | None = None, wall: bool = False) -> list[str]:
+    """Lines of the ``--evaluate`` table (see the module).
+
+    Every call writes its N outputs into one preallocated ``out=`` (N distinct states in
+    and out, the transposition to and from lanes inside the call), the scalar build's
+    as well. ``threads`` (default: every CPU) is the threaded mode's count; ``wall``
+    times every mode by the wall clock (a quiet machine) instead of the one-thread modes
+    by CPU time. Figures are the best of ``repeats`` interleaved rounds.
+    """
     import importlib
 
     from sim.loader import build_backend
@@ -104,20 +121,22 @@ def evaluation(robot: str = "panda", states: int = 100_000, repeats: int = 5,
     simd = package.c
     scalar = build_backend(package.folder, package.manifest, simd=False)
     rng = np.random.default_rng(seed)
-    threads = default_threads()
-    lines = [f"{robot}, N = {states:,}, W = {simd.SIMD_WIDTH}, threads = {threads} "
-             "(ns per state; one thread: CPU time; threads: wall, and CPU of all threads)"]
+    threads = threads or default_threads()
+    one_clock = time.perf_counter if wall else time.thread_time
+    lines = [f"{robot}, N = {states:,}, W = {simd.SIMD_WIDTH}, threads = {threads} (ns per "
+             f"state; one thread: {'wall' if wall else 'CPU'} time; threads: wall, and CPU "
+             "of all threads)"]
     for f in package.manifest.functions:
-        args = [rng.uniform(-2, 2, (states, a.size)) for a in f.inputs if a.name != "p"]
-        if "gains" in f.input_names:
+        if "gains" in f.input_names or (functions and f.name not in functions):
             continue
+        args = [rng.uniform(-2, 2, (states, a.size)) for a in f.inputs if a.name != "p"]
         out = np.empty((states, *f.output.shape))
         best = {"scalar": np.inf, "simd": np.inf, "threads": np.inf, "cpu": np.inf}
         for _ in range(repeats):
             for name, fn, kw, clock in (
-                    ("scalar", getattr(scalar, f.name), {"threads": 1}, time.thread_time),
-                    ("simd", getattr(simd, f.name), {"threads": 1}, time.thread_time),
-                    ("threads", getattr(simd, f.name), {}, None)):
+                    ("scalar", getattr(scalar, f.name), {"threads": 1}, one_clock),
+                    ("simd", getattr(simd, f.name), {"threads": 1}, one_clock),
+                    ("threads", getattr(simd, f.name), {"threads": threads}, None)):
                 start, cpu = (clock or time.perf_counter)(), time.process_time()
                 fn(*args, out=out, **kw)
                 best[name] = min(best[name], ((clock or time.perf_counter)() - start)
@@ -142,9 +161,22 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--evaluate", action="store_true",
                         help="time the functions on --states states instead")
     parser.add_argument("--states", type=int, default=100_000)
+    parser.add_argument("--functions", default=None,
+                        help="comma-separated functions to --evaluate (default: all; "
+                             "'goals': M, C, G, h, tau, qdd)")
+    parser.add_argument("--threads", type=int, default=None,
+                        help="threads of the threaded mode (default: every CPU)")
+    parser.add_argument("--wall", action="store_true",
+                        help="--evaluate: time the one-thread modes by the wall clock too "
+                             "(a quiet machine)")
+    parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
     if args.evaluate:
-        print("\n".join(evaluation(args.robot, args.states)))
+        functions = (GOAL_FUNCTIONS if args.functions == "goals" else
+                     tuple(args.functions.split(",")) if args.functions else None)
+        print("\n".join(evaluation(args.robot, args.states, args.repeats,
+                                   functions=functions, threads=args.threads,
+                                   wall=args.wall)))
         return
     cost = measure(args.robot, args.loops, args.duration, args.dt, args.law, args.scalar_loops)
     print("\n".join(cost.lines()))
