@@ -28,6 +28,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #ifndef KG_SIMD
 #define KG_SIMD 1
@@ -255,6 +256,35 @@ static inline void kg_vstream(double *dst, const double *src, long n)
 #endif
     for (; i < n; ++i)
         dst[i] = src[i];
+}
+
+/*
+ * dst[i] = src[i] for i < n by plain stores, dst's whole lines by aligned vector stores
+ * (a copy to an unaligned dst otherwise splits every store across two lines); the rows
+ * of a block of lanes to out (memcpy costs its call and its size dispatch there).
+ */
+static inline void kg_vcopy(double *dst, const double *src, long n)
+{
+#if defined(__AVX512F__)
+    long i = 0, head = (long)(((64u - ((uintptr_t)dst & 63u)) & 63u) / 8u);
+    __mmask8 mask;
+    if (((uintptr_t)dst & 7u) == 0) {
+        if (head > 0) {
+            head = head < n ? head : n;
+            mask = (__mmask8)((1u << head) - 1u);
+            _mm512_mask_storeu_pd(dst, mask, _mm512_maskz_loadu_pd(mask, src));
+            i = head;
+        }
+        for (; i + 8 <= n; i += 8)
+            _mm512_store_pd(dst + i, _mm512_loadu_pd(src + i));
+        if (i < n) {
+            mask = (__mmask8)((1u << (n - i)) - 1u);
+            _mm512_mask_storeu_pd(dst + i, mask, _mm512_maskz_loadu_pd(mask, src + i));
+        }
+        return;
+    }
+#endif
+    memcpy(dst, src, (size_t)n * sizeof(double));
 }
 
 static inline void kg_vstream_fence(void)

@@ -357,19 +357,26 @@ kg_overlaps(const double *a, npy_intp na, const double *b, npy_intp nb)
 #define KG_STREAM_BYTES (16.0 * 1024 * 1024)
 #endif
 
-/* KG_SIMD_LANES(NAME, SFUNC, args...) defines kg_simd_NAME, the SIMD variant SFUNC
-   called with the same argument list as KG_FUNCTION's (x[i]: input i's lanes, o: the
-   output's), or NULL without lanes; KG_FUNCTION_SIMD uses it. */
+/* KG_SIMD_LANES(NAME, SFUNC, args...) defines kg_simd_NAME, which runs a chunk of a batch
+   through the SIMD variant SFUNC (called with the same argument list as KG_FUNCTION's,
+   x[i]: input i's lanes, o: the output's), or NULL without lanes; KG_FUNCTION_SIMD uses
+   it. Each function gets its own copy of kg_simd_chunk, with its sizes as constants
+   (the generic loop over runtime sizes cost panda's G a quarter of its time). */
+struct kg_job_;
+typedef int (*kg_simd_fn)(const struct kg_job_ *job);
 #if KG_SIMD_W > 1
-typedef void (*kg_simd_fn)(const kg_vd *const *in, kg_vd *out);
+typedef void (*kg_lanes_fn)(const kg_vd *const *in, kg_vd *out);
 #define KG_SIMD_LANES(NAME, SFUNC, ...)                                     \
-    static void kg_simd_##NAME(const kg_vd *const *x, kg_vd *o)             \
+    static void kg_lanes_##NAME(const kg_vd *const *x, kg_vd *o)            \
     {                                                                       \
         SFUNC(__VA_ARGS__);                                                 \
+    }                                                                       \
+    static int kg_simd_##NAME(const struct kg_job_ *job)                    \
+    {                                                                       \
+        return kg_simd_chunk(job, &kg_desc_##NAME, kg_lanes_##NAME);        \
     }
 #define KG_SIMD_POINTER(NAME) kg_simd_##NAME
 #else
-typedef void (*kg_simd_fn)(void);
 #define KG_SIMD_LANES(NAME, SFUNC, ...)
 #define KG_SIMD_POINTER(NAME) NULL
 #endif
@@ -420,7 +427,7 @@ kg_threads_value(const kg_func *f, PyObject *v, int *threads)
     return 0;
 }
 
-typedef struct {
+typedef struct kg_job_ {
     const kg_func *f;
     kg_loop_fn loop;
     kg_simd_fn simd;
@@ -433,11 +440,16 @@ typedef struct {
 } kg_job;
 
 #if KG_SIMD_W > 1
-/* States [start, stop) through the SIMD variant, KG_SIMD_W at a time. */
-static int
-kg_simd_chunk(const kg_job *job)
+#if defined(__GNUC__)
+#define KG_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define KG_ALWAYS_INLINE inline
+#endif
+/* States [start, stop) of job (function f) through the lanes of `evaluate`, KG_SIMD_W at a
+   time; inlined into each function's kg_simd_NAME with f constant. */
+static KG_ALWAYS_INLINE int
+kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
 {
-    const kg_func *f = job->f;
     const kg_vd *in[KG_MAX_IN];
     kg_vd *lanes, *cursor, *o;
     double *rows;
@@ -483,15 +495,14 @@ kg_simd_chunk(const kg_job *job)
                 }
             }
         }
-        job->simd(in, o);
+        evaluate(in, o);
         if (count == KG_SIMD_W) {   /* the block's rows are contiguous in out */
             kg_vstore_rows(rows, (long)f->out_size, o, (long)f->out_size);
             if (job->stream) {
                 kg_vstream(job->out + b * f->out_size, rows, (long)(KG_SIMD_W * f->out_size));
             }
             else {
-                memcpy(job->out + b * f->out_size, rows,
-                       (size_t)(KG_SIMD_W * f->out_size) * sizeof(double));
+                kg_vcopy(job->out + b * f->out_size, rows, (long)(KG_SIMD_W * f->out_size));
             }
             continue;
         }
@@ -519,7 +530,7 @@ kg_run_job(void *arg)
     int i;
 #if KG_SIMD_W > 1
     if (job->simd != NULL) {
-        job->failed = kg_simd_chunk(job) != 0;
+        job->failed = job->simd(job) != 0;
         return NULL;
     }
 #endif
