@@ -321,14 +321,17 @@ kg_overlaps(const double *a, npy_intp na, const double *b, npy_intp nb)
  * A batch of n states runs in blocks of KG_SIMD_W states through the function's SIMD
  * variant (<robot>_simd.h) when the extension has one (KG_HAS_SIMD) and the build has
  * wide lanes (kg_simd.h: KG_SIMD_W > 1, KG_SIMD not 0): each block's inputs are
- * transposed into lanes, evaluated, and the lanes transposed back into `out`; the last
+ * transposed into lanes, evaluated, and the lanes transposed back (8 x 8 register
+ * transposes into an L1 buffer of the block's rows, then to `out` by aligned vector
+ * stores, or by non-temporal ones when the call's output is KG_STREAM_BYTES or more:
+ * there the output's memory traffic, not the arithmetic, bounds M and C); the last
  * block of a chunk is padded with copies of its last state, whose lanes are dropped.
  * Otherwise (or for a descriptor without SIMD) the scalar loop runs.
  *
- * Threads: with the GIL released, the batch is cut into `threads` chunks of whole
- * blocks (threads= keyword; default the CPUs the process may run on, sched_getaffinity;
- * at most one chunk per KG_THREAD_MIN states); the calling thread runs the first chunk,
- * pthreads the others. A state's result depends only on that state (lanes are
+ * Threads: with the GIL released, the batch is cut into `threads` contiguous chunks of
+ * whole blocks, each a whole number of 4096-byte pages of `out` (threads= keyword;
+ * default the CPUs the process may run on, sched_getaffinity; at most one chunk per
+ * KG_THREAD_MIN states); the calling thread runs the first chunk, pthreads the others. A state's result depends only on that state (lanes are
  * independent; every state of a SIMD-enabled call goes through the SIMD variant), so
  * results are bitwise identical for every thread count and batch split.
  */
