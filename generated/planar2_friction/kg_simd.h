@@ -194,6 +194,37 @@ static inline void kg_vload_rows(kg_vd *dst, const double *src, long stride, lon
 #endif
 }
 
+#if defined(__AVX512F__) && KG_SIMD_W == 8
+/* r[l][j] = a[j][l] for 8 vectors a in memory: the first round (256-bit halves) by loads
+   with an insert from memory, which a shuffle port does not execute, then the unpack and
+   the 128-bit lane round: 16 shuffles instead of kg_vtranspose8's 24 (the bound of the
+   output transposition of M and C). */
+static inline void kg_vtranspose8_from(const kg_vd *a, __m512d r[8])
+{
+    const double *d = (const double *)a;
+    __m512d t[8], x, y;
+    int h, i;
+    for (h = 0; h < 2; ++h) {   /* lanes 4h..4h+3 */
+        for (i = 0; i < 4; ++i) {   /* t[4h + i] = [a_j[4h..4h+3] | a_{j+2}[4h..4h+3]] */
+            const int j = i < 2 ? i : i + 2;   /* 0, 1, 4, 5 */
+            t[4 * h + i] = _mm512_insertf64x4(
+                _mm512_castpd256_pd512(_mm256_loadu_pd(d + 8 * j + 4 * h)),
+                _mm256_loadu_pd(d + 8 * (j + 2) + 4 * h), 1);
+        }
+    }
+    for (h = 0; h < 2; ++h) {
+        x = _mm512_unpacklo_pd(t[4 * h], t[4 * h + 1]);       /* (a0, a1), (a2, a3) */
+        y = _mm512_unpacklo_pd(t[4 * h + 2], t[4 * h + 3]);   /* (a4, a5), (a6, a7) */
+        r[4 * h] = _mm512_shuffle_f64x2(x, y, 0x88);
+        r[4 * h + 2] = _mm512_shuffle_f64x2(x, y, 0xDD);
+        x = _mm512_unpackhi_pd(t[4 * h], t[4 * h + 1]);
+        y = _mm512_unpackhi_pd(t[4 * h + 2], t[4 * h + 3]);
+        r[4 * h + 1] = _mm512_shuffle_f64x2(x, y, 0x88);
+        r[4 * h + 3] = _mm512_shuffle_f64x2(x, y, 0xDD);
+    }
+}
+#endif
+
 static inline void kg_vstore_rows(double *dst, long stride, const kg_vd *src, long size)
 {
 #if defined(__AVX512F__) && KG_SIMD_W == 8
@@ -202,6 +233,12 @@ static inline void kg_vstore_rows(double *dst, long stride, const kg_vd *src, lo
     int l, j, n;
     for (k = 0; k < size; k += 8) {
         n = size - k < 8 ? (int)(size - k) : 8;
+        if (n == 8) {
+            kg_vtranspose8_from(src + k, r);
+            for (l = 0; l < 8; ++l)
+                _mm512_storeu_pd(dst + l * stride + k, r[l]);
+            continue;
+        }
         for (j = 0; j < 8; ++j)
             r[j] = j < n ? (__m512d)src[k + j] : _mm512_setzero_pd();
         kg_vtranspose8(r);
