@@ -331,9 +331,10 @@ kg_overlaps(const double *a, npy_intp na, const double *b, npy_intp nb)
  * Threads: with the GIL released, the batch is cut into `threads` contiguous chunks of
  * whole blocks, each a whole number of 4096-byte pages of `out` (threads= keyword;
  * default the CPUs the process may run on, sched_getaffinity; at most one chunk per
- * KG_THREAD_MIN states); the calling thread runs the first chunk, pthreads the others. A state's result depends only on that state (lanes are
- * independent; every state of a SIMD-enabled call goes through the SIMD variant), so
- * results are bitwise identical for every thread count and batch split.
+ * KG_THREAD_MIN states); the calling thread runs the first chunk, pthreads the others.
+ * A state's result depends only on that state (lanes are independent; every state of a
+ * SIMD-enabled call goes through the SIMD variant), so results are bitwise identical
+ * for every thread count and batch split.
  */
 #ifndef KG_HAS_SIMD
 #define KG_HAS_SIMD 0
@@ -502,7 +503,8 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
         if (count == KG_SIMD_W) {   /* the block's rows are contiguous in out */
             kg_vstore_rows(rows, (long)f->out_size, o, (long)f->out_size);
             if (job->stream) {
-                kg_vstream(job->out + b * f->out_size, rows, (long)(KG_SIMD_W * f->out_size));
+                kg_vstream(job->out + b * f->out_size, rows,
+                           (long)(KG_SIMD_W * f->out_size));
             }
             else {
                 kg_vcopy(job->out + b * f->out_size, rows, (long)(KG_SIMD_W * f->out_size));
