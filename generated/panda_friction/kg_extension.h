@@ -321,16 +321,20 @@ kg_overlaps(const double *a, npy_intp na, const double *b, npy_intp nb)
  * A batch of n states runs in blocks of KG_SIMD_W states through the function's SIMD
  * variant (<robot>_simd.h) when the extension has one (KG_HAS_SIMD) and the build has
  * wide lanes (kg_simd.h: KG_SIMD_W > 1, KG_SIMD not 0): each block's inputs are
- * transposed into lanes, evaluated, and the lanes transposed back into `out`; the last
+ * transposed into lanes, evaluated, and the lanes transposed back (8 x 8 register
+ * transposes into an L1 buffer of the block's rows, then to `out` by aligned vector
+ * stores, or by non-temporal ones when the call's output is KG_STREAM_BYTES or more:
+ * there the output's memory traffic, not the arithmetic, bounds M and C); the last
  * block of a chunk is padded with copies of its last state, whose lanes are dropped.
  * Otherwise (or for a descriptor without SIMD) the scalar loop runs.
  *
- * Threads: with the GIL released, the batch is cut into `threads` chunks of whole
- * blocks (threads= keyword; default the CPUs the process may run on, sched_getaffinity;
- * at most one chunk per KG_THREAD_MIN states); the calling thread runs the first chunk,
- * pthreads the others. A state's result depends only on that state (lanes are
- * independent; every state of a SIMD-enabled call goes through the SIMD variant), so
- * results are bitwise identical for every thread count and batch split.
+ * Threads: with the GIL released, the batch is cut into `threads` contiguous chunks of
+ * whole blocks, each a whole number of 4096-byte pages of `out` (threads= keyword;
+ * default the CPUs the process may run on, sched_getaffinity; at most one chunk per
+ * KG_THREAD_MIN states); the calling thread runs the first chunk, pthreads the others.
+ * A state's result depends only on that state (lanes are independent; every state of a
+ * SIMD-enabled call goes through the SIMD variant), so results are bitwise identical
+ * for every thread count and batch split.
  */
 #ifndef KG_HAS_SIMD
 #define KG_HAS_SIMD 0
@@ -350,20 +354,33 @@ kg_overlaps(const double *a, npy_intp na, const double *b, npy_intp nb)
 #define KG_THREAD_MIN 2048
 /* Most threads of one call. */
 #define KG_MAX_THREADS 256
+/* Outputs of at least this many bytes (the whole call's) leave the SIMD lanes by
+   non-temporal stores (kg_vstream): beyond the cache they halve the memory traffic
+   (no write-allocate read); below, plain stores keep the result in cache. */
+#ifndef KG_STREAM_BYTES
+#define KG_STREAM_BYTES (16.0 * 1024 * 1024)
+#endif
 
-/* KG_SIMD_LANES(NAME, SFUNC, args...) defines kg_simd_NAME, the SIMD variant SFUNC
-   called with the same argument list as KG_FUNCTION's (x[i]: input i's lanes, o: the
-   output's), or NULL without lanes; KG_FUNCTION_SIMD uses it. */
+/* KG_SIMD_LANES(NAME, SFUNC, args...) defines kg_simd_NAME, which runs a chunk of a batch
+   through the SIMD variant SFUNC (called with the same argument list as KG_FUNCTION's,
+   x[i]: input i's lanes, o: the output's), or NULL without lanes; KG_FUNCTION_SIMD uses
+   it. Each function gets its own copy of kg_simd_chunk, with its sizes as constants
+   (the generic loop over runtime sizes cost panda's G a quarter of its time). */
+struct kg_job_;
+typedef int (*kg_simd_fn)(const struct kg_job_ *job);
 #if KG_SIMD_W > 1
-typedef void (*kg_simd_fn)(const kg_vd *const *in, kg_vd *out);
+typedef void (*kg_lanes_fn)(const kg_vd *const *in, kg_vd *out);
 #define KG_SIMD_LANES(NAME, SFUNC, ...)                                     \
-    static void kg_simd_##NAME(const kg_vd *const *x, kg_vd *o)             \
+    static void kg_lanes_##NAME(const kg_vd *const *x, kg_vd *o)            \
     {                                                                       \
         SFUNC(__VA_ARGS__);                                                 \
+    }                                                                       \
+    static int kg_simd_##NAME(const struct kg_job_ *job)                    \
+    {                                                                       \
+        return kg_simd_chunk(job, &kg_desc_##NAME, kg_lanes_##NAME);        \
     }
 #define KG_SIMD_POINTER(NAME) kg_simd_##NAME
 #else
-typedef void (*kg_simd_fn)(void);
 #define KG_SIMD_LANES(NAME, SFUNC, ...)
 #define KG_SIMD_POINTER(NAME) NULL
 #endif
@@ -414,7 +431,7 @@ kg_threads_value(const kg_func *f, PyObject *v, int *threads)
     return 0;
 }
 
-typedef struct {
+typedef struct kg_job_ {
     const kg_func *f;
     kg_loop_fn loop;
     kg_simd_fn simd;
@@ -422,15 +439,21 @@ typedef struct {
     const npy_intp *step;
     npy_intp start, stop;   /* states [start, stop) */
     double *out;
+    int stream;             /* full blocks' rows to out by non-temporal stores */
     int failed;             /* 1: no memory for the lanes */
 } kg_job;
 
 #if KG_SIMD_W > 1
-/* States [start, stop) through the SIMD variant, KG_SIMD_W at a time. */
-static int
-kg_simd_chunk(const kg_job *job)
+#if defined(__GNUC__)
+#define KG_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define KG_ALWAYS_INLINE inline
+#endif
+/* States [start, stop) of job (function f) through the lanes of `evaluate`, KG_SIMD_W at a
+   time; inlined into each function's kg_simd_NAME with f constant. */
+static KG_ALWAYS_INLINE int
+kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
 {
-    const kg_func *f = job->f;
     const kg_vd *in[KG_MAX_IN];
     kg_vd *lanes, *cursor, *o;
     double *rows;
@@ -476,11 +499,16 @@ kg_simd_chunk(const kg_job *job)
                 }
             }
         }
-        job->simd(in, o);
+        evaluate(in, o);
         if (count == KG_SIMD_W) {   /* the block's rows are contiguous in out */
             kg_vstore_rows(rows, (long)f->out_size, o, (long)f->out_size);
-            memcpy(job->out + b * f->out_size, rows,
-                   (size_t)(KG_SIMD_W * f->out_size) * sizeof(double));
+            if (job->stream) {
+                kg_vstream(job->out + b * f->out_size, rows,
+                           (long)(KG_SIMD_W * f->out_size));
+            }
+            else {
+                kg_vcopy(job->out + b * f->out_size, rows, (long)(KG_SIMD_W * f->out_size));
+            }
             continue;
         }
         for (l = 0; l < count; ++l) {
@@ -489,6 +517,9 @@ kg_simd_chunk(const kg_job *job)
                 dst[k] = o[k][l];
             }
         }
+    }
+    if (job->stream) {
+        kg_vstream_fence();
     }
     free(lanes);
     return 0;
@@ -504,7 +535,7 @@ kg_run_job(void *arg)
     int i;
 #if KG_SIMD_W > 1
     if (job->simd != NULL) {
-        job->failed = kg_simd_chunk(job) != 0;
+        job->failed = job->simd(job) != 0;
         return NULL;
     }
 #endif
@@ -514,6 +545,17 @@ kg_run_job(void *arg)
     job->loop(base, job->step, job->stop - job->start,
               job->out + job->start * job->f->out_size, job->f->out_size);
     return NULL;
+}
+
+/* Blocks of `size` doubles that make a whole number of 4096-byte pages (at most 512). */
+static npy_intp
+kg_page_blocks(npy_intp size)
+{
+    npy_intp bytes = size * (npy_intp)sizeof(double), granule = 1;
+    while (granule < 512 && (granule * bytes) % 4096 != 0) {
+        granule *= 2;
+    }
+    return granule;
 }
 
 /* Evaluate n states (GIL released by the caller when threads may start); `threads`
@@ -526,8 +568,8 @@ kg_run_batch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd,
     kg_job jobs[KG_MAX_THREADS];
     pthread_t ids[KG_MAX_THREADS];
     int started[KG_MAX_THREADS];
-    npy_intp blocks, per, width = 1;
-    int t, count, failed = 0;
+    npy_intp blocks, per, granule, width = 1;
+    int t, count, stream, failed = 0;
 
 #if KG_SIMD_W > 1
     if (!KG_HAS_SIMD) {
@@ -549,6 +591,11 @@ kg_run_batch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd,
     }
     blocks = (n + width - 1) / width;
     per = (blocks + count - 1) / count;
+    if (count > 1) {   /* chunks of whole pages of out (relative to out) */
+        granule = kg_page_blocks(width * f->out_size);
+        per = (per + granule - 1) / granule * granule;
+    }
+    stream = (double)n * (double)f->out_size * sizeof(double) >= KG_STREAM_BYTES;
     for (t = 0; t < count; ++t) {
         npy_intp start = t * per * width, stop = (t + 1) * per * width;
         jobs[t].f = f;
@@ -559,6 +606,7 @@ kg_run_batch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd,
         jobs[t].start = start < n ? start : n;
         jobs[t].stop = stop < n ? stop : n;
         jobs[t].out = out;
+        jobs[t].stream = stream;
         jobs[t].failed = 0;
         started[t] = 0;
     }

@@ -28,6 +28,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #ifndef KG_SIMD
 #define KG_SIMD 1
@@ -193,6 +194,37 @@ static inline void kg_vload_rows(kg_vd *dst, const double *src, long stride, lon
 #endif
 }
 
+#if defined(__AVX512F__) && KG_SIMD_W == 8
+/* r[l][j] = a[j][l] for 8 vectors a in memory: the first round (256-bit halves) by loads
+   with an insert from memory, which a shuffle port does not execute, then the unpack and
+   the 128-bit lane round: 16 shuffles instead of kg_vtranspose8's 24 (the bound of the
+   output transposition of M and C). */
+static inline void kg_vtranspose8_from(const kg_vd *a, __m512d r[8])
+{
+    const double *d = (const double *)a;
+    __m512d t[8], x, y;
+    int h, i;
+    for (h = 0; h < 2; ++h) {   /* lanes 4h..4h+3 */
+        for (i = 0; i < 4; ++i) {   /* t[4h + i] = [a_j[4h..4h+3] | a_{j+2}[4h..4h+3]] */
+            const int j = i < 2 ? i : i + 2;   /* 0, 1, 4, 5 */
+            t[4 * h + i] = _mm512_insertf64x4(
+                _mm512_castpd256_pd512(_mm256_loadu_pd(d + 8 * j + 4 * h)),
+                _mm256_loadu_pd(d + 8 * (j + 2) + 4 * h), 1);
+        }
+    }
+    for (h = 0; h < 2; ++h) {
+        x = _mm512_unpacklo_pd(t[4 * h], t[4 * h + 1]);       /* (a0, a1), (a2, a3) */
+        y = _mm512_unpacklo_pd(t[4 * h + 2], t[4 * h + 3]);   /* (a4, a5), (a6, a7) */
+        r[4 * h] = _mm512_shuffle_f64x2(x, y, 0x88);
+        r[4 * h + 2] = _mm512_shuffle_f64x2(x, y, 0xDD);
+        x = _mm512_unpackhi_pd(t[4 * h], t[4 * h + 1]);
+        y = _mm512_unpackhi_pd(t[4 * h + 2], t[4 * h + 3]);
+        r[4 * h + 1] = _mm512_shuffle_f64x2(x, y, 0x88);
+        r[4 * h + 3] = _mm512_shuffle_f64x2(x, y, 0xDD);
+    }
+}
+#endif
+
 static inline void kg_vstore_rows(double *dst, long stride, const kg_vd *src, long size)
 {
 #if defined(__AVX512F__) && KG_SIMD_W == 8
@@ -201,6 +233,12 @@ static inline void kg_vstore_rows(double *dst, long stride, const kg_vd *src, lo
     int l, j, n;
     for (k = 0; k < size; k += 8) {
         n = size - k < 8 ? (int)(size - k) : 8;
+        if (n == 8) {
+            kg_vtranspose8_from(src + k, r);
+            for (l = 0; l < 8; ++l)
+                _mm512_storeu_pd(dst + l * stride + k, r[l]);
+            continue;
+        }
         for (j = 0; j < 8; ++j)
             r[j] = j < n ? (__m512d)src[k + j] : _mm512_setzero_pd();
         kg_vtranspose8(r);
@@ -213,6 +251,83 @@ static inline void kg_vstore_rows(double *dst, long stride, const kg_vd *src, lo
     for (l = 0; l < KG_SIMD_W; ++l)
         for (k = 0; k < size; ++k)
             dst[l * stride + k] = src[k][l];
+#endif
+}
+
+/*
+ * dst[i] = src[i] for i < n, the whole vectors of dst with non-temporal (streaming)
+ * stores: they write memory without first reading the line into the cache (no
+ * write-allocate), so an output larger than the cache costs its bytes once instead of
+ * twice, and does not evict the inputs. The doubles before dst's first vector-aligned
+ * address and after its last are plain stores. The stores are weakly ordered:
+ * kg_vstream_fence() before another thread may read dst.
+ */
+#if defined(__AVX512F__)
+#define KG_VSTREAM_BYTES 64
+#elif defined(__AVX__)
+#define KG_VSTREAM_BYTES 32
+#elif defined(__SSE2__)
+#define KG_VSTREAM_BYTES 16
+#else
+#define KG_VSTREAM_BYTES 0
+#endif
+
+static inline void kg_vstream(double *dst, const double *src, long n)
+{
+    long i = 0;
+#if KG_VSTREAM_BYTES > 0
+    const long per = KG_VSTREAM_BYTES / 8;
+    if (((uintptr_t)dst & 7u) == 0) {
+        for (; i < n && ((uintptr_t)(dst + i) & (KG_VSTREAM_BYTES - 1)) != 0; ++i)
+            dst[i] = src[i];
+        for (; i + per <= n; i += per) {
+#if defined(__AVX512F__)
+            _mm512_stream_pd(dst + i, _mm512_loadu_pd(src + i));
+#elif defined(__AVX__)
+            _mm256_stream_pd(dst + i, _mm256_loadu_pd(src + i));
+#else
+            _mm_stream_pd(dst + i, _mm_loadu_pd(src + i));
+#endif
+        }
+    }
+#endif
+    for (; i < n; ++i)
+        dst[i] = src[i];
+}
+
+/*
+ * dst[i] = src[i] for i < n by plain stores, dst's whole lines by aligned vector stores
+ * (a copy to an unaligned dst otherwise splits every store across two lines); the rows
+ * of a block of lanes to out (memcpy costs its call and its size dispatch there).
+ */
+static inline void kg_vcopy(double *dst, const double *src, long n)
+{
+#if defined(__AVX512F__)
+    long i = 0, head = (long)(((64u - ((uintptr_t)dst & 63u)) & 63u) / 8u);
+    __mmask8 mask;
+    if (((uintptr_t)dst & 7u) == 0) {
+        if (head > 0) {
+            head = head < n ? head : n;
+            mask = (__mmask8)((1u << head) - 1u);
+            _mm512_mask_storeu_pd(dst, mask, _mm512_maskz_loadu_pd(mask, src));
+            i = head;
+        }
+        for (; i + 8 <= n; i += 8)
+            _mm512_store_pd(dst + i, _mm512_loadu_pd(src + i));
+        if (i < n) {
+            mask = (__mmask8)((1u << (n - i)) - 1u);
+            _mm512_mask_storeu_pd(dst + i, mask, _mm512_maskz_loadu_pd(mask, src + i));
+        }
+        return;
+    }
+#endif
+    memcpy(dst, src, (size_t)n * sizeof(double));
+}
+
+static inline void kg_vstream_fence(void)
+{
+#if KG_VSTREAM_BYTES > 0
+    _mm_sfence();
 #endif
 }
 
