@@ -110,7 +110,7 @@ def test_identified_description_round_trips(arm, tmp_path):
 
 def test_consistent_estimate_without_data_weight_is_the_nominal(arm):
     _, model, base, _ = arm
-    data = estimation.Compressed(np.zeros((3, model.layout.size + 1, model.layout.size + 1)),
+    data = estimation.Compressed(np.zeros((3, base.size + 1, base.size + 1)),
                                  base.size, 20)
     est = consistent_estimate(model, base, data, np.ones(3))
     assert np.allclose(est.values, model.standard(), rtol=1e-4, atol=1e-6)
@@ -122,9 +122,9 @@ def test_compressed_least_squares_equal_the_direct_solution(arm):
     q, qd, qdd = states(300, 3, seed=2)
     Y = model.Y(q, qd, qdd)
     tau = Y @ model.standard() + 0.01 * np.random.default_rng(0).standard_normal((300, 3))
-    chunks = [(Y[k:k + 64][..., base.independent], tau[k:k + 64],
-               Y[k:k + 64][..., base.dependent]) for k in range(0, 300, 64)]
-    data = estimation.compress(chunks, base.size)
+    chunks = [(Y[k:k + 64][..., base.independent], tau[k:k + 64])
+              for k in range(0, 300, 64)]
+    data = estimation.compress(chunks, base.size, base.live)
     Wb = base.regressor(Y).reshape(-1, base.size)
     direct = np.linalg.lstsq(Wb, tau.reshape(-1), rcond=None)[0]
     ols = estimation.ols(data)
@@ -132,3 +132,12 @@ def test_compressed_least_squares_equal_the_direct_solution(arm):
     residual = tau - base.regressor(Y) @ direct
     assert np.allclose(ols.joint_sigma, np.sqrt(np.mean(residual**2, axis=0)), rtol=1e-9)
     assert np.isclose(ols.condition, np.linalg.cond(Wb), rtol=1e-8)
+    # OLS σ: the sandwich (WᵀW)⁻¹ (Σ_j σ_j² W_jᵀW_j) (WᵀW)⁻¹ of one noise level per joint
+    Wj = base.regressor(Y)
+    inverse = np.linalg.inv(Wb.T @ Wb)
+    level = np.sum(residual**2, axis=0) / (300 - base.size / 3)
+    meat = sum(level[j] * Wj[:, j].T @ Wj[:, j] for j in range(3))
+    assert np.allclose(ols.sigma, np.sqrt(np.diag(inverse @ meat @ inverse)), rtol=1e-8)
+    # the skipped columns are zero: joint j's row has no term of the links before j
+    assert all(np.all(Wj[:, j, ~base.live[j]] == 0) for j in range(3))
+    assert not base.live.all()

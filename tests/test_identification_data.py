@@ -92,7 +92,7 @@ def test_too_few_samples_and_unexcited_parameters_are_named():
         estimation.check_size(1, 2, 3, "d.csv")
     W = np.random.default_rng(0).standard_normal((10, 2, 3))
     W[..., 2] = W[..., 0] - 2 * W[..., 1]
-    data = estimation.compress([(W, np.ones((10, 2)), np.zeros((10, 2, 0)))], 3)
+    data = estimation.compress([(W, np.ones((10, 2)))], 3)
     with pytest.raises(IdentificationError, match=r"do not excite 1 of 3 .* cannot identify: "):
         estimation.check_excitation(data, names, "d.csv")
 

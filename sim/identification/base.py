@@ -1,15 +1,13 @@
-"""Base (identifiable) parameters by QR with column pivoting (Gautier 1991).
+"""The base (identifiable) parameters as the identification tools use them: numbers.
 
-Stack Y over random states into W (rows: samples × joints, columns: the P standard
-parameters). With W Π = Q R (column pivoting) and rank b, the first b pivoted columns
-are independent and the others combinations of them, W₂ = W₁ K with K = R₁₁⁻¹ R₁₂, so
+One implementation: :func:`codegen.base_parameters.base_parameters` (Gautier's numerical
+rank, the regrouping K exact where it can be; the generated ``base_regressor`` and
+``base_parameters`` come from it). Here its K is evaluated at the description's runtime
+parameter values, and each joint's structurally nonzero base columns are recorded (the
+rows of Y are upper block triangular: joint j's torque involves only the links from j
+on), so that the least squares skip the zeros.
 
-    W π = W₁ (π₁ + K π₂) = W₁ π_b,
-
-π_b = π₁ + K π₂ are the base parameters and W₁ the base regressor. The rank uses the
-tolerance ``tol · |R₀₀|`` on the diagonal of R (reported as :attr:`BaseParameters.tol`)
-of the column-normalized W; columns at round-off level (norm below 1e-10 of the
-largest) are zero, not normalized up.
+    W π = W₁ (π₁ + K π₂) = W₁ π_b,     W₁ = Y[:, independent].
 """
 
 from __future__ import annotations
@@ -17,14 +15,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
+import sympy as sp
 
-from sim.identification.model import IdentificationModel
-
-#: Relative rank tolerance on |R_kk| / |R_00| for the structural (random-state) rank.
-RANK_TOL = 1e-8
-#: A column whose norm is below this fraction of the largest is structurally zero.
-ZERO_COLUMN = 1e-10
+from codegen.base_parameters import base_parameters as derive_base
+from codegen.regressor import derive_regressor
+from codegen.robot import Robot
 
 
 @dataclass(frozen=True)
@@ -36,11 +31,15 @@ class BaseParameters:
     independent, dependent
         Indices into π of the b base columns and of the P − b regrouped ones.
     K
-        (b, P − b) regrouping matrix.
+        (b, P − b) regrouping matrix (at the runtime parameters' default values).
     tol
-        The relative rank tolerance used.
+        The rank tolerance on |R_kk| of the scaled random-state stack.
     names
         The base parameters' names: the standard parameter, ``+ ...`` when regrouped.
+    live
+        (n, b) whether base column k of joint j's row is not structurally zero.
+    exact
+        Whether K is exact (rational in the geometry) rather than least squares.
     """
 
     independent: np.ndarray
@@ -48,6 +47,8 @@ class BaseParameters:
     K: np.ndarray
     tol: float
     names: tuple[str, ...]
+    live: np.ndarray
+    exact: bool = True
 
     @property
     def size(self) -> int:
@@ -72,35 +73,23 @@ class BaseParameters:
         return " ".join(terms)
 
 
-def random_states(model: IdentificationModel, count: int, seed: int = 0):
-    """(q, q̇, q̈), each (count, n): q uniform in ±π (within limits where known) and
-    q̇, q̈ standard normal."""
-    rng = np.random.default_rng(seed)
-    n = model.dof
-    return (rng.uniform(-np.pi, np.pi, (count, n)), rng.standard_normal((count, n)),
-            rng.standard_normal((count, n)))
+def of_robot(robot: Robot) -> BaseParameters:
+    """The base parameters of ``robot`` (:func:`codegen.base_parameters.base_parameters`)."""
+    reg = derive_regressor(robot)
+    base = derive_base(reg.robot, reg)
+    values = {p.symbol: p.value for p in reg.robot.runtime_parameters}
+    K = np.array(sp.Matrix(base.K).xreplace(values).evalf(17).tolist(), dtype=float) \
+        if base.K.shape[0] and base.K.shape[1] else np.zeros(base.K.shape)
+    independent = np.array(base.independent, dtype=int)
+    dependent = np.array(base.dependent, dtype=int)
+    live = np.array([[reg.Y[i, k] != 0 for k in base.independent]
+                     for i in range(reg.Y.shape[0])], dtype=bool)
+    names = tuple(base.names[j] + (" + ..." if np.any(K[r]) else "")
+                  for r, j in enumerate(independent))
+    return BaseParameters(independent, dependent, K, base.tolerance, names, live, base.exact)
 
 
-def base_parameters(model: IdentificationModel, states: int | None = None,
-                    tol: float = RANK_TOL, seed: int = 0) -> BaseParameters:
-    """The base parameters of ``model`` from its regressor at random states."""
-    p = model.layout.size
-    count = states or max(40, 4 * p // model.dof)
-    W = model.Y(*random_states(model, count, seed)).reshape(-1, p)
-    scale = np.linalg.norm(W, axis=0)
-    live = np.flatnonzero(scale > ZERO_COLUMN * scale.max())   # others: round-off only
-    _, r, piv = scipy.linalg.qr(W[:, live] / scale[live], mode="economic", pivoting=True)
-    diag = np.abs(np.diag(r))
-    rank = int(np.sum(diag > tol * diag[0]))
-    independent = live[piv[:rank]]
-    dependent = np.concatenate([live[piv[rank:]], np.setdiff1d(np.arange(p), live)])
-    k_scaled = np.zeros((rank, p - rank))
-    k_scaled[:, :len(live) - rank] = scipy.linalg.solve_triangular(r[:rank, :rank],
-                                                                   r[:rank, rank:])
-    K = k_scaled * scale[dependent][None, :] / scale[independent][:, None]
-    K[np.abs(K) < 1e-10 * max(1.0, np.abs(K).max(initial=0.0))] = 0.0
-    names = tuple(model.layout.names[j] + (" + ..." if np.any(K[k]) else "")
-                  for k, j in enumerate(independent))
-    order = np.argsort(independent)   # base parameters in the standard order
-    return BaseParameters(independent[order], dependent, K[order], tol,
-                          tuple(names[k] for k in order))
+def base_parameters(model) -> BaseParameters:
+    """The base parameters of an :class:`~sim.identification.model.IdentificationModel`
+    (computed once per model, from its description)."""
+    return model.base

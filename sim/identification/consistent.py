@@ -9,11 +9,11 @@ the per-joint weights w_j = 1/σ_j of the WLS fit, solve
 
 with π⁰ the description's nominal parameters and s_k their scales; the regularization
 (λ small) fixes the directions the data cannot see (the non-base combinations) at the
-nominal values. The data enter only through a (P+1)×(P+1) square root of the Gram
-matrix of the weighted [W_b | τ | Y_dep] (:mod:`.estimation`), so the program's size
-does not grow with the samples. The solution is then projected, link by link, onto J ⪰ δ/2 (its
-eigenvalues clipped) and friction and armature onto ≥ 0, so that the solver's
-tolerance cannot leave a slightly indefinite pseudo-inertia.
+nominal values. The data enter only through a (b+1)×(b+1) square root of the Gram
+matrix of the weighted [W_b | τ] (:mod:`.estimation`) with π_b = π₁ + K π₂, so the
+program's size does not grow with the samples. The solution is then projected, link by
+link, onto J ⪰ δ/2 (its eigenvalues clipped) and friction and armature onto ≥ 0, so
+that the solver's tolerance cannot leave a slightly indefinite pseudo-inertia.
 Solved by cvxpy with Clarabel (interior point), SCS when Clarabel is missing.
 """
 
@@ -65,7 +65,7 @@ def consistent_estimate(model: IdentificationModel, base, data, weights: np.ndar
                         nominal: np.ndarray | None = None,
                         regularization: float = REGULARIZATION) -> ConsistentEstimate:
     """Solve the SDP above from the compressed data ``data``
-    (:class:`~sim.identification.estimation.Compressed`, columns [W_b | τ | Y_dep] of
+    (:class:`~sim.identification.estimation.Compressed`, columns [W_b | τ] of
     ``base``) with the joints' ``weights`` (n,)."""
     import time
 
@@ -77,7 +77,8 @@ def consistent_estimate(model: IdentificationModel, base, data, weights: np.ndar
     scales = parameter_scales(model, nominal)
     x = cp.Variable(p)                  # π / s, well scaled for the solver
     pi = cp.multiply(scales, x)
-    columns = cp.hstack([pi[base.independent], np.array([-1.0]), pi[base.dependent]])
+    pi_b = pi[base.independent] + (base.K @ pi[base.dependent] if base.K.size else 0)
+    columns = cp.hstack([pi_b, np.array([-1.0])])
     objective = cp.sum_squares(r @ columns) + regularization * cp.sum_squares(
         x - nominal / scales)
     constraints = []

@@ -19,7 +19,6 @@ import io
 import math
 import os
 import tempfile
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -52,11 +51,11 @@ def read_samples(path: str | Path, n: int, need_tau: bool = True) -> Samples:
     """Read and check the CSV at ``path`` for an ``n``-joint robot."""
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        raw = Path(path).read_bytes()
+        first = raw.split(b"\n", 1)[0].decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise IdentificationError(f"{source}: cannot read ({exc.__class__.__name__}: "
                                   f"{exc}); give a UTF-8 CSV file") from None
-    first = text.split("\n", 1)[0]
     rows = list(csv.reader(io.StringIO(first)))
     if not rows or not any(cell.strip() for cell in rows[0]):
         raise IdentificationError(f"{source}: row 1: no header; the first row names the "
@@ -89,8 +88,13 @@ def read_samples(path: str | Path, n: int, need_tau: bool = True) -> Samples:
         if absent:
             raise IdentificationError(f"{source}: missing column(s) {', '.join(absent)}; "
                                       "give all of qd1.., qdd1.. or none of them")
-    values = _fast_numbers(text, len(header))
+    values = _fast_numbers(raw, len(header))
     if values is None:   # something to report: the row-by-row scan names it
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise IdentificationError(f"{source}: cannot read ({exc.__class__.__name__}: "
+                                      f"{exc}); give a UTF-8 CSV file") from None
         values = _numbers(list(csv.reader(io.StringIO(text)))[1:], header, source)
     t = values[:, header.index("t")]
     _check_time(t, source)
@@ -104,16 +108,28 @@ def read_samples(path: str | Path, n: int, need_tau: bool = True) -> Samples:
     return Samples(t, block("q"), block("qd"), block("qdd"), block("tau"), source)
 
 
-def _fast_numbers(text: str, width: int) -> np.ndarray | None:
-    """All rows after the header parsed by numpy's C reader, or None when any row is not
-    ``width`` finite numbers (then :func:`_numbers` finds and names it)."""
+def _fast_numbers(raw: bytes, width: int) -> np.ndarray | None:
+    """All rows after the header parsed by Arrow's multithreaded C++ CSV reader, or None
+    when any row is not ``width`` finite numbers (then :func:`_numbers` finds and names
+    it)."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    names = [f"c{k}" for k in range(width)]
     try:
-        with warnings.catch_warnings():   # "input contained no data": reported below
-            warnings.simplefilter("ignore", UserWarning)
-            values = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, ndmin=2)
-    except ValueError:
+        table = pacsv.read_csv(
+            pa.py_buffer(raw),
+            read_options=pacsv.ReadOptions(skip_rows=1, column_names=names),
+            parse_options=pacsv.ParseOptions(delimiter=","),
+            convert_options=pacsv.ConvertOptions(
+                column_types={c: pa.float64() for c in names}, strings_can_be_null=False,
+                quoted_strings_can_be_null=False, null_values=[]))
+    except (pa.ArrowInvalid, pa.ArrowTypeError):
         return None
-    if values.shape[1:] != (width,) or len(values) == 0 or not np.isfinite(values).all():
+    if table.num_rows == 0 or table.num_columns != width:
+        return None
+    values = np.column_stack([table.column(c).to_numpy() for c in names])
+    if not np.isfinite(values).all():
         return None
     return values
 

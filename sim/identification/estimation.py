@@ -3,18 +3,22 @@
 Rows are samples × joints: W_b (N n × b) π_b = y (N n). The data are first compressed,
 per joint j and chunk by chunk, to the Gram matrix G_j = A_jᵀ A_j of
 
-    A_j = [W_b,j | τ_j | Y_dep,j]        (columns: base, torque, the regrouped ones)
+    A_j = [W_b,j | τ_j]        ((b+1) × (b+1); only joint j's structurally nonzero
+                                columns enter the product, the others are zero in G_j)
 
-(k × k, k = P + 1, one batched matrix product per chunk: memory and the later cost do
-not grow with N). For any π_b, ‖τ_j − W_b,j π_b‖² = cᵀ G_j c with c = [π_b; −1] on
-the leading (b+1) block; the whole G_j serves the consistent estimate (:mod:`.consistent`)
-with the standard parameters. The normal equations are solved with the columns scaled
-to unit norm (Cholesky), which leaves them as well conditioned as cond(W_b)² of the
-scaled W_b (about 10⁴ for an optimized excitation).
+(one BLAS product per joint and chunk: memory and the later cost do not grow with N).
+For any π_b, ‖τ_j − W_b,j π_b‖² = cᵀ G_j c with c = [π_b; −1]; the consistent estimate
+(:mod:`.consistent`) uses the same G_j with π_b = π₁ + K π₂ of the standard parameters.
+The normal equations are solved with the columns scaled to unit norm (Cholesky), which
+leaves them as well conditioned as cond(W_b)² of the scaled W_b (about 10⁴ for an
+optimized excitation).
 
-OLS: π̂ = argmin Σ_j ‖τ_j − W_b,j π‖², σ² = ‖r‖² / (N n − b), cov π̂ = σ² (WᵀW)⁻¹.
-WLS (Gautier 1997) weights joint j by 1/σ_j, σ_j² = ‖r_j‖² / (N − b/n) from the OLS
-residuals, and cov π̂ = (Wᵀ Σ⁻¹ W)⁻¹. Relative standard deviation: 100 σ_k / |π̂_k| %.
+OLS: π̂ = argmin Σ_j ‖τ_j − W_b,j π‖² = (WᵀW)⁻¹ Wᵀτ. Its covariance is reported for
+noise of one level σ_j per joint (what torque sensors and the synthetic data have):
+cov π̂ = (WᵀW)⁻¹ (Σ_j σ_j² W_jᵀW_j) (WᵀW)⁻¹ with σ_j² = ‖r_j‖² / (N − b/n) (the
+"sandwich"; with one level for all joints it is the textbook σ² (WᵀW)⁻¹).
+WLS (Gautier 1997) weights joint j by 1/σ_j and cov π̂ = (Wᵀ Σ⁻¹ W)⁻¹.
+Relative standard deviation: 100 σ_k / |π̂_k| %.
 Before solving, the data's rank is checked (columns normalized, QR with column
 pivoting of a square root of the Gram matrix, which pivots as W itself would):
 parameters the data do not excite are named.
@@ -37,8 +41,8 @@ CHUNK = 2048
 
 @dataclass(frozen=True)
 class Compressed:
-    """Per joint Gram matrices ``G`` (n, k, k) of [W_b | τ | Y_dep], k = P + 1, of
-    ``samples`` samples with ``b`` base parameters."""
+    """Per joint Gram matrices ``G`` (n, b+1, b+1) of [W_b | τ] of ``samples`` samples
+    with ``b`` base parameters."""
 
     G: np.ndarray
     b: int
@@ -61,15 +65,23 @@ def square_root(G: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(w, 0.0))[:, None] * v.T
 
 
-def compress(chunks, b: int) -> Compressed:
-    """Compress an iterable of (W_b (m, n, b), τ (m, n), Y_dep (m, n, P − b)) chunks."""
+def compress(chunks, b: int, live: np.ndarray | None = None) -> Compressed:
+    """Compress an iterable of (W_b (m, n, b), τ (m, n)) chunks; ``live`` (n, b) marks
+    each joint's structurally nonzero columns (default: all)."""
     G = None
     samples = 0
-    for Wb, tau, Ydep in chunks:
-        A = np.concatenate([Wb, tau[..., None], Ydep], axis=2).transpose(1, 0, 2)
-        gram = A.transpose(0, 2, 1) @ A
-        G = gram if G is None else G + gram
-        samples += len(tau)
+    for Wb, tau in chunks:
+        m, n = tau.shape
+        if G is None:
+            G = np.zeros((n, b + 1, b + 1))
+            mask = np.ones((n, b), bool) if live is None else np.asarray(live, bool)
+            keep = [np.append(np.flatnonzero(mask[j]), b) for j in range(n)]
+        for j in range(n):
+            A = np.empty((m, len(keep[j])))
+            A[:, :-1] = Wb[:, j, keep[j][:-1]]
+            A[:, -1] = tau[:, j]
+            G[j][np.ix_(keep[j], keep[j])] += A.T @ A
+        samples += m
     if G is None:
         raise ValueError("no samples")
     return Compressed(G, b, samples)
@@ -149,12 +161,14 @@ def _solve(blocks: np.ndarray):
 
 
 def ols(data: Compressed) -> Estimate:
-    """Ordinary least squares."""
+    """Ordinary least squares (σ: the per-joint sandwich of the module docstring)."""
     n, b = data.G.shape[0], data.b
     values, inv, cond = _solve(data.base_block)
     norms = data.residual_norms(values)
-    variance = float(np.sum(norms**2)) / max(data.samples * n - b, 1)
-    return Estimate("OLS", values, np.sqrt(np.diag(inv) * variance),
+    sigma_j = norms / np.sqrt(max(data.samples - b / n, 1.0))
+    meat = np.einsum("j,jab->ab", sigma_j**2, data.G[:, :b, :b])
+    cov = inv @ meat @ inv
+    return Estimate("OLS", values, np.sqrt(np.maximum(np.diag(cov), 0.0)),
                     norms / np.sqrt(data.samples), cond)
 
 

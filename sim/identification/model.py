@@ -18,7 +18,8 @@ armature a, each where the regressor has a column for it.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -87,6 +88,11 @@ class IdentificationModel:
         The nominal description, evaluated (kinematics, friction ε, gravity).
     joint_names
         The joints' names, for messages and the CSV columns' documentation.
+    robot
+        The description (its base parameters are derived from it).
+    base_regressor
+        The generated Y₁(q, q̇, q̈) for (N, n) inputs → (N, n, b), the columns
+        :attr:`base` ``.independent`` of Y; None: taken from :attr:`regressor`.
     """
 
     regressor: Regressor
@@ -94,6 +100,18 @@ class IdentificationModel:
     frames: np.ndarray
     numeric: NumericRobot
     joint_names: tuple[str, ...]
+    robot: Robot | None = None
+    base_regressor: Regressor | None = None
+
+    @cached_property
+    def base(self):
+        """The base parameters (:func:`sim.identification.base.of_robot`), derived once."""
+        from sim.identification.base import of_robot
+
+        if self.robot is None:
+            raise ValueError("an identification model without its description has no "
+                             "base parameters; build it with from_package")
+        return of_robot(self.robot)
 
     @property
     def dof(self) -> int:
@@ -104,6 +122,15 @@ class IdentificationModel:
         q, qd, qdd = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, qd, qdd))
         return np.asarray(self.regressor(q, qd, qdd), dtype=float).reshape(
             len(q), self.dof, self.layout.size)
+
+    def Yb(self, q, qd, qdd) -> np.ndarray:
+        """The base regressor stacked over samples, (N, n, b): the generated
+        ``base_regressor`` in one batched call (or Y's independent columns)."""
+        q, qd, qdd = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, qd, qdd))
+        if self.base_regressor is None:
+            return self.Y(q, qd, qdd)[..., self.base.independent]
+        return np.asarray(self.base_regressor(q, qd, qdd), dtype=float).reshape(
+            len(q), self.dof, self.base.size)
 
     def standard(self, numeric: NumericRobot | None = None) -> np.ndarray:
         """π of a description with this model's kinematics (default: the nominal one)."""
@@ -188,5 +215,18 @@ def from_package(robot: Robot, package) -> IdentificationModel:
     layout = layout_from_names(parameter_names(robot), [j.link.name for j in robot.joints],
                                [j.name for j in robot.joints])
     function = package.function("regressor")
-    return IdentificationModel(lambda q, qd, qdd: function(q, qd, qdd), layout, frames,
-                               numeric, tuple(j.name for j in robot.joints))
+    model = IdentificationModel(lambda q, qd, qdd: function(q, qd, qdd), layout, frames,
+                                numeric, tuple(j.name for j in robot.joints), robot)
+    if "base_regressor" not in package.function_names:
+        return model
+    generated = package.function("base_regressor")
+    with_base = replace(model, base_regressor=lambda q, qd, qdd: generated(q, qd, qdd))
+    rng = np.random.default_rng(0)
+    state = rng.standard_normal((3, 2, robot.dof))
+    Y1 = with_base.Yb(*state)
+    if Y1.shape[-1] != with_base.base.size or not np.allclose(
+            Y1, model.Y(*state)[..., with_base.base.independent], rtol=1e-12, atol=1e-12):
+        raise ValueError(f"{package.folder}: its base_regressor is not the base parameters' "
+                         "columns of its regressor; regenerate the package with this kanegen "
+                         "(kanegen generate)")
+    return with_base

@@ -70,18 +70,17 @@ def identify(model: IdentificationModel, samples: Samples, cutoff: float = CUTOF
         return _identify(model, samples, cutoff, regularization, consistent, base)
 
 
-def _chunks(model: IdentificationModel, base: BaseParameters, used: Samples, size: int):
+def _chunks(model: IdentificationModel, used: Samples, size: int):
     for k in range(0, len(used), size):
         s = slice(k, k + size)
-        Y = model.Y(used.q[s], used.qd[s], used.qdd[s])
-        yield Y[..., base.independent], used.tau[s], Y[..., base.dependent]
+        yield model.Yb(used.q[s], used.qd[s], used.qdd[s]), used.tau[s]
 
 
-def predict(model: IdentificationModel, used: Samples, pi: np.ndarray,
+def predict(model: IdentificationModel, used: Samples, pi_b: np.ndarray,
             size: int = estimation.CHUNK) -> np.ndarray:
-    """Y π along the samples, (N, n), chunk by chunk."""
-    return np.concatenate([model.Y(used.q[k:k + size], used.qd[k:k + size],
-                                   used.qdd[k:k + size]) @ pi
+    """Y₁ π_b along the samples, (N, n), chunk by chunk (the generated base regressor)."""
+    return np.concatenate([model.Yb(used.q[k:k + size], used.qd[k:k + size],
+                                    used.qdd[k:k + size]) @ pi_b
                            for k in range(0, len(used), size)])
 
 
@@ -96,7 +95,7 @@ def _identify(model, samples, cutoff, regularization, consistent, base) -> Ident
     base = base or base_parameters(model)
     estimation.check_size(len(used), model.dof, base.size, samples.source)
     start = time.perf_counter()
-    data = estimation.compress(_chunks(model, base, used, estimation.CHUNK), base.size)
+    data = estimation.compress(_chunks(model, used, estimation.CHUNK), base.size, base.live)
     seconds["regressor and QR"] = time.perf_counter() - start
     start = time.perf_counter()
     estimation.check_excitation(data, base.names, samples.source)
@@ -114,11 +113,10 @@ def _identify(model, samples, cutoff, regularization, consistent, base) -> Ident
         seconds["consistent"] = time.perf_counter() - start
     start = time.perf_counter()
     for est in (ols, wls):
-        full = np.zeros(model.layout.size)
-        full[base.independent] = est.values      # Y π = W_b π_b with π_dep = 0
-        result.predicted[est.method] = predict(model, used, full)
+        result.predicted[est.method] = predict(model, used, est.values)
     if result.consistent is not None:
-        result.predicted["consistent"] = predict(model, used, result.consistent.values)
+        result.predicted["consistent"] = predict(model, used,
+                                                 base.of(result.consistent.values))
     seconds["prediction"] = time.perf_counter() - start
     result.rms = {k: np.sqrt(np.mean((used.tau - v) ** 2, axis=0))
                   for k, v in result.predicted.items()}
