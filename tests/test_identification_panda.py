@@ -50,13 +50,13 @@ def run(tmp_path_factory):
 
 
 def test_base_parameters_within_three_sigma(run):
-    """WLS, whose σ accounts for each joint's noise level (OLS's assumes one level for
-    all joints, so its σ is off where the joints' noise differs: docs/identification.md)."""
+    """OLS and WLS, each with σ for one noise level per joint (the OLS σ is the sandwich
+    of sim/identification/estimation.py: the joints' noise levels differ)."""
     result, base = run["outputs"].result, run["base"]
     truth = base.of(run["pi_true"])
-    z = (result.wls.values - truth) / result.wls.sigma
-    assert np.abs(z).max() <= 3.0, np.abs(z).max()
-    assert np.all(np.isfinite(result.ols.sigma)) and np.all(result.ols.sigma > 0)
+    for est in (result.ols, result.wls):
+        z = (est.values - truth) / est.sigma
+        assert np.abs(z).max() <= 3.0, (est.method, np.abs(z).max())
 
 
 def test_held_out_torques_within_one_and_a_half_noise(run):

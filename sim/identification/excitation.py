@@ -98,7 +98,7 @@ def _scaled(x: np.ndarray, n: int, harmonics: int, period: float, limits: Limits
 def condition(model: IdentificationModel, base: BaseParameters, trajectory: Fourier,
               grid: np.ndarray) -> float:
     """cond(W_b) of ``trajectory`` sampled at ``grid``."""
-    W = base.regressor(model.Y(*trajectory.evaluate(grid))).reshape(-1, base.size)
+    W = model.Yb(*trajectory.evaluate(grid)).reshape(-1, base.size)   # the generated Y₁
     sv = np.linalg.svd(W, compute_uv=False)
     return float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
 

@@ -78,7 +78,8 @@ def _chunks(model: IdentificationModel, used: Samples, size: int):
 
 def predict(model: IdentificationModel, used: Samples, pi_b: np.ndarray,
             size: int = estimation.CHUNK) -> np.ndarray:
-    """Y₁ π_b along the samples, (N, n), chunk by chunk (the generated base regressor)."""
+    """Y₁ π_b along the samples, (N, n) (or (N, n, k) for k columns ``pi_b`` (b, k)),
+    chunk by chunk (the generated base regressor)."""
     return np.concatenate([model.Yb(used.q[k:k + size], used.qd[k:k + size],
                                     used.qdd[k:k + size]) @ pi_b
                            for k in range(0, len(used), size)])
@@ -112,11 +113,11 @@ def _identify(model, samples, cutoff, regularization, consistent, base) -> Ident
                                                 result.nominal, regularization)
         seconds["consistent"] = time.perf_counter() - start
     start = time.perf_counter()
-    for est in (ols, wls):
-        result.predicted[est.method] = predict(model, used, est.values)
+    methods = {est.method: est.values for est in (ols, wls)}
     if result.consistent is not None:
-        result.predicted["consistent"] = predict(model, used,
-                                                 base.of(result.consistent.values))
+        methods["consistent"] = base.of(result.consistent.values)
+    both = predict(model, used, np.column_stack(list(methods.values())))  # one pass
+    result.predicted = {name: both[..., k] for k, name in enumerate(methods)}
     seconds["prediction"] = time.perf_counter() - start
     result.rms = {k: np.sqrt(np.mean((used.tau - v) ** 2, axis=0))
                   for k, v in result.predicted.items()}
