@@ -15,9 +15,10 @@ from random_robots import random_robot
 from regressor_cases import analysed, base_of, friction_chain, shipped
 from tolerances import assert_close
 
+from codegen.base_parameters import base_parameters
 from codegen.emit import generate
 from codegen.loaders import load_robot
-from codegen.regressor import joint_term_columns, standard_parameters
+from codegen.regressor import joint_term_columns, parameter_names, standard_parameters
 from sim import numeric
 from sim.pinocchio_model import pinocchio_model
 
@@ -111,3 +112,13 @@ def test_generated_base_functions_follow_runtime_geometry(tmp_path, rng):
         y1 = package.base_regressor(q, qd, qdd, l1=l1)
         assert_close(np.einsum("bij,j->bi", y1, pi_b),
                      package.inverse_dynamics(q, qd, qdd, l1=l1), 1e-10, f"l1 = {l1}")
+    # the manifest names every column of Y and Y1 and every entry of pi and pi_b
+    docs = {f.name: f.output.doc for f in package.PACKAGE.manifest.functions}
+    robot = load_robot("planar2")
+    names = parameter_names(robot)
+    assert docs["standard_parameters"].startswith("entries: 0: link1.m, 1: link1.mx")
+    assert docs["regressor"].endswith(f"{len(names) - 1}: {names[-1]}")
+    base = base_parameters(robot)
+    kept = docs["base_regressor"].split(": ", 1)[1].split(", ")
+    assert kept == [f"{k}: {names[c]}" for k, c in enumerate(base.independent)]
+    assert "1: -l1*link2.m + link1.mz" in docs["base_parameters"]

@@ -10,7 +10,10 @@ base_parameters       pi[, p]           (b,)    π_b = π₁ + K π₂ (:mod:`co
 ====================  ================  ======  ==========================================
 
 ``standard_parameters`` gives the nominal π without SymPy (at the runtime parameters'
-values when the description has some; it takes no input when it has none).
+values when the description has some; it takes no input when it has none). The outputs'
+docs (manifest, C header, docstrings) name every entry: Y's and π's columns by
+:func:`codegen.regressor.parameter_names`, Y₁'s by its standard column, π_b's by its
+expression π_b[k] = π₁[k] + Σ K[k, l] π₂[l].
 """
 
 from __future__ import annotations
@@ -35,6 +38,10 @@ def _parameter_input(params) -> list:
     return [(Argument("p", (len(params),), f"runtime parameters ({names})"), params)]
 
 
+def _named(what: str, names) -> str:
+    return f"{what}: " + ", ".join(f"{k}: {name}" for k, name in enumerate(names))
+
+
 def regressor_programs(model: DynamicsModel) -> list[Program]:
     """``regressor``, ``standard_parameters``, ``base_regressor`` and ``base_parameters`` of
     ``model``'s robot, one CSE each."""
@@ -49,12 +56,21 @@ def regressor_programs(model: DynamicsModel) -> list[Program]:
     ]
     return [
         build_program("regressor", f"Joint-torque regressor Y: tau = Y pi, pi {LAYOUT}.",
-                      inputs, reg.definitions, Argument("Y", (n, size)), list(reg.Y)),
+                      inputs, reg.definitions, Argument("Y", (n, size), _named(
+                          "columns", reg.names)), list(reg.Y)),
         build_program("standard_parameters", f"Standard parameters pi of the description "
                       f"({size}): {LAYOUT}.", _parameter_input(reg.params), [],
-                      Argument("pi", (size,)), list(standard_parameters(model.robot))),
+                      Argument("pi", (size,), _named("entries", reg.names)),
+                      list(standard_parameters(model.robot))),
         *base_programs(reg, inputs),
     ]
+
+
+def _readable(base) -> list[str]:
+    """π_b's entries as text (K's floats to 6 digits when it is not exact)."""
+    names = sp.symbols(base.names, real=True) if base.names else ()
+    out = base.expressions(names)
+    return [str(e if base.exact else sp.N(e, 6)) for e in out]
 
 
 def base_programs(reg, inputs) -> list[Program]:
@@ -72,8 +88,10 @@ def base_programs(reg, inputs) -> list[Program]:
     return [
         build_program("base_regressor", f"Base regressor Y1 ({b} independent columns of Y, "
                       f"rank tolerance {base.tolerance:.1e}): tau = Y1 pi_b.", inputs,
-                      reg.definitions, Argument("Y1", (n, b)), kept),
+                      reg.definitions, Argument("Y1", (n, b), _named(
+                          "columns (the standard ones kept)",
+                          [reg.names[k] for k in base.independent])), kept),
         build_program("base_parameters", f"Base parameters pi_b = pi1 + K pi2 ({b} of "
-                      f"{size}; K {how}).", pi_input, [], Argument("pi_b", (b,)),
-                      expressions),
+                      f"{size}; K {how}).", pi_input, [], Argument("pi_b", (b,), _named(
+                          "entries", _readable(base))), expressions),
     ]

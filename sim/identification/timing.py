@@ -30,33 +30,27 @@ from sim.identification.data import Samples, read_samples, write_samples
 from sim.identification.synthetic import measured
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--robot", default="panda_friction")
-    parser.add_argument("--samples", type=int, default=100_000)
-    parser.add_argument("--rate", type=float, default=1000.0)
-    parser.add_argument("--given", action="store_true", help="write q̇, q̈ columns too")
-    args = parser.parse_args(argv)
-    print(f"load average {os.getloadavg()[0]:.1f}; {args.robot}, {args.samples} samples at "
-          f"{args.rate:g} Hz, q̇ q̈ {'given' if args.given else 'filtered'}", flush=True)
-    robot = load_robot(args.robot)
+def stages(robot_name: str = "panda_friction", samples: int = 100_000, rate: float = 1000.0,
+           given: bool = False) -> tuple[list[tuple[str, float]], int, int]:
+    """(stage, seconds) rows, the samples used and b (see the module docstring)."""
+    robot = load_robot(robot_name)
     start = time.perf_counter()
     model = commands.model_of(robot)
     base = model.base
     model_s = time.perf_counter() - start
-    limits = excitation.limits_of(robot, args.robot)
+    limits = excitation.limits_of(robot, robot_name)
     rng = np.random.default_rng(0)
     grid = np.linspace(0.0, 10.0, 1001)
     trajectory = excitation._scaled(rng.standard_normal(2 * robot.dof * 5), robot.dof, 5,
                                     10.0, limits, grid)
-    t = np.arange(args.samples) / args.rate
+    t = np.arange(samples) / rate
     q, qd, qdd = trajectory.evaluate(t)
     tau = model.Yb(q, qd, qdd) @ base.of(model.standard())
     noisy, _ = measured(t, q, tau, 0.015, seed=9)
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "data.csv"
-        write_samples(path, Samples(t, noisy.q, qd if args.given else None,
-                                    qdd if args.given else None, noisy.tau, str(path)))
+        write_samples(path, Samples(t, noisy.q, qd if given else None,
+                                    qdd if given else None, noisy.tau, str(path)))
         size = path.stat().st_size
         start = time.perf_counter()
         read_samples(path, robot.dof)
@@ -66,15 +60,29 @@ def main(argv: list[str] | None = None) -> None:
         whole = time.perf_counter() - start
     sec = out.result.seconds
     rows = [("model (package, base parameters; once per robot)", model_s),
-            (f"read the CSV ({size / 1e6:.0f} MB)", read_s), *sec.items(),
-            ("the whole identify (read .. TOML, model given)", whole)]
+            (f"read the CSV ({size / 1e6:.0f} MB, pyarrow)", read_s),
+            *((f"{k}", v) for k, v in sec.items()),
+            ("the whole identify (read .. report, figure, TOML; model given)", whole)]
     ls = read_s + sum(sec[k] for k in ("states", "regressor and QR", "least squares"))
     rows.append(("least squares from the CSV (read + states + regressor + LS)", ls))
     rows.append(("physically consistent from the CSV (the above + SDP)",
                  ls + sec.get("consistent", 0.0)))
-    print(f"{len(out.result.samples)} samples used, b = {base.size}")
+    return rows, len(out.result.samples), base.size
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="panda_friction")
+    parser.add_argument("--samples", type=int, default=100_000)
+    parser.add_argument("--rate", type=float, default=1000.0)
+    parser.add_argument("--given", action="store_true", help="write q̇, q̈ columns too")
+    args = parser.parse_args(argv)
+    print(f"load average {os.getloadavg()[0]:.1f}; {args.robot}, {args.samples} samples at "
+          f"{args.rate:g} Hz, q̇ q̈ {'given' if args.given else 'filtered'}", flush=True)
+    rows, used, b = stages(args.robot, args.samples, args.rate, args.given)
+    print(f"{used} samples used, b = {b}")
     for name, value in rows:
-        print(f"  {name:62s} {value:7.2f} s")
+        print(f"  {name:64s} {value:7.2f} s")
 
 
 if __name__ == "__main__":
