@@ -12,8 +12,8 @@ log in docs/identification.md)::
    least squares gives base parameters that no physically consistent robot has
    (:func:`~sim.identification.consistent.completion_exists`), how often its
    completion at the nominal values is inconsistent, and the SDP's.
-3. Timing from ``--samples`` samples (1 kHz, q̇ and q̈ given): least squares (regressor,
-   rank check, OLS, WLS) and the consistent estimate. Not a test: a measurement.
+3. Timing from ``--samples`` samples (1 kHz) written as CSV, q̇ and q̈ given and
+   filtered: every stage of ``identify`` (:mod:`.timing`). Not a test: a measurement.
 """
 
 from __future__ import annotations
@@ -28,10 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from codegen.loaders import load_robot
-from sim.identification import commands, excitation, pipeline, report
+from sim.identification import commands, excitation, pipeline, report, timing
 from sim.identification.base import base_parameters
 from sim.identification.consistent import completion_exists
-from sim.identification.data import Samples
 from sim.identification.synthetic import measured, perturbed
 
 
@@ -53,6 +52,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=Path("docs"))
     parser.add_argument("--samples", type=int, default=100_000)
     parser.add_argument("--trials", type=int, default=20)
+    parser.add_argument("--seeds", type=int, default=20)
     args = parser.parse_args(argv)
     lines = [f"# Identification on the Panda ({datetime.now(UTC):%Y-%m-%d %H:%M} UTC)", "",
              f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
@@ -82,6 +82,20 @@ def main(argv: list[str] | None = None) -> None:
         z = np.abs(est.values - target) / est.sigma
         lines.append(f"- {est.method}: max |π̂_b − π_b|/σ = {z.max():.2f} (goal ≤ 3), "
                      f"median relative σ {np.median(est.relative_sigma):.2g} %")
+    # bias or σ? the same data with other noise draws: a bias (filtering, quantization)
+    # shows as a mean z far from 0, a wrong σ as an RMS z far from 1
+    zs = {"OLS": [], "WLS": []}
+    for seed in range(10, 10 + args.seeds):
+        other, _ = measured(t, q, model.Y(q, qd, qdd) @ truth, 0.015, seed=seed)
+        r = pipeline.identify(model, other, base=base, consistent=False)
+        for est in (r.ols, r.wls):
+            zs[est.method].append((est.values - target) / est.sigma)
+    for method, values in zs.items():
+        z = np.array(values)
+        lines.append(f"- {method} over {args.seeds} noise draws: largest |mean z| "
+                     f"{np.abs(z.mean(0)).max():.2f} (a bias would be ≫ "
+                     f"{3 / np.sqrt(args.seeds):.2f}), RMS z {np.sqrt(np.mean(z**2)):.2f} "
+                     f"(1 if σ is right), largest |z| {np.abs(z).max():.2f}")
     ratio = _held_out_ratio(model, truth, result.consistent.values, held, period, rate, 2)
     lines.append("- held-out RMS / noise σ per joint (consistent estimate): " +
                  ", ".join(f"{x:.2f}" for x in ratio) + " (goal ≤ 1.5)")
@@ -114,21 +128,14 @@ def main(argv: list[str] | None = None) -> None:
               f"- consistent SDP inconsistent: {v}/{args.trials}" for k, v in counts.items()]
 
     shown = _show(lines, shown)
-    n = args.samples
-    t = np.arange(n) / 1000.0
-    q, qd, qdd = train.evaluate(t)
-    tau = model.Y(q, qd, qdd) @ truth
-    noisy, _ = measured(t, q, tau, 0.015, seed=9)
-    big = Samples(t, q, qd, qdd, noisy.tau, "bench")
-    timed = pipeline.identify(model, big, base=base)
-    sec = timed.seconds
-    ls = sec["regressor and QR"] + sec["least squares"]
-    lines += ["", f"## 3. Timing from {n} samples (q̇, q̈ given, all samples used)", "",
-              f"- least squares (regressor and per-joint Gram {sec['regressor and QR']:.2f} s "
-              f"+ rank check, OLS, WLS {sec['least squares']:.2f} s): {ls:.2f} s "
-              "(goal ≤ 5 s)",
-              f"- physically consistent (SDP, {timed.consistent.solver}): "
-              f"{sec['consistent']:.2f} s (goal ≤ 60 s)", ""]
+    lines += ["", f"## 3. Timing from {args.samples} samples (`python -m "
+              f"sim.identification.timing --samples {args.samples}`)", ""]
+    for given in (True, False):
+        rows, used, _ = timing.stages("panda_friction", args.samples, 1000.0, given)
+        lines += [f"q̇, q̈ {'given (every sample used)' if given else 'filtered'}: "
+                  f"{used} samples used", "", "| stage | s |", "|---|---:|"]
+        lines += [f"| {name} | {value:.2f} |" for name, value in rows] + [""]
+    lines += ["Goals: least squares ≤ 5 s, physically consistent ≤ 60 s.", ""]
     _show(lines, shown)
     text = "\n".join(lines)
     report.write_markdown(args.out / "identification.md", text)

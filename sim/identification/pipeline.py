@@ -97,7 +97,7 @@ def _identify(model, samples, cutoff, regularization, consistent, base) -> Ident
     estimation.check_size(len(used), model.dof, base.size, samples.source)
     start = time.perf_counter()
     data = estimation.compress(_chunks(model, used, estimation.CHUNK), base.size, base.live)
-    seconds["regressor and QR"] = time.perf_counter() - start
+    seconds["base regressor and Grams"] = time.perf_counter() - start
     start = time.perf_counter()
     estimation.check_excitation(data, base.names, samples.source)
     ols = estimation.ols(data)

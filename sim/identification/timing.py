@@ -63,7 +63,7 @@ def stages(robot_name: str = "panda_friction", samples: int = 100_000, rate: flo
             (f"read the CSV ({size / 1e6:.0f} MB, pyarrow)", read_s),
             *((f"{k}", v) for k, v in sec.items()),
             ("the whole identify (read .. report, figure, TOML; model given)", whole)]
-    ls = read_s + sum(sec[k] for k in ("states", "regressor and QR", "least squares"))
+    ls = read_s + sum(sec[k] for k in ("states", "base regressor and Grams", "least squares"))
     rows.append(("least squares from the CSV (read + states + regressor + LS)", ls))
     rows.append(("physically consistent from the CSV (the above + SDP)",
                  ls + sec.get("consistent", 0.0)))
