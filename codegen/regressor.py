@@ -32,8 +32,11 @@ Jacobian) dotted with A's ten columns. Carrying one 6-vector per pair (i, j) cos
 fewer operations than differentiating the RNEA's backward pass, which carries the
 6 × 10 matrix A_j up to every ancestor. With s = (u, w) = ʲXᵢSᵢ and p = u × ω:
 Y_m = w·a_c, Y_h = a_c × u + w × ω̇ + (w × ω) × ω, Y_I(ab) = u_a ω̇_b + u_b ω̇_a + p_a ω_b
-+ p_b ω_a (halved on the diagonal). Velocities are propagated in the derivation's joint
-frames (:mod:`codegen.frames`) and moved into the link frames by constant transforms.
++ p_b ω_a (halved on the diagonal). The forward pass is the recursive inverse dynamics'
+classical one (ω, ω̇ and the origin's acceleration a_o, no linear velocity; 1603 → 1501
+operations for the panda's base regressor against the spatial form's a_v + ω × v), in the
+derivation's joint frames (:mod:`codegen.frames`), moved into the link frames by constant
+transforms.
 """
 
 from __future__ import annotations
@@ -200,24 +203,29 @@ def derive_regressor(robot: Robot) -> RegressorModel:
         wd = cross(w2, d)
         return w2, _lets(defs, [v2[k] + wd[k] for k in range(3)])
 
-    # Forward pass in the derivation's frames, a₀ = [0; −g].
-    w, v = [sp.S.Zero] * 3, [sp.S.Zero] * 3
-    aw, av = [sp.S.Zero] * 3, [-x for x in robot.gravity]
+    # Forward pass in the derivation's frames in classical form (as the recursive
+    # inverse dynamics: ω, ω̇ and the origin's acceleration a_o, no linear velocity),
+    # a₀ = −g; then a_c at the link frame's origin d: a_o + ω̇ × d + ω × (ω × d).
+    w, aw = [sp.S.Zero] * 3, [sp.S.Zero] * 3
+    acc = [-x for x in robot.gravity]
     kin = []
     for i, joint in enumerate(joints):
         sw, sv = joint.S
-        w, v = joint.motion_to_child(defs, w, v)
-        aw, av = joint.motion_to_child(defs, aw, av)
-        w = _lets(defs, [w[k] + sw[k] * qd[i] for k in range(3)])
-        v = _lets(defs, [v[k] + sv[k] * qd[i] for k in range(3)])
-        cw = cross(w, sw)
-        cv = [a + b for a, b in zip(cross(w, sv), cross(v, sw), strict=True)]
-        aw = _lets(defs, [aw[k] + sw[k] * qdd[i] + cw[k] * qd[i] for k in range(3)])
-        av = _lets(defs, [av[k] + sv[k] * qdd[i] + cv[k] * qd[i] for k in range(3)])
-        lw, lv = to_link(i, w, v)
-        law, lav = to_link(i, aw, av)
-        wv = cross(lw, lv)
-        ac = _lets(defs, [lav[k] + wv[k] for k in range(3)])
+        acc = joint.origin_acceleration(defs, w, aw, acc)
+        wp, awp = joint.to_child(defs, w), joint.to_child(defs, aw)
+        w = _lets(defs, [wp[k] + sw[k] * qd[i] for k in range(3)])
+        cw, cv = cross(wp, sw), cross(wp, sv)
+        aw = _lets(defs, [awp[k] + sw[k] * qdd[i] + cw[k] * qd[i] for k in range(3)])
+        if any(x != 0 for x in sv):  # prismatic: a_o += d q̈ + 2 ω × d q̇
+            acc = _lets(defs, [acc[k] + sv[k] * qdd[i] + 2 * cv[k] * qd[i]
+                               for k in range(3)])
+        rot, d = moves[i]
+        lw, law = _lets(defs, rot * Matrix(w)), _lets(defs, rot * Matrix(aw))
+        la = list(rot * Matrix(acc))
+        if any(x != 0 for x in d):
+            ad, wwd = cross(law, d), cross(lw, cross(lw, d))
+            la = [la[k] + ad[k] + wwd[k] for k in range(3)]
+        ac = _lets(defs, la)
         kin.append((ac, _moment_matrix(defs, lw, law), _force_matrix(defs, lw, law)))
 
     columns = len(LINK_PARAMETERS) * n
