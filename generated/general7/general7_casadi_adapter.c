@@ -214,7 +214,7 @@ void general7_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[490]: Y, shape 7x70
- * CasADi: general7_casadi_regressor_impl, 4170 operations (5030 instructions). */
+ * CasADi: general7_casadi_regressor_impl, 4067 operations (4934 instructions). */
 void general7_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -241,12 +241,12 @@ void general7_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[315]: Y1, shape 7x45
- * CasADi: general7_casadi_base_regressor_impl, 3726 operations (4398 instructions). */
+ * CasADi: general7_casadi_base_regressor_impl, 3622 operations (4301 instructions). */
 void general7_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[234];
+    casadi_real w[230];
     (void) general7_casadi_base_regressor_impl(arg, res, 0, w, 0);
 }
 

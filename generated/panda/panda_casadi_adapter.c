@@ -214,12 +214,12 @@ void panda_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[490]: Y, shape 7x70
- * CasADi: panda_casadi_regressor_impl, 1648 operations (2168 instructions). */
+ * CasADi: panda_casadi_regressor_impl, 1562 operations (2082 instructions). */
 void panda_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[139];
+    casadi_real w[138];
     (void) panda_casadi_regressor_impl(arg, res, 0, w, 0);
 }
 
@@ -241,12 +241,12 @@ void panda_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_RE
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[301]: Y1, shape 7x43
- * CasADi: panda_casadi_base_regressor_impl, 1345 operations (1676 instructions). */
+ * CasADi: panda_casadi_base_regressor_impl, 1263 operations (1594 instructions). */
 void panda_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[132];
+    casadi_real w[128];
     (void) panda_casadi_base_regressor_impl(arg, res, 0, w, 0);
 }
 

@@ -227,12 +227,12 @@ void panda_friction_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const do
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[637]: Y, shape 7x91
- * CasADi: panda_friction_casadi_regressor_impl, 1662 operations (2337 instructions). */
+ * CasADi: panda_friction_casadi_regressor_impl, 1576 operations (2251 instructions). */
 void panda_friction_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[146];
+    casadi_real w[145];
     (void) panda_friction_casadi_regressor_impl(arg, res, 0, w, 0);
 }
 
@@ -254,12 +254,12 @@ void panda_friction_casadi_standard_parameters(const double *KG_RESTRICT p, doub
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[448]: Y1, shape 7x64
- * CasADi: panda_friction_casadi_base_regressor_impl, 1359 operations (1845 instructions). */
+ * CasADi: panda_friction_casadi_base_regressor_impl, 1277 operations (1763 instructions). */
 void panda_friction_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[138];
+    casadi_real w[135];
     (void) panda_friction_casadi_base_regressor_impl(arg, res, 0, w, 0);
 }
 

@@ -154,7 +154,7 @@ void planar2_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTR
  *   qdd[2]: joint accelerations
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[40]: Y, shape 2x20
- * Operations: 53. */
+ * Operations: 40. */
 void planar2_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (20): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -169,7 +169,7 @@ void planar2_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRIC
  *   qdd[2]: joint accelerations
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[12]: Y1, shape 2x6
- * Operations: 50. */
+ * Operations: 37. */
 void planar2_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (6 of 20; K exact).

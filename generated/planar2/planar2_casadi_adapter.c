@@ -219,12 +219,12 @@ void planar2_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *K
  *   qdd[2]: joint accelerations
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[40]: Y, shape 2x20
- * CasADi: planar2_casadi_regressor_impl, 44 operations (93 instructions). */
+ * CasADi: planar2_casadi_regressor_impl, 35 operations (84 instructions). */
 void planar2_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[13];
+    casadi_real w[11];
     (void) planar2_casadi_regressor_impl(arg, res, 0, w, 0);
 }
 
@@ -246,12 +246,12 @@ void planar2_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_
  *   qdd[2]: joint accelerations
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[12]: Y1, shape 2x6
- * CasADi: planar2_casadi_base_regressor_impl, 41 operations (62 instructions). */
+ * CasADi: planar2_casadi_base_regressor_impl, 32 operations (53 instructions). */
 void planar2_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[15];
+    casadi_real w[11];
     (void) planar2_casadi_base_regressor_impl(arg, res, 0, w, 0);
 }
 

@@ -165,7 +165,7 @@ void planar2_friction_jacobian_dot_qd(const double *KG_RESTRICT q, const double 
  *   qdd[2]: joint accelerations
  *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
  *   out[52]: Y, shape 2x26
- * Operations: 55. */
+ * Operations: 42. */
 void planar2_friction_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (26): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -180,7 +180,7 @@ void planar2_friction_standard_parameters(const double *KG_RESTRICT p, double *K
  *   qdd[2]: joint accelerations
  *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
  *   out[24]: Y1, shape 2x12
- * Operations: 52. */
+ * Operations: 39. */
 void planar2_friction_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (12 of 26; K exact).

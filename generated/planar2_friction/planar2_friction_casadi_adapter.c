@@ -232,12 +232,12 @@ void planar2_friction_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const 
  *   qdd[2]: joint accelerations
  *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
  *   out[52]: Y, shape 2x26
- * CasADi: planar2_friction_casadi_regressor_impl, 46 operations (108 instructions). */
+ * CasADi: planar2_friction_casadi_regressor_impl, 37 operations (99 instructions). */
 void planar2_friction_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[13];
+    casadi_real w[11];
     (void) planar2_friction_casadi_regressor_impl(arg, res, 0, w, 0);
 }
 
@@ -259,12 +259,12 @@ void planar2_friction_casadi_standard_parameters(const double *KG_RESTRICT p, do
  *   qdd[2]: joint accelerations
  *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
  *   out[24]: Y1, shape 2x12
- * CasADi: planar2_friction_casadi_base_regressor_impl, 43 operations (77 instructions). */
+ * CasADi: planar2_friction_casadi_base_regressor_impl, 34 operations (68 instructions). */
 void planar2_friction_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[15];
+    casadi_real w[13];
     (void) planar2_friction_casadi_base_regressor_impl(arg, res, 0, w, 0);
 }
 

@@ -865,7 +865,7 @@ def jacobian_dot_qd(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2],
 def regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
     """Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
-    Operations: 55. Output shape: batch + (2, 26).
+    Operations: 42. Output shape: batch + (2, 26).
     """
     q = _kg.array("regressor", "q", q, 2)
     qd = _kg.array("regressor", "qd", qd, 2)
@@ -888,35 +888,30 @@ def regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], 
     c_q2 = numpy.cos(q2)
     _y0 = g*s_q1
     _y1 = c_q1*g
-    _t1 = c_q2*l1
-    _y4 = _t1*qd1
-    _t2 = l1*s_q2
-    _y5 = -_t2*qd1
-    _y6 = _t1*qdd1 + _y0*c_q2 + _y1*s_q2
-    _y7 = _y1*c_q2 - _t2*qdd1 - _y0*s_q2
+    _t0 = qd1*qd1
+    _y4 = _y0 + l1*qdd1
+    _y5 = _y1 + _t0*l1
+    _y6 = _y4*c_q2 + _y5*s_q2
+    _y7 = _y5*c_q2 - _y4*s_q2
     _y8 = qd1 + qd2
     _y9 = qdd1 + qdd2
-    _y10 = _y6 + _y5*qd2
-    _y11 = _y7 - _y4*qd2
-    _y12 = _y10 - _y5*_y8
-    _y13 = _y11 + _y4*_y8
-    _t3 = _y8*_y8
-    _y14 = -_t3
-    _y16 = _t1
-    _y17 = -_t2
+    _t1 = _y8*_y8
+    _y10 = -_t1
+    _y12 = c_q2*l1
+    _y13 = -l1*s_q2
     out[...] = 0.0
     out[..., 0, 2] = _y1
     out[..., 0, 3] = -_y0
     out[..., 0, 4] = qdd1
-    out[..., 0, 10] = _y12*_y16 + _y13*_y17
-    out[..., 0, 12] = _y13 + _y14*_y16 + _y17*_y9
-    out[..., 0, 13] = -_y12 + _y14*_y17 - _y16*_y9
+    out[..., 0, 10] = _y12*_y6 + _y13*_y7
+    out[..., 0, 12] = _y7 + _y10*_y12 + _y13*_y9
+    out[..., 0, 13] = -_y6 + _y10*_y13 - _y12*_y9
     out[..., 0, 14] = _y9
     out[..., 0, 20] = qd1
     out[..., 0, 21] = numpy.sign(qd1)
     out[..., 0, 22] = 1
-    out[..., 1, 12] = _y13
-    out[..., 1, 13] = -_y12
+    out[..., 1, 12] = _y7
+    out[..., 1, 13] = -_y6
     out[..., 1, 14] = _y9
     out[..., 1, 23] = qd2
     out[..., 1, 24] = numpy.sign(qd2)
@@ -966,7 +961,7 @@ def standard_parameters(*, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2
 def base_regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
     """Base regressor Y1 (12 independent columns of Y, rank tolerance 1.2e-14): tau = Y1 pi_b.
 
-    Operations: 52. Output shape: batch + (2, 12).
+    Operations: 39. Output shape: batch + (2, 12).
     """
     q = _kg.array("base_regressor", "q", q, 2)
     qd = _kg.array("base_regressor", "qd", qd, 2)
@@ -989,34 +984,29 @@ def base_regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS
     c_q2 = numpy.cos(q2)
     _y0 = g*s_q1
     _y1 = c_q1*g
-    _t1 = c_q2*l1
-    _y4 = _t1*qd1
-    _t2 = l1*s_q2
-    _y5 = -_t2*qd1
-    _y6 = _t1*qdd1 + _y0*c_q2 + _y1*s_q2
-    _y7 = _y1*c_q2 - _t2*qdd1 - _y0*s_q2
+    _t0 = qd1*qd1
+    _y4 = _y0 + l1*qdd1
+    _y5 = _y1 + _t0*l1
+    _y6 = _y4*c_q2 + _y5*s_q2
+    _y7 = _y5*c_q2 - _y4*s_q2
     _y8 = qd1 + qd2
     _y9 = qdd1 + qdd2
-    _y10 = _y6 + _y5*qd2
-    _y11 = _y7 - _y4*qd2
-    _y12 = _y10 - _y5*_y8
-    _y13 = _y11 + _y4*_y8
-    _t3 = _y8*_y8
-    _y14 = -_t3
-    _y16 = _t1
-    _y17 = -_t2
+    _t1 = _y8*_y8
+    _y10 = -_t1
+    _y12 = c_q2*l1
+    _y13 = -l1*s_q2
     out[...] = 0.0
     out[..., 0, 0] = _y1
     out[..., 0, 1] = -_y0
     out[..., 0, 2] = qdd1
-    out[..., 0, 3] = _y13 + _y14*_y16 + _y17*_y9
-    out[..., 0, 4] = -_y12 + _y14*_y17 - _y16*_y9
+    out[..., 0, 3] = _y7 + _y10*_y12 + _y13*_y9
+    out[..., 0, 4] = -_y6 + _y10*_y13 - _y12*_y9
     out[..., 0, 5] = _y9
     out[..., 0, 6] = qd1
     out[..., 0, 7] = numpy.sign(qd1)
     out[..., 0, 8] = 1
-    out[..., 1, 3] = _y13
-    out[..., 1, 4] = -_y12
+    out[..., 1, 3] = _y7
+    out[..., 1, 4] = -_y6
     out[..., 1, 5] = _y9
     out[..., 1, 9] = qd2
     out[..., 1, 10] = numpy.sign(qd2)

@@ -214,12 +214,12 @@ void puma560_dh_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[360]: Y, shape 6x60
- * CasADi: puma560_dh_casadi_regressor_impl, 967 operations (1352 instructions). */
+ * CasADi: puma560_dh_casadi_regressor_impl, 899 operations (1284 instructions). */
 void puma560_dh_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[107];
+    casadi_real w[106];
     (void) puma560_dh_casadi_regressor_impl(arg, res, 0, w, 0);
 }
 
@@ -241,12 +241,12 @@ void puma560_dh_casadi_standard_parameters(const double *KG_RESTRICT p, double *
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[216]: Y1, shape 6x36
- * CasADi: puma560_dh_casadi_base_regressor_impl, 798 operations (1039 instructions). */
+ * CasADi: puma560_dh_casadi_base_regressor_impl, 733 operations (974 instructions). */
 void puma560_dh_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[107];
+    casadi_real w[97];
     (void) puma560_dh_casadi_base_regressor_impl(arg, res, 0, w, 0);
 }
 

@@ -227,12 +227,12 @@ void puma560_friction_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const 
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[504]: Y, shape 6x84
- * CasADi: puma560_friction_casadi_regressor_impl, 973 operations (1503 instructions). */
+ * CasADi: puma560_friction_casadi_regressor_impl, 905 operations (1435 instructions). */
 void puma560_friction_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[118];
+    casadi_real w[117];
     (void) puma560_friction_casadi_regressor_impl(arg, res, 0, w, 0);
 }
 
@@ -254,12 +254,12 @@ void puma560_friction_casadi_standard_parameters(const double *KG_RESTRICT p, do
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[348]: Y1, shape 6x58
- * CasADi: puma560_friction_casadi_base_regressor_impl, 804 operations (1178 instructions). */
+ * CasADi: puma560_friction_casadi_base_regressor_impl, 739 operations (1113 instructions). */
 void puma560_friction_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[116];
+    casadi_real w[107];
     (void) puma560_friction_casadi_base_regressor_impl(arg, res, 0, w, 0);
 }
 

@@ -165,7 +165,7 @@ void qianjiang3_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RE
  *   qdd[3]: joint accelerations
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[90]: Y, shape 3x30
- * Operations: 242. */
+ * Operations: 226. */
 void qianjiang3_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (30): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -180,7 +180,7 @@ void qianjiang3_standard_parameters(const double *KG_RESTRICT p, double *KG_REST
  *   qdd[3]: joint accelerations
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[45]: Y1, shape 3x15
- * Operations: 205. */
+ * Operations: 189. */
 void qianjiang3_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (15 of 30; K exact).

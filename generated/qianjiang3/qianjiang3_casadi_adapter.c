@@ -219,7 +219,7 @@ void qianjiang3_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double
  *   qdd[3]: joint accelerations
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[90]: Y, shape 3x30
- * CasADi: qianjiang3_casadi_regressor_impl, 188 operations (290 instructions). */
+ * CasADi: qianjiang3_casadi_regressor_impl, 175 operations (277 instructions). */
 void qianjiang3_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -246,12 +246,12 @@ void qianjiang3_casadi_standard_parameters(const double *KG_RESTRICT p, double *
  *   qdd[3]: joint accelerations
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[45]: Y1, shape 3x15
- * CasADi: qianjiang3_casadi_base_regressor_impl, 164 operations (221 instructions). */
+ * CasADi: qianjiang3_casadi_base_regressor_impl, 151 operations (208 instructions). */
 void qianjiang3_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[41];
+    casadi_real w[32];
     (void) qianjiang3_casadi_base_regressor_impl(arg, res, 0, w, 0);
 }
 

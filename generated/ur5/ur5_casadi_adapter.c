@@ -214,7 +214,7 @@ void ur5_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RE
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[360]: Y, shape 6x60
- * CasADi: ur5_casadi_regressor_impl, 951 operations (1341 instructions). */
+ * CasADi: ur5_casadi_regressor_impl, 877 operations (1267 instructions). */
 void ur5_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -241,12 +241,12 @@ void ur5_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_REST
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[216]: Y1, shape 6x36
- * CasADi: ur5_casadi_base_regressor_impl, 779 operations (1025 instructions). */
+ * CasADi: ur5_casadi_base_regressor_impl, 705 operations (951 instructions). */
 void ur5_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[110];
+    casadi_real w[95];
     (void) ur5_casadi_base_regressor_impl(arg, res, 0, w, 0);
 }
 
