@@ -33,7 +33,7 @@ fewer operations than differentiating the RNEA's backward pass, which carries th
 6 × 10 matrix A_j up to every ancestor. With s = (u, w) = ʲXᵢSᵢ and p = u × ω:
 Y_m = w·a_c, Y_h = a_c × u + w × ω̇ + (w × ω) × ω, Y_I(ab) = u_a ω̇_b + u_b ω̇_a + p_a ω_b
 + p_b ω_a (halved on the diagonal). The forward pass is the recursive inverse dynamics'
-classical one (ω, ω̇ and the origin's acceleration a_o, no linear velocity; 1603 → 1501
+classical one (ω, ω̇ and the origin's acceleration a_o, no linear velocity; 1601 → 1497
 operations for the panda's base regressor against the spatial form's a_v + ω × v), in the
 derivation's joint frames (:mod:`codegen.frames`), moved into the link frames by constant
 transforms.
