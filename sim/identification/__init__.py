@@ -6,7 +6,8 @@ The workflow (Gautier & Khalil 1990; Swevers et al. 1997; Wensing, Kim & Slotine
 1. τ = Y(q, q̇, q̈) π is linear in the standard parameters π (per link: m, m c, the
    inertia about the origin of the link's parameter frame; per joint: friction
    coefficients and armature). :mod:`.model` wraps a regressor and its parameter layout.
-2. The base parameters π_b = π₁ + K π₂ (:mod:`.base`) are the identifiable combinations:
+2. The base parameters π_b = π₁ + K π₂ (:mod:`codegen.base_parameters`, numbers in
+   :mod:`.base`) are the identifiable combinations:
    Y = Y_b [1 K] P, Y_b the independent columns (QR with column pivoting).
 3. :mod:`.excitation` optimizes a finite Fourier series per joint for the condition
    number of the stacked Y_b under position, velocity and acceleration limits.

@@ -83,7 +83,7 @@ def limits_of(robot, source: str, velocity: float | None = None,
 
 
 def _scaled(x: np.ndarray, n: int, harmonics: int, period: float, limits: Limits,
-            grid: np.ndarray) -> Fourier:
+            grid: np.ndarray, margin: float = 0.0) -> Fourier:
     a, b = x.reshape(2, n, harmonics)
     q0 = 0.5 * (limits.lower + limits.upper)
     unit = Fourier(np.zeros(n), a, b, period)
@@ -91,7 +91,7 @@ def _scaled(x: np.ndarray, n: int, harmonics: int, period: float, limits: Limits
     half = (0.5 - MARGIN) * (limits.upper - limits.lower)
     ratios = np.concatenate([np.abs(dq).max(0) / half, np.abs(qd).max(0) / limits.velocity,
                              np.abs(qdd).max(0) / limits.acceleration])
-    s = 1.0 / max(float(ratios.max()), 1e-300)
+    s = (1.0 - margin) / max(float(ratios.max()), 1e-300)
     return Fourier(q0, s * a, s * b, period)
 
 
@@ -127,8 +127,11 @@ def optimize(model: IdentificationModel, base: BaseParameters, limits: Limits,
     if best_x is None or not np.isfinite(best) or best >= 1e3:
         raise IdentificationError("excitation: no trajectory excites every base parameter; "
                                   "raise --harmonics")
-    fine = np.linspace(0.0, period, 50 * harmonics * 4 + 1)   # the limits between samples
-    trajectory = _scaled(best_x, n, harmonics, period, limits, fine)
+    # The limits between samples: a trigonometric polynomial f of degree H sampled at M
+    # points per period peaks at most ½ (π H / M)² max|f| above its samples (Bernstein's
+    # inequality bounds f''), 1.2e-6 for M = 2000 H; the 1e-5 margin covers it.
+    fine = np.linspace(0.0, period, 2000 * harmonics + 1)
+    trajectory = _scaled(best_x, n, harmonics, period, limits, fine, margin=1e-5)
     return trajectory, condition(model, base, trajectory, grid)
 
 

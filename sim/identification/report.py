@@ -65,8 +65,9 @@ def markdown(model: IdentificationModel, result: Identification, title: str) -> 
     nominal_b = base.of(result.nominal)
     lines = [f"# {title}", "",
              f"{len(result.samples)} samples, {model.dof} joints, {base.size} base parameters "
-             f"(rank tolerance {base.tol:g}); condition number of the stacked base regressor "
-             f"{result.condition:.4g} (weighted: {wls.condition:.4g}).", "",
+             f"(rank tolerance {base.tol:.1e} on |R_kk| of the scaled random-state stack, K "
+             f"{'exact' if base.exact else 'least squares'}); condition number of the stacked "
+             f"base regressor {result.condition:.4g} (weighted: {wls.condition:.4g}).", "",
              "## Residual RMS per joint (N m or N)", "",
              "| method | " + " | ".join(f"joint {j + 1}" for j in range(model.dof)) + " |",
              "|---" * (model.dof + 1) + "|"]
