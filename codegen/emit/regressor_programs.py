@@ -44,7 +44,7 @@ def _named(what: str, names) -> str:
 
 def regressor_programs(model: DynamicsModel) -> list[Program]:
     """``regressor``, ``standard_parameters``, ``base_regressor`` and ``base_parameters`` of
-    ``model``'s robot, one CSE each."""
+    ``model``'s robot (``base_regressor`` is ``regressor``'s program, pruned)."""
     reg = derive_regressor(model.robot)
     n, size = reg.Y.shape
     vec = (n,)
