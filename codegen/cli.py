@@ -60,11 +60,14 @@ def _load(name: str):
         raise click.ClickException(str(exc)) from None
 
 
-def _load_urdf(path: Path, tip: str | None, name: str | None, locked: tuple[str, ...]):
+def _load_urdf(path: Path, tip: str | None, name: str | None, locked: tuple[str, ...],
+               frames: tuple[str, ...] = ()):
+    from codegen.loaders.frames import cli_requests
     from codegen.loaders.urdf import load_urdf
 
     try:
-        return load_urdf(path, tip=tip, name=name, lock=locked)
+        return load_urdf(path, tip=tip, name=name, lock=locked,
+                         frames=cli_requests(str(path), frames))
     except RobotSpecError as exc:
         raise click.ClickException(str(exc)) from None
 
@@ -169,17 +172,21 @@ def _print_equations(robots: tuple[str, ...], names: tuple[str, ...], latex: boo
               "OUT/NAME [default: the URDF robot name].")
 @click.option("--lock", "locked", multiple=True, metavar="JOINT",
               help="With --urdf: hold this joint at 0 as if fixed (repeatable).")
+@click.option("--frame", "frames", multiple=True, metavar="LINK",
+              help="With --urdf: also generate forward_kinematics_LINK, jacobian_*_LINK and "
+                   "jacobian_dot_qd_LINK for this link's URDF frame (repeatable).")
 def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: bool,
              urdf_file: Path | None, tip: str | None, urdf_name: str | None,
-             locked: tuple[str, ...]) -> None:
+             locked: tuple[str, ...], frames: tuple[str, ...]) -> None:
     """Generate C, numpy and CasADi code for ROBOTS (shipped names, TOML or URDF paths;
     default: all shipped, or only --urdf FILE) into OUT/<robot>/, atomically."""
     from codegen.emit import generate as generate_robot
     from sim.build import BuildError
     from sim.loader import compile_folder
 
-    if urdf_file is None and (tip or urdf_name or locked):
-        raise click.UsageError("--tip, --name and --lock need --urdf FILE")
+    if urdf_file is None and (tip or urdf_name or locked or frames):
+        raise click.UsageError("--tip, --name, --lock and --frame need --urdf FILE "
+                               "(for a TOML file, add [[frame]] tables to it)")
     if compile_:
         _check_build_environment()
     table = Table(title=f"kanegen generate → {out_dir}: seconds per stage")
@@ -189,7 +196,7 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
     loaders = [lambda name=name: _load(name)
                for name in (robots if urdf_file else _robots(robots))]
     if urdf_file is not None:
-        loaders.append(lambda: _load_urdf(urdf_file, tip, urdf_name, locked))
+        loaders.append(lambda: _load_urdf(urdf_file, tip, urdf_name, locked, frames))
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
                   TimeElapsedColumn(), console=console, transient=True) as progress:
         task = progress.add_task("", total=len(loaders))

@@ -37,8 +37,9 @@ recursive Newton-Euler algorithm at q̈ = 0 in joint frames (vᵢ = Xᵢvᵢ₋�
 aᵢ = Xᵢaᵢ₋₁ + vᵢ × Sᵢq̇ᵢ), then the classical acceleration of the tool origin in frame n,
 p̈ = a_v + α × c_t + ω × (v + ω × c_t), rotated to the base by Pₙ.
 
-Any link frame can be had the same way (:func:`frame_kinematics` takes a link index and
-a home pose); the generated package has the tool frame's functions only.
+Any link frame is had the same way (:func:`frame_kinematics` takes a link index and a
+home pose): the frames of ``Robot.frames`` are generated as ``<function>_<name>``
+(:mod:`codegen.emit.kinematics_programs`).
 """
 
 from __future__ import annotations

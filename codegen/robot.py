@@ -139,6 +139,17 @@ class Joint:
 
 
 @dataclass(frozen=True)
+class Frame:
+    """A named frame rigidly attached to the link moved by joint ``link`` (0-based index),
+    with 4×4 pose ``home`` in the base frame at q = 0 (a URDF link's origin frame, or a
+    description's ``[[frame]]``); its kinematics are generated as ``<function>_<name>``."""
+
+    name: str
+    link: int
+    home: Matrix
+
+
+@dataclass(frozen=True)
 class Robot:
     """A serial chain: joints from base to tip, gravity, parameters, optional tool frame.
 
@@ -148,6 +159,8 @@ class Robot:
         Gravity acceleration in the base frame, e.g. [0, 0, -g].
     tool
         4×4 pose at home of an end-effector frame attached to the last link, or None.
+    frames
+        Further frames whose kinematics are generated on request (:class:`Frame`).
     source
         Where the description came from (a file path), for error messages.
     """
@@ -158,6 +171,7 @@ class Robot:
     parameters: tuple[Parameter, ...] = ()
     tool: Matrix | None = None
     description: str = ""
+    frames: tuple[Frame, ...] = ()
     source: str = field(default="<memory>", compare=False)
 
     @property
@@ -226,7 +240,9 @@ class Robot:
             )
             for j in self.joints
         )
-        return replace(self, joints=joints, gravity=s(self.gravity), tool=s(self.tool))
+        frames = tuple(replace(f, home=s(f.home)) for f in self.frames)
+        return replace(self, joints=joints, gravity=s(self.gravity), tool=s(self.tool),
+                       frames=frames)
 
     def numeric(self, overrides: Mapping[str, float] | None = None) -> NumericRobot:
         """Evaluate the description to numpy arrays at the given parameter values."""

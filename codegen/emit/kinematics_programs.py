@@ -10,6 +10,11 @@ jacobian_local_world_aligned     q, p        (6, n)  [ω; ṗ] of the tool origi
 jacobian_dot_qd                  q, qd, p    (6,)    J̇q̇ = [α; p̈] at q̈ = 0, base axes
 ===============================  ==========  ======  ====================================
 
+Frames on request (``Robot.frames``: ``[[frame]]`` in a TOML file, ``--frame LINK`` for
+a URDF, :mod:`codegen.loaders.frames`) get the same five functions named
+``<function>_<frame name>``, e.g. ``forward_kinematics_wrist``, ``jacobian_local_wrist``,
+``jacobian_dot_qd_wrist``.
+
 Conventions and equations: :mod:`codegen.kinematics`. ``p`` (the runtime parameters)
 is an input only when the tool frame's kinematics depend on one of them (e.g. planar2's
 link lengths); a URDF robot's only parameter, g, does not.
@@ -20,7 +25,7 @@ from __future__ import annotations
 import sympy as sp
 
 from codegen.emit.program import Argument, Program, build_program, prune
-from codegen.kinematics import FRAMES, frame_kinematics
+from codegen.kinematics import FRAMES, FrameKinematics, frame_kinematics
 from codegen.model import DynamicsModel
 from codegen.symbols import trig_definitions
 
@@ -36,17 +41,29 @@ _DOCS = {
 
 
 def kinematics_programs(model: DynamicsModel) -> list[Program]:
-    """``forward_kinematics``, the three ``jacobian_<frame>`` and ``jacobian_dot_qd``."""
+    """``forward_kinematics``, the three ``jacobian_<frame>`` and ``jacobian_dot_qd`` of the
+    tool frame, then the same five suffixed ``_<name>`` for each frame on request."""
     robot = model.robot
-    n = robot.dof
-    kin = frame_kinematics(robot, model.q, model.qd)
-    definitions = [*trig_definitions(robot, model.q), *kin.definitions]
+    tool = "the tool frame" if robot.tool is not None else "the last link's COM frame (no tool)"
+    programs = _frame_programs(model, frame_kinematics(robot, model.q, model.qd), "", tool)
+    for frame in robot.frames:
+        kin = frame_kinematics(robot, model.q, model.qd, link=frame.link, home=frame.home,
+                               prefix=f"k_{frame.name}_")
+        what = f"frame {frame.name} (on link {robot.joints[frame.link].link.name})"
+        programs += _frame_programs(model, kin, f"_{frame.name}", what)
+    return programs
+
+
+def _frame_programs(model: DynamicsModel, kin: FrameKinematics, suffix: str,
+                    what: str) -> list[Program]:
+    """The five functions of one frame, named ``<function><suffix>``."""
+    n = model.robot.dof
+    definitions = [*trig_definitions(model.robot, model.q), *kin.definitions]
     args = {
         "q": (Argument("q", (n,), "joint positions [rad or m]"), model.q),
         "qd": (Argument("qd", (n,), "joint velocities"), model.qd),
     }
     params = set(model.params)
-    tool = "the tool frame" if robot.tool is not None else "the last link's COM frame (no tool)"
 
     def program(name: str, doc: str, ins: tuple[str, ...], out: Argument, exprs) -> Program:
         exprs = [sp.sympify(e) for e in exprs]
@@ -57,16 +74,16 @@ def kinematics_programs(model: DynamicsModel) -> list[Program]:
             names = ", ".join(str(p) for p in model.params)
             inputs.append((Argument("p", (len(model.params),),
                                     f"runtime parameters ({names})"), model.params))
-        return build_program(name, doc, inputs, definitions, out, exprs)
+        return build_program(name + suffix, doc, inputs, definitions, out, exprs)
 
     programs = [program(
-        "forward_kinematics", f"Pose g(q) of {tool} in the base frame (4x4 homogeneous).",
+        "forward_kinematics", f"Pose g(q) of {what} in the base frame (4x4 homogeneous).",
         ("q",), Argument("pose", (4, 4)), kin.pose)]
     for frame in FRAMES:
         programs.append(program(f"jacobian_{frame}", _DOCS[frame].replace(
-            "the tool frame", tool), ("q",), Argument("J", (6, n)), kin.jacobians[frame]))
+            "the tool frame", what), ("q",), Argument("J", (6, n)), kin.jacobians[frame]))
     programs.append(program(
-        "jacobian_dot_qd", f"Jdot(q, qd) qd of {tool} at qdd = 0: [angular acc; classical "
+        "jacobian_dot_qd", f"Jdot(q, qd) qd of {what} at qdd = 0: [angular acc; classical "
         "acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, "
         "LOCAL_WORLD_ALIGNED, rows reordered).", ("q", "qd"), Argument("a", (6,)), kin.bias))
     return programs

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from codegen import validation as v
 from codegen.loaders import dh, urdf, urdf_toml
+from codegen.loaders.frames import cli_requests
 from codegen.loaders.poe_toml import robot_from_dict
 from codegen.loaders.toml_document import read_toml
 from codegen.robot import Robot
@@ -100,10 +101,11 @@ def _shipped_options(path: Path) -> dict:
 
 
 def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | None = None,
-               lock: Iterable[str] = ()) -> Robot:
+               lock: Iterable[str] = (), frames: Iterable[str] = ()) -> Robot:
     """Load a shipped robot by name (``"planar2"``, ``"ur5"``) or a description file:
     ``.urdf`` (options ``tip``, ``name``, ``lock`` as in :func:`urdf.robot_from_urdf`;
-    a shipped URDF keeps its own), otherwise TOML, DH when it has ``convention``.
+    a shipped URDF keeps its own; ``frames``: URDF links whose frames' kinematics are
+    generated too, as ``--frame``), otherwise TOML, DH when it has ``convention``.
 
     Raises
     ------
@@ -115,9 +117,13 @@ def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | 
         path = shipped_path(str(name_or_path))
     if path.suffix.lower() == ".urdf":
         options = _shipped_options(path) or {"tip": tip, "name": name, "lock": tuple(lock)}
-        return urdf.load_urdf(path, **options)
+        requests = cli_requests(str(path), frames)
+        return urdf.load_urdf(path, **options, frames=requests)
     if tip is not None or name is not None or tuple(lock):
         raise v.error(str(path), None, "tip, name and lock apply to URDF files only")
+    if tuple(frames):
+        raise v.error(str(path), "--frame", "applies to URDF files only; add a [[frame]] "
+                                            "table to the TOML file instead")
     data = read_toml(path)
     if dh.is_dh(data):
         return dh.robot_from_dh_dict(data, str(path))

@@ -34,7 +34,8 @@ Conversion: ⁰Tᵢ(0) = ⁰T₁(0)⋯ⁱ⁻¹Tᵢ(0). Joint i's axis is the z-a
 at home, its point that frame's origin (base frame = DH frame 0). Link i's COM frame
 is DH frame i (times ``rotation``) moved to the COM, so the inertia is used as given.
 An optional ``[tool]`` (position, rotation) is expressed in the last DH frame; the
-tool frame is ⁰Tₙ(0) times it. Computed with SymPy, exactly: ``alpha = "pi/2"``
+tool frame is ⁰Tₙ(0) times it; a ``[[frame]]`` row's offset is expressed in its link's
+DH frame i (:mod:`codegen.loaders.frames`). Computed with SymPy, exactly: ``alpha = "pi/2"``
 gives exact zeros; numbers within 1e-15 of 0 or ±1 are snapped.
 """
 
@@ -48,6 +49,7 @@ from typing import Any
 import sympy as sp
 
 from codegen import validation as v
+from codegen.loaders.frames import attach, frame_rows
 from codegen.loaders.toml_document import JOINT_TERM_KEYS, Document, read_toml
 from codegen.robot import Joint, Link, Matrix, Robot
 
@@ -69,7 +71,7 @@ def robot_from_dh_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot
     """Build a robot from a parsed DH document (see the module docstring)."""
     doc = Document(source)
     spec = doc.table(data, "", {"name", "gravity", "joints", "convention"},
-                     {"description", "parameters", "tool"})
+                     {"description", "parameters", "tool", "frame"})
     name, description = doc.header(spec)
     convention = spec["convention"]
     if convention not in CONVENTIONS:
@@ -80,6 +82,7 @@ def robot_from_dh_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot
     joints = []
     joint_names: set[str] = set()
     link_names: set[str] = set()
+    dh_frames: dict[str, tuple[int, Matrix]] = {}   # link name -> (index, its DH frame)
     for i, row in enumerate(doc.rows(spec["joints"])):
         key = f"joints[{i}]"
         row = doc.table(row, key, {"name", "type", "a", "alpha", "d", "link"},
@@ -95,6 +98,7 @@ def robot_from_dh_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot
         joints.append(Joint(joint_name, kind, axis, point, link,
                             doc.limits(row.get("limits"), f"{key}.limits"),
                             **doc.joint_terms(row, key)))
+        dh_frames[link.name] = (i, child)
         frame = child
     tool = frame * doc.tool(spec["tool"]) if "tool" in spec else frame
     return Robot(
@@ -105,6 +109,8 @@ def robot_from_dh_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot
         tool=Matrix(tool.applyfunc(_clean)),
         description=description,
         source=source,
+        frames=attach(doc.source, frame_rows(doc, spec["frame"]), dh_frames)
+        if "frame" in spec else (),
     )
 
 

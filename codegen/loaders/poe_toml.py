@@ -12,8 +12,13 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import sympy as sp
+
+from codegen.loaders.frames import attach, frame_rows
 from codegen.loaders.toml_document import JOINT_TERM_KEYS, Document, read_toml
 from codegen.robot import Joint, Robot
+
+Matrix = sp.ImmutableMatrix
 
 
 def load_poe(path: str | Path) -> Robot:
@@ -26,13 +31,17 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot:
     """Build a robot from an already parsed TOML document (used by tests and importers)."""
     doc = Document(source)
     spec = doc.table(data, "", {"name", "gravity", "joints"}, {"description", "parameters",
-                                                               "tool"})
+                                                               "tool", "frame"})
     name, description = doc.header(spec)
     parameters = doc.parameters(spec.get("parameters", {}))
     joint_names: set[str] = set()
     link_names: set[str] = set()
     joints = tuple(_joint(doc, row, f"joints[{i}]", joint_names, link_names)
                    for i, row in enumerate(doc.rows(spec["joints"])))
+    # [[frame]] poses are given in the base frame at home, as [tool] is
+    links = {j.link.name: (i, Matrix(sp.eye(4))) for i, j in enumerate(joints)}
+    frames = attach(doc.source, frame_rows(doc, spec["frame"]), links) \
+        if "frame" in spec else ()
     return Robot(
         name=name,
         joints=joints,
@@ -41,6 +50,7 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot:
         tool=doc.tool(spec["tool"]) if "tool" in spec else None,
         description=description,
         source=source,
+        frames=frames,
     )
 
 

@@ -56,6 +56,7 @@ import sympy as sp
 
 from codegen import validation as v
 from codegen.expressions import number
+from codegen.loaders.frames import FrameRequest, attach
 from codegen.loaders.urdf_xml import (
     UNSUPPORTED,
     Parser,
@@ -267,6 +268,7 @@ def robot_from_urdf(
     angle_tolerance: float = v.ANGLE_TOLERANCE,
     joint_dynamics: bool = True,
     links: Mapping[str, LinkValues] | None = None,
+    frames: Iterable[FrameRequest] = (),
 ) -> Robot:
     """The serial chain root → ``tip`` of a URDF document (see the module docstring).
 
@@ -289,10 +291,13 @@ def robot_from_urdf(
     links
         Replacement values of moving links by link name (names off the chain are ignored;
         :mod:`codegen.loaders.urdf_toml` checks them first).
+    frames
+        Frames on request (:mod:`codegen.loaders.frames`): each request's offset is in its
+        link's URDF frame, which must move with a chain joint.
     """
     try:
         return _robot(text, source, tip, name, lock, description, angle_tolerance,
-                      joint_dynamics, links or {})
+                      joint_dynamics, links or {}, tuple(frames))
     except URDFError:
         raise
     except v.RobotSpecError as exc:  # a shared check: the same message, the URDF type
@@ -324,7 +329,8 @@ def _link(home: np.ndarray, name: str, mass: float, com: np.ndarray, inertia: np
 
 def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
            lock: Iterable[str], description: str, angle_tolerance: float,
-           joint_dynamics: bool, links: Mapping[str, LinkValues]) -> Robot:
+           joint_dynamics: bool, links: Mapping[str, LinkValues],
+           frames: tuple[FrameRequest, ...] = ()) -> Robot:
     description = v.check_text(source, "description", description)
     tree = Parser(source, angle_tolerance).tree(text)
     builder = _Builder(tree, lock)
@@ -335,10 +341,12 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
     for link, pose in builder.rigid_members(base_body):
         homes[link] = pose
     joints = []
-    for joint in path:
+    moving: dict[str, tuple[int, Matrix]] = {}   # link -> (joint index, URDF frame at home)
+    for index, joint in enumerate(path):
         home = _snap_pose(homes[joint.parent] @ joint.transform)
         for link, pose in builder.rigid_members(joint.child):
             homes[link] = _snap_pose(home @ pose)
+            moving[link] = (index, _matrix(homes[link]))
         norm = float(np.linalg.norm(joint.axis))
         if norm < 1e-12:
             raise builder.error(f"joint {joint.name!r} <axis>", "is zero; give a direction")
@@ -364,6 +372,8 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
         gravity=Matrix([0, 0, -g.symbol]),
         parameters=(g,),
         tool=_matrix(homes[tip]),
+        frames=attach(source, frames, moving, " moving with a chain joint (root to "
+                                              f"{tip}, locked joints rigid)"),
         description=description or f"{tree.name} from URDF, chain to {tip}",  # checked text
         source=source,
     )

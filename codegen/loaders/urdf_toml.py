@@ -20,6 +20,11 @@ link values (format in the README)::
     com = [0, 0, 0.1]                 # COM in the link's URDF frame
     inertia = [[...]]                 # about the COM, in the link's URDF frame axes
 
+    [[frame]]                         # frames on request (codegen.loaders.frames)
+    name = "flange"                   # functions forward_kinematics_flange, ...
+    link = "panda_link8"              # a URDF link moving with a chain joint
+    position = [0, 0, 0.05]           # optional offset in that link's URDF frame
+
 A joint's ``friction`` replaces the URDF's ``<dynamics>`` of that joint. Names that are
 not chain joints or moving links are errors naming the file, the key and the choices.
 """
@@ -33,11 +38,12 @@ from typing import Any
 
 from codegen import validation as v
 from codegen.loaders import urdf
+from codegen.loaders.frames import frame_rows
 from codegen.loaders.toml_document import JOINT_TERM_KEYS, Document, join
 from codegen.robot import Robot
 
 KEYS = {"name", "description", "urdf", "tip", "lock", "joint_dynamics", "parameters",
-        "joints", "links"}
+        "joints", "links", "frame"}
 
 
 def is_urdf_toml(data: Mapping[str, Any]) -> bool:
@@ -72,7 +78,8 @@ def robot_from_urdf_toml(data: Mapping[str, Any], source: str) -> Robot:
         raise doc.error("parameters.g", "the URDF robot has the runtime parameter g (gravity) "
                                         "already; rename this parameter")
     options = {"tip": tip, "name": name, "lock": lock, "description": description,
-               "joint_dynamics": dynamics}
+               "joint_dynamics": dynamics,
+               "frames": frame_rows(doc, spec["frame"]) if "frame" in spec else ()}
     plain = urdf.load_urdf(urdf_path, **options)
     links = _links(doc, spec.get("links", {}), {link.name for link in plain.links})
     robot = urdf.load_urdf(urdf_path, **options, links=links) if links else plain
