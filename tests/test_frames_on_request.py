@@ -204,15 +204,56 @@ def run(*argv: str) -> subprocess.CompletedProcess:
 
 @pytest.mark.parametrize(("argv", "expect"), [
     (["--urdf", "URDF", "--frame", "nolink"], "--frame nolink: no link 'nolink' moving with"),
-    (["--urdf", "URDF", "--frame", "panda_link3", "--frame", "panda_link3"],
-     "--frame panda_link3: duplicate frame name 'panda_link3'"),
+    (["--urdf", "URDF", "--frame", "forearm_link", "--frame", "forearm_link"],
+     "--frame forearm_link: duplicate frame name 'forearm_link'"),
     (["planar2", "--frame", "link1"], "--frame need --urdf FILE"),
 ])
 def test_cli_frame_errors(tmp_path, argv, expect):
-    argv = [str(shipped_path("panda")) if a == "URDF" else a for a in argv]
+    argv = [str(shipped_path("ur5")) if a == "URDF" else a for a in argv]
     result = run("generate", *argv, "--out", str(tmp_path), "--no-compile", "--no-casadi")
     assert result.returncode != 0
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 or "Usage" in result.stderr, result.stderr
     assert expect in result.stderr, result.stderr
     assert not any(tmp_path.iterdir())
+
+
+PLANAR2_FRAME = """
+[[frame]]
+name = "elbow"
+link = "link1"
+position = [0.1, 0.02, 0.0]
+rotation = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+"""
+
+
+def test_generated_package_frame_functions_agree_with_pinocchio(tmp_path, rng):
+    """planar2 with one [[frame]], generated: C, numpy and CasADi VM against Pinocchio."""
+    from generation import import_generated
+
+    from codegen.emit import generate
+
+    text = shipped_path("planar2").read_text().replace('name = "planar2"',
+                                                       'name = "planar2_frame"')
+    path = tmp_path / "planar2_frame.toml"
+    path.write_text(text + PLANAR2_FRAME)
+    robot = load_robot(path)
+    generate(robot, tmp_path / "out", casadi=True)
+    pkg = import_generated(tmp_path / "out", "planar2_frame")
+    model, ids = with_pinocchio_frames(robot)
+    casadi_vm = pkg.PACKAGE.casadi_functions()
+    man = pkg.PACKAGE.manifest
+    for _ in range(2):
+        q, qd = rng.uniform(-np.pi, np.pi, size=(2, robot.dof))
+        ref_pose, ref_jac, ref_bias = pinocchio_reference(model, ids["elbow"], q, qd)
+        refs = {"forward_kinematics_elbow": ref_pose, "jacobian_dot_qd_elbow": ref_bias,
+                **{f"jacobian_{f}_elbow": ref_jac[f] for f in FRAMES}}
+        for fname, ref in refs.items():
+            args = [q] + ([qd] if fname.startswith("jacobian_dot_qd") else [])
+            takes_p = "p" in man.function(fname).input_names
+            vm_args = args + ([np.array(man.param_defaults)] if takes_p else [])
+            values = {"c": getattr(pkg, fname)(*args),
+                      "numpy": getattr(pkg.PACKAGE.numpy, fname)(*args),
+                      "casadi": np.array(casadi_vm[fname](*vm_args)).reshape(ref.shape)}
+            for backend, value in values.items():
+                assert_close(value, ref, 1e-9, f"{fname} {backend}")
