@@ -4,9 +4,12 @@ by looking (matplotlib, Agg canvas, no pyplot state; no meshes).
 Two panels, home (q = 0) and the given configuration, each with: the chain as a
 polyline base → joint points → tool origin; every joint axis as a segment through its
 point (revolute solid, prismatic dashed), numbered; every link's COM as a purple square with its
-frame (x red, y green, z blue); the tool frame, larger. Positions come from the
-numeric POE path (:mod:`sim.kinematics`): joint j's point is its home point moved by
-e^{ξ̂₁q₁}⋯e^{ξ̂ⱼ₋₁qⱼ₋₁}, the COM frames g_sl_i(q), the tool g(q). The PNG is written
+frame (x red, y green, z blue); the tool frame, larger; the frames on request
+(``Robot.frames``), named. Positions come from the numeric POE path
+(:mod:`sim.kinematics`): joint j's point is its home point moved by
+e^{ξ̂₁q₁}⋯e^{ξ̂ⱼ₋₁qⱼ₋₁}, the COM frames g_sl_i(q), the tool g(q), a frame on link i
+e^{ξ̂₁q₁}⋯e^{ξ̂ᵢqᵢ} g_f(0). For a URDF file the command takes ``--tip`` (the chain's end
+and tool frame), ``--lock`` and ``--frame`` as ``generate --urdf`` does. The PNG is written
 atomically (a temporary file in the same folder, then renamed).
 """
 
@@ -39,13 +42,15 @@ class ConfigurationError(ValueError):
 @dataclass(frozen=True)
 class Skeleton:
     """What one panel draws, in the base frame: joint points and unit axes (n, 3),
-    COM frames (n, 4, 4), the tool pose (4, 4) and whether each joint is revolute."""
+    COM frames (n, 4, 4), the tool pose (4, 4), whether each joint is revolute and the
+    poses (4, 4) of the frames on request by name."""
 
     points: np.ndarray
     axes: np.ndarray
     coms: np.ndarray
     tool: np.ndarray
     revolute: tuple[bool, ...]
+    frames: dict[str, np.ndarray]
 
     @property
     def chain(self) -> np.ndarray:
@@ -85,9 +90,12 @@ def skeleton(robot: Robot, q: np.ndarray, overrides=None) -> Skeleton:
                             dtype=float).ravel()
             previous = g[:3, :3] @ home + g[:3, 3]
         points.append(previous)
+    frames = {f.name: poses[f.link + 1] @ np.array(sp.Matrix(f.home).xreplace(values)
+                                                   .evalf(17), dtype=float)
+              for f in robot.frames}
     return Skeleton(np.array(points), np.array(axes), numeric.link_poses(numbers, q),
                     forward_kinematics(numbers, q),
-                    tuple(j.type == "revolute" for j in robot.joints))
+                    tuple(j.type == "revolute" for j in robot.joints), frames)
 
 
 def _scale(skeletons: Sequence[Skeleton]) -> float:
@@ -116,6 +124,9 @@ def _panel(ax, robot: Robot, s: Skeleton, title: str, size: float, tag: str) -> 
         _triad(ax, pose, 0.06 * size, 1.0, f"com-{tag}")
     _triad(ax, s.tool, 0.15 * size, 2.5, f"tool-{tag}")
     ax.text(*s.tool[:3, 3], " tool", fontsize=8)
+    for name, pose in s.frames.items():
+        _triad(ax, pose, 0.1 * size, 1.8, f"frame-{tag}-{name}")
+        ax.text(*pose[:3, 3], f" {name}", fontsize=7)
     centre = (chain.max(axis=0) + chain.min(axis=0)) / 2
     for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
         setter(c - 0.6 * size, c + 0.6 * size)

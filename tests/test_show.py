@@ -79,3 +79,36 @@ def test_cli_writes_the_png(tmp_path):
     result = CliRunner().invoke(main, ["show", "planar2", "--q", "0.5,-1", "--out", str(out)])
     assert result.exit_code == 0, result.output
     assert out.read_bytes().startswith(PNG)
+
+
+@pytest.mark.filterwarnings("ignore:.*dropped the subtrees")   # the chain ends at link5
+def test_tip_and_frames_of_a_urdf(tmp_path, rng):
+    """``show panda --tip panda_link5 --frame panda_link3``: a 5-joint chain whose drawn
+    tool origin and frame are Pinocchio's frames of those URDF links."""
+    from test_kinematics import urdf_model
+
+    robot = load_robot("panda", tip="panda_link5", frames=["panda_link3"])
+    assert robot.dof == 5
+    model, _ = urdf_model("panda")
+    q = np.zeros(model.nq)
+    q[:5] = rng.uniform(-2, 2, 5)
+    fig, (_, moved) = show.figure(robot, q[:5])
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    assert_close(_chain(fig, "q")[-1], data.oMf[model.getFrameId("panda_link5")].translation,
+                 1e-9, "tip origin")
+    assert_close(moved.frames["panda_link3"],
+                 data.oMf[model.getFrameId("panda_link3")].homogeneous, 1e-9, "frame")
+    out = tmp_path / "p.png"
+    result = CliRunner().invoke(main, ["show", "panda", "--tip", "panda_link5", "--frame",
+                                       "panda_link3", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert out.read_bytes().startswith(PNG)
+
+
+def test_tip_of_a_toml_is_one_line(tmp_path):
+    result = CliRunner().invoke(main, ["show", "planar2", "--tip", "link2", "--out",
+                                       str(tmp_path / "p.png")])
+    assert result.exit_code != 0
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and "apply to URDF files only" in lines[0], result.output

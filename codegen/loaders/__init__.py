@@ -104,8 +104,9 @@ def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | 
                lock: Iterable[str] = (), frames: Iterable[str] = ()) -> Robot:
     """Load a shipped robot by name (``"planar2"``, ``"ur5"``) or a description file:
     ``.urdf`` (options ``tip``, ``name``, ``lock`` as in :func:`urdf.robot_from_urdf`;
-    a shipped URDF keeps its own; ``frames``: URDF links whose frames' kinematics are
-    generated too, as ``--frame``), otherwise TOML, DH when it has ``convention``.
+    a shipped URDF's own are the defaults; ``frames``: URDF links whose frames'
+    kinematics are generated too, as ``--frame``), otherwise TOML, DH when it has
+    ``convention``.
 
     Raises
     ------
@@ -117,6 +118,8 @@ def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | 
         path = shipped_path(str(name_or_path))
     if path.suffix.lower() == ".urdf":
         options = _shipped_options(path) or {"tip": tip, "name": name, "lock": tuple(lock)}
+        given = {"tip": tip, "name": name, "lock": tuple(lock) or None}   # over a shipped one's
+        options.update({k: value for k, value in given.items() if value is not None})
         requests = cli_requests(str(path), frames)
         return urdf.load_urdf(path, **options, frames=requests)
     if tip is not None or name is not None or tuple(lock):
