@@ -22,6 +22,7 @@ ULPS_VS_LIBM = 3.0         # libm's tanh is itself within about 1 ulp
 ULPS_VS_EXACT = 2.5
 WRAPPER = """
 #include "kg_tanh.h"
+#include "kg_simd.h"
 
 void tanh_array(const double *x, long n, double *y)
 {
@@ -29,11 +30,40 @@ void tanh_array(const double *x, long n, double *y)
     for (i = 0; i < n; ++i)
         y[i] = kg_tanh(x[i]);
 }
+
+/* kg_tanh_array in chunks of 7: full vectors and a zero-padded rest */
+void tanh_vector(const double *x, long n, double *y)
+{
+    long i;
+    for (i = 0; i < n; ++i)
+        y[i] = x[i];
+    for (i = 0; i < n; i += 7)
+        kg_tanh_array(y + i, (int)(n - i < 7 ? n - i : 7));
+}
+
+/* the SIMD header's kg_vtanh, KG_SIMD_W lanes at a time (the rest by kg_tanh) */
+void tanh_simd(const double *x, long n, double *y)
+{
+    long i = 0;
+#if KG_SIMD_W > 1
+    for (; i + KG_SIMD_W <= n; i += KG_SIMD_W) {
+        kg_vd v;
+        memcpy(&v, x + i, sizeof v);
+        v = kg_vtanh(v);
+        memcpy(y + i, &v, sizeof v);
+    }
+#endif
+    for (; i < n; ++i)
+        y[i] = kg_tanh(x[i]);
+}
 """
+#: The scalar kg_tanh, kg_tanh_array (the generated C's batched tanh) and kg_vtanh
+#: (the SIMD header's): the same formula, each held to the same bounds.
+VARIANTS = ("tanh_array", "tanh_vector", "tanh_simd")
 
 
 @pytest.fixture(scope="module")
-def kg_tanh(tmp_path_factory):
+def library(tmp_path_factory):
     try:
         cc = build.compiler_command()
     except build.CompilerUnavailable as exc:
@@ -45,13 +75,20 @@ def kg_tanh(tmp_path_factory):
                                    include_dirs=[TEMPLATES / "c"], extra_flags=["-lm"])
     lib = ctypes.CDLL(str(library))
     double_p = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-    lib.tanh_array.argtypes = [double_p, ctypes.c_long, double_p]
-    lib.tanh_array.restype = None
+    for name in VARIANTS:
+        getattr(lib, name).argtypes = [double_p, ctypes.c_long, double_p]
+        getattr(lib, name).restype = None
+    return lib
+
+
+@pytest.fixture(scope="module", params=VARIANTS)
+def kg_tanh(library, request):
+    function = getattr(library, request.param)
 
     def evaluate(x):
         x = np.ascontiguousarray(x, dtype=np.float64)
         y = np.empty_like(x)
-        lib.tanh_array(x, x.size, y)
+        function(x, x.size, y)
         return y
 
     return evaluate
@@ -111,5 +148,24 @@ def test_saturates_exactly_and_is_odd_and_monotone(kg_tanh, rng):
 def test_is_shipped_with_every_package_and_holds_no_state():
     assert "kg_tanh.h" in FIXED_C
     text = (TEMPLATES / "c" / "kg_tanh.h").read_text()
-    statics = [line for line in text.splitlines() if line.startswith("static")]
-    assert statics == ["static inline double kg_tanh(double x)"]
+    statics = [line for line in text.splitlines() if "static" in line
+               and not line.startswith((" ", "/*"))]
+    assert statics == ["static inline double kg_tanh(double x)",
+                       "__attribute__((always_inline)) static inline void "
+                       "kg_tanh_array(double *x, int n)",
+                       "static inline void kg_tanh_array(double *x, int n)"]
+    assert "static double" not in text and "static const" not in text   # no state
+
+
+def test_vector_forms_equal_the_scalar(library, rng):
+    """kg_tanh_array and kg_vtanh give kg_tanh's values (up to multiply-add contraction:
+    within 1 ulp, and equal almost everywhere)."""
+    x = np.concatenate([rng.uniform(-25, 25, 100_000), 10.0 ** rng.uniform(-320, 1.6, 10_000)])
+    outputs = {}
+    for name in VARIANTS:
+        y = np.empty_like(x)
+        getattr(library, name)(x, x.size, y)
+        outputs[name] = y
+    for name in VARIANTS[1:]:
+        assert ulps(outputs[name], outputs["tanh_array"]).max() <= 1.0
+        assert np.mean(outputs[name] == outputs["tanh_array"]) > 0.99

@@ -4,7 +4,8 @@ Each function is ``void <robot>_<name>(const double *in..., double *out)``: flat
 row-major arrays, no heap, no static state (re-entrant), ``-std=c99 -pedantic`` clean;
 the header also compiles as C++11..20 (``KG_RESTRICT``, ``extern "C"``, from the plain
 ``kg_common.h``). The sine and cosine of one argument are computed together by the
-branch-free ``kg_sincos`` of the plain ``templates/c/kg_sincos.h``.
+branch-free ``kg_sincos`` of the plain ``templates/c/kg_sincos.h``; the tanh of the
+inputs (smooth friction) together by ``kg_tanh_array`` (:mod:`codegen.emit.tanh_batch`).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import sympy as sp
 from codegen.emit.context import Printed
 from codegen.emit.printers import CPrinter, StraightLinePrinter
 from codegen.emit.program import Program
+from codegen.emit.tanh_batch import batch_tanh
 from codegen.manifest import Function
 
 #: One printer for every function: shared definitions are printed once.
@@ -58,7 +60,8 @@ def c_function(signature: Function, program: Program) -> Printed:
         if symbol in used
     ) + tuple(f"(void) {arg.name};" for arg, symbols in program.inputs
               if not used.intersection(symbols))
-    body = statements(program.assignments, printer.doprint)
+    program, tanh_lines = batch_tanh(program, printer.doprint)   # after `used`: args stay
+    body = tanh_lines + statements(program.assignments, printer.doprint)
     store = tuple(f"out[{k}] = {printer.doprint(expr)};"
                   for k, expr in enumerate(program.output[1]))
     return Printed(signature, unpack, body, store)
