@@ -53,6 +53,7 @@ CASES = [
     case("generate --urdf {tmp}/folder --out {tmp}/out", "--urdf"),
     case("generate --tip x", "--urdf"),
     case("generate --lock j1 planar2", "--urdf"),
+    case("generate --frame link1 planar2", "--urdf"),
     # --- generate: the output folder
     case("generate planar2 --no-compile --out {tmp}/file", "--out"),
     case("generate planar2 --no-compile --out {tmp}/file/below", "--out"),
@@ -113,6 +114,8 @@ CASES = [
     case("paper --json {tmp}/file/below.json", "--json"),
     # --- show
     case("show nosuch --out {tmp}/p.png", "nosuch"),
+    case("show planar2 --tip link2 --out {tmp}/p.png", "URDF files only"),
+    case("show panda --frame nolink --out {tmp}/p.png", "--frame nolink: no link 'nolink'"),
     case("show planar2 --q 1 --out {tmp}/p.png", "--q"),
     case("show planar2 --q 1,inf --out {tmp}/p.png", "--q"),
     case("show planar2 --q 1,x --out {tmp}/p.png", "--q"),
