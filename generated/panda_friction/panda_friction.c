@@ -1096,6 +1096,15 @@ void panda_friction_nonlinear_effects(const double *KG_RESTRICT q, const double 
     const double qd6 = qd[5];
     const double qd7 = qd[6];
     const double g = p[0];
+    double _kg_tanh[7] = {2.5590500806100775*qd1, 4.5328449948325567*qd2, 5.0680127308479801*qd3, 2.7951465076041961*qd4, 4.1734485205124997*qd5, 8.5664844860965954*qd6, 5.1680120724762012*qd7};
+    kg_tanh_array(_kg_tanh, 7);
+    const double _kg_tanh0 = _kg_tanh[0];
+    const double _kg_tanh1 = _kg_tanh[1];
+    const double _kg_tanh2 = _kg_tanh[2];
+    const double _kg_tanh3 = _kg_tanh[3];
+    const double _kg_tanh4 = _kg_tanh[4];
+    const double _kg_tanh5 = _kg_tanh[5];
+    const double _kg_tanh6 = _kg_tanh[6];
     double s_q2, c_q2;
     kg_sincos(q2, &s_q2, &c_q2);
     double s_q3, c_q3;
@@ -1397,13 +1406,13 @@ void panda_friction_nonlinear_effects(const double *KG_RESTRICT q, const double 
     const double _r453 = _r265 + _r441;
     const double _r460 = _r453*c_q2 - _r451*s_q2;
     const double _r463 = _r246 + _r460;
-    out[0] = -0.027532299999999999 + _r463 + 0.27307500000000001*kg_tanh(2.5590500806100775*qd1);
-    out[1] = -0.050931799999999999 + _r452 + 0.43612000000000001*kg_tanh(4.5328449948325567*qd2);
-    out[2] = 0.073463799999999996 + _r441 + 0.32034000000000001*kg_tanh(5.0680127308479801*qd3);
-    out[3] = -0.064497100000000002 - _r428 + 0.63970000000000005*kg_tanh(2.7951465076041961*qd4);
-    out[4] = -0.045735199999999997 + _r416 + 0.41952*kg_tanh(4.1734485205124997*qd5);
-    out[5] = 0.027023999999999999 - _r405 + 0.151505*kg_tanh(8.5664844860965954*qd6);
-    out[6] = -0.00518506 - _r397 + 0.282445*kg_tanh(5.1680120724762012*qd7);
+    out[0] = -0.027532299999999999 + _r463 + 0.27307500000000001*_kg_tanh0;
+    out[1] = -0.050931799999999999 + _r452 + 0.43612000000000001*_kg_tanh1;
+    out[2] = 0.073463799999999996 + _r441 + 0.32034000000000001*_kg_tanh2;
+    out[3] = -0.064497100000000002 - _r428 + 0.63970000000000005*_kg_tanh3;
+    out[4] = -0.045735199999999997 + _r416 + 0.41952*_kg_tanh4;
+    out[5] = 0.027023999999999999 - _r405 + 0.151505*_kg_tanh5;
+    out[6] = -0.00518506 - _r397 + 0.282445*_kg_tanh6;
 }
 
 void panda_friction_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
@@ -1429,6 +1438,15 @@ void panda_friction_inverse_dynamics(const double *KG_RESTRICT q, const double *
     const double qdd6 = qdd[5];
     const double qdd7 = qdd[6];
     const double g = p[0];
+    double _kg_tanh[7] = {2.5590500806100775*qd1, 4.5328449948325567*qd2, 5.0680127308479801*qd3, 2.7951465076041961*qd4, 4.1734485205124997*qd5, 8.5664844860965954*qd6, 5.1680120724762012*qd7};
+    kg_tanh_array(_kg_tanh, 7);
+    const double _kg_tanh0 = _kg_tanh[0];
+    const double _kg_tanh1 = _kg_tanh[1];
+    const double _kg_tanh2 = _kg_tanh[2];
+    const double _kg_tanh3 = _kg_tanh[3];
+    const double _kg_tanh4 = _kg_tanh[4];
+    const double _kg_tanh5 = _kg_tanh[5];
+    const double _kg_tanh6 = _kg_tanh[6];
     double s_q2, c_q2;
     kg_sincos(q2, &s_q2, &c_q2);
     double s_q3, c_q3;
@@ -1737,13 +1755,13 @@ void panda_friction_inverse_dynamics(const double *KG_RESTRICT q, const double *
     const double _r633 = _r486 + _r621;
     const double _r640 = _r633*c_q2 - _r631*s_q2;
     const double _r643 = _r473 + _r640;
-    out[0] = -0.027532299999999999 + _r643 + 0.27307500000000001*kg_tanh(2.5590500806100775*qd1);
-    out[1] = -0.050931799999999999 + _r632 + 0.43612000000000001*kg_tanh(4.5328449948325567*qd2);
-    out[2] = 0.073463799999999996 + _r621 + 0.32034000000000001*kg_tanh(5.0680127308479801*qd3);
-    out[3] = -0.064497100000000002 - _r608 + 0.63970000000000005*kg_tanh(2.7951465076041961*qd4);
-    out[4] = -0.045735199999999997 + _r596 + 0.41952*kg_tanh(4.1734485205124997*qd5);
-    out[5] = 0.027023999999999999 - _r585 + 0.151505*kg_tanh(8.5664844860965954*qd6);
-    out[6] = -0.00518506 - _r577 + 0.282445*kg_tanh(5.1680120724762012*qd7);
+    out[0] = -0.027532299999999999 + _r643 + 0.27307500000000001*_kg_tanh0;
+    out[1] = -0.050931799999999999 + _r632 + 0.43612000000000001*_kg_tanh1;
+    out[2] = 0.073463799999999996 + _r621 + 0.32034000000000001*_kg_tanh2;
+    out[3] = -0.064497100000000002 - _r608 + 0.63970000000000005*_kg_tanh3;
+    out[4] = -0.045735199999999997 + _r596 + 0.41952*_kg_tanh4;
+    out[5] = 0.027023999999999999 - _r585 + 0.151505*_kg_tanh5;
+    out[6] = -0.00518506 - _r577 + 0.282445*_kg_tanh6;
 }
 
 void panda_friction_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
@@ -1769,6 +1787,15 @@ void panda_friction_forward_dynamics(const double *KG_RESTRICT q, const double *
     const double tau6 = tau[5];
     const double tau7 = tau[6];
     const double g = p[0];
+    double _kg_tanh[7] = {2.5590500806100775*qd1, 4.5328449948325567*qd2, 5.0680127308479801*qd3, 2.7951465076041961*qd4, 4.1734485205124997*qd5, 8.5664844860965954*qd6, 5.1680120724762012*qd7};
+    kg_tanh_array(_kg_tanh, 7);
+    const double _kg_tanh0 = _kg_tanh[0];
+    const double _kg_tanh1 = _kg_tanh[1];
+    const double _kg_tanh2 = _kg_tanh[2];
+    const double _kg_tanh3 = _kg_tanh[3];
+    const double _kg_tanh4 = _kg_tanh[4];
+    const double _kg_tanh5 = _kg_tanh[5];
+    const double _kg_tanh6 = _kg_tanh[6];
     double s_q2, c_q2;
     kg_sincos(q2, &s_q2, &c_q2);
     double s_q3, c_q3;
@@ -2330,13 +2357,13 @@ void panda_friction_forward_dynamics(const double *KG_RESTRICT q, const double *
     const double _fd31 = _fd30*_r10 - _fd13*_fd30*_u14 - _fd24*_fd30*_u17 - _fd14*_fd18*_fd19*_fd30 - _fd25*_fd27*_fd28*_fd30 - _fd30*_fd5*_fd6*_r128;
     const double _fd32 = 0.0066841519673609454 - _fd14*_fd19*_fd19 - _fd20*_fd24*_fd24 - _fd25*_fd28*_fd28 - _fd29*_fd31*_fd31 - _fd7*_fd13*_fd13 - _r128*_fd6*_fd6;
     const double _fd33 = 1.0/_fd32;
-    const double _fd34 = 0.027532299999999999 + tau1 - _r463 - 0.27307500000000001*kg_tanh(2.5590500806100775*qd1);
-    const double _fd35 = 0.050931799999999999 + tau2 - _r452 - 0.43612000000000001*kg_tanh(4.5328449948325567*qd2) - _fd1*_fd34;
-    const double _fd36 = -0.073463799999999996 + tau3 - _r441 - 0.32034000000000001*kg_tanh(5.0680127308479801*qd3) - _fd2*_fd34 - _fd35*_fd9;
-    const double _fd37 = 0.064497100000000002 + _r428 + tau4 - 0.63970000000000005*kg_tanh(2.7951465076041961*qd4) - _fd10*_fd35 - _fd16*_fd36 - _fd3*_fd34;
-    const double _fd38 = 0.045735199999999997 + tau5 - _r416 - 0.41952*kg_tanh(4.1734485205124997*qd5) - _fd11*_fd35 - _fd17*_fd36 - _fd22*_fd37 - _fd34*_fd4;
-    const double _fd39 = -0.027023999999999999 + _r405 + tau6 - 0.151505*kg_tanh(8.5664844860965954*qd6) - _fd12*_fd35 - _fd18*_fd36 - _fd23*_fd37 - _fd27*_fd38 - _fd34*_fd5;
-    const double _fd40 = 0.00518506 + _r397 + tau7 - 0.282445*kg_tanh(5.1680120724762012*qd7) - _fd13*_fd35 - _fd19*_fd36 - _fd24*_fd37 - _fd28*_fd38 - _fd31*_fd39 - _fd34*_fd6;
+    const double _fd34 = 0.027532299999999999 + tau1 - _r463 - 0.27307500000000001*_kg_tanh0;
+    const double _fd35 = 0.050931799999999999 + tau2 - _r452 - 0.43612000000000001*_kg_tanh1 - _fd1*_fd34;
+    const double _fd36 = -0.073463799999999996 + tau3 - _r441 - 0.32034000000000001*_kg_tanh2 - _fd2*_fd34 - _fd35*_fd9;
+    const double _fd37 = 0.064497100000000002 + _r428 + tau4 - 0.63970000000000005*_kg_tanh3 - _fd10*_fd35 - _fd16*_fd36 - _fd3*_fd34;
+    const double _fd38 = 0.045735199999999997 + tau5 - _r416 - 0.41952*_kg_tanh4 - _fd11*_fd35 - _fd17*_fd36 - _fd22*_fd37 - _fd34*_fd4;
+    const double _fd39 = -0.027023999999999999 + _r405 + tau6 - 0.151505*_kg_tanh5 - _fd12*_fd35 - _fd18*_fd36 - _fd23*_fd37 - _fd27*_fd38 - _fd34*_fd5;
+    const double _fd40 = 0.00518506 + _r397 + tau7 - 0.282445*_kg_tanh6 - _fd13*_fd35 - _fd19*_fd36 - _fd24*_fd37 - _fd28*_fd38 - _fd31*_fd39 - _fd34*_fd6;
     const double _fd41 = _fd33*_fd40;
     const double _fd42 = _fd30*_fd39 - _fd31*_fd41;
     const double _fd43 = _fd26*_fd38 - _fd27*_fd42 - _fd28*_fd41;
@@ -2363,13 +2390,22 @@ void panda_friction_friction_torque(const double *KG_RESTRICT qd, const double *
     const double qd6 = qd[5];
     const double qd7 = qd[6];
     (void) p;
-    out[0] = -0.027532299999999999 + 0.27307500000000001*kg_tanh(2.5590500806100775*qd1);
-    out[1] = -0.050931799999999999 + 0.43612000000000001*kg_tanh(4.5328449948325567*qd2);
-    out[2] = 0.073463799999999996 + 0.32034000000000001*kg_tanh(5.0680127308479801*qd3);
-    out[3] = -0.064497100000000002 + 0.63970000000000005*kg_tanh(2.7951465076041961*qd4);
-    out[4] = -0.045735199999999997 + 0.41952*kg_tanh(4.1734485205124997*qd5);
-    out[5] = 0.027023999999999999 + 0.151505*kg_tanh(8.5664844860965954*qd6);
-    out[6] = -0.00518506 + 0.282445*kg_tanh(5.1680120724762012*qd7);
+    double _kg_tanh[7] = {2.5590500806100775*qd1, 4.5328449948325567*qd2, 5.0680127308479801*qd3, 2.7951465076041961*qd4, 4.1734485205124997*qd5, 8.5664844860965954*qd6, 5.1680120724762012*qd7};
+    kg_tanh_array(_kg_tanh, 7);
+    const double _kg_tanh0 = _kg_tanh[0];
+    const double _kg_tanh1 = _kg_tanh[1];
+    const double _kg_tanh2 = _kg_tanh[2];
+    const double _kg_tanh3 = _kg_tanh[3];
+    const double _kg_tanh4 = _kg_tanh[4];
+    const double _kg_tanh5 = _kg_tanh[5];
+    const double _kg_tanh6 = _kg_tanh[6];
+    out[0] = -0.027532299999999999 + 0.27307500000000001*_kg_tanh0;
+    out[1] = -0.050931799999999999 + 0.43612000000000001*_kg_tanh1;
+    out[2] = 0.073463799999999996 + 0.32034000000000001*_kg_tanh2;
+    out[3] = -0.064497100000000002 + 0.63970000000000005*_kg_tanh3;
+    out[4] = -0.045735199999999997 + 0.41952*_kg_tanh4;
+    out[5] = 0.027023999999999999 + 0.151505*_kg_tanh5;
+    out[6] = -0.00518506 + 0.282445*_kg_tanh6;
 }
 
 void panda_friction_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
@@ -2402,6 +2438,15 @@ void panda_friction_passivity_torque(const double *KG_RESTRICT q, const double *
     const double qdd_r6 = qdd_r[5];
     const double qdd_r7 = qdd_r[6];
     const double g = p[0];
+    double _kg_tanh[7] = {2.5590500806100775*qd1, 4.5328449948325567*qd2, 5.0680127308479801*qd3, 2.7951465076041961*qd4, 4.1734485205124997*qd5, 8.5664844860965954*qd6, 5.1680120724762012*qd7};
+    kg_tanh_array(_kg_tanh, 7);
+    const double _kg_tanh0 = _kg_tanh[0];
+    const double _kg_tanh1 = _kg_tanh[1];
+    const double _kg_tanh2 = _kg_tanh[2];
+    const double _kg_tanh3 = _kg_tanh[3];
+    const double _kg_tanh4 = _kg_tanh[4];
+    const double _kg_tanh5 = _kg_tanh[5];
+    const double _kg_tanh6 = _kg_tanh[6];
     double s_q2, c_q2;
     kg_sincos(q2, &s_q2, &c_q2);
     double s_q3, c_q3;
@@ -2670,13 +2715,13 @@ void panda_friction_passivity_torque(const double *KG_RESTRICT q, const double *
     const double _pt251 = _pt239 + _pt32;
     const double _pt258 = _pt251*c_q2 - _pt249*s_q2;
     const double _pt261 = _pt10 + _pt258;
-    out[0] = -0.027532299999999999 + _pt261 + 0.27307500000000001*kg_tanh(2.5590500806100775*qd1);
-    out[1] = -0.050931799999999999 + _pt250 + 0.43612000000000001*kg_tanh(4.5328449948325567*qd2);
-    out[2] = 0.073463799999999996 + _pt239 + 0.32034000000000001*kg_tanh(5.0680127308479801*qd3);
-    out[3] = -0.064497100000000002 - _pt226 + 0.63970000000000005*kg_tanh(2.7951465076041961*qd4);
-    out[4] = -0.045735199999999997 + _pt214 + 0.41952*kg_tanh(4.1734485205124997*qd5);
-    out[5] = 0.027023999999999999 - _pt203 + 0.151505*kg_tanh(8.5664844860965954*qd6);
-    out[6] = -0.00518506 - _pt195 + 0.282445*kg_tanh(5.1680120724762012*qd7);
+    out[0] = -0.027532299999999999 + _pt261 + 0.27307500000000001*_kg_tanh0;
+    out[1] = -0.050931799999999999 + _pt250 + 0.43612000000000001*_kg_tanh1;
+    out[2] = 0.073463799999999996 + _pt239 + 0.32034000000000001*_kg_tanh2;
+    out[3] = -0.064497100000000002 - _pt226 + 0.63970000000000005*_kg_tanh3;
+    out[4] = -0.045735199999999997 + _pt214 + 0.41952*_kg_tanh4;
+    out[5] = 0.027023999999999999 - _pt203 + 0.151505*_kg_tanh5;
+    out[6] = -0.00518506 - _pt195 + 0.282445*_kg_tanh6;
 }
 
 void panda_friction_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
@@ -2742,6 +2787,15 @@ void panda_friction_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RE
     const double gain_mass_scaled = gains[31];
     const double gain_error_scale = gains[32];
     const double g = p[0];
+    double _kg_tanh[7] = {2.5590500806100775*qd1, 4.5328449948325567*qd2, 5.0680127308479801*qd3, 2.7951465076041961*qd4, 4.1734485205124997*qd5, 8.5664844860965954*qd6, 5.1680120724762012*qd7};
+    kg_tanh_array(_kg_tanh, 7);
+    const double _kg_tanh0 = _kg_tanh[0];
+    const double _kg_tanh1 = _kg_tanh[1];
+    const double _kg_tanh2 = _kg_tanh[2];
+    const double _kg_tanh3 = _kg_tanh[3];
+    const double _kg_tanh4 = _kg_tanh[4];
+    const double _kg_tanh5 = _kg_tanh[5];
+    const double _kg_tanh6 = _kg_tanh[6];
     const double _ctl0 = gain_p/gain_q;
     const double _ctl1 = gain_q/gain_p;
     const double _ctl2 = -1 + _ctl0;
@@ -3181,13 +3235,13 @@ void panda_friction_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RE
     const double _r633 = _r486 + _r621;
     const double _r640 = _r633*c_q2 - _r631*s_q2;
     const double _r643 = _r473 + _r640;
-    out[0] = -0.027532299999999999 + _r643 + 0.27307500000000001*kg_tanh(2.5590500806100775*qd1) + _ctl15*_u22;
-    out[1] = -0.050931799999999999 + _r632 + 0.43612000000000001*kg_tanh(4.5328449948325567*qd2) + _ctl29*_u22;
-    out[2] = 0.073463799999999996 + _r621 + 0.32034000000000001*kg_tanh(5.0680127308479801*qd3) + _ctl43*_u22;
-    out[3] = -0.064497100000000002 - _r608 + 0.63970000000000005*kg_tanh(2.7951465076041961*qd4) + _ctl57*_u22;
-    out[4] = -0.045735199999999997 + _r596 + 0.41952*kg_tanh(4.1734485205124997*qd5) + _ctl71*_u22;
-    out[5] = 0.027023999999999999 - _r585 + 0.151505*kg_tanh(8.5664844860965954*qd6) + _ctl85*_u22;
-    out[6] = -0.00518506 - _r577 + 0.282445*kg_tanh(5.1680120724762012*qd7) + _ctl99*_u22;
+    out[0] = -0.027532299999999999 + _r643 + 0.27307500000000001*_kg_tanh0 + _ctl15*_u22;
+    out[1] = -0.050931799999999999 + _r632 + 0.43612000000000001*_kg_tanh1 + _ctl29*_u22;
+    out[2] = 0.073463799999999996 + _r621 + 0.32034000000000001*_kg_tanh2 + _ctl43*_u22;
+    out[3] = -0.064497100000000002 - _r608 + 0.63970000000000005*_kg_tanh3 + _ctl57*_u22;
+    out[4] = -0.045735199999999997 + _r596 + 0.41952*_kg_tanh4 + _ctl71*_u22;
+    out[5] = 0.027023999999999999 - _r585 + 0.151505*_kg_tanh5 + _ctl85*_u22;
+    out[6] = -0.00518506 - _r577 + 0.282445*_kg_tanh6 + _ctl99*_u22;
 }
 
 void panda_friction_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
@@ -3261,6 +3315,15 @@ void panda_friction_fntsm_torque(const double *KG_RESTRICT q, const double *KG_R
     const double gain_mass_scaled = gains[31];
     const double gain_error_scale = gains[32];
     const double g = p[0];
+    double _kg_tanh[7] = {2.5590500806100775*qd1, 4.5328449948325567*qd2, 5.0680127308479801*qd3, 2.7951465076041961*qd4, 4.1734485205124997*qd5, 8.5664844860965954*qd6, 5.1680120724762012*qd7};
+    kg_tanh_array(_kg_tanh, 7);
+    const double _kg_tanh0 = _kg_tanh[0];
+    const double _kg_tanh1 = _kg_tanh[1];
+    const double _kg_tanh2 = _kg_tanh[2];
+    const double _kg_tanh3 = _kg_tanh[3];
+    const double _kg_tanh4 = _kg_tanh[4];
+    const double _kg_tanh5 = _kg_tanh[5];
+    const double _kg_tanh6 = _kg_tanh[6];
     const double _ctl0 = gain_p/gain_q;
     const double _ctl1 = gain_q/gain_p;
     const double _ctl2 = -1 + _ctl0;
@@ -3715,13 +3778,13 @@ void panda_friction_fntsm_torque(const double *KG_RESTRICT q, const double *KG_R
     const double _r633 = _r486 + _r621;
     const double _r640 = _r633*c_q2 - _r631*s_q2;
     const double _r643 = _r473 + _r640;
-    out[0] = -0.027532299999999999 + _r643 + 0.27307500000000001*kg_tanh(2.5590500806100775*qd1) + _ctl17*_u29;
-    out[1] = -0.050931799999999999 + _r632 + 0.43612000000000001*kg_tanh(4.5328449948325567*qd2) + _ctl32*_u29;
-    out[2] = 0.073463799999999996 + _r621 + 0.32034000000000001*kg_tanh(5.0680127308479801*qd3) + _ctl47*_u29;
-    out[3] = -0.064497100000000002 - _r608 + 0.63970000000000005*kg_tanh(2.7951465076041961*qd4) + _ctl62*_u29;
-    out[4] = -0.045735199999999997 + _r596 + 0.41952*kg_tanh(4.1734485205124997*qd5) + _ctl77*_u29;
-    out[5] = 0.027023999999999999 - _r585 + 0.151505*kg_tanh(8.5664844860965954*qd6) + _ctl92*_u29;
-    out[6] = -0.00518506 - _r577 + 0.282445*kg_tanh(5.1680120724762012*qd7) + _ctl107*_u29;
+    out[0] = -0.027532299999999999 + _r643 + 0.27307500000000001*_kg_tanh0 + _ctl17*_u29;
+    out[1] = -0.050931799999999999 + _r632 + 0.43612000000000001*_kg_tanh1 + _ctl32*_u29;
+    out[2] = 0.073463799999999996 + _r621 + 0.32034000000000001*_kg_tanh2 + _ctl47*_u29;
+    out[3] = -0.064497100000000002 - _r608 + 0.63970000000000005*_kg_tanh3 + _ctl62*_u29;
+    out[4] = -0.045735199999999997 + _r596 + 0.41952*_kg_tanh4 + _ctl77*_u29;
+    out[5] = 0.027023999999999999 - _r585 + 0.151505*_kg_tanh5 + _ctl92*_u29;
+    out[6] = -0.00518506 - _r577 + 0.282445*_kg_tanh6 + _ctl107*_u29;
 }
 
 void panda_friction_forward_kinematics(const double *KG_RESTRICT q, double *KG_RESTRICT out)
@@ -4470,6 +4533,15 @@ void panda_friction_regressor(const double *KG_RESTRICT q, const double *KG_REST
     const double qdd6 = qdd[5];
     const double qdd7 = qdd[6];
     const double g = p[0];
+    double _kg_tanh[7] = {2.5590500806100775*qd1, 4.5328449948325567*qd2, 5.0680127308479801*qd3, 2.7951465076041961*qd4, 4.1734485205124997*qd5, 8.5664844860965954*qd6, 5.1680120724762012*qd7};
+    kg_tanh_array(_kg_tanh, 7);
+    const double _kg_tanh0 = _kg_tanh[0];
+    const double _kg_tanh1 = _kg_tanh[1];
+    const double _kg_tanh2 = _kg_tanh[2];
+    const double _kg_tanh3 = _kg_tanh[3];
+    const double _kg_tanh4 = _kg_tanh[4];
+    const double _kg_tanh5 = _kg_tanh[5];
+    const double _kg_tanh6 = _kg_tanh[6];
     double s_q2, c_q2;
     kg_sincos(q2, &s_q2, &c_q2);
     double s_q3, c_q3;
@@ -4946,7 +5018,7 @@ void panda_friction_regressor(const double *KG_RESTRICT q, const double *KG_REST
     out[68] = _y196*_y233 + _y200*_y234 + _y204*_y228;
     out[69] = -_u14 - _u16 + _y187*_y228;
     out[70] = qd1;
-    out[71] = kg_tanh(2.5590500806100775*qd1);
+    out[71] = _kg_tanh0;
     out[72] = 1;
     out[73] = 0;
     out[74] = 0;
@@ -5040,7 +5112,7 @@ void panda_friction_regressor(const double *KG_RESTRICT q, const double *KG_REST
     out[162] = 0;
     out[163] = 0;
     out[164] = qd2;
-    out[165] = kg_tanh(4.5328449948325567*qd2);
+    out[165] = _kg_tanh1;
     out[166] = 1;
     out[167] = 0;
     out[168] = 0;
@@ -5134,7 +5206,7 @@ void panda_friction_regressor(const double *KG_RESTRICT q, const double *KG_REST
     out[256] = 0;
     out[257] = 0;
     out[258] = qd3;
-    out[259] = kg_tanh(5.0680127308479801*qd3);
+    out[259] = _kg_tanh2;
     out[260] = 1;
     out[261] = 0;
     out[262] = 0;
@@ -5228,7 +5300,7 @@ void panda_friction_regressor(const double *KG_RESTRICT q, const double *KG_REST
     out[350] = 0;
     out[351] = 0;
     out[352] = qd4;
-    out[353] = kg_tanh(2.7951465076041961*qd4);
+    out[353] = _kg_tanh3;
     out[354] = 1;
     out[355] = 0;
     out[356] = 0;
@@ -5322,7 +5394,7 @@ void panda_friction_regressor(const double *KG_RESTRICT q, const double *KG_REST
     out[444] = 0;
     out[445] = 0;
     out[446] = qd5;
-    out[447] = kg_tanh(4.1734485205124997*qd5);
+    out[447] = _kg_tanh4;
     out[448] = 1;
     out[449] = 0;
     out[450] = 0;
@@ -5416,7 +5488,7 @@ void panda_friction_regressor(const double *KG_RESTRICT q, const double *KG_REST
     out[538] = 0;
     out[539] = 0;
     out[540] = qd6;
-    out[541] = kg_tanh(8.5664844860965954*qd6);
+    out[541] = _kg_tanh5;
     out[542] = 1;
     out[543] = 0;
     out[544] = 0;
@@ -5510,7 +5582,7 @@ void panda_friction_regressor(const double *KG_RESTRICT q, const double *KG_REST
     out[632] = 0;
     out[633] = 0;
     out[634] = qd7;
-    out[635] = kg_tanh(5.1680120724762012*qd7);
+    out[635] = _kg_tanh6;
     out[636] = 1;
 }
 
@@ -5633,6 +5705,15 @@ void panda_friction_base_regressor(const double *KG_RESTRICT q, const double *KG
     const double qdd6 = qdd[5];
     const double qdd7 = qdd[6];
     const double g = p[0];
+    double _kg_tanh[7] = {2.5590500806100775*qd1, 4.5328449948325567*qd2, 5.0680127308479801*qd3, 2.7951465076041961*qd4, 4.1734485205124997*qd5, 8.5664844860965954*qd6, 5.1680120724762012*qd7};
+    kg_tanh_array(_kg_tanh, 7);
+    const double _kg_tanh0 = _kg_tanh[0];
+    const double _kg_tanh1 = _kg_tanh[1];
+    const double _kg_tanh2 = _kg_tanh[2];
+    const double _kg_tanh3 = _kg_tanh[3];
+    const double _kg_tanh4 = _kg_tanh[4];
+    const double _kg_tanh5 = _kg_tanh[5];
+    const double _kg_tanh6 = _kg_tanh[6];
     double s_q2, c_q2;
     kg_sincos(q2, &s_q2, &c_q2);
     double s_q3, c_q3;
@@ -6042,7 +6123,7 @@ void panda_friction_base_regressor(const double *KG_RESTRICT q, const double *KG
     out[41] = _y196*_y233 + _y200*_y234 + _y204*_y228;
     out[42] = -_u5 + _y187*_y228 - _y195*_y233;
     out[43] = qd1;
-    out[44] = kg_tanh(2.5590500806100775*qd1);
+    out[44] = _kg_tanh0;
     out[45] = 1;
     out[46] = 0;
     out[47] = 0;
@@ -6109,7 +6190,7 @@ void panda_friction_base_regressor(const double *KG_RESTRICT q, const double *KG
     out[108] = 0;
     out[109] = 0;
     out[110] = qd2;
-    out[111] = kg_tanh(4.5328449948325567*qd2);
+    out[111] = _kg_tanh1;
     out[112] = 1;
     out[113] = 0;
     out[114] = 0;
@@ -6176,7 +6257,7 @@ void panda_friction_base_regressor(const double *KG_RESTRICT q, const double *KG
     out[175] = 0;
     out[176] = 0;
     out[177] = qd3;
-    out[178] = kg_tanh(5.0680127308479801*qd3);
+    out[178] = _kg_tanh2;
     out[179] = 1;
     out[180] = 0;
     out[181] = 0;
@@ -6243,7 +6324,7 @@ void panda_friction_base_regressor(const double *KG_RESTRICT q, const double *KG
     out[242] = 0;
     out[243] = 0;
     out[244] = qd4;
-    out[245] = kg_tanh(2.7951465076041961*qd4);
+    out[245] = _kg_tanh3;
     out[246] = 1;
     out[247] = 0;
     out[248] = 0;
@@ -6310,7 +6391,7 @@ void panda_friction_base_regressor(const double *KG_RESTRICT q, const double *KG
     out[309] = 0;
     out[310] = 0;
     out[311] = qd5;
-    out[312] = kg_tanh(4.1734485205124997*qd5);
+    out[312] = _kg_tanh4;
     out[313] = 1;
     out[314] = 0;
     out[315] = 0;
@@ -6377,7 +6458,7 @@ void panda_friction_base_regressor(const double *KG_RESTRICT q, const double *KG
     out[376] = 0;
     out[377] = 0;
     out[378] = qd6;
-    out[379] = kg_tanh(8.5664844860965954*qd6);
+    out[379] = _kg_tanh5;
     out[380] = 1;
     out[381] = 0;
     out[382] = 0;
@@ -6444,7 +6525,7 @@ void panda_friction_base_regressor(const double *KG_RESTRICT q, const double *KG
     out[443] = 0;
     out[444] = 0;
     out[445] = qd7;
-    out[446] = kg_tanh(5.1680120724762012*qd7);
+    out[446] = _kg_tanh6;
     out[447] = 1;
 }
 

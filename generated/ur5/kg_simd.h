@@ -19,8 +19,8 @@
  * kg_sincos (kg_sincos.h) lane-wise with the same reduction, polynomials and
  * quadrant masks, its libm branch replaced by a blend of the (rare) lanes with
  * |x| >= 2^19 pi/2 or non-finite x; sqrt is the correctly rounded vector sqrt;
- * pow, tanh and the other transcendental functions call libm lane by lane (they
- * occur in the control laws and friction terms only, a handful per call).
+ * kg_vtanh is kg_tanh (kg_tanh.h) lane-wise; pow and the other transcendental
+ * functions call libm lane by lane (they occur in the control laws only).
  * Results equal the scalar code's up to the compiler's multiply-add contraction.
  */
 #ifndef KG_SIMD_H
@@ -240,7 +240,6 @@ KG_VLANES1(exp)
 KG_VLANES1(expm1)
 KG_VLANES1(log)
 KG_VLANES1(log1p)
-KG_VLANES1(tanh)
 KG_VLANES1(sinh)
 KG_VLANES1(cosh)
 KG_VLANES1(asin)
@@ -253,6 +252,10 @@ KG_VLANES2(atan2)
 KG_VLANES2(hypot)
 KG_VLANES2(fmax)
 KG_VLANES2(fmin)
+
+/* tanh: kg_tanh (kg_tanh.h) on the lanes, the same steps (issue 13, helper real13). */
+#include "kg_tanh.h"
+KG_TANH_VECTOR(kg_vtanh, kg_vd, kg_vu)
 
 /* kg_sincos (kg_sincos.h) lane by lane, branch-free but for lanes out of range. */
 static inline void kg_vsincos(kg_vd x, kg_vd *sin_x, kg_vd *cos_x)
