@@ -21,7 +21,7 @@ from rich.table import Table
 from codegen import paths
 from codegen.cli_values import CommandGroup, FiniteFloat, float_list, writable_file, writable_folder
 from codegen.kane import derive as derive_model
-from codegen.loaders import RobotSpecError, load_robot, shipped_robots
+from codegen.loaders import RobotSpecError, codegen_options, load_robot, shipped_robots
 
 
 def require_own_packages() -> None:
@@ -56,6 +56,16 @@ OPS_HEADERS.update({"forward_kinematics": "FK", "jacobian_world": "J_w", "jacobi
 def _load(name: str):
     try:
         return load_robot(name)
+    except RobotSpecError as exc:
+        raise click.ClickException(str(exc)) from None
+
+
+def _derivatives(name: str, flag: bool | None) -> bool:
+    """--derivatives/--no-derivatives if given, else the description's [codegen] option."""
+    if flag is not None:
+        return flag
+    try:
+        return codegen_options(name)["derivatives"]
     except RobotSpecError as exc:
         raise click.ClickException(str(exc)) from None
 
@@ -162,6 +172,9 @@ def _print_equations(robots: tuple[str, ...], names: tuple[str, ...], latex: boo
               help="Also write the CasADi Functions and CasADi's C.")
 @click.option("--compile/--no-compile", "compile_", default=True, show_default=True,
               help="Compile the C into the extension cache right away.")
+@click.option("--derivatives/--no-derivatives", default=None,
+              help="Generate the derivative functions (dtau, dqdd, linearize) "
+                   "[default: the description's [codegen] derivatives, shipped: panda].")
 @click.option("--urdf", "urdf_file", type=click.Path(dir_okay=False, exists=True, path_type=Path),
               help="Also (or, without ROBOTS, only) generate the serial chain of this URDF file.")
 @click.option("--tip", help="With --urdf: the chain's last link [default: the one leaf].")
@@ -170,8 +183,8 @@ def _print_equations(robots: tuple[str, ...], names: tuple[str, ...], latex: boo
 @click.option("--lock", "locked", multiple=True, metavar="JOINT",
               help="With --urdf: hold this joint at 0 as if fixed (repeatable).")
 def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: bool,
-             urdf_file: Path | None, tip: str | None, urdf_name: str | None,
-             locked: tuple[str, ...]) -> None:
+             derivatives: bool | None, urdf_file: Path | None, tip: str | None,
+             urdf_name: str | None, locked: tuple[str, ...]) -> None:
     """Generate C, numpy and CasADi code for ROBOTS (shipped names, TOML or URDF paths;
     default: all shipped, or only --urdf FILE) into OUT/<robot>/, atomically."""
     from codegen.emit import generate as generate_robot
@@ -186,20 +199,22 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
     for column in ("robot", "dof", *STAGE_COLUMNS, "total"):
         table.add_column(column, justify="right")
     operations: dict[str, dict[str, int]] = {}   # robot -> function -> count
-    loaders = [lambda name=name: _load(name)
+    loaders = [lambda name=name: (_load(name), _derivatives(name, derivatives))
                for name in (robots if urdf_file else _robots(robots))]
     if urdf_file is not None:
-        loaders.append(lambda: _load_urdf(urdf_file, tip, urdf_name, locked))
+        loaders.append(lambda: (_load_urdf(urdf_file, tip, urdf_name, locked),
+                                bool(derivatives)))
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
                   TimeElapsedColumn(), console=console, transient=True) as progress:
         task = progress.add_task("", total=len(loaders))
         for loader in loaders:
-            robot = loader()
+            robot, with_derivatives = loader()
 
             def on_stage(stage: str, robot=robot) -> None:
                 progress.update(task, description=f"{robot.name}: {stage}")
 
-            report = generate_robot(robot, out_dir, casadi=casadi, on_stage=on_stage)
+            report = generate_robot(robot, out_dir, casadi=casadi,
+                                    derivatives=with_derivatives, on_stage=on_stage)
             if compile_:
                 on_stage("compile")
                 start = time.perf_counter()

@@ -95,9 +95,13 @@ class Function:
     inputs
         Inputs in C argument order.
     output
-        The output array.
+        The output array (the first one, when there are several).
     operations
         Arithmetic operations of the generated C (0 when unknown).
+    more_outputs
+        Further output arrays: a function with several outputs returns a tuple
+        (``out=`` takes a tuple) and its C takes one pointer per output, named as the
+        outputs (``out`` when there is one).
     """
 
     name: str
@@ -106,6 +110,19 @@ class Function:
     inputs: tuple[Argument, ...]
     output: Argument
     operations: int = 0
+    more_outputs: tuple[Argument, ...] = ()
+
+    @property
+    def outputs(self) -> tuple[Argument, ...]:
+        """Every output, in order (one for most functions)."""
+        return (self.output, *self.more_outputs)
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        """The C names of the output pointers: ``("out",)``, or the outputs' names."""
+        if not self.more_outputs:
+            return (OUT,)
+        return tuple(a.name for a in self.outputs)
 
     @property
     def input_names(self) -> tuple[str, ...]:
@@ -228,7 +245,12 @@ class Manifest:
             seen.add(f.name)
             if len(set(f.input_names)) != len(f.input_names):
                 raise ManifestError(f"{f.name}: duplicate input names {list(f.input_names)}")
-            for arg in (*f.inputs, f.output):
+            outs = [a.name for a in f.more_outputs]
+            if outs and len(set(f.output_names)) != len(f.output_names):
+                raise ManifestError(f"{f.name}: duplicate output names {list(f.output_names)}")
+            if set(outs) & set(f.input_names):
+                raise ManifestError(f"{f.name}: an output is named like an input")
+            for arg in (*f.inputs, *f.outputs):
                 _identifier(arg.name, f"{f.name}: argument name")
                 if any(d < 1 for d in arg.shape):
                     raise ManifestError(f"{f.name}: {arg.name} has shape {arg.shape}")
@@ -257,7 +279,9 @@ class Manifest:
             "functions": [{"name": f.name, "c_name": f.c_name, "doc": f.doc,
                            "inputs": [_argument_dict(a) for a in f.inputs],
                            "output": _argument_dict(f.output),
-                           "operations": f.operations} for f in self.functions],
+                           "operations": f.operations,
+                           **({"more_outputs": [_argument_dict(a) for a in f.more_outputs]}
+                              if f.more_outputs else {})} for f in self.functions],
         }
 
     @classmethod
@@ -276,7 +300,8 @@ class Manifest:
                                  for p in data.get("parameters", ())),
                 functions=tuple(Function(str(f["name"]), str(f["c_name"]), str(f.get("doc", "")),
                                          tuple(_argument(a) for a in f["inputs"]),
-                                         _argument(f["output"]), int(f.get("operations", 0)))
+                                         _argument(f["output"]), int(f.get("operations", 0)),
+                                         tuple(_argument(a) for a in f.get("more_outputs", ())))
                                 for f in data.get("functions", ())),
             ).validate()
         except (KeyError, TypeError, ValueError) as exc:

@@ -27,13 +27,15 @@ FIXED_C = ("kg_common.h", "kg_sincos.h", "kg_tanh.h", "kg_extension.h", "kg_simd
 
 
 def c_signature(f: Function) -> str:
-    """``void <c_name>(const double *KG_RESTRICT <in>, ..., double *KG_RESTRICT out)``.
+    """``void <c_name>(const double *KG_RESTRICT <in>, ..., double *KG_RESTRICT out)``
+    (one pointer per output, named as the outputs, when there are several).
 
     ``KG_RESTRICT`` (``kg_common.h``) is ``restrict`` in C99 and the compiler's
     extension in C++.
     """
     args = [f"const double *KG_RESTRICT {a.name}" for a in f.inputs]
-    return f"void {f.c_name}({', '.join([*args, 'double *KG_RESTRICT out'])})"
+    outs = [f"double *KG_RESTRICT {name}" for name in f.output_names]
+    return f"void {f.c_name}({', '.join([*args, *outs])})"
 
 
 def py_tuple(shape: tuple[int, ...]) -> str:

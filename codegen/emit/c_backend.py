@@ -50,7 +50,7 @@ def c_function(signature: Function, program: Program) -> Printed:
     """Print ``program`` (whose manifest entry is ``signature``) as a C function body."""
     printer = _PRINTER
     used = set().union(*(e.free_symbols for _, e in program.assignments),
-                       *(e.free_symbols for e in program.output[1]))
+                       *(e.free_symbols for _, out in program.outputs for e in out))
     unpack = tuple(
         f"const double {symbol} = {arg.name}[{k}];"
         for arg, symbols in program.inputs
@@ -59,6 +59,8 @@ def c_function(signature: Function, program: Program) -> Printed:
     ) + tuple(f"(void) {arg.name};" for arg, symbols in program.inputs
               if not used.intersection(symbols))
     body = statements(program.assignments, printer.doprint)
-    store = tuple(f"out[{k}] = {printer.doprint(expr)};"
-                  for k, expr in enumerate(program.output[1]))
+    targets = [arg.name for arg, _ in program.outputs] if program.more_outputs else ["out"]
+    store = tuple(f"{target}[{k}] = {printer.doprint(expr)};"  # as Function.output_names
+                  for target, (_, exprs) in zip(targets, program.outputs, strict=True)
+                  for k, expr in enumerate(exprs))
     return Printed(signature, unpack, body, store)

@@ -10,8 +10,9 @@ once each, so shared subexpressions stay shared), then written three ways:
   double *out)``, the flat row-major signature of the Jinja C backend, calling the
   CasADi code with work arrays on the stack (no heap, no static state).
 
-Inputs are column vectors, one per input argument; the output is one dense column
-vector holding the output matrix in row-major order.
+Inputs are column vectors, one per input argument; each output is one dense column
+vector holding the output matrix in row-major order (a Function with several outputs,
+e.g. the derivatives, has one such column per output).
 """
 
 from __future__ import annotations
@@ -32,6 +33,13 @@ CODEGEN_OPTIONS = {
     "casadi_real": "double",
     "casadi_int": "long long int",
     "with_header": True,
+}
+
+#: Functions whose serialized ``casadi.Function`` carries the generated Jacobian: name ->
+#: (derivative function, {input: index of its block among the derivative's outputs}).
+JACOBIANS = {
+    "forward_dynamics": ("forward_dynamics_derivatives", {"q": 0, "qd": 1, "tau": 2}),
+    "rk4_step": ("rk4_step_jacobian", {"x": 1, "u": 2}),
 }
 
 ADAPTER_TEMPLATE = "c/casadi_adapter.c.j2"
@@ -176,7 +184,8 @@ def program_sx(program: Program) -> tuple[list[casadi.SX], casadi.SX]:
     inputs
         ``casadi.SX.sym(name, size)`` for each input argument, in order.
     output
-        A dense column of ``output.size`` elements, the row-major output matrix.
+        A dense column of ``output.size`` elements, the row-major output matrix (a list
+        of such columns for a program with several outputs).
     """
     memo: dict[sp.Basic, casadi.SX] = {}
     inputs = []
@@ -188,17 +197,23 @@ def program_sx(program: Program) -> tuple[list[casadi.SX], casadi.SX]:
         if symbol in memo:
             raise CasadiConversionError(f"{program.name}: {symbol} is assigned twice")
         memo[symbol] = sympy_to_sx(expr, memo)
-    out_arg, exprs = program.output
-    output = casadi.vertcat(*(sympy_to_sx(sp.sympify(e), memo) for e in exprs))
-    if output.numel() != out_arg.size or not output.is_dense():
-        raise CasadiConversionError(f"{program.name}: output is not {out_arg.size} dense values")
-    return inputs, output
+    outputs = []
+    for out_arg, exprs in program.outputs:
+        output = casadi.vertcat(*(sympy_to_sx(sp.sympify(e), memo) for e in exprs))
+        if output.numel() != out_arg.size or not output.is_dense():
+            raise CasadiConversionError(
+                f"{program.name}: {out_arg.name} is not {out_arg.size} dense values")
+        outputs.append(output)
+    if len(outputs) > 1:
+        return inputs, outputs
+    return inputs, outputs[0]
 
 
 def _function(name: str, program: Program, inputs: list[casadi.SX],
-              output: casadi.SX) -> casadi.Function:
-    return casadi.Function(name, inputs, [output],
-                           [arg.name for arg, _ in program.inputs], [program.output[0].name])
+              output: casadi.SX | list[casadi.SX]) -> casadi.Function:
+    outputs = output if isinstance(output, list) else [output]
+    return casadi.Function(name, inputs, outputs, [arg.name for arg, _ in program.inputs],
+                           [arg.name for arg, _ in program.outputs])
 
 
 def to_casadi(program: Program, name: str | None = None) -> casadi.Function:
@@ -219,6 +234,36 @@ def to_casadi(program: Program, name: str | None = None) -> casadi.Function:
     """
     inputs, output = program_sx(program)
     return _function(name or program.name, program, inputs, output)
+
+
+def with_jacobian(primal: casadi.Function, derivative: casadi.Function,
+                  blocks: dict[str, int]) -> casadi.Function:
+    """``primal`` (one output) as an MX Function whose Jacobian is ``derivative``'s.
+
+    ``derivative`` takes the same inputs and returns, at output ``blocks[name]``, the
+    row-major flat ∂out/∂name; CasADi's ``jacobian``, and so IPOPT through ``nlpsol``,
+    then evaluate the generated derivative (the ``custom_jacobian`` option, kept by
+    ``save``/``load``). Inputs without a block (``dt``, ``p``) get CasADi's AD of
+    ``primal``, a few directions.
+    """
+    names = primal.name_in()
+    inputs = [casadi.MX.sym(name, primal.size1_in(k)) for k, name in enumerate(names)]
+    out_name = primal.name_out(0)
+    nominal = casadi.MX.sym(f"out_{out_name}", primal.size1_out(0))
+    given = derivative(*inputs)
+    given = given if isinstance(given, (list, tuple)) else [given]
+    m = primal.size1_out(0)
+    jacobians = []
+    for k, name in enumerate(names):
+        width = primal.size1_in(k)
+        if name in blocks:  # row-major flat m × width -> the matrix
+            jacobians.append(casadi.reshape(given[blocks[name]], width, m).T)
+        else:
+            jacobians.append(casadi.jacobian(primal(*inputs), inputs[k]))
+    jac = casadi.Function(f"jac_{primal.name()}", [*inputs, nominal], jacobians,
+                          [*names, f"out_{out_name}"], [f"jac_{out_name}_{n}" for n in names])
+    return casadi.Function(primal.name(), inputs, [primal(*inputs)], names, [out_name],
+                           {"custom_jacobian": jac, "jac_penalty": 0})
 
 
 def casadi_operations(f: casadi.Function) -> int:
@@ -266,7 +311,8 @@ def write_casadi(programs: Iterable[Program], manifest: Manifest, folder: Path) 
     Returns
     -------
     list of Path
-        ``<robot>_<name>.casadi`` per program, then ``<robot>_casadi.c``,
+        ``<robot>_<name>.casadi`` per program (``forward_dynamics`` and ``rk4_step``
+        carrying their generated Jacobians, :data:`JACOBIANS`), then ``<robot>_casadi.c``,
         ``<robot>_casadi.h``, ``<robot>_casadi_adapter.c`` and ``.h``, and the
         ``kg_common.h`` the adapter header includes.
     """
@@ -278,14 +324,20 @@ def write_casadi(programs: Iterable[Program], manifest: Manifest, folder: Path) 
     generator = casadi.CodeGenerator(unit, CODEGEN_OPTIONS)
     written: list[Path] = []
     functions = []
+    plain: dict[str, casadi.Function] = {}
     for program, signature in zip(programs, signatures.functions, strict=True):
         inputs, output = program_sx(program)
-        path = folder / f"{robot_name}_{program.name}.casadi"
-        _function(program.name, program, inputs, output).save(str(path))
-        written.append(path)
+        plain[program.name] = _function(program.name, program, inputs, output)
         impl = _function(f"{unit}_{program.name}_impl", program, inputs, output)
         generator.add(impl)
         functions.append(adapter_function(signature, impl))
+    for name, f in plain.items():
+        derivative, blocks = JACOBIANS.get(name, (None, {}))
+        if derivative in plain:
+            f = with_jacobian(f, plain[derivative], blocks)
+        path = folder / f"{robot_name}_{name}.casadi"
+        f.save(str(path))
+        written.append(path)
     generator.generate(str(folder) + "/")
     written += [folder / f"{unit}.c", folder / f"{unit}.h"]
     spec = Context(signatures, tuple(functions), module=f"{unit}.c", header=f"{unit}.h")

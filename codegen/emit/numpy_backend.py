@@ -26,7 +26,7 @@ def py_function(signature: Function, program: Program) -> Printed:
     """Print ``program`` (whose manifest entry is ``signature``) as a numpy function body."""
     printer = _PRINTER
     used = set().union(*(e.free_symbols for _, e in program.assignments),
-                       *(e.free_symbols for e in program.output[1]))
+                       *(e.free_symbols for _, out in program.outputs for e in out))
     unpack = tuple(
         f"{symbol} = {arg.name}[..., {k}]"
         for arg, symbols in program.inputs
@@ -34,7 +34,9 @@ def py_function(signature: Function, program: Program) -> Printed:
         if symbol in used
     )
     body = tuple(f"{symbol} = {printer.doprint(expr)}" for symbol, expr in program.assignments)
-    out_arg, exprs = program.output
-    store = tuple(f"out[{_index(out_arg.shape, k)}] = {printer.doprint(expr)}"
+    several = len(program.outputs) > 1
+    store = tuple(f"out{f'[{j}]' if several else ''}[{_index(arg.shape, k)}] = "
+                  f"{printer.doprint(expr)}"
+                  for j, (arg, exprs) in enumerate(program.outputs)
                   for k, expr in enumerate(exprs) if expr != 0)
     return Printed(signature, unpack, body, store)

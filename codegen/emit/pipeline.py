@@ -23,6 +23,7 @@ import sympy as sp
 from codegen import manifest
 from codegen.emit.c_backend import c_function
 from codegen.emit.context import Context
+from codegen.emit.derivative_programs import derivative_programs
 from codegen.emit.functions import control_programs, dynamics_programs
 from codegen.emit.kinematics_programs import kinematics_programs
 from codegen.emit.numpy_backend import py_function
@@ -96,14 +97,16 @@ def function_signature(robot_name: str, program: Program) -> manifest.Function:
         inputs=tuple(_argument(arg) for arg, _ in program.inputs),
         output=_argument(program.output[0]),
         operations=program.operations,
+        more_outputs=tuple(_argument(arg) for arg, _ in program.more_outputs),
     )
 
 
-def programs_of(model: DynamicsModel) -> list[Program]:
+def programs_of(model: DynamicsModel, derivatives: bool = False) -> list[Program]:
     """Every generated function of a model: dynamics, passivity torque, the control laws,
-    the kinematics, then the regressors."""
+    the kinematics, the regressors, then (opt-in) the derivatives."""
     return (dynamics_programs(model) + passivity_programs(model) + control_programs(model)
-            + kinematics_programs(model) + regressor_programs(model))
+            + kinematics_programs(model) + regressor_programs(model)
+            + (derivative_programs(model) if derivatives else []))
 
 
 def simulation_laws(man: manifest.Manifest) -> dict[str, int]:
@@ -164,10 +167,12 @@ def generate(
     out_dir: Path,
     *,
     casadi: bool = True,
+    derivatives: bool = False,
     on_stage: Callable[[str], None] | None = None,
 ) -> Report:
     """Generate ``out_dir/<robot.name>/`` from ``robot``, atomically.
 
+    ``derivatives`` adds the derivative functions (:mod:`codegen.emit.derivative_programs`).
     ``on_stage(name)`` is called as each stage starts (for progress displays).
     Any exception leaves a previous ``out_dir/<robot.name>/`` untouched.
     """
@@ -186,7 +191,7 @@ def generate(
         with stage("derive"):
             model = with_joint_terms(derive(robot))
         with stage("cse"):
-            programs = programs_of(model)
+            programs = programs_of(model, derivatives)
         report.operations = {p.name: p.operations for p in programs}
         with stage("emit"):
             for name, text in render_files(model, programs).items():

@@ -18,7 +18,8 @@ import sympy as sp
 from codegen.manifest import Argument
 from codegen.model import live_definitions
 
-__all__ = ["Argument", "Program", "build_program", "count_operations", "prune"]
+__all__ = ["Argument", "Program", "build_outputs", "build_program", "count_operations",
+           "prune"]
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,9 @@ class Program:
         (symbol, expression) pairs in dependency order.
     output
         The output Argument and its flat, row-major expressions.
+    more_outputs
+        Further (Argument, expressions) outputs of a function with several
+        (:func:`build_outputs`); empty for one.
     """
 
     name: str
@@ -41,11 +45,17 @@ class Program:
     inputs: tuple[tuple[Argument, tuple[sp.Symbol, ...]], ...]
     assignments: tuple[tuple[sp.Symbol, sp.Expr], ...]
     output: tuple[Argument, tuple[sp.Expr, ...]]
+    more_outputs: tuple[tuple[Argument, tuple[sp.Expr, ...]], ...] = ()
+
+    @property
+    def outputs(self) -> tuple[tuple[Argument, tuple[sp.Expr, ...]], ...]:
+        """Every (Argument, expressions) output, in order."""
+        return (self.output, *self.more_outputs)
 
     @property
     def operations(self) -> int:
         """Arithmetic operations of the printed code (see :func:`count_operations`)."""
-        exprs = [e for _, e in self.assignments] + list(self.output[1])
+        exprs = [e for _, e in self.assignments] + [e for _, out in self.outputs for e in out]
         return sum(count_operations(e) for e in exprs)
 
 
@@ -195,6 +205,38 @@ class _SharedBlocks:
 
 
 _SHARED = _SharedBlocks()
+
+
+def build_outputs(
+    name: str,
+    doc: str,
+    inputs: Sequence[tuple[Argument, Sequence[sp.Symbol]]],
+    definitions: Sequence[tuple[sp.Symbol, sp.Expr]],
+    outputs: Sequence[tuple[Argument, Sequence[sp.Expr]]],
+    cse: bool = True,
+) -> Program:
+    """:func:`build_program` of several outputs: one prune and one CSE over all of them
+    (work shared between outputs is done once), then split back into the outputs.
+
+    ``cse=False`` prunes only: for definitions that are already free of repeated
+    subexpressions (e.g. :class:`codegen.model.Definitions` output), where a CSE pass
+    costs much time for little (the derivative programs: about 1 % fewer operations).
+    """
+    flat = [sp.sympify(e) for _, exprs in outputs for e in exprs]
+    if cse:
+        whole = build_program(name, doc, inputs, definitions,
+                              Argument(outputs[0][0].name, (len(flat),)), flat)
+    else:
+        whole = Program(name, doc, tuple((arg, tuple(symbols)) for arg, symbols in inputs),
+                        tuple(prune(definitions, flat)), (outputs[0][0], tuple(flat)))
+    parts, start = [], 0
+    for arg, exprs in outputs:
+        if len(exprs) != arg.size:
+            raise ValueError(f"{name}: {arg.name} has {len(exprs)} values, not {arg.size}")
+        parts.append((arg, tuple(whole.output[1][start:start + arg.size])))
+        start += arg.size
+    return Program(name=name, doc=doc, inputs=whole.inputs, assignments=whole.assignments,
+                   output=parts[0], more_outputs=tuple(parts[1:]))
 
 
 def count_operations(expr: sp.Expr) -> int:

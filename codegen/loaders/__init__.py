@@ -25,8 +25,8 @@ from codegen.loaders.toml_document import read_toml
 from codegen.robot import Robot
 from codegen.validation import RobotSpecError, SpecError
 
-__all__ = ["SHIPPED", "RobotSpecError", "Shipped", "SpecError", "load_robot",
-           "robot_from_dict", "shipped_path", "shipped_robots"]
+__all__ = ["CODEGEN_KEYS", "SHIPPED", "RobotSpecError", "Shipped", "SpecError", "codegen_options",
+           "load_robot", "robot_from_dict", "shipped_path", "shipped_robots"]
 
 
 @dataclass(frozen=True)
@@ -39,6 +39,7 @@ class Shipped:
     lock: tuple[str, ...] = ()
     description: str = ""
     joint_dynamics: bool = True
+    derivatives: bool = False  # generate the derivative functions (issue 14)
 
 
 #: Shipped robots described by URDF, with the options their files are loaded with
@@ -51,6 +52,7 @@ _URDF_ROBOTS = {
         description="Franka Emika Panda, 7 arm joints, fingers locked closed "
                     "(example-robot-data 6.0 panda.urdf)",
         joint_dynamics=False,  # its damping 0.003 is a simulator placeholder
+        derivatives=True,  # examples/panda_min_effort.py needs them
     ),
     "panda_calibrated": Shipped(
         "panda_calibrated.urdf",
@@ -124,3 +126,44 @@ def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | 
     if urdf_toml.is_urdf_toml(data):
         return urdf_toml.robot_from_urdf_toml(data, str(path))
     return robot_from_dict(data, str(path))
+
+
+#: Keys of a TOML description's optional ``[codegen]`` table (generation options).
+CODEGEN_KEYS = {"derivatives"}
+
+
+def codegen_options(name_or_path: str | Path) -> dict[str, bool]:
+    """The generation options of a description: ``{"derivatives": bool}``.
+
+    A shipped URDF robot takes them from :data:`SHIPPED`; a TOML file from its optional
+    ``[codegen]`` table (``derivatives = true`` generates the derivative functions);
+    any other file has the defaults (``False``).
+
+    Raises
+    ------
+    RobotSpecError
+        A ``[codegen]`` that is not a table, an unknown key, or a value not a boolean.
+    """
+    path = Path(name_or_path)
+    if not path.suffix and (str(name_or_path) in SHIPPED or not path.exists()):
+        path = shipped_path(str(name_or_path))
+    if path.suffix.lower() == ".urdf":
+        for spec in SHIPPED.values():
+            if spec.file.endswith(".urdf") and Path(str(_FOLDER / spec.file)).resolve() == \
+                    path.resolve():
+                return {"derivatives": spec.derivatives}
+        return {"derivatives": False}
+    table = read_toml(path).get("codegen", {})
+    source = str(path)
+    if not isinstance(table, dict):
+        raise v.error(source, "codegen", "expected a table, e.g. [codegen] with "
+                                         "derivatives = true")
+    for key in table:
+        if key not in CODEGEN_KEYS:
+            raise v.error(source, f"codegen.{key}", "unknown key; allowed keys here: "
+                                                     f"{', '.join(sorted(CODEGEN_KEYS))}")
+    value = table.get("derivatives", False)
+    if not isinstance(value, bool):
+        raise v.error(source, "codegen.derivatives",
+                      f"expected true or false, got {v.quote(value)}")
+    return {"derivatives": value}

@@ -69,7 +69,7 @@ def robot_from_dh_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot
     """Build a robot from a parsed DH document (see the module docstring)."""
     doc = Document(source)
     spec = doc.table(data, "", {"name", "gravity", "joints", "convention"},
-                     {"description", "parameters", "tool"})
+                     {"description", "parameters", "tool", "codegen"})
     name, description = doc.header(spec)
     convention = spec["convention"]
     if convention not in CONVENTIONS:

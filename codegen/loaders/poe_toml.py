@@ -26,7 +26,7 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot:
     """Build a robot from an already parsed TOML document (used by tests and importers)."""
     doc = Document(source)
     spec = doc.table(data, "", {"name", "gravity", "joints"}, {"description", "parameters",
-                                                               "tool"})
+                                                               "tool", "codegen"})
     name, description = doc.header(spec)
     parameters = doc.parameters(spec.get("parameters", {}))
     joint_names: set[str] = set()

@@ -37,7 +37,7 @@ from codegen.loaders.toml_document import JOINT_TERM_KEYS, Document, join
 from codegen.robot import Robot
 
 KEYS = {"name", "description", "urdf", "tip", "lock", "joint_dynamics", "parameters",
-        "joints", "links"}
+        "joints", "links", "codegen"}
 
 
 def is_urdf_toml(data: Mapping[str, Any]) -> bool:

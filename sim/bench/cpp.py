@@ -43,6 +43,13 @@ CALLS = {
     "forward_dynamics": ("pinocchio::aba(model, data, s.q[k], s.qd[k], s.tau[k])", "data.ddq"),
     "regressor": ("pinocchio::computeJointTorqueRegressor(model, data, s.q[k], s.qd[k], "
                   "s.qdd[k])", "data.jointTorqueRegressor"),
+    # derivatives (sim/bench/derivatives.py): the first output, dtau/dq and dqdd/dq
+    "inverse_dynamics_derivatives": (
+        "pinocchio::computeRNEADerivatives(model, data, s.q[k], s.qd[k], s.qdd[k])",
+        "data.dtau_dq"),
+    "forward_dynamics_derivatives": (
+        "pinocchio::computeABADerivatives(model, data, s.q[k], s.qd[k], s.tau[k])",
+        "data.ddq_dq"),
 }
 # kinematics of the tool frame (frame g_tool of the loop's model): function -> (call, the
 # value whose (0, 0) the loop adds up, the output in kanegen's [w; v] row order). The value

@@ -1,0 +1,221 @@
+"""The derivative functions: Pinocchio's analytical derivatives, finite differences of our
+own functions, and the identities between them (∂q̈/∂τ · M = I, A and B of linearize)."""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import sympy as sp
+from conftest import SHIPPED
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from pinocchio_reference import pinocchio_model
+from random_robots import random_robot
+
+from codegen.emit.derivative_programs import derivative_programs
+from codegen.loaders import load_robot
+from codegen.recursive import derive
+from sim import numeric
+
+RTOL = 1e-9
+
+
+def close(ours, ref, rtol, what):
+    scale = max(1.0, float(np.abs(ref).max()))
+    err = float(np.abs(np.asarray(ours) - ref).max()) / scale
+    assert err <= rtol, f"{what}: relative error {err:.2e} > {rtol:.0e}"
+
+
+def package(name: str):
+    return importlib.import_module(f"generated.{name}")
+
+
+def friction_slope(robot, qd):
+    """diag ∂τ_f/∂q̇ in closed form: F_v + F_c (1 − tanh²(q̇/ε))/ε for a smooth Coulomb
+    term, F_v alone for a sgn one (its derivative away from q̇ = 0)."""
+    slope = np.zeros(len(qd))
+    for i, joint in enumerate(robot.resolved().joints):
+        fr = joint.friction
+        if fr is None:
+            continue
+        slope[i] = float(fr.viscous)
+        if fr.smooth is not None:
+            eps = float(fr.smooth)
+            slope[i] += float(fr.coulomb) * (1 - np.tanh(qd[i] / eps) ** 2) / eps
+    return np.diag(slope)
+
+
+def pinocchio_derivatives(pm, q, qd, qdd):
+    data = pm.createData()
+    dq, dv, _ = pin.computeRNEADerivatives(pm, data, q, qd, qdd)
+    tau = pin.rnea(pm, data, q, qd, qdd).copy()
+    pin.computeABADerivatives(pm, data, q, qd, tau)
+    minv = np.triu(data.Minv) + np.triu(data.Minv, 1).T
+    return dq.copy(), dv.copy(), tau, data.ddq_dq.copy(), data.ddq_dv.copy(), minv
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_generated_derivatives_match_pinocchio(name, rng):
+    """∂τ = computeRNEADerivatives, ∂q̈ = computeABADerivatives (with armature); Pinocchio
+    has no joint friction: ours adds diag(∂τ_f/∂q̇) to ∂τ/∂q̇, checked apart."""
+    pkg, robot = package(name), load_robot(name)
+    pm = pinocchio_model(robot)
+    for _ in range(3):
+        q, qd, qdd = rng.uniform(-np.pi, np.pi, size=(3, robot.dof))
+        dq, dv, tau, aq, av, minv = pinocchio_derivatives(pm, q, qd, qdd)
+        slope = friction_slope(robot, qd)
+        ours_q, ours_v = pkg.inverse_dynamics_derivatives(q, qd, qdd)
+        close(ours_q, dq, RTOL, f"{name} dtau/dq")
+        close(ours_v, dv + slope, RTOL, f"{name} dtau/dqd")
+        tau = tau + numeric.friction_torque(robot.numeric(), qd)
+        fq, fv, ft = pkg.forward_dynamics_derivatives(q, qd, tau)
+        close(ft, minv, RTOL, f"{name} dqdd/dtau")
+        close(fq, aq, RTOL, f"{name} dqdd/dq")
+        close(fv, av - minv @ slope, RTOL, f"{name} dqdd/dqd")
+        close(ft @ pkg.mass_matrix(q), np.eye(robot.dof), RTOL, f"{name} M^-1 M")
+
+
+@pytest.mark.parametrize("name", ["planar2", "puma560_friction", "panda"])
+def test_derivatives_match_central_differences_of_our_functions(name, rng):
+    """∂τ, ∂q̈, A, B and the RK4 Jacobian against central differences (1e-6)."""
+    pkg = package(name)
+    n, h, tol = pkg.DOF, 1e-6, 1e-6
+    q, qd, qdd = rng.uniform(-1, 1, size=(3, n))
+    qd = np.where(np.abs(qd) < 0.05, 0.3, qd)   # away from a sgn friction's jump
+
+    def jac(f, x, *rest, split=None):
+        cols = []
+        for k in range(len(x)):
+            e = np.zeros(len(x))
+            e[k] = h
+            cols.append((f(x + e, *rest) - f(x - e, *rest)) / (2 * h))
+        return np.array(cols).T
+
+    dq, dv = pkg.inverse_dynamics_derivatives(q, qd, qdd)
+    close(dq, jac(lambda x: pkg.inverse_dynamics(x, qd, qdd), q), tol, "dtau/dq")
+    close(dv, jac(lambda x: pkg.inverse_dynamics(q, x, qdd), qd), tol, "dtau/dqd")
+    tau = pkg.inverse_dynamics(q, qd, qdd)
+    fq, fv, ft = pkg.forward_dynamics_derivatives(q, qd, tau)
+    close(fq, jac(lambda x: pkg.forward_dynamics(x, qd, tau), q), tol, "dqdd/dq")
+    close(fv, jac(lambda x: pkg.forward_dynamics(q, x, tau), qd), tol, "dqdd/dqd")
+    close(ft, jac(lambda x: pkg.forward_dynamics(q, qd, x), tau), tol, "dqdd/dtau")
+    a, b = pkg.linearize(q, qd, tau)
+    x = np.concatenate([q, qd])
+
+    def f(xx, u):
+        return np.concatenate([xx[n:], pkg.forward_dynamics(xx[:n], xx[n:], u)])
+
+    close(a, jac(f, x, tau), tol, "A")
+    close(b, jac(lambda u: f(x, u), tau), tol, "B")
+    dt = np.array([0.01])
+    x_next, jx, ju = pkg.rk4_step_jacobian(x, tau, dt)
+    close(x_next, pkg.rk4_step(x, tau, dt), 1e-14, "rk4 x+")
+    close(jx, jac(lambda xx: pkg.rk4_step(xx, tau, dt), x), tol, "dx+/dx")
+    close(ju, jac(lambda u: pkg.rk4_step(x, u, dt), tau), tol, "dx+/du")
+    k1 = f(x, tau)
+    k2 = f(x + dt[0] / 2 * k1, tau)
+    k3 = f(x + dt[0] / 2 * k2, tau)
+    k4 = f(x + dt[0] * k3, tau)
+    close(x_next, x + dt[0] / 6 * (k1 + 2 * k2 + 2 * k3 + k4), 1e-12, "rk4 formula")
+
+
+def test_sgn_friction_differentiates_to_zero_away_from_rest(rng):
+    """puma560_friction's sgn Coulomb terms add only F_v to ∂τ/∂q̇ (their derivative is 0)."""
+    robot = load_robot("puma560_friction")
+    sgn = [i for i, j in enumerate(robot.resolved().joints)
+           if j.friction is not None and j.friction.smooth is None and j.friction.coulomb != 0]
+    assert sgn, "puma560_friction has sgn Coulomb friction"
+    pm = pinocchio_model(robot)
+    q, qd, qdd = rng.uniform(-1, 1, size=(3, robot.dof))
+    _, dv, *_ = pinocchio_derivatives(pm, q, qd, qdd)
+    fv = np.array([float(j.friction.viscous) if j.friction else 0.0
+                   for j in robot.resolved().joints])
+    ours = package("puma560_friction").inverse_dynamics_derivatives(q, qd, qdd)[1]
+    close((ours - dv)[:, sgn], np.diag(fv)[:, sgn], RTOL, "sgn friction")
+
+
+def test_tuples_batches_out_and_the_numpy_backend(rng):
+    """Several outputs: a tuple; batched; out= a tuple, filled in place; numpy agrees."""
+    pkg = package("planar2")
+    q, qd, tau = rng.uniform(-1, 1, size=(3, 5, 2))
+    result = pkg.forward_dynamics_derivatives(q, qd, tau)
+    assert isinstance(result, tuple) and [r.shape for r in result] == [(5, 2, 2)] * 3
+    out = tuple(np.empty((5, 2, 2)) for _ in range(3))
+    again = pkg.forward_dynamics_derivatives(q, qd, tau, out=out)
+    assert all(a is b for a, b in zip(again, out, strict=True))
+    for a, b in zip(result, again, strict=True):
+        np.testing.assert_array_equal(a, b)
+    slow = pkg.PACKAGE.numpy.forward_dynamics_derivatives(q, qd, tau)
+    for a, b in zip(result, slow, strict=True):
+        close(a, b, 1e-12, "numpy backend")
+    for k in range(5):
+        one = pkg.forward_dynamics_derivatives(q[k], qd[k], tau[k])
+        np.testing.assert_array_equal(one[0], result[0][k])
+    numpy_module = pkg.PACKAGE.numpy
+    for backend in (pkg.forward_dynamics_derivatives, numpy_module.forward_dynamics_derivatives):
+        with pytest.raises(TypeError, match="out must be a tuple of 3 arrays"):
+            backend(q, qd, tau, out=out[0])
+        with pytest.raises(ValueError, match="must not share memory"):
+            backend(q, qd, tau, out=(out[0], out[0], out[1]))
+        with pytest.raises(ValueError, match="out must have shape"):
+            backend(q, qd, tau, out=(out[0], out[1], np.empty((5, 4))))
+
+
+def test_casadi_functions_carry_the_generated_jacobian(rng):
+    """The serialized forward_dynamics and rk4_step give the generated derivatives to AD."""
+    import casadi
+
+    pkg = package("planar2")
+    fns = pkg.PACKAGE.casadi_functions()
+    p = list(pkg.PACKAGE.manifest.param_defaults)
+    x = casadi.MX.sym("x", 4)
+    u = casadi.MX.sym("u", 2)
+    jac = casadi.Function("j", [x, u], [casadi.jacobian(fns["rk4_step"](x, u, 0.01, p), x)])
+    x0, u0 = rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 2)
+    _, jx, _ = pkg.rk4_step_jacobian(x0, u0, [0.01])
+    close(np.array(jac(x0, u0)), jx, 1e-12, "rk4_step's casadi Jacobian")
+    q = casadi.MX.sym("q", 2)
+    jq = casadi.Function("j", [q], [casadi.jacobian(fns["forward_dynamics"](q, u0[:2] * 0,
+                                                                            u0, p), q)])
+    fq, _, _ = pkg.forward_dynamics_derivatives(x0[:2], np.zeros(2), u0)
+    close(np.array(jq(x0[:2])), fq, 1e-12, "forward_dynamics' casadi Jacobian")
+
+
+def _evaluator(program):
+    """``f(*inputs) -> [outputs]`` of a Program, by SymPy's lambdify of its assignments."""
+    groups = [list(symbols) for _, symbols in program.inputs]
+    mats = [sp.Matrix(list(e)) for _, e in program.outputs]
+    shapes = [a.shape for a, _ in program.outputs]
+    f = sp.lambdify(groups, mats, modules="numpy",
+                    cse=lambda e: (list(program.assignments), e))
+
+    def evaluate(*args):
+        return [np.asarray(v, float).reshape(s) for v, s in zip(f(*args), shapes, strict=True)]
+    return evaluate
+
+
+def _program_functions(model):
+    wanted = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
+    return {p.name: _evaluator(p) for p in derivative_programs(model) if p.name in wanted}
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), dof=st.integers(1, 4))
+def test_random_chains_with_prismatic_joints_match_pinocchio(seed, dof):
+    robot = random_robot(seed, dof)
+    model = derive(robot)
+    fns = _program_functions(model)
+    pm = pinocchio_model(model.robot)
+    rng = np.random.default_rng(seed)
+    q, qd, qdd = rng.uniform(-np.pi, np.pi, size=(3, dof))
+    dq, dv, tau, aq, av, minv = pinocchio_derivatives(pm, q, qd, qdd)
+    ours_q, ours_v = fns["inverse_dynamics_derivatives"](q, qd, qdd)
+    close(ours_q, dq, RTOL, "random dtau/dq")
+    close(ours_v, dv, RTOL, "random dtau/dqd")
+    fq, fv, ft = fns["forward_dynamics_derivatives"](q, qd, tau)
+    close(fq, aq, RTOL, "random dqdd/dq")
+    close(fv, av, RTOL, "random dqdd/dqd")
+    close(ft, minv, RTOL, "random dqdd/dtau")
