@@ -5,9 +5,10 @@
 
 over T = 1 s in N = 50 intervals, x = (q, q̇), u = τ. Two builds of the same NLP:
 
-- ``generated``: the package's serialized ``rk4_step`` casadi.Function, which carries
-  the generated ``rk4_step_jacobian`` as its Jacobian (IPOPT's constraint Jacobian is
-  the generated derivative);
+- ``generated``: an RK4 step composed of four calls of the package's serialized
+  ``forward_dynamics`` casadi.Function (:func:`sim.rk4.casadi_rk4_step`), which carries
+  the generated ``forward_dynamics_derivatives`` as its Jacobian (IPOPT's constraint
+  Jacobian chains the generated derivatives);
 - ``casadi-ad``: RK4 written here in CasADi SX on the SX of ``forward_dynamics``,
   differentiated by CasADi's AD (no generated derivatives).
 
@@ -25,6 +26,8 @@ from dataclasses import dataclass
 
 import casadi
 import numpy as np
+
+from sim import rk4
 
 
 @dataclass
@@ -66,10 +69,10 @@ def solve(build: str = "generated", robot: str = "panda", intervals: int = 50,
     functions = package.PACKAGE.casadi_functions()
     dt = horizon / intervals
     if build == "generated":
-        step = functions["rk4_step"]
+        step = rk4.casadi_rk4_step(functions["forward_dynamics"], n, p)
 
         def dynamics(x, u):
-            return step(x, u, dt, p) if p else step(x, u, dt)
+            return step(x, u, dt)
     elif build == "casadi-ad":
         step = _rk4_sx(functions["forward_dynamics"], n, p)
 
@@ -101,7 +104,7 @@ def solve(build: str = "generated", robot: str = "panda", intervals: int = 50,
     seconds = time.perf_counter() - start
     stats = sol.stats()
     x, u = np.asarray(sol.value(X)).T, np.asarray(sol.value(U)).T.reshape(intervals, n)
-    x_next = package.rk4_step(x[:-1], u, [dt])  # the generated C, batched
+    x_next = rk4.rk4_step(package, x[:-1], u, dt)  # the generated C, batched
     defect = float(np.abs(x[1:] - x_next).max())
     return Result(build, stats["return_status"], seconds, int(stats["iter_count"]), x, u,
                   defect, float(dt * np.sum(u ** 2)))

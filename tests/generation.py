@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from codegen.emit import generate
-from codegen.loaders import load_robot
+from codegen.loaders import codegen_options, load_robot
 
 REPO = Path(__file__).resolve().parents[1]
 GENERATED = REPO / "generated"
@@ -47,4 +47,7 @@ def import_generated(root: Path, name: str):
 
 
 def generate_into(root: Path, name: str, **kwargs):
+    """Generate ``name`` into ``root`` with its own options (derivatives: panda) unless
+    ``kwargs`` say otherwise."""
+    kwargs.setdefault("derivatives", codegen_options(name)["derivatives"])
     return generate(load_robot(name), root, **kwargs)

@@ -39,7 +39,6 @@ CODEGEN_OPTIONS = {
 #: (derivative function, {input: index of its block among the derivative's outputs}).
 JACOBIANS = {
     "forward_dynamics": ("forward_dynamics_derivatives", {"q": 0, "qd": 1, "tau": 2}),
-    "rk4_step": ("rk4_step_jacobian", {"x": 1, "u": 2}),
 }
 
 ADAPTER_TEMPLATE = "c/casadi_adapter.c.j2"
@@ -311,8 +310,8 @@ def write_casadi(programs: Iterable[Program], manifest: Manifest, folder: Path) 
     Returns
     -------
     list of Path
-        ``<robot>_<name>.casadi`` per program (``forward_dynamics`` and ``rk4_step``
-        carrying their generated Jacobians, :data:`JACOBIANS`), then ``<robot>_casadi.c``,
+        ``<robot>_<name>.casadi`` per program (``forward_dynamics`` carrying
+        the generated Jacobian, :data:`JACOBIANS`), then ``<robot>_casadi.c``,
         ``<robot>_casadi.h``, ``<robot>_casadi_adapter.c`` and ``.h``, and the
         ``kg_common.h`` the adapter header includes.
     """

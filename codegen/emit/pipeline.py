@@ -131,7 +131,8 @@ def render_files(model: DynamicsModel, programs: list[Program]) -> dict[str, str
         f"{name}.h": render("c/dynamics.h.j2", c_spec),
         f"{name}.c": render("c/dynamics.c.j2", c_spec),
         f"{name}_simd.h": render("c/simd.h.j2", Context(
-            man, tuple(simd_function(sig, prog) for sig, prog in pairs))),
+            man, tuple(simd_function(sig, prog) for sig, prog in pairs
+                       if not prog.more_outputs))),  # several outputs: scalar
         extension.sources[0]: render("c/extension.c.j2", Context(
             man, module=extension.module, header=f"{name}.h",
             extra={"simd_header": f"{name}_simd.h"})),
@@ -142,6 +143,8 @@ def render_files(model: DynamicsModel, programs: list[Program]) -> dict[str, str
         manifest.FILE_NAME: man.to_json(),
         **{fixed: fixed_c(fixed) for fixed in FIXED_C},
     }
+    if any(p.more_outputs for p in programs):   # several outputs (derivatives): the split
+        files["kg_outputs.h"] = (TEMPLATES / "c" / "kg_outputs.h").read_text(encoding="utf-8")
     laws = simulation_laws(man)
     if laws:
         gains = set(laws.values())
