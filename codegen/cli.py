@@ -173,7 +173,7 @@ def _print_equations(robots: tuple[str, ...], names: tuple[str, ...], latex: boo
 @click.option("--compile/--no-compile", "compile_", default=True, show_default=True,
               help="Compile the C into the extension cache right away.")
 @click.option("--derivatives/--no-derivatives", default=None,
-              help="Generate the derivative functions (dtau, dqdd, linearize) "
+              help="Generate the derivative functions (dtau/dx, dqdd/dx) "
                    "[default: the description's [codegen] derivatives, shipped: panda].")
 @click.option("--urdf", "urdf_file", type=click.Path(dir_okay=False, exists=True, path_type=Path),
               help="Also (or, without ROBOTS, only) generate the serial chain of this URDF file.")

@@ -6,9 +6,9 @@
 over T = 1 s in N = 50 intervals, x = (q, q̇), u = τ. Two builds of the same NLP:
 
 - ``generated``: an RK4 step composed of four calls of the package's serialized
-  ``forward_dynamics`` casadi.Function (:func:`sim.rk4.casadi_rk4_step`), which carries
-  the generated ``forward_dynamics_derivatives`` as its Jacobian (IPOPT's constraint
-  Jacobian chains the generated derivatives);
+  ``forward_dynamics`` casadi.Function given the generated ``forward_dynamics_derivatives``
+  as its Jacobian (:func:`sim.rk4.with_generated_jacobian`, :func:`sim.rk4.casadi_rk4_step`;
+  IPOPT's constraint Jacobian chains the generated derivatives);
 - ``casadi-ad``: RK4 written here in CasADi SX on the SX of ``forward_dynamics``,
   differentiated by CasADi's AD (no generated derivatives).
 
@@ -69,7 +69,7 @@ def solve(build: str = "generated", robot: str = "panda", intervals: int = 50,
     functions = package.PACKAGE.casadi_functions()
     dt = horizon / intervals
     if build == "generated":
-        step = rk4.casadi_rk4_step(functions["forward_dynamics"], n, p)
+        step = rk4.casadi_rk4_step(rk4.with_generated_jacobian(functions), n, p)
 
         def dynamics(x, u):
             return step(x, u, dt)

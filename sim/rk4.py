@@ -1,12 +1,13 @@
-"""One classical Runge-Kutta step of a generated package's dynamics, and its Jacobian, composed
-at run time from the generated ``forward_dynamics`` and ``linearize`` (no generated RK4 code).
+"""Compositions of a generated package's derivative functions, at run time (no generated code):
+the linearization, one classical Runge-Kutta step and its Jacobian, and for CasADi the
+``forward_dynamics`` Function with the generated derivatives as its Jacobian.
 
 With x = (q, q̇), u = τ held over the step, f(x, u) = (q̇, q̈(q, q̇, τ)):
 
     k₁ = f(x),  k₂ = f(x + dt/2 k₁),  k₃ = f(x + dt/2 k₂),  k₄ = f(x + dt k₃)
     x⁺ = x + dt/6 (k₁ + 2k₂ + 2k₃ + k₄)
 
-and by the chain rule through the stages, with Aᵢ, Bᵢ = ``linearize`` at stage i's state,
+and by the chain rule through the stages, with Aᵢ, Bᵢ = :func:`linearize` at stage i's state,
 J₁ = [I 0], ∂kᵢ = Aᵢ Jᵢ + [0 Bᵢ], J₍ᵢ₊₁₎ = [I 0] + cᵢ dt ∂kᵢ (c = 1/2, 1/2, 1),
 ∂x⁺/∂(x, u) = [I 0] + dt/6 (∂k₁ + 2∂k₂ + 2∂k₃ + ∂k₄). Every function takes a leading batch
 shape (numpy broadcasting), ``dt`` a float.
@@ -18,7 +19,8 @@ from types import ModuleType
 
 import numpy as np
 
-__all__ = ["casadi_rk4_step", "rk4_step", "rk4_step_jacobian"]
+__all__ = ["casadi_rk4_step", "linearize", "rk4_step", "rk4_step_jacobian",
+           "with_generated_jacobian"]
 
 _C = (0.5, 0.5, 1.0)
 _W = (1.0, 2.0, 2.0, 1.0)
@@ -28,6 +30,20 @@ def _f(package: ModuleType, x: np.ndarray, u: np.ndarray, n: int, **params) -> n
     return np.concatenate([x[..., n:], package.forward_dynamics(
         np.ascontiguousarray(x[..., :n]), np.ascontiguousarray(x[..., n:]), u, **params)],
         axis=-1)
+
+
+def linearize(package: ModuleType, q, qd, tau, **params):
+    """A = ∂f/∂x (2n × 2n), B = ∂f/∂u (2n × n) of ẋ = f(x, u) = (q̇, q̈(q, q̇, τ)):
+    A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]], B = [[0], [∂q̈/∂τ]], from forward_dynamics_derivatives."""
+    dq, dqd, dtau = package.forward_dynamics_derivatives(q, qd, tau, **params)
+    n = dq.shape[-1]
+    batch = dq.shape[:-2]
+    a = np.zeros((*batch, 2 * n, 2 * n))
+    a[..., :n, n:] = np.eye(n)
+    a[..., n:, :n], a[..., n:, n:] = dq, dqd
+    b = np.zeros((*batch, 2 * n, n))
+    b[..., n:, :] = dtau
+    return a, b
 
 
 def rk4_step(package: ModuleType, x, u, dt: float, **params) -> np.ndarray:
@@ -44,7 +60,7 @@ def rk4_step(package: ModuleType, x, u, dt: float, **params) -> np.ndarray:
 
 
 def rk4_step_jacobian(package: ModuleType, x, u, dt: float, **params):
-    """(x⁺, ∂x⁺/∂x (2n × 2n), ∂x⁺/∂u (2n × n)) of one RK4 step, from four ``linearize``."""
+    """(x⁺, ∂x⁺/∂x (2n × 2n), ∂x⁺/∂u (2n × n)) of one RK4 step, from four :func:`linearize`."""
     n = package.DOF
     x, u = np.asarray(x, float), np.asarray(u, float)
     eye = np.zeros((3 * n, 3 * n))[: 2 * n]
@@ -54,7 +70,7 @@ def rk4_step_jacobian(package: ModuleType, x, u, dt: float, **params):
     for i in range(4):
         q, qd = np.ascontiguousarray(z[..., :n]), np.ascontiguousarray(z[..., n:])
         k = np.concatenate([qd, package.forward_dynamics(q, qd, u, **params)], axis=-1)
-        a, b = package.linearize(q, qd, u, **params)
+        a, b = linearize(package, q, qd, u, **params)
         dk = a @ jz
         dk[..., 2 * n:] += b
         total, dtotal = total + _W[i] * k, dtotal + _W[i] * dk
@@ -64,10 +80,40 @@ def rk4_step_jacobian(package: ModuleType, x, u, dt: float, **params):
     return x + dt / 6 * total, jac[..., : 2 * n], jac[..., 2 * n:]
 
 
+def with_generated_jacobian(functions: dict):
+    """The package's ``forward_dynamics`` casadi.Function (of :meth:`casadi_functions`) as an
+    MX Function whose Jacobian is ``forward_dynamics_derivatives``' (the option
+    ``custom_jacobian``): CasADi's ``jacobian``, and so IPOPT through ``nlpsol``, evaluate
+    the generated derivatives. The runtime parameters ``p`` (no generated block) get
+    CasADi's AD of forward_dynamics."""
+    import casadi
+
+    primal, derivative = functions["forward_dynamics"], functions["forward_dynamics_derivatives"]
+    blocks = {"q": 0, "qd": 1, "tau": 2}
+    names = primal.name_in()
+    inputs = [casadi.MX.sym(name, primal.size1_in(k)) for k, name in enumerate(names)]
+    out_name = primal.name_out(0)
+    nominal = casadi.MX.sym(f"out_{out_name}", primal.size1_out(0))
+    given = derivative(*inputs)
+    given = given if isinstance(given, (list, tuple)) else [given]
+    m = primal.size1_out(0)
+    jacobians = []
+    for k, name in enumerate(names):
+        if name in blocks:  # row-major flat m × width -> the matrix
+            jacobians.append(casadi.reshape(given[blocks[name]], primal.size1_in(k), m).T)
+        else:
+            jacobians.append(casadi.jacobian(primal(*inputs), inputs[k]))
+    jac = casadi.Function(f"jac_{primal.name()}", [*inputs, nominal], jacobians,
+                          [*names, f"out_{out_name}"], [f"jac_{out_name}_{n}" for n in names])
+    return casadi.Function(primal.name(), inputs, [primal(*inputs)], names, [out_name],
+                           {"custom_jacobian": jac, "jac_penalty": 0})
+
+
 def casadi_rk4_step(forward_dynamics, n: int, p=None):
     """``casadi.Function`` (x, u, dt) -> x⁺ of one RK4 step, an MX graph of four calls of
-    the package's serialized ``forward_dynamics`` Function (which carries the generated
-    derivatives as its Jacobian, so CasADi's AD of this step evaluates them)."""
+    ``forward_dynamics`` (give :func:`with_generated_jacobian`'s, and CasADi's AD of this
+    step evaluates the generated derivatives; the plain one, and it differentiates the
+    forward dynamics itself)."""
     import casadi
 
     x, u, dt = casadi.MX.sym("x", 2 * n), casadi.MX.sym("u", n), casadi.MX.sym("dt")

@@ -1,15 +1,20 @@
 """The derivative functions: Pinocchio's analytical derivatives, finite differences of our
-own functions, and the identities between them (∂q̈/∂τ · M = I, A and B of linearize)."""
+own functions, and the identities between them (∂q̈/∂τ · M = I, A and B of sim.rk4.linearize);
+the RK4 step composed of them (sim.rk4 in numpy and CasADi, kg_rk4.h in C).
+
+Derivatives are opt-in: panda ships with them; planar2 and puma560_friction are
+generated here with them into a temporary folder."""
 
 from __future__ import annotations
 
+import ctypes
 import importlib
 
 import numpy as np
 import pinocchio as pin
 import pytest
 import sympy as sp
-from conftest import SHIPPED
+from generation import generate_into, import_generated
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pinocchio_reference import pinocchio_model
@@ -18,7 +23,8 @@ from random_robots import random_robot
 from codegen.emit.derivative_programs import derivative_programs
 from codegen.loaders import load_robot
 from codegen.recursive import derive
-from sim import numeric
+from sim import numeric, rk4
+from sim.build import compile_shared
 
 RTOL = 1e-9
 
@@ -29,8 +35,29 @@ def close(ours, ref, rtol, what):
     assert err <= rtol, f"{what}: relative error {err:.2e} > {rtol:.0e}"
 
 
-def package(name: str):
-    return importlib.import_module(f"generated.{name}")
+#: robots generated here with derivatives (name -> with CasADi); panda ships with them
+GENERATED_HERE = {"planar2": True, "puma560_friction": False}
+WITH_DERIVATIVES = ["panda", *GENERATED_HERE]
+
+
+@pytest.fixture(scope="module")
+def derivative_root(tmp_path_factory):
+    root = tmp_path_factory.mktemp("derivatives")
+    for name, casadi in GENERATED_HERE.items():
+        generate_into(root, name, casadi=casadi, derivatives=True)
+    return root
+
+
+@pytest.fixture(scope="module")
+def package(derivative_root):
+    cache = {}
+
+    def load(name: str):
+        if name not in cache:
+            cache[name] = (importlib.import_module(f"generated.{name}") if name == "panda"
+                           else import_generated(derivative_root, name))
+        return cache[name]
+    return load
 
 
 def friction_slope(robot, qd):
@@ -57,8 +84,8 @@ def pinocchio_derivatives(pm, q, qd, qdd):
     return dq.copy(), dv.copy(), tau, data.ddq_dq.copy(), data.ddq_dv.copy(), minv
 
 
-@pytest.mark.parametrize("name", SHIPPED)
-def test_generated_derivatives_match_pinocchio(name, rng):
+@pytest.mark.parametrize("name", WITH_DERIVATIVES)
+def test_generated_derivatives_match_pinocchio(name, rng, package):
     """∂τ = computeRNEADerivatives, ∂q̈ = computeABADerivatives (with armature); Pinocchio
     has no joint friction: ours adds diag(∂τ_f/∂q̇) to ∂τ/∂q̇, checked apart."""
     pkg, robot = package(name), load_robot(name)
@@ -79,8 +106,8 @@ def test_generated_derivatives_match_pinocchio(name, rng):
 
 
 @pytest.mark.parametrize("name", ["planar2", "puma560_friction", "panda"])
-def test_derivatives_match_central_differences_of_our_functions(name, rng):
-    """∂τ, ∂q̈, A, B and the RK4 Jacobian against central differences (1e-6)."""
+def test_derivatives_match_central_differences_of_our_functions(name, rng, package):
+    """∂τ, ∂q̈, A, B and the RK4 Jacobian (sim.rk4) against central differences (1e-6)."""
     pkg = package(name)
     n, h, tol = pkg.DOF, 1e-6, 1e-6
     q, qd, qdd = rng.uniform(-1, 1, size=(3, n))
@@ -102,7 +129,7 @@ def test_derivatives_match_central_differences_of_our_functions(name, rng):
     close(fq, jac(lambda x: pkg.forward_dynamics(x, qd, tau), q), tol, "dqdd/dq")
     close(fv, jac(lambda x: pkg.forward_dynamics(q, x, tau), qd), tol, "dqdd/dqd")
     close(ft, jac(lambda x: pkg.forward_dynamics(q, qd, x), tau), tol, "dqdd/dtau")
-    a, b = pkg.linearize(q, qd, tau)
+    a, b = rk4.linearize(pkg, q, qd, tau)
     x = np.concatenate([q, qd])
 
     def f(xx, u):
@@ -110,19 +137,19 @@ def test_derivatives_match_central_differences_of_our_functions(name, rng):
 
     close(a, jac(f, x, tau), tol, "A")
     close(b, jac(lambda u: f(x, u), tau), tol, "B")
-    dt = np.array([0.01])
-    x_next, jx, ju = pkg.rk4_step_jacobian(x, tau, dt)
-    close(x_next, pkg.rk4_step(x, tau, dt), 1e-14, "rk4 x+")
-    close(jx, jac(lambda xx: pkg.rk4_step(xx, tau, dt), x), tol, "dx+/dx")
-    close(ju, jac(lambda u: pkg.rk4_step(x, u, dt), tau), tol, "dx+/du")
+    dt = 0.01
+    x_next, jx, ju = rk4.rk4_step_jacobian(pkg, x, tau, dt)
+    close(x_next, rk4.rk4_step(pkg, x, tau, dt), 1e-14, "rk4 x+")
+    close(jx, jac(lambda xx: rk4.rk4_step(pkg, xx, tau, dt), x), tol, "dx+/dx")
+    close(ju, jac(lambda u: rk4.rk4_step(pkg, x, u, dt), tau), tol, "dx+/du")
     k1 = f(x, tau)
-    k2 = f(x + dt[0] / 2 * k1, tau)
-    k3 = f(x + dt[0] / 2 * k2, tau)
-    k4 = f(x + dt[0] * k3, tau)
-    close(x_next, x + dt[0] / 6 * (k1 + 2 * k2 + 2 * k3 + k4), 1e-12, "rk4 formula")
+    k2 = f(x + dt / 2 * k1, tau)
+    k3 = f(x + dt / 2 * k2, tau)
+    k4 = f(x + dt * k3, tau)
+    close(x_next, x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), 1e-12, "rk4 formula")
 
 
-def test_sgn_friction_differentiates_to_zero_away_from_rest(rng):
+def test_sgn_friction_differentiates_to_zero_away_from_rest(rng, package):
     """puma560_friction's sgn Coulomb terms add only F_v to ∂τ/∂q̇ (their derivative is 0)."""
     robot = load_robot("puma560_friction")
     sgn = [i for i, j in enumerate(robot.resolved().joints)
@@ -137,7 +164,7 @@ def test_sgn_friction_differentiates_to_zero_away_from_rest(rng):
     close((ours - dv)[:, sgn], np.diag(fv)[:, sgn], RTOL, "sgn friction")
 
 
-def test_tuples_batches_out_and_the_numpy_backend(rng):
+def test_tuples_batches_out_and_the_numpy_backend(rng, package):
     """Several outputs: a tuple; batched; out= a tuple, filled in place; numpy agrees."""
     pkg = package("planar2")
     q, qd, tau = rng.uniform(-1, 1, size=(3, 5, 2))
@@ -164,8 +191,9 @@ def test_tuples_batches_out_and_the_numpy_backend(rng):
             backend(q, qd, tau, out=(out[0], out[1], np.empty((5, 4))))
 
 
-def test_casadi_functions_carry_the_generated_jacobian(rng):
-    """The serialized forward_dynamics and rk4_step give the generated derivatives to AD."""
+def test_casadi_functions_carry_the_generated_jacobian(rng, package):
+    """The serialized forward_dynamics gives the generated derivatives to AD, also through
+    the RK4 step composed of it (sim.rk4.casadi_rk4_step)."""
     import casadi
 
     pkg = package("planar2")
@@ -173,13 +201,14 @@ def test_casadi_functions_carry_the_generated_jacobian(rng):
     p = list(pkg.PACKAGE.manifest.param_defaults)
     x = casadi.MX.sym("x", 4)
     u = casadi.MX.sym("u", 2)
-    jac = casadi.Function("j", [x, u], [casadi.jacobian(fns["rk4_step"](x, u, 0.01, p), x)])
+    fd = rk4.with_generated_jacobian(fns)
+    step = rk4.casadi_rk4_step(fd, 2, p)
+    jac = casadi.Function("j", [x, u], [casadi.jacobian(step(x, u, 0.01), x)])
     x0, u0 = rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 2)
-    _, jx, _ = pkg.rk4_step_jacobian(x0, u0, [0.01])
+    _, jx, _ = rk4.rk4_step_jacobian(pkg, x0, u0, 0.01)
     close(np.array(jac(x0, u0)), jx, 1e-12, "rk4_step's casadi Jacobian")
     q = casadi.MX.sym("q", 2)
-    jq = casadi.Function("j", [q], [casadi.jacobian(fns["forward_dynamics"](q, u0[:2] * 0,
-                                                                            u0, p), q)])
+    jq = casadi.Function("j", [q], [casadi.jacobian(fd(q, u0[:2] * 0, u0, p), q)])
     fq, _, _ = pkg.forward_dynamics_derivatives(x0[:2], np.zeros(2), u0)
     close(np.array(jq(x0[:2])), fq, 1e-12, "forward_dynamics' casadi Jacobian")
 
@@ -219,3 +248,49 @@ def test_random_chains_with_prismatic_joints_match_pinocchio(seed, dof):
     close(fq, aq, RTOL, "random dqdd/dq")
     close(fv, av, RTOL, "random dqdd/dqd")
     close(ft, minv, RTOL, "random dqdd/dtau")
+
+
+def test_kg_rk4_in_c_matches_the_numpy_composition(package, derivative_root, tmp_path, rng):
+    """<robot>_rk4_step(_jacobian) of kg_rk4.h (the package's C on its own) = sim.rk4."""
+    pkg = package("planar2")
+    folder = derivative_root / "planar2"
+    lib = ctypes.CDLL(str(compile_shared([folder / "planar2.c"], tmp_path / "libp2.so",
+                                         include_dirs=[folder])))
+    x, u = rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 2)
+    dt, p = np.array([0.02]), np.array(pkg.PACKAGE.manifest.param_defaults)
+    x_next, jx, ju = np.empty(4), np.empty((4, 4)), np.empty((4, 2))
+
+    def ptr(a):
+        return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+    lib.planar2_rk4_step_jacobian(ptr(x), ptr(u), ptr(dt), ptr(p), ptr(x_next), ptr(jx),
+                                  ptr(ju))
+    ref = rk4.rk4_step_jacobian(pkg, x, u, 0.02)
+    for ours, theirs, what in zip((x_next, jx, ju), ref, ("x+", "dx+/dx", "dx+/du"),
+                                  strict=True):
+        close(ours, theirs, 1e-13, f"kg_rk4 {what}")
+    step = np.empty(4)
+    lib.planar2_rk4_step(ptr(x), ptr(u), ptr(dt), ptr(p), ptr(step))
+    np.testing.assert_array_equal(step, x_next)
+
+
+def test_derivatives_are_opt_in(tmp_path):
+    """Without [codegen] derivatives the functions are absent; a bad value is one line."""
+    from codegen.loaders import RobotSpecError, codegen_options
+
+    assert codegen_options("panda") == {"derivatives": True}
+    assert codegen_options("planar2") == {"derivatives": False}
+    source = (load_robot("planar2").source)
+    text = open(source, encoding="utf-8").read()
+    good, bad = tmp_path / "good.toml", tmp_path / "bad.toml"
+    good.write_text(text + "\n[codegen]\nderivatives = true\n", encoding="utf-8")
+    bad.write_text(text + "\n[codegen]\nderivatives = \"yes\"\n", encoding="utf-8")
+    assert codegen_options(good) == {"derivatives": True}
+    assert load_robot(good).dof == 2   # the robot loaders accept the table
+    with pytest.raises(RobotSpecError, match=r"bad\.toml.*codegen\.derivatives.*true or false"):
+        codegen_options(bad)
+    wrong = tmp_path / "wrong.toml"
+    wrong.write_text(text + "\n[codegen]\nderivative = true\n", encoding="utf-8")
+    with pytest.raises(RobotSpecError, match=r"unknown key.*derivatives"):
+        codegen_options(wrong)
+    names = set(importlib.import_module("generated.planar2").PACKAGE.function_names)
+    assert not names & {"inverse_dynamics_derivatives", "forward_dynamics_derivatives"}

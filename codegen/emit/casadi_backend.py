@@ -35,12 +35,6 @@ CODEGEN_OPTIONS = {
     "with_header": True,
 }
 
-#: Functions whose serialized ``casadi.Function`` carries the generated Jacobian: name ->
-#: (derivative function, {input: index of its block among the derivative's outputs}).
-JACOBIANS = {
-    "forward_dynamics": ("forward_dynamics_derivatives", {"q": 0, "qd": 1, "tau": 2}),
-}
-
 ADAPTER_TEMPLATE = "c/casadi_adapter.c.j2"
 ADAPTER_HEADER_TEMPLATE = "c/casadi_adapter.h.j2"
 
@@ -235,36 +229,6 @@ def to_casadi(program: Program, name: str | None = None) -> casadi.Function:
     return _function(name or program.name, program, inputs, output)
 
 
-def with_jacobian(primal: casadi.Function, derivative: casadi.Function,
-                  blocks: dict[str, int]) -> casadi.Function:
-    """``primal`` (one output) as an MX Function whose Jacobian is ``derivative``'s.
-
-    ``derivative`` takes the same inputs and returns, at output ``blocks[name]``, the
-    row-major flat ∂out/∂name; CasADi's ``jacobian``, and so IPOPT through ``nlpsol``,
-    then evaluate the generated derivative (the ``custom_jacobian`` option, kept by
-    ``save``/``load``). Inputs without a block (``dt``, ``p``) get CasADi's AD of
-    ``primal``, a few directions.
-    """
-    names = primal.name_in()
-    inputs = [casadi.MX.sym(name, primal.size1_in(k)) for k, name in enumerate(names)]
-    out_name = primal.name_out(0)
-    nominal = casadi.MX.sym(f"out_{out_name}", primal.size1_out(0))
-    given = derivative(*inputs)
-    given = given if isinstance(given, (list, tuple)) else [given]
-    m = primal.size1_out(0)
-    jacobians = []
-    for k, name in enumerate(names):
-        width = primal.size1_in(k)
-        if name in blocks:  # row-major flat m × width -> the matrix
-            jacobians.append(casadi.reshape(given[blocks[name]], width, m).T)
-        else:
-            jacobians.append(casadi.jacobian(primal(*inputs), inputs[k]))
-    jac = casadi.Function(f"jac_{primal.name()}", [*inputs, nominal], jacobians,
-                          [*names, f"out_{out_name}"], [f"jac_{out_name}_{n}" for n in names])
-    return casadi.Function(primal.name(), inputs, [primal(*inputs)], names, [out_name],
-                           {"custom_jacobian": jac, "jac_penalty": 0})
-
-
 def casadi_operations(f: casadi.Function) -> int:
     """Instructions of an SX Function that compute: not input, output or constant loads."""
     skip = {casadi.OP_INPUT, casadi.OP_OUTPUT, casadi.OP_CONST, casadi.OP_PARAMETER}
@@ -310,8 +274,7 @@ def write_casadi(programs: Iterable[Program], manifest: Manifest, folder: Path) 
     Returns
     -------
     list of Path
-        ``<robot>_<name>.casadi`` per program (``forward_dynamics`` carrying
-        the generated Jacobian, :data:`JACOBIANS`), then ``<robot>_casadi.c``,
+        ``<robot>_<name>.casadi`` per program, then ``<robot>_casadi.c``,
         ``<robot>_casadi.h``, ``<robot>_casadi_adapter.c`` and ``.h``, and the
         ``kg_common.h`` the adapter header includes.
     """
@@ -323,20 +286,14 @@ def write_casadi(programs: Iterable[Program], manifest: Manifest, folder: Path) 
     generator = casadi.CodeGenerator(unit, CODEGEN_OPTIONS)
     written: list[Path] = []
     functions = []
-    plain: dict[str, casadi.Function] = {}
     for program, signature in zip(programs, signatures.functions, strict=True):
         inputs, output = program_sx(program)
-        plain[program.name] = _function(program.name, program, inputs, output)
+        path = folder / f"{robot_name}_{program.name}.casadi"
+        _function(program.name, program, inputs, output).save(str(path))
+        written.append(path)
         impl = _function(f"{unit}_{program.name}_impl", program, inputs, output)
         generator.add(impl)
         functions.append(adapter_function(signature, impl))
-    for name, f in plain.items():
-        derivative, blocks = JACOBIANS.get(name, (None, {}))
-        if derivative in plain:
-            f = with_jacobian(f, plain[derivative], blocks)
-        path = folder / f"{robot_name}_{name}.casadi"
-        f.save(str(path))
-        written.append(path)
     generator.generate(str(folder) + "/")
     written += [folder / f"{unit}.c", folder / f"{unit}.h"]
     spec = Context(signatures, tuple(functions), module=f"{unit}.c", header=f"{unit}.h")

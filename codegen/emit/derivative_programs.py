@@ -5,7 +5,6 @@ function                       inputs              outputs
 =============================  ==================  ======================================
 inverse_dynamics_derivatives   q, qd, qdd, p       ∂τ/∂q, ∂τ/∂q̇ (n × n each; ∂τ/∂q̈ = M)
 forward_dynamics_derivatives   q, qd, tau, p       ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ = M⁻¹ (n × n each)
-linearize                      q, qd, tau, p       A (2n × 2n), B (2n × n) of ẋ = f(x, u)
 =============================  ==================  ======================================
 
 with x = (q, q̇), u = τ, ẋ = f(x, u) = (q̇, q̈(q, q̇, τ)); matrices are row-major, row i
@@ -18,10 +17,11 @@ Method (chosen by operation count, see README "Derivatives"): ∂τ is the rever
 once) of the recursive Newton-Euler straight-line program, symbolically with its exact
 zeros, then one CSE with τ itself. ∂q̈ uses ID(q, q̇, FD(q, q̇, τ)) = τ:
 ∂q̈/∂x = −M⁻¹ ∂τ/∂x at q̈ = FD(q, q̇, τ), ∂q̈/∂τ = M⁻¹, reusing forward_dynamics' LDLᵀ
-factors for the 3n right-hand sides. An RK4 step and its Jacobian are not generated
-straight-line code (60k operations for panda): they compose forward_dynamics and
-linearize at run time, four stages (``kg_rk4.h`` in C, :mod:`sim.rk4` in numpy and
-CasADi).
+factors for the 3n right-hand sides. Not generated, to keep the package small (they
+are compositions of these): the linearization A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]],
+B = [[0], ∂q̈/∂τ] (the same operations as forward_dynamics_derivatives), an RK4 step and
+its Jacobian (60767 operations for panda as one straight line); they are composed at
+run time (``kg_rk4.h`` in C, :mod:`sim.rk4` in numpy and CasADi).
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from codegen.symbols import vector
 
 Defs = list[tuple[sp.Symbol, sp.Expr]]
 
-FUNCTION_NAMES = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives", "linearize")
+FUNCTION_NAMES = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
 
 
 def _split(definitions: Sequence[tuple[sp.Symbol, sp.Expr]], symbols) -> tuple[Defs, Defs]:
@@ -95,7 +95,7 @@ class ForwardDerivatives:
 
 
 def derivative_programs(model: DynamicsModel) -> list[Program]:
-    """The three derivative functions of ``model`` (see the module docstring)."""
+    """The two derivative functions of ``model`` (see the module docstring)."""
     n = model.robot.dof
     vec, sq = (n,), (n, n)
     tau = vector("tau", n)
@@ -131,15 +131,6 @@ def derivative_programs(model: DynamicsModel) -> list[Program]:
          (Argument("dqdd_dtau", sq, "dqdd_i/dtau_j = (M^-1)_ij"),
           _square(fd.dtau, slice(None)))]))
 
-    a, b = _state_jacobians(fd)
-    programs.append(build_outputs(
-        "linearize",
-        f"A = df/dx, B = df/du of xdot = f(x, u) = (qd, qdd(q, qd, tau)), x = (q, qd), "
-        f"u = tau{terms}.",
-        [q_arg, qd_arg, tau_arg, *params], fd.definitions,
-        [(Argument("A", (2 * n, 2 * n), "df_i/dx_j"), [e for row in a for e in row]),
-         (Argument("B", (2 * n, n), "df_i/du_j"), [e for row in b for e in row])]))
-
     return programs
 
 
@@ -151,12 +142,3 @@ def _terms(model: DynamicsModel) -> str:
     if robot.has_armature:
         text += ", armature in M"
     return text
-
-
-def _state_jacobians(fd: ForwardDerivatives) -> tuple[list[list], list[list]]:
-    """A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]], B = [[0], [∂q̈/∂τ]] (rows of expressions)."""
-    n = len(fd.qdd)
-    a = [[sp.S.One if j == n + i else sp.S.Zero for j in range(2 * n)] for i in range(n)]
-    a += [list(fd.dq[i]) + list(fd.dqd[i]) for i in range(n)]
-    b = [[sp.S.Zero] * n for _ in range(n)] + [list(fd.dtau[i]) for i in range(n)]
-    return a, b

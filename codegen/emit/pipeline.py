@@ -145,7 +145,7 @@ def render_files(model: DynamicsModel, programs: list[Program]) -> dict[str, str
     }
     if any(p.more_outputs for p in programs):   # several outputs (derivatives): the split
         files["kg_outputs.h"] = (TEMPLATES / "c" / "kg_outputs.h").read_text(encoding="utf-8")
-    if "linearize" in man.function_names:   # derivatives: the RK4 composition in C
+    if "forward_dynamics_derivatives" in man.function_names:   # the RK4 composition in C
         files["kg_rk4.h"] = (TEMPLATES / "c" / "kg_rk4.h").read_text(encoding="utf-8")
     laws = simulation_laws(man)
     if laws:

@@ -4,7 +4,7 @@ Rows, for one robot (``python -m sim.bench.derivatives --robot panda``):
 
 - ``jinja-c``: the generated C in the C timing loop (``templates/c/bench_loop.c.j2``);
 - ``casadi-ad-c``: CasADi's AD of our own graph (``casadi.jacobian`` of the SX of
-  ``inverse_dynamics`` / ``forward_dynamics`` / ``rk4_step``), compiled to C by
+  ``inverse_dynamics`` / ``forward_dynamics``), compiled to C by
   ``casadi.CodeGenerator`` and timed in the same loop behind the same adapter;
 - ``pinocchio-cpp``: ``computeRNEADerivatives`` / ``computeABADerivatives`` in the C++
   loop (``templates/cpp/pinocchio_loop.cpp.j2``);
@@ -45,7 +45,6 @@ from sim.bench.timing import time_call
 AD_OF = {
     "inverse_dynamics_derivatives": ("inverse_dynamics", ("q", "qd")),
     "forward_dynamics_derivatives": ("forward_dynamics", ("q", "qd", "tau")),
-    "rk4_step_jacobian": ("rk4_step", ("x", "u")),
 }
 #: derivative function -> Pinocchio counterpart (C++ loop name = ours, Python call)
 PINOCCHIO = {"inverse_dynamics_derivatives": "computeRNEADerivatives",
@@ -53,8 +52,7 @@ PINOCCHIO = {"inverse_dynamics_derivatives": "computeRNEADerivatives",
 #: The statistic of the repeats: on a loaded machine, the minimum of many short repeats
 #: (``--repeats 41 --target-ms 1``) is the one least disturbed by other processes.
 STAT = min
-FUNCTIONS = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives", "linearize",
-             "rk4_step", "rk4_step_jacobian")
+FUNCTIONS = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
 
 
 def _case(robot: str, names) -> cases.Case:
@@ -66,11 +64,6 @@ def _case(robot: str, names) -> cases.Case:
         table[name] = cases.Function(name, list(f.input_names), {a.name: a.size for a in f.inputs},
                                      f.output.shape, f.operations)
     states = cases.draw_states(man, cases.POOL)
-    rng = np.random.default_rng(cases.SEED + 1)
-    states["x"] = np.concatenate([states["q"], states["qd"]], axis=1)
-    states["u"] = states["tau"]
-    states["dt"] = np.full((len(states["q"]), 1), 0.01)
-    del rng
     return cases.Case(robot, package, load_robot(robot), table, states)
 
 
@@ -93,8 +86,6 @@ def casadi_ad_folder(case: cases.Case, folder: Path, wanted=tuple(AD_OF)) -> Sim
         ours = man.function(name)
         blocks = [casadi.densify(casadi.vec(casadi.jacobian(out, inputs[primal.index_in(w)]).T))
                   for w in wrt]  # dense, row-major: the adapter's flat arrays
-        if name == "rk4_step_jacobian":
-            blocks = [out, *blocks]
         impl = casadi.Function(f"{unit}_{name}_impl", inputs, blocks)
         generator.add(impl)
         sig = dataclasses.replace(ours, c_name=f"{man.robot}_casadi_{name}")
