@@ -29,6 +29,8 @@ Functions:
     standard_parameters() -> shape (70,): Standard parameters pi of the description (70): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
     base_regressor(q, qd, qdd) -> shape (7, 43): Base regressor Y1 (43 independent columns of Y, rank tolerance 3.1e-14): tau = Y1 pi_b.
     base_parameters(pi) -> shape (43,): Base parameters pi_b = pi1 + K pi2 (43 of 70; K exact).
+    inverse_dynamics_derivatives(q, qd, qdd) -> (dtau_dq (7, 7), dtau_dqd (7, 7)): dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q) (dtau/dqdd = M).
+    forward_dynamics_derivatives(q, qd, tau) -> (dqdd_dq (7, 7), dqdd_dqd (7, 7), dqdd_dtau (7, 7)): dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, LDL^T.
 """
 
 from sim.loader import load_package
@@ -54,6 +56,8 @@ regressor = PACKAGE.function("regressor")
 standard_parameters = PACKAGE.function("standard_parameters")
 base_regressor = PACKAGE.function("base_regressor")
 base_parameters = PACKAGE.function("base_parameters")
+inverse_dynamics_derivatives = PACKAGE.function("inverse_dynamics_derivatives")
+forward_dynamics_derivatives = PACKAGE.function("forward_dynamics_derivatives")
 _JACOBIANS = {"world": jacobian_world, "local": jacobian_local,
               "local_world_aligned": jacobian_local_world_aligned}
 
@@ -89,5 +93,7 @@ __all__ = [
     "standard_parameters",
     "base_regressor",
     "base_parameters",
+    "inverse_dynamics_derivatives",
+    "forward_dynamics_derivatives",
     "jacobian",
 ]

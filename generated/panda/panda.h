@@ -165,6 +165,34 @@ void panda_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT
  * Operations: 109. */
 void panda_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out);
 
+/* dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q) (dtau/dqdd = M).
+ *   q[7]: joint positions [rad or m]
+ *   qd[7]: joint velocities
+ *   qdd[7]: joint accelerations
+ *   p[1]: runtime parameters (g)
+ *   dtau_dq[49]: dtau_dq, shape 7x7 (dtau_i/dq_j)
+ *   dtau_dqd[49]: dtau_dqd, shape 7x7 (dtau_i/dqd_j)
+ * Operations: 7106. */
+void panda_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT dtau_dq, double *KG_RESTRICT dtau_dqd);
+
+/* dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, LDL^T.
+ *   q[7]: joint positions [rad or m]
+ *   qd[7]: joint velocities
+ *   tau[7]: joint torques/forces [N m or N]
+ *   p[1]: runtime parameters (g)
+ *   dqdd_dq[49]: dqdd_dq, shape 7x7 (dqdd_i/dq_j)
+ *   dqdd_dqd[49]: dqdd_dqd, shape 7x7 (dqdd_i/dqd_j)
+ *   dqdd_dtau[49]: dqdd_dtau, shape 7x7 (dqdd_i/dtau_j = (M^-1)_ij)
+ * Operations: 10803. */
+void panda_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau);
+
+/* One classical RK4 step of xdot = (qd, qdd(q, qd, u)), x = (q, qd) (2n), u = tau (n)
+ * held over dt[0] seconds: x_next (2n); with its Jacobian dx_next_dx (2n x 2n) and
+ * dx_next_du (2n x n), row-major. Composed at run time of forward_dynamics and
+ * forward_dynamics_derivatives, four stages (kg_rk4.h). */
+void panda_rk4_step(const double *KG_RESTRICT x, const double *KG_RESTRICT u, const double *KG_RESTRICT dt, const double *KG_RESTRICT p, double *KG_RESTRICT x_next);
+void panda_rk4_step_jacobian(const double *KG_RESTRICT x, const double *KG_RESTRICT u, const double *KG_RESTRICT dt, const double *KG_RESTRICT p, double *KG_RESTRICT x_next, double *KG_RESTRICT dx_next_dx, double *KG_RESTRICT dx_next_du);
+
 KG_EXTERN_C_END
 
 #endif

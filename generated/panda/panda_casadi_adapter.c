@@ -261,3 +261,36 @@ void panda_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTR
     casadi_real w[11];
     (void) panda_casadi_base_parameters_impl(arg, res, 0, w, 0);
 }
+
+/* dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q) (dtau/dqdd = M).
+ *   q[7]: joint positions [rad or m]
+ *   qd[7]: joint velocities
+ *   qdd[7]: joint accelerations
+ *   p[1]: runtime parameters (g)
+ *   dtau_dq[49]: dtau_dq, shape 7x7
+ *   dtau_dqd[49]: dtau_dqd, shape 7x7
+ * CasADi: panda_casadi_inverse_dynamics_derivatives_impl, 6268 operations (6593 instructions). */
+void panda_casadi_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT dtau_dq, double *KG_RESTRICT dtau_dqd)
+{
+    const casadi_real *arg[4] = {q, qd, qdd, p};
+    casadi_real *res[2] = {dtau_dq, dtau_dqd};
+    casadi_real w[378];
+    (void) panda_casadi_inverse_dynamics_derivatives_impl(arg, res, 0, w, 0);
+}
+
+/* dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, LDL^T.
+ *   q[7]: joint positions [rad or m]
+ *   qd[7]: joint velocities
+ *   tau[7]: joint torques/forces [N m or N]
+ *   p[1]: runtime parameters (g)
+ *   dqdd_dq[49]: dqdd_dq, shape 7x7
+ *   dqdd_dqd[49]: dqdd_dqd, shape 7x7
+ *   dqdd_dtau[49]: dqdd_dtau, shape 7x7
+ * CasADi: panda_casadi_forward_dynamics_derivatives_impl, 8972 operations (9395 instructions). */
+void panda_casadi_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau)
+{
+    const casadi_real *arg[4] = {q, qd, tau, p};
+    casadi_real *res[3] = {dqdd_dq, dqdd_dqd, dqdd_dtau};
+    casadi_real w[502];
+    (void) panda_casadi_forward_dynamics_derivatives_impl(arg, res, 0, w, 0);
+}

@@ -9,6 +9,7 @@
 
 #include "panda.h"
 #include "panda_simd.h"
+#include "kg_outputs.h"
 
 /* Default runtime-parameter vector p. */
 static const double kg_param_defaults[1] = {
@@ -1159,6 +1160,185 @@ PyDoc_STRVAR(kg_doc_base_parameters,
     "ndarray\n"
     "    float64 array of shape batch + (43,) (``out`` if given).\n");
 
+/* inverse_dynamics_derivatives: several outputs. panda_inverse_dynamics_derivatives writes them into one packed row (the
+   outputs one after another), which kg_split_outputs (below) cuts into the tuple. */
+static void
+kg_packed_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    panda_inverse_dynamics_derivatives(q, qd, qdd, p, out + 0, out + 49);
+}
+
+/* inverse_dynamics_derivatives -> panda_inverse_dynamics_derivatives */
+static const char *const kg_names_inverse_dynamics_derivatives[] = {
+    "q",
+    "qd",
+    "qdd",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_inverse_dynamics_derivatives[] = {
+    7,
+    7,
+    7,
+    1,
+    0
+};
+static const npy_intp kg_oshape_inverse_dynamics_derivatives[] = {
+    98,
+    0
+};
+static const kg_func kg_desc_inverse_dynamics_derivatives_packed = {
+    "inverse_dynamics_derivatives",
+    4,
+    3,
+    kg_names_inverse_dynamics_derivatives,
+    kg_sizes_inverse_dynamics_derivatives,
+    1,
+    kg_oshape_inverse_dynamics_derivatives,
+    98,
+    3,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, qdd, g, p, out, threads"
+};
+KG_FUNCTION(inverse_dynamics_derivatives_packed, kg_packed_inverse_dynamics_derivatives, 4, x[0], x[1], x[2], x[3], o)
+static const int kg_ondim_inverse_dynamics_derivatives[] = { 2, 2 };
+static const npy_intp kg_oshapes_inverse_dynamics_derivatives[] = { 7, 7, 7, 7 };
+static const npy_intp kg_osizes_inverse_dynamics_derivatives[] = { 49, 49 };
+static PyObject *
+kg_py_inverse_dynamics_derivatives(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
+{
+    return kg_split_outputs(&kg_desc_inverse_dynamics_derivatives_packed, kg_py_inverse_dynamics_derivatives_packed, 2,
+                            kg_ondim_inverse_dynamics_derivatives, kg_oshapes_inverse_dynamics_derivatives,
+                            kg_osizes_inverse_dynamics_derivatives, self, args, nargs, kwnames);
+}
+PyDoc_STRVAR(kg_doc_inverse_dynamics_derivatives,
+    "inverse_dynamics_derivatives($module, q, qd, qdd, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q) (dtau/dqdd = M).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (7,) or (..., 7)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (7,) or (..., 7)\n"
+    "    joint velocities\n"
+    "qdd : array_like, shape (7,) or (..., 7)\n"
+    "    joint accelerations\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : tuple of ndarray, optional\n"
+    "    float64 arrays of shapes batch + (7, 7), batch + (7, 7), filled in place.\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "tuple of ndarray\n"
+    "    dtau_dq: batch + (7, 7), dtau_i/dq_j\n"
+    "    dtau_dqd: batch + (7, 7), dtau_i/dqd_j\n"
+    "    (the arrays of ``out`` if given).\n");
+
+/* forward_dynamics_derivatives: several outputs. panda_forward_dynamics_derivatives writes them into one packed row (the
+   outputs one after another), which kg_split_outputs (below) cuts into the tuple. */
+static void
+kg_packed_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    panda_forward_dynamics_derivatives(q, qd, tau, p, out + 0, out + 49, out + 98);
+}
+
+/* forward_dynamics_derivatives -> panda_forward_dynamics_derivatives */
+static const char *const kg_names_forward_dynamics_derivatives[] = {
+    "q",
+    "qd",
+    "tau",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_forward_dynamics_derivatives[] = {
+    7,
+    7,
+    7,
+    1,
+    0
+};
+static const npy_intp kg_oshape_forward_dynamics_derivatives[] = {
+    147,
+    0
+};
+static const kg_func kg_desc_forward_dynamics_derivatives_packed = {
+    "forward_dynamics_derivatives",
+    4,
+    3,
+    kg_names_forward_dynamics_derivatives,
+    kg_sizes_forward_dynamics_derivatives,
+    1,
+    kg_oshape_forward_dynamics_derivatives,
+    147,
+    3,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, tau, g, p, out, threads"
+};
+KG_FUNCTION(forward_dynamics_derivatives_packed, kg_packed_forward_dynamics_derivatives, 4, x[0], x[1], x[2], x[3], o)
+static const int kg_ondim_forward_dynamics_derivatives[] = { 2, 2, 2 };
+static const npy_intp kg_oshapes_forward_dynamics_derivatives[] = { 7, 7, 7, 7, 7, 7 };
+static const npy_intp kg_osizes_forward_dynamics_derivatives[] = { 49, 49, 49 };
+static PyObject *
+kg_py_forward_dynamics_derivatives(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
+{
+    return kg_split_outputs(&kg_desc_forward_dynamics_derivatives_packed, kg_py_forward_dynamics_derivatives_packed, 3,
+                            kg_ondim_forward_dynamics_derivatives, kg_oshapes_forward_dynamics_derivatives,
+                            kg_osizes_forward_dynamics_derivatives, self, args, nargs, kwnames);
+}
+PyDoc_STRVAR(kg_doc_forward_dynamics_derivatives,
+    "forward_dynamics_derivatives($module, q, qd, tau, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, LDL^T.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (7,) or (..., 7)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (7,) or (..., 7)\n"
+    "    joint velocities\n"
+    "tau : array_like, shape (7,) or (..., 7)\n"
+    "    joint torques/forces [N m or N]\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : tuple of ndarray, optional\n"
+    "    float64 arrays of shapes batch + (7, 7), batch + (7, 7), batch + (7, 7), filled in place.\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "tuple of ndarray\n"
+    "    dqdd_dq: batch + (7, 7), dqdd_i/dq_j\n"
+    "    dqdd_dqd: batch + (7, 7), dqdd_i/dqd_j\n"
+    "    dqdd_dtau: batch + (7, 7), dqdd_i/dtau_j = (M^-1)_ij\n"
+    "    (the arrays of ``out`` if given).\n");
+
 static PyMethodDef kg_methods[] = {
     {"mass_matrix", (PyCFunction)(void (*)(void))kg_py_mass_matrix,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_mass_matrix},
@@ -1196,6 +1376,10 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_base_regressor},
     {"base_parameters", (PyCFunction)(void (*)(void))kg_py_base_parameters,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_base_parameters},
+    {"inverse_dynamics_derivatives", (PyCFunction)(void (*)(void))kg_py_inverse_dynamics_derivatives,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_inverse_dynamics_derivatives},
+    {"forward_dynamics_derivatives", (PyCFunction)(void (*)(void))kg_py_forward_dynamics_derivatives,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_dynamics_derivatives},
     {NULL, NULL, 0, NULL}
 };
 
