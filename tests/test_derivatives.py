@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import importlib
+import json
 
 import numpy as np
 import pinocchio as pin
@@ -294,3 +295,23 @@ def test_derivatives_are_opt_in(tmp_path):
         codegen_options(wrong)
     names = set(importlib.import_module("generated.planar2").PACKAGE.function_names)
     assert not names & {"inverse_dynamics_derivatives", "forward_dynamics_derivatives"}
+
+
+def test_generate_flag_and_a_bad_codegen_table_on_the_command_line(tmp_path):
+    """generate --derivatives adds the functions; a bad [codegen] is one line, no traceback."""
+    from click.testing import CliRunner
+
+    from codegen.cli import main
+
+    args = ["generate", "--no-compile", "--no-casadi", "--out", str(tmp_path)]
+    result = CliRunner().invoke(main, [*args, "--derivatives", "planar2"])
+    assert result.exit_code == 0, result.output
+    manifest = json.loads((tmp_path / "planar2" / "manifest.json").read_text())
+    names = {f["name"] for f in manifest["functions"]}
+    assert {"inverse_dynamics_derivatives", "forward_dynamics_derivatives"} <= names
+    source = open(load_robot("planar2").source, encoding="utf-8").read()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(source + "\n[codegen]\nderivatives = 1\n", encoding="utf-8")
+    result = CliRunner().invoke(main, [*args, str(bad)])
+    assert result.exit_code != 0 and "Traceback" not in result.output
+    assert "codegen.derivatives" in result.output and "true or false" in result.output

@@ -155,12 +155,10 @@ static void twice(const double *x, double *out) { out[0] = 2.0 * x[0]; out[1] = 
 
 static const char *const names[] = {"x", NULL};
 static const npy_intp sizes[] = {2, 0};
-static const int ondim[] = {1};
 static const npy_intp oshape[] = {2, 0};
-static const npy_intp osize[] = {2};
-static const kg_func kg_desc_twice = {"twice", 1, 1, names, sizes, 1, ondim, oshape, osize, -1,
-                                      NULL, 0, NULL, "x, out"};
-KG_FUNCTION(twice, twice, 1, 1, x[0], o[0])
+static const kg_func kg_desc_twice = {"twice", 1, 1, names, sizes, 1, oshape, 2, -1, NULL, 0,
+                                      NULL, "x, out"};
+KG_FUNCTION(twice, twice, 1, x[0], o)
 
 static PyMethodDef methods[] = {
     {"twice", (PyCFunction)(void (*)(void))kg_py_twice, METH_FASTCALL | METH_KEYWORDS, NULL},
