@@ -94,6 +94,12 @@ kg_rk4_step_jacobian(int n, kg_rk4_fd fd, kg_rk4_fdd fdd, const double *p,
         }
         for (i = 0; i < n; ++i) {
             double *row = dk + (n + i) * w;
+            if (s == 0) {   /* J_1 = [I 0]: dk_1's bottom rows are [dq dqd dtau] */
+                memcpy(row, aq + i * n, (size_t)n * sizeof(double));
+                memcpy(row + n, av + i * n, (size_t)n * sizeof(double));
+                memcpy(row + m, bu + i * n, (size_t)n * sizeof(double));
+                continue;
+            }
             for (j = 0; j < w; ++j) {
                 row[j] = j >= m ? bu[i * n + (j - m)] : 0.0;
             }
