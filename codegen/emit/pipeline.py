@@ -101,12 +101,12 @@ def function_signature(robot_name: str, program: Program) -> manifest.Function:
     )
 
 
-def programs_of(model: DynamicsModel, derivatives: bool = False) -> list[Program]:
+def programs_of(model: DynamicsModel) -> list[Program]:
     """Every generated function of a model: dynamics, passivity torque, the control laws,
-    the kinematics, the regressors, then (opt-in) the derivatives."""
+    the kinematics, then the regressors (the opt-in derivatives follow them, see
+    :func:`generate`)."""
     return (dynamics_programs(model) + passivity_programs(model) + control_programs(model)
-            + kinematics_programs(model) + regressor_programs(model)
-            + (derivative_programs(model) if derivatives else []))
+            + kinematics_programs(model) + regressor_programs(model))
 
 
 def simulation_laws(man: manifest.Manifest) -> dict[str, int]:
@@ -196,7 +196,7 @@ def generate(
         with stage("derive"):
             model = with_joint_terms(derive(robot))
         with stage("cse"):
-            programs = programs_of(model, derivatives)
+            programs = programs_of(model) + (derivative_programs(model) if derivatives else [])
         report.operations = {p.name: p.operations for p in programs}
         with stage("emit"):
             for name, text in render_files(model, programs).items():
