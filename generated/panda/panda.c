@@ -9567,15 +9567,14 @@ void panda_forward_dynamics_derivatives(const double *KG_RESTRICT q, const doubl
 #define KG_RK4_MAX_N 7
 #include "kg_rk4.h"
 
-static void
-kg_rk4_fd_(const double *q, const double *qd, const double *tau, const double *p, double *qdd)
+static void kg_rk4_fd_(const double *q, const double *qd, const double *tau, const double *p,
+                       double *qdd)
 {
     panda_forward_dynamics(q, qd, tau, p, qdd);
 }
 
-static void
-kg_rk4_fdd_(const double *q, const double *qd, const double *tau, const double *p, double *dq,
-            double *dqd, double *dtau)
+static void kg_rk4_fdd_(const double *q, const double *qd, const double *tau, const double *p,
+                        double *dq, double *dqd, double *dtau)
 {
     panda_forward_dynamics_derivatives(q, qd, tau, p, dq, dqd, dtau);
 }
