@@ -10,8 +10,9 @@ once each, so shared subexpressions stay shared), then written three ways:
   double *out)``, the flat row-major signature of the Jinja C backend, calling the
   CasADi code with work arrays on the stack (no heap, no static state).
 
-Inputs are column vectors, one per input argument; the output is one dense column
-vector holding the output matrix in row-major order.
+Inputs are column vectors, one per input argument; each output is one dense column
+vector holding the output matrix in row-major order (a Function with several outputs,
+e.g. the derivatives, has one such column per output).
 """
 
 from __future__ import annotations
@@ -176,7 +177,8 @@ def program_sx(program: Program) -> tuple[list[casadi.SX], casadi.SX]:
     inputs
         ``casadi.SX.sym(name, size)`` for each input argument, in order.
     output
-        A dense column of ``output.size`` elements, the row-major output matrix.
+        A dense column of ``output.size`` elements, the row-major output matrix (a list
+        of such columns for a program with several outputs).
     """
     memo: dict[sp.Basic, casadi.SX] = {}
     inputs = []
@@ -188,17 +190,23 @@ def program_sx(program: Program) -> tuple[list[casadi.SX], casadi.SX]:
         if symbol in memo:
             raise CasadiConversionError(f"{program.name}: {symbol} is assigned twice")
         memo[symbol] = sympy_to_sx(expr, memo)
-    out_arg, exprs = program.output
-    output = casadi.vertcat(*(sympy_to_sx(sp.sympify(e), memo) for e in exprs))
-    if output.numel() != out_arg.size or not output.is_dense():
-        raise CasadiConversionError(f"{program.name}: output is not {out_arg.size} dense values")
-    return inputs, output
+    outputs = []
+    for out_arg, exprs in program.outputs:
+        output = casadi.vertcat(*(sympy_to_sx(sp.sympify(e), memo) for e in exprs))
+        if output.numel() != out_arg.size or not output.is_dense():
+            raise CasadiConversionError(
+                f"{program.name}: {out_arg.name} is not {out_arg.size} dense values")
+        outputs.append(output)
+    if len(outputs) > 1:
+        return inputs, outputs
+    return inputs, outputs[0]
 
 
 def _function(name: str, program: Program, inputs: list[casadi.SX],
-              output: casadi.SX) -> casadi.Function:
-    return casadi.Function(name, inputs, [output],
-                           [arg.name for arg, _ in program.inputs], [program.output[0].name])
+              output: casadi.SX | list[casadi.SX]) -> casadi.Function:
+    outputs = output if isinstance(output, list) else [output]
+    return casadi.Function(name, inputs, outputs, [arg.name for arg, _ in program.inputs],
+                           [arg.name for arg, _ in program.outputs])
 
 
 def to_casadi(program: Program, name: str | None = None) -> casadi.Function:

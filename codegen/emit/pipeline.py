@@ -23,6 +23,7 @@ import sympy as sp
 from codegen import manifest
 from codegen.emit.c_backend import c_function
 from codegen.emit.context import Context
+from codegen.emit.derivative_programs import derivative_programs
 from codegen.emit.functions import control_programs, dynamics_programs
 from codegen.emit.kinematics_programs import kinematics_programs
 from codegen.emit.numpy_backend import py_function
@@ -96,12 +97,14 @@ def function_signature(robot_name: str, program: Program) -> manifest.Function:
         inputs=tuple(_argument(arg) for arg, _ in program.inputs),
         output=_argument(program.output[0]),
         operations=program.operations,
+        more_outputs=tuple(_argument(arg) for arg, _ in program.more_outputs),
     )
 
 
 def programs_of(model: DynamicsModel) -> list[Program]:
     """Every generated function of a model: dynamics, passivity torque, the control laws,
-    the kinematics, then the regressors."""
+    the kinematics, then the regressors (the opt-in derivatives follow them, see
+    :func:`generate`)."""
     return (dynamics_programs(model) + passivity_programs(model) + control_programs(model)
             + kinematics_programs(model) + regressor_programs(model))
 
@@ -128,7 +131,8 @@ def render_files(model: DynamicsModel, programs: list[Program]) -> dict[str, str
         f"{name}.h": render("c/dynamics.h.j2", c_spec),
         f"{name}.c": render("c/dynamics.c.j2", c_spec),
         f"{name}_simd.h": render("c/simd.h.j2", Context(
-            man, tuple(simd_function(sig, prog) for sig, prog in pairs))),
+            man, tuple(simd_function(sig, prog) for sig, prog in pairs
+                       if not prog.more_outputs))),  # several outputs: scalar
         extension.sources[0]: render("c/extension.c.j2", Context(
             man, module=extension.module, header=f"{name}.h",
             extra={"simd_header": f"{name}_simd.h"})),
@@ -139,6 +143,10 @@ def render_files(model: DynamicsModel, programs: list[Program]) -> dict[str, str
         manifest.FILE_NAME: man.to_json(),
         **{fixed: fixed_c(fixed) for fixed in FIXED_C},
     }
+    if any(p.more_outputs for p in programs):   # several outputs (derivatives): the split
+        files["kg_outputs.h"] = (TEMPLATES / "c" / "kg_outputs.h").read_text(encoding="utf-8")
+    if "forward_dynamics_derivatives" in man.function_names:   # the RK4 composition in C
+        files["kg_rk4.h"] = (TEMPLATES / "c" / "kg_rk4.h").read_text(encoding="utf-8")
     laws = simulation_laws(man)
     if laws:
         gains = set(laws.values())
@@ -164,10 +172,12 @@ def generate(
     out_dir: Path,
     *,
     casadi: bool = True,
+    derivatives: bool = False,
     on_stage: Callable[[str], None] | None = None,
 ) -> Report:
     """Generate ``out_dir/<robot.name>/`` from ``robot``, atomically.
 
+    ``derivatives`` adds the derivative functions (:mod:`codegen.emit.derivative_programs`).
     ``on_stage(name)`` is called as each stage starts (for progress displays).
     Any exception leaves a previous ``out_dir/<robot.name>/`` untouched.
     """
@@ -186,7 +196,7 @@ def generate(
         with stage("derive"):
             model = with_joint_terms(derive(robot))
         with stage("cse"):
-            programs = programs_of(model)
+            programs = programs_of(model) + (derivative_programs(model) if derivatives else [])
         report.operations = {p.name: p.operations for p in programs}
         with stage("emit"):
             for name, text in render_files(model, programs).items():

@@ -34,7 +34,7 @@ def batch_tanh(program: Program, value: Callable[[sp.Expr], str]
     """``program`` with its input-only tanh replaced by symbols, and the C lines (printed
     with ``value``) that define those symbols; ``(program, ())`` when there are < 2."""
     inputs = {s for _, symbols in program.inputs for s in symbols}
-    exprs = [e for _, e in program.assignments] + list(program.output[1])
+    exprs = [e for _, e in program.assignments] + [e for _, out in program.outputs for e in out]
     found: dict[sp.Expr, None] = {}
     for expr in exprs:   # first appearance order: deterministic output
         for node in sp.preorder_traversal(expr):
@@ -44,9 +44,11 @@ def batch_tanh(program: Program, value: Callable[[sp.Expr], str]
         return program, ()
     symbols = {t: sp.Symbol(f"{ARRAY}{k}", real=True) for k, t in enumerate(found)}
     assignments = tuple((s, e.xreplace(symbols)) for s, e in program.assignments)
-    output = (program.output[0], tuple(e.xreplace(symbols) for e in program.output[1]))
+    output, *more = ((arg, tuple(e.xreplace(symbols) for e in out))
+                     for arg, out in program.outputs)
     n = len(found)
     lines = (f"double {ARRAY}[{n}] = {{{', '.join(value(t.args[0]) for t in found)}}};",
              f"kg_tanh_array({ARRAY}, {n});",
              *(f"const double {s} = {ARRAY}[{k}];" for k, s in enumerate(symbols.values())))
-    return replace(program, assignments=assignments, output=output), lines
+    return (replace(program, assignments=assignments, output=output,
+                    more_outputs=tuple(more)), lines)

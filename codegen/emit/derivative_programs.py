@@ -1,0 +1,144 @@
+"""The derivative functions of a robot, as :class:`~codegen.emit.program.Program` objects.
+
+=============================  ==================  ======================================
+function                       inputs              outputs
+=============================  ==================  ======================================
+inverse_dynamics_derivatives   q, qd, qdd, p       ∂τ/∂q, ∂τ/∂q̇ (n × n each; ∂τ/∂q̈ = M)
+forward_dynamics_derivatives   q, qd, tau, p       ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ = M⁻¹ (n × n each)
+=============================  ==================  ======================================
+
+with x = (q, q̇), u = τ, ẋ = f(x, u) = (q̇, q̈(q, q̇, τ)); matrices are row-major, row i
+the derivative of output i. The model is the generated one, M q̈ + C q̇ + G + τ_f = τ
+with the joints' armature and friction: a smooth friction (tanh) differentiates, a sgn
+friction contributes 0 (its derivative away from q̇ = 0; at q̇ = 0 it has none).
+
+Method (chosen by operation count, see README "Derivatives"): ∂τ is the reverse mode
+(:func:`codegen.derivatives.reverse_adjoints`, one adjoint per joint torque, all n at
+once) of the recursive Newton-Euler straight-line program, symbolically with its exact
+zeros, then one CSE with τ itself. ∂q̈ uses ID(q, q̇, FD(q, q̇, τ)) = τ:
+∂q̈/∂x = −M⁻¹ ∂τ/∂x at q̈ = FD(q, q̇, τ), ∂q̈/∂τ = M⁻¹, reusing forward_dynamics' LDLᵀ
+factors for the 3n right-hand sides. Not generated, to keep the package small (they
+are compositions of these): the linearization A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]],
+B = [[0], ∂q̈/∂τ] (the same operations as forward_dynamics_derivatives), an RK4 step and
+its Jacobian (60767 operations for panda as one straight line); they are composed at
+run time (``kg_rk4.h`` in C, :mod:`sim.rk4` in numpy and CasADi).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import sympy as sp
+
+from codegen.derivatives import reverse_adjoints
+from codegen.emit.functions import ldlt_solve
+from codegen.emit.program import Argument, Program, build_outputs
+from codegen.model import Definitions, DynamicsModel
+from codegen.symbols import vector
+
+Defs = list[tuple[sp.Symbol, sp.Expr]]
+
+FUNCTION_NAMES = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
+
+
+def _split(definitions: Sequence[tuple[sp.Symbol, sp.Expr]], symbols) -> tuple[Defs, Defs]:
+    """The definitions independent of ``symbols`` and those depending on them (in order)."""
+    dependent = set(symbols)
+    before, after = [], []
+    for symbol, expr in definitions:
+        if expr.free_symbols & dependent:
+            dependent.add(symbol)
+            after.append((symbol, expr))
+        else:
+            before.append((symbol, expr))
+    return before, after
+
+
+def _square(rows: Sequence[Sequence[sp.Expr]], cols: slice) -> list[sp.Expr]:
+    return [e for row in rows for e in list(row)[cols]]
+
+
+class ForwardDerivatives:
+    """q̈ = FD(q, q̇, τ) and its derivatives as one definition list (pre-CSE), from the
+    rows of ∂τ/∂(q, q̇) (n lists of 2n) and the ``adjoints`` definitions they use.
+
+    Attributes
+    ----------
+    definitions
+        In dependency order, in the model's input symbols and ``tau``.
+    qdd
+        q̈ (n).
+    dq, dqd, dtau
+        ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ as n lists of n (row i: ∂q̈ᵢ).
+    """
+
+    def __init__(self, model: DynamicsModel, tau: Sequence[sp.Symbol], rows, adjoints: Defs,
+                 prefix: str = "fd"):
+        n = model.robot.dof
+        fd = Definitions(prefix=prefix)
+        qdd = ldlt_solve(model.M, [t - h for t, h in zip(tau, model.h, strict=True)], fd)
+        solved = len(fd.definitions)
+        columns = []  # −M⁻¹ ∂τ/∂x_j, then M⁻¹ e_j: the LDLᵀ factors are shared (Definitions)
+        for j in range(2 * n):
+            columns.append(ldlt_solve(model.M, [-rows[i][j] for i in range(n)], fd))
+        for j in range(n):
+            columns.append(ldlt_solve(model.M, [sp.S.One if i == j else sp.S.Zero
+                                                for i in range(n)], fd))
+        before, after = _split(model.definitions, model.qdd)
+        self.definitions: Defs = [*before, *fd.definitions[:solved],
+                                  *zip(model.qdd, qdd, strict=True), *after,
+                                  *adjoints, *fd.definitions[solved:]]
+        self.qdd = list(model.qdd)
+        self.dq = [[columns[j][i] for j in range(n)] for i in range(n)]
+        self.dqd = [[columns[n + j][i] for j in range(n)] for i in range(n)]
+        self.dtau = [[columns[2 * n + j][i] for j in range(n)] for i in range(n)]
+
+
+def derivative_programs(model: DynamicsModel) -> list[Program]:
+    """The two derivative functions of ``model`` (see the module docstring)."""
+    n = model.robot.dof
+    vec, sq = (n,), (n, n)
+    tau = vector("tau", n)
+    params = []
+    if model.params:
+        names = ", ".join(str(p) for p in model.params)
+        params = [(Argument("p", (len(model.params),), f"runtime parameters ({names})"),
+                   model.params)]
+    q_arg = (Argument("q", vec, "joint positions [rad or m]"), model.q)
+    qd_arg = (Argument("qd", vec, "joint velocities"), model.qd)
+    terms = _terms(model)
+    programs = []
+
+    adj = Definitions(prefix="id")
+    rows = reverse_adjoints(model.definitions, list(model.tau), [*model.q, *model.qd], adj)
+    programs.append(build_outputs(
+        "inverse_dynamics_derivatives",
+        f"dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q){terms} (dtau/dqdd = M).",
+        [q_arg, qd_arg, (Argument("qdd", vec, "joint accelerations"), model.qdd), *params],
+        [*model.definitions, *adj.definitions],
+        [(Argument("dtau_dq", sq, "dtau_i/dq_j"), _square(rows, slice(0, n))),
+         (Argument("dtau_dqd", sq, "dtau_i/dqd_j"), _square(rows, slice(n, 2 * n)))]))
+
+    fd = ForwardDerivatives(model, tau, rows, adj.definitions)
+    tau_arg = (Argument("tau", vec, "joint torques/forces [N m or N]"), tau)
+    programs.append(build_outputs(
+        "forward_dynamics_derivatives",
+        f"dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)){terms}: "
+        "-M^-1 dtau/dx at qdd, LDL^T.",
+        [q_arg, qd_arg, tau_arg, *params], fd.definitions,
+        [(Argument("dqdd_dq", sq, "dqdd_i/dq_j"), _square(fd.dq, slice(None))),
+         (Argument("dqdd_dqd", sq, "dqdd_i/dqd_j"), _square(fd.dqd, slice(None))),
+         (Argument("dqdd_dtau", sq, "dqdd_i/dtau_j = (M^-1)_ij"),
+          _square(fd.dtau, slice(None)))]))
+
+    return programs
+
+
+def _terms(model: DynamicsModel) -> str:
+    robot = model.robot
+    text = ""
+    if robot.has_friction:
+        text += " + tau_f(qd) (a tanh friction differentiates, a sgn one gives 0)"
+    if robot.has_armature:
+        text += ", armature in M"
+    return text
