@@ -141,7 +141,7 @@ void panda_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRIC
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[490]: Y, shape 7x70
- * Operations: 1971. */
+ * Operations: 1865. */
 void panda_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (70): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -156,7 +156,7 @@ void panda_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT 
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[301]: Y1, shape 7x43
- * Operations: 1603. */
+ * Operations: 1499. */
 void panda_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (43 of 70; K exact).

@@ -141,7 +141,7 @@ void panda_calibrated_jacobian_dot_qd(const double *KG_RESTRICT q, const double 
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[490]: Y, shape 7x70
- * Operations: 4422. */
+ * Operations: 4297. */
 void panda_calibrated_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (70): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -156,13 +156,13 @@ void panda_calibrated_standard_parameters(const double *KG_RESTRICT p, double *K
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[315]: Y1, shape 7x45
- * Operations: 3901. */
+ * Operations: 3762. */
 void panda_calibrated_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (45 of 70; K least squares at the default parameters).
  *   pi[70]: standard parameters (see standard_parameters)
  *   out[45]: pi_b, shape 45
- * Operations: 1256. */
+ * Operations: 1232. */
 void panda_calibrated_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out);
 
 KG_EXTERN_C_END

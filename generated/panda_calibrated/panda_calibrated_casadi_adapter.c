@@ -214,12 +214,12 @@ void panda_calibrated_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const 
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[490]: Y, shape 7x70
- * CasADi: panda_calibrated_casadi_regressor_impl, 4043 operations (4895 instructions). */
+ * CasADi: panda_calibrated_casadi_regressor_impl, 3944 operations (4790 instructions). */
 void panda_calibrated_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[243];
+    casadi_real w[242];
     (void) panda_calibrated_casadi_regressor_impl(arg, res, 0, w, 0);
 }
 
@@ -241,19 +241,19 @@ void panda_calibrated_casadi_standard_parameters(const double *KG_RESTRICT p, do
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[315]: Y1, shape 7x45
- * CasADi: panda_calibrated_casadi_base_regressor_impl, 3576 operations (4239 instructions). */
+ * CasADi: panda_calibrated_casadi_base_regressor_impl, 3464 operations (4122 instructions). */
 void panda_calibrated_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[237];
+    casadi_real w[230];
     (void) panda_calibrated_casadi_base_regressor_impl(arg, res, 0, w, 0);
 }
 
 /* Base parameters pi_b = pi1 + K pi2 (45 of 70; K least squares at the default parameters).
  *   pi[70]: standard parameters (see standard_parameters)
  *   out[45]: pi_b, shape 45
- * CasADi: panda_calibrated_casadi_base_parameters_impl, 1256 operations (1989 instructions). */
+ * CasADi: panda_calibrated_casadi_base_parameters_impl, 1231 operations (1952 instructions). */
 void panda_calibrated_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out)
 {
     const casadi_real *arg[1] = {pi};

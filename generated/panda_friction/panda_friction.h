@@ -148,7 +148,7 @@ void panda_friction_jacobian_dot_qd(const double *KG_RESTRICT q, const double *K
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[637]: Y, shape 7x91
- * Operations: 1985. */
+ * Operations: 1879. */
 void panda_friction_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (91): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -163,7 +163,7 @@ void panda_friction_standard_parameters(const double *KG_RESTRICT p, double *KG_
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[448]: Y1, shape 7x64
- * Operations: 1617. */
+ * Operations: 1513. */
 void panda_friction_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (64 of 91; K exact).

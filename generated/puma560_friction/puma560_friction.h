@@ -148,7 +148,7 @@ void puma560_friction_jacobian_dot_qd(const double *KG_RESTRICT q, const double 
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[504]: Y, shape 6x84
- * Operations: 1184. */
+ * Operations: 1104. */
 void puma560_friction_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (84): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -163,7 +163,7 @@ void puma560_friction_standard_parameters(const double *KG_RESTRICT p, double *K
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[348]: Y1, shape 6x58
- * Operations: 984. */
+ * Operations: 906. */
 void puma560_friction_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (58 of 84; K exact).
