@@ -17,10 +17,11 @@ Stdlib only: generated packages import this module at run time.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import keyword
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -159,7 +160,10 @@ class Manifest:
     source
         The description's path, relative to the project root when inside it.
     spec_hash
-        sha256 of the description (staleness check).
+        :func:`files_hash` of the description and the files it reads (staleness check).
+    depends
+        The files the description reads (a URDF-based TOML's URDF), relative like
+        ``source``; written only when there are some.
     dof
         Number of joints n.
     joints
@@ -174,6 +178,7 @@ class Manifest:
     description: str = ""
     source: str = ""
     spec_hash: str = ""
+    depends: tuple[str, ...] = ()
     dof: int = 0
     joints: tuple[str, ...] = ()
     parameters: tuple[Parameter, ...] = ()
@@ -272,6 +277,7 @@ class Manifest:
             "description": self.description,
             "source": self.source,
             "spec_hash": self.spec_hash,
+            **({"depends": list(self.depends)} if self.depends else {}),
             "dof": self.dof,
             "joints": list(self.joints),
             "parameters": [{"name": p.name, "default": p.default, "unit": p.unit,
@@ -293,6 +299,7 @@ class Manifest:
                 description=str(data.get("description", "")),
                 source=str(data.get("source", "")),
                 spec_hash=str(data.get("spec_hash", "")),
+                depends=tuple(str(d) for d in data.get("depends", ())),
                 dof=int(data.get("dof", 0)),
                 joints=tuple(str(j) for j in data.get("joints", ())),
                 parameters=tuple(Parameter(str(p["name"]), float(p["default"]),
@@ -340,6 +347,15 @@ class Manifest:
         path = Path(folder) / FILE_NAME
         path.write_text(self.to_json(), encoding="utf-8")
         return path
+
+
+def files_hash(paths: Sequence[Path]) -> str:
+    """The staleness hash of a description: sha256 of the one file's bytes, or, when it
+    reads further files, sha256 of the lines ``<sha256 of each file's bytes>`` in order."""
+    digests = [hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in paths]
+    if len(digests) == 1:
+        return digests[0]
+    return hashlib.sha256("\n".join(digests).encode()).hexdigest()
 
 
 def _argument_dict(arg: Argument) -> dict[str, Any]:

@@ -163,6 +163,9 @@ class Robot:
         Further frames whose kinematics are generated on request (:class:`Frame`).
     source
         Where the description came from (a file path), for error messages.
+    depends
+        Further files the description reads (the URDF of a URDF-based TOML): part of
+        its staleness hash.
     """
 
     name: str
@@ -173,6 +176,7 @@ class Robot:
     description: str = ""
     frames: tuple[Frame, ...] = ()
     source: str = field(default="<memory>", compare=False)
+    depends: tuple[str, ...] = field(default=(), compare=False)
 
     @property
     def dof(self) -> int:

@@ -11,7 +11,6 @@ backends (CasADi Functions, CasADi's C) load on demand.
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import warnings
 from dataclasses import dataclass, field
@@ -19,7 +18,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from codegen.manifest import Manifest
+from codegen.manifest import Manifest, files_hash
 from codegen.paths import resolve_source
 from sim import build
 
@@ -38,16 +37,19 @@ def read_manifest(folder: Path) -> Manifest:
 
 
 def check_fresh(folder: Path, manifest: Manifest) -> None:
-    """Raise :class:`StaleGenerationError` if the description file changed since generation."""
+    """Raise :class:`StaleGenerationError` if the description file, or a file it reads
+    (``manifest.depends``), changed since generation; no check when one is absent (an
+    installed package without its descriptions)."""
     if not manifest.source:
         return
-    source = resolve_source(manifest.source)  # relative to the project root, or absolute
-    if not source.is_file():
+    files = [resolve_source(s) for s in (manifest.source, *manifest.depends)]
+    if not all(f.is_file() for f in files):  # relative to the project root, or absolute
         return
-    digest = hashlib.sha256(source.read_bytes()).hexdigest()
+    digest = files_hash(files)
     if digest != manifest.spec_hash:
+        what = " or ".join(str(f.resolve()) for f in files)
         raise StaleGenerationError(
-            f"{folder} is stale: {source.resolve()} changed since it was generated "
+            f"{folder} is stale: {what} changed since it was generated "
             f"(spec hash {digest[:12]} != {manifest.spec_hash[:12]}); run `make generate` "
             f"or `kanegen generate {manifest.robot}`"
         )

@@ -121,6 +121,27 @@ def test_stale_folder_is_detected(tmp_path):
         import_generated(tmp_path / "pkgs", "tiny")
 
 
+def test_a_changed_urdf_under_a_urdf_based_toml_is_detected(tmp_path):
+    """The staleness hash covers the URDF a URDF-based TOML reads, not only the TOML."""
+    inertial = ('<inertial><mass value="1.0"/><origin xyz="0.1 0 0"/><inertia ixx="0.01" '
+                'ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>')
+    urdf = tmp_path / "specs" / "arm.urdf"
+    urdf.parent.mkdir()
+    urdf.write_text(f"""<robot name="r"><link name="a">{inertial}</link>
+      <link name="b">{inertial}</link>
+      <joint name="j" type="continuous"><parent link="a"/><child link="b"/>
+      <axis xyz="0 0 1"/><dynamics damping="0.5"/></joint></robot>""")
+    spec = tmp_path / "specs" / "arm.toml"
+    spec.write_text('name = "arm"\nurdf = "arm.urdf"\n')
+    generate_module(load_robot(spec), tmp_path / "pkgs", casadi=False)
+    written = json.loads((tmp_path / "pkgs" / "arm" / "manifest.json").read_text())
+    assert written["depends"] == [str(urdf.resolve())]
+    assert import_generated(tmp_path / "pkgs", "arm").DOF == 1
+    urdf.write_text(urdf.read_text().replace('damping="0.5"', 'damping="0.6"'))
+    with pytest.raises(StaleGenerationError, match="arm.urdf changed"):
+        import_generated(tmp_path / "pkgs", "arm")
+
+
 def test_without_a_compiler_the_numpy_module_is_used_with_one_warning(tmp_path):
     generate_module(load_robot("planar2"), tmp_path / "pkgs", casadi=False)
     script = """

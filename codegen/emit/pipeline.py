@@ -53,10 +53,11 @@ class Report:
 
 
 def spec_hash(robot: Robot) -> str:
-    """sha256 of the description file's bytes, or of a canonical text of the robot."""
+    """:func:`codegen.manifest.files_hash` of the description file and the files it reads,
+    or sha256 of a canonical text of the robot when it has no file."""
     path = Path(robot.source)
     if path.is_file():
-        return hashlib.sha256(path.read_bytes()).hexdigest()
+        return manifest.files_hash([path, *map(Path, robot.depends)])
     text = sp.srepr((robot.name, robot.gravity, robot.tool, robot.parameters, robot.joints))
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -80,6 +81,7 @@ def package_manifest(robot: Robot, programs: list[Program]) -> manifest.Manifest
         description=robot.description,
         source=relative_source(robot),
         spec_hash=spec_hash(robot),
+        depends=tuple(project_relative(Path(d)) for d in robot.depends),
         dof=robot.dof,
         joints=tuple(j.name for j in robot.joints),
         parameters=tuple(manifest.Parameter(p.name, float(p.value), p.unit, p.doc)

@@ -85,7 +85,7 @@ def robot_from_urdf_toml(data: Mapping[str, Any], source: str) -> Robot:
     robot = urdf.load_urdf(urdf_path, **options, links=links) if links else plain
     joints = _joints(doc, spec.get("joints", {}), robot)
     return replace(robot, joints=joints, parameters=robot.parameters + parameters,
-                   source=source)
+                   source=source, depends=(str(urdf_path),))
 
 
 def _table_of_names(doc: Document, data: Any, key: str, known: set[str], kind: str) -> dict:
