@@ -134,8 +134,12 @@ def test_threads_give_identical_results(rng):
     for threads in (2, 3, 7):
         np.testing.assert_array_equal(simd.forward_dynamics(q, qd, tau, threads=threads), one)
     np.testing.assert_array_equal(simd.forward_dynamics(q, qd, tau), one)
-    # a state's result does not depend on its batch or its lane
-    np.testing.assert_array_equal(simd.forward_dynamics(q[5:6], qd[5:6], tau[5:6])[0], one[5])
+    # a state's result does not depend on its batch or its lane (batches of >= W states)
+    w = max(simd.SIMD_WIDTH, 1)
+    np.testing.assert_array_equal(simd.forward_dynamics(q[5:5 + w], qd[5:5 + w],
+                                                        tau[5:5 + w])[0], one[5])
+    # fewer states than lanes run the scalar code: the same to 1e-13
+    assert_close(simd.forward_dynamics(q[5:6], qd[5:6], tau[5:6])[0], one[5], "one state")
 
 
 def test_streamed_output_any_alignment_and_threads(rng):

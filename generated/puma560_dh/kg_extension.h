@@ -326,15 +326,18 @@ kg_overlaps(const double *a, npy_intp na, const double *b, npy_intp nb)
  * stores, or by non-temporal ones when the call's output is KG_STREAM_BYTES or more:
  * there the output's memory traffic, not the arithmetic, bounds M and C); the last
  * block of a chunk is padded with copies of its last state, whose lanes are dropped.
- * Otherwise (or for a descriptor without SIMD) the scalar loop runs.
+ * Otherwise (a descriptor without SIMD, or a call of fewer than KG_SIMD_W states, such
+ * as the one state of a control loop's step, where padded lanes would cost W times the
+ * work: 2.9 us instead of 0.5 for panda's FNTSM from Python) the scalar loop runs.
  *
  * Threads: with the GIL released, the batch is cut into `threads` contiguous chunks of
  * whole blocks, each a whole number of 4096-byte pages of `out` (threads= keyword;
  * default the CPUs the process may run on, sched_getaffinity; at most one chunk per
  * KG_THREAD_MIN states); the calling thread runs the first chunk, pthreads the others.
- * A state's result depends only on that state (lanes are independent; every state of a
- * SIMD-enabled call goes through the SIMD variant), so results are bitwise identical
- * for every thread count and batch split.
+ * A state's result depends only on that state and on whether the call has at least
+ * KG_SIMD_W states (lanes are independent; every state of such a call goes through the
+ * SIMD variant), so results are bitwise identical for every thread count and every split
+ * into batches of KG_SIMD_W states or more; the scalar code agrees to 1e-13.
  */
 #ifndef KG_HAS_SIMD
 #define KG_HAS_SIMD 0
@@ -573,6 +576,9 @@ kg_run_batch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd,
 
 #if KG_SIMD_W > 1
     if (!KG_HAS_SIMD) {
+        simd = NULL;
+    }
+    if (n < KG_SIMD_W) {   /* fewer states than lanes: the scalar code, not 8x the work */
         simd = NULL;
     }
     if (simd != NULL) {
