@@ -64,6 +64,42 @@ def settling_time(t: np.ndarray, e: np.ndarray, band: float = DEFAULT_BAND) -> f
     return float(t[k] + frac * (t[k + 1] - t[k]))
 
 
+def measure_batch(t: np.ndarray, error_deg: np.ndarray, band: float):
+    """Per loop and joint ``(l2, settling)``, each (K, n), of K loops' errors
+    ``error_deg`` (K, M, n) [°] recorded at the samples ``t`` (M,).
+
+    The batched form of :func:`l2_norm` (trapezoid rule) and :func:`settling_time`
+    (NaN where that gives None), for the sweeps' chunks: the time after the
+    last sample k with ``|e| > band`` (NaN counts as outside) at which the line from
+    sample k to k + 1 crosses the band; t[0] if there is none; NaN if k is the last
+    sample. (e_max and max |τ| are the kernel's own running maxima,
+    :class:`sim.batch.BatchResult`.)
+    """
+    # samples along the last, contiguous axis: the reductions run over contiguous memory
+    e = np.ascontiguousarray(np.moveaxis(error_deg, 1, 2))              # (K, n, M)
+    a = np.abs(e)
+    l2 = np.sqrt(np.trapezoid(e * e, t, axis=2) / (t[-1] - t[0]))
+    outside = ~(a <= band)
+    m = len(t)
+    last = m - 1 - np.argmax(outside[:, :, ::-1], axis=2)              # (K, n)
+    ever = np.any(outside, axis=2)
+    inner = np.minimum(last, m - 2)[..., None]
+    a0 = np.take_along_axis(a, inner, axis=2)[..., 0]
+    a1 = np.take_along_axis(a, inner + 1, axis=2)[..., 0]
+    inner = inner[..., 0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.where(np.isfinite(a0), (a0 - band) / (a0 - a1), 1.0)
+    crossing = t[inner] + frac * (t[inner + 1] - t[inner])
+    settling = np.where(~ever, t[0], np.where(last == m - 1, math.nan, crossing))
+    return l2, settling
+
+
+#: Recorded trajectories per :meth:`~sim.simulate.Simulator.run_batch` call [bytes]: q,
+#: q̇ and τ of every loop (a 2-joint loop of 1 s at 1e-4 records 0.5 MB, a 7-joint loop
+#: of 1.5 s 2.5 MB). Large batches amortise the call and keep the W lanes full.
+BATCH_BYTES = 32 * 2**20
+
+
 def tracking_metrics(trajectory, band_deg: float = DEFAULT_BAND,
                      joints: list[str] | None = None) -> dict[str, dict[str, float | None]]:
     """Per joint ``{"l2": °, "max": °, "settling": s or None}`` of a trajectory.

@@ -138,7 +138,7 @@ def test_a_changed_urdf_under_a_urdf_based_toml_is_detected(tmp_path):
     assert written["depends"] == [str(urdf.resolve())]
     assert import_generated(tmp_path / "pkgs", "arm").DOF == 1
     urdf.write_text(urdf.read_text().replace('damping="0.5"', 'damping="0.6"'))
-    with pytest.raises(StaleGenerationError, match="arm.urdf changed"):
+    with pytest.raises(StaleGenerationError, match=r"arm\.urdf changed"):
         import_generated(tmp_path / "pkgs", "arm")
 
 

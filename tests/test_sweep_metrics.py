@@ -1,7 +1,7 @@
 """A chunk's metrics equal the scalar kernel's trajectory measured by :mod:`sim.metrics`.
 
 The chunk runs its loops through the batched SIMD kernel and measures them vectorised
-(:func:`sim.sweep.chunks.measure_batch`, the kernel's running maxima); the reference here
+(:func:`sim.metrics.measure_batch`, the kernel's running maxima); the reference here
 is :meth:`sim.simulate.Simulator.run` (the scalar kernel) per run and the one-signal
 functions :func:`sim.metrics.l2_norm`, :func:`~sim.metrics.max_error` and
 :func:`~sim.metrics.settling_time`.
@@ -14,12 +14,11 @@ import math
 
 import numpy as np
 
-from sim.metrics import l2_norm, max_error, settling_time
+from sim.metrics import l2_norm, max_error, measure_batch, settling_time
 from sim.reference import DEG
 from sim.sweep.chunks import (
     disturbance_of,
     joint_names,
-    measure_batch,
     reference_of,
     run_chunk,
     simulator,

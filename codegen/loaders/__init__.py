@@ -92,14 +92,31 @@ def shipped_path(name: str) -> Path:
     return Path(str(_FOLDER / SHIPPED[name].file))
 
 
-def _shipped_options(path: Path) -> dict:
-    """The URDF options a shipped file is loaded with (``{}`` for any other file)."""
+def _path_of(name_or_path: str | Path) -> Path:
+    """A shipped robot's file for its name, else the path itself."""
+    path = Path(name_or_path)
+    if not path.suffix and (str(name_or_path) in SHIPPED or not path.exists()):
+        return shipped_path(str(name_or_path))
+    return path
+
+
+def _shipped_urdf(path: Path) -> tuple[str, Shipped] | None:
+    """(name, entry) of the shipped URDF robot whose file ``path`` is, or None."""
     resolved = path.resolve()
     for name, spec in SHIPPED.items():
         if spec.file.endswith(".urdf") and shipped_path(name).resolve() == resolved:
-            return {"tip": spec.tip, "name": name, "lock": spec.lock,
-                    "description": spec.description, "joint_dynamics": spec.joint_dynamics}
-    return {}
+            return name, spec
+    return None
+
+
+def _shipped_options(path: Path) -> dict:
+    """The URDF options a shipped file is loaded with (``{}`` for any other file)."""
+    found = _shipped_urdf(path)
+    if found is None:
+        return {}
+    name, spec = found
+    return {"tip": spec.tip, "name": name, "lock": spec.lock,
+            "description": spec.description, "joint_dynamics": spec.joint_dynamics}
 
 
 def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | None = None,
@@ -115,9 +132,7 @@ def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | 
     RobotSpecError
         With a one-line message naming the file, the key and the fix.
     """
-    path = Path(name_or_path)
-    if not path.suffix and (str(name_or_path) in SHIPPED or not path.exists()):
-        path = shipped_path(str(name_or_path))
+    path = _path_of(name_or_path)
     if path.suffix.lower() == ".urdf":
         options = _shipped_options(path) or {"tip": tip, "name": name, "lock": tuple(lock)}
         given = {"tip": tip, "name": name, "lock": tuple(lock) or None}   # over a shipped one's
@@ -153,15 +168,10 @@ def codegen_options(name_or_path: str | Path) -> dict[str, bool]:
     RobotSpecError
         A ``[codegen]`` that is not a table, an unknown key, or a value not a boolean.
     """
-    path = Path(name_or_path)
-    if not path.suffix and (str(name_or_path) in SHIPPED or not path.exists()):
-        path = shipped_path(str(name_or_path))
+    path = _path_of(name_or_path)
     if path.suffix.lower() == ".urdf":
-        for spec in SHIPPED.values():
-            if spec.file.endswith(".urdf") and Path(str(_FOLDER / spec.file)).resolve() == \
-                    path.resolve():
-                return {"derivatives": spec.derivatives}
-        return {"derivatives": False}
+        found = _shipped_urdf(path)
+        return {"derivatives": found is not None and found[1].derivatives}
     table = read_toml(path).get("codegen", {})
     source = str(path)
     if not isinstance(table, dict):

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
+from sim.metrics import measure_batch
 from sim.reference import DEG, paper_reference
 from sim.simulate import Simulator
 from sim.sweep.sampling import Run, gain_points, run_of
@@ -81,36 +82,6 @@ def disturbance_of(study: Study, amplitude: float, dof: int):
         return amplitude * np.sin(w * np.asarray(t, dtype=float)[:, None] + phase)
 
     return force
-
-
-def measure_batch(t: np.ndarray, error_deg: np.ndarray, band: float):
-    """Per loop and joint ``(l2, settling)``, each (K, n), of K loops' errors
-    ``error_deg`` (K, M, n) [°] recorded at the samples ``t`` (M,).
-
-    The batched form of :func:`sim.metrics.l2_norm` (trapezoid rule) and
-    :func:`sim.metrics.settling_time` (NaN where that gives None): the time after the
-    last sample k with ``|e| > band`` (NaN counts as outside) at which the line from
-    sample k to k + 1 crosses the band; t[0] if there is none; NaN if k is the last
-    sample. (e_max and max |τ| are the kernel's own running maxima,
-    :class:`sim.batch.BatchResult`.)
-    """
-    # samples along the last, contiguous axis: the reductions run over contiguous memory
-    e = np.ascontiguousarray(np.moveaxis(error_deg, 1, 2))              # (K, n, M)
-    a = np.abs(e)
-    l2 = np.sqrt(np.trapezoid(e * e, t, axis=2) / (t[-1] - t[0]))
-    outside = ~(a <= band)
-    m = len(t)
-    last = m - 1 - np.argmax(outside[:, :, ::-1], axis=2)              # (K, n)
-    ever = np.any(outside, axis=2)
-    inner = np.minimum(last, m - 2)[..., None]
-    a0 = np.take_along_axis(a, inner, axis=2)[..., 0]
-    a1 = np.take_along_axis(a, inner + 1, axis=2)[..., 0]
-    inner = inner[..., 0]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        frac = np.where(np.isfinite(a0), (a0 - band) / (a0 - a1), 1.0)
-    crossing = t[inner] + frac * (t[inner + 1] - t[inner])
-    settling = np.where(~ever, t[0], np.where(last == m - 1, math.nan, crossing))
-    return l2, settling
 
 
 #: Recorded trajectories per :meth:`~sim.simulate.Simulator.run_batch` call [bytes]: q,
