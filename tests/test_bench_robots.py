@@ -6,12 +6,13 @@ import click
 import pytest
 from click.testing import CliRunner
 
-from codegen.cli import _bench_robots, main
+from codegen.cli import main
+from codegen.cli.bench import bench_robots
 from codegen.loaders import shipped_path
 
 
 def test_shipped_names_stay_names():
-    assert _bench_robots(("panda", "general7"), None, None) == (["panda", "general7"], {})
+    assert bench_robots(("panda", "general7"), None, None) == (["panda", "general7"], {})
 
 
 def test_description_files_are_loaded_by_robot_name(tmp_path):
@@ -19,17 +20,17 @@ def test_description_files_are_loaded_by_robot_name(tmp_path):
     toml.write_text(shipped_path("planar2").read_text().replace('name = "planar2"',
                                                                 'name = "arm"'))
     urdf = shipped_path("ur5")
-    names, robots = _bench_robots((str(toml),), urdf, "tool0")
+    names, robots = bench_robots((str(toml),), urdf, "tool0")
     assert names == ["arm", "ur5"]
     assert robots["arm"].dof == 2 and robots["ur5"].dof == 6
 
 
 def test_unknown_robot_and_duplicate_names_are_one_line_errors(tmp_path):
     with pytest.raises(click.BadParameter, match="neither a shipped robot"):
-        _bench_robots(("no_such_robot",), None, None)
+        bench_robots(("no_such_robot",), None, None)
     path = str(shipped_path("planar2"))
     with pytest.raises(click.BadParameter, match="already benchmarked"):
-        _bench_robots((path, path), None, None)
+        bench_robots((path, path), None, None)
 
 
 def test_tip_needs_urdf():

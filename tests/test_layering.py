@@ -1,7 +1,8 @@
 """The import rules of DESIGN.md: arrows run one way.
 
 - The generator (``codegen``) never imports ``sim``; the one exception is the command
-  line ``codegen/cli.py``, which sees everything, and which no other module imports.
+  line, the package ``codegen/cli/``, which sees everything, and which no module outside
+  it imports.
 - The runtime (what a generated package imports: loader, build toolchain, gains, the
   simulation kernel) imports neither SymPy, Jinja, CasADi nor a generator module; the
   only ``codegen`` modules it may load are the stdlib/numpy "contract" modules.
@@ -30,8 +31,13 @@ CONTRACT = {"codegen", "codegen.paths", "codegen.manifest", "codegen.gains"}
 FORBIDDEN = ("sympy", "jinja2", "casadi")
 #: What a generated package and the simulation import at run time.
 RUNTIME = ("sim.loader", "sim.build", "sim.simulate", "codegen.gains", "generated.planar2")
-#: The one module of codegen allowed to import sim.
+#: The one package of codegen allowed to import sim.
 CLI = "codegen.cli"
+
+
+def in_cli(name: str) -> bool:
+    """Whether the dotted module ``name`` is the command line or one of its modules."""
+    return name == CLI or name.startswith(f"{CLI}.")
 
 
 def loaded_after(statement: str) -> list[str]:
@@ -78,15 +84,15 @@ def imported_names(path: Path) -> set[str]:
 
 def test_codegen_never_imports_sim_except_the_cli():
     offenders = {name: sorted(n for n in imported_names(path) if n.split(".")[0] == "sim")
-                 for name, path in modules("codegen").items() if name != CLI}
+                 for name, path in modules("codegen").items() if not in_cli(name)}
     assert {k: v for k, v in offenders.items() if v} == {}
     users = [name for name, path in modules("codegen").items() | modules("sim").items()
-             if CLI in imported_names(path)]
+             if not in_cli(name) and any(in_cli(n) for n in imported_names(path))]
     assert users == [], f"{users} import the CLI, which sees sim: import what it uses instead"
 
 
 def test_generator_modules_load_no_sim():
-    names = [name for name in modules("codegen") if name != CLI]
+    names = [name for name in modules("codegen") if not in_cli(name)]
     loaded = loaded_after("\n".join(f"import {name}" for name in names))
     assert [m for m in loaded if m.split(".")[0] == "sim"] == []
 

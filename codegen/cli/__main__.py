@@ -1,0 +1,5 @@
+"""``python -m codegen.cli``: the ``kanegen`` command."""
+
+from codegen.cli import main
+
+main()

@@ -1,0 +1,119 @@
+"""``kanegen bench``: every backend of the generated code against the numeric path and
+Pinocchio, on shipped robots or description files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+from rich.console import Console
+from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+from codegen.cli.common import check_build_environment, console, load_description, load_urdf_chain
+from codegen.cli.values import writable_file
+from codegen.loaders import shipped_robots
+
+
+def bench_robots(robots, urdf: Path | None, tip: str | None):
+    """Robot names to benchmark and, for description files, their loaded robots."""
+    shipped = set(shipped_robots())
+    names: list[str] = []
+    descriptions: dict = {}
+    given = [(r, None) for r in robots] + ([(str(urdf), tip)] if urdf else [])
+    for value, chain_tip in given:
+        if value in shipped and chain_tip is None:
+            robot_name = value
+        elif Path(value).is_file():
+            robot = (load_urdf_chain(Path(value), chain_tip, None, ()) if chain_tip is not None
+                     else load_description(value))
+            robot_name = robot.name
+            descriptions[robot_name] = robot
+        else:
+            raise click.BadParameter(f"{value!r} is neither a shipped robot "
+                                     f"({', '.join(sorted(shipped))}) nor a file",
+                                     param_hint="--robot")
+        if robot_name in names:
+            raise click.BadParameter(f"{value}: a robot named {robot_name!r} is already "
+                                     "benchmarked; rename one", param_hint="--robot")
+        names.append(robot_name)
+    return names, descriptions
+
+
+@click.command()
+@click.option("--robot", "robots", multiple=True, help="Robot to benchmark: a shipped name "
+              "or a TOML/URDF file, generated into a temporary folder (repeatable; "
+              "default: every shipped robot).")
+@click.option("--urdf", "urdf", type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="Also benchmark the chain of this URDF file (root to --tip).")
+@click.option("--tip", help="With --urdf: the chain's last link [default: the only leaf].")
+@click.option("--function", "functions", multiple=True, help="Function to time (repeatable; "
+              "default: all, fntsm_torque when generated).")
+@click.option("--backend", "backends", multiple=True, help="Backend (repeatable; default: all "
+              "of jinja-c, casadi-c, casadi-vm, numpy, numeric, lambdify, pinocchio, "
+              "pinocchio-cpp, trivial-ext).")
+@click.option("--repeats", type=click.IntRange(1), default=None,
+              help="Timed repeats per measurement, interleaved: each is one pass over "
+              "every backend of a robot [default: 7, --quick: 3].")
+@click.option("--quick", is_flag=True, help="Few repeats, short loops, batch 1000 only, no "
+              "generation cost, pinocchio-cpp only if its binary is cached.")
+@click.option("--generation/--no-generation", default=None,
+              help="Also time code generation per robot [default: on, off with --quick].")
+@click.option("--rounds", type=click.IntRange(1), default=1, show_default=True,
+              help="Run the whole benchmark this many times and report, per record, the "
+              "median of the rounds' medians (robust to a shared machine's slow phases).")
+@click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),
+              callback=writable_file, help="Write the records as JSON.")
+@click.option("--markdown", "markdown_path", type=click.Path(dir_okay=False, path_type=Path),
+              callback=writable_file, help="Write the tables as Markdown.")
+def bench(robots, urdf, tip, functions, backends, repeats, quick, generation, rounds, json_path,
+          markdown_path) -> None:
+    """Time every backend of the generated code against the numeric path and Pinocchio;
+    each backend is checked equal to the numeric path (rtol 1e-9) before it is timed."""
+    from sim.bench import report
+    from sim.bench.runner import BACKENDS, PLAN, Options, check_names, run
+
+    check_build_environment()
+    if tip and not urdf:
+        raise click.BadParameter("--tip needs --urdf FILE", param_hint="--tip")
+    names, descriptions = bench_robots(robots, urdf, tip)
+    opts = Options(
+        robots=names or shipped_robots(), functions=list(functions),
+        descriptions=descriptions,
+        backends=list(dict.fromkeys(backends)) or list(BACKENDS),
+        repeats=repeats or (3 if quick else 7), quick=quick,
+        batches=(1000,) if quick else (1000, 100000),
+        target_ns=2e6 if quick else 20e6,
+        generation=(not quick) if generation is None else generation,
+        compile_pinocchio=not quick, rounds=rounds)
+    try:
+        check_names(opts)
+    except ValueError as exc:
+        hint = "'--backend'" if str(exc).startswith("unknown backend") else "'--function'"
+        raise click.BadParameter(str(exc), param_hint=hint) from None
+    steps = len(opts.robots) * (rounds * opts.repeats * sum(len(PLAN[b]) for b in opts.backends)
+                                + opts.generation)
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                  TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
+                  console=console, transient=True) as progress:
+        task = progress.add_task("bench", total=steps)
+
+        def on_progress(description: str, advance: int) -> None:
+            progress.update(task, description=description, advance=advance)
+
+        try:
+            result = run(opts, on_progress)
+        except ImportError as exc:   # no generated package, or a stale one
+            raise click.ClickException(f"{exc} (kanegen bench times generated/<robot>/ "
+                                       "packages; run `kanegen generate` first)") from None
+    out = console if console.is_terminal else Console(width=220)   # logs: no wrapping
+    for table in report.rich_tables(result):
+        out.print(table)
+    out.print(report.machine_note(result))
+    for note in result.notes:
+        out.print(f"[yellow]{note}[/yellow]")
+    if json_path:
+        report.write_json(result, json_path)
+        console.print(f"wrote {json_path}")
+    if markdown_path:
+        report.write_markdown(result, markdown_path)
+        console.print(f"wrote {markdown_path}")

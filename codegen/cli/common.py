@@ -1,0 +1,59 @@
+"""What the ``kanegen`` commands share: the console, loading a description with its
+errors as one line, and the build environment's check."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+from rich.console import Console
+
+from codegen.loaders import RobotSpecError, codegen_options, load_robot, shipped_robots
+
+console = Console()
+
+
+def load_description(name: str):
+    """The robot of a shipped name or description file; its error as one line."""
+    try:
+        return load_robot(name)
+    except RobotSpecError as exc:
+        raise click.ClickException(str(exc)) from None
+
+
+def derivatives_wanted(name: str, flag: bool | None) -> bool:
+    """--derivatives/--no-derivatives if given, else the description's [codegen] option."""
+    if flag is not None:
+        return flag
+    try:
+        return codegen_options(name)["derivatives"]
+    except RobotSpecError as exc:
+        raise click.ClickException(str(exc)) from None
+
+
+def load_urdf_chain(path: Path, tip: str | None, name: str | None, locked: tuple[str, ...],
+                    frames: tuple[str, ...] = ()):
+    """The serial chain of a URDF file (``--urdf`` with ``--tip``, ``--lock``, ``--frame``)."""
+    from codegen.loaders.frames import cli_requests
+    from codegen.loaders.urdf import load_urdf
+
+    try:
+        return load_urdf(path, tip=tip, name=name, lock=locked,
+                         frames=cli_requests(str(path), frames))
+    except RobotSpecError as exc:
+        raise click.ClickException(str(exc)) from None
+
+
+def check_build_environment() -> None:
+    """$KANEGEN_CC / $KANEGEN_CXX / $KANEGEN_CACHE, checked before any work (one line)."""
+    from sim.build import BuildError, check_environment
+
+    try:
+        check_environment()
+    except BuildError as exc:
+        raise click.ClickException(str(exc)) from None
+
+
+def robots_or_shipped(names: tuple[str, ...]) -> list[str]:
+    """The robots named on the command line, or every shipped robot."""
+    return list(names) or shipped_robots()
