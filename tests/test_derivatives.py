@@ -181,7 +181,8 @@ def test_tuples_batches_out_and_the_numpy_backend(rng, package):
         close(a, b, 1e-12, "numpy backend")
     for k in range(5):
         one = pkg.forward_dynamics_derivatives(q[k], qd[k], tau[k])
-        np.testing.assert_array_equal(one[0], result[0][k])
+        for a, b in zip(one, result, strict=True):
+            np.testing.assert_array_equal(a, b[k])
     numpy_module = pkg.PACKAGE.numpy
     for backend in (pkg.forward_dynamics_derivatives, numpy_module.forward_dynamics_derivatives):
         with pytest.raises(TypeError, match="out must be a tuple of 3 arrays"):
@@ -190,6 +191,49 @@ def test_tuples_batches_out_and_the_numpy_backend(rng, package):
             backend(q, qd, tau, out=(out[0], out[0], out[1]))
         with pytest.raises(ValueError, match="out must have shape"):
             backend(q, qd, tau, out=(out[0], out[1], np.empty((5, 4))))
+        # the outputs are written in place while the inputs are read: no aliasing
+        flat = np.zeros(60)
+        parts = tuple(flat[20 * k: 20 * (k + 1)].reshape(5, 2, 2) for k in range(3))
+        with pytest.raises(ValueError, match="must not share memory with input qd"):
+            backend(q, flat[30:40].reshape(5, 2), tau, out=parts)
+        with pytest.raises(TypeError, match="out must"):
+            backend(q, qd, tau, out=(out[0], out[1], [[0.0] * 2] * 2))
+
+
+def test_several_outputs_written_in_place_for_any_batch_and_thread_count(rng, package):
+    """The tuple's arrays are written directly, state by state: a batch (2-d batch shape,
+    shared inputs, keyword parameters, an empty batch) equals its states one by one, and a
+    batch that runs on threads (>= 2 KG_THREAD_MIN states) is bitwise the same for 1 and 2
+    threads and equal to the numpy backend."""
+    pkg = package("planar2")
+    idd, fdd = pkg.inverse_dynamics_derivatives, pkg.forward_dynamics_derivatives
+    q, qd = rng.uniform(-1, 1, size=(2, 2, 3, 2))
+    tau = rng.uniform(-1, 1, 2)                       # shared across the batch
+    man = pkg.PACKAGE.manifest
+    p = np.array(man.param_defaults)
+    p[list(man.param_names).index("g")] = 3.0
+    for fn in (fdd, idd):
+        batch = fn(q, qd, tau, g=3.0)
+        assert all(b.shape == (2, 3, 2, 2) for b in batch)
+        for i, j in np.ndindex(2, 3):
+            one = fn(q[i, j], qd[i, j], tau, p=p)
+            for a, b in zip(one, batch, strict=True):
+                np.testing.assert_array_equal(a, b[i, j])
+        empty = fn(np.empty((0, 2)), np.empty((0, 2)), tau)
+        assert all(e.shape == (0, 2, 2) for e in empty)
+    n = 5000
+    q, qd, tau = rng.uniform(-1, 1, size=(3, n, 2))
+    one = fdd(q, qd, tau, threads=1)
+    two = tuple(np.full((n, 2, 2), np.nan) for _ in range(3))
+    assert fdd(q, qd, tau, threads=2, out=two) is not None
+    slow = pkg.PACKAGE.numpy.forward_dynamics_derivatives(q, qd, tau)
+    for a, b, c in zip(one, two, slow, strict=True):
+        np.testing.assert_array_equal(a, b)
+        close(a, c, 1e-12, "threaded batch against numpy")
+    with pytest.raises(ValueError, match="threads must be >= 1"):
+        fdd(q, qd, tau, threads=0)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'x'"):
+        fdd(q, qd, tau, x=1)
 
 
 def test_casadi_functions_carry_the_generated_jacobian(rng, package):
