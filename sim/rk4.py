@@ -11,16 +11,22 @@ and by the chain rule through the stages, with Aᵢ, Bᵢ = :func:`linearize` at
 J₁ = [I 0], ∂kᵢ = Aᵢ Jᵢ + [0 Bᵢ], J₍ᵢ₊₁₎ = [I 0] + cᵢ dt ∂kᵢ (c = 1/2, 1/2, 1),
 ∂x⁺/∂(x, u) = [I 0] + dt/6 (∂k₁ + 2∂k₂ + 2∂k₃ + ∂k₄). Every function takes a leading batch
 shape (numpy broadcasting), ``dt`` a float.
+
+:func:`rk4_step` and :func:`rk4_step_jacobian` call the package's compiled
+``rk4_step(_jacobian)`` (``kg_rk4.h``, the same composition in C: panda's Jacobian 152 µs
+in numpy, 20 µs in C, one call from Python) when its extension has them, the numpy
+composition (:func:`rk4_step_numpy`, :func:`rk4_step_jacobian_numpy`) otherwise.
 """
 
 from __future__ import annotations
 
+import functools
 from types import ModuleType
 
 import numpy as np
 
 __all__ = ["casadi_rk4_step", "linearize", "rk4_step", "rk4_step_jacobian",
-           "with_generated_jacobian"]
+           "rk4_step_jacobian_numpy", "rk4_step_numpy", "with_generated_jacobian"]
 
 _C = (0.5, 0.5, 1.0)
 _W = (1.0, 2.0, 2.0, 1.0)
@@ -46,8 +52,38 @@ def linearize(package: ModuleType, q, qd, tau, **params):
     return a, b
 
 
+@functools.lru_cache(maxsize=64)
+def _dt(dt: float) -> np.ndarray:
+    """``dt`` as the read-only (1,) array the compiled step takes (cached: a new array
+    costs a third of a compiled rk4_step's call overhead)."""
+    a = np.array((dt,), dtype=float)
+    a.flags.writeable = False
+    return a
+
+
+def _compiled(package: ModuleType, name: str):
+    """The compiled ``name`` of ``package``'s extension, or None (numpy backend, no RK4)."""
+    return getattr(getattr(getattr(package, "PACKAGE", None), "c", None), name, None)
+
+
 def rk4_step(package: ModuleType, x, u, dt: float, **params) -> np.ndarray:
-    """x⁺ (batch + (2n,)) of one RK4 step of ``package``'s dynamics."""
+    """x⁺ (batch + (2n,)) of one RK4 step of ``package``'s dynamics (compiled if it can)."""
+    fn = _compiled(package, "rk4_step")
+    if fn is not None:
+        return fn(x, u, _dt(float(dt)), **params)
+    return rk4_step_numpy(package, x, u, dt, **params)
+
+
+def rk4_step_jacobian(package: ModuleType, x, u, dt: float, **params):
+    """(x⁺, ∂x⁺/∂x (2n × 2n), ∂x⁺/∂u (2n × n)) of one RK4 step (compiled if it can)."""
+    fn = _compiled(package, "rk4_step_jacobian")
+    if fn is not None:
+        return fn(x, u, _dt(float(dt)), **params)
+    return rk4_step_jacobian_numpy(package, x, u, dt, **params)
+
+
+def rk4_step_numpy(package: ModuleType, x, u, dt: float, **params) -> np.ndarray:
+    """x⁺ (batch + (2n,)) of one RK4 step of ``package``'s dynamics, composed in numpy."""
     n = package.DOF
     x, u = np.asarray(x, float), np.asarray(u, float)
     total, z = np.zeros_like(x), x
@@ -59,7 +95,7 @@ def rk4_step(package: ModuleType, x, u, dt: float, **params) -> np.ndarray:
     return x + dt / 6 * total
 
 
-def rk4_step_jacobian(package: ModuleType, x, u, dt: float, **params):
+def rk4_step_jacobian_numpy(package: ModuleType, x, u, dt: float, **params):
     """(x⁺, ∂x⁺/∂x (2n × 2n), ∂x⁺/∂u (2n × n)) of one RK4 step, from four :func:`linearize`."""
     n = package.DOF
     x, u = np.asarray(x, float), np.asarray(u, float)

@@ -296,7 +296,8 @@ def test_random_chains_with_prismatic_joints_match_pinocchio(seed, dof):
 
 
 def test_kg_rk4_in_c_matches_the_numpy_composition(package, derivative_root, tmp_path, rng):
-    """<robot>_rk4_step(_jacobian) of kg_rk4.h (the package's C on its own) = sim.rk4."""
+    """<robot>_rk4_step(_jacobian) of kg_rk4.h (the package's C on its own, and the
+    extension's rk4_step(_jacobian) that sim.rk4 calls) = the numpy composition."""
     pkg = package("planar2")
     folder = derivative_root / "planar2"
     lib = ctypes.CDLL(str(compile_shared([folder / "planar2.c"], tmp_path / "libp2.so",
@@ -309,13 +310,31 @@ def test_kg_rk4_in_c_matches_the_numpy_composition(package, derivative_root, tmp
         return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
     lib.planar2_rk4_step_jacobian(ptr(x), ptr(u), ptr(dt), ptr(p), ptr(x_next), ptr(jx),
                                   ptr(ju))
-    ref = rk4.rk4_step_jacobian(pkg, x, u, 0.02)
+    ref = rk4.rk4_step_jacobian_numpy(pkg, x, u, 0.02)
     for ours, theirs, what in zip((x_next, jx, ju), ref, ("x+", "dx+/dx", "dx+/du"),
                                   strict=True):
         close(ours, theirs, 1e-13, f"kg_rk4 {what}")
     step = np.empty(4)
     lib.planar2_rk4_step(ptr(x), ptr(u), ptr(dt), ptr(p), ptr(step))
     np.testing.assert_array_equal(step, x_next)
+    # the extension: the same C, one state and batches, parameters, out=
+    ext = pkg.PACKAGE.c
+    for a, b in zip(ext.rk4_step_jacobian(x, u, dt), (x_next, jx, ju), strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(rk4.rk4_step(pkg, x, u, 0.02), x_next)
+    xs, us = rng.uniform(-1, 1, (6, 4)), rng.uniform(-1, 1, (6, 2))
+    g = {"g": 3.0}
+    out = (np.empty((6, 4)), np.empty((6, 4, 4)), np.empty((6, 4, 2)))
+    got = rk4.rk4_step_jacobian(pkg, xs, us, 0.02, **g)
+    assert ext.rk4_step_jacobian(xs, us, dt, out=out, **g) is not None
+    for a, b, c in zip(got, out, rk4.rk4_step_jacobian_numpy(pkg, xs, us, 0.02, **g),
+                       strict=True):
+        np.testing.assert_array_equal(a, b)
+        close(a, c, 1e-13, "batched rk4_step_jacobian")
+    close(rk4.rk4_step(pkg, xs, us, 0.02, **g), rk4.rk4_step_numpy(pkg, xs, us, 0.02, **g),
+          1e-13, "batched rk4_step")
+    with pytest.raises(ValueError, match="rk4_step: dt must have shape"):
+        ext.rk4_step(x, u, 0.02)
 
 
 def test_derivatives_are_opt_in(tmp_path):

@@ -10,6 +10,14 @@ Rows, for one robot (``python -m sim.bench.derivatives --robot panda``):
   loop (``templates/cpp/pinocchio_loop.cpp.j2``);
 - ``python-call``: one state per call from Python, ours and Pinocchio's Python binding.
 
+and the compositions a user calls (not generated: :data:`COMPOSED`): ``rk4_step`` and
+``rk4_step_jacobian`` in the C loop (``<robot>_rk4_step(_jacobian)`` of ``kg_rk4.h``,
+four calls of forward_dynamics (+ forward_dynamics_derivatives) and the chain rule) and
+from Python (:mod:`sim.rk4`, the same composition in numpy over the compiled functions),
+``linearize`` from Python (:func:`sim.rk4.linearize`; in C it is
+forward_dynamics_derivatives itself). Their operation counts are those of the generated
+functions they call plus the composition's own arithmetic (:func:`composed_operations`).
+
 Every row is checked first against the generated function's first output (relative
 1e-9, as :func:`sim.bench.cases.max_error`); the operation counts are those of the
 printed code (ours) and CasADi's computing instructions (AD). ns per call is the
@@ -36,6 +44,7 @@ from codegen.emit.casadi_backend import (
 )
 from codegen.emit.context import Context
 from codegen.loaders import load_robot
+from codegen.manifest import Argument, Function
 from codegen.templating import fixed_c
 from sim.bench import cases
 from sim.bench.c_loop import run_c_loop
@@ -53,6 +62,10 @@ PINOCCHIO = {"inverse_dynamics_derivatives": "computeRNEADerivatives",
 #: (``--repeats 41 --target-ms 1``) is the one least disturbed by other processes.
 STAT = min
 FUNCTIONS = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
+#: Compositions of the derivative functions at run time (kg_rk4.h, sim.rk4).
+COMPOSED = ("linearize", "rk4_step", "rk4_step_jacobian")
+#: Step of the RK4 rows [s].
+DT = 0.01
 
 
 def _case(robot: str, names) -> cases.Case:
@@ -107,8 +120,9 @@ def _check(outputs: np.ndarray, reference: np.ndarray) -> float:
 
 
 def run(robot: str, repeats: int = 5, target_ns: float = 2e7, pinocchio: bool = True,
-        ad: tuple[str, ...] = tuple(AD_OF)) -> dict:
-    """Time every derivative function of ``robot``; returns rows by (function, backend)."""
+        ad: tuple[str, ...] = tuple(AD_OF), composed: bool = True) -> dict:
+    """Time every derivative function of ``robot`` (and :data:`COMPOSED` with
+    ``composed``); returns rows by (function, backend)."""
     case = _case(robot, FUNCTIONS)
     rows: dict[str, dict] = {name: {"operations": {"jinja-c": f.operations}, "ns": {},
                                     "error": {}} for name, f in case.functions.items()}
@@ -127,6 +141,8 @@ def run(robot: str, repeats: int = 5, target_ns: float = 2e7, pinocchio: bool = 
     if pinocchio:
         _pinocchio_rows(case, rows, reference, repeats, target_ns)
     _python_rows(case, rows, repeats, target_ns)
+    if composed:
+        _composed_rows(case, rows, repeats, target_ns)
     return rows
 
 
@@ -164,6 +180,75 @@ def _python_rows(case, rows, repeats, target_ns) -> None:
                 calls[name], states, repeats, target_ns / 4).samples)
 
 
+def composed_operations(n: int, fd: int, fdd: int) -> dict[str, int]:
+    """Operations of the compositions for ``n`` joints, forward_dynamics costing ``fd`` and
+    forward_dynamics_derivatives ``fdd``: the generated calls plus kg_rk4.h's own
+    arithmetic (a multiply-add counts 2, loop-invariant products once):
+
+    - rk4_step: 4 fd + 4 (4n) stage sums + 3 (4n + 1) stage states + (4n + 1) x⁺;
+    - rk4_step_jacobian: 4 (fd + fdd) + the chain rule, 3 (12n³) for dqdd/dx J (stages
+      2-4; stage 1's is a copy) + 4 (4n + 12n²) sums + 3 (4n + 12n² + 2) stage states
+      and Jacobians + (4n + 1) x⁺ + 12n² the Jacobian's blocks;
+    - linearize: fdd (A and B are its blocks, zeros and an identity).
+    """
+    step = 4 * fd + 16 * n + 3 * (4 * n + 1) + 4 * n + 1
+    chain = (36 * n ** 3 + 4 * (4 * n + 12 * n ** 2) + 3 * (4 * n + 12 * n ** 2 + 2)
+             + 4 * n + 1 + 12 * n ** 2)
+    return {"linearize": fdd, "rk4_step": step, "rk4_step_jacobian": 4 * (fd + fdd) + chain}
+
+
+def _rk4_package(case: cases.Case) -> SimpleNamespace:
+    """``case``'s package with the C functions of kg_rk4.h in its manifest (for the loop)."""
+    man = case.package.manifest
+    n, fd = man.dof, man.function("forward_dynamics")
+    extra = tuple(a for a in fd.inputs if a.name == "p")
+    ins = (Argument("x", (2 * n,)), Argument("u", (n,)), Argument("dt", (1,)), *extra)
+    step = Function("rk4_step", f"{man.robot}_rk4_step", "", ins, Argument("x_next", (2 * n,)))
+    jac = Function("rk4_step_jacobian", f"{man.robot}_rk4_step_jacobian", "", ins,
+                   Argument("x_next", (2 * n,)),
+                   more_outputs=(Argument("dx_next_dx", (2 * n, 2 * n)),
+                                 Argument("dx_next_du", (2 * n, n))))
+    return SimpleNamespace(folder=case.package.folder,
+                           manifest=dataclasses.replace(man, functions=(step, jac)))
+
+
+def _composed_rows(case: cases.Case, rows: dict, repeats: int, target_ns: float) -> None:
+    """The rows of :data:`COMPOSED`: C loop (RK4) and Python (sim.rk4), checked first."""
+    from sim import rk4
+
+    man, n = case.package.manifest, case.dof
+    module = importlib.import_module(f"generated.{case.name}")
+    ops = composed_operations(n, man.function("forward_dynamics").operations,
+                              man.function("forward_dynamics_derivatives").operations)
+    size = len(case.states["q"])
+    states = dict(case.states, x=np.concatenate([case.states["q"], case.states["qd"]], axis=1),
+                  u=case.states["tau"], dt=np.full((size, 1), DT))
+    sizes = {"x": 2 * n, "u": n, "dt": 1}
+    table = {name: cases.Function(name, list(sizes), sizes, (2 * n,), ops[name])
+             for name in ("rk4_step", "rk4_step_jacobian")}
+    loop_case = dataclasses.replace(case, package=_rk4_package(case), functions=table,
+                                    states=states)
+    x, u = states["x"][:cases.CHECK], states["u"][:cases.CHECK]
+    reference = rk4.rk4_step(module, x, u, DT)
+    calls = {"rk4_step": lambda x, u: rk4.rk4_step(module, x, u, DT),
+             "rk4_step_jacobian": lambda x, u: rk4.rk4_step_jacobian(module, x, u, DT),
+             "linearize": lambda q, qd, tau: rk4.linearize(module, q, qd, tau),
+             "rk4_step_numpy": lambda x, u: rk4.rk4_step_numpy(module, x, u, DT),
+             "rk4_step_jacobian_numpy": lambda x, u: rk4.rk4_step_jacobian_numpy(
+                 module, x, u, DT)}
+    for name in COMPOSED:
+        rows[name] = {"operations": {"jinja-c": ops[name]}, "ns": {}, "error": {}}
+    for name, r in run_c_loop(loop_case, "jinja-c", repeats, target_ns).items():
+        rows[name]["ns"]["jinja-c"] = STAT(r.samples)
+        rows[name]["error"]["jinja-c"] = _check(r.outputs, reference)
+    for name, fn in calls.items():   # sim.rk4 (the compiled RK4), and its numpy composition
+        names = ("x", "u") if name != "linearize" else ("q", "qd", "tau")
+        args = [tuple(states[a][k] for a in names) for k in range(cases.POOL)]
+        key = "numpy-composition" if name.endswith("_numpy") else "python-call"
+        rows[name.removesuffix("_numpy")]["ns"][key] = STAT(
+            time_call(fn, args, repeats, target_ns / 4).samples)
+
+
 def table(robot: str, rows: dict) -> str:
     """A markdown table of ``rows``: ns per call, operations, ratios to Pinocchio and AD."""
     lines = [f"| {robot} | ops ours | ops CasADi AD | C ns | CasADi AD C ns | Pinocchio C++ ns "
@@ -194,9 +279,11 @@ def main() -> None:
     parser.add_argument("--json", type=Path)
     parser.add_argument("--ad", nargs="*", default=list(AD_OF),
                         help="functions whose CasADi AD is timed (default: all)")
+    parser.add_argument("--no-composed", action="store_true",
+                        help="skip the rows of linearize, rk4_step, rk4_step_jacobian")
     args = parser.parse_args()
     rows = run(args.robot, args.repeats, args.target_ms * 1e6, pinocchio=not args.no_pinocchio,
-               ad=tuple(args.ad))
+               ad=tuple(args.ad), composed=not args.no_composed)
     print(table(args.robot, rows))
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1, sort_keys=True) + "\n")
