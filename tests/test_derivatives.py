@@ -150,6 +150,21 @@ def test_derivatives_match_central_differences_of_our_functions(name, rng, packa
     close(x_next, x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), 1e-12, "rk4 formula")
 
 
+@pytest.mark.parametrize("name", WITH_DERIVATIVES)
+def test_dtau_dqd_is_twice_the_christoffel_matrix(name, rng, package):
+    """h = C(q, q̇) q̇ is quadratic in q̇ with Christoffel symbols symmetric in their last two
+    indices, so ∂τ/∂q̇ = 2 C(q, q̇) + diag(∂τ_f/∂q̇): the generated ∂τ/∂q̇ against twice the
+    generated coriolis_matrix and the numeric path's C (sim.numeric)."""
+    pkg, robot = package(name), load_robot(name)
+    num = robot.numeric()
+    for _ in range(3):
+        q, qd, qdd = rng.uniform(-np.pi, np.pi, size=(3, robot.dof))
+        qd = np.where(np.abs(qd) < 0.05, 0.3, qd)   # away from a sgn friction's jump
+        dv = pkg.inverse_dynamics_derivatives(q, qd, qdd)[1] - friction_slope(robot, qd)
+        close(dv, 2 * pkg.coriolis_matrix(q, qd), RTOL, f"{name} dtau/dqd = 2C")
+        close(dv, 2 * numeric.coriolis_matrix(num, q, qd), RTOL, f"{name} 2C numeric")
+
+
 def test_sgn_friction_differentiates_to_zero_away_from_rest(rng, package):
     """puma560_friction's sgn Coulomb terms add only F_v to ∂τ/∂q̇ (their derivative is 0)."""
     robot = load_robot("puma560_friction")
@@ -293,6 +308,8 @@ def test_random_chains_with_prismatic_joints_match_pinocchio(seed, dof):
     close(fq, aq, RTOL, "random dqdd/dq")
     close(fv, av, RTOL, "random dqdd/dqd")
     close(ft, minv, RTOL, "random dqdd/dtau")
+    close(ours_v, 2 * numeric.coriolis_matrix(model.robot.numeric(), q, qd), RTOL,
+          "random dtau/dqd = 2C")
 
 
 def test_kg_rk4_in_c_matches_the_numpy_composition(package, derivative_root, tmp_path, rng):
