@@ -1158,12 +1158,12 @@ PyDoc_STRVAR(kg_doc_base_parameters,
     "ndarray\n"
     "    float64 array of shape batch + (43,) (``out`` if given).\n");
 
-/* inverse_dynamics_derivatives: several outputs. panda_casadi_inverse_dynamics_derivatives writes them into one packed row (the
-   outputs one after another), which kg_split_outputs (below) cuts into the tuple. */
+/* inverse_dynamics_derivatives: several outputs, written by panda_casadi_inverse_dynamics_derivatives straight into the arrays of the
+   returned tuple (kg_dispatch_outputs, kg_outputs.h), one state at a time. */
 static void
-kg_packed_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+kg_state_inverse_dynamics_derivatives(const double *const *x, double *const *o)
 {
-    panda_casadi_inverse_dynamics_derivatives(q, qd, qdd, p, out + 0, out + 49);
+    panda_casadi_inverse_dynamics_derivatives(x[0], x[1], x[2], x[3], o[0], o[1]);
 }
 
 /* inverse_dynamics_derivatives -> panda_casadi_inverse_dynamics_derivatives */
@@ -1182,34 +1182,36 @@ static const npy_intp kg_sizes_inverse_dynamics_derivatives[] = {
     0
 };
 static const npy_intp kg_oshape_inverse_dynamics_derivatives[] = {
-    98,
+    7,
+    7,
     0
 };
-static const kg_func kg_desc_inverse_dynamics_derivatives_packed = {
+static const kg_func kg_desc_inverse_dynamics_derivatives = {
     "inverse_dynamics_derivatives",
     4,
     3,
     kg_names_inverse_dynamics_derivatives,
     kg_sizes_inverse_dynamics_derivatives,
-    1,
+    2,
     kg_oshape_inverse_dynamics_derivatives,
-    98,
+    49,
     3,
     kg_param_defaults,
     1,
     kg_param_names,
     "q, qd, qdd, g, p, out, threads"
 };
-KG_FUNCTION(inverse_dynamics_derivatives_packed, kg_packed_inverse_dynamics_derivatives, 4, x[0], x[1], x[2], x[3], o)
 static const int kg_ondim_inverse_dynamics_derivatives[] = { 2, 2 };
 static const npy_intp kg_oshapes_inverse_dynamics_derivatives[] = { 7, 7, 7, 7 };
 static const npy_intp kg_osizes_inverse_dynamics_derivatives[] = { 49, 49 };
 static PyObject *
 kg_py_inverse_dynamics_derivatives(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
 {
-    return kg_split_outputs(&kg_desc_inverse_dynamics_derivatives_packed, kg_py_inverse_dynamics_derivatives_packed, 2,
-                            kg_ondim_inverse_dynamics_derivatives, kg_oshapes_inverse_dynamics_derivatives,
-                            kg_osizes_inverse_dynamics_derivatives, self, args, nargs, kwnames);
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_inverse_dynamics_derivatives, kg_state_inverse_dynamics_derivatives,
+                               2, kg_ondim_inverse_dynamics_derivatives,
+                               kg_oshapes_inverse_dynamics_derivatives, kg_osizes_inverse_dynamics_derivatives, args, nargs,
+                               kwnames);
 }
 PyDoc_STRVAR(kg_doc_inverse_dynamics_derivatives,
     "inverse_dynamics_derivatives($module, q, qd, qdd, *, "
@@ -1247,12 +1249,12 @@ PyDoc_STRVAR(kg_doc_inverse_dynamics_derivatives,
     "    dtau_dqd: batch + (7, 7), dtau_i/dqd_j\n"
     "    (the arrays of ``out`` if given).\n");
 
-/* forward_dynamics_derivatives: several outputs. panda_casadi_forward_dynamics_derivatives writes them into one packed row (the
-   outputs one after another), which kg_split_outputs (below) cuts into the tuple. */
+/* forward_dynamics_derivatives: several outputs, written by panda_casadi_forward_dynamics_derivatives straight into the arrays of the
+   returned tuple (kg_dispatch_outputs, kg_outputs.h), one state at a time. */
 static void
-kg_packed_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+kg_state_forward_dynamics_derivatives(const double *const *x, double *const *o)
 {
-    panda_casadi_forward_dynamics_derivatives(q, qd, tau, p, out + 0, out + 49, out + 98);
+    panda_casadi_forward_dynamics_derivatives(x[0], x[1], x[2], x[3], o[0], o[1], o[2]);
 }
 
 /* forward_dynamics_derivatives -> panda_casadi_forward_dynamics_derivatives */
@@ -1271,34 +1273,36 @@ static const npy_intp kg_sizes_forward_dynamics_derivatives[] = {
     0
 };
 static const npy_intp kg_oshape_forward_dynamics_derivatives[] = {
-    147,
+    7,
+    7,
     0
 };
-static const kg_func kg_desc_forward_dynamics_derivatives_packed = {
+static const kg_func kg_desc_forward_dynamics_derivatives = {
     "forward_dynamics_derivatives",
     4,
     3,
     kg_names_forward_dynamics_derivatives,
     kg_sizes_forward_dynamics_derivatives,
-    1,
+    2,
     kg_oshape_forward_dynamics_derivatives,
-    147,
+    49,
     3,
     kg_param_defaults,
     1,
     kg_param_names,
     "q, qd, tau, g, p, out, threads"
 };
-KG_FUNCTION(forward_dynamics_derivatives_packed, kg_packed_forward_dynamics_derivatives, 4, x[0], x[1], x[2], x[3], o)
 static const int kg_ondim_forward_dynamics_derivatives[] = { 2, 2, 2 };
 static const npy_intp kg_oshapes_forward_dynamics_derivatives[] = { 7, 7, 7, 7, 7, 7 };
 static const npy_intp kg_osizes_forward_dynamics_derivatives[] = { 49, 49, 49 };
 static PyObject *
 kg_py_forward_dynamics_derivatives(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
 {
-    return kg_split_outputs(&kg_desc_forward_dynamics_derivatives_packed, kg_py_forward_dynamics_derivatives_packed, 3,
-                            kg_ondim_forward_dynamics_derivatives, kg_oshapes_forward_dynamics_derivatives,
-                            kg_osizes_forward_dynamics_derivatives, self, args, nargs, kwnames);
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_forward_dynamics_derivatives, kg_state_forward_dynamics_derivatives,
+                               3, kg_ondim_forward_dynamics_derivatives,
+                               kg_oshapes_forward_dynamics_derivatives, kg_osizes_forward_dynamics_derivatives, args, nargs,
+                               kwnames);
 }
 PyDoc_STRVAR(kg_doc_forward_dynamics_derivatives,
     "forward_dynamics_derivatives($module, q, qd, tau, *, "

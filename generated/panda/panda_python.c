@@ -1160,12 +1160,12 @@ PyDoc_STRVAR(kg_doc_base_parameters,
     "ndarray\n"
     "    float64 array of shape batch + (43,) (``out`` if given).\n");
 
-/* inverse_dynamics_derivatives: several outputs. panda_inverse_dynamics_derivatives writes them into one packed row (the
-   outputs one after another), which kg_split_outputs (below) cuts into the tuple. */
+/* inverse_dynamics_derivatives: several outputs, written by panda_inverse_dynamics_derivatives straight into the arrays of the
+   returned tuple (kg_dispatch_outputs, kg_outputs.h), one state at a time. */
 static void
-kg_packed_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+kg_state_inverse_dynamics_derivatives(const double *const *x, double *const *o)
 {
-    panda_inverse_dynamics_derivatives(q, qd, qdd, p, out + 0, out + 49);
+    panda_inverse_dynamics_derivatives(x[0], x[1], x[2], x[3], o[0], o[1]);
 }
 
 /* inverse_dynamics_derivatives -> panda_inverse_dynamics_derivatives */
@@ -1184,34 +1184,36 @@ static const npy_intp kg_sizes_inverse_dynamics_derivatives[] = {
     0
 };
 static const npy_intp kg_oshape_inverse_dynamics_derivatives[] = {
-    98,
+    7,
+    7,
     0
 };
-static const kg_func kg_desc_inverse_dynamics_derivatives_packed = {
+static const kg_func kg_desc_inverse_dynamics_derivatives = {
     "inverse_dynamics_derivatives",
     4,
     3,
     kg_names_inverse_dynamics_derivatives,
     kg_sizes_inverse_dynamics_derivatives,
-    1,
+    2,
     kg_oshape_inverse_dynamics_derivatives,
-    98,
+    49,
     3,
     kg_param_defaults,
     1,
     kg_param_names,
     "q, qd, qdd, g, p, out, threads"
 };
-KG_FUNCTION(inverse_dynamics_derivatives_packed, kg_packed_inverse_dynamics_derivatives, 4, x[0], x[1], x[2], x[3], o)
 static const int kg_ondim_inverse_dynamics_derivatives[] = { 2, 2 };
 static const npy_intp kg_oshapes_inverse_dynamics_derivatives[] = { 7, 7, 7, 7 };
 static const npy_intp kg_osizes_inverse_dynamics_derivatives[] = { 49, 49 };
 static PyObject *
 kg_py_inverse_dynamics_derivatives(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
 {
-    return kg_split_outputs(&kg_desc_inverse_dynamics_derivatives_packed, kg_py_inverse_dynamics_derivatives_packed, 2,
-                            kg_ondim_inverse_dynamics_derivatives, kg_oshapes_inverse_dynamics_derivatives,
-                            kg_osizes_inverse_dynamics_derivatives, self, args, nargs, kwnames);
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_inverse_dynamics_derivatives, kg_state_inverse_dynamics_derivatives,
+                               2, kg_ondim_inverse_dynamics_derivatives,
+                               kg_oshapes_inverse_dynamics_derivatives, kg_osizes_inverse_dynamics_derivatives, args, nargs,
+                               kwnames);
 }
 PyDoc_STRVAR(kg_doc_inverse_dynamics_derivatives,
     "inverse_dynamics_derivatives($module, q, qd, qdd, *, "
@@ -1249,12 +1251,12 @@ PyDoc_STRVAR(kg_doc_inverse_dynamics_derivatives,
     "    dtau_dqd: batch + (7, 7), dtau_i/dqd_j\n"
     "    (the arrays of ``out`` if given).\n");
 
-/* forward_dynamics_derivatives: several outputs. panda_forward_dynamics_derivatives writes them into one packed row (the
-   outputs one after another), which kg_split_outputs (below) cuts into the tuple. */
+/* forward_dynamics_derivatives: several outputs, written by panda_forward_dynamics_derivatives straight into the arrays of the
+   returned tuple (kg_dispatch_outputs, kg_outputs.h), one state at a time. */
 static void
-kg_packed_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+kg_state_forward_dynamics_derivatives(const double *const *x, double *const *o)
 {
-    panda_forward_dynamics_derivatives(q, qd, tau, p, out + 0, out + 49, out + 98);
+    panda_forward_dynamics_derivatives(x[0], x[1], x[2], x[3], o[0], o[1], o[2]);
 }
 
 /* forward_dynamics_derivatives -> panda_forward_dynamics_derivatives */
@@ -1273,34 +1275,36 @@ static const npy_intp kg_sizes_forward_dynamics_derivatives[] = {
     0
 };
 static const npy_intp kg_oshape_forward_dynamics_derivatives[] = {
-    147,
+    7,
+    7,
     0
 };
-static const kg_func kg_desc_forward_dynamics_derivatives_packed = {
+static const kg_func kg_desc_forward_dynamics_derivatives = {
     "forward_dynamics_derivatives",
     4,
     3,
     kg_names_forward_dynamics_derivatives,
     kg_sizes_forward_dynamics_derivatives,
-    1,
+    2,
     kg_oshape_forward_dynamics_derivatives,
-    147,
+    49,
     3,
     kg_param_defaults,
     1,
     kg_param_names,
     "q, qd, tau, g, p, out, threads"
 };
-KG_FUNCTION(forward_dynamics_derivatives_packed, kg_packed_forward_dynamics_derivatives, 4, x[0], x[1], x[2], x[3], o)
 static const int kg_ondim_forward_dynamics_derivatives[] = { 2, 2, 2 };
 static const npy_intp kg_oshapes_forward_dynamics_derivatives[] = { 7, 7, 7, 7, 7, 7 };
 static const npy_intp kg_osizes_forward_dynamics_derivatives[] = { 49, 49, 49 };
 static PyObject *
 kg_py_forward_dynamics_derivatives(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
 {
-    return kg_split_outputs(&kg_desc_forward_dynamics_derivatives_packed, kg_py_forward_dynamics_derivatives_packed, 3,
-                            kg_ondim_forward_dynamics_derivatives, kg_oshapes_forward_dynamics_derivatives,
-                            kg_osizes_forward_dynamics_derivatives, self, args, nargs, kwnames);
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_forward_dynamics_derivatives, kg_state_forward_dynamics_derivatives,
+                               3, kg_ondim_forward_dynamics_derivatives,
+                               kg_oshapes_forward_dynamics_derivatives, kg_osizes_forward_dynamics_derivatives, args, nargs,
+                               kwnames);
 }
 PyDoc_STRVAR(kg_doc_forward_dynamics_derivatives,
     "forward_dynamics_derivatives($module, q, qd, tau, *, "
@@ -1338,6 +1342,56 @@ PyDoc_STRVAR(kg_doc_forward_dynamics_derivatives,
     "    dqdd_dqd: batch + (7, 7), dqdd_i/dqd_j\n"
     "    dqdd_dtau: batch + (7, 7), dqdd_i/dtau_j = (M^-1)_ij\n"
     "    (the arrays of ``out`` if given).\n");
+
+/* rk4_step, rk4_step_jacobian -> panda_rk4_step(_jacobian): one classical RK4 step of
+   xdot = (qd, qdd(q, qd, u)) composed of forward_dynamics(_derivatives) (kg_rk4.h). */
+static const char *const kg_names_rk4[] = { "x", "u", "dt", "p", NULL };
+static const npy_intp kg_sizes_rk4[] = { 14, 7, 1, 1, 0 };
+static const npy_intp kg_oshape_rk4[] = { 14, 0 };
+static const kg_func kg_desc_rk4_step = {
+    "rk4_step", 4, 3, kg_names_rk4, kg_sizes_rk4, 1, kg_oshape_rk4, 14,
+    3, kg_param_defaults, 1,
+    kg_param_names,
+    "x, u, dt, g, p, out, threads"
+};
+static const kg_func kg_desc_rk4_step_jacobian = {
+    "rk4_step_jacobian", 4, 3, kg_names_rk4, kg_sizes_rk4, 1, kg_oshape_rk4, 14,
+    3, kg_param_defaults, 1,
+    kg_param_names,
+    "x, u, dt, g, p, out, threads"
+};
+KG_FUNCTION(rk4_step, panda_rk4_step, 4, x[0], x[1], x[2], x[3], o)
+static void
+kg_state_rk4_step_jacobian(const double *const *x, double *const *o)
+{
+    panda_rk4_step_jacobian(x[0], x[1], x[2], x[3], o[0], o[1], o[2]);
+}
+static const int kg_ondim_rk4[] = { 1, 2, 2 };
+static const npy_intp kg_oshapes_rk4[] = { 14, 14, 14, 14, 7 };
+static const npy_intp kg_osizes_rk4[] = { 14, 196, 98 };
+static PyObject *
+kg_py_rk4_step_jacobian(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
+                        PyObject *kwnames)
+{
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_rk4_step_jacobian, kg_state_rk4_step_jacobian, 3,
+                               kg_ondim_rk4, kg_oshapes_rk4, kg_osizes_rk4, args, nargs,
+                               kwnames);
+}
+PyDoc_STRVAR(kg_doc_rk4_step,
+    "rk4_step($module, x, u, dt, *, g=9.81, p=None, out=None, threads=None)\n--\n\n"
+    "x_next of one classical RK4 step of xdot = (qd, qdd(q, qd, u)): four calls of\n"
+    "forward_dynamics (kg_rk4.h).\n\nParameters\n----------\nx : array_like, shape (14,) or (..., 14)\n    State (q, qd).\nu : array_like, shape (7,) or (..., 7)\n    Joint torques/forces tau, held over the step.\ndt : array_like, shape (1,) or (..., 1)\n    Step [s].\np, g : runtime parameters, keyword-only, as for forward_dynamics.\nthreads : int, optional\n    Threads a large batch is split across. Results do not depend on it.\n"
+    "out : ndarray, optional\n    C-contiguous writable float64 array, batch + (14,).\n"
+    "\nReturns\n-------\nndarray\n    x_next: batch + (14,).\n");
+PyDoc_STRVAR(kg_doc_rk4_step_jacobian,
+    "rk4_step_jacobian($module, x, u, dt, *, g=9.81, p=None, out=None, threads=None)\n--\n\n"
+    "x_next and its Jacobian of one classical RK4 step: four calls of forward_dynamics\n"
+    "and forward_dynamics_derivatives and the chain rule through the stages (kg_rk4.h).\n"
+    "\nParameters\n----------\nx : array_like, shape (14,) or (..., 14)\n    State (q, qd).\nu : array_like, shape (7,) or (..., 7)\n    Joint torques/forces tau, held over the step.\ndt : array_like, shape (1,) or (..., 1)\n    Step [s].\np, g : runtime parameters, keyword-only, as for forward_dynamics.\nthreads : int, optional\n    Threads a large batch is split across. Results do not depend on it.\n"
+    "out : tuple of ndarray, optional\n    float64 arrays of shapes batch + (14,), batch + (14, 14), batch + (14, 7).\n"
+    "\nReturns\n-------\ntuple of ndarray\n    x_next: batch + (14,)\n"
+    "    dx_next_dx: batch + (14, 14)\n    dx_next_du: batch + (14, 7)\n");
 
 static PyMethodDef kg_methods[] = {
     {"mass_matrix", (PyCFunction)(void (*)(void))kg_py_mass_matrix,
@@ -1380,6 +1434,10 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_inverse_dynamics_derivatives},
     {"forward_dynamics_derivatives", (PyCFunction)(void (*)(void))kg_py_forward_dynamics_derivatives,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_dynamics_derivatives},
+    {"rk4_step", (PyCFunction)(void (*)(void))kg_py_rk4_step,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_rk4_step},
+    {"rk4_step_jacobian", (PyCFunction)(void (*)(void))kg_py_rk4_step_jacobian,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_rk4_step_jacobian},
     {NULL, NULL, 0, NULL}
 };
 

@@ -636,37 +636,63 @@ kg_run_batch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd,
     return failed ? -1 : 0;
 }
 
-static PyObject *
-kg_dispatch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd, PyObject *const *args,
-            Py_ssize_t nargs, PyObject *kwnames)
-{
-    PyObject *given[KG_MAX_IN];      /* borrowed */
-    PyArrayObject *arr[KG_MAX_IN];   /* owned, NULL when default is used */
+/* The inputs of one call, as kg_parse_call leaves them: an owned converted array per
+   input (NULL where p's default or named parameters are used), its data pointer and
+   per-state step (0: shared), the batch shape (borrowed from an input's dims) and
+   size, the borrowed out= object and threads=. base[] may point into p_local, so a
+   kg_call is not copied. */
+typedef struct {
+    PyArrayObject *arr[KG_MAX_IN];
     const double *base[KG_MAX_IN];
     npy_intp step[KG_MAX_IN];
-    npy_intp dims[NPY_MAXDIMS];
     double p_local[KG_N_PARAMS];     /* p built from named parameters */
+    const npy_intp *batch;
+    int batch_nd;
+    npy_intp n;
+    PyObject *out_obj;
+    int threads;
+} kg_call;
+
+static void
+kg_release_call(const kg_func *f, kg_call *c)
+{
+    int i;
+    for (i = 0; i < f->n_in; ++i) {
+        Py_XDECREF(c->arr[i]);
+        c->arr[i] = NULL;
+    }
+}
+
+/* Parse and convert the arguments of f into c (kg_func's rules). 0, or -1 with an
+   exception set and nothing left to release. */
+static int
+kg_parse_call(const kg_func *f, PyObject *const *args, Py_ssize_t nargs,
+              PyObject *kwnames, kg_call *c)
+{
+    PyObject *given[KG_MAX_IN];      /* borrowed */
     int named = 0;                   /* was any parameter given by name? */
-    PyObject *out_obj = NULL;        /* borrowed */
     PyObject *threads_obj = NULL;    /* borrowed: threads= */
-    int threads = 0, status = 0;
-    PyArrayObject *out = NULL;       /* owned */
-    const npy_intp *batch = NULL;
-    int batch_nd = 0, batch_src = -1, out_nd, i, j;
-    npy_intp n = 1;
+    int batch_src = -1, i, j;
     Py_ssize_t k, nkw = kwnames == NULL ? 0 : PyTuple_GET_SIZE(kwnames);
 
+    c->batch = NULL;
+    c->batch_nd = 0;
+    c->n = 1;
+    c->out_obj = NULL;
+    c->threads = 0;
+    for (i = 0; i < f->n_in; ++i) {
+        c->arr[i] = NULL;
+    }
     if (nargs > f->n_pos) {
         PyErr_Format(PyExc_TypeError,
                      "%s() takes at most %d positional argument%s (%zd given)%s",
                      f->name, f->n_pos, f->n_pos == 1 ? "" : "s", nargs,
                      f->default_index >= 0
                          ? "; p and the parameters are keyword-only" : "");
-        return NULL;
+        return -1;
     }
     for (i = 0; i < f->n_in; ++i) {
         given[i] = i < nargs ? args[i] : NULL;
-        arr[i] = NULL;
     }
     for (k = 0; k < nkw; ++k) {
         PyObject *key = PyTuple_GET_ITEM(kwnames, k);
@@ -676,7 +702,7 @@ kg_dispatch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd, PyObject *const 
             goto unknown;
         }
         if (kg_is_name(s, len, "out")) {
-            out_obj = args[nargs + k];
+            c->out_obj = args[nargs + k];
             continue;
         }
         if (kg_is_name(s, len, "threads")) {
@@ -693,7 +719,7 @@ kg_dispatch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd, PyObject *const 
                 PyErr_Format(PyExc_TypeError,
                              "%s() got multiple values for argument '%s'",
                              f->name, f->in_names[j]);
-                return NULL;
+                return -1;
             }
             given[j] = args[nargs + k];
             continue;
@@ -706,12 +732,12 @@ kg_dispatch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd, PyObject *const 
         if (j < f->n_param) {
             PyObject *v = args[nargs + k];
             if (!named) {
-                memcpy(p_local, f->defaults,
+                memcpy(c->p_local, f->defaults,
                        (size_t)f->n_param * sizeof(double));
                 named = 1;
             }
-            if (kg_param_value(f, j, v, &p_local[j]) < 0) {
-                return NULL;
+            if (kg_param_value(f, j, v, &c->p_local[j]) < 0) {
+                return -1;
             }
             continue;
         }
@@ -719,17 +745,20 @@ kg_dispatch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd, PyObject *const 
         PyErr_Format(PyExc_TypeError,
                      "%s() got an unexpected keyword argument '%S' "
                      "(accepted: %s)", f->name, key, f->keywords);
-        return NULL;
+        return -1;
     }
-    if (kg_threads_value(f, threads_obj, &threads) < 0) {
-        return NULL;
+    if (kg_threads_value(f, threads_obj, &c->threads) < 0) {
+        return -1;
+    }
+    if (c->out_obj == Py_None) {
+        c->out_obj = NULL;
     }
     if (named && given[f->default_index] != NULL &&
         given[f->default_index] != Py_None) {
         PyErr_Format(PyExc_TypeError,
                      "%s: give the parameters either as p or by name, "
                      "not both", f->name);
-        return NULL;
+        return -1;
     }
 
     for (i = 0; i < f->n_in; ++i) {
@@ -738,8 +767,8 @@ kg_dispatch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd, PyObject *const 
         int nd;
 
         if (i == f->default_index && (obj == NULL || obj == Py_None)) {
-            base[i] = named ? p_local : f->defaults;
-            step[i] = 0;
+            c->base[i] = named ? c->p_local : f->defaults;
+            c->step[i] = 0;
             continue;
         }
         if (obj == NULL) {
@@ -763,47 +792,85 @@ kg_dispatch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd, PyObject *const 
                 goto fail;
             }
         }
-        arr[i] = a;
+        c->arr[i] = a;
         nd = PyArray_NDIM(a);
         if (nd < 1 || PyArray_DIM(a, nd - 1) != f->in_sizes[i]) {
             kg_input_shape_error(f, i, a);
             goto fail;
         }
-        base[i] = (const double *)PyArray_DATA(a);
+        c->base[i] = (const double *)PyArray_DATA(a);
         if (nd == 1) {
-            step[i] = 0;   /* shared across the batch */
+            c->step[i] = 0;   /* shared across the batch */
             continue;
         }
-        step[i] = f->in_sizes[i];
+        c->step[i] = f->in_sizes[i];
         if (batch_src < 0) {
             batch_src = i;
-            batch_nd = nd - 1;
-            batch = PyArray_DIMS(a);
+            c->batch_nd = nd - 1;
+            c->batch = PyArray_DIMS(a);
         }
-        else if (nd - 1 != batch_nd ||
-                 memcmp(batch, PyArray_DIMS(a),
-                        (size_t)batch_nd * sizeof(npy_intp)) != 0) {
-            kg_batch_error(f, i, a, batch_src, batch_nd, batch);
+        else if (nd - 1 != c->batch_nd ||
+                 memcmp(c->batch, PyArray_DIMS(a),
+                        (size_t)c->batch_nd * sizeof(npy_intp)) != 0) {
+            kg_batch_error(f, i, a, batch_src, c->batch_nd, c->batch);
             goto fail;
         }
     }
+    for (j = 0; j < c->batch_nd; ++j) {
+        c->n *= c->batch[j];
+    }
+    return 0;
 
-    out_nd = batch_nd + f->out_ndim;
+fail:
+    kg_release_call(f, c);
+    return -1;
+}
+
+/* Input i of call c overlapping the n doubles at data, or -1. */
+static int
+kg_overlapped_input(const kg_func *f, const kg_call *c, const double *data, npy_intp n)
+{
+    int i;
+    for (i = 0; i < f->n_in; ++i) {
+        if (c->arr[i] != NULL &&
+            kg_overlaps(data, n, c->base[i], PyArray_SIZE(c->arr[i]))) {
+            return i;
+        }
+    }
+    return -1;
+}
+
+static PyObject *
+kg_dispatch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd, PyObject *const *args,
+            Py_ssize_t nargs, PyObject *kwnames)
+{
+    kg_call c;
+    npy_intp dims[NPY_MAXDIMS];
+    int status = 0;
+    PyArrayObject *out = NULL;       /* owned */
+    int out_nd, i, j;
+    npy_intp n;
+
+    if (kg_parse_call(f, args, nargs, kwnames, &c) < 0) {
+        return NULL;
+    }
+    n = c.n;
+    out_nd = c.batch_nd + f->out_ndim;
     if (out_nd > NPY_MAXDIMS) {
         PyErr_Format(PyExc_ValueError,
                      "%s: result would have %d dimensions (maximum %d)",
                      f->name, out_nd, (int)NPY_MAXDIMS);
         goto fail;
     }
-    for (j = 0; j < batch_nd; ++j) {
-        dims[j] = batch[j];
-        n *= batch[j];
+    for (j = 0; j < c.batch_nd; ++j) {
+        dims[j] = c.batch[j];
     }
     for (j = 0; j < f->out_ndim; ++j) {
-        dims[batch_nd + j] = f->out_shape[j];
+        dims[c.batch_nd + j] = f->out_shape[j];
     }
 
-    if (out_obj != NULL && out_obj != Py_None) {
+    if (c.out_obj != NULL) {
+        PyObject *out_obj = c.out_obj;
         PyArrayObject *o;
         if (!PyArray_Check(out_obj)) {
             PyErr_Format(PyExc_TypeError,
@@ -843,15 +910,12 @@ kg_dispatch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd, PyObject *const 
                          f->name);
             goto fail;
         }
-        for (i = 0; i < f->n_in; ++i) {
-            if (arr[i] != NULL &&
-                kg_overlaps((const double *)PyArray_DATA(o), PyArray_SIZE(o),
-                            base[i], PyArray_SIZE(arr[i]))) {
-                PyErr_Format(PyExc_ValueError,
-                             "%s: out must not share memory with input %s",
-                             f->name, f->in_names[i]);
-                goto fail;
-            }
+        i = kg_overlapped_input(f, &c, (const double *)PyArray_DATA(o), PyArray_SIZE(o));
+        if (i >= 0) {
+            PyErr_Format(PyExc_ValueError,
+                         "%s: out must not share memory with input %s",
+                         f->name, f->in_names[i]);
+            goto fail;
         }
         Py_INCREF(out_obj);
         out = o;
@@ -866,26 +930,21 @@ kg_dispatch(const kg_func *f, kg_loop_fn loop, kg_simd_fn simd, PyObject *const 
     if (n > KG_GIL_THRESHOLD) {
         double *o = (double *)PyArray_DATA(out);
         Py_BEGIN_ALLOW_THREADS
-        status = kg_run_batch(f, loop, simd, base, step, n, o, threads);
+        status = kg_run_batch(f, loop, simd, c.base, c.step, n, o, c.threads);
         Py_END_ALLOW_THREADS
     }
     else if (n > 0) {
-        status = kg_run_batch(f, loop, simd, base, step, n, (double *)PyArray_DATA(out), 1);
+        status = kg_run_batch(f, loop, simd, c.base, c.step, n, (double *)PyArray_DATA(out), 1);
     }
     if (status != 0) {
         PyErr_NoMemory();
         goto fail;
     }
-
-    for (i = 0; i < f->n_in; ++i) {
-        Py_XDECREF(arr[i]);
-    }
+    kg_release_call(f, &c);
     return (PyObject *)out;
 
 fail:
-    for (i = 0; i < f->n_in; ++i) {
-        Py_XDECREF(arr[i]);
-    }
+    kg_release_call(f, &c);
     Py_XDECREF(out);
     return NULL;
 }
