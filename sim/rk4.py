@@ -44,12 +44,23 @@ def linearize(package: ModuleType, q, qd, tau, **params):
     dq, dqd, dtau = package.forward_dynamics_derivatives(q, qd, tau, **params)
     n = dq.shape[-1]
     batch = dq.shape[:-2]
-    a = np.zeros((*batch, 2 * n, 2 * n))
-    a[..., :n, n:] = np.eye(n)
+    top, zero = _blocks(n)   # [0 I] and 0 copied: fewer numpy calls than zeros + eye
+    a = np.empty((*batch, 2 * n, 2 * n))
+    a[..., :n, :] = top
     a[..., n:, :n], a[..., n:, n:] = dq, dqd
-    b = np.zeros((*batch, 2 * n, n))
+    b = np.empty((*batch, 2 * n, n))
+    b[..., :n, :] = zero
     b[..., n:, :] = dtau
     return a, b
+
+
+@functools.lru_cache(maxsize=16)
+def _blocks(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Read-only [0 I] (n × 2n) and 0 (n × n), the top rows of A and B."""
+    top = np.concatenate((np.zeros((n, n)), np.eye(n)), axis=1)
+    zero = np.zeros((n, n))
+    top.flags.writeable = zero.flags.writeable = False
+    return top, zero
 
 
 @functools.lru_cache(maxsize=64)

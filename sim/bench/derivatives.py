@@ -267,6 +267,11 @@ def table(robot: str, rows: dict) -> str:
             cell(pin), cell(c / pin if c and pin else None, "{:.2f}"),
             cell(c / ad if c and ad else None, "{:.2f}"), cell(py), cell(pinpy),
             cell(py / pinpy if py and pinpy else None, "{:.2f}")]) + " |")
+    numpy_rows = [f"{name} {row['ns']['numpy-composition']:.0f} ns"
+                  for name, row in rows.items() if "numpy-composition" in row["ns"]]
+    if numpy_rows:
+        lines += ["", "The numpy composition from Python (sim.rk4.*_numpy): "
+                  + ", ".join(numpy_rows) + "."]
     return "\n".join(lines)
 
 
