@@ -150,6 +150,21 @@ def test_derivatives_match_central_differences_of_our_functions(name, rng, packa
     close(x_next, x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), 1e-12, "rk4 formula")
 
 
+@pytest.mark.parametrize("name", WITH_DERIVATIVES)
+def test_dtau_dqd_is_twice_the_christoffel_matrix(name, rng, package):
+    """h = C(q, q̇) q̇ is quadratic in q̇ with Christoffel symbols symmetric in their last two
+    indices, so ∂τ/∂q̇ = 2 C(q, q̇) + diag(∂τ_f/∂q̇): the generated ∂τ/∂q̇ against twice the
+    generated coriolis_matrix and the numeric path's C (sim.numeric)."""
+    pkg, robot = package(name), load_robot(name)
+    num = robot.numeric()
+    for _ in range(3):
+        q, qd, qdd = rng.uniform(-np.pi, np.pi, size=(3, robot.dof))
+        qd = np.where(np.abs(qd) < 0.05, 0.3, qd)   # away from a sgn friction's jump
+        dv = pkg.inverse_dynamics_derivatives(q, qd, qdd)[1] - friction_slope(robot, qd)
+        close(dv, 2 * pkg.coriolis_matrix(q, qd), RTOL, f"{name} dtau/dqd = 2C")
+        close(dv, 2 * numeric.coriolis_matrix(num, q, qd), RTOL, f"{name} 2C numeric")
+
+
 def test_sgn_friction_differentiates_to_zero_away_from_rest(rng, package):
     """puma560_friction's sgn Coulomb terms add only F_v to ∂τ/∂q̇ (their derivative is 0)."""
     robot = load_robot("puma560_friction")
@@ -181,7 +196,8 @@ def test_tuples_batches_out_and_the_numpy_backend(rng, package):
         close(a, b, 1e-12, "numpy backend")
     for k in range(5):
         one = pkg.forward_dynamics_derivatives(q[k], qd[k], tau[k])
-        np.testing.assert_array_equal(one[0], result[0][k])
+        for a, b in zip(one, result, strict=True):
+            np.testing.assert_array_equal(a, b[k])
     numpy_module = pkg.PACKAGE.numpy
     for backend in (pkg.forward_dynamics_derivatives, numpy_module.forward_dynamics_derivatives):
         with pytest.raises(TypeError, match="out must be a tuple of 3 arrays"):
@@ -190,6 +206,49 @@ def test_tuples_batches_out_and_the_numpy_backend(rng, package):
             backend(q, qd, tau, out=(out[0], out[0], out[1]))
         with pytest.raises(ValueError, match="out must have shape"):
             backend(q, qd, tau, out=(out[0], out[1], np.empty((5, 4))))
+        # the outputs are written in place while the inputs are read: no aliasing
+        flat = np.zeros(60)
+        parts = tuple(flat[20 * k: 20 * (k + 1)].reshape(5, 2, 2) for k in range(3))
+        with pytest.raises(ValueError, match="must not share memory with input qd"):
+            backend(q, flat[30:40].reshape(5, 2), tau, out=parts)
+        with pytest.raises(TypeError, match="out must"):
+            backend(q, qd, tau, out=(out[0], out[1], [[0.0] * 2] * 2))
+
+
+def test_several_outputs_written_in_place_for_any_batch_and_thread_count(rng, package):
+    """The tuple's arrays are written directly, state by state: a batch (2-d batch shape,
+    shared inputs, keyword parameters, an empty batch) equals its states one by one, and a
+    batch that runs on threads (>= 2 KG_THREAD_MIN states) is bitwise the same for 1 and 2
+    threads and equal to the numpy backend."""
+    pkg = package("planar2")
+    idd, fdd = pkg.inverse_dynamics_derivatives, pkg.forward_dynamics_derivatives
+    q, qd = rng.uniform(-1, 1, size=(2, 2, 3, 2))
+    tau = rng.uniform(-1, 1, 2)                       # shared across the batch
+    man = pkg.PACKAGE.manifest
+    p = np.array(man.param_defaults)
+    p[list(man.param_names).index("g")] = 3.0
+    for fn in (fdd, idd):
+        batch = fn(q, qd, tau, g=3.0)
+        assert all(b.shape == (2, 3, 2, 2) for b in batch)
+        for i, j in np.ndindex(2, 3):
+            one = fn(q[i, j], qd[i, j], tau, p=p)
+            for a, b in zip(one, batch, strict=True):
+                np.testing.assert_array_equal(a, b[i, j])
+        empty = fn(np.empty((0, 2)), np.empty((0, 2)), tau)
+        assert all(e.shape == (0, 2, 2) for e in empty)
+    n = 5000
+    q, qd, tau = rng.uniform(-1, 1, size=(3, n, 2))
+    one = fdd(q, qd, tau, threads=1)
+    two = tuple(np.full((n, 2, 2), np.nan) for _ in range(3))
+    assert fdd(q, qd, tau, threads=2, out=two) is not None
+    slow = pkg.PACKAGE.numpy.forward_dynamics_derivatives(q, qd, tau)
+    for a, b, c in zip(one, two, slow, strict=True):
+        np.testing.assert_array_equal(a, b)
+        close(a, c, 1e-12, "threaded batch against numpy")
+    with pytest.raises(ValueError, match="threads must be >= 1"):
+        fdd(q, qd, tau, threads=0)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'x'"):
+        fdd(q, qd, tau, x=1)
 
 
 def test_casadi_functions_carry_the_generated_jacobian(rng, package):
@@ -249,10 +308,13 @@ def test_random_chains_with_prismatic_joints_match_pinocchio(seed, dof):
     close(fq, aq, RTOL, "random dqdd/dq")
     close(fv, av, RTOL, "random dqdd/dqd")
     close(ft, minv, RTOL, "random dqdd/dtau")
+    close(ours_v, 2 * numeric.coriolis_matrix(model.robot.numeric(), q, qd), RTOL,
+          "random dtau/dqd = 2C")
 
 
 def test_kg_rk4_in_c_matches_the_numpy_composition(package, derivative_root, tmp_path, rng):
-    """<robot>_rk4_step(_jacobian) of kg_rk4.h (the package's C on its own) = sim.rk4."""
+    """<robot>_rk4_step(_jacobian) of kg_rk4.h (the package's C on its own, and the
+    extension's rk4_step(_jacobian) that sim.rk4 calls) = the numpy composition."""
     pkg = package("planar2")
     folder = derivative_root / "planar2"
     lib = ctypes.CDLL(str(compile_shared([folder / "planar2.c"], tmp_path / "libp2.so",
@@ -265,13 +327,31 @@ def test_kg_rk4_in_c_matches_the_numpy_composition(package, derivative_root, tmp
         return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
     lib.planar2_rk4_step_jacobian(ptr(x), ptr(u), ptr(dt), ptr(p), ptr(x_next), ptr(jx),
                                   ptr(ju))
-    ref = rk4.rk4_step_jacobian(pkg, x, u, 0.02)
+    ref = rk4.rk4_step_jacobian_numpy(pkg, x, u, 0.02)
     for ours, theirs, what in zip((x_next, jx, ju), ref, ("x+", "dx+/dx", "dx+/du"),
                                   strict=True):
         close(ours, theirs, 1e-13, f"kg_rk4 {what}")
     step = np.empty(4)
     lib.planar2_rk4_step(ptr(x), ptr(u), ptr(dt), ptr(p), ptr(step))
     np.testing.assert_array_equal(step, x_next)
+    # the extension: the same C, one state and batches, parameters, out=
+    ext = pkg.PACKAGE.c
+    for a, b in zip(ext.rk4_step_jacobian(x, u, dt), (x_next, jx, ju), strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(rk4.rk4_step(pkg, x, u, 0.02), x_next)
+    xs, us = rng.uniform(-1, 1, (6, 4)), rng.uniform(-1, 1, (6, 2))
+    g = {"g": 3.0}
+    out = (np.empty((6, 4)), np.empty((6, 4, 4)), np.empty((6, 4, 2)))
+    got = rk4.rk4_step_jacobian(pkg, xs, us, 0.02, **g)
+    assert ext.rk4_step_jacobian(xs, us, dt, out=out, **g) is not None
+    for a, b, c in zip(got, out, rk4.rk4_step_jacobian_numpy(pkg, xs, us, 0.02, **g),
+                       strict=True):
+        np.testing.assert_array_equal(a, b)
+        close(a, c, 1e-13, "batched rk4_step_jacobian")
+    close(rk4.rk4_step(pkg, xs, us, 0.02, **g), rk4.rk4_step_numpy(pkg, xs, us, 0.02, **g),
+          1e-13, "batched rk4_step")
+    with pytest.raises(ValueError, match="rk4_step: dt must have shape"):
+        ext.rk4_step(x, u, 0.02)
 
 
 def test_derivatives_are_opt_in(tmp_path):
