@@ -10,11 +10,13 @@ done once.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import sympy as sp
 
+from codegen.emit import cse_engine
 from codegen.manifest import Argument
 from codegen.model import live_definitions
 
@@ -142,9 +144,11 @@ def _first_after(extra, after: set, inside: set) -> int:
 def _cse_in_order(kept, expressions, prefix: str):
     """One CSE over ``kept`` definitions and ``expressions``: (assignments, outputs)."""
     exprs = [e for _, e in kept] + list(expressions)
-    replacements, reduced = sp.cse(
-        exprs, symbols=sp.numbered_symbols(prefix, real=True), order="canonical"
-    )
+    symbols = sp.numbered_symbols(prefix, real=True)
+    if os.environ.get("KANEGEN_CSE_ENGINE", "symengine") == "sympy":
+        replacements, reduced = sp.cse(exprs, symbols=symbols, order="canonical")
+    else:
+        replacements, reduced = cse_engine.cse(exprs, symbols)
     pending = dict(replacements)
     assignments: list[tuple[sp.Symbol, sp.Expr]] = []
     emitted: set[sp.Symbol] = set()
