@@ -38,6 +38,11 @@ class ManifestError(ValueError):
     """A manifest that is inconsistent or cannot be read."""
 
 
+#: Translation units the C extension's SIMD variants are split into (``<robot>_simd_<k>.c``,
+#: balanced by operations): compiled in parallel with ``<robot>.c`` and the wrappers.
+SIMD_PARTS = 2
+
+
 @dataclass(frozen=True)
 class Extension:
     """A CPython extension of a package: its module name and the package files it
@@ -210,7 +215,8 @@ class Manifest:
         """The extension of ``backend``: ``"c"`` (kanegen's C) or ``"casadi"`` (CasADi's C)."""
         robot = self.robot
         if backend == "c":
-            return Extension(f"_{robot}_c", (f"{robot}_python.c", f"{robot}.c"))
+            return Extension(f"_{robot}_c", (f"{robot}_python.c", f"{robot}.c", *(
+                f"{robot}_simd_{k}.c" for k in range(SIMD_PARTS))))
         if backend == "casadi":
             return Extension(f"_{robot}_casadi", (f"{robot}_casadi_python.c", f"{robot}_casadi.c",
                                                   f"{robot}_casadi_adapter.c"))

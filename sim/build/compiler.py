@@ -239,6 +239,14 @@ def build_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def _size(path: Path | str) -> int:
+    """A source's size in bytes (0 if unreadable): the proxy of its compile time."""
+    try:
+        return os.path.getsize(path)
+    except OSError:
+        return 0
+
+
 def build(cmd: Sequence[str], kind: Kind, sources: Sequence[Path | str], output: Path | str,
           *, flags: Sequence[str] = (), include_dirs: Iterable[Path | str] = (),
           libs: Sequence[str] = (), what: str = "build",
@@ -246,7 +254,8 @@ def build(cmd: Sequence[str], kind: Kind, sources: Sequence[Path | str], output:
           timeout: float = COMPILE_TIMEOUT) -> None:
     """Build ``output`` from ``sources``: one compiler run for one source; for several
     (or with ``unit_flags``), each translation unit compiled to an object file (``-c``)
-    by :func:`build_jobs` compilers at once, then one link.
+    by :func:`build_jobs` compilers at once (the largest files first, so that a long unit
+    does not start last while the other compilers idle), then one link.
 
     ``unit_flags[file name]`` are added after ``flags`` for that source only (a later
     ``-O`` wins). The objects are written beside ``output`` as
@@ -270,9 +279,10 @@ def build(cmd: Sequence[str], kind: Kind, sources: Sequence[Path | str], output:
     runs = [[*cmd, *code, *unit_flags.get(Path(src).name, ()), *includes, "-c", str(src),
              "-o", str(obj)]
             for src, obj in zip(sources, objects, strict=True)]
+    order = sorted(range(len(runs)), key=lambda k: -_size(sources[k]))   # longest first
     try:
         with concurrent.futures.ThreadPoolExecutor(min(build_jobs(), len(runs))) as pool:
-            for done in [pool.submit(run_compiler, argv, what, timeout) for argv in runs]:
+            for done in [pool.submit(run_compiler, runs[k], what, timeout) for k in order]:
                 done.result()
         run_compiler([*cmd, *flags, *kind.flags(), *(str(o) for o in objects), "-o",
                       str(output), *kind.link_flags(), *libs], what, timeout)
