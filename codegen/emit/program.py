@@ -3,14 +3,14 @@
 A :class:`Program` is one generated function: named input groups, a list of
 assignments in dependency order, and flat output expressions (row-major). It is
 built from the definitions of a :class:`codegen.model.DynamicsModel` by pruning what
-the outputs do not need, then one common-subexpression pass (:func:`sympy.cse`)
+the outputs do not need, then one common-subexpression pass (SymEngine's, see
+:data:`CSE_ENGINE`)
 over the definitions and outputs together, so work shared between outputs is
 done once.
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -19,6 +19,14 @@ import sympy as sp
 from codegen.emit import cse_engine
 from codegen.manifest import Argument
 from codegen.model import live_definitions
+
+#: The CSE: ``"symengine"`` (:func:`codegen.emit.cse_engine.cse`, SymEngine's C++ search;
+#: on every shipped robot no function has more operations than with SymPy's) or
+#: ``"sympy"`` (:func:`sympy.cse`, about 2-10x slower; kept for comparisons).
+CSE_ENGINE = "symengine"
+#: Inputs of at most about this many operations (before the CSE) get both CSEs, the
+#: better kept (SymPy's is fast on them; on larger ones SymEngine's has been better).
+BOTH_BELOW = 2000
 
 __all__ = ["Argument", "Program", "build_outputs", "build_program", "count_operations",
            "prune", "select_outputs"]
@@ -141,14 +149,48 @@ def _first_after(extra, after: set, inside: set) -> int:
     return len(extra)
 
 
+def _cse(exprs: list, prefix: str) -> tuple[list, list]:
+    """(replacements, reduced) of :data:`CSE_ENGINE`'s CSE. SymEngine's: for inputs of at
+    most :data:`BOTH_BELOW` operations, SymPy's too, and the one with fewer operations
+    (SymEngine's on a tie); on larger ones SymEngine's has had fewer on every shipped robot.
+    """
+    def symbols():
+        return sp.numbered_symbols(prefix, real=True)
+
+    if CSE_ENGINE == "sympy":
+        return sp.cse(exprs, symbols=symbols(), order="canonical")
+    found = cse_engine.cse(exprs, symbols())
+    if not _at_most(exprs, BOTH_BELOW):
+        return found
+    other = sp.cse(exprs, symbols=symbols(), order="canonical")
+    return other if _cost(other) < _cost(found) else found
+
+
+def _at_most(exprs, limit: int) -> bool:
+    """Whether ``exprs`` have at most about ``limit`` operations (each call or power 1, a
+    sum or product of n terms n - 1); stops counting past ``limit``."""
+    total, stack = 0, list(exprs)
+    while stack:
+        expr = stack.pop()
+        if expr.is_Atom:
+            continue
+        total += max(len(expr.args) - 1, 1)
+        if total > limit:
+            return False
+        stack.extend(expr.args)
+    return True
+
+
+def _cost(result: tuple[list, list]) -> int:
+    replacements, reduced = result
+    return (sum(count_operations(e) for _, e in replacements)
+            + sum(count_operations(e) for e in reduced))
+
+
 def _cse_in_order(kept, expressions, prefix: str):
     """One CSE over ``kept`` definitions and ``expressions``: (assignments, outputs)."""
     exprs = [e for _, e in kept] + list(expressions)
-    symbols = sp.numbered_symbols(prefix, real=True)
-    if os.environ.get("KANEGEN_CSE_ENGINE", "symengine") == "sympy":
-        replacements, reduced = sp.cse(exprs, symbols=symbols, order="canonical")
-    else:
-        replacements, reduced = cse_engine.cse(exprs, symbols)
+    replacements, reduced = _cse(exprs, prefix)
     pending = dict(replacements)
     assignments: list[tuple[sp.Symbol, sp.Expr]] = []
     emitted: set[sp.Symbol] = set()
