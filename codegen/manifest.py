@@ -40,7 +40,7 @@ class ManifestError(ValueError):
 
 #: Translation units the C extension's SIMD variants are split into (``<robot>_simd_<k>.c``,
 #: balanced by operations): compiled in parallel with ``<robot>.c`` and the wrappers.
-SIMD_PARTS = 2
+SIMD_PARTS = 3
 
 
 @dataclass(frozen=True)
