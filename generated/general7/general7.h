@@ -26,7 +26,7 @@ KG_EXTERN_C_BEGIN
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * Operations: 973. */
+ * Operations: 962. */
 void general7_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Christoffel Coriolis matrix C(q, qd).
@@ -34,14 +34,14 @@ void general7_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * Operations: 3235. */
+ * Operations: 3175. */
 void general7_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[7]: G, shape 7
- * Operations: 221. */
+ * Operations: 220. */
 void general7_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* h = C(q, qd) qd + G(q).
@@ -49,7 +49,7 @@ void general7_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT p, 
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[7]: h, shape 7
- * Operations: 1242. */
+ * Operations: 1216. */
 void general7_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* tau = M(q) qdd + C(q, qd) qd + G(q).
@@ -58,7 +58,7 @@ void general7_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RE
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1283. */
+ * Operations: 1253. */
 void general7_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
@@ -67,7 +67,7 @@ void general7_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RES
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * Operations: 2592. */
+ * Operations: 2555. */
 void general7_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
@@ -77,7 +77,7 @@ void general7_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RES
  *   qdd_r[7]: reference accelerations (Slotine-Li qdd_r)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1388. */
+ * Operations: 1385. */
 void general7_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -89,7 +89,7 @@ void general7_passivity_torque(const double *KG_RESTRICT q, const double *KG_RES
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1649. */
+ * Operations: 1619. */
 void general7_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -101,7 +101,7 @@ void general7_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1706. */
+ * Operations: 1676. */
 void general7_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Pose g(q) of the last link's COM frame (no tool) in the base frame (4x4 homogeneous).
@@ -119,13 +119,13 @@ void general7_jacobian_world(const double *KG_RESTRICT q, double *KG_RESTRICT ou
 /* Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered).
  *   q[7]: joint positions [rad or m]
  *   out[42]: J, shape 6x7
- * Operations: 724. */
+ * Operations: 721. */
 void general7_jacobian_local(const double *KG_RESTRICT q, double *KG_RESTRICT out);
 
 /* Jacobian of the last link's COM frame (no tool), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
  *   q[7]: joint positions [rad or m]
  *   out[42]: J, shape 6x7
- * Operations: 469. */
+ * Operations: 466. */
 void general7_jacobian_local_world_aligned(const double *KG_RESTRICT q, double *KG_RESTRICT out);
 
 /* Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
@@ -141,7 +141,7 @@ void general7_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_REST
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[490]: Y, shape 7x70
- * Operations: 4426. */
+ * Operations: 4391. */
 void general7_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (70): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -156,7 +156,7 @@ void general7_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRI
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[315]: Y1, shape 7x45
- * Operations: 3910. */
+ * Operations: 3874. */
 void general7_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (45 of 70; K least squares at the default parameters).

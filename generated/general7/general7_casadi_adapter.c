@@ -15,7 +15,7 @@
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * CasADi: general7_casadi_mass_matrix_impl, 885 operations (1120 instructions). */
+ * CasADi: general7_casadi_mass_matrix_impl, 885 operations (1121 instructions). */
 void general7_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, p};
@@ -29,12 +29,12 @@ void general7_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_R
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * CasADi: general7_casadi_coriolis_matrix_impl, 2906 operations (3258 instructions). */
+ * CasADi: general7_casadi_coriolis_matrix_impl, 2938 operations (3289 instructions). */
 void general7_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[209];
+    casadi_real w[216];
     (void) general7_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -56,12 +56,12 @@ void general7_casadi_gravity(const double *KG_RESTRICT q, const double *KG_RESTR
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[7]: h, shape 7
- * CasADi: general7_casadi_nonlinear_effects_impl, 1137 operations (1339 instructions). */
+ * CasADi: general7_casadi_nonlinear_effects_impl, 1137 operations (1340 instructions). */
 void general7_casadi_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[187];
+    casadi_real w[189];
     (void) general7_casadi_nonlinear_effects_impl(arg, res, 0, w, 0);
 }
 
@@ -71,12 +71,12 @@ void general7_casadi_nonlinear_effects(const double *KG_RESTRICT q, const double
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: general7_casadi_inverse_dynamics_impl, 1178 operations (1380 instructions). */
+ * CasADi: general7_casadi_inverse_dynamics_impl, 1178 operations (1381 instructions). */
 void general7_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[159];
+    casadi_real w[160];
     (void) general7_casadi_inverse_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -86,12 +86,12 @@ void general7_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double 
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * CasADi: general7_casadi_forward_dynamics_impl, 2285 operations (2620 instructions). */
+ * CasADi: general7_casadi_forward_dynamics_impl, 2285 operations (2622 instructions). */
 void general7_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[1] = {out};
-    casadi_real w[194];
+    casadi_real w[196];
     (void) general7_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -102,7 +102,7 @@ void general7_casadi_forward_dynamics(const double *KG_RESTRICT q, const double 
  *   qdd_r[7]: reference accelerations (Slotine-Li qdd_r)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: general7_casadi_passivity_torque_impl, 1307 operations (1561 instructions). */
+ * CasADi: general7_casadi_passivity_torque_impl, 1315 operations (1570 instructions). */
 void general7_casadi_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
@@ -120,12 +120,12 @@ void general7_casadi_passivity_torque(const double *KG_RESTRICT q, const double 
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: general7_casadi_ntsm_torque_impl, 1484 operations (1728 instructions). */
+ * CasADi: general7_casadi_ntsm_torque_impl, 1484 operations (1729 instructions). */
 void general7_casadi_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[168];
+    casadi_real w[169];
     (void) general7_casadi_ntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -138,12 +138,12 @@ void general7_casadi_ntsm_torque(const double *KG_RESTRICT q, const double *KG_R
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: general7_casadi_fntsm_torque_impl, 1541 operations (1793 instructions). */
+ * CasADi: general7_casadi_fntsm_torque_impl, 1541 operations (1794 instructions). */
 void general7_casadi_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[168];
+    casadi_real w[169];
     (void) general7_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -214,7 +214,7 @@ void general7_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[490]: Y, shape 7x70
- * CasADi: general7_casadi_regressor_impl, 4067 operations (4934 instructions). */
+ * CasADi: general7_casadi_regressor_impl, 4084 operations (4951 instructions). */
 void general7_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -241,12 +241,12 @@ void general7_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[315]: Y1, shape 7x45
- * CasADi: general7_casadi_base_regressor_impl, 3622 operations (4301 instructions). */
+ * CasADi: general7_casadi_base_regressor_impl, 3624 operations (4304 instructions). */
 void general7_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[230];
+    casadi_real w[228];
     (void) general7_casadi_base_regressor_impl(arg, res, 0, w, 0);
 }
 

@@ -26,7 +26,7 @@ KG_EXTERN_C_BEGIN
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * Operations: 497. */
+ * Operations: 476. */
 void panda_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Christoffel Coriolis matrix C(q, qd).
@@ -34,7 +34,7 @@ void panda_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p,
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * Operations: 1948. */
+ * Operations: 1901. */
 void panda_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).
@@ -49,7 +49,7 @@ void panda_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT p, dou
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[7]: h, shape 7
- * Operations: 957. */
+ * Operations: 931. */
 void panda_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* tau = M(q) qdd + C(q, qd) qd + G(q).
@@ -58,7 +58,7 @@ void panda_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTR
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 992. */
+ * Operations: 966. */
 void panda_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
@@ -67,7 +67,7 @@ void panda_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRI
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * Operations: 1830. */
+ * Operations: 1783. */
 void panda_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
@@ -77,7 +77,7 @@ void panda_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRI
  *   qdd_r[7]: reference accelerations (Slotine-Li qdd_r)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1062. */
+ * Operations: 1059. */
 void panda_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -89,7 +89,7 @@ void panda_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRI
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1358. */
+ * Operations: 1332. */
 void panda_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -101,7 +101,7 @@ void panda_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1415. */
+ * Operations: 1389. */
 void panda_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
@@ -119,13 +119,13 @@ void panda_jacobian_world(const double *KG_RESTRICT q, double *KG_RESTRICT out);
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered).
  *   q[7]: joint positions [rad or m]
  *   out[42]: J, shape 6x7
- * Operations: 512. */
+ * Operations: 497. */
 void panda_jacobian_local(const double *KG_RESTRICT q, double *KG_RESTRICT out);
 
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
  *   q[7]: joint positions [rad or m]
  *   out[42]: J, shape 6x7
- * Operations: 249. */
+ * Operations: 235. */
 void panda_jacobian_local_world_aligned(const double *KG_RESTRICT q, double *KG_RESTRICT out);
 
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
@@ -141,7 +141,7 @@ void panda_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRIC
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[490]: Y, shape 7x70
- * Operations: 1865. */
+ * Operations: 1837. */
 void panda_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (70): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -156,7 +156,7 @@ void panda_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT 
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[301]: Y1, shape 7x43
- * Operations: 1499. */
+ * Operations: 1472. */
 void panda_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (43 of 70; K exact).
@@ -172,7 +172,7 @@ void panda_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out
  *   p[1]: runtime parameters (g)
  *   dtau_dq[49]: dtau_dq, shape 7x7 (dtau_i/dq_j)
  *   dtau_dqd[49]: dtau_dqd, shape 7x7 (dtau_i/dqd_j)
- * Operations: 7106. */
+ * Operations: 7071. */
 void panda_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT dtau_dq, double *KG_RESTRICT dtau_dqd);
 
 /* dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, LDL^T.
@@ -183,7 +183,7 @@ void panda_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const doubl
  *   dqdd_dq[49]: dqdd_dq, shape 7x7 (dqdd_i/dq_j)
  *   dqdd_dqd[49]: dqdd_dqd, shape 7x7 (dqdd_i/dqd_j)
  *   dqdd_dtau[49]: dqdd_dtau, shape 7x7 (dqdd_i/dtau_j = (M^-1)_ij)
- * Operations: 10803. */
+ * Operations: 10704. */
 void panda_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau);
 
 /* One classical RK4 step of xdot = (qd, qdd(q, qd, u)), x = (q, qd) (2n), u = tau (n)

@@ -15,12 +15,12 @@
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * CasADi: panda_casadi_mass_matrix_impl, 411 operations (543 instructions). */
+ * CasADi: panda_casadi_mass_matrix_impl, 410 operations (542 instructions). */
 void panda_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, p};
     casadi_real *res[1] = {out};
-    casadi_real w[62];
+    casadi_real w[59];
     (void) panda_casadi_mass_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -29,12 +29,12 @@ void panda_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_REST
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * CasADi: panda_casadi_coriolis_matrix_impl, 1639 operations (1867 instructions). */
+ * CasADi: panda_casadi_coriolis_matrix_impl, 1659 operations (1888 instructions). */
 void panda_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[167];
+    casadi_real w[164];
     (void) panda_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -56,12 +56,12 @@ void panda_casadi_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[7]: h, shape 7
- * CasADi: panda_casadi_nonlinear_effects_impl, 848 operations (995 instructions). */
+ * CasADi: panda_casadi_nonlinear_effects_impl, 849 operations (996 instructions). */
 void panda_casadi_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[151];
+    casadi_real w[152];
     (void) panda_casadi_nonlinear_effects_impl(arg, res, 0, w, 0);
 }
 
@@ -76,7 +76,7 @@ void panda_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double *KG
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[159];
+    casadi_real w[160];
     (void) panda_casadi_inverse_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -86,7 +86,7 @@ void panda_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double *KG
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * CasADi: panda_casadi_forward_dynamics_impl, 1518 operations (1732 instructions). */
+ * CasADi: panda_casadi_forward_dynamics_impl, 1519 operations (1733 instructions). */
 void panda_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
@@ -102,7 +102,7 @@ void panda_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG
  *   qdd_r[7]: reference accelerations (Slotine-Li qdd_r)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: panda_casadi_passivity_torque_impl, 973 operations (1178 instructions). */
+ * CasADi: panda_casadi_passivity_torque_impl, 979 operations (1184 instructions). */
 void panda_casadi_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
@@ -125,7 +125,7 @@ void panda_casadi_ntsm_torque(const double *KG_RESTRICT q, const double *KG_REST
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[175];
+    casadi_real w[176];
     (void) panda_casadi_ntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -143,7 +143,7 @@ void panda_casadi_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RES
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[177];
+    casadi_real w[178];
     (void) panda_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -199,12 +199,12 @@ void panda_casadi_jacobian_local_world_aligned(const double *KG_RESTRICT q, doub
  *   q[7]: joint positions [rad or m]
  *   qd[7]: joint velocities
  *   out[6]: a, shape 6
- * CasADi: panda_casadi_jacobian_dot_qd_impl, 347 operations (377 instructions). */
+ * CasADi: panda_casadi_jacobian_dot_qd_impl, 348 operations (378 instructions). */
 void panda_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, qd};
     casadi_real *res[1] = {out};
-    casadi_real w[51];
+    casadi_real w[50];
     (void) panda_casadi_jacobian_dot_qd_impl(arg, res, 0, w, 0);
 }
 
@@ -214,7 +214,7 @@ void panda_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[490]: Y, shape 7x70
- * CasADi: panda_casadi_regressor_impl, 1562 operations (2082 instructions). */
+ * CasADi: panda_casadi_regressor_impl, 1563 operations (2083 instructions). */
 void panda_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -241,7 +241,7 @@ void panda_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_RE
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[301]: Y1, shape 7x43
- * CasADi: panda_casadi_base_regressor_impl, 1263 operations (1594 instructions). */
+ * CasADi: panda_casadi_base_regressor_impl, 1264 operations (1595 instructions). */
 void panda_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -269,7 +269,7 @@ void panda_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTR
  *   p[1]: runtime parameters (g)
  *   dtau_dq[49]: dtau_dq, shape 7x7
  *   dtau_dqd[49]: dtau_dqd, shape 7x7
- * CasADi: panda_casadi_inverse_dynamics_derivatives_impl, 6268 operations (6593 instructions). */
+ * CasADi: panda_casadi_inverse_dynamics_derivatives_impl, 6276 operations (6601 instructions). */
 void panda_casadi_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT dtau_dq, double *KG_RESTRICT dtau_dqd)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -286,11 +286,11 @@ void panda_casadi_inverse_dynamics_derivatives(const double *KG_RESTRICT q, cons
  *   dqdd_dq[49]: dqdd_dq, shape 7x7
  *   dqdd_dqd[49]: dqdd_dqd, shape 7x7
  *   dqdd_dtau[49]: dqdd_dtau, shape 7x7
- * CasADi: panda_casadi_forward_dynamics_derivatives_impl, 8972 operations (9395 instructions). */
+ * CasADi: panda_casadi_forward_dynamics_derivatives_impl, 8987 operations (9412 instructions). */
 void panda_casadi_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[3] = {dqdd_dq, dqdd_dqd, dqdd_dtau};
-    casadi_real w[502];
+    casadi_real w[515];
     (void) panda_casadi_forward_dynamics_derivatives_impl(arg, res, 0, w, 0);
 }

@@ -26,7 +26,7 @@ KG_EXTERN_C_BEGIN
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * Operations: 914. */
+ * Operations: 895. */
 void panda_calibrated_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Christoffel Coriolis matrix C(q, qd).
@@ -34,7 +34,7 @@ void panda_calibrated_mass_matrix(const double *KG_RESTRICT q, const double *KG_
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * Operations: 3153. */
+ * Operations: 3083. */
 void panda_calibrated_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).
@@ -49,7 +49,7 @@ void panda_calibrated_gravity(const double *KG_RESTRICT q, const double *KG_REST
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[7]: h, shape 7
- * Operations: 1211. */
+ * Operations: 1185. */
 void panda_calibrated_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* tau = M(q) qdd + C(q, qd) qd + G(q).
@@ -58,7 +58,7 @@ void panda_calibrated_nonlinear_effects(const double *KG_RESTRICT q, const doubl
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1249. */
+ * Operations: 1223. */
 void panda_calibrated_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
@@ -67,7 +67,7 @@ void panda_calibrated_inverse_dynamics(const double *KG_RESTRICT q, const double
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * Operations: 2502. */
+ * Operations: 2457. */
 void panda_calibrated_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
@@ -77,7 +77,7 @@ void panda_calibrated_forward_dynamics(const double *KG_RESTRICT q, const double
  *   qdd_r[7]: reference accelerations (Slotine-Li qdd_r)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1359. */
+ * Operations: 1353. */
 void panda_calibrated_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -89,7 +89,7 @@ void panda_calibrated_passivity_torque(const double *KG_RESTRICT q, const double
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1615. */
+ * Operations: 1589. */
 void panda_calibrated_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -101,7 +101,7 @@ void panda_calibrated_ntsm_torque(const double *KG_RESTRICT q, const double *KG_
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1672. */
+ * Operations: 1646. */
 void panda_calibrated_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
@@ -141,7 +141,7 @@ void panda_calibrated_jacobian_dot_qd(const double *KG_RESTRICT q, const double 
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[490]: Y, shape 7x70
- * Operations: 4297. */
+ * Operations: 4266. */
 void panda_calibrated_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (70): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -156,7 +156,7 @@ void panda_calibrated_standard_parameters(const double *KG_RESTRICT p, double *K
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[315]: Y1, shape 7x45
- * Operations: 3762. */
+ * Operations: 3729. */
 void panda_calibrated_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (45 of 70; K least squares at the default parameters).

@@ -15,7 +15,7 @@
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * CasADi: panda_calibrated_casadi_mass_matrix_impl, 820 operations (1045 instructions). */
+ * CasADi: panda_calibrated_casadi_mass_matrix_impl, 820 operations (1044 instructions). */
 void panda_calibrated_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, p};
@@ -29,12 +29,12 @@ void panda_calibrated_casadi_mass_matrix(const double *KG_RESTRICT q, const doub
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * CasADi: panda_calibrated_casadi_coriolis_matrix_impl, 2824 operations (3165 instructions). */
+ * CasADi: panda_calibrated_casadi_coriolis_matrix_impl, 2845 operations (3188 instructions). */
 void panda_calibrated_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[212];
+    casadi_real w[214];
     (void) panda_calibrated_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -56,12 +56,12 @@ void panda_calibrated_casadi_gravity(const double *KG_RESTRICT q, const double *
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[7]: h, shape 7
- * CasADi: panda_calibrated_casadi_nonlinear_effects_impl, 1105 operations (1302 instructions). */
+ * CasADi: panda_calibrated_casadi_nonlinear_effects_impl, 1105 operations (1301 instructions). */
 void panda_calibrated_casadi_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[181];
+    casadi_real w[182];
     (void) panda_calibrated_casadi_nonlinear_effects_impl(arg, res, 0, w, 0);
 }
 
@@ -76,7 +76,7 @@ void panda_calibrated_casadi_inverse_dynamics(const double *KG_RESTRICT q, const
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[177];
+    casadi_real w[178];
     (void) panda_calibrated_casadi_inverse_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -86,12 +86,12 @@ void panda_calibrated_casadi_inverse_dynamics(const double *KG_RESTRICT q, const
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * CasADi: panda_calibrated_casadi_forward_dynamics_impl, 2188 operations (2511 instructions). */
+ * CasADi: panda_calibrated_casadi_forward_dynamics_impl, 2188 operations (2510 instructions). */
 void panda_calibrated_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[1] = {out};
-    casadi_real w[187];
+    casadi_real w[188];
     (void) panda_calibrated_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -102,7 +102,7 @@ void panda_calibrated_casadi_forward_dynamics(const double *KG_RESTRICT q, const
  *   qdd_r[7]: reference accelerations (Slotine-Li qdd_r)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: panda_calibrated_casadi_passivity_torque_impl, 1275 operations (1520 instructions). */
+ * CasADi: panda_calibrated_casadi_passivity_torque_impl, 1283 operations (1529 instructions). */
 void panda_calibrated_casadi_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
@@ -214,7 +214,7 @@ void panda_calibrated_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const 
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[490]: Y, shape 7x70
- * CasADi: panda_calibrated_casadi_regressor_impl, 3944 operations (4790 instructions). */
+ * CasADi: panda_calibrated_casadi_regressor_impl, 3959 operations (4805 instructions). */
 void panda_calibrated_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -241,7 +241,7 @@ void panda_calibrated_casadi_standard_parameters(const double *KG_RESTRICT p, do
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[315]: Y1, shape 7x45
- * CasADi: panda_calibrated_casadi_base_regressor_impl, 3464 operations (4122 instructions). */
+ * CasADi: panda_calibrated_casadi_base_regressor_impl, 3466 operations (4127 instructions). */
 void panda_calibrated_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};

@@ -26,7 +26,7 @@ KG_EXTERN_C_BEGIN
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * Operations: 497. */
+ * Operations: 476. */
 void panda_friction_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Christoffel Coriolis matrix C(q, qd).
@@ -34,7 +34,7 @@ void panda_friction_mass_matrix(const double *KG_RESTRICT q, const double *KG_RE
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * Operations: 1948. */
+ * Operations: 1901. */
 void panda_friction_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).
@@ -49,7 +49,7 @@ void panda_friction_gravity(const double *KG_RESTRICT q, const double *KG_RESTRI
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[7]: h, shape 7
- * Operations: 992. */
+ * Operations: 966. */
 void panda_friction_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* tau = M(q) qdd + C(q, qd) qd + G(q) + tau_f(qd).
@@ -58,7 +58,7 @@ void panda_friction_nonlinear_effects(const double *KG_RESTRICT q, const double 
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1027. */
+ * Operations: 1001. */
 void panda_friction_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q) - tau_f(qd)), unrolled LDL^T.
@@ -67,7 +67,7 @@ void panda_friction_inverse_dynamics(const double *KG_RESTRICT q, const double *
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * Operations: 1865. */
+ * Operations: 1818. */
 void panda_friction_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Joint friction tau_f = Fv qd + Fc sgn(qd) + offset, sgn(0) = 0; tanh(qd/eps) instead of sgn at panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7.
@@ -84,7 +84,7 @@ void panda_friction_friction_torque(const double *KG_RESTRICT qd, const double *
  *   qdd_r[7]: reference accelerations (Slotine-Li qdd_r)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1097. */
+ * Operations: 1094. */
 void panda_friction_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction.
@@ -96,7 +96,7 @@ void panda_friction_passivity_torque(const double *KG_RESTRICT q, const double *
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1393. */
+ * Operations: 1367. */
 void panda_friction_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction.
@@ -108,7 +108,7 @@ void panda_friction_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RE
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * Operations: 1450. */
+ * Operations: 1424. */
 void panda_friction_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
@@ -126,13 +126,13 @@ void panda_friction_jacobian_world(const double *KG_RESTRICT q, double *KG_RESTR
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered).
  *   q[7]: joint positions [rad or m]
  *   out[42]: J, shape 6x7
- * Operations: 512. */
+ * Operations: 497. */
 void panda_friction_jacobian_local(const double *KG_RESTRICT q, double *KG_RESTRICT out);
 
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
  *   q[7]: joint positions [rad or m]
  *   out[42]: J, shape 6x7
- * Operations: 249. */
+ * Operations: 235. */
 void panda_friction_jacobian_local_world_aligned(const double *KG_RESTRICT q, double *KG_RESTRICT out);
 
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
@@ -148,7 +148,7 @@ void panda_friction_jacobian_dot_qd(const double *KG_RESTRICT q, const double *K
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[637]: Y, shape 7x91
- * Operations: 1879. */
+ * Operations: 1851. */
 void panda_friction_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (91): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -163,7 +163,7 @@ void panda_friction_standard_parameters(const double *KG_RESTRICT p, double *KG_
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[448]: Y1, shape 7x64
- * Operations: 1513. */
+ * Operations: 1486. */
 void panda_friction_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (64 of 91; K exact).

@@ -15,12 +15,12 @@
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * CasADi: panda_friction_casadi_mass_matrix_impl, 411 operations (543 instructions). */
+ * CasADi: panda_friction_casadi_mass_matrix_impl, 410 operations (542 instructions). */
 void panda_friction_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, p};
     casadi_real *res[1] = {out};
-    casadi_real w[62];
+    casadi_real w[59];
     (void) panda_friction_casadi_mass_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -29,12 +29,12 @@ void panda_friction_casadi_mass_matrix(const double *KG_RESTRICT q, const double
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * CasADi: panda_friction_casadi_coriolis_matrix_impl, 1639 operations (1867 instructions). */
+ * CasADi: panda_friction_casadi_coriolis_matrix_impl, 1659 operations (1888 instructions). */
 void panda_friction_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[167];
+    casadi_real w[164];
     (void) panda_friction_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -56,12 +56,12 @@ void panda_friction_casadi_gravity(const double *KG_RESTRICT q, const double *KG
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[7]: h, shape 7
- * CasADi: panda_friction_casadi_nonlinear_effects_impl, 880 operations (1048 instructions). */
+ * CasADi: panda_friction_casadi_nonlinear_effects_impl, 881 operations (1049 instructions). */
 void panda_friction_casadi_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[158];
+    casadi_real w[159];
     (void) panda_friction_casadi_nonlinear_effects_impl(arg, res, 0, w, 0);
 }
 
@@ -76,7 +76,7 @@ void panda_friction_casadi_inverse_dynamics(const double *KG_RESTRICT q, const d
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[166];
+    casadi_real w[167];
     (void) panda_friction_casadi_inverse_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -115,7 +115,7 @@ void panda_friction_casadi_friction_torque(const double *KG_RESTRICT qd, const d
  *   qdd_r[7]: reference accelerations (Slotine-Li qdd_r)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: panda_friction_casadi_passivity_torque_impl, 1005 operations (1231 instructions). */
+ * CasADi: panda_friction_casadi_passivity_torque_impl, 1011 operations (1237 instructions). */
 void panda_friction_casadi_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
@@ -138,7 +138,7 @@ void panda_friction_casadi_ntsm_torque(const double *KG_RESTRICT q, const double
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[181];
+    casadi_real w[182];
     (void) panda_friction_casadi_ntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -156,7 +156,7 @@ void panda_friction_casadi_fntsm_torque(const double *KG_RESTRICT q, const doubl
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[183];
+    casadi_real w[184];
     (void) panda_friction_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -212,12 +212,12 @@ void panda_friction_casadi_jacobian_local_world_aligned(const double *KG_RESTRIC
  *   q[7]: joint positions [rad or m]
  *   qd[7]: joint velocities
  *   out[6]: a, shape 6
- * CasADi: panda_friction_casadi_jacobian_dot_qd_impl, 347 operations (377 instructions). */
+ * CasADi: panda_friction_casadi_jacobian_dot_qd_impl, 348 operations (378 instructions). */
 void panda_friction_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, qd};
     casadi_real *res[1] = {out};
-    casadi_real w[51];
+    casadi_real w[50];
     (void) panda_friction_casadi_jacobian_dot_qd_impl(arg, res, 0, w, 0);
 }
 
@@ -227,7 +227,7 @@ void panda_friction_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const do
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[637]: Y, shape 7x91
- * CasADi: panda_friction_casadi_regressor_impl, 1576 operations (2251 instructions). */
+ * CasADi: panda_friction_casadi_regressor_impl, 1577 operations (2252 instructions). */
 void panda_friction_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -254,7 +254,7 @@ void panda_friction_casadi_standard_parameters(const double *KG_RESTRICT p, doub
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[448]: Y1, shape 7x64
- * CasADi: panda_friction_casadi_base_regressor_impl, 1277 operations (1763 instructions). */
+ * CasADi: panda_friction_casadi_base_regressor_impl, 1278 operations (1764 instructions). */
 void panda_friction_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};

@@ -8,6 +8,7 @@
 #include "kg_extension.h"
 
 #include "panda_friction.h"
+#define KG_SIMD_PARTS 3   /* defined in <robot>_simd_<k>.c */
 #include "panda_friction_simd.h"
 
 /* Default runtime-parameter vector p. */

@@ -42,7 +42,7 @@ void planar2_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT 
  *   qd[2]: joint velocities
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[4]: C, shape 2x2
- * Operations: 34. */
+ * Operations: 35. */
 void planar2_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).
@@ -66,7 +66,7 @@ void planar2_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RES
  *   qdd[2]: joint accelerations
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: tau, shape 2
- * Operations: 48. */
+ * Operations: 47. */
 void planar2_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
@@ -97,7 +97,7 @@ void planar2_passivity_torque(const double *KG_RESTRICT q, const double *KG_REST
  *   gains[13]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: tau, shape 2
- * Operations: 159. */
+ * Operations: 158. */
 void planar2_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -109,7 +109,7 @@ void planar2_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT 
  *   gains[13]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[2]: tau, shape 2
- * Operations: 176. */
+ * Operations: 175. */
 void planar2_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
@@ -137,7 +137,7 @@ void planar2_jacobian_local(const double *KG_RESTRICT q, const double *KG_RESTRI
  *   q[2]: joint positions [rad or m]
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[12]: J, shape 6x2
- * Operations: 29. */
+ * Operations: 28. */
 void planar2_jacobian_local_world_aligned(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
@@ -154,7 +154,7 @@ void planar2_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTR
  *   qdd[2]: joint accelerations
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[40]: Y, shape 2x20
- * Operations: 40. */
+ * Operations: 39. */
 void planar2_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (20): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -169,7 +169,7 @@ void planar2_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRIC
  *   qdd[2]: joint accelerations
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[12]: Y1, shape 2x6
- * Operations: 37. */
+ * Operations: 36. */
 void planar2_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (6 of 20; K exact).

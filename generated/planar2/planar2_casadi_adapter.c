@@ -29,7 +29,7 @@ void planar2_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RE
  *   qd[2]: joint velocities
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
  *   out[4]: C, shape 2x2
- * CasADi: planar2_casadi_coriolis_matrix_impl, 20 operations (31 instructions). */
+ * CasADi: planar2_casadi_coriolis_matrix_impl, 21 operations (32 instructions). */
 void planar2_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};

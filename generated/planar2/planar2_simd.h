@@ -24,6 +24,11 @@
  * SIMD variants: <c_name>_simd evaluates <c_name> on KG_SIMD_W states at once (one per
  * lane of kg_vd, kg_simd.h); in[k] is element k of an input across the lanes and
  * out[k] element k of the output. Empty when KG_SIMD_W is 1.
+ *
+ * Linkage: included as it is (e.g. by the simulation kernel), every function is static
+ * inline here. With KG_SIMD_PARTS defined (the extension: <robot>_python.c and
+ * <robot>_simd_<k>.c), they are declared here and each defined, with external linkage, in
+ * the one unit whose KG_SIMD_PART is its part: the parts compile in parallel.
  */
 #ifndef PLANAR2_SIMD_H
 #define PLANAR2_SIMD_H
@@ -32,9 +37,38 @@
 #include "kg_simd.h"
 
 #if KG_SIMD_W > 1
+#ifdef KG_SIMD_PARTS
+#ifndef KG_SIMD_PART
+#define KG_SIMD_PART (-1)   /* declarations only */
+#endif
+#define KG_SIMD_DEFINES(k) (KG_SIMD_PART == (k))
+#define KG_SIMD_LINK
+KG_SIMD_LINK void planar2_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+#else
+#define KG_SIMD_DEFINES(k) 1
+#define KG_SIMD_LINK static inline
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* Joint-space mass matrix M(q). */
-static inline void planar2_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q2 = q[1];
     const kg_vd m1 = p[0];
@@ -52,18 +86,20 @@ static inline void planar2_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg
     const kg_vd _r3 = _r0*c_q2;
     const kg_vd _t4 = _r3*l1;
     const kg_vd _r12 = -2*_t4 + m2*l1*l1;
-    const kg_vd _t6 = m1*r1*r1;
-    const kg_vd _t7 = I1 + _r12 + _t6;
-    const kg_vd _r15 = _r1 + _t7;
+    const kg_vd _t5 = m1*r1*r1;
+    const kg_vd _t6 = I1 + _r12 + _t5;
+    const kg_vd _r15 = _r1 + _t6;
     const kg_vd _r19 = _r1 - _t4;
     out[0] = _r15;
     out[1] = _r19;
     out[2] = _r19;
     out[3] = _r1;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Christoffel Coriolis matrix C(q, qd). */
-static inline void planar2_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q2 = q[1];
     const kg_vd qd1 = qd[0];
@@ -76,20 +112,21 @@ static inline void planar2_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, cons
     const kg_vd _t0 = m2*r2;
     const kg_vd _r0 = -_t0;
     const kg_vd _r35 = qd1 + qd2;
-    const kg_vd _t14 = l1*qd1;
-    const kg_vd _r66 = _t14*c_q2;
-    const kg_vd _r67 = -_t14*s_q2;
+    const kg_vd _t14 = _r35*r2;
+    const kg_vd _t18 = l1*qd1;
+    const kg_vd _r66 = _t18*c_q2;
+    const kg_vd _r67 = -_t18*s_q2;
     const kg_vd _r68 = -_r67*_t0;
-    const kg_vd _t16 = _r66*m2;
-    const kg_vd _r71 = _t16 + _r35*_t0;
-    const kg_vd _t17 = _r67*m2;
-    const kg_vd _r72 = _t17;
+    const kg_vd _t20 = _r66*m2;
+    const kg_vd _r71 = _t20 + _t14*m2;
+    const kg_vd _t21 = _r67*m2;
+    const kg_vd _r72 = _t21;
     const kg_vd _r77 = _r71*s_q2 + _r72*c_q2;
-    const kg_vd _t22 = _r77*l1;
-    const kg_vd _r82 = _r68 - _t22;
+    const kg_vd _t27 = -_r77*l1;
+    const kg_vd _r82 = _r68 + _t27;
     const kg_vd _r87 = _r68 - _r0*_r67;
-    const kg_vd _r88 = _t17 - _r72;
-    const kg_vd _r89 = _r71 - _t16;
+    const kg_vd _r88 = _t21 - _r72;
+    const kg_vd _r89 = _r71 - _t20;
     const kg_vd _r90 = _r88*c_q2 - _r89*s_q2;
     const kg_vd _r92 = _r87 + _r90*l1;
     out[0] = _r82;
@@ -97,9 +134,11 @@ static inline void planar2_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, cons
     out[2] = _r68;
     out[3] = _r87;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Gravity torques G(q). */
-static inline void planar2_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -117,20 +156,21 @@ static inline void planar2_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd 
     const kg_vd _r0 = -_t0;
     const kg_vd _r2 = -_r0*s_q2;
     const kg_vd _r3 = _r0*c_q2;
-    const kg_vd _t5 = m1*r1;
-    const kg_vd _r14 = _r3 - _t5 - l1*m2;
+    const kg_vd _r14 = _r3 - l1*m2 - m1*r1;
     const kg_vd _r20 = -g*s_q1;
     const kg_vd _r21 = -c_q1*g;
-    const kg_vd _t8 = _r20*c_q2;
-    const kg_vd _r22 = _t8 + _r21*s_q2;
+    const kg_vd _t7 = _r20*c_q2;
+    const kg_vd _r22 = _t7 + _r21*s_q2;
     const kg_vd _r24 = _r14*_r20 - _r2*_r21;
     const kg_vd _r25 = _r0*_r22;
     out[0] = _r24;
     out[1] = _r25;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* h = C(q, qd) qd + G(q). */
-static inline void planar2_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -148,18 +188,21 @@ static inline void planar2_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, co
     kg_vsincos(q2, &s_q2, &c_q2);
     const kg_vd _r20 = -g*s_q1;
     const kg_vd _r21 = -c_q1*g;
-    const kg_vd _t8 = _r20*c_q2;
-    const kg_vd _t9 = _r20*s_q2;
+    const kg_vd _t7 = _r20*c_q2;
+    const kg_vd _t8 = _r20*s_q2;
+    const kg_vd _t10 = -_r21;
     const kg_vd _r28 = -_r20*m1;
     const kg_vd _r31 = _r28*r1;
-    const kg_vd _r32 = -_r21 + l1*qd1*qd1;
-    const kg_vd _r33 = -_t8 + _r32*s_q2;
-    const kg_vd _t11 = _r32*c_q2;
-    const kg_vd _r34 = _t11 + _t9;
+    const kg_vd _r32 = _t10 + l1*qd1*qd1;
+    const kg_vd _t12 = _r32*s_q2;
+    const kg_vd _r33 = _t12 - _t7;
+    const kg_vd _t13 = _r32*c_q2;
+    const kg_vd _r34 = _t13 + _t8;
     const kg_vd _r35 = qd1 + qd2;
-    const kg_vd _r36 = _r35*r2;
-    const kg_vd _t12 = _r35*_r36;
-    const kg_vd _r37 = _r34 + _t12;
+    const kg_vd _t14 = _r35*r2;
+    const kg_vd _r36 = _t14;
+    const kg_vd _t15 = _r35*_r36;
+    const kg_vd _r37 = _r34 + _t15;
     const kg_vd _r38 = _r33*m2;
     const kg_vd _r39 = _r37*m2;
     const kg_vd _r41 = _r38*r2;
@@ -169,9 +212,11 @@ static inline void planar2_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, co
     out[0] = _r45;
     out[1] = _r41;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
-static inline void planar2_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -193,20 +238,24 @@ static inline void planar2_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, con
     kg_vsincos(q2, &s_q2, &c_q2);
     const kg_vd _r20 = -g*s_q1;
     const kg_vd _r21 = -c_q1*g;
-    const kg_vd _r32 = -_r21 + l1*qd1*qd1;
-    const kg_vd _t11 = _r32*c_q2;
+    const kg_vd _t10 = -_r21;
+    const kg_vd _r32 = _t10 + l1*qd1*qd1;
+    const kg_vd _t12 = _r32*s_q2;
+    const kg_vd _t13 = _r32*c_q2;
     const kg_vd _r35 = qd1 + qd2;
-    const kg_vd _r36 = _r35*r2;
-    const kg_vd _t12 = _r35*_r36;
-    const kg_vd _r48 = -_r20 + qdd1*r1;
+    const kg_vd _t14 = _r35*r2;
+    const kg_vd _r36 = _t14;
+    const kg_vd _t15 = _r35*_r36;
+    const kg_vd _t17 = -_r20;
+    const kg_vd _r48 = _t17 + qdd1*r1;
     const kg_vd _r49 = _r48*m1;
     const kg_vd _r50 = I1*qdd1 + _r49*r1;
-    const kg_vd _r51 = -_r20 + l1*qdd1;
-    const kg_vd _r52 = _r32*s_q2 + _r51*c_q2;
-    const kg_vd _r53 = _t11 - _r51*s_q2;
+    const kg_vd _r51 = _t17 + l1*qdd1;
+    const kg_vd _r52 = _t12 + _r51*c_q2;
+    const kg_vd _r53 = _t13 - _r51*s_q2;
     const kg_vd _r54 = qdd1 + qdd2;
     const kg_vd _r55 = _r52 + _r54*r2;
-    const kg_vd _r56 = _r53 + _t12;
+    const kg_vd _r56 = _r53 + _t15;
     const kg_vd _r57 = _r55*m2;
     const kg_vd _r58 = _r56*m2;
     const kg_vd _r59 = I2*_r54 + _r57*r2;
@@ -216,9 +265,11 @@ static inline void planar2_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, con
     out[0] = _r63;
     out[1] = _r59;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T. */
-static inline void planar2_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -245,24 +296,27 @@ static inline void planar2_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, con
     const kg_vd _r3 = _r0*c_q2;
     const kg_vd _t4 = _r3*l1;
     const kg_vd _r12 = -2*_t4 + m2*l1*l1;
-    const kg_vd _t6 = m1*r1*r1;
-    const kg_vd _t7 = I1 + _r12 + _t6;
-    const kg_vd _r15 = _r1 + _t7;
+    const kg_vd _t5 = m1*r1*r1;
+    const kg_vd _t6 = I1 + _r12 + _t5;
+    const kg_vd _r15 = _r1 + _t6;
     const kg_vd _r19 = _r1 - _t4;
     const kg_vd _r20 = -g*s_q1;
     const kg_vd _r21 = -c_q1*g;
-    const kg_vd _t8 = _r20*c_q2;
-    const kg_vd _t9 = _r20*s_q2;
+    const kg_vd _t7 = _r20*c_q2;
+    const kg_vd _t8 = _r20*s_q2;
+    const kg_vd _t10 = -_r21;
     const kg_vd _r28 = -_r20*m1;
     const kg_vd _r31 = _r28*r1;
-    const kg_vd _r32 = -_r21 + l1*qd1*qd1;
-    const kg_vd _r33 = -_t8 + _r32*s_q2;
-    const kg_vd _t11 = _r32*c_q2;
-    const kg_vd _r34 = _t11 + _t9;
+    const kg_vd _r32 = _t10 + l1*qd1*qd1;
+    const kg_vd _t12 = _r32*s_q2;
+    const kg_vd _r33 = _t12 - _t7;
+    const kg_vd _t13 = _r32*c_q2;
+    const kg_vd _r34 = _t13 + _t8;
     const kg_vd _r35 = qd1 + qd2;
-    const kg_vd _r36 = _r35*r2;
-    const kg_vd _t12 = _r35*_r36;
-    const kg_vd _r37 = _r34 + _t12;
+    const kg_vd _t14 = _r35*r2;
+    const kg_vd _r36 = _t14;
+    const kg_vd _t15 = _r35*_r36;
+    const kg_vd _r37 = _r34 + _t15;
     const kg_vd _r38 = _r33*m2;
     const kg_vd _r39 = _r37*m2;
     const kg_vd _r41 = _r38*r2;
@@ -280,9 +334,11 @@ static inline void planar2_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, con
     out[0] = _fd7;
     out[1] = _fd6;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
-static inline void planar2_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -330,9 +386,11 @@ static inline void planar2_passivity_torque_simd(const kg_vd *KG_RESTRICT q, con
     out[0] = _pt24;
     out[1] = _pt20;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. */
-static inline void planar2_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -409,20 +467,24 @@ static inline void planar2_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg
     kg_vsincos(q2, &s_q2, &c_q2);
     const kg_vd _r20 = -g*s_q1;
     const kg_vd _r21 = -c_q1*g;
-    const kg_vd _r32 = -_r21 + l1*qd1*qd1;
-    const kg_vd _t11 = _r32*c_q2;
+    const kg_vd _t10 = -_r21;
+    const kg_vd _r32 = _t10 + l1*qd1*qd1;
+    const kg_vd _t12 = _r32*s_q2;
+    const kg_vd _t13 = _r32*c_q2;
     const kg_vd _r35 = qd1 + qd2;
-    const kg_vd _r36 = _r35*r2;
-    const kg_vd _t12 = _r35*_r36;
-    const kg_vd _r48 = -_r20 + qdd1*r1;
+    const kg_vd _t14 = _r35*r2;
+    const kg_vd _r36 = _t14;
+    const kg_vd _t15 = _r35*_r36;
+    const kg_vd _t17 = -_r20;
+    const kg_vd _r48 = _t17 + qdd1*r1;
     const kg_vd _r49 = _r48*m1;
     const kg_vd _r50 = I1*qdd1 + _r49*r1;
-    const kg_vd _r51 = -_r20 + l1*qdd1;
-    const kg_vd _r52 = _r32*s_q2 + _r51*c_q2;
-    const kg_vd _r53 = _t11 - _r51*s_q2;
+    const kg_vd _r51 = _t17 + l1*qdd1;
+    const kg_vd _r52 = _t12 + _r51*c_q2;
+    const kg_vd _r53 = _t13 - _r51*s_q2;
     const kg_vd _r54 = qdd1 + qdd2;
     const kg_vd _r55 = _r52 + _r54*r2;
-    const kg_vd _r56 = _r53 + _t12;
+    const kg_vd _r56 = _r53 + _t15;
     const kg_vd _r57 = _r55*m2;
     const kg_vd _r58 = _r56*m2;
     const kg_vd _r59 = I2*_r54 + _r57*r2;
@@ -432,9 +494,11 @@ static inline void planar2_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg
     out[0] = _r63 + _ctl15*_u7;
     out[1] = _r59 + _ctl29*_u7;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. */
-static inline void planar2_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -519,20 +583,24 @@ static inline void planar2_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const k
     kg_vsincos(q2, &s_q2, &c_q2);
     const kg_vd _r20 = -g*s_q1;
     const kg_vd _r21 = -c_q1*g;
-    const kg_vd _r32 = -_r21 + l1*qd1*qd1;
-    const kg_vd _t11 = _r32*c_q2;
+    const kg_vd _t10 = -_r21;
+    const kg_vd _r32 = _t10 + l1*qd1*qd1;
+    const kg_vd _t12 = _r32*s_q2;
+    const kg_vd _t13 = _r32*c_q2;
     const kg_vd _r35 = qd1 + qd2;
-    const kg_vd _r36 = _r35*r2;
-    const kg_vd _t12 = _r35*_r36;
-    const kg_vd _r48 = -_r20 + qdd1*r1;
+    const kg_vd _t14 = _r35*r2;
+    const kg_vd _r36 = _t14;
+    const kg_vd _t15 = _r35*_r36;
+    const kg_vd _t17 = -_r20;
+    const kg_vd _r48 = _t17 + qdd1*r1;
     const kg_vd _r49 = _r48*m1;
     const kg_vd _r50 = I1*qdd1 + _r49*r1;
-    const kg_vd _r51 = -_r20 + l1*qdd1;
-    const kg_vd _r52 = _r32*s_q2 + _r51*c_q2;
-    const kg_vd _r53 = _t11 - _r51*s_q2;
+    const kg_vd _r51 = _t17 + l1*qdd1;
+    const kg_vd _r52 = _t12 + _r51*c_q2;
+    const kg_vd _r53 = _t13 - _r51*s_q2;
     const kg_vd _r54 = qdd1 + qdd2;
     const kg_vd _r55 = _r52 + _r54*r2;
-    const kg_vd _r56 = _r53 + _t12;
+    const kg_vd _r56 = _r53 + _t15;
     const kg_vd _r57 = _r55*m2;
     const kg_vd _r58 = _r56*m2;
     const kg_vd _r59 = I2*_r54 + _r57*r2;
@@ -542,9 +610,11 @@ static inline void planar2_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const k
     out[0] = _r63 + _ctl17*_u9;
     out[1] = _r59 + _ctl32*_u9;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
-static inline void planar2_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -577,9 +647,11 @@ static inline void planar2_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, c
     out[14] = kg_vset(0);
     out[15] = kg_vset(1);
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
-static inline void planar2_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd l1 = p[2];
@@ -600,9 +672,11 @@ static inline void planar2_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const
     out[10] = kg_vset(0);
     out[11] = -_k2;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
-static inline void planar2_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -637,9 +711,11 @@ static inline void planar2_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const
     out[10] = _k7;
     out[11] = _k11;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
-static inline void planar2_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -656,8 +732,7 @@ static inline void planar2_jacobian_local_world_aligned_simd(const kg_vd *KG_RES
     const kg_vd _k4 = _k2 - _k1*l2;
     const kg_vd _k5 = _k3 - _k0*l2;
     const kg_vd _k8 = _k4 - _k2;
-    const kg_vd _t0 = -_k5;
-    const kg_vd _k9 = -_k3 - _t0;
+    const kg_vd _k9 = _k5 - _k3;
     out[0] = kg_vset(1);
     out[1] = kg_vset(1);
     out[2] = kg_vset(0);
@@ -666,14 +741,16 @@ static inline void planar2_jacobian_local_world_aligned_simd(const kg_vd *KG_RES
     out[5] = kg_vset(0);
     out[6] = kg_vset(0);
     out[7] = kg_vset(0);
-    out[8] = _t0;
+    out[8] = -_k5;
     out[9] = -_k9;
     out[10] = _k4;
     out[11] = _k8;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
-static inline void planar2_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -705,9 +782,11 @@ static inline void planar2_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, cons
     out[4] = _k20;
     out[5] = _k21;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
-static inline void planar2_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -734,6 +813,7 @@ static inline void planar2_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_v
     const kg_vd _y10 = -_t1;
     const kg_vd _y12 = c_q2*l1;
     const kg_vd _y13 = -l1*s_q2;
+    const kg_vd _u0 = -_y6;
     out[0] = kg_vset(0);
     out[1] = kg_vset(0);
     out[2] = _y1;
@@ -747,7 +827,7 @@ static inline void planar2_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_v
     out[10] = _y12*_y6 + _y13*_y7;
     out[11] = kg_vset(0);
     out[12] = _y7 + _y10*_y12 + _y13*_y9;
-    out[13] = -_y6 + _y10*_y13 - _y12*_y9;
+    out[13] = _u0 + _y10*_y13 - _y12*_y9;
     out[14] = _y9;
     out[15] = kg_vset(0);
     out[16] = kg_vset(0);
@@ -767,7 +847,7 @@ static inline void planar2_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_v
     out[30] = kg_vset(0);
     out[31] = kg_vset(0);
     out[32] = _y7;
-    out[33] = -_y6;
+    out[33] = _u0;
     out[34] = _y9;
     out[35] = kg_vset(0);
     out[36] = kg_vset(0);
@@ -775,9 +855,11 @@ static inline void planar2_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_v
     out[38] = kg_vset(0);
     out[39] = kg_vset(0);
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* Standard parameters pi of the description (20): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
-static inline void planar2_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd m1 = p[0];
     const kg_vd m2 = p[1];
@@ -808,9 +890,11 @@ static inline void planar2_standard_parameters_simd(const kg_vd *KG_RESTRICT p, 
     out[18] = kg_vset(0);
     out[19] = I2;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* Base regressor Y1 (6 independent columns of Y, rank tolerance 8.9e-15): tau = Y1 pi_b. */
-static inline void planar2_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -837,22 +921,25 @@ static inline void planar2_base_regressor_simd(const kg_vd *KG_RESTRICT q, const
     const kg_vd _y10 = -_t1;
     const kg_vd _y12 = c_q2*l1;
     const kg_vd _y13 = -l1*s_q2;
+    const kg_vd _u0 = -_y6;
     out[0] = _y1;
     out[1] = -_y0;
     out[2] = qdd1;
     out[3] = _y7 + _y10*_y12 + _y13*_y9;
-    out[4] = -_y6 + _y10*_y13 - _y12*_y9;
+    out[4] = _u0 + _y10*_y13 - _y12*_y9;
     out[5] = _y9;
     out[6] = kg_vset(0);
     out[7] = kg_vset(0);
     out[8] = kg_vset(0);
     out[9] = _y7;
-    out[10] = -_y6;
+    out[10] = _u0;
     out[11] = _y9;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Base parameters pi_b = pi1 + K pi2 (6 of 20; K exact). */
-static inline void planar2_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd pi3 = pi[2];
     const kg_vd pi4 = pi[3];
@@ -869,6 +956,7 @@ static inline void planar2_base_parameters_simd(const kg_vd *KG_RESTRICT pi, con
     out[4] = pi14;
     out[5] = pi15;
 }
+#endif
 
 #endif /* KG_SIMD_W > 1 */
 

@@ -46,7 +46,7 @@ void planar2_friction_mass_matrix(const double *KG_RESTRICT q, const double *KG_
  *   qd[2]: joint velocities
  *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
  *   out[4]: C, shape 2x2
- * Operations: 34. */
+ * Operations: 35. */
 void planar2_friction_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).
@@ -70,7 +70,7 @@ void planar2_friction_nonlinear_effects(const double *KG_RESTRICT q, const doubl
  *   qdd[2]: joint accelerations
  *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
  *   out[2]: tau, shape 2
- * Operations: 58. */
+ * Operations: 57. */
 void planar2_friction_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q) - tau_f(qd)), unrolled LDL^T.
@@ -108,7 +108,7 @@ void planar2_friction_passivity_torque(const double *KG_RESTRICT q, const double
  *   gains[13]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
  *   out[2]: tau, shape 2
- * Operations: 169. */
+ * Operations: 168. */
 void planar2_friction_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction.
@@ -120,7 +120,7 @@ void planar2_friction_ntsm_torque(const double *KG_RESTRICT q, const double *KG_
  *   gains[13]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
  *   out[2]: tau, shape 2
- * Operations: 186. */
+ * Operations: 185. */
 void planar2_friction_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
@@ -148,7 +148,7 @@ void planar2_friction_jacobian_local(const double *KG_RESTRICT q, const double *
  *   q[2]: joint positions [rad or m]
  *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
  *   out[12]: J, shape 6x2
- * Operations: 29. */
+ * Operations: 28. */
 void planar2_friction_jacobian_local_world_aligned(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
@@ -165,7 +165,7 @@ void planar2_friction_jacobian_dot_qd(const double *KG_RESTRICT q, const double 
  *   qdd[2]: joint accelerations
  *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
  *   out[52]: Y, shape 2x26
- * Operations: 42. */
+ * Operations: 41. */
 void planar2_friction_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (26): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -180,7 +180,7 @@ void planar2_friction_standard_parameters(const double *KG_RESTRICT p, double *K
  *   qdd[2]: joint accelerations
  *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
  *   out[24]: Y1, shape 2x12
- * Operations: 39. */
+ * Operations: 38. */
 void planar2_friction_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (12 of 26; K exact).

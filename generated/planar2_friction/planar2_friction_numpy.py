@@ -55,9 +55,9 @@ def mass_matrix(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEF
     _r3 = _r0*c_q2
     _t4 = _r3*l1
     _r12 = -2*_t4 + m2*l1*l1
-    _t6 = m1*r1*r1
-    _t7 = I1 + _r12 + _t6
-    _r15 = _r1 + _t7
+    _t5 = m1*r1*r1
+    _t6 = I1 + _r12 + _t5
+    _r15 = _r1 + _t6
     _r19 = _r1 - _t4
     out[...] = 0.0
     out[..., 0, 0] = _r15
@@ -70,7 +70,7 @@ def mass_matrix(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEF
 def coriolis_matrix(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
     """Christoffel Coriolis matrix C(q, qd).
 
-    Operations: 34. Output shape: batch + (2, 2).
+    Operations: 35. Output shape: batch + (2, 2).
     """
     q = _kg.array("coriolis_matrix", "q", q, 2)
     qd = _kg.array("coriolis_matrix", "qd", qd, 2)
@@ -89,20 +89,21 @@ def coriolis_matrix(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2],
     _t0 = m2*r2
     _r0 = -_t0
     _r35 = qd1 + qd2
-    _t14 = l1*qd1
-    _r66 = _t14*c_q2
-    _r67 = -_t14*s_q2
+    _t14 = _r35*r2
+    _t18 = l1*qd1
+    _r66 = _t18*c_q2
+    _r67 = -_t18*s_q2
     _r68 = -_r67*_t0
-    _t16 = _r66*m2
-    _r71 = _t16 + _r35*_t0
-    _t17 = _r67*m2
-    _r72 = _t17
+    _t20 = _r66*m2
+    _r71 = _t20 + _t14*m2
+    _t21 = _r67*m2
+    _r72 = _t21
     _r77 = _r71*s_q2 + _r72*c_q2
-    _t22 = _r77*l1
-    _r82 = _r68 - _t22
+    _t27 = -_r77*l1
+    _r82 = _r68 + _t27
     _r87 = _r68 - _r0*_r67
-    _r88 = _t17 - _r72
-    _r89 = _r71 - _t16
+    _r88 = _t21 - _r72
+    _r89 = _r71 - _t20
     _r90 = _r88*c_q2 - _r89*s_q2
     _r92 = _r87 + _r90*l1
     out[...] = 0.0
@@ -139,12 +140,11 @@ def gravity(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULT
     _r0 = -_t0
     _r2 = -_r0*s_q2
     _r3 = _r0*c_q2
-    _t5 = m1*r1
-    _r14 = _r3 - _t5 - l1*m2
+    _r14 = _r3 - l1*m2 - m1*r1
     _r20 = -g*s_q1
     _r21 = -c_q1*g
-    _t8 = _r20*c_q2
-    _r22 = _t8 + _r21*s_q2
+    _t7 = _r20*c_q2
+    _r22 = _t7 + _r21*s_q2
     _r24 = _r14*_r20 - _r2*_r21
     _r25 = _r0*_r22
     out[...] = 0.0
@@ -184,18 +184,21 @@ def nonlinear_effects(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2
     c_q2 = numpy.cos(q2)
     _r20 = -g*s_q1
     _r21 = -c_q1*g
-    _t8 = _r20*c_q2
-    _t9 = _r20*s_q2
+    _t7 = _r20*c_q2
+    _t8 = _r20*s_q2
+    _t10 = -_r21
     _r28 = -_r20*m1
     _r31 = _r28*r1
-    _r32 = -_r21 + l1*qd1*qd1
-    _r33 = -_t8 + _r32*s_q2
-    _t11 = _r32*c_q2
-    _r34 = _t11 + _t9
+    _r32 = _t10 + l1*qd1*qd1
+    _t12 = _r32*s_q2
+    _r33 = _t12 - _t7
+    _t13 = _r32*c_q2
+    _r34 = _t13 + _t8
     _r35 = qd1 + qd2
-    _r36 = _r35*r2
-    _t12 = _r35*_r36
-    _r37 = _r34 + _t12
+    _t14 = _r35*r2
+    _r36 = _t14
+    _t15 = _r35*_r36
+    _r37 = _r34 + _t15
     _r38 = _r33*m2
     _r39 = _r37*m2
     _r41 = _r38*r2
@@ -211,7 +214,7 @@ def nonlinear_effects(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2
 def inverse_dynamics(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
     """tau = M(q) qdd + C(q, qd) qd + G(q) + tau_f(qd).
 
-    Operations: 58. Output shape: batch + (2,).
+    Operations: 57. Output shape: batch + (2,).
     """
     q = _kg.array("inverse_dynamics", "q", q, 2)
     qd = _kg.array("inverse_dynamics", "qd", qd, 2)
@@ -244,20 +247,24 @@ def inverse_dynamics(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAUL
     c_q2 = numpy.cos(q2)
     _r20 = -g*s_q1
     _r21 = -c_q1*g
-    _r32 = -_r21 + l1*qd1*qd1
-    _t11 = _r32*c_q2
+    _t10 = -_r21
+    _r32 = _t10 + l1*qd1*qd1
+    _t12 = _r32*s_q2
+    _t13 = _r32*c_q2
     _r35 = qd1 + qd2
-    _r36 = _r35*r2
-    _t12 = _r35*_r36
-    _r48 = -_r20 + qdd1*r1
+    _t14 = _r35*r2
+    _r36 = _t14
+    _t15 = _r35*_r36
+    _t17 = -_r20
+    _r48 = _t17 + qdd1*r1
     _r49 = _r48*m1
     _r50 = I1*qdd1 + _r49*r1
-    _r51 = -_r20 + l1*qdd1
-    _r52 = _r32*s_q2 + _r51*c_q2
-    _r53 = _t11 - _r51*s_q2
+    _r51 = _t17 + l1*qdd1
+    _r52 = _t12 + _r51*c_q2
+    _r53 = _t13 - _r51*s_q2
     _r54 = qdd1 + qdd2
     _r55 = _r52 + _r54*r2
-    _r56 = _r53 + _t12
+    _r56 = _r53 + _t15
     _r57 = _r55*m2
     _r58 = _r56*m2
     _r59 = I2*_r54 + _r57*r2
@@ -311,24 +318,27 @@ def forward_dynamics(q, qd, tau, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAUL
     _r3 = _r0*c_q2
     _t4 = _r3*l1
     _r12 = -2*_t4 + m2*l1*l1
-    _t6 = m1*r1*r1
-    _t7 = I1 + _r12 + _t6
-    _r15 = _r1 + _t7
+    _t5 = m1*r1*r1
+    _t6 = I1 + _r12 + _t5
+    _r15 = _r1 + _t6
     _r19 = _r1 - _t4
     _r20 = -g*s_q1
     _r21 = -c_q1*g
-    _t8 = _r20*c_q2
-    _t9 = _r20*s_q2
+    _t7 = _r20*c_q2
+    _t8 = _r20*s_q2
+    _t10 = -_r21
     _r28 = -_r20*m1
     _r31 = _r28*r1
-    _r32 = -_r21 + l1*qd1*qd1
-    _r33 = -_t8 + _r32*s_q2
-    _t11 = _r32*c_q2
-    _r34 = _t11 + _t9
+    _r32 = _t10 + l1*qd1*qd1
+    _t12 = _r32*s_q2
+    _r33 = _t12 - _t7
+    _t13 = _r32*c_q2
+    _r34 = _t13 + _t8
     _r35 = qd1 + qd2
-    _r36 = _r35*r2
-    _t12 = _r35*_r36
-    _r37 = _r34 + _t12
+    _t14 = _r35*r2
+    _r36 = _t14
+    _t15 = _r35*_r36
+    _r37 = _r34 + _t15
     _r38 = _r33*m2
     _r39 = _r37*m2
     _r41 = _r38*r2
@@ -440,7 +450,7 @@ def passivity_torque(q, qd, qd_r, qdd_r, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1
 def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
     """NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction.
 
-    Operations: 169. Output shape: batch + (2,).
+    Operations: 168. Output shape: batch + (2,).
     """
     q = _kg.array("ntsm_torque", "q", q, 2)
     qd = _kg.array("ntsm_torque", "qd", qd, 2)
@@ -531,20 +541,24 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_DE
     c_q2 = numpy.cos(q2)
     _r20 = -g*s_q1
     _r21 = -c_q1*g
-    _r32 = -_r21 + l1*qd1*qd1
-    _t11 = _r32*c_q2
+    _t10 = -_r21
+    _r32 = _t10 + l1*qd1*qd1
+    _t12 = _r32*s_q2
+    _t13 = _r32*c_q2
     _r35 = qd1 + qd2
-    _r36 = _r35*r2
-    _t12 = _r35*_r36
-    _r48 = -_r20 + qdd1*r1
+    _t14 = _r35*r2
+    _r36 = _t14
+    _t15 = _r35*_r36
+    _t17 = -_r20
+    _r48 = _t17 + qdd1*r1
     _r49 = _r48*m1
     _r50 = I1*qdd1 + _r49*r1
-    _r51 = -_r20 + l1*qdd1
-    _r52 = _r32*s_q2 + _r51*c_q2
-    _r53 = _t11 - _r51*s_q2
+    _r51 = _t17 + l1*qdd1
+    _r52 = _t12 + _r51*c_q2
+    _r53 = _t13 - _r51*s_q2
     _r54 = qdd1 + qdd2
     _r55 = _r52 + _r54*r2
-    _r56 = _r53 + _t12
+    _r56 = _r53 + _t15
     _r57 = _r55*m2
     _r58 = _r56*m2
     _r59 = I2*_r54 + _r57*r2
@@ -560,7 +574,7 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_DE
 def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
     """FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction.
 
-    Operations: 186. Output shape: batch + (2,).
+    Operations: 185. Output shape: batch + (2,).
     """
     q = _kg.array("fntsm_torque", "q", q, 2)
     qd = _kg.array("fntsm_torque", "qd", qd, 2)
@@ -659,20 +673,24 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_D
     c_q2 = numpy.cos(q2)
     _r20 = -g*s_q1
     _r21 = -c_q1*g
-    _r32 = -_r21 + l1*qd1*qd1
-    _t11 = _r32*c_q2
+    _t10 = -_r21
+    _r32 = _t10 + l1*qd1*qd1
+    _t12 = _r32*s_q2
+    _t13 = _r32*c_q2
     _r35 = qd1 + qd2
-    _r36 = _r35*r2
-    _t12 = _r35*_r36
-    _r48 = -_r20 + qdd1*r1
+    _t14 = _r35*r2
+    _r36 = _t14
+    _t15 = _r35*_r36
+    _t17 = -_r20
+    _r48 = _t17 + qdd1*r1
     _r49 = _r48*m1
     _r50 = I1*qdd1 + _r49*r1
-    _r51 = -_r20 + l1*qdd1
-    _r52 = _r32*s_q2 + _r51*c_q2
-    _r53 = _t11 - _r51*s_q2
+    _r51 = _t17 + l1*qdd1
+    _r52 = _t12 + _r51*c_q2
+    _r53 = _t13 - _r51*s_q2
     _r54 = qdd1 + qdd2
     _r55 = _r52 + _r54*r2
-    _r56 = _r53 + _t12
+    _r56 = _r53 + _t15
     _r57 = _r55*m2
     _r58 = _r56*m2
     _r59 = I2*_r54 + _r57*r2
@@ -788,7 +806,7 @@ def jacobian_local(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_
 def jacobian_local_world_aligned(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
     """Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
-    Operations: 29. Output shape: batch + (6, 2).
+    Operations: 28. Output shape: batch + (6, 2).
     """
     q = _kg.array("jacobian_local_world_aligned", "q", q, 2)
     p = _kg.params("jacobian_local_world_aligned", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
@@ -810,12 +828,11 @@ def jacobian_local_world_aligned(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEF
     _k4 = _k2 - _k1*l2
     _k5 = _k3 - _k0*l2
     _k8 = _k4 - _k2
-    _t0 = -_k5
-    _k9 = -_k3 - _t0
+    _k9 = _k5 - _k3
     out[...] = 0.0
     out[..., 0, 0] = 1
     out[..., 0, 1] = 1
-    out[..., 4, 0] = _t0
+    out[..., 4, 0] = -_k5
     out[..., 4, 1] = -_k9
     out[..., 5, 0] = _k4
     out[..., 5, 1] = _k8
@@ -865,7 +882,7 @@ def jacobian_dot_qd(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2],
 def regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
     """Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
-    Operations: 42. Output shape: batch + (2, 26).
+    Operations: 41. Output shape: batch + (2, 26).
     """
     q = _kg.array("regressor", "q", q, 2)
     qd = _kg.array("regressor", "qd", qd, 2)
@@ -899,19 +916,20 @@ def regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], 
     _y10 = -_t1
     _y12 = c_q2*l1
     _y13 = -l1*s_q2
+    _u0 = -_y6
     out[...] = 0.0
     out[..., 0, 2] = _y1
     out[..., 0, 3] = -_y0
     out[..., 0, 4] = qdd1
     out[..., 0, 10] = _y12*_y6 + _y13*_y7
     out[..., 0, 12] = _y7 + _y10*_y12 + _y13*_y9
-    out[..., 0, 13] = -_y6 + _y10*_y13 - _y12*_y9
+    out[..., 0, 13] = _u0 + _y10*_y13 - _y12*_y9
     out[..., 0, 14] = _y9
     out[..., 0, 20] = qd1
     out[..., 0, 21] = numpy.sign(qd1)
     out[..., 0, 22] = 1
     out[..., 1, 12] = _y7
-    out[..., 1, 13] = -_y6
+    out[..., 1, 13] = _u0
     out[..., 1, 14] = _y9
     out[..., 1, 23] = qd2
     out[..., 1, 24] = numpy.sign(qd2)
@@ -961,7 +979,7 @@ def standard_parameters(*, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2
 def base_regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
     """Base regressor Y1 (12 independent columns of Y, rank tolerance 1.2e-14): tau = Y1 pi_b.
 
-    Operations: 39. Output shape: batch + (2, 12).
+    Operations: 38. Output shape: batch + (2, 12).
     """
     q = _kg.array("base_regressor", "q", q, 2)
     qd = _kg.array("base_regressor", "qd", qd, 2)
@@ -995,18 +1013,19 @@ def base_regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS
     _y10 = -_t1
     _y12 = c_q2*l1
     _y13 = -l1*s_q2
+    _u0 = -_y6
     out[...] = 0.0
     out[..., 0, 0] = _y1
     out[..., 0, 1] = -_y0
     out[..., 0, 2] = qdd1
     out[..., 0, 3] = _y7 + _y10*_y12 + _y13*_y9
-    out[..., 0, 4] = -_y6 + _y10*_y13 - _y12*_y9
+    out[..., 0, 4] = _u0 + _y10*_y13 - _y12*_y9
     out[..., 0, 5] = _y9
     out[..., 0, 6] = qd1
     out[..., 0, 7] = numpy.sign(qd1)
     out[..., 0, 8] = 1
     out[..., 1, 3] = _y7
-    out[..., 1, 4] = -_y6
+    out[..., 1, 4] = _u0
     out[..., 1, 5] = _y9
     out[..., 1, 9] = qd2
     out[..., 1, 10] = numpy.sign(qd2)

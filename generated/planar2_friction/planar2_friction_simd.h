@@ -28,6 +28,11 @@
  * SIMD variants: <c_name>_simd evaluates <c_name> on KG_SIMD_W states at once (one per
  * lane of kg_vd, kg_simd.h); in[k] is element k of an input across the lanes and
  * out[k] element k of the output. Empty when KG_SIMD_W is 1.
+ *
+ * Linkage: included as it is (e.g. by the simulation kernel), every function is static
+ * inline here. With KG_SIMD_PARTS defined (the extension: <robot>_python.c and
+ * <robot>_simd_<k>.c), they are declared here and each defined, with external linkage, in
+ * the one unit whose KG_SIMD_PART is its part: the parts compile in parallel.
  */
 #ifndef PLANAR2_FRICTION_SIMD_H
 #define PLANAR2_FRICTION_SIMD_H
@@ -36,9 +41,39 @@
 #include "kg_simd.h"
 
 #if KG_SIMD_W > 1
+#ifdef KG_SIMD_PARTS
+#ifndef KG_SIMD_PART
+#define KG_SIMD_PART (-1)   /* declarations only */
+#endif
+#define KG_SIMD_DEFINES(k) (KG_SIMD_PART == (k))
+#define KG_SIMD_LINK
+KG_SIMD_LINK void planar2_friction_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_friction_torque_simd(const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+#else
+#define KG_SIMD_DEFINES(k) 1
+#define KG_SIMD_LINK static inline
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* Joint-space mass matrix M(q). */
-static inline void planar2_friction_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q2 = q[1];
     const kg_vd m1 = p[0];
@@ -56,18 +91,20 @@ static inline void planar2_friction_mass_matrix_simd(const kg_vd *KG_RESTRICT q,
     const kg_vd _r3 = _r0*c_q2;
     const kg_vd _t4 = _r3*l1;
     const kg_vd _r12 = -2*_t4 + m2*l1*l1;
-    const kg_vd _t6 = m1*r1*r1;
-    const kg_vd _t7 = I1 + _r12 + _t6;
-    const kg_vd _r15 = _r1 + _t7;
+    const kg_vd _t5 = m1*r1*r1;
+    const kg_vd _t6 = I1 + _r12 + _t5;
+    const kg_vd _r15 = _r1 + _t6;
     const kg_vd _r19 = _r1 - _t4;
     out[0] = _r15;
     out[1] = _r19;
     out[2] = _r19;
     out[3] = _r1;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Christoffel Coriolis matrix C(q, qd). */
-static inline void planar2_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q2 = q[1];
     const kg_vd qd1 = qd[0];
@@ -80,20 +117,21 @@ static inline void planar2_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRIC
     const kg_vd _t0 = m2*r2;
     const kg_vd _r0 = -_t0;
     const kg_vd _r35 = qd1 + qd2;
-    const kg_vd _t14 = l1*qd1;
-    const kg_vd _r66 = _t14*c_q2;
-    const kg_vd _r67 = -_t14*s_q2;
+    const kg_vd _t14 = _r35*r2;
+    const kg_vd _t18 = l1*qd1;
+    const kg_vd _r66 = _t18*c_q2;
+    const kg_vd _r67 = -_t18*s_q2;
     const kg_vd _r68 = -_r67*_t0;
-    const kg_vd _t16 = _r66*m2;
-    const kg_vd _r71 = _t16 + _r35*_t0;
-    const kg_vd _t17 = _r67*m2;
-    const kg_vd _r72 = _t17;
+    const kg_vd _t20 = _r66*m2;
+    const kg_vd _r71 = _t20 + _t14*m2;
+    const kg_vd _t21 = _r67*m2;
+    const kg_vd _r72 = _t21;
     const kg_vd _r77 = _r71*s_q2 + _r72*c_q2;
-    const kg_vd _t22 = _r77*l1;
-    const kg_vd _r82 = _r68 - _t22;
+    const kg_vd _t27 = -_r77*l1;
+    const kg_vd _r82 = _r68 + _t27;
     const kg_vd _r87 = _r68 - _r0*_r67;
-    const kg_vd _r88 = _t17 - _r72;
-    const kg_vd _r89 = _r71 - _t16;
+    const kg_vd _r88 = _t21 - _r72;
+    const kg_vd _r89 = _r71 - _t20;
     const kg_vd _r90 = _r88*c_q2 - _r89*s_q2;
     const kg_vd _r92 = _r87 + _r90*l1;
     out[0] = _r82;
@@ -101,9 +139,11 @@ static inline void planar2_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRIC
     out[2] = _r68;
     out[3] = _r87;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Gravity torques G(q). */
-static inline void planar2_friction_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -121,20 +161,21 @@ static inline void planar2_friction_gravity_simd(const kg_vd *KG_RESTRICT q, con
     const kg_vd _r0 = -_t0;
     const kg_vd _r2 = -_r0*s_q2;
     const kg_vd _r3 = _r0*c_q2;
-    const kg_vd _t5 = m1*r1;
-    const kg_vd _r14 = _r3 - _t5 - l1*m2;
+    const kg_vd _r14 = _r3 - l1*m2 - m1*r1;
     const kg_vd _r20 = -g*s_q1;
     const kg_vd _r21 = -c_q1*g;
-    const kg_vd _t8 = _r20*c_q2;
-    const kg_vd _r22 = _t8 + _r21*s_q2;
+    const kg_vd _t7 = _r20*c_q2;
+    const kg_vd _r22 = _t7 + _r21*s_q2;
     const kg_vd _r24 = _r14*_r20 - _r2*_r21;
     const kg_vd _r25 = _r0*_r22;
     out[0] = _r24;
     out[1] = _r25;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* h = C(q, qd) qd + G(q) + tau_f(qd). */
-static inline void planar2_friction_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -156,18 +197,21 @@ static inline void planar2_friction_nonlinear_effects_simd(const kg_vd *KG_RESTR
     kg_vsincos(q2, &s_q2, &c_q2);
     const kg_vd _r20 = -g*s_q1;
     const kg_vd _r21 = -c_q1*g;
-    const kg_vd _t8 = _r20*c_q2;
-    const kg_vd _t9 = _r20*s_q2;
+    const kg_vd _t7 = _r20*c_q2;
+    const kg_vd _t8 = _r20*s_q2;
+    const kg_vd _t10 = -_r21;
     const kg_vd _r28 = -_r20*m1;
     const kg_vd _r31 = _r28*r1;
-    const kg_vd _r32 = -_r21 + l1*qd1*qd1;
-    const kg_vd _r33 = -_t8 + _r32*s_q2;
-    const kg_vd _t11 = _r32*c_q2;
-    const kg_vd _r34 = _t11 + _t9;
+    const kg_vd _r32 = _t10 + l1*qd1*qd1;
+    const kg_vd _t12 = _r32*s_q2;
+    const kg_vd _r33 = _t12 - _t7;
+    const kg_vd _t13 = _r32*c_q2;
+    const kg_vd _r34 = _t13 + _t8;
     const kg_vd _r35 = qd1 + qd2;
-    const kg_vd _r36 = _r35*r2;
-    const kg_vd _t12 = _r35*_r36;
-    const kg_vd _r37 = _r34 + _t12;
+    const kg_vd _t14 = _r35*r2;
+    const kg_vd _r36 = _t14;
+    const kg_vd _t15 = _r35*_r36;
+    const kg_vd _r37 = _r34 + _t15;
     const kg_vd _r38 = _r33*m2;
     const kg_vd _r39 = _r37*m2;
     const kg_vd _r41 = _r38*r2;
@@ -177,9 +221,11 @@ static inline void planar2_friction_nonlinear_effects_simd(const kg_vd *KG_RESTR
     out[0] = _r45 + Fc1*kg_vsign(qd1) + Fv1*qd1;
     out[1] = _r41 + Fc2*kg_vsign(qd2) + Fv2*qd2;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* tau = M(q) qdd + C(q, qd) qd + G(q) + tau_f(qd). */
-static inline void planar2_friction_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -205,20 +251,24 @@ static inline void planar2_friction_inverse_dynamics_simd(const kg_vd *KG_RESTRI
     kg_vsincos(q2, &s_q2, &c_q2);
     const kg_vd _r20 = -g*s_q1;
     const kg_vd _r21 = -c_q1*g;
-    const kg_vd _r32 = -_r21 + l1*qd1*qd1;
-    const kg_vd _t11 = _r32*c_q2;
+    const kg_vd _t10 = -_r21;
+    const kg_vd _r32 = _t10 + l1*qd1*qd1;
+    const kg_vd _t12 = _r32*s_q2;
+    const kg_vd _t13 = _r32*c_q2;
     const kg_vd _r35 = qd1 + qd2;
-    const kg_vd _r36 = _r35*r2;
-    const kg_vd _t12 = _r35*_r36;
-    const kg_vd _r48 = -_r20 + qdd1*r1;
+    const kg_vd _t14 = _r35*r2;
+    const kg_vd _r36 = _t14;
+    const kg_vd _t15 = _r35*_r36;
+    const kg_vd _t17 = -_r20;
+    const kg_vd _r48 = _t17 + qdd1*r1;
     const kg_vd _r49 = _r48*m1;
     const kg_vd _r50 = I1*qdd1 + _r49*r1;
-    const kg_vd _r51 = -_r20 + l1*qdd1;
-    const kg_vd _r52 = _r32*s_q2 + _r51*c_q2;
-    const kg_vd _r53 = _t11 - _r51*s_q2;
+    const kg_vd _r51 = _t17 + l1*qdd1;
+    const kg_vd _r52 = _t12 + _r51*c_q2;
+    const kg_vd _r53 = _t13 - _r51*s_q2;
     const kg_vd _r54 = qdd1 + qdd2;
     const kg_vd _r55 = _r52 + _r54*r2;
-    const kg_vd _r56 = _r53 + _t12;
+    const kg_vd _r56 = _r53 + _t15;
     const kg_vd _r57 = _r55*m2;
     const kg_vd _r58 = _r56*m2;
     const kg_vd _r59 = I2*_r54 + _r57*r2;
@@ -228,9 +278,11 @@ static inline void planar2_friction_inverse_dynamics_simd(const kg_vd *KG_RESTRI
     out[0] = _r63 + Fc1*kg_vsign(qd1) + Fv1*qd1;
     out[1] = _r59 + Fc2*kg_vsign(qd2) + Fv2*qd2;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q) - tau_f(qd)), unrolled LDL^T. */
-static inline void planar2_friction_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -261,24 +313,27 @@ static inline void planar2_friction_forward_dynamics_simd(const kg_vd *KG_RESTRI
     const kg_vd _r3 = _r0*c_q2;
     const kg_vd _t4 = _r3*l1;
     const kg_vd _r12 = -2*_t4 + m2*l1*l1;
-    const kg_vd _t6 = m1*r1*r1;
-    const kg_vd _t7 = I1 + _r12 + _t6;
-    const kg_vd _r15 = _r1 + _t7;
+    const kg_vd _t5 = m1*r1*r1;
+    const kg_vd _t6 = I1 + _r12 + _t5;
+    const kg_vd _r15 = _r1 + _t6;
     const kg_vd _r19 = _r1 - _t4;
     const kg_vd _r20 = -g*s_q1;
     const kg_vd _r21 = -c_q1*g;
-    const kg_vd _t8 = _r20*c_q2;
-    const kg_vd _t9 = _r20*s_q2;
+    const kg_vd _t7 = _r20*c_q2;
+    const kg_vd _t8 = _r20*s_q2;
+    const kg_vd _t10 = -_r21;
     const kg_vd _r28 = -_r20*m1;
     const kg_vd _r31 = _r28*r1;
-    const kg_vd _r32 = -_r21 + l1*qd1*qd1;
-    const kg_vd _r33 = -_t8 + _r32*s_q2;
-    const kg_vd _t11 = _r32*c_q2;
-    const kg_vd _r34 = _t11 + _t9;
+    const kg_vd _r32 = _t10 + l1*qd1*qd1;
+    const kg_vd _t12 = _r32*s_q2;
+    const kg_vd _r33 = _t12 - _t7;
+    const kg_vd _t13 = _r32*c_q2;
+    const kg_vd _r34 = _t13 + _t8;
     const kg_vd _r35 = qd1 + qd2;
-    const kg_vd _r36 = _r35*r2;
-    const kg_vd _t12 = _r35*_r36;
-    const kg_vd _r37 = _r34 + _t12;
+    const kg_vd _t14 = _r35*r2;
+    const kg_vd _r36 = _t14;
+    const kg_vd _t15 = _r35*_r36;
+    const kg_vd _r37 = _r34 + _t15;
     const kg_vd _r38 = _r33*m2;
     const kg_vd _r39 = _r37*m2;
     const kg_vd _r41 = _r38*r2;
@@ -296,9 +351,11 @@ static inline void planar2_friction_forward_dynamics_simd(const kg_vd *KG_RESTRI
     out[0] = _fd7;
     out[1] = _fd6;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Joint friction tau_f = Fv qd + Fc sgn(qd) + offset, sgn(0) = 0. */
-static inline void planar2_friction_friction_torque_simd(const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_friction_torque_simd(const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd qd1 = qd[0];
     const kg_vd qd2 = qd[1];
@@ -309,9 +366,11 @@ static inline void planar2_friction_friction_torque_simd(const kg_vd *KG_RESTRIC
     out[0] = Fc1*kg_vsign(qd1) + Fv1*qd1;
     out[1] = Fc2*kg_vsign(qd2) + Fv2*qd2;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q) + tau_f(qd), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
-static inline void planar2_friction_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -363,9 +422,11 @@ static inline void planar2_friction_passivity_torque_simd(const kg_vd *KG_RESTRI
     out[0] = _pt24 + Fc1*kg_vsign(qd1) + Fv1*qd1;
     out[1] = _pt20 + Fc2*kg_vsign(qd2) + Fv2*qd2;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction. */
-static inline void planar2_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -446,20 +507,24 @@ static inline void planar2_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q,
     kg_vsincos(q2, &s_q2, &c_q2);
     const kg_vd _r20 = -g*s_q1;
     const kg_vd _r21 = -c_q1*g;
-    const kg_vd _r32 = -_r21 + l1*qd1*qd1;
-    const kg_vd _t11 = _r32*c_q2;
+    const kg_vd _t10 = -_r21;
+    const kg_vd _r32 = _t10 + l1*qd1*qd1;
+    const kg_vd _t12 = _r32*s_q2;
+    const kg_vd _t13 = _r32*c_q2;
     const kg_vd _r35 = qd1 + qd2;
-    const kg_vd _r36 = _r35*r2;
-    const kg_vd _t12 = _r35*_r36;
-    const kg_vd _r48 = -_r20 + qdd1*r1;
+    const kg_vd _t14 = _r35*r2;
+    const kg_vd _r36 = _t14;
+    const kg_vd _t15 = _r35*_r36;
+    const kg_vd _t17 = -_r20;
+    const kg_vd _r48 = _t17 + qdd1*r1;
     const kg_vd _r49 = _r48*m1;
     const kg_vd _r50 = I1*qdd1 + _r49*r1;
-    const kg_vd _r51 = -_r20 + l1*qdd1;
-    const kg_vd _r52 = _r32*s_q2 + _r51*c_q2;
-    const kg_vd _r53 = _t11 - _r51*s_q2;
+    const kg_vd _r51 = _t17 + l1*qdd1;
+    const kg_vd _r52 = _t12 + _r51*c_q2;
+    const kg_vd _r53 = _t13 - _r51*s_q2;
     const kg_vd _r54 = qdd1 + qdd2;
     const kg_vd _r55 = _r52 + _r54*r2;
-    const kg_vd _r56 = _r53 + _t12;
+    const kg_vd _r56 = _r53 + _t15;
     const kg_vd _r57 = _r55*m2;
     const kg_vd _r58 = _r56*m2;
     const kg_vd _r59 = I2*_r54 + _r57*r2;
@@ -469,9 +534,11 @@ static inline void planar2_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q,
     out[0] = _r63 + Fc1*kg_vsign(qd1) + Fv1*qd1 + _ctl15*_u7;
     out[1] = _r59 + Fc2*kg_vsign(qd2) + Fv2*qd2 + _ctl29*_u7;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction. */
-static inline void planar2_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -560,20 +627,24 @@ static inline void planar2_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q
     kg_vsincos(q2, &s_q2, &c_q2);
     const kg_vd _r20 = -g*s_q1;
     const kg_vd _r21 = -c_q1*g;
-    const kg_vd _r32 = -_r21 + l1*qd1*qd1;
-    const kg_vd _t11 = _r32*c_q2;
+    const kg_vd _t10 = -_r21;
+    const kg_vd _r32 = _t10 + l1*qd1*qd1;
+    const kg_vd _t12 = _r32*s_q2;
+    const kg_vd _t13 = _r32*c_q2;
     const kg_vd _r35 = qd1 + qd2;
-    const kg_vd _r36 = _r35*r2;
-    const kg_vd _t12 = _r35*_r36;
-    const kg_vd _r48 = -_r20 + qdd1*r1;
+    const kg_vd _t14 = _r35*r2;
+    const kg_vd _r36 = _t14;
+    const kg_vd _t15 = _r35*_r36;
+    const kg_vd _t17 = -_r20;
+    const kg_vd _r48 = _t17 + qdd1*r1;
     const kg_vd _r49 = _r48*m1;
     const kg_vd _r50 = I1*qdd1 + _r49*r1;
-    const kg_vd _r51 = -_r20 + l1*qdd1;
-    const kg_vd _r52 = _r32*s_q2 + _r51*c_q2;
-    const kg_vd _r53 = _t11 - _r51*s_q2;
+    const kg_vd _r51 = _t17 + l1*qdd1;
+    const kg_vd _r52 = _t12 + _r51*c_q2;
+    const kg_vd _r53 = _t13 - _r51*s_q2;
     const kg_vd _r54 = qdd1 + qdd2;
     const kg_vd _r55 = _r52 + _r54*r2;
-    const kg_vd _r56 = _r53 + _t12;
+    const kg_vd _r56 = _r53 + _t15;
     const kg_vd _r57 = _r55*m2;
     const kg_vd _r58 = _r56*m2;
     const kg_vd _r59 = I2*_r54 + _r57*r2;
@@ -583,9 +654,11 @@ static inline void planar2_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q
     out[0] = _r63 + Fc1*kg_vsign(qd1) + Fv1*qd1 + _ctl17*_u9;
     out[1] = _r59 + Fc2*kg_vsign(qd2) + Fv2*qd2 + _ctl32*_u9;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
-static inline void planar2_friction_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -618,9 +691,11 @@ static inline void planar2_friction_forward_kinematics_simd(const kg_vd *KG_REST
     out[14] = kg_vset(0);
     out[15] = kg_vset(1);
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
-static inline void planar2_friction_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd l1 = p[2];
@@ -641,9 +716,11 @@ static inline void planar2_friction_jacobian_world_simd(const kg_vd *KG_RESTRICT
     out[10] = kg_vset(0);
     out[11] = -_k2;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
-static inline void planar2_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -678,9 +755,11 @@ static inline void planar2_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT
     out[10] = _k7;
     out[11] = _k11;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
-static inline void planar2_friction_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -697,8 +776,7 @@ static inline void planar2_friction_jacobian_local_world_aligned_simd(const kg_v
     const kg_vd _k4 = _k2 - _k1*l2;
     const kg_vd _k5 = _k3 - _k0*l2;
     const kg_vd _k8 = _k4 - _k2;
-    const kg_vd _t0 = -_k5;
-    const kg_vd _k9 = -_k3 - _t0;
+    const kg_vd _k9 = _k5 - _k3;
     out[0] = kg_vset(1);
     out[1] = kg_vset(1);
     out[2] = kg_vset(0);
@@ -707,14 +785,16 @@ static inline void planar2_friction_jacobian_local_world_aligned_simd(const kg_v
     out[5] = kg_vset(0);
     out[6] = kg_vset(0);
     out[7] = kg_vset(0);
-    out[8] = _t0;
+    out[8] = -_k5;
     out[9] = -_k9;
     out[10] = _k4;
     out[11] = _k8;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
-static inline void planar2_friction_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -746,9 +826,11 @@ static inline void planar2_friction_jacobian_dot_qd_simd(const kg_vd *KG_RESTRIC
     out[4] = _k20;
     out[5] = _k21;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
-static inline void planar2_friction_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -775,6 +857,7 @@ static inline void planar2_friction_regressor_simd(const kg_vd *KG_RESTRICT q, c
     const kg_vd _y10 = -_t1;
     const kg_vd _y12 = c_q2*l1;
     const kg_vd _y13 = -l1*s_q2;
+    const kg_vd _u0 = -_y6;
     out[0] = kg_vset(0);
     out[1] = kg_vset(0);
     out[2] = _y1;
@@ -788,7 +871,7 @@ static inline void planar2_friction_regressor_simd(const kg_vd *KG_RESTRICT q, c
     out[10] = _y12*_y6 + _y13*_y7;
     out[11] = kg_vset(0);
     out[12] = _y7 + _y10*_y12 + _y13*_y9;
-    out[13] = -_y6 + _y10*_y13 - _y12*_y9;
+    out[13] = _u0 + _y10*_y13 - _y12*_y9;
     out[14] = _y9;
     out[15] = kg_vset(0);
     out[16] = kg_vset(0);
@@ -814,7 +897,7 @@ static inline void planar2_friction_regressor_simd(const kg_vd *KG_RESTRICT q, c
     out[36] = kg_vset(0);
     out[37] = kg_vset(0);
     out[38] = _y7;
-    out[39] = -_y6;
+    out[39] = _u0;
     out[40] = _y9;
     out[41] = kg_vset(0);
     out[42] = kg_vset(0);
@@ -828,9 +911,11 @@ static inline void planar2_friction_regressor_simd(const kg_vd *KG_RESTRICT q, c
     out[50] = kg_vsign(qd2);
     out[51] = kg_vset(1);
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Standard parameters pi of the description (26): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
-static inline void planar2_friction_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd m1 = p[0];
     const kg_vd m2 = p[1];
@@ -871,9 +956,11 @@ static inline void planar2_friction_standard_parameters_simd(const kg_vd *KG_RES
     out[24] = Fc2;
     out[25] = kg_vset(0);
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* Base regressor Y1 (12 independent columns of Y, rank tolerance 1.2e-14): tau = Y1 pi_b. */
-static inline void planar2_friction_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -900,11 +987,12 @@ static inline void planar2_friction_base_regressor_simd(const kg_vd *KG_RESTRICT
     const kg_vd _y10 = -_t1;
     const kg_vd _y12 = c_q2*l1;
     const kg_vd _y13 = -l1*s_q2;
+    const kg_vd _u0 = -_y6;
     out[0] = _y1;
     out[1] = -_y0;
     out[2] = qdd1;
     out[3] = _y7 + _y10*_y12 + _y13*_y9;
-    out[4] = -_y6 + _y10*_y13 - _y12*_y9;
+    out[4] = _u0 + _y10*_y13 - _y12*_y9;
     out[5] = _y9;
     out[6] = qd1;
     out[7] = kg_vsign(qd1);
@@ -916,7 +1004,7 @@ static inline void planar2_friction_base_regressor_simd(const kg_vd *KG_RESTRICT
     out[13] = kg_vset(0);
     out[14] = kg_vset(0);
     out[15] = _y7;
-    out[16] = -_y6;
+    out[16] = _u0;
     out[17] = _y9;
     out[18] = kg_vset(0);
     out[19] = kg_vset(0);
@@ -925,9 +1013,11 @@ static inline void planar2_friction_base_regressor_simd(const kg_vd *KG_RESTRICT
     out[22] = kg_vsign(qd2);
     out[23] = kg_vset(1);
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* Base parameters pi_b = pi1 + K pi2 (12 of 26; K exact). */
-static inline void planar2_friction_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void planar2_friction_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd pi3 = pi[2];
     const kg_vd pi4 = pi[3];
@@ -956,6 +1046,7 @@ static inline void planar2_friction_base_parameters_simd(const kg_vd *KG_RESTRIC
     out[10] = pi25;
     out[11] = pi26;
 }
+#endif
 
 #endif /* KG_SIMD_W > 1 */
 

@@ -26,7 +26,7 @@ KG_EXTERN_C_BEGIN
  *   q[6]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[36]: M, shape 6x6
- * Operations: 218. */
+ * Operations: 212. */
 void puma560_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Christoffel Coriolis matrix C(q, qd).
@@ -34,7 +34,7 @@ void puma560_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT 
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[36]: C, shape 6x6
- * Operations: 1014. */
+ * Operations: 1003. */
 void puma560_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).
@@ -49,7 +49,7 @@ void puma560_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT p, d
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[6]: h, shape 6
- * Operations: 519. */
+ * Operations: 513. */
 void puma560_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* tau = M(q) qdd + C(q, qd) qd + G(q).
@@ -58,7 +58,7 @@ void puma560_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RES
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * Operations: 549. */
+ * Operations: 544. */
 void puma560_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
@@ -67,7 +67,7 @@ void puma560_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_REST
  *   tau[6]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[6]: qdd, shape 6
- * Operations: 989. */
+ * Operations: 977. */
 void puma560_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
@@ -77,7 +77,7 @@ void puma560_forward_dynamics(const double *KG_RESTRICT q, const double *KG_REST
  *   qdd_r[6]: reference accelerations (Slotine-Li qdd_r)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * Operations: 641. */
+ * Operations: 632. */
 void puma560_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -89,7 +89,7 @@ void puma560_passivity_torque(const double *KG_RESTRICT q, const double *KG_REST
  *   gains[29]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * Operations: 864. */
+ * Operations: 859. */
 void puma560_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -101,7 +101,7 @@ void puma560_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT 
  *   gains[29]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * Operations: 913. */
+ * Operations: 908. */
 void puma560_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
@@ -119,13 +119,13 @@ void puma560_jacobian_world(const double *KG_RESTRICT q, double *KG_RESTRICT out
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered).
  *   q[6]: joint positions [rad or m]
  *   out[36]: J, shape 6x6
- * Operations: 289. */
+ * Operations: 280. */
 void puma560_jacobian_local(const double *KG_RESTRICT q, double *KG_RESTRICT out);
 
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
  *   q[6]: joint positions [rad or m]
  *   out[36]: J, shape 6x6
- * Operations: 138. */
+ * Operations: 130. */
 void puma560_jacobian_local_world_aligned(const double *KG_RESTRICT q, double *KG_RESTRICT out);
 
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
@@ -141,7 +141,7 @@ void puma560_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTR
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[360]: Y, shape 6x60
- * Operations: 1098. */
+ * Operations: 1070. */
 void puma560_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (60): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -156,7 +156,7 @@ void puma560_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRIC
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[216]: Y1, shape 6x36
- * Operations: 900. */
+ * Operations: 872. */
 void puma560_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (36 of 60; K exact).

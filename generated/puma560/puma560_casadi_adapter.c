@@ -29,12 +29,12 @@ void puma560_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RE
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[36]: C, shape 6x6
- * CasADi: puma560_casadi_coriolis_matrix_impl, 828 operations (968 instructions). */
+ * CasADi: puma560_casadi_coriolis_matrix_impl, 869 operations (1010 instructions). */
 void puma560_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[107];
+    casadi_real w[111];
     (void) puma560_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -56,12 +56,12 @@ void puma560_casadi_gravity(const double *KG_RESTRICT q, const double *KG_RESTRI
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[6]: h, shape 6
- * CasADi: puma560_casadi_nonlinear_effects_impl, 452 operations (518 instructions). */
+ * CasADi: puma560_casadi_nonlinear_effects_impl, 454 operations (519 instructions). */
 void puma560_casadi_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[93];
+    casadi_real w[94];
     (void) puma560_casadi_nonlinear_effects_impl(arg, res, 0, w, 0);
 }
 
@@ -86,7 +86,7 @@ void puma560_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double *
  *   tau[6]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[6]: qdd, shape 6
- * CasADi: puma560_casadi_forward_dynamics_impl, 807 operations (916 instructions). */
+ * CasADi: puma560_casadi_forward_dynamics_impl, 809 operations (918 instructions). */
 void puma560_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
@@ -102,7 +102,7 @@ void puma560_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *
  *   qdd_r[6]: reference accelerations (Slotine-Li qdd_r)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * CasADi: puma560_casadi_passivity_torque_impl, 568 operations (664 instructions). */
+ * CasADi: puma560_casadi_passivity_torque_impl, 573 operations (669 instructions). */
 void puma560_casadi_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
@@ -214,7 +214,7 @@ void puma560_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *K
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[360]: Y, shape 6x60
- * CasADi: puma560_casadi_regressor_impl, 899 operations (1284 instructions). */
+ * CasADi: puma560_casadi_regressor_impl, 898 operations (1283 instructions). */
 void puma560_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -241,7 +241,7 @@ void puma560_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[216]: Y1, shape 6x36
- * CasADi: puma560_casadi_base_regressor_impl, 733 operations (974 instructions). */
+ * CasADi: puma560_casadi_base_regressor_impl, 732 operations (973 instructions). */
 void puma560_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};

@@ -8,6 +8,7 @@
 #include "kg_extension.h"
 
 #include "puma560_dh.h"
+#define KG_SIMD_PARTS 3   /* defined in <robot>_simd_<k>.c */
 #include "puma560_dh_simd.h"
 
 /* Default runtime-parameter vector p. */

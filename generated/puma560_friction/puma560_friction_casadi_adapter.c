@@ -29,12 +29,12 @@ void puma560_friction_casadi_mass_matrix(const double *KG_RESTRICT q, const doub
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[36]: C, shape 6x6
- * CasADi: puma560_friction_casadi_coriolis_matrix_impl, 828 operations (968 instructions). */
+ * CasADi: puma560_friction_casadi_coriolis_matrix_impl, 869 operations (1010 instructions). */
 void puma560_friction_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[107];
+    casadi_real w[111];
     (void) puma560_friction_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -56,12 +56,12 @@ void puma560_friction_casadi_gravity(const double *KG_RESTRICT q, const double *
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[6]: h, shape 6
- * CasADi: puma560_friction_casadi_nonlinear_effects_impl, 485 operations (569 instructions). */
+ * CasADi: puma560_friction_casadi_nonlinear_effects_impl, 487 operations (570 instructions). */
 void puma560_friction_casadi_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[97];
+    casadi_real w[98];
     (void) puma560_friction_casadi_nonlinear_effects_impl(arg, res, 0, w, 0);
 }
 
@@ -86,7 +86,7 @@ void puma560_friction_casadi_inverse_dynamics(const double *KG_RESTRICT q, const
  *   tau[6]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[6]: qdd, shape 6
- * CasADi: puma560_friction_casadi_forward_dynamics_impl, 847 operations (979 instructions). */
+ * CasADi: puma560_friction_casadi_forward_dynamics_impl, 849 operations (981 instructions). */
 void puma560_friction_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
@@ -115,7 +115,7 @@ void puma560_friction_casadi_friction_torque(const double *KG_RESTRICT qd, const
  *   qdd_r[6]: reference accelerations (Slotine-Li qdd_r)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * CasADi: puma560_friction_casadi_passivity_torque_impl, 613 operations (733 instructions). */
+ * CasADi: puma560_friction_casadi_passivity_torque_impl, 618 operations (738 instructions). */
 void puma560_friction_casadi_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
@@ -227,7 +227,7 @@ void puma560_friction_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const 
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[504]: Y, shape 6x84
- * CasADi: puma560_friction_casadi_regressor_impl, 905 operations (1435 instructions). */
+ * CasADi: puma560_friction_casadi_regressor_impl, 904 operations (1434 instructions). */
 void puma560_friction_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -254,7 +254,7 @@ void puma560_friction_casadi_standard_parameters(const double *KG_RESTRICT p, do
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[348]: Y1, shape 6x58
- * CasADi: puma560_friction_casadi_base_regressor_impl, 739 operations (1113 instructions). */
+ * CasADi: puma560_friction_casadi_base_regressor_impl, 738 operations (1112 instructions). */
 void puma560_friction_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};

@@ -53,7 +53,7 @@ void qianjiang3_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRI
  *   qd[3]: joint velocities
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[9]: C, shape 3x3
- * Operations: 305. */
+ * Operations: 283. */
 void qianjiang3_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).
@@ -68,7 +68,7 @@ void qianjiang3_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT p
  *   qd[3]: joint velocities
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: h, shape 3
- * Operations: 167. */
+ * Operations: 163. */
 void qianjiang3_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* tau = M(q) qdd + C(q, qd) qd + G(q).
@@ -77,7 +77,7 @@ void qianjiang3_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_
  *   qdd[3]: joint accelerations
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: tau, shape 3
- * Operations: 191. */
+ * Operations: 187. */
 void qianjiang3_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
@@ -86,7 +86,7 @@ void qianjiang3_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_R
  *   tau[3]: joint torques/forces [N m or N]
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: qdd, shape 3
- * Operations: 256. */
+ * Operations: 252. */
 void qianjiang3_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
@@ -108,7 +108,7 @@ void qianjiang3_passivity_torque(const double *KG_RESTRICT q, const double *KG_R
  *   gains[17]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: tau, shape 3
- * Operations: 353. */
+ * Operations: 349. */
 void qianjiang3_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
@@ -120,7 +120,7 @@ void qianjiang3_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRI
  *   gains[17]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[3]: tau, shape 3
- * Operations: 378. */
+ * Operations: 374. */
 void qianjiang3_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
@@ -148,7 +148,7 @@ void qianjiang3_jacobian_local(const double *KG_RESTRICT q, const double *KG_RES
  *   q[3]: joint positions [rad or m]
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[18]: J, shape 6x3
- * Operations: 67. */
+ * Operations: 66. */
 void qianjiang3_jacobian_local_world_aligned(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
@@ -165,7 +165,7 @@ void qianjiang3_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RE
  *   qdd[3]: joint accelerations
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[90]: Y, shape 3x30
- * Operations: 226. */
+ * Operations: 218. */
 void qianjiang3_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Standard parameters pi of the description (30): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
@@ -180,7 +180,7 @@ void qianjiang3_standard_parameters(const double *KG_RESTRICT p, double *KG_REST
  *   qdd[3]: joint accelerations
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[45]: Y1, shape 3x15
- * Operations: 189. */
+ * Operations: 182. */
 void qianjiang3_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Base parameters pi_b = pi1 + K pi2 (15 of 30; K exact).

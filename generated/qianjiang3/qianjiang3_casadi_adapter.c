@@ -29,12 +29,12 @@ void qianjiang3_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG
  *   qd[3]: joint velocities
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
  *   out[9]: C, shape 3x3
- * CasADi: qianjiang3_casadi_coriolis_matrix_impl, 246 operations (274 instructions). */
+ * CasADi: qianjiang3_casadi_coriolis_matrix_impl, 232 operations (260 instructions). */
 void qianjiang3_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[46];
+    casadi_real w[47];
     (void) qianjiang3_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -107,7 +107,7 @@ void qianjiang3_casadi_passivity_torque(const double *KG_RESTRICT q, const doubl
 {
     const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
     casadi_real *res[1] = {out};
-    casadi_real w[49];
+    casadi_real w[53];
     (void) qianjiang3_casadi_passivity_torque_impl(arg, res, 0, w, 0);
 }
 

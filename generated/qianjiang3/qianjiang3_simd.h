@@ -35,6 +35,11 @@
  * SIMD variants: <c_name>_simd evaluates <c_name> on KG_SIMD_W states at once (one per
  * lane of kg_vd, kg_simd.h); in[k] is element k of an input across the lanes and
  * out[k] element k of the output. Empty when KG_SIMD_W is 1.
+ *
+ * Linkage: included as it is (e.g. by the simulation kernel), every function is static
+ * inline here. With KG_SIMD_PARTS defined (the extension: <robot>_python.c and
+ * <robot>_simd_<k>.c), they are declared here and each defined, with external linkage, in
+ * the one unit whose KG_SIMD_PART is its part: the parts compile in parallel.
  */
 #ifndef QIANJIANG3_SIMD_H
 #define QIANJIANG3_SIMD_H
@@ -43,9 +48,38 @@
 #include "kg_simd.h"
 
 #if KG_SIMD_W > 1
+#ifdef KG_SIMD_PARTS
+#ifndef KG_SIMD_PART
+#define KG_SIMD_PART (-1)   /* declarations only */
+#endif
+#define KG_SIMD_DEFINES(k) (KG_SIMD_PART == (k))
+#define KG_SIMD_LINK
+KG_SIMD_LINK void qianjiang3_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+#else
+#define KG_SIMD_DEFINES(k) 1
+#define KG_SIMD_LINK static inline
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Joint-space mass matrix M(q). */
-static inline void qianjiang3_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q2 = q[1];
     const kg_vd q3 = q[2];
@@ -92,17 +126,18 @@ static inline void qianjiang3_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const
     const kg_vd _r17 = I2yy + _r10 + _t7;
     const kg_vd _r18 = _r12 - _r3*l1;
     const kg_vd _r19 = I2zz + _r11;
-    const kg_vd _r20 = _r3*c_q2 - _r15*s_q2;
-    const kg_vd _t9 = s_q2*s_q2;
-    const kg_vd _r22 = _t9;
-    const kg_vd _t10 = c_q2*s_q2;
-    const kg_vd _r23 = _t10;
+    const kg_vd _t8 = _r3*c_q2;
+    const kg_vd _r20 = _t8 - _r15*s_q2;
+    const kg_vd _t10 = s_q2*s_q2;
+    const kg_vd _r22 = _t10;
+    const kg_vd _t11 = c_q2*s_q2;
+    const kg_vd _r23 = _t11;
     const kg_vd _r24 = 2*_r23;
     const kg_vd _r26 = _r17 - _r19;
     const kg_vd _r27 = _r17 - _r18*_r24 - _r22*_r26;
     const kg_vd _r28 = _r17 + _r19 - _r27;
-    const kg_vd _t11 = _r20*a1;
-    const kg_vd _r30 = 2*_t11 + _r14*a1*a1;
+    const kg_vd _t12 = _r20*a1;
+    const kg_vd _r30 = 2*_t12 + _r14*a1*a1;
     const kg_vd _r38 = I1zz + _r28 + _r30;
     const kg_vd _r40 = _r1 + _t4;
     out[0] = _r38;
@@ -115,9 +150,11 @@ static inline void qianjiang3_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const
     out[7] = _r40;
     out[8] = _r1;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* Christoffel Coriolis matrix C(q, qd). */
-static inline void qianjiang3_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q2 = q[1];
     const kg_vd q3 = q[2];
@@ -163,93 +200,96 @@ static inline void qianjiang3_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, c
     const kg_vd _r17 = I2yy + _r10 + _t7;
     const kg_vd _r18 = _r12 - _r3*l1;
     const kg_vd _r19 = I2zz + _r11;
-    const kg_vd _t9 = s_q2*s_q2;
-    const kg_vd _t10 = c_q2*s_q2;
+    const kg_vd _t10 = s_q2*s_q2;
+    const kg_vd _t11 = c_q2*s_q2;
     const kg_vd _r55 = qd1*s_q2;
     const kg_vd _r56 = c_q2*qd1;
-    const kg_vd _t22 = I2xx*qd2;
-    const kg_vd _t23 = I2yy*_r55;
-    const kg_vd _t24 = I2zz*_r56;
-    const kg_vd _t29 = _r55*l1;
+    const kg_vd _t23 = I2xx*qd2;
+    const kg_vd _t24 = I2yy*_r55;
+    const kg_vd _t25 = I2zz*_r56;
+    const kg_vd _t30 = _r55*l1;
     const kg_vd _r78 = _r55*c_q3 + _r56*s_q3;
     const kg_vd _r79 = _r56*c_q3 - _r55*s_q3;
     const kg_vd _r82 = qd2 + qd3;
-    const kg_vd _t38 = I3xx*_r82;
-    const kg_vd _t39 = I3yy*_r78;
-    const kg_vd _t40 = I3zz*_r79;
+    const kg_vd _t39 = I3xx*_r82;
+    const kg_vd _t40 = I3yy*_r78;
+    const kg_vd _t41 = I3zz*_r79;
     const kg_vd _r171 = -a1*qd1;
-    const kg_vd _r172 = _r171 + _t29;
-    const kg_vd _t44 = l1*qd2;
-    const kg_vd _r173 = -_t44*c_q3;
-    const kg_vd _r174 = _t44*s_q3;
-    const kg_vd _r175 = _r174*_t0;
-    const kg_vd _t45 = (1.0/2.0)*_r79;
-    const kg_vd _t46 = I3yy*_t45;
-    const kg_vd _t47 = (1.0/2.0)*_t40;
-    const kg_vd _r176 = _t47 - _t46 + I3xx*_t45;
-    const kg_vd _t48 = (1.0/2.0)*I3xx*_r78;
-    const kg_vd _t49 = (1.0/2.0)*_t39;
-    const kg_vd _r177 = -_t48 - _t49 + (1.0/2.0)*I3zz*_r78 - _r172*_t0 - _r78*_t1;
-    const kg_vd _r178 = -_t46 - _t47 + (1.0/2.0)*I3xx*_r79;
-    const kg_vd _t50 = (1.0/2.0)*_t38;
-    const kg_vd _t51 = (1.0/2.0)*_r82;
-    const kg_vd _t52 = I3zz*_t51;
-    const kg_vd _r179 = _t50 - _t52 + I3yy*_t51 + _r82*_t1 - _r173*_t0;
+    const kg_vd _r172 = _r171 + _t30;
+    const kg_vd _t45 = l1*qd2;
+    const kg_vd _r173 = -_t45*c_q3;
+    const kg_vd _r174 = _t45*s_q3;
+    const kg_vd _t46 = _r174*m3;
+    const kg_vd _r175 = _t46*r3;
+    const kg_vd _t47 = (1.0/2.0)*_t41;
+    const kg_vd _t48 = (1.0/2.0)*I3yy;
+    const kg_vd _t49 = (1.0/2.0)*I3xx;
+    const kg_vd _t50 = _r79*_t49 - _r79*_t48;
+    const kg_vd _r176 = _t47 + _t50;
+    const kg_vd _t51 = _r172*m3;
+    const kg_vd _t52 = (1.0/2.0)*_t40;
     const kg_vd _t53 = I3zz*_r78;
-    const kg_vd _r180 = _t49 + (1.0/2.0)*_t53 - _t48;
-    const kg_vd _r181 = -_t50 - _t52 + (1.0/2.0)*I3yy*_r82;
-    const kg_vd _r182 = _r172*m3 + _r78*_t0;
-    const kg_vd _t54 = _r173*m3;
-    const kg_vd _r183 = _t54 - _r82*_t0;
-    const kg_vd _t55 = _r174*m3;
-    const kg_vd _r184 = _t55;
-    const kg_vd _t56 = (1.0/2.0)*_r56;
-    const kg_vd _t57 = I2yy*_t56;
-    const kg_vd _t58 = (1.0/2.0)*_t24;
-    const kg_vd _r185 = _t58 - _t57 + I2xx*_t56;
-    const kg_vd _t59 = (1.0/2.0)*_r55;
-    const kg_vd _t60 = I2xx*_t59;
-    const kg_vd _t61 = (1.0/2.0)*_t23;
-    const kg_vd _r186 = -_t60 - _t61 + (1.0/2.0)*I2zz*_r55 - _r171*_t5 - _r55*_t6;
-    const kg_vd _r187 = -_t57 - _t58 + (1.0/2.0)*I2xx*_r56;
-    const kg_vd _t62 = (1.0/2.0)*_t22;
-    const kg_vd _t63 = (1.0/2.0)*qd2;
-    const kg_vd _t64 = I2zz*_t63;
-    const kg_vd _r188 = _t62 - _t64 + I2yy*_t63 + _t6*qd2;
-    const kg_vd _r189 = _t61 - _t60 + I2zz*_t59;
-    const kg_vd _r190 = -_t62 - _t64 + (1.0/2.0)*I2yy*qd2;
+    const kg_vd _t54 = (1.0/2.0)*_t53 - _r78*_t49;
+    const kg_vd _r177 = _t54 - _t52 - _r78*_t1 - _t51*r3;
+    const kg_vd _r178 = _t50 - _t47;
+    const kg_vd _t55 = _r173*m3;
+    const kg_vd _t56 = (1.0/2.0)*_t39;
+    const kg_vd _t57 = _r82*_t48 - (1.0/2.0)*I3zz*_r82;
+    const kg_vd _r179 = _t56 + _t57 + _r82*_t1 - _t55*r3;
+    const kg_vd _r180 = _t52 + _t54;
+    const kg_vd _r181 = _t57 - _t56;
+    const kg_vd _r182 = _t51 + _r78*_t0;
+    const kg_vd _r183 = _t55 - _r82*_t0;
+    const kg_vd _r184 = _t46;
+    const kg_vd _t58 = (1.0/2.0)*_t25;
+    const kg_vd _t59 = (1.0/2.0)*I2yy;
+    const kg_vd _t60 = (1.0/2.0)*I2xx;
+    const kg_vd _t61 = _r56*_t60 - _r56*_t59;
+    const kg_vd _r185 = _t58 + _t61;
+    const kg_vd _t62 = _r171*m2;
+    const kg_vd _t63 = (1.0/2.0)*_t24;
+    const kg_vd _t64 = (1.0/2.0)*I2zz;
+    const kg_vd _t65 = _r55*_t64 - _r55*_t60;
+    const kg_vd _r186 = _t65 - _t63 - _r55*_t6 - _t62*r2;
+    const kg_vd _r187 = _t61 - _t58;
+    const kg_vd _t66 = (1.0/2.0)*_t23;
+    const kg_vd _t67 = _t59*qd2 - _t64*qd2;
+    const kg_vd _r188 = _t66 + _t67 + _t6*qd2;
+    const kg_vd _r189 = _t63 + _t65;
+    const kg_vd _r190 = _t67 - _t66;
     const kg_vd _r192 = -_t5*qd2;
     const kg_vd _r193 = _r183*c_q3 - _r184*s_q3;
     const kg_vd _r194 = _r183*s_q3 + _r184*c_q3;
     const kg_vd _r195 = _r176*c_q3 - _r177*s_q3;
     const kg_vd _r196 = _r176*s_q3 + _r177*c_q3;
     const kg_vd _r197 = _r178*c_q3 - _r180*s_q3;
-    const kg_vd _t65 = c_q3*c_q3;
-    const kg_vd _t66 = _r179*_t3 + _r181*_t3;
-    const kg_vd _r198 = -_t66 + _r175*_t65;
-    const kg_vd _t67 = _r175*_t3;
-    const kg_vd _r199 = _t67 + _r179*_t65 - _r181*_t2;
+    const kg_vd _t68 = _r181*_t3;
+    const kg_vd _t69 = _r179*_t3;
+    const kg_vd _t70 = c_q3*c_q3;
+    const kg_vd _r198 = -_t68 - _t69 + _r175*_t70;
+    const kg_vd _t71 = _r175*_t3;
+    const kg_vd _r199 = _t71 + _r179*_t70 - _r181*_t2;
     const kg_vd _r200 = _r178*s_q3 + _r180*c_q3;
-    const kg_vd _r201 = _t67 + _r181*_t65 - _r179*_t2;
-    const kg_vd _r202 = _t66 + _r175*_t2;
-    const kg_vd _t68 = _r194*l1;
-    const kg_vd _r203 = _r175 + _t68;
+    const kg_vd _r201 = _t71 + _r181*_t70 - _r179*_t2;
+    const kg_vd _r202 = _t68 + _t69 + _r175*_t2;
+    const kg_vd _t72 = _r194*l1;
+    const kg_vd _r203 = _r175 + _t72;
     const kg_vd _r204 = _r185 + _r195;
     const kg_vd _r205 = _r186 + _r196 - _r182*l1;
     const kg_vd _r206 = _r187 + _r197;
-    const kg_vd _r207 = _r198 + _t68;
+    const kg_vd _r207 = _r198 + _t72;
     const kg_vd _r208 = _r188 + _r199 - _r193*l1;
     const kg_vd _r209 = _r189 + _r200;
     const kg_vd _r210 = _r190 + _r201;
     const kg_vd _r212 = _r192 + _r193;
     const kg_vd _r215 = _r212*c_q2 - _r194*s_q2;
     const kg_vd _r218 = _r204*s_q2 + _r205*c_q2;
-    const kg_vd _t72 = c_q2*c_q2;
-    const kg_vd _t73 = _r208*_t10;
-    const kg_vd _t74 = _r210*_t10;
-    const kg_vd _r224 = _t73 + _t74 + _r202*_t72 + _r207*_t9;
-    const kg_vd _t76 = _r215*a1;
-    const kg_vd _r232 = _r224 + _t76;
+    const kg_vd _t76 = _r208*_t11;
+    const kg_vd _t77 = _r210*_t11;
+    const kg_vd _t78 = c_q2*c_q2;
+    const kg_vd _r224 = _t76 + _t77 + _r202*_t78 + _r207*_t10;
+    const kg_vd _t81 = _r215*a1;
+    const kg_vd _r232 = _r224 + _t81;
     const kg_vd _r233 = _r206 + _r17*_r56 - _r18*_r55;
     const kg_vd _r234 = _r209 + _r18*_r56 - _r19*_r55;
     const kg_vd _r235 = _r15*_r56 + _r3*_r55;
@@ -259,8 +299,8 @@ static inline void qianjiang3_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, c
     const kg_vd _r241 = _r178 + _r2*_r79;
     const kg_vd _r242 = _r180 - _t53;
     const kg_vd _r243 = _r0*_r79;
-    const kg_vd _r244 = _t55 - _r184;
-    const kg_vd _r245 = _r183 - _t54;
+    const kg_vd _r244 = _t46 - _r184;
+    const kg_vd _r245 = _r183 - _t55;
     const kg_vd _r246 = _r244*c_q3 - _r245*s_q3;
     const kg_vd _r248 = _r241*c_q3 - _r242*s_q3;
     const kg_vd _r249 = _r241*s_q3 + _r242*c_q3;
@@ -279,9 +319,11 @@ static inline void qianjiang3_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, c
     out[7] = _r175;
     out[8] = _r240;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Gravity torques G(q). */
-static inline void qianjiang3_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q2 = q[1];
     const kg_vd q3 = q[2];
@@ -301,10 +343,10 @@ static inline void qianjiang3_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_
     const kg_vd _r4 = _r0*c_q3;
     const kg_vd _t5 = m2*r2;
     const kg_vd _r15 = _r4 + _t5 + l1*m3;
-    const kg_vd _t15 = g*s_q2;
-    const kg_vd _r44 = -_t15;
-    const kg_vd _t16 = -c_q2*g;
-    const kg_vd _r45 = _t16;
+    const kg_vd _t16 = g*s_q2;
+    const kg_vd _r44 = -_t16;
+    const kg_vd _t17 = c_q2*g;
+    const kg_vd _r45 = -_t17;
     const kg_vd _r46 = _r44*c_q3 + _r45*s_q3;
     const kg_vd _r48 = _r15*_r44 - _r3*_r45;
     const kg_vd _r49 = _r0*_r46;
@@ -312,9 +354,11 @@ static inline void qianjiang3_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_
     out[1] = _r48;
     out[2] = _r49;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* h = C(q, qd) qd + G(q). */
-static inline void qianjiang3_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q2 = q[1];
     const kg_vd q3 = q[2];
@@ -338,79 +382,79 @@ static inline void qianjiang3_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q,
     kg_vsincos(q2, &s_q2, &c_q2);
     kg_vd s_q3, c_q3;
     kg_vsincos(q3, &s_q3, &c_q3);
-    const kg_vd _t15 = g*s_q2;
-    const kg_vd _t16 = -c_q2*g;
+    const kg_vd _t16 = g*s_q2;
+    const kg_vd _t17 = c_q2*g;
     const kg_vd _r52 = -a1*qd1*qd1;
-    const kg_vd _r53 = _t15 + _r52*c_q2;
-    const kg_vd _r54 = -_t16 - _r52*s_q2;
+    const kg_vd _r53 = _t16 + _r52*c_q2;
+    const kg_vd _r54 = _t17 - _r52*s_q2;
     const kg_vd _r55 = qd1*s_q2;
     const kg_vd _r56 = c_q2*qd1;
-    const kg_vd _t18 = _r56*qd2;
-    const kg_vd _r57 = _t18;
-    const kg_vd _t19 = -_r55*qd2;
-    const kg_vd _r58 = _t19;
+    const kg_vd _t19 = _r56*qd2;
+    const kg_vd _r57 = _t19;
+    const kg_vd _t20 = -_r55*qd2;
+    const kg_vd _r58 = _t20;
     const kg_vd _r59 = _r55*r2;
     const kg_vd _r60 = -qd2*r2;
-    const kg_vd _t20 = _r56*_r60;
-    const kg_vd _r61 = -_t20 + _r57*r2;
-    const kg_vd _t21 = _r53 + _r56*_r59;
-    const kg_vd _r62 = _t21;
+    const kg_vd _t21 = -_r56*_r60;
+    const kg_vd _r61 = _t21 + _r57*r2;
+    const kg_vd _t22 = _r53 + _r56*_r59;
+    const kg_vd _r62 = _t22;
     const kg_vd _r64 = _r61*m2;
     const kg_vd _r65 = _r62*m2;
-    const kg_vd _t22 = I2xx*qd2;
-    const kg_vd _r67 = _t22;
-    const kg_vd _t23 = I2yy*_r55;
-    const kg_vd _r68 = _t23;
-    const kg_vd _t24 = I2zz*_r56;
-    const kg_vd _r69 = _t24;
-    const kg_vd _t25 = _r56*_r68;
-    const kg_vd _r70 = -_t25 + _r55*_r69 - _r65*r2;
-    const kg_vd _t26 = _r56*_r67 - _r69*qd2;
-    const kg_vd _r71 = _t26 + I2yy*_r57 + _r64*r2;
-    const kg_vd _t27 = _r68*qd2 - _r55*_r67;
-    const kg_vd _r72 = _t27 + I2zz*_r58;
-    const kg_vd _t28 = _t18*l1;
-    const kg_vd _r73 = _t28 + _r57*l1;
-    const kg_vd _t29 = _r55*l1;
-    const kg_vd _t30 = _r53 + _r56*_t29;
-    const kg_vd _r74 = _t30;
+    const kg_vd _t23 = I2xx*qd2;
+    const kg_vd _r67 = _t23;
+    const kg_vd _t24 = I2yy*_r55;
+    const kg_vd _r68 = _t24;
+    const kg_vd _t25 = I2zz*_r56;
+    const kg_vd _r69 = _t25;
+    const kg_vd _t26 = _r55*_r69 - _r56*_r68;
+    const kg_vd _r70 = _t26 - _r65*r2;
+    const kg_vd _t27 = _r56*_r67 - _r69*qd2;
+    const kg_vd _r71 = _t27 + I2yy*_r57 + _r64*r2;
+    const kg_vd _t28 = _r68*qd2 - _r55*_r67;
+    const kg_vd _r72 = _t28 + I2zz*_r58;
+    const kg_vd _t29 = _t19*l1;
+    const kg_vd _r73 = _t29 + _r57*l1;
+    const kg_vd _t30 = _r55*l1;
+    const kg_vd _t31 = _r53 + _r56*_t30;
+    const kg_vd _r74 = _t31;
     const kg_vd _r75 = _r54 - l1*_r55*_r55 - l1*qd2*qd2;
-    const kg_vd _t31 = _r75*s_q3;
-    const kg_vd _r76 = _t31 + _r74*c_q3;
-    const kg_vd _t32 = -_r75*c_q3;
-    const kg_vd _r77 = -_t32 - _r74*s_q3;
+    const kg_vd _t32 = _r75*s_q3;
+    const kg_vd _r76 = _t32 + _r74*c_q3;
+    const kg_vd _t33 = _r75*c_q3;
+    const kg_vd _r77 = _t33 - _r74*s_q3;
     const kg_vd _r78 = _r55*c_q3 + _r56*s_q3;
     const kg_vd _r79 = _r56*c_q3 - _r55*s_q3;
     const kg_vd _r80 = _r57*c_q3 + _r58*s_q3;
     const kg_vd _r81 = _r58*c_q3 - _r57*s_q3;
     const kg_vd _r82 = qd2 + qd3;
-    const kg_vd _t33 = _r79*qd3;
-    const kg_vd _r83 = _r80 + _t33;
-    const kg_vd _t34 = _r78*qd3;
-    const kg_vd _r84 = _r81 - _t34;
+    const kg_vd _t34 = _r79*qd3;
+    const kg_vd _r83 = _r80 + _t34;
+    const kg_vd _t35 = -_r78*qd3;
+    const kg_vd _r84 = _r81 + _t35;
     const kg_vd _r85 = _r78*r3;
     const kg_vd _r86 = -_r82*r3;
-    const kg_vd _t35 = -_r79*_r86;
-    const kg_vd _r87 = _r73 + _t35 + _r83*r3;
-    const kg_vd _t36 = _r79*_r85;
-    const kg_vd _r88 = _r76 + _t36;
-    const kg_vd _t37 = _r82*_r86 - _r78*_r85;
-    const kg_vd _r89 = _r77 + _t37;
+    const kg_vd _t36 = -_r79*_r86;
+    const kg_vd _r87 = _r73 + _t36 + _r83*r3;
+    const kg_vd _t37 = _r79*_r85;
+    const kg_vd _r88 = _r76 + _t37;
+    const kg_vd _t38 = _r82*_r86 - _r78*_r85;
+    const kg_vd _r89 = _r77 + _t38;
     const kg_vd _r90 = _r87*m3;
     const kg_vd _r91 = _r88*m3;
     const kg_vd _r92 = _r89*m3;
-    const kg_vd _t38 = I3xx*_r82;
-    const kg_vd _r93 = _t38;
-    const kg_vd _t39 = I3yy*_r78;
-    const kg_vd _r94 = _t39;
-    const kg_vd _t40 = I3zz*_r79;
-    const kg_vd _r95 = _t40;
-    const kg_vd _t41 = _r79*_r94;
-    const kg_vd _r96 = -_t41 + _r78*_r95 - _r91*r3;
-    const kg_vd _t42 = _r79*_r93 - _r82*_r95;
-    const kg_vd _r97 = _t42 + I3yy*_r83 + _r90*r3;
-    const kg_vd _t43 = _r82*_r94 - _r78*_r93;
-    const kg_vd _r98 = _t43 + I3zz*_r84;
+    const kg_vd _t39 = I3xx*_r82;
+    const kg_vd _r93 = _t39;
+    const kg_vd _t40 = I3yy*_r78;
+    const kg_vd _r94 = _t40;
+    const kg_vd _t41 = I3zz*_r79;
+    const kg_vd _r95 = _t41;
+    const kg_vd _t42 = _r78*_r95 - _r79*_r94;
+    const kg_vd _r96 = _t42 - _r91*r3;
+    const kg_vd _t43 = _r79*_r93 - _r82*_r95;
+    const kg_vd _r97 = _t43 + I3yy*_r83 + _r90*r3;
+    const kg_vd _t44 = _r82*_r94 - _r78*_r93;
+    const kg_vd _r98 = _t44 + I3zz*_r84;
     const kg_vd _r99 = _r91*c_q3 - _r92*s_q3;
     const kg_vd _r101 = _r97*c_q3 - _r98*s_q3;
     const kg_vd _r102 = _r97*s_q3 + _r98*c_q3;
@@ -426,9 +470,11 @@ static inline void qianjiang3_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q,
     out[1] = _r105;
     out[2] = _r96;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
-static inline void qianjiang3_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q2 = q[1];
     const kg_vd q3 = q[2];
@@ -456,84 +502,84 @@ static inline void qianjiang3_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, 
     kg_vsincos(q2, &s_q2, &c_q2);
     kg_vd s_q3, c_q3;
     kg_vsincos(q3, &s_q3, &c_q3);
-    const kg_vd _t15 = g*s_q2;
-    const kg_vd _t16 = -c_q2*g;
+    const kg_vd _t16 = g*s_q2;
+    const kg_vd _t17 = c_q2*g;
     const kg_vd _r52 = -a1*qd1*qd1;
-    const kg_vd _r53 = _t15 + _r52*c_q2;
-    const kg_vd _r54 = -_t16 - _r52*s_q2;
+    const kg_vd _r53 = _t16 + _r52*c_q2;
+    const kg_vd _r54 = _t17 - _r52*s_q2;
     const kg_vd _r55 = qd1*s_q2;
     const kg_vd _r56 = c_q2*qd1;
-    const kg_vd _t18 = _r56*qd2;
-    const kg_vd _t19 = -_r55*qd2;
+    const kg_vd _t19 = _r56*qd2;
+    const kg_vd _t20 = -_r55*qd2;
     const kg_vd _r59 = _r55*r2;
     const kg_vd _r60 = -qd2*r2;
-    const kg_vd _t20 = _r56*_r60;
-    const kg_vd _t21 = _r53 + _r56*_r59;
-    const kg_vd _t22 = I2xx*qd2;
-    const kg_vd _r67 = _t22;
-    const kg_vd _t23 = I2yy*_r55;
-    const kg_vd _r68 = _t23;
-    const kg_vd _t24 = I2zz*_r56;
-    const kg_vd _r69 = _t24;
-    const kg_vd _t25 = _r56*_r68;
-    const kg_vd _t26 = _r56*_r67 - _r69*qd2;
-    const kg_vd _t27 = _r68*qd2 - _r55*_r67;
-    const kg_vd _t28 = _t18*l1;
-    const kg_vd _t29 = _r55*l1;
-    const kg_vd _t30 = _r53 + _r56*_t29;
+    const kg_vd _t21 = -_r56*_r60;
+    const kg_vd _t22 = _r53 + _r56*_r59;
+    const kg_vd _t23 = I2xx*qd2;
+    const kg_vd _r67 = _t23;
+    const kg_vd _t24 = I2yy*_r55;
+    const kg_vd _r68 = _t24;
+    const kg_vd _t25 = I2zz*_r56;
+    const kg_vd _r69 = _t25;
+    const kg_vd _t26 = _r55*_r69 - _r56*_r68;
+    const kg_vd _t27 = _r56*_r67 - _r69*qd2;
+    const kg_vd _t28 = _r68*qd2 - _r55*_r67;
+    const kg_vd _t29 = _t19*l1;
+    const kg_vd _t30 = _r55*l1;
+    const kg_vd _t31 = _r53 + _r56*_t30;
     const kg_vd _r75 = _r54 - l1*_r55*_r55 - l1*qd2*qd2;
-    const kg_vd _t31 = _r75*s_q3;
-    const kg_vd _t32 = -_r75*c_q3;
+    const kg_vd _t32 = _r75*s_q3;
+    const kg_vd _t33 = _r75*c_q3;
     const kg_vd _r78 = _r55*c_q3 + _r56*s_q3;
     const kg_vd _r79 = _r56*c_q3 - _r55*s_q3;
     const kg_vd _r82 = qd2 + qd3;
-    const kg_vd _t33 = _r79*qd3;
-    const kg_vd _t34 = _r78*qd3;
+    const kg_vd _t34 = _r79*qd3;
+    const kg_vd _t35 = -_r78*qd3;
     const kg_vd _r85 = _r78*r3;
     const kg_vd _r86 = -_r82*r3;
-    const kg_vd _t35 = -_r79*_r86;
-    const kg_vd _t36 = _r79*_r85;
-    const kg_vd _t37 = _r82*_r86 - _r78*_r85;
-    const kg_vd _t38 = I3xx*_r82;
-    const kg_vd _r93 = _t38;
-    const kg_vd _t39 = I3yy*_r78;
-    const kg_vd _r94 = _t39;
-    const kg_vd _t40 = I3zz*_r79;
-    const kg_vd _r95 = _t40;
-    const kg_vd _t41 = _r79*_r94;
-    const kg_vd _t42 = _r79*_r93 - _r82*_r95;
-    const kg_vd _t43 = _r82*_r94 - _r78*_r93;
+    const kg_vd _t36 = -_r79*_r86;
+    const kg_vd _t37 = _r79*_r85;
+    const kg_vd _t38 = _r82*_r86 - _r78*_r85;
+    const kg_vd _t39 = I3xx*_r82;
+    const kg_vd _r93 = _t39;
+    const kg_vd _t40 = I3yy*_r78;
+    const kg_vd _r94 = _t40;
+    const kg_vd _t41 = I3zz*_r79;
+    const kg_vd _r95 = _t41;
+    const kg_vd _t42 = _r78*_r95 - _r79*_r94;
+    const kg_vd _t43 = _r79*_r93 - _r82*_r95;
+    const kg_vd _t44 = _r82*_r94 - _r78*_r93;
     const kg_vd _r119 = I1zz*qdd1;
     const kg_vd _r120 = -a1*qdd1;
     const kg_vd _r121 = qdd1*s_q2;
     const kg_vd _r122 = c_q2*qdd1;
-    const kg_vd _r123 = _r121 + _t18;
-    const kg_vd _r124 = _r122 + _t19;
-    const kg_vd _r125 = _r120 - _t20 + _r123*r2;
-    const kg_vd _r126 = _t21 - qdd2*r2;
+    const kg_vd _r123 = _r121 + _t19;
+    const kg_vd _r124 = _r122 + _t20;
+    const kg_vd _r125 = _r120 + _t21 + _r123*r2;
+    const kg_vd _r126 = _t22 - qdd2*r2;
     const kg_vd _r127 = _r125*m2;
     const kg_vd _r128 = _r126*m2;
-    const kg_vd _r129 = -_t25 + I2xx*qdd2 + _r55*_r69 - _r128*r2;
-    const kg_vd _r130 = _t26 + I2yy*_r123 + _r127*r2;
-    const kg_vd _r131 = _t27 + I2zz*_r124;
-    const kg_vd _r132 = _r120 + _t28 + _r123*l1;
-    const kg_vd _r133 = _t30 - l1*qdd2;
-    const kg_vd _r134 = _t31 + _r133*c_q3;
-    const kg_vd _r135 = -_t32 - _r133*s_q3;
+    const kg_vd _r129 = _t26 + I2xx*qdd2 - _r128*r2;
+    const kg_vd _r130 = _t27 + I2yy*_r123 + _r127*r2;
+    const kg_vd _r131 = _t28 + I2zz*_r124;
+    const kg_vd _r132 = _r120 + _t29 + _r123*l1;
+    const kg_vd _r133 = _t31 - l1*qdd2;
+    const kg_vd _r134 = _t32 + _r133*c_q3;
+    const kg_vd _r135 = _t33 - _r133*s_q3;
     const kg_vd _r136 = _r123*c_q3 + _r124*s_q3;
     const kg_vd _r137 = _r124*c_q3 - _r123*s_q3;
     const kg_vd _r138 = qdd2 + qdd3;
-    const kg_vd _r139 = _r136 + _t33;
-    const kg_vd _r140 = _r137 - _t34;
-    const kg_vd _r141 = _r132 + _t35 + _r139*r3;
-    const kg_vd _r142 = _r134 + _t36 - _r138*r3;
-    const kg_vd _r143 = _r135 + _t37;
+    const kg_vd _r139 = _r136 + _t34;
+    const kg_vd _r140 = _r137 + _t35;
+    const kg_vd _r141 = _r132 + _t36 + _r139*r3;
+    const kg_vd _r142 = _r134 + _t37 - _r138*r3;
+    const kg_vd _r143 = _r135 + _t38;
     const kg_vd _r144 = _r141*m3;
     const kg_vd _r145 = _r142*m3;
     const kg_vd _r146 = _r143*m3;
-    const kg_vd _r147 = -_t41 + I3xx*_r138 + _r78*_r95 - _r145*r3;
-    const kg_vd _r148 = _t42 + I3yy*_r139 + _r144*r3;
-    const kg_vd _r149 = _t43 + I3zz*_r140;
+    const kg_vd _r147 = _t42 + I3xx*_r138 - _r145*r3;
+    const kg_vd _r148 = _t43 + I3yy*_r139 + _r144*r3;
+    const kg_vd _r149 = _t44 + I3zz*_r140;
     const kg_vd _r150 = _r145*c_q3 - _r146*s_q3;
     const kg_vd _r152 = _r148*c_q3 - _r149*s_q3;
     const kg_vd _r153 = _r148*s_q3 + _r149*c_q3;
@@ -550,9 +596,11 @@ static inline void qianjiang3_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, 
     out[1] = _r156;
     out[2] = _r147;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T. */
-static inline void qianjiang3_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q2 = q[1];
     const kg_vd q3 = q[2];
@@ -606,92 +654,93 @@ static inline void qianjiang3_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, 
     const kg_vd _r17 = I2yy + _r10 + _t7;
     const kg_vd _r18 = _r12 - _r3*l1;
     const kg_vd _r19 = I2zz + _r11;
-    const kg_vd _r20 = _r3*c_q2 - _r15*s_q2;
-    const kg_vd _t9 = s_q2*s_q2;
-    const kg_vd _r22 = _t9;
-    const kg_vd _t10 = c_q2*s_q2;
-    const kg_vd _r23 = _t10;
+    const kg_vd _t8 = _r3*c_q2;
+    const kg_vd _r20 = _t8 - _r15*s_q2;
+    const kg_vd _t10 = s_q2*s_q2;
+    const kg_vd _r22 = _t10;
+    const kg_vd _t11 = c_q2*s_q2;
+    const kg_vd _r23 = _t11;
     const kg_vd _r24 = 2*_r23;
     const kg_vd _r26 = _r17 - _r19;
     const kg_vd _r27 = _r17 - _r18*_r24 - _r22*_r26;
     const kg_vd _r28 = _r17 + _r19 - _r27;
-    const kg_vd _t11 = _r20*a1;
-    const kg_vd _r30 = 2*_t11 + _r14*a1*a1;
+    const kg_vd _t12 = _r20*a1;
+    const kg_vd _r30 = 2*_t12 + _r14*a1*a1;
     const kg_vd _r38 = I1zz + _r28 + _r30;
     const kg_vd _r40 = _r1 + _t4;
-    const kg_vd _t15 = g*s_q2;
-    const kg_vd _t16 = -c_q2*g;
+    const kg_vd _t16 = g*s_q2;
+    const kg_vd _t17 = c_q2*g;
     const kg_vd _r52 = -a1*qd1*qd1;
-    const kg_vd _r53 = _t15 + _r52*c_q2;
-    const kg_vd _r54 = -_t16 - _r52*s_q2;
+    const kg_vd _r53 = _t16 + _r52*c_q2;
+    const kg_vd _r54 = _t17 - _r52*s_q2;
     const kg_vd _r55 = qd1*s_q2;
     const kg_vd _r56 = c_q2*qd1;
-    const kg_vd _t18 = _r56*qd2;
-    const kg_vd _r57 = _t18;
-    const kg_vd _t19 = -_r55*qd2;
-    const kg_vd _r58 = _t19;
+    const kg_vd _t19 = _r56*qd2;
+    const kg_vd _r57 = _t19;
+    const kg_vd _t20 = -_r55*qd2;
+    const kg_vd _r58 = _t20;
     const kg_vd _r59 = _r55*r2;
     const kg_vd _r60 = -qd2*r2;
-    const kg_vd _t20 = _r56*_r60;
-    const kg_vd _r61 = -_t20 + _r57*r2;
-    const kg_vd _t21 = _r53 + _r56*_r59;
-    const kg_vd _r62 = _t21;
+    const kg_vd _t21 = -_r56*_r60;
+    const kg_vd _r61 = _t21 + _r57*r2;
+    const kg_vd _t22 = _r53 + _r56*_r59;
+    const kg_vd _r62 = _t22;
     const kg_vd _r64 = _r61*m2;
     const kg_vd _r65 = _r62*m2;
-    const kg_vd _t22 = I2xx*qd2;
-    const kg_vd _r67 = _t22;
-    const kg_vd _t23 = I2yy*_r55;
-    const kg_vd _r68 = _t23;
-    const kg_vd _t24 = I2zz*_r56;
-    const kg_vd _r69 = _t24;
-    const kg_vd _t25 = _r56*_r68;
-    const kg_vd _r70 = -_t25 + _r55*_r69 - _r65*r2;
-    const kg_vd _t26 = _r56*_r67 - _r69*qd2;
-    const kg_vd _r71 = _t26 + I2yy*_r57 + _r64*r2;
-    const kg_vd _t27 = _r68*qd2 - _r55*_r67;
-    const kg_vd _r72 = _t27 + I2zz*_r58;
-    const kg_vd _t28 = _t18*l1;
-    const kg_vd _r73 = _t28 + _r57*l1;
-    const kg_vd _t29 = _r55*l1;
-    const kg_vd _t30 = _r53 + _r56*_t29;
-    const kg_vd _r74 = _t30;
+    const kg_vd _t23 = I2xx*qd2;
+    const kg_vd _r67 = _t23;
+    const kg_vd _t24 = I2yy*_r55;
+    const kg_vd _r68 = _t24;
+    const kg_vd _t25 = I2zz*_r56;
+    const kg_vd _r69 = _t25;
+    const kg_vd _t26 = _r55*_r69 - _r56*_r68;
+    const kg_vd _r70 = _t26 - _r65*r2;
+    const kg_vd _t27 = _r56*_r67 - _r69*qd2;
+    const kg_vd _r71 = _t27 + I2yy*_r57 + _r64*r2;
+    const kg_vd _t28 = _r68*qd2 - _r55*_r67;
+    const kg_vd _r72 = _t28 + I2zz*_r58;
+    const kg_vd _t29 = _t19*l1;
+    const kg_vd _r73 = _t29 + _r57*l1;
+    const kg_vd _t30 = _r55*l1;
+    const kg_vd _t31 = _r53 + _r56*_t30;
+    const kg_vd _r74 = _t31;
     const kg_vd _r75 = _r54 - l1*_r55*_r55 - l1*qd2*qd2;
-    const kg_vd _t31 = _r75*s_q3;
-    const kg_vd _r76 = _t31 + _r74*c_q3;
-    const kg_vd _t32 = -_r75*c_q3;
-    const kg_vd _r77 = -_t32 - _r74*s_q3;
+    const kg_vd _t32 = _r75*s_q3;
+    const kg_vd _r76 = _t32 + _r74*c_q3;
+    const kg_vd _t33 = _r75*c_q3;
+    const kg_vd _r77 = _t33 - _r74*s_q3;
     const kg_vd _r78 = _r55*c_q3 + _r56*s_q3;
     const kg_vd _r79 = _r56*c_q3 - _r55*s_q3;
     const kg_vd _r80 = _r57*c_q3 + _r58*s_q3;
     const kg_vd _r81 = _r58*c_q3 - _r57*s_q3;
     const kg_vd _r82 = qd2 + qd3;
-    const kg_vd _t33 = _r79*qd3;
-    const kg_vd _r83 = _r80 + _t33;
-    const kg_vd _t34 = _r78*qd3;
-    const kg_vd _r84 = _r81 - _t34;
+    const kg_vd _t34 = _r79*qd3;
+    const kg_vd _r83 = _r80 + _t34;
+    const kg_vd _t35 = -_r78*qd3;
+    const kg_vd _r84 = _r81 + _t35;
     const kg_vd _r85 = _r78*r3;
     const kg_vd _r86 = -_r82*r3;
-    const kg_vd _t35 = -_r79*_r86;
-    const kg_vd _r87 = _r73 + _t35 + _r83*r3;
-    const kg_vd _t36 = _r79*_r85;
-    const kg_vd _r88 = _r76 + _t36;
-    const kg_vd _t37 = _r82*_r86 - _r78*_r85;
-    const kg_vd _r89 = _r77 + _t37;
+    const kg_vd _t36 = -_r79*_r86;
+    const kg_vd _r87 = _r73 + _t36 + _r83*r3;
+    const kg_vd _t37 = _r79*_r85;
+    const kg_vd _r88 = _r76 + _t37;
+    const kg_vd _t38 = _r82*_r86 - _r78*_r85;
+    const kg_vd _r89 = _r77 + _t38;
     const kg_vd _r90 = _r87*m3;
     const kg_vd _r91 = _r88*m3;
     const kg_vd _r92 = _r89*m3;
-    const kg_vd _t38 = I3xx*_r82;
-    const kg_vd _r93 = _t38;
-    const kg_vd _t39 = I3yy*_r78;
-    const kg_vd _r94 = _t39;
-    const kg_vd _t40 = I3zz*_r79;
-    const kg_vd _r95 = _t40;
-    const kg_vd _t41 = _r79*_r94;
-    const kg_vd _r96 = -_t41 + _r78*_r95 - _r91*r3;
-    const kg_vd _t42 = _r79*_r93 - _r82*_r95;
-    const kg_vd _r97 = _t42 + I3yy*_r83 + _r90*r3;
-    const kg_vd _t43 = _r82*_r94 - _r78*_r93;
-    const kg_vd _r98 = _t43 + I3zz*_r84;
+    const kg_vd _t39 = I3xx*_r82;
+    const kg_vd _r93 = _t39;
+    const kg_vd _t40 = I3yy*_r78;
+    const kg_vd _r94 = _t40;
+    const kg_vd _t41 = I3zz*_r79;
+    const kg_vd _r95 = _t41;
+    const kg_vd _t42 = _r78*_r95 - _r79*_r94;
+    const kg_vd _r96 = _t42 - _r91*r3;
+    const kg_vd _t43 = _r79*_r93 - _r82*_r95;
+    const kg_vd _r97 = _t43 + I3yy*_r83 + _r90*r3;
+    const kg_vd _t44 = _r82*_r94 - _r78*_r93;
+    const kg_vd _r98 = _t44 + I3zz*_r84;
     const kg_vd _r99 = _r91*c_q3 - _r92*s_q3;
     const kg_vd _r101 = _r97*c_q3 - _r98*s_q3;
     const kg_vd _r102 = _r97*s_q3 + _r98*c_q3;
@@ -718,9 +767,11 @@ static inline void qianjiang3_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, 
     out[1] = _fd9;
     out[2] = _fd8;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
-static inline void qianjiang3_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q2 = q[1];
     const kg_vd q3 = q[2];
@@ -766,31 +817,32 @@ static inline void qianjiang3_passivity_torque_simd(const kg_vd *KG_RESTRICT q, 
     const kg_vd _pt14 = _pt7 - _pt3*qd_r2;
     const kg_vd _pt15 = _pt5 + _pt3*r2;
     const kg_vd _pt16 = -qd2*r2;
-    const kg_vd _t0 = m2*r2;
-    const kg_vd _t1 = _pt12*m2;
-    const kg_vd _pt17 = _pt13*_t0 + _pt8*m2 - _pt16*_t1;
-    const kg_vd _pt18 = _pt15*_t1 + _pt9*m2 - _t0*qdd_r2;
-    const kg_vd _t2 = (1.0/2.0)*qd_r2;
-    const kg_vd _pt20 = I2yy*_t2 + I2zz*_t2 - I2xx*_t2;
-    const kg_vd _t3 = (1.0/2.0)*_pt11;
-    const kg_vd _pt21 = I2xx*_t3 + I2zz*_t3 - I2yy*_t3;
-    const kg_vd _t4 = (1.0/2.0)*_pt12;
-    const kg_vd _pt22 = I2xx*_t4 + I2yy*_t4 - I2zz*_t4;
+    const kg_vd _t0 = _pt12*m2;
+    const kg_vd _t1 = m2*r2;
+    const kg_vd _pt17 = _pt13*_t1 + _pt8*m2 - _pt16*_t0;
+    const kg_vd _pt18 = _pt15*_t0 + _pt9*m2 - _t1*qdd_r2;
+    const kg_vd _t2 = (1.0/2.0)*I2xx;
+    const kg_vd _t3 = (1.0/2.0)*qd_r2;
+    const kg_vd _pt20 = I2yy*_t3 + I2zz*_t3 - _t2*qd_r2;
+    const kg_vd _t4 = (1.0/2.0)*_pt11;
+    const kg_vd _pt21 = I2zz*_t4 + _pt11*_t2 - I2yy*_t4;
+    const kg_vd _t5 = (1.0/2.0)*_pt12;
+    const kg_vd _pt22 = I2yy*_t5 + _pt12*_t2 - I2zz*_t5;
     const kg_vd _pt23 = I2xx*qdd_r2 + _pt21*_pt4 - _pt18*r2 - _pt22*_pt3;
     const kg_vd _pt24 = I2yy*_pt13 + _pt17*r2 + _pt22*qd2 - _pt20*_pt4;
     const kg_vd _pt25 = I2zz*_pt14 + _pt20*_pt3 - _pt21*qd2;
     const kg_vd _pt26 = _pt3*c_q3 + _pt4*s_q3;
     const kg_vd _pt27 = _pt4*c_q3 - _pt3*s_q3;
     const kg_vd _pt28 = _pt5 + _pt3*l1;
-    const kg_vd _t5 = l1*qd2;
-    const kg_vd _pt29 = -_t5*c_q3;
-    const kg_vd _pt30 = _t5*s_q3;
+    const kg_vd _t6 = c_q3*l1;
+    const kg_vd _pt29 = -_t6*qd2;
+    const kg_vd _t7 = l1*s_q3;
+    const kg_vd _pt30 = _t7*qd2;
     const kg_vd _pt31 = _pt13*c_q3 + _pt14*s_q3;
     const kg_vd _pt32 = _pt14*c_q3 - _pt13*s_q3;
     const kg_vd _pt33 = _pt8 + _pt13*l1;
-    const kg_vd _t6 = l1*qdd_r2;
-    const kg_vd _pt34 = _pt10*s_q3 + _pt9*c_q3 - _t6*c_q3;
-    const kg_vd _pt35 = _pt10*c_q3 + _t6*s_q3 - _pt9*s_q3;
+    const kg_vd _pt34 = _pt10*s_q3 + _pt9*c_q3 - _t6*qdd_r2;
+    const kg_vd _pt35 = _pt10*c_q3 + _t7*qdd_r2 - _pt9*s_q3;
     const kg_vd _pt36 = _pt11*c_q3 + _pt12*s_q3;
     const kg_vd _pt37 = _pt12*c_q3 - _pt11*s_q3;
     const kg_vd _pt38 = qd2 + qd3;
@@ -802,17 +854,20 @@ static inline void qianjiang3_passivity_torque_simd(const kg_vd *KG_RESTRICT q, 
     const kg_vd _pt44 = _pt35 - _pt29*qd_r3;
     const kg_vd _pt45 = _pt28 + _pt26*r3;
     const kg_vd _pt46 = _pt29 - _pt38*r3;
-    const kg_vd _t7 = _pt30*m3;
-    const kg_vd _t8 = m3*r3;
-    const kg_vd _pt47 = _pt33*m3 + _pt36*_t7 + _pt41*_t8 - _pt37*_pt46*m3;
-    const kg_vd _pt48 = _pt43*m3 - _pt39*_t7 - _pt40*_t8 + _pt37*_pt45*m3;
-    const kg_vd _pt49 = _pt44*m3 + _pt39*_pt46*m3 - _pt36*_pt45*m3;
-    const kg_vd _t9 = (1.0/2.0)*_pt39;
-    const kg_vd _pt50 = I3yy*_t9 + I3zz*_t9 - I3xx*_t9;
-    const kg_vd _t10 = (1.0/2.0)*_pt36;
-    const kg_vd _pt51 = I3xx*_t10 + I3zz*_t10 - I3yy*_t10;
-    const kg_vd _t11 = (1.0/2.0)*_pt37;
-    const kg_vd _pt52 = I3xx*_t11 + I3yy*_t11 - I3zz*_t11;
+    const kg_vd _t10 = _pt36*m3;
+    const kg_vd _t8 = _pt37*m3;
+    const kg_vd _t9 = m3*r3;
+    const kg_vd _pt47 = _pt30*_t10 + _pt33*m3 + _pt41*_t9 - _pt46*_t8;
+    const kg_vd _t11 = _pt39*m3;
+    const kg_vd _pt48 = _pt43*m3 + _pt45*_t8 - _pt30*_t11 - _pt40*_t9;
+    const kg_vd _pt49 = _pt44*m3 + _pt46*_t11 - _pt45*_t10;
+    const kg_vd _t12 = (1.0/2.0)*_pt39;
+    const kg_vd _t13 = (1.0/2.0)*I3zz;
+    const kg_vd _pt50 = I3yy*_t12 + _pt39*_t13 - I3xx*_t12;
+    const kg_vd _t14 = (1.0/2.0)*_pt36;
+    const kg_vd _pt51 = I3xx*_t14 + _pt36*_t13 - I3yy*_t14;
+    const kg_vd _t15 = (1.0/2.0)*_pt37;
+    const kg_vd _pt52 = I3xx*_t15 + I3yy*_t15 - _pt37*_t13;
     const kg_vd _pt53 = I3xx*_pt40 + _pt27*_pt51 - _pt26*_pt52 - _pt48*r3;
     const kg_vd _pt54 = I3yy*_pt41 + _pt38*_pt52 + _pt47*r3 - _pt27*_pt50;
     const kg_vd _pt55 = I3zz*_pt42 + _pt26*_pt50 - _pt38*_pt51;
@@ -832,9 +887,11 @@ static inline void qianjiang3_passivity_torque_simd(const kg_vd *KG_RESTRICT q, 
     out[1] = _pt62;
     out[2] = _pt53;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. */
-static inline void qianjiang3_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -941,84 +998,84 @@ static inline void qianjiang3_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const
     kg_vsincos(q2, &s_q2, &c_q2);
     kg_vd s_q3, c_q3;
     kg_vsincos(q3, &s_q3, &c_q3);
-    const kg_vd _t15 = g*s_q2;
-    const kg_vd _t16 = -c_q2*g;
+    const kg_vd _t16 = g*s_q2;
+    const kg_vd _t17 = c_q2*g;
     const kg_vd _r52 = -a1*qd1*qd1;
-    const kg_vd _r53 = _t15 + _r52*c_q2;
-    const kg_vd _r54 = -_t16 - _r52*s_q2;
+    const kg_vd _r53 = _t16 + _r52*c_q2;
+    const kg_vd _r54 = _t17 - _r52*s_q2;
     const kg_vd _r55 = qd1*s_q2;
     const kg_vd _r56 = c_q2*qd1;
-    const kg_vd _t18 = _r56*qd2;
-    const kg_vd _t19 = -_r55*qd2;
+    const kg_vd _t19 = _r56*qd2;
+    const kg_vd _t20 = -_r55*qd2;
     const kg_vd _r59 = _r55*r2;
     const kg_vd _r60 = -qd2*r2;
-    const kg_vd _t20 = _r56*_r60;
-    const kg_vd _t21 = _r53 + _r56*_r59;
-    const kg_vd _t22 = I2xx*qd2;
-    const kg_vd _r67 = _t22;
-    const kg_vd _t23 = I2yy*_r55;
-    const kg_vd _r68 = _t23;
-    const kg_vd _t24 = I2zz*_r56;
-    const kg_vd _r69 = _t24;
-    const kg_vd _t25 = _r56*_r68;
-    const kg_vd _t26 = _r56*_r67 - _r69*qd2;
-    const kg_vd _t27 = _r68*qd2 - _r55*_r67;
-    const kg_vd _t28 = _t18*l1;
-    const kg_vd _t29 = _r55*l1;
-    const kg_vd _t30 = _r53 + _r56*_t29;
+    const kg_vd _t21 = -_r56*_r60;
+    const kg_vd _t22 = _r53 + _r56*_r59;
+    const kg_vd _t23 = I2xx*qd2;
+    const kg_vd _r67 = _t23;
+    const kg_vd _t24 = I2yy*_r55;
+    const kg_vd _r68 = _t24;
+    const kg_vd _t25 = I2zz*_r56;
+    const kg_vd _r69 = _t25;
+    const kg_vd _t26 = _r55*_r69 - _r56*_r68;
+    const kg_vd _t27 = _r56*_r67 - _r69*qd2;
+    const kg_vd _t28 = _r68*qd2 - _r55*_r67;
+    const kg_vd _t29 = _t19*l1;
+    const kg_vd _t30 = _r55*l1;
+    const kg_vd _t31 = _r53 + _r56*_t30;
     const kg_vd _r75 = _r54 - l1*_r55*_r55 - l1*qd2*qd2;
-    const kg_vd _t31 = _r75*s_q3;
-    const kg_vd _t32 = -_r75*c_q3;
+    const kg_vd _t32 = _r75*s_q3;
+    const kg_vd _t33 = _r75*c_q3;
     const kg_vd _r78 = _r55*c_q3 + _r56*s_q3;
     const kg_vd _r79 = _r56*c_q3 - _r55*s_q3;
     const kg_vd _r82 = qd2 + qd3;
-    const kg_vd _t33 = _r79*qd3;
-    const kg_vd _t34 = _r78*qd3;
+    const kg_vd _t34 = _r79*qd3;
+    const kg_vd _t35 = -_r78*qd3;
     const kg_vd _r85 = _r78*r3;
     const kg_vd _r86 = -_r82*r3;
-    const kg_vd _t35 = -_r79*_r86;
-    const kg_vd _t36 = _r79*_r85;
-    const kg_vd _t37 = _r82*_r86 - _r78*_r85;
-    const kg_vd _t38 = I3xx*_r82;
-    const kg_vd _r93 = _t38;
-    const kg_vd _t39 = I3yy*_r78;
-    const kg_vd _r94 = _t39;
-    const kg_vd _t40 = I3zz*_r79;
-    const kg_vd _r95 = _t40;
-    const kg_vd _t41 = _r79*_r94;
-    const kg_vd _t42 = _r79*_r93 - _r82*_r95;
-    const kg_vd _t43 = _r82*_r94 - _r78*_r93;
+    const kg_vd _t36 = -_r79*_r86;
+    const kg_vd _t37 = _r79*_r85;
+    const kg_vd _t38 = _r82*_r86 - _r78*_r85;
+    const kg_vd _t39 = I3xx*_r82;
+    const kg_vd _r93 = _t39;
+    const kg_vd _t40 = I3yy*_r78;
+    const kg_vd _r94 = _t40;
+    const kg_vd _t41 = I3zz*_r79;
+    const kg_vd _r95 = _t41;
+    const kg_vd _t42 = _r78*_r95 - _r79*_r94;
+    const kg_vd _t43 = _r79*_r93 - _r82*_r95;
+    const kg_vd _t44 = _r82*_r94 - _r78*_r93;
     const kg_vd _r119 = I1zz*qdd1;
     const kg_vd _r120 = -a1*qdd1;
     const kg_vd _r121 = qdd1*s_q2;
     const kg_vd _r122 = c_q2*qdd1;
-    const kg_vd _r123 = _r121 + _t18;
-    const kg_vd _r124 = _r122 + _t19;
-    const kg_vd _r125 = _r120 - _t20 + _r123*r2;
-    const kg_vd _r126 = _t21 - qdd2*r2;
+    const kg_vd _r123 = _r121 + _t19;
+    const kg_vd _r124 = _r122 + _t20;
+    const kg_vd _r125 = _r120 + _t21 + _r123*r2;
+    const kg_vd _r126 = _t22 - qdd2*r2;
     const kg_vd _r127 = _r125*m2;
     const kg_vd _r128 = _r126*m2;
-    const kg_vd _r129 = -_t25 + I2xx*qdd2 + _r55*_r69 - _r128*r2;
-    const kg_vd _r130 = _t26 + I2yy*_r123 + _r127*r2;
-    const kg_vd _r131 = _t27 + I2zz*_r124;
-    const kg_vd _r132 = _r120 + _t28 + _r123*l1;
-    const kg_vd _r133 = _t30 - l1*qdd2;
-    const kg_vd _r134 = _t31 + _r133*c_q3;
-    const kg_vd _r135 = -_t32 - _r133*s_q3;
+    const kg_vd _r129 = _t26 + I2xx*qdd2 - _r128*r2;
+    const kg_vd _r130 = _t27 + I2yy*_r123 + _r127*r2;
+    const kg_vd _r131 = _t28 + I2zz*_r124;
+    const kg_vd _r132 = _r120 + _t29 + _r123*l1;
+    const kg_vd _r133 = _t31 - l1*qdd2;
+    const kg_vd _r134 = _t32 + _r133*c_q3;
+    const kg_vd _r135 = _t33 - _r133*s_q3;
     const kg_vd _r136 = _r123*c_q3 + _r124*s_q3;
     const kg_vd _r137 = _r124*c_q3 - _r123*s_q3;
     const kg_vd _r138 = qdd2 + qdd3;
-    const kg_vd _r139 = _r136 + _t33;
-    const kg_vd _r140 = _r137 - _t34;
-    const kg_vd _r141 = _r132 + _t35 + _r139*r3;
-    const kg_vd _r142 = _r134 + _t36 - _r138*r3;
-    const kg_vd _r143 = _r135 + _t37;
+    const kg_vd _r139 = _r136 + _t34;
+    const kg_vd _r140 = _r137 + _t35;
+    const kg_vd _r141 = _r132 + _t36 + _r139*r3;
+    const kg_vd _r142 = _r134 + _t37 - _r138*r3;
+    const kg_vd _r143 = _r135 + _t38;
     const kg_vd _r144 = _r141*m3;
     const kg_vd _r145 = _r142*m3;
     const kg_vd _r146 = _r143*m3;
-    const kg_vd _r147 = -_t41 + I3xx*_r138 + _r78*_r95 - _r145*r3;
-    const kg_vd _r148 = _t42 + I3yy*_r139 + _r144*r3;
-    const kg_vd _r149 = _t43 + I3zz*_r140;
+    const kg_vd _r147 = _t42 + I3xx*_r138 - _r145*r3;
+    const kg_vd _r148 = _t43 + I3yy*_r139 + _r144*r3;
+    const kg_vd _r149 = _t44 + I3zz*_r140;
     const kg_vd _r150 = _r145*c_q3 - _r146*s_q3;
     const kg_vd _r152 = _r148*c_q3 - _r149*s_q3;
     const kg_vd _r153 = _r148*s_q3 + _r149*c_q3;
@@ -1035,9 +1092,11 @@ static inline void qianjiang3_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const
     out[1] = _r156 + _ctl29*_u10;
     out[2] = _r147 + _ctl43*_u10;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. */
-static inline void qianjiang3_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -1155,84 +1214,84 @@ static inline void qianjiang3_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, cons
     kg_vsincos(q2, &s_q2, &c_q2);
     kg_vd s_q3, c_q3;
     kg_vsincos(q3, &s_q3, &c_q3);
-    const kg_vd _t15 = g*s_q2;
-    const kg_vd _t16 = -c_q2*g;
+    const kg_vd _t16 = g*s_q2;
+    const kg_vd _t17 = c_q2*g;
     const kg_vd _r52 = -a1*qd1*qd1;
-    const kg_vd _r53 = _t15 + _r52*c_q2;
-    const kg_vd _r54 = -_t16 - _r52*s_q2;
+    const kg_vd _r53 = _t16 + _r52*c_q2;
+    const kg_vd _r54 = _t17 - _r52*s_q2;
     const kg_vd _r55 = qd1*s_q2;
     const kg_vd _r56 = c_q2*qd1;
-    const kg_vd _t18 = _r56*qd2;
-    const kg_vd _t19 = -_r55*qd2;
+    const kg_vd _t19 = _r56*qd2;
+    const kg_vd _t20 = -_r55*qd2;
     const kg_vd _r59 = _r55*r2;
     const kg_vd _r60 = -qd2*r2;
-    const kg_vd _t20 = _r56*_r60;
-    const kg_vd _t21 = _r53 + _r56*_r59;
-    const kg_vd _t22 = I2xx*qd2;
-    const kg_vd _r67 = _t22;
-    const kg_vd _t23 = I2yy*_r55;
-    const kg_vd _r68 = _t23;
-    const kg_vd _t24 = I2zz*_r56;
-    const kg_vd _r69 = _t24;
-    const kg_vd _t25 = _r56*_r68;
-    const kg_vd _t26 = _r56*_r67 - _r69*qd2;
-    const kg_vd _t27 = _r68*qd2 - _r55*_r67;
-    const kg_vd _t28 = _t18*l1;
-    const kg_vd _t29 = _r55*l1;
-    const kg_vd _t30 = _r53 + _r56*_t29;
+    const kg_vd _t21 = -_r56*_r60;
+    const kg_vd _t22 = _r53 + _r56*_r59;
+    const kg_vd _t23 = I2xx*qd2;
+    const kg_vd _r67 = _t23;
+    const kg_vd _t24 = I2yy*_r55;
+    const kg_vd _r68 = _t24;
+    const kg_vd _t25 = I2zz*_r56;
+    const kg_vd _r69 = _t25;
+    const kg_vd _t26 = _r55*_r69 - _r56*_r68;
+    const kg_vd _t27 = _r56*_r67 - _r69*qd2;
+    const kg_vd _t28 = _r68*qd2 - _r55*_r67;
+    const kg_vd _t29 = _t19*l1;
+    const kg_vd _t30 = _r55*l1;
+    const kg_vd _t31 = _r53 + _r56*_t30;
     const kg_vd _r75 = _r54 - l1*_r55*_r55 - l1*qd2*qd2;
-    const kg_vd _t31 = _r75*s_q3;
-    const kg_vd _t32 = -_r75*c_q3;
+    const kg_vd _t32 = _r75*s_q3;
+    const kg_vd _t33 = _r75*c_q3;
     const kg_vd _r78 = _r55*c_q3 + _r56*s_q3;
     const kg_vd _r79 = _r56*c_q3 - _r55*s_q3;
     const kg_vd _r82 = qd2 + qd3;
-    const kg_vd _t33 = _r79*qd3;
-    const kg_vd _t34 = _r78*qd3;
+    const kg_vd _t34 = _r79*qd3;
+    const kg_vd _t35 = -_r78*qd3;
     const kg_vd _r85 = _r78*r3;
     const kg_vd _r86 = -_r82*r3;
-    const kg_vd _t35 = -_r79*_r86;
-    const kg_vd _t36 = _r79*_r85;
-    const kg_vd _t37 = _r82*_r86 - _r78*_r85;
-    const kg_vd _t38 = I3xx*_r82;
-    const kg_vd _r93 = _t38;
-    const kg_vd _t39 = I3yy*_r78;
-    const kg_vd _r94 = _t39;
-    const kg_vd _t40 = I3zz*_r79;
-    const kg_vd _r95 = _t40;
-    const kg_vd _t41 = _r79*_r94;
-    const kg_vd _t42 = _r79*_r93 - _r82*_r95;
-    const kg_vd _t43 = _r82*_r94 - _r78*_r93;
+    const kg_vd _t36 = -_r79*_r86;
+    const kg_vd _t37 = _r79*_r85;
+    const kg_vd _t38 = _r82*_r86 - _r78*_r85;
+    const kg_vd _t39 = I3xx*_r82;
+    const kg_vd _r93 = _t39;
+    const kg_vd _t40 = I3yy*_r78;
+    const kg_vd _r94 = _t40;
+    const kg_vd _t41 = I3zz*_r79;
+    const kg_vd _r95 = _t41;
+    const kg_vd _t42 = _r78*_r95 - _r79*_r94;
+    const kg_vd _t43 = _r79*_r93 - _r82*_r95;
+    const kg_vd _t44 = _r82*_r94 - _r78*_r93;
     const kg_vd _r119 = I1zz*qdd1;
     const kg_vd _r120 = -a1*qdd1;
     const kg_vd _r121 = qdd1*s_q2;
     const kg_vd _r122 = c_q2*qdd1;
-    const kg_vd _r123 = _r121 + _t18;
-    const kg_vd _r124 = _r122 + _t19;
-    const kg_vd _r125 = _r120 - _t20 + _r123*r2;
-    const kg_vd _r126 = _t21 - qdd2*r2;
+    const kg_vd _r123 = _r121 + _t19;
+    const kg_vd _r124 = _r122 + _t20;
+    const kg_vd _r125 = _r120 + _t21 + _r123*r2;
+    const kg_vd _r126 = _t22 - qdd2*r2;
     const kg_vd _r127 = _r125*m2;
     const kg_vd _r128 = _r126*m2;
-    const kg_vd _r129 = -_t25 + I2xx*qdd2 + _r55*_r69 - _r128*r2;
-    const kg_vd _r130 = _t26 + I2yy*_r123 + _r127*r2;
-    const kg_vd _r131 = _t27 + I2zz*_r124;
-    const kg_vd _r132 = _r120 + _t28 + _r123*l1;
-    const kg_vd _r133 = _t30 - l1*qdd2;
-    const kg_vd _r134 = _t31 + _r133*c_q3;
-    const kg_vd _r135 = -_t32 - _r133*s_q3;
+    const kg_vd _r129 = _t26 + I2xx*qdd2 - _r128*r2;
+    const kg_vd _r130 = _t27 + I2yy*_r123 + _r127*r2;
+    const kg_vd _r131 = _t28 + I2zz*_r124;
+    const kg_vd _r132 = _r120 + _t29 + _r123*l1;
+    const kg_vd _r133 = _t31 - l1*qdd2;
+    const kg_vd _r134 = _t32 + _r133*c_q3;
+    const kg_vd _r135 = _t33 - _r133*s_q3;
     const kg_vd _r136 = _r123*c_q3 + _r124*s_q3;
     const kg_vd _r137 = _r124*c_q3 - _r123*s_q3;
     const kg_vd _r138 = qdd2 + qdd3;
-    const kg_vd _r139 = _r136 + _t33;
-    const kg_vd _r140 = _r137 - _t34;
-    const kg_vd _r141 = _r132 + _t35 + _r139*r3;
-    const kg_vd _r142 = _r134 + _t36 - _r138*r3;
-    const kg_vd _r143 = _r135 + _t37;
+    const kg_vd _r139 = _r136 + _t34;
+    const kg_vd _r140 = _r137 + _t35;
+    const kg_vd _r141 = _r132 + _t36 + _r139*r3;
+    const kg_vd _r142 = _r134 + _t37 - _r138*r3;
+    const kg_vd _r143 = _r135 + _t38;
     const kg_vd _r144 = _r141*m3;
     const kg_vd _r145 = _r142*m3;
     const kg_vd _r146 = _r143*m3;
-    const kg_vd _r147 = -_t41 + I3xx*_r138 + _r78*_r95 - _r145*r3;
-    const kg_vd _r148 = _t42 + I3yy*_r139 + _r144*r3;
-    const kg_vd _r149 = _t43 + I3zz*_r140;
+    const kg_vd _r147 = _t42 + I3xx*_r138 - _r145*r3;
+    const kg_vd _r148 = _t43 + I3yy*_r139 + _r144*r3;
+    const kg_vd _r149 = _t44 + I3zz*_r140;
     const kg_vd _r150 = _r145*c_q3 - _r146*s_q3;
     const kg_vd _r152 = _r148*c_q3 - _r149*s_q3;
     const kg_vd _r153 = _r148*s_q3 + _r149*c_q3;
@@ -1249,9 +1308,11 @@ static inline void qianjiang3_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, cons
     out[1] = _r156 + _ctl32*_u13;
     out[2] = _r147 + _ctl47*_u13;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
-static inline void qianjiang3_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -1301,9 +1362,11 @@ static inline void qianjiang3_forward_kinematics_simd(const kg_vd *KG_RESTRICT q
     out[14] = kg_vset(0);
     out[15] = kg_vset(1);
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
-static inline void qianjiang3_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -1346,9 +1409,11 @@ static inline void qianjiang3_jacobian_world_simd(const kg_vd *KG_RESTRICT q, co
     out[16] = _k29;
     out[17] = _k44;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
-static inline void qianjiang3_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -1424,9 +1489,11 @@ static inline void qianjiang3_jacobian_local_simd(const kg_vd *KG_RESTRICT q, co
     out[16] = _k35;
     out[17] = _k47;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
-static inline void qianjiang3_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -1463,8 +1530,7 @@ static inline void qianjiang3_jacobian_local_world_aligned_simd(const kg_vd *KG_
     const kg_vd _k25 = -_k23*c_q1;
     const kg_vd _k26 = _k22*c_q1 - _k21*s_q1;
     const kg_vd _k36 = _k15 - _k12;
-    const kg_vd _t0 = -_k16;
-    const kg_vd _k37 = -_k13 - _t0;
+    const kg_vd _k37 = _k16 - _k13;
     const kg_vd _k38 = _k17 - _k14;
     const kg_vd _k39 = _k38*s_q1;
     const kg_vd _k40 = -_k38*c_q1;
@@ -1478,7 +1544,7 @@ static inline void qianjiang3_jacobian_local_world_aligned_simd(const kg_vd *KG_
     out[6] = kg_vset(1);
     out[7] = kg_vset(0);
     out[8] = kg_vset(0);
-    out[9] = _t0;
+    out[9] = -_k16;
     out[10] = _k24;
     out[11] = _k39;
     out[12] = _k15;
@@ -1488,9 +1554,11 @@ static inline void qianjiang3_jacobian_local_world_aligned_simd(const kg_vd *KG_
     out[16] = _k26;
     out[17] = _k41;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
-static inline void qianjiang3_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q1 = q[0];
     const kg_vd q2 = q[1];
@@ -1554,9 +1622,11 @@ static inline void qianjiang3_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, c
     out[4] = _k75;
     out[5] = _k76;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
-static inline void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q2 = q[1];
     const kg_vd q3 = q[2];
@@ -1585,31 +1655,31 @@ static inline void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const k
     const kg_vd _t1 = _y7*qd2;
     const kg_vd _y10 = _t1 + _y8;
     const kg_vd _t2 = _y6*qd2;
-    const kg_vd _y11 = _y9 - _t2;
+    const kg_vd _t3 = -_t2;
+    const kg_vd _y11 = _t3 + _y9;
     const kg_vd _y12 = _y10 - _t1;
     const kg_vd _y13 = _t2 + _y11;
-    const kg_vd _t3 = _y6*_y7;
-    const kg_vd _y14 = -_t3;
-    const kg_vd _t4 = _y6*_y6;
-    const kg_vd _t5 = _y7*_y7;
-    const kg_vd _t6 = -_t5;
-    const kg_vd _y15 = _t4 + _t6;
+    const kg_vd _t4 = _y6*_y7;
+    const kg_vd _t5 = -_t4;
+    const kg_vd _y14 = _t5;
+    const kg_vd _t6 = _y7*_y7;
+    const kg_vd _t7 = _y6*_y6;
+    const kg_vd _y15 = _t7 - _t6;
     const kg_vd _y16 = _t1;
-    const kg_vd _y17 = _t3 + qdd2;
-    const kg_vd _t7 = qd2*qd2;
-    const kg_vd _t8 = -_t7;
-    const kg_vd _y18 = _t5 + _t8;
-    const kg_vd _t9 = -_t2;
-    const kg_vd _y19 = _t9 + _y11;
-    const kg_vd _y20 = _t9;
-    const kg_vd _y21 = -_t4 - _t8;
-    const kg_vd _y22 = qdd2 - _t3;
+    const kg_vd _y17 = _t4 + qdd2;
+    const kg_vd _t8 = qd2*qd2;
+    const kg_vd _y18 = _t6 - _t8;
+    const kg_vd _y19 = _t3 + _y11;
+    const kg_vd _y20 = _t3;
+    const kg_vd _y21 = _t8 - _t7;
+    const kg_vd _y22 = _t5 + qdd2;
     const kg_vd _y23 = _t1 + _y10;
-    const kg_vd _y24 = _t4 + _t5 + _t7;
-    const kg_vd _y25 = -_t8 - _y24;
+    const kg_vd _y24 = _t6 + _t7 + _t8;
+    const kg_vd _t9 = -_y24;
+    const kg_vd _y25 = _t8 + _t9;
     const kg_vd _y28 = _y2 + _t1*l1 + _y10*l1;
-    const kg_vd _y29 = _y4 + _t3*l1 - l1*qdd2;
-    const kg_vd _y30 = _y5 - _t4*l1 - _t7*l1;
+    const kg_vd _y29 = _y4 + _t4*l1 - l1*qdd2;
+    const kg_vd _y30 = _y5 - _t7*l1 - _t8*l1;
     const kg_vd _y31 = _y29*c_q3 + _y30*s_q3;
     const kg_vd _y32 = _y30*c_q3 - _y29*s_q3;
     const kg_vd _y33 = _y6*c_q3 + _y7*s_q3;
@@ -1625,35 +1695,37 @@ static inline void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const k
     const kg_vd _t11 = _y33*_y37;
     const kg_vd _y42 = _t11 + _y40;
     const kg_vd _t12 = _y33*_y34;
-    const kg_vd _y43 = -_t12;
-    const kg_vd _t13 = _y33*_y33;
+    const kg_vd _t13 = -_t12;
+    const kg_vd _y43 = _t13;
     const kg_vd _t14 = _y34*_y34;
-    const kg_vd _y44 = _t13 - _t14;
+    const kg_vd _t15 = _y33*_y33;
+    const kg_vd _y44 = _t15 - _t14;
     const kg_vd _y45 = _t10;
     const kg_vd _y46 = _t12 + _y38;
-    const kg_vd _t15 = _y37*_y37;
-    const kg_vd _t16 = -_t15;
-    const kg_vd _y47 = _t14 + _t16;
-    const kg_vd _y48 = _y40 - _t11;
-    const kg_vd _y49 = -_t11;
-    const kg_vd _y50 = -_t13 - _t16;
-    const kg_vd _y51 = _y38 - _t12;
+    const kg_vd _t16 = _y37*_y37;
+    const kg_vd _y47 = _t14 - _t16;
+    const kg_vd _t17 = -_t11;
+    const kg_vd _y48 = _t17 + _y40;
+    const kg_vd _y49 = _t17;
+    const kg_vd _y50 = _t16 - _t15;
+    const kg_vd _y51 = _t13 + _y38;
     const kg_vd _y52 = _t10 + _y39;
-    const kg_vd _y53 = _t13 + _t14 + _t15;
-    const kg_vd _t17 = -_y53;
-    const kg_vd _y54 = _t15 + _t17;
-    const kg_vd _y55 = _t13 + _t17;
-    const kg_vd _y56 = _t14 + _t17;
+    const kg_vd _y53 = _t14 + _t15 + _t16;
+    const kg_vd _t18 = -_y53;
+    const kg_vd _y54 = _t16 + _t18;
+    const kg_vd _y55 = _t15 + _t18;
+    const kg_vd _y56 = _t14 + _t18;
     const kg_vd _y57 = c_q2*s_q3 + c_q3*s_q2;
     const kg_vd _y58 = c_q2*c_q3 - s_q2*s_q3;
     const kg_vd _y59 = -a1 + l1*s_q2;
     const kg_vd _y60 = -c_q3*l1;
     const kg_vd _y61 = l1*s_q3;
-    const kg_vd _u0 = _y16*s_q2;
-    const kg_vd _u1 = _y20*c_q2;
-    const kg_vd _u2 = _y45*_y57;
-    const kg_vd _u3 = _y49*_y58;
-    const kg_vd _u4 = -_y43;
+    const kg_vd _u0 = _y20*c_q2;
+    const kg_vd _u1 = _y16*s_q2;
+    const kg_vd _u2 = _y49*_y58;
+    const kg_vd _u3 = _y45*_y57;
+    const kg_vd _u4 = -_y31;
+    const kg_vd _u5 = -_y43;
     out[0] = kg_vset(0);
     out[1] = kg_vset(0);
     out[2] = kg_vset(0);
@@ -1671,9 +1743,9 @@ static inline void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const k
     out[14] = _u0 + _u1;
     out[15] = _y17*s_q2 + _y21*c_q2;
     out[16] = _y18*s_q2 + _y22*c_q2;
-    out[17] = -_u1 + _y10*s_q2;
+    out[17] = -_u0 + _y10*s_q2;
     out[18] = _y19*s_q2 + _y23*c_q2;
-    out[19] = -_u0 + _y11*c_q2;
+    out[19] = -_u1 + _y11*c_q2;
     out[20] = _y28*_y59;
     out[21] = _y31*_y58 + _y54*_y59 - _y32*_y57;
     out[22] = -_y28*_y58 - _y48*_y59;
@@ -1681,9 +1753,9 @@ static inline void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const k
     out[24] = _u2 + _u3;
     out[25] = _y46*_y57 + _y50*_y58;
     out[26] = _y47*_y57 + _y51*_y58;
-    out[27] = -_u3 + _y39*_y57;
+    out[27] = -_u2 + _y39*_y57;
     out[28] = _y48*_y57 + _y52*_y58;
-    out[29] = -_u2 + _y40*_y58;
+    out[29] = -_u3 + _y40*_y58;
     out[30] = kg_vset(0);
     out[31] = kg_vset(0);
     out[32] = kg_vset(0);
@@ -1707,13 +1779,13 @@ static inline void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const k
     out[50] = _y31*_y60 + _y32*_y61;
     out[51] = _y42*_y60 - _y41*_y61;
     out[52] = _y32 + _y46*_y61 + _y55*_y60;
-    out[53] = -_y31 + _y56*_y61 - _y51*_y60;
+    out[53] = _u4 + _y56*_y61 - _y51*_y60;
     out[54] = _y38;
     out[55] = _y41;
     out[56] = _y42;
     out[57] = _y43;
     out[58] = _y44;
-    out[59] = _u4;
+    out[59] = _u5;
     out[60] = kg_vset(0);
     out[61] = kg_vset(0);
     out[62] = kg_vset(0);
@@ -1737,17 +1809,19 @@ static inline void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const k
     out[80] = kg_vset(0);
     out[81] = kg_vset(0);
     out[82] = _y32;
-    out[83] = -_y31;
+    out[83] = _u4;
     out[84] = _y38;
     out[85] = _y41;
     out[86] = _y42;
     out[87] = _y43;
     out[88] = _y44;
-    out[89] = _u4;
+    out[89] = _u5;
 }
+#endif
 
+#if KG_SIMD_DEFINES(2)
 /* Standard parameters pi of the description (30): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
-static inline void qianjiang3_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd m1 = p[4];
     const kg_vd m2 = p[5];
@@ -1798,9 +1872,11 @@ static inline void qianjiang3_standard_parameters_simd(const kg_vd *KG_RESTRICT 
     out[28] = kg_vset(0);
     out[29] = I3zz;
 }
+#endif
 
+#if KG_SIMD_DEFINES(0)
 /* Base regressor Y1 (15 independent columns of Y, rank tolerance 1.3e-14): tau = Y1 pi_b. */
-static inline void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd q2 = q[1];
     const kg_vd q3 = q[2];
@@ -1829,29 +1905,28 @@ static inline void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, co
     const kg_vd _t1 = _y7*qd2;
     const kg_vd _y10 = _t1 + _y8;
     const kg_vd _t2 = _y6*qd2;
-    const kg_vd _y11 = _y9 - _t2;
+    const kg_vd _t3 = -_t2;
+    const kg_vd _y11 = _t3 + _y9;
     const kg_vd _y12 = _y10 - _t1;
     const kg_vd _y13 = _t2 + _y11;
-    const kg_vd _t3 = _y6*_y7;
-    const kg_vd _y14 = -_t3;
-    const kg_vd _t4 = _y6*_y6;
-    const kg_vd _t5 = _y7*_y7;
-    const kg_vd _t6 = -_t5;
-    const kg_vd _y15 = _t4 + _t6;
+    const kg_vd _t4 = _y6*_y7;
+    const kg_vd _t5 = -_t4;
+    const kg_vd _y14 = _t5;
+    const kg_vd _t6 = _y7*_y7;
+    const kg_vd _t7 = _y6*_y6;
+    const kg_vd _y15 = _t7 - _t6;
     const kg_vd _y16 = _t1;
-    const kg_vd _y17 = _t3 + qdd2;
-    const kg_vd _t7 = qd2*qd2;
-    const kg_vd _t8 = -_t7;
-    const kg_vd _y18 = _t5 + _t8;
-    const kg_vd _t9 = -_t2;
-    const kg_vd _y19 = _t9 + _y11;
-    const kg_vd _y20 = _t9;
-    const kg_vd _y21 = -_t4 - _t8;
-    const kg_vd _y22 = qdd2 - _t3;
+    const kg_vd _y17 = _t4 + qdd2;
+    const kg_vd _t8 = qd2*qd2;
+    const kg_vd _y18 = _t6 - _t8;
+    const kg_vd _y19 = _t3 + _y11;
+    const kg_vd _y20 = _t3;
+    const kg_vd _y21 = _t8 - _t7;
+    const kg_vd _y22 = _t5 + qdd2;
     const kg_vd _y23 = _t1 + _y10;
     const kg_vd _y28 = _y2 + _t1*l1 + _y10*l1;
-    const kg_vd _y29 = _y4 + _t3*l1 - l1*qdd2;
-    const kg_vd _y30 = _y5 - _t4*l1 - _t7*l1;
+    const kg_vd _y29 = _y4 + _t4*l1 - l1*qdd2;
+    const kg_vd _y30 = _y5 - _t7*l1 - _t8*l1;
     const kg_vd _y31 = _y29*c_q3 + _y30*s_q3;
     const kg_vd _y32 = _y30*c_q3 - _y29*s_q3;
     const kg_vd _y33 = _y6*c_q3 + _y7*s_q3;
@@ -1867,47 +1942,49 @@ static inline void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, co
     const kg_vd _t11 = _y33*_y37;
     const kg_vd _y42 = _t11 + _y40;
     const kg_vd _t12 = _y33*_y34;
-    const kg_vd _y43 = -_t12;
-    const kg_vd _t13 = _y33*_y33;
+    const kg_vd _t13 = -_t12;
+    const kg_vd _y43 = _t13;
     const kg_vd _t14 = _y34*_y34;
-    const kg_vd _y44 = _t13 - _t14;
+    const kg_vd _t15 = _y33*_y33;
+    const kg_vd _y44 = _t15 - _t14;
     const kg_vd _y45 = _t10;
     const kg_vd _y46 = _t12 + _y38;
-    const kg_vd _t15 = _y37*_y37;
-    const kg_vd _t16 = -_t15;
-    const kg_vd _y47 = _t14 + _t16;
-    const kg_vd _y48 = _y40 - _t11;
-    const kg_vd _y49 = -_t11;
-    const kg_vd _y50 = -_t13 - _t16;
-    const kg_vd _y51 = _y38 - _t12;
+    const kg_vd _t16 = _y37*_y37;
+    const kg_vd _y47 = _t14 - _t16;
+    const kg_vd _t17 = -_t11;
+    const kg_vd _y48 = _t17 + _y40;
+    const kg_vd _y49 = _t17;
+    const kg_vd _y50 = _t16 - _t15;
+    const kg_vd _y51 = _t13 + _y38;
     const kg_vd _y52 = _t10 + _y39;
-    const kg_vd _y53 = _t13 + _t14 + _t15;
-    const kg_vd _t17 = -_y53;
-    const kg_vd _y55 = _t13 + _t17;
-    const kg_vd _y56 = _t14 + _t17;
+    const kg_vd _y53 = _t14 + _t15 + _t16;
+    const kg_vd _t18 = -_y53;
+    const kg_vd _y55 = _t15 + _t18;
+    const kg_vd _y56 = _t14 + _t18;
     const kg_vd _y57 = c_q2*s_q3 + c_q3*s_q2;
     const kg_vd _y58 = c_q2*c_q3 - s_q2*s_q3;
     const kg_vd _y59 = -a1 + l1*s_q2;
     const kg_vd _y60 = -c_q3*l1;
     const kg_vd _y61 = l1*s_q3;
-    const kg_vd _u0 = _y16*s_q2;
-    const kg_vd _u1 = _y20*c_q2;
-    const kg_vd _u2 = _y45*_y57;
-    const kg_vd _u3 = _y49*_y58;
+    const kg_vd _u0 = _y20*c_q2;
+    const kg_vd _u1 = _y16*s_q2;
+    const kg_vd _u2 = _y49*_y58;
+    const kg_vd _u3 = _y45*_y57;
+    const kg_vd _u4 = -_y31;
     out[0] = qdd1;
     out[1] = _y19*a1 - _y2*c_q2;
     out[2] = _y2*s_q2 - _y23*a1;
     out[3] = _u0 + _u1;
     out[4] = _y17*s_q2 + _y21*c_q2;
     out[5] = _y18*s_q2 + _y22*c_q2;
-    out[6] = -_u1 + _y10*s_q2;
+    out[6] = -_u0 + _y10*s_q2;
     out[7] = _y19*s_q2 + _y23*c_q2;
     out[8] = -_y28*_y58 - _y48*_y59;
     out[9] = _y28*_y57 + _y52*_y59;
     out[10] = _u2 + _u3;
     out[11] = _y46*_y57 + _y50*_y58;
     out[12] = _y47*_y57 + _y51*_y58;
-    out[13] = -_u3 + _y39*_y57;
+    out[13] = -_u2 + _y39*_y57;
     out[14] = _y48*_y57 + _y52*_y58;
     out[15] = kg_vset(0);
     out[16] = _y5;
@@ -1918,7 +1995,7 @@ static inline void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, co
     out[21] = _y14;
     out[22] = _y15;
     out[23] = _y32 + _y46*_y61 + _y55*_y60;
-    out[24] = -_y31 + _y56*_y61 - _y51*_y60;
+    out[24] = _u4 + _y56*_y61 - _y51*_y60;
     out[25] = _y38;
     out[26] = _y41;
     out[27] = _y42;
@@ -1933,16 +2010,18 @@ static inline void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, co
     out[36] = kg_vset(0);
     out[37] = kg_vset(0);
     out[38] = _y32;
-    out[39] = -_y31;
+    out[39] = _u4;
     out[40] = _y38;
     out[41] = _y41;
     out[42] = _y42;
     out[43] = _y43;
     out[44] = _y44;
 }
+#endif
 
+#if KG_SIMD_DEFINES(1)
 /* Base parameters pi_b = pi1 + K pi2 (15 of 30; K exact). */
-static inline void qianjiang3_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+KG_SIMD_LINK void qianjiang3_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
     const kg_vd pi10 = pi[9];
     const kg_vd pi11 = pi[10];
@@ -1984,6 +2063,7 @@ static inline void qianjiang3_base_parameters_simd(const kg_vd *KG_RESTRICT pi, 
     out[13] = pi28 - pi30;
     out[14] = pi29;
 }
+#endif
 
 #endif /* KG_SIMD_W > 1 */
 

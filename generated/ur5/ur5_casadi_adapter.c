@@ -29,12 +29,12 @@ void ur5_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRI
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[36]: C, shape 6x6
- * CasADi: ur5_casadi_coriolis_matrix_impl, 859 operations (988 instructions). */
+ * CasADi: ur5_casadi_coriolis_matrix_impl, 898 operations (1029 instructions). */
 void ur5_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[107];
+    casadi_real w[111];
     (void) ur5_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -56,12 +56,12 @@ void ur5_casadi_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT p
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[6]: h, shape 6
- * CasADi: ur5_casadi_nonlinear_effects_impl, 407 operations (457 instructions). */
+ * CasADi: ur5_casadi_nonlinear_effects_impl, 408 operations (458 instructions). */
 void ur5_casadi_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[85];
+    casadi_real w[86];
     (void) ur5_casadi_nonlinear_effects_impl(arg, res, 0, w, 0);
 }
 
@@ -71,7 +71,7 @@ void ur5_casadi_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * CasADi: ur5_casadi_inverse_dynamics_impl, 441 operations (498 instructions). */
+ * CasADi: ur5_casadi_inverse_dynamics_impl, 442 operations (499 instructions). */
 void ur5_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -86,12 +86,12 @@ void ur5_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_R
  *   tau[6]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[6]: qdd, shape 6
- * CasADi: ur5_casadi_forward_dynamics_impl, 767 operations (850 instructions). */
+ * CasADi: ur5_casadi_forward_dynamics_impl, 769 operations (852 instructions). */
 void ur5_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[1] = {out};
-    casadi_real w[87];
+    casadi_real w[88];
     (void) ur5_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -102,7 +102,7 @@ void ur5_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_R
  *   qdd_r[6]: reference accelerations (Slotine-Li qdd_r)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * CasADi: ur5_casadi_passivity_torque_impl, 543 operations (618 instructions). */
+ * CasADi: ur5_casadi_passivity_torque_impl, 553 operations (628 instructions). */
 void ur5_casadi_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
@@ -120,7 +120,7 @@ void ur5_casadi_passivity_torque(const double *KG_RESTRICT q, const double *KG_R
  *   gains[29]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * CasADi: ur5_casadi_ntsm_torque_impl, 703 operations (798 instructions). */
+ * CasADi: ur5_casadi_ntsm_torque_impl, 704 operations (799 instructions). */
 void ur5_casadi_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
@@ -138,7 +138,7 @@ void ur5_casadi_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRI
  *   gains[29]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[6]: tau, shape 6
- * CasADi: ur5_casadi_fntsm_torque_impl, 752 operations (854 instructions). */
+ * CasADi: ur5_casadi_fntsm_torque_impl, 753 operations (855 instructions). */
 void ur5_casadi_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
@@ -214,7 +214,7 @@ void ur5_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RE
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[360]: Y, shape 6x60
- * CasADi: ur5_casadi_regressor_impl, 877 operations (1267 instructions). */
+ * CasADi: ur5_casadi_regressor_impl, 876 operations (1266 instructions). */
 void ur5_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -241,7 +241,7 @@ void ur5_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_REST
  *   qdd[6]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[216]: Y1, shape 6x36
- * CasADi: ur5_casadi_base_regressor_impl, 705 operations (951 instructions). */
+ * CasADi: ur5_casadi_base_regressor_impl, 704 operations (950 instructions). */
 void ur5_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
