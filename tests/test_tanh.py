@@ -31,14 +31,24 @@ void tanh_array(const double *x, long n, double *y)
         y[i] = kg_tanh(x[i]);
 }
 
-/* kg_tanh_array in chunks of 7: full vectors and a zero-padded rest */
+/* the generated C's staged form: KG_TANH4_* on 4 lanes, the rest zero-padded */
 void tanh_vector(const double *x, long n, double *y)
 {
-    long i;
-    for (i = 0; i < n; ++i)
-        y[i] = x[i];
-    for (i = 0; i < n; i += 7)
-        kg_tanh_array(y + i, (int)(n - i < 7 ? n - i : 7));
+    long i, j;
+    for (i = 0; i < n; i += 4) {
+        double in[4] = {0.0, 0.0, 0.0, 0.0};
+        for (j = 0; j < 4 && i + j < n; ++j)
+            in[j] = x[i + j];
+        {
+            KG_TANH4_REDUCE(v, in[0], in[1], in[2], in[3]);
+            KG_TANH4_POLY(v);
+            KG_TANH4_EXPM1(v);
+            KG_TANH4_DIVIDE(v);
+            KG_TANH4_FINISH(v);
+            for (j = 0; j < 4 && i + j < n; ++j)
+                y[i + j] = KG_TANH4_LANE(v, j);
+        }
+    }
 }
 
 /* the SIMD header's kg_vtanh, KG_SIMD_W lanes at a time (the rest by kg_tanh) */
@@ -57,7 +67,7 @@ void tanh_simd(const double *x, long n, double *y)
         y[i] = kg_tanh(x[i]);
 }
 """
-#: The scalar kg_tanh, kg_tanh_array (the generated C's batched tanh) and kg_vtanh
+#: The scalar kg_tanh, the KG_TANH4_* stages (the generated C's batched tanh) and kg_vtanh
 #: (the SIMD header's): the same formula, each held to the same bounds.
 VARIANTS = ("tanh_array", "tanh_vector", "tanh_simd")
 
@@ -150,15 +160,12 @@ def test_is_shipped_with_every_package_and_holds_no_state():
     text = (TEMPLATES / "c" / "kg_tanh.h").read_text()
     statics = [line for line in text.splitlines() if "static" in line
                and not line.startswith((" ", "/*"))]
-    assert statics == ["static inline double kg_tanh(double x)",
-                       "__attribute__((always_inline)) static inline void "
-                       "kg_tanh_array(double *x, int n)",
-                       "static inline void kg_tanh_array(double *x, int n)"]
+    assert statics == ["static inline double kg_tanh(double x)"]
     assert "static double" not in text and "static const" not in text   # no state
 
 
 def test_vector_forms_equal_the_scalar(library, rng):
-    """kg_tanh_array and kg_vtanh give kg_tanh's values (up to multiply-add contraction:
+    """The KG_TANH4_* stages and kg_vtanh give kg_tanh's values (up to multiply-add contraction:
     within 1 ulp, and equal almost everywhere)."""
     x = np.concatenate([rng.uniform(-25, 25, 100_000), 10.0 ** rng.uniform(-320, 1.6, 10_000)])
     outputs = {}

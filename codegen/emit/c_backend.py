@@ -5,7 +5,8 @@ row-major arrays, no heap, no static state (re-entrant), ``-std=c99 -pedantic`` 
 the header also compiles as C++11..20 (``KG_RESTRICT``, ``extern "C"``, from the plain
 ``kg_common.h``). The sine and cosine of one argument are computed together by the
 branch-free ``kg_sincos`` of the plain ``templates/c/kg_sincos.h``; the tanh of the
-inputs (smooth friction) together by ``kg_tanh_array`` (:mod:`codegen.emit.tanh_batch`).
+inputs (smooth friction) together on vectors, in stages spread among the statements
+(:mod:`codegen.emit.tanh_batch`).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import sympy as sp
 from codegen.emit.context import Printed
 from codegen.emit.printers import CPrinter, StraightLinePrinter
 from codegen.emit.program import Program
-from codegen.emit.tanh_batch import batch_tanh
+from codegen.emit.tanh_batch import batch_tanh, interleave
 from codegen.manifest import Function
 
 #: One printer for every function: shared definitions are printed once.
@@ -61,8 +62,8 @@ def c_function(signature: Function, program: Program) -> Printed:
         if symbol in used
     ) + tuple(f"(void) {arg.name};" for arg, symbols in program.inputs
               if not used.intersection(symbols))
-    program, tanh_lines = batch_tanh(program, printer.doprint)   # after `used`: args stay
-    body = tanh_lines + statements(program.assignments, printer.doprint)
+    program, tanh_stages = batch_tanh(program, printer.doprint)   # after `used`: args stay
+    body = interleave(tanh_stages, statements(program.assignments, printer.doprint))
     targets = [arg.name for arg, _ in program.outputs] if program.more_outputs else ["out"]
     store = tuple(f"{target}[{k}] = {printer.doprint(expr)};"  # as Function.output_names
                   for target, (_, exprs) in zip(targets, program.outputs, strict=True)
