@@ -14,7 +14,11 @@ import ctypes
 import mpmath
 import numpy as np
 import pytest
+import sympy as sp
 
+from codegen.emit.c_backend import _PRINTER, statements
+from codegen.emit.program import Argument, Program
+from codegen.emit.tanh_batch import STAGES, batch_tanh, interleave
 from codegen.templating import FIXED_C, TEMPLATES
 from sim import build
 
@@ -176,3 +180,72 @@ def test_vector_forms_equal_the_scalar(library, rng):
     for name in VARIANTS[1:]:
         assert ulps(outputs[name], outputs["tanh_array"]).max() <= 1.0
         assert np.mean(outputs[name] == outputs["tanh_array"]) > 0.99
+
+
+# -- the generated C's use: codegen.emit.tanh_batch ------------------------------------------
+
+def _tanh_program():
+    """A program with six input-only tanh (two 4-lane groups), one used by an assignment
+    after 40 others, five by the outputs, as a friction term is."""
+    qd = sp.symbols("qd1:6", real=True)
+    chain = []
+    previous = qd[0]
+    for k in range(40):
+        symbol = sp.Symbol(f"_r{k}", real=True)
+        chain.append((symbol, previous * qd[k % 5] + sp.Rational(k + 1, 7)))
+        previous = symbol
+    used = sp.Symbol("_u", real=True)
+    chain.append((used, previous + 2 * sp.tanh(qd[1] / sp.Float(0.3))))
+    outputs = tuple(sp.Float(0.5 + k) * sp.tanh(qd[k] * sp.Float(3.0 + k)) + used
+                    for k in range(5))
+    return Program("f", "", ((Argument("qd", (5,)), qd),), tuple(chain),
+                   (Argument("out", (5,)), outputs))
+
+
+def test_batched_tanh_is_spread_in_order_before_its_first_use():
+    program, stages = batch_tanh(_tanh_program(), _PRINTER.doprint)
+    assert len(stages) == len(STAGES) and all(len(s) == 2 for s in stages[:-1])
+    assert stages[0][1].endswith(", 0.0, 0.0);")                      # 6 = 4 + 2 padded
+    assert sum("KG_TANH4_LANE" in line for line in stages[-1]) == 6
+    body = statements(program.assignments, _PRINTER.doprint)
+    lines = interleave(stages, body)
+    assert [line for line in lines if line in body] == list(body)     # own order kept
+    positions = [lines.index(stage[0]) for stage in stages]
+    first = next(i for i, line in enumerate(lines) if "_kg_tanh" in line
+                 and "KG_TANH4_LANE" not in line)
+    assert positions == sorted(positions) and positions[-1] < first
+    assert positions[0] > 0.1 * first and positions[-1] - positions[0] > 0.5 * first
+
+
+@pytest.mark.parametrize("flags", [[], ["-DKG_TANH_SCALAR"]])
+def test_batched_tanh_compiles_to_the_values_of_tanh(tmp_path, rng, flags):
+    """The interleaved stages, compiled as the generated C is (vector and scalar
+    fallback), give np.tanh's values (within kg_tanh's error)."""
+    try:
+        cc = build.compiler_command()
+    except build.CompilerUnavailable as exc:
+        pytest.skip(str(exc))
+    original = _tanh_program()
+    program, stages = batch_tanh(original, _PRINTER.doprint)
+    body = interleave(stages, statements(program.assignments, _PRINTER.doprint))
+    qd = original.inputs[0][1]
+    source = "\n    ".join(
+        ['#include "kg_tanh.h"', "void f(const double *qd_in, double *out)", "{",
+         *(f"const double {s.name} = qd_in[{k}];" for k, s in enumerate(qd)), *body,
+         *(f"out[{k}] = {_PRINTER.doprint(e)};" for k, e in enumerate(program.output[1]))])
+    (tmp_path / "f.c").write_text(source + "\n}\n")
+    library = build.compile_shared([tmp_path / "f.c"], tmp_path / "libf.so", cc=cc,
+                                   include_dirs=[TEMPLATES / "c"],
+                                   extra_flags=["-pedantic", "-Werror", *flags, "-lm"])
+    f = ctypes.CDLL(str(library)).f
+    double_p = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+    f.argtypes, f.restype = [double_p, double_p], None
+    for x in rng.uniform(-0.4, 0.4, (20, 5)):
+        out = np.empty(5)
+        f(np.ascontiguousarray(x), out)
+        previous = x[0]
+        for k in range(40):
+            previous = previous * x[k % 5] + (k + 1) / 7
+        used = previous + 2 * np.tanh(x[1] / 0.3)
+        reference = (0.5 + np.arange(5)) * np.tanh(x * (3.0 + np.arange(5))) + used
+        np.testing.assert_allclose(out, reference, rtol=1e-13, atol=1e-13)
