@@ -18,7 +18,7 @@ import sympy as sp
 
 from codegen.emit.c_backend import _PRINTER, statements
 from codegen.emit.program import Argument, Program
-from codegen.emit.tanh_batch import STAGES, batch_tanh, interleave
+from codegen.emit.tanh_batch import SPREAD, STAGES, batch_tanh, interleave
 from codegen.templating import FIXED_C, TEMPLATES
 from sim import build
 
@@ -214,7 +214,9 @@ def test_batched_tanh_is_spread_in_order_before_its_first_use():
     first = next(i for i, line in enumerate(lines) if "_kg_tanh" in line
                  and "KG_TANH4_LANE" not in line)
     assert positions == sorted(positions) and positions[-1] < first
-    assert positions[0] > 0.1 * first and positions[-1] - positions[0] > 0.5 * first
+    start, end = SPREAD                  # in the body's own lines: stage s at F (a + (b − a) s/4)
+    own = next(i for i, line in enumerate(body) if "_kg_tanh" in line)
+    assert positions[0] == int(start * own) and positions[-1] == int(end * own) + 4 * 2
 
 
 @pytest.mark.parametrize("flags", [[], ["-DKG_TANH_SCALAR"]])

@@ -24,7 +24,7 @@ statement needs; spread out, each stage arrives about when its inputs are ready 
 runs in the ports' idle slots. Measured on panda_friction (7 tanh, c-loop):
 ``inverse_dynamics`` +22 % over panda with the former stored array at the top (its
 4-wide reloads of 7 scalar stores cannot be store-forwarded), +13 % with vectors built
-in registers at the top, +7 % spread (docs/passivity_and_tanh_timings.md).
+in registers at the top, +5 % spread (docs/passivity_and_tanh_timings.md).
 
 A function with fewer than two such tanh is left as it is (``kg_tanh``).
 """
@@ -45,8 +45,9 @@ LANES = 4
 #: The statements of one 4-lane tanh, in order (kg_tanh.h's KG_TANH4_<stage>).
 STAGES = ("REDUCE", "POLY", "EXPM1", "DIVIDE", "FINISH")
 #: The first and last stage sit this far (fractions) into the statements before the
-#: first use of a tanh; the others evenly between.
-SPREAD = (0.2, 0.8)
+#: first use of a tanh; the others evenly between. Panda_friction τ / panda τ for
+#: (0.2, 0.8): 1.07, (0.5, 0.9): 1.05, others (0.1-0.6 to 0.7-1.0) 1.06-1.08; q̈ 1.00-1.05.
+SPREAD = (0.5, 0.9)
 _USE = re.compile(rf"\b{SYMBOL}\d+\b")
 
 
