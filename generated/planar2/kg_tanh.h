@@ -18,7 +18,7 @@
  *                           chain of ~20 dependent steps (~100 cycles with the division);
  *                           spread out, each step enters the out-of-order core when its
  *                           inputs are about ready instead of holding scheduler entries
- *                           from the top (panda inverse_dynamics: +7 % for 7 tanh spread,
+ *                           from the top (panda inverse_dynamics: +5 % for 7 tanh spread,
  *                           +13 % together at the top, +22 % through a stored array whose
  *                           4-wide reloads could not forward the scalar stores;
  *                           docs/passivity_and_tanh_timings.md).
