@@ -358,7 +358,7 @@ kg_overlaps(const double *a, npy_intp na, const double *b, npy_intp nb)
 /* Most threads of one call. */
 #define KG_MAX_THREADS 256
 /* Outputs of at least this many bytes (the whole call's) leave the SIMD lanes by
-   non-temporal stores (kg_vstream): beyond the cache they halve the memory traffic
+   non-temporal stores (kg_vlines): beyond the cache they halve the memory traffic
    (no write-allocate read); below, plain stores keep the result in cache. */
 #ifndef KG_STREAM_BYTES
 #define KG_STREAM_BYTES (16.0 * 1024 * 1024)
@@ -459,15 +459,22 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
 {
     const kg_vd *in[KG_MAX_IN];
     kg_vd *lanes, *cursor, *o;
-    double *rows;
+    double *stage, *next = NULL;   /* next: the output after the last whole block's */
     npy_intp total = f->out_size, b, k;
+    size_t bytes, align;
+    long carry = 0, skip = 0, at;
     int i, l, count;
 
     for (i = 0; i < f->n_in; ++i) {
         total += f->in_sizes[i];
     }
-    total += f->out_size;   /* the block's output rows */
-    lanes = (kg_vd *)aligned_alloc(sizeof(kg_vd), (size_t)total * sizeof(kg_vd));
+    /* then the stage of the block's output rows: a carry of less than a line, the
+       block, and room to align it to a line */
+    bytes = (size_t)total * sizeof(kg_vd)
+            + ((size_t)(KG_SIMD_W * f->out_size) + 2 * KG_VLINE) * sizeof(double)
+            + KG_VLINE_BYTES;
+    align = sizeof(kg_vd) > KG_VLINE_BYTES ? sizeof(kg_vd) : KG_VLINE_BYTES;
+    lanes = (kg_vd *)aligned_alloc(align, (bytes + align - 1) / align * align);
     if (lanes == NULL) {
         return -1;
     }
@@ -482,7 +489,8 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
         cursor += f->in_sizes[i];
     }
     o = cursor;
-    rows = (double *)(o + f->out_size);
+    stage = (double *)(((uintptr_t)(o + f->out_size) + KG_VLINE_BYTES - 1)
+                       / KG_VLINE_BYTES * KG_VLINE_BYTES);
     for (b = job->start; b < job->stop; b += KG_SIMD_W) {
         count = job->stop - b < KG_SIMD_W ? (int)(job->stop - b) : KG_SIMD_W;
         for (i = 0; i < f->n_in; ++i) {
@@ -504,15 +512,20 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
         }
         evaluate(in, o);
         if (count == KG_SIMD_W) {   /* the block's rows are contiguous in out */
-            kg_vstore_rows(rows, (long)f->out_size, o, (long)f->out_size);
-            if (job->stream) {
-                kg_vstream(job->out + b * f->out_size, rows,
-                           (long)(KG_SIMD_W * f->out_size));
+            double *dst = job->out + b * f->out_size;
+            at = kg_vline_offset(dst);
+            if (next == NULL) {   /* the run starts inside dst's line */
+                carry = skip = at;
             }
-            else {
-                kg_vcopy(job->out + b * f->out_size, rows, (long)(KG_SIMD_W * f->out_size));
-            }
+            kg_vstore_rows(stage + at, (long)f->out_size, o, (long)f->out_size);
+            carry = kg_vlines(dst - at, stage, at + (long)(KG_SIMD_W * f->out_size), &skip,
+                              job->stream);
+            next = dst + KG_SIMD_W * f->out_size;
             continue;
+        }
+        if (next != NULL) {
+            kg_vlines_flush(next - carry, stage, carry, skip);
+            next = NULL;
         }
         for (l = 0; l < count; ++l) {
             double *dst = job->out + (b + l) * f->out_size;
@@ -520,6 +533,9 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
                 dst[k] = o[k][l];
             }
         }
+    }
+    if (next != NULL) {
+        kg_vlines_flush(next - carry, stage, carry, skip);
     }
     if (job->stream) {
         kg_vstream_fence();
