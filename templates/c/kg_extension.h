@@ -360,6 +360,10 @@ kg_overlaps(const double *a, npy_intp na, const double *b, npy_intp nb)
 /* Outputs of at least this many bytes (the whole call's) leave the SIMD lanes by
    non-temporal stores (kg_vlines): beyond the cache they halve the memory traffic
    (no write-allocate read); below, plain stores keep the result in cache. */
+/* Inputs are prefetched this many blocks ahead (0: not). */
+#ifndef KG_PREFETCH_BLOCKS
+#define KG_PREFETCH_BLOCKS 2
+#endif
 #ifndef KG_STREAM_BYTES
 #define KG_STREAM_BYTES (16.0 * 1024 * 1024)
 #endif
@@ -501,6 +505,7 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
                 continue;
             }
             if (count == KG_SIMD_W) {
+                kg_vprefetch(src + KG_PREFETCH_BLOCKS * KG_SIMD_W * step, KG_SIMD_W * step);
                 kg_vload_rows(dst, src, (long)step, (long)f->in_sizes[i]);
                 continue;
             }

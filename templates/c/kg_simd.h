@@ -359,6 +359,14 @@ static inline void kg_vlines_flush(double *line, const double *stage, long carry
         line[skip] = stage[skip];
 }
 
+/* Prefetch the lines of src[0 .. n) into the cache (a hint: never faults). */
+static inline void kg_vprefetch(const double *src, long n)
+{
+    uintptr_t at = (uintptr_t)src & ~(uintptr_t)63, end = (uintptr_t)src + (uintptr_t)n * 8u;
+    for (; at < end; at += 64)
+        __builtin_prefetch((const void *)at, 0, 3);
+}
+
 static inline void kg_vstream_fence(void)
 {
 #if defined(__SSE2__)
