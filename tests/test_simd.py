@@ -143,24 +143,32 @@ def test_threads_give_identical_results(rng):
 
 
 def test_streamed_output_any_alignment_and_threads(rng):
-    """Outputs of 16 MB or more leave the lanes by non-temporal stores (kg_vstream), with
-    plain stores before the first vector-aligned double of out and after the last: into
-    out= at every offset of a 64-byte line, for 1-3 threads, the bits are those of
-    small (cached, plainly stored) calls over the same states."""
-    simd, _ = modules("panda")
+    """The lanes' rows leave through a line-aligned stage (kg_vlines): every whole 64-byte
+    line of out by one store, non-temporal for outputs of 16 MB or more, plain below;
+    the partial line shared by two blocks is carried to the next block, the first and
+    last lines of a thread's run are partial. Into out= at every offset of a line, for
+    1-3 threads, streamed (45 003 states of M, a tail block) and not (1 003 states of M,
+    2 011 of G), the bits are those of small calls over the same states, and those equal
+    the scalar build to 1e-13; the doubles just outside out are not touched."""
+    simd, scalar = modules("panda")
     if simd.SIMD_WIDTH == 1:
         pytest.skip("no SIMD lanes")
-    n = 45_003                                  # 17.6 MB of M, a tail block
-    q = rng.uniform(-2, 2, (n, 7))
-    want = np.concatenate([simd.mass_matrix(q[k:k + 1000]) for k in range(0, n, 1000)])
-    buffer = np.empty(n * 49 + 8)
-    first = (-buffer.ctypes.data // 8) % 8      # the buffer's first 64-byte-aligned double
-    for shift in range(8):
-        start = (first + shift) % 8
-        out = buffer[start:start + n * 49].reshape(n, 7, 7)
-        out[:] = np.nan
-        simd.mass_matrix(q, out=out, threads=1 + shift % 3)
-        np.testing.assert_array_equal(out, want, err_msg=f"out at {shift} doubles past a line")
+    for name, n, shape in (("mass_matrix", 45_003, (7, 7)), ("mass_matrix", 1_003, (7, 7)),
+                           ("gravity", 2_011, (7,))):
+        fn, size = getattr(simd, name), int(np.prod(shape))
+        q = rng.uniform(-2, 2, (n, 7))
+        want = np.concatenate([fn(q[k:k + 1000]) for k in range(0, n, 1000)])
+        assert_close(want, getattr(scalar, name)(q), f"{name} in batches of 1000")
+        buffer = np.empty(n * size + 16)
+        first = (-buffer.ctypes.data // 8) % 8      # the buffer's first 64-byte-aligned double
+        for shift in range(8):
+            start = first + shift
+            buffer[:] = -1.0
+            out = buffer[start:start + n * size].reshape(n, *shape)
+            out[:] = np.nan
+            fn(q, out=out, threads=1 + shift % 3)
+            np.testing.assert_array_equal(out, want, err_msg=f"{name} {n}: out at {shift}")
+            assert np.all(buffer[:start] == -1.0) and np.all(buffer[start + n * size:] == -1.0)
 
 
 def test_threads_keyword_is_checked():
