@@ -456,6 +456,20 @@ typedef struct kg_job_ {
 #else
 #define KG_ALWAYS_INLINE inline
 #endif
+/* The end of a run of whole blocks (next: the output after the last): the last block's
+   lines when delayed (line, its `written` doubles in `last`), then the carry by plain
+   stores; else the carry in `stage`. */
+static inline void
+kg_vlines_drain(double *next, int delay, double *line, double *last, long written,
+                long skip, int stream, double *stage, long carry)
+{
+    if (delay) {
+        carry = kg_vlines(line, last, written, &skip, stream, last);
+        stage = last;
+    }
+    kg_vlines_flush(next - carry, stage, carry, skip);
+}
+
 /* States [start, stop) of job (function f) through the lanes of `evaluate`, KG_SIMD_W at a
    time; inlined into each function's kg_simd_NAME with f constant. */
 static KG_ALWAYS_INLINE int
@@ -463,7 +477,14 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
 {
     const kg_vd *in[KG_MAX_IN];
     kg_vd *lanes, *cursor, *o;
-    double *stage, *next = NULL;   /* next: the output after the last whole block's */
+    double *stage[2], *next = NULL;   /* next: the output after the last whole block's */
+    double *line = NULL;              /* the last block's first line, its rows in stage[1] */
+    long written = 0;                 /* doubles of stage[1] for line */
+    int cur = 0;
+    /* Blocks of two 8 x 8 tiles or more (M, C) write their lines after the next block's
+       transposition (two stages), when the stores into the stage have left the store
+       buffer; smaller ones at once (one stage), which measured faster for them. */
+    const int delay = f->out_size >= 16;
     npy_intp total = f->out_size, b, k;
     size_t bytes, align;
     long carry = 0, skip = 0, at;
@@ -475,8 +496,8 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
     /* then the stage of the block's output rows: a carry of less than a line, the
        block, and room to align it to a line */
     bytes = (size_t)total * sizeof(kg_vd)
-            + ((size_t)(KG_SIMD_W * f->out_size) + 2 * KG_VLINE) * sizeof(double)
-            + KG_VLINE_BYTES;
+            + 2 * (((size_t)(KG_SIMD_W * f->out_size) + 2 * KG_VLINE) * sizeof(double)
+                   + KG_VLINE_BYTES);
     align = sizeof(kg_vd) > KG_VLINE_BYTES ? sizeof(kg_vd) : KG_VLINE_BYTES;
     lanes = (kg_vd *)aligned_alloc(align, (bytes + align - 1) / align * align);
     if (lanes == NULL) {
@@ -493,8 +514,10 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
         cursor += f->in_sizes[i];
     }
     o = cursor;
-    stage = (double *)(((uintptr_t)(o + f->out_size) + KG_VLINE_BYTES - 1)
-                       / KG_VLINE_BYTES * KG_VLINE_BYTES);
+    stage[0] = (double *)(((uintptr_t)(o + f->out_size) + KG_VLINE_BYTES - 1)
+                          / KG_VLINE_BYTES * KG_VLINE_BYTES);
+    stage[1] = stage[0] + ((KG_SIMD_W * f->out_size + 2 * KG_VLINE + KG_VLINE - 1)
+                           / KG_VLINE * KG_VLINE);
     for (b = job->start; b < job->stop; b += KG_SIMD_W) {
         count = job->stop - b < KG_SIMD_W ? (int)(job->stop - b) : KG_SIMD_W;
         for (i = 0; i < f->n_in; ++i) {
@@ -522,15 +545,27 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
             if (next == NULL) {   /* the run starts inside dst's line */
                 carry = skip = at;
             }
-            kg_vstore_rows(stage + at, (long)f->out_size, o, (long)f->out_size);
-            carry = kg_vlines(dst - at, stage, at + (long)(KG_SIMD_W * f->out_size), &skip,
-                              job->stream);
+            kg_vstore_rows(stage[cur] + at, (long)f->out_size, o, (long)f->out_size);
+            if (!delay) {
+                carry = kg_vlines(dst - at, stage[0], at + (long)(KG_SIMD_W * f->out_size),
+                                  &skip, job->stream, stage[0]);
+            }
+            else {
+                if (line != NULL) {   /* the previous block's lines, its carry here */
+                    carry = kg_vlines(line, stage[cur ^ 1], written, &skip, job->stream,
+                                      stage[cur]);
+                }
+                line = dst - at;
+                written = at + (long)(KG_SIMD_W * f->out_size);
+                cur ^= 1;
+            }
             next = dst + KG_SIMD_W * f->out_size;
             continue;
         }
         if (next != NULL) {
-            kg_vlines_flush(next - carry, stage, carry, skip);
-            next = NULL;
+            kg_vlines_drain(next, delay, line, stage[cur ^ 1], written, skip, job->stream,
+                            stage[0], carry);
+            next = line = NULL;
         }
         for (l = 0; l < count; ++l) {
             double *dst = job->out + (b + l) * f->out_size;
@@ -540,7 +575,8 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
         }
     }
     if (next != NULL) {
-        kg_vlines_flush(next - carry, stage, carry, skip);
+        kg_vlines_drain(next, delay, line, stage[cur ^ 1], written, skip, job->stream,
+                        stage[0], carry);
     }
     if (job->stream) {
         kg_vstream_fence();

@@ -335,20 +335,23 @@ static inline void kg_vline_store(double *line, const double *stage, long from, 
 }
 
 /* stage[*skip .. n) to line[*skip .. n) (line: the aligned start of dst's line), whole
-   lines only; the rest (n % KG_VLINE doubles) to stage[0 ..): returns its count. */
-static inline long kg_vlines(double *line, double *stage, long n, long *skip, int stream)
+   lines only; the rest (n % KG_VLINE doubles) to carry[0 ..) (the next block's stage,
+   or stage itself): returns its count. */
+static inline long kg_vlines(double *line, const double *stage, long n, long *skip,
+                             int stream, double *carry)
 {
     const long whole = n / KG_VLINE, rest = n - whole * KG_VLINE;
     long j;
-    if (whole == 0) {
-        return n;
+    if (whole > 0) {
+        kg_vline_store(line, stage, *skip, stream);
+        *skip = 0;
     }
-    kg_vline_store(line, stage, *skip, stream);
-    *skip = 0;
     for (j = 1; j < whole; ++j)
         kg_vline_store(line + j * KG_VLINE, stage + j * KG_VLINE, 0, stream);
-    for (j = 0; j < rest; ++j)
-        stage[j] = stage[whole * KG_VLINE + j];
+    if (carry != stage || whole > 0) {
+        for (j = 0; j < rest; ++j)
+            carry[j] = stage[whole * KG_VLINE + j];
+    }
     return rest;
 }
 
