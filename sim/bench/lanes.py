@@ -9,6 +9,9 @@ writes its N outputs (one ``out=``), the scalar build's too: the issue's compari
 On a quiet machine, the two-core goals in wall time (scalar build on one thread,
 SIMD on one and on two threads, all wall clock):
 ``python -m sim.bench.lanes --evaluate --functions goals --threads 2 --wall``.
+``--against FOLDER`` adds another build of the robot's package (e.g. a checkout of an
+older revision's ``generated/panda``) on one thread to the same interleaved rounds: an
+A/B of two revisions in one process.
 
 Batched closed-loop simulation cost: ``Simulator.run_batch`` against the scalar kernel.
 
@@ -104,22 +107,27 @@ GOAL_FUNCTIONS = ("mass_matrix", "coriolis_matrix", "gravity", "nonlinear_effect
 
 def evaluation(robot: str = "panda", states: int = 100_000, repeats: int = 5,
                seed: int = 1, functions: tuple[str, ...] | None = None,
-               threads: int | None = None, wall: bool = False) -> list[str]:
+               threads: int | None = None, wall: bool = False,
+               against: str | None = None) -> list[str]:
     """Lines of the ``--evaluate`` table (see the module).
 
     Every call writes its N outputs into one preallocated ``out=`` (N distinct states in
     and out, the transposition to and from lanes inside the call), the scalar build's
     as well. ``threads`` (default: every CPU) is the threaded mode's count; ``wall``
     times every mode by the wall clock (a quiet machine) instead of the one-thread modes
-    by CPU time. Figures are the best of ``repeats`` interleaved rounds.
+    by CPU time. ``against``: the folder of another build of the package, timed on one
+    thread like the SIMD build (its ns per state and its ratio to this one, B/A).
+    Figures are the best of ``repeats`` interleaved rounds.
     """
     import importlib
+    from pathlib import Path
 
-    from sim.loader import build_backend
+    from sim.loader import build_backend, read_manifest
 
     package = importlib.import_module(f"generated.{robot}").PACKAGE
     simd = package.c
     scalar = build_backend(package.folder, package.manifest, simd=False)
+    other = build_backend(Path(against), read_manifest(Path(against))) if against else None
     rng = np.random.default_rng(seed)
     threads = threads or default_threads()
     one_clock = time.perf_counter if wall else time.thread_time
@@ -131,12 +139,15 @@ def evaluation(robot: str = "panda", states: int = 100_000, repeats: int = 5,
             continue
         args = [rng.uniform(-2, 2, (states, a.size)) for a in f.inputs if a.name != "p"]
         out = np.empty((states, *f.output.shape))
-        best = {"scalar": np.inf, "simd": np.inf, "threads": np.inf, "cpu": np.inf}
+        best = {"scalar": np.inf, "simd": np.inf, "threads": np.inf, "cpu": np.inf,
+                "against": np.inf}
+        modes = [("scalar", getattr(scalar, f.name), {"threads": 1}, one_clock),
+                 ("simd", getattr(simd, f.name), {"threads": 1}, one_clock),
+                 ("threads", getattr(simd, f.name), {"threads": threads}, None)]
+        if other is not None:
+            modes.insert(1, ("against", getattr(other, f.name), {"threads": 1}, one_clock))
         for _ in range(repeats):
-            for name, fn, kw, clock in (
-                    ("scalar", getattr(scalar, f.name), {"threads": 1}, one_clock),
-                    ("simd", getattr(simd, f.name), {"threads": 1}, one_clock),
-                    ("threads", getattr(simd, f.name), {"threads": threads}, None)):
+            for name, fn, kw, clock in modes:
                 start, cpu = (clock or time.perf_counter)(), time.process_time()
                 fn(*args, out=out, **kw)
                 best[name] = min(best[name], ((clock or time.perf_counter)() - start)
@@ -146,7 +157,10 @@ def evaluation(robot: str = "panda", states: int = 100_000, repeats: int = 5,
         lines.append(f"{f.name:18s} scalar {best['scalar']:7.1f}  simd {best['simd']:7.1f} "
                      f"({best['simd'] / best['scalar']:.2f})  threads {best['threads']:7.1f} "
                      f"({best['threads'] / best['scalar']:.2f}, CPU {best['cpu']:.1f})  "
-                     f"{1e3 / best['simd']:.2f} M states/s/core")
+                     f"{1e3 / best['simd']:.2f} M states/s/core"
+                     + (f"  against {best['against']:7.1f} ({best['against'] / best['scalar']:.2f}"
+                        f", this / against {best['simd'] / best['against']:.3f})"
+                        if other is not None else ""))
     return lines
 
 
@@ -169,6 +183,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--wall", action="store_true",
                         help="--evaluate: time the one-thread modes by the wall clock too "
                              "(a quiet machine)")
+    parser.add_argument("--against", default=None, metavar="FOLDER",
+                        help="--evaluate: also time the build of this package folder (one "
+                             "thread), interleaved: an A/B of two revisions")
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
     if args.evaluate:
@@ -176,7 +193,7 @@ def main(argv: list[str] | None = None) -> None:
                      tuple(args.functions.split(",")) if args.functions else None)
         print("\n".join(evaluation(args.robot, args.states, args.repeats,
                                    functions=functions, threads=args.threads,
-                                   wall=args.wall)))
+                                   wall=args.wall, against=args.against)))
         return
     cost = measure(args.robot, args.loops, args.duration, args.dt, args.law, args.scalar_loops)
     print("\n".join(cost.lines()))
