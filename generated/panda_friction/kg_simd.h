@@ -255,78 +255,124 @@ static inline void kg_vstore_rows(double *dst, long stride, const kg_vd *src, lo
 }
 
 /*
- * dst[i] = src[i] for i < n, the whole vectors of dst with non-temporal (streaming)
- * stores: they write memory without first reading the line into the cache (no
- * write-allocate), so an output larger than the cache costs its bytes once instead of
- * twice, and does not evict the inputs. The doubles before dst's first vector-aligned
- * address and after its last are plain stores. The stores are weakly ordered:
- * kg_vstream_fence() before another thread may read dst.
+ * The rows of consecutive blocks to one contiguous output, a whole line of the output
+ * (KG_VLINE doubles, KG_VLINE_BYTES-aligned) per store. The caller transposes a block
+ * into `stage` (KG_VLINE_BYTES-aligned) at dst's offset in its line,
+ * kg_vline_offset(dst), after the `carry` doubles left by the previous block, which
+ * are the output just before dst: the stage's lines are then the output's lines, and
+ * kg_vlines writes every whole one by one aligned vector store (and loads it aligned),
+ * by a non-temporal (streaming) store when `stream`: that writes memory without first
+ * reading the line into the cache (no write-allocate), so an output larger than the
+ * cache costs its bytes once instead of twice and does not evict the inputs. The last,
+ * partial line moves to the stage's front (the next block's carry); kg_vlines_flush
+ * writes it by plain stores after the last block. So only a run's first and last lines
+ * are partial; a line split across two blocks is not written twice with plain stores
+ * (with out= 16 bytes past a line, numpy's usual alignment, that cost panda's M a read
+ * of the line from memory per block: 48 ns per state instead of 34). The first `skip`
+ * doubles of the stage are not the run's (it starts inside a line); kg_vlines clears
+ * skip once a line is written. Streaming stores are weakly ordered:
+ * kg_vstream_fence() before another thread may read the output.
  */
 #if defined(__AVX512F__)
-#define KG_VSTREAM_BYTES 64
+#define KG_VLINE 8
 #elif defined(__AVX__)
-#define KG_VSTREAM_BYTES 32
+#define KG_VLINE 4
 #elif defined(__SSE2__)
-#define KG_VSTREAM_BYTES 16
+#define KG_VLINE 2
 #else
-#define KG_VSTREAM_BYTES 0
+#define KG_VLINE 1
 #endif
+#define KG_VLINE_BYTES (8 * KG_VLINE)
 
-static inline void kg_vstream(double *dst, const double *src, long n)
+/* dst's offset in its line, in doubles (dst 8-byte aligned). */
+static inline long kg_vline_offset(const double *dst)
 {
-    long i = 0;
-#if KG_VSTREAM_BYTES > 0
-    const long per = KG_VSTREAM_BYTES / 8;
-    if (((uintptr_t)dst & 7u) == 0) {
-        for (; i < n && ((uintptr_t)(dst + i) & (KG_VSTREAM_BYTES - 1)) != 0; ++i)
-            dst[i] = src[i];
-        for (; i + per <= n; i += per) {
-#if defined(__AVX512F__)
-            _mm512_stream_pd(dst + i, _mm512_loadu_pd(src + i));
-#elif defined(__AVX__)
-            _mm256_stream_pd(dst + i, _mm256_loadu_pd(src + i));
-#else
-            _mm_stream_pd(dst + i, _mm_loadu_pd(src + i));
-#endif
-        }
-    }
-#endif
-    for (; i < n; ++i)
-        dst[i] = src[i];
+    return (long)(((uintptr_t)dst % KG_VLINE_BYTES) / 8u);
 }
 
-/*
- * dst[i] = src[i] for i < n by plain stores, dst's whole lines by aligned vector stores
- * (a copy to an unaligned dst otherwise splits every store across two lines); the rows
- * of a block of lanes to out (memcpy costs its call and its size dispatch there).
- */
-static inline void kg_vcopy(double *dst, const double *src, long n)
+/* Line j of stage to line j of `line` (both aligned); doubles [from, KG_VLINE) only
+   when from > 0 (plain stores). */
+static inline void kg_vline_store(double *line, const double *stage, long from, int stream)
 {
 #if defined(__AVX512F__)
-    long i = 0, head = (long)(((64u - ((uintptr_t)dst & 63u)) & 63u) / 8u);
-    __mmask8 mask;
-    if (((uintptr_t)dst & 7u) == 0) {
-        if (head > 0) {
-            head = head < n ? head : n;
-            mask = (__mmask8)((1u << head) - 1u);
-            _mm512_mask_storeu_pd(dst, mask, _mm512_maskz_loadu_pd(mask, src));
-            i = head;
-        }
-        for (; i + 8 <= n; i += 8)
-            _mm512_store_pd(dst + i, _mm512_loadu_pd(src + i));
-        if (i < n) {
-            mask = (__mmask8)((1u << (n - i)) - 1u);
-            _mm512_mask_storeu_pd(dst + i, mask, _mm512_maskz_loadu_pd(mask, src + i));
-        }
-        return;
+    if (from > 0) {
+        const __mmask8 mask = (__mmask8)(0xffu << from);
+        _mm512_mask_store_pd(line, mask, _mm512_load_pd(stage));
     }
+    else if (stream) {
+        _mm512_stream_pd(line, _mm512_load_pd(stage));
+    }
+    else {
+        _mm512_store_pd(line, _mm512_load_pd(stage));
+    }
+#elif defined(__AVX__)
+    if (from > 0) {
+        for (; from < KG_VLINE; ++from)
+            line[from] = stage[from];
+    }
+    else if (stream) {
+        _mm256_stream_pd(line, _mm256_load_pd(stage));
+    }
+    else {
+        _mm256_store_pd(line, _mm256_load_pd(stage));
+    }
+#elif defined(__SSE2__)
+    if (from > 0) {
+        for (; from < KG_VLINE; ++from)
+            line[from] = stage[from];
+    }
+    else if (stream) {
+        _mm_stream_pd(line, _mm_load_pd(stage));
+    }
+    else {
+        _mm_store_pd(line, _mm_load_pd(stage));
+    }
+#else
+    (void)stream;
+    for (; from < KG_VLINE; ++from)
+        line[from] = stage[from];
 #endif
-    memcpy(dst, src, (size_t)n * sizeof(double));
+}
+
+/* stage[*skip .. n) to line[*skip .. n) (line: the aligned start of dst's line), whole
+   lines only; the rest (n % KG_VLINE doubles) to carry[0 ..) (the next block's stage,
+   or stage itself): returns its count. */
+static inline long kg_vlines(double *line, const double *stage, long n, long *skip,
+                             int stream, double *carry)
+{
+    const long whole = n / KG_VLINE, rest = n - whole * KG_VLINE;
+    long j;
+    if (whole > 0) {
+        kg_vline_store(line, stage, *skip, stream);
+        *skip = 0;
+    }
+    for (j = 1; j < whole; ++j)
+        kg_vline_store(line + j * KG_VLINE, stage + j * KG_VLINE, 0, stream);
+    if (carry != stage || whole > 0) {
+        for (j = 0; j < rest; ++j)
+            carry[j] = stage[whole * KG_VLINE + j];
+    }
+    return rest;
+}
+
+/* The carry stage[skip .. carry) to line[skip .. carry) by plain stores. */
+static inline void kg_vlines_flush(double *line, const double *stage, long carry, long skip)
+{
+    for (; skip < carry; ++skip)
+        line[skip] = stage[skip];
+}
+
+/* Prefetch the lines of src[0 .. n) into the cache (a hint: never faults). */
+static inline void kg_vprefetch(const double *src, long n)
+{
+    uintptr_t at = (uintptr_t)src & ~(uintptr_t)63, end = (uintptr_t)src + (uintptr_t)n * 8u;
+    for (; at < end; at += 64)
+        __builtin_prefetch((const void *)at, 0, 3);
 }
 
 static inline void kg_vstream_fence(void)
 {
-#if KG_VSTREAM_BYTES > 0
+#if defined(__SSE2__)
     _mm_sfence();
 #endif
 }

@@ -358,8 +358,12 @@ kg_overlaps(const double *a, npy_intp na, const double *b, npy_intp nb)
 /* Most threads of one call. */
 #define KG_MAX_THREADS 256
 /* Outputs of at least this many bytes (the whole call's) leave the SIMD lanes by
-   non-temporal stores (kg_vstream): beyond the cache they halve the memory traffic
+   non-temporal stores (kg_vlines): beyond the cache they halve the memory traffic
    (no write-allocate read); below, plain stores keep the result in cache. */
+/* Inputs are prefetched this many blocks ahead (0: not). */
+#ifndef KG_PREFETCH_BLOCKS
+#define KG_PREFETCH_BLOCKS 2
+#endif
 #ifndef KG_STREAM_BYTES
 #define KG_STREAM_BYTES (16.0 * 1024 * 1024)
 #endif
@@ -452,6 +456,20 @@ typedef struct kg_job_ {
 #else
 #define KG_ALWAYS_INLINE inline
 #endif
+/* The end of a run of whole blocks (next: the output after the last): the last block's
+   lines when delayed (line, its `written` doubles in `last`), then the carry by plain
+   stores; else the carry in `stage`. */
+static inline void
+kg_vlines_drain(double *next, int delay, double *line, double *last, long written,
+                long skip, int stream, double *stage, long carry)
+{
+    if (delay) {
+        carry = kg_vlines(line, last, written, &skip, stream, last);
+        stage = last;
+    }
+    kg_vlines_flush(next - carry, stage, carry, skip);
+}
+
 /* States [start, stop) of job (function f) through the lanes of `evaluate`, KG_SIMD_W at a
    time; inlined into each function's kg_simd_NAME with f constant. */
 static KG_ALWAYS_INLINE int
@@ -459,15 +477,29 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
 {
     const kg_vd *in[KG_MAX_IN];
     kg_vd *lanes, *cursor, *o;
-    double *rows;
+    double *stage[2], *next = NULL;   /* next: the output after the last whole block's */
+    double *line = NULL;              /* the last block's first line, its rows in stage[1] */
+    long written = 0;                 /* doubles of stage[1] for line */
+    int cur = 0;
+    /* Blocks of two 8 x 8 tiles or more (M, C) write their lines after the next block's
+       transposition (two stages), when the stores into the stage have left the store
+       buffer; smaller ones at once (one stage), which measured faster for them. */
+    const int delay = f->out_size >= 16;
     npy_intp total = f->out_size, b, k;
+    size_t bytes, align;
+    long carry = 0, skip = 0, at;
     int i, l, count;
 
     for (i = 0; i < f->n_in; ++i) {
         total += f->in_sizes[i];
     }
-    total += f->out_size;   /* the block's output rows */
-    lanes = (kg_vd *)aligned_alloc(sizeof(kg_vd), (size_t)total * sizeof(kg_vd));
+    /* then the stage of the block's output rows: a carry of less than a line, the
+       block, and room to align it to a line */
+    bytes = (size_t)total * sizeof(kg_vd)
+            + 2 * (((size_t)(KG_SIMD_W * f->out_size) + 2 * KG_VLINE) * sizeof(double)
+                   + KG_VLINE_BYTES);
+    align = sizeof(kg_vd) > KG_VLINE_BYTES ? sizeof(kg_vd) : KG_VLINE_BYTES;
+    lanes = (kg_vd *)aligned_alloc(align, (bytes + align - 1) / align * align);
     if (lanes == NULL) {
         return -1;
     }
@@ -482,7 +514,10 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
         cursor += f->in_sizes[i];
     }
     o = cursor;
-    rows = (double *)(o + f->out_size);
+    stage[0] = (double *)(((uintptr_t)(o + f->out_size) + KG_VLINE_BYTES - 1)
+                          / KG_VLINE_BYTES * KG_VLINE_BYTES);
+    stage[1] = stage[0] + ((KG_SIMD_W * f->out_size + 2 * KG_VLINE + KG_VLINE - 1)
+                           / KG_VLINE * KG_VLINE);
     for (b = job->start; b < job->stop; b += KG_SIMD_W) {
         count = job->stop - b < KG_SIMD_W ? (int)(job->stop - b) : KG_SIMD_W;
         for (i = 0; i < f->n_in; ++i) {
@@ -493,6 +528,7 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
                 continue;
             }
             if (count == KG_SIMD_W) {
+                kg_vprefetch(src + KG_PREFETCH_BLOCKS * KG_SIMD_W * step, KG_SIMD_W * step);
                 kg_vload_rows(dst, src, (long)step, (long)f->in_sizes[i]);
                 continue;
             }
@@ -504,15 +540,32 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
         }
         evaluate(in, o);
         if (count == KG_SIMD_W) {   /* the block's rows are contiguous in out */
-            kg_vstore_rows(rows, (long)f->out_size, o, (long)f->out_size);
-            if (job->stream) {
-                kg_vstream(job->out + b * f->out_size, rows,
-                           (long)(KG_SIMD_W * f->out_size));
+            double *dst = job->out + b * f->out_size;
+            at = kg_vline_offset(dst);
+            if (next == NULL) {   /* the run starts inside dst's line */
+                carry = skip = at;
+            }
+            kg_vstore_rows(stage[cur] + at, (long)f->out_size, o, (long)f->out_size);
+            if (!delay) {
+                carry = kg_vlines(dst - at, stage[0], at + (long)(KG_SIMD_W * f->out_size),
+                                  &skip, job->stream, stage[0]);
             }
             else {
-                kg_vcopy(job->out + b * f->out_size, rows, (long)(KG_SIMD_W * f->out_size));
+                if (line != NULL) {   /* the previous block's lines, its carry here */
+                    carry = kg_vlines(line, stage[cur ^ 1], written, &skip, job->stream,
+                                      stage[cur]);
+                }
+                line = dst - at;
+                written = at + (long)(KG_SIMD_W * f->out_size);
+                cur ^= 1;
             }
+            next = dst + KG_SIMD_W * f->out_size;
             continue;
+        }
+        if (next != NULL) {
+            kg_vlines_drain(next, delay, line, stage[cur ^ 1], written, skip, job->stream,
+                            stage[0], carry);
+            next = line = NULL;
         }
         for (l = 0; l < count; ++l) {
             double *dst = job->out + (b + l) * f->out_size;
@@ -520,6 +573,10 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
                 dst[k] = o[k][l];
             }
         }
+    }
+    if (next != NULL) {
+        kg_vlines_drain(next, delay, line, stage[cur ^ 1], written, skip, job->stream,
+                        stage[0], carry);
     }
     if (job->stream) {
         kg_vstream_fence();
