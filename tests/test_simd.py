@@ -194,3 +194,21 @@ def test_simd_switch_is_part_of_the_build_key(monkeypatch):
     monkeypatch.setenv(build.SIMD_ENV, "maybe")
     with pytest.raises(build.ConfigurationError, match="KANEGEN_SIMD='maybe' must be 0"):
         build.ensure_built(folder, ext.module, ext.sources)
+
+
+def test_lanes_bench_out_offset_and_against():
+    """sim.bench.lanes: out placed at a given offset of a 64-byte line; --against adds a
+    second build's column (here the same package, so the same module)."""
+    from sim.bench.lanes import evaluation, line_offset_empty
+
+    for offset in (0, 16, 56):
+        a = line_offset_empty((5, 7, 7), offset)
+        assert a.ctypes.data % 64 == offset and a.shape == (5, 7, 7)
+    with pytest.raises(ValueError, match="multiple of 8"):
+        line_offset_empty((3,), 12)
+    modules("panda")
+    folder = importlib.import_module("generated.panda").PACKAGE.folder
+    lines = evaluation("panda", states=40, repeats=1, functions=("gravity",), threads=1,
+                       against=str(folder), out_offset=16)
+    assert len(lines) == 2 and "16 bytes past a line" in lines[0]
+    assert lines[1].startswith("gravity") and "this / against" in lines[1]

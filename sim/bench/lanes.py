@@ -11,7 +11,8 @@ SIMD on one and on two threads, all wall clock):
 ``python -m sim.bench.lanes --evaluate --functions goals --threads 2 --wall``.
 ``--against FOLDER`` adds another build of the robot's package (e.g. a checkout of an
 older revision's ``generated/panda``) on one thread to the same interleaved rounds: an
-A/B of two revisions in one process.
+A/B of two revisions in one process. ``--out-offset BYTES`` places ``out`` that many
+bytes past a 64-byte line (default: where numpy puts it, usually 16 bytes past one).
 
 Batched closed-loop simulation cost: ``Simulator.run_batch`` against the scalar kernel.
 
@@ -105,10 +106,23 @@ GOAL_FUNCTIONS = ("mass_matrix", "coriolis_matrix", "gravity", "nonlinear_effect
                   "inverse_dynamics", "forward_dynamics")
 
 
+def line_offset_empty(shape: tuple[int, ...], offset: int | None) -> np.ndarray:
+    """An uninitialised float64 array ``offset`` bytes (a multiple of 8) past a 64-byte
+    line, or ``np.empty(shape)`` for ``None``."""
+    if offset is None:
+        return np.empty(shape)
+    if offset % 8 or not 0 <= offset < 64:
+        raise ValueError(f"--out-offset {offset}: give a multiple of 8 in [0, 64)")
+    size = int(np.prod(shape))
+    buffer = np.empty(size + 8)
+    start = ((-buffer.ctypes.data) % 64 + offset) % 64 // 8
+    return buffer[start:start + size].reshape(shape)
+
+
 def evaluation(robot: str = "panda", states: int = 100_000, repeats: int = 5,
                seed: int = 1, functions: tuple[str, ...] | None = None,
                threads: int | None = None, wall: bool = False,
-               against: str | None = None) -> list[str]:
+               against: str | None = None, out_offset: int | None = None) -> list[str]:
     """Lines of the ``--evaluate`` table (see the module).
 
     Every call writes its N outputs into one preallocated ``out=`` (N distinct states in
@@ -116,7 +130,8 @@ def evaluation(robot: str = "panda", states: int = 100_000, repeats: int = 5,
     as well. ``threads`` (default: every CPU) is the threaded mode's count; ``wall``
     times every mode by the wall clock (a quiet machine) instead of the one-thread modes
     by CPU time. ``against``: the folder of another build of the package, timed on one
-    thread like the SIMD build (its ns per state and its ratio to this one, B/A).
+    thread like the SIMD build (its ns per state and its ratio to this one, B/A);
+    ``out_offset``: ``out``'s bytes past a 64-byte line (:func:`line_offset_empty`).
     Figures are the best of ``repeats`` interleaved rounds.
     """
     import importlib
@@ -131,14 +146,16 @@ def evaluation(robot: str = "panda", states: int = 100_000, repeats: int = 5,
     rng = np.random.default_rng(seed)
     threads = threads or default_threads()
     one_clock = time.perf_counter if wall else time.thread_time
-    lines = [f"{robot}, N = {states:,}, W = {simd.SIMD_WIDTH}, threads = {threads} (ns per "
+    lines = [f"{robot}, N = {states:,}, W = {simd.SIMD_WIDTH}, threads = {threads}"
+             + ("" if out_offset is None else f", out {out_offset} bytes past a line")
+             + " (ns per "
              f"state; one thread: {'wall' if wall else 'CPU'} time; threads: wall, and CPU "
              "of all threads)"]
     for f in package.manifest.functions:
         if "gains" in f.input_names or (functions and f.name not in functions):
             continue
         args = [rng.uniform(-2, 2, (states, a.size)) for a in f.inputs if a.name != "p"]
-        out = np.empty((states, *f.output.shape))
+        out = line_offset_empty((states, *f.output.shape), out_offset)
         best = {"scalar": np.inf, "simd": np.inf, "threads": np.inf, "cpu": np.inf,
                 "against": np.inf}
         modes = [("scalar", getattr(scalar, f.name), {"threads": 1}, one_clock),
@@ -186,14 +203,20 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--against", default=None, metavar="FOLDER",
                         help="--evaluate: also time the build of this package folder (one "
                              "thread), interleaved: an A/B of two revisions")
+    parser.add_argument("--out-offset", type=int, default=None, metavar="BYTES",
+                        help="--evaluate: out this many bytes past a 64-byte line "
+                             "(default: numpy's placement)")
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
+    if args.out_offset is not None and (args.out_offset % 8 or not 0 <= args.out_offset < 64):
+        parser.error(f"--out-offset {args.out_offset}: give a multiple of 8 in [0, 64)")
     if args.evaluate:
         functions = (GOAL_FUNCTIONS if args.functions == "goals" else
                      tuple(args.functions.split(",")) if args.functions else None)
         print("\n".join(evaluation(args.robot, args.states, args.repeats,
                                    functions=functions, threads=args.threads,
-                                   wall=args.wall, against=args.against)))
+                                   wall=args.wall, against=args.against,
+                                   out_offset=args.out_offset)))
         return
     cost = measure(args.robot, args.loops, args.duration, args.dt, args.law, args.scalar_loops)
     print("\n".join(cost.lines()))
