@@ -359,13 +359,13 @@ kg_overlaps(const double *a, npy_intp na, const double *b, npy_intp nb)
 #define KG_THREAD_MIN 2048
 /* Most threads of one call. */
 #define KG_MAX_THREADS 256
-/* Outputs of at least this many bytes (the whole call's) leave the SIMD lanes by
-   non-temporal stores (kg_vlines): beyond the cache they halve the memory traffic
-   (no write-allocate read); below, plain stores keep the result in cache. */
 /* Inputs are prefetched this many blocks ahead (0: not). */
 #ifndef KG_PREFETCH_BLOCKS
 #define KG_PREFETCH_BLOCKS 2
 #endif
+/* Outputs of at least this many bytes (the whole call's) leave the SIMD lanes by
+   non-temporal stores (kg_vlines): beyond the cache they halve the memory traffic
+   (no write-allocate read); below, plain stores keep the result in cache. */
 #ifndef KG_STREAM_BYTES
 #define KG_STREAM_BYTES (16.0 * 1024 * 1024)
 #endif
@@ -480,8 +480,8 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
     const kg_vd *in[KG_MAX_IN];
     kg_vd *lanes, *cursor, *o;
     double *stage[2], *next = NULL;   /* next: the output after the last whole block's */
-    double *line = NULL;              /* the last block's first line, its rows in stage[1] */
-    long written = 0;                 /* doubles of stage[1] for line */
+    double *line = NULL;              /* delayed: the last block's first line of out, */
+    long written = 0;                 /* and its doubles in stage[cur ^ 1] */
     int cur = 0;
     /* Blocks of two 8 x 8 tiles or more (M, C) write their lines after the next block's
        transposition (two stages), when the stores into the stage have left the store
@@ -530,7 +530,10 @@ kg_simd_chunk(const kg_job *job, const kg_func *f, kg_lanes_fn evaluate)
                 continue;
             }
             if (count == KG_SIMD_W) {
-                kg_vprefetch(src + KG_PREFETCH_BLOCKS * KG_SIMD_W * step, KG_SIMD_W * step);
+                if (KG_PREFETCH_BLOCKS > 0) {
+                    kg_vprefetch(src + KG_PREFETCH_BLOCKS * KG_SIMD_W * step,
+                                 KG_SIMD_W * step);
+                }
                 kg_vload_rows(dst, src, (long)step, (long)f->in_sizes[i]);
                 continue;
             }
