@@ -155,6 +155,49 @@ def christoffel(defs: Definitions, joints, links, composite, vel) -> list[list[s
     return coriolis
 
 
+def meeting_frame(n: int) -> int:
+    """The frame where M's far entries meet (:func:`mass_matrix`): 0 (every column up to
+    the base) for n ≤ 4, else 2n // 5, near the minimum of the operations' model
+    (a force step ≈ 32 operations, a dot 11): general7 M 973 → 894, panda 497 → 490."""
+    return 0 if n <= 4 else 2 * n // 5
+
+
+def mass_matrix(defs: Definitions, joints: list[JointFrame], composite, meet: int
+                ) -> list[list[sp.Expr]]:
+    """M by composite bodies, its far entries met in frame ``meet``.
+
+    Mᵢⱼ = Sⱼᵀ X*ⱼ←ᵢ Fᵢ with Fᵢ = 𝓘ᶜᵢSᵢ, and X*ⱼ←ᵢ = X*ⱼ←ₖ X*ₖ←ᵢ with X*ⱼ←ₖ = Xₖ←ⱼᵀ, so
+    Mᵢⱼ = (Xₖ←ⱼ Sⱼ) · (X*ₖ←ᵢ Fᵢ) for any frame k between j and i: the motion of axis j
+    carried down to frame k dotted with the force of column i carried up to it. With
+    k = min(i, max(j, meet)), Fᵢ goes up to frame min(i, meet) only (read as Sⱼᵀ fⱼ on
+    the way for j ≥ meet) and axis j < meet down to frame meet: the transports are split
+    between the two ends instead of every column going up to the base (``meet`` = 0).
+    """
+    n = len(joints)
+    axes = {}
+    for j in range(meet):
+        w, v = joints[j].S
+        for k in range(j + 1, meet + 1):
+            w, v = joints[k].motion_to_child(defs, w, v)
+            axes[j, k] = (w, v)
+    mass = [[sp.S.Zero] * n for _ in range(n)]
+    for i in range(n):
+        w, v = joints[i].S
+        fn, ff = _spatial_inertia_apply(*composite[i], w, v)
+        fn, ff = [defs.let(x) for x in fn], [defs.let(x) for x in ff]
+        mass[i][i] = defs.let(_dot(w, fn) + _dot(v, ff))
+        k = i
+        for j in reversed(range(i)):
+            if j >= meet:
+                fn, ff = joints[j + 1].force_to_parent(defs, fn, ff)
+                k = j
+                wj, vj = joints[j].S
+            else:
+                wj, vj = axes[j, k]
+            mass[i][j] = mass[j][i] = defs.let(_dot(wj, fn) + _dot(vj, ff))
+    return mass
+
+
 def derive(robot: Robot) -> DynamicsModel:
     """M, C, G, h and τ of ``robot`` by the recursive algorithms.
 
@@ -186,16 +229,7 @@ def derive(robot: Robot) -> DynamicsModel:
                         [[defs.let(x) for x in row] for row in inertia])
     lap("composite inertias")
 
-    mass = [[sp.S.Zero] * n for _ in range(n)]
-    for i in range(n):
-        w, v = joints[i].S
-        fn, ff = _spatial_inertia_apply(*composite[i], w, v)
-        fn, ff = [defs.let(x) for x in fn], [defs.let(x) for x in ff]
-        mass[i][i] = defs.let(_dot(w, fn) + _dot(v, ff))
-        for j in reversed(range(i)):
-            fn, ff = joints[j + 1].force_to_parent(defs, fn, ff)
-            wj, vj = joints[j].S
-            mass[i][j] = mass[j][i] = defs.let(_dot(wj, fn) + _dot(vj, ff))
+    mass = mass_matrix(defs, joints, composite, meeting_frame(n))
     lap("mass matrix")
 
     gravity_in_frame = []
