@@ -155,6 +155,22 @@ def christoffel(defs: Definitions, joints, links, composite, vel) -> list[list[s
     return coriolis
 
 
+def composite_inertias(defs: Definitions, joints: list[JointFrame], links) -> list:
+    """Composite bodies (mᶜ, hᶜ, I_oᶜ) in each joint frame: 𝓘ᶜᵢ = 𝓘ᵢ + Xᵢ₊₁ᵀ 𝓘ᶜᵢ₊₁ Xᵢ₊₁."""
+    n = len(joints)
+    composite = [None] * n
+    for i in reversed(range(n)):
+        m, h, inertia = links[i]
+        if i + 1 < n:
+            mc, hc, ic = joints[i + 1].inertia_to_parent(defs, *composite[i + 1])
+            m = m + mc
+            h = [h[k] + hc[k] for k in range(3)]
+            inertia = [[inertia[a][b] + ic[a][b] for b in range(3)] for a in range(3)]
+        composite[i] = (defs.let(m), [defs.let(x) for x in h],
+                        [[defs.let(x) for x in row] for row in inertia])
+    return composite
+
+
 def meeting_frame(n: int) -> int:
     """The frame where M's far entries meet (:func:`mass_matrix`): 0 (every column up to
     the base) for n ≤ 4, else 2n // 5, near the minimum of the operations' model
@@ -216,17 +232,7 @@ def derive(robot: Robot) -> DynamicsModel:
     joints, links, centres = joint_frames(robot, q, symbols, defs)
     lap("joint frames")
 
-    # Composite bodies (mᶜ, hᶜ, I_oᶜ) in each joint frame.
-    composite = [None] * n
-    for i in reversed(range(n)):
-        m, h, inertia = links[i]
-        if i + 1 < n:
-            mc, hc, ic = joints[i + 1].inertia_to_parent(defs, *composite[i + 1])
-            m = m + mc
-            h = [h[k] + hc[k] for k in range(3)]
-            inertia = [[inertia[a][b] + ic[a][b] for b in range(3)] for a in range(3)]
-        composite[i] = (defs.let(m), [defs.let(x) for x in h],
-                        [[defs.let(x) for x in row] for row in inertia])
+    composite = composite_inertias(defs, joints, links)
     lap("composite inertias")
 
     mass = mass_matrix(defs, joints, composite, meeting_frame(n))

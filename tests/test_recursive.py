@@ -4,12 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import sympy as sp
 from conftest import SHIPPED, evaluate, evaluator_of, model_of
+from random_robots import random_robot
 from tolerances import assert_close
 
 from codegen import recursive
 from codegen.emit.functions import dynamics_programs
+from codegen.frames import joint_frames
 from codegen.joint_terms import with_joint_terms
+from codegen.model import Definitions
+from codegen.symbols import joint_symbols, sincos, trig_definitions
 
 
 @pytest.fixture(scope="module", params=SHIPPED)
@@ -39,3 +44,27 @@ def test_recursive_form_needs_fewer_operations(pair):
     kane = {p.name: p.operations for p in dynamics_programs(model_of(name))}
     for fn in ("mass_matrix", "gravity", "inverse_dynamics", "forward_dynamics"):
         assert ours[fn] < kane[fn], f"{name} {fn}: {ours[fn]} >= {kane[fn]}"
+
+
+@pytest.mark.parametrize("seed", [3, 11])
+def test_mass_matrix_is_the_same_for_every_meeting_frame(seed, rng):
+    """Mᵢⱼ = (Xₖ←ⱼSⱼ)·(X*ₖ←ᵢFᵢ) for every frame k between j and i: M assembled with the
+    far entries met in any frame equals the classic CRBA's (every column up to the base),
+    on random 7-joint chains with general axes and prismatic joints."""
+    robot = random_robot(seed, 7).resolved()
+    q = joint_symbols(7)[0]
+    defs = Definitions(prefix="r")
+    symbols = {i: sincos(i) for i, j in enumerate(robot.joints) if j.type == "revolute"}
+    joints, links, _ = joint_frames(robot, q, symbols, defs)
+    composite = recursive.composite_inertias(defs, joints, links)
+    masses = [recursive.mass_matrix(defs, joints, composite, k) for k in (0, 1, 3, 6)]
+    steps = trig_definitions(robot, q) + defs.definitions
+    params = [p.symbol for p in robot.runtime_parameters]
+    f = sp.lambdify([list(q), params], [sp.Matrix(m) for m in masses], modules="numpy",
+                    cse=lambda e: (steps, e))
+    values = [x.value for x in robot.runtime_parameters]
+    for _ in range(3):
+        reference, *others = f(rng.uniform(-np.pi, np.pi, 7), values)
+        for k, m in zip((1, 3, 6), others, strict=True):
+            assert_close(np.asarray(m, dtype=float), np.asarray(reference, dtype=float),
+                         1e-12, f"seed {seed}, meeting frame {k}")
