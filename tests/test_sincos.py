@@ -28,6 +28,13 @@ void sincos_array(const double *x, long n, double *s, double *c)
         kg_sincos(x[i], &s[i], &c[i]);
 }
 
+void sincos_n_array(const double *x, long n, double *s, double *c)
+{
+    long i;
+    for (i = 0; i < n; i += 7)       /* the generated code's batch sizes: a few angles */
+        kg_sincos_n(n - i < 7 ? (int)(n - i) : 7, x + i, s + i, c + i);
+}
+
 void sin_cos_array(const double *x, long n, double *s, double *c)
 {
     long i;
@@ -52,7 +59,7 @@ def kernel(tmp_path_factory):
                                    include_dirs=[TEMPLATES / "c"], extra_flags=["-lm"])
     lib = ctypes.CDLL(str(library))
     double_p = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-    for name in ("sincos_array", "sin_cos_array"):
+    for name in ("sincos_array", "sin_cos_array", "sincos_n_array"):
         getattr(lib, name).argtypes = [double_p, ctypes.c_long, double_p, double_p]
         getattr(lib, name).restype = None
 
@@ -103,3 +110,15 @@ def test_single_kernels_equal_the_pair(kernel, rng):
     single = kernel(x, "sin_cos_array")
     np.testing.assert_array_equal(pair[0], single[0])
     np.testing.assert_array_equal(pair[1], single[1])
+
+
+def test_batched_kernel_is_bitwise_the_scalar_one(kernel, rng):
+    """kg_sincos_n (one call for a function's angles, on SIMD lanes) equals kg_sincos
+    bit for bit, out-of-range and special arguments included."""
+    x = np.concatenate([rng.uniform(-10, 10, 10_000), rng.uniform(-LIMIT, LIMIT, 1000),
+                        np.arange(-40, 41) * (np.pi / 2),
+                        [LIMIT * 1.01, -1e7, 1e22, np.inf, -np.inf, np.nan, 0.0, -0.0]])
+    rng.shuffle(x)
+    scalar, batched = kernel(x), kernel(x, "sincos_n_array")
+    np.testing.assert_array_equal(batched[0], scalar[0])
+    np.testing.assert_array_equal(batched[1], scalar[1])
