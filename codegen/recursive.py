@@ -85,7 +85,14 @@ def _skew_part(n: Vector):
     return [[0, -n[2] / 2, n[1] / 2], [n[2] / 2, 0, -n[0] / 2], [-n[1] / 2, n[0] / 2, 0]]
 
 
-def christoffel(defs: Definitions, joints, links, composite, vel) -> list[list[sp.Expr]]:
+def _axis_rate(defs: Definitions, vel, s) -> tuple[Vector, Vector]:
+    """Ṡ = v × S of a joint axis S in its frame, v the body's velocity there."""
+    dw, dv = _motion_cross(*vel, *s)
+    return [defs.let(x) for x in dw], [defs.let(x) for x in dv]
+
+
+def christoffel(defs: Definitions, joints, links, composite, vel, meet: int | None = None
+                ) -> list[list[sp.Expr]]:
     """The Christoffel matrix by composite bodies (Echeandia & Wensing 2021's factorization).
 
     C = Σₖ Jₖᵀ (𝓘ₖ J̇ₖ + Bₖ Jₖ) with Bₖ = ½[(vₖ×*)𝓘ₖ − 𝓘ₖ(vₖ×) + (𝓘ₖvₖ)×̄*] is the
@@ -94,7 +101,10 @@ def christoffel(defs: Definitions, joints, links, composite, vel) -> list[list[s
     composite Bᶜᵢ = Σ_{k≥i} Bₖ keeps that form under a change of frame
     (B₁₁ ← EᵀB₁₁E − r̂ hat(Eᵀf), f ← Eᵀf). With Ṡⱼ = vⱼ × Sⱼ:
     C_ij = Sᵢ·(𝓘ᶜⱼṠⱼ + BᶜⱼSⱼ) for i < j and C_ij = Ṡⱼ·(𝓘ᶜᵢSᵢ) + Sⱼ·(BᶜᵢᵀSᵢ) for i ≥ j,
-    the force-like vectors carried up the chain to frame min(i, j).
+    the force-like vectors carried up the chain to frame min(i, j), or, for i < ``meet``,
+    met by Sᵢ and Ṡᵢ carried down to frame min(j, meet) (as M's far entries,
+    :func:`mass_matrix`; three force-like vectors against two motions: ``meet`` =
+    (n − 1) // 2 for n > 4, general7 C 3235 → 2907, panda 1948 → 1908).
     """
     n = len(joints)
     blocks: list = [None] * n
@@ -122,12 +132,21 @@ def christoffel(defs: Definitions, joints, links, composite, vel) -> list[list[s
             f = [defs.let(f[k] + f_parent[k]) for k in range(3)]
         blocks[i] = (b11, f)
 
+    # Axis i < meet and its rate Ṡᵢ carried down to each frame up to ``meet`` (as in
+    # :func:`mass_matrix`: Sᵢᵀ X*ᵢ←ⱼ F = (Xₖ←ᵢSᵢ)·(X*ₖ←ⱼ F) for i ≤ k ≤ j).
+    meet = (0 if n <= 4 else (n - 1) // 2) if meet is None else meet
+    axes = {}
+    for i in range(meet):
+        sw, sv = joints[i].S
+        dw, dv = _axis_rate(defs, vel[i], joints[i].S)
+        for k in range(i + 1, meet + 1):
+            sw, sv = joints[k].motion_to_child(defs, sw, sv)
+            dw, dv = joints[k].motion_to_child(defs, dw, dv)
+            axes[i, k] = (sw, sv, dw, dv)
     coriolis = [[sp.S.Zero] * n for _ in range(n)]
     for j in range(n):
         sw, sv = joints[j].S
-        w, u = vel[j]
-        dw, dv = _motion_cross(w, u, sw, sv)
-        dw, dv = [defs.let(x) for x in dw], [defs.let(x) for x in dv]
+        dw, dv = _axis_rate(defs, vel[j], joints[j].S)
         mc, hc, ic = composite[j]
         b11, f = blocks[j]
         # F_j = 𝓘ᶜⱼ Ṡⱼ + Bᶜⱼ Sⱼ, carried up to each ancestor i < j.
@@ -136,20 +155,25 @@ def christoffel(defs: Definitions, joints, links, composite, vel) -> list[list[s
         fs = _cross(f, sw)
         fn = [defs.let(fa[k] + bs[k]) for k in range(3)]
         ff = [defs.let(fl[k] - fs[k]) for k in range(3)]
-        # G_j = 𝓘ᶜⱼ Sⱼ and H_j = Bᶜⱼᵀ Sⱼ, carried up to each ancestor (and paired at j).
+        # G_j = 𝓘ᶜⱼ Sⱼ and H_j = Bᶜⱼᵀ Sⱼ (a pure moment), carried up to each ancestor (and
+        # paired at j).
         ga, gl = _spatial_inertia_apply(mc, hc, ic, sw, sv)
         ga, gl = [defs.let(x) for x in ga], [defs.let(x) for x in gl]
         ha = [defs.let(x) for x in (
             [a + b for a, b in zip(_matvec(_transpose(b11), sw), _cross(f, sv), strict=True)])]
         coriolis[j][j] = defs.let(_dot(dw, ga) + _dot(dv, gl) + _dot(sw, ha))
+        k = j
         for i in reversed(range(j)):
-            joint = joints[i + 1]
-            fn, ff = joint.force_to_parent(defs, fn, ff)
-            ga, gl = joint.force_to_parent(defs, ga, gl)
-            ha, _ = joint.force_to_parent(defs, ha, [sp.S.Zero] * 3)
-            swi, svi = joints[i].S
-            wi, ui = vel[i]
-            dwi, dvi = _motion_cross(wi, ui, swi, svi)
+            if i >= meet:
+                joint = joints[i + 1]
+                fn, ff = joint.force_to_parent(defs, fn, ff)
+                ga, gl = joint.force_to_parent(defs, ga, gl)
+                ha, _ = joint.force_to_parent(defs, ha, [sp.S.Zero] * 3)
+                k = i
+                swi, svi = joints[i].S
+                dwi, dvi = _axis_rate(defs, vel[i], joints[i].S)
+            else:
+                swi, svi, dwi, dvi = axes[i, k]
             coriolis[i][j] = defs.let(_dot(swi, fn) + _dot(svi, ff))
             coriolis[j][i] = defs.let(_dot(dwi, ga) + _dot(dvi, gl) + _dot(swi, ha))
     return coriolis

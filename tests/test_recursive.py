@@ -47,24 +47,29 @@ def test_recursive_form_needs_fewer_operations(pair):
 
 
 @pytest.mark.parametrize("seed", [3, 11])
-def test_mass_matrix_is_the_same_for_every_meeting_frame(seed, rng):
-    """Mᵢⱼ = (Xₖ←ⱼSⱼ)·(X*ₖ←ᵢFᵢ) for every frame k between j and i: M assembled with the
-    far entries met in any frame equals the classic CRBA's (every column up to the base),
-    on random 7-joint chains with general axes and prismatic joints."""
+def test_mass_and_christoffel_matrices_are_the_same_for_every_meeting_frame(seed, rng):
+    """Mᵢⱼ = (Xₖ←ⱼSⱼ)·(X*ₖ←ᵢFᵢ) for every frame k between j and i (and C's entries
+    alike): M and C assembled with the far entries met in any frame equal the classic
+    ones (every column up to the base), on random 7-joint chains with general axes and
+    prismatic joints."""
     robot = random_robot(seed, 7).resolved()
-    q = joint_symbols(7)[0]
+    q, qd, _ = joint_symbols(7)
     defs = Definitions(prefix="r")
     symbols = {i: sincos(i) for i, j in enumerate(robot.joints) if j.type == "revolute"}
     joints, links, _ = joint_frames(robot, q, symbols, defs)
     composite = recursive.composite_inertias(defs, joints, links)
-    masses = [recursive.mass_matrix(defs, joints, composite, k) for k in (0, 1, 3, 6)]
+    vel = recursive.velocities(defs, joints, qd)
+    meets = (0, 1, 3, 6)
+    outputs = [recursive.mass_matrix(defs, joints, composite, k) for k in meets]
+    outputs += [recursive.christoffel(defs, joints, links, composite, vel, k) for k in meets]
     steps = trig_definitions(robot, q) + defs.definitions
     params = [p.symbol for p in robot.runtime_parameters]
-    f = sp.lambdify([list(q), params], [sp.Matrix(m) for m in masses], modules="numpy",
-                    cse=lambda e: (steps, e))
+    f = sp.lambdify([list(q), list(qd), params], [sp.Matrix(m) for m in outputs],
+                    modules="numpy", cse=lambda e: (steps, e))
     values = [x.value for x in robot.runtime_parameters]
     for _ in range(3):
-        reference, *others = f(rng.uniform(-np.pi, np.pi, 7), values)
-        for k, m in zip((1, 3, 6), others, strict=True):
-            assert_close(np.asarray(m, dtype=float), np.asarray(reference, dtype=float),
-                         1e-12, f"seed {seed}, meeting frame {k}")
+        got = [np.asarray(m, dtype=float) for m in f(*rng.uniform(-np.pi, np.pi, (2, 7)),
+                                                     values)]
+        for name, block in (("M", got[:4]), ("C", got[4:])):
+            for k, m in zip(meets[1:], block[1:], strict=True):
+                assert_close(m, block[0], 1e-12, f"seed {seed}, {name}, meeting frame {k}")
