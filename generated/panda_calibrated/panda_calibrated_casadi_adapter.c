@@ -15,12 +15,12 @@
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * CasADi: panda_calibrated_casadi_mass_matrix_impl, 820 operations (1045 instructions). */
+ * CasADi: panda_calibrated_casadi_mass_matrix_impl, 784 operations (1015 instructions). */
 void panda_calibrated_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, p};
     casadi_real *res[1] = {out};
-    casadi_real w[76];
+    casadi_real w[82];
     (void) panda_calibrated_casadi_mass_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -29,12 +29,12 @@ void panda_calibrated_casadi_mass_matrix(const double *KG_RESTRICT q, const doub
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * CasADi: panda_calibrated_casadi_coriolis_matrix_impl, 2824 operations (3165 instructions). */
+ * CasADi: panda_calibrated_casadi_coriolis_matrix_impl, 2583 operations (2946 instructions). */
 void panda_calibrated_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[212];
+    casadi_real w[208];
     (void) panda_calibrated_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -76,7 +76,7 @@ void panda_calibrated_casadi_inverse_dynamics(const double *KG_RESTRICT q, const
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[177];
+    casadi_real w[187];
     (void) panda_calibrated_casadi_inverse_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -86,12 +86,12 @@ void panda_calibrated_casadi_inverse_dynamics(const double *KG_RESTRICT q, const
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * CasADi: panda_calibrated_casadi_forward_dynamics_impl, 2188 operations (2511 instructions). */
+ * CasADi: panda_calibrated_casadi_forward_dynamics_impl, 2152 operations (2484 instructions). */
 void panda_calibrated_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[1] = {out};
-    casadi_real w[187];
+    casadi_real w[186];
     (void) panda_calibrated_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -125,7 +125,7 @@ void panda_calibrated_casadi_ntsm_torque(const double *KG_RESTRICT q, const doub
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[195];
+    casadi_real w[205];
     (void) panda_calibrated_casadi_ntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -143,7 +143,7 @@ void panda_calibrated_casadi_fntsm_torque(const double *KG_RESTRICT q, const dou
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[197];
+    casadi_real w[207];
     (void) panda_calibrated_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }
 

@@ -4,6 +4,9 @@
  * all functions are static inline, so the header holds no state and no symbol.
  *
  * kg_sincos(x, &s, &c): sin(x) and cos(x) without data-dependent branches.
+ * kg_sincos_n(n, x, s, c): the same for n arguments at once, bitwise equal to n calls of
+ * kg_sincos; its loop has no branch, so the compiler runs it on SIMD lanes (a function's
+ * joint angles: six sincos cost about a third of the scalar calls' arithmetic).
  *
  * libm's sin and cos branch on the range and the quadrant of x; over states the
  * branch predictor cannot learn (a batch of random states) those branches cost more
@@ -67,6 +70,42 @@ static inline double kg_cos(double x)
     double s, c;
     kg_sincos(x, &s, &c);
     return c;
+}
+
+static inline void kg_sincos_n(int n, const double *x, double *sin_x, double *cos_x)
+{
+    const double two_over_pi = 6.36619772367581382433e-01;
+    const double pio2_1 = 1.57079632673412561417e+00;
+    const double pio2_2 = 6.07710050630396597660e-11;
+    const double pio2_3 = 2.02226624871116645580e-21;
+    int i, out_of_range = 0;
+
+    for (i = 0; i < n; ++i) {
+        double k, r, z, s, c, s_swapped, c_swapped;
+        long long quadrant;
+        out_of_range |= !(fabs(x[i]) < 823549.6);
+        k = nearbyint(x[i] * two_over_pi);
+        r = ((x[i] - k * pio2_1) - k * pio2_2) - k * pio2_3;
+        z = r * r;
+        s = r + r * z * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03
+            + z * (-1.98412698298579493134e-04 + z * (2.75573137070700676789e-06
+            + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
+        c = 1.0 - 0.5 * z + z * z * (4.16666666666666019037e-02
+            + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05
+            + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09
+            + z * -1.13596475577881948265e-11)))));
+        quadrant = (long long)k;      /* selects, not bit masks: the loop vectorizes */
+        s_swapped = (quadrant & 1) ? c : s;
+        c_swapped = (quadrant & 1) ? s : c;
+        sin_x[i] = (quadrant & 2) ? -s_swapped : s_swapped;
+        cos_x[i] = ((quadrant + 1) & 2) ? -c_swapped : c_swapped;
+    }
+    if (out_of_range)
+        for (i = 0; i < n; ++i)
+            if (!(fabs(x[i]) < 823549.6)) {
+                sin_x[i] = sin(x[i]);
+                cos_x[i] = cos(x[i]);
+            }
 }
 
 #endif /* KG_SINCOS_H */
