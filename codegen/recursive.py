@@ -259,7 +259,10 @@ def derive(robot: Robot) -> DynamicsModel:
     composite = composite_inertias(defs, joints, links)
     lap("composite inertias")
 
-    mass = mass_matrix(defs, joints, composite, meeting_frame(n))
+    # Axis-aligned frames (one sparse factor, no shift after it) transport cheaply: there
+    # the dots cost what they save (panda M 497 → 487 operations but 3 % slower).
+    general = any(len(j.rotations) > 1 or any(x != 0 for x in j.t) for j in joints)
+    mass = mass_matrix(defs, joints, composite, meeting_frame(n) if general else 0)
     lap("mass matrix")
 
     gravity_in_frame = []
