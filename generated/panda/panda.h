@@ -26,7 +26,7 @@ KG_EXTERN_C_BEGIN
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * Operations: 487. */
+ * Operations: 497. */
 void panda_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Christoffel Coriolis matrix C(q, qd).
@@ -34,7 +34,7 @@ void panda_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p,
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * Operations: 1908. */
+ * Operations: 1911. */
 void panda_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).
@@ -67,7 +67,7 @@ void panda_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRI
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * Operations: 1820. */
+ * Operations: 1830. */
 void panda_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
@@ -183,7 +183,7 @@ void panda_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const doubl
  *   dqdd_dq[49]: dqdd_dq, shape 7x7 (dqdd_i/dq_j)
  *   dqdd_dqd[49]: dqdd_dqd, shape 7x7 (dqdd_i/dqd_j)
  *   dqdd_dtau[49]: dqdd_dtau, shape 7x7 (dqdd_i/dtau_j = (M^-1)_ij)
- * Operations: 10787. */
+ * Operations: 10803. */
 void panda_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau);
 
 /* One classical RK4 step of xdot = (qd, qdd(q, qd, u)), x = (q, qd) (2n), u = tau (n)

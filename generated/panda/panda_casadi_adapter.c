@@ -15,7 +15,7 @@
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * CasADi: panda_casadi_mass_matrix_impl, 414 operations (546 instructions). */
+ * CasADi: panda_casadi_mass_matrix_impl, 411 operations (543 instructions). */
 void panda_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, p};
@@ -86,7 +86,7 @@ void panda_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double *KG
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * CasADi: panda_casadi_forward_dynamics_impl, 1522 operations (1736 instructions). */
+ * CasADi: panda_casadi_forward_dynamics_impl, 1518 operations (1732 instructions). */
 void panda_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
@@ -286,11 +286,11 @@ void panda_casadi_inverse_dynamics_derivatives(const double *KG_RESTRICT q, cons
  *   dqdd_dq[49]: dqdd_dq, shape 7x7
  *   dqdd_dqd[49]: dqdd_dqd, shape 7x7
  *   dqdd_dtau[49]: dqdd_dtau, shape 7x7
- * CasADi: panda_casadi_forward_dynamics_derivatives_impl, 8971 operations (9394 instructions). */
+ * CasADi: panda_casadi_forward_dynamics_derivatives_impl, 8972 operations (9395 instructions). */
 void panda_casadi_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[3] = {dqdd_dq, dqdd_dqd, dqdd_dtau};
-    casadi_real w[522];
+    casadi_real w[502];
     (void) panda_casadi_forward_dynamics_derivatives_impl(arg, res, 0, w, 0);
 }

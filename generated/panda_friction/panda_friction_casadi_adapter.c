@@ -15,7 +15,7 @@
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * CasADi: panda_friction_casadi_mass_matrix_impl, 414 operations (546 instructions). */
+ * CasADi: panda_friction_casadi_mass_matrix_impl, 411 operations (543 instructions). */
 void panda_friction_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, p};
@@ -86,7 +86,7 @@ void panda_friction_casadi_inverse_dynamics(const double *KG_RESTRICT q, const d
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * CasADi: panda_friction_casadi_forward_dynamics_impl, 1557 operations (1792 instructions). */
+ * CasADi: panda_friction_casadi_forward_dynamics_impl, 1553 operations (1788 instructions). */
 void panda_friction_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};

@@ -26,7 +26,7 @@ KG_EXTERN_C_BEGIN
  *   q[6]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[36]: M, shape 6x6
- * Operations: 206. */
+ * Operations: 218. */
 void puma560_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Christoffel Coriolis matrix C(q, qd).
@@ -34,7 +34,7 @@ void puma560_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT 
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[36]: C, shape 6x6
- * Operations: 934. */
+ * Operations: 938. */
 void puma560_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).
@@ -67,7 +67,7 @@ void puma560_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_REST
  *   tau[6]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[6]: qdd, shape 6
- * Operations: 977. */
+ * Operations: 989. */
 void puma560_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).

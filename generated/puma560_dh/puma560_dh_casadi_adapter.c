@@ -15,12 +15,12 @@
  *   q[6]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[36]: M, shape 6x6
- * CasADi: puma560_dh_casadi_mass_matrix_impl, 178 operations (268 instructions). */
+ * CasADi: puma560_dh_casadi_mass_matrix_impl, 189 operations (279 instructions). */
 void puma560_dh_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, p};
     casadi_real *res[1] = {out};
-    casadi_real w[35];
+    casadi_real w[36];
     (void) puma560_dh_casadi_mass_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -29,7 +29,7 @@ void puma560_dh_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[36]: C, shape 6x6
- * CasADi: puma560_dh_casadi_coriolis_matrix_impl, 760 operations (900 instructions). */
+ * CasADi: puma560_dh_casadi_coriolis_matrix_impl, 762 operations (902 instructions). */
 void puma560_dh_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
@@ -86,7 +86,7 @@ void puma560_dh_casadi_inverse_dynamics(const double *KG_RESTRICT q, const doubl
  *   tau[6]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[6]: qdd, shape 6
- * CasADi: puma560_dh_casadi_forward_dynamics_impl, 798 operations (907 instructions). */
+ * CasADi: puma560_dh_casadi_forward_dynamics_impl, 807 operations (916 instructions). */
 void puma560_dh_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};

@@ -26,7 +26,7 @@ KG_EXTERN_C_BEGIN
  *   q[6]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[36]: M, shape 6x6
- * Operations: 210. */
+ * Operations: 222. */
 void puma560_friction_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Christoffel Coriolis matrix C(q, qd).
@@ -34,7 +34,7 @@ void puma560_friction_mass_matrix(const double *KG_RESTRICT q, const double *KG_
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[36]: C, shape 6x6
- * Operations: 934. */
+ * Operations: 938. */
 void puma560_friction_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).
@@ -67,7 +67,7 @@ void puma560_friction_inverse_dynamics(const double *KG_RESTRICT q, const double
  *   tau[6]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[6]: qdd, shape 6
- * Operations: 1017. */
+ * Operations: 1029. */
 void puma560_friction_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Joint friction tau_f = Fv qd + Fc sgn(qd) + offset, sgn(0) = 0.

@@ -15,7 +15,7 @@
  *   q[6]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[36]: M, shape 6x6
- * CasADi: ur5_casadi_mass_matrix_impl, 180 operations (258 instructions). */
+ * CasADi: ur5_casadi_mass_matrix_impl, 185 operations (264 instructions). */
 void ur5_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, p};
@@ -34,7 +34,7 @@ void ur5_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RE
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[109];
+    casadi_real w[108];
     (void) ur5_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -86,7 +86,7 @@ void ur5_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_R
  *   tau[6]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[6]: qdd, shape 6
- * CasADi: ur5_casadi_forward_dynamics_impl, 762 operations (845 instructions). */
+ * CasADi: ur5_casadi_forward_dynamics_impl, 767 operations (850 instructions). */
 void ur5_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
