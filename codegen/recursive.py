@@ -85,7 +85,14 @@ def _skew_part(n: Vector):
     return [[0, -n[2] / 2, n[1] / 2], [n[2] / 2, 0, -n[0] / 2], [-n[1] / 2, n[0] / 2, 0]]
 
 
-def christoffel(defs: Definitions, joints, links, composite, vel) -> list[list[sp.Expr]]:
+def _axis_rate(defs: Definitions, vel, s) -> tuple[Vector, Vector]:
+    """Ṡ = v × S of a joint axis S in its frame, v the body's velocity there."""
+    dw, dv = _motion_cross(*vel, *s)
+    return [defs.let(x) for x in dw], [defs.let(x) for x in dv]
+
+
+def christoffel(defs: Definitions, joints, links, composite, vel, meet: int | None = None
+                ) -> list[list[sp.Expr]]:
     """The Christoffel matrix by composite bodies (Echeandia & Wensing 2021's factorization).
 
     C = Σₖ Jₖᵀ (𝓘ₖ J̇ₖ + Bₖ Jₖ) with Bₖ = ½[(vₖ×*)𝓘ₖ − 𝓘ₖ(vₖ×) + (𝓘ₖvₖ)×̄*] is the
@@ -94,7 +101,10 @@ def christoffel(defs: Definitions, joints, links, composite, vel) -> list[list[s
     composite Bᶜᵢ = Σ_{k≥i} Bₖ keeps that form under a change of frame
     (B₁₁ ← EᵀB₁₁E − r̂ hat(Eᵀf), f ← Eᵀf). With Ṡⱼ = vⱼ × Sⱼ:
     C_ij = Sᵢ·(𝓘ᶜⱼṠⱼ + BᶜⱼSⱼ) for i < j and C_ij = Ṡⱼ·(𝓘ᶜᵢSᵢ) + Sⱼ·(BᶜᵢᵀSᵢ) for i ≥ j,
-    the force-like vectors carried up the chain to frame min(i, j).
+    the force-like vectors carried up the chain to frame min(i, j), or, for i < ``meet``,
+    met by Sᵢ and Ṡᵢ carried down to frame min(j, meet) (as M's far entries,
+    :func:`mass_matrix`; three force-like vectors against two motions: ``meet`` =
+    (n − 1) // 2 for n > 4, general7 C 3235 → 2907, panda 1948 → 1908).
     """
     n = len(joints)
     blocks: list = [None] * n
@@ -122,12 +132,21 @@ def christoffel(defs: Definitions, joints, links, composite, vel) -> list[list[s
             f = [defs.let(f[k] + f_parent[k]) for k in range(3)]
         blocks[i] = (b11, f)
 
+    # Axis i < meet and its rate Ṡᵢ carried down to each frame up to ``meet`` (as in
+    # :func:`mass_matrix`: Sᵢᵀ X*ᵢ←ⱼ F = (Xₖ←ᵢSᵢ)·(X*ₖ←ⱼ F) for i ≤ k ≤ j).
+    meet = (0 if n <= 4 else (n - 1) // 2) if meet is None else meet
+    axes = {}
+    for i in range(meet):
+        sw, sv = joints[i].S
+        dw, dv = _axis_rate(defs, vel[i], joints[i].S)
+        for k in range(i + 1, meet + 1):
+            sw, sv = joints[k].motion_to_child(defs, sw, sv)
+            dw, dv = joints[k].motion_to_child(defs, dw, dv)
+            axes[i, k] = (sw, sv, dw, dv)
     coriolis = [[sp.S.Zero] * n for _ in range(n)]
     for j in range(n):
         sw, sv = joints[j].S
-        w, u = vel[j]
-        dw, dv = _motion_cross(w, u, sw, sv)
-        dw, dv = [defs.let(x) for x in dw], [defs.let(x) for x in dv]
+        dw, dv = _axis_rate(defs, vel[j], joints[j].S)
         mc, hc, ic = composite[j]
         b11, f = blocks[j]
         # F_j = 𝓘ᶜⱼ Ṡⱼ + Bᶜⱼ Sⱼ, carried up to each ancestor i < j.
@@ -136,23 +155,87 @@ def christoffel(defs: Definitions, joints, links, composite, vel) -> list[list[s
         fs = _cross(f, sw)
         fn = [defs.let(fa[k] + bs[k]) for k in range(3)]
         ff = [defs.let(fl[k] - fs[k]) for k in range(3)]
-        # G_j = 𝓘ᶜⱼ Sⱼ and H_j = Bᶜⱼᵀ Sⱼ, carried up to each ancestor (and paired at j).
+        # G_j = 𝓘ᶜⱼ Sⱼ and H_j = Bᶜⱼᵀ Sⱼ (a pure moment), carried up to each ancestor (and
+        # paired at j).
         ga, gl = _spatial_inertia_apply(mc, hc, ic, sw, sv)
         ga, gl = [defs.let(x) for x in ga], [defs.let(x) for x in gl]
         ha = [defs.let(x) for x in (
             [a + b for a, b in zip(_matvec(_transpose(b11), sw), _cross(f, sv), strict=True)])]
         coriolis[j][j] = defs.let(_dot(dw, ga) + _dot(dv, gl) + _dot(sw, ha))
+        k = j
         for i in reversed(range(j)):
-            joint = joints[i + 1]
-            fn, ff = joint.force_to_parent(defs, fn, ff)
-            ga, gl = joint.force_to_parent(defs, ga, gl)
-            ha, _ = joint.force_to_parent(defs, ha, [sp.S.Zero] * 3)
-            swi, svi = joints[i].S
-            wi, ui = vel[i]
-            dwi, dvi = _motion_cross(wi, ui, swi, svi)
+            if i >= meet:
+                joint = joints[i + 1]
+                fn, ff = joint.force_to_parent(defs, fn, ff)
+                ga, gl = joint.force_to_parent(defs, ga, gl)
+                ha, _ = joint.force_to_parent(defs, ha, [sp.S.Zero] * 3)
+                k = i
+                swi, svi = joints[i].S
+                dwi, dvi = _axis_rate(defs, vel[i], joints[i].S)
+            else:
+                swi, svi, dwi, dvi = axes[i, k]
             coriolis[i][j] = defs.let(_dot(swi, fn) + _dot(svi, ff))
             coriolis[j][i] = defs.let(_dot(dwi, ga) + _dot(dvi, gl) + _dot(swi, ha))
     return coriolis
+
+
+def composite_inertias(defs: Definitions, joints: list[JointFrame], links) -> list:
+    """Composite bodies (mᶜ, hᶜ, I_oᶜ) in each joint frame: 𝓘ᶜᵢ = 𝓘ᵢ + Xᵢ₊₁ᵀ 𝓘ᶜᵢ₊₁ Xᵢ₊₁."""
+    n = len(joints)
+    composite = [None] * n
+    for i in reversed(range(n)):
+        m, h, inertia = links[i]
+        if i + 1 < n:
+            mc, hc, ic = joints[i + 1].inertia_to_parent(defs, *composite[i + 1])
+            m = m + mc
+            h = [h[k] + hc[k] for k in range(3)]
+            inertia = [[inertia[a][b] + ic[a][b] for b in range(3)] for a in range(3)]
+        composite[i] = (defs.let(m), [defs.let(x) for x in h],
+                        [[defs.let(x) for x in row] for row in inertia])
+    return composite
+
+
+def meeting_frame(n: int) -> int:
+    """The frame where M's far entries meet (:func:`mass_matrix`): 0 (every column up to
+    the base) for n ≤ 4, else 2n // 5, near the minimum of the operations' model
+    (a force step ≈ 32 operations, a dot 11): general7 M 973 → 894, panda 497 → 490."""
+    return 0 if n <= 4 else 2 * n // 5
+
+
+def mass_matrix(defs: Definitions, joints: list[JointFrame], composite, meet: int
+                ) -> list[list[sp.Expr]]:
+    """M by composite bodies, its far entries met in frame ``meet``.
+
+    Mᵢⱼ = Sⱼᵀ X*ⱼ←ᵢ Fᵢ with Fᵢ = 𝓘ᶜᵢSᵢ, and X*ⱼ←ᵢ = X*ⱼ←ₖ X*ₖ←ᵢ with X*ⱼ←ₖ = Xₖ←ⱼᵀ, so
+    Mᵢⱼ = (Xₖ←ⱼ Sⱼ) · (X*ₖ←ᵢ Fᵢ) for any frame k between j and i: the motion of axis j
+    carried down to frame k dotted with the force of column i carried up to it. With
+    k = min(i, max(j, meet)), Fᵢ goes up to frame min(i, meet) only (read as Sⱼᵀ fⱼ on
+    the way for j ≥ meet) and axis j < meet down to frame meet: the transports are split
+    between the two ends instead of every column going up to the base (``meet`` = 0).
+    """
+    n = len(joints)
+    axes = {}
+    for j in range(meet):
+        w, v = joints[j].S
+        for k in range(j + 1, meet + 1):
+            w, v = joints[k].motion_to_child(defs, w, v)
+            axes[j, k] = (w, v)
+    mass = [[sp.S.Zero] * n for _ in range(n)]
+    for i in range(n):
+        w, v = joints[i].S
+        fn, ff = _spatial_inertia_apply(*composite[i], w, v)
+        fn, ff = [defs.let(x) for x in fn], [defs.let(x) for x in ff]
+        mass[i][i] = defs.let(_dot(w, fn) + _dot(v, ff))
+        k = i
+        for j in reversed(range(i)):
+            if j >= meet:
+                fn, ff = joints[j + 1].force_to_parent(defs, fn, ff)
+                k = j
+                wj, vj = joints[j].S
+            else:
+                wj, vj = axes[j, k]
+            mass[i][j] = mass[j][i] = defs.let(_dot(wj, fn) + _dot(vj, ff))
+    return mass
 
 
 def derive(robot: Robot) -> DynamicsModel:
@@ -173,29 +256,13 @@ def derive(robot: Robot) -> DynamicsModel:
     joints, links, centres = joint_frames(robot, q, symbols, defs)
     lap("joint frames")
 
-    # Composite bodies (mᶜ, hᶜ, I_oᶜ) in each joint frame.
-    composite = [None] * n
-    for i in reversed(range(n)):
-        m, h, inertia = links[i]
-        if i + 1 < n:
-            mc, hc, ic = joints[i + 1].inertia_to_parent(defs, *composite[i + 1])
-            m = m + mc
-            h = [h[k] + hc[k] for k in range(3)]
-            inertia = [[inertia[a][b] + ic[a][b] for b in range(3)] for a in range(3)]
-        composite[i] = (defs.let(m), [defs.let(x) for x in h],
-                        [[defs.let(x) for x in row] for row in inertia])
+    composite = composite_inertias(defs, joints, links)
     lap("composite inertias")
 
-    mass = [[sp.S.Zero] * n for _ in range(n)]
-    for i in range(n):
-        w, v = joints[i].S
-        fn, ff = _spatial_inertia_apply(*composite[i], w, v)
-        fn, ff = [defs.let(x) for x in fn], [defs.let(x) for x in ff]
-        mass[i][i] = defs.let(_dot(w, fn) + _dot(v, ff))
-        for j in reversed(range(i)):
-            fn, ff = joints[j + 1].force_to_parent(defs, fn, ff)
-            wj, vj = joints[j].S
-            mass[i][j] = mass[j][i] = defs.let(_dot(wj, fn) + _dot(vj, ff))
+    # Axis-aligned frames (one sparse factor, no shift after it) transport cheaply: there
+    # the dots cost what they save (panda M 497 → 487 operations but 3 % slower).
+    general = any(len(j.rotations) > 1 or any(x != 0 for x in j.t) for j in joints)
+    mass = mass_matrix(defs, joints, composite, meeting_frame(n) if general else 0)
     lap("mass matrix")
 
     gravity_in_frame = []
