@@ -26,7 +26,7 @@ KG_EXTERN_C_BEGIN
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * Operations: 962. */
+ * Operations: 882. */
 void general7_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Christoffel Coriolis matrix C(q, qd).
@@ -34,7 +34,7 @@ void general7_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * Operations: 3175. */
+ * Operations: 2847. */
 void general7_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).
@@ -67,7 +67,7 @@ void general7_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RES
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * Operations: 2555. */
+ * Operations: 2475. */
 void general7_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).

@@ -15,12 +15,12 @@
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * CasADi: general7_casadi_mass_matrix_impl, 885 operations (1121 instructions). */
+ * CasADi: general7_casadi_mass_matrix_impl, 812 operations (1051 instructions). */
 void general7_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, p};
     casadi_real *res[1] = {out};
-    casadi_real w[78];
+    casadi_real w[82];
     (void) general7_casadi_mass_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -29,12 +29,12 @@ void general7_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_R
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * CasADi: general7_casadi_coriolis_matrix_impl, 2938 operations (3289 instructions). */
+ * CasADi: general7_casadi_coriolis_matrix_impl, 2657 operations (3026 instructions). */
 void general7_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[216];
+    casadi_real w[210];
     (void) general7_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -76,7 +76,7 @@ void general7_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double 
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[160];
+    casadi_real w[197];
     (void) general7_casadi_inverse_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -86,12 +86,12 @@ void general7_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double 
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * CasADi: general7_casadi_forward_dynamics_impl, 2285 operations (2622 instructions). */
+ * CasADi: general7_casadi_forward_dynamics_impl, 2212 operations (2557 instructions). */
 void general7_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[1] = {out};
-    casadi_real w[196];
+    casadi_real w[195];
     (void) general7_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -125,7 +125,7 @@ void general7_casadi_ntsm_torque(const double *KG_RESTRICT q, const double *KG_R
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[169];
+    casadi_real w[206];
     (void) general7_casadi_ntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -143,7 +143,7 @@ void general7_casadi_fntsm_torque(const double *KG_RESTRICT q, const double *KG_
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[169];
+    casadi_real w[206];
     (void) general7_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }
 

@@ -29,12 +29,12 @@ void panda_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_REST
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * CasADi: panda_casadi_coriolis_matrix_impl, 1659 operations (1888 instructions). */
+ * CasADi: panda_casadi_coriolis_matrix_impl, 1654 operations (1883 instructions). */
 void panda_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[164];
+    casadi_real w[165];
     (void) panda_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -269,7 +269,7 @@ void panda_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTR
  *   p[1]: runtime parameters (g)
  *   dtau_dq[49]: dtau_dq, shape 7x7
  *   dtau_dqd[49]: dtau_dqd, shape 7x7
- * CasADi: panda_casadi_inverse_dynamics_derivatives_impl, 6276 operations (6601 instructions). */
+ * CasADi: panda_casadi_inverse_dynamics_derivatives_impl, 6274 operations (6599 instructions). */
 void panda_casadi_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT dtau_dq, double *KG_RESTRICT dtau_dqd)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};

@@ -15,12 +15,12 @@
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * CasADi: panda_calibrated_casadi_mass_matrix_impl, 820 operations (1044 instructions). */
+ * CasADi: panda_calibrated_casadi_mass_matrix_impl, 784 operations (1014 instructions). */
 void panda_calibrated_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, p};
     casadi_real *res[1] = {out};
-    casadi_real w[76];
+    casadi_real w[82];
     (void) panda_calibrated_casadi_mass_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -29,12 +29,12 @@ void panda_calibrated_casadi_mass_matrix(const double *KG_RESTRICT q, const doub
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * CasADi: panda_calibrated_casadi_coriolis_matrix_impl, 2845 operations (3188 instructions). */
+ * CasADi: panda_calibrated_casadi_coriolis_matrix_impl, 2604 operations (2969 instructions). */
 void panda_calibrated_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[214];
+    casadi_real w[209];
     (void) panda_calibrated_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -56,7 +56,7 @@ void panda_calibrated_casadi_gravity(const double *KG_RESTRICT q, const double *
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[7]: h, shape 7
- * CasADi: panda_calibrated_casadi_nonlinear_effects_impl, 1105 operations (1301 instructions). */
+ * CasADi: panda_calibrated_casadi_nonlinear_effects_impl, 1104 operations (1300 instructions). */
 void panda_calibrated_casadi_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
@@ -71,12 +71,12 @@ void panda_calibrated_casadi_nonlinear_effects(const double *KG_RESTRICT q, cons
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: panda_calibrated_casadi_inverse_dynamics_impl, 1144 operations (1340 instructions). */
+ * CasADi: panda_calibrated_casadi_inverse_dynamics_impl, 1143 operations (1339 instructions). */
 void panda_calibrated_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[178];
+    casadi_real w[188];
     (void) panda_calibrated_casadi_inverse_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -86,12 +86,12 @@ void panda_calibrated_casadi_inverse_dynamics(const double *KG_RESTRICT q, const
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * CasADi: panda_calibrated_casadi_forward_dynamics_impl, 2188 operations (2510 instructions). */
+ * CasADi: panda_calibrated_casadi_forward_dynamics_impl, 2151 operations (2482 instructions). */
 void panda_calibrated_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[1] = {out};
-    casadi_real w[188];
+    casadi_real w[187];
     (void) panda_calibrated_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -120,12 +120,12 @@ void panda_calibrated_casadi_passivity_torque(const double *KG_RESTRICT q, const
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: panda_calibrated_casadi_ntsm_torque_impl, 1450 operations (1688 instructions). */
+ * CasADi: panda_calibrated_casadi_ntsm_torque_impl, 1449 operations (1687 instructions). */
 void panda_calibrated_casadi_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[195];
+    casadi_real w[205];
     (void) panda_calibrated_casadi_ntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -138,12 +138,12 @@ void panda_calibrated_casadi_ntsm_torque(const double *KG_RESTRICT q, const doub
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: panda_calibrated_casadi_fntsm_torque_impl, 1507 operations (1753 instructions). */
+ * CasADi: panda_calibrated_casadi_fntsm_torque_impl, 1506 operations (1752 instructions). */
 void panda_calibrated_casadi_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[197];
+    casadi_real w[207];
     (void) panda_calibrated_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }
 

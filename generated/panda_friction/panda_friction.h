@@ -34,7 +34,7 @@ void panda_friction_mass_matrix(const double *KG_RESTRICT q, const double *KG_RE
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * Operations: 1901. */
+ * Operations: 1865. */
 void panda_friction_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).

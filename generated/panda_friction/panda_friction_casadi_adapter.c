@@ -29,12 +29,12 @@ void panda_friction_casadi_mass_matrix(const double *KG_RESTRICT q, const double
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * CasADi: panda_friction_casadi_coriolis_matrix_impl, 1659 operations (1888 instructions). */
+ * CasADi: panda_friction_casadi_coriolis_matrix_impl, 1654 operations (1883 instructions). */
 void panda_friction_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[164];
+    casadi_real w[165];
     (void) panda_friction_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 

@@ -34,7 +34,7 @@ void puma560_dh_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRI
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[36]: C, shape 6x6
- * Operations: 1003. */
+ * Operations: 924. */
 void puma560_dh_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 /* Gravity torques G(q).

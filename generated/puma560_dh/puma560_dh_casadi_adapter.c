@@ -29,7 +29,7 @@ void puma560_dh_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[36]: C, shape 6x6
- * CasADi: puma560_dh_casadi_coriolis_matrix_impl, 869 operations (1010 instructions). */
+ * CasADi: puma560_dh_casadi_coriolis_matrix_impl, 799 operations (940 instructions). */
 void puma560_dh_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};

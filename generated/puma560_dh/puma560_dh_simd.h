@@ -58,7 +58,7 @@ KG_SIMD_LINK void puma560_dh_base_parameters_simd(const kg_vd *KG_RESTRICT pi, k
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void puma560_dh_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -219,7 +219,7 @@ KG_SIMD_LINK void puma560_dh_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Christoffel Coriolis matrix C(q, qd). */
 KG_SIMD_LINK void puma560_dh_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -305,23 +305,15 @@ KG_SIMD_LINK void puma560_dh_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, co
     const kg_vd _t7 = s_q2*s_q2;
     const kg_vd _t8 = c_q2*s_q2;
     const kg_vd _r84 = _r18 + 0.020299999999999999*_r19 - 0.15004999999999999*_r20;
-    const kg_vd _r87 = _r29*c_q3 - _r84*s_q3;
-    const kg_vd _r88 = _r29*s_q3 + _r84*c_q3;
-    const kg_vd _r90 = _r88 + 0.43180000000000002*_r19;
     const kg_vd _r95 = -0.00064216000000000001 - 0.43180000000000002*_r5;
     const kg_vd _r96 = -_r5*c_q4;
     const kg_vd _r97 = -_r5*s_q4;
     const kg_vd _r98 = -_r95*s_q4;
     const kg_vd _r100 = _r98 - 0.15004999999999999*_r4;
     const kg_vd _r102 = 0.020299999999999999*_r97 + 0.15004999999999999*_r96;
-    const kg_vd _r105 = _r100*c_q3 - _r102*s_q3;
-    const kg_vd _r106 = _r100*s_q3 + _r102*c_q3;
-    const kg_vd _r108 = _r106 + 0.43180000000000002*_r97;
     const kg_vd _r113 = -4.0000000000000003e-5*s_q5;
     const kg_vd _r114 = 4.0000000000000003e-5*c_q5;
     const kg_vd _r115 = _r113*c_q4;
-    const kg_vd _r117 = _r115*c_q3 - _r114*s_q3;
-    const kg_vd _r118 = _r114*c_q3 + _r115*s_q3;
     const kg_vd _r136 = qd1*s_q2;
     const kg_vd _r137 = c_q2*qd1;
     const kg_vd _t21 = 0.43180000000000002*_r137;
@@ -507,157 +499,141 @@ KG_SIMD_LINK void puma560_dh_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, co
     const kg_vd _t87 = c_q2*c_q2;
     const kg_vd _r594 = _r578*s_q2 + _r580*c_q2;
     const kg_vd _r597 = _t85 + _t86 + _r575*_t7 + _r583*_t87;
-    const kg_vd _r600 = -_r576 + _r137*_r58 - _r136*_r60;
-    const kg_vd _r601 = -_r579 + _r137*_r59 - _r136*_r62;
-    const kg_vd _r602 = -_r582 + _r137*_r60 - _r136*_r63;
-    const kg_vd _r609 = _r600*s_q2 + _r602*c_q2;
-    const kg_vd _r610 = -_r542 + _r161*_r36 - _r160*_r38 - _r34*_r442;
-    const kg_vd _r611 = -_r545 + _r161*_r37 + _r33*_r442 + _r35*_r443 - _r160*_r40;
-    const kg_vd _r612 = -_r548 + _r161*_r38 - _r160*_r41 - _r34*_r443;
-    const kg_vd _r613 = -_r552 + 6.0499999999999998*_r443 + _r160*_r34;
-    const kg_vd _r614 = -_r160*_r33 - _r161*_r35;
-    const kg_vd _r615 = _r550 - 6.0499999999999998*_r442 + _r161*_r34;
-    const kg_vd _r617 = _r613*s_q3 + _r615*c_q3;
-    const kg_vd _r618 = _r610*c_q3 - _r612*s_q3;
-    const kg_vd _r619 = _r610*s_q3 + _r612*c_q3;
-    const kg_vd _r620 = _r611 - 0.43180000000000002*_r617;
-    const kg_vd _r621 = _r619 + 0.43180000000000002*_r614;
-    const kg_vd _r622 = _r545 + _r136*_r52 - _r137*_r53;
-    const kg_vd _r626 = _r618*s_q2 + _r621*c_q2;
-    const kg_vd _r628 = -_r570*s_q2 - _r571*c_q2;
-    const kg_vd _r629 = _r510 + _r14*_r447 + _r15*_r188;
-    const kg_vd _r630 = _r513 + _r14*_r448 - _r17*_r187;
-    const kg_vd _r631 = _r507 + _r16*_r188 - _r4*_r447;
-    const kg_vd _r632 = -_r517 + 1.25*_r448 - _r14*_r187;
-    const kg_vd _r633 = _r516 - 1.25*_r447 - _r14*_r188;
-    const kg_vd _r634 = _r187*_r4;
-    const kg_vd _r635 = _r632*c_q4 - _r633*s_q4;
-    const kg_vd _r636 = _r632*s_q4 + _r633*c_q4;
-    const kg_vd _r637 = _r629*c_q4 - _r630*s_q4;
-    const kg_vd _r638 = _r629*s_q4 + _r630*c_q4;
-    const kg_vd _r639 = _r637 - 0.15004999999999999*_r634;
-    const kg_vd _r640 = _r638 - 0.020299999999999999*_r634;
-    const kg_vd _r641 = _r631 + 0.020299999999999999*_r636 + 0.15004999999999999*_r635;
-    const kg_vd _t89 = -_r540;
-    const kg_vd _r642 = _t89 + _r161*_r29 - _r160*_r84 - _r20*_r443;
-    const kg_vd _r644 = _r634*c_q3 + _r635*s_q3;
-    const kg_vd _r645 = _r639*c_q3 - _r641*s_q3;
-    const kg_vd _r646 = _r639*s_q3 + _r641*c_q3;
-    const kg_vd _r647 = _r640 - 0.43180000000000002*_r644;
-    const kg_vd _r648 = _r646 + 0.43180000000000002*_r636;
-    const kg_vd _r649 = _r539*c_q3 - _r507*s_q3;
-    const kg_vd _r650 = _r507*c_q3 + _r539*s_q3;
-    const kg_vd _r651 = _t89 + _r137*_r87 - _r136*_r90;
-    const kg_vd _r655 = _r645*s_q2 + _r648*c_q2;
-    const kg_vd _r657 = _r649*s_q2 + _r650*c_q2;
-    const kg_vd _r658 = -_r480 + 0.00054215999999999996*_r214;
-    const kg_vd _r659 = _t64 - _r474;
-    const kg_vd _r660 = -_r485 - 0.00033999999999999998*_r213;
-    const kg_vd _r661 = -_r488 + 0.43000000000000002*_r452;
-    const kg_vd _r662 = -0.00288*_r214;
-    const kg_vd _r663 = _r486 - 0.43000000000000002*_r451;
-    const kg_vd _r664 = _r661*c_q5 - _r663*s_q5;
-    const kg_vd _r665 = _r661*s_q5 + _r663*c_q5;
-    const kg_vd _r666 = _r658*c_q5 - _r660*s_q5;
-    const kg_vd _r667 = _r658*s_q5 + _r660*c_q5;
-    const kg_vd _r668 = _r666 - 0.43180000000000002*_r662;
-    const kg_vd _r669 = _r659 + 0.43180000000000002*_r664;
-    const kg_vd _r670 = -_r504 - _r187*_r95 - _r448*_r5;
-    const kg_vd _r671 = _r664*c_q4 - _r662*s_q4;
-    const kg_vd _r672 = _r662*c_q4 + _r664*s_q4;
-    const kg_vd _r673 = _r668*c_q4 - _r669*s_q4;
-    const kg_vd _r674 = _r668*s_q4 + _r669*c_q4;
-    const kg_vd _r675 = _r673 - 0.15004999999999999*_r665;
-    const kg_vd _r676 = _r674 - 0.020299999999999999*_r665;
-    const kg_vd _r677 = _r667 + 0.020299999999999999*_r672 + 0.15004999999999999*_r671;
-    const kg_vd _r678 = _r474*s_q4 - _r503*c_q4;
-    const kg_vd _r679 = -_r474*c_q4 - _r503*s_q4;
-    const kg_vd _t90 = -_r679;
-    const kg_vd _r680 = _t90 + _r100*_r161 + _r443*_r96 - _r102*_r160 - _r4*_r442;
-    const kg_vd _r682 = _r665*c_q3 + _r671*s_q3;
-    const kg_vd _r683 = _r675*c_q3 - _r677*s_q3;
-    const kg_vd _r684 = _r675*s_q3 + _r677*c_q3;
-    const kg_vd _r685 = _r676 - 0.43180000000000002*_r682;
-    const kg_vd _r686 = _r684 + 0.43180000000000002*_r672;
-    const kg_vd _r687 = _r504*s_q3 + _r678*c_q3;
-    const kg_vd _r688 = _r678*s_q3 - _r504*c_q3;
-    const kg_vd _r689 = _t90 + _r105*_r137 - _r108*_r136;
-    const kg_vd _r693 = _r683*s_q2 + _r686*c_q2;
-    const kg_vd _r695 = _r687*s_q2 + _r688*c_q2;
-    const kg_vd _r696 = _r457 + 0.00024215999999999999*_r232 + 0.00288*_r453;
-    const kg_vd _r697 = _r458 + 0.00288*_r454 - 0.00024215999999999999*_r231;
-    const kg_vd _r698 = _t65 - _r462;
-    const kg_vd _r699 = _r461 - 0.089999999999999997*_r453 - 0.00288*_r232;
-    const kg_vd _r700 = _r698*c_q6 - _r699*s_q6;
-    const kg_vd _r701 = _r698*s_q6 + _r699*c_q6;
-    const kg_vd _r702 = _r696*c_q6 - _r697*s_q6;
-    const kg_vd _r703 = _r696*s_q6 + _r697*c_q6;
-    const kg_vd _r704 = -_r479 - 4.0000000000000003e-5*_r213;
-    const kg_vd _r705 = _r700*c_q5;
-    const kg_vd _r706 = _r700*s_q5;
-    const kg_vd _r707 = _r702*c_q5;
-    const kg_vd _r708 = _r702*s_q5;
-    const kg_vd _r709 = _r707 - 0.43180000000000002*_r701;
-    const kg_vd _r710 = _r703 + 0.43180000000000002*_r705;
-    const kg_vd _r711 = _r478*c_q5;
-    const kg_vd _r712 = _r478*s_q5;
-    const kg_vd _r713 = _r712 + _r113*_r188;
-    const kg_vd _r714 = _r705*c_q4 - _r701*s_q4;
-    const kg_vd _r715 = _r701*c_q4 + _r705*s_q4;
-    const kg_vd _r716 = _r709*c_q4 - _r710*s_q4;
-    const kg_vd _r717 = _r709*s_q4 + _r710*c_q4;
-    const kg_vd _r718 = _r716 - 0.15004999999999999*_r706;
-    const kg_vd _r719 = _r717 - 0.020299999999999999*_r706;
-    const kg_vd _r720 = _r708 + 0.020299999999999999*_r715 + 0.15004999999999999*_r714;
-    const kg_vd _r721 = _r711*c_q4 - _r479*s_q4;
-    const kg_vd _r722 = _r479*c_q4 + _r711*s_q4;
-    const kg_vd _t91 = -_r722;
-    const kg_vd _r723 = _t91 + _r115*_r161 - _r114*_r160;
-    const kg_vd _r725 = _r706*c_q3 + _r714*s_q3;
-    const kg_vd _r726 = _r718*c_q3 - _r720*s_q3;
-    const kg_vd _r727 = _r718*s_q3 + _r720*c_q3;
-    const kg_vd _r728 = _r719 - 0.43180000000000002*_r725;
-    const kg_vd _r729 = _r727 + 0.43180000000000002*_r715;
-    const kg_vd _r730 = _r721*c_q3 - _r712*s_q3;
-    const kg_vd _r731 = _r712*c_q3 + _r721*s_q3;
-    const kg_vd _r732 = _t91 + _r117*_r137 - _r118*_r136;
-    const kg_vd _r736 = _r726*s_q2 + _r729*c_q2;
-    const kg_vd _r738 = _r730*s_q2 + _r731*c_q2;
+    const kg_vd _r600 = 0.43180000000000002*c_q2;
+    const kg_vd _r601 = c_q2*s_q3 + c_q3*s_q2;
+    const kg_vd _r602 = c_q2*c_q3 - s_q2*s_q3;
+    const kg_vd _r603 = 0.43180000000000002*s_q3;
+    const kg_vd _r604 = 0.43180000000000002*c_q3;
+    const kg_vd _r605 = -0.43180000000000002*_r136;
+    const kg_vd _r606 = -_r576 + _r137*_r58 - _r136*_r60;
+    const kg_vd _r607 = -_r579 + _r137*_r59 - _r136*_r62;
+    const kg_vd _r608 = -_r582 + _r137*_r60 - _r136*_r63;
+    const kg_vd _r612 = _r606*s_q2 + _r608*c_q2;
+    const kg_vd _r613 = -_r542 + _r161*_r36 - _r160*_r38 - _r34*_r442;
+    const kg_vd _t89 = _r160*_r40;
+    const kg_vd _t90 = _r161*_r37;
+    const kg_vd _r614 = _t90 - _r545 - _t89 + _r33*_r442 + _r35*_r443;
+    const kg_vd _r615 = -_r548 + _r161*_r38 - _r160*_r41 - _r34*_r443;
+    const kg_vd _r616 = -_r552 + 6.0499999999999998*_r443 + _r160*_r34;
+    const kg_vd _r617 = -_r160*_r33 - _r161*_r35;
+    const kg_vd _r618 = _r550 - 6.0499999999999998*_r442 + _r161*_r34;
+    const kg_vd _r619 = -_r614 + _r603*_r616 + _r604*_r618;
+    const kg_vd _r620 = _r545 + _t89 - _t90;
+    const kg_vd _r621 = _r600*_r617 + _r601*_r613 + _r602*_r615;
+    const kg_vd _r622 = -_r544*_r601 - _r546*_r602;
+    const kg_vd _r623 = _r510 + _r14*_r447 + _r15*_r188;
+    const kg_vd _r624 = _r513 + _r14*_r448 - _r17*_r187;
+    const kg_vd _r625 = _r507 + _r16*_r188 - _r4*_r447;
+    const kg_vd _r626 = -_r517 + 1.25*_r448 - _r14*_r187;
+    const kg_vd _r627 = _r516 - 1.25*_r447 - _r14*_r188;
+    const kg_vd _r628 = _r187*_r4;
+    const kg_vd _r629 = _r626*c_q4 - _r627*s_q4;
+    const kg_vd _r630 = _r626*s_q4 + _r627*c_q4;
+    const kg_vd _r631 = _r623*c_q4 - _r624*s_q4;
+    const kg_vd _r632 = _r623*s_q4 + _r624*c_q4;
+    const kg_vd _r633 = _r631 - 0.15004999999999999*_r628;
+    const kg_vd _r634 = _r632 - 0.020299999999999999*_r628;
+    const kg_vd _r635 = _r625 + 0.020299999999999999*_r630 + 0.15004999999999999*_r629;
+    const kg_vd _t91 = -_r540 + _r161*_r29 - _r160*_r84;
+    const kg_vd _r636 = _t91 - _r20*_r443;
+    const kg_vd _r637 = -_r634 + _r603*_r629 + _r604*_r628;
+    const kg_vd _r638 = _t91 + _r19*_r605;
+    const kg_vd _r639 = _r600*_r630 + _r601*_r633 + _r602*_r635;
+    const kg_vd _r640 = _r507*_r602 + _r539*_r601;
+    const kg_vd _r641 = -_r480 + 0.00054215999999999996*_r214;
+    const kg_vd _r642 = _t64 - _r474;
+    const kg_vd _r643 = -_r485 - 0.00033999999999999998*_r213;
+    const kg_vd _r644 = -_r488 + 0.43000000000000002*_r452;
+    const kg_vd _r645 = -0.00288*_r214;
+    const kg_vd _r646 = _r486 - 0.43000000000000002*_r451;
+    const kg_vd _r647 = _r644*c_q5 - _r646*s_q5;
+    const kg_vd _r648 = _r644*s_q5 + _r646*c_q5;
+    const kg_vd _r649 = _r641*c_q5 - _r643*s_q5;
+    const kg_vd _r650 = _r641*s_q5 + _r643*c_q5;
+    const kg_vd _r651 = _r649 - 0.43180000000000002*_r645;
+    const kg_vd _r652 = _r642 + 0.43180000000000002*_r647;
+    const kg_vd _r653 = -_r504 - _r187*_r95 - _r448*_r5;
+    const kg_vd _r654 = _r647*c_q4 - _r645*s_q4;
+    const kg_vd _r655 = _r645*c_q4 + _r647*s_q4;
+    const kg_vd _r656 = _r651*c_q4 - _r652*s_q4;
+    const kg_vd _r657 = _r651*s_q4 + _r652*c_q4;
+    const kg_vd _r658 = _r656 - 0.15004999999999999*_r648;
+    const kg_vd _r659 = _r657 - 0.020299999999999999*_r648;
+    const kg_vd _r660 = _r650 + 0.020299999999999999*_r655 + 0.15004999999999999*_r654;
+    const kg_vd _r661 = _r474*s_q4 - _r503*c_q4;
+    const kg_vd _r662 = -_r474*c_q4 - _r503*s_q4;
+    const kg_vd _t92 = -_r662 + _r100*_r161 - _r102*_r160;
+    const kg_vd _r663 = _t92 + _r443*_r96 - _r4*_r442;
+    const kg_vd _r664 = -_r659 + _r603*_r654 + _r604*_r648;
+    const kg_vd _r665 = _t92 + _r605*_r97;
+    const kg_vd _r666 = _r600*_r655 + _r601*_r658 + _r602*_r660;
+    const kg_vd _r667 = _r601*_r661 - _r504*_r602;
+    const kg_vd _r668 = _r457 + 0.00024215999999999999*_r232 + 0.00288*_r453;
+    const kg_vd _r669 = _r458 + 0.00288*_r454 - 0.00024215999999999999*_r231;
+    const kg_vd _r670 = _t65 - _r462;
+    const kg_vd _r671 = _r461 - 0.089999999999999997*_r453 - 0.00288*_r232;
+    const kg_vd _r672 = _r670*c_q6 - _r671*s_q6;
+    const kg_vd _r673 = _r670*s_q6 + _r671*c_q6;
+    const kg_vd _r674 = _r668*c_q6 - _r669*s_q6;
+    const kg_vd _r675 = _r668*s_q6 + _r669*c_q6;
+    const kg_vd _r676 = -_r479 - 4.0000000000000003e-5*_r213;
+    const kg_vd _r677 = _r672*c_q5;
+    const kg_vd _r678 = _r672*s_q5;
+    const kg_vd _r679 = _r674*c_q5;
+    const kg_vd _r680 = _r674*s_q5;
+    const kg_vd _r681 = _r679 - 0.43180000000000002*_r673;
+    const kg_vd _r682 = _r675 + 0.43180000000000002*_r677;
+    const kg_vd _r683 = _r478*c_q5;
+    const kg_vd _r684 = _r478*s_q5;
+    const kg_vd _r685 = _r684 + _r113*_r188;
+    const kg_vd _r686 = _r677*c_q4 - _r673*s_q4;
+    const kg_vd _r687 = _r673*c_q4 + _r677*s_q4;
+    const kg_vd _r688 = _r681*c_q4 - _r682*s_q4;
+    const kg_vd _r689 = _r681*s_q4 + _r682*c_q4;
+    const kg_vd _r690 = _r688 - 0.15004999999999999*_r678;
+    const kg_vd _r691 = _r689 - 0.020299999999999999*_r678;
+    const kg_vd _r692 = _r680 + 0.020299999999999999*_r687 + 0.15004999999999999*_r686;
+    const kg_vd _r693 = _r683*c_q4 - _r479*s_q4;
+    const kg_vd _r694 = _r479*c_q4 + _r683*s_q4;
+    const kg_vd _r695 = -_r694 + _r115*_r161 - _r114*_r160;
+    const kg_vd _r696 = -_r691 + _r603*_r686 + _r604*_r678;
+    const kg_vd _r697 = _r600*_r687 + _r601*_r690 + _r602*_r692;
+    const kg_vd _r698 = _r601*_r693 + _r602*_r684;
     out[0] = _r597;
-    out[1] = _r609;
-    out[2] = _r626;
-    out[3] = _r655;
-    out[4] = _r693;
-    out[5] = _r736;
+    out[1] = _r612;
+    out[2] = _r621;
+    out[3] = _r639;
+    out[4] = _r666;
+    out[5] = _r697;
     out[6] = -_r594;
-    out[7] = -_r601;
-    out[8] = -_r620;
-    out[9] = -_r647;
-    out[10] = -_r685;
-    out[11] = -_r728;
-    out[12] = _r628;
-    out[13] = _r622;
-    out[14] = -_r611;
-    out[15] = -_r640;
-    out[16] = -_r676;
-    out[17] = -_r719;
-    out[18] = _r657;
-    out[19] = _r651;
-    out[20] = _r642;
-    out[21] = _r631;
-    out[22] = _r667;
-    out[23] = _r708;
-    out[24] = _r695;
-    out[25] = _r689;
-    out[26] = _r680;
-    out[27] = _r670;
-    out[28] = -_r659;
-    out[29] = -_r703;
-    out[30] = _r738;
-    out[31] = _r732;
-    out[32] = _r723;
-    out[33] = _r713;
-    out[34] = _r704;
+    out[7] = -_r607;
+    out[8] = _r619;
+    out[9] = _r637;
+    out[10] = _r664;
+    out[11] = _r696;
+    out[12] = _r622;
+    out[13] = _r620;
+    out[14] = -_r614;
+    out[15] = -_r634;
+    out[16] = -_r659;
+    out[17] = -_r691;
+    out[18] = _r640;
+    out[19] = _r638;
+    out[20] = _r636;
+    out[21] = _r625;
+    out[22] = _r650;
+    out[23] = _r680;
+    out[24] = _r667;
+    out[25] = _r665;
+    out[26] = _r663;
+    out[27] = _r653;
+    out[28] = -_r642;
+    out[29] = -_r675;
+    out[30] = _r698;
+    out[31] = _r695;
+    out[32] = _r695;
+    out[33] = _r685;
+    out[34] = _r676;
     out[35] = kg_vset(0);
 }
 #endif
@@ -961,7 +937,7 @@ KG_SIMD_LINK void puma560_dh_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void puma560_dh_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1227,7 +1203,7 @@ KG_SIMD_LINK void puma560_dh_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, c
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T. */
 KG_SIMD_LINK void puma560_dh_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1633,7 +1609,7 @@ KG_SIMD_LINK void puma560_dh_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, c
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
 KG_SIMD_LINK void puma560_dh_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2723,7 +2699,7 @@ KG_SIMD_LINK void puma560_dh_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void puma560_dh_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -2801,7 +2777,7 @@ KG_SIMD_LINK void puma560_dh_forward_kinematics_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void puma560_dh_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3037,7 +3013,7 @@ KG_SIMD_LINK void puma560_dh_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void puma560_dh_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3139,7 +3115,7 @@ KG_SIMD_LINK void puma560_dh_jacobian_local_world_aligned_simd(const kg_vd *KG_R
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void puma560_dh_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -3961,7 +3937,7 @@ KG_SIMD_LINK void puma560_dh_regressor_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Standard parameters pi of the description (60): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void puma560_dh_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4553,7 +4529,7 @@ KG_SIMD_LINK void puma560_dh_base_regressor_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Base parameters pi_b = pi1 + K pi2 (36 of 60; K exact). */
 KG_SIMD_LINK void puma560_dh_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {

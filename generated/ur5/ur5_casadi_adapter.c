@@ -29,7 +29,7 @@ void ur5_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRI
  *   qd[6]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[36]: C, shape 6x6
- * CasADi: ur5_casadi_coriolis_matrix_impl, 898 operations (1029 instructions). */
+ * CasADi: ur5_casadi_coriolis_matrix_impl, 810 operations (940 instructions). */
 void ur5_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};

@@ -58,7 +58,7 @@ KG_SIMD_LINK void ur5_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *K
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void ur5_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -231,7 +231,7 @@ KG_SIMD_LINK void ur5_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Christoffel Coriolis matrix C(q, qd). */
 KG_SIMD_LINK void ur5_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -327,26 +327,14 @@ KG_SIMD_LINK void ur5_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_
     const kg_vd _r61 = 0.92379890921100018 + _r49 + _r54;
     const kg_vd _t16 = s_q2*s_q2;
     const kg_vd _t17 = c_q2*s_q2;
-    const kg_vd _r79 = _t13;
-    const kg_vd _r88 = _t8 - _r23*s_q3;
-    const kg_vd _r89 = -_t7 - _r23*c_q3;
-    const kg_vd _r90 = _t12 + _r34*c_q3;
-    const kg_vd _r91 = _t11 - _r34*s_q3;
-    const kg_vd _r92 = _r90 - 0.1197*_r89;
-    const kg_vd _r94 = _r91 + 0.1197*_r88;
     const kg_vd _r101 = -_r17*c_q4 - _r8*s_q4;
     const kg_vd _r102 = _r17*s_q4 - _r8*c_q4;
-    const kg_vd _r103 = _r101*c_q3 + _r102*s_q3;
-    const kg_vd _r104 = _r102*c_q3 - _r101*s_q3;
     const kg_vd _r107 = 0.0171364731454*s_q5;
     const kg_vd _r109 = _r107*c_q4;
     const kg_vd _r110 = -_r107*s_q4;
-    const kg_vd _r111 = _r109*c_q3 + _r110*s_q3;
-    const kg_vd _r112 = _r110*c_q3 - _r109*s_q3;
     const kg_vd _r131 = -qd1*s_q2;
     const kg_vd _r132 = c_q2*qd1;
-    const kg_vd _t34 = -0.1197*_r131;
-    const kg_vd _t37 = 0.42499999999999999*_r132;
+    const kg_vd _t33 = -0.1197*_r131;
     const kg_vd _r154 = _r131*c_q3 - _r132*s_q3;
     const kg_vd _r155 = _r131*s_q3 + _r132*c_q3;
     const kg_vd _r158 = qd2 + qd3;
@@ -366,10 +354,12 @@ KG_SIMD_LINK void ur5_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_
     const kg_vd _r436 = _r435*c_q2;
     const kg_vd _r437 = _r435*s_q2;
     const kg_vd _r438 = _r436 + 0.1197*_r132;
-    const kg_vd _r439 = _t37;
-    const kg_vd _r440 = _r437 + _t34 - 0.42499999999999999*qd2;
-    const kg_vd _r441 = _r438*c_q3 - _r440*s_q3;
-    const kg_vd _r442 = _r438*s_q3 + _r440*c_q3;
+    const kg_vd _r439 = 0.42499999999999999*_r132;
+    const kg_vd _r440 = _r437 + _t33 - 0.42499999999999999*qd2;
+    const kg_vd _t75 = _r438*c_q3;
+    const kg_vd _r441 = _t75 - _r440*s_q3;
+    const kg_vd _t76 = _r438*s_q3;
+    const kg_vd _r442 = _t76 + _r440*c_q3;
     const kg_vd _r443 = _r439 + _t49;
     const kg_vd _r444 = _r442 - 0.39225000000000004*_r158;
     const kg_vd _r445 = _r441*c_q4 - _r444*s_q4;
@@ -387,8 +377,8 @@ KG_SIMD_LINK void ur5_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_
     const kg_vd _r457 = 0.00022547314540000141*_r222;
     const kg_vd _r458 = 0.016910999999999999*_r226;
     const kg_vd _r459 = -0.016910999999999999*_r222;
-    const kg_vd _t75 = 0.18790000000000001*_r453;
-    const kg_vd _r460 = _t75;
+    const kg_vd _t77 = 0.18790000000000001*_r453;
+    const kg_vd _r460 = _t77;
     const kg_vd _r461 = 0.18790000000000001*_r452;
     const kg_vd _r462 = 0.18790000000000001*_r454;
     const kg_vd _r463 = 0.10971*_r205;
@@ -402,21 +392,21 @@ KG_SIMD_LINK void ur5_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_
     const kg_vd _r471 = _r460*c_q6 + _r462*s_q6;
     const kg_vd _r472 = _r462*c_q6 - _r460*s_q6;
     const kg_vd _r473 = _r456*_t1 + _r458*_t1;
-    const kg_vd _t76 = _r455*c_q6;
-    const kg_vd _r474 = _t76 + _r459*s_q6;
-    const kg_vd _t77 = c_q6*c_q6;
-    const kg_vd _r475 = _r456*_t77 - _r458*_t0;
-    const kg_vd _r476 = -_t76 + _r457*s_q6;
-    const kg_vd _t78 = _r455*s_q6;
-    const kg_vd _r477 = _t78 + _r457*c_q6;
-    const kg_vd _r478 = _r458*_t77 - _r456*_t0;
-    const kg_vd _r479 = -_t78 + _r459*c_q6;
-    const kg_vd _t79 = -0.094649999999999998*_r472;
-    const kg_vd _r480 = _r473 + _t79;
+    const kg_vd _t78 = _r455*c_q6;
+    const kg_vd _r474 = _t78 + _r459*s_q6;
+    const kg_vd _t79 = c_q6*c_q6;
+    const kg_vd _r475 = _r456*_t79 - _r458*_t0;
+    const kg_vd _r476 = -_t78 + _r457*s_q6;
+    const kg_vd _t80 = _r455*s_q6;
+    const kg_vd _r477 = _t80 + _r457*c_q6;
+    const kg_vd _r478 = _r458*_t79 - _r456*_t0;
+    const kg_vd _r479 = -_t80 + _r459*c_q6;
+    const kg_vd _t81 = -0.094649999999999998*_r472;
+    const kg_vd _r480 = _r473 + _t81;
     const kg_vd _r481 = _r463 + _r474;
     const kg_vd _r482 = _r464 + _r475 + 0.094649999999999998*_r471;
     const kg_vd _r483 = _r476 - _r463;
-    const kg_vd _r484 = _t79;
+    const kg_vd _r484 = _t81;
     const kg_vd _r485 = _r465 + _r477 + 0.094649999999999998*_r461;
     const kg_vd _r486 = _r466 + _r478;
     const kg_vd _r487 = _r467 + _r479;
@@ -433,27 +423,27 @@ KG_SIMD_LINK void ur5_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_
     const kg_vd _r498 = 1.2190000000000001*_r446;
     const kg_vd _r499 = _r488*c_q5 + _r489*s_q5;
     const kg_vd _r500 = _r489*c_q5 - _r488*s_q5;
-    const kg_vd _t80 = _r483*_t3;
-    const kg_vd _t81 = _r481*_t3;
-    const kg_vd _t82 = c_q5*c_q5;
-    const kg_vd _r501 = _t80 + _t81 + _r480*_t82 + _r484*_t2;
-    const kg_vd _t83 = _r484*_t3 - _r480*_t3;
-    const kg_vd _r502 = _t83 + _r481*_t82 - _r483*_t2;
+    const kg_vd _t82 = _r483*_t3;
+    const kg_vd _t83 = _r481*_t3;
+    const kg_vd _t84 = c_q5*c_q5;
+    const kg_vd _r501 = _t82 + _t83 + _r480*_t84 + _r484*_t2;
+    const kg_vd _t85 = _r484*_t3 - _r480*_t3;
+    const kg_vd _r502 = _t85 + _r481*_t84 - _r483*_t2;
     const kg_vd _r503 = _r482*c_q5 + _r485*s_q5;
-    const kg_vd _r504 = _t83 + _r483*_t82 - _r481*_t2;
-    const kg_vd _r505 = -_t80 - _t81 + _r480*_t2 + _r484*_t82;
+    const kg_vd _r504 = _t85 + _r483*_t84 - _r481*_t2;
+    const kg_vd _r505 = -_t82 - _t83 + _r480*_t2 + _r484*_t84;
     const kg_vd _r506 = _r485*c_q5 - _r482*s_q5;
     const kg_vd _r507 = _r486*c_q5 + _r487*s_q5;
     const kg_vd _r508 = _r487*c_q5 - _r486*s_q5;
-    const kg_vd _t84 = 0.092999999999999999*_r500;
-    const kg_vd _r509 = _r501 + _t84;
+    const kg_vd _t86 = 0.092999999999999999*_r500;
+    const kg_vd _r509 = _r501 + _t86;
     const kg_vd _r510 = _r491 + _r502 - 0.092999999999999999*_r499;
     const kg_vd _r511 = _r492 + _r503;
     const kg_vd _r512 = _r504 - _r491;
     const kg_vd _r513 = _r493 + _r506;
     const kg_vd _r514 = _r494 + _r507;
     const kg_vd _r515 = _r495 + _r508 - 0.092999999999999999*_r490;
-    const kg_vd _r516 = _t84 - _r473;
+    const kg_vd _r516 = _t86 - _r473;
     const kg_vd _r517 = _r496 + _r499;
     const kg_vd _r518 = _r497 + _r500;
     const kg_vd _r519 = _r490 + _r498;
@@ -468,27 +458,27 @@ KG_SIMD_LINK void ur5_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_
     const kg_vd _r528 = 2.2749999999999999*_r442 - 0.5687500000000001*_r158;
     const kg_vd _r529 = _r517*c_q4 + _r519*s_q4;
     const kg_vd _r530 = _r519*c_q4 - _r517*s_q4;
-    const kg_vd _t85 = _r514*_t5;
-    const kg_vd _t86 = _r511*_t5;
-    const kg_vd _t87 = c_q4*c_q4;
-    const kg_vd _r531 = _t85 + _t86 + _r509*_t87 + _r516*_t4;
+    const kg_vd _t87 = _r514*_t5;
+    const kg_vd _t88 = _r511*_t5;
+    const kg_vd _t89 = c_q4*c_q4;
+    const kg_vd _r531 = _t87 + _t88 + _r509*_t89 + _r516*_t4;
     const kg_vd _r532 = _r510*c_q4 + _r515*s_q4;
-    const kg_vd _t88 = _r516*_t5 - _r509*_t5;
-    const kg_vd _r533 = _t88 + _r511*_t87 - _r514*_t4;
+    const kg_vd _t90 = _r516*_t5 - _r509*_t5;
+    const kg_vd _r533 = _t90 + _r511*_t89 - _r514*_t4;
     const kg_vd _r534 = _r512*c_q4 + _r513*s_q4;
     const kg_vd _r535 = _r513*c_q4 - _r512*s_q4;
-    const kg_vd _r536 = _t88 + _r514*_t87 - _r511*_t4;
+    const kg_vd _r536 = _t90 + _r514*_t89 - _r511*_t4;
     const kg_vd _r537 = _r515*c_q4 - _r510*s_q4;
-    const kg_vd _r538 = -_t85 - _t86 + _r509*_t4 + _r516*_t87;
+    const kg_vd _r538 = -_t87 - _t88 + _r509*_t4 + _r516*_t89;
     const kg_vd _r539 = _r520 + _r532;
     const kg_vd _r540 = _r521 + _r533;
     const kg_vd _r541 = _r522 + _r534 - 0.39225000000000004*_r518;
-    const kg_vd _t89 = _r523 + 0.39225000000000004*_r529;
-    const kg_vd _r542 = _r505 + _t89;
+    const kg_vd _t91 = _r523 + 0.39225000000000004*_r529;
+    const kg_vd _r542 = _r505 + _t91;
     const kg_vd _r543 = _r524 + _r535;
     const kg_vd _r544 = _r525 + _r536 - 0.39225000000000004*_r530;
     const kg_vd _r545 = _r537 - _r524;
-    const kg_vd _r546 = _r538 + _t89;
+    const kg_vd _r546 = _r538 + _t91;
     const kg_vd _r547 = _r526 + _r529;
     const kg_vd _r548 = _r518 + _r527;
     const kg_vd _r549 = _r528 + _r530;
@@ -503,212 +493,187 @@ KG_SIMD_LINK void ur5_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_
     const kg_vd _r558 = 8.3930000000000007*_r437 - 2.3500400000000004*qd2;
     const kg_vd _r559 = _r547*c_q3 + _r549*s_q3;
     const kg_vd _r560 = _r549*c_q3 - _r547*s_q3;
-    const kg_vd _t90 = _r544*_t10;
-    const kg_vd _t91 = _r540*_t10;
-    const kg_vd _t92 = c_q3*c_q3;
-    const kg_vd _r561 = _t90 + _t91 + _r531*_t92 + _r546*_t9;
+    const kg_vd _t92 = _r544*_t10;
+    const kg_vd _t93 = _r540*_t10;
+    const kg_vd _t94 = c_q3*c_q3;
+    const kg_vd _r561 = _t92 + _t93 + _r531*_t94 + _r546*_t9;
     const kg_vd _r562 = _r539*c_q3 + _r545*s_q3;
-    const kg_vd _t93 = _r546*_t10 - _r531*_t10;
-    const kg_vd _r563 = _t93 + _r540*_t92 - _r544*_t9;
+    const kg_vd _t95 = _r546*_t10 - _r531*_t10;
+    const kg_vd _r563 = _t95 + _r540*_t94 - _r544*_t9;
     const kg_vd _r564 = _r541*c_q3 + _r543*s_q3;
     const kg_vd _r565 = _r543*c_q3 - _r541*s_q3;
-    const kg_vd _r566 = _t93 + _r544*_t92 - _r540*_t9;
+    const kg_vd _r566 = _t95 + _r544*_t94 - _r540*_t9;
     const kg_vd _r567 = _r545*c_q3 - _r539*s_q3;
-    const kg_vd _r568 = -_t90 - _t91 + _r531*_t9 + _r546*_t92;
-    const kg_vd _t94 = -0.1197*_r548;
-    const kg_vd _r569 = _r561 + _t94;
+    const kg_vd _r568 = -_t92 - _t93 + _r531*_t9 + _r546*_t94;
+    const kg_vd _t96 = -0.1197*_r548;
+    const kg_vd _r569 = _r561 + _t96;
     const kg_vd _r570 = _r550 + _r562 + 0.1197*_r559;
     const kg_vd _r571 = _r551 + _r563;
     const kg_vd _r572 = _r552 + _r564 - 0.42499999999999999*_r548;
-    const kg_vd _t95 = _r553 + 0.42499999999999999*_r559;
-    const kg_vd _r573 = _r542 + _t95;
+    const kg_vd _t97 = _r553 + 0.42499999999999999*_r559;
+    const kg_vd _r573 = _r542 + _t97;
     const kg_vd _r574 = _r554 + _r565;
     const kg_vd _r575 = _r555 + _r566 - 0.42499999999999999*_r560;
     const kg_vd _r576 = _r567 - _r554 + 0.1197*_r560;
-    const kg_vd _r577 = _r568 + _t94 + _t95;
+    const kg_vd _r577 = _r568 + _t96 + _t97;
     const kg_vd _r578 = _r556 + _r559;
     const kg_vd _r579 = _r548 + _r557;
     const kg_vd _r580 = _r558 + _r560;
-    const kg_vd _t96 = _r575*_t17;
-    const kg_vd _t97 = _r571*_t17;
-    const kg_vd _t98 = c_q2*c_q2;
+    const kg_vd _t100 = c_q2*c_q2;
+    const kg_vd _t98 = _r575*_t17;
+    const kg_vd _t99 = _r571*_t17;
     const kg_vd _r588 = _r574*c_q2 - _r572*s_q2;
-    const kg_vd _r591 = -_t96 - _t97 + _r569*_t16 + _r577*_t98;
-    const kg_vd _t100 = 0.13585*_r579;
-    const kg_vd _r596 = _r591 + _t100;
-    const kg_vd _r597 = _r570 - 0.45579603000000001*_r436 + _r131*_r58 - _r132*_r56;
-    const kg_vd _t101 = _r131*_r60 - _r43*_r437;
-    const kg_vd _r598 = _r573 + _t101 - _r132*_r57 - _r436*_r55;
-    const kg_vd _r599 = _r576 - 0.45579603000000001*_r437 + _r131*_r61 - _r132*_r58;
-    const kg_vd _r600 = _r580 + 0.45579603000000001*_r131 - 13.293900000000001*_r437;
-    const kg_vd _r602 = -_r578 + 13.293900000000001*_r436 + 0.45579603000000001*_r132;
-    const kg_vd _r603 = _r600*c_q2 + _r602*s_q2;
-    const kg_vd _r606 = _r599*c_q2 - _r597*s_q2;
-    const kg_vd _r608 = _r606 - 0.13585*_r603;
-    const kg_vd _r609 = _r539 + 0.13084170000000001*_r441 + _r154*_r39 - _r155*_r37;
-    const kg_vd _t102 = _r154*_r33 - _r24*_r442;
-    const kg_vd _r610 = _r542 + _t102 - _r155*_r38 - _r36*_r441;
-    const kg_vd _r611 = _r545 + 0.13084170000000001*_r442 + _r154*_r41 - _r155*_r39;
-    const kg_vd _r612 = _r549 - 4.9009000000000001*_r442 - 0.13084170000000001*_r154;
-    const kg_vd _r613 = _r154*_r36 + _r155*_r24;
-    const kg_vd _r614 = -_r547 + 4.9009000000000001*_r441 - 0.13084170000000001*_r155;
-    const kg_vd _r615 = _r612*c_q3 + _r614*s_q3;
-    const kg_vd _r616 = _r614*c_q3 - _r612*s_q3;
-    const kg_vd _r617 = _r609*c_q3 + _r611*s_q3;
-    const kg_vd _r618 = _r611*c_q3 - _r609*s_q3;
-    const kg_vd _r619 = _r617 - 0.1197*_r616;
-    const kg_vd _r620 = _r610 - 0.42499999999999999*_r616;
-    const kg_vd _r621 = _r618 + 0.1197*_r615 + 0.42499999999999999*_r613;
-    const kg_vd _r622 = _r542 + _t101 - _r132*_r79 - _r42*_r436;
-    const kg_vd _r623 = _r615*c_q2 + _r616*s_q2;
-    const kg_vd _r626 = _r621*c_q2 - _r619*s_q2;
-    const kg_vd _r628 = _r626 - 0.13585*_r623;
-    const kg_vd _r630 = _r565*c_q2 - _r564*s_q2;
-    const kg_vd _r631 = _r510 + 0.13084170000000001*_r445 + _r17*_r180 - _r181*_r19;
-    const kg_vd _r632 = _r505 + 0.017784735000000001*_r446 + _r180*_r21 - _r16*_r181;
-    const kg_vd _t103 = _r17*_r181;
-    const kg_vd _r633 = _r515 - _t103 + 0.13084170000000001*_r446 + _r180*_r22;
-    const kg_vd _r634 = _r519 - 2.6259000000000002*_r446 - 0.13084170000000001*_r180;
-    const kg_vd _r635 = -0.017784735000000001*_r181;
-    const kg_vd _r636 = -_r517 + 2.6259000000000002*_r445 - 0.13084170000000001*_r181;
-    const kg_vd _r637 = _r634*c_q4 + _r636*s_q4;
-    const kg_vd _r638 = _r636*c_q4 - _r634*s_q4;
-    const kg_vd _r639 = _r631*c_q4 + _r633*s_q4;
-    const kg_vd _r640 = _r633*c_q4 - _r631*s_q4;
-    const kg_vd _r641 = _r632 - 0.39225000000000004*_r638;
-    const kg_vd _r642 = _r640 + 0.39225000000000004*_r635;
-    const kg_vd _r643 = _r505 + _t102 - _r155*_r34 - _r23*_r441;
-    const kg_vd _r644 = _r637*c_q3 + _r638*s_q3;
-    const kg_vd _r645 = _r638*c_q3 - _r637*s_q3;
-    const kg_vd _r646 = _r639*c_q3 + _r642*s_q3;
-    const kg_vd _r647 = _r642*c_q3 - _r639*s_q3;
-    const kg_vd _r648 = _r646 - 0.1197*_r645;
-    const kg_vd _r649 = _r641 - 0.42499999999999999*_r645;
-    const kg_vd _r650 = _r647 + 0.1197*_r644 + 0.42499999999999999*_r635;
-    const kg_vd _r651 = _r534*c_q3 + _r535*s_q3;
-    const kg_vd _r652 = _r535*c_q3 - _r534*s_q3;
-    const kg_vd _r653 = _r505 + _r131*_r94 + _r436*_r89 - _r132*_r92 - _r437*_r88;
-    const kg_vd _r654 = _r644*c_q2 + _r645*s_q2;
-    const kg_vd _r657 = _r650*c_q2 - _r648*s_q2;
-    const kg_vd _r659 = _r657 - 0.13585*_r654;
-    const kg_vd _r661 = _r652*c_q2 - _r651*s_q2;
-    const kg_vd _r662 = -_r482 + 0.017784735000000001*_r449 - _r202*_r7;
-    const kg_vd _r663 = -_r485 + 0.12999255384415001*_r201 + 0.017784735000000001*_r450;
-    const kg_vd _r664 = _r473 - _r202*_r6;
-    const kg_vd _r665 = _r489 - 1.4069000000000001*_r450 - 0.017784735000000001*_r201;
-    const kg_vd _r666 = -_r488 + 1.4069000000000001*_r449 - 0.017784735000000001*_r202;
-    const kg_vd _r667 = _r665*c_q5 + _r666*s_q5;
-    const kg_vd _r668 = _r666*c_q5 - _r665*s_q5;
-    const kg_vd _r669 = _r662*c_q5 + _r663*s_q5;
-    const kg_vd _r670 = _r663*c_q5 - _r662*s_q5;
-    const kg_vd _r671 = _r664 - 0.092999999999999999*_r667;
-    const kg_vd _t104 = -_r508;
-    const kg_vd _r672 = _t103 + _t104 - _r180*_r8;
-    const kg_vd _r673 = _r667*c_q4;
-    const kg_vd _r674 = -_r667*s_q4;
-    const kg_vd _r675 = _r669*c_q4 + _r671*s_q4;
-    const kg_vd _r676 = _r671*c_q4 - _r669*s_q4;
-    const kg_vd _r677 = _r670 - 0.39225000000000004*_r674;
-    const kg_vd _r678 = _r676 + 0.39225000000000004*_r668;
-    const kg_vd _r679 = _r473*s_q4 - _r507*c_q4;
-    const kg_vd _r680 = _r473*c_q4 + _r507*s_q4;
-    const kg_vd _r681 = _t104 + _r102*_r154 - _r101*_r155;
-    const kg_vd _r682 = _r673*c_q3 + _r674*s_q3;
-    const kg_vd _r683 = _r674*c_q3 - _r673*s_q3;
-    const kg_vd _r684 = _r675*c_q3 + _r678*s_q3;
-    const kg_vd _r685 = _r678*c_q3 - _r675*s_q3;
-    const kg_vd _r686 = _r684 - 0.1197*_r683;
-    const kg_vd _r687 = _r677 - 0.42499999999999999*_r683;
-    const kg_vd _r688 = _r685 + 0.1197*_r682 + 0.42499999999999999*_r668;
-    const kg_vd _r689 = _r679*c_q3 + _r680*s_q3;
-    const kg_vd _r690 = _r680*c_q3 - _r679*s_q3;
-    const kg_vd _r691 = _t104 + _r104*_r131 - _r103*_r132;
-    const kg_vd _r692 = _r682*c_q2 + _r683*s_q2;
-    const kg_vd _r695 = _r688*c_q2 - _r686*s_q2;
-    const kg_vd _r697 = _r695 - 0.13585*_r692;
-    const kg_vd _r699 = _r690*c_q2 - _r689*s_q2;
-    const kg_vd _r700 = _r455 - 0.0171364731454*_r223;
-    const kg_vd _r701 = _r459 + 0.033821999999999998*_r222;
-    const kg_vd _r702 = _r462 - 0.18790000000000001*_r454;
-    const kg_vd _r703 = _t75 - _r460;
-    const kg_vd _r704 = _r702*c_q6 + _r703*s_q6;
-    const kg_vd _r705 = _r703*c_q6 - _r702*s_q6;
-    const kg_vd _r706 = _r700*c_q6 + _r701*s_q6;
-    const kg_vd _r707 = _r701*c_q6 - _r700*s_q6;
-    const kg_vd _r708 = -0.094649999999999998*_r704;
-    const kg_vd _r709 = -_r477 + 0.0171364731454*_r201;
-    const kg_vd _r710 = _r704*c_q5;
-    const kg_vd _r711 = -_r704*s_q5;
-    const kg_vd _r712 = _r706*c_q5 + _r708*s_q5;
-    const kg_vd _r713 = _r708*c_q5 - _r706*s_q5;
-    const kg_vd _r714 = _r712 + 0.092999999999999999*_r705;
-    const kg_vd _r715 = _r707 - 0.092999999999999999*_r710;
-    const kg_vd _r716 = _r476*c_q5;
-    const kg_vd _r717 = -_r476*s_q5;
-    const kg_vd _r718 = _r717 - _r107*_r181;
-    const kg_vd _r719 = _r705*s_q4 + _r710*c_q4;
-    const kg_vd _r720 = _r705*c_q4 - _r710*s_q4;
-    const kg_vd _r721 = _r714*c_q4 + _r715*s_q4;
-    const kg_vd _r722 = _r715*c_q4 - _r714*s_q4;
-    const kg_vd _r723 = _r713 - 0.39225000000000004*_r720;
-    const kg_vd _r724 = _r722 + 0.39225000000000004*_r711;
-    const kg_vd _r725 = _r477*s_q4 + _r716*c_q4;
-    const kg_vd _r726 = _r477*c_q4 - _r716*s_q4;
-    const kg_vd _r727 = _r717 + _r110*_r154 - _r109*_r155;
-    const kg_vd _r728 = _r719*c_q3 + _r720*s_q3;
-    const kg_vd _r729 = _r720*c_q3 - _r719*s_q3;
-    const kg_vd _r730 = _r721*c_q3 + _r724*s_q3;
-    const kg_vd _r731 = _r724*c_q3 - _r721*s_q3;
-    const kg_vd _r732 = _r730 - 0.1197*_r729;
-    const kg_vd _r733 = _r723 - 0.42499999999999999*_r729;
-    const kg_vd _r734 = _r731 + 0.1197*_r728 + 0.42499999999999999*_r711;
-    const kg_vd _r735 = _r725*c_q3 + _r726*s_q3;
-    const kg_vd _r736 = _r726*c_q3 - _r725*s_q3;
-    const kg_vd _r737 = _r717 + _r112*_r131 - _r111*_r132;
-    const kg_vd _r738 = _r728*c_q2 + _r729*s_q2;
-    const kg_vd _r741 = _r734*c_q2 - _r732*s_q2;
-    const kg_vd _r743 = _r741 - 0.13585*_r738;
-    const kg_vd _r745 = _r736*c_q2 - _r735*s_q2;
+    const kg_vd _r591 = -_t98 - _t99 + _r569*_t16 + _r577*_t100;
+    const kg_vd _t102 = 0.13585*_r579;
+    const kg_vd _r596 = _r591 + _t102;
+    const kg_vd _r597 = -0.13585*c_q2;
+    const kg_vd _r598 = -0.13585*s_q2;
+    const kg_vd _r599 = _r597 + 0.1197*c_q2;
+    const kg_vd _r600 = 0.42499999999999999*c_q2;
+    const kg_vd _r601 = _r598 + 0.1197*s_q2;
+    const kg_vd _r602 = -c_q2*s_q3 - c_q3*s_q2;
+    const kg_vd _r603 = c_q2*c_q3 - s_q2*s_q3;
+    const kg_vd _r604 = _r599*c_q3 - _r601*s_q3;
+    const kg_vd _r605 = _r599*s_q3 + _r601*c_q3;
+    const kg_vd _r606 = 0.42499999999999999*s_q3;
+    const kg_vd _r607 = -0.42499999999999999*c_q3;
+    const kg_vd _r608 = -_r437 + 0.1197*_r131;
+    const kg_vd _r610 = -_t76 + _r608*c_q3;
+    const kg_vd _r611 = _t75 + _r608*s_q3;
+    const kg_vd _r612 = _r570 - 0.45579603000000001*_r436 + _r131*_r58 - _r132*_r56;
+    const kg_vd _r613 = _r573 + _r131*_r60 - _r132*_r57 - _r43*_r437 - _r436*_r55;
+    const kg_vd _r614 = _r576 - 0.45579603000000001*_r437 + _r131*_r61 - _r132*_r58;
+    const kg_vd _r615 = _r580 + 0.45579603000000001*_r131 - 13.293900000000001*_r437;
+    const kg_vd _r617 = -_r578 + 13.293900000000001*_r436 + 0.45579603000000001*_r132;
+    const kg_vd _r618 = _r597*_r615 + _r598*_r617 + _r614*c_q2 - _r612*s_q2;
+    const kg_vd _r619 = _r539 + 0.13084170000000001*_r441 + _r154*_r39 - _r155*_r37;
+    const kg_vd _t103 = _r542 - _r155*_r38;
+    const kg_vd _t104 = _r154*_r33;
+    const kg_vd _t105 = _t104 - _r24*_r442;
+    const kg_vd _r620 = _t103 + _t105 - _r36*_r441;
+    const kg_vd _r621 = _r545 + 0.13084170000000001*_r442 + _r154*_r41 - _r155*_r39;
+    const kg_vd _r622 = _r549 - 4.9009000000000001*_r442 - 0.13084170000000001*_r154;
+    const kg_vd _r623 = _r154*_r36 + _r155*_r24;
+    const kg_vd _r624 = -_r547 + 4.9009000000000001*_r441 - 0.13084170000000001*_r155;
+    const kg_vd _r625 = _r620 + _r606*_r622 + _r607*_r624;
+    const kg_vd _t106 = _t104 + _r24*_r610;
+    const kg_vd _r626 = _t103 + _t106 - _r36*_r611;
+    const kg_vd _r627 = _r600*_r623 + _r602*_r619 + _r603*_r621 + _r604*_r622 + _r605*_r624;
+    const kg_vd _r628 = _r541*_r602 + _r543*_r603;
+    const kg_vd _r629 = _r510 + 0.13084170000000001*_r445 + _r17*_r180 - _r181*_r19;
+    const kg_vd _r630 = _r505 + 0.017784735000000001*_r446 + _r180*_r21 - _r16*_r181;
+    const kg_vd _t107 = _r17*_r181;
+    const kg_vd _r631 = _r515 - _t107 + 0.13084170000000001*_r446 + _r180*_r22;
+    const kg_vd _r632 = _r519 - 2.6259000000000002*_r446 - 0.13084170000000001*_r180;
+    const kg_vd _r633 = -0.017784735000000001*_r181;
+    const kg_vd _r634 = -_r517 + 2.6259000000000002*_r445 - 0.13084170000000001*_r181;
+    const kg_vd _r635 = _r632*c_q4 + _r634*s_q4;
+    const kg_vd _r636 = _r634*c_q4 - _r632*s_q4;
+    const kg_vd _r637 = _r629*c_q4 + _r631*s_q4;
+    const kg_vd _r638 = _r631*c_q4 - _r629*s_q4;
+    const kg_vd _r639 = _r630 - 0.39225000000000004*_r636;
+    const kg_vd _r640 = _r638 + 0.39225000000000004*_r633;
+    const kg_vd _t108 = _r505 - _r155*_r34;
+    const kg_vd _r641 = _t105 + _t108 - _r23*_r441;
+    const kg_vd _r642 = _r639 + _r606*_r635 + _r607*_r636;
+    const kg_vd _r643 = _t106 + _t108 - _r23*_r611;
+    const kg_vd _r644 = _r600*_r633 + _r602*_r637 + _r603*_r640 + _r604*_r635 + _r605*_r636;
+    const kg_vd _r645 = _r534*_r602 + _r535*_r603;
+    const kg_vd _r646 = -_r482 + 0.017784735000000001*_r449 - _r202*_r7;
+    const kg_vd _r647 = -_r485 + 0.12999255384415001*_r201 + 0.017784735000000001*_r450;
+    const kg_vd _r648 = _r473 - _r202*_r6;
+    const kg_vd _r649 = _r489 - 1.4069000000000001*_r450 - 0.017784735000000001*_r201;
+    const kg_vd _r650 = -_r488 + 1.4069000000000001*_r449 - 0.017784735000000001*_r202;
+    const kg_vd _r651 = _r649*c_q5 + _r650*s_q5;
+    const kg_vd _r652 = _r650*c_q5 - _r649*s_q5;
+    const kg_vd _r653 = _r646*c_q5 + _r647*s_q5;
+    const kg_vd _r654 = _r647*c_q5 - _r646*s_q5;
+    const kg_vd _r655 = _r648 - 0.092999999999999999*_r651;
+    const kg_vd _t109 = -_r508;
+    const kg_vd _r656 = _t107 + _t109 - _r180*_r8;
+    const kg_vd _r657 = _r651*c_q4;
+    const kg_vd _r658 = -_r651*s_q4;
+    const kg_vd _r659 = _r653*c_q4 + _r655*s_q4;
+    const kg_vd _r660 = _r655*c_q4 - _r653*s_q4;
+    const kg_vd _r661 = _r654 - 0.39225000000000004*_r658;
+    const kg_vd _r662 = _r660 + 0.39225000000000004*_r652;
+    const kg_vd _r663 = _r473*s_q4 - _r507*c_q4;
+    const kg_vd _r664 = _r473*c_q4 + _r507*s_q4;
+    const kg_vd _r665 = _t109 + _r102*_r154 - _r101*_r155;
+    const kg_vd _r666 = _r661 + _r606*_r657 + _r607*_r658;
+    const kg_vd _r667 = _r600*_r652 + _r602*_r659 + _r603*_r662 + _r604*_r657 + _r605*_r658;
+    const kg_vd _r668 = _r602*_r663 + _r603*_r664;
+    const kg_vd _r669 = _r455 - 0.0171364731454*_r223;
+    const kg_vd _r670 = _r459 + 0.033821999999999998*_r222;
+    const kg_vd _r671 = _r462 - 0.18790000000000001*_r454;
+    const kg_vd _r672 = _t77 - _r460;
+    const kg_vd _r673 = _r671*c_q6 + _r672*s_q6;
+    const kg_vd _r674 = _r672*c_q6 - _r671*s_q6;
+    const kg_vd _r675 = _r669*c_q6 + _r670*s_q6;
+    const kg_vd _r676 = _r670*c_q6 - _r669*s_q6;
+    const kg_vd _r677 = -0.094649999999999998*_r673;
+    const kg_vd _r678 = -_r477 + 0.0171364731454*_r201;
+    const kg_vd _r679 = _r673*c_q5;
+    const kg_vd _r680 = -_r673*s_q5;
+    const kg_vd _r681 = _r675*c_q5 + _r677*s_q5;
+    const kg_vd _r682 = _r677*c_q5 - _r675*s_q5;
+    const kg_vd _r683 = _r681 + 0.092999999999999999*_r674;
+    const kg_vd _r684 = _r676 - 0.092999999999999999*_r679;
+    const kg_vd _r685 = _r476*c_q5;
+    const kg_vd _r686 = -_r476*s_q5;
+    const kg_vd _r687 = _r686 - _r107*_r181;
+    const kg_vd _r688 = _r674*s_q4 + _r679*c_q4;
+    const kg_vd _r689 = _r674*c_q4 - _r679*s_q4;
+    const kg_vd _r690 = _r683*c_q4 + _r684*s_q4;
+    const kg_vd _r691 = _r684*c_q4 - _r683*s_q4;
+    const kg_vd _r692 = _r682 - 0.39225000000000004*_r689;
+    const kg_vd _r693 = _r691 + 0.39225000000000004*_r680;
+    const kg_vd _r694 = _r477*s_q4 + _r685*c_q4;
+    const kg_vd _r695 = _r477*c_q4 - _r685*s_q4;
+    const kg_vd _r696 = _r686 + _r110*_r154 - _r109*_r155;
+    const kg_vd _r697 = _r692 + _r606*_r688 + _r607*_r689;
+    const kg_vd _r698 = _r600*_r680 + _r602*_r690 + _r603*_r693 + _r604*_r688 + _r605*_r689;
+    const kg_vd _r699 = _r602*_r694 + _r603*_r695;
     out[0] = _r596;
-    out[1] = _r608;
-    out[2] = _r628;
-    out[3] = _r659;
-    out[4] = _r697;
-    out[5] = _r743;
+    out[1] = _r618;
+    out[2] = _r627;
+    out[3] = _r644;
+    out[4] = _r667;
+    out[5] = _r698;
     out[6] = _r588;
-    out[7] = _r598;
-    out[8] = _r620;
-    out[9] = _r649;
-    out[10] = _r687;
-    out[11] = _r733;
-    out[12] = _r630;
-    out[13] = _r622;
-    out[14] = _r610;
-    out[15] = _r641;
-    out[16] = _r677;
-    out[17] = _r723;
-    out[18] = _r661;
-    out[19] = _r653;
-    out[20] = _r643;
-    out[21] = _r632;
-    out[22] = _r670;
-    out[23] = _r713;
-    out[24] = _r699;
-    out[25] = _r691;
-    out[26] = _r681;
-    out[27] = _r672;
-    out[28] = -_r664;
-    out[29] = -_r707;
-    out[30] = _r745;
-    out[31] = _r737;
-    out[32] = _r727;
-    out[33] = _r718;
-    out[34] = _r709;
+    out[7] = _r613;
+    out[8] = _r625;
+    out[9] = _r642;
+    out[10] = _r666;
+    out[11] = _r697;
+    out[12] = _r628;
+    out[13] = _r626;
+    out[14] = _r620;
+    out[15] = _r639;
+    out[16] = _r661;
+    out[17] = _r692;
+    out[18] = _r645;
+    out[19] = _r643;
+    out[20] = _r641;
+    out[21] = _r630;
+    out[22] = _r654;
+    out[23] = _r682;
+    out[24] = _r668;
+    out[25] = _r665;
+    out[26] = _r665;
+    out[27] = _r656;
+    out[28] = -_r648;
+    out[29] = -_r676;
+    out[30] = _r699;
+    out[31] = _r696;
+    out[32] = _r696;
+    out[33] = _r687;
+    out[34] = _r678;
     out[35] = kg_vset(0);
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void ur5_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -809,14 +774,14 @@ KG_SIMD_LINK void ur5_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const k
     const kg_vd _r147 = _t31 - 0.28000000000000003*_r142;
     const kg_vd _t32 = _r131*_r144 - _r143*qd2;
     const kg_vd _r148 = _t32 + 0.22689067591000001*_r134 + 0.28000000000000003*_r141;
-    const kg_vd _t33 = _r132*_r132;
-    const kg_vd _t34 = -0.1197*_r131;
-    const kg_vd _t35 = -0.42499999999999999*_t33 - 0.42499999999999999*qd2*qd2 + _t34*qd2;
+    const kg_vd _t33 = -0.1197*_r131;
+    const kg_vd _t34 = _r132*_r132;
+    const kg_vd _t35 = -0.42499999999999999*_t34 - 0.42499999999999999*qd2*qd2 + _t33*qd2;
     const kg_vd _r149 = _t25 + _t35 + 0.1197*_r134;
-    const kg_vd _t36 = _r130 + 0.1197*_t33 + 0.1197*_r131*_r131 + 0.42499999999999999*_t24;
-    const kg_vd _r150 = _t36 + 0.42499999999999999*_r134;
-    const kg_vd _t37 = 0.42499999999999999*_r132;
-    const kg_vd _t38 = -0.1197*_t22 + _r131*_t37;
+    const kg_vd _t36 = 0.42499999999999999*_r131;
+    const kg_vd _t37 = _r130 + 0.1197*_t34 + 0.1197*_r131*_r131 + _t36*qd2;
+    const kg_vd _r150 = _t37 + 0.42499999999999999*_r134;
+    const kg_vd _t38 = -0.1197*_t22 + _r132*_t36;
     const kg_vd _r151 = _t29 + _t38 - 0.1197*_r133;
     const kg_vd _r152 = _r149*c_q3 - _r151*s_q3;
     const kg_vd _r153 = _r149*s_q3 + _r151*c_q3;
@@ -1000,7 +965,7 @@ KG_SIMD_LINK void ur5_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const k
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void ur5_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1051,12 +1016,12 @@ KG_SIMD_LINK void ur5_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg
     const kg_vd _t30 = _r145*qd2 - _r132*_r144;
     const kg_vd _t31 = _r132*_r143 - _r131*_r145;
     const kg_vd _t32 = _r131*_r144 - _r143*qd2;
-    const kg_vd _t33 = _r132*_r132;
-    const kg_vd _t34 = -0.1197*_r131;
-    const kg_vd _t35 = -0.42499999999999999*_t33 - 0.42499999999999999*qd2*qd2 + _t34*qd2;
-    const kg_vd _t36 = _r130 + 0.1197*_t33 + 0.1197*_r131*_r131 + 0.42499999999999999*_t24;
-    const kg_vd _t37 = 0.42499999999999999*_r132;
-    const kg_vd _t38 = -0.1197*_t22 + _r131*_t37;
+    const kg_vd _t33 = -0.1197*_r131;
+    const kg_vd _t34 = _r132*_r132;
+    const kg_vd _t35 = -0.42499999999999999*_t34 - 0.42499999999999999*qd2*qd2 + _t33*qd2;
+    const kg_vd _t36 = 0.42499999999999999*_r131;
+    const kg_vd _t37 = _r130 + 0.1197*_t34 + 0.1197*_r131*_r131 + _t36*qd2;
+    const kg_vd _t38 = -0.1197*_t22 + _r132*_t36;
     const kg_vd _r154 = _r131*c_q3 - _r132*s_q3;
     const kg_vd _r155 = _r131*s_q3 + _r132*c_q3;
     const kg_vd _r158 = qd2 + qd3;
@@ -1136,7 +1101,7 @@ KG_SIMD_LINK void ur5_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg
     const kg_vd _r309 = _t31 + 0.22689067591000001*qdd2 - 0.28000000000000003*_r307;
     const kg_vd _r310 = _t32 + 0.22689067591000001*_r301 + 0.28000000000000003*_r306;
     const kg_vd _r311 = _r296 + _t35 + 0.1197*_r301;
-    const kg_vd _r312 = _t36 + 0.42499999999999999*_r301;
+    const kg_vd _r312 = _t37 + 0.42499999999999999*_r301;
     const kg_vd _r313 = _r297 + _t38 - 0.1197*_r300 - 0.42499999999999999*qdd2;
     const kg_vd _r314 = _r311*c_q3 - _r313*s_q3;
     const kg_vd _r315 = _r311*s_q3 + _r313*c_q3;
@@ -1263,7 +1228,7 @@ KG_SIMD_LINK void ur5_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T. */
 KG_SIMD_LINK void ur5_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1442,14 +1407,14 @@ KG_SIMD_LINK void ur5_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg
     const kg_vd _r147 = _t31 - 0.28000000000000003*_r142;
     const kg_vd _t32 = _r131*_r144 - _r143*qd2;
     const kg_vd _r148 = _t32 + 0.22689067591000001*_r134 + 0.28000000000000003*_r141;
-    const kg_vd _t33 = _r132*_r132;
-    const kg_vd _t34 = -0.1197*_r131;
-    const kg_vd _t35 = -0.42499999999999999*_t33 - 0.42499999999999999*qd2*qd2 + _t34*qd2;
+    const kg_vd _t33 = -0.1197*_r131;
+    const kg_vd _t34 = _r132*_r132;
+    const kg_vd _t35 = -0.42499999999999999*_t34 - 0.42499999999999999*qd2*qd2 + _t33*qd2;
     const kg_vd _r149 = _t25 + _t35 + 0.1197*_r134;
-    const kg_vd _t36 = _r130 + 0.1197*_t33 + 0.1197*_r131*_r131 + 0.42499999999999999*_t24;
-    const kg_vd _r150 = _t36 + 0.42499999999999999*_r134;
-    const kg_vd _t37 = 0.42499999999999999*_r132;
-    const kg_vd _t38 = -0.1197*_t22 + _r131*_t37;
+    const kg_vd _t36 = 0.42499999999999999*_r131;
+    const kg_vd _t37 = _r130 + 0.1197*_t34 + 0.1197*_r131*_r131 + _t36*qd2;
+    const kg_vd _r150 = _t37 + 0.42499999999999999*_r134;
+    const kg_vd _t38 = -0.1197*_t22 + _r132*_t36;
     const kg_vd _r151 = _t29 + _t38 - 0.1197*_r133;
     const kg_vd _r152 = _r149*c_q3 - _r151*s_q3;
     const kg_vd _r153 = _r149*s_q3 + _r151*c_q3;
@@ -1684,7 +1649,7 @@ KG_SIMD_LINK void ur5_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
 KG_SIMD_LINK void ur5_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2135,12 +2100,12 @@ KG_SIMD_LINK void ur5_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *
     const kg_vd _t30 = _r145*qd2 - _r132*_r144;
     const kg_vd _t31 = _r132*_r143 - _r131*_r145;
     const kg_vd _t32 = _r131*_r144 - _r143*qd2;
-    const kg_vd _t33 = _r132*_r132;
-    const kg_vd _t34 = -0.1197*_r131;
-    const kg_vd _t35 = -0.42499999999999999*_t33 - 0.42499999999999999*qd2*qd2 + _t34*qd2;
-    const kg_vd _t36 = _r130 + 0.1197*_t33 + 0.1197*_r131*_r131 + 0.42499999999999999*_t24;
-    const kg_vd _t37 = 0.42499999999999999*_r132;
-    const kg_vd _t38 = -0.1197*_t22 + _r131*_t37;
+    const kg_vd _t33 = -0.1197*_r131;
+    const kg_vd _t34 = _r132*_r132;
+    const kg_vd _t35 = -0.42499999999999999*_t34 - 0.42499999999999999*qd2*qd2 + _t33*qd2;
+    const kg_vd _t36 = 0.42499999999999999*_r131;
+    const kg_vd _t37 = _r130 + 0.1197*_t34 + 0.1197*_r131*_r131 + _t36*qd2;
+    const kg_vd _t38 = -0.1197*_t22 + _r132*_t36;
     const kg_vd _r154 = _r131*c_q3 - _r132*s_q3;
     const kg_vd _r155 = _r131*s_q3 + _r132*c_q3;
     const kg_vd _r158 = qd2 + qd3;
@@ -2220,7 +2185,7 @@ KG_SIMD_LINK void ur5_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *
     const kg_vd _r309 = _t31 + 0.22689067591000001*qdd2 - 0.28000000000000003*_r307;
     const kg_vd _r310 = _t32 + 0.22689067591000001*_r301 + 0.28000000000000003*_r306;
     const kg_vd _r311 = _r296 + _t35 + 0.1197*_r301;
-    const kg_vd _r312 = _t36 + 0.42499999999999999*_r301;
+    const kg_vd _r312 = _t37 + 0.42499999999999999*_r301;
     const kg_vd _r313 = _r297 + _t38 - 0.1197*_r300 - 0.42499999999999999*qdd2;
     const kg_vd _r314 = _r311*c_q3 - _r313*s_q3;
     const kg_vd _r315 = _r311*s_q3 + _r313*c_q3;
@@ -2566,12 +2531,12 @@ KG_SIMD_LINK void ur5_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd 
     const kg_vd _t30 = _r145*qd2 - _r132*_r144;
     const kg_vd _t31 = _r132*_r143 - _r131*_r145;
     const kg_vd _t32 = _r131*_r144 - _r143*qd2;
-    const kg_vd _t33 = _r132*_r132;
-    const kg_vd _t34 = -0.1197*_r131;
-    const kg_vd _t35 = -0.42499999999999999*_t33 - 0.42499999999999999*qd2*qd2 + _t34*qd2;
-    const kg_vd _t36 = _r130 + 0.1197*_t33 + 0.1197*_r131*_r131 + 0.42499999999999999*_t24;
-    const kg_vd _t37 = 0.42499999999999999*_r132;
-    const kg_vd _t38 = -0.1197*_t22 + _r131*_t37;
+    const kg_vd _t33 = -0.1197*_r131;
+    const kg_vd _t34 = _r132*_r132;
+    const kg_vd _t35 = -0.42499999999999999*_t34 - 0.42499999999999999*qd2*qd2 + _t33*qd2;
+    const kg_vd _t36 = 0.42499999999999999*_r131;
+    const kg_vd _t37 = _r130 + 0.1197*_t34 + 0.1197*_r131*_r131 + _t36*qd2;
+    const kg_vd _t38 = -0.1197*_t22 + _r132*_t36;
     const kg_vd _r154 = _r131*c_q3 - _r132*s_q3;
     const kg_vd _r155 = _r131*s_q3 + _r132*c_q3;
     const kg_vd _r158 = qd2 + qd3;
@@ -2651,7 +2616,7 @@ KG_SIMD_LINK void ur5_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd 
     const kg_vd _r309 = _t31 + 0.22689067591000001*qdd2 - 0.28000000000000003*_r307;
     const kg_vd _r310 = _t32 + 0.22689067591000001*_r301 + 0.28000000000000003*_r306;
     const kg_vd _r311 = _r296 + _t35 + 0.1197*_r301;
-    const kg_vd _r312 = _t36 + 0.42499999999999999*_r301;
+    const kg_vd _r312 = _t37 + 0.42499999999999999*_r301;
     const kg_vd _r313 = _r297 + _t38 - 0.1197*_r300 - 0.42499999999999999*qdd2;
     const kg_vd _r314 = _r311*c_q3 - _r313*s_q3;
     const kg_vd _r315 = _r311*s_q3 + _r313*c_q3;
@@ -2778,7 +2743,7 @@ KG_SIMD_LINK void ur5_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void ur5_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -2969,7 +2934,7 @@ KG_SIMD_LINK void ur5_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3130,7 +3095,7 @@ KG_SIMD_LINK void ur5_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3253,7 +3218,7 @@ KG_SIMD_LINK void ur5_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -3407,7 +3372,7 @@ KG_SIMD_LINK void ur5_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void ur5_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4083,7 +4048,7 @@ KG_SIMD_LINK void ur5_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Standard parameters pi of the description (60): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void ur5_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4673,7 +4638,7 @@ KG_SIMD_LINK void ur5_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_v
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Base parameters pi_b = pi1 + K pi2 (36 of 60; K exact). */
 KG_SIMD_LINK void ur5_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {
