@@ -8,7 +8,7 @@ from tolerances import assert_close
 from sim import numeric
 
 
-def check_physics(evaluate_at, numeric_robot, q, qd, qdd, eps: float = 1e-6) -> None:
+def check_physics(evaluate_at, numeric_robot, q, qd, qdd, eps: float = 1e-4) -> None:
     """M SPD; Ṁ − 2C skew (central differences of M along q̇); C(q, 0) = 0;
     h = C q̇ + G + τ_f = RNEA(q, q̇, 0) + τ_f; τ = M q̈ + h = RNEA(q, q̇, q̈) + a q̈ + τ_f
     (joint friction τ_f and armature a of the numeric path; 0 for a rigid arm).
@@ -19,8 +19,10 @@ def check_physics(evaluate_at, numeric_robot, q, qd, qdd, eps: float = 1e-6) -> 
     mass = at["M"]
     assert_close(mass, mass.T, 1e-12, "M symmetric")
     assert np.linalg.eigvalsh(mass).min() > 0, "M not positive definite"
-    m_dot = (evaluate_at(q + eps * qd, qd, qdd)["M"] - evaluate_at(q - eps * qd, qd, qdd)["M"]) / (
-        2 * eps)
+    # Ṁ along q̇ by the five-point stencil: truncation O(eps⁴), and M's own rounding
+    # (up to ~1e-12 on ill-scaled random chains) enters as ~1.5e-12 / eps, not / 2 eps².
+    m_at = {k: evaluate_at(q + k * eps * qd, qd, qdd)["M"] for k in (-2, -1, 1, 2)}
+    m_dot = (m_at[-2] - 8 * m_at[-1] + 8 * m_at[1] - m_at[2]) / (12 * eps)
     skew = m_dot - 2 * at["C"]
     assert_close(skew + skew.T, np.zeros_like(skew), 1e-6, "Ṁ − 2C skew")
     assert_close(evaluate_at(q, np.zeros_like(qd), qdd)["C"], np.zeros_like(mass), 1e-14, "C(q,0)")
