@@ -121,6 +121,16 @@ def test_stale_folder_is_detected(tmp_path):
         import_generated(tmp_path / "pkgs", "tiny")
 
 
+def test_a_folder_of_another_layout_is_stale_not_a_traceback(tmp_path):
+    """A folder written by a kanegen whose extension had other C files (one SIMD unit
+    fewer, say) is reported as stale in one line, not a FileNotFoundError."""
+    generate_module(load_robot("planar2"), tmp_path / "pkgs", casadi=False)
+    (tmp_path / "pkgs" / "planar2" / "planar2_simd_1.c").unlink()
+    with pytest.raises(StaleGenerationError, match=r"another kanegen version \(no "
+                                                   r"planar2_simd_1\.c\); run `kanegen"):
+        import_generated(tmp_path / "pkgs", "planar2")
+
+
 def test_a_changed_urdf_under_a_urdf_based_toml_is_detected(tmp_path):
     """The staleness hash covers the URDF a URDF-based TOML reads, not only the TOML."""
     inertial = ('<inertial><mass value="1.0"/><origin xyz="0.1 0 0"/><inertia ixx="0.01" '

@@ -28,7 +28,7 @@ def generated_package(robot: Robot):
     """The :class:`sim.loader.GeneratedPackage` of ``robot`` with a regressor."""
     from codegen.emit.pipeline import spec_hash
     from sim.build.cache import cache_root
-    from sim.loader import load_package
+    from sim.loader import StaleGenerationError, load_package
 
     digest = spec_hash(robot)
     try:
@@ -41,8 +41,12 @@ def generated_package(robot: Robot):
     init = folder / robot.name / "__init__.py"
     module = f"kanegen_identify_{robot.name}_{digest[:8]}"
     if init.is_file():
-        package = load_package(module, str(init))
-        if "regressor" in package.function_names and _reproduces(robot, package):
+        try:
+            package = load_package(module, str(init))
+        except StaleGenerationError:   # another kanegen's layout: regenerate below
+            package = None
+        if package is not None and "regressor" in package.function_names \
+                and _reproduces(robot, package):
             return package
     # none yet, or one from another kanegen: (re)generate
     from codegen.emit import generate
