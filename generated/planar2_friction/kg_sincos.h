@@ -23,12 +23,26 @@
 #include <stdint.h>
 #include <string.h>
 
+/* x = k pi/2 + r (k, r, z = r^2 assigned) and the polynomials s = sin r, c = cos r: the
+ * arithmetic of kg_sincos and kg_sincos_n, which differ only in how they apply k. */
+#define KG_SINCOS_KERNEL(x, k, r, z, s, c)                                              \
+    do {                                                                               \
+        (k) = nearbyint((x) * 6.36619772367581382433e-01);          /* 2/pi */         \
+        (r) = (((x) - (k) * 1.57079632673412561417e+00)             /* first 33 bits */\
+               - (k) * 6.07710050630396597660e-11)                  /* next 33 bits */ \
+              - (k) * 2.02226624871116645580e-21;                   /* the rest */     \
+        (z) = (r) * (r);                                                               \
+        (s) = (r) + (r) * (z) * (-1.66666666666666324348e-01 + (z) * (8.33333333332248946124e-03 \
+            + (z) * (-1.98412698298579493134e-04 + (z) * (2.75573137070700676789e-06   \
+            + (z) * (-2.50507602534068634195e-08 + (z) * 1.58969099521155010221e-10))))); \
+        (c) = 1.0 - 0.5 * (z) + (z) * (z) * (4.16666666666666019037e-02                \
+            + (z) * (-1.38888888888741095749e-03 + (z) * (2.48015872894767294178e-05   \
+            + (z) * (-2.75573143513906633035e-07 + (z) * (2.08757232129817482790e-09   \
+            + (z) * -1.13596475577881948265e-11)))));                                  \
+    } while (0)
+
 static inline void kg_sincos(double x, double *sin_x, double *cos_x)
 {
-    const double two_over_pi = 6.36619772367581382433e-01;
-    const double pio2_1 = 1.57079632673412561417e+00;   /* first 33 bits */
-    const double pio2_2 = 6.07710050630396597660e-11;   /* next 33 bits */
-    const double pio2_3 = 2.02226624871116645580e-21;   /* the rest */
     double k, r, z, s, c;
     uint64_t s_bits, c_bits, swap, s_out, c_out;
     int quadrant;
@@ -38,16 +52,7 @@ static inline void kg_sincos(double x, double *sin_x, double *cos_x)
         *cos_x = cos(x);
         return;
     }
-    k = nearbyint(x * two_over_pi);
-    r = ((x - k * pio2_1) - k * pio2_2) - k * pio2_3;
-    z = r * r;
-    s = r + r * z * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03
-        + z * (-1.98412698298579493134e-04 + z * (2.75573137070700676789e-06
-        + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
-    c = 1.0 - 0.5 * z + z * z * (4.16666666666666019037e-02
-        + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05
-        + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09
-        + z * -1.13596475577881948265e-11)))));
+    KG_SINCOS_KERNEL(x, k, r, z, s, c);
     quadrant = (int)k;
     memcpy(&s_bits, &s, sizeof s_bits);
     memcpy(&c_bits, &c, sizeof c_bits);
@@ -74,26 +79,13 @@ static inline double kg_cos(double x)
 
 static inline void kg_sincos_n(int n, const double *x, double *sin_x, double *cos_x)
 {
-    const double two_over_pi = 6.36619772367581382433e-01;
-    const double pio2_1 = 1.57079632673412561417e+00;
-    const double pio2_2 = 6.07710050630396597660e-11;
-    const double pio2_3 = 2.02226624871116645580e-21;
     int i, out_of_range = 0;
 
     for (i = 0; i < n; ++i) {
         double k, r, z, s, c, s_swapped, c_swapped;
         long long quadrant;
         out_of_range |= !(fabs(x[i]) < 823549.6);
-        k = nearbyint(x[i] * two_over_pi);
-        r = ((x[i] - k * pio2_1) - k * pio2_2) - k * pio2_3;
-        z = r * r;
-        s = r + r * z * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03
-            + z * (-1.98412698298579493134e-04 + z * (2.75573137070700676789e-06
-            + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
-        c = 1.0 - 0.5 * z + z * z * (4.16666666666666019037e-02
-            + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05
-            + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09
-            + z * -1.13596475577881948265e-11)))));
+        KG_SINCOS_KERNEL(x[i], k, r, z, s, c);
         quadrant = (long long)k;      /* selects, not bit masks: the loop vectorizes */
         s_swapped = (quadrant & 1) ? c : s;
         c_swapped = (quadrant & 1) ? s : c;
