@@ -11,18 +11,21 @@ inputs (smooth friction) together on vectors, in stages spread among the stateme
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 
 import sympy as sp
 
 from codegen.emit.context import Printed
 from codegen.emit.printers import CPrinter, StraightLinePrinter
-from codegen.emit.program import Program
+from codegen.emit.program import Program, Solve
 from codegen.emit.tanh_batch import batch_tanh, interleave
 from codegen.manifest import Function
 
 #: One printer for every function: shared definitions are printed once.
 _PRINTER = StraightLinePrinter(CPrinter(), c_trig=True)
+#: Row stride unit of a solve's right-hand side (``KG_SOLVE_PAD`` of kg_solve.h).
+PAD = 8
 
 
 def statements(assignments, value: Callable[[sp.Expr], str], real: str = "double",
@@ -94,7 +97,8 @@ def c_function(signature: Function, program: Program) -> Printed:
     """Print ``program`` (whose manifest entry is ``signature``) as a C function body."""
     printer = _PRINTER
     used = set().union(*(e.free_symbols for _, e in program.assignments),
-                       *(e.free_symbols for _, out in program.outputs for e in out))
+                       *(e.free_symbols for _, out in program.outputs for e in out),
+                       *(e.free_symbols for s in program.solves for e in s.exprs))
     unpack = tuple(
         f"const double {symbol.name} = {arg.name}[{k}];"
         for arg, symbols in program.inputs
@@ -105,7 +109,71 @@ def c_function(signature: Function, program: Program) -> Printed:
     program, tanh_stages = batch_tanh(program, printer.doprint)   # after `used`: args stay
     body = interleave(tanh_stages, statements(program.assignments, printer.doprint))
     targets = [arg.name for arg, _ in program.outputs] if program.more_outputs else ["out"]
+    solved = {t for s in program.solves for t in s.targets}
     store = tuple(f"{target}[{k}] = {printer.doprint(expr)};"  # as Function.output_names
-                  for target, (_, exprs) in zip(targets, program.outputs, strict=True)
-                  for k, expr in enumerate(exprs))
-    return Printed(signature, unpack, body, store)
+                  for j, (target, (_, exprs)) in enumerate(zip(targets, program.outputs,
+                                                               strict=True))
+                  if j not in solved for k, expr in enumerate(exprs))
+    declarations, early, tail = [], [], []
+    for number, solve in enumerate(program.solves):
+        lines = _solve_lines(program, solve, targets, printer.doprint, f"kg_{number}")
+        declarations += lines[0]
+        early += lines[1]
+        tail += lines[2]
+    if early:
+        body = (*declarations, *_early(body, early))
+    return Printed(signature, unpack, body, store + tuple(tail))
+
+
+def _solve_lines(program: Program, solve: Solve, targets, value, name: str):
+    """A :class:`Solve` epilogue (``kg_solve.h``): (declarations, stores, tail). The
+    stores (each with the expression it writes) put the factors and B into local arrays,
+    each target's columns from a multiple of ``KG_SOLVE_PAD`` (8) on and the padding
+    zero; the tail is ``kg_ldlt_solve`` in place, then each target's rows out, scaled."""
+    n = len(solve.inv_d)
+    widths = [program.outputs[t][0].size // n for t in solve.targets]
+    starts = [sum(-(-w // PAD) * PAD for w in widths[:k]) for k in range(len(widths))]
+    ld = starts[-1] + -(-widths[-1] // PAD) * PAD
+    lower = iter(solve.lower)
+    declarations = (f"double {name}_l[{n * n}], {name}_d[{n}];",
+                    f"KG_SOLVE_ALIGNED double {name}_b[{n * ld}];")
+    stores = [(e, f"{name}_l[{i * n + k}] = {value(e)};")
+              for i in range(n) for k in range(i) for e in [next(lower)]]
+    stores += [(e, f"{name}_d[{i}] = {value(e)};") for i, e in enumerate(solve.inv_d)]
+    for i in range(n):   # element by element (no memset call), the padding too
+        row: list[sp.Expr] = [sp.S.Zero] * ld
+        for t, start, width in zip(solve.targets, starts, widths, strict=True):
+            row[start:start + width] = program.outputs[t][1][i * width:(i + 1) * width]
+        for j in range(0, ld, PAD):   # vectors of 8 (KG_SOLVE_ROW8)
+            group = row[j:j + PAD]
+            stores.append((sp.Add(*group, evaluate=False), f"KG_SOLVE_ROW8({name}_b + "
+                           f"{i * ld + j}, {', '.join(value(e) for e in group)});"))
+    tail = (f"kg_ldlt_solve({n}, {ld}, {name}_l, {name}_d, {name}_b);",
+            *(f"kg_solve_rows_out({n}, {width}, {ld}, {float(solve.scale)!r}, "
+              f"{name}_b + {start}, {targets[t]});"
+              for t, start, width in zip(solve.targets, starts, widths, strict=True)))
+    return declarations, stores, tail
+
+
+_DEFINES = re.compile(r"^const double (\w+) =|^kg_sincos\(.*, &(\w+), &(\w+)\);$")
+
+
+def _early(body: tuple[str, ...], stores) -> tuple[str, ...]:
+    """``body`` with each (expression, line) of ``stores`` right after the statement that
+    defines the last symbol it reads (first, if it reads none). Written as soon as it is
+    known, a local array a vector kernel then loads is in the cache by then, not in the
+    store buffer (a vector load of recent scalar stores waits for them to retire)."""
+    defined: dict[str, int] = {}
+    for k, line in enumerate(body):
+        match = _DEFINES.match(line)
+        if match:
+            defined.update((name, k) for name in match.groups() if name)
+    after: dict[int, list[str]] = {}
+    for expr, line in stores:
+        at = max((defined.get(s.name, -1) for s in expr.free_symbols), default=-1)
+        after.setdefault(at, []).append(line)
+    lines = list(after.get(-1, ()))
+    for k, line in enumerate(body):
+        lines.append(line)
+        lines += after.get(k, ())
+    return tuple(lines)

@@ -24,7 +24,7 @@ import casadi
 import sympy as sp
 
 from codegen.emit.context import Context, Printed
-from codegen.emit.program import Program
+from codegen.emit.program import Program, Solve
 from codegen.manifest import Function, Manifest
 from codegen.templating import fixed_c, render
 
@@ -197,9 +197,36 @@ def program_sx(program: Program) -> tuple[list[casadi.SX], casadi.SX]:
             raise CasadiConversionError(
                 f"{program.name}: {out_arg.name} is not {out_arg.size} dense values")
         outputs.append(output)
+    for solve in program.solves:   # the Solve epilogues: scale · (L D Lᵀ)⁻¹ B, by rows
+        _solve_sx(program, solve, outputs, memo)
     if len(outputs) > 1:
         return inputs, outputs
     return inputs, outputs[0]
+
+
+def _solve_sx(program: Program, solve: Solve, outputs: list, memo) -> None:
+    """``outputs``' targets of ``solve`` (holding B, flat row-major) replaced by
+    ``scale · (L D Lᵀ)⁻¹ B``: L y = B, z = D⁻¹ y, Lᵀ x = z on rows of SX."""
+    n = len(solve.inv_d)
+    widths = [program.outputs[t][0].size // n for t in solve.targets]
+    b = casadi.horzcat(*(casadi.reshape(outputs[t], w, n).T
+                         for t, w in zip(solve.targets, widths, strict=True)))
+    lower = iter(solve.lower)
+    factor = {(i, k): sympy_to_sx(sp.sympify(next(lower)), memo)
+              for i in range(n) for k in range(i)}
+    rows = [b[i, :] for i in range(n)]
+    for i in range(n):
+        for k in range(i):
+            rows[i] = rows[i] - factor[i, k] * rows[k]
+    for i in reversed(range(n)):
+        rows[i] = sympy_to_sx(sp.sympify(solve.inv_d[i]), memo) * rows[i]
+        for k in range(i + 1, n):
+            rows[i] = rows[i] - factor[k, i] * rows[k]
+    x = solve.scale * casadi.vertcat(*rows)
+    start = 0
+    for t, w in zip(solve.targets, widths, strict=True):
+        outputs[t] = casadi.reshape(x[:, start:start + w].T, n * w, 1)
+        start += w
 
 
 def _function(name: str, program: Program, inputs: list[casadi.SX],

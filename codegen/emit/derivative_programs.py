@@ -36,7 +36,7 @@ import sympy as sp
 from codegen.derivative_recursion import recursion_rows
 from codegen.derivatives import reverse_adjoints
 from codegen.emit.functions import ldlt_solve
-from codegen.emit.program import Argument, Program, build_outputs
+from codegen.emit.program import Argument, Program, Solve, build_outputs
 from codegen.model import Definitions, DynamicsModel
 from codegen.symbols import vector
 
@@ -66,33 +66,20 @@ def _square(rows: Sequence[Sequence[sp.Expr]], cols: slice) -> list[sp.Expr]:
     return [e for row in rows for e in list(row)[cols]]
 
 
-def _inverse(mass, defs: Definitions) -> list[list[sp.Expr]]:
-    """The columns of M⁻¹ from the LDLᵀ factors of :func:`ldlt_solve` (the same
-    definitions, so shared with it): column j's entries i ≥ j by L y = e_j (yᵢ = 0 for
-    i < j), Lᵀ x = D⁻¹ y swept from the last row down to row j only, the entries above
-    the diagonal mirrored (M⁻¹ is symmetric): n(n−1)/2 back-substitution rows fewer."""
+def _factors(mass, defs: Definitions) -> tuple[list[sp.Expr], list[sp.Expr]]:
+    """L's entries below the diagonal (row by row) and D⁻¹ of M = L D Lᵀ, exactly as
+    :func:`ldlt_solve` writes them (the same definitions, so shared with it)."""
     n = mass.shape[0]
     lower = [[sp.S.Zero] * n for _ in range(n)]
     d, inv_d = [], []
-    for j in range(n):   # the factorization exactly as ldlt_solve writes it
+    for j in range(n):
         d_j = defs.let(mass[j, j] - sum((lower[j][k] ** 2 * d[k] for k in range(j)), sp.S.Zero))
         d.append(d_j)
         inv_d.append(defs.let(1 / d_j))
         for i in range(j + 1, n):
             lower[i][j] = defs.let((mass[i, j] - sum(
                 (lower[i][k] * lower[j][k] * d[k] for k in range(j)), sp.S.Zero)) * inv_d[j])
-    inverse = [[sp.S.Zero] * n for _ in range(n)]
-    for j in range(n):
-        y = [sp.S.Zero] * n
-        y[j] = sp.S.One
-        for i in range(j + 1, n):
-            y[i] = defs.let(-sum((lower[i][k] * y[k] for k in range(j, i)), sp.S.Zero))
-        x = [sp.S.Zero] * n
-        for i in reversed(range(j, n)):
-            x[i] = defs.let(y[i] * inv_d[i] - sum(
-                (lower[k][i] * x[k] for k in range(i + 1, n)), sp.S.Zero))
-            inverse[i][j] = inverse[j][i] = x[i]
-    return [[inverse[i][j] for i in range(n)] for j in range(n)]
+    return [lower[i][k] for i in range(n) for k in range(i)], inv_d
 
 
 class ForwardDerivatives:
@@ -105,8 +92,12 @@ class ForwardDerivatives:
         In dependency order, in the model's input symbols and ``tau``.
     qdd
         q̈ (n).
-    dq, dqd, dtau
-        ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ as n lists of n (row i: ∂q̈ᵢ).
+    rhs_q, rhs_qd, minus_identity
+        B = [∂τ/∂q | ∂τ/∂q̇ | −I] at q̈ = FD(q, q̇, τ) (n lists of n each), and
+    lower, inv_d
+        M's LDLᵀ factors (L below the diagonal row by row, D⁻¹), shared with q̈'s solve:
+        [∂q̈/∂q | ∂q̈/∂q̇ | ∂q̈/∂τ] = −M⁻¹ B is the program's :class:`Solve` epilogue (the
+        3n right-hand sides swept on SIMD lanes in C; no scalar M⁻¹).
     """
 
     def __init__(self, model: DynamicsModel, tau: Sequence[sp.Symbol], rows, adjoints: Defs,
@@ -115,18 +106,16 @@ class ForwardDerivatives:
         fd = Definitions(prefix=prefix)
         qdd = ldlt_solve(model.M, [t - h for t, h in zip(tau, model.h, strict=True)], fd)
         solved = len(fd.definitions)
-        columns = []  # −M⁻¹ ∂τ/∂x_j, then M⁻¹ e_j: the LDLᵀ factors are shared (Definitions)
-        for j in range(2 * n):
-            columns.append(ldlt_solve(model.M, [-rows[i][j] for i in range(n)], fd))
-        columns.extend(_inverse(model.M, fd))
+        self.lower, self.inv_d = _factors(model.M, fd)   # defined by ldlt_solve: shared
         before, after = _split(model.definitions, model.qdd)
         self.definitions: Defs = [*before, *fd.definitions[:solved],
                                   *zip(model.qdd, qdd, strict=True), *after,
                                   *adjoints, *fd.definitions[solved:]]
         self.qdd = list(model.qdd)
-        self.dq = [[columns[j][i] for j in range(n)] for i in range(n)]
-        self.dqd = [[columns[n + j][i] for j in range(n)] for i in range(n)]
-        self.dtau = [[columns[2 * n + j][i] for j in range(n)] for i in range(n)]
+        self.rhs_q = [list(rows[i][:n]) for i in range(n)]
+        self.rhs_qd = [list(rows[i][n:2 * n]) for i in range(n)]
+        self.minus_identity = [[-sp.S.One if i == j else sp.S.Zero for j in range(n)]
+                               for i in range(n)]
 
 
 def derivative_programs(model: DynamicsModel) -> list[Program]:
@@ -175,10 +164,11 @@ def derivative_programs(model: DynamicsModel) -> list[Program]:
         f"dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)){terms}: "
         "-M^-1 dtau/dx at qdd, LDL^T.",
         [q_arg, qd_arg, tau_arg, *params], fd.definitions,
-        [(Argument("dqdd_dq", sq, "dqdd_i/dq_j"), _square(fd.dq, slice(None))),
-         (Argument("dqdd_dqd", sq, "dqdd_i/dqd_j"), _square(fd.dqd, slice(None))),
+        [(Argument("dqdd_dq", sq, "dqdd_i/dq_j"), _square(fd.rhs_q, slice(None))),
+         (Argument("dqdd_dqd", sq, "dqdd_i/dqd_j"), _square(fd.rhs_qd, slice(None))),
          (Argument("dqdd_dtau", sq, "dqdd_i/dtau_j = (M^-1)_ij"),
-          _square(fd.dtau, slice(None)))]))
+          _square(fd.minus_identity, slice(None)))],
+        solves=(Solve((0, 1, 2), tuple(fd.lower), tuple(fd.inv_d), -1),)))
 
     return programs
 

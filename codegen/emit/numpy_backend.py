@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from codegen.emit.context import Printed
 from codegen.emit.printers import NumpyPrinter, StraightLinePrinter
-from codegen.emit.program import Program
+from codegen.emit.program import Program, Solve
 from codegen.manifest import Function
 
 
@@ -26,7 +26,8 @@ def py_function(signature: Function, program: Program) -> Printed:
     """Print ``program`` (whose manifest entry is ``signature``) as a numpy function body."""
     printer = _PRINTER
     used = set().union(*(e.free_symbols for _, e in program.assignments),
-                       *(e.free_symbols for _, out in program.outputs for e in out))
+                       *(e.free_symbols for _, out in program.outputs for e in out),
+                       *(e.free_symbols for s in program.solves for e in s.exprs))
     unpack = tuple(
         f"{symbol.name} = {arg.name}[..., {k}]"
         for arg, symbols in program.inputs
@@ -39,4 +40,33 @@ def py_function(signature: Function, program: Program) -> Printed:
                   f"{printer.doprint(expr)}"
                   for j, (arg, exprs) in enumerate(program.outputs)
                   for k, expr in enumerate(exprs) if expr != 0)
+    for solve in program.solves:
+        store += _solve_lines(program, solve, printer.doprint)
     return Printed(signature, unpack, body, store)
+
+
+def _solve_lines(program: Program, solve: Solve, value) -> tuple[str, ...]:
+    """A :class:`Solve` epilogue: B (the targets, side by side) swept row by row on the
+    batch, L y = B, z = D⁻¹ y, Lᵀ x = z, then each target ``scale · x``'s columns."""
+    n = len(solve.inv_d)
+    lower = iter(solve.lower)
+    factor = {(i, k): value(next(lower)) for i in range(n) for k in range(i)}
+
+    def column(expr: str) -> str:
+        return f"numpy.asarray({expr})[..., None]"
+
+    lines = [f"_kg_b = numpy.concatenate(({''.join(f'out[{t}], ' for t in solve.targets)}),"
+             " axis=-1)"]
+    lines += [f"_kg_b[..., {i}, :] -= {column(factor[i, k])} * _kg_b[..., {k}, :]"
+              for i in range(n) for k in range(i)]
+    for i in reversed(range(n)):
+        lines.append(f"_kg_b[..., {i}, :] *= {column(value(solve.inv_d[i]))}")
+        lines += [f"_kg_b[..., {i}, :] -= {column(factor[k, i])} * _kg_b[..., {k}, :]"
+                  for k in range(i + 1, n)]
+    start = 0
+    for t in solve.targets:
+        width = program.outputs[t][0].size // n
+        lines.append(f"out[{t}][...] = {float(solve.scale)!r} * "
+                     f"_kg_b[..., {start}:{start + width}]")
+        start += width
+    return tuple(lines)

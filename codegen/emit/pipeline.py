@@ -126,7 +126,8 @@ def render_files(model: DynamicsModel, programs: list[Program]) -> dict[str, str
     man = package_manifest(robot, programs)
     name = robot.name
     pairs = list(zip(man.functions, programs, strict=True))
-    c_spec = Context(man, tuple(c_function(sig, prog) for sig, prog in pairs))
+    c_spec = Context(man, tuple(c_function(sig, prog) for sig, prog in pairs),
+                     extra={"solve": any(p.solves for p in programs)})
     py_spec = Context(man, tuple(py_function(sig, prog) for sig, prog in pairs))
     extension = man.extension("c")
     simd = [(sig, prog) for sig, prog in pairs if not prog.more_outputs]  # several: scalar
@@ -150,6 +151,8 @@ def render_files(model: DynamicsModel, programs: list[Program]) -> dict[str, str
     }
     if any(p.more_outputs for p in programs):   # several outputs (derivatives): the split
         files["kg_outputs.h"] = (TEMPLATES / "c" / "kg_outputs.h").read_text(encoding="utf-8")
+    if any(p.solves for p in programs):   # LDLᵀ solve epilogues (Solve): the lanes kernel
+        files["kg_solve.h"] = (TEMPLATES / "c" / "kg_solve.h").read_text(encoding="utf-8")
     if "forward_dynamics_derivatives" in man.function_names:   # the RK4 composition in C
         files["kg_rk4.h"] = (TEMPLATES / "c" / "kg_rk4.h").read_text(encoding="utf-8")
     laws = simulation_laws(man)

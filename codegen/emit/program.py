@@ -12,7 +12,7 @@ done once.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import sympy as sp
 
@@ -31,8 +31,37 @@ CSE_ENGINE = "symengine"
 #: ones (its CSE of general7's inputs of 800-2000 cost 0.9 of its 1.4 CPU s).
 BOTH_BELOW = 800
 
-__all__ = ["Argument", "Program", "build_outputs", "build_program", "count_operations",
-           "prune", "select_outputs"]
+__all__ = ["Argument", "Program", "Solve", "build_outputs", "build_program",
+           "count_operations", "prune", "select_outputs"]
+
+
+@dataclass(frozen=True)
+class Solve:
+    """Outputs solved after the straight line (an epilogue): X = scale · (L D Lᵀ)⁻¹ B.
+
+    B (n × m) is the ``targets``' own expressions side by side (each target n × mₜ,
+    row-major), L unit lower triangular and D diagonal, given by ``lower`` (L's entries
+    below the diagonal, row by row: L₁₀, L₂₀, L₂₁, …; n(n − 1)/2) and ``inv_d`` (D⁻¹,
+    n). Every backend honours it: numpy and CasADi by the same row sweeps, C by the
+    vector kernel ``kg_ldlt_solve`` of ``templates/c/kg_solve.h``, where one row of B
+    is a few SIMD vectors and each sweep step one broadcast multiply-add per vector:
+    L y = B, z = D⁻¹ y, Lᵀ x = z.
+    """
+
+    targets: tuple[int, ...]
+    lower: tuple[sp.Expr, ...]
+    inv_d: tuple[sp.Expr, ...]
+    scale: int = 1
+
+    @property
+    def exprs(self) -> tuple[sp.Expr, ...]:
+        return (*self.lower, *self.inv_d)
+
+    def operations(self, m: int) -> int:
+        """Two sweeps of n(n − 1)/2 multiply-adds and n scalings per column, and the
+        final scaling unless ``scale`` is 1 (n = len(inv_d), m columns)."""
+        n = len(self.inv_d)
+        return m * (2 * n * (n - 1) + n + n * (self.scale != 1))
 
 
 @dataclass(frozen=True)
@@ -51,6 +80,9 @@ class Program:
     more_outputs
         Further (Argument, expressions) outputs of a function with several
         (:func:`build_outputs`); empty for one.
+    solves
+        :class:`Solve` epilogues: their targets' expressions are the right-hand sides
+        B, the outputs ``scale · M⁻¹ B`` (counted in :attr:`operations`).
     """
 
     name: str
@@ -59,6 +91,7 @@ class Program:
     assignments: tuple[tuple[sp.Symbol, sp.Expr], ...]
     output: tuple[Argument, tuple[sp.Expr, ...]]
     more_outputs: tuple[tuple[Argument, tuple[sp.Expr, ...]], ...] = ()
+    solves: tuple[Solve, ...] = ()
 
     @property
     def outputs(self) -> tuple[tuple[Argument, tuple[sp.Expr, ...]], ...]:
@@ -69,7 +102,13 @@ class Program:
     def operations(self) -> int:
         """Arithmetic operations of the printed code (see :func:`count_operations`)."""
         exprs = [e for _, e in self.assignments] + [e for _, out in self.outputs for e in out]
-        return sum(count_operations(e) for e in exprs)
+        exprs += [e for s in self.solves for e in s.exprs]
+        return (sum(count_operations(e) for e in exprs)
+                + sum(s.operations(self.solve_columns(s)) for s in self.solves))
+
+    def solve_columns(self, solve: Solve) -> int:
+        """Columns m of ``solve``'s B: its targets' columns together."""
+        return sum(self.outputs[t][0].size for t in solve.targets) // len(solve.inv_d)
 
 
 def prune(
@@ -275,6 +314,7 @@ def build_outputs(
     definitions: Sequence[tuple[sp.Symbol, sp.Expr]],
     outputs: Sequence[tuple[Argument, Sequence[sp.Expr]]],
     cse: bool = True,
+    solves: Sequence[Solve] = (),
 ) -> Program:
     """:func:`build_program` of several outputs: one prune and one CSE over all of them
     (work shared between outputs is done once), then split back into the outputs.
@@ -282,22 +322,34 @@ def build_outputs(
     ``cse=False`` prunes only: for definitions that are already free of repeated
     subexpressions (e.g. :class:`codegen.model.Definitions` output), where a CSE pass
     costs much time for little (the derivative programs: about 1 % fewer operations).
+    ``solves``: :class:`Solve` epilogues (their targets' expressions are B); their
+    factors share the prune and the CSE.
     """
     flat = [sp.sympify(e) for _, exprs in outputs for e in exprs]
+    size = len(flat)
+    flat += [sp.sympify(e) for s in solves for e in s.exprs]
     if cse:
         whole = build_program(name, doc, inputs, definitions,
                               Argument(outputs[0][0].name, (len(flat),)), flat)
     else:
         whole = Program(name, doc, tuple((arg, tuple(symbols)) for arg, symbols in inputs),
                         tuple(prune(definitions, flat)), (outputs[0][0], tuple(flat)))
+    factors = iter(whole.output[1][size:])
+    solves = tuple(replace(s, lower=tuple(next(factors) for _ in s.lower),
+                           inv_d=tuple(next(factors) for _ in s.inv_d)) for s in solves)
     parts, start = [], 0
     for arg, exprs in outputs:
         if len(exprs) != arg.size:
             raise ValueError(f"{name}: {arg.name} has {len(exprs)} values, not {arg.size}")
         parts.append((arg, tuple(whole.output[1][start:start + arg.size])))
         start += arg.size
+    for s in solves:
+        n = len(s.inv_d)
+        if len(s.lower) != n * (n - 1) // 2 or any(outputs[t][0].size % n for t in s.targets):
+            raise ValueError(f"{name}: a solve of {n} rows has {len(s.lower)} factors below "
+                             "the diagonal or a target that is not n rows")
     return Program(name=name, doc=doc, inputs=whole.inputs, assignments=whole.assignments,
-                   output=parts[0], more_outputs=tuple(parts[1:]))
+                   output=parts[0], more_outputs=tuple(parts[1:]), solves=solves)
 
 
 def count_operations(expr: sp.Expr) -> int:
