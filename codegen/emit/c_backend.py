@@ -114,44 +114,50 @@ def c_function(signature: Function, program: Program) -> Printed:
                   for j, (target, (_, exprs)) in enumerate(zip(targets, program.outputs,
                                                                strict=True))
                   if j not in solved for k, expr in enumerate(exprs))
-    declarations, early, tail = [], [], []
+    declarations, early = [], []
     for number, solve in enumerate(program.solves):
         lines = _solve_lines(program, solve, targets, printer.doprint, f"kg_{number}")
         declarations += lines[0]
         early += lines[1]
-        tail += lines[2]
+        # the kernel as soon as its inputs are known (M⁻¹ long before ∂q̈/∂x)
+        ready = sp.Add(*(e for e, _ in lines[1]), evaluate=False)
+        early += [(ready, line) for line in lines[2]]
     if early:
         body = (*declarations, *_early(body, early))
-    return Printed(signature, unpack, body, store + tuple(tail))
+    return Printed(signature, unpack, body, store)
 
 
 def _solve_lines(program: Program, solve: Solve, targets, value, name: str):
     """A :class:`Solve` epilogue (``kg_solve.h``): (declarations, stores, tail). The
     stores (each with the expression it writes) put the factors and B into local arrays,
     each target's columns from a multiple of ``KG_SOLVE_PAD`` (8) on and the padding
-    zero; the tail is ``kg_ldlt_solve`` in place, then each target's rows out, scaled."""
+    zero, B by vectors of 8 (``KG_SOLVE_ROW8``); the tail is ``kg_ldlt_solve``, which
+    writes the targets, scaled. Targets of one shape (n × m)."""
     n = len(solve.inv_d)
-    widths = [program.outputs[t][0].size // n for t in solve.targets]
-    starts = [sum(-(-w // PAD) * PAD for w in widths[:k]) for k in range(len(widths))]
-    ld = starts[-1] + -(-widths[-1] // PAD) * PAD
+    m = program.outputs[solve.targets[0]][0].size // n
+    if any(program.outputs[t][0].size != n * m for t in solve.targets):
+        raise ValueError(f"{program.name}: the targets of a solve must have one shape")
+    span = -(-m // PAD) * PAD   # a target's columns in b
+    starts = [k * span for k in range(len(solve.targets))]
+    ld = span * len(solve.targets)
     lower = iter(solve.lower)
     declarations = (f"double {name}_l[{n * n}], {name}_d[{n}];",
                     f"KG_SOLVE_ALIGNED double {name}_b[{n * ld}];")
     stores = [(e, f"{name}_l[{i * n + k}] = {value(e)};")
               for i in range(n) for k in range(i) for e in [next(lower)]]
     stores += [(e, f"{name}_d[{i}] = {value(e)};") for i, e in enumerate(solve.inv_d)]
-    for i in range(n):   # element by element (no memset call), the padding too
+    for i in range(n):   # the padding too
         row: list[sp.Expr] = [sp.S.Zero] * ld
-        for t, start, width in zip(solve.targets, starts, widths, strict=True):
-            row[start:start + width] = program.outputs[t][1][i * width:(i + 1) * width]
+        for t, start in zip(solve.targets, starts, strict=True):
+            row[start:start + m] = program.outputs[t][1][i * m:(i + 1) * m]
         for j in range(0, ld, PAD):   # vectors of 8 (KG_SOLVE_ROW8)
             group = row[j:j + PAD]
             stores.append((sp.Add(*group, evaluate=False), f"KG_SOLVE_ROW8({name}_b + "
                            f"{i * ld + j}, {', '.join(value(e) for e in group)});"))
-    tail = (f"kg_ldlt_solve({n}, {ld}, {name}_l, {name}_d, {name}_b);",
-            *(f"kg_solve_rows_out({n}, {width}, {ld}, {float(solve.scale)!r}, "
-              f"{name}_b + {start}, {targets[t]});"
-              for t, start, width in zip(solve.targets, starts, widths, strict=True)))
+    outs = ", ".join(targets[t] for t in solve.targets)
+    tail = (f"{{ double *const {name}_out[{len(solve.targets)}] = {{{outs}}};",
+            f"  kg_ldlt_solve({n}, {m}, {ld}, {float(solve.scale)!r}, {name}_l, {name}_d, "
+            f"{name}_b, {name}_out); }}")
     return declarations, stores, tail
 
 

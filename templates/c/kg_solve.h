@@ -5,21 +5,23 @@
  * KG_SIMD_W is 1, e.g. a build defining KG_SIMD=0), copied unchanged into each generated
  * package; compiles as C++11..20.
  *
- *   kg_ldlt_solve(n, ld, l, inv_d, b)
+ *   kg_ldlt_solve(n, m, ld, scale, l, inv_d, b, out)
  *       l      n x n row-major, L's entries below the diagonal (l[i*n + k], k < i; the
  *              others are not read), L unit lower triangular;
  *       inv_d  D^-1 (n);
- *       b      n rows ld apart (ld a multiple of KG_SOLVE_PAD), B on entry, X on return;
- *              every column is solved (padding columns must be finite: zero them).
+ *       b      n rows ld apart: B = [B_0 | B_1 | ...], target t's m columns from column
+ *              t * w on (w = m rounded up to KG_SOLVE_PAD, ld = w * targets), the
+ *              padding columns finite (zero them); overwritten;
+ *       out    the targets' pointers: out[t] (n x m, row-major, out[t][i*m + j]) =
+ *              scale * ((L D L^T)^-1 B_t)[i][j].
  *   Rows of b are ld / KG_SIMD_W vectors; the sweeps
  *       y_i = b_i - sum_{k<i} L_ik y_k,  z_i = y_i / D_i,  x_i = z_i - sum_{k>i} L_ki x_k
  *   are one broadcast multiply-add per vector and step, the term of the row just
- *   solved last (the critical path is one multiply-add per row and sweep). The call
- *   sites pass n and ld as constants, so the loops unroll.
+ *   solved last (the critical path is one multiply-add per row and sweep); row i of
+ *   every target is stored as soon as x_i is known (a masked vector store at a row's
+ *   end). The call sites pass n, m and ld as constants, so the loops unroll.
  *
- *   kg_solve_rows_out(n, m, ld, scale, b, out)
- *       out (n x m, row-major, out[i*m + j]) = scale * the first m columns of b's rows
- *       (one vector load and one, at a row's end masked, vector store per group).
+ *   KG_SOLVE_ROW8(p, a0, ..., a7) writes 8 entries of b as whole vectors.
  * Results agree with the scalar sweeps up to the compiler's multiply-add contraction.
  */
 #ifndef KG_SOLVE_H
@@ -116,9 +118,12 @@ static inline void kg_solve_store_(double *out, kg_vd v, int left)
 }
 #endif
 
-KG_SOLVE_NOINLINE static void kg_ldlt_solve(int n, int ld, const double *KG_RESTRICT l,
-                                 const double *KG_RESTRICT inv_d, double *KG_RESTRICT b)
+KG_SOLVE_NOINLINE static void kg_ldlt_solve(int n, int m, int ld, double scale,
+                                            const double *KG_RESTRICT l,
+                                            const double *KG_RESTRICT inv_d,
+                                            double *KG_RESTRICT b, double *const *out)
 {
+    const int width = (m + KG_SOLVE_PAD - 1) / KG_SOLVE_PAD * KG_SOLVE_PAD;   /* a target's */
     int i, k, c;
 #if KG_SIMD_W > 1
     KG_SOLVE_UNROLL
@@ -134,7 +139,7 @@ KG_SOLVE_NOINLINE static void kg_ldlt_solve(int n, int ld, const double *KG_REST
         }
     }
     KG_SOLVE_UNROLL
-    for (i = n - 1; i >= 0; --i) {         /* z = D^-1 y, L^T x = z */
+    for (i = n - 1; i >= 0; --i) {         /* z = D^-1 y, L^T x = z; row i out */
         KG_SOLVE_UNROLL
         for (c = 0; c < ld; c += KG_SIMD_W) {
             kg_vd v = inv_d[i] * kg_solve_load_(b + i * ld + c);
@@ -143,6 +148,10 @@ KG_SOLVE_NOINLINE static void kg_ldlt_solve(int n, int ld, const double *KG_REST
                 v -= l[k * n + i] * kg_solve_load_(b + k * ld + c);
             }
             memcpy(b + i * ld + c, &v, sizeof v);
+            if (c % width < m) {
+                kg_solve_store_(out[c / width] + i * m + c % width, scale * v,
+                                m - c % width < KG_SIMD_W ? m - c % width : KG_SIMD_W);
+            }
         }
     }
 #else
@@ -165,30 +174,9 @@ KG_SOLVE_NOINLINE static void kg_ldlt_solve(int n, int ld, const double *KG_REST
                 v -= l[k * n + i] * b[k * ld + c];
             }
             b[i * ld + c] = v;
-        }
-    }
-#endif
-}
-
-static inline void kg_solve_rows_out(int n, int m, int ld, double scale,
-                                     const double *KG_RESTRICT b, double *KG_RESTRICT out)
-{
-    int i, j;
-#if KG_SIMD_W > 1
-    KG_SOLVE_UNROLL
-    for (i = 0; i < n; ++i) {
-        KG_SOLVE_UNROLL
-        for (j = 0; j < m; j += KG_SIMD_W) {
-            kg_solve_store_(out + i * m + j, scale * kg_solve_load_(b + i * ld + j),
-                            m - j < KG_SIMD_W ? m - j : KG_SIMD_W);
-        }
-    }
-#else
-    KG_SOLVE_UNROLL
-    for (i = 0; i < n; ++i) {
-        KG_SOLVE_UNROLL
-        for (j = 0; j < m; ++j) {
-            out[i * m + j] = scale * b[i * ld + j];
+            if (c % width < m) {
+                out[c / width][i * m + c % width] = scale * v;
+            }
         }
     }
 #endif
