@@ -274,15 +274,27 @@ def test_casadi_functions_carry_the_generated_jacobian(rng, package):
 
 
 def _evaluator(program):
-    """``f(*inputs) -> [outputs]`` of a Program, by SymPy's lambdify of its assignments."""
+    """``f(*inputs) -> [outputs]`` of a Program, by SymPy's lambdify of its assignments;
+    a Solve epilogue (its targets hold B) by numpy.linalg.solve of L D Lᵀ from its
+    factors: independent of the backends' row sweeps."""
     groups = [list(symbols) for _, symbols in program.inputs]
     mats = [sp.Matrix(list(e)) for _, e in program.outputs]
+    mats += [sp.Matrix(list(s.exprs)) for s in program.solves]
     shapes = [a.shape for a, _ in program.outputs]
     f = sp.lambdify(groups, mats, modules="numpy",
                     cse=lambda e: (list(program.assignments), e))
 
     def evaluate(*args):
-        return [np.asarray(v, float).reshape(s) for v, s in zip(f(*args), shapes, strict=True)]
+        values = [np.asarray(v, float).ravel() for v in f(*args)]
+        outs = [v.reshape(s) for v, s in zip(values[:len(shapes)], shapes, strict=True)]
+        for solve, factors in zip(program.solves, values[len(shapes):], strict=True):
+            n = len(solve.inv_d)
+            lower = np.eye(n)
+            lower[np.tril_indices(n, -1)] = factors[:n * (n - 1) // 2]
+            mass = lower @ np.diag(1 / factors[n * (n - 1) // 2:]) @ lower.T
+            for t in solve.targets:
+                outs[t] = solve.scale * np.linalg.solve(mass, outs[t])
+        return outs
     return evaluate
 
 

@@ -154,22 +154,17 @@ KG_SOLVE_NOINLINE static void kg_ldlt_solve(int n, int m, int ld, double scale,
             }
         }
     }
-#else
-    KG_SOLVE_UNROLL
+#else   /* the scalar fallback: left to the compiler's unrolling */
     for (c = 0; c < ld; ++c) {
-        KG_SOLVE_UNROLL
         for (i = 1; i < n; ++i) {
             double v = b[i * ld + c];
-            KG_SOLVE_UNROLL
             for (k = 0; k < i; ++k) {
                 v -= l[i * n + k] * b[k * ld + c];
             }
             b[i * ld + c] = v;
         }
-        KG_SOLVE_UNROLL
         for (i = n - 1; i >= 0; --i) {
             double v = inv_d[i] * b[i * ld + c];
-            KG_SOLVE_UNROLL
             for (k = n - 1; k > i; --k) {
                 v -= l[k * n + i] * b[k * ld + c];
             }

@@ -1,0 +1,108 @@
+"""templates/c/kg_solve.h (the Solve epilogue's C kernel) against numpy.linalg.solve.
+
+X_t = scale · (L D Lᵀ)⁻¹ B_t for several n (1, 3, 7, 8, 9, 17), column counts m below,
+at and above a vector (1, 5, 7, 9) and one or three targets, compiled strict C99 with the
+vector lanes of the build machine, 4 and 2 lanes, and the scalar fallback (KG_SIMD=0);
+the header also compiles as C++11. Padding lanes are filled with 1000: the
+targets must not see them and nothing outside the targets may be written.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from codegen.templating import TEMPLATES
+
+CASES = [(1, 1, 1), (3, 3, 3), (7, 7, 3), (7, 5, 1), (8, 8, 2), (9, 9, 3), (9, 1, 2),
+         (17, 17, 1)]
+VARIANTS = {"native": [], "w4": ["-DKG_SIMD_W=4"], "w2": ["-DKG_SIMD_W=2"],
+            "scalar": ["-DKG_SIMD=0"]}
+PAD = 8
+
+
+def _ld(m: int, targets: int) -> int:
+    return -(-m // PAD) * PAD * targets
+
+
+def _source() -> str:
+    lines = ['#include "kg_solve.h"']
+    for n, m, t in CASES:
+        outs = ", ".join(f"o[{k}]" for k in range(t))
+        lines.append(
+            f"void solve_{n}_{m}_{t}(const double *l, const double *d, double *b, "
+            f"double *const *o) {{ double *const out[{t}] = {{{outs}}}; "
+            f"kg_ldlt_solve({n}, {m}, {_ld(m, t)}, -1.0, l, d, b, out); }}")
+    lines.append("void row8(double *p, const double *a) { KG_SOLVE_ROW8(p, a[0], a[1], a[2], "
+                 "a[3], a[4], a[5], a[6], a[7]); }")
+    return "\n".join(lines) + "\n"
+
+
+@pytest.fixture(scope="module")
+def compiler():
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    return cc
+
+
+@pytest.fixture(scope="module", params=list(VARIANTS))
+def library(request, compiler, tmp_path_factory):
+    folder = tmp_path_factory.mktemp(f"kg_solve_{request.param}")
+    (folder / "solve.c").write_text(_source(), encoding="utf-8")
+    lib = folder / "solve.so"
+    subprocess.run([compiler, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O2",
+                    "-march=native", "-fPIC", "-shared", *VARIANTS[request.param],
+                    f"-I{TEMPLATES / 'c'}", str(folder / "solve.c"), "-o", str(lib)],
+                   check=True, capture_output=True)
+    return ctypes.CDLL(str(lib))
+
+
+def _pointer(a: np.ndarray):
+    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+@pytest.mark.parametrize(("n", "m", "t"), CASES)
+def test_solve_matches_numpy(library, n, m, t):
+    rng = np.random.default_rng(n * 100 + m * 10 + t)
+    lower = np.tril(rng.uniform(-1, 1, (n, n)), -1)
+    l_arg = lower.copy()
+    l_arg[np.triu_indices(n)] = np.nan   # not read
+    d = rng.uniform(0.5, 2.0, n)
+    rhs = [rng.uniform(-1, 1, (n, m)) for _ in range(t)]
+    span = _ld(m, 1)
+    b = np.full((n, span * t), 1e3)   # the padding: finite, not zero
+    for k, r in enumerate(rhs):
+        b[:, k * span:k * span + m] = r
+    outs = [np.full(n * m + 4, 7.0) for _ in range(t)]   # 4 guard values after each
+    pointers = (ctypes.POINTER(ctypes.c_double) * t)(*(_pointer(o) for o in outs))
+    getattr(library, f"solve_{n}_{m}_{t}")(_pointer(l_arg), _pointer(1 / d), _pointer(b),
+                                           pointers)
+    unit = lower + np.eye(n)
+    mass = unit @ np.diag(d) @ unit.T
+    for r, o in zip(rhs, outs, strict=True):
+        np.testing.assert_allclose(o[:n * m].reshape(n, m), -np.linalg.solve(mass, r),
+                                   rtol=1e-11, atol=1e-11 * np.abs(r).max())
+        assert (o[n * m:] == 7.0).all(), "written past a target"
+
+
+def test_row8_writes_eight_entries(library):
+    values = np.arange(1.0, 9.0)
+    p = np.zeros(10)
+    library.row8(_pointer(p[1:]), _pointer(values))
+    assert p.tolist() == [0.0, *values, 0.0]
+
+
+def test_header_compiles_as_cpp(tmp_path):
+    cxx = shutil.which("c++") or shutil.which("g++")
+    if cxx is None:
+        pytest.skip("no C++ compiler")
+    (tmp_path / "solve.cpp").write_text(_source(), encoding="utf-8")
+    for flags in ([], ["-DKG_SIMD=0"]):
+        subprocess.run([cxx, "-std=c++11", "-Wall", "-Wextra", "-Werror", "-march=native",
+                        "-fsyntax-only", *flags, f"-I{TEMPLATES / 'c'}",
+                        str(tmp_path / "solve.cpp")], check=True, capture_output=True)
