@@ -19,8 +19,12 @@ blocks) and ∂τ/∂q̇ = 2C + diag(τ_f′); for robots of at most ``REVERSE_U
 also the reverse mode (:func:`codegen.derivatives.reverse_adjoints`, one adjoint per
 joint torque) of the recursive Newton-Euler program, and the one with fewer operations
 is kept. Either way one CSE with τ itself. ∂q̈ uses ID(q, q̇, FD(q, q̇, τ)) = τ:
-∂q̈/∂x = −M⁻¹ ∂τ/∂x at q̈ = FD(q, q̇, τ), ∂q̈/∂τ = M⁻¹, reusing forward_dynamics' LDLᵀ
-factors for the 3n right-hand sides. Not generated, to keep the package small (they
+∂q̈/∂x = −M⁻¹ ∂τ/∂x at q̈ = FD(q, q̇, τ), ∂q̈/∂τ = M⁻¹: the straight line computes q̈,
+forward_dynamics' LDLᵀ factors and B = [∂τ/∂q | ∂τ/∂q̇ | −I], and one
+:class:`~codegen.emit.program.Solve` epilogue gives all three, −(L D Lᵀ)⁻¹ B, swept on
+SIMD lanes in C (``kg_solve.h``: panda's 3n right-hand sides are 3 vectors of 8 per row;
+2026-12-15 about 10 % faster than 2n scalar solves and a scalar M⁻¹, see
+docs/derivatives.md). Not generated, to keep the package small (they
 are compositions of these): the linearization A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]],
 B = [[0], ∂q̈/∂τ] (the same operations as forward_dynamics_derivatives), an RK4 step and
 its Jacobian (60767 operations for panda as one straight line); they are composed at
