@@ -129,6 +129,17 @@ def c_function(signature: Function, program: Program) -> Printed:
     return Printed(signature, unpack, body, store)
 
 
+def solve_size(program: Program) -> int:
+    """The largest n · ld (B's doubles, ``KG_SOLVE_MAX`` of kg_solve.h) of ``program``'s
+    solves; 0 without."""
+    sizes = [0]
+    for solve in program.solves:
+        n = len(solve.inv_d)
+        m = program.outputs[solve.targets[0]][0].size // n
+        sizes.append(n * -(-m // PAD) * PAD * len(solve.targets))
+    return max(sizes)
+
+
 def _solve_lines(program: Program, solve: Solve, targets, value, name: str):
     """A :class:`Solve` epilogue (``kg_solve.h``): (declarations, stores, tail). The
     stores (each with the expression it writes) put the factors and B into local arrays,

@@ -21,7 +21,7 @@ from pathlib import Path
 import sympy as sp
 
 from codegen import manifest
-from codegen.emit.c_backend import c_function
+from codegen.emit.c_backend import c_function, solve_size
 from codegen.emit.context import Context
 from codegen.emit.derivative_programs import derivative_programs
 from codegen.emit.functions import control_programs, dynamics_programs
@@ -127,7 +127,7 @@ def render_files(model: DynamicsModel, programs: list[Program]) -> dict[str, str
     name = robot.name
     pairs = list(zip(man.functions, programs, strict=True))
     c_spec = Context(man, tuple(c_function(sig, prog) for sig, prog in pairs),
-                     extra={"solve": any(p.solves for p in programs)})
+                     extra={"solve": max(solve_size(p) for p in programs)})
     py_spec = Context(man, tuple(py_function(sig, prog) for sig, prog in pairs))
     extension = man.extension("c")
     simd = [(sig, prog) for sig, prog in pairs if not prog.more_outputs]  # several: scalar

@@ -15,6 +15,7 @@
 #include "panda.h"
 #include "kg_sincos.h"
 #include "kg_tanh.h"
+#define KG_SOLVE_MAX 168
 #include "kg_solve.h"
 
 void panda_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)

@@ -11,13 +11,16 @@
  *       inv_d  D^-1 (n);
  *       b      n rows ld apart: B = [B_0 | B_1 | ...], target t's m columns from column
  *              t * w on (w = m rounded up to KG_SOLVE_PAD, ld = w * targets), the
- *              padding columns finite (zero them); overwritten;
+ *              padding columns finite (zero them); n * ld <= KG_SOLVE_MAX; with vector
+ *              lanes it is read once (the rows are solved in local vectors), with the
+ *              scalar fallback overwritten;
  *       out    the targets' pointers: out[t] (n x m, row-major, out[t][i*m + j]) =
  *              scale * ((L D L^T)^-1 B_t)[i][j].
  *   Rows of b are ld / KG_SIMD_W vectors; the sweeps
  *       y_i = b_i - sum_{k<i} L_ik y_k,  z_i = y_i / D_i,  x_i = z_i - sum_{k>i} L_ki x_k
- *   are one broadcast multiply-add per vector and step, the term of the row just
- *   solved last (the critical path is one multiply-add per row and sweep); row i of
+ *   are one broadcast multiply-add per vector and step (the forward sweep right-looking:
+ *   y_k, once known, updates every row below it; the backward one with the term of the
+ *   row just solved last: one multiply-add per row on the critical path); row i of
  *   every target is stored as soon as x_i is known (a masked vector store at a row's
  *   end). The call sites pass n, m and ld as constants, so the loops unroll.
  *
@@ -33,6 +36,12 @@
 /* Row stride unit of b: the widest KG_SIMD_W (AVX-512's 8), so one generated layout
    serves every width. */
 #define KG_SOLVE_PAD 8
+
+/* The largest n * ld of the calls (the kernel's rows are local vectors); the generated
+   code defines it for its own solves before including this header. */
+#ifndef KG_SOLVE_MAX
+#define KG_SOLVE_MAX 1024
+#endif
 
 /* Aligns b to the vector loads (GCC/Clang; else unaligned loads). */
 #if defined(__GNUC__) || defined(__clang__)
@@ -126,31 +135,39 @@ KG_SOLVE_NOINLINE static void kg_ldlt_solve(int n, int m, int ld, double scale,
     const int width = (m + KG_SOLVE_PAD - 1) / KG_SOLVE_PAD * KG_SOLVE_PAD;   /* a target's */
     int i, k, c;
 #if KG_SIMD_W > 1
+    kg_vd x[KG_SOLVE_MAX / KG_SIMD_W];   /* the rows, vector g of row i at i * g_n + g */
+    const int g_n = ld / KG_SIMD_W;
     KG_SOLVE_UNROLL
-    for (i = 1; i < n; ++i) {              /* L y = b: the lane groups side by side */
+    for (i = 0; i < n; ++i) {
         KG_SOLVE_UNROLL
-        for (c = 0; c < ld; c += KG_SIMD_W) {
-            kg_vd v = kg_solve_load_(b + i * ld + c);
+        for (c = 0; c < g_n; ++c) {
+            x[i * g_n + c] = kg_solve_load_(b + i * ld + c * KG_SIMD_W);
+        }
+    }
+    KG_SOLVE_UNROLL
+    for (k = 0; k < n; ++k) {              /* L y = b, right-looking: y_k done, update */
+        KG_SOLVE_UNROLL
+        for (i = k + 1; i < n; ++i) {
             KG_SOLVE_UNROLL
-            for (k = 0; k < i; ++k) {
-                v -= l[i * n + k] * kg_solve_load_(b + k * ld + c);
+            for (c = 0; c < g_n; ++c) {
+                x[i * g_n + c] -= l[i * n + k] * x[k * g_n + c];
             }
-            memcpy(b + i * ld + c, &v, sizeof v);
         }
     }
     KG_SOLVE_UNROLL
     for (i = n - 1; i >= 0; --i) {         /* z = D^-1 y, L^T x = z; row i out */
         KG_SOLVE_UNROLL
-        for (c = 0; c < ld; c += KG_SIMD_W) {
-            kg_vd v = inv_d[i] * kg_solve_load_(b + i * ld + c);
+        for (c = 0; c < g_n; ++c) {
+            kg_vd v = inv_d[i] * x[i * g_n + c];
             KG_SOLVE_UNROLL
             for (k = n - 1; k > i; --k) {
-                v -= l[k * n + i] * kg_solve_load_(b + k * ld + c);
+                v -= l[k * n + i] * x[k * g_n + c];
             }
-            memcpy(b + i * ld + c, &v, sizeof v);
-            if (c % width < m) {
-                kg_solve_store_(out[c / width] + i * m + c % width, scale * v,
-                                m - c % width < KG_SIMD_W ? m - c % width : KG_SIMD_W);
+            x[i * g_n + c] = v;
+            if ((c * KG_SIMD_W) % width < m) {
+                kg_solve_store_(out[c * KG_SIMD_W / width] + i * m + (c * KG_SIMD_W) % width,
+                                scale * v, m - (c * KG_SIMD_W) % width < KG_SIMD_W
+                                ? m - (c * KG_SIMD_W) % width : KG_SIMD_W);
             }
         }
     }
