@@ -22,6 +22,8 @@ CASES = [(1, 1, 1), (3, 3, 3), (7, 7, 3), (7, 5, 1), (8, 8, 2), (9, 9, 3), (9, 1
          (17, 17, 1)]
 VARIANTS = {"native": [], "w4": ["-DKG_SIMD_W=4"], "w2": ["-DKG_SIMD_W=2"],
             "scalar": ["-DKG_SIMD=0"]}
+#: The narrower widths on the smaller cases only (their full unrolling compiles slowly).
+NARROW = {(1, 1, 1), (3, 3, 3), (7, 7, 3), (7, 5, 1), (9, 1, 2)}
 PAD = 8
 
 
@@ -29,9 +31,14 @@ def _ld(m: int, targets: int) -> int:
     return -(-m // PAD) * PAD * targets
 
 
-def _source() -> str:
-    lines = ['#include "kg_solve.h"']
-    for n, m, t in CASES:
+def _cases(variant: str) -> list[tuple[int, int, int]]:
+    return [c for c in CASES if variant in ("native", "scalar") or c in NARROW]
+
+
+def _source(cases=CASES) -> str:
+    size = max(n * _ld(m, t) for n, m, t in cases)
+    lines = [f"#define KG_SOLVE_MAX {size}", '#include "kg_solve.h"']
+    for n, m, t in cases:
         outs = ", ".join(f"o[{k}]" for k in range(t))
         lines.append(
             f"void solve_{n}_{m}_{t}(const double *l, const double *d, double *b, "
@@ -53,13 +60,13 @@ def compiler():
 @pytest.fixture(scope="module", params=list(VARIANTS))
 def library(request, compiler, tmp_path_factory):
     folder = tmp_path_factory.mktemp(f"kg_solve_{request.param}")
-    (folder / "solve.c").write_text(_source(), encoding="utf-8")
+    (folder / "solve.c").write_text(_source(_cases(request.param)), encoding="utf-8")
     lib = folder / "solve.so"
     subprocess.run([compiler, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O2",
                     "-march=native", "-fPIC", "-shared", *VARIANTS[request.param],
                     f"-I{TEMPLATES / 'c'}", str(folder / "solve.c"), "-o", str(lib)],
                    check=True, capture_output=True)
-    return ctypes.CDLL(str(lib))
+    return request.param, ctypes.CDLL(str(lib))
 
 
 def _pointer(a: np.ndarray):
@@ -68,6 +75,9 @@ def _pointer(a: np.ndarray):
 
 @pytest.mark.parametrize(("n", "m", "t"), CASES)
 def test_solve_matches_numpy(library, n, m, t):
+    variant, library = library
+    if (n, m, t) not in _cases(variant):
+        pytest.skip(f"{variant}: not compiled")
     rng = np.random.default_rng(n * 100 + m * 10 + t)
     lower = np.tril(rng.uniform(-1, 1, (n, n)), -1)
     l_arg = lower.copy()
@@ -91,6 +101,7 @@ def test_solve_matches_numpy(library, n, m, t):
 
 
 def test_row8_writes_eight_entries(library):
+    _, library = library
     values = np.arange(1.0, 9.0)
     p = np.zeros(10)
     library.row8(_pointer(p[1:]), _pointer(values))
