@@ -176,6 +176,8 @@ def select_outputs(program: Program, name: str, doc: str, output: Argument,
     the assignments those outputs need, pruned, without a CSE of its own (a CSE over a
     subset of outputs finds nothing the whole set's did not: a temporary shared with a
     dropped output is then read once, at the same cost). Same inputs."""
+    if program.solves:   # a target's expressions are B, not the output
+        raise ValueError(f"{program.name}: outputs of a program with solves are not selected")
     expressions = tuple(program.output[1][k] for k in indices)
     return Program(name=name, doc=doc, inputs=program.inputs,
                    assignments=tuple(prune(program.assignments, expressions)),
