@@ -352,6 +352,36 @@ def test_key_changes_with_cpu_compiler_and_flags(monkeypatch):
     assert build.build_key(build.Kind.SHARED, cmd, ["-O2"], sources) != base
 
 
+def test_key_hashes_the_headers_the_sources_include(tmp_path):
+    """Included headers (conditionally too, through other headers, by either include
+    form, the first -I folder that has the name) enter the key; no other header does."""
+    first, second = tmp_path / "first", tmp_path / "second"
+    first.mkdir()
+    second.mkdir()
+    source = first / "a.c"
+    source.write_text('#include "x.h"\n#if 0\n  #  include "cond.h"\n#endif\n'
+                      "#include <stdio.h>\nint a;\n")
+    files = {first / "x.h": "#include <deep.h>\n", first / "cond.h": "",
+             second / "deep.h": "", second / "x.h": "", first / "other.h": "",
+             second / "cond.h": ""}
+    for path, text in files.items():
+        path.write_text(text)
+    cmd = build.compiler_command()
+
+    def key() -> str:
+        return build.build_key(build.Kind.SHARED, cmd, ["-O2"], [source],
+                               header_dirs=[first, second])
+
+    base = key()
+    for path, counts in [(first / "x.h", True), (first / "cond.h", True),
+                         (second / "deep.h", True), (first / "other.h", False),
+                         (second / "x.h", False), (second / "cond.h", False)]:
+        path.write_text(path.read_text() + "/* changed */\n")
+        assert (key() != base) == counts, path
+        path.write_text(files[path])
+        assert key() == base
+
+
 def test_extension_kernel_and_harness_share_the_recipe(monkeypatch, tmp_path):
     """Every artefact goes through cached_build's build_key: the extension, the simulation
     kernel, a bench harness; a different CPU gives each a new key (and entry)."""

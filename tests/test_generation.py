@@ -8,6 +8,7 @@ import re
 import shutil
 import subprocess
 import sys
+import threading
 
 import pytest
 from conftest import SHIPPED
@@ -84,6 +85,45 @@ def test_interrupted_emission_midway_leaves_previous_folder_intact(tmp_path, mon
     with pytest.raises(RuntimeError, match="injected"):
         generate_into(tmp_path, "planar2")
     assert folder_bytes(tmp_path / "planar2") == before
+
+
+def test_the_build_runs_while_casadi_prints_and_is_found_after_the_swap(tmp_path,
+                                                                        monkeypatch):
+    """generate(build=...) starts the build on the staging folder once its C is written
+    (before the CasADi stage), waits for it before the swap, and the build of the
+    written folder then takes it from the cache (its key: the included headers only)."""
+    from sim import build
+    from sim.loader import compile_folder, read_manifest
+
+    monkeypatch.setenv(build.CACHE_ENV, str(tmp_path / "cache"))
+    import codegen.emit.casadi_backend as casadi_backend
+
+    seen: dict = {}
+    started, casadi_began = threading.Event(), threading.Event()
+    write_casadi = casadi_backend.write_casadi
+
+    def casadi_stage(programs, man, staging):
+        seen["casadi started"] = seen.get("building") if started.wait(60) else None
+        casadi_began.set()
+        write_casadi(programs, man, staging)
+
+    def recording_build(folder):   # on its thread, it sees the CasADi stage begin
+        seen["building"] = folder
+        started.set()
+        seen["overlapped"] = casadi_began.wait(60)
+        seen["C written"] = all((folder / s).is_file()
+                                for s in read_manifest(folder).extension("c").sources)
+        compile_folder(folder)
+        seen["folder still there"] = folder.is_dir()
+
+    monkeypatch.setattr(casadi_backend, "write_casadi", casadi_stage)
+    report = generate_module(load_robot("planar2"), tmp_path / "out", build=recording_build)
+    assert seen["C written"] and seen["overlapped"] and seen["folder still there"]
+    assert seen["casadi started"] == seen["building"] != report.folder   # the staging
+    assert "compile" in report.seconds
+    extension = read_manifest(report.folder).extension("c")
+    artefact = build.ensure_built(report.folder, extension.module, extension.sources)
+    assert not artefact.compiled   # the build of the staging folder, from the cache
 
 
 @pytest.mark.parametrize("name", SHIPPED)

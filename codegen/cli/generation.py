@@ -152,8 +152,12 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
             def on_stage(stage: str, robot=robot) -> None:
                 progress.update(task, description=f"{robot.name}: {stage}")
 
+            # compile_folder on the staging folder overlaps the numpy and CasADi stages;
+            # on the written folder it then finds that build in the cache (or reports why
+            # there is none: the compiler's message)
             report = generate_robot(robot, out_dir, casadi=casadi,
-                                    derivatives=with_derivatives, on_stage=on_stage)
+                                    derivatives=with_derivatives, on_stage=on_stage,
+                                    build=compile_folder if compile_ else None)
             if compile_:
                 on_stage("compile")
                 start = time.perf_counter()
@@ -161,7 +165,8 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
                     compiled = compile_folder(report.folder)
                 except BuildError as exc:   # C that does not compile: the compiler's message
                     raise click.ClickException(f"{robot.name}: {exc}") from None
-                report.seconds["compile"] = time.perf_counter() - start
+                report.seconds["compile"] = (report.seconds.get("compile", 0.0)
+                                             + time.perf_counter() - start)
                 if not compiled:
                     console.print(f"[yellow]{robot.name}: no working C compiler; "
                                   "the numpy module will be used[/yellow]")

@@ -4,14 +4,17 @@ Stages (each timed): derive (SymPy Kane), cse (one pass per function), emit
 (the typed manifest, then from it the C, header, Python extension source, simulation
 kernel, numpy module, package, CMakeLists.txt, and copies of the fixed C), casadi
 (Functions, serialized and as C, and their extension source); then the folder is
-swapped in atomically. The package is self-contained: importing it compiles its own
-files, with neither Jinja nor the templates. Output bytes depend only on the robot
+swapped in atomically. A caller's ``build`` compiles the C on a thread from the moment
+it is written, overlapping the numpy module and the CasADi stage. The package is
+self-contained: importing it compiles its own files, with neither Jinja nor the
+templates. Output bytes depend only on the robot
 description and this generator: no timestamps, versions or hash-seed order.
 """
 
 from __future__ import annotations
 
 import hashlib
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -120,14 +123,26 @@ def simulation_laws(man: manifest.Manifest) -> dict[str, int]:
             if f.name.endswith("_torque") and "gains" in f.input_names}
 
 
-def render_files(model: DynamicsModel, programs: list[Program]) -> dict[str, str]:
-    """The files of one robot's package (rendered templates and fixed C), by file name."""
+def render_python_files(programs: list[Program], man: manifest.Manifest) -> dict[str, str]:
+    """The package's Python side: the numpy module, ``__init__.py``, CMakeLists.txt."""
+    py_spec = Context(man, tuple(py_function(sig, prog)
+                                 for sig, prog in zip(man.functions, programs, strict=True)))
+    return {
+        f"{man.robot}_numpy.py": render("python/numpy_module.py.j2", py_spec),
+        "__init__.py": render("python/package.py.j2", py_spec),
+        "kg_numpy.py": (TEMPLATES / "python" / "kg_numpy.py").read_text(encoding="utf-8"),
+        "CMakeLists.txt": render("cmake/CMakeLists.txt.j2", Context(man)),
+    }
+
+
+def render_c_files(model: DynamicsModel, programs: list[Program], man: manifest.Manifest
+                   ) -> dict[str, str]:
+    """The package's C (the extension's sources and headers, the simulation kernel, the
+    fixed C) and its manifest: everything the C extension's build reads."""
     robot = model.robot
-    man = package_manifest(robot, programs)
     name = robot.name
     pairs = list(zip(man.functions, programs, strict=True))
     c_spec = Context(man, tuple(c_function(sig, prog) for sig, prog in pairs))
-    py_spec = Context(man, tuple(py_function(sig, prog) for sig, prog in pairs))
     extension = man.extension("c")
     simd = [(sig, prog) for sig, prog in pairs if not prog.more_outputs]  # several: scalar
     parts = simd_parts(simd, manifest.SIMD_PARTS)
@@ -141,10 +156,6 @@ def render_files(model: DynamicsModel, programs: list[Program]) -> dict[str, str
         extension.sources[0]: render("c/extension.c.j2", Context(
             man, module=extension.module, header=f"{name}.h",
             extra={"simd_header": f"{name}_simd.h", "simd_parts": manifest.SIMD_PARTS})),
-        f"{name}_numpy.py": render("python/numpy_module.py.j2", py_spec),
-        "__init__.py": render("python/package.py.j2", py_spec),
-        "kg_numpy.py": (TEMPLATES / "python" / "kg_numpy.py").read_text(encoding="utf-8"),
-        "CMakeLists.txt": render("cmake/CMakeLists.txt.j2", Context(man)),
         manifest.FILE_NAME: man.to_json(),
         **{fixed: fixed_c(fixed) for fixed in FIXED_C},
     }
@@ -201,11 +212,18 @@ def generate(
     casadi: bool = True,
     derivatives: bool = False,
     on_stage: Callable[[str], None] | None = None,
+    build: Callable[[Path], object] | None = None,
 ) -> Report:
     """Generate ``out_dir/<robot.name>/`` from ``robot``, atomically.
 
     ``derivatives`` adds the derivative functions (:mod:`codegen.emit.derivative_programs`).
     ``on_stage(name)`` is called as each stage starts (for progress displays).
+    ``build(folder)``, if given, compiles the package's C into a cache (the caller's,
+    e.g. ``sim.loader.compile_folder``): it runs on a thread as soon as the C files are
+    written, while the numpy module and the CasADi stage print, and the ``compile``
+    stage waits for it before the folder is swapped in. Its key must not depend on the
+    folder's path or on the files written after the C (the extension's key hashes the
+    headers its sources include): the caller's build of the final folder then finds it.
     Any exception leaves a previous ``out_dir/<robot.name>/`` untouched.
     """
     folder = package_folder(out_dir, robot.name)
@@ -219,21 +237,46 @@ def generate(
         yield
         report.seconds[name] = time.perf_counter() - start
 
+    building: threading.Thread | None = None
     with atomic_folder(folder) as staging:
-        with stage("derive"):
-            model = with_joint_terms(derive(robot))
-        with stage("cse"):
-            programs = programs_of(model) + (derivative_programs(model) if derivatives else [])
-        report.operations = {p.name: p.operations for p in programs}
-        with stage("emit"):
-            for name, text in render_files(model, programs).items():
-                (staging / name).write_text(text, encoding="utf-8")
-        if casadi:
-            with stage("casadi"):
-                from codegen.emit.casadi_backend import write_casadi
+        try:
+            with stage("derive"):
+                model = with_joint_terms(derive(robot))
+            with stage("cse"):
+                programs = programs_of(model) + (derivative_programs(model) if derivatives else [])
+            report.operations = {p.name: p.operations for p in programs}
+            with stage("emit"):
+                man = package_manifest(robot, programs)
+                for name, text in render_c_files(model, programs, man).items():
+                    (staging / name).write_text(text, encoding="utf-8")
+                if build is not None:   # C complete: compiled while numpy and CasADi print
+                    building = _start(build, staging)
+                for name, text in render_python_files(programs, man).items():
+                    (staging / name).write_text(text, encoding="utf-8")
+            if casadi:
+                with stage("casadi"):
+                    from codegen.emit.casadi_backend import write_casadi
 
-                man = manifest.Manifest.read(staging)
-                write_casadi(programs, man, staging)
-                file_name, text = render_casadi_extension(man)
-                (staging / file_name).write_text(text, encoding="utf-8")
+                    man = manifest.Manifest.read(staging)
+                    write_casadi(programs, man, staging)
+                    file_name, text = render_casadi_extension(man)
+                    (staging / file_name).write_text(text, encoding="utf-8")
+        finally:   # the compiler done before the folder moves (or is removed)
+            if building is not None:
+                with stage("compile"):
+                    building.join()
     return report
+
+
+def _start(build: Callable[[Path], object], folder: Path) -> threading.Thread:
+    """``build(folder)`` on a thread of its own; what it raises is for the caller's own
+    later build of the swapped-in folder to report (its cache entry then is missing)."""
+    def run() -> None:
+        try:
+            build(folder)
+        except Exception:   # the caller's build of the written folder reports it
+            pass
+
+    thread = threading.Thread(target=run, name=f"build {folder.name}", daemon=True)
+    thread.start()
+    return thread

@@ -4,7 +4,8 @@
 output kind, the Python ABI and numpy, the platform, the CPU's model and feature
 flags (a ``-march=native`` build must never run on another CPU), the compiler
 (command, executable size and mtime, version), the flags and libraries, every
-source and every header of the hashed include folders.
+source and every header a source includes from the hashed include folders
+(:func:`included_headers`: the ``#include`` lines, followed through the headers).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import importlib.machinery
 import platform
+import re
 import shlex
 import sys
 import sysconfig
@@ -22,7 +24,9 @@ from pathlib import Path
 from sim.build.compiler import Kind, compiler_identity
 
 #: Bump to invalidate every cached build when the recipe changes.
-RECIPE_VERSION = "2"
+RECIPE_VERSION = "3"
+
+_INCLUDE = re.compile(rb'^[ \t]*#[ \t]*include[ \t]*[<"]([^">\r\n]+)[">]', re.MULTILINE)
 
 
 @dataclass(frozen=True)
@@ -74,7 +78,8 @@ def build_key(kind: Kind, cmd: Sequence[str], flags: Sequence[str], sources: Seq
     sources : sequence of Path or SourceText
         Hashed by name and content.
     header_dirs : sequence of Path
-        Every ``*.h`` / ``*.hpp`` directly in them is hashed by name and content.
+        The headers the sources include from them are hashed by name and content
+        (:func:`included_headers`).
     identity : str
         Extra text (e.g. the version of a header-only library).
     """
@@ -89,18 +94,47 @@ def build_key(kind: Kind, cmd: Sequence[str], flags: Sequence[str], sources: Seq
         ("libs", shlex.join(libs).encode()),
         ("identity", identity.encode()),
     ]
+    texts = []
     for src in sources:
         if isinstance(src, SourceText):
-            parts.append((f"text:{src.name}", src.text.encode()))
+            texts.append(src.text.encode())
+            parts.append((f"text:{src.name}", texts[-1]))
         else:
-            parts.append((f"source:{src.name}", Path(src).read_bytes()))
-    headers = sorted({h for d in header_dirs for pattern in ("*.h", "*.hpp")
-                      for h in Path(d).glob(pattern)})
-    for header in headers:
-        parts.append((f"header:{header.name}", header.read_bytes()))
+            texts.append(Path(src).read_bytes())
+            parts.append((f"source:{src.name}", texts[-1]))
+    for header, data in included_headers(texts, header_dirs):
+        parts.append((f"header:{header.name}", data))
     digest = hashlib.sha256()
     for label, data in parts:
         digest.update(label.encode())
         digest.update(len(data).to_bytes(8, "little"))
         digest.update(data)
     return digest.hexdigest()
+
+
+def included_headers(texts: Sequence[bytes], header_dirs: Sequence[Path]
+                     ) -> list[tuple[Path, bytes]]:
+    """The headers that C/C++ ``texts`` include from ``header_dirs``, and their bytes.
+
+    Every ``#include "name"`` or ``#include <name>`` line, conditional ones too, is
+    looked up in ``header_dirs`` in order (as ``-I`` does) and the headers found are
+    followed in turn; names found in none of them (the system's, Python's, a library
+    named in the key's identity) are not. So a header of the folder that no source
+    reaches (a CasADi header beside kanegen's C) does not enter the key, and the key of
+    a generated package's C is known as soon as its C files are written. Sorted by
+    path; each header once.
+    """
+    dirs = [Path(d) for d in header_dirs]
+    found: dict[Path, bytes] = {}
+    pending = list(texts)
+    while pending:
+        for name in _INCLUDE.findall(pending.pop()):
+            for folder in dirs:
+                path = folder / name.decode(errors="replace")
+                if path in found:
+                    break
+                if path.is_file():
+                    found[path] = data = path.read_bytes()
+                    pending.append(data)
+                    break
+    return sorted(found.items())
