@@ -193,7 +193,7 @@ from codegen.cli import main
 out, mode = Path(sys.argv[1]), sys.argv[2]
 real = pipeline.programs_of
 
-def slow(model):
+def slow(model, *args):
     (out.parent / f"ready-{os.getpid()}").write_text("")
     if mode == "hang":
         if os.environ.get("SIGTERM_DEFAULT"):
@@ -203,7 +203,7 @@ def slow(model):
         deadline = time.monotonic() + 120
         while len(list(out.parent.glob("ready-*"))) < 2 and time.monotonic() < deadline:
             time.sleep(0.02)
-    return real(model)
+    return real(model, *args)
 
 pipeline.programs_of = slow
 main(["generate", "planar2", "--no-compile", "--no-casadi", "--out", str(out)])

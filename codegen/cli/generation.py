@@ -157,7 +157,8 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
             # there is none: the compiler's message)
             report = generate_robot(robot, out_dir, casadi=casadi,
                                     derivatives=with_derivatives, on_stage=on_stage,
-                                    build=compile_folder if compile_ else None)
+                                    build=compile_folder if compile_ else None,
+                                    parallel=True)
             if compile_:
                 on_stage("compile")
                 start = time.perf_counter()

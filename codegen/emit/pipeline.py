@@ -4,11 +4,13 @@ Stages (each timed): derive (SymPy Kane), cse (one pass per function), emit
 (the typed manifest, then from it the C, header, Python extension source, simulation
 kernel, numpy module, package, CMakeLists.txt, and copies of the fixed C), casadi
 (Functions, serialized and as C, and their extension source); then the folder is
-swapped in atomically. A caller's ``build`` compiles the C on a thread from the moment
-it is written, overlapping the numpy module and the CasADi stage. The package is
-self-contained: importing it compiles its own files, with neither Jinja nor the
-templates. Output bytes depend only on the robot
-description and this generator: no timestamps, versions or hash-seed order.
+swapped in atomically. On two cores and more, ``parallel`` builds the regressor family
+(it needs the robot only) in a worker process during derive, and a caller's ``build``
+compiles the C on a thread from the moment it is written, overlapping the numpy module
+and the CasADi stage. The package is self-contained: importing it compiles its own
+files, with neither Jinja nor the templates. Output bytes depend only on the robot
+description and this generator: no timestamps, versions or hash-seed order (nor where
+the regressor family was built).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from codegen.emit.passivity_programs import passivity_programs
 from codegen.emit.program import Argument, Program
 from codegen.emit.regressor_programs import regressor_programs
 from codegen.emit.simd_backend import simd_function
+from codegen.emit.worker import Pending, usable_cpus
 from codegen.emit.writer import atomic_folder, package_folder
 from codegen.joint_terms import with_joint_terms
 from codegen.model import DynamicsModel
@@ -106,12 +109,34 @@ def function_signature(robot_name: str, program: Program) -> manifest.Function:
     )
 
 
-def programs_of(model: DynamicsModel) -> list[Program]:
+def programs_of(model: DynamicsModel, regressors: Pending[list[Program]] | None = None
+                ) -> list[Program]:
     """Every generated function of a model: dynamics, passivity torque, the control laws,
     the kinematics, then the regressors (the opt-in derivatives follow them, see
-    :func:`generate`)."""
-    return (dynamics_programs(model) + passivity_programs(model) + control_programs(model)
-            + kinematics_programs(model) + regressor_programs(model))
+    :func:`generate`). ``regressors``: the regressor family already under way (it needs
+    the robot only: :func:`regressor_family`)."""
+    regressors = regressors or regressor_family(model.robot, parallel=False)
+    try:
+        model_programs = (dynamics_programs(model) + passivity_programs(model)
+                          + control_programs(model) + kinematics_programs(model))
+    except BaseException:   # the worker stops with it
+        regressors.close()
+        raise
+    return model_programs + regressors.result()
+
+
+#: From this many joints the regressor family is worth a worker of its own (its 0.5-1 s
+#: of start-up, on the otherwise idle core, beside its time: 0.5 s for puma560, 2.1 s for
+#: general7).
+PARALLEL_FROM_DOF = 5
+
+
+def regressor_family(robot: Robot, parallel: bool) -> Pending[list[Program]]:
+    """:func:`~codegen.emit.regressor_programs.regressor_programs` of ``robot``, in a worker
+    process when ``parallel`` and this process may use two CPUs or more and the robot has
+    at least :data:`PARALLEL_FROM_DOF` joints; else computed when its result is asked."""
+    in_worker = parallel and usable_cpus() >= 2 and robot.dof >= PARALLEL_FROM_DOF
+    return Pending(regressor_programs, robot, in_worker=in_worker)
 
 
 def simulation_laws(man: manifest.Manifest) -> dict[str, int]:
@@ -213,11 +238,14 @@ def generate(
     derivatives: bool = False,
     on_stage: Callable[[str], None] | None = None,
     build: Callable[[Path], object] | None = None,
+    parallel: bool = False,
 ) -> Report:
     """Generate ``out_dir/<robot.name>/`` from ``robot``, atomically.
 
     ``derivatives`` adds the derivative functions (:mod:`codegen.emit.derivative_programs`).
     ``on_stage(name)`` is called as each stage starts (for progress displays).
+    ``parallel`` builds the regressor family in a worker process while the model is
+    derived (:func:`regressor_family`; the same bytes).
     ``build(folder)``, if given, compiles the package's C into a cache (the caller's,
     e.g. ``sim.loader.compile_folder``): it runs on a thread as soon as the C files are
     written, while the numpy module and the CasADi stage print, and the ``compile``
@@ -238,12 +266,15 @@ def generate(
         report.seconds[name] = time.perf_counter() - start
 
     building: threading.Thread | None = None
+    regressors: Pending[list[Program]] | None = None
     with atomic_folder(folder) as staging:
         try:
             with stage("derive"):
+                regressors = regressor_family(robot, parallel)   # under way from now on
                 model = with_joint_terms(derive(robot))
             with stage("cse"):
-                programs = programs_of(model) + (derivative_programs(model) if derivatives else [])
+                programs = programs_of(model, regressors)
+                programs += derivative_programs(model) if derivatives else []
             report.operations = {p.name: p.operations for p in programs}
             with stage("emit"):
                 man = package_manifest(robot, programs)
@@ -261,7 +292,9 @@ def generate(
                     write_casadi(programs, man, staging)
                     file_name, text = render_casadi_extension(man)
                     (staging / file_name).write_text(text, encoding="utf-8")
-        finally:   # the compiler done before the folder moves (or is removed)
+        finally:   # no worker left; the compiler done before the folder moves (or goes)
+            if regressors is not None:
+                regressors.close()
             if building is not None:
                 with stage("compile"):
                     building.join()

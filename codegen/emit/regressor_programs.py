@@ -22,8 +22,8 @@ import sympy as sp
 
 from codegen.base_parameters import base_parameters
 from codegen.emit.program import Argument, Program, build_program, select_outputs
-from codegen.model import DynamicsModel
 from codegen.regressor import LINK_PARAMETERS, derive_regressor, standard_parameters
+from codegen.robot import Robot
 
 #: One line on π's layout, for the generated docs.
 LAYOUT = (f"per link ({', '.join(LINK_PARAMETERS)}) in its link frame (base axes at home, "
@@ -42,10 +42,12 @@ def _named(what: str, names) -> str:
     return f"{what}: " + ", ".join(f"{k}: {name}" for k, name in enumerate(names))
 
 
-def regressor_programs(model: DynamicsModel) -> list[Program]:
+def regressor_programs(robot: Robot) -> list[Program]:
     """``regressor``, ``standard_parameters``, ``base_regressor`` and ``base_parameters`` of
-    ``model``'s robot (``base_regressor`` is ``regressor``'s program, pruned)."""
-    reg = derive_regressor(model.robot)
+    ``robot`` (``base_regressor`` is ``regressor``'s program, pruned). They need the
+    robot only, not its derived model: :func:`codegen.emit.pipeline.generate` builds
+    them in a worker process while it derives the model."""
+    reg = derive_regressor(robot)
     n, size = reg.Y.shape
     vec = (n,)
     inputs = [
@@ -63,7 +65,7 @@ def regressor_programs(model: DynamicsModel) -> list[Program]:
         build_program("standard_parameters", f"Standard parameters pi of the description "
                       f"({size}): {LAYOUT}.", _parameter_input(reg.params), [],
                       Argument("pi", (size,), _named("entries", reg.names)),
-                      list(standard_parameters(model.robot))),
+                      list(standard_parameters(robot))),
         *base_programs(reg, regressor),
     ]
 
