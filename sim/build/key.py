@@ -24,7 +24,7 @@ from pathlib import Path
 from sim.build.compiler import Kind, compiler_identity
 
 #: Bump to invalidate every cached build when the recipe changes.
-RECIPE_VERSION = "3"
+RECIPE_VERSION = "2"
 
 _INCLUDE = re.compile(rb'^[ \t]*#[ \t]*include[ \t]*[<"]([^">\r\n]+)[">]', re.MULTILINE)
 
