@@ -77,9 +77,10 @@ class BaseParameters:
         return len(self.independent)
 
     def expressions(self, pi) -> list[sp.Expr]:
-        """π_b = π₁ + K π₂ for the standard parameters ``pi`` (symbols or numbers)."""
-        return [pi[k] + sum((self.K[r, c] * pi[d] for c, d in enumerate(self.dependent)),
-                            sp.S.Zero) for r, k in enumerate(self.independent)]
+        """π_b = π₁ + K π₂ for the standard parameters ``pi`` (symbols or numbers); each
+        entry one sum of its terms (added one by one, a sum is rebuilt per term)."""
+        return [sp.Add(pi[k], *(self.K[r, c] * pi[d] for c, d in enumerate(self.dependent)))
+                for r, k in enumerate(self.independent)]
 
     def describe(self) -> list[str]:
         """One line per base parameter: ``name + k·name2 + ...``."""
