@@ -71,10 +71,13 @@ def regressor_programs(robot: Robot) -> list[Program]:
 
 
 def _readable(base) -> list[str]:
-    """π_b's entries as text (K's floats to 6 digits when it is not exact)."""
+    """π_b's entries as text (K's floats to 6 digits when it is not exact: the text of
+    ``sp.N(e, 6)``, its Floats rounded in place, without evaluating the sum again)."""
     names = sp.symbols(base.names, real=True) if base.names else ()
     out = base.expressions(names)
-    return [str(e if base.exact else sp.N(e, 6)) for e in out]
+    if base.exact:
+        return [str(e) for e in out]
+    return [str(e.xreplace({f: sp.Float(f, 6) for f in e.atoms(sp.Float)})) for e in out]
 
 
 def base_programs(reg, regressor: Program) -> list[Program]:
