@@ -35,9 +35,12 @@ def _run(conn, fn: Callable, args: tuple) -> None:
     except BaseException as exc:   # sent to the caller, which raises it
         message = ("error", exc)
     try:
-        conn.send(message)
-    except (pickle.PicklingError, TypeError, AttributeError) as exc:   # unpicklable error
-        conn.send(("error", RuntimeError(f"{message[1]!r} ({exc})")))
+        try:
+            conn.send(message)
+        except (pickle.PicklingError, TypeError, AttributeError) as exc:   # unpicklable
+            conn.send(("error", RuntimeError(f"{message[1]!r} ({exc})")))
+    except OSError:   # the caller is gone (killed): nobody to answer
+        pass
     finally:
         conn.close()
 
