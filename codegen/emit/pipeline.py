@@ -115,7 +115,8 @@ def programs_of(model: DynamicsModel, regressors: Pending[list[Program]] | None 
     the kinematics, then the regressors (the opt-in derivatives follow them, see
     :func:`generate`). ``regressors``: the regressor family already under way (it needs
     the robot only: :func:`regressor_family`)."""
-    regressors = regressors or regressor_family(model.robot, parallel=False)
+    if regressors is None:
+        regressors = regressor_family(model.robot, parallel=False)
     try:
         model_programs = (dynamics_programs(model) + passivity_programs(model)
                           + control_programs(model) + kinematics_programs(model))
@@ -125,9 +126,9 @@ def programs_of(model: DynamicsModel, regressors: Pending[list[Program]] | None 
     return model_programs + regressors.result()
 
 
-#: From this many joints the regressor family is worth a worker of its own (its 0.5-1 s
-#: of start-up, on the otherwise idle core, beside its time: 0.5 s for puma560, 2.1 s for
-#: general7).
+#: From this many joints the regressor family is worth a worker of its own: the worker's
+#: start-up (about 0.6 s of imports, on the otherwise idle core) is then well below the
+#: family's time (general7: 1.8 s), which below 5 joints is about that start-up.
 PARALLEL_FROM_DOF = 5
 
 
