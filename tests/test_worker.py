@@ -1,4 +1,4 @@
-"""codegen.emit.worker: a call in a worker process (spawn), its value, error and end."""
+"""codegen.emit.worker: a call in a worker process, its value, error and end."""
 
 from __future__ import annotations
 
@@ -62,3 +62,23 @@ def test_the_regressor_family_from_a_worker_gives_the_same_package(tmp_path, mon
     assert workers == [True]
     assert diff_folders(folder_bytes(GENERATED / "qianjiang3"),
                         folder_bytes(report.folder)) == ""
+
+
+def test_a_script_without_a_main_guard_is_not_run_again(tmp_path):
+    """The worker is no multiprocessing child: the caller's script does not run in it."""
+    import subprocess
+    import sys
+
+    from generation import REPO
+
+    script = tmp_path / "script.py"
+    marks = tmp_path / "marks"
+    script.write_text(
+        "import os\n"
+        "from codegen.emit.worker import Pending\n"
+        f"open({str(marks)!r}, 'a').write('run\\n')\n"
+        "print(Pending(os.getpid, in_worker=True).result() != os.getpid())\n")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)}, timeout=120)
+    assert done.stdout.strip() == "True", done.stderr
+    assert marks.read_text() == "run\n"
