@@ -82,3 +82,13 @@ def test_a_script_without_a_main_guard_is_not_run_again(tmp_path):
                           cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)}, timeout=120)
     assert done.stdout.strip() == "True", done.stderr
     assert marks.read_text() == "run\n"
+
+
+def test_sympy_sums_and_products_come_back_equal():
+    import sympy as sp
+
+    x, y, z = sp.symbols("x y z", real=True)
+    expr = (x + 2 * y - z / 3) ** 3 * sp.sin(x * y) + x * y * z
+    back = Pending(sp.expand, expr, in_worker=True).result()
+    assert back == sp.expand(expr) and hash(back) == hash(sp.expand(expr))
+    assert sp.srepr(back) == sp.srepr(sp.expand(expr))
