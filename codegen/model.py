@@ -139,7 +139,9 @@ class Definitions:
         self._known: dict[sp.Expr, sp.Symbol] = {}
 
     def let(self, expr: sp.Expr) -> sp.Expr:
-        expr = sp.expand(expr) if self.expand else sp.sympify(expr)
+        expr = sp.sympify(expr)
+        if self.expand:   # products and integer powers of sums (the hints that apply here)
+            expr = expr.expand(power_exp=False, log=False)
         if expr.is_Atom or (expr.is_Mul and len(expr.args) == 2 and expr.args[0] == -1
                             and expr.args[1].is_Atom):
             return expr
