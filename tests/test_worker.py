@@ -40,8 +40,12 @@ def test_a_worker_that_dies_without_an_answer_is_one_error():
 
 def test_close_stops_a_running_call():
     pending = Pending(time.sleep, 600, in_worker=True)
+    pid = pending._process.pid
+    os.kill(pid, 0)   # running
     pending.close()   # would wait 600 s if it did not stop the worker
     assert not pending.in_worker
+    with pytest.raises(ProcessLookupError):   # killed and reaped, not left running
+        os.kill(pid, 0)
 
 
 def test_the_regressor_family_from_a_worker_gives_the_same_package(tmp_path, monkeypatch):
