@@ -462,3 +462,41 @@ def test_a_failing_unit_is_the_compilers_message():
                                             build.SourceText("b.c", "int broken(")],
                            kind=build.Kind.SHARED, flags=["-DUNIT=1"])
     assert "b.c" in str(exc.value)
+
+
+def _wrapper(tmp_path: Path, name: str, on_param: str) -> Path:
+    """A compiler command that logs its arguments, then on a ``--param`` argument runs
+    ``on_param`` (shell) instead of the real compiler."""
+    real = build.compiler_command()
+    script = tmp_path / name
+    script.write_text(f"#!/bin/sh\necho \"$@\" >> {tmp_path / (name + '.log')}\n"
+                      f"case \"$*\" in *--param*) {on_param} ;; esac\n"
+                      f"exec {' '.join(real)} \"$@\"\n")
+    script.chmod(0o755)
+    return script
+
+
+@pytest.mark.parametrize("on_param", ["exit 1",                       # an old GCC
+                                      "echo 'warning: unused' >&2"])  # Clang-like
+def test_pass_limits_are_left_out_where_the_compiler_does_not_take_them(tmp_path, on_param):
+    cc = _wrapper(tmp_path, "cc_without_params", on_param)
+    assert build.pass_limit_flags([str(cc)]) == ()
+    lib = shared_lib(cc=str(cc))   # builds: no --param reaches the compile
+    assert lib.compiled
+    runs = (tmp_path / "cc_without_params.log").read_text().splitlines()
+    assert "--param" in runs[0] and "kg_twice.c" in runs[-1]   # the probe ... the build
+    assert not any("--param" in line for line in runs[1:])
+
+
+def test_pass_limits_reach_a_gcc_build(tmp_path):
+    cc = _wrapper(tmp_path, "cc_logged", ":")
+    if "__clang__" in subprocess.run([str(cc), "-dM", "-E", "-x", "c", os.devnull],
+                                     capture_output=True, text=True, check=True).stdout:
+        pytest.skip("the C compiler is Clang")
+    assert build.pass_limit_flags([str(cc)]) == build.GCC_PASS_LIMITS
+    plain = shared_lib()
+    limited = shared_lib(cc=str(cc))
+    assert limited.compiled and limited.key != plain.key   # the wrapper and flags: a new key
+    build_line = (tmp_path / "cc_logged.log").read_text().splitlines()[-1]
+    assert "kg_twice.c" in build_line
+    assert all(flag in build_line.split() for flag in build.GCC_PASS_LIMITS)

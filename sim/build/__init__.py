@@ -34,6 +34,7 @@ from sim.build.cache import (
 from sim.build.compiler import (
     CC_ENV,
     CXX_ENV,
+    GCC_PASS_LIMITS,
     OPT_FLAGS,
     SIMD_ENV,
     STD_FLAGS,
@@ -42,6 +43,7 @@ from sim.build.compiler import (
     compile_shared,
     compiler_command,
     compiler_version,
+    pass_limit_flags,
     python_include_dirs,
     simd_flags,
 )
@@ -66,6 +68,7 @@ __all__ = [
     "CACHE_ENV",
     "CC_ENV",
     "CXX_ENV",
+    "GCC_PASS_LIMITS",
     "OPT_FLAGS",
     "SIMD_ENV",
     "STD_FLAGS",
@@ -93,6 +96,7 @@ __all__ = [
     "ensure_built",
     "ensure_module",
     "load_extension",
+    "pass_limit_flags",
     "python_include_dirs",
     "simd_flags",
     "verify",

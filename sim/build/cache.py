@@ -39,6 +39,7 @@ from sim.build.compiler import (
     build,
     check_compiler_variables,
     compiler_command,
+    pass_limit_flags,
     simd_flags,
 )
 from sim.build.errors import ConfigurationError, NotCached, UnsafeCache
@@ -279,7 +280,7 @@ def cached_build(name: str, sources: Sequence[Path | SourceText], *, kind: Kind,
             raise ValueError(f"{plain!r} is not a plain file name (artefact {name!r})")
     cmd = compiler_command(cc, language=language)
     if language == "c":
-        flags = [*flags, *simd_flags(simd)]   # KANEGEN_SIMD=0: part of the key
+        flags = [*flags, *simd_flags(simd), *pass_limit_flags(cmd)]   # in the key
     files = [Path(s).resolve() for s in sources if not isinstance(s, SourceText)]
     hashed_dirs = list(dict.fromkeys([*(Path(d).resolve() for d in include_dirs),
                                       *(p.parent for p in files)]))

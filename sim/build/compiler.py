@@ -41,6 +41,19 @@ STRICT_FLAGS: tuple[str, ...] = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-
 #: ``kg_simd.h``); unset or ``1``: SIMD lanes where the target has them. The flag is in
 #: the build key, so both builds live side by side in the cache.
 SIMD_ENV = "KANEGEN_SIMD"
+#: GCC's limits on four passes whose cost grows faster than the size of a function
+#: (the combiner's 3- and 4-instruction combinations; LRA's reload candidates; the
+#: alias walks of value numbering and of dead-store elimination). The generated
+#: functions are long straight-line bodies: with the limits GCC 12 emits the same
+#: instructions (per function within ±1 %, general12) in 20-33 % less compile time
+#: (general12.c 17.1 → 12.0 CPU s, a SIMD part 10.0 → 6.7). C builds add them when the
+#: compiler accepts them (:func:`pass_limit_flags`); they are in the build key.
+GCC_PASS_LIMITS: tuple[str, ...] = (
+    "--param=max-combine-insns=2",
+    "--param=lra-max-considered-reload-pseudos=100",
+    "--param=sccvn-max-alias-queries-per-access=100",
+    "--param=dse-max-alias-queries-per-store=32",
+)
 #: Seconds before a compiler run is killed.
 COMPILE_TIMEOUT = 1800.0
 
@@ -182,6 +195,26 @@ def compiler_version(cmd: Sequence[str]) -> str:
     """First line of ``<cmd[0]> --version`` (cached per executable and its mtime)."""
     stat = os.stat(cmd[0])
     return _version(cmd[0], stat.st_size, stat.st_mtime_ns)
+
+
+@functools.cache
+def _accepts(argv: tuple[str, ...], size: int, mtime_ns: int) -> bool:
+    try:
+        proc = subprocess.run([*argv, "-Werror", "-x", "c", "-c", os.devnull, "-o", os.devnull],
+                              capture_output=True, text=True, timeout=60, check=False)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return proc.returncode == 0 and not proc.stderr.strip()
+
+
+def pass_limit_flags(cmd: Sequence[str]) -> tuple[str, ...]:
+    """:data:`GCC_PASS_LIMITS` if the C compiler ``cmd`` compiles an empty file with them
+    silently (GCC; not Clang, which warns that they are unused), else none. One probe per
+    command and executable (size and mtime)."""
+    stat = os.stat(cmd[0])
+    if _accepts((*cmd, *GCC_PASS_LIMITS), stat.st_size, stat.st_mtime_ns):
+        return GCC_PASS_LIMITS
+    return ()
 
 
 def compiler_identity(cmd: Sequence[str]) -> str:
