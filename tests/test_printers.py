@@ -49,6 +49,24 @@ def test_straight_line_printer_c_text():
     assert printer.doprint(sp.sqrt(x)) == CPrinter().doprint(sp.sqrt(x))
 
 
+
+@pytest.mark.parametrize("expr", EXPRESSIONS, ids=str)
+def test_simd_printer_reusing_the_scalar_text_prints_what_it_prints_alone(expr):
+    """The SIMD printer takes the scalar C's text of call-free subtrees only: sign,
+    fabs, sqrt and sin keep their vector calls (the scalar ``sign`` has no call)."""
+    from codegen.emit.simd_backend import SimdPrinter
+
+    def simd(reuse=None):
+        return StraightLinePrinter(SimdPrinter(), c_trig=True, trig=("kg_vsin", "kg_vcos"),
+                                   broadcast="kg_vset", reuse=reuse)
+
+    scalar = StraightLinePrinter(CPrinter(), c_trig=True)
+    scalar.doprint(expr)   # its memo full first, as in render_c_files
+    shared = simd(reuse=scalar)
+    assert shared.value(expr) == simd().value(expr)
+    if expr.has(sp.sign, sp.Abs, sp.sin):
+        assert shared.doprint(expr) != scalar.doprint(expr)
+
 def _evaluate(program, values: dict) -> list[float]:
     env = {str(s): v for s, v in values.items()}
     for symbol, expr in program.assignments:

@@ -24,8 +24,9 @@ from codegen.emit.program import Program, Solve
 from codegen.emit.tanh_batch import batch_tanh, interleave
 from codegen.manifest import Function
 
-#: One printer for every function: shared definitions are printed once.
-_PRINTER = StraightLinePrinter(CPrinter(), c_trig=True)
+#: One printer for every function: shared definitions are printed once (the SIMD
+#: backend's reuses its arithmetic).
+C_PRINTER = StraightLinePrinter(CPrinter(), c_trig=True)
 #: Row stride unit of a solve's right-hand side (``KG_SOLVE_PAD`` of kg_solve.h).
 PAD = 8
 
@@ -97,7 +98,7 @@ def _batch_lines(args, trig, value) -> list[str]:
 
 def c_function(signature: Function, program: Program) -> Printed:
     """Print ``program`` (whose manifest entry is ``signature``) as a C function body."""
-    printer = _PRINTER
+    printer = C_PRINTER
     used = set().union(*(e.free_symbols for _, e in program.assignments),
                        *(e.free_symbols for _, out in program.outputs for e in out),
                        *(e.free_symbols for s in program.solves for e in s.exprs))

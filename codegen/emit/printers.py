@@ -73,24 +73,30 @@ class StraightLinePrinter:
     factors may stand in another order. Printed subtrees are memoised (shared
     definitions are printed once for all the functions of a robot). ``trig`` names the
     sine and cosine calls; ``broadcast`` (SIMD: ``kg_vset``) wraps a constant call
-    argument or value (:meth:`value`).
+    argument or value (:meth:`value`). ``reuse``: a printer whose text of a subtree
+    without any call is this printer's too (the SIMD printer reuses the scalar C's,
+    printed first: the same arithmetic, only the calls differ).
     """
 
     _LIMIT = 400_000
 
     def __init__(self, base, c_trig: bool, trig: tuple[str, str] = ("kg_sin", "kg_cos"),
-                 broadcast: str | None = None) -> None:
+                 broadcast: str | None = None, reuse: StraightLinePrinter | None = None
+                 ) -> None:
         self.base = base
         self.c_trig = c_trig
         self.trig = trig
         self.broadcast = broadcast
+        self.reuse = reuse
         self._memo: dict[sp.Expr, tuple[str, int]] = {}
         self._constants: dict[sp.Expr, bool] = {}
+        self._plain: dict[sp.Expr, bool] = {}
 
     def doprint(self, expr) -> str:
         if len(self._memo) > self._LIMIT:
             self._memo.clear()
             self._constants.clear()
+            self._plain.clear()
         return self._print(sp.sympify(expr))[0]
 
     def value(self, expr) -> str:
@@ -113,7 +119,28 @@ class StraightLinePrinter:
     def _print(self, expr: sp.Expr) -> tuple[str, int]:
         found = self._memo.get(expr)
         if found is None:
-            found = self._memo[expr] = self._compute(expr)
+            shared = self.reuse._memo.get(expr) if self.reuse is not None else None
+            if shared is not None and self._arithmetic(expr):
+                found = shared   # no call: the same text
+            else:
+                found = self._compute(expr)
+            self._memo[expr] = found
+        return found
+
+    def _arithmetic(self, expr: sp.Expr) -> bool:
+        """Only sums, products, integer powers printed as products, symbols and numbers
+        in ``expr`` (memoised), whose text every printer here writes alike."""
+        found = self._plain.get(expr)
+        if found is None:
+            if expr.is_Atom:
+                found = bool(expr.is_Symbol or expr.is_Number)
+            elif expr.is_Add or expr.is_Mul or (
+                    expr.is_Pow and expr.exp.is_Integer
+                    and abs(int(expr.exp)) <= _MAX_UNROLLED_POWER):
+                found = all(self._arithmetic(a) for a in expr.args)
+            else:
+                found = False
+            self._plain[expr] = found
         return found
 
     def _paren(self, expr: sp.Expr, level: int, strict: bool = False) -> str:

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from codegen.emit.c_backend import statements
+from codegen.emit.c_backend import C_PRINTER, statements
 from codegen.emit.context import Printed
 from codegen.emit.printers import CPrinter, StraightLinePrinter
 from codegen.emit.program import Program
@@ -97,9 +97,10 @@ SimdPrinter._print_Min = lambda self, expr: self._print_math_func(expr, nest=Tru
 
 
 #: One printer for every function (memoised: shared definitions are printed once), the
-#: scalar C's arithmetic in the scalar C's term order; other nodes go to SimdPrinter.
+#: scalar C's arithmetic in the scalar C's term order (its text reused where it has no
+#: call: the C is printed first); other nodes go to SimdPrinter.
 _PRINTER = StraightLinePrinter(SimdPrinter(), c_trig=True, trig=("kg_vsin", "kg_vcos"),
-                               broadcast="kg_vset")
+                               broadcast="kg_vset", reuse=C_PRINTER)
 
 
 def _value(expr: sp.Expr) -> str:
