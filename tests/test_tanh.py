@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from codegen.emit.c_backend import _PRINTER, statements
+from codegen.emit.c_backend import C_PRINTER, statements
 from codegen.emit.program import Argument, Program
 from codegen.emit.tanh_batch import SPREAD, STAGES, batch_tanh, interleave
 from codegen.templating import FIXED_C, TEMPLATES
@@ -203,11 +203,11 @@ def _tanh_program():
 
 
 def test_batched_tanh_is_spread_in_order_before_its_first_use():
-    program, stages = batch_tanh(_tanh_program(), _PRINTER.doprint)
+    program, stages = batch_tanh(_tanh_program(), C_PRINTER.doprint)
     assert len(stages) == len(STAGES) and all(len(s) == 2 for s in stages[:-1])
     assert stages[0][1].endswith(", 0.0, 0.0);")                      # 6 = 4 + 2 padded
     assert sum("KG_TANH4_LANE" in line for line in stages[-1]) == 6
-    body = statements(program.assignments, _PRINTER.doprint)
+    body = statements(program.assignments, C_PRINTER.doprint)
     lines = interleave(stages, body)
     assert [line for line in lines if line in body] == list(body)     # own order kept
     positions = [lines.index(stage[0]) for stage in stages]
@@ -228,13 +228,13 @@ def test_batched_tanh_compiles_to_the_values_of_tanh(tmp_path, rng, flags):
     except build.CompilerUnavailable as exc:
         pytest.skip(str(exc))
     original = _tanh_program()
-    program, stages = batch_tanh(original, _PRINTER.doprint)
-    body = interleave(stages, statements(program.assignments, _PRINTER.doprint))
+    program, stages = batch_tanh(original, C_PRINTER.doprint)
+    body = interleave(stages, statements(program.assignments, C_PRINTER.doprint))
     qd = original.inputs[0][1]
     source = "\n    ".join(
         ['#include "kg_tanh.h"', "void f(const double *qd_in, double *out)", "{",
          *(f"const double {s.name} = qd_in[{k}];" for k, s in enumerate(qd)), *body,
-         *(f"out[{k}] = {_PRINTER.doprint(e)};" for k, e in enumerate(program.output[1]))])
+         *(f"out[{k}] = {C_PRINTER.doprint(e)};" for k, e in enumerate(program.output[1]))])
     (tmp_path / "f.c").write_text(source + "\n}\n")
     library = build.compile_shared([tmp_path / "f.c"], tmp_path / "libf.so", cc=cc,
                                    include_dirs=[TEMPLATES / "c"],
