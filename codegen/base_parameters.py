@@ -29,6 +29,7 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
+from sympy.printing.numpy import NumPyPrinter
 
 from codegen.regressor import RegressorModel, derive_regressor
 from codegen.robot import Robot
@@ -88,15 +89,22 @@ class BaseParameters:
         return [str(e) for e in self.expressions(names)]
 
 
+#: Pivot ties: the remaining columns whose norm is within this of the largest are equal
+#: candidates, the first one chosen, so that rounding (term order, BLAS) does not decide
+#: between columns of equal norm (panda_calibrated has such ties).
+PIVOT_TIES = 1e-9
+
+
 def pivoted_qr(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(|R_kk|, column permutation) of Householder QR with column pivoting (Businger-Golub)."""
+    """(|R_kk|, column permutation) of Householder QR with column pivoting (Businger-Golub;
+    of columns tied within :data:`PIVOT_TIES`, the first)."""
     a = np.array(a, dtype=float)
     rows, cols = a.shape
     perm = np.arange(cols)
     diag = []
     for k in range(min(rows, cols)):
         norms = np.linalg.norm(a[k:, k:], axis=0)
-        p = k + int(np.argmax(norms))
+        p = k + int(np.flatnonzero(norms >= norms.max() * (1.0 - PIVOT_TIES))[0])
         a[:, [k, p]] = a[:, [p, k]]
         perm[[k, p]] = perm[[p, k]]
         x = a[k:, k]
@@ -112,9 +120,13 @@ def pivoted_qr(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def evaluator(reg: RegressorModel):
-    """``f(q, qd, qdd) -> Y`` (numpy, one state) at the default runtime parameters."""
+    """``f(q, qd, qdd) -> Y`` (numpy, one state) at the default runtime parameters. Its
+    code prints sums and products in their arguments' order (``order="none"``: SymPy's
+    sorting of every sum's terms was most of the time, general12 1.5 → 0.7 s)."""
+    printer = NumPyPrinter({"fully_qualified_modules": False, "inline": True,
+                            "allow_unknown_functions": True, "order": "none"})
     f = sp.lambdify([reg.q, reg.qd, reg.qdd, reg.params], reg.Y,
-                    cse=lambda e: (list(reg.definitions), e))
+                    cse=lambda e: (list(reg.definitions), e), printer=printer)
     p = [x.value for x in reg.robot.runtime_parameters]
     return lambda q, qd, qdd: np.array(f(q, qd, qdd, p), dtype=float)
 

@@ -122,3 +122,21 @@ def test_generated_base_functions_follow_runtime_geometry(tmp_path, rng):
     kept = docs["base_regressor"].split(": ", 1)[1].split(", ")
     assert kept == [f"{k}: {names[c]}" for k, c in enumerate(base.independent)]
     assert "1: -l1*link2.m + link1.mz" in docs["base_parameters"]
+
+
+@pytest.mark.parametrize("larger", [0, 1])
+def test_pivoting_takes_the_first_of_columns_of_equal_norm(larger):
+    """Two columns equal up to rounding (1e-13): the first is the pivot whichever is the
+    larger, so term order or BLAS does not decide the base columns; a real difference
+    (1e-6) still does."""
+    from codegen.base_parameters import pivoted_qr
+
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal((12, 4))
+    a[:, 2] = a[:, 0][::-1].copy()   # the same norm as column 0, another direction
+    for scale, first in ((1e-13, 0), (1e-6, larger * 2)):
+        b = a.copy()
+        b[:, larger * 2] *= 1 + scale   # column 0 or 2 the larger
+        b[:, [1, 3]] *= 0.1             # not candidates
+        _, perm = pivoted_qr(b)
+        assert perm[0] == first

@@ -258,6 +258,6 @@ void general7_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RE
 {
     const casadi_real *arg[1] = {pi};
     casadi_real *res[1] = {out};
-    casadi_real w[18];
+    casadi_real w[19];
     (void) general7_casadi_base_parameters_impl(arg, res, 0, w, 0);
 }

@@ -253,7 +253,7 @@ void panda_calibrated_casadi_base_regressor(const double *KG_RESTRICT q, const d
 /* Base parameters pi_b = pi1 + K pi2 (45 of 70; K least squares at the default parameters).
  *   pi[70]: standard parameters (see standard_parameters)
  *   out[45]: pi_b, shape 45
- * CasADi: panda_calibrated_casadi_base_parameters_impl, 1231 operations (1952 instructions). */
+ * CasADi: panda_calibrated_casadi_base_parameters_impl, 1229 operations (1947 instructions). */
 void panda_calibrated_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out)
 {
     const casadi_real *arg[1] = {pi};
