@@ -130,14 +130,23 @@ def c_function(signature: Function, program: Program) -> Printed:
     return Printed(signature, unpack, body, store)
 
 
+def _layout(program: Program, solve: Solve) -> tuple[int, int, int]:
+    """(n, m, span) of ``solve``'s B in ``kg_solve.h``: n rows, each target's m columns
+    from a multiple of ``span`` (m rounded up to ``PAD``) on; targets of one shape."""
+    n = len(solve.inv_d)
+    m = program.outputs[solve.targets[0]][0].size // n
+    if any(program.outputs[t][0].size != n * m for t in solve.targets):
+        raise ValueError(f"{program.name}: the targets of a solve must have one shape")
+    return n, m, -(-m // PAD) * PAD
+
+
 def solve_size(program: Program) -> int:
     """The largest n · ld (B's doubles, ``KG_SOLVE_MAX`` of kg_solve.h) of ``program``'s
     solves; 0 without."""
     sizes = [0]
     for solve in program.solves:
-        n = len(solve.inv_d)
-        m = program.outputs[solve.targets[0]][0].size // n
-        sizes.append(n * -(-m // PAD) * PAD * len(solve.targets))
+        n, _, span = _layout(program, solve)
+        sizes.append(n * span * len(solve.targets))
     return max(sizes)
 
 
@@ -147,11 +156,7 @@ def _solve_lines(program: Program, solve: Solve, targets, value, name: str):
     each target's columns from a multiple of ``KG_SOLVE_PAD`` (8) on and the padding
     zero, B by vectors of 8 (``KG_SOLVE_ROW8``); the tail is ``kg_ldlt_solve``, which
     writes the targets, scaled. Targets of one shape (n × m)."""
-    n = len(solve.inv_d)
-    m = program.outputs[solve.targets[0]][0].size // n
-    if any(program.outputs[t][0].size != n * m for t in solve.targets):
-        raise ValueError(f"{program.name}: the targets of a solve must have one shape")
-    span = -(-m // PAD) * PAD   # a target's columns in b
+    n, m, span = _layout(program, solve)
     starts = [k * span for k in range(len(solve.targets))]
     ld = span * len(solve.targets)
     lower = iter(solve.lower)
