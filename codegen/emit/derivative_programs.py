@@ -19,8 +19,10 @@ blocks) and ∂τ/∂q̇ = 2C + diag(τ_f′); for robots of at most ``REVERSE_U
 also the reverse mode (:func:`codegen.derivatives.reverse_adjoints`, one adjoint per
 joint torque) of the recursive Newton-Euler program, and the one with fewer operations
 is kept. Either way one CSE with τ itself. ∂q̈ uses ID(q, q̇, FD(q, q̇, τ)) = τ:
-∂q̈/∂x = −M⁻¹ ∂τ/∂x at q̈ = FD(q, q̇, τ), ∂q̈/∂τ = M⁻¹: the straight line computes q̈,
-forward_dynamics' LDLᵀ factors and B = [∂τ/∂q | ∂τ/∂q̇ | −I], and one
+∂q̈/∂x = −M⁻¹ ∂τ/∂x at q̈ = FD(q, q̇, τ), ∂q̈/∂τ = M⁻¹: the straight line computes q̈
+(its bias h = C q̇ + G + τ_f from the C that ∂τ/∂q̇ = 2C needs anyway; up to
+``REVERSE_UP_TO`` joints also from a Newton-Euler pass at q̈ = 0, the lower count kept),
+forward dynamics' LDLᵀ factors and B = [∂τ/∂q | ∂τ/∂q̇ | −I], and one
 :class:`~codegen.emit.program.Solve` epilogue gives all three, −(L D Lᵀ)⁻¹ B, swept on
 SIMD lanes in C (``kg_solve.h``: panda's 3n right-hand sides are 3 vectors of 8 per row;
 2026-12-15 about 10 % faster than 2n scalar solves and a scalar M⁻¹, see
@@ -36,6 +38,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import sympy as sp
+from sympy import Matrix
 
 from codegen.derivative_recursion import recursion_rows
 from codegen.derivatives import reverse_adjoints
@@ -88,7 +91,8 @@ def _factors(mass, defs: Definitions) -> tuple[list[sp.Expr], list[sp.Expr]]:
 
 class ForwardDerivatives:
     """q̈ = FD(q, q̇, τ) and its derivatives as one definition list (pre-CSE), from the
-    rows of ∂τ/∂(q, q̇) (n lists of 2n) and the ``adjoints`` definitions they use.
+    rows of ∂τ/∂(q, q̇) (n lists of 2n), the ``adjoints`` definitions they use and the
+    bias h(q, q̇) of q̈ = M⁻¹(τ − h).
 
     Attributes
     ----------
@@ -105,10 +109,10 @@ class ForwardDerivatives:
     """
 
     def __init__(self, model: DynamicsModel, tau: Sequence[sp.Symbol], rows, adjoints: Defs,
-                 prefix: str = "fd"):
+                 bias: Sequence[sp.Expr], prefix: str = "fd"):
         n = model.robot.dof
         fd = Definitions(prefix=prefix)
-        qdd = ldlt_solve(model.M, [t - h for t, h in zip(tau, model.h, strict=True)], fd)
+        qdd = ldlt_solve(model.M, [t - h for t, h in zip(tau, bias, strict=True)], fd)
         solved = len(fd.definitions)
         self.lower, self.inv_d = _factors(model.M, fd)   # defined by ldlt_solve: shared
         before, after = _split(model.definitions, model.qdd)
@@ -161,19 +165,31 @@ def derivative_programs(model: DynamicsModel) -> list[Program]:
             rows, extra, program = reverse_rows, adj.definitions, reverse
     programs.append(program)
 
-    fd = ForwardDerivatives(model, tau, rows, extra)
     tau_arg = (Argument("tau", vec, "joint torques/forces [N m or N]"), tau)
-    programs.append(build_outputs(
-        "forward_dynamics_derivatives",
-        f"dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)){terms}: "
-        "-M^-1 dtau/dx at qdd, LDL^T.",
-        [q_arg, qd_arg, tau_arg, *params], fd.definitions,
-        [(Argument("dqdd_dq", sq, "dqdd_i/dq_j"), _square(fd.rhs_q, slice(None))),
-         (Argument("dqdd_dqd", sq, "dqdd_i/dqd_j"), _square(fd.rhs_qd, slice(None))),
-         (Argument("dqdd_dtau", sq, "dqdd_i/dtau_j = (M^-1)_ij"),
-          _square(fd.minus_identity, slice(None)))],
-        solves=(Solve((0, 1, 2), tuple(fd.lower), tuple(fd.inv_d), -1),)))
 
+    def forward(bias) -> Program:
+        fd = ForwardDerivatives(model, tau, rows, extra, bias)
+        return build_outputs(
+            "forward_dynamics_derivatives",
+            f"dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)){terms}: "
+            "-M^-1 dtau/dx at qdd, LDL^T.",
+            [q_arg, qd_arg, tau_arg, *params], fd.definitions,
+            [(Argument("dqdd_dq", sq, "dqdd_i/dq_j"), _square(fd.rhs_q, slice(None))),
+             (Argument("dqdd_dqd", sq, "dqdd_i/dqd_j"), _square(fd.rhs_qd, slice(None))),
+             (Argument("dqdd_dtau", sq, "dqdd_i/dtau_j = (M^-1)_ij"),
+              _square(fd.minus_identity, slice(None)))],
+            solves=(Solve((0, 1, 2), tuple(fd.lower), tuple(fd.inv_d), -1),))
+
+    # q̈'s bias h = C q̇ + G + τ_f from the C that ∂τ/∂q̇ = 2C has in the straight line,
+    # rather than a Newton-Euler pass at q̈ = 0 (panda 6997 → 6681 operations, 0.78× the
+    # time); up to 4 joints the pass too, the lower count kept (qianjiang3, whose ∂τ/∂q̇
+    # is reverse mode's: 830 against 1000).
+    program = forward(model.C * Matrix(model.qd) + model.G + model.output("F"))
+    if n <= REVERSE_UP_TO:
+        newton_euler = forward(model.h)
+        if newton_euler.operations < program.operations:
+            program = newton_euler
+    programs.append(program)
     return programs
 
 

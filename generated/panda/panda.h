@@ -183,7 +183,7 @@ void panda_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const doubl
  *   dqdd_dq[49]: dqdd_dq, shape 7x7 (dqdd_i/dq_j)
  *   dqdd_dqd[49]: dqdd_dqd, shape 7x7 (dqdd_i/dqd_j)
  *   dqdd_dtau[49]: dqdd_dtau, shape 7x7 (dqdd_i/dtau_j = (M^-1)_ij)
- * Operations: 6997. */
+ * Operations: 6681. */
 void panda_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau);
 
 /* One classical RK4 step of xdot = (qd, qdd(q, qd, u)), x = (q, qd) (2n), u = tau (n)

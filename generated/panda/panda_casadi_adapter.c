@@ -286,11 +286,11 @@ void panda_casadi_inverse_dynamics_derivatives(const double *KG_RESTRICT q, cons
  *   dqdd_dq[49]: dqdd_dq, shape 7x7
  *   dqdd_dqd[49]: dqdd_dqd, shape 7x7
  *   dqdd_dtau[49]: dqdd_dtau, shape 7x7
- * CasADi: panda_casadi_forward_dynamics_derivatives_impl, 6005 operations (6427 instructions). */
+ * CasADi: panda_casadi_forward_dynamics_derivatives_impl, 5660 operations (6076 instructions). */
 void panda_casadi_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[3] = {dqdd_dq, dqdd_dqd, dqdd_dtau};
-    casadi_real w[449];
+    casadi_real w[464];
     (void) panda_casadi_forward_dynamics_derivatives_impl(arg, res, 0, w, 0);
 }
