@@ -12,10 +12,11 @@ J₁ = [I 0], ∂kᵢ = Aᵢ Jᵢ + [0 Bᵢ], J₍ᵢ₊₁₎ = [I 0] + cᵢ dt
 ∂x⁺/∂(x, u) = [I 0] + dt/6 (∂k₁ + 2∂k₂ + 2∂k₃ + ∂k₄). Every function takes a leading batch
 shape (numpy broadcasting), ``dt`` a float.
 
-:func:`rk4_step` and :func:`rk4_step_jacobian` call the package's compiled
-``rk4_step(_jacobian)`` (``kg_rk4.h``, the same composition in C: panda's Jacobian 152 µs
-in numpy, 20 µs in C, one call from Python) when its extension has them, the numpy
-composition (:func:`rk4_step_numpy`, :func:`rk4_step_jacobian_numpy`) otherwise.
+:func:`linearize`, :func:`rk4_step` and :func:`rk4_step_jacobian` call the package's
+compiled ``linearize`` and ``rk4_step(_jacobian)`` (``kg_rk4.h``, the same composition in
+C: panda's step Jacobian from Python 73 µs in numpy, 10 µs in C, 2026-12-15) when its
+extension has them, the numpy composition (:func:`linearize_numpy`, :func:`rk4_step_numpy`,
+:func:`rk4_step_jacobian_numpy`) otherwise.
 """
 
 from __future__ import annotations
@@ -25,8 +26,9 @@ from types import ModuleType
 
 import numpy as np
 
-__all__ = ["casadi_rk4_step", "linearize", "rk4_step", "rk4_step_jacobian",
-           "rk4_step_jacobian_numpy", "rk4_step_numpy", "with_generated_jacobian"]
+__all__ = ["casadi_rk4_step", "linearize", "linearize_numpy", "rk4_step",
+           "rk4_step_jacobian", "rk4_step_jacobian_numpy", "rk4_step_numpy",
+           "with_generated_jacobian"]
 
 _C = (0.5, 0.5, 1.0)
 _W = (1.0, 2.0, 2.0, 1.0)
@@ -40,15 +42,24 @@ def _f(package: ModuleType, x: np.ndarray, u: np.ndarray, n: int, **params) -> n
 
 def linearize(package: ModuleType, q, qd, tau, **params):
     """A = ∂f/∂x (2n × 2n), B = ∂f/∂u (2n × n) of ẋ = f(x, u) = (q̇, q̈(q, q̇, τ)):
-    A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]], B = [[0], [∂q̈/∂τ]], from forward_dynamics_derivatives."""
+    A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]], B = [[0], [∂q̈/∂τ]] (compiled if it can); ``params``
+    are the runtime parameters and ``out=(A, B)``."""
+    fn = _compiled(package, "linearize")
+    if fn is not None:
+        return fn(q, qd, tau, **params)
+    return linearize_numpy(package, q, qd, tau, **params)
+
+
+def linearize_numpy(package: ModuleType, q, qd, tau, out=None, **params):
+    """A, B as :func:`linearize`, composed in numpy of forward_dynamics_derivatives."""
     dq, dqd, dtau = package.forward_dynamics_derivatives(q, qd, tau, **params)
     n = dq.shape[-1]
     batch = dq.shape[:-2]
     top, zero = _blocks(n)   # [0 I] and 0 copied: fewer numpy calls than zeros + eye
-    a = np.empty((*batch, 2 * n, 2 * n))
+    a, b = out if out is not None else (np.empty((*batch, 2 * n, 2 * n)),
+                                        np.empty((*batch, 2 * n, n)))
     a[..., :n, :] = top
     a[..., n:, :n], a[..., n:, n:] = dq, dqd
-    b = np.empty((*batch, 2 * n, n))
     b[..., :n, :] = zero
     b[..., n:, :] = dtau
     return a, b
@@ -107,7 +118,8 @@ def rk4_step_numpy(package: ModuleType, x, u, dt: float, **params) -> np.ndarray
 
 
 def rk4_step_jacobian_numpy(package: ModuleType, x, u, dt: float, **params):
-    """(x⁺, ∂x⁺/∂x (2n × 2n), ∂x⁺/∂u (2n × n)) of one RK4 step, from four :func:`linearize`."""
+    """(x⁺, ∂x⁺/∂x (2n × 2n), ∂x⁺/∂u (2n × n)) of one RK4 step, from four
+    :func:`linearize_numpy`."""
     n = package.DOF
     x, u = np.asarray(x, float), np.asarray(u, float)
     eye = np.zeros((3 * n, 3 * n))[: 2 * n]
@@ -117,7 +129,7 @@ def rk4_step_jacobian_numpy(package: ModuleType, x, u, dt: float, **params):
     for i in range(4):
         q, qd = np.ascontiguousarray(z[..., :n]), np.ascontiguousarray(z[..., n:])
         k = np.concatenate([qd, package.forward_dynamics(q, qd, u, **params)], axis=-1)
-        a, b = linearize(package, q, qd, u, **params)
+        a, b = linearize_numpy(package, q, qd, u, **params)
         dk = a @ jz
         dk[..., 2 * n:] += b
         total, dtotal = total + _W[i] * k, dtotal + _W[i] * dk

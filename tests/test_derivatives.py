@@ -213,6 +213,14 @@ def test_tuples_batches_out_and_the_numpy_backend(rng, package):
             backend(q, flat[30:40].reshape(5, 2), tau, out=parts)
         with pytest.raises(TypeError, match="out must"):
             backend(q, qd, tau, out=(out[0], out[1], [[0.0] * 2] * 2))
+    # linearize: the extension's, and sim.rk4's numpy composition on the numpy backend
+    ab = np.full((5, 4, 4), np.nan), np.full((5, 4, 2), np.nan)
+    got = rk4.linearize(numpy_module, q, qd, tau, out=ab)
+    assert all(a is b for a, b in zip(got, ab, strict=True))
+    for a, b in zip(pkg.PACKAGE.c.linearize(q, qd, tau), ab, strict=True):
+        close(a, b, 1e-12, "linearize, numpy backend")
+    with pytest.raises(ValueError, match="linearize: out must have shape"):
+        pkg.PACKAGE.c.linearize(q, qd, tau, out=(ab[0], np.empty((5, 4, 4))))
 
 
 def test_several_outputs_written_in_place_for_any_batch_and_thread_count(rng, package):
@@ -325,8 +333,8 @@ def test_random_chains_with_prismatic_joints_match_pinocchio(seed, dof):
 
 
 def test_kg_rk4_in_c_matches_the_numpy_composition(package, derivative_root, tmp_path, rng):
-    """<robot>_rk4_step(_jacobian) of kg_rk4.h (the package's C on its own, and the
-    extension's rk4_step(_jacobian) that sim.rk4 calls) = the numpy composition."""
+    """<robot>_linearize and <robot>_rk4_step(_jacobian) of kg_rk4.h (the package's C on
+    its own, and the extension's entries that sim.rk4 calls) = the numpy composition."""
     pkg = package("planar2")
     folder = derivative_root / "planar2"
     lib = ctypes.CDLL(str(compile_shared([folder / "planar2.c"], tmp_path / "libp2.so",
@@ -346,6 +354,19 @@ def test_kg_rk4_in_c_matches_the_numpy_composition(package, derivative_root, tmp
     step = np.empty(4)
     lib.planar2_rk4_step(ptr(x), ptr(u), ptr(dt), ptr(p), ptr(step))
     np.testing.assert_array_equal(step, x_next)
+    a, b = np.full((4, 4), np.nan), np.full((4, 2), np.nan)   # every entry written
+    lib.planar2_linearize(ptr(x[:2]), ptr(x[2:]), ptr(u), ptr(p), ptr(a), ptr(b))
+    for ours, theirs in zip((a, b), rk4.linearize_numpy(pkg, x[:2], x[2:], u), strict=True):
+        np.testing.assert_array_equal(ours, theirs)
+    qs, vs, us = rng.uniform(-1, 1, (3, 5, 2))
+    ab = np.full((5, 4, 4), np.nan), np.full((5, 4, 2), np.nan)
+    assert pkg.PACKAGE.c.linearize(qs, vs, us, out=ab, g=3.0) is not None
+    for via_sim, via_out, numpy_only in zip(rk4.linearize(pkg, qs, vs, us, g=3.0), ab,
+                                            rk4.linearize_numpy(pkg, qs, vs, us, g=3.0),
+                                            strict=True):
+        np.testing.assert_array_equal(via_sim, via_out)
+        np.testing.assert_array_equal(via_sim, numpy_only)
+    assert rk4.linearize(pkg, qs, vs, us, g=2.0)[0][0, 2, 1] != ab[0][0, 2, 1]   # g is used
     # the extension: the same C, one state and batches, parameters, out=
     ext = pkg.PACKAGE.c
     for a, b in zip(ext.rk4_step_jacobian(x, u, dt), (x_next, jx, ju), strict=True):

@@ -8615,8 +8615,8 @@ void panda_forward_dynamics_derivatives(const double *KG_RESTRICT q, const doubl
       kg_ldlt_solve(7, 7, 24, -1.0, kg_0_l, kg_0_d, kg_0_b, kg_0_out); }
 }
 
-/* RK4: a step and its Jacobian composed of forward_dynamics and its derivatives
-   (kg_rk4.h). */
+/* The linearization, an RK4 step and its Jacobian, composed of forward_dynamics and its
+   derivatives (kg_rk4.h). */
 #define KG_RK4_MAX_N 7
 #include "kg_rk4.h"
 
@@ -8630,6 +8630,11 @@ static void kg_rk4_fdd_(const double *q, const double *qd, const double *tau, co
                         double *dq, double *dqd, double *dtau)
 {
     panda_forward_dynamics_derivatives(q, qd, tau, p, dq, dqd, dtau);
+}
+
+void panda_linearize(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT a, double *KG_RESTRICT b)
+{
+    kg_linearize(7, kg_rk4_fdd_, p, q, qd, tau, a, b);
 }
 
 void panda_rk4_step(const double *KG_RESTRICT x, const double *KG_RESTRICT u, const double *KG_RESTRICT dt, const double *KG_RESTRICT p, double *KG_RESTRICT x_next)

@@ -186,6 +186,10 @@ void panda_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const doubl
  * Operations: 6681. */
 void panda_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau);
 
+/* A = [[0, I], [dqdd/dq, dqdd/dqd]] (2n x 2n) and B = [[0], [dqdd/dtau]] (2n x n),
+ * row-major, of xdot = f(x, u) = (qd, qdd(q, qd, tau)) at x = (q, qd), u = tau: the
+ * blocks of forward_dynamics_derivatives (kg_rk4.h). */
+void panda_linearize(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT a, double *KG_RESTRICT b);
 /* One classical RK4 step of xdot = (qd, qdd(q, qd, u)), x = (q, qd) (2n), u = tau (n)
  * held over dt[0] seconds: x_next (2n); with its Jacobian dx_next_dx (2n x 2n) and
  * dx_next_du (2n x n), row-major. Composed at run time of forward_dynamics and

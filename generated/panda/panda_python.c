@@ -1394,6 +1394,46 @@ PyDoc_STRVAR(kg_doc_rk4_step_jacobian,
     "\nReturns\n-------\ntuple of ndarray\n    x_next: batch + (14,)\n"
     "    dx_next_dx: batch + (14, 14)\n    dx_next_du: batch + (14, 7)\n");
 
+/* linearize -> panda_linearize: A, B of xdot = f(x, u), the blocks of
+   forward_dynamics_derivatives (kg_rk4.h). */
+static const char *const kg_names_linearize[] = { "q", "qd", "tau", "p", NULL };
+static const npy_intp kg_sizes_linearize[] = { 7, 7, 7, 1, 0 };
+static const npy_intp kg_oshape_linearize[] = { 14, 14, 0 };
+static const kg_func kg_desc_linearize = {
+    "linearize", 4, 3, kg_names_linearize, kg_sizes_linearize, 2,
+    kg_oshape_linearize, 196,
+    3, kg_param_defaults, 1,
+    kg_param_names,
+    "q, qd, tau, g, p, out, threads"
+};
+static void
+kg_state_linearize(const double *const *x, double *const *o)
+{
+    panda_linearize(x[0], x[1], x[2], x[3], o[0], o[1]);
+}
+static const int kg_ondim_linearize[] = { 2, 2 };
+static const npy_intp kg_oshapes_linearize[] = { 14, 14, 14, 7 };
+static const npy_intp kg_osizes_linearize[] = { 196, 98 };
+static PyObject *
+kg_py_linearize(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
+{
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_linearize, kg_state_linearize, 2, kg_ondim_linearize,
+                               kg_oshapes_linearize, kg_osizes_linearize, args, nargs,
+                               kwnames);
+}
+PyDoc_STRVAR(kg_doc_linearize,
+    "linearize($module, q, qd, tau, *, g=9.81, p=None, out=None, threads=None)\n--\n\n"
+    "A = [[0, I], [dqdd/dq, dqdd/dqd]] and B = [[0], [dqdd/dtau]] of xdot = f(x, u) =\n"
+    "(qd, qdd(q, qd, tau)) at x = (q, qd), u = tau: the blocks of\n"
+    "forward_dynamics_derivatives (kg_rk4.h).\n\nParameters\n----------\n"
+    "q, qd, tau : array_like, shape (7,) or (..., 7)\n"
+    "    Joint positions, velocities, torques/forces.\n"
+    "p, g : runtime parameters, keyword-only, as for forward_dynamics_derivatives.\n"
+    "out : tuple of ndarray, optional\n    float64 arrays of shapes batch + (14, 14), batch + (14, 7), filled in place.\n"
+    "threads : int, optional\n    Threads a large batch is split across. Results do not depend on it.\n"
+    "\nReturns\n-------\ntuple of ndarray\n    A: batch + (14, 14)\n    B: batch + (14, 7)\n");
+
 static PyMethodDef kg_methods[] = {
     {"mass_matrix", (PyCFunction)(void (*)(void))kg_py_mass_matrix,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_mass_matrix},
@@ -1435,6 +1475,8 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_inverse_dynamics_derivatives},
     {"forward_dynamics_derivatives", (PyCFunction)(void (*)(void))kg_py_forward_dynamics_derivatives,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_dynamics_derivatives},
+    {"linearize", (PyCFunction)(void (*)(void))kg_py_linearize,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_linearize},
     {"rk4_step", (PyCFunction)(void (*)(void))kg_py_rk4_step,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_rk4_step},
     {"rk4_step_jacobian", (PyCFunction)(void (*)(void))kg_py_rk4_step_jacobian,

@@ -10,13 +10,14 @@ Rows, for one robot (``python -m sim.bench.derivatives --robot panda``):
   loop (``templates/cpp/pinocchio_loop.cpp.j2``);
 - ``python-call``: one state per call from Python, ours and Pinocchio's Python binding.
 
-and the compositions a user calls (not generated: :data:`COMPOSED`): ``rk4_step`` and
-``rk4_step_jacobian`` in the C loop (``<robot>_rk4_step(_jacobian)`` of ``kg_rk4.h``,
-four calls of forward_dynamics (+ forward_dynamics_derivatives) and the chain rule) and
-from Python (:mod:`sim.rk4`, the same composition in numpy over the compiled functions),
-``linearize`` from Python (:func:`sim.rk4.linearize`; in C it is
-forward_dynamics_derivatives itself). Their operation counts are those of the generated
-functions they call plus the composition's own arithmetic (:func:`composed_operations`).
+and the compositions a user calls (not generated: :data:`COMPOSED`): ``linearize``,
+``rk4_step`` and ``rk4_step_jacobian`` in the C loop (``<robot>_linearize`` and
+``<robot>_rk4_step(_jacobian)`` of ``kg_rk4.h``: forward_dynamics_derivatives' blocks
+copied, four calls of forward_dynamics (+ forward_dynamics_derivatives) and the chain
+rule) and from Python (:mod:`sim.rk4`, which calls the same C through the extension; the
+numpy compositions over the compiled functions are printed under the table). Their
+operation counts are those of the generated functions they call plus the composition's
+own arithmetic (:func:`composed_operations`).
 
 Every row is checked first against the generated function's first output (relative
 1e-9, as :func:`sim.bench.cases.max_error`); the operation counts are those of the
@@ -207,12 +208,15 @@ def _rk4_package(case: cases.Case) -> SimpleNamespace:
     extra = tuple(a for a in fd.inputs if a.name == "p")
     ins = (Argument("x", (2 * n,)), Argument("u", (n,)), Argument("dt", (1,)), *extra)
     step = Function("rk4_step", f"{man.robot}_rk4_step", "", ins, Argument("x_next", (2 * n,)))
+    fdd = man.function("forward_dynamics_derivatives")
+    lin = Function("linearize", f"{man.robot}_linearize", "", fdd.inputs,
+                   Argument("a", (2 * n, 2 * n)), more_outputs=(Argument("b", (2 * n, n)),))
     jac = Function("rk4_step_jacobian", f"{man.robot}_rk4_step_jacobian", "", ins,
                    Argument("x_next", (2 * n,)),
                    more_outputs=(Argument("dx_next_dx", (2 * n, 2 * n)),
                                  Argument("dx_next_du", (2 * n, n))))
     return SimpleNamespace(folder=case.package.folder,
-                           manifest=dataclasses.replace(man, functions=(step, jac)))
+                           manifest=dataclasses.replace(man, functions=(lin, step, jac)))
 
 
 def _composed_rows(case: cases.Case, rows: dict, repeats: int, target_ns: float) -> None:
@@ -229,13 +233,20 @@ def _composed_rows(case: cases.Case, rows: dict, repeats: int, target_ns: float)
     sizes = {"x": 2 * n, "u": n, "dt": 1}
     table = {name: cases.Function(name, list(sizes), sizes, (2 * n,), ops[name])
              for name in ("rk4_step", "rk4_step_jacobian")}
+    lin_sizes = {"q": n, "qd": n, "tau": n}
+    table = {"linearize": cases.Function("linearize", list(lin_sizes), lin_sizes,
+                                         (2 * n, 2 * n), ops["linearize"]), **table}
     loop_case = dataclasses.replace(case, package=_rk4_package(case), functions=table,
                                     states=states)
     x, u = states["x"][:cases.CHECK], states["u"][:cases.CHECK]
-    reference = rk4.rk4_step(module, x, u, DT)
+    step = rk4.rk4_step_numpy(module, x, u, DT)
+    reference = {"rk4_step": step, "rk4_step_jacobian": step,
+                 "linearize": rk4.linearize_numpy(
+                     module, *(states[a][:cases.CHECK] for a in lin_sizes))[0]}
     calls = {"rk4_step": lambda x, u: rk4.rk4_step(module, x, u, DT),
              "rk4_step_jacobian": lambda x, u: rk4.rk4_step_jacobian(module, x, u, DT),
              "linearize": lambda q, qd, tau: rk4.linearize(module, q, qd, tau),
+             "linearize_numpy": lambda q, qd, tau: rk4.linearize_numpy(module, q, qd, tau),
              "rk4_step_numpy": lambda x, u: rk4.rk4_step_numpy(module, x, u, DT),
              "rk4_step_jacobian_numpy": lambda x, u: rk4.rk4_step_jacobian_numpy(
                  module, x, u, DT)}
@@ -243,9 +254,9 @@ def _composed_rows(case: cases.Case, rows: dict, repeats: int, target_ns: float)
         rows[name] = {"operations": {"jinja-c": ops[name]}, "ns": {}, "error": {}}
     for name, r in run_c_loop(loop_case, "jinja-c", repeats, target_ns).items():
         rows[name]["ns"]["jinja-c"] = STAT(r.samples)
-        rows[name]["error"]["jinja-c"] = _check(r.outputs, reference)
+        rows[name]["error"]["jinja-c"] = _check(r.outputs, reference[name])
     for name, fn in calls.items():   # sim.rk4 (the compiled RK4), and its numpy composition
-        names = ("x", "u") if name != "linearize" else ("q", "qd", "tau")
+        names = ("q", "qd", "tau") if name.startswith("linearize") else ("x", "u")
         args = [tuple(states[a][k] for a in names) for k in range(cases.POOL)]
         key = "numpy-composition" if name.endswith("_numpy") else "python-call"
         rows[name.removesuffix("_numpy")]["ns"][key] = STAT(

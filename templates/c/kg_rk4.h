@@ -1,9 +1,11 @@
 /*
- * kg_rk4.h: one classical Runge-Kutta step of a generated robot's dynamics and its
- * Jacobian, composed at run time of the generated forward_dynamics and
- * forward_dynamics_derivatives (four calls each) instead of one straight-line function (60767 operations for panda).
+ * kg_rk4.h: the linearization of a generated robot's dynamics, one classical Runge-Kutta
+ * step and its Jacobian, composed at run time of the generated forward_dynamics and
+ * forward_dynamics_derivatives (four calls each for the step) instead of one straight-line
+ * function (60767 operations for panda's step Jacobian).
  * Plain C99, copied into a generated package with the derivative functions; <robot>.c
- * includes it and defines <robot>_rk4_step and <robot>_rk4_step_jacobian on it.
+ * includes it and defines <robot>_linearize, <robot>_rk4_step and
+ * <robot>_rk4_step_jacobian on it.
  *
  * x = (q, qd) (2n), u = tau (n) held over the step, f(x, u) = (qd, qdd(q, qd, u)):
  *     k1 = f(x), k2 = f(x + dt/2 k1), k3 = f(x + dt/2 k2), k4 = f(x + dt k3)
@@ -34,6 +36,28 @@ typedef void (*kg_rk4_fdd)(const double *q, const double *qd, const double *tau,
 
 static const double kg_rk4_c[3] = {0.5, 0.5, 1.0};
 static const double kg_rk4_w[4] = {1.0, 2.0, 2.0, 1.0};
+
+/* A = [[0, I], [dqdd/dq, dqdd/dqd]] (2n x 2n) and B = [[0], [dqdd/dtau]] (2n x n) of
+   xdot = f(x, u) at x = (q, qd), u = tau: one call of forward_dynamics_derivatives, its
+   three blocks copied into A's and B's bottom rows. */
+static void
+kg_linearize(int n, kg_rk4_fdd fdd, const double *p, const double *q, const double *qd,
+             const double *tau, double *a, double *b)
+{
+    enum { N2 = KG_RK4_MAX_N * KG_RK4_MAX_N };
+    double aq[N2], av[N2], bu[N2];
+    const int m = 2 * n;
+    int i;
+    fdd(q, qd, tau, p, aq, av, bu);
+    memset(a, 0, (size_t)(n * m) * sizeof(double));
+    memset(b, 0, (size_t)(n * n) * sizeof(double));
+    for (i = 0; i < n; ++i) {
+        a[i * m + n + i] = 1.0;
+        memcpy(a + (n + i) * m, aq + i * n, (size_t)n * sizeof(double));
+        memcpy(a + (n + i) * m + n, av + i * n, (size_t)n * sizeof(double));
+        memcpy(b + (n + i) * n, bu + i * n, (size_t)n * sizeof(double));
+    }
+}
 
 /* x_next (2n) of one step. */
 static void
