@@ -1,6 +1,7 @@
 """Compositions of a generated package's derivative functions, at run time (no generated code):
 the linearization, one classical Runge-Kutta step and its Jacobian, and for CasADi the
-``forward_dynamics`` Function with the generated derivatives as its Jacobian.
+``forward_dynamics`` Function with the generated derivatives as its Jacobian, the
+linearization and the RK4 step as Functions.
 
 With x = (q, q̇), u = τ held over the step, f(x, u) = (q̇, q̈(q, q̇, τ)):
 
@@ -26,7 +27,7 @@ from types import ModuleType
 
 import numpy as np
 
-__all__ = ["casadi_rk4_step", "linearize", "linearize_numpy", "rk4_step",
+__all__ = ["casadi_linearize", "casadi_rk4_step", "linearize", "linearize_numpy", "rk4_step",
            "rk4_step_jacobian", "rk4_step_jacobian_numpy", "rk4_step_numpy",
            "with_generated_jacobian"]
 
@@ -166,6 +167,23 @@ def with_generated_jacobian(functions: dict):
                           [*names, f"out_{out_name}"], [f"jac_{out_name}_{n}" for n in names])
     return casadi.Function(primal.name(), inputs, [primal(*inputs)], names, [out_name],
                            {"custom_jacobian": jac, "jac_penalty": 0})
+
+
+def casadi_linearize(functions: dict):
+    """``casadi.Function`` (q, qd, tau[, p]) -> (A, B) of :func:`linearize`: an MX graph of
+    one call of the package's ``forward_dynamics_derivatives`` casadi.Function (of
+    :meth:`casadi_functions`), its row-major blocks beside [0 I] and 0."""
+    import casadi
+
+    derivative = functions["forward_dynamics_derivatives"]
+    names = derivative.name_in()
+    inputs = [casadi.MX.sym(name, derivative.size1_in(k)) for k, name in enumerate(names)]
+    n = derivative.size1_in(0)
+    dq, dqd, dtau = (casadi.reshape(block, n, n).T for block in derivative(*inputs))
+    zero = casadi.MX.zeros(n, n)
+    a = casadi.vertcat(casadi.horzcat(zero, casadi.MX.eye(n)), casadi.horzcat(dq, dqd))
+    return casadi.Function("linearize", inputs, [a, casadi.vertcat(zero, dtau)], names,
+                           ["A", "B"])
 
 
 def casadi_rk4_step(forward_dynamics, n: int, p=None):

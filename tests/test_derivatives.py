@@ -261,7 +261,8 @@ def test_several_outputs_written_in_place_for_any_batch_and_thread_count(rng, pa
 
 def test_casadi_functions_carry_the_generated_jacobian(rng, package):
     """The serialized forward_dynamics gives the generated derivatives to AD, also through
-    the RK4 step composed of it (sim.rk4.casadi_rk4_step)."""
+    the RK4 step composed of it (sim.rk4.casadi_rk4_step); sim.rk4.casadi_linearize = the
+    C extension's linearize."""
     import casadi
 
     pkg = package("planar2")
@@ -275,6 +276,11 @@ def test_casadi_functions_carry_the_generated_jacobian(rng, package):
     x0, u0 = rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 2)
     _, jx, _ = rk4.rk4_step_jacobian(pkg, x0, u0, 0.01)
     close(np.array(jac(x0, u0)), jx, 1e-12, "rk4_step's casadi Jacobian")
+    lin = rk4.casadi_linearize(fns)
+    assert lin.name_out() == ["A", "B"]
+    for ours, c_ext in zip(lin(x0[:2], x0[2:], u0, [*p[:-1], 3.0]),
+                           pkg.PACKAGE.c.linearize(x0[:2], x0[2:], u0, g=3.0), strict=True):
+        close(np.array(ours), c_ext, 1e-12, "casadi linearize")
     q = casadi.MX.sym("q", 2)
     jq = casadi.Function("j", [q], [casadi.jacobian(fd(q, u0[:2] * 0, u0, p), q)])
     fq, _, _ = pkg.forward_dynamics_derivatives(x0[:2], np.zeros(2), u0)
