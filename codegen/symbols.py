@@ -12,6 +12,7 @@ from collections.abc import Sequence
 
 import sympy as sp
 
+from codegen import sympy_speedups  # noqa: F401  (installs a faster Float.is_zero)
 from codegen.names import joint_symbol_name
 from codegen.robot import Robot
 
