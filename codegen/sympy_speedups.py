@@ -4,7 +4,7 @@ SymPy answers ``x.is_zero`` of a new Float through its assumptions system: the f
 query copies the class's default facts into the object, which deduces all of them again
 (``StdFactKB.copy``), and then deduces from the answer. ``Mul`` and ``Add`` ask it of
 every coefficient they build, and the derivations of robots with numeric geometry and
-inertias build a new Float in nearly every product: of 7373 assumption queries in
+inertias build a new Float in nearly every product: of about 7650 assumption queries in
 general7's derivation, 7373 are of Floats, 6586 of them ``is_zero``. The property here
 answers what ``Float._eval_is_zero`` answers (the value's mpmath tuple is zero's) without
 storing it among the object's facts; every other assumption is SymPy's. general7's
