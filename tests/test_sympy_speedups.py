@@ -1,4 +1,5 @@
-"""codegen.sympy_speedups: Float.is_zero answers what SymPy's assumptions answer."""
+"""codegen.sympy_speedups: Float.is_zero answers what SymPy's assumptions answer, and
+Float's cached hash is SymPy's."""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ def test_installed_by_the_symbols_module():
     assert isinstance(sp.Float.is_zero, property)
     assert sp.Float.is_zero.fget is sympy_speedups._float_is_zero
     assert sympy_speedups.SYMPY_IS_ZERO is sp.Basic.is_zero
+    assert sp.Float.__hash__ is sympy_speedups._float_hash
 
 
 @given(st.floats(allow_nan=False, allow_infinity=False))
@@ -41,3 +43,15 @@ def test_floats_of_arithmetic_and_other_assumptions_unchanged():
     assert (a - a).is_zero and not math.isnan(float(a - a))
     s = sp.Symbol("s", real=True)
     assert (sp.Float(2.0) * s).is_zero is None and (sp.Float(0.0) * s) == 0
+
+
+@given(st.floats(allow_nan=False))
+def test_the_cached_hash_is_sympys(value):
+    x = sp.Float(value)
+    if not isinstance(x, sp.Float):   # infinities are SymPy's singletons
+        return
+    expected = sympy_speedups.SYMPY_FLOAT_HASH(x)
+    assert hash(x) == expected == hash(x)   # computed, then cached
+    assert hash(sp.Float(value)) == expected and {x: 1}[sp.Float(value)] == 1
+    if value == int(value) and abs(value) < 2 ** 53:   # equal numbers, equal hashes
+        assert hash(x) == hash(float(value))
