@@ -49,7 +49,6 @@ def test_straight_line_printer_c_text():
     assert printer.doprint(sp.sqrt(x)) == CPrinter().doprint(sp.sqrt(x))
 
 
-
 @pytest.mark.parametrize("expr", EXPRESSIONS, ids=str)
 def test_simd_printer_reusing_the_scalar_text_prints_what_it_prints_alone(expr):
     """The SIMD printer takes the scalar C's text of call-free subtrees only: sign,
@@ -66,6 +65,7 @@ def test_simd_printer_reusing_the_scalar_text_prints_what_it_prints_alone(expr):
     assert shared.value(expr) == simd().value(expr)
     if expr.has(sp.sign, sp.Abs, sp.sin):
         assert shared.doprint(expr) != scalar.doprint(expr)
+
 
 def _evaluate(program, values: dict) -> list[float]:
     env = {str(s): v for s, v in values.items()}

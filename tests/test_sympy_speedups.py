@@ -14,7 +14,8 @@ from codegen.symbols import vector
 
 
 def sympy_answer(x: sp.Float) -> bool | None:
-    return sympy_speedups.SYMPY_IS_ZERO.fget(sp.Float(x))   # a fresh object: no facts yet
+    """SymPy's own answer: its assumptions system's property, asked of ``x``."""
+    return sympy_speedups.SYMPY_IS_ZERO.fget(x)
 
 
 def test_installed_by_the_symbols_module():
@@ -37,9 +38,9 @@ def test_floats_of_arithmetic_and_other_assumptions_unchanged():
     a, b = sp.Float(0.1), sp.Float(-0.3)
     for x in (a * 3 + b, a - a, b * b, sp.Float(-0.0), sp.Float(5e-324), sp.Float(1e308)):
         assert x.is_zero is sympy_answer(x)
-        y = sp.Float(x)   # a fresh copy asked through SymPy's own path
-        for fact in ("is_positive", "is_negative", "is_nonzero", "is_real", "is_finite"):
-            assert getattr(x, fact) == getattr(y, fact), fact
+        v = float(x)   # the other facts, asked first after is_zero, against the value
+        assert (x.is_positive, x.is_negative, x.is_nonzero) == (v > 0, v < 0, v != 0)
+        assert x.is_real is True and x.is_finite is True
     assert (a - a).is_zero and not math.isnan(float(a - a))
     s = sp.Symbol("s", real=True)
     assert (sp.Float(2.0) * s).is_zero is None and (sp.Float(0.0) * s) == 0

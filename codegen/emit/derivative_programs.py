@@ -38,7 +38,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import sympy as sp
-from sympy import Matrix
 
 from codegen.derivative_recursion import recursion_rows
 from codegen.derivatives import reverse_adjoints
@@ -184,7 +183,7 @@ def derivative_programs(model: DynamicsModel) -> list[Program]:
     # rather than a Newton-Euler pass at q̈ = 0 (panda 6997 → 6681 operations, 0.78× the
     # time); up to 4 joints the pass too, the lower count kept (qianjiang3, whose ∂τ/∂q̇
     # is reverse mode's: 830 against 1000).
-    program = forward(model.C * Matrix(model.qd) + model.G + model.output("F"))
+    program = forward(model.C * sp.Matrix(model.qd) + model.G + model.output("F"))
     if n <= REVERSE_UP_TO:
         newton_euler = forward(model.h)
         if newton_euler.operations < program.operations:
