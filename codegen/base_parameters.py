@@ -17,6 +17,11 @@ rational), stacked and reduced to row echelon form over ℚ(p); when that exact 
 its pivots agree with the numerical ones, K is the exact (rational, or rational in the
 runtime geometry) matrix; else (frames of general axes, whose rotations are rounded)
 K = Y₁⁺ Y₂ by least squares at the default parameter values (``exact`` False).
+
+Every number of K has the same bits on every machine: the stack is evaluated and the
+least squares solved by :mod:`codegen.portable`'s arithmetic (no BLAS or LAPACK, no
+CPU-dependent SIMD transcendental functions); numpy's QR only takes the decisions
+(rank, columns), which rounding does not move.
 """
 
 from __future__ import annotations
@@ -29,8 +34,9 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
-from sympy.printing.numpy import NumPyPrinter
 
+from codegen import portable
+from codegen.emit.printers import NumpyPrinter
 from codegen.regressor import RegressorModel, derive_regressor
 from codegen.robot import Robot
 from codegen.symbols import sincos
@@ -119,24 +125,47 @@ def pivoted_qr(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array(diag), perm
 
 
+def _elementwise(f):
+    """``f`` of :mod:`codegen.portable` on each entry of an array."""
+    return lambda x: np.array([f(v) for v in np.ravel(x)]).reshape(np.shape(x))
+
+
+#: The evaluator's functions that numpy would compute with CPU-dependent SIMD kernels.
+PORTABLE = {name: _elementwise(getattr(portable, name)) for name in ("sin", "cos", "tanh")}
+
+
 def evaluator(reg: RegressorModel):
-    """``f(q, qd, qdd) -> Y`` (numpy, one state) at the default runtime parameters. Its
-    code prints sums and products in their arguments' order (``order="none"``: SymPy's
-    sorting of every sum's terms was most of the time, general12 1.5 → 0.7 s)."""
-    printer = NumPyPrinter({"fully_qualified_modules": False, "inline": True,
+    """``f(q, qd, qdd) -> Y`` at the default runtime parameters, for ``count`` states at
+    once (arrays (count, n) in, (count, n, P) out), with the same bits on every machine:
+    elementwise numpy arithmetic (integer powers as products), sin, cos and tanh by
+    :mod:`codegen.portable`. Its code prints sums and products in their arguments'
+    order (``order="none"``: SymPy's sorting of every sum's terms was most of the time,
+    general12 1.5 → 0.7 s)."""
+    printer = NumpyPrinter({"fully_qualified_modules": False, "inline": True,
                             "allow_unknown_functions": True, "order": "none"})
-    f = sp.lambdify([reg.q, reg.qd, reg.qdd, reg.params], reg.Y,
+    f = sp.lambdify([reg.q, reg.qd, reg.qdd, reg.params], list(reg.Y),
+                    modules=[PORTABLE, "numpy"],
                     cse=lambda e: (list(reg.definitions), e), printer=printer)
     p = [x.value for x in reg.robot.runtime_parameters]
-    return lambda q, qd, qdd: np.array(f(q, qd, qdd, p), dtype=float)
+    n, size = reg.Y.shape
+
+    def stack(q, qd, qdd):
+        count = len(q)
+        entries = f(list(q.T), list(qd.T), list(qdd.T), p)
+        flat = np.array([np.broadcast_to(np.asarray(e, dtype=float), (count,))
+                         for e in entries])
+        return flat.T.reshape(count, n, size)
+    return stack
 
 
 def numeric_stack(f, n: int, count: int, seed: int = SEED) -> np.ndarray:
     """Y stacked over ``count`` random states (q ∈ [−π, π], q̇, q̈ ∈ [−3, 3]) of the
-    :func:`evaluator` ``f`` of an ``n``-joint robot."""
+    :func:`evaluator` ``f`` of an ``n``-joint robot: (count·n, P), state by state."""
     rng = np.random.default_rng(seed)
-    return np.vstack([f(rng.uniform(-np.pi, np.pi, n), *rng.uniform(-3, 3, (2, n)))
-                      for _ in range(count)])
+    states = [(rng.uniform(-np.pi, np.pi, n), *rng.uniform(-3, 3, (2, n)))
+              for _ in range(count)]
+    q, qd, qdd = (np.array(group) for group in zip(*states, strict=True))
+    return f(q, qd, qdd).reshape(count * n, -1)
 
 
 def _greedy(stack: np.ndarray, threshold: float) -> list[int]:
@@ -311,7 +340,7 @@ def base_parameters(robot: Robot, reg: RegressorModel | None = None,
                 [[sp.factor(dense[r, d]) for d in dependent] for r in range(rank)])
     is_exact = matrix is not None
     if matrix is None:
-        k_num = np.linalg.lstsq(stack[:, kept], stack[:, dependent], rcond=None)[0]
+        k_num = portable.least_squares(stack[:, kept], stack[:, dependent])
         k_num[np.abs(k_num) < 1e-12 * max(1.0, np.abs(k_num).max(initial=0))] = 0.0
         matrix = sp.ImmutableMatrix(rank, len(dependent),
                                     [sp.Float(x, 17) for x in k_num.ravel()])

@@ -32,6 +32,7 @@ import math
 import numpy as np
 import sympy as sp
 
+from codegen import portable as pm
 from codegen.lie import hat
 from codegen.model import Definitions
 from codegen.robot import Robot
@@ -67,7 +68,7 @@ def _cos_sin(angle: float) -> tuple[sp.Expr, sp.Expr]:
     k = round(quarter)
     if abs(quarter - k) * (math.pi / 2) < SNAP:
         return sp.Integer((1, 0, -1, 0)[k % 4]), sp.Integer((0, 1, 0, -1)[k % 4])
-    return sp.Float(math.cos(angle), 17), sp.Float(math.sin(angle), 17)
+    return sp.Float(pm.cos(angle), 17), sp.Float(pm.sin(angle), 17)
 
 
 def _elementary(axis: int, c: sp.Expr, s: sp.Expr) -> list[list[sp.Expr]]:
@@ -261,25 +262,25 @@ def _numeric(m) -> np.ndarray | None:
 def _perpendicular(z: np.ndarray, hint: np.ndarray | None) -> np.ndarray:
     """A unit vector ⊥ z: ``hint`` projected when it is not (nearly) parallel to z."""
     if hint is not None:
-        x = hint - (hint @ z) * z
-        if np.linalg.norm(x) > 1e-6:
-            return x / np.linalg.norm(x)
-    x = np.cross(z, np.eye(3)[int(np.argmin(np.abs(z)))])
-    return x / np.linalg.norm(x)
+        x = hint - pm.dot(hint, z) * z
+        if pm.norm(x) > 1e-6:
+            return x / pm.norm(x)
+    x = pm.cross(z, np.eye(3)[int(np.argmin(np.abs(z)))])
+    return x / pm.norm(x)
 
 
 def _zxz(p: np.ndarray) -> tuple[float, float, float]:
     """(φ, α, θ₀) with p = Rz(φ) Rx(α) Rz(θ₀); φ = 0 whenever p's z column has no x part."""
     if abs(p[0, 2]) <= 1e-13:
-        phi, alpha = 0.0, math.atan2(-p[1, 2], p[2, 2])
+        phi, alpha = 0.0, pm.atan2(-p[1, 2], p[2, 2])
     else:
-        phi = math.atan2(p[0, 2], -p[1, 2])
-        alpha = math.atan2(math.hypot(p[0, 2], p[1, 2]), p[2, 2])
-    cp, sp_, ca, sa = math.cos(phi), math.sin(phi), math.cos(alpha), math.sin(alpha)
+        phi = pm.atan2(p[0, 2], -p[1, 2])
+        alpha = pm.atan2(pm.hypot(p[0, 2], p[1, 2]), p[2, 2])
+    cp, sp_, ca, sa = pm.cos(phi), pm.sin(phi), pm.cos(alpha), pm.sin(alpha)
     rz = np.array([[cp, -sp_, 0], [sp_, cp, 0], [0, 0, 1]])
     rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
-    rest = rx.T @ rz.T @ p
-    return phi, alpha, math.atan2(rest[1, 0], rest[0, 0])
+    rest = pm.chain(rx.T, rz.T, p)
+    return phi, alpha, pm.atan2(rest[1, 0], rest[0, 0])
 
 
 def joint_frames(robot: Robot, q, trig: dict, defs: Definitions):
@@ -314,14 +315,14 @@ def joint_frames(robot: Robot, q, trig: dict, defs: Definitions):
                 moved = [defs.let(r[k] + axis[k] * q[i]) for k in range(3)]
                 joints.append(JointFrame([], moved, ([sp.S.Zero] * 3, axis), False))
         else:
-            z = axes[i] / np.linalg.norm(axes[i])
+            z = axes[i] / pm.norm(axes[i])
             rot_num = _numeric(rot_prev)
             x, point = _common_normal(z, points[i], i, axes, points, _numeric(Matrix(origin_prev)),
                                       rot_num[:, 0])
             if point is not None:
                 origin = [sp.Float(v, 17) for v in point]
-            frame = np.column_stack([x, np.cross(z, x), z])
-            phi, alpha, theta0 = _zxz(rot_num.T @ frame)
+            frame = np.column_stack([x, pm.cross(z, x), z])
+            phi, alpha, theta0 = _zxz(pm.matmul(rot_num.T, frame))
             factors = []
             for k, angle in ((2, phi), (0, alpha)):
                 c, s = _cos_sin(angle)
@@ -367,23 +368,23 @@ def _common_normal(z, point, i, axes, points, origin_prev, previous_x):
     nxt_point = points[i + 1] if i + 1 < len(points) else None
     projected = None
     if point is not None and origin_prev is not None:
-        projected = point + ((origin_prev - point) @ z) * z
+        projected = point + pm.dot(origin_prev - point, z) * z
     if nxt is not None:
-        z2 = nxt / np.linalg.norm(nxt)
-        normal = np.cross(z, z2)
-        if np.linalg.norm(normal) > 1e-9:
-            x = normal / np.linalg.norm(normal)
+        z2 = nxt / pm.norm(nxt)
+        normal = pm.cross(z, z2)
+        if pm.norm(normal) > 1e-9:
+            x = normal / pm.norm(normal)
             if point is None or nxt_point is None:
                 return x, projected
             w0 = point - nxt_point
-            b = z @ z2
-            s = (b * (z2 @ w0) - z @ w0) / (1 - b * b)
+            b = pm.dot(z, z2)
+            s = (b * pm.dot(z2, w0) - pm.dot(z, w0)) / (1 - b * b)
             return x, point + s * z
         if point is not None and nxt_point is not None:
             offset = nxt_point - point
-            offset = offset - (offset @ z) * z
-            if np.linalg.norm(offset) > 1e-9:
-                return offset / np.linalg.norm(offset), projected
+            offset = offset - pm.dot(offset, z) * z
+            if pm.norm(offset) > 1e-9:
+                return offset / pm.norm(offset), projected
     return _perpendicular(z, previous_x), projected
 
 
@@ -395,8 +396,8 @@ def _dh_translation(origin, origin_prev, rot_prev, rot, phi: float):
     if phi != 0.0 or numeric is None:
         return r, None
     x_prev, z = _numeric(rot_prev)[:, 0], _numeric(rot)[:, 2]
-    a, d = float(numeric @ x_prev), float(numeric @ z)
-    if np.linalg.norm(numeric - a * x_prev - d * z) > 1e-12:
+    a, d = pm.dot(numeric, x_prev), pm.dot(numeric, z)
+    if pm.norm(numeric - a * x_prev - d * z) > 1e-12:
         return r, None
     a_, d_ = (sp.S.Zero if abs(v) < SNAP else sp.Float(v, 17) for v in (a, d))
     return [a_, sp.S.Zero, sp.S.Zero], [sp.S.Zero, sp.S.Zero, d_]
@@ -411,4 +412,4 @@ def _rebuild(rot_prev: np.ndarray, phi: float, alpha: float, theta0: float) -> n
     ca, sa = (float(v) for v in _cos_sin(alpha))
     ct, st = (float(v) for v in _cos_sin(theta0))
     rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
-    return rot_prev @ rz(cp, sp_) @ rx @ rz(ct, st)
+    return pm.chain(rot_prev, rz(cp, sp_), rx, rz(ct, st))

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen import portable
 from codegen.names import IDENTIFIER, clash
 
 TOLERANCE = 1e-9
@@ -276,7 +277,7 @@ def cos_sin(angle: float, tolerance: float = ANGLE_TOLERANCE) -> tuple[float, fl
     quarter = round(angle / (math.pi / 2))
     if abs(angle - quarter * math.pi / 2) <= tolerance:
         return ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))[quarter % 4]
-    return math.cos(angle), math.sin(angle)
+    return portable.cos(angle), portable.sin(angle)
 
 
 # --------------------------------------------------------------------------- files

@@ -56,6 +56,33 @@ def test_output_is_identical_whatever_the_hash_seed(fresh, tmp_path):
         assert diff_folders(folder_bytes(fresh / name), folder_bytes(out / name)) == ""
 
 
+def _other_cpu_kernels() -> dict[str, str]:
+    """An environment in which numpy and OpenBLAS compute with other kernels than this
+    process's: numpy's SIMD dispatch off (every optional feature this CPU has), OpenBLAS
+    on its generic kernel with one thread."""
+    from numpy._core._multiarray_umath import __cpu_baseline__, __cpu_features__
+
+    optional = sorted(k for k, on in __cpu_features__.items()
+                      if on and k not in __cpu_baseline__)
+    return dict(os.environ, NPY_DISABLE_CPU_FEATURES=" ".join(optional),
+                OPENBLAS_CORETYPE="Prescott", OPENBLAS_NUM_THREADS="1",
+                OMP_NUM_THREADS="1")
+
+
+def test_output_is_identical_whatever_the_cpu_kernels(fresh, tmp_path):
+    """Every shipped robot generated with other numpy SIMD and OpenBLAS kernels (and
+    threads) gives the same bytes: no number of the generated code depends on the CPU
+    (codegen.portable)."""
+    script = ("import sys; from pathlib import Path; sys.path.insert(0, 'tests'); "
+              "from generation import generate_into; "
+              "[generate_into(Path(sys.argv[1]), name) for name in sys.argv[2:]]")
+    subprocess.run([sys.executable, "-c", script, str(tmp_path), *SHIPPED], check=True,
+                   env=_other_cpu_kernels(), cwd=REPO)
+    for name in SHIPPED:
+        diff = diff_folders(folder_bytes(fresh / name), folder_bytes(tmp_path / name))
+        assert not diff, f"{name} depends on the CPU's kernels:\n{diff}"
+
+
 def test_interrupted_generation_leaves_previous_folder_intact(tmp_path, monkeypatch):
     generate_into(tmp_path, "planar2", casadi=False)
     before = folder_bytes(tmp_path / "planar2")

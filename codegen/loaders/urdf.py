@@ -53,6 +53,7 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
+from codegen import portable
 from codegen import validation as v
 from codegen.expressions import number
 from codegen.loaders.frames import FrameRequest, attach
@@ -154,7 +155,7 @@ def _link(home: np.ndarray, name: str, mass: float, com: np.ndarray, inertia: np
     """Link ``name`` at ``home`` (its URDF frame at home), with ``values`` replacing."""
     rotation = _matrix(home[:3, :3])
     values = values or LinkValues()
-    com_base = _matrix(v.snap(home[:3, :3] @ com + home[:3, 3]))
+    com_base = _matrix(v.snap(portable.matmul(home[:3, :3], com) + home[:3, 3]))
     if values.com is not None:
         com_base = Matrix(rotation * values.com + _matrix(home[:3, 3]))
     return Link(
@@ -182,14 +183,14 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
     joints = []
     moving: dict[str, tuple[int, Matrix]] = {}   # link -> (joint index, URDF frame at home)
     for index, joint in enumerate(path):
-        home = snap_pose(homes[joint.parent] @ joint.transform)
+        home = snap_pose(portable.matmul(homes[joint.parent], joint.transform))
         for link, pose in builder.rigid_members(joint.child):
-            homes[link] = snap_pose(home @ pose)
+            homes[link] = snap_pose(portable.matmul(home, pose))
             moving[link] = (index, _matrix(homes[link]))
-        norm = float(np.linalg.norm(joint.axis))
+        norm = portable.norm(joint.axis)
         if norm < 1e-12:
             raise builder.error(f"joint {joint.name!r} <axis>", "is zero; give a direction")
-        axis = v.snap(home[:3, :3] @ (joint.axis / norm))
+        axis = v.snap(portable.matmul(home[:3, :3], joint.axis / norm))
         mass, com, inertia = combined_body(builder, joint.child, joint.name)
         link = _link(home, joint.child, mass, com, inertia, links.get(joint.child))
         revolute = joint.type != "prismatic"

@@ -17,6 +17,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from codegen import portable
 from codegen import validation as v
 from codegen.loaders.urdf_xml import UNSUPPORTED, Tree, URDFError, UrdfJoint
 
@@ -86,7 +87,7 @@ class ChainBuilder:
             for joint in sorted(self.tree.children.get(link, []), key=lambda j: j.name,
                                 reverse=True):
                 if self.rigid(joint):
-                    stack.append((joint.child, snap_pose(pose @ joint.transform)))
+                    stack.append((joint.child, snap_pose(portable.matmul(pose, joint.transform))))
         return members
 
     def leaf_bodies(self, root: str) -> list[str]:
@@ -162,9 +163,9 @@ def combined_body(builder: ChainBuilder, body: str, joint: str
         inertial = tree.links[name].inertial
         if inertial is None or inertial.mass == 0:
             continue
-        rotation = v.snap(pose[:3, :3] @ inertial.rotation)
-        com = v.snap(pose[:3, :3] @ inertial.xyz + pose[:3, 3])
-        parts.append((inertial.mass, com, rotation @ inertial.inertia @ rotation.T))
+        rotation = v.snap(portable.matmul(pose[:3, :3], inertial.rotation))
+        com = v.snap(portable.matmul(pose[:3, :3], inertial.xyz) + pose[:3, 3])
+        parts.append((inertial.mass, com, portable.chain(rotation, inertial.inertia, rotation.T)))
     if not parts:
         members = [n for n, _ in builder.rigid_members(body)]
         raise builder.error(where, f"has total mass 0 (with its rigidly attached links "
@@ -177,7 +178,7 @@ def combined_body(builder: ChainBuilder, body: str, joint: str
         inertia = np.zeros((3, 3))
         for m, c, tensor in parts:
             d = c - com
-            inertia += tensor + m * (d @ d * np.eye(3) - np.outer(d, d))
+            inertia += tensor + m * (portable.dot(d, d) * np.eye(3) - np.outer(d, d))
     inertia = (inertia + inertia.T) / 2
     scale = max(np.abs(inertia).max(), 1e-300)
     inertia[np.abs(inertia) < v.SNAP * scale] = 0.0

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from codegen import portable
 from codegen import validation as v
 
 MOVING = ("revolute", "continuous", "prismatic")
@@ -79,7 +80,7 @@ def rpy_matrix(rpy: Sequence[float], angle_tolerance: float = v.ANGLE_TOLERANCE)
     rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
     ry = np.array([[cp, 0.0, sp_], [0.0, 1.0, 0.0], [-sp_, 0.0, cp]])
     rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    return v.snap(rz @ ry @ rx)
+    return v.snap(portable.chain(rz, ry, rx))
 
 
 def pose(rotation: np.ndarray, xyz: np.ndarray) -> np.ndarray:

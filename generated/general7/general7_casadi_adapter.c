@@ -29,12 +29,12 @@ void general7_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_R
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * CasADi: general7_casadi_coriolis_matrix_impl, 2657 operations (3026 instructions). */
+ * CasADi: general7_casadi_coriolis_matrix_impl, 2663 operations (3032 instructions). */
 void general7_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[211];
+    casadi_real w[214];
     (void) general7_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -56,7 +56,7 @@ void general7_casadi_gravity(const double *KG_RESTRICT q, const double *KG_RESTR
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[7]: h, shape 7
- * CasADi: general7_casadi_nonlinear_effects_impl, 1135 operations (1338 instructions). */
+ * CasADi: general7_casadi_nonlinear_effects_impl, 1136 operations (1340 instructions). */
 void general7_casadi_nonlinear_effects(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
@@ -71,12 +71,12 @@ void general7_casadi_nonlinear_effects(const double *KG_RESTRICT q, const double
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: general7_casadi_inverse_dynamics_impl, 1176 operations (1379 instructions). */
+ * CasADi: general7_casadi_inverse_dynamics_impl, 1177 operations (1381 instructions). */
 void general7_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[197];
+    casadi_real w[198];
     (void) general7_casadi_inverse_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -86,7 +86,7 @@ void general7_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double 
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * CasADi: general7_casadi_forward_dynamics_impl, 2210 operations (2558 instructions). */
+ * CasADi: general7_casadi_forward_dynamics_impl, 2211 operations (2563 instructions). */
 void general7_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
@@ -102,7 +102,7 @@ void general7_casadi_forward_dynamics(const double *KG_RESTRICT q, const double 
  *   qdd_r[7]: reference accelerations (Slotine-Li qdd_r)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: general7_casadi_passivity_torque_impl, 1315 operations (1570 instructions). */
+ * CasADi: general7_casadi_passivity_torque_impl, 1315 operations (1572 instructions). */
 void general7_casadi_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
@@ -120,12 +120,12 @@ void general7_casadi_passivity_torque(const double *KG_RESTRICT q, const double 
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: general7_casadi_ntsm_torque_impl, 1482 operations (1727 instructions). */
+ * CasADi: general7_casadi_ntsm_torque_impl, 1483 operations (1729 instructions). */
 void general7_casadi_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[206];
+    casadi_real w[207];
     (void) general7_casadi_ntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -138,12 +138,12 @@ void general7_casadi_ntsm_torque(const double *KG_RESTRICT q, const double *KG_R
  *   gains[33]: gains [c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]; phi <= 0: sgn(s), phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)
  *   p[1]: runtime parameters (g)
  *   out[7]: tau, shape 7
- * CasADi: general7_casadi_fntsm_torque_impl, 1539 operations (1792 instructions). */
+ * CasADi: general7_casadi_fntsm_torque_impl, 1540 operations (1794 instructions). */
 void general7_casadi_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
     casadi_real *res[1] = {out};
-    casadi_real w[206];
+    casadi_real w[209];
     (void) general7_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }
 
@@ -191,7 +191,7 @@ void general7_casadi_jacobian_local_world_aligned(const double *KG_RESTRICT q, d
 {
     const casadi_real *arg[1] = {q};
     casadi_real *res[1] = {out};
-    casadi_real w[69];
+    casadi_real w[68];
     (void) general7_casadi_jacobian_local_world_aligned_impl(arg, res, 0, w, 0);
 }
 
@@ -253,7 +253,7 @@ void general7_casadi_base_regressor(const double *KG_RESTRICT q, const double *K
 /* Base parameters pi_b = pi1 + K pi2 (45 of 70; K least squares at the default parameters).
  *   pi[70]: standard parameters (see standard_parameters)
  *   out[45]: pi_b, shape 45
- * CasADi: general7_casadi_base_parameters_impl, 1010 operations (1629 instructions). */
+ * CasADi: general7_casadi_base_parameters_impl, 1010 operations (1625 instructions). */
 void general7_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out)
 {
     const casadi_real *arg[1] = {pi};

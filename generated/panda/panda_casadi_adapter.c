@@ -274,7 +274,7 @@ void panda_casadi_inverse_dynamics_derivatives(const double *KG_RESTRICT q, cons
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[2] = {dtau_dq, dtau_dqd};
-    casadi_real w[321];
+    casadi_real w[320];
     (void) panda_casadi_inverse_dynamics_derivatives_impl(arg, res, 0, w, 0);
 }
 

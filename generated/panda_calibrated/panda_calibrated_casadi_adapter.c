@@ -15,12 +15,12 @@
  *   q[7]: joint positions [rad or m]
  *   p[1]: runtime parameters (g)
  *   out[49]: M, shape 7x7
- * CasADi: panda_calibrated_casadi_mass_matrix_impl, 784 operations (1019 instructions). */
+ * CasADi: panda_calibrated_casadi_mass_matrix_impl, 786 operations (1021 instructions). */
 void panda_calibrated_casadi_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[2] = {q, p};
     casadi_real *res[1] = {out};
-    casadi_real w[81];
+    casadi_real w[80];
     (void) panda_calibrated_casadi_mass_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -29,12 +29,12 @@ void panda_calibrated_casadi_mass_matrix(const double *KG_RESTRICT q, const doub
  *   qd[7]: joint velocities
  *   p[1]: runtime parameters (g)
  *   out[49]: C, shape 7x7
- * CasADi: panda_calibrated_casadi_coriolis_matrix_impl, 2604 operations (2969 instructions). */
+ * CasADi: panda_calibrated_casadi_coriolis_matrix_impl, 2608 operations (2971 instructions). */
 void panda_calibrated_casadi_coriolis_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[209];
+    casadi_real w[211];
     (void) panda_calibrated_casadi_coriolis_matrix_impl(arg, res, 0, w, 0);
 }
 
@@ -86,12 +86,12 @@ void panda_calibrated_casadi_inverse_dynamics(const double *KG_RESTRICT q, const
  *   tau[7]: joint torques/forces [N m or N]
  *   p[1]: runtime parameters (g)
  *   out[7]: qdd, shape 7
- * CasADi: panda_calibrated_casadi_forward_dynamics_impl, 2151 operations (2485 instructions). */
+ * CasADi: panda_calibrated_casadi_forward_dynamics_impl, 2153 operations (2485 instructions). */
 void panda_calibrated_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[1] = {out};
-    casadi_real w[189];
+    casadi_real w[190];
     (void) panda_calibrated_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -150,12 +150,12 @@ void panda_calibrated_casadi_fntsm_torque(const double *KG_RESTRICT q, const dou
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
  *   q[7]: joint positions [rad or m]
  *   out[16]: pose, shape 4x4
- * CasADi: panda_calibrated_casadi_forward_kinematics_impl, 319 operations (397 instructions). */
+ * CasADi: panda_calibrated_casadi_forward_kinematics_impl, 319 operations (396 instructions). */
 void panda_calibrated_casadi_forward_kinematics(const double *KG_RESTRICT q, double *KG_RESTRICT out)
 {
     const casadi_real *arg[1] = {q};
     casadi_real *res[1] = {out};
-    casadi_real w[57];
+    casadi_real w[56];
     (void) panda_calibrated_casadi_forward_kinematics_impl(arg, res, 0, w, 0);
 }
 
@@ -174,7 +174,7 @@ void panda_calibrated_casadi_jacobian_world(const double *KG_RESTRICT q, double 
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered).
  *   q[7]: joint positions [rad or m]
  *   out[42]: J, shape 6x7
- * CasADi: panda_calibrated_casadi_jacobian_local_impl, 608 operations (717 instructions). */
+ * CasADi: panda_calibrated_casadi_jacobian_local_impl, 608 operations (716 instructions). */
 void panda_calibrated_casadi_jacobian_local(const double *KG_RESTRICT q, double *KG_RESTRICT out)
 {
     const casadi_real *arg[1] = {q};
@@ -214,12 +214,12 @@ void panda_calibrated_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const 
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[490]: Y, shape 7x70
- * CasADi: panda_calibrated_casadi_regressor_impl, 3959 operations (4805 instructions). */
+ * CasADi: panda_calibrated_casadi_regressor_impl, 3967 operations (4815 instructions). */
 void panda_calibrated_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[242];
+    casadi_real w[243];
     (void) panda_calibrated_casadi_regressor_impl(arg, res, 0, w, 0);
 }
 
@@ -241,7 +241,7 @@ void panda_calibrated_casadi_standard_parameters(const double *KG_RESTRICT p, do
  *   qdd[7]: joint accelerations
  *   p[1]: runtime parameters (g)
  *   out[315]: Y1, shape 7x45
- * CasADi: panda_calibrated_casadi_base_regressor_impl, 3466 operations (4127 instructions). */
+ * CasADi: panda_calibrated_casadi_base_regressor_impl, 3468 operations (4130 instructions). */
 void panda_calibrated_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
@@ -253,7 +253,7 @@ void panda_calibrated_casadi_base_regressor(const double *KG_RESTRICT q, const d
 /* Base parameters pi_b = pi1 + K pi2 (45 of 70; K least squares at the default parameters).
  *   pi[70]: standard parameters (see standard_parameters)
  *   out[45]: pi_b, shape 45
- * CasADi: panda_calibrated_casadi_base_parameters_impl, 1229 operations (1947 instructions). */
+ * CasADi: panda_calibrated_casadi_base_parameters_impl, 1231 operations (1945 instructions). */
 void panda_calibrated_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out)
 {
     const casadi_real *arg[1] = {pi};

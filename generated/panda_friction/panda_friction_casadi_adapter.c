@@ -61,7 +61,7 @@ void panda_friction_casadi_nonlinear_effects(const double *KG_RESTRICT q, const 
 {
     const casadi_real *arg[3] = {q, qd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[159];
+    casadi_real w[158];
     (void) panda_friction_casadi_nonlinear_effects_impl(arg, res, 0, w, 0);
 }
 
@@ -76,7 +76,7 @@ void panda_friction_casadi_inverse_dynamics(const double *KG_RESTRICT q, const d
 {
     const casadi_real *arg[4] = {q, qd, qdd, p};
     casadi_real *res[1] = {out};
-    casadi_real w[167];
+    casadi_real w[166];
     (void) panda_friction_casadi_inverse_dynamics_impl(arg, res, 0, w, 0);
 }
 
@@ -91,7 +91,7 @@ void panda_friction_casadi_forward_dynamics(const double *KG_RESTRICT q, const d
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[1] = {out};
-    casadi_real w[162];
+    casadi_real w[161];
     (void) panda_friction_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
