@@ -1,8 +1,8 @@
 """A/B of generation time between source trees, interleaved in one sitting.
 
-    python docs/generation_ab.py stages ROBOT ROUNDS TREE...   # Python stages, CPU s
-    python docs/generation_ab.py units ROUNDS FOLDER...        # compile CPU s per unit
-    python docs/generation_ab.py whole ROBOT ROUNDS TREE...    # `kanegen generate`, wall
+    python -m sim.bench.ab_generation stages ROBOT ROUNDS TREE...   # Python stages, CPU s
+    python -m sim.bench.ab_generation units ROUNDS FOLDER...        # compile CPU s per unit
+    python -m sim.bench.ab_generation whole ROBOT ROUNDS TREE...    # `kanegen generate`, wall
 
 stages: ``codegen.emit.pipeline.generate`` (CasADi on, no compile) in a fresh process per
 tree with ``time.perf_counter = time.process_time``, so the stage seconds are CPU

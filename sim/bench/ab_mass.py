@@ -1,8 +1,8 @@
 """Interleaved A/B timing of one generated C function from two generated folders.
 
-usage: python docs/mass_ab.py A_FOLDER B_FOLDER [--function mass_matrix] ROBOT...
+usage: python -m sim.bench.ab_mass A_FOLDER B_FOLDER [--function mass_matrix] ROBOT...
 
-e.g. ``python docs/mass_ab.py /work/main/generated generated general7 panda_calibrated
+e.g. ``python -m sim.bench.ab_mass /work/main/generated generated general7 panda_calibrated
 panda``. Each robot's function is cut out of ``A_FOLDER/<robot>/<robot>.c`` and
 ``B_FOLDER/<robot>/<robot>.c``, each file compiled on its own with the extension's flags
 (-O3 -march=native -ffp-contract=fast) as the bench's C loop does, the function renamed

@@ -1,6 +1,6 @@
 """A/B timing of generated ``inverse_dynamics`` and ``forward_dynamics`` in one process.
 
-usage: python docs/tanh_ab.py [--count N] [--rounds R] [--calls C] NAME=FILE.c ...
+usage: python -m sim.bench.ab_tanh [--count N] [--rounds R] [--calls C] NAME=FILE.c ...
 
 Each FILE.c is a generated ``<robot>.c`` (its package's ``kg_*.h`` beside it); its two
 functions are compiled on their own (a copy beside its own headers, renamed NAME_*),
@@ -14,7 +14,7 @@ the robust figure (interference only adds time); run on a quiet machine for medi
 
 Example (docs/passivity_and_tanh_timings.md)::
 
-    python docs/tanh_ab.py panda=generated/panda/panda.c \\
+    python -m sim.bench.ab_tanh panda=generated/panda/panda.c \\
         old=/path/to/main/generated/panda_friction/panda_friction.c \\
         new=generated/panda_friction/panda_friction.c
 """
