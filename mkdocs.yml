@@ -74,6 +74,7 @@ nav:
   - Design:
       - Conventions: guide/conventions.md
       - The derivation: guide/derivation.md
+      - Source layout: guide/layout.md
       - What the tests check: guide/testing.md
   - API reference:
       - codegen.robot: api/robot.md
