@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test derive generate bench paper lint clean
+.PHONY: run test derive generate bench paper lint docs clean
 
 run: generate bench paper
 
@@ -35,6 +35,10 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check codegen sim tests
+
+# The documentation site (mkdocs.yml, docs/) into site/; strict: any warning fails.
+docs: $(STAMP)
+	$(BIN)/python -m mkdocs build --strict --site-dir site
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
