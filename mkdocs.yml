@@ -6,6 +6,8 @@ site_description: Symbolic code generation of serial-robot dynamics (POE + Kane)
 docs_dir: docs
 site_dir: site
 strict: true
+exclude_docs: |
+  *.py
 
 theme:
   name: material
@@ -43,6 +45,8 @@ plugins:
         python:
           paths: ["."]
           options:
+            extensions:
+              - docs/griffe_sphinx_roles.py:SphinxRoles
             docstring_style: numpy
             show_source: false
             show_root_heading: true
