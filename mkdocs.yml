@@ -8,6 +8,8 @@ site_dir: site
 strict: true
 exclude_docs: |
   *.py
+hooks:
+  - docs/hooks/cli_help.py
 
 theme:
   name: material
