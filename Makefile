@@ -36,9 +36,10 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check codegen sim tests
 
-# The documentation site (mkdocs.yml, docs/) into site/; strict: any warning fails.
+# The documentation site (mkdocs.yml, docs/) into site/; strict: any warning fails
+# (NO_MKDOCS_2_WARNING silences Material's end-of-life banner, which is no build warning).
 docs: $(STAMP)
-	$(BIN)/python -m mkdocs build --strict --site-dir site
+	NO_MKDOCS_2_WARNING=1 $(BIN)/python -m mkdocs build --strict --site-dir site
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
