@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test derive generate bench paper lint clean
+.PHONY: run test derive generate bench paper lint docs clean
 
 run: generate bench paper
 
@@ -35,6 +35,11 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check codegen sim tests
+
+# The documentation site (mkdocs.yml, docs/) into site/; strict: any warning fails
+# (NO_MKDOCS_2_WARNING silences Material's end-of-life banner, which is no build warning).
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/python -m mkdocs build --strict --site-dir site
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
