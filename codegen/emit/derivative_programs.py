@@ -41,14 +41,38 @@ import sympy as sp
 
 from codegen.derivative_recursion import recursion_rows
 from codegen.derivatives import reverse_adjoints
-from codegen.emit.functions import ldlt_solve
-from codegen.emit.program import Argument, Program, Solve, build_outputs
+from codegen.emit.function_spec import (
+    ARMATURE,
+    FRICTION,
+    Family,
+    FunctionSpec,
+    Output,
+    Pinocchio,
+    standard_inputs,
+)
+from codegen.emit.program import Program, Solve, build_outputs
+from codegen.ldlt import ldlt_factors, ldlt_solve
 from codegen.model import Definitions, DynamicsModel
-from codegen.symbols import vector
 
 Defs = list[tuple[sp.Symbol, sp.Expr]]
+_SQUARE = ("n", "n")
+_BOTH = frozenset((FRICTION, ARMATURE))
 
-FUNCTION_NAMES = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
+INVERSE_DYNAMICS_DERIVATIVES = FunctionSpec(
+    "inverse_dynamics_derivatives", "dtau/dq, dtau/dqd of inverse_dynamics (dtau/dqdd = M).",
+    ("q", "qd", "qdd"), (Output("dtau_dq", _SQUARE, "dtau_i/dq_j"),
+                         Output("dtau_dqd", _SQUARE, "dtau_i/dqd_j")),
+    pinocchio=Pinocchio("computeRNEADerivatives", "pinocchio::computeRNEADerivatives(model, "
+                        "data, s.q[k], s.qd[k], s.qdd[k])", "data.dtau_dq"),
+    terms=_BOTH, differentiates=("inverse_dynamics", ("q", "qd")))
+FORWARD_DYNAMICS_DERIVATIVES = FunctionSpec(
+    "forward_dynamics_derivatives", "dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of forward_dynamics.",
+    ("q", "qd", "tau"), (Output("dqdd_dq", _SQUARE, "dqdd_i/dq_j"),
+                         Output("dqdd_dqd", _SQUARE, "dqdd_i/dqd_j"),
+                         Output("dqdd_dtau", _SQUARE, "dqdd_i/dtau_j = (M^-1)_ij")),
+    pinocchio=Pinocchio("computeABADerivatives", "pinocchio::computeABADerivatives(model, "
+                        "data, s.q[k], s.qd[k], s.tau[k])", "data.ddq_dq"),
+    terms=_BOTH, differentiates=("forward_dynamics", ("q", "qd", "tau")))
 
 #: Up to this many joints both routes for ∂τ are built and the one with fewer
 #: operations kept (beyond it the recursion is 35-45 % lower: puma560, panda, general7).
@@ -70,22 +94,6 @@ def _split(definitions: Sequence[tuple[sp.Symbol, sp.Expr]], symbols) -> tuple[D
 
 def _square(rows: Sequence[Sequence[sp.Expr]], cols: slice) -> list[sp.Expr]:
     return [e for row in rows for e in list(row)[cols]]
-
-
-def _factors(mass, defs: Definitions) -> tuple[list[sp.Expr], list[sp.Expr]]:
-    """L's entries below the diagonal (row by row) and D⁻¹ of M = L D Lᵀ, exactly as
-    :func:`ldlt_solve` writes them (the same definitions, so shared with it)."""
-    n = mass.shape[0]
-    lower = [[sp.S.Zero] * n for _ in range(n)]
-    d, inv_d = [], []
-    for j in range(n):
-        d_j = defs.let(mass[j, j] - sum((lower[j][k] ** 2 * d[k] for k in range(j)), sp.S.Zero))
-        d.append(d_j)
-        inv_d.append(defs.let(1 / d_j))
-        for i in range(j + 1, n):
-            lower[i][j] = defs.let((mass[i, j] - sum(
-                (lower[i][k] * lower[j][k] * d[k] for k in range(j)), sp.S.Zero)) * inv_d[j])
-    return [lower[i][k] for i in range(n) for k in range(i)], inv_d
 
 
 class ForwardDerivatives:
@@ -111,13 +119,12 @@ class ForwardDerivatives:
                  bias: Sequence[sp.Expr], prefix: str = "fd"):
         n = model.robot.dof
         fd = Definitions(prefix=prefix)
-        qdd = ldlt_solve(model.M, [t - h for t, h in zip(tau, bias, strict=True)], fd)
-        solved = len(fd.definitions)
-        self.lower, self.inv_d = _factors(model.M, fd)   # defined by ldlt_solve: shared
+        factors = ldlt_factors(model.M, fd)   # shared by q̈'s solve and the Solve epilogue
+        qdd = ldlt_solve(factors, [t - h for t, h in zip(tau, bias, strict=True)], fd)
+        self.lower, self.inv_d = factors.below_diagonal, factors.inv_d
         before, after = _split(model.definitions, model.qdd)
-        self.definitions: Defs = [*before, *fd.definitions[:solved],
-                                  *zip(model.qdd, qdd, strict=True), *after,
-                                  *adjoints, *fd.definitions[solved:]]
+        self.definitions: Defs = [*before, *fd.definitions,
+                                  *zip(model.qdd, qdd, strict=True), *after, *adjoints]
         self.qdd = list(model.qdd)
         self.rhs_q = [list(rows[i][:n]) for i in range(n)]
         self.rhs_qd = [list(rows[i][n:2 * n]) for i in range(n)]
@@ -128,27 +135,19 @@ class ForwardDerivatives:
 def derivative_programs(model: DynamicsModel) -> list[Program]:
     """The two derivative functions of ``model`` (see the module docstring)."""
     n = model.robot.dof
-    vec, sq = (n,), (n, n)
-    tau = vector("tau", n)
-    params = []
-    if model.params:
-        names = ", ".join(str(p) for p in model.params)
-        params = [(Argument("p", (len(model.params),), f"runtime parameters ({names})"),
-                   model.params)]
-    q_arg = (Argument("q", vec, "joint positions [rad or m]"), model.q)
-    qd_arg = (Argument("qd", vec, "joint velocities"), model.qd)
+    inputs = standard_inputs(model.q, model.qd, model.qdd, model.params)
+    tau = inputs.arguments["tau"][1]
     terms = _terms(model)
     programs = []
-
-    inputs = [q_arg, qd_arg, (Argument("qdd", vec, "joint accelerations"), model.qdd), *params]
+    spec = INVERSE_DYNAMICS_DERIVATIVES
 
     def inverse(rows, extra: Defs) -> Program:
         return build_outputs(
-            "inverse_dynamics_derivatives",
+            spec.name,
             f"dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q){terms} (dtau/dqdd = M).",
-            inputs, [*model.definitions, *extra],
-            [(Argument("dtau_dq", sq, "dtau_i/dq_j"), _square(rows, slice(0, n))),
-             (Argument("dtau_dqd", sq, "dtau_i/dqd_j"), _square(rows, slice(n, 2 * n)))])
+            inputs.of(spec), [*model.definitions, *extra],
+            [(spec.output(0, n=n), _square(rows, slice(0, n))),
+             (spec.output(1, n=n), _square(rows, slice(n, 2 * n)))])
 
     # The route with fewer operations (README "Derivatives"): the analytic recursion from
     # 5 joints on (panda 3878 against 7071), reverse mode where it is lower (qianjiang3
@@ -164,19 +163,17 @@ def derivative_programs(model: DynamicsModel) -> list[Program]:
             rows, extra, program = reverse_rows, adj.definitions, reverse
     programs.append(program)
 
-    tau_arg = (Argument("tau", vec, "joint torques/forces [N m or N]"), tau)
+    forward_spec = FORWARD_DYNAMICS_DERIVATIVES
 
     def forward(bias) -> Program:
         fd = ForwardDerivatives(model, tau, rows, extra, bias)
         return build_outputs(
-            "forward_dynamics_derivatives",
+            forward_spec.name,
             f"dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)){terms}: "
             "-M^-1 dtau/dx at qdd, LDL^T.",
-            [q_arg, qd_arg, tau_arg, *params], fd.definitions,
-            [(Argument("dqdd_dq", sq, "dqdd_i/dq_j"), _square(fd.rhs_q, slice(None))),
-             (Argument("dqdd_dqd", sq, "dqdd_i/dqd_j"), _square(fd.rhs_qd, slice(None))),
-             (Argument("dqdd_dtau", sq, "dqdd_i/dtau_j = (M^-1)_ij"),
-              _square(fd.minus_identity, slice(None)))],
+            inputs.of(forward_spec), fd.definitions,
+            [(forward_spec.output(k, n=n), _square(part, slice(None)))
+             for k, part in enumerate((fd.rhs_q, fd.rhs_qd, fd.minus_identity))],
             solves=(Solve((0, 1, 2), tuple(fd.lower), tuple(fd.inv_d), -1),))
 
     # q̈'s bias h = C q̇ + G + τ_f from the C that ∂τ/∂q̇ = 2C has in the straight line,
@@ -200,3 +197,7 @@ def _terms(model: DynamicsModel) -> str:
     if robot.has_armature:
         text += ", armature in M"
     return text
+
+
+DERIVATIVES = Family("derivatives", (INVERSE_DYNAMICS_DERIVATIVES, FORWARD_DYNAMICS_DERIVATIVES),
+                     derivative_programs, opt_in="derivatives")

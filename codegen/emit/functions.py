@@ -28,104 +28,112 @@ generates exactly the rigid-arm set above. The control laws (:func:`control_prog
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
-import sympy as sp
-
 from codegen.control import GainSymbols, control_law
-from codegen.emit.program import Argument, Program, build_program
-from codegen.gains import GAINS_LAYOUT, PROGRAMS, gains_size
+from codegen.emit.function_spec import (
+    ARMATURE,
+    FRICTION,
+    Family,
+    FunctionSpec,
+    Output,
+    Pinocchio,
+    standard_inputs,
+)
+from codegen.emit.program import Program, build_program
+from codegen.gains import GAINS_LAYOUT, PROGRAMS
+from codegen.ldlt import ldlt_factors, ldlt_solve
 from codegen.model import Definitions, DynamicsModel
 from codegen.symbols import vector
 
-FUNCTION_NAMES = (
-    "mass_matrix",
-    "coriolis_matrix",
-    "gravity",
-    "nonlinear_effects",
-    "inverse_dynamics",
-    "forward_dynamics",
-)
+_BOTH = frozenset((FRICTION, ARMATURE))
+_SQUARE, _VECTOR = ("n", "n"), ("n",)
 
+MASS_MATRIX = FunctionSpec(
+    "mass_matrix", "Joint-space mass matrix M(q), armature on the diagonal.", ("q",),
+    (Output("M", _SQUARE),), symbol="M", reference="sim.numeric:mass_matrix",
+    pinocchio=Pinocchio("crba", "pinocchio::crba(model, data, s.q[k])", "data.M",
+                        convert="mirror_upper"),
+    terms=frozenset((ARMATURE,)), model_output="M", bench=True)
+CORIOLIS_MATRIX = FunctionSpec(
+    "coriolis_matrix", "Christoffel Coriolis matrix C(q, qd).", ("q", "qd"),
+    (Output("C", _SQUARE),), symbol="C", reference="sim.numeric:coriolis_matrix",
+    pinocchio=Pinocchio("computeCoriolisMatrix",
+                        "pinocchio::computeCoriolisMatrix(model, data, s.q[k], s.qd[k])",
+                        "data.C"),
+    model_output="C", bench=True)
+GRAVITY = FunctionSpec(
+    "gravity", "Gravity torques G(q).", ("q",), (Output("G", _VECTOR),), symbol="G",
+    reference="sim.numeric:gravity",
+    pinocchio=Pinocchio("computeGeneralizedGravity",
+                        "pinocchio::computeGeneralizedGravity(model, data, s.q[k])", "data.g"),
+    model_output="G", bench=True)
+NONLINEAR_EFFECTS = FunctionSpec(
+    "nonlinear_effects", "h = C(q, qd) qd + G(q) + tau_f(qd).", ("q", "qd"),
+    (Output("h", _VECTOR),), symbol="h", reference="sim.numeric:nonlinear_effects",
+    pinocchio=Pinocchio("nonLinearEffects",
+                        "pinocchio::nonLinearEffects(model, data, s.q[k], s.qd[k])", "data.nle"),
+    terms=frozenset((FRICTION,)), model_output="h", bench=True)
+INVERSE_DYNAMICS = FunctionSpec(
+    "inverse_dynamics", "tau = M(q) qdd + C(q, qd) qd + G(q) + tau_f(qd).", ("q", "qd", "qdd"),
+    (Output("tau", _VECTOR),), symbol="τ", reference="sim.numeric:inverse_dynamics",
+    pinocchio=Pinocchio("rnea", "pinocchio::rnea(model, data, s.q[k], s.qd[k], s.qdd[k])",
+                        "data.tau"),
+    terms=_BOTH, model_output="tau", bench=True)
+FORWARD_DYNAMICS = FunctionSpec(
+    "forward_dynamics", "qdd = M(q)^-1 (tau - h(q, qd)), unrolled LDL^T.", ("q", "qd", "tau"),
+    (Output("qdd", _VECTOR),), symbol="q̈", reference="sim.numeric:forward_dynamics",
+    pinocchio=Pinocchio("aba", "pinocchio::aba(model, data, s.q[k], s.qd[k], s.tau[k])",
+                        "data.ddq"),
+    terms=_BOTH, bench=True)
+FRICTION_TORQUE = FunctionSpec(
+    "friction_torque", "Joint friction tau_f(qd) (robots with friction only).", ("qd",),
+    (Output("tau_f", _VECTOR),), symbol="τ_f", reference="sim.numeric:friction_torque",
+    terms=frozenset((FRICTION,)))
 
-def ldlt_solve(
-    mass: sp.Matrix, rhs: Sequence[sp.Expr], defs: Definitions
-) -> list[sp.Expr]:
-    """x = M⁻¹ b as straight-line code: M = L D Lᵀ (L unit lower), then two sweeps.
-
-    D_j = M_jj − Σ_{k<j} L_jk² D_k;  L_ij = (M_ij − Σ_{k<j} L_ik L_jk D_k) / D_j;
-    L y = b;  Lᵀ x = D⁻¹ y. Exact zeros of M are kept, so sparsity carries through.
-    """
-    n = mass.shape[0]
-    lower = [[sp.S.Zero] * n for _ in range(n)]
-    inv_d: list[sp.Expr] = []
-    d: list[sp.Expr] = []
-    for j in range(n):
-        d_j = defs.let(mass[j, j] - sum((lower[j][k] ** 2 * d[k] for k in range(j)), sp.S.Zero))
-        d.append(d_j)
-        inv_d.append(defs.let(1 / d_j))
-        for i in range(j + 1, n):
-            lower[i][j] = defs.let((mass[i, j] - sum(
-                (lower[i][k] * lower[j][k] * d[k] for k in range(j)), sp.S.Zero)) * inv_d[j])
-    y: list[sp.Expr] = []
-    for i in range(n):
-        y.append(defs.let(rhs[i] - sum((lower[i][k] * y[k] for k in range(i)), sp.S.Zero)))
-    x: list[sp.Expr] = [sp.S.Zero] * n
-    for i in reversed(range(n)):
-        x[i] = defs.let(y[i] * inv_d[i] - sum(
-            (lower[k][i] * x[k] for k in range(i + 1, n)), sp.S.Zero))
-    return x
+#: The rigid-arm set, in output order (``friction_torque`` follows with friction).
+FUNCTION_NAMES = tuple(s.name for s in (MASS_MATRIX, CORIOLIS_MATRIX, GRAVITY,
+                                        NONLINEAR_EFFECTS, INVERSE_DYNAMICS, FORWARD_DYNAMICS))
 
 
 def dynamics_programs(model: DynamicsModel) -> list[Program]:
-    """The six dynamics functions of ``model``, one CSE each."""
+    """The six dynamics functions of ``model`` (and ``friction_torque``), one CSE each."""
     n = model.robot.dof
-    tau = vector("tau", n)
-    vec = (n,)
-    args = {
-        "q": (Argument("q", vec, "joint positions [rad or m]"), model.q),
-        "qd": (Argument("qd", vec, "joint velocities"), model.qd),
-        "qdd": (Argument("qdd", vec, "joint accelerations"), model.qdd),
-        "tau": (Argument("tau", vec, "joint torques/forces [N m or N]"), tau),
-    }
-    if model.params:
-        names = ", ".join(str(p) for p in model.params)
-        args["p"] = (Argument("p", (len(model.params),), f"runtime parameters ({names})"),
-                     model.params)
-
-    def inputs(*names: str) -> list:
-        return [args[k] for k in (*names, "p") if k in args]
+    inputs = standard_inputs(model.q, model.qd, model.qdd, model.params)
+    tau = inputs.arguments["tau"][1]
 
     extra = Definitions(prefix="fd")
-    qdd = ldlt_solve(model.M, [t - h for t, h in zip(tau, model.h, strict=True)], extra)
+    rhs = [t - h for t, h in zip(tau, model.h, strict=True)]
+    qdd = ldlt_solve(ldlt_factors(model.M, extra), rhs, extra)
     fd_definitions = list(model.definitions) + extra.definitions
 
     robot = model.robot
     arm = " (armature on the diagonal)" if robot.has_armature else ""
     tf = " + tau_f(qd)" if robot.has_friction else ""
     table = [
-        ("mass_matrix", f"Joint-space mass matrix M(q){arm}.", ("q",), model.M, (n, n), "M"),
-        ("coriolis_matrix", "Christoffel Coriolis matrix C(q, qd).", ("q", "qd"), model.C,
-         (n, n), "C"),
-        ("gravity", "Gravity torques G(q).", ("q",), model.G, vec, "G"),
-        ("nonlinear_effects", f"h = C(q, qd) qd + G(q){tf}.", ("q", "qd"), model.h, vec, "h"),
-        ("inverse_dynamics", f"tau = M(q) qdd + C(q, qd) qd + G(q){tf}{arm}.",
-         ("q", "qd", "qdd"), model.tau, vec, "tau"),
+        (MASS_MATRIX, f"Joint-space mass matrix M(q){arm}.", model.M),
+        (CORIOLIS_MATRIX, "Christoffel Coriolis matrix C(q, qd).", model.C),
+        (GRAVITY, "Gravity torques G(q).", model.G),
+        (NONLINEAR_EFFECTS, f"h = C(q, qd) qd + G(q){tf}.", model.h),
+        (INVERSE_DYNAMICS, f"tau = M(q) qdd + C(q, qd) qd + G(q){tf}{arm}.", model.tau),
     ]
     programs = [
-        build_program(name, doc, inputs(*ins), model.definitions, Argument(out, shape),
+        build_program(spec.name, doc, inputs.of(spec), model.definitions, spec.output(n=n),
                       list(expr))
-        for name, doc, ins, expr, shape, out in table
+        for spec, doc, expr in table
     ]
     programs.append(build_program(
-        "forward_dynamics", f"qdd = M(q)^-1 (tau - C(q, qd) qd - G(q){tf.replace('+', '-')})"
-        f"{arm}, unrolled LDL^T.", inputs("q", "qd", "tau"), fd_definitions,
-        Argument("qdd", vec), qdd))
+        FORWARD_DYNAMICS.name, f"qdd = M(q)^-1 (tau - C(q, qd) qd - G(q){tf.replace('+', '-')})"
+        f"{arm}, unrolled LDL^T.", inputs.of(FORWARD_DYNAMICS), fd_definitions,
+        FORWARD_DYNAMICS.output(n=n), qdd))
     if robot.has_friction:
         programs.append(build_program(
-            "friction_torque", friction_doc(robot), inputs("qd"), [],
-            Argument("tau_f", vec), list(model.output("F"))))
+            FRICTION_TORQUE.name, friction_doc(robot), inputs.of(FRICTION_TORQUE), [],
+            FRICTION_TORQUE.output(n=n), list(model.output("F"))))
     return programs
+
+
+DYNAMICS = Family("dynamics", (MASS_MATRIX, CORIOLIS_MATRIX, GRAVITY, NONLINEAR_EFFECTS,
+                               INVERSE_DYNAMICS, FORWARD_DYNAMICS, FRICTION_TORQUE),
+                  dynamics_programs)
 
 
 def friction_doc(robot) -> str:
@@ -137,6 +145,18 @@ def friction_doc(robot) -> str:
     return law
 
 
+_CONTROL_INPUTS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref", "gains")
+NTSM_TORQUE = FunctionSpec(
+    PROGRAMS["ntsm"], "NTSM sliding-mode torque (eq. 31 surface) on the model's M and h.",
+    _CONTROL_INPUTS, (Output("tau", _VECTOR),), symbol="NTSM", terms=_BOTH)
+FNTSM_TORQUE = FunctionSpec(
+    PROGRAMS["fntsm"], "FNTSM sliding-mode torque (eqs. 34-35) on the model's M and h.",
+    _CONTROL_INPUTS, (Output("tau", _VECTOR),), symbol="FNTSM",
+    reference="sim.bench.cases:fntsm_reference", terms=_BOTH, bench=True)
+#: Law (codegen.gains.PROGRAMS) -> its spec.
+_LAWS = {"ntsm": NTSM_TORQUE, "fntsm": FNTSM_TORQUE}
+
+
 def control_programs(model: DynamicsModel) -> list[Program]:
     """``ntsm_torque`` and ``fntsm_torque`` of ``model``, one CSE each.
 
@@ -146,23 +166,14 @@ def control_programs(model: DynamicsModel) -> list[Program]:
     h = C q̇ + G apart and multiplying M a for the PUMA 560).
     """
     n = model.robot.dof
-    vec = (n,)
     refs = {name: vector(name, n) for name in ("q_ref", "qd_ref", "qdd_ref")}
     gains = GainSymbols.make(n)
-    inputs = [
-        (Argument("q", vec, "joint positions [rad or m]"), model.q),
-        (Argument("qd", vec, "joint velocities"), model.qd),
-        (Argument("q_ref", vec, "reference positions"), refs["q_ref"]),
-        (Argument("qd_ref", vec, "reference velocities"), refs["qd_ref"]),
-        (Argument("qdd_ref", vec, "reference accelerations"), refs["qdd_ref"]),
-        (Argument("gains", (gains_size(n),), f"gains {GAINS_LAYOUT}; phi <= 0: sgn(s), "
-                  "phi > 0: sat(s/phi); mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi "
-                  "(deg)"), gains.flat),
-    ]
-    if model.params:
-        names = ", ".join(str(p) for p in model.params)
-        inputs.append((Argument("p", (len(model.params),), f"runtime parameters ({names})"),
-                       model.params))
+    inputs = (standard_inputs(model.q, model.qd, model.qdd, model.params)
+              .plus("q_ref", "reference positions", refs["q_ref"])
+              .plus("qd_ref", "reference velocities", refs["qd_ref"])
+              .plus("qdd_ref", "reference accelerations", refs["qdd_ref"])
+              .plus("gains", f"gains {GAINS_LAYOUT}; phi <= 0: sgn(s), phi > 0: sat(s/phi); "
+                    "mass_scaled 0 or 1; error_scale 1 (rad) or 180/pi (deg)", gains.flat))
     docs = {
         "ntsm": "NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G "
                 "+ (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), "
@@ -172,7 +183,8 @@ def control_programs(model: DynamicsModel) -> list[Program]:
                  "u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.",
     }
     programs = []
-    for law, name in PROGRAMS.items():
+    for law in PROGRAMS:
+        spec = _LAWS[law]
         result = control_law(law, model.q, model.qd, refs["q_ref"], refs["qd_ref"],
                              refs["qdd_ref"], gains)
         definitions = [*result.definitions, *zip(model.qdd, result.acceleration, strict=True),
@@ -181,6 +193,9 @@ def control_programs(model: DynamicsModel) -> list[Program]:
         doc = docs[law]
         if model.robot.has_friction or model.robot.has_armature:
             doc += " The model terms M and h include the joints' armature and friction."
-        programs.append(build_program(name, doc, inputs, definitions,
-                                      Argument("tau", vec), tau))
+        programs.append(build_program(spec.name, doc, inputs.of(spec), definitions,
+                                      spec.output(n=n), tau))
     return programs
+
+
+CONTROL = Family("control", (NTSM_TORQUE, FNTSM_TORQUE), control_programs)

@@ -24,11 +24,17 @@ from __future__ import annotations
 
 import sympy as sp
 
-from codegen.emit.program import Argument, Program, build_program, prune
+from codegen.emit.function_spec import Family, FunctionSpec, Output, Pinocchio, standard_inputs
+from codegen.emit.program import Program, build_program, prune
 from codegen.kinematics import FRAMES, FrameKinematics, frame_kinematics
 from codegen.model import DynamicsModel
 from codegen.symbols import trig_definitions
 
+#: The frame's phrase in the summaries, replaced by the frame a program is of.
+_TOOL = "the tool frame"
+#: Pinocchio's name of each Jacobian frame (its ``ReferenceFrame``).
+_PINOCCHIO_FRAMES = {"world": "WORLD", "local": "LOCAL",
+                     "local_world_aligned": "LOCAL_WORLD_ALIGNED"}
 _DOCS = {
     "world": "Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of "
              "the body point at the base origin (Pinocchio WORLD, rows reordered).",
@@ -38,13 +44,52 @@ _DOCS = {
                            "of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows "
                            "reordered).",
 }
+# The C++ loop reads the element the C loop reads of ours (out[0]: R00, the first
+# column's wx, alpha_x), so both loops wait for the same quantity; its g_jacobian is
+# zeroed once (on a serial chain every column is the tool's, written each call).
+FORWARD_KINEMATICS = FunctionSpec(
+    "forward_kinematics", f"Pose g(q) of {_TOOL} in the base frame (4x4 homogeneous).",
+    ("q",), (Output("pose", (4, 4)),), symbol="FK",
+    reference="sim.kinematics:forward_kinematics",
+    pinocchio=Pinocchio("updateFramePlacement",
+                        "pinocchio::forwardKinematics(model, data, s.q[k]), "
+                        "pinocchio::updateFramePlacement(model, data, g_tool)",
+                        "data.oMf[g_tool].rotation()", "data.oMf[g_tool].toHomogeneousMatrix()",
+                        tool_frame=True, note="pin.forwardKinematics + updateFramePlacement"),
+    bench=True, per_frame=True)
+#: Jacobian frame (:data:`codegen.kinematics.FRAMES`) -> the spec of ``jacobian_<frame>``.
+JACOBIANS = {frame: FunctionSpec(
+    f"jacobian_{frame}", _DOCS[frame], ("q",), (Output("J", (6, "n")),),
+    symbol={"world": "J_w", "local": "J_l", "local_world_aligned": "J_lwa"}[frame],
+    reference=f"sim.kinematics:jacobian_{frame}",
+    pinocchio=Pinocchio("computeFrameJacobian",
+                        "pinocchio::computeFrameJacobian(model, data, s.q[k], g_tool, "
+                        f"pinocchio::{_PINOCCHIO_FRAMES[frame]}, g_jacobian)",
+                        "g_jacobian.row(3)", "angular_first(g_jacobian)",
+                        frame=_PINOCCHIO_FRAMES[frame], tool_frame=True, convert="linear_first",
+                        note=f"pin.computeFrameJacobian {_PINOCCHIO_FRAMES[frame]}"),
+    bench=True, per_frame=True) for frame in FRAMES}
+JACOBIAN_DOT_QD = FunctionSpec(
+    "jacobian_dot_qd", f"Jdot(q, qd) qd of {_TOOL} at qdd = 0: [angular acc; classical acc "
+    "of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, "
+    "LOCAL_WORLD_ALIGNED, rows reordered).", ("q", "qd"), (Output("a", (6,)),), symbol="J̇q̇",
+    reference="sim.kinematics:jacobian_dot_qd",
+    pinocchio=Pinocchio("getFrameClassicalAcceleration",
+                        "pinocchio::forwardKinematics(model, data, s.q[k], s.qd[k], g_zero), "
+                        "g_acceleration = pinocchio::getFrameClassicalAcceleration(model, data, "
+                        "g_tool, pinocchio::LOCAL_WORLD_ALIGNED)", "g_acceleration.angular()",
+                        "angular_first(g_acceleration.toVector())",
+                        frame="LOCAL_WORLD_ALIGNED", tool_frame=True, convert="linear_first",
+                        note="pin.forwardKinematics(q, v, 0) + getFrameClassicalAcceleration "
+                             "LWA"),
+    bench=True, per_frame=True)
 
 
 def kinematics_programs(model: DynamicsModel) -> list[Program]:
     """``forward_kinematics``, the three ``jacobian_<frame>`` and ``jacobian_dot_qd`` of the
     tool frame, then the same five suffixed ``_<name>`` for each frame on request."""
     robot = model.robot
-    tool = "the tool frame" if robot.tool is not None else "the last link's COM frame (no tool)"
+    tool = _TOOL if robot.tool is not None else "the last link's COM frame (no tool)"
     programs = _frame_programs(model, frame_kinematics(robot, model.q, model.qd), "", tool)
     for frame in robot.frames:
         kin = frame_kinematics(robot, model.q, model.qd, link=frame.link, home=frame.home,
@@ -59,31 +104,21 @@ def _frame_programs(model: DynamicsModel, kin: FrameKinematics, suffix: str,
     """The five functions of one frame, named ``<function><suffix>``."""
     n = model.robot.dof
     definitions = [*trig_definitions(model.robot, model.q), *kin.definitions]
-    args = {
-        "q": (Argument("q", (n,), "joint positions [rad or m]"), model.q),
-        "qd": (Argument("qd", (n,), "joint velocities"), model.qd),
-    }
+    inputs = standard_inputs(model.q, model.qd, model.qdd, model.params)
     params = set(model.params)
 
-    def program(name: str, doc: str, ins: tuple[str, ...], out: Argument, exprs) -> Program:
+    def program(spec: FunctionSpec, exprs) -> Program:
         exprs = [sp.sympify(e) for e in exprs]
         used = set().union(*(e.free_symbols for e in exprs),
                            *(e.free_symbols for _, e in prune(definitions, exprs)))
-        inputs = [args[k] for k in ins]
-        if used & params:
-            names = ", ".join(str(p) for p in model.params)
-            inputs.append((Argument("p", (len(model.params),),
-                                    f"runtime parameters ({names})"), model.params))
-        return build_program(name + suffix, doc, inputs, definitions, out, exprs)
+        return build_program(spec.name + suffix, spec.summary.replace(_TOOL, what),
+                             inputs.of(spec, with_p=bool(used & params)), definitions,
+                             spec.output(n=n), exprs)
 
-    programs = [program(
-        "forward_kinematics", f"Pose g(q) of {what} in the base frame (4x4 homogeneous).",
-        ("q",), Argument("pose", (4, 4)), kin.pose)]
-    for frame in FRAMES:
-        programs.append(program(f"jacobian_{frame}", _DOCS[frame].replace(
-            "the tool frame", what), ("q",), Argument("J", (6, n)), kin.jacobians[frame]))
-    programs.append(program(
-        "jacobian_dot_qd", f"Jdot(q, qd) qd of {what} at qdd = 0: [angular acc; classical "
-        "acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, "
-        "LOCAL_WORLD_ALIGNED, rows reordered).", ("q", "qd"), Argument("a", (6,)), kin.bias))
-    return programs
+    return [program(FORWARD_KINEMATICS, kin.pose),
+            *(program(JACOBIANS[frame], kin.jacobians[frame]) for frame in FRAMES),
+            program(JACOBIAN_DOT_QD, kin.bias)]
+
+
+KINEMATICS = Family("kinematics", (FORWARD_KINEMATICS, *JACOBIANS.values(), JACOBIAN_DOT_QD),
+                    kinematics_programs)

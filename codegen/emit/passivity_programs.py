@@ -1,146 +1,49 @@
-"""``passivity_torque``: the Slotine–Li torque τ = M(q) q̈_r + C(q, q̇) q̇_r + G(q) + τ_f(q̇)
-by one recursive pass, not by forming M, C and G.
+"""``passivity_torque(q, qd, qd_r, qdd_r[, p]) -> tau``: the Slotine–Li torque
+τ = M(q) q̈_r + C(q, q̇) q̇_r + G(q) + τ_f(q̇) as one Program.
 
-C is the Christoffel matrix (the one ``coriolis_matrix`` returns), so that the
-passivity-based and sliding-mode controllers that use τ keep Ṁ − 2C skew. The recursion
-is the Newton–Euler pass with two velocities, written so that its C is the Christoffel
-one (Echeandia & Wensing 2021; Wensing & Slotine, "Coriolis factorizations and their
-connections to Riemannian geometry", arXiv:2312.14425, whose recursive passivity-based
-algorithms use the same operator): with the body Jacobians Jₖ, Σₖ Jₖᵀ(𝓘ₖ J̇ₖ + Bₖ(vₖ) Jₖ)
-is the Christoffel matrix for
-
-    Bₖ(v) = ½ [(v ×*) 𝓘ₖ − 𝓘ₖ (v ×) + (𝓘ₖ v) ×̄*],     (f ×̄*) v_r = v_r ×* f,
-
-(:func:`codegen.recursive.christoffel` builds C from the same operator), so
-
-    τᵢ = Sᵢᵀ Σ_{k ⪰ i} fₖ,    fₖ = 𝓘ₖ αₖ + Bₖ(vₖ) v_{r,k},
-
-with the two forward recursions (joint frames of :mod:`codegen.frames`, [ω; v] order)
-
-    vₖ = Xₖ vₖ₋₁ + Sₖ q̇ₖ,   αₖ = Xₖ αₖ₋₁ + Sₖ q̈_{r,k} + (vₖ × Sₖ) q̇_{r,k},   α₀ = [0; −g],
-
-v_{r,k} = Jₖ q̇_r and αₖ = Jₖ q̈_r + J̇ₖ q̇_r + Xₖ…X₁ α₀. The classic Slotine–Li /
-Niemeyer recursion, fₖ = 𝓘ₖ αₖ + vₖ ×* 𝓘ₖ v_{r,k}, also gives a C with Ṁ − 2C skew, but
-not the Christoffel one in general; only the two agree at v_r = v.
-
-At the COM (link frame axes; c the COM, I_c its inertia, m the mass, u = v_o + ω × c the
-COM's velocity) Bₖ v_r reduces to
-
-    linear  m ω_r × u,
-    angular ½[ω × I_c ω_r + ω_r × I_c ω − I_c (ω × ω_r)] = −ω × (Σ_c ω_r),
-            Σ_c = ½ tr(I_c) 1 − I_c  (the second moment of mass about the COM),
-
-by (A a) × b + a × (A b) = (tr A − Aᵀ)(a × b). Only the angular part ω_r of v_r enters, so
-the second velocity costs one rotation per joint, and
-
-    f = m (α_v + α_ω × c + ω_r × u),   n_o = I_c α_ω − ω × (Σ_c ω_r) + c × f.
-
-At q̇_r = q̇, q̈_r = q̈ this is the RNEA's body force and τ = ``inverse_dynamics``. The
-joints' armature a adds aᵢ q̈_{r,i} (a constant inertia has no Christoffel terms) and their
-friction τ_f(q̇) of the actual velocity.
+Its recursion (one Newton–Euler pass with two velocities, C the Christoffel matrix) and
+its conventions are :mod:`codegen.passivity`'s; this module declares the function and
+builds its program. No Pinocchio counterpart: the bench compares it with M q̈_r +
+C q̇_r + G + τ_f assembled from the numeric path.
 """
 
 from __future__ import annotations
 
-import sympy as sp
+from codegen.emit.function_spec import (
+    ARMATURE,
+    FRICTION,
+    Family,
+    FunctionSpec,
+    Output,
+    standard_inputs,
+)
+from codegen.emit.program import Program, build_program
+from codegen.model import DynamicsModel
+from codegen.passivity import passivity_terms
+from codegen.symbols import vector
 
-from codegen.emit.program import Argument, Program, build_program
-from codegen.frames import cross, joint_frames
-from codegen.joint_terms import armature, friction_torque
-from codegen.model import Definitions, DynamicsModel
-from codegen.robot import Robot
-from codegen.symbols import sincos, trig_definitions, vector
-
-NAME = "passivity_torque"
-
-
-def _second_moment(inertia_c) -> list[list[sp.Expr]]:
-    """Σ = ½ tr(I) 1 − I of a rotational inertia I (about the same point)."""
-    half = sp.expand(sum(inertia_c[k][k] for k in range(3)) / 2)
-    return [[sp.expand((half if a == b else 0) - inertia_c[a][b]) for b in range(3)]
-            for a in range(3)]
-
-
-def passivity_terms(robot: Robot, q, qd, qd_r, qdd_r) -> tuple[list, list[sp.Expr]]:
-    """(definitions, τ) of τ = M q̈_r + C(q, q̇) q̇_r + G + τ_f(q̇) for ``robot``.
-
-    The definitions are the sines and cosines of q, then this pass's own (``_pt*``); τ
-    uses the symbols ``q``, ``qd``, ``qd_r``, ``qdd_r`` and the runtime parameters.
-    """
-    robot = robot.resolved()
-    n = robot.dof
-    defs = Definitions(prefix="pt")
-    trig = {i: sincos(i) for i, joint in enumerate(robot.joints) if joint.type == "revolute"}
-    joints, links, centres = joint_frames(robot, q, trig, defs)
-
-    zero = [sp.S.Zero] * 3
-    w, v, wr = zero, zero, zero
-    aw, av = zero, [-x for x in robot.gravity]
-    forces = []
-    for i, joint in enumerate(joints):
-        sw, sv = joint.S
-        w, v = joint.motion_to_child(defs, w, v)
-        aw, av = joint.motion_to_child(defs, aw, av)
-        wr = joint.to_child(defs, wr)
-        w = [defs.let(w[k] + sw[k] * qd[i]) for k in range(3)]
-        v = [defs.let(v[k] + sv[k] * qd[i]) for k in range(3)]
-        wr = [defs.let(wr[k] + sw[k] * qd_r[i]) for k in range(3)]
-        # α += S q̈_r + (v × S) q̇_r
-        cw = cross(w, sw)
-        cv = [a + b for a, b in zip(cross(w, sv), cross(v, sw), strict=True)]
-        aw = [defs.let(aw[k] + sw[k] * qdd_r[i] + cw[k] * qd_r[i]) for k in range(3)]
-        av = [defs.let(av[k] + sv[k] * qdd_r[i] + cv[k] * qd_r[i]) for k in range(3)]
-        forces.append(_body_force(defs, links[i][0], *centres[i], w, v, wr, aw, av))
-
-    tau = [sp.S.Zero] * n
-    for i in reversed(range(n)):
-        fn, ff = forces[i]
-        sw, sv = joints[i].S
-        tau[i] = sum((a * b for a, b in zip(sw + sv, fn + ff, strict=True)), sp.S.Zero)
-        if i > 0:
-            tau[i] = defs.let(tau[i])
-            pn, pf = joints[i].force_to_parent(defs, fn, ff)
-            on, of = forces[i - 1]
-            forces[i - 1] = ([defs.let(on[k] + pn[k]) for k in range(3)],
-                             [defs.let(of[k] + pf[k]) for k in range(3)])
-    friction = friction_torque(robot, qd)
-    arm = armature(robot)
-    tau = [tau[i] + arm[i] * qdd_r[i] + friction[i] for i in range(n)]
-    return trig_definitions(robot, q) + defs.definitions, tau
-
-
-def _body_force(defs: Definitions, m, c, inertia_c, w, v, wr, aw, av):
-    """fₖ = 𝓘ₖ αₖ + Bₖ(vₖ) v_{r,k} about the frame origin, evaluated at the COM (see the
-    module docstring): f = m(α_v + α_ω × c + ω_r × u), n = I_c α_ω − ω × (Σ_c ω_r) + c × f."""
-    u = [defs.let(v[k] + x) for k, x in enumerate(cross(w, c))]
-    ac, wu = cross(aw, c), cross(wr, u)
-    f = [defs.let(m * (av[k] + ac[k] + wu[k])) for k in range(3)]
-    moment = _second_moment(inertia_c)
-    sr = [defs.let(sum((moment[a][b] * wr[b] for b in range(3)), sp.S.Zero)) for a in range(3)]
-    ia = [sum((inertia_c[a][b] * aw[b] for b in range(3)), sp.S.Zero) for a in range(3)]
-    gyro, cf = cross(w, sr), cross(c, f)
-    return [defs.let(ia[k] - gyro[k] + cf[k]) for k in range(3)], f
+PASSIVITY_TORQUE = FunctionSpec(
+    "passivity_torque", "Slotine-Li torque tau = M qdd_r + C(q, qd) qd_r + G + tau_f(qd).",
+    ("q", "qd", "qd_r", "qdd_r"), (Output("tau", ("n",)),), symbol="τ_r",
+    reference="sim.bench.cases:passivity_reference", terms=frozenset((FRICTION, ARMATURE)),
+    bench=True)
 
 
 def passivity_programs(model: DynamicsModel) -> list[Program]:
-    """``passivity_torque(q, qd, qd_r, qdd_r[, p]) -> tau``, one CSE."""
+    """``passivity_torque`` of ``model``, one CSE."""
     n = model.robot.dof
-    vec = (n,)
     qd_r, qdd_r = vector("qd_r", n), vector("qdd_r", n)
-    inputs = [
-        (Argument("q", vec, "joint positions [rad or m]"), model.q),
-        (Argument("qd", vec, "joint velocities"), model.qd),
-        (Argument("qd_r", vec, "reference velocities (Slotine-Li qd_r)"), qd_r),
-        (Argument("qdd_r", vec, "reference accelerations (Slotine-Li qdd_r)"), qdd_r),
-    ]
-    if model.params:
-        names = ", ".join(str(p) for p in model.params)
-        inputs.append((Argument("p", (len(model.params),), f"runtime parameters ({names})"),
-                       model.params))
+    inputs = (standard_inputs(model.q, model.qd, model.qdd, model.params)
+              .plus("qd_r", "reference velocities (Slotine-Li qd_r)", qd_r)
+              .plus("qdd_r", "reference accelerations (Slotine-Li qdd_r)", qdd_r))
     robot = model.robot
     terms = (" + tau_f(qd)" if robot.has_friction else "") + (
         "; M includes the armature" if robot.has_armature else "")
     doc = (f"Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q){terms}, "
            "C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).")
     definitions, tau = passivity_terms(robot, model.q, model.qd, qd_r, qdd_r)
-    return [build_program(NAME, doc, inputs, definitions, Argument("tau", vec), tau)]
+    return [build_program(PASSIVITY_TORQUE.name, doc, inputs.of(PASSIVITY_TORQUE), definitions,
+                          PASSIVITY_TORQUE.output(n=n), tau)]
+
+
+PASSIVITY = Family("passivity", (PASSIVITY_TORQUE,), passivity_programs)

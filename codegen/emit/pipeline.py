@@ -28,13 +28,9 @@ import sympy as sp
 from codegen import manifest
 from codegen.emit.c_backend import c_function, solve_size
 from codegen.emit.context import Context
-from codegen.emit.derivative_programs import derivative_programs
-from codegen.emit.functions import control_programs, dynamics_programs
-from codegen.emit.kinematics_programs import kinematics_programs
+from codegen.emit.function_set import FAMILIES
 from codegen.emit.numpy_backend import py_function
-from codegen.emit.passivity_programs import passivity_programs
 from codegen.emit.program import Argument, Program
-from codegen.emit.regressor_programs import regressor_programs
 from codegen.emit.simd_backend import simd_function
 from codegen.emit.worker import Pending, usable_cpus
 from codegen.emit.writer import atomic_folder, package_folder
@@ -109,21 +105,24 @@ def function_signature(robot_name: str, program: Program) -> manifest.Function:
     )
 
 
-def programs_of(model: DynamicsModel, regressors: Pending[list[Program]] | None = None
-                ) -> list[Program]:
-    """Every generated function of a model: dynamics, passivity torque, the control laws,
-    the kinematics, then the regressors (the opt-in derivatives follow them, see
-    :func:`generate`). ``regressors``: the regressor family already under way (it needs
-    the robot only: :func:`regressor_family`)."""
+def programs_of(model: DynamicsModel, regressors: Pending[list[Program]] | None = None,
+                opt_in: frozenset[str] = frozenset()) -> list[Program]:
+    """Every generated function of a model, family by family in the order of
+    :data:`codegen.emit.function_set.FAMILIES` (dynamics, passivity torque, the control
+    laws, the kinematics, the regressors), then the opt-in families named in ``opt_in``
+    (``"derivatives"``). ``regressors``: the family built from the robot alone, already
+    under way (:func:`regressor_family`)."""
     if regressors is None:
         regressors = regressor_family(model.robot, parallel=False)
+    programs: list[Program] = []
     try:
-        model_programs = (dynamics_programs(model) + passivity_programs(model)
-                          + control_programs(model) + kinematics_programs(model))
-    except BaseException:   # the worker stops with it
+        for fam in FAMILIES:
+            if fam.opt_in and fam.opt_in not in opt_in:
+                continue
+            programs += regressors.result() if fam.source == "robot" else fam.programs(model)
+    finally:   # the worker stops with it
         regressors.close()
-        raise
-    return model_programs + regressors.result()
+    return programs
 
 
 #: From this many joints the regressor family is worth a worker of its own: the worker's
@@ -133,11 +132,12 @@ PARALLEL_FROM_DOF = 5
 
 
 def regressor_family(robot: Robot, parallel: bool) -> Pending[list[Program]]:
-    """:func:`~codegen.emit.regressor_programs.regressor_programs` of ``robot``, in a worker
+    """The programs of the family built from the robot alone (the regressors), in a worker
     process when ``parallel`` and this process may use two CPUs or more and the robot has
     at least :data:`PARALLEL_FROM_DOF` joints; else computed when its result is asked."""
     in_worker = parallel and usable_cpus() >= 2 and robot.dof >= PARALLEL_FROM_DOF
-    return Pending(regressor_programs, robot, in_worker=in_worker)
+    (from_robot,) = (fam for fam in FAMILIES if fam.source == "robot")
+    return Pending(from_robot.programs, robot, in_worker=in_worker)
 
 
 def simulation_laws(man: manifest.Manifest) -> dict[str, int]:
@@ -277,8 +277,8 @@ def generate(
                 regressors = regressor_family(robot, parallel)   # under way from now on
                 model = with_joint_terms(derive(robot))
             with stage("cse"):
-                programs = programs_of(model, regressors)
-                programs += derivative_programs(model) if derivatives else []
+                programs = programs_of(model, regressors, frozenset(
+                    {"derivatives"} if derivatives else ()))
             report.operations = {p.name: p.operations for p in programs}
             with stage("emit"):
                 man = package_manifest(robot, programs)

@@ -21,7 +21,16 @@ from __future__ import annotations
 import sympy as sp
 
 from codegen.base_parameters import base_parameters
-from codegen.emit.program import Argument, Program, build_program, select_outputs
+from codegen.emit.function_spec import (
+    ARMATURE,
+    FRICTION,
+    Family,
+    FunctionSpec,
+    Output,
+    Pinocchio,
+    standard_inputs,
+)
+from codegen.emit.program import Program, build_program, select_outputs
 from codegen.regressor import LINK_PARAMETERS, derive_regressor, standard_parameters
 from codegen.robot import Robot
 
@@ -29,13 +38,26 @@ from codegen.robot import Robot
 LAYOUT = (f"per link ({', '.join(LINK_PARAMETERS)}) in its link frame (base axes at home, "
           "origin on the joint, I about the origin), then per joint its Fv, Fc, off "
           "(friction law) and Ia (armature) where the description has them")
+_BOTH = frozenset((FRICTION, ARMATURE))
 
-
-def _parameter_input(params) -> list:
-    if not params:
-        return []
-    names = ", ".join(str(p) for p in params)
-    return [(Argument("p", (len(params),), f"runtime parameters ({names})"), params)]
+REGRESSOR = FunctionSpec(
+    "regressor", "Joint-torque regressor Y: tau = Y(q, qd, qdd) pi.", ("q", "qd", "qdd"),
+    (Output("Y", ("n", "P")),), reference="sim.bench.cases:regressor_reference",
+    reference_takes_robot=True,
+    pinocchio=Pinocchio("computeJointTorqueRegressor",
+                        "pinocchio::computeJointTorqueRegressor(model, data, s.q[k], s.qd[k], "
+                        "s.qdd[k])", "data.jointTorqueRegressor", convert="regressor_map"),
+    terms=_BOTH, bench=True)
+STANDARD_PARAMETERS = FunctionSpec(
+    "standard_parameters", "Standard parameters pi of the description.", (),
+    (Output("pi", ("P",)),))
+BASE_REGRESSOR = FunctionSpec(
+    "base_regressor", "Base regressor Y1 (Y's independent columns): tau = Y1 pi_b.",
+    ("q", "qd", "qdd"), (Output("Y1", ("n", "b")),),
+    reference="sim.bench.cases:base_regressor_reference", reference_takes_robot=True,
+    terms=_BOTH, bench=True)
+BASE_PARAMETERS = FunctionSpec(
+    "base_parameters", "Base parameters pi_b = pi1 + K pi2.", ("pi",), (Output("pi_b", ("b",)),))
 
 
 def _named(what: str, names) -> str:
@@ -49,22 +71,16 @@ def regressor_programs(robot: Robot) -> list[Program]:
     them in a worker process while it derives the model."""
     reg = derive_regressor(robot)
     n, size = reg.Y.shape
-    vec = (n,)
-    inputs = [
-        (Argument("q", vec, "joint positions [rad or m]"), reg.q),
-        (Argument("qd", vec, "joint velocities"), reg.qd),
-        (Argument("qdd", vec, "joint accelerations"), reg.qdd),
-        *_parameter_input(reg.params),
-    ]
-    regressor = build_program("regressor", f"Joint-torque regressor Y: tau = Y pi, pi "
-                              f"{LAYOUT}.", inputs, reg.definitions, Argument(
-                                  "Y", (n, size), _named("columns", reg.names)),
+    inputs = standard_inputs(reg.q, reg.qd, reg.qdd, reg.params)
+    regressor = build_program(REGRESSOR.name, f"Joint-torque regressor Y: tau = Y pi, pi "
+                              f"{LAYOUT}.", inputs.of(REGRESSOR), reg.definitions,
+                              REGRESSOR.output(doc=_named("columns", reg.names), n=n, P=size),
                               list(reg.Y))
     return [
         regressor,
-        build_program("standard_parameters", f"Standard parameters pi of the description "
-                      f"({size}): {LAYOUT}.", _parameter_input(reg.params), [],
-                      Argument("pi", (size,), _named("entries", reg.names)),
+        build_program(STANDARD_PARAMETERS.name, f"Standard parameters pi of the description "
+                      f"({size}): {LAYOUT}.", inputs.of(STANDARD_PARAMETERS), [],
+                      STANDARD_PARAMETERS.output(doc=_named("entries", reg.names), P=size),
                       list(standard_parameters(robot))),
         *base_programs(reg, regressor),
     ]
@@ -92,15 +108,20 @@ def base_programs(reg, regressor: Program) -> list[Program]:
     how = "exact" if base.exact else "least squares at the default parameters"
     expressions = base.expressions(pi)
     used = set().union(*(sp.sympify(e).free_symbols for e in expressions)) & set(reg.params)
-    pi_input = [(Argument("pi", (size,), "standard parameters (see standard_parameters)"), pi),
-                *(_parameter_input(reg.params) if used else [])]
+    inputs = standard_inputs(reg.q, reg.qd, reg.qdd, reg.params).plus(
+        "pi", "standard parameters (see standard_parameters)", pi)
     return [
-        select_outputs(regressor, "base_regressor", f"Base regressor Y1 ({b} independent "
+        select_outputs(regressor, BASE_REGRESSOR.name, f"Base regressor Y1 ({b} independent "
                        f"columns of Y, rank tolerance {base.tolerance:.1e}): tau = Y1 pi_b.",
-                       Argument("Y1", (n, b), _named(
+                       BASE_REGRESSOR.output(doc=_named(
                            "columns (the standard ones kept)",
-                           [reg.names[k] for k in base.independent])), kept),
-        build_program("base_parameters", f"Base parameters pi_b = pi1 + K pi2 ({b} of "
-                      f"{size}; K {how}).", pi_input, [], Argument("pi_b", (b,), _named(
-                          "entries", _readable(base))), expressions),
+                           [reg.names[k] for k in base.independent]), n=n, b=b), kept),
+        build_program(BASE_PARAMETERS.name, f"Base parameters pi_b = pi1 + K pi2 ({b} of "
+                      f"{size}; K {how}).", inputs.of(BASE_PARAMETERS, with_p=bool(used)), [],
+                      BASE_PARAMETERS.output(doc=_named("entries", _readable(base)), b=b),
+                      expressions),
     ]
+
+
+REGRESSORS = Family("regressors", (REGRESSOR, STANDARD_PARAMETERS, BASE_REGRESSOR,
+                                   BASE_PARAMETERS), regressor_programs, source="robot")
