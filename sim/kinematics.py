@@ -16,12 +16,9 @@ import numpy as np
 from codegen.robot import NumericRobot, Robot
 from sim.numeric import ad, adjoint, exp_twist, hat, inverse
 
-__all__ = ["FUNCTIONS", "forward_kinematics", "jacobian", "jacobian_dot_qd", "pinocchio_tool_model",
+__all__ = ["forward_kinematics", "jacobian", "jacobian_dot_qd", "jacobian_local",
+           "jacobian_local_world_aligned", "jacobian_world", "pinocchio_tool_model",
            "prefixes", "tool_placement"]
-
-#: The generated kinematics functions, with their numeric counterparts below.
-FUNCTIONS = ("forward_kinematics", "jacobian_world", "jacobian_local",
-             "jacobian_local_world_aligned", "jacobian_dot_qd")
 
 
 def tool_home(robot: NumericRobot) -> np.ndarray:
@@ -63,6 +60,21 @@ def jacobian(robot: NumericRobot, q: np.ndarray, frame: str = "local_world_align
     raise ValueError(f"unknown frame {frame!r}; frames: world, local, local_world_aligned")
 
 
+def jacobian_world(robot: NumericRobot, q: np.ndarray) -> np.ndarray:
+    """The reference of the generated ``jacobian_world``: :func:`jacobian` in ``world``."""
+    return jacobian(robot, q, "world")
+
+
+def jacobian_local(robot: NumericRobot, q: np.ndarray) -> np.ndarray:
+    """The reference of the generated ``jacobian_local``: :func:`jacobian` in ``local``."""
+    return jacobian(robot, q, "local")
+
+
+def jacobian_local_world_aligned(robot: NumericRobot, q: np.ndarray) -> np.ndarray:
+    """The reference of ``jacobian_local_world_aligned``: :func:`jacobian` in that frame."""
+    return jacobian(robot, q, "local_world_aligned")
+
+
 def jacobian_dot_qd(robot: NumericRobot, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """J̇q̇ = [α; p̈] of the tool frame at q̈ = 0, base axes."""
     spatial = _spatial(robot, q)
@@ -76,14 +88,6 @@ def jacobian_dot_qd(robot: NumericRobot, q: np.ndarray, qd: np.ndarray) -> np.nd
     pdot = velocity[3:] + np.cross(w, p)
     linear = acceleration[3:] + np.cross(acceleration[:3], p) + np.cross(w, pdot)
     return np.concatenate([acceleration[:3], linear])
-
-
-def numeric_function(name: str):
-    """``f(robot, *inputs)`` of a kinematics function name."""
-    if name.startswith("jacobian_") and name != "jacobian_dot_qd":
-        frame = name.removeprefix("jacobian_")
-        return lambda robot, q: jacobian(robot, q, frame)
-    return {"forward_kinematics": forward_kinematics, "jacobian_dot_qd": jacobian_dot_qd}[name]
 
 
 def tool_placement(robot: Robot, overrides=None) -> np.ndarray:

@@ -11,11 +11,12 @@ from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeEl
 
 from codegen.cli.common import check_build_environment, console, load_description, load_urdf_chain
 from codegen.cli.values import writable_file
+from codegen.emit import function_set
 from codegen.loaders import shipped_robots
 
 #: The derivative functions, timed by :mod:`sim.bench.derivatives` (their own table: ours,
 #: CasADi's AD of our graph, Pinocchio's computeRNEADerivatives / computeABADerivatives).
-DERIVATIVES = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
+DERIVATIVES = function_set.names("derivatives")
 
 
 def bench_robots(robots, urdf: Path | None, tip: str | None):

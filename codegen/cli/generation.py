@@ -21,16 +21,12 @@ from codegen.cli.common import (
     robots_or_shipped,
 )
 from codegen.cli.values import writable_folder
+from codegen.emit import function_set
 from codegen.kane import derive as derive_model
 
 STAGE_COLUMNS = ("derive", "cse", "emit", "casadi", "compile")
-OPS_HEADERS = {"mass_matrix": "M", "coriolis_matrix": "C", "gravity": "G",
-               "nonlinear_effects": "h", "inverse_dynamics": "τ", "forward_dynamics": "q̈",
-               "ntsm_torque": "NTSM", "fntsm_torque": "FNTSM", "friction_torque": "τ_f",
-               "passivity_torque": "τ_r"}
-OPS_HEADERS.update({"forward_kinematics": "FK", "jacobian_world": "J_w", "jacobian_local": "J_l",
-                    "jacobian_local_world_aligned": "J_lwa", "jacobian_dot_qd": "J̇q̇"})
-
+#: Function -> its column in the operations table (its spec's ``symbol``).
+OPS_HEADERS = {s.name: s.header for s in function_set.SPECS}
 
 
 def _matrix_names(ctx, param, value: str | None) -> tuple[str, ...] | None:

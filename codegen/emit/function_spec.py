@@ -74,8 +74,9 @@ class Pinocchio:
         Evaluated on the model with the tool frame added (:mod:`sim.kinematics`).
     convert
         From Pinocchio's output to ours: ``"mirror_upper"`` (its upper triangle is
-        filled), ``"linear_first"`` (its rows are [v; ω]), ``"regressor_map"`` (its π,
-        :func:`sim.bench.cases.pinocchio_map`), or ``""``.
+        filled), ``"regressor_map"`` (its π, :func:`sim.bench.cases.pinocchio_map`),
+        ``"linear_first"`` (the Python call's rows are [v; ω]; ``out`` reorders the C++
+        loop's), or ``""``.
     note
         What the bench prints for the call (default ``pin.<python>``).
     """

@@ -18,7 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-DEFAULT = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives", "forward_dynamics")
+from codegen.emit import function_set
+from codegen.emit.functions import FORWARD_DYNAMICS
+
+DEFAULT = (*function_set.names("derivatives"), FORWARD_DYNAMICS.name)
 
 
 def load(path: Path):

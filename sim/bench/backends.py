@@ -15,6 +15,8 @@ from typing import ClassVar
 import numpy as np
 import sympy as sp
 
+from codegen.emit import function_set
+from codegen.emit.functions import FORWARD_DYNAMICS
 from sim.bench.cases import Case, Function, numeric_function
 
 #: Expanding the symbolic expressions is affordable up to this many joints.
@@ -144,23 +146,18 @@ class Lambdify(Backend):
     """``sympy.lambdify``: the naive baseline."""
 
     name = "lambdify"
-    OUTPUTS: ClassVar[dict[str, str]] = {
-        "mass_matrix": "M", "coriolis_matrix": "C", "gravity": "G",
-        "nonlinear_effects": "h", "inverse_dynamics": "tau"}
 
     def note(self, case, function):
         how = ("expanded expressions" if case.dof <= LAMBDIFY_EXPANDED_MAX_DOF
                else "DynamicsModel.lambdify, straight-line (expanding is too large)")
-        solve = "; M and h lambdified, np.linalg.solve" if function.name == "forward_dynamics" \
-            else ""
+        solve = ("; M and h lambdified, np.linalg.solve"
+                 if function.name == FORWARD_DYNAMICS.name else "")
         return how + solve
 
     def callable(self, case, function, mode):
-        if function.name in ("fntsm_torque", "passivity_torque"):
-            raise Unavailable(f"the symbolic model has no {function.name}")
-        if function.name in KINEMATICS_CALLS:
-            raise Unavailable("the symbolic dynamics model has no kinematics output")
-        if function.name not in self.OUTPUTS and function.name != "forward_dynamics":
+        output = function_set.spec(function.name).model_output
+        solved = function.name == FORWARD_DYNAMICS.name   # M and h lambdified, then solved
+        if output is None and not solved:
             raise Unavailable(f"the symbolic model has no {function.name}")
         model = _model(case.name)
         # every group is an argument (the straight-line program may use any of them);
@@ -174,7 +171,7 @@ class Lambdify(Backend):
             given = dict(zip(taken, args, strict=False))
             return [given.get(g, fixed.get(g, zeros)) for g in groups]
 
-        if function.name == "forward_dynamics":
+        if solved:
             f = _lambdified(case, ("M", "h"), groups)
 
             def call(*args):
@@ -182,7 +179,7 @@ class Lambdify(Backend):
                 return np.linalg.solve(np.array(mass, dtype=float),
                                        args[2] - np.array(h, dtype=float).ravel())
             return call
-        f = _lambdified(case, (self.OUTPUTS[function.name],), groups)
+        f = _lambdified(case, (output,), groups)
         return lambda *args: f(*arguments(args))[0]
 
 
@@ -214,17 +211,13 @@ class Pinocchio(Backend):
     """Pinocchio from Python on the model :mod:`sim.pinocchio_model` builds."""
 
     name = "pinocchio"
-    CALLS: ClassVar[dict[str, str]] = {
-        "mass_matrix": "crba", "coriolis_matrix": "computeCoriolisMatrix",
-        "gravity": "computeGeneralizedGravity", "nonlinear_effects": "nonLinearEffects",
-        "inverse_dynamics": "rnea", "forward_dynamics": "aba",
-        "regressor": "computeJointTorqueRegressor"}
 
     def callable(self, case, function, mode):
-        if function.name in KINEMATICS_CALLS:
-            return _pinocchio_kinematics(case, function.name)
-        if function.name not in self.CALLS:
+        counterpart = function_set.spec(function.name).pinocchio
+        if counterpart is None:
             raise Unavailable("no Pinocchio counterpart")
+        if counterpart.tool_frame:
+            return _pinocchio_kinematics(case, counterpart)
         lacks = case.pinocchio_lacks(function.name, armature_known=True)
         if lacks:
             raise Unavailable(lacks)
@@ -233,55 +226,43 @@ class Pinocchio(Backend):
         except ImportError as exc:
             raise Unavailable(f"pinocchio is not installed ({exc})") from None
         model = case.pinocchio_model
-        return functools.partial(getattr(pin, self.CALLS[function.name]), model,
-                                 model.createData())
+        return functools.partial(getattr(pin, counterpart.python), model, model.createData())
 
     def output(self, case, function, value):
         value = np.array(value, dtype=float)
         value = case.pinocchio_output(function.name, value).reshape(function.output_shape)
-        if function.name.startswith("jacobian"):  # Pinocchio's [v; w] rows as [w; v]
-            value = np.concatenate([value[3:], value[:3]])
+        if function_set.spec(function.name).pinocchio.convert == "linear_first":
+            value = np.concatenate([value[3:], value[:3]])   # Pinocchio's [v; w] as [w; v]
         return value
 
     def note(self, case, function):
-        if function.name in KINEMATICS_CALLS:
-            return KINEMATICS_CALLS[function.name]
-        return f"pin.{self.CALLS.get(function.name, '-')}"
+        counterpart = function_set.spec(function.name).pinocchio
+        return counterpart.label if counterpart is not None else "pin.-"
 
 
-# kinematics of the tool frame: Pinocchio's counterparts (sim.kinematics adds the frame)
-KINEMATICS_CALLS = {
-    "forward_kinematics": "pin.forwardKinematics + updateFramePlacement",
-    "jacobian_world": "pin.computeFrameJacobian WORLD",
-    "jacobian_local": "pin.computeFrameJacobian LOCAL",
-    "jacobian_local_world_aligned": "pin.computeFrameJacobian LOCAL_WORLD_ALIGNED",
-    "jacobian_dot_qd": "pin.forwardKinematics(q, v, 0) + getFrameClassicalAcceleration LWA",
-}
-
-
-def _pinocchio_kinematics(case: Case, name: str):
+def _pinocchio_kinematics(case: Case, counterpart):
+    """The tool frame's call of ``counterpart`` (a frame placement, Jacobian or classical
+    acceleration) on the model with the tool frame (:mod:`sim.kinematics`)."""
     try:
         import pinocchio as pin
     except ImportError as exc:
         raise Unavailable(f"pinocchio is not installed ({exc})") from None
     model, frame = case.pinocchio_tool_model
     data = model.createData()
-    if name == "forward_kinematics":
+    if counterpart.python == "updateFramePlacement":
         def pose(q):
             pin.forwardKinematics(model, data, q)
             return pin.updateFramePlacement(model, data, frame).homogeneous
         return pose
-    if name == "jacobian_dot_qd":
+    reference = getattr(pin.ReferenceFrame, counterpart.frame)
+    if counterpart.python == "getFrameClassicalAcceleration":
         zero = np.zeros(model.nv)
-        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
         def bias(q, qd):
             pin.forwardKinematics(model, data, q, qd, zero)
-            return pin.getFrameClassicalAcceleration(model, data, frame, lwa).vector
+            return pin.getFrameClassicalAcceleration(model, data, frame, reference).vector
         return bias
-    rf = {"jacobian_world": pin.ReferenceFrame.WORLD, "jacobian_local": pin.ReferenceFrame.LOCAL,
-          "jacobian_local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED}[name]
-    return lambda q: pin.computeFrameJacobian(model, data, q, frame, rf)
+    return lambda q: pin.computeFrameJacobian(model, data, q, frame, reference)
 
 
 class TrivialExtension(Backend):

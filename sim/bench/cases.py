@@ -19,16 +19,16 @@ from typing import Any
 
 import numpy as np
 
+from codegen.emit import function_set
+from codegen.emit.function_spec import ARMATURE, FRICTION
 from codegen.loaders import load_robot
 from codegen.manifest import Manifest
 from codegen.robot import Robot
 from sim import kinematics, numeric
 
-#: The functions benchmarked, in table order (``fntsm_torque`` only when generated).
-FUNCTIONS = ("mass_matrix", "coriolis_matrix", "gravity", "nonlinear_effects",
-             "inverse_dynamics", "forward_dynamics", "fntsm_torque", "passivity_torque",
-             "regressor", "base_regressor")
-FUNCTIONS += kinematics.FUNCTIONS   # the tool frame's pose, Jacobians and Jdot qd
+#: The functions benchmarked (their specs' ``bench``), in output order (``fntsm_torque``
+#: only when generated).
+FUNCTIONS = tuple(s.name for s in function_set.SPECS if s.bench)
 RTOL = 1e-9
 POOL = 256      # single-call states, cycled
 CHECK = 8       # states every backend is checked on
@@ -86,17 +86,15 @@ def passivity_reference(robot, q, qd, qd_r, qdd_r) -> np.ndarray:
 
 
 def numeric_function(name: str, robot: Robot | None = None):
-    """The numeric path's ``f(robot, **inputs)`` for a generated function name (no p);
-    the regressors need the description ``robot`` too (π's link frames)."""
-    if name == "fntsm_torque":
-        return fntsm_reference
-    if name == "passivity_torque":
-        return passivity_reference
-    if name in kinematics.FUNCTIONS:
-        return kinematics.numeric_function(name)
-    if name in REGRESSORS:
-        return functools.partial(regressor_reference, name, robot)
-    return getattr(numeric, name)
+    """The numeric path's ``f(numeric_robot, *inputs)`` (no p) for a generated function
+    name: its spec's ``reference``; those that need the description ``robot`` too (the
+    regressors: π's link frames) get it bound first."""
+    spec = function_set.spec(name)
+    if spec.reference is None:
+        raise ValueError(f"{name} has no numeric reference")
+    module, attr = spec.reference.split(":")
+    f = getattr(importlib.import_module(module), attr)
+    return functools.partial(f, robot) if spec.reference_takes_robot else f
 
 
 @dataclass
@@ -116,13 +114,6 @@ class Function:
     @property
     def output_size(self) -> int:
         return int(np.prod(self.output_shape))
-
-
-#: Functions whose output includes the joints' friction torque, or their armature.
-FRICTION_FUNCTIONS = frozenset(("nonlinear_effects", "inverse_dynamics", "forward_dynamics",
-                                "regressor", "base_regressor"))
-ARMATURE_FUNCTIONS = frozenset(("mass_matrix", "inverse_dynamics", "forward_dynamics",
-                                "regressor", "base_regressor"))
 
 
 @dataclass
@@ -152,9 +143,10 @@ class Case:
         without ``armature`` (``armature_known=False``, the C++ loop's) lacks it in M,
         τ and q̈.
         """
-        if self.robot.has_friction and function in FRICTION_FUNCTIONS:
+        terms = function_set.spec(function).terms
+        if self.robot.has_friction and FRICTION in terms:
             return "Pinocchio's algorithms model no joint friction"
-        if not armature_known and self.robot.has_armature and function in ARMATURE_FUNCTIONS:
+        if not armature_known and self.robot.has_armature and ARMATURE in terms:
             return "the C++ loop's model has no armature"
         return None
 
@@ -170,11 +162,14 @@ class Case:
         return kinematics.pinocchio_tool_model(self.robot)
 
     def pinocchio_output(self, function: str, value: np.ndarray) -> np.ndarray:
-        """Pinocchio's output in ours: crba's upper triangle mirrored; its regressor
-        Y_pin T in π's convention (:mod:`codegen.regressor`)."""
-        if function == "mass_matrix":
+        """Pinocchio's output in ours (its spec's ``pinocchio.convert``): crba's upper
+        triangle mirrored; its regressor Y_pin T in π's convention
+        (:mod:`codegen.regressor`). The [v; ω] rows of the Python calls are the caller's
+        (the C++ loop's output is reordered already)."""
+        convert = function_set.spec(function).pinocchio.convert
+        if convert == "mirror_upper":
             return np.triu(value) + np.triu(value, 1).T
-        if function == "regressor":
+        if convert == "regressor_map":
             return value @ pinocchio_map(self.robot)
         return value
 
@@ -251,10 +246,6 @@ def draw_states(manifest: Manifest, size: int) -> dict[str, np.ndarray]:
 
 
 # --------------------------------------------------------------------- regressor (issue 15)
-#: Regressor functions: their reference is built column by column from sim.numeric.rnea.
-REGRESSORS = ("regressor", "base_regressor")
-
-
 @functools.cache
 def _base_columns(robot: Robot) -> tuple[int, ...]:
     from codegen.base_parameters import base_parameters
@@ -278,7 +269,12 @@ def pinocchio_map(robot: Robot) -> np.ndarray:
     return t
 
 
-def regressor_reference(name: str, robot: Robot, numeric_robot, q, qd, qdd) -> np.ndarray:
+def base_regressor_reference(robot: Robot, numeric_robot, q, qd, qdd) -> np.ndarray:
+    """Y₁: the columns of :func:`regressor_reference` that the base parameters keep."""
+    return regressor_reference(robot, numeric_robot, q, qd, qdd)[:, list(_base_columns(robot))]
+
+
+def regressor_reference(robot: Robot, numeric_robot, q, qd, qdd) -> np.ndarray:
     """Y (n × P) of :mod:`codegen.regressor`'s convention, independently: column (j, k) is
     the rigid RNEA of the arm whose only inertia is link j's with π_j = e_k (moved from
     the link frame, origin on joint j, base axes at home, to the COM frame, where
@@ -308,8 +304,7 @@ def regressor_reference(name: str, robot: Robot, numeric_robot, q, qd, qdd) -> n
         column[i] = {"Fv": qd[i], "off": 1.0, "Ia": qdd[i],
                      "Fc": np.tanh(qd[i] / eps[i]) if eps[i] > 0 else np.sign(qd[i])}[term]
         columns.append(column)
-    y = np.column_stack(columns)
-    return y[:, list(_base_columns(robot))] if name == "base_regressor" else y
+    return np.column_stack(columns)
 
 
 def _spatial_inertia(pi: np.ndarray) -> np.ndarray:

@@ -18,6 +18,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from codegen.emit import function_set
 from codegen.templating import render
 from sim import build
 from sim.bench import native
@@ -31,47 +32,10 @@ from sim.pinocchio_model import JOINT_FIELDS, model_numbers
 FLAGS = ("-O3", "-march=native", "-DNDEBUG", "-std=c++17", "-w",
          "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
          "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12")
-#: function -> (the Pinocchio call on state k, the Data member it fills)
-CALLS = {
-    "mass_matrix": ("pinocchio::crba(model, data, s.q[k])", "data.M"),
-    "coriolis_matrix": ("pinocchio::computeCoriolisMatrix(model, data, s.q[k], s.qd[k])",
-                        "data.C"),
-    "gravity": ("pinocchio::computeGeneralizedGravity(model, data, s.q[k])", "data.g"),
-    "nonlinear_effects": ("pinocchio::nonLinearEffects(model, data, s.q[k], s.qd[k])",
-                          "data.nle"),
-    "inverse_dynamics": ("pinocchio::rnea(model, data, s.q[k], s.qd[k], s.qdd[k])", "data.tau"),
-    "forward_dynamics": ("pinocchio::aba(model, data, s.q[k], s.qd[k], s.tau[k])", "data.ddq"),
-    "regressor": ("pinocchio::computeJointTorqueRegressor(model, data, s.q[k], s.qd[k], "
-                  "s.qdd[k])", "data.jointTorqueRegressor"),
-    # derivatives (sim/bench/derivatives.py): the first output, dtau/dq and dqdd/dq
-    "inverse_dynamics_derivatives": (
-        "pinocchio::computeRNEADerivatives(model, data, s.q[k], s.qd[k], s.qdd[k])",
-        "data.dtau_dq"),
-    "forward_dynamics_derivatives": (
-        "pinocchio::computeABADerivatives(model, data, s.q[k], s.qd[k], s.tau[k])",
-        "data.ddq_dq"),
-}
-# kinematics of the tool frame (frame g_tool of the loop's model): function -> (call, the
-# value whose (0, 0) the loop adds up, the output in kanegen's [w; v] row order). The value
-# read is the element the C loop reads of ours (out[0]: R00, the first column's wx, alpha_x),
-# so both loops wait for the same quantity; see sim.kinematics.
-# (g_jacobian is zeroed once: on a serial chain every column is the tool's, written each call)
-_JACOBIAN = ("pinocchio::computeFrameJacobian(model, data, s.q[k], g_tool, pinocchio::{}, "
-             "g_jacobian)")
-KINEMATICS_CALLS = {
-    "forward_kinematics": ("pinocchio::forwardKinematics(model, data, s.q[k]), "
-                           "pinocchio::updateFramePlacement(model, data, g_tool)",
-                           "data.oMf[g_tool].rotation()",
-                           "data.oMf[g_tool].toHomogeneousMatrix()"),
-    **{f"jacobian_{name}": (_JACOBIAN.format(frame), "g_jacobian.row(3)",
-                            "angular_first(g_jacobian)")
-       for name, frame in (("world", "WORLD"), ("local", "LOCAL"),
-                           ("local_world_aligned", "LOCAL_WORLD_ALIGNED"))},
-    "jacobian_dot_qd": ("pinocchio::forwardKinematics(model, data, s.q[k], s.qd[k], g_zero), "
-                        "g_acceleration = pinocchio::getFrameClassicalAcceleration(model, data, "
-                        "g_tool, pinocchio::LOCAL_WORLD_ALIGNED)", "g_acceleration.angular()",
-                        "angular_first(g_acceleration.toVector())"),
-}
+#: The functions with a C++ counterpart (their specs' ``pinocchio``), those on the model
+#: itself first, then the tool frame's kinematics (frame g_tool of the loop's model).
+LOOP_SPECS = tuple(sorted((s for s in function_set.SPECS if s.pinocchio is not None),
+                          key=lambda s: s.pinocchio.tool_frame))
 
 
 def include_dirs() -> list[Path]:
@@ -98,9 +62,10 @@ def _identity(include: Path) -> str:
 
 def program() -> str:
     spec = SimpleNamespace(joint_fields=JOINT_FIELDS, functions=[
-        SimpleNamespace(name=name, call=call, value=value, out=(out or [value])[0],
-                        doc=call.split("(")[0])
-        for name, (call, value, *out) in {**CALLS, **KINEMATICS_CALLS}.items()])
+        SimpleNamespace(name=s.name, call=s.pinocchio.cpp, value=s.pinocchio.value,
+                        out=s.pinocchio.out or s.pinocchio.value,
+                        doc=s.pinocchio.cpp.split("(")[0])
+        for s in LOOP_SPECS])
     return render("cpp/pinocchio_loop.cpp.j2", spec)
 
 
@@ -114,7 +79,8 @@ def pinocchio_executable(allow_compile: bool) -> build.Artefact:
 
 def run_pinocchio_loop(case: Case, exe: build.Artefact, repeats: int, target_ns: float
                        ) -> dict[str, LoopResult]:
-    names = [f for f in case.functions if (f in CALLS or f in KINEMATICS_CALLS)
+    looped = {s.name for s in LOOP_SPECS}
+    names = [f for f in case.functions if f in looped
              and not case.pinocchio_lacks(f, armature_known=False)]
     if not names:
         return {}

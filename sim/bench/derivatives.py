@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import importlib
 import json
 import tempfile
@@ -38,6 +39,7 @@ from types import SimpleNamespace
 import casadi
 import numpy as np
 
+from codegen.emit import function_set
 from codegen.emit.casadi_backend import (
     CODEGEN_OPTIONS,
     adapter_function,
@@ -52,20 +54,16 @@ from sim.bench import cases
 from sim.bench.c_loop import run_c_loop
 from sim.bench.timing import time_call
 
+#: The derivative functions (the opt-in family), in output order.
+SPECS = function_set.family("derivatives").specs
+FUNCTIONS = tuple(s.name for s in SPECS)
 #: derivative function -> (primal function differentiated by CasADi, inputs to differentiate)
-AD_OF = {
-    "inverse_dynamics_derivatives": ("inverse_dynamics", ("q", "qd")),
-    "forward_dynamics_derivatives": ("forward_dynamics", ("q", "qd", "tau")),
-}
-#: derivative function -> Pinocchio counterpart (C++ loop name = ours, Python call)
-PINOCCHIO = {"inverse_dynamics_derivatives": "computeRNEADerivatives",
-             "forward_dynamics_derivatives": "computeABADerivatives"}
+AD_OF = {s.name: s.differentiates for s in SPECS if s.differentiates is not None}
 #: The statistic of the repeats: on a loaded machine, the minimum of many short repeats
 #: (``--repeats 41 --target-ms 1``) is the one least disturbed by other processes.
 STAT = min
 #: Largest relative difference of a row's outputs to ours (``cases.max_error``).
 TOLERANCE = 1e-9
-FUNCTIONS = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
 #: Compositions of the derivative functions at run time (kg_rk4.h, sim.rk4).
 COMPOSED = ("linearize", "rk4_step", "rk4_step_jacobian")
 #: Step of the RK4 rows [s].
@@ -154,8 +152,8 @@ def _pinocchio_rows(case, rows, reference, repeats, target_ns) -> None:
     from sim.bench.cpp import pinocchio_executable, run_pinocchio_loop
 
     exe = pinocchio_executable(allow_compile=True)
-    pin_case = dataclasses.replace(case, functions={n: f for n, f in case.functions.items()
-                                                    if n in PINOCCHIO})
+    pin_case = dataclasses.replace(case, functions={
+        n: f for n, f in case.functions.items() if function_set.spec(n).pinocchio is not None})
     for name, r in run_pinocchio_loop(pin_case, exe, repeats, target_ns).items():
         n = case.dof
         first = reference[name].reshape(cases.CHECK, -1)[:, :n * n]
@@ -168,20 +166,16 @@ def _python_rows(case, rows, repeats, target_ns) -> None:
 
     model = case.pinocchio_model
     data = model.createData()
-    calls = {
-        "inverse_dynamics_derivatives": lambda q, qd, a: pin.computeRNEADerivatives(
-            model, data, q, qd, a),
-        "forward_dynamics_derivatives": lambda q, qd, t: pin.computeABADerivatives(
-            model, data, q, qd, t),
-    }
     for name, f in case.functions.items():
         fn = case.package.function(name)
         states = [case.args(f, k) for k in range(cases.POOL)]
         timing = time_call(fn, states, repeats, target_ns / 4)
         rows[name]["ns"]["python-call"] = STAT(timing.samples)
-        if name in calls:
+        counterpart = function_set.spec(name).pinocchio
+        if counterpart is not None:   # pin.<call>(model, data, *state inputs)
+            call = functools.partial(getattr(pin, counterpart.python), model, data)
             rows[name]["ns"]["pinocchio-python"] = STAT(time_call(
-                calls[name], states, repeats, target_ns / 4).samples)
+                call, states, repeats, target_ns / 4).samples)
 
 
 def composed_operations(n: int, fd: int, fdd: int) -> dict[str, int]:

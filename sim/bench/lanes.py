@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from codegen.emit.functions import FUNCTION_NAMES
 from codegen.gains import Gains
 from sim.batch import default_threads
 from sim.simulate import Simulator
@@ -101,9 +102,8 @@ def measure(robot: str = "panda", loops: int = 1024, duration: float = 1.0, dt: 
     return LaneCost(loops, steps, threads, sim.simd_width, one, many, scalar)
 
 
-#: The functions of the issue's goals (M, C, G, τ, q̈) and h.
-GOAL_FUNCTIONS = ("mass_matrix", "coriolis_matrix", "gravity", "nonlinear_effects",
-                  "inverse_dynamics", "forward_dynamics")
+#: The functions of the issue's goals (M, C, G, τ, q̈) and h: the rigid-arm dynamics set.
+GOAL_FUNCTIONS = FUNCTION_NAMES
 
 
 def line_offset_empty(shape: tuple[int, ...], offset: int | None) -> np.ndarray:
