@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen.emit.functions import CORIOLIS_MATRIX, GRAVITY, MASS_MATRIX
 from codegen.robot import Robot
 from sim import build
 from sim.bench import native
@@ -380,7 +381,7 @@ def passivity_notes(records: Sequence[Record], robot: str) -> list[str]:
         tau = ns.get(("inverse_dynamics", backend))
         if tau:
             parts.append(f"{t / tau:.2f}x inverse_dynamics (goal <= 1.2x)")
-        mcg = [ns.get((f, backend)) for f in ("mass_matrix", "coriolis_matrix", "gravity")]
+        mcg = [ns.get((s.name, backend)) for s in (MASS_MATRIX, CORIOLIS_MATRIX, GRAVITY)]
         if all(mcg):
             parts.append(f"{t / sum(mcg):.2f}x M + C + G called apart ({sum(mcg):.0f} ns)")
         notes.append(", ".join(parts))
