@@ -18,8 +18,8 @@ from random_robots import chains, random_robot
 from test_friction import with_terms
 from tolerances import assert_close
 
-from codegen.emit.passivity_programs import passivity_terms
 from codegen.loaders import load_robot
+from codegen.passivity import passivity_terms
 from codegen.symbols import joint_symbols, vector
 from sim import numeric
 

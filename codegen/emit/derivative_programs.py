@@ -31,6 +31,10 @@ are compositions of these): the linearization A = [[0, I], [∂q̈/∂q, ∂q̈/
 B = [[0], ∂q̈/∂τ] (the same operations as forward_dynamics_derivatives), an RK4 step and
 its Jacobian (60767 operations for panda as one straight line); they are composed at
 run time (``kg_rk4.h`` in C, :mod:`sim.rk4` in numpy and CasADi).
+
+The two functions are declared by their specs below (the opt-in family
+:data:`DERIVATIVES`); the LDLᵀ factors are :mod:`codegen.ldlt`'s, the same ones
+``forward_dynamics`` solves with.
 """
 
 from __future__ import annotations

@@ -225,10 +225,11 @@ class Family:
 
 def spec_of(family: Family, name: str, frames: Sequence[str] = ()) -> FunctionSpec:
     """The spec of the function ``name`` of ``family`` (``<spec>_<frame>`` included)."""
-    for spec in family.specs:
-        if name == spec.name or (spec.per_frame and any(
-                name == f"{spec.name}_{frame}" for frame in frames)):
-            return spec
+    exact = [spec for spec in family.specs if spec.name == name]
+    framed = [spec for spec in family.specs if spec.per_frame
+              and name in {f"{spec.name}_{frame}" for frame in frames}]
+    if exact or framed:
+        return (exact or framed)[0]
     raise ValueError(f"{family.name} built {name!r}, which none of its specs declares")
 
 
@@ -246,6 +247,7 @@ def check_program(family: Family, program, dof: int, frames: Sequence[str] = ())
                          f"declares {[o.name for o in spec.outputs]}")
     for (arg, _), out in zip(outputs, spec.outputs, strict=True):
         for size, dim in zip(arg.shape, out.shape, strict=True):
-            if size != {"n": dof}.get(dim, dim) and not (isinstance(dim, str) and dim != "n"):
+            expected = dof if dim == "n" else dim   # another name: the builder's to size
+            if isinstance(expected, int) and size != expected:
                 raise ValueError(f"{program.name}: {arg.name} has shape {arg.shape}, its "
                                  f"spec declares {out.shape}")

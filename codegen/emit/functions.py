@@ -24,6 +24,11 @@ friction, ``friction_torque(qd, p) -> τ_f`` is generated too. A robot without e
 generates exactly the rigid-arm set above. The control laws (:func:`control_programs`) add
 ``ntsm_torque`` and ``fntsm_torque``; their symbolic laws come from
 :mod:`codegen.control`, which knows nothing of Programs.
+
+Each function is declared once, as the :class:`~codegen.emit.function_spec.FunctionSpec`
+below (families :data:`DYNAMICS` and :data:`CONTROL`); the builders take its name, inputs
+(:func:`~codegen.emit.function_spec.standard_inputs`) and output from it. q̈'s LDLᵀ is
+:mod:`codegen.ldlt`'s.
 """
 
 from __future__ import annotations
