@@ -62,6 +62,7 @@ Defs = list[tuple[sp.Symbol, sp.Expr]]
 _SQUARE = ("n", "n")
 _BOTH = frozenset((FRICTION, ARMATURE))
 
+# Pinocchio's counterparts compute every block; the bench compares their first (value).
 INVERSE_DYNAMICS_DERIVATIVES = FunctionSpec(
     "inverse_dynamics_derivatives", "dtau/dq, dtau/dqd of inverse_dynamics (dtau/dqdd = M).",
     ("q", "qd", "qdd"), (Output("dtau_dq", _SQUARE, "dtau_i/dq_j"),
