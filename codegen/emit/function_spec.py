@@ -174,10 +174,13 @@ class Inputs:
 
 
 def standard_inputs(q: Sequence[sp.Symbol], qd: Sequence[sp.Symbol],
-                    qdd: Sequence[sp.Symbol], params: Sequence[sp.Symbol]) -> Inputs:
-    """q, qd, qdd, tau (symbols ``tau0``, ...) and, when there are runtime parameters, p:
-    the inputs every family draws from, with the docs of :data:`STANDARD_DOCS`."""
+                    qdd: Sequence[sp.Symbol] | None = None,
+                    params: Sequence[sp.Symbol] = ()) -> Inputs:
+    """q, qd, qdd, tau and, when there are runtime parameters, p: the inputs every family
+    draws from, with the docs of :data:`STANDARD_DOCS`. ``qdd`` defaults to the symbols
+    ``qdd1..`` of :func:`codegen.symbols.joint_symbols` (a model's), tau is ``tau1..``."""
     n = len(q)
+    qdd = vector("qdd", n) if qdd is None else qdd
     symbols = {"q": q, "qd": qd, "qdd": qdd, "tau": vector("tau", n)}
     arguments = {k: (Argument(k, (n,), STANDARD_DOCS[k]), tuple(v)) for k, v in symbols.items()}
     if params:

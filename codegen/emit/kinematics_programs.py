@@ -104,7 +104,7 @@ def _frame_programs(model: DynamicsModel, kin: FrameKinematics, suffix: str,
     """The five functions of one frame, named ``<function><suffix>``."""
     n = model.robot.dof
     definitions = [*trig_definitions(model.robot, model.q), *kin.definitions]
-    inputs = standard_inputs(model.q, model.qd, model.qdd, model.params)
+    inputs = standard_inputs(model.q, model.qd, params=model.params)
     params = set(model.params)
 
     def program(spec: FunctionSpec, exprs) -> Program:
