@@ -8,7 +8,8 @@
 - The specs say what is generated: every function of every checked-in package is a spec's
   (or a per-frame spec's ``<name>_<frame>``), with the spec's inputs and output shapes;
   a builder returning something else is refused.
-- What the specs name exists: numeric references, Pinocchio's functions.
+- What the specs name exists (numeric references, Pinocchio's functions), and Pinocchio's
+  calls as the specs describe them give the numeric references.
 - The one LDLᵀ solves a system as numpy does.
 """
 
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
+from tolerances import assert_close
 
 from codegen.emit import function_set
 from codegen.emit.function_spec import Family, FunctionSpec, Output, standard_inputs
@@ -173,3 +175,26 @@ def test_one_ldlt_solves_as_numpy():
         values[symbol] = float(expr.xreplace(values))
     solved = [float(sp.sympify(e).xreplace(values)) for e in x]
     assert np.allclose(solved, np.linalg.solve(mass, b), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("robot", ["planar2", "panda"])
+def test_the_specs_pinocchio_calls_give_the_numeric_references(robot):
+    """The bench's Pinocchio backend, which calls what the specs name (and converts as they
+    say), against the numeric references the specs name, at the bench's states."""
+    pytest.importorskip("pinocchio")
+    from sim.bench.backends import Pinocchio, Unavailable
+    from sim.bench.cases import CHECK, load_case
+
+    case = load_case(robot, None, CHECK)
+    backend, compared = Pinocchio(), []
+    for name, function in case.functions.items():
+        try:
+            call = backend.callable(case, function, "python-call")
+        except Unavailable:
+            continue
+        values = [backend.output(case, function, call(*case.args(function, k)))
+                  for k in range(CHECK)]
+        assert_close(values, case.references[name], 1e-9, name)
+        compared.append(name)
+    assert {s.name for s in function_set.SPECS if s.pinocchio is not None and s.bench} \
+        == set(compared)
