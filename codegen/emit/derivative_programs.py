@@ -46,8 +46,7 @@ import sympy as sp
 from codegen.derivative_recursion import recursion_rows
 from codegen.derivatives import reverse_adjoints
 from codegen.emit.function_spec import (
-    ARMATURE,
-    FRICTION,
+    JOINT_TERMS,
     Family,
     FunctionSpec,
     Output,
@@ -60,7 +59,6 @@ from codegen.model import Definitions, DynamicsModel
 
 Defs = list[tuple[sp.Symbol, sp.Expr]]
 _SQUARE = ("n", "n")
-_BOTH = frozenset((FRICTION, ARMATURE))
 
 # Pinocchio's counterparts compute every block; the bench compares their first (value).
 INVERSE_DYNAMICS_DERIVATIVES = FunctionSpec(
@@ -69,7 +67,7 @@ INVERSE_DYNAMICS_DERIVATIVES = FunctionSpec(
                          Output("dtau_dqd", _SQUARE, "dtau_i/dqd_j")),
     pinocchio=Pinocchio("computeRNEADerivatives", "pinocchio::computeRNEADerivatives(model, "
                         "data, s.q[k], s.qd[k], s.qdd[k])", "data.dtau_dq"),
-    terms=_BOTH, differentiates=("inverse_dynamics", ("q", "qd")))
+    terms=JOINT_TERMS, differentiates=("inverse_dynamics", ("q", "qd")))
 FORWARD_DYNAMICS_DERIVATIVES = FunctionSpec(
     "forward_dynamics_derivatives", "dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of forward_dynamics.",
     ("q", "qd", "tau"), (Output("dqdd_dq", _SQUARE, "dqdd_i/dq_j"),
@@ -77,7 +75,7 @@ FORWARD_DYNAMICS_DERIVATIVES = FunctionSpec(
                          Output("dqdd_dtau", _SQUARE, "dqdd_i/dtau_j = (M^-1)_ij")),
     pinocchio=Pinocchio("computeABADerivatives", "pinocchio::computeABADerivatives(model, "
                         "data, s.q[k], s.qd[k], s.tau[k])", "data.ddq_dq"),
-    terms=_BOTH, differentiates=("forward_dynamics", ("q", "qd", "tau")))
+    terms=JOINT_TERMS, differentiates=("forward_dynamics", ("q", "qd", "tau")))
 
 #: Up to this many joints both routes for ∂τ are built and the one with fewer
 #: operations kept (beyond it the recursion is 35-45 % lower: puma560, panda, general7).

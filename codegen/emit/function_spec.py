@@ -32,8 +32,9 @@ from codegen.symbols import vector
 #: A dimension of an output's shape: a number, ``"n"`` (the joints) or a name the
 #: builder resolves (``"P"`` the regressor's parameters, ``"b"`` the base parameters).
 Dim = int | str
-#: Joint terms a function's output can include (:mod:`codegen.joint_terms`).
+#: Joint terms a function's output can include (:mod:`codegen.joint_terms`), and both.
 FRICTION, ARMATURE = "friction", "armature"
+JOINT_TERMS = frozenset((FRICTION, ARMATURE))
 
 #: The standard inputs and their docs (the generated headers, docstrings and manifest).
 STANDARD_DOCS = {

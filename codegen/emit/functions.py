@@ -37,6 +37,7 @@ from codegen.control import GainSymbols, control_law
 from codegen.emit.function_spec import (
     ARMATURE,
     FRICTION,
+    JOINT_TERMS,
     Family,
     FunctionSpec,
     Output,
@@ -49,7 +50,6 @@ from codegen.ldlt import ldlt_factors, ldlt_solve
 from codegen.model import Definitions, DynamicsModel
 from codegen.symbols import vector
 
-_BOTH = frozenset((FRICTION, ARMATURE))
 _SQUARE, _VECTOR = ("n", "n"), ("n",)
 
 MASS_MATRIX = FunctionSpec(
@@ -82,13 +82,13 @@ INVERSE_DYNAMICS = FunctionSpec(
     (Output("tau", _VECTOR),), symbol="τ", reference="sim.numeric:inverse_dynamics",
     pinocchio=Pinocchio("rnea", "pinocchio::rnea(model, data, s.q[k], s.qd[k], s.qdd[k])",
                         "data.tau"),
-    terms=_BOTH, model_output="tau", bench=True)
+    terms=JOINT_TERMS, model_output="tau", bench=True)
 FORWARD_DYNAMICS = FunctionSpec(
     "forward_dynamics", "qdd = M(q)^-1 (tau - h(q, qd)), unrolled LDL^T.", ("q", "qd", "tau"),
     (Output("qdd", _VECTOR),), symbol="q̈", reference="sim.numeric:forward_dynamics",
     pinocchio=Pinocchio("aba", "pinocchio::aba(model, data, s.q[k], s.qd[k], s.tau[k])",
                         "data.ddq"),
-    terms=_BOTH, bench=True)
+    terms=JOINT_TERMS, bench=True)
 FRICTION_TORQUE = FunctionSpec(
     "friction_torque", "Joint friction tau_f(qd) (robots with friction only).", ("qd",),
     (Output("tau_f", _VECTOR),), symbol="τ_f", reference="sim.numeric:friction_torque",
@@ -153,11 +153,11 @@ def friction_doc(robot) -> str:
 _CONTROL_INPUTS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref", "gains")
 NTSM_TORQUE = FunctionSpec(
     PROGRAMS["ntsm"], "NTSM sliding-mode torque (eq. 31 surface) on the model's M and h.",
-    _CONTROL_INPUTS, (Output("tau", _VECTOR),), symbol="NTSM", terms=_BOTH)
+    _CONTROL_INPUTS, (Output("tau", _VECTOR),), symbol="NTSM", terms=JOINT_TERMS)
 FNTSM_TORQUE = FunctionSpec(
     PROGRAMS["fntsm"], "FNTSM sliding-mode torque (eqs. 34-35) on the model's M and h.",
     _CONTROL_INPUTS, (Output("tau", _VECTOR),), symbol="FNTSM",
-    reference="sim.bench.cases:fntsm_reference", terms=_BOTH, bench=True)
+    reference="sim.bench.cases:fntsm_reference", terms=JOINT_TERMS, bench=True)
 #: Law (codegen.gains.PROGRAMS) -> its spec.
 _LAWS = {"ntsm": NTSM_TORQUE, "fntsm": FNTSM_TORQUE}
 

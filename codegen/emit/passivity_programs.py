@@ -10,8 +10,7 @@ C q̇_r + G + τ_f assembled from the numeric path.
 from __future__ import annotations
 
 from codegen.emit.function_spec import (
-    ARMATURE,
-    FRICTION,
+    JOINT_TERMS,
     Family,
     FunctionSpec,
     Output,
@@ -25,7 +24,7 @@ from codegen.symbols import vector
 PASSIVITY_TORQUE = FunctionSpec(
     "passivity_torque", "Slotine-Li torque tau = M qdd_r + C(q, qd) qd_r + G + tau_f(qd).",
     ("q", "qd", "qd_r", "qdd_r"), (Output("tau", ("n",)),), symbol="τ_r",
-    reference="sim.bench.cases:passivity_reference", terms=frozenset((FRICTION, ARMATURE)),
+    reference="sim.bench.cases:passivity_reference", terms=JOINT_TERMS,
     bench=True)
 
 

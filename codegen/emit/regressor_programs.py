@@ -22,8 +22,7 @@ import sympy as sp
 
 from codegen.base_parameters import base_parameters
 from codegen.emit.function_spec import (
-    ARMATURE,
-    FRICTION,
+    JOINT_TERMS,
     Family,
     FunctionSpec,
     Output,
@@ -38,7 +37,6 @@ from codegen.robot import Robot
 LAYOUT = (f"per link ({', '.join(LINK_PARAMETERS)}) in its link frame (base axes at home, "
           "origin on the joint, I about the origin), then per joint its Fv, Fc, off "
           "(friction law) and Ia (armature) where the description has them")
-_BOTH = frozenset((FRICTION, ARMATURE))
 
 REGRESSOR = FunctionSpec(
     "regressor", "Joint-torque regressor Y: tau = Y(q, qd, qdd) pi.", ("q", "qd", "qdd"),
@@ -47,7 +45,7 @@ REGRESSOR = FunctionSpec(
     pinocchio=Pinocchio("computeJointTorqueRegressor",
                         "pinocchio::computeJointTorqueRegressor(model, data, s.q[k], s.qd[k], "
                         "s.qdd[k])", "data.jointTorqueRegressor", convert="regressor_map"),
-    terms=_BOTH, bench=True)
+    terms=JOINT_TERMS, bench=True)
 STANDARD_PARAMETERS = FunctionSpec(
     "standard_parameters", "Standard parameters pi of the description.", (),
     (Output("pi", ("P",)),))
@@ -55,7 +53,7 @@ BASE_REGRESSOR = FunctionSpec(
     "base_regressor", "Base regressor Y1 (Y's independent columns): tau = Y1 pi_b.",
     ("q", "qd", "qdd"), (Output("Y1", ("n", "b")),),
     reference="sim.bench.cases:base_regressor_reference", reference_takes_robot=True,
-    terms=_BOTH, bench=True)
+    terms=JOINT_TERMS, bench=True)
 BASE_PARAMETERS = FunctionSpec(
     "base_parameters", "Base parameters pi_b = pi1 + K pi2.", ("pi",), (Output("pi_b", ("b",)),))
 
