@@ -82,6 +82,8 @@ nav:
       - The derivation: guide/derivation.md
       - Source layout: guide/layout.md
       - What the tests check: guide/testing.md
+  - Extending kanegen:
+      - Add a generated function: recipes/add-a-function.md
   - API reference:
       - codegen.robot: api/robot.md
       - codegen.loaders: api/loaders.md
