@@ -75,7 +75,7 @@ def position_rows(model: DynamicsModel, defs: Definitions, meet: int | None = No
     """∂τ/∂q (n lists of n) of ``model`` by the recursion of the module docstring."""
     robot = model.robot
     n = robot.dof
-    symbols = {i: sincos(i) for i, joint in enumerate(robot.joints) if joint.type == "revolute"}
+    symbols = {i: sincos(i) for i, joint in enumerate(robot.joints) if joint.kind.trigonometric}
     joints, links, centres = joint_frames(robot, model.q, symbols, defs)
     composite = composite_inertias(defs, joints, links)
     parent, accel, vel, forces = _passes(defs, robot, joints, links, centres,

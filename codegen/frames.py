@@ -32,7 +32,6 @@ import math
 import numpy as np
 import sympy as sp
 
-from codegen.lie import hat
 from codegen.model import Definitions
 from codegen.robot import Robot
 
@@ -289,30 +288,29 @@ def joint_frames(robot: Robot, q, trig: dict, defs: Definitions):
     ``trig`` maps a joint index to its (sin qᵢ, cos qᵢ) symbols. Each link is
     (m, h = m c, I_o) in its joint frame, c and I_o about the frame origin.
     """
-    axes = [_numeric(j.axis) if j.type == "revolute" else None for j in robot.joints]
-    points = [_numeric(j.point) if j.type == "revolute" else None for j in robot.joints]
+    axes = [_numeric(j.axis) if j.kind.trigonometric else None for j in robot.joints]
+    points = [_numeric(j.point) if j.kind.has_point else None for j in robot.joints]
     rot_prev = Matrix(sp.eye(3))
     origin_prev = [sp.S.Zero] * 3
     joints, links, centres = [], [], []
     for i, joint in enumerate(robot.joints):
         axis = list(rot_prev.T * joint.axis)
-        origin = list(joint.point) if joint.type == "revolute" else origin_prev
+        origin = list(joint.point) if joint.kind.has_point else origin_prev
         r = [sp.expand(x) for x in rot_prev.T * Matrix([origin[k] - origin_prev[k]
                                                         for k in range(3)])]
-        general = (joint.type == "revolute" and axes[i] is not None
+        general = (joint.kind.trigonometric and axes[i] is not None
                    and not _is_unit_coordinate(axis))
         if not general:
             rot = rot_prev
             axis = [sp.expand(x) for x in axis]
-            if joint.type == "revolute":
-                s, c = trig[i]
-                wh = hat(Matrix(axis))
-                e = (sp.eye(3) - wh * s + wh * wh * (1 - c)).applyfunc(sp.expand)
-                factors = [[[defs.let(e[a, b]) for b in range(3)] for a in range(3)]]
-                joints.append(JointFrame(factors, r, (axis, [sp.S.Zero] * 3), True))
-            else:
-                moved = [defs.let(r[k] + axis[k] * q[i]) for k in range(3)]
-                joints.append(JointFrame([], moved, ([sp.S.Zero] * 3, axis), False))
+            # The joint's motion in frame i−1 = its exponential about the frame's origin
+            screw = joint.kind.motion_subspace(Matrix(axis), Matrix([0, 0, 0]))
+            e, p = joint.kind.exponential(screw, q[i], *trig.get(i, (None, None)))
+            factors = [] if e == sp.eye(3) else \
+                [[[defs.let(e[b, a]) for b in range(3)] for a in range(3)]]   # Eᵀ
+            moved = r if p.is_zero_matrix else [defs.let(r[k] + p[k]) for k in range(3)]
+            joints.append(JointFrame(factors, moved, (list(screw[:3]), list(screw[3:])),
+                                     joint.kind.trigonometric))
         else:
             z = axes[i] / np.linalg.norm(axes[i])
             rot_num = _numeric(rot_prev)

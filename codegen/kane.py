@@ -62,8 +62,8 @@ def derive(robot: Robot) -> DynamicsModel:
     spatial, poses = [], []
     for i, joint in enumerate(robot.joints):
         spatial.append(program.vector(lie.adjoint(prefix, joint.screw)))
-        s, c = sincos(i) if joint.type == "revolute" else (None, None)
-        step = lie.exp_twist(joint.screw, joint.type == "revolute", q[i], s, c)
+        s, c = sincos(i) if joint.kind.trigonometric else (None, None)
+        step = joint.kind.exponential(joint.screw, q[i], s, c)
         prefix = program.pose(lie.compose(prefix, step))
         home = joint.link.home
         poses.append(program.pose(lie.compose(prefix, (home[:3, :3], home[:3, 3]))))

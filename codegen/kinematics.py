@@ -147,7 +147,7 @@ def frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbo
     link = n - 1 if link is None else link
     home = tool_home(robot) if home is None else home
     defs = Definitions(prefix=prefix)
-    trig = {i: sincos(i) for i, j in enumerate(robot.joints) if j.type == "revolute"}
+    trig = {i: sincos(i) for i, j in enumerate(robot.joints) if j.kind.trigonometric}
     joints, _, _ = joint_frames(robot, q, trig, defs)
     zero_trig = {i: (sp.S.Zero, sp.S.One) for i in trig}
     home_joints, _, _ = joint_frames(robot, [sp.S.Zero] * n, zero_trig, _Inline())

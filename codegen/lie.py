@@ -1,8 +1,9 @@
 """Symbolic SE(3) operations on twists ξ = [ω; v] and wrenches F = [m; f].
 
-Murray, Li & Sastry ch. 2 and the paper's eqs. (1)-(5); all functions take and
-return SymPy matrices. Poses are kept as a rotation R and a position p rather
-than 4×4 matrices, so no work is spent on the constant last row.
+Murray, Li & Sastry ch. 2 and the paper's eqs. (1)-(4); all functions take and
+return SymPy matrices (a joint's exponential, eq. (5), is its kind's:
+:meth:`codegen.joints.base.JointKind.exponential`). Poses are kept as a rotation R and
+a position p rather than 4×4 matrices, so no work is spent on the constant last row.
 """
 
 from __future__ import annotations
@@ -15,23 +16,6 @@ Matrix = sp.ImmutableMatrix
 def hat(w: Matrix) -> Matrix:
     """ω̂, the skew-symmetric matrix with ω̂ x = ω × x."""
     return Matrix([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
-
-
-def exp_twist(
-    screw: Matrix, revolute: bool, theta: sp.Expr, s: sp.Expr, c: sp.Expr
-) -> tuple[Matrix, Matrix]:
-    """e^{ξ̂θ} as (R, p), eq. (5), with s = sin θ and c = cos θ given as symbols.
-
-    Revolute (|ω| = 1): R = 1 + ω̂ s + ω̂²(1 − c), p = (1 − R)(ω × v) + ω ωᵀ v θ.
-    Prismatic (ω = 0): R = 1, p = v θ.
-    """
-    w, v = screw[:3, 0], screw[3:, 0]
-    if not revolute:
-        return Matrix(sp.eye(3)), Matrix(v * theta)
-    wh = hat(w)
-    rot = (sp.eye(3) + wh * s + wh * wh * (1 - c)).applyfunc(sp.expand)
-    pos = ((sp.eye(3) - rot) * w.cross(v) + w * (w.T * v)[0] * theta).applyfunc(sp.expand)
-    return Matrix(rot), Matrix(pos)
 
 
 def compose(a: tuple[Matrix, Matrix], b: tuple[Matrix, Matrix]) -> tuple[Matrix, Matrix]:

@@ -338,7 +338,7 @@ def derive(robot: Robot) -> DynamicsModel:
     defs = Definitions(prefix="r")
     trig = trig_definitions(robot, q)
 
-    symbols = {i: sincos(i) for i, joint in enumerate(robot.joints) if joint.type == "revolute"}
+    symbols = {i: sincos(i) for i, joint in enumerate(robot.joints) if joint.kind.trigonometric}
     joints, links, centres = joint_frames(robot, q, symbols, defs)
     lap("joint frames")
 

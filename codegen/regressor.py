@@ -84,7 +84,7 @@ def link_origins(robot: Robot) -> list[Matrix]:
     """The link frames' origins at home in base coordinates (their axes are the base's)."""
     origins, previous = [], Matrix([0, 0, 0])
     for joint in robot.joints:
-        origin = joint.point if joint.type == "revolute" else previous
+        origin = joint.point if joint.kind.has_point else previous
         origins.append(Matrix(origin))
         previous = origin
     return origins
@@ -187,7 +187,7 @@ def derive_regressor(robot: Robot) -> RegressorModel:
     q, qd, qdd = joint_symbols(n)
     defs = Definitions(prefix="y")
     trig = trig_definitions(robot, q)
-    symbols = {i: sincos(i) for i, j in enumerate(robot.joints) if j.type == "revolute"}
+    symbols = {i: sincos(i) for i, j in enumerate(robot.joints) if j.kind.trigonometric}
     joints, _, _ = joint_frames(robot, q, symbols, defs)
     poses = _home_poses(joints, defs, q)
     origins = link_origins(robot)

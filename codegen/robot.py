@@ -24,12 +24,12 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import Literal
 
 import numpy as np
 import sympy as sp
 
-JointType = Literal["revolute", "prismatic"]
+from codegen.joints import JointKind, joint_kind
+
 Matrix = sp.ImmutableMatrix
 
 
@@ -111,6 +111,8 @@ class JointFriction:
 class Joint:
     """A one-degree-of-freedom joint and the link it moves.
 
+    ``type`` names its kind (a key of :data:`codegen.joints.KINDS`: ``"revolute"``,
+    ``"prismatic"``), which :attr:`kind` is; ``point`` is None for a kind without one.
     ``friction`` (None: frictionless) and ``armature`` (the motor's rotor inertia
     reflected through the gearbox, I_m k_r², added to M's diagonal; 0 by default) are
     the joint's drive terms. ``velocity_limit`` and ``acceleration_limit`` (|q̇| and |q̈|
@@ -119,7 +121,7 @@ class Joint:
     """
 
     name: str
-    type: JointType
+    type: str
     axis: Matrix
     point: Matrix | None
     link: Link
@@ -130,12 +132,15 @@ class Joint:
     acceleration_limit: float | None = None
 
     @property
+    def kind(self) -> JointKind:
+        """The joint's kind (:mod:`codegen.joints`), what its ``type`` names."""
+        return joint_kind(self.type)
+
+    @property
     def screw(self) -> Matrix:
-        """ξ = [ω; -ω × p] (revolute) or [0; d] (prismatic), base frame at home."""
-        if self.type == "revolute":
-            assert self.point is not None
-            return Matrix.vstack(self.axis, -self.axis.cross(self.point))
-        return Matrix.vstack(sp.zeros(3, 1), self.axis)
+        """ξ = [ω; -ω × p] (revolute) or [0; d] (prismatic), base frame at home: the
+        kind's motion subspace."""
+        return self.kind.motion_subspace(self.axis, self.point)
 
 
 @dataclass(frozen=True)

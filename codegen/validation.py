@@ -134,9 +134,8 @@ def check_unique(source: str, key: str, kind: str, name: str, seen: set[str]) ->
     seen.add(name)
 
 
-def check_joint_type(source: str, key: str, kind: object,
-                     allowed: tuple[str, ...] = ("revolute", "prismatic")) -> str:
-    """``kind`` if it is one of ``allowed``."""
+def check_joint_type(source: str, key: str, kind: object, allowed: tuple[str, ...]) -> str:
+    """``kind`` if it is one of ``allowed`` (the registered joint kinds' names)."""
     if kind not in allowed:
         names = " or ".join(repr(a) for a in allowed)
         raise error(source, key, f"{quote(kind)} is not {names}")

@@ -1,7 +1,7 @@
 """Build a Pinocchio model from a robot description through Pinocchio's own API.
 
 Independent of kanegen's kinematics: each joint becomes Pinocchio's fastest joint type,
-a revolute or prismatic joint about its frame's z axis (``JointModelRZ``,
+its kind's joint about its frame's z axis (``pinocchio_joint``: ``JointModelRZ``,
 ``JointModelPZ``), its frame placed on the joint axis at home and turned so that z is
 the axis (keeping the parent's x where it can: no turn when the axes agree); each link a
 ``pin.Inertia`` expressed in its joint's frame. This is the model Pinocchio's URDF
@@ -19,22 +19,22 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
+from codegen.joints import JointKind
 from codegen.robot import Robot
 
-#: Doubles per joint in :meth:`JointNumbers.flat`: type, rotation, translation, mass, com,
-#: inertia (matrices row-major).
+#: Doubles per joint in :meth:`JointNumbers.flat`: the kind's ``pinocchio_code``, rotation,
+#: translation, mass, com, inertia (matrices row-major).
 JOINT_FIELDS = 1 + 9 + 3 + 1 + 3 + 9
-REVOLUTE, PRISMATIC = 0.0, 1.0
 
 
 @dataclass(frozen=True)
 class JointNumbers:
     """One joint of the Pinocchio model: its placement in its parent joint's frame
-    (``rotation``, ``translation``), its type (about the local z axis), and its link's
+    (``rotation``, ``translation``), its kind (moving about the local z axis), and its link's
     mass, ``com`` and ``inertia`` (about the COM) in the joint's frame."""
 
     name: str
-    prismatic: bool
+    kind: JointKind
     rotation: np.ndarray
     translation: np.ndarray
     mass: float
@@ -42,9 +42,8 @@ class JointNumbers:
     inertia: np.ndarray
 
     def flat(self) -> np.ndarray:
-        kind = PRISMATIC if self.prismatic else REVOLUTE
-        return np.concatenate([[kind], self.rotation.ravel(), self.translation, [self.mass],
-                               self.com, self.inertia.ravel()])
+        return np.concatenate([[float(self.kind.pinocchio_code)], self.rotation.ravel(),
+                               self.translation, [self.mass], self.com, self.inertia.ravel()])
 
 
 def axis_frame(frame: np.ndarray, axis: np.ndarray) -> np.ndarray:
@@ -72,14 +71,13 @@ def joint_numbers(robot: Robot, overrides=None) -> tuple[list[JointNumbers], np.
     joints, previous, frame = [], np.zeros(3), np.eye(3)   # parent origin, orientation
     for joint in robot.joints:
         axis = _num(joint.axis, subs).ravel()
-        prismatic = joint.type != "revolute"
-        origin = previous if prismatic else _num(joint.point, subs).ravel()
+        origin = _num(joint.point, subs).ravel() if joint.kind.has_point else previous
         oriented = axis_frame(frame, axis)
         link = joint.link
         rot = _num(link.rotation, subs)
         inertia = rot @ _num(link.inertia, subs) @ rot.T          # about the COM, base axes
         joints.append(JointNumbers(
-            name=joint.name, prismatic=prismatic, rotation=frame.T @ oriented,
+            name=joint.name, kind=joint.kind, rotation=frame.T @ oriented,
             translation=frame.T @ (origin - previous), mass=float(_num(link.mass, subs)),
             com=oriented.T @ (_num(link.com, subs).ravel() - origin),
             inertia=oriented.T @ inertia @ oriented))
@@ -101,7 +99,7 @@ def pinocchio_model(robot: Robot, overrides=None):
     model = pin.Model()
     parent = 0
     for j in joints:
-        joint_model = pin.JointModelPZ() if j.prismatic else pin.JointModelRZ()
+        joint_model = getattr(pin, f"JointModel{j.kind.pinocchio_joint}")()
         parent = model.addJoint(parent, joint_model, pin.SE3(j.rotation, j.translation), j.name)
         model.appendBodyToJoint(parent, pin.Inertia(j.mass, j.com, j.inertia),
                                 pin.SE3.Identity())

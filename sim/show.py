@@ -41,14 +41,15 @@ class ConfigurationError(ValueError):
 @dataclass(frozen=True)
 class Skeleton:
     """What one panel draws, in the base frame: joint points and unit axes (n, 3),
-    COM frames (n, 4, 4), the tool pose (4, 4), whether each joint is revolute and the
-    poses (4, 4) of the frames on request by name."""
+    COM frames (n, 4, 4), the tool pose (4, 4), each joint's axis line style (its kind's,
+    :attr:`codegen.joints.base.JointKind.line_style`) and the poses (4, 4) of the frames
+    on request by name."""
 
     points: np.ndarray
     axes: np.ndarray
     coms: np.ndarray
     tool: np.ndarray
-    revolute: tuple[bool, ...]
+    styles: tuple[str, ...]
     frames: dict[str, np.ndarray]
 
     @property
@@ -84,7 +85,7 @@ def skeleton(robot: Robot, q: np.ndarray, overrides=None) -> Skeleton:
         g = poses[j]
         axis = np.array(sp.Matrix(joint.axis).xreplace(values).evalf(17), dtype=float).ravel()
         axes.append(g[:3, :3] @ (axis / np.linalg.norm(axis)))
-        if joint.type == "revolute":
+        if joint.kind.has_point:   # else the axis is drawn through the previous point
             home = np.array(sp.Matrix(joint.point).xreplace(values).evalf(17),
                             dtype=float).ravel()
             previous = g[:3, :3] @ home + g[:3, 3]
@@ -94,7 +95,7 @@ def skeleton(robot: Robot, q: np.ndarray, overrides=None) -> Skeleton:
               for f in robot.frames}
     return Skeleton(np.array(points), np.array(axes), numeric.link_poses(numbers, q),
                     forward_kinematics(numbers, q),
-                    tuple(j.type == "revolute" for j in robot.joints), frames)
+                    tuple(j.kind.line_style for j in robot.joints), frames)
 
 
 def _scale(skeletons: Sequence[Skeleton]) -> float:
@@ -116,7 +117,7 @@ def _panel(ax, robot: Robot, s: Skeleton, title: str, size: float, tag: str) -> 
     for j, (point, axis) in enumerate(zip(s.points, s.axes, strict=True)):
         ends = np.array([point - half * axis, point + half * axis])
         ax.plot(ends[:, 0], ends[:, 1], ends[:, 2], color="tab:orange", lw=2.5,
-                ls="-" if s.revolute[j] else "--", gid=f"axis-{tag}-{j}")
+                ls=s.styles[j], gid=f"axis-{tag}-{j}")
         ax.text(*(point + 1.15 * half * axis), f"{j + 1}", color="tab:orange", fontsize=8)
     for pose in s.coms:
         ax.scatter(*pose[:3, 3], color="tab:purple", marker="s", s=16, depthshade=False)

@@ -70,7 +70,7 @@ def passivity_terms(robot: Robot, q, qd, qd_r, qdd_r) -> tuple[list, list[sp.Exp
     robot = robot.resolved()
     n = robot.dof
     defs = Definitions(prefix="pt")
-    trig = {i: sincos(i) for i, joint in enumerate(robot.joints) if joint.type == "revolute"}
+    trig = {i: sincos(i) for i, joint in enumerate(robot.joints) if joint.kind.trigonometric}
     joints, links, centres = joint_frames(robot, q, trig, defs)
 
     zero = [sp.S.Zero] * 3

@@ -93,9 +93,9 @@ def robot_from_dh_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot
         child = Matrix((frame * dh_transform(convention, a, alpha, d, theta)).applyfunc(_clean))
         moving = frame if convention == "standard" else child
         axis = Matrix(moving[:3, 2])
-        point = Matrix(moving[:3, 3]) if kind == "revolute" else None
+        point = Matrix(moving[:3, 3]) if kind.has_point else None
         link = _dh_link(doc, row["link"], f"{key}.link", child, link_names)
-        joints.append(Joint(joint_name, kind, axis, point, link,
+        joints.append(Joint(joint_name, kind.name, axis, point, link,
                             doc.limits(row.get("limits"), f"{key}.limits"),
                             **doc.joint_terms(row, key)))
         dh_frames[link.name] = (i, child)

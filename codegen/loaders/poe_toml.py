@@ -60,14 +60,14 @@ def _joint(doc: Document, data: Any, key: str, joint_names: set[str],
                      {"point", "limits", *JOINT_TERM_KEYS})
     name, kind = doc.joint_header(spec, key, joint_names)
     axis = doc.unit_vector(spec["axis"], f"{key}.axis")
-    if kind == "revolute":
+    if kind.has_point:
         if "point" not in spec:
-            raise doc.error(f"{key}.point", "missing key point (a point on the revolute axis)")
+            raise doc.error(f"{key}.point", f"missing key point ({kind.point})")
         point = doc.vector(spec["point"], f"{key}.point")
     else:
         if "point" in spec:
-            raise doc.error(f"{key}.point", "a prismatic joint has no point; remove it")
+            raise doc.error(f"{key}.point", f"a {kind.name} joint has no point; remove it")
         point = None
     limits = doc.limits(spec.get("limits"), f"{key}.limits")
-    return Joint(name, kind, axis, point, doc.link(spec["link"], f"{key}.link", link_names),
+    return Joint(name, kind.name, axis, point, doc.link(spec["link"], f"{key}.link", link_names),
                  limits, **doc.joint_terms(spec, key))

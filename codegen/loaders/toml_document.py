@@ -19,6 +19,7 @@ import sympy as sp
 
 from codegen import validation as v
 from codegen.expressions import ExpressionError, parse
+from codegen.joints import JointKind, joint_kind, kind_names
 from codegen.robot import JointFriction, Link, Matrix, Parameter
 
 #: The optional drive keys of a joint table, in every TOML format.
@@ -166,11 +167,12 @@ class Document:
             else Matrix(sp.eye(3))
 
     # ------------------------------------------------------------------ joints and links
-    def joint_header(self, spec: dict, key: str, seen: set[str]) -> tuple[str, str]:
-        """A joint's checked name (unique) and type."""
+    def joint_header(self, spec: dict, key: str, seen: set[str]) -> tuple[str, JointKind]:
+        """A joint's checked name (unique) and kind (its ``type``)."""
         name = v.check_name(self.source, f"{key}.name", spec["name"], "joint")
         v.check_unique(self.source, f"{key}.name", "joint", name, seen)
-        return name, v.check_joint_type(self.source, f"{key}.type", spec["type"])
+        return name, joint_kind(v.check_joint_type(self.source, f"{key}.type", spec["type"],
+                                                   kind_names()))
 
     def limits(self, value: Any, key: str) -> tuple[float, float] | None:
         if value is None:

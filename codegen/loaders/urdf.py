@@ -55,6 +55,7 @@ import sympy as sp
 
 from codegen import validation as v
 from codegen.expressions import number
+from codegen.joints import urdf_kind
 from codegen.loaders.frames import FrameRequest, attach
 from codegen.loaders.urdf_chain import ChainBuilder, URDFWarning, combined_body, snap_pose
 from codegen.loaders.urdf_xml import (
@@ -192,12 +193,12 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
         axis = v.snap(home[:3, :3] @ (joint.axis / norm))
         mass, com, inertia = combined_body(builder, joint.child, joint.name)
         link = _link(home, joint.child, mass, com, inertia, links.get(joint.child))
-        revolute = joint.type != "prismatic"
+        kind = urdf_kind(joint.type)
         joints.append(Joint(
             name=joint.name,
-            type="revolute" if revolute else "prismatic",
+            type=kind.name,
             axis=_matrix(axis),
-            point=_matrix(home[:3, 3]) if revolute else None,
+            point=_matrix(home[:3, 3]) if kind.has_point else None,
             link=link,
             limits=joint.limits,
             velocity_limit=joint.velocity,

@@ -18,9 +18,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from codegen import validation as v
+from codegen.joints import urdf_limited, urdf_types
 
-MOVING = ("revolute", "continuous", "prismatic")
-UNSUPPORTED = ("floating", "planar")
+#: Every joint type of the URDF specification.
+URDF_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+#: The types imported as a moving joint (a kind of :mod:`codegen.joints`), and the others.
+MOVING = urdf_types()
+UNSUPPORTED = tuple(t for t in URDF_TYPES if t not in MOVING and t != "fixed")
+#: The moving types whose ``<limit>`` bounds the range.
+LIMITED = urdf_limited()
 MAX_ELEMENTS = 2_000  # links and joints together
 _CHUNK = 1 << 16
 
@@ -225,7 +231,7 @@ class Parser:
     def joint(self, element: ET.Element, name: str, links: dict[str, UrdfLink]) -> UrdfJoint:
         where = f"joint {name!r}"
         kind = element.get("type")
-        if kind not in (*MOVING, "fixed", *UNSUPPORTED):
+        if kind not in URDF_TYPES:
             raise self.error(where, f"type {v.quote(kind)} is not a URDF joint type (revolute, "
                                     "continuous, prismatic, fixed)")
         ends = []
@@ -244,7 +250,7 @@ class Parser:
         axis = self.floats(element.find("axis"), "xyz", f"{where} <axis>", 3, (1, 0, 0))
         limits = velocity = None
         limit = element.find("limit")
-        if kind in ("revolute", "prismatic") and limit is not None:
+        if kind in LIMITED and limit is not None:
             lower = self.scalar(limit, "lower", f"{where} <limit>", 0.0, None)
             upper = self.scalar(limit, "upper", f"{where} <limit>", 0.0, None)
             bound = v.LIMITS["limit"]  # beyond it, as URDFs write "unlimited": no limits

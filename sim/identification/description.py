@@ -56,12 +56,9 @@ def description_text(model: IdentificationModel, robot: Robot, pi: np.ndarray, n
     terms = model.joint_terms(pi)
     for i, ((mass, pose, inertia), joint) in enumerate(
             zip(model.links_of(pi), robot.joints, strict=True)):
-        w, v = numeric.screws[i, :3], numeric.screws[i, 3:]
         out += ["[[joints]]", f"name = {toml_string(joint.name)}", f'type = "{joint.type}"']
-        if joint.type == "revolute":
-            out += [f"axis = {_vec(w)}", f"point = {_vec(np.cross(w, v))}"]
-        else:
-            out.append(f"axis = {_vec(v)}")
+        out += [f"{key} = {_vec(value)}" for key, value
+                in joint.kind.description_geometry(numeric.screws[i]).items()]
         out += _limit_lines(joint)
         viscous, coulomb, offset, armature = terms[i]
         eps = numeric.friction[i, 2] if numeric.friction is not None else 0.0
