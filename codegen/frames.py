@@ -305,7 +305,7 @@ def joint_frames(robot: Robot, q, trig: dict, defs: Definitions):
             axis = [sp.expand(x) for x in axis]
             # The joint's motion in frame i−1 = its exponential about the frame's origin
             screw = joint.kind.motion_subspace(Matrix(axis), Matrix([0, 0, 0]))
-            e, p = joint.kind.exponential(screw, q[i], *trig.get(i, (None, None)))
+            e, p = joint.kind.exponential(screw, (q[i],), trig.get(i))
             factors = [] if e == sp.eye(3) else \
                 [[[defs.let(e[b, a]) for b in range(3)] for a in range(3)]]   # Eᵀ
             moved = r if p.is_zero_matrix else [defs.let(r[k] + p[k]) for k in range(3)]

@@ -62,8 +62,8 @@ def derive(robot: Robot) -> DynamicsModel:
     spatial, poses = [], []
     for i, joint in enumerate(robot.joints):
         spatial.append(program.vector(lie.adjoint(prefix, joint.screw)))
-        s, c = sincos(i) if joint.kind.trigonometric else (None, None)
-        step = joint.kind.exponential(joint.screw, q[i], s, c)
+        trig = sincos(i) if joint.kind.trigonometric else None
+        step = joint.kind.exponential(joint.screw, (q[i],), trig)
         prefix = program.pose(lie.compose(prefix, step))
         home = joint.link.home
         poses.append(program.pose(lie.compose(prefix, (home[:3, :3], home[:3, 3]))))

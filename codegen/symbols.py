@@ -12,7 +12,6 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from codegen import sympy_speedups  # noqa: F401  (installs a faster Float.is_zero)
 from codegen.names import joint_symbol_name
 from codegen.robot import Robot
 
@@ -34,7 +33,8 @@ def sincos(i: int) -> tuple[sp.Symbol, sp.Symbol]:
 
 
 def trig_definitions(robot: Robot, q: Sequence[sp.Symbol]) -> list[tuple[sp.Symbol, sp.Expr]]:
-    """``s_qi = sin(qi)``, ``c_qi = cos(qi)`` for each revolute joint: computed once."""
+    """``s_qi = sin(qi)``, ``c_qi = cos(qi)`` for each joint whose kind is trigonometric
+    (revolute): computed once."""
     return [(symbol, fn(q[i]))
-            for i, joint in enumerate(robot.joints) if joint.type == "revolute"
+            for i, joint in enumerate(robot.joints) if joint.kind.trigonometric
             for symbol, fn in zip(sincos(i), (sp.sin, sp.cos), strict=True)]

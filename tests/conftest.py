@@ -11,12 +11,14 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
+from codegen import sympy_speedups
 from codegen.joint_terms import with_joint_terms
 from codegen.kane import derive
 from codegen.loaders import load_robot, shipped_robots
 from codegen.model import DynamicsModel
 
 SHIPPED = shipped_robots()
+sympy_speedups.install()   # the suite derives models directly, outside generate
 
 
 @functools.cache

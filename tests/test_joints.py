@@ -108,8 +108,8 @@ def geometry(rng: np.random.Generator) -> tuple[sp.ImmutableMatrix, sp.Immutable
 
 def pose(kind, screw, theta: sp.Expr) -> sp.Matrix:
     """e^{ξ̂θ} of ``kind`` as a 4×4 SymPy matrix of θ."""
-    s, c = (sp.sin(theta), sp.cos(theta)) if kind.trigonometric else (None, None)
-    rot, pos = kind.exponential(screw, theta, s, c)
+    trig = (sp.sin(theta), sp.cos(theta)) if kind.trigonometric else None
+    rot, pos = kind.exponential(screw, (theta,), trig)
     return sp.Matrix(sp.BlockMatrix([[rot, pos], [sp.zeros(1, 3), sp.eye(1)]]))
 
 

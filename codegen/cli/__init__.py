@@ -44,6 +44,9 @@ from codegen.cli.values import CommandGroup  # noqa: E402
 @click.group(cls=CommandGroup)
 def main() -> None:
     """Symbolic code generation of robot dynamics (POE + Kane) and sliding-mode control."""
+    from codegen import sympy_speedups
+
+    sympy_speedups.install()   # the command's process is kanegen's own: for all of it
 
 
 for command in (generation.derive, generation.generate, bench.bench, paper.paper,

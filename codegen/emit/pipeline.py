@@ -25,7 +25,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from codegen import manifest
+from codegen import manifest, sympy_speedups
 from codegen.emit.c_backend import c_function, solve_size
 from codegen.emit.context import Context
 from codegen.emit.derivative_programs import derivative_programs
@@ -234,6 +234,7 @@ def render_casadi_extension(man: manifest.Manifest) -> tuple[str, str]:
         header=f"{man.robot}_casadi_adapter.h"))
 
 
+@sympy_speedups.installed()
 def generate(
     robot: Robot,
     out_dir: Path,
@@ -256,7 +257,8 @@ def generate(
     stage waits for it before the folder is swapped in. Its key must not depend on the
     folder's path or on the files written after the C (the extension's key hashes the
     headers its sources include): the caller's build of the final folder then finds it.
-    Any exception leaves a previous ``out_dir/<robot.name>/`` untouched.
+    Any exception leaves a previous ``out_dir/<robot.name>/`` untouched. SymPy's Float
+    has the speedups of :mod:`codegen.sympy_speedups` for the time of the call.
     """
     folder = package_folder(out_dir, robot.name)
     report = Report(robot.name, folder)

@@ -63,7 +63,11 @@ def _dumps(obj: object) -> bytes:
 
 def serve(source: BinaryIO, sink: BinaryIO) -> None:
     """The worker's side: read ``(fn, args)``, write ``("value", fn(*args))`` or
-    ``("error", exception)`` (an exception that does not pickle as a RuntimeError)."""
+    ``("error", exception)`` (an exception that does not pickle as a RuntimeError).
+    The worker derives: it installs :mod:`codegen.sympy_speedups` for its whole life."""
+    from codegen import sympy_speedups
+
+    sympy_speedups.install()
     fn, args = pickle.load(source)
     try:
         message = ("value", fn(*args))

@@ -13,6 +13,7 @@ type with a name (tests/test_joints.py checks the source).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 
 import numpy as np
 import sympy as sp
@@ -74,10 +75,11 @@ class JointKind(ABC):
         ``axis`` and ``point``; for nv = 1 the joint's screw ξ."""
 
     @abstractmethod
-    def exponential(self, screw: Matrix, theta: sp.Expr, s: sp.Expr | None,
-                    c: sp.Expr | None) -> Pose:
-        """e^{ξ̂θ} as (R, p), eq. (5); ``s``, ``c`` stand for sin θ and cos θ when the
-        kind is ``trigonometric`` (None otherwise)."""
+    def exponential(self, screw: Matrix, q: Sequence[sp.Expr],
+                    trig: tuple[sp.Expr, sp.Expr] | None = None) -> Pose:
+        """The joint's displacement at its configuration ``q`` (``nq`` coordinates) as
+        (R, p): e^{ξ̂θ}, eq. (5), for q = (θ,); ``trig`` = (sin θ, cos θ) (as symbols) when
+        the kind is ``trigonometric``, None otherwise."""
 
     @abstractmethod
     def description_geometry(self, screw: np.ndarray) -> dict[str, np.ndarray]:

@@ -6,6 +6,8 @@ is ξ = [0; d], nq = nv = 1, and the joint's frame stays at its parent's origin.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import sympy as sp
 
@@ -25,9 +27,10 @@ class Prismatic(JointKind):
     def motion_subspace(self, axis: Matrix, point: Matrix | None) -> Matrix:
         return Matrix.vstack(sp.zeros(3, 1), axis)
 
-    def exponential(self, screw: Matrix, theta: sp.Expr, s: sp.Expr | None,
-                    c: sp.Expr | None) -> Pose:
-        """ω = 0: R = 1, p = v θ."""
+    def exponential(self, screw: Matrix, q: Sequence[sp.Expr],
+                    trig: tuple[sp.Expr, sp.Expr] | None = None) -> Pose:
+        """ω = 0: R = 1, p = v θ for q = (θ,)."""
+        (theta,) = q
         return Matrix(sp.eye(3)), Matrix(screw[3:, 0] * theta)
 
     def description_geometry(self, screw: np.ndarray) -> dict[str, np.ndarray]:

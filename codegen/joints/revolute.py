@@ -6,6 +6,8 @@ twist is ξ = [ω; −ω × p], nq = nv = 1.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import sympy as sp
 
@@ -27,9 +29,12 @@ class Revolute(JointKind):
         assert point is not None
         return Matrix.vstack(axis, -axis.cross(point))
 
-    def exponential(self, screw: Matrix, theta: sp.Expr, s: sp.Expr | None,
-                    c: sp.Expr | None) -> Pose:
-        """|ω| = 1: R = 1 + ω̂ s + ω̂²(1 − c), p = (1 − R)(ω × v) + ω ωᵀ v θ."""
+    def exponential(self, screw: Matrix, q: Sequence[sp.Expr],
+                    trig: tuple[sp.Expr, sp.Expr] | None = None) -> Pose:
+        """|ω| = 1: R = 1 + ω̂ s + ω̂²(1 − c), p = (1 − R)(ω × v) + ω ωᵀ v θ, with
+        (s, c) = ``trig``, sin θ and cos θ."""
+        assert trig is not None
+        (theta,), (s, c) = q, trig
         w, v = screw[:3, 0], screw[3:, 0]
         wh = hat(w)
         rot = (sp.eye(3) + wh * s + wh * wh * (1 - c)).applyfunc(sp.expand)
