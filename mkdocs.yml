@@ -83,6 +83,7 @@ nav:
       - Source layout: guide/layout.md
       - What the tests check: guide/testing.md
   - Extending kanegen:
+      - Add a joint type: recipes/add-a-joint-type.md
       - Add a generated function: recipes/add-a-function.md
   - API reference:
       - codegen.robot: api/robot.md
