@@ -39,17 +39,9 @@ class ManifestError(ValueError):
 
 
 #: Translation units the C extension's SIMD variants are split into (``<robot>_simd_<k>.c``,
-#: balanced by operations): compiled in parallel with ``<robot>.c`` and the wrappers.
+#: balanced by operations): compiled in parallel with ``<robot>.c`` and the wrappers. The
+#: files and extensions of each backend: :mod:`codegen.emit.backends`.
 SIMD_PARTS = 3
-
-
-@dataclass(frozen=True)
-class Extension:
-    """A CPython extension of a package: its module name and the package files it
-    compiles (all rendered at generation time; the folder is the include path)."""
-
-    module: str
-    sources: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -210,17 +202,6 @@ class Manifest:
                 return f
         raise KeyError(f"{self.robot} has no generated function {name!r}; "
                        f"known: {', '.join(self.function_names)}")
-
-    def extension(self, backend: str = "c") -> Extension:
-        """The extension of ``backend``: ``"c"`` (kanegen's C) or ``"casadi"`` (CasADi's C)."""
-        robot = self.robot
-        if backend == "c":
-            return Extension(f"_{robot}_c", (f"{robot}_python.c", f"{robot}.c", *(
-                f"{robot}_simd_{k}.c" for k in range(SIMD_PARTS))))
-        if backend == "casadi":
-            return Extension(f"_{robot}_casadi", (f"{robot}_casadi_python.c", f"{robot}_casadi.c",
-                                                  f"{robot}_casadi_adapter.c"))
-        raise KeyError(f"no extension backend {backend!r}; known: c, casadi")
 
     @property
     def simulation_sources(self) -> tuple[str, ...]:

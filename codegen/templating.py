@@ -1,29 +1,74 @@
-"""The one Jinja environment of every template in ``templates/``, and the fixed C files.
+"""The one Jinja environment of every template in ``templates/``, and the runtime files.
 
 Strict (undefined names are errors), no HTML escaping, whitespace-controlled so the
 rendered sources are tidy and byte-deterministic. Every template gets the escaping
 filters of :mod:`codegen.escape` (``pydoc``, ``pystr``, ``ccomment``, ``cstr``,
 ``json``, ``md``) and ``pyfloat``, ``pytuple`` and ``csignature``.
 
-Templates are rendered at generation time only (and by the bench harnesses): a
-generated package carries its rendered sources and copies of :data:`FIXED_C`, so
-importing it needs neither Jinja nor this folder.
+Templates are rendered at generation time only: a generated package carries its
+rendered sources and copies of the plain runtime files of ``templates/runtime/``
+(:data:`RUNTIME`), so importing it needs neither Jinja nor this folder.
 """
 
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import jinja2
 
 from codegen.escape import FILTERS
-from codegen.manifest import Function
+from codegen.manifest import Function, Manifest
 from codegen.paths import TEMPLATES
 
-#: Plain C files of ``templates/c/`` copied unchanged into every generated package.
-FIXED_C = ("kg_common.h", "kg_sincos.h", "kg_tanh.h", "kg_extension.h", "kg_simd.h",
-           "kg_simulate_batch.h")
+if TYPE_CHECKING:
+    from codegen.emit.program import Program
+
+#: The folder of the plain runtime files (C headers, Python) that packages carry.
+RUNTIME_FOLDER = TEMPLATES / "runtime"
+
+
+@dataclass(frozen=True)
+class RuntimeFile:
+    """A plain file of ``templates/runtime/`` copied unchanged into a package.
+
+    Attributes
+    ----------
+    name
+        Its name, in ``templates/runtime/`` and in the package.
+    backends
+        The backends that write it (the first one written wins; the bytes are the same).
+    when
+        ``when(manifest, programs)``: whether the package needs it (None: always).
+    why
+        What it holds, or why the condition.
+    """
+
+    name: str
+    backends: tuple[str, ...]
+    why: str
+    when: Callable[[Manifest, Sequence[Program]], bool] | None = None
+
+
+#: Which runtime file goes into which backend's files, and when: the one table.
+RUNTIME: tuple[RuntimeFile, ...] = (
+    RuntimeFile("kg_common.h", ("c", "casadi"), "portability macros (KG_RESTRICT, extern C)"),
+    RuntimeFile("kg_sincos.h", ("c",), "the branch-free sine and cosine"),
+    RuntimeFile("kg_tanh.h", ("c",), "the branch-free tanh (smooth friction)"),
+    RuntimeFile("kg_extension.h", ("c",), "the CPython extensions' argument checks, dispatch"),
+    RuntimeFile("kg_simd.h", ("c",), "the W-lane vector type of the SIMD variants"),
+    RuntimeFile("kg_simulate_batch.h", ("c",), "the batched simulation loops"),
+    RuntimeFile("kg_outputs.h", ("c",), "a function with several outputs (derivatives)",
+                lambda man, programs: any(p.more_outputs for p in programs)),
+    RuntimeFile("kg_solve.h", ("c",), "an LDLᵀ solve epilogue (Solve)",
+                lambda man, programs: any(p.solves for p in programs)),
+    RuntimeFile("kg_rk4.h", ("c",), "the RK4 composition of forward_dynamics_derivatives",
+                lambda man, programs: "forward_dynamics_derivatives" in man.function_names),
+    RuntimeFile("kg_numpy.py", ("numpy",), "the numpy module's argument checks"),
+)
 
 
 def c_signature(f: Function) -> str:
@@ -66,8 +111,16 @@ def render(template: str, spec: object, folder: Path = TEMPLATES) -> str:
     return environment(folder).get_template(template).render(spec=spec)
 
 
-def fixed_c(name: str) -> str:
-    """The text of the plain C file ``templates/c/<name>`` (one of :data:`FIXED_C`)."""
-    if name not in FIXED_C:
-        raise KeyError(f"{name!r} is not a fixed C file; known: {', '.join(FIXED_C)}")
-    return (TEMPLATES / "c" / name).read_text(encoding="utf-8")
+def runtime_text(name: str) -> str:
+    """The text of the runtime file ``templates/runtime/<name>`` (one of :data:`RUNTIME`)."""
+    known = [f.name for f in RUNTIME]
+    if name not in known:
+        raise KeyError(f"{name!r} is not a runtime file; known: {', '.join(known)}")
+    return (RUNTIME_FOLDER / name).read_text(encoding="utf-8")
+
+
+def runtime_files(backend: str, manifest: Manifest, programs: Sequence[Program]
+                  ) -> dict[str, str]:
+    """The runtime files ``backend`` writes into a package (:data:`RUNTIME`), by name."""
+    return {f.name: runtime_text(f.name) for f in RUNTIME if backend in f.backends
+            and (f.when is None or f.when(manifest, programs))}

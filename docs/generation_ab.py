@@ -31,7 +31,7 @@ from pathlib import Path
 time.perf_counter = time.process_time
 from codegen.loaders import load_robot
 from codegen.emit.pipeline import generate
-rep = generate(load_robot(sys.argv[1]), Path(tempfile.mkdtemp()), casadi=True)
+rep = generate(load_robot(sys.argv[1]), Path(tempfile.mkdtemp()), backends=("casadi",))
 print(" ".join(f"{k} {v:.2f}" for k, v in rep.seconds.items()),
       f"total {sum(rep.seconds.values()):.2f}")
 '''

@@ -66,7 +66,7 @@ def solve(build: str = "generated", robot: str = "panda", intervals: int = 50,
     man = package.PACKAGE.manifest
     n = man.dof
     p = list(man.param_defaults)
-    functions = package.PACKAGE.casadi_functions()
+    functions = package.PACKAGE.casadi_functions
     dt = horizon / intervals
     if build == "generated":
         step = rk4.casadi_rk4_step(rk4.with_generated_jacobian(functions), n, p)

@@ -53,8 +53,8 @@ def states(name: str, count: int, seed: int = 7) -> list[dict]:
 def backends(name: str) -> dict:
     """Each backend as f(function, args, p) -> array."""
     pkg = package(name)
-    casadi_functions = pkg.PACKAGE.casadi_functions()
-    casadi_c = pkg.PACKAGE.casadi_c()
+    casadi_functions = pkg.PACKAGE.casadi_functions
+    casadi_c = pkg.PACKAGE.casadi_c
     n = pkg.DOF
 
     def via_casadi(fn, args, p):

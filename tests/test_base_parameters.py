@@ -104,7 +104,7 @@ def test_known_counts_and_regrouping():
 
 
 def test_generated_base_functions_follow_runtime_geometry(tmp_path, rng):
-    generate(load_robot("planar2"), tmp_path, casadi=False)
+    generate(load_robot("planar2"), tmp_path, backends=())
     package = import_generated(tmp_path, "planar2")
     q, qd, qdd = rng.uniform(-2, 2, size=(3, 5, 2))
     for l1 in (0.55, 0.8):

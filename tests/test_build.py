@@ -1,5 +1,5 @@
 """Tests of sim/build/ and of the extension (templates/c/extension.c.j2 over the plain
-templates/c/kg_extension.h) on a hand-written toy (the cache's hostile cases are in
+templates/runtime/kg_extension.h) on a hand-written toy (the cache's hostile cases are in
 tests/test_build_cache.py)."""
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from codegen.emit.context import Context
 from codegen.manifest import Argument, Function, Manifest, ManifestError, Parameter
-from codegen.templating import fixed_c, render
+from codegen.templating import render, runtime_text
 from sim import build
 from sim.build import (
     CompilationFailed,
@@ -133,7 +133,7 @@ def write_toy(directory: Path, scale: float = 0.0) -> Path:
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "toy.h").write_text(TOY_H)
     (directory / "toy.c").write_text(toy_c(scale))
-    (directory / "kg_extension.h").write_text(fixed_c("kg_extension.h"))  # as in a package
+    (directory / "kg_extension.h").write_text(runtime_text("kg_extension.h"))  # as in a package
     return directory
 
 
@@ -512,7 +512,7 @@ def test_manifest_round_trips_through_json():
 def test_extension_source_compiles_without_warnings(toy_dir, tmp_path, params):
     ext_c = tmp_path / "ext.c"
     ext_c.write_text(render_extension(toy_spec(params), "_toy_strict"))
-    (tmp_path / "kg_extension.h").write_text(fixed_c("kg_extension.h"))
+    (tmp_path / "kg_extension.h").write_text(runtime_text("kg_extension.h"))
     compile_shared(
         [ext_c],
         tmp_path / "ext.so",

@@ -1,4 +1,4 @@
-"""Tests of codegen/emit/casadi_backend.py: SymPy → SX, serialized Functions, CasADi C."""
+"""Tests of codegen/emit/backends/casadi/: SymPy → SX, serialized Functions, CasADi C."""
 
 from __future__ import annotations
 
@@ -17,11 +17,11 @@ import sympy as sp
 from conftest import default_params, evaluate, evaluator_of, model_of
 from tolerances import assert_close
 
-from codegen.emit.casadi_backend import (
+from codegen.emit.backends.casadi.generator import write_casadi
+from codegen.emit.backends.casadi.sx import (
     CasadiConversionError,
     casadi_operations,
     to_casadi,
-    write_casadi,
 )
 from codegen.emit.functions import FUNCTION_NAMES, dynamics_programs
 from codegen.emit.pipeline import package_manifest
@@ -204,7 +204,7 @@ def test_files_are_deterministic(robot, folders, tmp_path):
 
 GENERATE = """
 import sys
-from codegen.emit.casadi_backend import write_casadi
+from codegen.emit.backends.casadi.generator import write_casadi
 from codegen.emit.functions import dynamics_programs
 from codegen.emit.pipeline import package_manifest
 from codegen.kane import derive

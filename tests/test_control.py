@@ -15,15 +15,15 @@ from conftest import default_params, model_of
 from tolerances import assert_close
 
 from codegen.control import GainSymbols, control_law
-from codegen.emit.c_backend import c_function
-from codegen.emit.casadi_backend import to_casadi
+from codegen.emit.backends.c.printer import c_function
+from codegen.emit.backends.casadi.sx import to_casadi
 from codegen.emit.context import c_signature
 from codegen.emit.functions import control_programs
 from codegen.emit.pipeline import function_signature, programs_of
 from codegen.emit.program import Program
 from codegen.gains import PAPER_GAINS, PROGRAMS, Gains, gains_size
 from codegen.loaders import load_robot
-from codegen.templating import fixed_c
+from codegen.templating import runtime_text
 from sim import numeric
 
 ROBOT = "planar2"
@@ -265,7 +265,7 @@ def test_sliding_rate_by_finite_differences(law, switching, rng):
 
 
 def _c_source(programs_: list[Program]) -> str:
-    parts = [fixed_c("kg_common.h"), fixed_c("kg_sincos.h")]
+    parts = [runtime_text("kg_common.h"), runtime_text("kg_sincos.h")]
     for program in programs_:
         f = c_function(function_signature(ROBOT, program), program)
         body = "\n".join(f"    {line}" for line in (*f.unpack, *f.body, *f.store))

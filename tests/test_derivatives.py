@@ -37,15 +37,15 @@ def close(ours, ref, rtol, what):
 
 
 #: robots generated here with derivatives (name -> with CasADi); panda ships with them
-GENERATED_HERE = {"planar2": True, "puma560_friction": False}
+GENERATED_HERE = {"planar2": ("casadi",), "puma560_friction": ()}
 WITH_DERIVATIVES = ["panda", *GENERATED_HERE]
 
 
 @pytest.fixture(scope="module")
 def derivative_root(tmp_path_factory):
     root = tmp_path_factory.mktemp("derivatives")
-    for name, casadi in GENERATED_HERE.items():
-        generate_into(root, name, casadi=casadi, derivatives=True)
+    for name, backends in GENERATED_HERE.items():
+        generate_into(root, name, backends=backends, derivatives=True)
     return root
 
 
@@ -266,7 +266,7 @@ def test_casadi_functions_carry_the_generated_jacobian(rng, package):
     import casadi
 
     pkg = package("planar2")
-    fns = pkg.PACKAGE.casadi_functions()
+    fns = pkg.PACKAGE.casadi_functions
     p = list(pkg.PACKAGE.manifest.param_defaults)
     x = casadi.MX.sym("x", 4)
     u = casadi.MX.sym("u", 2)

@@ -238,10 +238,10 @@ def test_generated_package_frame_functions_agree_with_pinocchio(tmp_path, rng):
     path = tmp_path / "planar2_frame.toml"
     path.write_text(text + PLANAR2_FRAME)
     robot = load_robot(path)
-    generate(robot, tmp_path / "out", casadi=True)
+    generate(robot, tmp_path / "out", backends=("casadi",))
     pkg = import_generated(tmp_path / "out", "planar2_frame")
     model, ids = with_pinocchio_frames(robot)
-    casadi_vm = pkg.PACKAGE.casadi_functions()
+    casadi_vm = pkg.PACKAGE.casadi_functions
     man = pkg.PACKAGE.manifest
     for _ in range(2):
         q, qd = rng.uniform(-np.pi, np.pi, size=(2, robot.dof))

@@ -384,7 +384,7 @@ def planar2f(tmp_path_factory):
 
 
 def backends_of(pkg) -> dict:
-    casadi_functions = pkg.PACKAGE.casadi_functions()
+    casadi_functions = pkg.PACKAGE.casadi_functions
 
     def via_casadi(fn, *args, p):
         out = np.array(casadi_functions[fn](*args, p), dtype=float)
@@ -394,7 +394,7 @@ def backends_of(pkg) -> dict:
         "c": lambda fn, *args, p: getattr(pkg, fn)(*args, p=p),
         "numpy": lambda fn, *args, p: getattr(pkg.PACKAGE.numpy, fn)(*args, p=p),
         "casadi": via_casadi,
-        "casadi-c": lambda fn, *args, p: getattr(pkg.PACKAGE.casadi_c(), fn)(*args, p=p),
+        "casadi-c": lambda fn, *args, p: getattr(pkg.PACKAGE.casadi_c, fn)(*args, p=p),
     }
 
 

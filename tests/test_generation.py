@@ -57,7 +57,7 @@ def test_output_is_identical_whatever_the_hash_seed(fresh, tmp_path):
 
 
 def test_interrupted_generation_leaves_previous_folder_intact(tmp_path, monkeypatch):
-    generate_into(tmp_path, "planar2", casadi=False)
+    generate_into(tmp_path, "planar2", backends=())
     before = folder_bytes(tmp_path / "planar2")
 
     def explode(*args, **kwargs):
@@ -76,7 +76,7 @@ def test_interrupted_emission_midway_leaves_previous_folder_intact(tmp_path, mon
     """An error after some files are already written (here: in the CasADi stage)."""
     generate_into(tmp_path, "planar2")
     before = folder_bytes(tmp_path / "planar2")
-    import codegen.emit.casadi_backend as casadi_backend
+    import codegen.emit.backends.casadi.generator as casadi_backend
 
     def explode(*args, **kwargs):
         raise RuntimeError("injected")
@@ -93,10 +93,10 @@ def test_the_build_runs_while_casadi_prints_and_is_found_after_the_swap(tmp_path
     (before the CasADi stage), waits for it before the swap, and the build of the
     written folder then takes it from the cache (its key: the included headers only)."""
     from sim import build
-    from sim.loader import compile_folder, read_manifest
+    from sim.loader import compile_folder, imported_extension, read_manifest
 
     monkeypatch.setenv(build.CACHE_ENV, str(tmp_path / "cache"))
-    import codegen.emit.casadi_backend as casadi_backend
+    import codegen.emit.backends.casadi.generator as casadi_backend
 
     seen: dict = {}
     started, casadi_began = threading.Event(), threading.Event()
@@ -112,7 +112,7 @@ def test_the_build_runs_while_casadi_prints_and_is_found_after_the_swap(tmp_path
         started.set()
         seen["overlapped"] = casadi_began.wait(60)
         seen["C written"] = all((folder / s).is_file()
-                                for s in read_manifest(folder).extension("c").sources)
+                                for s in imported_extension(read_manifest(folder)).sources)
         compile_folder(folder)
         seen["folder still there"] = folder.is_dir()
 
@@ -121,7 +121,7 @@ def test_the_build_runs_while_casadi_prints_and_is_found_after_the_swap(tmp_path
     assert seen["C written"] and seen["overlapped"] and seen["folder still there"]
     assert seen["casadi started"] == seen["building"] != report.folder   # the staging
     assert "compile" in report.seconds
-    extension = read_manifest(report.folder).extension("c")
+    extension = imported_extension(read_manifest(report.folder))
     artefact = build.ensure_built(report.folder, extension.module, extension.sources)
     assert not artefact.compiled   # the build of the staging folder, from the cache
 
@@ -153,7 +153,7 @@ def test_stale_folder_is_detected(tmp_path):
     spec.parent.mkdir()
     spec.write_text((REPO / "codegen/robots/planar2.toml").read_text().replace(
         'name = "planar2"', 'name = "tiny"'))
-    generate_module(load_robot(spec), tmp_path / "pkgs", casadi=False)
+    generate_module(load_robot(spec), tmp_path / "pkgs", backends=())
     module = import_generated(tmp_path / "pkgs", "tiny")
     assert module.DOF == 2
     spec.write_text(spec.read_text().replace("value = 60.0", "value = 61.0"))
@@ -164,7 +164,7 @@ def test_stale_folder_is_detected(tmp_path):
 def test_a_folder_of_another_layout_is_stale_not_a_traceback(tmp_path):
     """A folder written by a kanegen whose extension had other C files (one SIMD unit
     fewer, say) is reported as stale in one line, not a FileNotFoundError."""
-    generate_module(load_robot("planar2"), tmp_path / "pkgs", casadi=False)
+    generate_module(load_robot("planar2"), tmp_path / "pkgs", backends=())
     (tmp_path / "pkgs" / "planar2" / "planar2_simd_1.c").unlink()
     with pytest.raises(StaleGenerationError, match=r"another kanegen version \(no "
                                                    r"planar2_simd_1\.c\); run `kanegen"):
@@ -183,7 +183,7 @@ def test_a_changed_urdf_under_a_urdf_based_toml_is_detected(tmp_path):
       <axis xyz="0 0 1"/><dynamics damping="0.5"/></joint></robot>""")
     spec = tmp_path / "specs" / "arm.toml"
     spec.write_text('name = "arm"\nurdf = "arm.urdf"\n')
-    generate_module(load_robot(spec), tmp_path / "pkgs", casadi=False)
+    generate_module(load_robot(spec), tmp_path / "pkgs", backends=())
     written = json.loads((tmp_path / "pkgs" / "arm" / "manifest.json").read_text())
     assert written["depends"] == [str(urdf.resolve())]
     assert import_generated(tmp_path / "pkgs", "arm").DOF == 1
@@ -193,7 +193,7 @@ def test_a_changed_urdf_under_a_urdf_based_toml_is_detected(tmp_path):
 
 
 def test_without_a_compiler_the_numpy_module_is_used_with_one_warning(tmp_path):
-    generate_module(load_robot("planar2"), tmp_path / "pkgs", casadi=False)
+    generate_module(load_robot("planar2"), tmp_path / "pkgs", backends=())
     script = """
 import sys, warnings
 import numpy as np

@@ -77,7 +77,7 @@ def test_consistent_estimate_has_every_pseudo_inertia_psd(run):
 def test_identified_description_regenerates_and_predicts_as_well(run):
     outputs, model = run["outputs"], run["model"]
     identified = load_robot(str(outputs.description))
-    report = generate(identified, run["folder"] / "pkg", casadi=False)
+    report = generate(identified, run["folder"] / "pkg", backends=())
     package = import_generated(report.folder.parent, identified.name)
     q, qd, qdd, tau = run["held"]
     regenerated = package.inverse_dynamics(q, qd, qdd)

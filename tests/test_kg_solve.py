@@ -1,4 +1,4 @@
-"""templates/c/kg_solve.h (the Solve epilogue's C kernel) against numpy.linalg.solve.
+"""templates/runtime/kg_solve.h (the Solve epilogue's C kernel) against numpy.linalg.solve.
 
 X_t = scale · (L D Lᵀ)⁻¹ B_t for several n (1, 3, 7, 8, 9, 17), column counts m below,
 at and above a vector (1, 5, 7, 9) and one or three targets, compiled strict C99 with the
@@ -16,7 +16,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from codegen.templating import TEMPLATES
+from codegen.templating import RUNTIME_FOLDER
 
 CASES = [(1, 1, 1), (3, 3, 3), (7, 7, 3), (7, 5, 1), (8, 8, 2), (9, 9, 3), (9, 1, 2),
          (17, 17, 1)]
@@ -64,7 +64,7 @@ def library(request, compiler, tmp_path_factory):
     lib = folder / "solve.so"
     subprocess.run([compiler, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O2",
                     "-march=native", "-fPIC", "-shared", *VARIANTS[request.param],
-                    f"-I{TEMPLATES / 'c'}", str(folder / "solve.c"), "-o", str(lib)],
+                    f"-I{RUNTIME_FOLDER}", str(folder / "solve.c"), "-o", str(lib)],
                    check=True, capture_output=True)
     return request.param, ctypes.CDLL(str(lib))
 
@@ -115,5 +115,5 @@ def test_header_compiles_as_cpp(tmp_path):
     (tmp_path / "solve.cpp").write_text(_source(), encoding="utf-8")
     for flags in ([], ["-DKG_SIMD=0"]):
         subprocess.run([cxx, "-std=c++11", "-Wall", "-Wextra", "-Werror", "-march=native",
-                        "-fsyntax-only", *flags, f"-I{TEMPLATES / 'c'}",
+                        "-fsyntax-only", *flags, f"-I{RUNTIME_FOLDER}",
                         str(tmp_path / "solve.cpp")], check=True, capture_output=True)

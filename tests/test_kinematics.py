@@ -190,7 +190,7 @@ def test_generated_backends_agree_with_pinocchio(name, rng):
         model, frame_id = urdf_model(name)
     else:
         model, frame_id = pinocchio_tool_model(robot)
-    casadi_vm, casadi_c = pkg.PACKAGE.casadi_functions(), pkg.PACKAGE.casadi_c()
+    casadi_vm, casadi_c = pkg.PACKAGE.casadi_functions, pkg.PACKAGE.casadi_c
     man = pkg.PACKAGE.manifest
     qs, qds = rng.uniform(-np.pi, np.pi, size=(2, 3, robot.dof))
     for k in range(3):

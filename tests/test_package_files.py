@@ -176,7 +176,7 @@ def test_plain_extension_runtime_builds_on_its_own(tmp_path):
         build.compiler_command()
     except build.CompilerUnavailable as exc:
         pytest.skip(str(exc))
-    shutil.copy(REPO / "templates" / "c" / "kg_extension.h", tmp_path)
+    shutil.copy(REPO / "templates" / "runtime" / "kg_extension.h", tmp_path)
     (tmp_path / "handwritten.c").write_text(HANDWRITTEN)
     module = build.build_extension(tmp_path, "_handwritten", ["handwritten.c"],
                                    cache_dir=tmp_path / "cache",

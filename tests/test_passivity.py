@@ -31,7 +31,7 @@ def functions(name: str, backend: str):
     pkg = importlib.import_module(f"generated.{name}")
     module = {"c": pkg, "numpy": pkg.PACKAGE.numpy, "casadi-c": None}[backend]
     if module is None:
-        module = pkg.PACKAGE.casadi_c()
+        module = pkg.PACKAGE.casadi_c
     return (lambda fn, *args, **kw: np.asarray(getattr(module, fn)(*args, **kw), dtype=float),
             pkg)
 

@@ -53,7 +53,7 @@ def test_straight_line_printer_c_text():
 def test_simd_printer_reusing_the_scalar_text_prints_what_it_prints_alone(expr):
     """The SIMD printer takes the scalar C's text of call-free subtrees only: sign,
     fabs, sqrt and sin keep their vector calls (the scalar ``sign`` has no call)."""
-    from codegen.emit.simd_backend import SimdPrinter
+    from codegen.emit.backends.c.simd import SimdPrinter
 
     def simd(reuse=None):
         return StraightLinePrinter(SimdPrinter(), c_trig=True, trig=("kg_vsin", "kg_vcos"),

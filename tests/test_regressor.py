@@ -120,10 +120,10 @@ def test_generated_backends(packages, name, rng):
     nominal = package.standard_parameters()
     assert_close(nominal, pi, 1e-14, "standard_parameters")
     backends = {"c": package.regressor, "numpy": package.PACKAGE.numpy.regressor,
-                "casadi_c": package.PACKAGE.casadi_c().regressor}
+                "casadi_c": package.PACKAGE.casadi_c.regressor}
     for backend, f in backends.items():
         assert_close(f(q, qd, qdd), expected, 1e-12, backend)
-    fn = package.PACKAGE.casadi_functions()["regressor"]
+    fn = package.PACKAGE.casadi_functions["regressor"]
     p = [x.value for x in robot.runtime_parameters]
     args = (q[0], qd[0], qdd[0], *([p] if p else []))
     assert_close(np.array(fn(*args)).reshape(n, -1), expected[0], 1e-12, "casadi")

@@ -20,7 +20,7 @@ from conftest import SHIPPED
 
 from sim import build
 from sim.build.key import cpuinfo
-from sim.loader import build_backend, read_manifest
+from sim.loader import build_extension, imported_extension, read_manifest
 
 RTOL = 1e-13
 
@@ -49,7 +49,7 @@ def scalar_module(name: str):
     folder = package.PACKAGE.folder
     with pytest.MonkeyPatch.context() as env:
         env.setenv(build.SIMD_ENV, "0")
-        return build_backend(folder, read_manifest(folder))
+        return build_extension(folder, imported_extension(read_manifest(folder)))
 
 
 def random_inputs(manifest, f, n: int, rng: np.random.Generator) -> list[np.ndarray]:
@@ -186,7 +186,7 @@ def test_threads_keyword_is_checked():
 def test_simd_switch_is_part_of_the_build_key(monkeypatch):
     folder = importlib.import_module("generated.planar2").PACKAGE.folder
     manifest = read_manifest(folder)
-    ext = manifest.extension("c")
+    ext = imported_extension(manifest)
     vector = build.ensure_built(folder, ext.module, ext.sources)
     monkeypatch.setenv(build.SIMD_ENV, "0")
     scalar = build.ensure_built(folder, ext.module, ext.sources)

@@ -1,6 +1,6 @@
 """The branch-free ``kg_sincos`` of the generated C against libm (through numpy).
 
-The plain header ``templates/c/kg_sincos.h`` (copied into every package), compiled on
+The plain header ``templates/runtime/kg_sincos.h`` (copied into every package), compiled on
 its own as the generated code is (``sim.build.OPT_FLAGS``) and called through ctypes
 on arrays: the absolute error bound its comment states, over the reduction's range,
 near every multiple of π/2 up to a few thousand, and the hand-over to libm beyond.
@@ -13,7 +13,7 @@ import ctypes
 import numpy as np
 import pytest
 
-from codegen.templating import TEMPLATES
+from codegen.templating import RUNTIME_FOLDER
 from sim import build
 
 BOUND = 2.3e-16          # the documented absolute error, about 1 ulp of 1
@@ -56,7 +56,7 @@ def kernel(tmp_path_factory):
     source = folder / "sincos.c"
     source.write_text(WRAPPER)
     library = build.compile_shared([source], folder / "libsincos.so", cc=cc,
-                                   include_dirs=[TEMPLATES / "c"], extra_flags=["-lm"])
+                                   include_dirs=[RUNTIME_FOLDER], extra_flags=["-lm"])
     lib = ctypes.CDLL(str(library))
     double_p = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
     for name in ("sincos_array", "sin_cos_array", "sincos_n_array"):

@@ -1,6 +1,6 @@
 """The branch-free ``kg_tanh`` of the generated C against libm and high precision.
 
-The plain header ``templates/c/kg_tanh.h`` (copied into every package), compiled on its
+The plain header ``templates/runtime/kg_tanh.h`` (copied into every package), compiled on its
 own as the generated code is (``sim.build.OPT_FLAGS``) and called through ctypes on
 arrays: the error bound its comment states over millions of points (uniform over the
 whole reduction range, log-uniform magnitudes down to subnormals), against mpmath at
@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from codegen.emit.c_backend import C_PRINTER, statements
+from codegen.emit.backends.c.printer import C_PRINTER, statements
+from codegen.emit.backends.c.tanh_batch import SPREAD, STAGES, batch_tanh, interleave
 from codegen.emit.program import Argument, Program
-from codegen.emit.tanh_batch import SPREAD, STAGES, batch_tanh, interleave
-from codegen.templating import FIXED_C, TEMPLATES
+from codegen.templating import RUNTIME, RUNTIME_FOLDER
 from sim import build
 
 ULPS_VS_LIBM = 3.0         # libm's tanh is itself within about 1 ulp
@@ -86,7 +86,7 @@ def library(tmp_path_factory):
     source = folder / "tanh.c"
     source.write_text(WRAPPER)
     library = build.compile_shared([source], folder / "libtanh.so", cc=cc,
-                                   include_dirs=[TEMPLATES / "c"], extra_flags=["-lm"])
+                                   include_dirs=[RUNTIME_FOLDER], extra_flags=["-lm"])
     lib = ctypes.CDLL(str(library))
     double_p = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
     for name in VARIANTS:
@@ -160,8 +160,9 @@ def test_saturates_exactly_and_is_odd_and_monotone(kg_tanh, rng):
 
 
 def test_is_shipped_with_every_package_and_holds_no_state():
-    assert "kg_tanh.h" in FIXED_C
-    text = (TEMPLATES / "c" / "kg_tanh.h").read_text()
+    (entry,) = (f for f in RUNTIME if f.name == "kg_tanh.h")
+    assert entry.backends == ("c",) and entry.when is None   # every package's C
+    text = (RUNTIME_FOLDER / "kg_tanh.h").read_text()
     statics = [line for line in text.splitlines() if "static" in line
                and not line.startswith((" ", "/*"))]
     assert statics == ["static inline double kg_tanh(double x)"]
@@ -182,7 +183,7 @@ def test_vector_forms_equal_the_scalar(library, rng):
         assert np.mean(outputs[name] == outputs["tanh_array"]) > 0.99
 
 
-# -- the generated C's use: codegen.emit.tanh_batch ------------------------------------------
+# -- the generated C's use: codegen.emit.backends.c.tanh_batch ---------------------------------
 
 def _tanh_program():
     """A program with six input-only tanh (two 4-lane groups), one used by an assignment
@@ -237,7 +238,7 @@ def test_batched_tanh_compiles_to_the_values_of_tanh(tmp_path, rng, flags):
          *(f"out[{k}] = {C_PRINTER.doprint(e)};" for k, e in enumerate(program.output[1]))])
     (tmp_path / "f.c").write_text(source + "\n}\n")
     library = build.compile_shared([tmp_path / "f.c"], tmp_path / "libf.so", cc=cc,
-                                   include_dirs=[TEMPLATES / "c"],
+                                   include_dirs=[RUNTIME_FOLDER],
                                    extra_flags=["-pedantic", "-Werror", *flags, "-lm"])
     f = ctypes.CDLL(str(library)).f
     double_p = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")

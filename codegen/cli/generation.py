@@ -21,9 +21,10 @@ from codegen.cli.common import (
     robots_or_shipped,
 )
 from codegen.cli.values import writable_folder
+from codegen.emit import backends
 from codegen.kane import derive as derive_model
 
-STAGE_COLUMNS = ("derive", "cse", "emit", "casadi", "compile")
+STAGE_COLUMNS = ("derive", "cse", *dict.fromkeys(b.stage for b in backends.BACKENDS), "compile")
 OPS_HEADERS = {"mass_matrix": "M", "coriolis_matrix": "C", "gravity": "G",
                "nonlinear_effects": "h", "inverse_dynamics": "τ", "forward_dynamics": "q̈",
                "ntsm_torque": "NTSM", "fntsm_torque": "FNTSM", "friction_torque": "τ_f",
@@ -103,8 +104,14 @@ def _print_equations(robots: tuple[str, ...], names: tuple[str, ...], latex: boo
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               default=paths.default_output(), show_default=True, callback=writable_folder,
               help="Folder that receives <robot>/ [installed: the current folder].")
-@click.option("--casadi/--no-casadi", default=True, show_default=True,
-              help="Also write the CasADi Functions and CasADi's C.")
+@click.option("--backend", "backend_names", multiple=True, metavar="NAME",
+              type=click.Choice(backends.names()),
+              help="Write this backend (repeatable) [default: every default backend: "
+                   f"{', '.join(b.name for b in backends.BACKENDS if b.default)}; "
+                   f"always: {', '.join(b.name for b in backends.BACKENDS if b.required)}].")
+@click.option("--casadi/--no-casadi", default=None,
+              help="Add or leave out the casadi backend (the CasADi Functions and "
+                   "CasADi's C) [default: written].")
 @click.option("--compile/--no-compile", "compile_", default=True, show_default=True,
               help="Compile the C into the extension cache right away.")
 @click.option("--derivatives/--no-derivatives", default=None,
@@ -120,11 +127,12 @@ def _print_equations(robots: tuple[str, ...], names: tuple[str, ...], latex: boo
 @click.option("--frame", "frames", multiple=True, metavar="LINK",
               help="With --urdf: also generate forward_kinematics_LINK, jacobian_*_LINK and "
                    "jacobian_dot_qd_LINK for this link's URDF frame (repeatable).")
-def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: bool,
+def generate(robots: tuple[str, ...], out_dir: Path, backend_names: tuple[str, ...],
+             casadi: bool | None, compile_: bool,
              derivatives: bool | None, urdf_file: Path | None, tip: str | None,
              urdf_name: str | None, locked: tuple[str, ...], frames: tuple[str, ...]) -> None:
-    """Generate C, numpy and CasADi code for ROBOTS (shipped names, TOML or URDF paths;
-    default: all shipped, or only --urdf FILE) into OUT/<robot>/, atomically."""
+    """Generate C, numpy and CasADi code (the backends) for ROBOTS (shipped names, TOML or
+    URDF paths; default: all shipped, or only --urdf FILE) into OUT/<robot>/, atomically."""
     from codegen.emit import generate as generate_robot
     from sim.build import BuildError
     from sim.loader import compile_folder
@@ -132,6 +140,7 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
     if urdf_file is None and (tip or urdf_name or locked or frames):
         raise click.UsageError("--tip, --name, --lock and --frame need --urdf FILE "
                                "(for a TOML file, add [[frame]] tables to it)")
+    chosen = [b.name for b in backends.selection(backend_names or None, {"casadi": casadi})]
     if compile_:
         check_build_environment()
     table = Table(title=f"kanegen generate → {out_dir}: seconds per stage")
@@ -155,7 +164,7 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
             # compile_folder on the staging folder overlaps the numpy and CasADi stages;
             # on the written folder it then finds that build in the cache (or reports why
             # there is none: the compiler's message)
-            report = generate_robot(robot, out_dir, casadi=casadi,
+            report = generate_robot(robot, out_dir, backends=chosen,
                                     derivatives=with_derivatives, on_stage=on_stage,
                                     build=compile_folder if compile_ else None,
                                     parallel=True)

@@ -1,13 +1,13 @@
-"""``generate``: robot description → ``generated/<robot>/``, every backend at once.
+"""``generate``: robot description → ``generated/<robot>/``, every chosen backend at once.
 
-Stages (each timed): derive (SymPy Kane), cse (one pass per function), emit
-(the typed manifest, then from it the C, header, Python extension source, simulation
-kernel, numpy module, package, CMakeLists.txt, and copies of the fixed C), casadi
-(Functions, serialized and as C, and their extension source); then the folder is
+Stages (each timed): derive (SymPy Kane), cse (one pass per function), then the typed
+manifest and each backend of the registry (:mod:`codegen.emit.backends`) in its stage
+(emit: the C and the numpy module, each with its runtime files; casadi: the CasADi
+Functions, serialized and as C, and their extension source); then the folder is
 swapped in atomically. On two cores and more, ``parallel`` builds the regressor family
 (it needs the robot only) in a worker process during derive, and a caller's ``build``
-compiles the C on a thread from the moment it is written, overlapping the numpy module
-and the CasADi stage. The package is self-contained: importing it compiles its own
+compiles the C on a thread from the moment it is written, overlapping the other
+backends. The package is self-contained: importing it compiles its own
 files, with neither Jinja nor the templates. Output bytes depend only on the robot
 description and this generator: no timestamps, versions or hash-seed order (nor where
 the regressor family was built).
@@ -18,24 +18,23 @@ from __future__ import annotations
 import hashlib
 import threading
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import sympy as sp
 
 from codegen import manifest
-from codegen.emit.c_backend import c_function, solve_size
-from codegen.emit.context import Context
+from codegen.emit import backends as registry
+from codegen.emit.backends.protocol import Backend
 from codegen.emit.derivative_programs import derivative_programs
+from codegen.emit.emission import Emission
 from codegen.emit.functions import control_programs, dynamics_programs
 from codegen.emit.kinematics_programs import kinematics_programs
-from codegen.emit.numpy_backend import py_function
 from codegen.emit.passivity_programs import passivity_programs
 from codegen.emit.program import Argument, Program
 from codegen.emit.regressor_programs import regressor_programs
-from codegen.emit.simd_backend import simd_function
 from codegen.emit.worker import Pending, usable_cpus
 from codegen.emit.writer import atomic_folder, package_folder
 from codegen.joint_terms import with_joint_terms
@@ -43,7 +42,6 @@ from codegen.model import DynamicsModel
 from codegen.paths import project_relative
 from codegen.recursive import derive
 from codegen.robot import Robot
-from codegen.templating import FIXED_C, TEMPLATES, fixed_c, render
 
 STAGES = ("derive", "cse", "emit", "casadi")
 
@@ -140,105 +138,30 @@ def regressor_family(robot: Robot, parallel: bool) -> Pending[list[Program]]:
     return Pending(regressor_programs, robot, in_worker=in_worker)
 
 
-def simulation_laws(man: manifest.Manifest) -> dict[str, int]:
-    """The control laws the simulation kernel can run: law ``L`` for each generated
-    ``L_torque`` taking ``gains``, with the size of its gains (needs forward_dynamics)."""
-    if "forward_dynamics" not in man.function_names:
-        return {}
-    return {f.name.removesuffix("_torque"): f.input("gains").size for f in man.functions
-            if f.name.endswith("_torque") and "gains" in f.input_names}
-
-
-def render_python_files(programs: list[Program], man: manifest.Manifest) -> dict[str, str]:
-    """The package's Python side: the numpy module, ``__init__.py``, CMakeLists.txt."""
-    py_spec = Context(man, tuple(py_function(sig, prog)
-                                 for sig, prog in zip(man.functions, programs, strict=True)))
-    return {
-        f"{man.robot}_numpy.py": render("python/numpy_module.py.j2", py_spec),
-        "__init__.py": render("python/package.py.j2", py_spec),
-        "kg_numpy.py": (TEMPLATES / "python" / "kg_numpy.py").read_text(encoding="utf-8"),
-        "CMakeLists.txt": render("cmake/CMakeLists.txt.j2", Context(man)),
-    }
-
-
-def render_c_files(model: DynamicsModel, programs: list[Program], man: manifest.Manifest
-                   ) -> dict[str, str]:
-    """The package's C (the extension's sources and headers, the simulation kernel, the
-    fixed C) and its manifest: everything the C extension's build reads."""
-    robot = model.robot
-    name = robot.name
-    pairs = list(zip(man.functions, programs, strict=True))
-    c_spec = Context(man, tuple(c_function(sig, prog) for sig, prog in pairs),
-                     extra={"solve": max(solve_size(p) for p in programs)})
-    extension = man.extension("c")
-    simd = [(sig, prog) for sig, prog in pairs if not prog.more_outputs]  # several: scalar
-    parts = simd_parts(simd, manifest.SIMD_PARTS)
-    files = {
-        f"{name}.h": render("c/dynamics.h.j2", c_spec),
-        f"{name}.c": render("c/dynamics.c.j2", c_spec),
-        f"{name}_simd.h": render("c/simd.h.j2", Context(
-            man, tuple(simd_function(sig, prog) for sig, prog in simd),
-            extra={"parts": parts})),
-        **{f"{name}_simd_{k}.c": simd_part_source(name, k) for k in range(manifest.SIMD_PARTS)},
-        extension.sources[0]: render("c/extension.c.j2", Context(
-            man, module=extension.module, header=f"{name}.h",
-            extra={"simd_header": f"{name}_simd.h", "simd_parts": manifest.SIMD_PARTS})),
-        manifest.FILE_NAME: man.to_json(),
-        **{fixed: fixed_c(fixed) for fixed in FIXED_C},
-    }
-    if any(p.more_outputs for p in programs):   # several outputs (derivatives): the split
-        files["kg_outputs.h"] = (TEMPLATES / "c" / "kg_outputs.h").read_text(encoding="utf-8")
-    if any(p.solves for p in programs):   # LDLᵀ solve epilogues (Solve): the lanes kernel
-        files["kg_solve.h"] = (TEMPLATES / "c" / "kg_solve.h").read_text(encoding="utf-8")
-    if "forward_dynamics_derivatives" in man.function_names:   # the RK4 composition in C
-        files["kg_rk4.h"] = (TEMPLATES / "c" / "kg_rk4.h").read_text(encoding="utf-8")
-    laws = simulation_laws(man)
-    if laws:
-        gains = set(laws.values())
-        if len(gains) != 1:
-            raise ValueError(f"{name}: the control laws take gains of sizes {sorted(gains)}")
-        files[man.simulation_sources[0]] = render("c/simulate.c.j2", Context(
-            man, header=f"{name}.h", extra={"simd_header": f"{name}_simd.h",
-                "laws": list(laws), "gains_size": gains.pop(),
-                "joint_terms": robot.has_friction or robot.has_armature}))
-    return files
-
-
-def simd_parts(functions: list[tuple[manifest.Function, Program]], count: int
-               ) -> dict[str, int]:
-    """The part (``<robot>_simd_<k>.c``) defining each SIMD variant, by C name: longest
-    first, each to the part with the fewest operations so far (ties: the lowest k), so
-    the parts compile in about equal times. Deterministic (operations, then order)."""
-    load = [0] * count
-    parts: dict[str, int] = {}
-    for sig, prog in sorted(functions, key=lambda f: -f[1].operations):
-        k = load.index(min(load))
-        parts[sig.c_name] = k
-        load[k] += prog.operations
-    return parts
-
-
-def simd_part_source(robot: str, k: int) -> str:
-    """``<robot>_simd_<k>.c``: the SIMD variants of part ``k`` (see ``<robot>_simd.h``)."""
-    return (f"/* {robot}: the SIMD variants of part {k} of {robot}_simd.h (its linkage "
-            f"note). Generated by kanegen; do not edit. */\n"
-            f"#define KG_SIMD_PARTS {manifest.SIMD_PARTS}\n#define KG_SIMD_PART {k}\n"
-            f"#include \"{robot}_simd.h\"\n")
-
-
-def render_casadi_extension(man: manifest.Manifest) -> tuple[str, str]:
-    """File name and C source of the extension wrapping CasADi's C (adapter names)."""
-    extension = man.extension("casadi")
-    return extension.sources[0], render("c/extension.c.j2", Context(
-        man.with_c_prefix("casadi_"), module=extension.module,
-        header=f"{man.robot}_casadi_adapter.h"))
+def write_backends(emission: Emission, folder: Path, backends: Sequence[Backend],
+                   stage: Callable[[str], AbstractContextManager[None]],
+                   built: Callable[[], None] = lambda: None) -> None:
+    """Write ``emission``'s manifest, then each of ``backends`` (registry order), each in
+    its stage (seconds add up); ``built()`` once every one of them that is compiled at
+    import is written."""
+    emission.manifest.write(folder)
+    waiting = {b.name for b in backends if b.at_import}
+    if not waiting:
+        built()
+    for b in backends:
+        with stage(b.stage):
+            registry.generator(b).write(emission, folder)
+        if b.name in waiting:
+            waiting.discard(b.name)
+            if not waiting:   # C complete: compiled while the others print
+                built()
 
 
 def generate(
     robot: Robot,
     out_dir: Path,
     *,
-    casadi: bool = True,
+    backends: Iterable[str] | None = None,
     derivatives: bool = False,
     on_stage: Callable[[str], None] | None = None,
     build: Callable[[Path], object] | None = None,
@@ -246,18 +169,21 @@ def generate(
 ) -> Report:
     """Generate ``out_dir/<robot.name>/`` from ``robot``, atomically.
 
+    ``backends``: the optional backends to write by name, beside the required ones
+    (:func:`codegen.emit.backends.selection`; None: the default ones).
     ``derivatives`` adds the derivative functions (:mod:`codegen.emit.derivative_programs`).
     ``on_stage(name)`` is called as each stage starts (for progress displays).
     ``parallel`` builds the regressor family in a worker process while the model is
     derived (:func:`regressor_family`; the same bytes).
     ``build(folder)``, if given, compiles the package's C into a cache (the caller's,
     e.g. ``sim.loader.compile_folder``): it runs on a thread as soon as the C files are
-    written, while the numpy module and the CasADi stage print, and the ``compile``
+    written, while the other backends print, and the ``compile``
     stage waits for it before the folder is swapped in. Its key must not depend on the
     folder's path or on the files written after the C (the extension's key hashes the
     headers its sources include): the caller's build of the final folder then finds it.
     Any exception leaves a previous ``out_dir/<robot.name>/`` untouched.
     """
+    chosen = registry.selection(backends)
     folder = package_folder(out_dir, robot.name)
     report = Report(robot.name, folder)
 
@@ -267,7 +193,7 @@ def generate(
             on_stage(name)
         start = time.perf_counter()
         yield
-        report.seconds[name] = time.perf_counter() - start
+        report.seconds[name] = report.seconds.get(name, 0.0) + time.perf_counter() - start
 
     building: threading.Thread | None = None
     regressors: Pending[list[Program]] | None = None
@@ -280,22 +206,14 @@ def generate(
                 programs = programs_of(model, regressors)
                 programs += derivative_programs(model) if derivatives else []
             report.operations = {p.name: p.operations for p in programs}
-            with stage("emit"):
-                man = package_manifest(robot, programs)
-                for name, text in render_c_files(model, programs, man).items():
-                    (staging / name).write_text(text, encoding="utf-8")
-                if build is not None:   # C complete: compiled while numpy and CasADi print
-                    building = _start(build, staging)
-                for name, text in render_python_files(programs, man).items():
-                    (staging / name).write_text(text, encoding="utf-8")
-            if casadi:
-                with stage("casadi"):
-                    from codegen.emit.casadi_backend import write_casadi
+            emission = Emission(package_manifest(robot, programs), tuple(programs), robot)
 
-                    man = manifest.Manifest.read(staging)
-                    write_casadi(programs, man, staging)
-                    file_name, text = render_casadi_extension(man)
-                    (staging / file_name).write_text(text, encoding="utf-8")
+            def built() -> None:
+                nonlocal building
+                if build is not None:
+                    building = _start(build, staging)
+
+            write_backends(emission, staging, chosen, stage, built)
         finally:   # no worker left; the compiler done before the folder moves (or goes)
             if regressors is not None:
                 regressors.close()

@@ -3,7 +3,7 @@
 - Integer powers are written as products (x*x*x), negative ones as 1.0/(...): no
   ``pow`` calls for what a multiplication does exactly.
 - C: sin and cos are the branch-free ``kg_sin``/``kg_cos`` of the generated file, tanh
-  the branch-free ``kg_tanh`` (``templates/c/kg_tanh.h``).
+  the branch-free ``kg_tanh`` (``templates/runtime/kg_tanh.h``).
 - Floats keep 17 significant digits, so the printed code is bit-faithful.
 """
 
@@ -31,7 +31,7 @@ def _power_as_product(printer, expr: sp.Pow) -> str | None:
 
 class CPrinter(C99CodePrinter):
     """C99 printer: unrolled integer powers, sqrt for x**(1/2), and ``kg_sin``/``kg_cos``
-    (the branch-free kernels of ``templates/c/kg_sincos.h``) for sin and cos."""
+    (the branch-free kernels of ``templates/runtime/kg_sincos.h``) for sin and cos."""
 
     def _print_sin(self, expr: sp.sin) -> str:
         return f"kg_sin({self._print(expr.args[0])})"
@@ -46,7 +46,7 @@ class CPrinter(C99CodePrinter):
         return super()._print_Pow(expr)
 
     def _print_tanh(self, expr: sp.tanh) -> str:
-        """``kg_tanh``: the branch-free tanh of ``templates/c/kg_tanh.h`` (issue 13)."""
+        """``kg_tanh``: the branch-free tanh of ``templates/runtime/kg_tanh.h`` (issue 13)."""
         return f"kg_tanh({self._print(expr.args[0])})"
 
 

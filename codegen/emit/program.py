@@ -43,7 +43,7 @@ class Solve:
     row-major), L unit lower triangular and D diagonal, given by ``lower`` (L's entries
     below the diagonal, row by row: L₁₀, L₂₀, L₂₁, …; n(n − 1)/2) and ``inv_d`` (D⁻¹,
     n). Every backend honours it: numpy and CasADi by the same row sweeps, C by the
-    vector kernel ``kg_ldlt_solve`` of ``templates/c/kg_solve.h``, where one row of B
+    vector kernel ``kg_ldlt_solve`` of ``templates/runtime/kg_solve.h``, where one row of B
     is a few SIMD vectors and each sweep step one broadcast multiply-add per vector:
     L y = B, z = D⁻¹ y, Lᵀ x = z.
     """

@@ -68,10 +68,10 @@ class JinjaC(Backend):
         """The package's extension built without SIMD lanes (cached)."""
         self.module(case)
         if "scalar_c" not in case.package._cache:
-            from sim.loader import build_backend
+            from sim.loader import build_extension, imported_extension
 
-            case.package._cache["scalar_c"] = build_backend(case.package.folder,
-                                                            case.package.manifest, simd=False)
+            case.package._cache["scalar_c"] = build_extension(
+                case.package.folder, imported_extension(case.package.manifest), simd=False)
         return case.package._cache["scalar_c"]
 
     def callable(self, case, function, mode):
@@ -98,7 +98,7 @@ class CasadiC(JinjaC):
         from sim import build
 
         try:
-            return case.package.casadi_c()
+            return case.package.casadi_c
         except (build.BuildError, FileNotFoundError) as exc:
             raise Unavailable(f"CasADi C did not build: {str(exc).splitlines()[0]}") from None
 
@@ -110,7 +110,7 @@ class CasadiVM(Backend):
 
     def callable(self, case, function, mode):
         try:
-            fn = case.package.casadi_functions()[function.name]
+            fn = case.package.casadi_functions[function.name]
         except (OSError, RuntimeError, KeyError) as exc:
             raise Unavailable(f"no CasADi Function: {exc}") from None
         if "p" not in function.inputs:

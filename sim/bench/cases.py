@@ -199,7 +199,7 @@ def generate_package(robot: Robot, out_dir: Path) -> Any:
     from codegen.emit import generate
     from sim.loader import load_package
 
-    report = generate(robot, out_dir, casadi=True, parallel=True)
+    report = generate(robot, out_dir, backends=("casadi",), parallel=True)
     return load_package(f"kanegen_bench_{robot.name}", str(report.folder / "__init__.py"))
 
 

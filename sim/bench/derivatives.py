@@ -38,7 +38,7 @@ from types import SimpleNamespace
 import casadi
 import numpy as np
 
-from codegen.emit.casadi_backend import (
+from codegen.emit.backends.casadi.generator import (
     CODEGEN_OPTIONS,
     adapter_function,
     render_adapter,
@@ -46,7 +46,7 @@ from codegen.emit.casadi_backend import (
 from codegen.emit.context import Context
 from codegen.loaders import load_robot
 from codegen.manifest import Argument, Function
-from codegen.templating import fixed_c
+from codegen.templating import runtime_text
 from sim.atomic import atomic_write_text
 from sim.bench import cases
 from sim.bench.c_loop import run_c_loop
@@ -88,7 +88,7 @@ def casadi_ad_folder(case: cases.Case, folder: Path, wanted=tuple(AD_OF)) -> Sim
     """CasADi's AD Functions of ``case``'s primal graphs, as C in ``folder`` behind the
     flat-array adapter (``<robot>_casadi_<name>``). Returns a package-like namespace."""
     man = case.package.manifest
-    functions = case.package.casadi_functions()
+    functions = case.package.casadi_functions
     unit = f"{man.robot}_casadi"
     generator = casadi.CodeGenerator(unit, CODEGEN_OPTIONS)
     printed, sigs = [], []
@@ -114,7 +114,7 @@ def casadi_ad_folder(case: cases.Case, folder: Path, wanted=tuple(AD_OF)) -> Sim
     (folder / f"{unit}_adapter.c").write_text(render_adapter(spec), encoding="utf-8")
     (folder / f"{unit}_adapter.h").write_text(
         render_adapter(spec, "c/casadi_adapter.h.j2"), encoding="utf-8")
-    (folder / "kg_common.h").write_text(fixed_c("kg_common.h"), encoding="utf-8")
+    (folder / "kg_common.h").write_text(runtime_text("kg_common.h"), encoding="utf-8")
     return SimpleNamespace(folder=folder, manifest=sub,
                            operations={p.sig.name: p.extra["operations"] for p in printed})
 

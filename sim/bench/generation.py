@@ -18,18 +18,18 @@ def generation_cost(name: str, robot=None) -> dict[str, float]:
     """Seconds per stage generating shipped robot ``name`` (or the description ``robot``)."""
     from codegen.emit import generate
     from sim import build
-    from sim.loader import read_manifest
+    from sim.loader import imported_extension, read_manifest
 
     with tempfile.TemporaryDirectory(prefix="kanegen-bench-gen-") as tmp:
         cache = Path(tmp) / "cache"
 
         def build_c(folder: Path):
-            extension = read_manifest(folder).extension("c")
+            extension = imported_extension(read_manifest(folder))
             return build.ensure_built(folder, extension.module, extension.sources,
                                       cache_dir=cache)
 
         robot = robot if robot is not None else load_robot(name)
-        report = generate(robot, Path(tmp) / "out", casadi=True, build=build_c,
+        report = generate(robot, Path(tmp) / "out", backends=("casadi",), build=build_c,
                           parallel=True)
         seconds = dict(report.seconds)
         start = time.perf_counter()

@@ -137,12 +137,13 @@ def evaluation(robot: str = "panda", states: int = 100_000, repeats: int = 5,
     import importlib
     from pathlib import Path
 
-    from sim.loader import build_backend, read_manifest
+    from sim.loader import build_extension, imported_extension, read_manifest
 
     package = importlib.import_module(f"generated.{robot}").PACKAGE
     simd = package.c
-    scalar = build_backend(package.folder, package.manifest, simd=False)
-    other = build_backend(Path(against), read_manifest(Path(against))) if against else None
+    scalar = build_extension(package.folder, imported_extension(package.manifest), simd=False)
+    other = (build_extension(Path(against), imported_extension(read_manifest(Path(against))))
+             if against else None)
     rng = np.random.default_rng(seed)
     threads = threads or default_threads()
     one_clock = time.perf_counter if wall else time.thread_time

@@ -52,7 +52,7 @@ def generated_package(robot: Robot):
     from codegen.emit import generate
 
     folder.mkdir(parents=True, exist_ok=True)
-    generate(robot, folder, casadi=False)
+    generate(robot, folder, backends=())
     return load_package(module, str(init))
 
 

@@ -60,7 +60,7 @@ def resolve_package(study: Study, out: Path) -> Path:
             pass
     from codegen.emit import generate
 
-    generate(robot, out / "package", casadi=False)
+    generate(robot, out / "package", backends=())
     return folder
 
 

@@ -19,12 +19,12 @@ def _index(shape: tuple[int, ...], k: int) -> str:
 
 
 #: One printer for every function: shared definitions are printed once.
-_PRINTER = StraightLinePrinter(NumpyPrinter({"fully_qualified_modules": True}), c_trig=False)
+PRINTER = StraightLinePrinter(NumpyPrinter({"fully_qualified_modules": True}), c_trig=False)
 
 
 def py_function(signature: Function, program: Program) -> Printed:
     """Print ``program`` (whose manifest entry is ``signature``) as a numpy function body."""
-    printer = _PRINTER
+    printer = PRINTER
     used = set().union(*(e.free_symbols for _, e in program.assignments),
                        *(e.free_symbols for _, out in program.outputs for e in out),
                        *(e.free_symbols for s in program.solves for e in s.exprs))

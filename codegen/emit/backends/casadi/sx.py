@@ -1,14 +1,8 @@
-"""CasADi backend: each :class:`~codegen.emit.program.Program` as a ``casadi.Function``.
+"""The CasADi backend's printer: each :class:`~codegen.emit.program.Program` as a
+``casadi.Function``.
 
 The straight-line program is rebuilt as a CasADi SX graph (SymPy nodes converted
-once each, so shared subexpressions stay shared), then written three ways:
-
-- ``<robot>_<name>.casadi``: the serialized ``casadi.Function`` (``Function.load``);
-- ``<robot>_casadi.c`` / ``.h``: C from ``casadi.CodeGenerator``, all functions in
-  one file, named ``<robot>_casadi_<name>_impl`` with CasADi's calling convention;
-- ``<robot>_casadi_adapter.c``: ``void <robot>_casadi_<name>(const double *q, ...,
-  double *out)``, the flat row-major signature of the Jinja C backend, calling the
-  CasADi code with work arrays on the stack (no heap, no static state).
+once each, so shared subexpressions stay shared); :mod:`.generator` writes it.
 
 Inputs are column vectors, one per input argument; each output is one dense column
 vector holding the output matrix in row-major order (a Function with several outputs,
@@ -17,26 +11,12 @@ e.g. the derivatives, has one such column per output).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
-from pathlib import Path
+from collections.abc import Callable, Sequence
 
 import casadi
 import sympy as sp
 
-from codegen.emit.context import Context, Printed
 from codegen.emit.program import Program, Solve
-from codegen.manifest import Function, Manifest
-from codegen.templating import fixed_c, render
-
-#: Options of ``casadi.CodeGenerator``: plain C99, double precision, with a header.
-CODEGEN_OPTIONS = {
-    "casadi_real": "double",
-    "casadi_int": "long long int",
-    "with_header": True,
-}
-
-ADAPTER_TEMPLATE = "c/casadi_adapter.c.j2"
-ADAPTER_HEADER_TEMPLATE = "c/casadi_adapter.h.j2"
 
 _UNARY: dict[type, Callable[[casadi.SX], casadi.SX]] = {
     sp.sin: casadi.sin,
@@ -229,7 +209,7 @@ def _solve_sx(program: Program, solve: Solve, outputs: list, memo) -> None:
         start += w
 
 
-def _function(name: str, program: Program, inputs: list[casadi.SX],
+def sx_function(name: str, program: Program, inputs: list[casadi.SX],
               output: casadi.SX | list[casadi.SX]) -> casadi.Function:
     outputs = output if isinstance(output, list) else [output]
     return casadi.Function(name, inputs, outputs, [arg.name for arg, _ in program.inputs],
@@ -253,82 +233,10 @@ def to_casadi(program: Program, name: str | None = None) -> casadi.Function:
         arguments), one column output of ``output.size`` values, row-major.
     """
     inputs, output = program_sx(program)
-    return _function(name or program.name, program, inputs, output)
+    return sx_function(name or program.name, program, inputs, output)
 
 
 def casadi_operations(f: casadi.Function) -> int:
     """Instructions of an SX Function that compute: not input, output or constant loads."""
     skip = {casadi.OP_INPUT, casadi.OP_OUTPUT, casadi.OP_CONST, casadi.OP_PARAMETER}
     return sum(1 for k in range(f.n_instructions()) if f.instruction_id(k) not in skip)
-
-
-# ---------------------------------------------------------------------------
-# Files
-# ---------------------------------------------------------------------------
-
-
-def adapter_function(signature: Function, impl: casadi.Function) -> Printed:
-    """Adapter description of one function (``signature`` with the adapter's C name),
-    with CasADi's work-array sizes taken from ``impl``."""
-    return Printed(signature, extra={
-        "impl": impl.name(),
-        "operations": casadi_operations(impl),
-        "instructions": impl.n_instructions(),
-        "sz_arg": impl.sz_arg(),
-        "sz_res": impl.sz_res(),
-        "sz_iw": impl.sz_iw(),
-        "sz_w": impl.sz_w(),
-    })
-
-
-def render_adapter(spec: Context, template: str = ADAPTER_TEMPLATE) -> str:
-    """The C source of ``<robot>_casadi_adapter.c`` (or, with the header template, .h)."""
-    return render(template, spec)
-
-
-def write_casadi(programs: Iterable[Program], manifest: Manifest, folder: Path) -> list[Path]:
-    """Write the CasADi files of one robot into ``folder``.
-
-    Parameters
-    ----------
-    programs
-        The functions to write, in the order of ``manifest.functions``.
-    manifest
-        The package's manifest (names, shapes, docs of the functions).
-    folder
-        Destination; created if missing.
-
-    Returns
-    -------
-    list of Path
-        ``<robot>_<name>.casadi`` per program, then ``<robot>_casadi.c``,
-        ``<robot>_casadi.h``, ``<robot>_casadi_adapter.c`` and ``.h``, and the
-        ``kg_common.h`` the adapter header includes.
-    """
-    robot_name = manifest.robot
-    signatures = manifest.with_c_prefix("casadi_")
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    unit = f"{robot_name}_casadi"
-    generator = casadi.CodeGenerator(unit, CODEGEN_OPTIONS)
-    written: list[Path] = []
-    functions = []
-    for program, signature in zip(programs, signatures.functions, strict=True):
-        inputs, output = program_sx(program)
-        path = folder / f"{robot_name}_{program.name}.casadi"
-        _function(program.name, program, inputs, output).save(str(path))
-        written.append(path)
-        impl = _function(f"{unit}_{program.name}_impl", program, inputs, output)
-        generator.add(impl)
-        functions.append(adapter_function(signature, impl))
-    generator.generate(str(folder) + "/")
-    written += [folder / f"{unit}.c", folder / f"{unit}.h"]
-    spec = Context(signatures, tuple(functions), module=f"{unit}.c", header=f"{unit}.h")
-    adapter = folder / f"{unit}_adapter.c"
-    adapter.write_text(render_adapter(spec), encoding="utf-8")
-    header = folder / f"{unit}_adapter.h"
-    header.write_text(render_adapter(spec, ADAPTER_HEADER_TEMPLATE), encoding="utf-8")
-    common = folder / "kg_common.h"  # the adapter header's portability macros
-    common.write_text(fixed_c("kg_common.h"), encoding="utf-8")
-    written += [adapter, header, common]
-    return written

@@ -4,10 +4,10 @@ Each function is ``void <robot>_<name>(const double *in..., double *out)``: flat
 row-major arrays, no heap, no static state (re-entrant), ``-std=c99 -pedantic`` clean;
 the header also compiles as C++11..20 (``KG_RESTRICT``, ``extern "C"``, from the plain
 ``kg_common.h``). The sine and cosine of one argument are computed together by the
-branch-free ``kg_sincos`` of the plain ``templates/c/kg_sincos.h``; the tanh of the
+branch-free ``kg_sincos`` of the plain ``templates/runtime/kg_sincos.h``; the tanh of the
 inputs (smooth friction) together on vectors, in stages spread among the statements
-(:mod:`codegen.emit.tanh_batch`). A :class:`~codegen.emit.program.Solve` epilogue is the
-vector kernel of the plain ``templates/c/kg_solve.h``, its right-hand sides written as
+(:mod:`.tanh_batch`). A :class:`~codegen.emit.program.Solve` epilogue is the
+vector kernel of the plain ``templates/runtime/kg_solve.h``, its right-hand sides written as
 vectors of 8 as soon as they are known (:func:`_early`).
 """
 
@@ -18,10 +18,10 @@ from collections.abc import Callable
 
 import sympy as sp
 
+from codegen.emit.backends.c.tanh_batch import batch_tanh, interleave
 from codegen.emit.context import Printed
 from codegen.emit.printers import CPrinter, StraightLinePrinter
 from codegen.emit.program import Program, Solve
-from codegen.emit.tanh_batch import batch_tanh, interleave
 from codegen.manifest import Function
 
 #: One printer for every function: shared definitions are printed once (the SIMD

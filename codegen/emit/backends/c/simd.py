@@ -1,8 +1,8 @@
 """SIMD backend: every generated function on W states at once, ``<robot>_simd.h``.
 
 The same straight-line :class:`~codegen.emit.program.Program` as the scalar C backend
-(:mod:`codegen.emit.c_backend`), printed with the W-lane vector type ``kg_vd`` of the
-plain ``templates/c/kg_simd.h`` for ``double``: lane l of every variable holds state
+(:mod:`.printer`), printed with the W-lane vector type ``kg_vd`` of the
+plain ``templates/runtime/kg_simd.h`` for ``double``: lane l of every variable holds state
 l's value, so the arithmetic is the scalar program's, lane-wise (GCC/Clang vector
 extensions; a scalar operand of ``+ - * /`` is broadcast). Calls become the ``kg_v*``
 functions of ``kg_simd.h`` (:class:`SimdPrinter`): the pairs ``sin(a)``/``cos(a)``
@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from codegen.emit.c_backend import C_PRINTER, statements
+from codegen.emit.backends.c.printer import C_PRINTER, statements
 from codegen.emit.context import Printed
 from codegen.emit.printers import CPrinter, StraightLinePrinter
 from codegen.emit.program import Program

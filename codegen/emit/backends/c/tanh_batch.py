@@ -6,7 +6,7 @@ polynomial and a division); seven of them cost a panda's ``inverse_dynamics`` ab
 as much as a fifth of its rigid-body work. Their arguments depend on the inputs only:
 :func:`batch_tanh` replaces each such tanh(arg) by a symbol ``_kg_tanh<k>`` and
 returns the C statements that compute them four at a time on 4-lane vectors
-(``templates/c/kg_tanh.h``: the same formula lane-wise, so the values are kg_tanh's),
+(``templates/runtime/kg_tanh.h``: the same formula lane-wise, so the values are kg_tanh's),
 in :data:`STAGES` stages::
 
     KG_TANH4_REDUCE(_kg_t0, 2.559*qd1, 4.533*qd2, 5.068*qd3, 2.795*qd4);
