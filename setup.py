@@ -20,9 +20,11 @@ TEMPLATES = ["codegen.templates", *(f"codegen.templates.{name}" for name in
 setup(
     packages=[*PACKAGES, *TEMPLATES],
     package_dir={"codegen.templates": "templates"},
-    # Data: every file of the robot and template folders and of the generated packages
-    # (sources, manifest, CasADi files); never caches or build products.
-    package_data={name: ["*"] for name in [*TEMPLATES, "codegen.robots", "sim.sweep.studies"]}
+    # Data: every file of the robot and template folders (the bench's harness templates
+    # included) and of the generated packages (sources, manifest, CasADi files); never
+    # caches or build products.
+    package_data={name: ["*"] for name in [*TEMPLATES, "codegen.robots", "sim.sweep.studies",
+                                           "sim.bench.templates"]}
     | {name: ["*.c", "*.h", "*.json", "*.casadi", "*.txt"]
        for name in PACKAGES if name.startswith("generated.")},
     exclude_package_data={"": ["*.pyc", "*.so", "*.o"]},

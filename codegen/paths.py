@@ -1,6 +1,6 @@
 """The project's folders, resolved in one place for a checkout and for an installed wheel.
 
-Stdlib only: the runtime (``sim.loader``, ``sim.build``) imports it next to the
+Stdlib only: the runtime (``sim.loader``, ``sim.toolchain``) imports it next to the
 generator. Two layouts are recognised:
 
 checkout
@@ -37,7 +37,7 @@ TEMPLATES = ROOT / "templates" if CHECKOUT else PACKAGE / "templates"
 ROBOTS = PACKAGE / "robots"
 #: The ``generated`` package: one folder per shipped robot.
 GENERATED = ROOT / "generated"
-#: Environment variable naming the folder of compiled artefacts (read by ``sim.build``).
+#: Environment variable naming the folder of compiled artefacts (read by ``sim.toolchain``).
 CACHE_ENV = "KANEGEN_CACHE"
 
 

@@ -16,16 +16,13 @@ import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
 
 import jinja2
 
 from codegen.escape import FILTERS
 from codegen.manifest import Function, Manifest
 from codegen.paths import TEMPLATES
-
-if TYPE_CHECKING:
-    from codegen.emit.program import Program
 
 #: The folder of the plain runtime files (C headers, Python) that packages carry.
 RUNTIME_FOLDER = TEMPLATES / "runtime"
@@ -42,7 +39,8 @@ class RuntimeFile:
     backends
         The backends that write it (the first one written wins; the bytes are the same).
     when
-        ``when(manifest, programs)``: whether the package needs it (None: always).
+        ``when(manifest, programs)`` (the package's :class:`~codegen.emit.program.Program`
+        objects): whether the package needs it (None: always).
     why
         What it holds, or why the condition.
     """
@@ -50,7 +48,7 @@ class RuntimeFile:
     name: str
     backends: tuple[str, ...]
     why: str
-    when: Callable[[Manifest, Sequence[Program]], bool] | None = None
+    when: Callable[[Manifest, Sequence[Any]], bool] | None = None
 
 
 #: Which runtime file goes into which backend's files, and when: the one table.
@@ -119,7 +117,7 @@ def runtime_text(name: str) -> str:
     return (RUNTIME_FOLDER / name).read_text(encoding="utf-8")
 
 
-def runtime_files(backend: str, manifest: Manifest, programs: Sequence[Program]
+def runtime_files(backend: str, manifest: Manifest, programs: Sequence[Any]
                   ) -> dict[str, str]:
     """The runtime files ``backend`` writes into a package (:data:`RUNTIME`), by name."""
     return {f.name: runtime_text(f.name) for f in RUNTIME if backend in f.backends

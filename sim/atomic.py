@@ -5,7 +5,7 @@ disk and renames it over the final name (``os.replace``, atomic on POSIX), so a 
 process leaves the previous file or the new one, never a truncated one, and at most a
 hidden temporary (``.<name>.*.tmp``) that the failure path removes. The new file gets
 the mode of an ordinary new file (0666 less the umask; ``mkstemp`` would give 0600)
-unless ``mode`` says otherwise. Standard library only: the runtime (``sim.build``) uses
+unless ``mode`` says otherwise. Standard library only: the runtime (``sim.toolchain``) uses
 it too.
 """
 

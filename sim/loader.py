@@ -4,7 +4,7 @@
 checks the folder is not stale (its recorded spec hash against the description
 file it came from), compiles the package's own C files (the functions and the
 extension source, both rendered at generation time: no Jinja, no templates) into
-an extension cached by source hash (:mod:`sim.build`), and falls back to the
+an extension cached by source hash (:mod:`sim.toolchain`), and falls back to the
 generated numpy module, with one warning, when no C compiler works. Every backend
 is read from the registry (:mod:`codegen.emit.backends`); its views (the CasADi
 Functions, CasADi's C, ...) load on demand.
@@ -23,7 +23,7 @@ from codegen.emit import backends
 from codegen.emit.backends.protocol import CompiledExtension, PythonModule, View
 from codegen.manifest import Manifest, files_hash
 from codegen.paths import resolve_source
-from sim import build
+from sim import toolchain
 
 
 class StaleGenerationError(ImportError):
@@ -74,9 +74,9 @@ def build_extension(folder: Path, extension: CompiledExtension, **options: Any) 
     """Compile (or fetch from the cache) and import one compiled extension of a package.
 
     Only the package's own files are compiled (their C was rendered at generation
-    time); ``options`` go to :func:`sim.build.build_extension`.
+    time); ``options`` go to :func:`sim.toolchain.build_extension`.
     """
-    return build.build_extension(folder, extension.module, extension.sources, **options)
+    return toolchain.build_extension(folder, extension.module, extension.sources, **options)
 
 
 def imported_extension(manifest: Manifest) -> CompiledExtension:
@@ -173,7 +173,7 @@ def load_package(module_name: str, init_file: str) -> GeneratedPackage:
     name, extension = backends.imported().view(manifest, CompiledExtension)
     try:
         package._cache[name] = build_extension(folder, extension)
-    except build.CompilerUnavailable as exc:
+    except toolchain.CompilerUnavailable as exc:
         package._cache[name] = None
         warnings.warn(
             f"{manifest.robot}: no working C compiler ({exc}); using the generated numpy "
@@ -188,7 +188,7 @@ def compile_folder(folder: Path) -> bool:
     """Compile a generated folder's C into the extension cache; False without a compiler."""
     extension = imported_extension(read_manifest(Path(folder)))
     try:
-        build.ensure_built(folder, extension.module, extension.sources)
-    except build.CompilerUnavailable:
+        toolchain.ensure_built(folder, extension.module, extension.sources)
+    except toolchain.CompilerUnavailable:
         return False
     return True

@@ -8,7 +8,7 @@ the axis (keeping the parent's x where it can: no turn when the axes agree); eac
 parser builds from a URDF whose joint axes are z.
 
 :func:`model_numbers` gives those numbers as one flat array, the input of the C++
-timing loop (``templates/cpp/pinocchio_loop.cpp.j2``), which builds the same model
+timing loop (``sim/bench/templates/pinocchio_loop.cpp.j2``), which builds the same model
 with the same calls; :func:`pinocchio_model` builds it from Python.
 """
 

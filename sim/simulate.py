@@ -18,8 +18,8 @@ generation time from ``templates/c/simulate.c.j2``) is a stepping kernel
 steps and writes the trajectory into arrays passed by the caller; it stops with a
 status code at the first non-finite state, raised here as :class:`SimulationDiverged`.
 It is compiled with the generated ``<robot>.c`` into the kanegen cache
-(:func:`sim.build.cached_build`, verified before it is loaded) and called through ctypes once per
-simulation, so ctypes' per-call overhead (microseconds) is irrelevant.
+(:func:`sim.toolchain.cached_build`, verified before it is loaded) and called through ctypes
+once per simulation, so ctypes' per-call overhead (microseconds) is irrelevant.
 
 Batches. :meth:`Simulator.run_batch` runs K independent loops in one call: W loops
 per block in the SIMD lanes of the generated ``<robot>_simulate_batch_<law>``, blocks
@@ -41,7 +41,7 @@ import numpy as np
 from codegen.gains import PROGRAMS, Gains
 from codegen.manifest import Manifest
 from codegen.paths import GENERATED
-from sim import batch, build
+from sim import batch, toolchain
 from sim.batch import BatchResult
 from sim.loader import GeneratedPackage, check_fresh, read_manifest
 from sim.trajectory import SimulationDiverged, Trajectory
@@ -57,7 +57,7 @@ __all__ = [
 
 #: The control laws the kernel exposes.
 LAWS = tuple(PROGRAMS)
-FLAGS = (*build.OPT_FLAGS, *build.STRICT_FLAGS)
+FLAGS = (*toolchain.OPT_FLAGS, *toolchain.STRICT_FLAGS)
 
 #: ``reference(t) -> (q_ref, qd_ref, qdd_ref)``, each (len(t), n), radians.
 Reference = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -106,19 +106,19 @@ _lock = threading.Lock()
 def build_kernel(folder: Path, manifest: Manifest, cache_dir: Path | None = None) -> Path:
     """Compile (or find verified in the cache) the kernel of a generated folder; its path.
 
-    Built by :func:`sim.build.cached_build` (one key recipe for every artefact: sources,
+    Built by :func:`sim.toolchain.cached_build` (one key recipe for every artefact: sources,
     compiler, flags, CPU model and flags, Python ABI).
 
     Raises
     ------
-    sim.build.CompilerUnavailable
+    sim.toolchain.CompilerUnavailable
         Without a C compiler.
-    sim.build.CompilationFailed
+    sim.toolchain.CompilationFailed
         If the kernel or the generated C does not compile (the compiler's message).
     """
     sources = kernel_sources(folder, manifest)
-    artefact = build.cached_build(f"{manifest.robot}_simulate", sources,
-                                  kind=build.Kind.SHARED, flags=FLAGS, include_dirs=[folder],
+    artefact = toolchain.cached_build(f"{manifest.robot}_simulate", sources,
+                                  kind=toolchain.Kind.SHARED, flags=FLAGS, include_dirs=[folder],
                                   libs=["-lm"], cache_dir=cache_dir)
     return artefact.path
 

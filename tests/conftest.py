@@ -55,10 +55,10 @@ def rng() -> np.random.Generator:
 @pytest.fixture(scope="module")
 def sim():
     """planar2's closed-loop simulator (skips without a C compiler)."""
-    from sim import build
+    from sim import toolchain
     from sim.simulate import Simulator
 
     try:
         return Simulator("planar2")
-    except build.CompilerUnavailable as exc:
+    except toolchain.CompilerUnavailable as exc:
         pytest.skip(f"no C compiler: {exc}")

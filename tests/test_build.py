@@ -1,4 +1,4 @@
-"""Tests of sim/build/ and of the extension (templates/c/extension.c.j2 over the plain
+"""Tests of sim/toolchain/ and of the extension (templates/c/extension.c.j2 over the plain
 templates/runtime/kg_extension.h) on a hand-written toy (the cache's hostile cases are in
 tests/test_build_cache.py)."""
 
@@ -20,8 +20,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from codegen.emit.context import Context
 from codegen.manifest import Argument, Function, Manifest, ManifestError, Parameter
 from codegen.templating import render, runtime_text
-from sim import build
-from sim.build import (
+from sim import toolchain
+from sim.toolchain import (
     CompilationFailed,
     CompilerUnavailable,
     compile_shared,
@@ -95,15 +95,16 @@ def render_extension(manifest: Manifest, module: str) -> str:
 
 def toy_sources(module: str = "_toy_c", params: bool = True) -> list:
     """The toy's extension source (rendered as the generator does) and its C."""
-    return [build.SourceText(f"{module}.c", render_extension(toy_spec(params), module)), "toy.c"]
+    return [toolchain.SourceText(f"{module}.c", render_extension(toy_spec(params), module)),
+            "toy.c"]
 
 
 def build_extension(directory: Path, module: str = "_toy_c", params: bool = True, **options):
-    return build.build_extension(directory, module, toy_sources(module, params), **options)
+    return toolchain.build_extension(directory, module, toy_sources(module, params), **options)
 
 
 def ensure_built(directory: Path, module: str = "_toy_c", params: bool = True, **options):
-    return build.ensure_built(directory, module, toy_sources(module, params), **options)
+    return toolchain.ensure_built(directory, module, toy_sources(module, params), **options)
 
 
 def ref_mass_matrix(q, p, scale=0.0):
@@ -141,15 +142,15 @@ def write_toy(directory: Path, scale: float = 0.0) -> Path:
 def cache_dir(tmp_path_factory):
     path = tmp_path_factory.mktemp("kanegen_cache")
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv(build.CACHE_ENV, str(path))
-        mp.delenv(build.CC_ENV, raising=False)
+        mp.setenv(toolchain.CACHE_ENV, str(path))
+        mp.delenv(toolchain.CC_ENV, raising=False)
         yield path
 
 
 @pytest.fixture(autouse=True)
 def _cache_env(cache_dir, monkeypatch):
-    monkeypatch.setenv(build.CACHE_ENV, str(cache_dir))
-    monkeypatch.delenv(build.CC_ENV, raising=False)
+    monkeypatch.setenv(toolchain.CACHE_ENV, str(cache_dir))
+    monkeypatch.delenv(toolchain.CC_ENV, raising=False)
 
 
 @pytest.fixture(scope="session")
@@ -516,7 +517,7 @@ def test_extension_source_compiles_without_warnings(toy_dir, tmp_path, params):
     compile_shared(
         [ext_c],
         tmp_path / "ext.so",
-        include_dirs=[tmp_path, toy_dir, *build.python_include_dirs()],
+        include_dirs=[tmp_path, toy_dir, *toolchain.python_include_dirs()],
         cflags=[
             "-std=c99",
             "-O2",
@@ -532,7 +533,7 @@ def test_extension_source_compiles_without_warnings(toy_dir, tmp_path, params):
     compile_shared(
         [toy_dir / "toy.c"],
         tmp_path / "toy.so",
-        cflags=[*build.STRICT_FLAGS, "-fPIC"],
+        cflags=[*toolchain.STRICT_FLAGS, "-fPIC"],
         extra_flags=["-lm"],
     )
 
@@ -557,7 +558,7 @@ def test_cache_reused_and_invalidated(tmp_path, ext):
     np.testing.assert_allclose(ext.mass_matrix(q), ref_mass_matrix(q, p), **CLOSE)
     assert build_extension(src) is changed
     assert first.path.stat().st_mtime_ns == mtime
-    assert str(info.path).startswith(os.environ[build.CACHE_ENV])
+    assert str(info.path).startswith(os.environ[toolchain.CACHE_ENV])
 
 
 def test_concurrent_builds(tmp_path):
@@ -583,7 +584,7 @@ def test_bogus_compiler_argument(toy_dir, tmp_path):
 
 
 def test_bogus_compiler_env(toy_dir, tmp_path, monkeypatch):
-    monkeypatch.setenv(build.CC_ENV, "no-such-compiler-kanegen -O2")
+    monkeypatch.setenv(toolchain.CC_ENV, "no-such-compiler-kanegen -O2")
     with pytest.raises(CompilerUnavailable) as info:
         ensure_built(toy_dir, "_toy_nocc", cache_dir=tmp_path)
     assert info.value.cmd[0] == "no-such-compiler-kanegen"

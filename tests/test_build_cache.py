@@ -14,9 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from sim import build
-from sim.build import cache
-from sim.build import key as recipe_module
+from sim import toolchain
+from sim.toolchain import cache
+from sim.toolchain import key as recipe_module
 
 PROJECT = Path(__file__).resolve().parents[1]
 PLANAR2 = PROJECT / "generated" / "planar2"
@@ -38,8 +38,8 @@ PyMODINIT_FUNC PyInit__kg_answer(void) { return PyModule_Create(&def); }
 #: Builds and imports the answer module in a fresh process; prints "<answer> <compiled>".
 IMPORT_ANSWER = f"""
 import sys
-from sim import build
-mod = build.build_module("_kg_answer", [build.SourceText("_kg_answer.c", {ANSWER_C!r})])
+from sim import toolchain
+mod = toolchain.build_module("_kg_answer", [toolchain.SourceText("_kg_answer.c", {ANSWER_C!r})])
 print(mod.answer(), mod.__kanegen_build__.compiled)
 """
 
@@ -50,8 +50,8 @@ LIB_C = "int kg_twice(int x) { return 2 * x; }\n"
 def cache_dir(tmp_path, monkeypatch):
     """A fresh cache per test, the default compiler."""
     root = tmp_path / "cache"
-    monkeypatch.setenv(build.CACHE_ENV, str(root))
-    for var in (build.CC_ENV, build.CXX_ENV):
+    monkeypatch.setenv(toolchain.CACHE_ENV, str(root))
+    for var in (toolchain.CC_ENV, toolchain.CXX_ENV):
         monkeypatch.delenv(var, raising=False)
     return root
 
@@ -59,20 +59,20 @@ def cache_dir(tmp_path, monkeypatch):
 @pytest.fixture(autouse=True)
 def _need_compiler():
     try:
-        build.compiler_command()
-    except build.CompilerUnavailable as exc:
+        toolchain.compiler_command()
+    except toolchain.CompilerUnavailable as exc:
         pytest.skip(f"no C compiler: {exc}")
 
 
 def run_python(code: str, cache_dir: Path, **env: str) -> subprocess.CompletedProcess:
-    environ = {**os.environ, "PYTHONPATH": str(PROJECT), build.CACHE_ENV: str(cache_dir), **env}
+    environ = {**os.environ, "PYTHONPATH": str(PROJECT), toolchain.CACHE_ENV: str(cache_dir), **env}
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env=environ, timeout=300, check=False)
 
 
-def shared_lib(**options) -> build.Artefact:
-    return build.cached_build("kg_twice", [build.SourceText("kg_twice.c", LIB_C)],
-                              kind=build.Kind.SHARED, flags=["-O2"], **options)
+def shared_lib(**options) -> toolchain.Artefact:
+    return toolchain.cached_build("kg_twice", [toolchain.SourceText("kg_twice.c", LIB_C)],
+                              kind=toolchain.Kind.SHARED, flags=["-O2"], **options)
 
 
 # ---------------------------------------------------------------------------
@@ -99,7 +99,7 @@ def test_corrupt_extension_is_rebuilt_not_loaded(cache_dir, corruption):
     second = run_python(IMPORT_ANSWER, cache_dir)
     assert second.returncode == 0, (second.returncode, second.stderr)
     assert second.stdout.split() == ["42", "True"]
-    assert build.verify(artefact, cache.read_record(artefact)["key"]) is None
+    assert toolchain.verify(artefact, cache.read_record(artefact)["key"]) is None
     third = run_python(IMPORT_ANSWER, cache_dir)
     assert third.stdout.split() == ["42", "False"]     # and then trusted again
 
@@ -129,10 +129,10 @@ def test_entry_without_a_valid_checksum_is_rebuilt(damage):
         record.write_text(record.read_text().replace(art.key, "0" * 64))
     else:
         record.write_text("{not json")
-    assert build.verify(art.path, art.key) == damage
+    assert toolchain.verify(art.path, art.key) == damage
     again = shared_lib()
     assert again.compiled and again.path == art.path
-    assert build.verify(art.path, art.key) is None
+    assert toolchain.verify(art.path, art.key) is None
     assert not shared_lib().compiled
 
 
@@ -153,18 +153,18 @@ def test_a_killed_builds_leftovers_are_removed_on_rebuild():
 def _refused(exc: pytest.ExceptionInfo, path: Path, why: str) -> None:
     message = str(exc.value)
     assert "\n" not in message
-    assert str(path) in message and why in message and build.CACHE_ENV in message
+    assert str(path) in message and why in message and toolchain.CACHE_ENV in message
 
 
 def test_world_writable_entry_is_refused():
     art = shared_lib()
     os.chmod(art.path, 0o666)
-    with pytest.raises(build.UnsafeCache) as exc:
+    with pytest.raises(toolchain.UnsafeCache) as exc:
         shared_lib()
     _refused(exc, art.path, "writable by others (mode 666)")
     os.chmod(art.path, 0o755)
     os.chmod(art.path.parent, 0o777)
-    with pytest.raises(build.UnsafeCache) as exc:
+    with pytest.raises(toolchain.UnsafeCache) as exc:
         shared_lib()
     _refused(exc, art.path.parent, "mode 777")
 
@@ -176,23 +176,23 @@ def test_entry_of_another_user_is_refused():
     nobody = pwd.getpwnam("nobody").pw_uid
     art = shared_lib()
     os.chown(art.path, nobody, -1)
-    with pytest.raises(build.UnsafeCache) as exc:
+    with pytest.raises(toolchain.UnsafeCache) as exc:
         shared_lib()
     _refused(exc, art.path, f"owned by uid {nobody}")
     os.chown(art.path, os.geteuid(), -1)
     os.chown(cache.checksum_file(art.path), nobody, -1)
-    with pytest.raises(build.UnsafeCache):
+    with pytest.raises(toolchain.UnsafeCache):
         shared_lib()
 
 
 def test_unsafe_cache_root_is_refused(cache_dir):
     cache_dir.mkdir()
     os.chmod(cache_dir, 0o777)
-    with pytest.raises(build.UnsafeCache) as exc:
+    with pytest.raises(toolchain.UnsafeCache) as exc:
         shared_lib()
     _refused(exc, cache_dir, "mode 777")
-    with pytest.raises(build.UnsafeCache):
-        build.check_environment()
+    with pytest.raises(toolchain.UnsafeCache):
+        toolchain.check_environment()
     assert list(cache_dir.iterdir()) == []       # nothing was built into it
 
 
@@ -223,31 +223,31 @@ def test_cache_variable_naming_a_file(tmp_path, monkeypatch, below):
     file = tmp_path / "a-file"
     file.write_text("x")
     value = str(file / "sub" if below else file)
-    monkeypatch.setenv(build.CACHE_ENV, value)
-    with pytest.raises(build.ConfigurationError) as exc:
+    monkeypatch.setenv(toolchain.CACHE_ENV, value)
+    with pytest.raises(toolchain.ConfigurationError) as exc:
         shared_lib()
     message = str(exc.value)
-    assert "\n" not in message and f"{build.CACHE_ENV}={value}" in message
+    assert "\n" not in message and f"{toolchain.CACHE_ENV}={value}" in message
     assert "not a folder" in message
     out = tmp_path / "out"
     proc = _kanegen(tmp_path, "generate", "planar2", "--no-casadi", "--out", str(out),
-                    **{build.CACHE_ENV: value})
+                    **{toolchain.CACHE_ENV: value})
     assert proc.returncode == 1
     assert proc.stderr.strip().splitlines() == [f"Error: {message}"]
     assert "Traceback" not in proc.stderr and not out.exists()     # before any work
 
 
-@pytest.mark.parametrize("variable", [build.CC_ENV, build.CXX_ENV])
+@pytest.mark.parametrize("variable", [toolchain.CC_ENV, toolchain.CXX_ENV])
 def test_compiler_variable_with_an_unbalanced_quote(tmp_path, monkeypatch, variable):
     value = 'gcc "-O2'
     monkeypatch.setenv(variable, value)
-    with pytest.raises(build.ConfigurationError) as exc:
-        build.check_environment()
+    with pytest.raises(toolchain.ConfigurationError) as exc:
+        toolchain.check_environment()
     message = str(exc.value)
     assert "\n" not in message and variable in message and "quot" in message
-    if variable == build.CC_ENV:
+    if variable == toolchain.CC_ENV:
         # not "no compiler": no silent numpy fallback either
-        with pytest.raises(build.ConfigurationError):
+        with pytest.raises(toolchain.ConfigurationError):
             shared_lib()
     out = tmp_path / "out"
     for args in (["generate", "planar2", "--out", str(out)], ["paper", "--out", str(out)]):
@@ -258,9 +258,9 @@ def test_compiler_variable_with_an_unbalanced_quote(tmp_path, monkeypatch, varia
 
 
 def test_empty_compiler_variable(monkeypatch):
-    monkeypatch.setenv(build.CC_ENV, "  ")
-    with pytest.raises(build.ConfigurationError, match=rf"{build.CC_ENV}='  ' names no"):
-        build.compiler_command()
+    monkeypatch.setenv(toolchain.CC_ENV, "  ")
+    with pytest.raises(toolchain.ConfigurationError, match=rf"{toolchain.CC_ENV}='  ' names no"):
+        toolchain.compiler_command()
 
 
 # ---------------------------------------------------------------------------
@@ -269,23 +269,23 @@ def test_empty_compiler_variable(monkeypatch):
 
 
 def test_broken_source_shows_the_compilers_message():
-    with pytest.raises(build.CompilationFailed) as exc:
-        build.cached_build("kg_broken", [build.SourceText("kg_broken.c", "int f( {\n")],
-                           kind=build.Kind.SHARED)
+    with pytest.raises(toolchain.CompilationFailed) as exc:
+        toolchain.cached_build("kg_broken", [toolchain.SourceText("kg_broken.c", "int f( {\n")],
+                           kind=toolchain.Kind.SHARED)
     message = str(exc.value)
     assert message.startswith("compiling shared kg_broken failed (exit status ")
     assert "kg_broken.c:1:" in message and "error" in message
-    assert not isinstance(exc.value, build.CompilerUnavailable)
+    assert not isinstance(exc.value, toolchain.CompilerUnavailable)
 
 
 def test_long_compiler_output_is_trimmed():
     source = "".join(f"int f{i}(void) {{ return undeclared{i}; }}\n" for i in range(100))
-    with pytest.raises(build.CompilationFailed) as exc:
-        build.cached_build("kg_noisy", [build.SourceText("kg_noisy.c", source)],
-                           kind=build.Kind.SHARED)
+    with pytest.raises(toolchain.CompilationFailed) as exc:
+        toolchain.cached_build("kg_noisy", [toolchain.SourceText("kg_noisy.c", source)],
+                           kind=toolchain.Kind.SHARED)
     shown = str(exc.value).splitlines()
-    assert len(shown) <= build.errors.SHOWN_LINES + 3 and shown[-1].endswith("more lines)")
-    assert len(exc.value.stderr.splitlines()) > build.errors.SHOWN_LINES
+    assert len(shown) <= toolchain.errors.SHOWN_LINES + 3 and shown[-1].endswith("more lines)")
+    assert len(exc.value.stderr.splitlines()) > toolchain.errors.SHOWN_LINES
 
 
 def _copy_planar2(tmp_path: Path) -> Path:
@@ -302,9 +302,9 @@ def test_loader_raises_on_c_that_does_not_compile(tmp_path):
     c_file.write_text(c_file.read_text() + "\nthis is not C;\n")
     with warnings.catch_warnings():
         warnings.simplefilter("error", loader.NumpyFallbackWarning)
-        with pytest.raises(build.CompilationFailed, match=r"planar2\.c") as exc:
+        with pytest.raises(toolchain.CompilationFailed, match=r"planar2\.c") as exc:
             loader.load_package("kg_planar2_broken", str(folder / "__init__.py"))
-        with pytest.raises(build.CompilationFailed):
+        with pytest.raises(toolchain.CompilationFailed):
             loader.compile_folder(folder)
     assert "this is not C" in exc.value.stderr
 
@@ -313,7 +313,7 @@ def test_loader_falls_back_to_numpy_only_without_a_compiler(tmp_path, monkeypatc
     from sim import loader
 
     folder = _copy_planar2(tmp_path)
-    monkeypatch.setenv(build.CC_ENV, "/nonexistent/kanegen-cc")
+    monkeypatch.setenv(toolchain.CC_ENV, "/nonexistent/kanegen-cc")
     with pytest.warns(loader.NumpyFallbackWarning, match="not found"):
         package = loader.load_package("kg_planar2_nocc", str(folder / "__init__.py"))
     assert package.backend == "numpy"
@@ -334,22 +334,22 @@ def test_cpu_part_of_the_key_has_the_cpu_flags():
 
 
 def test_key_changes_with_cpu_compiler_and_flags(monkeypatch):
-    cmd = build.compiler_command()
-    sources = [build.SourceText("a.c", LIB_C)]
-    base = build.build_key(build.Kind.SHARED, cmd, ["-O2"], sources)
-    assert build.build_key(build.Kind.SHARED, cmd, ["-O2"], sources) == base
-    assert build.build_key(build.Kind.SHARED, cmd, ["-O3"], sources) != base
-    assert build.build_key(build.Kind.EXECUTABLE, cmd, ["-O2"], sources) != base
-    assert build.build_key(build.Kind.SHARED, cmd, ["-O2"], [build.SourceText("a.c", "")]) \
-        != base
-    assert build.build_key(build.Kind.SHARED, [*cmd, "-m64"], ["-O2"], sources) != base
+    cmd = toolchain.compiler_command()
+    sources = [toolchain.SourceText("a.c", LIB_C)]
+    base = toolchain.build_key(toolchain.Kind.SHARED, cmd, ["-O2"], sources)
+    assert toolchain.build_key(toolchain.Kind.SHARED, cmd, ["-O2"], sources) == base
+    assert toolchain.build_key(toolchain.Kind.SHARED, cmd, ["-O3"], sources) != base
+    assert toolchain.build_key(toolchain.Kind.EXECUTABLE, cmd, ["-O2"], sources) != base
+    assert toolchain.build_key(toolchain.Kind.SHARED, cmd, ["-O2"],
+                               [toolchain.SourceText("a.c", "")]) != base
+    assert toolchain.build_key(toolchain.Kind.SHARED, [*cmd, "-m64"], ["-O2"], sources) != base
     cpu = recipe_module.cpu_id()
     monkeypatch.setattr(recipe_module, "cpu_id", lambda: cpu + " avx512f")
-    assert build.build_key(build.Kind.SHARED, cmd, ["-O2"], sources) != base
+    assert toolchain.build_key(toolchain.Kind.SHARED, cmd, ["-O2"], sources) != base
     monkeypatch.setattr(recipe_module, "cpu_id", lambda: cpu)
     identity = recipe_module.compiler_identity(cmd)
     monkeypatch.setattr(recipe_module, "compiler_identity", lambda c: identity + " (upgraded)")
-    assert build.build_key(build.Kind.SHARED, cmd, ["-O2"], sources) != base
+    assert toolchain.build_key(toolchain.Kind.SHARED, cmd, ["-O2"], sources) != base
 
 
 def test_key_hashes_the_headers_the_sources_include(tmp_path):
@@ -366,10 +366,10 @@ def test_key_hashes_the_headers_the_sources_include(tmp_path):
              second / "cond.h": ""}
     for path, text in files.items():
         path.write_text(text)
-    cmd = build.compiler_command()
+    cmd = toolchain.compiler_command()
 
     def key() -> str:
-        return build.build_key(build.Kind.SHARED, cmd, ["-O2"], [source],
+        return toolchain.build_key(toolchain.Kind.SHARED, cmd, ["-O2"], [source],
                                header_dirs=[first, second])
 
     base = key()
@@ -422,7 +422,7 @@ def test_harness_not_cached_and_run(tmp_path):
     from sim.bench import native
 
     source = '#include <stdio.h>\nint main(void) { printf("{\\"x\\": 7}"); return 0; }\n'
-    with pytest.raises(build.NotCached, match="kg_json is not cached"):
+    with pytest.raises(toolchain.NotCached, match="kg_json is not cached"):
         native.executable("kg_json", source, ".c", ["-O1"], compile_allowed=False)
     exe = native.executable("kg_json", source, ".c", ["-O1"])
     assert exe.compiled and native.run_json([exe.path]) == {"x": 7}
@@ -438,10 +438,10 @@ UNIT_A = "int kg_unit_b(void);\nint kg_sum(void) { return UNIT + kg_unit_b(); }\
 UNIT_B = "int kg_unit_b(void) { return 10 * UNIT; }\n"
 
 
-def _units(unit_flags) -> build.Artefact:
-    return build.cached_build("kg_units", [build.SourceText("a.c", UNIT_A),
-                                           build.SourceText("b.c", UNIT_B)],
-                              kind=build.Kind.SHARED, flags=["-O2", "-DUNIT=1"],
+def _units(unit_flags) -> toolchain.Artefact:
+    return toolchain.cached_build("kg_units", [toolchain.SourceText("a.c", UNIT_A),
+                                           toolchain.SourceText("b.c", UNIT_B)],
+                              kind=toolchain.Kind.SHARED, flags=["-O2", "-DUNIT=1"],
                               unit_flags=unit_flags)
 
 
@@ -457,17 +457,17 @@ def test_units_are_compiled_apart_with_their_own_flags_and_linked():
 
 
 def test_a_failing_unit_is_the_compilers_message():
-    with pytest.raises(build.CompilationFailed) as exc:
-        build.cached_build("kg_units_bad", [build.SourceText("a.c", UNIT_A),
-                                            build.SourceText("b.c", "int broken(")],
-                           kind=build.Kind.SHARED, flags=["-DUNIT=1"])
+    with pytest.raises(toolchain.CompilationFailed) as exc:
+        toolchain.cached_build("kg_units_bad", [toolchain.SourceText("a.c", UNIT_A),
+                                            toolchain.SourceText("b.c", "int broken(")],
+                           kind=toolchain.Kind.SHARED, flags=["-DUNIT=1"])
     assert "b.c" in str(exc.value)
 
 
 def _wrapper(tmp_path: Path, name: str, on_param: str) -> Path:
     """A compiler command that logs its arguments, then on a ``--param`` argument runs
     ``on_param`` (shell) instead of the real compiler."""
-    real = build.compiler_command()
+    real = toolchain.compiler_command()
     script = tmp_path / name
     script.write_text(f"#!/bin/sh\necho \"$@\" >> {tmp_path / (name + '.log')}\n"
                       f"case \"$*\" in *--param*) {on_param} ;; esac\n"
@@ -480,7 +480,7 @@ def _wrapper(tmp_path: Path, name: str, on_param: str) -> Path:
                                       "echo 'warning: unused' >&2"])  # Clang-like
 def test_pass_limits_are_left_out_where_the_compiler_does_not_take_them(tmp_path, on_param):
     cc = _wrapper(tmp_path, "cc_without_params", on_param)
-    assert build.pass_limit_flags([str(cc)]) == ()
+    assert toolchain.pass_limit_flags([str(cc)]) == ()
     lib = shared_lib(cc=str(cc))   # builds: no --param reaches the compile
     assert lib.compiled
     runs = (tmp_path / "cc_without_params.log").read_text().splitlines()
@@ -493,10 +493,10 @@ def test_pass_limits_reach_a_gcc_build(tmp_path):
     if "__clang__" in subprocess.run([str(cc), "-dM", "-E", "-x", "c", os.devnull],
                                      capture_output=True, text=True, check=True).stdout:
         pytest.skip("the C compiler is Clang")
-    assert build.pass_limit_flags([str(cc)]) == build.GCC_PASS_LIMITS
+    assert toolchain.pass_limit_flags([str(cc)]) == toolchain.GCC_PASS_LIMITS
     plain = shared_lib()
     limited = shared_lib(cc=str(cc))
     assert limited.compiled and limited.key != plain.key   # the wrapper and flags: a new key
     build_line = (tmp_path / "cc_logged.log").read_text().splitlines()[-1]
     assert "kg_twice.c" in build_line
-    assert all(flag in build_line.split() for flag in build.GCC_PASS_LIMITS)
+    assert all(flag in build_line.split() for flag in toolchain.GCC_PASS_LIMITS)

@@ -1,4 +1,4 @@
-"""``kanegen cache`` and :func:`sim.build.prune.prune`: old entries go, new and busy stay."""
+"""``kanegen cache`` and :func:`sim.toolchain.prune.prune`: old entries go, new and busy stay."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import time
 from click.testing import CliRunner
 
 from codegen.cli import main
-from sim.build import cached_build
-from sim.build.compiler import Kind
-from sim.build.key import SourceText
-from sim.build.prune import entries, prune
+from sim.toolchain import cached_build
+from sim.toolchain.compiler import Kind
+from sim.toolchain.key import SourceText
+from sim.toolchain.prune import entries, prune
 
 DAY = 86400.0
 

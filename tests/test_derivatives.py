@@ -25,7 +25,7 @@ from codegen.emit.derivative_programs import derivative_programs
 from codegen.loaders import load_robot
 from codegen.recursive import derive
 from sim import numeric, rk4
-from sim.build import compile_shared
+from sim.toolchain import compile_shared
 
 RTOL = 1e-9
 

@@ -35,7 +35,7 @@ from codegen.escape import (
     python_string,
 )
 from codegen.loaders import load_robot
-from sim import build
+from sim import toolchain
 
 MARK = "KANEGEN_PWNED"
 
@@ -86,8 +86,8 @@ def test_escapes_of_arbitrary_unicode(text):
 
 def test_c_string_keeps_the_value(tmp_path):
     try:
-        cc = build.compiler_command()
-    except build.CompilerUnavailable as exc:
+        cc = toolchain.compiler_command()
+    except toolchain.CompilerUnavailable as exc:
         pytest.skip(str(exc))
     texts = [t for t in HOSTILE if "\x00" not in t and "\udc80" not in t]
     body = "".join(f'    fputs("{c_string(t)}", stdout); putchar(0);\n' for t in texts)
@@ -131,7 +131,8 @@ def hostile_package(tmp_path_factory):
 def test_hostile_package_imports_and_runs_no_code(hostile_package):
     pkgs, work = hostile_package / "pkgs", hostile_package / "work"
     work.mkdir(exist_ok=True)
-    env = {**os.environ, "PYTHONPATH": str(REPO), build.CACHE_ENV: str(hostile_package / "cache")}
+    env = {**os.environ, "PYTHONPATH": str(REPO),
+           toolchain.CACHE_ENV: str(hostile_package / "cache")}
     result = subprocess.run([sys.executable, "-c", IMPORT, str(pkgs)], cwd=work, env=env,
                             capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
@@ -144,8 +145,8 @@ def test_hostile_package_imports_and_runs_no_code(hostile_package):
 
 def test_hostile_package_c_compiles_with_werror(hostile_package, tmp_path):
     try:
-        cc = build.compiler_command()
-    except build.CompilerUnavailable as exc:
+        cc = toolchain.compiler_command()
+    except toolchain.CompilerUnavailable as exc:
         pytest.skip(str(exc))
     folder = hostile_package / "pkgs" / "hostile"
     for source in ("hostile.c", "hostile_simulate.c", "hostile_casadi_adapter.c"):

@@ -463,14 +463,14 @@ def test_puma560_friction_is_corke_referred_to_the_joints():
 def test_simulation_kernel_plant_has_the_friction_and_armature(planar2f):
     """The kernel's RK4 trajectory equals RK4 of the numeric path's plant (armature and
     friction in numpy, apart from SymPy) under the torques the kernel applied."""
-    from sim import build, numeric
+    from sim import numeric, toolchain
     from sim.reference import paper_reference
     from sim.simulate import Simulator
 
     pkg, robot = planar2f
     try:
         sim = Simulator(pkg.PACKAGE)
-    except build.CompilerUnavailable as exc:
+    except toolchain.CompilerUnavailable as exc:
         pytest.skip(f"no C compiler: {exc}")
     dt, steps = 1e-3, 200
     q_ref, qd_ref, _ = paper_reference(np.zeros(1))

@@ -92,10 +92,10 @@ def test_the_build_runs_while_casadi_prints_and_is_found_after_the_swap(tmp_path
     """generate(build=...) starts the build on the staging folder once its C is written
     (before the CasADi stage), waits for it before the swap, and the build of the
     written folder then takes it from the cache (its key: the included headers only)."""
-    from sim import build
+    from sim import toolchain
     from sim.loader import compile_folder, imported_extension, read_manifest
 
-    monkeypatch.setenv(build.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setenv(toolchain.CACHE_ENV, str(tmp_path / "cache"))
     import codegen.emit.backends.casadi.generator as casadi_backend
 
     seen: dict = {}
@@ -122,7 +122,7 @@ def test_the_build_runs_while_casadi_prints_and_is_found_after_the_swap(tmp_path
     assert seen["casadi started"] == seen["building"] != report.folder   # the staging
     assert "compile" in report.seconds
     extension = imported_extension(read_manifest(report.folder))
-    artefact = build.ensure_built(report.folder, extension.module, extension.sources)
+    artefact = toolchain.ensure_built(report.folder, extension.module, extension.sources)
     assert not artefact.compiled   # the build of the staging folder, from the cache
 
 

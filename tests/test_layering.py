@@ -3,9 +3,10 @@
 - The generator (``codegen``) never imports ``sim``; the one exception is the command
   line, the package ``codegen/cli/``, which sees everything, and which no module outside
   it imports.
-- The runtime (what a generated package imports: loader, build toolchain, gains, the
-  simulation kernel) imports neither SymPy, Jinja, CasADi nor a generator module; the
-  only ``codegen`` modules it may load are the stdlib/numpy "contract" modules.
+- The runtime (:data:`RUNTIME`, its one definition: what ``import generated.<robot>``
+  loads) imports neither SymPy, Jinja, CasADi nor a generator module; the light tools on
+  it (:data:`LIGHT_TOOLS`: the simulation kernel) load only the runtime and the numeric
+  gains besides.
 - The generator's parts (``codegen.<module>``, ``codegen.<subpackage>``) form no cycle.
 
 Checked twice: by importing in a fresh interpreter and reading ``sys.modules`` (what
@@ -25,14 +26,43 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-#: The codegen modules the runtime may import (stdlib or numpy only).
-CONTRACT = {"codegen", "codegen.paths", "codegen.manifest", "codegen.gains"}
+#: The runtime, what a generated package imports at run time (with its packages'
+#: ``__init__``; ``*`` is one more name): the loader, the toolchain (compiler, cache,
+#: extension import), atomic writes of cache entries, and the stdlib-only contract modules
+#: of ``codegen`` it reads: the typed manifest, the project's folders, the backend registry
+#: and each backend's descriptor (its ``__init__``, not its generator part). Besides, each
+#: package carries the plain runtime files of ``templates/runtime/``
+#: (:data:`codegen.templating.RUNTIME`).
+RUNTIME = ("sim.loader", "sim.toolchain", "sim.toolchain.*", "sim.atomic", "codegen.manifest",
+           "codegen.paths", "codegen.emit.backends", "codegen.emit.backends.*")
+#: Tools that run on the runtime alone, with the numeric gains (numpy) besides.
+LIGHT_TOOLS = {"sim.simulate": ("codegen.gains", "sim.batch", "sim.trajectory")}
 #: Heavy generator-side dependencies the runtime must not load.
 FORBIDDEN = ("sympy", "jinja2", "casadi")
-#: What a generated package and the simulation import at run time.
-RUNTIME = ("sim.loader", "sim.build", "sim.simulate", "codegen.gains", "generated.planar2")
+#: The package whose import is the runtime's, and its parents.
+PACKAGE = "generated.planar2"
 #: The one package of codegen allowed to import sim.
 CLI = "codegen.cli"
+
+
+def matches(name: str, pattern: str) -> bool:
+    """Whether module ``name`` is ``pattern``, whose ``*`` stands for one name."""
+    parts, wanted = name.split("."), pattern.split(".")
+    return len(parts) == len(wanted) and all(w in ("*", p) for p, w in zip(parts, wanted))
+
+
+def parent(name: str, pattern: str) -> bool:
+    """Whether ``name`` is a package above ``pattern`` (its ``__init__`` runs first)."""
+    return pattern.startswith(f"{name}.")
+
+
+def within(name: str, patterns) -> bool:
+    """Whether module ``name`` is one of ``patterns`` or a package above one."""
+    return any(matches(name, p) or parent(name, p) for p in patterns)
+
+
+def project_modules(loaded: list[str]) -> set[str]:
+    return {m for m in loaded if m.split(".")[0] in ("codegen", "sim", "generated")}
 
 
 def in_cli(name: str) -> bool:
@@ -51,12 +81,24 @@ def loaded_after(statement: str) -> list[str]:
     return json.loads(result.stdout.splitlines()[-1])
 
 
-@pytest.mark.parametrize("module", RUNTIME)
-def test_runtime_loads_no_symbolic_stack_and_no_generator_module(module):
-    loaded = loaded_after(f"import {module}")
-    offenders = sorted({m.split(".")[0] for m in loaded if m.split(".")[0] in FORBIDDEN}
-                       | {m for m in loaded if m.split(".")[0] == "codegen" and m not in CONTRACT})
-    assert offenders == [], f"importing {module} loads {offenders}"
+def test_a_generated_package_loads_exactly_the_runtime():
+    loaded = loaded_after(f"import {PACKAGE}")
+    assert sorted({m.split(".")[0] for m in loaded} & set(FORBIDDEN)) == []
+    outside = sorted(m for m in project_modules(loaded) if not within(m, (*RUNTIME, PACKAGE)))
+    assert outside == [], f"importing {PACKAGE} loads {outside}, outside the runtime"
+    assert [r for r in RUNTIME if not any(matches(m, r) for m in loaded)] == [], \
+        "a runtime module it does not load"
+
+
+def test_runtime_sources_import_no_symbolic_stack_and_no_generator_module():
+    """Any branch: a lazy import of the generator by the runtime would show here."""
+    found = modules("codegen") | modules("sim")
+    sources = {name: path for name, path in found.items() if within(name, RUNTIME)}
+    assert {"sim.loader", "codegen.emit.backends.c"} <= set(sources)
+    offenders = {name: sorted(n for n in imported_names(path) if n.split(".")[0] in FORBIDDEN
+                              or (n in found and not within(n, RUNTIME)))
+                 for name, path in sources.items()}
+    assert {k: v for k, v in offenders.items() if v} == {}
 
 
 def modules(package: str) -> dict[str, Path]:
@@ -66,6 +108,21 @@ def modules(package: str) -> dict[str, Path]:
         parts = path.relative_to(REPO).with_suffix("").parts
         found[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
     return found
+
+
+def runtime_modules() -> list[str]:
+    """The modules of the checkout that :data:`RUNTIME` names (no parent packages)."""
+    return sorted(name for name in modules("codegen") | modules("sim")
+                  if any(matches(name, p) for p in RUNTIME))
+
+
+@pytest.mark.parametrize("module", [*runtime_modules(), *LIGHT_TOOLS])
+def test_runtime_and_light_tools_load_no_symbolic_stack_and_no_generator_module(module):
+    loaded = loaded_after(f"import {module}")
+    allowed = (*RUNTIME, module, *LIGHT_TOOLS.get(module, ()))
+    offenders = sorted({m.split(".")[0] for m in loaded if m.split(".")[0] in FORBIDDEN}
+                       | {m for m in project_modules(loaded) if not within(m, allowed)})
+    assert offenders == [], f"importing {module} loads {offenders}"
 
 
 def imported_names(path: Path) -> set[str]:

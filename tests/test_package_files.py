@@ -20,7 +20,7 @@ import pytest
 from conftest import SHIPPED
 from generation import GENERATED, REPO
 
-from sim import build
+from sim import toolchain
 
 STANDARDS = [("gcc", "-std=c99"), *(("g++", f"-std=c++{v}") for v in (11, 14, 17, 20))]
 STRICT = ["-Wall", "-Wextra", "-pedantic", "-Werror"]
@@ -142,7 +142,7 @@ def test_moved_package_imports_without_jinja_or_templates(tmp_path):
     result = subprocess.run([sys.executable, "-c", BLOCKED_IMPORT, str(copy.parent),
                              repr(expected)], capture_output=True, text=True, cwd=tmp_path,
                             env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin",
-                                 build.CACHE_ENV: str(tmp_path / "cache")})
+                                 toolchain.CACHE_ENV: str(tmp_path / "cache")})
     assert result.returncode == 0 and result.stdout.strip() == "ok", result.stderr
 
 
@@ -173,14 +173,14 @@ PyMODINIT_FUNC PyInit__handwritten(void) { return PyModuleDef_Init(&def); }
 
 def test_plain_extension_runtime_builds_on_its_own(tmp_path):
     try:
-        build.compiler_command()
-    except build.CompilerUnavailable as exc:
+        toolchain.compiler_command()
+    except toolchain.CompilerUnavailable as exc:
         pytest.skip(str(exc))
     shutil.copy(REPO / "templates" / "runtime" / "kg_extension.h", tmp_path)
     (tmp_path / "handwritten.c").write_text(HANDWRITTEN)
-    module = build.build_extension(tmp_path, "_handwritten", ["handwritten.c"],
+    module = toolchain.build_extension(tmp_path, "_handwritten", ["handwritten.c"],
                                    cache_dir=tmp_path / "cache",
-                                   cflags=[*build.OPT_FLAGS, *build.STD_FLAGS, "-Werror"])
+                                   cflags=[*toolchain.OPT_FLAGS, *toolchain.STD_FLAGS, "-Werror"])
     np.testing.assert_array_equal(module.twice([[1.0, 2.0], [3.0, 4.0]]), [[2, 4], [6, 8]])
     with pytest.raises(TypeError, match=r"twice: x could not be converted.*'safe'"):
         module.twice(np.array([1j, 2]))

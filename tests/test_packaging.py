@@ -32,7 +32,7 @@ REPO = Path(__file__).resolve().parents[1]
 _IGNORE_ANYWHERE = shutil.ignore_patterns(".git", ".venv", "__pycache__", "*.pyc", "*.so", "*.o",
                                          "*.egg-info", ".pytest_cache", ".ruff_cache",
                                          ".hypothesis")
-#: Build products of the checkout's top level only (``sim/build/`` is a package).
+#: Build products of the checkout's top level only (a folder of that name deeper down is not one).
 _TOP_LEVEL_ONLY = {"build", "dist", "out"}
 
 
@@ -124,13 +124,16 @@ def venv(wheel, tmp_path_factory) -> Path:
     return root
 
 
-def test_wheel_carries_templates_robots_and_generated_sources(wheel):
+def test_wheel_carries_templates_harnesses_robots_and_generated_sources(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     templates = {p.relative_to(REPO / "templates").as_posix()
                  for p in (REPO / "templates").rglob("*") if p.is_file()
                  and "__pycache__" not in p.parts}
     assert templates, "no templates in the checkout"
     assert {f"codegen/templates/{t}" for t in templates} <= names
+    harnesses = {p.relative_to(REPO).as_posix()   # the bench's, beside the bench
+                 for p in (REPO / "sim" / "bench" / "templates").iterdir()}
+    assert harnesses and harnesses <= names
     robots = {f"codegen/robots/{p.name}" for p in (REPO / "codegen" / "robots").iterdir()}
     assert robots <= names
     generated = {p.relative_to(REPO).as_posix()

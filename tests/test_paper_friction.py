@@ -20,13 +20,13 @@ ON_REFERENCE = PaperScenario(initial_offset=0.0, duration=3.0)
 
 @pytest.fixture(scope="module")
 def friction_sim():
-    from sim import build
+    from sim import toolchain
     from sim.paper_friction import ROBOT
     from sim.simulate import Simulator
 
     try:
         return Simulator(ROBOT)
-    except build.CompilerUnavailable as exc:
+    except toolchain.CompilerUnavailable as exc:
         pytest.skip(f"no C compiler: {exc}")
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from codegen.gains import Gains
-from sim import build
+from sim import toolchain
 from sim.reference import paper_reference
 from sim.simulate import SimulationDiverged, Simulator
 
@@ -134,7 +134,7 @@ def test_shared_inputs_and_errors(sim, rng):
 
 
 def test_scalar_kernel_without_lanes(sim, rng, monkeypatch, tmp_path):
-    monkeypatch.setenv(build.SIMD_ENV, "0")
+    monkeypatch.setenv(toolchain.SIMD_ENV, "0")
     scalar = Simulator("planar2")
     assert scalar.simd_width == 1 and scalar.library != sim.library
     inputs = loops_of(sim, 3, rng)

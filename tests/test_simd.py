@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 from conftest import SHIPPED
 
-from sim import build
-from sim.build.key import cpuinfo
+from sim import toolchain
 from sim.loader import build_extension, imported_extension, read_manifest
+from sim.toolchain.key import cpuinfo
 
 RTOL = 1e-13
 
@@ -48,7 +48,7 @@ def scalar_module(name: str):
     package = importlib.import_module(f"generated.{name}")
     folder = package.PACKAGE.folder
     with pytest.MonkeyPatch.context() as env:
-        env.setenv(build.SIMD_ENV, "0")
+        env.setenv(toolchain.SIMD_ENV, "0")
         return build_extension(folder, imported_extension(read_manifest(folder)))
 
 
@@ -187,13 +187,13 @@ def test_simd_switch_is_part_of_the_build_key(monkeypatch):
     folder = importlib.import_module("generated.planar2").PACKAGE.folder
     manifest = read_manifest(folder)
     ext = imported_extension(manifest)
-    vector = build.ensure_built(folder, ext.module, ext.sources)
-    monkeypatch.setenv(build.SIMD_ENV, "0")
-    scalar = build.ensure_built(folder, ext.module, ext.sources)
+    vector = toolchain.ensure_built(folder, ext.module, ext.sources)
+    monkeypatch.setenv(toolchain.SIMD_ENV, "0")
+    scalar = toolchain.ensure_built(folder, ext.module, ext.sources)
     assert scalar.key != vector.key and scalar.path != vector.path
-    monkeypatch.setenv(build.SIMD_ENV, "maybe")
-    with pytest.raises(build.ConfigurationError, match="KANEGEN_SIMD='maybe' must be 0"):
-        build.ensure_built(folder, ext.module, ext.sources)
+    monkeypatch.setenv(toolchain.SIMD_ENV, "maybe")
+    with pytest.raises(toolchain.ConfigurationError, match="KANEGEN_SIMD='maybe' must be 0"):
+        toolchain.ensure_built(folder, ext.module, ext.sources)
 
 
 def test_lanes_bench_out_offset_and_against():

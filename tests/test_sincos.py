@@ -1,7 +1,7 @@
 """The branch-free ``kg_sincos`` of the generated C against libm (through numpy).
 
 The plain header ``templates/runtime/kg_sincos.h`` (copied into every package), compiled on
-its own as the generated code is (``sim.build.OPT_FLAGS``) and called through ctypes
+its own as the generated code is (``sim.toolchain.OPT_FLAGS``) and called through ctypes
 on arrays: the absolute error bound its comment states, over the reduction's range,
 near every multiple of π/2 up to a few thousand, and the hand-over to libm beyond.
 """
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from codegen.templating import RUNTIME_FOLDER
-from sim import build
+from sim import toolchain
 
 BOUND = 2.3e-16          # the documented absolute error, about 1 ulp of 1
 LIMIT = 2**19 * np.pi / 2
@@ -49,13 +49,13 @@ void sin_cos_array(const double *x, long n, double *s, double *c)
 @pytest.fixture(scope="module")
 def kernel(tmp_path_factory):
     try:
-        cc = build.compiler_command()
-    except build.CompilerUnavailable as exc:
+        cc = toolchain.compiler_command()
+    except toolchain.CompilerUnavailable as exc:
         pytest.skip(str(exc))
     folder = tmp_path_factory.mktemp("sincos")
     source = folder / "sincos.c"
     source.write_text(WRAPPER)
-    library = build.compile_shared([source], folder / "libsincos.so", cc=cc,
+    library = toolchain.compile_shared([source], folder / "libsincos.so", cc=cc,
                                    include_dirs=[RUNTIME_FOLDER], extra_flags=["-lm"])
     lib = ctypes.CDLL(str(library))
     double_p = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")

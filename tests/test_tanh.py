@@ -1,7 +1,7 @@
 """The branch-free ``kg_tanh`` of the generated C against libm and high precision.
 
 The plain header ``templates/runtime/kg_tanh.h`` (copied into every package), compiled on its
-own as the generated code is (``sim.build.OPT_FLAGS``) and called through ctypes on
+own as the generated code is (``sim.toolchain.OPT_FLAGS``) and called through ctypes on
 arrays: the error bound its comment states over millions of points (uniform over the
 whole reduction range, log-uniform magnitudes down to subnormals), against mpmath at
 120 bits on a sample, the saturation, oddness, and the special values (±0, ±inf, NaN).
@@ -20,7 +20,7 @@ from codegen.emit.backends.c.printer import C_PRINTER, statements
 from codegen.emit.backends.c.tanh_batch import SPREAD, STAGES, batch_tanh, interleave
 from codegen.emit.program import Argument, Program
 from codegen.templating import RUNTIME, RUNTIME_FOLDER
-from sim import build
+from sim import toolchain
 
 ULPS_VS_LIBM = 3.0         # libm's tanh is itself within about 1 ulp
 ULPS_VS_EXACT = 2.5
@@ -79,13 +79,13 @@ VARIANTS = ("tanh_array", "tanh_vector", "tanh_simd")
 @pytest.fixture(scope="module")
 def library(tmp_path_factory):
     try:
-        cc = build.compiler_command()
-    except build.CompilerUnavailable as exc:
+        cc = toolchain.compiler_command()
+    except toolchain.CompilerUnavailable as exc:
         pytest.skip(str(exc))
     folder = tmp_path_factory.mktemp("tanh")
     source = folder / "tanh.c"
     source.write_text(WRAPPER)
-    library = build.compile_shared([source], folder / "libtanh.so", cc=cc,
+    library = toolchain.compile_shared([source], folder / "libtanh.so", cc=cc,
                                    include_dirs=[RUNTIME_FOLDER], extra_flags=["-lm"])
     lib = ctypes.CDLL(str(library))
     double_p = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
@@ -225,8 +225,8 @@ def test_batched_tanh_compiles_to_the_values_of_tanh(tmp_path, rng, flags):
     """The interleaved stages, compiled as the generated C is (vector and scalar
     fallback), give np.tanh's values (within kg_tanh's error)."""
     try:
-        cc = build.compiler_command()
-    except build.CompilerUnavailable as exc:
+        cc = toolchain.compiler_command()
+    except toolchain.CompilerUnavailable as exc:
         pytest.skip(str(exc))
     original = _tanh_program()
     program, stages = batch_tanh(original, C_PRINTER.doprint)
@@ -237,7 +237,7 @@ def test_batched_tanh_compiles_to_the_values_of_tanh(tmp_path, rng, flags):
          *(f"const double {s.name} = qd_in[{k}];" for k, s in enumerate(qd)), *body,
          *(f"out[{k}] = {C_PRINTER.doprint(e)};" for k, e in enumerate(program.output[1]))])
     (tmp_path / "f.c").write_text(source + "\n}\n")
-    library = build.compile_shared([tmp_path / "f.c"], tmp_path / "libf.so", cc=cc,
+    library = toolchain.compile_shared([tmp_path / "f.c"], tmp_path / "libf.so", cc=cc,
                                    include_dirs=[RUNTIME_FOLDER],
                                    extra_flags=["-pedantic", "-Werror", *flags, "-lm"])
     f = ctypes.CDLL(str(library)).f

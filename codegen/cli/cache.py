@@ -16,8 +16,8 @@ from codegen.cli.common import console
               "is still needed is rebuilt on its next use).")
 def cache(days: float | None) -> None:
     """List the build cache ($KANEGEN_CACHE or ~/.cache/kanegen) by name, or prune it."""
-    from sim.build import BuildError, cache_root
-    from sim.build.prune import entries, prune
+    from sim.toolchain import BuildError, cache_root
+    from sim.toolchain.prune import entries, prune
 
     try:
         root = cache_root()

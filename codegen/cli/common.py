@@ -46,7 +46,7 @@ def load_urdf_chain(path: Path, tip: str | None, name: str | None, locked: tuple
 
 def check_build_environment() -> None:
     """$KANEGEN_CC / $KANEGEN_CXX / $KANEGEN_CACHE, checked before any work (one line)."""
-    from sim.build import BuildError, check_environment
+    from sim.toolchain import BuildError, check_environment
 
     try:
         check_environment()

@@ -134,8 +134,8 @@ def generate(robots: tuple[str, ...], out_dir: Path, backend_names: tuple[str, .
     """Generate C, numpy and CasADi code (the backends) for ROBOTS (shipped names, TOML or
     URDF paths; default: all shipped, or only --urdf FILE) into OUT/<robot>/, atomically."""
     from codegen.emit import generate as generate_robot
-    from sim.build import BuildError
     from sim.loader import compile_folder
+    from sim.toolchain import BuildError
 
     if urdf_file is None and (tip or urdf_name or locked or frames):
         raise click.UsageError("--tip, --name, --lock and --frame need --urdf FILE "

@@ -55,8 +55,8 @@ def paper(initial_offset, from_rest, disturbance_amplitude, surface_units, durat
     unmodelled joint friction."""
     from sim import figures
     from sim import paper as experiment
-    from sim.build import BuildError
     from sim.simulate import SimulationDiverged, Simulator
+    from sim.toolchain import BuildError
 
     check_build_environment()
     offsets = experiment.SWEEP_OFFSETS if sweep_offsets is None else sweep_offsets

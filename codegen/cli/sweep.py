@@ -33,13 +33,13 @@ def sweep(study_file, engine, address, out_dir, workers, bench) -> None:
     from rich.progress import MofNCompleteColumn, ProgressColumn, TimeRemainingColumn
     from rich.text import Text
 
-    from sim.build import BuildError
     from sim.sweep import figures as sweep_figures
     from sim.sweep.engines import EngineError, make_engine
     from sim.sweep.runner import prepare, run_sweep
     from sim.sweep.store import StoreError
     from sim.sweep.study import StudyError, load_study
     from sim.sweep.summary import summarize, write_summary
+    from sim.toolchain import BuildError
 
     check_build_environment()
     if study_file is None and not bench:

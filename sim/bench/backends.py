@@ -95,11 +95,11 @@ class CasadiC(JinjaC):
         return functools.partial(fn, threads=1) if mode == "python-batch" else fn
 
     def module(self, case: Case):
-        from sim import build
+        from sim import toolchain
 
         try:
             return case.package.casadi_c
-        except (build.BuildError, FileNotFoundError) as exc:
+        except (toolchain.BuildError, FileNotFoundError) as exc:
             raise Unavailable(f"CasADi C did not build: {str(exc).splitlines()[0]}") from None
 
 
@@ -291,12 +291,12 @@ class TrivialExtension(Backend):
     checked = False
 
     def callable(self, case, function, mode):
-        from sim import build
+        from sim import toolchain
         from sim.bench.baseline import trivial_module
 
         try:
             return getattr(trivial_module(case), function.name)
-        except build.CompilerUnavailable as exc:
+        except toolchain.CompilerUnavailable as exc:
             raise Unavailable(f"no C compiler: {str(exc).splitlines()[0]}") from None
 
     def note(self, case, function):

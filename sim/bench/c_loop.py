@@ -1,4 +1,4 @@
-"""The ``c-loop`` mode: generated C timed by a C harness (``templates/c/bench_loop.c.j2``).
+"""The ``c-loop`` mode: generated C timed by a C harness (``sim/bench/templates/bench_loop.c.j2``).
 
 The harness is compiled with the generated sources and the extension's flags
 (-O3 -march=native -ffp-contract=fast), cached by content (:mod:`sim.bench.native`), fed the
@@ -19,7 +19,7 @@ import numpy as np
 from codegen.emit.context import Context
 from codegen.manifest import Argument
 from codegen.templating import render
-from sim import build
+from sim import toolchain
 from sim.bench import native
 from sim.bench.cases import CHECK, POOL, Case
 
@@ -29,7 +29,7 @@ SOURCES = {
     "casadi-c": ("casadi_", "{robot}_casadi_adapter.h",
                  ("{robot}_casadi_adapter.c", "{robot}_casadi.c")),
 }
-FLAGS = (*build.OPT_FLAGS, *build.STD_FLAGS)
+FLAGS = (*toolchain.OPT_FLAGS, *toolchain.STD_FLAGS)
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,7 @@ def run_c_loop(case: Case, backend: str, repeats: int, target_ns: float, count: 
     a batch-sized count streams its states from memory as a batched call does.
     """
     spec = harness_spec(case, backend)
-    source = render("c/bench_loop.c.j2", spec)
+    source = render("bench_loop.c.j2", spec, native.TEMPLATES)
     folder = Path(case.package.folder)
     sources = [folder / s.format(robot=case.name) for s in SOURCES[backend][2]]
     exe = native.executable(f"{case.name}_{backend.replace('-', '_')}_loop", source, ".c",

@@ -1,4 +1,5 @@
-"""The ``pinocchio-cpp`` backend: Pinocchio in a C++ loop (``templates/cpp/pinocchio_loop.cpp.j2``).
+"""The ``pinocchio-cpp`` backend: Pinocchio in a C++ loop
+(``sim/bench/templates/pinocchio_loop.cpp.j2``).
 
 Header-only: compiled against the headers the ``pin`` wheel ships (``cmeel.prefix``,
 with Eigen from ``cmeel-eigen``), never linked with the wheel's prebuilt libraries, so
@@ -19,7 +20,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from codegen.templating import render
-from sim import build
+from sim import toolchain
 from sim.bench import native
 from sim.bench.c_loop import LoopResult
 from sim.bench.cases import CHECK, POOL, Case
@@ -75,17 +76,17 @@ KINEMATICS_CALLS = {
 
 
 def include_dirs() -> list[Path]:
-    """``cmeel.prefix/include`` and its ``eigen3`` (raises ``build.BuildError`` naming what
+    """``cmeel.prefix/include`` and its ``eigen3`` (raises ``toolchain.BuildError`` naming what
     is missing)."""
     roots = [Path(p) for p in (*site.getsitepackages(), sysconfig.get_paths()["purelib"])]
     for root in roots:
         include = root / "cmeel.prefix" / "include"
         if (include / "pinocchio" / "multibody.hpp").is_file():
             if not (include / "eigen3" / "Eigen" / "Core").is_file():
-                raise build.BuildError(
+                raise toolchain.BuildError(
                     f"no Eigen headers beside {include}; pip install cmeel-eigen")
             return [include, include / "eigen3"]
-    raise build.BuildError("no Pinocchio headers (pinocchio/multibody.hpp) under "
+    raise toolchain.BuildError("no Pinocchio headers (pinocchio/multibody.hpp) under "
                            "cmeel.prefix/include in site-packages; pip install pin")
 
 
@@ -101,18 +102,18 @@ def program() -> str:
         SimpleNamespace(name=name, call=call, value=value, out=(out or [value])[0],
                         doc=call.split("(")[0])
         for name, (call, value, *out) in {**CALLS, **KINEMATICS_CALLS}.items()])
-    return render("cpp/pinocchio_loop.cpp.j2", spec)
+    return render("pinocchio_loop.cpp.j2", spec, native.TEMPLATES)
 
 
-def pinocchio_executable(allow_compile: bool) -> build.Artefact:
-    """The cached binary, compiled now if allowed (minutes; else ``build.NotCached``)."""
+def pinocchio_executable(allow_compile: bool) -> toolchain.Artefact:
+    """The cached binary, compiled now if allowed (minutes; else ``toolchain.NotCached``)."""
     dirs = include_dirs()
     return native.executable("pinocchio_loop", program(), ".cpp", FLAGS, language="c++",
                              system_include_dirs=dirs, identity=_identity(dirs[0]),
                              compile_allowed=allow_compile)
 
 
-def run_pinocchio_loop(case: Case, exe: build.Artefact, repeats: int, target_ns: float
+def run_pinocchio_loop(case: Case, exe: toolchain.Artefact, repeats: int, target_ns: float
                        ) -> dict[str, LoopResult]:
     names = [f for f in case.functions if (f in CALLS or f in KINEMATICS_CALLS)
              and not case.pinocchio_lacks(f, armature_known=False)]

@@ -2,12 +2,12 @@
 
 Rows, for one robot (``python -m sim.bench.derivatives --robot panda``):
 
-- ``jinja-c``: the generated C in the C timing loop (``templates/c/bench_loop.c.j2``);
+- ``jinja-c``: the generated C in the C timing loop (``sim/bench/templates/bench_loop.c.j2``);
 - ``casadi-ad-c``: CasADi's AD of our own graph (``casadi.jacobian`` of the SX of
   ``inverse_dynamics`` / ``forward_dynamics``), compiled to C by
   ``casadi.CodeGenerator`` and timed in the same loop behind the same adapter;
 - ``pinocchio-cpp``: ``computeRNEADerivatives`` / ``computeABADerivatives`` in the C++
-  loop (``templates/cpp/pinocchio_loop.cpp.j2``);
+  loop (``sim/bench/templates/pinocchio_loop.cpp.j2``);
 - ``python-call``: one state per call from Python, ours and Pinocchio's Python binding.
 
 and the compositions a user calls (not generated: :data:`COMPOSED`): ``linearize``,

@@ -17,7 +17,7 @@ STAGES = ("derive", "cse", "emit", "casadi", "compile")
 def generation_cost(name: str, robot=None) -> dict[str, float]:
     """Seconds per stage generating shipped robot ``name`` (or the description ``robot``)."""
     from codegen.emit import generate
-    from sim import build
+    from sim import toolchain
     from sim.loader import imported_extension, read_manifest
 
     with tempfile.TemporaryDirectory(prefix="kanegen-bench-gen-") as tmp:
@@ -25,7 +25,7 @@ def generation_cost(name: str, robot=None) -> dict[str, float]:
 
         def build_c(folder: Path):
             extension = imported_extension(read_manifest(folder))
-            return build.ensure_built(folder, extension.module, extension.sources,
+            return toolchain.ensure_built(folder, extension.module, extension.sources,
                                       cache_dir=cache)
 
         robot = robot if robot is not None else load_robot(name)
@@ -36,6 +36,6 @@ def generation_cost(name: str, robot=None) -> dict[str, float]:
         try:
             build_c(report.folder)   # the overlapped build, from the cache
             seconds["compile"] = seconds.get("compile", 0.0) + time.perf_counter() - start
-        except build.BuildError:
+        except toolchain.BuildError:
             seconds["compile"] = float("nan")
     return {s: float(seconds.get(s, float("nan"))) for s in STAGES}

@@ -1,7 +1,7 @@
-"""Native benchmark harnesses: compile (cached, :func:`sim.build.cached_build`), run.
+"""Native benchmark harnesses: compile (cached, :func:`sim.toolchain.cached_build`), run.
 
 A harness is an executable built like every other compiled artefact (one key recipe,
-verified cache entries, the :mod:`sim.build` error family: ``NotCached`` when it may
+verified cache entries, the :mod:`sim.toolchain` error family: ``NotCached`` when it may
 not be compiled now). :func:`run_json` runs one and parses the JSON it prints.
 """
 
@@ -13,11 +13,14 @@ import subprocess
 from collections.abc import Sequence
 from pathlib import Path
 
-from sim import build
+from sim import toolchain
+
+#: The Jinja templates of the harnesses (rendered with :func:`codegen.templating.render`).
+TEMPLATES = Path(__file__).resolve().parent / "templates"
 
 __all__ = ["HarnessFailed", "compiler_version", "cpu_name", "executable", "run_json"]
 
-compiler_version = build.compiler_version
+compiler_version = toolchain.compiler_version
 
 
 class HarnessFailed(RuntimeError):
@@ -26,7 +29,7 @@ class HarnessFailed(RuntimeError):
 
 def cpu_name() -> str:
     """The CPU's model name from /proc/cpuinfo (or the platform's processor string)."""
-    return (build.cpuinfo(("model name", "Model", "Hardware")) or platform.processor()
+    return (toolchain.cpuinfo(("model name", "Model", "Hardware")) or platform.processor()
             or platform.machine())
 
 
@@ -34,7 +37,7 @@ def executable(name: str, source: str, suffix: str, flags: Sequence[str], *,
                language: str = "c", inputs: Sequence[Path] = (),
                include_dirs: Sequence[Path] = (), system_include_dirs: Sequence[Path] = (),
                libs: Sequence[str] = (), identity: str = "",
-               compile_allowed: bool = True) -> build.Artefact:
+               compile_allowed: bool = True) -> toolchain.Artefact:
     """The cached harness executable for ``source`` (compiled if needed and allowed).
 
     Parameters
@@ -50,17 +53,17 @@ def executable(name: str, source: str, suffix: str, flags: Sequence[str], *,
     inputs : sequence of Path
         Further sources compiled with it (their folders' headers enter the key).
     include_dirs, system_include_dirs, libs, identity
-        As :func:`sim.build.cached_build`.
+        As :func:`sim.toolchain.cached_build`.
     compile_allowed : bool
-        ``False``: raise :class:`sim.build.NotCached` rather than compile.
+        ``False``: raise :class:`sim.toolchain.NotCached` rather than compile.
 
     Raises
     ------
-    sim.build.BuildError
+    sim.toolchain.BuildError
         ``CompilerUnavailable``, ``CompilationFailed``, ``NotCached``, ...
     """
-    return build.cached_build(name, [build.SourceText(f"{name}{suffix}", source), *inputs],
-                              kind=build.Kind.EXECUTABLE, flags=flags, language=language,
+    return toolchain.cached_build(name, [toolchain.SourceText(f"{name}{suffix}", source), *inputs],
+                              kind=toolchain.Kind.EXECUTABLE, flags=flags, language=language,
                               include_dirs=include_dirs,
                               system_include_dirs=system_include_dirs, libs=libs,
                               identity=identity, compile=compile_allowed)

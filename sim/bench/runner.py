@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen.robot import Robot
-from sim import build
+from sim import toolchain
 from sim.bench import native
 from sim.bench.backends import PYTHON_BACKENDS, Unavailable
 from sim.bench.c_loop import LoopResult, run_c_loop
@@ -241,14 +241,14 @@ def native_records(case: Case, backend: str, opts: Options, state: dict) -> list
             if "pinocchio_exe" not in state:
                 try:
                     state["pinocchio_exe"] = cpp.pinocchio_executable(opts.compile_pinocchio)
-                except build.BuildError as exc:
+                except toolchain.BuildError as exc:
                     state["pinocchio_exe"] = exc
             exe = state["pinocchio_exe"]
-            if isinstance(exe, build.NotCached):
-                raise build.NotCached("skipped in --quick: the header-only build takes "
+            if isinstance(exe, toolchain.NotCached):
+                raise toolchain.NotCached("skipped in --quick: the header-only build takes "
                                       "minutes; not cached")
             if isinstance(exe, Exception):
-                raise build.BuildError(str(exe))
+                raise toolchain.BuildError(str(exe))
             results = cpp.run_pinocchio_loop(case, exe, opts.repeats, opts.target_ns)
             return loop_records(case, backend, results, opts, case.pinocchio_output,
                                 "C++, header-only")
@@ -321,8 +321,8 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) 
     """One round of the benchmark."""
     result = Result(cpu=native.cpu_name())
     try:
-        result.compiler = native.compiler_version(build.compiler_command())
-    except build.CompilerUnavailable as exc:
+        result.compiler = native.compiler_version(toolchain.compiler_command())
+    except toolchain.CompilerUnavailable as exc:
         result.compiler = f"none ({exc})"
     state: dict = {}
     max_batch = max([NUMPY_BATCH, *opts.batches])
@@ -358,7 +358,7 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) 
     exe = state.get("pinocchio_exe")
     if isinstance(exe, Exception):
         why = ("skipped in --quick unless cached (the header-only build takes minutes)"
-               if isinstance(exe, build.NotCached) else f"unavailable: {exe}")
+               if isinstance(exe, toolchain.NotCached) else f"unavailable: {exe}")
         result.notes.append(f"pinocchio-cpp {why}")
     elif exe is not None:
         result.notes.append(f"pinocchio-cpp: {'compiled' if exe.compiled else 'cached'} "

@@ -3,7 +3,7 @@
 The generated package of the robot (its ``regressor``) is the checked-in
 ``generated/<name>`` when that matches the description and has a regressor, else the
 description is generated once into ``<cache>/identify/<name>-<spec hash>/`` (the
-build cache's root, :func:`sim.build.cache.cache_root`) and compiled there; a cached
+build cache's root, :func:`sim.toolchain.cache.cache_root`) and compiled there; a cached
 package is used only if its Y π reproduces the description's numeric inverse dynamics
 (a package from another kanegen version is regenerated).
 """
@@ -27,8 +27,8 @@ from sim.identification.model import IdentificationModel, from_package
 def generated_package(robot: Robot):
     """The :class:`sim.loader.GeneratedPackage` of ``robot`` with a regressor."""
     from codegen.emit.pipeline import spec_hash
-    from sim.build.cache import cache_root
     from sim.loader import StaleGenerationError, load_package
+    from sim.toolchain.cache import cache_root
 
     digest = spec_hash(robot)
     try:

@@ -11,7 +11,7 @@ one ``kg_vsincos`` (lane-wise ``kg_sincos``), ``|x|`` and ``sign`` bit operation
 
 Each function is ``static inline void <c_name>_simd(const kg_vd *in..., kg_vd *out)``
 with ``in[k]`` element k of an input across the W lanes (structure of arrays); the
-header is included by the extension (batches, :mod:`sim.build`) and by the batched
+header is included by the extension (batches, :mod:`sim.toolchain`) and by the batched
 simulation kernel, and compiles to nothing when ``KG_SIMD_W`` is 1.
 
 Why vector types rather than a loop left to the auto-vectorizer: a loop over states

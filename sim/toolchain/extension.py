@@ -1,4 +1,4 @@
-"""CPython extension modules: build with :func:`~sim.build.cache.cached_build`, import.
+"""CPython extension modules: build with :func:`~sim.toolchain.cache.cached_build`, import.
 
 :func:`build_module` compiles C sources into an extension module (cached and verified
 like every artefact) and imports it; :func:`build_extension` does so for the files of
@@ -15,8 +15,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from sim.build.cache import Artefact, SourceText, cached_build
-from sim.build.compiler import OPT_FLAGS, STD_FLAGS, Kind, python_include_dirs
+from sim.toolchain.cache import Artefact, SourceText, cached_build
+from sim.toolchain.compiler import OPT_FLAGS, STD_FLAGS, Kind, python_include_dirs
 
 _loaded: dict[tuple[str, Path], types.ModuleType] = {}
 _loaded_lock = threading.Lock()
@@ -26,7 +26,7 @@ def load_extension(path: Path | str, module: str) -> types.ModuleType:
     """Import a compiled extension file (not registered in ``sys.modules``).
 
     Loading the same file again returns the same module object. Call it only on a
-    path :func:`~sim.build.cache.cached_build` returned (a verified entry).
+    path :func:`~sim.toolchain.cache.cached_build` returned (a verified entry).
     """
     path = Path(path)
     with _loaded_lock:
@@ -47,7 +47,7 @@ def ensure_module(module: str, sources: Sequence[Path | SourceText], *,
                   cflags: Sequence[str] = OPT_FLAGS + STD_FLAGS, **options: Any) -> Artefact:
     """The cached, verified extension module ``module`` built from ``sources``.
 
-    ``options`` go to :func:`~sim.build.cache.cached_build` (``cc``, ``cache_dir``,
+    ``options`` go to :func:`~sim.toolchain.cache.cached_build` (``cc``, ``cache_dir``,
     ``force``, ``compile``, ...); Python's and numpy's headers are on the include path.
     """
     return cached_build(module, sources, kind=Kind.EXTENSION,
@@ -82,7 +82,7 @@ def ensure_built(source_dir: Path | str, module: str,
     sources : sequence of path or SourceText
         C files to compile and link, relative to ``source_dir`` or absolute.
     **options
-        ``cflags`` and :func:`~sim.build.cache.cached_build`'s ``cc``, ``cache_dir``,
+        ``cflags`` and :func:`~sim.toolchain.cache.cached_build`'s ``cc``, ``cache_dir``,
         ``force``, ``compile``, ``unit_flags``.
     """
     source_dir = Path(source_dir).resolve()

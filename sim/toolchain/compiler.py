@@ -2,9 +2,9 @@
 
 The compiler is ``$KANEGEN_CC`` (C) or ``$KANEGEN_CXX`` (C++), a shell-style command,
 else sysconfig's ``CC`` / ``CXX``, else ``cc`` / ``c++``. A malformed variable is a
-:class:`~sim.build.errors.ConfigurationError` naming it; a compiler that cannot be
-found or started is :class:`~sim.build.errors.CompilerUnavailable`; one that exits
-with an error is :class:`~sim.build.errors.CompilationFailed` with its message.
+:class:`~sim.toolchain.errors.ConfigurationError` naming it; a compiler that cannot be
+found or started is :class:`~sim.toolchain.errors.CompilerUnavailable`; one that exits
+with an error is :class:`~sim.toolchain.errors.CompilationFailed` with its message.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
-from sim.build.errors import CompilationFailed, CompilerUnavailable, ConfigurationError
+from sim.toolchain.errors import CompilationFailed, CompilerUnavailable, ConfigurationError
 
 #: Environment variables choosing the compilers (shell-style commands).
 CC_ENV = "KANEGEN_CC"
@@ -332,7 +332,7 @@ def compile_shared(sources: Iterable[Path | str], output: Path | str, *,
     """Compile C sources into a shared library at ``output``: uncached, for one-off builds.
 
     Only for tests of C on its own; everything kanegen loads goes through
-    :func:`sim.build.cache.cached_build` (keyed, verified). The library is written to
+    :func:`sim.toolchain.cache.cached_build` (keyed, verified). The library is written to
     a temporary file beside ``output`` and renamed into place.
 
     Raises

@@ -1,6 +1,6 @@
 """What the build cache holds, and pruning it by age.
 
-Every build adds an entry ``<root>/<name>/<key>/`` (:mod:`sim.build.cache`); nothing
+Every build adds an entry ``<root>/<name>/<key>/`` (:mod:`sim.toolchain.cache`); nothing
 removes them, so a cache used across many regenerations grows without bound.
 :func:`prune` removes the entries built more than a given number of days ago (the
 checksum file's modification time, written when the entry was completed; an entry
@@ -9,7 +9,7 @@ needed is rebuilt on its next use, so pruning loses time, never results. An entr
 lock another process holds (a build under way) is skipped; one that is removed is first
 renamed aside (atomic), so no build ever sees half an entry. Only folders of the cache's
 own layout are touched, never through a symbolic link, and only in a cache that passes
-:func:`~sim.build.cache.check_safe`.
+:func:`~sim.toolchain.cache.check_safe`.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim.build.cache import CHECKSUM_SUFFIX, cache_root, check_safe
+from sim.toolchain.cache import CHECKSUM_SUFFIX, cache_root, check_safe
 
 try:
     import fcntl

@@ -3,9 +3,9 @@
 One function builds every compiled artefact — the generated packages' extension
 modules, the simulation kernel (a shared library for ctypes) and the benchmark
 harnesses (executables): :func:`cached_build`, with verified cache entries
-(:mod:`sim.build.cache`) and one key recipe (:mod:`sim.build.key`). The compiler
-and its flags are in :mod:`sim.build.compiler`, extension modules in
-:mod:`sim.build.extension`, the error family in :mod:`sim.build.errors`:
+(:mod:`sim.toolchain.cache`) and one key recipe (:mod:`sim.toolchain.key`). The compiler
+and its flags are in :mod:`sim.toolchain.compiler`, extension modules in
+:mod:`sim.toolchain.extension`, the error family in :mod:`sim.toolchain.errors`:
 
 - :class:`CompilerUnavailable` — no compiler at all: the only error a caller may
   fall back from (the loader's numpy module, with one warning);
@@ -23,7 +23,7 @@ Typical use::
     lib = ctypes.CDLL(str(art.path))
 """
 
-from sim.build.cache import (
+from sim.toolchain.cache import (
     CACHE_ENV,
     Artefact,
     cache_root,
@@ -31,7 +31,7 @@ from sim.build.cache import (
     check_environment,
     verify,
 )
-from sim.build.compiler import (
+from sim.toolchain.compiler import (
     CC_ENV,
     CXX_ENV,
     GCC_PASS_LIMITS,
@@ -47,7 +47,7 @@ from sim.build.compiler import (
     python_include_dirs,
     simd_flags,
 )
-from sim.build.errors import (
+from sim.toolchain.errors import (
     BuildError,
     CompilationFailed,
     CompilerUnavailable,
@@ -55,14 +55,14 @@ from sim.build.errors import (
     NotCached,
     UnsafeCache,
 )
-from sim.build.extension import (
+from sim.toolchain.extension import (
     build_extension,
     build_module,
     ensure_built,
     ensure_module,
     load_extension,
 )
-from sim.build.key import SourceText, build_key, cpu_id, cpuinfo
+from sim.toolchain.key import SourceText, build_key, cpu_id, cpuinfo
 
 __all__ = [
     "CACHE_ENV",

@@ -6,7 +6,7 @@ harnesses) is built by :func:`cached_build` into
     <root>/<name>/<key[:24]>/<artefact>          (and <artefact>.sha256 beside it)
 
 where ``<root>`` is ``$KANEGEN_CACHE`` or ``~/.cache/kanegen`` and the key is
-:func:`sim.build.key.build_key`, the one recipe hashing everything that goes into
+:func:`sim.toolchain.key.build_key`, the one recipe hashing everything that goes into
 a build (sources, headers, compiler, flags, CPU model and flags, Python ABI).
 
 An entry is trusted only if the cache folders and its files are owned by the user
@@ -33,7 +33,7 @@ from pathlib import Path
 
 from codegen import paths
 from sim.atomic import atomic_write_bytes
-from sim.build.compiler import (
+from sim.toolchain.compiler import (
     COMPILE_TIMEOUT,
     Kind,
     build,
@@ -42,8 +42,8 @@ from sim.build.compiler import (
     pass_limit_flags,
     simd_flags,
 )
-from sim.build.errors import ConfigurationError, NotCached, UnsafeCache
-from sim.build.key import SourceText, build_key
+from sim.toolchain.errors import ConfigurationError, NotCached, UnsafeCache
+from sim.toolchain.key import SourceText, build_key
 
 try:
     import fcntl
@@ -265,9 +265,9 @@ def cached_build(name: str, sources: Sequence[Path | SourceText], *, kind: Kind,
     simd : bool, optional
         C builds: False compiles the scalar code only (``-DKG_SIMD=0``), True SIMD lanes
         where the target has them; None follows ``$KANEGEN_SIMD``
-        (:func:`~sim.build.compiler.simd_flags`). Part of the key.
+        (:func:`~sim.toolchain.compiler.simd_flags`). Part of the key.
     unit_flags : mapping of str to sequence of str, optional
-        Extra flags of one source, by file name (:func:`~sim.build.compiler.build`).
+        Extra flags of one source, by file name (:func:`~sim.toolchain.compiler.build`).
         Part of the key.
 
     Raises
@@ -304,7 +304,7 @@ def cached_build(name: str, sources: Sequence[Path | SourceText], *, kind: Kind,
     with _locked(entry):
         if not force and verify(artefact, key) is None:   # built while we waited
             return Artefact(name, kind, artefact, key, compiled=False, seconds=0.0)
-        if not entry.is_dir():   # pruned while we waited (sim.build.prune): make it again
+        if not entry.is_dir():   # pruned while we waited (sim.toolchain.prune): make it again
             _make_safe_dirs(root, entry)
         for leftover in entry.glob(".*.tmp"):   # every write here holds the lock: a
             leftover.unlink(missing_ok=True)    # .tmp is a killed build's

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim.build.compiler import Kind, compiler_identity
+from sim.toolchain.compiler import Kind, compiler_identity
 
 #: Bump to invalidate every cached build when the recipe changes.
 RECIPE_VERSION = "2"
@@ -73,7 +73,7 @@ def build_key(kind: Kind, cmd: Sequence[str], flags: Sequence[str], sources: Seq
     ----------
     kind : Kind
     cmd : sequence of str
-        The resolved compiler command (:func:`~sim.build.compiler.compiler_command`).
+        The resolved compiler command (:func:`~sim.toolchain.compiler.compiler_command`).
     flags, libs : sequence of str
     sources : sequence of Path or SourceText
         Hashed by name and content.
