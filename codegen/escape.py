@@ -166,3 +166,7 @@ FILTERS = {
     "json": json_string,
     "md": markdown,
 }
+
+#: The filters of each language a backend writes (:attr:`Backend.languages
+#: <codegen.emit.backends.protocol.Backend.languages>`): its comments and strings.
+LANGUAGES = {"c": ("ccomment", "cstr"), "python": ("pydoc", "pystr")}

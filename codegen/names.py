@@ -80,6 +80,11 @@ _C_LIBRARY_OTHERS = """
 C_LIBRARY = frozenset((*_MATH_FUNCTIONS, *(f + "f" for f in _MATH_FUNCTIONS),
                        *(f + "l" for f in _MATH_FUNCTIONS), *_C_LIBRARY_OTHERS))
 
+#: The reserved words of each language a backend writes (:attr:`Backend.languages
+#: <codegen.emit.backends.protocol.Backend.languages>`); :func:`clash` rejects every one.
+RESERVED = {"c": C_KEYWORDS | CPP_KEYWORDS | C_LIBRARY,
+            "python": PYTHON_KEYWORDS | PYTHON_BUILTINS}
+
 #: Modules and globals of the generated code and the generator.
 GENERATOR_NAMES = frozenset("""
 np numpy math casadi sympy sp ca DOF PARAMETERS DEFAULTS BACKEND PACKAGE FUNCTIONS batch

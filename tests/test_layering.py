@@ -48,7 +48,8 @@ CLI = "codegen.cli"
 def matches(name: str, pattern: str) -> bool:
     """Whether module ``name`` is ``pattern``, whose ``*`` stands for one name."""
     parts, wanted = name.split("."), pattern.split(".")
-    return len(parts) == len(wanted) and all(w in ("*", p) for p, w in zip(parts, wanted))
+    return len(parts) == len(wanted) and all(w in ("*", p) for p, w in zip(parts, wanted,
+                                                                           strict=True))
 
 
 def parent(name: str, pattern: str) -> bool:

@@ -99,6 +99,21 @@ def _print_equations(robots: tuple[str, ...], names: tuple[str, ...], latex: boo
         out.print(equations.latex(printed) if latex else equations.text(printed), markup=False)
 
 
+#: Prefix of the parameter of a backend's own switch (``--casadi/--no-casadi``).
+SWITCH = "switch_"
+
+
+def backend_switches(command):
+    """``--NAME/--no-NAME`` for each registered backend with a switch of its own."""
+    for b in reversed(backends.BACKENDS):
+        if b.switch:
+            command = click.option(
+                f"--{b.name}/--no-{b.name}", f"{SWITCH}{b.name}", default=None,
+                help=f"Add or leave out the {b.name} backend ({b.summary}) "
+                     f"[default: {'written' if b.default else 'not written'}].")(command)
+    return command
+
+
 @click.command()
 @click.argument("robots", nargs=-1)
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
@@ -106,12 +121,11 @@ def _print_equations(robots: tuple[str, ...], names: tuple[str, ...], latex: boo
               help="Folder that receives <robot>/ [installed: the current folder].")
 @click.option("--backend", "backend_names", multiple=True, metavar="NAME",
               type=click.Choice(backends.names()),
-              help="Write this backend (repeatable) [default: every default backend: "
-                   f"{', '.join(b.name for b in backends.BACKENDS if b.default)}; "
-                   f"always: {', '.join(b.name for b in backends.BACKENDS if b.required)}].")
-@click.option("--casadi/--no-casadi", default=None,
-              help="Add or leave out the casadi backend (the CasADi Functions and "
-                   "CasADi's C) [default: written].")
+              help=f"Write this backend, one of {', '.join(backends.names())} (repeatable; "
+                   "then only the named ones and the required ones) [default: "
+                   f"{', '.join(b.name for b in backends.BACKENDS if b.default)}; always: "
+                   f"{', '.join(b.name for b in backends.BACKENDS if b.required)}].")
+@backend_switches
 @click.option("--compile/--no-compile", "compile_", default=True, show_default=True,
               help="Compile the C into the extension cache right away.")
 @click.option("--derivatives/--no-derivatives", default=None,
@@ -128,9 +142,10 @@ def _print_equations(robots: tuple[str, ...], names: tuple[str, ...], latex: boo
               help="With --urdf: also generate forward_kinematics_LINK, jacobian_*_LINK and "
                    "jacobian_dot_qd_LINK for this link's URDF frame (repeatable).")
 def generate(robots: tuple[str, ...], out_dir: Path, backend_names: tuple[str, ...],
-             casadi: bool | None, compile_: bool,
+             compile_: bool,
              derivatives: bool | None, urdf_file: Path | None, tip: str | None,
-             urdf_name: str | None, locked: tuple[str, ...], frames: tuple[str, ...]) -> None:
+             urdf_name: str | None, locked: tuple[str, ...], frames: tuple[str, ...],
+             **switches: bool | None) -> None:
     """Generate C, numpy and CasADi code (the backends) for ROBOTS (shipped names, TOML or
     URDF paths; default: all shipped, or only --urdf FILE) into OUT/<robot>/, atomically."""
     from codegen.emit import generate as generate_robot
@@ -140,7 +155,8 @@ def generate(robots: tuple[str, ...], out_dir: Path, backend_names: tuple[str, .
     if urdf_file is None and (tip or urdf_name or locked or frames):
         raise click.UsageError("--tip, --name, --lock and --frame need --urdf FILE "
                                "(for a TOML file, add [[frame]] tables to it)")
-    chosen = [b.name for b in backends.selection(backend_names or None, {"casadi": casadi})]
+    chosen = [b.name for b in backends.selection(
+        backend_names or None, {name.removeprefix(SWITCH): on for name, on in switches.items()})]
     if compile_:
         check_build_environment()
     table = Table(title=f"kanegen generate → {out_dir}: seconds per stage")

@@ -43,7 +43,8 @@ from codegen.paths import project_relative
 from codegen.recursive import derive
 from codegen.robot import Robot
 
-STAGES = ("derive", "cse", "emit", "casadi")
+#: The timed stages, in order: the derivation, the CSE, then the backends' stages.
+STAGES = ("derive", "cse", *dict.fromkeys(b.stage for b in registry.BACKENDS))
 
 
 @dataclass

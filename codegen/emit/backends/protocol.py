@@ -80,6 +80,9 @@ class Backend:
         package's functions (a caller's early build starts once it is written).
     fallback
         Its module gives the package's functions when no C compiler works.
+    switch
+        Has a ``--NAME/--no-NAME`` switch of its own on ``kanegen generate`` (besides
+        ``--backend NAME``).
     stage
         The timed stage of the generation report it belongs to.
     generator
@@ -95,6 +98,7 @@ class Backend:
     default: bool = True
     at_import: bool = False
     fallback: bool = False
+    switch: bool = False
     stage: str = "emit"
 
     def view(self, manifest: Manifest, kind: type[View]) -> tuple[str, View]:

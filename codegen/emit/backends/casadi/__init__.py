@@ -28,5 +28,6 @@ BACKEND = Backend(
     languages=("c",),
     views=views,
     generator="codegen.emit.backends.casadi.generator",
+    switch=True,
     stage="casadi",
 )
