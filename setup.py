@@ -26,6 +26,8 @@ setup(
     package_data={name: ["*"] for name in [*TEMPLATES, "codegen.robots", "sim.sweep.studies",
                                            "sim.bench.templates"]}
     | {name: ["*.c", "*.h", "*.json", "*.casadi", "*.txt"]
-       for name in PACKAGES if name.startswith("generated.")},
+       for name in PACKAGES if name.startswith("generated.")}
+    | {name: ["*.j2"] for name in PACKAGES   # a backend's own templates, in its folder
+       if name.startswith("codegen.emit.backends.")},
     exclude_package_data={"": ["*.pyc", "*.so", "*.o"]},
 )

@@ -60,7 +60,7 @@ def test_simd_printer_reusing_the_scalar_text_prints_what_it_prints_alone(expr):
                                    broadcast="kg_vset", reuse=reuse)
 
     scalar = StraightLinePrinter(CPrinter(), c_trig=True)
-    scalar.doprint(expr)   # its memo full first, as in render_c_files
+    scalar.doprint(expr)   # its memo full first, as the C backend prints (c/generator.py)
     shared = simd(reuse=scalar)
     assert shared.value(expr) == simd().value(expr)
     if expr.has(sp.sign, sp.Abs, sp.sin):
