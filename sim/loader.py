@@ -104,7 +104,10 @@ class GeneratedPackage:
     def backend(self) -> str:
         """The name of the backend the functions come from: the compiled one (``"c"``)
         when its extension loaded, else the fallback (``"numpy"``)."""
-        return self._functions()[0]
+        compiled = backends.imported()
+        if self.view(compiled.view(self.manifest, CompiledExtension)[0]) is not None:
+            return compiled.name
+        return backends.fallback().name
 
     @property
     def function_names(self) -> list[str]:
@@ -112,16 +115,9 @@ class GeneratedPackage:
 
     def function(self, name: str):
         """The public function ``name``: compiled C if available, numpy otherwise."""
-        return getattr(self._functions()[1], name)
-
-    def _functions(self) -> tuple[str, ModuleType]:
-        """The backend the functions come from, and its module."""
-        compiled = backends.imported()
-        module = self.view(compiled.view(self.manifest, CompiledExtension)[0])
-        if module is not None:
-            return compiled.name, module
-        fallback = backends.fallback()
-        return fallback.name, self.view(fallback.view(self.manifest, PythonModule)[0])
+        source = backends.backend(self.backend)
+        kind = CompiledExtension if source.at_import else PythonModule
+        return getattr(self.view(source.view(self.manifest, kind)[0]), name)
 
     def view(self, name: str) -> Any:
         """The registry's view ``name`` of this package, loaded on first use."""
