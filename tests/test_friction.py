@@ -384,7 +384,7 @@ def planar2f(tmp_path_factory):
 
 
 def backends_of(pkg) -> dict:
-    casadi_functions = pkg.PACKAGE.casadi_functions()
+    casadi_functions = pkg.PACKAGE.casadi_functions
 
     def via_casadi(fn, *args, p):
         out = np.array(casadi_functions[fn](*args, p), dtype=float)
@@ -394,7 +394,7 @@ def backends_of(pkg) -> dict:
         "c": lambda fn, *args, p: getattr(pkg, fn)(*args, p=p),
         "numpy": lambda fn, *args, p: getattr(pkg.PACKAGE.numpy, fn)(*args, p=p),
         "casadi": via_casadi,
-        "casadi-c": lambda fn, *args, p: getattr(pkg.PACKAGE.casadi_c(), fn)(*args, p=p),
+        "casadi-c": lambda fn, *args, p: getattr(pkg.PACKAGE.casadi_c, fn)(*args, p=p),
     }
 
 
@@ -463,14 +463,14 @@ def test_puma560_friction_is_corke_referred_to_the_joints():
 def test_simulation_kernel_plant_has_the_friction_and_armature(planar2f):
     """The kernel's RK4 trajectory equals RK4 of the numeric path's plant (armature and
     friction in numpy, apart from SymPy) under the torques the kernel applied."""
-    from sim import build, numeric
+    from sim import numeric, toolchain
     from sim.reference import paper_reference
     from sim.simulate import Simulator
 
     pkg, robot = planar2f
     try:
         sim = Simulator(pkg.PACKAGE)
-    except build.CompilerUnavailable as exc:
+    except toolchain.CompilerUnavailable as exc:
         pytest.skip(f"no C compiler: {exc}")
     dt, steps = 1e-3, 200
     q_ref, qd_ref, _ = paper_reference(np.zeros(1))

@@ -70,10 +70,10 @@ class JinjaC(Backend):
         """The package's extension built without SIMD lanes (cached)."""
         self.module(case)
         if "scalar_c" not in case.package._cache:
-            from sim.loader import build_backend
+            from sim.loader import build_extension, imported_extension
 
-            case.package._cache["scalar_c"] = build_backend(case.package.folder,
-                                                            case.package.manifest, simd=False)
+            case.package._cache["scalar_c"] = build_extension(
+                case.package.folder, imported_extension(case.package.manifest), simd=False)
         return case.package._cache["scalar_c"]
 
     def callable(self, case, function, mode):
@@ -97,11 +97,11 @@ class CasadiC(JinjaC):
         return functools.partial(fn, threads=1) if mode == "python-batch" else fn
 
     def module(self, case: Case):
-        from sim import build
+        from sim import toolchain
 
         try:
-            return case.package.casadi_c()
-        except (build.BuildError, FileNotFoundError) as exc:
+            return case.package.casadi_c
+        except (toolchain.BuildError, FileNotFoundError) as exc:
             raise Unavailable(f"CasADi C did not build: {str(exc).splitlines()[0]}") from None
 
 
@@ -112,7 +112,7 @@ class CasadiVM(Backend):
 
     def callable(self, case, function, mode):
         try:
-            fn = case.package.casadi_functions()[function.name]
+            fn = case.package.casadi_functions[function.name]
         except (OSError, RuntimeError, KeyError) as exc:
             raise Unavailable(f"no CasADi Function: {exc}") from None
         if "p" not in function.inputs:
@@ -272,12 +272,12 @@ class TrivialExtension(Backend):
     checked = False
 
     def callable(self, case, function, mode):
-        from sim import build
+        from sim import toolchain
         from sim.bench.baseline import trivial_module
 
         try:
             return getattr(trivial_module(case), function.name)
-        except build.CompilerUnavailable as exc:
+        except toolchain.CompilerUnavailable as exc:
             raise Unavailable(f"no C compiler: {str(exc).splitlines()[0]}") from None
 
     def note(self, case, function):

@@ -1,4 +1,5 @@
-"""The ``pinocchio-cpp`` backend: Pinocchio in a C++ loop (``templates/cpp/pinocchio_loop.cpp.j2``).
+"""The ``pinocchio-cpp`` backend: Pinocchio in a C++ loop
+(``sim/bench/templates/pinocchio_loop.cpp.j2``).
 
 Header-only: compiled against the headers the ``pin`` wheel ships (``cmeel.prefix``,
 with Eigen from ``cmeel-eigen``), never linked with the wheel's prebuilt libraries, so
@@ -20,7 +21,7 @@ import numpy as np
 
 from codegen.emit import function_set
 from codegen.templating import render
-from sim import build
+from sim import toolchain
 from sim.bench import native
 from sim.bench.c_loop import LoopResult
 from sim.bench.cases import CHECK, POOL, Case
@@ -39,17 +40,17 @@ LOOP_SPECS = tuple(sorted((s for s in function_set.SPECS if s.pinocchio is not N
 
 
 def include_dirs() -> list[Path]:
-    """``cmeel.prefix/include`` and its ``eigen3`` (raises ``build.BuildError`` naming what
+    """``cmeel.prefix/include`` and its ``eigen3`` (raises ``toolchain.BuildError`` naming what
     is missing)."""
     roots = [Path(p) for p in (*site.getsitepackages(), sysconfig.get_paths()["purelib"])]
     for root in roots:
         include = root / "cmeel.prefix" / "include"
         if (include / "pinocchio" / "multibody.hpp").is_file():
             if not (include / "eigen3" / "Eigen" / "Core").is_file():
-                raise build.BuildError(
+                raise toolchain.BuildError(
                     f"no Eigen headers beside {include}; pip install cmeel-eigen")
             return [include, include / "eigen3"]
-    raise build.BuildError("no Pinocchio headers (pinocchio/multibody.hpp) under "
+    raise toolchain.BuildError("no Pinocchio headers (pinocchio/multibody.hpp) under "
                            "cmeel.prefix/include in site-packages; pip install pin")
 
 
@@ -66,18 +67,18 @@ def program() -> str:
                         out=s.pinocchio.out or s.pinocchio.value,
                         doc=s.pinocchio.cpp.split("(")[0])
         for s in LOOP_SPECS])
-    return render("cpp/pinocchio_loop.cpp.j2", spec)
+    return render("pinocchio_loop.cpp.j2", spec, native.TEMPLATES)
 
 
-def pinocchio_executable(allow_compile: bool) -> build.Artefact:
-    """The cached binary, compiled now if allowed (minutes; else ``build.NotCached``)."""
+def pinocchio_executable(allow_compile: bool) -> toolchain.Artefact:
+    """The cached binary, compiled now if allowed (minutes; else ``toolchain.NotCached``)."""
     dirs = include_dirs()
     return native.executable("pinocchio_loop", program(), ".cpp", FLAGS, language="c++",
                              system_include_dirs=dirs, identity=_identity(dirs[0]),
                              compile_allowed=allow_compile)
 
 
-def run_pinocchio_loop(case: Case, exe: build.Artefact, repeats: int, target_ns: float
+def run_pinocchio_loop(case: Case, exe: toolchain.Artefact, repeats: int, target_ns: float
                        ) -> dict[str, LoopResult]:
     looped = {s.name for s in LOOP_SPECS}
     names = [f for f in case.functions if f in looped

@@ -17,25 +17,25 @@ STAGES = ("derive", "cse", "emit", "casadi", "compile")
 def generation_cost(name: str, robot=None) -> dict[str, float]:
     """Seconds per stage generating shipped robot ``name`` (or the description ``robot``)."""
     from codegen.emit import generate
-    from sim import build
-    from sim.loader import read_manifest
+    from sim import toolchain
+    from sim.loader import imported_extension, read_manifest
 
     with tempfile.TemporaryDirectory(prefix="kanegen-bench-gen-") as tmp:
         cache = Path(tmp) / "cache"
 
         def build_c(folder: Path):
-            extension = read_manifest(folder).extension("c")
-            return build.ensure_built(folder, extension.module, extension.sources,
+            extension = imported_extension(read_manifest(folder))
+            return toolchain.ensure_built(folder, extension.module, extension.sources,
                                       cache_dir=cache)
 
         robot = robot if robot is not None else load_robot(name)
-        report = generate(robot, Path(tmp) / "out", casadi=True, build=build_c,
+        report = generate(robot, Path(tmp) / "out", backends=("casadi",), build=build_c,
                           parallel=True)
         seconds = dict(report.seconds)
         start = time.perf_counter()
         try:
             build_c(report.folder)   # the overlapped build, from the cache
             seconds["compile"] = seconds.get("compile", 0.0) + time.perf_counter() - start
-        except build.BuildError:
+        except toolchain.BuildError:
             seconds["compile"] = float("nan")
     return {s: float(seconds.get(s, float("nan"))) for s in STAGES}
