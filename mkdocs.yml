@@ -84,6 +84,7 @@ nav:
       - What the tests check: guide/testing.md
   - Extending kanegen:
       - Add a joint type: recipes/add-a-joint-type.md
+      - Add a backend: recipes/add-a-backend.md
       - Add a generated function: recipes/add-a-function.md
   - API reference:
       - codegen.robot: api/robot.md
