@@ -36,7 +36,7 @@ import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
 from codegen import portable
-from codegen.emit.printers import NumpyPrinter
+from codegen.printers import NumpyPrinter
 from codegen.regressor import RegressorModel, derive_regressor
 from codegen.robot import Robot
 from codegen.symbols import sincos

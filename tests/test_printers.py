@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from codegen.emit.printers import CPrinter, NumpyPrinter, StraightLinePrinter
 from codegen.emit.program import Argument, build_program
+from codegen.printers import CPrinter, NumpyPrinter, StraightLinePrinter
 
 x, y, z = sp.symbols("x y z", real=True)
 EXPRESSIONS = [

@@ -20,9 +20,9 @@ import sympy as sp
 
 from codegen.emit.backends.c.tanh_batch import batch_tanh, interleave
 from codegen.emit.context import Printed
-from codegen.emit.printers import CPrinter, StraightLinePrinter
 from codegen.emit.program import Program, Solve
 from codegen.manifest import Function
+from codegen.printers import CPrinter, StraightLinePrinter
 
 #: One printer for every function: shared definitions are printed once (the SIMD
 #: backend's reuses its arithmetic).

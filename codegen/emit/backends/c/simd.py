@@ -30,9 +30,9 @@ import sympy as sp
 
 from codegen.emit.backends.c.printer import C_PRINTER, statements
 from codegen.emit.context import Printed
-from codegen.emit.printers import CPrinter, StraightLinePrinter
 from codegen.emit.program import Program
 from codegen.manifest import Function
+from codegen.printers import CPrinter, StraightLinePrinter
 
 #: The vector type of ``kg_simd.h``.
 VECTOR = "kg_vd"

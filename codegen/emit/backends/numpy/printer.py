@@ -7,9 +7,9 @@ evaluates elementwise; it is also the fallback when no C compiler is available.
 from __future__ import annotations
 
 from codegen.emit.context import Printed
-from codegen.emit.printers import NumpyPrinter, StraightLinePrinter
 from codegen.emit.program import Program, Solve
 from codegen.manifest import Function
+from codegen.printers import NumpyPrinter, StraightLinePrinter
 
 
 def _index(shape: tuple[int, ...], k: int) -> str:
