@@ -40,6 +40,7 @@ import numpy as np
 
 from codegen.gains import PAPER_GAINS, Gains
 from sim.atomic import atomic_write_text
+from sim.limits import OptionError, check_memory, check_number
 from sim.metrics import tracking_metrics
 from sim.reference import DEG, paper_reference, sinusoidal_disturbance
 from sim.simulate import LAWS, Simulator, Trajectory
@@ -61,19 +62,6 @@ SWEEP_OFFSETS = (0.15, 0.2, 0.3, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 30.0)
 SWEEP_DURATION = 60.0
 
 
-#: Memory a simulation may need before it is refused [bytes].
-MEMORY_LIMIT = 2 * 1024**3
-
-
-class OptionError(ValueError):
-    """An option of the experiment is invalid; ``option`` names it (a field name)."""
-
-    def __init__(self, option: str, message: str, *also: str) -> None:
-        super().__init__(f"{option}: {message}")
-        self.option, self.message = option, message
-        self.options = (option, *also)
-
-
 def simulation_bytes(steps: int, dof: int = 2) -> int:
     """Memory both laws' runs of ``steps`` RK4 steps need, estimated from above [bytes].
 
@@ -89,12 +77,9 @@ def _check_run(option: str, duration: float, dt: float, dof: int) -> None:
         raise OptionError("dt", f"the step {dt:g} s is longer than the run, {option} "
                                 f"{duration:g} s; choose a smaller --dt")
     steps = round(duration / dt)
-    need = simulation_bytes(steps, dof)
-    if need > MEMORY_LIMIT:
-        raise OptionError(option.removeprefix("--").replace("-", "_"),
-                          f"{duration:g} s at dt {dt:g} s is {steps:.3g} steps needing "
-                          f"~{need / 2**30:.3g} GiB (limit {MEMORY_LIMIT / 2**30:g} GiB); "
-                          f"shorten {option} or raise --dt", "dt")
+    check_memory(option.removeprefix("--").replace("-", "_"), simulation_bytes(steps, dof),
+                 f"{duration:g} s at dt {dt:g} s is {steps:.3g} steps",
+                 f"shorten {option} or raise --dt", "dt")
 
 
 def check_options(scenario: PaperScenario, sweep_duration: float | None = None,
@@ -103,7 +88,7 @@ def check_options(scenario: PaperScenario, sweep_duration: float | None = None,
 
     Every number must be finite; duration, dt, band and sweep_duration > 0; dt no
     longer than a run; each run's memory (:func:`simulation_bytes`) within
-    :data:`MEMORY_LIMIT`; the sweep has at least one offset.
+    :data:`sim.limits.MEMORY_LIMIT`; the sweep has at least one offset.
 
     Raises
     ------
@@ -116,11 +101,8 @@ def check_options(scenario: PaperScenario, sweep_duration: float | None = None,
     numbers = {"initial_offset": scenario.initial_offset,
                "disturbance_amplitude": scenario.disturbance_amplitude, **positive}
     for name, value in numbers.items():
-        if not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise OptionError(name, f"{value!r} is not a finite number")
-    for name, value in positive.items():
-        if not value > 0:
-            raise OptionError(name, f"must be > 0, got {value:g}")
+        check_number(name, value, **({"low": 0.0, "low_open": True} if name in positive
+                                     else {}))
     if scenario.surface_units not in ("deg", "rad"):
         raise OptionError("surface_units", f"expected deg or rad, got {scenario.surface_units!r}")
     try:

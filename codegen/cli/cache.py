@@ -8,12 +8,16 @@ import click
 from rich.table import Table
 
 from codegen.cli.common import console
+from codegen.cli.values import FiniteFloat
+
+#: The largest age --prune-older-than takes: a century [days] (an older entry cannot exist).
+MAX_DAYS = 36525.0
 
 
 @click.command()
-@click.option("--prune-older-than", "days", type=click.FloatRange(min=0), default=None,
-              metavar="DAYS", help="Remove the entries built more than DAYS days ago (what "
-              "is still needed is rebuilt on its next use).")
+@click.option("--prune-older-than", "days", type=FiniteFloat(min=0, max=MAX_DAYS),
+              default=None, metavar="DAYS", help="Remove the entries built more than DAYS "
+              "days ago, 0 to 36525 (what is still needed is rebuilt on its next use).")
 def cache(days: float | None) -> None:
     """List the build cache ($KANEGEN_CACHE or ~/.cache/kanegen) by name, or prune it."""
     from sim.build import BuildError, cache_root

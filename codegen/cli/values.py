@@ -22,7 +22,8 @@ from codegen.emit.writer import OutputFolderError
 
 
 class FiniteFloat(click.ParamType):
-    """A finite float, optionally bounded: ``FiniteFloat(min=0, min_open=True)`` is > 0."""
+    """A finite float, optionally bounded: ``FiniteFloat(min=0, min_open=True)`` is > 0
+    (checked by :func:`sim.limits.check_number`, the tools' one checker)."""
 
     name = "float"
 
@@ -31,21 +32,17 @@ class FiniteFloat(click.ParamType):
         self.min, self.max, self.min_open = min, max, min_open
 
     def convert(self, value, param, ctx):
-        if isinstance(value, float):
-            number = value
-        else:
+        from sim.limits import OptionError, check_number
+
+        if not isinstance(value, float):
             try:
-                number = float(str(value).strip())
+                value = float(str(value).strip())
             except ValueError:
                 self.fail(f"{value!r} is not a number", param, ctx)
-        if not math.isfinite(number):
-            self.fail(f"{value} is not a finite number", param, ctx)
-        if self.min is not None and (number < self.min or (self.min_open and number == self.min)):
-            self.fail(f"{number:g} must be {'>' if self.min_open else '>='} {self.min:g}",
-                      param, ctx)
-        if self.max is not None and number > self.max:
-            self.fail(f"{number:g} must be <= {self.max:g}", param, ctx)
-        return number
+        try:
+            return check_number("", value, self.min, self.max, self.min_open)
+        except OptionError as exc:
+            self.fail(exc.message, param, ctx)
 
 
 def float_list(ctx, param, value: str | None) -> tuple[float, ...] | None:

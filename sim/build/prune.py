@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sim.build.cache import CHECKSUM_SUFFIX, cache_root, check_safe
+from sim.limits import check_number
 
 try:
     import fcntl
@@ -88,7 +89,9 @@ def _try_lock(entry: Path) -> int | None:
 
 def prune(max_age_days: float, root: Path | None = None, now: float | None = None
           ) -> list[Entry]:
-    """Remove the entries built more than ``max_age_days`` days ago; returns them."""
+    """Remove the entries built more than ``max_age_days`` days ago (a finite number >= 0,
+    else :class:`sim.limits.OptionError`: nan would prune every entry); returns them."""
+    check_number("max_age_days", max_age_days, 0.0)
     root = cache_root() if root is None else Path(root)
     now = time.time() if now is None else now
     removed = []
