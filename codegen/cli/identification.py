@@ -9,40 +9,46 @@ import click
 from rich.table import Table
 
 from codegen.cli.common import check_build_environment, console, load_description
-from codegen.cli.values import FiniteFloat, writable_file, writable_folder
+from codegen.cli.values import FiniteFloat, bad_option, writable_file, writable_folder
 
 
 @click.command()
 @click.argument("robot")
 @click.option("--harmonics", type=click.IntRange(1, 20), default=5, show_default=True,
               help="Harmonics H of the Fourier series per joint.")
-@click.option("--period", type=FiniteFloat(min=0, min_open=True), default=10.0,
-              show_default=True, metavar="S", help="Period T of the trajectory [s].")
+@click.option("--period", type=FiniteFloat(min=1e-3, max=1e6), default=10.0,
+              show_default=True, metavar="S", help="Period T of the trajectory [s], "
+              "1e-3 to 1e6.")
 @click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path),
               default=Path("excitation.csv"), show_default=True, callback=writable_file,
               help="CSV of t, q1.., qd1.., qdd1.. (written atomically).")
-@click.option("--rate", type=FiniteFloat(min=0, min_open=True), default=200.0,
-              show_default=True, metavar="HZ", help="Sampling rate of the CSV.")
+@click.option("--rate", type=FiniteFloat(min=1e-3, max=1e6), default=200.0,
+              show_default=True, metavar="HZ", help="Sampling rate of the CSV, 1e-3 to 1e6.")
 @click.option("--periods", type=click.IntRange(1), default=1, show_default=True,
-              help="Periods written.")
-@click.option("--velocity-limit", type=FiniteFloat(min=0, min_open=True), default=None,
-              help="|qd| bound of joints whose description gives none.")
-@click.option("--acceleration-limit", type=FiniteFloat(min=0, min_open=True), default=None,
-              help="|qdd| bound of joints whose description gives none.")
-@click.option("--starts", type=click.IntRange(1), default=3, show_default=True,
+              help="Periods written (within the memory limit, 2 GiB).")
+@click.option("--velocity-limit", type=FiniteFloat(min=0, max=1e6, min_open=True),
+              default=None, help="|qd| bound of joints whose description gives none.")
+@click.option("--acceleration-limit", type=FiniteFloat(min=0, max=1e8, min_open=True),
+              default=None, help="|qdd| bound of joints whose description gives none.")
+@click.option("--starts", type=click.IntRange(1, 1000), default=3, show_default=True,
               help="Random starts of the optimization.")
-@click.option("--iterations", type=click.IntRange(1), default=60, show_default=True,
+@click.option("--iterations", type=click.IntRange(1, 100000), default=60, show_default=True,
               help="L-BFGS-B iterations per start.")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True)
 def excite(robot, harmonics, period, out, rate, periods, velocity_limit, acceleration_limit,
            starts, iterations, seed) -> None:
     """Optimize an excitation trajectory of ROBOT (Fourier series per joint, Swevers et al.
     1997) for the condition number of its stacked base regressor, within the position,
     velocity and acceleration limits; print the condition number reached."""
     from sim.identification import IdentificationError, commands
+    from sim.limits import OptionError
 
     check_build_environment()
     description = load_description(robot)
+    try:
+        commands.check_excitation(description.dof, harmonics, period, rate, periods)
+    except OptionError as exc:
+        raise bad_option(exc) from None
     try:
         with console.status("optimizing the excitation"):
             result = commands.excite(description, out, harmonics, period, rate, periods,

@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.table import Table
 
 from codegen.cli.common import check_build_environment, console
-from codegen.cli.values import FiniteFloat, float_list, writable_file, writable_folder
+from codegen.cli.values import FiniteFloat, bad_option, float_list, writable_file, writable_folder
 
 
 @click.command()
@@ -67,8 +67,7 @@ def paper(initial_offset, from_rest, disturbance_amplitude, surface_units, durat
     try:
         experiment.check_options(scenario, sweep_duration if sweep else None, offsets)
     except experiment.OptionError as exc:
-        hints = [f"--{option.replace('_', '-')}" for option in exc.options]
-        raise click.BadParameter(exc.message, param_hint=hints) from None
+        raise bad_option(exc) from None
     if json_path is None:
         try:
             writable_file(None, None, out_dir / "paper.json")

@@ -45,6 +45,13 @@ class FiniteFloat(click.ParamType):
             self.fail(exc.message, param, ctx)
 
 
+def bad_option(exc) -> click.BadParameter:
+    """A :class:`sim.limits.OptionError` as click's error naming its options
+    (``period`` → ``--period``)."""
+    hints = [f"--{option.replace('_', '-')}" for option in exc.options]
+    return click.BadParameter(exc.message, param_hint=hints)
+
+
 def float_list(ctx, param, value: str | None) -> tuple[float, ...] | None:
     """Callback: ``"0.5,1,2"`` → (0.5, 1.0, 2.0); empty items, non-numbers and
     non-finite values are refused."""

@@ -11,6 +11,7 @@ package is used only if its Y π reproduces the description's numeric inverse dy
 from __future__ import annotations
 
 import importlib
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from sim.identification.base import base_parameters
 from sim.identification.data import Samples, read_samples, write_samples
 from sim.identification.description import description_text, write_description
 from sim.identification.model import IdentificationModel, from_package
+from sim.limits import OptionError, check_memory, check_number
 
 
 def generated_package(robot: Robot):
@@ -83,11 +85,46 @@ class Excitation:
     peak: dict[str, np.ndarray]
 
 
+#: The ranges of the excitation's options (``--period`` [s], ``--rate`` [Hz]).
+PERIOD_RANGE = (1e-3, 1e6)
+RATE_RANGE = (1e-3, 1e6)
+
+
+def excitation_bytes(samples: int, dof: int, harmonics: int) -> int:
+    """Memory writing ``samples`` samples of an excitation takes, from above [bytes]: per
+    sample sin and cos of the H harmonics, q, q̇, q̈, their stacked copy with t and a
+    product's temporary (n); 8 bytes each."""
+    return 8 * samples * (2 + 4 * harmonics + 8 * dof)
+
+
+def check_excitation(dof: int, harmonics: int, period: float, rate: float, periods: int
+                     ) -> int:
+    """Refuse, before any work, an excitation's options out of range or writing more than
+    :data:`sim.limits.MEMORY_LIMIT`; returns its sample count.
+
+    Raises
+    ------
+    sim.limits.OptionError
+        Naming the option (``period``, ``rate``, ``periods``).
+    """
+    check_number("period", period, *PERIOD_RANGE)
+    check_number("rate", rate, *RATE_RANGE)
+    if isinstance(periods, bool) or not isinstance(periods, int) or periods < 1:
+        raise OptionError("periods", f"{periods!r} is not an integer >= 1")
+    samples = math.ceil(periods * period * rate)
+    check_memory("periods", excitation_bytes(samples, dof, harmonics),
+                 f"{periods} periods of {period:g} s at {rate:g} Hz are {samples:.3g} samples",
+                 "lower --periods, --period or --rate", "period", "rate")
+    return samples
+
+
 def excite(robot: Robot, out: Path, harmonics: int, period: float, rate: float,
            periods: int = 1, velocity: float | None = None,
            acceleration: float | None = None, starts: int = 3, iterations: int = 60,
            seed: int = 0, model: IdentificationModel | None = None) -> Excitation:
-    """Optimize a Fourier excitation of ``robot`` and write it (t, q, q̇, q̈) to ``out``."""
+    """Optimize a Fourier excitation of ``robot`` and write it (t, q, q̇, q̈) to ``out``
+    (options checked first, :func:`check_excitation`)."""
+    check_excitation(robot.dof, harmonics, period, rate, periods)
     limits = excitation.limits_of(robot, robot.source, velocity, acceleration)
     model = model or model_of(robot)
     base = base_parameters(model)
