@@ -99,13 +99,13 @@ class Gains:
             if np.any(array <= 0):
                 raise ValueError(f"Gains.{name}: every value must be > 0, got {array.tolist()}")
         phi = self._diagonal("phi", dof)
-        if self.switching not in SWITCHING:
+        if not isinstance(self.switching, str) or self.switching not in SWITCHING:
             raise ValueError(f"Gains.switching: must be one of {', '.join(SWITCHING)}, "
                              f"got {self.switching!r}")
         if self.switching == "sat" and np.any(phi <= 0):
             raise ValueError(f"Gains.phi: switching 'sat' needs every phi > 0 (boundary-layer "
                              f"width), got {phi.tolist()}; set phi or use switching='sign'")
-        if self.units not in UNITS:
+        if not isinstance(self.units, str) or self.units not in UNITS:
             raise ValueError(f"Gains.units: must be one of {', '.join(UNITS)}, "
                              f"got {self.units!r}")
 

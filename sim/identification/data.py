@@ -7,8 +7,9 @@ Columns (a header row, then one sample per row; SI units, radians):
 
 Every problem is one :class:`IdentificationError` line naming the file and the column
 or the row (rows counted as in the file, the header being row 1): a missing column, an
-unknown one (with the closest expected name), a value that is not a finite number,
-a time that does not increase.
+unknown one (with the closest expected name), a value that is not a finite number or
+lies beyond ±:data:`MAX_MAGNITUDE`, a time that does not increase or steps by less
+than :data:`MIN_STEP`.
 """
 
 from __future__ import annotations
@@ -24,6 +25,11 @@ import numpy as np
 
 from sim.atomic import atomic_write
 from sim.identification import IdentificationError
+
+#: The largest magnitude of a value in SI units (rad, rad/s, N m, s).
+MAX_MAGNITUDE = 1e12
+#: The shortest time step [s] (1 GHz sampling).
+MIN_STEP = 1e-9
 
 
 @dataclass(frozen=True)
@@ -95,6 +101,7 @@ def read_samples(path: str | Path, n: int, need_tau: bool = True) -> Samples:
             raise IdentificationError(f"{source}: cannot read ({exc.__class__.__name__}: "
                                       f"{exc}); give a UTF-8 CSV file") from None
         values = _numbers(list(csv.reader(io.StringIO(text)))[1:], header, source)
+    _check_magnitudes(values, header, source)
     t = values[:, header.index("t")]
     _check_time(t, source)
 
@@ -158,6 +165,17 @@ def _numbers(rows: list[list[str]], header: list[str], source: str) -> np.ndarra
     return np.array(data)
 
 
+def _check_magnitudes(values: np.ndarray, header: list[str], source: str) -> None:
+    """Every value within ±:data:`MAX_MAGNITUDE` (else the squares summed by the least
+    squares overflow), naming the first row and column beyond it."""
+    rows, cols = np.nonzero(np.abs(values) > MAX_MAGNITUDE)
+    if len(rows):
+        r, c = int(rows[0]), int(cols[0])
+        raise IdentificationError(f"{source}: row {r + 2}, column {header[c]!r}: "
+                                  f"{values[r, c]:g} is beyond ±{MAX_MAGNITUDE:g}; give SI "
+                                  "units (rad, N m, s)")
+
+
 def _check_time(t: np.ndarray, source: str) -> None:
     steps = np.diff(t)
     bad = np.flatnonzero(steps <= 0)
@@ -166,6 +184,12 @@ def _check_time(t: np.ndarray, source: str) -> None:
         raise IdentificationError(f"{source}: row {r}, column 't': time {t[bad[0] + 1]:g} "
                                   f"does not increase (previous {t[bad[0]]:g}); sort the "
                                   "samples or drop duplicates")
+    short = np.flatnonzero(steps < MIN_STEP)
+    if len(short):
+        r = int(short[0]) + 3
+        raise IdentificationError(f"{source}: row {r}, column 't': time step "
+                                  f"{steps[short[0]]:g} s is below {MIN_STEP:g} s (faster "
+                                  "than any recording); give t in seconds")
 
 
 def write_samples(path: str | Path, samples: Samples, digits: int = 17) -> None:

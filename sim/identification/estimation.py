@@ -35,6 +35,9 @@ from sim.identification import IdentificationError
 
 #: Relative tolerance on |R_kk|/|R_00| of the column-normalized data matrix.
 DATA_RANK_TOL = 1e-6
+#: Floor of the WLS σ_j relative to joint j's torque RMS (below any sensor's noise, above
+#: the rounding of exact data).
+SIGMA_FLOOR = 1e-9
 #: Samples per chunk of the compression.
 CHUNK = 2048
 
@@ -173,11 +176,20 @@ def ols(data: Compressed) -> Estimate:
 
 
 def wls(data: Compressed, first: Estimate | None = None) -> Estimate:
-    """Weighted least squares, weights 1/σ_j from the OLS residuals per joint."""
+    """Weighted least squares, weights 1/σ_j from the OLS residuals per joint.
+
+    σ_j is floored at :data:`SIGMA_FLOOR` × joint j's torque RMS (the largest RMS for a
+    joint without torque, 1 N m without any): exact data (residuals of rounding only, or
+    none at all) keep finite weights. The weights are applied relative to the largest
+    σ_j, so that tiny σ_j do not underflow when squared.
+    """
     n, b = data.G.shape[0], data.b
     first = first or ols(data)
     norms = data.residual_norms(first.values)
     sigma_j = norms / np.sqrt(max(data.samples - b / n, 1.0))
-    sigma_j = np.where(sigma_j > 0, sigma_j, max(float(sigma_j.max()), 1e-300))
-    values, inv, cond = _solve(data.base_block / (sigma_j**2)[:, None, None])
-    return Estimate("WLS", values, np.sqrt(np.diag(inv)), sigma_j, cond)
+    rms = np.sqrt(data.G[:, b, b] / data.samples)
+    floor = SIGMA_FLOOR * np.where(rms > 0, rms, float(rms.max()) or 1.0)
+    sigma_j = np.maximum(sigma_j, floor)
+    top = float(sigma_j.max())
+    values, inv, cond = _solve(data.base_block * ((top / sigma_j) ** 2)[:, None, None])
+    return Estimate("WLS", values, top * np.sqrt(np.diag(inv)), sigma_j, cond)

@@ -55,9 +55,15 @@ def states(samples: Samples, cutoff: float = CUTOFF) -> Samples:
     """``samples`` with q̇, q̈ (given, or estimated and trimmed)."""
     if samples.qd is not None:
         return samples
-    estimated = filtering.differentiate(samples, cutoff)
     dt = filtering.sample_time(samples)
-    edge = int(np.ceil(2.0 / (cutoff * dt)))   # ~two time constants of the filter
+    span = 2.0 / cutoff   # ~two time constants of the filter [s], dropped at each end
+    recorded = float(samples.t[-1] - samples.t[0])
+    if not 2 * span < recorded:
+        raise IdentificationError(f"{samples.source}: the {recorded:g} s recorded are shorter "
+                                  f"than the low-pass filter's edges (2 × {span:g} s at "
+                                  f"--cutoff {cutoff:g} Hz); raise --cutoff or record longer")
+    estimated = filtering.differentiate(samples, cutoff)
+    edge = int(np.ceil(2.0 / (cutoff * dt)))
     return filtering.decimate(filtering.trim(estimated, edge), max(1, int(0.5 / (cutoff * dt))))
 
 
@@ -89,6 +95,9 @@ def _identify(model, samples, cutoff, regularization, consistent, base) -> Ident
     if samples.tau is None:
         raise IdentificationError(f"{samples.source}: no torque columns tau1..; identify "
                                   "needs measured torques")
+    if not np.any(samples.tau):
+        raise IdentificationError(f"{samples.source}: every torque is zero: nothing to "
+                                  "identify; record the joint torques tau1..")
     seconds = {}
     start = time.perf_counter()
     used = states(samples, cutoff)

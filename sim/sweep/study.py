@@ -291,8 +291,8 @@ def parse_study(data: Mapping[str, Any], source: str) -> Study:
     if dt > duration:
         raise _error(source, "dt", f"the step {dt:g} s is longer than the run ({duration:g} s)"
                                    "; choose a smaller dt")
-    if round(duration / dt) > MAX_STEPS:
-        raise _error(source, "duration", f"{round(duration / dt)} steps per run (more than "
+    if not duration / dt <= MAX_STEPS:   # a denormal dt: inf steps
+        raise _error(source, "duration", f"{duration / dt:.3g} steps per run (more than "
                                          f"{MAX_STEPS:g}); shorten it or raise dt")
     band = _number(source, "band", top.get("band", 0.1), positive=True)
     limit = None
@@ -302,8 +302,9 @@ def parse_study(data: Mapping[str, Any], source: str) -> Study:
     reference = _reference(source, top.get("reference", {"kind": "paper"}))
     gains, vary = _gains(source, top.get("gains", {"c": [55.0, 58.0], "beta": [22.0, 15.0],
                                                    "k": [10.0, 10.0], "units": "deg"}))
-    params = _table(source, "parameters", top.get("parameters", {}),
-                    set(top.get("parameters", {})))
+    params = top.get("parameters", {})
+    params = _table(source, "parameters", params,
+                    set(params) if isinstance(params, Mapping) else ())
     parameters = {str(p): _spread(source, f"parameters{v.key_part(str(p))}", s, relative=True)
                   for p, s in params.items()}
     initial = _table(source, "initial", top.get("initial", {}), {"offset"})
