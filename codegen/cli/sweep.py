@@ -44,8 +44,15 @@ def sweep(study_file, engine, address, out_dir, workers, bench) -> None:
     check_build_environment()
     if study_file is None and not bench:
         raise click.UsageError("give a STUDY_FILE (or --bench)")
-    if address and engine != "ray":
+    if address is not None and engine != "ray":
         raise click.BadParameter("only with --engine ray", param_hint="'--address'")
+    if address is not None:
+        from sim.sweep.address import AddressError, check_address
+
+        try:
+            address = check_address(address)
+        except AddressError as exc:
+            raise click.BadParameter(str(exc), param_hint="'--address'") from None
     try:
         study = load_study(study_file) if study_file else None
         if bench:
