@@ -34,6 +34,12 @@ DPI = 110
 AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
 
 
+#: The largest |q| drawn: a revolute joint's angle [rad] and a prismatic joint's travel [m]
+#: (beyond them the drawing's limits lose every link).
+MAX_ANGLE = 1e4
+MAX_TRAVEL = 1e3
+
+
 class ConfigurationError(ValueError):
     """A configuration given to ``show`` is not usable (wrong length, not finite)."""
 
@@ -70,6 +76,13 @@ def check_configuration(robot: Robot, q: Sequence[float] | None) -> np.ndarray:
     bad = [str(v) for v in values if not math.isfinite(v)]
     if bad:
         raise ConfigurationError(f"--q has the non-finite value {bad[0]}; give finite numbers")
+    for joint, value in zip(robot.joints, values, strict=True):
+        revolute = joint.type == "revolute"
+        bound, unit = (MAX_ANGLE, "rad") if revolute else (MAX_TRAVEL, "m")
+        if abs(value) > bound:
+            raise ConfigurationError(f"--q {joint.name}: {value:g} {unit} is beyond ±{bound:g} "
+                                     f"{unit}; give {'an angle' if revolute else 'a travel'} "
+                                     "within it")
     return values
 
 

@@ -76,14 +76,14 @@ def derivative_robots(robots, descriptions, functions, backends) -> list[str]:
 @click.option("--backend", "backends", multiple=True, help="Backend (repeatable; default: all "
               "of jinja-c, casadi-c, casadi-vm, numpy, numeric, lambdify, pinocchio, "
               "pinocchio-cpp, trivial-ext).")
-@click.option("--repeats", type=click.IntRange(1), default=None,
+@click.option("--repeats", type=click.IntRange(1, 10**6), default=None,
               help="Timed repeats per measurement, interleaved: each is one pass over "
               "every backend of a robot [default: 7, --quick: 3].")
 @click.option("--quick", is_flag=True, help="Few repeats, short loops, batch 1000 only, no "
               "generation cost, pinocchio-cpp only if its binary is cached.")
 @click.option("--generation/--no-generation", default=None,
               help="Also time code generation per robot [default: on, off with --quick].")
-@click.option("--rounds", type=click.IntRange(1), default=1, show_default=True,
+@click.option("--rounds", type=click.IntRange(1, 1000), default=1, show_default=True,
               help="Run the whole benchmark this many times and report, per record, the "
               "median of the rounds' medians (robust to a shared machine's slow phases).")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),

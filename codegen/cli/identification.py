@@ -24,7 +24,7 @@ from codegen.cli.values import FiniteFloat, bad_option, writable_file, writable_
               help="CSV of t, q1.., qd1.., qdd1.. (written atomically).")
 @click.option("--rate", type=FiniteFloat(min=1e-3, max=1e6), default=200.0,
               show_default=True, metavar="HZ", help="Sampling rate of the CSV, 1e-3 to 1e6.")
-@click.option("--periods", type=click.IntRange(1), default=1, show_default=True,
+@click.option("--periods", type=click.IntRange(1, 10**6), default=1, show_default=True,
               help="Periods written (within the memory limit, 2 GiB).")
 @click.option("--velocity-limit", type=FiniteFloat(min=0, max=1e6, min_open=True),
               default=None, help="|qd| bound of joints whose description gives none.")
@@ -71,12 +71,12 @@ def excite(robot, harmonics, period, out, rate, periods, velocity_limit, acceler
               help="Folder of the report (NAME.md), figure (NAME_torques.png) and the "
               "identified description (NAME.toml).")
 @click.option("--name", default=None, help="Name of the identified robot [ROBOT_identified].")
-@click.option("--cutoff", type=FiniteFloat(min=0, min_open=True), default=10.0,
+@click.option("--cutoff", type=FiniteFloat(min=0, max=1e6, min_open=True), default=10.0,
               show_default=True, metavar="HZ", help="Low-pass cut-off used to estimate qd and "
               "qdd (and to filter tau) when DATA has no qd, qdd columns.")
-@click.option("--regularization", type=FiniteFloat(min=0), default=None,
+@click.option("--regularization", type=FiniteFloat(min=0, max=1e6), default=None,
               help="Weight of the pull toward the nominal parameters in the consistent "
-              "estimate [1e-2].")
+              "estimate, 0 to 1e6 [1e-2].")
 def identify(robot, data, out_dir, name, cutoff, regularization) -> None:
     """Identify ROBOT's parameters from DATA (CSV: t, q1.., tau1.., optional qd1.., qdd1..):
     OLS and WLS on the base parameters with σ, and a physically consistent estimate (SDP);

@@ -14,31 +14,33 @@ from codegen.cli.values import FiniteFloat, bad_option, float_list, writable_fil
 
 
 @click.command()
-@click.option("--initial-offset", type=FiniteFloat(), default=1.0, show_default=True, metavar="DEG",
+@click.option("--initial-offset", type=FiniteFloat(min=-180, max=180), default=1.0,
+              show_default=True, metavar="DEG",
               help="q(0) = q_d(0) - DEG on both joints; q̇(0) = q̇_d(0) unless --from-rest.")
 @click.option("--from-rest", is_flag=True, help="Start with q̇(0) = 0 instead of q̇_d(0).")
-@click.option("--disturbance-amplitude", type=FiniteFloat(), default=0.0, show_default=True,
-              metavar="A", help="F(t) = A [sin 2πt, cos 2πt] N·m.")
+@click.option("--disturbance-amplitude", type=FiniteFloat(min=-1e6, max=1e6), default=0.0,
+              show_default=True, metavar="A", help="F(t) = A [sin 2πt, cos 2πt] N·m.")
 @click.option("--surface-units", type=click.Choice(["deg", "rad"]), default="deg",
               show_default=True, help="Unit of the errors the gains are tuned for.")
-@click.option("--duration", type=FiniteFloat(min=0, min_open=True), default=20.0,
+@click.option("--duration", type=FiniteFloat(min=0, max=1e6, min_open=True), default=20.0,
               show_default=True, metavar="S", help="Run length [s].")
-@click.option("--dt", type=FiniteFloat(min=0, min_open=True), default=1e-4,
+@click.option("--dt", type=FiniteFloat(min=0, max=1.0, min_open=True), default=1e-4,
               show_default=True, metavar="S", help="RK4 step = control period [s].")
-@click.option("--band", type=FiniteFloat(min=0, min_open=True), default=0.1, show_default=True,
-              metavar="DEG", help="Settling band [°].")
+@click.option("--band", type=FiniteFloat(min=0, max=180, min_open=True), default=0.1,
+              show_default=True, metavar="DEG", help="Settling band [°].")
 @click.option("--switching", default="sign", show_default=True,
               help="sign | sat:PHI | mass-scaled[:PHI].")
 @click.option("--sweep/--no-sweep", default=True, show_default=True,
               help="Also sweep the settling time against the initial offset.")
 @click.option("--sweep-offsets", default=None, callback=float_list, metavar="DEG,DEG,...",
               help="Offsets of the sweep [default: 0.15,0.2,0.3,0.5,1,2,5,10,20,30].")
-@click.option("--sweep-duration", type=FiniteFloat(min=0, min_open=True), default=60.0,
-              show_default=True, metavar="S", help="Run length of each sweep run [s].")
+@click.option("--sweep-duration", type=FiniteFloat(min=0, max=1e6, min_open=True),
+              default=60.0, show_default=True, metavar="S",
+              help="Run length of each sweep run [s].")
 @click.option("--friction", is_flag=True, help="Also run both laws on planar2_friction "
               "(the plant with joint friction) with the controller modelling none, or all, "
               "of it, against no friction; one more table and 'friction' in the JSON.")
-@click.option("--friction-scale", type=FiniteFloat(min=0), default=1.0, show_default=True,
+@click.option("--friction-scale", type=FiniteFloat(min=0, max=1e3), default=1.0, show_default=True,
               metavar="S", help="With --friction: the plant's friction is S x "
               "planar2_friction's coefficients.")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),

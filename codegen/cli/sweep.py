@@ -23,7 +23,7 @@ from codegen.cli.values import writable_folder
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               default=None, callback=writable_folder,
               help="Results folder [default: out/sweep/<study name>]; rerun to resume.")
-@click.option("--workers", type=click.IntRange(1), default=None,
+@click.option("--workers", type=click.IntRange(1, 4096), default=None,
               help="Local processes (or a local Ray instance's CPUs) [default: all CPUs].")
 @click.option("--bench", is_flag=True, help="Report runs/s of the single loop and of both "
               "engines on STUDY_FILE [default: the shipped bench study]; writes no results.")

@@ -102,9 +102,13 @@ def consistent_estimate(model: IdentificationModel, base, data, weights: np.ndar
     start = time.perf_counter()
     try:
         problem.solve(solver=solver)
-    except cp.error.SolverError as exc:
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except BaseException as exc:   # SolverError, or a panic of the Rust solver (pyo3's)
+        first = (str(exc).splitlines() or [""])[0]
         raise IdentificationError(f"physically consistent estimate: {solver} failed "
-                                  f"({exc}); check the data's scale") from None
+                                  f"({type(exc).__name__}: {first}); check the data's "
+                                  "scale and --regularization") from None
     seconds = time.perf_counter() - start
     if problem.status not in ("optimal", "optimal_inaccurate") or x.value is None:
         raise IdentificationError(f"physically consistent estimate: {solver} returned "
