@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -60,6 +59,8 @@ PAPER_TABLE = {
 #: Initial offsets [°] of the settling-time sweep.
 SWEEP_OFFSETS = (0.15, 0.2, 0.3, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 30.0)
 SWEEP_DURATION = 60.0
+#: The largest |initial offset| [°] (of --initial-offset and the sweep's).
+MAX_OFFSET = 180.0
 
 
 def simulation_bytes(steps: int, dof: int = 2) -> int:
@@ -88,7 +89,8 @@ def check_options(scenario: PaperScenario, sweep_duration: float | None = None,
 
     Every number must be finite; duration, dt, band and sweep_duration > 0; dt no
     longer than a run; each run's memory (:func:`simulation_bytes`) within
-    :data:`sim.limits.MEMORY_LIMIT`; the sweep has at least one offset.
+    :data:`sim.limits.MEMORY_LIMIT`; the sweep has at least one offset, each within
+    ±:data:`MAX_OFFSET`.
 
     Raises
     ------
@@ -103,6 +105,7 @@ def check_options(scenario: PaperScenario, sweep_duration: float | None = None,
     for name, value in numbers.items():
         check_number(name, value, **({"low": 0.0, "low_open": True} if name in positive
                                      else {}))
+    check_number("initial_offset", scenario.initial_offset, -MAX_OFFSET, MAX_OFFSET)
     if scenario.surface_units not in ("deg", "rad"):
         raise OptionError("surface_units", f"expected deg or rad, got {scenario.surface_units!r}")
     try:
@@ -115,9 +118,8 @@ def check_options(scenario: PaperScenario, sweep_duration: float | None = None,
         if offsets is not None:
             if len(offsets) == 0:
                 raise OptionError("sweep_offsets", "no offset given")
-            bad = [o for o in offsets if not math.isfinite(o)]
-            if bad:
-                raise OptionError("sweep_offsets", f"{bad[0]!r} is not a finite number")
+            for offset in offsets:
+                check_number("sweep_offsets", offset, -MAX_OFFSET, MAX_OFFSET)
 
 
 def parse_switching(text: str) -> tuple[str, float]:

@@ -36,6 +36,9 @@ CASES = [
     case("derive {tmp}/binary.toml", "binary.toml"),
     # --- cache
     case("cache --prune-older-than -1", "--prune-older-than"),
+    case("cache --prune-older-than nan", "--prune-older-than"),
+    case("cache --prune-older-than inf", "--prune-older-than"),
+    case("cache --prune-older-than 1e308", "--prune-older-than"),
     case("cache --prune-older-than 1", "KANEGEN_CACHE", env={"KANEGEN_CACHE": "{tmp}/file"}),
     # --- sweep (its study file's keys: tests/test_sweep_study.py)
     case("sweep", "STUDY_FILE"),
@@ -43,6 +46,8 @@ CASES = [
     case("sweep {tmp}/binary.toml --out {tmp}/out", "binary.toml"),
     case("sweep {tmp}/folder --out {tmp}/out", "folder"),
     case("sweep {tmp}/binary.toml --address auto", "--address"),
+    case("sweep {tmp}/binary.toml --engine ray --address head", "--address"),
+    case("sweep {tmp}/binary.toml --engine ray --address http://head:1", "--address"),
     # --- generate: the robot
     case("generate nosuch --out {tmp}/out", "nosuch"),
     case("generate {tmp}/missing.toml --out {tmp}/out", "missing.toml"),
@@ -128,6 +133,10 @@ CASES = [
     case("excite planar2 --out {tmp}/x.csv", "no position limits"),
     case("excite planar2 --out {tmp}/folder", "--out"),
     case("excite planar2 --harmonics 0", "--harmonics"),
+    case("excite planar2 --periods 1000000 --rate 1e6 --out {tmp}/x.csv", "--periods"),
+    case("excite planar2 --period 0 --out {tmp}/x.csv", "--period"),
+    case("excite planar2 --seed -1 --out {tmp}/x.csv", "--seed"),
+    case("identify planar2 {tmp}/file --regularization 1e300", "--regularization"),
     case("identify planar2 {tmp}/missing.csv", "missing.csv"),
     case("identify planar2 {tmp}/file", "file"),
     case("identify planar2 {tmp}/file --cutoff 0", "--cutoff"),

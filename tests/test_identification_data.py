@@ -130,3 +130,71 @@ def test_cli_names_the_file_and_column(arm, tmp_path):
     assert result.returncode != 0 and len(lines) == 1, result.stderr
     assert f"{path}: column 7 'tua3'" in lines[0] and "'tau3'" in lines[0]
     assert "Traceback" not in result.stdout + result.stderr
+
+
+def test_exact_torques_identify_the_base_parameters(arm):
+    """Noise-free torques of the model itself (residuals exactly zero or of rounding):
+    WLS keeps finite weights and every estimate reproduces the torques."""
+    _, model, _ = arm
+    base = base_parameters(model)
+    q, qd, qdd = np.random.default_rng(1).standard_normal((3, 150, 3))
+    tau = model.Y(q, qd, qdd) @ model.standard()
+    result = pipeline.identify(model, Samples(np.arange(150.0), q, qd, qdd, tau), base=base)
+    for method in ("OLS", "WLS"):
+        estimate = result.ols if method == "OLS" else result.wls
+        assert np.all(np.isfinite(estimate.sigma)), method
+        assert np.allclose(estimate.values, base.of(model.standard()), rtol=1e-8, atol=1e-10)
+    assert np.all(result.rms["consistent"] < 1e-6 * np.abs(tau).max())
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_wls_of_exact_data_is_finite(seed):
+    """Exact data: each joint's residual cᵀ G c is rounding, as often negative (clipped to
+    a residual of exactly 0) as positive; with every joint at 0 the weights stay finite."""
+    W = np.random.default_rng(seed).standard_normal((40, 2, 3))
+    data = estimation.compress([(W, W @ np.array([1.0, -2.0, 0.5]))], 3)
+    wls = estimation.wls(data)
+    assert np.allclose(wls.values, [1.0, -2.0, 0.5], rtol=1e-10)
+    assert np.all(np.isfinite(wls.sigma)) and np.all(wls.joint_sigma > 0)
+
+
+@pytest.mark.parametrize(("change", "expect"), [
+    (lambda t, q, tau: (t, q, 0 * tau), "every torque is zero"),
+    (lambda t, q, tau: (t, q, tau * 1e300), "is beyond ±1e+12"),
+    (lambda t, q, tau: (t * 1e-12, q, tau), "time step 1e-14 s is below 1e-09 s"),
+    (lambda t, q, tau: (t[:40], q[:40], tau[:40]), "shorter than the low-pass filter's edges"),
+])
+def test_degenerate_data_are_one_line(arm, tmp_path, change, expect):
+    """All-zero torques, torques near the float limit, time steps near zero and a record
+    shorter than the filter's edges: one IdentificationError naming the file."""
+    _, model, _ = arm
+    t = 0.01 * np.arange(400.0)
+    q = np.sin(np.outer(t, [1.0, 2.0, 3.0]))
+    tau = np.cos(np.outer(t, [1.0, 2.0, 3.0]))
+    t, q, tau = change(t, q, tau)
+    path = tmp_path / "d.csv"
+    write_samples(path, Samples(t, q, None, None, tau))
+    with pytest.raises(IdentificationError) as info:
+        pipeline.identify(model, read_samples(path, 3), base=base_parameters(model))
+    assert str(info.value).startswith(f"{path}: ") and expect in str(info.value), info.value
+    assert "\n" not in str(info.value)
+
+
+def test_a_solver_panic_is_an_identification_error(arm, monkeypatch):
+    """An absurd --regularization makes Clarabel panic (pyo3's PanicException, a
+    BaseException): one IdentificationError, not a traceback."""
+    import cvxpy as cp
+
+    _, model, _ = arm
+
+    class PanicException(BaseException):   # what pyo3 raises (not an Exception)
+        pass
+
+    def panic(self, *args, **kwargs):
+        raise PanicException("Eigval error: Eigen(1)")
+
+    monkeypatch.setattr(cp.Problem, "solve", panic)
+    q, qd, qdd = np.random.default_rng(3).standard_normal((3, 150, 3))
+    tau = model.Y(q, qd, qdd) @ model.standard()
+    with pytest.raises(IdentificationError, match="PanicException: Eigval error"):
+        pipeline.identify(model, Samples(np.arange(150.0), q, qd, qdd, tau))

@@ -4,12 +4,15 @@ function of the run index only (chunks independent of how the runs are split).""
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sim.sweep.sampling import gain_points, run_of
 from sim.sweep.study import StudyError, check_against_robot, load_study
+
+STUDIES = Path(__file__).resolve().parents[1] / "sim" / "sweep" / "studies"
 
 BASE = """\
 name = "t"
@@ -111,6 +114,13 @@ CASES = [
      "low < high"),
     ("gains.vary.ranges.k[0]", replace("k = [5.0, 20.0]", "k = [[5.0], [1.0, 2.0]]"),
      "expected [low, high]"),
+    # a denormal dt: inf steps; a parameter table of the wrong type
+    ("duration", replace("dt = 1e-4", "dt = 1e-310"), "steps per run"),
+    ("parameters", 'parameters = "m1"\n' + BASE.replace("[parameters]\nm1 = { spread = 0.2 }\n"
+                                                      "m2 = { spread = 0.1, distribution = "
+                                                      '"normal" }\n', ""),
+     "expected a table, got str"),
+    ("gains.units", replace('units = "deg"', "units = []"), "must be one of"),
     ("colour", BASE + 'colour = "red"\n', "unknown key"),
     ("", "name = \n", "invalid TOML"),
 ]
@@ -243,3 +253,37 @@ def test_per_joint_gain_ranges_vary_each_joint_on_its_own_axis(tmp_path):
         assert (a["sample"], a["controller"]) == (b["sample"], b["controller"])
         for key in ("l2_joint2", "e_max_joint3", "tau_max_joint2", "settling_joint3"):
             assert a[key] == b[key] or (np.isnan(a[key]) and np.isnan(b[key]))
+
+
+WRONG = ["x", [], [1, "a"], {}, {"a": 1}, True, -1, 0, 1e308, -1e308, 5e-324,
+         float("nan"), float("inf"), 2**70]
+
+
+def _key_paths(data: dict, prefix: tuple = ()):
+    for key, value in data.items():
+        yield (*prefix, key)
+        if isinstance(value, dict):
+            yield from _key_paths(value, (*prefix, key))
+
+
+@pytest.mark.parametrize("study", sorted(STUDIES.glob("*.toml")), ids=lambda p: p.stem)
+def test_any_wrong_value_of_any_key_is_a_study_error(study):
+    """Every key of every shipped study, replaced by each value of the wrong type or range:
+    a StudyError (one line naming the key), never another exception."""
+    import copy
+    import tomllib
+
+    from sim.sweep.study import parse_study
+
+    base = tomllib.loads(study.read_text())
+    for path in _key_paths(base):
+        for wrong in WRONG:
+            data = copy.deepcopy(base)
+            table = data
+            for key in path[:-1]:
+                table = table[key]
+            table[path[-1]] = wrong
+            try:
+                parse_study(data, study.name)
+            except StudyError as exc:
+                assert "\n" not in str(exc) and str(exc).startswith(f"{study.name}: ")
