@@ -37,8 +37,14 @@ LIMITS = {
     "friction": 1e6,      # N m s/rad, N m (N s/m, N): friction coefficients and offsets
     "velocity": 1e4,      # rad/s or m/s: the smoothing velocity of tanh friction, limits
     "acceleration": 1e6,  # rad/s^2 or m/s^2: acceleration limits
+    "armature": 1e3,      # kg m^2 (kg): a rotor inertia reflected through its gearbox
+    "rotor inertia": 10.0,  # kg m^2: a motor's rotor
+    "gear ratio": 1e4,    # a gearbox's reduction |k_r|
     "value": 1e12,        # anything else
 }
+MIN_SMOOTHING = 1e-9      # rad/s or m/s: the smallest eps of tanh(qd/eps) friction
+MIN_GEAR_RATIO = 1e-3     # the smallest |k_r| (an overdrive of 1000)
+MIN_RATE_LIMIT = 1e-6     # rad/s, rad/s^2 (m/s, m/s^2): the smallest velocity/acceleration limit
 MAX_PARAMETERS = 1000     # entries of [parameters]
 MAX_JOINTS = 200          # moving joints of one chain (generation is for serial arms)
 MAX_NAME = 64             # characters of a name that becomes an identifier
@@ -199,11 +205,27 @@ def check_nonnegative(source: str, key: str, value: float, kind: str, what: str)
 
 
 def check_smoothing(source: str, key: str, value: float) -> float:
-    """The ε of tanh(q̇/ε) friction: finite and > 0."""
+    """The ε of tanh(q̇/ε) friction: finite and at least :data:`MIN_SMOOTHING` (a smaller
+    one is sgn(q̇) with a derivative 1/ε that overflows)."""
     check_number(source, key, value, "velocity")
     if not value > 0:
         raise error(source, key, f"{value:g} is not positive; give the velocity eps > 0 of "
                                  "tanh(qd/eps), or remove smooth for sgn(qd)")
+    if value < MIN_SMOOTHING:
+        raise error(source, key, f"{value:g} is below {MIN_SMOOTHING:g}; give the velocity "
+                                 "eps of tanh(qd/eps), or remove smooth for sgn(qd)")
+    return float(value)
+
+
+def check_gear_ratio(source: str, key: str, value: float) -> float:
+    """A gearbox's reduction k_r: finite, |k_r| in [:data:`MIN_GEAR_RATIO`,
+    ``LIMITS["gear ratio"]``] (signed: the sign is the motor's direction, the armature
+    I_m k_r² ignores it)."""
+    check_number(source, key, value, "gear ratio")
+    if not abs(value) >= MIN_GEAR_RATIO:
+        raise error(source, key, f"|{value:g}| is below {MIN_GEAR_RATIO:g}; give the reduction "
+                                 "k_r (the armature is I_m k_r^2), or remove rotor_inertia "
+                                 "and gear_ratio")
     return float(value)
 
 
@@ -218,11 +240,14 @@ def check_limits(source: str, key: str, lower: float, upper: float) -> tuple[flo
 
 def check_rate_limit(source: str, key: str, value: float, kind: str) -> float:
     """A joint's velocity or acceleration bound (``kind`` "velocity" or "acceleration"):
-    finite, in range and > 0."""
+    finite, in range and at least :data:`MIN_RATE_LIMIT` (a smaller one stops the joint)."""
     check_number(source, key, value, kind)
     if not value > 0:
         raise error(source, key, f"{value:g} is not positive; give the largest |{kind}| of "
                                  "the joint (> 0), or remove the key")
+    if value < MIN_RATE_LIMIT:
+        raise error(source, key, f"{value:g} is below {MIN_RATE_LIMIT:g}; give the largest "
+                                 f"|{kind}| of the joint, or remove the key")
     return float(value)
 
 

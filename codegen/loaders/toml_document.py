@@ -206,8 +206,8 @@ class Document:
             raise self.error(f"{key}.{other}", "armature is given too; give either armature "
                                                "or rotor_inertia and gear_ratio, not both")
         if "armature" in spec:
-            expr, value = self.scalar(spec["armature"], f"{key}.armature", "inertia")
-            v.check_nonnegative(self.source, f"{key}.armature", value, "inertia",
+            expr, value = self.scalar(spec["armature"], f"{key}.armature", "armature")
+            v.check_nonnegative(self.source, f"{key}.armature", value, "armature",
                                 "an armature (reflected rotor inertia)")
             return expr
         if ("rotor_inertia" in spec) != ("gear_ratio" in spec):
@@ -217,10 +217,13 @@ class Document:
                                                "rotor_inertia * gear_ratio^2); add it")
         if "rotor_inertia" not in spec:
             return sp.S.Zero
-        inertia, value = self.scalar(spec["rotor_inertia"], f"{key}.rotor_inertia", "inertia")
-        v.check_nonnegative(self.source, f"{key}.rotor_inertia", value, "inertia",
+        inertia, value = self.scalar(spec["rotor_inertia"], f"{key}.rotor_inertia",
+                                     "rotor inertia")
+        v.check_nonnegative(self.source, f"{key}.rotor_inertia", value, "rotor inertia",
                             "a rotor inertia")
-        ratio = self.scalar(spec["gear_ratio"], f"{key}.gear_ratio", "value")[0]
+        ratio, k = self.scalar(spec["gear_ratio"], f"{key}.gear_ratio", "gear ratio")
+        v.check_gear_ratio(self.source, f"{key}.gear_ratio", k)
+        v.check_number(self.source, f"{key}.rotor_inertia", value * k**2, "armature")
         return inertia * ratio**2
 
     def joint_terms(self, spec: Mapping, key: str) -> dict:

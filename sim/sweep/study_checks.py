@@ -81,7 +81,9 @@ def _numbers(source: str, key: str, value: Any, **checks) -> tuple[float, ...]:
 def _spread(source: str, key: str, value: Any, relative: bool = False,
             nonnegative: bool = False) -> Spread:
     """A spread; ``relative``: a relative deviation δ (the value is nominal (1 + δ), so
-    δ > -1); ``nonnegative``: a mass, never negative."""
+    δ > -1); ``nonnegative``: a mass, never negative and within the descriptions' range
+    of a mass (``codegen.validation.LIMITS["mass"]``)."""
+    limit = v.LIMITS["mass"] if nonnegative else 1e12
     spec = _table(source, key, value, {"distribution", "center", "spread", "values"})
     if "values" in spec:
         if set(spec) - {"values"}:
@@ -90,7 +92,8 @@ def _spread(source: str, key: str, value: Any, relative: bool = False,
         values = spec["values"]
         if not isinstance(values, list) or not values:
             raise _error(source, f"{key}.values", "expected a non-empty list of numbers")
-        items = tuple(_number(source, f"{key}.values[{i}]", x, nonnegative=nonnegative)
+        items = tuple(_number(source, f"{key}.values[{i}]", x, nonnegative=nonnegative,
+                              limit=limit)
                       for i, x in enumerate(values))
         for i, x in enumerate(items):
             if relative and not x > -1:
@@ -105,14 +108,14 @@ def _spread(source: str, key: str, value: Any, relative: bool = False,
     if distribution not in DISTRIBUTIONS:
         raise _error(source, f"{key}.distribution", f"{v.quote(distribution)} is not one of "
                                                     f"{', '.join(DISTRIBUTIONS)}")
-    spread = _number(source, f"{key}.spread", spec["spread"], nonnegative=True)
+    spread = _number(source, f"{key}.spread", spec["spread"], nonnegative=True, limit=limit)
     if relative and distribution == "uniform" and spread >= 1:
         raise _error(source, f"{key}.spread", f"a relative spread {spread:g} >= 1 allows a "
                                               "zero or negative value; use < 1")
     if not relative and nonnegative and distribution == "normal":
         raise _error(source, f"{key}.distribution", "a normal mass can be negative; use a "
                                                     "uniform spread (center >= spread) or values")
-    center = _number(source, f"{key}.center", spec.get("center", 0.0))
+    center = _number(source, f"{key}.center", spec.get("center", 0.0), limit=limit)
     if nonnegative and center - spread < 0:
         raise _error(source, key, f"center - spread = {center - spread:g} allows a negative "
                                   "mass; use center >= spread")
