@@ -129,3 +129,73 @@ def test_local_workers_do_not_import_the_drivers_main_module(tmp_path):
                    env=env, check=True, timeout=300, cwd=ROOT)
     assert (tmp_path / "out" / "results.parquet").is_file()
     assert not mark.exists()
+
+
+def _short_study(tmp_path: Path, seed: int = 5) -> Path:
+    path = tmp_path / f"short-{seed}.toml"
+    path.write_text(STUDY.replace("duration = 4.0", "duration = 0.05").replace(
+        "seed = 5", f"seed = {seed}"), encoding="utf-8")
+    return path
+
+
+def _run_all(study_path: Path, out: Path) -> Store:
+    folder, store = prepare(load_study(study_path), out)
+    for k in store.pending():
+        store.write(k, run_chunk(store.study, folder, *store.ranges[k]))
+    store.finish()
+    return store
+
+
+def test_bad_chunks_are_verified_set_aside_and_rerun(tmp_path):
+    """An empty, a truncated, a garbage chunk, one of another study and one holding other
+    runs: reopening names each, sets it aside (.bad) and reruns its runs only; the
+    results equal the uninterrupted sweep's bit for bit."""
+    study = _short_study(tmp_path)
+    whole, damaged = tmp_path / "whole", tmp_path / "damaged"
+    _run_all(study, whole)
+    _run_all(study, damaged)
+    _run_all(_short_study(tmp_path, seed=6), tmp_path / "other")
+    chunks = damaged / "chunks"
+    path = chunks / "chunk-000000.parquet"
+    intact = {p.name: p.stat().st_mtime_ns for p in chunks.glob("chunk-*.parquet")}
+    (chunks / "chunk-000000.parquet").write_bytes(b"")
+    data = (chunks / "chunk-000001.parquet").read_bytes()
+    (chunks / "chunk-000001.parquet").write_bytes(data[: len(data) // 2])
+    (chunks / "chunk-000002.parquet").write_bytes(bytes(range(256)) * 8)
+    (chunks / "chunk-000003.parquet").write_bytes(
+        (tmp_path / "other" / "chunks" / "chunk-000003.parquet").read_bytes())
+    (chunks / "chunk-000004.parquet").write_bytes((chunks / "chunk-000005.parquet").read_bytes())
+    (damaged / "results.parquet").unlink()
+
+    folder, store = prepare(load_study(study), damaged)
+    problems = {p.name: problem for p, problem in store.rerun}
+    assert sorted(problems) == [f"chunk-00000{k}.parquet" for k in range(5)], problems
+    assert all(problems[f"chunk-00000{k}.parquet"].startswith("unreadable") for k in range(3))
+    assert "another study" in problems["chunk-000003.parquet"]
+    assert "not runs 16..19" in problems["chunk-000004.parquet"]
+    assert store.pending() == [0, 1, 2, 3, 4]
+    assert (chunks / "chunk-000000.parquet.bad").is_file() and not path.exists()
+    for k in store.pending():
+        store.write(k, run_chunk(store.study, folder, *store.ranges[k]))
+    store.finish()
+    assert (whole / "results.parquet").read_bytes() == (damaged / "results.parquet").read_bytes()
+    for name, stamp in intact.items():   # the good chunks were not run again
+        if int(name[6:12]) > 4:
+            assert (chunks / name).stat().st_mtime_ns == stamp
+    assert prepare(load_study(study), damaged)[1].rerun == []   # now all good
+
+
+def test_the_cli_says_which_chunks_it_reruns(tmp_path):
+    study = _short_study(tmp_path)
+    out = tmp_path / "out"
+    _run_all(study, out)
+    (out / "chunks" / "chunk-000002.parquet").write_bytes(b"PAR1 garbage")
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "300"}
+    result = subprocess.run([sys.executable, "-m", "codegen.cli", "sweep", str(study), "--out",
+                             str(out), "--workers", "1"], cwd=ROOT, env=env,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "Traceback" not in result.stdout + result.stderr
+    assert "chunk-000002.parquet: unreadable" in result.stdout
+    assert "its runs run again" in result.stdout
+    assert pq.read_table(out / "results.parquet").column("run").to_pylist() == list(range(48))

@@ -45,6 +45,7 @@ def resolve_package(study: Study, out: Path) -> Path:
                                             f"(generated/<name>/) nor a file beside the study; "
                                             "give a shipped name or a description's path")
     from codegen.loaders import RobotSpecError, load_robot
+    from codegen.manifest import ManifestError
     from sim.loader import StaleGenerationError, check_fresh
 
     try:
@@ -56,7 +57,7 @@ def resolve_package(study: Study, out: Path) -> Path:
         try:
             check_fresh(folder, read_manifest(folder))
             return folder
-        except StaleGenerationError:
+        except (StaleGenerationError, ManifestError):   # changed, or a corrupted manifest
             pass
     from codegen.emit import generate
 

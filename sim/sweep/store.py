@@ -12,6 +12,11 @@ name is always complete: a killed sweep leaves whole chunks and at most a tempor
 which the next run deletes. Resuming = running the chunks that have no file. The folder
 belongs to one study: a different fingerprint (another seed, another spread, ...) is an
 error naming the folder, not a silent mix.
+
+A disk fault or an interrupted copy can still leave a chunk file empty, truncated or
+garbage. On reopening, every chunk file is verified (:func:`chunk_problem`: readable as
+Parquet, exactly its runs, the study's fingerprint in its metadata); a bad one is renamed
+to ``chunk-….parquet.bad``, its runs are run again, and :attr:`Store.rerun` says why.
 """
 
 from __future__ import annotations
@@ -27,10 +32,31 @@ from sim.atomic import atomic_write
 from sim.sweep.study import Study
 
 FORMAT = 1
+#: The Parquet metadata key of a chunk's study fingerprint.
+FINGERPRINT = b"kanegen.fingerprint"
 
 
 class StoreError(RuntimeError):
     """The results folder cannot serve this study (one line naming the folder and the fix)."""
+
+
+def chunk_problem(path: Path, start: int, stop: int, fingerprint: str) -> str | None:
+    """None if ``path`` is a complete chunk of runs [start, stop) of the study with
+    ``fingerprint``, else what is wrong with it (one phrase)."""
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as exc:
+        first = (str(exc).splitlines() or [""])[0][:120]
+        return f"unreadable ({type(exc).__name__}: {first})"
+    metadata = table.schema.metadata or {}
+    if metadata.get(FINGERPRINT) != fingerprint.encode():
+        return "written for another study (fingerprint differs)"
+    if "run" not in table.column_names:
+        return "has no run column"
+    runs = table.column("run").to_pylist()
+    if runs != list(range(start, stop)):
+        return f"holds {len(runs)} rows, not runs {start}..{stop - 1}"
+    return None
 
 
 def chunk_ranges(runs: int, size: int) -> list[tuple[int, int]]:
@@ -49,6 +75,8 @@ class Store:
                        study.fingerprint(), "runs": study.runs, "chunk": chunk}
         self.chunk = chunk
         self.ranges = chunk_ranges(study.runs, chunk)
+        #: (chunk file, what was wrong) of each bad chunk found on reopening: rerun.
+        self.rerun: list[tuple[Path, str]] = []
 
     @classmethod
     def open(cls, folder: str | Path, study: Study, chunk: int) -> Store:
@@ -70,6 +98,7 @@ class Store:
         store.chunks.mkdir(parents=True, exist_ok=True)
         for stale in store.chunks.glob(".*.tmp"):
             stale.unlink(missing_ok=True)
+        store.verify()
         if not header_path.is_file():
             atomic_write(header_path, lambda tmp: Path(tmp).write_text(
                 json.dumps(store.header, indent=1) + "\n", encoding="utf-8"))
@@ -77,6 +106,19 @@ class Store:
 
     def path(self, k: int) -> Path:
         return self.chunks / f"chunk-{k:06d}.parquet"
+
+    def verify(self) -> None:
+        """Set aside (``.bad``) every chunk file that :func:`chunk_problem` refuses, so that
+        its runs are pending again; each is recorded in :attr:`rerun`."""
+        fingerprint = self.study.fingerprint()
+        for k, (start, stop) in enumerate(self.ranges):
+            path = self.path(k)
+            if not path.is_file():
+                continue
+            problem = chunk_problem(path, start, stop, fingerprint)
+            if problem is not None:
+                path.replace(path.with_name(path.name + ".bad"))
+                self.rerun.append((path, problem))
 
     def done(self) -> set[int]:
         """The chunks with a (complete, by construction) file."""
@@ -93,6 +135,9 @@ class Store:
         if runs != list(range(start, stop)):
             raise StoreError(f"chunk {k}: expected runs {start}..{stop - 1}, got "
                              f"{len(runs)} rows")
+        metadata = {**(table.schema.metadata or {}),
+                    FINGERPRINT: self.study.fingerprint().encode()}
+        table = table.replace_schema_metadata(metadata)
         atomic_write(self.path(k), lambda tmp: pq.write_table(table, tmp))
 
     def table(self) -> pa.Table:
