@@ -199,3 +199,18 @@ def test_the_cli_says_which_chunks_it_reruns(tmp_path):
     assert "chunk-000002.parquet: unreadable" in result.stdout
     assert "its runs run again" in result.stdout
     assert pq.read_table(out / "results.parquet").column("run").to_pylist() == list(range(48))
+
+
+@pytest.mark.parametrize("header", [b"", b"{", b"[1, 2]", b'{"chunk": "x"}', bytes(range(256))])
+def test_a_damaged_header_is_written_again(tmp_path, header):
+    """sweep.json unreadable: written again and said so; the chunks, which carry the
+    study's fingerprint, are kept."""
+    study = _short_study(tmp_path)
+    out = tmp_path / "out"
+    _run_all(study, out)
+    (out / "sweep.json").write_bytes(header)
+    _, store = prepare(load_study(study), out)
+    assert [(p.name, problem.split(" (")[0]) for p, problem in store.rerun] == [
+        ("sweep.json", "unreadable")]
+    assert store.pending() == []
+    assert json.loads((out / "sweep.json").read_text())["chunk"] == 4

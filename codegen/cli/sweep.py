@@ -63,8 +63,9 @@ def sweep(study_file, engine, address, out_dir, workers, bench) -> None:
     except (StudyError, StoreError, BuildError) as exc:
         raise click.ClickException(str(exc)) from None
     for chunk_path, problem in prepared[1].rerun:   # a disk fault, an interrupted copy
-        console.print(f"[yellow]warning:[/] {chunk_path}: {problem}; set aside as .bad, "
-                      "its runs run again")
+        what = "; set aside as .bad, its runs run again" if chunk_path.suffix == ".parquet" \
+            else ""
+        console.print(f"[yellow]warning:[/] {chunk_path}: {problem}{what}")
 
     class Rate(ProgressColumn):
         def render(self, task) -> Text:

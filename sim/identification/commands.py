@@ -29,6 +29,7 @@ from sim.limits import OptionError, check_memory, check_number
 def generated_package(robot: Robot):
     """The :class:`sim.loader.GeneratedPackage` of ``robot`` with a regressor."""
     from codegen.emit.pipeline import spec_hash
+    from codegen.manifest import ManifestError
     from sim.build.cache import cache_root
     from sim.loader import StaleGenerationError, load_package
 
@@ -45,7 +46,7 @@ def generated_package(robot: Robot):
     if init.is_file():
         try:
             package = load_package(module, str(init))
-        except StaleGenerationError:   # another kanegen's layout: regenerate below
+        except (StaleGenerationError, ManifestError):   # another layout, or damaged
             package = None
         if package is not None and "regressor" in package.function_names \
                 and _reproduces(robot, package):

@@ -16,7 +16,9 @@ error naming the folder, not a silent mix.
 A disk fault or an interrupted copy can still leave a chunk file empty, truncated or
 garbage. On reopening, every chunk file is verified (:func:`chunk_problem`: readable as
 Parquet, exactly its runs, the study's fingerprint in its metadata); a bad one is renamed
-to ``chunk-….parquet.bad``, its runs are run again, and :attr:`Store.rerun` says why.
+to ``chunk-….parquet.bad``, its runs are run again, and :attr:`Store.rerun` says why. An
+unreadable ``sweep.json`` is written again (the chunks' own fingerprints keep another
+study's results out), and said so alike.
 """
 
 from __future__ import annotations
@@ -83,18 +85,25 @@ class Store:
         """Create the folder, or reopen it for the same study (its recorded chunk size wins)."""
         folder = Path(folder)
         header_path = folder / "sweep.json"
+        damaged = None
         if header_path.is_file():
             try:
                 old = json.loads(header_path.read_text(encoding="utf-8"))
-            except (OSError, ValueError) as exc:
-                raise StoreError(f"{header_path}: unreadable ({exc}); delete the folder or "
-                                 "choose another --out") from None
+                if not isinstance(old, dict) or not isinstance(old.get("chunk"), int) \
+                        or old["chunk"] < 1:
+                    raise ValueError("not a sweep header")
+            except (OSError, ValueError) as exc:   # rewritten: the chunks carry fingerprints
+                damaged = f"unreadable ({str(exc)[:120]})"
+                header_path.unlink()
+        if header_path.is_file():
             if old.get("fingerprint") != study.fingerprint() or old.get("format") != FORMAT:
                 raise StoreError(f"{folder}: holds results of another study or of a changed "
                                  f"{study.source} (fingerprint differs); choose another --out "
                                  "or delete the folder")
             chunk = int(old["chunk"])
         store = cls(folder, study, chunk)
+        if damaged:
+            store.rerun.append((header_path, f"{damaged}; written again"))
         store.chunks.mkdir(parents=True, exist_ok=True)
         for stale in store.chunks.glob(".*.tmp"):
             stale.unlink(missing_ok=True)
