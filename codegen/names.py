@@ -27,6 +27,7 @@ from __future__ import annotations
 import builtins
 import keyword
 import re
+import sys
 
 #: An identifier of every generated language: ASCII, a letter first, at most 64 characters.
 IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,63}\Z")
@@ -94,6 +95,16 @@ JOINT_SYMBOL_PREFIXES = ("q", "qd", "qdd", "tau", "q_ref", "qd_ref", "qdd_ref", 
                          "qd_r", "qdd_r")
 ARGUMENTS = frozenset((*JOINT_SYMBOL_PREFIXES, "gains", "p", "out", "x", "u", "dt", "t",
                        "state", "args", "self"))
+#: Keywords of the runtime's calls: the C and numpy modules' ``threads`` and ``out``, the
+#: parameter vector ``p``, :mod:`sim.rk4`'s ``package`` and ``params``; a runtime
+#: parameter so named could not be passed.
+CALL_KEYWORDS = frozenset(("threads", "out", "p", "package", "params"))
+#: Top-level modules kanegen, its tools or a generated package import: a robot (package)
+#: so named would shadow them.
+IMPORTED_MODULES = frozenset("""
+numpy scipy sympy mpmath symengine casadi jinja2 click rich pyarrow matplotlib pinocchio cvxpy
+clarabel scs ray threadpoolctl hypothesis pytest codegen sim generated
+""".split())
 #: The expression language's words (:mod:`codegen.expressions`).
 EXPRESSION_WORDS = frozenset(("pi", "sqrt", "sin", "cos"))
 
@@ -124,8 +135,20 @@ def clash(name: str) -> str | None:
         return "a C library function or macro and would clash in the generated C"
     if name in ARGUMENTS or _NUMBERED.match(name) or name.startswith("gain_"):
         return "an argument or joint symbol of the generated functions and would shadow it"
+    if name in CALL_KEYWORDS:
+        return f"a keyword of the runtime's calls ({', '.join(sorted(CALL_KEYWORDS))}) " \
+               "and could not be passed as a parameter"
     if name in GENERATOR_NAMES or name.startswith(GENERATOR_PREFIXES):
         return "a name the generated code uses (modules, globals, helper prefixes)"
     if name in PYTHON_BUILTINS:
         return "a Python builtin and would shadow it in the generated Python"
+    return None
+
+
+def module_clash(name: str) -> str | None:
+    """Why a package named ``name`` (a robot's) would shadow a module on import, or None."""
+    if name in sys.stdlib_module_names:
+        return "a standard-library module, which the generated package would shadow"
+    if name in IMPORTED_MODULES:
+        return "a package kanegen imports, which the generated package would shadow"
     return None

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.names import IDENTIFIER, clash
+from codegen.names import IDENTIFIER, clash, module_clash
 
 TOLERANCE = 1e-9
 SNAP = 1e-15
@@ -126,7 +126,7 @@ def check_robot_name(source: str, key: str, name: object, fix: str = "") -> str:
             and name == name.lower()):
         raise error(source, key, f"{quote(name)} is not a valid robot name; "
                                  f"{fix or f'use [a-z][a-z0-9_]*, at most {MAX_NAME} characters'}")
-    reason = clash(name)
+    reason = clash(name) or module_clash(name)
     if reason:
         raise error(source, key, f"{name!r} is reserved: it is {reason}; "
                                  f"{fix or 'rename the robot'}")
