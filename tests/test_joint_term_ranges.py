@@ -121,8 +121,8 @@ def test_armature_out_of_any_physical_range_is_refused(tmp_path):
     inertia times a huge gear ratio squared (was unchecked), a zero gear ratio."""
     for entries, key, problem in [
         ({"armature": 1e9}, "joints[0].armature", "out of range for an armature"),
-        ({"rotor_inertia": 5.0, "gear_ratio": 1e3}, "joints[0].rotor_inertia",
-         "out of range for an armature"),
+        ({"rotor_inertia": 5.0, "gear_ratio": 1e3}, "joints[0].gear_ratio",
+         r"rotor_inertia x gear_ratio\^2 = 5e\+06 is out of range for an armature"),
         ({"rotor_inertia": 1e-4, "gear_ratio": 1e12}, "joints[0].gear_ratio",
          "out of range for a gear ratio"),
         ({"rotor_inertia": 1e-4, "gear_ratio": 0}, "joints[0].gear_ratio", "is below 0.001"),

@@ -223,7 +223,12 @@ class Document:
                             "a rotor inertia")
         ratio, k = self.scalar(spec["gear_ratio"], f"{key}.gear_ratio", "gear ratio")
         v.check_gear_ratio(self.source, f"{key}.gear_ratio", k)
-        v.check_number(self.source, f"{key}.rotor_inertia", value * k**2, "armature")
+        armature = value * k**2
+        if not armature <= v.LIMITS["armature"]:
+            raise self.error(f"{key}.gear_ratio", f"rotor_inertia x gear_ratio^2 = "
+                                                  f"{armature:.6g} is out of range for an "
+                                                  f"armature (<= {v.LIMITS['armature']:g} "
+                                                  "in SI units); check both and their units")
         return inertia * ratio**2
 
     def joint_terms(self, spec: Mapping, key: str) -> dict:
