@@ -23,7 +23,7 @@ from codegen.cli.values import writable_folder
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               default=None, callback=writable_folder,
               help="Results folder [default: out/sweep/<study name>]; rerun to resume.")
-@click.option("--workers", type=click.IntRange(1), default=None,
+@click.option("--workers", type=click.IntRange(1, 4096), default=None,
               help="Local processes (or a local Ray instance's CPUs) [default: all CPUs].")
 @click.option("--bench", is_flag=True, help="Report runs/s of the single loop and of both "
               "engines on STUDY_FILE [default: the shipped bench study]; writes no results.")
@@ -44,8 +44,15 @@ def sweep(study_file, engine, address, out_dir, workers, bench) -> None:
     check_build_environment()
     if study_file is None and not bench:
         raise click.UsageError("give a STUDY_FILE (or --bench)")
-    if address and engine != "ray":
+    if address is not None and engine != "ray":
         raise click.BadParameter("only with --engine ray", param_hint="'--address'")
+    if address is not None:
+        from sim.sweep.address import AddressError, check_address
+
+        try:
+            address = check_address(address)
+        except AddressError as exc:
+            raise click.BadParameter(str(exc), param_hint="'--address'") from None
     try:
         study = load_study(study_file) if study_file else None
         if bench:
@@ -55,6 +62,10 @@ def sweep(study_file, engine, address, out_dir, workers, bench) -> None:
         prepared = prepare(study, out_dir)
     except (StudyError, StoreError, BuildError) as exc:
         raise click.ClickException(str(exc)) from None
+    for chunk_path, problem in prepared[1].rerun:   # a disk fault, an interrupted copy
+        what = "; set aside as .bad, its runs run again" if chunk_path.suffix == ".parquet" \
+            else ""
+        console.print(f"[yellow]warning:[/] {chunk_path}: {problem}{what}")
 
     class Rate(ProgressColumn):
         def render(self, task) -> Text:
