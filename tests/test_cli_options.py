@@ -145,8 +145,8 @@ def test_a_client_address_needs_rays_client_extra(monkeypatch):
 @pytest.mark.parametrize("days", [float("nan"), float("inf"), -1.0])
 def test_prune_refuses_a_non_finite_or_negative_age(tmp_path, days):
     """nan compared false with every age: it pruned every entry, fresh ones too."""
-    from sim.toolchain.prune import prune
     from sim.limits import OptionError
+    from sim.toolchain.prune import prune
 
     entry = tmp_path / "_planar2_c" / ("0" * 24)
     entry.mkdir(parents=True)

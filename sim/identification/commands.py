@@ -30,7 +30,6 @@ def generated_package(robot: Robot):
     """The :class:`sim.loader.GeneratedPackage` of ``robot`` with a regressor."""
     from codegen.emit.pipeline import spec_hash
     from codegen.manifest import ManifestError
-    from sim.toolchain.cache import cache_root
     from sim.loader import StaleGenerationError, load_package
     from sim.toolchain.cache import cache_root
 
