@@ -31,7 +31,17 @@ def _power_as_product(printer, expr: sp.Pow) -> str | None:
 
 class CPrinter(C99CodePrinter):
     """C99 printer: unrolled integer powers, sqrt for x**(1/2), and ``kg_sin``/``kg_cos``
-    (the branch-free kernels of ``templates/runtime/kg_sincos.h``) for sin and cos."""
+    (the branch-free kernels of ``templates/runtime/kg_sincos.h``) for sin and cos.
+
+    Constants such as π and √2 are numbers (17 digits) or ``sqrt(2)``, never ``M_PI`` or
+    ``M_SQRT2``: those macros are POSIX, not C99, and ``-std=c99`` does not define them.
+    """
+
+    def __init__(self, settings=None) -> None:
+        super().__init__({"math_macros": {}, **(settings or {})})
+
+    def _print_NumberSymbol(self, expr: sp.NumberSymbol) -> str:
+        return self._print(sp.Float(expr.evalf(17), 17))
 
     def _print_sin(self, expr: sp.sin) -> str:
         return f"kg_sin({self._print(expr.args[0])})"
@@ -101,12 +111,13 @@ class StraightLinePrinter:
 
     def value(self, expr) -> str:
         """:meth:`doprint`, a constant (no free symbol) wrapped in ``broadcast(...)``
-        when the printer has one (the SIMD backend's ``kg_vset``)."""
+        when the printer has one (the SIMD backend's ``kg_vset``): the constant printed
+        as a scalar (by ``reuse``, the scalar printer), so that its calls (``sqrt(2)``)
+        are scalar calls, broadcast once."""
         expr = sp.sympify(expr)
-        text = self.doprint(expr)
         if self.broadcast is None or not self._constant(expr):
-            return text
-        return f"{self.broadcast}({text})"
+            return self.doprint(expr)
+        return f"{self.broadcast}({(self.reuse or self).doprint(expr)})"
 
     def _constant(self, expr: sp.Expr) -> bool:
         """No symbol in ``expr`` (memoised: ``free_symbols`` walks the whole tree)."""

@@ -54,8 +54,10 @@ class SimdPrinter(CPrinter):
     _ns = "kg_v"
 
     def _vector(self, expr: sp.Expr) -> str:
-        printed = self._print(expr)
-        return printed if expr.free_symbols else f"kg_vset({printed})"
+        """An argument as a vector: a constant printed as a scalar, broadcast once."""
+        if expr.free_symbols:
+            return self._print(expr)
+        return f"kg_vset({C_PRINTER.doprint(expr)})"
 
     def _print_math_func(self, expr: sp.Expr, nest: bool = False, known=None) -> str:
         name = known or self.known_functions[type(expr).__name__]
