@@ -39,7 +39,7 @@ from sim.loader import read_manifest
 GENERATED = Path(__file__).resolve().parents[1] / "generated"
 CROSS_CC = "aarch64-linux-gnu-gcc"
 QEMU = "qemu-aarch64"
-PACKAGES = "gcc-aarch64-linux-gnu qemu-user"
+PACKAGES = "gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user"
 
 CROSS_FLAGS = ("-O3", "-mcpu=neoverse-n1", "-ffp-contract=fast", *build.STRICT_FLAGS)
 HOST_FLAGS = ("-O3", "-march=native", "-ffp-contract=fast", *build.STRICT_FLAGS)
@@ -54,12 +54,20 @@ RTOL_LANES = 1e-13
 
 
 @pytest.fixture(scope="module")
-def cross_tools() -> str:
-    """The cross compiler's path; skips where it or qemu is missing."""
+def cross_tools(tmp_path_factory) -> str:
+    """The cross compiler's path; skips where it, its C library or qemu is missing."""
     missing = [tool for tool in (CROSS_CC, QEMU) if shutil.which(tool) is None]
     if missing:
         pytest.skip(f"{' and '.join(missing)} not found: install Debian's {PACKAGES} "
                     f"(.ci/run does)")
+    probe = tmp_path_factory.mktemp("aarch64") / "probe.c"
+    probe.write_text("#include <math.h>\n#include <stdio.h>\n"
+                     "int main(void) { return printf(\"%g\\n\", sqrt(4.0)) < 0; }\n")
+    built = subprocess.run([CROSS_CC, "-static", str(probe), "-o", str(probe.with_suffix("")),
+                            "-lm"], capture_output=True, text=True, check=False)
+    if built.returncode != 0:
+        pytest.skip(f"{CROSS_CC} cannot link a static C program (install Debian's "
+                    f"{PACKAGES}): {built.stderr.strip()[-300:]}")
     return shutil.which(CROSS_CC)
 
 
