@@ -11,17 +11,25 @@ and the runtime parameters p at their defaults, and writes to stdout, as raw
 little-endian float64: KG_SIMD_W, then per function (in the order given) every
 output of the scalar code, state after state ((N_STATES, *shape) each, in the
 function's output order), then for a function with a SIMD variant its single output
-evaluated KG_SIMD_W states per call. :func:`read_results` parses that back.
+evaluated KG_SIMD_W states per call, the states moved into and out of the lanes by
+kg_simd.h's kg_vload_rows / kg_vstore_rows (the in-register transposes where the
+target has them). :func:`read_results` parses that back.
 """
 
 from __future__ import annotations
 
+import subprocess
+from collections.abc import Sequence
 from dataclasses import dataclass
 from math import prod
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 from codegen.manifest import SIMD_PARTS, Function, Manifest
+from sim import build
+from sim.loader import read_manifest
 
 #: States per function: a multiple of every lane width (1, 2, 4, 8).
 N_STATES = 24
@@ -29,6 +37,8 @@ N_STATES = 24
 #: The dynamics functions whose SIMD variants the programs evaluate.
 DYNAMICS = ("mass_matrix", "coriolis_matrix", "gravity", "nonlinear_effects",
             "inverse_dynamics", "forward_dynamics")
+#: Host builds: the extension's code generation (sim.build.OPT_FLAGS) with the strict flags.
+HOST_FLAGS = ("-O3", "-march=native", "-ffp-contract=fast", *build.STRICT_FLAGS)
 
 
 @dataclass(frozen=True)
@@ -75,16 +85,13 @@ def _function_block(f: Function, manifest: Manifest, simd: bool) -> str:
         sizes_in = [prod(a.shape) for a in f.inputs]
         lines.append("#if KG_SIMD_W > 1\n    for (s = 0; s < N_STATES; s += KG_SIMD_W) {\n")
         lines += [f"        kg_vd v{k}[{n}];\n" for k, n in enumerate(sizes_in)]
-        lines.append(f"        kg_vd vout[{sizes[0]}];\n        int j, l;\n")
-        for k, n in enumerate(sizes_in):
-            lines.append(f"        for (j = 0; j < {n}; ++j)\n"
-                         f"            for (l = 0; l < KG_SIMD_W; ++l)\n"
-                         f"                v{k}[j][l] = in{k}[(s + l) * step{k} + j];\n")
+        lines.append(f"        kg_vd vout[{sizes[0]}];\n")
+        lines += [f"        kg_vload_rows(v{k}, in{k} + s * step{k}, step{k}, {n});\n"
+                  for k, n in enumerate(sizes_in)]
         lines.append(f"        {f.c_name}_simd({', '.join(f'v{k}' for k in range(n_in))}, "
                      f"vout);\n")
-        lines.append(f"        for (j = 0; j < {sizes[0]}; ++j)\n"
-                     f"            for (l = 0; l < KG_SIMD_W; ++l)\n"
-                     f"                out0[(s + l) * {sizes[0]} + j] = vout[j][l];\n    }}\n")
+        lines.append(f"        kg_vstore_rows(out0 + s * {sizes[0]}, {sizes[0]}, vout, "
+                     f"{sizes[0]});\n    }}\n")
         lines.append(f"    emit(out0, N_STATES * {sizes[0]});\n#endif\n")
     lines.append("    }\n")
     return "".join(lines)
@@ -156,3 +163,33 @@ def read_results(raw: bytes, manifest: Manifest, names: tuple[str, ...]) -> Resu
     if at != data.size:
         raise ValueError(f"{manifest.robot}: {data.size} doubles printed, {at} expected")
     return Results(width, scalar, simd)
+
+
+def build_program(folder: Path, names: tuple[str, ...], tag: str, flags: Sequence[str], *,
+                  cc: str | None = None, libs: Sequence[str] = ("-lm",),
+                  simd: bool = True) -> Path:
+    """The program of the package in ``folder`` for ``names``, built through the build
+    cache as ``<robot>_simd_program_<tag>``; skips where there is no host compiler."""
+    manifest = read_manifest(folder)
+    text = build.SourceText(f"{manifest.robot}_simd_program.c", program(manifest, names))
+    try:
+        art = build.cached_build(f"{manifest.robot}_simd_program_{tag}",
+                                 [text, *sources(manifest, folder)], kind=build.Kind.EXECUTABLE,
+                                 flags=flags, include_dirs=[folder], libs=libs, cc=cc,
+                                 simd=simd)
+    except build.CompilerUnavailable as exc:
+        pytest.skip(f"no C compiler: {exc}")
+    return art.path
+
+
+def run_program(argv: Sequence[str], folder: Path, names: tuple[str, ...]) -> Results:
+    """Run a built program (``argv``: its path, after an emulator if any) and parse it."""
+    proc = subprocess.run(list(argv), capture_output=True, timeout=300, check=False)
+    assert proc.returncode == 0, f"{argv}: exit {proc.returncode}: {proc.stderr.decode()}"
+    return read_results(proc.stdout, read_manifest(folder), names)
+
+
+def assert_close(got: np.ndarray, want: np.ndarray, rtol: float, what: str) -> None:
+    """Equal to ``rtol`` relative to the largest entry of ``want``."""
+    scale = max(float(np.max(np.abs(want))), 1e-300)
+    np.testing.assert_allclose(got, want, rtol=rtol, atol=rtol * scale, err_msg=what)

@@ -29,10 +29,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from simd_program import DYNAMICS, Results, program, read_results, sources
+from simd_program import (
+    DYNAMICS,
+    HOST_FLAGS,
+    Results,
+    assert_close,
+    build_program,
+    run_program,
+)
 
 from sim import build
-from sim.build import Kind, SourceText
+from sim.build import Kind
 from sim.loader import read_manifest
 
 # Paths and tools (one place, for moves of the generated folders or the build toolchain).
@@ -42,7 +49,6 @@ QEMU = "qemu-aarch64"
 PACKAGES = "gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user"
 
 CROSS_FLAGS = ("-O3", "-mcpu=neoverse-n1", "-ffp-contract=fast", *build.STRICT_FLAGS)
-HOST_FLAGS = ("-O3", "-march=native", "-ffp-contract=fast", *build.STRICT_FLAGS)
 #: The extension's flags (sim.build.STD_FLAGS) with warnings as errors.
 EXTENSION_FLAGS = ("-O3", "-mcpu=neoverse-n1", "-ffp-contract=fast", *build.STD_FLAGS,
                    "-Werror")
@@ -75,40 +81,19 @@ def names_of(robot: str) -> tuple[str, ...]:
     return (*DYNAMICS, *DERIVATIVES.get(robot, ()))
 
 
-def build_program(robot: str, cc: str | None, flags: tuple[str, ...], libs: list[str],
-                  tag: str) -> Path:
-    folder = GENERATED / robot
-    manifest = read_manifest(folder)
-    text = SourceText(f"{robot}_cross_check.c", program(manifest, names_of(robot)))
-    try:
-        art = build.cached_build(f"{robot}_cross_check_{tag}", [text, *sources(manifest, folder)],
-                                 kind=Kind.EXECUTABLE, flags=flags, include_dirs=[folder],
-                                 libs=libs, cc=cc, simd=True)
-    except build.CompilerUnavailable as exc:
-        pytest.skip(f"no host C compiler: {exc}")
-    return art.path
-
-
-def run(argv: list[str], robot: str) -> Results:
-    proc = subprocess.run(argv, capture_output=True, timeout=300, check=False)
-    assert proc.returncode == 0, f"{argv}: exit {proc.returncode}: {proc.stderr.decode()}"
-    return read_results(proc.stdout, read_manifest(GENERATED / robot), names_of(robot))
-
-
 @functools.cache
 def host_results(robot: str) -> Results:
-    return run([str(build_program(robot, None, HOST_FLAGS, ["-lm"], "host"))], robot)
-
-
-def assert_close(got: np.ndarray, want: np.ndarray, rtol: float, what: str) -> None:
-    scale = max(float(np.max(np.abs(want))), 1e-300)
-    np.testing.assert_allclose(got, want, rtol=rtol, atol=rtol * scale, err_msg=what)
+    folder = GENERATED / robot
+    return run_program([str(build_program(folder, names_of(robot), "host", HOST_FLAGS))],
+                       folder, names_of(robot))
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_aarch64_run_equals_host(robot, cross_tools):
-    binary = build_program(robot, cross_tools, CROSS_FLAGS, ["-static", "-lm"], "aarch64")
-    arm, host = run([QEMU, str(binary)], robot), host_results(robot)
+    folder = GENERATED / robot
+    binary = build_program(folder, names_of(robot), "aarch64", CROSS_FLAGS, cc=cross_tools,
+                           libs=("-static", "-lm"))
+    arm, host = run_program([QEMU, str(binary)], folder, names_of(robot)), host_results(robot)
     assert arm.width == 2, "kg_simd.h chose no NEON lanes for aarch64"
     assert host.width > 1 and set(arm.simd) == set(host.simd) == set(DYNAMICS)
     for name in names_of(robot):

@@ -143,7 +143,9 @@ static inline kg_vd kg_vsqrt(kg_vd x)
  * src[l * stride + k] and kg_vstore_rows sets dst[l * stride + k] = src[k][l], for
  * k < size and every lane l. With AVX-512 (W = 8), 8 x 8 tiles are transposed in
  * registers (unpack, then two rounds of 128-bit lane shuffles) with masked loads and
- * stores at a row's end, so no byte outside the rows is touched; elsewhere plain loops.
+ * stores at a row's end; with AVX (W = 4), 4 x 4 tiles (kg_vtranspose4_from) and plain
+ * loops for the last size % 4 entries; so no byte outside the rows is touched.
+ * Elsewhere plain loops.
  */
 #if defined(__AVX512F__) && KG_SIMD_W == 8
 static inline void kg_vtranspose8(__m512d r[8])
@@ -171,6 +173,28 @@ static inline void kg_vtranspose8(__m512d r[8])
 }
 #endif
 
+#if defined(__AVX__) && KG_SIMD_W == 4
+/* r[j] = (p0[j], p1[j], p2[j], p3[j]), j < 4, from 4 doubles at each p_i: the 128-bit
+   halves by loads with an insert from memory (a load, no shuffle: on Zen 1 a 256-bit
+   lane shuffle costs several), then one unpack round, 4 shuffles per 4 x 4 tile. */
+static inline void kg_vtranspose4_from(const double *p0, const double *p1, const double *p2,
+                                       const double *p3, __m256d r[4])
+{
+    const __m256d t0 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(p0)),
+                                            _mm_loadu_pd(p2), 1);
+    const __m256d t1 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(p1)),
+                                            _mm_loadu_pd(p3), 1);
+    const __m256d t2 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(p0 + 2)),
+                                            _mm_loadu_pd(p2 + 2), 1);
+    const __m256d t3 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(p1 + 2)),
+                                            _mm_loadu_pd(p3 + 2), 1);
+    r[0] = _mm256_unpacklo_pd(t0, t1);
+    r[1] = _mm256_unpackhi_pd(t0, t1);
+    r[2] = _mm256_unpacklo_pd(t2, t3);
+    r[3] = _mm256_unpackhi_pd(t2, t3);
+}
+#endif
+
 static inline void kg_vload_rows(kg_vd *dst, const double *src, long stride, long size)
 {
 #if defined(__AVX512F__) && KG_SIMD_W == 8
@@ -185,6 +209,19 @@ static inline void kg_vload_rows(kg_vd *dst, const double *src, long stride, lon
         for (j = 0; j < n; ++j)
             dst[k + j] = (kg_vd)r[j];
     }
+#elif defined(__AVX__) && KG_SIMD_W == 4
+    __m256d r[4];
+    long k, j;
+    int l;
+    for (k = 0; k + 4 <= size; k += 4) {
+        kg_vtranspose4_from(src + k, src + stride + k, src + 2 * stride + k,
+                            src + 3 * stride + k, r);
+        for (l = 0; l < 4; ++l)
+            dst[k + l] = (kg_vd)r[l];
+    }
+    for (j = k; j < size; ++j)
+        for (l = 0; l < 4; ++l)
+            dst[j][l] = src[l * stride + j];
 #else
     long k;
     int l;
@@ -245,6 +282,20 @@ static inline void kg_vstore_rows(double *dst, long stride, const kg_vd *src, lo
         for (l = 0; l < 8; ++l)
             _mm512_mask_storeu_pd(dst + l * stride + k, (__mmask8)((1u << n) - 1u), r[l]);
     }
+#elif defined(__AVX__) && KG_SIMD_W == 4
+    const double *lanes = (const double *)src;   /* src[k][l] at lanes[4 * k + l] */
+    __m256d r[4];
+    long k, j;
+    int l;
+    for (k = 0; k + 4 <= size; k += 4) {
+        kg_vtranspose4_from(lanes + 4 * k, lanes + 4 * k + 4, lanes + 4 * k + 8,
+                            lanes + 4 * k + 12, r);
+        for (l = 0; l < 4; ++l)
+            _mm256_storeu_pd(dst + l * stride + k, r[l]);
+    }
+    for (l = 0; l < 4; ++l)
+        for (j = k; j < size; ++j)
+            dst[l * stride + j] = src[j][l];
 #else
     long k;
     int l;
@@ -256,11 +307,15 @@ static inline void kg_vstore_rows(double *dst, long stride, const kg_vd *src, lo
 
 /*
  * The rows of consecutive blocks to one contiguous output, a whole line of the output
- * (KG_VLINE doubles, KG_VLINE_BYTES-aligned) per store. The caller transposes a block
- * into `stage` (KG_VLINE_BYTES-aligned) at dst's offset in its line,
+ * (KG_VLINE doubles, KG_VLINE_BYTES-aligned: a 64-byte cache line on x86 whatever the
+ * vector width, by 1, 2 or 4 vector stores back to back; 1 double elsewhere) at a time.
+ * (With 4 lanes the lines were 32 bytes, so a streamed cache line could leave in halves
+ * from two blocks; whole lines measured panda's M 0.60 -> 0.58 of the scalar loop on an
+ * AVX2 Zen 1, after the 4 x 4 transposes had taken it from 0.74 to 0.60.) The caller
+ * transposes a block into `stage` (KG_VLINE_BYTES-aligned) at dst's offset in its line,
  * kg_vline_offset(dst), after the `carry` doubles left by the previous block, which
  * are the output just before dst: the stage's lines are then the output's lines, and
- * kg_vlines writes every whole one by one aligned vector store (and loads it aligned),
+ * kg_vlines writes every whole one by aligned vector stores (and loads it aligned),
  * by a non-temporal (streaming) store when `stream`: that writes memory without first
  * reading the line into the cache (no write-allocate), so an output larger than the
  * cache costs its bytes once instead of twice and does not evict the inputs. The last,
@@ -273,12 +328,8 @@ static inline void kg_vstore_rows(double *dst, long stride, const kg_vd *src, lo
  * skip once a line is written. Streaming stores are weakly ordered:
  * kg_vstream_fence() before another thread may read the output.
  */
-#if defined(__AVX512F__)
-#define KG_VLINE 8
-#elif defined(__AVX__)
-#define KG_VLINE 4
-#elif defined(__SSE2__)
-#define KG_VLINE 2
+#if defined(__SSE2__)
+#define KG_VLINE 8   /* a 64-byte cache line, whatever the vector width */
 #else
 #define KG_VLINE 1
 #endif
@@ -305,27 +356,32 @@ static inline void kg_vline_store(double *line, const double *stage, long from, 
     else {
         _mm512_store_pd(line, _mm512_load_pd(stage));
     }
-#elif defined(__AVX__)
+#elif defined(__AVX__)   /* the line's two halves back to back: one full line to memory */
     if (from > 0) {
         for (; from < KG_VLINE; ++from)
             line[from] = stage[from];
     }
     else if (stream) {
         _mm256_stream_pd(line, _mm256_load_pd(stage));
+        _mm256_stream_pd(line + 4, _mm256_load_pd(stage + 4));
     }
     else {
         _mm256_store_pd(line, _mm256_load_pd(stage));
+        _mm256_store_pd(line + 4, _mm256_load_pd(stage + 4));
     }
 #elif defined(__SSE2__)
+    int j;
     if (from > 0) {
         for (; from < KG_VLINE; ++from)
             line[from] = stage[from];
     }
     else if (stream) {
-        _mm_stream_pd(line, _mm_load_pd(stage));
+        for (j = 0; j < KG_VLINE; j += 2)
+            _mm_stream_pd(line + j, _mm_load_pd(stage + j));
     }
     else {
-        _mm_store_pd(line, _mm_load_pd(stage));
+        for (j = 0; j < KG_VLINE; j += 2)
+            _mm_store_pd(line + j, _mm_load_pd(stage + j));
     }
 #else
     (void)stream;

@@ -322,12 +322,12 @@ kg_overlaps(const double *a, npy_intp na, const double *b, npy_intp nb)
  * variant (<robot>_simd.h) when the extension has one (KG_HAS_SIMD) and the build has
  * wide lanes (kg_simd.h: KG_SIMD_W > 1, KG_SIMD not 0): each block's inputs are
  * transposed into lanes (the inputs prefetched KG_PREFETCH_BLOCKS blocks ahead),
- * evaluated, and the lanes transposed back (8 x 8 register transposes into an L1 stage
- * placed at out's offset in a cache line, so that each whole line of out is one aligned
- * vector store, whatever out's alignment: kg_vlines, kg_simd.h; non-temporal stores when
- * the call's output is KG_STREAM_BYTES or more: there the output's memory traffic, not
- * the arithmetic, bounds M and C); the last block of a chunk is padded with copies of
- * its last state, whose lanes are dropped.
+ * evaluated, and the lanes transposed back (8 x 8 or 4 x 4 tiles in registers) into an
+ * L1 stage placed at out's offset in a cache line, so that each whole line of out leaves
+ * by aligned vector stores, whatever out's alignment (kg_vlines, kg_simd.h; non-temporal
+ * stores when the call's output is KG_STREAM_BYTES or more: there the output's memory
+ * traffic, not the arithmetic, bounds M and C); the last block of a chunk is padded
+ * with copies of its last state, whose lanes are dropped.
  * Otherwise (a descriptor without SIMD, or a call of fewer than KG_SIMD_W states, such
  * as the one state of a control loop's step, where padded lanes would cost W times the
  * work: 2.9 us instead of 0.5 for panda's FNTSM from Python) the scalar loop runs.
