@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 
 from codegen.manifest import SIMD_PARTS, Function, Manifest
-from sim import build
+from sim import toolchain
 from sim.loader import read_manifest
 
 #: States per function: a multiple of every lane width (1, 2, 4, 8).
@@ -37,8 +37,8 @@ N_STATES = 24
 #: The dynamics functions whose SIMD variants the programs evaluate.
 DYNAMICS = ("mass_matrix", "coriolis_matrix", "gravity", "nonlinear_effects",
             "inverse_dynamics", "forward_dynamics")
-#: Host builds: the extension's code generation (sim.build.OPT_FLAGS) with the strict flags.
-HOST_FLAGS = ("-O3", "-march=native", "-ffp-contract=fast", *build.STRICT_FLAGS)
+#: Host builds: the extension's code generation (sim.toolchain.OPT_FLAGS) with the strict flags.
+HOST_FLAGS = ("-O3", "-march=native", "-ffp-contract=fast", *toolchain.STRICT_FLAGS)
 
 
 @dataclass(frozen=True)
@@ -171,13 +171,13 @@ def build_program(folder: Path, names: tuple[str, ...], tag: str, flags: Sequenc
     """The program of the package in ``folder`` for ``names``, built through the build
     cache as ``<robot>_simd_program_<tag>``; skips where there is no host compiler."""
     manifest = read_manifest(folder)
-    text = build.SourceText(f"{manifest.robot}_simd_program.c", program(manifest, names))
+    text = toolchain.SourceText(f"{manifest.robot}_simd_program.c", program(manifest, names))
     try:
-        art = build.cached_build(f"{manifest.robot}_simd_program_{tag}",
-                                 [text, *sources(manifest, folder)], kind=build.Kind.EXECUTABLE,
+        art = toolchain.cached_build(f"{manifest.robot}_simd_program_{tag}",
+                                 [text, *sources(manifest, folder)], kind=toolchain.Kind.EXECUTABLE,
                                  flags=flags, include_dirs=[folder], libs=libs, cc=cc,
                                  simd=simd)
-    except build.CompilerUnavailable as exc:
+    except toolchain.CompilerUnavailable as exc:
         pytest.skip(f"no C compiler: {exc}")
     return art.path
 

@@ -1,8 +1,8 @@
 """The generated C on aarch64 (NEON): a cross-build without warnings, run under qemu-user.
 
 Debian's ``gcc-aarch64-linux-gnu`` compiles the generated units and the fixed headers
-(templates/c/kg_*.h) at ``-O3 -mcpu=neoverse-n1 -ffp-contract=fast`` with the project's
-strict flags (:data:`sim.build.STRICT_FLAGS`, ``-Werror``): ``kg_simd.h`` selects 2
+(templates/runtime/kg_*.h) at ``-O3 -mcpu=neoverse-n1 -ffp-contract=fast`` with the project's
+strict flags (:data:`sim.toolchain.STRICT_FLAGS`, ``-Werror``): ``kg_simd.h`` selects 2
 NEON lanes there from the compiler's own macros. The program of tests/simd_program.py
 (M, C, G, h, τ, q̈ scalar and in SIMD lanes; panda's derivatives too), built for aarch64
 (static) and for this host, runs under ``qemu-aarch64``; its results equal the host
@@ -38,9 +38,9 @@ from simd_program import (
     run_program,
 )
 
-from sim import build
-from sim.build import Kind
+from sim import toolchain
 from sim.loader import read_manifest
+from sim.toolchain import Kind
 
 # Paths and tools (one place, for moves of the generated folders or the build toolchain).
 GENERATED = Path(__file__).resolve().parents[1] / "generated"
@@ -48,9 +48,9 @@ CROSS_CC = "aarch64-linux-gnu-gcc"
 QEMU = "qemu-aarch64"
 PACKAGES = "gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user"
 
-CROSS_FLAGS = ("-O3", "-mcpu=neoverse-n1", "-ffp-contract=fast", *build.STRICT_FLAGS)
-#: The extension's flags (sim.build.STD_FLAGS) with warnings as errors.
-EXTENSION_FLAGS = ("-O3", "-mcpu=neoverse-n1", "-ffp-contract=fast", *build.STD_FLAGS,
+CROSS_FLAGS = ("-O3", "-mcpu=neoverse-n1", "-ffp-contract=fast", *toolchain.STRICT_FLAGS)
+#: The extension's flags (sim.toolchain.STD_FLAGS) with warnings as errors.
+EXTENSION_FLAGS = ("-O3", "-mcpu=neoverse-n1", "-ffp-contract=fast", *toolchain.STD_FLAGS,
                    "-Werror")
 
 ROBOTS = ("planar2", "panda", "general7")
@@ -118,7 +118,7 @@ def test_aarch64_units_outside_the_program_compile(robot, cross_tools):
                       CROSS_FLAGS, {f"{robot}_casadi.c": ["-Wno-unused-parameter"]}))
     for k, (files, flags, unit_flags) in enumerate(units):
         # a shared object: the other units' symbols (and CPython's) stay undefined
-        build.cached_build(f"{manifest.robot}_aarch64_unit_{k}", files, kind=Kind.SHARED,
+        toolchain.cached_build(f"{manifest.robot}_aarch64_unit_{k}", files, kind=Kind.SHARED,
                            flags=flags, include_dirs=[folder],
-                           system_include_dirs=build.python_include_dirs(), cc=cross_tools,
+                           system_include_dirs=toolchain.python_include_dirs(), cc=cross_tools,
                            simd=True, unit_flags=unit_flags)

@@ -28,7 +28,7 @@ from simd_program import (
     run_program,
 )
 
-from sim.build.key import cpuinfo
+from sim.toolchain.key import cpuinfo
 
 # Paths (one place, for moves of the generated folders).
 GENERATED = Path(__file__).resolve().parents[1] / "generated"
