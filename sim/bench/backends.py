@@ -15,6 +15,7 @@ from typing import ClassVar
 import numpy as np
 import sympy as sp
 
+from codegen.robot import Robot
 from sim.bench.cases import Case, Function, numeric_function
 
 #: Expanding the symbolic expressions is affordable up to this many joints.
@@ -162,7 +163,7 @@ class Lambdify(Backend):
             raise Unavailable("the symbolic dynamics model has no kinematics output")
         if function.name not in self.OUTPUTS and function.name != "forward_dynamics":
             raise Unavailable(f"the symbolic model has no {function.name}")
-        model = _model(case.name)
+        model = _model(case.robot)
         # every group is an argument (the straight-line program may use any of them);
         # the ones a function does not take are zeros
         groups = ("q", "qd", "qdd", "p") if model.params else ("q", "qd", "qdd")
@@ -187,27 +188,27 @@ class Lambdify(Backend):
 
 
 @functools.cache
-def _model(name: str):
-    """The Kane model of ``name`` with its joints' friction and armature (as generated)."""
+def _model(robot: Robot):
+    """The Kane model of the case's own description ``robot`` (never a shipped robot
+    looked up by name) with its joints' friction and armature (as generated)."""
     from codegen.joint_terms import with_joint_terms
     from codegen.kane import derive
-    from codegen.loaders import load_robot
 
-    return with_joint_terms(derive(load_robot(name)))
+    return with_joint_terms(derive(robot))
 
 
 @functools.cache
-def _lambdified_for(name: str, dof: int, outputs: tuple[str, ...], groups: tuple[str, ...]):
-    model = _model(name)
+def _lambdified_for(robot: Robot, outputs: tuple[str, ...], groups: tuple[str, ...]):
+    model = _model(robot)
     args = [list(model.inputs[g]) for g in groups]
-    if dof <= LAMBDIFY_EXPANDED_MAX_DOF:
+    if robot.dof <= LAMBDIFY_EXPANDED_MAX_DOF:
         exprs = [model.expanded(model.output(o)) for o in outputs]
         return sp.lambdify(args, exprs, modules="numpy")
     return model.lambdify(list(outputs), list(groups))
 
 
 def _lambdified(case: Case, outputs, groups):
-    return _lambdified_for(case.name, case.dof, tuple(outputs), tuple(groups))
+    return _lambdified_for(case.robot, tuple(outputs), tuple(groups))
 
 
 class Pinocchio(Backend):

@@ -14,7 +14,6 @@ import dataclasses
 import functools
 import importlib
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -188,19 +187,6 @@ class Case:
     @property
     def p(self) -> np.ndarray | None:
         return self.states["p"][0] if "p" in self.states else None
-
-
-def generate_package(robot: Robot, out_dir: Path) -> Any:
-    """Generate ``robot`` (a description that is not shipped) into ``out_dir`` and load it.
-
-    Used for ``kanegen bench --robot FILE.toml`` and ``--urdf FILE``: the package is
-    generated and compiled like a shipped one, then checked and timed the same way.
-    """
-    from codegen.emit import generate
-    from sim.loader import load_package
-
-    report = generate(robot, out_dir, casadi=True, parallel=True)
-    return load_package(f"kanegen_bench_{robot.name}", str(report.folder / "__init__.py"))
 
 
 def load_case(name: str, functions: list[str] | None, max_batch: int,

@@ -1,9 +1,10 @@
 """Present benchmark results: a rich table, Markdown for the README, JSON records.
 
-Speed-ups (the reference's time over this row's, > 1 is faster): ``× numeric`` against
-``numeric`` python-call; ``× pinocchio`` against ``pinocchio-cpp`` for ``c-loop`` rows and
-against ``pinocchio`` (Python) python-call for the others. Cost ratios (``A / B``, this
-row's time over the reference's, < 1 is cheaper) in the summaries, as the goals are stated.
+One convention everywhere: cost ratios, this row's time over the reference's (ours /
+theirs, < 1 is cheaper), as the goals are stated. Per robot, ``/ numeric`` is against
+``numeric`` python-call and ``/ pinocchio`` against ``pinocchio-cpp`` for ``c-loop`` rows
+and against ``pinocchio`` (Python) python-call for the others; the summaries' ``A / B``
+columns are the same ratio of their A and B columns.
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ from sim.atomic import atomic_write_text
 from sim.bench.generation import STAGES
 from sim.bench.runner import Record, Result
 
-COLUMNS = ("function", "ops", "backend", "mode", "batch", "median", "min – max", "× numeric",
-           "× pinocchio", "note")
+COLUMNS = ("function", "ops", "backend", "mode", "batch", "median", "min – max", "/ numeric",
+           "/ pinocchio", "note")
 
 
 def format_ns(ns: float | None) -> str:
@@ -33,13 +34,6 @@ def format_ns(ns: float | None) -> str:
     if ns < 1e9:
         return f"{ns / 1e6:.3g} ms"
     return f"{ns / 1e9:.3g} s"
-
-
-def format_ratio(reference: float | None, ns: float | None) -> str:
-    if reference is None or ns is None or ns <= 0:
-        return "-"
-    ratio = reference / ns
-    return f"{ratio:.3g}×" if ratio < 1000 else f"{ratio:,.0f}×"
 
 
 def _lookup(records: list[Record]) -> dict[tuple[str, str, str, str], float]:
@@ -66,16 +60,18 @@ def rows(result: Result, robot: str) -> list[tuple[str, ...]]:
             timing = (format_ns(r.median_ns), f"{format_ns(r.min_ns)} – {format_ns(r.max_ns)}")
             note = r.note
         out.append((r.function, str(r.operations or "-"), r.backend, r.mode,
-                    f"{r.batch:,}", *timing, format_ratio(numeric, r.median_ns),
-                    format_ratio(pin, r.median_ns), note))
+                    f"{r.batch:,}", *timing, format_cost(r.median_ns, numeric),
+                    format_cost(r.median_ns, pin), note))
     return out
 
 
 def format_cost(ns: float | None, reference: float | None) -> str:
-    """``ns / reference`` as a plain number (a cost ratio: < 1 is cheaper)."""
+    """``ns / reference`` as a plain number (a cost ratio: < 1 is cheaper): two decimals,
+    or two significant digits below 0.1 (``0.00069``, ``6.9e-05``)."""
     if reference is None or ns is None or reference <= 0:
         return "-"
-    return f"{ns / reference:.2f}"
+    ratio = ns / reference
+    return f"{ratio:.2f}" if ratio >= 0.1 else f"{ratio:.2g}"
 
 
 SUMMARY = (("jinja-c", "c-loop"), ("casadi-c", "c-loop"), ("pinocchio-cpp", "c-loop"),
@@ -83,15 +79,15 @@ SUMMARY = (("jinja-c", "c-loop"), ("casadi-c", "c-loop"), ("pinocchio-cpp", "c-l
 SUMMARY_COLUMNS = ("robot", "function", "ops", "jinja-c C loop", "casadi-c C loop",
                    "pinocchio-cpp", "C loop / pinocchio-cpp", "jinja-c from Python",
                    "pinocchio from Python", "Python / pinocchio", "numeric",
-                   "C loop vs numeric")
+                   "C loop / numeric")
 CALL_COLUMNS = ("robot", "function", "python-call", "c-loop", "call overhead", "trivial-ext",
                 "overhead / trivial", "batch", "per state", "batch / c-loop",
                 "c-loop, distinct states", "batch / distinct")
 
 
 def summary_rows(result: Result) -> list[tuple[str, ...]]:
-    """One row per robot and function: the headline medians, cost ratios (ours over
-    theirs) and the speed-up over the numeric path."""
+    """One row per robot and function: the headline medians and cost ratios (ours over
+    theirs: Pinocchio's, the numeric path's)."""
     ref = _lookup(result.records)
     out = []
     seen = dict.fromkeys((r.robot, r.function, r.operations) for r in result.records)
@@ -100,7 +96,7 @@ def summary_rows(result: Result) -> list[tuple[str, ...]]:
         out.append((robot, function, str(ops or "-"), format_ns(t[0]), format_ns(t[1]),
                     format_ns(t[2]), format_cost(t[0], t[2]), format_ns(t[3]),
                     format_ns(t[4]), format_cost(t[3], t[4]), format_ns(t[5]),
-                    format_ratio(t[5], t[0])))
+                    format_cost(t[0], t[5])))
     return out
 
 
@@ -169,7 +165,8 @@ def robots_of(result: Result) -> list[str]:
 def rich_tables(result: Result) -> list[Table]:
     tables = []
     for robot in robots_of(result):
-        table = Table(title=f"kanegen bench: {robot} (ns per evaluated state)")
+        table = Table(title=f"kanegen bench: {robot} (ns per evaluated state; cost ratios "
+                            "/ numeric, / pinocchio < 1: cheaper)")
         for column in COLUMNS:
             table.add_column(column, justify="left" if column in (
                 "function", "backend", "mode", "note") else "right",
@@ -183,7 +180,7 @@ def rich_tables(result: Result) -> list[Table]:
             table.add_row(*row, style=style)
         tables.append(table)
     tables.append(_summary_table("kanegen bench summary (median ns per state; cost ratios "
-                                 "< 1 and speed-ups > 1 are faster)", SUMMARY_COLUMNS,
+                                 "A / B < 1: A is cheaper)", SUMMARY_COLUMNS,
                                  summary_rows(result)))
     tables.append(_summary_table("jinja-c from Python: call overhead and batches (cost "
                                  "ratios)", CALL_COLUMNS, call_rows(result)))
@@ -225,9 +222,9 @@ def markdown(result: Result) -> str:
     lines = [machine_note(result) + ".", "",
              "Times are per evaluated state: median over the repeats, then min – max. The "
              "repeats are interleaved: each pass over a robot times every backend once. "
-             "`A / B` columns are cost ratios (< 1: A is cheaper); `× numeric` and "
-             "`× pinocchio` are speed-ups (`c-loop` rows against `pinocchio-cpp`, the "
-             "others against Pinocchio from Python).", "",
+             "Every ratio is a cost ratio, ours over the reference's (< 1: ours is "
+             "cheaper): `A / B` columns; per robot `/ numeric` and `/ pinocchio` (`c-loop` "
+             "rows against `pinocchio-cpp`, the others against Pinocchio from Python).", "",
              "### summary", "", "| " + " | ".join(SUMMARY_COLUMNS) + " |",
              "|---|---|" + "---:|" * (len(SUMMARY_COLUMNS) - 2)]
     lines += ["| " + " | ".join(row) + " |" for row in summary_rows(result)]

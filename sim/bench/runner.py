@@ -14,10 +14,8 @@ from __future__ import annotations
 import dataclasses
 import functools
 import statistics
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -32,10 +30,10 @@ from sim.bench.cases import (
     POOL,
     RTOL,
     Case,
-    generate_package,
     load_case,
     max_error,
 )
+from sim.bench.description_package import generate_package
 from sim.bench.timing import Timing, time_batch, time_call
 
 BACKENDS = ("jinja-c", "casadi-c", "casadi-vm", "numpy", "numeric", "lambdify", "pinocchio",
@@ -330,13 +328,7 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) 
         if progress:
             progress(f"{robot}: states and numeric references", 0)
         description = opts.descriptions.get(robot)
-        package = None
-        if description is not None:
-            key = ("package", robot)
-            if key not in state:
-                folder = Path(tempfile.mkdtemp(prefix="kanegen-bench-robot-"))
-                state[key] = generate_package(description, folder)
-            package = state[key]
+        package = generate_package(description) if description is not None else None
         case = load_case(robot, list(opts.functions) or None, max_batch, description, package)
         for fname, why in case.skipped.items():
             result.notes.append(f"{robot} {fname}: skipped, {why}")
