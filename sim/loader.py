@@ -20,7 +20,7 @@ from typing import Any
 
 from codegen.manifest import Manifest, files_hash
 from codegen.paths import resolve_source
-from sim import build
+from sim import build, package_hints
 
 
 class StaleGenerationError(ImportError):
@@ -133,8 +133,10 @@ def load_package(module_name: str, init_file: str) -> GeneratedPackage:
     check_fresh(folder, manifest)
     check_complete(folder, manifest)
     package = GeneratedPackage(module_name, folder, manifest)
+    package_hints.install_attributes(module_name, manifest)
     try:
-        package.c = build_backend(folder, manifest)
+        package.c = package_hints.build_with_notice(
+            module_name, lambda **options: build_backend(folder, manifest, **options))
     except build.CompilerUnavailable as exc:
         warnings.warn(
             f"{manifest.robot}: no working C compiler ({exc}); using the generated numpy "

@@ -156,11 +156,10 @@ def with_generated_jacobian(functions: dict):
     nominal = casadi.MX.sym(f"out_{out_name}", primal.size1_out(0))
     given = derivative(*inputs)
     given = given if isinstance(given, (list, tuple)) else [given]
-    m = primal.size1_out(0)
     jacobians = []
     for k, name in enumerate(names):
-        if name in blocks:  # row-major flat m × width -> the matrix
-            jacobians.append(casadi.reshape(given[blocks[name]], primal.size1_in(k), m).T)
+        if name in blocks:  # the m × width block, a matrix as the Functions return them
+            jacobians.append(given[blocks[name]])
         else:
             jacobians.append(casadi.jacobian(primal(*inputs), inputs[k]))
     jac = casadi.Function(f"jac_{primal.name()}", [*inputs, nominal], jacobians,
@@ -172,14 +171,14 @@ def with_generated_jacobian(functions: dict):
 def casadi_linearize(functions: dict):
     """``casadi.Function`` (q, qd, tau[, p]) -> (A, B) of :func:`linearize`: an MX graph of
     one call of the package's ``forward_dynamics_derivatives`` casadi.Function (of
-    :meth:`casadi_functions`), its row-major blocks beside [0 I] and 0."""
+    :meth:`casadi_functions`), its n × n blocks beside [0 I] and 0."""
     import casadi
 
     derivative = functions["forward_dynamics_derivatives"]
     names = derivative.name_in()
     inputs = [casadi.MX.sym(name, derivative.size1_in(k)) for k, name in enumerate(names)]
     n = derivative.size1_in(0)
-    dq, dqd, dtau = (casadi.reshape(block, n, n).T for block in derivative(*inputs))
+    dq, dqd, dtau = derivative(*inputs)
     zero = casadi.MX.zeros(n, n)
     a = casadi.vertcat(casadi.horzcat(zero, casadi.MX.eye(n)), casadi.horzcat(dq, dqd))
     return casadi.Function("linearize", inputs, [a, casadi.vertcat(zero, dtau)], names,

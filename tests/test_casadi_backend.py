@@ -108,12 +108,16 @@ def test_supported_nodes_match_sympy():
     assert f.sparsity_out(0).is_dense() and f.size_out(0) == (len(exprs), 1)
 
 
-def test_output_is_row_major_column():
+def test_output_is_a_matrix_of_its_shape():
+    """A 2 × 2 output of row-major expressions [x, 2x, 3y, 4y] is the matrix
+    [[x, 2x], [3y, 4y]], not its transpose, nor a flat column."""
     x, y = sp.symbols("x y", real=True)
     program = toy_program([x, 2 * x, 3 * y, 4 * y], (x, y), shape=(2, 2))
     f = to_casadi(program, name="renamed")
-    assert f.name() == "renamed" and f.size_out(0) == (4, 1)
-    np.testing.assert_array_equal(np.asarray(f([1.0, 10.0])).reshape(-1), [1, 2, 30, 40])
+    assert f.name() == "renamed" and f.size_out(0) == (2, 2)
+    value = f([1.0, 10.0])
+    np.testing.assert_array_equal(np.asarray(value), [[1, 2], [30, 40]])
+    assert float(value[0, 1]) == 2 and float(value[1, 0]) == 30
 
 
 def test_unsupported_node_is_named():
@@ -144,7 +148,8 @@ def test_function_matches_symbolic_model(robot, name, rng):
     program = programs_of(robot)[name]
     f = function_of(robot, name)
     assert f.name_in() == [arg.name for arg, _ in program.inputs]
-    assert f.size_out(0) == (program.output[0].size, 1)
+    shape = program.output[0].shape
+    assert f.size_out(0) == (shape if len(shape) == 2 else (program.output[0].size, 1))
     for _ in range(STATES):
         state = random_state(robot, rng)
         assert_close(call(f, program, state), reference(robot, name, state), REL,

@@ -6,10 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
-from rich.console import Console
-from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
 from codegen.cli.common import check_build_environment, console, load_description, load_urdf_chain
+from codegen.cli.progress import progress
 from codegen.cli.values import writable_file
 from codegen.loaders import shipped_robots
 
@@ -128,19 +127,26 @@ def bench(robots, urdf, tip, functions, backends, repeats, quick, generation, ro
         opts.robots = []
     steps = len(opts.robots) * (rounds * opts.repeats * sum(len(PLAN[b]) for b in opts.backends)
                                 + opts.generation)
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
-                  TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
-                  console=console, transient=True) as progress:
-        task = progress.add_task("bench", total=steps)
 
-        def on_progress(description: str, advance: int) -> None:
-            progress.update(task, description=description, advance=advance)
+    def on_robot(partial) -> None:   # the results so far, written as each robot finishes
+        if json_path:
+            report.write_json(partial, json_path)
+        if markdown_path:
+            report.write_markdown(partial, markdown_path)
+        written = [str(p) for p in (json_path, markdown_path) if p]
+        if written:
+            done = len(report.robots_of(partial))
+            console.print(f"bench: {done} of {len(opts.robots)} robots done, partial "
+                          f"results in {', '.join(written)}", markup=False, highlight=False)
 
+    with progress(console, "bench", steps) as update:
         try:
-            result = run(opts, on_progress) if opts.robots else None
-        except ImportError as exc:   # no generated package, or a stale one
-            raise click.ClickException(f"{exc} (kanegen bench times generated/<robot>/ "
-                                       "packages; run `kanegen generate` first)") from None
+            result = run(opts, lambda text, advance: update(text, advance),
+                         on_robot) if opts.robots else None
+        except ImportError as exc:   # a shipped robot's missing or stale generated package
+            raise click.ClickException(f"{exc} (kanegen bench times the generated/<robot>/ "
+                                       "packages of shipped robots; run `kanegen generate "
+                                       "ROBOT`)") from None
     derivative_tables = []
     if with_derivatives:
         from sim.bench import derivatives
@@ -150,15 +156,14 @@ def bench(robots, urdf, tip, functions, backends, repeats, quick, generation, ro
                                pinocchio="pinocchio-cpp" in opts.backends and not quick,
                                composed=not quick)
         derivative_tables.append(f"### {robot}: derivatives\n\n{derivatives.table(robot, rows)}")
-    out = console if console.is_terminal else Console(width=220)   # logs: no wrapping
     if opts.robots:
         for table in report.rich_tables(result):
-            out.print(table)
-        out.print(report.machine_note(result))
+            console.print(table)
+        console.print(report.machine_note(result))
     for text in derivative_tables:
-        out.print(text, markup=False, highlight=False)
+        console.print(text, markup=False, highlight=False)
     for note in result.notes if result else ():
-        out.print(f"[yellow]{note}[/yellow]")
+        console.print(f"[yellow]{note}[/yellow]")
     if json_path and result:
         report.write_json(result, json_path)
         console.print(f"wrote {json_path}")

@@ -1,5 +1,5 @@
-"""What the ``kanegen`` commands share: the console, loading a description with its
-errors as one line, and the build environment's check."""
+"""What the ``kanegen`` commands share: the console (full width in a log), loading a
+description with its errors as one line, and the build environment's check."""
 
 from __future__ import annotations
 
@@ -10,7 +10,19 @@ from rich.console import Console
 
 from codegen.loaders import RobotSpecError, codegen_options, load_robot, shipped_robots
 
-console = Console()
+#: A log's console: no terminal width to fit, so tables keep their natural width and
+#: lines are never cut or wrapped (Rich's default off a terminal is 80 columns).
+LOG_WIDTH = 100_000
+
+
+def make_console() -> Console:
+    """The console of the commands: a terminal's width, or :data:`LOG_WIDTH` and no
+    wrapping when standard output is not a terminal."""
+    terminal = Console()
+    return terminal if terminal.is_terminal else Console(width=LOG_WIDTH, soft_wrap=True)
+
+
+console = make_console()
 
 
 def load_description(name: str):

@@ -2,15 +2,28 @@
 
 from __future__ import annotations
 
+import shlex
 from pathlib import Path
 
 import click
-from rich.console import Console
-from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn
 from rich.table import Table
 
 from codegen.cli.common import check_build_environment, console
+from codegen.cli.progress import progress
 from codegen.cli.values import writable_folder
+
+
+def resume_command(study_file: Path, out_dir: Path, engine: str, address: str | None,
+                   workers: int | None) -> str:
+    """The command line that resumes this sweep (the same study, folder and engine)."""
+    argv = ["kanegen", "sweep", str(study_file), "--out", str(out_dir)]
+    if engine != "local":
+        argv += ["--engine", engine]
+    if address:
+        argv += ["--address", address]
+    if workers:
+        argv += ["--workers", str(workers)]
+    return shlex.join(argv)
 
 
 @click.command()
@@ -30,7 +43,7 @@ from codegen.cli.values import writable_folder
 def sweep(study_file, engine, address, out_dir, workers, bench) -> None:
     """Robustness and gain study: STUDY_FILE's closed-loop runs on all cores or on Ray,
     one Parquet row per run, with a summary and figures (see README)."""
-    from rich.progress import MofNCompleteColumn, ProgressColumn, TimeRemainingColumn
+    from rich.progress import MofNCompleteColumn, ProgressColumn, TextColumn, TimeRemainingColumn
     from rich.text import Text
 
     from sim.build import BuildError
@@ -47,6 +60,10 @@ def sweep(study_file, engine, address, out_dir, workers, bench) -> None:
     if address and engine != "ray":
         raise click.BadParameter("only with --engine ray", param_hint="'--address'")
     try:
+        runner = None if bench else make_engine(engine, address, workers)
+    except EngineError as exc:   # e.g. Ray not installed: the fix, before any work
+        raise click.ClickException(str(exc)) from None
+    try:
         study = load_study(study_file) if study_file else None
         if bench:
             _sweep_bench(study, address)
@@ -60,25 +77,29 @@ def sweep(study_file, engine, address, out_dir, workers, bench) -> None:
         def render(self, task) -> Text:
             return Text(f"{task.speed:.1f} runs/s" if task.speed else "- runs/s")
 
-    runner = make_engine(engine, address, workers)
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
-                  MofNCompleteColumn(), TextColumn("runs"), Rate(), TimeRemainingColumn(),
-                  console=console) as progress:
-        task = progress.add_task(f"{study.name} ({engine})", total=study.runs)
+    columns = (MofNCompleteColumn(), TextColumn("runs"), Rate(), TimeRemainingColumn())
+    done_runs = 0
+    with progress(console, f"{study.name} ({engine})", study.runs, columns,
+                  transient=False) as update:
         first = True
 
         def on_progress(done: int, total: int) -> None:
-            nonlocal first
-            if first:   # resumed runs: done before, not part of the rate
-                progress.reset(task, total=total, completed=done)
-                first = False
-            else:
-                progress.update(task, completed=done)
+            nonlocal first, done_runs
+            done_runs = done
+            # resumed runs: done before, not part of the rate
+            update(completed=done, total=total, reset=first)
+            first = False
 
         try:
             path = run_sweep(study, out_dir, runner, on_progress, prepared)
         except (StoreError, BuildError, EngineError) as exc:
             raise click.ClickException(str(exc)) from None
+        except KeyboardInterrupt:
+            click.echo(f"kanegen sweep: interrupted, {done_runs} of {study.runs} runs stored "
+                       f"in {out_dir}; resume with: "
+                       f"{resume_command(study_file, out_dir, engine, address, workers)}",
+                       err=True)
+            raise SystemExit(130) from None
         finally:
             if hasattr(runner, "close"):
                 runner.close()
@@ -89,7 +110,7 @@ def sweep(study_file, engine, address, out_dir, workers, bench) -> None:
     write_summary(summary, out_dir / "summary.json")
     paths = sweep_figures.sweep_figures(table, summary, f"{study.name}: {study.runs} runs of "
                                         f"{study.duration:g} s", out_dir)
-    out = console if console.is_terminal else Console(width=160)
+    out = console
     result = Table(title=f"{study.name}: {study.runs} runs, {study.duration:g} s each, "
                          f"band {study.band:g}°")
     for column in ("controller", "runs", "success", "diverged", "t_s p50 (s)", "t_s p90",
@@ -108,10 +129,16 @@ def sweep(study_file, engine, address, out_dir, workers, bench) -> None:
 
 def _sweep_bench(study, address) -> None:
     from sim.sweep.bench import bench, report
+    from sim.sweep.engines import ray_missing
 
-    with console.status("sweep bench") as status:
-        result = bench(study, address=address,
-                       on_stage=lambda text: status.update(f"sweep bench: {text}"))
-    out = console if console.is_terminal else Console(width=160)
+    missing = ray_missing()
+    if missing and address:
+        raise click.ClickException(missing)
+    engines = ("local",) if missing else ("local", "ray")
+    with progress(console, "sweep bench", None) as update:
+        result = bench(study, engines=engines, address=address,
+                       on_stage=lambda text: update(f"sweep bench: {text}"))
     for line in report(result):
-        out.print(line)
+        console.print(line, markup=False, highlight=False)
+    if missing:
+        console.print(f"ray engine not timed: {missing}", markup=False, highlight=False)

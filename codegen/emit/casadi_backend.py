@@ -3,16 +3,21 @@
 The straight-line program is rebuilt as a CasADi SX graph (SymPy nodes converted
 once each, so shared subexpressions stay shared), then written three ways:
 
-- ``<robot>_<name>.casadi``: the serialized ``casadi.Function`` (``Function.load``);
+- ``<robot>_<name>.casadi``: the serialized ``casadi.Function`` (``Function.load``),
+  whose outputs are proper matrices of the output's shape (:func:`matrix_outputs`);
 - ``<robot>_casadi.c`` / ``.h``: C from ``casadi.CodeGenerator``, all functions in
   one file, named ``<robot>_casadi_<name>_impl`` with CasADi's calling convention;
 - ``<robot>_casadi_adapter.c``: ``void <robot>_casadi_<name>(const double *q, ...,
   double *out)``, the flat row-major signature of the Jinja C backend, calling the
   CasADi code with work arrays on the stack (no heap, no static state).
 
-Inputs are column vectors, one per input argument; each output is one dense column
-vector holding the output matrix in row-major order (a Function with several outputs,
-e.g. the derivatives, has one such column per output).
+Inputs are column vectors, one per input argument. The serialized Functions return
+each output as a dense matrix of its shape: an (rows × cols) matrix for a 2-D output
+(``M(q)`` is n × n, a Jacobian 6 × n, a derivative block n × n), a column for a vector
+(a Function with several outputs, e.g. the derivatives, has one such matrix per
+output); ``np.array(f(...))`` is then the output as the other backends return it. The
+Functions behind CasADi's C (and so the adapter's ``out``) keep one flat column per
+output, row-major, the layout of the Jinja C backend.
 """
 
 from __future__ import annotations
@@ -229,6 +234,16 @@ def _solve_sx(program: Program, solve: Solve, outputs: list, memo) -> None:
         start += w
 
 
+def matrix_outputs(program: Program, output: casadi.SX | list[casadi.SX]
+                   ) -> casadi.SX | list[casadi.SX]:
+    """The flat row-major output column(s) of :func:`program_sx` as matrices of their
+    arguments' shapes (rows × cols for a 2-D output; a vector or scalar stays a column)."""
+    outputs = output if isinstance(output, list) else [output]
+    shaped = [casadi.reshape(column, arg.shape[1], arg.shape[0]).T if len(arg.shape) == 2
+              else column for (arg, _), column in zip(program.outputs, outputs, strict=True)]
+    return shaped if isinstance(output, list) else shaped[0]
+
+
 def _function(name: str, program: Program, inputs: list[casadi.SX],
               output: casadi.SX | list[casadi.SX]) -> casadi.Function:
     outputs = output if isinstance(output, list) else [output]
@@ -250,10 +265,10 @@ def to_casadi(program: Program, name: str | None = None) -> casadi.Function:
     -------
     casadi.Function
         ``f(*inputs) -> output``: one column input per argument (named as the
-        arguments), one column output of ``output.size`` values, row-major.
+        arguments), each output a matrix of its shape (:func:`matrix_outputs`).
     """
     inputs, output = program_sx(program)
-    return _function(name or program.name, program, inputs, output)
+    return _function(name or program.name, program, inputs, matrix_outputs(program, output))
 
 
 def casadi_operations(f: casadi.Function) -> int:
@@ -316,7 +331,8 @@ def write_casadi(programs: Iterable[Program], manifest: Manifest, folder: Path) 
     for program, signature in zip(programs, signatures.functions, strict=True):
         inputs, output = program_sx(program)
         path = folder / f"{robot_name}_{program.name}.casadi"
-        _function(program.name, program, inputs, output).save(str(path))
+        _function(program.name, program, inputs, matrix_outputs(program, output)).save(
+            str(path))
         written.append(path)
         impl = _function(f"{unit}_{program.name}_impl", program, inputs, output)
         generator.add(impl)

@@ -304,19 +304,22 @@ def merge_rounds(rounds: Sequence[Result]) -> Result:
         [r.records for r in rounds], note))
 
 
-def run(opts: Options, progress: Callable[[str, int], None] | None = None) -> Result:
+def run(opts: Options, progress: Callable[[str, int], None] | None = None,
+        on_robot: Callable[[Result], None] | None = None) -> Result:
     """Run the benchmark (``opts.rounds`` times, merged); ``progress(description,
-    advance)`` is called as it goes."""
+    advance)`` is called as it goes, ``on_robot(result so far)`` as each robot of a
+    round finishes (the first round's records, then each later round's own)."""
     if opts.rounds > 1:
-        rounds = [run_once(opts, progress)]
+        rounds = [run_once(opts, progress, on_robot)]
         later = dataclasses.replace(opts, generation=False)
-        rounds += [run_once(later, progress) for _ in range(opts.rounds - 1)]
+        rounds += [run_once(later, progress, on_robot) for _ in range(opts.rounds - 1)]
         return merge_rounds(rounds)
-    return run_once(opts, progress)
+    return run_once(opts, progress, on_robot)
 
 
-def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) -> Result:
-    """One round of the benchmark."""
+def run_once(opts: Options, progress: Callable[[str, int], None] | None = None,
+             on_robot: Callable[[Result], None] | None = None) -> Result:
+    """One round of the benchmark; ``on_robot(result)`` after each robot."""
     result = Result(cpu=native.cpu_name())
     try:
         result.compiler = native.compiler_version(build.compiler_command())
@@ -347,6 +350,8 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) 
             result.generation[robot] = generation_cost(robot, description)
         if progress:
             progress(robot, 1 if opts.generation else 0)
+        if on_robot:
+            on_robot(result)
     exe = state.get("pinocchio_exe")
     if isinstance(exe, Exception):
         why = ("skipped in --quick unless cached (the header-only build takes minutes)"

@@ -202,12 +202,28 @@ def study_robot(folder: Path) -> str:
     return read_manifest(Path(folder)).robot
 
 
+#: What to install for :class:`RayEngine` (the package's ``ray`` extra).
+RAY_INSTALL = 'pip install "kanegen[ray]"'
+
+
+def ray_missing() -> str | None:
+    """Why the Ray engine cannot run here (Ray is not installed, with the fix), or None."""
+    try:
+        import ray  # noqa: F401
+    except ImportError as exc:
+        return f"the ray engine needs Ray ({exc}): {RAY_INSTALL}"
+    return None
+
+
 def make_engine(name: str, address: str | None = None, workers: int | None = None):
-    """``"local"`` or ``"ray"``."""
+    """``"local"`` or ``"ray"``; :class:`EngineError` when Ray is not installed."""
     if name == "local":
         if address:
             raise ValueError("--address: only with --engine ray")
         return LocalEngine(workers)
     if name == "ray":
+        missing = ray_missing()
+        if missing:
+            raise EngineError(missing)
         return RayEngine(address, workers)
     raise ValueError(f"--engine: expected local or ray, got {name!r}")

@@ -1,0 +1,73 @@
+"""What a generated package adds at import beyond its functions: the RK4 compositions as
+attributes, the hint for what it lacks, and a line while its first import compiles.
+
+- :func:`install_attributes` gives the module of a package that has the derivative
+  functions the attributes ``linearize(q, qd, tau)``, ``rk4_step(x, u, dt)`` and
+  ``rk4_step_jacobian(x, u, dt)`` (:mod:`sim.rk4` bound to the package: the compiled
+  ones where the extension has them, ``dt`` a float), through the module's
+  ``__getattr__`` (PEP 562), so ``from generated.panda import rk4_step`` works. On a
+  package without derivatives, asking for them or for ``*_derivatives`` raises an
+  AttributeError naming ``kanegen generate ROBOT --derivatives``.
+- :func:`build_with_notice` prints one line on stderr when the extension is actually
+  compiled (a first import: seconds), nothing when the build cache has it.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+from collections.abc import Callable
+from typing import Any
+
+from codegen.manifest import Manifest
+from sim import build
+
+#: The derivative functions of ``kanegen generate --derivatives``.
+DERIVATIVE_FUNCTIONS = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
+#: The :mod:`sim.rk4` compositions a package with derivatives has as attributes.
+COMPOSITIONS = ("linearize", "rk4_step", "rk4_step_jacobian")
+
+
+def has_derivatives(manifest: Manifest) -> bool:
+    """Whether the package was generated with the derivative functions."""
+    return set(DERIVATIVE_FUNCTIONS) <= set(manifest.function_names)
+
+
+def missing_derivatives(module_name: str, robot: str, name: str) -> str:
+    """The message for ``name``, which a package without derivatives lacks."""
+    return (f"{module_name} has no {name}: it was generated without the derivative "
+            f"functions; run `kanegen generate {robot} --derivatives` (or set "
+            f"[codegen] derivatives = true in its description)")
+
+
+def install_attributes(module_name: str, manifest: Manifest) -> None:
+    """Give the package module ``module_name`` (being imported) its ``__getattr__``."""
+    module = sys.modules.get(module_name)
+    if module is None:   # loaded by path, not imported (no module to extend)
+        return
+    with_derivatives = has_derivatives(manifest)
+
+    def __getattr__(name: str) -> Any:
+        if name in COMPOSITIONS and with_derivatives:
+            from sim import rk4
+
+            value = functools.partial(getattr(rk4, name), module)
+            functools.update_wrapper(value, getattr(rk4, name))
+            setattr(module, name, value)   # found directly from now on
+            return value
+        if name in COMPOSITIONS or name in DERIVATIVE_FUNCTIONS:
+            raise AttributeError(missing_derivatives(module_name, manifest.robot, name))
+        raise AttributeError(f"module {module_name!r} has no attribute {name!r}")
+
+    module.__getattr__ = __getattr__
+
+
+def build_with_notice(module_name: str, build_it: Callable[..., Any]) -> Any:
+    """``build_it()`` (a cached build taking ``compile=``), after one line on stderr when
+    it must compile: ``kanegen: compiling <module> (first import of these sources)…``."""
+    try:
+        return build_it(compile=False)
+    except build.NotCached:
+        print(f"kanegen: compiling {module_name} (first import of these sources, cached "
+              "afterwards; seconds to a minute)…", file=sys.stderr, flush=True)
+    return build_it()
