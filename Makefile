@@ -1,13 +1,26 @@
-# kanegen: `make run` does the main job, `make test` runs the tests.
+# kanegen: `make run` does the main job (minutes), `make test` runs the tests.
 # Both create the virtual environment .venv from pyproject.toml on first use.
+# The commands' output also goes to out/run.log (progress as plain lines there).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+LOG := out/run.log
+SHELL := /bin/bash
+.SHELLFLAGS := -o pipefail -c
+# The representative sample `make run` times (the full comparison is `make bench`): the
+# paper's planar arm and the 7-joint panda, M(q), inverse and forward dynamics, 3 repeats.
+SAMPLE := --robot planar2 --robot panda --function mass_matrix \
+	--function inverse_dynamics --function forward_dynamics --repeats 3 --no-generation
 
-.PHONY: run test derive generate bench paper lint clean
+.PHONY: run test derive generate bench bench-sample paper lint clean log
 
-run: generate bench paper
+# Generate every shipped robot, time the sample, run the paper's experiment.
+run: log generate bench-sample paper
+	@echo "make run: done; results in out/ (bench_sample.md, paper/), log $(LOG)"
+
+log:
+	@mkdir -p out && : > $(LOG)
 
 $(STAMP): pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
@@ -20,15 +33,26 @@ derive: $(STAMP)
 
 # Regenerate generated/<robot>/ for every shipped robot (checked in; a test checks it).
 generate: $(STAMP)
-	$(BIN)/kanegen generate
+	@mkdir -p out
+	$(BIN)/kanegen generate 2>&1 | tee -a $(LOG)
 
-# Time every backend (each checked against the numeric path first) on the shipped robots.
+# Time every backend (each checked against the numeric path first) on every shipped robot
+# and function: the full comparison (an hour or more on a small machine). Results are
+# written as each robot finishes.
 bench: $(STAMP)
-	$(BIN)/kanegen bench --json out/bench.json --markdown out/bench.md
+	@mkdir -p out
+	$(BIN)/kanegen bench --json out/bench.json --markdown out/bench.md 2>&1 | tee -a $(LOG)
+
+# The sample of `make run` (SAMPLE above), the same tables.
+bench-sample: $(STAMP)
+	@mkdir -p out
+	$(BIN)/kanegen bench $(SAMPLE) --json out/bench_sample.json \
+		--markdown out/bench_sample.md 2>&1 | tee -a $(LOG)
 
 # The paper's section 4 experiment: Table 1, Figs. 3-5 and a settling sweep (docs/paper.md).
 paper: $(STAMP)
-	$(BIN)/kanegen paper --out out/paper
+	@mkdir -p out
+	$(BIN)/kanegen paper --out out/paper 2>&1 | tee -a $(LOG)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 from rich.console import Console
-from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+from rich.progress import TimeElapsedColumn
 from rich.table import Table
 
 from codegen import paths
@@ -20,6 +20,7 @@ from codegen.cli.common import (
     load_urdf_chain,
     robots_or_shipped,
 )
+from codegen.cli.progress import progress
 from codegen.cli.values import writable_folder
 from codegen.kane import derive as derive_model
 
@@ -143,14 +144,12 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
     if urdf_file is not None:
         loaders.append(lambda: (load_urdf_chain(urdf_file, tip, urdf_name, locked, frames),
                                 bool(derivatives)))
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
-                  TimeElapsedColumn(), console=console, transient=True) as progress:
-        task = progress.add_task("", total=len(loaders))
+    with progress(console, "generate", len(loaders), (TimeElapsedColumn(),)) as update:
         for loader in loaders:
             robot, with_derivatives = loader()
 
             def on_stage(stage: str, robot=robot) -> None:
-                progress.update(task, description=f"{robot.name}: {stage}")
+                update(f"{robot.name}: {stage}")
 
             # compile_folder on the staging folder overlaps the numpy and CasADi stages;
             # on the written folder it then finds that build in the cache (or reports why
@@ -171,7 +170,7 @@ def generate(robots: tuple[str, ...], out_dir: Path, casadi: bool, compile_: boo
                 if not compiled:
                     console.print(f"[yellow]{robot.name}: no working C compiler; "
                                   "the numpy module will be used[/yellow]")
-            progress.advance(task)
+            update(advance=1)
             seconds = [f"{report.seconds.get(s, 0.0):.2f}" for s in STAGE_COLUMNS]
             table.add_row(robot.name, str(robot.dof), *seconds,
                           f"{sum(report.seconds.values()):.2f}")

@@ -9,6 +9,7 @@ import click
 from rich.table import Table
 
 from codegen.cli.common import check_build_environment, console, load_description
+from codegen.cli.progress import status
 from codegen.cli.values import FiniteFloat, writable_file, writable_folder
 
 
@@ -44,7 +45,7 @@ def excite(robot, harmonics, period, out, rate, periods, velocity_limit, acceler
     check_build_environment()
     description = load_description(robot)
     try:
-        with console.status("optimizing the excitation"):
+        with status(console, "optimizing the excitation"):
             result = commands.excite(description, out, harmonics, period, rate, periods,
                                      velocity_limit, acceleration_limit, starts, iterations,
                                      seed)
@@ -87,7 +88,7 @@ def identify(robot, data, out_dir, name, cutoff, regularization) -> None:
         except RobotSpecError as exc:
             raise click.BadParameter(str(exc), param_hint="'--name'") from None
     try:
-        with console.status("identifying"):
+        with status(console, "identifying"):
             outputs = commands.identify(description, data, out_dir, name, cutoff,
                                         regularization)
     except IdentificationError as exc:

@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.table import Table
 
 from codegen.cli.common import check_build_environment, console
+from codegen.cli.progress import status
 from codegen.cli.values import FiniteFloat, float_list, writable_file, writable_folder
 
 
@@ -77,16 +78,16 @@ def paper(initial_offset, from_rest, disturbance_amplitude, surface_units, durat
             raise
     try:
         simulator = Simulator(experiment.ROBOT)
-        with console.status("simulating NTSM and FNTSM"):
+        with status(console, "paper: simulating NTSM and FNTSM"):
             result = experiment.run_paper(scenario, simulator)
         if sweep:
-            with console.status(f"sweeping {len(offsets)} initial offsets"):
+            with status(console, f"paper: sweeping {len(offsets)} initial offsets"):
                 result.sweep = experiment.settling_sweep(scenario, offsets, sweep_duration,
                                                          simulator)
         if friction:
             from sim import paper_friction
 
-            with console.status("simulating with joint friction"):
+            with status(console, "paper: simulating with joint friction"):
                 result.friction = paper_friction.friction_study(scenario, friction_scale)
     except (BuildError, SimulationDiverged, ImportError, FileNotFoundError) as exc:
         raise click.ClickException(str(exc)) from None
@@ -96,7 +97,7 @@ def paper(initial_offset, from_rest, disturbance_amplitude, surface_units, durat
     result.figures = [str(p) for p in paths]
     experiment.write_json(result, json_path)
 
-    out = console if console.is_terminal else Console(width=160)   # logs: no wrapping
+    out = console
     table = Table(title=f"Table 1: simulated (sim) vs printed (paper); offset "
                         f"{initial_offset:g}°, {duration:g} s, dt {dt:g} s, band {band:g}°")
     for column in ("joint", "controller", "L2 sim (°)", "L2 paper", "e_M sim (°)",

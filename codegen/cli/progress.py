@@ -93,3 +93,15 @@ def progress(console: Console, title: str, total: float | None,
                        completed=None if reset else completed, total=total)
 
         yield update
+
+
+@contextlib.contextmanager
+def status(console: Console, text: str) -> Iterator[None]:
+    """A spinner with ``text`` on a terminal; in a log, the line ``text…`` first."""
+    if not console.is_terminal:
+        console.print(f"{text}…", markup=False, highlight=False)
+        console.file.flush()
+        yield
+        return
+    with console.status(text):
+        yield

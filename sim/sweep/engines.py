@@ -26,6 +26,7 @@ import contextlib
 import importlib.util
 import multiprocessing
 import os
+import signal
 import sys
 import types
 from collections.abc import Callable, Sequence
@@ -69,6 +70,12 @@ def _bare_main():
             sys.modules["__main__"] = main
 
 
+def _ignore_interrupt() -> None:
+    """A worker leaves Ctrl-C (SIGINT, sent to the whole process group) to the driver,
+    which stops the sweep and says how to resume it; the chunks running then finish."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class LocalEngine:
     """Chunks on ``workers`` local processes (default: every available CPU)."""
 
@@ -83,8 +90,8 @@ class LocalEngine:
         if not chunks:
             return
         context = multiprocessing.get_context("spawn")
-        with futures.ProcessPoolExecutor(min(self.workers, len(chunks)),
-                                         mp_context=context) as pool:
+        with futures.ProcessPoolExecutor(min(self.workers, len(chunks)), mp_context=context,
+                                         initializer=_ignore_interrupt) as pool:
             with _bare_main():   # the workers start on the first submissions
                 pending = {pool.submit(run_chunk, study, str(folder), start, stop): k
                            for k, start, stop in chunks}
