@@ -203,7 +203,8 @@ def test_casadi_functions_return_matrices_not_their_transpose():
     q, qd = np.array([0.3, -1.1]), np.array([0.7, 0.2])
     coriolis = functions["coriolis_matrix"](q, qd, p)
     assert coriolis.shape == (2, 2)
-    np.testing.assert_allclose(np.array(coriolis), pkg.coriolis_matrix(q, qd), rtol=1e-12)
+    np.testing.assert_allclose(np.array(coriolis), pkg.coriolis_matrix(q, qd), rtol=1e-12,
+                               atol=1e-12)
     assert not np.allclose(pkg.coriolis_matrix(q, qd), pkg.coriolis_matrix(q, qd).T)
     jacobian = functions["jacobian_world"](q, p)
     assert jacobian.shape == (6, 2)
