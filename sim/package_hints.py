@@ -20,7 +20,6 @@ from collections.abc import Callable
 from typing import Any
 
 from codegen.manifest import Manifest
-from sim import build
 
 #: The derivative functions of ``kanegen generate --derivatives``.
 DERIVATIVE_FUNCTIONS = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
@@ -63,11 +62,11 @@ def install_attributes(module_name: str, manifest: Manifest) -> None:
 
 
 def build_with_notice(module_name: str, build_it: Callable[..., Any]) -> Any:
-    """``build_it()`` (a cached build taking ``compile=``), after one line on stderr when
-    it must compile: ``kanegen: compiling <module> (first import of these sources)…``."""
-    try:
-        return build_it(compile=False)
-    except build.NotCached:
+    """``build_it(on_compile=...)`` (a cached build, :func:`sim.build.cached_build`'s
+    option), printing one line on stderr if it compiles: ``kanegen: compiling <module>
+    (first import of these sources, ...)…``."""
+    def notice() -> None:
         print(f"kanegen: compiling {module_name} (first import of these sources, cached "
               "afterwards; seconds to a minute)…", file=sys.stderr, flush=True)
-    return build_it()
+
+    return build_it(on_compile=notice)

@@ -27,7 +27,7 @@ import re
 import stat
 import tempfile
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -229,7 +229,8 @@ def cached_build(name: str, sources: Sequence[Path | SourceText], *, kind: Kind,
                  identity: str = "", cache_dir: Path | str | None = None,
                  compile: bool = True, force: bool = False,
                  timeout: float = COMPILE_TIMEOUT, simd: bool | None = None,
-                 unit_flags: Mapping[str, Sequence[str]] | None = None) -> Artefact:
+                 unit_flags: Mapping[str, Sequence[str]] | None = None,
+                 on_compile: Callable[[], None] | None = None) -> Artefact:
     """The verified cached artefact of a build, compiling it if needed (and allowed).
 
     Parameters
@@ -269,6 +270,9 @@ def cached_build(name: str, sources: Sequence[Path | SourceText], *, kind: Kind,
     unit_flags : mapping of str to sequence of str, optional
         Extra flags of one source, by file name (:func:`~sim.build.compiler.build`).
         Part of the key.
+    on_compile : callable, optional
+        Called once right before the compiler runs (not when the cache has the artefact),
+        e.g. to say that an import takes seconds.
 
     Raises
     ------
@@ -313,6 +317,8 @@ def cached_build(name: str, sources: Sequence[Path | SourceText], *, kind: Kind,
         fd, tmp = tempfile.mkstemp(dir=entry, prefix=f".{artefact.name}.", suffix=".tmp")
         os.close(fd)
         try:
+            if on_compile is not None:
+                on_compile()
             start = time.perf_counter()
             build(cmd, kind, [*(entry / t.name for t in texts), *files], tmp, flags=flags,
                   include_dirs=[*hashed_dirs, *system_include_dirs], libs=libs,
