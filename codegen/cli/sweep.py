@@ -137,7 +137,7 @@ def _sweep_bench(study, address) -> None:
     engines = ("local",) if missing else ("local", "ray")
     with progress(console, "sweep bench", None) as update:
         result = bench(study, engines=engines, address=address,
-                       on_stage=lambda text: update(f"sweep bench: {text}"))
+                       on_stage=lambda text: update(f"sweep bench {text}"))
     for line in report(result):
         console.print(line, markup=False, highlight=False)
     if missing:
