@@ -13,10 +13,11 @@ SHELL := /bin/bash
 SAMPLE := --robot planar2 --robot panda --function mass_matrix \
 	--function inverse_dynamics --function forward_dynamics --repeats 3 --no-generation
 
-.PHONY: run test derive generate bench bench-sample paper lint clean log
+.PHONY: run test derive generate generate-sources bench bench-sample paper lint clean log
 
-# Generate every shipped robot, time the sample, run the paper's experiment.
-run: log generate bench-sample paper
+# Generate every shipped robot's sources (each package compiles on its first import; the
+# sample's and the paper's do here), time the sample, run the paper's experiment.
+run: log generate-sources bench-sample paper
 	@echo "make run: done; results in out/ (bench_sample.md, paper/), log $(LOG)"
 
 log:
@@ -35,6 +36,10 @@ derive: $(STAMP)
 generate: $(STAMP)
 	@mkdir -p out
 	$(BIN)/kanegen generate 2>&1 | tee -a $(LOG)
+
+generate-sources: $(STAMP)
+	@mkdir -p out
+	$(BIN)/kanegen generate --no-compile 2>&1 | tee -a $(LOG)
 
 # Time every backend (each checked against the numeric path first) on every shipped robot
 # and function: the full comparison (an hour or more on a small machine). Results are
