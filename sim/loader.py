@@ -23,7 +23,7 @@ from codegen.emit import backends
 from codegen.emit.backends.protocol import CompiledExtension, PythonModule, View
 from codegen.manifest import Manifest, files_hash
 from codegen.paths import resolve_source
-from sim import toolchain
+from sim import package_hints, toolchain
 
 
 class StaleGenerationError(ImportError):
@@ -166,9 +166,11 @@ def load_package(module_name: str, init_file: str) -> GeneratedPackage:
     check_fresh(folder, manifest)
     check_complete(folder, manifest)
     package = GeneratedPackage(module_name, folder, manifest)
+    package_hints.install_attributes(module_name, manifest)
     name, extension = backends.imported().view(manifest, CompiledExtension)
     try:
-        package._cache[name] = build_extension(folder, extension)
+        package._cache[name] = package_hints.build_with_notice(
+            module_name, lambda **options: build_extension(folder, extension, **options))
     except toolchain.CompilerUnavailable as exc:
         package._cache[name] = None
         warnings.warn(

@@ -14,10 +14,8 @@ from __future__ import annotations
 import dataclasses
 import functools
 import statistics
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -33,10 +31,10 @@ from sim.bench.cases import (
     POOL,
     RTOL,
     Case,
-    generate_package,
     load_case,
     max_error,
 )
+from sim.bench.description_package import generate_package
 from sim.bench.timing import Timing, time_batch, time_call
 
 BACKENDS = ("jinja-c", "casadi-c", "casadi-vm", "numpy", "numeric", "lambdify", "pinocchio",
@@ -307,19 +305,22 @@ def merge_rounds(rounds: Sequence[Result]) -> Result:
         [r.records for r in rounds], note))
 
 
-def run(opts: Options, progress: Callable[[str, int], None] | None = None) -> Result:
+def run(opts: Options, progress: Callable[[str, int], None] | None = None,
+        on_robot: Callable[[Result], None] | None = None) -> Result:
     """Run the benchmark (``opts.rounds`` times, merged); ``progress(description,
-    advance)`` is called as it goes."""
+    advance)`` is called as it goes, ``on_robot(result so far)`` as each robot of a
+    round finishes (the first round's records, then each later round's own)."""
     if opts.rounds > 1:
-        rounds = [run_once(opts, progress)]
+        rounds = [run_once(opts, progress, on_robot)]
         later = dataclasses.replace(opts, generation=False)
-        rounds += [run_once(later, progress) for _ in range(opts.rounds - 1)]
+        rounds += [run_once(later, progress, on_robot) for _ in range(opts.rounds - 1)]
         return merge_rounds(rounds)
-    return run_once(opts, progress)
+    return run_once(opts, progress, on_robot)
 
 
-def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) -> Result:
-    """One round of the benchmark."""
+def run_once(opts: Options, progress: Callable[[str, int], None] | None = None,
+             on_robot: Callable[[Result], None] | None = None) -> Result:
+    """One round of the benchmark; ``on_robot(result)`` after each robot."""
     result = Result(cpu=native.cpu_name())
     try:
         result.compiler = native.compiler_version(toolchain.compiler_command())
@@ -331,13 +332,7 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) 
         if progress:
             progress(f"{robot}: states and numeric references", 0)
         description = opts.descriptions.get(robot)
-        package = None
-        if description is not None:
-            key = ("package", robot)
-            if key not in state:
-                folder = Path(tempfile.mkdtemp(prefix="kanegen-bench-robot-"))
-                state[key] = generate_package(description, folder)
-            package = state[key]
+        package = generate_package(description) if description is not None else None
         case = load_case(robot, list(opts.functions) or None, max_batch, description, package)
         for fname, why in case.skipped.items():
             result.notes.append(f"{robot} {fname}: skipped, {why}")
@@ -356,6 +351,8 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) 
             result.generation[robot] = generation_cost(robot, description)
         if progress:
             progress(robot, 1 if opts.generation else 0)
+        if on_robot:
+            on_robot(result)
     exe = state.get("pinocchio_exe")
     if isinstance(exe, Exception):
         why = ("skipped in --quick unless cached (the header-only build takes minutes)"

@@ -26,6 +26,7 @@ import contextlib
 import importlib.util
 import multiprocessing
 import os
+import signal
 import sys
 import types
 from collections.abc import Callable, Sequence
@@ -69,6 +70,12 @@ def _bare_main():
             sys.modules["__main__"] = main
 
 
+def _ignore_interrupt() -> None:
+    """A worker leaves Ctrl-C (SIGINT, sent to the whole process group) to the driver,
+    which stops the sweep and says how to resume it; the chunks running then finish."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class LocalEngine:
     """Chunks on ``workers`` local processes (default: every available CPU)."""
 
@@ -83,8 +90,8 @@ class LocalEngine:
         if not chunks:
             return
         context = multiprocessing.get_context("spawn")
-        with futures.ProcessPoolExecutor(min(self.workers, len(chunks)),
-                                         mp_context=context) as pool:
+        with futures.ProcessPoolExecutor(min(self.workers, len(chunks)), mp_context=context,
+                                         initializer=_ignore_interrupt) as pool:
             with _bare_main():   # the workers start on the first submissions
                 pending = {pool.submit(run_chunk, study, str(folder), start, stop): k
                            for k, start, stop in chunks}
@@ -202,12 +209,28 @@ def study_robot(folder: Path) -> str:
     return read_manifest(Path(folder)).robot
 
 
+#: What to install for :class:`RayEngine` (the package's ``ray`` extra).
+RAY_INSTALL = 'pip install "kanegen[ray]"'
+
+
+def ray_missing() -> str | None:
+    """Why the Ray engine cannot run here (Ray is not installed, with the fix), or None."""
+    try:
+        import ray  # noqa: F401
+    except ImportError as exc:
+        return f"the ray engine needs Ray ({exc}): {RAY_INSTALL}"
+    return None
+
+
 def make_engine(name: str, address: str | None = None, workers: int | None = None):
-    """``"local"`` or ``"ray"``."""
+    """``"local"`` or ``"ray"``; :class:`EngineError` when Ray is not installed."""
     if name == "local":
         if address:
             raise ValueError("--address: only with --engine ray")
         return LocalEngine(workers)
     if name == "ray":
+        missing = ray_missing()
+        if missing:
+            raise EngineError(missing)
         return RayEngine(address, workers)
     raise ValueError(f"--engine: expected local or ray, got {name!r}")

@@ -18,7 +18,12 @@ from pathlib import Path
 import casadi
 
 from codegen.emit.backends.casadi import BACKEND
-from codegen.emit.backends.casadi.sx import casadi_operations, program_sx, sx_function
+from codegen.emit.backends.casadi.sx import (
+    casadi_operations,
+    matrix_outputs,
+    program_sx,
+    sx_function,
+)
 from codegen.emit.context import Context, Printed
 from codegen.emit.emission import Emission, write_files
 from codegen.emit.program import Program
@@ -102,7 +107,8 @@ def write_casadi(programs: Iterable[Program], manifest: Manifest, folder: Path) 
     for program, signature in zip(programs, signatures.functions, strict=True):
         inputs, output = program_sx(program)
         path = folder / f"{robot_name}_{program.name}.casadi"
-        sx_function(program.name, program, inputs, output).save(str(path))
+        sx_function(program.name, program, inputs, matrix_outputs(program, output)).save(
+            str(path))
         written.append(path)
         impl = sx_function(f"{unit}_{program.name}_impl", program, inputs, output)
         generator.add(impl)

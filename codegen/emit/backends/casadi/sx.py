@@ -4,9 +4,14 @@
 The straight-line program is rebuilt as a CasADi SX graph (SymPy nodes converted
 once each, so shared subexpressions stay shared); :mod:`.generator` writes it.
 
-Inputs are column vectors, one per input argument; each output is one dense column
-vector holding the output matrix in row-major order (a Function with several outputs,
-e.g. the derivatives, has one such column per output).
+Inputs are column vectors, one per input argument. :func:`to_casadi` (and the
+serialized ``<robot>_<name>.casadi``) returns each output as a dense matrix of its
+shape: an (rows × cols) matrix for a 2-D output (``M(q)`` is n × n, a Jacobian 6 × n, a
+derivative block n × n), a column for a vector (a Function with several outputs, e.g.
+the derivatives, has one such matrix per output); ``np.array(f(...))`` is then the
+output as the other backends return it. The Functions behind CasADi's C (and so the
+adapter's ``out``) keep one flat column per output, row-major, the layout of the C
+backend.
 """
 
 from __future__ import annotations
@@ -216,6 +221,16 @@ def sx_function(name: str, program: Program, inputs: list[casadi.SX],
                            [arg.name for arg, _ in program.outputs])
 
 
+def matrix_outputs(program: Program, output: casadi.SX | list[casadi.SX]
+                   ) -> casadi.SX | list[casadi.SX]:
+    """The flat row-major output column(s) of :func:`program_sx` as matrices of their
+    arguments' shapes (rows × cols for a 2-D output; a vector or scalar stays a column)."""
+    outputs = output if isinstance(output, list) else [output]
+    shaped = [casadi.reshape(column, arg.shape[1], arg.shape[0]).T if len(arg.shape) == 2
+              else column for (arg, _), column in zip(program.outputs, outputs, strict=True)]
+    return shaped if isinstance(output, list) else shaped[0]
+
+
 def to_casadi(program: Program, name: str | None = None) -> casadi.Function:
     """``program`` as an SX ``casadi.Function``.
 
@@ -230,10 +245,10 @@ def to_casadi(program: Program, name: str | None = None) -> casadi.Function:
     -------
     casadi.Function
         ``f(*inputs) -> output``: one column input per argument (named as the
-        arguments), one column output of ``output.size`` values, row-major.
+        arguments), each output a matrix of its shape (:func:`matrix_outputs`).
     """
     inputs, output = program_sx(program)
-    return sx_function(name or program.name, program, inputs, output)
+    return sx_function(name or program.name, program, inputs, matrix_outputs(program, output))
 
 
 def casadi_operations(f: casadi.Function) -> int:
