@@ -135,8 +135,9 @@ PORTABLE = {name: _elementwise(getattr(portable, name)) for name in ("sin", "cos
 
 
 def evaluator(reg: RegressorModel):
-    """``f(q, qd, qdd) -> Y`` at the default runtime parameters, for ``count`` states at
-    once (arrays (count, n) in, (count, n, P) out), with the same bits on every machine:
+    """``f(q, qd, qdd) -> Y`` at the default runtime parameters, for one state (arrays
+    (n,) in, (n, P) out) or ``count`` at once ((count, n) in, (count, n, P) out), with
+    the same bits on every machine:
     elementwise numpy arithmetic (integer powers as products), sin, cos and tanh by
     :mod:`codegen.portable`. Its code prints sums and products in their arguments'
     order (``order="none"``: SymPy's sorting of every sum's terms was most of the time,
@@ -150,11 +151,14 @@ def evaluator(reg: RegressorModel):
     n, size = reg.Y.shape
 
     def stack(q, qd, qdd):
+        single = np.ndim(q) == 1
+        q, qd, qdd = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, qd, qdd))
         count = len(q)
         entries = f(list(q.T), list(qd.T), list(qdd.T), p)
         flat = np.array([np.broadcast_to(np.asarray(e, dtype=float), (count,))
                          for e in entries])
-        return flat.T.reshape(count, n, size)
+        out = flat.T.reshape(count, n, size)
+        return out[0] if single else out
     return stack
 
 
