@@ -3,8 +3,8 @@
 ``__kanegen__`` marks this package as kanegen's; :func:`require` checks the same
 marker on the other top-level packages, and runs it for ``codegen`` when ``sim`` is
 first imported, so that every runtime module (the loader a generated package imports
-first) fails with one line if a foreign ``codegen`` shadows kanegen's (see README,
-"Installing").
+first) fails with one line if a foreign ``codegen`` shadows kanegen's (see
+docs/guide/install.md).
 """
 
 from __future__ import annotations

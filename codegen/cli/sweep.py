@@ -42,7 +42,7 @@ def resume_command(study_file: Path, out_dir: Path, engine: str, address: str | 
               "engines on STUDY_FILE [default: the shipped bench study]; writes no results.")
 def sweep(study_file, engine, address, out_dir, workers, bench) -> None:
     """Robustness and gain study: STUDY_FILE's closed-loop runs on all cores or on Ray,
-    one Parquet row per run, with a summary and figures (see README)."""
+    one Parquet row per run, with a summary and figures (see docs/guide/sweeps.md)."""
     from rich.progress import MofNCompleteColumn, ProgressColumn, TextColumn, TimeRemainingColumn
     from rich.text import Text
 

@@ -12,7 +12,7 @@ the derivative of output i. The model is the generated one, M q̈ + C q̇ + G + 
 with the joints' armature and friction: a smooth friction (tanh) differentiates, a sgn
 friction contributes 0 (its derivative away from q̇ = 0; at q̇ = 0 it has none).
 
-Method (chosen by operation count, see README "Derivatives"): ∂τ/∂q by the analytic
+Method (chosen by operation count, see docs/guide/derivatives.md, "Method"): ∂τ/∂q by the analytic
 recursion of :mod:`codegen.derivative_recursion` (Carpentier & Mansard's structure in
 joint frames, on the model's own frames, forces, composite inertias and Christoffel
 blocks) and ∂τ/∂q̇ = 2C + diag(τ_f′); for robots of at most ``REVERSE_UP_TO`` joints
@@ -152,9 +152,10 @@ def derivative_programs(model: DynamicsModel) -> list[Program]:
             [(spec.output(0, n=n), _square(rows, slice(0, n))),
              (spec.output(1, n=n), _square(rows, slice(n, 2 * n)))])
 
-    # The route with fewer operations (README "Derivatives"): the analytic recursion from
-    # 5 joints on (panda 3878 against 7071), reverse mode where it is lower (qianjiang3
-    # 500 against 572, planar2 95 against 94: both built and counted up to 4 joints).
+    # The route with fewer operations (docs/guide/derivatives.md, "Method"): the analytic
+    # recursion from 5 joints on (panda 3878 against 7071), reverse mode where it is lower
+    # (qianjiang3 500 against 572, planar2 95 against 94: both built and counted up to 4
+    # joints).
     rows, extra = recursion_rows(model)
     program = inverse(rows, extra)
     if n <= REVERSE_UP_TO:

@@ -2,7 +2,7 @@
 
 Formats, one module each, all checked by :mod:`codegen.validation`:
 
-- POE TOML (:mod:`codegen.loaders.poe_toml`), the format of the README;
+- POE TOML (:mod:`codegen.loaders.poe_toml`), the format of docs/guide/describing-a-robot.md;
 - DH TOML (:mod:`codegen.loaders.dh`), a TOML file with ``convention = ...``;
 - URDF (:mod:`codegen.loaders.urdf`), the serial chain root → tip;
 - URDF-based TOML (:mod:`codegen.loaders.urdf_toml`), a TOML file with ``urdf = ...``

@@ -1,6 +1,6 @@
 """Denavit-Hartenberg tables → the POE description of :mod:`codegen.robot`.
 
-A DH robot is a TOML file like the POE format (see the README) with
+A DH robot is a TOML file like the POE format (docs/guide/describing-a-robot.md) with
 ``convention = "standard"`` or ``"modified"`` and, per joint, the DH row instead of
 an axis and a point::
 

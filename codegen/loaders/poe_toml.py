@@ -1,4 +1,5 @@
-"""Load a :class:`codegen.robot.Robot` from a POE TOML description (format in the README).
+"""Load a :class:`codegen.robot.Robot` from a POE TOML description (the format:
+docs/guide/describing-a-robot.md).
 
 Every error is a :class:`codegen.validation.RobotSpecError` whose message names the file,
 the key (``joints[1].link.inertia``) and what to change. Physical checks (unit axes,

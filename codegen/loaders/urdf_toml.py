@@ -1,5 +1,5 @@
 """A TOML description that starts from a URDF file and adds or overrides drive terms and
-link values (format in the README)::
+link values (format in docs/guide/describing-a-robot.md)::
 
     name = "panda_friction"
     urdf = "panda.urdf"               # relative to this TOML file

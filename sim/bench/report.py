@@ -1,4 +1,4 @@
-"""Present benchmark results: a rich table, Markdown for the README, JSON records.
+"""Present benchmark results: a rich table, Markdown for docs/benchmarks.md, JSON records.
 
 One convention everywhere: cost ratios, this row's time over the reference's (ours /
 theirs, < 1 is cheaper), as the goals are stated. Per robot, ``/ numeric`` is against

@@ -1,4 +1,4 @@
-"""The identification demonstration and timing on the Panda (the README's figure, the
+"""The identification demonstration and timing on the Panda (the figure and
 log in docs/identification.md)::
 
     python -m sim.identification.demo --out docs [--samples 100000] [--trials 20]

@@ -21,7 +21,7 @@ input/output layout row-major; the explicit vector code is the scalar code's
 instruction sequence on full registers, whatever the compiler's cost model says, and
 lane l of every result is what the scalar code computes for state l (bitwise on gcc 12
 for panda, up to multiply-add contraction in general). W = 8 (AVX-512) was measured
-faster than 4 and 16 on every function timed (README, "Batches").
+faster than 4 and 16 on every function timed (docs/guide/batches.md).
 """
 
 from __future__ import annotations
