@@ -1,7 +1,8 @@
 """``kanegen paper --friction`` (issue 13): NTSM/FNTSM on planar2 with joint friction the
-controller models or not. The physics the README states: modelled friction changes
-nothing; unmodelled friction within the switching gain K is rejected (sliding mode
-kept), beyond it the error leaves the band; the frictionless case is planar2's run."""
+controller models or not. The physics docs/paper.md ("Unmodelled friction") states:
+modelled friction changes nothing; unmodelled friction within the switching gain K is
+rejected (sliding mode kept), beyond it the error leaves the band; the frictionless case
+is planar2's run."""
 
 from __future__ import annotations
 
