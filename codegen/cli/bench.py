@@ -127,6 +127,9 @@ def bench(robots, urdf, tip, functions, backends, repeats, quick, generation, ro
                 "--derivatives`), with the jinja-c backend", param_hint="'--function'")
     if functions and not dynamics:   # only derivative functions asked for
         opts.robots = []
+    from sim.bench import host
+
+    console.print(host.header())
     steps = len(opts.robots) * (rounds * opts.repeats * sum(len(PLAN[b]) for b in opts.backends)
                                 + opts.generation)
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),

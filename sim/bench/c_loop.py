@@ -3,8 +3,8 @@
 The harness is compiled with the generated sources and the extension's flags
 (-O3 -march=native -ffp-contract=fast), cached by content (:mod:`sim.bench.native`), fed the
 benchmark's states through a binary file, and prints, per function, ns per call
-over the repeats and its outputs at the first states, which are checked against
-the numeric path like every other backend.
+over the repeats (wall clock and the thread's CPU time) and its outputs at the first
+states, which are checked against the numeric path like every other backend.
 """
 
 from __future__ import annotations
@@ -34,11 +34,20 @@ FLAGS = (*build.OPT_FLAGS, *build.STD_FLAGS)
 
 @dataclass(frozen=True)
 class LoopResult:
-    """One function's timing from a native loop: ns per call per repeat, outputs."""
+    """One function's timing from a native loop: ns per call per repeat by the wall
+    clock (``samples``) and by the thread's CPU time (``cpu_samples``), outputs."""
 
     samples: tuple[float, ...]
     calls: int
     outputs: np.ndarray
+    cpu_samples: tuple[float, ...] = ()
+
+
+def loop_results(data: dict) -> dict[str, LoopResult]:
+    """The :class:`LoopResult` of each function in a harness's JSON."""
+    return {f["name"]: LoopResult(tuple(f["ns"]), int(f["calls"]),
+                                  np.asarray(f["outputs"], dtype=float), tuple(f["cpu_ns"]))
+            for f in data["functions"]}
 
 
 def harness_spec(case: Case, backend: str) -> Context:
@@ -81,6 +90,4 @@ def run_c_loop(case: Case, backend: str, repeats: int, target_ns: float, count: 
             for a in spec.extra["arrays"]:
                 np.ascontiguousarray(case.states[a.name][:count], dtype=np.float64).tofile(fh)
         data = native.run_json([exe.path, states, f"{target_ns:.0f}", str(repeats), str(count)])
-    return {f["name"]: LoopResult(tuple(f["ns"]), int(f["calls"]),
-                                  np.asarray(f["outputs"], dtype=float))
-            for f in data["functions"]}
+    return loop_results(data)

@@ -11,6 +11,7 @@ its inputs; ``allow_compile=False`` (``--quick``) uses only a cached one.
 from __future__ import annotations
 
 import site
+import sys
 import sysconfig
 import tempfile
 from pathlib import Path
@@ -22,7 +23,7 @@ from codegen.emit import function_set
 from codegen.templating import render
 from sim import build
 from sim.bench import native
-from sim.bench.c_loop import LoopResult
+from sim.bench.c_loop import LoopResult, loop_results
 from sim.bench.cases import CHECK, POOL, Case
 from sim.kinematics import tool_placement
 from sim.pinocchio_model import JOINT_FIELDS, model_numbers
@@ -39,9 +40,11 @@ LOOP_SPECS = tuple(sorted((s for s in function_set.SPECS if s.pinocchio is not N
 
 
 def include_dirs() -> list[Path]:
-    """``cmeel.prefix/include`` and its ``eigen3`` (raises ``build.BuildError`` naming what
-    is missing)."""
-    roots = [Path(p) for p in (*site.getsitepackages(), sysconfig.get_paths()["purelib"])]
+    """``cmeel.prefix/include`` and its ``eigen3`` under a site-packages folder or a
+    ``sys.path`` entry (a venv layered over another by a .pth); raises
+    ``build.BuildError`` naming what is missing."""
+    roots = [Path(p) for p in (*site.getsitepackages(), sysconfig.get_paths()["purelib"],
+                               *sys.path) if p]
     for root in roots:
         include = root / "cmeel.prefix" / "include"
         if (include / "pinocchio" / "multibody.hpp").is_file():
@@ -94,6 +97,4 @@ def run_pinocchio_loop(case: Case, exe: build.Artefact, repeats: int, target_ns:
                 np.ascontiguousarray(case.states[a][:POOL], dtype=np.float64).tofile(fh)
         data = native.run_json([exe.path, model_file, states, str(POOL), f"{target_ns:.0f}",
                                 str(repeats), str(CHECK), *names])
-    return {f["name"]: LoopResult(tuple(f["ns"]), int(f["calls"]),
-                                  np.asarray(f["outputs"], dtype=float))
-            for f in data["functions"]}
+    return loop_results(data)

@@ -22,7 +22,11 @@ own arithmetic (:func:`composed_operations`).
 Every row is checked first against the generated function's first output (relative
 1e-9, as :func:`sim.bench.cases.max_error`); the operation counts are those of the
 printed code (ours) and CasADi's computing instructions (AD). ns per call is the
-minimum over the repeats (:data:`STAT`).
+minimum over the repeats (:data:`STAT`), by the wall clock (``ns``) and by the thread's
+CPU time (``cpu_ns``, the C loops). Ours and Pinocchio's C++ loop run interleaved in
+rounds (:mod:`sim.bench.rounds`); the ratio ours / Pinocchio is the median of the
+per-round CPU-time ratios with its min–max (``pinocchio_ratio``: ``cpu`` and ``wall``).
+The header and the JSON name the machine (:mod:`sim.bench.host`).
 """
 
 from __future__ import annotations
@@ -50,8 +54,9 @@ from codegen.loaders import load_robot
 from codegen.manifest import Argument, Function
 from codegen.templating import fixed_c
 from sim.atomic import atomic_write_text
-from sim.bench import cases
+from sim.bench import cases, host
 from sim.bench.c_loop import run_c_loop
+from sim.bench.rounds import RatioStat, interleave, loop_ratio
 from sim.bench.timing import time_call
 
 #: The derivative functions (the opt-in family), in output order.
@@ -62,6 +67,8 @@ AD_OF = {s.name: s.differentiates for s in SPECS if s.differentiates is not None
 #: The statistic of the repeats: on a loaded machine, the minimum of many short repeats
 #: (``--repeats 41 --target-ms 1``) is the one least disturbed by other processes.
 STAT = min
+#: Interleaved rounds of ours and Pinocchio's C++ loop (``repeats`` repeats each).
+ROUNDS = 5
 #: Largest relative difference of a row's outputs to ours (``cases.max_error``).
 TOLERANCE = 1e-9
 #: Compositions of the derivative functions at run time (kg_rk4.h, sim.rk4).
@@ -122,16 +129,24 @@ def _check(outputs: np.ndarray, reference: np.ndarray) -> float:
 
 
 def run(robot: str, repeats: int = 5, target_ns: float = 2e7, pinocchio: bool = True,
-        ad: tuple[str, ...] = tuple(AD_OF), composed: bool = True) -> dict:
+        ad: tuple[str, ...] = tuple(AD_OF), composed: bool = True, rounds: int = ROUNDS
+        ) -> dict:
     """Time every derivative function of ``robot`` (and :data:`COMPOSED` with
-    ``composed``); returns rows by (function, backend)."""
+    ``composed``); returns rows by function (``ns``, ``cpu_ns`` and ``error`` by backend,
+    ``operations``, and ``pinocchio_ratio`` where Pinocchio's C++ loop ran). Ours and
+    Pinocchio's loop run interleaved, ``rounds`` rounds of ``repeats`` repeats."""
     case = _case(robot, FUNCTIONS)
     rows: dict[str, dict] = {name: {"operations": {"jinja-c": f.operations}, "ns": {},
-                                    "error": {}} for name, f in case.functions.items()}
-    ours = run_c_loop(case, "jinja-c", repeats, target_ns)
-    reference = {name: r.outputs for name, r in ours.items()}
-    for name, r in ours.items():
-        rows[name]["ns"]["jinja-c"] = STAT(r.samples)
+                                    "cpu_ns": {}, "error": {}}
+                             for name, f in case.functions.items()}
+    loops = {"jinja-c": lambda: run_c_loop(case, "jinja-c", repeats, target_ns)}
+    if pinocchio:
+        loops["pinocchio-cpp"] = _pinocchio_loop(case, repeats, target_ns)
+    timed = interleave(loops, rounds)
+    reference = {name: r.outputs for name, r in timed["jinja-c"][0].items()}
+    _loop_rows(rows, "jinja-c", timed["jinja-c"])
+    if pinocchio:
+        _pinocchio_rows(case, rows, reference, timed)
     with tempfile.TemporaryDirectory(prefix="kanegen-ad-") as tmp:
         ad_package = casadi_ad_folder(case, Path(tmp), ad)
         ad_case = dataclasses.replace(case, package=ad_package, functions={
@@ -140,25 +155,39 @@ def run(robot: str, repeats: int = 5, target_ns: float = 2e7, pinocchio: bool = 
             rows[name]["ns"]["casadi-ad-c"] = STAT(r.samples)
             rows[name]["operations"]["casadi-ad-c"] = ad_package.operations[name]
             rows[name]["error"]["casadi-ad-c"] = _check(r.outputs, reference[name])
-    if pinocchio:
-        _pinocchio_rows(case, rows, reference, repeats, target_ns)
     _python_rows(case, rows, repeats, target_ns)
     if composed:
         _composed_rows(case, rows, repeats, target_ns)
     return rows
 
 
-def _pinocchio_rows(case, rows, reference, repeats, target_ns) -> None:
+def _loop_rows(rows: dict, backend: str, timed: list) -> None:
+    """``ns`` and ``cpu_ns`` of ``backend``: :data:`STAT` over every round's repeats."""
+    for name in timed[0]:
+        rows[name]["ns"][backend] = STAT(s for r in timed for s in r[name].samples)
+        rows[name]["cpu_ns"][backend] = STAT(s for r in timed for s in r[name].cpu_samples)
+
+
+def _pinocchio_loop(case, repeats, target_ns):
+    """One run of Pinocchio's C++ loop over ``case``'s functions with a counterpart."""
     from sim.bench.cpp import pinocchio_executable, run_pinocchio_loop
 
     exe = pinocchio_executable(allow_compile=True)
     pin_case = dataclasses.replace(case, functions={
         n: f for n, f in case.functions.items() if function_set.spec(n).pinocchio is not None})
-    for name, r in run_pinocchio_loop(pin_case, exe, repeats, target_ns).items():
+    return lambda: run_pinocchio_loop(pin_case, exe, repeats, target_ns)
+
+
+def _pinocchio_rows(case, rows, reference, timed) -> None:
+    """Pinocchio's columns, checked on its first round, and the per-round ratios."""
+    _loop_rows(rows, "pinocchio-cpp", timed["pinocchio-cpp"])
+    for name, r in timed["pinocchio-cpp"][0].items():
         n = case.dof
         first = reference[name].reshape(cases.CHECK, -1)[:, :n * n]
-        rows[name]["ns"]["pinocchio-cpp"] = STAT(r.samples)
         rows[name]["error"]["pinocchio-cpp"] = _check(r.outputs, first)
+        rows[name]["pinocchio_ratio"] = {
+            clock: loop_ratio(timed["jinja-c"], timed["pinocchio-cpp"], name,
+                                     clock).as_dict() for clock in ("cpu", "wall")}
 
 
 def _python_rows(case, rows, repeats, target_ns) -> None:
@@ -245,9 +274,10 @@ def _composed_rows(case: cases.Case, rows: dict, repeats: int, target_ns: float)
              "rk4_step_jacobian_numpy": lambda x, u: rk4.rk4_step_jacobian_numpy(
                  module, x, u, DT)}
     for name in COMPOSED:
-        rows[name] = {"operations": {"jinja-c": ops[name]}, "ns": {}, "error": {}}
-    for name, r in run_c_loop(loop_case, "jinja-c", repeats, target_ns).items():
-        rows[name]["ns"]["jinja-c"] = STAT(r.samples)
+        rows[name] = {"operations": {"jinja-c": ops[name]}, "ns": {}, "cpu_ns": {}, "error": {}}
+    loop = run_c_loop(loop_case, "jinja-c", repeats, target_ns)
+    _loop_rows(rows, "jinja-c", [loop])
+    for name, r in loop.items():
         rows[name]["error"]["jinja-c"] = _check(r.outputs, reference[name])
     for name, fn in calls.items():   # sim.rk4 (the compiled RK4), and its numpy composition
         names = ("q", "qd", "tau") if name.startswith("linearize") else ("x", "u")
@@ -258,10 +288,13 @@ def _composed_rows(case: cases.Case, rows: dict, repeats: int, target_ns: float)
 
 
 def table(robot: str, rows: dict) -> str:
-    """A markdown table of ``rows``: ns per call, operations, ratios to Pinocchio and AD."""
+    """A markdown table of ``rows``: ns per call (wall clock), operations, ratios to
+    Pinocchio (the median of the per-round CPU-time ratios and their min–max, then the
+    same of the wall clock; ns / ns where no rounds were recorded) and to AD."""
     lines = [f"| {robot} | ops ours | ops CasADi AD | C ns | CasADi AD C ns | Pinocchio C++ ns "
-             "| ours/Pin | ours/AD | Python ns | Pinocchio Python ns | ratio |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| ours/Pin (CPU) | ours/AD | Python ns | Pinocchio Python ns | ratio "
+             "| ours/Pin (wall) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def cell(x, fmt="{:.0f}"):
         return "–" if x is None else fmt.format(x)
@@ -273,11 +306,13 @@ def table(robot: str, rows: dict) -> str:
         ns = {b: t for b, t in row["ns"].items() if b not in bad}
         c, ad, pin = ns.get("jinja-c"), ns.get("casadi-ad-c"), ns.get("pinocchio-cpp")
         py, pinpy = ns.get("python-call"), ns.get("pinocchio-python")
+        ratio = row.get("pinocchio_ratio") if pin else None
         lines.append("| " + " | ".join([
             name, cell(ops.get("jinja-c")), cell(ops.get("casadi-ad-c")), cell(c), cell(ad),
-            cell(pin), cell(c / pin if c and pin else None, "{:.2f}"),
+            cell(pin), _pin_ratio(ratio, "cpu", c, pin),
             cell(c / ad if c and ad else None, "{:.2f}"), cell(py), cell(pinpy),
-            cell(py / pinpy if py and pinpy else None, "{:.2f}")]) + " |")
+            cell(py / pinpy if py and pinpy else None, "{:.2f}"),
+            _pin_ratio(ratio, "wall", c, pin)]) + " |")
         lines += [f"mismatch: {name} {b} differs from ours by {e:.1e} (relative; "
                   f"tolerance {TOLERANCE:g}): not timed" for b, e in bad.items()]
     numpy_rows = [f"{name} {row['ns']['numpy-composition']:.0f} ns"
@@ -288,10 +323,19 @@ def table(robot: str, rows: dict) -> str:
     return "\n".join(lines)
 
 
+def _pin_ratio(ratio: dict | None, clock: str, ours: float | None,
+               pin: float | None) -> str:
+    if ratio is not None:
+        return RatioStat(**ratio[clock]).format()
+    return "–" if not (ours and pin) else f"{ours / pin:.2f}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description="Benchmark the derivative functions.")
     parser.add_argument("--robot", default="panda")
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=5, help="repeats per round")
+    parser.add_argument("--rounds", type=int, default=ROUNDS,
+                        help="interleaved rounds of ours and Pinocchio's C++ loop")
     parser.add_argument("--no-pinocchio", action="store_true")
     parser.add_argument("--target-ms", type=float, default=20.0, help="length of a repeat")
     parser.add_argument("--json", type=Path)
@@ -300,11 +344,17 @@ def main() -> None:
     parser.add_argument("--no-composed", action="store_true",
                         help="skip the rows of linearize, rk4_step, rk4_step_jacobian")
     args = parser.parse_args()
+    before = host.host()
+    print(before.line())
     rows = run(args.robot, args.repeats, args.target_ms * 1e6, pinocchio=not args.no_pinocchio,
-               ad=tuple(args.ad), composed=not args.no_composed)
+               ad=tuple(args.ad), composed=not args.no_composed, rounds=args.rounds)
+    after = host.load()
     print(table(args.robot, rows))
+    print(f"load after: {after[0]:.2f} {after[1]:.2f} {after[2]:.2f}")
     if args.json:
-        atomic_write_text(args.json, json.dumps(rows, indent=1, sort_keys=True) + "\n")
+        document = {"host": before.as_dict(), "load_after": list(after), "rounds": args.rounds,
+                    "rows": rows}
+        atomic_write_text(args.json, json.dumps(document, indent=1, sort_keys=True) + "\n")
 
 
 if __name__ == "__main__":

@@ -24,7 +24,8 @@ loops of one law (different initial states) batched in SIMD lanes on one thread
 ``--scalar-loops`` runs (the loops are alike in cost), so a full K = 1024, 1 s run
 costs K·N lane-steps once per batched mode, not K scalar runs. One-thread figures are
 CPU time of the calling thread (``time.thread_time``: on a shared machine, time the
-process spent preempted is not counted), the threaded one wall time.
+process spent preempted is not counted), the threaded one wall time. Both print the
+machine first: CPU model, vector width and load (:func:`sim.bench.host.header`).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ import numpy as np
 from codegen.emit.functions import FUNCTION_NAMES
 from codegen.gains import Gains
 from sim.batch import default_threads
+from sim.bench.host import header
 from sim.simulate import Simulator
 
 #: FNTSM gains for the 7-joint arms (boundary layer: the loops stay smooth).
@@ -213,6 +215,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.out_offset is not None and (args.out_offset % 8 or not 0 <= args.out_offset < 64):
         parser.error(f"--out-offset {args.out_offset}: give a multiple of 8 in [0, 64)")
+    print(header())
     if args.evaluate:
         functions = (GOAL_FUNCTIONS if args.functions == "goals" else
                      tuple(args.functions.split(",")) if args.functions else None)

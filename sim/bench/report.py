@@ -3,7 +3,9 @@
 Speed-ups (the reference's time over this row's, > 1 is faster): ``× numeric`` against
 ``numeric`` python-call; ``× pinocchio`` against ``pinocchio-cpp`` for ``c-loop`` rows and
 against ``pinocchio`` (Python) python-call for the others. Cost ratios (``A / B``, this
-row's time over the reference's, < 1 is cheaper) in the summaries, as the goals are stated.
+row's time over the reference's, < 1 is cheaper) in the summaries, as the goals are stated;
+the summary's ``C loop / pinocchio-cpp`` is the median of the per-pass CPU-time ratios
+with their min–max (:mod:`sim.bench.rounds`) where the passes recorded it.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from rich.table import Table
 
 from sim.atomic import atomic_write_text
 from sim.bench.generation import STAGES
+from sim.bench.rounds import RatioStat
 from sim.bench.runner import Record, Result
 
 COLUMNS = ("function", "ops", "backend", "mode", "batch", "median", "min – max", "× numeric",
@@ -89,16 +92,27 @@ CALL_COLUMNS = ("robot", "function", "python-call", "c-loop", "call overhead", "
                 "c-loop, distinct states", "batch / distinct")
 
 
+def format_loop_ratio(record: Record | None, ns: float | None, reference: float | None) -> str:
+    """A ``c-loop`` row's cost ratio to ``pinocchio-cpp``: the median of its per-pass
+    CPU-time ratios and their min–max, else ``ns / reference``."""
+    if record is not None and record.pinocchio_ratio is not None:
+        return RatioStat(**record.pinocchio_ratio["cpu"]).format()
+    return format_cost(ns, reference)
+
+
 def summary_rows(result: Result) -> list[tuple[str, ...]]:
     """One row per robot and function: the headline medians, cost ratios (ours over
     theirs) and the speed-up over the numeric path."""
     ref = _lookup(result.records)
+    loops = {(r.robot, r.function): r for r in result.records
+             if (r.backend, r.mode, r.batch) == ("jinja-c", "c-loop", 1)}
     out = []
     seen = dict.fromkeys((r.robot, r.function, r.operations) for r in result.records)
     for robot, function, ops in seen:
         t = [ref.get((robot, function, b, m)) for b, m in SUMMARY]
         out.append((robot, function, str(ops or "-"), format_ns(t[0]), format_ns(t[1]),
-                    format_ns(t[2]), format_cost(t[0], t[2]), format_ns(t[3]),
+                    format_ns(t[2]), format_loop_ratio(loops.get((robot, function)), t[0], t[2]),
+                    format_ns(t[3]),
                     format_ns(t[4]), format_cost(t[3], t[4]), format_ns(t[5]),
                     format_ratio(t[5], t[0])))
     return out
@@ -217,7 +231,13 @@ def _seconds(seconds: dict[str, float]) -> list[str]:
 
 
 def machine_note(result: Result) -> str:
-    return f"CPU: {result.cpu}; C compiler: {result.compiler}"
+    """The CPU, its vector width, the load when the run began, the C compiler."""
+    machine = result.host
+    if not machine:
+        return f"CPU: {result.cpu}; C compiler: {result.compiler}"
+    load = " ".join(f"{x:.2f}" for x in machine["load"])
+    return (f"CPU: {machine['cpu']} ({machine['vector_width']}, {machine['cpus']} CPUs); "
+            f"load {load}; C compiler: {result.compiler}")
 
 
 def markdown(result: Result) -> str:
@@ -227,7 +247,9 @@ def markdown(result: Result) -> str:
              "repeats are interleaved: each pass over a robot times every backend once. "
              "`A / B` columns are cost ratios (< 1: A is cheaper); `× numeric` and "
              "`× pinocchio` are speed-ups (`c-loop` rows against `pinocchio-cpp`, the "
-             "others against Pinocchio from Python).", "",
+             "others against Pinocchio from Python). The summary's `C loop / pinocchio-cpp` "
+             "is the median of the per-pass ratios of the threads' CPU times, then their "
+             "min – max.", "",
              "### summary", "", "| " + " | ".join(SUMMARY_COLUMNS) + " |",
              "|---|---|" + "---:|" * (len(SUMMARY_COLUMNS) - 2)]
     lines += ["| " + " | ".join(row) + " |" for row in summary_rows(result)]
@@ -267,11 +289,13 @@ def markdown(result: Result) -> str:
 
 
 def write_json(result: Result, path: Path) -> None:
+    """``{"host": the machine and its load, "compiler", "records": [Record.as_dict()]}``."""
     records = [r.as_dict() for r in result.records]
     for rec in records:
         if rec["max_error"] is not None and not math.isfinite(rec["max_error"]):
             rec["max_error"] = None
-    atomic_write_text(path, json.dumps(records, indent=1) + "\n")
+    document = {"host": result.host, "compiler": result.compiler, "records": records}
+    atomic_write_text(path, json.dumps(document, indent=1) + "\n")
 
 
 def write_markdown(result: Result | None, path: Path, extra: Sequence[str] = ()) -> None:

@@ -24,7 +24,7 @@ import numpy as np
 from codegen.emit.functions import CORIOLIS_MATRIX, GRAVITY, MASS_MATRIX
 from codegen.robot import Robot
 from sim import build
-from sim.bench import native
+from sim.bench import host, native
 from sim.bench.backends import PYTHON_BACKENDS, Unavailable
 from sim.bench.c_loop import LoopResult, run_c_loop
 from sim.bench.cases import (
@@ -37,6 +37,7 @@ from sim.bench.cases import (
     load_case,
     max_error,
 )
+from sim.bench.rounds import pass_ratios
 from sim.bench.timing import Timing, time_batch, time_call
 
 BACKENDS = ("jinja-c", "casadi-c", "casadi-vm", "numpy", "numeric", "lambdify", "pinocchio",
@@ -104,11 +105,17 @@ class Record:
     operations: int | None = None
     calls: int | None = None
     note: str = ""
+    #: Median thread CPU time per state (the C loops), as ``median_ns`` is of the wall clock.
+    cpu_ns: float | None = None
+    #: ``c-loop`` rows: the median and spread of the per-pass ratios to ``pinocchio-cpp``,
+    #: by CPU time and wall clock (``{"cpu": RatioStat.as_dict(), "wall": ...}``).
+    pinocchio_ratio: dict | None = None
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
-        if d["error"] is None:
-            del d["error"]
+        for optional in ("error", "cpu_ns", "pinocchio_ratio"):
+            if d[optional] is None:
+                del d[optional]
         return d
 
 
@@ -119,6 +126,8 @@ class Result:
     notes: list[str] = field(default_factory=list)
     cpu: str = ""
     compiler: str = ""
+    #: The machine (:meth:`sim.bench.host.Host.as_dict`), its load when the run began.
+    host: dict = field(default_factory=dict)
 
 
 def _record(case: Case, fname: str, backend: str, mode: str, batch: int, repeats: int,
@@ -228,8 +237,9 @@ def loop_records(case: Case, backend: str, results: dict[str, LoopResult], opts:
                                      note))
             continue
         timing = Timing(result.samples, result.calls)
-        records.append(_timed(case, fname, backend, "c-loop", batch, err, timing, opts.repeats,
-                              note))
+        records.append(dataclasses.replace(
+            _timed(case, fname, backend, "c-loop", batch, err, timing, opts.repeats, note),
+            cpu_ns=statistics.median(result.cpu_samples)))
     return records
 
 
@@ -285,15 +295,31 @@ def merge_records(rounds: Sequence[Sequence[Record]], note: str = "") -> list[Re
             continue
         first = records[0]
         errors = [r.max_error for r in records if r.max_error is not None]
+        cpu = [r.cpu_ns for r in records if r.cpu_ns is not None]
         merged.append(dataclasses.replace(
             first,
             median_ns=statistics.median(r.median_ns for r in records),
+            cpu_ns=statistics.median(cpu) if cpu else None,
             min_ns=min(r.min_ns for r in records),
             max_ns=max(r.max_ns for r in records),
             repeats=sum(r.repeats for r in records),
             max_error=max(errors) if errors else None,
             note="; ".join(filter(None, [first.note, note]))))
     return merged
+
+
+def with_pinocchio_ratios(records: Sequence[Record], passes: Sequence[Sequence[Record]]
+                          ) -> list[Record]:
+    """``records`` with the statistic of their per-pass ratios to ``pinocchio-cpp``
+    (:func:`sim.bench.rounds.pass_ratios`) on the ``c-loop`` rows at batch 1."""
+    ratios = pass_ratios(passes)
+    out = []
+    for r in records:
+        stat = ratios.get((r.robot, r.function, r.backend)) if (
+            r.mode == "c-loop" and r.batch == 1) else None
+        out.append(r if stat is None else dataclasses.replace(
+            r, pinocchio_ratio={clock: s.as_dict() for clock, s in stat.items()}))
+    return out
 
 
 def merge_rounds(rounds: Sequence[Result]) -> Result:
@@ -320,7 +346,8 @@ def run(opts: Options, progress: Callable[[str, int], None] | None = None) -> Re
 
 def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) -> Result:
     """One round of the benchmark."""
-    result = Result(cpu=native.cpu_name())
+    machine = host.host()
+    result = Result(cpu=machine.cpu, host=machine.as_dict())
     try:
         result.compiler = native.compiler_version(build.compiler_command())
     except build.CompilerUnavailable as exc:
@@ -346,7 +373,7 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) 
         single = dataclasses.replace(opts, repeats=1)
         passes = [robot_pass(case, single, state, progress, f"{k + 1}/{opts.repeats}")
                   for k in range(opts.repeats)]
-        result.records += merge_records(passes)
+        result.records += with_pinocchio_ratios(merge_records(passes), passes)
         result.notes += passivity_notes(result.records, robot)
         if opts.generation:
             if progress:
