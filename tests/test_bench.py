@@ -24,7 +24,12 @@ def test_quick_bench_of_planar2_writes_checked_records(tmp_path):
     result = CliRunner().invoke(main, ["bench", "--quick", "--robot", "planar2", "--json",
                                        str(out), "--markdown", str(md)])
     assert result.exit_code == 0, result.output
-    records = json.loads(out.read_text())
+    document = json.loads(out.read_text())
+    machine = document["host"]
+    assert machine["cpu"] and machine["vector_width"] in ("AVX-512", "AVX2", "NEON", "scalar")
+    assert len(machine["load"]) == 3 and machine["cpus"] >= 1 and document["compiler"]
+    assert f"({machine['vector_width']}, " in result.output      # the header names it too
+    records = document["records"]
     assert isinstance(records, list) and records
     for rec in records:
         assert KEYS <= rec.keys(), rec
@@ -52,6 +57,13 @@ def test_quick_bench_of_planar2_writes_checked_records(tmp_path):
                      ("numpy", "python-batch", 1000), ("numeric", "python-call", 1)]:
         assert expected in modes
     assert not any(r["batch"] == 100000 for r in records)     # --quick: N = 1000 only
+    loops = [r for r in records if r["mode"] == "c-loop" and r["status"] == "ok"]
+    assert loops and all(0 < r["cpu_ns"] for r in loops)       # the thread's CPU time
+    if any(r["backend"] == "pinocchio-cpp" for r in loops):   # its binary was cached
+        for r in loops:
+            if r["backend"] != "pinocchio-cpp":
+                cpu = r["pinocchio_ratio"]["cpu"]
+                assert cpu["rounds"] == 3 and cpu["low"] <= cpu["median"] <= cpu["high"]
     text = md.read_text()
     assert "### planar2" in text and "call overhead" in text
 

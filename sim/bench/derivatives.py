@@ -200,11 +200,13 @@ def _python_rows(case, rows, repeats, target_ns) -> None:
         states = [case.args(f, k) for k in range(cases.POOL)]
         timing = time_call(fn, states, repeats, target_ns / 4)
         rows[name]["ns"]["python-call"] = STAT(timing.samples)
+        rows[name]["cpu_ns"]["python-call"] = STAT(timing.cpu_samples)
         counterpart = function_set.spec(name).pinocchio
         if counterpart is not None:   # pin.<call>(model, data, *state inputs)
             call = functools.partial(getattr(pin, counterpart.python), model, data)
-            rows[name]["ns"]["pinocchio-python"] = STAT(time_call(
-                call, states, repeats, target_ns / 4).samples)
+            timing = time_call(call, states, repeats, target_ns / 4)
+            rows[name]["ns"]["pinocchio-python"] = STAT(timing.samples)
+            rows[name]["cpu_ns"]["pinocchio-python"] = STAT(timing.cpu_samples)
 
 
 def composed_operations(n: int, fd: int, fdd: int) -> dict[str, int]:

@@ -4,8 +4,9 @@ Speed-ups (the reference's time over this row's, > 1 is faster): ``× numeric`` 
 ``numeric`` python-call; ``× pinocchio`` against ``pinocchio-cpp`` for ``c-loop`` rows and
 against ``pinocchio`` (Python) python-call for the others. Cost ratios (``A / B``, this
 row's time over the reference's, < 1 is cheaper) in the summaries, as the goals are stated;
-the summary's ``C loop / pinocchio-cpp`` is the median of the per-pass CPU-time ratios
-with their min–max (:mod:`sim.bench.rounds`) where the passes recorded it.
+the summary's ``C loop / pinocchio-cpp`` and ``Python / pinocchio`` are the median of the
+per-pass CPU-time ratios with their min–max (:mod:`sim.bench.rounds`) where the passes
+recorded it.
 """
 
 from __future__ import annotations
@@ -92,9 +93,10 @@ CALL_COLUMNS = ("robot", "function", "python-call", "c-loop", "call overhead", "
                 "c-loop, distinct states", "batch / distinct")
 
 
-def format_loop_ratio(record: Record | None, ns: float | None, reference: float | None) -> str:
-    """A ``c-loop`` row's cost ratio to ``pinocchio-cpp``: the median of its per-pass
-    CPU-time ratios and their min–max, else ``ns / reference``."""
+def format_pinocchio_ratio(record: Record | None, ns: float | None, reference: float | None
+                           ) -> str:
+    """A row's cost ratio to Pinocchio: the median of its per-pass CPU-time ratios and
+    their min–max, else ``ns / reference``."""
     if record is not None and record.pinocchio_ratio is not None:
         return RatioStat(**record.pinocchio_ratio["cpu"]).format()
     return format_cost(ns, reference)
@@ -104,17 +106,17 @@ def summary_rows(result: Result) -> list[tuple[str, ...]]:
     """One row per robot and function: the headline medians, cost ratios (ours over
     theirs) and the speed-up over the numeric path."""
     ref = _lookup(result.records)
-    loops = {(r.robot, r.function): r for r in result.records
-             if (r.backend, r.mode, r.batch) == ("jinja-c", "c-loop", 1)}
+    ours = {(r.robot, r.function, r.mode): r for r in result.records
+            if r.backend == "jinja-c" and r.batch == 1}
     out = []
     seen = dict.fromkeys((r.robot, r.function, r.operations) for r in result.records)
     for robot, function, ops in seen:
         t = [ref.get((robot, function, b, m)) for b, m in SUMMARY]
+        loop, call = (ours.get((robot, function, m)) for m in ("c-loop", "python-call"))
         out.append((robot, function, str(ops or "-"), format_ns(t[0]), format_ns(t[1]),
-                    format_ns(t[2]), format_loop_ratio(loops.get((robot, function)), t[0], t[2]),
-                    format_ns(t[3]),
-                    format_ns(t[4]), format_cost(t[3], t[4]), format_ns(t[5]),
-                    format_ratio(t[5], t[0])))
+                    format_ns(t[2]), format_pinocchio_ratio(loop, t[0], t[2]),
+                    format_ns(t[3]), format_ns(t[4]), format_pinocchio_ratio(call, t[3], t[4]),
+                    format_ns(t[5]), format_ratio(t[5], t[0])))
     return out
 
 
@@ -248,8 +250,8 @@ def markdown(result: Result) -> str:
              "`A / B` columns are cost ratios (< 1: A is cheaper); `× numeric` and "
              "`× pinocchio` are speed-ups (`c-loop` rows against `pinocchio-cpp`, the "
              "others against Pinocchio from Python). The summary's `C loop / pinocchio-cpp` "
-             "is the median of the per-pass ratios of the threads' CPU times, then their "
-             "min – max.", "",
+             "and `Python / pinocchio` are the median of the per-pass ratios of the "
+             "threads' CPU times, then their min – max.", "",
              "### summary", "", "| " + " | ".join(SUMMARY_COLUMNS) + " |",
              "|---|---|" + "---:|" * (len(SUMMARY_COLUMNS) - 2)]
     lines += ["| " + " | ".join(row) + " |" for row in summary_rows(result)]

@@ -21,6 +21,9 @@ from sim.bench.c_loop import LoopResult
 
 #: The statistic of one round's repeats: the least disturbed one.
 ROUND_STAT = min
+#: The reference of each timing mode of ``kanegen bench``: Pinocchio's C++ loop for the
+#: C loops, Pinocchio's Python binding for the calls from Python.
+REFERENCES = {"c-loop": "pinocchio-cpp", "python-call": "pinocchio"}
 
 
 @dataclass(frozen=True)

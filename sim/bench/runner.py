@@ -37,7 +37,7 @@ from sim.bench.cases import (
     load_case,
     max_error,
 )
-from sim.bench.rounds import pass_ratios
+from sim.bench.rounds import REFERENCES, pass_ratios
 from sim.bench.timing import Timing, time_batch, time_call
 
 BACKENDS = ("jinja-c", "casadi-c", "casadi-vm", "numpy", "numeric", "lambdify", "pinocchio",
@@ -105,10 +105,12 @@ class Record:
     operations: int | None = None
     calls: int | None = None
     note: str = ""
-    #: Median thread CPU time per state (the C loops), as ``median_ns`` is of the wall clock.
+    #: Median thread CPU time per state (``c-loop`` and ``python-call``), as ``median_ns``
+    #: is of the wall clock.
     cpu_ns: float | None = None
-    #: ``c-loop`` rows: the median and spread of the per-pass ratios to ``pinocchio-cpp``,
-    #: by CPU time and wall clock (``{"cpu": RatioStat.as_dict(), "wall": ...}``).
+    #: ``c-loop`` and ``python-call`` rows at batch 1: the median and spread of the
+    #: per-pass ratios to Pinocchio (:data:`sim.bench.rounds.REFERENCES`), by CPU time and
+    #: wall clock (``{"cpu": RatioStat.as_dict(), "wall": ...}``).
     pinocchio_ratio: dict | None = None
 
     def as_dict(self) -> dict:
@@ -213,7 +215,8 @@ def python_records(case: Case, backend_name: str, mode: str, opts: Options) -> l
             records.append(_record(case, fname, backend_name, mode, n, opts.repeats,
                                    median_ns=timing.median, min_ns=timing.min,
                                    max_ns=timing.max, checked=backend.checked, max_error=err,
-                                   calls=timing.calls, note=note))
+                                   calls=timing.calls, note=note,
+                                   cpu_ns=timing.cpu_median if mode == "python-call" else None))
     return records
 
 
@@ -310,13 +313,14 @@ def merge_records(rounds: Sequence[Sequence[Record]], note: str = "") -> list[Re
 
 def with_pinocchio_ratios(records: Sequence[Record], passes: Sequence[Sequence[Record]]
                           ) -> list[Record]:
-    """``records`` with the statistic of their per-pass ratios to ``pinocchio-cpp``
-    (:func:`sim.bench.rounds.pass_ratios`) on the ``c-loop`` rows at batch 1."""
-    ratios = pass_ratios(passes)
+    """``records`` with the statistic of their per-pass ratios to Pinocchio
+    (:func:`sim.bench.rounds.pass_ratios`) on the ``c-loop`` and ``python-call`` rows at
+    batch 1."""
+    ratios = {mode: pass_ratios(passes, reference, mode) for mode, reference in REFERENCES.items()}
     out = []
     for r in records:
-        stat = ratios.get((r.robot, r.function, r.backend)) if (
-            r.mode == "c-loop" and r.batch == 1) else None
+        stat = ratios[r.mode].get((r.robot, r.function, r.backend)) if (
+            r.mode in ratios and r.batch == 1) else None
         out.append(r if stat is None else dataclasses.replace(
             r, pinocchio_ratio={clock: s.as_dict() for clock, s in stat.items()}))
     return out

@@ -2,8 +2,11 @@
 
 ``python-call`` times one state per call, cycling over the pool of states, in a plain
 ``for`` loop with tuple unpacking (the loop costs some 10-20 ns per call, included);
-``python-batch`` times whole-batch calls and divides by the batch size. The garbage
-collector is off while timing.
+``python-batch`` times whole-batch calls and divides by the batch size. Each repeat is
+timed by the wall clock (``perf_counter_ns``) and by the calling thread's CPU time
+(``thread_time_ns``: time another process holds the core is not counted; nor is the work
+of other threads, so a threaded batch is read by the wall clock). The garbage collector is
+off while timing.
 """
 
 from __future__ import annotations
@@ -17,14 +20,20 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Timing:
-    """Nanoseconds per evaluated state over ``len(samples)`` repeats."""
+    """Nanoseconds per evaluated state over ``len(samples)`` repeats: wall clock
+    (``samples``) and the calling thread's CPU time (``cpu_samples``)."""
 
     samples: tuple[float, ...]
     calls: int                  # calls per repeat
+    cpu_samples: tuple[float, ...] = ()
 
     @property
     def median(self) -> float:
         return statistics.median(self.samples)
+
+    @property
+    def cpu_median(self) -> float | None:
+        return statistics.median(self.cpu_samples) if self.cpu_samples else None
 
     @property
     def min(self) -> float:
@@ -79,16 +88,17 @@ def _measure(run: Callable[[], None], per_run: int, repeats: int, target_ns: flo
             run()
         one = max(_elapsed(run), 1.0)
         loops = max(1, int(target_ns / one))
-        samples = []
+        samples, cpu = [], []
         for _ in range(repeats):
-            start = time.perf_counter_ns()
+            cpu_start, start = time.thread_time_ns(), time.perf_counter_ns()
             for _ in range(loops):
                 run()
             samples.append((time.perf_counter_ns() - start) / (loops * per_run))
+            cpu.append((time.thread_time_ns() - cpu_start) / (loops * per_run))
     finally:
         if enabled:
             gc.enable()
-    return Timing(tuple(samples), loops * per_run)
+    return Timing(tuple(samples), loops * per_run, tuple(cpu))
 
 
 def time_call(fn: Callable, states: Sequence[tuple], repeats: int, target_ns: float) -> Timing:
