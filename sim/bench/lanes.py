@@ -4,7 +4,8 @@
 function of a package on N distinct random states three ways, in one process and
 interleaved: the scalar build (``simd=False``, one thread), the SIMD build on one thread
 (CPU time of the calling thread) and on every CPU (wall time), and prints ns per state,
-the ratios to the scalar build and the SIMD evaluations per second per core. Each call
+the ratios to the scalar build (the median of the rounds' ratios, with their min–max)
+and the SIMD evaluations per second per core. Each call
 writes its N outputs (one ``out=``), the scalar build's too: the issue's comparison.
 On a quiet machine, the two-core goals in wall time (scalar build on one thread,
 SIMD on one and on two threads, all wall clock):
@@ -31,6 +32,7 @@ machine first: CPU model, vector width and load (:func:`sim.bench.host.header`).
 from __future__ import annotations
 
 import argparse
+import functools
 import time
 from dataclasses import dataclass
 
@@ -40,6 +42,7 @@ from codegen.emit.functions import FUNCTION_NAMES
 from codegen.gains import Gains
 from sim.batch import default_threads
 from sim.bench.host import header
+from sim.bench.rounds import per_round_ratios, ratio_stat
 from sim.simulate import Simulator
 
 #: FNTSM gains for the 7-joint arms (boundary layer: the loops stay smooth).
@@ -121,6 +124,11 @@ def line_offset_empty(shape: tuple[int, ...], offset: int | None) -> np.ndarray:
     return buffer[start:start + size].reshape(shape)
 
 
+def _round_ratio(times: dict[str, list[float]], name: str, to: str = "scalar") -> str:
+    """The median of the rounds' ratios ``name`` / ``to``, with their min–max."""
+    return ratio_stat(per_round_ratios(times[name], times[to])).format()
+
+
 def evaluation(robot: str = "panda", states: int = 100_000, repeats: int = 5,
                seed: int = 1, functions: tuple[str, ...] | None = None,
                threads: int | None = None, wall: bool = False,
@@ -134,7 +142,8 @@ def evaluation(robot: str = "panda", states: int = 100_000, repeats: int = 5,
     by CPU time. ``against``: the folder of another build of the package, timed on one
     thread like the SIMD build (its ns per state and its ratio to this one, B/A);
     ``out_offset``: ``out``'s bytes past a 64-byte line (:func:`line_offset_empty`).
-    Figures are the best of ``repeats`` interleaved rounds.
+    ns per state are the best of ``repeats`` interleaved rounds; ratios the median of
+    the rounds' ratios with their min–max (:mod:`sim.bench.rounds`).
     """
     import importlib
     from pathlib import Path
@@ -161,8 +170,7 @@ def evaluation(robot: str = "panda", states: int = 100_000, repeats: int = 5,
             continue
         outs = tuple(line_offset_empty((states, *o.shape), out_offset) for o in f.outputs)
         out = outs[0] if len(outs) == 1 else outs
-        best = {"scalar": np.inf, "simd": np.inf, "threads": np.inf, "cpu": np.inf,
-                "against": np.inf}
+        times: dict[str, list[float]] = {"cpu": []}
         modes = [("scalar", getattr(scalar, f.name), {"threads": 1}, one_clock),
                  ("simd", getattr(simd, f.name), {"threads": 1}, one_clock),
                  ("threads", getattr(simd, f.name), {"threads": threads}, None)]
@@ -172,16 +180,18 @@ def evaluation(robot: str = "panda", states: int = 100_000, repeats: int = 5,
             for name, fn, kw, clock in modes:
                 start, cpu = (clock or time.perf_counter)(), time.process_time()
                 fn(*args, out=out, **kw)
-                best[name] = min(best[name], ((clock or time.perf_counter)() - start)
-                                 / states * 1e9)
+                times.setdefault(name, []).append(((clock or time.perf_counter)() - start)
+                                                  / states * 1e9)
                 if clock is None:   # CPU time of all threads: the split's overhead
-                    best["cpu"] = min(best["cpu"], (time.process_time() - cpu) / states * 1e9)
+                    times["cpu"].append((time.process_time() - cpu) / states * 1e9)
+        best = {name: min(values) for name, values in times.items()}
+        ratio = functools.partial(_round_ratio, times)
         lines.append(f"{f.name:18s} scalar {best['scalar']:7.1f}  simd {best['simd']:7.1f} "
-                     f"({best['simd'] / best['scalar']:.2f})  threads {best['threads']:7.1f} "
-                     f"({best['threads'] / best['scalar']:.2f}, CPU {best['cpu']:.1f})  "
+                     f"({ratio('simd')})  threads {best['threads']:7.1f} "
+                     f"({ratio('threads')}, CPU {best['cpu']:.1f})  "
                      f"{1e3 / best['simd']:.2f} M states/s/core"
-                     + (f"  against {best['against']:7.1f} ({best['against'] / best['scalar']:.2f}"
-                        f", this / against {best['simd'] / best['against']:.3f})"
+                     + (f"  against {best['against']:7.1f} ({ratio('against')}"
+                        f", this / against {ratio('simd', 'against')})"
                         if other is not None else ""))
     return lines
 
