@@ -156,3 +156,24 @@ def test_the_derivative_table_shows_the_cpu_and_wall_ratios_of_the_rounds():
     text = derivatives.table("arm", {"inverse_dynamics_derivatives": row})
     cells = [c.strip() for c in text.splitlines()[2].split("|")[1:-1]]
     assert cells[6] == "0.50 (0.40–0.60)" and cells[-1] == "0.90 (0.30–1.20)"
+
+
+def test_the_derivative_bench_prints_and_stores_the_machine(monkeypatch, tmp_path, capsys):
+    import json
+
+    from sim.bench import derivatives
+
+    row = {"operations": {"jinja-c": 10}, "ns": {"jinja-c": 100.0}, "cpu_ns": {"jinja-c": 90.0},
+           "error": {}}
+    seen = {}
+    monkeypatch.setattr(derivatives, "run", lambda robot, *a, **kw: seen.update(kw) or {
+        "inverse_dynamics_derivatives": row})
+    out = tmp_path / "d.json"
+    derivatives.main(["--robot", "arm", "--rounds", "3", "--json", str(out)])
+    document = json.loads(out.read_text())
+    assert seen["rounds"] == 3 and document["rounds"] == 3
+    assert document["rows"]["inverse_dynamics_derivatives"] == row
+    machine = document["host"]
+    assert machine["vector_width"] == host.vector_width() and len(machine["load"]) == 3
+    assert capsys.readouterr().out.startswith(f"CPU: {machine['cpu']} "
+                                              f"({machine['vector_width']}, ")

@@ -151,8 +151,9 @@ def run(robot: str, repeats: int = 5, target_ns: float = 2e7, pinocchio: bool = 
         ad_package = casadi_ad_folder(case, Path(tmp), ad)
         ad_case = dataclasses.replace(case, package=ad_package, functions={
             n: f for n, f in case.functions.items() if n in ad})
-        for name, r in run_c_loop(ad_case, "casadi-c", repeats, target_ns).items():
-            rows[name]["ns"]["casadi-ad-c"] = STAT(r.samples)
+        ad_loop = run_c_loop(ad_case, "casadi-c", repeats, target_ns)
+        _loop_rows(rows, "casadi-ad-c", [ad_loop])
+        for name, r in ad_loop.items():
             rows[name]["operations"]["casadi-ad-c"] = ad_package.operations[name]
             rows[name]["error"]["casadi-ad-c"] = _check(r.outputs, reference[name])
     _python_rows(case, rows, repeats, target_ns)
@@ -332,7 +333,7 @@ def _pin_ratio(ratio: dict | None, clock: str, ours: float | None,
     return "–" if not (ours and pin) else f"{ours / pin:.2f}"
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Benchmark the derivative functions.")
     parser.add_argument("--robot", default="panda")
     parser.add_argument("--repeats", type=int, default=5, help="repeats per round")
@@ -345,7 +346,7 @@ def main() -> None:
                         help="functions whose CasADi AD is timed (default: all)")
     parser.add_argument("--no-composed", action="store_true",
                         help="skip the rows of linearize, rk4_step, rk4_step_jacobian")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     before = host.host()
     print(before.line())
     rows = run(args.robot, args.repeats, args.target_ms * 1e6, pinocchio=not args.no_pinocchio,
