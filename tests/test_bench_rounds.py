@@ -177,3 +177,17 @@ def test_the_derivative_bench_prints_and_stores_the_machine(monkeypatch, tmp_pat
     assert machine["vector_width"] == host.vector_width() and len(machine["load"]) == 3
     assert capsys.readouterr().out.startswith(f"CPU: {machine['cpu']} "
                                               f"({machine['vector_width']}, ")
+
+
+def test_whole_benchmark_rounds_pool_their_passes_for_the_ratio():
+    from sim.bench.runner import Result, merge_records, merge_rounds, with_pinocchio_ratios
+
+    def round_of(cpus):
+        passes = [[_record("jinja-c", 50.0, c), _record("pinocchio-cpp", 100.0, 100.0)]
+                  for c in cpus]
+        return Result(with_pinocchio_ratios(merge_records(passes), passes), passes=passes)
+
+    merged = merge_rounds([round_of([10.0, 20.0]), round_of([30.0, 40.0, 50.0])])
+    ours = next(r for r in merged.records if r.backend == "jinja-c")
+    assert ours.pinocchio_ratio["cpu"]["rounds"] == 5
+    assert ours.pinocchio_ratio["cpu"]["median"] == 0.3

@@ -130,6 +130,8 @@ class Result:
     compiler: str = ""
     #: The machine (:meth:`sim.bench.host.Host.as_dict`), its load when the run began.
     host: dict = field(default_factory=dict)
+    #: The interleaved passes the records were merged from (the ratios' rounds).
+    passes: list[list[Record]] = field(default_factory=list)
 
 
 def _record(case: Case, fname: str, backend: str, mode: str, batch: int, repeats: int,
@@ -330,11 +332,13 @@ def merge_rounds(rounds: Sequence[Result]) -> Result:
     """One result from several whole-benchmark rounds (:func:`merge_records`).
 
     Rounds run minutes apart, so a slow phase of a shared machine shifts one round's
-    medians, not the merged one (with three or more rounds).
+    medians, not the merged one (with three or more rounds). The ratios to Pinocchio are
+    those of every round's passes together.
     """
     note = f"median of {len(rounds)} rounds" if len(rounds) > 1 else ""
-    return dataclasses.replace(rounds[0], records=merge_records(
-        [r.records for r in rounds], note))
+    passes = [p for r in rounds for p in r.passes]
+    return dataclasses.replace(rounds[0], passes=passes, records=with_pinocchio_ratios(
+        merge_records([r.records for r in rounds], note), passes))
 
 
 def run(opts: Options, progress: Callable[[str, int], None] | None = None) -> Result:
@@ -378,6 +382,7 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None) 
         passes = [robot_pass(case, single, state, progress, f"{k + 1}/{opts.repeats}")
                   for k in range(opts.repeats)]
         result.records += with_pinocchio_ratios(merge_records(passes), passes)
+        result.passes += passes
         result.notes += passivity_notes(result.records, robot)
         if opts.generation:
             if progress:
