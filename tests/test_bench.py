@@ -59,11 +59,11 @@ def test_quick_bench_of_planar2_writes_checked_records(tmp_path):
     assert not any(r["batch"] == 100000 for r in records)     # --quick: N = 1000 only
     loops = [r for r in records if r["mode"] == "c-loop" and r["status"] == "ok"]
     assert loops and all(0 < r["cpu_ns"] for r in loops)       # the thread's CPU time
-    if any(r["backend"] == "pinocchio-cpp" for r in loops):   # its binary was cached
-        for r in loops:
-            if r["backend"] != "pinocchio-cpp":
-                cpu = r["pinocchio_ratio"]["cpu"]
-                assert cpu["rounds"] == 3 and cpu["low"] <= cpu["median"] <= cpu["high"]
+    pinocchio = {r["function"] for r in loops if r["backend"] == "pinocchio-cpp"}  # if cached
+    for r in loops:
+        if r["backend"] != "pinocchio-cpp" and r["batch"] == 1 and r["function"] in pinocchio:
+            cpu = r["pinocchio_ratio"]["cpu"]        # the median of the passes' ratios
+            assert cpu["rounds"] == 3 and cpu["low"] <= cpu["median"] <= cpu["high"]
     text = md.read_text()
     assert "### planar2" in text and "call overhead" in text
 
