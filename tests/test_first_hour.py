@@ -54,7 +54,7 @@ def test_bench_on_a_file_named_like_a_shipped_robot_benchmarks_the_file(tmp_path
                   "--backend", "numeric", "--json", str(out)], tmp_path)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "Traceback" not in result.stdout + result.stderr
-    records = json.loads(out.read_text())
+    records = json.loads(out.read_text())["records"]
     assert {r["backend"] for r in records} == {"numpy", "lambdify", "casadi-vm", "numeric"}
     for r in records:
         assert r["status"] == "ok", r

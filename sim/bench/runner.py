@@ -22,7 +22,7 @@ import numpy as np
 from codegen.emit.functions import CORIOLIS_MATRIX, GRAVITY, MASS_MATRIX
 from codegen.robot import Robot
 from sim import toolchain
-from sim.bench import native
+from sim.bench import host, native
 from sim.bench.backends import PYTHON_BACKENDS, Unavailable
 from sim.bench.c_loop import LoopResult, run_c_loop
 from sim.bench.cases import (
@@ -35,6 +35,7 @@ from sim.bench.cases import (
     max_error,
 )
 from sim.bench.description_package import generate_package
+from sim.bench.rounds import REFERENCES, pass_ratios
 from sim.bench.timing import Timing, time_batch, time_call
 
 BACKENDS = ("jinja-c", "casadi-c", "casadi-vm", "numpy", "numeric", "lambdify", "pinocchio",
@@ -102,11 +103,19 @@ class Record:
     operations: int | None = None
     calls: int | None = None
     note: str = ""
+    #: Median thread CPU time per state (``c-loop`` and ``python-call``), as ``median_ns``
+    #: is of the wall clock.
+    cpu_ns: float | None = None
+    #: ``c-loop`` and ``python-call`` rows at batch 1: the median and spread of the
+    #: per-pass ratios to Pinocchio (:data:`sim.bench.rounds.REFERENCES`), by CPU time and
+    #: wall clock (``{"cpu": RatioStat.as_dict(), "wall": ...}``).
+    pinocchio_ratio: dict | None = None
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
-        if d["error"] is None:
-            del d["error"]
+        for optional in ("error", "cpu_ns", "pinocchio_ratio"):
+            if d[optional] is None:
+                del d[optional]
         return d
 
 
@@ -117,6 +126,10 @@ class Result:
     notes: list[str] = field(default_factory=list)
     cpu: str = ""
     compiler: str = ""
+    #: The machine (:meth:`sim.bench.host.Host.as_dict`), its load when the run began.
+    host: dict = field(default_factory=dict)
+    #: The interleaved passes the records were merged from (the ratios' rounds).
+    passes: list[list[Record]] = field(default_factory=list)
 
 
 def _record(case: Case, fname: str, backend: str, mode: str, batch: int, repeats: int,
@@ -202,7 +215,8 @@ def python_records(case: Case, backend_name: str, mode: str, opts: Options) -> l
             records.append(_record(case, fname, backend_name, mode, n, opts.repeats,
                                    median_ns=timing.median, min_ns=timing.min,
                                    max_ns=timing.max, checked=backend.checked, max_error=err,
-                                   calls=timing.calls, note=note))
+                                   calls=timing.calls, note=note,
+                                   cpu_ns=timing.cpu_median if mode == "python-call" else None))
     return records
 
 
@@ -226,8 +240,9 @@ def loop_records(case: Case, backend: str, results: dict[str, LoopResult], opts:
                                      note))
             continue
         timing = Timing(result.samples, result.calls)
-        records.append(_timed(case, fname, backend, "c-loop", batch, err, timing, opts.repeats,
-                              note))
+        records.append(dataclasses.replace(
+            _timed(case, fname, backend, "c-loop", batch, err, timing, opts.repeats, note),
+            cpu_ns=statistics.median(result.cpu_samples)))
     return records
 
 
@@ -283,9 +298,11 @@ def merge_records(rounds: Sequence[Sequence[Record]], note: str = "") -> list[Re
             continue
         first = records[0]
         errors = [r.max_error for r in records if r.max_error is not None]
+        cpu = [r.cpu_ns for r in records if r.cpu_ns is not None]
         merged.append(dataclasses.replace(
             first,
             median_ns=statistics.median(r.median_ns for r in records),
+            cpu_ns=statistics.median(cpu) if cpu else None,
             min_ns=min(r.min_ns for r in records),
             max_ns=max(r.max_ns for r in records),
             repeats=sum(r.repeats for r in records),
@@ -294,15 +311,32 @@ def merge_records(rounds: Sequence[Sequence[Record]], note: str = "") -> list[Re
     return merged
 
 
+def with_pinocchio_ratios(records: Sequence[Record], passes: Sequence[Sequence[Record]]
+                          ) -> list[Record]:
+    """``records`` with the statistic of their per-pass ratios to Pinocchio
+    (:func:`sim.bench.rounds.pass_ratios`) on the ``c-loop`` and ``python-call`` rows at
+    batch 1."""
+    ratios = {mode: pass_ratios(passes, reference, mode) for mode, reference in REFERENCES.items()}
+    out = []
+    for r in records:
+        stat = ratios[r.mode].get((r.robot, r.function, r.backend)) if (
+            r.mode in ratios and r.batch == 1) else None
+        out.append(r if stat is None else dataclasses.replace(
+            r, pinocchio_ratio={clock: s.as_dict() for clock, s in stat.items()}))
+    return out
+
+
 def merge_rounds(rounds: Sequence[Result]) -> Result:
     """One result from several whole-benchmark rounds (:func:`merge_records`).
 
     Rounds run minutes apart, so a slow phase of a shared machine shifts one round's
-    medians, not the merged one (with three or more rounds).
+    medians, not the merged one (with three or more rounds). The ratios to Pinocchio are
+    those of every round's passes together.
     """
     note = f"median of {len(rounds)} rounds" if len(rounds) > 1 else ""
-    return dataclasses.replace(rounds[0], records=merge_records(
-        [r.records for r in rounds], note))
+    passes = [p for r in rounds for p in r.passes]
+    return dataclasses.replace(rounds[0], passes=passes, records=with_pinocchio_ratios(
+        merge_records([r.records for r in rounds], note), passes))
 
 
 def run(opts: Options, progress: Callable[[str, int], None] | None = None,
@@ -321,7 +355,8 @@ def run(opts: Options, progress: Callable[[str, int], None] | None = None,
 def run_once(opts: Options, progress: Callable[[str, int], None] | None = None,
              on_robot: Callable[[Result], None] | None = None) -> Result:
     """One round of the benchmark; ``on_robot(result)`` after each robot."""
-    result = Result(cpu=native.cpu_name())
+    machine = host.host()
+    result = Result(cpu=machine.cpu, host=machine.as_dict())
     try:
         result.compiler = native.compiler_version(toolchain.compiler_command())
     except toolchain.CompilerUnavailable as exc:
@@ -341,7 +376,8 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None,
         single = dataclasses.replace(opts, repeats=1)
         passes = [robot_pass(case, single, state, progress, f"{k + 1}/{opts.repeats}")
                   for k in range(opts.repeats)]
-        result.records += merge_records(passes)
+        result.records += with_pinocchio_ratios(merge_records(passes), passes)
+        result.passes += passes
         result.notes += passivity_notes(result.records, robot)
         if opts.generation:
             if progress:
