@@ -126,13 +126,32 @@ class GeneratedPackage:
             if name not in views:
                 raise AttributeError(f"{self.manifest.robot}: no backend view {name!r}; "
                                      f"known: {', '.join(views)}")
-            self._cache[name] = self._load(views[name][1])
+            backend, view = views[name]
+            missing = self._missing(view)
+            if missing:
+                raise AttributeError(
+                    f"{self.manifest.robot}: this package has no {backend.name} files "
+                    f"({missing} is missing); generate them with `kanegen generate "
+                    f"{self.manifest.robot} --backend {backend.name}`")
+            self._cache[name] = self._load(view)
         return self._cache[name]
 
     def __getattr__(self, name: str) -> Any:
         if name.startswith("_"):
             raise AttributeError(name)
         return self.view(name)
+
+    def _missing(self, view: View) -> str | None:
+        """The first file of ``view`` not in the folder (a backend not generated)."""
+        if isinstance(view, CompiledExtension):
+            files = view.sources
+        elif isinstance(view, PythonModule):
+            files = (f"{view.module}.py",)
+        else:
+            robot = self.manifest.robot
+            files = tuple(view.pattern.format(robot=robot, name=name)
+                          for name in self.function_names)
+        return next((f for f in files if not (self.folder / f).is_file()), None)
 
     def _load(self, view: View) -> Any:
         if isinstance(view, CompiledExtension):

@@ -17,10 +17,11 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+from generation import import_generated
 
 from codegen import escape, names
 from codegen.cli import main
-from codegen.emit import backends
+from codegen.emit import backends, generate
 from codegen.emit.backends.protocol import CompiledExtension, FunctionFiles, PythonModule
 from codegen.emit.emission import Emission
 from codegen.emit.pipeline import package_manifest, programs_of
@@ -201,6 +202,18 @@ def test_generate_backend_flags(tmp_path, flags, casadi_files):
     assert (folder / "planar2_mass_matrix.casadi").is_file() is casadi_files
     assert (folder / "planar2_casadi.c").is_file() is casadi_files
     assert (folder / "planar2.c").is_file() and (folder / "planar2_numpy.py").is_file()
+
+
+def test_a_view_of_a_backend_not_generated_names_the_flag(tmp_path):
+    """A package written without CasADi: its CasADi views say how to generate them (not
+    CasADi's "could not open" error)."""
+    generate(load_robot("planar2"), tmp_path, backends=("numpy",))
+    package = import_generated(tmp_path, "planar2").PACKAGE
+    for view in ("casadi_functions", "casadi_c"):
+        with pytest.raises(AttributeError, match=r"no casadi files \(planar2_.* is missing\); "
+                           r"generate them with `kanegen generate planar2 --backend casadi`"):
+            getattr(package, view)
+    assert package.numpy.mass_matrix([0.1, 0.2]).shape == (2, 2)
 
 
 def test_an_unknown_backend_is_a_usage_error(tmp_path):
