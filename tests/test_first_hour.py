@@ -198,7 +198,7 @@ def test_casadi_functions_return_matrices_not_their_transpose():
     columns."""
     import generated.planar2 as pkg
 
-    functions = pkg.PACKAGE.casadi_functions()
+    functions = pkg.PACKAGE.casadi_functions
     p = list(pkg.PACKAGE.manifest.param_defaults)
     q, qd = np.array([0.3, -1.1]), np.array([0.7, 0.2])
     coriolis = functions["coriolis_matrix"](q, qd, p)
@@ -216,7 +216,7 @@ def test_casadi_functions_return_matrices_not_their_transpose():
 def test_casadi_derivative_blocks_are_n_by_n_matrices():
     import generated.panda as pkg
 
-    fd = pkg.PACKAGE.casadi_functions()["forward_dynamics_derivatives"]
+    fd = pkg.PACKAGE.casadi_functions["forward_dynamics_derivatives"]
     rng = np.random.default_rng(35)
     q, qd, tau = rng.uniform(-1, 1, (3, 7))
     p = list(pkg.PACKAGE.manifest.param_defaults)

@@ -42,6 +42,9 @@ ALLOWED = {
     # An A/B experiment's choice of the two functions its C harness times (tanh friction
     # in τ and q̈), not a table of the function set.
     ("sim/bench/ab_tanh.py", "FUNCTIONS"),
+    # The runtime's hint for a package generated without derivatives names them (stdlib
+    # only: the runtime cannot import the specs); checked against the specs below.
+    ("sim/package_hints.py", "DERIVATIVE_FUNCTIONS"),
 }
 
 
@@ -87,6 +90,15 @@ def test_no_function_table_outside_the_specs():
                 if (rel, target) not in ALLOWED:
                     offenders.append(f"{rel}:{line} {target or '(inline)'} {names}")
     assert offenders == [], "derive these from codegen.emit.function_set.SPECS"
+
+
+def test_the_runtimes_derivative_names_are_the_derivative_family():
+    from codegen.emit import function_set
+    from sim.package_hints import DERIVATIVE_FUNCTIONS
+
+    opt_in = [s.name for fam in function_set.FAMILIES if fam.opt_in == "derivatives"
+              for s in fam.specs]
+    assert list(DERIVATIVE_FUNCTIONS) == opt_in
 
 
 def test_the_check_finds_a_table(tmp_path):
