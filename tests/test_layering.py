@@ -33,10 +33,16 @@ REPO = Path(__file__).resolve().parents[1]
 #: and each backend's descriptor (its ``__init__``, not its generator part). Besides, each
 #: package carries the plain runtime files of ``templates/runtime/``
 #: (:data:`codegen.templating.RUNTIME`).
-RUNTIME = ("sim.loader", "sim.toolchain", "sim.toolchain.*", "sim.atomic", "codegen.manifest",
-           "codegen.paths", "codegen.emit.backends", "codegen.emit.backends.*")
-#: Tools that run on the runtime alone, with the numeric gains (numpy) besides.
-LIGHT_TOOLS = {"sim.simulate": ("codegen.gains", "sim.batch", "sim.trajectory")}
+RUNTIME = ("sim.loader", "sim.package_hints", "sim.toolchain", "sim.toolchain.*", "sim.atomic",
+           "codegen.manifest", "codegen.paths", "codegen.emit.backends",
+           "codegen.emit.backends.*")
+#: Runtime modules that only a call loads, not the package's import (the cache pruning's
+#: option check); the same rules as :data:`RUNTIME`.
+ON_CALL = ("sim.limits",)
+#: Tools that run on the runtime alone, with the numeric gains (numpy) besides; the
+#: runtime may call them (a package's RK4 attributes are sim.rk4's).
+LIGHT_TOOLS = {"sim.simulate": ("codegen.gains", "sim.batch", "sim.trajectory"),
+               "sim.rk4": ()}
 #: Heavy generator-side dependencies the runtime must not load.
 FORBIDDEN = ("sympy", "jinja2", "casadi")
 #: The package whose import is the runtime's, and its parents.
@@ -85,7 +91,8 @@ def loaded_after(statement: str) -> list[str]:
 def test_a_generated_package_loads_exactly_the_runtime():
     loaded = loaded_after(f"import {PACKAGE}")
     assert sorted({m.split(".")[0] for m in loaded} & set(FORBIDDEN)) == []
-    outside = sorted(m for m in project_modules(loaded) if not within(m, (*RUNTIME, PACKAGE)))
+    outside = sorted(m for m in project_modules(loaded)
+                     if not within(m, (*RUNTIME, *ON_CALL, PACKAGE)))
     assert outside == [], f"importing {PACKAGE} loads {outside}, outside the runtime"
     assert [r for r in RUNTIME if not any(matches(m, r) for m in loaded)] == [], \
         "a runtime module it does not load"
@@ -94,10 +101,11 @@ def test_a_generated_package_loads_exactly_the_runtime():
 def test_runtime_sources_import_no_symbolic_stack_and_no_generator_module():
     """Any branch: a lazy import of the generator by the runtime would show here."""
     found = modules("codegen") | modules("sim")
-    sources = {name: path for name, path in found.items() if within(name, RUNTIME)}
+    runtime = (*RUNTIME, *ON_CALL)
+    sources = {name: path for name, path in found.items() if within(name, runtime)}
     assert {"sim.loader", "codegen.emit.backends.c"} <= set(sources)
     offenders = {name: sorted(n for n in imported_names(path) if n.split(".")[0] in FORBIDDEN
-                              or (n in found and not within(n, RUNTIME)))
+                              or (n in found and not within(n, (*runtime, *LIGHT_TOOLS))))
                  for name, path in sources.items()}
     assert {k: v for k, v in offenders.items() if v} == {}
 
@@ -114,13 +122,13 @@ def modules(package: str) -> dict[str, Path]:
 def runtime_modules() -> list[str]:
     """The modules of the checkout that :data:`RUNTIME` names (no parent packages)."""
     return sorted(name for name in modules("codegen") | modules("sim")
-                  if any(matches(name, p) for p in RUNTIME))
+                  if any(matches(name, p) for p in (*RUNTIME, *ON_CALL)))
 
 
 @pytest.mark.parametrize("module", [*runtime_modules(), *LIGHT_TOOLS])
 def test_runtime_and_light_tools_load_no_symbolic_stack_and_no_generator_module(module):
     loaded = loaded_after(f"import {module}")
-    allowed = (*RUNTIME, module, *LIGHT_TOOLS.get(module, ()))
+    allowed = (*RUNTIME, *ON_CALL, module, *LIGHT_TOOLS.get(module, ()))
     offenders = sorted({m.split(".")[0] for m in loaded if m.split(".")[0] in FORBIDDEN}
                        | {m for m in project_modules(loaded) if not within(m, allowed)})
     assert offenders == [], f"importing {module} loads {offenders}"
