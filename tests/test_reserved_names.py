@@ -65,7 +65,7 @@ def test_the_call_keywords_are_the_runtimes():
 
     numpy_keywords = set(inspect.signature(planar2_numpy.mass_matrix).parameters)
     assert {"p", "out"} <= numpy_keywords
-    extension = Path(__file__).resolve().parents[1] / "templates" / "c" / "kg_extension.h"
+    extension = Path(__file__).resolve().parents[1] / "templates" / "runtime" / "kg_extension.h"
     assert 'kg_is_name(s, len, "threads")' in extension.read_text()
     step = inspect.signature(sim.rk4.rk4_step).parameters
     assert "package" in step and any(p.kind is p.VAR_KEYWORD and p.name == "params"

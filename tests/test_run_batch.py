@@ -92,8 +92,10 @@ def test_one_diverging_loop_is_reported_alone(sim, rng):
     assert np.isnan(result.q_final[2]).all() and np.isnan(result.q[2, -1]).all()
     partial, before = result.trajectory(2), info.value.trajectory.q[::2]
     assert partial.q.shape == before.shape and np.isfinite(partial.q).all()
-    # the loop grows by orders of magnitude per step: rounding differences grow with it
-    np.testing.assert_allclose(partial.q[:3], before[:3], rtol=1e-12, atol=1e-12)
+    # The loop grows by orders of magnitude per step, and rounding differences between
+    # the lanes' and the scalar code's contractions (FMA) grow with it: by the third
+    # recorded step 1.5e-10 relative on AVX2 (4 lanes), within 1e-12 on AVX-512.
+    np.testing.assert_allclose(partial.q[:3], before[:3], rtol=1e-9, atol=1e-12)
     for k in (0, 1, 3):
         want = scalar_run(sim, inputs, k)
         np.testing.assert_allclose(result.q[k], want.q[::2], rtol=1e-12, atol=1e-12)
