@@ -37,8 +37,10 @@ def diff_folders(expected: dict[str, bytes], actual: dict[str, bytes]) -> str:
 
 
 def import_generated(root: Path, name: str):
-    """Import ``root/name`` as a top-level package (fresh, not cached)."""
-    sys.modules.pop(name, None)
+    """Import ``root/name`` as a top-level package (fresh, not cached: its submodules,
+    e.g. ``name.name_numpy`` of another folder's package of that name, too)."""
+    for key in [k for k in sys.modules if k == name or k.startswith(f"{name}.")]:
+        del sys.modules[key]
     sys.path.insert(0, str(root))
     try:
         return importlib.import_module(name)
