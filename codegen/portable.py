@@ -12,7 +12,7 @@ C library's, which may round differently on another implementation. Here:
 - sin, cos and atan2 are mpmath's (pure Python integer arithmetic) at 113 bits,
   rounded to the nearest double.
 
-So generated code is byte-identical on every CPU and BLAS (tests/test_portable.py
+So generated code is byte-identical on every CPU and BLAS (tests/test_generation.py
 regenerates under different numpy and OpenBLAS dispatch settings).
 """
 
@@ -75,6 +75,10 @@ def sin(x: float) -> float:
     return _rounded(mpmath.sin, x)
 
 
+def tanh(x: float) -> float:
+    return _rounded(mpmath.tanh, x)
+
+
 def atan2(y: float, x: float) -> float:
     return _rounded(mpmath.atan2, y, x)
 
@@ -110,6 +114,3 @@ def least_squares(a, b) -> np.ndarray:
                   for j in range(b.shape[1])]
     return out
 
-
-def tanh(x: float) -> float:
-    return _rounded(mpmath.tanh, x)
