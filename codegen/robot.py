@@ -1,4 +1,4 @@
-"""Serial-robot description in product-of-exponentials (POE) form.
+"""Robot description (a serial chain or a kinematic tree) in product-of-exponentials form.
 
 Conventions (Murray, Li & Sastry; Lynch & Park; the paper's eqs. 1-7):
 
@@ -9,7 +9,12 @@ Conventions (Murray, Li & Sastry; Lynch & Park; the paper's eqs. 1-7):
 - Each joint moves one link. A link's frame sits at its centre of mass (COM); its
   pose at home is g_sl(0) = (R, c). Its inertia I is about the COM, in that frame,
   so its spatial inertia in [ω; v] order is 𝓜 = diag(I, m·1₃).
-- Forward kinematics: g_sl_i(q) = e^{ξ̂₁q₁} ⋯ e^{ξ̂ᵢqᵢ} g_sl_i(0).
+- Forward kinematics: g_sl_i(q) = Π_{j ∈ κ(i)} e^{ξ̂ⱼqⱼ} g_sl_i(0), the product over the
+  joints κ(i) that support link i (its path to the base), base first; for a serial
+  chain κ(i) = {1, …, i}.
+- Trees: joints in depth-first order from the base (Pinocchio's URDF order), with a
+  parent array λ: λ(i) < i is the joint whose link joint i is mounted on, −1 for the
+  base (:attr:`Robot.parent_array`). A serial chain has λ(i) = i − 1.
 - Joint friction and motor armature (:class:`JointFriction`, ``Joint.armature``) make
   the dynamics M(q) q̈ + C(q, q̇) q̇ + G(q) + τ_f(q̇) = τ, with the armature on M's
   diagonal; see :mod:`codegen.joint_terms`.
@@ -156,10 +161,14 @@ class Frame:
 
 @dataclass(frozen=True)
 class Robot:
-    """A serial chain: joints from base to tip, gravity, parameters, optional tool frame.
+    """A kinematic tree (a serial chain by default): joints, gravity, parameters, tool frame.
 
     Attributes
     ----------
+    parents
+        λ(i) per joint: the index of the joint whose link joint i is mounted on, −1 for
+        the base, λ(i) < i (depth-first order). Empty: a serial chain, λ(i) = i − 1
+        (:attr:`parent_array` gives λ either way).
     gravity
         Gravity acceleration in the base frame, e.g. [0, 0, -g].
     tool
@@ -182,10 +191,39 @@ class Robot:
     frames: tuple[Frame, ...] = ()
     source: str = field(default="<memory>", compare=False)
     depends: tuple[str, ...] = field(default=(), compare=False)
+    parents: tuple[int, ...] = ()
+
+    def __post_init__(self):
+        if self.parents and (len(self.parents) != len(self.joints) or any(
+                not -1 <= p < i for i, p in enumerate(self.parents))):
+            raise ValueError(f"{self.name}: parents {self.parents} is not a parent array "
+                             f"of {len(self.joints)} joints (−1 ≤ λ(i) < i)")
 
     @property
     def dof(self) -> int:
         return len(self.joints)
+
+    @property
+    def parent_array(self) -> tuple[int, ...]:
+        """λ(i) per joint, −1 for the base (i − 1 for a serial chain)."""
+        return self.parents or tuple(range(-1, self.dof - 1))
+
+    @property
+    def is_chain(self) -> bool:
+        """Whether every joint is mounted on the previous one (λ(i) = i − 1)."""
+        return self.parent_array == tuple(range(-1, self.dof - 1))
+
+    def support(self, i: int) -> tuple[int, ...]:
+        """κ(i): the joints from the base to joint i (included), base first."""
+        path, j = [], i
+        while j >= 0:
+            path.append(j)
+            j = self.parent_array[j]
+        return tuple(reversed(path))
+
+    def children(self, i: int) -> tuple[int, ...]:
+        """The joints mounted on joint i's link (i = −1: on the base), in order."""
+        return tuple(j for j, p in enumerate(self.parent_array) if p == i)
 
     @property
     def links(self) -> tuple[Link, ...]:
@@ -270,6 +308,7 @@ class Robot:
             inertias=np.array([ev(j.link.spatial_inertia) for j in self.joints]),
             gravity=ev(self.gravity).ravel(),
             tool=ev(self.tool) if self.tool is not None else None,
+            parents=np.array(self.parent_array, dtype=int),
             armature=np.array([sc(j.armature) for j in self.joints]),
             friction=np.array([
                 [sc(f.viscous), sc(f.coulomb), sc(f.smooth) if f.smooth is not None else 0.0,
@@ -299,6 +338,8 @@ class NumericRobot:
         (n,) reflected rotor inertias added to M's diagonal, or None (zeros).
     friction
         (n, 4) per joint [F_v, F_c, ε (0: sgn), τ₀] of :class:`JointFriction`, or None.
+    parents
+        (n,) parent array λ (−1: the base), or None (a serial chain).
     """
 
     screws: np.ndarray
@@ -308,7 +349,13 @@ class NumericRobot:
     tool: np.ndarray | None = None
     armature: np.ndarray | None = None
     friction: np.ndarray | None = None
+    parents: np.ndarray | None = None
 
     @property
     def dof(self) -> int:
         return len(self.screws)
+
+    @property
+    def parent_array(self) -> np.ndarray:
+        """λ(i) per joint, −1 for the base (i − 1 for a serial chain)."""
+        return self.parents if self.parents is not None else np.arange(-1, self.dof - 1)

@@ -59,7 +59,8 @@ def spec_hash(robot: Robot) -> str:
     path = Path(robot.source)
     if path.is_file():
         return manifest.files_hash([path, *map(Path, robot.depends)])
-    text = sp.srepr((robot.name, robot.gravity, robot.tool, robot.parameters, robot.joints))
+    parts = (robot.name, robot.gravity, robot.tool, robot.parameters, robot.joints)
+    text = sp.srepr(parts + ((robot.parents,) if robot.parents else ()))
     return hashlib.sha256(text.encode()).hexdigest()
 
 
