@@ -20,7 +20,9 @@ subtree, with Fᵢ = 𝓘ᶜᵢSᵢ (M's column force) and Ψᵢ = BᶜᵢᵀS�
   force across joint j; Sⱼ ×* fⱼ is ∂(Xⱼᵀ)/∂qⱼ fⱼ, and Sⱼᵀ(Sⱼ ×* fⱼ) = 0, so both
   forms agree on the diagonal);
 
-the structure of Carpentier & Mansard 2018 in local frames. And ∂τ/∂q̇ = 2C +
+the structure of Carpentier & Mansard 2018 in local frames. On a kinematic tree the
+sums run over one path to the base (j an ancestor of i, or i of j); ∂τᵢ/∂qⱼ between
+joints on different branches is a structural zero. And ∂τ/∂q̇ = 2C +
 diag(∂τ_f/∂q̇) (h = C q̇ with C's Christoffel symbols, quadratic in q̇). Friction and
 armature do not depend on q; a sgn friction differentiates to 0 (away from q̇ = 0).
 
@@ -43,6 +45,7 @@ from codegen.recursive import (
     composite_inertias,
     meeting_frame,
     motions,
+    path_up,
     rnea_backward,
     rnea_forward,
     spatial_inertia_apply,
@@ -100,7 +103,7 @@ def position_rows(model: DynamicsModel, defs: Definitions, meet: int | None = No
     # Middle frame (as christoffel's): a pair meets in frame k = min(i, max(j, meet))
     # (i ≥ j: Fᵢ, Ψᵢ carried up to k, βⱼ and ω of 2wⱼ carried down to it) or
     # k = max(i, min(j, meet)) (i < j: Dⱼ up, Sᵢ down).
-    meet = meeting_frame(n) if meet is None else meet
+    meet = meeting_frame(joints) if meet is None else meet
     down, axes = {}, {}
     for j in range(meet):
         bw, bv = beta[j]
@@ -123,14 +126,16 @@ def position_rows(model: DynamicsModel, defs: Definitions, meet: int | None = No
         psi = [defs.let(a + b) for a, b in zip(matvec(transpose(b11), sw), cross(f, sv),
                                                 strict=True)]
         k = i
-        for j in reversed(range(i + 1)):
+        for j, c in [(i, i), *path_up(joints, i)]:   # i and its ancestors (c: towards i)
             if j < k and j >= meet:
-                fn, ff = joints[j + 1].force_to_parent(defs, fn, ff)
-                psi, _ = joints[j + 1].force_to_parent(defs, psi, ZERO3)
+                fn, ff = joints[c].force_to_parent(defs, fn, ff)
+                psi, _ = joints[c].force_to_parent(defs, psi, ZERO3)
                 k = j
             bw, bv, ww = (*beta[j], w2[j]) if j == k else down[j, k]
             rows[i][j] = defs.let(dot(fn, bw) + dot(ff, bv) + dot(psi, ww))
-    for j in range(1, n):
+    for j in range(n):
+        if joints[j].parent < 0:
+            continue
         sw, sv = joints[j].S
         fn, ff = forces[j]
         mc, hc, ic = composite[j]
@@ -145,9 +150,9 @@ def position_rows(model: DynamicsModel, defs: Definitions, meet: int | None = No
         dn = [defs.let(xn[k] + iw[k] + bb[k]) for k in range(3)]
         df = [defs.let(xf[k] + iv[k] - fb[k]) for k in range(3)]
         k = j
-        for i in reversed(range(j)):
+        for i, c in path_up(joints, j):
             if i >= meet:
-                dn, df = joints[i + 1].force_to_parent(defs, dn, df)
+                dn, df = joints[c].force_to_parent(defs, dn, df)
                 k = i
                 si, vi = joints[i].S
             else:

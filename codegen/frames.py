@@ -23,6 +23,10 @@ Angles within 1e-14 of a multiple of π/2 are snapped to it (exact cos and sin),
 parallel axes cost no rotation. A :class:`JointFrame` applies the transform of
 frame i relative to frame i−1 to motion vectors, forces and inertias; every
 intermediate is a definition, so no product of trigonometric terms is expanded.
+
+On a kinematic tree, "frame i−1" is the frame of the parent joint λ(i)
+(:attr:`JointFrame.parent`; −1 the base) and "axis i+1" that of joint i's first child;
+on a serial chain the two readings agree.
 """
 
 from __future__ import annotations
@@ -94,10 +98,13 @@ class JointFrame:
         r + Eᵀt in frame i−1 (modified DH: r = a e_x, t = d e_z).
     S
         Motion subspace (ω part, v part) in frame i.
+    parent
+        λ(i), the index of the parent joint's frame (−1: the base).
     """
 
     def __init__(self, rotations, r: Vector, S: tuple[Vector, Vector], revolute: bool,
-                 t: Vector | None = None):
+                 t: Vector | None = None, parent: int = -1):
+        self.parent = parent
         self.rotations = rotations
         self.r = r
         self.t = t if t is not None else [sp.S.Zero] * 3
@@ -291,10 +298,16 @@ def joint_frames(robot: Robot, q, trig: dict, defs: Definitions):
     """
     axes = [_numeric(j.axis) if j.kind.trigonometric else None for j in robot.joints]
     points = [_numeric(j.point) if j.kind.has_point else None for j in robot.joints]
-    rot_prev = Matrix(sp.eye(3))
-    origin_prev = [sp.S.Zero] * 3
+    parents = robot.parent_array
+    first_child = {}
+    for i, p in enumerate(parents):
+        first_child.setdefault(p, i)
+    orientations, origins = [], []
     joints, links, centres = [], [], []
     for i, joint in enumerate(robot.joints):
+        parent = parents[i]
+        rot_prev = orientations[parent] if parent >= 0 else Matrix(sp.eye(3))
+        origin_prev = origins[parent] if parent >= 0 else [sp.S.Zero] * 3
         axis = list(rot_prev.T * joint.axis)
         origin = list(joint.point) if joint.kind.has_point else origin_prev
         r = [sp.expand(x) for x in rot_prev.T * Matrix([origin[k] - origin_prev[k]
@@ -311,12 +324,13 @@ def joint_frames(robot: Robot, q, trig: dict, defs: Definitions):
                 [[[defs.let(e[b, a]) for b in range(3)] for a in range(3)]]   # Eᵀ
             moved = r if p.is_zero_matrix else [defs.let(r[k] + p[k]) for k in range(3)]
             joints.append(JointFrame(factors, moved, (list(screw[:3]), list(screw[3:])),
-                                     joint.kind.trigonometric))
+                                     joint.kind.trigonometric, parent=parent))
         else:
             z = axes[i] / pm.norm(axes[i])
             rot_num = _numeric(rot_prev)
-            x, point = _common_normal(z, points[i], i, axes, points, _numeric(Matrix(origin_prev)),
-                                      rot_num[:, 0])
+            child = first_child.get(i)
+            x, point = _common_normal(z, points[i], child, axes, points,
+                                      _numeric(Matrix(origin_prev)), rot_num[:, 0])
             if point is not None:
                 origin = [sp.Float(v, 17) for v in point]
             frame = np.column_stack([x, pm.cross(z, x), z])
@@ -337,7 +351,8 @@ def joint_frames(robot: Robot, q, trig: dict, defs: Definitions):
             rot = Matrix(3, 3, [sp.Float(v, 17) for v in _rebuild(rot_num, phi, alpha,
                                                                    theta0).ravel()])
             r, t = _dh_translation(origin, origin_prev, rot_prev, rot, phi)
-            joints.append(JointFrame(factors, r, ([0, 0, sp.S.One], [sp.S.Zero] * 3), True, t))
+            joints.append(JointFrame(factors, r, ([0, 0, sp.S.One], [sp.S.Zero] * 3), True, t,
+                                     parent=parent))
         link = joint.link
         offset = [sp.expand(x) for x in rot.T * Matrix([link.com[k] - origin[k]
                                                         for k in range(3)])]
@@ -350,20 +365,22 @@ def joint_frames(robot: Robot, q, trig: dict, defs: Definitions):
                       for b in range(3)] for a in range(3)]
         links.append((m, [sp.expand(m * x) for x in offset], inertia_o))
         centres.append((offset, [[inertia_c[a, b] for b in range(3)] for a in range(3)]))
-        rot_prev, origin_prev = rot, origin
+        orientations.append(rot)
+        origins.append(origin)
     return joints, links, centres
 
 
-def _common_normal(z, point, i, axes, points, origin_prev, previous_x):
+def _common_normal(z, point, child, axes, points, origin_prev, previous_x):
     """Frame i's x axis and origin (None: keep the joint's point), modified DH.
 
-    x is along the common normal of axes i and i+1, and the origin its foot on axis i;
-    for a parallel next axis, x points to it and the origin is the previous origin
-    projected on axis i (so that d = 0); for the last joint or an axis that is not
-    numeric, x is the previous x projected and the origin the same projection.
+    x is along the common normal of axis i and the axis of its first child ``child``
+    (i+1 on a chain; None for a leaf), and the origin its foot on axis i; for a parallel
+    next axis, x points to it and the origin is the previous origin projected on axis i
+    (so that d = 0); for a leaf or an axis that is not numeric, x is the previous x
+    projected and the origin the same projection.
     """
-    nxt = axes[i + 1] if i + 1 < len(axes) else None
-    nxt_point = points[i + 1] if i + 1 < len(points) else None
+    nxt = axes[child] if child is not None else None
+    nxt_point = points[child] if child is not None else None
     projected = None
     if point is not None and origin_prev is not None:
         projected = point + pm.dot(origin_prev - point, z) * z

@@ -24,6 +24,10 @@ matrix C_ab = Σ_k Γ_abk q̇_k, Γ_abk = ½(∂_k M_ab + ∂_b M_ak − ∂_a M
 obtained from the brackets above (no symbolic differentiation), so Ṁ − 2C is
 skew-symmetric and C(q, 0) = 0.
 
+On a kinematic tree the products, sums and brackets run over the support κ(i) of each
+link (the joints from the base to it, :meth:`codegen.robot.Robot.support`): ξ'_ij = 0
+for j ∉ κ(i), so M_ab and C_ab between joints on different branches are zeros.
+
 The result is a straight-line program: intermediate symbols defined in order
 (sin/cos of each joint once, poses, partial-velocity twists, ...) and the outputs
 written in them. Each intermediate is expanded when defined, so exact zeros of
@@ -58,26 +62,30 @@ def derive(robot: Robot) -> DynamicsModel:
     program.definitions.extend(trig_definitions(robot, q))
 
     # Kinematics (eq. 7): prefix products P_i, link poses g_i, spatial columns ξˢ_j.
-    prefix: Pose = (Matrix(sp.eye(3)), Matrix(sp.zeros(3, 1)))
-    spatial, poses = [], []
+    base: Pose = (Matrix(sp.eye(3)), Matrix(sp.zeros(3, 1)))
+    parents = robot.parent_array
+    support = [set(robot.support(i)) for i in range(n)]
+    spatial, poses, prefixes = [], [], []
     for i, joint in enumerate(robot.joints):
+        prefix = prefixes[parents[i]] if parents[i] >= 0 else base
         spatial.append(program.vector(lie.adjoint(prefix, joint.screw)))
         trig = sincos(i) if joint.kind.trigonometric else None
         step = joint.kind.exponential(joint.screw, (q[i],), trig)
         prefix = program.pose(lie.compose(prefix, step))
+        prefixes.append(prefix)
         home = joint.link.home
         poses.append(program.pose(lie.compose(prefix, (home[:3, :3], home[:3, 3]))))
     lap("kinematics")
 
     # Partial-velocity twists ξ'_ij (eqs. 11-14) and their brackets [ξ'_ij, ξ'_ik].
-    xi = [[program.vector(lie.adjoint_inv(poses[i], spatial[j])) for j in range(i + 1)]
-          for i in range(n)]
+    xi = [{j: program.vector(lie.adjoint_inv(poses[i], spatial[j])) for j in range(i + 1)
+           if j in support[i]} for i in range(n)]
     brackets = {
         (i, j, k): program.vector(lie.bracket(xi[i][j], xi[i][k]))
-        for i in range(n) for j in range(i + 1) for k in range(j + 1, i + 1)
+        for i in range(n) for j in xi[i] for k in xi[i] if k > j
     }
     inertia = [Matrix(j.link.spatial_inertia) for j in robot.joints]
-    m_xi = [[program.vector(inertia[i] * xi[i][j]) for j in range(i + 1)] for i in range(n)]
+    m_xi = [{j: program.vector(inertia[i] * xi[i][j]) for j in xi[i]} for i in range(n)]
     lap("partial velocities")
 
     def dot(a: Matrix, b: Matrix) -> sp.Expr:
@@ -87,20 +95,21 @@ def derive(robot: Robot) -> DynamicsModel:
     for a in range(n):
         for b in range(a, n):
             mass[a][b] = mass[b][a] = program.let(
-                sum((dot(xi[i][a], m_xi[i][b]) for i in range(b, n)), sp.S.Zero))
+                sum((dot(xi[i][a], m_xi[i][b]) for i in range(b, n)
+                     if a in xi[i] and b in xi[i]), sp.S.Zero))
     lap("mass matrix")
 
     def d_xi(i: int, j: int, k: int) -> Matrix | None:
         """∂ξ'_ij/∂q_k."""
-        return brackets[(i, j, k)] if j < k <= i else None
+        return brackets.get((i, j, k))
 
     def d_mass(k: int, a: int, b: int) -> sp.Expr:
         """∂M_ab/∂q_k = Σᵢ (𝓜ᵢξ'_ia)·∂_kξ'_ib + (𝓜ᵢξ'_ib)·∂_kξ'_ia."""
         total = sp.S.Zero
         for i in range(max(a, b, k), n):
-            if (d := d_xi(i, b, k)) is not None:
+            if (d := d_xi(i, b, k)) is not None and a in xi[i]:
                 total += dot(m_xi[i][a], d)
-            if (d := d_xi(i, a, k)) is not None:
+            if (d := d_xi(i, a, k)) is not None and b in xi[i]:
                 total += dot(m_xi[i][b], d)
         return total
 
@@ -119,26 +128,25 @@ def derive(robot: Robot) -> DynamicsModel:
                                                      * robot.joints[i].link.mass))
         for i in range(n)
     ]
-    gravity = [program.let(-sum((dot(xi[i][a], gravity_wrench[i]) for i in range(a, n)),
-                                sp.S.Zero)) for a in range(n)]
+    gravity = [program.let(-sum((dot(xi[i][a], gravity_wrench[i]) for i in range(a, n)
+                                 if a in xi[i]), sp.S.Zero)) for a in range(n)]
     lap("gravity")
 
     def generalized_forces(accelerations: Sequence[sp.Expr]) -> list[sp.Expr]:
         """τ_a = Σᵢ ξ'_iaᵀ (𝓜ᵢ V̇ᵢ − ad_{Vᵢ}ᵀ 𝓜ᵢ Vᵢ − F_g,i), Kane's equations (19)."""
         wrenches = []
         for i in range(n):
-            twist = program.vector(sum((xi[i][j] * qd[j] for j in range(i + 1)), sp.zeros(6, 1)))
-            m_twist = program.vector(sum((m_xi[i][j] * qd[j] for j in range(i + 1)),
-                                         sp.zeros(6, 1)))
+            twist = program.vector(sum((xi[i][j] * qd[j] for j in xi[i]), sp.zeros(6, 1)))
+            m_twist = program.vector(sum((m_xi[i][j] * qd[j] for j in xi[i]), sp.zeros(6, 1)))
             velocity_product = sum(
-                (brackets[(i, j, k)] * (qd[j] * qd[k]) for j in range(i + 1)
-                 for k in range(j + 1, i + 1)), sp.zeros(6, 1))
+                (brackets[(i, j, k)] * (qd[j] * qd[k]) for j in xi[i] for k in xi[i] if k > j),
+                sp.zeros(6, 1))
             m_accel = inertia[i] * program.vector(velocity_product) + sum(
-                (m_xi[i][j] * accelerations[j] for j in range(i + 1)), sp.zeros(6, 1))
+                (m_xi[i][j] * accelerations[j] for j in xi[i]), sp.zeros(6, 1))
             wrenches.append(program.vector(
                 m_accel - lie.coadjoint(twist, m_twist) - gravity_wrench[i]))
-        return [program.let(sum((dot(xi[i][a], wrenches[i]) for i in range(a, n)), sp.S.Zero))
-                for a in range(n)]
+        return [program.let(sum((dot(xi[i][a], wrenches[i]) for i in range(a, n)
+                                 if a in xi[i]), sp.S.Zero)) for a in range(n)]
 
     h = generalized_forces([sp.S.Zero] * n)
     lap("nonlinear effects")

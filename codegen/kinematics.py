@@ -37,6 +37,9 @@ recursive Newton-Euler algorithm at q̈ = 0 in joint frames (vᵢ = Xᵢvᵢ₋�
 aᵢ = Xᵢaᵢ₋₁ + vᵢ × Sᵢq̇ᵢ), then the classical acceleration of the tool origin in frame n,
 p̈ = a_v + α × c_t + ω × (v + ω × c_t), rotated to the base by Pₙ.
 
+On a kinematic tree the recursion runs along the frame's support κ (the joints from the
+base to its link); the columns of the other joints are zero.
+
 Any link frame is had the same way (:func:`frame_kinematics` takes a link index and a
 home pose): the frames of ``Robot.frames`` are generated as ``<function>_<name>``
 (:mod:`codegen.emit.kinematics_programs`).
@@ -93,7 +96,8 @@ class _Inline:
 
 
 def _world_frames(joints: Sequence[JointFrame], defs) -> list[tuple[list, list]]:
-    """(Pᵢ, oᵢ) of every joint frame: orientation (frame → base) and origin in the base."""
+    """(Pᵢ, oᵢ) of the joint frames of one path from the base (each joint's parent the one
+    before it): orientation (frame → base) and origin in the base."""
     rot = [[sp.S.One if a == b else sp.S.Zero for b in range(3)] for a in range(3)]
     origin = [sp.S.Zero] * 3
     out = []
@@ -151,8 +155,9 @@ def frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbo
     joints, _, _ = joint_frames(robot, q, trig, defs)
     zero_trig = {i: (sp.S.Zero, sp.S.One) for i in trig}
     home_joints, _, _ = joint_frames(robot, [sp.S.Zero] * n, zero_trig, _Inline())
-    p0, o0 = _world_frames(home_joints[: link + 1], _Inline())[-1]
-    frames = _world_frames(joints[: link + 1], defs)
+    path = robot.support(link)   # 0, …, link on a chain
+    p0, o0 = _world_frames([home_joints[i] for i in path], _Inline())[-1]
+    frames = dict(zip(path, _world_frames([joints[i] for i in path], defs), strict=True))
 
     # The frame in joint frame `link`: R_t = P₀ᵀ R(0), c_t = P₀ᵀ (p(0) − o₀).
     r_home = [[home[a, b] for b in range(3)] for a in range(3)]
@@ -169,7 +174,7 @@ def frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbo
     columns: dict[str, list] = {f: [] for f in FRAMES}
     zero = [sp.S.Zero] * 3
     for i, joint in enumerate(joints):
-        if i > link:
+        if i not in frames:
             for f in FRAMES:
                 columns[f].append(zero + zero)
             continue
@@ -188,12 +193,13 @@ def frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbo
             columns[f].append([*col[0], *col[1]])
     jacobians = {f: tuple(columns[f][j][r] for r in range(6) for j in range(n))
                  for f in FRAMES}
-    bias = _bias(defs, joints[: link + 1], qd, rot_n, c_t)
+    bias = _bias(defs, [joints[i] for i in path], [qd[i] for i in path], rot_n, c_t)
     return FrameKinematics(tuple(defs.definitions), pose, jacobians, bias)
 
 
 def _bias(defs: Definitions, joints: Sequence[JointFrame], qd, rot_n, c_t) -> tuple:
-    """[α; p̈] at q̈ = 0 in base axes: RNEA forward pass in joint frames, then the tool."""
+    """[α; p̈] at q̈ = 0 in base axes: RNEA forward pass in joint frames along one path
+    from the base (``qd`` its joints' rates), then the tool."""
     w, v = [sp.S.Zero] * 3, [sp.S.Zero] * 3
     aw, av = [sp.S.Zero] * 3, [sp.S.Zero] * 3
     for i, joint in enumerate(joints):

@@ -1,4 +1,4 @@
-"""M = L D Lᵀ and x = M⁻¹ b as straight-line SymPy: the one LDLᵀ of the generated code.
+"""M = L D Lᵀ (chains) or M = Lᵀ D L (trees) and x = M⁻¹ b as straight-line SymPy.
 
 ``forward_dynamics`` solves q̈ = M⁻¹ (τ − h) with it, and ``forward_dynamics_derivatives``
 shares its factors with the :class:`~codegen.emit.program.Solve` epilogue of
@@ -9,6 +9,17 @@ shares its factors with the :class:`~codegen.emit.program.Solve` epilogue of
 
 L is unit lower triangular. Exact zeros of M are kept, so its sparsity carries through.
 Every intermediate is a definition of the caller's :class:`~codegen.model.Definitions`.
+
+On a kinematic tree with parent array λ, the factorisation runs from the leaves instead
+(Featherstone's LTDL, RBDA §6.5): M = Lᵀ D L with L_ij ≠ 0 only for j an ancestor of i,
+so the branches' structural zeros of M stay zeros of L (no fill-in; a top-down LDLᵀ
+would fill the entries between branches):
+
+    for k = n−1 … 0:  D_k = H_kk;  for i ∈ ancestors(k):  L_ki = H_ki / D_k,
+                      H_ij −= L_ki H_kj for j ∈ {i} ∪ ancestors(i);
+    Lᵀ y = b (leaves first);  L x = D⁻¹ y (base first).
+
+A sweep costs Σᵢ depth(i) multiply-adds, not n(n − 1)/2.
 """
 
 from __future__ import annotations
@@ -62,3 +73,71 @@ def ldlt_solve(factors: Factors, rhs: Sequence[sp.Expr], defs: Definitions) -> l
         x[i] = defs.let(y[i] * inv_d[i] - sum(
             (lower[k][i] * x[k] for k in range(i + 1, n)), sp.S.Zero))
     return x
+
+
+@dataclass(frozen=True)
+class TreeFactors:
+    """M = Lᵀ D L on a tree: ``lower[k][i]`` for i an ancestor of k (else 0), D⁻¹, λ."""
+
+    lower: tuple[tuple[sp.Expr, ...], ...]
+    inv_d: tuple[sp.Expr, ...]
+    parents: tuple[int, ...]
+
+    def ancestors(self, i: int) -> list[int]:
+        out, j = [], self.parents[i]
+        while j >= 0:
+            out.append(j)
+            j = self.parents[j]
+        return out
+
+
+def ltdl_factors(mass: sp.Matrix, parents: Sequence[int], defs: Definitions) -> TreeFactors:
+    """The LTDL factors of the symmetric positive definite ``mass`` of a tree with parent
+    array ``parents`` (λ(i) < i, −1 the base), from the leaves."""
+    n = mass.shape[0]
+    h = [[mass[i, j] for j in range(n)] for i in range(n)]
+    factors = TreeFactors((), (), tuple(parents))
+    inv_d: list[sp.Expr] = [sp.S.Zero] * n
+    lower = [[sp.S.Zero] * n for _ in range(n)]
+    for k in reversed(range(n)):
+        d_k = defs.let(h[k][k])
+        inv_d[k] = defs.let(1 / d_k)
+        for i in factors.ancestors(k):
+            a = defs.let(h[k][i] * inv_d[k])
+            for j in [i, *factors.ancestors(i)]:
+                h[i][j] = defs.let(h[i][j] - a * h[k][j])
+            lower[k][i] = a
+    return TreeFactors(tuple(map(tuple, lower)), tuple(inv_d), tuple(parents))
+
+
+def ltdl_solve(factors: TreeFactors, rhs: Sequence[sp.Expr], defs: Definitions
+               ) -> list[sp.Expr]:
+    """x = (Lᵀ D L)⁻¹ b by the two sweeps along the tree's paths."""
+    lower, inv_d = factors.lower, factors.inv_d
+    n = len(inv_d)
+    y = list(rhs)
+    for i in reversed(range(n)):   # Lᵀ y = b: leaves first, into the ancestors
+        y[i] = defs.let(y[i])
+        for j in factors.ancestors(i):
+            y[j] = y[j] - lower[i][j] * y[i]
+    x: list[sp.Expr] = [sp.S.Zero] * n
+    for i in range(n):             # L x = D⁻¹ y: from the base
+        x[i] = defs.let(y[i] * inv_d[i] - sum(
+            (lower[i][j] * x[j] for j in factors.ancestors(i)), sp.S.Zero))
+    return x
+
+
+def factorize(mass: sp.Matrix, parents: Sequence[int], defs: Definitions
+              ) -> Factors | TreeFactors:
+    """LDLᵀ for a serial chain (λ(i) = i − 1), LTDL for a branching tree."""
+    if tuple(parents) == tuple(range(-1, len(parents) - 1)):
+        return ldlt_factors(mass, defs)
+    return ltdl_factors(mass, parents, defs)
+
+
+def solve(factors: Factors | TreeFactors, rhs: Sequence[sp.Expr], defs: Definitions
+          ) -> list[sp.Expr]:
+    """x = M⁻¹ b with the factors of :func:`factorize`."""
+    if isinstance(factors, TreeFactors):
+        return ltdl_solve(factors, rhs, defs)
+    return ldlt_solve(factors, rhs, defs)

@@ -74,11 +74,11 @@ def passivity_terms(robot: Robot, q, qd, qd_r, qdd_r) -> tuple[list, list[sp.Exp
     joints, links, centres = joint_frames(robot, q, trig, defs)
 
     zero = [sp.S.Zero] * 3
-    w, v, wr = zero, zero, zero
-    aw, av = zero, [-x for x in robot.gravity]
-    forces = []
-    for i, joint in enumerate(joints):
+    base = (zero, zero, zero, zero, [-x for x in robot.gravity])
+    forces, states = [], []
+    for i, joint in enumerate(joints):   # from the parent (λ(i) = i − 1 on a chain)
         sw, sv = joint.S
+        w, v, wr, aw, av = states[joint.parent] if joint.parent >= 0 else base
         w, v = joint.motion_to_child(defs, w, v)
         aw, av = joint.motion_to_child(defs, aw, av)
         wr = joint.to_child(defs, wr)
@@ -90,6 +90,7 @@ def passivity_terms(robot: Robot, q, qd, qd_r, qdd_r) -> tuple[list, list[sp.Exp
         cv = [a + b for a, b in zip(cross(w, sv), cross(v, sw), strict=True)]
         aw = [defs.let(aw[k] + sw[k] * qdd_r[i] + cw[k] * qd_r[i]) for k in range(3)]
         av = [defs.let(av[k] + sv[k] * qdd_r[i] + cv[k] * qd_r[i]) for k in range(3)]
+        states.append((w, v, wr, aw, av))
         forces.append(_body_force(defs, links[i][0], *centres[i], w, v, wr, aw, av))
 
     tau = [sp.S.Zero] * n
@@ -97,11 +98,11 @@ def passivity_terms(robot: Robot, q, qd, qd_r, qdd_r) -> tuple[list, list[sp.Exp
         fn, ff = forces[i]
         sw, sv = joints[i].S
         tau[i] = sum((a * b for a, b in zip(sw + sv, fn + ff, strict=True)), sp.S.Zero)
-        if i > 0:
+        if (parent := joints[i].parent) >= 0:
             tau[i] = defs.let(tau[i])
             pn, pf = joints[i].force_to_parent(defs, fn, ff)
-            on, of = forces[i - 1]
-            forces[i - 1] = ([defs.let(on[k] + pn[k]) for k in range(3)],
+            on, of = forces[parent]
+            forces[parent] = ([defs.let(on[k] + pn[k]) for k in range(3)],
                              [defs.let(of[k] + pf[k]) for k in range(3)])
     friction = friction_torque(robot, qd)
     arm = armature(robot)

@@ -21,6 +21,12 @@ the joints, in joint frames that keep the sparsity of the robot's axes:
 - M: composite rigid bodies (RBDA §6.2): 𝓘ᶜᵢ = 𝓘ᵢ + Xᵢ₊₁ᵀ 𝓘ᶜᵢ₊₁ Xᵢ₊₁ in the
   10-parameter form, Mᵢᵢ = Sᵢᵀ𝓘ᶜᵢSᵢ, Mⱼᵢ = Sⱼᵀ (X…ᵀ 𝓘ᶜᵢSᵢ) for ancestors j.
 - G: Gᵢ = −Sᵢᵀ [hᶜᵢ × gᵢ; mᶜᵢ gᵢ] with the composite mass mᶜ and first moment hᶜ.
+
+Kinematic trees (RBDA ch. 4): "i − 1" is the parent λ(i) in the forward passes, the
+backward passes add into λ(i), composites sum over the children, and M's and C's
+entries are those of pairs on one path to the base (ancestor and descendant): an entry
+between joints on different branches is a structural zero, never computed. The
+meeting frame of the far entries is the chains' (a tree meets in the ancestor).
 """
 
 from __future__ import annotations
@@ -61,14 +67,44 @@ def _body_force(defs: Definitions, m, c: Vector, inertia_c, w, aw, acc):
     return [defs.let(ia[k] + gyro[k] + cf[k]) for k in range(3)], f
 
 
+def ancestors(joints: list[JointFrame], i: int) -> list[int]:
+    """λ(i), λ(λ(i)), … down to the base (nearest first; i − 1, …, 0 on a chain)."""
+    out, j = [], joints[i].parent
+    while j >= 0:
+        out.append(j)
+        j = joints[j].parent
+    return out
+
+
+def children(joints: list[JointFrame], i: int) -> list[int]:
+    """The joints whose parent is i, in order (i + 1 alone on a chain)."""
+    return [c for c, joint in enumerate(joints) if joint.parent == i]
+
+
+def is_chain(joints: list[JointFrame]) -> bool:
+    """Whether every joint's parent is the previous one."""
+    return all(joint.parent == i - 1 for i, joint in enumerate(joints))
+
+
+def path_up(joints: list[JointFrame], j: int) -> list[tuple[int, int]]:
+    """(ancestor i, the joint c after it on the path to j) from λ(j) down to the base:
+    the transports X*ᵢ←c of a force carried from frame j to the base."""
+    out, c = [], j
+    for i in ancestors(joints, j):
+        out.append((i, c))
+        c = i
+    return out
+
+
 def motions(defs: Definitions, joints: list[JointFrame], qd
             ) -> list[tuple[tuple[Vector, Vector], tuple[Vector, Vector]]]:
-    """Per joint i, (the parent's velocity Xᵢvᵢ₋₁ in frame i, the body velocity
-    vᵢ = Xᵢvᵢ₋₁ + Sᵢq̇ᵢ), in joint frames (the RNEA's forward pass)."""
-    w, v = [sp.S.Zero] * 3, [sp.S.Zero] * 3
+    """Per joint i, (the parent's velocity Xᵢvλ₍ᵢ₎ in frame i, the body velocity
+    vᵢ = Xᵢvλ₍ᵢ₎ + Sᵢq̇ᵢ), in joint frames (the RNEA's forward pass)."""
+    zero = [sp.S.Zero] * 3
     out = []
     for i, joint in enumerate(joints):
         sw, sv = joint.S
+        w, v = out[joint.parent][1] if joint.parent >= 0 else (zero, zero)
         parent = joint.motion_to_child(defs, w, v)
         w = [defs.let(parent[0][k] + sw[k] * qd[i]) for k in range(3)]
         v = [defs.let(parent[1][k] + sv[k] * qd[i]) for k in range(3)]
@@ -113,9 +149,9 @@ def christoffel_blocks(defs: Definitions, joints, links, vel) -> list:
         b11 = [[defs.let((wi[a, b] + wi[b, a] - uh[a, b] - uh[b, a]) / 2 - half_n[a][b])
                 for b in range(3)] for a in range(3)]
         f = [defs.let(x) for x in lin]
-        if i + 1 < n:
-            joint = joints[i + 1]
-            cb11, cf = blocks[i + 1]
+        for child in children(joints, i):
+            joint = joints[child]
+            cb11, cf = blocks[child]
             if any(x != 0 for x in joint.t):  # the shift after the rotation, child side
                 tf = Matrix(hat(Matrix(joint.t))) * Matrix(hat(Matrix(cf)))
                 cb11 = [[defs.let(cb11[a][b] - tf[a, b]) for b in range(3)] for a in range(3)]
@@ -149,7 +185,7 @@ def christoffel(defs: Definitions, joints, links, composite, vel, meet: int | No
 
     # Axis i < meet and its rate Ṡᵢ carried down to each frame up to ``meet`` (as in
     # :func:`mass_matrix`: Sᵢᵀ X*ᵢ←ⱼ F = (Xₖ←ᵢSᵢ)·(X*ₖ←ⱼ F) for i ≤ k ≤ j).
-    meet = meeting_frame(n) if meet is None else meet
+    meet = meeting_frame(joints) if meet is None else meet
     axes = {}
     for i in range(meet):
         sw, sv = joints[i].S
@@ -178,9 +214,9 @@ def christoffel(defs: Definitions, joints, links, composite, vel, meet: int | No
             [a + b for a, b in zip(_matvec(_transpose(b11), sw), _cross(f, sv), strict=True)])]
         coriolis[j][j] = defs.let(_dot(dw, ga) + _dot(dv, gl) + _dot(sw, ha))
         k = j
-        for i in reversed(range(j)):
+        for i, c in path_up(joints, j):
             if i >= meet:
-                joint = joints[i + 1]
+                joint = joints[c]
                 fn, ff = joint.force_to_parent(defs, fn, ff)
                 ga, gl = joint.force_to_parent(defs, ga, gl)
                 ha, _ = joint.force_to_parent(defs, ha, [sp.S.Zero] * 3)
@@ -195,13 +231,14 @@ def christoffel(defs: Definitions, joints, links, composite, vel, meet: int | No
 
 
 def composite_inertias(defs: Definitions, joints: list[JointFrame], links) -> list:
-    """Composite bodies (mᶜ, hᶜ, I_oᶜ) in each joint frame: 𝓘ᶜᵢ = 𝓘ᵢ + Xᵢ₊₁ᵀ 𝓘ᶜᵢ₊₁ Xᵢ₊₁."""
+    """Composite bodies (mᶜ, hᶜ, I_oᶜ) in each joint frame: 𝓘ᶜᵢ = 𝓘ᵢ + Σ_c X_cᵀ 𝓘ᶜ_c X_c
+    over the children c of i (i + 1 on a chain)."""
     n = len(joints)
     composite = [None] * n
     for i in reversed(range(n)):
         m, h, inertia = links[i]
-        if i + 1 < n:
-            mc, hc, ic = joints[i + 1].inertia_to_parent(defs, *composite[i + 1])
+        for child in children(joints, i):
+            mc, hc, ic = joints[child].inertia_to_parent(defs, *composite[child])
             m = m + mc
             h = [h[k] + hc[k] for k in range(3)]
             inertia = [[inertia[a][b] + ic[a][b] for b in range(3)] for a in range(3)]
@@ -210,15 +247,17 @@ def composite_inertias(defs: Definitions, joints: list[JointFrame], links) -> li
     return composite
 
 
-def meeting_frame(n: int) -> int:
+def meeting_frame(joints: list[JointFrame]) -> int:
     """The frame where M's, C's and ∂τ/∂q's far entries meet (:func:`mass_matrix`,
     :func:`christoffel`, :mod:`codegen.derivative_recursion`, which shares C's
-    transports): 0 (every column up to the base) for n ≤ 4, else (n − 1) // 2. The
+    transports): 0 (every column up to its ancestor) on a tree or for n ≤ 4 joints, else
+    (n − 1) // 2. The
     operations' model (a force step ≈ 32 operations, a dot 11) is flat between 2n // 5
     and (n − 1) // 2 (general7 M 882 and 881 operations with frame 2 and 3); the later
     frame has fewer transports in sequence and more independent dots, and its M ran
     3-6 % faster (A/B, docs/operation_counts.md)."""
-    return 0 if n <= 4 else (n - 1) // 2
+    n = len(joints)
+    return 0 if n <= 4 or not is_chain(joints) else (n - 1) // 2
 
 
 def meeting_axes(defs: Definitions, joints: list[JointFrame], meet: int) -> dict:
@@ -259,17 +298,22 @@ def mass_matrix(defs: Definitions, joints: list[JointFrame], composite, meet: in
     axes = meeting_axes(defs, joints, meet)
     mass = [[sp.S.Zero] * n for _ in range(n)]
     forces = {}
+    paths = {}
     for i in reversed(range(n)):  # from the tip: column i needs composite i only
         w, v = joints[i].S
         fn, ff = spatial_inertia_apply(*composite[i], w, v)
         forces[i] = ([defs.let(x) for x in fn], [defs.let(x) for x in ff])
         mass[i][i] = defs.let(_dot(w, forces[i][0]) + _dot(v, forces[i][1]))
-    # joint-major: every column through joint j + 1 together, from the tip
+        paths[i] = dict(path_up(joints, i))   # ancestor j → the joint after it towards i
+    # joint-major: every column through joint j's child together, from the tip; a column
+    # i meets only its ancestors j (other entries are structural zeros)
     for j in reversed(range(n - 1)):
         for i in reversed(range(j + 1, n)):
+            if j not in paths[i]:
+                continue
             fn, ff = forces[i]
             if j >= meet:
-                fn, ff = joints[j + 1].force_to_parent(defs, fn, ff)
+                fn, ff = joints[paths[i][j]].force_to_parent(defs, fn, ff)
                 forces[i] = (fn, ff)
                 wj, vj = joints[j].S
             else:
@@ -286,11 +330,11 @@ def rnea_forward(defs: Definitions, robot: Robot, joints: list[JointFrame], link
     Returns per joint i (ω̇ᵢ₋₁ in frame i, the origin's classical acceleration aᵢ before
     joint i's own terms) and the body force (n, f) of link i about its origin.
     """
-    w, aw = [sp.S.Zero] * 3, [sp.S.Zero] * 3
-    acc = [-x for x in robot.gravity]
-    parents, forces = [], []
+    base = ([sp.S.Zero] * 3, [sp.S.Zero] * 3, [-x for x in robot.gravity])
+    states, parents, forces = [], [], []
     for i, joint in enumerate(joints):
         sw, sv = joint.S
+        w, aw, acc = states[joint.parent] if joint.parent >= 0 else base
         acc = joint.origin_acceleration(defs, w, aw, acc)
         wp, awp = joint.to_child(defs, w), joint.to_child(defs, aw)
         parents.append((awp, acc))
@@ -299,13 +343,14 @@ def rnea_forward(defs: Definitions, robot: Robot, joints: list[JointFrame], link
         aw = [defs.let(awp[k] + sw[k] * qdd[i] + cw[k] * qd[i]) for k in range(3)]
         if any(x != 0 for x in sv):  # prismatic: a_o += d q̈ + 2 ω × d q̇
             acc = [defs.let(acc[k] + sv[k] * qdd[i] + 2 * cv[k] * qd[i]) for k in range(3)]
+        states.append((w, aw, acc))
         forces.append(_body_force(defs, links[i][0], *centres[i], w, aw, acc))
     return parents, forces
 
 
 def rnea_backward(defs: Definitions, joints: list[JointFrame], forces
                   ) -> tuple[list[sp.Expr], list[tuple[Vector, Vector]]]:
-    """The RNEA's backward pass: fᵢ₋₁ += Xᵢᵀfᵢ from the tip, τᵢ = Sᵢᵀfᵢ.
+    """The RNEA's backward pass: fλ₍ᵢ₎ += Xᵢᵀfᵢ from the tip, τᵢ = Sᵢᵀfᵢ.
 
     Returns τ and the forces fᵢ across the joints (each in its joint's frame).
     """
@@ -316,10 +361,10 @@ def rnea_backward(defs: Definitions, joints: list[JointFrame], forces
         fn, ff = forces[i]
         sw, sv = joints[i].S
         tau[i] = defs.let(_dot(sw, fn) + _dot(sv, ff))
-        if i > 0:
+        if (parent := joints[i].parent) >= 0:
             pn, pf = joints[i].force_to_parent(defs, fn, ff)
-            on, of = forces[i - 1]
-            forces[i - 1] = ([defs.let(on[k] + pn[k]) for k in range(3)],
+            on, of = forces[parent]
+            forces[parent] = ([defs.let(on[k] + pn[k]) for k in range(3)],
                              [defs.let(of[k] + pf[k]) for k in range(3)])
     return tau, forces
 
@@ -345,7 +390,7 @@ def derive(robot: Robot) -> DynamicsModel:
     # Axis-aligned frames (one sparse factor, no shift after it) transport cheaply: there
     # the dots cost what they save (panda M 497 → 487 operations but 3 % slower).
     general = any(len(j.rotations) > 1 or any(x != 0 for x in j.t) for j in joints)
-    meet = meeting_frame(n) if general else 0
+    meet = meeting_frame(joints) if general else 0
     meeting_axes(defs, joints, meet)
     composite = composite_inertias(defs, joints, links)
     lap("composite inertias")
@@ -353,10 +398,10 @@ def derive(robot: Robot) -> DynamicsModel:
     lap("mass matrix")
 
     gravity_in_frame = []
-    g = list(robot.gravity)
     for i in range(n):
-        g = joints[i].to_child(defs, g)
-        gravity_in_frame.append(g)
+        parent = joints[i].parent
+        g = gravity_in_frame[parent] if parent >= 0 else list(robot.gravity)
+        gravity_in_frame.append(joints[i].to_child(defs, g))
     gravity = []
     for i in range(n):
         mc, hc, _ = composite[i]

@@ -143,16 +143,17 @@ def _home_poses(joints, defs: Definitions, q) -> list[tuple[Matrix, Matrix]]:
     def ev(x):
         return sp.expand(sp.sympify(x).xreplace(values))
 
-    poses, rot, origin = [], Matrix(sp.eye(3)), Matrix([0, 0, 0])
+    poses = []
     for joint in joints:
+        rot, origin = poses[joint.parent] if joint.parent >= 0 else (Matrix(sp.eye(3)),
+                                                                     Matrix([0, 0, 0]))
         e = Matrix(sp.eye(3))
         for factor in joint.rotations:   # parent → child coordinates
             e = Matrix([[ev(x) for x in row] for row in factor]) * e
         r = Matrix([ev(x) for x in joint.r])
         t = Matrix([ev(x) for x in joint.t])
-        origin = (origin + rot * (r + e.T * t)).applyfunc(sp.expand)
-        rot = (rot * e.T).applyfunc(sp.expand)
-        poses.append((rot, origin))
+        poses.append(((rot * e.T).applyfunc(sp.expand),
+                      (origin + rot * (r + e.T * t)).applyfunc(sp.expand)))
     return poses
 
 
@@ -206,11 +207,11 @@ def derive_regressor(robot: Robot) -> RegressorModel:
     # Forward pass in the derivation's frames in classical form (as the recursive
     # inverse dynamics: ω, ω̇ and the origin's acceleration a_o, no linear velocity),
     # a₀ = −g; then a_c at the link frame's origin d: a_o + ω̇ × d + ω × (ω × d).
-    w, aw = [sp.S.Zero] * 3, [sp.S.Zero] * 3
-    acc = [-x for x in robot.gravity]
-    kin = []
-    for i, joint in enumerate(joints):
+    base = ([sp.S.Zero] * 3, [sp.S.Zero] * 3, [-x for x in robot.gravity])
+    kin, states = [], []
+    for i, joint in enumerate(joints):   # from the parent (λ(i) = i − 1 on a chain)
         sw, sv = joint.S
+        w, aw, acc = states[joint.parent] if joint.parent >= 0 else base
         acc = joint.origin_acceleration(defs, w, aw, acc)
         wp, awp = joint.to_child(defs, w), joint.to_child(defs, aw)
         w = _lets(defs, [wp[k] + sw[k] * qd[i] for k in range(3)])
@@ -219,6 +220,7 @@ def derive_regressor(robot: Robot) -> RegressorModel:
         if any(x != 0 for x in sv):  # prismatic: a_o += d q̈ + 2 ω × d q̇
             acc = _lets(defs, [acc[k] + sv[k] * qdd[i] + 2 * cv[k] * qd[i]
                                for k in range(3)])
+        states.append((w, aw, acc))
         rot, d = moves[i]
         lw, law = _lets(defs, rot * Matrix(w)), _lets(defs, rot * Matrix(aw))
         la = list(rot * Matrix(acc))
@@ -231,11 +233,14 @@ def derive_regressor(robot: Robot) -> RegressorModel:
     columns = len(LINK_PARAMETERS) * n
     terms = joint_term_columns(robot)
     rows = [[sp.S.Zero] * (columns + len(terms)) for _ in range(n)]
-    for i in range(n):
-        s = joints[i].S
+    for i in range(n):   # joint i's axis carried into each link j of its subtree
+        axis = {i: joints[i].S}
         for j in range(i, n):
             if j > i:
-                s = joints[j].motion_to_child(defs, *s)
+                if joints[j].parent not in axis:
+                    continue
+                axis[j] = joints[j].motion_to_child(defs, *axis[joints[j].parent])
+            s = axis[j]
             u, wl = to_link(j, *s)
             ac, moment, force = kin[j]
             au = cross(ac, u)

@@ -26,11 +26,14 @@ forward dynamics' LDLᵀ factors and B = [∂τ/∂q | ∂τ/∂q̇ | −I], and
 :class:`~codegen.emit.program.Solve` epilogue gives all three, −(L D Lᵀ)⁻¹ B, swept on
 SIMD lanes in C (``kg_solve.h``: panda's 3n right-hand sides are 3 vectors of 8 per row;
 2026-12-15 about 10 % faster than 2n scalar solves and a scalar M⁻¹, see
-docs/derivatives.md). Not generated, to keep the package small (they
-are compositions of these): the linearization A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]],
-B = [[0], ∂q̈/∂τ] (the same operations as forward_dynamics_derivatives), an RK4 step and
-its Jacobian (60767 operations for panda as one straight line); they are composed at
-run time (``kg_rk4.h`` in C, :mod:`sim.rk4` in numpy and CasADi).
+docs/derivatives.md). On a branching tree the three are solved in the straight line
+instead, column by column with the LTDL factors (each sweep along the tree's paths,
+Σ depth multiply-adds, fewer than the dense epilogue's n(n − 1)/2). Not generated, to
+keep the package small (they are compositions of these): the linearization
+A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]], B = [[0], ∂q̈/∂τ] (the same operations as
+forward_dynamics_derivatives), an RK4 step and its Jacobian (60767 operations for panda
+as one straight line); they are composed at run time (``kg_rk4.h`` in C, :mod:`sim.rk4`
+in numpy and CasADi).
 
 The two functions are declared by their specs below (the opt-in family
 :data:`DERIVATIVES`); the LDLᵀ factors are :mod:`codegen.ldlt`'s, the same ones
@@ -54,7 +57,7 @@ from codegen.emit.function_spec import (
     standard_inputs,
 )
 from codegen.emit.program import Program, Solve, build_outputs
-from codegen.ldlt import ldlt_factors, ldlt_solve
+from codegen.ldlt import TreeFactors, factorize, solve
 from codegen.model import Definitions, DynamicsModel
 
 Defs = list[tuple[sp.Symbol, sp.Expr]]
@@ -115,16 +118,19 @@ class ForwardDerivatives:
     lower, inv_d
         M's LDLᵀ factors (L below the diagonal row by row, D⁻¹), shared with q̈'s solve:
         [∂q̈/∂q | ∂q̈/∂q̇ | ∂q̈/∂τ] = −M⁻¹ B is the program's :class:`Solve` epilogue (the
-        3n right-hand sides swept on SIMD lanes in C; no scalar M⁻¹).
+        3n right-hand sides swept on SIMD lanes in C; no scalar M⁻¹). None on a
+        branching tree, where ``solved`` holds the three.
+    solved
+        On a branching tree: −M⁻¹ B (n lists of 3n) solved in the straight line by the
+        LTDL factors; None on a chain.
     """
 
     def __init__(self, model: DynamicsModel, tau: Sequence[sp.Symbol], rows, adjoints: Defs,
                  bias: Sequence[sp.Expr], prefix: str = "fd"):
         n = model.robot.dof
         fd = Definitions(prefix=prefix)
-        factors = ldlt_factors(model.M, fd)   # shared by q̈'s solve and the Solve epilogue
-        qdd = ldlt_solve(factors, [t - h for t, h in zip(tau, bias, strict=True)], fd)
-        self.lower, self.inv_d = factors.below_diagonal, factors.inv_d
+        factors = factorize(model.M, model.robot.parent_array, fd)   # shared with q̈'s
+        qdd = solve(factors, [t - h for t, h in zip(tau, bias, strict=True)], fd)
         before, after = _split(model.definitions, model.qdd)
         self.definitions: Defs = [*before, *fd.definitions,
                                   *zip(model.qdd, qdd, strict=True), *after, *adjoints]
@@ -133,6 +139,16 @@ class ForwardDerivatives:
         self.rhs_qd = [list(rows[i][n:2 * n]) for i in range(n)]
         self.minus_identity = [[-sp.S.One if i == j else sp.S.Zero for j in range(n)]
                                for i in range(n)]
+        self.lower = self.inv_d = self.solved = None
+        if not isinstance(factors, TreeFactors):
+            self.lower, self.inv_d = factors.below_diagonal, factors.inv_d
+            return
+        sweeps = Definitions(prefix=f"{prefix}s")
+        blocks = (self.rhs_q, self.rhs_qd, self.minus_identity)
+        columns = [solve(factors, [-block[i][c] for i in range(n)], sweeps)
+                   for block in blocks for c in range(n)]
+        self.definitions += sweeps.definitions
+        self.solved = [[columns[c][i] for c in range(3 * n)] for i in range(n)]
 
 
 def derivative_programs(model: DynamicsModel) -> list[Program]:
@@ -171,10 +187,16 @@ def derivative_programs(model: DynamicsModel) -> list[Program]:
 
     def forward(bias) -> Program:
         fd = ForwardDerivatives(model, tau, rows, extra, bias)
+        doc = (f"dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)){terms}: "
+               "-M^-1 dtau/dx at qdd, ")
+        if fd.solved is not None:
+            return build_outputs(
+                forward_spec.name, doc + "L^T D L (the tree's).", inputs.of(forward_spec),
+                fd.definitions,
+                [(forward_spec.output(k, n=n), _square(fd.solved, slice(k * n, (k + 1) * n)))
+                 for k in range(3)])
         return build_outputs(
-            forward_spec.name,
-            f"dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)){terms}: "
-            "-M^-1 dtau/dx at qdd, LDL^T.",
+            forward_spec.name, doc + "LDL^T.",
             inputs.of(forward_spec), fd.definitions,
             [(forward_spec.output(k, n=n), _square(part, slice(None)))
              for k, part in enumerate((fd.rhs_q, fd.rhs_qd, fd.minus_identity))],

@@ -46,7 +46,7 @@ from codegen.emit.function_spec import (
 )
 from codegen.emit.program import Program, build_program
 from codegen.gains import GAINS_LAYOUT, PROGRAMS
-from codegen.ldlt import ldlt_factors, ldlt_solve
+from codegen.ldlt import factorize, solve
 from codegen.model import Definitions, DynamicsModel
 from codegen.symbols import vector
 
@@ -107,7 +107,7 @@ def dynamics_programs(model: DynamicsModel) -> list[Program]:
 
     extra = Definitions(prefix="fd")
     rhs = [t - h for t, h in zip(tau, model.h, strict=True)]
-    qdd = ldlt_solve(ldlt_factors(model.M, extra), rhs, extra)
+    qdd = solve(factorize(model.M, model.robot.parent_array, extra), rhs, extra)
     fd_definitions = list(model.definitions) + extra.definitions
 
     robot = model.robot
