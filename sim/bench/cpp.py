@@ -5,8 +5,11 @@ Header-only: compiled against the headers the ``pin`` wheel ships (``cmeel.prefi
 with Eigen from ``cmeel-eigen``), never linked with the wheel's prebuilt libraries, so
 -O3 -march=native is safe. The program builds the model itself, through Pinocchio's
 API, from :func:`sim.pinocchio_model.model_numbers`; it is the same binary for every
-robot. A header-only compile takes minutes and gigabytes, so the binary is cached by
-its inputs; ``allow_compile=False`` (``--quick``) uses only a cached one.
+robot. A header-only compile takes minutes and gigabytes (every counterpart: about 10
+minutes on a 2-core AMD EPYC; Pinocchio's templates are instantiated per algorithm), so
+the binary is cached by its inputs, and a run that times only some functions (``make
+run``'s sample) compiles a loop of those alone unless the loop of every function is
+cached already. ``allow_compile=False`` (``--quick``) uses only a cached one.
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ import site
 import sys
 import sysconfig
 import tempfile
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -64,27 +69,55 @@ def _identity(include: Path) -> str:
                                               if eigen.is_file() else "")
 
 
-def program() -> str:
+def program(functions: Sequence[str] | None = None) -> str:
+    """The loop's C++ source with the counterparts of ``functions`` (None: every one)."""
     spec = SimpleNamespace(joint_fields=JOINT_FIELDS, functions=[
         SimpleNamespace(name=s.name, call=s.pinocchio.cpp, value=s.pinocchio.value,
                         out=s.pinocchio.out or s.pinocchio.value,
                         doc=s.pinocchio.cpp.split("(")[0])
-        for s in LOOP_SPECS])
+        for s in LOOP_SPECS if functions is None or s.name in functions])
     return render("pinocchio_loop.cpp.j2", spec, native.TEMPLATES)
 
 
-def pinocchio_executable(allow_compile: bool) -> toolchain.Artefact:
-    """The cached binary, compiled now if allowed (minutes; else ``toolchain.NotCached``)."""
+@dataclass(frozen=True)
+class PinocchioLoop:
+    """A built loop: the executable and the functions it times."""
+
+    artefact: toolchain.Artefact
+    functions: frozenset[str]
+
+    @property
+    def path(self) -> Path:
+        return self.artefact.path
+
+
+def pinocchio_executable(allow_compile: bool, functions: Iterable[str] | None = None
+                         ) -> PinocchioLoop:
+    """The cached loop of every counterpart if there is one, else the loop of those of
+    ``functions`` (None: every one), compiled now if allowed (minutes; else
+    ``toolchain.NotCached``)."""
     dirs = include_dirs()
-    return native.executable("pinocchio_loop", program(), ".cpp", FLAGS, language="c++",
-                             system_include_dirs=dirs, identity=_identity(dirs[0]),
-                             compile_allowed=allow_compile)
+
+    def build(names: Sequence[str] | None, allowed: bool) -> PinocchioLoop:
+        artefact = native.executable("pinocchio_loop", program(names), ".cpp", FLAGS,
+                                     language="c++", system_include_dirs=dirs,
+                                     identity=_identity(dirs[0]), compile_allowed=allowed)
+        every = {s.name for s in LOOP_SPECS}
+        return PinocchioLoop(artefact, frozenset(every if names is None else names) & every)
+
+    chosen = None if functions is None else sorted(
+        set(functions) & {s.name for s in LOOP_SPECS})
+    if chosen is None or len(chosen) == len(LOOP_SPECS):
+        return build(None, allow_compile)
+    try:
+        return build(None, False)
+    except toolchain.NotCached:
+        return build(chosen, allow_compile)
 
 
-def run_pinocchio_loop(case: Case, exe: toolchain.Artefact, repeats: int, target_ns: float
+def run_pinocchio_loop(case: Case, exe: PinocchioLoop, repeats: int, target_ns: float
                        ) -> dict[str, LoopResult]:
-    looped = {s.name for s in LOOP_SPECS}
-    names = [f for f in case.functions if f in looped
+    names = [f for f in case.functions if f in exe.functions
              and not case.pinocchio_lacks(f, armature_known=False)]
     if not names:
         return {}

@@ -173,9 +173,9 @@ def _pinocchio_loop(case, repeats, target_ns):
     """One run of Pinocchio's C++ loop over ``case``'s functions with a counterpart."""
     from sim.bench.cpp import pinocchio_executable, run_pinocchio_loop
 
-    exe = pinocchio_executable(allow_compile=True)
     pin_case = dataclasses.replace(case, functions={
         n: f for n, f in case.functions.items() if function_set.spec(n).pinocchio is not None})
+    exe = pinocchio_executable(allow_compile=True, functions=pin_case.functions)
     return lambda: run_pinocchio_loop(pin_case, exe, repeats, target_ns)
 
 

@@ -254,7 +254,8 @@ def native_records(case: Case, backend: str, opts: Options, state: dict) -> list
         if backend == "pinocchio-cpp":
             if "pinocchio_exe" not in state:
                 try:
-                    state["pinocchio_exe"] = cpp.pinocchio_executable(opts.compile_pinocchio)
+                    state["pinocchio_exe"] = cpp.pinocchio_executable(
+                        opts.compile_pinocchio, opts.functions or None)
                 except toolchain.BuildError as exc:
                     state["pinocchio_exe"] = exc
             exe = state["pinocchio_exe"]
@@ -395,8 +396,8 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None,
                if isinstance(exe, toolchain.NotCached) else f"unavailable: {exe}")
         result.notes.append(f"pinocchio-cpp {why}")
     elif exe is not None:
-        result.notes.append(f"pinocchio-cpp: {'compiled' if exe.compiled else 'cached'} "
-                            f"binary {exe.path}")
+        result.notes.append(f"pinocchio-cpp: {'compiled' if exe.artefact.compiled else 'cached'} "
+                            f"binary {exe.path} ({len(exe.functions)} functions)")
     return result
 
 
