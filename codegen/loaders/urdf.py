@@ -1,4 +1,4 @@
-"""Load a :class:`codegen.robot.Robot` from a URDF file: the serial chain root → tip.
+"""Load a :class:`codegen.robot.Robot` from a URDF file: the whole tree, or the chain to a tip.
 
 Parsed by :mod:`codegen.loaders.urdf_xml` (standard library, incremental, bounded);
 only ``<link>`` and ``<joint>`` elements are read (visuals, collisions, materials,
@@ -6,25 +6,33 @@ transmissions and Gazebo tags are ignored). Every error is a :class:`URDFError` 
 :class:`~codegen.validation.RobotSpecError`) whose message names the file, the joint or
 link, and the fix; lists of names in errors are cut to a few.
 
-How the URDF tree becomes a POE chain (home configuration q = 0):
+How the URDF tree becomes a POE tree or chain (home configuration q = 0):
 
 - Joints ``revolute``, ``continuous`` (revolute without limits) and ``prismatic``
   move; ``fixed`` joints, and joints named in ``lock`` (held at 0, as
   ``pin.buildReducedModel`` does), are rigid. Each moving link and every link hanging
-  from it through rigid joints form one rigid body: their inertias are combined
+  from it through rigid joints, on every branch, form one rigid body: their inertias
+  are combined
   (masses added, combined COM, each inertia rotated into the moving link's frame
   and shifted to the combined COM by the parallel-axis theorem). A link without
   ``<inertial>`` that is rigidly attached is massless; the moving link itself must
   have one, and the body's total mass must be positive.
-- The chain is the path of moving joints from the root link to ``tip`` (default:
-  the one leaf body). Subtrees entered through a moving joint off that path are
-  dropped with a :class:`URDFWarning`; their inertia does not count. ``floating``
-  and ``planar`` joints, ``<mimic>`` on the chain, closed loops (a link with two
-  parents) are errors.
+- Without ``tip`` every moving joint is kept, in the depth-first order of Pinocchio's
+  URDF parser (from the root link, the child joints of a link by name:
+  :mod:`codegen.loaders.urdf_graph`), with :attr:`Robot.parents` λ (λ(i): the joint
+  moving the body joint i is mounted on, −1 for the root's); a tree with one leaf body
+  is the chain to it, ``parents`` empty, its tool frame that leaf's frame. With ``tip``
+  the robot is the chain of moving joints from the root link to ``tip``: subtrees
+  entered through a moving joint off that path are dropped with a :class:`URDFWarning`;
+  their inertia does not count. ``floating`` (floating bases are not supported yet)
+  and ``planar`` joints, kept ``<mimic>`` joints, several roots, closed loops (a link
+  with two parents, a cycle) and links not reached from the root are errors.
 - Joint i: axis (normalized; zero is an error) and point = the joint frame's
   origin, in the base (root link) frame at home. Link i: COM frame at the
   combined COM with the orientation of the moving link's URDF frame, inertia about
-  the COM in that frame. The tool frame is the ``tip`` link's frame at home.
+  the COM in that frame. The tool frame is the ``tip`` link's frame at home (a tree
+  without ``tip`` has none). A frame on request of a link rigidly attached to a moving
+  link (through fixed or locked joints) moves with that link's joint.
 - Rotations from ``rpy``: URDF's fixed-axis convention R = Rz(yaw) Ry(pitch) Rx(roll).
   Angles within ``angle_tolerance`` (default 1e-9 rad) of a multiple of π/2 are
   taken as exact (URDFs often write π/2 as ``1.57079632679``), and matrix entries
@@ -32,7 +40,7 @@ How the URDF tree becomes a POE chain (home configuration q = 0):
   Numbers become SymPy numbers through :func:`codegen.expressions.number`.
 - Joint limits are kept when lower < upper, both within ±1e4 (URDFs write
   "unlimited" as huge numbers or as lower = upper = 0); they document, never constrain.
-- ``<dynamics damping friction>`` of a chain joint becomes its viscous and Coulomb
+- ``<dynamics damping friction>`` of a kept joint becomes its viscous and Coulomb
   friction coefficients (τ_f = damping q̇ + friction sgn(q̇)); with
   ``joint_dynamics=False`` they are ignored (the shipped panda.urdf's 0.003 is a
   simulator placeholder, not an identified value: see ``panda_friction.toml``).
@@ -111,7 +119,7 @@ def robot_from_urdf(
     links: Mapping[str, LinkValues] | None = None,
     frames: Iterable[FrameRequest] = (),
 ) -> Robot:
-    """The serial chain root → ``tip`` of a URDF document (see the module docstring).
+    """The tree of a URDF document, or its chain root → ``tip`` (see the module docstring).
 
     Parameters
     ----------
@@ -120,7 +128,8 @@ def robot_from_urdf(
     source
         File name for error messages and :attr:`Robot.source`.
     tip
-        The chain's last link (also the tool frame); default: the one leaf body.
+        The chain's last link (also the tool frame); default: the whole tree (the chain to
+        the one leaf body when there is one).
     name
         The robot's name; default: the URDF ``<robot name>``, lower-cased.
     lock
@@ -130,11 +139,11 @@ def robot_from_urdf(
     joint_dynamics
         Read ``<dynamics damping friction>`` as viscous and Coulomb friction.
     links
-        Replacement values of moving links by link name (names off the chain are ignored;
+        Replacement values of moving links by link name (names not kept are ignored;
         :mod:`codegen.loaders.urdf_toml` checks them first).
     frames
         Frames on request (:mod:`codegen.loaders.frames`): each request's offset is in its
-        link's URDF frame, which must move with a chain joint.
+        link's URDF frame, which must move with a kept joint.
     """
     try:
         return _robot(text, source, tip, name, lock, description, angle_tolerance,
@@ -175,15 +184,14 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
     description = v.check_text(source, "description", description)
     tree = Parser(source, angle_tolerance).tree(text)
     builder = ChainBuilder(tree, lock)
-    path, tip = builder.chain(tip)
+    kept, parents, tip = builder.moving_joints(tip)
     robot_name = _robot_name(tree, name)
     homes: dict[str, np.ndarray] = {}
-    base_body = builder.body_of(path[0].parent)
-    for link, pose in builder.rigid_members(base_body):
+    for link, pose in builder.rigid_members(builder.root()):
         homes[link] = pose
     joints = []
     moving: dict[str, tuple[int, Matrix]] = {}   # link -> (joint index, URDF frame at home)
-    for index, joint in enumerate(path):
+    for index, joint in enumerate(kept):   # parents first: homes[joint.parent] is known
         home = snap_pose(portable.matmul(homes[joint.parent], joint.transform))
         for link, pose in builder.rigid_members(joint.child):
             homes[link] = snap_pose(portable.matmul(home, pose))
@@ -205,6 +213,10 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
             velocity_limit=joint.velocity,
             friction=_friction(joint) if joint_dynamics else None,
         ))
+    is_chain = parents == tuple(range(-1, len(kept) - 1))
+    shape = f"chain to {tip}" if tip is not None else f"tree of {len(kept)} joints"
+    offtree = (f" moving with a chain joint (root to {tip}, locked joints rigid)"
+               if tip is not None else " moving with a joint (locked joints rigid)")
     g = Parameter("g", 9.81, runtime=True, unit="m/s^2", doc="gravitational acceleration "
                                                                  "magnitude")
     return Robot(
@@ -212,16 +224,16 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
         joints=tuple(joints),
         gravity=Matrix([0, 0, -g.symbol]),
         parameters=(g,),
-        tool=_matrix(homes[tip]),
-        frames=attach(source, frames, moving, " moving with a chain joint (root to "
-                                              f"{tip}, locked joints rigid)"),
-        description=description or f"{tree.name} from URDF, chain to {tip}",  # checked text
+        tool=_matrix(homes[tip]) if tip is not None else None,
+        frames=attach(source, frames, moving, offtree),
+        description=description or f"{tree.name} from URDF, {shape}",  # checked text
         source=source,
+        parents=() if is_chain else parents,
     )
 
 
 def load_urdf(path: str | Path, **options) -> Robot:
-    """Load the chain of a URDF file; ``options`` as in :func:`robot_from_urdf`."""
+    """Load the tree (or chain) of a URDF file; ``options`` as in :func:`robot_from_urdf`."""
     path = Path(path)
     try:
         data = v.read_bytes(path, "urdf")

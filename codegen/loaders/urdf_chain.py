@@ -1,9 +1,13 @@
-"""The serial chain of a parsed URDF tree: rigid bodies, the path root → tip, their inertias.
+"""The moving joints of a parsed URDF tree: rigid bodies, the whole tree or the path
+root → tip, their inertias.
 
 :class:`ChainBuilder` groups each moving link with the links hanging from it through
-rigid (fixed or locked) joints, finds the path of moving joints from the root to the tip
-(dropping the subtrees off it with a :class:`URDFWarning`; floating and planar joints,
-mimic joints on the chain and closed loops are errors), and :func:`combined_body` gives a
+rigid (fixed or locked) joints, on every branch; it keeps every moving joint in
+depth-first order with its parent array (:meth:`ChainBuilder.moving_tree`), or the path of
+moving joints from the root to a tip (:meth:`ChainBuilder.chain`, dropping the subtrees
+off it with a :class:`URDFWarning`); floating and planar joints and kept mimic joints are
+errors, the tree's graph is checked by :mod:`codegen.loaders.urdf_graph`; and
+:func:`combined_body` gives a
 body's mass, COM and inertia about the COM in the moving link's frame (masses added,
 each inertia rotated and shifted by the parallel-axis theorem). Used by
 :mod:`codegen.loaders.urdf`; every error is a :class:`URDFError` naming the file, the
@@ -19,6 +23,7 @@ import numpy as np
 
 from codegen import portable
 from codegen import validation as v
+from codegen.loaders.urdf_graph import depth_first, root_link
 from codegen.loaders.urdf_xml import UNSUPPORTED, Tree, URDFError, UrdfJoint
 
 __all__ = ["ChainBuilder", "URDFWarning", "combined_body", "snap_pose"]
@@ -47,24 +52,8 @@ class ChainBuilder:
         return joint.type == "fixed" or joint.name in self.lock
 
     def root(self) -> str:
-        roots = [n for n in self.tree.links if n not in self.tree.parent]
-        if len(roots) != 1:
-            if not roots:
-                raise self.error("robot", "no root link (every link has a parent): the joints "
-                                          "form a closed loop")
-            raise self.error("robot", f"several root links {v.listing(roots)}: a robot is one "
-                                      "tree; connect them with joints")
-        root = roots[0]
-        reached, stack = {root}, [root]
-        while stack:
-            for joint in self.tree.children.get(stack.pop(), []):
-                reached.add(joint.child)
-                stack.append(joint.child)
-        loose = sorted(self.tree.links.keys() - reached)
-        if loose:
-            raise self.error(f"link {loose[0]!r}", "is not connected to the root link "
-                                                   f"{root!r} (the joints form a closed loop)")
-        return root
+        """The one root link, the tree checked (:func:`codegen.loaders.urdf_graph.root_link`)."""
+        return root_link(self.tree)
 
     def body_of(self, link: str) -> str:
         """The moving link (or the root) that ``link`` is rigidly attached to."""
@@ -119,16 +108,53 @@ class ChainBuilder:
             raise self.error(f"tip {tip!r}", f"no moving joint between the root {root!r} and "
                                              "the tip; choose another tip")
         v.check_dof(self.tree.source, f"tip {tip!r}", len(path))
-        for joint in path:
+        self.check_supported(path)
+        self.warn_dropped(path)
+        return path, tip
+
+    def moving_tree(self) -> tuple[list[UrdfJoint], tuple[int, ...]]:
+        """Every moving joint, depth first from the root (Pinocchio's order,
+        :func:`codegen.loaders.urdf_graph.depth_first`), and its parent array λ: λ(i) is
+        the index of the joint moving the body joint i is mounted on, −1 for the root's."""
+        root = self.root()
+        joints: list[UrdfJoint] = []
+        parents: list[int] = []
+        index = {root: -1}   # moving body -> index of the joint moving it
+        for joint in depth_first(self.tree, root):
+            if not self.rigid(joint):
+                parents.append(index[self.body_of(joint.parent)])
+                index[joint.child] = len(joints)
+                joints.append(joint)
+        v.check_dof(self.tree.source, "robot", len(joints))
+        self.check_supported(joints)
+        return joints, tuple(parents)
+
+    def moving_joints(self, tip: str | None
+                      ) -> tuple[list[UrdfJoint], tuple[int, ...], str | None]:
+        """The joints to keep, their parent array λ and the tip (None for a tree): the
+        chain root → ``tip``, or without one the whole tree (the chain to the one leaf body
+        when it has one: the result of :meth:`chain`, tip included)."""
+        if tip is None and len(self.leaf_bodies(self.root())) > 1:
+            joints, parents = self.moving_tree()
+            return joints, parents, None
+        path, tip = self.chain(tip)
+        return path, tuple(range(-1, len(path) - 1)), tip
+
+    def check_supported(self, joints: list[UrdfJoint]) -> None:
+        """Every kept joint has one degree of freedom of its own (no floating, planar or
+        mimic joint)."""
+        for joint in joints:
             where = f"joint {joint.name!r}"
+            if joint.type == "floating":
+                raise self.error(where, "floating joints are not supported yet (a floating "
+                                        "base is a later step); lock it or make it fixed to "
+                                        "load the robot on a fixed base")
             if joint.type in UNSUPPORTED:
                 raise self.error(where, f"{joint.type} joints are not supported (one degree of "
                                         "freedom per joint); lock it or make it fixed")
             if joint.mimic:
                 raise self.error(where, "<mimic> joints are not supported; remove the mimic "
                                         "tag or lock the joint")
-        self.warn_dropped(path)
-        return path, tip
 
     def warn_dropped(self, path: list[UrdfJoint]) -> None:
         kept = {self.body_of(path[0].parent)} | {j.child for j in path}
