@@ -347,9 +347,9 @@ def test_long_lists_in_urdf_errors_are_cut(tmp_path):
     joints = "".join(f'<link name="c{i}">{INERTIAL}</link><joint name="k{i}" type="revolute">'
                      f'<parent link="a"/><child link="c{i}"/></joint>' for i in range(40))
     path = write(tmp_path, urdf(extra=joints))
-    message = expect(path, "tip", "40 leaf bodies", "(40 in all)")
+    assert load_robot(path).parents == (-1, *[0] * 40)   # 40 leaves: the tree is kept
+    message = expect(path, "tip 'nowhere'", "(42 in all)", tip="nowhere")
     assert message.count(", ") < 10
-    expect(path, "tip 'nowhere'", "(42 in all)", tip="nowhere")
 
 
 # --------------------------------------------------------------------------- the CLI

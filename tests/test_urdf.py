@@ -400,9 +400,6 @@ BAD = {
     "duplicate link": (two_link(extra=f'<link name="a">{INERTIAL}</link>'), "link 'a'",
                        "defined twice"),
     "several roots": (two_link(extra='<link name="island"/>'), "root links", "island"),
-    "several leaves": (two_link(extra=f'<link name="c">{INERTIAL}</link><joint name="j3" '
-                                      'type="revolute"><parent link="a"/><child link="c"/>'
-                                      '</joint>'), "tip", "b, c"),
     "invalid xml": ("<robot name='bad'><link name='a'></robot>", "invalid XML", "mismatched"),
     "not a robot": ("<model/>", "root element", "<robot>"),
 }
@@ -416,6 +413,19 @@ def test_bad_urdf_gives_a_clear_error(case):
     message = str(info.value)
     assert message.startswith("bad.urdf: "), message
     assert where in message and problem in message, message
+
+
+def test_several_leaves_without_tip_keep_the_tree():
+    """A branching URDF without ``tip`` is the tree (once an error listing the leaves, "b, c"),
+    and with ``tip`` the chain to it, the other branch dropped with a warning."""
+    text = two_link(extra=f'<link name="c">{INERTIAL}</link><joint name="j3" type="revolute">'
+                          '<parent link="a"/><child link="c"/><axis xyz="0 1 0"/></joint>')
+    tree = robot_from_urdf(text, "tree.urdf")
+    assert [j.name for j in tree.joints] == ["j1", "j2", "j3"]
+    assert tree.parents == (-1, 0, 0) and tree.tool is None
+    with pytest.warns(URDFWarning, match="j3"):
+        chain = robot_from_urdf(text, "tree.urdf", tip="b")
+    assert chain.joints == tree.joints[:2] and chain.parents == ()
 
 
 def test_bad_options_give_clear_errors(tmp_path):

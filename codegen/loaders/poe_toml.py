@@ -1,6 +1,11 @@
 """Load a :class:`codegen.robot.Robot` from a POE TOML description (the format:
 docs/guide/describing-a-robot.md).
 
+A joint is mounted on the link of the previous joint (the first on the base), or on the
+link its optional ``parent`` names: a link of an earlier joint, or :data:`BASE` for the
+base. Joints are listed parents first, so the robot is a kinematic tree in the order
+given (:attr:`Robot.parents`, empty when it is a serial chain).
+
 Every error is a :class:`codegen.validation.RobotSpecError` whose message names the file,
 the key (``joints[1].link.inertia``) and what to change. Physical checks (unit axes,
 proper rotations, positive mass, symmetric positive definite inertia obeying the
@@ -15,11 +20,14 @@ from typing import Any
 
 import sympy as sp
 
+from codegen import validation as v
 from codegen.loaders.frames import attach, frame_rows
 from codegen.loaders.toml_document import JOINT_TERM_KEYS, Document, read_toml
 from codegen.robot import Joint, Robot
 
 Matrix = sp.ImmutableMatrix
+#: The name of the base in a joint's ``parent`` key.
+BASE = "base"
 
 
 def load_poe(path: str | Path) -> Robot:
@@ -37,8 +45,9 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot:
     parameters = doc.parameters(spec.get("parameters", {}))
     joint_names: set[str] = set()
     link_names: set[str] = set()
+    rows = doc.rows(spec["joints"])
     joints = tuple(_joint(doc, row, f"joints[{i}]", joint_names, link_names)
-                   for i, row in enumerate(doc.rows(spec["joints"])))
+                   for i, row in enumerate(rows))
     # [[frame]] poses are given in the base frame at home, as [tool] is
     links = {j.link.name: (i, Matrix(sp.eye(4))) for i, j in enumerate(joints)}
     frames = attach(doc.source, frame_rows(doc, spec["frame"]), links) \
@@ -52,13 +61,46 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot:
         description=description,
         source=source,
         frames=frames,
+        parents=_parents(doc, rows, joints),
     )
+
+
+def _parents(doc: Document, rows: list, joints: tuple[Joint, ...]) -> tuple[int, ...]:
+    """λ(i) of each joint from its row's ``parent`` (default: the previous joint's link);
+    ``()`` when the joints form a serial chain (λ(i) = i − 1)."""
+    moved_by = {joint.link.name: i for i, joint in enumerate(joints)}
+    parents = []
+    for i, (row, joint) in enumerate(zip(rows, joints, strict=True)):
+        if "parent" not in row:
+            parents.append(i - 1)
+            continue
+        key, link = f"joints[{i}].parent", row["parent"]
+        where = f"joint {joint.name!r}"
+        if not isinstance(link, str):
+            raise doc.error(key, f"{where}: expected a link name, got {v.quote(link)}")
+        k = moved_by.get(link)
+        if k is None and link != BASE:
+            earlier = [BASE, *(j.link.name for j in joints[:i])]
+            raise doc.error(key, f"{where}: no link {v.quote(link)}; name the link of an "
+                                 f"earlier joint or the base ({v.listing(earlier, 10)})")
+        if k is not None and link == BASE:
+            raise doc.error(key, f"{where}: {BASE!r} names both the base and the link of "
+                                 f"joints[{k}]; rename that link")
+        if k == i:
+            raise doc.error(key, f"{where}: names the joint's own link {v.quote(link)}; name "
+                                 f"the link it is mounted on (an earlier joint's, or {BASE!r})")
+        if k is not None and k > i:
+            raise doc.error(key, f"{where}: link {v.quote(link)} is moved by the later joint "
+                                 f"joints[{k}] {joints[k].name!r}; list joints parents first "
+                                 f"(move joints[{k}] before this one)")
+        parents.append(-1 if k is None else k)
+    return () if parents == list(range(-1, len(joints) - 1)) else tuple(parents)
 
 
 def _joint(doc: Document, data: Any, key: str, joint_names: set[str],
            link_names: set[str]) -> Joint:
     spec = doc.table(data, key, {"name", "type", "axis", "link"},
-                     {"point", "limits", *JOINT_TERM_KEYS})
+                     {"point", "limits", "parent", *JOINT_TERM_KEYS})
     name, kind = doc.joint_header(spec, key, joint_names)
     axis = doc.unit_vector(spec["axis"], f"{key}.axis")
     if kind.has_point:
