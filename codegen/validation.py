@@ -47,7 +47,7 @@ MIN_SMOOTHING = 1e-9      # rad/s or m/s: the smallest eps of tanh(qd/eps) frict
 MIN_GEAR_RATIO = 1e-3     # the smallest |k_r| (an overdrive of 1000)
 MIN_RATE_LIMIT = 1e-6     # rad/s, rad/s^2 (m/s, m/s^2): the smallest velocity/acceleration limit
 MAX_PARAMETERS = 1000     # entries of [parameters]
-MAX_JOINTS = 200          # moving joints of one chain (generation is for serial arms)
+MAX_JOINTS = 200          # moving joints of one robot (chain or tree)
 MAX_NAME = 64             # characters of a name that becomes an identifier
 MAX_LABEL = 256           # characters of a name used as text only (URDF joints and links)
 MAX_TEXT = 4096           # characters of a description or a parameter's doc
@@ -150,7 +150,7 @@ def check_joint_type(source: str, key: str, kind: object, allowed: tuple[str, ..
 
 
 def check_dof(source: str, key: str, count: int) -> None:
-    """A chain has at least one and at most :data:`MAX_JOINTS` moving joints."""
+    """A robot has at least one and at most :data:`MAX_JOINTS` moving joints."""
     if count < 1:
         raise error(source, key, "no moving joint; a robot needs at least one")
     if count > MAX_JOINTS:

@@ -69,8 +69,9 @@ def derivative_robots(robots, descriptions, functions, backends) -> list[str]:
               "or a TOML/URDF file, generated into a temporary folder (repeatable; "
               "default: every shipped robot).")
 @click.option("--urdf", "urdf", type=click.Path(exists=True, dir_okay=False, path_type=Path),
-              help="Also benchmark the chain of this URDF file (root to --tip).")
-@click.option("--tip", help="With --urdf: the chain's last link [default: the only leaf].")
+              help="Also benchmark the robot of this URDF file (its tree, or root to --tip).")
+@click.option("--tip", help="With --urdf: cut the chain ending at this link "
+              "[default: the whole tree].")
 @click.option("--function", "functions", multiple=True, help="Function to time (repeatable; "
               "default: all, fntsm_torque when generated).")
 @click.option("--backend", "backends", multiple=True, help="Backend (repeatable; default: all "

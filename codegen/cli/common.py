@@ -45,7 +45,8 @@ def derivatives_wanted(name: str, flag: bool | None) -> bool:
 
 def load_urdf_chain(path: Path, tip: str | None, name: str | None, locked: tuple[str, ...],
                     frames: tuple[str, ...] = ()):
-    """The serial chain of a URDF file (``--urdf`` with ``--tip``, ``--lock``, ``--frame``)."""
+    """The robot of a URDF file: its tree, or the chain to ``--tip`` (``--urdf`` with
+    ``--tip``, ``--lock``, ``--frame``)."""
     from codegen.loaders.frames import cli_requests
     from codegen.loaders.urdf import load_urdf
 

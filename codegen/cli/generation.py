@@ -128,8 +128,10 @@ def backend_switches(command):
               help="Generate the derivative functions (dtau/dx, dqdd/dx) "
                    "[default: the description's [codegen] derivatives, shipped: panda].")
 @click.option("--urdf", "urdf_file", type=click.Path(dir_okay=False, exists=True, path_type=Path),
-              help="Also (or, without ROBOTS, only) generate the serial chain of this URDF file.")
-@click.option("--tip", help="With --urdf: the chain's last link [default: the one leaf].")
+              help="Also (or, without ROBOTS, only) generate the robot of this URDF "
+                   "file: its whole tree, or the chain to --tip.")
+@click.option("--tip", help="With --urdf: cut the chain ending at this link "
+              "[default: the whole tree].")
 @click.option("--name", "urdf_name", help="With --urdf: the robot's name, i.e. the package "
               "OUT/NAME [default: the URDF robot name].")
 @click.option("--lock", "locked", multiple=True, metavar="JOINT",

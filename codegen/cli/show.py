@@ -20,7 +20,7 @@ from codegen.loaders import RobotSpecError, load_robot
               default=Path("robot.png"), show_default=True, callback=writable_file,
               help="PNG file to write.")
 @click.option("--tip", help="For a URDF file: the chain's last link, the tool frame "
-              "[default: a shipped robot's, else the one leaf].")
+              "[default: a shipped robot's, else the whole tree].")
 @click.option("--lock", "locked", multiple=True, metavar="JOINT",
               help="For a URDF file: hold this joint at 0 as if fixed (repeatable).")
 @click.option("--frame", "frames", multiple=True, metavar="LINK",

@@ -4,7 +4,7 @@ Formats, one module each, all checked by :mod:`codegen.validation`:
 
 - POE TOML (:mod:`codegen.loaders.poe_toml`), the format of docs/guide/describing-a-robot.md;
 - DH TOML (:mod:`codegen.loaders.dh`), a TOML file with ``convention = ...``;
-- URDF (:mod:`codegen.loaders.urdf`), the serial chain root → tip;
+- URDF (:mod:`codegen.loaders.urdf`), the whole tree or the chain root → tip;
 - URDF-based TOML (:mod:`codegen.loaders.urdf_toml`), a TOML file with ``urdf = ...``
   adding friction, armature and link values (e.g. runtime payload parameters).
 

@@ -3,14 +3,14 @@ link values (format in docs/guide/describing-a-robot.md)::
 
     name = "panda_friction"
     urdf = "panda.urdf"               # relative to this TOML file
-    tip = "panda_hand_tcp"            # optional, as --tip
+    tip = "panda_hand_tcp"            # optional, as --tip (default: the whole tree)
     lock = ["panda_finger_joint1"]    # optional, as --lock
     joint_dynamics = false            # optional: ignore the URDF's <dynamics> (default true)
 
     [parameters]                      # as in the POE format; the URDF adds g
     m_payload = { value = 0.5, runtime = true, unit = "kg" }
 
-    [joints.panda_joint1]             # per chain joint: the POE format's drive keys
+    [joints.panda_joint1]             # per kept joint: the POE format's drive keys
     friction = { viscous = 0.1, coulomb = 0.3, smooth = 0.05, offset = 0.0 }
     armature = 0.1                    # or rotor_inertia = ..., gear_ratio = ...
     acceleration_limit = 15.0         # |qdd| bound; velocity_limit replaces <limit velocity>
@@ -22,11 +22,11 @@ link values (format in docs/guide/describing-a-robot.md)::
 
     [[frame]]                         # frames on request (codegen.loaders.frames)
     name = "flange"                   # functions forward_kinematics_flange, ...
-    link = "panda_link8"              # a URDF link moving with a chain joint
+    link = "panda_link8"              # a URDF link moving with a kept joint
     position = [0, 0, 0.05]           # optional offset in that link's URDF frame
 
 A joint's ``friction`` replaces the URDF's ``<dynamics>`` of that joint. Names that are
-not chain joints or moving links are errors naming the file, the key and the choices.
+not kept joints or moving links are errors naming the file, the key and the choices.
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ def _table_of_names(doc: Document, data: Any, key: str, known: set[str], kind: s
         raise doc.error(key, f"expected a table of [{key}.<{kind} name>] tables")
     for name in data:
         if name not in known:
-            raise doc.error(join(key, name), f"the URDF chain has no moving {kind} "
+            raise doc.error(join(key, name), f"the URDF robot has no moving {kind} "
                                              f"{v.quote(name)}; {kind}s: "
                                              f"{v.listing(sorted(known), 10)}")
     return dict(data)

@@ -33,7 +33,7 @@ _CHUNK = 1 << 16
 
 
 class URDFError(v.RobotSpecError):
-    """A URDF file cannot be turned into a serial robot; the message names the element."""
+    """A URDF file cannot be turned into a robot; the message names the element."""
 
 
 @dataclass
@@ -112,7 +112,7 @@ def parse_xml(data: bytes | str, source: str) -> ET.Element:
                     count += 1
                     if count > MAX_ELEMENTS:
                         raise URDFError(f"{source}: robot: more than {MAX_ELEMENTS} links and "
-                                        "joints; a serial robot for code generation has far "
+                                        "joints; a robot for code generation has far "
                                         "fewer, strip the file")
         parser.close()
         for _, element in parser.read_events():
