@@ -419,3 +419,20 @@ def test_toml_base_named_twice_is_an_error(tmp_path):
     with pytest.raises(RobotSpecError, match=r"joints\[2\]\.parent: joint 'side': 'base' "
                                              r"names both the base and the link of joints\[1\]"):
         load_doc(tmp_path, doc)
+
+
+def test_urdf_based_toml_keeps_the_tree(tmp_path):
+    """A URDF-based TOML over a tree: drive terms and link values by name on any branch,
+    the parents as the URDF's."""
+    (tmp_path / "allegro_hand.urdf").write_bytes((TREES / "allegro_hand.urdf").read_bytes())
+    path = tmp_path / "hand.toml"
+    path.write_text('name = "hand"\nurdf = "allegro_hand.urdf"\n'
+                    '[joints."joint_13.0"]\narmature = 0.01\n'
+                    '[links."link_14.0"]\nmass = 0.5\n', encoding="utf-8")
+    robot = load_robot(path)
+    plain = load_urdf(TREES / "allegro_hand.urdf")
+    assert robot.parents == plain.parents != ()
+    changed = {j.name: j for j in robot.joints}
+    assert float(changed["joint_13.0"].armature) == 0.01
+    assert float(changed["joint_14.0"].link.mass) == 0.5
+    assert [j.name for j in robot.joints] == [j.name for j in plain.joints]
