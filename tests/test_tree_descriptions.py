@@ -358,8 +358,15 @@ def load_doc(tmp_path: Path, doc: dict):
 
 
 def test_toml_parent_makes_a_tree(tmp_path):
-    robot, _ = load_doc(tmp_path, tree_document())
-    assert robot.parents == (-1, 0, 0)
+    """``parent`` mounts a joint on an earlier link; a [[frame]] on the side branch moves
+    with the side joint, at the pose given (base frame at home)."""
+    doc = tree_document()
+    doc["frame"] = [{"name": "side_tip", "link": "side_link", "position": [0, 0, 0.25]}]
+    robot, _ = load_doc(tmp_path, doc)
+    assert robot.parents == (-1, 0, 0) and robot.support(2) == (0, 2)
+    assert robot.children(0) == (1, 2)
+    (frame,) = robot.frames
+    assert frame.link == 2 and [float(x) for x in frame.home[:3, 3]] == [0, 0, 0.25]
     doc = tree_document()
     doc["joints"][1]["parent"] = "base"
     assert load_doc(tmp_path, doc)[0].parents == (-1, -1, 0)
