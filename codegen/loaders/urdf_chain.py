@@ -7,11 +7,10 @@ depth-first order with its parent array (:meth:`ChainBuilder.moving_tree`), or t
 moving joints from the root to a tip (:meth:`ChainBuilder.chain`, dropping the subtrees
 off it with a :class:`URDFWarning`); floating and planar joints and kept mimic joints are
 errors, the tree's graph is checked by :mod:`codegen.loaders.urdf_graph`; and
-:func:`combined_body` gives a
-body's mass, COM and inertia about the COM in the moving link's frame (masses added,
-each inertia rotated and shifted by the parallel-axis theorem). Used by
-:mod:`codegen.loaders.urdf`; every error is a :class:`URDFError` naming the file, the
-joint or link and the fix.
+:func:`combined_body` gives a body's mass, COM and inertia about the COM in the moving
+link's frame (masses added, each inertia rotated and shifted by the parallel-axis
+theorem). Used by :mod:`codegen.loaders.urdf`; every error is a :class:`URDFError` naming
+the file, the joint or link and the fix.
 """
 
 from __future__ import annotations
@@ -34,7 +33,7 @@ class URDFWarning(UserWarning):
 
 
 class ChainBuilder:
-    """The rigid bodies and the moving chain of a URDF tree (``lock``: joints held rigid)."""
+    """The rigid bodies and the moving joints of a URDF tree (``lock``: joints held rigid)."""
 
     def __init__(self, tree: Tree, lock: Iterable[str]):
         self.tree = tree
@@ -166,7 +165,7 @@ class ChainBuilder:
             warnings.warn(
                 f"{self.tree.source}: dropped the subtrees of joints {v.listing(dropped)} "
                 "(off the chain root → tip); their inertia does not count. Lock them to keep "
-                "their mass.", URDFWarning, stacklevel=4)
+                "their mass.", URDFWarning, stacklevel=5)
 
 
 def snap_pose(g: np.ndarray) -> np.ndarray:
