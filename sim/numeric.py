@@ -5,7 +5,14 @@ No SymPy is involved at evaluation time: a :class:`codegen.robot.NumericRobot`
 The functions follow Pinocchio's verbs and the conventions of :mod:`codegen.kane`:
 twists [ω; v], wrenches [m; f], M(q) q̈ + C(q, q̇) q̇ + G(q) = τ with C the
 Christoffel matrix. :func:`rnea` is an independent recursive Newton-Euler in twist
-form (Lynch & Park, Modern Robotics §8.4) for cross-checks.
+form (Lynch & Park, Modern Robotics §8.4) and :func:`crba` an independent
+composite-rigid-body M, for cross-checks.
+
+Trees: the robot's parent array λ (``NumericRobot.parent_array``, λ(i) < i, −1 for the
+base) decides everything. Link i moves with the joints κ(i) that support it
+(:func:`support`), so column j of its body Jacobian is 0 unless j ∈ κ(i), and M's
+entries between joints on different branches are exactly 0. A serial chain
+(λ(i) = i − 1) evaluates the same operations in the same order as the chain-only path.
 All functions take one state (1-D arrays); they are the reference of the tests
 and the baseline of the benchmark, not fast code.
 """
@@ -61,37 +68,61 @@ def inverse(g: np.ndarray) -> np.ndarray:
     return out
 
 
+def support(robot: NumericRobot, i: int) -> list[int]:
+    """κ(i): the joints from the base to joint i (included), base first."""
+    parents, path = robot.parent_array, []
+    while i >= 0:
+        path.append(i)
+        i = int(parents[i])
+    return path[::-1]
+
+
+def joint_prefixes(robot: NumericRobot, q: np.ndarray) -> np.ndarray:
+    """(n + 1, 4, 4): entry 0 the identity, entry i + 1 the motion Π_{j ∈ κ(i)} e^{ξ̂ⱼqⱼ}
+    of link i (base first), so that entry λ(i) + 1 is the motion of joint i's parent."""
+    prefixes = np.empty((robot.dof + 1, 4, 4))
+    prefixes[0] = np.eye(4)
+    for i, (screw, parent) in enumerate(zip(robot.screws, robot.parent_array, strict=True)):
+        prefixes[i + 1] = prefixes[parent + 1] @ exp_twist(screw, q[i])
+    return prefixes
+
+
 def link_poses(robot: NumericRobot, q: np.ndarray) -> np.ndarray:
-    """(n, 4, 4) COM-frame poses g_sl_i(q) = e^{ξ̂₁q₁}⋯e^{ξ̂ᵢqᵢ} g_sl_i(0), eq. (7)."""
-    prefix = np.eye(4)
+    """(n, 4, 4) COM-frame poses g_sl_i(q) = Π_{j ∈ κ(i)} e^{ξ̂ⱼqⱼ} g_sl_i(0), eq. (7)."""
+    prefixes = joint_prefixes(robot, q)
     poses = np.empty_like(robot.homes)
-    for i, (screw, home) in enumerate(zip(robot.screws, robot.homes, strict=True)):
-        prefix = prefix @ exp_twist(screw, q[i])
-        poses[i] = prefix @ home
+    for i, home in enumerate(robot.homes):
+        poses[i] = prefixes[i + 1] @ home
     return poses
 
 
+def spatial_screws(robot: NumericRobot, q: np.ndarray) -> np.ndarray:
+    """(n, 6) ξ'ⱼ = Ad_{g_λ(j)} ξⱼ: joint j's screw moved by its parent's motion (the
+    columns of the spatial Jacobian of any link that joint j supports)."""
+    prefixes = joint_prefixes(robot, q)
+    return np.array([adjoint(prefixes[parent + 1]) @ screw
+                     for screw, parent in zip(robot.screws, robot.parent_array, strict=True)])
+
+
 def partial_velocities(robot: NumericRobot, q: np.ndarray) -> np.ndarray:
-    """(n, n, 6) ξ'_ij: column j of link i's body Jacobian (eqs. 11-14), 0 for j > i."""
+    """(n, n, 6) ξ'_ij: column j of link i's body Jacobian (eqs. 11-14), 0 for j ∉ κ(i)."""
     n = robot.dof
-    prefix = np.eye(4)
-    spatial = np.empty((n, 6))
-    for j in range(n):
-        spatial[j] = adjoint(prefix) @ robot.screws[j]
-        prefix = prefix @ exp_twist(robot.screws[j], q[j])
+    spatial = spatial_screws(robot, q)
     xi = np.zeros((n, n, 6))
     for i, pose in enumerate(link_poses(robot, q)):
-        xi[i, : i + 1] = spatial[: i + 1] @ adjoint(inverse(pose)).T
+        path = support(robot, i)
+        xi[i, path] = spatial[path] @ adjoint(inverse(pose)).T
     return xi
 
 
-def _brackets(xi: np.ndarray) -> np.ndarray:
-    """(n, n, n, 6) ∂ξ'_ij/∂q_k = [ξ'_ij, ξ'_ik] for j < k ≤ i, else 0."""
+def _brackets(robot: NumericRobot, xi: np.ndarray) -> np.ndarray:
+    """(n, n, n, 6) ∂ξ'_ij/∂q_k = [ξ'_ij, ξ'_ik] for j, k ∈ κ(i) with j < k, else 0."""
     n = len(xi)
     d = np.zeros((n, n, n, 6))
     for i in range(n):
-        for j in range(i + 1):
-            for k in range(j + 1, i + 1):
+        path = support(robot, i)
+        for a, j in enumerate(path):
+            for k in path[a + 1:]:
                 d[i, j, k] = ad(xi[i, j]) @ xi[i, k]
     return d
 
@@ -118,7 +149,7 @@ def friction_torque(robot: NumericRobot, qd: np.ndarray) -> np.ndarray:
 def mass_matrix_derivatives(robot: NumericRobot, q: np.ndarray) -> np.ndarray:
     """(n, n, n) ∂M/∂q_k at index [k, a, b], from the brackets (no differencing)."""
     xi = partial_velocities(robot, q)
-    d = _brackets(xi)
+    d = _brackets(robot, xi)
     half = np.einsum("iaj,ijl,ibkl->kab", xi, robot.inertias, d)
     return half + half.transpose(0, 2, 1)
 
@@ -145,7 +176,7 @@ def inverse_dynamics(
     """τ by Kane's equations: Σᵢ Jᵢᵀ (𝓜ᵢ V̇ᵢ − ad_{Vᵢ}ᵀ 𝓜ᵢ Vᵢ) + G, plus the joints'
     armature a q̈ and friction τ_f(q̇)."""
     xi = partial_velocities(robot, q)
-    d = _brackets(xi)
+    d = _brackets(robot, xi)
     tau = gravity(robot, q)
     for i in range(robot.dof):
         twist = qd @ xi[i]
@@ -170,33 +201,131 @@ def forward_dynamics(
     return np.linalg.solve(mass_matrix(robot, q), tau - nonlinear_effects(robot, q, qd))
 
 
-def rnea(robot: NumericRobot, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-    """Recursive Newton-Euler inverse dynamics of the rigid arm (no friction or armature)
-    in twist form (Modern Robotics §8.4).
+def children(robot: NumericRobot) -> list[list[int]]:
+    """The joints mounted on each joint's link, in order (λ(c) = i for c in entry i)."""
+    out: list[list[int]] = [[] for _ in range(robot.dof)]
+    for c, parent in enumerate(robot.parent_array):
+        if parent >= 0:
+            out[parent].append(c)
+    return out
 
-    Link frames at the COMs; Aᵢ = Ad_{Mᵢ⁻¹} Sᵢ is joint i's screw in link frame i and
-    T_{i,i-1} = e^{−[Aᵢ]qᵢ} Mᵢ⁻¹ M_{i-1}. Forward: Vᵢ = Ad_T V_{i-1} + Aᵢq̇ᵢ,
-    V̇ᵢ = Ad_T V̇_{i-1} + ad_{Vᵢ}Aᵢq̇ᵢ + Aᵢq̈ᵢ with V̇₀ = [0; −g]. Backward:
-    Fᵢ = Ad_{T_{i+1,i}}ᵀ F_{i+1} + 𝓜ᵢV̇ᵢ − ad_{Vᵢ}ᵀ𝓜ᵢVᵢ, τᵢ = Fᵢᵀ Aᵢ.
+
+def body_steps(robot: NumericRobot, q: np.ndarray) -> tuple[list, list]:
+    """(Aᵢ, Tᵢ) per joint: Aᵢ = Ad_{Mᵢ⁻¹} Sᵢ, joint i's screw in link frame i (Mᵢ its home
+    COM frame), and Tᵢ = e^{−[Aᵢ]qᵢ} Mᵢ⁻¹ M_λ(i) (M₋₁ = 1), the pose of the parent's frame
+    in link frame i, so that Ad_{Tᵢ} maps the parent's twists to link i's."""
+    screws = [adjoint(inverse(h)) @ s for h, s in zip(robot.homes, robot.screws, strict=True)]
+    transforms = []
+    for i, parent in enumerate(robot.parent_array):
+        previous = robot.homes[parent] if parent >= 0 else np.eye(4)
+        transforms.append(exp_twist(-screws[i], q[i]) @ inverse(robot.homes[i]) @ previous)
+    return screws, transforms
+
+
+def _base_acceleration(robot: NumericRobot) -> np.ndarray:
+    """V̇ of the base, [0; −g]: gravity as an upward acceleration of the base."""
+    return np.concatenate([np.zeros(3), -robot.gravity])
+
+
+def rnea(robot: NumericRobot, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """Recursive Newton-Euler inverse dynamics of the rigid tree (no friction or armature)
+    in twist form (Modern Robotics §8.4, on a tree as Featherstone's RBDA §5.3).
+
+    Link frames at the COMs, Aᵢ and Tᵢ as :func:`body_steps`. Forward, from the parent:
+    Vᵢ = Ad_{Tᵢ} V_λ(i) + Aᵢq̇ᵢ, V̇ᵢ = Ad_{Tᵢ} V̇_λ(i) + ad_{Vᵢ}Aᵢq̇ᵢ + Aᵢq̈ᵢ with
+    V₋₁ = 0, V̇₋₁ = [0; −g]. Backward, into the parent:
+    Fᵢ = Σ_{λ(c)=i} Ad_{T_c}ᵀ F_c + 𝓜ᵢV̇ᵢ − ad_{Vᵢ}ᵀ𝓜ᵢVᵢ, τᵢ = Fᵢᵀ Aᵢ.
     """
     n = robot.dof
-    screws = [adjoint(inverse(h)) @ s for h, s in zip(robot.homes, robot.screws, strict=True)]
-    twist, accel = np.zeros(6), np.concatenate([np.zeros(3), -robot.gravity])
-    previous = np.eye(4)
-    transforms, twists, accels = [], [], []
-    for i in range(n):
-        t = exp_twist(-screws[i], q[i]) @ inverse(robot.homes[i]) @ previous
-        previous = robot.homes[i]
-        twist = adjoint(t) @ twist + screws[i] * qd[i]
-        accel = adjoint(t) @ accel + ad(twist) @ screws[i] * qd[i] + screws[i] * qdd[i]
-        transforms.append(t)
+    screws, transforms = body_steps(robot, q)
+    twists, accels = [], []
+    for i, parent in enumerate(robot.parent_array):
+        twist = twists[parent] if parent >= 0 else np.zeros(6)
+        accel = accels[parent] if parent >= 0 else _base_acceleration(robot)
+        twist = adjoint(transforms[i]) @ twist + screws[i] * qd[i]
+        accel = adjoint(transforms[i]) @ accel + ad(twist) @ screws[i] * qd[i] + screws[i] * qdd[i]
         twists.append(twist)
         accels.append(accel)
     tau = np.empty(n)
-    wrench = np.zeros(6)
+    wrenches = [np.zeros(6)] * n
+    mounted = children(robot)
     for i in reversed(range(n)):
         inertia = robot.inertias[i]
-        child = adjoint(transforms[i + 1]).T @ wrench if i + 1 < n else np.zeros(6)
-        wrench = child + inertia @ accels[i] - ad(twists[i]).T @ inertia @ twists[i]
-        tau[i] = wrench @ screws[i]
+        child = np.zeros(6)
+        for c in mounted[i]:
+            child = child + adjoint(transforms[c]).T @ wrenches[c]
+        wrenches[i] = child + inertia @ accels[i] - ad(twists[i]).T @ inertia @ twists[i]
+        tau[i] = wrenches[i] @ screws[i]
     return tau
+
+
+def crba(robot: NumericRobot, q: np.ndarray) -> np.ndarray:
+    """M(q) by the composite-rigid-body algorithm (Featherstone, RBDA §6.2) in the COM
+    frames, plus diag(armature) as :func:`mass_matrix`.
+
+    Composite inertias 𝓘ᵢ = 𝓜ᵢ + Σ_{λ(c)=i} Ad_{T_c}ᵀ 𝓘_c Ad_{T_c}; column i is
+    F = 𝓘ᵢAᵢ carried to each ancestor j (F ← Ad_{T}ᵀ F), M_ij = M_ji = Aⱼᵀ F. Entries
+    between joints on different branches are never written: exactly 0.
+    """
+    n = robot.dof
+    parents = robot.parent_array
+    screws, transforms = body_steps(robot, q)
+    composite = robot.inertias.copy()
+    for i in reversed(range(n)):
+        if parents[i] >= 0:
+            x = adjoint(transforms[i])
+            composite[parents[i]] += x.T @ composite[i] @ x
+    mass = np.zeros((n, n))
+    for i in range(n):
+        force = composite[i] @ screws[i]
+        mass[i, i] = screws[i] @ force
+        j = i
+        while parents[j] >= 0:
+            force = adjoint(transforms[j]).T @ force
+            j = parents[j]
+            mass[i, j] = mass[j, i] = screws[j] @ force
+    return mass + _armature(robot)
+
+
+def aba(robot: NumericRobot, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """q̈ by the articulated-body algorithm (Featherstone, RBDA §7.3) in twist form, with
+    the armature (on Dᵢ) and friction (τ − τ_f) of :func:`forward_dynamics`.
+
+    Velocities as :func:`rnea`, cᵢ = ad_{Vᵢ}Aᵢq̇ᵢ. Backward: Uᵢ = 𝓘ᴬᵢAᵢ,
+    Dᵢ = AᵢᵀUᵢ + aᵢ, uᵢ = τᵢ − τ_f,ᵢ − Aᵢᵀpᵢ; the parent gets Ad_{Tᵢ}ᵀ 𝓘ᵃ Ad_{Tᵢ} with
+    𝓘ᵃ = 𝓘ᴬᵢ − UᵢUᵢᵀ/Dᵢ and Ad_{Tᵢ}ᵀ (pᵢ + 𝓘ᵃcᵢ + Uᵢuᵢ/Dᵢ), starting from 𝓘ᴬᵢ = 𝓜ᵢ,
+    pᵢ = −ad_{Vᵢ}ᵀ𝓜ᵢVᵢ. Forward: a'ᵢ = Ad_{Tᵢ} a_λ(i) + cᵢ (a₋₁ = [0; −g]),
+    q̈ᵢ = (uᵢ − Uᵢᵀa'ᵢ)/Dᵢ, aᵢ = a'ᵢ + Aᵢq̈ᵢ.
+    """
+    n = robot.dof
+    parents = robot.parent_array
+    screws, transforms = body_steps(robot, q)
+    armature = robot.armature if robot.armature is not None else np.zeros(n)
+    force = tau - friction_torque(robot, qd)
+    twists, bias_accels = [], []
+    articulated = robot.inertias.copy()
+    bias = np.empty((n, 6))
+    for i, parent in enumerate(parents):
+        twist = twists[parent] if parent >= 0 else np.zeros(6)
+        twist = adjoint(transforms[i]) @ twist + screws[i] * qd[i]
+        twists.append(twist)
+        bias_accels.append(ad(twist) @ screws[i] * qd[i])
+        bias[i] = -ad(twist).T @ robot.inertias[i] @ twist
+    u_vec, d, u = np.empty((n, 6)), np.empty(n), np.empty(n)
+    for i in reversed(range(n)):
+        u_vec[i] = articulated[i] @ screws[i]
+        d[i] = screws[i] @ u_vec[i] + armature[i]
+        u[i] = force[i] - screws[i] @ bias[i]
+        if parents[i] >= 0:
+            reduced = articulated[i] - np.outer(u_vec[i], u_vec[i]) / d[i]
+            x = adjoint(transforms[i])
+            articulated[parents[i]] += x.T @ reduced @ x
+            bias[parents[i]] += x.T @ (bias[i] + reduced @ bias_accels[i]
+                                       + u_vec[i] * u[i] / d[i])
+    qdd, accels = np.empty(n), []
+    for i, parent in enumerate(parents):
+        accel = accels[parent] if parent >= 0 else _base_acceleration(robot)
+        accel = adjoint(transforms[i]) @ accel + bias_accels[i]
+        qdd[i] = (u[i] - u_vec[i] @ accel) / d[i]
+        accels.append(accel + screws[i] * qdd[i])
+    return qdd
