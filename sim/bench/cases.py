@@ -248,10 +248,10 @@ def pinocchio_map(robot: Robot) -> np.ndarray:
 
     joints, _ = joint_numbers(robot)
     n = robot.dof
-    t, frame = np.zeros((10 * n, 10 * n)), np.eye(3)
+    t, frames = np.zeros((10 * n, 10 * n)), []       # joint frames' axes in the base
     for i, joint in enumerate(joints):
-        frame = frame @ joint.rotation
-        t[10 * i:10 * i + 10, 10 * i:10 * i + 10] = rotation_map(frame)[list(PINOCCHIO_ORDER)]
+        frames.append((frames[joint.parent] if joint.parent >= 0 else np.eye(3)) @ joint.rotation)
+        t[10 * i:10 * i + 10, 10 * i:10 * i + 10] = rotation_map(frames[i])[list(PINOCCHIO_ORDER)]
     return t
 
 
