@@ -4,10 +4,11 @@ joint on its parent's joint (:mod:`sim.pinocchio_model`), to 1e-9 relative.
 Random trees (:func:`random_robots.random_tree`: branching, several joints on the base,
 prismatic joints, general axes, full inertias, random gravity) and hand-built ones (a
 Y-shaped 3-joint tree, two 3-joint arms on a base): M (Kane's and the CRBA) with its
-structural zeros between branches exactly 0, C, G, h, τ (Kane's and the RNEA), q̈ (solve
-and the ABA), frames on every link (pose, the three Jacobians, J̇q̇ and the classical
-acceleration), Ṁ − 2C skew. Pinocchio's Motion is [v; ω], ours [ω; v]
-(:func:`test_kinematics.ours_order`). Chains are trees: the same checks hold there.
+structural zeros between branches exactly 0, C, G, h, τ (Kane's and the RNEA), q̈ (solve,
+the ABA and the branch-sparse LTDL, :mod:`sim.ltdl`), frames on every link (pose, the
+three Jacobians, J̇q̇ and the classical acceleration), Ṁ − 2C skew. Pinocchio's Motion
+is [v; ω], ours [ω; v] (:func:`test_kinematics.ours_order`). Chains are trees: the same
+checks hold there.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from codegen.robot import Robot
 from sim import numeric
 from sim.bench.synthetic import random_rotation
 from sim.kinematics import forward_kinematics, jacobian, jacobian_dot_qd, pinocchio_tool_model
+from sim.ltdl import ltdl, ltdl_solve
 from sim.pinocchio_model import add_frame, joint_numbers, pinocchio_model
 
 
@@ -70,6 +72,12 @@ def check_dynamics(robot: Robot, rng, states: int = 2) -> None:
         qdd_ref = pin.aba(model, model.createData(), q, qd, tau)
         assert_close(numeric.forward_dynamics(nr, q, qd, tau), qdd_ref, 1e-9, f"{robot.name} qdd")
         assert_close(numeric.aba(nr, q, qd, tau), qdd_ref, 1e-9, f"{robot.name} aba")
+        lower, d = ltdl(crba_m, robot.parent_array)
+        assert_close(lower.T @ np.diag(d) @ lower, crba_m, 1e-12, f"{robot.name} M = LᵀDL")
+        assert not np.tril(lower, -1)[~related(robot)].any(), f"{robot.name} L fills in"
+        assert_close(ltdl_solve(lower, d, robot.parent_array,
+                                tau - numeric.nonlinear_effects(nr, q, qd)), qdd_ref, 1e-9,
+                     f"{robot.name} qdd by LTDL")
     check_physics(lambda q, qd, qdd: numeric_state(robot, q, qd, qdd), nr, q, qd, qdd)
 
 
