@@ -120,6 +120,15 @@ def add_frame(model, joints: list[JointNumbers], name: str, link: int,
                                     pin.FrameType.OP_FRAME))
 
 
+def add_robot_frames(model, robot: Robot, overrides=None) -> dict[str, int]:
+    """Add the frames on request of ``robot`` (``Robot.frames``) to its
+    :func:`pinocchio_model` ``model`` with :func:`add_frame`; their ids by name."""
+    joints, _ = joint_numbers(robot, overrides)
+    subs = _values(robot, overrides)
+    return {f.name: add_frame(model, joints, f.name, f.link, _num(f.home, subs))
+            for f in robot.frames}
+
+
 def model_numbers(robot: Robot, overrides=None) -> np.ndarray:
     """``[n, gravity (3), joint 1 (JOINT_FIELDS), ...]`` as float64, for the C++ loop."""
     joints, gravity = joint_numbers(robot, overrides)

@@ -17,7 +17,6 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
-import pinocchio as pin
 import pytest
 import sympy as sp
 from test_kinematics import pinocchio_reference, urdf_model
@@ -33,7 +32,7 @@ from codegen.loaders.urdf_toml import robot_from_urdf_toml
 from codegen.robot import Robot
 from codegen.symbols import joint_symbols, trig_definitions
 from codegen.validation import RobotSpecError
-from sim.pinocchio_model import joint_numbers, pinocchio_model
+from sim.pinocchio_model import add_robot_frames, pinocchio_model
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -71,21 +70,7 @@ def check(robot: Robot, model, frame_ids: dict[str, int], rng) -> None:
 def with_pinocchio_frames(robot: Robot):
     """Pinocchio's model of ``robot`` with each of its frames added on its joint."""
     model = pinocchio_model(robot)
-    joints, _ = joint_numbers(robot)
-    homes, home = [], np.eye(4)
-    for j in joints:
-        step = np.eye(4)
-        step[:3, :3], step[:3, 3] = j.rotation, j.translation
-        home = home @ step
-        homes.append(home)
-    ids = {}
-    for frame in robot.frames:
-        placement = np.linalg.inv(homes[frame.link]) @ np.array(frame.home.evalf(17),
-                                                                dtype=float)
-        ids[frame.name] = model.addFrame(pin.Frame(
-            frame.name, frame.link + 1, pin.SE3(placement[:3, :3], placement[:3, 3]),
-            pin.FrameType.OP_FRAME))
-    return model, ids
+    return model, add_robot_frames(model, robot)
 
 
 def test_urdf_frames_agree_with_pinocchio(rng):

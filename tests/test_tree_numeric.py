@@ -32,7 +32,7 @@ from sim import numeric
 from sim.bench.synthetic import random_rotation
 from sim.kinematics import forward_kinematics, jacobian, jacobian_dot_qd, pinocchio_tool_model
 from sim.ltdl import ltdl, ltdl_solve
-from sim.pinocchio_model import add_frame, joint_numbers, pinocchio_model
+from sim.pinocchio_model import add_frame, add_robot_frames, joint_numbers, pinocchio_model
 
 
 def related(robot: Robot) -> np.ndarray:
@@ -138,7 +138,8 @@ def link(name: str, mass: float, com, moments, rotation=None) -> dict:
 
 def y_tree() -> Robot:
     """A trunk about z, two branches on it: a revolute one about x and a prismatic one along
-    (0, 0.6, 0.8); a tool frame on the prismatic (last) link."""
+    (0, 0.6, 0.8); a tool frame on the prismatic (last) link, a frame on request on the
+    revolute branch's link."""
     turned = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
     doc = {"name": "y_tree", "gravity": [0.0, 0.0, -9.81], "joints": [
         {"name": "trunk", "type": "revolute", "axis": [0, 0, 1], "point": [0, 0, 0],
@@ -147,7 +148,9 @@ def y_tree() -> Robot:
          "link": link("left_link", 1.5, [0.4, 0.05, 0.6], [0.01, 0.02, 0.025], turned)},
         {"name": "right", "type": "prismatic", "axis": [0, 0.6, 0.8],
          "link": link("right_link", 1.0, [-0.3, 0.1, 0.7], [0.02, 0.01, 0.02])}],
-        "tool": {"position": [-0.3, 0.2, 0.9], "rotation": turned}}
+        "tool": {"position": [-0.3, 0.2, 0.9], "rotation": turned},
+        "frame": [{"name": "left_hand", "link": "left_link", "position": [0.6, 0.0, 0.62],
+                   "rotation": turned}]}
     return replace(robot_from_dict(doc, "<y_tree>"), parents=(-1, 0, 0))
 
 
@@ -175,7 +178,7 @@ def test_hand_built_trees_agree_with_pinocchio(build, rng):
     check_frames(robot, rng)
 
 
-def test_tool_frame_of_a_tree_is_on_the_last_link(rng):
+def test_tool_and_requested_frames_of_a_tree(rng):
     robot = y_tree()
     model, frame_id = pinocchio_tool_model(robot)
     nr = robot.numeric()
@@ -186,6 +189,16 @@ def test_tool_frame_of_a_tree_is_on_the_last_link(rng):
         assert_close(jacobian(nr, q, name), jac[name], 1e-9, f"tool J {name}")
     assert not jacobian(nr, q, "world")[:, 1].any(), "the other branch moves the tool"
     assert_close(jacobian_dot_qd(nr, q, qd), bias, 1e-9, "tool Jdot qd")
+    (frame,) = robot.frames
+    ids = add_robot_frames(model, robot)
+    home = np.array(frame.home.evalf(17), dtype=float)
+    pose, jac, bias = pinocchio_reference(model, ids["left_hand"], q, qd)
+    assert frame.link == 1
+    assert_close(forward_kinematics(nr, q, frame.link, home), pose, 1e-9, "left hand pose")
+    for name in FRAMES:
+        assert_close(jacobian(nr, q, name, frame.link, home), jac[name], 1e-9,
+                     f"left hand J {name}")
+    assert_close(jacobian_dot_qd(nr, q, qd, frame.link, home), bias, 1e-9, "left hand J̇q̇")
 
 
 def test_two_arms_on_a_base_are_two_independent_arms(rng):
