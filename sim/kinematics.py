@@ -4,6 +4,7 @@ Pinocchio's model: the references of the benchmark and of ``kanegen show``.
 A frame is rigidly attached to link ``link`` (0-based) with pose ``home`` at q = 0: by
 default the tool frame on the last link (:func:`tool_home`); a link given without a
 ``home``, its COM frame.
+
 Conventions as :mod:`codegen.kinematics`: twists [ω; v]; Jacobians ``world`` (spatial),
 ``local`` (body), ``local_world_aligned`` ([ω; ṗ] in base axes); J̇q̇ = [α; p̈] at q̈ = 0
 in base axes. Computed here from the screws directly (Murray, Li & Sastry §3.4), over the
