@@ -1,0 +1,157 @@
+"""Generated dynamics of kinematic trees against Pinocchio (joints on their parent's joint,
+:mod:`sim.pinocchio_model`), to 1e-9 relative.
+
+Both derivations (the recursive one of the generated code, Kane's reference) on random
+trees (:func:`random_robots.random_tree`: branching, several joints on the base,
+prismatic joints, general axes, full inertias, random gravity); and whole generated
+packages, compiled C and numpy, with derivatives: M, C, G, h, τ, q̈ (``aba``), ∂τ
+(``computeRNEADerivatives``), ∂q̈ (``computeABADerivatives``), the tool frame's pose,
+Jacobians and J̇q̇, the regressor and the base regressor. The tree's structure is checked
+as a structure: M's and C's entries between branches are exact zeros of the derivation,
+and forward dynamics' LTDL factors have no fill-in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import sympy as sp
+from conftest import evaluate
+from generation import import_generated
+from hypothesis import HealthCheck, given, settings
+from physics_checks import check_physics
+from pinocchio_reference import dynamics
+from random_robots import random_tree, trees
+from test_kinematics import pinocchio_reference
+from test_pinocchio import check_against_pinocchio
+from test_tree_numeric import related, two_arms, y_tree
+from tolerances import assert_close
+
+from codegen import kane, recursive
+from codegen.emit import generate
+from codegen.ldlt import ldlt_factors, ltdl_factors
+from codegen.model import Definitions
+from sim.kinematics import pinocchio_tool_model
+from sim.pinocchio_model import pinocchio_model
+
+
+def check_structure(robot, model) -> None:
+    """Entries of M and C between joints on different branches are exact zeros."""
+    apart = ~related(robot)
+    for name in ("M", "C"):
+        matrix = getattr(model, name)
+        for i, j in zip(*np.nonzero(apart), strict=True):
+            assert matrix[i, j] == 0, f"{name}[{i}, {j}] between branches: {matrix[i, j]}"
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(trees)
+def test_random_trees_both_derivations_agree_with_pinocchio(tree):
+    seed, dof = tree
+    robot = random_tree(seed, min(dof, 6))
+    rng = np.random.default_rng(seed)
+    q, qd, qdd = rng.uniform(-np.pi, np.pi, size=(3, robot.dof))
+    for derive in (recursive.derive, kane.derive):
+        model = derive(robot)
+        check_structure(model.robot, model)
+        f = model.lambdify(["M", "C", "G", "h", "tau"], ["q", "qd", "qdd", "p"])
+        check_against_pinocchio(model, f, None, rng, states=2)
+        check_physics(lambda q, qd, qdd, m=model, f=f: evaluate(m, f, q, qd, qdd, np.zeros(0)),
+                      model.robot.numeric(), q, qd, qdd)
+
+
+def test_tree_factors_have_no_fill_in():
+    """LTDL's L is zero wherever M is (between branches); a top-down LDLᵀ is not."""
+    robot = y_tree()
+    model = recursive.derive(robot)
+    tree = ltdl_factors(model.M, robot.parent_array, Definitions(prefix="t"))
+    dense = ldlt_factors(model.M, Definitions(prefix="d"))
+    apart = ~related(robot)
+    below = [(i, j) for i, j in zip(*np.nonzero(apart), strict=True) if j < i]
+    assert below and all(tree.lower[i][j] == 0 for i, j in below)
+    assert any(dense.lower[i][j] != 0 for i, j in below)
+
+
+def pinocchio_derivatives(model, q, qd, qdd, tau):
+    data = model.createData()
+    dq, dv, _ = (np.array(x) for x in pin.computeRNEADerivatives(model, data, q, qd, qdd))
+    pin.computeABADerivatives(model, data, q, qd, tau)
+    minv = np.triu(data.Minv) + np.triu(data.Minv, 1).T
+    return dq, dv, np.array(data.ddq_dq), np.array(data.ddq_dv), minv
+
+
+@pytest.fixture(scope="module", params=["random", "two_arms"])
+def package(request, tmp_path_factory):
+    """(robot, compiled package, numpy module) of a generated tree with derivatives."""
+    if request.param == "random":
+        robot = replace(random_tree(20261224, 6), name="random_tree_pkg")
+    else:
+        robot = replace(two_arms(), name="two_arms_pkg")
+    root = tmp_path_factory.mktemp("trees")
+    generate(robot, root, derivatives=True)
+    pkg = import_generated(root, robot.name)
+    return robot, pkg, import_generated(root, f"{robot.name}.{robot.name}_numpy")
+
+
+def test_generated_tree_agrees_with_pinocchio(package):
+    robot, pkg, numpy_module = package
+    model = pinocchio_model(robot)
+    tool_model, tool = pinocchio_tool_model(robot)
+    rng = np.random.default_rng(7)
+    n = robot.dof
+    for _ in range(3):
+        q, qd, qdd = rng.uniform(-np.pi, np.pi, size=(3, n))
+        ref = dynamics(model, q, qd, qdd)
+        tau = ref["tau"]
+        dq, dv, aq, av, minv = pinocchio_derivatives(model, q, qd, qdd, tau)
+        pose, jac, bias = pinocchio_reference(tool_model, tool, q, qd)
+        for backend, f in (("c", pkg), ("numpy", numpy_module)):
+            def close(ours, expected, what, backend=backend):
+                assert_close(np.asarray(ours), expected, 1e-9, f"{robot.name} {backend} {what}")
+
+            close(f.mass_matrix(q), ref["M"], "M")
+            close(f.coriolis_matrix(q, qd), ref["C"], "C")
+            close(f.gravity(q), ref["G"], "G")
+            close(f.nonlinear_effects(q, qd), ref["h"], "h")
+            close(f.inverse_dynamics(q, qd, qdd), tau, "tau")
+            close(f.forward_dynamics(q, qd, tau), ref["qdd"], "qdd")
+            ours_dq, ours_dv = f.inverse_dynamics_derivatives(q, qd, qdd)
+            close(ours_dq, dq, "dtau/dq")
+            close(ours_dv, dv, "dtau/dqd")
+            ours_aq, ours_av, ours_minv = f.forward_dynamics_derivatives(q, qd, tau)
+            close(ours_aq, aq, "dqdd/dq")
+            close(ours_av, av, "dqdd/dqd")
+            close(ours_minv, minv, "dqdd/dtau")
+            close(f.forward_kinematics(q), pose, "tool pose")
+            for frame, expected in jac.items():
+                close(getattr(f, f"jacobian_{frame}")(q), expected, f"J {frame}")
+            close(f.jacobian_dot_qd(q, qd), bias, "dJ qd")
+            close(f.regressor(q, qd, qdd) @ f.standard_parameters(), tau, "Y pi")
+            close(f.base_regressor(q, qd, qdd) @ f.base_parameters(f.standard_parameters()), tau,
+                  "Y_b pi_b")
+
+
+def test_generated_tree_matrices_keep_the_structural_zeros(package):
+    """M, C and ∂τ/∂q of the generated code are exactly 0 between branches at any state."""
+    robot, pkg, _ = package
+    apart = ~related(robot)
+    rng = np.random.default_rng(3)
+    q, qd, qdd = rng.uniform(-np.pi, np.pi, size=(3, robot.dof))
+    assert apart.any()
+    for value in (pkg.mass_matrix(q), pkg.coriolis_matrix(q, qd),
+                  pkg.inverse_dynamics_derivatives(q, qd, qdd)[0]):
+        assert np.all(value[apart] == 0.0)
+
+
+def test_kane_and_recursive_share_the_tree_zeros():
+    """Kane's M on a tree has the same exact zeros as the recursive derivation's (those
+    between branches, and the arms' own)."""
+    robot = two_arms()
+    fast, reference = recursive.derive(robot), kane.derive(robot)
+    zeros = np.array([[sp.sympify(x) == 0 for x in row] for row in fast.M.tolist()])
+    assert np.array_equal(zeros, np.array([[sp.sympify(x) == 0 for x in row]
+                                           for row in reference.M.tolist()]))
+    assert zeros[~related(robot)].all()
