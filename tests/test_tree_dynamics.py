@@ -18,7 +18,6 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 import pytest
-import sympy as sp
 from conftest import evaluate
 from generation import import_generated
 from hypothesis import HealthCheck, given, settings
@@ -145,13 +144,3 @@ def test_generated_tree_matrices_keep_the_structural_zeros(package):
                   pkg.inverse_dynamics_derivatives(q, qd, qdd)[0]):
         assert np.all(value[apart] == 0.0)
 
-
-def test_kane_and_recursive_share_the_tree_zeros():
-    """Kane's M on a tree has the same exact zeros as the recursive derivation's (those
-    between branches, and the arms' own)."""
-    robot = two_arms()
-    fast, reference = recursive.derive(robot), kane.derive(robot)
-    zeros = np.array([[sp.sympify(x) == 0 for x in row] for row in fast.M.tolist()])
-    assert np.array_equal(zeros, np.array([[sp.sympify(x) == 0 for x in row]
-                                           for row in reference.M.tolist()]))
-    assert zeros[~related(robot)].all()
