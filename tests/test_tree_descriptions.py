@@ -26,7 +26,7 @@ from codegen.loaders.frames import FrameRequest
 from codegen.loaders.urdf import URDFError, URDFWarning, load_urdf, robot_from_urdf, strip_urdf
 from codegen.validation import RobotSpecError
 
-TREES = Path(__file__).parent / "data" / "trees"
+TREES = Path(__file__).parents[1] / "codegen" / "robots"   # the shipped trees
 #: example-robot-data URDFs (robots/...) → the moving joints locked to load them: the mimic
 #: joints Pinocchio keeps as joints of their own, kanegen only when locked.
 UPSTREAM = {
@@ -40,7 +40,7 @@ UPSTREAM = {
 }
 JOINTS = {"allegro_right_hand": 16, "baxter": 17, "solo12": 12, "talos_reduced": 32,
           "ur5_robot": 6, "panda": 8}
-#: The staged trees (tests/data/trees/) and the upstream file each is stripped from.
+#: The shipped trees (codegen/robots/) and the upstream file each is stripped from.
 STAGED = {"allegro_hand.urdf": "allegro_hand_description/urdf/allegro_right_hand.urdf",
           "baxter.urdf": "baxter_description/urdf/baxter.urdf"}
 
@@ -274,7 +274,7 @@ def test_tip_still_cuts_one_chain():
 
 @pytest.mark.parametrize("name", sorted(STAGED))
 def test_staged_tree_is_stripped_from_example_robot_data(name):
-    """tests/data/trees/<name> is strip_urdf of the upstream file, byte for byte, and loads
+    """codegen/robots/<name> is strip_urdf of the upstream file, byte for byte, and loads
     to the same robot; counts: allegro 16 joints, baxter 19 (15 without its 4 fingers)."""
     staged, source = TREES / name, upstream(STAGED[name])
     origin = staged.read_text(encoding="utf-8").splitlines()[1][5:-4]

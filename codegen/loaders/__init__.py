@@ -63,6 +63,23 @@ _URDF_ROBOTS = {
                     "calibration does (synthetic, sim.bench.synthetic)",
         joint_dynamics=False,  # panda.urdf's placeholder damping, as for panda
     ),
+    "allegro_hand": Shipped(
+        "allegro_hand.urdf",
+        description="Wonik Allegro right hand, a fixed-base tree of 16 joints: four 4-joint "
+                    "fingers on the palm (example-robot-data 6.0 allegro_right_hand.urdf)",
+        joint_dynamics=False,  # one damping 0.7 on every joint: a simulator setting
+        derivatives=True,
+    ),
+    "baxter": Shipped(
+        "baxter.urdf",
+        lock=("l_gripper_l_finger_joint", "l_gripper_r_finger_joint",
+              "r_gripper_l_finger_joint", "r_gripper_r_finger_joint"),
+        description="Rethink Baxter, a fixed-base tree of 15 joints: head pan and two 7-joint "
+                    "arms on the torso, gripper fingers locked (example-robot-data 6.0 "
+                    "baxter.urdf)",
+        joint_dynamics=False,  # Gazebo's damping and friction settings
+        derivatives=True,
+    ),
     "ur5": Shipped(
         "ur5.urdf",
         tip="tool0",
