@@ -103,7 +103,7 @@ def check(robot: Robot, model, frame_id: int, rng, states: int = 4) -> None:
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_robots_agree_with_pinocchio(name, rng):
     robot = load_robot(name)
-    if SHIPPED_SPECS[name].file.endswith(".urdf"):
+    if SHIPPED_SPECS[name].file.endswith(".urdf") and SHIPPED_SPECS[name].tip is not None:
         model, frame_id = urdf_model(name)
     else:
         model, frame_id = pinocchio_tool_model(robot)
@@ -186,7 +186,7 @@ def test_generated_backends_agree_with_pinocchio(name, rng):
 
     pkg = importlib.import_module(f"generated.{name}")
     robot = load_robot(name)
-    if SHIPPED_SPECS[name].file.endswith(".urdf"):
+    if SHIPPED_SPECS[name].file.endswith(".urdf") and SHIPPED_SPECS[name].tip is not None:
         model, frame_id = urdf_model(name)
     else:
         model, frame_id = pinocchio_tool_model(robot)

@@ -382,11 +382,20 @@ def test_toml_default_parent_is_the_previous_link(tmp_path):
     assert plain.parents == () and explicit == plain
 
 
+#: The shipped trees and the joints on their base (allegro: the four fingers; baxter: the
+#: head pan and the two arms).
+SHIPPED_TREES = {"allegro_hand": (0, 4, 8, 12), "baxter": (0, 1, 8)}
+
+
 @pytest.mark.parametrize("name", shipped_robots())
 def test_shipped_robots_stay_chains(name):
-    """Every shipped robot is a chain with parents empty; a shipped URDF loaded without
-    its tip (its locks kept) is the same chain of joints: the tree has no other branch."""
+    """Every shipped robot but the trees is a chain with parents empty; a shipped URDF
+    loaded without its tip (its locks kept) is the same chain of joints: the tree has no
+    other branch. The trees branch at the base."""
     robot = load_robot(name)
+    if name in SHIPPED_TREES:
+        assert robot.children(-1) == SHIPPED_TREES[name] and not robot.is_chain
+        return
     assert robot.parents == () and robot.is_chain
     spec = SHIPPED[name]
     if spec.tip is not None:

@@ -38,7 +38,6 @@ shipped_urdf_path = shipped_path
 load_shipped_urdf = load_robot
 UPSTREAM = {"ur5": "ur_description/urdf/ur5_robot.urdf",
             "panda": "panda_description/urdf/panda.urdf"}
-FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 NAMES = ("M", "C", "G", "h", "tau")
 
 
@@ -83,11 +82,12 @@ def pin_dynamics(model: pin.Model, names, q, qd, qdd) -> dict[str, np.ndarray]:
 @functools.cache
 def pinocchio_of(name: str) -> pin.Model:
     """Pinocchio's model of example-robot-data's URDF, or of the shipped file for a robot
-    that is no upstream copy (panda_calibrated); pandas: fingers locked at 0."""
+    that is no upstream copy (panda_calibrated); the shipped robot's locked joints (the
+    pandas' and baxter's fingers) locked at 0."""
     path = upstream_path(name) if name in UPSTREAM else shipped_path(name)
     model = pin.buildModelFromUrdf(str(path))
-    if name.startswith("panda"):
-        locked = [model.getJointId(j) for j in FINGERS]
+    if SHIPPED_URDF[name].lock:
+        locked = [model.getJointId(j) for j in SHIPPED_URDF[name].lock]
         model = pin.buildReducedModel(model, locked, pin.neutral(model))
     model.gravity.linear = np.array([0.0, 0.0, -9.81])
     return model
@@ -120,7 +120,8 @@ def test_shipped_urdf_robot_is_listed_and_loads(name):
     assert name in shipped_robots()
     robot = load_robot(name)
     assert robot.name == name
-    assert robot.dof == {"ur5": 6, "panda": 7, "panda_calibrated": 7}[name]
+    assert robot.dof == {"ur5": 6, "panda": 7, "panda_calibrated": 7, "allegro_hand": 16,
+                         "baxter": 15}[name]
     assert Path(robot.source) == shipped_urdf_path(name)
     assert load_robot(shipped_urdf_path(name)) == robot
 
@@ -188,8 +189,17 @@ def test_generated_package_agrees_with_pinocchio_at_1000_states(name):
         "tau": package.inverse_dynamics(q, qd, qdd),
         "qdd": package.forward_dynamics(q, qd, tau),
     }
+    # q̈ where cond(M) > 100 by its residual τ − (M q̈ + h) with Pinocchio's M and h: the
+    # loader takes angles within 1e-9 of a multiple of π/2 as exact (baxter's
+    # 1.57079632679 is π/2 − 4.9e-12), so M and h differ from the parser's by ~1e-12
+    # relative, which cond(M) (up to ~1e3 on baxter) amplifies in q̈ itself (3.3e-9 at
+    # state 42; the numeric path agrees with ours there to 4e-13).
     for key, value in ours.items():
         for k in range(len(refs)):
+            if key == "qdd" and np.linalg.cond(refs[k]["M"]) > 100:
+                residual = refs[k]["M"] @ value[k] + refs[k]["h"]
+                assert_close(residual, tau[k], 1e-9, f"{name} generated qdd state {k}")
+                continue
             assert_close(value[k], refs[k][key], 1e-9, f"{name} generated {key} state {k}")
 
 
