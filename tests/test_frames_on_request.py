@@ -242,3 +242,20 @@ def test_generated_package_frame_functions_agree_with_pinocchio(tmp_path, rng):
                       "casadi": np.array(casadi_vm[fname](*vm_args)).reshape(ref.shape)}
             for backend, value in values.items():
                 assert_close(value, ref, 1e-9, f"{fname} {backend}")
+
+
+def test_a_frame_of_a_link_whose_name_is_no_identifier_is_named_on_the_command_line():
+    """``--frame NAME=LINK`` names the frame; a bare link name that is no identifier is one
+    line that shows the syntax."""
+    from codegen.loaders.frames import cli_requests
+
+    (named,) = cli_requests("hand.urdf", ["index_tip=link_3.0_tip"])
+    assert (named.name, named.link, named.key) == ("index_tip", "link_3.0_tip",
+                                                   "--frame index_tip=link_3.0_tip")
+    with pytest.raises(RobotSpecError) as info:
+        cli_requests("hand.urdf", ["link_3.0_tip"])
+    assert str(info.value) == (
+        "hand.urdf: --frame link_3.0_tip: frame name 'link_3.0_tip' is not a letter followed "
+        "by up to 63 letters, digits or _; name the frame: --frame NAME=link_3.0_tip")
+    with pytest.raises(RobotSpecError, match="frame name '3tip' is not a letter"):
+        cli_requests("hand.urdf", ["3tip=link_3.0_tip"])

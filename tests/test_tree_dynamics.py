@@ -31,7 +31,9 @@ from tolerances import assert_close
 
 from codegen import kane, recursive
 from codegen.emit import generate
+from codegen.kinematics import FRAMES
 from codegen.ldlt import ldlt_factors, ltdl_factors
+from codegen.loaders import SHIPPED, load_robot, shipped_path
 from codegen.model import Definitions
 from sim.kinematics import pinocchio_tool_model
 from sim.pinocchio_model import pinocchio_model
@@ -144,3 +146,33 @@ def test_generated_tree_matrices_keep_the_structural_zeros(package):
                   pkg.inverse_dynamics_derivatives(q, qd, qdd)[0]):
         assert np.all(value[apart] == 0.0)
 
+
+
+@pytest.mark.parametrize("name", ["allegro_hand", "baxter"])
+def test_shipped_tree_frames_agree_with_pinocchio_urdf_frames(name, rng):
+    """The fingertips' and grippers' frames (``--frame NAME=LINK`` of the shipped entry) of
+    the generated package against Pinocchio's URDF parser (locked joints reduced): pose,
+    the three Jacobians, J̇q̇."""
+    import importlib
+
+    pkg = importlib.import_module(f"generated.{name}")
+    robot, spec = load_robot(name), SHIPPED[name]
+    model = pin.buildModelFromUrdf(str(shipped_path(name)))
+    if spec.lock:
+        model = pin.buildReducedModel(model, [model.getJointId(j) for j in spec.lock],
+                                      pin.neutral(model))
+    assert [model.names[k] for k in range(1, model.njoints)] == [j.name for j in robot.joints]
+    assert len(spec.frames) == len(robot.frames) >= 2
+    for request, frame in zip(spec.frames, robot.frames, strict=True):
+        frame_id = model.getFrameId(request.rpartition("=")[2])
+        for _ in range(3):
+            q, qd = rng.uniform(-np.pi, np.pi, size=(2, robot.dof))
+            pose, jac, bias = pinocchio_reference(model, frame_id, q, qd)
+            what = f"{name} {frame.name}"
+            assert_close(getattr(pkg, f"forward_kinematics_{frame.name}")(q), pose, 1e-9,
+                         f"{what} pose")
+            for f in FRAMES:
+                assert_close(getattr(pkg, f"jacobian_{f}_{frame.name}")(q), jac[f], 1e-9,
+                             f"{what} J {f}")
+            assert_close(getattr(pkg, f"jacobian_dot_qd_{frame.name}")(q, qd), bias, 1e-9,
+                         f"{what} dJ qd")

@@ -136,9 +136,10 @@ def backend_switches(command):
               "OUT/NAME [default: the URDF robot name].")
 @click.option("--lock", "locked", multiple=True, metavar="JOINT",
               help="With --urdf: hold this joint at 0 as if fixed (repeatable).")
-@click.option("--frame", "frames", multiple=True, metavar="LINK",
-              help="With --urdf: also generate forward_kinematics_LINK, jacobian_*_LINK and "
-                   "jacobian_dot_qd_LINK for this link's URDF frame (repeatable).")
+@click.option("--frame", "frames", multiple=True, metavar="[NAME=]LINK",
+              help="With --urdf: also generate forward_kinematics_NAME, jacobian_*_NAME and "
+                   "jacobian_dot_qd_NAME for this link's URDF frame (NAME: the link's name "
+                   "unless given; repeatable).")
 def generate(robots: tuple[str, ...], out_dir: Path, backend_names: tuple[str, ...],
              compile_: bool,
              derivatives: bool | None, urdf_file: Path | None, tip: str | None,

@@ -23,7 +23,7 @@ from codegen.loaders import RobotSpecError, load_robot
               "[default: a shipped robot's, else the whole tree].")
 @click.option("--lock", "locked", multiple=True, metavar="JOINT",
               help="For a URDF file: hold this joint at 0 as if fixed (repeatable).")
-@click.option("--frame", "frames", multiple=True, metavar="LINK",
+@click.option("--frame", "frames", multiple=True, metavar="[NAME=]LINK",
               help="For a URDF file: also draw this link's frame (repeatable).")
 def show(robot: str, q, out_path: Path, tip: str | None, locked: tuple[str, ...],
          frames: tuple[str, ...]) -> None:

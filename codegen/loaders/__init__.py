@@ -32,8 +32,9 @@ __all__ = ["CODEGEN_KEYS", "SHIPPED", "RobotSpecError", "Shipped", "SpecError", 
 
 @dataclass(frozen=True)
 class Shipped:
-    """A robot shipped in ``codegen/robots/``; ``tip``, ``lock`` and ``description`` are
-    the options its URDF file is loaded with (TOML files carry their own)."""
+    """A robot shipped in ``codegen/robots/``; ``tip``, ``lock``, ``description`` and
+    ``frames`` are the options its URDF file is loaded with (TOML files carry their
+    own)."""
 
     file: str
     tip: str | None = None
@@ -41,6 +42,7 @@ class Shipped:
     description: str = ""
     joint_dynamics: bool = True
     derivatives: bool = False  # generate the derivative functions (issue 14)
+    frames: tuple[str, ...] = ()  # frames on request, as --frame (NAME=LINK)
 
 
 #: Shipped robots described by URDF, with the options their files are loaded with
@@ -69,6 +71,8 @@ _URDF_ROBOTS = {
                     "fingers on the palm (example-robot-data 6.0 allegro_right_hand.urdf)",
         joint_dynamics=False,  # one damping 0.7 on every joint: a simulator setting
         derivatives=True,
+        frames=("index_tip=link_3.0_tip", "middle_tip=link_7.0_tip", "ring_tip=link_11.0_tip",
+                "thumb_tip=link_15.0_tip"),
     ),
     "baxter": Shipped(
         "baxter.urdf",
@@ -79,6 +83,7 @@ _URDF_ROBOTS = {
                     "baxter.urdf)",
         joint_dynamics=False,  # Gazebo's damping and friction settings
         derivatives=True,
+        frames=("left_gripper", "right_gripper"),
     ),
     "ur5": Shipped(
         "ur5.urdf",
@@ -154,7 +159,8 @@ def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | 
         options = _shipped_options(path) or {"tip": tip, "name": name, "lock": tuple(lock)}
         given = {"tip": tip, "name": name, "lock": tuple(lock) or None}   # over a shipped one's
         options.update({k: value for k, value in given.items() if value is not None})
-        requests = cli_requests(str(path), frames)
+        found = _shipped_urdf(path)
+        requests = cli_requests(str(path), tuple(frames) or (found[1].frames if found else ()))
         return urdf.load_urdf(path, **options, frames=requests)
     if tip is not None or name is not None or tuple(lock):
         raise v.error(str(path), None, "tip, name and lock apply to URDF files only")

@@ -86,12 +86,19 @@ def frame_rows(doc, data: Any) -> list[FrameRequest]:
 
 
 def cli_requests(source: str, links: Iterable[str]) -> list[FrameRequest]:
-    """``--frame LINK`` options: frames named after the URDF links, at their origins."""
+    """``--frame LINK`` options: frames at the URDF links' origins, named after the link,
+    or ``NAME=LINK`` (a link whose name is no identifier, e.g. ``tip=link_3.0_tip``)."""
     seen: set[str] = set()
     requests = []
-    for link in links:
-        name = check_frame_name(source, f"--frame {link}", link, seen)
-        requests.append(FrameRequest(name, link, Matrix(sp.eye(4)), f"--frame {link}"))
+    for item in links:
+        name, _, link = item.rpartition("=") if "=" in item else (item, "", item)
+        key = f"--frame {item}"
+        if not IDENTIFIER.match(name) and name == link:
+            raise v.error(source, key, f"frame name {v.quote(name)} is not a letter followed "
+                                       "by up to 63 letters, digits or _; name the frame: "
+                                       f"--frame NAME={link}")
+        name = check_frame_name(source, key, name, seen)
+        requests.append(FrameRequest(name, link, Matrix(sp.eye(4)), key))
     return requests
 
 

@@ -25,6 +25,26 @@ Functions:
     jacobian_local(q) -> shape (6, 16): Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered).
     jacobian_local_world_aligned(q) -> shape (6, 16): Jacobian of the last link's COM frame (no tool), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
     jacobian_dot_qd(q, qd) -> shape (6,): Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+    forward_kinematics_index_tip(q) -> shape (4, 4): Pose g(q) of frame index_tip (on link link_3.0) in the base frame (4x4 homogeneous).
+    jacobian_world_index_tip(q) -> shape (6, 16): Spatial (world) Jacobian of frame index_tip (on link link_3.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+    jacobian_local_index_tip(q) -> shape (6, 16): Body Jacobian of frame index_tip (on link link_3.0): twist [w; v] in frame index_tip (on link link_3.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+    jacobian_local_world_aligned_index_tip(q) -> shape (6, 16): Jacobian of frame index_tip (on link link_3.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+    jacobian_dot_qd_index_tip(q, qd) -> shape (6,): Jdot(q, qd) qd of frame index_tip (on link link_3.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+    forward_kinematics_middle_tip(q) -> shape (4, 4): Pose g(q) of frame middle_tip (on link link_7.0) in the base frame (4x4 homogeneous).
+    jacobian_world_middle_tip(q) -> shape (6, 16): Spatial (world) Jacobian of frame middle_tip (on link link_7.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+    jacobian_local_middle_tip(q) -> shape (6, 16): Body Jacobian of frame middle_tip (on link link_7.0): twist [w; v] in frame middle_tip (on link link_7.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+    jacobian_local_world_aligned_middle_tip(q) -> shape (6, 16): Jacobian of frame middle_tip (on link link_7.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+    jacobian_dot_qd_middle_tip(q, qd) -> shape (6,): Jdot(q, qd) qd of frame middle_tip (on link link_7.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+    forward_kinematics_ring_tip(q) -> shape (4, 4): Pose g(q) of frame ring_tip (on link link_11.0) in the base frame (4x4 homogeneous).
+    jacobian_world_ring_tip(q) -> shape (6, 16): Spatial (world) Jacobian of frame ring_tip (on link link_11.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+    jacobian_local_ring_tip(q) -> shape (6, 16): Body Jacobian of frame ring_tip (on link link_11.0): twist [w; v] in frame ring_tip (on link link_11.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+    jacobian_local_world_aligned_ring_tip(q) -> shape (6, 16): Jacobian of frame ring_tip (on link link_11.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+    jacobian_dot_qd_ring_tip(q, qd) -> shape (6,): Jdot(q, qd) qd of frame ring_tip (on link link_11.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+    forward_kinematics_thumb_tip(q) -> shape (4, 4): Pose g(q) of frame thumb_tip (on link link_15.0) in the base frame (4x4 homogeneous).
+    jacobian_world_thumb_tip(q) -> shape (6, 16): Spatial (world) Jacobian of frame thumb_tip (on link link_15.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+    jacobian_local_thumb_tip(q) -> shape (6, 16): Body Jacobian of frame thumb_tip (on link link_15.0): twist [w; v] in frame thumb_tip (on link link_15.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+    jacobian_local_world_aligned_thumb_tip(q) -> shape (6, 16): Jacobian of frame thumb_tip (on link link_15.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+    jacobian_dot_qd_thumb_tip(q, qd) -> shape (6,): Jdot(q, qd) qd of frame thumb_tip (on link link_15.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
     regressor(q, qd, qdd) -> shape (16, 160): Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
     standard_parameters() -> shape (160,): Standard parameters pi of the description (160): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
     base_regressor(q, qd, qdd) -> shape (16, 94): Base regressor Y1 (94 independent columns of Y, rank tolerance 7.1e-14): tau = Y1 pi_b.
@@ -52,6 +72,26 @@ jacobian_world = PACKAGE.function("jacobian_world")
 jacobian_local = PACKAGE.function("jacobian_local")
 jacobian_local_world_aligned = PACKAGE.function("jacobian_local_world_aligned")
 jacobian_dot_qd = PACKAGE.function("jacobian_dot_qd")
+forward_kinematics_index_tip = PACKAGE.function("forward_kinematics_index_tip")
+jacobian_world_index_tip = PACKAGE.function("jacobian_world_index_tip")
+jacobian_local_index_tip = PACKAGE.function("jacobian_local_index_tip")
+jacobian_local_world_aligned_index_tip = PACKAGE.function("jacobian_local_world_aligned_index_tip")
+jacobian_dot_qd_index_tip = PACKAGE.function("jacobian_dot_qd_index_tip")
+forward_kinematics_middle_tip = PACKAGE.function("forward_kinematics_middle_tip")
+jacobian_world_middle_tip = PACKAGE.function("jacobian_world_middle_tip")
+jacobian_local_middle_tip = PACKAGE.function("jacobian_local_middle_tip")
+jacobian_local_world_aligned_middle_tip = PACKAGE.function("jacobian_local_world_aligned_middle_tip")
+jacobian_dot_qd_middle_tip = PACKAGE.function("jacobian_dot_qd_middle_tip")
+forward_kinematics_ring_tip = PACKAGE.function("forward_kinematics_ring_tip")
+jacobian_world_ring_tip = PACKAGE.function("jacobian_world_ring_tip")
+jacobian_local_ring_tip = PACKAGE.function("jacobian_local_ring_tip")
+jacobian_local_world_aligned_ring_tip = PACKAGE.function("jacobian_local_world_aligned_ring_tip")
+jacobian_dot_qd_ring_tip = PACKAGE.function("jacobian_dot_qd_ring_tip")
+forward_kinematics_thumb_tip = PACKAGE.function("forward_kinematics_thumb_tip")
+jacobian_world_thumb_tip = PACKAGE.function("jacobian_world_thumb_tip")
+jacobian_local_thumb_tip = PACKAGE.function("jacobian_local_thumb_tip")
+jacobian_local_world_aligned_thumb_tip = PACKAGE.function("jacobian_local_world_aligned_thumb_tip")
+jacobian_dot_qd_thumb_tip = PACKAGE.function("jacobian_dot_qd_thumb_tip")
 regressor = PACKAGE.function("regressor")
 standard_parameters = PACKAGE.function("standard_parameters")
 base_regressor = PACKAGE.function("base_regressor")
@@ -89,6 +129,26 @@ __all__ = [
     "jacobian_local",
     "jacobian_local_world_aligned",
     "jacobian_dot_qd",
+    "forward_kinematics_index_tip",
+    "jacobian_world_index_tip",
+    "jacobian_local_index_tip",
+    "jacobian_local_world_aligned_index_tip",
+    "jacobian_dot_qd_index_tip",
+    "forward_kinematics_middle_tip",
+    "jacobian_world_middle_tip",
+    "jacobian_local_middle_tip",
+    "jacobian_local_world_aligned_middle_tip",
+    "jacobian_dot_qd_middle_tip",
+    "forward_kinematics_ring_tip",
+    "jacobian_world_ring_tip",
+    "jacobian_local_ring_tip",
+    "jacobian_local_world_aligned_ring_tip",
+    "jacobian_dot_qd_ring_tip",
+    "forward_kinematics_thumb_tip",
+    "jacobian_world_thumb_tip",
+    "jacobian_local_thumb_tip",
+    "jacobian_local_world_aligned_thumb_tip",
+    "jacobian_dot_qd_thumb_tip",
     "regressor",
     "standard_parameters",
     "base_regressor",

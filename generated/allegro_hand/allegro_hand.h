@@ -135,6 +135,130 @@ void allegro_hand_jacobian_local_world_aligned(const double *KG_RESTRICT q, doub
  * Operations: 199. */
 void allegro_hand_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
+/* Pose g(q) of frame index_tip (on link link_3.0) in the base frame (4x4 homogeneous).
+ *   q[16]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 92. */
+void allegro_hand_forward_kinematics_index_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of frame index_tip (on link link_3.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * Operations: 80. */
+void allegro_hand_jacobian_world_index_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of frame index_tip (on link link_3.0): twist [w; v] in frame index_tip (on link link_3.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * Operations: 246. */
+void allegro_hand_jacobian_local_index_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of frame index_tip (on link link_3.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * Operations: 135. */
+void allegro_hand_jacobian_local_world_aligned_index_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of frame index_tip (on link link_3.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   qd[16]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 199. */
+void allegro_hand_jacobian_dot_qd_index_tip(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Pose g(q) of frame middle_tip (on link link_7.0) in the base frame (4x4 homogeneous).
+ *   q[16]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 73. */
+void allegro_hand_forward_kinematics_middle_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of frame middle_tip (on link link_7.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * Operations: 47. */
+void allegro_hand_jacobian_world_middle_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of frame middle_tip (on link link_7.0): twist [w; v] in frame middle_tip (on link link_7.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * Operations: 167. */
+void allegro_hand_jacobian_local_middle_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of frame middle_tip (on link link_7.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * Operations: 95. */
+void allegro_hand_jacobian_local_world_aligned_middle_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of frame middle_tip (on link link_7.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   qd[16]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 179. */
+void allegro_hand_jacobian_dot_qd_middle_tip(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Pose g(q) of frame ring_tip (on link link_11.0) in the base frame (4x4 homogeneous).
+ *   q[16]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 92. */
+void allegro_hand_forward_kinematics_ring_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of frame ring_tip (on link link_11.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * Operations: 80. */
+void allegro_hand_jacobian_world_ring_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of frame ring_tip (on link link_11.0): twist [w; v] in frame ring_tip (on link link_11.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * Operations: 246. */
+void allegro_hand_jacobian_local_ring_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of frame ring_tip (on link link_11.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * Operations: 135. */
+void allegro_hand_jacobian_local_world_aligned_ring_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of frame ring_tip (on link link_11.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   qd[16]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 199. */
+void allegro_hand_jacobian_dot_qd_ring_tip(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Pose g(q) of frame thumb_tip (on link link_15.0) in the base frame (4x4 homogeneous).
+ *   q[16]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 107. */
+void allegro_hand_forward_kinematics_thumb_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of frame thumb_tip (on link link_15.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * Operations: 103. */
+void allegro_hand_jacobian_world_thumb_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of frame thumb_tip (on link link_15.0): twist [w; v] in frame thumb_tip (on link link_15.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * Operations: 282. */
+void allegro_hand_jacobian_local_thumb_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of frame thumb_tip (on link link_15.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * Operations: 153. */
+void allegro_hand_jacobian_local_world_aligned_thumb_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of frame thumb_tip (on link link_15.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   qd[16]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 235. */
+void allegro_hand_jacobian_dot_qd_thumb_tip(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[16]: joint positions [rad or m]
  *   qd[16]: joint velocities

@@ -42,7 +42,27 @@ extern "C" {
 #define casadi_f18 CASADI_PREFIX(f18)
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
+#define casadi_f22 CASADI_PREFIX(f22)
+#define casadi_f23 CASADI_PREFIX(f23)
+#define casadi_f24 CASADI_PREFIX(f24)
+#define casadi_f25 CASADI_PREFIX(f25)
+#define casadi_f26 CASADI_PREFIX(f26)
+#define casadi_f27 CASADI_PREFIX(f27)
+#define casadi_f28 CASADI_PREFIX(f28)
+#define casadi_f29 CASADI_PREFIX(f29)
 #define casadi_f3 CASADI_PREFIX(f3)
+#define casadi_f30 CASADI_PREFIX(f30)
+#define casadi_f31 CASADI_PREFIX(f31)
+#define casadi_f32 CASADI_PREFIX(f32)
+#define casadi_f33 CASADI_PREFIX(f33)
+#define casadi_f34 CASADI_PREFIX(f34)
+#define casadi_f35 CASADI_PREFIX(f35)
+#define casadi_f36 CASADI_PREFIX(f36)
+#define casadi_f37 CASADI_PREFIX(f37)
+#define casadi_f38 CASADI_PREFIX(f38)
+#define casadi_f39 CASADI_PREFIX(f39)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
@@ -17207,8 +17227,5618 @@ CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_impl_work_bytes(cas
   return 0;
 }
 
-/* allegro_hand_casadi_regressor_impl:(q[16],qd[16],qdd[16],p)->(Y[2560]) */
+/* allegro_hand_casadi_forward_kinematics_index_tip_impl:(q[16])->(pose[16]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=cos(a00);
+  a02=arg[0]? arg[0][1] : 0;
+  a03=cos(a02);
+  a04=(a01*a03);
+  a05=arg[0]? arg[0][2] : 0;
+  a06=cos(a05);
+  a07=(a04*a06);
+  a02=sin(a02);
+  a08=(a01*a02);
+  a05=sin(a05);
+  a09=(a08*a05);
+  a07=(a07-a09);
+  a09=arg[0]? arg[0][3] : 0;
+  a10=cos(a09);
+  a11=(a07*a10);
+  a12=(a08*a06);
+  a04=(a04*a05);
+  a12=(a12+a04);
+  a09=sin(a09);
+  a04=(a12*a09);
+  a11=(a11-a04);
+  if (res[0]!=0) res[0][0]=a11;
+  a00=sin(a00);
+  a11=(-a00);
+  if (res[0]!=0) res[0][1]=a11;
+  a11=(a12*a10);
+  a07=(a07*a09);
+  a11=(a11+a07);
+  if (res[0]!=0) res[0][2]=a11;
+  a07=5.4000000000000013e-02;
+  a08=(a07*a08);
+  a04=3.8399999999999997e-02;
+  a12=(a04*a12);
+  a08=(a08+a12);
+  a12=2.6699999999999991e-02;
+  a11=(a12*a11);
+  a08=(a08+a11);
+  if (res[0]!=0) res[0][3]=a08;
+  a08=-8.7155742698130881e-02;
+  a08=(a08*a02);
+  a11=-9.9619469809607863e-01;
+  a13=(a11*a00);
+  a14=(a13*a03);
+  a08=(a08-a14);
+  a14=(a08*a06);
+  a15=8.7155742698130881e-02;
+  a16=(a15*a03);
+  a13=(a13*a02);
+  a16=(a16-a13);
+  a13=(a16*a05);
+  a14=(a14-a13);
+  a13=(a14*a10);
+  a17=(a16*a06);
+  a08=(a08*a05);
+  a17=(a17+a08);
+  a08=(a17*a09);
+  a13=(a13-a08);
+  if (res[0]!=0) res[0][4]=a13;
+  a13=(a11*a01);
+  a13=(-a13);
+  if (res[0]!=0) res[0][5]=a13;
+  a13=(a17*a10);
+  a14=(a14*a09);
+  a13=(a13+a14);
+  if (res[0]!=0) res[0][6]=a13;
+  a14=4.4929354180249341e-02;
+  a16=(a07*a16);
+  a14=(a14+a16);
+  a17=(a04*a17);
+  a14=(a14+a17);
+  a13=(a12*a13);
+  a14=(a14+a13);
+  if (res[0]!=0) res[0][7]=a14;
+  a11=(a11*a02);
+  a00=(a15*a00);
+  a14=(a00*a03);
+  a11=(a11-a14);
+  a14=(a11*a06);
+  a13=9.9619469809607863e-01;
+  a13=(a13*a03);
+  a00=(a00*a02);
+  a13=(a13-a00);
+  a00=(a13*a05);
+  a14=(a14-a00);
+  a00=(a14*a10);
+  a06=(a13*a06);
+  a11=(a11*a05);
+  a06=(a06+a11);
+  a11=(a06*a09);
+  a00=(a00-a11);
+  if (res[0]!=0) res[0][8]=a00;
+  a15=(a15*a01);
+  a15=(-a15);
+  if (res[0]!=0) res[0][9]=a15;
+  a10=(a06*a10);
+  a14=(a14*a09);
+  a10=(a10+a14);
+  if (res[0]!=0) res[0][10]=a10;
+  a14=1.4795593048775689e-02;
+  a07=(a07*a13);
+  a14=(a14+a07);
+  a04=(a04*a06);
+  a14=(a14+a04);
+  a12=(a12*a10);
+  a14=(a14+a12);
+  if (res[0]!=0) res[0][11]=a14;
+  a14=0.;
+  if (res[0]!=0) res[0][12]=a14;
+  if (res[0]!=0) res[0][13]=a14;
+  if (res[0]!=0) res[0][14]=a14;
+  a14=1.;
+  if (res[0]!=0) res[0][15]=a14;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_index_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f14(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_index_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_forward_kinematics_index_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_forward_kinematics_index_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_forward_kinematics_index_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_forward_kinematics_index_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_forward_kinematics_index_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_forward_kinematics_index_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_forward_kinematics_index_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_forward_kinematics_index_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "pose";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_forward_kinematics_index_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_forward_kinematics_index_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_index_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_index_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_world_index_tip_impl:(q[16])->(J[96]) */
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][0] : 0;
+  a02=sin(a01);
+  a03=(-a02);
+  if (res[0]!=0) res[0][1]=a03;
+  if (res[0]!=0) res[0][2]=a03;
+  if (res[0]!=0) res[0][3]=a03;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  a03=8.7155742698130881e-02;
+  if (res[0]!=0) res[0][16]=a03;
+  a04=-9.9619469809607863e-01;
+  a01=cos(a01);
+  a05=(a04*a01);
+  a06=(-a05);
+  if (res[0]!=0) res[0][17]=a06;
+  if (res[0]!=0) res[0][18]=a06;
+  if (res[0]!=0) res[0][19]=a06;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  a06=9.9619469809607863e-01;
+  if (res[0]!=0) res[0][32]=a06;
+  a07=(a03*a01);
+  a08=(-a07);
+  if (res[0]!=0) res[0][33]=a08;
+  if (res[0]!=0) res[0][34]=a08;
+  if (res[0]!=0) res[0][35]=a08;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  if (res[0]!=0) res[0][40]=a00;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  a08=4.3468863522419930e-02;
+  if (res[0]!=0) res[0][48]=a08;
+  a08=-1.4739291350377538e-02;
+  a08=(a08*a01);
+  a09=-3.9158512325270026e-03;
+  a09=(a09*a01);
+  a08=(a08+a09);
+  if (res[0]!=0) res[0][49]=a08;
+  a08=1.4795593048775689e-02;
+  a09=5.4000000000000013e-02;
+  a10=arg[0]? arg[0][1] : 0;
+  a11=cos(a10);
+  a06=(a06*a11);
+  a12=(a03*a02);
+  a10=sin(a10);
+  a13=(a12*a10);
+  a06=(a06-a13);
+  a13=(a09*a06);
+  a08=(a08+a13);
+  a13=(a05*a08);
+  a14=4.4929354180249341e-02;
+  a03=(a03*a11);
+  a15=(a04*a02);
+  a16=(a15*a10);
+  a03=(a03-a16);
+  a16=(a09*a03);
+  a16=(a14+a16);
+  a17=(a16*a07);
+  a13=(a13-a17);
+  if (res[0]!=0) res[0][50]=a13;
+  a13=3.8399999999999997e-02;
+  a17=arg[0]? arg[0][2] : 0;
+  a18=cos(a17);
+  a06=(a06*a18);
+  a04=(a04*a10);
+  a12=(a12*a11);
+  a04=(a04-a12);
+  a17=sin(a17);
+  a04=(a04*a17);
+  a06=(a06+a04);
+  a06=(a13*a06);
+  a06=(a08+a06);
+  a04=(a05*a06);
+  a03=(a03*a18);
+  a12=-8.7155742698130881e-02;
+  a12=(a12*a10);
+  a15=(a15*a11);
+  a12=(a12-a15);
+  a12=(a12*a17);
+  a03=(a03+a12);
+  a03=(a13*a03);
+  a03=(a16+a03);
+  a12=(a03*a07);
+  a04=(a04-a12);
+  if (res[0]!=0) res[0][51]=a04;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a00;
+  if (res[0]!=0) res[0][55]=a00;
+  if (res[0]!=0) res[0][56]=a00;
+  if (res[0]!=0) res[0][57]=a00;
+  if (res[0]!=0) res[0][58]=a00;
+  if (res[0]!=0) res[0][59]=a00;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  a04=-1.4795593048775689e-02;
+  a04=(a04*a02);
+  if (res[0]!=0) res[0][65]=a04;
+  a10=(a01*a10);
+  a09=(a09*a10);
+  a04=(a09*a07);
+  a08=(a08*a02);
+  a04=(a04-a08);
+  if (res[0]!=0) res[0][66]=a04;
+  a10=(a10*a18);
+  a01=(a01*a11);
+  a01=(a01*a17);
+  a10=(a10+a01);
+  a13=(a13*a10);
+  a13=(a09+a13);
+  a07=(a13*a07);
+  a06=(a06*a02);
+  a07=(a07-a06);
+  if (res[0]!=0) res[0][67]=a07;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a00;
+  if (res[0]!=0) res[0][74]=a00;
+  if (res[0]!=0) res[0][75]=a00;
+  if (res[0]!=0) res[0][76]=a00;
+  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  a14=(a14*a02);
+  if (res[0]!=0) res[0][81]=a14;
+  a16=(a16*a02);
+  a09=(a05*a09);
+  a16=(a16-a09);
+  if (res[0]!=0) res[0][82]=a16;
+  a03=(a03*a02);
+  a05=(a05*a13);
+  a03=(a03-a05);
+  if (res[0]!=0) res[0][83]=a03;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a00;
+  if (res[0]!=0) res[0][91]=a00;
+  if (res[0]!=0) res[0][92]=a00;
+  if (res[0]!=0) res[0][93]=a00;
+  if (res[0]!=0) res[0][94]=a00;
+  if (res[0]!=0) res[0][95]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_index_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f15(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_index_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_world_index_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_world_index_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_world_index_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_world_index_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_world_index_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_world_index_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_world_index_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_world_index_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_world_index_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_world_index_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_index_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_index_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_local_index_tip_impl:(q[16])->(J[96]) */
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26;
+  a00=8.7155742698130881e-02;
+  a01=-8.7155742698130881e-02;
+  a02=arg[0]? arg[0][1] : 0;
+  a03=sin(a02);
+  a04=(a01*a03);
+  a05=-9.9619469809607863e-01;
+  a06=arg[0]? arg[0][0] : 0;
+  a07=sin(a06);
+  a08=(a05*a07);
+  a02=cos(a02);
+  a09=(a08*a02);
+  a04=(a04-a09);
+  a09=arg[0]? arg[0][2] : 0;
+  a10=cos(a09);
+  a11=(a04*a10);
+  a12=(a00*a02);
+  a08=(a08*a03);
+  a12=(a12-a08);
+  a09=sin(a09);
+  a08=(a12*a09);
+  a11=(a11-a08);
+  a08=arg[0]? arg[0][3] : 0;
+  a13=cos(a08);
+  a14=(a11*a13);
+  a15=(a12*a10);
+  a04=(a04*a09);
+  a15=(a15+a04);
+  a08=sin(a08);
+  a04=(a15*a08);
+  a14=(a14-a04);
+  a04=(a00*a14);
+  a16=9.9619469809607863e-01;
+  a17=(a05*a03);
+  a18=(a00*a07);
+  a19=(a18*a02);
+  a17=(a17-a19);
+  a19=(a17*a10);
+  a20=(a16*a02);
+  a18=(a18*a03);
+  a20=(a20-a18);
+  a18=(a20*a09);
+  a19=(a19-a18);
+  a18=(a19*a13);
+  a21=(a20*a10);
+  a17=(a17*a09);
+  a21=(a21+a17);
+  a17=(a21*a08);
+  a18=(a18-a17);
+  a17=(a16*a18);
+  a04=(a04+a17);
+  if (res[0]!=0) res[0][0]=a04;
+  a06=cos(a06);
+  a04=(a05*a06);
+  a17=(a04*a14);
+  a02=(a06*a02);
+  a22=(a02*a10);
+  a03=(a06*a03);
+  a23=(a03*a09);
+  a22=(a22-a23);
+  a23=(a22*a13);
+  a10=(a03*a10);
+  a02=(a02*a09);
+  a10=(a10+a02);
+  a02=(a10*a08);
+  a23=(a23-a02);
+  a02=(a23*a07);
+  a17=(a17+a02);
+  a02=(a00*a06);
+  a09=(a18*a02);
+  a17=(a17+a09);
+  a17=(-a17);
+  if (res[0]!=0) res[0][1]=a17;
+  if (res[0]!=0) res[0][2]=a17;
+  if (res[0]!=0) res[0][3]=a17;
+  a17=0.;
+  if (res[0]!=0) res[0][4]=a17;
+  if (res[0]!=0) res[0][5]=a17;
+  if (res[0]!=0) res[0][6]=a17;
+  if (res[0]!=0) res[0][7]=a17;
+  if (res[0]!=0) res[0][8]=a17;
+  if (res[0]!=0) res[0][9]=a17;
+  if (res[0]!=0) res[0][10]=a17;
+  if (res[0]!=0) res[0][11]=a17;
+  if (res[0]!=0) res[0][12]=a17;
+  if (res[0]!=0) res[0][13]=a17;
+  if (res[0]!=0) res[0][14]=a17;
+  if (res[0]!=0) res[0][15]=a17;
+  a09=8.6824088784503997e-02;
+  a09=(a09*a06);
+  a24=-8.6824088784503997e-02;
+  a24=(a24*a06);
+  a09=(a09+a24);
+  if (res[0]!=0) res[0][16]=a09;
+  a09=casadi_sq(a04);
+  a24=casadi_sq(a02);
+  a09=(a09+a24);
+  a24=casadi_sq(a07);
+  a09=(a09+a24);
+  if (res[0]!=0) res[0][17]=a09;
+  if (res[0]!=0) res[0][18]=a09;
+  if (res[0]!=0) res[0][19]=a09;
+  if (res[0]!=0) res[0][20]=a17;
+  if (res[0]!=0) res[0][21]=a17;
+  if (res[0]!=0) res[0][22]=a17;
+  if (res[0]!=0) res[0][23]=a17;
+  if (res[0]!=0) res[0][24]=a17;
+  if (res[0]!=0) res[0][25]=a17;
+  if (res[0]!=0) res[0][26]=a17;
+  if (res[0]!=0) res[0][27]=a17;
+  if (res[0]!=0) res[0][28]=a17;
+  if (res[0]!=0) res[0][29]=a17;
+  if (res[0]!=0) res[0][30]=a17;
+  if (res[0]!=0) res[0][31]=a17;
+  a09=(a15*a13);
+  a11=(a11*a08);
+  a09=(a09+a11);
+  a11=(a00*a09);
+  a24=(a21*a13);
+  a19=(a19*a08);
+  a24=(a24+a19);
+  a19=(a16*a24);
+  a11=(a11+a19);
+  if (res[0]!=0) res[0][32]=a11;
+  a11=(a04*a09);
+  a13=(a10*a13);
+  a22=(a22*a08);
+  a13=(a13+a22);
+  a22=(a13*a07);
+  a11=(a11+a22);
+  a22=(a24*a02);
+  a11=(a11+a22);
+  a11=(-a11);
+  if (res[0]!=0) res[0][33]=a11;
+  if (res[0]!=0) res[0][34]=a11;
+  if (res[0]!=0) res[0][35]=a11;
+  if (res[0]!=0) res[0][36]=a17;
+  if (res[0]!=0) res[0][37]=a17;
+  if (res[0]!=0) res[0][38]=a17;
+  if (res[0]!=0) res[0][39]=a17;
+  if (res[0]!=0) res[0][40]=a17;
+  if (res[0]!=0) res[0][41]=a17;
+  if (res[0]!=0) res[0][42]=a17;
+  if (res[0]!=0) res[0][43]=a17;
+  if (res[0]!=0) res[0][44]=a17;
+  if (res[0]!=0) res[0][45]=a17;
+  if (res[0]!=0) res[0][46]=a17;
+  if (res[0]!=0) res[0][47]=a17;
+  a11=-1.4795593048775689e-02;
+  a22=1.4795593048775689e-02;
+  a08=5.4000000000000013e-02;
+  a20=(a08*a20);
+  a22=(a22+a20);
+  a20=3.8399999999999997e-02;
+  a21=(a20*a21);
+  a21=(a22+a21);
+  a19=2.6699999999999991e-02;
+  a06=(a19*a24);
+  a21=(a21+a06);
+  a11=(a11+a21);
+  a00=(a00*a11);
+  a25=-4.4929354180249341e-02;
+  a26=4.4929354180249341e-02;
+  a12=(a08*a12);
+  a26=(a26+a12);
+  a15=(a20*a15);
+  a15=(a26+a15);
+  a12=(a19*a09);
+  a15=(a15+a12);
+  a25=(a25+a15);
+  a05=(a05*a25);
+  a00=(a00+a05);
+  a05=(a23*a00);
+  a08=(a08*a03);
+  a20=(a20*a10);
+  a20=(a08+a20);
+  a19=(a19*a13);
+  a20=(a20+a19);
+  a16=(a16*a20);
+  a10=(a14*a16);
+  a05=(a05+a10);
+  a01=(a01*a20);
+  a10=(a18*a01);
+  a05=(a05+a10);
+  if (res[0]!=0) res[0][48]=a05;
+  a05=(a02*a25);
+  a10=(a04*a11);
+  a05=(a05-a10);
+  a10=(a23*a05);
+  a11=(a11*a07);
+  a03=(a20*a02);
+  a11=(a11-a03);
+  a03=(a14*a11);
+  a10=(a10+a03);
+  a03=(a04*a20);
+  a25=(a25*a07);
+  a03=(a03-a25);
+  a25=(a18*a03);
+  a10=(a10+a25);
+  if (res[0]!=0) res[0][49]=a10;
+  a15=(a15-a26);
+  a26=(a02*a15);
+  a21=(a21-a22);
+  a22=(a04*a21);
+  a26=(a26-a22);
+  a22=(a23*a26);
+  a21=(a21*a07);
+  a20=(a20-a08);
+  a08=(a02*a20);
+  a21=(a21-a08);
+  a08=(a14*a21);
+  a22=(a22+a08);
+  a20=(a04*a20);
+  a15=(a15*a07);
+  a20=(a20-a15);
+  a15=(a18*a20);
+  a22=(a22+a15);
+  if (res[0]!=0) res[0][50]=a22;
+  a22=(a02*a12);
+  a15=(a04*a06);
+  a22=(a22-a15);
+  a23=(a23*a22);
+  a06=(a06*a07);
+  a15=(a02*a19);
+  a06=(a06-a15);
+  a14=(a14*a06);
+  a23=(a23+a14);
+  a19=(a04*a19);
+  a12=(a12*a07);
+  a19=(a19-a12);
+  a18=(a18*a19);
+  a23=(a23+a18);
+  if (res[0]!=0) res[0][51]=a23;
+  if (res[0]!=0) res[0][52]=a17;
+  if (res[0]!=0) res[0][53]=a17;
+  if (res[0]!=0) res[0][54]=a17;
+  if (res[0]!=0) res[0][55]=a17;
+  if (res[0]!=0) res[0][56]=a17;
+  if (res[0]!=0) res[0][57]=a17;
+  if (res[0]!=0) res[0][58]=a17;
+  if (res[0]!=0) res[0][59]=a17;
+  if (res[0]!=0) res[0][60]=a17;
+  if (res[0]!=0) res[0][61]=a17;
+  if (res[0]!=0) res[0][62]=a17;
+  if (res[0]!=0) res[0][63]=a17;
+  a23=(a04*a16);
+  a18=(a02*a01);
+  a23=(a23+a18);
+  a18=(a00*a07);
+  a23=(a23+a18);
+  a23=(-a23);
+  if (res[0]!=0) res[0][64]=a23;
+  a23=(a04*a11);
+  a18=(a02*a03);
+  a23=(a23+a18);
+  a18=(a05*a07);
+  a23=(a23+a18);
+  a23=(-a23);
+  if (res[0]!=0) res[0][65]=a23;
+  a23=(a04*a21);
+  a18=(a02*a20);
+  a23=(a23+a18);
+  a18=(a26*a07);
+  a23=(a23+a18);
+  a23=(-a23);
+  if (res[0]!=0) res[0][66]=a23;
+  a04=(a04*a06);
+  a02=(a02*a19);
+  a04=(a04+a02);
+  a07=(a22*a07);
+  a04=(a04+a07);
+  a04=(-a04);
+  if (res[0]!=0) res[0][67]=a04;
+  if (res[0]!=0) res[0][68]=a17;
+  if (res[0]!=0) res[0][69]=a17;
+  if (res[0]!=0) res[0][70]=a17;
+  if (res[0]!=0) res[0][71]=a17;
+  if (res[0]!=0) res[0][72]=a17;
+  if (res[0]!=0) res[0][73]=a17;
+  if (res[0]!=0) res[0][74]=a17;
+  if (res[0]!=0) res[0][75]=a17;
+  if (res[0]!=0) res[0][76]=a17;
+  if (res[0]!=0) res[0][77]=a17;
+  if (res[0]!=0) res[0][78]=a17;
+  if (res[0]!=0) res[0][79]=a17;
+  a00=(a13*a00);
+  a16=(a09*a16);
+  a00=(a00+a16);
+  a01=(a24*a01);
+  a00=(a00+a01);
+  if (res[0]!=0) res[0][80]=a00;
+  a05=(a13*a05);
+  a11=(a09*a11);
+  a05=(a05+a11);
+  a03=(a24*a03);
+  a05=(a05+a03);
+  if (res[0]!=0) res[0][81]=a05;
+  a26=(a13*a26);
+  a21=(a09*a21);
+  a26=(a26+a21);
+  a20=(a24*a20);
+  a26=(a26+a20);
+  if (res[0]!=0) res[0][82]=a26;
+  a13=(a13*a22);
+  a09=(a09*a06);
+  a13=(a13+a09);
+  a24=(a24*a19);
+  a13=(a13+a24);
+  if (res[0]!=0) res[0][83]=a13;
+  if (res[0]!=0) res[0][84]=a17;
+  if (res[0]!=0) res[0][85]=a17;
+  if (res[0]!=0) res[0][86]=a17;
+  if (res[0]!=0) res[0][87]=a17;
+  if (res[0]!=0) res[0][88]=a17;
+  if (res[0]!=0) res[0][89]=a17;
+  if (res[0]!=0) res[0][90]=a17;
+  if (res[0]!=0) res[0][91]=a17;
+  if (res[0]!=0) res[0][92]=a17;
+  if (res[0]!=0) res[0][93]=a17;
+  if (res[0]!=0) res[0][94]=a17;
+  if (res[0]!=0) res[0][95]=a17;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_index_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f16(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_index_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_index_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_index_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_index_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_index_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_index_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_local_index_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_index_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_index_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_index_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_index_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_index_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_index_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl:(q[16])->(J[96]) */
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][0] : 0;
+  a02=sin(a01);
+  a03=(-a02);
+  if (res[0]!=0) res[0][1]=a03;
+  if (res[0]!=0) res[0][2]=a03;
+  if (res[0]!=0) res[0][3]=a03;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  a03=8.7155742698130881e-02;
+  if (res[0]!=0) res[0][16]=a03;
+  a04=-9.9619469809607863e-01;
+  a01=cos(a01);
+  a05=(a04*a01);
+  a06=(-a05);
+  if (res[0]!=0) res[0][17]=a06;
+  if (res[0]!=0) res[0][18]=a06;
+  if (res[0]!=0) res[0][19]=a06;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  a06=9.9619469809607863e-01;
+  if (res[0]!=0) res[0][32]=a06;
+  a07=(a03*a01);
+  a08=(-a07);
+  if (res[0]!=0) res[0][33]=a08;
+  if (res[0]!=0) res[0][34]=a08;
+  if (res[0]!=0) res[0][35]=a08;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  if (res[0]!=0) res[0][40]=a00;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  a08=-1.4795593048775689e-02;
+  a09=1.4795593048775689e-02;
+  a10=5.4000000000000013e-02;
+  a11=arg[0]? arg[0][1] : 0;
+  a12=cos(a11);
+  a13=(a06*a12);
+  a14=(a03*a02);
+  a11=sin(a11);
+  a15=(a14*a11);
+  a13=(a13-a15);
+  a15=(a10*a13);
+  a09=(a09+a15);
+  a15=3.8399999999999997e-02;
+  a16=arg[0]? arg[0][2] : 0;
+  a17=cos(a16);
+  a18=(a13*a17);
+  a19=(a04*a11);
+  a14=(a14*a12);
+  a19=(a19-a14);
+  a16=sin(a16);
+  a14=(a19*a16);
+  a18=(a18+a14);
+  a14=(a15*a18);
+  a14=(a09+a14);
+  a20=2.6699999999999991e-02;
+  a21=arg[0]? arg[0][3] : 0;
+  a22=cos(a21);
+  a18=(a18*a22);
+  a19=(a19*a17);
+  a13=(a13*a16);
+  a19=(a19-a13);
+  a21=sin(a21);
+  a19=(a19*a21);
+  a18=(a18+a19);
+  a18=(a20*a18);
+  a14=(a14+a18);
+  a08=(a08+a14);
+  a19=(a03*a08);
+  a13=-4.4929354180249341e-02;
+  a23=4.4929354180249341e-02;
+  a03=(a03*a12);
+  a24=(a04*a02);
+  a25=(a24*a11);
+  a03=(a03-a25);
+  a25=(a10*a03);
+  a23=(a23+a25);
+  a25=(a03*a17);
+  a26=-8.7155742698130881e-02;
+  a27=(a26*a11);
+  a24=(a24*a12);
+  a27=(a27-a24);
+  a24=(a27*a16);
+  a25=(a25+a24);
+  a24=(a15*a25);
+  a24=(a23+a24);
+  a25=(a25*a22);
+  a27=(a27*a17);
+  a03=(a03*a16);
+  a27=(a27-a03);
+  a27=(a27*a21);
+  a25=(a25+a27);
+  a25=(a20*a25);
+  a24=(a24+a25);
+  a13=(a13+a24);
+  a04=(a04*a13);
+  a19=(a19+a04);
+  if (res[0]!=0) res[0][48]=a19;
+  a19=(a07*a13);
+  a04=(a05*a08);
+  a19=(a19-a04);
+  if (res[0]!=0) res[0][49]=a19;
+  a24=(a24-a23);
+  a23=(a07*a24);
+  a14=(a14-a09);
+  a09=(a05*a14);
+  a23=(a23-a09);
+  if (res[0]!=0) res[0][50]=a23;
+  a23=(a07*a25);
+  a09=(a05*a18);
+  a23=(a23-a09);
+  if (res[0]!=0) res[0][51]=a23;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a00;
+  if (res[0]!=0) res[0][55]=a00;
+  if (res[0]!=0) res[0][56]=a00;
+  if (res[0]!=0) res[0][57]=a00;
+  if (res[0]!=0) res[0][58]=a00;
+  if (res[0]!=0) res[0][59]=a00;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  a11=(a01*a11);
+  a10=(a10*a11);
+  a23=(a11*a17);
+  a01=(a01*a12);
+  a12=(a01*a16);
+  a23=(a23+a12);
+  a15=(a15*a23);
+  a15=(a10+a15);
+  a23=(a23*a22);
+  a01=(a01*a17);
+  a11=(a11*a16);
+  a01=(a01-a11);
+  a01=(a01*a21);
+  a23=(a23+a01);
+  a20=(a20*a23);
+  a15=(a15+a20);
+  a06=(a06*a15);
+  if (res[0]!=0) res[0][64]=a06;
+  a08=(a08*a02);
+  a06=(a15*a07);
+  a08=(a08-a06);
+  if (res[0]!=0) res[0][65]=a08;
+  a14=(a14*a02);
+  a10=(a15-a10);
+  a08=(a07*a10);
+  a14=(a14-a08);
+  if (res[0]!=0) res[0][66]=a14;
+  a18=(a18*a02);
+  a07=(a07*a20);
+  a18=(a18-a07);
+  if (res[0]!=0) res[0][67]=a18;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a00;
+  if (res[0]!=0) res[0][74]=a00;
+  if (res[0]!=0) res[0][75]=a00;
+  if (res[0]!=0) res[0][76]=a00;
+  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  a26=(a26*a15);
+  if (res[0]!=0) res[0][80]=a26;
+  a15=(a05*a15);
+  a13=(a13*a02);
+  a15=(a15-a13);
+  if (res[0]!=0) res[0][81]=a15;
+  a10=(a05*a10);
+  a24=(a24*a02);
+  a10=(a10-a24);
+  if (res[0]!=0) res[0][82]=a10;
+  a05=(a05*a20);
+  a25=(a25*a02);
+  a05=(a05-a25);
+  if (res[0]!=0) res[0][83]=a05;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a00;
+  if (res[0]!=0) res[0][91]=a00;
+  if (res[0]!=0) res[0][92]=a00;
+  if (res[0]!=0) res[0][93]=a00;
+  if (res[0]!=0) res[0][94]=a00;
+  if (res[0]!=0) res[0][95]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f17(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_dot_qd_index_tip_impl:(q[16],qd[16])->(a[6]) */
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29;
+  a00=arg[1]? arg[1][0] : 0;
+  a01=arg[0]? arg[0][1] : 0;
+  a02=sin(a01);
+  a03=(a00*a02);
+  a04=arg[1]? arg[1][1] : 0;
+  a05=(a03*a04);
+  a06=arg[0]? arg[0][2] : 0;
+  a07=sin(a06);
+  a08=(a05*a07);
+  a01=cos(a01);
+  a00=(a01*a00);
+  a09=(a00*a04);
+  a06=cos(a06);
+  a10=(a09*a06);
+  a08=(a08-a10);
+  a10=(a00*a06);
+  a11=(a03*a07);
+  a10=(a10-a11);
+  a11=arg[1]? arg[1][2] : 0;
+  a12=(a10*a11);
+  a08=(a08-a12);
+  a12=arg[0]? arg[0][3] : 0;
+  a13=sin(a12);
+  a14=(a08*a13);
+  a05=(a05*a06);
+  a15=(a09*a07);
+  a05=(a05+a15);
+  a15=(a03*a06);
+  a00=(a00*a07);
+  a15=(a15+a00);
+  a00=(a15*a11);
+  a05=(a05+a00);
+  a12=cos(a12);
+  a00=(a05*a12);
+  a14=(a14-a00);
+  a00=(a15*a12);
+  a16=(a10*a13);
+  a00=(a00+a16);
+  a16=arg[1]? arg[1][3] : 0;
+  a17=(a00*a16);
+  a14=(a14-a17);
+  a17=arg[0]? arg[0][0] : 0;
+  a18=cos(a17);
+  a19=(a18*a02);
+  a20=(a19*a06);
+  a21=(a18*a01);
+  a22=(a21*a07);
+  a20=(a20+a22);
+  a22=(a20*a12);
+  a21=(a21*a06);
+  a19=(a19*a07);
+  a21=(a21-a19);
+  a19=(a21*a13);
+  a22=(a22+a19);
+  a19=(a14*a22);
+  a23=(a08*a12);
+  a05=(a05*a13);
+  a23=(a23+a05);
+  a10=(a10*a12);
+  a05=(a15*a13);
+  a10=(a10-a05);
+  a05=(a10*a16);
+  a23=(a23-a05);
+  a21=(a21*a12);
+  a20=(a20*a13);
+  a21=(a21-a20);
+  a20=(a23*a21);
+  a19=(a19+a20);
+  if (res[0]!=0) res[0][0]=a19;
+  a19=8.7155742698130881e-02;
+  a20=(a19*a01);
+  a05=-9.9619469809607863e-01;
+  a17=sin(a17);
+  a24=(a05*a17);
+  a25=(a24*a02);
+  a20=(a20-a25);
+  a25=(a20*a06);
+  a26=-8.7155742698130881e-02;
+  a26=(a26*a02);
+  a24=(a24*a01);
+  a26=(a26-a24);
+  a24=(a26*a07);
+  a25=(a25+a24);
+  a24=(a25*a12);
+  a26=(a26*a06);
+  a20=(a20*a07);
+  a26=(a26-a20);
+  a20=(a26*a13);
+  a24=(a24+a20);
+  a20=(a14*a24);
+  a26=(a26*a12);
+  a25=(a25*a13);
+  a26=(a26-a25);
+  a25=(a23*a26);
+  a20=(a20+a25);
+  if (res[0]!=0) res[0][1]=a20;
+  a20=9.9619469809607863e-01;
+  a20=(a20*a01);
+  a25=(a19*a17);
+  a27=(a25*a02);
+  a20=(a20-a27);
+  a27=(a20*a06);
+  a02=(a05*a02);
+  a25=(a25*a01);
+  a02=(a02-a25);
+  a25=(a02*a07);
+  a27=(a27+a25);
+  a25=(a27*a12);
+  a02=(a02*a06);
+  a20=(a20*a07);
+  a02=(a02-a20);
+  a20=(a02*a13);
+  a25=(a25+a20);
+  a14=(a14*a25);
+  a02=(a02*a12);
+  a27=(a27*a13);
+  a02=(a02-a27);
+  a27=(a23*a02);
+  a14=(a14+a27);
+  if (res[0]!=0) res[0][2]=a14;
+  a14=5.4000000000000013e-02;
+  a14=(a14*a04);
+  a06=(a14*a06);
+  a27=(a06*a11);
+  a20=(a27*a12);
+  a14=(a14*a07);
+  a07=(a14*a11);
+  a01=(a07*a13);
+  a20=(a20-a01);
+  a01=3.8399999999999997e-02;
+  a04=(a04+a11);
+  a01=(a01*a04);
+  a06=(a06+a01);
+  a01=(a06*a12);
+  a11=(a14*a13);
+  a01=(a01-a11);
+  a11=(a01*a16);
+  a20=(a20+a11);
+  a11=-5.4000000000000013e-02;
+  a03=(a11*a03);
+  a28=-3.8399999999999997e-02;
+  a15=(a28*a15);
+  a03=(a03+a15);
+  a15=-2.6699999999999991e-02;
+  a29=(a15*a00);
+  a03=(a03+a29);
+  a29=(a03*a00);
+  a20=(a20+a29);
+  a04=(a04+a16);
+  a29=2.6699999999999991e-02;
+  a29=(a29*a04);
+  a01=(a01+a29);
+  a29=(a04*a01);
+  a20=(a20-a29);
+  a22=(a20*a22);
+  a14=(a14*a12);
+  a06=(a06*a13);
+  a14=(a14+a06);
+  a04=(a14*a04);
+  a07=(a07*a12);
+  a27=(a27*a13);
+  a07=(a07+a27);
+  a16=(a14*a16);
+  a07=(a07+a16);
+  a04=(a04-a07);
+  a03=(a03*a10);
+  a04=(a04+a03);
+  a21=(a04*a21);
+  a22=(a22+a21);
+  a28=(a28*a08);
+  a11=(a11*a09);
+  a28=(a28-a11);
+  a15=(a15*a23);
+  a28=(a28+a15);
+  a01=(a01*a10);
+  a28=(a28+a01);
+  a14=(a14*a00);
+  a28=(a28+a14);
+  a17=(a28*a17);
+  a22=(a22-a17);
+  if (res[0]!=0) res[0][3]=a22;
+  a24=(a20*a24);
+  a26=(a04*a26);
+  a24=(a24+a26);
+  a05=(a05*a18);
+  a05=(a05*a28);
+  a24=(a24-a05);
+  if (res[0]!=0) res[0][4]=a24;
+  a20=(a20*a25);
+  a04=(a04*a02);
+  a20=(a20+a04);
+  a19=(a19*a18);
+  a28=(a28*a19);
+  a20=(a20-a28);
+  if (res[0]!=0) res[0][5]=a20;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_index_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f18(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "a";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_forward_kinematics_middle_tip_impl:(q[16])->(pose[16]) */
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14;
+  a00=arg[0]? arg[0][9] : 0;
+  a01=cos(a00);
+  a02=arg[0]? arg[0][8] : 0;
+  a03=cos(a02);
+  a04=(a01*a03);
+  a05=arg[0]? arg[0][10] : 0;
+  a06=cos(a05);
+  a07=(a04*a06);
+  a00=sin(a00);
+  a08=(a03*a00);
+  a05=sin(a05);
+  a09=(a08*a05);
+  a07=(a07-a09);
+  a09=arg[0]? arg[0][11] : 0;
+  a10=cos(a09);
+  a11=(a07*a10);
+  a04=(a04*a05);
+  a12=(a08*a06);
+  a04=(a04+a12);
+  a09=sin(a09);
+  a12=(a04*a09);
+  a11=(a11-a12);
+  if (res[0]!=0) res[0][0]=a11;
+  a02=sin(a02);
+  a11=(-a02);
+  if (res[0]!=0) res[0][1]=a11;
+  a07=(a07*a09);
+  a11=(a04*a10);
+  a07=(a07+a11);
+  if (res[0]!=0) res[0][2]=a07;
+  a11=5.3999999999999992e-02;
+  a08=(a11*a08);
+  a12=3.8399999999999990e-02;
+  a04=(a12*a04);
+  a08=(a08+a04);
+  a04=2.6700000000000002e-02;
+  a07=(a04*a07);
+  a08=(a08+a07);
+  if (res[0]!=0) res[0][3]=a08;
+  a08=(a01*a02);
+  a07=(a08*a06);
+  a02=(a00*a02);
+  a13=(a02*a05);
+  a07=(a07-a13);
+  a13=(a07*a10);
+  a08=(a08*a05);
+  a14=(a02*a06);
+  a08=(a08+a14);
+  a14=(a08*a09);
+  a13=(a13-a14);
+  if (res[0]!=0) res[0][4]=a13;
+  if (res[0]!=0) res[0][5]=a03;
+  a07=(a07*a09);
+  a03=(a08*a10);
+  a07=(a07+a03);
+  if (res[0]!=0) res[0][6]=a07;
+  a02=(a11*a02);
+  a08=(a12*a08);
+  a02=(a02+a08);
+  a07=(a04*a07);
+  a02=(a02+a07);
+  if (res[0]!=0) res[0][7]=a02;
+  a02=(a01*a05);
+  a07=(a06*a00);
+  a02=(a02+a07);
+  a07=(a02*a10);
+  a06=(a01*a06);
+  a00=(a00*a05);
+  a06=(a06-a00);
+  a00=(a06*a09);
+  a07=(a07+a00);
+  a07=(-a07);
+  if (res[0]!=0) res[0][8]=a07;
+  a07=0.;
+  if (res[0]!=0) res[0][9]=a07;
+  a10=(a06*a10);
+  a02=(a02*a09);
+  a10=(a10-a02);
+  if (res[0]!=0) res[0][10]=a10;
+  a02=1.7100000000000001e-02;
+  a11=(a11*a01);
+  a02=(a02+a11);
+  a12=(a12*a06);
+  a02=(a02+a12);
+  a04=(a04*a10);
+  a02=(a02+a04);
+  if (res[0]!=0) res[0][11]=a02;
+  if (res[0]!=0) res[0][12]=a07;
+  if (res[0]!=0) res[0][13]=a07;
+  if (res[0]!=0) res[0][14]=a07;
+  a07=1.;
+  if (res[0]!=0) res[0][15]=a07;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_middle_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f19(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_middle_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_forward_kinematics_middle_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_forward_kinematics_middle_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_forward_kinematics_middle_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_forward_kinematics_middle_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_forward_kinematics_middle_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_forward_kinematics_middle_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_forward_kinematics_middle_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_forward_kinematics_middle_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "pose";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_forward_kinematics_middle_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_forward_kinematics_middle_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_middle_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_middle_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_world_middle_tip_impl:(q[16])->(J[96]) */
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  a01=arg[0]? arg[0][8] : 0;
+  a02=sin(a01);
+  a03=(-a02);
+  if (res[0]!=0) res[0][9]=a03;
+  if (res[0]!=0) res[0][10]=a03;
+  if (res[0]!=0) res[0][11]=a03;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  a01=cos(a01);
+  if (res[0]!=0) res[0][25]=a01;
+  if (res[0]!=0) res[0][26]=a01;
+  if (res[0]!=0) res[0][27]=a01;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  a03=1.;
+  if (res[0]!=0) res[0][40]=a03;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a00;
+  if (res[0]!=0) res[0][55]=a00;
+  if (res[0]!=0) res[0][56]=a00;
+  a03=-1.7100000000000001e-02;
+  a04=(a03*a01);
+  if (res[0]!=0) res[0][57]=a04;
+  a04=1.7100000000000001e-02;
+  a05=5.3999999999999992e-02;
+  a06=arg[0]? arg[0][9] : 0;
+  a07=cos(a06);
+  a08=(a05*a07);
+  a04=(a04+a08);
+  a08=(a04*a01);
+  a08=(-a08);
+  if (res[0]!=0) res[0][58]=a08;
+  a08=3.8399999999999990e-02;
+  a09=arg[0]? arg[0][10] : 0;
+  a10=cos(a09);
+  a11=(a07*a10);
+  a06=sin(a06);
+  a09=sin(a09);
+  a12=(a06*a09);
+  a11=(a11-a12);
+  a11=(a08*a11);
+  a11=(a04+a11);
+  a12=(a11*a01);
+  a12=(-a12);
+  if (res[0]!=0) res[0][59]=a12;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  a03=(a03*a02);
+  if (res[0]!=0) res[0][73]=a03;
+  a04=(a04*a02);
+  a04=(-a04);
+  if (res[0]!=0) res[0][74]=a04;
+  a11=(a11*a02);
+  a11=(-a11);
+  if (res[0]!=0) res[0][75]=a11;
+  if (res[0]!=0) res[0][76]=a00;
+  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  a11=(a01*a06);
+  a04=(a05*a11);
+  a03=(a04*a01);
+  a06=(a06*a02);
+  a05=(a05*a06);
+  a12=(a05*a02);
+  a03=(a03+a12);
+  if (res[0]!=0) res[0][90]=a03;
+  a03=(a07*a01);
+  a03=(a03*a09);
+  a11=(a11*a10);
+  a03=(a03+a11);
+  a03=(a08*a03);
+  a04=(a04+a03);
+  a04=(a04*a01);
+  a07=(a07*a02);
+  a07=(a07*a09);
+  a06=(a06*a10);
+  a07=(a07+a06);
+  a08=(a08*a07);
+  a05=(a05+a08);
+  a05=(a05*a02);
+  a04=(a04+a05);
+  if (res[0]!=0) res[0][91]=a04;
+  if (res[0]!=0) res[0][92]=a00;
+  if (res[0]!=0) res[0][93]=a00;
+  if (res[0]!=0) res[0][94]=a00;
+  if (res[0]!=0) res[0][95]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_middle_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f20(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_middle_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_world_middle_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_world_middle_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_world_middle_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_world_middle_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_world_middle_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_world_middle_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_world_middle_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_world_middle_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_world_middle_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_world_middle_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_middle_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_middle_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_local_middle_tip_impl:(q[16])->(J[96]) */
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  a01=arg[0]? arg[0][9] : 0;
+  a02=cos(a01);
+  a03=arg[0]? arg[0][10] : 0;
+  a04=sin(a03);
+  a05=(a02*a04);
+  a03=cos(a03);
+  a01=sin(a01);
+  a06=(a03*a01);
+  a05=(a05+a06);
+  a06=arg[0]? arg[0][11] : 0;
+  a07=cos(a06);
+  a08=(a05*a07);
+  a09=(a02*a03);
+  a10=(a01*a04);
+  a09=(a09-a10);
+  a06=sin(a06);
+  a10=(a09*a06);
+  a08=(a08+a10);
+  a10=(-a08);
+  if (res[0]!=0) res[0][8]=a10;
+  a10=arg[0]? arg[0][8] : 0;
+  a11=sin(a10);
+  a12=(a02*a11);
+  a13=(a12*a03);
+  a14=(a01*a11);
+  a15=(a14*a04);
+  a13=(a13-a15);
+  a15=(a13*a07);
+  a12=(a12*a04);
+  a16=(a14*a03);
+  a12=(a12+a16);
+  a16=(a12*a06);
+  a15=(a15-a16);
+  a10=cos(a10);
+  a16=(a15*a10);
+  a17=(a02*a10);
+  a18=(a17*a03);
+  a01=(a10*a01);
+  a19=(a01*a04);
+  a18=(a18-a19);
+  a19=(a18*a07);
+  a17=(a17*a04);
+  a03=(a01*a03);
+  a17=(a17+a03);
+  a03=(a17*a06);
+  a19=(a19-a03);
+  a03=(a19*a11);
+  a16=(a16-a03);
+  if (res[0]!=0) res[0][9]=a16;
+  if (res[0]!=0) res[0][10]=a16;
+  if (res[0]!=0) res[0][11]=a16;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  a16=1.;
+  if (res[0]!=0) res[0][25]=a16;
+  if (res[0]!=0) res[0][26]=a16;
+  if (res[0]!=0) res[0][27]=a16;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  a16=(a09*a07);
+  a05=(a05*a06);
+  a16=(a16-a05);
+  if (res[0]!=0) res[0][40]=a16;
+  a13=(a13*a06);
+  a05=(a12*a07);
+  a13=(a13+a05);
+  a05=(a13*a10);
+  a18=(a18*a06);
+  a07=(a17*a07);
+  a18=(a18+a07);
+  a07=(a18*a11);
+  a05=(a05-a07);
+  if (res[0]!=0) res[0][41]=a05;
+  if (res[0]!=0) res[0][42]=a05;
+  if (res[0]!=0) res[0][43]=a05;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a00;
+  if (res[0]!=0) res[0][55]=a00;
+  a05=5.3999999999999992e-02;
+  a01=(a05*a01);
+  a07=3.8399999999999990e-02;
+  a17=(a07*a17);
+  a17=(a01+a17);
+  a06=2.6700000000000002e-02;
+  a03=(a06*a18);
+  a17=(a17+a03);
+  a04=(a15*a17);
+  a14=(a05*a14);
+  a12=(a07*a12);
+  a12=(a14+a12);
+  a20=(a06*a13);
+  a12=(a12+a20);
+  a21=(a19*a12);
+  a04=(a04-a21);
+  if (res[0]!=0) res[0][56]=a04;
+  a04=-1.7100000000000001e-02;
+  a21=1.7100000000000001e-02;
+  a05=(a05*a02);
+  a21=(a21+a05);
+  a07=(a07*a09);
+  a07=(a21+a07);
+  a06=(a06*a16);
+  a07=(a07+a06);
+  a04=(a04+a07);
+  a09=(a04*a10);
+  a05=(a19*a09);
+  a04=(a04*a11);
+  a02=(a15*a04);
+  a05=(a05+a02);
+  a02=(a17*a10);
+  a22=(a12*a11);
+  a02=(a02+a22);
+  a22=(a08*a02);
+  a05=(a05+a22);
+  if (res[0]!=0) res[0][57]=a05;
+  a07=(a07-a21);
+  a21=(a07*a10);
+  a05=(a19*a21);
+  a07=(a07*a11);
+  a22=(a15*a07);
+  a05=(a05+a22);
+  a01=(a17-a01);
+  a01=(a01*a10);
+  a14=(a12-a14);
+  a14=(a14*a11);
+  a01=(a01+a14);
+  a14=(a08*a01);
+  a05=(a05+a14);
+  if (res[0]!=0) res[0][58]=a05;
+  a05=(a06*a10);
+  a19=(a19*a05);
+  a06=(a06*a11);
+  a15=(a15*a06);
+  a19=(a19+a15);
+  a03=(a03*a10);
+  a20=(a20*a11);
+  a03=(a03+a20);
+  a08=(a08*a03);
+  a19=(a19+a08);
+  if (res[0]!=0) res[0][59]=a19;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a02;
+  a19=(a04*a10);
+  a08=(a09*a11);
+  a19=(a19-a08);
+  if (res[0]!=0) res[0][73]=a19;
+  a19=(a07*a10);
+  a08=(a21*a11);
+  a19=(a19-a08);
+  if (res[0]!=0) res[0][74]=a19;
+  a10=(a06*a10);
+  a11=(a05*a11);
+  a10=(a10-a11);
+  if (res[0]!=0) res[0][75]=a10;
+  if (res[0]!=0) res[0][76]=a00;
+  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  a17=(a13*a17);
+  a12=(a18*a12);
+  a17=(a17-a12);
+  if (res[0]!=0) res[0][88]=a17;
+  a09=(a18*a09);
+  a04=(a13*a04);
+  a09=(a09+a04);
+  a02=(a16*a02);
+  a09=(a09-a02);
+  if (res[0]!=0) res[0][89]=a09;
+  a21=(a18*a21);
+  a07=(a13*a07);
+  a21=(a21+a07);
+  a01=(a16*a01);
+  a21=(a21-a01);
+  if (res[0]!=0) res[0][90]=a21;
+  a18=(a18*a05);
+  a13=(a13*a06);
+  a18=(a18+a13);
+  a16=(a16*a03);
+  a18=(a18-a16);
+  if (res[0]!=0) res[0][91]=a18;
+  if (res[0]!=0) res[0][92]=a00;
+  if (res[0]!=0) res[0][93]=a00;
+  if (res[0]!=0) res[0][94]=a00;
+  if (res[0]!=0) res[0][95]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_middle_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f21(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_middle_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_middle_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_middle_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_middle_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_middle_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_middle_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_local_middle_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_middle_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_middle_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_middle_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_middle_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_middle_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_middle_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl:(q[16])->(J[96]) */
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  a01=arg[0]? arg[0][8] : 0;
+  a02=sin(a01);
+  a03=(-a02);
+  if (res[0]!=0) res[0][9]=a03;
+  if (res[0]!=0) res[0][10]=a03;
+  if (res[0]!=0) res[0][11]=a03;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  a01=cos(a01);
+  if (res[0]!=0) res[0][25]=a01;
+  if (res[0]!=0) res[0][26]=a01;
+  if (res[0]!=0) res[0][27]=a01;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  a03=1.;
+  if (res[0]!=0) res[0][40]=a03;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a00;
+  if (res[0]!=0) res[0][55]=a00;
+  a03=5.3999999999999992e-02;
+  a04=arg[0]? arg[0][9] : 0;
+  a05=sin(a04);
+  a06=(a05*a02);
+  a07=(a03*a06);
+  a08=3.8399999999999990e-02;
+  a04=cos(a04);
+  a09=(a04*a02);
+  a10=arg[0]? arg[0][10] : 0;
+  a11=sin(a10);
+  a12=(a09*a11);
+  a10=cos(a10);
+  a13=(a06*a10);
+  a12=(a12+a13);
+  a13=(a08*a12);
+  a13=(a07+a13);
+  a14=2.6700000000000002e-02;
+  a09=(a09*a10);
+  a06=(a06*a11);
+  a09=(a09-a06);
+  a06=arg[0]? arg[0][11] : 0;
+  a15=sin(a06);
+  a09=(a09*a15);
+  a06=cos(a06);
+  a12=(a12*a06);
+  a09=(a09+a12);
+  a09=(a14*a09);
+  a13=(a13+a09);
+  a12=(-a13);
+  if (res[0]!=0) res[0][56]=a12;
+  a12=-1.7100000000000001e-02;
+  a16=1.7100000000000001e-02;
+  a17=(a03*a04);
+  a16=(a16+a17);
+  a17=(a04*a10);
+  a18=(a05*a11);
+  a17=(a17-a18);
+  a18=(a08*a17);
+  a18=(a16+a18);
+  a17=(a17*a06);
+  a19=(a04*a11);
+  a20=(a10*a05);
+  a19=(a19+a20);
+  a19=(a19*a15);
+  a17=(a17-a19);
+  a17=(a14*a17);
+  a18=(a18+a17);
+  a12=(a12+a18);
+  a19=(a12*a01);
+  if (res[0]!=0) res[0][57]=a19;
+  a18=(a18-a16);
+  a16=(a18*a01);
+  if (res[0]!=0) res[0][58]=a16;
+  a16=(a17*a01);
+  if (res[0]!=0) res[0][59]=a16;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  a05=(a01*a05);
+  a03=(a03*a05);
+  a04=(a04*a01);
+  a16=(a04*a11);
+  a19=(a05*a10);
+  a16=(a16+a19);
+  a08=(a08*a16);
+  a08=(a03+a08);
+  a04=(a04*a10);
+  a05=(a05*a11);
+  a04=(a04-a05);
+  a04=(a04*a15);
+  a16=(a16*a06);
+  a04=(a04+a16);
+  a14=(a14*a04);
+  a08=(a08+a14);
+  if (res[0]!=0) res[0][72]=a08;
+  a12=(a12*a02);
+  if (res[0]!=0) res[0][73]=a12;
+  a18=(a18*a02);
+  if (res[0]!=0) res[0][74]=a18;
+  a17=(a17*a02);
+  if (res[0]!=0) res[0][75]=a17;
+  if (res[0]!=0) res[0][76]=a00;
+  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  a17=(a08*a01);
+  a18=(a13*a02);
+  a17=(a17+a18);
+  a17=(-a17);
+  if (res[0]!=0) res[0][89]=a17;
+  a08=(a08-a03);
+  a08=(a08*a01);
+  a13=(a13-a07);
+  a13=(a13*a02);
+  a08=(a08+a13);
+  a08=(-a08);
+  if (res[0]!=0) res[0][90]=a08;
+  a14=(a14*a01);
+  a09=(a09*a02);
+  a14=(a14+a09);
+  a14=(-a14);
+  if (res[0]!=0) res[0][91]=a14;
+  if (res[0]!=0) res[0][92]=a00;
+  if (res[0]!=0) res[0][93]=a00;
+  if (res[0]!=0) res[0][94]=a00;
+  if (res[0]!=0) res[0][95]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f22(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl:(q[16],qd[16])->(a[6]) */
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27;
+  a00=arg[0]? arg[0][9] : 0;
+  a01=cos(a00);
+  a02=arg[0]? arg[0][8] : 0;
+  a03=cos(a02);
+  a04=(a01*a03);
+  a05=arg[0]? arg[0][10] : 0;
+  a06=cos(a05);
+  a07=(a04*a06);
+  a00=sin(a00);
+  a08=(a03*a00);
+  a05=sin(a05);
+  a09=(a08*a05);
+  a07=(a07-a09);
+  a09=arg[0]? arg[0][11] : 0;
+  a10=cos(a09);
+  a11=(a07*a10);
+  a04=(a04*a05);
+  a08=(a08*a06);
+  a04=(a04+a08);
+  a09=sin(a09);
+  a08=(a04*a09);
+  a11=(a11-a08);
+  a08=arg[1]? arg[1][8] : 0;
+  a12=(a08*a00);
+  a13=arg[1]? arg[1][9] : 0;
+  a14=(a12*a13);
+  a15=(a14*a05);
+  a08=(a01*a08);
+  a16=(a08*a13);
+  a17=(a16*a06);
+  a15=(a15-a17);
+  a17=(a08*a06);
+  a18=(a12*a05);
+  a17=(a17-a18);
+  a18=arg[1]? arg[1][10] : 0;
+  a19=(a17*a18);
+  a15=(a15-a19);
+  a19=(a15*a10);
+  a20=(a16*a05);
+  a14=(a14*a06);
+  a20=(a20+a14);
+  a14=(a12*a06);
+  a08=(a08*a05);
+  a14=(a14+a08);
+  a08=(a14*a18);
+  a20=(a20+a08);
+  a08=(a20*a09);
+  a19=(a19+a08);
+  a08=(a17*a10);
+  a21=(a14*a09);
+  a08=(a08-a21);
+  a21=arg[1]? arg[1][11] : 0;
+  a22=(a08*a21);
+  a19=(a19-a22);
+  a22=(a11*a19);
+  a07=(a07*a09);
+  a04=(a04*a10);
+  a07=(a07+a04);
+  a04=(a15*a09);
+  a20=(a20*a10);
+  a04=(a04-a20);
+  a20=(a14*a10);
+  a17=(a17*a09);
+  a20=(a20+a17);
+  a17=(a20*a21);
+  a04=(a04-a17);
+  a17=(a07*a04);
+  a22=(a22+a17);
+  if (res[0]!=0) res[0][0]=a22;
+  a02=sin(a02);
+  a22=(a01*a02);
+  a17=(a22*a06);
+  a23=(a00*a02);
+  a24=(a23*a05);
+  a17=(a17-a24);
+  a24=(a17*a10);
+  a22=(a22*a05);
+  a23=(a23*a06);
+  a22=(a22+a23);
+  a23=(a22*a09);
+  a24=(a24-a23);
+  a23=(a24*a19);
+  a17=(a17*a09);
+  a22=(a22*a10);
+  a17=(a17+a22);
+  a22=(a17*a04);
+  a23=(a23+a22);
+  if (res[0]!=0) res[0][1]=a23;
+  a23=(a01*a06);
+  a22=(a00*a05);
+  a23=(a23-a22);
+  a22=(a23*a10);
+  a01=(a01*a05);
+  a00=(a06*a00);
+  a01=(a01+a00);
+  a00=(a01*a09);
+  a22=(a22-a00);
+  a04=(a22*a04);
+  a01=(a01*a10);
+  a23=(a23*a09);
+  a01=(a01+a23);
+  a23=(a01*a19);
+  a04=(a04-a23);
+  if (res[0]!=0) res[0][2]=a04;
+  a04=5.3999999999999992e-02;
+  a04=(a04*a13);
+  a05=(a04*a05);
+  a23=(a05*a10);
+  a04=(a04*a06);
+  a06=3.8399999999999990e-02;
+  a13=(a13+a18);
+  a06=(a06*a13);
+  a06=(a04+a06);
+  a00=(a06*a09);
+  a23=(a23+a00);
+  a13=(a13+a21);
+  a00=(a23*a13);
+  a25=(a05*a18);
+  a26=(a25*a10);
+  a04=(a04*a18);
+  a18=(a04*a09);
+  a26=(a26+a18);
+  a18=(a23*a21);
+  a26=(a26+a18);
+  a00=(a00-a26);
+  a26=-5.3999999999999992e-02;
+  a12=(a26*a12);
+  a18=-3.8399999999999990e-02;
+  a14=(a18*a14);
+  a12=(a12+a14);
+  a14=-2.6700000000000002e-02;
+  a27=(a14*a20);
+  a12=(a12+a27);
+  a27=(a08*a12);
+  a00=(a00+a27);
+  a11=(a00*a11);
+  a04=(a04*a10);
+  a25=(a25*a09);
+  a04=(a04-a25);
+  a06=(a06*a10);
+  a05=(a05*a09);
+  a06=(a06-a05);
+  a21=(a06*a21);
+  a04=(a04+a21);
+  a12=(a20*a12);
+  a04=(a04+a12);
+  a12=2.6700000000000002e-02;
+  a12=(a12*a13);
+  a06=(a06+a12);
+  a13=(a13*a06);
+  a04=(a04-a13);
+  a07=(a04*a07);
+  a11=(a11+a07);
+  a18=(a18*a15);
+  a26=(a26*a16);
+  a18=(a18-a26);
+  a14=(a14*a19);
+  a18=(a18+a14);
+  a08=(a08*a06);
+  a18=(a18+a08);
+  a20=(a20*a23);
+  a18=(a18+a20);
+  a02=(a18*a02);
+  a11=(a11-a02);
+  if (res[0]!=0) res[0][3]=a11;
+  a24=(a00*a24);
+  a18=(a18*a03);
+  a24=(a24+a18);
+  a17=(a04*a17);
+  a24=(a24+a17);
+  if (res[0]!=0) res[0][4]=a24;
+  a04=(a04*a22);
+  a00=(a00*a01);
+  a04=(a04-a00);
+  if (res[0]!=0) res[0][5]=a04;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f23(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "a";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_forward_kinematics_ring_tip_impl:(q[16])->(pose[16]) */
+static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17;
+  a00=arg[0]? arg[0][12] : 0;
+  a01=cos(a00);
+  a02=arg[0]? arg[0][13] : 0;
+  a03=cos(a02);
+  a04=(a01*a03);
+  a05=arg[0]? arg[0][14] : 0;
+  a06=cos(a05);
+  a07=(a04*a06);
+  a02=sin(a02);
+  a08=(a01*a02);
+  a05=sin(a05);
+  a09=(a08*a05);
+  a07=(a07-a09);
+  a09=arg[0]? arg[0][15] : 0;
+  a10=cos(a09);
+  a11=(a07*a10);
+  a12=(a08*a06);
+  a04=(a04*a05);
+  a12=(a12+a04);
+  a09=sin(a09);
+  a04=(a12*a09);
+  a11=(a11-a04);
+  if (res[0]!=0) res[0][0]=a11;
+  a00=sin(a00);
+  a11=(-a00);
+  if (res[0]!=0) res[0][1]=a11;
+  a11=(a12*a10);
+  a07=(a07*a09);
+  a11=(a11+a07);
+  if (res[0]!=0) res[0][2]=a11;
+  a07=5.4000000000000013e-02;
+  a08=(a07*a08);
+  a04=3.8399999999999997e-02;
+  a12=(a04*a12);
+  a08=(a08+a12);
+  a12=2.6699999999999991e-02;
+  a11=(a12*a11);
+  a08=(a08+a11);
+  if (res[0]!=0) res[0][3]=a08;
+  a08=8.7155742698130881e-02;
+  a08=(a08*a02);
+  a11=-9.9619469809607863e-01;
+  a13=(a11*a00);
+  a14=(a13*a03);
+  a08=(a08-a14);
+  a14=(a08*a06);
+  a15=-8.7155742698130881e-02;
+  a16=(a15*a03);
+  a13=(a13*a02);
+  a16=(a16-a13);
+  a13=(a16*a05);
+  a14=(a14-a13);
+  a13=(a14*a10);
+  a17=(a16*a06);
+  a08=(a08*a05);
+  a17=(a17+a08);
+  a08=(a17*a09);
+  a13=(a13-a08);
+  if (res[0]!=0) res[0][4]=a13;
+  a13=(a11*a01);
+  a13=(-a13);
+  if (res[0]!=0) res[0][5]=a13;
+  a13=(a17*a10);
+  a14=(a14*a09);
+  a13=(a13+a14);
+  if (res[0]!=0) res[0][6]=a13;
+  a14=-4.4929354180249341e-02;
+  a16=(a07*a16);
+  a14=(a14+a16);
+  a17=(a04*a17);
+  a14=(a14+a17);
+  a13=(a12*a13);
+  a14=(a14+a13);
+  if (res[0]!=0) res[0][7]=a14;
+  a11=(a11*a02);
+  a00=(a15*a00);
+  a14=(a00*a03);
+  a11=(a11-a14);
+  a14=(a11*a06);
+  a13=9.9619469809607863e-01;
+  a13=(a13*a03);
+  a00=(a00*a02);
+  a13=(a13-a00);
+  a00=(a13*a05);
+  a14=(a14-a00);
+  a00=(a14*a10);
+  a06=(a13*a06);
+  a11=(a11*a05);
+  a06=(a06+a11);
+  a11=(a06*a09);
+  a00=(a00-a11);
+  if (res[0]!=0) res[0][8]=a00;
+  a15=(a15*a01);
+  a15=(-a15);
+  if (res[0]!=0) res[0][9]=a15;
+  a10=(a06*a10);
+  a14=(a14*a09);
+  a10=(a10+a14);
+  if (res[0]!=0) res[0][10]=a10;
+  a14=1.4795593048775689e-02;
+  a07=(a07*a13);
+  a14=(a14+a07);
+  a04=(a04*a06);
+  a14=(a14+a04);
+  a12=(a12*a10);
+  a14=(a14+a12);
+  if (res[0]!=0) res[0][11]=a14;
+  a14=0.;
+  if (res[0]!=0) res[0][12]=a14;
+  if (res[0]!=0) res[0][13]=a14;
+  if (res[0]!=0) res[0][14]=a14;
+  a14=1.;
+  if (res[0]!=0) res[0][15]=a14;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_ring_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f24(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_ring_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_forward_kinematics_ring_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_forward_kinematics_ring_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_forward_kinematics_ring_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_forward_kinematics_ring_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_forward_kinematics_ring_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_forward_kinematics_ring_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_forward_kinematics_ring_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_forward_kinematics_ring_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "pose";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_forward_kinematics_ring_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_forward_kinematics_ring_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_ring_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_ring_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_world_ring_tip_impl:(q[16])->(J[96]) */
+static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  a01=arg[0]? arg[0][12] : 0;
+  a02=sin(a01);
+  a03=(-a02);
+  if (res[0]!=0) res[0][13]=a03;
+  if (res[0]!=0) res[0][14]=a03;
+  if (res[0]!=0) res[0][15]=a03;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  a03=-8.7155742698130881e-02;
+  if (res[0]!=0) res[0][28]=a03;
+  a04=-9.9619469809607863e-01;
+  a01=cos(a01);
+  a05=(a04*a01);
+  a06=(-a05);
+  if (res[0]!=0) res[0][29]=a06;
+  if (res[0]!=0) res[0][30]=a06;
+  if (res[0]!=0) res[0][31]=a06;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  if (res[0]!=0) res[0][40]=a00;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  a06=9.9619469809607863e-01;
+  if (res[0]!=0) res[0][44]=a06;
+  a07=(a03*a01);
+  a08=(-a07);
+  if (res[0]!=0) res[0][45]=a08;
+  if (res[0]!=0) res[0][46]=a08;
+  if (res[0]!=0) res[0][47]=a08;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a00;
+  if (res[0]!=0) res[0][55]=a00;
+  if (res[0]!=0) res[0][56]=a00;
+  if (res[0]!=0) res[0][57]=a00;
+  if (res[0]!=0) res[0][58]=a00;
+  if (res[0]!=0) res[0][59]=a00;
+  a08=-4.3468863522419930e-02;
+  if (res[0]!=0) res[0][60]=a08;
+  a08=-3.9158512325270026e-03;
+  a08=(a08*a01);
+  a09=-1.4739291350377538e-02;
+  a09=(a09*a01);
+  a08=(a08+a09);
+  if (res[0]!=0) res[0][61]=a08;
+  a08=1.4795593048775689e-02;
+  a09=5.4000000000000013e-02;
+  a10=arg[0]? arg[0][13] : 0;
+  a11=cos(a10);
+  a06=(a06*a11);
+  a12=(a03*a02);
+  a10=sin(a10);
+  a13=(a12*a10);
+  a06=(a06-a13);
+  a13=(a09*a06);
+  a08=(a08+a13);
+  a13=(a05*a08);
+  a14=-4.4929354180249341e-02;
+  a03=(a03*a11);
+  a15=(a04*a02);
+  a16=(a15*a10);
+  a03=(a03-a16);
+  a16=(a09*a03);
+  a16=(a14+a16);
+  a17=(a16*a07);
+  a13=(a13-a17);
+  if (res[0]!=0) res[0][62]=a13;
+  a13=3.8399999999999997e-02;
+  a17=arg[0]? arg[0][14] : 0;
+  a18=cos(a17);
+  a06=(a06*a18);
+  a04=(a04*a10);
+  a12=(a12*a11);
+  a04=(a04-a12);
+  a17=sin(a17);
+  a04=(a04*a17);
+  a06=(a06+a04);
+  a06=(a13*a06);
+  a06=(a08+a06);
+  a04=(a05*a06);
+  a03=(a03*a18);
+  a12=8.7155742698130881e-02;
+  a12=(a12*a10);
+  a15=(a15*a11);
+  a12=(a12-a15);
+  a12=(a12*a17);
+  a03=(a03+a12);
+  a03=(a13*a03);
+  a03=(a16+a03);
+  a12=(a03*a07);
+  a04=(a04-a12);
+  if (res[0]!=0) res[0][63]=a04;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a00;
+  if (res[0]!=0) res[0][74]=a00;
+  if (res[0]!=0) res[0][75]=a00;
+  if (res[0]!=0) res[0][76]=a00;
+  a04=-1.4795593048775689e-02;
+  a04=(a04*a02);
+  if (res[0]!=0) res[0][77]=a04;
+  a10=(a01*a10);
+  a09=(a09*a10);
+  a04=(a09*a07);
+  a08=(a08*a02);
+  a04=(a04-a08);
+  if (res[0]!=0) res[0][78]=a04;
+  a10=(a10*a18);
+  a01=(a01*a11);
+  a01=(a01*a17);
+  a10=(a10+a01);
+  a13=(a13*a10);
+  a13=(a09+a13);
+  a07=(a13*a07);
+  a06=(a06*a02);
+  a07=(a07-a06);
+  if (res[0]!=0) res[0][79]=a07;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a00;
+  if (res[0]!=0) res[0][91]=a00;
+  if (res[0]!=0) res[0][92]=a00;
+  a14=(a14*a02);
+  if (res[0]!=0) res[0][93]=a14;
+  a16=(a16*a02);
+  a09=(a05*a09);
+  a16=(a16-a09);
+  if (res[0]!=0) res[0][94]=a16;
+  a03=(a03*a02);
+  a05=(a05*a13);
+  a03=(a03-a05);
+  if (res[0]!=0) res[0][95]=a03;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_ring_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f25(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_ring_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_world_ring_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_world_ring_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_world_ring_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_world_ring_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_world_ring_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_world_ring_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_world_ring_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_world_ring_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_world_ring_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_world_ring_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_ring_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_ring_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_local_ring_tip_impl:(q[16])->(J[96]) */
+static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  a01=9.9619469809607863e-01;
+  a02=-9.9619469809607863e-01;
+  a03=arg[0]? arg[0][13] : 0;
+  a04=sin(a03);
+  a05=(a02*a04);
+  a06=-8.7155742698130881e-02;
+  a07=arg[0]? arg[0][12] : 0;
+  a08=sin(a07);
+  a09=(a06*a08);
+  a03=cos(a03);
+  a10=(a09*a03);
+  a05=(a05-a10);
+  a10=arg[0]? arg[0][14] : 0;
+  a11=cos(a10);
+  a12=(a05*a11);
+  a13=(a01*a03);
+  a09=(a09*a04);
+  a13=(a13-a09);
+  a10=sin(a10);
+  a09=(a13*a10);
+  a12=(a12-a09);
+  a09=arg[0]? arg[0][15] : 0;
+  a14=cos(a09);
+  a15=(a12*a14);
+  a16=(a13*a11);
+  a05=(a05*a10);
+  a16=(a16+a05);
+  a09=sin(a09);
+  a05=(a16*a09);
+  a15=(a15-a05);
+  a05=(a01*a15);
+  a17=8.7155742698130881e-02;
+  a18=(a17*a04);
+  a19=(a02*a08);
+  a20=(a19*a03);
+  a18=(a18-a20);
+  a20=(a18*a11);
+  a21=(a06*a03);
+  a19=(a19*a04);
+  a21=(a21-a19);
+  a19=(a21*a10);
+  a20=(a20-a19);
+  a19=(a20*a14);
+  a22=(a21*a11);
+  a18=(a18*a10);
+  a22=(a22+a18);
+  a18=(a22*a09);
+  a19=(a19-a18);
+  a18=(a06*a19);
+  a05=(a05+a18);
+  if (res[0]!=0) res[0][12]=a05;
+  a07=cos(a07);
+  a05=(a02*a07);
+  a18=(a05*a19);
+  a03=(a07*a03);
+  a23=(a03*a11);
+  a04=(a07*a04);
+  a24=(a04*a10);
+  a23=(a23-a24);
+  a24=(a23*a14);
+  a11=(a04*a11);
+  a03=(a03*a10);
+  a11=(a11+a03);
+  a03=(a11*a09);
+  a24=(a24-a03);
+  a03=(a24*a08);
+  a18=(a18+a03);
+  a03=(a06*a07);
+  a10=(a15*a03);
+  a18=(a18+a10);
+  a18=(-a18);
+  if (res[0]!=0) res[0][13]=a18;
+  if (res[0]!=0) res[0][14]=a18;
+  if (res[0]!=0) res[0][15]=a18;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  a18=-8.6824088784503997e-02;
+  a18=(a18*a07);
+  a10=8.6824088784503997e-02;
+  a10=(a10*a07);
+  a18=(a18+a10);
+  if (res[0]!=0) res[0][28]=a18;
+  a18=casadi_sq(a05);
+  a10=casadi_sq(a03);
+  a18=(a18+a10);
+  a10=casadi_sq(a08);
+  a18=(a18+a10);
+  if (res[0]!=0) res[0][29]=a18;
+  if (res[0]!=0) res[0][30]=a18;
+  if (res[0]!=0) res[0][31]=a18;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  if (res[0]!=0) res[0][40]=a00;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  a18=(a16*a14);
+  a12=(a12*a09);
+  a18=(a18+a12);
+  a12=(a01*a18);
+  a10=(a22*a14);
+  a20=(a20*a09);
+  a10=(a10+a20);
+  a20=(a06*a10);
+  a12=(a12+a20);
+  if (res[0]!=0) res[0][44]=a12;
+  a12=(a05*a10);
+  a14=(a11*a14);
+  a23=(a23*a09);
+  a14=(a14+a23);
+  a23=(a14*a08);
+  a12=(a12+a23);
+  a23=(a18*a03);
+  a12=(a12+a23);
+  a12=(-a12);
+  if (res[0]!=0) res[0][45]=a12;
+  if (res[0]!=0) res[0][46]=a12;
+  if (res[0]!=0) res[0][47]=a12;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a00;
+  if (res[0]!=0) res[0][55]=a00;
+  if (res[0]!=0) res[0][56]=a00;
+  if (res[0]!=0) res[0][57]=a00;
+  if (res[0]!=0) res[0][58]=a00;
+  if (res[0]!=0) res[0][59]=a00;
+  a12=-1.4795593048775689e-02;
+  a23=1.4795593048775689e-02;
+  a09=5.4000000000000013e-02;
+  a13=(a09*a13);
+  a23=(a23+a13);
+  a13=3.8399999999999997e-02;
+  a16=(a13*a16);
+  a16=(a23+a16);
+  a20=2.6699999999999991e-02;
+  a07=(a20*a18);
+  a16=(a16+a07);
+  a12=(a12+a16);
+  a06=(a06*a12);
+  a25=4.4929354180249341e-02;
+  a26=-4.4929354180249341e-02;
+  a21=(a09*a21);
+  a26=(a26+a21);
+  a22=(a13*a22);
+  a22=(a26+a22);
+  a21=(a20*a10);
+  a22=(a22+a21);
+  a25=(a25+a22);
+  a02=(a02*a25);
+  a06=(a06+a02);
+  a02=(a24*a06);
+  a09=(a09*a04);
+  a13=(a13*a11);
+  a13=(a09+a13);
+  a20=(a20*a14);
+  a13=(a13+a20);
+  a01=(a01*a13);
+  a11=(a19*a01);
+  a02=(a02+a11);
+  a17=(a17*a13);
+  a11=(a15*a17);
+  a02=(a02+a11);
+  if (res[0]!=0) res[0][60]=a02;
+  a02=(a03*a25);
+  a11=(a05*a12);
+  a02=(a02-a11);
+  a11=(a24*a02);
+  a12=(a12*a08);
+  a04=(a13*a03);
+  a12=(a12-a04);
+  a04=(a19*a12);
+  a11=(a11+a04);
+  a04=(a05*a13);
+  a25=(a25*a08);
+  a04=(a04-a25);
+  a25=(a15*a04);
+  a11=(a11+a25);
+  if (res[0]!=0) res[0][61]=a11;
+  a22=(a22-a26);
+  a26=(a03*a22);
+  a16=(a16-a23);
+  a23=(a05*a16);
+  a26=(a26-a23);
+  a23=(a24*a26);
+  a16=(a16*a08);
+  a13=(a13-a09);
+  a09=(a03*a13);
+  a16=(a16-a09);
+  a09=(a19*a16);
+  a23=(a23+a09);
+  a13=(a05*a13);
+  a22=(a22*a08);
+  a13=(a13-a22);
+  a22=(a15*a13);
+  a23=(a23+a22);
+  if (res[0]!=0) res[0][62]=a23;
+  a23=(a03*a21);
+  a22=(a05*a07);
+  a23=(a23-a22);
+  a24=(a24*a23);
+  a07=(a07*a08);
+  a22=(a03*a20);
+  a07=(a07-a22);
+  a19=(a19*a07);
+  a24=(a24+a19);
+  a20=(a05*a20);
+  a21=(a21*a08);
+  a20=(a20-a21);
+  a15=(a15*a20);
+  a24=(a24+a15);
+  if (res[0]!=0) res[0][63]=a24;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a00;
+  if (res[0]!=0) res[0][74]=a00;
+  if (res[0]!=0) res[0][75]=a00;
+  a24=(a05*a01);
+  a15=(a03*a17);
+  a24=(a24+a15);
+  a15=(a06*a08);
+  a24=(a24+a15);
+  a24=(-a24);
+  if (res[0]!=0) res[0][76]=a24;
+  a24=(a05*a12);
+  a15=(a03*a04);
+  a24=(a24+a15);
+  a15=(a02*a08);
+  a24=(a24+a15);
+  a24=(-a24);
+  if (res[0]!=0) res[0][77]=a24;
+  a24=(a05*a16);
+  a15=(a03*a13);
+  a24=(a24+a15);
+  a15=(a26*a08);
+  a24=(a24+a15);
+  a24=(-a24);
+  if (res[0]!=0) res[0][78]=a24;
+  a05=(a05*a07);
+  a03=(a03*a20);
+  a05=(a05+a03);
+  a08=(a23*a08);
+  a05=(a05+a08);
+  a05=(-a05);
+  if (res[0]!=0) res[0][79]=a05;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a00;
+  if (res[0]!=0) res[0][91]=a00;
+  a06=(a14*a06);
+  a01=(a10*a01);
+  a06=(a06+a01);
+  a17=(a18*a17);
+  a06=(a06+a17);
+  if (res[0]!=0) res[0][92]=a06;
+  a02=(a14*a02);
+  a12=(a10*a12);
+  a02=(a02+a12);
+  a04=(a18*a04);
+  a02=(a02+a04);
+  if (res[0]!=0) res[0][93]=a02;
+  a26=(a14*a26);
+  a16=(a10*a16);
+  a26=(a26+a16);
+  a13=(a18*a13);
+  a26=(a26+a13);
+  if (res[0]!=0) res[0][94]=a26;
+  a14=(a14*a23);
+  a10=(a10*a07);
+  a14=(a14+a10);
+  a18=(a18*a20);
+  a14=(a14+a18);
+  if (res[0]!=0) res[0][95]=a14;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_ring_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f26(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_ring_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_ring_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_ring_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_ring_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_ring_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_ring_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_local_ring_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_ring_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_ring_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_ring_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_ring_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_ring_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_ring_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl:(q[16])->(J[96]) */
+static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  a01=arg[0]? arg[0][12] : 0;
+  a02=sin(a01);
+  a03=(-a02);
+  if (res[0]!=0) res[0][13]=a03;
+  if (res[0]!=0) res[0][14]=a03;
+  if (res[0]!=0) res[0][15]=a03;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  a03=-8.7155742698130881e-02;
+  if (res[0]!=0) res[0][28]=a03;
+  a04=-9.9619469809607863e-01;
+  a01=cos(a01);
+  a05=(a04*a01);
+  a06=(-a05);
+  if (res[0]!=0) res[0][29]=a06;
+  if (res[0]!=0) res[0][30]=a06;
+  if (res[0]!=0) res[0][31]=a06;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  if (res[0]!=0) res[0][40]=a00;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  a06=9.9619469809607863e-01;
+  if (res[0]!=0) res[0][44]=a06;
+  a07=(a03*a01);
+  a08=(-a07);
+  if (res[0]!=0) res[0][45]=a08;
+  if (res[0]!=0) res[0][46]=a08;
+  if (res[0]!=0) res[0][47]=a08;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a00;
+  if (res[0]!=0) res[0][55]=a00;
+  if (res[0]!=0) res[0][56]=a00;
+  if (res[0]!=0) res[0][57]=a00;
+  if (res[0]!=0) res[0][58]=a00;
+  if (res[0]!=0) res[0][59]=a00;
+  a08=-1.4795593048775689e-02;
+  a09=1.4795593048775689e-02;
+  a10=5.4000000000000013e-02;
+  a11=arg[0]? arg[0][13] : 0;
+  a12=cos(a11);
+  a13=(a06*a12);
+  a14=(a03*a02);
+  a11=sin(a11);
+  a15=(a14*a11);
+  a13=(a13-a15);
+  a15=(a10*a13);
+  a09=(a09+a15);
+  a15=3.8399999999999997e-02;
+  a16=arg[0]? arg[0][14] : 0;
+  a17=cos(a16);
+  a18=(a13*a17);
+  a19=(a04*a11);
+  a14=(a14*a12);
+  a19=(a19-a14);
+  a16=sin(a16);
+  a14=(a19*a16);
+  a18=(a18+a14);
+  a14=(a15*a18);
+  a14=(a09+a14);
+  a20=2.6699999999999991e-02;
+  a21=arg[0]? arg[0][15] : 0;
+  a22=cos(a21);
+  a18=(a18*a22);
+  a19=(a19*a17);
+  a13=(a13*a16);
+  a19=(a19-a13);
+  a21=sin(a21);
+  a19=(a19*a21);
+  a18=(a18+a19);
+  a18=(a20*a18);
+  a14=(a14+a18);
+  a08=(a08+a14);
+  a19=(a03*a08);
+  a13=4.4929354180249341e-02;
+  a23=-4.4929354180249341e-02;
+  a03=(a03*a12);
+  a24=(a04*a02);
+  a25=(a24*a11);
+  a03=(a03-a25);
+  a25=(a10*a03);
+  a23=(a23+a25);
+  a25=(a03*a17);
+  a26=8.7155742698130881e-02;
+  a27=(a26*a11);
+  a24=(a24*a12);
+  a27=(a27-a24);
+  a24=(a27*a16);
+  a25=(a25+a24);
+  a24=(a15*a25);
+  a24=(a23+a24);
+  a25=(a25*a22);
+  a27=(a27*a17);
+  a03=(a03*a16);
+  a27=(a27-a03);
+  a27=(a27*a21);
+  a25=(a25+a27);
+  a25=(a20*a25);
+  a24=(a24+a25);
+  a13=(a13+a24);
+  a04=(a04*a13);
+  a19=(a19+a04);
+  if (res[0]!=0) res[0][60]=a19;
+  a19=(a07*a13);
+  a04=(a05*a08);
+  a19=(a19-a04);
+  if (res[0]!=0) res[0][61]=a19;
+  a24=(a24-a23);
+  a23=(a07*a24);
+  a14=(a14-a09);
+  a09=(a05*a14);
+  a23=(a23-a09);
+  if (res[0]!=0) res[0][62]=a23;
+  a23=(a07*a25);
+  a09=(a05*a18);
+  a23=(a23-a09);
+  if (res[0]!=0) res[0][63]=a23;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a00;
+  if (res[0]!=0) res[0][74]=a00;
+  if (res[0]!=0) res[0][75]=a00;
+  a11=(a01*a11);
+  a10=(a10*a11);
+  a23=(a11*a17);
+  a01=(a01*a12);
+  a12=(a01*a16);
+  a23=(a23+a12);
+  a15=(a15*a23);
+  a15=(a10+a15);
+  a23=(a23*a22);
+  a01=(a01*a17);
+  a11=(a11*a16);
+  a01=(a01-a11);
+  a01=(a01*a21);
+  a23=(a23+a01);
+  a20=(a20*a23);
+  a15=(a15+a20);
+  a06=(a06*a15);
+  if (res[0]!=0) res[0][76]=a06;
+  a08=(a08*a02);
+  a06=(a15*a07);
+  a08=(a08-a06);
+  if (res[0]!=0) res[0][77]=a08;
+  a14=(a14*a02);
+  a10=(a15-a10);
+  a08=(a07*a10);
+  a14=(a14-a08);
+  if (res[0]!=0) res[0][78]=a14;
+  a18=(a18*a02);
+  a07=(a07*a20);
+  a18=(a18-a07);
+  if (res[0]!=0) res[0][79]=a18;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a00;
+  if (res[0]!=0) res[0][91]=a00;
+  a26=(a26*a15);
+  if (res[0]!=0) res[0][92]=a26;
+  a15=(a05*a15);
+  a13=(a13*a02);
+  a15=(a15-a13);
+  if (res[0]!=0) res[0][93]=a15;
+  a10=(a05*a10);
+  a24=(a24*a02);
+  a10=(a10-a24);
+  if (res[0]!=0) res[0][94]=a10;
+  a05=(a05*a20);
+  a25=(a25*a02);
+  a05=(a05-a25);
+  if (res[0]!=0) res[0][95]=a05;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f27(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl:(q[16],qd[16])->(a[6]) */
+static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29;
+  a00=arg[1]? arg[1][12] : 0;
+  a01=arg[0]? arg[0][13] : 0;
+  a02=sin(a01);
+  a03=(a00*a02);
+  a04=arg[1]? arg[1][13] : 0;
+  a05=(a03*a04);
+  a06=arg[0]? arg[0][14] : 0;
+  a07=sin(a06);
+  a08=(a05*a07);
+  a01=cos(a01);
+  a00=(a01*a00);
+  a09=(a00*a04);
+  a06=cos(a06);
+  a10=(a09*a06);
+  a08=(a08-a10);
+  a10=(a00*a06);
+  a11=(a03*a07);
+  a10=(a10-a11);
+  a11=arg[1]? arg[1][14] : 0;
+  a12=(a10*a11);
+  a08=(a08-a12);
+  a12=arg[0]? arg[0][15] : 0;
+  a13=sin(a12);
+  a14=(a08*a13);
+  a05=(a05*a06);
+  a15=(a09*a07);
+  a05=(a05+a15);
+  a15=(a03*a06);
+  a00=(a00*a07);
+  a15=(a15+a00);
+  a00=(a15*a11);
+  a05=(a05+a00);
+  a12=cos(a12);
+  a00=(a05*a12);
+  a14=(a14-a00);
+  a00=(a15*a12);
+  a16=(a10*a13);
+  a00=(a00+a16);
+  a16=arg[1]? arg[1][15] : 0;
+  a17=(a00*a16);
+  a14=(a14-a17);
+  a17=arg[0]? arg[0][12] : 0;
+  a18=cos(a17);
+  a19=(a18*a02);
+  a20=(a19*a06);
+  a21=(a18*a01);
+  a22=(a21*a07);
+  a20=(a20+a22);
+  a22=(a20*a12);
+  a21=(a21*a06);
+  a19=(a19*a07);
+  a21=(a21-a19);
+  a19=(a21*a13);
+  a22=(a22+a19);
+  a19=(a14*a22);
+  a23=(a08*a12);
+  a05=(a05*a13);
+  a23=(a23+a05);
+  a10=(a10*a12);
+  a05=(a15*a13);
+  a10=(a10-a05);
+  a05=(a10*a16);
+  a23=(a23-a05);
+  a21=(a21*a12);
+  a20=(a20*a13);
+  a21=(a21-a20);
+  a20=(a23*a21);
+  a19=(a19+a20);
+  if (res[0]!=0) res[0][0]=a19;
+  a19=-8.7155742698130881e-02;
+  a20=(a19*a01);
+  a05=-9.9619469809607863e-01;
+  a17=sin(a17);
+  a24=(a05*a17);
+  a25=(a24*a02);
+  a20=(a20-a25);
+  a25=(a20*a06);
+  a26=8.7155742698130881e-02;
+  a26=(a26*a02);
+  a24=(a24*a01);
+  a26=(a26-a24);
+  a24=(a26*a07);
+  a25=(a25+a24);
+  a24=(a25*a12);
+  a26=(a26*a06);
+  a20=(a20*a07);
+  a26=(a26-a20);
+  a20=(a26*a13);
+  a24=(a24+a20);
+  a20=(a14*a24);
+  a26=(a26*a12);
+  a25=(a25*a13);
+  a26=(a26-a25);
+  a25=(a23*a26);
+  a20=(a20+a25);
+  if (res[0]!=0) res[0][1]=a20;
+  a20=9.9619469809607863e-01;
+  a20=(a20*a01);
+  a25=(a19*a17);
+  a27=(a25*a02);
+  a20=(a20-a27);
+  a27=(a20*a06);
+  a02=(a05*a02);
+  a25=(a25*a01);
+  a02=(a02-a25);
+  a25=(a02*a07);
+  a27=(a27+a25);
+  a25=(a27*a12);
+  a02=(a02*a06);
+  a20=(a20*a07);
+  a02=(a02-a20);
+  a20=(a02*a13);
+  a25=(a25+a20);
+  a14=(a14*a25);
+  a02=(a02*a12);
+  a27=(a27*a13);
+  a02=(a02-a27);
+  a27=(a23*a02);
+  a14=(a14+a27);
+  if (res[0]!=0) res[0][2]=a14;
+  a14=5.4000000000000013e-02;
+  a14=(a14*a04);
+  a06=(a14*a06);
+  a27=(a06*a11);
+  a20=(a27*a12);
+  a14=(a14*a07);
+  a07=(a14*a11);
+  a01=(a07*a13);
+  a20=(a20-a01);
+  a01=3.8399999999999997e-02;
+  a04=(a04+a11);
+  a01=(a01*a04);
+  a06=(a06+a01);
+  a01=(a06*a12);
+  a11=(a14*a13);
+  a01=(a01-a11);
+  a11=(a01*a16);
+  a20=(a20+a11);
+  a11=-5.4000000000000013e-02;
+  a03=(a11*a03);
+  a28=-3.8399999999999997e-02;
+  a15=(a28*a15);
+  a03=(a03+a15);
+  a15=-2.6699999999999991e-02;
+  a29=(a15*a00);
+  a03=(a03+a29);
+  a29=(a03*a00);
+  a20=(a20+a29);
+  a04=(a04+a16);
+  a29=2.6699999999999991e-02;
+  a29=(a29*a04);
+  a01=(a01+a29);
+  a29=(a04*a01);
+  a20=(a20-a29);
+  a22=(a20*a22);
+  a14=(a14*a12);
+  a06=(a06*a13);
+  a14=(a14+a06);
+  a04=(a14*a04);
+  a07=(a07*a12);
+  a27=(a27*a13);
+  a07=(a07+a27);
+  a16=(a14*a16);
+  a07=(a07+a16);
+  a04=(a04-a07);
+  a03=(a03*a10);
+  a04=(a04+a03);
+  a21=(a04*a21);
+  a22=(a22+a21);
+  a28=(a28*a08);
+  a11=(a11*a09);
+  a28=(a28-a11);
+  a15=(a15*a23);
+  a28=(a28+a15);
+  a01=(a01*a10);
+  a28=(a28+a01);
+  a14=(a14*a00);
+  a28=(a28+a14);
+  a17=(a28*a17);
+  a22=(a22-a17);
+  if (res[0]!=0) res[0][3]=a22;
+  a24=(a20*a24);
+  a26=(a04*a26);
+  a24=(a24+a26);
+  a05=(a05*a18);
+  a05=(a05*a28);
+  a24=(a24-a05);
+  if (res[0]!=0) res[0][4]=a24;
+  a20=(a20*a25);
+  a04=(a04*a02);
+  a20=(a20+a04);
+  a19=(a19*a18);
+  a28=(a28*a19);
+  a20=(a20-a28);
+  if (res[0]!=0) res[0][5]=a20;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f28(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "a";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_forward_kinematics_thumb_tip_impl:(q[16])->(pose[16]) */
+static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15;
+  a00=arg[0]? arg[0][4] : 0;
+  a01=cos(a00);
+  a02=arg[0]? arg[0][5] : 0;
+  a03=sin(a02);
+  a04=(a01*a03);
+  a05=arg[0]? arg[0][6] : 0;
+  a06=cos(a05);
+  a07=(a04*a06);
+  a00=sin(a00);
+  a05=sin(a05);
+  a08=(a00*a05);
+  a07=(a07-a08);
+  a08=arg[0]? arg[0][7] : 0;
+  a09=cos(a08);
+  a10=(a07*a09);
+  a11=(a06*a00);
+  a04=(a04*a05);
+  a11=(a11+a04);
+  a08=sin(a08);
+  a04=(a11*a08);
+  a10=(a10-a04);
+  if (res[0]!=0) res[0][0]=a10;
+  a02=cos(a02);
+  a10=(a01*a02);
+  if (res[0]!=0) res[0][1]=a10;
+  a10=(a11*a09);
+  a07=(a07*a08);
+  a10=(a10+a07);
+  if (res[0]!=0) res[0][2]=a10;
+  a07=-1.8200000000000001e-02;
+  a04=5.0000000000000010e-03;
+  a04=(a04*a01);
+  a07=(a07+a04);
+  a04=5.7599999999999991e-02;
+  a04=(a04*a00);
+  a07=(a07+a04);
+  a04=5.1400000000000015e-02;
+  a11=(a04*a11);
+  a07=(a07+a11);
+  a11=4.2300000000000025e-02;
+  a10=(a11*a10);
+  a07=(a07+a10);
+  if (res[0]!=0) res[0][3]=a07;
+  a07=-9.9619469817407391e-01;
+  a10=(a07*a01);
+  a12=(a10*a05);
+  a13=-8.7155741806639903e-02;
+  a13=(a13*a02);
+  a14=(a07*a00);
+  a15=(a14*a03);
+  a13=(a13-a15);
+  a15=(a13*a06);
+  a12=(a12-a15);
+  a15=(a12*a09);
+  a10=(a10*a06);
+  a13=(a13*a05);
+  a10=(a10+a13);
+  a13=(a10*a08);
+  a15=(a15+a13);
+  if (res[0]!=0) res[0][4]=a15;
+  a15=8.7155741806639903e-02;
+  a13=(a15*a03);
+  a14=(a14*a02);
+  a13=(a13-a14);
+  a13=(-a13);
+  if (res[0]!=0) res[0][5]=a13;
+  a12=(a12*a08);
+  a13=(a10*a09);
+  a12=(a12-a13);
+  if (res[0]!=0) res[0][6]=a12;
+  a13=1.6979794971220728e-02;
+  a14=-4.9809734908703709e-03;
+  a14=(a14*a00);
+  a13=(a13+a14);
+  a14=5.7380814614826650e-02;
+  a14=(a14*a01);
+  a13=(a13+a14);
+  a10=(a04*a10);
+  a13=(a13-a10);
+  a12=(a11*a12);
+  a13=(a13+a12);
+  if (res[0]!=0) res[0][7]=a13;
+  a13=(a15*a01);
+  a12=(a13*a05);
+  a07=(a07*a02);
+  a15=(a15*a00);
+  a10=(a15*a03);
+  a07=(a07-a10);
+  a10=(a07*a06);
+  a12=(a12-a10);
+  a10=(a12*a09);
+  a13=(a13*a06);
+  a07=(a07*a05);
+  a13=(a13+a07);
+  a07=(a13*a08);
+  a10=(a10+a07);
+  if (res[0]!=0) res[0][8]=a10;
+  a10=9.9619469817407391e-01;
+  a10=(a10*a03);
+  a15=(a15*a02);
+  a10=(a10-a15);
+  a10=(-a10);
+  if (res[0]!=0) res[0][9]=a10;
+  a12=(a12*a08);
+  a09=(a13*a09);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][10]=a12;
+  a09=-7.2884256850699991e-02;
+  a08=4.3577870903319961e-04;
+  a08=(a08*a00);
+  a09=(a09+a08);
+  a08=-5.0201707280624576e-03;
+  a08=(a08*a01);
+  a09=(a09+a08);
+  a04=(a04*a13);
+  a09=(a09-a04);
+  a11=(a11*a12);
+  a09=(a09+a11);
+  if (res[0]!=0) res[0][11]=a09;
+  a09=0.;
+  if (res[0]!=0) res[0][12]=a09;
+  if (res[0]!=0) res[0][13]=a09;
+  if (res[0]!=0) res[0][14]=a09;
+  a09=1.;
+  if (res[0]!=0) res[0][15]=a09;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_thumb_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f29(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_thumb_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_forward_kinematics_thumb_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_forward_kinematics_thumb_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_forward_kinematics_thumb_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_forward_kinematics_thumb_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_forward_kinematics_thumb_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_forward_kinematics_thumb_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_forward_kinematics_thumb_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_forward_kinematics_thumb_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "pose";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_forward_kinematics_thumb_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_forward_kinematics_thumb_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_thumb_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_kinematics_thumb_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_world_thumb_tip_impl:(q[16])->(J[96]) */
+static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  if (res[0]!=0) res[0][4]=a00;
+  a01=arg[0]? arg[0][4] : 0;
+  a02=sin(a01);
+  if (res[0]!=0) res[0][5]=a02;
+  a01=cos(a01);
+  a03=arg[0]? arg[0][5] : 0;
+  a04=cos(a03);
+  a05=(a01*a04);
+  if (res[0]!=0) res[0][6]=a05;
+  if (res[0]!=0) res[0][7]=a05;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  a06=-8.7155741806639903e-02;
+  if (res[0]!=0) res[0][20]=a06;
+  a07=-9.9619469817407391e-01;
+  a08=(a07*a01);
+  a09=(-a08);
+  if (res[0]!=0) res[0][21]=a09;
+  a09=8.7155741806639903e-02;
+  a03=sin(a03);
+  a10=(a09*a03);
+  a11=(a07*a02);
+  a12=(a11*a04);
+  a10=(a10-a12);
+  a12=(-a10);
+  if (res[0]!=0) res[0][22]=a12;
+  if (res[0]!=0) res[0][23]=a12;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a07;
+  a12=(a09*a01);
+  a13=(-a12);
+  if (res[0]!=0) res[0][37]=a13;
+  a13=9.9619469817407391e-01;
+  a13=(a13*a03);
+  a09=(a09*a02);
+  a14=(a09*a04);
+  a13=(a13-a14);
+  a14=(-a13);
+  if (res[0]!=0) res[0][38]=a14;
+  if (res[0]!=0) res[0][39]=a14;
+  if (res[0]!=0) res[0][40]=a00;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  a14=-2.3267463198261326e-02;
+  if (res[0]!=0) res[0][52]=a14;
+  a14=-7.2884256850699991e-02;
+  a15=4.3577870903319961e-04;
+  a15=(a15*a02);
+  a14=(a14+a15);
+  a15=-5.0201707280624576e-03;
+  a15=(a15*a01);
+  a14=(a14+a15);
+  a15=(a08*a14);
+  a16=1.6979794971220728e-02;
+  a17=-4.9809734908703709e-03;
+  a17=(a17*a02);
+  a16=(a16+a17);
+  a17=5.7380814614826650e-02;
+  a17=(a17*a01);
+  a16=(a16+a17);
+  a17=(a16*a12);
+  a15=(a15-a17);
+  if (res[0]!=0) res[0][53]=a15;
+  a15=(a14*a10);
+  a17=(a16*a13);
+  a15=(a15-a17);
+  if (res[0]!=0) res[0][54]=a15;
+  a15=5.1400000000000015e-02;
+  a17=arg[0]? arg[0][6] : 0;
+  a18=cos(a17);
+  a19=(a12*a18);
+  a07=(a07*a04);
+  a09=(a09*a03);
+  a07=(a07-a09);
+  a17=sin(a17);
+  a07=(a07*a17);
+  a19=(a19+a07);
+  a19=(a15*a19);
+  a19=(a14-a19);
+  a07=(a19*a10);
+  a09=(a08*a18);
+  a06=(a06*a04);
+  a11=(a11*a03);
+  a06=(a06-a11);
+  a06=(a06*a17);
+  a09=(a09+a06);
+  a09=(a15*a09);
+  a09=(a16-a09);
+  a06=(a09*a13);
+  a07=(a07-a06);
+  if (res[0]!=0) res[0][55]=a07;
+  if (res[0]!=0) res[0][56]=a00;
+  if (res[0]!=0) res[0][57]=a00;
+  if (res[0]!=0) res[0][58]=a00;
+  if (res[0]!=0) res[0][59]=a00;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  a07=-1.8130743506768146e-02;
+  if (res[0]!=0) res[0][68]=a07;
+  a07=-1.8200000000000001e-02;
+  a06=5.0000000000000010e-03;
+  a06=(a06*a01);
+  a07=(a07+a06);
+  a06=5.7599999999999991e-02;
+  a06=(a06*a02);
+  a07=(a07+a06);
+  a12=(a07*a12);
+  a06=(a14*a02);
+  a12=(a12+a06);
+  if (res[0]!=0) res[0][69]=a12;
+  a12=(a07*a13);
+  a14=(a14*a05);
+  a12=(a12+a14);
+  if (res[0]!=0) res[0][70]=a12;
+  a18=(a18*a02);
+  a01=(a01*a03);
+  a01=(a01*a17);
+  a18=(a18+a01);
+  a15=(a15*a18);
+  a15=(a07+a15);
+  a13=(a15*a13);
+  a19=(a19*a05);
+  a13=(a13+a19);
+  if (res[0]!=0) res[0][71]=a13;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a00;
+  if (res[0]!=0) res[0][74]=a00;
+  if (res[0]!=0) res[0][75]=a00;
+  if (res[0]!=0) res[0][76]=a00;
+  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  a13=1.5862345008808463e-03;
+  if (res[0]!=0) res[0][84]=a13;
+  a08=(a08*a07);
+  a02=(a16*a02);
+  a08=(a08+a02);
+  a08=(-a08);
+  if (res[0]!=0) res[0][85]=a08;
+  a16=(a16*a05);
+  a07=(a07*a10);
+  a16=(a16+a07);
+  a16=(-a16);
+  if (res[0]!=0) res[0][86]=a16;
+  a09=(a09*a05);
+  a15=(a15*a10);
+  a09=(a09+a15);
+  a09=(-a09);
+  if (res[0]!=0) res[0][87]=a09;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a00;
+  if (res[0]!=0) res[0][91]=a00;
+  if (res[0]!=0) res[0][92]=a00;
+  if (res[0]!=0) res[0][93]=a00;
+  if (res[0]!=0) res[0][94]=a00;
+  if (res[0]!=0) res[0][95]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_thumb_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f30(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_thumb_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_world_thumb_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_world_thumb_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_world_thumb_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_world_thumb_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_world_thumb_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_world_thumb_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_world_thumb_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_world_thumb_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_world_thumb_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_world_thumb_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_thumb_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_world_thumb_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_local_thumb_tip_impl:(q[16])->(J[96]) */
+static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  a01=-8.7155741806639903e-02;
+  a02=-9.9619469817407391e-01;
+  a03=arg[0]? arg[0][4] : 0;
+  a04=cos(a03);
+  a05=(a02*a04);
+  a06=arg[0]? arg[0][6] : 0;
+  a07=sin(a06);
+  a08=(a05*a07);
+  a09=arg[0]? arg[0][5] : 0;
+  a10=cos(a09);
+  a11=(a01*a10);
+  a03=sin(a03);
+  a12=(a02*a03);
+  a09=sin(a09);
+  a13=(a12*a09);
+  a11=(a11-a13);
+  a06=cos(a06);
+  a13=(a11*a06);
+  a08=(a08-a13);
+  a13=arg[0]? arg[0][7] : 0;
+  a14=cos(a13);
+  a15=(a08*a14);
+  a16=(a05*a06);
+  a11=(a11*a07);
+  a16=(a16+a11);
+  a13=sin(a13);
+  a11=(a16*a13);
+  a15=(a15+a11);
+  a11=(a01*a15);
+  a17=8.7155741806639903e-02;
+  a18=(a17*a04);
+  a19=(a18*a07);
+  a20=(a02*a10);
+  a21=(a17*a03);
+  a22=(a21*a09);
+  a20=(a20-a22);
+  a22=(a20*a06);
+  a19=(a19-a22);
+  a22=(a19*a14);
+  a23=(a18*a06);
+  a20=(a20*a07);
+  a23=(a23+a20);
+  a20=(a23*a13);
+  a22=(a22+a20);
+  a20=(a02*a22);
+  a11=(a11+a20);
+  if (res[0]!=0) res[0][4]=a11;
+  a11=(a04*a09);
+  a20=(a11*a06);
+  a24=(a03*a07);
+  a20=(a20-a24);
+  a24=(a20*a14);
+  a06=(a06*a03);
+  a11=(a11*a07);
+  a06=(a06+a11);
+  a11=(a06*a13);
+  a24=(a24-a11);
+  a11=(a24*a03);
+  a07=(a05*a15);
+  a11=(a11-a07);
+  a07=(a22*a18);
+  a11=(a11-a07);
+  if (res[0]!=0) res[0][5]=a11;
+  a11=(a04*a10);
+  a07=(a24*a11);
+  a25=(a17*a09);
+  a12=(a12*a10);
+  a25=(a25-a12);
+  a12=(a15*a25);
+  a07=(a07-a12);
+  a12=9.9619469817407391e-01;
+  a09=(a12*a09);
+  a21=(a21*a10);
+  a09=(a09-a21);
+  a21=(a22*a09);
+  a07=(a07-a21);
+  if (res[0]!=0) res[0][6]=a07;
+  if (res[0]!=0) res[0][7]=a07;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  a07=(a17*a25);
+  a21=(a12*a09);
+  a07=(a07+a21);
+  if (res[0]!=0) res[0][20]=a07;
+  a07=(a05*a25);
+  a21=(a18*a09);
+  a07=(a07+a21);
+  a21=(a11*a03);
+  a07=(a07+a21);
+  if (res[0]!=0) res[0][21]=a07;
+  a07=casadi_sq(a11);
+  a21=casadi_sq(a25);
+  a07=(a07+a21);
+  a21=casadi_sq(a09);
+  a07=(a07+a21);
+  if (res[0]!=0) res[0][22]=a07;
+  if (res[0]!=0) res[0][23]=a07;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  a08=(a08*a13);
+  a07=(a16*a14);
+  a08=(a08-a07);
+  a07=(a01*a08);
+  a19=(a19*a13);
+  a21=(a23*a14);
+  a19=(a19-a21);
+  a21=(a02*a19);
+  a07=(a07+a21);
+  if (res[0]!=0) res[0][36]=a07;
+  a14=(a06*a14);
+  a20=(a20*a13);
+  a14=(a14+a20);
+  a20=(a14*a03);
+  a13=(a05*a08);
+  a20=(a20-a13);
+  a13=(a19*a18);
+  a20=(a20-a13);
+  if (res[0]!=0) res[0][37]=a20;
+  a20=(a14*a11);
+  a13=(a08*a25);
+  a20=(a20-a13);
+  a13=(a19*a09);
+  a20=(a20-a13);
+  if (res[0]!=0) res[0][38]=a20;
+  if (res[0]!=0) res[0][39]=a20;
+  if (res[0]!=0) res[0][40]=a00;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  a20=-1.6979794971220728e-02;
+  a13=1.6979794971220728e-02;
+  a07=-4.9809734908703709e-03;
+  a07=(a07*a03);
+  a13=(a13+a07);
+  a07=5.7380814614826650e-02;
+  a07=(a07*a04);
+  a13=(a13+a07);
+  a07=5.1400000000000015e-02;
+  a16=(a07*a16);
+  a16=(a13-a16);
+  a21=4.2300000000000025e-02;
+  a10=(a21*a08);
+  a16=(a16+a10);
+  a20=(a20+a16);
+  a12=(a12*a20);
+  a20=7.2884256850699991e-02;
+  a26=-7.2884256850699991e-02;
+  a27=4.3577870903319961e-04;
+  a27=(a27*a03);
+  a26=(a26+a27);
+  a27=-5.0201707280624576e-03;
+  a27=(a27*a04);
+  a26=(a26+a27);
+  a23=(a07*a23);
+  a23=(a26-a23);
+  a27=(a21*a19);
+  a23=(a23+a27);
+  a20=(a20+a23);
+  a01=(a01*a20);
+  a12=(a12+a01);
+  a01=(a24*a12);
+  a20=1.8200000000000001e-02;
+  a28=-1.8200000000000001e-02;
+  a29=5.0000000000000010e-03;
+  a29=(a29*a04);
+  a28=(a28+a29);
+  a29=5.7599999999999991e-02;
+  a29=(a29*a03);
+  a28=(a28+a29);
+  a07=(a07*a06);
+  a07=(a28+a07);
+  a21=(a21*a14);
+  a07=(a07+a21);
+  a20=(a20+a07);
+  a02=(a02*a20);
+  a06=(a15*a02);
+  a01=(a01+a06);
+  a17=(a17*a20);
+  a20=(a22*a17);
+  a01=(a01+a20);
+  if (res[0]!=0) res[0][52]=a01;
+  a16=(a16-a13);
+  a13=(a18*a16);
+  a23=(a23-a26);
+  a26=(a05*a23);
+  a13=(a13-a26);
+  a26=(a24*a13);
+  a07=(a07-a28);
+  a18=(a18*a07);
+  a28=(a23*a03);
+  a18=(a18+a28);
+  a28=(a15*a18);
+  a26=(a26-a28);
+  a05=(a05*a07);
+  a03=(a16*a03);
+  a05=(a05+a03);
+  a03=(a22*a05);
+  a26=(a26+a03);
+  if (res[0]!=0) res[0][53]=a26;
+  a26=(a16*a09);
+  a03=(a23*a25);
+  a26=(a26-a03);
+  a03=(a24*a26);
+  a23=(a23*a11);
+  a28=(a07*a09);
+  a23=(a23+a28);
+  a28=(a15*a23);
+  a03=(a03-a28);
+  a07=(a07*a25);
+  a16=(a16*a11);
+  a07=(a07+a16);
+  a16=(a22*a07);
+  a03=(a03+a16);
+  if (res[0]!=0) res[0][54]=a03;
+  a03=(a10*a09);
+  a16=(a25*a27);
+  a03=(a03-a16);
+  a24=(a24*a03);
+  a27=(a11*a27);
+  a16=(a21*a09);
+  a27=(a27+a16);
+  a15=(a15*a27);
+  a24=(a24-a15);
+  a21=(a25*a21);
+  a10=(a11*a10);
+  a21=(a21+a10);
+  a22=(a22*a21);
+  a24=(a24+a22);
+  if (res[0]!=0) res[0][55]=a24;
+  if (res[0]!=0) res[0][56]=a00;
+  if (res[0]!=0) res[0][57]=a00;
+  if (res[0]!=0) res[0][58]=a00;
+  if (res[0]!=0) res[0][59]=a00;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  a24=(a12*a11);
+  a22=(a02*a25);
+  a24=(a24-a22);
+  a22=(a17*a09);
+  a24=(a24-a22);
+  if (res[0]!=0) res[0][68]=a24;
+  a24=(a13*a11);
+  a22=(a18*a25);
+  a24=(a24+a22);
+  a22=(a05*a09);
+  a24=(a24-a22);
+  if (res[0]!=0) res[0][69]=a24;
+  a24=(a11*a26);
+  a22=(a23*a25);
+  a24=(a24+a22);
+  a22=(a07*a09);
+  a24=(a24-a22);
+  if (res[0]!=0) res[0][70]=a24;
+  a11=(a11*a03);
+  a25=(a25*a27);
+  a11=(a11+a25);
+  a09=(a21*a09);
+  a11=(a11-a09);
+  if (res[0]!=0) res[0][71]=a11;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a00;
+  if (res[0]!=0) res[0][74]=a00;
+  if (res[0]!=0) res[0][75]=a00;
+  if (res[0]!=0) res[0][76]=a00;
+  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  a12=(a14*a12);
+  a02=(a08*a02);
+  a12=(a12+a02);
+  a17=(a19*a17);
+  a12=(a12+a17);
+  if (res[0]!=0) res[0][84]=a12;
+  a13=(a14*a13);
+  a18=(a08*a18);
+  a13=(a13-a18);
+  a05=(a19*a05);
+  a13=(a13+a05);
+  if (res[0]!=0) res[0][85]=a13;
+  a26=(a14*a26);
+  a23=(a08*a23);
+  a26=(a26-a23);
+  a07=(a19*a07);
+  a26=(a26+a07);
+  if (res[0]!=0) res[0][86]=a26;
+  a14=(a14*a03);
+  a08=(a08*a27);
+  a14=(a14-a08);
+  a19=(a19*a21);
+  a14=(a14+a19);
+  if (res[0]!=0) res[0][87]=a14;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a00;
+  if (res[0]!=0) res[0][91]=a00;
+  if (res[0]!=0) res[0][92]=a00;
+  if (res[0]!=0) res[0][93]=a00;
+  if (res[0]!=0) res[0][94]=a00;
+  if (res[0]!=0) res[0][95]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_thumb_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f31(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_thumb_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_thumb_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_thumb_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_thumb_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_thumb_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_thumb_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_local_thumb_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_thumb_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_thumb_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_thumb_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_thumb_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_thumb_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_thumb_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl:(q[16])->(J[96]) */
+static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  if (res[0]!=0) res[0][4]=a00;
+  a01=arg[0]? arg[0][4] : 0;
+  a02=sin(a01);
+  if (res[0]!=0) res[0][5]=a02;
+  a01=cos(a01);
+  a03=arg[0]? arg[0][5] : 0;
+  a04=cos(a03);
+  a05=(a01*a04);
+  if (res[0]!=0) res[0][6]=a05;
+  if (res[0]!=0) res[0][7]=a05;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  a06=-8.7155741806639903e-02;
+  if (res[0]!=0) res[0][20]=a06;
+  a07=-9.9619469817407391e-01;
+  a08=(a07*a01);
+  a09=(-a08);
+  if (res[0]!=0) res[0][21]=a09;
+  a09=8.7155741806639903e-02;
+  a03=sin(a03);
+  a10=(a09*a03);
+  a11=(a07*a02);
+  a12=(a11*a04);
+  a10=(a10-a12);
+  a12=(-a10);
+  if (res[0]!=0) res[0][22]=a12;
+  if (res[0]!=0) res[0][23]=a12;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a07;
+  a12=(a09*a01);
+  a13=(-a12);
+  if (res[0]!=0) res[0][37]=a13;
+  a13=9.9619469817407391e-01;
+  a14=(a13*a03);
+  a15=(a09*a02);
+  a16=(a15*a04);
+  a14=(a14-a16);
+  a16=(-a14);
+  if (res[0]!=0) res[0][38]=a16;
+  if (res[0]!=0) res[0][39]=a16;
+  if (res[0]!=0) res[0][40]=a00;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  a16=-1.6979794971220728e-02;
+  a17=1.6979794971220728e-02;
+  a18=-4.9809734908703709e-03;
+  a18=(a18*a02);
+  a17=(a17+a18);
+  a18=5.7380814614826650e-02;
+  a18=(a18*a01);
+  a17=(a17+a18);
+  a18=5.1400000000000015e-02;
+  a19=arg[0]? arg[0][6] : 0;
+  a20=cos(a19);
+  a21=(a08*a20);
+  a22=(a06*a04);
+  a11=(a11*a03);
+  a22=(a22-a11);
+  a19=sin(a19);
+  a11=(a22*a19);
+  a21=(a21+a11);
+  a11=(a18*a21);
+  a11=(a17-a11);
+  a23=4.2300000000000025e-02;
+  a24=(a08*a19);
+  a22=(a22*a20);
+  a24=(a24-a22);
+  a22=arg[0]? arg[0][7] : 0;
+  a25=sin(a22);
+  a24=(a24*a25);
+  a22=cos(a22);
+  a21=(a21*a22);
+  a24=(a24-a21);
+  a24=(a23*a24);
+  a11=(a11+a24);
+  a16=(a16+a11);
+  a13=(a13*a16);
+  a16=7.2884256850699991e-02;
+  a21=-7.2884256850699991e-02;
+  a26=4.3577870903319961e-04;
+  a26=(a26*a02);
+  a21=(a21+a26);
+  a26=-5.0201707280624576e-03;
+  a26=(a26*a01);
+  a21=(a21+a26);
+  a26=(a12*a20);
+  a04=(a07*a04);
+  a15=(a15*a03);
+  a04=(a04-a15);
+  a15=(a04*a19);
+  a26=(a26+a15);
+  a15=(a18*a26);
+  a15=(a21-a15);
+  a27=(a12*a19);
+  a04=(a04*a20);
+  a27=(a27-a04);
+  a27=(a27*a25);
+  a26=(a26*a22);
+  a27=(a27-a26);
+  a27=(a23*a27);
+  a15=(a15+a27);
+  a16=(a16+a15);
+  a06=(a06*a16);
+  a13=(a13+a06);
+  if (res[0]!=0) res[0][52]=a13;
+  a11=(a11-a17);
+  a17=(a12*a11);
+  a15=(a15-a21);
+  a21=(a08*a15);
+  a17=(a17-a21);
+  if (res[0]!=0) res[0][53]=a17;
+  a17=(a11*a14);
+  a21=(a15*a10);
+  a17=(a17-a21);
+  if (res[0]!=0) res[0][54]=a17;
+  a17=(a24*a14);
+  a21=(a10*a27);
+  a17=(a17-a21);
+  if (res[0]!=0) res[0][55]=a17;
+  if (res[0]!=0) res[0][56]=a00;
+  if (res[0]!=0) res[0][57]=a00;
+  if (res[0]!=0) res[0][58]=a00;
+  if (res[0]!=0) res[0][59]=a00;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  a17=1.8200000000000001e-02;
+  a21=-1.8200000000000001e-02;
+  a13=5.0000000000000010e-03;
+  a13=(a13*a01);
+  a21=(a21+a13);
+  a13=5.7599999999999991e-02;
+  a13=(a13*a02);
+  a21=(a21+a13);
+  a13=(a20*a02);
+  a01=(a01*a03);
+  a03=(a01*a19);
+  a13=(a13+a03);
+  a18=(a18*a13);
+  a18=(a21+a18);
+  a13=(a13*a22);
+  a01=(a01*a20);
+  a19=(a02*a19);
+  a01=(a01-a19);
+  a01=(a01*a25);
+  a13=(a13+a01);
+  a23=(a23*a13);
+  a18=(a18+a23);
+  a17=(a17+a18);
+  a07=(a07*a17);
+  if (res[0]!=0) res[0][68]=a07;
+  a18=(a18-a21);
+  a12=(a12*a18);
+  a21=(a15*a02);
+  a12=(a12+a21);
+  a12=(-a12);
+  if (res[0]!=0) res[0][69]=a12;
+  a15=(a15*a05);
+  a12=(a18*a14);
+  a15=(a15+a12);
+  a15=(-a15);
+  if (res[0]!=0) res[0][70]=a15;
+  a27=(a05*a27);
+  a14=(a23*a14);
+  a27=(a27+a14);
+  a27=(-a27);
+  if (res[0]!=0) res[0][71]=a27;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a00;
+  if (res[0]!=0) res[0][74]=a00;
+  if (res[0]!=0) res[0][75]=a00;
+  if (res[0]!=0) res[0][76]=a00;
+  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  a09=(a09*a17);
+  if (res[0]!=0) res[0][84]=a09;
+  a08=(a08*a18);
+  a02=(a11*a02);
+  a08=(a08+a02);
+  if (res[0]!=0) res[0][85]=a08;
+  a18=(a18*a10);
+  a11=(a11*a05);
+  a18=(a18+a11);
+  if (res[0]!=0) res[0][86]=a18;
+  a10=(a10*a23);
+  a05=(a05*a24);
+  a10=(a10+a05);
+  if (res[0]!=0) res[0][87]=a10;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a00;
+  if (res[0]!=0) res[0][91]=a00;
+  if (res[0]!=0) res[0][92]=a00;
+  if (res[0]!=0) res[0][93]=a00;
+  if (res[0]!=0) res[0][94]=a00;
+  if (res[0]!=0) res[0][95]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f32(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl:(q[16],qd[16])->(a[6]) */
+static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30;
+  a00=arg[1]? arg[1][4] : 0;
+  a01=arg[0]? arg[0][5] : 0;
+  a02=sin(a01);
+  a03=(a00*a02);
+  a04=arg[1]? arg[1][5] : 0;
+  a05=(a03*a04);
+  a06=arg[0]? arg[0][6] : 0;
+  a07=sin(a06);
+  a08=(a05*a07);
+  a01=cos(a01);
+  a09=(a01*a00);
+  a06=cos(a06);
+  a10=(a09*a06);
+  a11=(a04*a07);
+  a10=(a10+a11);
+  a11=arg[1]? arg[1][6] : 0;
+  a12=(a10*a11);
+  a08=(a08-a12);
+  a12=arg[0]? arg[0][7] : 0;
+  a13=cos(a12);
+  a14=(a08*a13);
+  a05=(a05*a06);
+  a15=(a06*a04);
+  a16=(a09*a07);
+  a15=(a15-a16);
+  a16=(a15*a11);
+  a05=(a05-a16);
+  a12=sin(a12);
+  a16=(a05*a12);
+  a14=(a14+a16);
+  a16=(a10*a13);
+  a17=(a15*a12);
+  a16=(a16+a17);
+  a17=arg[1]? arg[1][7] : 0;
+  a18=(a16*a17);
+  a14=(a14-a18);
+  a18=arg[0]? arg[0][4] : 0;
+  a19=sin(a18);
+  a20=(a06*a19);
+  a18=cos(a18);
+  a21=(a18*a02);
+  a22=(a21*a07);
+  a20=(a20+a22);
+  a22=(a20*a13);
+  a21=(a21*a06);
+  a23=(a19*a07);
+  a21=(a21-a23);
+  a23=(a21*a12);
+  a22=(a22+a23);
+  a23=(a14*a22);
+  a24=(a05*a13);
+  a08=(a08*a12);
+  a24=(a24-a08);
+  a15=(a15*a13);
+  a08=(a10*a12);
+  a15=(a15-a08);
+  a08=(a15*a17);
+  a24=(a24-a08);
+  a21=(a21*a13);
+  a20=(a20*a12);
+  a21=(a21-a20);
+  a20=(a24*a21);
+  a23=(a23+a20);
+  a20=(a18*a01);
+  a08=(a09*a04);
+  a25=(a20*a08);
+  a23=(a23+a25);
+  if (res[0]!=0) res[0][0]=a23;
+  a23=-9.9619469817407391e-01;
+  a25=(a23*a18);
+  a26=(a25*a07);
+  a27=-8.7155741806639903e-02;
+  a27=(a27*a01);
+  a28=(a23*a19);
+  a29=(a28*a02);
+  a27=(a27-a29);
+  a29=(a27*a06);
+  a26=(a26-a29);
+  a29=(a26*a12);
+  a25=(a25*a06);
+  a27=(a27*a07);
+  a25=(a25+a27);
+  a27=(a25*a13);
+  a29=(a29-a27);
+  a27=(a14*a29);
+  a26=(a26*a13);
+  a25=(a25*a12);
+  a26=(a26+a25);
+  a25=(a24*a26);
+  a27=(a27+a25);
+  a25=8.7155741806639903e-02;
+  a30=(a25*a02);
+  a28=(a28*a01);
+  a30=(a30-a28);
+  a28=(a30*a08);
+  a27=(a27-a28);
+  if (res[0]!=0) res[0][1]=a27;
+  a18=(a25*a18);
+  a27=(a18*a07);
+  a23=(a23*a01);
+  a25=(a25*a19);
+  a19=(a25*a02);
+  a23=(a23-a19);
+  a19=(a23*a06);
+  a27=(a27-a19);
+  a19=(a27*a12);
+  a18=(a18*a06);
+  a23=(a23*a07);
+  a18=(a18+a23);
+  a23=(a18*a13);
+  a19=(a19-a23);
+  a14=(a14*a19);
+  a27=(a27*a13);
+  a18=(a18*a12);
+  a27=(a27+a18);
+  a18=(a24*a27);
+  a14=(a14+a18);
+  a18=9.9619469817407391e-01;
+  a18=(a18*a02);
+  a25=(a25*a01);
+  a18=(a18-a25);
+  a25=(a08*a18);
+  a14=(a14-a25);
+  if (res[0]!=0) res[0][2]=a14;
+  a14=5.0000000000000010e-03;
+  a14=(a14*a00);
+  a00=(a14*a07);
+  a25=5.7599999999999991e-02;
+  a25=(a25*a03);
+  a01=(a25*a06);
+  a00=(a00+a01);
+  a01=(a00*a11);
+  a02=-5.7599999999999991e-02;
+  a02=(a02*a09);
+  a09=(a02*a04);
+  a23=(a09*a07);
+  a01=(a01-a23);
+  a23=(a01*a13);
+  a09=(a09*a06);
+  a07=(a25*a07);
+  a14=(a14*a06);
+  a07=(a07-a14);
+  a14=(a07*a11);
+  a09=(a09+a14);
+  a14=-5.1400000000000015e-02;
+  a06=(a14*a08);
+  a09=(a09+a06);
+  a06=(a09*a12);
+  a23=(a23-a06);
+  a06=5.1400000000000015e-02;
+  a11=(a11+a03);
+  a06=(a06*a11);
+  a00=(a00+a06);
+  a06=(a00*a13);
+  a03=(a07*a12);
+  a06=(a06-a03);
+  a03=(a06*a17);
+  a23=(a23+a03);
+  a10=(a14*a10);
+  a02=(a02+a10);
+  a10=-4.2300000000000025e-02;
+  a03=(a10*a16);
+  a02=(a02+a03);
+  a03=(a16*a02);
+  a23=(a23+a03);
+  a11=(a11+a17);
+  a03=4.2300000000000025e-02;
+  a03=(a03*a11);
+  a06=(a06+a03);
+  a03=(a11*a06);
+  a23=(a23-a03);
+  a22=(a23*a22);
+  a00=(a00*a12);
+  a07=(a07*a13);
+  a00=(a00+a07);
+  a11=(a00*a11);
+  a09=(a09*a13);
+  a01=(a01*a12);
+  a09=(a09+a01);
+  a17=(a00*a17);
+  a09=(a09+a17);
+  a08=(a10*a08);
+  a09=(a09+a08);
+  a11=(a11-a09);
+  a02=(a15*a02);
+  a11=(a11+a02);
+  a21=(a11*a21);
+  a22=(a22+a21);
+  a14=(a14*a05);
+  a25=(a25*a04);
+  a14=(a14-a25);
+  a10=(a10*a24);
+  a14=(a14+a10);
+  a15=(a15*a06);
+  a14=(a14+a15);
+  a16=(a16*a00);
+  a14=(a14+a16);
+  a20=(a14*a20);
+  a22=(a22+a20);
+  if (res[0]!=0) res[0][3]=a22;
+  a29=(a23*a29);
+  a26=(a11*a26);
+  a29=(a29+a26);
+  a30=(a14*a30);
+  a29=(a29-a30);
+  if (res[0]!=0) res[0][4]=a29;
+  a23=(a23*a19);
+  a11=(a11*a27);
+  a23=(a23+a11);
+  a14=(a14*a18);
+  a23=(a23-a14);
+  if (res[0]!=0) res[0][5]=a23;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f33(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "a";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* allegro_hand_casadi_regressor_impl:(q[16],qd[16],qdd[16],p)->(Y[2560]) */
+static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -22278,7 +27908,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int allegro_hand_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f34(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int allegro_hand_casadi_regressor_impl_checkout(void) {
@@ -22355,7 +27985,7 @@ CASADI_SYMBOL_EXPORT int allegro_hand_casadi_regressor_impl_work_bytes(casadi_in
 }
 
 /* allegro_hand_casadi_standard_parameters_impl:(p)->(pi[160]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12;
   a00=1.1900000000000001e-02;
@@ -22615,7 +28245,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int allegro_hand_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f35(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int allegro_hand_casadi_standard_parameters_impl_checkout(void) {
@@ -22686,7 +28316,7 @@ CASADI_SYMBOL_EXPORT int allegro_hand_casadi_standard_parameters_impl_work_bytes
 }
 
 /* allegro_hand_casadi_base_regressor_impl:(q[16],qd[16],qdd[16],p)->(Y1[1504]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -26334,7 +31964,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int allegro_hand_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f36(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int allegro_hand_casadi_base_regressor_impl_checkout(void) {
@@ -26411,7 +32041,7 @@ CASADI_SYMBOL_EXPORT int allegro_hand_casadi_base_regressor_impl_work_bytes(casa
 }
 
 /* allegro_hand_casadi_base_parameters_impl:(pi[160])->(pi_b[94]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f37(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13;
   a00=arg[0]? arg[0][1] : 0;
@@ -27094,7 +32724,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int allegro_hand_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f37(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int allegro_hand_casadi_base_parameters_impl_checkout(void) {
@@ -27165,7 +32795,7 @@ CASADI_SYMBOL_EXPORT int allegro_hand_casadi_base_parameters_impl_work_bytes(cas
 }
 
 /* allegro_hand_casadi_inverse_dynamics_derivatives_impl:(q[16],qd[16],qdd[16],p)->(dtau_dq[256],dtau_dqd[256]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f38(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -32401,7 +38031,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int allegro_hand_casadi_inverse_dynamics_derivatives_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f38(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int allegro_hand_casadi_inverse_dynamics_derivatives_impl_checkout(void) {
@@ -32480,7 +38110,7 @@ CASADI_SYMBOL_EXPORT int allegro_hand_casadi_inverse_dynamics_derivatives_impl_w
 }
 
 /* allegro_hand_casadi_forward_dynamics_derivatives_impl:(q[16],qd[16],tau[16],p)->(dqdd_dq[256],dqdd_dqd[256],dqdd_dtau[256]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f39(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -39642,7 +45272,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_dynamics_derivatives_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f39(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int allegro_hand_casadi_forward_dynamics_derivatives_impl_checkout(void) {

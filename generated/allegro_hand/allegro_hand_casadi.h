@@ -269,6 +269,366 @@ int allegro_hand_casadi_jacobian_dot_qd_impl_work_bytes(casadi_int *sz_arg, casa
 #define allegro_hand_casadi_jacobian_dot_qd_impl_SZ_RES 1
 #define allegro_hand_casadi_jacobian_dot_qd_impl_SZ_IW 0
 #define allegro_hand_casadi_jacobian_dot_qd_impl_SZ_W 0
+int allegro_hand_casadi_forward_kinematics_index_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_forward_kinematics_index_tip_impl_checkout(void);
+void allegro_hand_casadi_forward_kinematics_index_tip_impl_release(int mem);
+void allegro_hand_casadi_forward_kinematics_index_tip_impl_incref(void);
+void allegro_hand_casadi_forward_kinematics_index_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_forward_kinematics_index_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_forward_kinematics_index_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_forward_kinematics_index_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_forward_kinematics_index_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_forward_kinematics_index_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_forward_kinematics_index_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_forward_kinematics_index_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_forward_kinematics_index_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_forward_kinematics_index_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_forward_kinematics_index_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_forward_kinematics_index_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_forward_kinematics_index_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_forward_kinematics_index_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_world_index_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_world_index_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_world_index_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_world_index_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_world_index_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_world_index_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_world_index_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_world_index_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_world_index_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_world_index_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_world_index_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_world_index_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_world_index_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_world_index_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_world_index_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_jacobian_world_index_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_world_index_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_world_index_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_local_index_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_local_index_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_local_index_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_local_index_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_local_index_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_local_index_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_local_index_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_local_index_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_index_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_index_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_index_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_index_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_local_index_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_local_index_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_local_index_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_jacobian_local_index_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_local_index_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_local_index_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_dot_qd_index_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_SZ_ARG 2
+#define allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_dot_qd_index_tip_impl_SZ_W 0
+int allegro_hand_casadi_forward_kinematics_middle_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_forward_kinematics_middle_tip_impl_checkout(void);
+void allegro_hand_casadi_forward_kinematics_middle_tip_impl_release(int mem);
+void allegro_hand_casadi_forward_kinematics_middle_tip_impl_incref(void);
+void allegro_hand_casadi_forward_kinematics_middle_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_forward_kinematics_middle_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_forward_kinematics_middle_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_forward_kinematics_middle_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_forward_kinematics_middle_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_forward_kinematics_middle_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_forward_kinematics_middle_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_forward_kinematics_middle_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_forward_kinematics_middle_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_forward_kinematics_middle_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_forward_kinematics_middle_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_forward_kinematics_middle_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_forward_kinematics_middle_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_forward_kinematics_middle_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_world_middle_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_world_middle_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_world_middle_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_world_middle_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_world_middle_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_world_middle_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_world_middle_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_world_middle_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_world_middle_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_world_middle_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_world_middle_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_world_middle_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_world_middle_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_world_middle_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_world_middle_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_jacobian_world_middle_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_world_middle_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_world_middle_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_local_middle_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_local_middle_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_local_middle_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_local_middle_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_local_middle_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_local_middle_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_local_middle_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_local_middle_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_middle_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_middle_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_middle_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_middle_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_local_middle_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_local_middle_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_local_middle_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_jacobian_local_middle_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_local_middle_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_local_middle_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_SZ_ARG 2
+#define allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl_SZ_W 0
+int allegro_hand_casadi_forward_kinematics_ring_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_forward_kinematics_ring_tip_impl_checkout(void);
+void allegro_hand_casadi_forward_kinematics_ring_tip_impl_release(int mem);
+void allegro_hand_casadi_forward_kinematics_ring_tip_impl_incref(void);
+void allegro_hand_casadi_forward_kinematics_ring_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_forward_kinematics_ring_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_forward_kinematics_ring_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_forward_kinematics_ring_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_forward_kinematics_ring_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_forward_kinematics_ring_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_forward_kinematics_ring_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_forward_kinematics_ring_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_forward_kinematics_ring_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_forward_kinematics_ring_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_forward_kinematics_ring_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_forward_kinematics_ring_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_forward_kinematics_ring_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_forward_kinematics_ring_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_world_ring_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_world_ring_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_world_ring_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_world_ring_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_world_ring_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_world_ring_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_world_ring_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_world_ring_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_world_ring_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_world_ring_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_world_ring_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_world_ring_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_world_ring_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_world_ring_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_world_ring_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_jacobian_world_ring_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_world_ring_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_world_ring_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_local_ring_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_local_ring_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_local_ring_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_local_ring_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_local_ring_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_local_ring_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_local_ring_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_local_ring_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_ring_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_ring_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_ring_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_ring_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_local_ring_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_local_ring_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_local_ring_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_jacobian_local_ring_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_local_ring_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_local_ring_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_SZ_ARG 2
+#define allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl_SZ_W 0
+int allegro_hand_casadi_forward_kinematics_thumb_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_forward_kinematics_thumb_tip_impl_checkout(void);
+void allegro_hand_casadi_forward_kinematics_thumb_tip_impl_release(int mem);
+void allegro_hand_casadi_forward_kinematics_thumb_tip_impl_incref(void);
+void allegro_hand_casadi_forward_kinematics_thumb_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_forward_kinematics_thumb_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_forward_kinematics_thumb_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_forward_kinematics_thumb_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_forward_kinematics_thumb_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_forward_kinematics_thumb_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_forward_kinematics_thumb_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_forward_kinematics_thumb_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_forward_kinematics_thumb_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_forward_kinematics_thumb_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_forward_kinematics_thumb_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_forward_kinematics_thumb_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_forward_kinematics_thumb_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_forward_kinematics_thumb_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_world_thumb_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_world_thumb_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_world_thumb_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_world_thumb_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_world_thumb_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_world_thumb_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_world_thumb_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_world_thumb_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_world_thumb_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_world_thumb_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_world_thumb_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_world_thumb_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_world_thumb_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_world_thumb_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_world_thumb_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_jacobian_world_thumb_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_world_thumb_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_world_thumb_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_local_thumb_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_local_thumb_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_local_thumb_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_local_thumb_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_local_thumb_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_local_thumb_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_local_thumb_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_local_thumb_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_thumb_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_thumb_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_thumb_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_thumb_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_local_thumb_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_local_thumb_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_local_thumb_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_jacobian_local_thumb_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_local_thumb_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_local_thumb_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_SZ_ARG 1
+#define allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl_SZ_W 0
+int allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_checkout(void);
+void allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_release(int mem);
+void allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_incref(void);
+void allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_decref(void);
+casadi_int allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_n_in(void);
+casadi_int allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_n_out(void);
+casadi_real allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_default_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_name_in(casadi_int i);
+const char* allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_name_out(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_sparsity_in(casadi_int i);
+const casadi_int* allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_sparsity_out(casadi_int i);
+int allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_SZ_ARG 2
+#define allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_SZ_RES 1
+#define allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_SZ_IW 0
+#define allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl_SZ_W 0
 int allegro_hand_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int allegro_hand_casadi_regressor_impl_checkout(void);
 void allegro_hand_casadi_regressor_impl_release(int mem);

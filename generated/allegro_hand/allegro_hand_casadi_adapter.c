@@ -208,6 +208,250 @@ void allegro_hand_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const doub
     (void) allegro_hand_casadi_jacobian_dot_qd_impl(arg, res, 0, w, 0);
 }
 
+/* Pose g(q) of frame index_tip (on link link_3.0) in the base frame (4x4 homogeneous).
+ *   q[16]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * CasADi: allegro_hand_casadi_forward_kinematics_index_tip_impl, 82 operations (113 instructions). */
+void allegro_hand_casadi_forward_kinematics_index_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[18];
+    (void) allegro_hand_casadi_forward_kinematics_index_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Spatial (world) Jacobian of frame index_tip (on link link_3.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * CasADi: allegro_hand_casadi_jacobian_world_index_tip_impl, 70 operations (182 instructions). */
+void allegro_hand_casadi_jacobian_world_index_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[19];
+    (void) allegro_hand_casadi_jacobian_world_index_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Body Jacobian of frame index_tip (on link link_3.0): twist [w; v] in frame index_tip (on link link_3.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * CasADi: allegro_hand_casadi_jacobian_local_index_tip_impl, 206 operations (320 instructions). */
+void allegro_hand_casadi_jacobian_local_index_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[27];
+    (void) allegro_hand_casadi_jacobian_local_index_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Jacobian of frame index_tip (on link link_3.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * CasADi: allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl, 110 operations (222 instructions). */
+void allegro_hand_casadi_jacobian_local_world_aligned_index_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[28];
+    (void) allegro_hand_casadi_jacobian_local_world_aligned_index_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Jdot(q, qd) qd of frame index_tip (on link link_3.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   qd[16]: joint velocities
+ *   out[6]: a, shape 6
+ * CasADi: allegro_hand_casadi_jacobian_dot_qd_index_tip_impl, 171 operations (195 instructions). */
+void allegro_hand_casadi_jacobian_dot_qd_index_tip(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[30];
+    (void) allegro_hand_casadi_jacobian_dot_qd_index_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Pose g(q) of frame middle_tip (on link link_7.0) in the base frame (4x4 homogeneous).
+ *   q[16]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * CasADi: allegro_hand_casadi_forward_kinematics_middle_tip_impl, 66 operations (92 instructions). */
+void allegro_hand_casadi_forward_kinematics_middle_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[15];
+    (void) allegro_hand_casadi_forward_kinematics_middle_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Spatial (world) Jacobian of frame middle_tip (on link link_7.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * CasADi: allegro_hand_casadi_jacobian_world_middle_tip_impl, 46 operations (151 instructions). */
+void allegro_hand_casadi_jacobian_world_middle_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[13];
+    (void) allegro_hand_casadi_jacobian_world_middle_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Body Jacobian of frame middle_tip (on link link_7.0): twist [w; v] in frame middle_tip (on link link_7.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * CasADi: allegro_hand_casadi_jacobian_local_middle_tip_impl, 135 operations (242 instructions). */
+void allegro_hand_casadi_jacobian_local_middle_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[23];
+    (void) allegro_hand_casadi_jacobian_local_middle_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Jacobian of frame middle_tip (on link link_7.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * CasADi: allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl, 79 operations (186 instructions). */
+void allegro_hand_casadi_jacobian_local_world_aligned_middle_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[21];
+    (void) allegro_hand_casadi_jacobian_local_world_aligned_middle_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Jdot(q, qd) qd of frame middle_tip (on link link_7.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   qd[16]: joint velocities
+ *   out[6]: a, shape 6
+ * CasADi: allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl, 155 operations (175 instructions). */
+void allegro_hand_casadi_jacobian_dot_qd_middle_tip(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[28];
+    (void) allegro_hand_casadi_jacobian_dot_qd_middle_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Pose g(q) of frame ring_tip (on link link_11.0) in the base frame (4x4 homogeneous).
+ *   q[16]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * CasADi: allegro_hand_casadi_forward_kinematics_ring_tip_impl, 82 operations (113 instructions). */
+void allegro_hand_casadi_forward_kinematics_ring_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[18];
+    (void) allegro_hand_casadi_forward_kinematics_ring_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Spatial (world) Jacobian of frame ring_tip (on link link_11.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * CasADi: allegro_hand_casadi_jacobian_world_ring_tip_impl, 70 operations (182 instructions). */
+void allegro_hand_casadi_jacobian_world_ring_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[19];
+    (void) allegro_hand_casadi_jacobian_world_ring_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Body Jacobian of frame ring_tip (on link link_11.0): twist [w; v] in frame ring_tip (on link link_11.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * CasADi: allegro_hand_casadi_jacobian_local_ring_tip_impl, 206 operations (320 instructions). */
+void allegro_hand_casadi_jacobian_local_ring_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[27];
+    (void) allegro_hand_casadi_jacobian_local_ring_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Jacobian of frame ring_tip (on link link_11.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * CasADi: allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl, 110 operations (222 instructions). */
+void allegro_hand_casadi_jacobian_local_world_aligned_ring_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[28];
+    (void) allegro_hand_casadi_jacobian_local_world_aligned_ring_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Jdot(q, qd) qd of frame ring_tip (on link link_11.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   qd[16]: joint velocities
+ *   out[6]: a, shape 6
+ * CasADi: allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl, 171 operations (195 instructions). */
+void allegro_hand_casadi_jacobian_dot_qd_ring_tip(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[30];
+    (void) allegro_hand_casadi_jacobian_dot_qd_ring_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Pose g(q) of frame thumb_tip (on link link_15.0) in the base frame (4x4 homogeneous).
+ *   q[16]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * CasADi: allegro_hand_casadi_forward_kinematics_thumb_tip_impl, 88 operations (125 instructions). */
+void allegro_hand_casadi_forward_kinematics_thumb_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[16];
+    (void) allegro_hand_casadi_forward_kinematics_thumb_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Spatial (world) Jacobian of frame thumb_tip (on link link_15.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * CasADi: allegro_hand_casadi_jacobian_world_thumb_tip_impl, 85 operations (202 instructions). */
+void allegro_hand_casadi_jacobian_world_thumb_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[20];
+    (void) allegro_hand_casadi_jacobian_world_thumb_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Body Jacobian of frame thumb_tip (on link link_15.0): twist [w; v] in frame thumb_tip (on link link_15.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * CasADi: allegro_hand_casadi_jacobian_local_thumb_tip_impl, 223 operations (342 instructions). */
+void allegro_hand_casadi_jacobian_local_thumb_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[30];
+    (void) allegro_hand_casadi_jacobian_local_thumb_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Jacobian of frame thumb_tip (on link link_15.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   out[96]: J, shape 6x16
+ * CasADi: allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl, 122 operations (241 instructions). */
+void allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[28];
+    (void) allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip_impl(arg, res, 0, w, 0);
+}
+
+/* Jdot(q, qd) qd of frame thumb_tip (on link link_15.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[16]: joint positions [rad or m]
+ *   qd[16]: joint velocities
+ *   out[6]: a, shape 6
+ * CasADi: allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl, 187 operations (212 instructions). */
+void allegro_hand_casadi_jacobian_dot_qd_thumb_tip(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[31];
+    (void) allegro_hand_casadi_jacobian_dot_qd_thumb_tip_impl(arg, res, 0, w, 0);
+}
+
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[16]: joint positions [rad or m]
  *   qd[16]: joint velocities

@@ -37,6 +37,46 @@ void allegro_hand_casadi_jacobian_local_world_aligned(const double *KG_RESTRICT 
 
 void allegro_hand_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
+void allegro_hand_casadi_forward_kinematics_index_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_world_index_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_local_index_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_local_world_aligned_index_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_dot_qd_index_tip(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_forward_kinematics_middle_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_world_middle_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_local_middle_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_local_world_aligned_middle_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_dot_qd_middle_tip(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_forward_kinematics_ring_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_world_ring_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_local_ring_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_local_world_aligned_ring_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_dot_qd_ring_tip(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_forward_kinematics_thumb_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_world_thumb_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_local_thumb_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void allegro_hand_casadi_jacobian_dot_qd_thumb_tip(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
 void allegro_hand_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 void allegro_hand_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT out);

@@ -910,6 +910,1058 @@ PyDoc_STRVAR(kg_doc_jacobian_dot_qd,
     "ndarray\n"
     "    float64 array of shape batch + (6,) (``out`` if given).\n");
 
+/* forward_kinematics_index_tip -> allegro_hand_casadi_forward_kinematics_index_tip */
+static const char *const kg_names_forward_kinematics_index_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_index_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_index_tip[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_index_tip = {
+    "forward_kinematics_index_tip",
+    1,
+    1,
+    kg_names_forward_kinematics_index_tip,
+    kg_sizes_forward_kinematics_index_tip,
+    2,
+    kg_oshape_forward_kinematics_index_tip,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics_index_tip, allegro_hand_casadi_forward_kinematics_index_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_index_tip,
+    "forward_kinematics_index_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame index_tip (on link link_3.0) in the base frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_index_tip -> allegro_hand_casadi_jacobian_world_index_tip */
+static const char *const kg_names_jacobian_world_index_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_index_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_index_tip[] = {
+    6,
+    16,
+    0
+};
+static const kg_func kg_desc_jacobian_world_index_tip = {
+    "jacobian_world_index_tip",
+    1,
+    1,
+    kg_names_jacobian_world_index_tip,
+    kg_sizes_jacobian_world_index_tip,
+    2,
+    kg_oshape_jacobian_world_index_tip,
+    96,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world_index_tip, allegro_hand_casadi_jacobian_world_index_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_index_tip,
+    "jacobian_world_index_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame index_tip (on link link_3.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 16).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 16) (``out`` if given).\n");
+
+/* jacobian_local_index_tip -> allegro_hand_casadi_jacobian_local_index_tip */
+static const char *const kg_names_jacobian_local_index_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_index_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_index_tip[] = {
+    6,
+    16,
+    0
+};
+static const kg_func kg_desc_jacobian_local_index_tip = {
+    "jacobian_local_index_tip",
+    1,
+    1,
+    kg_names_jacobian_local_index_tip,
+    kg_sizes_jacobian_local_index_tip,
+    2,
+    kg_oshape_jacobian_local_index_tip,
+    96,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_index_tip, allegro_hand_casadi_jacobian_local_index_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_index_tip,
+    "jacobian_local_index_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame index_tip (on link link_3.0): twist [w; v] in frame index_tip (on link link_3.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 16).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 16) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_index_tip -> allegro_hand_casadi_jacobian_local_world_aligned_index_tip */
+static const char *const kg_names_jacobian_local_world_aligned_index_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_index_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_index_tip[] = {
+    6,
+    16,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_index_tip = {
+    "jacobian_local_world_aligned_index_tip",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_index_tip,
+    kg_sizes_jacobian_local_world_aligned_index_tip,
+    2,
+    kg_oshape_jacobian_local_world_aligned_index_tip,
+    96,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned_index_tip, allegro_hand_casadi_jacobian_local_world_aligned_index_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_index_tip,
+    "jacobian_local_world_aligned_index_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame index_tip (on link link_3.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 16).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 16) (``out`` if given).\n");
+
+/* jacobian_dot_qd_index_tip -> allegro_hand_casadi_jacobian_dot_qd_index_tip */
+static const char *const kg_names_jacobian_dot_qd_index_tip[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_index_tip[] = {
+    16,
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_index_tip[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_index_tip = {
+    "jacobian_dot_qd_index_tip",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_index_tip,
+    kg_sizes_jacobian_dot_qd_index_tip,
+    1,
+    kg_oshape_jacobian_dot_qd_index_tip,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd_index_tip, allegro_hand_casadi_jacobian_dot_qd_index_tip, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_index_tip,
+    "jacobian_dot_qd_index_tip($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame index_tip (on link link_3.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (16,) or (..., 16)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* forward_kinematics_middle_tip -> allegro_hand_casadi_forward_kinematics_middle_tip */
+static const char *const kg_names_forward_kinematics_middle_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_middle_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_middle_tip[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_middle_tip = {
+    "forward_kinematics_middle_tip",
+    1,
+    1,
+    kg_names_forward_kinematics_middle_tip,
+    kg_sizes_forward_kinematics_middle_tip,
+    2,
+    kg_oshape_forward_kinematics_middle_tip,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics_middle_tip, allegro_hand_casadi_forward_kinematics_middle_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_middle_tip,
+    "forward_kinematics_middle_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame middle_tip (on link link_7.0) in the base frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_middle_tip -> allegro_hand_casadi_jacobian_world_middle_tip */
+static const char *const kg_names_jacobian_world_middle_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_middle_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_middle_tip[] = {
+    6,
+    16,
+    0
+};
+static const kg_func kg_desc_jacobian_world_middle_tip = {
+    "jacobian_world_middle_tip",
+    1,
+    1,
+    kg_names_jacobian_world_middle_tip,
+    kg_sizes_jacobian_world_middle_tip,
+    2,
+    kg_oshape_jacobian_world_middle_tip,
+    96,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world_middle_tip, allegro_hand_casadi_jacobian_world_middle_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_middle_tip,
+    "jacobian_world_middle_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame middle_tip (on link link_7.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 16).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 16) (``out`` if given).\n");
+
+/* jacobian_local_middle_tip -> allegro_hand_casadi_jacobian_local_middle_tip */
+static const char *const kg_names_jacobian_local_middle_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_middle_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_middle_tip[] = {
+    6,
+    16,
+    0
+};
+static const kg_func kg_desc_jacobian_local_middle_tip = {
+    "jacobian_local_middle_tip",
+    1,
+    1,
+    kg_names_jacobian_local_middle_tip,
+    kg_sizes_jacobian_local_middle_tip,
+    2,
+    kg_oshape_jacobian_local_middle_tip,
+    96,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_middle_tip, allegro_hand_casadi_jacobian_local_middle_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_middle_tip,
+    "jacobian_local_middle_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame middle_tip (on link link_7.0): twist [w; v] in frame middle_tip (on link link_7.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 16).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 16) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_middle_tip -> allegro_hand_casadi_jacobian_local_world_aligned_middle_tip */
+static const char *const kg_names_jacobian_local_world_aligned_middle_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_middle_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_middle_tip[] = {
+    6,
+    16,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_middle_tip = {
+    "jacobian_local_world_aligned_middle_tip",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_middle_tip,
+    kg_sizes_jacobian_local_world_aligned_middle_tip,
+    2,
+    kg_oshape_jacobian_local_world_aligned_middle_tip,
+    96,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned_middle_tip, allegro_hand_casadi_jacobian_local_world_aligned_middle_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_middle_tip,
+    "jacobian_local_world_aligned_middle_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame middle_tip (on link link_7.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 16).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 16) (``out`` if given).\n");
+
+/* jacobian_dot_qd_middle_tip -> allegro_hand_casadi_jacobian_dot_qd_middle_tip */
+static const char *const kg_names_jacobian_dot_qd_middle_tip[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_middle_tip[] = {
+    16,
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_middle_tip[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_middle_tip = {
+    "jacobian_dot_qd_middle_tip",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_middle_tip,
+    kg_sizes_jacobian_dot_qd_middle_tip,
+    1,
+    kg_oshape_jacobian_dot_qd_middle_tip,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd_middle_tip, allegro_hand_casadi_jacobian_dot_qd_middle_tip, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_middle_tip,
+    "jacobian_dot_qd_middle_tip($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame middle_tip (on link link_7.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (16,) or (..., 16)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* forward_kinematics_ring_tip -> allegro_hand_casadi_forward_kinematics_ring_tip */
+static const char *const kg_names_forward_kinematics_ring_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_ring_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_ring_tip[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_ring_tip = {
+    "forward_kinematics_ring_tip",
+    1,
+    1,
+    kg_names_forward_kinematics_ring_tip,
+    kg_sizes_forward_kinematics_ring_tip,
+    2,
+    kg_oshape_forward_kinematics_ring_tip,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics_ring_tip, allegro_hand_casadi_forward_kinematics_ring_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_ring_tip,
+    "forward_kinematics_ring_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame ring_tip (on link link_11.0) in the base frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_ring_tip -> allegro_hand_casadi_jacobian_world_ring_tip */
+static const char *const kg_names_jacobian_world_ring_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_ring_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_ring_tip[] = {
+    6,
+    16,
+    0
+};
+static const kg_func kg_desc_jacobian_world_ring_tip = {
+    "jacobian_world_ring_tip",
+    1,
+    1,
+    kg_names_jacobian_world_ring_tip,
+    kg_sizes_jacobian_world_ring_tip,
+    2,
+    kg_oshape_jacobian_world_ring_tip,
+    96,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world_ring_tip, allegro_hand_casadi_jacobian_world_ring_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_ring_tip,
+    "jacobian_world_ring_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame ring_tip (on link link_11.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 16).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 16) (``out`` if given).\n");
+
+/* jacobian_local_ring_tip -> allegro_hand_casadi_jacobian_local_ring_tip */
+static const char *const kg_names_jacobian_local_ring_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_ring_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_ring_tip[] = {
+    6,
+    16,
+    0
+};
+static const kg_func kg_desc_jacobian_local_ring_tip = {
+    "jacobian_local_ring_tip",
+    1,
+    1,
+    kg_names_jacobian_local_ring_tip,
+    kg_sizes_jacobian_local_ring_tip,
+    2,
+    kg_oshape_jacobian_local_ring_tip,
+    96,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_ring_tip, allegro_hand_casadi_jacobian_local_ring_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_ring_tip,
+    "jacobian_local_ring_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame ring_tip (on link link_11.0): twist [w; v] in frame ring_tip (on link link_11.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 16).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 16) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_ring_tip -> allegro_hand_casadi_jacobian_local_world_aligned_ring_tip */
+static const char *const kg_names_jacobian_local_world_aligned_ring_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_ring_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_ring_tip[] = {
+    6,
+    16,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_ring_tip = {
+    "jacobian_local_world_aligned_ring_tip",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_ring_tip,
+    kg_sizes_jacobian_local_world_aligned_ring_tip,
+    2,
+    kg_oshape_jacobian_local_world_aligned_ring_tip,
+    96,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned_ring_tip, allegro_hand_casadi_jacobian_local_world_aligned_ring_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_ring_tip,
+    "jacobian_local_world_aligned_ring_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame ring_tip (on link link_11.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 16).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 16) (``out`` if given).\n");
+
+/* jacobian_dot_qd_ring_tip -> allegro_hand_casadi_jacobian_dot_qd_ring_tip */
+static const char *const kg_names_jacobian_dot_qd_ring_tip[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_ring_tip[] = {
+    16,
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_ring_tip[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_ring_tip = {
+    "jacobian_dot_qd_ring_tip",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_ring_tip,
+    kg_sizes_jacobian_dot_qd_ring_tip,
+    1,
+    kg_oshape_jacobian_dot_qd_ring_tip,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd_ring_tip, allegro_hand_casadi_jacobian_dot_qd_ring_tip, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_ring_tip,
+    "jacobian_dot_qd_ring_tip($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame ring_tip (on link link_11.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (16,) or (..., 16)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* forward_kinematics_thumb_tip -> allegro_hand_casadi_forward_kinematics_thumb_tip */
+static const char *const kg_names_forward_kinematics_thumb_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_thumb_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_thumb_tip[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_thumb_tip = {
+    "forward_kinematics_thumb_tip",
+    1,
+    1,
+    kg_names_forward_kinematics_thumb_tip,
+    kg_sizes_forward_kinematics_thumb_tip,
+    2,
+    kg_oshape_forward_kinematics_thumb_tip,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics_thumb_tip, allegro_hand_casadi_forward_kinematics_thumb_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_thumb_tip,
+    "forward_kinematics_thumb_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame thumb_tip (on link link_15.0) in the base frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_thumb_tip -> allegro_hand_casadi_jacobian_world_thumb_tip */
+static const char *const kg_names_jacobian_world_thumb_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_thumb_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_thumb_tip[] = {
+    6,
+    16,
+    0
+};
+static const kg_func kg_desc_jacobian_world_thumb_tip = {
+    "jacobian_world_thumb_tip",
+    1,
+    1,
+    kg_names_jacobian_world_thumb_tip,
+    kg_sizes_jacobian_world_thumb_tip,
+    2,
+    kg_oshape_jacobian_world_thumb_tip,
+    96,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world_thumb_tip, allegro_hand_casadi_jacobian_world_thumb_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_thumb_tip,
+    "jacobian_world_thumb_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame thumb_tip (on link link_15.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 16).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 16) (``out`` if given).\n");
+
+/* jacobian_local_thumb_tip -> allegro_hand_casadi_jacobian_local_thumb_tip */
+static const char *const kg_names_jacobian_local_thumb_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_thumb_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_thumb_tip[] = {
+    6,
+    16,
+    0
+};
+static const kg_func kg_desc_jacobian_local_thumb_tip = {
+    "jacobian_local_thumb_tip",
+    1,
+    1,
+    kg_names_jacobian_local_thumb_tip,
+    kg_sizes_jacobian_local_thumb_tip,
+    2,
+    kg_oshape_jacobian_local_thumb_tip,
+    96,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_thumb_tip, allegro_hand_casadi_jacobian_local_thumb_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_thumb_tip,
+    "jacobian_local_thumb_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame thumb_tip (on link link_15.0): twist [w; v] in frame thumb_tip (on link link_15.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 16).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 16) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_thumb_tip -> allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip */
+static const char *const kg_names_jacobian_local_world_aligned_thumb_tip[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_thumb_tip[] = {
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_thumb_tip[] = {
+    6,
+    16,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_thumb_tip = {
+    "jacobian_local_world_aligned_thumb_tip",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_thumb_tip,
+    kg_sizes_jacobian_local_world_aligned_thumb_tip,
+    2,
+    kg_oshape_jacobian_local_world_aligned_thumb_tip,
+    96,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned_thumb_tip, allegro_hand_casadi_jacobian_local_world_aligned_thumb_tip, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_thumb_tip,
+    "jacobian_local_world_aligned_thumb_tip($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame thumb_tip (on link link_15.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 16).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 16) (``out`` if given).\n");
+
+/* jacobian_dot_qd_thumb_tip -> allegro_hand_casadi_jacobian_dot_qd_thumb_tip */
+static const char *const kg_names_jacobian_dot_qd_thumb_tip[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_thumb_tip[] = {
+    16,
+    16,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_thumb_tip[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_thumb_tip = {
+    "jacobian_dot_qd_thumb_tip",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_thumb_tip,
+    kg_sizes_jacobian_dot_qd_thumb_tip,
+    1,
+    kg_oshape_jacobian_dot_qd_thumb_tip,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd_thumb_tip, allegro_hand_casadi_jacobian_dot_qd_thumb_tip, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_thumb_tip,
+    "jacobian_dot_qd_thumb_tip($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame thumb_tip (on link link_15.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (16,) or (..., 16)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (16,) or (..., 16)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
 /* regressor -> allegro_hand_casadi_regressor */
 static const char *const kg_names_regressor[] = {
     "q",
@@ -1370,6 +2422,46 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned},
     {"jacobian_dot_qd", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd},
+    {"forward_kinematics_index_tip", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_index_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_index_tip},
+    {"jacobian_world_index_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_world_index_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_index_tip},
+    {"jacobian_local_index_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_local_index_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_index_tip},
+    {"jacobian_local_world_aligned_index_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_index_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_index_tip},
+    {"jacobian_dot_qd_index_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_index_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_index_tip},
+    {"forward_kinematics_middle_tip", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_middle_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_middle_tip},
+    {"jacobian_world_middle_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_world_middle_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_middle_tip},
+    {"jacobian_local_middle_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_local_middle_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_middle_tip},
+    {"jacobian_local_world_aligned_middle_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_middle_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_middle_tip},
+    {"jacobian_dot_qd_middle_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_middle_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_middle_tip},
+    {"forward_kinematics_ring_tip", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_ring_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_ring_tip},
+    {"jacobian_world_ring_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_world_ring_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_ring_tip},
+    {"jacobian_local_ring_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_local_ring_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_ring_tip},
+    {"jacobian_local_world_aligned_ring_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_ring_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_ring_tip},
+    {"jacobian_dot_qd_ring_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_ring_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_ring_tip},
+    {"forward_kinematics_thumb_tip", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_thumb_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_thumb_tip},
+    {"jacobian_world_thumb_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_world_thumb_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_thumb_tip},
+    {"jacobian_local_thumb_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_local_thumb_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_thumb_tip},
+    {"jacobian_local_world_aligned_thumb_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_thumb_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_thumb_tip},
+    {"jacobian_dot_qd_thumb_tip", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_thumb_tip,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_thumb_tip},
     {"regressor", (PyCFunction)(void (*)(void))kg_py_regressor,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_regressor},
     {"standard_parameters", (PyCFunction)(void (*)(void))kg_py_standard_parameters,

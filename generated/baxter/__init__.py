@@ -25,6 +25,16 @@ Functions:
     jacobian_local(q) -> shape (6, 15): Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered).
     jacobian_local_world_aligned(q) -> shape (6, 15): Jacobian of the last link's COM frame (no tool), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
     jacobian_dot_qd(q, qd) -> shape (6,): Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+    forward_kinematics_left_gripper(q) -> shape (4, 4): Pose g(q) of frame left_gripper (on link left_wrist) in the base frame (4x4 homogeneous).
+    jacobian_world_left_gripper(q) -> shape (6, 15): Spatial (world) Jacobian of frame left_gripper (on link left_wrist): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+    jacobian_local_left_gripper(q) -> shape (6, 15): Body Jacobian of frame left_gripper (on link left_wrist): twist [w; v] in frame left_gripper (on link left_wrist)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+    jacobian_local_world_aligned_left_gripper(q) -> shape (6, 15): Jacobian of frame left_gripper (on link left_wrist), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+    jacobian_dot_qd_left_gripper(q, qd) -> shape (6,): Jdot(q, qd) qd of frame left_gripper (on link left_wrist) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+    forward_kinematics_right_gripper(q) -> shape (4, 4): Pose g(q) of frame right_gripper (on link right_wrist) in the base frame (4x4 homogeneous).
+    jacobian_world_right_gripper(q) -> shape (6, 15): Spatial (world) Jacobian of frame right_gripper (on link right_wrist): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+    jacobian_local_right_gripper(q) -> shape (6, 15): Body Jacobian of frame right_gripper (on link right_wrist): twist [w; v] in frame right_gripper (on link right_wrist)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+    jacobian_local_world_aligned_right_gripper(q) -> shape (6, 15): Jacobian of frame right_gripper (on link right_wrist), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+    jacobian_dot_qd_right_gripper(q, qd) -> shape (6,): Jdot(q, qd) qd of frame right_gripper (on link right_wrist) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
     regressor(q, qd, qdd) -> shape (15, 150): Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
     standard_parameters() -> shape (150,): Standard parameters pi of the description (150): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
     base_regressor(q, qd, qdd) -> shape (15, 87): Base regressor Y1 (87 independent columns of Y, rank tolerance 6.7e-14): tau = Y1 pi_b.
@@ -52,6 +62,16 @@ jacobian_world = PACKAGE.function("jacobian_world")
 jacobian_local = PACKAGE.function("jacobian_local")
 jacobian_local_world_aligned = PACKAGE.function("jacobian_local_world_aligned")
 jacobian_dot_qd = PACKAGE.function("jacobian_dot_qd")
+forward_kinematics_left_gripper = PACKAGE.function("forward_kinematics_left_gripper")
+jacobian_world_left_gripper = PACKAGE.function("jacobian_world_left_gripper")
+jacobian_local_left_gripper = PACKAGE.function("jacobian_local_left_gripper")
+jacobian_local_world_aligned_left_gripper = PACKAGE.function("jacobian_local_world_aligned_left_gripper")
+jacobian_dot_qd_left_gripper = PACKAGE.function("jacobian_dot_qd_left_gripper")
+forward_kinematics_right_gripper = PACKAGE.function("forward_kinematics_right_gripper")
+jacobian_world_right_gripper = PACKAGE.function("jacobian_world_right_gripper")
+jacobian_local_right_gripper = PACKAGE.function("jacobian_local_right_gripper")
+jacobian_local_world_aligned_right_gripper = PACKAGE.function("jacobian_local_world_aligned_right_gripper")
+jacobian_dot_qd_right_gripper = PACKAGE.function("jacobian_dot_qd_right_gripper")
 regressor = PACKAGE.function("regressor")
 standard_parameters = PACKAGE.function("standard_parameters")
 base_regressor = PACKAGE.function("base_regressor")
@@ -89,6 +109,16 @@ __all__ = [
     "jacobian_local",
     "jacobian_local_world_aligned",
     "jacobian_dot_qd",
+    "forward_kinematics_left_gripper",
+    "jacobian_world_left_gripper",
+    "jacobian_local_left_gripper",
+    "jacobian_local_world_aligned_left_gripper",
+    "jacobian_dot_qd_left_gripper",
+    "forward_kinematics_right_gripper",
+    "jacobian_world_right_gripper",
+    "jacobian_local_right_gripper",
+    "jacobian_local_world_aligned_right_gripper",
+    "jacobian_dot_qd_right_gripper",
     "regressor",
     "standard_parameters",
     "base_regressor",

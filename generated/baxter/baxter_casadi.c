@@ -42,6 +42,16 @@ extern "C" {
 #define casadi_f18 CASADI_PREFIX(f18)
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
+#define casadi_f22 CASADI_PREFIX(f22)
+#define casadi_f23 CASADI_PREFIX(f23)
+#define casadi_f24 CASADI_PREFIX(f24)
+#define casadi_f25 CASADI_PREFIX(f25)
+#define casadi_f26 CASADI_PREFIX(f26)
+#define casadi_f27 CASADI_PREFIX(f27)
+#define casadi_f28 CASADI_PREFIX(f28)
+#define casadi_f29 CASADI_PREFIX(f29)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -24996,8 +25006,4262 @@ CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_dot_qd_impl_work_bytes(casadi_in
   return 0;
 }
 
-/* baxter_casadi_regressor_impl:(q[15],qd[15],qdd[15],p)->(Y[2250]) */
+/* baxter_casadi_forward_kinematics_left_gripper_impl:(q[15])->(pose[16]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27;
+  a00=7.0710807985947344e-01;
+  a01=arg[0]? arg[0][1] : 0;
+  a02=sin(a01);
+  a03=(a00*a02);
+  a04=-7.0710548251123650e-01;
+  a01=cos(a01);
+  a04=(a04*a01);
+  a03=(a03+a04);
+  a04=arg[0]? arg[0][2] : 0;
+  a05=cos(a04);
+  a06=(a03*a05);
+  a07=arg[0]? arg[0][4] : 0;
+  a08=cos(a07);
+  a09=(a06*a08);
+  a10=7.0710548251123650e-01;
+  a10=(a10*a02);
+  a00=(a00*a01);
+  a10=(a10+a00);
+  a00=arg[0]? arg[0][3] : 0;
+  a11=sin(a00);
+  a12=(a10*a11);
+  a04=sin(a04);
+  a13=(a03*a04);
+  a00=cos(a00);
+  a14=(a13*a00);
+  a12=(a12-a14);
+  a07=sin(a07);
+  a14=(a12*a07);
+  a09=(a09+a14);
+  a14=arg[0]? arg[0][6] : 0;
+  a15=sin(a14);
+  a16=(a09*a15);
+  a17=(a10*a00);
+  a13=(a13*a11);
+  a17=(a17+a13);
+  a13=arg[0]? arg[0][5] : 0;
+  a18=sin(a13);
+  a19=(a17*a18);
+  a20=(a06*a07);
+  a21=(a12*a08);
+  a20=(a20-a21);
+  a13=cos(a13);
+  a21=(a20*a13);
+  a19=(a19-a21);
+  a14=cos(a14);
+  a21=(a19*a14);
+  a16=(a16-a21);
+  a21=arg[0]? arg[0][7] : 0;
+  a22=cos(a21);
+  a23=(a16*a22);
+  a20=(a20*a18);
+  a17=(a17*a13);
+  a20=(a20+a17);
+  a21=sin(a21);
+  a17=(a20*a21);
+  a23=(a23-a17);
+  if (res[0]!=0) res[0][0]=a23;
+  a20=(a20*a22);
+  a16=(a16*a21);
+  a20=(a20+a16);
+  a20=(-a20);
+  if (res[0]!=0) res[0][1]=a20;
+  a20=(a09*a14);
+  a16=(a19*a15);
+  a20=(a20+a16);
+  a16=(-a20);
+  if (res[0]!=0) res[0][2]=a16;
+  a16=6.4027239848463313e-02;
+  a23=4.8790278293275313e-02;
+  a17=(a23*a01);
+  a16=(a16+a17);
+  a17=-4.8790457510303697e-02;
+  a17=(a17*a02);
+  a16=(a16+a17);
+  a17=-3.6441999999999997e-01;
+  a06=(a17*a06);
+  a16=(a16+a06);
+  a06=-6.9000000000000006e-02;
+  a12=(a06*a12);
+  a16=(a16+a12);
+  a12=-3.7429000000000012e-01;
+  a09=(a12*a09);
+  a16=(a16+a09);
+  a09=-1.0000000000000009e-02;
+  a19=(a09*a19);
+  a16=(a16+a19);
+  a19=-3.8722499999999976e-01;
+  a20=(a19*a20);
+  a16=(a16+a20);
+  if (res[0]!=0) res[0][3]=a16;
+  a16=(a03*a11);
+  a20=(a10*a04);
+  a24=(a20*a00);
+  a16=(a16+a24);
+  a24=(a16*a07);
+  a10=(a10*a05);
+  a25=(a10*a08);
+  a24=(a24-a25);
+  a25=(a24*a15);
+  a03=(a03*a00);
+  a20=(a20*a11);
+  a03=(a03-a20);
+  a20=(a03*a18);
+  a26=(a10*a07);
+  a27=(a16*a08);
+  a26=(a26+a27);
+  a27=(a26*a13);
+  a20=(a20+a27);
+  a27=(a20*a14);
+  a25=(a25-a27);
+  a27=(a25*a22);
+  a03=(a03*a13);
+  a26=(a26*a18);
+  a03=(a03-a26);
+  a26=(a03*a21);
+  a27=(a27-a26);
+  if (res[0]!=0) res[0][4]=a27;
+  a03=(a03*a22);
+  a25=(a25*a21);
+  a03=(a03+a25);
+  a03=(-a03);
+  if (res[0]!=0) res[0][5]=a03;
+  a03=(a24*a14);
+  a25=(a20*a15);
+  a03=(a03+a25);
+  a25=(-a03);
+  if (res[0]!=0) res[0][6]=a25;
+  a25=2.5902738450777341e-01;
+  a23=(a23*a02);
+  a25=(a25+a23);
+  a23=4.8790457510303697e-02;
+  a23=(a23*a01);
+  a25=(a25+a23);
+  a10=(a17*a10);
+  a25=(a25-a10);
+  a16=(a06*a16);
+  a25=(a25+a16);
+  a24=(a12*a24);
+  a25=(a25+a24);
+  a20=(a09*a20);
+  a25=(a25+a20);
+  a03=(a19*a03);
+  a25=(a25+a03);
+  if (res[0]!=0) res[0][7]=a25;
+  a00=(a05*a00);
+  a25=(a00*a07);
+  a03=(a08*a04);
+  a25=(a25+a03);
+  a03=(a25*a15);
+  a05=(a05*a11);
+  a11=(a05*a18);
+  a07=(a04*a07);
+  a08=(a00*a08);
+  a07=(a07-a08);
+  a08=(a07*a13);
+  a11=(a11+a08);
+  a08=(a11*a14);
+  a03=(a03+a08);
+  a08=(a03*a22);
+  a07=(a07*a18);
+  a05=(a05*a13);
+  a07=(a07-a05);
+  a05=(a07*a21);
+  a08=(a08-a05);
+  if (res[0]!=0) res[0][8]=a08;
+  a07=(a07*a22);
+  a03=(a03*a21);
+  a07=(a07+a03);
+  a07=(-a07);
+  if (res[0]!=0) res[0][9]=a07;
+  a14=(a25*a14);
+  a15=(a11*a15);
+  a14=(a14-a15);
+  a15=(-a14);
+  if (res[0]!=0) res[0][10]=a15;
+  a15=3.9997600000000000e-01;
+  a17=(a17*a04);
+  a15=(a15+a17);
+  a06=(a06*a00);
+  a15=(a15+a06);
+  a12=(a12*a25);
+  a15=(a15+a12);
+  a09=(a09*a11);
+  a15=(a15-a09);
+  a19=(a19*a14);
+  a15=(a15+a19);
+  if (res[0]!=0) res[0][11]=a15;
+  a15=0.;
+  if (res[0]!=0) res[0][12]=a15;
+  if (res[0]!=0) res[0][13]=a15;
+  if (res[0]!=0) res[0][14]=a15;
+  a15=1.;
+  if (res[0]!=0) res[0][15]=a15;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_forward_kinematics_left_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f14(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_forward_kinematics_left_gripper_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_forward_kinematics_left_gripper_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_forward_kinematics_left_gripper_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_forward_kinematics_left_gripper_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_forward_kinematics_left_gripper_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_forward_kinematics_left_gripper_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real baxter_casadi_forward_kinematics_left_gripper_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_forward_kinematics_left_gripper_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_forward_kinematics_left_gripper_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "pose";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_forward_kinematics_left_gripper_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_forward_kinematics_left_gripper_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_forward_kinematics_left_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_forward_kinematics_left_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* baxter_casadi_jacobian_world_left_gripper_impl:(q[15])->(J[90]) */
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  a01=7.0710548251123650e-01;
+  a02=arg[0]? arg[0][1] : 0;
+  a03=sin(a02);
+  a01=(a01*a03);
+  a04=7.0710807985947344e-01;
+  a02=cos(a02);
+  a05=(a04*a02);
+  a01=(a01+a05);
+  a05=(-a01);
+  if (res[0]!=0) res[0][2]=a05;
+  a04=(a04*a03);
+  a05=-7.0710548251123650e-01;
+  a05=(a05*a02);
+  a04=(a04+a05);
+  a05=arg[0]? arg[0][2] : 0;
+  a06=cos(a05);
+  a07=(a04*a06);
+  a08=(-a07);
+  if (res[0]!=0) res[0][3]=a08;
+  a08=arg[0]? arg[0][3] : 0;
+  a09=cos(a08);
+  a10=(a01*a09);
+  a05=sin(a05);
+  a11=(a04*a05);
+  a08=sin(a08);
+  a12=(a11*a08);
+  a10=(a10+a12);
+  a12=(-a10);
+  if (res[0]!=0) res[0][4]=a12;
+  a12=arg[0]? arg[0][4] : 0;
+  a13=cos(a12);
+  a14=(a07*a13);
+  a15=(a01*a08);
+  a11=(a11*a09);
+  a15=(a15-a11);
+  a12=sin(a12);
+  a11=(a15*a12);
+  a14=(a14+a11);
+  a11=(-a14);
+  if (res[0]!=0) res[0][5]=a11;
+  a11=(a07*a12);
+  a16=(a15*a13);
+  a11=(a11-a16);
+  a16=arg[0]? arg[0][5] : 0;
+  a17=sin(a16);
+  a18=(a11*a17);
+  a16=cos(a16);
+  a19=(a10*a16);
+  a18=(a18+a19);
+  a19=(-a18);
+  if (res[0]!=0) res[0][6]=a19;
+  a19=arg[0]? arg[0][6] : 0;
+  a20=cos(a19);
+  a21=(a14*a20);
+  a22=(a10*a17);
+  a11=(a11*a16);
+  a22=(a22-a11);
+  a19=sin(a19);
+  a11=(a22*a19);
+  a21=(a21+a11);
+  a11=(-a21);
+  if (res[0]!=0) res[0][7]=a11;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  a11=(-a04);
+  if (res[0]!=0) res[0][17]=a11;
+  a11=(a01*a06);
+  if (res[0]!=0) res[0][18]=a11;
+  a23=(a04*a09);
+  a24=(a01*a05);
+  a25=(a24*a08);
+  a23=(a23-a25);
+  a25=(-a23);
+  if (res[0]!=0) res[0][19]=a25;
+  a25=(a04*a08);
+  a24=(a24*a09);
+  a25=(a25+a24);
+  a24=(a25*a12);
+  a26=(a11*a13);
+  a24=(a24-a26);
+  a26=(-a24);
+  if (res[0]!=0) res[0][20]=a26;
+  a26=(a23*a16);
+  a27=(a11*a12);
+  a28=(a25*a13);
+  a27=(a27+a28);
+  a28=(a27*a17);
+  a26=(a26-a28);
+  a28=(-a26);
+  if (res[0]!=0) res[0][21]=a28;
+  a28=(a24*a20);
+  a29=(a23*a17);
+  a27=(a27*a16);
+  a29=(a29+a27);
+  a27=(a29*a19);
+  a28=(a28+a27);
+  a27=(-a28);
+  if (res[0]!=0) res[0][22]=a27;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  a27=1.;
+  if (res[0]!=0) res[0][31]=a27;
+  if (res[0]!=0) res[0][32]=a00;
+  a27=(-a05);
+  if (res[0]!=0) res[0][33]=a27;
+  a08=(a06*a08);
+  if (res[0]!=0) res[0][34]=a08;
+  a06=(a06*a09);
+  a09=(a06*a12);
+  a27=(a13*a05);
+  a09=(a09+a27);
+  a27=(-a09);
+  if (res[0]!=0) res[0][35]=a27;
+  a12=(a05*a12);
+  a13=(a06*a13);
+  a12=(a12-a13);
+  a13=(a12*a17);
+  a27=(a08*a16);
+  a13=(a13-a27);
+  a27=(-a13);
+  if (res[0]!=0) res[0][36]=a27;
+  a20=(a09*a20);
+  a17=(a08*a17);
+  a12=(a12*a16);
+  a17=(a17+a12);
+  a19=(a17*a19);
+  a20=(a20-a19);
+  a19=(-a20);
+  if (res[0]!=0) res[0][37]=a19;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  if (res[0]!=0) res[0][40]=a00;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  a19=2.5902738450777341e-01;
+  if (res[0]!=0) res[0][46]=a19;
+  a12=3.9997600000000000e-01;
+  a16=(a12*a04);
+  if (res[0]!=0) res[0][47]=a16;
+  a16=-3.6441999999999997e-01;
+  a27=(a16*a05);
+  a12=(a12+a27);
+  a27=(a12*a11);
+  a30=4.8790278293275313e-02;
+  a31=(a30*a03);
+  a19=(a19+a31);
+  a31=4.8790457510303697e-02;
+  a31=(a31*a02);
+  a19=(a19+a31);
+  a31=(a16*a11);
+  a31=(a19-a31);
+  a32=(a31*a05);
+  a27=(a27+a32);
+  a27=(-a27);
+  if (res[0]!=0) res[0][48]=a27;
+  a27=-6.9000000000000006e-02;
+  a06=(a27*a06);
+  a06=(a12+a06);
+  a32=(a23*a06);
+  a25=(a27*a25);
+  a25=(a31+a25);
+  a33=(a08*a25);
+  a32=(a32+a33);
+  if (res[0]!=0) res[0][49]=a32;
+  a32=-3.7429000000000012e-01;
+  a33=(a32*a09);
+  a33=(a06+a33);
+  a34=(a24*a33);
+  a35=(a32*a24);
+  a35=(a25+a35);
+  a36=(a09*a35);
+  a34=(a34-a36);
+  if (res[0]!=0) res[0][50]=a34;
+  a34=-1.0000000000000009e-02;
+  a17=(a34*a17);
+  a17=(a33-a17);
+  a36=(a26*a17);
+  a29=(a34*a29);
+  a29=(a35+a29);
+  a37=(a13*a29);
+  a36=(a36-a37);
+  if (res[0]!=0) res[0][51]=a36;
+  a36=(a28*a17);
+  a37=(a20*a29);
+  a36=(a36-a37);
+  if (res[0]!=0) res[0][52]=a36;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a00;
+  if (res[0]!=0) res[0][55]=a00;
+  if (res[0]!=0) res[0][56]=a00;
+  if (res[0]!=0) res[0][57]=a00;
+  if (res[0]!=0) res[0][58]=a00;
+  if (res[0]!=0) res[0][59]=a00;
+  if (res[0]!=0) res[0][60]=a00;
+  a36=-6.4027239848463313e-02;
+  if (res[0]!=0) res[0][61]=a36;
+  a36=-3.9997600000000000e-01;
+  a36=(a36*a01);
+  if (res[0]!=0) res[0][62]=a36;
+  a36=6.4027239848463313e-02;
+  a30=(a30*a02);
+  a36=(a36+a30);
+  a30=-4.8790457510303697e-02;
+  a30=(a30*a03);
+  a36=(a36+a30);
+  a16=(a16*a07);
+  a16=(a36+a16);
+  a05=(a16*a05);
+  a12=(a12*a07);
+  a05=(a05-a12);
+  if (res[0]!=0) res[0][63]=a05;
+  a27=(a27*a15);
+  a27=(a16+a27);
+  a08=(a08*a27);
+  a06=(a06*a10);
+  a08=(a08+a06);
+  a08=(-a08);
+  if (res[0]!=0) res[0][64]=a08;
+  a32=(a32*a14);
+  a32=(a27+a32);
+  a09=(a09*a32);
+  a33=(a14*a33);
+  a09=(a09-a33);
+  if (res[0]!=0) res[0][65]=a09;
+  a34=(a34*a22);
+  a34=(a32+a34);
+  a13=(a13*a34);
+  a22=(a18*a17);
+  a13=(a13-a22);
+  if (res[0]!=0) res[0][66]=a13;
+  a20=(a20*a34);
+  a17=(a21*a17);
+  a20=(a20-a17);
+  if (res[0]!=0) res[0][67]=a20;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a00;
+  if (res[0]!=0) res[0][74]=a00;
+  if (res[0]!=0) res[0][75]=a00;
+  if (res[0]!=0) res[0][76]=a00;
+  a01=(a01*a19);
+  a04=(a04*a36);
+  a01=(a01-a04);
+  if (res[0]!=0) res[0][77]=a01;
+  a31=(a31*a07);
+  a16=(a16*a11);
+  a31=(a31+a16);
+  if (res[0]!=0) res[0][78]=a31;
+  a25=(a25*a10);
+  a23=(a23*a27);
+  a25=(a25-a23);
+  if (res[0]!=0) res[0][79]=a25;
+  a14=(a14*a35);
+  a24=(a24*a32);
+  a14=(a14-a24);
+  if (res[0]!=0) res[0][80]=a14;
+  a18=(a18*a29);
+  a26=(a26*a34);
+  a18=(a18-a26);
+  if (res[0]!=0) res[0][81]=a18;
+  a21=(a21*a29);
+  a28=(a28*a34);
+  a21=(a21-a28);
+  if (res[0]!=0) res[0][82]=a21;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_world_left_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f15(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_world_left_gripper_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_world_left_gripper_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_world_left_gripper_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_world_left_gripper_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_world_left_gripper_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_world_left_gripper_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real baxter_casadi_jacobian_world_left_gripper_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_world_left_gripper_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_world_left_gripper_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_world_left_gripper_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_world_left_gripper_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_world_left_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_world_left_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* baxter_casadi_jacobian_local_left_gripper_impl:(q[15])->(J[90]) */
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][2] : 0;
+  a02=cos(a01);
+  a03=arg[0]? arg[0][3] : 0;
+  a04=cos(a03);
+  a05=(a02*a04);
+  a06=arg[0]? arg[0][4] : 0;
+  a07=sin(a06);
+  a08=(a05*a07);
+  a06=cos(a06);
+  a01=sin(a01);
+  a09=(a06*a01);
+  a08=(a08+a09);
+  a09=arg[0]? arg[0][6] : 0;
+  a10=sin(a09);
+  a11=(a08*a10);
+  a03=sin(a03);
+  a12=(a02*a03);
+  a13=arg[0]? arg[0][5] : 0;
+  a14=sin(a13);
+  a15=(a12*a14);
+  a16=(a01*a07);
+  a17=(a05*a06);
+  a16=(a16-a17);
+  a13=cos(a13);
+  a17=(a16*a13);
+  a15=(a15+a17);
+  a09=cos(a09);
+  a17=(a15*a09);
+  a11=(a11+a17);
+  a17=arg[0]? arg[0][7] : 0;
+  a18=cos(a17);
+  a19=(a11*a18);
+  a16=(a16*a14);
+  a20=(a12*a13);
+  a16=(a16-a20);
+  a17=sin(a17);
+  a20=(a16*a17);
+  a19=(a19-a20);
+  if (res[0]!=0) res[0][1]=a19;
+  a20=7.0710807985947344e-01;
+  a21=arg[0]? arg[0][1] : 0;
+  a22=sin(a21);
+  a23=(a20*a22);
+  a24=-7.0710548251123650e-01;
+  a21=cos(a21);
+  a24=(a24*a21);
+  a23=(a23+a24);
+  a24=(a23*a03);
+  a25=7.0710548251123650e-01;
+  a25=(a25*a22);
+  a20=(a20*a21);
+  a25=(a25+a20);
+  a20=(a25*a01);
+  a26=(a20*a04);
+  a24=(a24+a26);
+  a26=(a24*a07);
+  a27=(a25*a02);
+  a28=(a27*a06);
+  a26=(a26-a28);
+  a28=(a26*a10);
+  a29=(a23*a04);
+  a20=(a20*a03);
+  a29=(a29-a20);
+  a20=(a29*a14);
+  a30=(a27*a07);
+  a31=(a24*a06);
+  a30=(a30+a31);
+  a31=(a30*a13);
+  a20=(a20+a31);
+  a31=(a20*a09);
+  a28=(a28-a31);
+  a31=(a28*a18);
+  a32=(a29*a13);
+  a30=(a30*a14);
+  a32=(a32-a30);
+  a30=(a32*a17);
+  a31=(a31-a30);
+  a30=(a23*a31);
+  a02=(a23*a02);
+  a33=(a02*a06);
+  a34=(a25*a03);
+  a35=(a23*a01);
+  a36=(a35*a04);
+  a34=(a34-a36);
+  a36=(a34*a07);
+  a33=(a33+a36);
+  a36=(a33*a10);
+  a04=(a25*a04);
+  a35=(a35*a03);
+  a04=(a04+a35);
+  a35=(a04*a14);
+  a07=(a02*a07);
+  a06=(a34*a06);
+  a07=(a07-a06);
+  a06=(a07*a13);
+  a35=(a35-a06);
+  a06=(a35*a09);
+  a36=(a36-a06);
+  a06=(a36*a18);
+  a07=(a07*a14);
+  a13=(a04*a13);
+  a07=(a07+a13);
+  a13=(a07*a17);
+  a06=(a06-a13);
+  a13=(a25*a06);
+  a30=(a30+a13);
+  a30=(-a30);
+  if (res[0]!=0) res[0][2]=a30;
+  a30=(a31*a27);
+  a13=(a02*a06);
+  a30=(a30-a13);
+  a13=(a19*a01);
+  a30=(a30-a13);
+  if (res[0]!=0) res[0][3]=a30;
+  a30=(a12*a19);
+  a13=(a29*a31);
+  a30=(a30-a13);
+  a13=(a06*a04);
+  a30=(a30-a13);
+  if (res[0]!=0) res[0][4]=a30;
+  a30=(a33*a06);
+  a13=(a26*a31);
+  a30=(a30+a13);
+  a13=(a08*a19);
+  a30=(a30+a13);
+  a30=(-a30);
+  if (res[0]!=0) res[0][5]=a30;
+  a30=(a07*a06);
+  a13=(a32*a31);
+  a30=(a30+a13);
+  a13=(a16*a19);
+  a30=(a30+a13);
+  a30=(-a30);
+  if (res[0]!=0) res[0][6]=a30;
+  a30=(a33*a09);
+  a13=(a35*a10);
+  a30=(a30+a13);
+  a13=(a30*a06);
+  a14=(a26*a09);
+  a03=(a20*a10);
+  a14=(a14+a03);
+  a03=(a14*a31);
+  a13=(a13+a03);
+  a09=(a08*a09);
+  a10=(a15*a10);
+  a09=(a09-a10);
+  a10=(a09*a19);
+  a13=(a13+a10);
+  a13=(-a13);
+  if (res[0]!=0) res[0][7]=a13;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  a13=(a16*a18);
+  a11=(a11*a17);
+  a13=(a13+a11);
+  a11=(-a13);
+  if (res[0]!=0) res[0][16]=a11;
+  a11=(a32*a18);
+  a28=(a28*a17);
+  a11=(a11+a28);
+  a28=(a23*a11);
+  a18=(a07*a18);
+  a36=(a36*a17);
+  a18=(a18+a36);
+  a36=(a25*a18);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][17]=a28;
+  a28=(a02*a18);
+  a36=(a11*a27);
+  a28=(a28-a36);
+  a36=(a13*a01);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][18]=a28;
+  a28=(a29*a11);
+  a36=(a12*a13);
+  a28=(a28-a36);
+  a36=(a18*a04);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][19]=a28;
+  a28=(a33*a18);
+  a36=(a26*a11);
+  a28=(a28+a36);
+  a36=(a08*a13);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][20]=a28;
+  a28=(a07*a18);
+  a36=(a32*a11);
+  a28=(a28+a36);
+  a36=(a16*a13);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][21]=a28;
+  a28=(a30*a18);
+  a36=(a14*a11);
+  a28=(a28+a36);
+  a36=(a09*a13);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][22]=a28;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  a28=(-a09);
+  if (res[0]!=0) res[0][31]=a28;
+  a28=(a23*a14);
+  a36=(a25*a30);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][32]=a28;
+  a28=(a02*a30);
+  a36=(a14*a27);
+  a28=(a28-a36);
+  a36=(a09*a01);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][33]=a28;
+  a28=(a29*a14);
+  a36=(a12*a09);
+  a28=(a28-a36);
+  a36=(a30*a04);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][34]=a28;
+  a28=(a33*a30);
+  a36=(a26*a14);
+  a28=(a28+a36);
+  a36=(a08*a09);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][35]=a28;
+  a28=(a07*a30);
+  a36=(a32*a14);
+  a28=(a28+a36);
+  a36=(a16*a09);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][36]=a28;
+  a28=casadi_sq(a30);
+  a36=casadi_sq(a14);
+  a28=(a28+a36);
+  a36=casadi_sq(a09);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][37]=a28;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  if (res[0]!=0) res[0][40]=a00;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  a28=-6.4027239848463313e-02;
+  a36=6.4027239848463313e-02;
+  a17=4.8790278293275313e-02;
+  a10=(a17*a21);
+  a36=(a36+a10);
+  a10=-4.8790457510303697e-02;
+  a10=(a10*a22);
+  a36=(a36+a10);
+  a10=-3.6441999999999997e-01;
+  a03=(a10*a02);
+  a03=(a36+a03);
+  a37=-6.9000000000000006e-02;
+  a34=(a37*a34);
+  a34=(a03+a34);
+  a38=-3.7429000000000012e-01;
+  a39=(a38*a33);
+  a39=(a34+a39);
+  a40=-1.0000000000000009e-02;
+  a35=(a40*a35);
+  a35=(a39+a35);
+  a41=-3.8722499999999976e-01;
+  a42=(a41*a30);
+  a35=(a35+a42);
+  a28=(a28+a35);
+  a43=(a31*a28);
+  a44=-2.5902738450777341e-01;
+  a45=2.5902738450777341e-01;
+  a17=(a17*a22);
+  a45=(a45+a17);
+  a17=4.8790457510303697e-02;
+  a17=(a17*a21);
+  a45=(a45+a17);
+  a17=(a10*a27);
+  a17=(a45-a17);
+  a24=(a37*a24);
+  a24=(a17+a24);
+  a21=(a38*a26);
+  a21=(a24+a21);
+  a20=(a40*a20);
+  a20=(a21+a20);
+  a22=(a41*a14);
+  a20=(a20+a22);
+  a44=(a44+a20);
+  a46=(a06*a44);
+  a43=(a43-a46);
+  if (res[0]!=0) res[0][46]=a43;
+  a43=-3.9997600000000000e-01;
+  a46=3.9997600000000000e-01;
+  a10=(a10*a01);
+  a46=(a46+a10);
+  a37=(a37*a05);
+  a37=(a46+a37);
+  a38=(a38*a08);
+  a38=(a37+a38);
+  a40=(a40*a15);
+  a40=(a38-a40);
+  a41=(a41*a09);
+  a40=(a40+a41);
+  a43=(a43+a40);
+  a15=(a25*a43);
+  a05=(a31*a15);
+  a43=(a23*a43);
+  a10=(a06*a43);
+  a05=(a05-a10);
+  a36=(a35-a36);
+  a23=(a23*a36);
+  a45=(a20-a45);
+  a25=(a25*a45);
+  a23=(a23-a25);
+  a25=(a19*a23);
+  a05=(a05+a25);
+  if (res[0]!=0) res[0][47]=a05;
+  a17=(a20-a17);
+  a05=(a17*a01);
+  a46=(a40-a46);
+  a25=(a27*a46);
+  a05=(a05+a25);
+  a25=(a06*a05);
+  a46=(a02*a46);
+  a03=(a35-a03);
+  a01=(a03*a01);
+  a46=(a46-a01);
+  a01=(a31*a46);
+  a25=(a25+a01);
+  a27=(a27*a03);
+  a02=(a02*a17);
+  a27=(a27+a02);
+  a02=(a19*a27);
+  a25=(a25-a02);
+  if (res[0]!=0) res[0][48]=a25;
+  a37=(a40-a37);
+  a25=(a04*a37);
+  a34=(a35-a34);
+  a02=(a12*a34);
+  a25=(a25+a02);
+  a02=(a31*a25);
+  a24=(a20-a24);
+  a12=(a12*a24);
+  a37=(a29*a37);
+  a12=(a12+a37);
+  a37=(a06*a12);
+  a02=(a02-a37);
+  a29=(a29*a34);
+  a04=(a04*a24);
+  a29=(a29-a04);
+  a04=(a19*a29);
+  a02=(a02+a04);
+  if (res[0]!=0) res[0][49]=a02;
+  a20=(a20-a21);
+  a21=(a20*a08);
+  a40=(a40-a38);
+  a38=(a40*a26);
+  a21=(a21-a38);
+  a38=(a21*a06);
+  a40=(a40*a33);
+  a35=(a35-a39);
+  a08=(a35*a08);
+  a40=(a40-a08);
+  a08=(a40*a31);
+  a38=(a38+a08);
+  a35=(a35*a26);
+  a20=(a20*a33);
+  a35=(a35-a20);
+  a20=(a35*a19);
+  a38=(a38+a20);
+  if (res[0]!=0) res[0][50]=a38;
+  a38=(a22*a16);
+  a20=(a41*a32);
+  a38=(a38-a20);
+  a20=(a38*a06);
+  a33=(a41*a07);
+  a16=(a42*a16);
+  a33=(a33-a16);
+  a16=(a33*a31);
+  a20=(a20+a16);
+  a32=(a42*a32);
+  a07=(a22*a07);
+  a32=(a32-a07);
+  a07=(a32*a19);
+  a20=(a20+a07);
+  if (res[0]!=0) res[0][51]=a20;
+  a20=(a22*a09);
+  a07=(a41*a14);
+  a20=(a20-a07);
+  a06=(a20*a06);
+  a41=(a41*a30);
+  a07=(a42*a09);
+  a41=(a41-a07);
+  a31=(a41*a31);
+  a06=(a06+a31);
+  a42=(a42*a14);
+  a22=(a22*a30);
+  a42=(a42-a22);
+  a19=(a42*a19);
+  a06=(a06+a19);
+  if (res[0]!=0) res[0][52]=a06;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a00;
+  if (res[0]!=0) res[0][55]=a00;
+  if (res[0]!=0) res[0][56]=a00;
+  if (res[0]!=0) res[0][57]=a00;
+  if (res[0]!=0) res[0][58]=a00;
+  if (res[0]!=0) res[0][59]=a00;
+  if (res[0]!=0) res[0][60]=a00;
+  a06=(a18*a44);
+  a19=(a11*a28);
+  a06=(a06-a19);
+  if (res[0]!=0) res[0][61]=a06;
+  a06=(a18*a43);
+  a19=(a11*a15);
+  a06=(a06-a19);
+  a19=(a13*a23);
+  a06=(a06-a19);
+  if (res[0]!=0) res[0][62]=a06;
+  a06=(a13*a27);
+  a19=(a18*a05);
+  a22=(a11*a46);
+  a19=(a19+a22);
+  a06=(a06-a19);
+  if (res[0]!=0) res[0][63]=a06;
+  a06=(a18*a12);
+  a19=(a11*a25);
+  a06=(a06-a19);
+  a19=(a13*a29);
+  a06=(a06-a19);
+  if (res[0]!=0) res[0][64]=a06;
+  a06=(a21*a18);
+  a19=(a40*a11);
+  a06=(a06+a19);
+  a19=(a35*a13);
+  a06=(a06+a19);
+  a06=(-a06);
+  if (res[0]!=0) res[0][65]=a06;
+  a06=(a38*a18);
+  a19=(a33*a11);
+  a06=(a06+a19);
+  a19=(a32*a13);
+  a06=(a06+a19);
+  a06=(-a06);
+  if (res[0]!=0) res[0][66]=a06;
+  a18=(a20*a18);
+  a11=(a41*a11);
+  a18=(a18+a11);
+  a13=(a42*a13);
+  a18=(a18+a13);
+  a18=(-a18);
+  if (res[0]!=0) res[0][67]=a18;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a00;
+  if (res[0]!=0) res[0][74]=a00;
+  if (res[0]!=0) res[0][75]=a00;
+  a44=(a30*a44);
+  a28=(a14*a28);
+  a44=(a44-a28);
+  if (res[0]!=0) res[0][76]=a44;
+  a43=(a30*a43);
+  a15=(a14*a15);
+  a43=(a43-a15);
+  a23=(a09*a23);
+  a43=(a43-a23);
+  if (res[0]!=0) res[0][77]=a43;
+  a27=(a09*a27);
+  a05=(a30*a05);
+  a46=(a14*a46);
+  a05=(a05+a46);
+  a27=(a27-a05);
+  if (res[0]!=0) res[0][78]=a27;
+  a12=(a30*a12);
+  a25=(a14*a25);
+  a12=(a12-a25);
+  a29=(a09*a29);
+  a12=(a12-a29);
+  if (res[0]!=0) res[0][79]=a12;
+  a21=(a21*a30);
+  a40=(a40*a14);
+  a21=(a21+a40);
+  a35=(a35*a09);
+  a21=(a21+a35);
+  a21=(-a21);
+  if (res[0]!=0) res[0][80]=a21;
+  a38=(a38*a30);
+  a33=(a33*a14);
+  a38=(a38+a33);
+  a32=(a32*a09);
+  a38=(a38+a32);
+  a38=(-a38);
+  if (res[0]!=0) res[0][81]=a38;
+  a20=(a20*a30);
+  a41=(a41*a14);
+  a20=(a20+a41);
+  a42=(a42*a09);
+  a20=(a20+a42);
+  a20=(-a20);
+  if (res[0]!=0) res[0][82]=a20;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_left_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f16(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_left_gripper_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_local_left_gripper_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_local_left_gripper_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_local_left_gripper_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_local_left_gripper_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_local_left_gripper_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real baxter_casadi_jacobian_local_left_gripper_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_local_left_gripper_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_local_left_gripper_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_local_left_gripper_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_local_left_gripper_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_left_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_left_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* baxter_casadi_jacobian_local_world_aligned_left_gripper_impl:(q[15])->(J[90]) */
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  a01=7.0710548251123650e-01;
+  a02=arg[0]? arg[0][1] : 0;
+  a03=sin(a02);
+  a01=(a01*a03);
+  a04=7.0710807985947344e-01;
+  a02=cos(a02);
+  a05=(a04*a02);
+  a01=(a01+a05);
+  a05=(-a01);
+  if (res[0]!=0) res[0][2]=a05;
+  a04=(a04*a03);
+  a05=-7.0710548251123650e-01;
+  a05=(a05*a02);
+  a04=(a04+a05);
+  a05=arg[0]? arg[0][2] : 0;
+  a06=cos(a05);
+  a07=(a04*a06);
+  a08=(-a07);
+  if (res[0]!=0) res[0][3]=a08;
+  a08=arg[0]? arg[0][3] : 0;
+  a09=cos(a08);
+  a10=(a01*a09);
+  a05=sin(a05);
+  a11=(a04*a05);
+  a08=sin(a08);
+  a12=(a11*a08);
+  a10=(a10+a12);
+  a12=(-a10);
+  if (res[0]!=0) res[0][4]=a12;
+  a12=arg[0]? arg[0][4] : 0;
+  a13=cos(a12);
+  a14=(a07*a13);
+  a15=(a01*a08);
+  a11=(a11*a09);
+  a15=(a15-a11);
+  a12=sin(a12);
+  a11=(a15*a12);
+  a14=(a14+a11);
+  a11=(-a14);
+  if (res[0]!=0) res[0][5]=a11;
+  a11=(a07*a12);
+  a16=(a15*a13);
+  a11=(a11-a16);
+  a16=arg[0]? arg[0][5] : 0;
+  a17=sin(a16);
+  a18=(a11*a17);
+  a16=cos(a16);
+  a19=(a10*a16);
+  a18=(a18+a19);
+  a19=(-a18);
+  if (res[0]!=0) res[0][6]=a19;
+  a19=arg[0]? arg[0][6] : 0;
+  a20=cos(a19);
+  a21=(a14*a20);
+  a22=(a10*a17);
+  a11=(a11*a16);
+  a22=(a22-a11);
+  a19=sin(a19);
+  a11=(a22*a19);
+  a21=(a21+a11);
+  a11=(-a21);
+  if (res[0]!=0) res[0][7]=a11;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  a11=(-a04);
+  if (res[0]!=0) res[0][17]=a11;
+  a11=(a01*a06);
+  if (res[0]!=0) res[0][18]=a11;
+  a23=(a04*a09);
+  a24=(a01*a05);
+  a25=(a24*a08);
+  a23=(a23-a25);
+  a25=(-a23);
+  if (res[0]!=0) res[0][19]=a25;
+  a25=(a04*a08);
+  a24=(a24*a09);
+  a25=(a25+a24);
+  a24=(a25*a12);
+  a26=(a11*a13);
+  a24=(a24-a26);
+  a26=(-a24);
+  if (res[0]!=0) res[0][20]=a26;
+  a26=(a23*a16);
+  a27=(a11*a12);
+  a28=(a25*a13);
+  a27=(a27+a28);
+  a28=(a27*a17);
+  a26=(a26-a28);
+  a28=(-a26);
+  if (res[0]!=0) res[0][21]=a28;
+  a28=(a24*a20);
+  a29=(a23*a17);
+  a27=(a27*a16);
+  a29=(a29+a27);
+  a27=(a29*a19);
+  a28=(a28+a27);
+  a27=(-a28);
+  if (res[0]!=0) res[0][22]=a27;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  a27=1.;
+  if (res[0]!=0) res[0][31]=a27;
+  if (res[0]!=0) res[0][32]=a00;
+  a27=(-a05);
+  if (res[0]!=0) res[0][33]=a27;
+  a08=(a06*a08);
+  if (res[0]!=0) res[0][34]=a08;
+  a06=(a06*a09);
+  a09=(a06*a12);
+  a27=(a13*a05);
+  a09=(a09+a27);
+  a27=(-a09);
+  if (res[0]!=0) res[0][35]=a27;
+  a12=(a05*a12);
+  a13=(a06*a13);
+  a12=(a12-a13);
+  a13=(a12*a17);
+  a27=(a08*a16);
+  a13=(a13-a27);
+  a27=(-a13);
+  if (res[0]!=0) res[0][36]=a27;
+  a20=(a09*a20);
+  a17=(a08*a17);
+  a12=(a12*a16);
+  a17=(a17+a12);
+  a19=(a17*a19);
+  a20=(a20-a19);
+  a19=(-a20);
+  if (res[0]!=0) res[0][37]=a19;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  if (res[0]!=0) res[0][40]=a00;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  a19=-2.5902738450777341e-01;
+  a12=2.5902738450777341e-01;
+  a16=4.8790278293275313e-02;
+  a27=(a16*a03);
+  a12=(a12+a27);
+  a27=4.8790457510303697e-02;
+  a27=(a27*a02);
+  a12=(a12+a27);
+  a27=-3.6441999999999997e-01;
+  a30=(a27*a11);
+  a30=(a12-a30);
+  a31=-6.9000000000000006e-02;
+  a25=(a31*a25);
+  a25=(a30+a25);
+  a32=-3.7429000000000012e-01;
+  a33=(a32*a24);
+  a33=(a25+a33);
+  a34=-1.0000000000000009e-02;
+  a29=(a34*a29);
+  a29=(a33+a29);
+  a35=-3.8722499999999976e-01;
+  a36=(a35*a28);
+  a29=(a29+a36);
+  a19=(a19+a29);
+  a19=(-a19);
+  if (res[0]!=0) res[0][46]=a19;
+  a19=-3.9997600000000000e-01;
+  a37=3.9997600000000000e-01;
+  a38=(a27*a05);
+  a37=(a37+a38);
+  a06=(a31*a06);
+  a06=(a37+a06);
+  a38=(a32*a09);
+  a38=(a06+a38);
+  a17=(a34*a17);
+  a17=(a38-a17);
+  a39=(a35*a20);
+  a17=(a17+a39);
+  a19=(a19+a17);
+  a40=(a04*a19);
+  a40=(-a40);
+  if (res[0]!=0) res[0][47]=a40;
+  a30=(a29-a30);
+  a40=(a30*a05);
+  a37=(a17-a37);
+  a41=(a11*a37);
+  a40=(a40+a41);
+  if (res[0]!=0) res[0][48]=a40;
+  a25=(a29-a25);
+  a40=(a08*a25);
+  a06=(a17-a06);
+  a41=(a23*a06);
+  a40=(a40+a41);
+  a40=(-a40);
+  if (res[0]!=0) res[0][49]=a40;
+  a33=(a29-a33);
+  a40=(a33*a09);
+  a17=(a17-a38);
+  a38=(a17*a24);
+  a40=(a40-a38);
+  if (res[0]!=0) res[0][50]=a40;
+  a40=(a36*a13);
+  a38=(a39*a26);
+  a40=(a40-a38);
+  if (res[0]!=0) res[0][51]=a40;
+  a40=(a36*a20);
+  a38=(a39*a28);
+  a40=(a40-a38);
+  if (res[0]!=0) res[0][52]=a40;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a00;
+  if (res[0]!=0) res[0][55]=a00;
+  if (res[0]!=0) res[0][56]=a00;
+  if (res[0]!=0) res[0][57]=a00;
+  if (res[0]!=0) res[0][58]=a00;
+  if (res[0]!=0) res[0][59]=a00;
+  if (res[0]!=0) res[0][60]=a00;
+  a40=-6.4027239848463313e-02;
+  a38=6.4027239848463313e-02;
+  a16=(a16*a02);
+  a38=(a38+a16);
+  a16=-4.8790457510303697e-02;
+  a16=(a16*a03);
+  a38=(a38+a16);
+  a27=(a27*a07);
+  a27=(a38+a27);
+  a31=(a31*a15);
+  a31=(a27+a31);
+  a32=(a32*a14);
+  a32=(a31+a32);
+  a34=(a34*a22);
+  a34=(a32+a34);
+  a35=(a35*a21);
+  a34=(a34+a35);
+  a40=(a40+a34);
+  if (res[0]!=0) res[0][61]=a40;
+  a19=(a01*a19);
+  if (res[0]!=0) res[0][62]=a19;
+  a37=(a07*a37);
+  a27=(a34-a27);
+  a05=(a27*a05);
+  a37=(a37-a05);
+  if (res[0]!=0) res[0][63]=a37;
+  a06=(a10*a06);
+  a31=(a34-a31);
+  a08=(a08*a31);
+  a06=(a06+a08);
+  if (res[0]!=0) res[0][64]=a06;
+  a17=(a17*a14);
+  a32=(a34-a32);
+  a09=(a32*a09);
+  a17=(a17-a09);
+  if (res[0]!=0) res[0][65]=a17;
+  a17=(a39*a18);
+  a13=(a35*a13);
+  a17=(a17-a13);
+  if (res[0]!=0) res[0][66]=a17;
+  a39=(a39*a21);
+  a20=(a35*a20);
+  a39=(a39-a20);
+  if (res[0]!=0) res[0][67]=a39;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a00;
+  if (res[0]!=0) res[0][74]=a00;
+  if (res[0]!=0) res[0][75]=a00;
+  if (res[0]!=0) res[0][76]=a00;
+  a34=(a34-a38);
+  a04=(a04*a34);
+  a29=(a29-a12);
+  a01=(a01*a29);
+  a04=(a04-a01);
+  if (res[0]!=0) res[0][77]=a04;
+  a11=(a11*a27);
+  a07=(a07*a30);
+  a11=(a11+a07);
+  a11=(-a11);
+  if (res[0]!=0) res[0][78]=a11;
+  a23=(a23*a31);
+  a10=(a10*a25);
+  a23=(a23-a10);
+  if (res[0]!=0) res[0][79]=a23;
+  a32=(a32*a24);
+  a33=(a33*a14);
+  a32=(a32-a33);
+  if (res[0]!=0) res[0][80]=a32;
+  a26=(a35*a26);
+  a18=(a36*a18);
+  a26=(a26-a18);
+  if (res[0]!=0) res[0][81]=a26;
+  a35=(a35*a28);
+  a36=(a36*a21);
+  a35=(a35-a36);
+  if (res[0]!=0) res[0][82]=a35;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_world_aligned_left_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f17(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* baxter_casadi_jacobian_dot_qd_left_gripper_impl:(q[15],qd[15])->(a[6]) */
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55;
+  a00=arg[0]? arg[0][2] : 0;
+  a01=cos(a00);
+  a02=arg[1]? arg[1][1] : 0;
+  a03=(a01*a02);
+  a04=arg[1]? arg[1][2] : 0;
+  a05=(a03*a04);
+  a06=arg[0]? arg[0][4] : 0;
+  a07=cos(a06);
+  a08=(a05*a07);
+  a00=sin(a00);
+  a09=(a02*a00);
+  a10=(a09*a04);
+  a11=arg[0]? arg[0][3] : 0;
+  a12=cos(a11);
+  a13=(a10*a12);
+  a11=sin(a11);
+  a14=(a03*a11);
+  a15=(a12*a04);
+  a14=(a14+a15);
+  a15=arg[1]? arg[1][3] : 0;
+  a16=(a14*a15);
+  a16=(a13+a16);
+  a06=sin(a06);
+  a17=(a16*a06);
+  a08=(a08-a17);
+  a03=(a03*a12);
+  a17=(a04*a11);
+  a03=(a03-a17);
+  a17=(a03*a07);
+  a09=(a15-a09);
+  a18=(a09*a06);
+  a17=(a17+a18);
+  a18=arg[1]? arg[1][4] : 0;
+  a19=(a17*a18);
+  a08=(a08+a19);
+  a19=arg[0]? arg[0][6] : 0;
+  a20=cos(a19);
+  a21=(a08*a20);
+  a10=(a10*a11);
+  a22=(a03*a15);
+  a22=(a10-a22);
+  a23=arg[0]? arg[0][5] : 0;
+  a24=sin(a23);
+  a25=(a22*a24);
+  a26=(a05*a06);
+  a16=(a16*a07);
+  a26=(a26+a16);
+  a16=(a03*a06);
+  a27=(a09*a07);
+  a16=(a16-a27);
+  a27=(a16*a18);
+  a26=(a26+a27);
+  a23=cos(a23);
+  a27=(a26*a23);
+  a25=(a25-a27);
+  a27=(a17*a24);
+  a28=(a18+a14);
+  a29=(a28*a23);
+  a27=(a27+a29);
+  a29=arg[1]? arg[1][5] : 0;
+  a30=(a27*a29);
+  a30=(a25-a30);
+  a19=sin(a19);
+  a31=(a30*a19);
+  a21=(a21+a31);
+  a17=(a17*a23);
+  a28=(a28*a24);
+  a17=(a17-a28);
+  a28=(a17*a20);
+  a16=(a29-a16);
+  a31=(a16*a19);
+  a28=(a28+a31);
+  a31=arg[1]? arg[1][6] : 0;
+  a32=(a28*a31);
+  a21=(a21+a32);
+  a32=7.0710807985947344e-01;
+  a33=arg[0]? arg[0][1] : 0;
+  a34=sin(a33);
+  a35=(a32*a34);
+  a36=-7.0710548251123650e-01;
+  a33=cos(a33);
+  a36=(a36*a33);
+  a35=(a35+a36);
+  a36=(a35*a01);
+  a37=(a36*a07);
+  a38=7.0710548251123650e-01;
+  a38=(a38*a34);
+  a32=(a32*a33);
+  a38=(a38+a32);
+  a32=(a38*a11);
+  a33=(a35*a00);
+  a34=(a33*a12);
+  a32=(a32-a34);
+  a34=(a32*a06);
+  a37=(a37+a34);
+  a34=(a37*a20);
+  a39=(a38*a12);
+  a33=(a33*a11);
+  a39=(a39+a33);
+  a33=(a39*a24);
+  a36=(a36*a06);
+  a32=(a32*a07);
+  a36=(a36-a32);
+  a32=(a36*a23);
+  a33=(a33-a32);
+  a32=(a33*a19);
+  a34=(a34+a32);
+  a32=(a21*a34);
+  a40=(a08*a19);
+  a30=(a30*a20);
+  a40=(a40-a30);
+  a30=(a17*a19);
+  a41=(a16*a20);
+  a30=(a30-a41);
+  a41=(a30*a31);
+  a40=(a40+a41);
+  a41=arg[0]? arg[0][7] : 0;
+  a42=cos(a41);
+  a43=(a40*a42);
+  a44=(a22*a23);
+  a26=(a26*a24);
+  a44=(a44+a26);
+  a26=(a17*a29);
+  a26=(a44-a26);
+  a41=sin(a41);
+  a45=(a26*a41);
+  a43=(a43-a45);
+  a45=(a31+a27);
+  a46=(a45*a42);
+  a47=(a28*a41);
+  a46=(a46+a47);
+  a47=arg[1]? arg[1][7] : 0;
+  a48=(a46*a47);
+  a43=(a43+a48);
+  a37=(a37*a19);
+  a33=(a33*a20);
+  a37=(a37-a33);
+  a33=(a37*a42);
+  a36=(a36*a24);
+  a39=(a39*a23);
+  a36=(a36+a39);
+  a39=(a36*a41);
+  a33=(a33-a39);
+  a39=(a43*a33);
+  a32=(a32+a39);
+  a39=(a26*a42);
+  a40=(a40*a41);
+  a39=(a39+a40);
+  a45=(a45*a41);
+  a28=(a28*a42);
+  a45=(a45-a28);
+  a28=(a45*a47);
+  a39=(a39+a28);
+  a36=(a36*a42);
+  a37=(a37*a41);
+  a36=(a36+a37);
+  a37=(a39*a36);
+  a32=(a32+a37);
+  if (res[0]!=0) res[0][0]=a32;
+  a32=(a35*a11);
+  a37=(a38*a00);
+  a28=(a37*a12);
+  a32=(a32+a28);
+  a28=(a32*a06);
+  a38=(a38*a01);
+  a40=(a38*a07);
+  a28=(a28-a40);
+  a40=(a28*a20);
+  a35=(a35*a12);
+  a37=(a37*a11);
+  a35=(a35-a37);
+  a37=(a35*a24);
+  a38=(a38*a06);
+  a32=(a32*a07);
+  a38=(a38+a32);
+  a32=(a38*a23);
+  a37=(a37+a32);
+  a32=(a37*a19);
+  a40=(a40+a32);
+  a32=(a21*a40);
+  a28=(a28*a19);
+  a37=(a37*a20);
+  a28=(a28-a37);
+  a37=(a28*a42);
+  a35=(a35*a23);
+  a38=(a38*a24);
+  a35=(a35-a38);
+  a38=(a35*a41);
+  a37=(a37-a38);
+  a38=(a43*a37);
+  a32=(a32+a38);
+  a35=(a35*a42);
+  a28=(a28*a41);
+  a35=(a35+a28);
+  a28=(a39*a35);
+  a32=(a32+a28);
+  if (res[0]!=0) res[0][1]=a32;
+  a32=(a01*a12);
+  a28=(a32*a06);
+  a38=(a07*a00);
+  a28=(a28+a38);
+  a38=(a28*a20);
+  a48=(a01*a11);
+  a49=(a48*a24);
+  a50=(a00*a06);
+  a32=(a32*a07);
+  a50=(a50-a32);
+  a32=(a50*a23);
+  a49=(a49+a32);
+  a32=(a49*a19);
+  a38=(a38-a32);
+  a21=(a21*a38);
+  a28=(a28*a19);
+  a49=(a49*a20);
+  a28=(a28+a49);
+  a49=(a28*a42);
+  a50=(a50*a24);
+  a48=(a48*a23);
+  a50=(a50-a48);
+  a48=(a50*a41);
+  a49=(a49-a48);
+  a48=(a43*a49);
+  a21=(a21+a48);
+  a50=(a50*a42);
+  a28=(a28*a41);
+  a50=(a50+a28);
+  a28=(a39*a50);
+  a21=(a21+a28);
+  if (res[0]!=0) res[0][2]=a21;
+  a21=-3.4500126725576070e-02;
+  a21=(a21*a02);
+  a28=-3.4499873274423949e-02;
+  a28=(a28*a02);
+  a21=(a21+a28);
+  a28=(a21*a12);
+  a48=3.4499999999767279e-02;
+  a48=(a48*a02);
+  a32=-3.4499999999767252e-02;
+  a32=(a32*a02);
+  a48=(a48+a32);
+  a00=(a48*a00);
+  a32=(a00*a11);
+  a28=(a28+a32);
+  a32=-3.6441999999999997e-01;
+  a03=(a32*a03);
+  a28=(a28+a03);
+  a03=-6.9000000000000006e-02;
+  a03=(a03*a09);
+  a03=(a28+a03);
+  a09=(a03*a24);
+  a48=(a48*a01);
+  a01=6.9000000000000006e-02;
+  a02=(a01*a14);
+  a02=(a48+a02);
+  a51=(a02*a06);
+  a21=(a21*a11);
+  a52=(a00*a12);
+  a21=(a21-a52);
+  a52=3.6441999999999997e-01;
+  a14=(a52*a14);
+  a21=(a21-a14);
+  a14=(a21*a07);
+  a51=(a51-a14);
+  a14=(a51*a23);
+  a09=(a09-a14);
+  a14=3.7429000000000012e-01;
+  a53=(a14*a27);
+  a09=(a09-a53);
+  a53=(a09*a19);
+  a54=(a21*a06);
+  a02=(a02*a07);
+  a54=(a54+a02);
+  a02=1.0000000000000009e-02;
+  a27=(a02*a27);
+  a27=(a54+a27);
+  a55=(a27*a20);
+  a53=(a53+a55);
+  a55=(a53*a31);
+  a48=(a48*a04);
+  a11=(a48*a11);
+  a32=(a32*a13);
+  a11=(a11-a32);
+  a21=(a21*a15);
+  a11=(a11-a21);
+  a05=(a01*a05);
+  a11=(a11+a05);
+  a05=(a11*a24);
+  a54=(a54*a18);
+  a52=(a52*a10);
+  a48=(a48*a12);
+  a52=(a52-a48);
+  a28=(a28*a15);
+  a52=(a52+a28);
+  a28=(a52*a07);
+  a00=(a00*a04);
+  a01=(a01*a22);
+  a00=(a00+a01);
+  a01=(a00*a06);
+  a28=(a28+a01);
+  a54=(a54-a28);
+  a28=(a54*a23);
+  a05=(a05-a28);
+  a14=(a14*a44);
+  a05=(a05+a14);
+  a03=(a03*a23);
+  a14=(a51*a24);
+  a03=(a03+a14);
+  a14=-3.7429000000000012e-01;
+  a17=(a14*a17);
+  a03=(a03+a17);
+  a17=(a03*a29);
+  a05=(a05+a17);
+  a17=(a05*a20);
+  a26=(a02*a26);
+  a52=(a52*a06);
+  a00=(a00*a07);
+  a52=(a52-a00);
+  a51=(a51*a18);
+  a52=(a52-a51);
+  a26=(a26-a52);
+  a52=(a26*a19);
+  a17=(a17+a52);
+  a55=(a55-a17);
+  a17=(a55*a42);
+  a11=(a11*a23);
+  a54=(a54*a24);
+  a11=(a11+a54);
+  a14=(a14*a25);
+  a11=(a11+a14);
+  a29=(a09*a29);
+  a11=(a11-a29);
+  a02=(a02*a08);
+  a11=(a11+a02);
+  a02=(a11*a41);
+  a17=(a17-a02);
+  a02=-1.0000000000000009e-02;
+  a02=(a02*a16);
+  a03=(a03+a02);
+  a02=(a03*a42);
+  a27=(a27*a19);
+  a09=(a09*a20);
+  a27=(a27-a09);
+  a09=(a27*a41);
+  a02=(a02+a09);
+  a09=(a02*a47);
+  a17=(a17-a09);
+  a09=3.8722499999999976e-01;
+  a39=(a09*a39);
+  a17=(a17-a39);
+  a39=(a53*a46);
+  a17=(a17-a39);
+  a30=(a47-a30);
+  a39=-3.8722499999999976e-01;
+  a16=(a39*a45);
+  a16=(a16-a02);
+  a02=(a30*a16);
+  a17=(a17-a02);
+  a33=(a17*a33);
+  a39=(a39*a43);
+  a11=(a11*a42);
+  a55=(a55*a41);
+  a11=(a11+a55);
+  a42=(a27*a42);
+  a03=(a03*a41);
+  a42=(a42-a03);
+  a47=(a42*a47);
+  a11=(a11+a47);
+  a39=(a39-a11);
+  a53=(a53*a45);
+  a39=(a39+a53);
+  a09=(a09*a46);
+  a42=(a42+a09);
+  a30=(a30*a42);
+  a39=(a39+a30);
+  a36=(a39*a36);
+  a33=(a33-a36);
+  a45=(a45*a16);
+  a05=(a05*a19);
+  a26=(a26*a20);
+  a05=(a05-a26);
+  a27=(a27*a31);
+  a05=(a05-a27);
+  a45=(a45-a05);
+  a46=(a46*a42);
+  a45=(a45-a46);
+  a34=(a45*a34);
+  a33=(a33-a34);
+  if (res[0]!=0) res[0][3]=a33;
+  a37=(a17*a37);
+  a35=(a39*a35);
+  a37=(a37-a35);
+  a40=(a45*a40);
+  a37=(a37-a40);
+  if (res[0]!=0) res[0][4]=a37;
+  a17=(a17*a49);
+  a39=(a39*a50);
+  a17=(a17-a39);
+  a45=(a45*a38);
+  a17=(a17-a45);
+  if (res[0]!=0) res[0][5]=a17;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_dot_qd_left_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f18(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_dot_qd_left_gripper_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_dot_qd_left_gripper_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_dot_qd_left_gripper_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_dot_qd_left_gripper_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_dot_qd_left_gripper_impl_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_dot_qd_left_gripper_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real baxter_casadi_jacobian_dot_qd_left_gripper_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_dot_qd_left_gripper_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_dot_qd_left_gripper_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "a";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_dot_qd_left_gripper_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_dot_qd_left_gripper_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_dot_qd_left_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_dot_qd_left_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* baxter_casadi_forward_kinematics_right_gripper_impl:(q[15])->(pose[16]) */
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27;
+  a00=-7.0710548251123650e-01;
+  a01=arg[0]? arg[0][8] : 0;
+  a02=cos(a01);
+  a00=(a00*a02);
+  a03=-7.0710807985947344e-01;
+  a01=sin(a01);
+  a04=(a03*a01);
+  a00=(a00+a04);
+  a04=arg[0]? arg[0][9] : 0;
+  a05=cos(a04);
+  a06=(a00*a05);
+  a07=arg[0]? arg[0][11] : 0;
+  a08=cos(a07);
+  a09=(a06*a08);
+  a10=7.0710548251123650e-01;
+  a10=(a10*a01);
+  a03=(a03*a02);
+  a10=(a10+a03);
+  a03=arg[0]? arg[0][10] : 0;
+  a11=sin(a03);
+  a12=(a10*a11);
+  a04=sin(a04);
+  a13=(a00*a04);
+  a03=cos(a03);
+  a14=(a13*a03);
+  a12=(a12-a14);
+  a07=sin(a07);
+  a14=(a12*a07);
+  a09=(a09+a14);
+  a14=arg[0]? arg[0][13] : 0;
+  a15=sin(a14);
+  a16=(a09*a15);
+  a17=(a10*a03);
+  a13=(a13*a11);
+  a17=(a17+a13);
+  a13=arg[0]? arg[0][12] : 0;
+  a18=sin(a13);
+  a19=(a17*a18);
+  a20=(a06*a07);
+  a21=(a12*a08);
+  a20=(a20-a21);
+  a13=cos(a13);
+  a21=(a20*a13);
+  a19=(a19-a21);
+  a14=cos(a14);
+  a21=(a19*a14);
+  a16=(a16-a21);
+  a21=arg[0]? arg[0][14] : 0;
+  a22=cos(a21);
+  a23=(a16*a22);
+  a20=(a20*a18);
+  a17=(a17*a13);
+  a20=(a20+a17);
+  a21=sin(a21);
+  a17=(a20*a21);
+  a23=(a23-a17);
+  if (res[0]!=0) res[0][0]=a23;
+  a20=(a20*a22);
+  a16=(a16*a21);
+  a20=(a20+a16);
+  a20=(-a20);
+  if (res[0]!=0) res[0][1]=a20;
+  a20=(a09*a14);
+  a16=(a19*a15);
+  a20=(a20+a16);
+  a16=(-a20);
+  if (res[0]!=0) res[0][2]=a16;
+  a16=6.4027239848463313e-02;
+  a23=4.8790278293275313e-02;
+  a17=(a23*a02);
+  a16=(a16+a17);
+  a17=4.8790457510303697e-02;
+  a17=(a17*a01);
+  a16=(a16+a17);
+  a17=-3.6441999999999997e-01;
+  a06=(a17*a06);
+  a16=(a16+a06);
+  a06=-6.9000000000000006e-02;
+  a12=(a06*a12);
+  a16=(a16+a12);
+  a12=-3.7429000000000012e-01;
+  a09=(a12*a09);
+  a16=(a16+a09);
+  a09=-1.0000000000000009e-02;
+  a19=(a09*a19);
+  a16=(a16+a19);
+  a19=-3.8722499999999976e-01;
+  a20=(a19*a20);
+  a16=(a16+a20);
+  if (res[0]!=0) res[0][3]=a16;
+  a16=(a00*a11);
+  a20=(a10*a04);
+  a24=(a20*a03);
+  a16=(a16+a24);
+  a24=(a16*a07);
+  a10=(a10*a05);
+  a25=(a10*a08);
+  a24=(a24-a25);
+  a25=(a24*a15);
+  a00=(a00*a03);
+  a20=(a20*a11);
+  a00=(a00-a20);
+  a20=(a00*a18);
+  a26=(a10*a07);
+  a27=(a16*a08);
+  a26=(a26+a27);
+  a27=(a26*a13);
+  a20=(a20+a27);
+  a27=(a20*a14);
+  a25=(a25-a27);
+  a27=(a25*a22);
+  a00=(a00*a13);
+  a26=(a26*a18);
+  a00=(a00-a26);
+  a26=(a00*a21);
+  a27=(a27-a26);
+  if (res[0]!=0) res[0][4]=a27;
+  a00=(a00*a22);
+  a25=(a25*a21);
+  a00=(a00+a25);
+  a00=(-a00);
+  if (res[0]!=0) res[0][5]=a00;
+  a00=(a24*a14);
+  a25=(a20*a15);
+  a00=(a00+a25);
+  a25=(-a00);
+  if (res[0]!=0) res[0][6]=a25;
+  a25=-2.5902738450777341e-01;
+  a23=(a23*a01);
+  a25=(a25+a23);
+  a23=-4.8790457510303697e-02;
+  a23=(a23*a02);
+  a25=(a25+a23);
+  a10=(a17*a10);
+  a25=(a25-a10);
+  a16=(a06*a16);
+  a25=(a25+a16);
+  a24=(a12*a24);
+  a25=(a25+a24);
+  a20=(a09*a20);
+  a25=(a25+a20);
+  a00=(a19*a00);
+  a25=(a25+a00);
+  if (res[0]!=0) res[0][7]=a25;
+  a03=(a05*a03);
+  a25=(a03*a07);
+  a00=(a08*a04);
+  a25=(a25+a00);
+  a00=(a25*a15);
+  a05=(a05*a11);
+  a11=(a05*a18);
+  a07=(a04*a07);
+  a08=(a03*a08);
+  a07=(a07-a08);
+  a08=(a07*a13);
+  a11=(a11+a08);
+  a08=(a11*a14);
+  a00=(a00+a08);
+  a08=(a00*a22);
+  a07=(a07*a18);
+  a05=(a05*a13);
+  a07=(a07-a05);
+  a05=(a07*a21);
+  a08=(a08-a05);
+  if (res[0]!=0) res[0][8]=a08;
+  a07=(a07*a22);
+  a00=(a00*a21);
+  a07=(a07+a00);
+  a07=(-a07);
+  if (res[0]!=0) res[0][9]=a07;
+  a14=(a25*a14);
+  a15=(a11*a15);
+  a14=(a14-a15);
+  a15=(-a14);
+  if (res[0]!=0) res[0][10]=a15;
+  a15=3.9997600000000000e-01;
+  a17=(a17*a04);
+  a15=(a15+a17);
+  a06=(a06*a03);
+  a15=(a15+a06);
+  a12=(a12*a25);
+  a15=(a15+a12);
+  a09=(a09*a11);
+  a15=(a15-a09);
+  a19=(a19*a14);
+  a15=(a15+a19);
+  if (res[0]!=0) res[0][11]=a15;
+  a15=0.;
+  if (res[0]!=0) res[0][12]=a15;
+  if (res[0]!=0) res[0][13]=a15;
+  if (res[0]!=0) res[0][14]=a15;
+  a15=1.;
+  if (res[0]!=0) res[0][15]=a15;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_forward_kinematics_right_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f19(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_forward_kinematics_right_gripper_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_forward_kinematics_right_gripper_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_forward_kinematics_right_gripper_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_forward_kinematics_right_gripper_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_forward_kinematics_right_gripper_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_forward_kinematics_right_gripper_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real baxter_casadi_forward_kinematics_right_gripper_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_forward_kinematics_right_gripper_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_forward_kinematics_right_gripper_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "pose";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_forward_kinematics_right_gripper_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_forward_kinematics_right_gripper_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_forward_kinematics_right_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_forward_kinematics_right_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* baxter_casadi_jacobian_world_right_gripper_impl:(q[15])->(J[90]) */
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  a01=7.0710548251123650e-01;
+  a02=arg[0]? arg[0][8] : 0;
+  a03=sin(a02);
+  a01=(a01*a03);
+  a04=-7.0710807985947344e-01;
+  a02=cos(a02);
+  a05=(a04*a02);
+  a01=(a01+a05);
+  a05=(-a01);
+  if (res[0]!=0) res[0][9]=a05;
+  a05=-7.0710548251123650e-01;
+  a05=(a05*a02);
+  a04=(a04*a03);
+  a05=(a05+a04);
+  a04=arg[0]? arg[0][9] : 0;
+  a06=cos(a04);
+  a07=(a05*a06);
+  a08=(-a07);
+  if (res[0]!=0) res[0][10]=a08;
+  a08=arg[0]? arg[0][10] : 0;
+  a09=cos(a08);
+  a10=(a01*a09);
+  a04=sin(a04);
+  a11=(a05*a04);
+  a08=sin(a08);
+  a12=(a11*a08);
+  a10=(a10+a12);
+  a12=(-a10);
+  if (res[0]!=0) res[0][11]=a12;
+  a12=arg[0]? arg[0][11] : 0;
+  a13=cos(a12);
+  a14=(a07*a13);
+  a15=(a01*a08);
+  a11=(a11*a09);
+  a15=(a15-a11);
+  a12=sin(a12);
+  a11=(a15*a12);
+  a14=(a14+a11);
+  a11=(-a14);
+  if (res[0]!=0) res[0][12]=a11;
+  a11=(a07*a12);
+  a16=(a15*a13);
+  a11=(a11-a16);
+  a16=arg[0]? arg[0][12] : 0;
+  a17=sin(a16);
+  a18=(a11*a17);
+  a16=cos(a16);
+  a19=(a10*a16);
+  a18=(a18+a19);
+  a19=(-a18);
+  if (res[0]!=0) res[0][13]=a19;
+  a19=arg[0]? arg[0][13] : 0;
+  a20=cos(a19);
+  a21=(a14*a20);
+  a22=(a10*a17);
+  a11=(a11*a16);
+  a22=(a22-a11);
+  a19=sin(a19);
+  a11=(a22*a19);
+  a21=(a21+a11);
+  a11=(-a21);
+  if (res[0]!=0) res[0][14]=a11;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  a11=(-a05);
+  if (res[0]!=0) res[0][24]=a11;
+  a11=(a01*a06);
+  if (res[0]!=0) res[0][25]=a11;
+  a23=(a05*a09);
+  a24=(a01*a04);
+  a25=(a24*a08);
+  a23=(a23-a25);
+  a25=(-a23);
+  if (res[0]!=0) res[0][26]=a25;
+  a25=(a05*a08);
+  a24=(a24*a09);
+  a25=(a25+a24);
+  a24=(a25*a12);
+  a26=(a11*a13);
+  a24=(a24-a26);
+  a26=(-a24);
+  if (res[0]!=0) res[0][27]=a26;
+  a26=(a23*a16);
+  a27=(a11*a12);
+  a28=(a25*a13);
+  a27=(a27+a28);
+  a28=(a27*a17);
+  a26=(a26-a28);
+  a28=(-a26);
+  if (res[0]!=0) res[0][28]=a28;
+  a28=(a24*a20);
+  a29=(a23*a17);
+  a27=(a27*a16);
+  a29=(a29+a27);
+  a27=(a29*a19);
+  a28=(a28+a27);
+  a27=(-a28);
+  if (res[0]!=0) res[0][29]=a27;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  a27=1.;
+  if (res[0]!=0) res[0][38]=a27;
+  if (res[0]!=0) res[0][39]=a00;
+  a27=(-a04);
+  if (res[0]!=0) res[0][40]=a27;
+  a08=(a06*a08);
+  if (res[0]!=0) res[0][41]=a08;
+  a06=(a06*a09);
+  a09=(a06*a12);
+  a27=(a13*a04);
+  a09=(a09+a27);
+  a27=(-a09);
+  if (res[0]!=0) res[0][42]=a27;
+  a12=(a04*a12);
+  a13=(a06*a13);
+  a12=(a12-a13);
+  a13=(a12*a17);
+  a27=(a08*a16);
+  a13=(a13-a27);
+  a27=(-a13);
+  if (res[0]!=0) res[0][43]=a27;
+  a20=(a09*a20);
+  a17=(a08*a17);
+  a12=(a12*a16);
+  a17=(a17+a12);
+  a19=(a17*a19);
+  a20=(a20-a19);
+  a19=(-a20);
+  if (res[0]!=0) res[0][44]=a19;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  a19=-2.5902738450777341e-01;
+  if (res[0]!=0) res[0][53]=a19;
+  a12=3.9997600000000000e-01;
+  a16=(a12*a05);
+  if (res[0]!=0) res[0][54]=a16;
+  a16=-3.6441999999999997e-01;
+  a27=(a16*a04);
+  a12=(a12+a27);
+  a27=(a12*a11);
+  a30=4.8790278293275313e-02;
+  a31=(a30*a03);
+  a19=(a19+a31);
+  a31=-4.8790457510303697e-02;
+  a31=(a31*a02);
+  a19=(a19+a31);
+  a31=(a16*a11);
+  a31=(a19-a31);
+  a32=(a31*a04);
+  a27=(a27+a32);
+  a27=(-a27);
+  if (res[0]!=0) res[0][55]=a27;
+  a27=-6.9000000000000006e-02;
+  a06=(a27*a06);
+  a06=(a12+a06);
+  a32=(a23*a06);
+  a25=(a27*a25);
+  a25=(a31+a25);
+  a33=(a08*a25);
+  a32=(a32+a33);
+  if (res[0]!=0) res[0][56]=a32;
+  a32=-3.7429000000000012e-01;
+  a33=(a32*a09);
+  a33=(a06+a33);
+  a34=(a24*a33);
+  a35=(a32*a24);
+  a35=(a25+a35);
+  a36=(a09*a35);
+  a34=(a34-a36);
+  if (res[0]!=0) res[0][57]=a34;
+  a34=-1.0000000000000009e-02;
+  a17=(a34*a17);
+  a17=(a33-a17);
+  a36=(a26*a17);
+  a29=(a34*a29);
+  a29=(a35+a29);
+  a37=(a13*a29);
+  a36=(a36-a37);
+  if (res[0]!=0) res[0][58]=a36;
+  a36=(a28*a17);
+  a37=(a20*a29);
+  a36=(a36-a37);
+  if (res[0]!=0) res[0][59]=a36;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  a36=-6.4027239848463313e-02;
+  if (res[0]!=0) res[0][68]=a36;
+  a36=-3.9997600000000000e-01;
+  a36=(a36*a01);
+  if (res[0]!=0) res[0][69]=a36;
+  a36=6.4027239848463313e-02;
+  a30=(a30*a02);
+  a36=(a36+a30);
+  a30=4.8790457510303697e-02;
+  a30=(a30*a03);
+  a36=(a36+a30);
+  a16=(a16*a07);
+  a16=(a36+a16);
+  a04=(a16*a04);
+  a12=(a12*a07);
+  a04=(a04-a12);
+  if (res[0]!=0) res[0][70]=a04;
+  a27=(a27*a15);
+  a27=(a16+a27);
+  a08=(a08*a27);
+  a06=(a06*a10);
+  a08=(a08+a06);
+  a08=(-a08);
+  if (res[0]!=0) res[0][71]=a08;
+  a32=(a32*a14);
+  a32=(a27+a32);
+  a09=(a09*a32);
+  a33=(a14*a33);
+  a09=(a09-a33);
+  if (res[0]!=0) res[0][72]=a09;
+  a34=(a34*a22);
+  a34=(a32+a34);
+  a13=(a13*a34);
+  a22=(a18*a17);
+  a13=(a13-a22);
+  if (res[0]!=0) res[0][73]=a13;
+  a20=(a20*a34);
+  a17=(a21*a17);
+  a20=(a20-a17);
+  if (res[0]!=0) res[0][74]=a20;
+  if (res[0]!=0) res[0][75]=a00;
+  if (res[0]!=0) res[0][76]=a00;
+  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  a01=(a01*a19);
+  a05=(a05*a36);
+  a01=(a01-a05);
+  if (res[0]!=0) res[0][84]=a01;
+  a31=(a31*a07);
+  a16=(a16*a11);
+  a31=(a31+a16);
+  if (res[0]!=0) res[0][85]=a31;
+  a25=(a25*a10);
+  a23=(a23*a27);
+  a25=(a25-a23);
+  if (res[0]!=0) res[0][86]=a25;
+  a14=(a14*a35);
+  a24=(a24*a32);
+  a14=(a14-a24);
+  if (res[0]!=0) res[0][87]=a14;
+  a18=(a18*a29);
+  a26=(a26*a34);
+  a18=(a18-a26);
+  if (res[0]!=0) res[0][88]=a18;
+  a21=(a21*a29);
+  a28=(a28*a34);
+  a21=(a21-a28);
+  if (res[0]!=0) res[0][89]=a21;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_world_right_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f20(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_world_right_gripper_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_world_right_gripper_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_world_right_gripper_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_world_right_gripper_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_world_right_gripper_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_world_right_gripper_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real baxter_casadi_jacobian_world_right_gripper_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_world_right_gripper_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_world_right_gripper_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_world_right_gripper_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_world_right_gripper_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_world_right_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_world_right_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* baxter_casadi_jacobian_local_right_gripper_impl:(q[15])->(J[90]) */
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  a01=arg[0]? arg[0][9] : 0;
+  a02=cos(a01);
+  a03=arg[0]? arg[0][10] : 0;
+  a04=cos(a03);
+  a05=(a02*a04);
+  a06=arg[0]? arg[0][11] : 0;
+  a07=sin(a06);
+  a08=(a05*a07);
+  a06=cos(a06);
+  a01=sin(a01);
+  a09=(a06*a01);
+  a08=(a08+a09);
+  a09=arg[0]? arg[0][13] : 0;
+  a10=sin(a09);
+  a11=(a08*a10);
+  a03=sin(a03);
+  a12=(a02*a03);
+  a13=arg[0]? arg[0][12] : 0;
+  a14=sin(a13);
+  a15=(a12*a14);
+  a16=(a01*a07);
+  a17=(a05*a06);
+  a16=(a16-a17);
+  a13=cos(a13);
+  a17=(a16*a13);
+  a15=(a15+a17);
+  a09=cos(a09);
+  a17=(a15*a09);
+  a11=(a11+a17);
+  a17=arg[0]? arg[0][14] : 0;
+  a18=cos(a17);
+  a19=(a11*a18);
+  a16=(a16*a14);
+  a20=(a12*a13);
+  a16=(a16-a20);
+  a17=sin(a17);
+  a20=(a16*a17);
+  a19=(a19-a20);
+  if (res[0]!=0) res[0][8]=a19;
+  a20=-7.0710548251123650e-01;
+  a21=arg[0]? arg[0][8] : 0;
+  a22=cos(a21);
+  a20=(a20*a22);
+  a23=-7.0710807985947344e-01;
+  a21=sin(a21);
+  a24=(a23*a21);
+  a20=(a20+a24);
+  a24=(a20*a03);
+  a25=7.0710548251123650e-01;
+  a25=(a25*a21);
+  a23=(a23*a22);
+  a25=(a25+a23);
+  a23=(a25*a01);
+  a26=(a23*a04);
+  a24=(a24+a26);
+  a26=(a24*a07);
+  a27=(a25*a02);
+  a28=(a27*a06);
+  a26=(a26-a28);
+  a28=(a26*a10);
+  a29=(a20*a04);
+  a23=(a23*a03);
+  a29=(a29-a23);
+  a23=(a29*a14);
+  a30=(a27*a07);
+  a31=(a24*a06);
+  a30=(a30+a31);
+  a31=(a30*a13);
+  a23=(a23+a31);
+  a31=(a23*a09);
+  a28=(a28-a31);
+  a31=(a28*a18);
+  a32=(a29*a13);
+  a30=(a30*a14);
+  a32=(a32-a30);
+  a30=(a32*a17);
+  a31=(a31-a30);
+  a30=(a20*a31);
+  a02=(a20*a02);
+  a33=(a02*a06);
+  a34=(a25*a03);
+  a35=(a20*a01);
+  a36=(a35*a04);
+  a34=(a34-a36);
+  a36=(a34*a07);
+  a33=(a33+a36);
+  a36=(a33*a10);
+  a04=(a25*a04);
+  a35=(a35*a03);
+  a04=(a04+a35);
+  a35=(a04*a14);
+  a07=(a02*a07);
+  a06=(a34*a06);
+  a07=(a07-a06);
+  a06=(a07*a13);
+  a35=(a35-a06);
+  a06=(a35*a09);
+  a36=(a36-a06);
+  a06=(a36*a18);
+  a07=(a07*a14);
+  a13=(a04*a13);
+  a07=(a07+a13);
+  a13=(a07*a17);
+  a06=(a06-a13);
+  a13=(a25*a06);
+  a30=(a30+a13);
+  a30=(-a30);
+  if (res[0]!=0) res[0][9]=a30;
+  a30=(a31*a27);
+  a13=(a02*a06);
+  a30=(a30-a13);
+  a13=(a19*a01);
+  a30=(a30-a13);
+  if (res[0]!=0) res[0][10]=a30;
+  a30=(a12*a19);
+  a13=(a29*a31);
+  a30=(a30-a13);
+  a13=(a06*a04);
+  a30=(a30-a13);
+  if (res[0]!=0) res[0][11]=a30;
+  a30=(a33*a06);
+  a13=(a26*a31);
+  a30=(a30+a13);
+  a13=(a08*a19);
+  a30=(a30+a13);
+  a30=(-a30);
+  if (res[0]!=0) res[0][12]=a30;
+  a30=(a07*a06);
+  a13=(a32*a31);
+  a30=(a30+a13);
+  a13=(a16*a19);
+  a30=(a30+a13);
+  a30=(-a30);
+  if (res[0]!=0) res[0][13]=a30;
+  a30=(a33*a09);
+  a13=(a35*a10);
+  a30=(a30+a13);
+  a13=(a30*a06);
+  a14=(a26*a09);
+  a03=(a23*a10);
+  a14=(a14+a03);
+  a03=(a14*a31);
+  a13=(a13+a03);
+  a09=(a08*a09);
+  a10=(a15*a10);
+  a09=(a09-a10);
+  a10=(a09*a19);
+  a13=(a13+a10);
+  a13=(-a13);
+  if (res[0]!=0) res[0][14]=a13;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  a13=(a16*a18);
+  a11=(a11*a17);
+  a13=(a13+a11);
+  a11=(-a13);
+  if (res[0]!=0) res[0][23]=a11;
+  a11=(a32*a18);
+  a28=(a28*a17);
+  a11=(a11+a28);
+  a28=(a20*a11);
+  a18=(a07*a18);
+  a36=(a36*a17);
+  a18=(a18+a36);
+  a36=(a25*a18);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][24]=a28;
+  a28=(a02*a18);
+  a36=(a11*a27);
+  a28=(a28-a36);
+  a36=(a13*a01);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][25]=a28;
+  a28=(a29*a11);
+  a36=(a12*a13);
+  a28=(a28-a36);
+  a36=(a18*a04);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][26]=a28;
+  a28=(a33*a18);
+  a36=(a26*a11);
+  a28=(a28+a36);
+  a36=(a08*a13);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][27]=a28;
+  a28=(a07*a18);
+  a36=(a32*a11);
+  a28=(a28+a36);
+  a36=(a16*a13);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][28]=a28;
+  a28=(a30*a18);
+  a36=(a14*a11);
+  a28=(a28+a36);
+  a36=(a09*a13);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][29]=a28;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  a28=(-a09);
+  if (res[0]!=0) res[0][38]=a28;
+  a28=(a20*a14);
+  a36=(a25*a30);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][39]=a28;
+  a28=(a02*a30);
+  a36=(a14*a27);
+  a28=(a28-a36);
+  a36=(a09*a01);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][40]=a28;
+  a28=(a29*a14);
+  a36=(a12*a09);
+  a28=(a28-a36);
+  a36=(a30*a04);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][41]=a28;
+  a28=(a33*a30);
+  a36=(a26*a14);
+  a28=(a28+a36);
+  a36=(a08*a09);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][42]=a28;
+  a28=(a07*a30);
+  a36=(a32*a14);
+  a28=(a28+a36);
+  a36=(a16*a09);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][43]=a28;
+  a28=casadi_sq(a30);
+  a36=casadi_sq(a14);
+  a28=(a28+a36);
+  a36=casadi_sq(a09);
+  a28=(a28+a36);
+  if (res[0]!=0) res[0][44]=a28;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  a28=-6.4027239848463313e-02;
+  a36=6.4027239848463313e-02;
+  a17=4.8790278293275313e-02;
+  a10=(a17*a22);
+  a36=(a36+a10);
+  a10=4.8790457510303697e-02;
+  a10=(a10*a21);
+  a36=(a36+a10);
+  a10=-3.6441999999999997e-01;
+  a03=(a10*a02);
+  a03=(a36+a03);
+  a37=-6.9000000000000006e-02;
+  a34=(a37*a34);
+  a34=(a03+a34);
+  a38=-3.7429000000000012e-01;
+  a39=(a38*a33);
+  a39=(a34+a39);
+  a40=-1.0000000000000009e-02;
+  a35=(a40*a35);
+  a35=(a39+a35);
+  a41=-3.8722499999999976e-01;
+  a42=(a41*a30);
+  a35=(a35+a42);
+  a28=(a28+a35);
+  a43=(a31*a28);
+  a44=2.5902738450777341e-01;
+  a45=-2.5902738450777341e-01;
+  a17=(a17*a21);
+  a45=(a45+a17);
+  a17=-4.8790457510303697e-02;
+  a17=(a17*a22);
+  a45=(a45+a17);
+  a17=(a10*a27);
+  a17=(a45-a17);
+  a24=(a37*a24);
+  a24=(a17+a24);
+  a22=(a38*a26);
+  a22=(a24+a22);
+  a23=(a40*a23);
+  a23=(a22+a23);
+  a21=(a41*a14);
+  a23=(a23+a21);
+  a44=(a44+a23);
+  a46=(a06*a44);
+  a43=(a43-a46);
+  if (res[0]!=0) res[0][53]=a43;
+  a43=-3.9997600000000000e-01;
+  a46=3.9997600000000000e-01;
+  a10=(a10*a01);
+  a46=(a46+a10);
+  a37=(a37*a05);
+  a37=(a46+a37);
+  a38=(a38*a08);
+  a38=(a37+a38);
+  a40=(a40*a15);
+  a40=(a38-a40);
+  a41=(a41*a09);
+  a40=(a40+a41);
+  a43=(a43+a40);
+  a15=(a25*a43);
+  a05=(a31*a15);
+  a43=(a20*a43);
+  a10=(a06*a43);
+  a05=(a05-a10);
+  a36=(a35-a36);
+  a20=(a20*a36);
+  a45=(a23-a45);
+  a25=(a25*a45);
+  a20=(a20-a25);
+  a25=(a19*a20);
+  a05=(a05+a25);
+  if (res[0]!=0) res[0][54]=a05;
+  a17=(a23-a17);
+  a05=(a17*a01);
+  a46=(a40-a46);
+  a25=(a27*a46);
+  a05=(a05+a25);
+  a25=(a06*a05);
+  a46=(a02*a46);
+  a03=(a35-a03);
+  a01=(a03*a01);
+  a46=(a46-a01);
+  a01=(a31*a46);
+  a25=(a25+a01);
+  a27=(a27*a03);
+  a02=(a02*a17);
+  a27=(a27+a02);
+  a02=(a19*a27);
+  a25=(a25-a02);
+  if (res[0]!=0) res[0][55]=a25;
+  a37=(a40-a37);
+  a25=(a04*a37);
+  a34=(a35-a34);
+  a02=(a12*a34);
+  a25=(a25+a02);
+  a02=(a31*a25);
+  a24=(a23-a24);
+  a12=(a12*a24);
+  a37=(a29*a37);
+  a12=(a12+a37);
+  a37=(a06*a12);
+  a02=(a02-a37);
+  a29=(a29*a34);
+  a04=(a04*a24);
+  a29=(a29-a04);
+  a04=(a19*a29);
+  a02=(a02+a04);
+  if (res[0]!=0) res[0][56]=a02;
+  a23=(a23-a22);
+  a22=(a23*a08);
+  a40=(a40-a38);
+  a38=(a40*a26);
+  a22=(a22-a38);
+  a38=(a22*a06);
+  a40=(a40*a33);
+  a35=(a35-a39);
+  a08=(a35*a08);
+  a40=(a40-a08);
+  a08=(a40*a31);
+  a38=(a38+a08);
+  a35=(a35*a26);
+  a23=(a23*a33);
+  a35=(a35-a23);
+  a23=(a35*a19);
+  a38=(a38+a23);
+  if (res[0]!=0) res[0][57]=a38;
+  a38=(a21*a16);
+  a23=(a41*a32);
+  a38=(a38-a23);
+  a23=(a38*a06);
+  a33=(a41*a07);
+  a16=(a42*a16);
+  a33=(a33-a16);
+  a16=(a33*a31);
+  a23=(a23+a16);
+  a32=(a42*a32);
+  a07=(a21*a07);
+  a32=(a32-a07);
+  a07=(a32*a19);
+  a23=(a23+a07);
+  if (res[0]!=0) res[0][58]=a23;
+  a23=(a21*a09);
+  a07=(a41*a14);
+  a23=(a23-a07);
+  a06=(a23*a06);
+  a41=(a41*a30);
+  a07=(a42*a09);
+  a41=(a41-a07);
+  a31=(a41*a31);
+  a06=(a06+a31);
+  a42=(a42*a14);
+  a21=(a21*a30);
+  a42=(a42-a21);
+  a19=(a42*a19);
+  a06=(a06+a19);
+  if (res[0]!=0) res[0][59]=a06;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  a06=(a18*a44);
+  a19=(a11*a28);
+  a06=(a06-a19);
+  if (res[0]!=0) res[0][68]=a06;
+  a06=(a18*a43);
+  a19=(a11*a15);
+  a06=(a06-a19);
+  a19=(a13*a20);
+  a06=(a06-a19);
+  if (res[0]!=0) res[0][69]=a06;
+  a06=(a13*a27);
+  a19=(a18*a05);
+  a21=(a11*a46);
+  a19=(a19+a21);
+  a06=(a06-a19);
+  if (res[0]!=0) res[0][70]=a06;
+  a06=(a18*a12);
+  a19=(a11*a25);
+  a06=(a06-a19);
+  a19=(a13*a29);
+  a06=(a06-a19);
+  if (res[0]!=0) res[0][71]=a06;
+  a06=(a22*a18);
+  a19=(a40*a11);
+  a06=(a06+a19);
+  a19=(a35*a13);
+  a06=(a06+a19);
+  a06=(-a06);
+  if (res[0]!=0) res[0][72]=a06;
+  a06=(a38*a18);
+  a19=(a33*a11);
+  a06=(a06+a19);
+  a19=(a32*a13);
+  a06=(a06+a19);
+  a06=(-a06);
+  if (res[0]!=0) res[0][73]=a06;
+  a18=(a23*a18);
+  a11=(a41*a11);
+  a18=(a18+a11);
+  a13=(a42*a13);
+  a18=(a18+a13);
+  a18=(-a18);
+  if (res[0]!=0) res[0][74]=a18;
+  if (res[0]!=0) res[0][75]=a00;
+  if (res[0]!=0) res[0][76]=a00;
+  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  a44=(a30*a44);
+  a28=(a14*a28);
+  a44=(a44-a28);
+  if (res[0]!=0) res[0][83]=a44;
+  a43=(a30*a43);
+  a15=(a14*a15);
+  a43=(a43-a15);
+  a20=(a09*a20);
+  a43=(a43-a20);
+  if (res[0]!=0) res[0][84]=a43;
+  a27=(a09*a27);
+  a05=(a30*a05);
+  a46=(a14*a46);
+  a05=(a05+a46);
+  a27=(a27-a05);
+  if (res[0]!=0) res[0][85]=a27;
+  a12=(a30*a12);
+  a25=(a14*a25);
+  a12=(a12-a25);
+  a29=(a09*a29);
+  a12=(a12-a29);
+  if (res[0]!=0) res[0][86]=a12;
+  a22=(a22*a30);
+  a40=(a40*a14);
+  a22=(a22+a40);
+  a35=(a35*a09);
+  a22=(a22+a35);
+  a22=(-a22);
+  if (res[0]!=0) res[0][87]=a22;
+  a38=(a38*a30);
+  a33=(a33*a14);
+  a38=(a38+a33);
+  a32=(a32*a09);
+  a38=(a38+a32);
+  a38=(-a38);
+  if (res[0]!=0) res[0][88]=a38;
+  a23=(a23*a30);
+  a41=(a41*a14);
+  a23=(a23+a41);
+  a42=(a42*a09);
+  a23=(a23+a42);
+  a23=(-a23);
+  if (res[0]!=0) res[0][89]=a23;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_right_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f21(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_right_gripper_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_local_right_gripper_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_local_right_gripper_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_local_right_gripper_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_local_right_gripper_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_local_right_gripper_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real baxter_casadi_jacobian_local_right_gripper_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_local_right_gripper_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_local_right_gripper_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_local_right_gripper_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_local_right_gripper_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_right_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_right_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* baxter_casadi_jacobian_local_world_aligned_right_gripper_impl:(q[15])->(J[90]) */
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  a01=7.0710548251123650e-01;
+  a02=arg[0]? arg[0][8] : 0;
+  a03=sin(a02);
+  a01=(a01*a03);
+  a04=-7.0710807985947344e-01;
+  a02=cos(a02);
+  a05=(a04*a02);
+  a01=(a01+a05);
+  a05=(-a01);
+  if (res[0]!=0) res[0][9]=a05;
+  a05=-7.0710548251123650e-01;
+  a05=(a05*a02);
+  a04=(a04*a03);
+  a05=(a05+a04);
+  a04=arg[0]? arg[0][9] : 0;
+  a06=cos(a04);
+  a07=(a05*a06);
+  a08=(-a07);
+  if (res[0]!=0) res[0][10]=a08;
+  a08=arg[0]? arg[0][10] : 0;
+  a09=cos(a08);
+  a10=(a01*a09);
+  a04=sin(a04);
+  a11=(a05*a04);
+  a08=sin(a08);
+  a12=(a11*a08);
+  a10=(a10+a12);
+  a12=(-a10);
+  if (res[0]!=0) res[0][11]=a12;
+  a12=arg[0]? arg[0][11] : 0;
+  a13=cos(a12);
+  a14=(a07*a13);
+  a15=(a01*a08);
+  a11=(a11*a09);
+  a15=(a15-a11);
+  a12=sin(a12);
+  a11=(a15*a12);
+  a14=(a14+a11);
+  a11=(-a14);
+  if (res[0]!=0) res[0][12]=a11;
+  a11=(a07*a12);
+  a16=(a15*a13);
+  a11=(a11-a16);
+  a16=arg[0]? arg[0][12] : 0;
+  a17=sin(a16);
+  a18=(a11*a17);
+  a16=cos(a16);
+  a19=(a10*a16);
+  a18=(a18+a19);
+  a19=(-a18);
+  if (res[0]!=0) res[0][13]=a19;
+  a19=arg[0]? arg[0][13] : 0;
+  a20=cos(a19);
+  a21=(a14*a20);
+  a22=(a10*a17);
+  a11=(a11*a16);
+  a22=(a22-a11);
+  a19=sin(a19);
+  a11=(a22*a19);
+  a21=(a21+a11);
+  a11=(-a21);
+  if (res[0]!=0) res[0][14]=a11;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  a11=(-a05);
+  if (res[0]!=0) res[0][24]=a11;
+  a11=(a01*a06);
+  if (res[0]!=0) res[0][25]=a11;
+  a23=(a05*a09);
+  a24=(a01*a04);
+  a25=(a24*a08);
+  a23=(a23-a25);
+  a25=(-a23);
+  if (res[0]!=0) res[0][26]=a25;
+  a25=(a05*a08);
+  a24=(a24*a09);
+  a25=(a25+a24);
+  a24=(a25*a12);
+  a26=(a11*a13);
+  a24=(a24-a26);
+  a26=(-a24);
+  if (res[0]!=0) res[0][27]=a26;
+  a26=(a23*a16);
+  a27=(a11*a12);
+  a28=(a25*a13);
+  a27=(a27+a28);
+  a28=(a27*a17);
+  a26=(a26-a28);
+  a28=(-a26);
+  if (res[0]!=0) res[0][28]=a28;
+  a28=(a24*a20);
+  a29=(a23*a17);
+  a27=(a27*a16);
+  a29=(a29+a27);
+  a27=(a29*a19);
+  a28=(a28+a27);
+  a27=(-a28);
+  if (res[0]!=0) res[0][29]=a27;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  a27=1.;
+  if (res[0]!=0) res[0][38]=a27;
+  if (res[0]!=0) res[0][39]=a00;
+  a27=(-a04);
+  if (res[0]!=0) res[0][40]=a27;
+  a08=(a06*a08);
+  if (res[0]!=0) res[0][41]=a08;
+  a06=(a06*a09);
+  a09=(a06*a12);
+  a27=(a13*a04);
+  a09=(a09+a27);
+  a27=(-a09);
+  if (res[0]!=0) res[0][42]=a27;
+  a12=(a04*a12);
+  a13=(a06*a13);
+  a12=(a12-a13);
+  a13=(a12*a17);
+  a27=(a08*a16);
+  a13=(a13-a27);
+  a27=(-a13);
+  if (res[0]!=0) res[0][43]=a27;
+  a20=(a09*a20);
+  a17=(a08*a17);
+  a12=(a12*a16);
+  a17=(a17+a12);
+  a19=(a17*a19);
+  a20=(a20-a19);
+  a19=(-a20);
+  if (res[0]!=0) res[0][44]=a19;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  a19=2.5902738450777341e-01;
+  a12=-2.5902738450777341e-01;
+  a16=4.8790278293275313e-02;
+  a27=(a16*a03);
+  a12=(a12+a27);
+  a27=-4.8790457510303697e-02;
+  a27=(a27*a02);
+  a12=(a12+a27);
+  a27=-3.6441999999999997e-01;
+  a30=(a27*a11);
+  a30=(a12-a30);
+  a31=-6.9000000000000006e-02;
+  a25=(a31*a25);
+  a25=(a30+a25);
+  a32=-3.7429000000000012e-01;
+  a33=(a32*a24);
+  a33=(a25+a33);
+  a34=-1.0000000000000009e-02;
+  a29=(a34*a29);
+  a29=(a33+a29);
+  a35=-3.8722499999999976e-01;
+  a36=(a35*a28);
+  a29=(a29+a36);
+  a19=(a19+a29);
+  a19=(-a19);
+  if (res[0]!=0) res[0][53]=a19;
+  a19=-3.9997600000000000e-01;
+  a37=3.9997600000000000e-01;
+  a38=(a27*a04);
+  a37=(a37+a38);
+  a06=(a31*a06);
+  a06=(a37+a06);
+  a38=(a32*a09);
+  a38=(a06+a38);
+  a17=(a34*a17);
+  a17=(a38-a17);
+  a39=(a35*a20);
+  a17=(a17+a39);
+  a19=(a19+a17);
+  a40=(a05*a19);
+  a40=(-a40);
+  if (res[0]!=0) res[0][54]=a40;
+  a30=(a29-a30);
+  a40=(a30*a04);
+  a37=(a17-a37);
+  a41=(a11*a37);
+  a40=(a40+a41);
+  if (res[0]!=0) res[0][55]=a40;
+  a25=(a29-a25);
+  a40=(a08*a25);
+  a06=(a17-a06);
+  a41=(a23*a06);
+  a40=(a40+a41);
+  a40=(-a40);
+  if (res[0]!=0) res[0][56]=a40;
+  a33=(a29-a33);
+  a40=(a33*a09);
+  a17=(a17-a38);
+  a38=(a17*a24);
+  a40=(a40-a38);
+  if (res[0]!=0) res[0][57]=a40;
+  a40=(a36*a13);
+  a38=(a39*a26);
+  a40=(a40-a38);
+  if (res[0]!=0) res[0][58]=a40;
+  a40=(a36*a20);
+  a38=(a39*a28);
+  a40=(a40-a38);
+  if (res[0]!=0) res[0][59]=a40;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  a40=-6.4027239848463313e-02;
+  a38=6.4027239848463313e-02;
+  a16=(a16*a02);
+  a38=(a38+a16);
+  a16=4.8790457510303697e-02;
+  a16=(a16*a03);
+  a38=(a38+a16);
+  a27=(a27*a07);
+  a27=(a38+a27);
+  a31=(a31*a15);
+  a31=(a27+a31);
+  a32=(a32*a14);
+  a32=(a31+a32);
+  a34=(a34*a22);
+  a34=(a32+a34);
+  a35=(a35*a21);
+  a34=(a34+a35);
+  a40=(a40+a34);
+  if (res[0]!=0) res[0][68]=a40;
+  a19=(a01*a19);
+  if (res[0]!=0) res[0][69]=a19;
+  a37=(a07*a37);
+  a27=(a34-a27);
+  a04=(a27*a04);
+  a37=(a37-a04);
+  if (res[0]!=0) res[0][70]=a37;
+  a06=(a10*a06);
+  a31=(a34-a31);
+  a08=(a08*a31);
+  a06=(a06+a08);
+  if (res[0]!=0) res[0][71]=a06;
+  a17=(a17*a14);
+  a32=(a34-a32);
+  a09=(a32*a09);
+  a17=(a17-a09);
+  if (res[0]!=0) res[0][72]=a17;
+  a17=(a39*a18);
+  a13=(a35*a13);
+  a17=(a17-a13);
+  if (res[0]!=0) res[0][73]=a17;
+  a39=(a39*a21);
+  a20=(a35*a20);
+  a39=(a39-a20);
+  if (res[0]!=0) res[0][74]=a39;
+  if (res[0]!=0) res[0][75]=a00;
+  if (res[0]!=0) res[0][76]=a00;
+  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  a34=(a34-a38);
+  a05=(a05*a34);
+  a29=(a29-a12);
+  a01=(a01*a29);
+  a05=(a05-a01);
+  if (res[0]!=0) res[0][84]=a05;
+  a11=(a11*a27);
+  a07=(a07*a30);
+  a11=(a11+a07);
+  a11=(-a11);
+  if (res[0]!=0) res[0][85]=a11;
+  a23=(a23*a31);
+  a10=(a10*a25);
+  a23=(a23-a10);
+  if (res[0]!=0) res[0][86]=a23;
+  a32=(a32*a24);
+  a33=(a33*a14);
+  a32=(a32-a33);
+  if (res[0]!=0) res[0][87]=a32;
+  a26=(a35*a26);
+  a18=(a36*a18);
+  a26=(a26-a18);
+  if (res[0]!=0) res[0][88]=a26;
+  a35=(a35*a28);
+  a36=(a36*a21);
+  a35=(a35-a36);
+  if (res[0]!=0) res[0][89]=a35;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_world_aligned_right_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f22(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* baxter_casadi_jacobian_dot_qd_right_gripper_impl:(q[15],qd[15])->(a[6]) */
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55;
+  a00=arg[0]? arg[0][9] : 0;
+  a01=cos(a00);
+  a02=arg[1]? arg[1][8] : 0;
+  a03=(a01*a02);
+  a04=arg[1]? arg[1][9] : 0;
+  a05=(a03*a04);
+  a06=arg[0]? arg[0][11] : 0;
+  a07=cos(a06);
+  a08=(a05*a07);
+  a00=sin(a00);
+  a09=(a02*a00);
+  a10=(a09*a04);
+  a11=arg[0]? arg[0][10] : 0;
+  a12=cos(a11);
+  a13=(a10*a12);
+  a11=sin(a11);
+  a14=(a03*a11);
+  a15=(a12*a04);
+  a14=(a14+a15);
+  a15=arg[1]? arg[1][10] : 0;
+  a16=(a14*a15);
+  a16=(a13+a16);
+  a06=sin(a06);
+  a17=(a16*a06);
+  a08=(a08-a17);
+  a03=(a03*a12);
+  a17=(a04*a11);
+  a03=(a03-a17);
+  a17=(a03*a07);
+  a09=(a15-a09);
+  a18=(a09*a06);
+  a17=(a17+a18);
+  a18=arg[1]? arg[1][11] : 0;
+  a19=(a17*a18);
+  a08=(a08+a19);
+  a19=arg[0]? arg[0][13] : 0;
+  a20=cos(a19);
+  a21=(a08*a20);
+  a10=(a10*a11);
+  a22=(a03*a15);
+  a22=(a10-a22);
+  a23=arg[0]? arg[0][12] : 0;
+  a24=sin(a23);
+  a25=(a22*a24);
+  a26=(a05*a06);
+  a16=(a16*a07);
+  a26=(a26+a16);
+  a16=(a03*a06);
+  a27=(a09*a07);
+  a16=(a16-a27);
+  a27=(a16*a18);
+  a26=(a26+a27);
+  a23=cos(a23);
+  a27=(a26*a23);
+  a25=(a25-a27);
+  a27=(a17*a24);
+  a28=(a18+a14);
+  a29=(a28*a23);
+  a27=(a27+a29);
+  a29=arg[1]? arg[1][12] : 0;
+  a30=(a27*a29);
+  a30=(a25-a30);
+  a19=sin(a19);
+  a31=(a30*a19);
+  a21=(a21+a31);
+  a17=(a17*a23);
+  a28=(a28*a24);
+  a17=(a17-a28);
+  a28=(a17*a20);
+  a16=(a29-a16);
+  a31=(a16*a19);
+  a28=(a28+a31);
+  a31=arg[1]? arg[1][13] : 0;
+  a32=(a28*a31);
+  a21=(a21+a32);
+  a32=-7.0710548251123650e-01;
+  a33=arg[0]? arg[0][8] : 0;
+  a34=cos(a33);
+  a32=(a32*a34);
+  a35=-7.0710807985947344e-01;
+  a33=sin(a33);
+  a36=(a35*a33);
+  a32=(a32+a36);
+  a36=(a32*a01);
+  a37=(a36*a07);
+  a38=7.0710548251123650e-01;
+  a38=(a38*a33);
+  a35=(a35*a34);
+  a38=(a38+a35);
+  a35=(a38*a11);
+  a34=(a32*a00);
+  a33=(a34*a12);
+  a35=(a35-a33);
+  a33=(a35*a06);
+  a37=(a37+a33);
+  a33=(a37*a20);
+  a39=(a38*a12);
+  a34=(a34*a11);
+  a39=(a39+a34);
+  a34=(a39*a24);
+  a36=(a36*a06);
+  a35=(a35*a07);
+  a36=(a36-a35);
+  a35=(a36*a23);
+  a34=(a34-a35);
+  a35=(a34*a19);
+  a33=(a33+a35);
+  a35=(a21*a33);
+  a40=(a08*a19);
+  a30=(a30*a20);
+  a40=(a40-a30);
+  a30=(a17*a19);
+  a41=(a16*a20);
+  a30=(a30-a41);
+  a41=(a30*a31);
+  a40=(a40+a41);
+  a41=arg[0]? arg[0][14] : 0;
+  a42=cos(a41);
+  a43=(a40*a42);
+  a44=(a22*a23);
+  a26=(a26*a24);
+  a44=(a44+a26);
+  a26=(a17*a29);
+  a26=(a44-a26);
+  a41=sin(a41);
+  a45=(a26*a41);
+  a43=(a43-a45);
+  a45=(a31+a27);
+  a46=(a45*a42);
+  a47=(a28*a41);
+  a46=(a46+a47);
+  a47=arg[1]? arg[1][14] : 0;
+  a48=(a46*a47);
+  a43=(a43+a48);
+  a37=(a37*a19);
+  a34=(a34*a20);
+  a37=(a37-a34);
+  a34=(a37*a42);
+  a36=(a36*a24);
+  a39=(a39*a23);
+  a36=(a36+a39);
+  a39=(a36*a41);
+  a34=(a34-a39);
+  a39=(a43*a34);
+  a35=(a35+a39);
+  a39=(a26*a42);
+  a40=(a40*a41);
+  a39=(a39+a40);
+  a45=(a45*a41);
+  a28=(a28*a42);
+  a45=(a45-a28);
+  a28=(a45*a47);
+  a39=(a39+a28);
+  a36=(a36*a42);
+  a37=(a37*a41);
+  a36=(a36+a37);
+  a37=(a39*a36);
+  a35=(a35+a37);
+  if (res[0]!=0) res[0][0]=a35;
+  a35=(a32*a11);
+  a37=(a38*a00);
+  a28=(a37*a12);
+  a35=(a35+a28);
+  a28=(a35*a06);
+  a38=(a38*a01);
+  a40=(a38*a07);
+  a28=(a28-a40);
+  a40=(a28*a20);
+  a32=(a32*a12);
+  a37=(a37*a11);
+  a32=(a32-a37);
+  a37=(a32*a24);
+  a38=(a38*a06);
+  a35=(a35*a07);
+  a38=(a38+a35);
+  a35=(a38*a23);
+  a37=(a37+a35);
+  a35=(a37*a19);
+  a40=(a40+a35);
+  a35=(a21*a40);
+  a28=(a28*a19);
+  a37=(a37*a20);
+  a28=(a28-a37);
+  a37=(a28*a42);
+  a32=(a32*a23);
+  a38=(a38*a24);
+  a32=(a32-a38);
+  a38=(a32*a41);
+  a37=(a37-a38);
+  a38=(a43*a37);
+  a35=(a35+a38);
+  a32=(a32*a42);
+  a28=(a28*a41);
+  a32=(a32+a28);
+  a28=(a39*a32);
+  a35=(a35+a28);
+  if (res[0]!=0) res[0][1]=a35;
+  a35=(a01*a12);
+  a28=(a35*a06);
+  a38=(a07*a00);
+  a28=(a28+a38);
+  a38=(a28*a20);
+  a48=(a01*a11);
+  a49=(a48*a24);
+  a50=(a00*a06);
+  a35=(a35*a07);
+  a50=(a50-a35);
+  a35=(a50*a23);
+  a49=(a49+a35);
+  a35=(a49*a19);
+  a38=(a38-a35);
+  a21=(a21*a38);
+  a28=(a28*a19);
+  a49=(a49*a20);
+  a28=(a28+a49);
+  a49=(a28*a42);
+  a50=(a50*a24);
+  a48=(a48*a23);
+  a50=(a50-a48);
+  a48=(a50*a41);
+  a49=(a49-a48);
+  a48=(a43*a49);
+  a21=(a21+a48);
+  a50=(a50*a42);
+  a28=(a28*a41);
+  a50=(a50+a28);
+  a28=(a39*a50);
+  a21=(a21+a28);
+  if (res[0]!=0) res[0][2]=a21;
+  a21=-3.4499873274423949e-02;
+  a21=(a21*a02);
+  a28=-3.4500126725576070e-02;
+  a28=(a28*a02);
+  a21=(a21+a28);
+  a28=(a21*a12);
+  a48=3.4499999999767252e-02;
+  a48=(a48*a02);
+  a35=-3.4499999999767279e-02;
+  a35=(a35*a02);
+  a48=(a48+a35);
+  a00=(a48*a00);
+  a35=(a00*a11);
+  a28=(a28+a35);
+  a35=-3.6441999999999997e-01;
+  a03=(a35*a03);
+  a28=(a28+a03);
+  a03=-6.9000000000000006e-02;
+  a03=(a03*a09);
+  a03=(a28+a03);
+  a09=(a03*a24);
+  a48=(a48*a01);
+  a01=6.9000000000000006e-02;
+  a02=(a01*a14);
+  a02=(a48+a02);
+  a51=(a02*a06);
+  a21=(a21*a11);
+  a52=(a00*a12);
+  a21=(a21-a52);
+  a52=3.6441999999999997e-01;
+  a14=(a52*a14);
+  a21=(a21-a14);
+  a14=(a21*a07);
+  a51=(a51-a14);
+  a14=(a51*a23);
+  a09=(a09-a14);
+  a14=3.7429000000000012e-01;
+  a53=(a14*a27);
+  a09=(a09-a53);
+  a53=(a09*a19);
+  a54=(a21*a06);
+  a02=(a02*a07);
+  a54=(a54+a02);
+  a02=1.0000000000000009e-02;
+  a27=(a02*a27);
+  a27=(a54+a27);
+  a55=(a27*a20);
+  a53=(a53+a55);
+  a55=(a53*a31);
+  a48=(a48*a04);
+  a11=(a48*a11);
+  a35=(a35*a13);
+  a11=(a11-a35);
+  a21=(a21*a15);
+  a11=(a11-a21);
+  a05=(a01*a05);
+  a11=(a11+a05);
+  a05=(a11*a24);
+  a54=(a54*a18);
+  a52=(a52*a10);
+  a48=(a48*a12);
+  a52=(a52-a48);
+  a28=(a28*a15);
+  a52=(a52+a28);
+  a28=(a52*a07);
+  a00=(a00*a04);
+  a01=(a01*a22);
+  a00=(a00+a01);
+  a01=(a00*a06);
+  a28=(a28+a01);
+  a54=(a54-a28);
+  a28=(a54*a23);
+  a05=(a05-a28);
+  a14=(a14*a44);
+  a05=(a05+a14);
+  a03=(a03*a23);
+  a14=(a51*a24);
+  a03=(a03+a14);
+  a14=-3.7429000000000012e-01;
+  a17=(a14*a17);
+  a03=(a03+a17);
+  a17=(a03*a29);
+  a05=(a05+a17);
+  a17=(a05*a20);
+  a26=(a02*a26);
+  a52=(a52*a06);
+  a00=(a00*a07);
+  a52=(a52-a00);
+  a51=(a51*a18);
+  a52=(a52-a51);
+  a26=(a26-a52);
+  a52=(a26*a19);
+  a17=(a17+a52);
+  a55=(a55-a17);
+  a17=(a55*a42);
+  a11=(a11*a23);
+  a54=(a54*a24);
+  a11=(a11+a54);
+  a14=(a14*a25);
+  a11=(a11+a14);
+  a29=(a09*a29);
+  a11=(a11-a29);
+  a02=(a02*a08);
+  a11=(a11+a02);
+  a02=(a11*a41);
+  a17=(a17-a02);
+  a02=-1.0000000000000009e-02;
+  a02=(a02*a16);
+  a03=(a03+a02);
+  a02=(a03*a42);
+  a27=(a27*a19);
+  a09=(a09*a20);
+  a27=(a27-a09);
+  a09=(a27*a41);
+  a02=(a02+a09);
+  a09=(a02*a47);
+  a17=(a17-a09);
+  a09=3.8722499999999976e-01;
+  a39=(a09*a39);
+  a17=(a17-a39);
+  a39=(a53*a46);
+  a17=(a17-a39);
+  a30=(a47-a30);
+  a39=-3.8722499999999976e-01;
+  a16=(a39*a45);
+  a16=(a16-a02);
+  a02=(a30*a16);
+  a17=(a17-a02);
+  a34=(a17*a34);
+  a39=(a39*a43);
+  a11=(a11*a42);
+  a55=(a55*a41);
+  a11=(a11+a55);
+  a42=(a27*a42);
+  a03=(a03*a41);
+  a42=(a42-a03);
+  a47=(a42*a47);
+  a11=(a11+a47);
+  a39=(a39-a11);
+  a53=(a53*a45);
+  a39=(a39+a53);
+  a09=(a09*a46);
+  a42=(a42+a09);
+  a30=(a30*a42);
+  a39=(a39+a30);
+  a36=(a39*a36);
+  a34=(a34-a36);
+  a45=(a45*a16);
+  a05=(a05*a19);
+  a26=(a26*a20);
+  a05=(a05-a26);
+  a27=(a27*a31);
+  a05=(a05-a27);
+  a45=(a45-a05);
+  a46=(a46*a42);
+  a45=(a45-a46);
+  a33=(a45*a33);
+  a34=(a34-a33);
+  if (res[0]!=0) res[0][3]=a34;
+  a37=(a17*a37);
+  a32=(a39*a32);
+  a37=(a37-a32);
+  a40=(a45*a40);
+  a37=(a37-a40);
+  if (res[0]!=0) res[0][4]=a37;
+  a17=(a17*a49);
+  a39=(a39*a50);
+  a17=(a17-a39);
+  a45=(a45*a38);
+  a17=(a17-a45);
+  if (res[0]!=0) res[0][5]=a17;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_dot_qd_right_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f23(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_dot_qd_right_gripper_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_dot_qd_right_gripper_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_dot_qd_right_gripper_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void baxter_casadi_jacobian_dot_qd_right_gripper_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_dot_qd_right_gripper_impl_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int baxter_casadi_jacobian_dot_qd_right_gripper_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real baxter_casadi_jacobian_dot_qd_right_gripper_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_dot_qd_right_gripper_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* baxter_casadi_jacobian_dot_qd_right_gripper_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "a";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_dot_qd_right_gripper_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* baxter_casadi_jacobian_dot_qd_right_gripper_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_dot_qd_right_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int baxter_casadi_jacobian_dot_qd_right_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* baxter_casadi_regressor_impl:(q[15],qd[15],qdd[15],p)->(Y[2250]) */
+static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -32310,7 +36574,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int baxter_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f24(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int baxter_casadi_regressor_impl_checkout(void) {
@@ -32387,7 +36651,7 @@ CASADI_SYMBOL_EXPORT int baxter_casadi_regressor_impl_work_bytes(casadi_int *sz_
 }
 
 /* baxter_casadi_standard_parameters_impl:(p)->(pi[150]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15;
   a00=9.8823799999999995e-01;
@@ -32678,7 +36942,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int baxter_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f25(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int baxter_casadi_standard_parameters_impl_checkout(void) {
@@ -32749,7 +37013,7 @@ CASADI_SYMBOL_EXPORT int baxter_casadi_standard_parameters_impl_work_bytes(casad
 }
 
 /* baxter_casadi_base_regressor_impl:(q[15],qd[15],qdd[15],p)->(Y1[1305]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -38312,7 +42576,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int baxter_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f26(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int baxter_casadi_base_regressor_impl_checkout(void) {
@@ -38389,7 +42653,7 @@ CASADI_SYMBOL_EXPORT int baxter_casadi_base_regressor_impl_work_bytes(casadi_int
 }
 
 /* baxter_casadi_base_parameters_impl:(pi[150])->(pi_b[87]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -39923,7 +44187,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int baxter_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f27(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int baxter_casadi_base_parameters_impl_checkout(void) {
@@ -39994,7 +44258,7 @@ CASADI_SYMBOL_EXPORT int baxter_casadi_base_parameters_impl_work_bytes(casadi_in
 }
 
 /* baxter_casadi_inverse_dynamics_derivatives_impl:(q[15],qd[15],qdd[15],p)->(dtau_dq[225],dtau_dqd[225]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -48567,7 +52831,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int baxter_casadi_inverse_dynamics_derivatives_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f28(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int baxter_casadi_inverse_dynamics_derivatives_impl_checkout(void) {
@@ -48646,7 +52910,7 @@ CASADI_SYMBOL_EXPORT int baxter_casadi_inverse_dynamics_derivatives_impl_work_by
 }
 
 /* baxter_casadi_forward_dynamics_derivatives_impl:(q[15],qd[15],tau[15],p)->(dqdd_dq[225],dqdd_dqd[225],dqdd_dtau[225]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -61583,7 +65847,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int baxter_casadi_forward_dynamics_derivatives_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f29(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int baxter_casadi_forward_dynamics_derivatives_impl_checkout(void) {

@@ -269,6 +269,186 @@ int baxter_casadi_jacobian_dot_qd_impl_work_bytes(casadi_int *sz_arg, casadi_int
 #define baxter_casadi_jacobian_dot_qd_impl_SZ_RES 1
 #define baxter_casadi_jacobian_dot_qd_impl_SZ_IW 0
 #define baxter_casadi_jacobian_dot_qd_impl_SZ_W 0
+int baxter_casadi_forward_kinematics_left_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_forward_kinematics_left_gripper_impl_checkout(void);
+void baxter_casadi_forward_kinematics_left_gripper_impl_release(int mem);
+void baxter_casadi_forward_kinematics_left_gripper_impl_incref(void);
+void baxter_casadi_forward_kinematics_left_gripper_impl_decref(void);
+casadi_int baxter_casadi_forward_kinematics_left_gripper_impl_n_in(void);
+casadi_int baxter_casadi_forward_kinematics_left_gripper_impl_n_out(void);
+casadi_real baxter_casadi_forward_kinematics_left_gripper_impl_default_in(casadi_int i);
+const char* baxter_casadi_forward_kinematics_left_gripper_impl_name_in(casadi_int i);
+const char* baxter_casadi_forward_kinematics_left_gripper_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_forward_kinematics_left_gripper_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_forward_kinematics_left_gripper_impl_sparsity_out(casadi_int i);
+int baxter_casadi_forward_kinematics_left_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_forward_kinematics_left_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_forward_kinematics_left_gripper_impl_SZ_ARG 1
+#define baxter_casadi_forward_kinematics_left_gripper_impl_SZ_RES 1
+#define baxter_casadi_forward_kinematics_left_gripper_impl_SZ_IW 0
+#define baxter_casadi_forward_kinematics_left_gripper_impl_SZ_W 0
+int baxter_casadi_jacobian_world_left_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_jacobian_world_left_gripper_impl_checkout(void);
+void baxter_casadi_jacobian_world_left_gripper_impl_release(int mem);
+void baxter_casadi_jacobian_world_left_gripper_impl_incref(void);
+void baxter_casadi_jacobian_world_left_gripper_impl_decref(void);
+casadi_int baxter_casadi_jacobian_world_left_gripper_impl_n_in(void);
+casadi_int baxter_casadi_jacobian_world_left_gripper_impl_n_out(void);
+casadi_real baxter_casadi_jacobian_world_left_gripper_impl_default_in(casadi_int i);
+const char* baxter_casadi_jacobian_world_left_gripper_impl_name_in(casadi_int i);
+const char* baxter_casadi_jacobian_world_left_gripper_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_world_left_gripper_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_world_left_gripper_impl_sparsity_out(casadi_int i);
+int baxter_casadi_jacobian_world_left_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_jacobian_world_left_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_jacobian_world_left_gripper_impl_SZ_ARG 1
+#define baxter_casadi_jacobian_world_left_gripper_impl_SZ_RES 1
+#define baxter_casadi_jacobian_world_left_gripper_impl_SZ_IW 0
+#define baxter_casadi_jacobian_world_left_gripper_impl_SZ_W 0
+int baxter_casadi_jacobian_local_left_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_jacobian_local_left_gripper_impl_checkout(void);
+void baxter_casadi_jacobian_local_left_gripper_impl_release(int mem);
+void baxter_casadi_jacobian_local_left_gripper_impl_incref(void);
+void baxter_casadi_jacobian_local_left_gripper_impl_decref(void);
+casadi_int baxter_casadi_jacobian_local_left_gripper_impl_n_in(void);
+casadi_int baxter_casadi_jacobian_local_left_gripper_impl_n_out(void);
+casadi_real baxter_casadi_jacobian_local_left_gripper_impl_default_in(casadi_int i);
+const char* baxter_casadi_jacobian_local_left_gripper_impl_name_in(casadi_int i);
+const char* baxter_casadi_jacobian_local_left_gripper_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_local_left_gripper_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_local_left_gripper_impl_sparsity_out(casadi_int i);
+int baxter_casadi_jacobian_local_left_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_jacobian_local_left_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_jacobian_local_left_gripper_impl_SZ_ARG 1
+#define baxter_casadi_jacobian_local_left_gripper_impl_SZ_RES 1
+#define baxter_casadi_jacobian_local_left_gripper_impl_SZ_IW 0
+#define baxter_casadi_jacobian_local_left_gripper_impl_SZ_W 0
+int baxter_casadi_jacobian_local_world_aligned_left_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_checkout(void);
+void baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_release(int mem);
+void baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_incref(void);
+void baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_decref(void);
+casadi_int baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_n_in(void);
+casadi_int baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_n_out(void);
+casadi_real baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_default_in(casadi_int i);
+const char* baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_name_in(casadi_int i);
+const char* baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_sparsity_out(casadi_int i);
+int baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_SZ_ARG 1
+#define baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_SZ_RES 1
+#define baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_SZ_IW 0
+#define baxter_casadi_jacobian_local_world_aligned_left_gripper_impl_SZ_W 0
+int baxter_casadi_jacobian_dot_qd_left_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_jacobian_dot_qd_left_gripper_impl_checkout(void);
+void baxter_casadi_jacobian_dot_qd_left_gripper_impl_release(int mem);
+void baxter_casadi_jacobian_dot_qd_left_gripper_impl_incref(void);
+void baxter_casadi_jacobian_dot_qd_left_gripper_impl_decref(void);
+casadi_int baxter_casadi_jacobian_dot_qd_left_gripper_impl_n_in(void);
+casadi_int baxter_casadi_jacobian_dot_qd_left_gripper_impl_n_out(void);
+casadi_real baxter_casadi_jacobian_dot_qd_left_gripper_impl_default_in(casadi_int i);
+const char* baxter_casadi_jacobian_dot_qd_left_gripper_impl_name_in(casadi_int i);
+const char* baxter_casadi_jacobian_dot_qd_left_gripper_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_dot_qd_left_gripper_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_dot_qd_left_gripper_impl_sparsity_out(casadi_int i);
+int baxter_casadi_jacobian_dot_qd_left_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_jacobian_dot_qd_left_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_jacobian_dot_qd_left_gripper_impl_SZ_ARG 2
+#define baxter_casadi_jacobian_dot_qd_left_gripper_impl_SZ_RES 1
+#define baxter_casadi_jacobian_dot_qd_left_gripper_impl_SZ_IW 0
+#define baxter_casadi_jacobian_dot_qd_left_gripper_impl_SZ_W 0
+int baxter_casadi_forward_kinematics_right_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_forward_kinematics_right_gripper_impl_checkout(void);
+void baxter_casadi_forward_kinematics_right_gripper_impl_release(int mem);
+void baxter_casadi_forward_kinematics_right_gripper_impl_incref(void);
+void baxter_casadi_forward_kinematics_right_gripper_impl_decref(void);
+casadi_int baxter_casadi_forward_kinematics_right_gripper_impl_n_in(void);
+casadi_int baxter_casadi_forward_kinematics_right_gripper_impl_n_out(void);
+casadi_real baxter_casadi_forward_kinematics_right_gripper_impl_default_in(casadi_int i);
+const char* baxter_casadi_forward_kinematics_right_gripper_impl_name_in(casadi_int i);
+const char* baxter_casadi_forward_kinematics_right_gripper_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_forward_kinematics_right_gripper_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_forward_kinematics_right_gripper_impl_sparsity_out(casadi_int i);
+int baxter_casadi_forward_kinematics_right_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_forward_kinematics_right_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_forward_kinematics_right_gripper_impl_SZ_ARG 1
+#define baxter_casadi_forward_kinematics_right_gripper_impl_SZ_RES 1
+#define baxter_casadi_forward_kinematics_right_gripper_impl_SZ_IW 0
+#define baxter_casadi_forward_kinematics_right_gripper_impl_SZ_W 0
+int baxter_casadi_jacobian_world_right_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_jacobian_world_right_gripper_impl_checkout(void);
+void baxter_casadi_jacobian_world_right_gripper_impl_release(int mem);
+void baxter_casadi_jacobian_world_right_gripper_impl_incref(void);
+void baxter_casadi_jacobian_world_right_gripper_impl_decref(void);
+casadi_int baxter_casadi_jacobian_world_right_gripper_impl_n_in(void);
+casadi_int baxter_casadi_jacobian_world_right_gripper_impl_n_out(void);
+casadi_real baxter_casadi_jacobian_world_right_gripper_impl_default_in(casadi_int i);
+const char* baxter_casadi_jacobian_world_right_gripper_impl_name_in(casadi_int i);
+const char* baxter_casadi_jacobian_world_right_gripper_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_world_right_gripper_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_world_right_gripper_impl_sparsity_out(casadi_int i);
+int baxter_casadi_jacobian_world_right_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_jacobian_world_right_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_jacobian_world_right_gripper_impl_SZ_ARG 1
+#define baxter_casadi_jacobian_world_right_gripper_impl_SZ_RES 1
+#define baxter_casadi_jacobian_world_right_gripper_impl_SZ_IW 0
+#define baxter_casadi_jacobian_world_right_gripper_impl_SZ_W 0
+int baxter_casadi_jacobian_local_right_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_jacobian_local_right_gripper_impl_checkout(void);
+void baxter_casadi_jacobian_local_right_gripper_impl_release(int mem);
+void baxter_casadi_jacobian_local_right_gripper_impl_incref(void);
+void baxter_casadi_jacobian_local_right_gripper_impl_decref(void);
+casadi_int baxter_casadi_jacobian_local_right_gripper_impl_n_in(void);
+casadi_int baxter_casadi_jacobian_local_right_gripper_impl_n_out(void);
+casadi_real baxter_casadi_jacobian_local_right_gripper_impl_default_in(casadi_int i);
+const char* baxter_casadi_jacobian_local_right_gripper_impl_name_in(casadi_int i);
+const char* baxter_casadi_jacobian_local_right_gripper_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_local_right_gripper_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_local_right_gripper_impl_sparsity_out(casadi_int i);
+int baxter_casadi_jacobian_local_right_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_jacobian_local_right_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_jacobian_local_right_gripper_impl_SZ_ARG 1
+#define baxter_casadi_jacobian_local_right_gripper_impl_SZ_RES 1
+#define baxter_casadi_jacobian_local_right_gripper_impl_SZ_IW 0
+#define baxter_casadi_jacobian_local_right_gripper_impl_SZ_W 0
+int baxter_casadi_jacobian_local_world_aligned_right_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_checkout(void);
+void baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_release(int mem);
+void baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_incref(void);
+void baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_decref(void);
+casadi_int baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_n_in(void);
+casadi_int baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_n_out(void);
+casadi_real baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_default_in(casadi_int i);
+const char* baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_name_in(casadi_int i);
+const char* baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_sparsity_out(casadi_int i);
+int baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_SZ_ARG 1
+#define baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_SZ_RES 1
+#define baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_SZ_IW 0
+#define baxter_casadi_jacobian_local_world_aligned_right_gripper_impl_SZ_W 0
+int baxter_casadi_jacobian_dot_qd_right_gripper_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_jacobian_dot_qd_right_gripper_impl_checkout(void);
+void baxter_casadi_jacobian_dot_qd_right_gripper_impl_release(int mem);
+void baxter_casadi_jacobian_dot_qd_right_gripper_impl_incref(void);
+void baxter_casadi_jacobian_dot_qd_right_gripper_impl_decref(void);
+casadi_int baxter_casadi_jacobian_dot_qd_right_gripper_impl_n_in(void);
+casadi_int baxter_casadi_jacobian_dot_qd_right_gripper_impl_n_out(void);
+casadi_real baxter_casadi_jacobian_dot_qd_right_gripper_impl_default_in(casadi_int i);
+const char* baxter_casadi_jacobian_dot_qd_right_gripper_impl_name_in(casadi_int i);
+const char* baxter_casadi_jacobian_dot_qd_right_gripper_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_dot_qd_right_gripper_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_jacobian_dot_qd_right_gripper_impl_sparsity_out(casadi_int i);
+int baxter_casadi_jacobian_dot_qd_right_gripper_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_jacobian_dot_qd_right_gripper_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_jacobian_dot_qd_right_gripper_impl_SZ_ARG 2
+#define baxter_casadi_jacobian_dot_qd_right_gripper_impl_SZ_RES 1
+#define baxter_casadi_jacobian_dot_qd_right_gripper_impl_SZ_IW 0
+#define baxter_casadi_jacobian_dot_qd_right_gripper_impl_SZ_W 0
 int baxter_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int baxter_casadi_regressor_impl_checkout(void);
 void baxter_casadi_regressor_impl_release(int mem);

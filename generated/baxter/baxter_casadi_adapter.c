@@ -208,6 +208,128 @@ void baxter_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG
     (void) baxter_casadi_jacobian_dot_qd_impl(arg, res, 0, w, 0);
 }
 
+/* Pose g(q) of frame left_gripper (on link left_wrist) in the base frame (4x4 homogeneous).
+ *   q[15]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * CasADi: baxter_casadi_forward_kinematics_left_gripper_impl, 154 operations (193 instructions). */
+void baxter_casadi_forward_kinematics_left_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[28];
+    (void) baxter_casadi_forward_kinematics_left_gripper_impl(arg, res, 0, w, 0);
+}
+
+/* Spatial (world) Jacobian of frame left_gripper (on link left_wrist): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+ *   q[15]: joint positions [rad or m]
+ *   out[90]: J, shape 6x15
+ * CasADi: baxter_casadi_jacobian_world_left_gripper_impl, 180 operations (293 instructions). */
+void baxter_casadi_jacobian_world_left_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[38];
+    (void) baxter_casadi_jacobian_world_left_gripper_impl(arg, res, 0, w, 0);
+}
+
+/* Body Jacobian of frame left_gripper (on link left_wrist): twist [w; v] in frame left_gripper (on link left_wrist)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+ *   q[15]: joint positions [rad or m]
+ *   out[90]: J, shape 6x15
+ * CasADi: baxter_casadi_jacobian_local_left_gripper_impl, 407 operations (522 instructions). */
+void baxter_casadi_jacobian_local_left_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[47];
+    (void) baxter_casadi_jacobian_local_left_gripper_impl(arg, res, 0, w, 0);
+}
+
+/* Jacobian of frame left_gripper (on link left_wrist), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[15]: joint positions [rad or m]
+ *   out[90]: J, shape 6x15
+ * CasADi: baxter_casadi_jacobian_local_world_aligned_left_gripper_impl, 202 operations (317 instructions). */
+void baxter_casadi_jacobian_local_world_aligned_left_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[42];
+    (void) baxter_casadi_jacobian_local_world_aligned_left_gripper_impl(arg, res, 0, w, 0);
+}
+
+/* Jdot(q, qd) qd of frame left_gripper (on link left_wrist) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[15]: joint positions [rad or m]
+ *   qd[15]: joint velocities
+ *   out[6]: a, shape 6
+ * CasADi: baxter_casadi_jacobian_dot_qd_left_gripper_impl, 363 operations (400 instructions). */
+void baxter_casadi_jacobian_dot_qd_left_gripper(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[56];
+    (void) baxter_casadi_jacobian_dot_qd_left_gripper_impl(arg, res, 0, w, 0);
+}
+
+/* Pose g(q) of frame right_gripper (on link right_wrist) in the base frame (4x4 homogeneous).
+ *   q[15]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * CasADi: baxter_casadi_forward_kinematics_right_gripper_impl, 154 operations (193 instructions). */
+void baxter_casadi_forward_kinematics_right_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[28];
+    (void) baxter_casadi_forward_kinematics_right_gripper_impl(arg, res, 0, w, 0);
+}
+
+/* Spatial (world) Jacobian of frame right_gripper (on link right_wrist): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
+ *   q[15]: joint positions [rad or m]
+ *   out[90]: J, shape 6x15
+ * CasADi: baxter_casadi_jacobian_world_right_gripper_impl, 180 operations (293 instructions). */
+void baxter_casadi_jacobian_world_right_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[38];
+    (void) baxter_casadi_jacobian_world_right_gripper_impl(arg, res, 0, w, 0);
+}
+
+/* Body Jacobian of frame right_gripper (on link right_wrist): twist [w; v] in frame right_gripper (on link right_wrist)'s axes at its origin (Pinocchio LOCAL, rows reordered).
+ *   q[15]: joint positions [rad or m]
+ *   out[90]: J, shape 6x15
+ * CasADi: baxter_casadi_jacobian_local_right_gripper_impl, 407 operations (522 instructions). */
+void baxter_casadi_jacobian_local_right_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[47];
+    (void) baxter_casadi_jacobian_local_right_gripper_impl(arg, res, 0, w, 0);
+}
+
+/* Jacobian of frame right_gripper (on link right_wrist), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[15]: joint positions [rad or m]
+ *   out[90]: J, shape 6x15
+ * CasADi: baxter_casadi_jacobian_local_world_aligned_right_gripper_impl, 202 operations (317 instructions). */
+void baxter_casadi_jacobian_local_world_aligned_right_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[42];
+    (void) baxter_casadi_jacobian_local_world_aligned_right_gripper_impl(arg, res, 0, w, 0);
+}
+
+/* Jdot(q, qd) qd of frame right_gripper (on link right_wrist) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[15]: joint positions [rad or m]
+ *   qd[15]: joint velocities
+ *   out[6]: a, shape 6
+ * CasADi: baxter_casadi_jacobian_dot_qd_right_gripper_impl, 363 operations (400 instructions). */
+void baxter_casadi_jacobian_dot_qd_right_gripper(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[56];
+    (void) baxter_casadi_jacobian_dot_qd_right_gripper_impl(arg, res, 0, w, 0);
+}
+
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[15]: joint positions [rad or m]
  *   qd[15]: joint velocities

@@ -37,6 +37,26 @@ void baxter_casadi_jacobian_local_world_aligned(const double *KG_RESTRICT q, dou
 
 void baxter_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
+void baxter_casadi_forward_kinematics_left_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void baxter_casadi_jacobian_world_left_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void baxter_casadi_jacobian_local_left_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void baxter_casadi_jacobian_local_world_aligned_left_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void baxter_casadi_jacobian_dot_qd_left_gripper(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void baxter_casadi_forward_kinematics_right_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void baxter_casadi_jacobian_world_right_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void baxter_casadi_jacobian_local_right_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void baxter_casadi_jacobian_local_world_aligned_right_gripper(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void baxter_casadi_jacobian_dot_qd_right_gripper(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
 void baxter_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 void baxter_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT out);

@@ -913,6 +913,532 @@ PyDoc_STRVAR(kg_doc_jacobian_dot_qd,
     "ndarray\n"
     "    float64 array of shape batch + (6,) (``out`` if given).\n");
 
+/* forward_kinematics_left_gripper -> baxter_forward_kinematics_left_gripper */
+static const char *const kg_names_forward_kinematics_left_gripper[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_left_gripper[] = {
+    15,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_left_gripper[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_left_gripper = {
+    "forward_kinematics_left_gripper",
+    1,
+    1,
+    kg_names_forward_kinematics_left_gripper,
+    kg_sizes_forward_kinematics_left_gripper,
+    2,
+    kg_oshape_forward_kinematics_left_gripper,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION_SIMD(forward_kinematics_left_gripper, baxter_forward_kinematics_left_gripper, baxter_forward_kinematics_left_gripper_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_left_gripper,
+    "forward_kinematics_left_gripper($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame left_gripper (on link left_wrist) in the base frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (15,) or (..., 15)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_left_gripper -> baxter_jacobian_world_left_gripper */
+static const char *const kg_names_jacobian_world_left_gripper[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_left_gripper[] = {
+    15,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_left_gripper[] = {
+    6,
+    15,
+    0
+};
+static const kg_func kg_desc_jacobian_world_left_gripper = {
+    "jacobian_world_left_gripper",
+    1,
+    1,
+    kg_names_jacobian_world_left_gripper,
+    kg_sizes_jacobian_world_left_gripper,
+    2,
+    kg_oshape_jacobian_world_left_gripper,
+    90,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION_SIMD(jacobian_world_left_gripper, baxter_jacobian_world_left_gripper, baxter_jacobian_world_left_gripper_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_left_gripper,
+    "jacobian_world_left_gripper($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame left_gripper (on link left_wrist): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (15,) or (..., 15)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 15).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 15) (``out`` if given).\n");
+
+/* jacobian_local_left_gripper -> baxter_jacobian_local_left_gripper */
+static const char *const kg_names_jacobian_local_left_gripper[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_left_gripper[] = {
+    15,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_left_gripper[] = {
+    6,
+    15,
+    0
+};
+static const kg_func kg_desc_jacobian_local_left_gripper = {
+    "jacobian_local_left_gripper",
+    1,
+    1,
+    kg_names_jacobian_local_left_gripper,
+    kg_sizes_jacobian_local_left_gripper,
+    2,
+    kg_oshape_jacobian_local_left_gripper,
+    90,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION_SIMD(jacobian_local_left_gripper, baxter_jacobian_local_left_gripper, baxter_jacobian_local_left_gripper_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_left_gripper,
+    "jacobian_local_left_gripper($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame left_gripper (on link left_wrist): twist [w; v] in frame left_gripper (on link left_wrist)'s axes at its origin (Pinocchio LOCAL, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (15,) or (..., 15)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 15).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 15) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_left_gripper -> baxter_jacobian_local_world_aligned_left_gripper */
+static const char *const kg_names_jacobian_local_world_aligned_left_gripper[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_left_gripper[] = {
+    15,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_left_gripper[] = {
+    6,
+    15,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_left_gripper = {
+    "jacobian_local_world_aligned_left_gripper",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_left_gripper,
+    kg_sizes_jacobian_local_world_aligned_left_gripper,
+    2,
+    kg_oshape_jacobian_local_world_aligned_left_gripper,
+    90,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION_SIMD(jacobian_local_world_aligned_left_gripper, baxter_jacobian_local_world_aligned_left_gripper, baxter_jacobian_local_world_aligned_left_gripper_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_left_gripper,
+    "jacobian_local_world_aligned_left_gripper($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame left_gripper (on link left_wrist), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (15,) or (..., 15)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 15).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 15) (``out`` if given).\n");
+
+/* jacobian_dot_qd_left_gripper -> baxter_jacobian_dot_qd_left_gripper */
+static const char *const kg_names_jacobian_dot_qd_left_gripper[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_left_gripper[] = {
+    15,
+    15,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_left_gripper[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_left_gripper = {
+    "jacobian_dot_qd_left_gripper",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_left_gripper,
+    kg_sizes_jacobian_dot_qd_left_gripper,
+    1,
+    kg_oshape_jacobian_dot_qd_left_gripper,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION_SIMD(jacobian_dot_qd_left_gripper, baxter_jacobian_dot_qd_left_gripper, baxter_jacobian_dot_qd_left_gripper_simd, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_left_gripper,
+    "jacobian_dot_qd_left_gripper($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame left_gripper (on link left_wrist) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (15,) or (..., 15)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (15,) or (..., 15)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* forward_kinematics_right_gripper -> baxter_forward_kinematics_right_gripper */
+static const char *const kg_names_forward_kinematics_right_gripper[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_right_gripper[] = {
+    15,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_right_gripper[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_right_gripper = {
+    "forward_kinematics_right_gripper",
+    1,
+    1,
+    kg_names_forward_kinematics_right_gripper,
+    kg_sizes_forward_kinematics_right_gripper,
+    2,
+    kg_oshape_forward_kinematics_right_gripper,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION_SIMD(forward_kinematics_right_gripper, baxter_forward_kinematics_right_gripper, baxter_forward_kinematics_right_gripper_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_right_gripper,
+    "forward_kinematics_right_gripper($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame right_gripper (on link right_wrist) in the base frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (15,) or (..., 15)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_right_gripper -> baxter_jacobian_world_right_gripper */
+static const char *const kg_names_jacobian_world_right_gripper[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_right_gripper[] = {
+    15,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_right_gripper[] = {
+    6,
+    15,
+    0
+};
+static const kg_func kg_desc_jacobian_world_right_gripper = {
+    "jacobian_world_right_gripper",
+    1,
+    1,
+    kg_names_jacobian_world_right_gripper,
+    kg_sizes_jacobian_world_right_gripper,
+    2,
+    kg_oshape_jacobian_world_right_gripper,
+    90,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION_SIMD(jacobian_world_right_gripper, baxter_jacobian_world_right_gripper, baxter_jacobian_world_right_gripper_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_right_gripper,
+    "jacobian_world_right_gripper($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame right_gripper (on link right_wrist): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (15,) or (..., 15)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 15).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 15) (``out`` if given).\n");
+
+/* jacobian_local_right_gripper -> baxter_jacobian_local_right_gripper */
+static const char *const kg_names_jacobian_local_right_gripper[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_right_gripper[] = {
+    15,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_right_gripper[] = {
+    6,
+    15,
+    0
+};
+static const kg_func kg_desc_jacobian_local_right_gripper = {
+    "jacobian_local_right_gripper",
+    1,
+    1,
+    kg_names_jacobian_local_right_gripper,
+    kg_sizes_jacobian_local_right_gripper,
+    2,
+    kg_oshape_jacobian_local_right_gripper,
+    90,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION_SIMD(jacobian_local_right_gripper, baxter_jacobian_local_right_gripper, baxter_jacobian_local_right_gripper_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_right_gripper,
+    "jacobian_local_right_gripper($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame right_gripper (on link right_wrist): twist [w; v] in frame right_gripper (on link right_wrist)'s axes at its origin (Pinocchio LOCAL, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (15,) or (..., 15)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 15).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 15) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_right_gripper -> baxter_jacobian_local_world_aligned_right_gripper */
+static const char *const kg_names_jacobian_local_world_aligned_right_gripper[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_right_gripper[] = {
+    15,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_right_gripper[] = {
+    6,
+    15,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_right_gripper = {
+    "jacobian_local_world_aligned_right_gripper",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_right_gripper,
+    kg_sizes_jacobian_local_world_aligned_right_gripper,
+    2,
+    kg_oshape_jacobian_local_world_aligned_right_gripper,
+    90,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION_SIMD(jacobian_local_world_aligned_right_gripper, baxter_jacobian_local_world_aligned_right_gripper, baxter_jacobian_local_world_aligned_right_gripper_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_right_gripper,
+    "jacobian_local_world_aligned_right_gripper($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame right_gripper (on link right_wrist), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (15,) or (..., 15)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 15).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 15) (``out`` if given).\n");
+
+/* jacobian_dot_qd_right_gripper -> baxter_jacobian_dot_qd_right_gripper */
+static const char *const kg_names_jacobian_dot_qd_right_gripper[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_right_gripper[] = {
+    15,
+    15,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_right_gripper[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_right_gripper = {
+    "jacobian_dot_qd_right_gripper",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_right_gripper,
+    kg_sizes_jacobian_dot_qd_right_gripper,
+    1,
+    kg_oshape_jacobian_dot_qd_right_gripper,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION_SIMD(jacobian_dot_qd_right_gripper, baxter_jacobian_dot_qd_right_gripper, baxter_jacobian_dot_qd_right_gripper_simd, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_right_gripper,
+    "jacobian_dot_qd_right_gripper($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame right_gripper (on link right_wrist) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (15,) or (..., 15)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (15,) or (..., 15)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
 /* regressor -> baxter_regressor */
 static const char *const kg_names_regressor[] = {
     "q",
@@ -1463,6 +1989,26 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned},
     {"jacobian_dot_qd", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd},
+    {"forward_kinematics_left_gripper", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_left_gripper,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_left_gripper},
+    {"jacobian_world_left_gripper", (PyCFunction)(void (*)(void))kg_py_jacobian_world_left_gripper,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_left_gripper},
+    {"jacobian_local_left_gripper", (PyCFunction)(void (*)(void))kg_py_jacobian_local_left_gripper,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_left_gripper},
+    {"jacobian_local_world_aligned_left_gripper", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_left_gripper,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_left_gripper},
+    {"jacobian_dot_qd_left_gripper", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_left_gripper,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_left_gripper},
+    {"forward_kinematics_right_gripper", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_right_gripper,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_right_gripper},
+    {"jacobian_world_right_gripper", (PyCFunction)(void (*)(void))kg_py_jacobian_world_right_gripper,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_right_gripper},
+    {"jacobian_local_right_gripper", (PyCFunction)(void (*)(void))kg_py_jacobian_local_right_gripper,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_right_gripper},
+    {"jacobian_local_world_aligned_right_gripper", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_right_gripper,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_right_gripper},
+    {"jacobian_dot_qd_right_gripper", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_right_gripper,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_right_gripper},
     {"regressor", (PyCFunction)(void (*)(void))kg_py_regressor,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_regressor},
     {"standard_parameters", (PyCFunction)(void (*)(void))kg_py_standard_parameters,
