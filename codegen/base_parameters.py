@@ -16,7 +16,8 @@ runtime parameters Y depends on kept as symbols, a tanh switch by an independent
 rational), stacked and reduced to row echelon form over ℚ(p); when that exact rank and
 its pivots agree with the numerical ones, K is the exact (rational, or rational in the
 runtime geometry) matrix; else (frames of general axes, whose rotations are rounded)
-K = Y₁⁺ Y₂ by least squares at the default parameter values (``exact`` False).
+K = Y₁⁺ Y₂ by least squares at the default parameter values (``exact`` False), as for
+more than :data:`EXACT_UP_TO` standard parameters.
 
 Every number of K has the same bits on every machine: the stack is evaluated and the
 least squares solved by :mod:`codegen.portable`'s arithmetic (no BLAS or LAPACK, no
@@ -46,6 +47,11 @@ SEED = 20151212
 ZERO_COLUMN = 1e-10
 #: Largest relative error of the relations Y₂ = Y₁K on fresh states for π's column order.
 RELATION_TOL = 1e-11
+#: The exact K is sought up to this many standard parameters (columns of Y): its row
+#: reduction over ℚ costs about rows × P × rank operations on Python rationals whose size
+#: grows, minutes for talos_reduced's fixed-base tree (32 joints, P = 320); beyond it K is
+#: the least-squares one (every shipped robot has P ≤ 160).
+EXACT_UP_TO = 200
 
 
 @dataclass(frozen=True)
@@ -331,7 +337,7 @@ def base_parameters(robot: Robot, reg: RegressorModel | None = None,
         kept = sorted(int(columns[k]) for k in perm[:rank])
     dependent = [k for k in range(size) if k not in kept]
     matrix = None
-    if exact:
+    if exact and size <= EXACT_UP_TO:
         fewer = max(4, math.ceil(1.5 * size / n))      # enough rows for the rank b
         try:
             screen, _ = exact_reduction(reg, fewer, modular=True)

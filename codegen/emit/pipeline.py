@@ -11,6 +11,11 @@ backends. The package is self-contained: importing it compiles its own
 files, with neither Jinja nor the templates. Output bytes depend only on the robot
 description and this generator: no timestamps, versions or hash-seed order (nor where
 the regressor family was built).
+
+Only the dynamics family is required: an error in any other family (the passivity torque,
+the control laws, the kinematics and its frames, the regressors and base parameters, the
+derivatives) leaves that family out of the package with one :class:`FamilySkipped`
+warning naming the family and the error, and the other functions are generated.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import threading
 import time
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass, field
@@ -119,10 +125,27 @@ def programs_of(model: DynamicsModel, regressors: Pending[list[Program]] | None 
         for fam in FAMILIES:
             if fam.opt_in and fam.opt_in not in opt_in:
                 continue
-            programs += regressors.result() if fam.source == "robot" else fam.programs(model)
+            try:
+                programs += (regressors.result() if fam.source == "robot"
+                             else fam.programs(model))
+            except Exception as exc:   # an optional family may not kill the others
+                if fam.name == REQUIRED_FAMILY:
+                    raise
+                warnings.warn(FamilySkipped(
+                    f"{model.robot.name}: the {fam.name} functions are left out of the "
+                    f"package ({type(exc).__name__}: {exc}); the other functions are "
+                    "generated; please report this with the description"), stacklevel=2)
     finally:   # the worker stops with it
         regressors.close()
     return programs
+
+
+#: The family every package has; an error in any other one skips that one alone.
+REQUIRED_FAMILY = "dynamics"
+
+
+class FamilySkipped(UserWarning):
+    """An optional function family failed for this robot and is not in its package."""
 
 
 #: From this many joints the regressor family is worth a worker of its own: the worker's
