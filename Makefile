@@ -10,10 +10,13 @@ SHELL := /bin/bash
 .SHELLFLAGS := -o pipefail -c
 # The representative sample `make run` times (the full comparison is `make bench`): the
 # paper's planar arm, the 7-joint panda and the 16-joint allegro_hand tree; M(q), inverse
-# and forward dynamics, 3 repeats. Pinocchio's C++ loop of these three alone is compiled
-# once per machine (about 6 minutes) unless the loop of every function is cached.
+# and forward dynamics; the generated C against Pinocchio (C++ and Python) and the
+# numeric path (CasADi's backends: `make bench`), 3 repeats. Pinocchio's C++ loop of these
+# three alone is compiled once per machine (about 5 minutes) unless the loop of every
+# function is cached.
 SAMPLE := --robot planar2 --robot panda --robot allegro_hand --function mass_matrix \
-	--function inverse_dynamics --function forward_dynamics --repeats 3 --no-generation
+	--function inverse_dynamics --function forward_dynamics --backend jinja-c \
+	--backend pinocchio-cpp --backend pinocchio --backend numeric --repeats 3 --no-generation
 
 .PHONY: run test derive generate generate-sources bench bench-sample paper lint docs clean log
 
