@@ -82,7 +82,7 @@ def parse(value: object, symbols: Mapping[str, sp.Symbol]) -> sp.Expr:
     try:
         tree = ast.parse(value.strip(), mode="eval")
         _check_size(tree.body, value)
-        return _convert(tree.body, symbols, value)
+        return _check_numbers(_convert(tree.body, symbols, value), value)
     except SyntaxError as exc:
         raise ExpressionError(f"cannot parse expression {_excerpt(value)}: {exc.msg}") from None
     except (RecursionError, MemoryError):
@@ -120,6 +120,21 @@ def _log10(value: sp.Expr) -> float:
         return math.log10(abs(float(value)))
     except (TypeError, ValueError, OverflowError):
         return math.inf
+
+
+def _check_numbers(expr: sp.Expr, text: str) -> sp.Expr:
+    """Every number of ``expr`` (after SymPy's folding: ``10**300 * 10**300`` is one
+    integer), and both parts of every fraction, is a finite double, as every backend
+    writes it: C and SIMD as a double constant, numpy as a Python number."""
+    for atom in expr.atoms(sp.Rational, sp.Float):
+        try:
+            parts = (atom.p, atom.q) if atom.is_Rational else (atom,)
+            if not all(math.isfinite(float(part)) for part in parts):
+                raise OverflowError
+        except OverflowError:
+            raise ExpressionError(f"a number in {_excerpt(text)} overflows a double; "
+                                  "give a smaller value") from None
+    return expr
 
 
 def _power(base: sp.Expr, exponent: sp.Expr, text: str) -> sp.Expr:

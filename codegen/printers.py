@@ -15,6 +15,13 @@ from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.precedence import PRECEDENCE, precedence
 
 _MAX_UNROLLED_POWER = 8
+#: Integers of this magnitude and beyond are written as doubles, in C (a C integer
+#: constant beyond ``long long`` does not exist, and a SIMD vector times an ``__int128``
+#: does not compile) and in numpy (a Python integer beyond int64 is an object array).
+#: Below 2**53 an integer is a double exactly, whichever way it is written; at and
+#: above it the code gets the double nearest the integer, the value to which numpy and
+#: CasADi convert a Python integer.
+C_EXACT_INTEGER = 2**53
 
 
 def _power_as_product(printer, expr: sp.Pow) -> str | None:
@@ -43,6 +50,13 @@ class CPrinter(C99CodePrinter):
     def _print_NumberSymbol(self, expr: sp.NumberSymbol) -> str:
         return self._print(sp.Float(expr.evalf(17), 17))
 
+    def _print_Integer(self, expr: sp.Integer) -> str:
+        """An integer as C's int constant below :data:`C_EXACT_INTEGER` in magnitude, else
+        the double nearest it (17 digits)."""
+        if abs(int(expr)) < C_EXACT_INTEGER:
+            return super()._print_Integer(expr)
+        return self._print(sp.Float(float(int(expr)), 17))
+
     def _print_sin(self, expr: sp.sin) -> str:
         return f"kg_sin({self._print(expr.args[0])})"
 
@@ -61,7 +75,14 @@ class CPrinter(C99CodePrinter):
 
 
 class NumpyPrinter(NumPyPrinter):
-    """numpy printer with unrolled integer powers (elementwise, batch-friendly)."""
+    """numpy printer with unrolled integer powers (elementwise, batch-friendly); an
+    integer of :data:`C_EXACT_INTEGER` or more in magnitude is the float nearest it (a
+    Python integer beyond int64 makes numpy's ufuncs fail on an object array)."""
+
+    def _print_Integer(self, expr: sp.Integer) -> str:
+        if abs(int(expr)) < C_EXACT_INTEGER:
+            return super()._print_Integer(expr)
+        return repr(float(int(expr)))
 
     def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
         printed = _power_as_product(self, expr)
@@ -182,8 +203,10 @@ class StraightLinePrinter:
         if self.c_trig and isinstance(expr, (sp.sin, sp.cos)):
             name = self.trig[0] if isinstance(expr, sp.sin) else self.trig[1]
             return f"{name}({self.value(expr.args[0])})", _ATOM
-        if expr.is_Integer:
+        if expr.is_Integer and abs(int(expr)) < C_EXACT_INTEGER:
             return str(int(expr)), (_ATOM if expr >= 0 else _ADD)
+        if expr.is_Integer:   # the backend's own text (C: a double constant)
+            return self.base._print(expr), precedence(expr)
         if expr.is_Symbol or expr.is_Float:   # base's text without doprint's set-up
             return self.base._print(expr), precedence(expr)
         return self.base.doprint(expr), precedence(expr)

@@ -12,6 +12,8 @@ Functions, CasADi's C, ...) load on demand.
 
 from __future__ import annotations
 
+import ast
+import hashlib
 import importlib
 import warnings
 from dataclasses import dataclass, field
@@ -19,7 +21,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from codegen.emit import backends
+from codegen.emit import backends, writer
 from codegen.emit.backends.protocol import CompiledExtension, PythonModule, View
 from codegen.manifest import Manifest, files_hash
 from codegen.paths import resolve_source
@@ -98,6 +100,7 @@ class GeneratedPackage:
     module_name: str
     folder: Path
     manifest: Manifest
+    digest: str = ""   # of manifest.json as loaded: views load from that generation only
     _cache: dict = field(default_factory=dict)
 
     @property
@@ -127,14 +130,33 @@ class GeneratedPackage:
                 raise AttributeError(f"{self.manifest.robot}: no backend view {name!r}; "
                                      f"known: {', '.join(views)}")
             backend, view = views[name]
-            missing = self._missing(view)
-            if missing:
-                raise AttributeError(
-                    f"{self.manifest.robot}: this package has no {backend.name} files "
-                    f"({missing} is missing); generate them with `kanegen generate "
-                    f"{self.manifest.robot} --backend {backend.name}`")
-            self._cache[name] = self._load(view)
+            with writer.reading(self.folder.parent):
+                self._check_generation()
+                missing = self._missing(view)
+                if missing:
+                    raise AttributeError(
+                        f"{self.manifest.robot}: this package has no {backend.name} files "
+                        f"({missing} is missing); generate them with `kanegen generate "
+                        f"{self.manifest.robot} --backend {backend.name}`")
+                self._cache[name] = self._load(view)
         return self._cache[name]
+
+    def _check_generation(self) -> None:
+        """A view loaded after the import comes from the generation the package was
+        loaded from, or raises :class:`StaleGenerationError` (the folder was
+        regenerated since: a mix of the two would call one's code with the other's
+        manifest)."""
+        if not self.digest:
+            return
+        try:
+            current = _manifest_digest(self.folder)
+        except OSError:
+            current = ""
+        if current != self.digest:
+            raise StaleGenerationError(
+                f"{self.folder} was regenerated after {self.module_name} was imported; "
+                f"import it again in a new process (or importlib.reload({self.module_name}))"
+                " to use the new package")
 
     def __getattr__(self, name: str) -> Any:
         if name.startswith("_"):
@@ -178,27 +200,63 @@ def _dotted(path: str) -> Any:
     raise ImportError(f"cannot import {path}")
 
 
-def load_package(module_name: str, init_file: str) -> GeneratedPackage:
-    """Load the generated package whose ``__init__.py`` is ``init_file``."""
+def load_package(module_name: str, init_file: str,
+                 namespace: dict[str, Any] | None = None) -> GeneratedPackage:
+    """Load the generated package whose ``__init__.py`` is ``init_file``.
+
+    Everything is read under a shared lock on the package's parent folder
+    (:func:`codegen.emit.writer.reading`), so a regeneration swapping the folder in
+    meanwhile waits, and what is read is one generation: the manifest, the C compiled
+    and its functions, and, when ``namespace`` (the package module's globals) is
+    given, the names put there — ``PACKAGE``, ``BACKEND``, ``DOF``, every function of
+    the manifest, ``jacobian`` where the package has the tool's Jacobians, ``__all__``
+    and the module docstring, taken from the ``__init__.py`` on disk now (Python read
+    the file before the lock was taken: a swap in between must not mix the two).
+    """
     folder = Path(init_file).resolve().parent
-    manifest = read_manifest(folder)
-    check_fresh(folder, manifest)
-    check_complete(folder, manifest)
-    package = GeneratedPackage(module_name, folder, manifest)
-    package_hints.install_attributes(module_name, manifest)
-    name, extension = backends.imported().view(manifest, CompiledExtension)
-    try:
-        package._cache[name] = package_hints.build_with_notice(
-            module_name, lambda **options: build_extension(folder, extension, **options))
-    except toolchain.CompilerUnavailable as exc:
-        package._cache[name] = None
-        warnings.warn(
-            f"{manifest.robot}: no working C compiler ({exc}); using the generated numpy "
-            f"module instead",
-            NumpyFallbackWarning,
-            stacklevel=3,
-        )
+    with writer.reading(folder.parent):
+        manifest = read_manifest(folder)
+        check_fresh(folder, manifest)
+        check_complete(folder, manifest)
+        package = GeneratedPackage(module_name, folder, manifest, _manifest_digest(folder))
+        package_hints.install_attributes(module_name, manifest)
+        name, extension = backends.imported().view(manifest, CompiledExtension)
+        try:
+            package._cache[name] = package_hints.build_with_notice(
+                module_name, lambda **options: build_extension(folder, extension, **options))
+        except toolchain.CompilerUnavailable as exc:
+            package._cache[name] = None
+            warnings.warn(
+                f"{manifest.robot}: no working C compiler ({exc}); using the generated numpy "
+                f"module instead",
+                NumpyFallbackWarning,
+                stacklevel=3,
+            )
+        if namespace is not None:
+            _export(package, namespace)
     return package
+
+
+def _manifest_digest(folder: Path) -> str:
+    """The SHA-256 of ``folder/manifest.json``: which generation a view belongs to."""
+    return hashlib.sha256((folder / "manifest.json").read_bytes()).hexdigest()
+
+
+def _export(package: GeneratedPackage, namespace: dict[str, Any]) -> None:
+    """Put the package's public names into its module's ``namespace`` (see
+    :func:`load_package`)."""
+    manifest = package.manifest
+    namespace["__doc__"] = ast.get_docstring(
+        ast.parse((package.folder / "__init__.py").read_text(encoding="utf-8")), clean=False)
+    names = ["BACKEND", "DOF", "PACKAGE", *manifest.function_names]
+    namespace.update(PACKAGE=package, BACKEND=package.backend, DOF=manifest.dof)
+    for function in manifest.function_names:
+        namespace[function] = package.function(function)
+    selector = package_hints.jacobian_selector(namespace)
+    if selector is not None:
+        namespace["jacobian"] = selector
+        names.append("jacobian")
+    namespace["__all__"] = names
 
 
 def compile_folder(folder: Path) -> bool:

@@ -1,5 +1,6 @@
 """What a generated package adds at import beyond its functions: the RK4 compositions as
-attributes, the hint for what it lacks, and a line while its first import compiles.
+attributes, the hint for what it lacks, ``jacobian(q, frame)``, and a line while its
+first import compiles.
 
 - :func:`install_attributes` gives the module of a package that has the derivative
   functions the attributes ``linearize(q, qd, tau)``, ``rk4_step(x, u, dt)`` and
@@ -59,6 +60,29 @@ def install_attributes(module_name: str, manifest: Manifest) -> None:
         raise AttributeError(f"module {module_name!r} has no attribute {name!r}")
 
     module.__getattr__ = __getattr__
+
+
+#: The tool-frame Jacobians a package may have, by the ``frame`` of :func:`jacobian_selector`.
+JACOBIAN_FRAMES = {"world": "jacobian_world", "local": "jacobian_local",
+                   "local_world_aligned": "jacobian_local_world_aligned"}
+
+
+def jacobian_selector(functions: dict[str, Any]) -> Callable[..., Any] | None:
+    """``jacobian(q, frame="local_world_aligned", **kwargs)`` over the package's three
+    tool-frame Jacobians in ``functions`` (by name), or None when it lacks one."""
+    if not all(name in functions for name in JACOBIAN_FRAMES.values()):
+        return None
+    by_frame = {frame: functions[name] for frame, name in JACOBIAN_FRAMES.items()}
+
+    def jacobian(q, frame="local_world_aligned", **kwargs):
+        """The tool frame's Jacobian (6, n), rows [w; v], in ``frame``: "world" (spatial),
+        "local" (body) or "local_world_aligned" (tool-origin velocity in base axes)."""
+        if frame not in by_frame:
+            raise ValueError(f"jacobian: frame must be one of {', '.join(by_frame)}, "
+                             f"not {frame!r}")
+        return by_frame[frame](q, **kwargs)
+
+    return jacobian
 
 
 def build_with_notice(module_name: str, build_it: Callable[..., Any]) -> Any:

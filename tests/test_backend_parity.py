@@ -77,6 +77,12 @@ BAD = [
     ("out-batch-shape", "mass_matrix", (np.zeros((4, 2)),), {"out": np.zeros((2, 2))}),
     ("out-fortran", "mass_matrix", (np.zeros((2, 2)),), {"out": np.zeros((2, 2, 2), order="F")}),
     ("out-read-only", "mass_matrix", (Q,), {"out": read_only()}),
+    ("threads-zero", "mass_matrix", (Q,), {"threads": 0}),
+    ("threads-negative", "gravity", (Q,), {"threads": -3}),
+    ("threads-float", "mass_matrix", (Q,), {"threads": 2.0}),
+    ("threads-bool", "mass_matrix", (Q,), {"threads": True}),
+    ("threads-numpy-int", "mass_matrix", (Q,), {"threads": np.int64(2)}),
+    ("threads-string", "coriolis_matrix", (Q, Q), {"threads": "2"}),
 ]
 
 #: Errors of the call itself: same type, both messages name ``name``.
@@ -108,6 +114,10 @@ GOOD = [
     ("p-batched", "mass_matrix", (Q,), {"p": np.ones((3, 9))}),
     ("p-none", "mass_matrix", (Q,), {"p": None}),
     ("out-given", "mass_matrix", (Q,), {"out": np.zeros((2, 2))}),
+    ("threads-one", "mass_matrix", (Q,), {"threads": 1}),
+    ("threads-batch", "coriolis_matrix", (np.ones((7, 2)), Q), {"threads": 2}),
+    ("threads-beyond-cores", "gravity", (np.ones((3, 2)),), {"threads": 10**6}),
+    ("threads-none", "mass_matrix", (Q,), {"threads": None}),
 ]
 
 

@@ -14,7 +14,9 @@ only when all of them are written is it swapped in. Rules:
   removed by the next run in the same ``OUT``; a live writer's never is.
 - Swaps and sweeps hold an ``flock`` on ``OUT`` itself (no lock file is left), so
   concurrent writers of the same robot serialize their swaps: the last one wins and
-  neither fails nor leaves a folder behind.
+  neither fails nor leaves a folder behind. Importers hold it shared while they read a
+  package (:func:`reading`, :func:`sim.loader.load_package`): a swap waits for them,
+  and they see the old package or the new one, never a mix.
 - The robot name must be one plain path component: nothing is written outside ``OUT``.
 """
 
@@ -138,6 +140,26 @@ def _flock(path: Path, blocking: bool = True) -> Iterator[bool | None]:
         yield True
     finally:
         os.close(fd)
+
+
+@contextmanager
+def reading(out: Path) -> Iterator[None]:
+    """Hold a shared ``flock`` on ``out`` while a package in it is read: every swap into
+    ``out`` (which holds it exclusively) waits until the reader is done, so all the
+    files read come from one generation. Nothing is held where ``out`` cannot be opened
+    (then the reader relies on the atomic swap alone)."""
+    try:
+        fd = os.open(out, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        yield
+        return
+    try:
+        if fcntl is not None:
+            with suppress(OSError):   # e.g. ENOLCK on a network file system
+                fcntl.flock(fd, fcntl.LOCK_SH)
+        yield
+    finally:
+        os.close(fd)   # releases the lock
 
 
 def sweep_stale(out: Path) -> list[Path]:

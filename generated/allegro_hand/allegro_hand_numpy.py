@@ -45,11 +45,12 @@ def _outputs(function, out, shapes, names, arrays):
     return result
 
 
-def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None):
+def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Joint-space mass matrix M(q).
 
     Operations: 596. Output shape: batch + (16, 16).
     """
+    _kg.threads("mass_matrix", threads)
     q = _kg.array("mass_matrix", "q", q, 16)
     p = _kg.params("mass_matrix", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -454,11 +455,12 @@ def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
+def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Christoffel Coriolis matrix C(q, qd).
 
     Operations: 2338. Output shape: batch + (16, 16).
     """
+    _kg.threads("coriolis_matrix", threads)
     q = _kg.array("coriolis_matrix", "q", q, 16)
     qd = _kg.array("coriolis_matrix", "qd", qd, 16)
     p = _kg.params("coriolis_matrix", p, PARAMETERS, (g, ), _DEFAULTS)
@@ -1483,11 +1485,12 @@ def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def gravity(q, *, g=_DEFAULTS[0], p=None, out=None):
+def gravity(q, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Gravity torques G(q).
 
     Operations: 236. Output shape: batch + (16,).
     """
+    _kg.threads("gravity", threads)
     q = _kg.array("gravity", "q", q, 16)
     p = _kg.params("gravity", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -1647,11 +1650,12 @@ def gravity(q, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
+def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """h = C(q, qd) qd + G(q).
 
     Operations: 1295. Output shape: batch + (16,).
     """
+    _kg.threads("nonlinear_effects", threads)
     q = _kg.array("nonlinear_effects", "q", q, 16)
     qd = _kg.array("nonlinear_effects", "qd", qd, 16)
     p = _kg.params("nonlinear_effects", p, PARAMETERS, (g, ), _DEFAULTS)
@@ -2238,11 +2242,12 @@ def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """tau = M(q) qdd + C(q, qd) qd + G(q).
 
     Operations: 1433. Output shape: batch + (16,).
     """
+    _kg.threads("inverse_dynamics", threads)
     q = _kg.array("inverse_dynamics", "q", q, 16)
     qd = _kg.array("inverse_dynamics", "qd", qd, 16)
     qdd = _kg.array("inverse_dynamics", "qdd", qdd, 16)
@@ -2871,11 +2876,12 @@ def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None):
+def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
 
     Operations: 2215. Output shape: batch + (16,).
     """
+    _kg.threads("forward_dynamics", threads)
     q = _kg.array("forward_dynamics", "q", q, 16)
     qd = _kg.array("forward_dynamics", "qd", qd, 16)
     tau = _kg.array("forward_dynamics", "tau", tau, 16)
@@ -3882,11 +3888,12 @@ def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None):
+def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
 
     Operations: 1631. Output shape: batch + (16,).
     """
+    _kg.threads("passivity_torque", threads)
     q = _kg.array("passivity_torque", "q", q, 16)
     qd = _kg.array("passivity_torque", "qd", qd, 16)
     qd_r = _kg.array("passivity_torque", "qd_r", qd_r, 16)
@@ -4446,11 +4453,12 @@ def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None):
+def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
 
     Operations: 2258. Output shape: batch + (16,).
     """
+    _kg.threads("ntsm_torque", threads)
     q = _kg.array("ntsm_torque", "q", q, 16)
     qd = _kg.array("ntsm_torque", "qd", qd, 16)
     q_ref = _kg.array("ntsm_torque", "q_ref", q_ref, 16)
@@ -5460,11 +5468,12 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None,
     return out
 
 
-def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None):
+def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
 
     Operations: 2387. Output shape: batch + (16,).
     """
+    _kg.threads("fntsm_torque", threads)
     q = _kg.array("fntsm_torque", "q", q, 16)
     qd = _kg.array("fntsm_torque", "qd", qd, 16)
     q_ref = _kg.array("fntsm_torque", "q_ref", q_ref, 16)
@@ -6524,11 +6533,12 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None
     return out
 
 
-def forward_kinematics(q, *, out=None):
+def forward_kinematics(q, *, out=None, threads=None):
     """Pose g(q) of the last link's COM frame (no tool) in the base frame (4x4 homogeneous).
 
     Operations: 92. Output shape: batch + (4, 4).
     """
+    _kg.threads("forward_kinematics", threads)
     q = _kg.array("forward_kinematics", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("forward_kinematics", ['q'], _inputs)
@@ -6593,11 +6603,12 @@ def forward_kinematics(q, *, out=None):
     return out
 
 
-def jacobian_world(q, *, out=None):
+def jacobian_world(q, *, out=None, threads=None):
     """Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
 
     Operations: 80. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_world", threads)
     q = _kg.array("jacobian_world", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_world", ['q'], _inputs)
@@ -6667,11 +6678,12 @@ def jacobian_world(q, *, out=None):
     return out
 
 
-def jacobian_local(q, *, out=None):
+def jacobian_local(q, *, out=None, threads=None):
     """Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered).
 
     Operations: 246. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_local", threads)
     q = _kg.array("jacobian_local", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local", ['q'], _inputs)
@@ -6785,11 +6797,12 @@ def jacobian_local(q, *, out=None):
     return out
 
 
-def jacobian_local_world_aligned(q, *, out=None):
+def jacobian_local_world_aligned(q, *, out=None, threads=None):
     """Jacobian of the last link's COM frame (no tool), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 135. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_local_world_aligned", threads)
     q = _kg.array("jacobian_local_world_aligned", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_world_aligned", ['q'], _inputs)
@@ -6884,11 +6897,12 @@ def jacobian_local_world_aligned(q, *, out=None):
     return out
 
 
-def jacobian_dot_qd(q, qd, *, out=None):
+def jacobian_dot_qd(q, qd, *, out=None, threads=None):
     """Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 199. Output shape: batch + (6,).
     """
+    _kg.threads("jacobian_dot_qd", threads)
     q = _kg.array("jacobian_dot_qd", "q", q, 16)
     qd = _kg.array("jacobian_dot_qd", "qd", qd, 16)
     _inputs = (q, qd, )
@@ -6987,11 +7001,12 @@ def jacobian_dot_qd(q, qd, *, out=None):
     return out
 
 
-def forward_kinematics_index_tip(q, *, out=None):
+def forward_kinematics_index_tip(q, *, out=None, threads=None):
     """Pose g(q) of frame index_tip (on link link_3.0) in the base frame (4x4 homogeneous).
 
     Operations: 92. Output shape: batch + (4, 4).
     """
+    _kg.threads("forward_kinematics_index_tip", threads)
     q = _kg.array("forward_kinematics_index_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("forward_kinematics_index_tip", ['q'], _inputs)
@@ -7056,11 +7071,12 @@ def forward_kinematics_index_tip(q, *, out=None):
     return out
 
 
-def jacobian_world_index_tip(q, *, out=None):
+def jacobian_world_index_tip(q, *, out=None, threads=None):
     """Spatial (world) Jacobian of frame index_tip (on link link_3.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
 
     Operations: 80. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_world_index_tip", threads)
     q = _kg.array("jacobian_world_index_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_world_index_tip", ['q'], _inputs)
@@ -7130,11 +7146,12 @@ def jacobian_world_index_tip(q, *, out=None):
     return out
 
 
-def jacobian_local_index_tip(q, *, out=None):
+def jacobian_local_index_tip(q, *, out=None, threads=None):
     """Body Jacobian of frame index_tip (on link link_3.0): twist [w; v] in frame index_tip (on link link_3.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
 
     Operations: 246. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_local_index_tip", threads)
     q = _kg.array("jacobian_local_index_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_index_tip", ['q'], _inputs)
@@ -7248,11 +7265,12 @@ def jacobian_local_index_tip(q, *, out=None):
     return out
 
 
-def jacobian_local_world_aligned_index_tip(q, *, out=None):
+def jacobian_local_world_aligned_index_tip(q, *, out=None, threads=None):
     """Jacobian of frame index_tip (on link link_3.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 135. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_local_world_aligned_index_tip", threads)
     q = _kg.array("jacobian_local_world_aligned_index_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_world_aligned_index_tip", ['q'], _inputs)
@@ -7347,11 +7365,12 @@ def jacobian_local_world_aligned_index_tip(q, *, out=None):
     return out
 
 
-def jacobian_dot_qd_index_tip(q, qd, *, out=None):
+def jacobian_dot_qd_index_tip(q, qd, *, out=None, threads=None):
     """Jdot(q, qd) qd of frame index_tip (on link link_3.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 199. Output shape: batch + (6,).
     """
+    _kg.threads("jacobian_dot_qd_index_tip", threads)
     q = _kg.array("jacobian_dot_qd_index_tip", "q", q, 16)
     qd = _kg.array("jacobian_dot_qd_index_tip", "qd", qd, 16)
     _inputs = (q, qd, )
@@ -7450,11 +7469,12 @@ def jacobian_dot_qd_index_tip(q, qd, *, out=None):
     return out
 
 
-def forward_kinematics_middle_tip(q, *, out=None):
+def forward_kinematics_middle_tip(q, *, out=None, threads=None):
     """Pose g(q) of frame middle_tip (on link link_7.0) in the base frame (4x4 homogeneous).
 
     Operations: 73. Output shape: batch + (4, 4).
     """
+    _kg.threads("forward_kinematics_middle_tip", threads)
     q = _kg.array("forward_kinematics_middle_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("forward_kinematics_middle_tip", ['q'], _inputs)
@@ -7512,11 +7532,12 @@ def forward_kinematics_middle_tip(q, *, out=None):
     return out
 
 
-def jacobian_world_middle_tip(q, *, out=None):
+def jacobian_world_middle_tip(q, *, out=None, threads=None):
     """Spatial (world) Jacobian of frame middle_tip (on link link_7.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
 
     Operations: 47. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_world_middle_tip", threads)
     q = _kg.array("jacobian_world_middle_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_world_middle_tip", ['q'], _inputs)
@@ -7571,11 +7592,12 @@ def jacobian_world_middle_tip(q, *, out=None):
     return out
 
 
-def jacobian_local_middle_tip(q, *, out=None):
+def jacobian_local_middle_tip(q, *, out=None, threads=None):
     """Body Jacobian of frame middle_tip (on link link_7.0): twist [w; v] in frame middle_tip (on link link_7.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
 
     Operations: 167. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_local_middle_tip", threads)
     q = _kg.array("jacobian_local_middle_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_middle_tip", ['q'], _inputs)
@@ -7674,11 +7696,12 @@ def jacobian_local_middle_tip(q, *, out=None):
     return out
 
 
-def jacobian_local_world_aligned_middle_tip(q, *, out=None):
+def jacobian_local_world_aligned_middle_tip(q, *, out=None, threads=None):
     """Jacobian of frame middle_tip (on link link_7.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 95. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_local_world_aligned_middle_tip", threads)
     q = _kg.array("jacobian_local_world_aligned_middle_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_world_aligned_middle_tip", ['q'], _inputs)
@@ -7756,11 +7779,12 @@ def jacobian_local_world_aligned_middle_tip(q, *, out=None):
     return out
 
 
-def jacobian_dot_qd_middle_tip(q, qd, *, out=None):
+def jacobian_dot_qd_middle_tip(q, qd, *, out=None, threads=None):
     """Jdot(q, qd) qd of frame middle_tip (on link link_7.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 179. Output shape: batch + (6,).
     """
+    _kg.threads("jacobian_dot_qd_middle_tip", threads)
     q = _kg.array("jacobian_dot_qd_middle_tip", "q", q, 16)
     qd = _kg.array("jacobian_dot_qd_middle_tip", "qd", qd, 16)
     _inputs = (q, qd, )
@@ -7853,11 +7877,12 @@ def jacobian_dot_qd_middle_tip(q, qd, *, out=None):
     return out
 
 
-def forward_kinematics_ring_tip(q, *, out=None):
+def forward_kinematics_ring_tip(q, *, out=None, threads=None):
     """Pose g(q) of frame ring_tip (on link link_11.0) in the base frame (4x4 homogeneous).
 
     Operations: 92. Output shape: batch + (4, 4).
     """
+    _kg.threads("forward_kinematics_ring_tip", threads)
     q = _kg.array("forward_kinematics_ring_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("forward_kinematics_ring_tip", ['q'], _inputs)
@@ -7922,11 +7947,12 @@ def forward_kinematics_ring_tip(q, *, out=None):
     return out
 
 
-def jacobian_world_ring_tip(q, *, out=None):
+def jacobian_world_ring_tip(q, *, out=None, threads=None):
     """Spatial (world) Jacobian of frame ring_tip (on link link_11.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
 
     Operations: 80. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_world_ring_tip", threads)
     q = _kg.array("jacobian_world_ring_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_world_ring_tip", ['q'], _inputs)
@@ -7996,11 +8022,12 @@ def jacobian_world_ring_tip(q, *, out=None):
     return out
 
 
-def jacobian_local_ring_tip(q, *, out=None):
+def jacobian_local_ring_tip(q, *, out=None, threads=None):
     """Body Jacobian of frame ring_tip (on link link_11.0): twist [w; v] in frame ring_tip (on link link_11.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
 
     Operations: 246. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_local_ring_tip", threads)
     q = _kg.array("jacobian_local_ring_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_ring_tip", ['q'], _inputs)
@@ -8114,11 +8141,12 @@ def jacobian_local_ring_tip(q, *, out=None):
     return out
 
 
-def jacobian_local_world_aligned_ring_tip(q, *, out=None):
+def jacobian_local_world_aligned_ring_tip(q, *, out=None, threads=None):
     """Jacobian of frame ring_tip (on link link_11.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 135. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_local_world_aligned_ring_tip", threads)
     q = _kg.array("jacobian_local_world_aligned_ring_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_world_aligned_ring_tip", ['q'], _inputs)
@@ -8213,11 +8241,12 @@ def jacobian_local_world_aligned_ring_tip(q, *, out=None):
     return out
 
 
-def jacobian_dot_qd_ring_tip(q, qd, *, out=None):
+def jacobian_dot_qd_ring_tip(q, qd, *, out=None, threads=None):
     """Jdot(q, qd) qd of frame ring_tip (on link link_11.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 199. Output shape: batch + (6,).
     """
+    _kg.threads("jacobian_dot_qd_ring_tip", threads)
     q = _kg.array("jacobian_dot_qd_ring_tip", "q", q, 16)
     qd = _kg.array("jacobian_dot_qd_ring_tip", "qd", qd, 16)
     _inputs = (q, qd, )
@@ -8316,11 +8345,12 @@ def jacobian_dot_qd_ring_tip(q, qd, *, out=None):
     return out
 
 
-def forward_kinematics_thumb_tip(q, *, out=None):
+def forward_kinematics_thumb_tip(q, *, out=None, threads=None):
     """Pose g(q) of frame thumb_tip (on link link_15.0) in the base frame (4x4 homogeneous).
 
     Operations: 107. Output shape: batch + (4, 4).
     """
+    _kg.threads("forward_kinematics_thumb_tip", threads)
     q = _kg.array("forward_kinematics_thumb_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("forward_kinematics_thumb_tip", ['q'], _inputs)
@@ -8385,11 +8415,12 @@ def forward_kinematics_thumb_tip(q, *, out=None):
     return out
 
 
-def jacobian_world_thumb_tip(q, *, out=None):
+def jacobian_world_thumb_tip(q, *, out=None, threads=None):
     """Spatial (world) Jacobian of frame thumb_tip (on link link_15.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
 
     Operations: 103. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_world_thumb_tip", threads)
     q = _kg.array("jacobian_world_thumb_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_world_thumb_tip", ['q'], _inputs)
@@ -8461,11 +8492,12 @@ def jacobian_world_thumb_tip(q, *, out=None):
     return out
 
 
-def jacobian_local_thumb_tip(q, *, out=None):
+def jacobian_local_thumb_tip(q, *, out=None, threads=None):
     """Body Jacobian of frame thumb_tip (on link link_15.0): twist [w; v] in frame thumb_tip (on link link_15.0)'s axes at its origin (Pinocchio LOCAL, rows reordered).
 
     Operations: 282. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_local_thumb_tip", threads)
     q = _kg.array("jacobian_local_thumb_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_thumb_tip", ['q'], _inputs)
@@ -8583,11 +8615,12 @@ def jacobian_local_thumb_tip(q, *, out=None):
     return out
 
 
-def jacobian_local_world_aligned_thumb_tip(q, *, out=None):
+def jacobian_local_world_aligned_thumb_tip(q, *, out=None, threads=None):
     """Jacobian of frame thumb_tip (on link link_15.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 153. Output shape: batch + (6, 16).
     """
+    _kg.threads("jacobian_local_world_aligned_thumb_tip", threads)
     q = _kg.array("jacobian_local_world_aligned_thumb_tip", "q", q, 16)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_world_aligned_thumb_tip", ['q'], _inputs)
@@ -8683,11 +8716,12 @@ def jacobian_local_world_aligned_thumb_tip(q, *, out=None):
     return out
 
 
-def jacobian_dot_qd_thumb_tip(q, qd, *, out=None):
+def jacobian_dot_qd_thumb_tip(q, qd, *, out=None, threads=None):
     """Jdot(q, qd) qd of frame thumb_tip (on link link_15.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 235. Output shape: batch + (6,).
     """
+    _kg.threads("jacobian_dot_qd_thumb_tip", threads)
     q = _kg.array("jacobian_dot_qd_thumb_tip", "q", q, 16)
     qd = _kg.array("jacobian_dot_qd_thumb_tip", "qd", qd, 16)
     _inputs = (q, qd, )
@@ -8791,11 +8825,12 @@ def jacobian_dot_qd_thumb_tip(q, qd, *, out=None):
     return out
 
 
-def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 2677. Output shape: batch + (16, 160).
     """
+    _kg.threads("regressor", threads)
     q = _kg.array("regressor", "q", q, 16)
     qd = _kg.array("regressor", "qd", qd, 16)
     qdd = _kg.array("regressor", "qdd", qdd, 16)
@@ -10009,11 +10044,12 @@ def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None):
+def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Standard parameters pi of the description (160): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 0. Output shape: batch + (160,).
     """
+    _kg.threads("standard_parameters", threads)
     p = _kg.params("standard_parameters", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (p, )
     batch = _kg.batch("standard_parameters", ['p'], _inputs)
@@ -10134,11 +10170,12 @@ def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Base regressor Y1 (94 independent columns of Y, rank tolerance 7.1e-14): tau = Y1 pi_b.
 
     Operations: 2252. Output shape: batch + (16, 94).
     """
+    _kg.threads("base_regressor", threads)
     q = _kg.array("base_regressor", "q", q, 16)
     qd = _kg.array("base_regressor", "qd", qd, 16)
     qdd = _kg.array("base_regressor", "qdd", qdd, 16)
@@ -11208,11 +11245,12 @@ def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def base_parameters(pi, *, out=None):
+def base_parameters(pi, *, out=None, threads=None):
     """Base parameters pi_b = pi1 + K pi2 (94 of 160; K least squares at the default parameters).
 
     Operations: 318. Output shape: batch + (94,).
     """
+    _kg.threads("base_parameters", threads)
     pi = _kg.array("base_parameters", "pi", pi, 160)
     _inputs = (pi, )
     batch = _kg.batch("base_parameters", ['pi'], _inputs)
@@ -11450,11 +11488,12 @@ def base_parameters(pi, *, out=None):
     return out
 
 
-def inverse_dynamics_derivatives(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def inverse_dynamics_derivatives(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q) (dtau/dqdd = M).
 
     Operations: 5009. Returns a tuple (dtau_dq: batch + (16, 16), dtau_dqd: batch + (16, 16)); out= takes a tuple.
     """
+    _kg.threads("inverse_dynamics_derivatives", threads)
     q = _kg.array("inverse_dynamics_derivatives", "q", q, 16)
     qd = _kg.array("inverse_dynamics_derivatives", "qd", qd, 16)
     qdd = _kg.array("inverse_dynamics_derivatives", "qdd", qdd, 16)
@@ -13355,11 +13394,12 @@ def inverse_dynamics_derivatives(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None
     return out
 
 
-def forward_dynamics_derivatives(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None):
+def forward_dynamics_derivatives(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, L^T D L (the tree's).
 
     Operations: 7359. Returns a tuple (dqdd_dq: batch + (16, 16), dqdd_dqd: batch + (16, 16), dqdd_dtau: batch + (16, 16)); out= takes a tuple.
     """
+    _kg.threads("forward_dynamics_derivatives", threads)
     q = _kg.array("forward_dynamics_derivatives", "q", q, 16)
     qd = _kg.array("forward_dynamics_derivatives", "qd", qd, 16)
     tau = _kg.array("forward_dynamics_derivatives", "tau", tau, 16)

@@ -45,11 +45,12 @@ def _outputs(function, out, shapes, names, arrays):
     return result
 
 
-def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None):
+def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Joint-space mass matrix M(q).
 
     Operations: 1335. Output shape: batch + (15, 15).
     """
+    _kg.threads("mass_matrix", threads)
     q = _kg.array("mass_matrix", "q", q, 15)
     p = _kg.params("mass_matrix", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -734,11 +735,12 @@ def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
+def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Christoffel Coriolis matrix C(q, qd).
 
     Operations: 4636. Output shape: batch + (15, 15).
     """
+    _kg.threads("coriolis_matrix", threads)
     q = _kg.array("coriolis_matrix", "q", q, 15)
     qd = _kg.array("coriolis_matrix", "qd", qd, 15)
     p = _kg.params("coriolis_matrix", p, PARAMETERS, (g, ), _DEFAULTS)
@@ -2323,11 +2325,12 @@ def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def gravity(q, *, g=_DEFAULTS[0], p=None, out=None):
+def gravity(q, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Gravity torques G(q).
 
     Operations: 252. Output shape: batch + (15,).
     """
+    _kg.threads("gravity", threads)
     q = _kg.array("gravity", "q", q, 15)
     p = _kg.params("gravity", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -2474,11 +2477,12 @@ def gravity(q, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
+def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """h = C(q, qd) qd + G(q).
 
     Operations: 1980. Output shape: batch + (15,).
     """
+    _kg.threads("nonlinear_effects", threads)
     q = _kg.array("nonlinear_effects", "q", q, 15)
     qd = _kg.array("nonlinear_effects", "qd", qd, 15)
     p = _kg.params("nonlinear_effects", p, PARAMETERS, (g, ), _DEFAULTS)
@@ -3158,11 +3162,12 @@ def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """tau = M(q) qdd + C(q, qd) qd + G(q).
 
     Operations: 2075. Output shape: batch + (15,).
     """
+    _kg.threads("inverse_dynamics", threads)
     q = _kg.array("inverse_dynamics", "q", q, 15)
     qd = _kg.array("inverse_dynamics", "qd", qd, 15)
     qdd = _kg.array("inverse_dynamics", "qdd", qdd, 15)
@@ -3876,11 +3881,12 @@ def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None):
+def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
 
     Operations: 3976. Output shape: batch + (15,).
     """
+    _kg.threads("forward_dynamics", threads)
     q = _kg.array("forward_dynamics", "q", q, 15)
     qd = _kg.array("forward_dynamics", "qd", qd, 15)
     tau = _kg.array("forward_dynamics", "tau", tau, 15)
@@ -5312,11 +5318,12 @@ def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None):
+def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
 
     Operations: 2352. Output shape: batch + (15,).
     """
+    _kg.threads("passivity_torque", threads)
     q = _kg.array("passivity_torque", "q", q, 15)
     qd = _kg.array("passivity_torque", "qd", qd, 15)
     qd_r = _kg.array("passivity_torque", "qd_r", qd_r, 15)
@@ -5958,11 +5965,12 @@ def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None):
+def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
 
     Operations: 2849. Output shape: batch + (15,).
     """
+    _kg.threads("ntsm_torque", threads)
     q = _kg.array("ntsm_torque", "q", q, 15)
     qd = _kg.array("ntsm_torque", "qd", qd, 15)
     q_ref = _kg.array("ntsm_torque", "q_ref", q_ref, 15)
@@ -7037,11 +7045,12 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None,
     return out
 
 
-def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None):
+def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
 
     Operations: 2970. Output shape: batch + (15,).
     """
+    _kg.threads("fntsm_torque", threads)
     q = _kg.array("fntsm_torque", "q", q, 15)
     qd = _kg.array("fntsm_torque", "qd", qd, 15)
     q_ref = _kg.array("fntsm_torque", "q_ref", q_ref, 15)
@@ -8163,11 +8172,12 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None
     return out
 
 
-def forward_kinematics(q, *, out=None):
+def forward_kinematics(q, *, out=None, threads=None):
     """Pose g(q) of the last link's COM frame (no tool) in the base frame (4x4 homogeneous).
 
     Operations: 186. Output shape: batch + (4, 4).
     """
+    _kg.threads("forward_kinematics", threads)
     q = _kg.array("forward_kinematics", "q", q, 15)
     _inputs = (q, )
     batch = _kg.batch("forward_kinematics", ['q'], _inputs)
@@ -8263,11 +8273,12 @@ def forward_kinematics(q, *, out=None):
     return out
 
 
-def jacobian_world(q, *, out=None):
+def jacobian_world(q, *, out=None, threads=None):
     """Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
 
     Operations: 207. Output shape: batch + (6, 15).
     """
+    _kg.threads("jacobian_world", threads)
     q = _kg.array("jacobian_world", "q", q, 15)
     _inputs = (q, )
     batch = _kg.batch("jacobian_world", ['q'], _inputs)
@@ -8391,11 +8402,12 @@ def jacobian_world(q, *, out=None):
     return out
 
 
-def jacobian_local(q, *, out=None):
+def jacobian_local(q, *, out=None, threads=None):
     """Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered).
 
     Operations: 520. Output shape: batch + (6, 15).
     """
+    _kg.threads("jacobian_local", threads)
     q = _kg.array("jacobian_local", "q", q, 15)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local", ['q'], _inputs)
@@ -8594,11 +8606,12 @@ def jacobian_local(q, *, out=None):
     return out
 
 
-def jacobian_local_world_aligned(q, *, out=None):
+def jacobian_local_world_aligned(q, *, out=None, threads=None):
     """Jacobian of the last link's COM frame (no tool), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 299. Output shape: batch + (6, 15).
     """
+    _kg.threads("jacobian_local_world_aligned", threads)
     q = _kg.array("jacobian_local_world_aligned", "q", q, 15)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_world_aligned", ['q'], _inputs)
@@ -8754,11 +8767,12 @@ def jacobian_local_world_aligned(q, *, out=None):
     return out
 
 
-def jacobian_dot_qd(q, qd, *, out=None):
+def jacobian_dot_qd(q, qd, *, out=None, threads=None):
     """Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 476. Output shape: batch + (6,).
     """
+    _kg.threads("jacobian_dot_qd", threads)
     q = _kg.array("jacobian_dot_qd", "q", q, 15)
     qd = _kg.array("jacobian_dot_qd", "qd", qd, 15)
     _inputs = (q, qd, )
@@ -8943,11 +8957,12 @@ def jacobian_dot_qd(q, qd, *, out=None):
     return out
 
 
-def forward_kinematics_left_gripper(q, *, out=None):
+def forward_kinematics_left_gripper(q, *, out=None, threads=None):
     """Pose g(q) of frame left_gripper (on link left_wrist) in the base frame (4x4 homogeneous).
 
     Operations: 174. Output shape: batch + (4, 4).
     """
+    _kg.threads("forward_kinematics_left_gripper", threads)
     q = _kg.array("forward_kinematics_left_gripper", "q", q, 15)
     _inputs = (q, )
     batch = _kg.batch("forward_kinematics_left_gripper", ['q'], _inputs)
@@ -9043,11 +9058,12 @@ def forward_kinematics_left_gripper(q, *, out=None):
     return out
 
 
-def jacobian_world_left_gripper(q, *, out=None):
+def jacobian_world_left_gripper(q, *, out=None, threads=None):
     """Spatial (world) Jacobian of frame left_gripper (on link left_wrist): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
 
     Operations: 207. Output shape: batch + (6, 15).
     """
+    _kg.threads("jacobian_world_left_gripper", threads)
     q = _kg.array("jacobian_world_left_gripper", "q", q, 15)
     _inputs = (q, )
     batch = _kg.batch("jacobian_world_left_gripper", ['q'], _inputs)
@@ -9171,11 +9187,12 @@ def jacobian_world_left_gripper(q, *, out=None):
     return out
 
 
-def jacobian_local_left_gripper(q, *, out=None):
+def jacobian_local_left_gripper(q, *, out=None, threads=None):
     """Body Jacobian of frame left_gripper (on link left_wrist): twist [w; v] in frame left_gripper (on link left_wrist)'s axes at its origin (Pinocchio LOCAL, rows reordered).
 
     Operations: 508. Output shape: batch + (6, 15).
     """
+    _kg.threads("jacobian_local_left_gripper", threads)
     q = _kg.array("jacobian_local_left_gripper", "q", q, 15)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_left_gripper", ['q'], _inputs)
@@ -9374,11 +9391,12 @@ def jacobian_local_left_gripper(q, *, out=None):
     return out
 
 
-def jacobian_local_world_aligned_left_gripper(q, *, out=None):
+def jacobian_local_world_aligned_left_gripper(q, *, out=None, threads=None):
     """Jacobian of frame left_gripper (on link left_wrist), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 246. Output shape: batch + (6, 15).
     """
+    _kg.threads("jacobian_local_world_aligned_left_gripper", threads)
     q = _kg.array("jacobian_local_world_aligned_left_gripper", "q", q, 15)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_world_aligned_left_gripper", ['q'], _inputs)
@@ -9522,11 +9540,12 @@ def jacobian_local_world_aligned_left_gripper(q, *, out=None):
     return out
 
 
-def jacobian_dot_qd_left_gripper(q, qd, *, out=None):
+def jacobian_dot_qd_left_gripper(q, qd, *, out=None, threads=None):
     """Jdot(q, qd) qd of frame left_gripper (on link left_wrist) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 459. Output shape: batch + (6,).
     """
+    _kg.threads("jacobian_dot_qd_left_gripper", threads)
     q = _kg.array("jacobian_dot_qd_left_gripper", "q", q, 15)
     qd = _kg.array("jacobian_dot_qd_left_gripper", "qd", qd, 15)
     _inputs = (q, qd, )
@@ -9710,11 +9729,12 @@ def jacobian_dot_qd_left_gripper(q, qd, *, out=None):
     return out
 
 
-def forward_kinematics_right_gripper(q, *, out=None):
+def forward_kinematics_right_gripper(q, *, out=None, threads=None):
     """Pose g(q) of frame right_gripper (on link right_wrist) in the base frame (4x4 homogeneous).
 
     Operations: 174. Output shape: batch + (4, 4).
     """
+    _kg.threads("forward_kinematics_right_gripper", threads)
     q = _kg.array("forward_kinematics_right_gripper", "q", q, 15)
     _inputs = (q, )
     batch = _kg.batch("forward_kinematics_right_gripper", ['q'], _inputs)
@@ -9810,11 +9830,12 @@ def forward_kinematics_right_gripper(q, *, out=None):
     return out
 
 
-def jacobian_world_right_gripper(q, *, out=None):
+def jacobian_world_right_gripper(q, *, out=None, threads=None):
     """Spatial (world) Jacobian of frame right_gripper (on link right_wrist): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
 
     Operations: 207. Output shape: batch + (6, 15).
     """
+    _kg.threads("jacobian_world_right_gripper", threads)
     q = _kg.array("jacobian_world_right_gripper", "q", q, 15)
     _inputs = (q, )
     batch = _kg.batch("jacobian_world_right_gripper", ['q'], _inputs)
@@ -9938,11 +9959,12 @@ def jacobian_world_right_gripper(q, *, out=None):
     return out
 
 
-def jacobian_local_right_gripper(q, *, out=None):
+def jacobian_local_right_gripper(q, *, out=None, threads=None):
     """Body Jacobian of frame right_gripper (on link right_wrist): twist [w; v] in frame right_gripper (on link right_wrist)'s axes at its origin (Pinocchio LOCAL, rows reordered).
 
     Operations: 508. Output shape: batch + (6, 15).
     """
+    _kg.threads("jacobian_local_right_gripper", threads)
     q = _kg.array("jacobian_local_right_gripper", "q", q, 15)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_right_gripper", ['q'], _inputs)
@@ -10141,11 +10163,12 @@ def jacobian_local_right_gripper(q, *, out=None):
     return out
 
 
-def jacobian_local_world_aligned_right_gripper(q, *, out=None):
+def jacobian_local_world_aligned_right_gripper(q, *, out=None, threads=None):
     """Jacobian of frame right_gripper (on link right_wrist), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 246. Output shape: batch + (6, 15).
     """
+    _kg.threads("jacobian_local_world_aligned_right_gripper", threads)
     q = _kg.array("jacobian_local_world_aligned_right_gripper", "q", q, 15)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_world_aligned_right_gripper", ['q'], _inputs)
@@ -10289,11 +10312,12 @@ def jacobian_local_world_aligned_right_gripper(q, *, out=None):
     return out
 
 
-def jacobian_dot_qd_right_gripper(q, qd, *, out=None):
+def jacobian_dot_qd_right_gripper(q, qd, *, out=None, threads=None):
     """Jdot(q, qd) qd of frame right_gripper (on link right_wrist) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 459. Output shape: batch + (6,).
     """
+    _kg.threads("jacobian_dot_qd_right_gripper", threads)
     q = _kg.array("jacobian_dot_qd_right_gripper", "q", q, 15)
     qd = _kg.array("jacobian_dot_qd_right_gripper", "qd", qd, 15)
     _inputs = (q, qd, )
@@ -10477,11 +10501,12 @@ def jacobian_dot_qd_right_gripper(q, qd, *, out=None):
     return out
 
 
-def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 5758. Output shape: batch + (15, 150).
     """
+    _kg.threads("regressor", threads)
     q = _kg.array("regressor", "q", q, 15)
     qd = _kg.array("regressor", "qd", qd, 15)
     qdd = _kg.array("regressor", "qdd", qdd, 15)
@@ -12254,11 +12279,12 @@ def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None):
+def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Standard parameters pi of the description (150): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 0. Output shape: batch + (150,).
     """
+    _kg.threads("standard_parameters", threads)
     p = _kg.params("standard_parameters", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (p, )
     batch = _kg.batch("standard_parameters", ['p'], _inputs)
@@ -12416,11 +12442,12 @@ def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Base regressor Y1 (87 independent columns of Y, rank tolerance 6.7e-14): tau = Y1 pi_b.
 
     Operations: 4800. Output shape: batch + (15, 87).
     """
+    _kg.threads("base_regressor", threads)
     q = _kg.array("base_regressor", "q", q, 15)
     qd = _kg.array("base_regressor", "qd", qd, 15)
     qdd = _kg.array("base_regressor", "qdd", qdd, 15)
@@ -14021,11 +14048,12 @@ def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def base_parameters(pi, *, out=None):
+def base_parameters(pi, *, out=None, threads=None):
     """Base parameters pi_b = pi1 + K pi2 (87 of 150; K least squares at the default parameters).
 
     Operations: 923. Output shape: batch + (87,).
     """
+    _kg.threads("base_parameters", threads)
     pi = _kg.array("base_parameters", "pi", pi, 150)
     _inputs = (pi, )
     batch = _kg.batch("base_parameters", ['pi'], _inputs)
@@ -14247,11 +14275,12 @@ def base_parameters(pi, *, out=None):
     return out
 
 
-def inverse_dynamics_derivatives(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def inverse_dynamics_derivatives(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q) (dtau/dqdd = M).
 
     Operations: 9222. Returns a tuple (dtau_dq: batch + (15, 15), dtau_dqd: batch + (15, 15)); out= takes a tuple.
     """
+    _kg.threads("inverse_dynamics_derivatives", threads)
     q = _kg.array("inverse_dynamics_derivatives", "q", q, 15)
     qd = _kg.array("inverse_dynamics_derivatives", "qd", qd, 15)
     qdd = _kg.array("inverse_dynamics_derivatives", "qdd", qdd, 15)
@@ -17061,11 +17090,12 @@ def inverse_dynamics_derivatives(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None
     return out
 
 
-def forward_dynamics_derivatives(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None):
+def forward_dynamics_derivatives(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, L^T D L (the tree's).
 
     Operations: 15134. Returns a tuple (dqdd_dq: batch + (15, 15), dqdd_dqd: batch + (15, 15), dqdd_dtau: batch + (15, 15)); out= takes a tuple.
     """
+    _kg.threads("forward_dynamics_derivatives", threads)
     q = _kg.array("forward_dynamics_derivatives", "q", q, 15)
     qd = _kg.array("forward_dynamics_derivatives", "qd", qd, 15)
     tau = _kg.array("forward_dynamics_derivatives", "tau", tau, 15)

@@ -29,11 +29,12 @@ DEFAULTS = [9.81]
 _DEFAULTS = _kg.defaults(DEFAULTS)
 
 
-def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None):
+def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Joint-space mass matrix M(q).
 
     Operations: 881. Output shape: batch + (7, 7).
     """
+    _kg.threads("mass_matrix", threads)
     q = _kg.array("mass_matrix", "q", q, 7)
     p = _kg.params("mass_matrix", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -448,11 +449,12 @@ def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
+def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Christoffel Coriolis matrix C(q, qd).
 
     Operations: 2855. Output shape: batch + (7, 7).
     """
+    _kg.threads("coriolis_matrix", threads)
     q = _kg.array("coriolis_matrix", "q", q, 7)
     qd = _kg.array("coriolis_matrix", "qd", qd, 7)
     p = _kg.params("coriolis_matrix", p, PARAMETERS, (g, ), _DEFAULTS)
@@ -1452,11 +1454,12 @@ def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def gravity(q, *, g=_DEFAULTS[0], p=None, out=None):
+def gravity(q, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Gravity torques G(q).
 
     Operations: 220. Output shape: batch + (7,).
     """
+    _kg.threads("gravity", threads)
     q = _kg.array("gravity", "q", q, 7)
     p = _kg.params("gravity", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -1582,11 +1585,12 @@ def gravity(q, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
+def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """h = C(q, qd) qd + G(q).
 
     Operations: 1215. Output shape: batch + (7,).
     """
+    _kg.threads("nonlinear_effects", threads)
     q = _kg.array("nonlinear_effects", "q", q, 7)
     qd = _kg.array("nonlinear_effects", "qd", qd, 7)
     p = _kg.params("nonlinear_effects", p, PARAMETERS, (g, ), _DEFAULTS)
@@ -2055,11 +2059,12 @@ def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """tau = M(q) qdd + C(q, qd) qd + G(q).
 
     Operations: 1252. Output shape: batch + (7,).
     """
+    _kg.threads("inverse_dynamics", threads)
     q = _kg.array("inverse_dynamics", "q", q, 7)
     qd = _kg.array("inverse_dynamics", "qd", qd, 7)
     qdd = _kg.array("inverse_dynamics", "qdd", qdd, 7)
@@ -2545,11 +2550,12 @@ def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None):
+def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
 
     Operations: 2473. Output shape: batch + (7,).
     """
+    _kg.threads("forward_dynamics", threads)
     q = _kg.array("forward_dynamics", "q", q, 7)
     qd = _kg.array("forward_dynamics", "qd", qd, 7)
     tau = _kg.array("forward_dynamics", "tau", tau, 7)
@@ -3427,11 +3433,12 @@ def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None):
+def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
 
     Operations: 1385. Output shape: batch + (7,).
     """
+    _kg.threads("passivity_torque", threads)
     q = _kg.array("passivity_torque", "q", q, 7)
     qd = _kg.array("passivity_torque", "qd", qd, 7)
     qd_r = _kg.array("passivity_torque", "qd_r", qd_r, 7)
@@ -3881,11 +3888,12 @@ def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None):
+def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
 
     Operations: 1618. Output shape: batch + (7,).
     """
+    _kg.threads("ntsm_torque", threads)
     q = _kg.array("ntsm_torque", "q", q, 7)
     qd = _kg.array("ntsm_torque", "qd", qd, 7)
     q_ref = _kg.array("ntsm_torque", "q_ref", q_ref, 7)
@@ -4544,11 +4552,12 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None,
     return out
 
 
-def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None):
+def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
 
     Operations: 1675. Output shape: batch + (7,).
     """
+    _kg.threads("fntsm_torque", threads)
     q = _kg.array("fntsm_torque", "q", q, 7)
     qd = _kg.array("fntsm_torque", "qd", qd, 7)
     q_ref = _kg.array("fntsm_torque", "q_ref", q_ref, 7)
@@ -5230,11 +5239,12 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None
     return out
 
 
-def forward_kinematics(q, *, out=None):
+def forward_kinematics(q, *, out=None, threads=None):
     """Pose g(q) of the last link's COM frame (no tool) in the base frame (4x4 homogeneous).
 
     Operations: 391. Output shape: batch + (4, 4).
     """
+    _kg.threads("forward_kinematics", threads)
     q = _kg.array("forward_kinematics", "q", q, 7)
     _inputs = (q, )
     batch = _kg.batch("forward_kinematics", ['q'], _inputs)
@@ -5391,11 +5401,12 @@ def forward_kinematics(q, *, out=None):
     return out
 
 
-def jacobian_world(q, *, out=None):
+def jacobian_world(q, *, out=None, threads=None):
     """Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
 
     Operations: 368. Output shape: batch + (6, 7).
     """
+    _kg.threads("jacobian_world", threads)
     q = _kg.array("jacobian_world", "q", q, 7)
     _inputs = (q, )
     batch = _kg.batch("jacobian_world", ['q'], _inputs)
@@ -5575,11 +5586,12 @@ def jacobian_world(q, *, out=None):
     return out
 
 
-def jacobian_local(q, *, out=None):
+def jacobian_local(q, *, out=None, threads=None):
     """Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered).
 
     Operations: 721. Output shape: batch + (6, 7).
     """
+    _kg.threads("jacobian_local", threads)
     q = _kg.array("jacobian_local", "q", q, 7)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local", ['q'], _inputs)
@@ -5849,11 +5861,12 @@ def jacobian_local(q, *, out=None):
     return out
 
 
-def jacobian_local_world_aligned(q, *, out=None):
+def jacobian_local_world_aligned(q, *, out=None, threads=None):
     """Jacobian of the last link's COM frame (no tool), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 466. Output shape: batch + (6, 7).
     """
+    _kg.threads("jacobian_local_world_aligned", threads)
     q = _kg.array("jacobian_local_world_aligned", "q", q, 7)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_world_aligned", ['q'], _inputs)
@@ -6072,11 +6085,12 @@ def jacobian_local_world_aligned(q, *, out=None):
     return out
 
 
-def jacobian_dot_qd(q, qd, *, out=None):
+def jacobian_dot_qd(q, qd, *, out=None, threads=None):
     """Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 731. Output shape: batch + (6,).
     """
+    _kg.threads("jacobian_dot_qd", threads)
     q = _kg.array("jacobian_dot_qd", "q", q, 7)
     qd = _kg.array("jacobian_dot_qd", "qd", qd, 7)
     _inputs = (q, qd, )
@@ -6372,11 +6386,12 @@ def jacobian_dot_qd(q, qd, *, out=None):
     return out
 
 
-def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 4391. Output shape: batch + (7, 70).
     """
+    _kg.threads("regressor", threads)
     q = _kg.array("regressor", "q", q, 7)
     qd = _kg.array("regressor", "qd", qd, 7)
     qdd = _kg.array("regressor", "qdd", qdd, 7)
@@ -7488,11 +7503,12 @@ def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None):
+def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Standard parameters pi of the description (70): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 0. Output shape: batch + (70,).
     """
+    _kg.threads("standard_parameters", threads)
     p = _kg.params("standard_parameters", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (p, )
     batch = _kg.batch("standard_parameters", ['p'], _inputs)
@@ -7571,11 +7587,12 @@ def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Base regressor Y1 (45 independent columns of Y, rank tolerance 3.1e-14): tau = Y1 pi_b.
 
     Operations: 3874. Output shape: batch + (7, 45).
     """
+    _kg.threads("base_regressor", threads)
     q = _kg.array("base_regressor", "q", q, 7)
     qd = _kg.array("base_regressor", "qd", qd, 7)
     qdd = _kg.array("base_regressor", "qdd", qdd, 7)
@@ -8581,11 +8598,12 @@ def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def base_parameters(pi, *, out=None):
+def base_parameters(pi, *, out=None, threads=None):
     """Base parameters pi_b = pi1 + K pi2 (45 of 70; K least squares at the default parameters).
 
     Operations: 1010. Output shape: batch + (45,).
     """
+    _kg.threads("base_parameters", threads)
     pi = _kg.array("base_parameters", "pi", pi, 70)
     _inputs = (pi, )
     batch = _kg.batch("base_parameters", ['pi'], _inputs)

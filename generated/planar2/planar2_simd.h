@@ -35,6 +35,7 @@
 
 #include "kg_common.h"
 #include "kg_simd.h"
+#include "kg_sincos.h"   /* kg_sin/kg_cos of a constant, broadcast (kg_vset(kg_cos(9))) */
 
 #if KG_SIMD_W > 1
 #ifdef KG_SIMD_PARTS

@@ -29,11 +29,12 @@ DEFAULTS = [60.0, 45.0, 0.55, 0.59, 0.31, 0.35, 1.1, 1.45, 9.8, 9.5, 10.62, 3.98
 _DEFAULTS = _kg.defaults(DEFAULTS)
 
 
-def mass_matrix(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def mass_matrix(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Joint-space mass matrix M(q).
 
     Operations: 19. Output shape: batch + (2, 2).
     """
+    _kg.threads("mass_matrix", threads)
     q = _kg.array("mass_matrix", "q", q, 2)
     p = _kg.params("mass_matrix", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -67,11 +68,12 @@ def mass_matrix(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEF
     return out
 
 
-def coriolis_matrix(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def coriolis_matrix(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Christoffel Coriolis matrix C(q, qd).
 
     Operations: 35. Output shape: batch + (2, 2).
     """
+    _kg.threads("coriolis_matrix", threads)
     q = _kg.array("coriolis_matrix", "q", q, 2)
     qd = _kg.array("coriolis_matrix", "qd", qd, 2)
     p = _kg.params("coriolis_matrix", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
@@ -114,11 +116,12 @@ def coriolis_matrix(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2],
     return out
 
 
-def gravity(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def gravity(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Gravity torques G(q).
 
     Operations: 27. Output shape: batch + (2,).
     """
+    _kg.threads("gravity", threads)
     q = _kg.array("gravity", "q", q, 2)
     p = _kg.params("gravity", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -153,11 +156,12 @@ def gravity(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULT
     return out
 
 
-def nonlinear_effects(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def nonlinear_effects(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """h = C(q, qd) qd + G(q) + tau_f(qd).
 
     Operations: 46. Output shape: batch + (2,).
     """
+    _kg.threads("nonlinear_effects", threads)
     q = _kg.array("nonlinear_effects", "q", q, 2)
     qd = _kg.array("nonlinear_effects", "qd", qd, 2)
     p = _kg.params("nonlinear_effects", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
@@ -211,11 +215,12 @@ def nonlinear_effects(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2
     return out
 
 
-def inverse_dynamics(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def inverse_dynamics(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """tau = M(q) qdd + C(q, qd) qd + G(q) + tau_f(qd).
 
     Operations: 57. Output shape: batch + (2,).
     """
+    _kg.threads("inverse_dynamics", threads)
     q = _kg.array("inverse_dynamics", "q", q, 2)
     qd = _kg.array("inverse_dynamics", "qd", qd, 2)
     qdd = _kg.array("inverse_dynamics", "qdd", qdd, 2)
@@ -277,11 +282,12 @@ def inverse_dynamics(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAUL
     return out
 
 
-def forward_dynamics(q, qd, tau, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def forward_dynamics(q, qd, tau, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """qdd = M(q)^-1 (tau - C(q, qd) qd - G(q) - tau_f(qd)), unrolled LDL^T.
 
     Operations: 87. Output shape: batch + (2,).
     """
+    _kg.threads("forward_dynamics", threads)
     q = _kg.array("forward_dynamics", "q", q, 2)
     qd = _kg.array("forward_dynamics", "qd", qd, 2)
     tau = _kg.array("forward_dynamics", "tau", tau, 2)
@@ -359,11 +365,12 @@ def forward_dynamics(q, qd, tau, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAUL
     return out
 
 
-def friction_torque(qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def friction_torque(qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Joint friction tau_f = Fv qd + Fc sgn(qd) + offset, sgn(0) = 0.
 
     Operations: 8. Output shape: batch + (2,).
     """
+    _kg.threads("friction_torque", threads)
     qd = _kg.array("friction_torque", "qd", qd, 2)
     p = _kg.params("friction_torque", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
     _inputs = (qd, p, )
@@ -381,11 +388,12 @@ def friction_torque(qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2
     return out
 
 
-def passivity_torque(q, qd, qd_r, qdd_r, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def passivity_torque(q, qd, qd_r, qdd_r, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q) + tau_f(qd), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
 
     Operations: 71. Output shape: batch + (2,).
     """
+    _kg.threads("passivity_torque", threads)
     q = _kg.array("passivity_torque", "q", q, 2)
     qd = _kg.array("passivity_torque", "qd", qd, 2)
     qd_r = _kg.array("passivity_torque", "qd_r", qd_r, 2)
@@ -447,11 +455,12 @@ def passivity_torque(q, qd, qd_r, qdd_r, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1
     return out
 
 
-def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction.
 
     Operations: 168. Output shape: batch + (2,).
     """
+    _kg.threads("ntsm_torque", threads)
     q = _kg.array("ntsm_torque", "q", q, 2)
     qd = _kg.array("ntsm_torque", "qd", qd, 2)
     q_ref = _kg.array("ntsm_torque", "q_ref", q_ref, 2)
@@ -571,11 +580,12 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_DE
     return out
 
 
-def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction.
 
     Operations: 185. Output shape: batch + (2,).
     """
+    _kg.threads("fntsm_torque", threads)
     q = _kg.array("fntsm_torque", "q", q, 2)
     qd = _kg.array("fntsm_torque", "qd", qd, 2)
     q_ref = _kg.array("fntsm_torque", "q_ref", q_ref, 2)
@@ -703,11 +713,12 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_D
     return out
 
 
-def forward_kinematics(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def forward_kinematics(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
 
     Operations: 23. Output shape: batch + (4, 4).
     """
+    _kg.threads("forward_kinematics", threads)
     q = _kg.array("forward_kinematics", "q", q, 2)
     p = _kg.params("forward_kinematics", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -739,11 +750,12 @@ def forward_kinematics(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], 
     return out
 
 
-def jacobian_world(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def jacobian_world(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
 
     Operations: 6. Output shape: batch + (6, 2).
     """
+    _kg.threads("jacobian_world", threads)
     q = _kg.array("jacobian_world", "q", q, 2)
     p = _kg.params("jacobian_world", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -763,11 +775,12 @@ def jacobian_world(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_
     return out
 
 
-def jacobian_local(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def jacobian_local(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered).
 
     Operations: 44. Output shape: batch + (6, 2).
     """
+    _kg.threads("jacobian_local", threads)
     q = _kg.array("jacobian_local", "q", q, 2)
     p = _kg.params("jacobian_local", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -803,11 +816,12 @@ def jacobian_local(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_
     return out
 
 
-def jacobian_local_world_aligned(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def jacobian_local_world_aligned(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 28. Output shape: batch + (6, 2).
     """
+    _kg.threads("jacobian_local_world_aligned", threads)
     q = _kg.array("jacobian_local_world_aligned", "q", q, 2)
     p = _kg.params("jacobian_local_world_aligned", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -839,11 +853,12 @@ def jacobian_local_world_aligned(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEF
     return out
 
 
-def jacobian_dot_qd(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def jacobian_dot_qd(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 35. Output shape: batch + (6,).
     """
+    _kg.threads("jacobian_dot_qd", threads)
     q = _kg.array("jacobian_dot_qd", "q", q, 2)
     qd = _kg.array("jacobian_dot_qd", "qd", qd, 2)
     p = _kg.params("jacobian_dot_qd", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
@@ -879,11 +894,12 @@ def jacobian_dot_qd(q, qd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2],
     return out
 
 
-def regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 41. Output shape: batch + (2, 26).
     """
+    _kg.threads("regressor", threads)
     q = _kg.array("regressor", "q", q, 2)
     qd = _kg.array("regressor", "qd", qd, 2)
     qdd = _kg.array("regressor", "qdd", qdd, 2)
@@ -937,11 +953,12 @@ def regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], 
     return out
 
 
-def standard_parameters(*, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def standard_parameters(*, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Standard parameters pi of the description (26): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 10. Output shape: batch + (26,).
     """
+    _kg.threads("standard_parameters", threads)
     p = _kg.params("standard_parameters", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
     _inputs = (p, )
     batch = _kg.batch("standard_parameters", ['p'], _inputs)
@@ -976,11 +993,12 @@ def standard_parameters(*, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2
     return out
 
 
-def base_regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def base_regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Base regressor Y1 (12 independent columns of Y, rank tolerance 1.2e-14): tau = Y1 pi_b.
 
     Operations: 38. Output shape: batch + (2, 12).
     """
+    _kg.threads("base_regressor", threads)
     q = _kg.array("base_regressor", "q", q, 2)
     qd = _kg.array("base_regressor", "qd", qd, 2)
     qdd = _kg.array("base_regressor", "qdd", qdd, 2)
@@ -1033,11 +1051,12 @@ def base_regressor(q, qd, qdd, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS
     return out
 
 
-def base_parameters(pi, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None):
+def base_parameters(pi, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Base parameters pi_b = pi1 + K pi2 (12 of 26; K exact).
 
     Operations: 6. Output shape: batch + (12,).
     """
+    _kg.threads("base_parameters", threads)
     pi = _kg.array("base_parameters", "pi", pi, 26)
     p = _kg.params("base_parameters", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
     _inputs = (pi, p, )

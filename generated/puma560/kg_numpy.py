@@ -12,6 +12,8 @@ inputs:
   batch shape (size-1 axes are not broadcast);
 - a runtime parameter given by name is a real number: a float or int, or anything
   converted like a 0-d input; all of them at once as ``p``, not both ways;
+- ``threads`` is None or an int >= 1 (accepted for the C module's calls; numpy runs a
+  batch as one vectorized pass, so the value changes nothing else);
 - ``out`` is a C-contiguous, aligned, writable float64 ndarray of the result's shape,
   sharing no memory with an input.
 """
@@ -20,6 +22,7 @@ import numpy
 
 FLOAT64 = numpy.dtype(numpy.float64)
 _HEAP_TYPE = 1 << 9
+_LONG = 1 << 63   # C long on LP64 (Linux, macOS)
 
 
 class Default(float):
@@ -39,6 +42,20 @@ def type_name(value):
     if kind.__flags__ & _HEAP_TYPE or kind.__module__ == "builtins":
         return kind.__name__
     return f"{kind.__module__}.{kind.__name__}"
+
+
+def threads(function, value):
+    """Check ``threads=`` as the C dispatcher does: None or an int >= 1 (a bool is no
+    int here, an int beyond a C long overflows)."""
+    if value is None:
+        return
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise TypeError(f"{function}: threads must be an int >= 1 or None, got "
+                        f"{type_name(value)}")
+    if not -_LONG <= value < _LONG:
+        raise OverflowError("Python int too large to convert to C long")
+    if value < 1:
+        raise ValueError(f"{function}: threads must be >= 1, got {value}")
 
 
 def _converted(function, name, value):

@@ -29,11 +29,12 @@ DEFAULTS = [9.81]
 _DEFAULTS = _kg.defaults(DEFAULTS)
 
 
-def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None):
+def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Joint-space mass matrix M(q).
 
     Operations: 212. Output shape: batch + (6, 6).
     """
+    _kg.threads("mass_matrix", threads)
     q = _kg.array("mass_matrix", "q", q, 6)
     p = _kg.params("mass_matrix", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -192,11 +193,12 @@ def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
+def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Christoffel Coriolis matrix C(q, qd).
 
     Operations: 924. Output shape: batch + (6, 6).
     """
+    _kg.threads("coriolis_matrix", threads)
     q = _kg.array("coriolis_matrix", "q", q, 6)
     qd = _kg.array("coriolis_matrix", "qd", qd, 6)
     p = _kg.params("coriolis_matrix", p, PARAMETERS, (g, ), _DEFAULTS)
@@ -617,11 +619,12 @@ def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def gravity(q, *, g=_DEFAULTS[0], p=None, out=None):
+def gravity(q, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Gravity torques G(q).
 
     Operations: 51. Output shape: batch + (6,).
     """
+    _kg.threads("gravity", threads)
     q = _kg.array("gravity", "q", q, 6)
     p = _kg.params("gravity", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -669,11 +672,12 @@ def gravity(q, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
+def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """h = C(q, qd) qd + G(q).
 
     Operations: 513. Output shape: batch + (6,).
     """
+    _kg.threads("nonlinear_effects", threads)
     q = _kg.array("nonlinear_effects", "q", q, 6)
     qd = _kg.array("nonlinear_effects", "qd", qd, 6)
     p = _kg.params("nonlinear_effects", p, PARAMETERS, (g, ), _DEFAULTS)
@@ -929,11 +933,12 @@ def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """tau = M(q) qdd + C(q, qd) qd + G(q).
 
     Operations: 544. Output shape: batch + (6,).
     """
+    _kg.threads("inverse_dynamics", threads)
     q = _kg.array("inverse_dynamics", "q", q, 6)
     qd = _kg.array("inverse_dynamics", "qd", qd, 6)
     qdd = _kg.array("inverse_dynamics", "qdd", qdd, 6)
@@ -1204,11 +1209,12 @@ def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None):
+def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
 
     Operations: 977. Output shape: batch + (6,).
     """
+    _kg.threads("forward_dynamics", threads)
     q = _kg.array("forward_dynamics", "q", q, 6)
     qd = _kg.array("forward_dynamics", "qd", qd, 6)
     tau = _kg.array("forward_dynamics", "tau", tau, 6)
@@ -1619,11 +1625,12 @@ def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None):
+def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
 
     Operations: 632. Output shape: batch + (6,).
     """
+    _kg.threads("passivity_torque", threads)
     q = _kg.array("passivity_torque", "q", q, 6)
     qd = _kg.array("passivity_torque", "qd", qd, 6)
     qd_r = _kg.array("passivity_torque", "qd_r", qd_r, 6)
@@ -1871,11 +1878,12 @@ def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None):
+def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
 
     Operations: 859. Output shape: batch + (6,).
     """
+    _kg.threads("ntsm_torque", threads)
     q = _kg.array("ntsm_torque", "q", q, 6)
     qd = _kg.array("ntsm_torque", "qd", qd, 6)
     q_ref = _kg.array("ntsm_torque", "q_ref", q_ref, 6)
@@ -2297,11 +2305,12 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None,
     return out
 
 
-def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None):
+def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
 
     Operations: 908. Output shape: batch + (6,).
     """
+    _kg.threads("fntsm_torque", threads)
     q = _kg.array("fntsm_torque", "q", q, 6)
     qd = _kg.array("fntsm_torque", "qd", qd, 6)
     q_ref = _kg.array("fntsm_torque", "q_ref", q_ref, 6)
@@ -2743,11 +2752,12 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None
     return out
 
 
-def forward_kinematics(q, *, out=None):
+def forward_kinematics(q, *, out=None, threads=None):
     """Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
 
     Operations: 119. Output shape: batch + (4, 4).
     """
+    _kg.threads("forward_kinematics", threads)
     q = _kg.array("forward_kinematics", "q", q, 6)
     _inputs = (q, )
     batch = _kg.batch("forward_kinematics", ['q'], _inputs)
@@ -2824,11 +2834,12 @@ def forward_kinematics(q, *, out=None):
     return out
 
 
-def jacobian_world(q, *, out=None):
+def jacobian_world(q, *, out=None, threads=None):
     """Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
 
     Operations: 134. Output shape: batch + (6, 6).
     """
+    _kg.threads("jacobian_world", threads)
     q = _kg.array("jacobian_world", "q", q, 6)
     _inputs = (q, )
     batch = _kg.batch("jacobian_world", ['q'], _inputs)
@@ -2919,11 +2930,12 @@ def jacobian_world(q, *, out=None):
     return out
 
 
-def jacobian_local(q, *, out=None):
+def jacobian_local(q, *, out=None, threads=None):
     """Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered).
 
     Operations: 280. Output shape: batch + (6, 6).
     """
+    _kg.threads("jacobian_local", threads)
     q = _kg.array("jacobian_local", "q", q, 6)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local", ['q'], _inputs)
@@ -3056,11 +3068,12 @@ def jacobian_local(q, *, out=None):
     return out
 
 
-def jacobian_local_world_aligned(q, *, out=None):
+def jacobian_local_world_aligned(q, *, out=None, threads=None):
     """Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 130. Output shape: batch + (6, 6).
     """
+    _kg.threads("jacobian_local_world_aligned", threads)
     q = _kg.array("jacobian_local_world_aligned", "q", q, 6)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_world_aligned", ['q'], _inputs)
@@ -3153,11 +3166,12 @@ def jacobian_local_world_aligned(q, *, out=None):
     return out
 
 
-def jacobian_dot_qd(q, qd, *, out=None):
+def jacobian_dot_qd(q, qd, *, out=None, threads=None):
     """Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 316. Output shape: batch + (6,).
     """
+    _kg.threads("jacobian_dot_qd", threads)
     q = _kg.array("jacobian_dot_qd", "q", q, 6)
     qd = _kg.array("jacobian_dot_qd", "qd", qd, 6)
     _inputs = (q, qd, )
@@ -3301,11 +3315,12 @@ def jacobian_dot_qd(q, qd, *, out=None):
     return out
 
 
-def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 1070. Output shape: batch + (6, 60).
     """
+    _kg.threads("regressor", threads)
     q = _kg.array("regressor", "q", q, 6)
     qd = _kg.array("regressor", "qd", qd, 6)
     qdd = _kg.array("regressor", "qdd", qdd, 6)
@@ -3816,11 +3831,12 @@ def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None):
+def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Standard parameters pi of the description (60): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 0. Output shape: batch + (60,).
     """
+    _kg.threads("standard_parameters", threads)
     p = _kg.params("standard_parameters", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (p, )
     batch = _kg.batch("standard_parameters", ['p'], _inputs)
@@ -3864,11 +3880,12 @@ def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Base regressor Y1 (36 independent columns of Y, rank tolerance 2.7e-14): tau = Y1 pi_b.
 
     Operations: 872. Output shape: batch + (6, 36).
     """
+    _kg.threads("base_regressor", threads)
     q = _kg.array("base_regressor", "q", q, 6)
     qd = _kg.array("base_regressor", "qd", qd, 6)
     qdd = _kg.array("base_regressor", "qdd", qdd, 6)
@@ -4320,11 +4337,12 @@ def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def base_parameters(pi, *, out=None):
+def base_parameters(pi, *, out=None, threads=None):
     """Base parameters pi_b = pi1 + K pi2 (36 of 60; K exact).
 
     Operations: 90. Output shape: batch + (36,).
     """
+    _kg.threads("base_parameters", threads)
     pi = _kg.array("base_parameters", "pi", pi, 60)
     _inputs = (pi, )
     batch = _kg.batch("base_parameters", ['pi'], _inputs)

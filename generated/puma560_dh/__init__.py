@@ -33,61 +33,6 @@ Functions:
 
 from sim.loader import load_package
 
-PACKAGE = load_package(__name__, __file__)
-BACKEND = PACKAGE.backend
-DOF = 6
-mass_matrix = PACKAGE.function("mass_matrix")
-coriolis_matrix = PACKAGE.function("coriolis_matrix")
-gravity = PACKAGE.function("gravity")
-nonlinear_effects = PACKAGE.function("nonlinear_effects")
-inverse_dynamics = PACKAGE.function("inverse_dynamics")
-forward_dynamics = PACKAGE.function("forward_dynamics")
-passivity_torque = PACKAGE.function("passivity_torque")
-ntsm_torque = PACKAGE.function("ntsm_torque")
-fntsm_torque = PACKAGE.function("fntsm_torque")
-forward_kinematics = PACKAGE.function("forward_kinematics")
-jacobian_world = PACKAGE.function("jacobian_world")
-jacobian_local = PACKAGE.function("jacobian_local")
-jacobian_local_world_aligned = PACKAGE.function("jacobian_local_world_aligned")
-jacobian_dot_qd = PACKAGE.function("jacobian_dot_qd")
-regressor = PACKAGE.function("regressor")
-standard_parameters = PACKAGE.function("standard_parameters")
-base_regressor = PACKAGE.function("base_regressor")
-base_parameters = PACKAGE.function("base_parameters")
-_JACOBIANS = {"world": jacobian_world, "local": jacobian_local,
-              "local_world_aligned": jacobian_local_world_aligned}
-
-
-def jacobian(q, frame="local_world_aligned", **kwargs):
-    """The tool frame's Jacobian (6, n), rows [w; v], in ``frame``: "world" (spatial),
-    "local" (body) or "local_world_aligned" (tool-origin velocity in base axes)."""
-    if frame not in _JACOBIANS:
-        raise ValueError(f"jacobian: frame must be one of {', '.join(_JACOBIANS)}, "
-                         f"not {frame!r}")
-    return _JACOBIANS[frame](q, **kwargs)
-
-
-__all__ = [
-    "BACKEND",
-    "DOF",
-    "PACKAGE",
-    "mass_matrix",
-    "coriolis_matrix",
-    "gravity",
-    "nonlinear_effects",
-    "inverse_dynamics",
-    "forward_dynamics",
-    "passivity_torque",
-    "ntsm_torque",
-    "fntsm_torque",
-    "forward_kinematics",
-    "jacobian_world",
-    "jacobian_local",
-    "jacobian_local_world_aligned",
-    "jacobian_dot_qd",
-    "regressor",
-    "standard_parameters",
-    "base_regressor",
-    "base_parameters",
-    "jacobian",
-]
+# PACKAGE, BACKEND, DOF, the functions above, jacobian (with the tool's Jacobians) and
+# __all__: all from one generation of this folder, read under its lock.
+load_package(__name__, __file__, globals())

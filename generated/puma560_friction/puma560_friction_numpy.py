@@ -29,11 +29,12 @@ DEFAULTS = [9.81]
 _DEFAULTS = _kg.defaults(DEFAULTS)
 
 
-def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None):
+def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Joint-space mass matrix M(q) (armature on the diagonal).
 
     Operations: 216. Output shape: batch + (6, 6).
     """
+    _kg.threads("mass_matrix", threads)
     q = _kg.array("mass_matrix", "q", q, 6)
     p = _kg.params("mass_matrix", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -192,11 +193,12 @@ def mass_matrix(q, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
+def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Christoffel Coriolis matrix C(q, qd).
 
     Operations: 924. Output shape: batch + (6, 6).
     """
+    _kg.threads("coriolis_matrix", threads)
     q = _kg.array("coriolis_matrix", "q", q, 6)
     qd = _kg.array("coriolis_matrix", "qd", qd, 6)
     p = _kg.params("coriolis_matrix", p, PARAMETERS, (g, ), _DEFAULTS)
@@ -617,11 +619,12 @@ def coriolis_matrix(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def gravity(q, *, g=_DEFAULTS[0], p=None, out=None):
+def gravity(q, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Gravity torques G(q).
 
     Operations: 51. Output shape: batch + (6,).
     """
+    _kg.threads("gravity", threads)
     q = _kg.array("gravity", "q", q, 6)
     p = _kg.params("gravity", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -669,11 +672,12 @@ def gravity(q, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
+def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """h = C(q, qd) qd + G(q) + tau_f(qd).
 
     Operations: 549. Output shape: batch + (6,).
     """
+    _kg.threads("nonlinear_effects", threads)
     q = _kg.array("nonlinear_effects", "q", q, 6)
     qd = _kg.array("nonlinear_effects", "qd", qd, 6)
     p = _kg.params("nonlinear_effects", p, PARAMETERS, (g, ), _DEFAULTS)
@@ -929,11 +933,12 @@ def nonlinear_effects(q, qd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """tau = M(q) qdd + C(q, qd) qd + G(q) + tau_f(qd) (armature on the diagonal).
 
     Operations: 592. Output shape: batch + (6,).
     """
+    _kg.threads("inverse_dynamics", threads)
     q = _kg.array("inverse_dynamics", "q", q, 6)
     qd = _kg.array("inverse_dynamics", "qd", qd, 6)
     qdd = _kg.array("inverse_dynamics", "qdd", qdd, 6)
@@ -1204,11 +1209,12 @@ def inverse_dynamics(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None):
+def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """qdd = M(q)^-1 (tau - C(q, qd) qd - G(q) - tau_f(qd)) (armature on the diagonal), unrolled LDL^T.
 
     Operations: 1017. Output shape: batch + (6,).
     """
+    _kg.threads("forward_dynamics", threads)
     q = _kg.array("forward_dynamics", "q", q, 6)
     qd = _kg.array("forward_dynamics", "qd", qd, 6)
     tau = _kg.array("forward_dynamics", "tau", tau, 6)
@@ -1620,11 +1626,12 @@ def forward_dynamics(q, qd, tau, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def friction_torque(qd, *, g=_DEFAULTS[0], p=None, out=None):
+def friction_torque(qd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Joint friction tau_f = Fv qd + Fc sgn(qd) + offset, sgn(0) = 0.
 
     Operations: 30. Output shape: batch + (6,).
     """
+    _kg.threads("friction_torque", threads)
     qd = _kg.array("friction_torque", "qd", qd, 6)
     p = _kg.params("friction_torque", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (qd, p, )
@@ -1646,11 +1653,12 @@ def friction_torque(qd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None):
+def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q) + tau_f(qd); M includes the armature, C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
 
     Operations: 680. Output shape: batch + (6,).
     """
+    _kg.threads("passivity_torque", threads)
     q = _kg.array("passivity_torque", "q", q, 6)
     qd = _kg.array("passivity_torque", "qd", qd, 6)
     qd_r = _kg.array("passivity_torque", "qd_r", qd_r, 6)
@@ -1898,11 +1906,12 @@ def passivity_torque(q, qd, qd_r, qdd_r, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None):
+def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction.
 
     Operations: 907. Output shape: batch + (6,).
     """
+    _kg.threads("ntsm_torque", threads)
     q = _kg.array("ntsm_torque", "q", q, 6)
     qd = _kg.array("ntsm_torque", "qd", qd, 6)
     q_ref = _kg.array("ntsm_torque", "q_ref", q_ref, 6)
@@ -2324,11 +2333,12 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None,
     return out
 
 
-def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None):
+def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction.
 
     Operations: 956. Output shape: batch + (6,).
     """
+    _kg.threads("fntsm_torque", threads)
     q = _kg.array("fntsm_torque", "q", q, 6)
     qd = _kg.array("fntsm_torque", "qd", qd, 6)
     q_ref = _kg.array("fntsm_torque", "q_ref", q_ref, 6)
@@ -2770,11 +2780,12 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, g=_DEFAULTS[0], p=None
     return out
 
 
-def forward_kinematics(q, *, out=None):
+def forward_kinematics(q, *, out=None, threads=None):
     """Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
 
     Operations: 119. Output shape: batch + (4, 4).
     """
+    _kg.threads("forward_kinematics", threads)
     q = _kg.array("forward_kinematics", "q", q, 6)
     _inputs = (q, )
     batch = _kg.batch("forward_kinematics", ['q'], _inputs)
@@ -2851,11 +2862,12 @@ def forward_kinematics(q, *, out=None):
     return out
 
 
-def jacobian_world(q, *, out=None):
+def jacobian_world(q, *, out=None, threads=None):
     """Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
 
     Operations: 134. Output shape: batch + (6, 6).
     """
+    _kg.threads("jacobian_world", threads)
     q = _kg.array("jacobian_world", "q", q, 6)
     _inputs = (q, )
     batch = _kg.batch("jacobian_world", ['q'], _inputs)
@@ -2946,11 +2958,12 @@ def jacobian_world(q, *, out=None):
     return out
 
 
-def jacobian_local(q, *, out=None):
+def jacobian_local(q, *, out=None, threads=None):
     """Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered).
 
     Operations: 280. Output shape: batch + (6, 6).
     """
+    _kg.threads("jacobian_local", threads)
     q = _kg.array("jacobian_local", "q", q, 6)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local", ['q'], _inputs)
@@ -3083,11 +3096,12 @@ def jacobian_local(q, *, out=None):
     return out
 
 
-def jacobian_local_world_aligned(q, *, out=None):
+def jacobian_local_world_aligned(q, *, out=None, threads=None):
     """Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 130. Output shape: batch + (6, 6).
     """
+    _kg.threads("jacobian_local_world_aligned", threads)
     q = _kg.array("jacobian_local_world_aligned", "q", q, 6)
     _inputs = (q, )
     batch = _kg.batch("jacobian_local_world_aligned", ['q'], _inputs)
@@ -3180,11 +3194,12 @@ def jacobian_local_world_aligned(q, *, out=None):
     return out
 
 
-def jacobian_dot_qd(q, qd, *, out=None):
+def jacobian_dot_qd(q, qd, *, out=None, threads=None):
     """Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 316. Output shape: batch + (6,).
     """
+    _kg.threads("jacobian_dot_qd", threads)
     q = _kg.array("jacobian_dot_qd", "q", q, 6)
     qd = _kg.array("jacobian_dot_qd", "qd", qd, 6)
     _inputs = (q, qd, )
@@ -3328,11 +3343,12 @@ def jacobian_dot_qd(q, qd, *, out=None):
     return out
 
 
-def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 1076. Output shape: batch + (6, 84).
     """
+    _kg.threads("regressor", threads)
     q = _kg.array("regressor", "q", q, 6)
     qd = _kg.array("regressor", "qd", qd, 6)
     qdd = _kg.array("regressor", "qdd", qdd, 6)
@@ -3867,11 +3883,12 @@ def regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None):
+def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Standard parameters pi of the description (84): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 0. Output shape: batch + (84,).
     """
+    _kg.threads("standard_parameters", threads)
     p = _kg.params("standard_parameters", p, PARAMETERS, (g, ), _DEFAULTS)
     _inputs = (p, )
     batch = _kg.batch("standard_parameters", ['p'], _inputs)
@@ -3939,11 +3956,12 @@ def standard_parameters(*, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
+def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None, threads=None):
     """Base regressor Y1 (58 independent columns of Y, rank tolerance 3.7e-14): tau = Y1 pi_b.
 
     Operations: 878. Output shape: batch + (6, 58).
     """
+    _kg.threads("base_regressor", threads)
     q = _kg.array("base_regressor", "q", q, 6)
     qd = _kg.array("base_regressor", "qd", qd, 6)
     qdd = _kg.array("base_regressor", "qdd", qdd, 6)
@@ -4417,11 +4435,12 @@ def base_regressor(q, qd, qdd, *, g=_DEFAULTS[0], p=None, out=None):
     return out
 
 
-def base_parameters(pi, *, out=None):
+def base_parameters(pi, *, out=None, threads=None):
     """Base parameters pi_b = pi1 + K pi2 (58 of 84; K exact).
 
     Operations: 92. Output shape: batch + (58,).
     """
+    _kg.threads("base_parameters", threads)
     pi = _kg.array("base_parameters", "pi", pi, 84)
     _inputs = (pi, )
     batch = _kg.batch("base_parameters", ['pi'], _inputs)

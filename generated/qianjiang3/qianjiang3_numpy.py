@@ -29,11 +29,12 @@ DEFAULTS = [0.45, 0.15, 0.55, 0.6, 25.0, 15.0, 10.0, 0.25, 0.275, 0.3, 0.55, 0.5
 _DEFAULTS = _kg.defaults(DEFAULTS)
 
 
-def mass_matrix(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def mass_matrix(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Joint-space mass matrix M(q).
 
     Operations: 70. Output shape: batch + (3, 3).
     """
+    _kg.threads("mass_matrix", threads)
     q = _kg.array("mass_matrix", "q", q, 3)
     p = _kg.params("mass_matrix", p, PARAMETERS, (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -107,11 +108,12 @@ def mass_matrix(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEF
     return out
 
 
-def coriolis_matrix(q, qd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def coriolis_matrix(q, qd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Christoffel Coriolis matrix C(q, qd).
 
     Operations: 283. Output shape: batch + (3, 3).
     """
+    _kg.threads("coriolis_matrix", threads)
     q = _kg.array("coriolis_matrix", "q", q, 3)
     qd = _kg.array("coriolis_matrix", "qd", qd, 3)
     p = _kg.params("coriolis_matrix", p, PARAMETERS, (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, ), _DEFAULTS)
@@ -284,11 +286,12 @@ def coriolis_matrix(q, qd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2],
     return out
 
 
-def gravity(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def gravity(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Gravity torques G(q).
 
     Operations: 24. Output shape: batch + (3,).
     """
+    _kg.threads("gravity", threads)
     q = _kg.array("gravity", "q", q, 3)
     p = _kg.params("gravity", p, PARAMETERS, (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -325,11 +328,12 @@ def gravity(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULT
     return out
 
 
-def nonlinear_effects(q, qd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def nonlinear_effects(q, qd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """h = C(q, qd) qd + G(q).
 
     Operations: 163. Output shape: batch + (3,).
     """
+    _kg.threads("nonlinear_effects", threads)
     q = _kg.array("nonlinear_effects", "q", q, 3)
     qd = _kg.array("nonlinear_effects", "qd", qd, 3)
     p = _kg.params("nonlinear_effects", p, PARAMETERS, (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, ), _DEFAULTS)
@@ -449,11 +453,12 @@ def nonlinear_effects(q, qd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2
     return out
 
 
-def inverse_dynamics(q, qd, qdd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def inverse_dynamics(q, qd, qdd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """tau = M(q) qdd + C(q, qd) qd + G(q).
 
     Operations: 187. Output shape: batch + (3,).
     """
+    _kg.threads("inverse_dynamics", threads)
     q = _kg.array("inverse_dynamics", "q", q, 3)
     qd = _kg.array("inverse_dynamics", "qd", qd, 3)
     qdd = _kg.array("inverse_dynamics", "qdd", qdd, 3)
@@ -584,11 +589,12 @@ def inverse_dynamics(q, qd, qdd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAUL
     return out
 
 
-def forward_dynamics(q, qd, tau, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def forward_dynamics(q, qd, tau, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
 
     Operations: 252. Output shape: batch + (3,).
     """
+    _kg.threads("forward_dynamics", threads)
     q = _kg.array("forward_dynamics", "q", q, 3)
     qd = _kg.array("forward_dynamics", "qd", qd, 3)
     tau = _kg.array("forward_dynamics", "tau", tau, 3)
@@ -764,11 +770,12 @@ def forward_dynamics(q, qd, tau, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAUL
     return out
 
 
-def passivity_torque(q, qd, qd_r, qdd_r, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def passivity_torque(q, qd, qd_r, qdd_r, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
 
     Operations: 244. Output shape: batch + (3,).
     """
+    _kg.threads("passivity_torque", threads)
     q = _kg.array("passivity_torque", "q", q, 3)
     qd = _kg.array("passivity_torque", "qd", qd, 3)
     qd_r = _kg.array("passivity_torque", "qd_r", qd_r, 3)
@@ -894,11 +901,12 @@ def passivity_torque(q, qd, qd_r, qdd_r, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1
     return out
 
 
-def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
 
     Operations: 349. Output shape: batch + (3,).
     """
+    _kg.threads("ntsm_torque", threads)
     q = _kg.array("ntsm_torque", "q", q, 3)
     qd = _kg.array("ntsm_torque", "qd", qd, 3)
     q_ref = _kg.array("ntsm_torque", "q_ref", q_ref, 3)
@@ -1111,11 +1119,12 @@ def ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=_DEFAULTS[0], a1=_DE
     return out
 
 
-def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
 
     Operations: 374. Output shape: batch + (3,).
     """
+    _kg.threads("fntsm_torque", threads)
     q = _kg.array("fntsm_torque", "q", q, 3)
     qd = _kg.array("fntsm_torque", "qd", qd, 3)
     q_ref = _kg.array("fntsm_torque", "q_ref", q_ref, 3)
@@ -1339,11 +1348,12 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=_DEFAULTS[0], a1=_D
     return out
 
 
-def forward_kinematics(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def forward_kinematics(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
 
     Operations: 48. Output shape: batch + (4, 4).
     """
+    _kg.threads("forward_kinematics", threads)
     q = _kg.array("forward_kinematics", "q", q, 3)
     p = _kg.params("forward_kinematics", p, PARAMETERS, (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -1396,11 +1406,12 @@ def forward_kinematics(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], 
     return out
 
 
-def jacobian_world(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def jacobian_world(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
 
     Operations: 30. Output shape: batch + (6, 3).
     """
+    _kg.threads("jacobian_world", threads)
     q = _kg.array("jacobian_world", "q", q, 3)
     p = _kg.params("jacobian_world", p, PARAMETERS, (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -1443,11 +1454,12 @@ def jacobian_world(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_
     return out
 
 
-def jacobian_local(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def jacobian_local(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered).
 
     Operations: 121. Output shape: batch + (6, 3).
     """
+    _kg.threads("jacobian_local", threads)
     q = _kg.array("jacobian_local", "q", q, 3)
     p = _kg.params("jacobian_local", p, PARAMETERS, (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -1529,11 +1541,12 @@ def jacobian_local(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_
     return out
 
 
-def jacobian_local_world_aligned(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def jacobian_local_world_aligned(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 66. Output shape: batch + (6, 3).
     """
+    _kg.threads("jacobian_local_world_aligned", threads)
     q = _kg.array("jacobian_local_world_aligned", "q", q, 3)
     p = _kg.params("jacobian_local_world_aligned", p, PARAMETERS, (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, ), _DEFAULTS)
     _inputs = (q, p, )
@@ -1596,11 +1609,12 @@ def jacobian_local_world_aligned(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEF
     return out
 
 
-def jacobian_dot_qd(q, qd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def jacobian_dot_qd(q, qd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
 
     Operations: 114. Output shape: batch + (6,).
     """
+    _kg.threads("jacobian_dot_qd", threads)
     q = _kg.array("jacobian_dot_qd", "q", q, 3)
     qd = _kg.array("jacobian_dot_qd", "qd", qd, 3)
     p = _kg.params("jacobian_dot_qd", p, PARAMETERS, (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, ), _DEFAULTS)
@@ -1672,11 +1686,12 @@ def jacobian_dot_qd(q, qd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2],
     return out
 
 
-def regressor(q, qd, qdd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def regressor(q, qd, qdd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 218. Output shape: batch + (3, 30).
     """
+    _kg.threads("regressor", threads)
     q = _kg.array("regressor", "q", q, 3)
     qd = _kg.array("regressor", "qd", qd, 3)
     qdd = _kg.array("regressor", "qdd", qdd, 3)
@@ -1833,11 +1848,12 @@ def regressor(q, qd, qdd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], 
     return out
 
 
-def standard_parameters(*, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def standard_parameters(*, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Standard parameters pi of the description (30): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
 
     Operations: 15. Output shape: batch + (30,).
     """
+    _kg.threads("standard_parameters", threads)
     p = _kg.params("standard_parameters", p, PARAMETERS, (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, ), _DEFAULTS)
     _inputs = (p, )
     batch = _kg.batch("standard_parameters", ['p'], _inputs)
@@ -1879,11 +1895,12 @@ def standard_parameters(*, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2
     return out
 
 
-def base_regressor(q, qd, qdd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def base_regressor(q, qd, qdd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Base regressor Y1 (15 independent columns of Y, rank tolerance 1.3e-14): tau = Y1 pi_b.
 
     Operations: 182. Output shape: batch + (3, 15).
     """
+    _kg.threads("base_regressor", threads)
     q = _kg.array("base_regressor", "q", q, 3)
     qd = _kg.array("base_regressor", "qd", qd, 3)
     qdd = _kg.array("base_regressor", "qdd", qdd, 3)
@@ -2024,11 +2041,12 @@ def base_regressor(q, qd, qdd, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS
     return out
 
 
-def base_parameters(pi, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None):
+def base_parameters(pi, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Base parameters pi_b = pi1 + K pi2 (15 of 30; K exact).
 
     Operations: 20. Output shape: batch + (15,).
     """
+    _kg.threads("base_parameters", threads)
     pi = _kg.array("base_parameters", "pi", pi, 30)
     p = _kg.params("base_parameters", p, PARAMETERS, (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, ), _DEFAULTS)
     _inputs = (pi, p, )

@@ -33,8 +33,10 @@ CXX_ENV = "KANEGEN_CXX"
 #: a*b + c into one FMA where the CPU has it: g++ does by default, but gcc in an ISO C
 #: mode (``-std=c99``) does not (panda's τ: 163 → 122 ns in a C loop).
 OPT_FLAGS: tuple[str, ...] = ("-O3", "-march=native", "-ffp-contract=fast", "-fPIC")
-#: Language and warning flags used for builds.
-STD_FLAGS: tuple[str, ...] = ("-std=c99", "-Wall", "-Wextra")
+#: Language and warning flags used for builds; a call of an undeclared function is an
+#: error at compile time (C99 would warn, then fail only at import: "undefined symbol").
+STD_FLAGS: tuple[str, ...] = ("-std=c99", "-Wall", "-Wextra",
+                              "-Werror=implicit-function-declaration")
 #: Strict flags the generated robot sources must pass (for tests/CI).
 STRICT_FLAGS: tuple[str, ...] = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror")
 #: ``KANEGEN_SIMD=0`` builds the scalar code only (``-DKG_SIMD=0``: ``KG_SIMD_W`` is 1 in
