@@ -48,6 +48,10 @@ MIN_GEAR_RATIO = 1e-3     # the smallest |k_r| (an overdrive of 1000)
 MIN_RATE_LIMIT = 1e-6     # rad/s, rad/s^2 (m/s, m/s^2): the smallest velocity/acceleration limit
 MAX_PARAMETERS = 1000     # entries of [parameters]
 MAX_JOINTS = 200          # moving joints of one robot (chain or tree)
+#: Frames on request of one robot ([[frame]] rows and --frame options together): each adds
+#: five functions, linear in cost (measured on 2 cores: 0.03 s of generation and 0.28 s
+#: of compilation a frame; 256 frames about 80 s in all).
+MAX_FRAMES = 256
 MAX_NAME = 64             # characters of a name that becomes an identifier
 MAX_LABEL = 256           # characters of a name used as text only (URDF joints and links)
 MAX_TEXT = 4096           # characters of a description or a parameter's doc

@@ -174,6 +174,28 @@ def test_duplicate_frame_names(tmp_path):
                             '[[frame]]\nname = "f"\nlink = "panda_link4"\n')
 
 
+def test_frame_count_is_bounded_before_any_work(tmp_path):
+    """More than MAX_FRAMES frames (a TOML's rows, or --frame options) is one line; each
+    frame costs five functions, linear in time (0.28 s of compile a frame here)."""
+    from codegen.validation import MAX_FRAMES
+
+    data = copy.deepcopy(read_toml(shipped_path("puma560")))
+    link = data["joints"][2]["link"]["name"]
+    data["frame"] = [{"name": f"f{k}", "link": link} for k in range(MAX_FRAMES + 1)]
+    with pytest.raises(RobotSpecError, match=rf"robot\.toml: frame: {MAX_FRAMES + 1} frames "
+                                             rf"asked for; at most {MAX_FRAMES} are generated"):
+        robot_from_dict(data, "robot.toml")
+    data["frame"] = data["frame"][:3]
+    assert len(robot_from_dict(data, "robot.toml").frames) == 3
+    argv = [a for k in range(MAX_FRAMES + 1) for a in ("--frame", f"f{k}=forearm_link")]
+    result = run("generate", "--urdf", str(shipped_path("ur5")), *argv, "--out", str(tmp_path),
+                 "--no-compile", "--no-casadi")
+    assert result.returncode != 0
+    (line,) = result.stderr.strip().splitlines()
+    assert f"--frame: {MAX_FRAMES + 1} frames asked for" in line
+    assert not any(tmp_path.iterdir())
+
+
 def test_urdf_toml_unknown_and_base_links(tmp_path):
     for link in ("panda_link0", "nolink"):
         with pytest.raises(RobotSpecError, match=rf"robot\.toml: frame\[0\]\.link: no link "

@@ -65,11 +65,20 @@ def check_frame_name(source: str, key: str, name: object, seen: set[str]) -> str
     return name
 
 
+def check_count(source: str, key: str, count: int) -> None:
+    """At most :data:`codegen.validation.MAX_FRAMES` frames (checked before any work)."""
+    if count > v.MAX_FRAMES:
+        raise v.error(source, key, f"{count} frames asked for; at most {v.MAX_FRAMES} are "
+                                   "generated (each adds five functions to compile); ask "
+                                   "only for the frames you call")
+
+
 def frame_rows(doc, data: Any) -> list[FrameRequest]:
     """The ``[[frame]]`` rows of a TOML document (``doc`` a
     :class:`codegen.loaders.toml_document.Document`), names checked, links not yet."""
     if not isinstance(data, list):
         raise doc.error("frame", "expected [[frame]] tables (an array of tables)")
+    check_count(doc.source, "frame", len(data))
     seen: set[str] = set()
     requests = []
     for i, row in enumerate(data):
@@ -88,6 +97,8 @@ def frame_rows(doc, data: Any) -> list[FrameRequest]:
 def cli_requests(source: str, links: Iterable[str]) -> list[FrameRequest]:
     """``--frame LINK`` options: frames at the URDF links' origins, named after the link,
     or ``NAME=LINK`` (a link whose name is no identifier, e.g. ``tip=link_3.0_tip``)."""
+    links = list(links)
+    check_count(source, "--frame", len(links))
     seen: set[str] = set()
     requests = []
     for item in links:
@@ -107,6 +118,8 @@ def attach(source: str, requests: Iterable[FrameRequest],
     """The :class:`Frame` of each request; ``links`` maps a link name to (the index of the
     joint that moves it, its reference pose at home in the base frame). An unknown link
     is an error naming the key and the links there are (``offchain``: why some are not)."""
+    requests = list(requests)
+    check_count(source, "frame", len(requests))
     frames = []
     for request in requests:
         if request.link not in links:
