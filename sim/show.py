@@ -1,8 +1,10 @@
 """``kanegen show``: a 3D drawing of a robot's kinematic skeleton, to check a description
 by looking (matplotlib, Agg canvas, no pyplot state; no meshes).
 
-Two panels, home (q = 0) and the given configuration, each with: the chain as a
-polyline base → joint points → tool origin; every joint axis as a segment through its
+Two panels, home (q = 0) and the given configuration, each with: the skeleton as one
+polyline a branch, base → joint points → the branch's last joint (a serial chain: one,
+ending at the tool origin; a tree: one a leaf, the last joint's ending at the tool, the
+others drawn thinner); every joint axis as a segment through its
 point (revolute solid, prismatic dashed), numbered; every link's COM as a purple square with its
 frame (x red, y green, z blue); the tool frame, larger; the frames on request
 (``Robot.frames``), named. Positions come from the numeric POE path
@@ -48,8 +50,8 @@ class ConfigurationError(ValueError):
 class Skeleton:
     """What one panel draws, in the base frame: joint points and unit axes (n, 3),
     COM frames (n, 4, 4), the tool pose (4, 4), each joint's axis line style (its kind's,
-    :attr:`codegen.joints.base.JointKind.line_style`) and the poses (4, 4) of the frames
-    on request by name."""
+    :attr:`codegen.joints.base.JointKind.line_style`), the poses (4, 4) of the frames
+    on request by name, and the parent array λ (:attr:`codegen.robot.Robot.parent_array`)."""
 
     points: np.ndarray
     axes: np.ndarray
@@ -57,11 +59,30 @@ class Skeleton:
     tool: np.ndarray
     styles: tuple[str, ...]
     frames: dict[str, np.ndarray]
+    parents: tuple[int, ...]
+
+    def _path(self, joint: int) -> list[int]:
+        """κ(joint): the joints from the base to ``joint``, base first."""
+        path = []
+        while joint >= 0:
+            path.append(joint)
+            joint = self.parents[joint]
+        return path[::-1]
 
     @property
     def chain(self) -> np.ndarray:
-        """(n + 2, 3) polyline: base origin, joint points, tool origin."""
-        return np.vstack([np.zeros(3), self.points, self.tool[:3, 3]])
+        """The tool's polyline: base origin, the points of the last joint's support κ(n−1)
+        (a serial chain: every joint), tool origin."""
+        return np.vstack([np.zeros(3), self.points[self._path(len(self.points) - 1)],
+                          self.tool[:3, 3]])
+
+    @property
+    def branches(self) -> list[np.ndarray]:
+        """The other leaves' polylines (none on a serial chain): base origin, then the
+        points of κ(leaf), for each joint that carries no other, in order."""
+        carriers = set(self.parents)
+        return [np.vstack([np.zeros(3), self.points[self._path(j)]])
+                for j in range(len(self.points) - 1) if j not in carriers]
 
 
 def check_configuration(robot: Robot, q: Sequence[float] | None) -> np.ndarray:
@@ -93,26 +114,29 @@ def skeleton(robot: Robot, q: np.ndarray, overrides=None) -> Skeleton:
     values = {p.symbol: sp.Float(v, 17) for p, v in
               zip(robot.parameters, robot.values(overrides).values(), strict=True)}
     poses = prefixes(numbers, q)
-    points, axes, previous = [], [], np.zeros(3)
+    parents = robot.parent_array
+    points, axes = [], []
     for j, joint in enumerate(robot.joints):
-        g = poses[j]
+        g = poses[parents[j] + 1]   # joint j moves with the link it is mounted on
         axis = np.array(sp.Matrix(joint.axis).xreplace(values).evalf(17), dtype=float).ravel()
         axes.append(g[:3, :3] @ (axis / np.linalg.norm(axis)))
-        if joint.kind.has_point:   # else the axis is drawn through the previous point
+        if joint.kind.has_point:   # else the axis is drawn through the parent's point
             home = np.array(sp.Matrix(joint.point).xreplace(values).evalf(17),
                             dtype=float).ravel()
-            previous = g[:3, :3] @ home + g[:3, 3]
-        points.append(previous)
+            points.append(g[:3, :3] @ home + g[:3, 3])
+        else:
+            points.append(points[parents[j]] if parents[j] >= 0 else np.zeros(3))
     frames = {f.name: poses[f.link + 1] @ np.array(sp.Matrix(f.home).xreplace(values)
                                                    .evalf(17), dtype=float)
               for f in robot.frames}
     return Skeleton(np.array(points), np.array(axes), numeric.link_poses(numbers, q),
                     forward_kinematics(numbers, q),
-                    tuple(j.kind.line_style for j in robot.joints), frames)
+                    tuple(j.kind.line_style for j in robot.joints), frames, parents)
 
 
 def _scale(skeletons: Sequence[Skeleton]) -> float:
-    extent = np.vstack([s.chain for s in skeletons] + [s.coms[:, :3, 3] for s in skeletons])
+    extent = np.vstack([s.chain for s in skeletons] + [s.points for s in skeletons]
+                       + [s.coms[:, :3, 3] for s in skeletons])
     return max(float(np.ptp(extent, axis=0).max()), 0.2)
 
 
@@ -126,6 +150,9 @@ def _panel(ax, robot: Robot, s: Skeleton, title: str, size: float, tag: str) -> 
     chain = s.chain
     ax.plot(chain[:, 0], chain[:, 1], chain[:, 2], color="0.25", lw=2.0, marker="o", ms=3,
             gid=f"chain-{tag}")
+    for k, branch in enumerate(s.branches):
+        ax.plot(branch[:, 0], branch[:, 1], branch[:, 2], color="0.45", lw=1.5, marker="o",
+                ms=2.5, gid=f"branch-{tag}-{k}")
     half = 0.12 * size
     for j, (point, axis) in enumerate(zip(s.points, s.axes, strict=True)):
         ends = np.array([point - half * axis, point + half * axis])
@@ -140,7 +167,8 @@ def _panel(ax, robot: Robot, s: Skeleton, title: str, size: float, tag: str) -> 
     for name, pose in s.frames.items():
         _triad(ax, pose, 0.1 * size, 1.8, f"frame-{tag}-{name}")
         ax.text(*pose[:3, 3], f" {name}", fontsize=7)
-    centre = (chain.max(axis=0) + chain.min(axis=0)) / 2
+    drawn = np.vstack([chain, s.points])
+    centre = (drawn.max(axis=0) + drawn.min(axis=0)) / 2
     for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
         setter(c - 0.6 * size, c + 0.6 * size)
     ax.set_box_aspect((1, 1, 1))

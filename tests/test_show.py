@@ -112,3 +112,30 @@ def test_tip_of_a_toml_is_one_line(tmp_path):
     assert result.exit_code != 0
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and "apply to URDF files only" in lines[0], result.output
+
+
+def test_a_tree_is_drawn_branch_by_branch(rng):
+    """allegro_hand (four fingers on a palm): one polyline a finger, the tool's ending at
+    the tool origin; every drawn joint point is Pinocchio's joint placement (its URDF
+    parser, the same depth-first joint order), at home and at random q."""
+    from codegen.loaders import shipped_path
+
+    robot = load_robot("allegro_hand")
+    model = pin.buildModelFromUrdf(str(shipped_path("allegro_hand")))
+    data = model.createData()
+    leaves = [j for j in range(robot.dof) if not robot.children(j)]
+    q = rng.uniform(-1, 1, robot.dof)
+    fig, _ = show.figure(robot, q)
+    for tag, config in (("home", np.zeros(robot.dof)), ("q", q)):
+        lines = {line.get_gid(): np.array(line.get_data_3d()).T
+                 for ax in fig.axes for line in ax.get_lines()
+                 if (line.get_gid() or "").startswith((f"chain-{tag}", f"branch-{tag}-"))}
+        assert len(lines) == len(leaves) == 4
+        pin.forwardKinematics(model, data, config)
+        expected = {leaf: [data.oMi[j + 1].translation for j in robot.support(leaf)]
+                    for leaf in leaves}
+        drawn = [lines[f"chain-{tag}"][1:-1]] + [lines[f"branch-{tag}-{k}"][1:]
+                                                 for k in range(len(leaves) - 1)]
+        for polyline, leaf in zip(drawn, [leaves[-1], *leaves[:-1]], strict=True):
+            assert_close(polyline, np.array(expected[leaf]), 1e-9, f"finger of {leaf} at {tag}")
+            assert_close(lines[f"chain-{tag}"][0], np.zeros(3), 1e-12, "base")
