@@ -21,7 +21,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from codegen.emit import backends, writer
+from codegen import folder_lock
+from codegen.emit import backends
 from codegen.emit.backends.protocol import CompiledExtension, PythonModule, View
 from codegen.manifest import Manifest, files_hash
 from codegen.paths import resolve_source
@@ -130,7 +131,7 @@ class GeneratedPackage:
                 raise AttributeError(f"{self.manifest.robot}: no backend view {name!r}; "
                                      f"known: {', '.join(views)}")
             backend, view = views[name]
-            with writer.reading(self.folder.parent):
+            with folder_lock.reading(self.folder.parent):
                 self._check_generation()
                 missing = self._missing(view)
                 if missing:
@@ -205,7 +206,7 @@ def load_package(module_name: str, init_file: str,
     """Load the generated package whose ``__init__.py`` is ``init_file``.
 
     Everything is read under a shared lock on the package's parent folder
-    (:func:`codegen.emit.writer.reading`), so a regeneration swapping the folder in
+    (:func:`codegen.folder_lock.reading`), so a regeneration swapping the folder in
     meanwhile waits, and what is read is one generation: the manifest, the C compiled
     and its functions, and, when ``namespace`` (the package module's globals) is
     given, the names put there — ``PACKAGE``, ``BACKEND``, ``DOF``, every function of
@@ -214,7 +215,7 @@ def load_package(module_name: str, init_file: str,
     the file before the lock was taken: a swap in between must not mix the two).
     """
     folder = Path(init_file).resolve().parent
-    with writer.reading(folder.parent):
+    with folder_lock.reading(folder.parent):
         manifest = read_manifest(folder)
         check_fresh(folder, manifest)
         check_complete(folder, manifest)

@@ -62,17 +62,17 @@ def install_attributes(module_name: str, manifest: Manifest) -> None:
     module.__getattr__ = __getattr__
 
 
-#: The tool-frame Jacobians a package may have, by the ``frame`` of :func:`jacobian_selector`.
-JACOBIAN_FRAMES = {"world": "jacobian_world", "local": "jacobian_local",
-                   "local_world_aligned": "jacobian_local_world_aligned"}
+#: The frames of the tool's Jacobians ``jacobian_<frame>``: :data:`codegen.kinematics.FRAMES`
+#: (which imports SymPy; the runtime does not), equal by a test.
+JACOBIAN_FRAMES = ("world", "local", "local_world_aligned")
 
 
 def jacobian_selector(functions: dict[str, Any]) -> Callable[..., Any] | None:
     """``jacobian(q, frame="local_world_aligned", **kwargs)`` over the package's three
     tool-frame Jacobians in ``functions`` (by name), or None when it lacks one."""
-    if not all(name in functions for name in JACOBIAN_FRAMES.values()):
+    if not all(f"jacobian_{frame}" in functions for frame in JACOBIAN_FRAMES):
         return None
-    by_frame = {frame: functions[name] for frame, name in JACOBIAN_FRAMES.items()}
+    by_frame = {frame: functions[f"jacobian_{frame}"] for frame in JACOBIAN_FRAMES}
 
     def jacobian(q, frame="local_world_aligned", **kwargs):
         """The tool frame's Jacobian (6, n), rows [w; v], in ``frame``: "world" (spatial),

@@ -270,14 +270,22 @@ def test_rk4_jacobian_of_a_package_without_derivatives_names_the_flag():
         pkg.nosuch  # noqa: B018
 
 
-def test_urdf_tree_without_tip_lists_the_leaves(tmp_path):
+def test_urdf_tree_without_tip_is_the_whole_tree(tmp_path):
+    """No leaf is picked silently: without --tip a URDF is its whole tree (issue 29), so
+    panda's two fingers are both there; the mimic one is a one-line error naming the fix,
+    and locked it leaves both branches' other joints."""
     tree = tmp_path / "tree.urdf"
     tree.write_bytes((REPO / "codegen" / "robots" / "panda.urdf").read_bytes())
     result = run_cli(["generate", "--urdf", str(tree), "--no-compile", "--out",
                       str(tmp_path / "out")], tmp_path)
-    line = assert_one_line_error(result, "--tip")
-    assert "panda_leftfinger" in line and "panda_rightfinger" in line
+    line = assert_one_line_error(result, "panda_finger_joint2")
+    assert "mimic" in line and "lock" in line
     assert not (tmp_path / "out").exists()
+    from codegen.loaders import load_robot
+
+    robot = load_robot(tree, lock=["panda_finger_joint2"])
+    assert [j.name for j in robot.joints][-1] == "panda_finger_joint1"
+    assert robot.dof == 8
 
 
 def test_first_import_says_it_compiles_once(tmp_path):

@@ -92,6 +92,13 @@ def test_no_function_table_outside_the_specs():
     assert offenders == [], "derive these from codegen.emit.function_set.SPECS"
 
 
+def test_the_runtimes_jacobian_frames_are_the_kinematics_frames():
+    from codegen.kinematics import FRAMES
+    from sim.package_hints import JACOBIAN_FRAMES
+
+    assert JACOBIAN_FRAMES == FRAMES
+
+
 def test_the_runtimes_derivative_names_are_the_derivative_family():
     from codegen.emit import function_set
     from sim.package_hints import DERIVATIVE_FUNCTIONS

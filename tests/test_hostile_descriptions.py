@@ -201,19 +201,19 @@ def test_urdf_nul_reference_is_invalid_xml(tmp_path):
 
 # --------------------------------------------------------------------------- class 5: numbers
 @pytest.mark.parametrize("key, value, problem", [
-    ("joints[0].link.mass", "1e308*10", "is not finite"),
+    ("joints[0].link.mass", "1e308*10", "overflows a double"),
     ("joints[0].link.mass", 1e7, "out of range for a mass"),
     ("joints[0].link.mass", "1e-300*1e-300", "must be positive"),
-    ("joints[0].link.com[0]", "1e308*10", "is not finite"),
+    ("joints[0].link.com[0]", "1e308*10", "overflows a double"),
     ("joints[0].link.com[0]", 1e5, "out of range for a length"),
-    ("joints[1].link.inertia[0][0]", "1e308*10", "is not finite"),
+    ("joints[1].link.inertia[0][0]", "1e308*10", "overflows a double"),
     ("joints[1].link.inertia[0][0]", 1e10, "out of range for an inertia"),
-    ("gravity[2]", "-1e308*10", "is not finite"),
+    ("gravity[2]", "-1e308*10", "overflows a double"),
     ("gravity[2]", -1e5, "out of range for a gravity"),
     ("tool.position[0]", "l1*1e300", "out of range for a length"),
-    ("joints[0].point[1]", "1e200*1e200", "is not finite"),
+    ("joints[0].point[1]", "1e200*1e200", "overflows a double"),
     ("joints[0].limits[1]", 1e300, "out of range for a limit"),
-    ("joints[0].axis[0]", "1e308*10", "is not finite"),
+    ("joints[0].axis[0]", "1e308*10", "overflows a double"),
 ])
 def test_evaluated_numbers_are_finite_and_in_range(tmp_path, key, value, problem):
     doc = base_document()
@@ -222,8 +222,10 @@ def test_evaluated_numbers_are_finite_and_in_range(tmp_path, key, value, problem
         node = node[int(part)] if part.isdigit() else node[part]
     last = parts[-1]
     node[int(last) if last.isdigit() else last] = value
-    where = key.split("[0][0]")[0] if "inertia" in key else key
-    expect(write_toml(tmp_path, doc), where, problem)
+    # an evaluated inertia is checked as a matrix; a number refused when it is parsed is
+    # named by its entry
+    matrix = "inertia" in key and problem != "overflows a double"
+    expect(write_toml(tmp_path, doc), key.split("[0][0]")[0] if matrix else key, problem)
 
 
 def test_parameter_value_out_of_range(tmp_path):
@@ -233,8 +235,8 @@ def test_parameter_value_out_of_range(tmp_path):
 
 
 @pytest.mark.parametrize("row_key, value, problem", [
-    ("a", "1e308*10", "is not finite"), ("d", 1e6, "out of range for a length"),
-    ("alpha", "1e308*10", "is not finite"), ("theta", 1e9, "out of range for an angle"),
+    ("a", "1e308*10", "overflows a double"), ("d", 1e6, "out of range for a length"),
+    ("alpha", "1e308*10", "overflows a double"), ("theta", 1e9, "out of range for an angle"),
 ])
 def test_dh_values_are_finite_and_in_range(tmp_path, row_key, value, problem):
     text = (ROOT / "codegen" / "robots" / "puma560_dh.toml").read_text(encoding="utf-8")

@@ -29,12 +29,13 @@ REPO = Path(__file__).resolve().parents[1]
 #: The runtime, what a generated package imports at run time (with its packages'
 #: ``__init__``; ``*`` is one more name): the loader, the toolchain (compiler, cache,
 #: extension import), atomic writes of cache entries, and the stdlib-only contract modules
-#: of ``codegen`` it reads: the typed manifest, the project's folders, the backend registry
+#: of ``codegen`` it reads: the typed manifest, the project's folders, the output folder's
+#: locks, the backend registry
 #: and each backend's descriptor (its ``__init__``, not its generator part). Besides, each
 #: package carries the plain runtime files of ``templates/runtime/``
 #: (:data:`codegen.templating.RUNTIME`).
 RUNTIME = ("sim.loader", "sim.package_hints", "sim.toolchain", "sim.toolchain.*", "sim.atomic",
-           "codegen.manifest", "codegen.paths", "codegen.emit.backends",
+           "codegen.manifest", "codegen.paths", "codegen.folder_lock", "codegen.emit.backends",
            "codegen.emit.backends.*")
 #: Runtime modules that only a call loads, not the package's import (the cache pruning's
 #: option check); the same rules as :data:`RUNTIME`.

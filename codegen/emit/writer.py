@@ -15,8 +15,8 @@ only when all of them are written is it swapped in. Rules:
 - Swaps and sweeps hold an ``flock`` on ``OUT`` itself (no lock file is left), so
   concurrent writers of the same robot serialize their swaps: the last one wins and
   neither fails nor leaves a folder behind. Importers hold it shared while they read a
-  package (:func:`reading`, :func:`sim.loader.load_package`): a swap waits for them,
-  and they see the old package or the new one, never a mix.
+  package (:func:`codegen.folder_lock.reading` in :func:`sim.loader.load_package`): a
+  swap waits for them, and they see the old package or the new one, never a mix.
 - The robot name must be one plain path component: nothing is written outside ``OUT``.
 """
 
@@ -33,10 +33,7 @@ from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager, suppress
 from pathlib import Path
 
-try:
-    import fcntl
-except ImportError:   # not POSIX: no locking, the renames alone
-    fcntl = None
+from codegen.folder_lock import exclusive as _flock
 
 _STAGING = re.compile(r"\.(?P<robot>.+)\.staging-(?P<pid>\d+)-[^/]+\Z")
 _RENAME_EXCHANGE = 2
@@ -117,49 +114,6 @@ def check_target(target: Path) -> None:
     raise OutputFolderError(f"{target} is a folder but not a generated package of "
                             f"{target.name!r} (no matching manifest.json); move it away or "
                             "choose another --out (it is never replaced)")
-
-
-@contextmanager
-def _flock(path: Path, blocking: bool = True) -> Iterator[bool | None]:
-    """Hold an exclusive ``flock`` on the folder ``path``; yields True when taken, False
-    when another holds it, None when the system has no locks (then nobody is presumed
-    dead, and writers rely on the renames alone)."""
-    fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
-    try:
-        if fcntl is None:
-            yield None
-            return
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
-        except BlockingIOError:
-            yield False
-            return
-        except OSError:   # e.g. ENOLCK on a network file system
-            yield None
-            return
-        yield True
-    finally:
-        os.close(fd)
-
-
-@contextmanager
-def reading(out: Path) -> Iterator[None]:
-    """Hold a shared ``flock`` on ``out`` while a package in it is read: every swap into
-    ``out`` (which holds it exclusively) waits until the reader is done, so all the
-    files read come from one generation. Nothing is held where ``out`` cannot be opened
-    (then the reader relies on the atomic swap alone)."""
-    try:
-        fd = os.open(out, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
-    except OSError:
-        yield
-        return
-    try:
-        if fcntl is not None:
-            with suppress(OSError):   # e.g. ENOLCK on a network file system
-                fcntl.flock(fd, fcntl.LOCK_SH)
-        yield
-    finally:
-        os.close(fd)   # releases the lock
 
 
 def sweep_stale(out: Path) -> list[Path]:
