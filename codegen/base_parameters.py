@@ -1,14 +1,37 @@
 """Base (identifiable) parameters: π_b = π₁ + K π₂ with τ = Y₁(q, q̇, q̈) π_b.
 
 Gautier's method (Gautier 1990): the regressor Y (:mod:`codegen.regressor`) is stacked
-over random states; its numerical rank b, by Householder QR with column pivoting of the
-stack scaled as a whole (not per column: a column that is tiny but not zero is mostly
-roundoff relative to its own norm), counts the |R_kk| above tol = max(N, P) · ε · |R_00|
-(reported, with the gap |R_bb| / |R_{b−1,b−1}|). The kept columns Y₁ are chosen in π's
-order (a column is kept when it is independent of those kept before it: a link's
+over random states and its numerical rank b decided, then b columns Y₁ are chosen.
+
+The rank. Householder QR with column pivoting (Businger-Golub) of the stack scaled as a
+whole (not per column: a column that is tiny but not zero is mostly roundoff relative to
+its own norm) counts the |R_kk| above tol = max(N, P) · ε · |R_00|, the ε-rank convention
+of LAPACK's and MATLAB's rank: Householder QR is backward stable, the computed R is the
+exact one of the stack plus E with ‖E‖ ≲ max(N, P) · ε · ‖Y‖, so an |R_kk| below tol
+cannot be told from the rounding of the stack (its entries are computed to a few ulps of
+the largest). The gap |R_bb| / |R_{b−1,b−1}| is reported: below 1e-10 for every shipped
+robot (a test), below 1e-9 for every arm of example-robot-data (so101's 5.6e-10 the
+largest). Directions that rounded description data create count when they are above tol:
+an axis rotated by rpy 1.5708 rather than π/2 (xarm7, hextilt_flying_arm_5: tilted by
+3.7e-6 rad) makes columns of ~1e-6 of the largest, real to first order (leaving them out
+would miss τ by that much); their second-order effects fall below tol, as below
+Pinocchio's rank of its stacked regressor (column-normalized, 1e-9 of the largest
+singular value), which b equals on all those robots.
+
+The columns. Y₁ is preferably chosen in π's order (a column is kept when its residual
+after projection on those kept before it exceeds √(|R_{b−1,b−1}| |R_bb|): a link's
 parameters that only act through an earlier link fold into that link's, the classic
-regrouping direction) unless the relations that gives fail on fresh states (then the
-pivots' columns), so Y₂ = Y₁ K and Y π = Y₁ (π₁ + K π₂).
+regrouping direction). That ordered (unpivoted) choice is not rank-revealing: its
+residuals can all exceed the threshold while the kept set is numerically singular, when a
+column is tiny but not zero (xarm7's tilted axes: link4.my, 1e-6 of the largest, then two
+more columns whose residuals against such a basis are inflated). It is therefore taken
+only when it is consistent with the rank decision: exactly b columns, and the relations
+Y₂ = Y₁K it gives hold on fresh states (to :data:`RELATION_TOL` of max |Y|, i.e. Y₁ is
+well conditioned). Otherwise Y₁ is the pivots' b columns (in π's order), whose R₁₁ is
+well conditioned by construction (its diagonal is at least |R_{b−1,b−1}|, far above tol,
+and the dropped columns' residual below tol), and their relations must hold on the fresh
+states as well (else an error, never seen: the pivots' relation error is below 3e-15 on
+every arm of example-robot-data). So Y₂ = Y₁ K and Y π = Y₁ (π₁ + K π₂).
 
 K is exact where it can be: Y is evaluated in exact arithmetic (rational states with
 sin and cos from Pythagorean triples, the description's decimals as rationals, the
@@ -327,14 +350,17 @@ def base_parameters(robot: Robot, reg: RegressorModel | None = None,
     threshold = math.sqrt(diag[rank - 1] * max(diag[rank] if rank < len(diag) else tol, tol))
     columns = np.flatnonzero(live)
     kept = [int(columns[k]) for k in _greedy(scaled, threshold)]
-    if len(kept) != rank:
-        raise ValueError(f"{robot.name}: the greedy column choice kept {len(kept)} columns, "
-                         f"the rank is {rank} (tolerance {tol:.2e})")
-    # Kept in π's order unless that makes Y₁ ill-conditioned (a column that is tiny but
-    # not zero, e.g. an axis tilted by a calibration): then the pivots' columns.
+    # Kept in π's order when that choice agrees with the rank and gives a well-conditioned
+    # Y₁; else (a column that is tiny but not zero, e.g. an axis tilted by rounding or a
+    # calibration) the pivots' columns (see the module docstring).
     check = numeric_stack(f, n, max(4, count // 3), SEED + 1)
-    if _relation_error(stack, check, kept) > RELATION_TOL:
+    if len(kept) != rank or _relation_error(stack, check, kept) > RELATION_TOL:
         kept = sorted(int(columns[k]) for k in perm[:rank])
+        error = _relation_error(stack, check, kept)
+        if error > RELATION_TOL:
+            raise ValueError(f"{robot.name}: the base parameters' relations Y2 = Y1 K miss "
+                             f"by {error:.1e} of max |Y| on fresh states (rank {rank}, "
+                             f"tolerance {tol:.2e}, gap {gap:.1e})")
     dependent = [k for k in range(size) if k not in kept]
     matrix = None
     if exact and size <= EXACT_UP_TO:
