@@ -30,7 +30,7 @@ Y₂ = Y₁K it gives hold on fresh states (to :data:`RELATION_TOL` of max |Y|, 
 well conditioned). Otherwise Y₁ is the pivots' b columns (in π's order), whose R₁₁ is
 well conditioned by construction (its diagonal is at least |R_{b−1,b−1}|, far above tol,
 and the dropped columns' residual below tol), and their relations must hold on the fresh
-states as well (else an error, never seen: the pivots' relation error is below 3e-15 on
+states as well (else an error, never seen: the pivots' relation error is below 5e-15 on
 every arm of example-robot-data). So Y₂ = Y₁ K and Y π = Y₁ (π₁ + K π₂).
 
 K is exact where it can be: Y is evaluated in exact arithmetic (rational states with
