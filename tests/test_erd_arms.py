@@ -10,7 +10,10 @@ document with the moving joints off the root → tip path removed with their sub
 (``pin.buildModelFromXML``), which is what the loader drops. The URDF's ``<dynamics
 damping friction>`` are kanegen's joint friction (τ_f = damping q̇ + friction sgn q̇);
 Pinocchio's rnea and aba leave them out, so the reference adds them from Pinocchio's
-``model.damping`` and ``model.friction``.
+``model.damping`` and ``model.friction``. q̈ is checked by its backward error in that
+model (rnea(q, q̇, q̈) = τ) and against aba of the document with the rpy angles the loader
+takes as multiples of π/2 written as such (``angle_tolerance``: 1.57079632679 is π/2 to
+5e-12, which moves M by ~1e-11 and q̈ by cond(M) times that, up to 4e6 for tiago's arm).
 
 The default run takes :data:`SAMPLE` (a 2-joint arm and xarm7, whose tilted axes once
 stopped the base parameters); the others are skipped unless ``KANEGEN_ALL_ARMS=1``
@@ -42,6 +45,7 @@ from codegen.regressor import (
     link_origins,
     rotation_map,
 )
+from codegen.validation import ANGLE_TOLERANCE
 
 #: name → (robots/<relative URDF>, tip link or None for the whole chain, joints locked).
 #: The serial arms are every example-robot-data URDF whose tree is one chain (ur3.urdf
@@ -72,8 +76,10 @@ SERIAL = {
     "z1": ("z1_description/urdf/z1.urdf", None, ()),
     "panda": ("panda_description/urdf/panda.urdf", None, ("panda_finger_joint2",)),
 }
-#: Arms of trees, cut by ``tip`` (the subtrees off the path are dropped).
+#: Arms cut by ``tip`` (the subtrees off the path are dropped): of trees, and panda's
+#: seven joints without the fingers.
 TREE_ARMS = {
+    "panda_arm": ("panda_description/urdf/panda.urdf", "panda_hand", ()),
     "baxter_left": ("baxter_description/urdf/baxter.urdf", "left_gripper", ()),
     "baxter_right": ("baxter_description/urdf/baxter.urdf", "right_gripper", ()),
     "tiago_arm": ("tiago_description/robots/tiago.urdf", "arm_7_link", ()),
@@ -127,10 +133,9 @@ def upstream(relative: str) -> Path:
 MOVING = ("revolute", "continuous", "prismatic")
 
 
-def chain_document(path: Path, tip: str) -> str:
-    """The URDF without the moving joints off the root → ``tip`` path and their
-    subtrees (what the loader drops), for Pinocchio's parser."""
-    root = ET.parse(path).getroot()
+def _prune(root: ET.Element, tip: str) -> None:
+    """Remove the moving joints off the root → ``tip`` path and their subtrees (what the
+    loader drops)."""
     joints = root.findall("joint")
     parent_joint = {j.find("child").get("link"): j for j in joints}
     path_joints, link = set(), tip
@@ -149,7 +154,7 @@ def chain_document(path: Path, tip: str) -> str:
             root.remove(j)
             drop(j.find("child").get("link"))
 
-    for j in list(joints):
+    for j in joints:
         if j.get("type") in MOVING and j.get("name") not in path_joints and j in list(root):
             root.remove(j)
             drop(j.find("child").get("link"))
@@ -158,14 +163,37 @@ def chain_document(path: Path, tip: str) -> str:
             root.remove(element)
     for element in root.findall("transmission"):   # may name removed joints
         root.remove(element)
-    return ET.tostring(root, encoding="unicode")
 
 
-def reference_model(name: str) -> pin.Model:
+def _snap_angles(root: ET.Element) -> None:
+    """Every ``rpy`` angle within the loader's ``angle_tolerance`` of a multiple of π/2
+    written as that multiple (the loader takes it as exact)."""
+    for origin in root.iter("origin"):
+        if origin.get("rpy") is None:
+            continue
+        angles = []
+        for a in map(float, origin.get("rpy").split()):
+            quarter = round(a / (np.pi / 2))
+            near = abs(a - quarter * np.pi / 2) <= ANGLE_TOLERANCE
+            angles.append(repr(quarter * np.pi / 2 if near else a))
+        origin.set("rpy", " ".join(angles))
+
+
+def reference_model(name: str, snapped: bool = False) -> pin.Model:
+    """Pinocchio's model of arm ``name``: ``pin.buildModelFromUrdf`` of its file, or of the
+    document cut to its tip, or (``snapped``) with the rpy angles the loader takes as
+    multiples of π/2 written as such; its locked joints held at 0."""
     relative, tip, lock = ARMS[name]
     path = upstream(relative)
-    model = pin.buildModelFromUrdf(str(path)) if tip is None \
-        else pin.buildModelFromXML(chain_document(path, tip))
+    if tip is None and not snapped:
+        model = pin.buildModelFromUrdf(str(path))
+    else:
+        root = ET.parse(path).getroot()
+        if tip is not None:
+            _prune(root, tip)
+        if snapped:
+            _snap_angles(root)
+        model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
     if lock:
         model = pin.buildReducedModel(model, [model.getJointId(n) for n in lock],
                                       pin.neutral(model))
@@ -265,12 +293,15 @@ def test_arm_generates_and_agrees_with_pinocchio(name, tmp_path):
     assert [j.name for j in robot.joints] == list(model.names[1:])
     assert model.nv == robot.dof
     data = model.createData()
+    same = reference_model(name, snapped=True)
+    same_data = same.createData()
     t = parameter_map(robot, model)
     rigid = 10 * robot.dof
     pi = np.asarray(package.standard_parameters(), dtype=float)
     pin_pi = np.concatenate([model.inertias[i + 1].toDynamicParameters()
                              for i in range(robot.dof)])
-    assert_close(t @ pi[:rigid], pin_pi, 1e-12, f"{name}: π_pin = T π")
+    # 1e-9: the loader takes rpy angles within 1e-9 rad of a multiple of π/2 as exact
+    assert_close(t @ pi[:rigid], pin_pi, TOLERANCE, f"{name}: π_pin = T π")
     pi_b = np.asarray(package.base_parameters(pi), dtype=float)
     rng = np.random.default_rng(34)
     for k in range(STATES):
@@ -282,9 +313,14 @@ def test_arm_generates_and_agrees_with_pinocchio(name, tmp_path):
         assert_close(package.mass_matrix(q), mass, TOLERANCE, f"{what}: M")
         tau = pin.rnea(model, data, qp, qd, qdd).copy() + friction(model, qd)
         assert_close(package.inverse_dynamics(q, qd, qdd), tau, TOLERANCE, f"{what}: τ")
-        assert_close(package.forward_dynamics(q, qd, tau),
-                     pin.aba(model, data, qp, qd, tau - friction(model, qd)), TOLERANCE,
-                     f"{what}: q̈")
+        # q̈: its backward error in the file's model, and against aba where both engines
+        # take the same angles (the loader's snapped ones: the file's 1.57079632679 moves M
+        # by ~1e-11, which cond(M), up to 4e6 for tiago's arm, carries into q̈)
+        acceleration = package.forward_dynamics(q, qd, tau)
+        assert_close(pin.rnea(model, data, qp, qd, acceleration) + friction(model, qd), tau,
+                     TOLERANCE, f"{what}: τ(q̈)")
+        assert_close(acceleration, pin.aba(same, same_data, qp, qd, tau - friction(same, qd)),
+                     TOLERANCE, f"{what}: q̈")
         y = np.asarray(package.regressor(q, qd, qdd), dtype=float)
         y_pin = pin.computeJointTorqueRegressor(model, data, qp, qd, qdd).copy()
         assert_close(y[:, :rigid], y_pin @ t, TOLERANCE, f"{what}: Y")
