@@ -37,7 +37,7 @@ from tolerances import assert_close
 
 from codegen.emit import generate
 from codegen.emit.pipeline import FamilySkipped
-from codegen.loaders.urdf import URDFWarning, load_urdf
+from codegen.loaders.urdf import URDFError, URDFWarning, load_urdf
 from codegen.regressor import (
     _INERTIA_INDEX,
     PINOCCHIO_ORDER,
@@ -94,6 +94,38 @@ TREE_ARMS = {
     "b1_z1": ("b1_description/urdf/b1-z1.urdf", "link06", ()),
     "anymal_kinova": ("anymal_b_simple_description/robots/anymal-kinova.urdf",
                       "j2s6s200_link_6", ()),
+    "alex_left": ("alex_description/urdf/alex_nub_hands.urdf", "LeftGripperYawLink", ()),
+    "alex_right": ("alex_description/urdf/alex_nub_hands.urdf", "RightGripperYawLink", ()),
+    "alex_psyonic_left": ("alex_description/urdf/alex_psyonic_hands.urdf",
+                          "LeftGripperYawLink", ()),
+    "centauro_arm1": ("centauro_description/urdf/centauro.urdf", "arm1_6", ()),
+    "centauro_arm2": ("centauro_description/urdf/centauro.urdf", "arm2_6", ()),
+    "g1_left": ("g1_description/urdf/g1_29dof_rev_1_0.urdf", "left_wrist_yaw_link", ()),
+    "g1_right": ("g1_description/urdf/g1_29dof_rev_1_0.urdf", "right_wrist_yaw_link", ()),
+    "simple_humanoid_left": ("simple_humanoid_description/urdf/simple_humanoid.urdf",
+                             "l_wrist", ()),
+    "simple_humanoid_right": ("simple_humanoid_description/urdf/simple_humanoid.urdf",
+                              "r_wrist", ()),
+    "talos_full_left": ("talos_data/robots/talos_full_v2.urdf", "arm_left_7_link", ()),
+    "talos_full_right": ("talos_data/robots/talos_full_v2.urdf", "arm_right_7_link", ()),
+    "romeo_left": ("romeo_description/urdf/romeo_small.urdf", "l_wrist", ()),
+}
+#: Arms the loader refuses, with one line naming the link and the problem: input it does
+#: not take (an empty document, a kept <mimic> joint) or no rigid body (a moving link
+#: without inertia, a zero inertia tensor, one violating the triangle inequality).
+REFUSED = {
+    "ur3": ("ur_description/urdf/ur3.urdf", None, "robot: no <link> elements"),
+    "panda_unlocked": ("panda_description/urdf/panda.urdf", None,
+                       "joint 'panda_finger_joint2': <mimic> joints are not supported"),
+    "icub_left": ("icub_description/robots/icub_reduced.urdf", "l_hand",
+                  "link 'l_wrist_1' (moved by joint 'l_wrist_pitch') <inertial>: is not "
+                  "positive definite"),
+    "romeo_right": ("romeo_description/urdf/romeo_small.urdf", "r_wrist",
+                    "link 'RShoulderYawLink' (moved by joint 'RShoulderYaw') <inertial>: "
+                    "violates the triangle inequality"),
+    "human_left": ("human_description/robots/human.urdf", "left_hand",
+                   "link 'middle_abdomen_virtual' (moved by joint 'middle_lumbar_Z'): has "
+                   "no <inertial>"),
 }
 ARMS = SERIAL | TREE_ARMS
 #: The default run's arms: a fast one and the 7-joint arm of the issue.
@@ -147,17 +179,21 @@ def _prune(root: ET.Element, tip: str) -> None:
     for j in joints:
         children.setdefault(j.find("parent").get("link"), []).append(j)
     dropped_links: set[str] = set()
+    dropped_joints: set[str] = set()
 
-    def drop(link_name: str) -> None:
+    def drop(joint: ET.Element) -> None:
+        if joint.get("name") in dropped_joints:
+            return
+        dropped_joints.add(joint.get("name"))
+        root.remove(joint)
+        link_name = joint.find("child").get("link")
         dropped_links.add(link_name)
         for j in children.get(link_name, ()):
-            root.remove(j)
-            drop(j.find("child").get("link"))
+            drop(j)
 
     for j in joints:
-        if j.get("type") in MOVING and j.get("name") not in path_joints and j in list(root):
-            root.remove(j)
-            drop(j.find("child").get("link"))
+        if j.get("type") in MOVING and j.get("name") not in path_joints:
+            drop(j)
     for element in root.findall("link"):
         if element.get("name") in dropped_links:
             root.remove(element)
@@ -330,3 +366,16 @@ def test_arm_generates_and_agrees_with_pinocchio(name, tmp_path):
         assert_close(package.base_regressor(q, qd, qdd) @ pi_b, tau, TOLERANCE,
                      f"{what}: Y₁ π_b")
     assert len(pi_b) == pinocchio_rank(robot, model), name
+
+
+@pytest.mark.parametrize("name", sorted(REFUSED))
+def test_refused_arm_gives_one_line(name):
+    relative, tip, problem = REFUSED[name]
+    path = upstream(relative)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", URDFWarning)
+        with pytest.raises(URDFError) as info:
+            load_urdf(path, tip=tip, name="arm")
+    message = str(info.value)
+    assert message.startswith(f"{path}: {problem}"), message
+    assert "\n" not in message
