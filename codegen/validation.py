@@ -271,17 +271,21 @@ def check_rotation(source: str, key: str, rotation: np.ndarray) -> None:
         raise error(source, key, "has determinant -1 (a reflection); give a proper rotation")
 
 
-def check_inertia(source: str, key: str, inertia: np.ndarray) -> None:
-    """An inertia about the COM: finite and in range, symmetric, positive definite and
-    obeying the triangle inequality (no principal moment exceeds the sum of the others)."""
+def check_inertia(source: str, key: str, inertia: np.ndarray, semidefinite: bool = False
+                  ) -> None:
+    """An inertia about the COM: finite and in range, symmetric, positive definite
+    (``semidefinite``: a zero principal moment allowed, a point mass or a thin rod, as a
+    URDF may have) and obeying the triangle inequality (no principal moment exceeds the
+    sum of the others)."""
     inertia = check_numbers(source, key, inertia, "inertia").reshape(3, 3)
     scale = max(float(np.abs(inertia).max()), 1e-300)
     if np.abs(inertia - inertia.T).max() > TOLERANCE * scale:
         raise error(source, key, "is not symmetric; make [i][j] equal [j][i]")
     moments = np.linalg.eigvalsh((inertia + inertia.T) / 2)
-    if moments[0] <= 0:
-        raise error(source, key, f"is not positive definite (principal moments "
-                                 f"{np.round(moments, 9)}); give a physical inertia")
+    if moments[0] < -TOLERANCE * scale if semidefinite else moments[0] <= 0:
+        raise error(source, key, f"is not positive {'semi-' if semidefinite else ''}definite "
+                                 f"(principal moments {np.round(moments, 9)}); give a "
+                                 "physical inertia")
     a, b, c = moments
     if c > a + b + TOLERANCE * scale:
         raise error(source, key, f"violates the triangle inequality: principal moment {c:.6g} "

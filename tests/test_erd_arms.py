@@ -109,23 +109,21 @@ TREE_ARMS = {
     "talos_full_left": ("talos_data/robots/talos_full_v2.urdf", "arm_left_7_link", ()),
     "talos_full_right": ("talos_data/robots/talos_full_v2.urdf", "arm_right_7_link", ()),
     "romeo_left": ("romeo_description/urdf/romeo_small.urdf", "l_wrist", ()),
+    # a point mass (a zero inertia tensor) and massless virtual links between the joints
+    # of three-axis shoulders and wrists: taken as the URDF specification has them
+    "icub_left": ("icub_description/robots/icub_reduced.urdf", "l_hand", ()),
+    "human_left": ("human_description/robots/human.urdf", "left_hand", ()),
 }
 #: Arms the loader refuses, with one line naming the link and the problem: input it does
-#: not take (an empty document, a kept <mimic> joint) or no rigid body (a moving link
-#: without inertia, a zero inertia tensor, one violating the triangle inequality).
+#: not take (an empty document, a kept <mimic> joint) or no rigid body (an inertia
+#: violating the triangle inequality).
 REFUSED = {
     "ur3": ("ur_description/urdf/ur3.urdf", None, "robot: no <link> elements"),
     "panda_unlocked": ("panda_description/urdf/panda.urdf", None,
                        "joint 'panda_finger_joint2': <mimic> joints are not supported"),
-    "icub_left": ("icub_description/robots/icub_reduced.urdf", "l_hand",
-                  "link 'l_wrist_1' (moved by joint 'l_wrist_pitch') <inertial>: is not "
-                  "positive definite"),
     "romeo_right": ("romeo_description/urdf/romeo_small.urdf", "r_wrist",
                     "link 'RShoulderYawLink' (moved by joint 'RShoulderYaw') <inertial>: "
                     "violates the triangle inequality"),
-    "human_left": ("human_description/robots/human.urdf", "left_hand",
-                   "link 'middle_abdomen_virtual' (moved by joint 'middle_lumbar_Z'): has "
-                   "no <inertial>"),
 }
 ARMS = SERIAL | TREE_ARMS
 #: The default run's arms: a fast one and the 7-joint arm of the issue.

@@ -396,11 +396,14 @@ BAD = {
     "unknown type": (two_link('type="ball"'), "joint 'j2'", "not a URDF joint type"),
     "zero axis": (two_link(axis='<axis xyz="0 0 0"/>'), "joint 'j2'", "zero"),
     "bad number": (two_link(axis='<axis xyz="0 zero 1"/>'), "joint 'j2'", "not 3 numbers"),
-    "missing inertial": (two_link(link2=""), "link 'b'", "no <inertial>"),
+    "missing inertial": (two_link(link2=""), "link 'b'", "moves no mass"),
     "negative mass": (two_link(link2=INERTIAL.replace('"1"/>', '"-2"/>', 1)), "link 'b'",
                       "negative"),
     "zero total mass": (two_link(link2=INERTIAL.replace('value="1"', 'value="0"')), "link 'b'",
                         "total mass 0"),
+    "massless subtree": (two_link(link2="", extra='<link name="c"/><joint name="j3" '
+                                  'type="revolute"><parent link="b"/><child link="c"/>'
+                                  '<axis xyz="0 1 0"/></joint>'), "link 'b'", "moves no mass"),
     "bad inertia": (two_link(link2=INERTIAL.replace('izz="1"', 'izz="5"')), "link 'b'",
                     "triangle inequality"),
     "closed loop": (two_link(extra='<joint name="loop" type="fixed"><parent link="base"/>'
@@ -423,6 +426,37 @@ def test_bad_urdf_gives_a_clear_error(case):
     message = str(info.value)
     assert message.startswith("bad.urdf: "), message
     assert where in message and problem in message, message
+
+
+def test_massless_links_and_point_masses_are_taken_as_the_urdf_spec_has_them():
+    """A massless moving link with mass beyond it (the virtual link of a two-axis joint)
+    is kept with one warning, and a zero inertia tensor is a point mass; M is positive
+    definite and equals Pinocchio's."""
+    def inertial(mass: float, moment: float, z: float = 0.0) -> str:
+        return (f'<inertial><origin xyz="0 0 {z}"/><mass value="{mass}"/><inertia '
+                f'ixx="{moment}" ixy="0" ixz="0" iyy="{moment}" iyz="0" izz="{moment}"/>'
+                '</inertial>')
+
+    def joint(name: str, parent: str, child: str, axis: str, z: float) -> str:
+        return (f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child '
+                f'link="{child}"/><origin xyz="0 0 {z}"/><axis xyz="{axis}"/><limit '
+                'lower="-3" upper="3" effort="10" velocity="1"/></joint>')
+
+    text = ('<robot name="shoulder"><link name="base"/>'
+            f'<link name="a">{inertial(1, 0.1, 0.2)}</link><link name="b"/>'
+            f'<link name="c">{inertial(2, 0, 0.3)}</link>'
+            + joint("j1", "base", "a", "1 0 0", 0) + joint("j2", "a", "b", "0 0 1", 0.4)
+            + joint("j3", "b", "c", "0 1 0", 0) + "</robot>")
+    with pytest.warns(URDFWarning, match="link 'b' .* is massless"):
+        robot = robot_from_urdf(text, "virtual.urdf")
+    assert [float(j.link.mass) for j in robot.joints] == [1.0, 0.0, 2.0]
+    model = pin.buildModelFromXML(text)
+    numbers = robot.numeric()
+    q = np.array([0.3, -0.5, 0.8])
+    mass = numeric.crba(numbers, q)
+    expected = pin.crba(model, model.createData(), q)
+    assert_close(mass, np.triu(expected) + np.triu(expected, 1).T, 1e-12, "M")
+    assert np.linalg.eigvalsh(mass).min() > 0
 
 
 def test_several_leaves_without_tip_keep_the_tree():

@@ -15,8 +15,10 @@ How the URDF tree becomes a POE tree or chain (home configuration q = 0):
   are combined
   (masses added, combined COM, each inertia rotated into the moving link's frame
   and shifted to the combined COM by the parallel-axis theorem). A link without
-  ``<inertial>`` that is rigidly attached is massless; the moving link itself must
-  have one, and the body's total mass must be positive.
+  ``<inertial>`` is massless and an inertia may be singular (a point mass), as the URDF
+  specification and Pinocchio's parser have it; a moving body of total mass 0 (the
+  virtual links of a spherical joint written as three revolute ones) is kept with a
+  :class:`URDFWarning` (M is singular unless a massive link moves with its joint).
 - Without ``tip`` every moving joint is kept, in the depth-first order of Pinocchio's
   URDF parser (from the root link, the child joints of a link by name:
   :mod:`codegen.loaders.urdf_graph`), with :attr:`Robot.parents` λ (λ(i): the joint
@@ -53,6 +55,7 @@ How the URDF tree becomes a POE tree or chain (home configuration q = 0):
 from __future__ import annotations
 
 import re
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -104,6 +107,28 @@ def _robot_name(tree: Tree, name: str | None) -> str:
         fix = "pass name=<[a-z][a-z0-9_]*> (--name NAME)"
         return v.check_robot_name(tree.source, f"robot name {v.quote(tree.name)}", derived, fix)
     return v.check_robot_name(tree.source, "name", name)
+
+
+def _check_moves_mass(builder: ChainBuilder, kept, parents: tuple[int, ...],
+                      moved: list[float]) -> None:
+    """Every joint moves some mass: its body or one beyond it (else M has a zero row and
+    column), an error; a massless body with mass beyond it is kept with one
+    :class:`URDFWarning` (the virtual links of a three-axis shoulder)."""
+    beyond = list(moved)
+    for i in range(len(kept) - 1, -1, -1):   # depth-first order: children after parents
+        if parents[i] >= 0:
+            beyond[parents[i]] += beyond[i]
+    for joint, own, total in zip(kept, moved, beyond, strict=True):
+        where = f"link {joint.child!r} (moved by joint {joint.name!r})"
+        if total == 0:
+            raise builder.error(where, "has total mass 0 (no <inertial>, or mass 0), and so "
+                                       "has everything it carries: the joint moves no mass "
+                                       "(M is singular); give the link an <inertial> with a "
+                                       "positive mass, or lock the joint")
+        if own == 0:
+            warnings.warn(f"{builder.tree.source}: {where} is massless (no <inertial>, or "
+                          "mass 0): kept, as the URDF specification has it; the joint moves "
+                          "the mass carried beyond it", URDFWarning, stacklevel=4)
 
 
 def robot_from_urdf(
@@ -190,6 +215,7 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
     for link, pose in builder.rigid_members(builder.root()):
         homes[link] = pose
     joints = []
+    moved: list[float] = []   # each joint's own body's mass (1 where the caller gives it)
     moving: dict[str, tuple[int, Matrix]] = {}   # link -> (joint index, URDF frame at home)
     for index, joint in enumerate(kept):   # parents first: homes[joint.parent] is known
         home = snap_pose(portable.matmul(homes[joint.parent], joint.transform))
@@ -201,6 +227,7 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
             raise builder.error(f"joint {joint.name!r} <axis>", "is zero; give a direction")
         axis = v.snap(portable.matmul(home[:3, :3], joint.axis / norm))
         mass, com, inertia = combined_body(builder, joint.child, joint.name)
+        moved.append(1.0 if joint.child in links else mass)
         link = _link(home, joint.child, mass, com, inertia, links.get(joint.child))
         kind = urdf_kind(joint.type)
         joints.append(Joint(
@@ -213,6 +240,7 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
             velocity_limit=joint.velocity,
             friction=_friction(joint) if joint_dynamics else None,
         ))
+    _check_moves_mass(builder, kept, parents, moved)
     is_chain = parents == tuple(range(-1, len(kept) - 1))
     shape = f"chain to {tip}" if tip is not None else f"tree of {len(kept)} joints"
     offtree = (f" moving with a chain joint (root to {tip}, locked joints rigid)"

@@ -178,11 +178,18 @@ def snap_pose(g: np.ndarray) -> np.ndarray:
 def combined_body(builder: ChainBuilder, body: str, joint: str
                   ) -> tuple[float, np.ndarray, np.ndarray]:
     """Mass, COM and inertia about the COM of a moving link and its rigid attachments,
-    all in the moving link's frame."""
+    all in the moving link's frame.
+
+    As the URDF specification and Pinocchio's parser have it, a link without
+    ``<inertial>`` is massless, and an inertia may be singular (a point mass, a thin
+    rod: positive semi-definite, within the triangle inequality). A moving body of total
+    mass 0 (the virtual links between the joints of a spherical or universal joint
+    written as revolute ones) is (0, 0, 0): kept, with a :class:`URDFWarning`, when a
+    massive body is carried beyond it, else an error (the joint would move no mass;
+    both in :func:`codegen.loaders.urdf.robot_from_urdf`).
+    """
     tree = builder.tree
     where = f"link {body!r} (moved by joint {joint!r})"
-    if tree.links[body].inertial is None:
-        raise builder.error(where, "has no <inertial>; give its mass and inertia")
     parts = []
     for name, pose in builder.rigid_members(body):
         inertial = tree.links[name].inertial
@@ -192,9 +199,7 @@ def combined_body(builder: ChainBuilder, body: str, joint: str
         com = v.snap(portable.matmul(pose[:3, :3], inertial.xyz) + pose[:3, 3])
         parts.append((inertial.mass, com, portable.chain(rotation, inertial.inertia, rotation.T)))
     if not parts:
-        members = [n for n, _ in builder.rigid_members(body)]
-        raise builder.error(where, f"has total mass 0 (with its rigidly attached links "
-                                   f"{v.listing(members)}); a moving link needs a positive mass")
+        return 0.0, np.zeros(3), np.zeros((3, 3))
     if len(parts) == 1:
         mass, com, inertia = parts[0]
     else:
@@ -207,5 +212,5 @@ def combined_body(builder: ChainBuilder, body: str, joint: str
     inertia = (inertia + inertia.T) / 2
     scale = max(np.abs(inertia).max(), 1e-300)
     inertia[np.abs(inertia) < v.SNAP * scale] = 0.0
-    v.check_inertia(tree.source, f"{where} <inertial>", inertia)
+    v.check_inertia(tree.source, f"{where} <inertial>", inertia, semidefinite=True)
     return mass, v.snap(com), inertia
