@@ -1,0 +1,107 @@
+"""The JAX backend's files of one package (:func:`write`): ``<robot>_jax.py``
+(``templates/jax_module.py.j2`` of this folder), no runtime file.
+
+Where the package has a function's analytic derivatives (``<name>_derivatives``, whose
+outputs are named ``d<output>_d<input>``: ``inverse_dynamics_derivatives``,
+``forward_dynamics_derivatives``), the function is a ``jax.custom_jvp`` whose tangents
+in those inputs are the generated derivatives (:func:`jvp_lines`); inverse dynamics'
+tangent in qdd is the mass matrix (:data:`MORE`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from codegen.emit.backends.jax.printer import PRINTER, jax_function
+from codegen.emit.context import Context, Printed
+from codegen.emit.emission import Emission, write_files
+from codegen.manifest import Function, Manifest
+from codegen.templating import render
+
+__all__ = ["FOLDER", "MORE", "PRINTER", "TEMPLATES", "files", "jvp_lines", "write"]
+
+#: The templates it renders, in :data:`FOLDER`.
+TEMPLATES = ("jax_module.py.j2",)
+FOLDER = Path(__file__).resolve().parent / "templates"
+#: Jacobians a function's derivatives leave out, by function and input: the function
+#: (one output, inputs among the function's) that is that Jacobian.
+MORE = {"inverse_dynamics": {"qdd": "mass_matrix"}}
+
+
+def write(emission: Emission, folder: Path) -> None:
+    """Write the JAX backend's files of ``emission``'s package into ``folder``."""
+    write_files(folder, files(emission))
+
+
+def files(emission: Emission) -> dict[str, str]:
+    """The JAX backend's files, by name."""
+    man, programs = emission.manifest, emission.programs
+    printed = []
+    for sig, prog in zip(man.functions, programs, strict=True):
+        jvp, covered = jvp_lines(man, sig)
+        p = jax_function(sig, prog)
+        printed.append(replace(p, extra={"args": arguments(man, sig), "jvp": jvp,
+                                         "covered": covered}))
+    spec = Context(man, tuple(printed))
+    return {f"{man.robot}_jax.py": render(TEMPLATES[0], spec, FOLDER)}
+
+
+def arguments(man: Manifest, f: Function) -> tuple[str, ...]:
+    """The arguments of ``f``'s inner function: its inputs, ``p`` among them only when
+    the package has runtime parameters (as the public function builds it)."""
+    if f.has_params and not man.parameters:
+        return tuple(a.name for a in f.positional)
+    return f.input_names
+
+
+def jvp_lines(man: Manifest, f: Function) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The lines that make ``_<f>`` a ``jax.custom_jvp`` with the package's derivatives,
+    and the inputs whose tangents they give; ``((), ())`` when the package has none."""
+    by_name = {g.name: g for g in man.functions}
+    args = arguments(man, f)
+    derivatives = by_name.get(f"{f.name}_derivatives")
+    if derivatives is None or f.more_outputs or len(f.output.shape) != 1:
+        return (), ()
+    n = f.output.size
+
+    def fits(g: Function, k: int, x: str) -> bool:
+        return (set(arguments(man, g)) <= set(args)
+                and g.outputs[k].shape == (n, f.input(x).size))
+
+    sources: dict[str, tuple[str, int | None]] = {}   # input: (function, output index)
+    for k, o in enumerate(derivatives.outputs):
+        for x in args:
+            if o.name == f"d{f.output.name}_d{x}" and fits(derivatives, k, x):
+                sources[x] = (derivatives.name, k if derivatives.more_outputs else None)
+    for x, name in MORE.get(f.name, {}).items():
+        g = by_name.get(name)
+        if x in args and x not in sources and g is not None and not g.more_outputs \
+                and fits(g, 0, x):
+            sources[x] = (name, None)
+    if not sources:
+        return (), ()
+    name = f"_{f.name}"
+    tangents = {x: f"_kg_d{x}" for x in args}
+    rest = ", ".join("None" if x in sources else tangents[x] for x in args)
+    lines = [f"{name}_plain = {name}",
+             f"{name} = jax.custom_jvp({name}_plain)",
+             "", "",
+             f"def {name}_jvp(primals, tangents):",
+             f'    """The tangent of {f.name}: the generated derivatives in '
+             f'{", ".join(sources)}, forward mode on the function for the rest."""',
+             f"    {', '.join(args)}, = primals",
+             f"    {', '.join(tangents.values())}, = tangents",
+             f"    result, tangent = _kg_primal_jvp({name}_plain, primals, ({rest}, ))"]
+    for source in dict.fromkeys(s for s, _ in sources.values()):
+        inputs = [x for x, (s, _) in sources.items() if s == source]
+        call = f"_{source}({', '.join(arguments(man, by_name[source]))})"
+        lines.append(f"    if not all(_kg_zero(t) for t in ({''.join(tangents[x] + ', ' for x in inputs)})):")
+        lines.append(f"        _kg_j = {call}")
+        for x in inputs:
+            k = sources[x][1]
+            jacobian = "_kg_j" if k is None else f"_kg_j[{k}]"
+            lines.append(f"        tangent = _kg_add(tangent, {jacobian}, {tangents[x]})")
+    lines += ["    return result, tangent", "", "",
+              f"{name}.defjvp({name}_jvp, symbolic_zeros=True)"]
+    return tuple(lines), tuple(sources)
