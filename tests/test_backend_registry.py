@@ -3,9 +3,11 @@
 - Every backend is selected through the registry: no backend name compared, switched on
   or passed as a flag of its own in the pipeline, the manifest, the loader or the CLI
   (an AST check), and the loader has no attribute per backend.
-- The registry's three entries write exactly the files of the checked-in package, with
+- The registry's default entries write exactly the files of the checked-in package, with
   their bytes, each file by one backend (a runtime file of the shared table by each
-  backend it names); what a runtime descriptor says a package holds is there.
+  backend it names); what a runtime descriptor of a default backend says a package holds
+  is there. A backend written only when named (JAX) writes files of its own, none of
+  them checked in.
 - Selection (``--backend``, ``--casadi/--no-casadi``) and the languages' contracts.
 """
 
@@ -104,12 +106,18 @@ def planar2_files(tmp_path_factory) -> dict[str, dict[str, bytes]]:
     return out
 
 
+#: The backends of the checked-in packages (``make generate``: no ``--backend``).
+DEFAULT = tuple(b.name for b in backends.selection(None))
+
+
 def test_the_registry_writes_the_checked_in_package(planar2_files):
     folder = REPO / "generated" / "planar2"
     checked_in = {p.name for p in folder.iterdir()} - NOT_WRITTEN
-    written = set().union(*planar2_files.values()) | {FILE_NAME}
+    written = set().union(*(planar2_files[b] for b in DEFAULT)) | {FILE_NAME}
     assert written == checked_in
-    for files in planar2_files.values():
+    others = set().union(*(f for b, f in planar2_files.items() if b not in DEFAULT))
+    assert others and not others & checked_in
+    for files in (planar2_files[b] for b in DEFAULT):
         for name, data in files.items():
             assert data == (folder / name).read_bytes(), name
 
@@ -142,6 +150,7 @@ def test_the_files_are_the_backends_of_before(planar2_files):
         *(f"planar2_{name}.casadi" for name in man.function_names), "planar2_casadi.c",
         "planar2_casadi.h", "planar2_casadi_adapter.c", "planar2_casadi_adapter.h",
         "planar2_casadi_python.c", "kg_common.h"}
+    assert set(planar2_files["jax"]) == {"planar2_jax.py"}
 
 
 @pytest.mark.parametrize("robot", sorted(p.name for p in (REPO / "generated").iterdir()
@@ -149,7 +158,9 @@ def test_the_files_are_the_backends_of_before(planar2_files):
 def test_every_view_of_every_shipped_package_is_there(robot):
     folder = REPO / "generated" / robot
     man = Manifest.read(folder)
-    for name, (_, view) in backends.views(man).items():
+    for name, (b, view) in backends.views(man).items():
+        if b.name not in DEFAULT:
+            continue
         if isinstance(view, CompiledExtension):
             files = view.sources
         elif isinstance(view, PythonModule):
@@ -163,12 +174,15 @@ def test_every_view_of_every_shipped_package_is_there(robot):
 def test_the_runtime_loads_every_view():
     package = importlib.import_module("generated.planar2").PACKAGE
     views = backends.views(package.manifest)
-    assert set(views) == {"c", "numpy", "casadi_functions", "casadi_c"}
+    assert set(views) == {"c", "numpy", "casadi_functions", "casadi_c", "jax"}
     assert package.numpy.__name__ == "generated.planar2.planar2_numpy"
     assert sorted(package.casadi_functions) == sorted(package.function_names)
     assert package.casadi_c.__name__ == "_planar2_casadi"
-    with pytest.raises(AttributeError, match="no backend view 'jax'"):
+    with pytest.raises(AttributeError, match=r"no jax files \(planar2_jax.py is missing\); "
+                       r"generate them with `kanegen generate planar2 --backend jax`"):
         package.jax  # noqa: B018
+    with pytest.raises(AttributeError, match="no backend view 'torch'"):
+        package.torch  # noqa: B018
 
 
 # -- selection -------------------------------------------------------------------
@@ -184,7 +198,9 @@ def test_selection():
     assert chosen(None, {"casadi": False}) == chosen(["casadi"], {"casadi": False}) == [
         "c", "numpy"]
     assert chosen(None, {"casadi": None}) == ["c", "numpy", "casadi"]
-    with pytest.raises(KeyError, match="no backend 'rust'; known: c, numpy, casadi"):
+    assert chosen(["jax"]) == ["c", "numpy", "jax"]
+    assert chosen(["casadi", "jax"]) == ["c", "numpy", "casadi", "jax"]
+    with pytest.raises(KeyError, match="no backend 'rust'; known: c, numpy, casadi, jax"):
         backends.selection(["rust"])
     with pytest.raises(ValueError, match="'numpy' is written for every package"):
         backends.selection(None, {"numpy": False})
