@@ -53,6 +53,21 @@ def root(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def planar2_derivatives(tmp_path_factory):
+    """planar2's jax module generated with the derivatives (read from its file)."""
+    root = tmp_path_factory.mktemp("jax_derivatives")
+    generate_into(root, "planar2", backends=("jax",), derivatives=True)
+    return module_of(root / "planar2" / "planar2_jax.py")
+
+
+def module_of(path):
+    spec = importlib.util.spec_from_file_location(f"{path.stem}_test", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
 def planar2(root):
     """The generated planar2 package (its C compiled, or found in the cache)."""
     return import_generated(root, "planar2").PACKAGE
@@ -63,10 +78,7 @@ def panda(root):
     """(jax module of the generated panda, the checked-in panda's package): the jax
     module read from its file (no second build of panda's C)."""
     package = importlib.import_module("generated.panda").PACKAGE
-    path = root / "panda" / "panda_jax.py"
-    spec = importlib.util.spec_from_file_location("panda_jax_test", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = module_of(root / "panda" / "panda_jax.py")
     assert (root / "panda" / "manifest.json").read_bytes() == (
         package.folder / "manifest.json").read_bytes()
     return module, package
@@ -96,7 +108,10 @@ def each(result):
     return result if isinstance(result, tuple) else (result,)
 
 
-def check_every_function(rng, module, package):
+def check_every_function(rng, module, package, jitted_only=None):
+    """Each function of ``module`` against ``package``'s C; under ``jax.jit`` only those
+    of ``jitted_only`` (None: all; XLA's compile of panda's larger functions takes
+    seconds to a minute each on 2 cores)."""
     for f in package.manifest.functions:
         c, j = getattr(package.c, f.name), getattr(module, f.name)
         single = [random_input(rng, a) for a in f.positional]
@@ -108,10 +123,12 @@ def check_every_function(rng, module, package):
             for ours, ref in zip(each(j(*args)), reference, strict=True):
                 close(ours, ref, FLOAT64, f.name)
                 assert ours.dtype == jnp.float64
-        jitted = each(jax.jit(j)(*batched))
-        mapped = each(jax.vmap(jax.vmap(j))(*batched)) if batched else jitted
-        for ours, ref in zip(jitted + mapped, each(c(*batched)) * 2, strict=True):
-            close(ours, ref, FLOAT64, f"{f.name} (jit, vmap)")
+        results = [each(jax.vmap(jax.vmap(j))(*batched))] if batched else []
+        if jitted_only is None or f.name in jitted_only:
+            results.append(each(jax.jit(j)(*batched)))
+        for result in results:
+            for ours, ref in zip(result, each(c(*batched)), strict=True):
+                close(ours, ref, FLOAT64, f"{f.name} (vmap, jit)")
         if batched:
             low = each(j(*(a.astype(np.float32) for a in batched)))
         else:   # the parameters alone: p gives the dtype
@@ -127,7 +144,8 @@ def test_every_planar2_function_equals_the_c(rng, planar2):
 
 
 def test_every_panda_function_equals_the_c(rng, panda):
-    check_every_function(rng, *panda)
+    check_every_function(rng, *panda, jitted_only=("mass_matrix", "gravity",
+                                                   "inverse_dynamics", "jacobian_world"))
 
 
 def test_runtime_parameters_by_name_or_as_p(rng, planar2):
@@ -196,10 +214,10 @@ def test_panda_dynamics_differentiate_by_the_generated_derivatives(rng, panda):
     fd = package.c.forward_dynamics_derivatives(qb, qdb, taub)[2]
     qdd_b = package.c.forward_dynamics(qb, qdb, taub)
     close(grad, 2 * np.einsum("...ij,...i->...j", fd, qdd_b), FLOAT64, "grad tau")
-    grad = jax.jit(jax.grad(lambda x: jnp.sum(j.inverse_dynamics(x, qdb, qb) ** 2)))(qb)
+    grad = jax.grad(lambda x: jnp.sum(j.inverse_dynamics(x, qdb, qb) ** 2))(qb)
     dtau_dq = package.c.inverse_dynamics_derivatives(qb, qdb, qb)[0]
     close(grad, 2 * np.einsum("...ij,...i->...j", dtau_dq, package.c.inverse_dynamics(
-        qb, qdb, qb)), FLOAT64, "grad q (jit)")
+        qb, qdb, qb)), FLOAT64, "grad q")
     # a runtime parameter: forward mode on the function itself
     g = package.manifest.param_defaults[0]
     dg = jax.jacfwd(lambda g: j.forward_dynamics(q, qd, tau, g=g))(g)
@@ -214,3 +232,39 @@ def test_planar2_differentiates_its_own_program(rng, planar2):
     assert "custom_jvp_call" not in str(jax.make_jaxpr(j.forward_dynamics)(q, qd, tau))
     ours = jax.jacfwd(j.forward_dynamics)(q, qd, tau)
     close(ours, central(lambda x: planar2.c.forward_dynamics(x, qd, tau), q), 1e-8, "dqdd/dq")
+
+
+def test_custom_jvp_equals_autodiff_of_the_straight_line_under_jit(rng, planar2,
+                                                                    planar2_derivatives):
+    """planar2 with its derivatives: jit(grad) and jit(jacfwd) through the custom_jvp
+    equal autodiff of the plain program, the C's values and central differences; and a
+    tangent in m2 goes through the function's own derivative."""
+    j = planar2_derivatives
+    q, qd, qdd = (rng.uniform(-1.5, 1.5, (*BATCH, 2)) for _ in range(3))
+    for name in ("inverse_dynamics", "forward_dynamics"):
+        assert "custom_jvp_call" in str(jax.make_jaxpr(getattr(j, name))(q, qd, qdd))
+        plain = getattr(j, f"_{name}_plain")
+        p = jnp.asarray(j.DEFAULTS)
+        for argnum in range(3):
+            custom = jax.jit(jax.vmap(jax.vmap(jax.jacfwd(getattr(j, name), argnum))))
+            auto = jax.vmap(jax.vmap(jax.jacfwd(plain, argnum), (0, 0, 0, None)),
+                            (0, 0, 0, None))
+            close(custom(q, qd, qdd), auto(q, qd, qdd, p), FLOAT64, f"{name} d{argnum}")
+    dtau_dq = j.inverse_dynamics_derivatives(q, qd, qdd)[0]
+    close(jax.vmap(jax.vmap(jax.jacfwd(j.inverse_dynamics)))(q, qd, qdd), dtau_dq, FLOAT64,
+          "dtau/dq")
+    x = q[0, 0]
+    close(jax.jacfwd(j.inverse_dynamics)(x, qd[0, 0], qdd[0, 0]),
+          central(lambda y: planar2.c.inverse_dynamics(y, qd[0, 0], qdd[0, 0]), x), 1e-8,
+          "dtau/dq (central)")
+
+    def loss(q, m2):
+        return jnp.sum(j.forward_dynamics(q, qd, qdd, m2=m2) ** 2)
+
+    grad_q, grad_m2 = jax.jit(jax.grad(loss, argnums=(0, 1)))(q, 45.0)
+    auto = jax.grad(lambda q, m2: jnp.sum(j._forward_dynamics_plain(
+        q, qd, qdd, jnp.asarray(j.DEFAULTS).at[1].set(m2)) ** 2), argnums=(0, 1))(q, 45.0)
+    close(grad_q, auto[0], FLOAT64, "grad q")
+    difference = (loss(q, 45.0 + H) - loss(q, 45.0 - H)) / (2 * H)
+    assert abs(grad_m2 - difference) <= 1e-8 * max(1.0, abs(difference))
+    assert grad_m2 == pytest.approx(float(auto[1]), rel=1e-12)
