@@ -66,6 +66,7 @@ nav:
       - Kinematics and frames: guide/kinematics.md
       - Friction and armature: guide/friction-and-armature.md
       - Derivatives and optimal control: guide/derivatives.md
+      - JAX (jit, vmap, grad): guide/jax.md
       - Regressor and base parameters: guide/regressor.md
       - Identification: guide/identification.md
       - Control laws: control.md
