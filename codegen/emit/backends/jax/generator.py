@@ -14,7 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from codegen.emit.backends.jax.printer import PRINTER, jax_function
-from codegen.emit.context import Context, Printed
+from codegen.emit.context import Context
 from codegen.emit.emission import Emission, write_files
 from codegen.manifest import Function, Manifest
 from codegen.templating import render
@@ -96,7 +96,8 @@ def jvp_lines(man: Manifest, f: Function) -> tuple[tuple[str, ...], tuple[str, .
     for source in dict.fromkeys(s for s, _ in sources.values()):
         inputs = [x for x, (s, _) in sources.items() if s == source]
         call = f"_{source}({', '.join(arguments(man, by_name[source]))})"
-        lines.append(f"    if not all(_kg_zero(t) for t in ({''.join(tangents[x] + ', ' for x in inputs)})):")
+        listed = "".join(f"{tangents[x]}, " for x in inputs)
+        lines.append(f"    if not all(_kg_zero(t) for t in ({listed})):")
         lines.append(f"        _kg_j = {call}")
         for x in inputs:
             k = sources[x][1]
