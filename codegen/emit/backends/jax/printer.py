@@ -3,8 +3,9 @@
 The same statements as the numpy module's (:mod:`codegen.emit.backends.numpy.printer`):
 one assignment per statement of the straight line, read from the inputs' last axis
 (``q1 = q[..., 0]``), so leading batch axes broadcast. Instead of stores into ``out``,
-each output is built with ``_kg_stack`` (its entries broadcast to the batch shape,
-stacked on a last axis, reshaped to batch + its shape) and returned. A :class:`Solve`
+each output is built with the module's ``_kg_stack`` (its entries broadcast to the
+batch shape, set one by one on a last axis, reshaped to batch + its shape) and
+returned. A :class:`Solve`
 epilogue is the numpy module's row sweeps written functionally: each row of B is a
 variable, each sweep step a new value of it, the rows stacked again at the end (no
 in-place update, so ``jax.jit``, ``jax.vmap`` and ``jax.grad`` go through it).
