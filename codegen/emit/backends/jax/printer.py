@@ -3,9 +3,9 @@
 The same statements as the numpy module's (:mod:`codegen.emit.backends.numpy.printer`):
 one assignment per statement of the straight line, read from the inputs' last axis
 (``q1 = q[..., 0]``), so leading batch axes broadcast. Instead of stores into ``out``,
-each output is built with the module's ``_kg_stack`` (its entries broadcast to the
-batch shape, set one by one on a last axis, reshaped to batch + its shape) and
-returned. A :class:`Solve`
+each output is built by a helper of the module, ``_kg_stack`` for a matrix, ``_kg_set``
+for a vector (its entries broadcast to the batch shape, stacked or set one by one on a
+last axis, reshaped to batch + its shape; the template says why two), and returned. A :class:`Solve`
 epilogue is the numpy module's row sweeps written functionally: each row of B is a
 variable, each sweep step a new value of it, the rows stacked again at the end (no
 in-place update, so ``jax.jit``, ``jax.vmap`` and ``jax.grad`` go through it).
@@ -64,7 +64,8 @@ def jax_function(signature: Function, program: Program) -> Printed:
     store = []
     for j, (arg, exprs) in enumerate(program.outputs):
         entries = "".join(f"{printer.doprint(e) if e != 0 else '0.0'}, " for e in exprs)
-        store.append(f"_kg_o{j} = _kg_stack(({entries}), _kg_batch, _kg_dtype)"
+        helper = "_kg_stack" if len(arg.shape) > 1 else "_kg_set"   # see the template
+        store.append(f"_kg_o{j} = {helper}(({entries}), _kg_batch, _kg_dtype)"
                      f".reshape(_kg_batch + {tuple(arg.shape)!r})")
     for solve in program.solves:
         store += _solve_lines(program, solve, printer.doprint)
