@@ -271,12 +271,12 @@ def check_rotation(source: str, key: str, rotation: np.ndarray) -> None:
         raise error(source, key, "has determinant -1 (a reflection); give a proper rotation")
 
 
-def check_inertia(source: str, key: str, inertia: np.ndarray, semidefinite: bool = False
-                  ) -> None:
+def check_inertia(source: str, key: str, inertia: np.ndarray, semidefinite: bool = False,
+                  triangle: bool = True) -> None:
     """An inertia about the COM: finite and in range, symmetric, positive definite
     (``semidefinite``: a zero principal moment allowed, a point mass or a thin rod, as a
     URDF may have) and obeying the triangle inequality (no principal moment exceeds the
-    sum of the others)."""
+    sum of the others; ``triangle=False`` leaves that to the caller: :func:`triangle_gap`)."""
     inertia = check_numbers(source, key, inertia, "inertia").reshape(3, 3)
     scale = max(float(np.abs(inertia).max()), 1e-300)
     if np.abs(inertia - inertia.T).max() > TOLERANCE * scale:
@@ -286,11 +286,21 @@ def check_inertia(source: str, key: str, inertia: np.ndarray, semidefinite: bool
         raise error(source, key, f"is not positive {'semi-' if semidefinite else ''}definite "
                                  f"(principal moments {np.round(moments, 9)}); give a "
                                  "physical inertia")
-    a, b, c = moments
-    if c > a + b + TOLERANCE * scale:
-        raise error(source, key, f"violates the triangle inequality: principal moment {c:.6g} "
-                                 f"exceeds the sum of the others {a + b:.6g}; no rigid body has "
+    gap = triangle_gap(inertia)
+    if triangle and gap is not None:
+        raise error(source, key, f"violates the triangle inequality: {gap}; no rigid body has "
                                  "this inertia")
+
+
+def triangle_gap(inertia: np.ndarray) -> str | None:
+    """How a symmetric inertia violates the triangle inequality ("principal moment c
+    exceeds the sum of the others a + b"), or None when it obeys it (within
+    :data:`TOLERANCE` of its largest entry)."""
+    scale = max(float(np.abs(inertia).max()), 1e-300)
+    a, b, c = np.linalg.eigvalsh((inertia + inertia.T) / 2)
+    if c > a + b + TOLERANCE * scale:
+        return f"principal moment {c:.6g} exceeds the sum of the others {a + b:.6g}"
+    return None
 
 
 # --------------------------------------------------------------------------- snapping

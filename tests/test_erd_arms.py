@@ -113,17 +113,16 @@ TREE_ARMS = {
     # of three-axis shoulders and wrists: taken as the URDF specification has them
     "icub_left": ("icub_description/robots/icub_reduced.urdf", "l_hand", ()),
     "human_left": ("human_description/robots/human.urdf", "left_hand", ()),
+    # an inertia beyond the triangle inequality (RShoulderYawLink): kept with a warning,
+    # as Pinocchio's parser keeps it
+    "romeo_right": ("romeo_description/urdf/romeo_small.urdf", "r_wrist", ()),
 }
-#: Arms the loader refuses, with one line naming the link and the problem: input it does
-#: not take (an empty document, a kept <mimic> joint) or no rigid body (an inertia
-#: violating the triangle inequality).
+#: Arms the loader refuses, with one line naming the problem and the fix: an empty
+#: document, a kept <mimic> joint (lock it).
 REFUSED = {
     "ur3": ("ur_description/urdf/ur3.urdf", None, "robot: no <link> elements"),
     "panda_unlocked": ("panda_description/urdf/panda.urdf", None,
                        "joint 'panda_finger_joint2': <mimic> joints are not supported"),
-    "romeo_right": ("romeo_description/urdf/romeo_small.urdf", "r_wrist",
-                    "link 'RShoulderYawLink' (moved by joint 'RShoulderYaw') <inertial>: "
-                    "violates the triangle inequality"),
 }
 ARMS = SERIAL | TREE_ARMS
 #: The default run's arms: a fast one and the 7-joint arm of the issue.

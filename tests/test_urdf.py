@@ -404,8 +404,6 @@ BAD = {
     "massless subtree": (two_link(link2="", extra='<link name="c"/><joint name="j3" '
                                   'type="revolute"><parent link="b"/><child link="c"/>'
                                   '<axis xyz="0 1 0"/></joint>'), "link 'b'", "moves no mass"),
-    "bad inertia": (two_link(link2=INERTIAL.replace('izz="1"', 'izz="5"')), "link 'b'",
-                    "triangle inequality"),
     "closed loop": (two_link(extra='<joint name="loop" type="fixed"><parent link="base"/>'
                                    '<child link="b"/></joint>'), "link 'b'", "two parents"),
     "undefined link": (two_link(extra='<joint name="j3" type="fixed"><parent link="b"/>'
@@ -457,6 +455,16 @@ def test_massless_links_and_point_masses_are_taken_as_the_urdf_spec_has_them():
     expected = pin.crba(model, model.createData(), q)
     assert_close(mass, np.triu(expected) + np.triu(expected, 1).T, 1e-12, "M")
     assert np.linalg.eigvalsh(mass).min() > 0
+
+
+def test_an_inertia_beyond_the_triangle_inequality_is_kept_with_a_warning():
+    """No rigid body has it, but Pinocchio's parser takes it (MuJoCo's refuses it): kept
+    as the file gives it, with one warning naming the link and the moments."""
+    text = two_link(link2=INERTIAL.replace('izz="1"', 'izz="5"'))
+    with pytest.warns(URDFWarning, match=r"link 'b' .*<inertial> violates the triangle "
+                                         r"inequality \(principal moment 5 exceeds"):
+        robot = robot_from_urdf(text, "bad.urdf")
+    assert float(robot.joints[1].link.inertia[2, 2]) == 5.0
 
 
 def test_several_leaves_without_tip_keep_the_tree():

@@ -182,11 +182,12 @@ def combined_body(builder: ChainBuilder, body: str, joint: str
 
     As the URDF specification and Pinocchio's parser have it, a link without
     ``<inertial>`` is massless, and an inertia may be singular (a point mass, a thin
-    rod: positive semi-definite, within the triangle inequality). A moving body of total
-    mass 0 (the virtual links between the joints of a spherical or universal joint
-    written as revolute ones) is (0, 0, 0): kept, with a :class:`URDFWarning`, when a
-    massive body is carried beyond it, else an error (the joint would move no mass;
-    both in :func:`codegen.loaders.urdf.robot_from_urdf`).
+    rod: positive semi-definite); one beyond the triangle inequality (no rigid body's)
+    is kept with a :class:`URDFWarning`, as Pinocchio keeps it (MuJoCo refuses it). A
+    moving body of total mass 0 (the virtual links between the joints of a spherical or
+    universal joint written as revolute ones) is (0, 0, 0): kept, with a
+    :class:`URDFWarning`, when a massive body is carried beyond it, else an error (the
+    joint would move no mass; both in :func:`codegen.loaders.urdf.robot_from_urdf`).
     """
     tree = builder.tree
     where = f"link {body!r} (moved by joint {joint!r})"
@@ -212,5 +213,12 @@ def combined_body(builder: ChainBuilder, body: str, joint: str
     inertia = (inertia + inertia.T) / 2
     scale = max(np.abs(inertia).max(), 1e-300)
     inertia[np.abs(inertia) < v.SNAP * scale] = 0.0
-    v.check_inertia(tree.source, f"{where} <inertial>", inertia, semidefinite=True)
+    v.check_inertia(tree.source, f"{where} <inertial>", inertia, semidefinite=True,
+                    triangle=False)
+    gap = v.triangle_gap(inertia)
+    if gap is not None:   # Pinocchio's parser takes it; MuJoCo's refuses it
+        warnings.warn(f"{tree.source}: {where} <inertial> violates the triangle inequality "
+                      f"({gap}): no rigid body has this inertia; kept as the file gives it, "
+                      "as Pinocchio does (fix the file for identification or simulation you "
+                      "trust)", URDFWarning, stacklevel=5)
     return mass, v.snap(com), inertia
