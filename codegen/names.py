@@ -12,7 +12,7 @@ link names, which appear in comments and the manifest) is checked at load time w
 - a name of the C library the generated C includes (``math.h`` functions, their ``f``
   and ``l`` variants, its macros such as ``NAN`` and ``INFINITY``; ``stdlib.h``,
   ``stdio.h``, ``string.h``, ``stddef.h``, ``stdint.h`` names);
-- a name the generator uses (modules ``numpy``, ``np``, ``math``, ``casadi``, ``jax``; the prefixes
+- a name the generator uses (modules ``numpy``, ``np``, ``math``, ``casadi``, ``jax``, ``torch``; the prefixes
   ``kg_``, ``casadi_``, ``Py``, ``npy_``; the numpy module's globals);
 - an argument of a generated function (``q``, ``qd``, ``qdd``, ``tau``, ``q_ref``, ...,
   ``gains``, ``p``, ``out``) or one of the per-joint symbols built from them
@@ -88,7 +88,7 @@ RESERVED = {"c": C_KEYWORDS | CPP_KEYWORDS | C_LIBRARY,
 
 #: Modules and globals of the generated code and the generator.
 GENERATOR_NAMES = frozenset("""
-np numpy math casadi jax sympy sp ca DOF PARAMETERS DEFAULTS BACKEND PACKAGE FUNCTIONS batch
+np numpy math casadi jax torch sympy sp ca DOF PARAMETERS DEFAULTS BACKEND PACKAGE FUNCTIONS batch
 generated codegen sim
 """.split())
 
@@ -107,7 +107,7 @@ CALL_KEYWORDS = frozenset(("threads", "out", "p", "package", "params"))
 #: Top-level modules kanegen, its tools or a generated package import: a robot (package)
 #: so named would shadow them.
 IMPORTED_MODULES = frozenset("""
-numpy scipy sympy mpmath symengine casadi jax jinja2 click rich pyarrow matplotlib pinocchio cvxpy
+numpy scipy sympy mpmath symengine casadi jax torch jinja2 click rich pyarrow matplotlib pinocchio cvxpy
 clarabel scs ray threadpoolctl hypothesis pytest codegen sim generated
 """.split())
 #: The expression language's words (:mod:`codegen.expressions`).

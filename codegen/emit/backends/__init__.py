@@ -14,12 +14,13 @@ import importlib
 from collections.abc import Iterable, Mapping
 from types import ModuleType
 
-from codegen.emit.backends import c, casadi, jax, numpy
+from codegen.emit.backends import c, casadi, jax, numpy, torch
 from codegen.emit.backends.protocol import Backend, View
 from codegen.manifest import Manifest
 
 #: Every backend, in writing order.
-BACKENDS: tuple[Backend, ...] = (c.BACKEND, numpy.BACKEND, casadi.BACKEND, jax.BACKEND)
+BACKENDS: tuple[Backend, ...] = (c.BACKEND, numpy.BACKEND, casadi.BACKEND, jax.BACKEND,
+                                 torch.BACKEND)
 
 
 def names() -> tuple[str, ...]:

@@ -1,0 +1,128 @@
+"""PyTorch backend printer: each program as a pure ``torch`` function body.
+
+The same statements as the numpy module's (:mod:`codegen.emit.backends.numpy.printer`):
+one assignment per statement of the straight line, read from the inputs' last axis
+(``q1 = q[..., 0]``), so leading batch axes broadcast. Instead of stores into ``out``,
+each output is built by the module's helper ``_kg_stack`` (its entries made tensors of
+the dtype and device, broadcast to the batch shape, stacked on a last axis, reshaped to
+batch + its shape) and returned. A :class:`Solve` epilogue is the numpy module's row
+sweeps written functionally: each row of B is a variable, each sweep step a new value of
+it, the rows stacked again at the end (no in-place operation, so autograd goes through
+it).
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+from sympy.printing.pytorch import TorchPrinter as _SympyTorchPrinter
+
+from codegen.emit.context import Printed
+from codegen.emit.program import Program, Solve
+from codegen.manifest import Function
+from codegen.printers import C_EXACT_INTEGER, StraightLinePrinter, _power_as_product
+
+__all__ = ["PRINTER", "TorchPrinter", "torch_function"]
+
+
+class TorchPrinter(_SympyTorchPrinter):
+    """SymPy's ``torch`` printer with the numpy backend's rules (unrolled integer powers,
+    an integer of :data:`~codegen.printers.C_EXACT_INTEGER` or more in magnitude written
+    as the float nearest it), and two of its own: a call on constants only (``sqrt(2)``)
+    is the float nearest it (``torch.sqrt`` takes tensors only), and ``Min``/``Max`` are
+    ``torch.minimum``/``torch.maximum`` of tensors of the function's dtype and device."""
+
+    def _print(self, expr, **kwargs) -> str:
+        if (isinstance(expr, sp.Expr) and not expr.is_Atom and not expr.free_symbols
+                and not expr.is_Rational):
+            return repr(float(expr))
+        return super()._print(expr, **kwargs)
+
+    def _print_Integer(self, expr) -> str:
+        if abs(int(expr)) < C_EXACT_INTEGER:
+            return super()._print_Integer(expr)
+        return repr(float(int(expr)))
+
+    def _print_Pow(self, expr, rational: bool = False) -> str:
+        printed = _power_as_product(self, expr)
+        if printed is not None:
+            return printed
+        return super()._print_Pow(expr)
+
+    def _pairwise(self, name: str, args) -> str:
+        printed = [f"_kg_tensor({self._print(a)}, _kg_dtype, _kg_device)" for a in args]
+        text = printed[0]
+        for other in printed[1:]:
+            text = f"torch.{name}({text}, {other})"
+        return text
+
+    def _print_Min(self, expr) -> str:
+        return self._pairwise("minimum", expr.args)
+
+    def _print_Max(self, expr) -> str:
+        return self._pairwise("maximum", expr.args)
+
+
+#: One printer for every function: shared definitions are printed once.
+PRINTER = StraightLinePrinter(TorchPrinter({"fully_qualified_modules": True}), c_trig=False)
+
+
+def torch_function(signature: Function, program: Program) -> Printed:
+    """Print ``program`` (whose manifest entry is ``signature``) as a torch function
+    body: ``unpack`` reads the inputs, ``body`` is the straight line, ``store`` builds
+    the outputs (``_kg_o0``, ...) and returns them. The body reads ``_kg_batch`` (the
+    inputs' broadcast batch shape), ``_kg_dtype`` and ``_kg_device`` (theirs), set by
+    the template."""
+    printer = PRINTER
+    used = set().union(*(e.free_symbols for _, e in program.assignments),
+                       *(e.free_symbols for _, out in program.outputs for e in out),
+                       *(e.free_symbols for s in program.solves for e in s.exprs))
+    unpack = tuple(
+        f"{symbol.name} = {arg.name}[..., {k}]"
+        for arg, symbols in program.inputs
+        for k, symbol in enumerate(symbols)
+        if symbol in used
+    )
+    body = tuple(f"{symbol.name} = {printer.doprint(expr)}" for symbol, expr in program.assignments)
+    store = []
+    for j, (arg, exprs) in enumerate(program.outputs):
+        entries = "".join(f"{printer.doprint(e) if e != 0 else '0.0'}, " for e in exprs)
+        store.append(f"_kg_o{j} = _kg_stack(({entries}), _kg_batch, _kg_dtype, _kg_device)"
+                     f".reshape(_kg_batch + {tuple(arg.shape)!r})")
+    for solve in program.solves:
+        store += _solve_lines(program, solve, printer.doprint)
+    outputs = ", ".join(f"_kg_o{j}" for j in range(len(program.outputs)))
+    store.append(f"return {outputs}" if len(program.outputs) == 1 else f"return ({outputs}, )")
+    return Printed(signature, unpack, body, tuple(store))
+
+
+def _solve_lines(program: Program, solve: Solve, value) -> list[str]:
+    """A :class:`Solve` epilogue, functionally: B (the targets side by side, n rows) as
+    n row variables, L y = B, z = D⁻¹ y, Lᵀ x = z by reassigning them (new tensors, no
+    in-place operation), then each target ``scale · x``'s columns (a new tensor)."""
+    n = len(solve.inv_d)
+    lower = iter(solve.lower)
+    factor = {(i, k): value(next(lower)) for i in range(n) for k in range(i)}
+
+    def column(expr: str) -> str:
+        return f"_kg_tensor({expr}, _kg_dtype, _kg_device)[..., None]"
+
+    widths = [program.outputs[t][0].size // n for t in solve.targets]
+    parts = "".join(f"_kg_o{t}.reshape(_kg_batch + ({n}, {w})), "
+                    for t, w in zip(solve.targets, widths, strict=True))
+    lines = [f"_kg_b = torch.cat(({parts}), dim=-1)"]
+    lines += [f"_kg_r{i} = _kg_b[..., {i}, :]" for i in range(n)]
+    lines += [f"_kg_r{i} = _kg_r{i} - {column(factor[i, k])} * _kg_r{k}"
+              for i in range(n) for k in range(i)]
+    for i in reversed(range(n)):
+        lines.append(f"_kg_r{i} = _kg_r{i} * {column(value(solve.inv_d[i]))}")
+        lines += [f"_kg_r{i} = _kg_r{i} - {column(factor[k, i])} * _kg_r{k}"
+                  for k in range(i + 1, n)]
+    rows = "".join(f"_kg_r{i}, " for i in range(n))
+    lines.append(f"_kg_x = torch.stack(({rows}), dim=-2)")
+    start = 0
+    for t, w in zip(solve.targets, widths, strict=True):
+        shape = tuple(program.outputs[t][0].shape)
+        lines.append(f"_kg_o{t} = ({float(solve.scale)!r} * _kg_x[..., {start}:{start + w}])"
+                     f".reshape(_kg_batch + {shape!r})")
+        start += w
+    return lines
