@@ -6,8 +6,8 @@
 - The registry's default entries write exactly the files of the checked-in package, with
   their bytes, each file by one backend (a runtime file of the shared table by each
   backend it names); what a runtime descriptor of a default backend says a package holds
-  is there. A backend written only when named (JAX) writes files of its own, none of
-  them checked in.
+  is there. A backend written only when named (JAX, PyTorch) writes files of its own,
+  none of them checked in.
 - Selection (``--backend``, ``--casadi/--no-casadi``) and the languages' contracts.
 """
 
@@ -151,6 +151,7 @@ def test_the_files_are_the_backends_of_before(planar2_files):
         "planar2_casadi.h", "planar2_casadi_adapter.c", "planar2_casadi_adapter.h",
         "planar2_casadi_python.c", "kg_common.h"}
     assert set(planar2_files["jax"]) == {"planar2_jax.py"}
+    assert set(planar2_files["torch"]) == {"planar2_torch.py"}
 
 
 @pytest.mark.parametrize("robot", sorted(p.name for p in (REPO / "generated").iterdir()
@@ -174,15 +175,18 @@ def test_every_view_of_every_shipped_package_is_there(robot):
 def test_the_runtime_loads_every_view():
     package = importlib.import_module("generated.planar2").PACKAGE
     views = backends.views(package.manifest)
-    assert set(views) == {"c", "numpy", "casadi_functions", "casadi_c", "jax"}
+    assert set(views) == {"c", "numpy", "casadi_functions", "casadi_c", "jax", "torch"}
     assert package.numpy.__name__ == "generated.planar2.planar2_numpy"
     assert sorted(package.casadi_functions) == sorted(package.function_names)
     assert package.casadi_c.__name__ == "_planar2_casadi"
     with pytest.raises(AttributeError, match=r"no jax files \(planar2_jax.py is missing\); "
                        r"generate them with `kanegen generate planar2 --backend jax`"):
         package.jax  # noqa: B018
-    with pytest.raises(AttributeError, match="no backend view 'torch'"):
+    with pytest.raises(AttributeError, match=r"no torch files \(planar2_torch.py is missing\); "
+                       r"generate them with `kanegen generate planar2 --backend torch`"):
         package.torch  # noqa: B018
+    with pytest.raises(AttributeError, match="no backend view 'tensorflow'"):
+        package.tensorflow  # noqa: B018
 
 
 # -- selection -------------------------------------------------------------------
@@ -200,7 +204,9 @@ def test_selection():
     assert chosen(None, {"casadi": None}) == ["c", "numpy", "casadi"]
     assert chosen(["jax"]) == ["c", "numpy", "jax"]
     assert chosen(["casadi", "jax"]) == ["c", "numpy", "casadi", "jax"]
-    with pytest.raises(KeyError, match="no backend 'rust'; known: c, numpy, casadi, jax"):
+    assert chosen(["torch"]) == ["c", "numpy", "torch"]
+    assert chosen(["torch", "jax"]) == ["c", "numpy", "jax", "torch"]
+    with pytest.raises(KeyError, match="no backend 'rust'; known: c, numpy, casadi, jax, torch"):
         backends.selection(["rust"])
     with pytest.raises(ValueError, match="'numpy' is written for every package"):
         backends.selection(None, {"numpy": False})
