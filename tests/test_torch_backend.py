@@ -9,10 +9,12 @@
 - Autograd goes through every function (a scalar of every output, backward to every
   input); ``torch.autograd.gradcheck`` on a small function.
 - Panda's inverse and forward dynamics are ``torch.autograd.Function`` subclasses whose
-  backward is the vector-Jacobian product with the generated derivatives:
-  ``torch.autograd.functional.jacobian`` of τ and q̈ equals the C's derivatives and
-  central differences; the gradient in a runtime parameter (panda's g, planar2's m2)
-  runs the plain straight line and equals a central difference.
+  backward is the vector-Jacobian product with the generated derivatives (and whose jvp
+  the Jacobian-vector product): ``torch.autograd.functional.jacobian`` (vectorized too),
+  ``torch.func.jacrev`` and ``torch.func.jacfwd`` under ``torch.func.vmap`` of τ and q̈
+  equal the C's derivatives and central differences; the gradient in a runtime
+  parameter (panda's g, planar2's m2) runs the plain straight line and equals a central
+  difference.
 """
 
 from __future__ import annotations
@@ -232,6 +234,19 @@ def test_panda_dynamics_differentiate_by_the_generated_derivatives(rng, panda):
         lambda *x: t._forward_dynamics_plain(*x, t64(t.DEFAULTS)), (t64(q), t64(qd), t64(tau)))
     for ours, ref in zip(jacobians, plain, strict=True):
         close(ours, ref.numpy(), FLOAT64, "dqdd (plain)")
+    # torch.func: forward and reverse mode under vmap (the Function's jvp, vmap rule)
+    qb, qdb, qddb = (t64(rng.uniform(-1.5, 1.5, (5, n))) for _ in range(3))
+    p = t64(t.DEFAULTS)
+    reference = (*package.c.inverse_dynamics_derivatives(*(x.numpy() for x in (qb, qdb, qddb))),
+                 package.c.mass_matrix(qb.numpy()))
+    for mode in (torch.func.jacfwd, torch.func.jacrev):
+        ours = torch.func.vmap(mode(lambda *x: t._inverse_dynamics(*x, p), argnums=(0, 1, 2)))(
+            qb, qdb, qddb)
+        for a, b in zip(ours, reference, strict=True):
+            close(a, b, FLOAT64, f"dtau ({mode.__name__})")
+    ours = torch.autograd.functional.jacobian(lambda x: t.forward_dynamics(x, qd, tau), t64(q),
+                                              vectorize=True)
+    close(ours, dqdd[0], FLOAT64, "dqdd/dq (vectorize)")
     # reverse mode, batched, with an input broadcast against the batch
     qb, qdb, taub = (rng.uniform(-1.5, 1.5, (*BATCH, n)) for _ in range(3))
     tau_t = t64(taub).requires_grad_()
