@@ -67,6 +67,7 @@ nav:
       - Friction and armature: guide/friction-and-armature.md
       - Derivatives and optimal control: guide/derivatives.md
       - JAX (jit, vmap, grad): guide/jax.md
+      - PyTorch (autograd): guide/torch.md
       - Regressor and base parameters: guide/regressor.md
       - Identification: guide/identification.md
       - Control laws: control.md

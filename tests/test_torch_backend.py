@@ -287,3 +287,12 @@ def test_importing_the_package_does_not_import_torch(root):
             "assert 'torch' not in sys.modules; planar2.PACKAGE.torch; "
             "assert 'torch' in sys.modules")
     subprocess.run([sys.executable, "-c", code, str(root)], check=True)
+
+
+def test_torch_compile_on_a_small_function(rng, planar2):
+    """torch.compile (Inductor; seconds on 2 cores) of planar2's mass matrix equals eager."""
+    t = planar2.torch
+    q = t64(rng.uniform(-1.5, 1.5, (*BATCH, 2)))
+    compiled = torch.compile(t.mass_matrix)
+    close(compiled(q), t.mass_matrix(q).numpy(), FLOAT64, "compiled")
+    close(compiled(q), planar2.c.mass_matrix(q.numpy()), FLOAT64, "compiled against the C")
