@@ -12,8 +12,9 @@ link names, which appear in comments and the manifest) is checked at load time w
 - a name of the C library the generated C includes (``math.h`` functions, their ``f``
   and ``l`` variants, its macros such as ``NAN`` and ``INFINITY``; ``stdlib.h``,
   ``stdio.h``, ``string.h``, ``stddef.h``, ``stdint.h`` names);
-- a name the generator uses (modules ``numpy``, ``np``, ``math``, ``casadi``, ``jax``, ``torch``; the prefixes
-  ``kg_``, ``casadi_``, ``Py``, ``npy_``; the numpy module's globals);
+- a name the generator uses (modules ``numpy``, ``np``, ``math``, ``casadi``, ``jax``,
+  ``torch``; the prefixes ``kg_``, ``casadi_``, ``Py``, ``npy_``; the numpy module's
+  globals);
 - an argument of a generated function (``q``, ``qd``, ``qdd``, ``tau``, ``q_ref``, ...,
   ``gains``, ``p``, ``out``) or one of the per-joint symbols built from them
   (``q1``, ``qd2``, ``s_q3``, ``c_q3``, ``gain_k1``, ...; see :func:`joint_symbol_name`).
@@ -107,8 +108,8 @@ CALL_KEYWORDS = frozenset(("threads", "out", "p", "package", "params"))
 #: Top-level modules kanegen, its tools or a generated package import: a robot (package)
 #: so named would shadow them.
 IMPORTED_MODULES = frozenset("""
-numpy scipy sympy mpmath symengine casadi jax torch jinja2 click rich pyarrow matplotlib pinocchio cvxpy
-clarabel scs ray threadpoolctl hypothesis pytest codegen sim generated
+numpy scipy sympy mpmath symengine casadi jax torch jinja2 click rich pyarrow matplotlib pinocchio
+cvxpy clarabel scs ray threadpoolctl hypothesis pytest codegen sim generated
 """.split())
 #: The expression language's words (:mod:`codegen.expressions`).
 EXPRESSION_WORDS = frozenset(("pi", "sqrt", "sin", "cos"))
