@@ -270,6 +270,15 @@ def test_panda_dynamics_differentiate_by_the_generated_derivatives(rng, panda):
                       np.array([g0]))[..., 0], 1e-8, "dqdd/dg")
 
 
+def test_gradcheck_through_the_autograd_functions(rng, panda):
+    """The Functions' backward (gradcheck) and its own derivative (gradgradcheck: the
+    backward's derivatives calls are differentiable)."""
+    t, _ = panda
+    x = [t64(rng.uniform(-1.5, 1.5, 7)).requires_grad_() for _ in range(3)]
+    assert torch.autograd.gradcheck(t.forward_dynamics, x)
+    assert torch.autograd.gradgradcheck(t.inverse_dynamics, x)
+
+
 def test_planar2_differentiates_its_own_program(rng, planar2):
     """Without generated derivatives, autograd of the straight line (no Function)."""
     t = planar2.torch
