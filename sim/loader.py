@@ -220,7 +220,8 @@ def load_package(module_name: str, init_file: str,
         check_fresh(folder, manifest)
         check_complete(folder, manifest)
         package = GeneratedPackage(module_name, folder, manifest, _manifest_digest(folder))
-        package_hints.install_attributes(module_name, manifest)
+        package_hints.install_attributes(module_name, manifest, package.view,
+                                         tuple(backends.views(manifest)))
         name, extension = backends.imported().view(manifest, CompiledExtension)
         try:
             package._cache[name] = package_hints.build_with_notice(

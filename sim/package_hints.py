@@ -2,7 +2,9 @@
 attributes, the hint for what it lacks, ``jacobian(q, frame)``, and a line while its
 first import compiles.
 
-- :func:`install_attributes` gives the module of a package that has the derivative
+- :func:`install_attributes` gives the module the backend views as attributes
+  (``panda.numpy``, ``panda.casadi_functions``, ``panda.jax``: those of
+  ``PACKAGE``), and a package that has the derivative
   functions the attributes ``linearize(q, qd, tau)``, ``rk4_step(x, u, dt)`` and
   ``rk4_step_jacobian(x, u, dt)`` (:mod:`sim.rk4` bound to the package: the compiled
   ones where the extension has them, ``dt`` a float), through the module's
@@ -40,14 +42,21 @@ def missing_derivatives(module_name: str, robot: str, name: str) -> str:
             f"[codegen] derivatives = true in its description)")
 
 
-def install_attributes(module_name: str, manifest: Manifest) -> None:
-    """Give the package module ``module_name`` (being imported) its ``__getattr__``."""
+def install_attributes(module_name: str, manifest: Manifest,
+                       views: Callable[[str], Any] | None = None,
+                       view_names: tuple[str, ...] = ()) -> None:
+    """Give the package module ``module_name`` (being imported) its ``__getattr__``: the
+    RK4 compositions (or the hint), and each backend view of ``view_names`` as an
+    attribute (``panda.jax`` is ``panda.PACKAGE.jax``: ``views(name)``, loaded on first
+    use)."""
     module = sys.modules.get(module_name)
     if module is None:   # loaded by path, not imported (no module to extend)
         return
     with_derivatives = has_derivatives(manifest)
 
     def __getattr__(name: str) -> Any:
+        if name in view_names and views is not None:
+            return views(name)
         if name in COMPOSITIONS and with_derivatives:
             from sim import rk4
 

@@ -301,3 +301,15 @@ def test_first_import_says_it_compiles_once(tmp_path):
         "kanegen: compiling generated.planar2 (first import of these sources, cached "
         "afterwards; seconds to a minute)…"]
     assert second.stderr == ""
+
+
+def test_backend_views_are_attributes_of_the_package_too():
+    """``planar2.numpy`` is ``planar2.PACKAGE.numpy``; a view the package was generated
+    without names the command that writes it."""
+    import generated.planar2 as pkg
+
+    assert pkg.numpy is pkg.PACKAGE.numpy
+    assert pkg.casadi_functions is pkg.PACKAGE.casadi_functions
+    with pytest.raises(AttributeError, match=re.escape(
+            "generate them with `kanegen generate planar2 --backend jax`")):
+        pkg.jax  # noqa: B018

@@ -294,7 +294,9 @@ def test_importing_the_package_does_not_import_torch(root):
     import sys
     code = ("import sys; sys.path.insert(0, sys.argv[1]); import planar2; "
             "assert 'torch' not in sys.modules; planar2.PACKAGE.torch; "
-            "assert 'torch' in sys.modules")
+            "assert 'torch' in sys.modules; "
+            "assert planar2.torch is planar2.PACKAGE.torch; "   # the view on the module too
+            "assert planar2.numpy is planar2.PACKAGE.numpy")
     subprocess.run([sys.executable, "-c", code, str(root)], check=True)
 
 
