@@ -74,21 +74,26 @@ class CPrinter(C99CodePrinter):
         return f"kg_tanh({self._print(expr.args[0])})"
 
 
-class NumpyPrinter(NumPyPrinter):
-    """numpy printer with unrolled integer powers (elementwise, batch-friendly); an
-    integer of :data:`C_EXACT_INTEGER` or more in magnitude is the float nearest it (a
-    Python integer beyond int64 makes numpy's ufuncs fail on an object array)."""
+class ArrayRules:
+    """The rules every Python array printer adds to SymPy's (numpy's, JAX's, PyTorch's,
+    as a mixin before it): unrolled integer powers (elementwise, batch-friendly), and an
+    integer of :data:`C_EXACT_INTEGER` or more in magnitude written as the float nearest
+    it (a Python integer beyond int64 makes numpy's ufuncs fail on an object array)."""
 
     def _print_Integer(self, expr: sp.Integer) -> str:
         if abs(int(expr)) < C_EXACT_INTEGER:
             return super()._print_Integer(expr)
         return repr(float(int(expr)))
 
-    def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
+    def _print_Pow(self, expr: sp.Pow, **kwargs) -> str:
         printed = _power_as_product(self, expr)
         if printed is not None:
             return printed
-        return super()._print_Pow(expr, rational=rational)
+        return super()._print_Pow(expr, **kwargs)
+
+
+class NumpyPrinter(ArrayRules, NumPyPrinter):
+    """numpy printer with the :class:`ArrayRules`."""
 
 
 class StraightLinePrinter:

@@ -5,7 +5,8 @@ Where the package has a function's analytic derivatives (``<name>_derivatives``,
 outputs are named ``d<output>_d<input>``: ``inverse_dynamics_derivatives``,
 ``forward_dynamics_derivatives``), the function is a ``jax.custom_jvp`` whose tangents
 in those inputs are the generated derivatives (:func:`jvp_lines`); inverse dynamics'
-tangent in qdd is the mass matrix (:data:`MORE`).
+tangent in qdd is the mass matrix
+(:data:`codegen.emit.array_programs.MORE`).
 """
 
 from __future__ import annotations
@@ -13,20 +14,18 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+from codegen.emit.array_programs import arguments, jacobian_sources
 from codegen.emit.backends.jax.printer import PRINTER, jax_function
 from codegen.emit.context import Context
 from codegen.emit.emission import Emission, write_files
 from codegen.manifest import Function, Manifest
 from codegen.templating import render
 
-__all__ = ["FOLDER", "MORE", "PRINTER", "TEMPLATES", "files", "jvp_lines", "write"]
+__all__ = ["FOLDER", "PRINTER", "TEMPLATES", "files", "jvp_lines", "write"]
 
 #: The templates it renders, in :data:`FOLDER`.
 TEMPLATES = ("jax_module.py.j2",)
 FOLDER = Path(__file__).resolve().parent / "templates"
-#: Jacobians a function's derivatives leave out, by function and input: the function
-#: (one output, inputs among the function's) that is that Jacobian.
-MORE = {"inverse_dynamics": {"qdd": "mass_matrix"}}
 
 
 def write(emission: Emission, folder: Path) -> None:
@@ -47,38 +46,12 @@ def files(emission: Emission) -> dict[str, str]:
     return {f"{man.robot}_jax.py": render(TEMPLATES[0], spec, FOLDER)}
 
 
-def arguments(man: Manifest, f: Function) -> tuple[str, ...]:
-    """The arguments of ``f``'s inner function: its inputs, ``p`` among them only when
-    the package has runtime parameters (as the public function builds it)."""
-    if f.has_params and not man.parameters:
-        return tuple(a.name for a in f.positional)
-    return f.input_names
-
-
 def jvp_lines(man: Manifest, f: Function) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """The lines that make ``_<f>`` a ``jax.custom_jvp`` with the package's derivatives,
     and the inputs whose tangents they give; ``((), ())`` when the package has none."""
     by_name = {g.name: g for g in man.functions}
     args = arguments(man, f)
-    derivatives = by_name.get(f"{f.name}_derivatives")
-    if derivatives is None or f.more_outputs or len(f.output.shape) != 1:
-        return (), ()
-    n = f.output.size
-
-    def fits(g: Function, k: int, x: str) -> bool:
-        return (set(arguments(man, g)) <= set(args)
-                and g.outputs[k].shape == (n, f.input(x).size))
-
-    sources: dict[str, tuple[str, int | None]] = {}   # input: (function, output index)
-    for k, o in enumerate(derivatives.outputs):
-        for x in args:
-            if o.name == f"d{f.output.name}_d{x}" and fits(derivatives, k, x):
-                sources[x] = (derivatives.name, k if derivatives.more_outputs else None)
-    for x, name in MORE.get(f.name, {}).items():
-        g = by_name.get(name)
-        if x in args and x not in sources and g is not None and not g.more_outputs \
-                and fits(g, 0, x):
-            sources[x] = (name, None)
+    sources = jacobian_sources(man, f)
     if not sources:
         return (), ()
     name = f"_{f.name}"

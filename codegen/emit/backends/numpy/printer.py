@@ -6,6 +6,7 @@ evaluates elementwise; it is also the fallback when no C compiler is available.
 
 from __future__ import annotations
 
+from codegen.emit.array_programs import unpack_and_body
 from codegen.emit.context import Printed
 from codegen.emit.program import Program, Solve
 from codegen.manifest import Function
@@ -25,16 +26,7 @@ PRINTER = StraightLinePrinter(NumpyPrinter({"fully_qualified_modules": True}), c
 def py_function(signature: Function, program: Program) -> Printed:
     """Print ``program`` (whose manifest entry is ``signature``) as a numpy function body."""
     printer = PRINTER
-    used = set().union(*(e.free_symbols for _, e in program.assignments),
-                       *(e.free_symbols for _, out in program.outputs for e in out),
-                       *(e.free_symbols for s in program.solves for e in s.exprs))
-    unpack = tuple(
-        f"{symbol.name} = {arg.name}[..., {k}]"
-        for arg, symbols in program.inputs
-        for k, symbol in enumerate(symbols)
-        if symbol in used
-    )
-    body = tuple(f"{symbol.name} = {printer.doprint(expr)}" for symbol, expr in program.assignments)
+    unpack, body = unpack_and_body(program, printer.doprint)
     several = len(program.outputs) > 1
     store = tuple(f"out{f'[{j}]' if several else ''}[{_index(arg.shape, k)}] = "
                   f"{printer.doprint(expr)}"

@@ -16,15 +16,16 @@ from __future__ import annotations
 import sympy as sp
 from sympy.printing.pytorch import TorchPrinter as _SympyTorchPrinter
 
+from codegen.emit.array_programs import functional_solve, unpack_and_body
 from codegen.emit.context import Printed
 from codegen.emit.program import Program, Solve
 from codegen.manifest import Function
-from codegen.printers import C_EXACT_INTEGER, StraightLinePrinter, _power_as_product
+from codegen.printers import ArrayRules, StraightLinePrinter
 
 __all__ = ["PRINTER", "TorchPrinter", "torch_function"]
 
 
-class TorchPrinter(_SympyTorchPrinter):
+class TorchPrinter(ArrayRules, _SympyTorchPrinter):
     """SymPy's ``torch`` printer with the numpy backend's rules (unrolled integer powers,
     an integer of :data:`~codegen.printers.C_EXACT_INTEGER` or more in magnitude written
     as the float nearest it), and two of its own: a call on constants only (``sqrt(2)``)
@@ -36,17 +37,6 @@ class TorchPrinter(_SympyTorchPrinter):
                 and not expr.is_Rational):
             return repr(float(expr))
         return super()._print(expr, **kwargs)
-
-    def _print_Integer(self, expr) -> str:
-        if abs(int(expr)) < C_EXACT_INTEGER:
-            return super()._print_Integer(expr)
-        return repr(float(int(expr)))
-
-    def _print_Pow(self, expr, rational: bool = False) -> str:
-        printed = _power_as_product(self, expr)
-        if printed is not None:
-            return printed
-        return super()._print_Pow(expr)
 
     def _pairwise(self, name: str, args) -> str:
         printed = [f"_kg_tensor({self._print(a)}, _kg_dtype, _kg_device)" for a in args]
@@ -73,16 +63,7 @@ def torch_function(signature: Function, program: Program) -> Printed:
     inputs' broadcast batch shape), ``_kg_dtype`` and ``_kg_device`` (theirs), set by
     the template."""
     printer = PRINTER
-    used = set().union(*(e.free_symbols for _, e in program.assignments),
-                       *(e.free_symbols for _, out in program.outputs for e in out),
-                       *(e.free_symbols for s in program.solves for e in s.exprs))
-    unpack = tuple(
-        f"{symbol.name} = {arg.name}[..., {k}]"
-        for arg, symbols in program.inputs
-        for k, symbol in enumerate(symbols)
-        if symbol in used
-    )
-    body = tuple(f"{symbol.name} = {printer.doprint(expr)}" for symbol, expr in program.assignments)
+    unpack, body = unpack_and_body(program, printer.doprint)
     store = []
     for j, (arg, exprs) in enumerate(program.outputs):
         entries = "".join(f"{printer.doprint(e) if e != 0 else '0.0'}, " for e in exprs)
@@ -96,33 +77,8 @@ def torch_function(signature: Function, program: Program) -> Printed:
 
 
 def _solve_lines(program: Program, solve: Solve, value) -> list[str]:
-    """A :class:`Solve` epilogue, functionally: B (the targets side by side, n rows) as
-    n row variables, L y = B, z = D⁻¹ y, Lᵀ x = z by reassigning them (new tensors, no
-    in-place operation), then each target ``scale · x``'s columns (a new tensor)."""
-    n = len(solve.inv_d)
-    lower = iter(solve.lower)
-    factor = {(i, k): value(next(lower)) for i in range(n) for k in range(i)}
-
-    def column(expr: str) -> str:
-        return f"_kg_tensor({expr}, _kg_dtype, _kg_device)[..., None]"
-
-    widths = [program.outputs[t][0].size // n for t in solve.targets]
-    parts = "".join(f"_kg_o{t}.reshape(_kg_batch + ({n}, {w})), "
-                    for t, w in zip(solve.targets, widths, strict=True))
-    lines = [f"_kg_b = torch.cat(({parts}), dim=-1)"]
-    lines += [f"_kg_r{i} = _kg_b[..., {i}, :]" for i in range(n)]
-    lines += [f"_kg_r{i} = _kg_r{i} - {column(factor[i, k])} * _kg_r{k}"
-              for i in range(n) for k in range(i)]
-    for i in reversed(range(n)):
-        lines.append(f"_kg_r{i} = _kg_r{i} * {column(value(solve.inv_d[i]))}")
-        lines += [f"_kg_r{i} = _kg_r{i} - {column(factor[k, i])} * _kg_r{k}"
-                  for k in range(i + 1, n)]
-    rows = "".join(f"_kg_r{i}, " for i in range(n))
-    lines.append(f"_kg_x = torch.stack(({rows}), dim=-2)")
-    start = 0
-    for t, w in zip(solve.targets, widths, strict=True):
-        shape = tuple(program.outputs[t][0].shape)
-        lines.append(f"_kg_o{t} = ({float(solve.scale)!r} * _kg_x[..., {start}:{start + w}])"
-                     f".reshape(_kg_batch + {shape!r})")
-        start += w
-    return lines
+    """A :class:`Solve` epilogue without an in-place update
+    (:func:`codegen.emit.array_programs.functional_solve`)."""
+    return functional_solve(program, solve, value,
+                            column=lambda e: f"_kg_tensor({e}, _kg_dtype, _kg_device)[..., None]",
+                            concatenate="torch.cat", stack="torch.stack")
