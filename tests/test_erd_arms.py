@@ -22,16 +22,14 @@ stopped the base parameters); the others are skipped unless ``KANEGEN_ALL_ARMS=1
 
 from __future__ import annotations
 
-import functools
-import importlib.metadata
 import os
 import warnings
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from example_robot_data import upstream
 from generation import import_generated
 from tolerances import assert_close
 
@@ -137,26 +135,6 @@ def _case(name: str):
         return name
     return pytest.param(name, marks=pytest.mark.skipif(
         not ALL, reason="one of the many arms: KANEGEN_ALL_ARMS=1 runs them all"))
-
-
-@functools.cache
-def _robots_folder() -> Path | None:
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        return None
-    for file in dist.files or ():
-        path = file.as_posix()
-        if path.endswith("/robots/ur_description/urdf/ur5_robot.urdf"):
-            return Path(dist.locate_file(file)).parents[2]
-    return None
-
-
-def upstream(relative: str) -> Path:
-    folder = _robots_folder()
-    if folder is None or not (folder / relative).is_file():
-        pytest.skip(f"example-robot-data's robots/{relative} is not installed")
-    return folder / relative
 
 
 MOVING = ("revolute", "continuous", "prismatic")

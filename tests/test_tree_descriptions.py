@@ -9,8 +9,6 @@ without a root joint: a fixed base), evaluated at its neutral configuration q = 
 from __future__ import annotations
 
 import copy
-import functools
-import importlib.metadata
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +16,7 @@ import pinocchio as pin
 import pytest
 import sympy as sp
 from descriptions import INERTIAL, base_document, dumps
+from example_robot_data import upstream
 from random_robots import random_inertia
 from tolerances import assert_close
 
@@ -43,27 +42,6 @@ JOINTS = {"allegro_right_hand": 16, "baxter": 17, "solo12": 12, "talos_reduced":
 #: The shipped trees (codegen/robots/) and the upstream file each is stripped from.
 STAGED = {"allegro_hand.urdf": "allegro_hand_description/urdf/allegro_right_hand.urdf",
           "baxter.urdf": "baxter_description/urdf/baxter.urdf"}
-
-
-@functools.cache
-def _robots_folder() -> Path | None:
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        return None
-    for file in dist.files or ():
-        path = file.as_posix()
-        if path.endswith("/robots/ur_description/urdf/ur5_robot.urdf"):
-            return Path(dist.locate_file(file)).parents[2]
-    return None
-
-
-def upstream(relative: str) -> Path:
-    """example-robot-data's installed ``robots/<relative>``, or a skip."""
-    folder = _robots_folder()
-    if folder is None or not (folder / relative).is_file():
-        pytest.skip(f"example-robot-data's robots/{relative} is not installed")
-    return folder / relative
 
 
 def pinocchio_model(path: Path | None, lock=(), text: str | None = None) -> pin.Model:

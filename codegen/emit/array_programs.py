@@ -3,6 +3,8 @@
 - :func:`unpack_and_body`: the inputs read from their last axis (``q1 = q[..., 0]``, only
   the symbols the program uses), so that leading batch axes broadcast, and one
   assignment per statement of the straight line;
+- :func:`functional_store`: the outputs as new arrays (``_kg_o<j>``, built by the
+  backend's helper call, reshaped to batch + their shape), the solves, the return;
 - :func:`jacobian_sources`: which generated function gives the Jacobian of a function
   in each of its inputs (its ``<name>_derivatives``, and :data:`MORE`), for the
   backends that attach the analytic derivatives to their autodiff;
@@ -16,11 +18,13 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 from codegen.emit.program import Program, Solve
 from codegen.manifest import Function, Manifest
 
-__all__ = ["MORE", "arguments", "functional_solve", "jacobian_sources", "unpack_and_body"]
+__all__ = ["MORE", "arguments", "functional_solve", "functional_store", "jacobian_sources",
+           "unpack_and_body"]
 
 #: Jacobians a function's derivatives leave out, by function and input: the function
 #: (one output, inputs among the function's) that is that Jacobian.
@@ -42,6 +46,24 @@ def unpack_and_body(program: Program, value: Callable[[object], str]
     )
     body = tuple(f"{symbol.name} = {value(expr)}" for symbol, expr in program.assignments)
     return unpack, body
+
+
+def functional_store(program: Program, value: Callable[[object], str],
+                     build: Callable[[tuple[int, ...], str], str], **calls: Any) -> tuple[str, ...]:
+    """The lines that build ``program``'s outputs and return them: output j is
+    ``build(shape, entries)`` (``entries`` its printed entries, "a, b, "), reshaped to
+    ``_kg_batch`` + its shape; then each solve (:func:`functional_solve` with the
+    backend's ``calls``); then the return (a tuple for several outputs)."""
+    store = []
+    for j, (arg, exprs) in enumerate(program.outputs):
+        entries = "".join(f"{value(e) if e != 0 else '0.0'}, " for e in exprs)
+        store.append(f"_kg_o{j} = {build(tuple(arg.shape), entries)}"
+                     f".reshape(_kg_batch + {tuple(arg.shape)!r})")
+    for solve in program.solves:
+        store += functional_solve(program, solve, value, **calls)
+    outputs = ", ".join(f"_kg_o{j}" for j in range(len(program.outputs)))
+    store.append(f"return {outputs}" if len(program.outputs) == 1 else f"return ({outputs}, )")
+    return tuple(store)
 
 
 def functional_solve(program: Program, solve: Solve, value: Callable[[object], str], *,

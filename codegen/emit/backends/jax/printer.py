@@ -15,9 +15,9 @@ from __future__ import annotations
 
 from sympy.printing.numpy import JaxPrinter as _SympyJaxPrinter
 
-from codegen.emit.array_programs import functional_solve, unpack_and_body
+from codegen.emit.array_programs import functional_store, unpack_and_body
 from codegen.emit.context import Printed
-from codegen.emit.program import Program, Solve
+from codegen.emit.program import Program
 from codegen.manifest import Function
 from codegen.printers import ArrayRules, StraightLinePrinter
 
@@ -28,7 +28,6 @@ class JaxPrinter(ArrayRules, _SympyJaxPrinter):
     """SymPy's ``jax.numpy`` printer with the numpy backend's rules: unrolled integer
     powers, an integer of :data:`~codegen.printers.C_EXACT_INTEGER` or more in magnitude
     written as the float nearest it."""
-
 
 
 #: One printer for every function: shared definitions are printed once.
@@ -43,22 +42,12 @@ def jax_function(signature: Function, program: Program) -> Printed:
     template."""
     printer = PRINTER
     unpack, body = unpack_and_body(program, printer.doprint)
-    store = []
-    for j, (arg, exprs) in enumerate(program.outputs):
-        entries = "".join(f"{printer.doprint(e) if e != 0 else '0.0'}, " for e in exprs)
-        helper = "_kg_stack" if len(arg.shape) > 1 else "_kg_set"   # see the template
-        store.append(f"_kg_o{j} = {helper}(({entries}), _kg_batch, _kg_dtype)"
-                     f".reshape(_kg_batch + {tuple(arg.shape)!r})")
-    for solve in program.solves:
-        store += _solve_lines(program, solve, printer.doprint)
-    outputs = ", ".join(f"_kg_o{j}" for j in range(len(program.outputs)))
-    store.append(f"return {outputs}" if len(program.outputs) == 1 else f"return ({outputs}, )")
-    return Printed(signature, unpack, body, tuple(store))
+    store = functional_store(
+        program, printer.doprint,
+        # see the template for the two helpers
+        lambda shape, entries: (f"{'_kg_stack' if len(shape) > 1 else '_kg_set'}"
+                                f"(({entries}), _kg_batch, _kg_dtype)"),
+        column=lambda e: f"jax.numpy.asarray({e})[..., None]",
+        concatenate="jax.numpy.concatenate", stack="jax.numpy.stack")
+    return Printed(signature, unpack, body, store)
 
-
-def _solve_lines(program: Program, solve: Solve, value) -> list[str]:
-    """A :class:`Solve` epilogue without an in-place update
-    (:func:`codegen.emit.array_programs.functional_solve`)."""
-    return functional_solve(program, solve, value,
-                            column=lambda e: f"jax.numpy.asarray({e})[..., None]",
-                            concatenate="jax.numpy.concatenate", stack="jax.numpy.stack")

@@ -16,9 +16,9 @@ from __future__ import annotations
 import sympy as sp
 from sympy.printing.pytorch import TorchPrinter as _SympyTorchPrinter
 
-from codegen.emit.array_programs import functional_solve, unpack_and_body
+from codegen.emit.array_programs import functional_store, unpack_and_body
 from codegen.emit.context import Printed
-from codegen.emit.program import Program, Solve
+from codegen.emit.program import Program
 from codegen.manifest import Function
 from codegen.printers import ArrayRules, StraightLinePrinter
 
@@ -64,21 +64,10 @@ def torch_function(signature: Function, program: Program) -> Printed:
     the template."""
     printer = PRINTER
     unpack, body = unpack_and_body(program, printer.doprint)
-    store = []
-    for j, (arg, exprs) in enumerate(program.outputs):
-        entries = "".join(f"{printer.doprint(e) if e != 0 else '0.0'}, " for e in exprs)
-        store.append(f"_kg_o{j} = _kg_stack(({entries}), _kg_batch, _kg_dtype, _kg_device)"
-                     f".reshape(_kg_batch + {tuple(arg.shape)!r})")
-    for solve in program.solves:
-        store += _solve_lines(program, solve, printer.doprint)
-    outputs = ", ".join(f"_kg_o{j}" for j in range(len(program.outputs)))
-    store.append(f"return {outputs}" if len(program.outputs) == 1 else f"return ({outputs}, )")
-    return Printed(signature, unpack, body, tuple(store))
+    store = functional_store(
+        program, printer.doprint,
+        lambda shape, entries: f"_kg_stack(({entries}), _kg_batch, _kg_dtype, _kg_device)",
+        column=lambda e: f"_kg_tensor({e}, _kg_dtype, _kg_device)[..., None]",
+        concatenate="torch.cat", stack="torch.stack")
+    return Printed(signature, unpack, body, store)
 
-
-def _solve_lines(program: Program, solve: Solve, value) -> list[str]:
-    """A :class:`Solve` epilogue without an in-place update
-    (:func:`codegen.emit.array_programs.functional_solve`)."""
-    return functional_solve(program, solve, value,
-                            column=lambda e: f"_kg_tensor({e}, _kg_dtype, _kg_device)[..., None]",
-                            concatenate="torch.cat", stack="torch.stack")
