@@ -15,6 +15,12 @@ Conventions (Murray, Li & Sastry; Lynch & Park; the paper's eqs. 1-7):
 - Trees: joints in depth-first order from the base (Pinocchio's URDF order), with a
   parent array λ: λ(i) < i is the joint whose link joint i is mounted on, −1 for the
   base (:attr:`Robot.parent_array`). A serial chain has λ(i) = i − 1.
+- Floating base (:attr:`Robot.base`): the base link moves freely. Configuration
+  q = [p; (x, y, z, w); q_joints] (base position in the world, unit quaternion of its
+  orientation), velocity v = [v_b; ω_b; q̇_joints] with the base's linear and angular
+  velocity in its own frame: Pinocchio's free-flyer, nq = n + 7, nv = n + 6
+  (:mod:`codegen.joints.free_flyer` has the map to the [ω; v] twists and the gravity
+  rotated into the base frame). Axes, points and link poses stay in the base frame.
 - Joint friction and motor armature (:class:`JointFriction`, ``Joint.armature``) make
   the dynamics M(q) q̈ + C(q, q̇) q̇ + G(q) + τ_f(q̇) = τ, with the armature on M's
   diagonal; see :mod:`codegen.joint_terms`.
@@ -180,6 +186,9 @@ class Robot:
     depends
         Further files the description reads (the URDF of a URDF-based TOML): part of
         its staleness hash.
+    base
+        The floating base's link (its COM frame and inertia in the base frame), or None:
+        the base is fixed to the world (:attr:`floating`).
     """
 
     name: str
@@ -192,6 +201,7 @@ class Robot:
     source: str = field(default="<memory>", compare=False)
     depends: tuple[str, ...] = field(default=(), compare=False)
     parents: tuple[int, ...] = ()
+    base: Link | None = None
 
     def __post_init__(self):
         if self.parents and (len(self.parents) != len(self.joints) or any(
@@ -202,6 +212,21 @@ class Robot:
     @property
     def dof(self) -> int:
         return len(self.joints)
+
+    @property
+    def floating(self) -> bool:
+        """Whether the base moves freely (a free-flyer root joint, :attr:`base`)."""
+        return self.base is not None
+
+    @property
+    def nq(self) -> int:
+        """Size of the configuration q: n, or n + 7 on a floating base."""
+        return self.dof + (7 if self.floating else 0)
+
+    @property
+    def nv(self) -> int:
+        """Size of the velocity v (and of q̈, τ, M's side): n, or n + 6 floating."""
+        return self.dof + (6 if self.floating else 0)
 
     @property
     def parent_array(self) -> tuple[int, ...]:
@@ -270,18 +295,16 @@ class Robot:
         def s(expr):
             return expr.xreplace(subs) if expr is not None else None
 
+        def link(value: Link) -> Link:
+            return replace(value, mass=s(value.mass), com=s(value.com),
+                           rotation=s(value.rotation), inertia=s(value.inertia))
+
         joints = tuple(
             replace(
                 j,
                 axis=s(j.axis),
                 point=s(j.point),
-                link=replace(
-                    j.link,
-                    mass=s(j.link.mass),
-                    com=s(j.link.com),
-                    rotation=s(j.link.rotation),
-                    inertia=s(j.link.inertia),
-                ),
+                link=link(j.link),
                 friction=j.friction.substituted(subs) if j.friction is not None else None,
                 armature=s(sp.sympify(j.armature)),
             )
@@ -289,7 +312,7 @@ class Robot:
         )
         frames = tuple(replace(f, home=s(f.home)) for f in self.frames)
         return replace(self, joints=joints, gravity=s(self.gravity), tool=s(self.tool),
-                       frames=frames)
+                       frames=frames, base=link(self.base) if self.base is not None else None)
 
     def numeric(self, overrides: Mapping[str, float] | None = None) -> NumericRobot:
         """Evaluate the description to numpy arrays at the given parameter values."""
@@ -315,6 +338,8 @@ class Robot:
                  sc(f.offset)]
                 if f is not None else [0.0, 0.0, 0.0, 0.0]
                 for f in (j.friction for j in self.joints)]),
+            base_home=ev(self.base.home) if self.base is not None else None,
+            base_inertia=ev(self.base.spatial_inertia) if self.base is not None else None,
         )
 
 
@@ -340,6 +365,9 @@ class NumericRobot:
         (n, 4) per joint [F_v, F_c, ε (0: sgn), τ₀] of :class:`JointFriction`, or None.
     parents
         (n,) parent array λ (−1: the base), or None (a serial chain).
+    base_home, base_inertia
+        A floating base's COM frame (4, 4) in the base frame and its spatial inertia
+        (6, 6) there, or None (a fixed base).
     """
 
     screws: np.ndarray
@@ -350,10 +378,16 @@ class NumericRobot:
     armature: np.ndarray | None = None
     friction: np.ndarray | None = None
     parents: np.ndarray | None = None
+    base_home: np.ndarray | None = None
+    base_inertia: np.ndarray | None = None
 
     @property
     def dof(self) -> int:
         return len(self.screws)
+
+    @property
+    def floating(self) -> bool:
+        return self.base_inertia is not None
 
     @property
     def parent_array(self) -> np.ndarray:
