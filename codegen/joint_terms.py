@@ -57,9 +57,10 @@ def with_joint_terms(model: DynamicsModel) -> DynamicsModel:
     has_friction, has_armature = robot.has_friction, robot.has_armature
     if not (has_friction or has_armature):
         return model
-    n = robot.dof
-    a = armature(robot)
-    friction = friction_torque(robot, model.qd) if has_friction else Matrix.zeros(n, 1)
+    n, base = robot.nv, robot.nv - robot.dof    # a floating base's six have neither
+    a = [sp.S.Zero] * base + armature(robot)
+    friction = (Matrix([*[sp.S.Zero] * base, *friction_torque(robot, model.qd[base:])])
+                if has_friction else Matrix.zeros(n, 1))
     mass = Matrix(model.M + sp.diag(*a)) if has_armature else model.M
     inertial = Matrix([a[i] * model.qdd[i] for i in range(n)])
     return replace(

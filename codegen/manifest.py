@@ -163,6 +163,9 @@ class Manifest:
         ``source``; written only when there are some.
     dof
         Number of joints n.
+    floating
+        Whether the base floats (Pinocchio's free-flyer in front of the joints: q has
+        :attr:`nq` = n + 7 entries, velocities :attr:`nv` = n + 6); written only when so.
     joints
         Joint names, in order.
     parameters
@@ -177,11 +180,22 @@ class Manifest:
     spec_hash: str = ""
     depends: tuple[str, ...] = ()
     dof: int = 0
+    floating: bool = False
     joints: tuple[str, ...] = ()
     parameters: tuple[Parameter, ...] = ()
     functions: tuple[Function, ...] = field(default=())
 
     # -- queries ----------------------------------------------------------
+
+    @property
+    def nq(self) -> int:
+        """Size of the configuration q."""
+        return self.dof + (7 if self.floating else 0)
+
+    @property
+    def nv(self) -> int:
+        """Size of the velocities, accelerations and torques."""
+        return self.dof + (6 if self.floating else 0)
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -266,6 +280,7 @@ class Manifest:
             "spec_hash": self.spec_hash,
             **({"depends": list(self.depends)} if self.depends else {}),
             "dof": self.dof,
+            **({"floating": True} if self.floating else {}),
             "joints": list(self.joints),
             "parameters": [{"name": p.name, "default": p.default, "unit": p.unit,
                             "doc": p.doc} for p in self.parameters],
@@ -288,6 +303,7 @@ class Manifest:
                 spec_hash=str(data.get("spec_hash", "")),
                 depends=tuple(str(d) for d in data.get("depends", ())),
                 dof=int(data.get("dof", 0)),
+                floating=bool(data.get("floating", False)),
                 joints=tuple(str(j) for j in data.get("joints", ())),
                 parameters=tuple(Parameter(str(p["name"]), float(p["default"]),
                                            str(p.get("unit", "")), str(p.get("doc", "")))

@@ -88,7 +88,7 @@ class DynamicsModel:
         if name not in OUTPUTS:
             raise KeyError(f"no output {name!r}; outputs are {', '.join(OUTPUTS)}")
         if name == "F" and self.F is None:
-            return Matrix.zeros(len(self.q), 1)
+            return Matrix.zeros(len(self.qd), 1)
         return getattr(self, name)
 
     def expanded(self, expr: sp.Expr | Matrix) -> sp.Expr | Matrix:

@@ -96,15 +96,18 @@ def path_up(joints: list[JointFrame], j: int) -> list[tuple[int, int]]:
     return out
 
 
-def motions(defs: Definitions, joints: list[JointFrame], qd
+def motions(defs: Definitions, joints: list[JointFrame], qd,
+            base: tuple[Vector, Vector] | None = None
             ) -> list[tuple[tuple[Vector, Vector], tuple[Vector, Vector]]]:
     """Per joint i, (the parent's velocity Xᵢvλ₍ᵢ₎ in frame i, the body velocity
-    vᵢ = Xᵢvλ₍ᵢ₎ + Sᵢq̇ᵢ), in joint frames (the RNEA's forward pass)."""
+    vᵢ = Xᵢvλ₍ᵢ₎ + Sᵢq̇ᵢ), in joint frames (the RNEA's forward pass); ``base`` the base's
+    body twist (ω, v) (a floating base; zero by default)."""
     zero = [sp.S.Zero] * 3
+    base = base or (zero, zero)
     out = []
     for i, joint in enumerate(joints):
         sw, sv = joint.S
-        w, v = out[joint.parent][1] if joint.parent >= 0 else (zero, zero)
+        w, v = out[joint.parent][1] if joint.parent >= 0 else base
         parent = joint.motion_to_child(defs, w, v)
         w = [defs.let(parent[0][k] + sw[k] * qd[i]) for k in range(3)]
         v = [defs.let(parent[1][k] + sv[k] * qd[i]) for k in range(3)]
@@ -112,9 +115,10 @@ def motions(defs: Definitions, joints: list[JointFrame], qd
     return out
 
 
-def velocities(defs: Definitions, joints: list[JointFrame], qd) -> list[tuple[Vector, Vector]]:
+def velocities(defs: Definitions, joints: list[JointFrame], qd,
+               base: tuple[Vector, Vector] | None = None) -> list[tuple[Vector, Vector]]:
     """Body velocities vᵢ = Xᵢ vᵢ₋₁ + Sᵢ q̇ᵢ in joint frames (the RNEA's forward pass)."""
-    return [body for _, body in motions(defs, joints, qd)]
+    return [body for _, body in motions(defs, joints, qd, base)]
 
 
 def _motion_cross(w: Vector, v: Vector, sw: Vector, sv: Vector) -> tuple[Vector, Vector]:
@@ -140,32 +144,40 @@ def christoffel_blocks(defs: Definitions, joints, links, vel) -> list:
     n = len(joints)
     blocks: list = [None] * n
     for i in reversed(range(n)):
-        m, h, inertia = links[i]
-        w, u = vel[i]
-        ang, lin = spatial_inertia_apply(m, h, inertia, w, u)
-        wi = Matrix(hat(Matrix(w))) * Matrix(inertia)
-        uh = Matrix(hat(Matrix(u))) * Matrix(hat(Matrix(h)))
-        half_n = _skew_part(ang)
-        b11 = [[defs.let((wi[a, b] + wi[b, a] - uh[a, b] - uh[b, a]) / 2 - half_n[a][b])
-                for b in range(3)] for a in range(3)]
-        f = [defs.let(x) for x in lin]
-        for child in children(joints, i):
-            joint = joints[child]
-            cb11, cf = blocks[child]
-            if any(x != 0 for x in joint.t):  # the shift after the rotation, child side
-                tf = Matrix(hat(Matrix(joint.t))) * Matrix(hat(Matrix(cf)))
-                cb11 = [[defs.let(cb11[a][b] - tf[a, b]) for b in range(3)] for a in range(3)]
-            f_parent = joint.to_parent(defs, cf)
-            rotated = Matrix(joint.matrix_to_parent(defs, cb11, symmetric=False))
-            rf = Matrix(hat(Matrix(joint.r))) * Matrix(hat(Matrix(f_parent)))
-            b11 = [[defs.let(b11[a][b] + rotated[a, b] - rf[a, b]) for b in range(3)]
-                   for a in range(3)]
-            f = [defs.let(f[k] + f_parent[k]) for k in range(3)]
-        blocks[i] = (b11, f)
+        blocks[i] = composite_block(defs, joints, links[i], vel[i], blocks,
+                                    children(joints, i))
     return blocks
 
 
-def christoffel(defs: Definitions, joints, links, composite, vel, meet: int | None = None
+def composite_block(defs: Definitions, joints, link, vel, blocks, kids) -> tuple:
+    """Bᶜ = B(v) + Σ_c X*ᵀ Bᶜ_c X of one body (``link`` (m, h, I_o) moving at ``vel``)
+    and its children ``kids`` (their blocks in ``blocks``), as (B₁₁, f)."""
+    m, h, inertia = link
+    w, u = vel
+    ang, lin = spatial_inertia_apply(m, h, inertia, w, u)
+    wi = Matrix(hat(Matrix(w))) * Matrix(inertia)
+    uh = Matrix(hat(Matrix(u))) * Matrix(hat(Matrix(h)))
+    half_n = _skew_part(ang)
+    b11 = [[defs.let((wi[a, b] + wi[b, a] - uh[a, b] - uh[b, a]) / 2 - half_n[a][b])
+            for b in range(3)] for a in range(3)]
+    f = [defs.let(x) for x in lin]
+    for child in kids:
+        joint = joints[child]
+        cb11, cf = blocks[child]
+        if any(x != 0 for x in joint.t):  # the shift after the rotation, child side
+            tf = Matrix(hat(Matrix(joint.t))) * Matrix(hat(Matrix(cf)))
+            cb11 = [[defs.let(cb11[a][b] - tf[a, b]) for b in range(3)] for a in range(3)]
+        f_parent = joint.to_parent(defs, cf)
+        rotated = Matrix(joint.matrix_to_parent(defs, cb11, symmetric=False))
+        rf = Matrix(hat(Matrix(joint.r))) * Matrix(hat(Matrix(f_parent)))
+        b11 = [[defs.let(b11[a][b] + rotated[a, b] - rf[a, b]) for b in range(3)]
+               for a in range(3)]
+        f = [defs.let(f[k] + f_parent[k]) for k in range(3)]
+    return b11, f
+
+
+def christoffel(defs: Definitions, joints, links, composite, vel, meet: int | None = None,
+                tops: dict | None = None, blocks: list | None = None
                 ) -> list[list[sp.Expr]]:
     """The Christoffel matrix by composite bodies (Echeandia & Wensing 2021's factorization).
 
@@ -179,9 +191,13 @@ def christoffel(defs: Definitions, joints, links, composite, vel, meet: int | No
     met by Sᵢ and Ṡᵢ carried down to frame min(j, meet) (as M's far entries,
     :func:`mass_matrix`; three force-like vectors against two motions: ``meet`` =
     (n − 1) // 2 for n > 4, general7 C 3235 → 2907, panda 1948 → 1908).
+
+    ``tops`` (a floating base, ``meet`` = 0) receives per column j its (Fⱼ, Gⱼ, Hⱼ)
+    carried up to the frame of its root joint; ``blocks`` are :func:`christoffel_blocks`
+    when the caller has them.
     """
     n = len(joints)
-    blocks = christoffel_blocks(defs, joints, links, vel)
+    blocks = christoffel_blocks(defs, joints, links, vel) if blocks is None else blocks
 
     # Axis i < meet and its rate Ṡᵢ carried down to each frame up to ``meet`` (as in
     # :func:`mass_matrix`: Sᵢᵀ X*ᵢ←ⱼ F = (Xₖ←ᵢSᵢ)·(X*ₖ←ⱼ F) for i ≤ k ≤ j).
@@ -227,6 +243,8 @@ def christoffel(defs: Definitions, joints, links, composite, vel, meet: int | No
                 swi, svi, dwi, dvi = axes[i, k]
             coriolis[i][j] = defs.let(_dot(swi, fn) + _dot(svi, ff))
             coriolis[j][i] = defs.let(_dot(dwi, ga) + _dot(dvi, gl) + _dot(swi, ha))
+        if tops is not None:
+            tops[j] = (k, (fn, ff), (ga, gl), ha)
     return coriolis
 
 
@@ -276,8 +294,8 @@ def meeting_axes(defs: Definitions, joints: list[JointFrame], meet: int) -> dict
     return axes
 
 
-def mass_matrix(defs: Definitions, joints: list[JointFrame], composite, meet: int
-                ) -> list[list[sp.Expr]]:
+def mass_matrix(defs: Definitions, joints: list[JointFrame], composite, meet: int,
+                tops: dict | None = None) -> list[list[sp.Expr]]:
     """M by composite bodies, its far entries met in frame ``meet``.
 
     Mᵢⱼ = Sⱼᵀ X*ⱼ←ᵢ Fᵢ with Fᵢ = 𝓘ᶜᵢSᵢ, and X*ⱼ←ᵢ = X*ⱼ←ₖ X*ₖ←ᵢ with X*ⱼ←ₖ = Xₖ←ⱼᵀ, so
@@ -293,6 +311,9 @@ def mass_matrix(defs: Definitions, joints: list[JointFrame], composite, meet: in
     each joint's statements are independent of each other (same operations as one column
     after another; general7 M 0.87, panda_calibrated 0.85 and panda 0.95 of that order's
     time, docs/operation_counts.md).
+
+    ``tops`` (a floating base, ``meet`` = 0) receives per column i the force Fᵢ carried
+    up to the frame of its root joint, as (that joint, (n, f)).
     """
     n = len(joints)
     axes = meeting_axes(defs, joints, meet)
@@ -319,18 +340,25 @@ def mass_matrix(defs: Definitions, joints: list[JointFrame], composite, meet: in
             else:
                 wj, vj = axes[j, min(i, meet)]
             mass[i][j] = mass[j][i] = defs.let(_dot(wj, fn) + _dot(vj, ff))
+    if tops is not None:
+        for i in range(n):
+            tops[i] = ((ancestors(joints, i) or [i])[-1], forces[i])
     return mass
 
 
 def rnea_forward(defs: Definitions, robot: Robot, joints: list[JointFrame], links, centres,
-                 qd, qdd) -> tuple[list[tuple[Vector, Vector]], list[tuple[Vector, Vector]]]:
+                 qd, qdd, base: tuple | None = None
+                 ) -> tuple[list[tuple[Vector, Vector]], list[tuple[Vector, Vector]]]:
     """The RNEA's forward pass in classical form (Luh, Walker & Paul 1980): ω, ω̇ and the
     origin's acceleration a (no linear velocity), a₀ = −g.
 
-    Returns per joint i (ω̇ᵢ₋₁ in frame i, the origin's classical acceleration aᵢ before
-    joint i's own terms) and the body force (n, f) of link i about its origin.
+    ``base`` is the base's (ω, ω̇, a − g) in its frame (a floating base; a fixed one's
+    (0, 0, −g) by default). Returns per joint i (ω̇ᵢ₋₁ in frame i, the origin's
+    classical acceleration aᵢ before joint i's own terms) and the body force (n, f) of
+    link i about its origin.
     """
-    base = ([sp.S.Zero] * 3, [sp.S.Zero] * 3, [-x for x in robot.gravity])
+    if base is None:
+        base = ([sp.S.Zero] * 3, [sp.S.Zero] * 3, [-x for x in robot.gravity])
     states, parents, forces = [], [], []
     for i, joint in enumerate(joints):
         sw, sv = joint.S
@@ -373,8 +401,13 @@ def derive(robot: Robot) -> DynamicsModel:
     """M, C, G, h and τ of ``robot`` by the recursive algorithms.
 
     Returns the same container as :func:`codegen.kane.derive`, with the same input
-    symbols, so backends and tests treat both alike.
+    symbols, so backends and tests treat both alike. A floating robot's dynamics are
+    :func:`codegen.floating_base.derive`'s.
     """
+    if robot.floating:
+        from codegen import floating_base   # it builds on this module
+
+        return floating_base.derive(robot)
     watch = Stopwatch()
     lap = watch.lap
     robot = robot.resolved()

@@ -234,6 +234,15 @@ class Robot:
         return self.parents or tuple(range(-1, self.dof - 1))
 
     @property
+    def velocity_parents(self) -> tuple[int, ...]:
+        """λ per velocity coordinate, the tree of M's sparsity: :attr:`parent_array` on a
+        fixed base; on a floating one the free-flyer's six coordinates as a chain in
+        front of the joints, the root joints' parent its last."""
+        if not self.floating:
+            return self.parent_array
+        return (*range(-1, 5), *(p + 6 if p >= 0 else 5 for p in self.parent_array))
+
+    @property
     def is_chain(self) -> bool:
         """Whether every joint is mounted on the previous one (λ(i) = i − 1)."""
         return self.parent_array == tuple(range(-1, self.dof - 1))

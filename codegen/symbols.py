@@ -32,9 +32,12 @@ def sincos(i: int) -> tuple[sp.Symbol, sp.Symbol]:
             sp.Symbol(joint_symbol_name("c_q", i), real=True))
 
 
-def trig_definitions(robot: Robot, q: Sequence[sp.Symbol]) -> list[tuple[sp.Symbol, sp.Expr]]:
+def trig_definitions(robot: Robot, q: Sequence[sp.Symbol], first: int = 0
+                     ) -> list[tuple[sp.Symbol, sp.Expr]]:
     """``s_qi = sin(qi)``, ``c_qi = cos(qi)`` for each joint whose kind is trigonometric
-    (revolute): computed once."""
+    (revolute): computed once. ``q`` are the joints' coordinates, named from index
+    ``first`` of the configuration (7 on a floating base: ``s_q8 = sin(q8)`` for the first
+    joint)."""
     return [(symbol, fn(q[i]))
             for i, joint in enumerate(robot.joints) if joint.kind.trigonometric
-            for symbol, fn in zip(sincos(i), (sp.sin, sp.cos), strict=True)]
+            for symbol, fn in zip(sincos(first + i), (sp.sin, sp.cos), strict=True)]

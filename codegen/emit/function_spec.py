@@ -180,10 +180,11 @@ def standard_inputs(q: Sequence[sp.Symbol], qd: Sequence[sp.Symbol],
     """q, qd, qdd, tau and, when there are runtime parameters, p: the inputs every family
     draws from, with the docs of :data:`STANDARD_DOCS`. ``qdd`` defaults to the symbols
     ``qdd1..`` of :func:`codegen.symbols.joint_symbols` (a model's), tau is ``tau1..``."""
-    n = len(q)
+    n = len(qd)   # the velocity's size (q has 7 - 6 = 1 more on a floating base)
     qdd = vector("qdd", n) if qdd is None else qdd
     symbols = {"q": q, "qd": qd, "qdd": qdd, "tau": vector("tau", n)}
-    arguments = {k: (Argument(k, (n,), STANDARD_DOCS[k]), tuple(v)) for k, v in symbols.items()}
+    arguments = {k: (Argument(k, (len(v),), STANDARD_DOCS[k]), tuple(v))
+                 for k, v in symbols.items()}
     if params:
         names = ", ".join(str(p) for p in params)
         arguments["p"] = (Argument("p", (len(params),), f"runtime parameters ({names})"),
@@ -210,6 +211,8 @@ class Family:
         :class:`~codegen.robot.Robot` alone: built in a worker during the derivation).
     opt_in
         ``""`` (always generated) or the option that asks for it (``"derivatives"``).
+    floating
+        Whether it is generated for a robot on a floating base too.
     """
 
     name: str
@@ -217,13 +220,18 @@ class Family:
     build: Callable[[Any], list] = field(compare=False)
     source: str = "model"
     opt_in: str = ""
+    floating: bool = False
+
+    def applies(self, robot) -> bool:
+        """Whether ``robot`` gets this family (not every one has a floating base's form)."""
+        return self.floating or not robot.floating
 
     def programs(self, source) -> list:
         """``build(source)``, checked against the specs (:func:`check_program`)."""
         robot = source.robot if self.source == "model" else source
         built = self.build(source)
         for program in built:
-            check_program(self, program, robot.dof, tuple(f.name for f in robot.frames))
+            check_program(self, program, robot.nv, tuple(f.name for f in robot.frames))
         return built
 
 
@@ -239,7 +247,8 @@ def spec_of(family: Family, name: str, frames: Sequence[str] = ()) -> FunctionSp
 
 def check_program(family: Family, program, dof: int, frames: Sequence[str] = ()) -> None:
     """Raise ValueError unless ``program`` is what its spec declares: the inputs (``p``
-    optional, last), the outputs' names and their shapes (``n`` = ``dof``)."""
+    optional, last), the outputs' names and their shapes (``n`` = ``dof``, the velocity's
+    size)."""
     spec = spec_of(family, program.name, frames)
     names = tuple(arg.name for arg, _ in program.inputs)
     if names not in (spec.inputs, (*spec.inputs, "p")):

@@ -101,13 +101,13 @@ FUNCTION_NAMES = tuple(s.name for s in (MASS_MATRIX, CORIOLIS_MATRIX, GRAVITY,
 
 def dynamics_programs(model: DynamicsModel) -> list[Program]:
     """The six dynamics functions of ``model`` (and ``friction_torque``), one CSE each."""
-    n = model.robot.dof
+    n = model.robot.nv
     inputs = standard_inputs(model.q, model.qd, model.qdd, model.params)
     tau = inputs.arguments["tau"][1]
 
     extra = Definitions(prefix="fd")
     rhs = [t - h for t, h in zip(tau, model.h, strict=True)]
-    qdd = solve(factorize(model.M, model.robot.parent_array, extra), rhs, extra)
+    qdd = solve(factorize(model.M, model.robot.velocity_parents, extra), rhs, extra)
     fd_definitions = list(model.definitions) + extra.definitions
 
     robot = model.robot
@@ -138,7 +138,7 @@ def dynamics_programs(model: DynamicsModel) -> list[Program]:
 
 DYNAMICS = Family("dynamics", (MASS_MATRIX, CORIOLIS_MATRIX, GRAVITY, NONLINEAR_EFFECTS,
                                INVERSE_DYNAMICS, FORWARD_DYNAMICS, FRICTION_TORQUE),
-                  dynamics_programs)
+                  dynamics_programs, floating=True)
 
 
 def friction_doc(robot) -> str:

@@ -91,6 +91,7 @@ def package_manifest(robot: Robot, programs: list[Program]) -> manifest.Manifest
         spec_hash=spec_hash(robot),
         depends=tuple(project_relative(Path(d)) for d in robot.depends),
         dof=robot.dof,
+        floating=robot.floating,
         joints=tuple(j.name for j in robot.joints),
         parameters=tuple(manifest.Parameter(p.name, float(p.value), p.unit, p.doc)
                          for p in robot.runtime_parameters),
@@ -123,7 +124,7 @@ def programs_of(model: DynamicsModel, regressors: Pending[list[Program]] | None 
     programs: list[Program] = []
     try:
         for fam in FAMILIES:
-            if fam.opt_in and fam.opt_in not in opt_in:
+            if (fam.opt_in and fam.opt_in not in opt_in) or not fam.applies(model.robot):
                 continue
             try:
                 programs += (regressors.result() if fam.source == "robot"
@@ -158,8 +159,9 @@ def regressor_family(robot: Robot, parallel: bool) -> Pending[list[Program]]:
     """The programs of the family built from the robot alone (the regressors), in a worker
     process when ``parallel`` and this process may use two CPUs or more and the robot has
     at least :data:`PARALLEL_FROM_DOF` joints; else computed when its result is asked."""
-    in_worker = parallel and usable_cpus() >= 2 and robot.dof >= PARALLEL_FROM_DOF
     (from_robot,) = (fam for fam in FAMILIES if fam.source == "robot")
+    in_worker = (parallel and usable_cpus() >= 2 and robot.dof >= PARALLEL_FROM_DOF
+                 and from_robot.applies(robot))
     return Pending(from_robot.programs, robot, in_worker=in_worker)
 
 

@@ -1,0 +1,212 @@
+"""Dynamics on a floating base against Pinocchio's free-flyer, to 1e-9 relative.
+
+Random trees and chains on a free-flying base (:func:`floating`: a random base link in
+front of :func:`random_robots.random_tree`'s joints), the derivation's M, C, G, h, τ and
+whole generated packages (compiled C and numpy, batched: q̈ against ``aba`` too), in
+Pinocchio's convention: q = [p; quaternion (x, y, z, w); joints], v = [v; ω] of the base
+in its own frame. Physics of the floating robot: C v + G = h, Ṁ − 2C skew-symmetric, M
+independent of the base's pose, the centre of mass falling at g whatever the state when
+no torque acts, and, without gravity, the spatial momentum and the energy conserved
+along an RK4 run on the configuration manifold.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import sympy as sp
+from generation import import_generated
+from hypothesis import HealthCheck, given, settings
+from pinocchio_reference import dynamics
+from random_robots import random_inertia, random_tree, trees
+from tolerances import assert_close
+
+from codegen import recursive
+from codegen.emit import generate
+from codegen.loaders import load_robot, shipped_path
+from codegen.robot import Link, Robot
+from sim.pinocchio_model import pinocchio_model
+
+Matrix = sp.ImmutableMatrix
+
+
+def floating(robot: Robot, seed: int) -> Robot:
+    """``robot`` on a free-flying base link of random mass, COM, COM frame and inertia."""
+    rng = np.random.default_rng([seed, 7])
+    rotation, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    base = Link("base", sp.Float(rng.uniform(0.5, 5.0)), Matrix(rng.uniform(-0.2, 0.2, 3)),
+                Matrix(rotation), Matrix(random_inertia(rng)))
+    return replace(robot, base=base)
+
+
+def random_state(robot: Robot, rng: np.random.Generator):
+    """(q, v, a): a random unit quaternion, joint angles, velocities and accelerations."""
+    q = np.concatenate([rng.uniform(-1, 1, 3), _unit(rng.normal(size=4)),
+                        rng.uniform(-np.pi, np.pi, robot.dof)])
+    v, a = rng.uniform(-2, 2, size=(2, robot.nv))
+    return q, v, a
+
+
+def _unit(x: np.ndarray) -> np.ndarray:
+    return x / np.linalg.norm(x)
+
+
+def lambdified(model):
+    f = model.lambdify(["M", "C", "G", "h", "tau"], ["q", "qd", "qdd"])
+
+    def evaluate(q, v, a):
+        M, C, G, h, tau = (np.asarray(x, dtype=float) for x in f(q, v, a))
+        return {"M": M, "C": C, "G": G.ravel(), "h": h.ravel(), "tau": tau.ravel()}
+
+    return evaluate
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(trees)
+def test_random_floating_trees_agree_with_pinocchio(tree):
+    seed, dof = tree
+    robot = floating(random_tree(seed, min(dof, 5)), seed)
+    model = recursive.derive(robot)
+    assert model.M.shape == (robot.nv, robot.nv) and len(model.q) == robot.nq
+    f, reference = lambdified(model), pinocchio_model(robot)
+    rng = np.random.default_rng(seed)
+    for _ in range(2):
+        q, v, a = random_state(robot, rng)
+        ours, ref = f(q, v, a), dynamics(reference, q, v, a)
+        for key in ("M", "C", "G", "h", "tau"):
+            assert_close(ours[key], ref[key], 1e-9, f"{robot.name} floating {key}")
+
+
+def test_floating_physics():
+    """C v + G = h; Ṁ − 2C skew (finite differences along v); M independent of the base
+    pose; with τ = 0 the centre of mass accelerates at g (Pinocchio's COM kinematics)."""
+    robot = floating(random_tree(20261224, 5), 3)
+    model = recursive.derive(robot)
+    f, reference = lambdified(model), pinocchio_model(robot)
+    data = reference.createData()
+    rng = np.random.default_rng(5)
+    q, v, a = random_state(robot, rng)
+    at = f(q, v, a)
+    assert_close(at["C"] @ v + at["G"], at["h"], 1e-12, "C v + G = h")
+    eps = 1e-6
+    plus = f(pin.integrate(reference, q, eps * v), v, a)["M"]
+    minus = f(pin.integrate(reference, q, -eps * v), v, a)["M"]
+    m_dot = (plus - minus) / (2 * eps)
+    skew = m_dot - 2 * at["C"]
+    assert_close(skew + skew.T, np.zeros_like(skew), 1e-6, "Mdot - 2C skew")
+    moved = q.copy()
+    moved[:7] = np.concatenate([rng.normal(size=3), _unit(rng.normal(size=4))])
+    assert_close(f(moved, v, a)["M"], at["M"], 1e-13, "M independent of the base pose")
+    qdd = np.linalg.solve(at["M"], -at["h"])
+    pin.centerOfMass(reference, data, q, v, qdd)
+    gravity = np.array(robot.numeric().gravity)
+    assert_close(data.acom[0], gravity, 1e-9, "COM acceleration")
+
+
+def _two_chains() -> Robot:
+    """puma560's chain on a floating base (with its runtime parameters)."""
+    return replace(floating(load_robot(shipped_path("puma560")), 11), name="puma_floating")
+
+
+@pytest.fixture(scope="module", params=["tree", "chain"])
+def package(request, tmp_path_factory):
+    """(robot, compiled package, numpy module) of a generated floating robot."""
+    if request.param == "tree":
+        robot = replace(floating(random_tree(20261225, 6), 1), name="floating_tree_pkg")
+    else:
+        robot = _two_chains()
+    root = tmp_path_factory.mktemp("floating")
+    generate(robot, root)
+    pkg = import_generated(root, robot.name)
+    return robot, pkg, import_generated(root, f"{robot.name}.{robot.name}_numpy")
+
+
+def test_generated_floating_robot_agrees_with_pinocchio(package):
+    robot, pkg, numpy_module = package
+    reference = pinocchio_model(robot)
+    rng = np.random.default_rng(8)
+    states = [random_state(robot, rng) for _ in range(3)]
+    q, v, a = (np.array(x) for x in zip(*states, strict=True))
+    refs = [dynamics(reference, *s) for s in states]
+    ref = {k: np.array([r[k] for r in refs]) for k in refs[0]}
+    for backend, f in (("c", pkg), ("numpy", numpy_module)):
+        def close(ours, expected, what, backend=backend):
+            assert_close(np.asarray(ours), expected, 1e-9, f"{robot.name} {backend} {what}")
+
+        close(f.mass_matrix(q), ref["M"], "M")
+        close(f.coriolis_matrix(q, v), ref["C"], "C")
+        close(f.gravity(q), ref["G"], "G")
+        close(f.nonlinear_effects(q, v), ref["h"], "h")
+        close(f.inverse_dynamics(q, v, a), ref["tau"], "tau")
+        close(f.forward_dynamics(q, v, ref["tau"]), ref["qdd"], "qdd (aba)")
+        close(f.forward_dynamics(q[0], v[0], ref["tau"][0]), ref["qdd"][0], "qdd one state")
+
+
+def test_generated_floating_normalises_the_quaternion(package):
+    """A quaternion of any length stands for its unit quaternion (the documented rule)."""
+    robot, pkg, numpy_module = package
+    rng = np.random.default_rng(9)
+    q, v, a = random_state(robot, rng)
+    scaled = q.copy()
+    scaled[3:7] *= 3.7
+    for f in (pkg, numpy_module):
+        assert_close(f.inverse_dynamics(scaled, v, a), f.inverse_dynamics(q, v, a), 1e-12,
+                     "tau with a scaled quaternion")
+        assert_close(f.gravity(scaled), f.gravity(q), 1e-12, "G with a scaled quaternion")
+
+
+def test_generated_floating_robot_shapes(package):
+    robot, pkg, _ = package
+    q = np.zeros(robot.nq)
+    q[6] = 1.0
+    assert pkg.mass_matrix(q).shape == (robot.nv, robot.nv)
+    with pytest.raises(ValueError, match=str(robot.nq)):
+        pkg.mass_matrix(np.zeros(robot.nv))
+
+
+def test_free_floating_robot_conserves_momentum_and_energy(package):
+    """No gravity, no torque: RK4 on the manifold (Pinocchio's integrate) keeps the
+    spatial momentum about the world origin and the kinetic energy ½ vᵀ M v."""
+    robot, pkg, _ = package
+    if robot.runtime_parameters:
+        pytest.skip("the chain's gravity is a runtime parameter; the tree covers this")
+    reference = pinocchio_model(robot)
+    reference.gravity.linear[:] = 0.0
+    data = reference.createData()
+    rng = np.random.default_rng(10)
+    q, v, _ = random_state(robot, rng)
+    zero = np.zeros(robot.nv)
+
+    def accel(q, v):   # the generated q̈ with the gravity torque taken out
+        return pkg.forward_dynamics(q, v, pkg.gravity(q))
+
+    def momentum(q, v):
+        pin.forwardKinematics(reference, data, q, v)
+        pin.updateGlobalPlacements(reference, data)
+        total = pin.Force.Zero()
+        for i in range(1, reference.njoints):
+            oMi = data.oMi[i]
+            total += oMi.act(reference.inertias[i] * data.v[i])
+        return total.vector.copy()
+
+    def energy(q, v):
+        return 0.5 * v @ pkg.mass_matrix(q) @ v
+
+    start = momentum(q, v), energy(q, v)
+    dt = 1e-3
+    for _ in range(200):
+        k1v, k1a = v, accel(q, v)
+        q2 = pin.integrate(reference, q, 0.5 * dt * k1v)
+        k2v, k2a = v + 0.5 * dt * k1a, accel(q2, v + 0.5 * dt * k1a)
+        q3 = pin.integrate(reference, q, 0.5 * dt * k2v)
+        k3v, k3a = v + 0.5 * dt * k2a, accel(q3, v + 0.5 * dt * k2a)
+        q4 = pin.integrate(reference, q, dt * k3v)
+        k4v, k4a = v + dt * k3a, accel(q4, v + dt * k3a)
+        q = pin.integrate(reference, q, dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v))
+        v = v + dt / 6 * (k1a + 2 * k2a + 2 * k3a + k4a)
+    assert_close(momentum(q, v), start[0], 1e-8, "spatial momentum")
+    assert_close(energy(q, v), start[1], 1e-8, "kinetic energy")
+    assert not np.allclose(v, zero)
