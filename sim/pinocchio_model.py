@@ -12,9 +12,17 @@ universe 0 for the base), its placement in that parent joint's frame; a prismati
 joint's frame sits at its parent joint frame's origin. The robot's depth-first joint
 order is Pinocchio's, so joint i is Pinocchio joint i + 1 and velocity index i.
 
+Floating base (:attr:`Robot.floating`): the root joint is Pinocchio's
+``JointModelFreeFlyer`` (joint id 1, named ``root_joint`` as Pinocchio's URDF parser names
+it, placement identity: its frame is the base frame) carrying the base link's inertia
+(:func:`base_numbers`); every joint is added as above with its parent's id shifted by one
+(a root joint's parent is the free-flyer), so joint i is Pinocchio joint i + 2 and
+velocity index i + 6, configuration index i + 7 (:mod:`codegen.joints.free_flyer`).
+
 :func:`model_numbers` gives those numbers as one flat array, the input of the C++
 timing loop (``sim/bench/templates/pinocchio_loop.cpp.j2``), which builds the same model
-with the same calls; :func:`pinocchio_model` builds it from Python.
+with the same calls (fixed bases only: it raises NotImplementedError for a floating
+one); :func:`pinocchio_model` builds it from Python.
 """
 
 from __future__ import annotations
@@ -96,6 +104,17 @@ def joint_numbers(robot: Robot, overrides=None) -> tuple[list[JointNumbers], np.
     return joints, _num(robot.gravity, subs).ravel()
 
 
+def base_numbers(robot: Robot, overrides=None) -> tuple[float, np.ndarray, np.ndarray]:
+    """The floating base link's mass, COM and inertia about the COM, both in the base
+    frame (the free-flyer joint's frame): the arguments of its ``pin.Inertia``."""
+    if robot.base is None:
+        raise ValueError(f"{robot.name} has a fixed base: it has no base link")
+    subs = _values(robot, overrides)
+    rot = _num(robot.base.rotation, subs)
+    return (float(_num(robot.base.mass, subs)), _num(robot.base.com, subs).ravel(),
+            rot @ _num(robot.base.inertia, subs) @ rot.T)
+
+
 def home_placements(joints: list[JointNumbers]) -> np.ndarray:
     """(n, 4, 4) each joint frame's pose in the base frame at q = 0: the product of the
     placements from the base along the joint's support."""
@@ -111,11 +130,13 @@ def add_frame(model, joints: list[JointNumbers], name: str, link: int,
               home: np.ndarray) -> int:
     """Add the operational frame ``name`` rigidly attached to link ``link`` (0-based) of
     :func:`pinocchio_model`'s ``model``, with 4×4 pose ``home`` in the base frame at q = 0;
-    returns its frame id."""
+    returns its frame id. On a floating base (the model has one joint more than
+    ``joints``: the free-flyer) the link's Pinocchio joint is ``link + 2``."""
     import pinocchio as pin
 
+    shift = model.njoints - 1 - len(joints)   # 1 with a free-flyer root, else 0
     placement = np.linalg.solve(home_placements(joints)[link], home)
-    return model.addFrame(pin.Frame(name, link + 1, pin.SE3(placement[:3, :3],
+    return model.addFrame(pin.Frame(name, link + 1 + shift, pin.SE3(placement[:3, :3],
                                                             placement[:3, 3]),
                                     pin.FrameType.OP_FRAME))
 
@@ -130,24 +151,42 @@ def add_robot_frames(model, robot: Robot, overrides=None) -> dict[str, int]:
 
 
 def model_numbers(robot: Robot, overrides=None) -> np.ndarray:
-    """``[n, gravity (3), joint 1 (JOINT_FIELDS), ...]`` as float64, for the C++ loop."""
+    """``[n, gravity (3), joint 1 (JOINT_FIELDS), ...]`` as float64, for the C++ loop.
+
+    Raises
+    ------
+    NotImplementedError
+        For a floating robot: the C++ loop builds fixed-base models only.
+    """
+    if robot.floating:
+        raise NotImplementedError(f"{robot.name}: model_numbers (the C++ Pinocchio timing "
+                                  "loop) encodes fixed-base robots only; use "
+                                  "pinocchio_model for a floating base")
     joints, gravity = joint_numbers(robot, overrides)
     return np.concatenate([[float(len(joints))], gravity, *(j.flat() for j in joints)])
 
 
 def pinocchio_model(robot: Robot, overrides=None):
-    """A ``pin.Model`` of ``robot`` at the given parameter values."""
+    """A ``pin.Model`` of ``robot`` at the given parameter values (a floating robot's with
+    the free-flyer root joint, see the module docstring)."""
     import pinocchio as pin
 
     joints, gravity = joint_numbers(robot, overrides)
     model = pin.Model()
+    shift = 0
+    if robot.floating:
+        root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root_joint")
+        model.appendBodyToJoint(root, pin.Inertia(*base_numbers(robot, overrides)),
+                                pin.SE3.Identity())
+        shift = 1
     for j in joints:
         joint_model = getattr(pin, f"JointModel{j.kind.pinocchio_joint}")()
-        index = model.addJoint(j.parent + 1, joint_model, pin.SE3(j.rotation, j.translation),
-                               j.name)
+        index = model.addJoint(j.parent + 1 + shift, joint_model,
+                               pin.SE3(j.rotation, j.translation), j.name)
         model.appendBodyToJoint(index, pin.Inertia(j.mass, j.com, j.inertia),
                                 pin.SE3.Identity())
     model.gravity.linear = gravity
     subs = _values(robot, overrides)
-    model.armature = np.array([float(_num(j.armature, subs)) for j in robot.joints])
+    model.armature = np.array([0.0] * (6 * shift)
+                              + [float(_num(j.armature, subs)) for j in robot.joints])
     return model
