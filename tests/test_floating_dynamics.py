@@ -168,35 +168,39 @@ def test_generated_floating_robot_shapes(package):
 
 
 def test_free_floating_robot_conserves_momentum_and_energy(package):
-    """No gravity, no torque: RK4 on the manifold (Pinocchio's integrate) keeps the
-    spatial momentum about the world origin and the kinetic energy ½ vᵀ M v."""
+    """No gravity, no torque: the spatial momentum about the world origin and the kinetic
+    energy ½ vᵀ M v have zero rates under the generated q̈ (central differences along the
+    motion on the manifold, Pinocchio's integrate), and stay put along an RK4 run (the
+    stages added in the tangent space: second order on the group, so 1e-7)."""
     robot, pkg, _ = package
-    if robot.runtime_parameters:
-        pytest.skip("the chain's gravity is a runtime parameter; the tree covers this")
     reference = pinocchio_model(robot)
-    reference.gravity.linear[:] = 0.0
     data = reference.createData()
     rng = np.random.default_rng(10)
     q, v, _ = random_state(robot, rng)
-    zero = np.zeros(robot.nv)
 
     def accel(q, v):   # the generated q̈ with the gravity torque taken out
         return pkg.forward_dynamics(q, v, pkg.gravity(q))
 
     def momentum(q, v):
         pin.forwardKinematics(reference, data, q, v)
-        pin.updateGlobalPlacements(reference, data)
         total = pin.Force.Zero()
         for i in range(1, reference.njoints):
-            oMi = data.oMi[i]
-            total += oMi.act(reference.inertias[i] * data.v[i])
+            total += data.oMi[i].act(reference.inertias[i] * data.v[i])
         return total.vector.copy()
 
     def energy(q, v):
         return 0.5 * v @ pkg.mass_matrix(q) @ v
 
+    eps, a = 1e-5, accel(q, v)
+    ahead = pin.integrate(reference, q, eps * v), v + eps * a
+    behind = pin.integrate(reference, q, -eps * v), v - eps * a
+    scale = np.abs(momentum(q, v)).max()
+    assert_close((momentum(*ahead) - momentum(*behind)) / (2 * eps) / scale, np.zeros(6), 1e-8,
+                 "momentum rate")
+    assert_close((energy(*ahead) - energy(*behind)) / (2 * eps) / energy(q, v), 0.0, 1e-8,
+                 "energy rate")
     start = momentum(q, v), energy(q, v)
-    dt = 1e-3
+    dt = 5e-4
     for _ in range(200):
         k1v, k1a = v, accel(q, v)
         q2 = pin.integrate(reference, q, 0.5 * dt * k1v)
@@ -207,6 +211,5 @@ def test_free_floating_robot_conserves_momentum_and_energy(package):
         k4v, k4a = v + dt * k3a, accel(q4, v + dt * k3a)
         q = pin.integrate(reference, q, dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v))
         v = v + dt / 6 * (k1a + 2 * k2a + 2 * k3a + k4a)
-    assert_close(momentum(q, v), start[0], 1e-8, "spatial momentum")
-    assert_close(energy(q, v), start[1], 1e-8, "kinetic energy")
-    assert not np.allclose(v, zero)
+    assert_close(momentum(q, v), start[0], 1e-7, "spatial momentum after 0.1 s")
+    assert_close(energy(q, v), start[1], 1e-7, "kinetic energy after 0.1 s")
