@@ -37,6 +37,10 @@ An optional ``[tool]`` (position, rotation) is expressed in the last DH frame; t
 tool frame is ⁰Tₙ(0) times it; a ``[[frame]]`` row's offset is expressed in its link's
 DH frame i (:mod:`codegen.loaders.frames`). Computed with SymPy, exactly: ``alpha = "pi/2"``
 gives exact zeros; numbers within 1e-15 of 0 or ±1 are snapped.
+
+An optional ``[base]`` table with ``type = "floating"`` and a ``[base.link]`` table makes
+the base float, as in the POE format (:mod:`codegen.loaders.poe_toml`); that link is
+given in the base frame (DH frame 0).
 """
 
 from __future__ import annotations
@@ -71,7 +75,7 @@ def robot_from_dh_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot
     """Build a robot from a parsed DH document (see the module docstring)."""
     doc = Document(source)
     spec = doc.table(data, "", {"name", "gravity", "joints", "convention"},
-                     {"description", "parameters", "tool", "frame", "codegen"})
+                     {"description", "parameters", "tool", "frame", "codegen", "base"})
     name, description = doc.header(spec)
     convention = spec["convention"]
     if convention not in CONVENTIONS:
@@ -82,6 +86,7 @@ def robot_from_dh_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot
     joints = []
     joint_names: set[str] = set()
     link_names: set[str] = set()
+    base = doc.base(spec["base"], link_names) if "base" in spec else None
     dh_frames: dict[str, tuple[int, Matrix]] = {}   # link name -> (index, its DH frame)
     for i, row in enumerate(doc.rows(spec["joints"])):
         key = f"joints[{i}]"
@@ -111,6 +116,7 @@ def robot_from_dh_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot
         source=source,
         frames=attach(doc.source, frame_rows(doc, spec["frame"]), dh_frames)
         if "frame" in spec else (),
+        base=base,
     )
 
 

@@ -6,6 +6,21 @@ link its optional ``parent`` names: a link of an earlier joint, or :data:`BASE` 
 base. Joints are listed parents first, so the robot is a kinematic tree in the order
 given (:attr:`Robot.parents`, empty when it is a serial chain).
 
+An optional ``[base]`` table makes the base float (Pinocchio's free-flyer,
+:attr:`Robot.base`)::
+
+    [base]
+    type = "floating"          # or "fixed", the default (no [base] table: fixed)
+
+    [base.link]                # the floating base's link: a joint link's keys
+    name = "trunk"
+    mass = 10.0
+    com = [0, 0, 0]            # COM in the base frame
+    inertia = [[...]]          # about the COM, in the COM frame (rotation)
+    rotation = [[...]]         # optional: COM-frame axes in the base frame
+
+A joint's ``parent`` may then name the base link too (as :data:`BASE` does).
+
 Every error is a :class:`codegen.validation.RobotSpecError` whose message names the file,
 the key (``joints[1].link.inertia``) and what to change. Physical checks (unit axes,
 proper rotations, positive mass, symmetric positive definite inertia obeying the
@@ -40,11 +55,13 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot:
     """Build a robot from an already parsed TOML document (used by tests and importers)."""
     doc = Document(source)
     spec = doc.table(data, "", {"name", "gravity", "joints"}, {"description", "parameters",
-                                                               "tool", "frame", "codegen"})
+                                                               "tool", "frame", "codegen",
+                                                               "base"})
     name, description = doc.header(spec)
     parameters = doc.parameters(spec.get("parameters", {}))
     joint_names: set[str] = set()
     link_names: set[str] = set()
+    base = doc.base(spec["base"], link_names) if "base" in spec else None
     rows = doc.rows(spec["joints"])
     joints = tuple(_joint(doc, row, f"joints[{i}]", joint_names, link_names)
                    for i, row in enumerate(rows))
@@ -61,13 +78,16 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot:
         description=description,
         source=source,
         frames=frames,
-        parents=_parents(doc, rows, joints),
+        parents=_parents(doc, rows, joints, base.name if base is not None else BASE),
+        base=base,
     )
 
 
-def _parents(doc: Document, rows: list, joints: tuple[Joint, ...]) -> tuple[int, ...]:
+def _parents(doc: Document, rows: list, joints: tuple[Joint, ...],
+             base: str = BASE) -> tuple[int, ...]:
     """λ(i) of each joint from its row's ``parent`` (default: the previous joint's link);
-    ``()`` when the joints form a serial chain (λ(i) = i − 1)."""
+    ``()`` when the joints form a serial chain (λ(i) = i − 1). ``base``: the floating
+    base link's name, which names the base as :data:`BASE` does."""
     moved_by = {joint.link.name: i for i, joint in enumerate(joints)}
     parents = []
     for i, (row, joint) in enumerate(zip(rows, joints, strict=True)):
@@ -78,6 +98,8 @@ def _parents(doc: Document, rows: list, joints: tuple[Joint, ...]) -> tuple[int,
         where = f"joint {joint.name!r}"
         if not isinstance(link, str):
             raise doc.error(key, f"{where}: expected a link name, got {v.quote(link)}")
+        if link == base:   # the floating base's link (its name is no joint's link)
+            link = BASE
         k = moved_by.get(link)
         if k is None and link != BASE:
             earlier = [BASE, *(j.link.name for j in joints[:i])]

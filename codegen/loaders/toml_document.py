@@ -2,9 +2,10 @@
 
 The part both TOML formats share: reading the file, tables with their allowed keys,
 the ``[parameters]`` table, expressions evaluated at the parameters' defaults and
-checked by :mod:`codegen.validation`, vectors, rotations, joint headers, limits, links
-and the tool. :mod:`codegen.loaders.poe_toml` and :mod:`codegen.loaders.dh` build on
-:class:`Document`; it is not a format of its own.
+checked by :mod:`codegen.validation`, vectors, rotations, joint headers, limits, links,
+the tool and the optional ``[base]`` table (a floating base's link).
+:mod:`codegen.loaders.poe_toml` and :mod:`codegen.loaders.dh` build on :class:`Document`;
+it is not a format of its own.
 """
 
 from __future__ import annotations
@@ -25,6 +26,9 @@ from codegen.robot import JointFriction, Link, Matrix, Parameter
 #: The optional drive keys of a joint table, in every TOML format.
 JOINT_TERM_KEYS = frozenset({"friction", "armature", "rotor_inertia", "gear_ratio",
                              "velocity_limit", "acceleration_limit"})
+#: The values of the optional ``[base]`` table's ``type``: a base fixed to the world
+#: (the default) or a floating one (Pinocchio's free-flyer, :attr:`Robot.base`).
+BASE_TYPES = ("fixed", "floating")
 #: The joint keys of velocity and acceleration bounds (rad/s, rad/s²; m/s, m/s²).
 RATE_LIMIT_KEYS = {"velocity_limit": "velocity", "acceleration_limit": "acceleration"}
 
@@ -260,6 +264,27 @@ class Document:
         v.check_inertia(self.source, f"{key}.inertia",
                         self.evaluate(inertia, f"{key}.inertia", "inertia"))
         return Link(name, mass, self.vector(spec["com"], f"{key}.com"), rotation, inertia)
+
+    def base(self, data: Any, seen: set[str]) -> Link | None:
+        """The optional ``[base]`` table: ``type = "fixed"`` (the default: None) or
+        ``"floating"`` with a ``[base.link]`` table (a joint link's keys, in the base
+        frame), the floating base's link (:attr:`codegen.robot.Robot.base`)."""
+        spec = self.table(data, "base", set(), {"type", "link"})
+        kind = spec.get("type", "fixed")
+        if kind not in BASE_TYPES:
+            raise self.error("base.type", f"{v.quote(kind)} is not a base type; write "
+                                          "type = \"fixed\" (the default) or \"floating\"")
+        if kind == "fixed":
+            if "link" in spec:
+                raise self.error("base.link", "a fixed base has no link (its inertia would not "
+                                              "count); write type = \"floating\" in [base], or "
+                                              "remove [base.link]")
+            return None
+        if "link" not in spec:
+            raise self.error("base.link", "a floating base needs its link: add a [base.link] "
+                                          "table (name, mass, com, inertia, optional rotation, "
+                                          "in the base frame)")
+        return self.link(spec["link"], "base.link", seen)
 
     def tool(self, data: Any) -> Matrix:
         """The ``[tool]`` table as a 4×4 pose."""
