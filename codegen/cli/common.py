@@ -44,15 +44,15 @@ def derivatives_wanted(name: str, flag: bool | None) -> bool:
 
 
 def load_urdf_chain(path: Path, tip: str | None, name: str | None, locked: tuple[str, ...],
-                    frames: tuple[str, ...] = ()):
+                    frames: tuple[str, ...] = (), floating: bool | None = None):
     """The robot of a URDF file: its tree, or the chain to ``--tip`` (``--urdf`` with
-    ``--tip``, ``--lock``, ``--frame``)."""
+    ``--tip``, ``--lock``, ``--frame``; ``--floating``: on a floating base)."""
     from codegen.loaders.frames import cli_requests
     from codegen.loaders.urdf import load_urdf
 
     try:
         return load_urdf(path, tip=tip, name=name, lock=locked,
-                         frames=cli_requests(str(path), frames))
+                         frames=cli_requests(str(path), frames), floating=floating)
     except RobotSpecError as exc:
         raise click.ClickException(str(exc)) from None
 

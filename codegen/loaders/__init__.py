@@ -142,9 +142,11 @@ def _shipped_options(path: Path) -> dict:
 
 
 def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | None = None,
-               lock: Iterable[str] = (), frames: Iterable[str] = ()) -> Robot:
+               lock: Iterable[str] = (), frames: Iterable[str] = (),
+               floating: bool | None = None) -> Robot:
     """Load a shipped robot by name (``"planar2"``, ``"ur5"``) or a description file:
-    ``.urdf`` (options ``tip``, ``name``, ``lock`` as in :func:`urdf.robot_from_urdf`;
+    ``.urdf`` (options ``tip``, ``name``, ``lock``, ``floating`` as in
+    :func:`urdf.robot_from_urdf`;
     a shipped URDF's own are the defaults; ``frames``: URDF links whose frames'
     kinematics are generated too, as ``--frame``), otherwise TOML, DH when it has
     ``convention``.
@@ -157,13 +159,19 @@ def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | 
     path = _path_of(name_or_path)
     if path.suffix.lower() == ".urdf":
         options = _shipped_options(path) or {"tip": tip, "name": name, "lock": tuple(lock)}
-        given = {"tip": tip, "name": name, "lock": tuple(lock) or None}   # over a shipped one's
+        given = {"tip": tip, "name": name, "lock": tuple(lock) or None,   # over a shipped one's
+                 "floating": floating}
         options.update({k: value for k, value in given.items() if value is not None})
         found = _shipped_urdf(path)
         requests = cli_requests(str(path), tuple(frames) or (found[1].frames if found else ()))
         return urdf.load_urdf(path, **options, frames=requests)
     if tip is not None or name is not None or tuple(lock):
         raise v.error(str(path), None, "tip, name and lock apply to URDF files only")
+    if floating is not None:
+        raise v.error(str(path), "floating", "applies to URDF files only; add [base] with "
+                                             "type = \"floating\" and a [base.link] table to "
+                                             "the TOML file (or floating = true to a "
+                                             "URDF-based one)")
     if tuple(frames):
         raise v.error(str(path), "--frame", "applies to URDF files only; add a [[frame]] "
                                             "table to the TOML file instead")

@@ -26,9 +26,23 @@ How the URDF tree becomes a POE tree or chain (home configuration q = 0):
   is the chain to it, ``parents`` empty, its tool frame that leaf's frame. With ``tip``
   the robot is the chain of moving joints from the root link to ``tip``: subtrees
   entered through a moving joint off that path are dropped with a :class:`URDFWarning`;
-  their inertia does not count. ``floating`` (floating bases are not supported yet)
-  and ``planar`` joints, kept ``<mimic>`` joints, several roots, closed loops (a link
-  with two parents, a cycle) and links not reached from the root are errors.
+  their inertia does not count. ``planar`` joints, ``floating`` joints but the one
+  below (a floating root joint), kept ``<mimic>`` joints, several roots, closed loops (a
+  link with two parents, a cycle) and links not reached from the root are errors.
+- Floating base (``floating=True``, ``--floating``; :attr:`Robot.base`, Pinocchio's
+  free-flyer root joint, what ``pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())``
+  builds): the root link and every link rigidly attached to it (fixed or locked joints)
+  form the base body, whose combined mass, COM and inertia (about the COM, root link
+  axes) become the base link, given in the root link's frame, which is the base frame;
+  the joints are those of the fixed base. A URDF whose root link is massless (no
+  ``<inertial>``, or mass 0) or named ``world`` and whose one joint is a ``floating``
+  joint to a child link is loaded floating (``floating`` None, the default, or True),
+  that child the root: its frame is the base frame, the floating joint's ``<origin>``
+  is dropped (the configuration's base pose is the child link's pose in the world);
+  ``floating=False`` on such a file is an error. A floating robot whose base body and
+  moving links are all massless is an error; a massless base is allowed (the joints'
+  links carry mass). ``links`` may replace the base body's values too (by the root's
+  name), and the tool frame and frames on request keep moving with the joints only.
 - Joint i: axis (normalized; zero is an error) and point = the joint frame's
   origin, in the base (root link) frame at home. Link i: COM frame at the
   combined COM with the orientation of the moving link's URDF frame, inertia about
@@ -70,6 +84,7 @@ from codegen.expressions import number
 from codegen.joints import urdf_kind
 from codegen.loaders.frames import FrameRequest, attach
 from codegen.loaders.urdf_chain import ChainBuilder, URDFWarning, combined_body, snap_pose
+from codegen.loaders.urdf_graph import root_link
 from codegen.loaders.urdf_xml import (
     Parser,
     Tree,
@@ -143,6 +158,7 @@ def robot_from_urdf(
     joint_dynamics: bool = True,
     links: Mapping[str, LinkValues] | None = None,
     frames: Iterable[FrameRequest] = (),
+    floating: bool | None = None,
 ) -> Robot:
     """The tree of a URDF document, or its chain root → ``tip`` (see the module docstring).
 
@@ -169,10 +185,14 @@ def robot_from_urdf(
     frames
         Frames on request (:mod:`codegen.loaders.frames`): each request's offset is in its
         link's URDF frame, which must move with a kept joint.
+    floating
+        True: the root body is a floating base (:attr:`Robot.base`, see the module
+        docstring); False: a fixed base; None (the default): floating exactly when the
+        root link is a massless (or ``world``) link whose one joint is ``floating``.
     """
     try:
         return _robot(text, source, tip, name, lock, description, angle_tolerance,
-                      joint_dynamics, links or {}, tuple(frames))
+                      joint_dynamics, links or {}, tuple(frames), floating)
     except URDFError:
         raise
     except v.RobotSpecError as exc:  # a shared check: the same message, the URDF type
@@ -205,9 +225,17 @@ def _link(home: np.ndarray, name: str, mass: float, com: np.ndarray, inertia: np
 def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
            lock: Iterable[str], description: str, angle_tolerance: float,
            joint_dynamics: bool, links: Mapping[str, LinkValues],
-           frames: tuple[FrameRequest, ...] = ()) -> Robot:
+           frames: tuple[FrameRequest, ...] = (), floating: bool | None = None) -> Robot:
     description = v.check_text(source, "description", description)
     tree = Parser(source, angle_tolerance).tree(text)
+    rerooted = _without_floating_root(tree, lock)
+    if rerooted is not None:
+        if floating is False:
+            joint = tree.children[root_link(tree)][0]
+            raise URDFError(f"{source}: joint {joint.name!r}: is the floating joint of the "
+                            f"massless root {joint.parent!r}: the base floats; load it with "
+                            "floating=True (or the default), or make the joint fixed")
+        tree, floating = rerooted, True
     builder = ChainBuilder(tree, lock)
     kept, parents, tip = builder.moving_joints(tip)
     robot_name = _robot_name(tree, name)
@@ -240,9 +268,21 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
             velocity_limit=joint.velocity,
             friction=_friction(joint) if joint_dynamics else None,
         ))
+    base = None
+    if floating:
+        root = builder.root()
+        where = f"link {root!r} (the floating base's body)"
+        mass, com, inertia = combined_body(builder, root, "", where)
+        if mass == 0 and sum(moved) == 0:
+            raise builder.error(where, "the floating robot has total mass 0 (no <inertial>, "
+                                       "or mass 0, on every link): its dynamics are "
+                                       "singular; give the links their <inertial>, or load "
+                                       "it on a fixed base (no --floating)")
+        base = _link(np.eye(4), root, mass, com, inertia, links.get(root))
     _check_moves_mass(builder, kept, parents, moved)
     is_chain = parents == tuple(range(-1, len(kept) - 1))
     shape = f"chain to {tip}" if tip is not None else f"tree of {len(kept)} joints"
+    shape += ", floating base" if floating else ""
     offtree = (f" moving with a chain joint (root to {tip}, locked joints rigid)"
                if tip is not None else " moving with a joint (locked joints rigid)")
     g = Parameter("g", 9.81, runtime=True, unit="m/s^2", doc="gravitational acceleration "
@@ -257,7 +297,26 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
         description=description or f"{tree.name} from URDF, {shape}",  # checked text
         source=source,
         parents=() if is_chain else parents,
+        base=base,
     )
+
+
+def _without_floating_root(tree: Tree, lock: Iterable[str]) -> Tree | None:
+    """``tree`` without its root link and the joint below it when the root is massless
+    (no ``<inertial>`` or mass 0) or named ``world`` and its one joint is a floating
+    joint (not locked): the child link is then the root; None for any other tree."""
+    root = root_link(tree)
+    below = tree.children.get(root, [])
+    inertial = tree.links[root].inertial
+    massless = inertial is None or inertial.mass == 0 or root == "world"
+    if len(below) != 1 or below[0].type != "floating" or below[0].name in set(lock) \
+            or not massless:
+        return None
+    joint = below[0]
+    parent = {link: j for link, j in tree.parent.items() if link != joint.child}
+    children = {link: js for link, js in tree.children.items() if link != root}
+    return Tree(tree.source, tree.name, {k: link for k, link in tree.links.items() if k != root},
+                {k: j for k, j in tree.joints.items() if k != joint.name}, parent, children)
 
 
 def load_urdf(path: str | Path, **options) -> Robot:

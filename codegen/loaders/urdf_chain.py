@@ -145,9 +145,10 @@ class ChainBuilder:
         for joint in joints:
             where = f"joint {joint.name!r}"
             if joint.type == "floating":
-                raise self.error(where, "floating joints are not supported yet (a floating "
-                                        "base is a later step); lock it or make it fixed to "
-                                        "load the robot on a fixed base")
+                raise self.error(where, "a floating joint is supported only as the one joint "
+                                        "of a massless root link (e.g. 'world') to the base "
+                                        "link; make it so, or make it fixed and load with "
+                                        "floating=True (--floating)")
             if joint.type in UNSUPPORTED:
                 raise self.error(where, f"{joint.type} joints are not supported (one degree of "
                                         "freedom per joint); lock it or make it fixed")
@@ -175,7 +176,7 @@ def snap_pose(g: np.ndarray) -> np.ndarray:
     return out
 
 
-def combined_body(builder: ChainBuilder, body: str, joint: str
+def combined_body(builder: ChainBuilder, body: str, joint: str, where: str | None = None
                   ) -> tuple[float, np.ndarray, np.ndarray]:
     """Mass, COM and inertia about the COM of a moving link and its rigid attachments,
     all in the moving link's frame.
@@ -188,9 +189,10 @@ def combined_body(builder: ChainBuilder, body: str, joint: str
     universal joint written as revolute ones) is (0, 0, 0): kept, with a
     :class:`URDFWarning`, when a massive body is carried beyond it, else an error (the
     joint would move no mass; both in :func:`codegen.loaders.urdf.robot_from_urdf`).
+    ``where`` names the body in messages (default: the link and ``joint`` moving it).
     """
     tree = builder.tree
-    where = f"link {body!r} (moved by joint {joint!r})"
+    where = where or f"link {body!r} (moved by joint {joint!r})"
     parts = []
     for name, pose in builder.rigid_members(body):
         inertial = tree.links[name].inertial

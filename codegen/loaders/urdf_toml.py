@@ -6,6 +6,7 @@ link values (format in docs/guide/describing-a-robot.md)::
     tip = "panda_hand_tcp"            # optional, as --tip (default: the whole tree)
     lock = ["panda_finger_joint1"]    # optional, as --lock
     joint_dynamics = false            # optional: ignore the URDF's <dynamics> (default true)
+    floating = true                   # optional, as --floating: the root body floats
 
     [parameters]                      # as in the POE format; the URDF adds g
     m_payload = { value = 0.5, runtime = true, unit = "kg" }
@@ -25,6 +26,9 @@ link values (format in docs/guide/describing-a-robot.md)::
     link = "panda_link8"              # a URDF link moving with a kept joint
     position = [0, 0, 0.05]           # optional offset in that link's URDF frame
 
+With ``floating = true`` (or a URDF with a floating root joint, see
+:mod:`codegen.loaders.urdf`) the root link's name is a key of ``[links]`` too, replacing
+the floating base body's values (COM in the root link's frame, the base frame).
 A joint's ``friction`` replaces the URDF's ``<dynamics>`` of that joint. Names that are
 not kept joints or moving links are errors naming the file, the key and the choices.
 """
@@ -42,8 +46,8 @@ from codegen.loaders.frames import frame_rows
 from codegen.loaders.toml_document import JOINT_TERM_KEYS, Document, join
 from codegen.robot import Robot
 
-KEYS = {"name", "description", "urdf", "tip", "lock", "joint_dynamics", "parameters",
-        "joints", "links", "frame", "codegen"}
+KEYS = {"name", "description", "urdf", "tip", "lock", "joint_dynamics", "floating",
+        "parameters", "joints", "links", "frame", "codegen"}
 
 
 def is_urdf_toml(data: Mapping[str, Any]) -> bool:
@@ -73,15 +77,20 @@ def robot_from_urdf_toml(data: Mapping[str, Any], source: str) -> Robot:
     dynamics = spec.get("joint_dynamics", True)
     if not isinstance(dynamics, bool):
         raise doc.error("joint_dynamics", f"expected true or false, got {v.quote(dynamics)}")
+    floating = spec.get("floating")
+    if floating is not None and not isinstance(floating, bool):
+        raise doc.error("floating", f"expected true or false, got {v.quote(floating)}")
     parameters = doc.parameters(spec.get("parameters", {}))
     if "g" in doc.symbols:
         raise doc.error("parameters.g", "the URDF robot has the runtime parameter g (gravity) "
                                         "already; rename this parameter")
     options = {"tip": tip, "name": name, "lock": lock, "description": description,
-               "joint_dynamics": dynamics,
+               "joint_dynamics": dynamics, "floating": floating,
                "frames": frame_rows(doc, spec["frame"]) if "frame" in spec else ()}
     plain = urdf.load_urdf(urdf_path, **options)
-    links = _links(doc, spec.get("links", {}), {link.name for link in plain.links})
+    bodies = {link.name for link in plain.links} | ({plain.base.name} if plain.floating
+                                                     else set())
+    links = _links(doc, spec.get("links", {}), bodies)
     robot = urdf.load_urdf(urdf_path, **options, links=links) if links else plain
     joints = _joints(doc, spec.get("joints", {}), robot)
     return replace(robot, joints=joints, parameters=robot.parameters + parameters,
