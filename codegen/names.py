@@ -98,7 +98,7 @@ GENERATOR_PREFIXES = ("kg_", "KG_", "casadi_", "CASADI_", "Py", "PY_", "npy_", "
 
 #: Arguments of generated functions; each also names a per-joint symbol with an index.
 JOINT_SYMBOL_PREFIXES = ("q", "qd", "qdd", "tau", "q_ref", "qd_ref", "qdd_ref", "s_q", "c_q",
-                         "qd_r", "qdd_r")
+                         "qd_r", "qdd_r", "v", "qa", "qb")
 ARGUMENTS = frozenset((*JOINT_SYMBOL_PREFIXES, "gains", "p", "out", "x", "u", "dt", "t",
                        "state", "args", "self"))
 #: Keywords of the runtime's calls: the C and numpy modules' ``threads`` and ``out``, the

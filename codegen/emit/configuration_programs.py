@@ -18,7 +18,8 @@ v's order ([linear; angular] for the base, as Pinocchio's ``dIntegrate``), not t
 base nq = nv = n and the maps are the vector space's (q + v, q1 − q0, q, 0, identities).
 
 None takes ``p``: nothing here depends on a runtime parameter. The family needs the robot
-only (``source="robot"``); every expression is branch-free, exact at ω = 0.
+only; every expression is branch-free, exact at ω = 0. It is generated for floating robots
+(a fixed base's configuration space is the vector space, where q + v needs no function).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from codegen.configuration import configuration_maps
 from codegen.emit.function_spec import Family, FunctionSpec, Inputs, Output, Pinocchio
 from codegen.emit.program import Program, build_outputs, build_program
 from codegen.manifest import Argument
+from codegen.model import DynamicsModel
 from codegen.robot import Robot
 
 #: The inputs' docs (generated headers, docstrings, manifest).
@@ -71,9 +73,10 @@ INTEGRATE_JACOBIANS = FunctionSpec(
 SPECS = (INTEGRATE, DIFFERENCE, NORMALIZE, NEUTRAL, INTEGRATE_JACOBIANS)
 
 
-def configuration_programs(robot: Robot) -> list[Program]:
+def configuration_programs(source: Robot | DynamicsModel) -> list[Program]:
     """``integrate``, ``difference``, ``normalize``, ``neutral`` and ``integrate_jacobians``
-    of ``robot`` (:mod:`codegen.configuration`), one CSE each."""
+    of a robot (or of a model's robot; :mod:`codegen.configuration`), one CSE each."""
+    robot = source.robot if isinstance(source, DynamicsModel) else source
     maps = configuration_maps(robot)
     nq, nv = robot.nq, robot.nv
     symbols = {"q": maps.q, "v": maps.v, "q0": maps.qa, "q1": maps.qb}
@@ -95,4 +98,5 @@ def configuration_programs(robot: Robot) -> list[Program]:
             program(NORMALIZE, maps.normalize), program(NEUTRAL, maps.neutral), jacobians]
 
 
-CONFIGURATION = Family("configuration", SPECS, configuration_programs, source="robot")
+CONFIGURATION = Family("configuration", SPECS, configuration_programs, floating=True,
+                       fixed=False)

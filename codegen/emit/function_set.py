@@ -2,7 +2,8 @@
 
 The manifest, the C header and every backend list a robot's functions in this order
 (so it is part of the output bytes): dynamics, passivity torque, control laws,
-kinematics, regressors, then the opt-in derivatives. Each family's specs and builder are
+kinematics, regressors, then the opt-in derivatives, then (floating bases) the
+configuration maps. Each family's specs and builder are
 declared in its program module (:mod:`codegen.emit.function_spec` says what a spec
 holds); the tables other modules need are derived here, from :data:`FAMILIES`.
 
@@ -17,6 +18,7 @@ in ``codegen/emit/<family>_programs.py`` (the dynamics and control laws: in
 
 from __future__ import annotations
 
+from codegen.emit.configuration_programs import CONFIGURATION
 from codegen.emit.derivative_programs import DERIVATIVES
 from codegen.emit.function_spec import Family, FunctionSpec
 from codegen.emit.functions import CONTROL, DYNAMICS
@@ -26,7 +28,7 @@ from codegen.emit.regressor_programs import REGRESSORS
 
 #: The families in output order.
 FAMILIES: tuple[Family, ...] = (DYNAMICS, PASSIVITY, CONTROL, KINEMATICS, REGRESSORS,
-                                DERIVATIVES)
+                                DERIVATIVES, CONFIGURATION)
 #: Every function's spec, in output order.
 SPECS: tuple[FunctionSpec, ...] = tuple(s for family in FAMILIES for s in family.specs)
 _BY_NAME = {s.name: s for s in SPECS}

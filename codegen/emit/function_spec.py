@@ -211,8 +211,8 @@ class Family:
         :class:`~codegen.robot.Robot` alone: built in a worker during the derivation).
     opt_in
         ``""`` (always generated) or the option that asks for it (``"derivatives"``).
-    floating
-        Whether it is generated for a robot on a floating base too.
+    floating, fixed
+        Whether it is generated for a robot on a floating base, on a fixed one.
     """
 
     name: str
@@ -221,10 +221,11 @@ class Family:
     source: str = "model"
     opt_in: str = ""
     floating: bool = False
+    fixed: bool = True
 
     def applies(self, robot) -> bool:
         """Whether ``robot`` gets this family (not every one has a floating base's form)."""
-        return self.floating or not robot.floating
+        return self.floating if robot.floating else self.fixed
 
     def programs(self, source) -> list:
         """``build(source)``, checked against the specs (:func:`check_program`)."""
