@@ -289,10 +289,11 @@ HOSTILE = {
                     '</joint>', "link 'b'", "has two parents (joints 'j2' and 'j3')"),
     "disconnected link": (f'<link name="lone">{INERTIAL}</link>', "robot",
                           "several root links base, lone: a robot is one tree"),
-    "floating base": ('<link name="world"/><joint name="free" type="floating"><parent '
-                      'link="world"/><child link="base"/></joint>', "joint 'free'",
-                      "floating joints are not supported yet (a floating base is a later "
-                      "step)"),
+    # a floating root joint of a massless root loads floating (test_floating_loaders)
+    "floating joint of a massive root": (
+        f'<link name="ground">{INERTIAL}</link><joint name="free" type="floating"><parent '
+        'link="ground"/><child link="base"/></joint>', "joint 'free'",
+        "a floating joint is supported only as the one joint of a massless root link"),
 }
 
 

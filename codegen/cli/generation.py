@@ -155,10 +155,12 @@ def generate(robots: tuple[str, ...], out_dir: Path, backend_names: tuple[str, .
     from sim.loader import compile_folder
     from sim.toolchain import BuildError
 
-    if urdf_file is None and (tip or urdf_name or locked or frames or floating):
-        raise click.UsageError("--tip, --name, --lock, --frame and --floating need --urdf "
-                               "FILE (for a TOML file, add [[frame]] tables, or [base] with "
-                               "type = \"floating\", to it)")
+    if urdf_file is None and (tip or urdf_name or locked or frames):
+        raise click.UsageError("--tip, --name, --lock and --frame need --urdf FILE "
+                               "(for a TOML file, add [[frame]] tables to it)")
+    if urdf_file is None and floating:
+        raise click.UsageError("--floating needs --urdf FILE (for a TOML file, add [base] "
+                               "with type = \"floating\" and a [base.link] table to it)")
     chosen = [b.name for b in backends.selection(
         backend_names or None, {name.removeprefix(SWITCH): on for name, on in switches.items()})]
     if compile_:
