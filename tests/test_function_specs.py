@@ -175,7 +175,8 @@ def _toy_family(shape) -> Family:
 
 def test_a_program_unlike_its_spec_is_refused():
     class Robot:
-        dof, frames = 2, ()
+        dof = nv = 2
+        frames = ()
 
     assert [p.name for p in _toy_family(("n",)).programs(Robot())] == ["toy_square"]
     with pytest.raises(ValueError, match="shape"):
