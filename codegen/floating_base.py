@@ -81,7 +81,7 @@ def derive(robot: Robot) -> DynamicsModel:
     robot = robot.resolved()
     n, nb = robot.dof, ff.NV
     q, qd, qdd = vector("q", robot.nq), vector("qd", robot.nv), vector("qdd", robot.nv)
-    qj, qdj, qddj = q[ff.NQ:], qd[nb:], qdd[nb:]
+    qj, qdj = q[ff.NQ:], qd[nb:]
     defs = Definitions(prefix="r")
     trig = trig_definitions(robot, qj, first=ff.NQ)
     symbols = {i: sincos(ff.NQ + i) for i, joint in enumerate(robot.joints)
@@ -143,14 +143,13 @@ def derive(robot: Robot) -> DynamicsModel:
         _, forces = rnea_forward(defs, robot, joints, links, centres, qdj,
                                  list(accelerations[nb:]), base=state)
         tau, across = rnea_backward(defs, joints, forces)
-        moment, force = _body_force(defs, mb_own, *base_centre, list(wb), dwb, acc)
+        moment, force = _body_force(defs, base_link[0], *base_centre, list(wb), dwb, acc)
         for r in roots:
             pn, pf = joints[r].force_to_parent(defs, *across[r])
             moment = [defs.let(moment[k] + pn[k]) for k in range(3)]
             force = [defs.let(force[k] + pf[k]) for k in range(3)]
         return [*_wrench(moment, force), *tau]
 
-    mb_own = base_link[0]
     h = rnea([sp.S.Zero] * (nb + n))
     lap("nonlinear effects")
     tau = rnea(list(qdd))
@@ -194,10 +193,10 @@ def _christoffel(defs: Definitions, joints, links, composite, base_link, whole, 
             out[m][nb + j] = defs.let(dot(sw, fn) + dot(sv, fl))
             out[nb + j][m] = defs.let(dot(dw, ga) + dot(dv, gl) + dot(sw, ha))
     # the base block: C_ab = S_a·(𝓘ᶜṠ_b + BᶜS_b) for a ≤ b, Ṡ_b·(𝓘ᶜS_a) + S_b·(BᶜᵀS_a) else
-    for b, ((sw, sv), (dw, dv)) in enumerate(zip(columns, rates, strict=True)):
+    for b, ((sw, _), (dw, dv)) in enumerate(zip(columns, rates, strict=True)):
         fa, fl = spatial_inertia_apply(*whole, dw, dv)
-        bs, fs = [sum((b11[r][k] * sw[k] for k in range(3)), sp.S.Zero) for r in range(3)], \
-            cross(f, sw)
+        bs = [sum((b11[r][k] * sw[k] for k in range(3)), sp.S.Zero) for r in range(3)]
+        fs = cross(f, sw)
         fn = [fa[k] + bs[k] for k in range(3)]
         fl = [fl[k] - fs[k] for k in range(3)]
         for a, (aw, av) in enumerate(columns):

@@ -405,7 +405,7 @@ def derive(robot: Robot) -> DynamicsModel:
     :func:`codegen.floating_base.derive`'s.
     """
     if robot.floating:
-        from codegen import floating_base   # it builds on this module
+        from codegen import floating_base  # it builds on this module
 
         return floating_base.derive(robot)
     watch = Stopwatch()

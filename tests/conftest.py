@@ -14,10 +14,16 @@ sys.path.insert(0, str(Path(__file__).parent))
 from codegen import sympy_speedups
 from codegen.joint_terms import with_joint_terms
 from codegen.kane import derive
+from codegen.loaders import SHIPPED as SHIPPED_SPECS
 from codegen.loaders import load_robot, shipped_robots
 from codegen.model import DynamicsModel
 
-SHIPPED = shipped_robots()
+#: Every shipped robot (the generation tests), and those on a fixed base: the checks of
+#: the fixed-base function set (numeric path, Kane's derivation, regressors, kinematics,
+#: control laws); the floating ones have tests/test_floating_*.py.
+ALL_SHIPPED = shipped_robots()
+SHIPPED = [name for name in ALL_SHIPPED if not SHIPPED_SPECS[name].floating]
+FLOATING_SHIPPED = [name for name in ALL_SHIPPED if SHIPPED_SPECS[name].floating]
 sympy_speedups.install()   # the suite derives models directly, outside generate
 
 

@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import sympy as sp
+from conftest import ALL_SHIPPED, FLOATING_SHIPPED
 from generation import import_generated
 from hypothesis import HealthCheck, given, settings
 from pinocchio_reference import dynamics
@@ -213,3 +214,45 @@ def test_free_floating_robot_conserves_momentum_and_energy(package):
         v = v + dt / 6 * (k1a + 2 * k2a + 2 * k3a + k4a)
     assert_close(momentum(q, v), start[0], 1e-7, "spatial momentum after 0.1 s")
     assert_close(energy(q, v), start[1], 1e-7, "kinetic energy after 0.1 s")
+
+
+def test_shipped_floating_flags_are_the_descriptions():
+    """The shipped table's ``floating`` says what loading the description gives."""
+    for name in ALL_SHIPPED:
+        assert load_robot(name).floating == (name in FLOATING_SHIPPED), name
+    assert "solo12" in FLOATING_SHIPPED
+
+
+def test_shipped_solo12_agrees_with_pinocchios_urdf_parser():
+    """generated/solo12 (checked in; C and numpy) against Pinocchio's own URDF parser with
+    a ``JointModelFreeFlyer`` root, on the shipped file: dynamics, ``aba`` and the
+    configuration maps (``integrate``, ``difference``, ``normalize``, ``neutral``)."""
+    import generated.solo12 as pkg
+    from generated.solo12 import solo12_numpy
+
+    robot = load_robot("solo12")
+    assert (robot.nq, robot.nv) == (19, 18)
+    reference = pin.buildModelFromUrdf(str(shipped_path("solo12")), pin.JointModelFreeFlyer())
+    assert (reference.nq, reference.nv) == (19, 18)
+    rng = np.random.default_rng(12)
+    states = [random_state(robot, rng) for _ in range(3)]
+    q, v, a = (np.array(x) for x in zip(*states, strict=True))
+    refs = [dynamics(reference, *s) for s in states]
+    ref = {k: np.array([r[k] for r in refs]) for k in refs[0]}
+    step = 0.3 * rng.uniform(-1, 1, size=v.shape)
+    q1 = np.array([pin.integrate(reference, x, d) for x, d in zip(q, step, strict=True)])
+    for backend, f in (("c", pkg), ("numpy", solo12_numpy)):
+        def close(ours, expected, what, backend=backend):
+            assert_close(np.asarray(ours), expected, 1e-9, f"solo12 {backend} {what}")
+
+        close(f.mass_matrix(q), ref["M"], "M")
+        close(f.coriolis_matrix(q, v), ref["C"], "C")
+        close(f.gravity(q), ref["G"], "G")
+        close(f.nonlinear_effects(q, v), ref["h"], "h")
+        close(f.inverse_dynamics(q, v, a), ref["tau"], "tau")
+        close(f.forward_dynamics(q, v, ref["tau"]), ref["qdd"], "qdd (aba)")
+        close(f.integrate(q, step), q1, "integrate")
+        close(f.difference(q, q1), step, "difference")
+        close(f.normalize(np.concatenate([q[:, :3], 2 * q[:, 3:7], q[:, 7:]], axis=1)), q,
+              "normalize")
+        close(f.neutral(), pin.neutral(reference), "neutral")

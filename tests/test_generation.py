@@ -11,7 +11,7 @@ import sys
 import threading
 
 import pytest
-from conftest import SHIPPED
+from conftest import ALL_SHIPPED as SHIPPED
 from generation import (
     GENERATED,
     REPO,
@@ -159,6 +159,8 @@ def test_generated_c_compiles_strictly(name, tmp_path):
     if cc is None:
         pytest.skip("no C compiler")
     for source in (f"{name}.c", f"{name}_simulate.c", f"{name}_casadi_adapter.c"):
+        if not (GENERATED / name / source).exists():   # no control laws: no kernel
+            continue
         subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O1", "-c",
                         str(GENERATED / name / source), "-o", str(tmp_path / "out.o")],
                        check=True)
@@ -167,6 +169,8 @@ def test_generated_c_compiles_strictly(name, tmp_path):
 def test_generated_c_has_no_mutable_static_state():
     for name in SHIPPED:
         for file in (f"{name}.c", "kg_sincos.h", f"{name}_simulate.c"):
+            if not (GENERATED / name / file).exists():
+                continue
             text = (GENERATED / name / file).read_text()
             statics = [line for line in text.splitlines() if line.startswith("static")]
             # the only statics are the inline trig kernels and the kernel's helpers

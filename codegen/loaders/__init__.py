@@ -43,6 +43,7 @@ class Shipped:
     joint_dynamics: bool = True
     derivatives: bool = False  # generate the derivative functions (issue 14)
     frames: tuple[str, ...] = ()  # frames on request, as --frame (NAME=LINK)
+    floating: bool = False  # the root body is a floating base, as --floating
 
 
 #: Shipped robots described by URDF, with the options their files are loaded with
@@ -84,6 +85,13 @@ _URDF_ROBOTS = {
         joint_dynamics=False,  # Gazebo's damping and friction settings
         derivatives=True,
         frames=("left_gripper", "right_gripper"),
+    ),
+    "solo12": Shipped(
+        "solo12.urdf",
+        description="ODRI Solo 12, a quadruped of 12 joints on a floating base "
+                    "(example-robot-data 6.0 solo12.urdf): nq = 19, nv = 18",
+        joint_dynamics=False,
+        floating=True,
     ),
     "ur5": Shipped(
         "ur5.urdf",
@@ -138,7 +146,8 @@ def _shipped_options(path: Path) -> dict:
         return {}
     name, spec = found
     return {"tip": spec.tip, "name": name, "lock": spec.lock,
-            "description": spec.description, "joint_dynamics": spec.joint_dynamics}
+            "description": spec.description, "joint_dynamics": spec.joint_dynamics,
+            **({"floating": True} if spec.floating else {})}
 
 
 def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | None = None,
