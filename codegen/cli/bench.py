@@ -11,7 +11,15 @@ from codegen.cli.common import check_build_environment, console, load_descriptio
 from codegen.cli.progress import progress
 from codegen.cli.values import writable_file
 from codegen.emit import function_set
-from codegen.loaders import shipped_robots
+from codegen.loaders import SHIPPED, shipped_robots
+
+#: The shipped robots on a floating base: timed by ``python -m sim.bench.floating``.
+FLOATING = frozenset(name for name, spec in SHIPPED.items() if spec.floating)
+
+
+def fixed_base_robots() -> list[str]:
+    """The shipped robots the bench's C loops time (every one on a fixed base)."""
+    return [name for name in shipped_robots() if name not in FLOATING]
 
 #: The derivative functions, timed by :mod:`sim.bench.derivatives` (their own table: ours,
 #: CasADi's AD of our graph, Pinocchio's computeRNEADerivatives / computeABADerivatives).
@@ -20,11 +28,15 @@ DERIVATIVES = function_set.names("derivatives")
 
 def bench_robots(robots, urdf: Path | None, tip: str | None):
     """Robot names to benchmark and, for description files, their loaded robots."""
-    shipped = set(shipped_robots())
+    shipped = set(fixed_base_robots())
     names: list[str] = []
     descriptions: dict = {}
     given = [(r, None) for r in robots] + ([(str(urdf), tip)] if urdf else [])
     for value, chain_tip in given:
+        if value in FLOATING and chain_tip is None:
+            raise click.BadParameter(f"{value} has a floating base, which the C loops do not "
+                                     "time yet; run python -m sim.bench.floating --robot "
+                                     f"{value}", param_hint="--robot")
         if value in shipped and chain_tip is None:
             robot_name = value
         elif Path(value).is_file():
@@ -104,7 +116,7 @@ def bench(robots, urdf, tip, functions, backends, repeats, quick, generation, ro
     names, descriptions = bench_robots(robots, urdf, tip)
     dynamics = [f for f in functions if f not in DERIVATIVES]
     opts = Options(
-        robots=names or shipped_robots(), functions=dynamics,
+        robots=names or fixed_base_robots(), functions=dynamics,
         descriptions=descriptions,
         backends=list(dict.fromkeys(backends)) or list(BACKENDS),
         repeats=repeats or (3 if quick else 7), quick=quick,

@@ -24,6 +24,7 @@ from codegen.cli.progress import progress
 from codegen.cli.values import writable_folder
 from codegen.emit import backends, function_set
 from codegen.kane import derive as derive_model
+from codegen.recursive import derive as recursive_derive
 
 STAGE_COLUMNS = ("derive", "cse", *dict.fromkeys(b.stage for b in backends.BACKENDS), "compile")
 #: Function -> its column in the operations table (its spec's ``symbol``).
@@ -65,7 +66,9 @@ def derive(robots: tuple[str, ...], print_names, latex: bool, form: str) -> None
         table.add_column(column)
     for name in robots_or_shipped(robots):
         robot = load_description(name)
-        model = derive_model(robot)
+        # Kane's derivation is the fixed base's reference; a floating base has the
+        # recursive one only (codegen.floating_base)
+        model = (recursive_derive if robot.floating else derive_model)(robot)
         for stage, seconds in model.timings.items():
             table.add_row(robot.name, str(robot.dof), stage, f"{seconds:.3f}")
         table.add_row(robot.name, str(robot.dof), "[b]total[/b]",
