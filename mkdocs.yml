@@ -64,6 +64,7 @@ nav:
       - Describing a robot: guide/describing-a-robot.md
       - Calling a generated package: guide/calling.md
       - Kinematics and frames: guide/kinematics.md
+      - Floating bases (legged robots): guide/floating-base.md
       - Friction and armature: guide/friction-and-armature.md
       - Derivatives and optimal control: guide/derivatives.md
       - JAX (jit, vmap, grad): guide/jax.md
