@@ -198,6 +198,13 @@ class Manifest:
         return self.dof + (6 if self.floating else 0)
 
     @property
+    def has_rk4(self) -> bool:
+        """Whether the package composes ``linearize`` and ``rk4_step(_jacobian)`` from
+        forward dynamics and its derivatives (kg_rk4.h, :mod:`sim.rk4`): a fixed base's
+        (its RK4 adds in q's vector space; a floating base's is not composed yet)."""
+        return "forward_dynamics_derivatives" in self.function_names and not self.floating
+
+    @property
     def param_names(self) -> tuple[str, ...]:
         return tuple(p.name for p in self.parameters)
 

@@ -45,6 +45,7 @@ def linearize(package: ModuleType, q, qd, tau, **params):
     """A = ∂f/∂x (2n × 2n), B = ∂f/∂u (2n × n) of ẋ = f(x, u) = (q̇, q̈(q, q̇, τ)):
     A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]], B = [[0], [∂q̈/∂τ]] (compiled if it can); ``params``
     are the runtime parameters and ``out=(A, B)``."""
+    _vector_space(package)
     fn = _compiled(package, "linearize")
     if fn is not None:
         return fn(q, qd, tau, **params)
@@ -53,6 +54,7 @@ def linearize(package: ModuleType, q, qd, tau, **params):
 
 def linearize_numpy(package: ModuleType, q, qd, tau, out=None, **params):
     """A, B as :func:`linearize`, composed in numpy of forward_dynamics_derivatives."""
+    _vector_space(package)
     dq, dqd, dtau = package.forward_dynamics_derivatives(q, qd, tau, **params)
     n = dq.shape[-1]
     batch = dq.shape[:-2]
@@ -84,6 +86,15 @@ def _dt(dt: float) -> np.ndarray:
     return a
 
 
+def _vector_space(package: ModuleType) -> None:
+    """Raise ValueError for a floating robot's package: x = (q, q̇) + dt ẋ is the vector
+    space's step, and its RK4 on the configuration manifold is not composed yet."""
+    manifest = getattr(getattr(package, "PACKAGE", None), "manifest", None)
+    if manifest is not None and manifest.floating:
+        raise ValueError(f"{manifest.robot} has a floating base: linearize and rk4_step add "
+                         "in q's vector space; step its q with the package's integrate(q, v)")
+
+
 def _compiled(package: ModuleType, name: str):
     """The compiled ``name`` of ``package``'s extension, or None (numpy backend, no RK4)."""
     return getattr(getattr(getattr(package, "PACKAGE", None), "c", None), name, None)
@@ -91,6 +102,7 @@ def _compiled(package: ModuleType, name: str):
 
 def rk4_step(package: ModuleType, x, u, dt: float, **params) -> np.ndarray:
     """x⁺ (batch + (2n,)) of one RK4 step of ``package``'s dynamics (compiled if it can)."""
+    _vector_space(package)
     fn = _compiled(package, "rk4_step")
     if fn is not None:
         return fn(x, u, _dt(float(dt)), **params)
@@ -99,6 +111,7 @@ def rk4_step(package: ModuleType, x, u, dt: float, **params) -> np.ndarray:
 
 def rk4_step_jacobian(package: ModuleType, x, u, dt: float, **params):
     """(x⁺, ∂x⁺/∂x (2n × 2n), ∂x⁺/∂u (2n × n)) of one RK4 step (compiled if it can)."""
+    _vector_space(package)
     fn = _compiled(package, "rk4_step_jacobian")
     if fn is not None:
         return fn(x, u, _dt(float(dt)), **params)
@@ -107,6 +120,7 @@ def rk4_step_jacobian(package: ModuleType, x, u, dt: float, **params):
 
 def rk4_step_numpy(package: ModuleType, x, u, dt: float, **params) -> np.ndarray:
     """x⁺ (batch + (2n,)) of one RK4 step of ``package``'s dynamics, composed in numpy."""
+    _vector_space(package)
     n = package.DOF
     x, u = np.asarray(x, float), np.asarray(u, float)
     total, z = np.zeros_like(x), x
@@ -121,6 +135,7 @@ def rk4_step_numpy(package: ModuleType, x, u, dt: float, **params) -> np.ndarray
 def rk4_step_jacobian_numpy(package: ModuleType, x, u, dt: float, **params):
     """(x⁺, ∂x⁺/∂x (2n × 2n), ∂x⁺/∂u (2n × n)) of one RK4 step, from four
     :func:`linearize_numpy`."""
+    _vector_space(package)
     n = package.DOF
     x, u = np.asarray(x, float), np.asarray(u, float)
     eye = np.zeros((3 * n, 3 * n))[: 2 * n]

@@ -4,7 +4,8 @@ Random trees and chains on a free-flying base (:func:`floating`: a random base l
 front of :func:`random_robots.random_tree`'s joints), the derivation's M, C, G, h, τ and
 whole generated packages (compiled C and numpy, batched: q̈ against ``aba`` too), in
 Pinocchio's convention: q = [p; quaternion (x, y, z, w); joints], v = [v; ω] of the base
-in its own frame. Physics of the floating robot: C v + G = h, Ṁ − 2C skew-symmetric, M
+in its own frame, derivatives with respect to q's tangent (``computeRNEADerivatives``,
+``computeABADerivatives``). Physics of the floating robot: C v + G = h, Ṁ − 2C skew-symmetric, M
 independent of the base's pose, the centre of mass falling at g whatever the state when
 no torque acts, and, without gravity, the spatial momentum and the energy conserved
 along an RK4 run on the configuration manifold.
@@ -23,6 +24,7 @@ from generation import import_generated
 from hypothesis import HealthCheck, given, settings
 from pinocchio_reference import dynamics
 from random_robots import random_inertia, random_tree, trees
+from test_tree_dynamics import pinocchio_derivatives
 from tolerances import assert_close
 
 from codegen import recursive
@@ -120,7 +122,7 @@ def package(request, tmp_path_factory):
     else:
         robot = _two_chains()
     root = tmp_path_factory.mktemp("floating")
-    generate(robot, root)
+    generate(robot, root, derivatives=True)
     pkg = import_generated(root, robot.name)
     return robot, pkg, import_generated(root, f"{robot.name}.{robot.name}_numpy")
 
@@ -144,6 +146,15 @@ def test_generated_floating_robot_agrees_with_pinocchio(package):
         close(f.inverse_dynamics(q, v, a), ref["tau"], "tau")
         close(f.forward_dynamics(q, v, ref["tau"]), ref["qdd"], "qdd (aba)")
         close(f.forward_dynamics(q[0], v[0], ref["tau"][0]), ref["qdd"][0], "qdd one state")
+        ours_dq, ours_dv = f.inverse_dynamics_derivatives(q, v, a)
+        ours_aq, ours_av, ours_minv = f.forward_dynamics_derivatives(q, v, ref["tau"])
+        for k, state in enumerate(states):
+            dq, dv, aq, av, minv = pinocchio_derivatives(reference, *state, ref["tau"][k])
+            close(ours_dq[k], dq, "dtau/dq (tangent)")
+            close(ours_dv[k], dv, "dtau/dv")
+            close(ours_aq[k], aq, "dqdd/dq (tangent)")
+            close(ours_av[k], av, "dqdd/dv")
+            close(ours_minv[k], minv, "dqdd/dtau")
 
 
 def test_generated_floating_normalises_the_quaternion(package):

@@ -48,6 +48,7 @@ import sympy as sp
 
 from codegen.derivative_recursion import recursion_rows
 from codegen.derivatives import reverse_adjoints
+from codegen.floating_derivatives import inverse_dynamics_rows as floating_rows
 from codegen.emit.function_spec import (
     JOINT_TERMS,
     Family,
@@ -127,9 +128,9 @@ class ForwardDerivatives:
 
     def __init__(self, model: DynamicsModel, tau: Sequence[sp.Symbol], rows, adjoints: Defs,
                  bias: Sequence[sp.Expr], prefix: str = "fd"):
-        n = model.robot.dof
+        n = model.robot.nv
         fd = Definitions(prefix=prefix)
-        factors = factorize(model.M, model.robot.parent_array, fd)   # shared with q̈'s
+        factors = factorize(model.M, model.robot.velocity_parents, fd)   # shared with q̈'s
         qdd = solve(factors, [t - h for t, h in zip(tau, bias, strict=True)], fd)
         before, after = _split(model.definitions, model.qdd)
         self.definitions: Defs = [*before, *fd.definitions,
@@ -153,7 +154,7 @@ class ForwardDerivatives:
 
 def derivative_programs(model: DynamicsModel) -> list[Program]:
     """The two derivative functions of ``model`` (see the module docstring)."""
-    n = model.robot.dof
+    n = model.robot.nv
     inputs = standard_inputs(model.q, model.qd, model.qdd, model.params)
     tau = inputs.arguments["tau"][1]
     terms = _terms(model)
@@ -172,9 +173,10 @@ def derivative_programs(model: DynamicsModel) -> list[Program]:
     # recursion from 5 joints on (panda 3878 against 7071), reverse mode where it is lower
     # (qianjiang3 500 against 572, planar2 95 against 94: both built and counted up to 4
     # joints).
-    rows, extra = recursion_rows(model)
+    # A floating base: forward mode along the tangent (codegen.floating_derivatives).
+    rows, extra = (floating_rows(model) if model.robot.floating else recursion_rows(model))
     program = inverse(rows, extra)
-    if n <= REVERSE_UP_TO:
+    if n <= REVERSE_UP_TO and not model.robot.floating:
         adj = Definitions(prefix="id")
         reverse_rows = reverse_adjoints(model.definitions, list(model.tau),
                                         [*model.q, *model.qd], adj)
@@ -207,7 +209,7 @@ def derivative_programs(model: DynamicsModel) -> list[Program]:
     # time); up to 4 joints the pass too, the lower count kept (qianjiang3, whose ∂τ/∂q̇
     # is reverse mode's: 830 against 1000).
     program = forward(model.C * sp.Matrix(model.qd) + model.G + model.output("F"))
-    if n <= REVERSE_UP_TO:
+    if n <= REVERSE_UP_TO and not model.robot.floating:
         newton_euler = forward(model.h)
         if newton_euler.operations < program.operations:
             program = newton_euler
@@ -226,4 +228,4 @@ def _terms(model: DynamicsModel) -> str:
 
 
 DERIVATIVES = Family("derivatives", (INVERSE_DYNAMICS_DERIVATIVES, FORWARD_DYNAMICS_DERIVATIVES),
-                     derivative_programs, opt_in="derivatives")
+                     derivative_programs, opt_in="derivatives", floating=True)
