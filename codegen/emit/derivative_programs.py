@@ -48,7 +48,6 @@ import sympy as sp
 
 from codegen.derivative_recursion import recursion_rows
 from codegen.derivatives import reverse_adjoints
-from codegen.floating_derivatives import inverse_dynamics_rows as floating_rows
 from codegen.emit.function_spec import (
     JOINT_TERMS,
     Family,
@@ -58,6 +57,7 @@ from codegen.emit.function_spec import (
     standard_inputs,
 )
 from codegen.emit.program import Program, Solve, build_outputs
+from codegen.floating_derivatives import inverse_dynamics_rows as floating_rows
 from codegen.ldlt import TreeFactors, factorize, solve
 from codegen.model import Definitions, DynamicsModel
 
