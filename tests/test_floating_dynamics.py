@@ -13,6 +13,7 @@ along an RK4 run on the configuration manifold.
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import replace
 
 import numpy as np
@@ -231,20 +232,20 @@ def test_shipped_floating_flags_are_the_descriptions():
     """The shipped table's ``floating`` says what loading the description gives."""
     for name in ALL_SHIPPED:
         assert load_robot(name).floating == (name in FLOATING_SHIPPED), name
-    assert "solo12" in FLOATING_SHIPPED
+    assert {"solo12", "talos_reduced"} <= set(FLOATING_SHIPPED)
 
 
-def test_shipped_solo12_agrees_with_pinocchios_urdf_parser():
-    """generated/solo12 (checked in; C and numpy) against Pinocchio's own URDF parser with
-    a ``JointModelFreeFlyer`` root, on the shipped file: dynamics, ``aba`` and the
-    configuration maps (``integrate``, ``difference``, ``normalize``, ``neutral``)."""
-    import generated.solo12 as pkg
-    from generated.solo12 import solo12_numpy
-
-    robot = load_robot("solo12")
-    assert (robot.nq, robot.nv) == (19, 18)
-    reference = pin.buildModelFromUrdf(str(shipped_path("solo12")), pin.JointModelFreeFlyer())
-    assert (reference.nq, reference.nv) == (19, 18)
+@pytest.mark.parametrize("name", FLOATING_SHIPPED)
+def test_shipped_floating_robots_agree_with_pinocchios_urdf_parser(name):
+    """generated/<robot> (checked in; C and numpy) against Pinocchio's own URDF parser with
+    a ``JointModelFreeFlyer`` root, on the shipped file: dynamics, ``aba``, the derivatives
+    when generated and the configuration maps (``integrate``, ``difference``, ``normalize``,
+    ``neutral``)."""
+    pkg = importlib.import_module(f"generated.{name}")
+    numpy_module = importlib.import_module(f"generated.{name}.{name}_numpy")
+    robot = load_robot(name)
+    reference = pin.buildModelFromUrdf(str(shipped_path(name)), pin.JointModelFreeFlyer())
+    assert (reference.nq, reference.nv) == (robot.nq, robot.nv)
     rng = np.random.default_rng(12)
     states = [random_state(robot, rng) for _ in range(3)]
     q, v, a = (np.array(x) for x in zip(*states, strict=True))
@@ -252,9 +253,11 @@ def test_shipped_solo12_agrees_with_pinocchios_urdf_parser():
     ref = {k: np.array([r[k] for r in refs]) for k in refs[0]}
     step = 0.3 * rng.uniform(-1, 1, size=v.shape)
     q1 = np.array([pin.integrate(reference, x, d) for x, d in zip(q, step, strict=True)])
-    for backend, f in (("c", pkg), ("numpy", solo12_numpy)):
+    derivatives = [pinocchio_derivatives(reference, *s, ref["tau"][k])
+                   for k, s in enumerate(states)]
+    for backend, f in (("c", pkg), ("numpy", numpy_module)):
         def close(ours, expected, what, backend=backend):
-            assert_close(np.asarray(ours), expected, 1e-9, f"solo12 {backend} {what}")
+            assert_close(np.asarray(ours), expected, 1e-9, f"{name} {backend} {what}")
 
         close(f.mass_matrix(q), ref["M"], "M")
         close(f.coriolis_matrix(q, v), ref["C"], "C")
@@ -267,3 +270,13 @@ def test_shipped_solo12_agrees_with_pinocchios_urdf_parser():
         close(f.normalize(np.concatenate([q[:, :3], 2 * q[:, 3:7], q[:, 7:]], axis=1)), q,
               "normalize")
         close(f.neutral(), pin.neutral(reference), "neutral")
+        if not hasattr(f, "inverse_dynamics_derivatives"):
+            continue
+        dq, dv = f.inverse_dynamics_derivatives(q, v, a)
+        aq, av, minv = f.forward_dynamics_derivatives(q, v, ref["tau"])
+        for k, (pdq, pdv, paq, pav, pminv) in enumerate(derivatives):
+            close(dq[k], pdq, "dtau/dq")
+            close(dv[k], pdv, "dtau/dv")
+            close(aq[k], paq, "dqdd/dq")
+            close(av[k], pav, "dqdd/dv")
+            close(minv[k], pminv, "dqdd/dtau")

@@ -91,6 +91,15 @@ _URDF_ROBOTS = {
         description="ODRI Solo 12, a quadruped of 12 joints on a floating base "
                     "(example-robot-data 6.0 solo12.urdf): nq = 19, nv = 18",
         joint_dynamics=False,
+        derivatives=True,
+        floating=True,
+    ),
+    "talos_reduced": Shipped(
+        "talos_reduced.urdf",
+        description="PAL Robotics TALOS humanoid, reduced model: 32 joints (2 legs of 6, "
+                    "torso 2, 2 arms of 7 with a gripper joint, head 2) on a floating base "
+                    "(example-robot-data 6.0 talos_reduced.urdf): nq = 39, nv = 38",
+        joint_dynamics=False,  # Gazebo's damping and friction settings
         floating=True,
     ),
     "ur5": Shipped(

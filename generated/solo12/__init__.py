@@ -17,6 +17,8 @@ Functions:
     nonlinear_effects(q, qd) -> shape (18,): h = C(q, qd) qd + G(q).
     inverse_dynamics(q, qd, qdd) -> shape (18,): tau = M(q) qdd + C(q, qd) qd + G(q).
     forward_dynamics(q, qd, tau) -> shape (18,): qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
+    inverse_dynamics_derivatives(q, qd, qdd) -> (dtau_dq (18, 18), dtau_dqd (18, 18)): dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q) (dtau/dqdd = M).
+    forward_dynamics_derivatives(q, qd, tau) -> (dqdd_dq (18, 18), dqdd_dqd (18, 18), dqdd_dtau (18, 18)): dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, L^T D L (the tree's).
     integrate(q, v) -> shape (19,): q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout).
     difference(q0, q1) -> shape (18,): q1 ⊖ q0: the tangent vector v with q0 ⊕ v = q1 (base: log6(M0^-1 M1), joints: q1 - q0). Floating base (free flyer, pinocchio's layout).
     normalize(q) -> shape (19,): q with its base quaternion divided by its norm. Floating base (free flyer, pinocchio's layout).

@@ -70,6 +70,27 @@ void solo12_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTR
  * Operations: 4364. */
 void solo12_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+/* dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q) (dtau/dqdd = M).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   qdd[18]: joint accelerations
+ *   p[1]: runtime parameters (g)
+ *   dtau_dq[324]: dtau_dq, shape 18x18 (dtau_i/dq_j)
+ *   dtau_dqd[324]: dtau_dqd, shape 18x18 (dtau_i/dqd_j)
+ * Operations: 15458. */
+void solo12_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT dtau_dq, double *KG_RESTRICT dtau_dqd);
+
+/* dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, L^T D L (the tree's).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   tau[18]: joint torques/forces [N m or N]
+ *   p[1]: runtime parameters (g)
+ *   dqdd_dq[324]: dqdd_dq, shape 18x18 (dqdd_i/dq_j)
+ *   dqdd_dqd[324]: dqdd_dqd, shape 18x18 (dqdd_i/dqd_j)
+ *   dqdd_dtau[324]: dqdd_dtau, shape 18x18 (dqdd_i/dtau_j = (M^-1)_ij)
+ * Operations: 42774. */
+void solo12_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau);
+
 /* q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout).
  *   q[19]: configuration (floating base: [p; quaternion x, y, z, w; joints], nq)
  *   v[18]: velocity / tangent vector (floating base: [v; w] in the base frame, joints; nv)

@@ -412,6 +412,189 @@ PyDoc_STRVAR(kg_doc_forward_dynamics,
     "ndarray\n"
     "    float64 array of shape batch + (18,) (``out`` if given).\n");
 
+/* inverse_dynamics_derivatives: several outputs, written by solo12_casadi_inverse_dynamics_derivatives straight into the arrays of the
+   returned tuple (kg_dispatch_outputs, kg_outputs.h), one state at a time. */
+static void
+kg_state_inverse_dynamics_derivatives(const double *const *x, double *const *o)
+{
+    solo12_casadi_inverse_dynamics_derivatives(x[0], x[1], x[2], x[3], o[0], o[1]);
+}
+
+/* inverse_dynamics_derivatives -> solo12_casadi_inverse_dynamics_derivatives */
+static const char *const kg_names_inverse_dynamics_derivatives[] = {
+    "q",
+    "qd",
+    "qdd",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_inverse_dynamics_derivatives[] = {
+    19,
+    18,
+    18,
+    1,
+    0
+};
+static const npy_intp kg_oshape_inverse_dynamics_derivatives[] = {
+    18,
+    18,
+    0
+};
+static const kg_func kg_desc_inverse_dynamics_derivatives = {
+    "inverse_dynamics_derivatives",
+    4,
+    3,
+    kg_names_inverse_dynamics_derivatives,
+    kg_sizes_inverse_dynamics_derivatives,
+    2,
+    kg_oshape_inverse_dynamics_derivatives,
+    324,
+    3,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, qdd, g, p, out, threads"
+};
+static const int kg_ondim_inverse_dynamics_derivatives[] = { 2, 2 };
+static const npy_intp kg_oshapes_inverse_dynamics_derivatives[] = { 18, 18, 18, 18 };
+static const npy_intp kg_osizes_inverse_dynamics_derivatives[] = { 324, 324 };
+static PyObject *
+kg_py_inverse_dynamics_derivatives(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
+{
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_inverse_dynamics_derivatives, kg_state_inverse_dynamics_derivatives,
+                               2, kg_ondim_inverse_dynamics_derivatives,
+                               kg_oshapes_inverse_dynamics_derivatives, kg_osizes_inverse_dynamics_derivatives, args, nargs,
+                               kwnames);
+}
+PyDoc_STRVAR(kg_doc_inverse_dynamics_derivatives,
+    "inverse_dynamics_derivatives($module, q, qd, qdd, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q) (dtau/dqdd = M).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "qdd : array_like, shape (18,) or (..., 18)\n"
+    "    joint accelerations\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : tuple of ndarray, optional\n"
+    "    float64 arrays of shapes batch + (18, 18), batch + (18, 18), filled in place.\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "tuple of ndarray\n"
+    "    dtau_dq: batch + (18, 18), dtau_i/dq_j\n"
+    "    dtau_dqd: batch + (18, 18), dtau_i/dqd_j\n"
+    "    (the arrays of ``out`` if given).\n");
+
+/* forward_dynamics_derivatives: several outputs, written by solo12_casadi_forward_dynamics_derivatives straight into the arrays of the
+   returned tuple (kg_dispatch_outputs, kg_outputs.h), one state at a time. */
+static void
+kg_state_forward_dynamics_derivatives(const double *const *x, double *const *o)
+{
+    solo12_casadi_forward_dynamics_derivatives(x[0], x[1], x[2], x[3], o[0], o[1], o[2]);
+}
+
+/* forward_dynamics_derivatives -> solo12_casadi_forward_dynamics_derivatives */
+static const char *const kg_names_forward_dynamics_derivatives[] = {
+    "q",
+    "qd",
+    "tau",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_forward_dynamics_derivatives[] = {
+    19,
+    18,
+    18,
+    1,
+    0
+};
+static const npy_intp kg_oshape_forward_dynamics_derivatives[] = {
+    18,
+    18,
+    0
+};
+static const kg_func kg_desc_forward_dynamics_derivatives = {
+    "forward_dynamics_derivatives",
+    4,
+    3,
+    kg_names_forward_dynamics_derivatives,
+    kg_sizes_forward_dynamics_derivatives,
+    2,
+    kg_oshape_forward_dynamics_derivatives,
+    324,
+    3,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, tau, g, p, out, threads"
+};
+static const int kg_ondim_forward_dynamics_derivatives[] = { 2, 2, 2 };
+static const npy_intp kg_oshapes_forward_dynamics_derivatives[] = { 18, 18, 18, 18, 18, 18 };
+static const npy_intp kg_osizes_forward_dynamics_derivatives[] = { 324, 324, 324 };
+static PyObject *
+kg_py_forward_dynamics_derivatives(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
+{
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_forward_dynamics_derivatives, kg_state_forward_dynamics_derivatives,
+                               3, kg_ondim_forward_dynamics_derivatives,
+                               kg_oshapes_forward_dynamics_derivatives, kg_osizes_forward_dynamics_derivatives, args, nargs,
+                               kwnames);
+}
+PyDoc_STRVAR(kg_doc_forward_dynamics_derivatives,
+    "forward_dynamics_derivatives($module, q, qd, tau, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, L^T D L (the tree's).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "tau : array_like, shape (18,) or (..., 18)\n"
+    "    joint torques/forces [N m or N]\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : tuple of ndarray, optional\n"
+    "    float64 arrays of shapes batch + (18, 18), batch + (18, 18), batch + (18, 18), filled in place.\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "tuple of ndarray\n"
+    "    dqdd_dq: batch + (18, 18), dqdd_i/dq_j\n"
+    "    dqdd_dqd: batch + (18, 18), dqdd_i/dqd_j\n"
+    "    dqdd_dtau: batch + (18, 18), dqdd_i/dtau_j = (M^-1)_ij\n"
+    "    (the arrays of ``out`` if given).\n");
+
 /* integrate -> solo12_casadi_integrate */
 static const char *const kg_names_integrate[] = {
     "q",
@@ -710,6 +893,10 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_inverse_dynamics},
     {"forward_dynamics", (PyCFunction)(void (*)(void))kg_py_forward_dynamics,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_dynamics},
+    {"inverse_dynamics_derivatives", (PyCFunction)(void (*)(void))kg_py_inverse_dynamics_derivatives,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_inverse_dynamics_derivatives},
+    {"forward_dynamics_derivatives", (PyCFunction)(void (*)(void))kg_py_forward_dynamics_derivatives,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_dynamics_derivatives},
     {"integrate", (PyCFunction)(void (*)(void))kg_py_integrate,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_integrate},
     {"difference", (PyCFunction)(void (*)(void))kg_py_difference,
