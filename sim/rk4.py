@@ -28,8 +28,8 @@ from types import ModuleType
 import numpy as np
 
 __all__ = ["casadi_linearize", "casadi_rk4_step", "linearize", "linearize_numpy", "rk4_step",
-           "rk4_step_jacobian", "rk4_step_jacobian_numpy", "rk4_step_numpy",
-           "with_generated_jacobian"]
+           "rk4_step_jacobian", "rk4_step_jacobian_numpy", "rk4_step_manifold",
+           "rk4_step_numpy", "with_generated_jacobian"]
 
 _C = (0.5, 0.5, 1.0)
 _W = (1.0, 2.0, 2.0, 1.0)
@@ -130,6 +130,34 @@ def rk4_step_numpy(package: ModuleType, x, u, dt: float, **params) -> np.ndarray
         if i < 3:
             z = x + _C[i] * dt * k
     return x + dt / 6 * total
+
+
+def rk4_step_manifold(package: ModuleType, q, v, u, dt: float, **params
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """(q⁺, v⁺) of one fourth-order step on the configuration manifold (any package with
+    ``integrate`` and ``integrate_jacobians``: a floating base's).
+
+    Runge-Kutta-Munthe-Kaas: q(t) = q₀ ⊕ θ(t), and classical RK4 on (θ, v) from (0, v₀)
+    with θ̇ = J(θ)⁻¹ v (J = ∂(q₀ ⊕ θ)/∂θ, the right Jacobian of exp6 on the base, 1 on
+    the joints: ``integrate_jacobians``' second output) and v̇ = q̈(q₀ ⊕ θ, v, u): fourth
+    order on the group, where adding the stages' velocities in q₀'s tangent is second.
+    """
+    q, v, u = (np.asarray(x, float) for x in (q, v, u))
+
+    def rates(theta, vel):
+        at = package.integrate(q, theta)
+        jac = package.integrate_jacobians(q, theta)[1]
+        return (np.linalg.solve(jac, vel[..., None])[..., 0],
+                package.forward_dynamics(at, vel, u, **params))
+
+    theta, vel = np.zeros_like(v), v
+    total_t, total_v = np.zeros_like(v), np.zeros_like(v)
+    for i in range(4):
+        kt, kv = rates(theta, vel)
+        total_t, total_v = total_t + _W[i] * kt, total_v + _W[i] * kv
+        if i < 3:
+            theta, vel = _C[i] * dt * kt, v + _C[i] * dt * kv
+    return package.integrate(q, dt / 6 * total_t), v + dt / 6 * total_v
 
 
 def rk4_step_jacobian_numpy(package: ModuleType, x, u, dt: float, **params):

@@ -14,6 +14,7 @@ along an RK4 run on the configuration manifold.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from dataclasses import replace
 
 import numpy as np
@@ -33,6 +34,7 @@ from codegen.emit import generate
 from codegen.loaders import load_robot, shipped_path
 from codegen.robot import Link, Robot
 from sim.pinocchio_model import pinocchio_model
+from sim.rk4 import rk4_step_manifold
 
 Matrix = sp.ImmutableMatrix
 
@@ -123,7 +125,8 @@ def package(request, tmp_path_factory):
     else:
         robot = _two_chains()
     root = tmp_path_factory.mktemp("floating")
-    generate(robot, root, derivatives=True)
+    frameworks = tuple(b for b in ("jax", "torch") if importlib.util.find_spec(b) is not None)
+    generate(robot, root, derivatives=True, backends=frameworks)
     pkg = import_generated(root, robot.name)
     return robot, pkg, import_generated(root, f"{robot.name}.{robot.name}_numpy")
 
@@ -158,6 +161,36 @@ def test_generated_floating_robot_agrees_with_pinocchio(package):
             close(ours_minv[k], minv, "dqdd/dtau")
 
 
+def test_jax_and_torch_on_a_floating_base(package):
+    """The JAX and PyTorch views equal the C; JAX's jacfwd in v is the generated ∂τ/∂v,
+    in q it is the derivative in q's coordinates (nv × nq, the straight line's autodiff:
+    the generated ∂τ/∂q is on the tangent), as torch's gradient; both against differences."""
+    robot, pkg, _ = package
+    jax = pytest.importorskip("jax")
+    torch = pytest.importorskip("torch")
+    jax.config.update("jax_enable_x64", True)
+    j, t = pkg.PACKAGE.jax, pkg.PACKAGE.torch
+    q, v, a = random_state(robot, np.random.default_rng(13))
+    for name, args in (("mass_matrix", (q,)), ("inverse_dynamics", (q, v, a)),
+                       ("forward_dynamics", (q, v, a)), ("integrate", (q, v))):
+        expected = getattr(pkg, name)(*args)
+        assert_close(np.asarray(getattr(j, name)(*args)), expected, 1e-12, f"jax {name}")
+        assert_close(getattr(t, name)(*map(torch.as_tensor, args)).numpy(), expected, 1e-12,
+                     f"torch {name}")
+    assert_close(np.asarray(jax.jacfwd(j.inverse_dynamics, argnums=1)(q, v, a)),
+                 pkg.inverse_dynamics_derivatives(q, v, a)[1], 1e-12, "jax dtau/dv")
+    eps = 1e-6
+    coordinates = np.column_stack([
+        (pkg.inverse_dynamics(q + eps * e, v, a) - pkg.inverse_dynamics(q - eps * e, v, a))
+        / (2 * eps) for e in np.eye(robot.nq)])
+    dq = np.asarray(jax.jacfwd(j.inverse_dynamics, argnums=0)(q, v, a))
+    assert dq.shape == (robot.nv, robot.nq)
+    assert_close(dq, coordinates, 1e-7, "jax dtau/dq (coordinates)")
+    qt = torch.tensor(q, requires_grad=True)
+    t.inverse_dynamics(qt, torch.as_tensor(v), torch.as_tensor(a)).sum().backward()
+    assert_close(qt.grad.numpy(), coordinates.sum(axis=0), 1e-7, "torch grad q")
+
+
 def test_generated_floating_normalises_the_quaternion(package):
     """A quaternion of any length stands for its unit quaternion (the documented rule)."""
     robot, pkg, numpy_module = package
@@ -181,18 +214,20 @@ def test_generated_floating_robot_shapes(package):
 
 
 def test_free_floating_robot_conserves_momentum_and_energy(package):
-    """No gravity, no torque: the spatial momentum about the world origin and the kinetic
-    energy ½ vᵀ M v have zero rates under the generated q̈ (central differences along the
-    motion on the manifold, Pinocchio's integrate), and stay put along an RK4 run (the
-    stages added in the tangent space: second order on the group, so 1e-7)."""
+    """No gravity (the chain's runtime g = 0), no torque: the spatial momentum about the
+    world origin and the kinetic energy ½ vᵀ M v have zero rates under the generated q̈
+    (central differences along the motion on the manifold), and stay put to 1e-10 over
+    0.1 s of :func:`sim.rk4.rk4_step_manifold` (RKMK4 with the generated integrate and its
+    Jacobian; adding the stages' velocities in the tangent space instead drifts by 1e-8,
+    second order, Pinocchio's aba alike)."""
     robot, pkg, _ = package
+    if "g" not in {p.name for p in robot.runtime_parameters}:
+        pytest.skip("this robot's gravity is built in; the chain's runtime g = 0 floats free")
     reference = pinocchio_model(robot)
     data = reference.createData()
     rng = np.random.default_rng(10)
     q, v, _ = random_state(robot, rng)
-
-    def accel(q, v):   # the generated q̈ with the gravity torque taken out
-        return pkg.forward_dynamics(q, v, pkg.gravity(q))
+    tau = np.zeros(robot.nv)
 
     def momentum(q, v):
         pin.forwardKinematics(reference, data, q, v)
@@ -202,30 +237,22 @@ def test_free_floating_robot_conserves_momentum_and_energy(package):
         return total.vector.copy()
 
     def energy(q, v):
-        return 0.5 * v @ pkg.mass_matrix(q) @ v
+        return 0.5 * v @ pkg.mass_matrix(q, g=0.0) @ v
 
-    eps, a = 1e-5, accel(q, v)
-    ahead = pin.integrate(reference, q, eps * v), v + eps * a
-    behind = pin.integrate(reference, q, -eps * v), v - eps * a
+    eps, a = 1e-5, pkg.forward_dynamics(q, v, tau, g=0.0)
+    ahead = pkg.integrate(q, eps * v), v + eps * a
+    behind = pkg.integrate(q, -eps * v), v - eps * a
     scale = np.abs(momentum(q, v)).max()
     assert_close((momentum(*ahead) - momentum(*behind)) / (2 * eps) / scale, np.zeros(6), 1e-8,
                  "momentum rate")
     assert_close((energy(*ahead) - energy(*behind)) / (2 * eps) / energy(q, v), 0.0, 1e-8,
                  "energy rate")
     start = momentum(q, v), energy(q, v)
-    dt = 5e-4
     for _ in range(200):
-        k1v, k1a = v, accel(q, v)
-        q2 = pin.integrate(reference, q, 0.5 * dt * k1v)
-        k2v, k2a = v + 0.5 * dt * k1a, accel(q2, v + 0.5 * dt * k1a)
-        q3 = pin.integrate(reference, q, 0.5 * dt * k2v)
-        k3v, k3a = v + 0.5 * dt * k2a, accel(q3, v + 0.5 * dt * k2a)
-        q4 = pin.integrate(reference, q, dt * k3v)
-        k4v, k4a = v + dt * k3a, accel(q4, v + dt * k3a)
-        q = pin.integrate(reference, q, dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v))
-        v = v + dt / 6 * (k1a + 2 * k2a + 2 * k3a + k4a)
-    assert_close(momentum(q, v), start[0], 1e-7, "spatial momentum after 0.1 s")
-    assert_close(energy(q, v), start[1], 1e-7, "kinetic energy after 0.1 s")
+        q, v = rk4_step_manifold(pkg, q, v, tau, 5e-4, g=0.0)
+    assert_close(momentum(q, v), start[0], 1e-10, "spatial momentum after 0.1 s")
+    assert_close(energy(q, v), start[1], 1e-10, "kinetic energy after 0.1 s")
+    assert abs(np.linalg.norm(q[3:7]) - 1) < 1e-14
 
 
 def test_shipped_floating_flags_are_the_descriptions():
