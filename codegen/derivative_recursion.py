@@ -77,14 +77,22 @@ def position_rows(model: DynamicsModel, defs: Definitions, meet: int | None = No
                   ) -> list[list[sp.Expr]]:
     """∂τ/∂q (n lists of n) of ``model`` by the recursion of the module docstring."""
     robot = model.robot
-    n = robot.dof
     symbols = {i: sincos(i) for i, joint in enumerate(robot.joints) if joint.kind.trigonometric}
     joints, links, centres = joint_frames(robot, model.q, symbols, defs)
     composite = composite_inertias(defs, joints, links)
     parent, accel, vel, forces = _passes(defs, robot, joints, links, centres,
                                          model.qd, model.qdd)
     blocks = christoffel_blocks(defs, joints, links, vel)
+    return joint_position_rows(defs, joints, composite, parent, accel, forces, blocks, meet)
 
+
+def joint_position_rows(defs: Definitions, joints, composite, parent, accel, forces, blocks,
+                        meet: int | None = None, tops: dict | None = None
+                        ) -> list[list[sp.Expr]]:
+    """∂τᵢ/∂qⱼ between the joints from the RNEA's passes (:func:`position_rows`); ``tops``
+    (a floating base, ``meet`` = 0) receives per joint j its Dⱼ carried up to the frame
+    of its root joint, as (that joint, (n, f)): the base's rows of column j."""
+    n = len(joints)
     beta, w2 = [], []
     for j in range(n):
         # βⱼ = aₚ × Sⱼ − (vₚ × Sⱼ) × vₚ, by the Jacobi identity in the classical
@@ -134,7 +142,7 @@ def position_rows(model: DynamicsModel, defs: Definitions, meet: int | None = No
             bw, bv, ww = (*beta[j], w2[j]) if j == k else down[j, k]
             rows[i][j] = defs.let(dot(fn, bw) + dot(ff, bv) + dot(psi, ww))
     for j in range(n):
-        if joints[j].parent < 0:
+        if joints[j].parent < 0 and tops is None:
             continue
         sw, sv = joints[j].S
         fn, ff = forces[j]
@@ -158,6 +166,8 @@ def position_rows(model: DynamicsModel, defs: Definitions, meet: int | None = No
             else:
                 si, vi = axes[i, k]
             rows[i][j] = defs.let(dot(si, dn) + dot(vi, df))
+        if tops is not None:
+            tops[j] = (k, (dn, df))
     return rows
 
 

@@ -7,19 +7,45 @@ on the base position; its orientation enters through the quaternion, whose tange
 along δθₖ is ½ quat ⊗ [eₖ; 0] (a unit quaternion stays unit to first order; R of
 :func:`codegen.joints.free_flyer.rotation` is that of q/|q| in any case).
 
-The base velocity is a quasi-velocity (the body twist), so ∂τ/∂v is not 2C in its
-columns (only in the joints'); both blocks come from forward-mode differentiation of
-the inverse-dynamics program (:func:`codegen.derivatives.forward_tangents`) along the
-2 nv seeded directions, exact zeros kept.
+Analytically (:func:`inverse_dynamics_rows`), from the quantities the dynamics already
+computed:
+
+- joint columns of ∂τ/∂q: the recursion of :mod:`codegen.derivative_recursion` on the
+  motion that starts from the base's (its Dⱼ carried up to the base give the base's rows);
+- orientation columns: τ depends on g_b only through the base's acceleration a_b − g_b,
+  so ∂τ/∂g_b = −M[:, v_b] and, with g_b(δθ) = exp(−δθ̂) Rᵀ g, ∂g_b/∂δθ = ĝ_b:
+  ∂τ/∂δθ = −M[:, v_b] ĝ_b; the position columns are zero;
+- ∂τ/∂v = 2C in the joints' columns; the base velocity is a quasi-velocity (the body
+  twist), whose spatial acceleration is an input, not v × S q̇ as a joint's: its columns
+  are 2C[:, b] − M[:, b] ad(ν_b), ad(ν) = [[ω̂, v̂], [0, ω̂]] in [v; ω] order.
+
+:func:`forward_mode_rows` differentiates the whole inverse-dynamics program along the
+2 nv seeded directions instead (:func:`codegen.derivatives.forward_tangents`): the
+reference of the tests, and twice the operations (solo12 ∂τ 15458 against the
+recursion's).
 """
 
 from __future__ import annotations
 
 import sympy as sp
 
-from codegen.derivatives import forward_tangents
+from codegen.derivative_recursion import joint_position_rows, seeded_definitions
+from codegen.derivatives import drop_dirac, forward_tangents
+from codegen.frames import cross, joint_frames
+from codegen.joint_terms import friction_torque
 from codegen.joints import free_flyer as ff
+from codegen.lie import hat
 from codegen.model import Definitions, DynamicsModel
+from codegen.recursive import (
+    christoffel_blocks,
+    composite_inertias,
+    motions,
+    rnea_backward,
+    rnea_forward,
+)
+from codegen.symbols import sincos
+
+Matrix = sp.ImmutableMatrix
 
 
 def tangent_seeds(model: DynamicsModel) -> tuple[dict[sp.Symbol, list[sp.Expr]], int]:
@@ -49,11 +75,71 @@ def tangent_seeds(model: DynamicsModel) -> tuple[dict[sp.Symbol, list[sp.Expr]],
     return seeds, directions
 
 
-def inverse_dynamics_rows(model: DynamicsModel, prefix: str = "fdv"
-                          ) -> tuple[list[list[sp.Expr]], list[tuple[sp.Symbol, sp.Expr]]]:
-    """The rows [∂τᵢ/∂q (nv) | ∂τᵢ/∂v (nv)] of a floating model and their definitions
-    (after the model's)."""
+def forward_mode_rows(model: DynamicsModel, prefix: str = "fdv"
+                      ) -> tuple[list[list[sp.Expr]], list[tuple[sp.Symbol, sp.Expr]]]:
+    """The rows [∂τᵢ/∂q (nv) | ∂τᵢ/∂v (nv)] of a floating model by forward mode, and their
+    definitions (after the model's)."""
     defs = Definitions(prefix=prefix)
     seeds, directions = tangent_seeds(model)
     rows = forward_tangents(model.definitions, list(model.tau), seeds, directions, defs)
     return rows, defs.definitions
+
+
+def inverse_dynamics_rows(model: DynamicsModel, prefix: str = "fdr"
+                          ) -> tuple[list[list[sp.Expr]], list[tuple[sp.Symbol, sp.Expr]]]:
+    """The rows [∂τᵢ/∂q (nv) | ∂τᵢ/∂v (nv)] of a floating model by the recursion (module
+    docstring), and their definitions (after the model's)."""
+    robot = model.robot
+    defs = seeded_definitions(model, prefix)
+    n, nb, nv = robot.dof, ff.NV, robot.nv
+    q, qd, qdd = model.q, model.qd, model.qdd
+    symbols = {i: sincos(ff.NQ + i) for i, joint in enumerate(robot.joints)
+               if joint.kind.trigonometric}
+    joints, links, centres = joint_frames(robot, q[ff.NQ:], symbols, defs)
+    composite = composite_inertias(defs, joints, links)
+    rot = [[defs.let(x) for x in row] for row in ff.rotation(q[ff.QUATERNION])]
+    g_base = [defs.let(x) for x in ff.gravity_in_base(rot, list(robot.gravity))]
+    wb, vb = ff.twist(qd[:nb])
+    wv = cross(wb, vb)
+    acc = [defs.let(qdd[ff.LINEAR][k] + wv[k] - g_base[k]) for k in range(3)]
+    parent, vel = zip(*motions(defs, joints, qd[nb:], base=(wb, vb)), strict=True)
+    accel, body = rnea_forward(defs, robot, joints, links, centres, qd[nb:], qdd[nb:],
+                               base=(list(wb), list(qdd[ff.ANGULAR]), acc))
+    _, forces = rnea_backward(defs, joints, body)
+    blocks = christoffel_blocks(defs, joints, links, list(vel))
+    tops: dict = {}
+    inner = joint_position_rows(defs, joints, composite, list(parent), accel, forces, blocks,
+                                meet=0, tops=tops)
+
+    mass = model.M
+    dq = [[sp.S.Zero] * nv for _ in range(nv)]
+    for i in range(n):
+        for j in range(n):
+            dq[nb + i][nb + j] = inner[i][j]
+    for j in range(n):   # the base's rows of joint column j: Dⱼ in the base frame, [f; n]
+        root, force = tops[j]
+        moment, linear = joints[root].force_to_parent(defs, *force)
+        for a, x in enumerate(ff.generalized_force(moment, linear)):
+            dq[a][nb + j] = defs.let(x)
+    g_hat = hat(Matrix(g_base))
+    for i in range(nv):   # ∂τ/∂δθ = −M[:, v_b] ĝ_b
+        row = Matrix([[mass[i, k] for k in range(3)]]) * g_hat
+        for k in range(3):
+            dq[i][ff.ANGULAR.start + k] = defs.let(-row[0, k])
+
+    dv = [[defs.let(2 * model.C[i, j]) for j in range(nv)] for i in range(nv)]
+    w_hat, v_hat = hat(Matrix(wb)), hat(Matrix(vb))
+    for i in range(nv):   # − M[:, b] ad(ν) in the base's columns
+        lin = Matrix([[mass[i, k] for k in range(3)]])
+        ang = Matrix([[mass[i, 3 + k] for k in range(3)]])
+        first, second = lin * w_hat, lin * v_hat + ang * w_hat
+        for k in range(3):
+            dv[i][k] = defs.let(dv[i][k] - first[0, k])
+            dv[i][3 + k] = defs.let(dv[i][3 + k] - second[0, k])
+    if robot.has_friction:
+        tau_f = friction_torque(robot, qd[nb:])
+        for i in range(n):
+            slope = drop_dirac(sp.diff(tau_f[i], qd[nb + i]))
+            if slope != 0:
+                dv[nb + i][nb + i] = defs.let(dv[nb + i][nb + i] + slope)
+    return [dq[i] + dv[i] for i in range(nv)], defs.definitions

@@ -29,7 +29,7 @@ from random_robots import random_inertia, random_tree, trees
 from test_tree_dynamics import pinocchio_derivatives
 from tolerances import assert_close
 
-from codegen import recursive
+from codegen import floating_derivatives, recursive
 from codegen.emit import generate
 from codegen.loaders import load_robot, shipped_path
 from codegen.robot import Link, Robot
@@ -307,3 +307,23 @@ def test_shipped_floating_robots_agree_with_pinocchios_urdf_parser(name):
             close(aq[k], paq, "dqdd/dq")
             close(av[k], pav, "dqdd/dv")
             close(minv[k], pminv, "dqdd/dtau")
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(trees)
+def test_floating_derivative_recursion_equals_forward_mode(tree):
+    """∂τ/∂(q, v) by the recursion (codegen.floating_derivatives) equals forward-mode
+    differentiation of the whole inverse-dynamics program, on random floating trees."""
+    seed, dof = tree
+    robot = floating(random_tree(seed, min(dof, 4)), seed)
+    model = recursive.derive(robot)
+    q, v, a = random_state(robot, np.random.default_rng(seed))
+    values = []
+    for rows_of in (floating_derivatives.inverse_dynamics_rows,
+                    floating_derivatives.forward_mode_rows):
+        rows, extra = rows_of(model)
+        definitions = [*model.definitions, *extra]
+        f = sp.lambdify([list(model.q), list(model.qd), list(model.qdd)], rows,
+                        modules="numpy", cse=lambda e, d=definitions: (d, e))
+        values.append(np.array(f(q, v, a), dtype=float))
+    assert_close(values[0], values[1], 1e-10, f"{robot.name}: recursion against forward mode")
