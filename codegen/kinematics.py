@@ -40,6 +40,14 @@ p̈ = a_v + α × c_t + ω × (v + ω × c_t), rotated to the base by Pₙ.
 On a kinematic tree the recursion runs along the frame's support κ (the joints from the
 base to its link); the columns of the other joints are zero.
 
+On a floating base (:attr:`codegen.robot.Robot.floating`; q = [p; x, y, z, w; joints],
+v = [v_b; ω_b; joints], :mod:`codegen.joints.free_flyer`) everything is in the world:
+the pose is the base pose (p, R(quat)) composed with the frame's pose in the base frame,
+the Jacobians have nv columns in v's order (the free-flyer's six first; Pinocchio's
+``getFrameJacobian`` in each frame, rows swapped) and J̇q̇ starts the forward pass from
+the base's body twist (Pinocchio's a = 0 on the free-flyer too); a frame may sit on the
+base body itself (link −1). See :func:`_floating_frame_kinematics`.
+
 Any link frame is had the same way (:func:`frame_kinematics` takes a link index and a
 home pose): the frames of ``Robot.frames`` are generated as ``<function>_<name>``
 (:mod:`codegen.emit.kinematics_programs`).
@@ -142,7 +150,9 @@ def frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbo
                      link: int | None = None, home: Matrix | None = None,
                      prefix: str = "k") -> FrameKinematics:
     """Pose, Jacobians and J̇q̇ of a frame rigidly attached to link ``link`` (0-based;
-    default the last), whose pose at home is ``home`` (default :func:`tool_home`).
+    default the last; −1 the base body of a floating robot), whose pose at home is
+    ``home`` (default :func:`tool_home`). On a floating base q and qd are the nq and nv
+    symbols of the free-flyer's layout.
 
     ``robot`` is resolved first (only runtime parameters stay symbols).
     """
@@ -150,6 +160,8 @@ def frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbo
     n = robot.dof
     link = n - 1 if link is None else link
     home = tool_home(robot) if home is None else home
+    if robot.floating:
+        return _floating_frame_kinematics(robot, q, qd, link, home, prefix)
     defs = Definitions(prefix=prefix)
     trig = {i: sincos(i) for i, j in enumerate(robot.joints) if j.kind.trigonometric}
     joints, _, _ = joint_frames(robot, q, trig, defs)
@@ -197,10 +209,13 @@ def frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbo
     return FrameKinematics(tuple(defs.definitions), pose, jacobians, bias)
 
 
-def _bias(defs: Definitions, joints: Sequence[JointFrame], qd, rot_n, c_t) -> tuple:
+def _bias(defs: Definitions, joints: Sequence[JointFrame], qd, rot_n, c_t,
+          base: tuple | None = None) -> tuple:
     """[α; p̈] at q̈ = 0 in base axes: RNEA forward pass in joint frames along one path
-    from the base (``qd`` its joints' rates), then the tool."""
-    w, v = [sp.S.Zero] * 3, [sp.S.Zero] * 3
+    from the base (``qd`` its joints' rates), then the tool. ``base``: the base's body
+    twist (ω_b, v_b) on a floating base (its acceleration 0), else the base is at rest."""
+    w, v = ([sp.S.Zero] * 3, [sp.S.Zero] * 3) if base is None else (list(base[0]),
+                                                                     list(base[1]))
     aw, av = [sp.S.Zero] * 3, [sp.S.Zero] * 3
     for i, joint in enumerate(joints):
         sw, sv = joint.S
@@ -218,3 +233,99 @@ def _bias(defs: Definitions, joints: Sequence[JointFrame], qd, rot_n, c_t) -> tu
     ac, wv = cross(aw, c_t), cross(w, vc)
     lin = [defs.let(av[k] + ac[k] + wv[k]) for k in range(3)]
     return (*(defs.let(x) for x in _apply(rot_n, aw)), *(defs.let(x) for x in _apply(rot_n, lin)))
+
+
+def _floating_frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbol],
+                               link: int, home: Matrix, prefix: str) -> FrameKinematics:
+    """:func:`frame_kinematics` on a floating base (``robot`` resolved; ``link`` −1: the
+    base body itself). q = [p; x, y, z, w; joints], v = [v_b; ω_b; joints]
+    (:mod:`codegen.joints.free_flyer`).
+
+    The frame's pose in the base frame (R_f, p_f) and its Jacobians there are the
+    fixed-base ones; the base pose (p, R) = (q[0:3], R(quat)) composes in front:
+    g = (R R_f, p + R p_f). In the base frame the base coordinates' columns are, in v's
+    order, [0; e_k] (v_b) and [e_k; e_k × p_f] (ω_b), [ω; v] as ``local_world_aligned``
+    columns (ω and the frame origin's velocity); then
+
+    - ``local_world_aligned``: both halves rotated by R (world axes);
+    - ``local``: both halves rotated by R_fᵀ (does not depend on the base pose);
+    - ``world``: ω = R ω', v = R v' + p_w × ω (v of the body point at the world origin,
+      p_w the frame origin in the world).
+
+    J̇q̇ starts the forward pass from the base's body twist (ω_b, v_b) with zero
+    acceleration (Pinocchio's a = 0 on the free-flyer too), then is rotated to world axes.
+    """
+    from codegen.joints import free_flyer as ff
+
+    n, nb = robot.dof, ff.NV
+    qj, qdj = list(q[ff.NQ:]), list(qd[nb:])
+    defs = Definitions(prefix=prefix)
+    trig = {i: sincos(ff.NQ + i) for i, j in enumerate(robot.joints) if j.kind.trigonometric}
+    joints, _, _ = joint_frames(robot, qj, trig, defs)
+    identity = [[sp.S.One if a == b else sp.S.Zero for b in range(3)] for a in range(3)]
+    zero = [sp.S.Zero] * 3
+    if link >= 0:
+        zero_trig = {i: (sp.S.Zero, sp.S.One) for i in trig}
+        home_joints, _, _ = joint_frames(robot, [sp.S.Zero] * n, zero_trig, _Inline())
+        path = robot.support(link)
+        p0, o0 = _world_frames([home_joints[i] for i in path], _Inline())[-1]
+        frames = dict(zip(path, _world_frames([joints[i] for i in path], defs), strict=True))
+        rot_n, o_n = frames[link]
+    else:   # the base body: its frame is the base frame
+        path, frames = (), {}
+        p0, o0, rot_n, o_n = identity, zero, identity, zero
+    r_home = [[home[a, b] for b in range(3)] for a in range(3)]
+    r_t = [[_clean(sum((p0[k][a] * r_home[k][b] for k in range(3)), sp.S.Zero))
+            for b in range(3)] for a in range(3)]
+    c_t = [_clean(x) for x in _apply_t(p0, [home[a, 3] - o0[a] for a in range(3)])]
+    rot = [[defs.let(sum((rot_n[a][k] * r_t[k][b] for k in range(3)), sp.S.Zero))
+            for b in range(3)] for a in range(3)]
+    pos = [defs.let(o_n[a] + x) for a, x in enumerate(_apply(rot_n, c_t))]
+
+    base_rot = [[defs.let(x) for x in row] for row in ff.rotation(q[ff.QUATERNION])]
+    base_pos = list(q[ff.POSITION])
+    world_rot = [[defs.let(sum((base_rot[a][k] * rot[k][b] for k in range(3)), sp.S.Zero))
+                  for b in range(3)] for a in range(3)]
+    world_pos = [defs.let(base_pos[a] + x) for a, x in enumerate(_apply(base_rot, pos))]
+    pose = tuple([*world_rot[0], world_pos[0], *world_rot[1], world_pos[1],
+                  *world_rot[2], world_pos[2], 0, 0, 0, 1])
+
+    # [ω; v] columns in the base frame, v the frame origin's velocity, in v's order.
+    units = [[sp.S.One if k == a else sp.S.Zero for k in range(3)] for a in range(3)]
+    in_base: list[tuple[list, list]] = [(zero, u) for u in units]
+    in_base += [(u, [defs.let(x) for x in cross(u, pos)]) for u in units]
+    for i, joint in enumerate(joints):
+        if i not in frames:
+            in_base.append((zero, zero))
+            continue
+        p_i, o_i = frames[i]
+        sw, sv = joint.S
+        if joint.revolute:
+            w = [defs.let(x) for x in _apply(p_i, sw)]
+            offset = [defs.let(pos[a] - o_i[a]) for a in range(3)]
+            in_base.append((w, [defs.let(x) for x in cross(w, offset)]))
+        else:
+            in_base.append((zero, [defs.let(x) for x in _apply(p_i, sv)]))
+    columns: dict[str, list] = {f: [] for f in FRAMES}
+    for w, v in in_base:
+        if all(x == 0 for x in w + v):
+            for f in FRAMES:
+                columns[f].append(zero + zero)
+            continue
+        local = [defs.let(x) for x in _apply_t(rot, w) + _apply_t(rot, v)]
+        ww = [defs.let(x) for x in _apply(base_rot, w)]
+        wv = [defs.let(x) for x in _apply(base_rot, v)]
+        moment = cross(world_pos, ww)
+        world = [*ww, *(defs.let(wv[k] + moment[k]) for k in range(3))]
+        columns["local"].append(local)
+        columns["local_world_aligned"].append([*ww, *wv])
+        columns["world"].append(world)
+    nv = n + nb
+    jacobians = {f: tuple(columns[f][j][r] for r in range(6) for j in range(nv))
+                 for f in FRAMES}
+    base_twist = ff.twist(qd[:nb])
+    in_base_bias = _bias(defs, [joints[i] for i in path], [qdj[i] for i in path], rot_n, c_t,
+                         base=base_twist)
+    bias = tuple(defs.let(x) for x in (*_apply(base_rot, in_base_bias[:3]),
+                                       *_apply(base_rot, in_base_bias[3:])))
+    return FrameKinematics(tuple(defs.definitions), pose, jacobians, bias)

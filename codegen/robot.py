@@ -156,9 +156,10 @@ class Joint:
 
 @dataclass(frozen=True)
 class Frame:
-    """A named frame rigidly attached to the link moved by joint ``link`` (0-based index),
-    with 4×4 pose ``home`` in the base frame at q = 0 (a URDF link's origin frame, or a
-    description's ``[[frame]]``); its kinematics are generated as ``<function>_<name>``."""
+    """A named frame rigidly attached to the link moved by joint ``link`` (0-based index;
+    −1: the floating base's body, :attr:`Robot.base`), with 4×4 pose ``home`` in the base
+    frame at q = 0 (a URDF link's origin frame, or a description's ``[[frame]]``); its
+    kinematics are generated as ``<function>_<name>``."""
 
     name: str
     link: int

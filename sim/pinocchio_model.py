@@ -131,11 +131,13 @@ def add_frame(model, joints: list[JointNumbers], name: str, link: int,
     """Add the operational frame ``name`` rigidly attached to link ``link`` (0-based) of
     :func:`pinocchio_model`'s ``model``, with 4×4 pose ``home`` in the base frame at q = 0;
     returns its frame id. On a floating base (the model has one joint more than
-    ``joints``: the free-flyer) the link's Pinocchio joint is ``link + 2``."""
+    ``joints``: the free-flyer) the link's Pinocchio joint is ``link + 2``, and link −1
+    (the base body) is the free-flyer's, whose frame is the base frame."""
     import pinocchio as pin
 
     shift = model.njoints - 1 - len(joints)   # 1 with a free-flyer root, else 0
-    placement = np.linalg.solve(home_placements(joints)[link], home)
+    placement = (np.asarray(home, dtype=float) if link < 0
+                 else np.linalg.solve(home_placements(joints)[link], home))
     return model.addFrame(pin.Frame(name, link + 1 + shift, pin.SE3(placement[:3, :3],
                                                             placement[:3, 3]),
                                     pin.FrameType.OP_FRAME))

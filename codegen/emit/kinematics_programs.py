@@ -15,6 +15,9 @@ a URDF, :mod:`codegen.loaders.frames`) get the same five functions named
 ``<function>_<frame name>``, e.g. ``forward_kinematics_wrist``, ``jacobian_local_wrist``,
 ``jacobian_dot_qd_wrist``.
 
+On a floating base the five are generated too, in the world: q (nq), qd (nv), the
+Jacobians (6, nv) with the free-flyer's six columns first (:mod:`codegen.kinematics`).
+
 Conventions and equations: :mod:`codegen.kinematics`. ``p`` (the runtime parameters)
 is an input only when the tool frame's kinematics depend on one of them (e.g. planar2's
 link lengths); a URDF robot's only parameter, g, does not.
@@ -26,6 +29,7 @@ import sympy as sp
 
 from codegen.emit.function_spec import Family, FunctionSpec, Output, Pinocchio, standard_inputs
 from codegen.emit.program import Program, build_program, prune
+from codegen.joints import free_flyer as ff
 from codegen.kinematics import FRAMES, FrameKinematics, frame_kinematics
 from codegen.model import DynamicsModel
 from codegen.symbols import trig_definitions
@@ -94,16 +98,30 @@ def kinematics_programs(model: DynamicsModel) -> list[Program]:
     for frame in robot.frames:
         kin = frame_kinematics(robot, model.q, model.qd, link=frame.link, home=frame.home,
                                prefix=f"k_{frame.name}_")
-        what = f"frame {frame.name} (on link {robot.joints[frame.link].link.name})"
+        body = robot.base if frame.link < 0 else robot.joints[frame.link].link
+        what = f"frame {frame.name} (on link {body.name})"
         programs += _frame_programs(model, kin, f"_{frame.name}", what)
     return programs
+
+
+def _on_floating_base(summary: str) -> str:
+    """A summary as it reads on a floating base: the world's axes, not the base's, and
+    the base's six columns first (v's order)."""
+    summary = summary.replace("base frame", "world frame").replace("base axes", "world axes")
+    summary = summary.replace("the base origin", "the world origin")
+    if summary.startswith(("Spatial", "Body", "Jacobian")):
+        summary += " Columns in v's order: the free-flyer's six (v_b, w_b) first."
+    return summary
 
 
 def _frame_programs(model: DynamicsModel, kin: FrameKinematics, suffix: str,
                     what: str) -> list[Program]:
     """The five functions of one frame, named ``<function><suffix>``."""
-    n = model.robot.dof
-    definitions = [*trig_definitions(model.robot, model.q), *kin.definitions]
+    robot = model.robot
+    n = robot.nv
+    trig = (trig_definitions(robot, model.q[ff.NQ:], first=ff.NQ) if robot.floating
+            else trig_definitions(robot, model.q))
+    definitions = [*trig, *kin.definitions]
     inputs = standard_inputs(model.q, model.qd, params=model.params)
     params = set(model.params)
 
@@ -111,7 +129,10 @@ def _frame_programs(model: DynamicsModel, kin: FrameKinematics, suffix: str,
         exprs = [sp.sympify(e) for e in exprs]
         used = set().union(*(e.free_symbols for e in exprs),
                            *(e.free_symbols for _, e in prune(definitions, exprs)))
-        return build_program(spec.name + suffix, spec.summary.replace(_TOOL, what),
+        summary = spec.summary.replace(_TOOL, what)
+        if robot.floating:
+            summary = _on_floating_base(summary)
+        return build_program(spec.name + suffix, summary,
                              inputs.of(spec, with_p=bool(used & params)), definitions,
                              spec.output(n=n), exprs)
 
@@ -121,4 +142,4 @@ def _frame_programs(model: DynamicsModel, kin: FrameKinematics, suffix: str,
 
 
 KINEMATICS = Family("kinematics", (FORWARD_KINEMATICS, *JACOBIANS.values(), JACOBIAN_DOT_QD),
-                    kinematics_programs)
+                    kinematics_programs, floating=True)

@@ -92,6 +92,7 @@ _URDF_ROBOTS = {
                     "(example-robot-data 6.0 solo12.urdf): nq = 19, nv = 18",
         joint_dynamics=False,
         floating=True,
+        frames=("FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"),
     ),
     "ur5": Shipped(
         "ur5.urdf",

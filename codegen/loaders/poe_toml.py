@@ -67,6 +67,8 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot:
                    for i, row in enumerate(rows))
     # [[frame]] poses are given in the base frame at home, as [tool] is
     links = {j.link.name: (i, Matrix(sp.eye(4))) for i, j in enumerate(joints)}
+    if base is not None:   # a frame on the floating base's link: link −1
+        links[base.name] = (-1, Matrix(sp.eye(4)))
     frames = attach(doc.source, frame_rows(doc, spec["frame"]), links) \
         if "frame" in spec else ()
     return Robot(

@@ -42,7 +42,9 @@ How the URDF tree becomes a POE tree or chain (home configuration q = 0):
   ``floating=False`` on such a file is an error. A floating robot whose base body and
   moving links are all massless is an error; a massless base is allowed (the joints'
   links carry mass). ``links`` may replace the base body's values too (by the root's
-  name), and the tool frame and frames on request keep moving with the joints only.
+  name). The tool frame keeps moving with the joints; a frame on request may also be
+  one of the base body's links (the root, or one fixed to it: an IMU, ``base_link``),
+  a :class:`~codegen.robot.Frame` of link −1.
 - Joint i: axis (normalized; zero is an error) and point = the joint frame's
   origin, in the base (root link) frame at home. Link i: COM frame at the
   combined COM with the orientation of the moving link's URDF frame, inertia about
@@ -184,7 +186,8 @@ def robot_from_urdf(
         :mod:`codegen.loaders.urdf_toml` checks them first).
     frames
         Frames on request (:mod:`codegen.loaders.frames`): each request's offset is in its
-        link's URDF frame, which must move with a kept joint.
+        link's URDF frame, which must move with a kept joint (or, on a floating base,
+        belong to the base body).
     floating
         True: the root body is a floating base (:attr:`Robot.base`, see the module
         docstring); False: a fixed base; None (the default): floating exactly when the
@@ -240,11 +243,13 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
     kept, parents, tip = builder.moving_joints(tip)
     robot_name = _robot_name(tree, name)
     homes: dict[str, np.ndarray] = {}
+    moving: dict[str, tuple[int, Matrix]] = {}   # link -> (joint index, URDF frame at home)
     for link, pose in builder.rigid_members(builder.root()):
         homes[link] = pose
+        if floating:   # the base body's links: frames of link −1
+            moving[link] = (-1, _matrix(pose))
     joints = []
     moved: list[float] = []   # each joint's own body's mass (1 where the caller gives it)
-    moving: dict[str, tuple[int, Matrix]] = {}   # link -> (joint index, URDF frame at home)
     for index, joint in enumerate(kept):   # parents first: homes[joint.parent] is known
         home = snap_pose(portable.matmul(homes[joint.parent], joint.transform))
         for link, pose in builder.rigid_members(joint.child):
@@ -285,6 +290,8 @@ def _robot(text: str | bytes, source: str, tip: str | None, name: str | None,
     shape += ", floating base" if floating else ""
     offtree = (f" moving with a chain joint (root to {tip}, locked joints rigid)"
                if tip is not None else " moving with a joint (locked joints rigid)")
+    if floating:
+        offtree = offtree.replace("moving with", "on the floating base or moving with")
     g = Parameter("g", 9.81, runtime=True, unit="m/s^2", doc="gravitational acceleration "
                                                                  "magnitude")
     return Robot(
