@@ -32,8 +32,33 @@ extern "C" {
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_f10 CASADI_PREFIX(f10)
+#define casadi_f11 CASADI_PREFIX(f11)
+#define casadi_f12 CASADI_PREFIX(f12)
+#define casadi_f13 CASADI_PREFIX(f13)
+#define casadi_f14 CASADI_PREFIX(f14)
+#define casadi_f15 CASADI_PREFIX(f15)
+#define casadi_f16 CASADI_PREFIX(f16)
+#define casadi_f17 CASADI_PREFIX(f17)
+#define casadi_f18 CASADI_PREFIX(f18)
+#define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
+#define casadi_f22 CASADI_PREFIX(f22)
+#define casadi_f23 CASADI_PREFIX(f23)
+#define casadi_f24 CASADI_PREFIX(f24)
+#define casadi_f25 CASADI_PREFIX(f25)
+#define casadi_f26 CASADI_PREFIX(f26)
+#define casadi_f27 CASADI_PREFIX(f27)
+#define casadi_f28 CASADI_PREFIX(f28)
+#define casadi_f29 CASADI_PREFIX(f29)
 #define casadi_f3 CASADI_PREFIX(f3)
+#define casadi_f30 CASADI_PREFIX(f30)
+#define casadi_f31 CASADI_PREFIX(f31)
+#define casadi_f32 CASADI_PREFIX(f32)
+#define casadi_f33 CASADI_PREFIX(f33)
+#define casadi_f34 CASADI_PREFIX(f34)
+#define casadi_f35 CASADI_PREFIX(f35)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
@@ -44,6 +69,9 @@ extern "C" {
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
+#define casadi_s4 CASADI_PREFIX(s4)
+#define casadi_s5 CASADI_PREFIX(s5)
+#define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 
@@ -79,6 +107,9 @@ static const casadi_int casadi_s0[3] = {19, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
 static const casadi_int casadi_s2[3] = {324, 1, 1};
 static const casadi_int casadi_s3[3] = {18, 1, 1};
+static const casadi_int casadi_s4[3] = {16, 1, 1};
+static const casadi_int casadi_s5[3] = {108, 1, 1};
+static const casadi_int casadi_s6[3] = {6, 1, 1};
 
 /* solo12_casadi_mass_matrix_impl:(q[19],p)->(M[324]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -13301,8 +13332,8815 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_forward_dynamics_impl_work_bytes(casadi_i
   return 0;
 }
 
-/* solo12_casadi_integrate_impl:(q[19],v[18])->(q_next[19]) */
+/* solo12_casadi_forward_kinematics_impl:(q[19])->(pose[16]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32;
+  a00=1.;
+  a01=arg[0]? arg[0][5] : 0;
+  a02=casadi_sq(a01);
+  a03=2.;
+  a04=arg[0]? arg[0][4] : 0;
+  a05=casadi_sq(a04);
+  a06=(a05+a02);
+  a07=arg[0]? arg[0][3] : 0;
+  a08=casadi_sq(a07);
+  a06=(a06+a08);
+  a09=arg[0]? arg[0][6] : 0;
+  a10=casadi_sq(a09);
+  a06=(a06+a10);
+  a03=(a03/a06);
+  a02=(a02*a03);
+  a02=(a00-a02);
+  a05=(a05*a03);
+  a06=(a02-a05);
+  a10=arg[0]? arg[0][17] : 0;
+  a11=cos(a10);
+  a12=arg[0]? arg[0][18] : 0;
+  a13=cos(a12);
+  a14=(a11*a13);
+  a10=sin(a10);
+  a12=sin(a12);
+  a15=(a10*a12);
+  a14=(a14-a15);
+  a15=(a06*a14);
+  a16=arg[0]? arg[0][16] : 0;
+  a17=cos(a16);
+  a18=(a17*a10);
+  a19=(a18*a13);
+  a20=(a17*a11);
+  a21=(a20*a12);
+  a19=(a19+a21);
+  a21=(a03*a01);
+  a22=(a21*a07);
+  a09=(a03*a09);
+  a23=(a09*a04);
+  a24=(a22+a23);
+  a25=(a19*a24);
+  a15=(a15-a25);
+  a25=(a03*a07);
+  a25=(a25*a04);
+  a01=(a09*a01);
+  a26=(a25-a01);
+  a16=sin(a16);
+  a27=(a16*a10);
+  a28=(a27*a13);
+  a29=(a11*a16);
+  a30=(a29*a12);
+  a28=(a28+a30);
+  a30=(a26*a28);
+  a15=(a15+a30);
+  if (res[0]!=0) res[0][0]=a15;
+  a15=(a26*a17);
+  a30=(a24*a16);
+  a15=(a15+a30);
+  if (res[0]!=0) res[0][1]=a15;
+  a15=(a20*a13);
+  a18=(a18*a12);
+  a15=(a15-a18);
+  a18=(a15*a24);
+  a11=(a11*a12);
+  a30=(a13*a10);
+  a11=(a11+a30);
+  a30=(a06*a11);
+  a18=(a18+a30);
+  a27=(a27*a12);
+  a13=(a29*a13);
+  a27=(a27-a13);
+  a13=(a26*a27);
+  a18=(a18+a13);
+  if (res[0]!=0) res[0][2]=a18;
+  a18=arg[0]? arg[0][0] : 0;
+  a13=-1.9460000000000000e-01;
+  a12=-1.6000000000000000e-01;
+  a10=(a12*a10);
+  a13=(a13+a10);
+  a10=-1.0224903071020167e-01;
+  a30=(a10*a11);
+  a13=(a13+a30);
+  a06=(a13*a06);
+  a18=(a18+a06);
+  a06=-8.7499999999999994e-02;
+  a30=-1.3999999999999999e-02;
+  a31=(a30*a17);
+  a06=(a06+a31);
+  a31=-3.7449999999999997e-02;
+  a32=(a31*a17);
+  a06=(a06+a32);
+  a29=(a12*a29);
+  a06=(a06-a29);
+  a29=-7.8992112291320637e-03;
+  a32=(a29*a17);
+  a06=(a06+a32);
+  a32=(a10*a27);
+  a06=(a06+a32);
+  a26=(a06*a26);
+  a18=(a18+a26);
+  a30=(a30*a16);
+  a31=(a31*a16);
+  a30=(a30+a31);
+  a12=(a12*a20);
+  a30=(a30+a12);
+  a29=(a29*a16);
+  a30=(a30+a29);
+  a10=(a10*a15);
+  a30=(a30+a10);
+  a24=(a30*a24);
+  a18=(a18+a24);
+  if (res[0]!=0) res[0][3]=a18;
+  a25=(a25+a01);
+  a01=(a25*a14);
+  a21=(a21*a04);
+  a09=(a09*a07);
+  a07=(a21-a09);
+  a04=(a19*a07);
+  a01=(a01-a04);
+  a08=(a08*a03);
+  a02=(a02-a08);
+  a03=(a02*a28);
+  a01=(a01+a03);
+  if (res[0]!=0) res[0][4]=a01;
+  a01=(a02*a17);
+  a03=(a07*a16);
+  a01=(a01+a03);
+  if (res[0]!=0) res[0][5]=a01;
+  a01=(a15*a07);
+  a03=(a25*a11);
+  a01=(a01+a03);
+  a03=(a02*a27);
+  a01=(a01+a03);
+  if (res[0]!=0) res[0][6]=a01;
+  a01=arg[0]? arg[0][1] : 0;
+  a25=(a13*a25);
+  a01=(a01+a25);
+  a02=(a06*a02);
+  a01=(a01+a02);
+  a07=(a30*a07);
+  a01=(a01+a07);
+  if (res[0]!=0) res[0][7]=a01;
+  a22=(a22-a23);
+  a14=(a22*a14);
+  a08=(a00-a08);
+  a08=(a08-a05);
+  a19=(a19*a08);
+  a14=(a14-a19);
+  a21=(a21+a09);
+  a28=(a21*a28);
+  a14=(a14+a28);
+  if (res[0]!=0) res[0][8]=a14;
+  a17=(a21*a17);
+  a16=(a08*a16);
+  a17=(a17+a16);
+  if (res[0]!=0) res[0][9]=a17;
+  a15=(a15*a08);
+  a11=(a22*a11);
+  a15=(a15+a11);
+  a27=(a21*a27);
+  a15=(a15+a27);
+  if (res[0]!=0) res[0][10]=a15;
+  a15=arg[0]? arg[0][2] : 0;
+  a13=(a13*a22);
+  a15=(a15+a13);
+  a06=(a06*a21);
+  a15=(a15+a06);
+  a30=(a30*a08);
+  a15=(a15+a30);
+  if (res[0]!=0) res[0][11]=a15;
+  a15=0.;
+  if (res[0]!=0) res[0][12]=a15;
+  if (res[0]!=0) res[0][13]=a15;
+  if (res[0]!=0) res[0][14]=a15;
+  if (res[0]!=0) res[0][15]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f6(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_forward_kinematics_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_forward_kinematics_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_forward_kinematics_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_forward_kinematics_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_forward_kinematics_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "pose";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_forward_kinematics_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_forward_kinematics_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_world_impl:(q[19])->(J[108]) */
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=1.;
+  a02=arg[0]? arg[0][4] : 0;
+  a03=casadi_sq(a02);
+  a04=2.;
+  a05=arg[0]? arg[0][5] : 0;
+  a06=casadi_sq(a05);
+  a07=(a06+a03);
+  a08=arg[0]? arg[0][3] : 0;
+  a09=casadi_sq(a08);
+  a07=(a07+a09);
+  a10=arg[0]? arg[0][6] : 0;
+  a11=casadi_sq(a10);
+  a07=(a07+a11);
+  a04=(a04/a07);
+  a03=(a03*a04);
+  a03=(a01-a03);
+  a06=(a06*a04);
+  a07=(a03-a06);
+  if (res[0]!=0) res[0][3]=a07;
+  a11=(a04*a08);
+  a11=(a11*a02);
+  a10=(a04*a10);
+  a12=(a10*a05);
+  a13=(a11-a12);
+  if (res[0]!=0) res[0][4]=a13;
+  a05=(a04*a05);
+  a14=(a05*a08);
+  a15=(a10*a02);
+  a16=(a14+a15);
+  if (res[0]!=0) res[0][5]=a16;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a07;
+  a17=arg[0]? arg[0][16] : 0;
+  a18=cos(a17);
+  a19=(a13*a18);
+  a17=sin(a17);
+  a20=(a16*a17);
+  a19=(a19+a20);
+  if (res[0]!=0) res[0][16]=a19;
+  if (res[0]!=0) res[0][17]=a19;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  a11=(a11+a12);
+  if (res[0]!=0) res[0][21]=a11;
+  a09=(a09*a04);
+  a01=(a01-a09);
+  a01=(a01-a06);
+  if (res[0]!=0) res[0][22]=a01;
+  a05=(a05*a02);
+  a10=(a10*a08);
+  a08=(a05-a10);
+  if (res[0]!=0) res[0][23]=a08;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a11;
+  a02=(a01*a18);
+  a06=(a08*a17);
+  a02=(a02+a06);
+  if (res[0]!=0) res[0][34]=a02;
+  if (res[0]!=0) res[0][35]=a02;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a14=(a14-a15);
+  if (res[0]!=0) res[0][39]=a14;
+  a05=(a05+a10);
+  if (res[0]!=0) res[0][40]=a05;
+  a03=(a03-a09);
+  if (res[0]!=0) res[0][41]=a03;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a14;
+  a09=(a05*a18);
+  a10=(a03*a17);
+  a09=(a09+a10);
+  if (res[0]!=0) res[0][52]=a09;
+  if (res[0]!=0) res[0][53]=a09;
+  if (res[0]!=0) res[0][54]=a07;
+  if (res[0]!=0) res[0][55]=a13;
+  if (res[0]!=0) res[0][56]=a16;
+  a10=-8.7499999999999994e-02;
+  a15=-1.3999999999999999e-02;
+  a06=(a15*a18);
+  a10=(a10+a06);
+  a06=-3.7449999999999997e-02;
+  a04=(a06*a18);
+  a04=(a10+a04);
+  a12=-1.6000000000000000e-01;
+  a20=arg[0]? arg[0][17] : 0;
+  a21=cos(a20);
+  a22=(a21*a17);
+  a23=(a12*a22);
+  a04=(a04-a23);
+  a23=-7.8992112291320637e-03;
+  a24=(a23*a18);
+  a24=(a04+a24);
+  a25=-1.0224903071020167e-01;
+  a20=sin(a20);
+  a26=(a17*a20);
+  a27=arg[0]? arg[0][18] : 0;
+  a28=sin(a27);
+  a26=(a26*a28);
+  a27=cos(a27);
+  a22=(a22*a27);
+  a26=(a26-a22);
+  a26=(a25*a26);
+  a24=(a24+a26);
+  a26=(a24*a16);
+  a15=(a15*a17);
+  a06=(a06*a17);
+  a06=(a15+a06);
+  a22=(a18*a21);
+  a29=(a12*a22);
+  a06=(a06+a29);
+  a23=(a23*a17);
+  a23=(a06+a23);
+  a22=(a22*a27);
+  a29=(a18*a20);
+  a29=(a29*a28);
+  a22=(a22-a29);
+  a22=(a25*a22);
+  a23=(a23+a22);
+  a22=(a23*a13);
+  a26=(a26-a22);
+  a29=arg[0]? arg[0][1] : 0;
+  a30=-1.9460000000000000e-01;
+  a12=(a12*a20);
+  a30=(a30+a12);
+  a21=(a21*a28);
+  a27=(a27*a20);
+  a21=(a21+a27);
+  a25=(a25*a21);
+  a30=(a30+a25);
+  a21=(a30*a11);
+  a29=(a29+a21);
+  a21=(a24*a01);
+  a29=(a29+a21);
+  a21=(a23*a08);
+  a29=(a29+a21);
+  a21=(a14*a29);
+  a27=arg[0]? arg[0][2] : 0;
+  a20=(a30*a14);
+  a27=(a27+a20);
+  a20=(a24*a05);
+  a27=(a27+a20);
+  a20=(a23*a03);
+  a27=(a27+a20);
+  a20=(a11*a27);
+  a21=(a21-a20);
+  a26=(a26+a21);
+  if (res[0]!=0) res[0][57]=a26;
+  a26=(a23*a07);
+  a20=(a30*a16);
+  a26=(a26-a20);
+  a20=(a05*a29);
+  a26=(a26+a20);
+  a20=(a01*a27);
+  a26=(a26-a20);
+  if (res[0]!=0) res[0][58]=a26;
+  a26=(a30*a13);
+  a20=(a24*a07);
+  a26=(a26-a20);
+  a20=(a03*a29);
+  a26=(a26+a20);
+  a20=(a08*a27);
+  a26=(a26-a20);
+  if (res[0]!=0) res[0][59]=a26;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  a26=8.7499999999999994e-02;
+  a26=(a26+a24);
+  a20=(a16*a26);
+  a20=(a20-a22);
+  a20=(a20+a21);
+  if (res[0]!=0) res[0][69]=a20;
+  a15=(a23-a15);
+  a15=(a15*a18);
+  a10=(a24-a10);
+  a10=(a10*a17);
+  a15=(a15-a10);
+  a10=(a07*a15);
+  a20=1.9460000000000000e-01;
+  a20=(a20+a30);
+  a21=(a20*a17);
+  a22=(a13*a21);
+  a10=(a10+a22);
+  a20=(a20*a18);
+  a22=(a16*a20);
+  a10=(a10-a22);
+  a22=(a09*a29);
+  a28=(a02*a27);
+  a22=(a22-a28);
+  a10=(a10+a22);
+  if (res[0]!=0) res[0][70]=a10;
+  a06=(a23-a06);
+  a06=(a06*a18);
+  a04=(a24-a04);
+  a04=(a04*a17);
+  a06=(a06-a04);
+  a04=(a07*a06);
+  a17=(a25*a17);
+  a10=(a13*a17);
+  a04=(a04+a10);
+  a25=(a25*a18);
+  a18=(a16*a25);
+  a04=(a04-a18);
+  a04=(a04+a22);
+  if (res[0]!=0) res[0][71]=a04;
+  if (res[0]!=0) res[0][72]=a11;
+  if (res[0]!=0) res[0][73]=a01;
+  if (res[0]!=0) res[0][74]=a08;
+  a04=(a24*a08);
+  a22=(a23*a01);
+  a04=(a04-a22);
+  a18=(a07*a27);
+  a10=arg[0]? arg[0][0] : 0;
+  a28=(a30*a07);
+  a10=(a10+a28);
+  a28=(a24*a13);
+  a10=(a10+a28);
+  a28=(a23*a16);
+  a10=(a10+a28);
+  a28=(a14*a10);
+  a18=(a18-a28);
+  a04=(a04+a18);
+  if (res[0]!=0) res[0][75]=a04;
+  a04=(a23*a11);
+  a28=(a30*a08);
+  a04=(a04-a28);
+  a28=(a13*a27);
+  a04=(a04+a28);
+  a28=(a05*a10);
+  a04=(a04-a28);
+  if (res[0]!=0) res[0][76]=a04;
+  a04=(a30*a01);
+  a28=(a24*a11);
+  a04=(a04-a28);
+  a28=(a16*a27);
+  a04=(a04+a28);
+  a28=(a03*a10);
+  a04=(a04-a28);
+  if (res[0]!=0) res[0][77]=a04;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  a04=(a08*a26);
+  a04=(a04-a22);
+  a04=(a04+a18);
+  if (res[0]!=0) res[0][87]=a04;
+  a04=(a11*a15);
+  a18=(a01*a21);
+  a04=(a04+a18);
+  a18=(a08*a20);
+  a04=(a04-a18);
+  a27=(a19*a27);
+  a09=(a09*a10);
+  a27=(a27-a09);
+  a04=(a04+a27);
+  if (res[0]!=0) res[0][88]=a04;
+  a04=(a11*a06);
+  a09=(a01*a17);
+  a04=(a04+a09);
+  a09=(a08*a25);
+  a04=(a04-a09);
+  a04=(a04+a27);
+  if (res[0]!=0) res[0][89]=a04;
+  if (res[0]!=0) res[0][90]=a14;
+  if (res[0]!=0) res[0][91]=a05;
+  if (res[0]!=0) res[0][92]=a03;
+  a04=(a24*a03);
+  a27=(a23*a05);
+  a04=(a04-a27);
+  a11=(a11*a10);
+  a07=(a07*a29);
+  a11=(a11-a07);
+  a04=(a04+a11);
+  if (res[0]!=0) res[0][93]=a04;
+  a23=(a23*a14);
+  a04=(a30*a03);
+  a23=(a23-a04);
+  a01=(a01*a10);
+  a23=(a23+a01);
+  a13=(a13*a29);
+  a23=(a23-a13);
+  if (res[0]!=0) res[0][94]=a23;
+  a30=(a30*a05);
+  a24=(a24*a14);
+  a30=(a30-a24);
+  a08=(a08*a10);
+  a30=(a30+a08);
+  a16=(a16*a29);
+  a30=(a30-a16);
+  if (res[0]!=0) res[0][95]=a30;
+  if (res[0]!=0) res[0][96]=a00;
+  if (res[0]!=0) res[0][97]=a00;
+  if (res[0]!=0) res[0][98]=a00;
+  if (res[0]!=0) res[0][99]=a00;
+  if (res[0]!=0) res[0][100]=a00;
+  if (res[0]!=0) res[0][101]=a00;
+  if (res[0]!=0) res[0][102]=a00;
+  if (res[0]!=0) res[0][103]=a00;
+  if (res[0]!=0) res[0][104]=a00;
+  a26=(a03*a26);
+  a26=(a26-a27);
+  a26=(a26+a11);
+  if (res[0]!=0) res[0][105]=a26;
+  a15=(a14*a15);
+  a21=(a05*a21);
+  a15=(a15+a21);
+  a20=(a03*a20);
+  a15=(a15-a20);
+  a02=(a02*a10);
+  a19=(a19*a29);
+  a02=(a02-a19);
+  a15=(a15+a02);
+  if (res[0]!=0) res[0][106]=a15;
+  a14=(a14*a06);
+  a05=(a05*a17);
+  a14=(a14+a05);
+  a03=(a03*a25);
+  a14=(a14-a03);
+  a14=(a14+a02);
+  if (res[0]!=0) res[0][107]=a14;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f7(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_world_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_world_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_world_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_world_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_world_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_world_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_world_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_local_impl:(q[19])->(J[108]) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=arg[0]? arg[0][17] : 0;
+  a02=cos(a01);
+  a03=arg[0]? arg[0][18] : 0;
+  a04=cos(a03);
+  a05=(a02*a04);
+  a01=sin(a01);
+  a03=sin(a03);
+  a06=(a01*a03);
+  a05=(a05-a06);
+  if (res[0]!=0) res[0][3]=a05;
+  a06=arg[0]? arg[0][16] : 0;
+  a07=sin(a06);
+  a08=(a07*a01);
+  a09=(a08*a04);
+  a10=(a02*a07);
+  a11=(a10*a03);
+  a09=(a09+a11);
+  if (res[0]!=0) res[0][4]=a09;
+  a06=cos(a06);
+  a11=(a06*a01);
+  a12=(a11*a04);
+  a13=(a06*a02);
+  a14=(a13*a03);
+  a12=(a12+a14);
+  a14=(-a12);
+  if (res[0]!=0) res[0][5]=a14;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a05;
+  a15=(a09*a06);
+  a16=(a12*a07);
+  a15=(a15-a16);
+  if (res[0]!=0) res[0][16]=a15;
+  if (res[0]!=0) res[0][17]=a15;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a06;
+  if (res[0]!=0) res[0][23]=a07;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  a15=1.;
+  if (res[0]!=0) res[0][34]=a15;
+  if (res[0]!=0) res[0][35]=a15;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a02=(a02*a03);
+  a15=(a04*a01);
+  a02=(a02+a15);
+  if (res[0]!=0) res[0][39]=a02;
+  a08=(a08*a03);
+  a15=(a10*a04);
+  a08=(a08-a15);
+  if (res[0]!=0) res[0][40]=a08;
+  a04=(a13*a04);
+  a11=(a11*a03);
+  a04=(a04-a11);
+  if (res[0]!=0) res[0][41]=a04;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a02;
+  a11=(a04*a07);
+  a03=(a08*a06);
+  a11=(a11+a03);
+  if (res[0]!=0) res[0][52]=a11;
+  if (res[0]!=0) res[0][53]=a11;
+  if (res[0]!=0) res[0][54]=a05;
+  if (res[0]!=0) res[0][55]=a09;
+  if (res[0]!=0) res[0][56]=a14;
+  a14=-1.3999999999999999e-02;
+  a11=(a14*a07);
+  a03=-3.7449999999999997e-02;
+  a15=(a03*a07);
+  a15=(a11+a15);
+  a16=-1.6000000000000000e-01;
+  a13=(a16*a13);
+  a15=(a15+a13);
+  a13=-7.8992112291320637e-03;
+  a17=(a13*a07);
+  a17=(a15+a17);
+  a18=-1.0224903071020167e-01;
+  a19=(a18*a04);
+  a17=(a17+a19);
+  a19=(a17*a09);
+  a20=-8.7499999999999994e-02;
+  a14=(a14*a06);
+  a20=(a20+a14);
+  a03=(a03*a06);
+  a03=(a20+a03);
+  a10=(a16*a10);
+  a03=(a03-a10);
+  a13=(a13*a06);
+  a13=(a03+a13);
+  a10=(a18*a08);
+  a13=(a13+a10);
+  a10=(a12*a13);
+  a10=(a19+a10);
+  a10=(-a10);
+  if (res[0]!=0) res[0][57]=a10;
+  a10=(a17*a05);
+  a14=-1.9460000000000000e-01;
+  a16=(a16*a01);
+  a14=(a14+a16);
+  a18=(a18*a02);
+  a14=(a14+a18);
+  a16=(a12*a14);
+  a10=(a10+a16);
+  if (res[0]!=0) res[0][58]=a10;
+  a10=(a14*a09);
+  a16=(a13*a05);
+  a10=(a10-a16);
+  if (res[0]!=0) res[0][59]=a10;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  a10=8.7499999999999994e-02;
+  a10=(a10+a13);
+  a16=(a12*a10);
+  a19=(a19+a16);
+  a19=(-a19);
+  if (res[0]!=0) res[0][69]=a19;
+  a19=1.9460000000000000e-01;
+  a19=(a19+a14);
+  a16=(a19*a06);
+  a01=(a12*a16);
+  a11=(a17-a11);
+  a11=(a11*a06);
+  a20=(a13-a20);
+  a20=(a20*a07);
+  a11=(a11-a20);
+  a20=(a11*a05);
+  a01=(a01+a20);
+  a19=(a19*a07);
+  a20=(a19*a09);
+  a01=(a01+a20);
+  if (res[0]!=0) res[0][70]=a01;
+  a01=(a18*a06);
+  a12=(a12*a01);
+  a15=(a17-a15);
+  a15=(a15*a06);
+  a03=(a13-a03);
+  a03=(a03*a07);
+  a15=(a15-a03);
+  a05=(a15*a05);
+  a12=(a12+a05);
+  a18=(a18*a07);
+  a09=(a18*a09);
+  a12=(a12+a09);
+  if (res[0]!=0) res[0][71]=a12;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a06;
+  if (res[0]!=0) res[0][74]=a07;
+  a12=(a13*a07);
+  a09=(a17*a06);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][75]=a12;
+  a12=(a14*a07);
+  a12=(-a12);
+  if (res[0]!=0) res[0][76]=a12;
+  a12=(a14*a06);
+  if (res[0]!=0) res[0][77]=a12;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  a12=(a10*a07);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][87]=a12;
+  a12=(a19*a06);
+  a09=(a16*a07);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][88]=a12;
+  a06=(a18*a06);
+  a07=(a01*a07);
+  a06=(a06-a07);
+  if (res[0]!=0) res[0][89]=a06;
+  if (res[0]!=0) res[0][90]=a02;
+  if (res[0]!=0) res[0][91]=a08;
+  if (res[0]!=0) res[0][92]=a04;
+  a06=(a04*a13);
+  a07=(a17*a08);
+  a06=(a06-a07);
+  if (res[0]!=0) res[0][93]=a06;
+  a17=(a17*a02);
+  a06=(a04*a14);
+  a17=(a17-a06);
+  if (res[0]!=0) res[0][94]=a17;
+  a14=(a14*a08);
+  a13=(a13*a02);
+  a14=(a14-a13);
+  if (res[0]!=0) res[0][95]=a14;
+  if (res[0]!=0) res[0][96]=a00;
+  if (res[0]!=0) res[0][97]=a00;
+  if (res[0]!=0) res[0][98]=a00;
+  if (res[0]!=0) res[0][99]=a00;
+  if (res[0]!=0) res[0][100]=a00;
+  if (res[0]!=0) res[0][101]=a00;
+  if (res[0]!=0) res[0][102]=a00;
+  if (res[0]!=0) res[0][103]=a00;
+  if (res[0]!=0) res[0][104]=a00;
+  a10=(a04*a10);
+  a10=(a10-a07);
+  if (res[0]!=0) res[0][105]=a10;
+  a11=(a11*a02);
+  a16=(a04*a16);
+  a11=(a11-a16);
+  a19=(a19*a08);
+  a11=(a11+a19);
+  if (res[0]!=0) res[0][106]=a11;
+  a15=(a15*a02);
+  a04=(a04*a01);
+  a15=(a15-a04);
+  a18=(a18*a08);
+  a15=(a15+a18);
+  if (res[0]!=0) res[0][107]=a15;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f8(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_local_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_local_world_aligned_impl:(q[19])->(J[108]) */
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=1.;
+  a02=arg[0]? arg[0][4] : 0;
+  a03=casadi_sq(a02);
+  a04=2.;
+  a05=arg[0]? arg[0][5] : 0;
+  a06=casadi_sq(a05);
+  a07=(a06+a03);
+  a08=arg[0]? arg[0][3] : 0;
+  a09=casadi_sq(a08);
+  a07=(a07+a09);
+  a10=arg[0]? arg[0][6] : 0;
+  a11=casadi_sq(a10);
+  a07=(a07+a11);
+  a04=(a04/a07);
+  a03=(a03*a04);
+  a03=(a01-a03);
+  a06=(a06*a04);
+  a07=(a03-a06);
+  if (res[0]!=0) res[0][3]=a07;
+  a11=(a04*a08);
+  a11=(a11*a02);
+  a10=(a04*a10);
+  a12=(a10*a05);
+  a13=(a11-a12);
+  if (res[0]!=0) res[0][4]=a13;
+  a05=(a04*a05);
+  a14=(a05*a08);
+  a15=(a10*a02);
+  a16=(a14+a15);
+  if (res[0]!=0) res[0][5]=a16;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a07;
+  a17=arg[0]? arg[0][16] : 0;
+  a18=cos(a17);
+  a19=(a13*a18);
+  a17=sin(a17);
+  a20=(a16*a17);
+  a19=(a19+a20);
+  if (res[0]!=0) res[0][16]=a19;
+  if (res[0]!=0) res[0][17]=a19;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  a11=(a11+a12);
+  if (res[0]!=0) res[0][21]=a11;
+  a09=(a09*a04);
+  a01=(a01-a09);
+  a01=(a01-a06);
+  if (res[0]!=0) res[0][22]=a01;
+  a05=(a05*a02);
+  a10=(a10*a08);
+  a08=(a05-a10);
+  if (res[0]!=0) res[0][23]=a08;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a11;
+  a02=(a01*a18);
+  a06=(a08*a17);
+  a02=(a02+a06);
+  if (res[0]!=0) res[0][34]=a02;
+  if (res[0]!=0) res[0][35]=a02;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a14=(a14-a15);
+  if (res[0]!=0) res[0][39]=a14;
+  a05=(a05+a10);
+  if (res[0]!=0) res[0][40]=a05;
+  a03=(a03-a09);
+  if (res[0]!=0) res[0][41]=a03;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a14;
+  a09=(a05*a18);
+  a10=(a03*a17);
+  a09=(a09+a10);
+  if (res[0]!=0) res[0][52]=a09;
+  if (res[0]!=0) res[0][53]=a09;
+  if (res[0]!=0) res[0][54]=a07;
+  if (res[0]!=0) res[0][55]=a13;
+  if (res[0]!=0) res[0][56]=a16;
+  a09=-8.7499999999999994e-02;
+  a10=-1.3999999999999999e-02;
+  a15=(a10*a18);
+  a09=(a09+a15);
+  a15=-3.7449999999999997e-02;
+  a02=(a15*a18);
+  a02=(a09+a02);
+  a06=-1.6000000000000000e-01;
+  a04=arg[0]? arg[0][17] : 0;
+  a12=cos(a04);
+  a19=(a12*a17);
+  a20=(a06*a19);
+  a02=(a02-a20);
+  a20=-7.8992112291320637e-03;
+  a21=(a20*a18);
+  a21=(a02+a21);
+  a22=-1.0224903071020167e-01;
+  a04=sin(a04);
+  a23=(a17*a04);
+  a24=arg[0]? arg[0][18] : 0;
+  a25=sin(a24);
+  a23=(a23*a25);
+  a24=cos(a24);
+  a19=(a19*a24);
+  a23=(a23-a19);
+  a23=(a22*a23);
+  a21=(a21+a23);
+  a23=(a21*a16);
+  a10=(a10*a17);
+  a15=(a15*a17);
+  a15=(a10+a15);
+  a19=(a18*a12);
+  a26=(a06*a19);
+  a15=(a15+a26);
+  a20=(a20*a17);
+  a20=(a15+a20);
+  a19=(a19*a24);
+  a26=(a18*a04);
+  a26=(a26*a25);
+  a19=(a19-a26);
+  a19=(a22*a19);
+  a20=(a20+a19);
+  a19=(a20*a13);
+  a23=(a23-a19);
+  if (res[0]!=0) res[0][57]=a23;
+  a23=(a20*a07);
+  a26=-1.9460000000000000e-01;
+  a06=(a06*a04);
+  a26=(a26+a06);
+  a12=(a12*a25);
+  a24=(a24*a04);
+  a12=(a12+a24);
+  a22=(a22*a12);
+  a26=(a26+a22);
+  a12=(a26*a16);
+  a23=(a23-a12);
+  if (res[0]!=0) res[0][58]=a23;
+  a23=(a26*a13);
+  a12=(a21*a07);
+  a23=(a23-a12);
+  if (res[0]!=0) res[0][59]=a23;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  a23=8.7499999999999994e-02;
+  a23=(a23+a21);
+  a12=(a16*a23);
+  a12=(a12-a19);
+  if (res[0]!=0) res[0][69]=a12;
+  a10=(a20-a10);
+  a10=(a10*a18);
+  a09=(a21-a09);
+  a09=(a09*a17);
+  a10=(a10-a09);
+  a09=(a07*a10);
+  a12=1.9460000000000000e-01;
+  a12=(a12+a26);
+  a19=(a12*a17);
+  a24=(a13*a19);
+  a09=(a09+a24);
+  a12=(a12*a18);
+  a24=(a16*a12);
+  a09=(a09-a24);
+  if (res[0]!=0) res[0][70]=a09;
+  a15=(a20-a15);
+  a15=(a15*a18);
+  a02=(a21-a02);
+  a02=(a02*a17);
+  a15=(a15-a02);
+  a07=(a07*a15);
+  a17=(a22*a17);
+  a13=(a13*a17);
+  a07=(a07+a13);
+  a22=(a22*a18);
+  a16=(a16*a22);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][71]=a07;
+  if (res[0]!=0) res[0][72]=a11;
+  if (res[0]!=0) res[0][73]=a01;
+  if (res[0]!=0) res[0][74]=a08;
+  a07=(a21*a08);
+  a16=(a20*a01);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][75]=a07;
+  a07=(a20*a11);
+  a18=(a26*a08);
+  a07=(a07-a18);
+  if (res[0]!=0) res[0][76]=a07;
+  a07=(a26*a01);
+  a18=(a21*a11);
+  a07=(a07-a18);
+  if (res[0]!=0) res[0][77]=a07;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  a07=(a08*a23);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][87]=a07;
+  a07=(a11*a10);
+  a16=(a01*a19);
+  a07=(a07+a16);
+  a16=(a08*a12);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][88]=a07;
+  a11=(a11*a15);
+  a01=(a01*a17);
+  a11=(a11+a01);
+  a08=(a08*a22);
+  a11=(a11-a08);
+  if (res[0]!=0) res[0][89]=a11;
+  if (res[0]!=0) res[0][90]=a14;
+  if (res[0]!=0) res[0][91]=a05;
+  if (res[0]!=0) res[0][92]=a03;
+  a11=(a21*a03);
+  a08=(a20*a05);
+  a11=(a11-a08);
+  if (res[0]!=0) res[0][93]=a11;
+  a20=(a20*a14);
+  a11=(a26*a03);
+  a20=(a20-a11);
+  if (res[0]!=0) res[0][94]=a20;
+  a26=(a26*a05);
+  a21=(a21*a14);
+  a26=(a26-a21);
+  if (res[0]!=0) res[0][95]=a26;
+  if (res[0]!=0) res[0][96]=a00;
+  if (res[0]!=0) res[0][97]=a00;
+  if (res[0]!=0) res[0][98]=a00;
+  if (res[0]!=0) res[0][99]=a00;
+  if (res[0]!=0) res[0][100]=a00;
+  if (res[0]!=0) res[0][101]=a00;
+  if (res[0]!=0) res[0][102]=a00;
+  if (res[0]!=0) res[0][103]=a00;
+  if (res[0]!=0) res[0][104]=a00;
+  a23=(a03*a23);
+  a23=(a23-a08);
+  if (res[0]!=0) res[0][105]=a23;
+  a10=(a14*a10);
+  a19=(a05*a19);
+  a10=(a10+a19);
+  a12=(a03*a12);
+  a10=(a10-a12);
+  if (res[0]!=0) res[0][106]=a10;
+  a14=(a14*a15);
+  a05=(a05*a17);
+  a14=(a14+a05);
+  a03=(a03*a22);
+  a14=(a14-a03);
+  if (res[0]!=0) res[0][107]=a14;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_world_aligned_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_world_aligned_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_local_world_aligned_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_world_aligned_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_world_aligned_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_world_aligned_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_world_aligned_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_dot_qd_impl:(q[19],qd[18])->(a[6]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51;
+  a00=arg[0]? arg[0][16] : 0;
+  a01=cos(a00);
+  a02=arg[1]? arg[1][4] : 0;
+  a03=(a01*a02);
+  a04=arg[1]? arg[1][5] : 0;
+  a00=sin(a00);
+  a05=(a04*a00);
+  a03=(a03+a05);
+  a05=arg[1]? arg[1][15] : 0;
+  a06=(a03*a05);
+  a07=arg[0]? arg[0][17] : 0;
+  a08=sin(a07);
+  a09=(a06*a08);
+  a10=(a01*a04);
+  a11=(a02*a00);
+  a10=(a10-a11);
+  a07=cos(a07);
+  a11=(a10*a07);
+  a12=arg[1]? arg[1][3] : 0;
+  a13=(a05+a12);
+  a14=(a13*a08);
+  a11=(a11+a14);
+  a14=arg[1]? arg[1][16] : 0;
+  a15=(a11*a14);
+  a09=(a09-a15);
+  a15=arg[0]? arg[0][18] : 0;
+  a16=cos(a15);
+  a17=(a09*a16);
+  a18=(a13*a07);
+  a19=(a10*a08);
+  a18=(a18-a19);
+  a19=(a18*a14);
+  a20=(a06*a07);
+  a19=(a19-a20);
+  a15=sin(a15);
+  a20=(a19*a15);
+  a17=(a17-a20);
+  a20=(a18*a15);
+  a21=(a11*a16);
+  a20=(a20+a21);
+  a21=arg[1]? arg[1][17] : 0;
+  a22=(a20*a21);
+  a17=(a17-a22);
+  a22=(a07*a16);
+  a23=(a08*a15);
+  a22=(a22-a23);
+  a23=(a17*a22);
+  a24=(a09*a15);
+  a25=(a19*a16);
+  a24=(a24+a25);
+  a25=(a18*a16);
+  a26=(a11*a15);
+  a25=(a25-a26);
+  a26=(a25*a21);
+  a24=(a24+a26);
+  a26=(a07*a15);
+  a27=(a16*a08);
+  a26=(a26+a27);
+  a27=(a24*a26);
+  a23=(a23+a27);
+  a27=1.;
+  a28=arg[0]? arg[0][5] : 0;
+  a29=casadi_sq(a28);
+  a30=2.;
+  a31=arg[0]? arg[0][4] : 0;
+  a32=casadi_sq(a31);
+  a33=(a32+a29);
+  a34=arg[0]? arg[0][3] : 0;
+  a35=casadi_sq(a34);
+  a33=(a33+a35);
+  a36=arg[0]? arg[0][6] : 0;
+  a37=casadi_sq(a36);
+  a33=(a33+a37);
+  a30=(a30/a33);
+  a29=(a29*a30);
+  a29=(a27-a29);
+  a32=(a32*a30);
+  a33=(a29-a32);
+  a37=(a23*a33);
+  a38=(a10*a05);
+  a39=(a38*a01);
+  a40=(a00*a08);
+  a41=(a40*a16);
+  a42=(a07*a00);
+  a43=(a42*a15);
+  a41=(a41+a43);
+  a43=(a17*a41);
+  a39=(a39+a43);
+  a40=(a40*a15);
+  a42=(a42*a16);
+  a40=(a40-a42);
+  a42=(a24*a40);
+  a39=(a39+a42);
+  a34=(a30*a34);
+  a42=(a34*a31);
+  a43=(a30*a36);
+  a44=(a43*a28);
+  a45=(a42-a44);
+  a46=(a39*a45);
+  a37=(a37+a46);
+  a46=(a01*a07);
+  a47=(a46*a16);
+  a48=(a01*a08);
+  a49=(a48*a15);
+  a47=(a47-a49);
+  a49=(a47*a24);
+  a48=(a48*a16);
+  a46=(a46*a15);
+  a48=(a48+a46);
+  a46=(a48*a17);
+  a49=(a49-a46);
+  a46=(a38*a00);
+  a49=(a49+a46);
+  a43=(a43*a31);
+  a46=(a34*a28);
+  a50=(a43+a46);
+  a51=(a49*a50);
+  a37=(a37+a51);
+  if (res[0]!=0) res[0][0]=a37;
+  a42=(a42+a44);
+  a44=(a23*a42);
+  a35=(a35*a30);
+  a29=(a29-a35);
+  a37=(a39*a29);
+  a44=(a44+a37);
+  a30=(a30*a31);
+  a30=(a30*a28);
+  a34=(a34*a36);
+  a36=(a30-a34);
+  a28=(a49*a36);
+  a44=(a44+a28);
+  if (res[0]!=0) res[0][1]=a44;
+  a46=(a46-a43);
+  a23=(a23*a46);
+  a30=(a30+a34);
+  a39=(a39*a30);
+  a23=(a23+a39);
+  a27=(a27-a35);
+  a27=(a27-a32);
+  a49=(a49*a27);
+  a23=(a23+a49);
+  if (res[0]!=0) res[0][2]=a23;
+  a23=arg[1]? arg[1][1] : 0;
+  a49=-1.9460000000000000e-01;
+  a49=(a49*a04);
+  a23=(a23+a49);
+  a49=(a23*a01);
+  a32=arg[1]? arg[1][2] : 0;
+  a35=1.9460000000000000e-01;
+  a35=(a35*a02);
+  a32=(a32+a35);
+  a35=-8.7499999999999994e-02;
+  a35=(a35*a12);
+  a32=(a32+a35);
+  a35=(a32*a00);
+  a49=(a49+a35);
+  a35=(a49*a05);
+  a12=(a35*a08);
+  a02=1.3999999999999999e-02;
+  a06=(a02*a06);
+  a39=(a06*a07);
+  a12=(a12-a39);
+  a39=arg[1]? arg[1][0] : 0;
+  a34=8.7499999999999994e-02;
+  a34=(a34*a04);
+  a39=(a39+a34);
+  a02=(a02*a10);
+  a39=(a39+a02);
+  a02=(a39*a08);
+  a32=(a32*a01);
+  a23=(a23*a00);
+  a32=(a32-a23);
+  a23=-1.3999999999999999e-02;
+  a23=(a23*a13);
+  a23=(a32+a23);
+  a13=(a23*a07);
+  a02=(a02+a13);
+  a13=(a02*a14);
+  a12=(a12-a13);
+  a13=3.7449999999999997e-02;
+  a19=(a13*a19);
+  a12=(a12+a19);
+  a19=-1.6000000000000000e-01;
+  a10=(a19*a38);
+  a12=(a12+a10);
+  a10=(a12*a16);
+  a39=(a39*a07);
+  a23=(a23*a08);
+  a39=(a39-a23);
+  a23=(a39*a14);
+  a35=(a35*a07);
+  a06=(a06*a08);
+  a35=(a35+a06);
+  a23=(a23-a35);
+  a35=-3.7449999999999997e-02;
+  a06=(a35*a09);
+  a23=(a23+a06);
+  a06=(a23*a15);
+  a10=(a10-a06);
+  a13=(a13*a11);
+  a39=(a39+a13);
+  a03=(a03+a14);
+  a19=(a19*a03);
+  a39=(a39+a19);
+  a19=(a39*a15);
+  a35=(a35*a18);
+  a02=(a02+a35);
+  a35=(a02*a16);
+  a19=(a19+a35);
+  a35=(a19*a21);
+  a10=(a10-a35);
+  a35=7.8992112291320637e-03;
+  a24=(a35*a24);
+  a10=(a10+a24);
+  a24=-1.0224903071020167e-01;
+  a38=(a24*a38);
+  a10=(a10+a38);
+  a03=(a03+a21);
+  a38=-7.8992112291320637e-03;
+  a14=(a38*a25);
+  a19=(a19+a14);
+  a14=(a03*a19);
+  a10=(a10+a14);
+  a14=1.6000000000000000e-01;
+  a18=(a14*a18);
+  a49=(a49+a18);
+  a18=1.0224903071020167e-01;
+  a13=(a18*a25);
+  a49=(a49+a13);
+  a13=(a20*a49);
+  a10=(a10-a13);
+  a22=(a10*a22);
+  a12=(a12*a15);
+  a23=(a23*a16);
+  a12=(a12+a23);
+  a39=(a39*a16);
+  a02=(a02*a15);
+  a39=(a39-a02);
+  a21=(a39*a21);
+  a12=(a12+a21);
+  a38=(a38*a17);
+  a12=(a12+a38);
+  a49=(a25*a49);
+  a12=(a12+a49);
+  a35=(a35*a20);
+  a39=(a39+a35);
+  a24=(a24*a03);
+  a39=(a39+a24);
+  a03=(a03*a39);
+  a12=(a12-a03);
+  a26=(a12*a26);
+  a22=(a22+a26);
+  a33=(a22*a33);
+  a41=(a10*a41);
+  a32=(a32*a05);
+  a14=(a14*a09);
+  a32=(a32+a14);
+  a18=(a18*a17);
+  a32=(a32+a18);
+  a20=(a20*a39);
+  a32=(a32+a20);
+  a25=(a25*a19);
+  a32=(a32-a25);
+  a01=(a32*a01);
+  a41=(a41+a01);
+  a40=(a12*a40);
+  a41=(a41+a40);
+  a45=(a41*a45);
+  a33=(a33+a45);
+  a47=(a47*a12);
+  a48=(a48*a10);
+  a47=(a47-a48);
+  a32=(a32*a00);
+  a47=(a47+a32);
+  a50=(a47*a50);
+  a33=(a33+a50);
+  if (res[0]!=0) res[0][3]=a33;
+  a42=(a22*a42);
+  a29=(a41*a29);
+  a42=(a42+a29);
+  a36=(a47*a36);
+  a42=(a42+a36);
+  if (res[0]!=0) res[0][4]=a42;
+  a22=(a22*a46);
+  a41=(a41*a30);
+  a22=(a22+a41);
+  a47=(a47*a27);
+  a22=(a22+a47);
+  if (res[0]!=0) res[0][5]=a22;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f10(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_dot_qd_impl_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_dot_qd_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_dot_qd_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_dot_qd_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_dot_qd_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "a";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_dot_qd_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_dot_qd_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_forward_kinematics_FL_FOOT_impl:(q[19])->(pose[16]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
+  a00=1.;
+  a01=arg[0]? arg[0][5] : 0;
+  a02=casadi_sq(a01);
+  a03=2.;
+  a04=arg[0]? arg[0][4] : 0;
+  a05=casadi_sq(a04);
+  a06=(a05+a02);
+  a07=arg[0]? arg[0][3] : 0;
+  a08=casadi_sq(a07);
+  a06=(a06+a08);
+  a09=arg[0]? arg[0][6] : 0;
+  a10=casadi_sq(a09);
+  a06=(a06+a10);
+  a03=(a03/a06);
+  a02=(a02*a03);
+  a02=(a00-a02);
+  a05=(a05*a03);
+  a06=(a02-a05);
+  a10=arg[0]? arg[0][9] : 0;
+  a11=cos(a10);
+  a12=arg[0]? arg[0][8] : 0;
+  a13=cos(a12);
+  a14=(a11*a13);
+  a10=sin(a10);
+  a12=sin(a12);
+  a15=(a10*a12);
+  a14=(a14-a15);
+  a15=(a06*a14);
+  a16=arg[0]? arg[0][7] : 0;
+  a17=cos(a16);
+  a18=(a17*a12);
+  a19=(a18*a11);
+  a20=(a17*a13);
+  a21=(a20*a10);
+  a19=(a19+a21);
+  a21=(a03*a09);
+  a22=(a21*a04);
+  a07=(a03*a07);
+  a23=(a07*a01);
+  a24=(a22+a23);
+  a25=(a19*a24);
+  a15=(a15-a25);
+  a25=(a07*a04);
+  a21=(a21*a01);
+  a26=(a25-a21);
+  a16=sin(a16);
+  a27=(a16*a12);
+  a28=(a27*a11);
+  a29=(a13*a16);
+  a30=(a29*a10);
+  a28=(a28+a30);
+  a30=(a26*a28);
+  a15=(a15+a30);
+  if (res[0]!=0) res[0][0]=a15;
+  a15=(a26*a17);
+  a30=(a24*a16);
+  a15=(a15+a30);
+  if (res[0]!=0) res[0][1]=a15;
+  a15=(a20*a11);
+  a18=(a18*a10);
+  a15=(a15-a18);
+  a18=(a15*a24);
+  a30=(a11*a12);
+  a13=(a13*a10);
+  a30=(a30+a13);
+  a13=(a06*a30);
+  a18=(a18+a13);
+  a27=(a27*a10);
+  a11=(a29*a11);
+  a27=(a27-a11);
+  a11=(a26*a27);
+  a18=(a18+a11);
+  if (res[0]!=0) res[0][2]=a18;
+  a18=arg[0]? arg[0][0] : 0;
+  a11=1.9460000000000000e-01;
+  a10=-1.6000000000000000e-01;
+  a12=(a10*a12);
+  a11=(a11+a12);
+  a12=(a10*a30);
+  a11=(a11+a12);
+  a06=(a11*a06);
+  a18=(a18+a06);
+  a06=8.7499999999999994e-02;
+  a12=1.3999999999999999e-02;
+  a13=(a12*a17);
+  a06=(a06+a13);
+  a13=3.7449999999999997e-02;
+  a31=(a13*a17);
+  a06=(a06+a31);
+  a29=(a10*a29);
+  a06=(a06-a29);
+  a29=8.0000000000000071e-03;
+  a31=(a29*a17);
+  a06=(a06+a31);
+  a31=(a10*a27);
+  a06=(a06+a31);
+  a26=(a06*a26);
+  a18=(a18+a26);
+  a12=(a12*a16);
+  a13=(a13*a16);
+  a12=(a12+a13);
+  a20=(a10*a20);
+  a12=(a12+a20);
+  a29=(a29*a16);
+  a12=(a12+a29);
+  a10=(a10*a15);
+  a12=(a12+a10);
+  a24=(a12*a24);
+  a18=(a18+a24);
+  if (res[0]!=0) res[0][3]=a18;
+  a25=(a25+a21);
+  a21=(a25*a14);
+  a04=(a03*a04);
+  a04=(a04*a01);
+  a07=(a07*a09);
+  a09=(a04-a07);
+  a01=(a19*a09);
+  a21=(a21-a01);
+  a08=(a08*a03);
+  a02=(a02-a08);
+  a03=(a02*a28);
+  a21=(a21+a03);
+  if (res[0]!=0) res[0][4]=a21;
+  a21=(a02*a17);
+  a03=(a09*a16);
+  a21=(a21+a03);
+  if (res[0]!=0) res[0][5]=a21;
+  a21=(a15*a09);
+  a03=(a25*a30);
+  a21=(a21+a03);
+  a03=(a02*a27);
+  a21=(a21+a03);
+  if (res[0]!=0) res[0][6]=a21;
+  a21=arg[0]? arg[0][1] : 0;
+  a25=(a11*a25);
+  a21=(a21+a25);
+  a02=(a06*a02);
+  a21=(a21+a02);
+  a09=(a12*a09);
+  a21=(a21+a09);
+  if (res[0]!=0) res[0][7]=a21;
+  a23=(a23-a22);
+  a14=(a23*a14);
+  a08=(a00-a08);
+  a08=(a08-a05);
+  a19=(a19*a08);
+  a14=(a14-a19);
+  a04=(a04+a07);
+  a28=(a04*a28);
+  a14=(a14+a28);
+  if (res[0]!=0) res[0][8]=a14;
+  a17=(a04*a17);
+  a16=(a08*a16);
+  a17=(a17+a16);
+  if (res[0]!=0) res[0][9]=a17;
+  a15=(a15*a08);
+  a30=(a23*a30);
+  a15=(a15+a30);
+  a27=(a04*a27);
+  a15=(a15+a27);
+  if (res[0]!=0) res[0][10]=a15;
+  a15=arg[0]? arg[0][2] : 0;
+  a11=(a11*a23);
+  a15=(a15+a11);
+  a06=(a06*a04);
+  a15=(a15+a06);
+  a12=(a12*a08);
+  a15=(a15+a12);
+  if (res[0]!=0) res[0][11]=a15;
+  a15=0.;
+  if (res[0]!=0) res[0][12]=a15;
+  if (res[0]!=0) res[0][13]=a15;
+  if (res[0]!=0) res[0][14]=a15;
+  if (res[0]!=0) res[0][15]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_FL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f11(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_FL_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_FL_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_FL_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_FL_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_forward_kinematics_FL_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_forward_kinematics_FL_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_forward_kinematics_FL_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_forward_kinematics_FL_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_forward_kinematics_FL_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "pose";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_forward_kinematics_FL_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_forward_kinematics_FL_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_FL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_FL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_world_FL_FOOT_impl:(q[19])->(J[108]) */
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=1.;
+  a02=arg[0]? arg[0][4] : 0;
+  a03=casadi_sq(a02);
+  a04=2.;
+  a05=arg[0]? arg[0][5] : 0;
+  a06=casadi_sq(a05);
+  a07=(a06+a03);
+  a08=arg[0]? arg[0][3] : 0;
+  a09=casadi_sq(a08);
+  a07=(a07+a09);
+  a10=arg[0]? arg[0][6] : 0;
+  a11=casadi_sq(a10);
+  a07=(a07+a11);
+  a04=(a04/a07);
+  a03=(a03*a04);
+  a03=(a01-a03);
+  a06=(a06*a04);
+  a07=(a03-a06);
+  if (res[0]!=0) res[0][3]=a07;
+  a08=(a04*a08);
+  a11=(a08*a02);
+  a12=(a04*a10);
+  a13=(a12*a05);
+  a14=(a11-a13);
+  if (res[0]!=0) res[0][4]=a14;
+  a12=(a12*a02);
+  a15=(a08*a05);
+  a16=(a12+a15);
+  if (res[0]!=0) res[0][5]=a16;
+  if (res[0]!=0) res[0][6]=a07;
+  a17=arg[0]? arg[0][7] : 0;
+  a18=cos(a17);
+  a19=(a14*a18);
+  a17=sin(a17);
+  a20=(a16*a17);
+  a19=(a19+a20);
+  if (res[0]!=0) res[0][7]=a19;
+  if (res[0]!=0) res[0][8]=a19;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  a11=(a11+a13);
+  if (res[0]!=0) res[0][21]=a11;
+  a09=(a09*a04);
+  a01=(a01-a09);
+  a01=(a01-a06);
+  if (res[0]!=0) res[0][22]=a01;
+  a04=(a04*a02);
+  a04=(a04*a05);
+  a08=(a08*a10);
+  a10=(a04-a08);
+  if (res[0]!=0) res[0][23]=a10;
+  if (res[0]!=0) res[0][24]=a11;
+  a05=(a01*a18);
+  a02=(a10*a17);
+  a05=(a05+a02);
+  if (res[0]!=0) res[0][25]=a05;
+  if (res[0]!=0) res[0][26]=a05;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a15=(a15-a12);
+  if (res[0]!=0) res[0][39]=a15;
+  a04=(a04+a08);
+  if (res[0]!=0) res[0][40]=a04;
+  a03=(a03-a09);
+  if (res[0]!=0) res[0][41]=a03;
+  if (res[0]!=0) res[0][42]=a15;
+  a09=(a04*a18);
+  a08=(a03*a17);
+  a09=(a09+a08);
+  if (res[0]!=0) res[0][43]=a09;
+  if (res[0]!=0) res[0][44]=a09;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a07;
+  if (res[0]!=0) res[0][55]=a14;
+  if (res[0]!=0) res[0][56]=a16;
+  a08=8.7499999999999994e-02;
+  a12=1.3999999999999999e-02;
+  a02=(a12*a18);
+  a08=(a08+a02);
+  a02=3.7449999999999997e-02;
+  a06=(a02*a18);
+  a06=(a08+a06);
+  a13=-1.6000000000000000e-01;
+  a20=arg[0]? arg[0][8] : 0;
+  a21=cos(a20);
+  a22=(a21*a17);
+  a23=(a13*a22);
+  a06=(a06-a23);
+  a23=8.0000000000000071e-03;
+  a24=(a23*a18);
+  a24=(a06+a24);
+  a20=sin(a20);
+  a25=(a17*a20);
+  a26=arg[0]? arg[0][9] : 0;
+  a27=sin(a26);
+  a25=(a25*a27);
+  a26=cos(a26);
+  a22=(a22*a26);
+  a25=(a25-a22);
+  a25=(a13*a25);
+  a24=(a24+a25);
+  a25=(a24*a16);
+  a12=(a12*a17);
+  a02=(a02*a17);
+  a02=(a12+a02);
+  a22=(a18*a21);
+  a28=(a13*a22);
+  a02=(a02+a28);
+  a23=(a23*a17);
+  a23=(a02+a23);
+  a22=(a22*a26);
+  a28=(a18*a20);
+  a28=(a28*a27);
+  a22=(a22-a28);
+  a22=(a13*a22);
+  a23=(a23+a22);
+  a22=(a23*a14);
+  a25=(a25-a22);
+  a28=arg[0]? arg[0][1] : 0;
+  a29=1.9460000000000000e-01;
+  a30=(a13*a20);
+  a29=(a29+a30);
+  a26=(a26*a20);
+  a21=(a21*a27);
+  a26=(a26+a21);
+  a13=(a13*a26);
+  a29=(a29+a13);
+  a26=(a29*a11);
+  a28=(a28+a26);
+  a26=(a24*a01);
+  a28=(a28+a26);
+  a26=(a23*a10);
+  a28=(a28+a26);
+  a26=(a15*a28);
+  a21=arg[0]? arg[0][2] : 0;
+  a27=(a29*a15);
+  a21=(a21+a27);
+  a27=(a24*a04);
+  a21=(a21+a27);
+  a27=(a23*a03);
+  a21=(a21+a27);
+  a27=(a11*a21);
+  a26=(a26-a27);
+  a25=(a25+a26);
+  if (res[0]!=0) res[0][57]=a25;
+  a25=(a23*a07);
+  a27=(a29*a16);
+  a25=(a25-a27);
+  a27=(a04*a28);
+  a25=(a25+a27);
+  a27=(a01*a21);
+  a25=(a25-a27);
+  if (res[0]!=0) res[0][58]=a25;
+  a25=(a29*a14);
+  a27=(a24*a07);
+  a25=(a25-a27);
+  a27=(a03*a28);
+  a25=(a25+a27);
+  a27=(a10*a21);
+  a25=(a25-a27);
+  if (res[0]!=0) res[0][59]=a25;
+  a25=-8.7499999999999994e-02;
+  a25=(a25+a24);
+  a27=(a16*a25);
+  a27=(a27-a22);
+  a27=(a27+a26);
+  if (res[0]!=0) res[0][60]=a27;
+  a12=(a23-a12);
+  a12=(a12*a18);
+  a08=(a24-a08);
+  a08=(a08*a17);
+  a12=(a12-a08);
+  a08=(a07*a12);
+  a27=-1.9460000000000000e-01;
+  a27=(a27+a29);
+  a26=(a27*a17);
+  a22=(a14*a26);
+  a08=(a08+a22);
+  a27=(a27*a18);
+  a22=(a16*a27);
+  a08=(a08-a22);
+  a22=(a09*a28);
+  a20=(a05*a21);
+  a22=(a22-a20);
+  a08=(a08+a22);
+  if (res[0]!=0) res[0][61]=a08;
+  a02=(a23-a02);
+  a02=(a02*a18);
+  a06=(a24-a06);
+  a06=(a06*a17);
+  a02=(a02-a06);
+  a06=(a07*a02);
+  a17=(a13*a17);
+  a08=(a14*a17);
+  a06=(a06+a08);
+  a13=(a13*a18);
+  a18=(a16*a13);
+  a06=(a06-a18);
+  a06=(a06+a22);
+  if (res[0]!=0) res[0][62]=a06;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a11;
+  if (res[0]!=0) res[0][73]=a01;
+  if (res[0]!=0) res[0][74]=a10;
+  a06=(a24*a10);
+  a22=(a23*a01);
+  a06=(a06-a22);
+  a18=(a07*a21);
+  a08=arg[0]? arg[0][0] : 0;
+  a20=(a29*a07);
+  a08=(a08+a20);
+  a20=(a24*a14);
+  a08=(a08+a20);
+  a20=(a23*a16);
+  a08=(a08+a20);
+  a20=(a15*a08);
+  a18=(a18-a20);
+  a06=(a06+a18);
+  if (res[0]!=0) res[0][75]=a06;
+  a06=(a23*a11);
+  a20=(a29*a10);
+  a06=(a06-a20);
+  a20=(a14*a21);
+  a06=(a06+a20);
+  a20=(a04*a08);
+  a06=(a06-a20);
+  if (res[0]!=0) res[0][76]=a06;
+  a06=(a29*a01);
+  a20=(a24*a11);
+  a06=(a06-a20);
+  a20=(a16*a21);
+  a06=(a06+a20);
+  a20=(a03*a08);
+  a06=(a06-a20);
+  if (res[0]!=0) res[0][77]=a06;
+  a06=(a10*a25);
+  a06=(a06-a22);
+  a06=(a06+a18);
+  if (res[0]!=0) res[0][78]=a06;
+  a06=(a11*a12);
+  a18=(a01*a26);
+  a06=(a06+a18);
+  a18=(a10*a27);
+  a06=(a06-a18);
+  a21=(a19*a21);
+  a09=(a09*a08);
+  a21=(a21-a09);
+  a06=(a06+a21);
+  if (res[0]!=0) res[0][79]=a06;
+  a06=(a11*a02);
+  a09=(a01*a17);
+  a06=(a06+a09);
+  a09=(a10*a13);
+  a06=(a06-a09);
+  a06=(a06+a21);
+  if (res[0]!=0) res[0][80]=a06;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a15;
+  if (res[0]!=0) res[0][91]=a04;
+  if (res[0]!=0) res[0][92]=a03;
+  a06=(a24*a03);
+  a21=(a23*a04);
+  a06=(a06-a21);
+  a11=(a11*a08);
+  a07=(a07*a28);
+  a11=(a11-a07);
+  a06=(a06+a11);
+  if (res[0]!=0) res[0][93]=a06;
+  a23=(a23*a15);
+  a06=(a29*a03);
+  a23=(a23-a06);
+  a01=(a01*a08);
+  a23=(a23+a01);
+  a14=(a14*a28);
+  a23=(a23-a14);
+  if (res[0]!=0) res[0][94]=a23;
+  a29=(a29*a04);
+  a24=(a24*a15);
+  a29=(a29-a24);
+  a10=(a10*a08);
+  a29=(a29+a10);
+  a16=(a16*a28);
+  a29=(a29-a16);
+  if (res[0]!=0) res[0][95]=a29;
+  a25=(a03*a25);
+  a25=(a25-a21);
+  a25=(a25+a11);
+  if (res[0]!=0) res[0][96]=a25;
+  a12=(a15*a12);
+  a26=(a04*a26);
+  a12=(a12+a26);
+  a27=(a03*a27);
+  a12=(a12-a27);
+  a05=(a05*a08);
+  a19=(a19*a28);
+  a05=(a05-a19);
+  a12=(a12+a05);
+  if (res[0]!=0) res[0][97]=a12;
+  a15=(a15*a02);
+  a04=(a04*a17);
+  a15=(a15+a04);
+  a03=(a03*a13);
+  a15=(a15-a03);
+  a15=(a15+a05);
+  if (res[0]!=0) res[0][98]=a15;
+  if (res[0]!=0) res[0][99]=a00;
+  if (res[0]!=0) res[0][100]=a00;
+  if (res[0]!=0) res[0][101]=a00;
+  if (res[0]!=0) res[0][102]=a00;
+  if (res[0]!=0) res[0][103]=a00;
+  if (res[0]!=0) res[0][104]=a00;
+  if (res[0]!=0) res[0][105]=a00;
+  if (res[0]!=0) res[0][106]=a00;
+  if (res[0]!=0) res[0][107]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_FL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f12(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_FL_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_FL_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_FL_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_FL_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_world_FL_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_world_FL_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_world_FL_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_world_FL_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_world_FL_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_world_FL_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_world_FL_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_FL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_FL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_local_FL_FOOT_impl:(q[19])->(J[108]) */
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=arg[0]? arg[0][9] : 0;
+  a02=cos(a01);
+  a03=arg[0]? arg[0][8] : 0;
+  a04=cos(a03);
+  a05=(a02*a04);
+  a01=sin(a01);
+  a03=sin(a03);
+  a06=(a01*a03);
+  a05=(a05-a06);
+  if (res[0]!=0) res[0][3]=a05;
+  a06=arg[0]? arg[0][7] : 0;
+  a07=sin(a06);
+  a08=(a07*a03);
+  a09=(a08*a02);
+  a10=(a04*a07);
+  a11=(a10*a01);
+  a09=(a09+a11);
+  if (res[0]!=0) res[0][4]=a09;
+  a06=cos(a06);
+  a11=(a06*a03);
+  a12=(a11*a02);
+  a13=(a06*a04);
+  a14=(a13*a01);
+  a12=(a12+a14);
+  a14=(-a12);
+  if (res[0]!=0) res[0][5]=a14;
+  if (res[0]!=0) res[0][6]=a05;
+  a15=(a09*a06);
+  a16=(a12*a07);
+  a15=(a15-a16);
+  if (res[0]!=0) res[0][7]=a15;
+  if (res[0]!=0) res[0][8]=a15;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a06;
+  if (res[0]!=0) res[0][23]=a07;
+  if (res[0]!=0) res[0][24]=a00;
+  a15=1.;
+  if (res[0]!=0) res[0][25]=a15;
+  if (res[0]!=0) res[0][26]=a15;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a15=(a02*a03);
+  a04=(a04*a01);
+  a15=(a15+a04);
+  if (res[0]!=0) res[0][39]=a15;
+  a08=(a08*a01);
+  a04=(a10*a02);
+  a08=(a08-a04);
+  if (res[0]!=0) res[0][40]=a08;
+  a02=(a13*a02);
+  a11=(a11*a01);
+  a02=(a02-a11);
+  if (res[0]!=0) res[0][41]=a02;
+  if (res[0]!=0) res[0][42]=a15;
+  a11=(a02*a07);
+  a01=(a08*a06);
+  a11=(a11+a01);
+  if (res[0]!=0) res[0][43]=a11;
+  if (res[0]!=0) res[0][44]=a11;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a05;
+  if (res[0]!=0) res[0][55]=a09;
+  if (res[0]!=0) res[0][56]=a14;
+  a14=1.3999999999999999e-02;
+  a11=(a14*a07);
+  a01=3.7449999999999997e-02;
+  a04=(a01*a07);
+  a04=(a11+a04);
+  a16=-1.6000000000000000e-01;
+  a13=(a16*a13);
+  a04=(a04+a13);
+  a13=8.0000000000000071e-03;
+  a17=(a13*a07);
+  a17=(a04+a17);
+  a18=(a16*a02);
+  a17=(a17+a18);
+  a18=(a17*a09);
+  a19=8.7499999999999994e-02;
+  a14=(a14*a06);
+  a19=(a19+a14);
+  a01=(a01*a06);
+  a01=(a19+a01);
+  a10=(a16*a10);
+  a01=(a01-a10);
+  a13=(a13*a06);
+  a13=(a01+a13);
+  a10=(a16*a08);
+  a13=(a13+a10);
+  a10=(a12*a13);
+  a10=(a18+a10);
+  a10=(-a10);
+  if (res[0]!=0) res[0][57]=a10;
+  a10=(a17*a05);
+  a14=1.9460000000000000e-01;
+  a03=(a16*a03);
+  a14=(a14+a03);
+  a16=(a16*a15);
+  a14=(a14+a16);
+  a03=(a12*a14);
+  a10=(a10+a03);
+  if (res[0]!=0) res[0][58]=a10;
+  a10=(a14*a09);
+  a03=(a13*a05);
+  a10=(a10-a03);
+  if (res[0]!=0) res[0][59]=a10;
+  a10=-8.7499999999999994e-02;
+  a10=(a10+a13);
+  a03=(a12*a10);
+  a18=(a18+a03);
+  a18=(-a18);
+  if (res[0]!=0) res[0][60]=a18;
+  a18=-1.9460000000000000e-01;
+  a18=(a18+a14);
+  a03=(a18*a06);
+  a20=(a12*a03);
+  a11=(a17-a11);
+  a11=(a11*a06);
+  a19=(a13-a19);
+  a19=(a19*a07);
+  a11=(a11-a19);
+  a19=(a11*a05);
+  a20=(a20+a19);
+  a18=(a18*a07);
+  a19=(a18*a09);
+  a20=(a20+a19);
+  if (res[0]!=0) res[0][61]=a20;
+  a20=(a16*a06);
+  a12=(a12*a20);
+  a04=(a17-a04);
+  a04=(a04*a06);
+  a01=(a13-a01);
+  a01=(a01*a07);
+  a04=(a04-a01);
+  a05=(a04*a05);
+  a12=(a12+a05);
+  a16=(a16*a07);
+  a09=(a16*a09);
+  a12=(a12+a09);
+  if (res[0]!=0) res[0][62]=a12;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a06;
+  if (res[0]!=0) res[0][74]=a07;
+  a12=(a13*a07);
+  a09=(a17*a06);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][75]=a12;
+  a12=(a14*a07);
+  a12=(-a12);
+  if (res[0]!=0) res[0][76]=a12;
+  a12=(a14*a06);
+  if (res[0]!=0) res[0][77]=a12;
+  a12=(a10*a07);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][78]=a12;
+  a12=(a18*a06);
+  a09=(a03*a07);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][79]=a12;
+  a06=(a16*a06);
+  a07=(a20*a07);
+  a06=(a06-a07);
+  if (res[0]!=0) res[0][80]=a06;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a15;
+  if (res[0]!=0) res[0][91]=a08;
+  if (res[0]!=0) res[0][92]=a02;
+  a06=(a02*a13);
+  a07=(a17*a08);
+  a06=(a06-a07);
+  if (res[0]!=0) res[0][93]=a06;
+  a17=(a17*a15);
+  a06=(a02*a14);
+  a17=(a17-a06);
+  if (res[0]!=0) res[0][94]=a17;
+  a14=(a14*a08);
+  a13=(a13*a15);
+  a14=(a14-a13);
+  if (res[0]!=0) res[0][95]=a14;
+  a10=(a02*a10);
+  a10=(a10-a07);
+  if (res[0]!=0) res[0][96]=a10;
+  a11=(a11*a15);
+  a03=(a02*a03);
+  a11=(a11-a03);
+  a18=(a18*a08);
+  a11=(a11+a18);
+  if (res[0]!=0) res[0][97]=a11;
+  a04=(a04*a15);
+  a02=(a02*a20);
+  a04=(a04-a02);
+  a16=(a16*a08);
+  a04=(a04+a16);
+  if (res[0]!=0) res[0][98]=a04;
+  if (res[0]!=0) res[0][99]=a00;
+  if (res[0]!=0) res[0][100]=a00;
+  if (res[0]!=0) res[0][101]=a00;
+  if (res[0]!=0) res[0][102]=a00;
+  if (res[0]!=0) res[0][103]=a00;
+  if (res[0]!=0) res[0][104]=a00;
+  if (res[0]!=0) res[0][105]=a00;
+  if (res[0]!=0) res[0][106]=a00;
+  if (res[0]!=0) res[0][107]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_FL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f13(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_FL_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_FL_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_FL_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_FL_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_FL_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_FL_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_local_FL_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_FL_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_FL_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_FL_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_FL_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_FL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_FL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl:(q[19])->(J[108]) */
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=1.;
+  a02=arg[0]? arg[0][4] : 0;
+  a03=casadi_sq(a02);
+  a04=2.;
+  a05=arg[0]? arg[0][5] : 0;
+  a06=casadi_sq(a05);
+  a07=(a06+a03);
+  a08=arg[0]? arg[0][3] : 0;
+  a09=casadi_sq(a08);
+  a07=(a07+a09);
+  a10=arg[0]? arg[0][6] : 0;
+  a11=casadi_sq(a10);
+  a07=(a07+a11);
+  a04=(a04/a07);
+  a03=(a03*a04);
+  a03=(a01-a03);
+  a06=(a06*a04);
+  a07=(a03-a06);
+  if (res[0]!=0) res[0][3]=a07;
+  a11=(a04*a02);
+  a12=(a11*a08);
+  a10=(a04*a10);
+  a13=(a10*a05);
+  a14=(a12-a13);
+  if (res[0]!=0) res[0][4]=a14;
+  a02=(a10*a02);
+  a15=(a04*a08);
+  a15=(a15*a05);
+  a16=(a02+a15);
+  if (res[0]!=0) res[0][5]=a16;
+  if (res[0]!=0) res[0][6]=a07;
+  a17=arg[0]? arg[0][7] : 0;
+  a18=cos(a17);
+  a19=(a14*a18);
+  a17=sin(a17);
+  a20=(a16*a17);
+  a19=(a19+a20);
+  if (res[0]!=0) res[0][7]=a19;
+  if (res[0]!=0) res[0][8]=a19;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  a12=(a12+a13);
+  if (res[0]!=0) res[0][21]=a12;
+  a09=(a09*a04);
+  a01=(a01-a09);
+  a01=(a01-a06);
+  if (res[0]!=0) res[0][22]=a01;
+  a11=(a11*a05);
+  a10=(a10*a08);
+  a08=(a11-a10);
+  if (res[0]!=0) res[0][23]=a08;
+  if (res[0]!=0) res[0][24]=a12;
+  a05=(a01*a18);
+  a06=(a08*a17);
+  a05=(a05+a06);
+  if (res[0]!=0) res[0][25]=a05;
+  if (res[0]!=0) res[0][26]=a05;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a15=(a15-a02);
+  if (res[0]!=0) res[0][39]=a15;
+  a11=(a11+a10);
+  if (res[0]!=0) res[0][40]=a11;
+  a03=(a03-a09);
+  if (res[0]!=0) res[0][41]=a03;
+  if (res[0]!=0) res[0][42]=a15;
+  a09=(a11*a18);
+  a10=(a03*a17);
+  a09=(a09+a10);
+  if (res[0]!=0) res[0][43]=a09;
+  if (res[0]!=0) res[0][44]=a09;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a07;
+  if (res[0]!=0) res[0][55]=a14;
+  if (res[0]!=0) res[0][56]=a16;
+  a09=8.7499999999999994e-02;
+  a10=1.3999999999999999e-02;
+  a02=(a10*a18);
+  a09=(a09+a02);
+  a02=3.7449999999999997e-02;
+  a05=(a02*a18);
+  a05=(a09+a05);
+  a06=-1.6000000000000000e-01;
+  a04=arg[0]? arg[0][8] : 0;
+  a13=cos(a04);
+  a19=(a13*a17);
+  a20=(a06*a19);
+  a05=(a05-a20);
+  a20=8.0000000000000071e-03;
+  a21=(a20*a18);
+  a21=(a05+a21);
+  a04=sin(a04);
+  a22=(a17*a04);
+  a23=arg[0]? arg[0][9] : 0;
+  a24=sin(a23);
+  a22=(a22*a24);
+  a23=cos(a23);
+  a19=(a19*a23);
+  a22=(a22-a19);
+  a22=(a06*a22);
+  a21=(a21+a22);
+  a22=(a21*a16);
+  a10=(a10*a17);
+  a02=(a02*a17);
+  a02=(a10+a02);
+  a19=(a18*a13);
+  a25=(a06*a19);
+  a02=(a02+a25);
+  a20=(a20*a17);
+  a20=(a02+a20);
+  a19=(a19*a23);
+  a25=(a18*a04);
+  a25=(a25*a24);
+  a19=(a19-a25);
+  a19=(a06*a19);
+  a20=(a20+a19);
+  a19=(a20*a14);
+  a22=(a22-a19);
+  if (res[0]!=0) res[0][57]=a22;
+  a22=(a20*a07);
+  a25=1.9460000000000000e-01;
+  a26=(a06*a04);
+  a25=(a25+a26);
+  a23=(a23*a04);
+  a13=(a13*a24);
+  a23=(a23+a13);
+  a06=(a06*a23);
+  a25=(a25+a06);
+  a23=(a25*a16);
+  a22=(a22-a23);
+  if (res[0]!=0) res[0][58]=a22;
+  a22=(a25*a14);
+  a23=(a21*a07);
+  a22=(a22-a23);
+  if (res[0]!=0) res[0][59]=a22;
+  a22=-8.7499999999999994e-02;
+  a22=(a22+a21);
+  a23=(a16*a22);
+  a23=(a23-a19);
+  if (res[0]!=0) res[0][60]=a23;
+  a10=(a20-a10);
+  a10=(a10*a18);
+  a09=(a21-a09);
+  a09=(a09*a17);
+  a10=(a10-a09);
+  a09=(a07*a10);
+  a23=-1.9460000000000000e-01;
+  a23=(a23+a25);
+  a19=(a23*a17);
+  a13=(a14*a19);
+  a09=(a09+a13);
+  a23=(a23*a18);
+  a13=(a16*a23);
+  a09=(a09-a13);
+  if (res[0]!=0) res[0][61]=a09;
+  a02=(a20-a02);
+  a02=(a02*a18);
+  a05=(a21-a05);
+  a05=(a05*a17);
+  a02=(a02-a05);
+  a07=(a07*a02);
+  a17=(a06*a17);
+  a14=(a14*a17);
+  a07=(a07+a14);
+  a06=(a06*a18);
+  a16=(a16*a06);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][62]=a07;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a12;
+  if (res[0]!=0) res[0][73]=a01;
+  if (res[0]!=0) res[0][74]=a08;
+  a07=(a21*a08);
+  a16=(a20*a01);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][75]=a07;
+  a07=(a20*a12);
+  a18=(a25*a08);
+  a07=(a07-a18);
+  if (res[0]!=0) res[0][76]=a07;
+  a07=(a25*a01);
+  a18=(a21*a12);
+  a07=(a07-a18);
+  if (res[0]!=0) res[0][77]=a07;
+  a07=(a08*a22);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][78]=a07;
+  a07=(a12*a10);
+  a16=(a01*a19);
+  a07=(a07+a16);
+  a16=(a08*a23);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][79]=a07;
+  a12=(a12*a02);
+  a01=(a01*a17);
+  a12=(a12+a01);
+  a08=(a08*a06);
+  a12=(a12-a08);
+  if (res[0]!=0) res[0][80]=a12;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a15;
+  if (res[0]!=0) res[0][91]=a11;
+  if (res[0]!=0) res[0][92]=a03;
+  a12=(a21*a03);
+  a08=(a20*a11);
+  a12=(a12-a08);
+  if (res[0]!=0) res[0][93]=a12;
+  a20=(a20*a15);
+  a12=(a25*a03);
+  a20=(a20-a12);
+  if (res[0]!=0) res[0][94]=a20;
+  a25=(a25*a11);
+  a21=(a21*a15);
+  a25=(a25-a21);
+  if (res[0]!=0) res[0][95]=a25;
+  a22=(a03*a22);
+  a22=(a22-a08);
+  if (res[0]!=0) res[0][96]=a22;
+  a10=(a15*a10);
+  a19=(a11*a19);
+  a10=(a10+a19);
+  a23=(a03*a23);
+  a10=(a10-a23);
+  if (res[0]!=0) res[0][97]=a10;
+  a15=(a15*a02);
+  a11=(a11*a17);
+  a15=(a15+a11);
+  a03=(a03*a06);
+  a15=(a15-a03);
+  if (res[0]!=0) res[0][98]=a15;
+  if (res[0]!=0) res[0][99]=a00;
+  if (res[0]!=0) res[0][100]=a00;
+  if (res[0]!=0) res[0][101]=a00;
+  if (res[0]!=0) res[0][102]=a00;
+  if (res[0]!=0) res[0][103]=a00;
+  if (res[0]!=0) res[0][104]=a00;
+  if (res[0]!=0) res[0][105]=a00;
+  if (res[0]!=0) res[0][106]=a00;
+  if (res[0]!=0) res[0][107]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f14(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_dot_qd_FL_FOOT_impl:(q[19],qd[18])->(a[6]) */
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51;
+  a00=arg[0]? arg[0][7] : 0;
+  a01=cos(a00);
+  a02=arg[1]? arg[1][4] : 0;
+  a03=(a01*a02);
+  a04=arg[1]? arg[1][5] : 0;
+  a00=sin(a00);
+  a05=(a04*a00);
+  a03=(a03+a05);
+  a05=arg[1]? arg[1][6] : 0;
+  a06=(a03*a05);
+  a07=arg[0]? arg[0][8] : 0;
+  a08=sin(a07);
+  a09=(a06*a08);
+  a10=(a01*a04);
+  a11=(a02*a00);
+  a10=(a10-a11);
+  a07=cos(a07);
+  a11=(a10*a07);
+  a12=arg[1]? arg[1][3] : 0;
+  a13=(a12+a05);
+  a14=(a13*a08);
+  a11=(a11+a14);
+  a14=arg[1]? arg[1][7] : 0;
+  a15=(a11*a14);
+  a09=(a09-a15);
+  a15=arg[0]? arg[0][9] : 0;
+  a16=cos(a15);
+  a17=(a09*a16);
+  a18=(a13*a07);
+  a19=(a10*a08);
+  a18=(a18-a19);
+  a19=(a18*a14);
+  a20=(a06*a07);
+  a19=(a19-a20);
+  a15=sin(a15);
+  a20=(a19*a15);
+  a17=(a17-a20);
+  a20=(a18*a15);
+  a21=(a11*a16);
+  a20=(a20+a21);
+  a21=arg[1]? arg[1][8] : 0;
+  a22=(a20*a21);
+  a17=(a17-a22);
+  a22=(a16*a07);
+  a23=(a15*a08);
+  a22=(a22-a23);
+  a23=(a17*a22);
+  a24=(a09*a15);
+  a25=(a19*a16);
+  a24=(a24+a25);
+  a25=(a18*a16);
+  a26=(a11*a15);
+  a25=(a25-a26);
+  a26=(a25*a21);
+  a24=(a24+a26);
+  a26=(a16*a08);
+  a27=(a07*a15);
+  a26=(a26+a27);
+  a27=(a24*a26);
+  a23=(a23+a27);
+  a27=1.;
+  a28=arg[0]? arg[0][5] : 0;
+  a29=casadi_sq(a28);
+  a30=2.;
+  a31=arg[0]? arg[0][4] : 0;
+  a32=casadi_sq(a31);
+  a33=(a32+a29);
+  a34=arg[0]? arg[0][3] : 0;
+  a35=casadi_sq(a34);
+  a33=(a33+a35);
+  a36=arg[0]? arg[0][6] : 0;
+  a37=casadi_sq(a36);
+  a33=(a33+a37);
+  a30=(a30/a33);
+  a29=(a29*a30);
+  a29=(a27-a29);
+  a32=(a32*a30);
+  a33=(a29-a32);
+  a37=(a23*a33);
+  a38=(a10*a05);
+  a39=(a38*a01);
+  a40=(a00*a08);
+  a41=(a40*a16);
+  a42=(a07*a00);
+  a43=(a42*a15);
+  a41=(a41+a43);
+  a43=(a17*a41);
+  a39=(a39+a43);
+  a40=(a40*a15);
+  a42=(a42*a16);
+  a40=(a40-a42);
+  a42=(a24*a40);
+  a39=(a39+a42);
+  a34=(a30*a34);
+  a42=(a34*a31);
+  a43=(a30*a36);
+  a44=(a43*a28);
+  a45=(a42-a44);
+  a46=(a39*a45);
+  a37=(a37+a46);
+  a46=(a01*a07);
+  a47=(a46*a16);
+  a48=(a01*a08);
+  a49=(a48*a15);
+  a47=(a47-a49);
+  a49=(a47*a24);
+  a48=(a48*a16);
+  a46=(a46*a15);
+  a48=(a48+a46);
+  a46=(a48*a17);
+  a49=(a49-a46);
+  a46=(a38*a00);
+  a49=(a49+a46);
+  a43=(a43*a31);
+  a46=(a34*a28);
+  a50=(a43+a46);
+  a51=(a49*a50);
+  a37=(a37+a51);
+  if (res[0]!=0) res[0][0]=a37;
+  a42=(a42+a44);
+  a44=(a23*a42);
+  a35=(a35*a30);
+  a29=(a29-a35);
+  a37=(a39*a29);
+  a44=(a44+a37);
+  a30=(a30*a31);
+  a30=(a30*a28);
+  a34=(a34*a36);
+  a36=(a30-a34);
+  a28=(a49*a36);
+  a44=(a44+a28);
+  if (res[0]!=0) res[0][1]=a44;
+  a46=(a46-a43);
+  a23=(a23*a46);
+  a30=(a30+a34);
+  a39=(a39*a30);
+  a23=(a23+a39);
+  a27=(a27-a35);
+  a27=(a27-a32);
+  a49=(a49*a27);
+  a23=(a23+a49);
+  if (res[0]!=0) res[0][2]=a23;
+  a23=arg[1]? arg[1][1] : 0;
+  a49=1.9460000000000000e-01;
+  a49=(a49*a04);
+  a23=(a23+a49);
+  a49=(a23*a01);
+  a32=arg[1]? arg[1][2] : 0;
+  a35=8.7499999999999994e-02;
+  a35=(a35*a12);
+  a32=(a32+a35);
+  a35=-1.9460000000000000e-01;
+  a35=(a35*a02);
+  a32=(a32+a35);
+  a35=(a32*a00);
+  a49=(a49+a35);
+  a35=(a49*a05);
+  a02=(a35*a08);
+  a12=-1.3999999999999999e-02;
+  a06=(a12*a06);
+  a39=(a06*a07);
+  a02=(a02-a39);
+  a39=arg[1]? arg[1][0] : 0;
+  a34=-8.7499999999999994e-02;
+  a34=(a34*a04);
+  a39=(a39+a34);
+  a12=(a12*a10);
+  a39=(a39+a12);
+  a12=(a39*a08);
+  a32=(a32*a01);
+  a23=(a23*a00);
+  a32=(a32-a23);
+  a23=1.3999999999999999e-02;
+  a23=(a23*a13);
+  a23=(a32+a23);
+  a13=(a23*a07);
+  a12=(a12+a13);
+  a13=(a12*a14);
+  a02=(a02-a13);
+  a13=-1.6000000000000000e-01;
+  a38=(a13*a38);
+  a02=(a02+a38);
+  a10=-3.7449999999999997e-02;
+  a19=(a10*a19);
+  a02=(a02+a19);
+  a19=(a02*a16);
+  a39=(a39*a07);
+  a23=(a23*a08);
+  a39=(a39-a23);
+  a23=(a39*a14);
+  a35=(a35*a07);
+  a06=(a06*a08);
+  a35=(a35+a06);
+  a23=(a23-a35);
+  a35=3.7449999999999997e-02;
+  a06=(a35*a09);
+  a23=(a23+a06);
+  a06=(a23*a15);
+  a19=(a19-a06);
+  a10=(a10*a11);
+  a39=(a39+a10);
+  a03=(a03+a14);
+  a14=(a13*a03);
+  a39=(a39+a14);
+  a14=(a39*a15);
+  a35=(a35*a18);
+  a12=(a12+a35);
+  a35=(a12*a16);
+  a14=(a14+a35);
+  a35=(a14*a21);
+  a19=(a19-a35);
+  a19=(a19+a38);
+  a38=-8.0000000000000071e-03;
+  a24=(a38*a24);
+  a19=(a19+a24);
+  a03=(a03+a21);
+  a24=8.0000000000000071e-03;
+  a35=(a24*a25);
+  a14=(a14+a35);
+  a35=(a03*a14);
+  a19=(a19+a35);
+  a35=1.6000000000000000e-01;
+  a18=(a35*a18);
+  a49=(a49+a18);
+  a18=(a35*a25);
+  a49=(a49+a18);
+  a18=(a20*a49);
+  a19=(a19-a18);
+  a22=(a19*a22);
+  a02=(a02*a15);
+  a23=(a23*a16);
+  a02=(a02+a23);
+  a39=(a39*a16);
+  a12=(a12*a15);
+  a39=(a39-a12);
+  a21=(a39*a21);
+  a02=(a02+a21);
+  a24=(a24*a17);
+  a02=(a02+a24);
+  a49=(a25*a49);
+  a02=(a02+a49);
+  a38=(a38*a20);
+  a39=(a39+a38);
+  a13=(a13*a03);
+  a39=(a39+a13);
+  a03=(a03*a39);
+  a02=(a02-a03);
+  a26=(a02*a26);
+  a22=(a22+a26);
+  a33=(a22*a33);
+  a41=(a19*a41);
+  a32=(a32*a05);
+  a09=(a35*a09);
+  a32=(a32+a09);
+  a35=(a35*a17);
+  a32=(a32+a35);
+  a20=(a20*a39);
+  a32=(a32+a20);
+  a25=(a25*a14);
+  a32=(a32-a25);
+  a01=(a32*a01);
+  a41=(a41+a01);
+  a40=(a02*a40);
+  a41=(a41+a40);
+  a45=(a41*a45);
+  a33=(a33+a45);
+  a47=(a47*a02);
+  a48=(a48*a19);
+  a47=(a47-a48);
+  a32=(a32*a00);
+  a47=(a47+a32);
+  a50=(a47*a50);
+  a33=(a33+a50);
+  if (res[0]!=0) res[0][3]=a33;
+  a42=(a22*a42);
+  a29=(a41*a29);
+  a42=(a42+a29);
+  a36=(a47*a36);
+  a42=(a42+a36);
+  if (res[0]!=0) res[0][4]=a42;
+  a22=(a22*a46);
+  a41=(a41*a30);
+  a22=(a22+a41);
+  a47=(a47*a27);
+  a22=(a22+a47);
+  if (res[0]!=0) res[0][5]=a22;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_FL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f15(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "a";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_forward_kinematics_FR_FOOT_impl:(q[19])->(pose[16]) */
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
+  a00=1.;
+  a01=arg[0]? arg[0][5] : 0;
+  a02=casadi_sq(a01);
+  a03=2.;
+  a04=arg[0]? arg[0][4] : 0;
+  a05=casadi_sq(a04);
+  a06=(a05+a02);
+  a07=arg[0]? arg[0][3] : 0;
+  a08=casadi_sq(a07);
+  a06=(a06+a08);
+  a09=arg[0]? arg[0][6] : 0;
+  a10=casadi_sq(a09);
+  a06=(a06+a10);
+  a03=(a03/a06);
+  a02=(a02*a03);
+  a02=(a00-a02);
+  a05=(a05*a03);
+  a06=(a02-a05);
+  a10=arg[0]? arg[0][11] : 0;
+  a11=cos(a10);
+  a12=arg[0]? arg[0][12] : 0;
+  a13=cos(a12);
+  a14=(a11*a13);
+  a10=sin(a10);
+  a12=sin(a12);
+  a15=(a10*a12);
+  a14=(a14-a15);
+  a15=(a06*a14);
+  a16=arg[0]? arg[0][10] : 0;
+  a17=cos(a16);
+  a18=(a17*a10);
+  a19=(a18*a13);
+  a20=(a17*a11);
+  a21=(a20*a12);
+  a19=(a19+a21);
+  a21=(a03*a09);
+  a22=(a21*a04);
+  a07=(a03*a07);
+  a23=(a07*a01);
+  a24=(a22+a23);
+  a25=(a19*a24);
+  a15=(a15-a25);
+  a25=(a07*a04);
+  a21=(a21*a01);
+  a26=(a25-a21);
+  a16=sin(a16);
+  a27=(a16*a10);
+  a28=(a27*a13);
+  a29=(a11*a16);
+  a30=(a29*a12);
+  a28=(a28+a30);
+  a30=(a26*a28);
+  a15=(a15+a30);
+  if (res[0]!=0) res[0][0]=a15;
+  a15=(a26*a17);
+  a30=(a24*a16);
+  a15=(a15+a30);
+  if (res[0]!=0) res[0][1]=a15;
+  a15=(a20*a13);
+  a18=(a18*a12);
+  a15=(a15-a18);
+  a18=(a15*a24);
+  a11=(a11*a12);
+  a30=(a13*a10);
+  a11=(a11+a30);
+  a30=(a06*a11);
+  a18=(a18+a30);
+  a27=(a27*a12);
+  a13=(a29*a13);
+  a27=(a27-a13);
+  a13=(a26*a27);
+  a18=(a18+a13);
+  if (res[0]!=0) res[0][2]=a18;
+  a18=arg[0]? arg[0][0] : 0;
+  a13=1.9460000000000000e-01;
+  a12=-1.6000000000000000e-01;
+  a10=(a12*a10);
+  a13=(a13+a10);
+  a10=(a12*a11);
+  a13=(a13+a10);
+  a06=(a13*a06);
+  a18=(a18+a06);
+  a06=-8.7499999999999994e-02;
+  a10=-1.3999999999999999e-02;
+  a30=(a10*a17);
+  a06=(a06+a30);
+  a30=-3.7449999999999997e-02;
+  a31=(a30*a17);
+  a06=(a06+a31);
+  a29=(a12*a29);
+  a06=(a06-a29);
+  a29=-8.0000000000000071e-03;
+  a31=(a29*a17);
+  a06=(a06+a31);
+  a31=(a12*a27);
+  a06=(a06+a31);
+  a26=(a06*a26);
+  a18=(a18+a26);
+  a10=(a10*a16);
+  a30=(a30*a16);
+  a10=(a10+a30);
+  a20=(a12*a20);
+  a10=(a10+a20);
+  a29=(a29*a16);
+  a10=(a10+a29);
+  a12=(a12*a15);
+  a10=(a10+a12);
+  a24=(a10*a24);
+  a18=(a18+a24);
+  if (res[0]!=0) res[0][3]=a18;
+  a25=(a25+a21);
+  a21=(a25*a14);
+  a04=(a03*a04);
+  a04=(a04*a01);
+  a07=(a07*a09);
+  a09=(a04-a07);
+  a01=(a19*a09);
+  a21=(a21-a01);
+  a08=(a08*a03);
+  a02=(a02-a08);
+  a03=(a02*a28);
+  a21=(a21+a03);
+  if (res[0]!=0) res[0][4]=a21;
+  a21=(a02*a17);
+  a03=(a09*a16);
+  a21=(a21+a03);
+  if (res[0]!=0) res[0][5]=a21;
+  a21=(a15*a09);
+  a03=(a25*a11);
+  a21=(a21+a03);
+  a03=(a02*a27);
+  a21=(a21+a03);
+  if (res[0]!=0) res[0][6]=a21;
+  a21=arg[0]? arg[0][1] : 0;
+  a25=(a13*a25);
+  a21=(a21+a25);
+  a02=(a06*a02);
+  a21=(a21+a02);
+  a09=(a10*a09);
+  a21=(a21+a09);
+  if (res[0]!=0) res[0][7]=a21;
+  a23=(a23-a22);
+  a14=(a23*a14);
+  a08=(a00-a08);
+  a08=(a08-a05);
+  a19=(a19*a08);
+  a14=(a14-a19);
+  a04=(a04+a07);
+  a28=(a04*a28);
+  a14=(a14+a28);
+  if (res[0]!=0) res[0][8]=a14;
+  a17=(a04*a17);
+  a16=(a08*a16);
+  a17=(a17+a16);
+  if (res[0]!=0) res[0][9]=a17;
+  a15=(a15*a08);
+  a11=(a23*a11);
+  a15=(a15+a11);
+  a27=(a04*a27);
+  a15=(a15+a27);
+  if (res[0]!=0) res[0][10]=a15;
+  a15=arg[0]? arg[0][2] : 0;
+  a13=(a13*a23);
+  a15=(a15+a13);
+  a06=(a06*a04);
+  a15=(a15+a06);
+  a10=(a10*a08);
+  a15=(a15+a10);
+  if (res[0]!=0) res[0][11]=a15;
+  a15=0.;
+  if (res[0]!=0) res[0][12]=a15;
+  if (res[0]!=0) res[0][13]=a15;
+  if (res[0]!=0) res[0][14]=a15;
+  if (res[0]!=0) res[0][15]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_FR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f16(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_FR_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_FR_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_FR_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_FR_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_forward_kinematics_FR_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_forward_kinematics_FR_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_forward_kinematics_FR_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_forward_kinematics_FR_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_forward_kinematics_FR_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "pose";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_forward_kinematics_FR_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_forward_kinematics_FR_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_FR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_FR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_world_FR_FOOT_impl:(q[19])->(J[108]) */
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=1.;
+  a02=arg[0]? arg[0][4] : 0;
+  a03=casadi_sq(a02);
+  a04=2.;
+  a05=arg[0]? arg[0][5] : 0;
+  a06=casadi_sq(a05);
+  a07=(a06+a03);
+  a08=arg[0]? arg[0][3] : 0;
+  a09=casadi_sq(a08);
+  a07=(a07+a09);
+  a10=arg[0]? arg[0][6] : 0;
+  a11=casadi_sq(a10);
+  a07=(a07+a11);
+  a04=(a04/a07);
+  a03=(a03*a04);
+  a03=(a01-a03);
+  a06=(a06*a04);
+  a07=(a03-a06);
+  if (res[0]!=0) res[0][3]=a07;
+  a08=(a04*a08);
+  a11=(a08*a02);
+  a12=(a04*a10);
+  a13=(a12*a05);
+  a14=(a11-a13);
+  if (res[0]!=0) res[0][4]=a14;
+  a12=(a12*a02);
+  a15=(a08*a05);
+  a16=(a12+a15);
+  if (res[0]!=0) res[0][5]=a16;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a07;
+  a17=arg[0]? arg[0][10] : 0;
+  a18=cos(a17);
+  a19=(a14*a18);
+  a17=sin(a17);
+  a20=(a16*a17);
+  a19=(a19+a20);
+  if (res[0]!=0) res[0][10]=a19;
+  if (res[0]!=0) res[0][11]=a19;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  a11=(a11+a13);
+  if (res[0]!=0) res[0][21]=a11;
+  a09=(a09*a04);
+  a01=(a01-a09);
+  a01=(a01-a06);
+  if (res[0]!=0) res[0][22]=a01;
+  a04=(a04*a02);
+  a04=(a04*a05);
+  a08=(a08*a10);
+  a10=(a04-a08);
+  if (res[0]!=0) res[0][23]=a10;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a11;
+  a05=(a01*a18);
+  a02=(a10*a17);
+  a05=(a05+a02);
+  if (res[0]!=0) res[0][28]=a05;
+  if (res[0]!=0) res[0][29]=a05;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a15=(a15-a12);
+  if (res[0]!=0) res[0][39]=a15;
+  a04=(a04+a08);
+  if (res[0]!=0) res[0][40]=a04;
+  a03=(a03-a09);
+  if (res[0]!=0) res[0][41]=a03;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a15;
+  a09=(a04*a18);
+  a08=(a03*a17);
+  a09=(a09+a08);
+  if (res[0]!=0) res[0][46]=a09;
+  if (res[0]!=0) res[0][47]=a09;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a07;
+  if (res[0]!=0) res[0][55]=a14;
+  if (res[0]!=0) res[0][56]=a16;
+  a08=-8.7499999999999994e-02;
+  a12=-1.3999999999999999e-02;
+  a02=(a12*a18);
+  a08=(a08+a02);
+  a02=-3.7449999999999997e-02;
+  a06=(a02*a18);
+  a06=(a08+a06);
+  a13=-1.6000000000000000e-01;
+  a20=arg[0]? arg[0][11] : 0;
+  a21=cos(a20);
+  a22=(a21*a17);
+  a23=(a13*a22);
+  a06=(a06-a23);
+  a23=-8.0000000000000071e-03;
+  a24=(a23*a18);
+  a24=(a06+a24);
+  a20=sin(a20);
+  a25=(a17*a20);
+  a26=arg[0]? arg[0][12] : 0;
+  a27=sin(a26);
+  a25=(a25*a27);
+  a26=cos(a26);
+  a22=(a22*a26);
+  a25=(a25-a22);
+  a25=(a13*a25);
+  a24=(a24+a25);
+  a25=(a24*a16);
+  a12=(a12*a17);
+  a02=(a02*a17);
+  a02=(a12+a02);
+  a22=(a18*a21);
+  a28=(a13*a22);
+  a02=(a02+a28);
+  a23=(a23*a17);
+  a23=(a02+a23);
+  a22=(a22*a26);
+  a28=(a18*a20);
+  a28=(a28*a27);
+  a22=(a22-a28);
+  a22=(a13*a22);
+  a23=(a23+a22);
+  a22=(a23*a14);
+  a25=(a25-a22);
+  a28=arg[0]? arg[0][1] : 0;
+  a29=1.9460000000000000e-01;
+  a30=(a13*a20);
+  a29=(a29+a30);
+  a21=(a21*a27);
+  a26=(a26*a20);
+  a21=(a21+a26);
+  a13=(a13*a21);
+  a29=(a29+a13);
+  a21=(a29*a11);
+  a28=(a28+a21);
+  a21=(a24*a01);
+  a28=(a28+a21);
+  a21=(a23*a10);
+  a28=(a28+a21);
+  a21=(a15*a28);
+  a26=arg[0]? arg[0][2] : 0;
+  a20=(a29*a15);
+  a26=(a26+a20);
+  a20=(a24*a04);
+  a26=(a26+a20);
+  a20=(a23*a03);
+  a26=(a26+a20);
+  a20=(a11*a26);
+  a21=(a21-a20);
+  a25=(a25+a21);
+  if (res[0]!=0) res[0][57]=a25;
+  a25=(a23*a07);
+  a20=(a29*a16);
+  a25=(a25-a20);
+  a20=(a04*a28);
+  a25=(a25+a20);
+  a20=(a01*a26);
+  a25=(a25-a20);
+  if (res[0]!=0) res[0][58]=a25;
+  a25=(a29*a14);
+  a20=(a24*a07);
+  a25=(a25-a20);
+  a20=(a03*a28);
+  a25=(a25+a20);
+  a20=(a10*a26);
+  a25=(a25-a20);
+  if (res[0]!=0) res[0][59]=a25;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  a25=8.7499999999999994e-02;
+  a25=(a25+a24);
+  a20=(a16*a25);
+  a20=(a20-a22);
+  a20=(a20+a21);
+  if (res[0]!=0) res[0][63]=a20;
+  a12=(a23-a12);
+  a12=(a12*a18);
+  a08=(a24-a08);
+  a08=(a08*a17);
+  a12=(a12-a08);
+  a08=(a07*a12);
+  a20=-1.9460000000000000e-01;
+  a20=(a20+a29);
+  a21=(a20*a17);
+  a22=(a14*a21);
+  a08=(a08+a22);
+  a20=(a20*a18);
+  a22=(a16*a20);
+  a08=(a08-a22);
+  a22=(a09*a28);
+  a27=(a05*a26);
+  a22=(a22-a27);
+  a08=(a08+a22);
+  if (res[0]!=0) res[0][64]=a08;
+  a02=(a23-a02);
+  a02=(a02*a18);
+  a06=(a24-a06);
+  a06=(a06*a17);
+  a02=(a02-a06);
+  a06=(a07*a02);
+  a17=(a13*a17);
+  a08=(a14*a17);
+  a06=(a06+a08);
+  a13=(a13*a18);
+  a18=(a16*a13);
+  a06=(a06-a18);
+  a06=(a06+a22);
+  if (res[0]!=0) res[0][65]=a06;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a11;
+  if (res[0]!=0) res[0][73]=a01;
+  if (res[0]!=0) res[0][74]=a10;
+  a06=(a24*a10);
+  a22=(a23*a01);
+  a06=(a06-a22);
+  a18=(a07*a26);
+  a08=arg[0]? arg[0][0] : 0;
+  a27=(a29*a07);
+  a08=(a08+a27);
+  a27=(a24*a14);
+  a08=(a08+a27);
+  a27=(a23*a16);
+  a08=(a08+a27);
+  a27=(a15*a08);
+  a18=(a18-a27);
+  a06=(a06+a18);
+  if (res[0]!=0) res[0][75]=a06;
+  a06=(a23*a11);
+  a27=(a29*a10);
+  a06=(a06-a27);
+  a27=(a14*a26);
+  a06=(a06+a27);
+  a27=(a04*a08);
+  a06=(a06-a27);
+  if (res[0]!=0) res[0][76]=a06;
+  a06=(a29*a01);
+  a27=(a24*a11);
+  a06=(a06-a27);
+  a27=(a16*a26);
+  a06=(a06+a27);
+  a27=(a03*a08);
+  a06=(a06-a27);
+  if (res[0]!=0) res[0][77]=a06;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  a06=(a10*a25);
+  a06=(a06-a22);
+  a06=(a06+a18);
+  if (res[0]!=0) res[0][81]=a06;
+  a06=(a11*a12);
+  a18=(a01*a21);
+  a06=(a06+a18);
+  a18=(a10*a20);
+  a06=(a06-a18);
+  a26=(a19*a26);
+  a09=(a09*a08);
+  a26=(a26-a09);
+  a06=(a06+a26);
+  if (res[0]!=0) res[0][82]=a06;
+  a06=(a11*a02);
+  a09=(a01*a17);
+  a06=(a06+a09);
+  a09=(a10*a13);
+  a06=(a06-a09);
+  a06=(a06+a26);
+  if (res[0]!=0) res[0][83]=a06;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a15;
+  if (res[0]!=0) res[0][91]=a04;
+  if (res[0]!=0) res[0][92]=a03;
+  a06=(a24*a03);
+  a26=(a23*a04);
+  a06=(a06-a26);
+  a11=(a11*a08);
+  a07=(a07*a28);
+  a11=(a11-a07);
+  a06=(a06+a11);
+  if (res[0]!=0) res[0][93]=a06;
+  a23=(a23*a15);
+  a06=(a29*a03);
+  a23=(a23-a06);
+  a01=(a01*a08);
+  a23=(a23+a01);
+  a14=(a14*a28);
+  a23=(a23-a14);
+  if (res[0]!=0) res[0][94]=a23;
+  a29=(a29*a04);
+  a24=(a24*a15);
+  a29=(a29-a24);
+  a10=(a10*a08);
+  a29=(a29+a10);
+  a16=(a16*a28);
+  a29=(a29-a16);
+  if (res[0]!=0) res[0][95]=a29;
+  if (res[0]!=0) res[0][96]=a00;
+  if (res[0]!=0) res[0][97]=a00;
+  if (res[0]!=0) res[0][98]=a00;
+  a25=(a03*a25);
+  a25=(a25-a26);
+  a25=(a25+a11);
+  if (res[0]!=0) res[0][99]=a25;
+  a12=(a15*a12);
+  a21=(a04*a21);
+  a12=(a12+a21);
+  a20=(a03*a20);
+  a12=(a12-a20);
+  a05=(a05*a08);
+  a19=(a19*a28);
+  a05=(a05-a19);
+  a12=(a12+a05);
+  if (res[0]!=0) res[0][100]=a12;
+  a15=(a15*a02);
+  a04=(a04*a17);
+  a15=(a15+a04);
+  a03=(a03*a13);
+  a15=(a15-a03);
+  a15=(a15+a05);
+  if (res[0]!=0) res[0][101]=a15;
+  if (res[0]!=0) res[0][102]=a00;
+  if (res[0]!=0) res[0][103]=a00;
+  if (res[0]!=0) res[0][104]=a00;
+  if (res[0]!=0) res[0][105]=a00;
+  if (res[0]!=0) res[0][106]=a00;
+  if (res[0]!=0) res[0][107]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_FR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f17(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_FR_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_FR_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_FR_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_FR_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_world_FR_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_world_FR_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_world_FR_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_world_FR_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_world_FR_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_world_FR_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_world_FR_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_FR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_FR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_local_FR_FOOT_impl:(q[19])->(J[108]) */
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=arg[0]? arg[0][11] : 0;
+  a02=cos(a01);
+  a03=arg[0]? arg[0][12] : 0;
+  a04=cos(a03);
+  a05=(a02*a04);
+  a01=sin(a01);
+  a03=sin(a03);
+  a06=(a01*a03);
+  a05=(a05-a06);
+  if (res[0]!=0) res[0][3]=a05;
+  a06=arg[0]? arg[0][10] : 0;
+  a07=sin(a06);
+  a08=(a07*a01);
+  a09=(a08*a04);
+  a10=(a02*a07);
+  a11=(a10*a03);
+  a09=(a09+a11);
+  if (res[0]!=0) res[0][4]=a09;
+  a06=cos(a06);
+  a11=(a06*a01);
+  a12=(a11*a04);
+  a13=(a06*a02);
+  a14=(a13*a03);
+  a12=(a12+a14);
+  a14=(-a12);
+  if (res[0]!=0) res[0][5]=a14;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a05;
+  a15=(a09*a06);
+  a16=(a12*a07);
+  a15=(a15-a16);
+  if (res[0]!=0) res[0][10]=a15;
+  if (res[0]!=0) res[0][11]=a15;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a06;
+  if (res[0]!=0) res[0][23]=a07;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  a15=1.;
+  if (res[0]!=0) res[0][28]=a15;
+  if (res[0]!=0) res[0][29]=a15;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a02=(a02*a03);
+  a15=(a04*a01);
+  a02=(a02+a15);
+  if (res[0]!=0) res[0][39]=a02;
+  a08=(a08*a03);
+  a15=(a10*a04);
+  a08=(a08-a15);
+  if (res[0]!=0) res[0][40]=a08;
+  a04=(a13*a04);
+  a11=(a11*a03);
+  a04=(a04-a11);
+  if (res[0]!=0) res[0][41]=a04;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a02;
+  a11=(a04*a07);
+  a03=(a08*a06);
+  a11=(a11+a03);
+  if (res[0]!=0) res[0][46]=a11;
+  if (res[0]!=0) res[0][47]=a11;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a05;
+  if (res[0]!=0) res[0][55]=a09;
+  if (res[0]!=0) res[0][56]=a14;
+  a14=-1.3999999999999999e-02;
+  a11=(a14*a07);
+  a03=-3.7449999999999997e-02;
+  a15=(a03*a07);
+  a15=(a11+a15);
+  a16=-1.6000000000000000e-01;
+  a13=(a16*a13);
+  a15=(a15+a13);
+  a13=-8.0000000000000071e-03;
+  a17=(a13*a07);
+  a17=(a15+a17);
+  a18=(a16*a04);
+  a17=(a17+a18);
+  a18=(a17*a09);
+  a19=-8.7499999999999994e-02;
+  a14=(a14*a06);
+  a19=(a19+a14);
+  a03=(a03*a06);
+  a03=(a19+a03);
+  a10=(a16*a10);
+  a03=(a03-a10);
+  a13=(a13*a06);
+  a13=(a03+a13);
+  a10=(a16*a08);
+  a13=(a13+a10);
+  a10=(a12*a13);
+  a10=(a18+a10);
+  a10=(-a10);
+  if (res[0]!=0) res[0][57]=a10;
+  a10=(a17*a05);
+  a14=1.9460000000000000e-01;
+  a01=(a16*a01);
+  a14=(a14+a01);
+  a16=(a16*a02);
+  a14=(a14+a16);
+  a01=(a12*a14);
+  a10=(a10+a01);
+  if (res[0]!=0) res[0][58]=a10;
+  a10=(a14*a09);
+  a01=(a13*a05);
+  a10=(a10-a01);
+  if (res[0]!=0) res[0][59]=a10;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  a10=8.7499999999999994e-02;
+  a10=(a10+a13);
+  a01=(a12*a10);
+  a18=(a18+a01);
+  a18=(-a18);
+  if (res[0]!=0) res[0][63]=a18;
+  a18=-1.9460000000000000e-01;
+  a18=(a18+a14);
+  a01=(a18*a06);
+  a20=(a12*a01);
+  a11=(a17-a11);
+  a11=(a11*a06);
+  a19=(a13-a19);
+  a19=(a19*a07);
+  a11=(a11-a19);
+  a19=(a11*a05);
+  a20=(a20+a19);
+  a18=(a18*a07);
+  a19=(a18*a09);
+  a20=(a20+a19);
+  if (res[0]!=0) res[0][64]=a20;
+  a20=(a16*a06);
+  a12=(a12*a20);
+  a15=(a17-a15);
+  a15=(a15*a06);
+  a03=(a13-a03);
+  a03=(a03*a07);
+  a15=(a15-a03);
+  a05=(a15*a05);
+  a12=(a12+a05);
+  a16=(a16*a07);
+  a09=(a16*a09);
+  a12=(a12+a09);
+  if (res[0]!=0) res[0][65]=a12;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a06;
+  if (res[0]!=0) res[0][74]=a07;
+  a12=(a13*a07);
+  a09=(a17*a06);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][75]=a12;
+  a12=(a14*a07);
+  a12=(-a12);
+  if (res[0]!=0) res[0][76]=a12;
+  a12=(a14*a06);
+  if (res[0]!=0) res[0][77]=a12;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  a12=(a10*a07);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][81]=a12;
+  a12=(a18*a06);
+  a09=(a01*a07);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][82]=a12;
+  a06=(a16*a06);
+  a07=(a20*a07);
+  a06=(a06-a07);
+  if (res[0]!=0) res[0][83]=a06;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a02;
+  if (res[0]!=0) res[0][91]=a08;
+  if (res[0]!=0) res[0][92]=a04;
+  a06=(a04*a13);
+  a07=(a17*a08);
+  a06=(a06-a07);
+  if (res[0]!=0) res[0][93]=a06;
+  a17=(a17*a02);
+  a06=(a04*a14);
+  a17=(a17-a06);
+  if (res[0]!=0) res[0][94]=a17;
+  a14=(a14*a08);
+  a13=(a13*a02);
+  a14=(a14-a13);
+  if (res[0]!=0) res[0][95]=a14;
+  if (res[0]!=0) res[0][96]=a00;
+  if (res[0]!=0) res[0][97]=a00;
+  if (res[0]!=0) res[0][98]=a00;
+  a10=(a04*a10);
+  a10=(a10-a07);
+  if (res[0]!=0) res[0][99]=a10;
+  a11=(a11*a02);
+  a01=(a04*a01);
+  a11=(a11-a01);
+  a18=(a18*a08);
+  a11=(a11+a18);
+  if (res[0]!=0) res[0][100]=a11;
+  a15=(a15*a02);
+  a04=(a04*a20);
+  a15=(a15-a04);
+  a16=(a16*a08);
+  a15=(a15+a16);
+  if (res[0]!=0) res[0][101]=a15;
+  if (res[0]!=0) res[0][102]=a00;
+  if (res[0]!=0) res[0][103]=a00;
+  if (res[0]!=0) res[0][104]=a00;
+  if (res[0]!=0) res[0][105]=a00;
+  if (res[0]!=0) res[0][106]=a00;
+  if (res[0]!=0) res[0][107]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_FR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f18(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_FR_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_FR_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_FR_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_FR_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_FR_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_FR_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_local_FR_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_FR_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_FR_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_FR_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_FR_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_FR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_FR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl:(q[19])->(J[108]) */
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=1.;
+  a02=arg[0]? arg[0][4] : 0;
+  a03=casadi_sq(a02);
+  a04=2.;
+  a05=arg[0]? arg[0][5] : 0;
+  a06=casadi_sq(a05);
+  a07=(a06+a03);
+  a08=arg[0]? arg[0][3] : 0;
+  a09=casadi_sq(a08);
+  a07=(a07+a09);
+  a10=arg[0]? arg[0][6] : 0;
+  a11=casadi_sq(a10);
+  a07=(a07+a11);
+  a04=(a04/a07);
+  a03=(a03*a04);
+  a03=(a01-a03);
+  a06=(a06*a04);
+  a07=(a03-a06);
+  if (res[0]!=0) res[0][3]=a07;
+  a11=(a04*a02);
+  a12=(a11*a08);
+  a10=(a04*a10);
+  a13=(a10*a05);
+  a14=(a12-a13);
+  if (res[0]!=0) res[0][4]=a14;
+  a02=(a10*a02);
+  a15=(a04*a08);
+  a15=(a15*a05);
+  a16=(a02+a15);
+  if (res[0]!=0) res[0][5]=a16;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a07;
+  a17=arg[0]? arg[0][10] : 0;
+  a18=cos(a17);
+  a19=(a14*a18);
+  a17=sin(a17);
+  a20=(a16*a17);
+  a19=(a19+a20);
+  if (res[0]!=0) res[0][10]=a19;
+  if (res[0]!=0) res[0][11]=a19;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  a12=(a12+a13);
+  if (res[0]!=0) res[0][21]=a12;
+  a09=(a09*a04);
+  a01=(a01-a09);
+  a01=(a01-a06);
+  if (res[0]!=0) res[0][22]=a01;
+  a11=(a11*a05);
+  a10=(a10*a08);
+  a08=(a11-a10);
+  if (res[0]!=0) res[0][23]=a08;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a12;
+  a05=(a01*a18);
+  a06=(a08*a17);
+  a05=(a05+a06);
+  if (res[0]!=0) res[0][28]=a05;
+  if (res[0]!=0) res[0][29]=a05;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a15=(a15-a02);
+  if (res[0]!=0) res[0][39]=a15;
+  a11=(a11+a10);
+  if (res[0]!=0) res[0][40]=a11;
+  a03=(a03-a09);
+  if (res[0]!=0) res[0][41]=a03;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a15;
+  a09=(a11*a18);
+  a10=(a03*a17);
+  a09=(a09+a10);
+  if (res[0]!=0) res[0][46]=a09;
+  if (res[0]!=0) res[0][47]=a09;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a07;
+  if (res[0]!=0) res[0][55]=a14;
+  if (res[0]!=0) res[0][56]=a16;
+  a09=-8.7499999999999994e-02;
+  a10=-1.3999999999999999e-02;
+  a02=(a10*a18);
+  a09=(a09+a02);
+  a02=-3.7449999999999997e-02;
+  a05=(a02*a18);
+  a05=(a09+a05);
+  a06=-1.6000000000000000e-01;
+  a04=arg[0]? arg[0][11] : 0;
+  a13=cos(a04);
+  a19=(a13*a17);
+  a20=(a06*a19);
+  a05=(a05-a20);
+  a20=-8.0000000000000071e-03;
+  a21=(a20*a18);
+  a21=(a05+a21);
+  a04=sin(a04);
+  a22=(a17*a04);
+  a23=arg[0]? arg[0][12] : 0;
+  a24=sin(a23);
+  a22=(a22*a24);
+  a23=cos(a23);
+  a19=(a19*a23);
+  a22=(a22-a19);
+  a22=(a06*a22);
+  a21=(a21+a22);
+  a22=(a21*a16);
+  a10=(a10*a17);
+  a02=(a02*a17);
+  a02=(a10+a02);
+  a19=(a18*a13);
+  a25=(a06*a19);
+  a02=(a02+a25);
+  a20=(a20*a17);
+  a20=(a02+a20);
+  a19=(a19*a23);
+  a25=(a18*a04);
+  a25=(a25*a24);
+  a19=(a19-a25);
+  a19=(a06*a19);
+  a20=(a20+a19);
+  a19=(a20*a14);
+  a22=(a22-a19);
+  if (res[0]!=0) res[0][57]=a22;
+  a22=(a20*a07);
+  a25=1.9460000000000000e-01;
+  a26=(a06*a04);
+  a25=(a25+a26);
+  a13=(a13*a24);
+  a23=(a23*a04);
+  a13=(a13+a23);
+  a06=(a06*a13);
+  a25=(a25+a06);
+  a13=(a25*a16);
+  a22=(a22-a13);
+  if (res[0]!=0) res[0][58]=a22;
+  a22=(a25*a14);
+  a13=(a21*a07);
+  a22=(a22-a13);
+  if (res[0]!=0) res[0][59]=a22;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  a22=8.7499999999999994e-02;
+  a22=(a22+a21);
+  a13=(a16*a22);
+  a13=(a13-a19);
+  if (res[0]!=0) res[0][63]=a13;
+  a10=(a20-a10);
+  a10=(a10*a18);
+  a09=(a21-a09);
+  a09=(a09*a17);
+  a10=(a10-a09);
+  a09=(a07*a10);
+  a13=-1.9460000000000000e-01;
+  a13=(a13+a25);
+  a19=(a13*a17);
+  a23=(a14*a19);
+  a09=(a09+a23);
+  a13=(a13*a18);
+  a23=(a16*a13);
+  a09=(a09-a23);
+  if (res[0]!=0) res[0][64]=a09;
+  a02=(a20-a02);
+  a02=(a02*a18);
+  a05=(a21-a05);
+  a05=(a05*a17);
+  a02=(a02-a05);
+  a07=(a07*a02);
+  a17=(a06*a17);
+  a14=(a14*a17);
+  a07=(a07+a14);
+  a06=(a06*a18);
+  a16=(a16*a06);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][65]=a07;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a12;
+  if (res[0]!=0) res[0][73]=a01;
+  if (res[0]!=0) res[0][74]=a08;
+  a07=(a21*a08);
+  a16=(a20*a01);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][75]=a07;
+  a07=(a20*a12);
+  a18=(a25*a08);
+  a07=(a07-a18);
+  if (res[0]!=0) res[0][76]=a07;
+  a07=(a25*a01);
+  a18=(a21*a12);
+  a07=(a07-a18);
+  if (res[0]!=0) res[0][77]=a07;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  a07=(a08*a22);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][81]=a07;
+  a07=(a12*a10);
+  a16=(a01*a19);
+  a07=(a07+a16);
+  a16=(a08*a13);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][82]=a07;
+  a12=(a12*a02);
+  a01=(a01*a17);
+  a12=(a12+a01);
+  a08=(a08*a06);
+  a12=(a12-a08);
+  if (res[0]!=0) res[0][83]=a12;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a15;
+  if (res[0]!=0) res[0][91]=a11;
+  if (res[0]!=0) res[0][92]=a03;
+  a12=(a21*a03);
+  a08=(a20*a11);
+  a12=(a12-a08);
+  if (res[0]!=0) res[0][93]=a12;
+  a20=(a20*a15);
+  a12=(a25*a03);
+  a20=(a20-a12);
+  if (res[0]!=0) res[0][94]=a20;
+  a25=(a25*a11);
+  a21=(a21*a15);
+  a25=(a25-a21);
+  if (res[0]!=0) res[0][95]=a25;
+  if (res[0]!=0) res[0][96]=a00;
+  if (res[0]!=0) res[0][97]=a00;
+  if (res[0]!=0) res[0][98]=a00;
+  a22=(a03*a22);
+  a22=(a22-a08);
+  if (res[0]!=0) res[0][99]=a22;
+  a10=(a15*a10);
+  a19=(a11*a19);
+  a10=(a10+a19);
+  a13=(a03*a13);
+  a10=(a10-a13);
+  if (res[0]!=0) res[0][100]=a10;
+  a15=(a15*a02);
+  a11=(a11*a17);
+  a15=(a15+a11);
+  a03=(a03*a06);
+  a15=(a15-a03);
+  if (res[0]!=0) res[0][101]=a15;
+  if (res[0]!=0) res[0][102]=a00;
+  if (res[0]!=0) res[0][103]=a00;
+  if (res[0]!=0) res[0][104]=a00;
+  if (res[0]!=0) res[0][105]=a00;
+  if (res[0]!=0) res[0][106]=a00;
+  if (res[0]!=0) res[0][107]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f19(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_dot_qd_FR_FOOT_impl:(q[19],qd[18])->(a[6]) */
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51;
+  a00=arg[0]? arg[0][10] : 0;
+  a01=cos(a00);
+  a02=arg[1]? arg[1][4] : 0;
+  a03=(a01*a02);
+  a04=arg[1]? arg[1][5] : 0;
+  a00=sin(a00);
+  a05=(a04*a00);
+  a03=(a03+a05);
+  a05=arg[1]? arg[1][9] : 0;
+  a06=(a03*a05);
+  a07=arg[0]? arg[0][11] : 0;
+  a08=sin(a07);
+  a09=(a06*a08);
+  a10=(a01*a04);
+  a11=(a02*a00);
+  a10=(a10-a11);
+  a07=cos(a07);
+  a11=(a10*a07);
+  a12=arg[1]? arg[1][3] : 0;
+  a13=(a05+a12);
+  a14=(a13*a08);
+  a11=(a11+a14);
+  a14=arg[1]? arg[1][10] : 0;
+  a15=(a11*a14);
+  a09=(a09-a15);
+  a15=arg[0]? arg[0][12] : 0;
+  a16=cos(a15);
+  a17=(a09*a16);
+  a18=(a13*a07);
+  a19=(a10*a08);
+  a18=(a18-a19);
+  a19=(a18*a14);
+  a20=(a06*a07);
+  a19=(a19-a20);
+  a15=sin(a15);
+  a20=(a19*a15);
+  a17=(a17-a20);
+  a20=(a18*a15);
+  a21=(a11*a16);
+  a20=(a20+a21);
+  a21=arg[1]? arg[1][11] : 0;
+  a22=(a20*a21);
+  a17=(a17-a22);
+  a22=(a07*a16);
+  a23=(a08*a15);
+  a22=(a22-a23);
+  a23=(a17*a22);
+  a24=(a09*a15);
+  a25=(a19*a16);
+  a24=(a24+a25);
+  a25=(a18*a16);
+  a26=(a11*a15);
+  a25=(a25-a26);
+  a26=(a25*a21);
+  a24=(a24+a26);
+  a26=(a07*a15);
+  a27=(a16*a08);
+  a26=(a26+a27);
+  a27=(a24*a26);
+  a23=(a23+a27);
+  a27=1.;
+  a28=arg[0]? arg[0][5] : 0;
+  a29=casadi_sq(a28);
+  a30=2.;
+  a31=arg[0]? arg[0][4] : 0;
+  a32=casadi_sq(a31);
+  a33=(a32+a29);
+  a34=arg[0]? arg[0][3] : 0;
+  a35=casadi_sq(a34);
+  a33=(a33+a35);
+  a36=arg[0]? arg[0][6] : 0;
+  a37=casadi_sq(a36);
+  a33=(a33+a37);
+  a30=(a30/a33);
+  a29=(a29*a30);
+  a29=(a27-a29);
+  a32=(a32*a30);
+  a33=(a29-a32);
+  a37=(a23*a33);
+  a38=(a10*a05);
+  a39=(a38*a01);
+  a40=(a00*a08);
+  a41=(a40*a16);
+  a42=(a07*a00);
+  a43=(a42*a15);
+  a41=(a41+a43);
+  a43=(a17*a41);
+  a39=(a39+a43);
+  a40=(a40*a15);
+  a42=(a42*a16);
+  a40=(a40-a42);
+  a42=(a24*a40);
+  a39=(a39+a42);
+  a34=(a30*a34);
+  a42=(a34*a31);
+  a43=(a30*a36);
+  a44=(a43*a28);
+  a45=(a42-a44);
+  a46=(a39*a45);
+  a37=(a37+a46);
+  a46=(a01*a07);
+  a47=(a46*a16);
+  a48=(a01*a08);
+  a49=(a48*a15);
+  a47=(a47-a49);
+  a49=(a47*a24);
+  a48=(a48*a16);
+  a46=(a46*a15);
+  a48=(a48+a46);
+  a46=(a48*a17);
+  a49=(a49-a46);
+  a46=(a38*a00);
+  a49=(a49+a46);
+  a43=(a43*a31);
+  a46=(a34*a28);
+  a50=(a43+a46);
+  a51=(a49*a50);
+  a37=(a37+a51);
+  if (res[0]!=0) res[0][0]=a37;
+  a42=(a42+a44);
+  a44=(a23*a42);
+  a35=(a35*a30);
+  a29=(a29-a35);
+  a37=(a39*a29);
+  a44=(a44+a37);
+  a30=(a30*a31);
+  a30=(a30*a28);
+  a34=(a34*a36);
+  a36=(a30-a34);
+  a28=(a49*a36);
+  a44=(a44+a28);
+  if (res[0]!=0) res[0][1]=a44;
+  a46=(a46-a43);
+  a23=(a23*a46);
+  a30=(a30+a34);
+  a39=(a39*a30);
+  a23=(a23+a39);
+  a27=(a27-a35);
+  a27=(a27-a32);
+  a49=(a49*a27);
+  a23=(a23+a49);
+  if (res[0]!=0) res[0][2]=a23;
+  a23=arg[1]? arg[1][1] : 0;
+  a49=1.9460000000000000e-01;
+  a49=(a49*a04);
+  a23=(a23+a49);
+  a49=(a23*a01);
+  a32=arg[1]? arg[1][2] : 0;
+  a35=-1.9460000000000000e-01;
+  a35=(a35*a02);
+  a32=(a32+a35);
+  a35=-8.7499999999999994e-02;
+  a35=(a35*a12);
+  a32=(a32+a35);
+  a35=(a32*a00);
+  a49=(a49+a35);
+  a35=(a49*a05);
+  a12=(a35*a08);
+  a02=1.3999999999999999e-02;
+  a06=(a02*a06);
+  a39=(a06*a07);
+  a12=(a12-a39);
+  a39=arg[1]? arg[1][0] : 0;
+  a34=8.7499999999999994e-02;
+  a34=(a34*a04);
+  a39=(a39+a34);
+  a02=(a02*a10);
+  a39=(a39+a02);
+  a02=(a39*a08);
+  a32=(a32*a01);
+  a23=(a23*a00);
+  a32=(a32-a23);
+  a23=-1.3999999999999999e-02;
+  a23=(a23*a13);
+  a23=(a32+a23);
+  a13=(a23*a07);
+  a02=(a02+a13);
+  a13=(a02*a14);
+  a12=(a12-a13);
+  a13=-1.6000000000000000e-01;
+  a38=(a13*a38);
+  a12=(a12+a38);
+  a10=3.7449999999999997e-02;
+  a19=(a10*a19);
+  a12=(a12+a19);
+  a19=(a12*a16);
+  a39=(a39*a07);
+  a23=(a23*a08);
+  a39=(a39-a23);
+  a23=(a39*a14);
+  a35=(a35*a07);
+  a06=(a06*a08);
+  a35=(a35+a06);
+  a23=(a23-a35);
+  a35=-3.7449999999999997e-02;
+  a06=(a35*a09);
+  a23=(a23+a06);
+  a06=(a23*a15);
+  a19=(a19-a06);
+  a10=(a10*a11);
+  a39=(a39+a10);
+  a03=(a03+a14);
+  a14=(a13*a03);
+  a39=(a39+a14);
+  a14=(a39*a15);
+  a35=(a35*a18);
+  a02=(a02+a35);
+  a35=(a02*a16);
+  a14=(a14+a35);
+  a35=(a14*a21);
+  a19=(a19-a35);
+  a19=(a19+a38);
+  a38=8.0000000000000071e-03;
+  a24=(a38*a24);
+  a19=(a19+a24);
+  a03=(a03+a21);
+  a24=-8.0000000000000071e-03;
+  a35=(a24*a25);
+  a14=(a14+a35);
+  a35=(a03*a14);
+  a19=(a19+a35);
+  a35=1.6000000000000000e-01;
+  a18=(a35*a18);
+  a49=(a49+a18);
+  a18=(a35*a25);
+  a49=(a49+a18);
+  a18=(a20*a49);
+  a19=(a19-a18);
+  a22=(a19*a22);
+  a12=(a12*a15);
+  a23=(a23*a16);
+  a12=(a12+a23);
+  a39=(a39*a16);
+  a02=(a02*a15);
+  a39=(a39-a02);
+  a21=(a39*a21);
+  a12=(a12+a21);
+  a24=(a24*a17);
+  a12=(a12+a24);
+  a49=(a25*a49);
+  a12=(a12+a49);
+  a38=(a38*a20);
+  a39=(a39+a38);
+  a13=(a13*a03);
+  a39=(a39+a13);
+  a03=(a03*a39);
+  a12=(a12-a03);
+  a26=(a12*a26);
+  a22=(a22+a26);
+  a33=(a22*a33);
+  a41=(a19*a41);
+  a32=(a32*a05);
+  a09=(a35*a09);
+  a32=(a32+a09);
+  a35=(a35*a17);
+  a32=(a32+a35);
+  a20=(a20*a39);
+  a32=(a32+a20);
+  a25=(a25*a14);
+  a32=(a32-a25);
+  a01=(a32*a01);
+  a41=(a41+a01);
+  a40=(a12*a40);
+  a41=(a41+a40);
+  a45=(a41*a45);
+  a33=(a33+a45);
+  a47=(a47*a12);
+  a48=(a48*a19);
+  a47=(a47-a48);
+  a32=(a32*a00);
+  a47=(a47+a32);
+  a50=(a47*a50);
+  a33=(a33+a50);
+  if (res[0]!=0) res[0][3]=a33;
+  a42=(a22*a42);
+  a29=(a41*a29);
+  a42=(a42+a29);
+  a36=(a47*a36);
+  a42=(a42+a36);
+  if (res[0]!=0) res[0][4]=a42;
+  a22=(a22*a46);
+  a41=(a41*a30);
+  a22=(a22+a41);
+  a47=(a47*a27);
+  a22=(a22+a47);
+  if (res[0]!=0) res[0][5]=a22;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_FR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f20(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "a";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_forward_kinematics_HL_FOOT_impl:(q[19])->(pose[16]) */
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
+  a00=1.;
+  a01=arg[0]? arg[0][5] : 0;
+  a02=casadi_sq(a01);
+  a03=2.;
+  a04=arg[0]? arg[0][4] : 0;
+  a05=casadi_sq(a04);
+  a06=(a05+a02);
+  a07=arg[0]? arg[0][3] : 0;
+  a08=casadi_sq(a07);
+  a06=(a06+a08);
+  a09=arg[0]? arg[0][6] : 0;
+  a10=casadi_sq(a09);
+  a06=(a06+a10);
+  a03=(a03/a06);
+  a02=(a02*a03);
+  a02=(a00-a02);
+  a05=(a05*a03);
+  a06=(a02-a05);
+  a10=arg[0]? arg[0][14] : 0;
+  a11=cos(a10);
+  a12=arg[0]? arg[0][15] : 0;
+  a13=cos(a12);
+  a14=(a11*a13);
+  a10=sin(a10);
+  a12=sin(a12);
+  a15=(a10*a12);
+  a14=(a14-a15);
+  a15=(a06*a14);
+  a16=arg[0]? arg[0][13] : 0;
+  a17=cos(a16);
+  a18=(a17*a10);
+  a19=(a18*a13);
+  a20=(a17*a11);
+  a21=(a20*a12);
+  a19=(a19+a21);
+  a21=(a03*a09);
+  a22=(a21*a04);
+  a07=(a03*a07);
+  a23=(a07*a01);
+  a24=(a22+a23);
+  a25=(a19*a24);
+  a15=(a15-a25);
+  a25=(a07*a04);
+  a21=(a21*a01);
+  a26=(a25-a21);
+  a16=sin(a16);
+  a27=(a16*a10);
+  a28=(a27*a13);
+  a29=(a11*a16);
+  a30=(a29*a12);
+  a28=(a28+a30);
+  a30=(a26*a28);
+  a15=(a15+a30);
+  if (res[0]!=0) res[0][0]=a15;
+  a15=(a26*a17);
+  a30=(a24*a16);
+  a15=(a15+a30);
+  if (res[0]!=0) res[0][1]=a15;
+  a15=(a20*a13);
+  a18=(a18*a12);
+  a15=(a15-a18);
+  a18=(a15*a24);
+  a11=(a11*a12);
+  a30=(a13*a10);
+  a11=(a11+a30);
+  a30=(a06*a11);
+  a18=(a18+a30);
+  a27=(a27*a12);
+  a13=(a29*a13);
+  a27=(a27-a13);
+  a13=(a26*a27);
+  a18=(a18+a13);
+  if (res[0]!=0) res[0][2]=a18;
+  a18=arg[0]? arg[0][0] : 0;
+  a13=-1.9460000000000000e-01;
+  a12=-1.6000000000000000e-01;
+  a10=(a12*a10);
+  a13=(a13+a10);
+  a10=(a12*a11);
+  a13=(a13+a10);
+  a06=(a13*a06);
+  a18=(a18+a06);
+  a06=8.7499999999999994e-02;
+  a10=1.3999999999999999e-02;
+  a30=(a10*a17);
+  a06=(a06+a30);
+  a30=3.7449999999999997e-02;
+  a31=(a30*a17);
+  a06=(a06+a31);
+  a29=(a12*a29);
+  a06=(a06-a29);
+  a29=8.0000000000000071e-03;
+  a31=(a29*a17);
+  a06=(a06+a31);
+  a31=(a12*a27);
+  a06=(a06+a31);
+  a26=(a06*a26);
+  a18=(a18+a26);
+  a10=(a10*a16);
+  a30=(a30*a16);
+  a10=(a10+a30);
+  a20=(a12*a20);
+  a10=(a10+a20);
+  a29=(a29*a16);
+  a10=(a10+a29);
+  a12=(a12*a15);
+  a10=(a10+a12);
+  a24=(a10*a24);
+  a18=(a18+a24);
+  if (res[0]!=0) res[0][3]=a18;
+  a25=(a25+a21);
+  a21=(a25*a14);
+  a04=(a03*a04);
+  a04=(a04*a01);
+  a07=(a07*a09);
+  a09=(a04-a07);
+  a01=(a19*a09);
+  a21=(a21-a01);
+  a08=(a08*a03);
+  a02=(a02-a08);
+  a03=(a02*a28);
+  a21=(a21+a03);
+  if (res[0]!=0) res[0][4]=a21;
+  a21=(a02*a17);
+  a03=(a09*a16);
+  a21=(a21+a03);
+  if (res[0]!=0) res[0][5]=a21;
+  a21=(a15*a09);
+  a03=(a25*a11);
+  a21=(a21+a03);
+  a03=(a02*a27);
+  a21=(a21+a03);
+  if (res[0]!=0) res[0][6]=a21;
+  a21=arg[0]? arg[0][1] : 0;
+  a25=(a13*a25);
+  a21=(a21+a25);
+  a02=(a06*a02);
+  a21=(a21+a02);
+  a09=(a10*a09);
+  a21=(a21+a09);
+  if (res[0]!=0) res[0][7]=a21;
+  a23=(a23-a22);
+  a14=(a23*a14);
+  a08=(a00-a08);
+  a08=(a08-a05);
+  a19=(a19*a08);
+  a14=(a14-a19);
+  a04=(a04+a07);
+  a28=(a04*a28);
+  a14=(a14+a28);
+  if (res[0]!=0) res[0][8]=a14;
+  a17=(a04*a17);
+  a16=(a08*a16);
+  a17=(a17+a16);
+  if (res[0]!=0) res[0][9]=a17;
+  a15=(a15*a08);
+  a11=(a23*a11);
+  a15=(a15+a11);
+  a27=(a04*a27);
+  a15=(a15+a27);
+  if (res[0]!=0) res[0][10]=a15;
+  a15=arg[0]? arg[0][2] : 0;
+  a13=(a13*a23);
+  a15=(a15+a13);
+  a06=(a06*a04);
+  a15=(a15+a06);
+  a10=(a10*a08);
+  a15=(a15+a10);
+  if (res[0]!=0) res[0][11]=a15;
+  a15=0.;
+  if (res[0]!=0) res[0][12]=a15;
+  if (res[0]!=0) res[0][13]=a15;
+  if (res[0]!=0) res[0][14]=a15;
+  if (res[0]!=0) res[0][15]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_HL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f21(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_HL_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_HL_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_HL_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_HL_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_forward_kinematics_HL_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_forward_kinematics_HL_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_forward_kinematics_HL_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_forward_kinematics_HL_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_forward_kinematics_HL_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "pose";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_forward_kinematics_HL_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_forward_kinematics_HL_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_HL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_HL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_world_HL_FOOT_impl:(q[19])->(J[108]) */
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=1.;
+  a02=arg[0]? arg[0][4] : 0;
+  a03=casadi_sq(a02);
+  a04=2.;
+  a05=arg[0]? arg[0][5] : 0;
+  a06=casadi_sq(a05);
+  a07=(a06+a03);
+  a08=arg[0]? arg[0][3] : 0;
+  a09=casadi_sq(a08);
+  a07=(a07+a09);
+  a10=arg[0]? arg[0][6] : 0;
+  a11=casadi_sq(a10);
+  a07=(a07+a11);
+  a04=(a04/a07);
+  a03=(a03*a04);
+  a03=(a01-a03);
+  a06=(a06*a04);
+  a07=(a03-a06);
+  if (res[0]!=0) res[0][3]=a07;
+  a08=(a04*a08);
+  a11=(a08*a02);
+  a12=(a04*a10);
+  a13=(a12*a05);
+  a14=(a11-a13);
+  if (res[0]!=0) res[0][4]=a14;
+  a12=(a12*a02);
+  a15=(a08*a05);
+  a16=(a12+a15);
+  if (res[0]!=0) res[0][5]=a16;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a07;
+  a17=arg[0]? arg[0][13] : 0;
+  a18=cos(a17);
+  a19=(a14*a18);
+  a17=sin(a17);
+  a20=(a16*a17);
+  a19=(a19+a20);
+  if (res[0]!=0) res[0][13]=a19;
+  if (res[0]!=0) res[0][14]=a19;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  a11=(a11+a13);
+  if (res[0]!=0) res[0][21]=a11;
+  a09=(a09*a04);
+  a01=(a01-a09);
+  a01=(a01-a06);
+  if (res[0]!=0) res[0][22]=a01;
+  a04=(a04*a02);
+  a04=(a04*a05);
+  a08=(a08*a10);
+  a10=(a04-a08);
+  if (res[0]!=0) res[0][23]=a10;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a11;
+  a05=(a01*a18);
+  a02=(a10*a17);
+  a05=(a05+a02);
+  if (res[0]!=0) res[0][31]=a05;
+  if (res[0]!=0) res[0][32]=a05;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a15=(a15-a12);
+  if (res[0]!=0) res[0][39]=a15;
+  a04=(a04+a08);
+  if (res[0]!=0) res[0][40]=a04;
+  a03=(a03-a09);
+  if (res[0]!=0) res[0][41]=a03;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a15;
+  a09=(a04*a18);
+  a08=(a03*a17);
+  a09=(a09+a08);
+  if (res[0]!=0) res[0][49]=a09;
+  if (res[0]!=0) res[0][50]=a09;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a07;
+  if (res[0]!=0) res[0][55]=a14;
+  if (res[0]!=0) res[0][56]=a16;
+  a08=8.7499999999999994e-02;
+  a12=1.3999999999999999e-02;
+  a02=(a12*a18);
+  a08=(a08+a02);
+  a02=3.7449999999999997e-02;
+  a06=(a02*a18);
+  a06=(a08+a06);
+  a13=-1.6000000000000000e-01;
+  a20=arg[0]? arg[0][14] : 0;
+  a21=cos(a20);
+  a22=(a21*a17);
+  a23=(a13*a22);
+  a06=(a06-a23);
+  a23=8.0000000000000071e-03;
+  a24=(a23*a18);
+  a24=(a06+a24);
+  a20=sin(a20);
+  a25=(a17*a20);
+  a26=arg[0]? arg[0][15] : 0;
+  a27=sin(a26);
+  a25=(a25*a27);
+  a26=cos(a26);
+  a22=(a22*a26);
+  a25=(a25-a22);
+  a25=(a13*a25);
+  a24=(a24+a25);
+  a25=(a24*a16);
+  a12=(a12*a17);
+  a02=(a02*a17);
+  a02=(a12+a02);
+  a22=(a18*a21);
+  a28=(a13*a22);
+  a02=(a02+a28);
+  a23=(a23*a17);
+  a23=(a02+a23);
+  a22=(a22*a26);
+  a28=(a18*a20);
+  a28=(a28*a27);
+  a22=(a22-a28);
+  a22=(a13*a22);
+  a23=(a23+a22);
+  a22=(a23*a14);
+  a25=(a25-a22);
+  a28=arg[0]? arg[0][1] : 0;
+  a29=-1.9460000000000000e-01;
+  a30=(a13*a20);
+  a29=(a29+a30);
+  a21=(a21*a27);
+  a26=(a26*a20);
+  a21=(a21+a26);
+  a13=(a13*a21);
+  a29=(a29+a13);
+  a21=(a29*a11);
+  a28=(a28+a21);
+  a21=(a24*a01);
+  a28=(a28+a21);
+  a21=(a23*a10);
+  a28=(a28+a21);
+  a21=(a15*a28);
+  a26=arg[0]? arg[0][2] : 0;
+  a20=(a29*a15);
+  a26=(a26+a20);
+  a20=(a24*a04);
+  a26=(a26+a20);
+  a20=(a23*a03);
+  a26=(a26+a20);
+  a20=(a11*a26);
+  a21=(a21-a20);
+  a25=(a25+a21);
+  if (res[0]!=0) res[0][57]=a25;
+  a25=(a23*a07);
+  a20=(a29*a16);
+  a25=(a25-a20);
+  a20=(a04*a28);
+  a25=(a25+a20);
+  a20=(a01*a26);
+  a25=(a25-a20);
+  if (res[0]!=0) res[0][58]=a25;
+  a25=(a29*a14);
+  a20=(a24*a07);
+  a25=(a25-a20);
+  a20=(a03*a28);
+  a25=(a25+a20);
+  a20=(a10*a26);
+  a25=(a25-a20);
+  if (res[0]!=0) res[0][59]=a25;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  a25=-8.7499999999999994e-02;
+  a25=(a25+a24);
+  a20=(a16*a25);
+  a20=(a20-a22);
+  a20=(a20+a21);
+  if (res[0]!=0) res[0][66]=a20;
+  a12=(a23-a12);
+  a12=(a12*a18);
+  a08=(a24-a08);
+  a08=(a08*a17);
+  a12=(a12-a08);
+  a08=(a07*a12);
+  a20=1.9460000000000000e-01;
+  a20=(a20+a29);
+  a21=(a20*a17);
+  a22=(a14*a21);
+  a08=(a08+a22);
+  a20=(a20*a18);
+  a22=(a16*a20);
+  a08=(a08-a22);
+  a22=(a09*a28);
+  a27=(a05*a26);
+  a22=(a22-a27);
+  a08=(a08+a22);
+  if (res[0]!=0) res[0][67]=a08;
+  a02=(a23-a02);
+  a02=(a02*a18);
+  a06=(a24-a06);
+  a06=(a06*a17);
+  a02=(a02-a06);
+  a06=(a07*a02);
+  a17=(a13*a17);
+  a08=(a14*a17);
+  a06=(a06+a08);
+  a13=(a13*a18);
+  a18=(a16*a13);
+  a06=(a06-a18);
+  a06=(a06+a22);
+  if (res[0]!=0) res[0][68]=a06;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a11;
+  if (res[0]!=0) res[0][73]=a01;
+  if (res[0]!=0) res[0][74]=a10;
+  a06=(a24*a10);
+  a22=(a23*a01);
+  a06=(a06-a22);
+  a18=(a07*a26);
+  a08=arg[0]? arg[0][0] : 0;
+  a27=(a29*a07);
+  a08=(a08+a27);
+  a27=(a24*a14);
+  a08=(a08+a27);
+  a27=(a23*a16);
+  a08=(a08+a27);
+  a27=(a15*a08);
+  a18=(a18-a27);
+  a06=(a06+a18);
+  if (res[0]!=0) res[0][75]=a06;
+  a06=(a23*a11);
+  a27=(a29*a10);
+  a06=(a06-a27);
+  a27=(a14*a26);
+  a06=(a06+a27);
+  a27=(a04*a08);
+  a06=(a06-a27);
+  if (res[0]!=0) res[0][76]=a06;
+  a06=(a29*a01);
+  a27=(a24*a11);
+  a06=(a06-a27);
+  a27=(a16*a26);
+  a06=(a06+a27);
+  a27=(a03*a08);
+  a06=(a06-a27);
+  if (res[0]!=0) res[0][77]=a06;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  a06=(a10*a25);
+  a06=(a06-a22);
+  a06=(a06+a18);
+  if (res[0]!=0) res[0][84]=a06;
+  a06=(a11*a12);
+  a18=(a01*a21);
+  a06=(a06+a18);
+  a18=(a10*a20);
+  a06=(a06-a18);
+  a26=(a19*a26);
+  a09=(a09*a08);
+  a26=(a26-a09);
+  a06=(a06+a26);
+  if (res[0]!=0) res[0][85]=a06;
+  a06=(a11*a02);
+  a09=(a01*a17);
+  a06=(a06+a09);
+  a09=(a10*a13);
+  a06=(a06-a09);
+  a06=(a06+a26);
+  if (res[0]!=0) res[0][86]=a06;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a15;
+  if (res[0]!=0) res[0][91]=a04;
+  if (res[0]!=0) res[0][92]=a03;
+  a06=(a24*a03);
+  a26=(a23*a04);
+  a06=(a06-a26);
+  a11=(a11*a08);
+  a07=(a07*a28);
+  a11=(a11-a07);
+  a06=(a06+a11);
+  if (res[0]!=0) res[0][93]=a06;
+  a23=(a23*a15);
+  a06=(a29*a03);
+  a23=(a23-a06);
+  a01=(a01*a08);
+  a23=(a23+a01);
+  a14=(a14*a28);
+  a23=(a23-a14);
+  if (res[0]!=0) res[0][94]=a23;
+  a29=(a29*a04);
+  a24=(a24*a15);
+  a29=(a29-a24);
+  a10=(a10*a08);
+  a29=(a29+a10);
+  a16=(a16*a28);
+  a29=(a29-a16);
+  if (res[0]!=0) res[0][95]=a29;
+  if (res[0]!=0) res[0][96]=a00;
+  if (res[0]!=0) res[0][97]=a00;
+  if (res[0]!=0) res[0][98]=a00;
+  if (res[0]!=0) res[0][99]=a00;
+  if (res[0]!=0) res[0][100]=a00;
+  if (res[0]!=0) res[0][101]=a00;
+  a25=(a03*a25);
+  a25=(a25-a26);
+  a25=(a25+a11);
+  if (res[0]!=0) res[0][102]=a25;
+  a12=(a15*a12);
+  a21=(a04*a21);
+  a12=(a12+a21);
+  a20=(a03*a20);
+  a12=(a12-a20);
+  a05=(a05*a08);
+  a19=(a19*a28);
+  a05=(a05-a19);
+  a12=(a12+a05);
+  if (res[0]!=0) res[0][103]=a12;
+  a15=(a15*a02);
+  a04=(a04*a17);
+  a15=(a15+a04);
+  a03=(a03*a13);
+  a15=(a15-a03);
+  a15=(a15+a05);
+  if (res[0]!=0) res[0][104]=a15;
+  if (res[0]!=0) res[0][105]=a00;
+  if (res[0]!=0) res[0][106]=a00;
+  if (res[0]!=0) res[0][107]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_HL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f22(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_HL_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_HL_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_HL_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_HL_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_world_HL_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_world_HL_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_world_HL_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_world_HL_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_world_HL_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_world_HL_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_world_HL_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_HL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_HL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_local_HL_FOOT_impl:(q[19])->(J[108]) */
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=arg[0]? arg[0][14] : 0;
+  a02=cos(a01);
+  a03=arg[0]? arg[0][15] : 0;
+  a04=cos(a03);
+  a05=(a02*a04);
+  a01=sin(a01);
+  a03=sin(a03);
+  a06=(a01*a03);
+  a05=(a05-a06);
+  if (res[0]!=0) res[0][3]=a05;
+  a06=arg[0]? arg[0][13] : 0;
+  a07=sin(a06);
+  a08=(a07*a01);
+  a09=(a08*a04);
+  a10=(a02*a07);
+  a11=(a10*a03);
+  a09=(a09+a11);
+  if (res[0]!=0) res[0][4]=a09;
+  a06=cos(a06);
+  a11=(a06*a01);
+  a12=(a11*a04);
+  a13=(a06*a02);
+  a14=(a13*a03);
+  a12=(a12+a14);
+  a14=(-a12);
+  if (res[0]!=0) res[0][5]=a14;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a05;
+  a15=(a09*a06);
+  a16=(a12*a07);
+  a15=(a15-a16);
+  if (res[0]!=0) res[0][13]=a15;
+  if (res[0]!=0) res[0][14]=a15;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a06;
+  if (res[0]!=0) res[0][23]=a07;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  a15=1.;
+  if (res[0]!=0) res[0][31]=a15;
+  if (res[0]!=0) res[0][32]=a15;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a02=(a02*a03);
+  a15=(a04*a01);
+  a02=(a02+a15);
+  if (res[0]!=0) res[0][39]=a02;
+  a08=(a08*a03);
+  a15=(a10*a04);
+  a08=(a08-a15);
+  if (res[0]!=0) res[0][40]=a08;
+  a04=(a13*a04);
+  a11=(a11*a03);
+  a04=(a04-a11);
+  if (res[0]!=0) res[0][41]=a04;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a02;
+  a11=(a04*a07);
+  a03=(a08*a06);
+  a11=(a11+a03);
+  if (res[0]!=0) res[0][49]=a11;
+  if (res[0]!=0) res[0][50]=a11;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a05;
+  if (res[0]!=0) res[0][55]=a09;
+  if (res[0]!=0) res[0][56]=a14;
+  a14=1.3999999999999999e-02;
+  a11=(a14*a07);
+  a03=3.7449999999999997e-02;
+  a15=(a03*a07);
+  a15=(a11+a15);
+  a16=-1.6000000000000000e-01;
+  a13=(a16*a13);
+  a15=(a15+a13);
+  a13=8.0000000000000071e-03;
+  a17=(a13*a07);
+  a17=(a15+a17);
+  a18=(a16*a04);
+  a17=(a17+a18);
+  a18=(a17*a09);
+  a19=8.7499999999999994e-02;
+  a14=(a14*a06);
+  a19=(a19+a14);
+  a03=(a03*a06);
+  a03=(a19+a03);
+  a10=(a16*a10);
+  a03=(a03-a10);
+  a13=(a13*a06);
+  a13=(a03+a13);
+  a10=(a16*a08);
+  a13=(a13+a10);
+  a10=(a12*a13);
+  a10=(a18+a10);
+  a10=(-a10);
+  if (res[0]!=0) res[0][57]=a10;
+  a10=(a17*a05);
+  a14=-1.9460000000000000e-01;
+  a01=(a16*a01);
+  a14=(a14+a01);
+  a16=(a16*a02);
+  a14=(a14+a16);
+  a01=(a12*a14);
+  a10=(a10+a01);
+  if (res[0]!=0) res[0][58]=a10;
+  a10=(a14*a09);
+  a01=(a13*a05);
+  a10=(a10-a01);
+  if (res[0]!=0) res[0][59]=a10;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  a10=-8.7499999999999994e-02;
+  a10=(a10+a13);
+  a01=(a12*a10);
+  a18=(a18+a01);
+  a18=(-a18);
+  if (res[0]!=0) res[0][66]=a18;
+  a18=1.9460000000000000e-01;
+  a18=(a18+a14);
+  a01=(a18*a06);
+  a20=(a12*a01);
+  a11=(a17-a11);
+  a11=(a11*a06);
+  a19=(a13-a19);
+  a19=(a19*a07);
+  a11=(a11-a19);
+  a19=(a11*a05);
+  a20=(a20+a19);
+  a18=(a18*a07);
+  a19=(a18*a09);
+  a20=(a20+a19);
+  if (res[0]!=0) res[0][67]=a20;
+  a20=(a16*a06);
+  a12=(a12*a20);
+  a15=(a17-a15);
+  a15=(a15*a06);
+  a03=(a13-a03);
+  a03=(a03*a07);
+  a15=(a15-a03);
+  a05=(a15*a05);
+  a12=(a12+a05);
+  a16=(a16*a07);
+  a09=(a16*a09);
+  a12=(a12+a09);
+  if (res[0]!=0) res[0][68]=a12;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a06;
+  if (res[0]!=0) res[0][74]=a07;
+  a12=(a13*a07);
+  a09=(a17*a06);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][75]=a12;
+  a12=(a14*a07);
+  a12=(-a12);
+  if (res[0]!=0) res[0][76]=a12;
+  a12=(a14*a06);
+  if (res[0]!=0) res[0][77]=a12;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  a12=(a10*a07);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][84]=a12;
+  a12=(a18*a06);
+  a09=(a01*a07);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][85]=a12;
+  a06=(a16*a06);
+  a07=(a20*a07);
+  a06=(a06-a07);
+  if (res[0]!=0) res[0][86]=a06;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a02;
+  if (res[0]!=0) res[0][91]=a08;
+  if (res[0]!=0) res[0][92]=a04;
+  a06=(a04*a13);
+  a07=(a17*a08);
+  a06=(a06-a07);
+  if (res[0]!=0) res[0][93]=a06;
+  a17=(a17*a02);
+  a06=(a04*a14);
+  a17=(a17-a06);
+  if (res[0]!=0) res[0][94]=a17;
+  a14=(a14*a08);
+  a13=(a13*a02);
+  a14=(a14-a13);
+  if (res[0]!=0) res[0][95]=a14;
+  if (res[0]!=0) res[0][96]=a00;
+  if (res[0]!=0) res[0][97]=a00;
+  if (res[0]!=0) res[0][98]=a00;
+  if (res[0]!=0) res[0][99]=a00;
+  if (res[0]!=0) res[0][100]=a00;
+  if (res[0]!=0) res[0][101]=a00;
+  a10=(a04*a10);
+  a10=(a10-a07);
+  if (res[0]!=0) res[0][102]=a10;
+  a11=(a11*a02);
+  a01=(a04*a01);
+  a11=(a11-a01);
+  a18=(a18*a08);
+  a11=(a11+a18);
+  if (res[0]!=0) res[0][103]=a11;
+  a15=(a15*a02);
+  a04=(a04*a20);
+  a15=(a15-a04);
+  a16=(a16*a08);
+  a15=(a15+a16);
+  if (res[0]!=0) res[0][104]=a15;
+  if (res[0]!=0) res[0][105]=a00;
+  if (res[0]!=0) res[0][106]=a00;
+  if (res[0]!=0) res[0][107]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_HL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f23(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_HL_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_HL_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_HL_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_HL_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_HL_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_HL_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_local_HL_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_HL_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_HL_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_HL_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_HL_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_HL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_HL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl:(q[19])->(J[108]) */
+static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=1.;
+  a02=arg[0]? arg[0][4] : 0;
+  a03=casadi_sq(a02);
+  a04=2.;
+  a05=arg[0]? arg[0][5] : 0;
+  a06=casadi_sq(a05);
+  a07=(a06+a03);
+  a08=arg[0]? arg[0][3] : 0;
+  a09=casadi_sq(a08);
+  a07=(a07+a09);
+  a10=arg[0]? arg[0][6] : 0;
+  a11=casadi_sq(a10);
+  a07=(a07+a11);
+  a04=(a04/a07);
+  a03=(a03*a04);
+  a03=(a01-a03);
+  a06=(a06*a04);
+  a07=(a03-a06);
+  if (res[0]!=0) res[0][3]=a07;
+  a11=(a04*a02);
+  a12=(a11*a08);
+  a10=(a04*a10);
+  a13=(a10*a05);
+  a14=(a12-a13);
+  if (res[0]!=0) res[0][4]=a14;
+  a02=(a10*a02);
+  a15=(a04*a08);
+  a15=(a15*a05);
+  a16=(a02+a15);
+  if (res[0]!=0) res[0][5]=a16;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a07;
+  a17=arg[0]? arg[0][13] : 0;
+  a18=cos(a17);
+  a19=(a14*a18);
+  a17=sin(a17);
+  a20=(a16*a17);
+  a19=(a19+a20);
+  if (res[0]!=0) res[0][13]=a19;
+  if (res[0]!=0) res[0][14]=a19;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  a12=(a12+a13);
+  if (res[0]!=0) res[0][21]=a12;
+  a09=(a09*a04);
+  a01=(a01-a09);
+  a01=(a01-a06);
+  if (res[0]!=0) res[0][22]=a01;
+  a11=(a11*a05);
+  a10=(a10*a08);
+  a08=(a11-a10);
+  if (res[0]!=0) res[0][23]=a08;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a12;
+  a05=(a01*a18);
+  a06=(a08*a17);
+  a05=(a05+a06);
+  if (res[0]!=0) res[0][31]=a05;
+  if (res[0]!=0) res[0][32]=a05;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a15=(a15-a02);
+  if (res[0]!=0) res[0][39]=a15;
+  a11=(a11+a10);
+  if (res[0]!=0) res[0][40]=a11;
+  a03=(a03-a09);
+  if (res[0]!=0) res[0][41]=a03;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a15;
+  a09=(a11*a18);
+  a10=(a03*a17);
+  a09=(a09+a10);
+  if (res[0]!=0) res[0][49]=a09;
+  if (res[0]!=0) res[0][50]=a09;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a07;
+  if (res[0]!=0) res[0][55]=a14;
+  if (res[0]!=0) res[0][56]=a16;
+  a09=8.7499999999999994e-02;
+  a10=1.3999999999999999e-02;
+  a02=(a10*a18);
+  a09=(a09+a02);
+  a02=3.7449999999999997e-02;
+  a05=(a02*a18);
+  a05=(a09+a05);
+  a06=-1.6000000000000000e-01;
+  a04=arg[0]? arg[0][14] : 0;
+  a13=cos(a04);
+  a19=(a13*a17);
+  a20=(a06*a19);
+  a05=(a05-a20);
+  a20=8.0000000000000071e-03;
+  a21=(a20*a18);
+  a21=(a05+a21);
+  a04=sin(a04);
+  a22=(a17*a04);
+  a23=arg[0]? arg[0][15] : 0;
+  a24=sin(a23);
+  a22=(a22*a24);
+  a23=cos(a23);
+  a19=(a19*a23);
+  a22=(a22-a19);
+  a22=(a06*a22);
+  a21=(a21+a22);
+  a22=(a21*a16);
+  a10=(a10*a17);
+  a02=(a02*a17);
+  a02=(a10+a02);
+  a19=(a18*a13);
+  a25=(a06*a19);
+  a02=(a02+a25);
+  a20=(a20*a17);
+  a20=(a02+a20);
+  a19=(a19*a23);
+  a25=(a18*a04);
+  a25=(a25*a24);
+  a19=(a19-a25);
+  a19=(a06*a19);
+  a20=(a20+a19);
+  a19=(a20*a14);
+  a22=(a22-a19);
+  if (res[0]!=0) res[0][57]=a22;
+  a22=(a20*a07);
+  a25=-1.9460000000000000e-01;
+  a26=(a06*a04);
+  a25=(a25+a26);
+  a13=(a13*a24);
+  a23=(a23*a04);
+  a13=(a13+a23);
+  a06=(a06*a13);
+  a25=(a25+a06);
+  a13=(a25*a16);
+  a22=(a22-a13);
+  if (res[0]!=0) res[0][58]=a22;
+  a22=(a25*a14);
+  a13=(a21*a07);
+  a22=(a22-a13);
+  if (res[0]!=0) res[0][59]=a22;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  a22=-8.7499999999999994e-02;
+  a22=(a22+a21);
+  a13=(a16*a22);
+  a13=(a13-a19);
+  if (res[0]!=0) res[0][66]=a13;
+  a10=(a20-a10);
+  a10=(a10*a18);
+  a09=(a21-a09);
+  a09=(a09*a17);
+  a10=(a10-a09);
+  a09=(a07*a10);
+  a13=1.9460000000000000e-01;
+  a13=(a13+a25);
+  a19=(a13*a17);
+  a23=(a14*a19);
+  a09=(a09+a23);
+  a13=(a13*a18);
+  a23=(a16*a13);
+  a09=(a09-a23);
+  if (res[0]!=0) res[0][67]=a09;
+  a02=(a20-a02);
+  a02=(a02*a18);
+  a05=(a21-a05);
+  a05=(a05*a17);
+  a02=(a02-a05);
+  a07=(a07*a02);
+  a17=(a06*a17);
+  a14=(a14*a17);
+  a07=(a07+a14);
+  a06=(a06*a18);
+  a16=(a16*a06);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][68]=a07;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a12;
+  if (res[0]!=0) res[0][73]=a01;
+  if (res[0]!=0) res[0][74]=a08;
+  a07=(a21*a08);
+  a16=(a20*a01);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][75]=a07;
+  a07=(a20*a12);
+  a18=(a25*a08);
+  a07=(a07-a18);
+  if (res[0]!=0) res[0][76]=a07;
+  a07=(a25*a01);
+  a18=(a21*a12);
+  a07=(a07-a18);
+  if (res[0]!=0) res[0][77]=a07;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  a07=(a08*a22);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][84]=a07;
+  a07=(a12*a10);
+  a16=(a01*a19);
+  a07=(a07+a16);
+  a16=(a08*a13);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][85]=a07;
+  a12=(a12*a02);
+  a01=(a01*a17);
+  a12=(a12+a01);
+  a08=(a08*a06);
+  a12=(a12-a08);
+  if (res[0]!=0) res[0][86]=a12;
+  if (res[0]!=0) res[0][87]=a00;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a15;
+  if (res[0]!=0) res[0][91]=a11;
+  if (res[0]!=0) res[0][92]=a03;
+  a12=(a21*a03);
+  a08=(a20*a11);
+  a12=(a12-a08);
+  if (res[0]!=0) res[0][93]=a12;
+  a20=(a20*a15);
+  a12=(a25*a03);
+  a20=(a20-a12);
+  if (res[0]!=0) res[0][94]=a20;
+  a25=(a25*a11);
+  a21=(a21*a15);
+  a25=(a25-a21);
+  if (res[0]!=0) res[0][95]=a25;
+  if (res[0]!=0) res[0][96]=a00;
+  if (res[0]!=0) res[0][97]=a00;
+  if (res[0]!=0) res[0][98]=a00;
+  if (res[0]!=0) res[0][99]=a00;
+  if (res[0]!=0) res[0][100]=a00;
+  if (res[0]!=0) res[0][101]=a00;
+  a22=(a03*a22);
+  a22=(a22-a08);
+  if (res[0]!=0) res[0][102]=a22;
+  a10=(a15*a10);
+  a19=(a11*a19);
+  a10=(a10+a19);
+  a13=(a03*a13);
+  a10=(a10-a13);
+  if (res[0]!=0) res[0][103]=a10;
+  a15=(a15*a02);
+  a11=(a11*a17);
+  a15=(a15+a11);
+  a03=(a03*a06);
+  a15=(a15-a03);
+  if (res[0]!=0) res[0][104]=a15;
+  if (res[0]!=0) res[0][105]=a00;
+  if (res[0]!=0) res[0][106]=a00;
+  if (res[0]!=0) res[0][107]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f24(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_dot_qd_HL_FOOT_impl:(q[19],qd[18])->(a[6]) */
+static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51;
+  a00=arg[0]? arg[0][13] : 0;
+  a01=cos(a00);
+  a02=arg[1]? arg[1][4] : 0;
+  a03=(a01*a02);
+  a04=arg[1]? arg[1][5] : 0;
+  a00=sin(a00);
+  a05=(a04*a00);
+  a03=(a03+a05);
+  a05=arg[1]? arg[1][12] : 0;
+  a06=(a03*a05);
+  a07=arg[0]? arg[0][14] : 0;
+  a08=sin(a07);
+  a09=(a06*a08);
+  a10=(a01*a04);
+  a11=(a02*a00);
+  a10=(a10-a11);
+  a07=cos(a07);
+  a11=(a10*a07);
+  a12=arg[1]? arg[1][3] : 0;
+  a13=(a05+a12);
+  a14=(a13*a08);
+  a11=(a11+a14);
+  a14=arg[1]? arg[1][13] : 0;
+  a15=(a11*a14);
+  a09=(a09-a15);
+  a15=arg[0]? arg[0][15] : 0;
+  a16=cos(a15);
+  a17=(a09*a16);
+  a18=(a13*a07);
+  a19=(a10*a08);
+  a18=(a18-a19);
+  a19=(a18*a14);
+  a20=(a06*a07);
+  a19=(a19-a20);
+  a15=sin(a15);
+  a20=(a19*a15);
+  a17=(a17-a20);
+  a20=(a18*a15);
+  a21=(a11*a16);
+  a20=(a20+a21);
+  a21=arg[1]? arg[1][14] : 0;
+  a22=(a20*a21);
+  a17=(a17-a22);
+  a22=(a07*a16);
+  a23=(a08*a15);
+  a22=(a22-a23);
+  a23=(a17*a22);
+  a24=(a09*a15);
+  a25=(a19*a16);
+  a24=(a24+a25);
+  a25=(a18*a16);
+  a26=(a11*a15);
+  a25=(a25-a26);
+  a26=(a25*a21);
+  a24=(a24+a26);
+  a26=(a07*a15);
+  a27=(a16*a08);
+  a26=(a26+a27);
+  a27=(a24*a26);
+  a23=(a23+a27);
+  a27=1.;
+  a28=arg[0]? arg[0][5] : 0;
+  a29=casadi_sq(a28);
+  a30=2.;
+  a31=arg[0]? arg[0][4] : 0;
+  a32=casadi_sq(a31);
+  a33=(a32+a29);
+  a34=arg[0]? arg[0][3] : 0;
+  a35=casadi_sq(a34);
+  a33=(a33+a35);
+  a36=arg[0]? arg[0][6] : 0;
+  a37=casadi_sq(a36);
+  a33=(a33+a37);
+  a30=(a30/a33);
+  a29=(a29*a30);
+  a29=(a27-a29);
+  a32=(a32*a30);
+  a33=(a29-a32);
+  a37=(a23*a33);
+  a38=(a10*a05);
+  a39=(a38*a01);
+  a40=(a00*a08);
+  a41=(a40*a16);
+  a42=(a07*a00);
+  a43=(a42*a15);
+  a41=(a41+a43);
+  a43=(a17*a41);
+  a39=(a39+a43);
+  a40=(a40*a15);
+  a42=(a42*a16);
+  a40=(a40-a42);
+  a42=(a24*a40);
+  a39=(a39+a42);
+  a34=(a30*a34);
+  a42=(a34*a31);
+  a43=(a30*a36);
+  a44=(a43*a28);
+  a45=(a42-a44);
+  a46=(a39*a45);
+  a37=(a37+a46);
+  a46=(a01*a07);
+  a47=(a46*a16);
+  a48=(a01*a08);
+  a49=(a48*a15);
+  a47=(a47-a49);
+  a49=(a47*a24);
+  a48=(a48*a16);
+  a46=(a46*a15);
+  a48=(a48+a46);
+  a46=(a48*a17);
+  a49=(a49-a46);
+  a46=(a38*a00);
+  a49=(a49+a46);
+  a43=(a43*a31);
+  a46=(a34*a28);
+  a50=(a43+a46);
+  a51=(a49*a50);
+  a37=(a37+a51);
+  if (res[0]!=0) res[0][0]=a37;
+  a42=(a42+a44);
+  a44=(a23*a42);
+  a35=(a35*a30);
+  a29=(a29-a35);
+  a37=(a39*a29);
+  a44=(a44+a37);
+  a30=(a30*a31);
+  a30=(a30*a28);
+  a34=(a34*a36);
+  a36=(a30-a34);
+  a28=(a49*a36);
+  a44=(a44+a28);
+  if (res[0]!=0) res[0][1]=a44;
+  a46=(a46-a43);
+  a23=(a23*a46);
+  a30=(a30+a34);
+  a39=(a39*a30);
+  a23=(a23+a39);
+  a27=(a27-a35);
+  a27=(a27-a32);
+  a49=(a49*a27);
+  a23=(a23+a49);
+  if (res[0]!=0) res[0][2]=a23;
+  a23=arg[1]? arg[1][1] : 0;
+  a49=-1.9460000000000000e-01;
+  a49=(a49*a04);
+  a23=(a23+a49);
+  a49=(a23*a01);
+  a32=arg[1]? arg[1][2] : 0;
+  a35=1.9460000000000000e-01;
+  a35=(a35*a02);
+  a32=(a32+a35);
+  a35=8.7499999999999994e-02;
+  a35=(a35*a12);
+  a32=(a32+a35);
+  a35=(a32*a00);
+  a49=(a49+a35);
+  a35=(a49*a05);
+  a12=(a35*a08);
+  a02=-1.3999999999999999e-02;
+  a06=(a02*a06);
+  a39=(a06*a07);
+  a12=(a12-a39);
+  a39=arg[1]? arg[1][0] : 0;
+  a34=-8.7499999999999994e-02;
+  a34=(a34*a04);
+  a39=(a39+a34);
+  a02=(a02*a10);
+  a39=(a39+a02);
+  a02=(a39*a08);
+  a32=(a32*a01);
+  a23=(a23*a00);
+  a32=(a32-a23);
+  a23=1.3999999999999999e-02;
+  a23=(a23*a13);
+  a23=(a32+a23);
+  a13=(a23*a07);
+  a02=(a02+a13);
+  a13=(a02*a14);
+  a12=(a12-a13);
+  a13=-1.6000000000000000e-01;
+  a38=(a13*a38);
+  a12=(a12+a38);
+  a10=-3.7449999999999997e-02;
+  a19=(a10*a19);
+  a12=(a12+a19);
+  a19=(a12*a16);
+  a39=(a39*a07);
+  a23=(a23*a08);
+  a39=(a39-a23);
+  a23=(a39*a14);
+  a35=(a35*a07);
+  a06=(a06*a08);
+  a35=(a35+a06);
+  a23=(a23-a35);
+  a35=3.7449999999999997e-02;
+  a06=(a35*a09);
+  a23=(a23+a06);
+  a06=(a23*a15);
+  a19=(a19-a06);
+  a10=(a10*a11);
+  a39=(a39+a10);
+  a03=(a03+a14);
+  a14=(a13*a03);
+  a39=(a39+a14);
+  a14=(a39*a15);
+  a35=(a35*a18);
+  a02=(a02+a35);
+  a35=(a02*a16);
+  a14=(a14+a35);
+  a35=(a14*a21);
+  a19=(a19-a35);
+  a19=(a19+a38);
+  a38=-8.0000000000000071e-03;
+  a24=(a38*a24);
+  a19=(a19+a24);
+  a03=(a03+a21);
+  a24=8.0000000000000071e-03;
+  a35=(a24*a25);
+  a14=(a14+a35);
+  a35=(a03*a14);
+  a19=(a19+a35);
+  a35=1.6000000000000000e-01;
+  a18=(a35*a18);
+  a49=(a49+a18);
+  a18=(a35*a25);
+  a49=(a49+a18);
+  a18=(a20*a49);
+  a19=(a19-a18);
+  a22=(a19*a22);
+  a12=(a12*a15);
+  a23=(a23*a16);
+  a12=(a12+a23);
+  a39=(a39*a16);
+  a02=(a02*a15);
+  a39=(a39-a02);
+  a21=(a39*a21);
+  a12=(a12+a21);
+  a24=(a24*a17);
+  a12=(a12+a24);
+  a49=(a25*a49);
+  a12=(a12+a49);
+  a38=(a38*a20);
+  a39=(a39+a38);
+  a13=(a13*a03);
+  a39=(a39+a13);
+  a03=(a03*a39);
+  a12=(a12-a03);
+  a26=(a12*a26);
+  a22=(a22+a26);
+  a33=(a22*a33);
+  a41=(a19*a41);
+  a32=(a32*a05);
+  a09=(a35*a09);
+  a32=(a32+a09);
+  a35=(a35*a17);
+  a32=(a32+a35);
+  a20=(a20*a39);
+  a32=(a32+a20);
+  a25=(a25*a14);
+  a32=(a32-a25);
+  a01=(a32*a01);
+  a41=(a41+a01);
+  a40=(a12*a40);
+  a41=(a41+a40);
+  a45=(a41*a45);
+  a33=(a33+a45);
+  a47=(a47*a12);
+  a48=(a48*a19);
+  a47=(a47-a48);
+  a32=(a32*a00);
+  a47=(a47+a32);
+  a50=(a47*a50);
+  a33=(a33+a50);
+  if (res[0]!=0) res[0][3]=a33;
+  a42=(a22*a42);
+  a29=(a41*a29);
+  a42=(a42+a29);
+  a36=(a47*a36);
+  a42=(a42+a36);
+  if (res[0]!=0) res[0][4]=a42;
+  a22=(a22*a46);
+  a41=(a41*a30);
+  a22=(a22+a41);
+  a47=(a47*a27);
+  a22=(a22+a47);
+  if (res[0]!=0) res[0][5]=a22;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_HL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f25(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "a";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_forward_kinematics_HR_FOOT_impl:(q[19])->(pose[16]) */
+static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
+  a00=1.;
+  a01=arg[0]? arg[0][5] : 0;
+  a02=casadi_sq(a01);
+  a03=2.;
+  a04=arg[0]? arg[0][4] : 0;
+  a05=casadi_sq(a04);
+  a06=(a05+a02);
+  a07=arg[0]? arg[0][3] : 0;
+  a08=casadi_sq(a07);
+  a06=(a06+a08);
+  a09=arg[0]? arg[0][6] : 0;
+  a10=casadi_sq(a09);
+  a06=(a06+a10);
+  a03=(a03/a06);
+  a02=(a02*a03);
+  a02=(a00-a02);
+  a05=(a05*a03);
+  a06=(a02-a05);
+  a10=arg[0]? arg[0][17] : 0;
+  a11=cos(a10);
+  a12=arg[0]? arg[0][18] : 0;
+  a13=cos(a12);
+  a14=(a11*a13);
+  a10=sin(a10);
+  a12=sin(a12);
+  a15=(a10*a12);
+  a14=(a14-a15);
+  a15=(a06*a14);
+  a16=arg[0]? arg[0][16] : 0;
+  a17=cos(a16);
+  a18=(a17*a10);
+  a19=(a18*a13);
+  a20=(a17*a11);
+  a21=(a20*a12);
+  a19=(a19+a21);
+  a21=(a03*a09);
+  a22=(a21*a04);
+  a07=(a03*a07);
+  a23=(a07*a01);
+  a24=(a22+a23);
+  a25=(a19*a24);
+  a15=(a15-a25);
+  a25=(a07*a04);
+  a21=(a21*a01);
+  a26=(a25-a21);
+  a16=sin(a16);
+  a27=(a16*a10);
+  a28=(a27*a13);
+  a29=(a11*a16);
+  a30=(a29*a12);
+  a28=(a28+a30);
+  a30=(a26*a28);
+  a15=(a15+a30);
+  if (res[0]!=0) res[0][0]=a15;
+  a15=(a26*a17);
+  a30=(a24*a16);
+  a15=(a15+a30);
+  if (res[0]!=0) res[0][1]=a15;
+  a15=(a20*a13);
+  a18=(a18*a12);
+  a15=(a15-a18);
+  a18=(a15*a24);
+  a11=(a11*a12);
+  a30=(a13*a10);
+  a11=(a11+a30);
+  a30=(a06*a11);
+  a18=(a18+a30);
+  a27=(a27*a12);
+  a13=(a29*a13);
+  a27=(a27-a13);
+  a13=(a26*a27);
+  a18=(a18+a13);
+  if (res[0]!=0) res[0][2]=a18;
+  a18=arg[0]? arg[0][0] : 0;
+  a13=-1.9460000000000000e-01;
+  a12=-1.6000000000000000e-01;
+  a10=(a12*a10);
+  a13=(a13+a10);
+  a10=(a12*a11);
+  a13=(a13+a10);
+  a06=(a13*a06);
+  a18=(a18+a06);
+  a06=-8.7499999999999994e-02;
+  a10=-1.3999999999999999e-02;
+  a30=(a10*a17);
+  a06=(a06+a30);
+  a30=-3.7449999999999997e-02;
+  a31=(a30*a17);
+  a06=(a06+a31);
+  a29=(a12*a29);
+  a06=(a06-a29);
+  a29=-8.0000000000000071e-03;
+  a31=(a29*a17);
+  a06=(a06+a31);
+  a31=(a12*a27);
+  a06=(a06+a31);
+  a26=(a06*a26);
+  a18=(a18+a26);
+  a10=(a10*a16);
+  a30=(a30*a16);
+  a10=(a10+a30);
+  a20=(a12*a20);
+  a10=(a10+a20);
+  a29=(a29*a16);
+  a10=(a10+a29);
+  a12=(a12*a15);
+  a10=(a10+a12);
+  a24=(a10*a24);
+  a18=(a18+a24);
+  if (res[0]!=0) res[0][3]=a18;
+  a25=(a25+a21);
+  a21=(a25*a14);
+  a04=(a03*a04);
+  a04=(a04*a01);
+  a07=(a07*a09);
+  a09=(a04-a07);
+  a01=(a19*a09);
+  a21=(a21-a01);
+  a08=(a08*a03);
+  a02=(a02-a08);
+  a03=(a02*a28);
+  a21=(a21+a03);
+  if (res[0]!=0) res[0][4]=a21;
+  a21=(a02*a17);
+  a03=(a09*a16);
+  a21=(a21+a03);
+  if (res[0]!=0) res[0][5]=a21;
+  a21=(a15*a09);
+  a03=(a25*a11);
+  a21=(a21+a03);
+  a03=(a02*a27);
+  a21=(a21+a03);
+  if (res[0]!=0) res[0][6]=a21;
+  a21=arg[0]? arg[0][1] : 0;
+  a25=(a13*a25);
+  a21=(a21+a25);
+  a02=(a06*a02);
+  a21=(a21+a02);
+  a09=(a10*a09);
+  a21=(a21+a09);
+  if (res[0]!=0) res[0][7]=a21;
+  a23=(a23-a22);
+  a14=(a23*a14);
+  a08=(a00-a08);
+  a08=(a08-a05);
+  a19=(a19*a08);
+  a14=(a14-a19);
+  a04=(a04+a07);
+  a28=(a04*a28);
+  a14=(a14+a28);
+  if (res[0]!=0) res[0][8]=a14;
+  a17=(a04*a17);
+  a16=(a08*a16);
+  a17=(a17+a16);
+  if (res[0]!=0) res[0][9]=a17;
+  a15=(a15*a08);
+  a11=(a23*a11);
+  a15=(a15+a11);
+  a27=(a04*a27);
+  a15=(a15+a27);
+  if (res[0]!=0) res[0][10]=a15;
+  a15=arg[0]? arg[0][2] : 0;
+  a13=(a13*a23);
+  a15=(a15+a13);
+  a06=(a06*a04);
+  a15=(a15+a06);
+  a10=(a10*a08);
+  a15=(a15+a10);
+  if (res[0]!=0) res[0][11]=a15;
+  a15=0.;
+  if (res[0]!=0) res[0][12]=a15;
+  if (res[0]!=0) res[0][13]=a15;
+  if (res[0]!=0) res[0][14]=a15;
+  if (res[0]!=0) res[0][15]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_HR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f26(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_HR_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_HR_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_HR_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_forward_kinematics_HR_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_forward_kinematics_HR_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_forward_kinematics_HR_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_forward_kinematics_HR_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_forward_kinematics_HR_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_forward_kinematics_HR_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "pose";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_forward_kinematics_HR_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_forward_kinematics_HR_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_HR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_forward_kinematics_HR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_world_HR_FOOT_impl:(q[19])->(J[108]) */
+static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=1.;
+  a02=arg[0]? arg[0][4] : 0;
+  a03=casadi_sq(a02);
+  a04=2.;
+  a05=arg[0]? arg[0][5] : 0;
+  a06=casadi_sq(a05);
+  a07=(a06+a03);
+  a08=arg[0]? arg[0][3] : 0;
+  a09=casadi_sq(a08);
+  a07=(a07+a09);
+  a10=arg[0]? arg[0][6] : 0;
+  a11=casadi_sq(a10);
+  a07=(a07+a11);
+  a04=(a04/a07);
+  a03=(a03*a04);
+  a03=(a01-a03);
+  a06=(a06*a04);
+  a07=(a03-a06);
+  if (res[0]!=0) res[0][3]=a07;
+  a08=(a04*a08);
+  a11=(a08*a02);
+  a12=(a04*a10);
+  a13=(a12*a05);
+  a14=(a11-a13);
+  if (res[0]!=0) res[0][4]=a14;
+  a12=(a12*a02);
+  a15=(a08*a05);
+  a16=(a12+a15);
+  if (res[0]!=0) res[0][5]=a16;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a07;
+  a17=arg[0]? arg[0][16] : 0;
+  a18=cos(a17);
+  a19=(a14*a18);
+  a17=sin(a17);
+  a20=(a16*a17);
+  a19=(a19+a20);
+  if (res[0]!=0) res[0][16]=a19;
+  if (res[0]!=0) res[0][17]=a19;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  a11=(a11+a13);
+  if (res[0]!=0) res[0][21]=a11;
+  a09=(a09*a04);
+  a01=(a01-a09);
+  a01=(a01-a06);
+  if (res[0]!=0) res[0][22]=a01;
+  a04=(a04*a02);
+  a04=(a04*a05);
+  a08=(a08*a10);
+  a10=(a04-a08);
+  if (res[0]!=0) res[0][23]=a10;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a11;
+  a05=(a01*a18);
+  a02=(a10*a17);
+  a05=(a05+a02);
+  if (res[0]!=0) res[0][34]=a05;
+  if (res[0]!=0) res[0][35]=a05;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a15=(a15-a12);
+  if (res[0]!=0) res[0][39]=a15;
+  a04=(a04+a08);
+  if (res[0]!=0) res[0][40]=a04;
+  a03=(a03-a09);
+  if (res[0]!=0) res[0][41]=a03;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a15;
+  a09=(a04*a18);
+  a08=(a03*a17);
+  a09=(a09+a08);
+  if (res[0]!=0) res[0][52]=a09;
+  if (res[0]!=0) res[0][53]=a09;
+  if (res[0]!=0) res[0][54]=a07;
+  if (res[0]!=0) res[0][55]=a14;
+  if (res[0]!=0) res[0][56]=a16;
+  a08=-8.7499999999999994e-02;
+  a12=-1.3999999999999999e-02;
+  a02=(a12*a18);
+  a08=(a08+a02);
+  a02=-3.7449999999999997e-02;
+  a06=(a02*a18);
+  a06=(a08+a06);
+  a13=-1.6000000000000000e-01;
+  a20=arg[0]? arg[0][17] : 0;
+  a21=cos(a20);
+  a22=(a21*a17);
+  a23=(a13*a22);
+  a06=(a06-a23);
+  a23=-8.0000000000000071e-03;
+  a24=(a23*a18);
+  a24=(a06+a24);
+  a20=sin(a20);
+  a25=(a17*a20);
+  a26=arg[0]? arg[0][18] : 0;
+  a27=sin(a26);
+  a25=(a25*a27);
+  a26=cos(a26);
+  a22=(a22*a26);
+  a25=(a25-a22);
+  a25=(a13*a25);
+  a24=(a24+a25);
+  a25=(a24*a16);
+  a12=(a12*a17);
+  a02=(a02*a17);
+  a02=(a12+a02);
+  a22=(a18*a21);
+  a28=(a13*a22);
+  a02=(a02+a28);
+  a23=(a23*a17);
+  a23=(a02+a23);
+  a22=(a22*a26);
+  a28=(a18*a20);
+  a28=(a28*a27);
+  a22=(a22-a28);
+  a22=(a13*a22);
+  a23=(a23+a22);
+  a22=(a23*a14);
+  a25=(a25-a22);
+  a28=arg[0]? arg[0][1] : 0;
+  a29=-1.9460000000000000e-01;
+  a30=(a13*a20);
+  a29=(a29+a30);
+  a21=(a21*a27);
+  a26=(a26*a20);
+  a21=(a21+a26);
+  a13=(a13*a21);
+  a29=(a29+a13);
+  a21=(a29*a11);
+  a28=(a28+a21);
+  a21=(a24*a01);
+  a28=(a28+a21);
+  a21=(a23*a10);
+  a28=(a28+a21);
+  a21=(a15*a28);
+  a26=arg[0]? arg[0][2] : 0;
+  a20=(a29*a15);
+  a26=(a26+a20);
+  a20=(a24*a04);
+  a26=(a26+a20);
+  a20=(a23*a03);
+  a26=(a26+a20);
+  a20=(a11*a26);
+  a21=(a21-a20);
+  a25=(a25+a21);
+  if (res[0]!=0) res[0][57]=a25;
+  a25=(a23*a07);
+  a20=(a29*a16);
+  a25=(a25-a20);
+  a20=(a04*a28);
+  a25=(a25+a20);
+  a20=(a01*a26);
+  a25=(a25-a20);
+  if (res[0]!=0) res[0][58]=a25;
+  a25=(a29*a14);
+  a20=(a24*a07);
+  a25=(a25-a20);
+  a20=(a03*a28);
+  a25=(a25+a20);
+  a20=(a10*a26);
+  a25=(a25-a20);
+  if (res[0]!=0) res[0][59]=a25;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  a25=8.7499999999999994e-02;
+  a25=(a25+a24);
+  a20=(a16*a25);
+  a20=(a20-a22);
+  a20=(a20+a21);
+  if (res[0]!=0) res[0][69]=a20;
+  a12=(a23-a12);
+  a12=(a12*a18);
+  a08=(a24-a08);
+  a08=(a08*a17);
+  a12=(a12-a08);
+  a08=(a07*a12);
+  a20=1.9460000000000000e-01;
+  a20=(a20+a29);
+  a21=(a20*a17);
+  a22=(a14*a21);
+  a08=(a08+a22);
+  a20=(a20*a18);
+  a22=(a16*a20);
+  a08=(a08-a22);
+  a22=(a09*a28);
+  a27=(a05*a26);
+  a22=(a22-a27);
+  a08=(a08+a22);
+  if (res[0]!=0) res[0][70]=a08;
+  a02=(a23-a02);
+  a02=(a02*a18);
+  a06=(a24-a06);
+  a06=(a06*a17);
+  a02=(a02-a06);
+  a06=(a07*a02);
+  a17=(a13*a17);
+  a08=(a14*a17);
+  a06=(a06+a08);
+  a13=(a13*a18);
+  a18=(a16*a13);
+  a06=(a06-a18);
+  a06=(a06+a22);
+  if (res[0]!=0) res[0][71]=a06;
+  if (res[0]!=0) res[0][72]=a11;
+  if (res[0]!=0) res[0][73]=a01;
+  if (res[0]!=0) res[0][74]=a10;
+  a06=(a24*a10);
+  a22=(a23*a01);
+  a06=(a06-a22);
+  a18=(a07*a26);
+  a08=arg[0]? arg[0][0] : 0;
+  a27=(a29*a07);
+  a08=(a08+a27);
+  a27=(a24*a14);
+  a08=(a08+a27);
+  a27=(a23*a16);
+  a08=(a08+a27);
+  a27=(a15*a08);
+  a18=(a18-a27);
+  a06=(a06+a18);
+  if (res[0]!=0) res[0][75]=a06;
+  a06=(a23*a11);
+  a27=(a29*a10);
+  a06=(a06-a27);
+  a27=(a14*a26);
+  a06=(a06+a27);
+  a27=(a04*a08);
+  a06=(a06-a27);
+  if (res[0]!=0) res[0][76]=a06;
+  a06=(a29*a01);
+  a27=(a24*a11);
+  a06=(a06-a27);
+  a27=(a16*a26);
+  a06=(a06+a27);
+  a27=(a03*a08);
+  a06=(a06-a27);
+  if (res[0]!=0) res[0][77]=a06;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  a06=(a10*a25);
+  a06=(a06-a22);
+  a06=(a06+a18);
+  if (res[0]!=0) res[0][87]=a06;
+  a06=(a11*a12);
+  a18=(a01*a21);
+  a06=(a06+a18);
+  a18=(a10*a20);
+  a06=(a06-a18);
+  a26=(a19*a26);
+  a09=(a09*a08);
+  a26=(a26-a09);
+  a06=(a06+a26);
+  if (res[0]!=0) res[0][88]=a06;
+  a06=(a11*a02);
+  a09=(a01*a17);
+  a06=(a06+a09);
+  a09=(a10*a13);
+  a06=(a06-a09);
+  a06=(a06+a26);
+  if (res[0]!=0) res[0][89]=a06;
+  if (res[0]!=0) res[0][90]=a15;
+  if (res[0]!=0) res[0][91]=a04;
+  if (res[0]!=0) res[0][92]=a03;
+  a06=(a24*a03);
+  a26=(a23*a04);
+  a06=(a06-a26);
+  a11=(a11*a08);
+  a07=(a07*a28);
+  a11=(a11-a07);
+  a06=(a06+a11);
+  if (res[0]!=0) res[0][93]=a06;
+  a23=(a23*a15);
+  a06=(a29*a03);
+  a23=(a23-a06);
+  a01=(a01*a08);
+  a23=(a23+a01);
+  a14=(a14*a28);
+  a23=(a23-a14);
+  if (res[0]!=0) res[0][94]=a23;
+  a29=(a29*a04);
+  a24=(a24*a15);
+  a29=(a29-a24);
+  a10=(a10*a08);
+  a29=(a29+a10);
+  a16=(a16*a28);
+  a29=(a29-a16);
+  if (res[0]!=0) res[0][95]=a29;
+  if (res[0]!=0) res[0][96]=a00;
+  if (res[0]!=0) res[0][97]=a00;
+  if (res[0]!=0) res[0][98]=a00;
+  if (res[0]!=0) res[0][99]=a00;
+  if (res[0]!=0) res[0][100]=a00;
+  if (res[0]!=0) res[0][101]=a00;
+  if (res[0]!=0) res[0][102]=a00;
+  if (res[0]!=0) res[0][103]=a00;
+  if (res[0]!=0) res[0][104]=a00;
+  a25=(a03*a25);
+  a25=(a25-a26);
+  a25=(a25+a11);
+  if (res[0]!=0) res[0][105]=a25;
+  a12=(a15*a12);
+  a21=(a04*a21);
+  a12=(a12+a21);
+  a20=(a03*a20);
+  a12=(a12-a20);
+  a05=(a05*a08);
+  a19=(a19*a28);
+  a05=(a05-a19);
+  a12=(a12+a05);
+  if (res[0]!=0) res[0][106]=a12;
+  a15=(a15*a02);
+  a04=(a04*a17);
+  a15=(a15+a04);
+  a03=(a03*a13);
+  a15=(a15-a03);
+  a15=(a15+a05);
+  if (res[0]!=0) res[0][107]=a15;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_HR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f27(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_HR_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_HR_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_HR_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_world_HR_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_world_HR_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_world_HR_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_world_HR_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_world_HR_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_world_HR_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_world_HR_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_world_HR_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_HR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_world_HR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_local_HR_FOOT_impl:(q[19])->(J[108]) */
+static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=arg[0]? arg[0][17] : 0;
+  a02=cos(a01);
+  a03=arg[0]? arg[0][18] : 0;
+  a04=cos(a03);
+  a05=(a02*a04);
+  a01=sin(a01);
+  a03=sin(a03);
+  a06=(a01*a03);
+  a05=(a05-a06);
+  if (res[0]!=0) res[0][3]=a05;
+  a06=arg[0]? arg[0][16] : 0;
+  a07=sin(a06);
+  a08=(a07*a01);
+  a09=(a08*a04);
+  a10=(a02*a07);
+  a11=(a10*a03);
+  a09=(a09+a11);
+  if (res[0]!=0) res[0][4]=a09;
+  a06=cos(a06);
+  a11=(a06*a01);
+  a12=(a11*a04);
+  a13=(a06*a02);
+  a14=(a13*a03);
+  a12=(a12+a14);
+  a14=(-a12);
+  if (res[0]!=0) res[0][5]=a14;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a05;
+  a15=(a09*a06);
+  a16=(a12*a07);
+  a15=(a15-a16);
+  if (res[0]!=0) res[0][16]=a15;
+  if (res[0]!=0) res[0][17]=a15;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a06;
+  if (res[0]!=0) res[0][23]=a07;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  a15=1.;
+  if (res[0]!=0) res[0][34]=a15;
+  if (res[0]!=0) res[0][35]=a15;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a02=(a02*a03);
+  a15=(a04*a01);
+  a02=(a02+a15);
+  if (res[0]!=0) res[0][39]=a02;
+  a08=(a08*a03);
+  a15=(a10*a04);
+  a08=(a08-a15);
+  if (res[0]!=0) res[0][40]=a08;
+  a04=(a13*a04);
+  a11=(a11*a03);
+  a04=(a04-a11);
+  if (res[0]!=0) res[0][41]=a04;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a02;
+  a11=(a04*a07);
+  a03=(a08*a06);
+  a11=(a11+a03);
+  if (res[0]!=0) res[0][52]=a11;
+  if (res[0]!=0) res[0][53]=a11;
+  if (res[0]!=0) res[0][54]=a05;
+  if (res[0]!=0) res[0][55]=a09;
+  if (res[0]!=0) res[0][56]=a14;
+  a14=-1.3999999999999999e-02;
+  a11=(a14*a07);
+  a03=-3.7449999999999997e-02;
+  a15=(a03*a07);
+  a15=(a11+a15);
+  a16=-1.6000000000000000e-01;
+  a13=(a16*a13);
+  a15=(a15+a13);
+  a13=-8.0000000000000071e-03;
+  a17=(a13*a07);
+  a17=(a15+a17);
+  a18=(a16*a04);
+  a17=(a17+a18);
+  a18=(a17*a09);
+  a19=-8.7499999999999994e-02;
+  a14=(a14*a06);
+  a19=(a19+a14);
+  a03=(a03*a06);
+  a03=(a19+a03);
+  a10=(a16*a10);
+  a03=(a03-a10);
+  a13=(a13*a06);
+  a13=(a03+a13);
+  a10=(a16*a08);
+  a13=(a13+a10);
+  a10=(a12*a13);
+  a10=(a18+a10);
+  a10=(-a10);
+  if (res[0]!=0) res[0][57]=a10;
+  a10=(a17*a05);
+  a14=-1.9460000000000000e-01;
+  a01=(a16*a01);
+  a14=(a14+a01);
+  a16=(a16*a02);
+  a14=(a14+a16);
+  a01=(a12*a14);
+  a10=(a10+a01);
+  if (res[0]!=0) res[0][58]=a10;
+  a10=(a14*a09);
+  a01=(a13*a05);
+  a10=(a10-a01);
+  if (res[0]!=0) res[0][59]=a10;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  a10=8.7499999999999994e-02;
+  a10=(a10+a13);
+  a01=(a12*a10);
+  a18=(a18+a01);
+  a18=(-a18);
+  if (res[0]!=0) res[0][69]=a18;
+  a18=1.9460000000000000e-01;
+  a18=(a18+a14);
+  a01=(a18*a06);
+  a20=(a12*a01);
+  a11=(a17-a11);
+  a11=(a11*a06);
+  a19=(a13-a19);
+  a19=(a19*a07);
+  a11=(a11-a19);
+  a19=(a11*a05);
+  a20=(a20+a19);
+  a18=(a18*a07);
+  a19=(a18*a09);
+  a20=(a20+a19);
+  if (res[0]!=0) res[0][70]=a20;
+  a20=(a16*a06);
+  a12=(a12*a20);
+  a15=(a17-a15);
+  a15=(a15*a06);
+  a03=(a13-a03);
+  a03=(a03*a07);
+  a15=(a15-a03);
+  a05=(a15*a05);
+  a12=(a12+a05);
+  a16=(a16*a07);
+  a09=(a16*a09);
+  a12=(a12+a09);
+  if (res[0]!=0) res[0][71]=a12;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a06;
+  if (res[0]!=0) res[0][74]=a07;
+  a12=(a13*a07);
+  a09=(a17*a06);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][75]=a12;
+  a12=(a14*a07);
+  a12=(-a12);
+  if (res[0]!=0) res[0][76]=a12;
+  a12=(a14*a06);
+  if (res[0]!=0) res[0][77]=a12;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  a12=(a10*a07);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][87]=a12;
+  a12=(a18*a06);
+  a09=(a01*a07);
+  a12=(a12-a09);
+  if (res[0]!=0) res[0][88]=a12;
+  a06=(a16*a06);
+  a07=(a20*a07);
+  a06=(a06-a07);
+  if (res[0]!=0) res[0][89]=a06;
+  if (res[0]!=0) res[0][90]=a02;
+  if (res[0]!=0) res[0][91]=a08;
+  if (res[0]!=0) res[0][92]=a04;
+  a06=(a04*a13);
+  a07=(a17*a08);
+  a06=(a06-a07);
+  if (res[0]!=0) res[0][93]=a06;
+  a17=(a17*a02);
+  a06=(a04*a14);
+  a17=(a17-a06);
+  if (res[0]!=0) res[0][94]=a17;
+  a14=(a14*a08);
+  a13=(a13*a02);
+  a14=(a14-a13);
+  if (res[0]!=0) res[0][95]=a14;
+  if (res[0]!=0) res[0][96]=a00;
+  if (res[0]!=0) res[0][97]=a00;
+  if (res[0]!=0) res[0][98]=a00;
+  if (res[0]!=0) res[0][99]=a00;
+  if (res[0]!=0) res[0][100]=a00;
+  if (res[0]!=0) res[0][101]=a00;
+  if (res[0]!=0) res[0][102]=a00;
+  if (res[0]!=0) res[0][103]=a00;
+  if (res[0]!=0) res[0][104]=a00;
+  a10=(a04*a10);
+  a10=(a10-a07);
+  if (res[0]!=0) res[0][105]=a10;
+  a11=(a11*a02);
+  a01=(a04*a01);
+  a11=(a11-a01);
+  a18=(a18*a08);
+  a11=(a11+a18);
+  if (res[0]!=0) res[0][106]=a11;
+  a15=(a15*a02);
+  a04=(a04*a20);
+  a15=(a15-a04);
+  a16=(a16*a08);
+  a15=(a15+a16);
+  if (res[0]!=0) res[0][107]=a15;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_HR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f28(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_HR_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_HR_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_HR_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_HR_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_HR_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_HR_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_local_HR_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_HR_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_HR_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_HR_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_HR_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_HR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_HR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl:(q[19])->(J[108]) */
+static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=1.;
+  a02=arg[0]? arg[0][4] : 0;
+  a03=casadi_sq(a02);
+  a04=2.;
+  a05=arg[0]? arg[0][5] : 0;
+  a06=casadi_sq(a05);
+  a07=(a06+a03);
+  a08=arg[0]? arg[0][3] : 0;
+  a09=casadi_sq(a08);
+  a07=(a07+a09);
+  a10=arg[0]? arg[0][6] : 0;
+  a11=casadi_sq(a10);
+  a07=(a07+a11);
+  a04=(a04/a07);
+  a03=(a03*a04);
+  a03=(a01-a03);
+  a06=(a06*a04);
+  a07=(a03-a06);
+  if (res[0]!=0) res[0][3]=a07;
+  a11=(a04*a02);
+  a12=(a11*a08);
+  a10=(a04*a10);
+  a13=(a10*a05);
+  a14=(a12-a13);
+  if (res[0]!=0) res[0][4]=a14;
+  a02=(a10*a02);
+  a15=(a04*a08);
+  a15=(a15*a05);
+  a16=(a02+a15);
+  if (res[0]!=0) res[0][5]=a16;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a07;
+  a17=arg[0]? arg[0][16] : 0;
+  a18=cos(a17);
+  a19=(a14*a18);
+  a17=sin(a17);
+  a20=(a16*a17);
+  a19=(a19+a20);
+  if (res[0]!=0) res[0][16]=a19;
+  if (res[0]!=0) res[0][17]=a19;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  a12=(a12+a13);
+  if (res[0]!=0) res[0][21]=a12;
+  a09=(a09*a04);
+  a01=(a01-a09);
+  a01=(a01-a06);
+  if (res[0]!=0) res[0][22]=a01;
+  a11=(a11*a05);
+  a10=(a10*a08);
+  a08=(a11-a10);
+  if (res[0]!=0) res[0][23]=a08;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a12;
+  a05=(a01*a18);
+  a06=(a08*a17);
+  a05=(a05+a06);
+  if (res[0]!=0) res[0][34]=a05;
+  if (res[0]!=0) res[0][35]=a05;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  a15=(a15-a02);
+  if (res[0]!=0) res[0][39]=a15;
+  a11=(a11+a10);
+  if (res[0]!=0) res[0][40]=a11;
+  a03=(a03-a09);
+  if (res[0]!=0) res[0][41]=a03;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a15;
+  a09=(a11*a18);
+  a10=(a03*a17);
+  a09=(a09+a10);
+  if (res[0]!=0) res[0][52]=a09;
+  if (res[0]!=0) res[0][53]=a09;
+  if (res[0]!=0) res[0][54]=a07;
+  if (res[0]!=0) res[0][55]=a14;
+  if (res[0]!=0) res[0][56]=a16;
+  a09=-8.7499999999999994e-02;
+  a10=-1.3999999999999999e-02;
+  a02=(a10*a18);
+  a09=(a09+a02);
+  a02=-3.7449999999999997e-02;
+  a05=(a02*a18);
+  a05=(a09+a05);
+  a06=-1.6000000000000000e-01;
+  a04=arg[0]? arg[0][17] : 0;
+  a13=cos(a04);
+  a19=(a13*a17);
+  a20=(a06*a19);
+  a05=(a05-a20);
+  a20=-8.0000000000000071e-03;
+  a21=(a20*a18);
+  a21=(a05+a21);
+  a04=sin(a04);
+  a22=(a17*a04);
+  a23=arg[0]? arg[0][18] : 0;
+  a24=sin(a23);
+  a22=(a22*a24);
+  a23=cos(a23);
+  a19=(a19*a23);
+  a22=(a22-a19);
+  a22=(a06*a22);
+  a21=(a21+a22);
+  a22=(a21*a16);
+  a10=(a10*a17);
+  a02=(a02*a17);
+  a02=(a10+a02);
+  a19=(a18*a13);
+  a25=(a06*a19);
+  a02=(a02+a25);
+  a20=(a20*a17);
+  a20=(a02+a20);
+  a19=(a19*a23);
+  a25=(a18*a04);
+  a25=(a25*a24);
+  a19=(a19-a25);
+  a19=(a06*a19);
+  a20=(a20+a19);
+  a19=(a20*a14);
+  a22=(a22-a19);
+  if (res[0]!=0) res[0][57]=a22;
+  a22=(a20*a07);
+  a25=-1.9460000000000000e-01;
+  a26=(a06*a04);
+  a25=(a25+a26);
+  a13=(a13*a24);
+  a23=(a23*a04);
+  a13=(a13+a23);
+  a06=(a06*a13);
+  a25=(a25+a06);
+  a13=(a25*a16);
+  a22=(a22-a13);
+  if (res[0]!=0) res[0][58]=a22;
+  a22=(a25*a14);
+  a13=(a21*a07);
+  a22=(a22-a13);
+  if (res[0]!=0) res[0][59]=a22;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  a22=8.7499999999999994e-02;
+  a22=(a22+a21);
+  a13=(a16*a22);
+  a13=(a13-a19);
+  if (res[0]!=0) res[0][69]=a13;
+  a10=(a20-a10);
+  a10=(a10*a18);
+  a09=(a21-a09);
+  a09=(a09*a17);
+  a10=(a10-a09);
+  a09=(a07*a10);
+  a13=1.9460000000000000e-01;
+  a13=(a13+a25);
+  a19=(a13*a17);
+  a23=(a14*a19);
+  a09=(a09+a23);
+  a13=(a13*a18);
+  a23=(a16*a13);
+  a09=(a09-a23);
+  if (res[0]!=0) res[0][70]=a09;
+  a02=(a20-a02);
+  a02=(a02*a18);
+  a05=(a21-a05);
+  a05=(a05*a17);
+  a02=(a02-a05);
+  a07=(a07*a02);
+  a17=(a06*a17);
+  a14=(a14*a17);
+  a07=(a07+a14);
+  a06=(a06*a18);
+  a16=(a16*a06);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][71]=a07;
+  if (res[0]!=0) res[0][72]=a12;
+  if (res[0]!=0) res[0][73]=a01;
+  if (res[0]!=0) res[0][74]=a08;
+  a07=(a21*a08);
+  a16=(a20*a01);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][75]=a07;
+  a07=(a20*a12);
+  a18=(a25*a08);
+  a07=(a07-a18);
+  if (res[0]!=0) res[0][76]=a07;
+  a07=(a25*a01);
+  a18=(a21*a12);
+  a07=(a07-a18);
+  if (res[0]!=0) res[0][77]=a07;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a00;
+  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=0) res[0][84]=a00;
+  if (res[0]!=0) res[0][85]=a00;
+  if (res[0]!=0) res[0][86]=a00;
+  a07=(a08*a22);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][87]=a07;
+  a07=(a12*a10);
+  a16=(a01*a19);
+  a07=(a07+a16);
+  a16=(a08*a13);
+  a07=(a07-a16);
+  if (res[0]!=0) res[0][88]=a07;
+  a12=(a12*a02);
+  a01=(a01*a17);
+  a12=(a12+a01);
+  a08=(a08*a06);
+  a12=(a12-a08);
+  if (res[0]!=0) res[0][89]=a12;
+  if (res[0]!=0) res[0][90]=a15;
+  if (res[0]!=0) res[0][91]=a11;
+  if (res[0]!=0) res[0][92]=a03;
+  a12=(a21*a03);
+  a08=(a20*a11);
+  a12=(a12-a08);
+  if (res[0]!=0) res[0][93]=a12;
+  a20=(a20*a15);
+  a12=(a25*a03);
+  a20=(a20-a12);
+  if (res[0]!=0) res[0][94]=a20;
+  a25=(a25*a11);
+  a21=(a21*a15);
+  a25=(a25-a21);
+  if (res[0]!=0) res[0][95]=a25;
+  if (res[0]!=0) res[0][96]=a00;
+  if (res[0]!=0) res[0][97]=a00;
+  if (res[0]!=0) res[0][98]=a00;
+  if (res[0]!=0) res[0][99]=a00;
+  if (res[0]!=0) res[0][100]=a00;
+  if (res[0]!=0) res[0][101]=a00;
+  if (res[0]!=0) res[0][102]=a00;
+  if (res[0]!=0) res[0][103]=a00;
+  if (res[0]!=0) res[0][104]=a00;
+  a22=(a03*a22);
+  a22=(a22-a08);
+  if (res[0]!=0) res[0][105]=a22;
+  a10=(a15*a10);
+  a19=(a11*a19);
+  a10=(a10+a19);
+  a13=(a03*a13);
+  a10=(a10-a13);
+  if (res[0]!=0) res[0][106]=a10;
+  a15=(a15*a02);
+  a11=(a11*a17);
+  a15=(a15+a11);
+  a03=(a03*a06);
+  a15=(a15-a03);
+  if (res[0]!=0) res[0][107]=a15;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f29(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_jacobian_dot_qd_HR_FOOT_impl:(q[19],qd[18])->(a[6]) */
+static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51;
+  a00=arg[0]? arg[0][16] : 0;
+  a01=cos(a00);
+  a02=arg[1]? arg[1][4] : 0;
+  a03=(a01*a02);
+  a04=arg[1]? arg[1][5] : 0;
+  a00=sin(a00);
+  a05=(a04*a00);
+  a03=(a03+a05);
+  a05=arg[1]? arg[1][15] : 0;
+  a06=(a03*a05);
+  a07=arg[0]? arg[0][17] : 0;
+  a08=sin(a07);
+  a09=(a06*a08);
+  a10=(a01*a04);
+  a11=(a02*a00);
+  a10=(a10-a11);
+  a07=cos(a07);
+  a11=(a10*a07);
+  a12=arg[1]? arg[1][3] : 0;
+  a13=(a05+a12);
+  a14=(a13*a08);
+  a11=(a11+a14);
+  a14=arg[1]? arg[1][16] : 0;
+  a15=(a11*a14);
+  a09=(a09-a15);
+  a15=arg[0]? arg[0][18] : 0;
+  a16=cos(a15);
+  a17=(a09*a16);
+  a18=(a13*a07);
+  a19=(a10*a08);
+  a18=(a18-a19);
+  a19=(a18*a14);
+  a20=(a06*a07);
+  a19=(a19-a20);
+  a15=sin(a15);
+  a20=(a19*a15);
+  a17=(a17-a20);
+  a20=(a18*a15);
+  a21=(a11*a16);
+  a20=(a20+a21);
+  a21=arg[1]? arg[1][17] : 0;
+  a22=(a20*a21);
+  a17=(a17-a22);
+  a22=(a07*a16);
+  a23=(a08*a15);
+  a22=(a22-a23);
+  a23=(a17*a22);
+  a24=(a09*a15);
+  a25=(a19*a16);
+  a24=(a24+a25);
+  a25=(a18*a16);
+  a26=(a11*a15);
+  a25=(a25-a26);
+  a26=(a25*a21);
+  a24=(a24+a26);
+  a26=(a07*a15);
+  a27=(a16*a08);
+  a26=(a26+a27);
+  a27=(a24*a26);
+  a23=(a23+a27);
+  a27=1.;
+  a28=arg[0]? arg[0][5] : 0;
+  a29=casadi_sq(a28);
+  a30=2.;
+  a31=arg[0]? arg[0][4] : 0;
+  a32=casadi_sq(a31);
+  a33=(a32+a29);
+  a34=arg[0]? arg[0][3] : 0;
+  a35=casadi_sq(a34);
+  a33=(a33+a35);
+  a36=arg[0]? arg[0][6] : 0;
+  a37=casadi_sq(a36);
+  a33=(a33+a37);
+  a30=(a30/a33);
+  a29=(a29*a30);
+  a29=(a27-a29);
+  a32=(a32*a30);
+  a33=(a29-a32);
+  a37=(a23*a33);
+  a38=(a10*a05);
+  a39=(a38*a01);
+  a40=(a00*a08);
+  a41=(a40*a16);
+  a42=(a07*a00);
+  a43=(a42*a15);
+  a41=(a41+a43);
+  a43=(a17*a41);
+  a39=(a39+a43);
+  a40=(a40*a15);
+  a42=(a42*a16);
+  a40=(a40-a42);
+  a42=(a24*a40);
+  a39=(a39+a42);
+  a34=(a30*a34);
+  a42=(a34*a31);
+  a43=(a30*a36);
+  a44=(a43*a28);
+  a45=(a42-a44);
+  a46=(a39*a45);
+  a37=(a37+a46);
+  a46=(a01*a07);
+  a47=(a46*a16);
+  a48=(a01*a08);
+  a49=(a48*a15);
+  a47=(a47-a49);
+  a49=(a47*a24);
+  a48=(a48*a16);
+  a46=(a46*a15);
+  a48=(a48+a46);
+  a46=(a48*a17);
+  a49=(a49-a46);
+  a46=(a38*a00);
+  a49=(a49+a46);
+  a43=(a43*a31);
+  a46=(a34*a28);
+  a50=(a43+a46);
+  a51=(a49*a50);
+  a37=(a37+a51);
+  if (res[0]!=0) res[0][0]=a37;
+  a42=(a42+a44);
+  a44=(a23*a42);
+  a35=(a35*a30);
+  a29=(a29-a35);
+  a37=(a39*a29);
+  a44=(a44+a37);
+  a30=(a30*a31);
+  a30=(a30*a28);
+  a34=(a34*a36);
+  a36=(a30-a34);
+  a28=(a49*a36);
+  a44=(a44+a28);
+  if (res[0]!=0) res[0][1]=a44;
+  a46=(a46-a43);
+  a23=(a23*a46);
+  a30=(a30+a34);
+  a39=(a39*a30);
+  a23=(a23+a39);
+  a27=(a27-a35);
+  a27=(a27-a32);
+  a49=(a49*a27);
+  a23=(a23+a49);
+  if (res[0]!=0) res[0][2]=a23;
+  a23=arg[1]? arg[1][1] : 0;
+  a49=-1.9460000000000000e-01;
+  a49=(a49*a04);
+  a23=(a23+a49);
+  a49=(a23*a01);
+  a32=arg[1]? arg[1][2] : 0;
+  a35=1.9460000000000000e-01;
+  a35=(a35*a02);
+  a32=(a32+a35);
+  a35=-8.7499999999999994e-02;
+  a35=(a35*a12);
+  a32=(a32+a35);
+  a35=(a32*a00);
+  a49=(a49+a35);
+  a35=(a49*a05);
+  a12=(a35*a08);
+  a02=1.3999999999999999e-02;
+  a06=(a02*a06);
+  a39=(a06*a07);
+  a12=(a12-a39);
+  a39=arg[1]? arg[1][0] : 0;
+  a34=8.7499999999999994e-02;
+  a34=(a34*a04);
+  a39=(a39+a34);
+  a02=(a02*a10);
+  a39=(a39+a02);
+  a02=(a39*a08);
+  a32=(a32*a01);
+  a23=(a23*a00);
+  a32=(a32-a23);
+  a23=-1.3999999999999999e-02;
+  a23=(a23*a13);
+  a23=(a32+a23);
+  a13=(a23*a07);
+  a02=(a02+a13);
+  a13=(a02*a14);
+  a12=(a12-a13);
+  a13=-1.6000000000000000e-01;
+  a38=(a13*a38);
+  a12=(a12+a38);
+  a10=3.7449999999999997e-02;
+  a19=(a10*a19);
+  a12=(a12+a19);
+  a19=(a12*a16);
+  a39=(a39*a07);
+  a23=(a23*a08);
+  a39=(a39-a23);
+  a23=(a39*a14);
+  a35=(a35*a07);
+  a06=(a06*a08);
+  a35=(a35+a06);
+  a23=(a23-a35);
+  a35=-3.7449999999999997e-02;
+  a06=(a35*a09);
+  a23=(a23+a06);
+  a06=(a23*a15);
+  a19=(a19-a06);
+  a10=(a10*a11);
+  a39=(a39+a10);
+  a03=(a03+a14);
+  a14=(a13*a03);
+  a39=(a39+a14);
+  a14=(a39*a15);
+  a35=(a35*a18);
+  a02=(a02+a35);
+  a35=(a02*a16);
+  a14=(a14+a35);
+  a35=(a14*a21);
+  a19=(a19-a35);
+  a19=(a19+a38);
+  a38=8.0000000000000071e-03;
+  a24=(a38*a24);
+  a19=(a19+a24);
+  a03=(a03+a21);
+  a24=-8.0000000000000071e-03;
+  a35=(a24*a25);
+  a14=(a14+a35);
+  a35=(a03*a14);
+  a19=(a19+a35);
+  a35=1.6000000000000000e-01;
+  a18=(a35*a18);
+  a49=(a49+a18);
+  a18=(a35*a25);
+  a49=(a49+a18);
+  a18=(a20*a49);
+  a19=(a19-a18);
+  a22=(a19*a22);
+  a12=(a12*a15);
+  a23=(a23*a16);
+  a12=(a12+a23);
+  a39=(a39*a16);
+  a02=(a02*a15);
+  a39=(a39-a02);
+  a21=(a39*a21);
+  a12=(a12+a21);
+  a24=(a24*a17);
+  a12=(a12+a24);
+  a49=(a25*a49);
+  a12=(a12+a49);
+  a38=(a38*a20);
+  a39=(a39+a38);
+  a13=(a13*a03);
+  a39=(a39+a13);
+  a03=(a03*a39);
+  a12=(a12-a03);
+  a26=(a12*a26);
+  a22=(a22+a26);
+  a33=(a22*a33);
+  a41=(a19*a41);
+  a32=(a32*a05);
+  a09=(a35*a09);
+  a32=(a32+a09);
+  a35=(a35*a17);
+  a32=(a32+a35);
+  a20=(a20*a39);
+  a32=(a32+a20);
+  a25=(a25*a14);
+  a32=(a32-a25);
+  a01=(a32*a01);
+  a41=(a41+a01);
+  a40=(a12*a40);
+  a41=(a41+a40);
+  a45=(a41*a45);
+  a33=(a33+a45);
+  a47=(a47*a12);
+  a48=(a48*a19);
+  a47=(a47-a48);
+  a32=(a32*a00);
+  a47=(a47+a32);
+  a50=(a47*a50);
+  a33=(a33+a50);
+  if (res[0]!=0) res[0][3]=a33;
+  a42=(a22*a42);
+  a29=(a41*a29);
+  a42=(a42+a29);
+  a36=(a47*a36);
+  a42=(a42+a36);
+  if (res[0]!=0) res[0][4]=a42;
+  a22=(a22*a46);
+  a41=(a41*a30);
+  a22=(a22+a41);
+  a47=(a47*a27);
+  a22=(a22+a47);
+  if (res[0]!=0) res[0][5]=a22;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_HR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f30(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "a";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_integrate_impl:(q[19],v[18])->(q_next[19]) */
+static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
@@ -13561,7 +22399,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_integrate_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f6(arg, res, iw, w, mem);
+  return casadi_f31(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_integrate_impl_checkout(void) {
@@ -13634,7 +22472,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_integrate_impl_work_bytes(casadi_int *sz_
 }
 
 /* solo12_casadi_difference_impl:(q0[19],q1[19])->(v[18]) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -13912,7 +22750,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_difference_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f7(arg, res, iw, w, mem);
+  return casadi_f32(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_difference_impl_checkout(void) {
@@ -13985,7 +22823,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_difference_impl_work_bytes(casadi_int *sz
 }
 
 /* solo12_casadi_normalize_impl:(q[19])->(q_normalized[19]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=arg[0]? arg[0][0] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -14041,7 +22879,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_normalize_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f8(arg, res, iw, w, mem);
+  return casadi_f33(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_normalize_impl_checkout(void) {
@@ -14112,7 +22950,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_normalize_impl_work_bytes(casadi_int *sz_
 }
 
 /* solo12_casadi_neutral_impl:()->(q_neutral[19]) */
-static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1;
   a0=0.;
   if (res[0]!=0) res[0][0]=a0;
@@ -14139,7 +22977,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_neutral_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f34(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_neutral_impl_checkout(void) {
@@ -14208,7 +23046,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_neutral_impl_work_bytes(casadi_int *sz_ar
 }
 
 /* solo12_casadi_integrate_jacobians_impl:(q[19],v[18])->(dq[324],dv[324]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -15295,7 +24133,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_integrate_jacobians_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f35(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_integrate_jacobians_impl_checkout(void) {

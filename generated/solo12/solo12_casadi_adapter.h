@@ -21,6 +21,56 @@ void solo12_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double *K
 
 void solo12_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+void solo12_casadi_forward_kinematics(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_world(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_world_aligned(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void solo12_casadi_forward_kinematics_FL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_world_FL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_FL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_world_aligned_FL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_dot_qd_FL_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void solo12_casadi_forward_kinematics_FR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_world_FR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_FR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_world_aligned_FR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_dot_qd_FR_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void solo12_casadi_forward_kinematics_HL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_world_HL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_HL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_world_aligned_HL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_dot_qd_HL_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void solo12_casadi_forward_kinematics_HR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_world_HR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_HR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_world_aligned_HR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_dot_qd_HR_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
 void solo12_casadi_integrate(const double *KG_RESTRICT q, const double *KG_RESTRICT v, double *KG_RESTRICT out);
 
 void solo12_casadi_difference(const double *KG_RESTRICT q0, const double *KG_RESTRICT q1, double *KG_RESTRICT out);
