@@ -93,6 +93,7 @@ _URDF_ROBOTS = {
         joint_dynamics=False,
         derivatives=True,
         floating=True,
+        frames=("FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"),
     ),
     "talos_reduced": Shipped(
         "talos_reduced.urdf",
@@ -101,6 +102,8 @@ _URDF_ROBOTS = {
                     "(example-robot-data 6.0 talos_reduced.urdf): nq = 39, nv = 38",
         joint_dynamics=False,  # Gazebo's damping and friction settings
         floating=True,
+        frames=("left_sole_link", "right_sole_link", "gripper_left_base_link",
+                "gripper_right_base_link"),
     ),
     "ur5": Shipped(
         "ur5.urdf",

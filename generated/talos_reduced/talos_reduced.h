@@ -70,6 +70,161 @@ void talos_reduced_inverse_dynamics(const double *KG_RESTRICT q, const double *K
  * Operations: 16477. */
 void talos_reduced_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+/* Pose g(q) of the last link's COM frame (no tool) in the world frame (4x4 homogeneous).
+ *   q[39]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 177. */
+void talos_reduced_forward_kinematics(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 351. */
+void talos_reduced_jacobian_world(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 217. */
+void talos_reduced_jacobian_local(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of the last link's COM frame (no tool), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 255. */
+void talos_reduced_jacobian_local_world_aligned(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 331. */
+void talos_reduced_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Pose g(q) of frame left_sole_link (on link leg_left_6_link) in the world frame (4x4 homogeneous).
+ *   q[39]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 217. */
+void talos_reduced_forward_kinematics_left_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of frame left_sole_link (on link leg_left_6_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 494. */
+void talos_reduced_jacobian_world_left_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of frame left_sole_link (on link leg_left_6_link): twist [w; v] in frame left_sole_link (on link leg_left_6_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 348. */
+void talos_reduced_jacobian_local_left_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of frame left_sole_link (on link leg_left_6_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 377. */
+void talos_reduced_jacobian_local_world_aligned_left_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of frame left_sole_link (on link leg_left_6_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 455. */
+void talos_reduced_jacobian_dot_qd_left_sole_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Pose g(q) of frame right_sole_link (on link leg_right_6_link) in the world frame (4x4 homogeneous).
+ *   q[39]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 217. */
+void talos_reduced_forward_kinematics_right_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of frame right_sole_link (on link leg_right_6_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 494. */
+void talos_reduced_jacobian_world_right_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of frame right_sole_link (on link leg_right_6_link): twist [w; v] in frame right_sole_link (on link leg_right_6_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 348. */
+void talos_reduced_jacobian_local_right_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of frame right_sole_link (on link leg_right_6_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 377. */
+void talos_reduced_jacobian_local_world_aligned_right_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of frame right_sole_link (on link leg_right_6_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 455. */
+void talos_reduced_jacobian_dot_qd_right_sole_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Pose g(q) of frame gripper_left_base_link (on link arm_left_7_link) in the world frame (4x4 homogeneous).
+ *   q[39]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 324. */
+void talos_reduced_forward_kinematics_gripper_left_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of frame gripper_left_base_link (on link arm_left_7_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 821. */
+void talos_reduced_jacobian_world_gripper_left_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of frame gripper_left_base_link (on link arm_left_7_link): twist [w; v] in frame gripper_left_base_link (on link arm_left_7_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 612. */
+void talos_reduced_jacobian_local_gripper_left_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of frame gripper_left_base_link (on link arm_left_7_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 638. */
+void talos_reduced_jacobian_local_world_aligned_gripper_left_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of frame gripper_left_base_link (on link arm_left_7_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 687. */
+void talos_reduced_jacobian_dot_qd_gripper_left_base_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Pose g(q) of frame gripper_right_base_link (on link arm_right_7_link) in the world frame (4x4 homogeneous).
+ *   q[39]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 342. */
+void talos_reduced_forward_kinematics_gripper_right_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of frame gripper_right_base_link (on link arm_right_7_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 833. */
+void talos_reduced_jacobian_world_gripper_right_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of frame gripper_right_base_link (on link arm_right_7_link): twist [w; v] in frame gripper_right_base_link (on link arm_right_7_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 708. */
+void talos_reduced_jacobian_local_gripper_right_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of frame gripper_right_base_link (on link arm_right_7_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * Operations: 650. */
+void talos_reduced_jacobian_local_world_aligned_gripper_right_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of frame gripper_right_base_link (on link arm_right_7_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 687. */
+void talos_reduced_jacobian_dot_qd_gripper_right_base_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
 /* q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout).
  *   q[39]: configuration (floating base: [p; quaternion x, y, z, w; joints], nq)
  *   v[38]: velocity / tangent vector (floating base: [v; w] in the base frame, joints; nv)

@@ -95,6 +95,311 @@ void talos_reduced_casadi_forward_dynamics(const double *KG_RESTRICT q, const do
     (void) talos_reduced_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
+/* Pose g(q) of the last link's COM frame (no tool) in the world frame (4x4 homogeneous).
+ *   q[39]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * CasADi: talos_reduced_casadi_forward_kinematics_impl, 160 operations (195 instructions). */
+void talos_reduced_casadi_forward_kinematics(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[36];
+    (void) talos_reduced_casadi_forward_kinematics_impl(arg, res, 0, w, 0);
+}
+
+/* Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_world_impl, 297 operations (545 instructions). */
+void talos_reduced_casadi_jacobian_world(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[38];
+    (void) talos_reduced_casadi_jacobian_world_impl(arg, res, 0, w, 0);
+}
+
+/* Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_local_impl, 189 operations (428 instructions). */
+void talos_reduced_casadi_jacobian_local(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[26];
+    (void) talos_reduced_casadi_jacobian_local_impl(arg, res, 0, w, 0);
+}
+
+/* Jacobian of the last link's COM frame (no tool), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_local_world_aligned_impl, 216 operations (461 instructions). */
+void talos_reduced_casadi_jacobian_local_world_aligned(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[32];
+    (void) talos_reduced_casadi_jacobian_local_world_aligned_impl(arg, res, 0, w, 0);
+}
+
+/* Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: a, shape 6
+ * CasADi: talos_reduced_casadi_jacobian_dot_qd_impl, 291 operations (327 instructions). */
+void talos_reduced_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[54];
+    (void) talos_reduced_casadi_jacobian_dot_qd_impl(arg, res, 0, w, 0);
+}
+
+/* Pose g(q) of frame left_sole_link (on link leg_left_6_link) in the world frame (4x4 homogeneous).
+ *   q[39]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * CasADi: talos_reduced_casadi_forward_kinematics_left_sole_link_impl, 196 operations (234 instructions). */
+void talos_reduced_casadi_forward_kinematics_left_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[39];
+    (void) talos_reduced_casadi_forward_kinematics_left_sole_link_impl(arg, res, 0, w, 0);
+}
+
+/* Spatial (world) Jacobian of frame left_sole_link (on link leg_left_6_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_world_left_sole_link_impl, 420 operations (673 instructions). */
+void talos_reduced_casadi_jacobian_world_left_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[48];
+    (void) talos_reduced_casadi_jacobian_world_left_sole_link_impl(arg, res, 0, w, 0);
+}
+
+/* Body Jacobian of frame left_sole_link (on link leg_left_6_link): twist [w; v] in frame left_sole_link (on link leg_left_6_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_local_left_sole_link_impl, 301 operations (545 instructions). */
+void talos_reduced_casadi_jacobian_local_left_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[33];
+    (void) talos_reduced_casadi_jacobian_local_left_sole_link_impl(arg, res, 0, w, 0);
+}
+
+/* Jacobian of frame left_sole_link (on link leg_left_6_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_local_world_aligned_left_sole_link_impl, 321 operations (571 instructions). */
+void talos_reduced_casadi_jacobian_local_world_aligned_left_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[39];
+    (void) talos_reduced_casadi_jacobian_local_world_aligned_left_sole_link_impl(arg, res, 0, w, 0);
+}
+
+/* Jdot(q, qd) qd of frame left_sole_link (on link leg_left_6_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: a, shape 6
+ * CasADi: talos_reduced_casadi_jacobian_dot_qd_left_sole_link_impl, 397 operations (439 instructions). */
+void talos_reduced_casadi_jacobian_dot_qd_left_sole_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[63];
+    (void) talos_reduced_casadi_jacobian_dot_qd_left_sole_link_impl(arg, res, 0, w, 0);
+}
+
+/* Pose g(q) of frame right_sole_link (on link leg_right_6_link) in the world frame (4x4 homogeneous).
+ *   q[39]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * CasADi: talos_reduced_casadi_forward_kinematics_right_sole_link_impl, 196 operations (234 instructions). */
+void talos_reduced_casadi_forward_kinematics_right_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[39];
+    (void) talos_reduced_casadi_forward_kinematics_right_sole_link_impl(arg, res, 0, w, 0);
+}
+
+/* Spatial (world) Jacobian of frame right_sole_link (on link leg_right_6_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_world_right_sole_link_impl, 420 operations (673 instructions). */
+void talos_reduced_casadi_jacobian_world_right_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[48];
+    (void) talos_reduced_casadi_jacobian_world_right_sole_link_impl(arg, res, 0, w, 0);
+}
+
+/* Body Jacobian of frame right_sole_link (on link leg_right_6_link): twist [w; v] in frame right_sole_link (on link leg_right_6_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_local_right_sole_link_impl, 301 operations (545 instructions). */
+void talos_reduced_casadi_jacobian_local_right_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[33];
+    (void) talos_reduced_casadi_jacobian_local_right_sole_link_impl(arg, res, 0, w, 0);
+}
+
+/* Jacobian of frame right_sole_link (on link leg_right_6_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_local_world_aligned_right_sole_link_impl, 321 operations (571 instructions). */
+void talos_reduced_casadi_jacobian_local_world_aligned_right_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[39];
+    (void) talos_reduced_casadi_jacobian_local_world_aligned_right_sole_link_impl(arg, res, 0, w, 0);
+}
+
+/* Jdot(q, qd) qd of frame right_sole_link (on link leg_right_6_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: a, shape 6
+ * CasADi: talos_reduced_casadi_jacobian_dot_qd_right_sole_link_impl, 397 operations (439 instructions). */
+void talos_reduced_casadi_jacobian_dot_qd_right_sole_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[63];
+    (void) talos_reduced_casadi_jacobian_dot_qd_right_sole_link_impl(arg, res, 0, w, 0);
+}
+
+/* Pose g(q) of frame gripper_left_base_link (on link arm_left_7_link) in the world frame (4x4 homogeneous).
+ *   q[39]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * CasADi: talos_reduced_casadi_forward_kinematics_gripper_left_base_link_impl, 294 operations (341 instructions). */
+void talos_reduced_casadi_forward_kinematics_gripper_left_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[57];
+    (void) talos_reduced_casadi_forward_kinematics_gripper_left_base_link_impl(arg, res, 0, w, 0);
+}
+
+/* Spatial (world) Jacobian of frame gripper_left_base_link (on link arm_left_7_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_world_gripper_left_base_link_impl, 711 operations (971 instructions). */
+void talos_reduced_casadi_jacobian_world_gripper_left_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[87];
+    (void) talos_reduced_casadi_jacobian_world_gripper_left_base_link_impl(arg, res, 0, w, 0);
+}
+
+/* Body Jacobian of frame gripper_left_base_link (on link arm_left_7_link): twist [w; v] in frame gripper_left_base_link (on link arm_left_7_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_local_gripper_left_base_link_impl, 539 operations (790 instructions). */
+void talos_reduced_casadi_jacobian_local_gripper_left_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[54];
+    (void) talos_reduced_casadi_jacobian_local_gripper_left_base_link_impl(arg, res, 0, w, 0);
+}
+
+/* Jacobian of frame gripper_left_base_link (on link arm_left_7_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_local_world_aligned_gripper_left_base_link_impl, 561 operations (818 instructions). */
+void talos_reduced_casadi_jacobian_local_world_aligned_gripper_left_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[63];
+    (void) talos_reduced_casadi_jacobian_local_world_aligned_gripper_left_base_link_impl(arg, res, 0, w, 0);
+}
+
+/* Jdot(q, qd) qd of frame gripper_left_base_link (on link arm_left_7_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: a, shape 6
+ * CasADi: talos_reduced_casadi_jacobian_dot_qd_gripper_left_base_link_impl, 604 operations (660 instructions). */
+void talos_reduced_casadi_jacobian_dot_qd_gripper_left_base_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[86];
+    (void) talos_reduced_casadi_jacobian_dot_qd_gripper_left_base_link_impl(arg, res, 0, w, 0);
+}
+
+/* Pose g(q) of frame gripper_right_base_link (on link arm_right_7_link) in the world frame (4x4 homogeneous).
+ *   q[39]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * CasADi: talos_reduced_casadi_forward_kinematics_gripper_right_base_link_impl, 300 operations (347 instructions). */
+void talos_reduced_casadi_forward_kinematics_gripper_right_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[57];
+    (void) talos_reduced_casadi_forward_kinematics_gripper_right_base_link_impl(arg, res, 0, w, 0);
+}
+
+/* Spatial (world) Jacobian of frame gripper_right_base_link (on link arm_right_7_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_world_gripper_right_base_link_impl, 711 operations (971 instructions). */
+void talos_reduced_casadi_jacobian_world_gripper_right_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[87];
+    (void) talos_reduced_casadi_jacobian_world_gripper_right_base_link_impl(arg, res, 0, w, 0);
+}
+
+/* Body Jacobian of frame gripper_right_base_link (on link arm_right_7_link): twist [w; v] in frame gripper_right_base_link (on link arm_right_7_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_local_gripper_right_base_link_impl, 569 operations (820 instructions). */
+void talos_reduced_casadi_jacobian_local_gripper_right_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[57];
+    (void) talos_reduced_casadi_jacobian_local_gripper_right_base_link_impl(arg, res, 0, w, 0);
+}
+
+/* Jacobian of frame gripper_right_base_link (on link arm_right_7_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: J, shape 6x38
+ * CasADi: talos_reduced_casadi_jacobian_local_world_aligned_gripper_right_base_link_impl, 561 operations (818 instructions). */
+void talos_reduced_casadi_jacobian_local_world_aligned_gripper_right_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[63];
+    (void) talos_reduced_casadi_jacobian_local_world_aligned_gripper_right_base_link_impl(arg, res, 0, w, 0);
+}
+
+/* Jdot(q, qd) qd of frame gripper_right_base_link (on link arm_right_7_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: a, shape 6
+ * CasADi: talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link_impl, 604 operations (660 instructions). */
+void talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[86];
+    (void) talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link_impl(arg, res, 0, w, 0);
+}
+
 /* q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout).
  *   q[39]: configuration (floating base: [p; quaternion x, y, z, w; joints], nq)
  *   v[38]: velocity / tangent vector (floating base: [v; w] in the base frame, joints; nv)

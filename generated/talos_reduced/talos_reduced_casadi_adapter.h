@@ -21,6 +21,56 @@ void talos_reduced_casadi_inverse_dynamics(const double *KG_RESTRICT q, const do
 
 void talos_reduced_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+void talos_reduced_casadi_forward_kinematics(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_world(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_local(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_local_world_aligned(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_forward_kinematics_left_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_world_left_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_local_left_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_local_world_aligned_left_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_dot_qd_left_sole_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_forward_kinematics_right_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_world_right_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_local_right_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_local_world_aligned_right_sole_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_dot_qd_right_sole_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_forward_kinematics_gripper_left_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_world_gripper_left_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_local_gripper_left_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_local_world_aligned_gripper_left_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_dot_qd_gripper_left_base_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_forward_kinematics_gripper_right_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_world_gripper_right_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_local_gripper_right_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_local_world_aligned_gripper_right_base_link(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
 void talos_reduced_casadi_integrate(const double *KG_RESTRICT q, const double *KG_RESTRICT v, double *KG_RESTRICT out);
 
 void talos_reduced_casadi_difference(const double *KG_RESTRICT q0, const double *KG_RESTRICT q1, double *KG_RESTRICT out);

@@ -412,6 +412,1321 @@ PyDoc_STRVAR(kg_doc_forward_dynamics,
     "ndarray\n"
     "    float64 array of shape batch + (38,) (``out`` if given).\n");
 
+/* forward_kinematics -> talos_reduced_casadi_forward_kinematics */
+static const char *const kg_names_forward_kinematics[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics = {
+    "forward_kinematics",
+    1,
+    1,
+    kg_names_forward_kinematics,
+    kg_sizes_forward_kinematics,
+    2,
+    kg_oshape_forward_kinematics,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics, talos_reduced_casadi_forward_kinematics, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics,
+    "forward_kinematics($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of the last link's COM frame (no tool) in the world frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world -> talos_reduced_casadi_jacobian_world */
+static const char *const kg_names_jacobian_world[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_world = {
+    "jacobian_world",
+    1,
+    1,
+    kg_names_jacobian_world,
+    kg_sizes_jacobian_world,
+    2,
+    kg_oshape_jacobian_world,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world, talos_reduced_casadi_jacobian_world, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world,
+    "jacobian_world($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_local -> talos_reduced_casadi_jacobian_local */
+static const char *const kg_names_jacobian_local[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_local = {
+    "jacobian_local",
+    1,
+    1,
+    kg_names_jacobian_local,
+    kg_sizes_jacobian_local,
+    2,
+    kg_oshape_jacobian_local,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local, talos_reduced_casadi_jacobian_local, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local,
+    "jacobian_local($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned -> talos_reduced_casadi_jacobian_local_world_aligned */
+static const char *const kg_names_jacobian_local_world_aligned[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned = {
+    "jacobian_local_world_aligned",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned,
+    kg_sizes_jacobian_local_world_aligned,
+    2,
+    kg_oshape_jacobian_local_world_aligned,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned, talos_reduced_casadi_jacobian_local_world_aligned, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned,
+    "jacobian_local_world_aligned($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of the last link's COM frame (no tool), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_dot_qd -> talos_reduced_casadi_jacobian_dot_qd */
+static const char *const kg_names_jacobian_dot_qd[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd[] = {
+    39,
+    38,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd = {
+    "jacobian_dot_qd",
+    2,
+    2,
+    kg_names_jacobian_dot_qd,
+    kg_sizes_jacobian_dot_qd,
+    1,
+    kg_oshape_jacobian_dot_qd,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd, talos_reduced_casadi_jacobian_dot_qd, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd,
+    "jacobian_dot_qd($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* forward_kinematics_left_sole_link -> talos_reduced_casadi_forward_kinematics_left_sole_link */
+static const char *const kg_names_forward_kinematics_left_sole_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_left_sole_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_left_sole_link[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_left_sole_link = {
+    "forward_kinematics_left_sole_link",
+    1,
+    1,
+    kg_names_forward_kinematics_left_sole_link,
+    kg_sizes_forward_kinematics_left_sole_link,
+    2,
+    kg_oshape_forward_kinematics_left_sole_link,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics_left_sole_link, talos_reduced_casadi_forward_kinematics_left_sole_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_left_sole_link,
+    "forward_kinematics_left_sole_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame left_sole_link (on link leg_left_6_link) in the world frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_left_sole_link -> talos_reduced_casadi_jacobian_world_left_sole_link */
+static const char *const kg_names_jacobian_world_left_sole_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_left_sole_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_left_sole_link[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_world_left_sole_link = {
+    "jacobian_world_left_sole_link",
+    1,
+    1,
+    kg_names_jacobian_world_left_sole_link,
+    kg_sizes_jacobian_world_left_sole_link,
+    2,
+    kg_oshape_jacobian_world_left_sole_link,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world_left_sole_link, talos_reduced_casadi_jacobian_world_left_sole_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_left_sole_link,
+    "jacobian_world_left_sole_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame left_sole_link (on link leg_left_6_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_local_left_sole_link -> talos_reduced_casadi_jacobian_local_left_sole_link */
+static const char *const kg_names_jacobian_local_left_sole_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_left_sole_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_left_sole_link[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_local_left_sole_link = {
+    "jacobian_local_left_sole_link",
+    1,
+    1,
+    kg_names_jacobian_local_left_sole_link,
+    kg_sizes_jacobian_local_left_sole_link,
+    2,
+    kg_oshape_jacobian_local_left_sole_link,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_left_sole_link, talos_reduced_casadi_jacobian_local_left_sole_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_left_sole_link,
+    "jacobian_local_left_sole_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame left_sole_link (on link leg_left_6_link): twist [w; v] in frame left_sole_link (on link leg_left_6_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_left_sole_link -> talos_reduced_casadi_jacobian_local_world_aligned_left_sole_link */
+static const char *const kg_names_jacobian_local_world_aligned_left_sole_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_left_sole_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_left_sole_link[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_left_sole_link = {
+    "jacobian_local_world_aligned_left_sole_link",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_left_sole_link,
+    kg_sizes_jacobian_local_world_aligned_left_sole_link,
+    2,
+    kg_oshape_jacobian_local_world_aligned_left_sole_link,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned_left_sole_link, talos_reduced_casadi_jacobian_local_world_aligned_left_sole_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_left_sole_link,
+    "jacobian_local_world_aligned_left_sole_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame left_sole_link (on link leg_left_6_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_dot_qd_left_sole_link -> talos_reduced_casadi_jacobian_dot_qd_left_sole_link */
+static const char *const kg_names_jacobian_dot_qd_left_sole_link[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_left_sole_link[] = {
+    39,
+    38,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_left_sole_link[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_left_sole_link = {
+    "jacobian_dot_qd_left_sole_link",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_left_sole_link,
+    kg_sizes_jacobian_dot_qd_left_sole_link,
+    1,
+    kg_oshape_jacobian_dot_qd_left_sole_link,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd_left_sole_link, talos_reduced_casadi_jacobian_dot_qd_left_sole_link, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_left_sole_link,
+    "jacobian_dot_qd_left_sole_link($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame left_sole_link (on link leg_left_6_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* forward_kinematics_right_sole_link -> talos_reduced_casadi_forward_kinematics_right_sole_link */
+static const char *const kg_names_forward_kinematics_right_sole_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_right_sole_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_right_sole_link[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_right_sole_link = {
+    "forward_kinematics_right_sole_link",
+    1,
+    1,
+    kg_names_forward_kinematics_right_sole_link,
+    kg_sizes_forward_kinematics_right_sole_link,
+    2,
+    kg_oshape_forward_kinematics_right_sole_link,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics_right_sole_link, talos_reduced_casadi_forward_kinematics_right_sole_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_right_sole_link,
+    "forward_kinematics_right_sole_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame right_sole_link (on link leg_right_6_link) in the world frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_right_sole_link -> talos_reduced_casadi_jacobian_world_right_sole_link */
+static const char *const kg_names_jacobian_world_right_sole_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_right_sole_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_right_sole_link[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_world_right_sole_link = {
+    "jacobian_world_right_sole_link",
+    1,
+    1,
+    kg_names_jacobian_world_right_sole_link,
+    kg_sizes_jacobian_world_right_sole_link,
+    2,
+    kg_oshape_jacobian_world_right_sole_link,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world_right_sole_link, talos_reduced_casadi_jacobian_world_right_sole_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_right_sole_link,
+    "jacobian_world_right_sole_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame right_sole_link (on link leg_right_6_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_local_right_sole_link -> talos_reduced_casadi_jacobian_local_right_sole_link */
+static const char *const kg_names_jacobian_local_right_sole_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_right_sole_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_right_sole_link[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_local_right_sole_link = {
+    "jacobian_local_right_sole_link",
+    1,
+    1,
+    kg_names_jacobian_local_right_sole_link,
+    kg_sizes_jacobian_local_right_sole_link,
+    2,
+    kg_oshape_jacobian_local_right_sole_link,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_right_sole_link, talos_reduced_casadi_jacobian_local_right_sole_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_right_sole_link,
+    "jacobian_local_right_sole_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame right_sole_link (on link leg_right_6_link): twist [w; v] in frame right_sole_link (on link leg_right_6_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_right_sole_link -> talos_reduced_casadi_jacobian_local_world_aligned_right_sole_link */
+static const char *const kg_names_jacobian_local_world_aligned_right_sole_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_right_sole_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_right_sole_link[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_right_sole_link = {
+    "jacobian_local_world_aligned_right_sole_link",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_right_sole_link,
+    kg_sizes_jacobian_local_world_aligned_right_sole_link,
+    2,
+    kg_oshape_jacobian_local_world_aligned_right_sole_link,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned_right_sole_link, talos_reduced_casadi_jacobian_local_world_aligned_right_sole_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_right_sole_link,
+    "jacobian_local_world_aligned_right_sole_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame right_sole_link (on link leg_right_6_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_dot_qd_right_sole_link -> talos_reduced_casadi_jacobian_dot_qd_right_sole_link */
+static const char *const kg_names_jacobian_dot_qd_right_sole_link[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_right_sole_link[] = {
+    39,
+    38,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_right_sole_link[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_right_sole_link = {
+    "jacobian_dot_qd_right_sole_link",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_right_sole_link,
+    kg_sizes_jacobian_dot_qd_right_sole_link,
+    1,
+    kg_oshape_jacobian_dot_qd_right_sole_link,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd_right_sole_link, talos_reduced_casadi_jacobian_dot_qd_right_sole_link, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_right_sole_link,
+    "jacobian_dot_qd_right_sole_link($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame right_sole_link (on link leg_right_6_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* forward_kinematics_gripper_left_base_link -> talos_reduced_casadi_forward_kinematics_gripper_left_base_link */
+static const char *const kg_names_forward_kinematics_gripper_left_base_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_gripper_left_base_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_gripper_left_base_link[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_gripper_left_base_link = {
+    "forward_kinematics_gripper_left_base_link",
+    1,
+    1,
+    kg_names_forward_kinematics_gripper_left_base_link,
+    kg_sizes_forward_kinematics_gripper_left_base_link,
+    2,
+    kg_oshape_forward_kinematics_gripper_left_base_link,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics_gripper_left_base_link, talos_reduced_casadi_forward_kinematics_gripper_left_base_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_gripper_left_base_link,
+    "forward_kinematics_gripper_left_base_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame gripper_left_base_link (on link arm_left_7_link) in the world frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_gripper_left_base_link -> talos_reduced_casadi_jacobian_world_gripper_left_base_link */
+static const char *const kg_names_jacobian_world_gripper_left_base_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_gripper_left_base_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_gripper_left_base_link[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_world_gripper_left_base_link = {
+    "jacobian_world_gripper_left_base_link",
+    1,
+    1,
+    kg_names_jacobian_world_gripper_left_base_link,
+    kg_sizes_jacobian_world_gripper_left_base_link,
+    2,
+    kg_oshape_jacobian_world_gripper_left_base_link,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world_gripper_left_base_link, talos_reduced_casadi_jacobian_world_gripper_left_base_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_gripper_left_base_link,
+    "jacobian_world_gripper_left_base_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame gripper_left_base_link (on link arm_left_7_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_local_gripper_left_base_link -> talos_reduced_casadi_jacobian_local_gripper_left_base_link */
+static const char *const kg_names_jacobian_local_gripper_left_base_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_gripper_left_base_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_gripper_left_base_link[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_local_gripper_left_base_link = {
+    "jacobian_local_gripper_left_base_link",
+    1,
+    1,
+    kg_names_jacobian_local_gripper_left_base_link,
+    kg_sizes_jacobian_local_gripper_left_base_link,
+    2,
+    kg_oshape_jacobian_local_gripper_left_base_link,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_gripper_left_base_link, talos_reduced_casadi_jacobian_local_gripper_left_base_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_gripper_left_base_link,
+    "jacobian_local_gripper_left_base_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame gripper_left_base_link (on link arm_left_7_link): twist [w; v] in frame gripper_left_base_link (on link arm_left_7_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_gripper_left_base_link -> talos_reduced_casadi_jacobian_local_world_aligned_gripper_left_base_link */
+static const char *const kg_names_jacobian_local_world_aligned_gripper_left_base_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_gripper_left_base_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_gripper_left_base_link[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_gripper_left_base_link = {
+    "jacobian_local_world_aligned_gripper_left_base_link",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_gripper_left_base_link,
+    kg_sizes_jacobian_local_world_aligned_gripper_left_base_link,
+    2,
+    kg_oshape_jacobian_local_world_aligned_gripper_left_base_link,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned_gripper_left_base_link, talos_reduced_casadi_jacobian_local_world_aligned_gripper_left_base_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_gripper_left_base_link,
+    "jacobian_local_world_aligned_gripper_left_base_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame gripper_left_base_link (on link arm_left_7_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_dot_qd_gripper_left_base_link -> talos_reduced_casadi_jacobian_dot_qd_gripper_left_base_link */
+static const char *const kg_names_jacobian_dot_qd_gripper_left_base_link[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_gripper_left_base_link[] = {
+    39,
+    38,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_gripper_left_base_link[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_gripper_left_base_link = {
+    "jacobian_dot_qd_gripper_left_base_link",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_gripper_left_base_link,
+    kg_sizes_jacobian_dot_qd_gripper_left_base_link,
+    1,
+    kg_oshape_jacobian_dot_qd_gripper_left_base_link,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd_gripper_left_base_link, talos_reduced_casadi_jacobian_dot_qd_gripper_left_base_link, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_gripper_left_base_link,
+    "jacobian_dot_qd_gripper_left_base_link($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame gripper_left_base_link (on link arm_left_7_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* forward_kinematics_gripper_right_base_link -> talos_reduced_casadi_forward_kinematics_gripper_right_base_link */
+static const char *const kg_names_forward_kinematics_gripper_right_base_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_gripper_right_base_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_gripper_right_base_link[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_gripper_right_base_link = {
+    "forward_kinematics_gripper_right_base_link",
+    1,
+    1,
+    kg_names_forward_kinematics_gripper_right_base_link,
+    kg_sizes_forward_kinematics_gripper_right_base_link,
+    2,
+    kg_oshape_forward_kinematics_gripper_right_base_link,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics_gripper_right_base_link, talos_reduced_casadi_forward_kinematics_gripper_right_base_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_gripper_right_base_link,
+    "forward_kinematics_gripper_right_base_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame gripper_right_base_link (on link arm_right_7_link) in the world frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_gripper_right_base_link -> talos_reduced_casadi_jacobian_world_gripper_right_base_link */
+static const char *const kg_names_jacobian_world_gripper_right_base_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_gripper_right_base_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_gripper_right_base_link[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_world_gripper_right_base_link = {
+    "jacobian_world_gripper_right_base_link",
+    1,
+    1,
+    kg_names_jacobian_world_gripper_right_base_link,
+    kg_sizes_jacobian_world_gripper_right_base_link,
+    2,
+    kg_oshape_jacobian_world_gripper_right_base_link,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world_gripper_right_base_link, talos_reduced_casadi_jacobian_world_gripper_right_base_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_gripper_right_base_link,
+    "jacobian_world_gripper_right_base_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame gripper_right_base_link (on link arm_right_7_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_local_gripper_right_base_link -> talos_reduced_casadi_jacobian_local_gripper_right_base_link */
+static const char *const kg_names_jacobian_local_gripper_right_base_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_gripper_right_base_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_gripper_right_base_link[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_local_gripper_right_base_link = {
+    "jacobian_local_gripper_right_base_link",
+    1,
+    1,
+    kg_names_jacobian_local_gripper_right_base_link,
+    kg_sizes_jacobian_local_gripper_right_base_link,
+    2,
+    kg_oshape_jacobian_local_gripper_right_base_link,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_gripper_right_base_link, talos_reduced_casadi_jacobian_local_gripper_right_base_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_gripper_right_base_link,
+    "jacobian_local_gripper_right_base_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame gripper_right_base_link (on link arm_right_7_link): twist [w; v] in frame gripper_right_base_link (on link arm_right_7_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_gripper_right_base_link -> talos_reduced_casadi_jacobian_local_world_aligned_gripper_right_base_link */
+static const char *const kg_names_jacobian_local_world_aligned_gripper_right_base_link[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_gripper_right_base_link[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_gripper_right_base_link[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_gripper_right_base_link = {
+    "jacobian_local_world_aligned_gripper_right_base_link",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_gripper_right_base_link,
+    kg_sizes_jacobian_local_world_aligned_gripper_right_base_link,
+    2,
+    kg_oshape_jacobian_local_world_aligned_gripper_right_base_link,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned_gripper_right_base_link, talos_reduced_casadi_jacobian_local_world_aligned_gripper_right_base_link, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_gripper_right_base_link,
+    "jacobian_local_world_aligned_gripper_right_base_link($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame gripper_right_base_link (on link arm_right_7_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* jacobian_dot_qd_gripper_right_base_link -> talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link */
+static const char *const kg_names_jacobian_dot_qd_gripper_right_base_link[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_gripper_right_base_link[] = {
+    39,
+    38,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_gripper_right_base_link[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_gripper_right_base_link = {
+    "jacobian_dot_qd_gripper_right_base_link",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_gripper_right_base_link,
+    kg_sizes_jacobian_dot_qd_gripper_right_base_link,
+    1,
+    kg_oshape_jacobian_dot_qd_gripper_right_base_link,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd_gripper_right_base_link, talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_gripper_right_base_link,
+    "jacobian_dot_qd_gripper_right_base_link($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame gripper_right_base_link (on link arm_right_7_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
 /* integrate -> talos_reduced_casadi_integrate */
 static const char *const kg_names_integrate[] = {
     "q",
@@ -710,6 +2025,56 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_inverse_dynamics},
     {"forward_dynamics", (PyCFunction)(void (*)(void))kg_py_forward_dynamics,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_dynamics},
+    {"forward_kinematics", (PyCFunction)(void (*)(void))kg_py_forward_kinematics,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics},
+    {"jacobian_world", (PyCFunction)(void (*)(void))kg_py_jacobian_world,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world},
+    {"jacobian_local", (PyCFunction)(void (*)(void))kg_py_jacobian_local,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local},
+    {"jacobian_local_world_aligned", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned},
+    {"jacobian_dot_qd", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd},
+    {"forward_kinematics_left_sole_link", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_left_sole_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_left_sole_link},
+    {"jacobian_world_left_sole_link", (PyCFunction)(void (*)(void))kg_py_jacobian_world_left_sole_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_left_sole_link},
+    {"jacobian_local_left_sole_link", (PyCFunction)(void (*)(void))kg_py_jacobian_local_left_sole_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_left_sole_link},
+    {"jacobian_local_world_aligned_left_sole_link", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_left_sole_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_left_sole_link},
+    {"jacobian_dot_qd_left_sole_link", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_left_sole_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_left_sole_link},
+    {"forward_kinematics_right_sole_link", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_right_sole_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_right_sole_link},
+    {"jacobian_world_right_sole_link", (PyCFunction)(void (*)(void))kg_py_jacobian_world_right_sole_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_right_sole_link},
+    {"jacobian_local_right_sole_link", (PyCFunction)(void (*)(void))kg_py_jacobian_local_right_sole_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_right_sole_link},
+    {"jacobian_local_world_aligned_right_sole_link", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_right_sole_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_right_sole_link},
+    {"jacobian_dot_qd_right_sole_link", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_right_sole_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_right_sole_link},
+    {"forward_kinematics_gripper_left_base_link", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_gripper_left_base_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_gripper_left_base_link},
+    {"jacobian_world_gripper_left_base_link", (PyCFunction)(void (*)(void))kg_py_jacobian_world_gripper_left_base_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_gripper_left_base_link},
+    {"jacobian_local_gripper_left_base_link", (PyCFunction)(void (*)(void))kg_py_jacobian_local_gripper_left_base_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_gripper_left_base_link},
+    {"jacobian_local_world_aligned_gripper_left_base_link", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_gripper_left_base_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_gripper_left_base_link},
+    {"jacobian_dot_qd_gripper_left_base_link", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_gripper_left_base_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_gripper_left_base_link},
+    {"forward_kinematics_gripper_right_base_link", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_gripper_right_base_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_gripper_right_base_link},
+    {"jacobian_world_gripper_right_base_link", (PyCFunction)(void (*)(void))kg_py_jacobian_world_gripper_right_base_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_gripper_right_base_link},
+    {"jacobian_local_gripper_right_base_link", (PyCFunction)(void (*)(void))kg_py_jacobian_local_gripper_right_base_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_gripper_right_base_link},
+    {"jacobian_local_world_aligned_gripper_right_base_link", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_gripper_right_base_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_gripper_right_base_link},
+    {"jacobian_dot_qd_gripper_right_base_link", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_gripper_right_base_link,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_gripper_right_base_link},
     {"integrate", (PyCFunction)(void (*)(void))kg_py_integrate,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_integrate},
     {"difference", (PyCFunction)(void (*)(void))kg_py_difference,
