@@ -21,8 +21,8 @@ velocity index i + 6, configuration index i + 7 (:mod:`codegen.joints.free_flyer
 
 :func:`model_numbers` gives those numbers as one flat array, the input of the C++
 timing loop (``sim/bench/templates/pinocchio_loop.cpp.j2``), which builds the same model
-with the same calls (fixed bases only: it raises NotImplementedError for a floating
-one); :func:`pinocchio_model` builds it from Python.
+with the same calls, the free-flyer root included; :func:`pinocchio_model` builds it from
+Python.
 """
 
 from __future__ import annotations
@@ -38,6 +38,8 @@ from codegen.robot import Robot
 #: Doubles per joint in :meth:`JointNumbers.flat`: the kind's ``pinocchio_code``, rotation,
 #: translation, mass, com, inertia (matrices row-major), parent (λ(i), −1: the base).
 JOINT_FIELDS = 1 + 9 + 3 + 1 + 3 + 9 + 1
+#: Doubles of a floating base in :func:`model_numbers`: mass, com, inertia (row-major).
+BASE_FIELDS = 1 + 3 + 9
 
 
 @dataclass(frozen=True)
@@ -151,19 +153,17 @@ def add_robot_frames(model, robot: Robot, overrides=None) -> dict[str, int]:
 
 
 def model_numbers(robot: Robot, overrides=None) -> np.ndarray:
-    """``[n, gravity (3), joint 1 (JOINT_FIELDS), ...]`` as float64, for the C++ loop.
-
-    Raises
-    ------
-    NotImplementedError
-        For a floating robot: the C++ loop builds fixed-base models only.
-    """
-    if robot.floating:
-        raise NotImplementedError(f"{robot.name}: model_numbers (the C++ Pinocchio timing "
-                                  "loop) encodes fixed-base robots only; use "
-                                  "pinocchio_model for a floating base")
+    """The C++ loop's model as float64: ``[n, gravity (3), joint 1 (JOINT_FIELDS), ...]``
+    on a fixed base; on a floating base ``[−(n + 1), gravity (3), base (BASE_FIELDS),
+    joint 1, ...]``, the base its link's mass, COM and inertia about the COM in the base
+    frame (:func:`base_numbers`), carried by a ``JointModelFreeFlyer`` root joint on which
+    the joints whose parent is −1 are mounted (a negative first number: the flag)."""
     joints, gravity = joint_numbers(robot, overrides)
-    return np.concatenate([[float(len(joints))], gravity, *(j.flat() for j in joints)])
+    if not robot.floating:
+        return np.concatenate([[float(len(joints))], gravity, *(j.flat() for j in joints)])
+    mass, com, inertia = base_numbers(robot, overrides)
+    return np.concatenate([[-float(len(joints) + 1)], gravity, [mass], com, inertia.ravel(),
+                           *(j.flat() for j in joints)])
 
 
 def pinocchio_model(robot: Robot, overrides=None):

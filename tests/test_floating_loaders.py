@@ -22,7 +22,14 @@ from codegen.loaders import load_robot, robot_from_dict
 from codegen.loaders.frames import cli_requests
 from codegen.loaders.urdf import URDFError, load_urdf, robot_from_urdf
 from codegen.validation import RobotSpecError
-from sim.pinocchio_model import add_robot_frames, model_numbers, pinocchio_model
+from sim.pinocchio_model import (
+    BASE_FIELDS,
+    JOINT_FIELDS,
+    add_robot_frames,
+    base_numbers,
+    model_numbers,
+    pinocchio_model,
+)
 
 SOLO = "solo_description/robots/solo12.urdf"
 BASE_LINK = {"name": "trunk", "mass": "m_b", "com": [0.01, 0, "0.02"],
@@ -277,8 +284,11 @@ def test_floating_solo12_model_agrees_with_pinocchios_urdf_model(rng):
             pin.framesForwardKinematics(model, data, q)
         assert_relative(ours_data.oMf[ids["FL_FOOT"]].homogeneous,
                         ref_data.oMf[ref.getFrameId("FL_FOOT")].homogeneous, "FL_FOOT")
-    with pytest.raises(NotImplementedError, match="fixed-base robots only"):
-        model_numbers(robot)
+    numbers = model_numbers(robot)           # the C++ loop's: −(n + 1), g, the base, joints
+    mass, com, inertia = base_numbers(robot)
+    assert numbers[0] == -(robot.dof + 1)
+    np.testing.assert_array_equal(numbers[4:17], np.concatenate([[mass], com, inertia.ravel()]))
+    assert numbers.size == 4 + BASE_FIELDS + robot.dof * JOINT_FIELDS
 
 
 def test_base_link_rotation_is_turned_into_the_base_frame(rng):
