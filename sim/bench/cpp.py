@@ -32,7 +32,7 @@ from sim.bench import native
 from sim.bench.c_loop import LoopResult, loop_results
 from sim.bench.cases import CHECK, POOL, Case
 from sim.kinematics import tool_placement
-from sim.pinocchio_model import JOINT_FIELDS, model_numbers
+from sim.pinocchio_model import BASE_FIELDS, JOINT_FIELDS, model_numbers
 
 #: -O3 -march=native as the extension, plus the interface definitions of the wheel's
 #: CMake target (pinocchioTargets.cmake): the joint variant needs MPL containers of 30.
@@ -40,8 +40,11 @@ FLAGS = ("-O3", "-march=native", "-DNDEBUG", "-std=c++17", "-w",
          "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
          "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12")
 #: The functions with a C++ counterpart (their specs' ``pinocchio``), those on the model
-#: itself first, then the tool frame's kinematics (frame g_tool of the loop's model).
-LOOP_SPECS = tuple(sorted((s for s in function_set.SPECS if s.pinocchio is not None),
+#: itself first, then the tool frame's kinematics (frame g_tool of the loop's model). The
+#: loop's states are q, qd, qdd and tau: the configuration maps (on v, q0, q1) are not in it.
+LOOP_SPECS = tuple(sorted((s for s in function_set.SPECS if s.pinocchio is not None
+                           and set(s.inputs) <= {"q", "qd", "qdd", "tau"}
+                           and "g_q" not in s.pinocchio.cpp),
                           key=lambda s: s.pinocchio.tool_frame))
 
 
@@ -71,7 +74,7 @@ def _identity(include: Path) -> str:
 
 def program(functions: Sequence[str] | None = None) -> str:
     """The loop's C++ source with the counterparts of ``functions`` (None: every one)."""
-    spec = SimpleNamespace(joint_fields=JOINT_FIELDS, functions=[
+    spec = SimpleNamespace(joint_fields=JOINT_FIELDS, base_fields=BASE_FIELDS, functions=[
         SimpleNamespace(name=s.name, call=s.pinocchio.cpp, value=s.pinocchio.value,
                         out=s.pinocchio.out or s.pinocchio.value,
                         doc=s.pinocchio.cpp.split("(")[0])
@@ -123,9 +126,11 @@ def run_pinocchio_loop(case: Case, exe: PinocchioLoop, repeats: int, target_ns: 
         return {}
     with tempfile.TemporaryDirectory(prefix="kanegen-bench-") as tmp:
         model_file, states = Path(tmp) / "model.bin", Path(tmp) / "states.bin"
-        tool = tool_placement(case.robot)[:3]       # kinematics: the tool frame's placement
-        np.concatenate([model_numbers(case.robot), tool[:, :3].ravel(), tool[:, 3]]
-                       ).astype(np.float64).tofile(model_file)
+        numbers = [model_numbers(case.robot)]
+        if not case.robot.floating:   # kinematics: the tool frame's placement (fixed bases)
+            tool = tool_placement(case.robot)[:3]
+            numbers += [tool[:, :3].ravel(), tool[:, 3]]
+        np.concatenate(numbers).astype(np.float64).tofile(model_file)
         with open(states, "wb") as fh:
             for a in ("q", "qd", "qdd", "tau"):
                 np.ascontiguousarray(case.states[a][:POOL], dtype=np.float64).tofile(fh)
