@@ -1,5 +1,6 @@
 """``kanegen bench``: every backend of the generated code against the numeric path and
-Pinocchio, on shipped robots or description files."""
+Pinocchio, on shipped robots or description files (a floating robot's against Pinocchio's
+Python calls: the numeric path has fixed bases only)."""
 
 from __future__ import annotations
 
@@ -13,13 +14,15 @@ from codegen.cli.values import writable_file
 from codegen.emit import function_set
 from codegen.loaders import SHIPPED, shipped_robots
 
-#: The shipped robots on a floating base: timed by ``python -m sim.bench.floating``.
+#: The shipped robots on a floating base: checked against Pinocchio's Python calls, not
+#: the numeric path (which they are left out of).
 FLOATING = frozenset(name for name, spec in SHIPPED.items() if spec.floating)
 
 
 def fixed_base_robots() -> list[str]:
-    """The shipped robots the bench's C loops time (every one on a fixed base)."""
-    return [name for name in shipped_robots() if name not in FLOATING]
+    """The shipped robots the bench times by default: every one, the floating ones
+    included (the name is kept for its callers)."""
+    return list(shipped_robots())
 
 #: The derivative functions, timed by :mod:`sim.bench.derivatives` (their own table: ours,
 #: CasADi's AD of our graph, Pinocchio's computeRNEADerivatives / computeABADerivatives).
@@ -33,10 +36,6 @@ def bench_robots(robots, urdf: Path | None, tip: str | None):
     descriptions: dict = {}
     given = [(r, None) for r in robots] + ([(str(urdf), tip)] if urdf else [])
     for value, chain_tip in given:
-        if value in FLOATING and chain_tip is None:
-            raise click.BadParameter(f"{value} has a floating base, which the C loops do not "
-                                     "time yet; run python -m sim.bench.floating --robot "
-                                     f"{value}", param_hint="--robot")
         if value in shipped and chain_tip is None:
             robot_name = value
         elif Path(value).is_file():
@@ -106,7 +105,8 @@ def derivative_robots(robots, descriptions, functions, backends) -> list[str]:
 def bench(robots, urdf, tip, functions, backends, repeats, quick, generation, rounds, json_path,
           markdown_path) -> None:
     """Time every backend of the generated code against the numeric path and Pinocchio;
-    each backend is checked equal to the numeric path (rtol 1e-9) before it is timed."""
+    each backend is checked equal to the numeric path (rtol 1e-9) before it is timed (on a
+    floating base: to Pinocchio's Python call, numeric left out)."""
     from sim.bench import report
     from sim.bench.runner import BACKENDS, PLAN, Options, check_names, run
 
@@ -142,8 +142,12 @@ def bench(robots, urdf, tip, functions, backends, repeats, quick, generation, ro
     from sim.bench import host
 
     console.print(host.header())
-    steps = len(opts.robots) * (rounds * opts.repeats * sum(len(PLAN[b]) for b in opts.backends)
-                                + opts.generation)
+    def timed(robot: str) -> int:   # steps of one pass (a floating robot has no numeric)
+        return sum(len(PLAN[b]) for b in opts.backends
+                   if not (b == "numeric" and (robot in FLOATING or getattr(
+                       descriptions.get(robot), "floating", False))))
+
+    steps = sum(rounds * opts.repeats * timed(r) + opts.generation for r in opts.robots)
 
     def on_robot(partial) -> None:   # the results so far, written as each robot finishes
         if json_path:

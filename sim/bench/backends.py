@@ -156,6 +156,9 @@ class Lambdify(Backend):
         return how + solve
 
     def callable(self, case, function, mode):
+        if case.robot.floating:
+            raise Unavailable("Kane's symbolic model is a fixed base's (a floating base is "
+                              "derived recursively only)")
         output = function_set.spec(function.name).model_output
         solved = function.name == FORWARD_DYNAMICS.name   # M and h lambdified, then solved
         if output is None and not solved:

@@ -6,6 +6,11 @@ the single-call states, cycled by the timing loops) and the numeric path's outpu
 the first ``CHECK`` states. Every backend is checked against those outputs first
 (:func:`max_error`, relative to max(1, |ref|)); a backend off by more than
 :data:`RTOL` is a mismatch and gets no time.
+
+A floating robot (:attr:`Robot.floating`) has no numeric path: its q holds nq = n + 7
+(the base quaternion a random unit one), its rates nv = n + 6, and its references are
+Pinocchio's Python calls on :func:`sim.pinocchio_model.pinocchio_model` (its spec's
+``pinocchio.python``); a function without a counterpart there is skipped.
 """
 
 from __future__ import annotations
@@ -203,6 +208,9 @@ def load_case(name: str, functions: list[str] | None, max_batch: int,
     if "fntsm_torque" in ordered and "gains" not in case.states:
         case.skipped["fntsm_torque"] = "codegen.gains has no valid gains"
         del ordered["fntsm_torque"]
+    if robot.floating:
+        pinocchio_references(case)
+        return case
     for f in ordered.values():
         ref = numeric_function(f.name, robot)
         case.references[f.name] = np.array([
@@ -211,8 +219,35 @@ def load_case(name: str, functions: list[str] | None, max_batch: int,
     return case
 
 
+def pinocchio_references(case: Case) -> None:
+    """A floating robot's references: Pinocchio's Python call of each function on the
+    model of :func:`sim.pinocchio_model.pinocchio_model` (armature included) at the first
+    ``CHECK`` states, in our convention (:meth:`Case.pinocchio_output`); the functions it
+    lacks (no counterpart, friction) are moved to ``case.skipped``."""
+    import pinocchio as pin
+
+    model = case.pinocchio_model
+    data = model.createData()
+    for name, f in list(case.functions.items()):
+        counterpart = function_set.spec(name).pinocchio
+        why = ("no Pinocchio counterpart" if counterpart is None or counterpart.tool_frame
+               else case.pinocchio_lacks(name, armature_known=True))
+        if why:
+            case.skipped[name] = f"floating base: no reference ({why})"
+            del case.functions[name]
+            continue
+        call = getattr(pin, counterpart.python)
+        case.references[name] = np.array([
+            np.reshape(case.pinocchio_output(name, np.array(call(model, data, *case.args(f, k)),
+                                                            dtype=float)), f.output_shape)
+            for k in range(CHECK)])
+
+
 def draw_states(manifest: Manifest, size: int) -> dict[str, np.ndarray]:
-    """Random inputs: angles and rates in [−π, π], references near the state, p at defaults."""
+    """Random inputs: angles and rates in [−π, π], references near the state, p at defaults
+    (a floating base's: :func:`floating_states`)."""
+    if manifest.floating:
+        return floating_states(manifest, size)
     rng = np.random.default_rng(SEED)
     n = manifest.dof
     size = max(size, POOL)
@@ -225,6 +260,24 @@ def draw_states(manifest: Manifest, size: int) -> dict[str, np.ndarray]:
     gains = bench_gains(n)
     if gains is not None:
         states["gains"] = np.tile(gains, (size, 1))
+    defaults = list(manifest.param_defaults)
+    if defaults:
+        states["p"] = np.tile(np.asarray(defaults, dtype=float), (size, 1))
+    return states
+
+
+def floating_states(manifest: Manifest, size: int) -> dict[str, np.ndarray]:
+    """A floating base's random inputs: q = [p; unit quaternion (x, y, z, w); joints] with
+    p in [−1, 1], the quaternion normalised normals (uniform on the sphere), the joints
+    in [−π, π]; the rates qd, qdd, tau (nv) in [−π, π]; p at its defaults."""
+    rng = np.random.default_rng(SEED)
+    size, nv = max(size, POOL), manifest.nv
+    quaternion = rng.normal(size=(size, 4))
+    quaternion /= np.linalg.norm(quaternion, axis=1, keepdims=True)
+    states = {"q": np.hstack([rng.uniform(-1.0, 1.0, (size, 3)), quaternion,
+                              rng.uniform(-np.pi, np.pi, (size, manifest.dof))])}
+    states.update({name: rng.uniform(-np.pi, np.pi, (size, nv))
+                   for name in ("qd", "qdd", "tau")})
     defaults = list(manifest.param_defaults)
     if defaults:
         states["p"] = np.tile(np.asarray(defaults, dtype=float), (size, 1))

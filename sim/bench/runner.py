@@ -7,6 +7,10 @@ Each measurement is a :class:`Record`. A backend is first evaluated at the first
 ``CHECK`` states and compared with the numeric path (:func:`sim.bench.cases.max_error`);
 a mismatch is recorded with its error and no time; a backend that cannot run here is
 recorded as unavailable with the reason.
+
+A floating robot has no numeric path: its references are Pinocchio's Python calls
+(:func:`sim.bench.cases.pinocchio_references`), and the ``numeric`` backend is left out
+of its passes with a note.
 """
 
 from __future__ import annotations
@@ -148,9 +152,10 @@ def _timed(case, fname, backend, mode, batch, err, timing: Timing, repeats, note
 
 
 def _mismatch(case, fname, backend, mode, batch, err, repeats, note="") -> Record:
+    reference = "Pinocchio's Python call" if case.robot.floating else "the numeric path"
     return _record(case, fname, backend, mode, batch, repeats, checked=True, max_error=err,
                    status="mismatch", note=note,
-                   error=f"max error {err:.3g} > rtol {RTOL:g} against the numeric path")
+                   error=f"max error {err:.3g} > rtol {RTOL:g} against {reference}")
 
 
 def _unavailable(case, fname, backend, mode, batch, why, repeats) -> Record:
@@ -372,9 +377,15 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None,
         case = load_case(robot, list(opts.functions) or None, max_batch, description, package)
         for fname, why in case.skipped.items():
             result.notes.append(f"{robot} {fname}: skipped, {why}")
+        backends = list(opts.backends)
+        if case.robot.floating and "numeric" in backends:
+            backends.remove("numeric")
+            result.notes.append(f"{robot}: numeric left out (sim.numeric has fixed bases "
+                                "only); every backend is checked against Pinocchio's Python "
+                                "call instead")
         # Interleaved: each of ``repeats`` passes times every backend once, so a slow
         # phase of the machine falls on all backends alike, not on one.
-        single = dataclasses.replace(opts, repeats=1)
+        single = dataclasses.replace(opts, repeats=1, backends=backends)
         passes = [robot_pass(case, single, state, progress, f"{k + 1}/{opts.repeats}")
                   for k in range(opts.repeats)]
         result.records += with_pinocchio_ratios(merge_records(passes), passes)
