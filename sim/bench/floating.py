@@ -7,8 +7,8 @@ its C under the FASTCALL entry point) and Pinocchio's call on its URDF model wit
 ``JointModelFreeFlyer`` root are timed in interleaved rounds (ours, then Pinocchio's, on
 the same states); the table gives each side's median ns per call and the median of the
 per-round ratios with its range, under the CPU and load of :func:`sim.bench.host.header`.
-Both sides include the Python call (about 60–140 ns); the C loops of ``kanegen bench``
-do not cover floating robots yet.
+Both sides include the Python call (about 60–140 ns); ``kanegen bench --robot solo12``
+times the C loops too (ours against Pinocchio's C++ loop on a free-flyer model).
 """
 
 from __future__ import annotations
