@@ -362,8 +362,10 @@ def test_toml_default_parent_is_the_previous_link(tmp_path):
 
 
 #: The shipped trees and the joints on their base (allegro: the four fingers; baxter: the
-#: head pan and the two arms).
-SHIPPED_TREES = {"allegro_hand": (0, 4, 8, 12), "baxter": (0, 1, 8)}
+#: head pan and the two arms; solo12: the four legs; talos_reduced: the two legs and the
+#: torso, which carries the arms and the head).
+SHIPPED_TREES = {"allegro_hand": (0, 4, 8, 12), "baxter": (0, 1, 8), "solo12": (0, 3, 6, 9),
+                 "talos_reduced": (0, 6, 12)}
 
 
 @pytest.mark.parametrize("name", shipped_robots())
