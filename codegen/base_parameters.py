@@ -191,11 +191,15 @@ def evaluator(reg: RegressorModel):
     return stack
 
 
-def numeric_stack(f, n: int, count: int, seed: int = SEED) -> np.ndarray:
+def numeric_stack(f, n: int, count: int, seed: int = SEED, nq: int | None = None
+                  ) -> np.ndarray:
     """Y stacked over ``count`` random states (q ∈ [−π, π], q̇, q̈ ∈ [−3, 3]) of the
-    :func:`evaluator` ``f`` of an ``n``-joint robot: (count·n, P), state by state."""
+    :func:`evaluator` ``f`` of a robot of ``n`` velocities and ``nq`` (default ``n``)
+    coordinates: (count·n, P), state by state. A floating base's quaternion is drawn as
+    the other coordinates (Y normalises it)."""
     rng = np.random.default_rng(seed)
-    states = [(rng.uniform(-np.pi, np.pi, n), *rng.uniform(-3, 3, (2, n)))
+    nq = n if nq is None else nq
+    states = [(rng.uniform(-np.pi, np.pi, nq), *rng.uniform(-3, 3, (2, n)))
               for _ in range(count)]
     q, qd, qdd = (np.array(group) for group in zip(*states, strict=True))
     return f(q, qd, qdd).reshape(count * n, -1)
@@ -239,15 +243,15 @@ def _exact_values(reg: RegressorModel, rng: random.Random, domain, gens: dict) -
     field = _converter(domain)
     values: dict = dict(gens)
     rational: dict = {}
-    n = len(reg.q)
-    for i in range(n):
+    for i in range(len(reg.q)):   # a floating base's 7 coordinates, then the joints'
         t = Fraction(rng.choice((-3, -2, -1, 1, 2, 3)), rng.choice((1, 2, 3)))
         s, c = sincos(i)
         rational[s] = sp.Rational(2 * t / (1 + t * t))
         rational[c] = sp.Rational((1 - t * t) / (1 + t * t))
         rational[reg.q[i]] = sp.Rational(rng.randint(-9, 9), rng.randint(1, 5))
         for group in (reg.qd, reg.qdd):     # small integers keep the exact numbers short
-            rational[group[i]] = sp.Integer(rng.randint(-3, 3))
+            if i < len(group):
+                rational[group[i]] = sp.Integer(rng.randint(-3, 3))
     values.update({k: field(v) for k, v in rational.items()})
     cache: dict = {}
 
@@ -339,7 +343,7 @@ def base_parameters(robot: Robot, reg: RegressorModel | None = None,
     n, size = reg.Y.shape
     count = max(8, math.ceil(2 * size / n))
     f = evaluator(reg)
-    stack = numeric_stack(f, n, count)
+    stack = numeric_stack(f, n, count, nq=len(reg.q))
     norms = np.linalg.norm(stack, axis=0)
     live = norms > ZERO_COLUMN * norms.max()     # structurally zero columns carry roundoff
     scaled = stack[:, live] / norms.max()        # one scale: a tiny column stays tiny
@@ -353,7 +357,7 @@ def base_parameters(robot: Robot, reg: RegressorModel | None = None,
     # Kept in π's order when that choice agrees with the rank and gives a well-conditioned
     # Y₁; else (a column that is tiny but not zero, e.g. an axis tilted by rounding or a
     # calibration) the pivots' columns (see the module docstring).
-    check = numeric_stack(f, n, max(4, count // 3), SEED + 1)
+    check = numeric_stack(f, n, max(4, count // 3), SEED + 1, len(reg.q))
     if len(kept) != rank or _relation_error(stack, check, kept) > RELATION_TOL:
         kept = sorted(int(columns[k]) for k in perm[:rank])
         error = _relation_error(stack, check, kept)

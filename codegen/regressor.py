@@ -16,6 +16,20 @@ offset; the Coulomb column is sgn(q̇ᵢ) or tanh(q̇ᵢ/ε) as the joint's law 
 every joint with a friction law, ``Ia`` (armature, column q̈ᵢ) for every joint whose
 armature is not 0. :func:`parameter_names` gives the names (``<link>.m`` ...).
 
+Floating base (:attr:`codegen.robot.Robot.floating`): Y is nv × P, nv = n + 6, its rows
+the free-flyer's [f; n] (the wrench on the base in the base frame) then the joints'; the
+inputs are q (nq = n + 7: [p; x, y, z, w; joints]), v and v̇ in Pinocchio's free-flyer
+order ([v_b; ω_b; q̇], base frame; :mod:`codegen.joints.free_flyer`). π starts with the
+base link's ten, in the *base frame* (its origin and axes, I about the base origin), so
+P = 10 (n + 1) + the drive terms; the links' frames are as above, the base frame being
+the one their axes are parallel to at home. The base's motion enters every link's: the
+forward pass starts from (ω_b, ω̇_b, a_b − g_b) with a_b = v̇_b + ω_b × v_b and
+g_b = Rᵀ g, R the rotation of the normalised quaternion (as
+:mod:`codegen.floating_base`); the base rows carry Sₘ = eₘ down to every link.
+Pinocchio's free-flyer model (``JointModelFreeFlyer`` as root, the base link's inertia on
+it) has the base's ten first as well, in the same frame: its block of T is the
+reordering alone.
+
 Pinocchio (``computeJointTorqueRegressor``, ``Inertia.toDynamicParameters``) orders the
 ten as (m, m c, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz) about the origin of *its joint
 frame*. With :mod:`sim.pinocchio_model`'s frames (same origin as the link frame, axes
@@ -47,9 +61,10 @@ import numpy as np
 import sympy as sp
 
 from codegen.frames import cross, dot, joint_frames
+from codegen.joints import free_flyer as ff
 from codegen.model import Definitions
 from codegen.robot import Robot
-from codegen.symbols import joint_symbols, sincos, trig_definitions
+from codegen.symbols import joint_symbols, sincos, trig_definitions, vector
 
 Matrix = sp.ImmutableMatrix
 
@@ -74,8 +89,10 @@ def joint_term_columns(robot: Robot) -> list[tuple[int, str]]:
 
 
 def parameter_names(robot: Robot) -> tuple[str, ...]:
-    """Names of π's entries: ``<link>.<param>`` then ``<joint>.<term>``."""
-    names = [f"{j.link.name}.{p}" for j in robot.joints for p in LINK_PARAMETERS]
+    """Names of π's entries: ``<link>.<param>`` (a floating base's link first) then
+    ``<joint>.<term>``."""
+    links = ([robot.base] if robot.floating else []) + [j.link for j in robot.joints]
+    names = [f"{link.name}.{p}" for link in links for p in LINK_PARAMETERS]
     names += [f"{robot.joints[i].name}.{t}" for i, t in joint_term_columns(robot)]
     return tuple(names)
 
@@ -104,6 +121,10 @@ def standard_parameters(robot: Robot) -> tuple[sp.Expr, ...]:
     """π of ``robot``: numbers, or expressions of its runtime parameters."""
     robot = robot.resolved()
     out: list[sp.Expr] = []
+    if robot.floating:   # the base link in the base frame (its origin, its axes)
+        base = robot.base
+        out.extend(link_parameters(base.mass, base.com,
+                                   base.rotation * base.inertia * base.rotation.T))
     for joint, origin in zip(robot.joints, link_origins(robot), strict=True):
         link = joint.link
         inertia = link.rotation * link.inertia * link.rotation.T
@@ -120,7 +141,8 @@ def standard_parameters(robot: Robot) -> tuple[sp.Expr, ...]:
 @dataclass(frozen=True)
 class RegressorModel:
     """Y(q, q̇, q̈) as a straight-line program (read-only): ``definitions`` in dependency
-    order, then ``Y`` (n × P) in the inputs and the defined symbols."""
+    order, then ``Y`` (nv × P) in the inputs and the defined symbols (q of nq entries:
+    a floating base's configuration, nq = n + 7, nv = n + 6)."""
 
     robot: Robot
     q: tuple[sp.Symbol, ...]
@@ -132,11 +154,12 @@ class RegressorModel:
     names: tuple[str, ...]
 
 
-def _home_poses(joints, defs: Definitions, q) -> list[tuple[Matrix, Matrix]]:
-    """(R, o) of each derivation frame at q = 0 in base coordinates (x_base = R x + o)."""
+def _home_poses(joints, defs: Definitions, q, first: int = 0) -> list[tuple[Matrix, Matrix]]:
+    """(R, o) of each derivation frame at q = 0 in base coordinates (x_base = R x + o);
+    ``q`` the joints' coordinates, from index ``first`` of the configuration."""
     values: dict = {s: sp.S.Zero for s in q}
     for i in range(len(q)):
-        values.update(zip(sincos(i), (sp.S.Zero, sp.S.One), strict=True))
+        values.update(zip(sincos(first + i), (sp.S.Zero, sp.S.One), strict=True))
     for symbol, expr in defs.definitions:
         values[symbol] = sp.expand(expr.xreplace(values))
 
@@ -181,16 +204,39 @@ def _lets(defs: Definitions, xs) -> list:
     return [defs.let(x) for x in xs]
 
 
+def _body_row(s, kinematics) -> list[sp.Expr]:
+    """Link j's ten entries of a motion axis s = (u, w) = ʲXᵢSᵢ (at the link frame's
+    origin, in its axes) against A_j = ``kinematics`` (a_c, B, N)."""
+    u, wl = s
+    ac, moment, force = kinematics
+    au = cross(ac, u)
+    h = [au[k] + sum((force[k][c] * wl[c] for c in range(3)), sp.S.Zero) for k in range(3)]
+    inertia = [sum((moment[c][k] * u[c] for c in range(3)), sp.S.Zero) for k in range(6)]
+    return [sp.expand(x) for x in (dot(wl, ac), *h, *inertia)]
+
+
+def _base_axes() -> list[tuple[list, list]]:
+    """The free-flyer's Sₘ = eₘ as (ω, v) parts in the base frame, in its [v; ω] order."""
+    zero = [sp.S.Zero] * 3
+    units = [[sp.S.One if k == a else sp.S.Zero for k in range(3)] for a in range(3)]
+    return [(zero, e) for e in units] + [(e, zero) for e in units]
+
+
 def derive_regressor(robot: Robot) -> RegressorModel:
     """The regressor of ``robot`` (see the module docstring for π and the method)."""
     robot = robot.resolved()
     n = robot.dof
-    q, qd, qdd = joint_symbols(n)
+    nb, first = (ff.NV, ff.NQ) if robot.floating else (0, 0)
+    if robot.floating:
+        q, qd, qdd = vector("q", robot.nq), vector("qd", robot.nv), vector("qdd", robot.nv)
+    else:
+        q, qd, qdd = joint_symbols(n)
+    qj, qdj, qddj = q[first:], qd[nb:], qdd[nb:]
     defs = Definitions(prefix="y")
-    trig = trig_definitions(robot, q)
-    symbols = {i: sincos(i) for i, j in enumerate(robot.joints) if j.kind.trigonometric}
-    joints, _, _ = joint_frames(robot, q, symbols, defs)
-    poses = _home_poses(joints, defs, q)
+    trig = trig_definitions(robot, qj, first=first)
+    symbols = {i: sincos(first + i) for i, j in enumerate(robot.joints) if j.kind.trigonometric}
+    joints, _, _ = joint_frames(robot, qj, symbols, defs)
+    poses = _home_poses(joints, defs, qj, first)
     origins = link_origins(robot)
     # Link frame j in frame j's coordinates: x_link = R x_frame, offset d (link coordinates).
     moves = [(rot, list(origin_link - origin)) for (rot, origin), origin_link
@@ -207,18 +253,29 @@ def derive_regressor(robot: Robot) -> RegressorModel:
     # Forward pass in the derivation's frames in classical form (as the recursive
     # inverse dynamics: ω, ω̇ and the origin's acceleration a_o, no linear velocity),
     # a₀ = −g; then a_c at the link frame's origin d: a_o + ω̇ × d + ω × (ω × d).
-    base = ([sp.S.Zero] * 3, [sp.S.Zero] * 3, [-x for x in robot.gravity])
+    # A floating base starts from its own motion in its frame: (ω_b, ω̇_b, a_b − g_b),
+    # a_b = v̇_b + ω_b × v_b, g_b = Rᵀ g (:mod:`codegen.floating_base`'s RNEA).
+    if robot.floating:
+        rot_b = [[defs.let(x) for x in row] for row in ff.rotation(q[ff.QUATERNION])]
+        g_base = [defs.let(x) for x in ff.gravity_in_base(rot_b, list(robot.gravity))]
+        wb, vb = ff.twist(qd[:nb])
+        dwb, dvb = list(qdd[ff.ANGULAR]), list(qdd[ff.LINEAR])
+        wv = cross(wb, vb)
+        base = (wb, dwb, [defs.let(dvb[k] + wv[k] - g_base[k]) for k in range(3)])
+        base_kin = (base[2], _moment_matrix(defs, wb, dwb), _force_matrix(defs, wb, dwb))
+    else:
+        base = ([sp.S.Zero] * 3, [sp.S.Zero] * 3, [-x for x in robot.gravity])
     kin, states = [], []
     for i, joint in enumerate(joints):   # from the parent (λ(i) = i − 1 on a chain)
         sw, sv = joint.S
         w, aw, acc = states[joint.parent] if joint.parent >= 0 else base
         acc = joint.origin_acceleration(defs, w, aw, acc)
         wp, awp = joint.to_child(defs, w), joint.to_child(defs, aw)
-        w = _lets(defs, [wp[k] + sw[k] * qd[i] for k in range(3)])
+        w = _lets(defs, [wp[k] + sw[k] * qdj[i] for k in range(3)])
         cw, cv = cross(wp, sw), cross(wp, sv)
-        aw = _lets(defs, [awp[k] + sw[k] * qdd[i] + cw[k] * qd[i] for k in range(3)])
+        aw = _lets(defs, [awp[k] + sw[k] * qddj[i] + cw[k] * qdj[i] for k in range(3)])
         if any(x != 0 for x in sv):  # prismatic: a_o += d q̈ + 2 ω × d q̇
-            acc = _lets(defs, [acc[k] + sv[k] * qdd[i] + 2 * cv[k] * qd[i]
+            acc = _lets(defs, [acc[k] + sv[k] * qddj[i] + 2 * cv[k] * qdj[i]
                                for k in range(3)])
         states.append((w, aw, acc))
         rot, d = moves[i]
@@ -230,39 +287,42 @@ def derive_regressor(robot: Robot) -> RegressorModel:
         ac = _lets(defs, la)
         kin.append((ac, _moment_matrix(defs, lw, law), _force_matrix(defs, lw, law)))
 
-    columns = len(LINK_PARAMETERS) * n
+    size = len(LINK_PARAMETERS)
+    links = n + (1 if robot.floating else 0)   # the base link's ten first
+    offset = size * (links - n)
+    columns = size * links
     terms = joint_term_columns(robot)
-    rows = [[sp.S.Zero] * (columns + len(terms)) for _ in range(n)]
-    for i in range(n):   # joint i's axis carried into each link j of its subtree
-        axis = {i: joints[i].S}
-        for j in range(i, n):
-            if j > i:
-                if joints[j].parent not in axis:
+    rows = [[sp.S.Zero] * (columns + len(terms)) for _ in range(nb + n)]
+
+    def carry(row, start, axis):
+        """Row ``row`` of Y: the axis ``axis`` (frame ``start``'s, or the base frame's
+        when ``start`` is −1) carried down to each link j of the subtree below."""
+        carried = {start: axis}
+        for j in range(max(start, 0), n):
+            if j != start:
+                if joints[j].parent not in carried:
                     continue
-                axis[j] = joints[j].motion_to_child(defs, *axis[joints[j].parent])
-            s = axis[j]
-            u, wl = to_link(j, *s)
-            ac, moment, force = kin[j]
-            au = cross(ac, u)
-            h = [au[k] + sum((force[k][c] * wl[c] for c in range(3)), sp.S.Zero)
-                 for k in range(3)]
-            inertia = [sum((moment[c][k] * u[c] for c in range(3)), sp.S.Zero)
-                       for k in range(6)]
-            row = [dot(wl, ac), *h, *inertia]
-            base = len(LINK_PARAMETERS) * j
-            rows[i][base:base + len(row)] = [sp.expand(x) for x in row]
+                carried[j] = joints[j].motion_to_child(defs, *carried[joints[j].parent])
+            column = offset + size * j
+            rows[row][column:column + size] = _body_row(to_link(j, *carried[j]), kin[j])
+
+    for m, axis in enumerate(_base_axes() if robot.floating else ()):   # [f; n] rows
+        rows[m][:size] = _body_row(axis, base_kin)
+        carry(m, -1, axis)
+    for i in range(n):   # joint i's axis carried into each link j of its subtree
+        carry(nb + i, i, joints[i].S)
     for k, (i, term) in enumerate(terms):
         joint = robot.joints[i]
         if term == "Fv":
-            value = qd[i]
+            value = qdj[i]
         elif term == "Fc":
             f = joint.friction
-            value = sp.sign(qd[i]) if f.smooth is None else sp.tanh(qd[i] / f.smooth)
+            value = sp.sign(qdj[i]) if f.smooth is None else sp.tanh(qdj[i] / f.smooth)
         elif term == "off":
             value = sp.S.One
         else:
-            value = qdd[i]
-        rows[i][columns + k] = value
+            value = qddj[i]
+        rows[nb + i][columns + k] = value
     return RegressorModel(
         robot=robot, q=q, qd=qd, qdd=qdd,
         params=tuple(p.symbol for p in robot.runtime_parameters),

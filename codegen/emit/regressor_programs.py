@@ -9,6 +9,9 @@ base_regressor        q, qd, qdd, p     (n, b)  τ = Y₁ π_b (Y's independent 
 base_parameters       pi[, p]           (b,)    π_b = π₁ + K π₂ (:mod:`codegen.base_parameters`)
 ====================  ================  ======  ==========================================
 
+On a floating base n is the velocity's size nv = n_joints + 6 (the free-flyer's rows
+[f; n] first) and π starts with the base link's ten, in the base frame.
+
 ``standard_parameters`` gives the nominal π without SymPy (at the runtime parameters'
 values when the description has some; it takes no input when it has none). The outputs'
 docs (manifest, C header, docstrings) name every entry: Y's and π's columns by
@@ -37,6 +40,14 @@ from codegen.robot import Robot
 LAYOUT = (f"per link ({', '.join(LINK_PARAMETERS)}) in its link frame (base axes at home, "
           "origin on the joint, I about the origin), then per joint its Fv, Fc, off "
           "(friction law) and Ia (armature) where the description has them")
+#: A floating base's: its link's ten first, in the base frame.
+FLOATING_LAYOUT = ("the floating base link's ten in the base frame (origin and axes, I about "
+                   "the origin) first, then " + LAYOUT)
+
+
+def layout(robot: Robot) -> str:
+    """π's layout in one line (:data:`LAYOUT`, or :data:`FLOATING_LAYOUT`)."""
+    return FLOATING_LAYOUT if robot.floating else LAYOUT
 
 REGRESSOR = FunctionSpec(
     "regressor", "Joint-torque regressor Y: tau = Y(q, qd, qdd) pi.", ("q", "qd", "qdd"),
@@ -71,13 +82,13 @@ def regressor_programs(robot: Robot) -> list[Program]:
     n, size = reg.Y.shape
     inputs = standard_inputs(reg.q, reg.qd, reg.qdd, reg.params)
     regressor = build_program(REGRESSOR.name, f"Joint-torque regressor Y: tau = Y pi, pi "
-                              f"{LAYOUT}.", inputs.of(REGRESSOR), reg.definitions,
+                              f"{layout(robot)}.", inputs.of(REGRESSOR), reg.definitions,
                               REGRESSOR.output(doc=_named("columns", reg.names), n=n, P=size),
                               list(reg.Y))
     return [
         regressor,
         build_program(STANDARD_PARAMETERS.name, f"Standard parameters pi of the description "
-                      f"({size}): {LAYOUT}.", inputs.of(STANDARD_PARAMETERS), [],
+                      f"({size}): {layout(robot)}.", inputs.of(STANDARD_PARAMETERS), [],
                       STANDARD_PARAMETERS.output(doc=_named("entries", reg.names), P=size),
                       list(standard_parameters(robot))),
         *base_programs(reg, regressor),
@@ -122,4 +133,5 @@ def base_programs(reg, regressor: Program) -> list[Program]:
 
 
 REGRESSORS = Family("regressors", (REGRESSOR, STANDARD_PARAMETERS, BASE_REGRESSOR,
-                                   BASE_PARAMETERS), regressor_programs, source="robot")
+                                   BASE_PARAMETERS), regressor_programs, source="robot",
+                    floating=True)
