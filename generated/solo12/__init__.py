@@ -17,6 +17,10 @@ Functions:
     nonlinear_effects(q, qd) -> shape (18,): h = C(q, qd) qd + G(q).
     inverse_dynamics(q, qd, qdd) -> shape (18,): tau = M(q) qdd + C(q, qd) qd + G(q).
     forward_dynamics(q, qd, tau) -> shape (18,): qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
+    regressor(q, qd, qdd) -> shape (18, 130): Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+    standard_parameters() -> shape (130,): Standard parameters pi of the description (130): the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+    base_regressor(q, qd, qdd) -> shape (18, 94): Base regressor Y1 (94 independent columns of Y, rank tolerance 6.0e-14): tau = Y1 pi_b.
+    base_parameters(pi) -> shape (94,): Base parameters pi_b = pi1 + K pi2 (94 of 130; K exact).
     integrate(q, v) -> shape (19,): q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout).
     difference(q0, q1) -> shape (18,): q1 ⊖ q0: the tangent vector v with q0 ⊕ v = q1 (base: log6(M0^-1 M1), joints: q1 - q0). Floating base (free flyer, pinocchio's layout).
     normalize(q) -> shape (19,): q with its base quaternion divided by its norm. Floating base (free flyer, pinocchio's layout).

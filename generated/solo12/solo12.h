@@ -70,6 +70,36 @@ void solo12_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTR
  * Operations: 4364. */
 void solo12_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+/* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   qdd[18]: joint accelerations
+ *   p[1]: runtime parameters (g)
+ *   out[2340]: Y, shape 18x130
+ * Operations: 4178. */
+void solo12_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* Standard parameters pi of the description (130): the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   p[1]: runtime parameters (g)
+ *   out[130]: pi, shape 130
+ * Operations: 0. */
+void solo12_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* Base regressor Y1 (94 independent columns of Y, rank tolerance 6.0e-14): tau = Y1 pi_b.
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   qdd[18]: joint accelerations
+ *   p[1]: runtime parameters (g)
+ *   out[1692]: Y1, shape 18x94
+ * Operations: 3106. */
+void solo12_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* Base parameters pi_b = pi1 + K pi2 (94 of 130; K exact).
+ *   pi[130]: standard parameters (see standard_parameters)
+ *   out[94]: pi_b, shape 94
+ * Operations: 317. */
+void solo12_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out);
+
 /* q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout).
  *   q[19]: configuration (floating base: [p; quaternion x, y, z, w; joints], nq)
  *   v[18]: velocity / tangent vector (floating base: [v; w] in the base frame, joints; nv)

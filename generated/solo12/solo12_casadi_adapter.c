@@ -95,6 +95,60 @@ void solo12_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *K
     (void) solo12_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
+/* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   qdd[18]: joint accelerations
+ *   p[1]: runtime parameters (g)
+ *   out[2340]: Y, shape 18x130
+ * CasADi: solo12_casadi_regressor_impl, 3590 operations (5996 instructions). */
+void solo12_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[4] = {q, qd, qdd, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[463];
+    (void) solo12_casadi_regressor_impl(arg, res, 0, w, 0);
+}
+
+/* Standard parameters pi of the description (130): the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   p[1]: runtime parameters (g)
+ *   out[130]: pi, shape 130
+ * CasADi: solo12_casadi_standard_parameters_impl, 0 operations (168 instructions). */
+void solo12_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {p};
+    casadi_real *res[1] = {out};
+    casadi_real w[30];
+    (void) solo12_casadi_standard_parameters_impl(arg, res, 0, w, 0);
+}
+
+/* Base regressor Y1 (94 independent columns of Y, rank tolerance 6.0e-14): tau = Y1 pi_b.
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   qdd[18]: joint accelerations
+ *   p[1]: runtime parameters (g)
+ *   out[1692]: Y1, shape 18x94
+ * CasADi: solo12_casadi_base_regressor_impl, 2698 operations (4456 instructions). */
+void solo12_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[4] = {q, qd, qdd, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[394];
+    (void) solo12_casadi_base_regressor_impl(arg, res, 0, w, 0);
+}
+
+/* Base parameters pi_b = pi1 + K pi2 (94 of 130; K exact).
+ *   pi[130]: standard parameters (see standard_parameters)
+ *   out[94]: pi_b, shape 94
+ * CasADi: solo12_casadi_base_parameters_impl, 301 operations (555 instructions). */
+void solo12_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {pi};
+    casadi_real *res[1] = {out};
+    casadi_real w[42];
+    (void) solo12_casadi_base_parameters_impl(arg, res, 0, w, 0);
+}
+
 /* q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout).
  *   q[19]: configuration (floating base: [p; quaternion x, y, z, w; joints], nq)
  *   v[18]: velocity / tangent vector (floating base: [v; w] in the base frame, joints; nv)

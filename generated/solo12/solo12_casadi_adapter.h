@@ -21,6 +21,14 @@ void solo12_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double *K
 
 void solo12_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+void solo12_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+void solo12_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+void solo12_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+void solo12_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out);
+
 void solo12_casadi_integrate(const double *KG_RESTRICT q, const double *KG_RESTRICT v, double *KG_RESTRICT out);
 
 void solo12_casadi_difference(const double *KG_RESTRICT q0, const double *KG_RESTRICT q1, double *KG_RESTRICT out);

@@ -415,6 +415,254 @@ PyDoc_STRVAR(kg_doc_forward_dynamics,
     "ndarray\n"
     "    float64 array of shape batch + (18,) (``out`` if given).\n");
 
+/* regressor -> solo12_regressor */
+static const char *const kg_names_regressor[] = {
+    "q",
+    "qd",
+    "qdd",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_regressor[] = {
+    19,
+    18,
+    18,
+    1,
+    0
+};
+static const npy_intp kg_oshape_regressor[] = {
+    18,
+    130,
+    0
+};
+static const kg_func kg_desc_regressor = {
+    "regressor",
+    4,
+    3,
+    kg_names_regressor,
+    kg_sizes_regressor,
+    2,
+    kg_oshape_regressor,
+    2340,
+    3,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, qdd, g, p, out, threads"
+};
+KG_FUNCTION_SIMD(regressor, solo12_regressor, solo12_regressor_simd, 4, x[0], x[1], x[2], x[3], o)
+PyDoc_STRVAR(kg_doc_regressor,
+    "regressor($module, q, qd, qdd, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "qdd : array_like, shape (18,) or (..., 18)\n"
+    "    joint accelerations\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (18, 130).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (18, 130) (``out`` if given).\n");
+
+/* standard_parameters -> solo12_standard_parameters */
+static const char *const kg_names_standard_parameters[] = {
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_standard_parameters[] = {
+    1,
+    0
+};
+static const npy_intp kg_oshape_standard_parameters[] = {
+    130,
+    0
+};
+static const kg_func kg_desc_standard_parameters = {
+    "standard_parameters",
+    1,
+    0,
+    kg_names_standard_parameters,
+    kg_sizes_standard_parameters,
+    1,
+    kg_oshape_standard_parameters,
+    130,
+    0,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "g, p, out, threads"
+};
+KG_FUNCTION_SIMD(standard_parameters, solo12_standard_parameters, solo12_standard_parameters_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_standard_parameters,
+    "standard_parameters($module, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Standard parameters pi of the description (130): the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (130,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (130,) (``out`` if given).\n");
+
+/* base_regressor -> solo12_base_regressor */
+static const char *const kg_names_base_regressor[] = {
+    "q",
+    "qd",
+    "qdd",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_base_regressor[] = {
+    19,
+    18,
+    18,
+    1,
+    0
+};
+static const npy_intp kg_oshape_base_regressor[] = {
+    18,
+    94,
+    0
+};
+static const kg_func kg_desc_base_regressor = {
+    "base_regressor",
+    4,
+    3,
+    kg_names_base_regressor,
+    kg_sizes_base_regressor,
+    2,
+    kg_oshape_base_regressor,
+    1692,
+    3,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, qdd, g, p, out, threads"
+};
+KG_FUNCTION_SIMD(base_regressor, solo12_base_regressor, solo12_base_regressor_simd, 4, x[0], x[1], x[2], x[3], o)
+PyDoc_STRVAR(kg_doc_base_regressor,
+    "base_regressor($module, q, qd, qdd, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Base regressor Y1 (94 independent columns of Y, rank tolerance 6.0e-14): tau = Y1 pi_b.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "qdd : array_like, shape (18,) or (..., 18)\n"
+    "    joint accelerations\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (18, 94).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (18, 94) (``out`` if given).\n");
+
+/* base_parameters -> solo12_base_parameters */
+static const char *const kg_names_base_parameters[] = {
+    "pi",
+    NULL
+};
+static const npy_intp kg_sizes_base_parameters[] = {
+    130,
+    0
+};
+static const npy_intp kg_oshape_base_parameters[] = {
+    94,
+    0
+};
+static const kg_func kg_desc_base_parameters = {
+    "base_parameters",
+    1,
+    1,
+    kg_names_base_parameters,
+    kg_sizes_base_parameters,
+    1,
+    kg_oshape_base_parameters,
+    94,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "pi, out, threads"
+};
+KG_FUNCTION_SIMD(base_parameters, solo12_base_parameters, solo12_base_parameters_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_base_parameters,
+    "base_parameters($module, pi, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Base parameters pi_b = pi1 + K pi2 (94 of 130; K exact).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "pi : array_like, shape (130,) or (..., 130)\n"
+    "    standard parameters (see standard_parameters)\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (94,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (94,) (``out`` if given).\n");
+
 /* integrate -> solo12_integrate */
 static const char *const kg_names_integrate[] = {
     "q",
@@ -713,6 +961,14 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_inverse_dynamics},
     {"forward_dynamics", (PyCFunction)(void (*)(void))kg_py_forward_dynamics,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_dynamics},
+    {"regressor", (PyCFunction)(void (*)(void))kg_py_regressor,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_regressor},
+    {"standard_parameters", (PyCFunction)(void (*)(void))kg_py_standard_parameters,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_standard_parameters},
+    {"base_regressor", (PyCFunction)(void (*)(void))kg_py_base_regressor,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_base_regressor},
+    {"base_parameters", (PyCFunction)(void (*)(void))kg_py_base_parameters,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_base_parameters},
     {"integrate", (PyCFunction)(void (*)(void))kg_py_integrate,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_integrate},
     {"difference", (PyCFunction)(void (*)(void))kg_py_difference,
