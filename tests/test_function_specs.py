@@ -128,7 +128,8 @@ def _frames(manifest: dict) -> set[str]:
                                           (REPO / "generated").glob("*/manifest.json")))
 def test_every_generated_function_is_its_spec(folder):
     manifest = json.loads((REPO / "generated" / folder / "manifest.json").read_text())
-    n, frames = manifest["dof"], _frames(manifest)
+    # "n" is the velocity's size: a floating base's six in front of the joints
+    n, frames = manifest["dof"] + (6 if manifest.get("floating") else 0), _frames(manifest)
     for f in manifest["functions"]:
         spec = next(s for s in function_set.SPECS if f["name"] == s.name or (
             s.per_frame and f["name"] in {f"{s.name}_{k}" for k in frames}))
