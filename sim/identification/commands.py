@@ -73,7 +73,12 @@ def _reproduces(robot: Robot, package) -> bool:
 
 
 def model_of(robot: Robot) -> IdentificationModel:
-    """The identification model of ``robot`` (its generated regressor)."""
+    """The identification model of ``robot`` (its generated regressor; fixed bases only:
+    the excitation and the samples are the joints')."""
+    if robot.floating:
+        raise IdentificationError(
+            f"{robot.name}: identification takes a fixed-base robot; this one has a "
+            "floating base (its package has the regressor, nv x P: use it directly)")
     return from_package(robot, generated_package(robot))
 
 
