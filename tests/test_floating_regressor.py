@@ -15,12 +15,14 @@ import pinocchio as pin
 import pytest
 from generation import import_generated
 from random_robots import random_tree
-from regressor_cases import analysed, shipped
+from regressor_cases import analysed, friction_chain, shipped
 from test_floating_dynamics import floating, random_state
 from tolerances import assert_close
 
+from codegen import recursive
 from codegen.emit import generate, pipeline
 from codegen.emit.worker import Pending
+from codegen.joint_terms import with_joint_terms
 from codegen.loaders import shipped_path
 from codegen.regressor import (
     LINK_PARAMETERS,
@@ -35,7 +37,8 @@ TREE = replace(floating(random_tree(20261226, 5), 4), name="floating_regressor_t
 
 
 def robots():
-    return {"solo12": shipped("solo12"), "tree": TREE}
+    return {"solo12": shipped("solo12"), "tree": TREE,
+            "puma": replace(floating(shipped("puma560"), 11), name="puma_floating")}
 
 
 def floating_map(robot) -> np.ndarray:
@@ -52,7 +55,7 @@ def states(robot, rng, count=3):
     return [random_state(robot, rng) for _ in range(count)]
 
 
-@pytest.mark.parametrize("name", ["solo12", "tree"])
+@pytest.mark.parametrize("name", ["solo12", "tree", "puma"])
 def test_regressor_times_parameters_is_rnea(name):
     """Y π = Pinocchio's rnea of the free-flyer model; a scaled quaternion gives the same Y."""
     robot = robots()[name]
@@ -70,7 +73,7 @@ def test_regressor_times_parameters_is_rnea(name):
         assert_close(y_of(scaled, v, a), y, 1e-12, f"{name} Y with a scaled quaternion")
 
 
-@pytest.mark.parametrize("name", ["solo12", "tree"])
+@pytest.mark.parametrize("name", ["solo12", "tree", "puma"])
 def test_regressor_matches_pinocchio(name):
     """Y = Y_pin T (computeJointTorqueRegressor with a JointModelFreeFlyer root), and
     T π is Pinocchio's own parameters of its model, base first."""
@@ -85,6 +88,19 @@ def test_regressor_matches_pinocchio(name):
     pin_pi = np.concatenate([model.inertias[i].toDynamicParameters()
                              for i in range(1, model.njoints)])
     assert_close(t @ pi, pin_pi, 1e-12, f"{name} pi_pin = T pi")
+
+
+def test_floating_friction_and_armature():
+    """The drive terms' columns (sgn and tanh Coulomb, viscous, offset, armature) in the
+    joints' rows: Y π is the floating derivation's τ with its joint terms."""
+    robot = floating(friction_chain(), 5)
+    _, y_of, pi = analysed(robot)
+    names = parameter_names(robot)
+    assert len(names) == len(pi) > 10 * (robot.dof + 1)
+    tau = with_joint_terms(recursive.derive(robot)).lambdify(["tau"], ["q", "qd", "qdd"])
+    for q, v, a in states(robot, np.random.default_rng(7)):
+        expected = np.asarray(tau(q, v, a), dtype=float).ravel()
+        assert_close(y_of(q, v, a) @ pi, expected, 1e-10, "Y pi = tau with drive terms")
 
 
 def pinocchio_rank(model, rng, count=30) -> int:
