@@ -147,6 +147,9 @@ def test_generated_solo12_regressor():
     model = pin.buildModelFromUrdf(str(shipped_path("solo12")), pin.JointModelFreeFlyer())
     b = check_package(pkg, solo12_numpy, model, robot, np.random.default_rng(3), "solo12")
     assert len(pkg.standard_parameters()) == 130
+    q, v, a = (np.array(x) for x in zip(*states(robot, np.random.default_rng(5)), strict=True))
+    assert_close(pkg.PACKAGE.casadi_c.regressor(q, v, a), pkg.regressor(q, v, a), 1e-12,
+                 "solo12 CasADi's C = C")
     assert b == pinocchio_rank(model, np.random.default_rng(4)) == 94
 
 
