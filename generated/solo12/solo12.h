@@ -70,6 +70,161 @@ void solo12_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTR
  * Operations: 4364. */
 void solo12_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+/* Pose g(q) of the last link's COM frame (no tool) in the world frame (4x4 homogeneous).
+ *   q[19]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 151. */
+void solo12_forward_kinematics(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 273. */
+void solo12_jacobian_world(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 154. */
+void solo12_jacobian_local(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of the last link's COM frame (no tool), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 189. */
+void solo12_jacobian_local_world_aligned(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 282. */
+void solo12_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Pose g(q) of frame FL_FOOT (on link FL_LOWER_LEG) in the world frame (4x4 homogeneous).
+ *   q[19]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 151. */
+void solo12_forward_kinematics_FL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of frame FL_FOOT (on link FL_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 273. */
+void solo12_jacobian_world_FL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of frame FL_FOOT (on link FL_LOWER_LEG): twist [w; v] in frame FL_FOOT (on link FL_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 154. */
+void solo12_jacobian_local_FL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of frame FL_FOOT (on link FL_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 189. */
+void solo12_jacobian_local_world_aligned_FL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of frame FL_FOOT (on link FL_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 281. */
+void solo12_jacobian_dot_qd_FL_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Pose g(q) of frame FR_FOOT (on link FR_LOWER_LEG) in the world frame (4x4 homogeneous).
+ *   q[19]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 151. */
+void solo12_forward_kinematics_FR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of frame FR_FOOT (on link FR_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 273. */
+void solo12_jacobian_world_FR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of frame FR_FOOT (on link FR_LOWER_LEG): twist [w; v] in frame FR_FOOT (on link FR_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 154. */
+void solo12_jacobian_local_FR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of frame FR_FOOT (on link FR_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 189. */
+void solo12_jacobian_local_world_aligned_FR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of frame FR_FOOT (on link FR_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 281. */
+void solo12_jacobian_dot_qd_FR_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Pose g(q) of frame HL_FOOT (on link HL_LOWER_LEG) in the world frame (4x4 homogeneous).
+ *   q[19]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 151. */
+void solo12_forward_kinematics_HL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of frame HL_FOOT (on link HL_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 273. */
+void solo12_jacobian_world_HL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of frame HL_FOOT (on link HL_LOWER_LEG): twist [w; v] in frame HL_FOOT (on link HL_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 154. */
+void solo12_jacobian_local_HL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of frame HL_FOOT (on link HL_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 189. */
+void solo12_jacobian_local_world_aligned_HL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of frame HL_FOOT (on link HL_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 281. */
+void solo12_jacobian_dot_qd_HL_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Pose g(q) of frame HR_FOOT (on link HR_LOWER_LEG) in the world frame (4x4 homogeneous).
+ *   q[19]: joint positions [rad or m]
+ *   out[16]: pose, shape 4x4
+ * Operations: 151. */
+void solo12_forward_kinematics_HR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Spatial (world) Jacobian of frame HR_FOOT (on link HR_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 273. */
+void solo12_jacobian_world_HR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Body Jacobian of frame HR_FOOT (on link HR_LOWER_LEG): twist [w; v] in frame HR_FOOT (on link HR_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 154. */
+void solo12_jacobian_local_HR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian of frame HR_FOOT (on link HR_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: J, shape 6x18
+ * Operations: 189. */
+void solo12_jacobian_local_world_aligned_HR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot(q, qd) qd of frame HR_FOOT (on link HR_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   out[6]: a, shape 6
+ * Operations: 281. */
+void solo12_jacobian_dot_qd_HR_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
 /* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[19]: joint positions [rad or m]
  *   qd[18]: joint velocities
@@ -99,6 +254,27 @@ void solo12_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRIC
  *   out[94]: pi_b, shape 94
  * Operations: 317. */
 void solo12_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out);
+
+/* dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q) (dtau/dqdd = M).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   qdd[18]: joint accelerations
+ *   p[1]: runtime parameters (g)
+ *   dtau_dq[324]: dtau_dq, shape 18x18 (dtau_i/dq_j)
+ *   dtau_dqd[324]: dtau_dqd, shape 18x18 (dtau_i/dqd_j)
+ * Operations: 8297. */
+void solo12_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT dtau_dq, double *KG_RESTRICT dtau_dqd);
+
+/* dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, L^T D L (the tree's).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   tau[18]: joint torques/forces [N m or N]
+ *   p[1]: runtime parameters (g)
+ *   dqdd_dq[324]: dqdd_dq, shape 18x18 (dqdd_i/dq_j)
+ *   dqdd_dqd[324]: dqdd_dqd, shape 18x18 (dqdd_i/dqd_j)
+ *   dqdd_dtau[324]: dqdd_dtau, shape 18x18 (dqdd_i/dtau_j = (M^-1)_ij)
+ * Operations: 31765. */
+void solo12_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau);
 
 /* q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout).
  *   q[19]: configuration (floating base: [p; quaternion x, y, z, w; joints], nq)

@@ -125,6 +125,456 @@ int solo12_casadi_forward_dynamics_impl_work_bytes(casadi_int *sz_arg, casadi_in
 #define solo12_casadi_forward_dynamics_impl_SZ_RES 1
 #define solo12_casadi_forward_dynamics_impl_SZ_IW 0
 #define solo12_casadi_forward_dynamics_impl_SZ_W 0
+int solo12_casadi_forward_kinematics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_forward_kinematics_impl_checkout(void);
+void solo12_casadi_forward_kinematics_impl_release(int mem);
+void solo12_casadi_forward_kinematics_impl_incref(void);
+void solo12_casadi_forward_kinematics_impl_decref(void);
+casadi_int solo12_casadi_forward_kinematics_impl_n_in(void);
+casadi_int solo12_casadi_forward_kinematics_impl_n_out(void);
+casadi_real solo12_casadi_forward_kinematics_impl_default_in(casadi_int i);
+const char* solo12_casadi_forward_kinematics_impl_name_in(casadi_int i);
+const char* solo12_casadi_forward_kinematics_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_forward_kinematics_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_forward_kinematics_impl_sparsity_out(casadi_int i);
+int solo12_casadi_forward_kinematics_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_forward_kinematics_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_forward_kinematics_impl_SZ_ARG 1
+#define solo12_casadi_forward_kinematics_impl_SZ_RES 1
+#define solo12_casadi_forward_kinematics_impl_SZ_IW 0
+#define solo12_casadi_forward_kinematics_impl_SZ_W 0
+int solo12_casadi_jacobian_world_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_world_impl_checkout(void);
+void solo12_casadi_jacobian_world_impl_release(int mem);
+void solo12_casadi_jacobian_world_impl_incref(void);
+void solo12_casadi_jacobian_world_impl_decref(void);
+casadi_int solo12_casadi_jacobian_world_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_world_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_world_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_world_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_world_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_world_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_world_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_world_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_world_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_world_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_world_impl_SZ_RES 1
+#define solo12_casadi_jacobian_world_impl_SZ_IW 0
+#define solo12_casadi_jacobian_world_impl_SZ_W 0
+int solo12_casadi_jacobian_local_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_local_impl_checkout(void);
+void solo12_casadi_jacobian_local_impl_release(int mem);
+void solo12_casadi_jacobian_local_impl_incref(void);
+void solo12_casadi_jacobian_local_impl_decref(void);
+casadi_int solo12_casadi_jacobian_local_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_local_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_local_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_local_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_local_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_local_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_local_impl_SZ_RES 1
+#define solo12_casadi_jacobian_local_impl_SZ_IW 0
+#define solo12_casadi_jacobian_local_impl_SZ_W 0
+int solo12_casadi_jacobian_local_world_aligned_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_local_world_aligned_impl_checkout(void);
+void solo12_casadi_jacobian_local_world_aligned_impl_release(int mem);
+void solo12_casadi_jacobian_local_world_aligned_impl_incref(void);
+void solo12_casadi_jacobian_local_world_aligned_impl_decref(void);
+casadi_int solo12_casadi_jacobian_local_world_aligned_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_local_world_aligned_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_local_world_aligned_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_world_aligned_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_world_aligned_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_world_aligned_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_world_aligned_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_local_world_aligned_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_local_world_aligned_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_local_world_aligned_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_local_world_aligned_impl_SZ_RES 1
+#define solo12_casadi_jacobian_local_world_aligned_impl_SZ_IW 0
+#define solo12_casadi_jacobian_local_world_aligned_impl_SZ_W 0
+int solo12_casadi_jacobian_dot_qd_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_dot_qd_impl_checkout(void);
+void solo12_casadi_jacobian_dot_qd_impl_release(int mem);
+void solo12_casadi_jacobian_dot_qd_impl_incref(void);
+void solo12_casadi_jacobian_dot_qd_impl_decref(void);
+casadi_int solo12_casadi_jacobian_dot_qd_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_dot_qd_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_dot_qd_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_dot_qd_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_dot_qd_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_dot_qd_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_dot_qd_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_dot_qd_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_dot_qd_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_dot_qd_impl_SZ_ARG 2
+#define solo12_casadi_jacobian_dot_qd_impl_SZ_RES 1
+#define solo12_casadi_jacobian_dot_qd_impl_SZ_IW 0
+#define solo12_casadi_jacobian_dot_qd_impl_SZ_W 0
+int solo12_casadi_forward_kinematics_FL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_forward_kinematics_FL_FOOT_impl_checkout(void);
+void solo12_casadi_forward_kinematics_FL_FOOT_impl_release(int mem);
+void solo12_casadi_forward_kinematics_FL_FOOT_impl_incref(void);
+void solo12_casadi_forward_kinematics_FL_FOOT_impl_decref(void);
+casadi_int solo12_casadi_forward_kinematics_FL_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_forward_kinematics_FL_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_forward_kinematics_FL_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_forward_kinematics_FL_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_forward_kinematics_FL_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_forward_kinematics_FL_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_forward_kinematics_FL_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_forward_kinematics_FL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_forward_kinematics_FL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_forward_kinematics_FL_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_forward_kinematics_FL_FOOT_impl_SZ_RES 1
+#define solo12_casadi_forward_kinematics_FL_FOOT_impl_SZ_IW 0
+#define solo12_casadi_forward_kinematics_FL_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_world_FL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_world_FL_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_world_FL_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_world_FL_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_world_FL_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_world_FL_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_world_FL_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_world_FL_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_world_FL_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_world_FL_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_world_FL_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_world_FL_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_world_FL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_world_FL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_world_FL_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_world_FL_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_world_FL_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_world_FL_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_local_FL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_local_FL_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_local_FL_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_local_FL_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_local_FL_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_local_FL_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_local_FL_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_local_FL_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_FL_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_FL_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_FL_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_FL_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_local_FL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_local_FL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_local_FL_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_local_FL_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_local_FL_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_local_FL_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_local_world_aligned_FL_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_dot_qd_FL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_SZ_ARG 2
+#define solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_dot_qd_FL_FOOT_impl_SZ_W 0
+int solo12_casadi_forward_kinematics_FR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_forward_kinematics_FR_FOOT_impl_checkout(void);
+void solo12_casadi_forward_kinematics_FR_FOOT_impl_release(int mem);
+void solo12_casadi_forward_kinematics_FR_FOOT_impl_incref(void);
+void solo12_casadi_forward_kinematics_FR_FOOT_impl_decref(void);
+casadi_int solo12_casadi_forward_kinematics_FR_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_forward_kinematics_FR_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_forward_kinematics_FR_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_forward_kinematics_FR_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_forward_kinematics_FR_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_forward_kinematics_FR_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_forward_kinematics_FR_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_forward_kinematics_FR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_forward_kinematics_FR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_forward_kinematics_FR_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_forward_kinematics_FR_FOOT_impl_SZ_RES 1
+#define solo12_casadi_forward_kinematics_FR_FOOT_impl_SZ_IW 0
+#define solo12_casadi_forward_kinematics_FR_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_world_FR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_world_FR_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_world_FR_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_world_FR_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_world_FR_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_world_FR_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_world_FR_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_world_FR_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_world_FR_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_world_FR_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_world_FR_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_world_FR_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_world_FR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_world_FR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_world_FR_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_world_FR_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_world_FR_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_world_FR_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_local_FR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_local_FR_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_local_FR_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_local_FR_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_local_FR_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_local_FR_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_local_FR_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_local_FR_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_FR_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_FR_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_FR_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_FR_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_local_FR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_local_FR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_local_FR_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_local_FR_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_local_FR_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_local_FR_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_local_world_aligned_FR_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_dot_qd_FR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_SZ_ARG 2
+#define solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_dot_qd_FR_FOOT_impl_SZ_W 0
+int solo12_casadi_forward_kinematics_HL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_forward_kinematics_HL_FOOT_impl_checkout(void);
+void solo12_casadi_forward_kinematics_HL_FOOT_impl_release(int mem);
+void solo12_casadi_forward_kinematics_HL_FOOT_impl_incref(void);
+void solo12_casadi_forward_kinematics_HL_FOOT_impl_decref(void);
+casadi_int solo12_casadi_forward_kinematics_HL_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_forward_kinematics_HL_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_forward_kinematics_HL_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_forward_kinematics_HL_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_forward_kinematics_HL_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_forward_kinematics_HL_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_forward_kinematics_HL_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_forward_kinematics_HL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_forward_kinematics_HL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_forward_kinematics_HL_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_forward_kinematics_HL_FOOT_impl_SZ_RES 1
+#define solo12_casadi_forward_kinematics_HL_FOOT_impl_SZ_IW 0
+#define solo12_casadi_forward_kinematics_HL_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_world_HL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_world_HL_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_world_HL_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_world_HL_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_world_HL_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_world_HL_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_world_HL_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_world_HL_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_world_HL_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_world_HL_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_world_HL_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_world_HL_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_world_HL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_world_HL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_world_HL_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_world_HL_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_world_HL_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_world_HL_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_local_HL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_local_HL_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_local_HL_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_local_HL_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_local_HL_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_local_HL_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_local_HL_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_local_HL_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_HL_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_HL_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_HL_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_HL_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_local_HL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_local_HL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_local_HL_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_local_HL_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_local_HL_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_local_HL_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_local_world_aligned_HL_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_dot_qd_HL_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_SZ_ARG 2
+#define solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_dot_qd_HL_FOOT_impl_SZ_W 0
+int solo12_casadi_forward_kinematics_HR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_forward_kinematics_HR_FOOT_impl_checkout(void);
+void solo12_casadi_forward_kinematics_HR_FOOT_impl_release(int mem);
+void solo12_casadi_forward_kinematics_HR_FOOT_impl_incref(void);
+void solo12_casadi_forward_kinematics_HR_FOOT_impl_decref(void);
+casadi_int solo12_casadi_forward_kinematics_HR_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_forward_kinematics_HR_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_forward_kinematics_HR_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_forward_kinematics_HR_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_forward_kinematics_HR_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_forward_kinematics_HR_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_forward_kinematics_HR_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_forward_kinematics_HR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_forward_kinematics_HR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_forward_kinematics_HR_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_forward_kinematics_HR_FOOT_impl_SZ_RES 1
+#define solo12_casadi_forward_kinematics_HR_FOOT_impl_SZ_IW 0
+#define solo12_casadi_forward_kinematics_HR_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_world_HR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_world_HR_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_world_HR_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_world_HR_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_world_HR_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_world_HR_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_world_HR_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_world_HR_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_world_HR_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_world_HR_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_world_HR_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_world_HR_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_world_HR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_world_HR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_world_HR_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_world_HR_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_world_HR_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_world_HR_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_local_HR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_local_HR_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_local_HR_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_local_HR_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_local_HR_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_local_HR_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_local_HR_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_local_HR_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_HR_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_HR_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_HR_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_HR_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_local_HR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_local_HR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_local_HR_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_local_HR_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_local_HR_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_local_HR_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_SZ_ARG 1
+#define solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_local_world_aligned_HR_FOOT_impl_SZ_W 0
+int solo12_casadi_jacobian_dot_qd_HR_FOOT_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_checkout(void);
+void solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_release(int mem);
+void solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_incref(void);
+void solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_decref(void);
+casadi_int solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_n_in(void);
+casadi_int solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_n_out(void);
+casadi_real solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_default_in(casadi_int i);
+const char* solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_name_in(casadi_int i);
+const char* solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_sparsity_out(casadi_int i);
+int solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_SZ_ARG 2
+#define solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_SZ_RES 1
+#define solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_SZ_IW 0
+#define solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_SZ_W 0
 int solo12_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int solo12_casadi_regressor_impl_checkout(void);
 void solo12_casadi_regressor_impl_release(int mem);
@@ -197,6 +647,42 @@ int solo12_casadi_base_parameters_impl_work_bytes(casadi_int *sz_arg, casadi_int
 #define solo12_casadi_base_parameters_impl_SZ_RES 1
 #define solo12_casadi_base_parameters_impl_SZ_IW 0
 #define solo12_casadi_base_parameters_impl_SZ_W 0
+int solo12_casadi_inverse_dynamics_derivatives_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_inverse_dynamics_derivatives_impl_checkout(void);
+void solo12_casadi_inverse_dynamics_derivatives_impl_release(int mem);
+void solo12_casadi_inverse_dynamics_derivatives_impl_incref(void);
+void solo12_casadi_inverse_dynamics_derivatives_impl_decref(void);
+casadi_int solo12_casadi_inverse_dynamics_derivatives_impl_n_in(void);
+casadi_int solo12_casadi_inverse_dynamics_derivatives_impl_n_out(void);
+casadi_real solo12_casadi_inverse_dynamics_derivatives_impl_default_in(casadi_int i);
+const char* solo12_casadi_inverse_dynamics_derivatives_impl_name_in(casadi_int i);
+const char* solo12_casadi_inverse_dynamics_derivatives_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_inverse_dynamics_derivatives_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_inverse_dynamics_derivatives_impl_sparsity_out(casadi_int i);
+int solo12_casadi_inverse_dynamics_derivatives_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_inverse_dynamics_derivatives_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_inverse_dynamics_derivatives_impl_SZ_ARG 4
+#define solo12_casadi_inverse_dynamics_derivatives_impl_SZ_RES 2
+#define solo12_casadi_inverse_dynamics_derivatives_impl_SZ_IW 0
+#define solo12_casadi_inverse_dynamics_derivatives_impl_SZ_W 0
+int solo12_casadi_forward_dynamics_derivatives_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int solo12_casadi_forward_dynamics_derivatives_impl_checkout(void);
+void solo12_casadi_forward_dynamics_derivatives_impl_release(int mem);
+void solo12_casadi_forward_dynamics_derivatives_impl_incref(void);
+void solo12_casadi_forward_dynamics_derivatives_impl_decref(void);
+casadi_int solo12_casadi_forward_dynamics_derivatives_impl_n_in(void);
+casadi_int solo12_casadi_forward_dynamics_derivatives_impl_n_out(void);
+casadi_real solo12_casadi_forward_dynamics_derivatives_impl_default_in(casadi_int i);
+const char* solo12_casadi_forward_dynamics_derivatives_impl_name_in(casadi_int i);
+const char* solo12_casadi_forward_dynamics_derivatives_impl_name_out(casadi_int i);
+const casadi_int* solo12_casadi_forward_dynamics_derivatives_impl_sparsity_in(casadi_int i);
+const casadi_int* solo12_casadi_forward_dynamics_derivatives_impl_sparsity_out(casadi_int i);
+int solo12_casadi_forward_dynamics_derivatives_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int solo12_casadi_forward_dynamics_derivatives_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define solo12_casadi_forward_dynamics_derivatives_impl_SZ_ARG 4
+#define solo12_casadi_forward_dynamics_derivatives_impl_SZ_RES 3
+#define solo12_casadi_forward_dynamics_derivatives_impl_SZ_IW 0
+#define solo12_casadi_forward_dynamics_derivatives_impl_SZ_W 0
 int solo12_casadi_integrate_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int solo12_casadi_integrate_impl_checkout(void);
 void solo12_casadi_integrate_impl_release(int mem);

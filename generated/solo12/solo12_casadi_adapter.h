@@ -21,6 +21,56 @@ void solo12_casadi_inverse_dynamics(const double *KG_RESTRICT q, const double *K
 
 void solo12_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+void solo12_casadi_forward_kinematics(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_world(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_world_aligned(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void solo12_casadi_forward_kinematics_FL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_world_FL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_FL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_world_aligned_FL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_dot_qd_FL_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void solo12_casadi_forward_kinematics_FR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_world_FR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_FR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_world_aligned_FR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_dot_qd_FR_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void solo12_casadi_forward_kinematics_HL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_world_HL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_HL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_world_aligned_HL_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_dot_qd_HL_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void solo12_casadi_forward_kinematics_HR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_world_HR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_HR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_local_world_aligned_HR_FOOT(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_jacobian_dot_qd_HR_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
 void solo12_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 void solo12_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT out);
@@ -28,6 +78,10 @@ void solo12_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_R
 void solo12_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 void solo12_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out);
+
+void solo12_casadi_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT dtau_dq, double *KG_RESTRICT dtau_dqd);
+
+void solo12_casadi_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau);
 
 void solo12_casadi_integrate(const double *KG_RESTRICT q, const double *KG_RESTRICT v, double *KG_RESTRICT out);
 

@@ -412,6 +412,1321 @@ PyDoc_STRVAR(kg_doc_forward_dynamics,
     "ndarray\n"
     "    float64 array of shape batch + (18,) (``out`` if given).\n");
 
+/* forward_kinematics -> solo12_casadi_forward_kinematics */
+static const char *const kg_names_forward_kinematics[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics = {
+    "forward_kinematics",
+    1,
+    1,
+    kg_names_forward_kinematics,
+    kg_sizes_forward_kinematics,
+    2,
+    kg_oshape_forward_kinematics,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics, solo12_casadi_forward_kinematics, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics,
+    "forward_kinematics($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of the last link's COM frame (no tool) in the world frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world -> solo12_casadi_jacobian_world */
+static const char *const kg_names_jacobian_world[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_world = {
+    "jacobian_world",
+    1,
+    1,
+    kg_names_jacobian_world,
+    kg_sizes_jacobian_world,
+    2,
+    kg_oshape_jacobian_world,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world, solo12_casadi_jacobian_world, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world,
+    "jacobian_world($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_local -> solo12_casadi_jacobian_local */
+static const char *const kg_names_jacobian_local[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_local = {
+    "jacobian_local",
+    1,
+    1,
+    kg_names_jacobian_local,
+    kg_sizes_jacobian_local,
+    2,
+    kg_oshape_jacobian_local,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local, solo12_casadi_jacobian_local, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local,
+    "jacobian_local($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned -> solo12_casadi_jacobian_local_world_aligned */
+static const char *const kg_names_jacobian_local_world_aligned[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned = {
+    "jacobian_local_world_aligned",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned,
+    kg_sizes_jacobian_local_world_aligned,
+    2,
+    kg_oshape_jacobian_local_world_aligned,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned, solo12_casadi_jacobian_local_world_aligned, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned,
+    "jacobian_local_world_aligned($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of the last link's COM frame (no tool), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_dot_qd -> solo12_casadi_jacobian_dot_qd */
+static const char *const kg_names_jacobian_dot_qd[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd[] = {
+    19,
+    18,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd = {
+    "jacobian_dot_qd",
+    2,
+    2,
+    kg_names_jacobian_dot_qd,
+    kg_sizes_jacobian_dot_qd,
+    1,
+    kg_oshape_jacobian_dot_qd,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd, solo12_casadi_jacobian_dot_qd, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd,
+    "jacobian_dot_qd($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* forward_kinematics_FL_FOOT -> solo12_casadi_forward_kinematics_FL_FOOT */
+static const char *const kg_names_forward_kinematics_FL_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_FL_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_FL_FOOT[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_FL_FOOT = {
+    "forward_kinematics_FL_FOOT",
+    1,
+    1,
+    kg_names_forward_kinematics_FL_FOOT,
+    kg_sizes_forward_kinematics_FL_FOOT,
+    2,
+    kg_oshape_forward_kinematics_FL_FOOT,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics_FL_FOOT, solo12_casadi_forward_kinematics_FL_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_FL_FOOT,
+    "forward_kinematics_FL_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame FL_FOOT (on link FL_LOWER_LEG) in the world frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_FL_FOOT -> solo12_casadi_jacobian_world_FL_FOOT */
+static const char *const kg_names_jacobian_world_FL_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_FL_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_FL_FOOT[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_world_FL_FOOT = {
+    "jacobian_world_FL_FOOT",
+    1,
+    1,
+    kg_names_jacobian_world_FL_FOOT,
+    kg_sizes_jacobian_world_FL_FOOT,
+    2,
+    kg_oshape_jacobian_world_FL_FOOT,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world_FL_FOOT, solo12_casadi_jacobian_world_FL_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_FL_FOOT,
+    "jacobian_world_FL_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame FL_FOOT (on link FL_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_local_FL_FOOT -> solo12_casadi_jacobian_local_FL_FOOT */
+static const char *const kg_names_jacobian_local_FL_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_FL_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_FL_FOOT[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_local_FL_FOOT = {
+    "jacobian_local_FL_FOOT",
+    1,
+    1,
+    kg_names_jacobian_local_FL_FOOT,
+    kg_sizes_jacobian_local_FL_FOOT,
+    2,
+    kg_oshape_jacobian_local_FL_FOOT,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_FL_FOOT, solo12_casadi_jacobian_local_FL_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_FL_FOOT,
+    "jacobian_local_FL_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame FL_FOOT (on link FL_LOWER_LEG): twist [w; v] in frame FL_FOOT (on link FL_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_FL_FOOT -> solo12_casadi_jacobian_local_world_aligned_FL_FOOT */
+static const char *const kg_names_jacobian_local_world_aligned_FL_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_FL_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_FL_FOOT[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_FL_FOOT = {
+    "jacobian_local_world_aligned_FL_FOOT",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_FL_FOOT,
+    kg_sizes_jacobian_local_world_aligned_FL_FOOT,
+    2,
+    kg_oshape_jacobian_local_world_aligned_FL_FOOT,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned_FL_FOOT, solo12_casadi_jacobian_local_world_aligned_FL_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_FL_FOOT,
+    "jacobian_local_world_aligned_FL_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame FL_FOOT (on link FL_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_dot_qd_FL_FOOT -> solo12_casadi_jacobian_dot_qd_FL_FOOT */
+static const char *const kg_names_jacobian_dot_qd_FL_FOOT[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_FL_FOOT[] = {
+    19,
+    18,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_FL_FOOT[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_FL_FOOT = {
+    "jacobian_dot_qd_FL_FOOT",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_FL_FOOT,
+    kg_sizes_jacobian_dot_qd_FL_FOOT,
+    1,
+    kg_oshape_jacobian_dot_qd_FL_FOOT,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd_FL_FOOT, solo12_casadi_jacobian_dot_qd_FL_FOOT, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_FL_FOOT,
+    "jacobian_dot_qd_FL_FOOT($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame FL_FOOT (on link FL_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* forward_kinematics_FR_FOOT -> solo12_casadi_forward_kinematics_FR_FOOT */
+static const char *const kg_names_forward_kinematics_FR_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_FR_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_FR_FOOT[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_FR_FOOT = {
+    "forward_kinematics_FR_FOOT",
+    1,
+    1,
+    kg_names_forward_kinematics_FR_FOOT,
+    kg_sizes_forward_kinematics_FR_FOOT,
+    2,
+    kg_oshape_forward_kinematics_FR_FOOT,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics_FR_FOOT, solo12_casadi_forward_kinematics_FR_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_FR_FOOT,
+    "forward_kinematics_FR_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame FR_FOOT (on link FR_LOWER_LEG) in the world frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_FR_FOOT -> solo12_casadi_jacobian_world_FR_FOOT */
+static const char *const kg_names_jacobian_world_FR_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_FR_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_FR_FOOT[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_world_FR_FOOT = {
+    "jacobian_world_FR_FOOT",
+    1,
+    1,
+    kg_names_jacobian_world_FR_FOOT,
+    kg_sizes_jacobian_world_FR_FOOT,
+    2,
+    kg_oshape_jacobian_world_FR_FOOT,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world_FR_FOOT, solo12_casadi_jacobian_world_FR_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_FR_FOOT,
+    "jacobian_world_FR_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame FR_FOOT (on link FR_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_local_FR_FOOT -> solo12_casadi_jacobian_local_FR_FOOT */
+static const char *const kg_names_jacobian_local_FR_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_FR_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_FR_FOOT[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_local_FR_FOOT = {
+    "jacobian_local_FR_FOOT",
+    1,
+    1,
+    kg_names_jacobian_local_FR_FOOT,
+    kg_sizes_jacobian_local_FR_FOOT,
+    2,
+    kg_oshape_jacobian_local_FR_FOOT,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_FR_FOOT, solo12_casadi_jacobian_local_FR_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_FR_FOOT,
+    "jacobian_local_FR_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame FR_FOOT (on link FR_LOWER_LEG): twist [w; v] in frame FR_FOOT (on link FR_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_FR_FOOT -> solo12_casadi_jacobian_local_world_aligned_FR_FOOT */
+static const char *const kg_names_jacobian_local_world_aligned_FR_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_FR_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_FR_FOOT[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_FR_FOOT = {
+    "jacobian_local_world_aligned_FR_FOOT",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_FR_FOOT,
+    kg_sizes_jacobian_local_world_aligned_FR_FOOT,
+    2,
+    kg_oshape_jacobian_local_world_aligned_FR_FOOT,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned_FR_FOOT, solo12_casadi_jacobian_local_world_aligned_FR_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_FR_FOOT,
+    "jacobian_local_world_aligned_FR_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame FR_FOOT (on link FR_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_dot_qd_FR_FOOT -> solo12_casadi_jacobian_dot_qd_FR_FOOT */
+static const char *const kg_names_jacobian_dot_qd_FR_FOOT[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_FR_FOOT[] = {
+    19,
+    18,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_FR_FOOT[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_FR_FOOT = {
+    "jacobian_dot_qd_FR_FOOT",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_FR_FOOT,
+    kg_sizes_jacobian_dot_qd_FR_FOOT,
+    1,
+    kg_oshape_jacobian_dot_qd_FR_FOOT,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd_FR_FOOT, solo12_casadi_jacobian_dot_qd_FR_FOOT, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_FR_FOOT,
+    "jacobian_dot_qd_FR_FOOT($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame FR_FOOT (on link FR_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* forward_kinematics_HL_FOOT -> solo12_casadi_forward_kinematics_HL_FOOT */
+static const char *const kg_names_forward_kinematics_HL_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_HL_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_HL_FOOT[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_HL_FOOT = {
+    "forward_kinematics_HL_FOOT",
+    1,
+    1,
+    kg_names_forward_kinematics_HL_FOOT,
+    kg_sizes_forward_kinematics_HL_FOOT,
+    2,
+    kg_oshape_forward_kinematics_HL_FOOT,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics_HL_FOOT, solo12_casadi_forward_kinematics_HL_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_HL_FOOT,
+    "forward_kinematics_HL_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame HL_FOOT (on link HL_LOWER_LEG) in the world frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_HL_FOOT -> solo12_casadi_jacobian_world_HL_FOOT */
+static const char *const kg_names_jacobian_world_HL_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_HL_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_HL_FOOT[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_world_HL_FOOT = {
+    "jacobian_world_HL_FOOT",
+    1,
+    1,
+    kg_names_jacobian_world_HL_FOOT,
+    kg_sizes_jacobian_world_HL_FOOT,
+    2,
+    kg_oshape_jacobian_world_HL_FOOT,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world_HL_FOOT, solo12_casadi_jacobian_world_HL_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_HL_FOOT,
+    "jacobian_world_HL_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame HL_FOOT (on link HL_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_local_HL_FOOT -> solo12_casadi_jacobian_local_HL_FOOT */
+static const char *const kg_names_jacobian_local_HL_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_HL_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_HL_FOOT[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_local_HL_FOOT = {
+    "jacobian_local_HL_FOOT",
+    1,
+    1,
+    kg_names_jacobian_local_HL_FOOT,
+    kg_sizes_jacobian_local_HL_FOOT,
+    2,
+    kg_oshape_jacobian_local_HL_FOOT,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_HL_FOOT, solo12_casadi_jacobian_local_HL_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_HL_FOOT,
+    "jacobian_local_HL_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame HL_FOOT (on link HL_LOWER_LEG): twist [w; v] in frame HL_FOOT (on link HL_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_HL_FOOT -> solo12_casadi_jacobian_local_world_aligned_HL_FOOT */
+static const char *const kg_names_jacobian_local_world_aligned_HL_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_HL_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_HL_FOOT[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_HL_FOOT = {
+    "jacobian_local_world_aligned_HL_FOOT",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_HL_FOOT,
+    kg_sizes_jacobian_local_world_aligned_HL_FOOT,
+    2,
+    kg_oshape_jacobian_local_world_aligned_HL_FOOT,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned_HL_FOOT, solo12_casadi_jacobian_local_world_aligned_HL_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_HL_FOOT,
+    "jacobian_local_world_aligned_HL_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame HL_FOOT (on link HL_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_dot_qd_HL_FOOT -> solo12_casadi_jacobian_dot_qd_HL_FOOT */
+static const char *const kg_names_jacobian_dot_qd_HL_FOOT[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_HL_FOOT[] = {
+    19,
+    18,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_HL_FOOT[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_HL_FOOT = {
+    "jacobian_dot_qd_HL_FOOT",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_HL_FOOT,
+    kg_sizes_jacobian_dot_qd_HL_FOOT,
+    1,
+    kg_oshape_jacobian_dot_qd_HL_FOOT,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd_HL_FOOT, solo12_casadi_jacobian_dot_qd_HL_FOOT, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_HL_FOOT,
+    "jacobian_dot_qd_HL_FOOT($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame HL_FOOT (on link HL_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* forward_kinematics_HR_FOOT -> solo12_casadi_forward_kinematics_HR_FOOT */
+static const char *const kg_names_forward_kinematics_HR_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_forward_kinematics_HR_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_forward_kinematics_HR_FOOT[] = {
+    4,
+    4,
+    0
+};
+static const kg_func kg_desc_forward_kinematics_HR_FOOT = {
+    "forward_kinematics_HR_FOOT",
+    1,
+    1,
+    kg_names_forward_kinematics_HR_FOOT,
+    kg_sizes_forward_kinematics_HR_FOOT,
+    2,
+    kg_oshape_forward_kinematics_HR_FOOT,
+    16,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(forward_kinematics_HR_FOOT, solo12_casadi_forward_kinematics_HR_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_forward_kinematics_HR_FOOT,
+    "forward_kinematics_HR_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Pose g(q) of frame HR_FOOT (on link HR_LOWER_LEG) in the world frame (4x4 homogeneous).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (4, 4).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (4, 4) (``out`` if given).\n");
+
+/* jacobian_world_HR_FOOT -> solo12_casadi_jacobian_world_HR_FOOT */
+static const char *const kg_names_jacobian_world_HR_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_world_HR_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_world_HR_FOOT[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_world_HR_FOOT = {
+    "jacobian_world_HR_FOOT",
+    1,
+    1,
+    kg_names_jacobian_world_HR_FOOT,
+    kg_sizes_jacobian_world_HR_FOOT,
+    2,
+    kg_oshape_jacobian_world_HR_FOOT,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_world_HR_FOOT, solo12_casadi_jacobian_world_HR_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_world_HR_FOOT,
+    "jacobian_world_HR_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Spatial (world) Jacobian of frame HR_FOOT (on link HR_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_local_HR_FOOT -> solo12_casadi_jacobian_local_HR_FOOT */
+static const char *const kg_names_jacobian_local_HR_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_HR_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_HR_FOOT[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_local_HR_FOOT = {
+    "jacobian_local_HR_FOOT",
+    1,
+    1,
+    kg_names_jacobian_local_HR_FOOT,
+    kg_sizes_jacobian_local_HR_FOOT,
+    2,
+    kg_oshape_jacobian_local_HR_FOOT,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_HR_FOOT, solo12_casadi_jacobian_local_HR_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_HR_FOOT,
+    "jacobian_local_HR_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Body Jacobian of frame HR_FOOT (on link HR_LOWER_LEG): twist [w; v] in frame HR_FOOT (on link HR_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_local_world_aligned_HR_FOOT -> solo12_casadi_jacobian_local_world_aligned_HR_FOOT */
+static const char *const kg_names_jacobian_local_world_aligned_HR_FOOT[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_local_world_aligned_HR_FOOT[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_jacobian_local_world_aligned_HR_FOOT[] = {
+    6,
+    18,
+    0
+};
+static const kg_func kg_desc_jacobian_local_world_aligned_HR_FOOT = {
+    "jacobian_local_world_aligned_HR_FOOT",
+    1,
+    1,
+    kg_names_jacobian_local_world_aligned_HR_FOOT,
+    kg_sizes_jacobian_local_world_aligned_HR_FOOT,
+    2,
+    kg_oshape_jacobian_local_world_aligned_HR_FOOT,
+    108,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(jacobian_local_world_aligned_HR_FOOT, solo12_casadi_jacobian_local_world_aligned_HR_FOOT, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_jacobian_local_world_aligned_HR_FOOT,
+    "jacobian_local_world_aligned_HR_FOOT($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian of frame HR_FOOT (on link HR_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 18) (``out`` if given).\n");
+
+/* jacobian_dot_qd_HR_FOOT -> solo12_casadi_jacobian_dot_qd_HR_FOOT */
+static const char *const kg_names_jacobian_dot_qd_HR_FOOT[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_jacobian_dot_qd_HR_FOOT[] = {
+    19,
+    18,
+    0
+};
+static const npy_intp kg_oshape_jacobian_dot_qd_HR_FOOT[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_jacobian_dot_qd_HR_FOOT = {
+    "jacobian_dot_qd_HR_FOOT",
+    2,
+    2,
+    kg_names_jacobian_dot_qd_HR_FOOT,
+    kg_sizes_jacobian_dot_qd_HR_FOOT,
+    1,
+    kg_oshape_jacobian_dot_qd_HR_FOOT,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(jacobian_dot_qd_HR_FOOT, solo12_casadi_jacobian_dot_qd_HR_FOOT, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_jacobian_dot_qd_HR_FOOT,
+    "jacobian_dot_qd_HR_FOOT($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot(q, qd) qd of frame HR_FOOT (on link HR_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
 /* regressor -> solo12_casadi_regressor */
 static const char *const kg_names_regressor[] = {
     "q",
@@ -659,6 +1974,189 @@ PyDoc_STRVAR(kg_doc_base_parameters,
     "-------\n"
     "ndarray\n"
     "    float64 array of shape batch + (94,) (``out`` if given).\n");
+
+/* inverse_dynamics_derivatives: several outputs, written by solo12_casadi_inverse_dynamics_derivatives straight into the arrays of the
+   returned tuple (kg_dispatch_outputs, kg_outputs.h), one state at a time. */
+static void
+kg_state_inverse_dynamics_derivatives(const double *const *x, double *const *o)
+{
+    solo12_casadi_inverse_dynamics_derivatives(x[0], x[1], x[2], x[3], o[0], o[1]);
+}
+
+/* inverse_dynamics_derivatives -> solo12_casadi_inverse_dynamics_derivatives */
+static const char *const kg_names_inverse_dynamics_derivatives[] = {
+    "q",
+    "qd",
+    "qdd",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_inverse_dynamics_derivatives[] = {
+    19,
+    18,
+    18,
+    1,
+    0
+};
+static const npy_intp kg_oshape_inverse_dynamics_derivatives[] = {
+    18,
+    18,
+    0
+};
+static const kg_func kg_desc_inverse_dynamics_derivatives = {
+    "inverse_dynamics_derivatives",
+    4,
+    3,
+    kg_names_inverse_dynamics_derivatives,
+    kg_sizes_inverse_dynamics_derivatives,
+    2,
+    kg_oshape_inverse_dynamics_derivatives,
+    324,
+    3,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, qdd, g, p, out, threads"
+};
+static const int kg_ondim_inverse_dynamics_derivatives[] = { 2, 2 };
+static const npy_intp kg_oshapes_inverse_dynamics_derivatives[] = { 18, 18, 18, 18 };
+static const npy_intp kg_osizes_inverse_dynamics_derivatives[] = { 324, 324 };
+static PyObject *
+kg_py_inverse_dynamics_derivatives(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
+{
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_inverse_dynamics_derivatives, kg_state_inverse_dynamics_derivatives,
+                               2, kg_ondim_inverse_dynamics_derivatives,
+                               kg_oshapes_inverse_dynamics_derivatives, kg_osizes_inverse_dynamics_derivatives, args, nargs,
+                               kwnames);
+}
+PyDoc_STRVAR(kg_doc_inverse_dynamics_derivatives,
+    "inverse_dynamics_derivatives($module, q, qd, qdd, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q) (dtau/dqdd = M).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "qdd : array_like, shape (18,) or (..., 18)\n"
+    "    joint accelerations\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : tuple of ndarray, optional\n"
+    "    float64 arrays of shapes batch + (18, 18), batch + (18, 18), filled in place.\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "tuple of ndarray\n"
+    "    dtau_dq: batch + (18, 18), dtau_i/dq_j\n"
+    "    dtau_dqd: batch + (18, 18), dtau_i/dqd_j\n"
+    "    (the arrays of ``out`` if given).\n");
+
+/* forward_dynamics_derivatives: several outputs, written by solo12_casadi_forward_dynamics_derivatives straight into the arrays of the
+   returned tuple (kg_dispatch_outputs, kg_outputs.h), one state at a time. */
+static void
+kg_state_forward_dynamics_derivatives(const double *const *x, double *const *o)
+{
+    solo12_casadi_forward_dynamics_derivatives(x[0], x[1], x[2], x[3], o[0], o[1], o[2]);
+}
+
+/* forward_dynamics_derivatives -> solo12_casadi_forward_dynamics_derivatives */
+static const char *const kg_names_forward_dynamics_derivatives[] = {
+    "q",
+    "qd",
+    "tau",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_forward_dynamics_derivatives[] = {
+    19,
+    18,
+    18,
+    1,
+    0
+};
+static const npy_intp kg_oshape_forward_dynamics_derivatives[] = {
+    18,
+    18,
+    0
+};
+static const kg_func kg_desc_forward_dynamics_derivatives = {
+    "forward_dynamics_derivatives",
+    4,
+    3,
+    kg_names_forward_dynamics_derivatives,
+    kg_sizes_forward_dynamics_derivatives,
+    2,
+    kg_oshape_forward_dynamics_derivatives,
+    324,
+    3,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, tau, g, p, out, threads"
+};
+static const int kg_ondim_forward_dynamics_derivatives[] = { 2, 2, 2 };
+static const npy_intp kg_oshapes_forward_dynamics_derivatives[] = { 18, 18, 18, 18, 18, 18 };
+static const npy_intp kg_osizes_forward_dynamics_derivatives[] = { 324, 324, 324 };
+static PyObject *
+kg_py_forward_dynamics_derivatives(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
+{
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_forward_dynamics_derivatives, kg_state_forward_dynamics_derivatives,
+                               3, kg_ondim_forward_dynamics_derivatives,
+                               kg_oshapes_forward_dynamics_derivatives, kg_osizes_forward_dynamics_derivatives, args, nargs,
+                               kwnames);
+}
+PyDoc_STRVAR(kg_doc_forward_dynamics_derivatives,
+    "forward_dynamics_derivatives($module, q, qd, tau, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, L^T D L (the tree's).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "tau : array_like, shape (18,) or (..., 18)\n"
+    "    joint torques/forces [N m or N]\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : tuple of ndarray, optional\n"
+    "    float64 arrays of shapes batch + (18, 18), batch + (18, 18), batch + (18, 18), filled in place.\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "tuple of ndarray\n"
+    "    dqdd_dq: batch + (18, 18), dqdd_i/dq_j\n"
+    "    dqdd_dqd: batch + (18, 18), dqdd_i/dqd_j\n"
+    "    dqdd_dtau: batch + (18, 18), dqdd_i/dtau_j = (M^-1)_ij\n"
+    "    (the arrays of ``out`` if given).\n");
 
 /* integrate -> solo12_casadi_integrate */
 static const char *const kg_names_integrate[] = {
@@ -958,6 +2456,56 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_inverse_dynamics},
     {"forward_dynamics", (PyCFunction)(void (*)(void))kg_py_forward_dynamics,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_dynamics},
+    {"forward_kinematics", (PyCFunction)(void (*)(void))kg_py_forward_kinematics,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics},
+    {"jacobian_world", (PyCFunction)(void (*)(void))kg_py_jacobian_world,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world},
+    {"jacobian_local", (PyCFunction)(void (*)(void))kg_py_jacobian_local,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local},
+    {"jacobian_local_world_aligned", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned},
+    {"jacobian_dot_qd", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd},
+    {"forward_kinematics_FL_FOOT", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_FL_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_FL_FOOT},
+    {"jacobian_world_FL_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_world_FL_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_FL_FOOT},
+    {"jacobian_local_FL_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_local_FL_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_FL_FOOT},
+    {"jacobian_local_world_aligned_FL_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_FL_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_FL_FOOT},
+    {"jacobian_dot_qd_FL_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_FL_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_FL_FOOT},
+    {"forward_kinematics_FR_FOOT", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_FR_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_FR_FOOT},
+    {"jacobian_world_FR_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_world_FR_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_FR_FOOT},
+    {"jacobian_local_FR_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_local_FR_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_FR_FOOT},
+    {"jacobian_local_world_aligned_FR_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_FR_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_FR_FOOT},
+    {"jacobian_dot_qd_FR_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_FR_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_FR_FOOT},
+    {"forward_kinematics_HL_FOOT", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_HL_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_HL_FOOT},
+    {"jacobian_world_HL_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_world_HL_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_HL_FOOT},
+    {"jacobian_local_HL_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_local_HL_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_HL_FOOT},
+    {"jacobian_local_world_aligned_HL_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_HL_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_HL_FOOT},
+    {"jacobian_dot_qd_HL_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_HL_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_HL_FOOT},
+    {"forward_kinematics_HR_FOOT", (PyCFunction)(void (*)(void))kg_py_forward_kinematics_HR_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics_HR_FOOT},
+    {"jacobian_world_HR_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_world_HR_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_world_HR_FOOT},
+    {"jacobian_local_HR_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_local_HR_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_HR_FOOT},
+    {"jacobian_local_world_aligned_HR_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_local_world_aligned_HR_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_HR_FOOT},
+    {"jacobian_dot_qd_HR_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_HR_FOOT,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_HR_FOOT},
     {"regressor", (PyCFunction)(void (*)(void))kg_py_regressor,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_regressor},
     {"standard_parameters", (PyCFunction)(void (*)(void))kg_py_standard_parameters,
@@ -966,6 +2514,10 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_base_regressor},
     {"base_parameters", (PyCFunction)(void (*)(void))kg_py_base_parameters,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_base_parameters},
+    {"inverse_dynamics_derivatives", (PyCFunction)(void (*)(void))kg_py_inverse_dynamics_derivatives,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_inverse_dynamics_derivatives},
+    {"forward_dynamics_derivatives", (PyCFunction)(void (*)(void))kg_py_forward_dynamics_derivatives,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_dynamics_derivatives},
     {"integrate", (PyCFunction)(void (*)(void))kg_py_integrate,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_integrate},
     {"difference", (PyCFunction)(void (*)(void))kg_py_difference,

@@ -225,6 +225,36 @@ void talos_reduced_jacobian_local_world_aligned_gripper_right_base_link(const do
  * Operations: 687. */
 void talos_reduced_jacobian_dot_qd_gripper_right_base_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
+/* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   qdd[38]: joint accelerations
+ *   p[1]: runtime parameters (g)
+ *   out[12540]: Y, shape 38x330
+ * Operations: 17991. */
+void talos_reduced_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* Standard parameters pi of the description (330): the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   p[1]: runtime parameters (g)
+ *   out[330]: pi, shape 330
+ * Operations: 0. */
+void talos_reduced_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* Base regressor Y1 (234 independent columns of Y, rank tolerance 1.5e-13): tau = Y1 pi_b.
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   qdd[38]: joint accelerations
+ *   p[1]: runtime parameters (g)
+ *   out[8892]: Y1, shape 38x234
+ * Operations: 13558. */
+void talos_reduced_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* Base parameters pi_b = pi1 + K pi2 (234 of 330; K least squares at the default parameters).
+ *   pi[330]: standard parameters (see standard_parameters)
+ *   out[234]: pi_b, shape 234
+ * Operations: 1586. */
+void talos_reduced_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out);
+
 /* q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout).
  *   q[39]: configuration (floating base: [p; quaternion x, y, z, w; joints], nq)
  *   v[38]: velocity / tangent vector (floating base: [v; w] in the base frame, joints; nv)

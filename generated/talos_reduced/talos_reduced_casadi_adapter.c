@@ -400,6 +400,60 @@ void talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link(const double *
     (void) talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link_impl(arg, res, 0, w, 0);
 }
 
+/* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   qdd[38]: joint accelerations
+ *   p[1]: runtime parameters (g)
+ *   out[12540]: Y, shape 38x330
+ * CasADi: talos_reduced_casadi_regressor_impl, 15522 operations (28210 instructions). */
+void talos_reduced_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[4] = {q, qd, qdd, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[964];
+    (void) talos_reduced_casadi_regressor_impl(arg, res, 0, w, 0);
+}
+
+/* Standard parameters pi of the description (330): the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   p[1]: runtime parameters (g)
+ *   out[330]: pi, shape 330
+ * CasADi: talos_reduced_casadi_standard_parameters_impl, 0 operations (542 instructions). */
+void talos_reduced_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {p};
+    casadi_real *res[1] = {out};
+    casadi_real w[67];
+    (void) talos_reduced_casadi_standard_parameters_impl(arg, res, 0, w, 0);
+}
+
+/* Base regressor Y1 (234 independent columns of Y, rank tolerance 1.5e-13): tau = Y1 pi_b.
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   qdd[38]: joint accelerations
+ *   p[1]: runtime parameters (g)
+ *   out[8892]: Y1, shape 38x234
+ * CasADi: talos_reduced_casadi_base_regressor_impl, 11832 operations (20872 instructions). */
+void talos_reduced_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[4] = {q, qd, qdd, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[836];
+    (void) talos_reduced_casadi_base_regressor_impl(arg, res, 0, w, 0);
+}
+
+/* Base parameters pi_b = pi1 + K pi2 (234 of 330; K least squares at the default parameters).
+ *   pi[330]: standard parameters (see standard_parameters)
+ *   out[234]: pi_b, shape 234
+ * CasADi: talos_reduced_casadi_base_parameters_impl, 1516 operations (2554 instructions). */
+void talos_reduced_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {pi};
+    casadi_real *res[1] = {out};
+    casadi_real w[57];
+    (void) talos_reduced_casadi_base_parameters_impl(arg, res, 0, w, 0);
+}
+
 /* q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout).
  *   q[39]: configuration (floating base: [p; quaternion x, y, z, w; joints], nq)
  *   v[38]: velocity / tangent vector (floating base: [v; w] in the base frame, joints; nv)

@@ -71,6 +71,14 @@ void talos_reduced_casadi_jacobian_local_world_aligned_gripper_right_base_link(c
 
 void talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
+void talos_reduced_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+void talos_reduced_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out);
+
 void talos_reduced_casadi_integrate(const double *KG_RESTRICT q, const double *KG_RESTRICT v, double *KG_RESTRICT out);
 
 void talos_reduced_casadi_difference(const double *KG_RESTRICT q0, const double *KG_RESTRICT q1, double *KG_RESTRICT out);

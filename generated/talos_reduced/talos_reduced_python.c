@@ -1730,6 +1730,254 @@ PyDoc_STRVAR(kg_doc_jacobian_dot_qd_gripper_right_base_link,
     "ndarray\n"
     "    float64 array of shape batch + (6,) (``out`` if given).\n");
 
+/* regressor -> talos_reduced_regressor */
+static const char *const kg_names_regressor[] = {
+    "q",
+    "qd",
+    "qdd",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_regressor[] = {
+    39,
+    38,
+    38,
+    1,
+    0
+};
+static const npy_intp kg_oshape_regressor[] = {
+    38,
+    330,
+    0
+};
+static const kg_func kg_desc_regressor = {
+    "regressor",
+    4,
+    3,
+    kg_names_regressor,
+    kg_sizes_regressor,
+    2,
+    kg_oshape_regressor,
+    12540,
+    3,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, qdd, g, p, out, threads"
+};
+KG_FUNCTION_SIMD(regressor, talos_reduced_regressor, talos_reduced_regressor_simd, 4, x[0], x[1], x[2], x[3], o)
+PyDoc_STRVAR(kg_doc_regressor,
+    "regressor($module, q, qd, qdd, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "qdd : array_like, shape (38,) or (..., 38)\n"
+    "    joint accelerations\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (38, 330).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (38, 330) (``out`` if given).\n");
+
+/* standard_parameters -> talos_reduced_standard_parameters */
+static const char *const kg_names_standard_parameters[] = {
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_standard_parameters[] = {
+    1,
+    0
+};
+static const npy_intp kg_oshape_standard_parameters[] = {
+    330,
+    0
+};
+static const kg_func kg_desc_standard_parameters = {
+    "standard_parameters",
+    1,
+    0,
+    kg_names_standard_parameters,
+    kg_sizes_standard_parameters,
+    1,
+    kg_oshape_standard_parameters,
+    330,
+    0,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "g, p, out, threads"
+};
+KG_FUNCTION_SIMD(standard_parameters, talos_reduced_standard_parameters, talos_reduced_standard_parameters_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_standard_parameters,
+    "standard_parameters($module, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Standard parameters pi of the description (330): the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (330,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (330,) (``out`` if given).\n");
+
+/* base_regressor -> talos_reduced_base_regressor */
+static const char *const kg_names_base_regressor[] = {
+    "q",
+    "qd",
+    "qdd",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_base_regressor[] = {
+    39,
+    38,
+    38,
+    1,
+    0
+};
+static const npy_intp kg_oshape_base_regressor[] = {
+    38,
+    234,
+    0
+};
+static const kg_func kg_desc_base_regressor = {
+    "base_regressor",
+    4,
+    3,
+    kg_names_base_regressor,
+    kg_sizes_base_regressor,
+    2,
+    kg_oshape_base_regressor,
+    8892,
+    3,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, qdd, g, p, out, threads"
+};
+KG_FUNCTION_SIMD(base_regressor, talos_reduced_base_regressor, talos_reduced_base_regressor_simd, 4, x[0], x[1], x[2], x[3], o)
+PyDoc_STRVAR(kg_doc_base_regressor,
+    "base_regressor($module, q, qd, qdd, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Base regressor Y1 (234 independent columns of Y, rank tolerance 1.5e-13): tau = Y1 pi_b.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "qdd : array_like, shape (38,) or (..., 38)\n"
+    "    joint accelerations\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (38, 234).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (38, 234) (``out`` if given).\n");
+
+/* base_parameters -> talos_reduced_base_parameters */
+static const char *const kg_names_base_parameters[] = {
+    "pi",
+    NULL
+};
+static const npy_intp kg_sizes_base_parameters[] = {
+    330,
+    0
+};
+static const npy_intp kg_oshape_base_parameters[] = {
+    234,
+    0
+};
+static const kg_func kg_desc_base_parameters = {
+    "base_parameters",
+    1,
+    1,
+    kg_names_base_parameters,
+    kg_sizes_base_parameters,
+    1,
+    kg_oshape_base_parameters,
+    234,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "pi, out, threads"
+};
+KG_FUNCTION_SIMD(base_parameters, talos_reduced_base_parameters, talos_reduced_base_parameters_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_base_parameters,
+    "base_parameters($module, pi, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Base parameters pi_b = pi1 + K pi2 (234 of 330; K least squares at the default parameters).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "pi : array_like, shape (330,) or (..., 330)\n"
+    "    standard parameters (see standard_parameters)\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (234,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (234,) (``out`` if given).\n");
+
 /* integrate -> talos_reduced_integrate */
 static const char *const kg_names_integrate[] = {
     "q",
@@ -2078,6 +2326,14 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_gripper_right_base_link},
     {"jacobian_dot_qd_gripper_right_base_link", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_gripper_right_base_link,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_gripper_right_base_link},
+    {"regressor", (PyCFunction)(void (*)(void))kg_py_regressor,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_regressor},
+    {"standard_parameters", (PyCFunction)(void (*)(void))kg_py_standard_parameters,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_standard_parameters},
+    {"base_regressor", (PyCFunction)(void (*)(void))kg_py_base_regressor,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_base_regressor},
+    {"base_parameters", (PyCFunction)(void (*)(void))kg_py_base_parameters,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_base_parameters},
     {"integrate", (PyCFunction)(void (*)(void))kg_py_integrate,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_integrate},
     {"difference", (PyCFunction)(void (*)(void))kg_py_difference,
