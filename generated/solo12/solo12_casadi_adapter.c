@@ -530,7 +530,7 @@ void solo12_casadi_normalize(const double *KG_RESTRICT q, double *KG_RESTRICT ou
  * CasADi: solo12_casadi_neutral_impl, 0 operations (21 instructions). */
 void solo12_casadi_neutral(double *KG_RESTRICT out)
 {
-    const casadi_real *arg[0] = {};
+    const casadi_real *arg[1] = {0};   /* no input (ISO C has no zero-size array) */
     casadi_real *res[1] = {out};
     casadi_real w[2];
     (void) solo12_casadi_neutral_impl(arg, res, 0, w, 0);

@@ -497,7 +497,7 @@ void talos_reduced_casadi_normalize(const double *KG_RESTRICT q, double *KG_REST
  * CasADi: talos_reduced_casadi_neutral_impl, 0 operations (41 instructions). */
 void talos_reduced_casadi_neutral(double *KG_RESTRICT out)
 {
-    const casadi_real *arg[0] = {};
+    const casadi_real *arg[1] = {0};   /* no input (ISO C has no zero-size array) */
     casadi_real *res[1] = {out};
     casadi_real w[2];
     (void) talos_reduced_casadi_neutral_impl(arg, res, 0, w, 0);
