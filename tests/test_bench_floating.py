@@ -28,7 +28,8 @@ DYNAMICS = ("mass_matrix", "coriolis_matrix", "gravity", "nonlinear_effects",
 
 def test_floating_states_and_pinocchio_references():
     case = load_case("solo12", None, 300)
-    assert tuple(case.functions) == DYNAMICS
+    assert tuple(case.functions) == (*DYNAMICS, "regressor")
+    assert case.references["regressor"].shape == (CHECK, 18, 130)   # through pinocchio_map
     q = case.states["q"]
     assert q.shape == (300, 19) and case.states["qd"].shape == (300, 18)
     np.testing.assert_allclose(np.linalg.norm(q[:, 3:7], axis=1), 1.0, rtol=1e-15)

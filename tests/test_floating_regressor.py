@@ -26,9 +26,7 @@ from codegen.joint_terms import with_joint_terms
 from codegen.loaders import shipped_path
 from codegen.regressor import (
     LINK_PARAMETERS,
-    PINOCCHIO_ORDER,
     parameter_names,
-    rotation_map,
 )
 from sim.bench.cases import pinocchio_map
 from sim.pinocchio_model import pinocchio_model
@@ -39,16 +37,6 @@ TREE = replace(floating(random_tree(20261226, 5), 4), name="floating_regressor_t
 def robots():
     return {"solo12": shipped("solo12"), "tree": TREE,
             "puma": replace(floating(shipped("puma560"), 11), name="puma_floating")}
-
-
-def floating_map(robot) -> np.ndarray:
-    """T with π_pin = T π for the rigid part: the base's ten (same frame, Pinocchio's
-    order), then :func:`sim.bench.cases.pinocchio_map`'s blocks of the joints' links."""
-    joints = pinocchio_map(robot)
-    t = np.zeros((10 + len(joints), 10 + len(joints)))
-    t[:10, :10] = rotation_map(np.eye(3))[list(PINOCCHIO_ORDER)]
-    t[10:, 10:] = joints
-    return t
 
 
 def states(robot, rng, count=3):
@@ -81,7 +69,7 @@ def test_regressor_matches_pinocchio(name):
     _, y_of, pi = analysed(robot)
     model = pinocchio_model(robot)
     data = model.createData()
-    t = floating_map(robot)
+    t = pinocchio_map(robot)
     for q, v, a in states(robot, np.random.default_rng(2)):
         y_pin = pin.computeJointTorqueRegressor(model, data, q, v, a).copy()
         assert_close(y_of(q, v, a), y_pin @ t, 1e-9, f"{name} Y = Y_pin T")

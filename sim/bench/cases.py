@@ -295,16 +295,20 @@ def _base_columns(robot: Robot) -> tuple[int, ...]:
 def pinocchio_map(robot: Robot) -> np.ndarray:
     """T (10n × 10n) with π_pin = T π, so Y = Y_pin T: each link's ten parameters in
     Pinocchio's joint frame (:mod:`sim.pinocchio_model`: the link frame's origin, z along
-    the axis) and Pinocchio's order."""
+    the axis) and Pinocchio's order; on a floating base the base link's ten first (the
+    free-flyer's frame is the base frame: Pinocchio's order alone)."""
     from codegen.regressor import PINOCCHIO_ORDER, rotation_map
     from sim.pinocchio_model import joint_numbers
 
     joints, _ = joint_numbers(robot)
-    n = robot.dof
-    t, frames = np.zeros((10 * n, 10 * n)), []       # joint frames' axes in the base
+    n, first = robot.dof, 10 if robot.floating else 0
+    t, frames = np.zeros((first + 10 * n, first + 10 * n)), []   # joint frames' axes
+    if robot.floating:
+        t[:10, :10] = rotation_map(np.eye(3))[list(PINOCCHIO_ORDER)]
     for i, joint in enumerate(joints):
         frames.append((frames[joint.parent] if joint.parent >= 0 else np.eye(3)) @ joint.rotation)
-        t[10 * i:10 * i + 10, 10 * i:10 * i + 10] = rotation_map(frames[i])[list(PINOCCHIO_ORDER)]
+        k = first + 10 * i
+        t[k:k + 10, k:k + 10] = rotation_map(frames[i])[list(PINOCCHIO_ORDER)]
     return t
 
 
