@@ -76,8 +76,14 @@ class Pinocchio:
     convert
         From Pinocchio's output to ours: ``"mirror_upper"`` (its upper triangle is
         filled), ``"regressor_map"`` (its π, :func:`sim.bench.cases.pinocchio_map`),
-        ``"linear_first"`` (the Python call's rows are [v; ω]; ``out`` reorders the C++
-        loop's), or ``""``.
+        ``"linear_first"`` (the Python call's rows are [v; ω], or [l; k] of a momentum;
+        ``out`` reorders the C++ loop's), or ``""``.
+    zero_acceleration
+        The Python call takes a = 0 (nv zeros) after the inputs (the C++ statement passes
+        ``g_zero`` itself).
+    data
+        The ``Data`` member the Python call's output is read from instead of its return
+        value (``"acom[0]"``); a returned ``Force``/``Motion`` is read as its 6-vector.
     note
         What the bench prints for the call (default ``pin.<python>``).
     """
@@ -89,6 +95,8 @@ class Pinocchio:
     frame: str = ""
     tool_frame: bool = False
     convert: str = ""
+    zero_acceleration: bool = False
+    data: str = ""
     note: str = ""
 
     @property

@@ -18,7 +18,7 @@ import sympy as sp
 from codegen.emit import function_set
 from codegen.emit.functions import FORWARD_DYNAMICS
 from codegen.robot import Robot
-from sim.bench.cases import Case, Function, numeric_function
+from sim.bench.cases import Case, Function, numeric_function, pinocchio_call
 
 #: Expanding the symbolic expressions is affordable up to this many joints.
 LAMBDIFY_EXPANDED_MAX_DOF = 3
@@ -230,10 +230,12 @@ class Pinocchio(Backend):
         except ImportError as exc:
             raise Unavailable(f"pinocchio is not installed ({exc})") from None
         model = case.pinocchio_model
+        if counterpart.zero_acceleration or counterpart.data:
+            return pinocchio_call(model, model.createData(), counterpart)
         return functools.partial(getattr(pin, counterpart.python), model, model.createData())
 
     def output(self, case, function, value):
-        value = np.array(value, dtype=float)
+        value = np.array(getattr(value, "vector", value), dtype=float)   # a Force: its 6
         value = case.pinocchio_output(function.name, value).reshape(function.output_shape)
         if function_set.spec(function.name).pinocchio.convert == "linear_first":
             value = np.concatenate([value[3:], value[:3]])   # Pinocchio's [v; w] as [w; v]

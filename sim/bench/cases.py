@@ -236,11 +236,31 @@ def pinocchio_references(case: Case) -> None:
             case.skipped[name] = f"floating base: no reference ({why})"
             del case.functions[name]
             continue
-        call = getattr(pin, counterpart.python)
+        call = pinocchio_call(model, data, counterpart)
         case.references[name] = np.array([
-            np.reshape(case.pinocchio_output(name, np.array(call(model, data, *case.args(f, k)),
-                                                            dtype=float)), f.output_shape)
+            np.reshape(case.pinocchio_output(name, call(*case.args(f, k))), f.output_shape)
             for k in range(CHECK)])
+
+
+def pinocchio_call(model, data, counterpart):
+    """``pin.<python>(model, data, *inputs)`` as a function of the inputs returning an
+    array (Pinocchio's layout): with a = 0 appended where ``counterpart.zero_acceleration``,
+    read from ``data.<counterpart.data>`` where that is given, a ``Force`` or ``Motion``
+    as its 6-vector."""
+    import pinocchio as pin
+
+    function = getattr(pin, counterpart.python)
+    zero = (np.zeros(model.nv),) if counterpart.zero_acceleration else ()
+    member = counterpart.data
+
+    def call(*inputs):
+        value = function(model, data, *inputs, *zero)
+        if member:
+            name, _, index = member.partition("[")
+            value = getattr(data, name)
+            value = value[int(index.rstrip("]"))] if index else value
+        return np.array(getattr(value, "vector", value), dtype=float)
+    return call
 
 
 def draw_states(manifest: Manifest, size: int) -> dict[str, np.ndarray]:
