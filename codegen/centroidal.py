@@ -124,7 +124,8 @@ def centroidal(model: DynamicsModel) -> Centroidal:
     def to_centre(f, nm) -> tuple[list, list]:
         """(k_G, l) in world axes of a momentum (l_b = f, n_b = nm) in the base frame."""
         cf = cross(c_b, f)
-        k = [defs.let(x) for x in _rotate(rot, [nm[a] - cf[a] for a in range(3)])]
+        about_c = [defs.let(nm[a] - cf[a]) for a in range(3)]   # before R: not expanded
+        k = [defs.let(x) for x in _rotate(rot, about_c)]
         return k, [defs.let(x) for x in _rotate(rot, f)]
 
     # c = p + R c_b.
@@ -166,7 +167,7 @@ def centroidal(model: DynamicsModel) -> Centroidal:
     l_b = [defs.let(m * vb[a] + wh[a] + fj[a]) for a in range(3)]
     cf = cross(c_b, fj)
     ig_w = [sum((inertia_g[a][k] * wb[k] for k in range(3)), sp.S.Zero) for a in range(3)]
-    k_b = [ig_w[a] + nj[a] - cf[a] for a in range(3)]   # about c, base axes
+    k_b = [defs.let(ig_w[a] + nj[a] - cf[a]) for a in range(3)]   # about c, base axes
     momentum = (*(defs.let(x) for x in _rotate(rot, k_b)),
                 *(defs.let(x) for x in _rotate(rot, l_b)))
 

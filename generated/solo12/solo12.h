@@ -225,6 +225,45 @@ void solo12_jacobian_local_world_aligned_HR_FOOT(const double *KG_RESTRICT q, do
  * Operations: 281. */
 void solo12_jacobian_dot_qd_HR_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
+/* Centre of mass c(q) of the whole robot in the world frame.
+ *   q[19]: joint positions [rad or m]
+ *   out[3]: c, shape 3
+ * Operations: 168. */
+void solo12_center_of_mass(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian J_c(q) of the centre of mass, world axes: cdot = J_c v, columns in v's order (the free-flyer's six (v_b, w_b) first).
+ *   q[19]: joint positions [rad or m]
+ *   out[54]: J_c, shape 3x18
+ * Operations: 456. */
+void solo12_center_of_mass_jacobian(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot_c(q, v) v: the centre of mass's acceleration at qdd = 0, world axes (cddot = J_c qdd + Jdot_c v).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   out[3]: a_c, shape 3
+ * Operations: 1093. */
+void solo12_center_of_mass_drift(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Centroidal momentum matrix A_G(q): h_G = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped); columns in v's order.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: A_G, shape 6x18
+ * Operations: 1421. */
+void solo12_centroidal_momentum_matrix(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Centroidal momentum h_G(q, v) = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   out[6]: h_G, shape 6
+ * Operations: 1041. */
+void solo12_centroidal_momentum(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Adot_G(q, v) v: the rate of h_G at qdd = 0, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped) (hdot_G = A_G qdd + Adot_G v; no gravity).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   out[6]: dh_G, shape 6
+ * Operations: 1859. */
+void solo12_centroidal_momentum_bias(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
 /* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[19]: joint positions [rad or m]
  *   qd[18]: joint velocities

@@ -400,6 +400,81 @@ void solo12_casadi_jacobian_dot_qd_HR_FOOT(const double *KG_RESTRICT q, const do
     (void) solo12_casadi_jacobian_dot_qd_HR_FOOT_impl(arg, res, 0, w, 0);
 }
 
+/* Centre of mass c(q) of the whole robot in the world frame.
+ *   q[19]: joint positions [rad or m]
+ *   out[3]: c, shape 3
+ * CasADi: solo12_casadi_center_of_mass_impl, 153 operations (186 instructions). */
+void solo12_casadi_center_of_mass(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[33];
+    (void) solo12_casadi_center_of_mass_impl(arg, res, 0, w, 0);
+}
+
+/* Jacobian J_c(q) of the centre of mass, world axes: cdot = J_c v, columns in v's order (the free-flyer's six (v_b, w_b) first).
+ *   q[19]: joint positions [rad or m]
+ *   out[54]: J_c, shape 3x18
+ * CasADi: solo12_casadi_center_of_mass_jacobian_impl, 400 operations (481 instructions). */
+void solo12_casadi_center_of_mass_jacobian(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[65];
+    (void) solo12_casadi_center_of_mass_jacobian_impl(arg, res, 0, w, 0);
+}
+
+/* Jdot_c(q, v) v: the centre of mass's acceleration at qdd = 0, world axes (cddot = J_c qdd + Jdot_c v).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   out[3]: a_c, shape 3
+ * CasADi: solo12_casadi_center_of_mass_drift_impl, 991 operations (1056 instructions). */
+void solo12_casadi_center_of_mass_drift(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[155];
+    (void) solo12_casadi_center_of_mass_drift_impl(arg, res, 0, w, 0);
+}
+
+/* Centroidal momentum matrix A_G(q): h_G = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped); columns in v's order.
+ *   q[19]: joint positions [rad or m]
+ *   out[108]: A_G, shape 6x18
+ * CasADi: solo12_casadi_centroidal_momentum_matrix_impl, 1277 operations (1459 instructions). */
+void solo12_casadi_centroidal_momentum_matrix(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[145];
+    (void) solo12_casadi_centroidal_momentum_matrix_impl(arg, res, 0, w, 0);
+}
+
+/* Centroidal momentum h_G(q, v) = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   out[6]: h_G, shape 6
+ * CasADi: solo12_casadi_centroidal_momentum_impl, 940 operations (1037 instructions). */
+void solo12_casadi_centroidal_momentum(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[138];
+    (void) solo12_casadi_centroidal_momentum_impl(arg, res, 0, w, 0);
+}
+
+/* Adot_G(q, v) v: the rate of h_G at qdd = 0, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped) (hdot_G = A_G qdd + Adot_G v; no gravity).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   out[6]: dh_G, shape 6
+ * CasADi: solo12_casadi_centroidal_momentum_bias_impl, 1695 operations (1792 instructions). */
+void solo12_casadi_centroidal_momentum_bias(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[215];
+    (void) solo12_casadi_centroidal_momentum_bias_impl(arg, res, 0, w, 0);
+}
+
 /* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[19]: joint positions [rad or m]
  *   qd[18]: joint velocities

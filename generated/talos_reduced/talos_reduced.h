@@ -225,6 +225,45 @@ void talos_reduced_jacobian_local_world_aligned_gripper_right_base_link(const do
  * Operations: 687. */
 void talos_reduced_jacobian_dot_qd_gripper_right_base_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
+/* Centre of mass c(q) of the whole robot in the world frame.
+ *   q[39]: joint positions [rad or m]
+ *   out[3]: c, shape 3
+ * Operations: 429. */
+void talos_reduced_center_of_mass(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jacobian J_c(q) of the centre of mass, world axes: cdot = J_c v, columns in v's order (the free-flyer's six (v_b, w_b) first).
+ *   q[39]: joint positions [rad or m]
+ *   out[114]: J_c, shape 3x38
+ * Operations: 1787. */
+void talos_reduced_center_of_mass_jacobian(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Jdot_c(q, v) v: the centre of mass's acceleration at qdd = 0, world axes (cddot = J_c qdd + Jdot_c v).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[3]: a_c, shape 3
+ * Operations: 2958. */
+void talos_reduced_center_of_mass_drift(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Centroidal momentum matrix A_G(q): h_G = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped); columns in v's order.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: A_G, shape 6x38
+ * Operations: 5455. */
+void talos_reduced_centroidal_momentum_matrix(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Centroidal momentum h_G(q, v) = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: h_G, shape 6
+ * Operations: 4406. */
+void talos_reduced_centroidal_momentum(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Adot_G(q, v) v: the rate of h_G at qdd = 0, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped) (hdot_G = A_G qdd + Adot_G v; no gravity).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: dh_G, shape 6
+ * Operations: 5544. */
+void talos_reduced_centroidal_momentum_bias(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
 /* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[39]: joint positions [rad or m]
  *   qd[38]: joint velocities

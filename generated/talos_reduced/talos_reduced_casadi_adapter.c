@@ -400,6 +400,81 @@ void talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link(const double *
     (void) talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link_impl(arg, res, 0, w, 0);
 }
 
+/* Centre of mass c(q) of the whole robot in the world frame.
+ *   q[39]: joint positions [rad or m]
+ *   out[3]: c, shape 3
+ * CasADi: talos_reduced_casadi_center_of_mass_impl, 399 operations (511 instructions). */
+void talos_reduced_casadi_center_of_mass(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[55];
+    (void) talos_reduced_casadi_center_of_mass_impl(arg, res, 0, w, 0);
+}
+
+/* Jacobian J_c(q) of the centre of mass, world axes: cdot = J_c v, columns in v's order (the free-flyer's six (v_b, w_b) first).
+ *   q[39]: joint positions [rad or m]
+ *   out[114]: J_c, shape 3x38
+ * CasADi: talos_reduced_casadi_center_of_mass_jacobian_impl, 1600 operations (1820 instructions). */
+void talos_reduced_casadi_center_of_mass_jacobian(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[148];
+    (void) talos_reduced_casadi_center_of_mass_jacobian_impl(arg, res, 0, w, 0);
+}
+
+/* Jdot_c(q, v) v: the centre of mass's acceleration at qdd = 0, world axes (cddot = J_c qdd + Jdot_c v).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[3]: a_c, shape 3
+ * CasADi: talos_reduced_casadi_center_of_mass_drift_impl, 2692 operations (2941 instructions). */
+void talos_reduced_casadi_center_of_mass_drift(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[258];
+    (void) talos_reduced_casadi_center_of_mass_drift_impl(arg, res, 0, w, 0);
+}
+
+/* Centroidal momentum matrix A_G(q): h_G = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped); columns in v's order.
+ *   q[39]: joint positions [rad or m]
+ *   out[228]: A_G, shape 6x38
+ * CasADi: talos_reduced_casadi_centroidal_momentum_matrix_impl, 4905 operations (5458 instructions). */
+void talos_reduced_casadi_centroidal_momentum_matrix(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[311];
+    (void) talos_reduced_casadi_centroidal_momentum_matrix_impl(arg, res, 0, w, 0);
+}
+
+/* Centroidal momentum h_G(q, v) = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: h_G, shape 6
+ * CasADi: talos_reduced_casadi_centroidal_momentum_impl, 3960 operations (4328 instructions). */
+void talos_reduced_casadi_centroidal_momentum(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[353];
+    (void) talos_reduced_casadi_centroidal_momentum_impl(arg, res, 0, w, 0);
+}
+
+/* Adot_G(q, v) v: the rate of h_G at qdd = 0, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped) (hdot_G = A_G qdd + Adot_G v; no gravity).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[6]: dh_G, shape 6
+ * CasADi: talos_reduced_casadi_centroidal_momentum_bias_impl, 5121 operations (5640 instructions). */
+void talos_reduced_casadi_centroidal_momentum_bias(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[445];
+    (void) talos_reduced_casadi_centroidal_momentum_bias_impl(arg, res, 0, w, 0);
+}
+
 /* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[39]: joint positions [rad or m]
  *   qd[38]: joint velocities

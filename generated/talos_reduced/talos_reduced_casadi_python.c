@@ -1727,6 +1727,326 @@ PyDoc_STRVAR(kg_doc_jacobian_dot_qd_gripper_right_base_link,
     "ndarray\n"
     "    float64 array of shape batch + (6,) (``out`` if given).\n");
 
+/* center_of_mass -> talos_reduced_casadi_center_of_mass */
+static const char *const kg_names_center_of_mass[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_center_of_mass[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_center_of_mass[] = {
+    3,
+    0
+};
+static const kg_func kg_desc_center_of_mass = {
+    "center_of_mass",
+    1,
+    1,
+    kg_names_center_of_mass,
+    kg_sizes_center_of_mass,
+    1,
+    kg_oshape_center_of_mass,
+    3,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(center_of_mass, talos_reduced_casadi_center_of_mass, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_center_of_mass,
+    "center_of_mass($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Centre of mass c(q) of the whole robot in the world frame.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (3,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (3,) (``out`` if given).\n");
+
+/* center_of_mass_jacobian -> talos_reduced_casadi_center_of_mass_jacobian */
+static const char *const kg_names_center_of_mass_jacobian[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_center_of_mass_jacobian[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_center_of_mass_jacobian[] = {
+    3,
+    38,
+    0
+};
+static const kg_func kg_desc_center_of_mass_jacobian = {
+    "center_of_mass_jacobian",
+    1,
+    1,
+    kg_names_center_of_mass_jacobian,
+    kg_sizes_center_of_mass_jacobian,
+    2,
+    kg_oshape_center_of_mass_jacobian,
+    114,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(center_of_mass_jacobian, talos_reduced_casadi_center_of_mass_jacobian, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_center_of_mass_jacobian,
+    "center_of_mass_jacobian($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jacobian J_c(q) of the centre of mass, world axes: cdot = J_c v, columns in v's order (the free-flyer's six (v_b, w_b) first).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (3, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (3, 38) (``out`` if given).\n");
+
+/* center_of_mass_drift -> talos_reduced_casadi_center_of_mass_drift */
+static const char *const kg_names_center_of_mass_drift[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_center_of_mass_drift[] = {
+    39,
+    38,
+    0
+};
+static const npy_intp kg_oshape_center_of_mass_drift[] = {
+    3,
+    0
+};
+static const kg_func kg_desc_center_of_mass_drift = {
+    "center_of_mass_drift",
+    2,
+    2,
+    kg_names_center_of_mass_drift,
+    kg_sizes_center_of_mass_drift,
+    1,
+    kg_oshape_center_of_mass_drift,
+    3,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(center_of_mass_drift, talos_reduced_casadi_center_of_mass_drift, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_center_of_mass_drift,
+    "center_of_mass_drift($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Jdot_c(q, v) v: the centre of mass's acceleration at qdd = 0, world axes (cddot = J_c qdd + Jdot_c v).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (3,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (3,) (``out`` if given).\n");
+
+/* centroidal_momentum_matrix -> talos_reduced_casadi_centroidal_momentum_matrix */
+static const char *const kg_names_centroidal_momentum_matrix[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_centroidal_momentum_matrix[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_centroidal_momentum_matrix[] = {
+    6,
+    38,
+    0
+};
+static const kg_func kg_desc_centroidal_momentum_matrix = {
+    "centroidal_momentum_matrix",
+    1,
+    1,
+    kg_names_centroidal_momentum_matrix,
+    kg_sizes_centroidal_momentum_matrix,
+    2,
+    kg_oshape_centroidal_momentum_matrix,
+    228,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(centroidal_momentum_matrix, talos_reduced_casadi_centroidal_momentum_matrix, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_centroidal_momentum_matrix,
+    "centroidal_momentum_matrix($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Centroidal momentum matrix A_G(q): h_G = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped); columns in v's order.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 38) (``out`` if given).\n");
+
+/* centroidal_momentum -> talos_reduced_casadi_centroidal_momentum */
+static const char *const kg_names_centroidal_momentum[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_centroidal_momentum[] = {
+    39,
+    38,
+    0
+};
+static const npy_intp kg_oshape_centroidal_momentum[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_centroidal_momentum = {
+    "centroidal_momentum",
+    2,
+    2,
+    kg_names_centroidal_momentum,
+    kg_sizes_centroidal_momentum,
+    1,
+    kg_oshape_centroidal_momentum,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(centroidal_momentum, talos_reduced_casadi_centroidal_momentum, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_centroidal_momentum,
+    "centroidal_momentum($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Centroidal momentum h_G(q, v) = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* centroidal_momentum_bias -> talos_reduced_casadi_centroidal_momentum_bias */
+static const char *const kg_names_centroidal_momentum_bias[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_centroidal_momentum_bias[] = {
+    39,
+    38,
+    0
+};
+static const npy_intp kg_oshape_centroidal_momentum_bias[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_centroidal_momentum_bias = {
+    "centroidal_momentum_bias",
+    2,
+    2,
+    kg_names_centroidal_momentum_bias,
+    kg_sizes_centroidal_momentum_bias,
+    1,
+    kg_oshape_centroidal_momentum_bias,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(centroidal_momentum_bias, talos_reduced_casadi_centroidal_momentum_bias, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_centroidal_momentum_bias,
+    "centroidal_momentum_bias($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Adot_G(q, v) v: the rate of h_G at qdd = 0, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped) (hdot_G = A_G qdd + Adot_G v; no gravity).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
 /* regressor -> talos_reduced_casadi_regressor */
 static const char *const kg_names_regressor[] = {
     "q",
@@ -2323,6 +2643,18 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_gripper_right_base_link},
     {"jacobian_dot_qd_gripper_right_base_link", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_gripper_right_base_link,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_gripper_right_base_link},
+    {"center_of_mass", (PyCFunction)(void (*)(void))kg_py_center_of_mass,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_center_of_mass},
+    {"center_of_mass_jacobian", (PyCFunction)(void (*)(void))kg_py_center_of_mass_jacobian,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_center_of_mass_jacobian},
+    {"center_of_mass_drift", (PyCFunction)(void (*)(void))kg_py_center_of_mass_drift,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_center_of_mass_drift},
+    {"centroidal_momentum_matrix", (PyCFunction)(void (*)(void))kg_py_centroidal_momentum_matrix,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_centroidal_momentum_matrix},
+    {"centroidal_momentum", (PyCFunction)(void (*)(void))kg_py_centroidal_momentum,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_centroidal_momentum},
+    {"centroidal_momentum_bias", (PyCFunction)(void (*)(void))kg_py_centroidal_momentum_bias,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_centroidal_momentum_bias},
     {"regressor", (PyCFunction)(void (*)(void))kg_py_regressor,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_regressor},
     {"standard_parameters", (PyCFunction)(void (*)(void))kg_py_standard_parameters,
