@@ -130,7 +130,7 @@ def _batched(modules: dict, model, states, what: str) -> None:
     for backend, module in modules.items():
         values = {name: np.asarray(getattr(module, name)(*((q,) if name in _Q_ONLY else (q, v))))
                   for name in NAMES}
-        for k, (qk, vk) in enumerate(states):
+        for k, (_, vk) in enumerate(states):
             check({name: values[name][k] for name in NAMES}, refs[k], vk,
                   f"{what} {backend} state {k}")
         one = np.asarray(module.centroidal_momentum_matrix(q[0]))

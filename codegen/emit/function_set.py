@@ -5,15 +5,18 @@ The manifest, the C header and every backend list a robot's functions in this or
 kinematics, (floating bases) the centre of mass and centroidal momentum, regressors,
 then the opt-in derivatives, then (floating bases) the configuration maps. Each
 family's specs and builder are declared in its program module
-(:mod:`codegen.emit.function_spec` says what a spec holds); the tables other modules need are derived here, from :data:`FAMILIES`.
+(:mod:`codegen.emit.function_spec` says what a spec holds); the tables other modules need
+are derived here, from :data:`FAMILIES`. A family that only one kind of base gets
+(``Family(floating=..., fixed=...)``) sits where the list above names it; the others'
+order, and so a fixed-base robot's bytes, do not change.
 
 Where a function's mathematics lives (one rule, as Pinocchio's one module per algorithm
 family with its derivatives beside it): the derivation in ``codegen/<family>.py``
 (SymPy only, no Program: :mod:`codegen.recursive`, :mod:`codegen.passivity`,
 :mod:`codegen.control`, :mod:`codegen.kinematics`, :mod:`codegen.centroidal`,
 :mod:`codegen.regressor`, :mod:`codegen.derivative_recursion`, :mod:`codegen.ldlt`), its
-specs and program builder in ``codegen/emit/<family>_programs.py`` (the dynamics and control laws: in
-:mod:`codegen.emit.functions`).
+specs and program builder in ``codegen/emit/<family>_programs.py`` (the dynamics and control
+laws: in :mod:`codegen.emit.functions`).
 """
 
 from __future__ import annotations

@@ -224,8 +224,6 @@ def pinocchio_references(case: Case) -> None:
     model of :func:`sim.pinocchio_model.pinocchio_model` (armature included) at the first
     ``CHECK`` states, in our convention (:meth:`Case.pinocchio_output`); the functions it
     lacks (no counterpart, friction) are moved to ``case.skipped``."""
-    import pinocchio as pin
-
     model = case.pinocchio_model
     data = model.createData()
     for name, f in list(case.functions.items()):
