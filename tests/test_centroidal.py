@@ -12,6 +12,7 @@ Checked to 1e-9 relative:
 - A_G's linear rows: A_G v = m ċ = m J_c v; the drift is the rate of ċ along q ⊕ v t;
 - the generated code, compiled C and numpy, batched: a random floating tree generated
   into tmp_path and the checked-in ``generated/solo12`` (and ``talos_reduced``'s numpy);
+- the bench's Pinocchio calls (the specs' counterparts) give the generated values;
 - the family is generated for floating robots only.
 """
 
@@ -173,6 +174,24 @@ def test_shipped_talos_generated_numpy_agrees_with_pinocchio():
     robot = load_robot("talos_reduced")
     model = pin.buildModelFromUrdf(str(root), pin.JointModelFreeFlyer())
     _batched({"numpy": numpy_module}, model, _states(robot, 6, 2), "talos_reduced")
+
+
+def test_the_bench_calls_pinocchio_as_the_specs_say():
+    """The bench's Pinocchio backend (a = 0 appended, ``Data`` members read, rows swapped)
+    gives the generated solo12's values at the bench's states."""
+    import generated.solo12 as pkg
+    from sim.bench.backends import Pinocchio
+    from sim.bench.cases import CHECK, load_case
+
+    case = load_case("solo12", list(NAMES), CHECK)
+    assert set(case.functions) == set(NAMES)
+    backend = Pinocchio()
+    for name, function in case.functions.items():
+        call = backend.callable(case, function, "python-call")
+        for k in range(CHECK):
+            args = case.args(function, k)
+            assert_close(backend.output(case, function, call(*args)),
+                         np.asarray(getattr(pkg, name)(*args)), RELATIVE, f"bench {name}")
 
 
 def test_only_floating_robots_get_the_family():

@@ -34,6 +34,8 @@ from codegen.symbols import vector
 
 REPO = Path(__file__).resolve().parents[1]
 NAMES = frozenset(s.name for s in function_set.SPECS)
+#: The functions a fixed-base robot can have (the others are a floating base's alone).
+FIXED = frozenset(s.name for f in function_set.FAMILIES if f.fixed for s in f.specs)
 #: The literal tables allowed, (file, line's assigned name), and why.
 ALLOWED = {
     # The runtime's contract (stdlib only, read by sim.simulate): law -> function name. The
@@ -156,8 +158,10 @@ def test_what_the_specs_name_exists():
             assert callable(getattr(pin, spec.pinocchio.python)), spec.name
             if spec.pinocchio.frame:
                 assert hasattr(pin.ReferenceFrame, spec.pinocchio.frame), spec.name
-        if spec.bench:
+        if spec.bench and spec.name in FIXED:
             assert spec.reference is not None, f"{spec.name} is benchmarked without a reference"
+        if spec.bench and spec.name not in FIXED:   # a floating robot's reference: Pinocchio
+            assert spec.pinocchio is not None, f"{spec.name} is benchmarked without a reference"
         if spec.differentiates is not None:
             primal, wrt = spec.differentiates
             assert set(wrt) <= set(function_set.spec(primal).inputs), spec.name
@@ -220,5 +224,5 @@ def test_the_specs_pinocchio_calls_give_the_numeric_references(robot):
                   for k in range(CHECK)]
         assert_close(values, case.references[name], 1e-9, name)
         compared.append(name)
-    assert {s.name for s in function_set.SPECS if s.pinocchio is not None and s.bench} \
-        == set(compared)
+    assert {s.name for s in function_set.SPECS if s.pinocchio is not None and s.bench
+            and s.name in FIXED} == set(compared)
