@@ -24,11 +24,14 @@ pytest.importorskip("pinocchio")
 #: computeGeneralizedGravity, nonLinearEffects, rnea, aba).
 DYNAMICS = ("mass_matrix", "coriolis_matrix", "gravity", "nonlinear_effects",
             "inverse_dynamics", "forward_dynamics")
+#: The centre of mass and centroidal momentum (centerOfMass, ..., dhg at a = 0).
+CENTROIDAL = ("center_of_mass", "center_of_mass_jacobian", "center_of_mass_drift",
+              "centroidal_momentum_matrix", "centroidal_momentum", "centroidal_momentum_bias")
 
 
 def test_floating_states_and_pinocchio_references():
     case = load_case("solo12", None, 300)
-    assert tuple(case.functions) == DYNAMICS
+    assert tuple(case.functions) == DYNAMICS + CENTROIDAL
     q = case.states["q"]
     assert q.shape == (300, 19) and case.states["qd"].shape == (300, 18)
     np.testing.assert_allclose(np.linalg.norm(q[:, 3:7], axis=1), 1.0, rtol=1e-15)

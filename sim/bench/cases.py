@@ -235,8 +235,13 @@ def pinocchio_references(case: Case) -> None:
             del case.functions[name]
             continue
         call = pinocchio_call(model, data, counterpart)
+        swap = counterpart.convert == "linear_first"   # [v; ω] / [l; k] rows as ours
+
+        def ours(value, swap=swap):
+            return np.concatenate([value[3:], value[:3]]) if swap else value
         case.references[name] = np.array([
-            np.reshape(case.pinocchio_output(name, call(*case.args(f, k))), f.output_shape)
+            np.reshape(ours(case.pinocchio_output(name, call(*case.args(f, k)))),
+                       f.output_shape)
             for k in range(CHECK)])
 
 
