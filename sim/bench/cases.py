@@ -224,8 +224,6 @@ def pinocchio_references(case: Case) -> None:
     model of :func:`sim.pinocchio_model.pinocchio_model` (armature included) at the first
     ``CHECK`` states, in our convention (:meth:`Case.pinocchio_output`); the functions it
     lacks (no counterpart, friction) are moved to ``case.skipped``."""
-    import pinocchio as pin
-
     model = case.pinocchio_model
     data = model.createData()
     for name, f in list(case.functions.items()):
@@ -236,11 +234,36 @@ def pinocchio_references(case: Case) -> None:
             case.skipped[name] = f"floating base: no reference ({why})"
             del case.functions[name]
             continue
-        call = getattr(pin, counterpart.python)
+        call = pinocchio_call(model, data, counterpart)
+        swap = counterpart.convert == "linear_first"   # [v; ω] / [l; k] rows as ours
+
+        def ours(value, swap=swap):
+            return np.concatenate([value[3:], value[:3]]) if swap else value
         case.references[name] = np.array([
-            np.reshape(case.pinocchio_output(name, np.array(call(model, data, *case.args(f, k)),
-                                                            dtype=float)), f.output_shape)
+            np.reshape(ours(case.pinocchio_output(name, call(*case.args(f, k)))),
+                       f.output_shape)
             for k in range(CHECK)])
+
+
+def pinocchio_call(model, data, counterpart):
+    """``pin.<python>(model, data, *inputs)`` as a function of the inputs returning an
+    array (Pinocchio's layout): with a = 0 appended where ``counterpart.zero_acceleration``,
+    read from ``data.<counterpart.data>`` where that is given, a ``Force`` or ``Motion``
+    as its 6-vector."""
+    import pinocchio as pin
+
+    function = getattr(pin, counterpart.python)
+    zero = (np.zeros(model.nv),) if counterpart.zero_acceleration else ()
+    member = counterpart.data
+
+    def call(*inputs):
+        value = function(model, data, *inputs, *zero)
+        if member:
+            name, _, index = member.partition("[")
+            value = getattr(data, name)
+            value = value[int(index.rstrip("]"))] if index else value
+        return np.array(getattr(value, "vector", value), dtype=float)
+    return call
 
 
 def draw_states(manifest: Manifest, size: int) -> dict[str, np.ndarray]:
