@@ -86,12 +86,18 @@ class FrameKinematics:
         Frame name (:data:`FRAMES`) → 6·n entries of J, rows [ω; v].
     bias
         6 entries of J̇q̇ = [α; p̈] at q̈ = 0, base axes.
+    local
+        With ``local=True``: 12 entries in the frame's own axes, the body twist [ω; v]
+        (v the frame origin's velocity) and [α; p̈] at q̈ = 0 (p̈ the origin's classical
+        acceleration), from the forward pass (:mod:`codegen.contacts` uses them); else
+        empty.
     """
 
     definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]
     pose: tuple[sp.Expr, ...]
     jacobians: dict[str, tuple[sp.Expr, ...]]
     bias: tuple[sp.Expr, ...]
+    local: tuple[sp.Expr, ...] = ()
 
 
 class _Inline:
@@ -148,21 +154,25 @@ def tool_home(robot: Robot) -> Matrix:
 
 def frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbol],
                      link: int | None = None, home: Matrix | None = None,
-                     prefix: str = "k") -> FrameKinematics:
+                     prefix: str = "k", defs: Definitions | None = None,
+                     local: bool = False) -> FrameKinematics:
     """Pose, Jacobians and J̇q̇ of a frame rigidly attached to link ``link`` (0-based;
     default the last; −1 the base body of a floating robot), whose pose at home is
     ``home`` (default :func:`tool_home`). On a floating base q and qd are the nq and nv
     symbols of the free-flyer's layout.
 
-    ``robot`` is resolved first (only runtime parameters stay symbols).
+    ``robot`` is resolved first (only runtime parameters stay symbols). ``defs``: the
+    :class:`Definitions` to define into (shared by several frames, their common terms
+    defined once; ``prefix`` is then unused), and then ``definitions`` is all of them.
+    ``local``: also :attr:`FrameKinematics.local`.
     """
     robot = robot.resolved()
     n = robot.dof
     link = n - 1 if link is None else link
     home = tool_home(robot) if home is None else home
+    defs = Definitions(prefix=prefix) if defs is None else defs
     if robot.floating:
-        return _floating_frame_kinematics(robot, q, qd, link, home, prefix)
-    defs = Definitions(prefix=prefix)
+        return _floating_frame_kinematics(robot, q, qd, link, home, defs, local)
     trig = {i: sincos(i) for i, j in enumerate(robot.joints) if j.kind.trigonometric}
     joints, _, _ = joint_frames(robot, q, trig, defs)
     zero_trig = {i: (sp.S.Zero, sp.S.One) for i in trig}
@@ -206,7 +216,9 @@ def frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbo
     jacobians = {f: tuple(columns[f][j][r] for r in range(6) for j in range(n))
                  for f in FRAMES}
     bias = _bias(defs, [joints[i] for i in path], [qd[i] for i in path], rot_n, c_t)
-    return FrameKinematics(tuple(defs.definitions), pose, jacobians, bias)
+    extra = _local(defs, [joints[i] for i in path], [qd[i] for i in path], r_t, c_t) \
+        if local else ()
+    return FrameKinematics(tuple(defs.definitions), pose, jacobians, bias, extra)
 
 
 def _bias(defs: Definitions, joints: Sequence[JointFrame], qd, rot_n, c_t,
@@ -214,6 +226,22 @@ def _bias(defs: Definitions, joints: Sequence[JointFrame], qd, rot_n, c_t,
     """[α; p̈] at q̈ = 0 in base axes: RNEA forward pass in joint frames along one path
     from the base (``qd`` its joints' rates), then the tool. ``base``: the base's body
     twist (ω_b, v_b) on a floating base (its acceleration 0), else the base is at rest."""
+    _, _, aw, lin = _motion(defs, joints, qd, c_t, base)
+    return (*(defs.let(x) for x in _apply(rot_n, aw)), *(defs.let(x) for x in _apply(rot_n, lin)))
+
+
+def _local(defs: Definitions, joints: Sequence[JointFrame], qd, r_t, c_t,
+           base: tuple | None = None) -> tuple:
+    """[ω; v; α; p̈] of the frame (R_t, c_t) in joint frame n, in the frame's own axes:
+    :func:`_motion` rotated by R_tᵀ (12 entries, :attr:`FrameKinematics.local`)."""
+    parts = _motion(defs, joints, qd, c_t, base)
+    return tuple(defs.let(x) for part in parts for x in _apply_t(r_t, part))
+
+
+def _motion(defs: Definitions, joints: Sequence[JointFrame], qd, c_t,
+            base: tuple | None = None) -> tuple[list, list, list, list]:
+    """(ω, v, α, p̈) in the last joint frame of the path: the forward pass at q̈ = 0, v
+    and p̈ (classical) those of the point c_t (:func:`_bias`)."""
     w, v = ([sp.S.Zero] * 3, [sp.S.Zero] * 3) if base is None else (list(base[0]),
                                                                      list(base[1]))
     aw, av = [sp.S.Zero] * 3, [sp.S.Zero] * 3
@@ -232,11 +260,12 @@ def _bias(defs: Definitions, joints: Sequence[JointFrame], qd, rot_n, c_t,
     vc = [defs.let(v[k] + wc[k]) for k in range(3)]
     ac, wv = cross(aw, c_t), cross(w, vc)
     lin = [defs.let(av[k] + ac[k] + wv[k]) for k in range(3)]
-    return (*(defs.let(x) for x in _apply(rot_n, aw)), *(defs.let(x) for x in _apply(rot_n, lin)))
+    return w, vc, aw, lin
 
 
 def _floating_frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbol],
-                               link: int, home: Matrix, prefix: str) -> FrameKinematics:
+                               link: int, home: Matrix, defs: Definitions,
+                               local: bool = False) -> FrameKinematics:
     """:func:`frame_kinematics` on a floating base (``robot`` resolved; ``link`` −1: the
     base body itself). q = [p; x, y, z, w; joints], v = [v_b; ω_b; joints]
     (:mod:`codegen.joints.free_flyer`).
@@ -259,7 +288,6 @@ def _floating_frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequenc
 
     n, nb = robot.dof, ff.NV
     qj, qdj = list(q[ff.NQ:]), list(qd[nb:])
-    defs = Definitions(prefix=prefix)
     trig = {i: sincos(ff.NQ + i) for i, j in enumerate(robot.joints) if j.kind.trigonometric}
     joints, _, _ = joint_frames(robot, qj, trig, defs)
     identity = [[sp.S.One if a == b else sp.S.Zero for b in range(3)] for a in range(3)]
@@ -328,4 +356,6 @@ def _floating_frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequenc
                          base=base_twist)
     bias = tuple(defs.let(x) for x in (*_apply(base_rot, in_base_bias[:3]),
                                        *_apply(base_rot, in_base_bias[3:])))
-    return FrameKinematics(tuple(defs.definitions), pose, jacobians, bias)
+    extra = _local(defs, [joints[i] for i in path], [qdj[i] for i in path], r_t, c_t,
+                   base=base_twist) if local else ()
+    return FrameKinematics(tuple(defs.definitions), pose, jacobians, bias, extra)

@@ -141,3 +141,42 @@ def solve(factors: Factors | TreeFactors, rhs: Sequence[sp.Expr], defs: Definiti
     if isinstance(factors, TreeFactors):
         return ltdl_solve(factors, rhs, defs)
     return ldlt_solve(factors, rhs, defs)
+
+
+def forward_sweep(factors: Factors | TreeFactors, rhs: Sequence[sp.Expr], defs: Definitions
+                  ) -> list[sp.Expr]:
+    """The first sweep of :func:`solve` alone: y = L⁻¹ b (chain, M = L D Lᵀ) or
+    y = L⁻ᵀ b (tree, M = Lᵀ D L, leaves first), so that M⁻¹ b = :func:`back_sweep` (y) and
+    b₁ᵀ M⁻¹ b₂ = Σᵢ y₁ᵢ y₂ᵢ / Dᵢ. A sparse b stays sparse off its support's ancestors
+    (on a tree: a foot's row of a contact Jacobian touches its leg and the base only)."""
+    lower = factors.lower
+    n = len(factors.inv_d)
+    if isinstance(factors, TreeFactors):
+        y = list(rhs)
+        for i in reversed(range(n)):
+            y[i] = defs.let(y[i])
+            for j in factors.ancestors(i):
+                y[j] = y[j] - lower[i][j] * y[i]
+        return y
+    out: list[sp.Expr] = []
+    for i in range(n):
+        out.append(defs.let(rhs[i] - sum((lower[i][k] * out[k] for k in range(i)), sp.S.Zero)))
+    return out
+
+
+def back_sweep(factors: Factors | TreeFactors, y: Sequence[sp.Expr], defs: Definitions
+               ) -> list[sp.Expr]:
+    """x = M⁻¹ b from y = :func:`forward_sweep` (b): Lᵀ x = D⁻¹ y (chain) or L x = D⁻¹ y
+    (tree, from the base)."""
+    lower, inv_d = factors.lower, factors.inv_d
+    n = len(inv_d)
+    x: list[sp.Expr] = [sp.S.Zero] * n
+    if isinstance(factors, TreeFactors):
+        for i in range(n):
+            x[i] = defs.let(y[i] * inv_d[i] - sum(
+                (lower[i][j] * x[j] for j in factors.ancestors(i)), sp.S.Zero))
+        return x
+    for i in reversed(range(n)):
+        x[i] = defs.let(y[i] * inv_d[i] - sum(
+            (lower[k][i] * x[k] for k in range(i + 1, n)), sp.S.Zero))
+    return x

@@ -42,6 +42,9 @@ import sympy as sp
 from codegen.joints import JointKind, joint_kind
 
 Matrix = sp.ImmutableMatrix
+#: Contact types (:attr:`Robot.contacts`) and their rows in the contact Jacobian.
+CONTACT_TYPES = ("point", "6d")
+CONTACT_ROWS = {"point": 3, "6d": 6}
 
 
 @dataclass(frozen=True)
@@ -190,6 +193,12 @@ class Robot:
     base
         The floating base's link (its COM frame and inertia in the base frame), or None:
         the base is fixed to the world (:attr:`floating`).
+    contacts
+        Rigid contacts declared at generation time, (frame name, type) in order: each
+        names one of :attr:`frames` (a frame on request, required, not added), type
+        ``"point"`` (3 rows: the frame origin's linear velocity held at 0) or ``"6d"``
+        (6 rows: the frame's whole twist). Floating bases only; the ``contacts`` family
+        (:mod:`codegen.contacts`) is generated from them.
     """
 
     name: str
@@ -203,12 +212,22 @@ class Robot:
     depends: tuple[str, ...] = field(default=(), compare=False)
     parents: tuple[int, ...] = ()
     base: Link | None = None
+    contacts: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self):
         if self.parents and (len(self.parents) != len(self.joints) or any(
                 not -1 <= p < i for i, p in enumerate(self.parents))):
             raise ValueError(f"{self.name}: parents {self.parents} is not a parent array "
                              f"of {len(self.joints)} joints (−1 ≤ λ(i) < i)")
+        if self.contacts:   # the loaders' one-line errors come first (codegen.loaders.contacts)
+            names = [f.name for f in self.frames]
+            frames = [name for name, _ in self.contacts]
+            if (self.base is None or len(set(frames)) != len(frames)
+                    or any(f not in names for f in frames)
+                    or any(t not in CONTACT_TYPES for _, t in self.contacts)):
+                raise ValueError(f"{self.name}: contacts {self.contacts} must name distinct "
+                                 f"frames on request of a floating base ({names}) with a type "
+                                 f"in {CONTACT_TYPES}")
 
     @property
     def dof(self) -> int:
@@ -228,6 +247,11 @@ class Robot:
     def nv(self) -> int:
         """Size of the velocity v (and of q̈, τ, M's side): n, or n + 6 floating."""
         return self.dof + (6 if self.floating else 0)
+
+    @property
+    def contact_rows(self) -> int:
+        """m, the rows of the contact Jacobian: 3 per point contact, 6 per 6d one."""
+        return sum(CONTACT_ROWS[kind] for _, kind in self.contacts)
 
     @property
     def parent_array(self) -> tuple[int, ...]:

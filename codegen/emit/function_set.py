@@ -2,15 +2,16 @@
 
 The manifest, the C header and every backend list a robot's functions in this order
 (so it is part of the output bytes): dynamics, passivity torque, control laws,
-kinematics, regressors, then the opt-in derivatives, then (floating bases) the
-configuration maps. Each family's specs and builder are
+kinematics, (floating bases with contacts) the contacts, regressors, then the opt-in
+derivatives, then (floating bases) the configuration maps. Each family's specs and builder are
 declared in its program module (:mod:`codegen.emit.function_spec` says what a spec
 holds); the tables other modules need are derived here, from :data:`FAMILIES`.
 
 Where a function's mathematics lives (one rule, as Pinocchio's one module per algorithm
 family with its derivatives beside it): the derivation in ``codegen/<family>.py``
 (SymPy only, no Program: :mod:`codegen.recursive`, :mod:`codegen.passivity`,
-:mod:`codegen.control`, :mod:`codegen.kinematics`, :mod:`codegen.regressor`,
+:mod:`codegen.control`, :mod:`codegen.kinematics`, :mod:`codegen.contacts`,
+:mod:`codegen.regressor`,
 :mod:`codegen.derivative_recursion`, :mod:`codegen.ldlt`), its specs and program builder
 in ``codegen/emit/<family>_programs.py`` (the dynamics and control laws: in
 :mod:`codegen.emit.functions`).
@@ -19,6 +20,7 @@ in ``codegen/emit/<family>_programs.py`` (the dynamics and control laws: in
 from __future__ import annotations
 
 from codegen.emit.configuration_programs import CONFIGURATION
+from codegen.emit.contact_programs import CONTACTS
 from codegen.emit.derivative_programs import DERIVATIVES
 from codegen.emit.function_spec import Family, FunctionSpec
 from codegen.emit.functions import CONTROL, DYNAMICS
@@ -27,8 +29,8 @@ from codegen.emit.passivity_programs import PASSIVITY
 from codegen.emit.regressor_programs import REGRESSORS
 
 #: The families in output order.
-FAMILIES: tuple[Family, ...] = (DYNAMICS, PASSIVITY, CONTROL, KINEMATICS, REGRESSORS,
-                                DERIVATIVES, CONFIGURATION)
+FAMILIES: tuple[Family, ...] = (DYNAMICS, PASSIVITY, CONTROL, KINEMATICS, CONTACTS,
+                                REGRESSORS, DERIVATIVES, CONFIGURATION)
 #: Every function's spec, in output order.
 SPECS: tuple[FunctionSpec, ...] = tuple(s for family in FAMILIES for s in family.specs)
 _BY_NAME = {s.name: s for s in SPECS}

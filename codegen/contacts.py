@@ -1,0 +1,140 @@
+"""Rigid contacts on a floating base: the contact Jacobian, its drift and the constrained
+dynamics, as straight-line SymPy (no Program; :mod:`codegen.emit.contact_programs` makes
+the functions).
+
+Conventions
+-----------
+- The contacts are :attr:`codegen.robot.Robot.contacts`, (frame name, type) in
+  declaration order, each a frame on request (:attr:`Robot.frames`). Their rows are
+  stacked in that order: m = Σ 3 (``"point"``) or 6 (``"6d"``).
+- Every contact's rows are in its own frame (Pinocchio's ``RigidConstraintModel`` with
+  ``ReferenceFrame.LOCAL``, its default):
+
+  ``point``
+      3 rows: the linear velocity of the frame origin, in the frame's axes: rows 3-5 of
+      ``jacobian_local_<frame>``, Pinocchio ``CONTACT_3D``.
+  ``6d``
+      6 rows in kanegen's twist order [ω; v] (the body twist: ``jacobian_local_<frame>``
+      whole). Pinocchio's ``CONTACT_6D`` rows are [v; ω]: ours are its rows 3-5, then
+      0-2, and λ's halves are swapped the same way ([n; f] here, [f; n] there).
+
+- J̇v (``drift``, γ) is the constraint's acceleration at q̈ = 0, what
+  ``pin.constraintDynamics`` uses (checked numerically in ``tests/test_contacts.py``):
+
+  ``point``
+      the **classical** acceleration of the frame origin in the frame's axes,
+      γ = Rᵀ p̈ (for a point held still it is the one whose zero keeps it still);
+  ``6d``
+      the **spatial** acceleration in LOCAL, γ = [α; Rᵀ p̈ − ω × v] (ω, v the body twist,
+      α the body angular acceleration, all in the frame's axes).
+
+  Both come from the forward pass of the frame's kinematics
+  (:attr:`codegen.kinematics.FrameKinematics.local`), not from differentiating J.
+- Dynamics with the contacts held: M q̈ + h = τ + Jᵀ λ, J q̈ + γ = 0, i.e. Pinocchio's
+  [M Jᵀ; J 0] [q̈; −λ] = [τ − h; −γ]. λ is the contact force (wrench) **on the robot**,
+  in the contact frame: Pinocchio's ``data.lambda_c`` (6d: halves swapped). q̈ does not
+  depend on the frame λ is expressed in; λ does.
+
+Elimination (:func:`contact_dynamics`), with the model's factors of M on its tree
+(:func:`codegen.ldlt.factorize` on ``robot.velocity_parents``: M = Lᵀ D L, or L D Lᵀ on
+a chain) and the sweeps of :func:`codegen.ldlt.forward_sweep` (W = L⁻ᵀ, or L⁻¹) and
+:func:`codegen.ldlt.back_sweep`:
+
+    y₀ = W (τ − h),   Z = W Jᵀ  (one sparse sweep per row of J),
+    S = Zᵀ D⁻¹ Z = J M⁻¹ Jᵀ   (m × m),   r = Zᵀ D⁻¹ y₀ + γ = J q̈₀ + γ,
+    S = L_S D_S L_Sᵀ (dense, :func:`codegen.ldlt.ldlt_factors`),   λ = −S⁻¹ r,
+    q̈ = back_sweep(y₀ + Z λ) = M⁻¹ (τ − h + Jᵀ λ) = q̈₀ + Y λ,  Y = M⁻¹ Jᵀ.
+
+A row of J touches the base and the joints of its contact's support only, so its sweep
+does too; the back sweep runs once, on y₀ + Z λ, not once per column of Y. S must be
+positive definite: the contacts' rows independent (no two 6d contacts on one body).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import sympy as sp
+
+from codegen.frames import cross
+from codegen.kinematics import frame_kinematics
+from codegen.ldlt import back_sweep, factorize, forward_sweep, ldlt_factors, ldlt_solve
+from codegen.model import Definitions
+from codegen.robot import CONTACT_ROWS, Robot
+
+
+@dataclass(frozen=True)
+class ContactKinematics:
+    """The stacked contact rows as flat expressions over ``definitions``.
+
+    Attributes
+    ----------
+    definitions
+        (symbol, expression) pairs in dependency order (those of the ``defs`` given).
+    jacobian
+        m · nv entries of J, row-major, rows in declaration order (see the module).
+    drift
+        m entries of γ = J̇v at q̈ = 0.
+    rows
+        m.
+    """
+
+    definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    jacobian: tuple[sp.Expr, ...]
+    drift: tuple[sp.Expr, ...]
+    rows: int
+
+
+def contact_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbol],
+                       defs: Definitions | None = None) -> ContactKinematics:
+    """J and γ of ``robot``'s contacts at (q, v) (q: nq symbols, qd: nv). ``defs``: the
+    definitions to define into (one for all the contacts, so the base rotation and the
+    joint frames they share are defined once)."""
+    robot = robot.resolved()
+    defs = Definitions(prefix="ct") if defs is None else defs
+    frames = {f.name: f for f in robot.frames}
+    nv = robot.nv
+    jacobian: list[sp.Expr] = []
+    drift: list[sp.Expr] = []
+    for name, kind in robot.contacts:
+        frame = frames[name]
+        kin = frame_kinematics(robot, q, qd, link=frame.link, home=frame.home, defs=defs,
+                               local=True)
+        local = kin.jacobians["local"]
+        first = 6 - CONTACT_ROWS[kind]   # point: the v rows 3-5 only
+        jacobian += local[first * nv:]
+        w, v, alpha, acc = (kin.local[k:k + 3] for k in (0, 3, 6, 9))
+        if kind == "point":
+            drift += acc
+        else:
+            wv = cross(w, v)
+            drift += [*alpha, *(defs.let(acc[k] - wv[k]) for k in range(3))]
+    return ContactKinematics(tuple(defs.definitions), tuple(jacobian), tuple(drift),
+                             robot.contact_rows)
+
+
+def contact_dynamics(mass: sp.Matrix, rhs: Sequence[sp.Expr], parents: Sequence[int],
+                     contacts: ContactKinematics, defs: Definitions
+                     ) -> tuple[list[sp.Expr], list[sp.Expr]]:
+    """(q̈, λ) of M q̈ = b + Jᵀ λ, J q̈ + γ = 0 with b = ``rhs`` (τ − h), M = ``mass`` on
+    the tree ``parents`` (``robot.velocity_parents``), J and γ from ``contacts``; the
+    elimination of the module docstring."""
+    nv, m = mass.shape[0], contacts.rows
+    factors = factorize(mass, parents, defs)
+    inv_d = factors.inv_d
+    y0 = forward_sweep(factors, rhs, defs)
+    rows = [contacts.jacobian[a * nv:(a + 1) * nv] for a in range(m)]
+    z = [forward_sweep(factors, row, defs) for row in rows]
+    scaled = [[defs.let(z[a][i] * inv_d[i]) for i in range(nv)] for a in range(m)]
+    schur = [[sp.S.Zero] * m for _ in range(m)]
+    for a in range(m):
+        for b in range(a, m):
+            schur[a][b] = schur[b][a] = defs.let(
+                sum((scaled[a][i] * z[b][i] for i in range(nv)), sp.S.Zero))
+    residual = [defs.let(sum((scaled[a][i] * y0[i] for i in range(nv)), sp.S.Zero)
+                         + contacts.drift[a]) for a in range(m)]
+    lam = ldlt_solve(ldlt_factors(sp.Matrix(schur), defs), [-r for r in residual], defs)
+    qdd = back_sweep(factors, [y0[i] + sum((z[a][i] * lam[a] for a in range(m)), sp.S.Zero)
+                               for i in range(nv)], defs)
+    return qdd, lam
