@@ -44,15 +44,21 @@ def derivatives_wanted(name: str, flag: bool | None) -> bool:
 
 
 def load_urdf_chain(path: Path, tip: str | None, name: str | None, locked: tuple[str, ...],
-                    frames: tuple[str, ...] = (), floating: bool | None = None):
+                    frames: tuple[str, ...] = (), floating: bool | None = None,
+                    contacts: tuple[str, ...] = ()):
     """The robot of a URDF file: its tree, or the chain to ``--tip`` (``--urdf`` with
-    ``--tip``, ``--lock``, ``--frame``; ``--floating``: on a floating base)."""
+    ``--tip``, ``--lock``, ``--frame``; ``--floating``: on a floating base; ``--contact
+    FRAME[=point|6d]``, which asks for ``--frame FRAME`` too when no --frame names it)."""
+    from codegen.loaders import contacts as contact_requests
     from codegen.loaders.frames import cli_requests
     from codegen.loaders.urdf import load_urdf
 
     try:
-        return load_urdf(path, tip=tip, name=name, lock=locked,
-                         frames=cli_requests(str(path), frames), floating=floating)
+        wanted = contact_requests.cli_requests(str(path), contacts)
+        frames = frames + contact_requests.frames_to_add(wanted, frames)
+        robot = load_urdf(path, tip=tip, name=name, lock=locked,
+                          frames=cli_requests(str(path), frames), floating=floating)
+        return contact_requests.attach(robot, wanted)
     except RobotSpecError as exc:
         raise click.ClickException(str(exc)) from None
 

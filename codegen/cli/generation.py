@@ -143,6 +143,11 @@ def backend_switches(command):
               help="With --urdf: also generate forward_kinematics_NAME, jacobian_*_NAME and "
                    "jacobian_dot_qd_NAME for this link's URDF frame (NAME: the link's name "
                    "unless given; repeatable).")
+@click.option("--contact", "contacts", multiple=True, metavar="FRAME[=point|6d]",
+              help="With --urdf --floating: a rigid contact on this frame (point: 3D, the "
+                   "default; 6d), generating contact_jacobian, contact_drift and "
+                   "contact_dynamics; adds --frame FRAME unless a --frame names it "
+                   "(repeatable).")
 @click.option("--floating", is_flag=True, default=None,
               help="With --urdf: the root link and the links fixed to it are a floating base "
                    "(Pinocchio's free-flyer) [default: only for a URDF whose massless root "
@@ -151,16 +156,18 @@ def generate(robots: tuple[str, ...], out_dir: Path, backend_names: tuple[str, .
              compile_: bool,
              derivatives: bool | None, urdf_file: Path | None, tip: str | None,
              urdf_name: str | None, locked: tuple[str, ...], frames: tuple[str, ...],
-             floating: bool | None, **switches: bool | None) -> None:
+             floating: bool | None, contacts: tuple[str, ...],
+             **switches: bool | None) -> None:
     """Generate C, numpy and CasADi code (the backends) for ROBOTS (shipped names, TOML or
     URDF paths; default: all shipped, or only --urdf FILE) into OUT/<robot>/, atomically."""
     from codegen.emit import generate as generate_robot
     from sim.loader import compile_folder
     from sim.toolchain import BuildError
 
-    if urdf_file is None and (tip or urdf_name or locked or frames):
-        raise click.UsageError("--tip, --name, --lock and --frame need --urdf FILE "
-                               "(for a TOML file, add [[frame]] tables to it)")
+    if urdf_file is None and (tip or urdf_name or locked or frames or contacts):
+        raise click.UsageError("--tip, --name, --lock, --frame and --contact need --urdf "
+                               "FILE (for a TOML file, add [[frame]] and [[contact]] tables "
+                               "to it)")
     if urdf_file is None and floating:
         raise click.UsageError("--floating needs --urdf FILE (for a TOML file, add [base] "
                                "with type = \"floating\" and a [base.link] table to it)")
@@ -176,7 +183,7 @@ def generate(robots: tuple[str, ...], out_dir: Path, backend_names: tuple[str, .
                for name in (robots if urdf_file else robots_or_shipped(robots))]
     if urdf_file is not None:
         loaders.append(lambda: (load_urdf_chain(urdf_file, tip, urdf_name, locked, frames,
-                                                floating or None),
+                                                floating or None, contacts),
                                 bool(derivatives)))
     with progress(console, "generate", len(loaders), (TimeElapsedColumn(),)) as update:
         for loader in loaders:

@@ -19,6 +19,7 @@ from importlib import resources
 from pathlib import Path
 
 from codegen import validation as v
+from codegen.loaders import contacts as contact_requests
 from codegen.loaders import dh, urdf, urdf_toml
 from codegen.loaders.frames import cli_requests
 from codegen.loaders.poe_toml import robot_from_dict
@@ -32,9 +33,9 @@ __all__ = ["CODEGEN_KEYS", "SHIPPED", "RobotSpecError", "Shipped", "SpecError", 
 
 @dataclass(frozen=True)
 class Shipped:
-    """A robot shipped in ``codegen/robots/``; ``tip``, ``lock``, ``description`` and
-    ``frames`` are the options its URDF file is loaded with (TOML files carry their
-    own)."""
+    """A robot shipped in ``codegen/robots/``; ``tip``, ``lock``, ``description``,
+    ``frames`` and ``contacts`` are the options its URDF file is loaded with (TOML files
+    carry their own)."""
 
     file: str
     tip: str | None = None
@@ -44,6 +45,7 @@ class Shipped:
     derivatives: bool = False  # generate the derivative functions (issue 14)
     frames: tuple[str, ...] = ()  # frames on request, as --frame (NAME=LINK)
     floating: bool = False  # the root body is a floating base, as --floating
+    contacts: tuple[tuple[str, str], ...] = ()  # (frame, "point" | "6d"), as --contact
 
 
 #: Shipped robots described by URDF, with the options their files are loaded with
@@ -94,6 +96,8 @@ _URDF_ROBOTS = {
         derivatives=True,
         floating=True,
         frames=("FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"),
+        contacts=(("FL_FOOT", "point"), ("FR_FOOT", "point"), ("HL_FOOT", "point"),
+                  ("HR_FOOT", "point")),
     ),
     "talos_reduced": Shipped(
         "talos_reduced.urdf",
@@ -104,6 +108,7 @@ _URDF_ROBOTS = {
         floating=True,
         frames=("left_sole_link", "right_sole_link", "gripper_left_base_link",
                 "gripper_right_base_link"),
+        contacts=(("left_sole_link", "6d"), ("right_sole_link", "6d")),
     ),
     "ur5": Shipped(
         "ur5.urdf",
@@ -164,12 +169,13 @@ def _shipped_options(path: Path) -> dict:
 
 def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | None = None,
                lock: Iterable[str] = (), frames: Iterable[str] = (),
-               floating: bool | None = None) -> Robot:
+               floating: bool | None = None, contacts: Iterable[str] = ()) -> Robot:
     """Load a shipped robot by name (``"planar2"``, ``"ur5"``) or a description file:
     ``.urdf`` (options ``tip``, ``name``, ``lock``, ``floating`` as in
     :func:`urdf.robot_from_urdf`;
     a shipped URDF's own are the defaults; ``frames``: URDF links whose frames'
-    kinematics are generated too, as ``--frame``), otherwise TOML, DH when it has
+    kinematics are generated too, as ``--frame``; ``contacts``: ``FRAME[=point|6d]`` as
+    ``--contact``, a shipped URDF's own the default), otherwise TOML, DH when it has
     ``convention``.
 
     Raises
@@ -184,8 +190,14 @@ def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | 
                  "floating": floating}
         options.update({k: value for k, value in given.items() if value is not None})
         found = _shipped_urdf(path)
-        requests = cli_requests(str(path), tuple(frames) or (found[1].frames if found else ()))
-        return urdf.load_urdf(path, **options, frames=requests)
+        contacts = tuple(contacts) or (tuple(f"{frame}={kind}" for frame, kind
+                                             in found[1].contacts) if found else ())
+        wanted = contact_requests.cli_requests(str(path), contacts)
+        frames = tuple(frames) or (found[1].frames if found else ())
+        requests = cli_requests(str(path), frames + contact_requests.frames_to_add(wanted,
+                                                                                   frames))
+        robot = urdf.load_urdf(path, **options, frames=requests)
+        return contact_requests.attach(robot, wanted)
     if tip is not None or name is not None or tuple(lock):
         raise v.error(str(path), None, "tip, name and lock apply to URDF files only")
     if floating is not None:
@@ -196,6 +208,9 @@ def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | 
     if tuple(frames):
         raise v.error(str(path), "--frame", "applies to URDF files only; add a [[frame]] "
                                             "table to the TOML file instead")
+    if tuple(contacts):
+        raise v.error(str(path), "--contact", "applies to URDF files only; add a "
+                                              "[[contact]] table to the TOML file instead")
     data = read_toml(path)
     if dh.is_dh(data):
         return dh.robot_from_dh_dict(data, str(path))

@@ -19,7 +19,9 @@ An optional ``[base]`` table makes the base float (Pinocchio's free-flyer,
     inertia = [[...]]          # about the COM, in the COM frame (rotation)
     rotation = [[...]]         # optional: COM-frame axes in the base frame
 
-A joint's ``parent`` may then name the base link too (as :data:`BASE` does).
+A joint's ``parent`` may then name the base link too (as :data:`BASE` does), and
+``[[contact]]`` tables (``frame = "<a [[frame]]'s name>"``, ``type = "point"`` or ``"6d"``,
+:mod:`codegen.loaders.contacts`) declare the contacts of the ``contacts`` functions.
 
 Every error is a :class:`codegen.validation.RobotSpecError` whose message names the file,
 the key (``joints[1].link.inertia``) and what to change. Physical checks (unit axes,
@@ -36,6 +38,7 @@ from typing import Any
 import sympy as sp
 
 from codegen import validation as v
+from codegen.loaders import contacts as contact_requests
 from codegen.loaders.frames import attach, frame_rows
 from codegen.loaders.toml_document import JOINT_TERM_KEYS, Document, read_toml
 from codegen.robot import Joint, Robot
@@ -56,7 +59,7 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot:
     doc = Document(source)
     spec = doc.table(data, "", {"name", "gravity", "joints"}, {"description", "parameters",
                                                                "tool", "frame", "codegen",
-                                                               "base"})
+                                                               "base", "contact"})
     name, description = doc.header(spec)
     parameters = doc.parameters(spec.get("parameters", {}))
     joint_names: set[str] = set()
@@ -71,7 +74,7 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot:
         links[base.name] = (-1, Matrix(sp.eye(4)))
     frames = attach(doc.source, frame_rows(doc, spec["frame"]), links) \
         if "frame" in spec else ()
-    return Robot(
+    robot = Robot(
         name=name,
         joints=joints,
         gravity=doc.gravity(spec["gravity"]),
@@ -83,6 +86,9 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Robot:
         parents=_parents(doc, rows, joints, base.name if base is not None else BASE),
         base=base,
     )
+    if "contact" not in spec:
+        return robot
+    return contact_requests.attach(robot, contact_requests.contact_rows(doc, spec["contact"]))
 
 
 def _parents(doc: Document, rows: list, joints: tuple[Joint, ...],

@@ -26,6 +26,10 @@ link values (format in docs/guide/describing-a-robot.md)::
     link = "panda_link8"              # a URDF link moving with a kept joint
     position = [0, 0, 0.05]           # optional offset in that link's URDF frame
 
+    [[contact]]                       # floating bases: a contact on a frame on request
+    frame = "flange"                  # (codegen.loaders.contacts)
+    type = "6d"                       # or "point"
+
 With ``floating = true`` (or a URDF with a floating root joint, see
 :mod:`codegen.loaders.urdf`) the root link's name is a key of ``[links]`` too, replacing
 the floating base body's values (COM in the root link's frame, the base frame).
@@ -41,13 +45,14 @@ from pathlib import Path
 from typing import Any
 
 from codegen import validation as v
+from codegen.loaders import contacts as contact_requests
 from codegen.loaders import urdf
 from codegen.loaders.frames import frame_rows
 from codegen.loaders.toml_document import JOINT_TERM_KEYS, Document, join
 from codegen.robot import Robot
 
 KEYS = {"name", "description", "urdf", "tip", "lock", "joint_dynamics", "floating",
-        "parameters", "joints", "links", "frame", "codegen"}
+        "parameters", "joints", "links", "frame", "codegen", "contact"}
 
 
 def is_urdf_toml(data: Mapping[str, Any]) -> bool:
@@ -93,8 +98,11 @@ def robot_from_urdf_toml(data: Mapping[str, Any], source: str) -> Robot:
     links = _links(doc, spec.get("links", {}), bodies)
     robot = urdf.load_urdf(urdf_path, **options, links=links) if links else plain
     joints = _joints(doc, spec.get("joints", {}), robot)
-    return replace(robot, joints=joints, parameters=robot.parameters + parameters,
-                   source=source, depends=(str(urdf_path),))
+    robot = replace(robot, joints=joints, parameters=robot.parameters + parameters,
+                    source=source, depends=(str(urdf_path),))
+    if "contact" not in spec:
+        return robot
+    return contact_requests.attach(robot, contact_requests.contact_rows(doc, spec["contact"]))
 
 
 def _table_of_names(doc: Document, data: Any, key: str, known: set[str], kind: str) -> dict:

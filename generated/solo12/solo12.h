@@ -225,6 +225,29 @@ void solo12_jacobian_local_world_aligned_HR_FOOT(const double *KG_RESTRICT q, do
  * Operations: 281. */
 void solo12_jacobian_dot_qd_HR_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
+/* Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).
+ *   q[19]: joint positions [rad or m]
+ *   out[216]: J, shape 12x18
+ * Operations: 580. */
+void solo12_contact_jacobian(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+/* Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   out[12]: gamma, shape 12
+ * Operations: 626. */
+void solo12_contact_drift(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+/* Constrained forward dynamics: M qdd + h = tau + J^T lam, J qdd + gamma = 0; lam the contact forces (6d: [moment; force]) on the robot in each contact's frame (Pinocchio's data.lambda_c, 6d halves swapped). Tree LTDL sweeps of M, dense LDL^T of the m x m Schur complement J M^-1 J^T. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   tau[18]: joint torques/forces [N m or N]
+ *   p[1]: runtime parameters (g)
+ *   qdd[18]: qdd, shape 18
+ *   lam[12]: lam, shape 12
+ * Operations: 9672. */
+void solo12_contact_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam);
+
 /* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[19]: joint positions [rad or m]
  *   qd[18]: joint velocities

@@ -400,6 +400,47 @@ void solo12_casadi_jacobian_dot_qd_HR_FOOT(const double *KG_RESTRICT q, const do
     (void) solo12_casadi_jacobian_dot_qd_HR_FOOT_impl(arg, res, 0, w, 0);
 }
 
+/* Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).
+ *   q[19]: joint positions [rad or m]
+ *   out[216]: J, shape 12x18
+ * CasADi: solo12_casadi_contact_jacobian_impl, 504 operations (744 instructions). */
+void solo12_casadi_contact_jacobian(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[32];
+    (void) solo12_casadi_contact_jacobian_impl(arg, res, 0, w, 0);
+}
+
+/* Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   out[12]: gamma, shape 12
+ * CasADi: solo12_casadi_contact_drift_impl, 550 operations (604 instructions). */
+void solo12_casadi_contact_drift(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[40];
+    (void) solo12_casadi_contact_drift_impl(arg, res, 0, w, 0);
+}
+
+/* Constrained forward dynamics: M qdd + h = tau + J^T lam, J qdd + gamma = 0; lam the contact forces (6d: [moment; force]) on the robot in each contact's frame (Pinocchio's data.lambda_c, 6d halves swapped). Tree LTDL sweeps of M, dense LDL^T of the m x m Schur complement J M^-1 J^T. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   tau[18]: joint torques/forces [N m or N]
+ *   p[1]: runtime parameters (g)
+ *   qdd[18]: qdd, shape 18
+ *   lam[12]: lam, shape 12
+ * CasADi: solo12_casadi_contact_dynamics_impl, 7795 operations (7973 instructions). */
+void solo12_casadi_contact_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam)
+{
+    const casadi_real *arg[4] = {q, qd, tau, p};
+    casadi_real *res[2] = {qdd, lam};
+    casadi_real w[414];
+    (void) solo12_casadi_contact_dynamics_impl(arg, res, 0, w, 0);
+}
+
 /* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[19]: joint positions [rad or m]
  *   qd[18]: joint velocities

@@ -71,6 +71,12 @@ void solo12_casadi_jacobian_local_world_aligned_HR_FOOT(const double *KG_RESTRIC
 
 void solo12_casadi_jacobian_dot_qd_HR_FOOT(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
+void solo12_casadi_contact_jacobian(const double *KG_RESTRICT q, double *KG_RESTRICT out);
+
+void solo12_casadi_contact_drift(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
+
+void solo12_casadi_contact_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam);
+
 void solo12_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 void solo12_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT out);

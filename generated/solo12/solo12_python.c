@@ -1730,6 +1730,203 @@ PyDoc_STRVAR(kg_doc_jacobian_dot_qd_HR_FOOT,
     "ndarray\n"
     "    float64 array of shape batch + (6,) (``out`` if given).\n");
 
+/* contact_jacobian -> solo12_contact_jacobian */
+static const char *const kg_names_contact_jacobian[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_contact_jacobian[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_contact_jacobian[] = {
+    12,
+    18,
+    0
+};
+static const kg_func kg_desc_contact_jacobian = {
+    "contact_jacobian",
+    1,
+    1,
+    kg_names_contact_jacobian,
+    kg_sizes_contact_jacobian,
+    2,
+    kg_oshape_contact_jacobian,
+    216,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION_SIMD(contact_jacobian, solo12_contact_jacobian, solo12_contact_jacobian_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_contact_jacobian,
+    "contact_jacobian($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (12, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (12, 18) (``out`` if given).\n");
+
+/* contact_drift -> solo12_contact_drift */
+static const char *const kg_names_contact_drift[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_contact_drift[] = {
+    19,
+    18,
+    0
+};
+static const npy_intp kg_oshape_contact_drift[] = {
+    12,
+    0
+};
+static const kg_func kg_desc_contact_drift = {
+    "contact_drift",
+    2,
+    2,
+    kg_names_contact_drift,
+    kg_sizes_contact_drift,
+    1,
+    kg_oshape_contact_drift,
+    12,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION_SIMD(contact_drift, solo12_contact_drift, solo12_contact_drift_simd, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_contact_drift,
+    "contact_drift($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (12,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (12,) (``out`` if given).\n");
+
+/* contact_dynamics: several outputs, written by solo12_contact_dynamics straight into the arrays of the
+   returned tuple (kg_dispatch_outputs, kg_outputs.h), one state at a time. */
+static void
+kg_state_contact_dynamics(const double *const *x, double *const *o)
+{
+    solo12_contact_dynamics(x[0], x[1], x[2], x[3], o[0], o[1]);
+}
+
+/* contact_dynamics -> solo12_contact_dynamics */
+static const char *const kg_names_contact_dynamics[] = {
+    "q",
+    "qd",
+    "tau",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_contact_dynamics[] = {
+    19,
+    18,
+    18,
+    1,
+    0
+};
+static const npy_intp kg_oshape_contact_dynamics[] = {
+    18,
+    0
+};
+static const kg_func kg_desc_contact_dynamics = {
+    "contact_dynamics",
+    4,
+    3,
+    kg_names_contact_dynamics,
+    kg_sizes_contact_dynamics,
+    1,
+    kg_oshape_contact_dynamics,
+    18,
+    3,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, tau, g, p, out, threads"
+};
+static const int kg_ondim_contact_dynamics[] = { 1, 1 };
+static const npy_intp kg_oshapes_contact_dynamics[] = { 18, 12 };
+static const npy_intp kg_osizes_contact_dynamics[] = { 18, 12 };
+static PyObject *
+kg_py_contact_dynamics(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
+{
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_contact_dynamics, kg_state_contact_dynamics,
+                               2, kg_ondim_contact_dynamics,
+                               kg_oshapes_contact_dynamics, kg_osizes_contact_dynamics, args, nargs,
+                               kwnames);
+}
+PyDoc_STRVAR(kg_doc_contact_dynamics,
+    "contact_dynamics($module, q, qd, tau, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Constrained forward dynamics: M qdd + h = tau + J^T lam, J qdd + gamma = 0; lam the contact forces (6d: [moment; force]) on the robot in each contact's frame (Pinocchio's data.lambda_c, 6d halves swapped). Tree LTDL sweeps of M, dense LDL^T of the m x m Schur complement J M^-1 J^T. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "tau : array_like, shape (18,) or (..., 18)\n"
+    "    joint torques/forces [N m or N]\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : tuple of ndarray, optional\n"
+    "    float64 arrays of shapes batch + (18,), batch + (12,), filled in place.\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "tuple of ndarray\n"
+    "    qdd: batch + (18,)\n"
+    "    lam: batch + (12,)\n"
+    "    (the arrays of ``out`` if given).\n");
+
 /* regressor -> solo12_regressor */
 static const char *const kg_names_regressor[] = {
     "q",
@@ -2509,6 +2706,12 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_HR_FOOT},
     {"jacobian_dot_qd_HR_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_HR_FOOT,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_HR_FOOT},
+    {"contact_jacobian", (PyCFunction)(void (*)(void))kg_py_contact_jacobian,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_jacobian},
+    {"contact_drift", (PyCFunction)(void (*)(void))kg_py_contact_drift,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_drift},
+    {"contact_dynamics", (PyCFunction)(void (*)(void))kg_py_contact_dynamics,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_dynamics},
     {"regressor", (PyCFunction)(void (*)(void))kg_py_regressor,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_regressor},
     {"standard_parameters", (PyCFunction)(void (*)(void))kg_py_standard_parameters,

@@ -67,6 +67,8 @@ KG_SIMD_LINK void solo12_jacobian_world_HR_FOOT_simd(const kg_vd *KG_RESTRICT q,
 KG_SIMD_LINK void solo12_jacobian_local_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_jacobian_dot_qd_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void solo12_contact_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void solo12_contact_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
@@ -2594,7 +2596,7 @@ KG_SIMD_LINK void solo12_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void solo12_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -5983,7 +5985,7 @@ KG_SIMD_LINK void solo12_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Pose g(q) of the last link's COM frame (no tool) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void solo12_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6076,7 +6078,7 @@ KG_SIMD_LINK void solo12_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6310,7 +6312,7 @@ KG_SIMD_LINK void solo12_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6489,7 +6491,7 @@ KG_SIMD_LINK void solo12_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of the last link's COM frame (no tool), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6693,7 +6695,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTR
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -6827,7 +6829,7 @@ KG_SIMD_LINK void solo12_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Pose g(q) of frame FL_FOOT (on link FL_LOWER_LEG) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void solo12_forward_kinematics_FL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6920,7 +6922,7 @@ KG_SIMD_LINK void solo12_forward_kinematics_FL_FOOT_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Spatial (world) Jacobian of frame FL_FOOT (on link FL_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_world_FL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7333,7 +7335,7 @@ KG_SIMD_LINK void solo12_jacobian_local_FL_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian of frame FL_FOOT (on link FL_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_FL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7537,7 +7539,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_FL_FOOT_simd(const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of frame FL_FOOT (on link FL_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_FL_FOOT_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -7765,7 +7767,7 @@ KG_SIMD_LINK void solo12_forward_kinematics_FR_FOOT_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of frame FR_FOOT (on link FR_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_world_FR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7999,7 +8001,7 @@ KG_SIMD_LINK void solo12_jacobian_world_FR_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Body Jacobian of frame FR_FOOT (on link FR_LOWER_LEG): twist [w; v] in frame FR_FOOT (on link FR_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_FR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -8178,7 +8180,7 @@ KG_SIMD_LINK void solo12_jacobian_local_FR_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of frame FR_FOOT (on link FR_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_FR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -8382,7 +8384,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_FR_FOOT_simd(const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Jdot(q, qd) qd of frame FR_FOOT (on link FR_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_FR_FOOT_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -8517,7 +8519,7 @@ KG_SIMD_LINK void solo12_jacobian_dot_qd_FR_FOOT_simd(const kg_vd *KG_RESTRICT q
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Pose g(q) of frame HL_FOOT (on link HL_LOWER_LEG) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void solo12_forward_kinematics_HL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -8610,7 +8612,7 @@ KG_SIMD_LINK void solo12_forward_kinematics_HL_FOOT_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Spatial (world) Jacobian of frame HL_FOOT (on link HL_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_world_HL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -8844,7 +8846,7 @@ KG_SIMD_LINK void solo12_jacobian_world_HL_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of frame HL_FOOT (on link HL_LOWER_LEG): twist [w; v] in frame HL_FOOT (on link HL_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_HL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9227,7 +9229,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_HL_FOOT_simd(const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of frame HL_FOOT (on link HL_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_HL_FOOT_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -9362,7 +9364,7 @@ KG_SIMD_LINK void solo12_jacobian_dot_qd_HL_FOOT_simd(const kg_vd *KG_RESTRICT q
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Pose g(q) of frame HR_FOOT (on link HR_LOWER_LEG) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void solo12_forward_kinematics_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9455,7 +9457,7 @@ KG_SIMD_LINK void solo12_forward_kinematics_HR_FOOT_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Spatial (world) Jacobian of frame HR_FOOT (on link HR_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_world_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9868,7 +9870,7 @@ KG_SIMD_LINK void solo12_jacobian_local_HR_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian of frame HR_FOOT (on link HR_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -10072,7 +10074,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_HR_FOOT_simd(const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of frame HR_FOOT (on link HR_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -10204,6 +10206,762 @@ KG_SIMD_LINK void solo12_jacobian_dot_qd_HR_FOOT_simd(const kg_vd *KG_RESTRICT q
     out[3] = _k_HR_FOOT_171;
     out[4] = _k_HR_FOOT_172;
     out[5] = _k_HR_FOOT_173;
+}
+#endif
+
+#if KG_SIMD_DEFINES(0)
+/* Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point). */
+KG_SIMD_LINK void solo12_contact_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q8 = q[7];
+    const kg_vd q9 = q[8];
+    const kg_vd q10 = q[9];
+    const kg_vd q11 = q[10];
+    const kg_vd q12 = q[11];
+    const kg_vd q13 = q[12];
+    const kg_vd q14 = q[13];
+    const kg_vd q15 = q[14];
+    const kg_vd q16 = q[15];
+    const kg_vd q17 = q[16];
+    const kg_vd q18 = q[17];
+    const kg_vd q19 = q[18];
+    kg_vd s_q8, c_q8;
+    kg_vsincos(q8, &s_q8, &c_q8);
+    kg_vd s_q9, c_q9;
+    kg_vsincos(q9, &s_q9, &c_q9);
+    kg_vd s_q10, c_q10;
+    kg_vsincos(q10, &s_q10, &c_q10);
+    kg_vd s_q11, c_q11;
+    kg_vsincos(q11, &s_q11, &c_q11);
+    kg_vd s_q12, c_q12;
+    kg_vsincos(q12, &s_q12, &c_q12);
+    kg_vd s_q13, c_q13;
+    kg_vsincos(q13, &s_q13, &c_q13);
+    kg_vd s_q14, c_q14;
+    kg_vsincos(q14, &s_q14, &c_q14);
+    kg_vd s_q15, c_q15;
+    kg_vsincos(q15, &s_q15, &c_q15);
+    kg_vd s_q16, c_q16;
+    kg_vsincos(q16, &s_q16, &c_q16);
+    kg_vd s_q17, c_q17;
+    kg_vsincos(q17, &s_q17, &c_q17);
+    kg_vd s_q18, c_q18;
+    kg_vsincos(q18, &s_q18, &c_q18);
+    kg_vd s_q19, c_q19;
+    kg_vsincos(q19, &s_q19, &c_q19);
+    const kg_vd _ct0 = s_q8*s_q9;
+    const kg_vd _ct1 = -c_q9*s_q8;
+    const kg_vd _ct2 = -c_q8*s_q9;
+    const kg_vd _ct3 = c_q8*c_q9;
+    const kg_vd _ct4 = 0.087499999999999994 + 0.013999999999999999*c_q8;
+    const kg_vd _ct5 = 0.013999999999999999*s_q8;
+    const kg_vd _ct6 = c_q10*c_q9 - s_q10*s_q9;
+    const kg_vd _ct7 = c_q10*s_q9 + c_q9*s_q10;
+    const kg_vd _ct8 = _ct0*c_q10 - _ct1*s_q10;
+    const kg_vd _ct9 = _ct0*s_q10 + _ct1*c_q10;
+    const kg_vd _ct10 = _ct2*c_q10 - _ct3*s_q10;
+    const kg_vd _ct11 = _ct2*s_q10 + _ct3*c_q10;
+    const kg_vd _ct12 = 0.1946 - 0.16*s_q9;
+    const kg_vd _ct13 = _ct4 + 0.037449999999999997*c_q8 - 0.16*_ct1;
+    const kg_vd _ct14 = _ct5 + 0.037449999999999997*s_q8 - 0.16*_ct3;
+    const kg_vd _ct15 = _ct12 - 0.16*_ct7;
+    const kg_vd _ct16 = _ct13 + 0.0080000000000000071*c_q8 - 0.16*_ct9;
+    const kg_vd _ct17 = _ct14 + 0.0080000000000000071*s_q8 - 0.16*_ct11;
+    const kg_vd _ct39 = -0.1946 + _ct15;
+    const kg_vd _ct40 = -0.087499999999999994 + _ct16;
+    const kg_vd _ct41 = _ct16 - _ct4;
+    const kg_vd _ct42 = _ct17 - _ct5;
+    const kg_vd _ct43 = _ct42*c_q8 - _ct41*s_q8;
+    const kg_vd _ct44 = _ct39*s_q8;
+    const kg_vd _ct45 = -_ct39*c_q8;
+    const kg_vd _ct46 = _ct15 - _ct12;
+    const kg_vd _ct47 = _ct16 - _ct13;
+    const kg_vd _ct48 = _ct17 - _ct14;
+    const kg_vd _ct49 = _ct48*c_q8 - _ct47*s_q8;
+    const kg_vd _ct50 = _ct46*s_q8;
+    const kg_vd _ct51 = -_ct46*c_q8;
+    const kg_vd _t0 = -_ct17*_ct8;
+    const kg_vd _ct52 = _t0 + _ct10*_ct16;
+    const kg_vd _t1 = -_ct17*c_q8;
+    const kg_vd _ct53 = _t1 + _ct16*s_q8;
+    const kg_vd _t2 = -_ct17*_ct9;
+    const kg_vd _ct54 = _t2 + _ct11*_ct16;
+    const kg_vd _ct61 = _ct17*_ct6 - _ct10*_ct15;
+    const kg_vd _ct62 = -_ct15*s_q8;
+    const kg_vd _ct63 = _ct17*_ct7 - _ct11*_ct15;
+    const kg_vd _ct70 = _ct15*_ct8 - _ct16*_ct6;
+    const kg_vd _ct71 = _ct15*c_q8;
+    const kg_vd _ct72 = _ct15*_ct9 - _ct16*_ct7;
+    const kg_vd _ct79 = _t0 + _ct10*_ct40;
+    const kg_vd _ct80 = _t1 + _ct40*s_q8;
+    const kg_vd _ct81 = _t2 + _ct11*_ct40;
+    const kg_vd _ct91 = _ct10*_ct45 + _ct43*_ct6 + _ct44*_ct8;
+    const kg_vd _ct92 = _ct44*c_q8 + _ct45*s_q8;
+    const kg_vd _ct93 = _ct11*_ct45 + _ct43*_ct7 + _ct44*_ct9;
+    const kg_vd _ct100 = _ct10*_ct51 + _ct49*_ct6 + _ct50*_ct8;
+    const kg_vd _ct101 = _ct50*c_q8 + _ct51*s_q8;
+    const kg_vd _ct102 = _ct11*_ct51 + _ct49*_ct7 + _ct50*_ct9;
+    const kg_vd _ct174 = s_q11*s_q12;
+    const kg_vd _ct175 = -c_q12*s_q11;
+    const kg_vd _ct176 = -c_q11*s_q12;
+    const kg_vd _ct177 = c_q11*c_q12;
+    const kg_vd _ct178 = -0.087499999999999994 - 0.013999999999999999*c_q11;
+    const kg_vd _ct179 = -0.013999999999999999*s_q11;
+    const kg_vd _ct180 = c_q12*c_q13 - s_q12*s_q13;
+    const kg_vd _ct181 = c_q12*s_q13 + c_q13*s_q12;
+    const kg_vd _ct182 = _ct174*c_q13 - _ct175*s_q13;
+    const kg_vd _ct183 = _ct174*s_q13 + _ct175*c_q13;
+    const kg_vd _ct184 = _ct176*c_q13 - _ct177*s_q13;
+    const kg_vd _ct185 = _ct176*s_q13 + _ct177*c_q13;
+    const kg_vd _ct186 = 0.1946 - 0.16*s_q12;
+    const kg_vd _ct187 = _ct178 - 0.037449999999999997*c_q11 - 0.16*_ct175;
+    const kg_vd _ct188 = _ct179 - 0.037449999999999997*s_q11 - 0.16*_ct177;
+    const kg_vd _ct189 = _ct186 - 0.16*_ct181;
+    const kg_vd _ct190 = _ct187 - 0.0080000000000000071*c_q11 - 0.16*_ct183;
+    const kg_vd _ct191 = _ct188 - 0.0080000000000000071*s_q11 - 0.16*_ct185;
+    const kg_vd _ct204 = -0.1946 + _ct189;
+    const kg_vd _ct205 = 0.087499999999999994 + _ct190;
+    const kg_vd _ct206 = _ct190 - _ct178;
+    const kg_vd _ct207 = _ct191 - _ct179;
+    const kg_vd _ct208 = _ct207*c_q11 - _ct206*s_q11;
+    const kg_vd _ct209 = _ct204*s_q11;
+    const kg_vd _ct210 = -_ct204*c_q11;
+    const kg_vd _ct211 = _ct189 - _ct186;
+    const kg_vd _ct212 = _ct190 - _ct187;
+    const kg_vd _ct213 = _ct191 - _ct188;
+    const kg_vd _ct214 = _ct213*c_q11 - _ct212*s_q11;
+    const kg_vd _ct215 = _ct211*s_q11;
+    const kg_vd _ct216 = -_ct211*c_q11;
+    const kg_vd _t3 = -_ct182*_ct191;
+    const kg_vd _ct217 = _t3 + _ct184*_ct190;
+    const kg_vd _t4 = -_ct191*c_q11;
+    const kg_vd _ct218 = _t4 + _ct190*s_q11;
+    const kg_vd _t5 = -_ct183*_ct191;
+    const kg_vd _ct219 = _t5 + _ct185*_ct190;
+    const kg_vd _ct226 = _ct180*_ct191 - _ct184*_ct189;
+    const kg_vd _ct227 = -_ct189*s_q11;
+    const kg_vd _ct228 = _ct181*_ct191 - _ct185*_ct189;
+    const kg_vd _ct235 = _ct182*_ct189 - _ct180*_ct190;
+    const kg_vd _ct236 = _ct189*c_q11;
+    const kg_vd _ct237 = _ct183*_ct189 - _ct181*_ct190;
+    const kg_vd _ct244 = _t3 + _ct184*_ct205;
+    const kg_vd _ct245 = _t4 + _ct205*s_q11;
+    const kg_vd _ct246 = _t5 + _ct185*_ct205;
+    const kg_vd _ct256 = _ct180*_ct208 + _ct182*_ct209 + _ct184*_ct210;
+    const kg_vd _ct257 = _ct209*c_q11 + _ct210*s_q11;
+    const kg_vd _ct258 = _ct181*_ct208 + _ct183*_ct209 + _ct185*_ct210;
+    const kg_vd _ct265 = _ct180*_ct214 + _ct182*_ct215 + _ct184*_ct216;
+    const kg_vd _ct266 = _ct215*c_q11 + _ct216*s_q11;
+    const kg_vd _ct267 = _ct181*_ct214 + _ct183*_ct215 + _ct185*_ct216;
+    const kg_vd _ct338 = s_q14*s_q15;
+    const kg_vd _ct339 = -c_q15*s_q14;
+    const kg_vd _ct340 = -c_q14*s_q15;
+    const kg_vd _ct341 = c_q14*c_q15;
+    const kg_vd _ct342 = 0.087499999999999994 + 0.013999999999999999*c_q14;
+    const kg_vd _ct343 = 0.013999999999999999*s_q14;
+    const kg_vd _ct344 = c_q15*c_q16 - s_q15*s_q16;
+    const kg_vd _ct345 = c_q15*s_q16 + c_q16*s_q15;
+    const kg_vd _ct346 = _ct338*c_q16 - _ct339*s_q16;
+    const kg_vd _ct347 = _ct338*s_q16 + _ct339*c_q16;
+    const kg_vd _ct348 = _ct340*c_q16 - _ct341*s_q16;
+    const kg_vd _ct349 = _ct340*s_q16 + _ct341*c_q16;
+    const kg_vd _ct350 = -0.1946 - 0.16*s_q15;
+    const kg_vd _ct351 = _ct342 + 0.037449999999999997*c_q14 - 0.16*_ct339;
+    const kg_vd _ct352 = _ct343 + 0.037449999999999997*s_q14 - 0.16*_ct341;
+    const kg_vd _ct353 = _ct350 - 0.16*_ct345;
+    const kg_vd _ct354 = _ct351 + 0.0080000000000000071*c_q14 - 0.16*_ct347;
+    const kg_vd _ct355 = _ct352 + 0.0080000000000000071*s_q14 - 0.16*_ct349;
+    const kg_vd _ct368 = 0.1946 + _ct353;
+    const kg_vd _ct369 = -0.087499999999999994 + _ct354;
+    const kg_vd _ct370 = _ct354 - _ct342;
+    const kg_vd _ct371 = _ct355 - _ct343;
+    const kg_vd _ct372 = _ct371*c_q14 - _ct370*s_q14;
+    const kg_vd _ct373 = _ct368*s_q14;
+    const kg_vd _ct374 = -_ct368*c_q14;
+    const kg_vd _ct375 = _ct353 - _ct350;
+    const kg_vd _ct376 = _ct354 - _ct351;
+    const kg_vd _ct377 = _ct355 - _ct352;
+    const kg_vd _ct378 = _ct377*c_q14 - _ct376*s_q14;
+    const kg_vd _ct379 = _ct375*s_q14;
+    const kg_vd _ct380 = -_ct375*c_q14;
+    const kg_vd _t6 = -_ct346*_ct355;
+    const kg_vd _ct381 = _t6 + _ct348*_ct354;
+    const kg_vd _t7 = -_ct355*c_q14;
+    const kg_vd _ct382 = _t7 + _ct354*s_q14;
+    const kg_vd _t8 = -_ct347*_ct355;
+    const kg_vd _ct383 = _t8 + _ct349*_ct354;
+    const kg_vd _ct390 = _ct344*_ct355 - _ct348*_ct353;
+    const kg_vd _ct391 = -_ct353*s_q14;
+    const kg_vd _ct392 = _ct345*_ct355 - _ct349*_ct353;
+    const kg_vd _ct399 = _ct346*_ct353 - _ct344*_ct354;
+    const kg_vd _ct400 = _ct353*c_q14;
+    const kg_vd _ct401 = _ct347*_ct353 - _ct345*_ct354;
+    const kg_vd _ct408 = _t6 + _ct348*_ct369;
+    const kg_vd _ct409 = _t7 + _ct369*s_q14;
+    const kg_vd _ct410 = _t8 + _ct349*_ct369;
+    const kg_vd _ct420 = _ct344*_ct372 + _ct346*_ct373 + _ct348*_ct374;
+    const kg_vd _ct421 = _ct373*c_q14 + _ct374*s_q14;
+    const kg_vd _ct422 = _ct345*_ct372 + _ct347*_ct373 + _ct349*_ct374;
+    const kg_vd _ct429 = _ct344*_ct378 + _ct346*_ct379 + _ct348*_ct380;
+    const kg_vd _ct430 = _ct379*c_q14 + _ct380*s_q14;
+    const kg_vd _ct431 = _ct345*_ct378 + _ct347*_ct379 + _ct349*_ct380;
+    const kg_vd _ct502 = s_q17*s_q18;
+    const kg_vd _ct503 = -c_q18*s_q17;
+    const kg_vd _ct504 = -c_q17*s_q18;
+    const kg_vd _ct505 = c_q17*c_q18;
+    const kg_vd _ct506 = -0.087499999999999994 - 0.013999999999999999*c_q17;
+    const kg_vd _ct507 = -0.013999999999999999*s_q17;
+    const kg_vd _ct508 = c_q18*c_q19 - s_q18*s_q19;
+    const kg_vd _ct509 = c_q18*s_q19 + c_q19*s_q18;
+    const kg_vd _ct510 = _ct502*c_q19 - _ct503*s_q19;
+    const kg_vd _ct511 = _ct502*s_q19 + _ct503*c_q19;
+    const kg_vd _ct512 = _ct504*c_q19 - _ct505*s_q19;
+    const kg_vd _ct513 = _ct504*s_q19 + _ct505*c_q19;
+    const kg_vd _ct514 = -0.1946 - 0.16*s_q18;
+    const kg_vd _ct515 = _ct506 - 0.037449999999999997*c_q17 - 0.16*_ct503;
+    const kg_vd _ct516 = _ct507 - 0.037449999999999997*s_q17 - 0.16*_ct505;
+    const kg_vd _ct517 = _ct514 - 0.16*_ct509;
+    const kg_vd _ct518 = _ct515 - 0.0080000000000000071*c_q17 - 0.16*_ct511;
+    const kg_vd _ct519 = _ct516 - 0.0080000000000000071*s_q17 - 0.16*_ct513;
+    const kg_vd _ct532 = 0.1946 + _ct517;
+    const kg_vd _ct533 = 0.087499999999999994 + _ct518;
+    const kg_vd _ct534 = _ct518 - _ct506;
+    const kg_vd _ct535 = _ct519 - _ct507;
+    const kg_vd _ct536 = _ct535*c_q17 - _ct534*s_q17;
+    const kg_vd _ct537 = _ct532*s_q17;
+    const kg_vd _ct538 = -_ct532*c_q17;
+    const kg_vd _ct539 = _ct517 - _ct514;
+    const kg_vd _ct540 = _ct518 - _ct515;
+    const kg_vd _ct541 = _ct519 - _ct516;
+    const kg_vd _ct542 = _ct541*c_q17 - _ct540*s_q17;
+    const kg_vd _ct543 = _ct539*s_q17;
+    const kg_vd _ct544 = -_ct539*c_q17;
+    const kg_vd _t9 = -_ct510*_ct519;
+    const kg_vd _ct545 = _t9 + _ct512*_ct518;
+    const kg_vd _t10 = -_ct519*c_q17;
+    const kg_vd _ct546 = _t10 + _ct518*s_q17;
+    const kg_vd _t11 = -_ct511*_ct519;
+    const kg_vd _ct547 = _t11 + _ct513*_ct518;
+    const kg_vd _ct554 = _ct508*_ct519 - _ct512*_ct517;
+    const kg_vd _ct555 = -_ct517*s_q17;
+    const kg_vd _ct556 = _ct509*_ct519 - _ct513*_ct517;
+    const kg_vd _ct563 = _ct510*_ct517 - _ct508*_ct518;
+    const kg_vd _ct564 = _ct517*c_q17;
+    const kg_vd _ct565 = _ct511*_ct517 - _ct509*_ct518;
+    const kg_vd _ct572 = _t9 + _ct512*_ct533;
+    const kg_vd _ct573 = _t10 + _ct533*s_q17;
+    const kg_vd _ct574 = _t11 + _ct513*_ct533;
+    const kg_vd _ct584 = _ct508*_ct536 + _ct510*_ct537 + _ct512*_ct538;
+    const kg_vd _ct585 = _ct537*c_q17 + _ct538*s_q17;
+    const kg_vd _ct586 = _ct509*_ct536 + _ct511*_ct537 + _ct513*_ct538;
+    const kg_vd _ct593 = _ct508*_ct542 + _ct510*_ct543 + _ct512*_ct544;
+    const kg_vd _ct594 = _ct543*c_q17 + _ct544*s_q17;
+    const kg_vd _ct595 = _ct509*_ct542 + _ct511*_ct543 + _ct513*_ct544;
+    out[0] = _ct6;
+    out[1] = _ct8;
+    out[2] = _ct10;
+    out[3] = _ct52;
+    out[4] = _ct61;
+    out[5] = _ct70;
+    out[6] = _ct79;
+    out[7] = _ct91;
+    out[8] = _ct100;
+    out[9] = kg_vset(0);
+    out[10] = kg_vset(0);
+    out[11] = kg_vset(0);
+    out[12] = kg_vset(0);
+    out[13] = kg_vset(0);
+    out[14] = kg_vset(0);
+    out[15] = kg_vset(0);
+    out[16] = kg_vset(0);
+    out[17] = kg_vset(0);
+    out[18] = kg_vset(0);
+    out[19] = c_q8;
+    out[20] = s_q8;
+    out[21] = _ct53;
+    out[22] = _ct62;
+    out[23] = _ct71;
+    out[24] = _ct80;
+    out[25] = _ct92;
+    out[26] = _ct101;
+    out[27] = kg_vset(0);
+    out[28] = kg_vset(0);
+    out[29] = kg_vset(0);
+    out[30] = kg_vset(0);
+    out[31] = kg_vset(0);
+    out[32] = kg_vset(0);
+    out[33] = kg_vset(0);
+    out[34] = kg_vset(0);
+    out[35] = kg_vset(0);
+    out[36] = _ct7;
+    out[37] = _ct9;
+    out[38] = _ct11;
+    out[39] = _ct54;
+    out[40] = _ct63;
+    out[41] = _ct72;
+    out[42] = _ct81;
+    out[43] = _ct93;
+    out[44] = _ct102;
+    out[45] = kg_vset(0);
+    out[46] = kg_vset(0);
+    out[47] = kg_vset(0);
+    out[48] = kg_vset(0);
+    out[49] = kg_vset(0);
+    out[50] = kg_vset(0);
+    out[51] = kg_vset(0);
+    out[52] = kg_vset(0);
+    out[53] = kg_vset(0);
+    out[54] = _ct180;
+    out[55] = _ct182;
+    out[56] = _ct184;
+    out[57] = _ct217;
+    out[58] = _ct226;
+    out[59] = _ct235;
+    out[60] = kg_vset(0);
+    out[61] = kg_vset(0);
+    out[62] = kg_vset(0);
+    out[63] = _ct244;
+    out[64] = _ct256;
+    out[65] = _ct265;
+    out[66] = kg_vset(0);
+    out[67] = kg_vset(0);
+    out[68] = kg_vset(0);
+    out[69] = kg_vset(0);
+    out[70] = kg_vset(0);
+    out[71] = kg_vset(0);
+    out[72] = kg_vset(0);
+    out[73] = c_q11;
+    out[74] = s_q11;
+    out[75] = _ct218;
+    out[76] = _ct227;
+    out[77] = _ct236;
+    out[78] = kg_vset(0);
+    out[79] = kg_vset(0);
+    out[80] = kg_vset(0);
+    out[81] = _ct245;
+    out[82] = _ct257;
+    out[83] = _ct266;
+    out[84] = kg_vset(0);
+    out[85] = kg_vset(0);
+    out[86] = kg_vset(0);
+    out[87] = kg_vset(0);
+    out[88] = kg_vset(0);
+    out[89] = kg_vset(0);
+    out[90] = _ct181;
+    out[91] = _ct183;
+    out[92] = _ct185;
+    out[93] = _ct219;
+    out[94] = _ct228;
+    out[95] = _ct237;
+    out[96] = kg_vset(0);
+    out[97] = kg_vset(0);
+    out[98] = kg_vset(0);
+    out[99] = _ct246;
+    out[100] = _ct258;
+    out[101] = _ct267;
+    out[102] = kg_vset(0);
+    out[103] = kg_vset(0);
+    out[104] = kg_vset(0);
+    out[105] = kg_vset(0);
+    out[106] = kg_vset(0);
+    out[107] = kg_vset(0);
+    out[108] = _ct344;
+    out[109] = _ct346;
+    out[110] = _ct348;
+    out[111] = _ct381;
+    out[112] = _ct390;
+    out[113] = _ct399;
+    out[114] = kg_vset(0);
+    out[115] = kg_vset(0);
+    out[116] = kg_vset(0);
+    out[117] = kg_vset(0);
+    out[118] = kg_vset(0);
+    out[119] = kg_vset(0);
+    out[120] = _ct408;
+    out[121] = _ct420;
+    out[122] = _ct429;
+    out[123] = kg_vset(0);
+    out[124] = kg_vset(0);
+    out[125] = kg_vset(0);
+    out[126] = kg_vset(0);
+    out[127] = c_q14;
+    out[128] = s_q14;
+    out[129] = _ct382;
+    out[130] = _ct391;
+    out[131] = _ct400;
+    out[132] = kg_vset(0);
+    out[133] = kg_vset(0);
+    out[134] = kg_vset(0);
+    out[135] = kg_vset(0);
+    out[136] = kg_vset(0);
+    out[137] = kg_vset(0);
+    out[138] = _ct409;
+    out[139] = _ct421;
+    out[140] = _ct430;
+    out[141] = kg_vset(0);
+    out[142] = kg_vset(0);
+    out[143] = kg_vset(0);
+    out[144] = _ct345;
+    out[145] = _ct347;
+    out[146] = _ct349;
+    out[147] = _ct383;
+    out[148] = _ct392;
+    out[149] = _ct401;
+    out[150] = kg_vset(0);
+    out[151] = kg_vset(0);
+    out[152] = kg_vset(0);
+    out[153] = kg_vset(0);
+    out[154] = kg_vset(0);
+    out[155] = kg_vset(0);
+    out[156] = _ct410;
+    out[157] = _ct422;
+    out[158] = _ct431;
+    out[159] = kg_vset(0);
+    out[160] = kg_vset(0);
+    out[161] = kg_vset(0);
+    out[162] = _ct508;
+    out[163] = _ct510;
+    out[164] = _ct512;
+    out[165] = _ct545;
+    out[166] = _ct554;
+    out[167] = _ct563;
+    out[168] = kg_vset(0);
+    out[169] = kg_vset(0);
+    out[170] = kg_vset(0);
+    out[171] = kg_vset(0);
+    out[172] = kg_vset(0);
+    out[173] = kg_vset(0);
+    out[174] = kg_vset(0);
+    out[175] = kg_vset(0);
+    out[176] = kg_vset(0);
+    out[177] = _ct572;
+    out[178] = _ct584;
+    out[179] = _ct593;
+    out[180] = kg_vset(0);
+    out[181] = c_q17;
+    out[182] = s_q17;
+    out[183] = _ct546;
+    out[184] = _ct555;
+    out[185] = _ct564;
+    out[186] = kg_vset(0);
+    out[187] = kg_vset(0);
+    out[188] = kg_vset(0);
+    out[189] = kg_vset(0);
+    out[190] = kg_vset(0);
+    out[191] = kg_vset(0);
+    out[192] = kg_vset(0);
+    out[193] = kg_vset(0);
+    out[194] = kg_vset(0);
+    out[195] = _ct573;
+    out[196] = _ct585;
+    out[197] = _ct594;
+    out[198] = _ct509;
+    out[199] = _ct511;
+    out[200] = _ct513;
+    out[201] = _ct547;
+    out[202] = _ct556;
+    out[203] = _ct565;
+    out[204] = kg_vset(0);
+    out[205] = kg_vset(0);
+    out[206] = kg_vset(0);
+    out[207] = kg_vset(0);
+    out[208] = kg_vset(0);
+    out[209] = kg_vset(0);
+    out[210] = kg_vset(0);
+    out[211] = kg_vset(0);
+    out[212] = kg_vset(0);
+    out[213] = _ct574;
+    out[214] = _ct586;
+    out[215] = _ct595;
+}
+#endif
+
+#if KG_SIMD_DEFINES(0)
+/* Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point). */
+KG_SIMD_LINK void solo12_contact_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q8 = q[7];
+    const kg_vd q9 = q[8];
+    const kg_vd q10 = q[9];
+    const kg_vd q11 = q[10];
+    const kg_vd q12 = q[11];
+    const kg_vd q13 = q[12];
+    const kg_vd q14 = q[13];
+    const kg_vd q15 = q[14];
+    const kg_vd q16 = q[15];
+    const kg_vd q17 = q[16];
+    const kg_vd q18 = q[17];
+    const kg_vd q19 = q[18];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd qd8 = qd[7];
+    const kg_vd qd9 = qd[8];
+    const kg_vd qd10 = qd[9];
+    const kg_vd qd11 = qd[10];
+    const kg_vd qd12 = qd[11];
+    const kg_vd qd13 = qd[12];
+    const kg_vd qd14 = qd[13];
+    const kg_vd qd15 = qd[14];
+    const kg_vd qd16 = qd[15];
+    const kg_vd qd17 = qd[16];
+    const kg_vd qd18 = qd[17];
+    kg_vd s_q8, c_q8;
+    kg_vsincos(q8, &s_q8, &c_q8);
+    kg_vd s_q9, c_q9;
+    kg_vsincos(q9, &s_q9, &c_q9);
+    kg_vd s_q10, c_q10;
+    kg_vsincos(q10, &s_q10, &c_q10);
+    kg_vd s_q11, c_q11;
+    kg_vsincos(q11, &s_q11, &c_q11);
+    kg_vd s_q12, c_q12;
+    kg_vsincos(q12, &s_q12, &c_q12);
+    kg_vd s_q13, c_q13;
+    kg_vsincos(q13, &s_q13, &c_q13);
+    kg_vd s_q14, c_q14;
+    kg_vsincos(q14, &s_q14, &c_q14);
+    kg_vd s_q15, c_q15;
+    kg_vsincos(q15, &s_q15, &c_q15);
+    kg_vd s_q16, c_q16;
+    kg_vsincos(q16, &s_q16, &c_q16);
+    kg_vd s_q17, c_q17;
+    kg_vsincos(q17, &s_q17, &c_q17);
+    kg_vd s_q18, c_q18;
+    kg_vsincos(q18, &s_q18, &c_q18);
+    kg_vd s_q19, c_q19;
+    kg_vsincos(q19, &s_q19, &c_q19);
+    const kg_vd _ct109 = qd1 - 0.087499999999999994*qd6;
+    const kg_vd _ct110 = qd2 + 0.1946*qd6;
+    const kg_vd _t0 = -0.1946*qd5;
+    const kg_vd _t1 = qd3 + 0.087499999999999994*qd4;
+    const kg_vd _ct111 = _t0 + _t1;
+    const kg_vd _ct112 = c_q8*qd5 + qd6*s_q8;
+    const kg_vd _ct113 = c_q8*qd6 - qd5*s_q8;
+    const kg_vd _ct114 = _ct110*c_q8 + _ct111*s_q8;
+    const kg_vd _ct115 = _ct111*c_q8 - _ct110*s_q8;
+    const kg_vd _ct116 = qd4 + qd7;
+    const kg_vd _ct117 = _ct113*qd7;
+    const kg_vd _ct118 = -_ct112*qd7;
+    const kg_vd _ct119 = _ct115*qd7;
+    const kg_vd _ct120 = -_ct114*qd7;
+    const kg_vd _ct121 = _ct109 - 0.013999999999999999*_ct113;
+    const kg_vd _ct122 = _ct115 + 0.013999999999999999*_ct116;
+    const kg_vd _ct123 = _ct116*c_q9 - _ct113*s_q9;
+    const kg_vd _ct124 = _ct113*c_q9 + _ct116*s_q9;
+    const kg_vd _ct125 = _ct121*c_q9 - _ct122*s_q9;
+    const kg_vd _ct126 = _ct121*s_q9 + _ct122*c_q9;
+    const kg_vd _ct127 = -0.013999999999999999*_ct118;
+    const kg_vd _ct128 = -_ct118*s_q9;
+    const kg_vd _ct129 = _ct118*c_q9;
+    const kg_vd _ct130 = _ct127*c_q9 - _ct120*s_q9;
+    const kg_vd _ct131 = _ct120*c_q9 + _ct127*s_q9;
+    const kg_vd _ct132 = _ct112 + qd8;
+    const kg_vd _ct133 = _ct128 - _ct124*qd8;
+    const kg_vd _ct134 = _ct129 + _ct123*qd8;
+    const kg_vd _ct135 = _ct130 - _ct126*qd8;
+    const kg_vd _ct136 = _ct131 + _ct125*qd8;
+    const kg_vd _ct137 = _ct125 - 0.037449999999999997*_ct124 - 0.16*_ct132;
+    const kg_vd _ct138 = _ct114 + 0.16*_ct123;
+    const kg_vd _ct139 = _ct126 + 0.037449999999999997*_ct123;
+    const kg_vd _ct140 = _ct123*c_q10 - _ct124*s_q10;
+    const kg_vd _ct141 = _ct123*s_q10 + _ct124*c_q10;
+    const kg_vd _ct142 = _ct137*c_q10 - _ct139*s_q10;
+    const kg_vd _ct143 = _ct137*s_q10 + _ct139*c_q10;
+    const kg_vd _t2 = -0.16*_ct117;
+    const kg_vd _ct144 = _ct135 + _t2 - 0.037449999999999997*_ct134;
+    const kg_vd _ct145 = _ct119 + 0.16*_ct133;
+    const kg_vd _ct146 = _ct136 + 0.037449999999999997*_ct133;
+    const kg_vd _ct147 = _ct133*c_q10 - _ct134*s_q10;
+    const kg_vd _ct148 = _ct133*s_q10 + _ct134*c_q10;
+    const kg_vd _ct149 = _ct144*c_q10 - _ct146*s_q10;
+    const kg_vd _ct150 = _ct144*s_q10 + _ct146*c_q10;
+    const kg_vd _ct151 = _ct132 + qd9;
+    const kg_vd _ct152 = _ct147 - _ct141*qd9;
+    const kg_vd _ct153 = _ct148 + _ct140*qd9;
+    const kg_vd _ct154 = _ct149 - _ct143*qd9;
+    const kg_vd _ct155 = _ct150 + _ct142*qd9;
+    const kg_vd _ct156 = _ct142 - 0.0080000000000000071*_ct141 - 0.16*_ct151;
+    const kg_vd _ct157 = _ct138 + 0.16*_ct140;
+    const kg_vd _ct158 = _ct143 + 0.0080000000000000071*_ct140;
+    const kg_vd _ct159 = _ct154 + _t2 - 0.0080000000000000071*_ct153 + _ct151*_ct158 - _ct141*_ct157;
+    const kg_vd _ct160 = _ct145 + 0.16*_ct152 + _ct141*_ct156 - _ct140*_ct158;
+    const kg_vd _ct161 = _ct155 + 0.0080000000000000071*_ct152 + _ct140*_ct157 - _ct151*_ct156;
+    const kg_vd _ct274 = qd1 + 0.087499999999999994*qd6;
+    const kg_vd _t3 = qd3 - 0.087499999999999994*qd4;
+    const kg_vd _ct275 = _t0 + _t3;
+    const kg_vd _ct276 = c_q11*qd5 + qd6*s_q11;
+    const kg_vd _ct277 = c_q11*qd6 - qd5*s_q11;
+    const kg_vd _ct278 = _ct110*c_q11 + _ct275*s_q11;
+    const kg_vd _ct279 = _ct275*c_q11 - _ct110*s_q11;
+    const kg_vd _ct280 = qd10 + qd4;
+    const kg_vd _ct281 = _ct277*qd10;
+    const kg_vd _ct282 = -_ct276*qd10;
+    const kg_vd _ct283 = _ct279*qd10;
+    const kg_vd _ct284 = -_ct278*qd10;
+    const kg_vd _ct285 = _ct274 + 0.013999999999999999*_ct277;
+    const kg_vd _ct286 = _ct279 - 0.013999999999999999*_ct280;
+    const kg_vd _ct287 = _ct280*c_q12 - _ct277*s_q12;
+    const kg_vd _ct288 = _ct277*c_q12 + _ct280*s_q12;
+    const kg_vd _ct289 = _ct285*c_q12 - _ct286*s_q12;
+    const kg_vd _ct290 = _ct285*s_q12 + _ct286*c_q12;
+    const kg_vd _ct291 = 0.013999999999999999*_ct282;
+    const kg_vd _ct292 = -_ct282*s_q12;
+    const kg_vd _ct293 = _ct282*c_q12;
+    const kg_vd _ct294 = _ct291*c_q12 - _ct284*s_q12;
+    const kg_vd _ct295 = _ct284*c_q12 + _ct291*s_q12;
+    const kg_vd _ct296 = _ct276 + qd11;
+    const kg_vd _ct297 = _ct292 - _ct288*qd11;
+    const kg_vd _ct298 = _ct293 + _ct287*qd11;
+    const kg_vd _ct299 = _ct294 - _ct290*qd11;
+    const kg_vd _ct300 = _ct295 + _ct289*qd11;
+    const kg_vd _ct301 = _ct289 + 0.037449999999999997*_ct288 - 0.16*_ct296;
+    const kg_vd _ct302 = _ct278 + 0.16*_ct287;
+    const kg_vd _ct303 = _ct290 - 0.037449999999999997*_ct287;
+    const kg_vd _ct304 = _ct287*c_q13 - _ct288*s_q13;
+    const kg_vd _ct305 = _ct287*s_q13 + _ct288*c_q13;
+    const kg_vd _ct306 = _ct301*c_q13 - _ct303*s_q13;
+    const kg_vd _ct307 = _ct301*s_q13 + _ct303*c_q13;
+    const kg_vd _t4 = -0.16*_ct281;
+    const kg_vd _ct308 = _ct299 + _t4 + 0.037449999999999997*_ct298;
+    const kg_vd _ct309 = _ct283 + 0.16*_ct297;
+    const kg_vd _ct310 = _ct300 - 0.037449999999999997*_ct297;
+    const kg_vd _ct311 = _ct297*c_q13 - _ct298*s_q13;
+    const kg_vd _ct312 = _ct297*s_q13 + _ct298*c_q13;
+    const kg_vd _ct313 = _ct308*c_q13 - _ct310*s_q13;
+    const kg_vd _ct314 = _ct308*s_q13 + _ct310*c_q13;
+    const kg_vd _ct315 = _ct296 + qd12;
+    const kg_vd _ct316 = _ct311 - _ct305*qd12;
+    const kg_vd _ct317 = _ct312 + _ct304*qd12;
+    const kg_vd _ct318 = _ct313 - _ct307*qd12;
+    const kg_vd _ct319 = _ct314 + _ct306*qd12;
+    const kg_vd _ct320 = _ct306 + 0.0080000000000000071*_ct305 - 0.16*_ct315;
+    const kg_vd _ct321 = _ct302 + 0.16*_ct304;
+    const kg_vd _ct322 = _ct307 - 0.0080000000000000071*_ct304;
+    const kg_vd _ct323 = _ct318 + _t4 + 0.0080000000000000071*_ct317 + _ct315*_ct322 - _ct305*_ct321;
+    const kg_vd _ct324 = _ct309 + 0.16*_ct316 + _ct305*_ct320 - _ct304*_ct322;
+    const kg_vd _ct325 = _ct319 - 0.0080000000000000071*_ct316 + _ct304*_ct321 - _ct315*_ct320;
+    const kg_vd _ct438 = qd2 - 0.1946*qd6;
+    const kg_vd _t5 = 0.1946*qd5;
+    const kg_vd _ct439 = _t1 + _t5;
+    const kg_vd _ct440 = c_q14*qd5 + qd6*s_q14;
+    const kg_vd _ct441 = c_q14*qd6 - qd5*s_q14;
+    const kg_vd _ct442 = _ct438*c_q14 + _ct439*s_q14;
+    const kg_vd _ct443 = _ct439*c_q14 - _ct438*s_q14;
+    const kg_vd _ct444 = qd13 + qd4;
+    const kg_vd _ct445 = _ct441*qd13;
+    const kg_vd _ct446 = -_ct440*qd13;
+    const kg_vd _ct447 = _ct443*qd13;
+    const kg_vd _ct448 = -_ct442*qd13;
+    const kg_vd _ct449 = _ct109 - 0.013999999999999999*_ct441;
+    const kg_vd _ct450 = _ct443 + 0.013999999999999999*_ct444;
+    const kg_vd _ct451 = _ct444*c_q15 - _ct441*s_q15;
+    const kg_vd _ct452 = _ct441*c_q15 + _ct444*s_q15;
+    const kg_vd _ct453 = _ct449*c_q15 - _ct450*s_q15;
+    const kg_vd _ct454 = _ct449*s_q15 + _ct450*c_q15;
+    const kg_vd _ct455 = -0.013999999999999999*_ct446;
+    const kg_vd _ct456 = -_ct446*s_q15;
+    const kg_vd _ct457 = _ct446*c_q15;
+    const kg_vd _ct458 = _ct455*c_q15 - _ct448*s_q15;
+    const kg_vd _ct459 = _ct448*c_q15 + _ct455*s_q15;
+    const kg_vd _ct460 = _ct440 + qd14;
+    const kg_vd _ct461 = _ct456 - _ct452*qd14;
+    const kg_vd _ct462 = _ct457 + _ct451*qd14;
+    const kg_vd _ct463 = _ct458 - _ct454*qd14;
+    const kg_vd _ct464 = _ct459 + _ct453*qd14;
+    const kg_vd _ct465 = _ct453 - 0.037449999999999997*_ct452 - 0.16*_ct460;
+    const kg_vd _ct466 = _ct442 + 0.16*_ct451;
+    const kg_vd _ct467 = _ct454 + 0.037449999999999997*_ct451;
+    const kg_vd _ct468 = _ct451*c_q16 - _ct452*s_q16;
+    const kg_vd _ct469 = _ct451*s_q16 + _ct452*c_q16;
+    const kg_vd _ct470 = _ct465*c_q16 - _ct467*s_q16;
+    const kg_vd _ct471 = _ct465*s_q16 + _ct467*c_q16;
+    const kg_vd _t6 = -0.16*_ct445;
+    const kg_vd _ct472 = _ct463 + _t6 - 0.037449999999999997*_ct462;
+    const kg_vd _ct473 = _ct447 + 0.16*_ct461;
+    const kg_vd _ct474 = _ct464 + 0.037449999999999997*_ct461;
+    const kg_vd _ct475 = _ct461*c_q16 - _ct462*s_q16;
+    const kg_vd _ct476 = _ct461*s_q16 + _ct462*c_q16;
+    const kg_vd _ct477 = _ct472*c_q16 - _ct474*s_q16;
+    const kg_vd _ct478 = _ct472*s_q16 + _ct474*c_q16;
+    const kg_vd _ct479 = _ct460 + qd15;
+    const kg_vd _ct480 = _ct475 - _ct469*qd15;
+    const kg_vd _ct481 = _ct476 + _ct468*qd15;
+    const kg_vd _ct482 = _ct477 - _ct471*qd15;
+    const kg_vd _ct483 = _ct478 + _ct470*qd15;
+    const kg_vd _ct484 = _ct470 - 0.0080000000000000071*_ct469 - 0.16*_ct479;
+    const kg_vd _ct485 = _ct466 + 0.16*_ct468;
+    const kg_vd _ct486 = _ct471 + 0.0080000000000000071*_ct468;
+    const kg_vd _ct487 = _ct482 + _t6 - 0.0080000000000000071*_ct481 + _ct479*_ct486 - _ct469*_ct485;
+    const kg_vd _ct488 = _ct473 + 0.16*_ct480 + _ct469*_ct484 - _ct468*_ct486;
+    const kg_vd _ct489 = _ct483 + 0.0080000000000000071*_ct480 + _ct468*_ct485 - _ct479*_ct484;
+    const kg_vd _ct602 = _t3 + _t5;
+    const kg_vd _ct603 = c_q17*qd5 + qd6*s_q17;
+    const kg_vd _ct604 = c_q17*qd6 - qd5*s_q17;
+    const kg_vd _ct605 = _ct438*c_q17 + _ct602*s_q17;
+    const kg_vd _ct606 = _ct602*c_q17 - _ct438*s_q17;
+    const kg_vd _ct607 = qd16 + qd4;
+    const kg_vd _ct608 = _ct604*qd16;
+    const kg_vd _ct609 = -_ct603*qd16;
+    const kg_vd _ct610 = _ct606*qd16;
+    const kg_vd _ct611 = -_ct605*qd16;
+    const kg_vd _ct612 = _ct274 + 0.013999999999999999*_ct604;
+    const kg_vd _ct613 = _ct606 - 0.013999999999999999*_ct607;
+    const kg_vd _ct614 = _ct607*c_q18 - _ct604*s_q18;
+    const kg_vd _ct615 = _ct604*c_q18 + _ct607*s_q18;
+    const kg_vd _ct616 = _ct612*c_q18 - _ct613*s_q18;
+    const kg_vd _ct617 = _ct612*s_q18 + _ct613*c_q18;
+    const kg_vd _ct618 = 0.013999999999999999*_ct609;
+    const kg_vd _ct619 = -_ct609*s_q18;
+    const kg_vd _ct620 = _ct609*c_q18;
+    const kg_vd _ct621 = _ct618*c_q18 - _ct611*s_q18;
+    const kg_vd _ct622 = _ct611*c_q18 + _ct618*s_q18;
+    const kg_vd _ct623 = _ct603 + qd17;
+    const kg_vd _ct624 = _ct619 - _ct615*qd17;
+    const kg_vd _ct625 = _ct620 + _ct614*qd17;
+    const kg_vd _ct626 = _ct621 - _ct617*qd17;
+    const kg_vd _ct627 = _ct622 + _ct616*qd17;
+    const kg_vd _ct628 = _ct616 + 0.037449999999999997*_ct615 - 0.16*_ct623;
+    const kg_vd _ct629 = _ct605 + 0.16*_ct614;
+    const kg_vd _ct630 = _ct617 - 0.037449999999999997*_ct614;
+    const kg_vd _ct631 = _ct614*c_q19 - _ct615*s_q19;
+    const kg_vd _ct632 = _ct614*s_q19 + _ct615*c_q19;
+    const kg_vd _ct633 = _ct628*c_q19 - _ct630*s_q19;
+    const kg_vd _ct634 = _ct628*s_q19 + _ct630*c_q19;
+    const kg_vd _t7 = -0.16*_ct608;
+    const kg_vd _ct635 = _ct626 + _t7 + 0.037449999999999997*_ct625;
+    const kg_vd _ct636 = _ct610 + 0.16*_ct624;
+    const kg_vd _ct637 = _ct627 - 0.037449999999999997*_ct624;
+    const kg_vd _ct638 = _ct624*c_q19 - _ct625*s_q19;
+    const kg_vd _ct639 = _ct624*s_q19 + _ct625*c_q19;
+    const kg_vd _ct640 = _ct635*c_q19 - _ct637*s_q19;
+    const kg_vd _ct641 = _ct635*s_q19 + _ct637*c_q19;
+    const kg_vd _ct642 = _ct623 + qd18;
+    const kg_vd _ct643 = _ct638 - _ct632*qd18;
+    const kg_vd _ct644 = _ct639 + _ct631*qd18;
+    const kg_vd _ct645 = _ct640 - _ct634*qd18;
+    const kg_vd _ct646 = _ct641 + _ct633*qd18;
+    const kg_vd _ct647 = _ct633 + 0.0080000000000000071*_ct632 - 0.16*_ct642;
+    const kg_vd _ct648 = _ct629 + 0.16*_ct631;
+    const kg_vd _ct649 = _ct634 - 0.0080000000000000071*_ct631;
+    const kg_vd _ct650 = _ct645 + _t7 + 0.0080000000000000071*_ct644 + _ct642*_ct649 - _ct632*_ct648;
+    const kg_vd _ct651 = _ct636 + 0.16*_ct643 + _ct632*_ct647 - _ct631*_ct649;
+    const kg_vd _ct652 = _ct646 - 0.0080000000000000071*_ct643 + _ct631*_ct648 - _ct642*_ct647;
+    out[0] = _ct159;
+    out[1] = _ct160;
+    out[2] = _ct161;
+    out[3] = _ct323;
+    out[4] = _ct324;
+    out[5] = _ct325;
+    out[6] = _ct487;
+    out[7] = _ct488;
+    out[8] = _ct489;
+    out[9] = _ct650;
+    out[10] = _ct651;
+    out[11] = _ct652;
 }
 #endif
 
@@ -16333,7 +17091,7 @@ KG_SIMD_LINK void solo12_base_regressor_simd(const kg_vd *KG_RESTRICT q, const k
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Base parameters pi_b = pi1 + K pi2 (94 of 130; K exact). */
 KG_SIMD_LINK void solo12_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {
@@ -16577,7 +17335,7 @@ KG_SIMD_LINK void solo12_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout). */
 KG_SIMD_LINK void solo12_integrate_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT v, kg_vd *KG_RESTRICT out)
 {
@@ -16677,7 +17435,7 @@ KG_SIMD_LINK void solo12_integrate_simd(const kg_vd *KG_RESTRICT q, const kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* q1 ⊖ q0: the tangent vector v with q0 ⊕ v = q1 (base: log6(M0^-1 M1), joints: q1 - q0). Floating base (free flyer, pinocchio's layout). */
 KG_SIMD_LINK void solo12_difference_simd(const kg_vd *KG_RESTRICT q0, const kg_vd *KG_RESTRICT q1, kg_vd *KG_RESTRICT out)
 {

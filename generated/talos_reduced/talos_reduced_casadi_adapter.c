@@ -400,6 +400,47 @@ void talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link(const double *
     (void) talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link_impl(arg, res, 0, w, 0);
 }
 
+/* Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: left_sole_link (6d), right_sole_link (6d).
+ *   q[39]: joint positions [rad or m]
+ *   out[456]: J, shape 12x38
+ * CasADi: talos_reduced_casadi_contact_jacobian_impl, 602 operations (1080 instructions). */
+void talos_reduced_casadi_contact_jacobian(const double *KG_RESTRICT q, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[1] = {q};
+    casadi_real *res[1] = {out};
+    casadi_real w[42];
+    (void) talos_reduced_casadi_contact_jacobian_impl(arg, res, 0, w, 0);
+}
+
+/* Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: left_sole_link (6d), right_sole_link (6d).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   out[12]: gamma, shape 12
+ * CasADi: talos_reduced_casadi_contact_drift_impl, 460 operations (514 instructions). */
+void talos_reduced_casadi_contact_drift(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[2] = {q, qd};
+    casadi_real *res[1] = {out};
+    casadi_real w[46];
+    (void) talos_reduced_casadi_contact_drift_impl(arg, res, 0, w, 0);
+}
+
+/* Constrained forward dynamics: M qdd + h = tau + J^T lam, J qdd + gamma = 0; lam the contact forces (6d: [moment; force]) on the robot in each contact's frame (Pinocchio's data.lambda_c, 6d halves swapped). Tree LTDL sweeps of M, dense LDL^T of the m x m Schur complement J M^-1 J^T. Contacts: left_sole_link (6d), right_sole_link (6d).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   tau[38]: joint torques/forces [N m or N]
+ *   p[1]: runtime parameters (g)
+ *   qdd[38]: qdd, shape 38
+ *   lam[12]: lam, shape 12
+ * CasADi: talos_reduced_casadi_contact_dynamics_impl, 18819 operations (19611 instructions). */
+void talos_reduced_casadi_contact_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam)
+{
+    const casadi_real *arg[4] = {q, qd, tau, p};
+    casadi_real *res[2] = {qdd, lam};
+    casadi_real w[801];
+    (void) talos_reduced_casadi_contact_dynamics_impl(arg, res, 0, w, 0);
+}
+
 /* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[39]: joint positions [rad or m]
  *   qd[38]: joint velocities
