@@ -243,3 +243,23 @@ def test_urdf_contact_option_adds_its_frame():
     assert robot.contacts == (("FL_FOOT", "point"), ("base_link", "6d"))
     with pytest.raises(RobotSpecError, match=r"--contact FL_FOOT=6D: contact type '6D'"):
         load_robot(shipped_path("solo12"), contacts=["FL_FOOT=6D"])
+
+
+@pytest.mark.parametrize(("argv", "expect"), [
+    (["--urdf", "SOLO", "--floating", "--contact", "FL_FOOT=3d"],
+     "--contact FL_FOOT=3d: contact type '3d' is not one of point, 6d"),
+    (["--urdf", "SOLO", "--floating", "--contact", "FL_FOOT", "--contact", "FL_FOOT=6d"],
+     "duplicate contact on frame 'FL_FOOT'"),
+    (["--urdf", "SOLO", "--contact", "nolink"], "--contact nolink: no link 'nolink'"),
+    (["planar2", "--contact", "tool"], "--contact needs --urdf FILE"),
+])
+def test_cli_contact_errors(tmp_path, argv, expect):
+    from test_frames_on_request import run
+
+    argv = [str(shipped_path("solo12")) if a == "SOLO" else a for a in argv]
+    result = run("generate", *argv, "--out", str(tmp_path), "--no-compile", "--no-casadi")
+    assert result.returncode != 0
+    assert len(result.stderr.strip().splitlines()) == 1 or "Usage" in result.stderr, \
+        result.stderr
+    assert expect in result.stderr, result.stderr
+    assert not any(tmp_path.iterdir())

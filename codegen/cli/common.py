@@ -50,14 +50,13 @@ def load_urdf_chain(path: Path, tip: str | None, name: str | None, locked: tuple
     ``--tip``, ``--lock``, ``--frame``; ``--floating``: on a floating base; ``--contact
     FRAME[=point|6d]``, which asks for ``--frame FRAME`` too when no --frame names it)."""
     from codegen.loaders import contacts as contact_requests
-    from codegen.loaders.frames import cli_requests
     from codegen.loaders.urdf import load_urdf
 
     try:
         wanted = contact_requests.cli_requests(str(path), contacts)
-        frames = frames + contact_requests.frames_to_add(wanted, frames)
         robot = load_urdf(path, tip=tip, name=name, lock=locked,
-                          frames=cli_requests(str(path), frames), floating=floating)
+                          frames=contact_requests.frame_requests(str(path), frames, wanted),
+                          floating=floating)
         return contact_requests.attach(robot, wanted)
     except RobotSpecError as exc:
         raise click.ClickException(str(exc)) from None

@@ -164,10 +164,12 @@ def generate(robots: tuple[str, ...], out_dir: Path, backend_names: tuple[str, .
     from sim.loader import compile_folder
     from sim.toolchain import BuildError
 
-    if urdf_file is None and (tip or urdf_name or locked or frames or contacts):
-        raise click.UsageError("--tip, --name, --lock, --frame and --contact need --urdf "
-                               "FILE (for a TOML file, add [[frame]] and [[contact]] tables "
-                               "to it)")
+    if urdf_file is None and (tip or urdf_name or locked or frames):
+        raise click.UsageError("--tip, --name, --lock and --frame need --urdf FILE "
+                               "(for a TOML file, add [[frame]] tables to it)")
+    if urdf_file is None and contacts:
+        raise click.UsageError("--contact needs --urdf FILE (for a TOML file, add "
+                               "[[contact]] tables to it)")
     if urdf_file is None and floating:
         raise click.UsageError("--floating needs --urdf FILE (for a TOML file, add [base] "
                                "with type = \"floating\" and a [base.link] table to it)")

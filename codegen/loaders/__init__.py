@@ -21,7 +21,6 @@ from pathlib import Path
 from codegen import validation as v
 from codegen.loaders import contacts as contact_requests
 from codegen.loaders import dh, urdf, urdf_toml
-from codegen.loaders.frames import cli_requests
 from codegen.loaders.poe_toml import robot_from_dict
 from codegen.loaders.toml_document import read_toml
 from codegen.robot import Robot
@@ -175,8 +174,8 @@ def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | 
     :func:`urdf.robot_from_urdf`;
     a shipped URDF's own are the defaults; ``frames``: URDF links whose frames'
     kinematics are generated too, as ``--frame``; ``contacts``: ``FRAME[=point|6d]`` as
-    ``--contact``, a shipped URDF's own the default), otherwise TOML, DH when it has
-    ``convention``.
+    ``--contact``; a shipped URDF's frames and contacts are the default when neither is
+    given), otherwise TOML, DH when it has ``convention``.
 
     Raises
     ------
@@ -190,12 +189,13 @@ def load_robot(name_or_path: str | Path, *, tip: str | None = None, name: str | 
                  "floating": floating}
         options.update({k: value for k, value in given.items() if value is not None})
         found = _shipped_urdf(path)
-        contacts = tuple(contacts) or (tuple(f"{frame}={kind}" for frame, kind
-                                             in found[1].contacts) if found else ())
+        frames, contacts = tuple(frames), tuple(contacts)
+        if found and not frames and not contacts:   # a shipped robot's, together
+            frames = found[1].frames
+            contacts = tuple(f"{frame}={kind}" for frame, kind in found[1].contacts
+                             if options.get("floating"))   # not with floating=False
         wanted = contact_requests.cli_requests(str(path), contacts)
-        frames = tuple(frames) or (found[1].frames if found else ())
-        requests = cli_requests(str(path), frames + contact_requests.frames_to_add(wanted,
-                                                                                   frames))
+        requests = contact_requests.frame_requests(str(path), frames, wanted)
         robot = urdf.load_urdf(path, **options, frames=requests)
         return contact_requests.attach(robot, wanted)
     if tip is not None or name is not None or tuple(lock):

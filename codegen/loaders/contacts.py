@@ -73,11 +73,22 @@ def cli_requests(source: str, items: Iterable[str]) -> list[ContactRequest]:
     return requests
 
 
-def frames_to_add(requests: Iterable[ContactRequest], frames: Iterable[str]) -> tuple[str, ...]:
-    """The ``--frame`` items the command line's contacts need besides ``frames`` (the
-    ``--frame`` items given: NAME=LINK or LINK)."""
+def frame_requests(source: str, frames: Iterable[str], contacts: Iterable[ContactRequest]
+                   ) -> list:
+    """The ``--frame`` requests of ``frames`` (NAME=LINK or LINK items), then one
+    ``--frame FRAME`` for each contact's frame that none of them names (its errors keyed
+    by the ``--contact`` that asked)."""
+    from codegen.loaders.frames import cli_requests
+
+    frames = list(frames)
     named = {item.rpartition("=")[0] if "=" in item else item for item in frames}
-    return tuple(r.frame for r in requests if r.frame not in named)
+    added: dict[str, str] = {}
+    for request in contacts:
+        if request.frame not in named:
+            added.setdefault(request.frame, request.key)
+    requests = cli_requests(source, [*frames, *added])
+    return [*requests[:len(frames)],
+            *(replace(r, key=added[r.name]) for r in requests[len(frames):])]
 
 
 def attach(robot: Robot, requests: Iterable[ContactRequest]) -> Robot:
