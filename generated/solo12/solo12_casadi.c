@@ -69,13 +69,13 @@ extern "C" {
 #define casadi_f42 CASADI_PREFIX(f42)
 #define casadi_f43 CASADI_PREFIX(f43)
 #define casadi_f44 CASADI_PREFIX(f44)
-<<<<<<< HEAD
 #define casadi_f45 CASADI_PREFIX(f45)
 #define casadi_f46 CASADI_PREFIX(f46)
 #define casadi_f47 CASADI_PREFIX(f47)
-=======
->>>>>>> legged-contacts
+#define casadi_f48 CASADI_PREFIX(f48)
+#define casadi_f49 CASADI_PREFIX(f49)
 #define casadi_f5 CASADI_PREFIX(f5)
+#define casadi_f50 CASADI_PREFIX(f50)
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
@@ -85,6 +85,8 @@ extern "C" {
 #define casadi_s10 CASADI_PREFIX(s10)
 #define casadi_s11 CASADI_PREFIX(s11)
 #define casadi_s12 CASADI_PREFIX(s12)
+#define casadi_s13 CASADI_PREFIX(s13)
+#define casadi_s14 CASADI_PREFIX(s14)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -131,17 +133,14 @@ static const casadi_int casadi_s3[3] = {18, 1, 1};
 static const casadi_int casadi_s4[3] = {16, 1, 1};
 static const casadi_int casadi_s5[3] = {108, 1, 1};
 static const casadi_int casadi_s6[3] = {6, 1, 1};
-<<<<<<< HEAD
 static const casadi_int casadi_s7[3] = {3, 1, 1};
 static const casadi_int casadi_s8[3] = {54, 1, 1};
-=======
-static const casadi_int casadi_s7[3] = {216, 1, 1};
-static const casadi_int casadi_s8[3] = {12, 1, 1};
->>>>>>> legged-contacts
-static const casadi_int casadi_s9[3] = {2340, 1, 1};
-static const casadi_int casadi_s10[3] = {130, 1, 1};
-static const casadi_int casadi_s11[3] = {1692, 1, 1};
-static const casadi_int casadi_s12[3] = {94, 1, 1};
+static const casadi_int casadi_s9[3] = {216, 1, 1};
+static const casadi_int casadi_s10[3] = {12, 1, 1};
+static const casadi_int casadi_s11[3] = {2340, 1, 1};
+static const casadi_int casadi_s12[3] = {130, 1, 1};
+static const casadi_int casadi_s13[3] = {1692, 1, 1};
+static const casadi_int casadi_s14[3] = {94, 1, 1};
 
 /* solo12_casadi_mass_matrix_impl:(q[19],p)->(M[324]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -22171,7 +22170,6 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_jacobian_dot_qd_HR_FOOT_impl_work_bytes(c
   return 0;
 }
 
-<<<<<<< HEAD
 /* solo12_casadi_center_of_mass_impl:(q[19])->(c[3]) */
 static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -22388,838 +22386,40 @@ CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_center_of_mass_impl_n_in(void) { r
 CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_center_of_mass_impl_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_center_of_mass_impl_default_in(casadi_int i) {
-=======
-/* solo12_casadi_contact_jacobian_impl:(q[19])->(J[216]) */
-static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
-  a00=arg[0]? arg[0][9] : 0;
-  a01=cos(a00);
-  a02=arg[0]? arg[0][8] : 0;
-  a03=cos(a02);
-  a04=(a01*a03);
-  a00=sin(a00);
-  a02=sin(a02);
-  a05=(a00*a02);
-  a04=(a04-a05);
-  if (res[0]!=0) res[0][0]=a04;
-  a05=arg[0]? arg[0][7] : 0;
-  a06=sin(a05);
-  a07=(a06*a02);
-  a08=(a07*a01);
-  a09=(a03*a06);
-  a10=(a09*a00);
-  a08=(a08+a10);
-  if (res[0]!=0) res[0][1]=a08;
-  a05=cos(a05);
-  a10=(a05*a02);
-  a11=(a10*a01);
-  a12=(a05*a03);
-  a13=(a12*a00);
-  a11=(a11+a13);
-  a13=(-a11);
-  if (res[0]!=0) res[0][2]=a13;
-  a13=1.3999999999999999e-02;
-  a14=(a13*a06);
-  a15=3.7449999999999997e-02;
-  a16=(a15*a06);
-  a16=(a14+a16);
-  a17=-1.6000000000000000e-01;
-  a18=(a17*a12);
-  a16=(a16+a18);
-  a18=8.0000000000000071e-03;
-  a19=(a18*a06);
-  a19=(a16+a19);
-  a12=(a12*a01);
-  a10=(a10*a00);
-  a12=(a12-a10);
-  a10=(a17*a12);
-  a19=(a19+a10);
-  a10=(a19*a08);
-  a20=8.7499999999999994e-02;
-  a21=(a13*a05);
-  a21=(a20+a21);
-  a22=(a15*a05);
-  a22=(a21+a22);
-  a23=(a17*a09);
-  a22=(a22-a23);
-  a23=(a18*a05);
-  a23=(a22+a23);
-  a07=(a07*a00);
-  a09=(a09*a01);
-  a07=(a07-a09);
-  a09=(a17*a07);
-  a23=(a23+a09);
-  a09=(a11*a23);
-  a09=(a10+a09);
-  a09=(-a09);
-  if (res[0]!=0) res[0][3]=a09;
-  a09=(a19*a04);
-  a24=1.9460000000000000e-01;
-  a25=(a17*a02);
-  a25=(a24+a25);
-  a01=(a01*a02);
-  a03=(a03*a00);
-  a01=(a01+a03);
-  a03=(a17*a01);
-  a25=(a25+a03);
-  a00=(a11*a25);
-  a09=(a09+a00);
-  if (res[0]!=0) res[0][4]=a09;
-  a09=(a25*a08);
-  a00=(a23*a04);
-  a09=(a09-a00);
-  if (res[0]!=0) res[0][5]=a09;
-  a09=-8.7499999999999994e-02;
-  a00=(a09+a23);
-  a02=(a11*a00);
-  a10=(a10+a02);
-  a10=(-a10);
-  if (res[0]!=0) res[0][6]=a10;
-  a10=-1.9460000000000000e-01;
-  a02=(a10+a25);
-  a26=(a02*a05);
-  a27=(a11*a26);
-  a14=(a19-a14);
-  a14=(a14*a05);
-  a21=(a23-a21);
-  a21=(a21*a06);
-  a14=(a14-a21);
-  a21=(a14*a04);
-  a27=(a27+a21);
-  a02=(a02*a06);
-  a21=(a02*a08);
-  a27=(a27+a21);
-  if (res[0]!=0) res[0][7]=a27;
-  a27=(a03*a05);
-  a11=(a11*a27);
-  a16=(a19-a16);
-  a16=(a16*a05);
-  a22=(a23-a22);
-  a22=(a22*a06);
-  a16=(a16-a22);
-  a04=(a16*a04);
-  a11=(a11+a04);
-  a03=(a03*a06);
-  a08=(a03*a08);
-  a11=(a11+a08);
-  if (res[0]!=0) res[0][8]=a11;
-  a11=0.;
-  if (res[0]!=0) res[0][9]=a11;
-  if (res[0]!=0) res[0][10]=a11;
-  if (res[0]!=0) res[0][11]=a11;
-  if (res[0]!=0) res[0][12]=a11;
-  if (res[0]!=0) res[0][13]=a11;
-  if (res[0]!=0) res[0][14]=a11;
-  if (res[0]!=0) res[0][15]=a11;
-  if (res[0]!=0) res[0][16]=a11;
-  if (res[0]!=0) res[0][17]=a11;
-  if (res[0]!=0) res[0][18]=a11;
-  if (res[0]!=0) res[0][19]=a05;
-  if (res[0]!=0) res[0][20]=a06;
-  a08=(a23*a06);
-  a04=(a19*a05);
-  a08=(a08-a04);
-  if (res[0]!=0) res[0][21]=a08;
-  a08=(a25*a06);
-  a08=(-a08);
-  if (res[0]!=0) res[0][22]=a08;
-  a08=(a25*a05);
-  if (res[0]!=0) res[0][23]=a08;
-  a08=(a00*a06);
-  a08=(a08-a04);
-  if (res[0]!=0) res[0][24]=a08;
-  a08=(a02*a05);
-  a04=(a26*a06);
-  a08=(a08-a04);
-  if (res[0]!=0) res[0][25]=a08;
-  a05=(a03*a05);
-  a06=(a27*a06);
-  a05=(a05-a06);
-  if (res[0]!=0) res[0][26]=a05;
-  if (res[0]!=0) res[0][27]=a11;
-  if (res[0]!=0) res[0][28]=a11;
-  if (res[0]!=0) res[0][29]=a11;
-  if (res[0]!=0) res[0][30]=a11;
-  if (res[0]!=0) res[0][31]=a11;
-  if (res[0]!=0) res[0][32]=a11;
-  if (res[0]!=0) res[0][33]=a11;
-  if (res[0]!=0) res[0][34]=a11;
-  if (res[0]!=0) res[0][35]=a11;
-  if (res[0]!=0) res[0][36]=a01;
-  if (res[0]!=0) res[0][37]=a07;
-  if (res[0]!=0) res[0][38]=a12;
-  a05=(a12*a23);
-  a06=(a19*a07);
-  a05=(a05-a06);
-  if (res[0]!=0) res[0][39]=a05;
-  a19=(a19*a01);
-  a05=(a12*a25);
-  a19=(a19-a05);
-  if (res[0]!=0) res[0][40]=a19;
-  a25=(a25*a07);
-  a23=(a23*a01);
-  a25=(a25-a23);
-  if (res[0]!=0) res[0][41]=a25;
-  a00=(a12*a00);
-  a00=(a00-a06);
-  if (res[0]!=0) res[0][42]=a00;
-  a14=(a14*a01);
-  a26=(a12*a26);
-  a14=(a14-a26);
-  a02=(a02*a07);
-  a14=(a14+a02);
-  if (res[0]!=0) res[0][43]=a14;
-  a16=(a16*a01);
-  a12=(a12*a27);
-  a16=(a16-a12);
-  a03=(a03*a07);
-  a16=(a16+a03);
-  if (res[0]!=0) res[0][44]=a16;
-  if (res[0]!=0) res[0][45]=a11;
-  if (res[0]!=0) res[0][46]=a11;
-  if (res[0]!=0) res[0][47]=a11;
-  if (res[0]!=0) res[0][48]=a11;
-  if (res[0]!=0) res[0][49]=a11;
-  if (res[0]!=0) res[0][50]=a11;
-  if (res[0]!=0) res[0][51]=a11;
-  if (res[0]!=0) res[0][52]=a11;
-  if (res[0]!=0) res[0][53]=a11;
-  a16=arg[0]? arg[0][11] : 0;
-  a03=cos(a16);
-  a07=arg[0]? arg[0][12] : 0;
-  a12=cos(a07);
-  a27=(a03*a12);
-  a16=sin(a16);
-  a07=sin(a07);
-  a01=(a16*a07);
-  a27=(a27-a01);
-  if (res[0]!=0) res[0][54]=a27;
-  a01=arg[0]? arg[0][10] : 0;
-  a14=sin(a01);
-  a02=(a14*a16);
-  a26=(a02*a12);
-  a00=(a03*a14);
-  a06=(a00*a07);
-  a26=(a26+a06);
-  if (res[0]!=0) res[0][55]=a26;
-  a01=cos(a01);
-  a06=(a01*a16);
-  a25=(a06*a12);
-  a23=(a01*a03);
-  a19=(a23*a07);
-  a25=(a25+a19);
-  a19=(-a25);
-  if (res[0]!=0) res[0][56]=a19;
-  a19=-1.3999999999999999e-02;
-  a05=(a19*a14);
-  a08=-3.7449999999999997e-02;
-  a04=(a08*a14);
-  a04=(a05+a04);
-  a22=(a17*a23);
-  a04=(a04+a22);
-  a22=-8.0000000000000071e-03;
-  a21=(a22*a14);
-  a21=(a04+a21);
-  a23=(a23*a12);
-  a06=(a06*a07);
-  a23=(a23-a06);
-  a06=(a17*a23);
-  a21=(a21+a06);
-  a06=(a26*a21);
-  a28=(a19*a01);
-  a28=(a09+a28);
-  a29=(a08*a01);
-  a29=(a28+a29);
-  a30=(a17*a00);
-  a29=(a29-a30);
-  a30=(a22*a01);
-  a30=(a29+a30);
-  a02=(a02*a07);
-  a00=(a00*a12);
-  a02=(a02-a00);
-  a00=(a17*a02);
-  a30=(a30+a00);
-  a00=(a25*a30);
-  a00=(a06+a00);
-  a00=(-a00);
-  if (res[0]!=0) res[0][57]=a00;
-  a00=(a27*a21);
-  a31=(a17*a16);
-  a31=(a24+a31);
-  a03=(a03*a07);
-  a12=(a12*a16);
-  a03=(a03+a12);
-  a12=(a17*a03);
-  a31=(a31+a12);
-  a16=(a25*a31);
-  a00=(a00+a16);
-  if (res[0]!=0) res[0][58]=a00;
-  a00=(a26*a31);
-  a16=(a27*a30);
-  a00=(a00-a16);
-  if (res[0]!=0) res[0][59]=a00;
-  if (res[0]!=0) res[0][60]=a11;
-  if (res[0]!=0) res[0][61]=a11;
-  if (res[0]!=0) res[0][62]=a11;
-  a00=(a20+a30);
-  a16=(a25*a00);
-  a06=(a06+a16);
-  a06=(-a06);
-  if (res[0]!=0) res[0][63]=a06;
-  a05=(a21-a05);
-  a05=(a05*a01);
-  a28=(a30-a28);
-  a28=(a28*a14);
-  a05=(a05-a28);
-  a28=(a27*a05);
-  a06=(a10+a31);
-  a16=(a06*a14);
-  a07=(a26*a16);
-  a28=(a28+a07);
-  a06=(a06*a01);
-  a07=(a25*a06);
-  a28=(a28+a07);
-  if (res[0]!=0) res[0][64]=a28;
-  a04=(a21-a04);
-  a04=(a04*a01);
-  a29=(a30-a29);
-  a29=(a29*a14);
-  a04=(a04-a29);
-  a27=(a27*a04);
-  a29=(a12*a14);
-  a26=(a26*a29);
-  a27=(a27+a26);
-  a12=(a12*a01);
-  a25=(a25*a12);
-  a27=(a27+a25);
-  if (res[0]!=0) res[0][65]=a27;
-  if (res[0]!=0) res[0][66]=a11;
-  if (res[0]!=0) res[0][67]=a11;
-  if (res[0]!=0) res[0][68]=a11;
-  if (res[0]!=0) res[0][69]=a11;
-  if (res[0]!=0) res[0][70]=a11;
-  if (res[0]!=0) res[0][71]=a11;
-  if (res[0]!=0) res[0][72]=a11;
-  if (res[0]!=0) res[0][73]=a01;
-  if (res[0]!=0) res[0][74]=a14;
-  a27=(a30*a14);
-  a25=(a21*a01);
-  a27=(a27-a25);
-  if (res[0]!=0) res[0][75]=a27;
-  a27=(a31*a14);
-  a27=(-a27);
-  if (res[0]!=0) res[0][76]=a27;
-  a27=(a31*a01);
-  if (res[0]!=0) res[0][77]=a27;
-  if (res[0]!=0) res[0][78]=a11;
-  if (res[0]!=0) res[0][79]=a11;
-  if (res[0]!=0) res[0][80]=a11;
-  a27=(a00*a14);
-  a27=(a27-a25);
-  if (res[0]!=0) res[0][81]=a27;
-  a27=(a16*a01);
-  a25=(a06*a14);
-  a27=(a27-a25);
-  if (res[0]!=0) res[0][82]=a27;
-  a01=(a29*a01);
-  a14=(a12*a14);
-  a01=(a01-a14);
-  if (res[0]!=0) res[0][83]=a01;
-  if (res[0]!=0) res[0][84]=a11;
-  if (res[0]!=0) res[0][85]=a11;
-  if (res[0]!=0) res[0][86]=a11;
-  if (res[0]!=0) res[0][87]=a11;
-  if (res[0]!=0) res[0][88]=a11;
-  if (res[0]!=0) res[0][89]=a11;
-  if (res[0]!=0) res[0][90]=a03;
-  if (res[0]!=0) res[0][91]=a02;
-  if (res[0]!=0) res[0][92]=a23;
-  a01=(a23*a30);
-  a14=(a02*a21);
-  a01=(a01-a14);
-  if (res[0]!=0) res[0][93]=a01;
-  a21=(a03*a21);
-  a01=(a23*a31);
-  a21=(a21-a01);
-  if (res[0]!=0) res[0][94]=a21;
-  a31=(a02*a31);
-  a30=(a03*a30);
-  a31=(a31-a30);
-  if (res[0]!=0) res[0][95]=a31;
-  if (res[0]!=0) res[0][96]=a11;
-  if (res[0]!=0) res[0][97]=a11;
-  if (res[0]!=0) res[0][98]=a11;
-  a00=(a23*a00);
-  a00=(a00-a14);
-  if (res[0]!=0) res[0][99]=a00;
-  a05=(a03*a05);
-  a16=(a02*a16);
-  a05=(a05+a16);
-  a06=(a23*a06);
-  a05=(a05-a06);
-  if (res[0]!=0) res[0][100]=a05;
-  a03=(a03*a04);
-  a02=(a02*a29);
-  a03=(a03+a02);
-  a23=(a23*a12);
-  a03=(a03-a23);
-  if (res[0]!=0) res[0][101]=a03;
-  if (res[0]!=0) res[0][102]=a11;
-  if (res[0]!=0) res[0][103]=a11;
-  if (res[0]!=0) res[0][104]=a11;
-  if (res[0]!=0) res[0][105]=a11;
-  if (res[0]!=0) res[0][106]=a11;
-  if (res[0]!=0) res[0][107]=a11;
-  a03=arg[0]? arg[0][14] : 0;
-  a23=cos(a03);
-  a12=arg[0]? arg[0][15] : 0;
-  a02=cos(a12);
-  a29=(a23*a02);
-  a03=sin(a03);
-  a12=sin(a12);
-  a04=(a03*a12);
-  a29=(a29-a04);
-  if (res[0]!=0) res[0][108]=a29;
-  a04=arg[0]? arg[0][13] : 0;
-  a05=sin(a04);
-  a06=(a05*a03);
-  a16=(a06*a02);
-  a00=(a23*a05);
-  a14=(a00*a12);
-  a16=(a16+a14);
-  if (res[0]!=0) res[0][109]=a16;
-  a04=cos(a04);
-  a14=(a04*a03);
-  a31=(a14*a02);
-  a30=(a04*a23);
-  a21=(a30*a12);
-  a31=(a31+a21);
-  a21=(-a31);
-  if (res[0]!=0) res[0][110]=a21;
-  a21=(a13*a05);
-  a01=(a15*a05);
-  a01=(a21+a01);
-  a27=(a17*a30);
-  a01=(a01+a27);
-  a27=(a18*a05);
-  a27=(a01+a27);
-  a30=(a30*a02);
-  a14=(a14*a12);
-  a30=(a30-a14);
-  a14=(a17*a30);
-  a27=(a27+a14);
-  a14=(a16*a27);
-  a13=(a13*a04);
-  a13=(a20+a13);
-  a15=(a15*a04);
-  a15=(a13+a15);
-  a25=(a17*a00);
-  a15=(a15-a25);
-  a18=(a18*a04);
-  a18=(a15+a18);
-  a06=(a06*a12);
-  a00=(a00*a02);
-  a06=(a06-a00);
-  a00=(a17*a06);
-  a18=(a18+a00);
-  a00=(a31*a18);
-  a00=(a14+a00);
-  a00=(-a00);
-  if (res[0]!=0) res[0][111]=a00;
-  a00=(a29*a27);
-  a25=(a17*a03);
-  a25=(a10+a25);
-  a23=(a23*a12);
-  a02=(a02*a03);
-  a23=(a23+a02);
-  a02=(a17*a23);
-  a25=(a25+a02);
-  a03=(a31*a25);
-  a00=(a00+a03);
-  if (res[0]!=0) res[0][112]=a00;
-  a00=(a16*a25);
-  a03=(a29*a18);
-  a00=(a00-a03);
-  if (res[0]!=0) res[0][113]=a00;
-  if (res[0]!=0) res[0][114]=a11;
-  if (res[0]!=0) res[0][115]=a11;
-  if (res[0]!=0) res[0][116]=a11;
-  if (res[0]!=0) res[0][117]=a11;
-  if (res[0]!=0) res[0][118]=a11;
-  if (res[0]!=0) res[0][119]=a11;
-  a00=(a09+a18);
-  a03=(a31*a00);
-  a14=(a14+a03);
-  a14=(-a14);
-  if (res[0]!=0) res[0][120]=a14;
-  a21=(a27-a21);
-  a21=(a21*a04);
-  a13=(a18-a13);
-  a13=(a13*a05);
-  a21=(a21-a13);
-  a13=(a29*a21);
-  a14=(a24+a25);
-  a03=(a14*a05);
-  a12=(a16*a03);
-  a13=(a13+a12);
-  a14=(a14*a04);
-  a12=(a31*a14);
-  a13=(a13+a12);
-  if (res[0]!=0) res[0][121]=a13;
-  a01=(a27-a01);
-  a01=(a01*a04);
-  a15=(a18-a15);
-  a15=(a15*a05);
-  a01=(a01-a15);
-  a29=(a29*a01);
-  a15=(a02*a05);
-  a16=(a16*a15);
-  a29=(a29+a16);
-  a02=(a02*a04);
-  a31=(a31*a02);
-  a29=(a29+a31);
-  if (res[0]!=0) res[0][122]=a29;
-  if (res[0]!=0) res[0][123]=a11;
-  if (res[0]!=0) res[0][124]=a11;
-  if (res[0]!=0) res[0][125]=a11;
-  if (res[0]!=0) res[0][126]=a11;
-  if (res[0]!=0) res[0][127]=a04;
-  if (res[0]!=0) res[0][128]=a05;
-  a29=(a18*a05);
-  a31=(a27*a04);
-  a29=(a29-a31);
-  if (res[0]!=0) res[0][129]=a29;
-  a29=(a25*a05);
-  a29=(-a29);
-  if (res[0]!=0) res[0][130]=a29;
-  a29=(a25*a04);
-  if (res[0]!=0) res[0][131]=a29;
-  if (res[0]!=0) res[0][132]=a11;
-  if (res[0]!=0) res[0][133]=a11;
-  if (res[0]!=0) res[0][134]=a11;
-  if (res[0]!=0) res[0][135]=a11;
-  if (res[0]!=0) res[0][136]=a11;
-  if (res[0]!=0) res[0][137]=a11;
-  a29=(a00*a05);
-  a29=(a29-a31);
-  if (res[0]!=0) res[0][138]=a29;
-  a29=(a03*a04);
-  a31=(a14*a05);
-  a29=(a29-a31);
-  if (res[0]!=0) res[0][139]=a29;
-  a04=(a15*a04);
-  a05=(a02*a05);
-  a04=(a04-a05);
-  if (res[0]!=0) res[0][140]=a04;
-  if (res[0]!=0) res[0][141]=a11;
-  if (res[0]!=0) res[0][142]=a11;
-  if (res[0]!=0) res[0][143]=a11;
-  if (res[0]!=0) res[0][144]=a23;
-  if (res[0]!=0) res[0][145]=a06;
-  if (res[0]!=0) res[0][146]=a30;
-  a04=(a30*a18);
-  a05=(a06*a27);
-  a04=(a04-a05);
-  if (res[0]!=0) res[0][147]=a04;
-  a27=(a23*a27);
-  a04=(a30*a25);
-  a27=(a27-a04);
-  if (res[0]!=0) res[0][148]=a27;
-  a25=(a06*a25);
-  a18=(a23*a18);
-  a25=(a25-a18);
-  if (res[0]!=0) res[0][149]=a25;
-  if (res[0]!=0) res[0][150]=a11;
-  if (res[0]!=0) res[0][151]=a11;
-  if (res[0]!=0) res[0][152]=a11;
-  if (res[0]!=0) res[0][153]=a11;
-  if (res[0]!=0) res[0][154]=a11;
-  if (res[0]!=0) res[0][155]=a11;
-  a00=(a30*a00);
-  a00=(a00-a05);
-  if (res[0]!=0) res[0][156]=a00;
-  a21=(a23*a21);
-  a03=(a06*a03);
-  a21=(a21+a03);
-  a14=(a30*a14);
-  a21=(a21-a14);
-  if (res[0]!=0) res[0][157]=a21;
-  a23=(a23*a01);
-  a06=(a06*a15);
-  a23=(a23+a06);
-  a30=(a30*a02);
-  a23=(a23-a30);
-  if (res[0]!=0) res[0][158]=a23;
-  if (res[0]!=0) res[0][159]=a11;
-  if (res[0]!=0) res[0][160]=a11;
-  if (res[0]!=0) res[0][161]=a11;
-  a23=arg[0]? arg[0][17] : 0;
-  a30=cos(a23);
-  a02=arg[0]? arg[0][18] : 0;
-  a06=cos(a02);
-  a15=(a30*a06);
-  a23=sin(a23);
-  a02=sin(a02);
-  a01=(a23*a02);
-  a15=(a15-a01);
-  if (res[0]!=0) res[0][162]=a15;
-  a01=arg[0]? arg[0][16] : 0;
-  a21=sin(a01);
-  a14=(a21*a23);
-  a03=(a14*a06);
-  a00=(a30*a21);
-  a05=(a00*a02);
-  a03=(a03+a05);
-  if (res[0]!=0) res[0][163]=a03;
-  a01=cos(a01);
-  a05=(a01*a23);
-  a25=(a05*a06);
-  a18=(a01*a30);
-  a27=(a18*a02);
-  a25=(a25+a27);
-  a27=(-a25);
-  if (res[0]!=0) res[0][164]=a27;
-  a27=(a19*a21);
-  a04=(a08*a21);
-  a04=(a27+a04);
-  a29=(a17*a18);
-  a04=(a04+a29);
-  a29=(a22*a21);
-  a29=(a04+a29);
-  a18=(a18*a06);
-  a05=(a05*a02);
-  a18=(a18-a05);
-  a05=(a17*a18);
-  a29=(a29+a05);
-  a05=(a03*a29);
-  a19=(a19*a01);
-  a09=(a09+a19);
-  a08=(a08*a01);
-  a08=(a09+a08);
-  a19=(a17*a00);
-  a08=(a08-a19);
-  a22=(a22*a01);
-  a22=(a08+a22);
-  a14=(a14*a02);
-  a00=(a00*a06);
-  a14=(a14-a00);
-  a00=(a17*a14);
-  a22=(a22+a00);
-  a00=(a25*a22);
-  a00=(a05+a00);
-  a00=(-a00);
-  if (res[0]!=0) res[0][165]=a00;
-  a00=(a15*a29);
-  a19=(a17*a23);
-  a10=(a10+a19);
-  a30=(a30*a02);
-  a06=(a06*a23);
-  a30=(a30+a06);
-  a17=(a17*a30);
-  a10=(a10+a17);
-  a06=(a25*a10);
-  a00=(a00+a06);
-  if (res[0]!=0) res[0][166]=a00;
-  a00=(a03*a10);
-  a06=(a15*a22);
-  a00=(a00-a06);
-  if (res[0]!=0) res[0][167]=a00;
-  if (res[0]!=0) res[0][168]=a11;
-  if (res[0]!=0) res[0][169]=a11;
-  if (res[0]!=0) res[0][170]=a11;
-  if (res[0]!=0) res[0][171]=a11;
-  if (res[0]!=0) res[0][172]=a11;
-  if (res[0]!=0) res[0][173]=a11;
-  if (res[0]!=0) res[0][174]=a11;
-  if (res[0]!=0) res[0][175]=a11;
-  if (res[0]!=0) res[0][176]=a11;
-  a20=(a20+a22);
-  a00=(a25*a20);
-  a05=(a05+a00);
-  a05=(-a05);
-  if (res[0]!=0) res[0][177]=a05;
-  a27=(a29-a27);
-  a27=(a27*a01);
-  a09=(a22-a09);
-  a09=(a09*a21);
-  a27=(a27-a09);
-  a09=(a15*a27);
-  a24=(a24+a10);
-  a05=(a24*a21);
-  a00=(a03*a05);
-  a09=(a09+a00);
-  a24=(a24*a01);
-  a00=(a25*a24);
-  a09=(a09+a00);
-  if (res[0]!=0) res[0][178]=a09;
-  a04=(a29-a04);
-  a04=(a04*a01);
-  a08=(a22-a08);
-  a08=(a08*a21);
-  a04=(a04-a08);
-  a15=(a15*a04);
-  a08=(a17*a21);
-  a03=(a03*a08);
-  a15=(a15+a03);
-  a17=(a17*a01);
-  a25=(a25*a17);
-  a15=(a15+a25);
-  if (res[0]!=0) res[0][179]=a15;
-  if (res[0]!=0) res[0][180]=a11;
-  if (res[0]!=0) res[0][181]=a01;
-  if (res[0]!=0) res[0][182]=a21;
-  a15=(a22*a21);
-  a25=(a29*a01);
-  a15=(a15-a25);
-  if (res[0]!=0) res[0][183]=a15;
-  a15=(a10*a21);
-  a15=(-a15);
-  if (res[0]!=0) res[0][184]=a15;
-  a15=(a10*a01);
-  if (res[0]!=0) res[0][185]=a15;
-  if (res[0]!=0) res[0][186]=a11;
-  if (res[0]!=0) res[0][187]=a11;
-  if (res[0]!=0) res[0][188]=a11;
-  if (res[0]!=0) res[0][189]=a11;
-  if (res[0]!=0) res[0][190]=a11;
-  if (res[0]!=0) res[0][191]=a11;
-  if (res[0]!=0) res[0][192]=a11;
-  if (res[0]!=0) res[0][193]=a11;
-  if (res[0]!=0) res[0][194]=a11;
-  a15=(a20*a21);
-  a15=(a15-a25);
-  if (res[0]!=0) res[0][195]=a15;
-  a15=(a05*a01);
-  a25=(a24*a21);
-  a15=(a15-a25);
-  if (res[0]!=0) res[0][196]=a15;
-  a01=(a08*a01);
-  a21=(a17*a21);
-  a01=(a01-a21);
-  if (res[0]!=0) res[0][197]=a01;
-  if (res[0]!=0) res[0][198]=a30;
-  if (res[0]!=0) res[0][199]=a14;
-  if (res[0]!=0) res[0][200]=a18;
-  a01=(a18*a22);
-  a21=(a14*a29);
-  a01=(a01-a21);
-  if (res[0]!=0) res[0][201]=a01;
-  a29=(a30*a29);
-  a01=(a18*a10);
-  a29=(a29-a01);
-  if (res[0]!=0) res[0][202]=a29;
-  a10=(a14*a10);
-  a22=(a30*a22);
-  a10=(a10-a22);
-  if (res[0]!=0) res[0][203]=a10;
-  if (res[0]!=0) res[0][204]=a11;
-  if (res[0]!=0) res[0][205]=a11;
-  if (res[0]!=0) res[0][206]=a11;
-  if (res[0]!=0) res[0][207]=a11;
-  if (res[0]!=0) res[0][208]=a11;
-  if (res[0]!=0) res[0][209]=a11;
-  if (res[0]!=0) res[0][210]=a11;
-  if (res[0]!=0) res[0][211]=a11;
-  if (res[0]!=0) res[0][212]=a11;
-  a20=(a18*a20);
-  a20=(a20-a21);
-  if (res[0]!=0) res[0][213]=a20;
-  a27=(a30*a27);
-  a05=(a14*a05);
-  a27=(a27+a05);
-  a24=(a18*a24);
-  a27=(a27-a24);
-  if (res[0]!=0) res[0][214]=a27;
-  a30=(a30*a04);
-  a14=(a14*a08);
-  a30=(a30+a14);
-  a18=(a18*a17);
-  a30=(a30-a18);
-  if (res[0]!=0) res[0][215]=a30;
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int solo12_casadi_contact_jacobian_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f31(arg, res, iw, w, mem);
-}
-
-CASADI_SYMBOL_EXPORT int solo12_casadi_contact_jacobian_impl_checkout(void) {
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT void solo12_casadi_contact_jacobian_impl_release(int mem) {
-}
-
-CASADI_SYMBOL_EXPORT void solo12_casadi_contact_jacobian_impl_incref(void) {
-}
-
-CASADI_SYMBOL_EXPORT void solo12_casadi_contact_jacobian_impl_decref(void) {
-}
-
-CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_contact_jacobian_impl_n_in(void) { return 1;}
-
-CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_contact_jacobian_impl_n_out(void) { return 1;}
-
-CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_contact_jacobian_impl_default_in(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const char* solo12_casadi_center_of_mass_impl_name_in(casadi_int i) {
-=======
-CASADI_SYMBOL_EXPORT const char* solo12_casadi_contact_jacobian_impl_name_in(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     case 0: return "q";
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const char* solo12_casadi_center_of_mass_impl_name_out(casadi_int i) {
   switch (i) {
     case 0: return "c";
-=======
-CASADI_SYMBOL_EXPORT const char* solo12_casadi_contact_jacobian_impl_name_out(casadi_int i) {
-  switch (i) {
-    case 0: return "J";
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_center_of_mass_impl_sparsity_in(casadi_int i) {
-=======
-CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_contact_jacobian_impl_sparsity_in(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     case 0: return casadi_s0;
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_center_of_mass_impl_sparsity_out(casadi_int i) {
-=======
-CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_contact_jacobian_impl_sparsity_out(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     case 0: return casadi_s7;
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT int solo12_casadi_center_of_mass_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-=======
-CASADI_SYMBOL_EXPORT int solo12_casadi_contact_jacobian_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
->>>>>>> legged-contacts
   if (sz_arg) *sz_arg = 1;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -23227,11 +22427,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_contact_jacobian_impl_work(casadi_int *sz
   return 0;
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT int solo12_casadi_center_of_mass_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-=======
-CASADI_SYMBOL_EXPORT int solo12_casadi_contact_jacobian_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
->>>>>>> legged-contacts
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -23239,16 +22435,11 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_contact_jacobian_impl_work_bytes(casadi_i
   return 0;
 }
 
-<<<<<<< HEAD
 /* solo12_casadi_center_of_mass_jacobian_impl:(q[19])->(J_c[54]) */
-=======
-/* solo12_casadi_contact_drift_impl:(q[19],qd[18])->(gamma[12]) */
->>>>>>> legged-contacts
 static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
-<<<<<<< HEAD
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60, a61, a62, a63, a64;
@@ -23758,726 +22949,56 @@ CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_center_of_mass_jacobian_impl_n_in(
 CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_center_of_mass_jacobian_impl_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_center_of_mass_jacobian_impl_default_in(casadi_int i) {
-=======
-  casadi_real a36, a37, a38, a39;
-  a00=arg[1]? arg[1][1] : 0;
-  a01=1.9460000000000000e-01;
-  a02=arg[1]? arg[1][5] : 0;
-  a03=(a01*a02);
-  a03=(a00+a03);
-  a04=arg[0]? arg[0][7] : 0;
-  a05=cos(a04);
-  a06=(a03*a05);
-  a07=-1.9460000000000000e-01;
-  a08=arg[1]? arg[1][4] : 0;
-  a09=(a07*a08);
-  a10=arg[1]? arg[1][2] : 0;
-  a11=8.7499999999999994e-02;
-  a12=arg[1]? arg[1][3] : 0;
-  a13=(a11*a12);
-  a13=(a10+a13);
-  a14=(a09+a13);
-  a04=sin(a04);
-  a15=(a14*a04);
-  a06=(a06+a15);
-  a15=arg[1]? arg[1][6] : 0;
-  a16=(a06*a15);
-  a17=arg[0]? arg[0][8] : 0;
-  a18=sin(a17);
-  a19=(a16*a18);
-  a20=-1.3999999999999999e-02;
-  a21=(a05*a08);
-  a22=(a02*a04);
-  a21=(a21+a22);
-  a22=(a21*a15);
-  a23=(a20*a22);
-  a17=cos(a17);
-  a24=(a23*a17);
-  a19=(a19-a24);
-  a24=arg[1]? arg[1][0] : 0;
-  a25=-8.7499999999999994e-02;
-  a26=(a25*a02);
-  a26=(a24+a26);
-  a27=(a05*a02);
-  a28=(a08*a04);
-  a27=(a27-a28);
-  a28=(a20*a27);
-  a28=(a26+a28);
-  a29=(a28*a18);
-  a14=(a14*a05);
-  a04=(a03*a04);
-  a14=(a14-a04);
-  a04=1.3999999999999999e-02;
-  a05=(a12+a15);
-  a30=(a04*a05);
-  a30=(a14+a30);
-  a31=(a30*a17);
-  a29=(a29+a31);
-  a31=arg[1]? arg[1][7] : 0;
-  a32=(a29*a31);
-  a19=(a19-a32);
-  a32=-1.6000000000000000e-01;
-  a33=(a27*a15);
-  a33=(a32*a33);
-  a19=(a19+a33);
-  a34=-3.7449999999999997e-02;
-  a35=(a05*a17);
-  a36=(a27*a18);
-  a35=(a35-a36);
-  a36=(a35*a31);
-  a37=(a22*a17);
-  a36=(a36-a37);
-  a37=(a34*a36);
-  a19=(a19+a37);
-  a37=arg[0]? arg[0][9] : 0;
-  a38=cos(a37);
-  a39=(a19*a38);
-  a28=(a28*a17);
-  a30=(a30*a18);
-  a28=(a28-a30);
-  a30=(a28*a31);
-  a16=(a16*a17);
-  a23=(a23*a18);
-  a16=(a16+a23);
-  a30=(a30-a16);
-  a16=3.7449999999999997e-02;
-  a22=(a22*a18);
-  a27=(a27*a17);
-  a05=(a05*a18);
-  a27=(a27+a05);
-  a05=(a27*a31);
-  a22=(a22-a05);
-  a05=(a16*a22);
-  a30=(a30+a05);
-  a37=sin(a37);
-  a05=(a30*a37);
-  a39=(a39-a05);
-  a05=(a34*a27);
-  a28=(a28+a05);
-  a21=(a21+a31);
-  a31=(a32*a21);
-  a28=(a28+a31);
-  a31=(a28*a37);
-  a05=(a16*a35);
-  a29=(a29+a05);
-  a05=(a29*a38);
-  a31=(a31+a05);
-  a05=arg[1]? arg[1][8] : 0;
-  a18=(a31*a05);
-  a39=(a39-a18);
-  a39=(a39+a33);
-  a33=-8.0000000000000071e-03;
-  a18=(a22*a37);
-  a17=(a36*a38);
-  a18=(a18+a17);
-  a17=(a35*a38);
-  a23=(a27*a37);
-  a17=(a17-a23);
-  a23=(a17*a05);
-  a18=(a18+a23);
-  a18=(a33*a18);
-  a39=(a39+a18);
-  a21=(a21+a05);
-  a18=8.0000000000000071e-03;
-  a23=(a18*a17);
-  a31=(a31+a23);
-  a23=(a21*a31);
-  a39=(a39+a23);
-  a23=(a35*a37);
-  a27=(a27*a38);
-  a23=(a23+a27);
-  a27=1.6000000000000000e-01;
-  a35=(a27*a35);
-  a06=(a06+a35);
-  a35=(a27*a17);
-  a06=(a06+a35);
-  a35=(a23*a06);
-  a39=(a39-a35);
-  if (res[0]!=0) res[0][0]=a39;
-  a14=(a14*a15);
-  a15=(a27*a22);
-  a14=(a14+a15);
-  a22=(a22*a38);
-  a36=(a36*a37);
-  a22=(a22-a36);
-  a36=(a23*a05);
-  a22=(a22-a36);
-  a36=(a27*a22);
-  a14=(a14+a36);
-  a28=(a28*a38);
-  a29=(a29*a37);
-  a28=(a28-a29);
-  a29=(a33*a23);
-  a29=(a28+a29);
-  a36=(a32*a21);
-  a29=(a29+a36);
-  a23=(a23*a29);
-  a14=(a14+a23);
-  a31=(a17*a31);
-  a14=(a14-a31);
-  if (res[0]!=0) res[0][1]=a14;
-  a19=(a19*a37);
-  a30=(a30*a38);
-  a19=(a19+a30);
-  a28=(a28*a05);
-  a19=(a19+a28);
-  a22=(a18*a22);
-  a19=(a19+a22);
-  a17=(a17*a06);
-  a19=(a19+a17);
-  a21=(a21*a29);
-  a19=(a19-a21);
-  if (res[0]!=0) res[0][2]=a19;
-  a19=arg[0]? arg[0][10] : 0;
-  a21=cos(a19);
-  a29=(a03*a21);
-  a25=(a25*a12);
-  a10=(a10+a25);
-  a09=(a09+a10);
-  a19=sin(a19);
-  a25=(a09*a19);
-  a29=(a29+a25);
-  a25=arg[1]? arg[1][9] : 0;
-  a17=(a29*a25);
-  a06=arg[0]? arg[0][11] : 0;
-  a22=sin(a06);
-  a28=(a17*a22);
-  a05=(a21*a08);
-  a30=(a02*a19);
-  a05=(a05+a30);
-  a30=(a05*a25);
-  a38=(a04*a30);
-  a06=cos(a06);
-  a37=(a38*a06);
-  a28=(a28-a37);
-  a11=(a11*a02);
-  a24=(a24+a11);
-  a11=(a21*a02);
-  a37=(a08*a19);
-  a11=(a11-a37);
-  a37=(a04*a11);
-  a37=(a24+a37);
-  a14=(a37*a22);
-  a09=(a09*a21);
-  a03=(a03*a19);
-  a09=(a09-a03);
-  a03=(a25+a12);
-  a19=(a20*a03);
-  a19=(a09+a19);
-  a21=(a19*a06);
-  a14=(a14+a21);
-  a21=arg[1]? arg[1][10] : 0;
-  a31=(a14*a21);
-  a28=(a28-a31);
-  a31=(a11*a25);
-  a31=(a32*a31);
-  a28=(a28+a31);
-  a23=(a03*a06);
-  a36=(a11*a22);
-  a23=(a23-a36);
-  a36=(a23*a21);
-  a15=(a30*a06);
-  a36=(a36-a15);
-  a15=(a16*a36);
-  a28=(a28+a15);
-  a15=arg[0]? arg[0][12] : 0;
-  a39=cos(a15);
-  a35=(a28*a39);
-  a37=(a37*a06);
-  a19=(a19*a22);
-  a37=(a37-a19);
-  a19=(a37*a21);
-  a17=(a17*a06);
-  a38=(a38*a22);
-  a17=(a17+a38);
-  a19=(a19-a17);
-  a30=(a30*a22);
-  a11=(a11*a06);
-  a03=(a03*a22);
-  a11=(a11+a03);
-  a03=(a11*a21);
-  a30=(a30-a03);
-  a03=(a34*a30);
-  a19=(a19+a03);
-  a15=sin(a15);
-  a03=(a19*a15);
-  a35=(a35-a03);
-  a03=(a16*a11);
-  a37=(a37+a03);
-  a05=(a05+a21);
-  a21=(a32*a05);
-  a37=(a37+a21);
-  a21=(a37*a15);
-  a03=(a34*a23);
-  a14=(a14+a03);
-  a03=(a14*a39);
-  a21=(a21+a03);
-  a03=arg[1]? arg[1][11] : 0;
-  a22=(a21*a03);
-  a35=(a35-a22);
-  a35=(a35+a31);
-  a31=(a30*a15);
-  a22=(a36*a39);
-  a31=(a31+a22);
-  a22=(a23*a39);
-  a06=(a11*a15);
-  a22=(a22-a06);
-  a06=(a22*a03);
-  a31=(a31+a06);
-  a31=(a18*a31);
-  a35=(a35+a31);
-  a05=(a05+a03);
-  a31=(a33*a22);
-  a21=(a21+a31);
-  a31=(a05*a21);
-  a35=(a35+a31);
-  a31=(a23*a15);
-  a11=(a11*a39);
-  a31=(a31+a11);
-  a23=(a27*a23);
-  a29=(a29+a23);
-  a23=(a27*a22);
-  a29=(a29+a23);
-  a23=(a31*a29);
-  a35=(a35-a23);
-  if (res[0]!=0) res[0][3]=a35;
-  a09=(a09*a25);
-  a25=(a27*a30);
-  a09=(a09+a25);
-  a30=(a30*a39);
-  a36=(a36*a15);
-  a30=(a30-a36);
-  a36=(a31*a03);
-  a30=(a30-a36);
-  a36=(a27*a30);
-  a09=(a09+a36);
-  a37=(a37*a39);
-  a14=(a14*a15);
-  a37=(a37-a14);
-  a14=(a18*a31);
-  a14=(a37+a14);
-  a36=(a32*a05);
-  a14=(a14+a36);
-  a31=(a31*a14);
-  a09=(a09+a31);
-  a21=(a22*a21);
-  a09=(a09-a21);
-  if (res[0]!=0) res[0][4]=a09;
-  a28=(a28*a15);
-  a19=(a19*a39);
-  a28=(a28+a19);
-  a37=(a37*a03);
-  a28=(a28+a37);
-  a30=(a33*a30);
-  a28=(a28+a30);
-  a22=(a22*a29);
-  a28=(a28+a22);
-  a05=(a05*a14);
-  a28=(a28-a05);
-  if (res[0]!=0) res[0][5]=a28;
-  a07=(a07*a02);
-  a00=(a00+a07);
-  a07=arg[0]? arg[0][13] : 0;
-  a28=cos(a07);
-  a05=(a00*a28);
-  a01=(a01*a08);
-  a13=(a13+a01);
-  a07=sin(a07);
-  a14=(a13*a07);
-  a05=(a05+a14);
-  a14=arg[1]? arg[1][12] : 0;
-  a22=(a05*a14);
-  a29=arg[0]? arg[0][14] : 0;
-  a30=sin(a29);
-  a37=(a22*a30);
-  a03=(a28*a08);
-  a19=(a02*a07);
-  a03=(a03+a19);
-  a19=(a03*a14);
-  a39=(a20*a19);
-  a29=cos(a29);
-  a15=(a39*a29);
-  a37=(a37-a15);
-  a15=(a28*a02);
-  a09=(a08*a07);
-  a15=(a15-a09);
-  a09=(a20*a15);
-  a26=(a26+a09);
-  a09=(a26*a30);
-  a13=(a13*a28);
-  a07=(a00*a07);
-  a13=(a13-a07);
-  a07=(a14+a12);
-  a28=(a04*a07);
-  a28=(a13+a28);
-  a21=(a28*a29);
-  a09=(a09+a21);
-  a21=arg[1]? arg[1][13] : 0;
-  a31=(a09*a21);
-  a37=(a37-a31);
-  a31=(a15*a14);
-  a31=(a32*a31);
-  a37=(a37+a31);
-  a36=(a07*a29);
-  a25=(a15*a30);
-  a36=(a36-a25);
-  a25=(a36*a21);
-  a35=(a19*a29);
-  a25=(a25-a35);
-  a35=(a34*a25);
-  a37=(a37+a35);
-  a35=arg[0]? arg[0][15] : 0;
-  a23=cos(a35);
-  a11=(a37*a23);
-  a26=(a26*a29);
-  a28=(a28*a30);
-  a26=(a26-a28);
-  a28=(a26*a21);
-  a22=(a22*a29);
-  a39=(a39*a30);
-  a22=(a22+a39);
-  a28=(a28-a22);
-  a19=(a19*a30);
-  a15=(a15*a29);
-  a07=(a07*a30);
-  a15=(a15+a07);
-  a07=(a15*a21);
-  a19=(a19-a07);
-  a07=(a16*a19);
-  a28=(a28+a07);
-  a35=sin(a35);
-  a07=(a28*a35);
-  a11=(a11-a07);
-  a07=(a34*a15);
-  a26=(a26+a07);
-  a03=(a03+a21);
-  a21=(a32*a03);
-  a26=(a26+a21);
-  a21=(a26*a35);
-  a07=(a16*a36);
-  a09=(a09+a07);
-  a07=(a09*a23);
-  a21=(a21+a07);
-  a07=arg[1]? arg[1][14] : 0;
-  a30=(a21*a07);
-  a11=(a11-a30);
-  a11=(a11+a31);
-  a31=(a19*a35);
-  a30=(a25*a23);
-  a31=(a31+a30);
-  a30=(a36*a23);
-  a29=(a15*a35);
-  a30=(a30-a29);
-  a29=(a30*a07);
-  a31=(a31+a29);
-  a31=(a33*a31);
-  a11=(a11+a31);
-  a03=(a03+a07);
-  a31=(a18*a30);
-  a21=(a21+a31);
-  a31=(a03*a21);
-  a11=(a11+a31);
-  a31=(a36*a35);
-  a15=(a15*a23);
-  a31=(a31+a15);
-  a36=(a27*a36);
-  a05=(a05+a36);
-  a36=(a27*a30);
-  a05=(a05+a36);
-  a36=(a31*a05);
-  a11=(a11-a36);
-  if (res[0]!=0) res[0][6]=a11;
-  a13=(a13*a14);
-  a14=(a27*a19);
-  a13=(a13+a14);
-  a19=(a19*a23);
-  a25=(a25*a35);
-  a19=(a19-a25);
-  a25=(a31*a07);
-  a19=(a19-a25);
-  a25=(a27*a19);
-  a13=(a13+a25);
-  a26=(a26*a23);
-  a09=(a09*a35);
-  a26=(a26-a09);
-  a09=(a33*a31);
-  a09=(a26+a09);
-  a25=(a32*a03);
-  a09=(a09+a25);
-  a31=(a31*a09);
-  a13=(a13+a31);
-  a21=(a30*a21);
-  a13=(a13-a21);
-  if (res[0]!=0) res[0][7]=a13;
-  a37=(a37*a35);
-  a28=(a28*a23);
-  a37=(a37+a28);
-  a26=(a26*a07);
-  a37=(a37+a26);
-  a19=(a18*a19);
-  a37=(a37+a19);
-  a30=(a30*a05);
-  a37=(a37+a30);
-  a03=(a03*a09);
-  a37=(a37-a03);
-  if (res[0]!=0) res[0][8]=a37;
-  a37=arg[0]? arg[0][16] : 0;
-  a03=cos(a37);
-  a09=(a00*a03);
-  a10=(a10+a01);
-  a37=sin(a37);
-  a01=(a10*a37);
-  a09=(a09+a01);
-  a01=arg[1]? arg[1][15] : 0;
-  a30=(a09*a01);
-  a05=arg[0]? arg[0][17] : 0;
-  a19=sin(a05);
-  a26=(a30*a19);
-  a07=(a03*a08);
-  a28=(a02*a37);
-  a07=(a07+a28);
-  a28=(a07*a01);
-  a23=(a04*a28);
-  a05=cos(a05);
-  a35=(a23*a05);
-  a26=(a26-a35);
-  a02=(a03*a02);
-  a08=(a08*a37);
-  a02=(a02-a08);
-  a04=(a04*a02);
-  a24=(a24+a04);
-  a04=(a24*a19);
-  a10=(a10*a03);
-  a00=(a00*a37);
-  a10=(a10-a00);
-  a12=(a01+a12);
-  a20=(a20*a12);
-  a20=(a10+a20);
-  a00=(a20*a05);
-  a04=(a04+a00);
-  a00=arg[1]? arg[1][16] : 0;
-  a37=(a04*a00);
-  a26=(a26-a37);
-  a37=(a02*a01);
-  a37=(a32*a37);
-  a26=(a26+a37);
-  a03=(a12*a05);
-  a08=(a02*a19);
-  a03=(a03-a08);
-  a08=(a03*a00);
-  a35=(a28*a05);
-  a08=(a08-a35);
-  a35=(a16*a08);
-  a26=(a26+a35);
-  a35=arg[0]? arg[0][18] : 0;
-  a13=cos(a35);
-  a21=(a26*a13);
-  a24=(a24*a05);
-  a20=(a20*a19);
-  a24=(a24-a20);
-  a20=(a24*a00);
-  a30=(a30*a05);
-  a23=(a23*a19);
-  a30=(a30+a23);
-  a20=(a20-a30);
-  a28=(a28*a19);
-  a02=(a02*a05);
-  a12=(a12*a19);
-  a02=(a02+a12);
-  a12=(a02*a00);
-  a28=(a28-a12);
-  a12=(a34*a28);
-  a20=(a20+a12);
-  a35=sin(a35);
-  a12=(a20*a35);
-  a21=(a21-a12);
-  a16=(a16*a02);
-  a24=(a24+a16);
-  a07=(a07+a00);
-  a00=(a32*a07);
-  a24=(a24+a00);
-  a00=(a24*a35);
-  a34=(a34*a03);
-  a04=(a04+a34);
-  a34=(a04*a13);
-  a00=(a00+a34);
-  a34=arg[1]? arg[1][17] : 0;
-  a16=(a00*a34);
-  a21=(a21-a16);
-  a21=(a21+a37);
-  a37=(a28*a35);
-  a16=(a08*a13);
-  a37=(a37+a16);
-  a16=(a03*a13);
-  a12=(a02*a35);
-  a16=(a16-a12);
-  a12=(a16*a34);
-  a37=(a37+a12);
-  a37=(a18*a37);
-  a21=(a21+a37);
-  a07=(a07+a34);
-  a37=(a33*a16);
-  a00=(a00+a37);
-  a37=(a07*a00);
-  a21=(a21+a37);
-  a37=(a03*a35);
-  a02=(a02*a13);
-  a37=(a37+a02);
-  a03=(a27*a03);
-  a09=(a09+a03);
-  a03=(a27*a16);
-  a09=(a09+a03);
-  a03=(a37*a09);
-  a21=(a21-a03);
-  if (res[0]!=0) res[0][9]=a21;
-  a10=(a10*a01);
-  a01=(a27*a28);
-  a10=(a10+a01);
-  a28=(a28*a13);
-  a08=(a08*a35);
-  a28=(a28-a08);
-  a08=(a37*a34);
-  a28=(a28-a08);
-  a27=(a27*a28);
-  a10=(a10+a27);
-  a24=(a24*a13);
-  a04=(a04*a35);
-  a24=(a24-a04);
-  a18=(a18*a37);
-  a18=(a24+a18);
-  a32=(a32*a07);
-  a18=(a18+a32);
-  a37=(a37*a18);
-  a10=(a10+a37);
-  a00=(a16*a00);
-  a10=(a10-a00);
-  if (res[0]!=0) res[0][10]=a10;
-  a26=(a26*a35);
-  a20=(a20*a13);
-  a26=(a26+a20);
-  a24=(a24*a34);
-  a26=(a26+a24);
-  a33=(a33*a28);
-  a26=(a26+a33);
-  a16=(a16*a09);
-  a26=(a26+a16);
-  a07=(a07*a18);
-  a26=(a26-a07);
-  if (res[0]!=0) res[0][11]=a26;
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int solo12_casadi_contact_drift_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f32(arg, res, iw, w, mem);
-}
-
-CASADI_SYMBOL_EXPORT int solo12_casadi_contact_drift_impl_checkout(void) {
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT void solo12_casadi_contact_drift_impl_release(int mem) {
-}
-
-CASADI_SYMBOL_EXPORT void solo12_casadi_contact_drift_impl_incref(void) {
-}
-
-CASADI_SYMBOL_EXPORT void solo12_casadi_contact_drift_impl_decref(void) {
-}
-
-CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_contact_drift_impl_n_in(void) { return 2;}
-
-CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_contact_drift_impl_n_out(void) { return 1;}
-
-CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_contact_drift_impl_default_in(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const char* solo12_casadi_center_of_mass_jacobian_impl_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
-=======
-CASADI_SYMBOL_EXPORT const char* solo12_casadi_contact_drift_impl_name_in(casadi_int i) {
-  switch (i) {
-    case 0: return "q";
-    case 1: return "qd";
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const char* solo12_casadi_center_of_mass_jacobian_impl_name_out(casadi_int i) {
   switch (i) {
     case 0: return "J_c";
-=======
-CASADI_SYMBOL_EXPORT const char* solo12_casadi_contact_drift_impl_name_out(casadi_int i) {
-  switch (i) {
-    case 0: return "gamma";
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_center_of_mass_jacobian_impl_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-=======
-CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_contact_drift_impl_sparsity_in(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s3;
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_center_of_mass_jacobian_impl_sparsity_out(casadi_int i) {
-=======
-CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_contact_drift_impl_sparsity_out(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     case 0: return casadi_s8;
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT int solo12_casadi_center_of_mass_jacobian_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1;
-=======
-CASADI_SYMBOL_EXPORT int solo12_casadi_contact_drift_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
->>>>>>> legged-contacts
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT int solo12_casadi_center_of_mass_jacobian_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-=======
-CASADI_SYMBOL_EXPORT int solo12_casadi_contact_drift_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
->>>>>>> legged-contacts
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
-<<<<<<< HEAD
 /* solo12_casadi_center_of_mass_drift_impl:(q[19],qd[18])->(a_c[3]) */
-=======
-/* solo12_casadi_contact_dynamics_impl:(q[19],qd[18],tau[18],p)->(qdd[18],lam[12]) */
->>>>>>> legged-contacts
 static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -24491,7 +23012,6 @@ static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a108, a109, a110, a111, a112, a113, a114, a115, a116, a117, a118, a119;
   casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
   casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140, a141, a142, a143;
-<<<<<<< HEAD
   casadi_real a144, a145, a146, a147, a148, a149, a150, a151, a152, a153, a154;
   a000=3.9999955360049821e-01;
   a001=1.4853844999999999e-01;
@@ -28314,14 +26834,11 @@ static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a108, a109, a110, a111, a112, a113, a114, a115, a116, a117, a118, a119;
   casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
   casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140, a141, a142, a143;
-=======
->>>>>>> legged-contacts
   casadi_real a144, a145, a146, a147, a148, a149, a150, a151, a152, a153, a154, a155;
   casadi_real a156, a157, a158, a159, a160, a161, a162, a163, a164, a165, a166, a167;
   casadi_real a168, a169, a170, a171, a172, a173, a174, a175, a176, a177, a178, a179;
   casadi_real a180, a181, a182, a183, a184, a185, a186, a187, a188, a189, a190, a191;
   casadi_real a192, a193, a194, a195, a196, a197, a198, a199, a200, a201, a202, a203;
-<<<<<<< HEAD
   casadi_real a204, a205, a206, a207, a208, a209, a210, a211, a212, a213, a214;
   a000=4.6709999999999998e-05;
   a001=arg[0]? arg[0][7] : 0;
@@ -30140,7 +28657,1585 @@ CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_centroidal_momentum_bias_impl_n_in
 CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_centroidal_momentum_bias_impl_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_centroidal_momentum_bias_impl_default_in(casadi_int i) {
-=======
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_centroidal_momentum_bias_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_centroidal_momentum_bias_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "dh_G";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_centroidal_momentum_bias_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_centroidal_momentum_bias_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_centroidal_momentum_bias_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_centroidal_momentum_bias_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_contact_jacobian_impl:(q[19])->(J[216]) */
+static int casadi_f37(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
+  a00=arg[0]? arg[0][9] : 0;
+  a01=cos(a00);
+  a02=arg[0]? arg[0][8] : 0;
+  a03=cos(a02);
+  a04=(a01*a03);
+  a00=sin(a00);
+  a02=sin(a02);
+  a05=(a00*a02);
+  a04=(a04-a05);
+  if (res[0]!=0) res[0][0]=a04;
+  a05=arg[0]? arg[0][7] : 0;
+  a06=sin(a05);
+  a07=(a06*a02);
+  a08=(a07*a01);
+  a09=(a03*a06);
+  a10=(a09*a00);
+  a08=(a08+a10);
+  if (res[0]!=0) res[0][1]=a08;
+  a05=cos(a05);
+  a10=(a05*a02);
+  a11=(a10*a01);
+  a12=(a05*a03);
+  a13=(a12*a00);
+  a11=(a11+a13);
+  a13=(-a11);
+  if (res[0]!=0) res[0][2]=a13;
+  a13=1.3999999999999999e-02;
+  a14=(a13*a06);
+  a15=3.7449999999999997e-02;
+  a16=(a15*a06);
+  a16=(a14+a16);
+  a17=-1.6000000000000000e-01;
+  a18=(a17*a12);
+  a16=(a16+a18);
+  a18=8.0000000000000071e-03;
+  a19=(a18*a06);
+  a19=(a16+a19);
+  a12=(a12*a01);
+  a10=(a10*a00);
+  a12=(a12-a10);
+  a10=(a17*a12);
+  a19=(a19+a10);
+  a10=(a19*a08);
+  a20=8.7499999999999994e-02;
+  a21=(a13*a05);
+  a21=(a20+a21);
+  a22=(a15*a05);
+  a22=(a21+a22);
+  a23=(a17*a09);
+  a22=(a22-a23);
+  a23=(a18*a05);
+  a23=(a22+a23);
+  a07=(a07*a00);
+  a09=(a09*a01);
+  a07=(a07-a09);
+  a09=(a17*a07);
+  a23=(a23+a09);
+  a09=(a11*a23);
+  a09=(a10+a09);
+  a09=(-a09);
+  if (res[0]!=0) res[0][3]=a09;
+  a09=(a19*a04);
+  a24=1.9460000000000000e-01;
+  a25=(a17*a02);
+  a25=(a24+a25);
+  a01=(a01*a02);
+  a03=(a03*a00);
+  a01=(a01+a03);
+  a03=(a17*a01);
+  a25=(a25+a03);
+  a00=(a11*a25);
+  a09=(a09+a00);
+  if (res[0]!=0) res[0][4]=a09;
+  a09=(a25*a08);
+  a00=(a23*a04);
+  a09=(a09-a00);
+  if (res[0]!=0) res[0][5]=a09;
+  a09=-8.7499999999999994e-02;
+  a00=(a09+a23);
+  a02=(a11*a00);
+  a10=(a10+a02);
+  a10=(-a10);
+  if (res[0]!=0) res[0][6]=a10;
+  a10=-1.9460000000000000e-01;
+  a02=(a10+a25);
+  a26=(a02*a05);
+  a27=(a11*a26);
+  a14=(a19-a14);
+  a14=(a14*a05);
+  a21=(a23-a21);
+  a21=(a21*a06);
+  a14=(a14-a21);
+  a21=(a14*a04);
+  a27=(a27+a21);
+  a02=(a02*a06);
+  a21=(a02*a08);
+  a27=(a27+a21);
+  if (res[0]!=0) res[0][7]=a27;
+  a27=(a03*a05);
+  a11=(a11*a27);
+  a16=(a19-a16);
+  a16=(a16*a05);
+  a22=(a23-a22);
+  a22=(a22*a06);
+  a16=(a16-a22);
+  a04=(a16*a04);
+  a11=(a11+a04);
+  a03=(a03*a06);
+  a08=(a03*a08);
+  a11=(a11+a08);
+  if (res[0]!=0) res[0][8]=a11;
+  a11=0.;
+  if (res[0]!=0) res[0][9]=a11;
+  if (res[0]!=0) res[0][10]=a11;
+  if (res[0]!=0) res[0][11]=a11;
+  if (res[0]!=0) res[0][12]=a11;
+  if (res[0]!=0) res[0][13]=a11;
+  if (res[0]!=0) res[0][14]=a11;
+  if (res[0]!=0) res[0][15]=a11;
+  if (res[0]!=0) res[0][16]=a11;
+  if (res[0]!=0) res[0][17]=a11;
+  if (res[0]!=0) res[0][18]=a11;
+  if (res[0]!=0) res[0][19]=a05;
+  if (res[0]!=0) res[0][20]=a06;
+  a08=(a23*a06);
+  a04=(a19*a05);
+  a08=(a08-a04);
+  if (res[0]!=0) res[0][21]=a08;
+  a08=(a25*a06);
+  a08=(-a08);
+  if (res[0]!=0) res[0][22]=a08;
+  a08=(a25*a05);
+  if (res[0]!=0) res[0][23]=a08;
+  a08=(a00*a06);
+  a08=(a08-a04);
+  if (res[0]!=0) res[0][24]=a08;
+  a08=(a02*a05);
+  a04=(a26*a06);
+  a08=(a08-a04);
+  if (res[0]!=0) res[0][25]=a08;
+  a05=(a03*a05);
+  a06=(a27*a06);
+  a05=(a05-a06);
+  if (res[0]!=0) res[0][26]=a05;
+  if (res[0]!=0) res[0][27]=a11;
+  if (res[0]!=0) res[0][28]=a11;
+  if (res[0]!=0) res[0][29]=a11;
+  if (res[0]!=0) res[0][30]=a11;
+  if (res[0]!=0) res[0][31]=a11;
+  if (res[0]!=0) res[0][32]=a11;
+  if (res[0]!=0) res[0][33]=a11;
+  if (res[0]!=0) res[0][34]=a11;
+  if (res[0]!=0) res[0][35]=a11;
+  if (res[0]!=0) res[0][36]=a01;
+  if (res[0]!=0) res[0][37]=a07;
+  if (res[0]!=0) res[0][38]=a12;
+  a05=(a12*a23);
+  a06=(a19*a07);
+  a05=(a05-a06);
+  if (res[0]!=0) res[0][39]=a05;
+  a19=(a19*a01);
+  a05=(a12*a25);
+  a19=(a19-a05);
+  if (res[0]!=0) res[0][40]=a19;
+  a25=(a25*a07);
+  a23=(a23*a01);
+  a25=(a25-a23);
+  if (res[0]!=0) res[0][41]=a25;
+  a00=(a12*a00);
+  a00=(a00-a06);
+  if (res[0]!=0) res[0][42]=a00;
+  a14=(a14*a01);
+  a26=(a12*a26);
+  a14=(a14-a26);
+  a02=(a02*a07);
+  a14=(a14+a02);
+  if (res[0]!=0) res[0][43]=a14;
+  a16=(a16*a01);
+  a12=(a12*a27);
+  a16=(a16-a12);
+  a03=(a03*a07);
+  a16=(a16+a03);
+  if (res[0]!=0) res[0][44]=a16;
+  if (res[0]!=0) res[0][45]=a11;
+  if (res[0]!=0) res[0][46]=a11;
+  if (res[0]!=0) res[0][47]=a11;
+  if (res[0]!=0) res[0][48]=a11;
+  if (res[0]!=0) res[0][49]=a11;
+  if (res[0]!=0) res[0][50]=a11;
+  if (res[0]!=0) res[0][51]=a11;
+  if (res[0]!=0) res[0][52]=a11;
+  if (res[0]!=0) res[0][53]=a11;
+  a16=arg[0]? arg[0][11] : 0;
+  a03=cos(a16);
+  a07=arg[0]? arg[0][12] : 0;
+  a12=cos(a07);
+  a27=(a03*a12);
+  a16=sin(a16);
+  a07=sin(a07);
+  a01=(a16*a07);
+  a27=(a27-a01);
+  if (res[0]!=0) res[0][54]=a27;
+  a01=arg[0]? arg[0][10] : 0;
+  a14=sin(a01);
+  a02=(a14*a16);
+  a26=(a02*a12);
+  a00=(a03*a14);
+  a06=(a00*a07);
+  a26=(a26+a06);
+  if (res[0]!=0) res[0][55]=a26;
+  a01=cos(a01);
+  a06=(a01*a16);
+  a25=(a06*a12);
+  a23=(a01*a03);
+  a19=(a23*a07);
+  a25=(a25+a19);
+  a19=(-a25);
+  if (res[0]!=0) res[0][56]=a19;
+  a19=-1.3999999999999999e-02;
+  a05=(a19*a14);
+  a08=-3.7449999999999997e-02;
+  a04=(a08*a14);
+  a04=(a05+a04);
+  a22=(a17*a23);
+  a04=(a04+a22);
+  a22=-8.0000000000000071e-03;
+  a21=(a22*a14);
+  a21=(a04+a21);
+  a23=(a23*a12);
+  a06=(a06*a07);
+  a23=(a23-a06);
+  a06=(a17*a23);
+  a21=(a21+a06);
+  a06=(a26*a21);
+  a28=(a19*a01);
+  a28=(a09+a28);
+  a29=(a08*a01);
+  a29=(a28+a29);
+  a30=(a17*a00);
+  a29=(a29-a30);
+  a30=(a22*a01);
+  a30=(a29+a30);
+  a02=(a02*a07);
+  a00=(a00*a12);
+  a02=(a02-a00);
+  a00=(a17*a02);
+  a30=(a30+a00);
+  a00=(a25*a30);
+  a00=(a06+a00);
+  a00=(-a00);
+  if (res[0]!=0) res[0][57]=a00;
+  a00=(a27*a21);
+  a31=(a17*a16);
+  a31=(a24+a31);
+  a03=(a03*a07);
+  a12=(a12*a16);
+  a03=(a03+a12);
+  a12=(a17*a03);
+  a31=(a31+a12);
+  a16=(a25*a31);
+  a00=(a00+a16);
+  if (res[0]!=0) res[0][58]=a00;
+  a00=(a26*a31);
+  a16=(a27*a30);
+  a00=(a00-a16);
+  if (res[0]!=0) res[0][59]=a00;
+  if (res[0]!=0) res[0][60]=a11;
+  if (res[0]!=0) res[0][61]=a11;
+  if (res[0]!=0) res[0][62]=a11;
+  a00=(a20+a30);
+  a16=(a25*a00);
+  a06=(a06+a16);
+  a06=(-a06);
+  if (res[0]!=0) res[0][63]=a06;
+  a05=(a21-a05);
+  a05=(a05*a01);
+  a28=(a30-a28);
+  a28=(a28*a14);
+  a05=(a05-a28);
+  a28=(a27*a05);
+  a06=(a10+a31);
+  a16=(a06*a14);
+  a07=(a26*a16);
+  a28=(a28+a07);
+  a06=(a06*a01);
+  a07=(a25*a06);
+  a28=(a28+a07);
+  if (res[0]!=0) res[0][64]=a28;
+  a04=(a21-a04);
+  a04=(a04*a01);
+  a29=(a30-a29);
+  a29=(a29*a14);
+  a04=(a04-a29);
+  a27=(a27*a04);
+  a29=(a12*a14);
+  a26=(a26*a29);
+  a27=(a27+a26);
+  a12=(a12*a01);
+  a25=(a25*a12);
+  a27=(a27+a25);
+  if (res[0]!=0) res[0][65]=a27;
+  if (res[0]!=0) res[0][66]=a11;
+  if (res[0]!=0) res[0][67]=a11;
+  if (res[0]!=0) res[0][68]=a11;
+  if (res[0]!=0) res[0][69]=a11;
+  if (res[0]!=0) res[0][70]=a11;
+  if (res[0]!=0) res[0][71]=a11;
+  if (res[0]!=0) res[0][72]=a11;
+  if (res[0]!=0) res[0][73]=a01;
+  if (res[0]!=0) res[0][74]=a14;
+  a27=(a30*a14);
+  a25=(a21*a01);
+  a27=(a27-a25);
+  if (res[0]!=0) res[0][75]=a27;
+  a27=(a31*a14);
+  a27=(-a27);
+  if (res[0]!=0) res[0][76]=a27;
+  a27=(a31*a01);
+  if (res[0]!=0) res[0][77]=a27;
+  if (res[0]!=0) res[0][78]=a11;
+  if (res[0]!=0) res[0][79]=a11;
+  if (res[0]!=0) res[0][80]=a11;
+  a27=(a00*a14);
+  a27=(a27-a25);
+  if (res[0]!=0) res[0][81]=a27;
+  a27=(a16*a01);
+  a25=(a06*a14);
+  a27=(a27-a25);
+  if (res[0]!=0) res[0][82]=a27;
+  a01=(a29*a01);
+  a14=(a12*a14);
+  a01=(a01-a14);
+  if (res[0]!=0) res[0][83]=a01;
+  if (res[0]!=0) res[0][84]=a11;
+  if (res[0]!=0) res[0][85]=a11;
+  if (res[0]!=0) res[0][86]=a11;
+  if (res[0]!=0) res[0][87]=a11;
+  if (res[0]!=0) res[0][88]=a11;
+  if (res[0]!=0) res[0][89]=a11;
+  if (res[0]!=0) res[0][90]=a03;
+  if (res[0]!=0) res[0][91]=a02;
+  if (res[0]!=0) res[0][92]=a23;
+  a01=(a23*a30);
+  a14=(a02*a21);
+  a01=(a01-a14);
+  if (res[0]!=0) res[0][93]=a01;
+  a21=(a03*a21);
+  a01=(a23*a31);
+  a21=(a21-a01);
+  if (res[0]!=0) res[0][94]=a21;
+  a31=(a02*a31);
+  a30=(a03*a30);
+  a31=(a31-a30);
+  if (res[0]!=0) res[0][95]=a31;
+  if (res[0]!=0) res[0][96]=a11;
+  if (res[0]!=0) res[0][97]=a11;
+  if (res[0]!=0) res[0][98]=a11;
+  a00=(a23*a00);
+  a00=(a00-a14);
+  if (res[0]!=0) res[0][99]=a00;
+  a05=(a03*a05);
+  a16=(a02*a16);
+  a05=(a05+a16);
+  a06=(a23*a06);
+  a05=(a05-a06);
+  if (res[0]!=0) res[0][100]=a05;
+  a03=(a03*a04);
+  a02=(a02*a29);
+  a03=(a03+a02);
+  a23=(a23*a12);
+  a03=(a03-a23);
+  if (res[0]!=0) res[0][101]=a03;
+  if (res[0]!=0) res[0][102]=a11;
+  if (res[0]!=0) res[0][103]=a11;
+  if (res[0]!=0) res[0][104]=a11;
+  if (res[0]!=0) res[0][105]=a11;
+  if (res[0]!=0) res[0][106]=a11;
+  if (res[0]!=0) res[0][107]=a11;
+  a03=arg[0]? arg[0][14] : 0;
+  a23=cos(a03);
+  a12=arg[0]? arg[0][15] : 0;
+  a02=cos(a12);
+  a29=(a23*a02);
+  a03=sin(a03);
+  a12=sin(a12);
+  a04=(a03*a12);
+  a29=(a29-a04);
+  if (res[0]!=0) res[0][108]=a29;
+  a04=arg[0]? arg[0][13] : 0;
+  a05=sin(a04);
+  a06=(a05*a03);
+  a16=(a06*a02);
+  a00=(a23*a05);
+  a14=(a00*a12);
+  a16=(a16+a14);
+  if (res[0]!=0) res[0][109]=a16;
+  a04=cos(a04);
+  a14=(a04*a03);
+  a31=(a14*a02);
+  a30=(a04*a23);
+  a21=(a30*a12);
+  a31=(a31+a21);
+  a21=(-a31);
+  if (res[0]!=0) res[0][110]=a21;
+  a21=(a13*a05);
+  a01=(a15*a05);
+  a01=(a21+a01);
+  a27=(a17*a30);
+  a01=(a01+a27);
+  a27=(a18*a05);
+  a27=(a01+a27);
+  a30=(a30*a02);
+  a14=(a14*a12);
+  a30=(a30-a14);
+  a14=(a17*a30);
+  a27=(a27+a14);
+  a14=(a16*a27);
+  a13=(a13*a04);
+  a13=(a20+a13);
+  a15=(a15*a04);
+  a15=(a13+a15);
+  a25=(a17*a00);
+  a15=(a15-a25);
+  a18=(a18*a04);
+  a18=(a15+a18);
+  a06=(a06*a12);
+  a00=(a00*a02);
+  a06=(a06-a00);
+  a00=(a17*a06);
+  a18=(a18+a00);
+  a00=(a31*a18);
+  a00=(a14+a00);
+  a00=(-a00);
+  if (res[0]!=0) res[0][111]=a00;
+  a00=(a29*a27);
+  a25=(a17*a03);
+  a25=(a10+a25);
+  a23=(a23*a12);
+  a02=(a02*a03);
+  a23=(a23+a02);
+  a02=(a17*a23);
+  a25=(a25+a02);
+  a03=(a31*a25);
+  a00=(a00+a03);
+  if (res[0]!=0) res[0][112]=a00;
+  a00=(a16*a25);
+  a03=(a29*a18);
+  a00=(a00-a03);
+  if (res[0]!=0) res[0][113]=a00;
+  if (res[0]!=0) res[0][114]=a11;
+  if (res[0]!=0) res[0][115]=a11;
+  if (res[0]!=0) res[0][116]=a11;
+  if (res[0]!=0) res[0][117]=a11;
+  if (res[0]!=0) res[0][118]=a11;
+  if (res[0]!=0) res[0][119]=a11;
+  a00=(a09+a18);
+  a03=(a31*a00);
+  a14=(a14+a03);
+  a14=(-a14);
+  if (res[0]!=0) res[0][120]=a14;
+  a21=(a27-a21);
+  a21=(a21*a04);
+  a13=(a18-a13);
+  a13=(a13*a05);
+  a21=(a21-a13);
+  a13=(a29*a21);
+  a14=(a24+a25);
+  a03=(a14*a05);
+  a12=(a16*a03);
+  a13=(a13+a12);
+  a14=(a14*a04);
+  a12=(a31*a14);
+  a13=(a13+a12);
+  if (res[0]!=0) res[0][121]=a13;
+  a01=(a27-a01);
+  a01=(a01*a04);
+  a15=(a18-a15);
+  a15=(a15*a05);
+  a01=(a01-a15);
+  a29=(a29*a01);
+  a15=(a02*a05);
+  a16=(a16*a15);
+  a29=(a29+a16);
+  a02=(a02*a04);
+  a31=(a31*a02);
+  a29=(a29+a31);
+  if (res[0]!=0) res[0][122]=a29;
+  if (res[0]!=0) res[0][123]=a11;
+  if (res[0]!=0) res[0][124]=a11;
+  if (res[0]!=0) res[0][125]=a11;
+  if (res[0]!=0) res[0][126]=a11;
+  if (res[0]!=0) res[0][127]=a04;
+  if (res[0]!=0) res[0][128]=a05;
+  a29=(a18*a05);
+  a31=(a27*a04);
+  a29=(a29-a31);
+  if (res[0]!=0) res[0][129]=a29;
+  a29=(a25*a05);
+  a29=(-a29);
+  if (res[0]!=0) res[0][130]=a29;
+  a29=(a25*a04);
+  if (res[0]!=0) res[0][131]=a29;
+  if (res[0]!=0) res[0][132]=a11;
+  if (res[0]!=0) res[0][133]=a11;
+  if (res[0]!=0) res[0][134]=a11;
+  if (res[0]!=0) res[0][135]=a11;
+  if (res[0]!=0) res[0][136]=a11;
+  if (res[0]!=0) res[0][137]=a11;
+  a29=(a00*a05);
+  a29=(a29-a31);
+  if (res[0]!=0) res[0][138]=a29;
+  a29=(a03*a04);
+  a31=(a14*a05);
+  a29=(a29-a31);
+  if (res[0]!=0) res[0][139]=a29;
+  a04=(a15*a04);
+  a05=(a02*a05);
+  a04=(a04-a05);
+  if (res[0]!=0) res[0][140]=a04;
+  if (res[0]!=0) res[0][141]=a11;
+  if (res[0]!=0) res[0][142]=a11;
+  if (res[0]!=0) res[0][143]=a11;
+  if (res[0]!=0) res[0][144]=a23;
+  if (res[0]!=0) res[0][145]=a06;
+  if (res[0]!=0) res[0][146]=a30;
+  a04=(a30*a18);
+  a05=(a06*a27);
+  a04=(a04-a05);
+  if (res[0]!=0) res[0][147]=a04;
+  a27=(a23*a27);
+  a04=(a30*a25);
+  a27=(a27-a04);
+  if (res[0]!=0) res[0][148]=a27;
+  a25=(a06*a25);
+  a18=(a23*a18);
+  a25=(a25-a18);
+  if (res[0]!=0) res[0][149]=a25;
+  if (res[0]!=0) res[0][150]=a11;
+  if (res[0]!=0) res[0][151]=a11;
+  if (res[0]!=0) res[0][152]=a11;
+  if (res[0]!=0) res[0][153]=a11;
+  if (res[0]!=0) res[0][154]=a11;
+  if (res[0]!=0) res[0][155]=a11;
+  a00=(a30*a00);
+  a00=(a00-a05);
+  if (res[0]!=0) res[0][156]=a00;
+  a21=(a23*a21);
+  a03=(a06*a03);
+  a21=(a21+a03);
+  a14=(a30*a14);
+  a21=(a21-a14);
+  if (res[0]!=0) res[0][157]=a21;
+  a23=(a23*a01);
+  a06=(a06*a15);
+  a23=(a23+a06);
+  a30=(a30*a02);
+  a23=(a23-a30);
+  if (res[0]!=0) res[0][158]=a23;
+  if (res[0]!=0) res[0][159]=a11;
+  if (res[0]!=0) res[0][160]=a11;
+  if (res[0]!=0) res[0][161]=a11;
+  a23=arg[0]? arg[0][17] : 0;
+  a30=cos(a23);
+  a02=arg[0]? arg[0][18] : 0;
+  a06=cos(a02);
+  a15=(a30*a06);
+  a23=sin(a23);
+  a02=sin(a02);
+  a01=(a23*a02);
+  a15=(a15-a01);
+  if (res[0]!=0) res[0][162]=a15;
+  a01=arg[0]? arg[0][16] : 0;
+  a21=sin(a01);
+  a14=(a21*a23);
+  a03=(a14*a06);
+  a00=(a30*a21);
+  a05=(a00*a02);
+  a03=(a03+a05);
+  if (res[0]!=0) res[0][163]=a03;
+  a01=cos(a01);
+  a05=(a01*a23);
+  a25=(a05*a06);
+  a18=(a01*a30);
+  a27=(a18*a02);
+  a25=(a25+a27);
+  a27=(-a25);
+  if (res[0]!=0) res[0][164]=a27;
+  a27=(a19*a21);
+  a04=(a08*a21);
+  a04=(a27+a04);
+  a29=(a17*a18);
+  a04=(a04+a29);
+  a29=(a22*a21);
+  a29=(a04+a29);
+  a18=(a18*a06);
+  a05=(a05*a02);
+  a18=(a18-a05);
+  a05=(a17*a18);
+  a29=(a29+a05);
+  a05=(a03*a29);
+  a19=(a19*a01);
+  a09=(a09+a19);
+  a08=(a08*a01);
+  a08=(a09+a08);
+  a19=(a17*a00);
+  a08=(a08-a19);
+  a22=(a22*a01);
+  a22=(a08+a22);
+  a14=(a14*a02);
+  a00=(a00*a06);
+  a14=(a14-a00);
+  a00=(a17*a14);
+  a22=(a22+a00);
+  a00=(a25*a22);
+  a00=(a05+a00);
+  a00=(-a00);
+  if (res[0]!=0) res[0][165]=a00;
+  a00=(a15*a29);
+  a19=(a17*a23);
+  a10=(a10+a19);
+  a30=(a30*a02);
+  a06=(a06*a23);
+  a30=(a30+a06);
+  a17=(a17*a30);
+  a10=(a10+a17);
+  a06=(a25*a10);
+  a00=(a00+a06);
+  if (res[0]!=0) res[0][166]=a00;
+  a00=(a03*a10);
+  a06=(a15*a22);
+  a00=(a00-a06);
+  if (res[0]!=0) res[0][167]=a00;
+  if (res[0]!=0) res[0][168]=a11;
+  if (res[0]!=0) res[0][169]=a11;
+  if (res[0]!=0) res[0][170]=a11;
+  if (res[0]!=0) res[0][171]=a11;
+  if (res[0]!=0) res[0][172]=a11;
+  if (res[0]!=0) res[0][173]=a11;
+  if (res[0]!=0) res[0][174]=a11;
+  if (res[0]!=0) res[0][175]=a11;
+  if (res[0]!=0) res[0][176]=a11;
+  a20=(a20+a22);
+  a00=(a25*a20);
+  a05=(a05+a00);
+  a05=(-a05);
+  if (res[0]!=0) res[0][177]=a05;
+  a27=(a29-a27);
+  a27=(a27*a01);
+  a09=(a22-a09);
+  a09=(a09*a21);
+  a27=(a27-a09);
+  a09=(a15*a27);
+  a24=(a24+a10);
+  a05=(a24*a21);
+  a00=(a03*a05);
+  a09=(a09+a00);
+  a24=(a24*a01);
+  a00=(a25*a24);
+  a09=(a09+a00);
+  if (res[0]!=0) res[0][178]=a09;
+  a04=(a29-a04);
+  a04=(a04*a01);
+  a08=(a22-a08);
+  a08=(a08*a21);
+  a04=(a04-a08);
+  a15=(a15*a04);
+  a08=(a17*a21);
+  a03=(a03*a08);
+  a15=(a15+a03);
+  a17=(a17*a01);
+  a25=(a25*a17);
+  a15=(a15+a25);
+  if (res[0]!=0) res[0][179]=a15;
+  if (res[0]!=0) res[0][180]=a11;
+  if (res[0]!=0) res[0][181]=a01;
+  if (res[0]!=0) res[0][182]=a21;
+  a15=(a22*a21);
+  a25=(a29*a01);
+  a15=(a15-a25);
+  if (res[0]!=0) res[0][183]=a15;
+  a15=(a10*a21);
+  a15=(-a15);
+  if (res[0]!=0) res[0][184]=a15;
+  a15=(a10*a01);
+  if (res[0]!=0) res[0][185]=a15;
+  if (res[0]!=0) res[0][186]=a11;
+  if (res[0]!=0) res[0][187]=a11;
+  if (res[0]!=0) res[0][188]=a11;
+  if (res[0]!=0) res[0][189]=a11;
+  if (res[0]!=0) res[0][190]=a11;
+  if (res[0]!=0) res[0][191]=a11;
+  if (res[0]!=0) res[0][192]=a11;
+  if (res[0]!=0) res[0][193]=a11;
+  if (res[0]!=0) res[0][194]=a11;
+  a15=(a20*a21);
+  a15=(a15-a25);
+  if (res[0]!=0) res[0][195]=a15;
+  a15=(a05*a01);
+  a25=(a24*a21);
+  a15=(a15-a25);
+  if (res[0]!=0) res[0][196]=a15;
+  a01=(a08*a01);
+  a21=(a17*a21);
+  a01=(a01-a21);
+  if (res[0]!=0) res[0][197]=a01;
+  if (res[0]!=0) res[0][198]=a30;
+  if (res[0]!=0) res[0][199]=a14;
+  if (res[0]!=0) res[0][200]=a18;
+  a01=(a18*a22);
+  a21=(a14*a29);
+  a01=(a01-a21);
+  if (res[0]!=0) res[0][201]=a01;
+  a29=(a30*a29);
+  a01=(a18*a10);
+  a29=(a29-a01);
+  if (res[0]!=0) res[0][202]=a29;
+  a10=(a14*a10);
+  a22=(a30*a22);
+  a10=(a10-a22);
+  if (res[0]!=0) res[0][203]=a10;
+  if (res[0]!=0) res[0][204]=a11;
+  if (res[0]!=0) res[0][205]=a11;
+  if (res[0]!=0) res[0][206]=a11;
+  if (res[0]!=0) res[0][207]=a11;
+  if (res[0]!=0) res[0][208]=a11;
+  if (res[0]!=0) res[0][209]=a11;
+  if (res[0]!=0) res[0][210]=a11;
+  if (res[0]!=0) res[0][211]=a11;
+  if (res[0]!=0) res[0][212]=a11;
+  a20=(a18*a20);
+  a20=(a20-a21);
+  if (res[0]!=0) res[0][213]=a20;
+  a27=(a30*a27);
+  a05=(a14*a05);
+  a27=(a27+a05);
+  a24=(a18*a24);
+  a27=(a27-a24);
+  if (res[0]!=0) res[0][214]=a27;
+  a30=(a30*a04);
+  a14=(a14*a08);
+  a30=(a30+a14);
+  a18=(a18*a17);
+  a30=(a30-a18);
+  if (res[0]!=0) res[0][215]=a30;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_contact_jacobian_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f37(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_contact_jacobian_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_contact_jacobian_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_contact_jacobian_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_contact_jacobian_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_contact_jacobian_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_contact_jacobian_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_contact_jacobian_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_contact_jacobian_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_contact_jacobian_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_contact_jacobian_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_contact_jacobian_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_contact_jacobian_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_contact_jacobian_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_contact_drift_impl:(q[19],qd[18])->(gamma[12]) */
+static int casadi_f38(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39;
+  a00=arg[1]? arg[1][1] : 0;
+  a01=1.9460000000000000e-01;
+  a02=arg[1]? arg[1][5] : 0;
+  a03=(a01*a02);
+  a03=(a00+a03);
+  a04=arg[0]? arg[0][7] : 0;
+  a05=cos(a04);
+  a06=(a03*a05);
+  a07=-1.9460000000000000e-01;
+  a08=arg[1]? arg[1][4] : 0;
+  a09=(a07*a08);
+  a10=arg[1]? arg[1][2] : 0;
+  a11=8.7499999999999994e-02;
+  a12=arg[1]? arg[1][3] : 0;
+  a13=(a11*a12);
+  a13=(a10+a13);
+  a14=(a09+a13);
+  a04=sin(a04);
+  a15=(a14*a04);
+  a06=(a06+a15);
+  a15=arg[1]? arg[1][6] : 0;
+  a16=(a06*a15);
+  a17=arg[0]? arg[0][8] : 0;
+  a18=sin(a17);
+  a19=(a16*a18);
+  a20=-1.3999999999999999e-02;
+  a21=(a05*a08);
+  a22=(a02*a04);
+  a21=(a21+a22);
+  a22=(a21*a15);
+  a23=(a20*a22);
+  a17=cos(a17);
+  a24=(a23*a17);
+  a19=(a19-a24);
+  a24=arg[1]? arg[1][0] : 0;
+  a25=-8.7499999999999994e-02;
+  a26=(a25*a02);
+  a26=(a24+a26);
+  a27=(a05*a02);
+  a28=(a08*a04);
+  a27=(a27-a28);
+  a28=(a20*a27);
+  a28=(a26+a28);
+  a29=(a28*a18);
+  a14=(a14*a05);
+  a04=(a03*a04);
+  a14=(a14-a04);
+  a04=1.3999999999999999e-02;
+  a05=(a12+a15);
+  a30=(a04*a05);
+  a30=(a14+a30);
+  a31=(a30*a17);
+  a29=(a29+a31);
+  a31=arg[1]? arg[1][7] : 0;
+  a32=(a29*a31);
+  a19=(a19-a32);
+  a32=-1.6000000000000000e-01;
+  a33=(a27*a15);
+  a33=(a32*a33);
+  a19=(a19+a33);
+  a34=-3.7449999999999997e-02;
+  a35=(a05*a17);
+  a36=(a27*a18);
+  a35=(a35-a36);
+  a36=(a35*a31);
+  a37=(a22*a17);
+  a36=(a36-a37);
+  a37=(a34*a36);
+  a19=(a19+a37);
+  a37=arg[0]? arg[0][9] : 0;
+  a38=cos(a37);
+  a39=(a19*a38);
+  a28=(a28*a17);
+  a30=(a30*a18);
+  a28=(a28-a30);
+  a30=(a28*a31);
+  a16=(a16*a17);
+  a23=(a23*a18);
+  a16=(a16+a23);
+  a30=(a30-a16);
+  a16=3.7449999999999997e-02;
+  a22=(a22*a18);
+  a27=(a27*a17);
+  a05=(a05*a18);
+  a27=(a27+a05);
+  a05=(a27*a31);
+  a22=(a22-a05);
+  a05=(a16*a22);
+  a30=(a30+a05);
+  a37=sin(a37);
+  a05=(a30*a37);
+  a39=(a39-a05);
+  a05=(a34*a27);
+  a28=(a28+a05);
+  a21=(a21+a31);
+  a31=(a32*a21);
+  a28=(a28+a31);
+  a31=(a28*a37);
+  a05=(a16*a35);
+  a29=(a29+a05);
+  a05=(a29*a38);
+  a31=(a31+a05);
+  a05=arg[1]? arg[1][8] : 0;
+  a18=(a31*a05);
+  a39=(a39-a18);
+  a39=(a39+a33);
+  a33=-8.0000000000000071e-03;
+  a18=(a22*a37);
+  a17=(a36*a38);
+  a18=(a18+a17);
+  a17=(a35*a38);
+  a23=(a27*a37);
+  a17=(a17-a23);
+  a23=(a17*a05);
+  a18=(a18+a23);
+  a18=(a33*a18);
+  a39=(a39+a18);
+  a21=(a21+a05);
+  a18=8.0000000000000071e-03;
+  a23=(a18*a17);
+  a31=(a31+a23);
+  a23=(a21*a31);
+  a39=(a39+a23);
+  a23=(a35*a37);
+  a27=(a27*a38);
+  a23=(a23+a27);
+  a27=1.6000000000000000e-01;
+  a35=(a27*a35);
+  a06=(a06+a35);
+  a35=(a27*a17);
+  a06=(a06+a35);
+  a35=(a23*a06);
+  a39=(a39-a35);
+  if (res[0]!=0) res[0][0]=a39;
+  a14=(a14*a15);
+  a15=(a27*a22);
+  a14=(a14+a15);
+  a22=(a22*a38);
+  a36=(a36*a37);
+  a22=(a22-a36);
+  a36=(a23*a05);
+  a22=(a22-a36);
+  a36=(a27*a22);
+  a14=(a14+a36);
+  a28=(a28*a38);
+  a29=(a29*a37);
+  a28=(a28-a29);
+  a29=(a33*a23);
+  a29=(a28+a29);
+  a36=(a32*a21);
+  a29=(a29+a36);
+  a23=(a23*a29);
+  a14=(a14+a23);
+  a31=(a17*a31);
+  a14=(a14-a31);
+  if (res[0]!=0) res[0][1]=a14;
+  a19=(a19*a37);
+  a30=(a30*a38);
+  a19=(a19+a30);
+  a28=(a28*a05);
+  a19=(a19+a28);
+  a22=(a18*a22);
+  a19=(a19+a22);
+  a17=(a17*a06);
+  a19=(a19+a17);
+  a21=(a21*a29);
+  a19=(a19-a21);
+  if (res[0]!=0) res[0][2]=a19;
+  a19=arg[0]? arg[0][10] : 0;
+  a21=cos(a19);
+  a29=(a03*a21);
+  a25=(a25*a12);
+  a10=(a10+a25);
+  a09=(a09+a10);
+  a19=sin(a19);
+  a25=(a09*a19);
+  a29=(a29+a25);
+  a25=arg[1]? arg[1][9] : 0;
+  a17=(a29*a25);
+  a06=arg[0]? arg[0][11] : 0;
+  a22=sin(a06);
+  a28=(a17*a22);
+  a05=(a21*a08);
+  a30=(a02*a19);
+  a05=(a05+a30);
+  a30=(a05*a25);
+  a38=(a04*a30);
+  a06=cos(a06);
+  a37=(a38*a06);
+  a28=(a28-a37);
+  a11=(a11*a02);
+  a24=(a24+a11);
+  a11=(a21*a02);
+  a37=(a08*a19);
+  a11=(a11-a37);
+  a37=(a04*a11);
+  a37=(a24+a37);
+  a14=(a37*a22);
+  a09=(a09*a21);
+  a03=(a03*a19);
+  a09=(a09-a03);
+  a03=(a25+a12);
+  a19=(a20*a03);
+  a19=(a09+a19);
+  a21=(a19*a06);
+  a14=(a14+a21);
+  a21=arg[1]? arg[1][10] : 0;
+  a31=(a14*a21);
+  a28=(a28-a31);
+  a31=(a11*a25);
+  a31=(a32*a31);
+  a28=(a28+a31);
+  a23=(a03*a06);
+  a36=(a11*a22);
+  a23=(a23-a36);
+  a36=(a23*a21);
+  a15=(a30*a06);
+  a36=(a36-a15);
+  a15=(a16*a36);
+  a28=(a28+a15);
+  a15=arg[0]? arg[0][12] : 0;
+  a39=cos(a15);
+  a35=(a28*a39);
+  a37=(a37*a06);
+  a19=(a19*a22);
+  a37=(a37-a19);
+  a19=(a37*a21);
+  a17=(a17*a06);
+  a38=(a38*a22);
+  a17=(a17+a38);
+  a19=(a19-a17);
+  a30=(a30*a22);
+  a11=(a11*a06);
+  a03=(a03*a22);
+  a11=(a11+a03);
+  a03=(a11*a21);
+  a30=(a30-a03);
+  a03=(a34*a30);
+  a19=(a19+a03);
+  a15=sin(a15);
+  a03=(a19*a15);
+  a35=(a35-a03);
+  a03=(a16*a11);
+  a37=(a37+a03);
+  a05=(a05+a21);
+  a21=(a32*a05);
+  a37=(a37+a21);
+  a21=(a37*a15);
+  a03=(a34*a23);
+  a14=(a14+a03);
+  a03=(a14*a39);
+  a21=(a21+a03);
+  a03=arg[1]? arg[1][11] : 0;
+  a22=(a21*a03);
+  a35=(a35-a22);
+  a35=(a35+a31);
+  a31=(a30*a15);
+  a22=(a36*a39);
+  a31=(a31+a22);
+  a22=(a23*a39);
+  a06=(a11*a15);
+  a22=(a22-a06);
+  a06=(a22*a03);
+  a31=(a31+a06);
+  a31=(a18*a31);
+  a35=(a35+a31);
+  a05=(a05+a03);
+  a31=(a33*a22);
+  a21=(a21+a31);
+  a31=(a05*a21);
+  a35=(a35+a31);
+  a31=(a23*a15);
+  a11=(a11*a39);
+  a31=(a31+a11);
+  a23=(a27*a23);
+  a29=(a29+a23);
+  a23=(a27*a22);
+  a29=(a29+a23);
+  a23=(a31*a29);
+  a35=(a35-a23);
+  if (res[0]!=0) res[0][3]=a35;
+  a09=(a09*a25);
+  a25=(a27*a30);
+  a09=(a09+a25);
+  a30=(a30*a39);
+  a36=(a36*a15);
+  a30=(a30-a36);
+  a36=(a31*a03);
+  a30=(a30-a36);
+  a36=(a27*a30);
+  a09=(a09+a36);
+  a37=(a37*a39);
+  a14=(a14*a15);
+  a37=(a37-a14);
+  a14=(a18*a31);
+  a14=(a37+a14);
+  a36=(a32*a05);
+  a14=(a14+a36);
+  a31=(a31*a14);
+  a09=(a09+a31);
+  a21=(a22*a21);
+  a09=(a09-a21);
+  if (res[0]!=0) res[0][4]=a09;
+  a28=(a28*a15);
+  a19=(a19*a39);
+  a28=(a28+a19);
+  a37=(a37*a03);
+  a28=(a28+a37);
+  a30=(a33*a30);
+  a28=(a28+a30);
+  a22=(a22*a29);
+  a28=(a28+a22);
+  a05=(a05*a14);
+  a28=(a28-a05);
+  if (res[0]!=0) res[0][5]=a28;
+  a07=(a07*a02);
+  a00=(a00+a07);
+  a07=arg[0]? arg[0][13] : 0;
+  a28=cos(a07);
+  a05=(a00*a28);
+  a01=(a01*a08);
+  a13=(a13+a01);
+  a07=sin(a07);
+  a14=(a13*a07);
+  a05=(a05+a14);
+  a14=arg[1]? arg[1][12] : 0;
+  a22=(a05*a14);
+  a29=arg[0]? arg[0][14] : 0;
+  a30=sin(a29);
+  a37=(a22*a30);
+  a03=(a28*a08);
+  a19=(a02*a07);
+  a03=(a03+a19);
+  a19=(a03*a14);
+  a39=(a20*a19);
+  a29=cos(a29);
+  a15=(a39*a29);
+  a37=(a37-a15);
+  a15=(a28*a02);
+  a09=(a08*a07);
+  a15=(a15-a09);
+  a09=(a20*a15);
+  a26=(a26+a09);
+  a09=(a26*a30);
+  a13=(a13*a28);
+  a07=(a00*a07);
+  a13=(a13-a07);
+  a07=(a14+a12);
+  a28=(a04*a07);
+  a28=(a13+a28);
+  a21=(a28*a29);
+  a09=(a09+a21);
+  a21=arg[1]? arg[1][13] : 0;
+  a31=(a09*a21);
+  a37=(a37-a31);
+  a31=(a15*a14);
+  a31=(a32*a31);
+  a37=(a37+a31);
+  a36=(a07*a29);
+  a25=(a15*a30);
+  a36=(a36-a25);
+  a25=(a36*a21);
+  a35=(a19*a29);
+  a25=(a25-a35);
+  a35=(a34*a25);
+  a37=(a37+a35);
+  a35=arg[0]? arg[0][15] : 0;
+  a23=cos(a35);
+  a11=(a37*a23);
+  a26=(a26*a29);
+  a28=(a28*a30);
+  a26=(a26-a28);
+  a28=(a26*a21);
+  a22=(a22*a29);
+  a39=(a39*a30);
+  a22=(a22+a39);
+  a28=(a28-a22);
+  a19=(a19*a30);
+  a15=(a15*a29);
+  a07=(a07*a30);
+  a15=(a15+a07);
+  a07=(a15*a21);
+  a19=(a19-a07);
+  a07=(a16*a19);
+  a28=(a28+a07);
+  a35=sin(a35);
+  a07=(a28*a35);
+  a11=(a11-a07);
+  a07=(a34*a15);
+  a26=(a26+a07);
+  a03=(a03+a21);
+  a21=(a32*a03);
+  a26=(a26+a21);
+  a21=(a26*a35);
+  a07=(a16*a36);
+  a09=(a09+a07);
+  a07=(a09*a23);
+  a21=(a21+a07);
+  a07=arg[1]? arg[1][14] : 0;
+  a30=(a21*a07);
+  a11=(a11-a30);
+  a11=(a11+a31);
+  a31=(a19*a35);
+  a30=(a25*a23);
+  a31=(a31+a30);
+  a30=(a36*a23);
+  a29=(a15*a35);
+  a30=(a30-a29);
+  a29=(a30*a07);
+  a31=(a31+a29);
+  a31=(a33*a31);
+  a11=(a11+a31);
+  a03=(a03+a07);
+  a31=(a18*a30);
+  a21=(a21+a31);
+  a31=(a03*a21);
+  a11=(a11+a31);
+  a31=(a36*a35);
+  a15=(a15*a23);
+  a31=(a31+a15);
+  a36=(a27*a36);
+  a05=(a05+a36);
+  a36=(a27*a30);
+  a05=(a05+a36);
+  a36=(a31*a05);
+  a11=(a11-a36);
+  if (res[0]!=0) res[0][6]=a11;
+  a13=(a13*a14);
+  a14=(a27*a19);
+  a13=(a13+a14);
+  a19=(a19*a23);
+  a25=(a25*a35);
+  a19=(a19-a25);
+  a25=(a31*a07);
+  a19=(a19-a25);
+  a25=(a27*a19);
+  a13=(a13+a25);
+  a26=(a26*a23);
+  a09=(a09*a35);
+  a26=(a26-a09);
+  a09=(a33*a31);
+  a09=(a26+a09);
+  a25=(a32*a03);
+  a09=(a09+a25);
+  a31=(a31*a09);
+  a13=(a13+a31);
+  a21=(a30*a21);
+  a13=(a13-a21);
+  if (res[0]!=0) res[0][7]=a13;
+  a37=(a37*a35);
+  a28=(a28*a23);
+  a37=(a37+a28);
+  a26=(a26*a07);
+  a37=(a37+a26);
+  a19=(a18*a19);
+  a37=(a37+a19);
+  a30=(a30*a05);
+  a37=(a37+a30);
+  a03=(a03*a09);
+  a37=(a37-a03);
+  if (res[0]!=0) res[0][8]=a37;
+  a37=arg[0]? arg[0][16] : 0;
+  a03=cos(a37);
+  a09=(a00*a03);
+  a10=(a10+a01);
+  a37=sin(a37);
+  a01=(a10*a37);
+  a09=(a09+a01);
+  a01=arg[1]? arg[1][15] : 0;
+  a30=(a09*a01);
+  a05=arg[0]? arg[0][17] : 0;
+  a19=sin(a05);
+  a26=(a30*a19);
+  a07=(a03*a08);
+  a28=(a02*a37);
+  a07=(a07+a28);
+  a28=(a07*a01);
+  a23=(a04*a28);
+  a05=cos(a05);
+  a35=(a23*a05);
+  a26=(a26-a35);
+  a02=(a03*a02);
+  a08=(a08*a37);
+  a02=(a02-a08);
+  a04=(a04*a02);
+  a24=(a24+a04);
+  a04=(a24*a19);
+  a10=(a10*a03);
+  a00=(a00*a37);
+  a10=(a10-a00);
+  a12=(a01+a12);
+  a20=(a20*a12);
+  a20=(a10+a20);
+  a00=(a20*a05);
+  a04=(a04+a00);
+  a00=arg[1]? arg[1][16] : 0;
+  a37=(a04*a00);
+  a26=(a26-a37);
+  a37=(a02*a01);
+  a37=(a32*a37);
+  a26=(a26+a37);
+  a03=(a12*a05);
+  a08=(a02*a19);
+  a03=(a03-a08);
+  a08=(a03*a00);
+  a35=(a28*a05);
+  a08=(a08-a35);
+  a35=(a16*a08);
+  a26=(a26+a35);
+  a35=arg[0]? arg[0][18] : 0;
+  a13=cos(a35);
+  a21=(a26*a13);
+  a24=(a24*a05);
+  a20=(a20*a19);
+  a24=(a24-a20);
+  a20=(a24*a00);
+  a30=(a30*a05);
+  a23=(a23*a19);
+  a30=(a30+a23);
+  a20=(a20-a30);
+  a28=(a28*a19);
+  a02=(a02*a05);
+  a12=(a12*a19);
+  a02=(a02+a12);
+  a12=(a02*a00);
+  a28=(a28-a12);
+  a12=(a34*a28);
+  a20=(a20+a12);
+  a35=sin(a35);
+  a12=(a20*a35);
+  a21=(a21-a12);
+  a16=(a16*a02);
+  a24=(a24+a16);
+  a07=(a07+a00);
+  a00=(a32*a07);
+  a24=(a24+a00);
+  a00=(a24*a35);
+  a34=(a34*a03);
+  a04=(a04+a34);
+  a34=(a04*a13);
+  a00=(a00+a34);
+  a34=arg[1]? arg[1][17] : 0;
+  a16=(a00*a34);
+  a21=(a21-a16);
+  a21=(a21+a37);
+  a37=(a28*a35);
+  a16=(a08*a13);
+  a37=(a37+a16);
+  a16=(a03*a13);
+  a12=(a02*a35);
+  a16=(a16-a12);
+  a12=(a16*a34);
+  a37=(a37+a12);
+  a37=(a18*a37);
+  a21=(a21+a37);
+  a07=(a07+a34);
+  a37=(a33*a16);
+  a00=(a00+a37);
+  a37=(a07*a00);
+  a21=(a21+a37);
+  a37=(a03*a35);
+  a02=(a02*a13);
+  a37=(a37+a02);
+  a03=(a27*a03);
+  a09=(a09+a03);
+  a03=(a27*a16);
+  a09=(a09+a03);
+  a03=(a37*a09);
+  a21=(a21-a03);
+  if (res[0]!=0) res[0][9]=a21;
+  a10=(a10*a01);
+  a01=(a27*a28);
+  a10=(a10+a01);
+  a28=(a28*a13);
+  a08=(a08*a35);
+  a28=(a28-a08);
+  a08=(a37*a34);
+  a28=(a28-a08);
+  a27=(a27*a28);
+  a10=(a10+a27);
+  a24=(a24*a13);
+  a04=(a04*a35);
+  a24=(a24-a04);
+  a18=(a18*a37);
+  a18=(a24+a18);
+  a32=(a32*a07);
+  a18=(a18+a32);
+  a37=(a37*a18);
+  a10=(a10+a37);
+  a00=(a16*a00);
+  a10=(a10-a00);
+  if (res[0]!=0) res[0][10]=a10;
+  a26=(a26*a35);
+  a20=(a20*a13);
+  a26=(a26+a20);
+  a24=(a24*a34);
+  a26=(a26+a24);
+  a33=(a33*a28);
+  a26=(a26+a33);
+  a16=(a16*a09);
+  a26=(a26+a16);
+  a07=(a07*a18);
+  a26=(a26-a07);
+  if (res[0]!=0) res[0][11]=a26;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_contact_drift_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f38(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_contact_drift_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_contact_drift_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_contact_drift_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void solo12_casadi_contact_drift_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_contact_drift_impl_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_contact_drift_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_contact_drift_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_contact_drift_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* solo12_casadi_contact_drift_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "gamma";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_contact_drift_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_contact_drift_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s10;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_contact_drift_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int solo12_casadi_contact_drift_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* solo12_casadi_contact_dynamics_impl:(q[19],qd[18],tau[18],p)->(qdd[18],lam[12]) */
+static int casadi_f39(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
+  casadi_real a108, a109, a110, a111, a112, a113, a114, a115, a116, a117, a118, a119;
+  casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
+  casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140, a141, a142, a143;
+  casadi_real a144, a145, a146, a147, a148, a149, a150, a151, a152, a153, a154, a155;
+  casadi_real a156, a157, a158, a159, a160, a161, a162, a163, a164, a165, a166, a167;
+  casadi_real a168, a169, a170, a171, a172, a173, a174, a175, a176, a177, a178, a179;
+  casadi_real a180, a181, a182, a183, a184, a185, a186, a187, a188, a189, a190, a191;
+  casadi_real a192, a193, a194, a195, a196, a197, a198, a199, a200, a201, a202, a203;
   casadi_real a204, a205, a206, a207, a208, a209, a210, a211, a212, a213, a214, a215;
   casadi_real a216, a217, a218, a219, a220, a221, a222, a223, a224, a225, a226, a227;
   casadi_real a228, a229, a230, a231, a232, a233, a234, a235, a236, a237, a238, a239;
@@ -38136,7 +38231,7 @@ CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_centroidal_momentum_bias_impl_def
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_contact_dynamics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f33(arg, res, iw, w, mem);
+  return casadi_f39(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_contact_dynamics_impl_checkout(void) {
@@ -38157,108 +38252,65 @@ CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_contact_dynamics_impl_n_in(void) {
 CASADI_SYMBOL_EXPORT casadi_int solo12_casadi_contact_dynamics_impl_n_out(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_real solo12_casadi_contact_dynamics_impl_default_in(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
-CASADI_SYMBOL_EXPORT const char* solo12_casadi_centroidal_momentum_bias_impl_name_in(casadi_int i) {
-  switch (i) {
-    case 0: return "q";
-    case 1: return "qd";
-=======
 CASADI_SYMBOL_EXPORT const char* solo12_casadi_contact_dynamics_impl_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "qd";
     case 2: return "tau";
     case 3: return "p";
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
-CASADI_SYMBOL_EXPORT const char* solo12_casadi_centroidal_momentum_bias_impl_name_out(casadi_int i) {
-  switch (i) {
-    case 0: return "dh_G";
-=======
 CASADI_SYMBOL_EXPORT const char* solo12_casadi_contact_dynamics_impl_name_out(casadi_int i) {
   switch (i) {
     case 0: return "qdd";
     case 1: return "lam";
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
-CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_centroidal_momentum_bias_impl_sparsity_in(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s3;
-=======
 CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_contact_dynamics_impl_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s3;
     case 2: return casadi_s3;
     case 3: return casadi_s1;
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
-CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_centroidal_momentum_bias_impl_sparsity_out(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s6;
-=======
 CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_contact_dynamics_impl_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
-    case 1: return casadi_s8;
->>>>>>> legged-contacts
+    case 1: return casadi_s10;
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
-CASADI_SYMBOL_EXPORT int solo12_casadi_centroidal_momentum_bias_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 1;
-=======
 CASADI_SYMBOL_EXPORT int solo12_casadi_contact_dynamics_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 2;
->>>>>>> legged-contacts
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
 }
 
-<<<<<<< HEAD
-CASADI_SYMBOL_EXPORT int solo12_casadi_centroidal_momentum_bias_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-=======
 CASADI_SYMBOL_EXPORT int solo12_casadi_contact_dynamics_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
->>>>>>> legged-contacts
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
 /* solo12_casadi_regressor_impl:(q[19],qd[18],qdd[18],p)->(Y[2340]) */
-<<<<<<< HEAD
-static int casadi_f37(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f40(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -44298,11 +44350,7 @@ static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f37(arg, res, iw, w, mem);
-=======
-  return casadi_f34(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f40(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_regressor_impl_checkout(void) {
@@ -44357,7 +44405,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_regressor_impl_sparsity_in(
 
 CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s9;
+    case 0: return casadi_s11;
     default: return 0;
   }
 }
@@ -44379,11 +44427,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_regressor_impl_work_bytes(casadi_int *sz_
 }
 
 /* solo12_casadi_standard_parameters_impl:(p)->(pi[130]) */
-<<<<<<< HEAD
-static int casadi_f38(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f41(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29;
@@ -44559,11 +44603,7 @@ static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f38(arg, res, iw, w, mem);
-=======
-  return casadi_f35(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f41(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_standard_parameters_impl_checkout(void) {
@@ -44612,7 +44652,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_standard_parameters_impl_sp
 
 CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_standard_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s10;
+    case 0: return casadi_s12;
     default: return 0;
   }
 }
@@ -44634,11 +44674,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_standard_parameters_impl_work_bytes(casad
 }
 
 /* solo12_casadi_base_regressor_impl:(q[19],qd[18],qdd[18],p)->(Y1[1692]) */
-<<<<<<< HEAD
-static int casadi_f39(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f42(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -49132,11 +49168,7 @@ static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f39(arg, res, iw, w, mem);
-=======
-  return casadi_f36(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f42(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_base_regressor_impl_checkout(void) {
@@ -49191,7 +49223,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_base_regressor_impl_sparsit
 
 CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_base_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s13;
     default: return 0;
   }
 }
@@ -49213,11 +49245,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_base_regressor_impl_work_bytes(casadi_int
 }
 
 /* solo12_casadi_base_parameters_impl:(pi[130])->(pi_b[94]) */
-<<<<<<< HEAD
-static int casadi_f40(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f37(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f43(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -49781,11 +49809,7 @@ static int casadi_f37(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f40(arg, res, iw, w, mem);
-=======
-  return casadi_f37(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f43(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_base_parameters_impl_checkout(void) {
@@ -49827,14 +49851,14 @@ CASADI_SYMBOL_EXPORT const char* solo12_casadi_base_parameters_impl_name_out(cas
 
 CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_base_parameters_impl_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s10;
+    case 0: return casadi_s12;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* solo12_casadi_base_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s12;
+    case 0: return casadi_s14;
     default: return 0;
   }
 }
@@ -49856,11 +49880,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_base_parameters_impl_work_bytes(casadi_in
 }
 
 /* solo12_casadi_inverse_dynamics_derivatives_impl:(q[19],qd[18],qdd[18],p)->(dtau_dq[324],dtau_dqd[324]) */
-<<<<<<< HEAD
-static int casadi_f41(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f38(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f44(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -58016,11 +58036,7 @@ static int casadi_f38(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_inverse_dynamics_derivatives_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f41(arg, res, iw, w, mem);
-=======
-  return casadi_f38(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f44(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_inverse_dynamics_derivatives_impl_checkout(void) {
@@ -58099,11 +58115,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_inverse_dynamics_derivatives_impl_work_by
 }
 
 /* solo12_casadi_forward_dynamics_derivatives_impl:(q[19],qd[18],tau[18],p)->(dqdd_dq[324],dqdd_dqd[324],dqdd_dtau[324]) */
-<<<<<<< HEAD
-static int casadi_f42(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f39(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f45(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0000, a0001, a0002, a0003, a0004, a0005, a0006, a0007, a0008, a0009, a0010, a0011;
   casadi_real a0012, a0013, a0014, a0015, a0016, a0017, a0018, a0019, a0020, a0021, a0022, a0023;
   casadi_real a0024, a0025, a0026, a0027, a0028, a0029, a0030, a0031, a0032, a0033, a0034, a0035;
@@ -82567,11 +82579,7 @@ static int casadi_f39(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_forward_dynamics_derivatives_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f42(arg, res, iw, w, mem);
-=======
-  return casadi_f39(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f45(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_forward_dynamics_derivatives_impl_checkout(void) {
@@ -82652,11 +82660,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_forward_dynamics_derivatives_impl_work_by
 }
 
 /* solo12_casadi_integrate_impl:(q[19],v[18])->(q_next[19]) */
-<<<<<<< HEAD
-static int casadi_f43(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f40(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f46(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
@@ -82915,11 +82919,7 @@ static int casadi_f40(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_integrate_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f43(arg, res, iw, w, mem);
-=======
-  return casadi_f40(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f46(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_integrate_impl_checkout(void) {
@@ -82992,11 +82992,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_integrate_impl_work_bytes(casadi_int *sz_
 }
 
 /* solo12_casadi_difference_impl:(q0[19],q1[19])->(v[18]) */
-<<<<<<< HEAD
-static int casadi_f44(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f41(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f47(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -83274,11 +83270,7 @@ static int casadi_f41(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_difference_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f44(arg, res, iw, w, mem);
-=======
-  return casadi_f41(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f47(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_difference_impl_checkout(void) {
@@ -83351,11 +83343,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_difference_impl_work_bytes(casadi_int *sz
 }
 
 /* solo12_casadi_normalize_impl:(q[19])->(q_normalized[19]) */
-<<<<<<< HEAD
-static int casadi_f45(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f42(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f48(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=arg[0]? arg[0][0] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -83411,11 +83399,7 @@ static int casadi_f42(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_normalize_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f45(arg, res, iw, w, mem);
-=======
-  return casadi_f42(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f48(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_normalize_impl_checkout(void) {
@@ -83486,11 +83470,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_normalize_impl_work_bytes(casadi_int *sz_
 }
 
 /* solo12_casadi_neutral_impl:()->(q_neutral[19]) */
-<<<<<<< HEAD
-static int casadi_f46(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f43(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f49(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1;
   a0=0.;
   if (res[0]!=0) res[0][0]=a0;
@@ -83517,11 +83497,7 @@ static int casadi_f43(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_neutral_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f46(arg, res, iw, w, mem);
-=======
-  return casadi_f43(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f49(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_neutral_impl_checkout(void) {
@@ -83590,11 +83566,7 @@ CASADI_SYMBOL_EXPORT int solo12_casadi_neutral_impl_work_bytes(casadi_int *sz_ar
 }
 
 /* solo12_casadi_integrate_jacobians_impl:(q[19],v[18])->(dq[324],dv[324]) */
-<<<<<<< HEAD
-static int casadi_f47(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f44(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f50(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -84681,11 +84653,7 @@ static int casadi_f44(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_integrate_jacobians_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f47(arg, res, iw, w, mem);
-=======
-  return casadi_f44(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f50(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int solo12_casadi_integrate_jacobians_impl_checkout(void) {

@@ -400,7 +400,6 @@ void solo12_casadi_jacobian_dot_qd_HR_FOOT(const double *KG_RESTRICT q, const do
     (void) solo12_casadi_jacobian_dot_qd_HR_FOOT_impl(arg, res, 0, w, 0);
 }
 
-<<<<<<< HEAD
 /* Centre of mass c(q) of the whole robot in the world frame.
  *   q[19]: joint positions [rad or m]
  *   out[3]: c, shape 3
@@ -474,7 +473,8 @@ void solo12_casadi_centroidal_momentum_bias(const double *KG_RESTRICT q, const d
     casadi_real *res[1] = {out};
     casadi_real w[215];
     (void) solo12_casadi_centroidal_momentum_bias_impl(arg, res, 0, w, 0);
-=======
+}
+
 /* Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).
  *   q[19]: joint positions [rad or m]
  *   out[216]: J, shape 12x18
@@ -514,7 +514,6 @@ void solo12_casadi_contact_dynamics(const double *KG_RESTRICT q, const double *K
     casadi_real *res[2] = {qdd, lam};
     casadi_real w[414];
     (void) solo12_casadi_contact_dynamics_impl(arg, res, 0, w, 0);
->>>>>>> legged-contacts
 }
 
 /* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.

@@ -1727,7 +1727,6 @@ PyDoc_STRVAR(kg_doc_jacobian_dot_qd_HR_FOOT,
     "ndarray\n"
     "    float64 array of shape batch + (6,) (``out`` if given).\n");
 
-<<<<<<< HEAD
 /* center_of_mass -> solo12_casadi_center_of_mass */
 static const char *const kg_names_center_of_mass[] = {
     "q",
@@ -1802,38 +1801,12 @@ static const kg_func kg_desc_center_of_mass_jacobian = {
     2,
     kg_oshape_center_of_mass_jacobian,
     54,
-=======
-/* contact_jacobian -> solo12_casadi_contact_jacobian */
-static const char *const kg_names_contact_jacobian[] = {
-    "q",
-    NULL
-};
-static const npy_intp kg_sizes_contact_jacobian[] = {
-    19,
-    0
-};
-static const npy_intp kg_oshape_contact_jacobian[] = {
-    12,
-    18,
-    0
-};
-static const kg_func kg_desc_contact_jacobian = {
-    "contact_jacobian",
-    1,
-    1,
-    kg_names_contact_jacobian,
-    kg_sizes_contact_jacobian,
-    2,
-    kg_oshape_contact_jacobian,
-    216,
->>>>>>> legged-contacts
     -1,
     NULL,
     0,
     NULL,
     "q, out, threads"
 };
-<<<<<<< HEAD
 KG_FUNCTION(center_of_mass_jacobian, solo12_casadi_center_of_mass_jacobian, 1, x[0], o)
 PyDoc_STRVAR(kg_doc_center_of_mass_jacobian,
     "center_of_mass_jacobian($module, q, *, "
@@ -1841,26 +1814,13 @@ PyDoc_STRVAR(kg_doc_center_of_mass_jacobian,
     "--\n"
     "\n"
     "Jacobian J_c(q) of the centre of mass, world axes: cdot = J_c v, columns in v's order (the free-flyer's six (v_b, w_b) first).\n"
-=======
-KG_FUNCTION(contact_jacobian, solo12_casadi_contact_jacobian, 1, x[0], o)
-PyDoc_STRVAR(kg_doc_contact_jacobian,
-    "contact_jacobian($module, q, *, "
-    "out=None, threads=None)\n"
-    "--\n"
-    "\n"
-    "Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).\n"
->>>>>>> legged-contacts
     "\n"
     "Parameters\n"
     "----------\n"
     "q : array_like, shape (19,) or (..., 19)\n"
     "    joint positions [rad or m]\n"
     "out : ndarray, optional\n"
-<<<<<<< HEAD
     "    C-contiguous writable float64 array of shape batch + (3, 18).\n"
-=======
-    "    C-contiguous writable float64 array of shape batch + (12, 18).\n"
->>>>>>> legged-contacts
     "threads : int, optional\n"
     "    Threads a large batch is split across; default the CPUs available to\n"
     "    the process. Results do not depend on it.\n"
@@ -1868,31 +1828,19 @@ PyDoc_STRVAR(kg_doc_contact_jacobian,
     "Returns\n"
     "-------\n"
     "ndarray\n"
-<<<<<<< HEAD
     "    float64 array of shape batch + (3, 18) (``out`` if given).\n");
 
 /* center_of_mass_drift -> solo12_casadi_center_of_mass_drift */
 static const char *const kg_names_center_of_mass_drift[] = {
-=======
-    "    float64 array of shape batch + (12, 18) (``out`` if given).\n");
-
-/* contact_drift -> solo12_casadi_contact_drift */
-static const char *const kg_names_contact_drift[] = {
->>>>>>> legged-contacts
     "q",
     "qd",
     NULL
 };
-<<<<<<< HEAD
 static const npy_intp kg_sizes_center_of_mass_drift[] = {
-=======
-static const npy_intp kg_sizes_contact_drift[] = {
->>>>>>> legged-contacts
     19,
     18,
     0
 };
-<<<<<<< HEAD
 static const npy_intp kg_oshape_center_of_mass_drift[] = {
     3,
     0
@@ -1906,28 +1854,12 @@ static const kg_func kg_desc_center_of_mass_drift = {
     1,
     kg_oshape_center_of_mass_drift,
     3,
-=======
-static const npy_intp kg_oshape_contact_drift[] = {
-    12,
-    0
-};
-static const kg_func kg_desc_contact_drift = {
-    "contact_drift",
-    2,
-    2,
-    kg_names_contact_drift,
-    kg_sizes_contact_drift,
-    1,
-    kg_oshape_contact_drift,
-    12,
->>>>>>> legged-contacts
     -1,
     NULL,
     0,
     NULL,
     "q, qd, out, threads"
 };
-<<<<<<< HEAD
 KG_FUNCTION(center_of_mass_drift, solo12_casadi_center_of_mass_drift, 2, x[0], x[1], o)
 PyDoc_STRVAR(kg_doc_center_of_mass_drift,
     "center_of_mass_drift($module, q, qd, *, "
@@ -1935,15 +1867,6 @@ PyDoc_STRVAR(kg_doc_center_of_mass_drift,
     "--\n"
     "\n"
     "Jdot_c(q, v) v: the centre of mass's acceleration at qdd = 0, world axes (cddot = J_c qdd + Jdot_c v).\n"
-=======
-KG_FUNCTION(contact_drift, solo12_casadi_contact_drift, 2, x[0], x[1], o)
-PyDoc_STRVAR(kg_doc_contact_drift,
-    "contact_drift($module, q, qd, *, "
-    "out=None, threads=None)\n"
-    "--\n"
-    "\n"
-    "Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).\n"
->>>>>>> legged-contacts
     "\n"
     "Parameters\n"
     "----------\n"
@@ -1952,11 +1875,7 @@ PyDoc_STRVAR(kg_doc_contact_drift,
     "qd : array_like, shape (18,) or (..., 18)\n"
     "    joint velocities\n"
     "out : ndarray, optional\n"
-<<<<<<< HEAD
     "    C-contiguous writable float64 array of shape batch + (3,).\n"
-=======
-    "    C-contiguous writable float64 array of shape batch + (12,).\n"
->>>>>>> legged-contacts
     "threads : int, optional\n"
     "    Threads a large batch is split across; default the CPUs available to\n"
     "    the process. Results do not depend on it.\n"
@@ -1964,7 +1883,6 @@ PyDoc_STRVAR(kg_doc_contact_drift,
     "Returns\n"
     "-------\n"
     "ndarray\n"
-<<<<<<< HEAD
     "    float64 array of shape batch + (3,) (``out`` if given).\n");
 
 /* centroidal_momentum_matrix -> solo12_casadi_centroidal_momentum_matrix */
@@ -2056,7 +1974,184 @@ PyDoc_STRVAR(kg_doc_centroidal_momentum,
     "--\n"
     "\n"
     "Centroidal momentum h_G(q, v) = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped).\n"
-=======
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* centroidal_momentum_bias -> solo12_casadi_centroidal_momentum_bias */
+static const char *const kg_names_centroidal_momentum_bias[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_centroidal_momentum_bias[] = {
+    19,
+    18,
+    0
+};
+static const npy_intp kg_oshape_centroidal_momentum_bias[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_centroidal_momentum_bias = {
+    "centroidal_momentum_bias",
+    2,
+    2,
+    kg_names_centroidal_momentum_bias,
+    kg_sizes_centroidal_momentum_bias,
+    1,
+    kg_oshape_centroidal_momentum_bias,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(centroidal_momentum_bias, solo12_casadi_centroidal_momentum_bias, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_centroidal_momentum_bias,
+    "centroidal_momentum_bias($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Adot_G(q, v) v: the rate of h_G at qdd = 0, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped) (hdot_G = A_G qdd + Adot_G v; no gravity).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* contact_jacobian -> solo12_casadi_contact_jacobian */
+static const char *const kg_names_contact_jacobian[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_contact_jacobian[] = {
+    19,
+    0
+};
+static const npy_intp kg_oshape_contact_jacobian[] = {
+    12,
+    18,
+    0
+};
+static const kg_func kg_desc_contact_jacobian = {
+    "contact_jacobian",
+    1,
+    1,
+    kg_names_contact_jacobian,
+    kg_sizes_contact_jacobian,
+    2,
+    kg_oshape_contact_jacobian,
+    216,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION(contact_jacobian, solo12_casadi_contact_jacobian, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_contact_jacobian,
+    "contact_jacobian($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (12, 18).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (12, 18) (``out`` if given).\n");
+
+/* contact_drift -> solo12_casadi_contact_drift */
+static const char *const kg_names_contact_drift[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_contact_drift[] = {
+    19,
+    18,
+    0
+};
+static const npy_intp kg_oshape_contact_drift[] = {
+    12,
+    0
+};
+static const kg_func kg_desc_contact_drift = {
+    "contact_drift",
+    2,
+    2,
+    kg_names_contact_drift,
+    kg_sizes_contact_drift,
+    1,
+    kg_oshape_contact_drift,
+    12,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION(contact_drift, solo12_casadi_contact_drift, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_contact_drift,
+    "contact_drift($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (12,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
     "    float64 array of shape batch + (12,) (``out`` if given).\n");
 
 /* contact_dynamics: several outputs, written by solo12_casadi_contact_dynamics straight into the arrays of the
@@ -2121,7 +2216,6 @@ PyDoc_STRVAR(kg_doc_contact_dynamics,
     "--\n"
     "\n"
     "Constrained forward dynamics: M qdd + h = tau + J^T lam, J qdd + gamma = 0; lam the contact forces (6d: [moment; force]) on the robot in each contact's frame (Pinocchio's data.lambda_c, 6d halves swapped). Tree LTDL sweeps of M, dense LDL^T of the m x m Schur complement J M^-1 J^T. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).\n"
->>>>>>> legged-contacts
     "\n"
     "Parameters\n"
     "----------\n"
@@ -2129,10 +2223,6 @@ PyDoc_STRVAR(kg_doc_contact_dynamics,
     "    joint positions [rad or m]\n"
     "qd : array_like, shape (18,) or (..., 18)\n"
     "    joint velocities\n"
-<<<<<<< HEAD
-    "out : ndarray, optional\n"
-    "    C-contiguous writable float64 array of shape batch + (6,).\n"
-=======
     "tau : array_like, shape (18,) or (..., 18)\n"
     "    joint torques/forces [N m or N]\n"
     "g : float, default 9.81\n"
@@ -2143,77 +2233,16 @@ PyDoc_STRVAR(kg_doc_contact_dynamics,
     "    PARAM_DEFAULTS when omitted or None.\n"
     "out : tuple of ndarray, optional\n"
     "    float64 arrays of shapes batch + (18,), batch + (12,), filled in place.\n"
->>>>>>> legged-contacts
     "threads : int, optional\n"
     "    Threads a large batch is split across; default the CPUs available to\n"
     "    the process. Results do not depend on it.\n"
     "\n"
     "Returns\n"
     "-------\n"
-<<<<<<< HEAD
-    "ndarray\n"
-    "    float64 array of shape batch + (6,) (``out`` if given).\n");
-
-/* centroidal_momentum_bias -> solo12_casadi_centroidal_momentum_bias */
-static const char *const kg_names_centroidal_momentum_bias[] = {
-    "q",
-    "qd",
-    NULL
-};
-static const npy_intp kg_sizes_centroidal_momentum_bias[] = {
-    19,
-    18,
-    0
-};
-static const npy_intp kg_oshape_centroidal_momentum_bias[] = {
-    6,
-    0
-};
-static const kg_func kg_desc_centroidal_momentum_bias = {
-    "centroidal_momentum_bias",
-    2,
-    2,
-    kg_names_centroidal_momentum_bias,
-    kg_sizes_centroidal_momentum_bias,
-    1,
-    kg_oshape_centroidal_momentum_bias,
-    6,
-    -1,
-    NULL,
-    0,
-    NULL,
-    "q, qd, out, threads"
-};
-KG_FUNCTION(centroidal_momentum_bias, solo12_casadi_centroidal_momentum_bias, 2, x[0], x[1], o)
-PyDoc_STRVAR(kg_doc_centroidal_momentum_bias,
-    "centroidal_momentum_bias($module, q, qd, *, "
-    "out=None, threads=None)\n"
-    "--\n"
-    "\n"
-    "Adot_G(q, v) v: the rate of h_G at qdd = 0, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped) (hdot_G = A_G qdd + Adot_G v; no gravity).\n"
-    "\n"
-    "Parameters\n"
-    "----------\n"
-    "q : array_like, shape (19,) or (..., 19)\n"
-    "    joint positions [rad or m]\n"
-    "qd : array_like, shape (18,) or (..., 18)\n"
-    "    joint velocities\n"
-    "out : ndarray, optional\n"
-    "    C-contiguous writable float64 array of shape batch + (6,).\n"
-    "threads : int, optional\n"
-    "    Threads a large batch is split across; default the CPUs available to\n"
-    "    the process. Results do not depend on it.\n"
-    "\n"
-    "Returns\n"
-    "-------\n"
-    "ndarray\n"
-    "    float64 array of shape batch + (6,) (``out`` if given).\n");
-=======
     "tuple of ndarray\n"
     "    qdd: batch + (18,)\n"
     "    lam: batch + (12,)\n"
     "    (the arrays of ``out`` if given).\n");
->>>>>>> legged-contacts
 
 /* regressor -> solo12_casadi_regressor */
 static const char *const kg_names_regressor[] = {
@@ -2994,7 +3023,6 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_HR_FOOT},
     {"jacobian_dot_qd_HR_FOOT", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_HR_FOOT,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_HR_FOOT},
-<<<<<<< HEAD
     {"center_of_mass", (PyCFunction)(void (*)(void))kg_py_center_of_mass,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_center_of_mass},
     {"center_of_mass_jacobian", (PyCFunction)(void (*)(void))kg_py_center_of_mass_jacobian,
@@ -3007,14 +3035,12 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_centroidal_momentum},
     {"centroidal_momentum_bias", (PyCFunction)(void (*)(void))kg_py_centroidal_momentum_bias,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_centroidal_momentum_bias},
-=======
     {"contact_jacobian", (PyCFunction)(void (*)(void))kg_py_contact_jacobian,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_jacobian},
     {"contact_drift", (PyCFunction)(void (*)(void))kg_py_contact_drift,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_drift},
     {"contact_dynamics", (PyCFunction)(void (*)(void))kg_py_contact_dynamics,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_dynamics},
->>>>>>> legged-contacts
     {"regressor", (PyCFunction)(void (*)(void))kg_py_regressor,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_regressor},
     {"standard_parameters", (PyCFunction)(void (*)(void))kg_py_standard_parameters,

@@ -67,17 +67,14 @@ KG_SIMD_LINK void solo12_jacobian_world_HR_FOOT_simd(const kg_vd *KG_RESTRICT q,
 KG_SIMD_LINK void solo12_jacobian_local_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_jacobian_dot_qd_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
-<<<<<<< HEAD
 KG_SIMD_LINK void solo12_center_of_mass_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_center_of_mass_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_center_of_mass_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_centroidal_momentum_matrix_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_centroidal_momentum_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_centroidal_momentum_bias_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
-=======
 KG_SIMD_LINK void solo12_contact_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_contact_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
->>>>>>> legged-contacts
 KG_SIMD_LINK void solo12_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
@@ -2605,7 +2602,7 @@ KG_SIMD_LINK void solo12_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void solo12_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -6087,11 +6084,7 @@ KG_SIMD_LINK void solo12_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_
 }
 #endif
 
-<<<<<<< HEAD
-#if KG_SIMD_DEFINES(1)
-=======
-#if KG_SIMD_DEFINES(0)
->>>>>>> legged-contacts
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6325,7 +6318,7 @@ KG_SIMD_LINK void solo12_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6504,7 +6497,7 @@ KG_SIMD_LINK void solo12_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian of the last link's COM frame (no tool), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6708,7 +6701,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTR
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -6842,7 +6835,7 @@ KG_SIMD_LINK void solo12_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Pose g(q) of frame FL_FOOT (on link FL_LOWER_LEG) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void solo12_forward_kinematics_FL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6935,7 +6928,7 @@ KG_SIMD_LINK void solo12_forward_kinematics_FL_FOOT_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Spatial (world) Jacobian of frame FL_FOOT (on link FL_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_world_FL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7169,7 +7162,7 @@ KG_SIMD_LINK void solo12_jacobian_world_FL_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of frame FL_FOOT (on link FL_LOWER_LEG): twist [w; v] in frame FL_FOOT (on link FL_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_FL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7348,11 +7341,7 @@ KG_SIMD_LINK void solo12_jacobian_local_FL_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-<<<<<<< HEAD
-#if KG_SIMD_DEFINES(1)
-=======
-#if KG_SIMD_DEFINES(0)
->>>>>>> legged-contacts
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of frame FL_FOOT (on link FL_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_FL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7556,7 +7545,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_FL_FOOT_simd(const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of frame FL_FOOT (on link FL_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_FL_FOOT_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -7691,7 +7680,7 @@ KG_SIMD_LINK void solo12_jacobian_dot_qd_FL_FOOT_simd(const kg_vd *KG_RESTRICT q
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Pose g(q) of frame FR_FOOT (on link FR_LOWER_LEG) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void solo12_forward_kinematics_FR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7784,7 +7773,7 @@ KG_SIMD_LINK void solo12_forward_kinematics_FR_FOOT_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Spatial (world) Jacobian of frame FR_FOOT (on link FR_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_world_FR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -8197,7 +8186,7 @@ KG_SIMD_LINK void solo12_jacobian_local_FR_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jacobian of frame FR_FOOT (on link FR_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_FR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -8401,7 +8390,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_FR_FOOT_simd(const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of frame FR_FOOT (on link FR_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_FR_FOOT_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -8629,11 +8618,7 @@ KG_SIMD_LINK void solo12_forward_kinematics_HL_FOOT_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-<<<<<<< HEAD
-#if KG_SIMD_DEFINES(1)
-=======
-#if KG_SIMD_DEFINES(0)
->>>>>>> legged-contacts
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of frame HL_FOOT (on link HL_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_world_HL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -8867,7 +8852,7 @@ KG_SIMD_LINK void solo12_jacobian_world_HL_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of frame HL_FOOT (on link HL_LOWER_LEG): twist [w; v] in frame HL_FOOT (on link HL_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_HL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9046,7 +9031,7 @@ KG_SIMD_LINK void solo12_jacobian_local_HL_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian of frame HL_FOOT (on link HL_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_HL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9250,7 +9235,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_HL_FOOT_simd(const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Jdot(q, qd) qd of frame HL_FOOT (on link HL_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_HL_FOOT_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -9385,7 +9370,7 @@ KG_SIMD_LINK void solo12_jacobian_dot_qd_HL_FOOT_simd(const kg_vd *KG_RESTRICT q
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Pose g(q) of frame HR_FOOT (on link HR_LOWER_LEG) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void solo12_forward_kinematics_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9478,7 +9463,7 @@ KG_SIMD_LINK void solo12_forward_kinematics_HR_FOOT_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Spatial (world) Jacobian of frame HR_FOOT (on link HR_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_world_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9712,7 +9697,7 @@ KG_SIMD_LINK void solo12_jacobian_world_HR_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of frame HR_FOOT (on link HR_LOWER_LEG): twist [w; v] in frame HR_FOOT (on link HR_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9891,11 +9876,7 @@ KG_SIMD_LINK void solo12_jacobian_local_HR_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-<<<<<<< HEAD
-#if KG_SIMD_DEFINES(1)
-=======
-#if KG_SIMD_DEFINES(0)
->>>>>>> legged-contacts
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of frame HR_FOOT (on link HR_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -10099,7 +10080,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_HR_FOOT_simd(const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of frame HR_FOOT (on link HR_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -10234,8 +10215,7 @@ KG_SIMD_LINK void solo12_jacobian_dot_qd_HR_FOOT_simd(const kg_vd *KG_RESTRICT q
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
-<<<<<<< HEAD
+#if KG_SIMD_DEFINES(1)
 /* Centre of mass c(q) of the whole robot in the world frame. */
 KG_SIMD_LINK void solo12_center_of_mass_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -10246,11 +10226,6 @@ KG_SIMD_LINK void solo12_center_of_mass_simd(const kg_vd *KG_RESTRICT q, kg_vd *
     const kg_vd q5 = q[4];
     const kg_vd q6 = q[5];
     const kg_vd q7 = q[6];
-=======
-/* Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point). */
-KG_SIMD_LINK void solo12_contact_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
-{
->>>>>>> legged-contacts
     const kg_vd q8 = q[7];
     const kg_vd q9 = q[8];
     const kg_vd q10 = q[9];
@@ -10287,7 +10262,6 @@ KG_SIMD_LINK void solo12_contact_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd
     kg_vsincos(q18, &s_q18, &c_q18);
     kg_vd s_q19, c_q19;
     kg_vsincos(q19, &s_q19, &c_q19);
-<<<<<<< HEAD
     const kg_vd _r0 = -0.0038482516772412997*s_q19;
     const kg_vd _r1 = -0.0038482516772412997*c_q19;
     const kg_vd _r12 = -2.0453744564994481e-6 + _r0;
@@ -10363,7 +10337,7 @@ KG_SIMD_LINK void solo12_contact_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian J_c(q) of the centre of mass, world axes: cdot = J_c v, columns in v's order (the free-flyer's six (v_b, w_b) first). */
 KG_SIMD_LINK void solo12_center_of_mass_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -11803,437 +11777,10 @@ KG_SIMD_LINK void solo12_centroidal_momentum_matrix_simd(const kg_vd *KG_RESTRIC
     out[105] = _cm170;
     out[106] = _cm182;
     out[107] = _cm194;
-=======
-    const kg_vd _ct0 = s_q8*s_q9;
-    const kg_vd _ct1 = -c_q9*s_q8;
-    const kg_vd _ct2 = -c_q8*s_q9;
-    const kg_vd _ct3 = c_q8*c_q9;
-    const kg_vd _ct4 = 0.087499999999999994 + 0.013999999999999999*c_q8;
-    const kg_vd _ct5 = 0.013999999999999999*s_q8;
-    const kg_vd _ct6 = c_q10*c_q9 - s_q10*s_q9;
-    const kg_vd _ct7 = c_q10*s_q9 + c_q9*s_q10;
-    const kg_vd _ct8 = _ct0*c_q10 - _ct1*s_q10;
-    const kg_vd _ct9 = _ct0*s_q10 + _ct1*c_q10;
-    const kg_vd _ct10 = _ct2*c_q10 - _ct3*s_q10;
-    const kg_vd _ct11 = _ct2*s_q10 + _ct3*c_q10;
-    const kg_vd _ct12 = 0.1946 - 0.16*s_q9;
-    const kg_vd _ct13 = _ct4 + 0.037449999999999997*c_q8 - 0.16*_ct1;
-    const kg_vd _ct14 = _ct5 + 0.037449999999999997*s_q8 - 0.16*_ct3;
-    const kg_vd _ct15 = _ct12 - 0.16*_ct7;
-    const kg_vd _ct16 = _ct13 + 0.0080000000000000071*c_q8 - 0.16*_ct9;
-    const kg_vd _ct17 = _ct14 + 0.0080000000000000071*s_q8 - 0.16*_ct11;
-    const kg_vd _ct39 = -0.1946 + _ct15;
-    const kg_vd _ct40 = -0.087499999999999994 + _ct16;
-    const kg_vd _ct41 = _ct16 - _ct4;
-    const kg_vd _ct42 = _ct17 - _ct5;
-    const kg_vd _ct43 = _ct42*c_q8 - _ct41*s_q8;
-    const kg_vd _ct44 = _ct39*s_q8;
-    const kg_vd _ct45 = -_ct39*c_q8;
-    const kg_vd _ct46 = _ct15 - _ct12;
-    const kg_vd _ct47 = _ct16 - _ct13;
-    const kg_vd _ct48 = _ct17 - _ct14;
-    const kg_vd _ct49 = _ct48*c_q8 - _ct47*s_q8;
-    const kg_vd _ct50 = _ct46*s_q8;
-    const kg_vd _ct51 = -_ct46*c_q8;
-    const kg_vd _t0 = -_ct17*_ct8;
-    const kg_vd _ct52 = _t0 + _ct10*_ct16;
-    const kg_vd _t1 = -_ct17*c_q8;
-    const kg_vd _ct53 = _t1 + _ct16*s_q8;
-    const kg_vd _t2 = -_ct17*_ct9;
-    const kg_vd _ct54 = _t2 + _ct11*_ct16;
-    const kg_vd _ct61 = _ct17*_ct6 - _ct10*_ct15;
-    const kg_vd _ct62 = -_ct15*s_q8;
-    const kg_vd _ct63 = _ct17*_ct7 - _ct11*_ct15;
-    const kg_vd _ct70 = _ct15*_ct8 - _ct16*_ct6;
-    const kg_vd _ct71 = _ct15*c_q8;
-    const kg_vd _ct72 = _ct15*_ct9 - _ct16*_ct7;
-    const kg_vd _ct79 = _t0 + _ct10*_ct40;
-    const kg_vd _ct80 = _t1 + _ct40*s_q8;
-    const kg_vd _ct81 = _t2 + _ct11*_ct40;
-    const kg_vd _ct91 = _ct10*_ct45 + _ct43*_ct6 + _ct44*_ct8;
-    const kg_vd _ct92 = _ct44*c_q8 + _ct45*s_q8;
-    const kg_vd _ct93 = _ct11*_ct45 + _ct43*_ct7 + _ct44*_ct9;
-    const kg_vd _ct100 = _ct10*_ct51 + _ct49*_ct6 + _ct50*_ct8;
-    const kg_vd _ct101 = _ct50*c_q8 + _ct51*s_q8;
-    const kg_vd _ct102 = _ct11*_ct51 + _ct49*_ct7 + _ct50*_ct9;
-    const kg_vd _ct174 = s_q11*s_q12;
-    const kg_vd _ct175 = -c_q12*s_q11;
-    const kg_vd _ct176 = -c_q11*s_q12;
-    const kg_vd _ct177 = c_q11*c_q12;
-    const kg_vd _ct178 = -0.087499999999999994 - 0.013999999999999999*c_q11;
-    const kg_vd _ct179 = -0.013999999999999999*s_q11;
-    const kg_vd _ct180 = c_q12*c_q13 - s_q12*s_q13;
-    const kg_vd _ct181 = c_q12*s_q13 + c_q13*s_q12;
-    const kg_vd _ct182 = _ct174*c_q13 - _ct175*s_q13;
-    const kg_vd _ct183 = _ct174*s_q13 + _ct175*c_q13;
-    const kg_vd _ct184 = _ct176*c_q13 - _ct177*s_q13;
-    const kg_vd _ct185 = _ct176*s_q13 + _ct177*c_q13;
-    const kg_vd _ct186 = 0.1946 - 0.16*s_q12;
-    const kg_vd _ct187 = _ct178 - 0.037449999999999997*c_q11 - 0.16*_ct175;
-    const kg_vd _ct188 = _ct179 - 0.037449999999999997*s_q11 - 0.16*_ct177;
-    const kg_vd _ct189 = _ct186 - 0.16*_ct181;
-    const kg_vd _ct190 = _ct187 - 0.0080000000000000071*c_q11 - 0.16*_ct183;
-    const kg_vd _ct191 = _ct188 - 0.0080000000000000071*s_q11 - 0.16*_ct185;
-    const kg_vd _ct204 = -0.1946 + _ct189;
-    const kg_vd _ct205 = 0.087499999999999994 + _ct190;
-    const kg_vd _ct206 = _ct190 - _ct178;
-    const kg_vd _ct207 = _ct191 - _ct179;
-    const kg_vd _ct208 = _ct207*c_q11 - _ct206*s_q11;
-    const kg_vd _ct209 = _ct204*s_q11;
-    const kg_vd _ct210 = -_ct204*c_q11;
-    const kg_vd _ct211 = _ct189 - _ct186;
-    const kg_vd _ct212 = _ct190 - _ct187;
-    const kg_vd _ct213 = _ct191 - _ct188;
-    const kg_vd _ct214 = _ct213*c_q11 - _ct212*s_q11;
-    const kg_vd _ct215 = _ct211*s_q11;
-    const kg_vd _ct216 = -_ct211*c_q11;
-    const kg_vd _t3 = -_ct182*_ct191;
-    const kg_vd _ct217 = _t3 + _ct184*_ct190;
-    const kg_vd _t4 = -_ct191*c_q11;
-    const kg_vd _ct218 = _t4 + _ct190*s_q11;
-    const kg_vd _t5 = -_ct183*_ct191;
-    const kg_vd _ct219 = _t5 + _ct185*_ct190;
-    const kg_vd _ct226 = _ct180*_ct191 - _ct184*_ct189;
-    const kg_vd _ct227 = -_ct189*s_q11;
-    const kg_vd _ct228 = _ct181*_ct191 - _ct185*_ct189;
-    const kg_vd _ct235 = _ct182*_ct189 - _ct180*_ct190;
-    const kg_vd _ct236 = _ct189*c_q11;
-    const kg_vd _ct237 = _ct183*_ct189 - _ct181*_ct190;
-    const kg_vd _ct244 = _t3 + _ct184*_ct205;
-    const kg_vd _ct245 = _t4 + _ct205*s_q11;
-    const kg_vd _ct246 = _t5 + _ct185*_ct205;
-    const kg_vd _ct256 = _ct180*_ct208 + _ct182*_ct209 + _ct184*_ct210;
-    const kg_vd _ct257 = _ct209*c_q11 + _ct210*s_q11;
-    const kg_vd _ct258 = _ct181*_ct208 + _ct183*_ct209 + _ct185*_ct210;
-    const kg_vd _ct265 = _ct180*_ct214 + _ct182*_ct215 + _ct184*_ct216;
-    const kg_vd _ct266 = _ct215*c_q11 + _ct216*s_q11;
-    const kg_vd _ct267 = _ct181*_ct214 + _ct183*_ct215 + _ct185*_ct216;
-    const kg_vd _ct338 = s_q14*s_q15;
-    const kg_vd _ct339 = -c_q15*s_q14;
-    const kg_vd _ct340 = -c_q14*s_q15;
-    const kg_vd _ct341 = c_q14*c_q15;
-    const kg_vd _ct342 = 0.087499999999999994 + 0.013999999999999999*c_q14;
-    const kg_vd _ct343 = 0.013999999999999999*s_q14;
-    const kg_vd _ct344 = c_q15*c_q16 - s_q15*s_q16;
-    const kg_vd _ct345 = c_q15*s_q16 + c_q16*s_q15;
-    const kg_vd _ct346 = _ct338*c_q16 - _ct339*s_q16;
-    const kg_vd _ct347 = _ct338*s_q16 + _ct339*c_q16;
-    const kg_vd _ct348 = _ct340*c_q16 - _ct341*s_q16;
-    const kg_vd _ct349 = _ct340*s_q16 + _ct341*c_q16;
-    const kg_vd _ct350 = -0.1946 - 0.16*s_q15;
-    const kg_vd _ct351 = _ct342 + 0.037449999999999997*c_q14 - 0.16*_ct339;
-    const kg_vd _ct352 = _ct343 + 0.037449999999999997*s_q14 - 0.16*_ct341;
-    const kg_vd _ct353 = _ct350 - 0.16*_ct345;
-    const kg_vd _ct354 = _ct351 + 0.0080000000000000071*c_q14 - 0.16*_ct347;
-    const kg_vd _ct355 = _ct352 + 0.0080000000000000071*s_q14 - 0.16*_ct349;
-    const kg_vd _ct368 = 0.1946 + _ct353;
-    const kg_vd _ct369 = -0.087499999999999994 + _ct354;
-    const kg_vd _ct370 = _ct354 - _ct342;
-    const kg_vd _ct371 = _ct355 - _ct343;
-    const kg_vd _ct372 = _ct371*c_q14 - _ct370*s_q14;
-    const kg_vd _ct373 = _ct368*s_q14;
-    const kg_vd _ct374 = -_ct368*c_q14;
-    const kg_vd _ct375 = _ct353 - _ct350;
-    const kg_vd _ct376 = _ct354 - _ct351;
-    const kg_vd _ct377 = _ct355 - _ct352;
-    const kg_vd _ct378 = _ct377*c_q14 - _ct376*s_q14;
-    const kg_vd _ct379 = _ct375*s_q14;
-    const kg_vd _ct380 = -_ct375*c_q14;
-    const kg_vd _t6 = -_ct346*_ct355;
-    const kg_vd _ct381 = _t6 + _ct348*_ct354;
-    const kg_vd _t7 = -_ct355*c_q14;
-    const kg_vd _ct382 = _t7 + _ct354*s_q14;
-    const kg_vd _t8 = -_ct347*_ct355;
-    const kg_vd _ct383 = _t8 + _ct349*_ct354;
-    const kg_vd _ct390 = _ct344*_ct355 - _ct348*_ct353;
-    const kg_vd _ct391 = -_ct353*s_q14;
-    const kg_vd _ct392 = _ct345*_ct355 - _ct349*_ct353;
-    const kg_vd _ct399 = _ct346*_ct353 - _ct344*_ct354;
-    const kg_vd _ct400 = _ct353*c_q14;
-    const kg_vd _ct401 = _ct347*_ct353 - _ct345*_ct354;
-    const kg_vd _ct408 = _t6 + _ct348*_ct369;
-    const kg_vd _ct409 = _t7 + _ct369*s_q14;
-    const kg_vd _ct410 = _t8 + _ct349*_ct369;
-    const kg_vd _ct420 = _ct344*_ct372 + _ct346*_ct373 + _ct348*_ct374;
-    const kg_vd _ct421 = _ct373*c_q14 + _ct374*s_q14;
-    const kg_vd _ct422 = _ct345*_ct372 + _ct347*_ct373 + _ct349*_ct374;
-    const kg_vd _ct429 = _ct344*_ct378 + _ct346*_ct379 + _ct348*_ct380;
-    const kg_vd _ct430 = _ct379*c_q14 + _ct380*s_q14;
-    const kg_vd _ct431 = _ct345*_ct378 + _ct347*_ct379 + _ct349*_ct380;
-    const kg_vd _ct502 = s_q17*s_q18;
-    const kg_vd _ct503 = -c_q18*s_q17;
-    const kg_vd _ct504 = -c_q17*s_q18;
-    const kg_vd _ct505 = c_q17*c_q18;
-    const kg_vd _ct506 = -0.087499999999999994 - 0.013999999999999999*c_q17;
-    const kg_vd _ct507 = -0.013999999999999999*s_q17;
-    const kg_vd _ct508 = c_q18*c_q19 - s_q18*s_q19;
-    const kg_vd _ct509 = c_q18*s_q19 + c_q19*s_q18;
-    const kg_vd _ct510 = _ct502*c_q19 - _ct503*s_q19;
-    const kg_vd _ct511 = _ct502*s_q19 + _ct503*c_q19;
-    const kg_vd _ct512 = _ct504*c_q19 - _ct505*s_q19;
-    const kg_vd _ct513 = _ct504*s_q19 + _ct505*c_q19;
-    const kg_vd _ct514 = -0.1946 - 0.16*s_q18;
-    const kg_vd _ct515 = _ct506 - 0.037449999999999997*c_q17 - 0.16*_ct503;
-    const kg_vd _ct516 = _ct507 - 0.037449999999999997*s_q17 - 0.16*_ct505;
-    const kg_vd _ct517 = _ct514 - 0.16*_ct509;
-    const kg_vd _ct518 = _ct515 - 0.0080000000000000071*c_q17 - 0.16*_ct511;
-    const kg_vd _ct519 = _ct516 - 0.0080000000000000071*s_q17 - 0.16*_ct513;
-    const kg_vd _ct532 = 0.1946 + _ct517;
-    const kg_vd _ct533 = 0.087499999999999994 + _ct518;
-    const kg_vd _ct534 = _ct518 - _ct506;
-    const kg_vd _ct535 = _ct519 - _ct507;
-    const kg_vd _ct536 = _ct535*c_q17 - _ct534*s_q17;
-    const kg_vd _ct537 = _ct532*s_q17;
-    const kg_vd _ct538 = -_ct532*c_q17;
-    const kg_vd _ct539 = _ct517 - _ct514;
-    const kg_vd _ct540 = _ct518 - _ct515;
-    const kg_vd _ct541 = _ct519 - _ct516;
-    const kg_vd _ct542 = _ct541*c_q17 - _ct540*s_q17;
-    const kg_vd _ct543 = _ct539*s_q17;
-    const kg_vd _ct544 = -_ct539*c_q17;
-    const kg_vd _t9 = -_ct510*_ct519;
-    const kg_vd _ct545 = _t9 + _ct512*_ct518;
-    const kg_vd _t10 = -_ct519*c_q17;
-    const kg_vd _ct546 = _t10 + _ct518*s_q17;
-    const kg_vd _t11 = -_ct511*_ct519;
-    const kg_vd _ct547 = _t11 + _ct513*_ct518;
-    const kg_vd _ct554 = _ct508*_ct519 - _ct512*_ct517;
-    const kg_vd _ct555 = -_ct517*s_q17;
-    const kg_vd _ct556 = _ct509*_ct519 - _ct513*_ct517;
-    const kg_vd _ct563 = _ct510*_ct517 - _ct508*_ct518;
-    const kg_vd _ct564 = _ct517*c_q17;
-    const kg_vd _ct565 = _ct511*_ct517 - _ct509*_ct518;
-    const kg_vd _ct572 = _t9 + _ct512*_ct533;
-    const kg_vd _ct573 = _t10 + _ct533*s_q17;
-    const kg_vd _ct574 = _t11 + _ct513*_ct533;
-    const kg_vd _ct584 = _ct508*_ct536 + _ct510*_ct537 + _ct512*_ct538;
-    const kg_vd _ct585 = _ct537*c_q17 + _ct538*s_q17;
-    const kg_vd _ct586 = _ct509*_ct536 + _ct511*_ct537 + _ct513*_ct538;
-    const kg_vd _ct593 = _ct508*_ct542 + _ct510*_ct543 + _ct512*_ct544;
-    const kg_vd _ct594 = _ct543*c_q17 + _ct544*s_q17;
-    const kg_vd _ct595 = _ct509*_ct542 + _ct511*_ct543 + _ct513*_ct544;
-    out[0] = _ct6;
-    out[1] = _ct8;
-    out[2] = _ct10;
-    out[3] = _ct52;
-    out[4] = _ct61;
-    out[5] = _ct70;
-    out[6] = _ct79;
-    out[7] = _ct91;
-    out[8] = _ct100;
-    out[9] = kg_vset(0);
-    out[10] = kg_vset(0);
-    out[11] = kg_vset(0);
-    out[12] = kg_vset(0);
-    out[13] = kg_vset(0);
-    out[14] = kg_vset(0);
-    out[15] = kg_vset(0);
-    out[16] = kg_vset(0);
-    out[17] = kg_vset(0);
-    out[18] = kg_vset(0);
-    out[19] = c_q8;
-    out[20] = s_q8;
-    out[21] = _ct53;
-    out[22] = _ct62;
-    out[23] = _ct71;
-    out[24] = _ct80;
-    out[25] = _ct92;
-    out[26] = _ct101;
-    out[27] = kg_vset(0);
-    out[28] = kg_vset(0);
-    out[29] = kg_vset(0);
-    out[30] = kg_vset(0);
-    out[31] = kg_vset(0);
-    out[32] = kg_vset(0);
-    out[33] = kg_vset(0);
-    out[34] = kg_vset(0);
-    out[35] = kg_vset(0);
-    out[36] = _ct7;
-    out[37] = _ct9;
-    out[38] = _ct11;
-    out[39] = _ct54;
-    out[40] = _ct63;
-    out[41] = _ct72;
-    out[42] = _ct81;
-    out[43] = _ct93;
-    out[44] = _ct102;
-    out[45] = kg_vset(0);
-    out[46] = kg_vset(0);
-    out[47] = kg_vset(0);
-    out[48] = kg_vset(0);
-    out[49] = kg_vset(0);
-    out[50] = kg_vset(0);
-    out[51] = kg_vset(0);
-    out[52] = kg_vset(0);
-    out[53] = kg_vset(0);
-    out[54] = _ct180;
-    out[55] = _ct182;
-    out[56] = _ct184;
-    out[57] = _ct217;
-    out[58] = _ct226;
-    out[59] = _ct235;
-    out[60] = kg_vset(0);
-    out[61] = kg_vset(0);
-    out[62] = kg_vset(0);
-    out[63] = _ct244;
-    out[64] = _ct256;
-    out[65] = _ct265;
-    out[66] = kg_vset(0);
-    out[67] = kg_vset(0);
-    out[68] = kg_vset(0);
-    out[69] = kg_vset(0);
-    out[70] = kg_vset(0);
-    out[71] = kg_vset(0);
-    out[72] = kg_vset(0);
-    out[73] = c_q11;
-    out[74] = s_q11;
-    out[75] = _ct218;
-    out[76] = _ct227;
-    out[77] = _ct236;
-    out[78] = kg_vset(0);
-    out[79] = kg_vset(0);
-    out[80] = kg_vset(0);
-    out[81] = _ct245;
-    out[82] = _ct257;
-    out[83] = _ct266;
-    out[84] = kg_vset(0);
-    out[85] = kg_vset(0);
-    out[86] = kg_vset(0);
-    out[87] = kg_vset(0);
-    out[88] = kg_vset(0);
-    out[89] = kg_vset(0);
-    out[90] = _ct181;
-    out[91] = _ct183;
-    out[92] = _ct185;
-    out[93] = _ct219;
-    out[94] = _ct228;
-    out[95] = _ct237;
-    out[96] = kg_vset(0);
-    out[97] = kg_vset(0);
-    out[98] = kg_vset(0);
-    out[99] = _ct246;
-    out[100] = _ct258;
-    out[101] = _ct267;
-    out[102] = kg_vset(0);
-    out[103] = kg_vset(0);
-    out[104] = kg_vset(0);
-    out[105] = kg_vset(0);
-    out[106] = kg_vset(0);
-    out[107] = kg_vset(0);
-    out[108] = _ct344;
-    out[109] = _ct346;
-    out[110] = _ct348;
-    out[111] = _ct381;
-    out[112] = _ct390;
-    out[113] = _ct399;
-    out[114] = kg_vset(0);
-    out[115] = kg_vset(0);
-    out[116] = kg_vset(0);
-    out[117] = kg_vset(0);
-    out[118] = kg_vset(0);
-    out[119] = kg_vset(0);
-    out[120] = _ct408;
-    out[121] = _ct420;
-    out[122] = _ct429;
-    out[123] = kg_vset(0);
-    out[124] = kg_vset(0);
-    out[125] = kg_vset(0);
-    out[126] = kg_vset(0);
-    out[127] = c_q14;
-    out[128] = s_q14;
-    out[129] = _ct382;
-    out[130] = _ct391;
-    out[131] = _ct400;
-    out[132] = kg_vset(0);
-    out[133] = kg_vset(0);
-    out[134] = kg_vset(0);
-    out[135] = kg_vset(0);
-    out[136] = kg_vset(0);
-    out[137] = kg_vset(0);
-    out[138] = _ct409;
-    out[139] = _ct421;
-    out[140] = _ct430;
-    out[141] = kg_vset(0);
-    out[142] = kg_vset(0);
-    out[143] = kg_vset(0);
-    out[144] = _ct345;
-    out[145] = _ct347;
-    out[146] = _ct349;
-    out[147] = _ct383;
-    out[148] = _ct392;
-    out[149] = _ct401;
-    out[150] = kg_vset(0);
-    out[151] = kg_vset(0);
-    out[152] = kg_vset(0);
-    out[153] = kg_vset(0);
-    out[154] = kg_vset(0);
-    out[155] = kg_vset(0);
-    out[156] = _ct410;
-    out[157] = _ct422;
-    out[158] = _ct431;
-    out[159] = kg_vset(0);
-    out[160] = kg_vset(0);
-    out[161] = kg_vset(0);
-    out[162] = _ct508;
-    out[163] = _ct510;
-    out[164] = _ct512;
-    out[165] = _ct545;
-    out[166] = _ct554;
-    out[167] = _ct563;
-    out[168] = kg_vset(0);
-    out[169] = kg_vset(0);
-    out[170] = kg_vset(0);
-    out[171] = kg_vset(0);
-    out[172] = kg_vset(0);
-    out[173] = kg_vset(0);
-    out[174] = kg_vset(0);
-    out[175] = kg_vset(0);
-    out[176] = kg_vset(0);
-    out[177] = _ct572;
-    out[178] = _ct584;
-    out[179] = _ct593;
-    out[180] = kg_vset(0);
-    out[181] = c_q17;
-    out[182] = s_q17;
-    out[183] = _ct546;
-    out[184] = _ct555;
-    out[185] = _ct564;
-    out[186] = kg_vset(0);
-    out[187] = kg_vset(0);
-    out[188] = kg_vset(0);
-    out[189] = kg_vset(0);
-    out[190] = kg_vset(0);
-    out[191] = kg_vset(0);
-    out[192] = kg_vset(0);
-    out[193] = kg_vset(0);
-    out[194] = kg_vset(0);
-    out[195] = _ct573;
-    out[196] = _ct585;
-    out[197] = _ct594;
-    out[198] = _ct509;
-    out[199] = _ct511;
-    out[200] = _ct513;
-    out[201] = _ct547;
-    out[202] = _ct556;
-    out[203] = _ct565;
-    out[204] = kg_vset(0);
-    out[205] = kg_vset(0);
-    out[206] = kg_vset(0);
-    out[207] = kg_vset(0);
-    out[208] = kg_vset(0);
-    out[209] = kg_vset(0);
-    out[210] = kg_vset(0);
-    out[211] = kg_vset(0);
-    out[212] = kg_vset(0);
-    out[213] = _ct574;
-    out[214] = _ct586;
-    out[215] = _ct595;
->>>>>>> legged-contacts
 }
 #endif
 
 #if KG_SIMD_DEFINES(0)
-<<<<<<< HEAD
 /* Centroidal momentum h_G(q, v) = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped). */
 KG_SIMD_LINK void solo12_centroidal_momentum_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -12241,11 +11788,6 @@ KG_SIMD_LINK void solo12_centroidal_momentum_simd(const kg_vd *KG_RESTRICT q, co
     const kg_vd q5 = q[4];
     const kg_vd q6 = q[5];
     const kg_vd q7 = q[6];
-=======
-/* Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point). */
-KG_SIMD_LINK void solo12_contact_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
-{
->>>>>>> legged-contacts
     const kg_vd q8 = q[7];
     const kg_vd q9 = q[8];
     const kg_vd q10 = q[9];
@@ -12300,7 +11842,6 @@ KG_SIMD_LINK void solo12_contact_drift_simd(const kg_vd *KG_RESTRICT q, const kg
     kg_vsincos(q18, &s_q18, &c_q18);
     kg_vd s_q19, c_q19;
     kg_vsincos(q19, &s_q19, &c_q19);
-<<<<<<< HEAD
     const kg_vd _r0 = -0.0038482516772412997*s_q19;
     const kg_vd _r1 = -0.0038482516772412997*c_q19;
     const kg_vd _t0 = s_q19*s_q19;
@@ -13429,7 +12970,534 @@ KG_SIMD_LINK void solo12_centroidal_momentum_bias_simd(const kg_vd *KG_RESTRICT 
     out[3] = _cm548;
     out[4] = _cm549;
     out[5] = _cm550;
-=======
+}
+#endif
+
+#if KG_SIMD_DEFINES(1)
+/* Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point). */
+KG_SIMD_LINK void solo12_contact_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q8 = q[7];
+    const kg_vd q9 = q[8];
+    const kg_vd q10 = q[9];
+    const kg_vd q11 = q[10];
+    const kg_vd q12 = q[11];
+    const kg_vd q13 = q[12];
+    const kg_vd q14 = q[13];
+    const kg_vd q15 = q[14];
+    const kg_vd q16 = q[15];
+    const kg_vd q17 = q[16];
+    const kg_vd q18 = q[17];
+    const kg_vd q19 = q[18];
+    kg_vd s_q8, c_q8;
+    kg_vsincos(q8, &s_q8, &c_q8);
+    kg_vd s_q9, c_q9;
+    kg_vsincos(q9, &s_q9, &c_q9);
+    kg_vd s_q10, c_q10;
+    kg_vsincos(q10, &s_q10, &c_q10);
+    kg_vd s_q11, c_q11;
+    kg_vsincos(q11, &s_q11, &c_q11);
+    kg_vd s_q12, c_q12;
+    kg_vsincos(q12, &s_q12, &c_q12);
+    kg_vd s_q13, c_q13;
+    kg_vsincos(q13, &s_q13, &c_q13);
+    kg_vd s_q14, c_q14;
+    kg_vsincos(q14, &s_q14, &c_q14);
+    kg_vd s_q15, c_q15;
+    kg_vsincos(q15, &s_q15, &c_q15);
+    kg_vd s_q16, c_q16;
+    kg_vsincos(q16, &s_q16, &c_q16);
+    kg_vd s_q17, c_q17;
+    kg_vsincos(q17, &s_q17, &c_q17);
+    kg_vd s_q18, c_q18;
+    kg_vsincos(q18, &s_q18, &c_q18);
+    kg_vd s_q19, c_q19;
+    kg_vsincos(q19, &s_q19, &c_q19);
+    const kg_vd _ct0 = s_q8*s_q9;
+    const kg_vd _ct1 = -c_q9*s_q8;
+    const kg_vd _ct2 = -c_q8*s_q9;
+    const kg_vd _ct3 = c_q8*c_q9;
+    const kg_vd _ct4 = 0.087499999999999994 + 0.013999999999999999*c_q8;
+    const kg_vd _ct5 = 0.013999999999999999*s_q8;
+    const kg_vd _ct6 = c_q10*c_q9 - s_q10*s_q9;
+    const kg_vd _ct7 = c_q10*s_q9 + c_q9*s_q10;
+    const kg_vd _ct8 = _ct0*c_q10 - _ct1*s_q10;
+    const kg_vd _ct9 = _ct0*s_q10 + _ct1*c_q10;
+    const kg_vd _ct10 = _ct2*c_q10 - _ct3*s_q10;
+    const kg_vd _ct11 = _ct2*s_q10 + _ct3*c_q10;
+    const kg_vd _ct12 = 0.1946 - 0.16*s_q9;
+    const kg_vd _ct13 = _ct4 + 0.037449999999999997*c_q8 - 0.16*_ct1;
+    const kg_vd _ct14 = _ct5 + 0.037449999999999997*s_q8 - 0.16*_ct3;
+    const kg_vd _ct15 = _ct12 - 0.16*_ct7;
+    const kg_vd _ct16 = _ct13 + 0.0080000000000000071*c_q8 - 0.16*_ct9;
+    const kg_vd _ct17 = _ct14 + 0.0080000000000000071*s_q8 - 0.16*_ct11;
+    const kg_vd _ct39 = -0.1946 + _ct15;
+    const kg_vd _ct40 = -0.087499999999999994 + _ct16;
+    const kg_vd _ct41 = _ct16 - _ct4;
+    const kg_vd _ct42 = _ct17 - _ct5;
+    const kg_vd _ct43 = _ct42*c_q8 - _ct41*s_q8;
+    const kg_vd _ct44 = _ct39*s_q8;
+    const kg_vd _ct45 = -_ct39*c_q8;
+    const kg_vd _ct46 = _ct15 - _ct12;
+    const kg_vd _ct47 = _ct16 - _ct13;
+    const kg_vd _ct48 = _ct17 - _ct14;
+    const kg_vd _ct49 = _ct48*c_q8 - _ct47*s_q8;
+    const kg_vd _ct50 = _ct46*s_q8;
+    const kg_vd _ct51 = -_ct46*c_q8;
+    const kg_vd _t0 = -_ct17*_ct8;
+    const kg_vd _ct52 = _t0 + _ct10*_ct16;
+    const kg_vd _t1 = -_ct17*c_q8;
+    const kg_vd _ct53 = _t1 + _ct16*s_q8;
+    const kg_vd _t2 = -_ct17*_ct9;
+    const kg_vd _ct54 = _t2 + _ct11*_ct16;
+    const kg_vd _ct61 = _ct17*_ct6 - _ct10*_ct15;
+    const kg_vd _ct62 = -_ct15*s_q8;
+    const kg_vd _ct63 = _ct17*_ct7 - _ct11*_ct15;
+    const kg_vd _ct70 = _ct15*_ct8 - _ct16*_ct6;
+    const kg_vd _ct71 = _ct15*c_q8;
+    const kg_vd _ct72 = _ct15*_ct9 - _ct16*_ct7;
+    const kg_vd _ct79 = _t0 + _ct10*_ct40;
+    const kg_vd _ct80 = _t1 + _ct40*s_q8;
+    const kg_vd _ct81 = _t2 + _ct11*_ct40;
+    const kg_vd _ct91 = _ct10*_ct45 + _ct43*_ct6 + _ct44*_ct8;
+    const kg_vd _ct92 = _ct44*c_q8 + _ct45*s_q8;
+    const kg_vd _ct93 = _ct11*_ct45 + _ct43*_ct7 + _ct44*_ct9;
+    const kg_vd _ct100 = _ct10*_ct51 + _ct49*_ct6 + _ct50*_ct8;
+    const kg_vd _ct101 = _ct50*c_q8 + _ct51*s_q8;
+    const kg_vd _ct102 = _ct11*_ct51 + _ct49*_ct7 + _ct50*_ct9;
+    const kg_vd _ct174 = s_q11*s_q12;
+    const kg_vd _ct175 = -c_q12*s_q11;
+    const kg_vd _ct176 = -c_q11*s_q12;
+    const kg_vd _ct177 = c_q11*c_q12;
+    const kg_vd _ct178 = -0.087499999999999994 - 0.013999999999999999*c_q11;
+    const kg_vd _ct179 = -0.013999999999999999*s_q11;
+    const kg_vd _ct180 = c_q12*c_q13 - s_q12*s_q13;
+    const kg_vd _ct181 = c_q12*s_q13 + c_q13*s_q12;
+    const kg_vd _ct182 = _ct174*c_q13 - _ct175*s_q13;
+    const kg_vd _ct183 = _ct174*s_q13 + _ct175*c_q13;
+    const kg_vd _ct184 = _ct176*c_q13 - _ct177*s_q13;
+    const kg_vd _ct185 = _ct176*s_q13 + _ct177*c_q13;
+    const kg_vd _ct186 = 0.1946 - 0.16*s_q12;
+    const kg_vd _ct187 = _ct178 - 0.037449999999999997*c_q11 - 0.16*_ct175;
+    const kg_vd _ct188 = _ct179 - 0.037449999999999997*s_q11 - 0.16*_ct177;
+    const kg_vd _ct189 = _ct186 - 0.16*_ct181;
+    const kg_vd _ct190 = _ct187 - 0.0080000000000000071*c_q11 - 0.16*_ct183;
+    const kg_vd _ct191 = _ct188 - 0.0080000000000000071*s_q11 - 0.16*_ct185;
+    const kg_vd _ct204 = -0.1946 + _ct189;
+    const kg_vd _ct205 = 0.087499999999999994 + _ct190;
+    const kg_vd _ct206 = _ct190 - _ct178;
+    const kg_vd _ct207 = _ct191 - _ct179;
+    const kg_vd _ct208 = _ct207*c_q11 - _ct206*s_q11;
+    const kg_vd _ct209 = _ct204*s_q11;
+    const kg_vd _ct210 = -_ct204*c_q11;
+    const kg_vd _ct211 = _ct189 - _ct186;
+    const kg_vd _ct212 = _ct190 - _ct187;
+    const kg_vd _ct213 = _ct191 - _ct188;
+    const kg_vd _ct214 = _ct213*c_q11 - _ct212*s_q11;
+    const kg_vd _ct215 = _ct211*s_q11;
+    const kg_vd _ct216 = -_ct211*c_q11;
+    const kg_vd _t3 = -_ct182*_ct191;
+    const kg_vd _ct217 = _t3 + _ct184*_ct190;
+    const kg_vd _t4 = -_ct191*c_q11;
+    const kg_vd _ct218 = _t4 + _ct190*s_q11;
+    const kg_vd _t5 = -_ct183*_ct191;
+    const kg_vd _ct219 = _t5 + _ct185*_ct190;
+    const kg_vd _ct226 = _ct180*_ct191 - _ct184*_ct189;
+    const kg_vd _ct227 = -_ct189*s_q11;
+    const kg_vd _ct228 = _ct181*_ct191 - _ct185*_ct189;
+    const kg_vd _ct235 = _ct182*_ct189 - _ct180*_ct190;
+    const kg_vd _ct236 = _ct189*c_q11;
+    const kg_vd _ct237 = _ct183*_ct189 - _ct181*_ct190;
+    const kg_vd _ct244 = _t3 + _ct184*_ct205;
+    const kg_vd _ct245 = _t4 + _ct205*s_q11;
+    const kg_vd _ct246 = _t5 + _ct185*_ct205;
+    const kg_vd _ct256 = _ct180*_ct208 + _ct182*_ct209 + _ct184*_ct210;
+    const kg_vd _ct257 = _ct209*c_q11 + _ct210*s_q11;
+    const kg_vd _ct258 = _ct181*_ct208 + _ct183*_ct209 + _ct185*_ct210;
+    const kg_vd _ct265 = _ct180*_ct214 + _ct182*_ct215 + _ct184*_ct216;
+    const kg_vd _ct266 = _ct215*c_q11 + _ct216*s_q11;
+    const kg_vd _ct267 = _ct181*_ct214 + _ct183*_ct215 + _ct185*_ct216;
+    const kg_vd _ct338 = s_q14*s_q15;
+    const kg_vd _ct339 = -c_q15*s_q14;
+    const kg_vd _ct340 = -c_q14*s_q15;
+    const kg_vd _ct341 = c_q14*c_q15;
+    const kg_vd _ct342 = 0.087499999999999994 + 0.013999999999999999*c_q14;
+    const kg_vd _ct343 = 0.013999999999999999*s_q14;
+    const kg_vd _ct344 = c_q15*c_q16 - s_q15*s_q16;
+    const kg_vd _ct345 = c_q15*s_q16 + c_q16*s_q15;
+    const kg_vd _ct346 = _ct338*c_q16 - _ct339*s_q16;
+    const kg_vd _ct347 = _ct338*s_q16 + _ct339*c_q16;
+    const kg_vd _ct348 = _ct340*c_q16 - _ct341*s_q16;
+    const kg_vd _ct349 = _ct340*s_q16 + _ct341*c_q16;
+    const kg_vd _ct350 = -0.1946 - 0.16*s_q15;
+    const kg_vd _ct351 = _ct342 + 0.037449999999999997*c_q14 - 0.16*_ct339;
+    const kg_vd _ct352 = _ct343 + 0.037449999999999997*s_q14 - 0.16*_ct341;
+    const kg_vd _ct353 = _ct350 - 0.16*_ct345;
+    const kg_vd _ct354 = _ct351 + 0.0080000000000000071*c_q14 - 0.16*_ct347;
+    const kg_vd _ct355 = _ct352 + 0.0080000000000000071*s_q14 - 0.16*_ct349;
+    const kg_vd _ct368 = 0.1946 + _ct353;
+    const kg_vd _ct369 = -0.087499999999999994 + _ct354;
+    const kg_vd _ct370 = _ct354 - _ct342;
+    const kg_vd _ct371 = _ct355 - _ct343;
+    const kg_vd _ct372 = _ct371*c_q14 - _ct370*s_q14;
+    const kg_vd _ct373 = _ct368*s_q14;
+    const kg_vd _ct374 = -_ct368*c_q14;
+    const kg_vd _ct375 = _ct353 - _ct350;
+    const kg_vd _ct376 = _ct354 - _ct351;
+    const kg_vd _ct377 = _ct355 - _ct352;
+    const kg_vd _ct378 = _ct377*c_q14 - _ct376*s_q14;
+    const kg_vd _ct379 = _ct375*s_q14;
+    const kg_vd _ct380 = -_ct375*c_q14;
+    const kg_vd _t6 = -_ct346*_ct355;
+    const kg_vd _ct381 = _t6 + _ct348*_ct354;
+    const kg_vd _t7 = -_ct355*c_q14;
+    const kg_vd _ct382 = _t7 + _ct354*s_q14;
+    const kg_vd _t8 = -_ct347*_ct355;
+    const kg_vd _ct383 = _t8 + _ct349*_ct354;
+    const kg_vd _ct390 = _ct344*_ct355 - _ct348*_ct353;
+    const kg_vd _ct391 = -_ct353*s_q14;
+    const kg_vd _ct392 = _ct345*_ct355 - _ct349*_ct353;
+    const kg_vd _ct399 = _ct346*_ct353 - _ct344*_ct354;
+    const kg_vd _ct400 = _ct353*c_q14;
+    const kg_vd _ct401 = _ct347*_ct353 - _ct345*_ct354;
+    const kg_vd _ct408 = _t6 + _ct348*_ct369;
+    const kg_vd _ct409 = _t7 + _ct369*s_q14;
+    const kg_vd _ct410 = _t8 + _ct349*_ct369;
+    const kg_vd _ct420 = _ct344*_ct372 + _ct346*_ct373 + _ct348*_ct374;
+    const kg_vd _ct421 = _ct373*c_q14 + _ct374*s_q14;
+    const kg_vd _ct422 = _ct345*_ct372 + _ct347*_ct373 + _ct349*_ct374;
+    const kg_vd _ct429 = _ct344*_ct378 + _ct346*_ct379 + _ct348*_ct380;
+    const kg_vd _ct430 = _ct379*c_q14 + _ct380*s_q14;
+    const kg_vd _ct431 = _ct345*_ct378 + _ct347*_ct379 + _ct349*_ct380;
+    const kg_vd _ct502 = s_q17*s_q18;
+    const kg_vd _ct503 = -c_q18*s_q17;
+    const kg_vd _ct504 = -c_q17*s_q18;
+    const kg_vd _ct505 = c_q17*c_q18;
+    const kg_vd _ct506 = -0.087499999999999994 - 0.013999999999999999*c_q17;
+    const kg_vd _ct507 = -0.013999999999999999*s_q17;
+    const kg_vd _ct508 = c_q18*c_q19 - s_q18*s_q19;
+    const kg_vd _ct509 = c_q18*s_q19 + c_q19*s_q18;
+    const kg_vd _ct510 = _ct502*c_q19 - _ct503*s_q19;
+    const kg_vd _ct511 = _ct502*s_q19 + _ct503*c_q19;
+    const kg_vd _ct512 = _ct504*c_q19 - _ct505*s_q19;
+    const kg_vd _ct513 = _ct504*s_q19 + _ct505*c_q19;
+    const kg_vd _ct514 = -0.1946 - 0.16*s_q18;
+    const kg_vd _ct515 = _ct506 - 0.037449999999999997*c_q17 - 0.16*_ct503;
+    const kg_vd _ct516 = _ct507 - 0.037449999999999997*s_q17 - 0.16*_ct505;
+    const kg_vd _ct517 = _ct514 - 0.16*_ct509;
+    const kg_vd _ct518 = _ct515 - 0.0080000000000000071*c_q17 - 0.16*_ct511;
+    const kg_vd _ct519 = _ct516 - 0.0080000000000000071*s_q17 - 0.16*_ct513;
+    const kg_vd _ct532 = 0.1946 + _ct517;
+    const kg_vd _ct533 = 0.087499999999999994 + _ct518;
+    const kg_vd _ct534 = _ct518 - _ct506;
+    const kg_vd _ct535 = _ct519 - _ct507;
+    const kg_vd _ct536 = _ct535*c_q17 - _ct534*s_q17;
+    const kg_vd _ct537 = _ct532*s_q17;
+    const kg_vd _ct538 = -_ct532*c_q17;
+    const kg_vd _ct539 = _ct517 - _ct514;
+    const kg_vd _ct540 = _ct518 - _ct515;
+    const kg_vd _ct541 = _ct519 - _ct516;
+    const kg_vd _ct542 = _ct541*c_q17 - _ct540*s_q17;
+    const kg_vd _ct543 = _ct539*s_q17;
+    const kg_vd _ct544 = -_ct539*c_q17;
+    const kg_vd _t9 = -_ct510*_ct519;
+    const kg_vd _ct545 = _t9 + _ct512*_ct518;
+    const kg_vd _t10 = -_ct519*c_q17;
+    const kg_vd _ct546 = _t10 + _ct518*s_q17;
+    const kg_vd _t11 = -_ct511*_ct519;
+    const kg_vd _ct547 = _t11 + _ct513*_ct518;
+    const kg_vd _ct554 = _ct508*_ct519 - _ct512*_ct517;
+    const kg_vd _ct555 = -_ct517*s_q17;
+    const kg_vd _ct556 = _ct509*_ct519 - _ct513*_ct517;
+    const kg_vd _ct563 = _ct510*_ct517 - _ct508*_ct518;
+    const kg_vd _ct564 = _ct517*c_q17;
+    const kg_vd _ct565 = _ct511*_ct517 - _ct509*_ct518;
+    const kg_vd _ct572 = _t9 + _ct512*_ct533;
+    const kg_vd _ct573 = _t10 + _ct533*s_q17;
+    const kg_vd _ct574 = _t11 + _ct513*_ct533;
+    const kg_vd _ct584 = _ct508*_ct536 + _ct510*_ct537 + _ct512*_ct538;
+    const kg_vd _ct585 = _ct537*c_q17 + _ct538*s_q17;
+    const kg_vd _ct586 = _ct509*_ct536 + _ct511*_ct537 + _ct513*_ct538;
+    const kg_vd _ct593 = _ct508*_ct542 + _ct510*_ct543 + _ct512*_ct544;
+    const kg_vd _ct594 = _ct543*c_q17 + _ct544*s_q17;
+    const kg_vd _ct595 = _ct509*_ct542 + _ct511*_ct543 + _ct513*_ct544;
+    out[0] = _ct6;
+    out[1] = _ct8;
+    out[2] = _ct10;
+    out[3] = _ct52;
+    out[4] = _ct61;
+    out[5] = _ct70;
+    out[6] = _ct79;
+    out[7] = _ct91;
+    out[8] = _ct100;
+    out[9] = kg_vset(0);
+    out[10] = kg_vset(0);
+    out[11] = kg_vset(0);
+    out[12] = kg_vset(0);
+    out[13] = kg_vset(0);
+    out[14] = kg_vset(0);
+    out[15] = kg_vset(0);
+    out[16] = kg_vset(0);
+    out[17] = kg_vset(0);
+    out[18] = kg_vset(0);
+    out[19] = c_q8;
+    out[20] = s_q8;
+    out[21] = _ct53;
+    out[22] = _ct62;
+    out[23] = _ct71;
+    out[24] = _ct80;
+    out[25] = _ct92;
+    out[26] = _ct101;
+    out[27] = kg_vset(0);
+    out[28] = kg_vset(0);
+    out[29] = kg_vset(0);
+    out[30] = kg_vset(0);
+    out[31] = kg_vset(0);
+    out[32] = kg_vset(0);
+    out[33] = kg_vset(0);
+    out[34] = kg_vset(0);
+    out[35] = kg_vset(0);
+    out[36] = _ct7;
+    out[37] = _ct9;
+    out[38] = _ct11;
+    out[39] = _ct54;
+    out[40] = _ct63;
+    out[41] = _ct72;
+    out[42] = _ct81;
+    out[43] = _ct93;
+    out[44] = _ct102;
+    out[45] = kg_vset(0);
+    out[46] = kg_vset(0);
+    out[47] = kg_vset(0);
+    out[48] = kg_vset(0);
+    out[49] = kg_vset(0);
+    out[50] = kg_vset(0);
+    out[51] = kg_vset(0);
+    out[52] = kg_vset(0);
+    out[53] = kg_vset(0);
+    out[54] = _ct180;
+    out[55] = _ct182;
+    out[56] = _ct184;
+    out[57] = _ct217;
+    out[58] = _ct226;
+    out[59] = _ct235;
+    out[60] = kg_vset(0);
+    out[61] = kg_vset(0);
+    out[62] = kg_vset(0);
+    out[63] = _ct244;
+    out[64] = _ct256;
+    out[65] = _ct265;
+    out[66] = kg_vset(0);
+    out[67] = kg_vset(0);
+    out[68] = kg_vset(0);
+    out[69] = kg_vset(0);
+    out[70] = kg_vset(0);
+    out[71] = kg_vset(0);
+    out[72] = kg_vset(0);
+    out[73] = c_q11;
+    out[74] = s_q11;
+    out[75] = _ct218;
+    out[76] = _ct227;
+    out[77] = _ct236;
+    out[78] = kg_vset(0);
+    out[79] = kg_vset(0);
+    out[80] = kg_vset(0);
+    out[81] = _ct245;
+    out[82] = _ct257;
+    out[83] = _ct266;
+    out[84] = kg_vset(0);
+    out[85] = kg_vset(0);
+    out[86] = kg_vset(0);
+    out[87] = kg_vset(0);
+    out[88] = kg_vset(0);
+    out[89] = kg_vset(0);
+    out[90] = _ct181;
+    out[91] = _ct183;
+    out[92] = _ct185;
+    out[93] = _ct219;
+    out[94] = _ct228;
+    out[95] = _ct237;
+    out[96] = kg_vset(0);
+    out[97] = kg_vset(0);
+    out[98] = kg_vset(0);
+    out[99] = _ct246;
+    out[100] = _ct258;
+    out[101] = _ct267;
+    out[102] = kg_vset(0);
+    out[103] = kg_vset(0);
+    out[104] = kg_vset(0);
+    out[105] = kg_vset(0);
+    out[106] = kg_vset(0);
+    out[107] = kg_vset(0);
+    out[108] = _ct344;
+    out[109] = _ct346;
+    out[110] = _ct348;
+    out[111] = _ct381;
+    out[112] = _ct390;
+    out[113] = _ct399;
+    out[114] = kg_vset(0);
+    out[115] = kg_vset(0);
+    out[116] = kg_vset(0);
+    out[117] = kg_vset(0);
+    out[118] = kg_vset(0);
+    out[119] = kg_vset(0);
+    out[120] = _ct408;
+    out[121] = _ct420;
+    out[122] = _ct429;
+    out[123] = kg_vset(0);
+    out[124] = kg_vset(0);
+    out[125] = kg_vset(0);
+    out[126] = kg_vset(0);
+    out[127] = c_q14;
+    out[128] = s_q14;
+    out[129] = _ct382;
+    out[130] = _ct391;
+    out[131] = _ct400;
+    out[132] = kg_vset(0);
+    out[133] = kg_vset(0);
+    out[134] = kg_vset(0);
+    out[135] = kg_vset(0);
+    out[136] = kg_vset(0);
+    out[137] = kg_vset(0);
+    out[138] = _ct409;
+    out[139] = _ct421;
+    out[140] = _ct430;
+    out[141] = kg_vset(0);
+    out[142] = kg_vset(0);
+    out[143] = kg_vset(0);
+    out[144] = _ct345;
+    out[145] = _ct347;
+    out[146] = _ct349;
+    out[147] = _ct383;
+    out[148] = _ct392;
+    out[149] = _ct401;
+    out[150] = kg_vset(0);
+    out[151] = kg_vset(0);
+    out[152] = kg_vset(0);
+    out[153] = kg_vset(0);
+    out[154] = kg_vset(0);
+    out[155] = kg_vset(0);
+    out[156] = _ct410;
+    out[157] = _ct422;
+    out[158] = _ct431;
+    out[159] = kg_vset(0);
+    out[160] = kg_vset(0);
+    out[161] = kg_vset(0);
+    out[162] = _ct508;
+    out[163] = _ct510;
+    out[164] = _ct512;
+    out[165] = _ct545;
+    out[166] = _ct554;
+    out[167] = _ct563;
+    out[168] = kg_vset(0);
+    out[169] = kg_vset(0);
+    out[170] = kg_vset(0);
+    out[171] = kg_vset(0);
+    out[172] = kg_vset(0);
+    out[173] = kg_vset(0);
+    out[174] = kg_vset(0);
+    out[175] = kg_vset(0);
+    out[176] = kg_vset(0);
+    out[177] = _ct572;
+    out[178] = _ct584;
+    out[179] = _ct593;
+    out[180] = kg_vset(0);
+    out[181] = c_q17;
+    out[182] = s_q17;
+    out[183] = _ct546;
+    out[184] = _ct555;
+    out[185] = _ct564;
+    out[186] = kg_vset(0);
+    out[187] = kg_vset(0);
+    out[188] = kg_vset(0);
+    out[189] = kg_vset(0);
+    out[190] = kg_vset(0);
+    out[191] = kg_vset(0);
+    out[192] = kg_vset(0);
+    out[193] = kg_vset(0);
+    out[194] = kg_vset(0);
+    out[195] = _ct573;
+    out[196] = _ct585;
+    out[197] = _ct594;
+    out[198] = _ct509;
+    out[199] = _ct511;
+    out[200] = _ct513;
+    out[201] = _ct547;
+    out[202] = _ct556;
+    out[203] = _ct565;
+    out[204] = kg_vset(0);
+    out[205] = kg_vset(0);
+    out[206] = kg_vset(0);
+    out[207] = kg_vset(0);
+    out[208] = kg_vset(0);
+    out[209] = kg_vset(0);
+    out[210] = kg_vset(0);
+    out[211] = kg_vset(0);
+    out[212] = kg_vset(0);
+    out[213] = _ct574;
+    out[214] = _ct586;
+    out[215] = _ct595;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
+/* Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point). */
+KG_SIMD_LINK void solo12_contact_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q8 = q[7];
+    const kg_vd q9 = q[8];
+    const kg_vd q10 = q[9];
+    const kg_vd q11 = q[10];
+    const kg_vd q12 = q[11];
+    const kg_vd q13 = q[12];
+    const kg_vd q14 = q[13];
+    const kg_vd q15 = q[14];
+    const kg_vd q16 = q[15];
+    const kg_vd q17 = q[16];
+    const kg_vd q18 = q[17];
+    const kg_vd q19 = q[18];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd qd8 = qd[7];
+    const kg_vd qd9 = qd[8];
+    const kg_vd qd10 = qd[9];
+    const kg_vd qd11 = qd[10];
+    const kg_vd qd12 = qd[11];
+    const kg_vd qd13 = qd[12];
+    const kg_vd qd14 = qd[13];
+    const kg_vd qd15 = qd[14];
+    const kg_vd qd16 = qd[15];
+    const kg_vd qd17 = qd[16];
+    const kg_vd qd18 = qd[17];
+    kg_vd s_q8, c_q8;
+    kg_vsincos(q8, &s_q8, &c_q8);
+    kg_vd s_q9, c_q9;
+    kg_vsincos(q9, &s_q9, &c_q9);
+    kg_vd s_q10, c_q10;
+    kg_vsincos(q10, &s_q10, &c_q10);
+    kg_vd s_q11, c_q11;
+    kg_vsincos(q11, &s_q11, &c_q11);
+    kg_vd s_q12, c_q12;
+    kg_vsincos(q12, &s_q12, &c_q12);
+    kg_vd s_q13, c_q13;
+    kg_vsincos(q13, &s_q13, &c_q13);
+    kg_vd s_q14, c_q14;
+    kg_vsincos(q14, &s_q14, &c_q14);
+    kg_vd s_q15, c_q15;
+    kg_vsincos(q15, &s_q15, &c_q15);
+    kg_vd s_q16, c_q16;
+    kg_vsincos(q16, &s_q16, &c_q16);
+    kg_vd s_q17, c_q17;
+    kg_vsincos(q17, &s_q17, &c_q17);
+    kg_vd s_q18, c_q18;
+    kg_vsincos(q18, &s_q18, &c_q18);
+    kg_vd s_q19, c_q19;
+    kg_vsincos(q19, &s_q19, &c_q19);
     const kg_vd _ct109 = qd1 - 0.087499999999999994*qd6;
     const kg_vd _ct110 = qd2 + 0.1946*qd6;
     const kg_vd _t0 = -0.1946*qd5;
@@ -13658,7 +13726,6 @@ KG_SIMD_LINK void solo12_centroidal_momentum_bias_simd(const kg_vd *KG_RESTRICT 
     out[9] = _ct650;
     out[10] = _ct651;
     out[11] = _ct652;
->>>>>>> legged-contacts
 }
 #endif
 
@@ -17004,7 +17071,7 @@ KG_SIMD_LINK void solo12_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Standard parameters pi of the description (130): the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void solo12_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -19788,7 +19855,7 @@ KG_SIMD_LINK void solo12_base_regressor_simd(const kg_vd *KG_RESTRICT q, const k
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Base parameters pi_b = pi1 + K pi2 (94 of 130; K exact). */
 KG_SIMD_LINK void solo12_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {
@@ -20132,11 +20199,7 @@ KG_SIMD_LINK void solo12_integrate_simd(const kg_vd *KG_RESTRICT q, const kg_vd 
 }
 #endif
 
-<<<<<<< HEAD
-#if KG_SIMD_DEFINES(1)
-=======
-#if KG_SIMD_DEFINES(0)
->>>>>>> legged-contacts
+#if KG_SIMD_DEFINES(2)
 /* q1 ⊖ q0: the tangent vector v with q0 ⊕ v = q1 (base: log6(M0^-1 M1), joints: q1 - q0). Floating base (free flyer, pinocchio's layout). */
 KG_SIMD_LINK void solo12_difference_simd(const kg_vd *KG_RESTRICT q0, const kg_vd *KG_RESTRICT q1, kg_vd *KG_RESTRICT out)
 {
@@ -20246,7 +20309,7 @@ KG_SIMD_LINK void solo12_difference_simd(const kg_vd *KG_RESTRICT q0, const kg_v
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* q with its base quaternion divided by its norm. Floating base (free flyer, pinocchio's layout). */
 KG_SIMD_LINK void solo12_normalize_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -20292,7 +20355,7 @@ KG_SIMD_LINK void solo12_normalize_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RE
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* The neutral configuration: base at the origin, not turned; joints 0. Floating base (free flyer, pinocchio's layout). */
 KG_SIMD_LINK void solo12_neutral_simd(kg_vd *KG_RESTRICT out)
 {

@@ -225,7 +225,6 @@ void talos_reduced_jacobian_local_world_aligned_gripper_right_base_link(const do
  * Operations: 687. */
 void talos_reduced_jacobian_dot_qd_gripper_right_base_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
-<<<<<<< HEAD
 /* Centre of mass c(q) of the whole robot in the world frame.
  *   q[39]: joint positions [rad or m]
  *   out[3]: c, shape 3
@@ -264,7 +263,7 @@ void talos_reduced_centroidal_momentum(const double *KG_RESTRICT q, const double
  *   out[6]: dh_G, shape 6
  * Operations: 5544. */
 void talos_reduced_centroidal_momentum_bias(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
-=======
+
 /* Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: left_sole_link (6d), right_sole_link (6d).
  *   q[39]: joint positions [rad or m]
  *   out[456]: J, shape 12x38
@@ -287,7 +286,6 @@ void talos_reduced_contact_drift(const double *KG_RESTRICT q, const double *KG_R
  *   lam[12]: lam, shape 12
  * Operations: 23422. */
 void talos_reduced_contact_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam);
->>>>>>> legged-contacts
 
 /* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[39]: joint positions [rad or m]

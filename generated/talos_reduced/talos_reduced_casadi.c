@@ -67,12 +67,12 @@ extern "C" {
 #define casadi_f40 CASADI_PREFIX(f40)
 #define casadi_f41 CASADI_PREFIX(f41)
 #define casadi_f42 CASADI_PREFIX(f42)
-<<<<<<< HEAD
 #define casadi_f43 CASADI_PREFIX(f43)
 #define casadi_f44 CASADI_PREFIX(f44)
 #define casadi_f45 CASADI_PREFIX(f45)
-=======
->>>>>>> legged-contacts
+#define casadi_f46 CASADI_PREFIX(f46)
+#define casadi_f47 CASADI_PREFIX(f47)
+#define casadi_f48 CASADI_PREFIX(f48)
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
@@ -83,6 +83,8 @@ extern "C" {
 #define casadi_s10 CASADI_PREFIX(s10)
 #define casadi_s11 CASADI_PREFIX(s11)
 #define casadi_s12 CASADI_PREFIX(s12)
+#define casadi_s13 CASADI_PREFIX(s13)
+#define casadi_s14 CASADI_PREFIX(s14)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -129,17 +131,14 @@ static const casadi_int casadi_s3[3] = {38, 1, 1};
 static const casadi_int casadi_s4[3] = {16, 1, 1};
 static const casadi_int casadi_s5[3] = {228, 1, 1};
 static const casadi_int casadi_s6[3] = {6, 1, 1};
-<<<<<<< HEAD
 static const casadi_int casadi_s7[3] = {3, 1, 1};
 static const casadi_int casadi_s8[3] = {114, 1, 1};
-=======
-static const casadi_int casadi_s7[3] = {456, 1, 1};
-static const casadi_int casadi_s8[3] = {12, 1, 1};
->>>>>>> legged-contacts
-static const casadi_int casadi_s9[3] = {12540, 1, 1};
-static const casadi_int casadi_s10[3] = {330, 1, 1};
-static const casadi_int casadi_s11[3] = {8892, 1, 1};
-static const casadi_int casadi_s12[3] = {234, 1, 1};
+static const casadi_int casadi_s9[3] = {456, 1, 1};
+static const casadi_int casadi_s10[3] = {12, 1, 1};
+static const casadi_int casadi_s11[3] = {12540, 1, 1};
+static const casadi_int casadi_s12[3] = {330, 1, 1};
+static const casadi_int casadi_s13[3] = {8892, 1, 1};
+static const casadi_int casadi_s14[3] = {234, 1, 1};
 
 /* talos_reduced_casadi_mass_matrix_impl:(q[39],p)->(M[1444]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -64564,16 +64563,11 @@ CASADI_SYMBOL_EXPORT int talos_reduced_casadi_jacobian_dot_qd_gripper_right_base
   return 0;
 }
 
-<<<<<<< HEAD
 /* talos_reduced_casadi_center_of_mass_impl:(q[39])->(c[3]) */
-=======
-/* talos_reduced_casadi_contact_jacobian_impl:(q[39])->(J[456]) */
->>>>>>> legged-contacts
 static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
-<<<<<<< HEAD
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54;
   a00=arg[0]? arg[0][0] : 0;
@@ -65112,1170 +65106,40 @@ CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_center_of_mass_impl_n_in(vo
 CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_center_of_mass_impl_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real talos_reduced_casadi_center_of_mass_impl_default_in(casadi_int i) {
-=======
-  casadi_real a36, a37, a38, a39, a40, a41;
-  a00=0.;
-  if (res[0]!=0) res[0][0]=a00;
-  if (res[0]!=0) res[0][1]=a00;
-  if (res[0]!=0) res[0][2]=a00;
-  a01=arg[0]? arg[0][9] : 0;
-  a02=cos(a01);
-  a03=arg[0]? arg[0][7] : 0;
-  a04=cos(a03);
-  a05=(a02*a04);
-  a03=sin(a03);
-  a06=arg[0]? arg[0][8] : 0;
-  a07=sin(a06);
-  a08=(a03*a07);
-  a01=sin(a01);
-  a09=(a08*a01);
-  a05=(a05-a09);
-  a09=arg[0]? arg[0][10] : 0;
-  a10=cos(a09);
-  a11=(a05*a10);
-  a08=(a08*a02);
-  a12=(a04*a01);
-  a08=(a08+a12);
-  a09=sin(a09);
-  a12=(a08*a09);
-  a11=(a11-a12);
-  a12=arg[0]? arg[0][11] : 0;
-  a13=cos(a12);
-  a14=(a11*a13);
-  a05=(a05*a09);
-  a15=(a08*a10);
-  a05=(a05+a15);
-  a12=sin(a12);
-  a15=(a05*a12);
-  a14=(a14-a15);
-  if (res[0]!=0) res[0][3]=a14;
-  a15=(a02*a03);
-  a16=(a04*a07);
-  a17=(a16*a01);
-  a15=(a15+a17);
-  a17=(a15*a10);
-  a18=(a01*a03);
-  a16=(a16*a02);
-  a18=(a18-a16);
-  a16=(a18*a09);
-  a17=(a17-a16);
-  a16=(a17*a13);
-  a15=(a15*a09);
-  a19=(a18*a10);
-  a15=(a15+a19);
-  a19=(a15*a12);
-  a16=(a16-a19);
-  if (res[0]!=0) res[0][4]=a16;
-  a06=cos(a06);
-  a01=(a06*a01);
-  a19=(a01*a10);
-  a02=(a02*a06);
-  a20=(a02*a09);
-  a19=(a19+a20);
-  a20=(a19*a13);
-  a10=(a02*a10);
-  a01=(a01*a09);
-  a10=(a10-a01);
-  a01=(a10*a12);
-  a20=(a20+a01);
-  a01=(-a20);
-  if (res[0]!=0) res[0][5]=a01;
-  if (res[0]!=0) res[0][6]=a01;
-  a09=(a14*a04);
-  a21=(a16*a03);
-  a09=(a09+a21);
-  if (res[0]!=0) res[0][7]=a09;
-  a09=(a04*a06);
-  a21=(a09*a16);
-  a06=(a06*a03);
-  a22=(a06*a14);
-  a21=(a21-a22);
-  a22=(a20*a07);
-  a21=(a21-a22);
-  if (res[0]!=0) res[0][8]=a21;
-  if (res[0]!=0) res[0][9]=a21;
-  if (res[0]!=0) res[0][10]=a21;
-  a21=casadi_sq(a14);
-  a22=casadi_sq(a16);
-  a21=(a21+a22);
-  a22=casadi_sq(a20);
-  a21=(a21+a22);
-  if (res[0]!=0) res[0][11]=a21;
-  if (res[0]!=0) res[0][12]=a00;
-  if (res[0]!=0) res[0][13]=a00;
-  if (res[0]!=0) res[0][14]=a00;
-  if (res[0]!=0) res[0][15]=a00;
-  if (res[0]!=0) res[0][16]=a00;
-  if (res[0]!=0) res[0][17]=a00;
-  if (res[0]!=0) res[0][18]=a00;
-  if (res[0]!=0) res[0][19]=a00;
-  if (res[0]!=0) res[0][20]=a00;
-  if (res[0]!=0) res[0][21]=a00;
-  if (res[0]!=0) res[0][22]=a00;
-  if (res[0]!=0) res[0][23]=a00;
-  if (res[0]!=0) res[0][24]=a00;
-  if (res[0]!=0) res[0][25]=a00;
-  if (res[0]!=0) res[0][26]=a00;
-  if (res[0]!=0) res[0][27]=a00;
-  if (res[0]!=0) res[0][28]=a00;
-  if (res[0]!=0) res[0][29]=a00;
-  if (res[0]!=0) res[0][30]=a00;
-  if (res[0]!=0) res[0][31]=a00;
-  if (res[0]!=0) res[0][32]=a00;
-  if (res[0]!=0) res[0][33]=a00;
-  if (res[0]!=0) res[0][34]=a00;
-  if (res[0]!=0) res[0][35]=a00;
-  if (res[0]!=0) res[0][36]=a00;
-  if (res[0]!=0) res[0][37]=a00;
-  if (res[0]!=0) res[0][38]=a00;
-  if (res[0]!=0) res[0][39]=a00;
-  if (res[0]!=0) res[0][40]=a00;
-  a11=(a11*a12);
-  a21=(a05*a13);
-  a11=(a11+a21);
-  a21=arg[0]? arg[0][12] : 0;
-  a22=sin(a21);
-  a23=(a11*a22);
-  a21=cos(a21);
-  a24=(a06*a21);
-  a23=(a23-a24);
-  if (res[0]!=0) res[0][41]=a23;
-  a24=(a09*a21);
-  a17=(a17*a12);
-  a25=(a15*a13);
-  a17=(a17+a25);
-  a25=(a17*a22);
-  a24=(a24+a25);
-  if (res[0]!=0) res[0][42]=a24;
-  a13=(a10*a13);
-  a19=(a19*a12);
-  a13=(a13-a19);
-  a19=(a13*a22);
-  a12=(a21*a07);
-  a19=(a19+a12);
-  if (res[0]!=0) res[0][43]=a19;
-  if (res[0]!=0) res[0][44]=a19;
-  a12=(a23*a04);
-  a25=(a24*a03);
-  a12=(a12+a25);
-  if (res[0]!=0) res[0][45]=a12;
-  a12=(a09*a24);
-  a25=(a06*a23);
-  a12=(a12-a25);
-  a25=(a19*a07);
-  a12=(a12+a25);
-  if (res[0]!=0) res[0][46]=a12;
-  if (res[0]!=0) res[0][47]=a12;
-  if (res[0]!=0) res[0][48]=a12;
-  a12=(a14*a23);
-  a25=(a16*a24);
-  a12=(a12+a25);
-  a25=(a20*a19);
-  a12=(a12-a25);
-  if (res[0]!=0) res[0][49]=a12;
-  if (res[0]!=0) res[0][50]=a00;
-  if (res[0]!=0) res[0][51]=a00;
-  if (res[0]!=0) res[0][52]=a00;
-  if (res[0]!=0) res[0][53]=a00;
-  if (res[0]!=0) res[0][54]=a00;
-  if (res[0]!=0) res[0][55]=a00;
-  if (res[0]!=0) res[0][56]=a00;
-  if (res[0]!=0) res[0][57]=a00;
-  if (res[0]!=0) res[0][58]=a00;
-  if (res[0]!=0) res[0][59]=a00;
-  if (res[0]!=0) res[0][60]=a00;
-  if (res[0]!=0) res[0][61]=a00;
-  if (res[0]!=0) res[0][62]=a00;
-  if (res[0]!=0) res[0][63]=a00;
-  if (res[0]!=0) res[0][64]=a00;
-  if (res[0]!=0) res[0][65]=a00;
-  if (res[0]!=0) res[0][66]=a00;
-  if (res[0]!=0) res[0][67]=a00;
-  if (res[0]!=0) res[0][68]=a00;
-  if (res[0]!=0) res[0][69]=a00;
-  if (res[0]!=0) res[0][70]=a00;
-  if (res[0]!=0) res[0][71]=a00;
-  if (res[0]!=0) res[0][72]=a00;
-  if (res[0]!=0) res[0][73]=a00;
-  if (res[0]!=0) res[0][74]=a00;
-  if (res[0]!=0) res[0][75]=a00;
-  if (res[0]!=0) res[0][76]=a00;
-  if (res[0]!=0) res[0][77]=a00;
-  if (res[0]!=0) res[0][78]=a00;
-  a11=(a11*a21);
-  a12=(a06*a22);
-  a11=(a11+a12);
-  if (res[0]!=0) res[0][79]=a11;
-  a17=(a17*a21);
-  a12=(a09*a22);
-  a17=(a17-a12);
-  if (res[0]!=0) res[0][80]=a17;
-  a13=(a13*a21);
-  a22=(a22*a07);
-  a13=(a13-a22);
-  if (res[0]!=0) res[0][81]=a13;
-  if (res[0]!=0) res[0][82]=a13;
-  a22=(a11*a04);
-  a21=(a17*a03);
-  a22=(a22+a21);
-  if (res[0]!=0) res[0][83]=a22;
-  a22=(a09*a17);
-  a21=(a06*a11);
-  a22=(a22-a21);
-  a21=(a13*a07);
-  a22=(a22+a21);
-  if (res[0]!=0) res[0][84]=a22;
-  if (res[0]!=0) res[0][85]=a22;
-  if (res[0]!=0) res[0][86]=a22;
-  a22=(a14*a11);
-  a21=(a16*a17);
-  a22=(a22+a21);
-  a21=(a20*a13);
-  a22=(a22-a21);
-  if (res[0]!=0) res[0][87]=a22;
-  if (res[0]!=0) res[0][88]=a00;
-  if (res[0]!=0) res[0][89]=a00;
-  if (res[0]!=0) res[0][90]=a00;
-  if (res[0]!=0) res[0][91]=a00;
-  if (res[0]!=0) res[0][92]=a00;
-  if (res[0]!=0) res[0][93]=a00;
-  if (res[0]!=0) res[0][94]=a00;
-  if (res[0]!=0) res[0][95]=a00;
-  if (res[0]!=0) res[0][96]=a00;
-  if (res[0]!=0) res[0][97]=a00;
-  if (res[0]!=0) res[0][98]=a00;
-  if (res[0]!=0) res[0][99]=a00;
-  if (res[0]!=0) res[0][100]=a00;
-  if (res[0]!=0) res[0][101]=a00;
-  if (res[0]!=0) res[0][102]=a00;
-  if (res[0]!=0) res[0][103]=a00;
-  if (res[0]!=0) res[0][104]=a00;
-  if (res[0]!=0) res[0][105]=a00;
-  if (res[0]!=0) res[0][106]=a00;
-  if (res[0]!=0) res[0][107]=a00;
-  if (res[0]!=0) res[0][108]=a00;
-  if (res[0]!=0) res[0][109]=a00;
-  if (res[0]!=0) res[0][110]=a00;
-  if (res[0]!=0) res[0][111]=a00;
-  if (res[0]!=0) res[0][112]=a00;
-  if (res[0]!=0) res[0][113]=a00;
-  if (res[0]!=0) res[0][114]=a14;
-  if (res[0]!=0) res[0][115]=a16;
-  if (res[0]!=0) res[0][116]=a01;
-  a01=8.5000000000000006e-02;
-  a22=-3.8000000000000000e-01;
-  a18=(a22*a18);
-  a18=(a01+a18);
-  a21=-3.2500000000000007e-01;
-  a15=(a21*a15);
-  a15=(a18+a15);
-  a12=-1.0699999999999998e-01;
-  a25=(a12*a17);
-  a15=(a15+a25);
-  a26=(a20*a15);
-  a27=-2.7105000000000001e-01;
-  a02=(a22*a02);
-  a02=(a27+a02);
-  a10=(a21*a10);
-  a10=(a02+a10);
-  a28=(a12*a13);
-  a10=(a10+a28);
-  a29=(a16*a10);
-  a26=(a26+a29);
-  a26=(-a26);
-  if (res[0]!=0) res[0][117]=a26;
-  a26=(a14*a10);
-  a29=-2.0000000000000000e-02;
-  a08=(a22*a08);
-  a08=(a29+a08);
-  a05=(a21*a05);
-  a05=(a08+a05);
-  a30=(a12*a11);
-  a05=(a05+a30);
-  a31=(a20*a05);
-  a26=(a26+a31);
-  if (res[0]!=0) res[0][118]=a26;
-  a26=(a16*a05);
-  a31=(a14*a15);
-  a26=(a26-a31);
-  if (res[0]!=0) res[0][119]=a26;
-  a26=2.0000000000000000e-02;
-  a31=(a26+a05);
-  a32=(a16*a31);
-  a33=-8.5000000000000006e-02;
-  a34=(a33+a15);
-  a35=(a14*a34);
-  a32=(a32-a35);
-  if (res[0]!=0) res[0][120]=a32;
-  a32=2.7105000000000001e-01;
-  a35=(a32+a10);
-  a36=(a35*a03);
-  a37=(a14*a36);
-  a38=(a35*a04);
-  a39=(a16*a38);
-  a37=(a37-a39);
-  a04=(a34*a04);
-  a03=(a31*a03);
-  a04=(a04-a03);
-  a03=(a20*a04);
-  a37=(a37-a03);
-  if (res[0]!=0) res[0][121]=a37;
-  a37=(a09*a35);
-  a03=(a34*a07);
-  a37=(a37-a03);
-  a03=(a14*a37);
-  a39=(a31*a07);
-  a35=(a06*a35);
-  a39=(a39+a35);
-  a35=(a16*a39);
-  a03=(a03+a35);
-  a35=(a06*a34);
-  a40=(a09*a31);
-  a35=(a35+a40);
-  a40=(a20*a35);
-  a03=(a03+a40);
-  if (res[0]!=0) res[0][122]=a03;
-  a02=(a10-a02);
-  a03=(a09*a02);
-  a18=(a15-a18);
-  a40=(a18*a07);
-  a03=(a03-a40);
-  a40=(a14*a03);
-  a08=(a05-a08);
-  a41=(a08*a07);
-  a02=(a06*a02);
-  a41=(a41+a02);
-  a02=(a16*a41);
-  a40=(a40+a02);
-  a18=(a06*a18);
-  a08=(a09*a08);
-  a18=(a18+a08);
-  a08=(a20*a18);
-  a40=(a40+a08);
-  if (res[0]!=0) res[0][123]=a40;
-  a40=(a09*a28);
-  a08=(a25*a07);
-  a40=(a40-a08);
-  a08=(a14*a40);
-  a07=(a30*a07);
-  a02=(a06*a28);
-  a07=(a07+a02);
-  a02=(a16*a07);
-  a08=(a08+a02);
-  a06=(a06*a25);
-  a09=(a09*a30);
-  a06=(a06+a09);
-  a09=(a20*a06);
-  a08=(a08+a09);
-  if (res[0]!=0) res[0][124]=a08;
-  a08=(a16*a28);
-  a09=(a20*a25);
-  a08=(a08+a09);
-  a09=(a14*a08);
-  a02=(a20*a30);
-  a28=(a14*a28);
-  a02=(a02+a28);
-  a28=(a16*a02);
-  a09=(a09-a28);
-  a14=(a14*a25);
-  a16=(a16*a30);
-  a14=(a14-a16);
-  a20=(a20*a14);
-  a09=(a09-a20);
-  if (res[0]!=0) res[0][125]=a09;
-  if (res[0]!=0) res[0][126]=a00;
-  if (res[0]!=0) res[0][127]=a00;
-  if (res[0]!=0) res[0][128]=a00;
-  if (res[0]!=0) res[0][129]=a00;
-  if (res[0]!=0) res[0][130]=a00;
-  if (res[0]!=0) res[0][131]=a00;
-  if (res[0]!=0) res[0][132]=a00;
-  if (res[0]!=0) res[0][133]=a00;
-  if (res[0]!=0) res[0][134]=a00;
-  if (res[0]!=0) res[0][135]=a00;
-  if (res[0]!=0) res[0][136]=a00;
-  if (res[0]!=0) res[0][137]=a00;
-  if (res[0]!=0) res[0][138]=a00;
-  if (res[0]!=0) res[0][139]=a00;
-  if (res[0]!=0) res[0][140]=a00;
-  if (res[0]!=0) res[0][141]=a00;
-  if (res[0]!=0) res[0][142]=a00;
-  if (res[0]!=0) res[0][143]=a00;
-  if (res[0]!=0) res[0][144]=a00;
-  if (res[0]!=0) res[0][145]=a00;
-  if (res[0]!=0) res[0][146]=a00;
-  if (res[0]!=0) res[0][147]=a00;
-  if (res[0]!=0) res[0][148]=a00;
-  if (res[0]!=0) res[0][149]=a00;
-  if (res[0]!=0) res[0][150]=a00;
-  if (res[0]!=0) res[0][151]=a00;
-  if (res[0]!=0) res[0][152]=a23;
-  if (res[0]!=0) res[0][153]=a24;
-  if (res[0]!=0) res[0][154]=a19;
-  a09=(a19*a15);
-  a20=(a24*a10);
-  a09=(a09-a20);
-  if (res[0]!=0) res[0][155]=a09;
-  a09=(a23*a10);
-  a20=(a19*a05);
-  a09=(a09-a20);
-  if (res[0]!=0) res[0][156]=a09;
-  a09=(a24*a05);
-  a20=(a23*a15);
-  a09=(a09-a20);
-  if (res[0]!=0) res[0][157]=a09;
-  a09=(a24*a31);
-  a20=(a23*a34);
-  a09=(a09-a20);
-  if (res[0]!=0) res[0][158]=a09;
-  a09=(a23*a36);
-  a20=(a24*a38);
-  a09=(a09-a20);
-  a20=(a19*a04);
-  a09=(a09+a20);
-  if (res[0]!=0) res[0][159]=a09;
-  a09=(a23*a37);
-  a20=(a24*a39);
-  a09=(a09+a20);
-  a20=(a19*a35);
-  a09=(a09-a20);
-  if (res[0]!=0) res[0][160]=a09;
-  a09=(a23*a03);
-  a20=(a24*a41);
-  a09=(a09+a20);
-  a20=(a19*a18);
-  a09=(a09-a20);
-  if (res[0]!=0) res[0][161]=a09;
-  a09=(a23*a40);
-  a20=(a24*a07);
-  a09=(a09+a20);
-  a20=(a19*a06);
-  a09=(a09-a20);
-  if (res[0]!=0) res[0][162]=a09;
-  a23=(a23*a08);
-  a24=(a24*a02);
-  a23=(a23-a24);
-  a19=(a19*a14);
-  a23=(a23+a19);
-  if (res[0]!=0) res[0][163]=a23;
-  if (res[0]!=0) res[0][164]=a00;
-  if (res[0]!=0) res[0][165]=a00;
-  if (res[0]!=0) res[0][166]=a00;
-  if (res[0]!=0) res[0][167]=a00;
-  if (res[0]!=0) res[0][168]=a00;
-  if (res[0]!=0) res[0][169]=a00;
-  if (res[0]!=0) res[0][170]=a00;
-  if (res[0]!=0) res[0][171]=a00;
-  if (res[0]!=0) res[0][172]=a00;
-  if (res[0]!=0) res[0][173]=a00;
-  if (res[0]!=0) res[0][174]=a00;
-  if (res[0]!=0) res[0][175]=a00;
-  if (res[0]!=0) res[0][176]=a00;
-  if (res[0]!=0) res[0][177]=a00;
-  if (res[0]!=0) res[0][178]=a00;
-  if (res[0]!=0) res[0][179]=a00;
-  if (res[0]!=0) res[0][180]=a00;
-  if (res[0]!=0) res[0][181]=a00;
-  if (res[0]!=0) res[0][182]=a00;
-  if (res[0]!=0) res[0][183]=a00;
-  if (res[0]!=0) res[0][184]=a00;
-  if (res[0]!=0) res[0][185]=a00;
-  if (res[0]!=0) res[0][186]=a00;
-  if (res[0]!=0) res[0][187]=a00;
-  if (res[0]!=0) res[0][188]=a00;
-  if (res[0]!=0) res[0][189]=a00;
-  if (res[0]!=0) res[0][190]=a11;
-  if (res[0]!=0) res[0][191]=a17;
-  if (res[0]!=0) res[0][192]=a13;
-  a23=(a13*a15);
-  a19=(a17*a10);
-  a23=(a23-a19);
-  if (res[0]!=0) res[0][193]=a23;
-  a10=(a11*a10);
-  a23=(a13*a05);
-  a10=(a10-a23);
-  if (res[0]!=0) res[0][194]=a10;
-  a05=(a17*a05);
-  a15=(a11*a15);
-  a05=(a05-a15);
-  if (res[0]!=0) res[0][195]=a05;
-  a31=(a17*a31);
-  a34=(a11*a34);
-  a31=(a31-a34);
-  if (res[0]!=0) res[0][196]=a31;
-  a36=(a11*a36);
-  a38=(a17*a38);
-  a36=(a36-a38);
-  a04=(a13*a04);
-  a36=(a36+a04);
-  if (res[0]!=0) res[0][197]=a36;
-  a37=(a11*a37);
-  a39=(a17*a39);
-  a37=(a37+a39);
-  a35=(a13*a35);
-  a37=(a37-a35);
-  if (res[0]!=0) res[0][198]=a37;
-  a03=(a11*a03);
-  a41=(a17*a41);
-  a03=(a03+a41);
-  a18=(a13*a18);
-  a03=(a03-a18);
-  if (res[0]!=0) res[0][199]=a03;
-  a40=(a11*a40);
-  a07=(a17*a07);
-  a40=(a40+a07);
-  a06=(a13*a06);
-  a40=(a40-a06);
-  if (res[0]!=0) res[0][200]=a40;
-  a11=(a11*a08);
-  a17=(a17*a02);
-  a11=(a11-a17);
-  a13=(a13*a14);
-  a11=(a11+a13);
-  if (res[0]!=0) res[0][201]=a11;
-  if (res[0]!=0) res[0][202]=a00;
-  if (res[0]!=0) res[0][203]=a00;
-  if (res[0]!=0) res[0][204]=a00;
-  if (res[0]!=0) res[0][205]=a00;
-  if (res[0]!=0) res[0][206]=a00;
-  if (res[0]!=0) res[0][207]=a00;
-  if (res[0]!=0) res[0][208]=a00;
-  if (res[0]!=0) res[0][209]=a00;
-  if (res[0]!=0) res[0][210]=a00;
-  if (res[0]!=0) res[0][211]=a00;
-  if (res[0]!=0) res[0][212]=a00;
-  if (res[0]!=0) res[0][213]=a00;
-  if (res[0]!=0) res[0][214]=a00;
-  if (res[0]!=0) res[0][215]=a00;
-  if (res[0]!=0) res[0][216]=a00;
-  if (res[0]!=0) res[0][217]=a00;
-  if (res[0]!=0) res[0][218]=a00;
-  if (res[0]!=0) res[0][219]=a00;
-  if (res[0]!=0) res[0][220]=a00;
-  if (res[0]!=0) res[0][221]=a00;
-  if (res[0]!=0) res[0][222]=a00;
-  if (res[0]!=0) res[0][223]=a00;
-  if (res[0]!=0) res[0][224]=a00;
-  if (res[0]!=0) res[0][225]=a00;
-  if (res[0]!=0) res[0][226]=a00;
-  if (res[0]!=0) res[0][227]=a00;
-  if (res[0]!=0) res[0][228]=a00;
-  if (res[0]!=0) res[0][229]=a00;
-  if (res[0]!=0) res[0][230]=a00;
-  a11=arg[0]? arg[0][13] : 0;
-  a13=cos(a11);
-  a14=arg[0]? arg[0][15] : 0;
-  a17=cos(a14);
-  a02=(a13*a17);
-  a11=sin(a11);
-  a08=arg[0]? arg[0][14] : 0;
-  a40=sin(a08);
-  a06=(a11*a40);
-  a14=sin(a14);
-  a07=(a06*a14);
-  a02=(a02-a07);
-  a07=arg[0]? arg[0][16] : 0;
-  a03=cos(a07);
-  a18=(a02*a03);
-  a06=(a06*a17);
-  a41=(a13*a14);
-  a06=(a06+a41);
-  a07=sin(a07);
-  a41=(a06*a07);
-  a18=(a18-a41);
-  a41=arg[0]? arg[0][17] : 0;
-  a37=cos(a41);
-  a35=(a18*a37);
-  a02=(a02*a07);
-  a39=(a06*a03);
-  a02=(a02+a39);
-  a41=sin(a41);
-  a39=(a02*a41);
-  a35=(a35-a39);
-  if (res[0]!=0) res[0][231]=a35;
-  a39=(a17*a11);
-  a36=(a13*a40);
-  a04=(a36*a14);
-  a39=(a39+a04);
-  a04=(a39*a03);
-  a38=(a11*a14);
-  a36=(a36*a17);
-  a38=(a38-a36);
-  a36=(a38*a07);
-  a04=(a04-a36);
-  a36=(a04*a37);
-  a39=(a39*a07);
-  a31=(a38*a03);
-  a39=(a39+a31);
-  a31=(a39*a41);
-  a36=(a36-a31);
-  if (res[0]!=0) res[0][232]=a36;
-  a08=cos(a08);
-  a14=(a08*a14);
-  a31=(a14*a03);
-  a17=(a08*a17);
-  a34=(a17*a07);
-  a31=(a31+a34);
-  a34=(a31*a37);
-  a03=(a17*a03);
-  a14=(a14*a07);
-  a03=(a03-a14);
-  a14=(a03*a41);
-  a34=(a34+a14);
-  a14=(-a34);
-  if (res[0]!=0) res[0][233]=a14;
-  if (res[0]!=0) res[0][234]=a00;
-  if (res[0]!=0) res[0][235]=a00;
-  if (res[0]!=0) res[0][236]=a00;
-  if (res[0]!=0) res[0][237]=a00;
-  if (res[0]!=0) res[0][238]=a00;
-  if (res[0]!=0) res[0][239]=a00;
-  if (res[0]!=0) res[0][240]=a14;
-  a07=(a35*a13);
-  a05=(a36*a11);
-  a07=(a07+a05);
-  if (res[0]!=0) res[0][241]=a07;
-  a07=(a13*a08);
-  a05=(a07*a36);
-  a08=(a08*a11);
-  a15=(a08*a35);
-  a05=(a05-a15);
-  a15=(a34*a40);
-  a05=(a05-a15);
-  if (res[0]!=0) res[0][242]=a05;
-  if (res[0]!=0) res[0][243]=a05;
-  if (res[0]!=0) res[0][244]=a05;
-  a05=casadi_sq(a35);
-  a15=casadi_sq(a36);
-  a05=(a05+a15);
-  a15=casadi_sq(a34);
-  a05=(a05+a15);
-  if (res[0]!=0) res[0][245]=a05;
-  if (res[0]!=0) res[0][246]=a00;
-  if (res[0]!=0) res[0][247]=a00;
-  if (res[0]!=0) res[0][248]=a00;
-  if (res[0]!=0) res[0][249]=a00;
-  if (res[0]!=0) res[0][250]=a00;
-  if (res[0]!=0) res[0][251]=a00;
-  if (res[0]!=0) res[0][252]=a00;
-  if (res[0]!=0) res[0][253]=a00;
-  if (res[0]!=0) res[0][254]=a00;
-  if (res[0]!=0) res[0][255]=a00;
-  if (res[0]!=0) res[0][256]=a00;
-  if (res[0]!=0) res[0][257]=a00;
-  if (res[0]!=0) res[0][258]=a00;
-  if (res[0]!=0) res[0][259]=a00;
-  if (res[0]!=0) res[0][260]=a00;
-  if (res[0]!=0) res[0][261]=a00;
-  if (res[0]!=0) res[0][262]=a00;
-  if (res[0]!=0) res[0][263]=a00;
-  if (res[0]!=0) res[0][264]=a00;
-  if (res[0]!=0) res[0][265]=a00;
-  if (res[0]!=0) res[0][266]=a00;
-  if (res[0]!=0) res[0][267]=a00;
-  if (res[0]!=0) res[0][268]=a00;
-  a18=(a18*a41);
-  a05=(a02*a37);
-  a18=(a18+a05);
-  a05=arg[0]? arg[0][18] : 0;
-  a15=sin(a05);
-  a10=(a18*a15);
-  a05=cos(a05);
-  a23=(a08*a05);
-  a10=(a10-a23);
-  if (res[0]!=0) res[0][269]=a10;
-  a23=(a07*a05);
-  a04=(a04*a41);
-  a19=(a39*a37);
-  a04=(a04+a19);
-  a19=(a04*a15);
-  a23=(a23+a19);
-  if (res[0]!=0) res[0][270]=a23;
-  a37=(a03*a37);
-  a31=(a31*a41);
-  a37=(a37-a31);
-  a31=(a37*a15);
-  a41=(a05*a40);
-  a31=(a31+a41);
-  if (res[0]!=0) res[0][271]=a31;
-  if (res[0]!=0) res[0][272]=a00;
-  if (res[0]!=0) res[0][273]=a00;
-  if (res[0]!=0) res[0][274]=a00;
-  if (res[0]!=0) res[0][275]=a00;
-  if (res[0]!=0) res[0][276]=a00;
-  if (res[0]!=0) res[0][277]=a00;
-  if (res[0]!=0) res[0][278]=a31;
-  a41=(a10*a13);
-  a19=(a23*a11);
-  a41=(a41+a19);
-  if (res[0]!=0) res[0][279]=a41;
-  a41=(a07*a23);
-  a19=(a08*a10);
-  a41=(a41-a19);
-  a19=(a31*a40);
-  a41=(a41+a19);
-  if (res[0]!=0) res[0][280]=a41;
-  if (res[0]!=0) res[0][281]=a41;
-  if (res[0]!=0) res[0][282]=a41;
-  a41=(a35*a10);
-  a19=(a36*a23);
-  a41=(a41+a19);
-  a19=(a34*a31);
-  a41=(a41-a19);
-  if (res[0]!=0) res[0][283]=a41;
-  if (res[0]!=0) res[0][284]=a00;
-  if (res[0]!=0) res[0][285]=a00;
-  if (res[0]!=0) res[0][286]=a00;
-  if (res[0]!=0) res[0][287]=a00;
-  if (res[0]!=0) res[0][288]=a00;
-  if (res[0]!=0) res[0][289]=a00;
-  if (res[0]!=0) res[0][290]=a00;
-  if (res[0]!=0) res[0][291]=a00;
-  if (res[0]!=0) res[0][292]=a00;
-  if (res[0]!=0) res[0][293]=a00;
-  if (res[0]!=0) res[0][294]=a00;
-  if (res[0]!=0) res[0][295]=a00;
-  if (res[0]!=0) res[0][296]=a00;
-  if (res[0]!=0) res[0][297]=a00;
-  if (res[0]!=0) res[0][298]=a00;
-  if (res[0]!=0) res[0][299]=a00;
-  if (res[0]!=0) res[0][300]=a00;
-  if (res[0]!=0) res[0][301]=a00;
-  if (res[0]!=0) res[0][302]=a00;
-  if (res[0]!=0) res[0][303]=a00;
-  if (res[0]!=0) res[0][304]=a00;
-  if (res[0]!=0) res[0][305]=a00;
-  if (res[0]!=0) res[0][306]=a00;
-  a18=(a18*a05);
-  a41=(a08*a15);
-  a18=(a18+a41);
-  if (res[0]!=0) res[0][307]=a18;
-  a04=(a04*a05);
-  a41=(a07*a15);
-  a04=(a04-a41);
-  if (res[0]!=0) res[0][308]=a04;
-  a37=(a37*a05);
-  a15=(a40*a15);
-  a37=(a37-a15);
-  if (res[0]!=0) res[0][309]=a37;
-  if (res[0]!=0) res[0][310]=a00;
-  if (res[0]!=0) res[0][311]=a00;
-  if (res[0]!=0) res[0][312]=a00;
-  if (res[0]!=0) res[0][313]=a00;
-  if (res[0]!=0) res[0][314]=a00;
-  if (res[0]!=0) res[0][315]=a00;
-  if (res[0]!=0) res[0][316]=a37;
-  a15=(a18*a13);
-  a05=(a04*a11);
-  a15=(a15+a05);
-  if (res[0]!=0) res[0][317]=a15;
-  a15=(a07*a04);
-  a05=(a08*a18);
-  a15=(a15-a05);
-  a05=(a37*a40);
-  a15=(a15+a05);
-  if (res[0]!=0) res[0][318]=a15;
-  if (res[0]!=0) res[0][319]=a15;
-  if (res[0]!=0) res[0][320]=a15;
-  a15=(a35*a18);
-  a05=(a36*a04);
-  a15=(a15+a05);
-  a05=(a34*a37);
-  a15=(a15-a05);
-  if (res[0]!=0) res[0][321]=a15;
-  if (res[0]!=0) res[0][322]=a00;
-  if (res[0]!=0) res[0][323]=a00;
-  if (res[0]!=0) res[0][324]=a00;
-  if (res[0]!=0) res[0][325]=a00;
-  if (res[0]!=0) res[0][326]=a00;
-  if (res[0]!=0) res[0][327]=a00;
-  if (res[0]!=0) res[0][328]=a00;
-  if (res[0]!=0) res[0][329]=a00;
-  if (res[0]!=0) res[0][330]=a00;
-  if (res[0]!=0) res[0][331]=a00;
-  if (res[0]!=0) res[0][332]=a00;
-  if (res[0]!=0) res[0][333]=a00;
-  if (res[0]!=0) res[0][334]=a00;
-  if (res[0]!=0) res[0][335]=a00;
-  if (res[0]!=0) res[0][336]=a00;
-  if (res[0]!=0) res[0][337]=a00;
-  if (res[0]!=0) res[0][338]=a00;
-  if (res[0]!=0) res[0][339]=a00;
-  if (res[0]!=0) res[0][340]=a00;
-  if (res[0]!=0) res[0][341]=a00;
-  if (res[0]!=0) res[0][342]=a35;
-  if (res[0]!=0) res[0][343]=a36;
-  if (res[0]!=0) res[0][344]=a14;
-  a38=(a22*a38);
-  a33=(a33+a38);
-  a39=(a21*a39);
-  a39=(a33+a39);
-  a38=(a12*a04);
-  a39=(a39+a38);
-  a14=(a34*a39);
-  a17=(a22*a17);
-  a27=(a27+a17);
-  a03=(a21*a03);
-  a03=(a27+a03);
-  a17=(a12*a37);
-  a03=(a03+a17);
-  a15=(a36*a03);
-  a14=(a14+a15);
-  a14=(-a14);
-  if (res[0]!=0) res[0][345]=a14;
-  a14=(a35*a03);
-  a22=(a22*a06);
-  a29=(a29+a22);
-  a21=(a21*a02);
-  a21=(a29+a21);
-  a12=(a12*a18);
-  a21=(a21+a12);
-  a02=(a34*a21);
-  a14=(a14+a02);
-  if (res[0]!=0) res[0][346]=a14;
-  a14=(a36*a21);
-  a02=(a35*a39);
-  a14=(a14-a02);
-  if (res[0]!=0) res[0][347]=a14;
-  if (res[0]!=0) res[0][348]=a00;
-  if (res[0]!=0) res[0][349]=a00;
-  if (res[0]!=0) res[0][350]=a00;
-  if (res[0]!=0) res[0][351]=a00;
-  if (res[0]!=0) res[0][352]=a00;
-  if (res[0]!=0) res[0][353]=a00;
-  a26=(a26+a21);
-  a14=(a36*a26);
-  a01=(a01+a39);
-  a02=(a35*a01);
-  a14=(a14-a02);
-  if (res[0]!=0) res[0][354]=a14;
-  a32=(a32+a03);
-  a14=(a32*a11);
-  a02=(a35*a14);
-  a22=(a32*a13);
-  a06=(a36*a22);
-  a02=(a02-a06);
-  a13=(a01*a13);
-  a11=(a26*a11);
-  a13=(a13-a11);
-  a11=(a34*a13);
-  a02=(a02-a11);
-  if (res[0]!=0) res[0][355]=a02;
-  a02=(a07*a32);
-  a11=(a01*a40);
-  a02=(a02-a11);
-  a11=(a35*a02);
-  a06=(a26*a40);
-  a32=(a08*a32);
-  a06=(a06+a32);
-  a32=(a36*a06);
-  a11=(a11+a32);
-  a32=(a08*a01);
-  a15=(a07*a26);
-  a32=(a32+a15);
-  a15=(a34*a32);
-  a11=(a11+a15);
-  if (res[0]!=0) res[0][356]=a11;
-  a27=(a03-a27);
-  a11=(a07*a27);
-  a33=(a39-a33);
-  a15=(a33*a40);
-  a11=(a11-a15);
-  a15=(a35*a11);
-  a29=(a21-a29);
-  a05=(a29*a40);
-  a27=(a08*a27);
-  a05=(a05+a27);
-  a27=(a36*a05);
-  a15=(a15+a27);
-  a33=(a08*a33);
-  a29=(a07*a29);
-  a33=(a33+a29);
-  a29=(a34*a33);
-  a15=(a15+a29);
-  if (res[0]!=0) res[0][357]=a15;
-  a15=(a07*a17);
-  a29=(a38*a40);
-  a15=(a15-a29);
-  a29=(a35*a15);
-  a40=(a12*a40);
-  a27=(a08*a17);
-  a40=(a40+a27);
-  a27=(a36*a40);
-  a29=(a29+a27);
-  a08=(a08*a38);
-  a07=(a07*a12);
-  a08=(a08+a07);
-  a07=(a34*a08);
-  a29=(a29+a07);
-  if (res[0]!=0) res[0][358]=a29;
-  a29=(a36*a17);
-  a07=(a34*a38);
-  a29=(a29+a07);
-  a07=(a35*a29);
-  a27=(a34*a12);
-  a17=(a35*a17);
-  a27=(a27+a17);
-  a17=(a36*a27);
-  a07=(a07-a17);
-  a35=(a35*a38);
-  a36=(a36*a12);
-  a35=(a35-a36);
-  a34=(a34*a35);
-  a07=(a07-a34);
-  if (res[0]!=0) res[0][359]=a07;
-  if (res[0]!=0) res[0][360]=a00;
-  if (res[0]!=0) res[0][361]=a00;
-  if (res[0]!=0) res[0][362]=a00;
-  if (res[0]!=0) res[0][363]=a00;
-  if (res[0]!=0) res[0][364]=a00;
-  if (res[0]!=0) res[0][365]=a00;
-  if (res[0]!=0) res[0][366]=a00;
-  if (res[0]!=0) res[0][367]=a00;
-  if (res[0]!=0) res[0][368]=a00;
-  if (res[0]!=0) res[0][369]=a00;
-  if (res[0]!=0) res[0][370]=a00;
-  if (res[0]!=0) res[0][371]=a00;
-  if (res[0]!=0) res[0][372]=a00;
-  if (res[0]!=0) res[0][373]=a00;
-  if (res[0]!=0) res[0][374]=a00;
-  if (res[0]!=0) res[0][375]=a00;
-  if (res[0]!=0) res[0][376]=a00;
-  if (res[0]!=0) res[0][377]=a00;
-  if (res[0]!=0) res[0][378]=a00;
-  if (res[0]!=0) res[0][379]=a00;
-  if (res[0]!=0) res[0][380]=a10;
-  if (res[0]!=0) res[0][381]=a23;
-  if (res[0]!=0) res[0][382]=a31;
-  a07=(a31*a39);
-  a34=(a23*a03);
-  a07=(a07-a34);
-  if (res[0]!=0) res[0][383]=a07;
-  a07=(a10*a03);
-  a34=(a31*a21);
-  a07=(a07-a34);
-  if (res[0]!=0) res[0][384]=a07;
-  a07=(a23*a21);
-  a34=(a10*a39);
-  a07=(a07-a34);
-  if (res[0]!=0) res[0][385]=a07;
-  if (res[0]!=0) res[0][386]=a00;
-  if (res[0]!=0) res[0][387]=a00;
-  if (res[0]!=0) res[0][388]=a00;
-  if (res[0]!=0) res[0][389]=a00;
-  if (res[0]!=0) res[0][390]=a00;
-  if (res[0]!=0) res[0][391]=a00;
-  a07=(a23*a26);
-  a34=(a10*a01);
-  a07=(a07-a34);
-  if (res[0]!=0) res[0][392]=a07;
-  a07=(a10*a14);
-  a34=(a23*a22);
-  a07=(a07-a34);
-  a34=(a31*a13);
-  a07=(a07+a34);
-  if (res[0]!=0) res[0][393]=a07;
-  a07=(a10*a02);
-  a34=(a23*a06);
-  a07=(a07+a34);
-  a34=(a31*a32);
-  a07=(a07-a34);
-  if (res[0]!=0) res[0][394]=a07;
-  a07=(a10*a11);
-  a34=(a23*a05);
-  a07=(a07+a34);
-  a34=(a31*a33);
-  a07=(a07-a34);
-  if (res[0]!=0) res[0][395]=a07;
-  a07=(a10*a15);
-  a34=(a23*a40);
-  a07=(a07+a34);
-  a34=(a31*a08);
-  a07=(a07-a34);
-  if (res[0]!=0) res[0][396]=a07;
-  a10=(a10*a29);
-  a23=(a23*a27);
-  a10=(a10-a23);
-  a31=(a31*a35);
-  a10=(a10+a31);
-  if (res[0]!=0) res[0][397]=a10;
-  if (res[0]!=0) res[0][398]=a00;
-  if (res[0]!=0) res[0][399]=a00;
-  if (res[0]!=0) res[0][400]=a00;
-  if (res[0]!=0) res[0][401]=a00;
-  if (res[0]!=0) res[0][402]=a00;
-  if (res[0]!=0) res[0][403]=a00;
-  if (res[0]!=0) res[0][404]=a00;
-  if (res[0]!=0) res[0][405]=a00;
-  if (res[0]!=0) res[0][406]=a00;
-  if (res[0]!=0) res[0][407]=a00;
-  if (res[0]!=0) res[0][408]=a00;
-  if (res[0]!=0) res[0][409]=a00;
-  if (res[0]!=0) res[0][410]=a00;
-  if (res[0]!=0) res[0][411]=a00;
-  if (res[0]!=0) res[0][412]=a00;
-  if (res[0]!=0) res[0][413]=a00;
-  if (res[0]!=0) res[0][414]=a00;
-  if (res[0]!=0) res[0][415]=a00;
-  if (res[0]!=0) res[0][416]=a00;
-  if (res[0]!=0) res[0][417]=a00;
-  if (res[0]!=0) res[0][418]=a18;
-  if (res[0]!=0) res[0][419]=a04;
-  if (res[0]!=0) res[0][420]=a37;
-  a10=(a37*a39);
-  a31=(a04*a03);
-  a10=(a10-a31);
-  if (res[0]!=0) res[0][421]=a10;
-  a03=(a18*a03);
-  a10=(a37*a21);
-  a03=(a03-a10);
-  if (res[0]!=0) res[0][422]=a03;
-  a21=(a04*a21);
-  a39=(a18*a39);
-  a21=(a21-a39);
-  if (res[0]!=0) res[0][423]=a21;
-  if (res[0]!=0) res[0][424]=a00;
-  if (res[0]!=0) res[0][425]=a00;
-  if (res[0]!=0) res[0][426]=a00;
-  if (res[0]!=0) res[0][427]=a00;
-  if (res[0]!=0) res[0][428]=a00;
-  if (res[0]!=0) res[0][429]=a00;
-  a26=(a04*a26);
-  a01=(a18*a01);
-  a26=(a26-a01);
-  if (res[0]!=0) res[0][430]=a26;
-  a14=(a18*a14);
-  a22=(a04*a22);
-  a14=(a14-a22);
-  a13=(a37*a13);
-  a14=(a14+a13);
-  if (res[0]!=0) res[0][431]=a14;
-  a02=(a18*a02);
-  a06=(a04*a06);
-  a02=(a02+a06);
-  a32=(a37*a32);
-  a02=(a02-a32);
-  if (res[0]!=0) res[0][432]=a02;
-  a11=(a18*a11);
-  a05=(a04*a05);
-  a11=(a11+a05);
-  a33=(a37*a33);
-  a11=(a11-a33);
-  if (res[0]!=0) res[0][433]=a11;
-  a15=(a18*a15);
-  a40=(a04*a40);
-  a15=(a15+a40);
-  a08=(a37*a08);
-  a15=(a15-a08);
-  if (res[0]!=0) res[0][434]=a15;
-  a18=(a18*a29);
-  a04=(a04*a27);
-  a18=(a18-a04);
-  a37=(a37*a35);
-  a18=(a18+a37);
-  if (res[0]!=0) res[0][435]=a18;
-  if (res[0]!=0) res[0][436]=a00;
-  if (res[0]!=0) res[0][437]=a00;
-  if (res[0]!=0) res[0][438]=a00;
-  if (res[0]!=0) res[0][439]=a00;
-  if (res[0]!=0) res[0][440]=a00;
-  if (res[0]!=0) res[0][441]=a00;
-  if (res[0]!=0) res[0][442]=a00;
-  if (res[0]!=0) res[0][443]=a00;
-  if (res[0]!=0) res[0][444]=a00;
-  if (res[0]!=0) res[0][445]=a00;
-  if (res[0]!=0) res[0][446]=a00;
-  if (res[0]!=0) res[0][447]=a00;
-  if (res[0]!=0) res[0][448]=a00;
-  if (res[0]!=0) res[0][449]=a00;
-  if (res[0]!=0) res[0][450]=a00;
-  if (res[0]!=0) res[0][451]=a00;
-  if (res[0]!=0) res[0][452]=a00;
-  if (res[0]!=0) res[0][453]=a00;
-  if (res[0]!=0) res[0][454]=a00;
-  if (res[0]!=0) res[0][455]=a00;
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_jacobian_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f31(arg, res, iw, w, mem);
-}
-
-CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_jacobian_impl_checkout(void) {
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT void talos_reduced_casadi_contact_jacobian_impl_release(int mem) {
-}
-
-CASADI_SYMBOL_EXPORT void talos_reduced_casadi_contact_jacobian_impl_incref(void) {
-}
-
-CASADI_SYMBOL_EXPORT void talos_reduced_casadi_contact_jacobian_impl_decref(void) {
-}
-
-CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_contact_jacobian_impl_n_in(void) { return 1;}
-
-CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_contact_jacobian_impl_n_out(void) { return 1;}
-
-CASADI_SYMBOL_EXPORT casadi_real talos_reduced_casadi_contact_jacobian_impl_default_in(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_center_of_mass_impl_name_in(casadi_int i) {
-=======
-CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_contact_jacobian_impl_name_in(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     case 0: return "q";
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_center_of_mass_impl_name_out(casadi_int i) {
   switch (i) {
     case 0: return "c";
-=======
-CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_contact_jacobian_impl_name_out(casadi_int i) {
-  switch (i) {
-    case 0: return "J";
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_center_of_mass_impl_sparsity_in(casadi_int i) {
-=======
-CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_contact_jacobian_impl_sparsity_in(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     case 0: return casadi_s0;
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_center_of_mass_impl_sparsity_out(casadi_int i) {
-=======
-CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_contact_jacobian_impl_sparsity_out(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     case 0: return casadi_s7;
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_center_of_mass_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-=======
-CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_jacobian_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
->>>>>>> legged-contacts
   if (sz_arg) *sz_arg = 1;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -66283,11 +65147,7 @@ CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_jacobian_impl_work(casadi_
   return 0;
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_center_of_mass_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-=======
-CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_jacobian_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
->>>>>>> legged-contacts
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -66295,7 +65155,6 @@ CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_jacobian_impl_work_bytes(c
   return 0;
 }
 
-<<<<<<< HEAD
 /* talos_reduced_casadi_center_of_mass_jacobian_impl:(q[39])->(J_c[114]) */
 static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -68156,641 +67015,56 @@ CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_center_of_mass_jacobian_imp
 CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_center_of_mass_jacobian_impl_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real talos_reduced_casadi_center_of_mass_jacobian_impl_default_in(casadi_int i) {
-=======
-/* talos_reduced_casadi_contact_drift_impl:(q[39],qd[38])->(gamma[12]) */
-static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
-  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45;
-  a00=arg[0]? arg[0][7] : 0;
-  a01=cos(a00);
-  a02=arg[1]? arg[1][4] : 0;
-  a03=(a01*a02);
-  a04=arg[1]? arg[1][3] : 0;
-  a00=sin(a00);
-  a05=(a04*a00);
-  a03=(a03-a05);
-  a05=arg[1]? arg[1][6] : 0;
-  a06=(a03*a05);
-  a07=arg[0]? arg[0][9] : 0;
-  a08=cos(a07);
-  a09=(a06*a08);
-  a10=(a01*a04);
-  a11=(a02*a00);
-  a10=(a10+a11);
-  a11=(a10*a05);
-  a12=arg[0]? arg[0][8] : 0;
-  a13=sin(a12);
-  a14=(a11*a13);
-  a12=cos(a12);
-  a15=(a03*a12);
-  a16=arg[1]? arg[1][5] : 0;
-  a17=(a16+a05);
-  a18=(a17*a13);
-  a15=(a15+a18);
-  a18=arg[1]? arg[1][7] : 0;
-  a19=(a15*a18);
-  a14=(a14-a19);
-  a07=sin(a07);
-  a19=(a14*a07);
-  a09=(a09-a19);
-  a17=(a17*a12);
-  a03=(a03*a13);
-  a17=(a17-a03);
-  a03=(a17*a08);
-  a10=(a10+a18);
-  a19=(a10*a07);
-  a03=(a03+a19);
-  a19=arg[1]? arg[1][8] : 0;
-  a20=(a03*a19);
-  a09=(a09-a20);
-  a20=arg[0]? arg[0][10] : 0;
-  a21=cos(a20);
-  a22=(a09*a21);
-  a06=(a06*a07);
-  a14=(a14*a08);
-  a06=(a06+a14);
-  a10=(a10*a08);
-  a14=(a17*a07);
-  a10=(a10-a14);
-  a14=(a10*a19);
-  a06=(a06+a14);
-  a20=sin(a20);
-  a14=(a06*a20);
-  a22=(a22-a14);
-  a14=(a10*a20);
-  a23=(a03*a21);
-  a14=(a14+a23);
-  a23=arg[1]? arg[1][9] : 0;
-  a24=(a14*a23);
-  a22=(a22-a24);
-  a24=arg[0]? arg[0][11] : 0;
-  a25=cos(a24);
-  a26=(a22*a25);
-  a27=(a09*a20);
-  a06=(a06*a21);
-  a27=(a27+a06);
-  a06=(a10*a21);
-  a03=(a03*a20);
-  a06=(a06-a03);
-  a03=(a06*a23);
-  a27=(a27+a03);
-  a24=sin(a24);
-  a03=(a27*a24);
-  a26=(a26-a03);
-  a03=(a06*a24);
-  a28=(a14*a25);
-  a03=(a03+a28);
-  a28=arg[1]? arg[1][10] : 0;
-  a29=(a03*a28);
-  a26=(a26-a29);
-  if (res[0]!=0) res[0][0]=a26;
-  a17=(a17*a18);
-  a11=(a11*a12);
-  a17=(a17-a11);
-  a11=arg[0]? arg[0][12] : 0;
-  a29=cos(a11);
-  a30=(a17*a29);
-  a31=(a22*a24);
-  a27=(a27*a25);
-  a31=(a31+a27);
-  a27=(a06*a25);
-  a14=(a14*a24);
-  a27=(a27-a14);
-  a14=(a27*a28);
-  a31=(a31+a14);
-  a11=sin(a11);
-  a14=(a31*a11);
-  a30=(a30+a14);
-  a14=(a03*a29);
-  a15=(a15+a19);
-  a32=(a15+a23);
-  a33=(a32+a28);
-  a34=(a33*a11);
-  a14=(a14-a34);
-  a34=arg[1]? arg[1][11] : 0;
-  a35=(a14*a34);
-  a30=(a30+a35);
-  if (res[0]!=0) res[0][1]=a30;
-  a31=(a31*a29);
-  a35=(a17*a11);
-  a31=(a31-a35);
-  a03=(a03*a11);
-  a33=(a33*a29);
-  a03=(a03+a33);
-  a33=(a03*a34);
-  a31=(a31-a33);
-  if (res[0]!=0) res[0][2]=a31;
-  a31=arg[1]? arg[1][1] : 0;
-  a33=2.7105000000000001e-01;
-  a33=(a33*a04);
-  a31=(a31+a33);
-  a33=-2.0000000000000000e-02;
-  a33=(a33*a16);
-  a31=(a31+a33);
-  a33=(a31*a01);
-  a35=arg[1]? arg[1][0] : 0;
-  a36=-2.7105000000000001e-01;
-  a36=(a36*a02);
-  a35=(a35+a36);
-  a36=-8.5000000000000006e-02;
-  a37=(a36*a16);
-  a37=(a35+a37);
-  a38=(a37*a00);
-  a33=(a33-a38);
-  a38=(a33*a05);
-  a39=(a38*a08);
-  a37=(a37*a01);
-  a00=(a31*a00);
-  a37=(a37+a00);
-  a05=(a37*a05);
-  a00=(a05*a13);
-  a01=arg[1]? arg[1][2] : 0;
-  a40=2.0000000000000000e-02;
-  a40=(a40*a02);
-  a01=(a01+a40);
-  a40=8.5000000000000006e-02;
-  a41=(a40*a04);
-  a41=(a01+a41);
-  a42=(a41*a13);
-  a43=(a33*a12);
-  a42=(a42+a43);
-  a43=(a42*a18);
-  a00=(a00-a43);
-  a43=(a00*a07);
-  a39=(a39-a43);
-  a43=(a37*a07);
-  a41=(a41*a12);
-  a33=(a33*a13);
-  a41=(a41-a33);
-  a33=(a41*a08);
-  a43=(a43+a33);
-  a33=(a43*a19);
-  a39=(a39-a33);
-  a33=-3.8000000000000000e-01;
-  a13=(a33*a17);
-  a39=(a39+a13);
-  a13=(a39*a21);
-  a38=(a38*a07);
-  a00=(a00*a08);
-  a38=(a38+a00);
-  a37=(a37*a08);
-  a07=(a41*a07);
-  a37=(a37-a07);
-  a19=(a37*a19);
-  a38=(a38+a19);
-  a19=(a38*a20);
-  a13=(a13-a19);
-  a19=(a43*a21);
-  a15=(a33*a15);
-  a37=(a37+a15);
-  a15=(a37*a20);
-  a19=(a19+a15);
-  a15=(a19*a23);
-  a13=(a13-a15);
-  a15=-3.2500000000000007e-01;
-  a17=(a15*a17);
-  a13=(a13+a17);
-  a17=(a13*a25);
-  a38=(a38*a21);
-  a39=(a39*a20);
-  a38=(a38+a39);
-  a37=(a37*a21);
-  a43=(a43*a20);
-  a37=(a37-a43);
-  a23=(a37*a23);
-  a38=(a38+a23);
-  a23=(a38*a24);
-  a17=(a17-a23);
-  a23=(a19*a25);
-  a32=(a15*a32);
-  a37=(a37+a32);
-  a32=(a37*a24);
-  a23=(a23+a32);
-  a32=(a23*a28);
-  a17=(a17-a32);
-  a32=(a23*a29);
-  a43=3.8000000000000000e-01;
-  a10=(a43*a10);
-  a42=(a42+a10);
-  a10=3.2500000000000007e-01;
-  a06=(a10*a06);
-  a42=(a42+a06);
-  a06=(a42*a11);
-  a32=(a32-a06);
-  a06=(a03*a32);
-  a17=(a17+a06);
-  a42=(a42*a29);
-  a23=(a23*a11);
-  a42=(a42+a23);
-  a23=1.0699999999999998e-01;
-  a27=(a27+a34);
-  a20=(a23*a27);
-  a20=(a42+a20);
-  a20=(a14*a20);
-  a17=(a17-a20);
-  a21=-1.0699999999999998e-01;
-  a30=(a21*a30);
-  a17=(a17+a30);
-  a17=(a17+a20);
-  a17=(a17-a06);
-  if (res[0]!=0) res[0][3]=a17;
-  a41=(a41*a18);
-  a05=(a05*a12);
-  a41=(a41-a05);
-  a09=(a43*a09);
-  a41=(a41+a09);
-  a22=(a10*a22);
-  a41=(a41+a22);
-  a22=(a41*a29);
-  a38=(a38*a25);
-  a13=(a13*a24);
-  a38=(a38+a13);
-  a37=(a37*a25);
-  a19=(a19*a24);
-  a37=(a37-a19);
-  a28=(a37*a28);
-  a38=(a38+a28);
-  a28=(a38*a11);
-  a22=(a22+a28);
-  a28=(a32*a34);
-  a22=(a22+a28);
-  a03=(a21*a03);
-  a37=(a37+a03);
-  a14=(a14*a37);
-  a22=(a22+a14);
-  a32=(a32*a27);
-  a22=(a22-a32);
-  a26=(a23*a26);
-  a22=(a22+a26);
-  a22=(a22+a32);
-  a22=(a22-a14);
-  if (res[0]!=0) res[0][4]=a22;
-  a38=(a38*a29);
-  a41=(a41*a11);
-  a38=(a38-a41);
-  a42=(a42*a34);
-  a38=(a38-a42);
-  if (res[0]!=0) res[0][5]=a38;
-  a38=arg[0]? arg[0][13] : 0;
-  a42=cos(a38);
-  a34=(a42*a02);
-  a38=sin(a38);
-  a41=(a04*a38);
-  a34=(a34-a41);
-  a41=arg[1]? arg[1][12] : 0;
-  a11=(a34*a41);
-  a29=arg[0]? arg[0][15] : 0;
-  a22=cos(a29);
-  a14=(a11*a22);
-  a32=(a42*a04);
-  a02=(a02*a38);
-  a32=(a32+a02);
-  a02=(a32*a41);
-  a26=arg[0]? arg[0][14] : 0;
-  a27=sin(a26);
-  a37=(a02*a27);
-  a26=cos(a26);
-  a03=(a34*a26);
-  a28=(a41+a16);
-  a19=(a28*a27);
-  a03=(a03+a19);
-  a19=arg[1]? arg[1][13] : 0;
-  a24=(a03*a19);
-  a37=(a37-a24);
-  a29=sin(a29);
-  a24=(a37*a29);
-  a14=(a14-a24);
-  a28=(a28*a26);
-  a34=(a34*a27);
-  a28=(a28-a34);
-  a34=(a28*a22);
-  a32=(a32+a19);
-  a24=(a32*a29);
-  a34=(a34+a24);
-  a24=arg[1]? arg[1][14] : 0;
-  a25=(a34*a24);
-  a14=(a14-a25);
-  a25=arg[0]? arg[0][16] : 0;
-  a13=cos(a25);
-  a09=(a14*a13);
-  a11=(a11*a29);
-  a37=(a37*a22);
-  a11=(a11+a37);
-  a32=(a32*a22);
-  a37=(a28*a29);
-  a32=(a32-a37);
-  a37=(a32*a24);
-  a11=(a11+a37);
-  a25=sin(a25);
-  a37=(a11*a25);
-  a09=(a09-a37);
-  a37=(a32*a25);
-  a05=(a34*a13);
-  a37=(a37+a05);
-  a05=arg[1]? arg[1][15] : 0;
-  a12=(a37*a05);
-  a09=(a09-a12);
-  a12=arg[0]? arg[0][17] : 0;
-  a18=cos(a12);
-  a17=(a09*a18);
-  a06=(a14*a25);
-  a11=(a11*a13);
-  a06=(a06+a11);
-  a11=(a32*a13);
-  a34=(a34*a25);
-  a11=(a11-a34);
-  a34=(a11*a05);
-  a06=(a06+a34);
-  a12=sin(a12);
-  a34=(a06*a12);
-  a17=(a17-a34);
-  a34=(a11*a12);
-  a20=(a37*a18);
-  a34=(a34+a20);
-  a20=arg[1]? arg[1][16] : 0;
-  a30=(a34*a20);
-  a17=(a17-a30);
-  if (res[0]!=0) res[0][6]=a17;
-  a28=(a28*a19);
-  a02=(a02*a26);
-  a28=(a28-a02);
-  a02=arg[0]? arg[0][18] : 0;
-  a30=cos(a02);
-  a39=(a28*a30);
-  a07=(a09*a12);
-  a06=(a06*a18);
-  a07=(a07+a06);
-  a06=(a11*a18);
-  a37=(a37*a12);
-  a06=(a06-a37);
-  a37=(a06*a20);
-  a07=(a07+a37);
-  a02=sin(a02);
-  a37=(a07*a02);
-  a39=(a39+a37);
-  a37=(a34*a30);
-  a03=(a03+a24);
-  a08=(a03+a05);
-  a00=(a08+a20);
-  a44=(a00*a02);
-  a37=(a37-a44);
-  a44=arg[1]? arg[1][17] : 0;
-  a45=(a37*a44);
-  a39=(a39+a45);
-  if (res[0]!=0) res[0][7]=a39;
-  a07=(a07*a30);
-  a45=(a28*a02);
-  a07=(a07-a45);
-  a34=(a34*a02);
-  a00=(a00*a30);
-  a34=(a34+a00);
-  a00=(a34*a44);
-  a07=(a07-a00);
-  if (res[0]!=0) res[0][8]=a07;
-  a07=(a31*a42);
-  a40=(a40*a16);
-  a35=(a35+a40);
-  a40=(a35*a38);
-  a07=(a07-a40);
-  a40=(a07*a41);
-  a16=(a40*a22);
-  a31=(a31*a38);
-  a35=(a35*a42);
-  a31=(a31+a35);
-  a41=(a31*a41);
-  a35=(a41*a27);
-  a36=(a36*a04);
-  a01=(a01+a36);
-  a36=(a01*a27);
-  a04=(a07*a26);
-  a36=(a36+a04);
-  a04=(a36*a19);
-  a35=(a35-a04);
-  a04=(a35*a29);
-  a16=(a16-a04);
-  a04=(a31*a29);
-  a01=(a01*a26);
-  a07=(a07*a27);
-  a01=(a01-a07);
-  a07=(a01*a22);
-  a04=(a04+a07);
-  a07=(a04*a24);
-  a16=(a16-a07);
-  a07=(a33*a28);
-  a16=(a16+a07);
-  a07=(a16*a13);
-  a40=(a40*a29);
-  a35=(a35*a22);
-  a40=(a40+a35);
-  a31=(a31*a22);
-  a29=(a01*a29);
-  a31=(a31-a29);
-  a24=(a31*a24);
-  a40=(a40+a24);
-  a24=(a40*a25);
-  a07=(a07-a24);
-  a24=(a04*a13);
-  a33=(a33*a03);
-  a31=(a31+a33);
-  a33=(a31*a25);
-  a24=(a24+a33);
-  a33=(a24*a05);
-  a07=(a07-a33);
-  a28=(a15*a28);
-  a07=(a07+a28);
-  a28=(a07*a18);
-  a40=(a40*a13);
-  a16=(a16*a25);
-  a40=(a40+a16);
-  a31=(a31*a13);
-  a04=(a04*a25);
-  a31=(a31-a04);
-  a05=(a31*a05);
-  a40=(a40+a05);
-  a05=(a40*a12);
-  a28=(a28-a05);
-  a05=(a24*a18);
-  a15=(a15*a08);
-  a31=(a31+a15);
-  a15=(a31*a12);
-  a05=(a05+a15);
-  a15=(a05*a20);
-  a28=(a28-a15);
-  a15=(a05*a30);
-  a32=(a43*a32);
-  a36=(a36+a32);
-  a11=(a10*a11);
-  a36=(a36+a11);
-  a11=(a36*a02);
-  a15=(a15-a11);
-  a11=(a34*a15);
-  a28=(a28+a11);
-  a36=(a36*a30);
-  a05=(a05*a02);
-  a36=(a36+a05);
-  a06=(a06+a44);
-  a05=(a23*a06);
-  a05=(a36+a05);
-  a05=(a37*a05);
-  a28=(a28-a05);
-  a39=(a21*a39);
-  a28=(a28+a39);
-  a28=(a28+a05);
-  a28=(a28-a11);
-  if (res[0]!=0) res[0][9]=a28;
-  a01=(a01*a19);
-  a41=(a41*a26);
-  a01=(a01-a41);
-  a43=(a43*a14);
-  a01=(a01+a43);
-  a10=(a10*a09);
-  a01=(a01+a10);
-  a10=(a01*a30);
-  a40=(a40*a18);
-  a07=(a07*a12);
-  a40=(a40+a07);
-  a31=(a31*a18);
-  a24=(a24*a12);
-  a31=(a31-a24);
-  a20=(a31*a20);
-  a40=(a40+a20);
-  a20=(a40*a02);
-  a10=(a10+a20);
-  a20=(a15*a44);
-  a10=(a10+a20);
-  a21=(a21*a34);
-  a31=(a31+a21);
-  a37=(a37*a31);
-  a10=(a10+a37);
-  a15=(a15*a06);
-  a10=(a10-a15);
-  a23=(a23*a17);
-  a10=(a10+a23);
-  a10=(a10+a15);
-  a10=(a10-a37);
-  if (res[0]!=0) res[0][10]=a10;
-  a40=(a40*a30);
-  a01=(a01*a02);
-  a40=(a40-a01);
-  a36=(a36*a44);
-  a40=(a40-a36);
-  if (res[0]!=0) res[0][11]=a40;
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_drift_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f32(arg, res, iw, w, mem);
-}
-
-CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_drift_impl_checkout(void) {
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT void talos_reduced_casadi_contact_drift_impl_release(int mem) {
-}
-
-CASADI_SYMBOL_EXPORT void talos_reduced_casadi_contact_drift_impl_incref(void) {
-}
-
-CASADI_SYMBOL_EXPORT void talos_reduced_casadi_contact_drift_impl_decref(void) {
-}
-
-CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_contact_drift_impl_n_in(void) { return 2;}
-
-CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_contact_drift_impl_n_out(void) { return 1;}
-
-CASADI_SYMBOL_EXPORT casadi_real talos_reduced_casadi_contact_drift_impl_default_in(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_center_of_mass_jacobian_impl_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
-=======
-CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_contact_drift_impl_name_in(casadi_int i) {
-  switch (i) {
-    case 0: return "q";
-    case 1: return "qd";
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_center_of_mass_jacobian_impl_name_out(casadi_int i) {
   switch (i) {
     case 0: return "J_c";
-=======
-CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_contact_drift_impl_name_out(casadi_int i) {
-  switch (i) {
-    case 0: return "gamma";
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_center_of_mass_jacobian_impl_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-=======
-CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_contact_drift_impl_sparsity_in(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s3;
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_center_of_mass_jacobian_impl_sparsity_out(casadi_int i) {
-=======
-CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_contact_drift_impl_sparsity_out(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     case 0: return casadi_s8;
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_center_of_mass_jacobian_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1;
-=======
-CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_drift_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
->>>>>>> legged-contacts
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
 }
 
-<<<<<<< HEAD
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_center_of_mass_jacobian_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-=======
-CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_drift_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
->>>>>>> legged-contacts
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
-<<<<<<< HEAD
 /* talos_reduced_casadi_center_of_mass_drift_impl:(q[39],qd[38])->(a_c[3]) */
-=======
-/* talos_reduced_casadi_contact_dynamics_impl:(q[39],qd[38],tau[38],p)->(qdd[38],lam[12]) */
->>>>>>> legged-contacts
 static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -68813,7 +67087,6 @@ static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a216, a217, a218, a219, a220, a221, a222, a223, a224, a225, a226, a227;
   casadi_real a228, a229, a230, a231, a232, a233, a234, a235, a236, a237, a238, a239;
   casadi_real a240, a241, a242, a243, a244, a245, a246, a247, a248, a249, a250, a251;
-<<<<<<< HEAD
   casadi_real a252, a253, a254, a255, a256, a257;
   a000=1.1077608484349201e-02;
   a001=1.3538100000000000e+01;
@@ -81851,8 +80124,6 @@ static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a216, a217, a218, a219, a220, a221, a222, a223, a224, a225, a226, a227;
   casadi_real a228, a229, a230, a231, a232, a233, a234, a235, a236, a237, a238, a239;
   casadi_real a240, a241, a242, a243, a244, a245, a246, a247, a248, a249, a250, a251;
-=======
->>>>>>> legged-contacts
   casadi_real a252, a253, a254, a255, a256, a257, a258, a259, a260, a261, a262, a263;
   casadi_real a264, a265, a266, a267, a268, a269, a270, a271, a272, a273, a274, a275;
   casadi_real a276, a277, a278, a279, a280, a281, a282, a283, a284, a285, a286, a287;
@@ -81869,7 +80140,6 @@ static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a408, a409, a410, a411, a412, a413, a414, a415, a416, a417, a418, a419;
   casadi_real a420, a421, a422, a423, a424, a425, a426, a427, a428, a429, a430, a431;
   casadi_real a432, a433, a434, a435, a436, a437, a438, a439, a440, a441, a442, a443;
-<<<<<<< HEAD
   casadi_real a444;
   a000=1.1344927800000000e-01;
   a001=arg[1]? arg[1][1] : 0;
@@ -87536,7 +85806,1852 @@ CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_centroidal_momentum_bias_im
 CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_centroidal_momentum_bias_impl_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real talos_reduced_casadi_centroidal_momentum_bias_impl_default_in(casadi_int i) {
-=======
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_centroidal_momentum_bias_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_centroidal_momentum_bias_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "dh_G";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_centroidal_momentum_bias_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_centroidal_momentum_bias_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int talos_reduced_casadi_centroidal_momentum_bias_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int talos_reduced_casadi_centroidal_momentum_bias_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* talos_reduced_casadi_contact_jacobian_impl:(q[39])->(J[456]) */
+static int casadi_f37(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  a01=arg[0]? arg[0][9] : 0;
+  a02=cos(a01);
+  a03=arg[0]? arg[0][7] : 0;
+  a04=cos(a03);
+  a05=(a02*a04);
+  a03=sin(a03);
+  a06=arg[0]? arg[0][8] : 0;
+  a07=sin(a06);
+  a08=(a03*a07);
+  a01=sin(a01);
+  a09=(a08*a01);
+  a05=(a05-a09);
+  a09=arg[0]? arg[0][10] : 0;
+  a10=cos(a09);
+  a11=(a05*a10);
+  a08=(a08*a02);
+  a12=(a04*a01);
+  a08=(a08+a12);
+  a09=sin(a09);
+  a12=(a08*a09);
+  a11=(a11-a12);
+  a12=arg[0]? arg[0][11] : 0;
+  a13=cos(a12);
+  a14=(a11*a13);
+  a05=(a05*a09);
+  a15=(a08*a10);
+  a05=(a05+a15);
+  a12=sin(a12);
+  a15=(a05*a12);
+  a14=(a14-a15);
+  if (res[0]!=0) res[0][3]=a14;
+  a15=(a02*a03);
+  a16=(a04*a07);
+  a17=(a16*a01);
+  a15=(a15+a17);
+  a17=(a15*a10);
+  a18=(a01*a03);
+  a16=(a16*a02);
+  a18=(a18-a16);
+  a16=(a18*a09);
+  a17=(a17-a16);
+  a16=(a17*a13);
+  a15=(a15*a09);
+  a19=(a18*a10);
+  a15=(a15+a19);
+  a19=(a15*a12);
+  a16=(a16-a19);
+  if (res[0]!=0) res[0][4]=a16;
+  a06=cos(a06);
+  a01=(a06*a01);
+  a19=(a01*a10);
+  a02=(a02*a06);
+  a20=(a02*a09);
+  a19=(a19+a20);
+  a20=(a19*a13);
+  a10=(a02*a10);
+  a01=(a01*a09);
+  a10=(a10-a01);
+  a01=(a10*a12);
+  a20=(a20+a01);
+  a01=(-a20);
+  if (res[0]!=0) res[0][5]=a01;
+  if (res[0]!=0) res[0][6]=a01;
+  a09=(a14*a04);
+  a21=(a16*a03);
+  a09=(a09+a21);
+  if (res[0]!=0) res[0][7]=a09;
+  a09=(a04*a06);
+  a21=(a09*a16);
+  a06=(a06*a03);
+  a22=(a06*a14);
+  a21=(a21-a22);
+  a22=(a20*a07);
+  a21=(a21-a22);
+  if (res[0]!=0) res[0][8]=a21;
+  if (res[0]!=0) res[0][9]=a21;
+  if (res[0]!=0) res[0][10]=a21;
+  a21=casadi_sq(a14);
+  a22=casadi_sq(a16);
+  a21=(a21+a22);
+  a22=casadi_sq(a20);
+  a21=(a21+a22);
+  if (res[0]!=0) res[0][11]=a21;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  if (res[0]!=0) res[0][40]=a00;
+  a11=(a11*a12);
+  a21=(a05*a13);
+  a11=(a11+a21);
+  a21=arg[0]? arg[0][12] : 0;
+  a22=sin(a21);
+  a23=(a11*a22);
+  a21=cos(a21);
+  a24=(a06*a21);
+  a23=(a23-a24);
+  if (res[0]!=0) res[0][41]=a23;
+  a24=(a09*a21);
+  a17=(a17*a12);
+  a25=(a15*a13);
+  a17=(a17+a25);
+  a25=(a17*a22);
+  a24=(a24+a25);
+  if (res[0]!=0) res[0][42]=a24;
+  a13=(a10*a13);
+  a19=(a19*a12);
+  a13=(a13-a19);
+  a19=(a13*a22);
+  a12=(a21*a07);
+  a19=(a19+a12);
+  if (res[0]!=0) res[0][43]=a19;
+  if (res[0]!=0) res[0][44]=a19;
+  a12=(a23*a04);
+  a25=(a24*a03);
+  a12=(a12+a25);
+  if (res[0]!=0) res[0][45]=a12;
+  a12=(a09*a24);
+  a25=(a06*a23);
+  a12=(a12-a25);
+  a25=(a19*a07);
+  a12=(a12+a25);
+  if (res[0]!=0) res[0][46]=a12;
+  if (res[0]!=0) res[0][47]=a12;
+  if (res[0]!=0) res[0][48]=a12;
+  a12=(a14*a23);
+  a25=(a16*a24);
+  a12=(a12+a25);
+  a25=(a20*a19);
+  a12=(a12-a25);
+  if (res[0]!=0) res[0][49]=a12;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  if (res[0]!=0) res[0][54]=a00;
+  if (res[0]!=0) res[0][55]=a00;
+  if (res[0]!=0) res[0][56]=a00;
+  if (res[0]!=0) res[0][57]=a00;
+  if (res[0]!=0) res[0][58]=a00;
+  if (res[0]!=0) res[0][59]=a00;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a00;
+  if (res[0]!=0) res[0][74]=a00;
+  if (res[0]!=0) res[0][75]=a00;
+  if (res[0]!=0) res[0][76]=a00;
+  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=0) res[0][78]=a00;
+  a11=(a11*a21);
+  a12=(a06*a22);
+  a11=(a11+a12);
+  if (res[0]!=0) res[0][79]=a11;
+  a17=(a17*a21);
+  a12=(a09*a22);
+  a17=(a17-a12);
+  if (res[0]!=0) res[0][80]=a17;
+  a13=(a13*a21);
+  a22=(a22*a07);
+  a13=(a13-a22);
+  if (res[0]!=0) res[0][81]=a13;
+  if (res[0]!=0) res[0][82]=a13;
+  a22=(a11*a04);
+  a21=(a17*a03);
+  a22=(a22+a21);
+  if (res[0]!=0) res[0][83]=a22;
+  a22=(a09*a17);
+  a21=(a06*a11);
+  a22=(a22-a21);
+  a21=(a13*a07);
+  a22=(a22+a21);
+  if (res[0]!=0) res[0][84]=a22;
+  if (res[0]!=0) res[0][85]=a22;
+  if (res[0]!=0) res[0][86]=a22;
+  a22=(a14*a11);
+  a21=(a16*a17);
+  a22=(a22+a21);
+  a21=(a20*a13);
+  a22=(a22-a21);
+  if (res[0]!=0) res[0][87]=a22;
+  if (res[0]!=0) res[0][88]=a00;
+  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=0) res[0][90]=a00;
+  if (res[0]!=0) res[0][91]=a00;
+  if (res[0]!=0) res[0][92]=a00;
+  if (res[0]!=0) res[0][93]=a00;
+  if (res[0]!=0) res[0][94]=a00;
+  if (res[0]!=0) res[0][95]=a00;
+  if (res[0]!=0) res[0][96]=a00;
+  if (res[0]!=0) res[0][97]=a00;
+  if (res[0]!=0) res[0][98]=a00;
+  if (res[0]!=0) res[0][99]=a00;
+  if (res[0]!=0) res[0][100]=a00;
+  if (res[0]!=0) res[0][101]=a00;
+  if (res[0]!=0) res[0][102]=a00;
+  if (res[0]!=0) res[0][103]=a00;
+  if (res[0]!=0) res[0][104]=a00;
+  if (res[0]!=0) res[0][105]=a00;
+  if (res[0]!=0) res[0][106]=a00;
+  if (res[0]!=0) res[0][107]=a00;
+  if (res[0]!=0) res[0][108]=a00;
+  if (res[0]!=0) res[0][109]=a00;
+  if (res[0]!=0) res[0][110]=a00;
+  if (res[0]!=0) res[0][111]=a00;
+  if (res[0]!=0) res[0][112]=a00;
+  if (res[0]!=0) res[0][113]=a00;
+  if (res[0]!=0) res[0][114]=a14;
+  if (res[0]!=0) res[0][115]=a16;
+  if (res[0]!=0) res[0][116]=a01;
+  a01=8.5000000000000006e-02;
+  a22=-3.8000000000000000e-01;
+  a18=(a22*a18);
+  a18=(a01+a18);
+  a21=-3.2500000000000007e-01;
+  a15=(a21*a15);
+  a15=(a18+a15);
+  a12=-1.0699999999999998e-01;
+  a25=(a12*a17);
+  a15=(a15+a25);
+  a26=(a20*a15);
+  a27=-2.7105000000000001e-01;
+  a02=(a22*a02);
+  a02=(a27+a02);
+  a10=(a21*a10);
+  a10=(a02+a10);
+  a28=(a12*a13);
+  a10=(a10+a28);
+  a29=(a16*a10);
+  a26=(a26+a29);
+  a26=(-a26);
+  if (res[0]!=0) res[0][117]=a26;
+  a26=(a14*a10);
+  a29=-2.0000000000000000e-02;
+  a08=(a22*a08);
+  a08=(a29+a08);
+  a05=(a21*a05);
+  a05=(a08+a05);
+  a30=(a12*a11);
+  a05=(a05+a30);
+  a31=(a20*a05);
+  a26=(a26+a31);
+  if (res[0]!=0) res[0][118]=a26;
+  a26=(a16*a05);
+  a31=(a14*a15);
+  a26=(a26-a31);
+  if (res[0]!=0) res[0][119]=a26;
+  a26=2.0000000000000000e-02;
+  a31=(a26+a05);
+  a32=(a16*a31);
+  a33=-8.5000000000000006e-02;
+  a34=(a33+a15);
+  a35=(a14*a34);
+  a32=(a32-a35);
+  if (res[0]!=0) res[0][120]=a32;
+  a32=2.7105000000000001e-01;
+  a35=(a32+a10);
+  a36=(a35*a03);
+  a37=(a14*a36);
+  a38=(a35*a04);
+  a39=(a16*a38);
+  a37=(a37-a39);
+  a04=(a34*a04);
+  a03=(a31*a03);
+  a04=(a04-a03);
+  a03=(a20*a04);
+  a37=(a37-a03);
+  if (res[0]!=0) res[0][121]=a37;
+  a37=(a09*a35);
+  a03=(a34*a07);
+  a37=(a37-a03);
+  a03=(a14*a37);
+  a39=(a31*a07);
+  a35=(a06*a35);
+  a39=(a39+a35);
+  a35=(a16*a39);
+  a03=(a03+a35);
+  a35=(a06*a34);
+  a40=(a09*a31);
+  a35=(a35+a40);
+  a40=(a20*a35);
+  a03=(a03+a40);
+  if (res[0]!=0) res[0][122]=a03;
+  a02=(a10-a02);
+  a03=(a09*a02);
+  a18=(a15-a18);
+  a40=(a18*a07);
+  a03=(a03-a40);
+  a40=(a14*a03);
+  a08=(a05-a08);
+  a41=(a08*a07);
+  a02=(a06*a02);
+  a41=(a41+a02);
+  a02=(a16*a41);
+  a40=(a40+a02);
+  a18=(a06*a18);
+  a08=(a09*a08);
+  a18=(a18+a08);
+  a08=(a20*a18);
+  a40=(a40+a08);
+  if (res[0]!=0) res[0][123]=a40;
+  a40=(a09*a28);
+  a08=(a25*a07);
+  a40=(a40-a08);
+  a08=(a14*a40);
+  a07=(a30*a07);
+  a02=(a06*a28);
+  a07=(a07+a02);
+  a02=(a16*a07);
+  a08=(a08+a02);
+  a06=(a06*a25);
+  a09=(a09*a30);
+  a06=(a06+a09);
+  a09=(a20*a06);
+  a08=(a08+a09);
+  if (res[0]!=0) res[0][124]=a08;
+  a08=(a16*a28);
+  a09=(a20*a25);
+  a08=(a08+a09);
+  a09=(a14*a08);
+  a02=(a20*a30);
+  a28=(a14*a28);
+  a02=(a02+a28);
+  a28=(a16*a02);
+  a09=(a09-a28);
+  a14=(a14*a25);
+  a16=(a16*a30);
+  a14=(a14-a16);
+  a20=(a20*a14);
+  a09=(a09-a20);
+  if (res[0]!=0) res[0][125]=a09;
+  if (res[0]!=0) res[0][126]=a00;
+  if (res[0]!=0) res[0][127]=a00;
+  if (res[0]!=0) res[0][128]=a00;
+  if (res[0]!=0) res[0][129]=a00;
+  if (res[0]!=0) res[0][130]=a00;
+  if (res[0]!=0) res[0][131]=a00;
+  if (res[0]!=0) res[0][132]=a00;
+  if (res[0]!=0) res[0][133]=a00;
+  if (res[0]!=0) res[0][134]=a00;
+  if (res[0]!=0) res[0][135]=a00;
+  if (res[0]!=0) res[0][136]=a00;
+  if (res[0]!=0) res[0][137]=a00;
+  if (res[0]!=0) res[0][138]=a00;
+  if (res[0]!=0) res[0][139]=a00;
+  if (res[0]!=0) res[0][140]=a00;
+  if (res[0]!=0) res[0][141]=a00;
+  if (res[0]!=0) res[0][142]=a00;
+  if (res[0]!=0) res[0][143]=a00;
+  if (res[0]!=0) res[0][144]=a00;
+  if (res[0]!=0) res[0][145]=a00;
+  if (res[0]!=0) res[0][146]=a00;
+  if (res[0]!=0) res[0][147]=a00;
+  if (res[0]!=0) res[0][148]=a00;
+  if (res[0]!=0) res[0][149]=a00;
+  if (res[0]!=0) res[0][150]=a00;
+  if (res[0]!=0) res[0][151]=a00;
+  if (res[0]!=0) res[0][152]=a23;
+  if (res[0]!=0) res[0][153]=a24;
+  if (res[0]!=0) res[0][154]=a19;
+  a09=(a19*a15);
+  a20=(a24*a10);
+  a09=(a09-a20);
+  if (res[0]!=0) res[0][155]=a09;
+  a09=(a23*a10);
+  a20=(a19*a05);
+  a09=(a09-a20);
+  if (res[0]!=0) res[0][156]=a09;
+  a09=(a24*a05);
+  a20=(a23*a15);
+  a09=(a09-a20);
+  if (res[0]!=0) res[0][157]=a09;
+  a09=(a24*a31);
+  a20=(a23*a34);
+  a09=(a09-a20);
+  if (res[0]!=0) res[0][158]=a09;
+  a09=(a23*a36);
+  a20=(a24*a38);
+  a09=(a09-a20);
+  a20=(a19*a04);
+  a09=(a09+a20);
+  if (res[0]!=0) res[0][159]=a09;
+  a09=(a23*a37);
+  a20=(a24*a39);
+  a09=(a09+a20);
+  a20=(a19*a35);
+  a09=(a09-a20);
+  if (res[0]!=0) res[0][160]=a09;
+  a09=(a23*a03);
+  a20=(a24*a41);
+  a09=(a09+a20);
+  a20=(a19*a18);
+  a09=(a09-a20);
+  if (res[0]!=0) res[0][161]=a09;
+  a09=(a23*a40);
+  a20=(a24*a07);
+  a09=(a09+a20);
+  a20=(a19*a06);
+  a09=(a09-a20);
+  if (res[0]!=0) res[0][162]=a09;
+  a23=(a23*a08);
+  a24=(a24*a02);
+  a23=(a23-a24);
+  a19=(a19*a14);
+  a23=(a23+a19);
+  if (res[0]!=0) res[0][163]=a23;
+  if (res[0]!=0) res[0][164]=a00;
+  if (res[0]!=0) res[0][165]=a00;
+  if (res[0]!=0) res[0][166]=a00;
+  if (res[0]!=0) res[0][167]=a00;
+  if (res[0]!=0) res[0][168]=a00;
+  if (res[0]!=0) res[0][169]=a00;
+  if (res[0]!=0) res[0][170]=a00;
+  if (res[0]!=0) res[0][171]=a00;
+  if (res[0]!=0) res[0][172]=a00;
+  if (res[0]!=0) res[0][173]=a00;
+  if (res[0]!=0) res[0][174]=a00;
+  if (res[0]!=0) res[0][175]=a00;
+  if (res[0]!=0) res[0][176]=a00;
+  if (res[0]!=0) res[0][177]=a00;
+  if (res[0]!=0) res[0][178]=a00;
+  if (res[0]!=0) res[0][179]=a00;
+  if (res[0]!=0) res[0][180]=a00;
+  if (res[0]!=0) res[0][181]=a00;
+  if (res[0]!=0) res[0][182]=a00;
+  if (res[0]!=0) res[0][183]=a00;
+  if (res[0]!=0) res[0][184]=a00;
+  if (res[0]!=0) res[0][185]=a00;
+  if (res[0]!=0) res[0][186]=a00;
+  if (res[0]!=0) res[0][187]=a00;
+  if (res[0]!=0) res[0][188]=a00;
+  if (res[0]!=0) res[0][189]=a00;
+  if (res[0]!=0) res[0][190]=a11;
+  if (res[0]!=0) res[0][191]=a17;
+  if (res[0]!=0) res[0][192]=a13;
+  a23=(a13*a15);
+  a19=(a17*a10);
+  a23=(a23-a19);
+  if (res[0]!=0) res[0][193]=a23;
+  a10=(a11*a10);
+  a23=(a13*a05);
+  a10=(a10-a23);
+  if (res[0]!=0) res[0][194]=a10;
+  a05=(a17*a05);
+  a15=(a11*a15);
+  a05=(a05-a15);
+  if (res[0]!=0) res[0][195]=a05;
+  a31=(a17*a31);
+  a34=(a11*a34);
+  a31=(a31-a34);
+  if (res[0]!=0) res[0][196]=a31;
+  a36=(a11*a36);
+  a38=(a17*a38);
+  a36=(a36-a38);
+  a04=(a13*a04);
+  a36=(a36+a04);
+  if (res[0]!=0) res[0][197]=a36;
+  a37=(a11*a37);
+  a39=(a17*a39);
+  a37=(a37+a39);
+  a35=(a13*a35);
+  a37=(a37-a35);
+  if (res[0]!=0) res[0][198]=a37;
+  a03=(a11*a03);
+  a41=(a17*a41);
+  a03=(a03+a41);
+  a18=(a13*a18);
+  a03=(a03-a18);
+  if (res[0]!=0) res[0][199]=a03;
+  a40=(a11*a40);
+  a07=(a17*a07);
+  a40=(a40+a07);
+  a06=(a13*a06);
+  a40=(a40-a06);
+  if (res[0]!=0) res[0][200]=a40;
+  a11=(a11*a08);
+  a17=(a17*a02);
+  a11=(a11-a17);
+  a13=(a13*a14);
+  a11=(a11+a13);
+  if (res[0]!=0) res[0][201]=a11;
+  if (res[0]!=0) res[0][202]=a00;
+  if (res[0]!=0) res[0][203]=a00;
+  if (res[0]!=0) res[0][204]=a00;
+  if (res[0]!=0) res[0][205]=a00;
+  if (res[0]!=0) res[0][206]=a00;
+  if (res[0]!=0) res[0][207]=a00;
+  if (res[0]!=0) res[0][208]=a00;
+  if (res[0]!=0) res[0][209]=a00;
+  if (res[0]!=0) res[0][210]=a00;
+  if (res[0]!=0) res[0][211]=a00;
+  if (res[0]!=0) res[0][212]=a00;
+  if (res[0]!=0) res[0][213]=a00;
+  if (res[0]!=0) res[0][214]=a00;
+  if (res[0]!=0) res[0][215]=a00;
+  if (res[0]!=0) res[0][216]=a00;
+  if (res[0]!=0) res[0][217]=a00;
+  if (res[0]!=0) res[0][218]=a00;
+  if (res[0]!=0) res[0][219]=a00;
+  if (res[0]!=0) res[0][220]=a00;
+  if (res[0]!=0) res[0][221]=a00;
+  if (res[0]!=0) res[0][222]=a00;
+  if (res[0]!=0) res[0][223]=a00;
+  if (res[0]!=0) res[0][224]=a00;
+  if (res[0]!=0) res[0][225]=a00;
+  if (res[0]!=0) res[0][226]=a00;
+  if (res[0]!=0) res[0][227]=a00;
+  if (res[0]!=0) res[0][228]=a00;
+  if (res[0]!=0) res[0][229]=a00;
+  if (res[0]!=0) res[0][230]=a00;
+  a11=arg[0]? arg[0][13] : 0;
+  a13=cos(a11);
+  a14=arg[0]? arg[0][15] : 0;
+  a17=cos(a14);
+  a02=(a13*a17);
+  a11=sin(a11);
+  a08=arg[0]? arg[0][14] : 0;
+  a40=sin(a08);
+  a06=(a11*a40);
+  a14=sin(a14);
+  a07=(a06*a14);
+  a02=(a02-a07);
+  a07=arg[0]? arg[0][16] : 0;
+  a03=cos(a07);
+  a18=(a02*a03);
+  a06=(a06*a17);
+  a41=(a13*a14);
+  a06=(a06+a41);
+  a07=sin(a07);
+  a41=(a06*a07);
+  a18=(a18-a41);
+  a41=arg[0]? arg[0][17] : 0;
+  a37=cos(a41);
+  a35=(a18*a37);
+  a02=(a02*a07);
+  a39=(a06*a03);
+  a02=(a02+a39);
+  a41=sin(a41);
+  a39=(a02*a41);
+  a35=(a35-a39);
+  if (res[0]!=0) res[0][231]=a35;
+  a39=(a17*a11);
+  a36=(a13*a40);
+  a04=(a36*a14);
+  a39=(a39+a04);
+  a04=(a39*a03);
+  a38=(a11*a14);
+  a36=(a36*a17);
+  a38=(a38-a36);
+  a36=(a38*a07);
+  a04=(a04-a36);
+  a36=(a04*a37);
+  a39=(a39*a07);
+  a31=(a38*a03);
+  a39=(a39+a31);
+  a31=(a39*a41);
+  a36=(a36-a31);
+  if (res[0]!=0) res[0][232]=a36;
+  a08=cos(a08);
+  a14=(a08*a14);
+  a31=(a14*a03);
+  a17=(a08*a17);
+  a34=(a17*a07);
+  a31=(a31+a34);
+  a34=(a31*a37);
+  a03=(a17*a03);
+  a14=(a14*a07);
+  a03=(a03-a14);
+  a14=(a03*a41);
+  a34=(a34+a14);
+  a14=(-a34);
+  if (res[0]!=0) res[0][233]=a14;
+  if (res[0]!=0) res[0][234]=a00;
+  if (res[0]!=0) res[0][235]=a00;
+  if (res[0]!=0) res[0][236]=a00;
+  if (res[0]!=0) res[0][237]=a00;
+  if (res[0]!=0) res[0][238]=a00;
+  if (res[0]!=0) res[0][239]=a00;
+  if (res[0]!=0) res[0][240]=a14;
+  a07=(a35*a13);
+  a05=(a36*a11);
+  a07=(a07+a05);
+  if (res[0]!=0) res[0][241]=a07;
+  a07=(a13*a08);
+  a05=(a07*a36);
+  a08=(a08*a11);
+  a15=(a08*a35);
+  a05=(a05-a15);
+  a15=(a34*a40);
+  a05=(a05-a15);
+  if (res[0]!=0) res[0][242]=a05;
+  if (res[0]!=0) res[0][243]=a05;
+  if (res[0]!=0) res[0][244]=a05;
+  a05=casadi_sq(a35);
+  a15=casadi_sq(a36);
+  a05=(a05+a15);
+  a15=casadi_sq(a34);
+  a05=(a05+a15);
+  if (res[0]!=0) res[0][245]=a05;
+  if (res[0]!=0) res[0][246]=a00;
+  if (res[0]!=0) res[0][247]=a00;
+  if (res[0]!=0) res[0][248]=a00;
+  if (res[0]!=0) res[0][249]=a00;
+  if (res[0]!=0) res[0][250]=a00;
+  if (res[0]!=0) res[0][251]=a00;
+  if (res[0]!=0) res[0][252]=a00;
+  if (res[0]!=0) res[0][253]=a00;
+  if (res[0]!=0) res[0][254]=a00;
+  if (res[0]!=0) res[0][255]=a00;
+  if (res[0]!=0) res[0][256]=a00;
+  if (res[0]!=0) res[0][257]=a00;
+  if (res[0]!=0) res[0][258]=a00;
+  if (res[0]!=0) res[0][259]=a00;
+  if (res[0]!=0) res[0][260]=a00;
+  if (res[0]!=0) res[0][261]=a00;
+  if (res[0]!=0) res[0][262]=a00;
+  if (res[0]!=0) res[0][263]=a00;
+  if (res[0]!=0) res[0][264]=a00;
+  if (res[0]!=0) res[0][265]=a00;
+  if (res[0]!=0) res[0][266]=a00;
+  if (res[0]!=0) res[0][267]=a00;
+  if (res[0]!=0) res[0][268]=a00;
+  a18=(a18*a41);
+  a05=(a02*a37);
+  a18=(a18+a05);
+  a05=arg[0]? arg[0][18] : 0;
+  a15=sin(a05);
+  a10=(a18*a15);
+  a05=cos(a05);
+  a23=(a08*a05);
+  a10=(a10-a23);
+  if (res[0]!=0) res[0][269]=a10;
+  a23=(a07*a05);
+  a04=(a04*a41);
+  a19=(a39*a37);
+  a04=(a04+a19);
+  a19=(a04*a15);
+  a23=(a23+a19);
+  if (res[0]!=0) res[0][270]=a23;
+  a37=(a03*a37);
+  a31=(a31*a41);
+  a37=(a37-a31);
+  a31=(a37*a15);
+  a41=(a05*a40);
+  a31=(a31+a41);
+  if (res[0]!=0) res[0][271]=a31;
+  if (res[0]!=0) res[0][272]=a00;
+  if (res[0]!=0) res[0][273]=a00;
+  if (res[0]!=0) res[0][274]=a00;
+  if (res[0]!=0) res[0][275]=a00;
+  if (res[0]!=0) res[0][276]=a00;
+  if (res[0]!=0) res[0][277]=a00;
+  if (res[0]!=0) res[0][278]=a31;
+  a41=(a10*a13);
+  a19=(a23*a11);
+  a41=(a41+a19);
+  if (res[0]!=0) res[0][279]=a41;
+  a41=(a07*a23);
+  a19=(a08*a10);
+  a41=(a41-a19);
+  a19=(a31*a40);
+  a41=(a41+a19);
+  if (res[0]!=0) res[0][280]=a41;
+  if (res[0]!=0) res[0][281]=a41;
+  if (res[0]!=0) res[0][282]=a41;
+  a41=(a35*a10);
+  a19=(a36*a23);
+  a41=(a41+a19);
+  a19=(a34*a31);
+  a41=(a41-a19);
+  if (res[0]!=0) res[0][283]=a41;
+  if (res[0]!=0) res[0][284]=a00;
+  if (res[0]!=0) res[0][285]=a00;
+  if (res[0]!=0) res[0][286]=a00;
+  if (res[0]!=0) res[0][287]=a00;
+  if (res[0]!=0) res[0][288]=a00;
+  if (res[0]!=0) res[0][289]=a00;
+  if (res[0]!=0) res[0][290]=a00;
+  if (res[0]!=0) res[0][291]=a00;
+  if (res[0]!=0) res[0][292]=a00;
+  if (res[0]!=0) res[0][293]=a00;
+  if (res[0]!=0) res[0][294]=a00;
+  if (res[0]!=0) res[0][295]=a00;
+  if (res[0]!=0) res[0][296]=a00;
+  if (res[0]!=0) res[0][297]=a00;
+  if (res[0]!=0) res[0][298]=a00;
+  if (res[0]!=0) res[0][299]=a00;
+  if (res[0]!=0) res[0][300]=a00;
+  if (res[0]!=0) res[0][301]=a00;
+  if (res[0]!=0) res[0][302]=a00;
+  if (res[0]!=0) res[0][303]=a00;
+  if (res[0]!=0) res[0][304]=a00;
+  if (res[0]!=0) res[0][305]=a00;
+  if (res[0]!=0) res[0][306]=a00;
+  a18=(a18*a05);
+  a41=(a08*a15);
+  a18=(a18+a41);
+  if (res[0]!=0) res[0][307]=a18;
+  a04=(a04*a05);
+  a41=(a07*a15);
+  a04=(a04-a41);
+  if (res[0]!=0) res[0][308]=a04;
+  a37=(a37*a05);
+  a15=(a40*a15);
+  a37=(a37-a15);
+  if (res[0]!=0) res[0][309]=a37;
+  if (res[0]!=0) res[0][310]=a00;
+  if (res[0]!=0) res[0][311]=a00;
+  if (res[0]!=0) res[0][312]=a00;
+  if (res[0]!=0) res[0][313]=a00;
+  if (res[0]!=0) res[0][314]=a00;
+  if (res[0]!=0) res[0][315]=a00;
+  if (res[0]!=0) res[0][316]=a37;
+  a15=(a18*a13);
+  a05=(a04*a11);
+  a15=(a15+a05);
+  if (res[0]!=0) res[0][317]=a15;
+  a15=(a07*a04);
+  a05=(a08*a18);
+  a15=(a15-a05);
+  a05=(a37*a40);
+  a15=(a15+a05);
+  if (res[0]!=0) res[0][318]=a15;
+  if (res[0]!=0) res[0][319]=a15;
+  if (res[0]!=0) res[0][320]=a15;
+  a15=(a35*a18);
+  a05=(a36*a04);
+  a15=(a15+a05);
+  a05=(a34*a37);
+  a15=(a15-a05);
+  if (res[0]!=0) res[0][321]=a15;
+  if (res[0]!=0) res[0][322]=a00;
+  if (res[0]!=0) res[0][323]=a00;
+  if (res[0]!=0) res[0][324]=a00;
+  if (res[0]!=0) res[0][325]=a00;
+  if (res[0]!=0) res[0][326]=a00;
+  if (res[0]!=0) res[0][327]=a00;
+  if (res[0]!=0) res[0][328]=a00;
+  if (res[0]!=0) res[0][329]=a00;
+  if (res[0]!=0) res[0][330]=a00;
+  if (res[0]!=0) res[0][331]=a00;
+  if (res[0]!=0) res[0][332]=a00;
+  if (res[0]!=0) res[0][333]=a00;
+  if (res[0]!=0) res[0][334]=a00;
+  if (res[0]!=0) res[0][335]=a00;
+  if (res[0]!=0) res[0][336]=a00;
+  if (res[0]!=0) res[0][337]=a00;
+  if (res[0]!=0) res[0][338]=a00;
+  if (res[0]!=0) res[0][339]=a00;
+  if (res[0]!=0) res[0][340]=a00;
+  if (res[0]!=0) res[0][341]=a00;
+  if (res[0]!=0) res[0][342]=a35;
+  if (res[0]!=0) res[0][343]=a36;
+  if (res[0]!=0) res[0][344]=a14;
+  a38=(a22*a38);
+  a33=(a33+a38);
+  a39=(a21*a39);
+  a39=(a33+a39);
+  a38=(a12*a04);
+  a39=(a39+a38);
+  a14=(a34*a39);
+  a17=(a22*a17);
+  a27=(a27+a17);
+  a03=(a21*a03);
+  a03=(a27+a03);
+  a17=(a12*a37);
+  a03=(a03+a17);
+  a15=(a36*a03);
+  a14=(a14+a15);
+  a14=(-a14);
+  if (res[0]!=0) res[0][345]=a14;
+  a14=(a35*a03);
+  a22=(a22*a06);
+  a29=(a29+a22);
+  a21=(a21*a02);
+  a21=(a29+a21);
+  a12=(a12*a18);
+  a21=(a21+a12);
+  a02=(a34*a21);
+  a14=(a14+a02);
+  if (res[0]!=0) res[0][346]=a14;
+  a14=(a36*a21);
+  a02=(a35*a39);
+  a14=(a14-a02);
+  if (res[0]!=0) res[0][347]=a14;
+  if (res[0]!=0) res[0][348]=a00;
+  if (res[0]!=0) res[0][349]=a00;
+  if (res[0]!=0) res[0][350]=a00;
+  if (res[0]!=0) res[0][351]=a00;
+  if (res[0]!=0) res[0][352]=a00;
+  if (res[0]!=0) res[0][353]=a00;
+  a26=(a26+a21);
+  a14=(a36*a26);
+  a01=(a01+a39);
+  a02=(a35*a01);
+  a14=(a14-a02);
+  if (res[0]!=0) res[0][354]=a14;
+  a32=(a32+a03);
+  a14=(a32*a11);
+  a02=(a35*a14);
+  a22=(a32*a13);
+  a06=(a36*a22);
+  a02=(a02-a06);
+  a13=(a01*a13);
+  a11=(a26*a11);
+  a13=(a13-a11);
+  a11=(a34*a13);
+  a02=(a02-a11);
+  if (res[0]!=0) res[0][355]=a02;
+  a02=(a07*a32);
+  a11=(a01*a40);
+  a02=(a02-a11);
+  a11=(a35*a02);
+  a06=(a26*a40);
+  a32=(a08*a32);
+  a06=(a06+a32);
+  a32=(a36*a06);
+  a11=(a11+a32);
+  a32=(a08*a01);
+  a15=(a07*a26);
+  a32=(a32+a15);
+  a15=(a34*a32);
+  a11=(a11+a15);
+  if (res[0]!=0) res[0][356]=a11;
+  a27=(a03-a27);
+  a11=(a07*a27);
+  a33=(a39-a33);
+  a15=(a33*a40);
+  a11=(a11-a15);
+  a15=(a35*a11);
+  a29=(a21-a29);
+  a05=(a29*a40);
+  a27=(a08*a27);
+  a05=(a05+a27);
+  a27=(a36*a05);
+  a15=(a15+a27);
+  a33=(a08*a33);
+  a29=(a07*a29);
+  a33=(a33+a29);
+  a29=(a34*a33);
+  a15=(a15+a29);
+  if (res[0]!=0) res[0][357]=a15;
+  a15=(a07*a17);
+  a29=(a38*a40);
+  a15=(a15-a29);
+  a29=(a35*a15);
+  a40=(a12*a40);
+  a27=(a08*a17);
+  a40=(a40+a27);
+  a27=(a36*a40);
+  a29=(a29+a27);
+  a08=(a08*a38);
+  a07=(a07*a12);
+  a08=(a08+a07);
+  a07=(a34*a08);
+  a29=(a29+a07);
+  if (res[0]!=0) res[0][358]=a29;
+  a29=(a36*a17);
+  a07=(a34*a38);
+  a29=(a29+a07);
+  a07=(a35*a29);
+  a27=(a34*a12);
+  a17=(a35*a17);
+  a27=(a27+a17);
+  a17=(a36*a27);
+  a07=(a07-a17);
+  a35=(a35*a38);
+  a36=(a36*a12);
+  a35=(a35-a36);
+  a34=(a34*a35);
+  a07=(a07-a34);
+  if (res[0]!=0) res[0][359]=a07;
+  if (res[0]!=0) res[0][360]=a00;
+  if (res[0]!=0) res[0][361]=a00;
+  if (res[0]!=0) res[0][362]=a00;
+  if (res[0]!=0) res[0][363]=a00;
+  if (res[0]!=0) res[0][364]=a00;
+  if (res[0]!=0) res[0][365]=a00;
+  if (res[0]!=0) res[0][366]=a00;
+  if (res[0]!=0) res[0][367]=a00;
+  if (res[0]!=0) res[0][368]=a00;
+  if (res[0]!=0) res[0][369]=a00;
+  if (res[0]!=0) res[0][370]=a00;
+  if (res[0]!=0) res[0][371]=a00;
+  if (res[0]!=0) res[0][372]=a00;
+  if (res[0]!=0) res[0][373]=a00;
+  if (res[0]!=0) res[0][374]=a00;
+  if (res[0]!=0) res[0][375]=a00;
+  if (res[0]!=0) res[0][376]=a00;
+  if (res[0]!=0) res[0][377]=a00;
+  if (res[0]!=0) res[0][378]=a00;
+  if (res[0]!=0) res[0][379]=a00;
+  if (res[0]!=0) res[0][380]=a10;
+  if (res[0]!=0) res[0][381]=a23;
+  if (res[0]!=0) res[0][382]=a31;
+  a07=(a31*a39);
+  a34=(a23*a03);
+  a07=(a07-a34);
+  if (res[0]!=0) res[0][383]=a07;
+  a07=(a10*a03);
+  a34=(a31*a21);
+  a07=(a07-a34);
+  if (res[0]!=0) res[0][384]=a07;
+  a07=(a23*a21);
+  a34=(a10*a39);
+  a07=(a07-a34);
+  if (res[0]!=0) res[0][385]=a07;
+  if (res[0]!=0) res[0][386]=a00;
+  if (res[0]!=0) res[0][387]=a00;
+  if (res[0]!=0) res[0][388]=a00;
+  if (res[0]!=0) res[0][389]=a00;
+  if (res[0]!=0) res[0][390]=a00;
+  if (res[0]!=0) res[0][391]=a00;
+  a07=(a23*a26);
+  a34=(a10*a01);
+  a07=(a07-a34);
+  if (res[0]!=0) res[0][392]=a07;
+  a07=(a10*a14);
+  a34=(a23*a22);
+  a07=(a07-a34);
+  a34=(a31*a13);
+  a07=(a07+a34);
+  if (res[0]!=0) res[0][393]=a07;
+  a07=(a10*a02);
+  a34=(a23*a06);
+  a07=(a07+a34);
+  a34=(a31*a32);
+  a07=(a07-a34);
+  if (res[0]!=0) res[0][394]=a07;
+  a07=(a10*a11);
+  a34=(a23*a05);
+  a07=(a07+a34);
+  a34=(a31*a33);
+  a07=(a07-a34);
+  if (res[0]!=0) res[0][395]=a07;
+  a07=(a10*a15);
+  a34=(a23*a40);
+  a07=(a07+a34);
+  a34=(a31*a08);
+  a07=(a07-a34);
+  if (res[0]!=0) res[0][396]=a07;
+  a10=(a10*a29);
+  a23=(a23*a27);
+  a10=(a10-a23);
+  a31=(a31*a35);
+  a10=(a10+a31);
+  if (res[0]!=0) res[0][397]=a10;
+  if (res[0]!=0) res[0][398]=a00;
+  if (res[0]!=0) res[0][399]=a00;
+  if (res[0]!=0) res[0][400]=a00;
+  if (res[0]!=0) res[0][401]=a00;
+  if (res[0]!=0) res[0][402]=a00;
+  if (res[0]!=0) res[0][403]=a00;
+  if (res[0]!=0) res[0][404]=a00;
+  if (res[0]!=0) res[0][405]=a00;
+  if (res[0]!=0) res[0][406]=a00;
+  if (res[0]!=0) res[0][407]=a00;
+  if (res[0]!=0) res[0][408]=a00;
+  if (res[0]!=0) res[0][409]=a00;
+  if (res[0]!=0) res[0][410]=a00;
+  if (res[0]!=0) res[0][411]=a00;
+  if (res[0]!=0) res[0][412]=a00;
+  if (res[0]!=0) res[0][413]=a00;
+  if (res[0]!=0) res[0][414]=a00;
+  if (res[0]!=0) res[0][415]=a00;
+  if (res[0]!=0) res[0][416]=a00;
+  if (res[0]!=0) res[0][417]=a00;
+  if (res[0]!=0) res[0][418]=a18;
+  if (res[0]!=0) res[0][419]=a04;
+  if (res[0]!=0) res[0][420]=a37;
+  a10=(a37*a39);
+  a31=(a04*a03);
+  a10=(a10-a31);
+  if (res[0]!=0) res[0][421]=a10;
+  a03=(a18*a03);
+  a10=(a37*a21);
+  a03=(a03-a10);
+  if (res[0]!=0) res[0][422]=a03;
+  a21=(a04*a21);
+  a39=(a18*a39);
+  a21=(a21-a39);
+  if (res[0]!=0) res[0][423]=a21;
+  if (res[0]!=0) res[0][424]=a00;
+  if (res[0]!=0) res[0][425]=a00;
+  if (res[0]!=0) res[0][426]=a00;
+  if (res[0]!=0) res[0][427]=a00;
+  if (res[0]!=0) res[0][428]=a00;
+  if (res[0]!=0) res[0][429]=a00;
+  a26=(a04*a26);
+  a01=(a18*a01);
+  a26=(a26-a01);
+  if (res[0]!=0) res[0][430]=a26;
+  a14=(a18*a14);
+  a22=(a04*a22);
+  a14=(a14-a22);
+  a13=(a37*a13);
+  a14=(a14+a13);
+  if (res[0]!=0) res[0][431]=a14;
+  a02=(a18*a02);
+  a06=(a04*a06);
+  a02=(a02+a06);
+  a32=(a37*a32);
+  a02=(a02-a32);
+  if (res[0]!=0) res[0][432]=a02;
+  a11=(a18*a11);
+  a05=(a04*a05);
+  a11=(a11+a05);
+  a33=(a37*a33);
+  a11=(a11-a33);
+  if (res[0]!=0) res[0][433]=a11;
+  a15=(a18*a15);
+  a40=(a04*a40);
+  a15=(a15+a40);
+  a08=(a37*a08);
+  a15=(a15-a08);
+  if (res[0]!=0) res[0][434]=a15;
+  a18=(a18*a29);
+  a04=(a04*a27);
+  a18=(a18-a04);
+  a37=(a37*a35);
+  a18=(a18+a37);
+  if (res[0]!=0) res[0][435]=a18;
+  if (res[0]!=0) res[0][436]=a00;
+  if (res[0]!=0) res[0][437]=a00;
+  if (res[0]!=0) res[0][438]=a00;
+  if (res[0]!=0) res[0][439]=a00;
+  if (res[0]!=0) res[0][440]=a00;
+  if (res[0]!=0) res[0][441]=a00;
+  if (res[0]!=0) res[0][442]=a00;
+  if (res[0]!=0) res[0][443]=a00;
+  if (res[0]!=0) res[0][444]=a00;
+  if (res[0]!=0) res[0][445]=a00;
+  if (res[0]!=0) res[0][446]=a00;
+  if (res[0]!=0) res[0][447]=a00;
+  if (res[0]!=0) res[0][448]=a00;
+  if (res[0]!=0) res[0][449]=a00;
+  if (res[0]!=0) res[0][450]=a00;
+  if (res[0]!=0) res[0][451]=a00;
+  if (res[0]!=0) res[0][452]=a00;
+  if (res[0]!=0) res[0][453]=a00;
+  if (res[0]!=0) res[0][454]=a00;
+  if (res[0]!=0) res[0][455]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_jacobian_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f37(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_jacobian_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void talos_reduced_casadi_contact_jacobian_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void talos_reduced_casadi_contact_jacobian_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void talos_reduced_casadi_contact_jacobian_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_contact_jacobian_impl_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_contact_jacobian_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real talos_reduced_casadi_contact_jacobian_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_contact_jacobian_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_contact_jacobian_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_contact_jacobian_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_contact_jacobian_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_jacobian_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_jacobian_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* talos_reduced_casadi_contact_drift_impl:(q[39],qd[38])->(gamma[12]) */
+static int casadi_f38(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45;
+  a00=arg[0]? arg[0][7] : 0;
+  a01=cos(a00);
+  a02=arg[1]? arg[1][4] : 0;
+  a03=(a01*a02);
+  a04=arg[1]? arg[1][3] : 0;
+  a00=sin(a00);
+  a05=(a04*a00);
+  a03=(a03-a05);
+  a05=arg[1]? arg[1][6] : 0;
+  a06=(a03*a05);
+  a07=arg[0]? arg[0][9] : 0;
+  a08=cos(a07);
+  a09=(a06*a08);
+  a10=(a01*a04);
+  a11=(a02*a00);
+  a10=(a10+a11);
+  a11=(a10*a05);
+  a12=arg[0]? arg[0][8] : 0;
+  a13=sin(a12);
+  a14=(a11*a13);
+  a12=cos(a12);
+  a15=(a03*a12);
+  a16=arg[1]? arg[1][5] : 0;
+  a17=(a16+a05);
+  a18=(a17*a13);
+  a15=(a15+a18);
+  a18=arg[1]? arg[1][7] : 0;
+  a19=(a15*a18);
+  a14=(a14-a19);
+  a07=sin(a07);
+  a19=(a14*a07);
+  a09=(a09-a19);
+  a17=(a17*a12);
+  a03=(a03*a13);
+  a17=(a17-a03);
+  a03=(a17*a08);
+  a10=(a10+a18);
+  a19=(a10*a07);
+  a03=(a03+a19);
+  a19=arg[1]? arg[1][8] : 0;
+  a20=(a03*a19);
+  a09=(a09-a20);
+  a20=arg[0]? arg[0][10] : 0;
+  a21=cos(a20);
+  a22=(a09*a21);
+  a06=(a06*a07);
+  a14=(a14*a08);
+  a06=(a06+a14);
+  a10=(a10*a08);
+  a14=(a17*a07);
+  a10=(a10-a14);
+  a14=(a10*a19);
+  a06=(a06+a14);
+  a20=sin(a20);
+  a14=(a06*a20);
+  a22=(a22-a14);
+  a14=(a10*a20);
+  a23=(a03*a21);
+  a14=(a14+a23);
+  a23=arg[1]? arg[1][9] : 0;
+  a24=(a14*a23);
+  a22=(a22-a24);
+  a24=arg[0]? arg[0][11] : 0;
+  a25=cos(a24);
+  a26=(a22*a25);
+  a27=(a09*a20);
+  a06=(a06*a21);
+  a27=(a27+a06);
+  a06=(a10*a21);
+  a03=(a03*a20);
+  a06=(a06-a03);
+  a03=(a06*a23);
+  a27=(a27+a03);
+  a24=sin(a24);
+  a03=(a27*a24);
+  a26=(a26-a03);
+  a03=(a06*a24);
+  a28=(a14*a25);
+  a03=(a03+a28);
+  a28=arg[1]? arg[1][10] : 0;
+  a29=(a03*a28);
+  a26=(a26-a29);
+  if (res[0]!=0) res[0][0]=a26;
+  a17=(a17*a18);
+  a11=(a11*a12);
+  a17=(a17-a11);
+  a11=arg[0]? arg[0][12] : 0;
+  a29=cos(a11);
+  a30=(a17*a29);
+  a31=(a22*a24);
+  a27=(a27*a25);
+  a31=(a31+a27);
+  a27=(a06*a25);
+  a14=(a14*a24);
+  a27=(a27-a14);
+  a14=(a27*a28);
+  a31=(a31+a14);
+  a11=sin(a11);
+  a14=(a31*a11);
+  a30=(a30+a14);
+  a14=(a03*a29);
+  a15=(a15+a19);
+  a32=(a15+a23);
+  a33=(a32+a28);
+  a34=(a33*a11);
+  a14=(a14-a34);
+  a34=arg[1]? arg[1][11] : 0;
+  a35=(a14*a34);
+  a30=(a30+a35);
+  if (res[0]!=0) res[0][1]=a30;
+  a31=(a31*a29);
+  a35=(a17*a11);
+  a31=(a31-a35);
+  a03=(a03*a11);
+  a33=(a33*a29);
+  a03=(a03+a33);
+  a33=(a03*a34);
+  a31=(a31-a33);
+  if (res[0]!=0) res[0][2]=a31;
+  a31=arg[1]? arg[1][1] : 0;
+  a33=2.7105000000000001e-01;
+  a33=(a33*a04);
+  a31=(a31+a33);
+  a33=-2.0000000000000000e-02;
+  a33=(a33*a16);
+  a31=(a31+a33);
+  a33=(a31*a01);
+  a35=arg[1]? arg[1][0] : 0;
+  a36=-2.7105000000000001e-01;
+  a36=(a36*a02);
+  a35=(a35+a36);
+  a36=-8.5000000000000006e-02;
+  a37=(a36*a16);
+  a37=(a35+a37);
+  a38=(a37*a00);
+  a33=(a33-a38);
+  a38=(a33*a05);
+  a39=(a38*a08);
+  a37=(a37*a01);
+  a00=(a31*a00);
+  a37=(a37+a00);
+  a05=(a37*a05);
+  a00=(a05*a13);
+  a01=arg[1]? arg[1][2] : 0;
+  a40=2.0000000000000000e-02;
+  a40=(a40*a02);
+  a01=(a01+a40);
+  a40=8.5000000000000006e-02;
+  a41=(a40*a04);
+  a41=(a01+a41);
+  a42=(a41*a13);
+  a43=(a33*a12);
+  a42=(a42+a43);
+  a43=(a42*a18);
+  a00=(a00-a43);
+  a43=(a00*a07);
+  a39=(a39-a43);
+  a43=(a37*a07);
+  a41=(a41*a12);
+  a33=(a33*a13);
+  a41=(a41-a33);
+  a33=(a41*a08);
+  a43=(a43+a33);
+  a33=(a43*a19);
+  a39=(a39-a33);
+  a33=-3.8000000000000000e-01;
+  a13=(a33*a17);
+  a39=(a39+a13);
+  a13=(a39*a21);
+  a38=(a38*a07);
+  a00=(a00*a08);
+  a38=(a38+a00);
+  a37=(a37*a08);
+  a07=(a41*a07);
+  a37=(a37-a07);
+  a19=(a37*a19);
+  a38=(a38+a19);
+  a19=(a38*a20);
+  a13=(a13-a19);
+  a19=(a43*a21);
+  a15=(a33*a15);
+  a37=(a37+a15);
+  a15=(a37*a20);
+  a19=(a19+a15);
+  a15=(a19*a23);
+  a13=(a13-a15);
+  a15=-3.2500000000000007e-01;
+  a17=(a15*a17);
+  a13=(a13+a17);
+  a17=(a13*a25);
+  a38=(a38*a21);
+  a39=(a39*a20);
+  a38=(a38+a39);
+  a37=(a37*a21);
+  a43=(a43*a20);
+  a37=(a37-a43);
+  a23=(a37*a23);
+  a38=(a38+a23);
+  a23=(a38*a24);
+  a17=(a17-a23);
+  a23=(a19*a25);
+  a32=(a15*a32);
+  a37=(a37+a32);
+  a32=(a37*a24);
+  a23=(a23+a32);
+  a32=(a23*a28);
+  a17=(a17-a32);
+  a32=(a23*a29);
+  a43=3.8000000000000000e-01;
+  a10=(a43*a10);
+  a42=(a42+a10);
+  a10=3.2500000000000007e-01;
+  a06=(a10*a06);
+  a42=(a42+a06);
+  a06=(a42*a11);
+  a32=(a32-a06);
+  a06=(a03*a32);
+  a17=(a17+a06);
+  a42=(a42*a29);
+  a23=(a23*a11);
+  a42=(a42+a23);
+  a23=1.0699999999999998e-01;
+  a27=(a27+a34);
+  a20=(a23*a27);
+  a20=(a42+a20);
+  a20=(a14*a20);
+  a17=(a17-a20);
+  a21=-1.0699999999999998e-01;
+  a30=(a21*a30);
+  a17=(a17+a30);
+  a17=(a17+a20);
+  a17=(a17-a06);
+  if (res[0]!=0) res[0][3]=a17;
+  a41=(a41*a18);
+  a05=(a05*a12);
+  a41=(a41-a05);
+  a09=(a43*a09);
+  a41=(a41+a09);
+  a22=(a10*a22);
+  a41=(a41+a22);
+  a22=(a41*a29);
+  a38=(a38*a25);
+  a13=(a13*a24);
+  a38=(a38+a13);
+  a37=(a37*a25);
+  a19=(a19*a24);
+  a37=(a37-a19);
+  a28=(a37*a28);
+  a38=(a38+a28);
+  a28=(a38*a11);
+  a22=(a22+a28);
+  a28=(a32*a34);
+  a22=(a22+a28);
+  a03=(a21*a03);
+  a37=(a37+a03);
+  a14=(a14*a37);
+  a22=(a22+a14);
+  a32=(a32*a27);
+  a22=(a22-a32);
+  a26=(a23*a26);
+  a22=(a22+a26);
+  a22=(a22+a32);
+  a22=(a22-a14);
+  if (res[0]!=0) res[0][4]=a22;
+  a38=(a38*a29);
+  a41=(a41*a11);
+  a38=(a38-a41);
+  a42=(a42*a34);
+  a38=(a38-a42);
+  if (res[0]!=0) res[0][5]=a38;
+  a38=arg[0]? arg[0][13] : 0;
+  a42=cos(a38);
+  a34=(a42*a02);
+  a38=sin(a38);
+  a41=(a04*a38);
+  a34=(a34-a41);
+  a41=arg[1]? arg[1][12] : 0;
+  a11=(a34*a41);
+  a29=arg[0]? arg[0][15] : 0;
+  a22=cos(a29);
+  a14=(a11*a22);
+  a32=(a42*a04);
+  a02=(a02*a38);
+  a32=(a32+a02);
+  a02=(a32*a41);
+  a26=arg[0]? arg[0][14] : 0;
+  a27=sin(a26);
+  a37=(a02*a27);
+  a26=cos(a26);
+  a03=(a34*a26);
+  a28=(a41+a16);
+  a19=(a28*a27);
+  a03=(a03+a19);
+  a19=arg[1]? arg[1][13] : 0;
+  a24=(a03*a19);
+  a37=(a37-a24);
+  a29=sin(a29);
+  a24=(a37*a29);
+  a14=(a14-a24);
+  a28=(a28*a26);
+  a34=(a34*a27);
+  a28=(a28-a34);
+  a34=(a28*a22);
+  a32=(a32+a19);
+  a24=(a32*a29);
+  a34=(a34+a24);
+  a24=arg[1]? arg[1][14] : 0;
+  a25=(a34*a24);
+  a14=(a14-a25);
+  a25=arg[0]? arg[0][16] : 0;
+  a13=cos(a25);
+  a09=(a14*a13);
+  a11=(a11*a29);
+  a37=(a37*a22);
+  a11=(a11+a37);
+  a32=(a32*a22);
+  a37=(a28*a29);
+  a32=(a32-a37);
+  a37=(a32*a24);
+  a11=(a11+a37);
+  a25=sin(a25);
+  a37=(a11*a25);
+  a09=(a09-a37);
+  a37=(a32*a25);
+  a05=(a34*a13);
+  a37=(a37+a05);
+  a05=arg[1]? arg[1][15] : 0;
+  a12=(a37*a05);
+  a09=(a09-a12);
+  a12=arg[0]? arg[0][17] : 0;
+  a18=cos(a12);
+  a17=(a09*a18);
+  a06=(a14*a25);
+  a11=(a11*a13);
+  a06=(a06+a11);
+  a11=(a32*a13);
+  a34=(a34*a25);
+  a11=(a11-a34);
+  a34=(a11*a05);
+  a06=(a06+a34);
+  a12=sin(a12);
+  a34=(a06*a12);
+  a17=(a17-a34);
+  a34=(a11*a12);
+  a20=(a37*a18);
+  a34=(a34+a20);
+  a20=arg[1]? arg[1][16] : 0;
+  a30=(a34*a20);
+  a17=(a17-a30);
+  if (res[0]!=0) res[0][6]=a17;
+  a28=(a28*a19);
+  a02=(a02*a26);
+  a28=(a28-a02);
+  a02=arg[0]? arg[0][18] : 0;
+  a30=cos(a02);
+  a39=(a28*a30);
+  a07=(a09*a12);
+  a06=(a06*a18);
+  a07=(a07+a06);
+  a06=(a11*a18);
+  a37=(a37*a12);
+  a06=(a06-a37);
+  a37=(a06*a20);
+  a07=(a07+a37);
+  a02=sin(a02);
+  a37=(a07*a02);
+  a39=(a39+a37);
+  a37=(a34*a30);
+  a03=(a03+a24);
+  a08=(a03+a05);
+  a00=(a08+a20);
+  a44=(a00*a02);
+  a37=(a37-a44);
+  a44=arg[1]? arg[1][17] : 0;
+  a45=(a37*a44);
+  a39=(a39+a45);
+  if (res[0]!=0) res[0][7]=a39;
+  a07=(a07*a30);
+  a45=(a28*a02);
+  a07=(a07-a45);
+  a34=(a34*a02);
+  a00=(a00*a30);
+  a34=(a34+a00);
+  a00=(a34*a44);
+  a07=(a07-a00);
+  if (res[0]!=0) res[0][8]=a07;
+  a07=(a31*a42);
+  a40=(a40*a16);
+  a35=(a35+a40);
+  a40=(a35*a38);
+  a07=(a07-a40);
+  a40=(a07*a41);
+  a16=(a40*a22);
+  a31=(a31*a38);
+  a35=(a35*a42);
+  a31=(a31+a35);
+  a41=(a31*a41);
+  a35=(a41*a27);
+  a36=(a36*a04);
+  a01=(a01+a36);
+  a36=(a01*a27);
+  a04=(a07*a26);
+  a36=(a36+a04);
+  a04=(a36*a19);
+  a35=(a35-a04);
+  a04=(a35*a29);
+  a16=(a16-a04);
+  a04=(a31*a29);
+  a01=(a01*a26);
+  a07=(a07*a27);
+  a01=(a01-a07);
+  a07=(a01*a22);
+  a04=(a04+a07);
+  a07=(a04*a24);
+  a16=(a16-a07);
+  a07=(a33*a28);
+  a16=(a16+a07);
+  a07=(a16*a13);
+  a40=(a40*a29);
+  a35=(a35*a22);
+  a40=(a40+a35);
+  a31=(a31*a22);
+  a29=(a01*a29);
+  a31=(a31-a29);
+  a24=(a31*a24);
+  a40=(a40+a24);
+  a24=(a40*a25);
+  a07=(a07-a24);
+  a24=(a04*a13);
+  a33=(a33*a03);
+  a31=(a31+a33);
+  a33=(a31*a25);
+  a24=(a24+a33);
+  a33=(a24*a05);
+  a07=(a07-a33);
+  a28=(a15*a28);
+  a07=(a07+a28);
+  a28=(a07*a18);
+  a40=(a40*a13);
+  a16=(a16*a25);
+  a40=(a40+a16);
+  a31=(a31*a13);
+  a04=(a04*a25);
+  a31=(a31-a04);
+  a05=(a31*a05);
+  a40=(a40+a05);
+  a05=(a40*a12);
+  a28=(a28-a05);
+  a05=(a24*a18);
+  a15=(a15*a08);
+  a31=(a31+a15);
+  a15=(a31*a12);
+  a05=(a05+a15);
+  a15=(a05*a20);
+  a28=(a28-a15);
+  a15=(a05*a30);
+  a32=(a43*a32);
+  a36=(a36+a32);
+  a11=(a10*a11);
+  a36=(a36+a11);
+  a11=(a36*a02);
+  a15=(a15-a11);
+  a11=(a34*a15);
+  a28=(a28+a11);
+  a36=(a36*a30);
+  a05=(a05*a02);
+  a36=(a36+a05);
+  a06=(a06+a44);
+  a05=(a23*a06);
+  a05=(a36+a05);
+  a05=(a37*a05);
+  a28=(a28-a05);
+  a39=(a21*a39);
+  a28=(a28+a39);
+  a28=(a28+a05);
+  a28=(a28-a11);
+  if (res[0]!=0) res[0][9]=a28;
+  a01=(a01*a19);
+  a41=(a41*a26);
+  a01=(a01-a41);
+  a43=(a43*a14);
+  a01=(a01+a43);
+  a10=(a10*a09);
+  a01=(a01+a10);
+  a10=(a01*a30);
+  a40=(a40*a18);
+  a07=(a07*a12);
+  a40=(a40+a07);
+  a31=(a31*a18);
+  a24=(a24*a12);
+  a31=(a31-a24);
+  a20=(a31*a20);
+  a40=(a40+a20);
+  a20=(a40*a02);
+  a10=(a10+a20);
+  a20=(a15*a44);
+  a10=(a10+a20);
+  a21=(a21*a34);
+  a31=(a31+a21);
+  a37=(a37*a31);
+  a10=(a10+a37);
+  a15=(a15*a06);
+  a10=(a10-a15);
+  a23=(a23*a17);
+  a10=(a10+a23);
+  a10=(a10+a15);
+  a10=(a10-a37);
+  if (res[0]!=0) res[0][10]=a10;
+  a40=(a40*a30);
+  a01=(a01*a02);
+  a40=(a40-a01);
+  a36=(a36*a44);
+  a40=(a40-a36);
+  if (res[0]!=0) res[0][11]=a40;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_drift_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f38(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_drift_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void talos_reduced_casadi_contact_drift_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void talos_reduced_casadi_contact_drift_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void talos_reduced_casadi_contact_drift_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_contact_drift_impl_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_contact_drift_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real talos_reduced_casadi_contact_drift_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_contact_drift_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_contact_drift_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "gamma";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_contact_drift_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_contact_drift_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s10;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_drift_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_drift_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* talos_reduced_casadi_contact_dynamics_impl:(q[39],qd[38],tau[38],p)->(qdd[38],lam[12]) */
+static int casadi_f39(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
+  casadi_real a108, a109, a110, a111, a112, a113, a114, a115, a116, a117, a118, a119;
+  casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
+  casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140, a141, a142, a143;
+  casadi_real a144, a145, a146, a147, a148, a149, a150, a151, a152, a153, a154, a155;
+  casadi_real a156, a157, a158, a159, a160, a161, a162, a163, a164, a165, a166, a167;
+  casadi_real a168, a169, a170, a171, a172, a173, a174, a175, a176, a177, a178, a179;
+  casadi_real a180, a181, a182, a183, a184, a185, a186, a187, a188, a189, a190, a191;
+  casadi_real a192, a193, a194, a195, a196, a197, a198, a199, a200, a201, a202, a203;
+  casadi_real a204, a205, a206, a207, a208, a209, a210, a211, a212, a213, a214, a215;
+  casadi_real a216, a217, a218, a219, a220, a221, a222, a223, a224, a225, a226, a227;
+  casadi_real a228, a229, a230, a231, a232, a233, a234, a235, a236, a237, a238, a239;
+  casadi_real a240, a241, a242, a243, a244, a245, a246, a247, a248, a249, a250, a251;
+  casadi_real a252, a253, a254, a255, a256, a257, a258, a259, a260, a261, a262, a263;
+  casadi_real a264, a265, a266, a267, a268, a269, a270, a271, a272, a273, a274, a275;
+  casadi_real a276, a277, a278, a279, a280, a281, a282, a283, a284, a285, a286, a287;
+  casadi_real a288, a289, a290, a291, a292, a293, a294, a295, a296, a297, a298, a299;
+  casadi_real a300, a301, a302, a303, a304, a305, a306, a307, a308, a309, a310, a311;
+  casadi_real a312, a313, a314, a315, a316, a317, a318, a319, a320, a321, a322, a323;
+  casadi_real a324, a325, a326, a327, a328, a329, a330, a331, a332, a333, a334, a335;
+  casadi_real a336, a337, a338, a339, a340, a341, a342, a343, a344, a345, a346, a347;
+  casadi_real a348, a349, a350, a351, a352, a353, a354, a355, a356, a357, a358, a359;
+  casadi_real a360, a361, a362, a363, a364, a365, a366, a367, a368, a369, a370, a371;
+  casadi_real a372, a373, a374, a375, a376, a377, a378, a379, a380, a381, a382, a383;
+  casadi_real a384, a385, a386, a387, a388, a389, a390, a391, a392, a393, a394, a395;
+  casadi_real a396, a397, a398, a399, a400, a401, a402, a403, a404, a405, a406, a407;
+  casadi_real a408, a409, a410, a411, a412, a413, a414, a415, a416, a417, a418, a419;
+  casadi_real a420, a421, a422, a423, a424, a425, a426, a427, a428, a429, a430, a431;
+  casadi_real a432, a433, a434, a435, a436, a437, a438, a439, a440, a441, a442, a443;
   casadi_real a444, a445, a446, a447, a448, a449, a450, a451, a452, a453, a454, a455;
   casadi_real a456, a457, a458, a459, a460, a461, a462, a463, a464, a465, a466, a467;
   casadi_real a468, a469, a470, a471, a472, a473, a474, a475, a476, a477, a478, a479;
@@ -107182,7 +107297,7 @@ CASADI_SYMBOL_EXPORT casadi_real talos_reduced_casadi_centroidal_momentum_bias_i
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_dynamics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f33(arg, res, iw, w, mem);
+  return casadi_f39(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_dynamics_impl_checkout(void) {
@@ -107203,108 +107318,65 @@ CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_contact_dynamics_impl_n_in(
 CASADI_SYMBOL_EXPORT casadi_int talos_reduced_casadi_contact_dynamics_impl_n_out(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_real talos_reduced_casadi_contact_dynamics_impl_default_in(casadi_int i) {
->>>>>>> legged-contacts
   switch (i) {
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
-CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_centroidal_momentum_bias_impl_name_in(casadi_int i) {
-  switch (i) {
-    case 0: return "q";
-    case 1: return "qd";
-=======
 CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_contact_dynamics_impl_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "qd";
     case 2: return "tau";
     case 3: return "p";
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
-CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_centroidal_momentum_bias_impl_name_out(casadi_int i) {
-  switch (i) {
-    case 0: return "dh_G";
-=======
 CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_contact_dynamics_impl_name_out(casadi_int i) {
   switch (i) {
     case 0: return "qdd";
     case 1: return "lam";
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
-CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_centroidal_momentum_bias_impl_sparsity_in(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s3;
-=======
 CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_contact_dynamics_impl_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s3;
     case 2: return casadi_s3;
     case 3: return casadi_s1;
->>>>>>> legged-contacts
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
-CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_centroidal_momentum_bias_impl_sparsity_out(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s6;
-=======
 CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_contact_dynamics_impl_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
-    case 1: return casadi_s8;
->>>>>>> legged-contacts
+    case 1: return casadi_s10;
     default: return 0;
   }
 }
 
-<<<<<<< HEAD
-CASADI_SYMBOL_EXPORT int talos_reduced_casadi_centroidal_momentum_bias_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 1;
-=======
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_dynamics_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 2;
->>>>>>> legged-contacts
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
 }
 
-<<<<<<< HEAD
-CASADI_SYMBOL_EXPORT int talos_reduced_casadi_centroidal_momentum_bias_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-=======
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_contact_dynamics_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
->>>>>>> legged-contacts
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
 /* talos_reduced_casadi_regressor_impl:(q[39],qd[38],qdd[38],p)->(Y[12540]) */
-<<<<<<< HEAD
-static int casadi_f37(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f40(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -135600,11 +135672,7 @@ static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f37(arg, res, iw, w, mem);
-=======
-  return casadi_f34(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f40(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_regressor_impl_checkout(void) {
@@ -135659,7 +135727,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_regressor_impl_spars
 
 CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s9;
+    case 0: return casadi_s11;
     default: return 0;
   }
 }
@@ -135681,11 +135749,7 @@ CASADI_SYMBOL_EXPORT int talos_reduced_casadi_regressor_impl_work_bytes(casadi_i
 }
 
 /* talos_reduced_casadi_standard_parameters_impl:(p)->(pi[330]) */
-<<<<<<< HEAD
-static int casadi_f38(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f41(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -136238,11 +136302,7 @@ static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f38(arg, res, iw, w, mem);
-=======
-  return casadi_f35(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f41(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_standard_parameters_impl_checkout(void) {
@@ -136291,7 +136351,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_standard_parameters_
 
 CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_standard_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s10;
+    case 0: return casadi_s12;
     default: return 0;
   }
 }
@@ -136313,11 +136373,7 @@ CASADI_SYMBOL_EXPORT int talos_reduced_casadi_standard_parameters_impl_work_byte
 }
 
 /* talos_reduced_casadi_base_regressor_impl:(q[39],qd[38],qdd[38],p)->(Y1[8892]) */
-<<<<<<< HEAD
-static int casadi_f39(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f42(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -157264,11 +157320,7 @@ static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f39(arg, res, iw, w, mem);
-=======
-  return casadi_f36(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f42(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_base_regressor_impl_checkout(void) {
@@ -157323,7 +157375,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_base_regressor_impl_
 
 CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_base_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s11;
+    case 0: return casadi_s13;
     default: return 0;
   }
 }
@@ -157345,11 +157397,7 @@ CASADI_SYMBOL_EXPORT int talos_reduced_casadi_base_regressor_impl_work_bytes(cas
 }
 
 /* talos_reduced_casadi_base_parameters_impl:(pi[330])->(pi_b[234]) */
-<<<<<<< HEAD
-static int casadi_f40(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f37(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f43(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -159913,11 +159961,7 @@ static int casadi_f37(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f40(arg, res, iw, w, mem);
-=======
-  return casadi_f37(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f43(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_base_parameters_impl_checkout(void) {
@@ -159959,14 +160003,14 @@ CASADI_SYMBOL_EXPORT const char* talos_reduced_casadi_base_parameters_impl_name_
 
 CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_base_parameters_impl_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s10;
+    case 0: return casadi_s12;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* talos_reduced_casadi_base_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s12;
+    case 0: return casadi_s14;
     default: return 0;
   }
 }
@@ -159988,11 +160032,7 @@ CASADI_SYMBOL_EXPORT int talos_reduced_casadi_base_parameters_impl_work_bytes(ca
 }
 
 /* talos_reduced_casadi_integrate_impl:(q[39],v[38])->(q_next[39]) */
-<<<<<<< HEAD
-static int casadi_f41(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f38(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f44(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
@@ -160331,11 +160371,7 @@ static int casadi_f38(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_integrate_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f41(arg, res, iw, w, mem);
-=======
-  return casadi_f38(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f44(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_integrate_impl_checkout(void) {
@@ -160408,11 +160444,7 @@ CASADI_SYMBOL_EXPORT int talos_reduced_casadi_integrate_impl_work_bytes(casadi_i
 }
 
 /* talos_reduced_casadi_difference_impl:(q0[39],q1[39])->(v[38]) */
-<<<<<<< HEAD
-static int casadi_f42(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f39(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f45(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -160770,11 +160802,7 @@ static int casadi_f39(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_difference_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f42(arg, res, iw, w, mem);
-=======
-  return casadi_f39(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f45(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_difference_impl_checkout(void) {
@@ -160847,11 +160875,7 @@ CASADI_SYMBOL_EXPORT int talos_reduced_casadi_difference_impl_work_bytes(casadi_
 }
 
 /* talos_reduced_casadi_normalize_impl:(q[39])->(q_normalized[39]) */
-<<<<<<< HEAD
-static int casadi_f43(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f40(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f46(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=arg[0]? arg[0][0] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -160947,11 +160971,7 @@ static int casadi_f40(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_normalize_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f43(arg, res, iw, w, mem);
-=======
-  return casadi_f40(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f46(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_normalize_impl_checkout(void) {
@@ -161022,11 +161042,7 @@ CASADI_SYMBOL_EXPORT int talos_reduced_casadi_normalize_impl_work_bytes(casadi_i
 }
 
 /* talos_reduced_casadi_neutral_impl:()->(q_neutral[39]) */
-<<<<<<< HEAD
-static int casadi_f44(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f41(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f47(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1;
   a0=0.;
   if (res[0]!=0) res[0][0]=a0;
@@ -161073,11 +161089,7 @@ static int casadi_f41(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_neutral_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f44(arg, res, iw, w, mem);
-=======
-  return casadi_f41(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f47(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_neutral_impl_checkout(void) {
@@ -161146,11 +161158,7 @@ CASADI_SYMBOL_EXPORT int talos_reduced_casadi_neutral_impl_work_bytes(casadi_int
 }
 
 /* talos_reduced_casadi_integrate_jacobians_impl:(q[39],v[38])->(dq[1444],dv[1444]) */
-<<<<<<< HEAD
-static int casadi_f45(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-=======
-static int casadi_f42(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
->>>>>>> legged-contacts
+static int casadi_f48(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -164477,11 +164485,7 @@ static int casadi_f42(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_integrate_jacobians_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-<<<<<<< HEAD
-  return casadi_f45(arg, res, iw, w, mem);
-=======
-  return casadi_f42(arg, res, iw, w, mem);
->>>>>>> legged-contacts
+  return casadi_f48(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int talos_reduced_casadi_integrate_jacobians_impl_checkout(void) {

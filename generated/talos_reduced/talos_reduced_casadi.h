@@ -575,7 +575,6 @@ int talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link_impl_work_bytes
 #define talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link_impl_SZ_RES 1
 #define talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link_impl_SZ_IW 0
 #define talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link_impl_SZ_W 0
-<<<<<<< HEAD
 int talos_reduced_casadi_center_of_mass_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int talos_reduced_casadi_center_of_mass_impl_checkout(void);
 void talos_reduced_casadi_center_of_mass_impl_release(int mem);
@@ -684,7 +683,6 @@ int talos_reduced_casadi_centroidal_momentum_bias_impl_work_bytes(casadi_int *sz
 #define talos_reduced_casadi_centroidal_momentum_bias_impl_SZ_RES 1
 #define talos_reduced_casadi_centroidal_momentum_bias_impl_SZ_IW 0
 #define talos_reduced_casadi_centroidal_momentum_bias_impl_SZ_W 0
-=======
 int talos_reduced_casadi_contact_jacobian_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int talos_reduced_casadi_contact_jacobian_impl_checkout(void);
 void talos_reduced_casadi_contact_jacobian_impl_release(int mem);
@@ -739,7 +737,6 @@ int talos_reduced_casadi_contact_dynamics_impl_work_bytes(casadi_int *sz_arg, ca
 #define talos_reduced_casadi_contact_dynamics_impl_SZ_RES 2
 #define talos_reduced_casadi_contact_dynamics_impl_SZ_IW 0
 #define talos_reduced_casadi_contact_dynamics_impl_SZ_W 0
->>>>>>> legged-contacts
 int talos_reduced_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int talos_reduced_casadi_regressor_impl_checkout(void);
 void talos_reduced_casadi_regressor_impl_release(int mem);

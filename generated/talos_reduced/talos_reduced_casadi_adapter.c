@@ -400,7 +400,6 @@ void talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link(const double *
     (void) talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link_impl(arg, res, 0, w, 0);
 }
 
-<<<<<<< HEAD
 /* Centre of mass c(q) of the whole robot in the world frame.
  *   q[39]: joint positions [rad or m]
  *   out[3]: c, shape 3
@@ -474,7 +473,8 @@ void talos_reduced_casadi_centroidal_momentum_bias(const double *KG_RESTRICT q, 
     casadi_real *res[1] = {out};
     casadi_real w[445];
     (void) talos_reduced_casadi_centroidal_momentum_bias_impl(arg, res, 0, w, 0);
-=======
+}
+
 /* Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: left_sole_link (6d), right_sole_link (6d).
  *   q[39]: joint positions [rad or m]
  *   out[456]: J, shape 12x38
@@ -514,7 +514,6 @@ void talos_reduced_casadi_contact_dynamics(const double *KG_RESTRICT q, const do
     casadi_real *res[2] = {qdd, lam};
     casadi_real w[801];
     (void) talos_reduced_casadi_contact_dynamics_impl(arg, res, 0, w, 0);
->>>>>>> legged-contacts
 }
 
 /* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.

@@ -71,7 +71,6 @@ void talos_reduced_casadi_jacobian_local_world_aligned_gripper_right_base_link(c
 
 void talos_reduced_casadi_jacobian_dot_qd_gripper_right_base_link(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
-<<<<<<< HEAD
 void talos_reduced_casadi_center_of_mass(const double *KG_RESTRICT q, double *KG_RESTRICT out);
 
 void talos_reduced_casadi_center_of_mass_jacobian(const double *KG_RESTRICT q, double *KG_RESTRICT out);
@@ -83,13 +82,12 @@ void talos_reduced_casadi_centroidal_momentum_matrix(const double *KG_RESTRICT q
 void talos_reduced_casadi_centroidal_momentum(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
 void talos_reduced_casadi_centroidal_momentum_bias(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
-=======
+
 void talos_reduced_casadi_contact_jacobian(const double *KG_RESTRICT q, double *KG_RESTRICT out);
 
 void talos_reduced_casadi_contact_drift(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
 void talos_reduced_casadi_contact_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam);
->>>>>>> legged-contacts
 
 void talos_reduced_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 

@@ -1730,7 +1730,6 @@ PyDoc_STRVAR(kg_doc_jacobian_dot_qd_gripper_right_base_link,
     "ndarray\n"
     "    float64 array of shape batch + (6,) (``out`` if given).\n");
 
-<<<<<<< HEAD
 /* center_of_mass -> talos_reduced_center_of_mass */
 static const char *const kg_names_center_of_mass[] = {
     "q",
@@ -1805,38 +1804,12 @@ static const kg_func kg_desc_center_of_mass_jacobian = {
     2,
     kg_oshape_center_of_mass_jacobian,
     114,
-=======
-/* contact_jacobian -> talos_reduced_contact_jacobian */
-static const char *const kg_names_contact_jacobian[] = {
-    "q",
-    NULL
-};
-static const npy_intp kg_sizes_contact_jacobian[] = {
-    39,
-    0
-};
-static const npy_intp kg_oshape_contact_jacobian[] = {
-    12,
-    38,
-    0
-};
-static const kg_func kg_desc_contact_jacobian = {
-    "contact_jacobian",
-    1,
-    1,
-    kg_names_contact_jacobian,
-    kg_sizes_contact_jacobian,
-    2,
-    kg_oshape_contact_jacobian,
-    456,
->>>>>>> legged-contacts
     -1,
     NULL,
     0,
     NULL,
     "q, out, threads"
 };
-<<<<<<< HEAD
 KG_FUNCTION_SIMD(center_of_mass_jacobian, talos_reduced_center_of_mass_jacobian, talos_reduced_center_of_mass_jacobian_simd, 1, x[0], o)
 PyDoc_STRVAR(kg_doc_center_of_mass_jacobian,
     "center_of_mass_jacobian($module, q, *, "
@@ -1844,26 +1817,13 @@ PyDoc_STRVAR(kg_doc_center_of_mass_jacobian,
     "--\n"
     "\n"
     "Jacobian J_c(q) of the centre of mass, world axes: cdot = J_c v, columns in v's order (the free-flyer's six (v_b, w_b) first).\n"
-=======
-KG_FUNCTION_SIMD(contact_jacobian, talos_reduced_contact_jacobian, talos_reduced_contact_jacobian_simd, 1, x[0], o)
-PyDoc_STRVAR(kg_doc_contact_jacobian,
-    "contact_jacobian($module, q, *, "
-    "out=None, threads=None)\n"
-    "--\n"
-    "\n"
-    "Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: left_sole_link (6d), right_sole_link (6d).\n"
->>>>>>> legged-contacts
     "\n"
     "Parameters\n"
     "----------\n"
     "q : array_like, shape (39,) or (..., 39)\n"
     "    joint positions [rad or m]\n"
     "out : ndarray, optional\n"
-<<<<<<< HEAD
     "    C-contiguous writable float64 array of shape batch + (3, 38).\n"
-=======
-    "    C-contiguous writable float64 array of shape batch + (12, 38).\n"
->>>>>>> legged-contacts
     "threads : int, optional\n"
     "    Threads a large batch is split across; default the CPUs available to\n"
     "    the process. Results do not depend on it.\n"
@@ -1871,31 +1831,19 @@ PyDoc_STRVAR(kg_doc_contact_jacobian,
     "Returns\n"
     "-------\n"
     "ndarray\n"
-<<<<<<< HEAD
     "    float64 array of shape batch + (3, 38) (``out`` if given).\n");
 
 /* center_of_mass_drift -> talos_reduced_center_of_mass_drift */
 static const char *const kg_names_center_of_mass_drift[] = {
-=======
-    "    float64 array of shape batch + (12, 38) (``out`` if given).\n");
-
-/* contact_drift -> talos_reduced_contact_drift */
-static const char *const kg_names_contact_drift[] = {
->>>>>>> legged-contacts
     "q",
     "qd",
     NULL
 };
-<<<<<<< HEAD
 static const npy_intp kg_sizes_center_of_mass_drift[] = {
-=======
-static const npy_intp kg_sizes_contact_drift[] = {
->>>>>>> legged-contacts
     39,
     38,
     0
 };
-<<<<<<< HEAD
 static const npy_intp kg_oshape_center_of_mass_drift[] = {
     3,
     0
@@ -1909,28 +1857,12 @@ static const kg_func kg_desc_center_of_mass_drift = {
     1,
     kg_oshape_center_of_mass_drift,
     3,
-=======
-static const npy_intp kg_oshape_contact_drift[] = {
-    12,
-    0
-};
-static const kg_func kg_desc_contact_drift = {
-    "contact_drift",
-    2,
-    2,
-    kg_names_contact_drift,
-    kg_sizes_contact_drift,
-    1,
-    kg_oshape_contact_drift,
-    12,
->>>>>>> legged-contacts
     -1,
     NULL,
     0,
     NULL,
     "q, qd, out, threads"
 };
-<<<<<<< HEAD
 KG_FUNCTION_SIMD(center_of_mass_drift, talos_reduced_center_of_mass_drift, talos_reduced_center_of_mass_drift_simd, 2, x[0], x[1], o)
 PyDoc_STRVAR(kg_doc_center_of_mass_drift,
     "center_of_mass_drift($module, q, qd, *, "
@@ -1938,15 +1870,6 @@ PyDoc_STRVAR(kg_doc_center_of_mass_drift,
     "--\n"
     "\n"
     "Jdot_c(q, v) v: the centre of mass's acceleration at qdd = 0, world axes (cddot = J_c qdd + Jdot_c v).\n"
-=======
-KG_FUNCTION_SIMD(contact_drift, talos_reduced_contact_drift, talos_reduced_contact_drift_simd, 2, x[0], x[1], o)
-PyDoc_STRVAR(kg_doc_contact_drift,
-    "contact_drift($module, q, qd, *, "
-    "out=None, threads=None)\n"
-    "--\n"
-    "\n"
-    "Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: left_sole_link (6d), right_sole_link (6d).\n"
->>>>>>> legged-contacts
     "\n"
     "Parameters\n"
     "----------\n"
@@ -1955,11 +1878,7 @@ PyDoc_STRVAR(kg_doc_contact_drift,
     "qd : array_like, shape (38,) or (..., 38)\n"
     "    joint velocities\n"
     "out : ndarray, optional\n"
-<<<<<<< HEAD
     "    C-contiguous writable float64 array of shape batch + (3,).\n"
-=======
-    "    C-contiguous writable float64 array of shape batch + (12,).\n"
->>>>>>> legged-contacts
     "threads : int, optional\n"
     "    Threads a large batch is split across; default the CPUs available to\n"
     "    the process. Results do not depend on it.\n"
@@ -1967,7 +1886,6 @@ PyDoc_STRVAR(kg_doc_contact_drift,
     "Returns\n"
     "-------\n"
     "ndarray\n"
-<<<<<<< HEAD
     "    float64 array of shape batch + (3,) (``out`` if given).\n");
 
 /* centroidal_momentum_matrix -> talos_reduced_centroidal_momentum_matrix */
@@ -2059,7 +1977,184 @@ PyDoc_STRVAR(kg_doc_centroidal_momentum,
     "--\n"
     "\n"
     "Centroidal momentum h_G(q, v) = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped).\n"
-=======
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* centroidal_momentum_bias -> talos_reduced_centroidal_momentum_bias */
+static const char *const kg_names_centroidal_momentum_bias[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_centroidal_momentum_bias[] = {
+    39,
+    38,
+    0
+};
+static const npy_intp kg_oshape_centroidal_momentum_bias[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_centroidal_momentum_bias = {
+    "centroidal_momentum_bias",
+    2,
+    2,
+    kg_names_centroidal_momentum_bias,
+    kg_sizes_centroidal_momentum_bias,
+    1,
+    kg_oshape_centroidal_momentum_bias,
+    6,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION_SIMD(centroidal_momentum_bias, talos_reduced_centroidal_momentum_bias, talos_reduced_centroidal_momentum_bias_simd, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_centroidal_momentum_bias,
+    "centroidal_momentum_bias($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Adot_G(q, v) v: the rate of h_G at qdd = 0, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped) (hdot_G = A_G qdd + Adot_G v; no gravity).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
+/* contact_jacobian -> talos_reduced_contact_jacobian */
+static const char *const kg_names_contact_jacobian[] = {
+    "q",
+    NULL
+};
+static const npy_intp kg_sizes_contact_jacobian[] = {
+    39,
+    0
+};
+static const npy_intp kg_oshape_contact_jacobian[] = {
+    12,
+    38,
+    0
+};
+static const kg_func kg_desc_contact_jacobian = {
+    "contact_jacobian",
+    1,
+    1,
+    kg_names_contact_jacobian,
+    kg_sizes_contact_jacobian,
+    2,
+    kg_oshape_contact_jacobian,
+    456,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, out, threads"
+};
+KG_FUNCTION_SIMD(contact_jacobian, talos_reduced_contact_jacobian, talos_reduced_contact_jacobian_simd, 1, x[0], o)
+PyDoc_STRVAR(kg_doc_contact_jacobian,
+    "contact_jacobian($module, q, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: left_sole_link (6d), right_sole_link (6d).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (12, 38).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (12, 38) (``out`` if given).\n");
+
+/* contact_drift -> talos_reduced_contact_drift */
+static const char *const kg_names_contact_drift[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_contact_drift[] = {
+    39,
+    38,
+    0
+};
+static const npy_intp kg_oshape_contact_drift[] = {
+    12,
+    0
+};
+static const kg_func kg_desc_contact_drift = {
+    "contact_drift",
+    2,
+    2,
+    kg_names_contact_drift,
+    kg_sizes_contact_drift,
+    1,
+    kg_oshape_contact_drift,
+    12,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+KG_FUNCTION_SIMD(contact_drift, talos_reduced_contact_drift, talos_reduced_contact_drift_simd, 2, x[0], x[1], o)
+PyDoc_STRVAR(kg_doc_contact_drift,
+    "contact_drift($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: left_sole_link (6d), right_sole_link (6d).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (12,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
     "    float64 array of shape batch + (12,) (``out`` if given).\n");
 
 /* contact_dynamics: several outputs, written by talos_reduced_contact_dynamics straight into the arrays of the
@@ -2124,7 +2219,6 @@ PyDoc_STRVAR(kg_doc_contact_dynamics,
     "--\n"
     "\n"
     "Constrained forward dynamics: M qdd + h = tau + J^T lam, J qdd + gamma = 0; lam the contact forces (6d: [moment; force]) on the robot in each contact's frame (Pinocchio's data.lambda_c, 6d halves swapped). Tree LTDL sweeps of M, dense LDL^T of the m x m Schur complement J M^-1 J^T. Contacts: left_sole_link (6d), right_sole_link (6d).\n"
->>>>>>> legged-contacts
     "\n"
     "Parameters\n"
     "----------\n"
@@ -2132,10 +2226,6 @@ PyDoc_STRVAR(kg_doc_contact_dynamics,
     "    joint positions [rad or m]\n"
     "qd : array_like, shape (38,) or (..., 38)\n"
     "    joint velocities\n"
-<<<<<<< HEAD
-    "out : ndarray, optional\n"
-    "    C-contiguous writable float64 array of shape batch + (6,).\n"
-=======
     "tau : array_like, shape (38,) or (..., 38)\n"
     "    joint torques/forces [N m or N]\n"
     "g : float, default 9.81\n"
@@ -2146,77 +2236,16 @@ PyDoc_STRVAR(kg_doc_contact_dynamics,
     "    PARAM_DEFAULTS when omitted or None.\n"
     "out : tuple of ndarray, optional\n"
     "    float64 arrays of shapes batch + (38,), batch + (12,), filled in place.\n"
->>>>>>> legged-contacts
     "threads : int, optional\n"
     "    Threads a large batch is split across; default the CPUs available to\n"
     "    the process. Results do not depend on it.\n"
     "\n"
     "Returns\n"
     "-------\n"
-<<<<<<< HEAD
-    "ndarray\n"
-    "    float64 array of shape batch + (6,) (``out`` if given).\n");
-
-/* centroidal_momentum_bias -> talos_reduced_centroidal_momentum_bias */
-static const char *const kg_names_centroidal_momentum_bias[] = {
-    "q",
-    "qd",
-    NULL
-};
-static const npy_intp kg_sizes_centroidal_momentum_bias[] = {
-    39,
-    38,
-    0
-};
-static const npy_intp kg_oshape_centroidal_momentum_bias[] = {
-    6,
-    0
-};
-static const kg_func kg_desc_centroidal_momentum_bias = {
-    "centroidal_momentum_bias",
-    2,
-    2,
-    kg_names_centroidal_momentum_bias,
-    kg_sizes_centroidal_momentum_bias,
-    1,
-    kg_oshape_centroidal_momentum_bias,
-    6,
-    -1,
-    NULL,
-    0,
-    NULL,
-    "q, qd, out, threads"
-};
-KG_FUNCTION_SIMD(centroidal_momentum_bias, talos_reduced_centroidal_momentum_bias, talos_reduced_centroidal_momentum_bias_simd, 2, x[0], x[1], o)
-PyDoc_STRVAR(kg_doc_centroidal_momentum_bias,
-    "centroidal_momentum_bias($module, q, qd, *, "
-    "out=None, threads=None)\n"
-    "--\n"
-    "\n"
-    "Adot_G(q, v) v: the rate of h_G at qdd = 0, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped) (hdot_G = A_G qdd + Adot_G v; no gravity).\n"
-    "\n"
-    "Parameters\n"
-    "----------\n"
-    "q : array_like, shape (39,) or (..., 39)\n"
-    "    joint positions [rad or m]\n"
-    "qd : array_like, shape (38,) or (..., 38)\n"
-    "    joint velocities\n"
-    "out : ndarray, optional\n"
-    "    C-contiguous writable float64 array of shape batch + (6,).\n"
-    "threads : int, optional\n"
-    "    Threads a large batch is split across; default the CPUs available to\n"
-    "    the process. Results do not depend on it.\n"
-    "\n"
-    "Returns\n"
-    "-------\n"
-    "ndarray\n"
-    "    float64 array of shape batch + (6,) (``out`` if given).\n");
-=======
     "tuple of ndarray\n"
     "    qdd: batch + (38,)\n"
     "    lam: batch + (12,)\n"
     "    (the arrays of ``out`` if given).\n");
->>>>>>> legged-contacts
 
 /* regressor -> talos_reduced_regressor */
 static const char *const kg_names_regressor[] = {
@@ -2814,7 +2843,6 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned_gripper_right_base_link},
     {"jacobian_dot_qd_gripper_right_base_link", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd_gripper_right_base_link,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd_gripper_right_base_link},
-<<<<<<< HEAD
     {"center_of_mass", (PyCFunction)(void (*)(void))kg_py_center_of_mass,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_center_of_mass},
     {"center_of_mass_jacobian", (PyCFunction)(void (*)(void))kg_py_center_of_mass_jacobian,
@@ -2827,14 +2855,12 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_centroidal_momentum},
     {"centroidal_momentum_bias", (PyCFunction)(void (*)(void))kg_py_centroidal_momentum_bias,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_centroidal_momentum_bias},
-=======
     {"contact_jacobian", (PyCFunction)(void (*)(void))kg_py_contact_jacobian,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_jacobian},
     {"contact_drift", (PyCFunction)(void (*)(void))kg_py_contact_drift,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_drift},
     {"contact_dynamics", (PyCFunction)(void (*)(void))kg_py_contact_dynamics,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_dynamics},
->>>>>>> legged-contacts
     {"regressor", (PyCFunction)(void (*)(void))kg_py_regressor,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_regressor},
     {"standard_parameters", (PyCFunction)(void (*)(void))kg_py_standard_parameters,

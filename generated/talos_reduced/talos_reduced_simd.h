@@ -67,17 +67,14 @@ KG_SIMD_LINK void talos_reduced_jacobian_world_gripper_right_base_link_simd(cons
 KG_SIMD_LINK void talos_reduced_jacobian_local_gripper_right_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_gripper_right_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_gripper_right_base_link_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
-<<<<<<< HEAD
 KG_SIMD_LINK void talos_reduced_center_of_mass_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_center_of_mass_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_center_of_mass_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_centroidal_momentum_matrix_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_centroidal_momentum_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_centroidal_momentum_bias_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
-=======
 KG_SIMD_LINK void talos_reduced_contact_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_contact_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
->>>>>>> legged-contacts
 KG_SIMD_LINK void talos_reduced_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
@@ -19116,11 +19113,7 @@ KG_SIMD_LINK void talos_reduced_forward_dynamics_simd(const kg_vd *KG_RESTRICT q
 }
 #endif
 
-<<<<<<< HEAD
-#if KG_SIMD_DEFINES(2)
-=======
 #if KG_SIMD_DEFINES(1)
->>>>>>> legged-contacts
 /* Pose g(q) of the last link's COM frame (no tool) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void talos_reduced_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -19581,11 +19574,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_world_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-<<<<<<< HEAD
-#if KG_SIMD_DEFINES(2)
-=======
 #if KG_SIMD_DEFINES(1)
->>>>>>> legged-contacts
 /* Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -20376,7 +20365,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Pose g(q) of frame left_sole_link (on link leg_left_6_link) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void talos_reduced_forward_kinematics_left_sole_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -20497,7 +20486,7 @@ KG_SIMD_LINK void talos_reduced_forward_kinematics_left_sole_link_simd(const kg_
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of frame left_sole_link (on link leg_left_6_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_world_left_sole_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -21837,7 +21826,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_left_sole_link_simd(const kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Pose g(q) of frame right_sole_link (on link leg_right_6_link) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void talos_reduced_forward_kinematics_right_sole_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -21958,7 +21947,7 @@ KG_SIMD_LINK void talos_reduced_forward_kinematics_right_sole_link_simd(const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Spatial (world) Jacobian of frame right_sole_link (on link leg_right_6_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_world_right_sole_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -22372,7 +22361,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_world_right_sole_link_simd(const kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of frame right_sole_link (on link leg_right_6_link): twist [w; v] in frame right_sole_link (on link leg_right_6_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_right_sole_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -23097,7 +23086,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_right_sole_link_sim
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of frame right_sole_link (on link leg_right_6_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_right_sole_link_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -23298,11 +23287,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_right_sole_link_simd(const kg_vd
 }
 #endif
 
-<<<<<<< HEAD
-#if KG_SIMD_DEFINES(0)
-=======
 #if KG_SIMD_DEFINES(1)
->>>>>>> legged-contacts
 /* Pose g(q) of frame gripper_left_base_link (on link arm_left_7_link) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void talos_reduced_forward_kinematics_gripper_left_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -23937,11 +23922,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_world_gripper_left_base_link_simd(const
 }
 #endif
 
-<<<<<<< HEAD
-#if KG_SIMD_DEFINES(2)
-=======
 #if KG_SIMD_DEFINES(0)
->>>>>>> legged-contacts
 /* Body Jacobian of frame gripper_left_base_link (on link arm_left_7_link): twist [w; v] in frame gripper_left_base_link (on link arm_left_7_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_gripper_left_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -24358,7 +24339,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_gripper_left_base_link_simd(const
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of frame gripper_left_base_link (on link arm_left_7_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_gripper_left_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -24800,7 +24781,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_gripper_left_base_l
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of frame gripper_left_base_link (on link arm_left_7_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_gripper_left_base_link_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -25085,7 +25066,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_gripper_left_base_link_simd(cons
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Pose g(q) of frame gripper_right_base_link (on link arm_right_7_link) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void talos_reduced_forward_kinematics_gripper_right_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -26143,7 +26124,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_gripper_right_base_link_simd(cons
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jacobian of frame gripper_right_base_link (on link arm_right_7_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_gripper_right_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -26585,11 +26566,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_gripper_right_base_
 }
 #endif
 
-<<<<<<< HEAD
-#if KG_SIMD_DEFINES(2)
-=======
-#if KG_SIMD_DEFINES(1)
->>>>>>> legged-contacts
+#if KG_SIMD_DEFINES(0)
 /* Jdot(q, qd) qd of frame gripper_right_base_link (on link arm_right_7_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_gripper_right_base_link_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -26874,8 +26851,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_gripper_right_base_link_simd(con
 }
 #endif
 
-<<<<<<< HEAD
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Centre of mass c(q) of the whole robot in the world frame. */
 KG_SIMD_LINK void talos_reduced_center_of_mass_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -27169,12 +27145,6 @@ KG_SIMD_LINK void talos_reduced_center_of_mass_jacobian_simd(const kg_vd *KG_RES
     const kg_vd q5 = q[4];
     const kg_vd q6 = q[5];
     const kg_vd q7 = q[6];
-=======
-#if KG_SIMD_DEFINES(1)
-/* Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: left_sole_link (6d), right_sole_link (6d). */
-KG_SIMD_LINK void talos_reduced_contact_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
-{
->>>>>>> legged-contacts
     const kg_vd q8 = q[7];
     const kg_vd q9 = q[8];
     const kg_vd q10 = q[9];
@@ -27187,7 +27157,6 @@ KG_SIMD_LINK void talos_reduced_contact_jacobian_simd(const kg_vd *KG_RESTRICT q
     const kg_vd q17 = q[16];
     const kg_vd q18 = q[17];
     const kg_vd q19 = q[18];
-<<<<<<< HEAD
     const kg_vd q20 = q[19];
     const kg_vd q21 = q[20];
     const kg_vd q22 = q[21];
@@ -27208,8 +27177,6 @@ KG_SIMD_LINK void talos_reduced_contact_jacobian_simd(const kg_vd *KG_RESTRICT q
     const kg_vd q37 = q[36];
     const kg_vd q38 = q[37];
     const kg_vd q39 = q[38];
-=======
->>>>>>> legged-contacts
     kg_vd s_q8, c_q8;
     kg_vsincos(q8, &s_q8, &c_q8);
     kg_vd s_q9, c_q9;
@@ -27234,7 +27201,6 @@ KG_SIMD_LINK void talos_reduced_contact_jacobian_simd(const kg_vd *KG_RESTRICT q
     kg_vsincos(q18, &s_q18, &c_q18);
     kg_vd s_q19, c_q19;
     kg_vsincos(q19, &s_q19, &c_q19);
-<<<<<<< HEAD
     kg_vd s_q20, c_q20;
     kg_vsincos(q20, &s_q20, &c_q20);
     kg_vd s_q21, c_q21;
@@ -31275,663 +31241,10 @@ KG_SIMD_LINK void talos_reduced_centroidal_momentum_matrix_simd(const kg_vd *KG_
     out[225] = _cm410;
     out[226] = _cm422;
     out[227] = _cm434;
-=======
-    const kg_vd _ct0 = -c_q9*s_q8;
-    const kg_vd _ct1 = s_q8*s_q9;
-    const kg_vd _ct2 = c_q8*c_q9;
-    const kg_vd _ct3 = -c_q8*s_q9;
-    const kg_vd _ct4 = c_q10*c_q8 - _ct1*s_q10;
-    const kg_vd _ct5 = _ct1*c_q10 + c_q8*s_q10;
-    const kg_vd _ct6 = c_q10*s_q8 - _ct3*s_q10;
-    const kg_vd _ct7 = _ct3*c_q10 + s_q10*s_q8;
-    const kg_vd _ct8 = -c_q9*s_q10;
-    const kg_vd _ct9 = c_q10*c_q9;
-    const kg_vd _ct10 = _ct4*c_q11 - _ct5*s_q11;
-    const kg_vd _ct11 = _ct4*s_q11 + _ct5*c_q11;
-    const kg_vd _ct12 = _ct6*c_q11 - _ct7*s_q11;
-    const kg_vd _ct13 = _ct6*s_q11 + _ct7*c_q11;
-    const kg_vd _ct14 = _ct8*c_q11 - _ct9*s_q11;
-    const kg_vd _ct15 = _ct8*s_q11 + _ct9*c_q11;
-    const kg_vd _ct16 = -0.02 - 0.38*_ct5;
-    const kg_vd _ct17 = 0.085000000000000006 - 0.38*_ct7;
-    const kg_vd _ct18 = -0.27105000000000001 - 0.38*_ct9;
-    const kg_vd _ct19 = _ct10*c_q12 - _ct11*s_q12;
-    const kg_vd _ct20 = _ct10*s_q12 + _ct11*c_q12;
-    const kg_vd _ct21 = _ct12*c_q12 - _ct13*s_q12;
-    const kg_vd _ct22 = _ct12*s_q12 + _ct13*c_q12;
-    const kg_vd _ct23 = _ct14*c_q12 - _ct15*s_q12;
-    const kg_vd _ct24 = _ct14*s_q12 + _ct15*c_q12;
-    const kg_vd _ct25 = _ct16 - 0.32500000000000007*_ct11;
-    const kg_vd _ct26 = _ct17 - 0.32500000000000007*_ct13;
-    const kg_vd _ct27 = _ct18 - 0.32500000000000007*_ct15;
-    const kg_vd _ct28 = _ct0*c_q13 + _ct20*s_q13;
-    const kg_vd _ct29 = _ct20*c_q13 - _ct0*s_q13;
-    const kg_vd _ct30 = _ct2*c_q13 + _ct22*s_q13;
-    const kg_vd _ct31 = _ct22*c_q13 - _ct2*s_q13;
-    const kg_vd _ct32 = _ct24*s_q13 + c_q13*s_q9;
-    const kg_vd _ct33 = _ct24*c_q13 - s_q13*s_q9;
-    const kg_vd _ct34 = _ct25 - 0.10699999999999998*_ct29;
-    const kg_vd _ct35 = _ct26 - 0.10699999999999998*_ct31;
-    const kg_vd _ct36 = _ct27 - 0.10699999999999998*_ct33;
-    const kg_vd _ct58 = 0.02 + _ct34;
-    const kg_vd _ct59 = -0.085000000000000006 + _ct35;
-    const kg_vd _ct60 = 0.27105000000000001 + _ct36;
-    const kg_vd _ct61 = _ct60*s_q8;
-    const kg_vd _ct62 = -_ct60*c_q8;
-    const kg_vd _ct63 = _ct59*c_q8 - _ct58*s_q8;
-    const kg_vd _ct64 = _ct2*_ct60 - _ct59*s_q9;
-    const kg_vd _ct65 = _ct58*s_q9 - _ct0*_ct60;
-    const kg_vd _ct66 = _ct0*_ct59 - _ct2*_ct58;
-    const kg_vd _ct67 = _ct34 - _ct16;
-    const kg_vd _ct68 = _ct35 - _ct17;
-    const kg_vd _ct69 = _ct36 - _ct18;
-    const kg_vd _ct70 = _ct2*_ct69 - _ct68*s_q9;
-    const kg_vd _ct71 = _ct67*s_q9 - _ct0*_ct69;
-    const kg_vd _ct72 = _ct0*_ct68 - _ct2*_ct67;
-    const kg_vd _ct73 = _ct34 - _ct25;
-    const kg_vd _ct74 = _ct35 - _ct26;
-    const kg_vd _ct75 = _ct36 - _ct27;
-    const kg_vd _ct76 = _ct2*_ct75 - _ct74*s_q9;
-    const kg_vd _ct77 = _ct73*s_q9 - _ct0*_ct75;
-    const kg_vd _ct78 = _ct0*_ct74 - _ct2*_ct73;
-    const kg_vd _ct79 = _ct21*_ct75 - _ct23*_ct74;
-    const kg_vd _ct80 = _ct23*_ct73 - _ct19*_ct75;
-    const kg_vd _ct81 = _ct19*_ct74 - _ct21*_ct73;
-    const kg_vd _ct82 = _ct23*_ct35 - _ct21*_ct36;
-    const kg_vd _ct83 = _ct32*_ct35 - _ct30*_ct36;
-    const kg_vd _ct84 = _ct33*_ct35 - _ct31*_ct36;
-    const kg_vd _ct91 = _ct19*_ct36 - _ct23*_ct34;
-    const kg_vd _ct92 = _ct28*_ct36 - _ct32*_ct34;
-    const kg_vd _ct93 = _ct29*_ct36 - _ct33*_ct34;
-    const kg_vd _ct100 = _ct21*_ct34 - _ct19*_ct35;
-    const kg_vd _ct101 = _ct30*_ct34 - _ct28*_ct35;
-    const kg_vd _ct102 = _ct31*_ct34 - _ct29*_ct35;
-    const kg_vd _ct109 = _ct21*_ct58 - _ct19*_ct59;
-    const kg_vd _ct110 = _ct30*_ct58 - _ct28*_ct59;
-    const kg_vd _ct111 = _ct31*_ct58 - _ct29*_ct59;
-    const kg_vd _ct118 = _ct19*c_q8 + _ct21*s_q8;
-    const kg_vd _ct119 = _ct28*c_q8 + _ct30*s_q8;
-    const kg_vd _ct120 = _ct29*c_q8 + _ct31*s_q8;
-    const kg_vd _ct121 = _ct19*_ct61 + _ct21*_ct62 + _ct23*_ct63;
-    const kg_vd _ct122 = _ct28*_ct61 + _ct30*_ct62 + _ct32*_ct63;
-    const kg_vd _ct123 = _ct29*_ct61 + _ct31*_ct62 + _ct33*_ct63;
-    const kg_vd _ct133 = _ct0*_ct19 + _ct2*_ct21 + _ct23*s_q9;
-    const kg_vd _ct134 = _ct0*_ct28 + _ct2*_ct30 + _ct32*s_q9;
-    const kg_vd _ct135 = _ct0*_ct29 + _ct2*_ct31 + _ct33*s_q9;
-    const kg_vd _ct136 = _ct19*_ct64 + _ct21*_ct65 + _ct23*_ct66;
-    const kg_vd _ct137 = _ct28*_ct64 + _ct30*_ct65 + _ct32*_ct66;
-    const kg_vd _ct138 = _ct29*_ct64 + _ct31*_ct65 + _ct33*_ct66;
-    const kg_vd _ct148 = _ct19*_ct70 + _ct21*_ct71 + _ct23*_ct72;
-    const kg_vd _ct149 = _ct28*_ct70 + _ct30*_ct71 + _ct32*_ct72;
-    const kg_vd _ct150 = _ct29*_ct70 + _ct31*_ct71 + _ct33*_ct72;
-    const kg_vd _ct157 = _ct19*_ct76 + _ct21*_ct77 + _ct23*_ct78;
-    const kg_vd _ct158 = _ct28*_ct76 + _ct30*_ct77 + _ct32*_ct78;
-    const kg_vd _ct159 = _ct29*_ct76 + _ct31*_ct77 + _ct33*_ct78;
-    const kg_vd _ct166 = _ct19*_ct19 + _ct21*_ct21 + _ct23*_ct23;
-    const kg_vd _ct167 = _ct19*_ct28 + _ct21*_ct30 + _ct23*_ct32;
-    const kg_vd _ct168 = _ct19*_ct29 + _ct21*_ct31 + _ct23*_ct33;
-    const kg_vd _ct169 = _ct19*_ct79 + _ct21*_ct80 + _ct23*_ct81;
-    const kg_vd _ct170 = _ct28*_ct79 + _ct30*_ct80 + _ct32*_ct81;
-    const kg_vd _ct171 = _ct29*_ct79 + _ct31*_ct80 + _ct33*_ct81;
-    const kg_vd _ct283 = -c_q15*s_q14;
-    const kg_vd _ct284 = s_q14*s_q15;
-    const kg_vd _ct285 = c_q14*c_q15;
-    const kg_vd _ct286 = -c_q14*s_q15;
-    const kg_vd _ct287 = c_q14*c_q16 - _ct284*s_q16;
-    const kg_vd _ct288 = _ct284*c_q16 + c_q14*s_q16;
-    const kg_vd _ct289 = c_q16*s_q14 - _ct286*s_q16;
-    const kg_vd _ct290 = _ct286*c_q16 + s_q14*s_q16;
-    const kg_vd _ct291 = -c_q15*s_q16;
-    const kg_vd _ct292 = c_q15*c_q16;
-    const kg_vd _ct293 = _ct287*c_q17 - _ct288*s_q17;
-    const kg_vd _ct294 = _ct287*s_q17 + _ct288*c_q17;
-    const kg_vd _ct295 = _ct289*c_q17 - _ct290*s_q17;
-    const kg_vd _ct296 = _ct289*s_q17 + _ct290*c_q17;
-    const kg_vd _ct297 = _ct291*c_q17 - _ct292*s_q17;
-    const kg_vd _ct298 = _ct291*s_q17 + _ct292*c_q17;
-    const kg_vd _ct299 = -0.02 - 0.38*_ct288;
-    const kg_vd _ct300 = -0.085000000000000006 - 0.38*_ct290;
-    const kg_vd _ct301 = -0.27105000000000001 - 0.38*_ct292;
-    const kg_vd _ct302 = _ct293*c_q18 - _ct294*s_q18;
-    const kg_vd _ct303 = _ct293*s_q18 + _ct294*c_q18;
-    const kg_vd _ct304 = _ct295*c_q18 - _ct296*s_q18;
-    const kg_vd _ct305 = _ct295*s_q18 + _ct296*c_q18;
-    const kg_vd _ct306 = _ct297*c_q18 - _ct298*s_q18;
-    const kg_vd _ct307 = _ct297*s_q18 + _ct298*c_q18;
-    const kg_vd _ct308 = _ct299 - 0.32500000000000007*_ct294;
-    const kg_vd _ct309 = _ct300 - 0.32500000000000007*_ct296;
-    const kg_vd _ct310 = _ct301 - 0.32500000000000007*_ct298;
-    const kg_vd _ct311 = _ct283*c_q19 + _ct303*s_q19;
-    const kg_vd _ct312 = _ct303*c_q19 - _ct283*s_q19;
-    const kg_vd _ct313 = _ct285*c_q19 + _ct305*s_q19;
-    const kg_vd _ct314 = _ct305*c_q19 - _ct285*s_q19;
-    const kg_vd _ct315 = _ct307*s_q19 + c_q19*s_q15;
-    const kg_vd _ct316 = _ct307*c_q19 - s_q15*s_q19;
-    const kg_vd _ct317 = _ct308 - 0.10699999999999998*_ct312;
-    const kg_vd _ct318 = _ct309 - 0.10699999999999998*_ct314;
-    const kg_vd _ct319 = _ct310 - 0.10699999999999998*_ct316;
-    const kg_vd _ct332 = 0.02 + _ct317;
-    const kg_vd _ct333 = 0.085000000000000006 + _ct318;
-    const kg_vd _ct334 = 0.27105000000000001 + _ct319;
-    const kg_vd _ct335 = _ct334*s_q14;
-    const kg_vd _ct336 = -_ct334*c_q14;
-    const kg_vd _ct337 = _ct333*c_q14 - _ct332*s_q14;
-    const kg_vd _ct338 = _ct285*_ct334 - _ct333*s_q15;
-    const kg_vd _ct339 = _ct332*s_q15 - _ct283*_ct334;
-    const kg_vd _ct340 = _ct283*_ct333 - _ct285*_ct332;
-    const kg_vd _ct341 = _ct317 - _ct299;
-    const kg_vd _ct342 = _ct318 - _ct300;
-    const kg_vd _ct343 = _ct319 - _ct301;
-    const kg_vd _ct344 = _ct285*_ct343 - _ct342*s_q15;
-    const kg_vd _ct345 = _ct341*s_q15 - _ct283*_ct343;
-    const kg_vd _ct346 = _ct283*_ct342 - _ct285*_ct341;
-    const kg_vd _ct347 = _ct317 - _ct308;
-    const kg_vd _ct348 = _ct318 - _ct309;
-    const kg_vd _ct349 = _ct319 - _ct310;
-    const kg_vd _ct350 = _ct285*_ct349 - _ct348*s_q15;
-    const kg_vd _ct351 = _ct347*s_q15 - _ct283*_ct349;
-    const kg_vd _ct352 = _ct283*_ct348 - _ct285*_ct347;
-    const kg_vd _ct353 = _ct304*_ct349 - _ct306*_ct348;
-    const kg_vd _ct354 = _ct306*_ct347 - _ct302*_ct349;
-    const kg_vd _ct355 = _ct302*_ct348 - _ct304*_ct347;
-    const kg_vd _ct356 = _ct306*_ct318 - _ct304*_ct319;
-    const kg_vd _ct357 = _ct315*_ct318 - _ct313*_ct319;
-    const kg_vd _ct358 = _ct316*_ct318 - _ct314*_ct319;
-    const kg_vd _ct365 = _ct302*_ct319 - _ct306*_ct317;
-    const kg_vd _ct366 = _ct311*_ct319 - _ct315*_ct317;
-    const kg_vd _ct367 = _ct312*_ct319 - _ct316*_ct317;
-    const kg_vd _ct374 = _ct304*_ct317 - _ct302*_ct318;
-    const kg_vd _ct375 = _ct313*_ct317 - _ct311*_ct318;
-    const kg_vd _ct376 = _ct314*_ct317 - _ct312*_ct318;
-    const kg_vd _ct383 = _ct304*_ct332 - _ct302*_ct333;
-    const kg_vd _ct384 = _ct313*_ct332 - _ct311*_ct333;
-    const kg_vd _ct385 = _ct314*_ct332 - _ct312*_ct333;
-    const kg_vd _ct392 = _ct302*c_q14 + _ct304*s_q14;
-    const kg_vd _ct393 = _ct311*c_q14 + _ct313*s_q14;
-    const kg_vd _ct394 = _ct312*c_q14 + _ct314*s_q14;
-    const kg_vd _ct395 = _ct302*_ct335 + _ct304*_ct336 + _ct306*_ct337;
-    const kg_vd _ct396 = _ct311*_ct335 + _ct313*_ct336 + _ct315*_ct337;
-    const kg_vd _ct397 = _ct312*_ct335 + _ct314*_ct336 + _ct316*_ct337;
-    const kg_vd _ct407 = _ct283*_ct302 + _ct285*_ct304 + _ct306*s_q15;
-    const kg_vd _ct408 = _ct283*_ct311 + _ct285*_ct313 + _ct315*s_q15;
-    const kg_vd _ct409 = _ct283*_ct312 + _ct285*_ct314 + _ct316*s_q15;
-    const kg_vd _ct410 = _ct302*_ct338 + _ct304*_ct339 + _ct306*_ct340;
-    const kg_vd _ct411 = _ct311*_ct338 + _ct313*_ct339 + _ct315*_ct340;
-    const kg_vd _ct412 = _ct312*_ct338 + _ct314*_ct339 + _ct316*_ct340;
-    const kg_vd _ct422 = _ct302*_ct344 + _ct304*_ct345 + _ct306*_ct346;
-    const kg_vd _ct423 = _ct311*_ct344 + _ct313*_ct345 + _ct315*_ct346;
-    const kg_vd _ct424 = _ct312*_ct344 + _ct314*_ct345 + _ct316*_ct346;
-    const kg_vd _ct431 = _ct302*_ct350 + _ct304*_ct351 + _ct306*_ct352;
-    const kg_vd _ct432 = _ct311*_ct350 + _ct313*_ct351 + _ct315*_ct352;
-    const kg_vd _ct433 = _ct312*_ct350 + _ct314*_ct351 + _ct316*_ct352;
-    const kg_vd _ct440 = _ct302*_ct302 + _ct304*_ct304 + _ct306*_ct306;
-    const kg_vd _ct441 = _ct302*_ct311 + _ct304*_ct313 + _ct306*_ct315;
-    const kg_vd _ct442 = _ct302*_ct312 + _ct304*_ct314 + _ct306*_ct316;
-    const kg_vd _ct443 = _ct302*_ct353 + _ct304*_ct354 + _ct306*_ct355;
-    const kg_vd _ct444 = _ct311*_ct353 + _ct313*_ct354 + _ct315*_ct355;
-    const kg_vd _ct445 = _ct312*_ct353 + _ct314*_ct354 + _ct316*_ct355;
-    out[0] = kg_vset(0);
-    out[1] = kg_vset(0);
-    out[2] = kg_vset(0);
-    out[3] = _ct19;
-    out[4] = _ct21;
-    out[5] = _ct23;
-    out[6] = _ct23;
-    out[7] = _ct118;
-    out[8] = _ct133;
-    out[9] = _ct133;
-    out[10] = _ct133;
-    out[11] = _ct166;
-    out[12] = kg_vset(0);
-    out[13] = kg_vset(0);
-    out[14] = kg_vset(0);
-    out[15] = kg_vset(0);
-    out[16] = kg_vset(0);
-    out[17] = kg_vset(0);
-    out[18] = kg_vset(0);
-    out[19] = kg_vset(0);
-    out[20] = kg_vset(0);
-    out[21] = kg_vset(0);
-    out[22] = kg_vset(0);
-    out[23] = kg_vset(0);
-    out[24] = kg_vset(0);
-    out[25] = kg_vset(0);
-    out[26] = kg_vset(0);
-    out[27] = kg_vset(0);
-    out[28] = kg_vset(0);
-    out[29] = kg_vset(0);
-    out[30] = kg_vset(0);
-    out[31] = kg_vset(0);
-    out[32] = kg_vset(0);
-    out[33] = kg_vset(0);
-    out[34] = kg_vset(0);
-    out[35] = kg_vset(0);
-    out[36] = kg_vset(0);
-    out[37] = kg_vset(0);
-    out[38] = kg_vset(0);
-    out[39] = kg_vset(0);
-    out[40] = kg_vset(0);
-    out[41] = _ct28;
-    out[42] = _ct30;
-    out[43] = _ct32;
-    out[44] = _ct32;
-    out[45] = _ct119;
-    out[46] = _ct134;
-    out[47] = _ct134;
-    out[48] = _ct134;
-    out[49] = _ct167;
-    out[50] = kg_vset(0);
-    out[51] = kg_vset(0);
-    out[52] = kg_vset(0);
-    out[53] = kg_vset(0);
-    out[54] = kg_vset(0);
-    out[55] = kg_vset(0);
-    out[56] = kg_vset(0);
-    out[57] = kg_vset(0);
-    out[58] = kg_vset(0);
-    out[59] = kg_vset(0);
-    out[60] = kg_vset(0);
-    out[61] = kg_vset(0);
-    out[62] = kg_vset(0);
-    out[63] = kg_vset(0);
-    out[64] = kg_vset(0);
-    out[65] = kg_vset(0);
-    out[66] = kg_vset(0);
-    out[67] = kg_vset(0);
-    out[68] = kg_vset(0);
-    out[69] = kg_vset(0);
-    out[70] = kg_vset(0);
-    out[71] = kg_vset(0);
-    out[72] = kg_vset(0);
-    out[73] = kg_vset(0);
-    out[74] = kg_vset(0);
-    out[75] = kg_vset(0);
-    out[76] = kg_vset(0);
-    out[77] = kg_vset(0);
-    out[78] = kg_vset(0);
-    out[79] = _ct29;
-    out[80] = _ct31;
-    out[81] = _ct33;
-    out[82] = _ct33;
-    out[83] = _ct120;
-    out[84] = _ct135;
-    out[85] = _ct135;
-    out[86] = _ct135;
-    out[87] = _ct168;
-    out[88] = kg_vset(0);
-    out[89] = kg_vset(0);
-    out[90] = kg_vset(0);
-    out[91] = kg_vset(0);
-    out[92] = kg_vset(0);
-    out[93] = kg_vset(0);
-    out[94] = kg_vset(0);
-    out[95] = kg_vset(0);
-    out[96] = kg_vset(0);
-    out[97] = kg_vset(0);
-    out[98] = kg_vset(0);
-    out[99] = kg_vset(0);
-    out[100] = kg_vset(0);
-    out[101] = kg_vset(0);
-    out[102] = kg_vset(0);
-    out[103] = kg_vset(0);
-    out[104] = kg_vset(0);
-    out[105] = kg_vset(0);
-    out[106] = kg_vset(0);
-    out[107] = kg_vset(0);
-    out[108] = kg_vset(0);
-    out[109] = kg_vset(0);
-    out[110] = kg_vset(0);
-    out[111] = kg_vset(0);
-    out[112] = kg_vset(0);
-    out[113] = kg_vset(0);
-    out[114] = _ct19;
-    out[115] = _ct21;
-    out[116] = _ct23;
-    out[117] = _ct82;
-    out[118] = _ct91;
-    out[119] = _ct100;
-    out[120] = _ct109;
-    out[121] = _ct121;
-    out[122] = _ct136;
-    out[123] = _ct148;
-    out[124] = _ct157;
-    out[125] = _ct169;
-    out[126] = kg_vset(0);
-    out[127] = kg_vset(0);
-    out[128] = kg_vset(0);
-    out[129] = kg_vset(0);
-    out[130] = kg_vset(0);
-    out[131] = kg_vset(0);
-    out[132] = kg_vset(0);
-    out[133] = kg_vset(0);
-    out[134] = kg_vset(0);
-    out[135] = kg_vset(0);
-    out[136] = kg_vset(0);
-    out[137] = kg_vset(0);
-    out[138] = kg_vset(0);
-    out[139] = kg_vset(0);
-    out[140] = kg_vset(0);
-    out[141] = kg_vset(0);
-    out[142] = kg_vset(0);
-    out[143] = kg_vset(0);
-    out[144] = kg_vset(0);
-    out[145] = kg_vset(0);
-    out[146] = kg_vset(0);
-    out[147] = kg_vset(0);
-    out[148] = kg_vset(0);
-    out[149] = kg_vset(0);
-    out[150] = kg_vset(0);
-    out[151] = kg_vset(0);
-    out[152] = _ct28;
-    out[153] = _ct30;
-    out[154] = _ct32;
-    out[155] = _ct83;
-    out[156] = _ct92;
-    out[157] = _ct101;
-    out[158] = _ct110;
-    out[159] = _ct122;
-    out[160] = _ct137;
-    out[161] = _ct149;
-    out[162] = _ct158;
-    out[163] = _ct170;
-    out[164] = kg_vset(0);
-    out[165] = kg_vset(0);
-    out[166] = kg_vset(0);
-    out[167] = kg_vset(0);
-    out[168] = kg_vset(0);
-    out[169] = kg_vset(0);
-    out[170] = kg_vset(0);
-    out[171] = kg_vset(0);
-    out[172] = kg_vset(0);
-    out[173] = kg_vset(0);
-    out[174] = kg_vset(0);
-    out[175] = kg_vset(0);
-    out[176] = kg_vset(0);
-    out[177] = kg_vset(0);
-    out[178] = kg_vset(0);
-    out[179] = kg_vset(0);
-    out[180] = kg_vset(0);
-    out[181] = kg_vset(0);
-    out[182] = kg_vset(0);
-    out[183] = kg_vset(0);
-    out[184] = kg_vset(0);
-    out[185] = kg_vset(0);
-    out[186] = kg_vset(0);
-    out[187] = kg_vset(0);
-    out[188] = kg_vset(0);
-    out[189] = kg_vset(0);
-    out[190] = _ct29;
-    out[191] = _ct31;
-    out[192] = _ct33;
-    out[193] = _ct84;
-    out[194] = _ct93;
-    out[195] = _ct102;
-    out[196] = _ct111;
-    out[197] = _ct123;
-    out[198] = _ct138;
-    out[199] = _ct150;
-    out[200] = _ct159;
-    out[201] = _ct171;
-    out[202] = kg_vset(0);
-    out[203] = kg_vset(0);
-    out[204] = kg_vset(0);
-    out[205] = kg_vset(0);
-    out[206] = kg_vset(0);
-    out[207] = kg_vset(0);
-    out[208] = kg_vset(0);
-    out[209] = kg_vset(0);
-    out[210] = kg_vset(0);
-    out[211] = kg_vset(0);
-    out[212] = kg_vset(0);
-    out[213] = kg_vset(0);
-    out[214] = kg_vset(0);
-    out[215] = kg_vset(0);
-    out[216] = kg_vset(0);
-    out[217] = kg_vset(0);
-    out[218] = kg_vset(0);
-    out[219] = kg_vset(0);
-    out[220] = kg_vset(0);
-    out[221] = kg_vset(0);
-    out[222] = kg_vset(0);
-    out[223] = kg_vset(0);
-    out[224] = kg_vset(0);
-    out[225] = kg_vset(0);
-    out[226] = kg_vset(0);
-    out[227] = kg_vset(0);
-    out[228] = kg_vset(0);
-    out[229] = kg_vset(0);
-    out[230] = kg_vset(0);
-    out[231] = _ct302;
-    out[232] = _ct304;
-    out[233] = _ct306;
-    out[234] = kg_vset(0);
-    out[235] = kg_vset(0);
-    out[236] = kg_vset(0);
-    out[237] = kg_vset(0);
-    out[238] = kg_vset(0);
-    out[239] = kg_vset(0);
-    out[240] = _ct306;
-    out[241] = _ct392;
-    out[242] = _ct407;
-    out[243] = _ct407;
-    out[244] = _ct407;
-    out[245] = _ct440;
-    out[246] = kg_vset(0);
-    out[247] = kg_vset(0);
-    out[248] = kg_vset(0);
-    out[249] = kg_vset(0);
-    out[250] = kg_vset(0);
-    out[251] = kg_vset(0);
-    out[252] = kg_vset(0);
-    out[253] = kg_vset(0);
-    out[254] = kg_vset(0);
-    out[255] = kg_vset(0);
-    out[256] = kg_vset(0);
-    out[257] = kg_vset(0);
-    out[258] = kg_vset(0);
-    out[259] = kg_vset(0);
-    out[260] = kg_vset(0);
-    out[261] = kg_vset(0);
-    out[262] = kg_vset(0);
-    out[263] = kg_vset(0);
-    out[264] = kg_vset(0);
-    out[265] = kg_vset(0);
-    out[266] = kg_vset(0);
-    out[267] = kg_vset(0);
-    out[268] = kg_vset(0);
-    out[269] = _ct311;
-    out[270] = _ct313;
-    out[271] = _ct315;
-    out[272] = kg_vset(0);
-    out[273] = kg_vset(0);
-    out[274] = kg_vset(0);
-    out[275] = kg_vset(0);
-    out[276] = kg_vset(0);
-    out[277] = kg_vset(0);
-    out[278] = _ct315;
-    out[279] = _ct393;
-    out[280] = _ct408;
-    out[281] = _ct408;
-    out[282] = _ct408;
-    out[283] = _ct441;
-    out[284] = kg_vset(0);
-    out[285] = kg_vset(0);
-    out[286] = kg_vset(0);
-    out[287] = kg_vset(0);
-    out[288] = kg_vset(0);
-    out[289] = kg_vset(0);
-    out[290] = kg_vset(0);
-    out[291] = kg_vset(0);
-    out[292] = kg_vset(0);
-    out[293] = kg_vset(0);
-    out[294] = kg_vset(0);
-    out[295] = kg_vset(0);
-    out[296] = kg_vset(0);
-    out[297] = kg_vset(0);
-    out[298] = kg_vset(0);
-    out[299] = kg_vset(0);
-    out[300] = kg_vset(0);
-    out[301] = kg_vset(0);
-    out[302] = kg_vset(0);
-    out[303] = kg_vset(0);
-    out[304] = kg_vset(0);
-    out[305] = kg_vset(0);
-    out[306] = kg_vset(0);
-    out[307] = _ct312;
-    out[308] = _ct314;
-    out[309] = _ct316;
-    out[310] = kg_vset(0);
-    out[311] = kg_vset(0);
-    out[312] = kg_vset(0);
-    out[313] = kg_vset(0);
-    out[314] = kg_vset(0);
-    out[315] = kg_vset(0);
-    out[316] = _ct316;
-    out[317] = _ct394;
-    out[318] = _ct409;
-    out[319] = _ct409;
-    out[320] = _ct409;
-    out[321] = _ct442;
-    out[322] = kg_vset(0);
-    out[323] = kg_vset(0);
-    out[324] = kg_vset(0);
-    out[325] = kg_vset(0);
-    out[326] = kg_vset(0);
-    out[327] = kg_vset(0);
-    out[328] = kg_vset(0);
-    out[329] = kg_vset(0);
-    out[330] = kg_vset(0);
-    out[331] = kg_vset(0);
-    out[332] = kg_vset(0);
-    out[333] = kg_vset(0);
-    out[334] = kg_vset(0);
-    out[335] = kg_vset(0);
-    out[336] = kg_vset(0);
-    out[337] = kg_vset(0);
-    out[338] = kg_vset(0);
-    out[339] = kg_vset(0);
-    out[340] = kg_vset(0);
-    out[341] = kg_vset(0);
-    out[342] = _ct302;
-    out[343] = _ct304;
-    out[344] = _ct306;
-    out[345] = _ct356;
-    out[346] = _ct365;
-    out[347] = _ct374;
-    out[348] = kg_vset(0);
-    out[349] = kg_vset(0);
-    out[350] = kg_vset(0);
-    out[351] = kg_vset(0);
-    out[352] = kg_vset(0);
-    out[353] = kg_vset(0);
-    out[354] = _ct383;
-    out[355] = _ct395;
-    out[356] = _ct410;
-    out[357] = _ct422;
-    out[358] = _ct431;
-    out[359] = _ct443;
-    out[360] = kg_vset(0);
-    out[361] = kg_vset(0);
-    out[362] = kg_vset(0);
-    out[363] = kg_vset(0);
-    out[364] = kg_vset(0);
-    out[365] = kg_vset(0);
-    out[366] = kg_vset(0);
-    out[367] = kg_vset(0);
-    out[368] = kg_vset(0);
-    out[369] = kg_vset(0);
-    out[370] = kg_vset(0);
-    out[371] = kg_vset(0);
-    out[372] = kg_vset(0);
-    out[373] = kg_vset(0);
-    out[374] = kg_vset(0);
-    out[375] = kg_vset(0);
-    out[376] = kg_vset(0);
-    out[377] = kg_vset(0);
-    out[378] = kg_vset(0);
-    out[379] = kg_vset(0);
-    out[380] = _ct311;
-    out[381] = _ct313;
-    out[382] = _ct315;
-    out[383] = _ct357;
-    out[384] = _ct366;
-    out[385] = _ct375;
-    out[386] = kg_vset(0);
-    out[387] = kg_vset(0);
-    out[388] = kg_vset(0);
-    out[389] = kg_vset(0);
-    out[390] = kg_vset(0);
-    out[391] = kg_vset(0);
-    out[392] = _ct384;
-    out[393] = _ct396;
-    out[394] = _ct411;
-    out[395] = _ct423;
-    out[396] = _ct432;
-    out[397] = _ct444;
-    out[398] = kg_vset(0);
-    out[399] = kg_vset(0);
-    out[400] = kg_vset(0);
-    out[401] = kg_vset(0);
-    out[402] = kg_vset(0);
-    out[403] = kg_vset(0);
-    out[404] = kg_vset(0);
-    out[405] = kg_vset(0);
-    out[406] = kg_vset(0);
-    out[407] = kg_vset(0);
-    out[408] = kg_vset(0);
-    out[409] = kg_vset(0);
-    out[410] = kg_vset(0);
-    out[411] = kg_vset(0);
-    out[412] = kg_vset(0);
-    out[413] = kg_vset(0);
-    out[414] = kg_vset(0);
-    out[415] = kg_vset(0);
-    out[416] = kg_vset(0);
-    out[417] = kg_vset(0);
-    out[418] = _ct312;
-    out[419] = _ct314;
-    out[420] = _ct316;
-    out[421] = _ct358;
-    out[422] = _ct367;
-    out[423] = _ct376;
-    out[424] = kg_vset(0);
-    out[425] = kg_vset(0);
-    out[426] = kg_vset(0);
-    out[427] = kg_vset(0);
-    out[428] = kg_vset(0);
-    out[429] = kg_vset(0);
-    out[430] = _ct385;
-    out[431] = _ct397;
-    out[432] = _ct412;
-    out[433] = _ct424;
-    out[434] = _ct433;
-    out[435] = _ct445;
-    out[436] = kg_vset(0);
-    out[437] = kg_vset(0);
-    out[438] = kg_vset(0);
-    out[439] = kg_vset(0);
-    out[440] = kg_vset(0);
-    out[441] = kg_vset(0);
-    out[442] = kg_vset(0);
-    out[443] = kg_vset(0);
-    out[444] = kg_vset(0);
-    out[445] = kg_vset(0);
-    out[446] = kg_vset(0);
-    out[447] = kg_vset(0);
-    out[448] = kg_vset(0);
-    out[449] = kg_vset(0);
-    out[450] = kg_vset(0);
-    out[451] = kg_vset(0);
-    out[452] = kg_vset(0);
-    out[453] = kg_vset(0);
-    out[454] = kg_vset(0);
-    out[455] = kg_vset(0);
->>>>>>> legged-contacts
 }
 #endif
 
 #if KG_SIMD_DEFINES(1)
-<<<<<<< HEAD
 /* Centroidal momentum h_G(q, v) = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped). */
 KG_SIMD_LINK void talos_reduced_centroidal_momentum_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -31939,11 +31252,6 @@ KG_SIMD_LINK void talos_reduced_centroidal_momentum_simd(const kg_vd *KG_RESTRIC
     const kg_vd q5 = q[4];
     const kg_vd q6 = q[5];
     const kg_vd q7 = q[6];
-=======
-/* Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: left_sole_link (6d), right_sole_link (6d). */
-KG_SIMD_LINK void talos_reduced_contact_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
-{
->>>>>>> legged-contacts
     const kg_vd q8 = q[7];
     const kg_vd q9 = q[8];
     const kg_vd q10 = q[9];
@@ -31956,7 +31264,6 @@ KG_SIMD_LINK void talos_reduced_contact_drift_simd(const kg_vd *KG_RESTRICT q, c
     const kg_vd q17 = q[16];
     const kg_vd q18 = q[17];
     const kg_vd q19 = q[18];
-<<<<<<< HEAD
     const kg_vd q20 = q[19];
     const kg_vd q21 = q[20];
     const kg_vd q22 = q[21];
@@ -31977,8 +31284,6 @@ KG_SIMD_LINK void talos_reduced_contact_drift_simd(const kg_vd *KG_RESTRICT q, c
     const kg_vd q37 = q[36];
     const kg_vd q38 = q[37];
     const kg_vd q39 = q[38];
-=======
->>>>>>> legged-contacts
     const kg_vd qd1 = qd[0];
     const kg_vd qd2 = qd[1];
     const kg_vd qd3 = qd[2];
@@ -31997,7 +31302,6 @@ KG_SIMD_LINK void talos_reduced_contact_drift_simd(const kg_vd *KG_RESTRICT q, c
     const kg_vd qd16 = qd[15];
     const kg_vd qd17 = qd[16];
     const kg_vd qd18 = qd[17];
-<<<<<<< HEAD
     const kg_vd qd19 = qd[18];
     const kg_vd qd20 = qd[19];
     const kg_vd qd21 = qd[20];
@@ -32018,8 +31322,6 @@ KG_SIMD_LINK void talos_reduced_contact_drift_simd(const kg_vd *KG_RESTRICT q, c
     const kg_vd qd36 = qd[35];
     const kg_vd qd37 = qd[36];
     const kg_vd qd38 = qd[37];
-=======
->>>>>>> legged-contacts
     kg_vd s_q8, c_q8;
     kg_vsincos(q8, &s_q8, &c_q8);
     kg_vd s_q9, c_q9;
@@ -32044,7 +31346,6 @@ KG_SIMD_LINK void talos_reduced_contact_drift_simd(const kg_vd *KG_RESTRICT q, c
     kg_vsincos(q18, &s_q18, &c_q18);
     kg_vd s_q19, c_q19;
     kg_vsincos(q19, &s_q19, &c_q19);
-<<<<<<< HEAD
     kg_vd s_q20, c_q20;
     kg_vsincos(q20, &s_q20, &c_q20);
     kg_vd s_q21, c_q21;
@@ -35280,7 +34581,760 @@ KG_SIMD_LINK void talos_reduced_centroidal_momentum_bias_simd(const kg_vd *KG_RE
     out[3] = _cm1248;
     out[4] = _cm1249;
     out[5] = _cm1250;
-=======
+}
+#endif
+
+#if KG_SIMD_DEFINES(1)
+/* Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: left_sole_link (6d), right_sole_link (6d). */
+KG_SIMD_LINK void talos_reduced_contact_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q8 = q[7];
+    const kg_vd q9 = q[8];
+    const kg_vd q10 = q[9];
+    const kg_vd q11 = q[10];
+    const kg_vd q12 = q[11];
+    const kg_vd q13 = q[12];
+    const kg_vd q14 = q[13];
+    const kg_vd q15 = q[14];
+    const kg_vd q16 = q[15];
+    const kg_vd q17 = q[16];
+    const kg_vd q18 = q[17];
+    const kg_vd q19 = q[18];
+    kg_vd s_q8, c_q8;
+    kg_vsincos(q8, &s_q8, &c_q8);
+    kg_vd s_q9, c_q9;
+    kg_vsincos(q9, &s_q9, &c_q9);
+    kg_vd s_q10, c_q10;
+    kg_vsincos(q10, &s_q10, &c_q10);
+    kg_vd s_q11, c_q11;
+    kg_vsincos(q11, &s_q11, &c_q11);
+    kg_vd s_q12, c_q12;
+    kg_vsincos(q12, &s_q12, &c_q12);
+    kg_vd s_q13, c_q13;
+    kg_vsincos(q13, &s_q13, &c_q13);
+    kg_vd s_q14, c_q14;
+    kg_vsincos(q14, &s_q14, &c_q14);
+    kg_vd s_q15, c_q15;
+    kg_vsincos(q15, &s_q15, &c_q15);
+    kg_vd s_q16, c_q16;
+    kg_vsincos(q16, &s_q16, &c_q16);
+    kg_vd s_q17, c_q17;
+    kg_vsincos(q17, &s_q17, &c_q17);
+    kg_vd s_q18, c_q18;
+    kg_vsincos(q18, &s_q18, &c_q18);
+    kg_vd s_q19, c_q19;
+    kg_vsincos(q19, &s_q19, &c_q19);
+    const kg_vd _ct0 = -c_q9*s_q8;
+    const kg_vd _ct1 = s_q8*s_q9;
+    const kg_vd _ct2 = c_q8*c_q9;
+    const kg_vd _ct3 = -c_q8*s_q9;
+    const kg_vd _ct4 = c_q10*c_q8 - _ct1*s_q10;
+    const kg_vd _ct5 = _ct1*c_q10 + c_q8*s_q10;
+    const kg_vd _ct6 = c_q10*s_q8 - _ct3*s_q10;
+    const kg_vd _ct7 = _ct3*c_q10 + s_q10*s_q8;
+    const kg_vd _ct8 = -c_q9*s_q10;
+    const kg_vd _ct9 = c_q10*c_q9;
+    const kg_vd _ct10 = _ct4*c_q11 - _ct5*s_q11;
+    const kg_vd _ct11 = _ct4*s_q11 + _ct5*c_q11;
+    const kg_vd _ct12 = _ct6*c_q11 - _ct7*s_q11;
+    const kg_vd _ct13 = _ct6*s_q11 + _ct7*c_q11;
+    const kg_vd _ct14 = _ct8*c_q11 - _ct9*s_q11;
+    const kg_vd _ct15 = _ct8*s_q11 + _ct9*c_q11;
+    const kg_vd _ct16 = -0.02 - 0.38*_ct5;
+    const kg_vd _ct17 = 0.085000000000000006 - 0.38*_ct7;
+    const kg_vd _ct18 = -0.27105000000000001 - 0.38*_ct9;
+    const kg_vd _ct19 = _ct10*c_q12 - _ct11*s_q12;
+    const kg_vd _ct20 = _ct10*s_q12 + _ct11*c_q12;
+    const kg_vd _ct21 = _ct12*c_q12 - _ct13*s_q12;
+    const kg_vd _ct22 = _ct12*s_q12 + _ct13*c_q12;
+    const kg_vd _ct23 = _ct14*c_q12 - _ct15*s_q12;
+    const kg_vd _ct24 = _ct14*s_q12 + _ct15*c_q12;
+    const kg_vd _ct25 = _ct16 - 0.32500000000000007*_ct11;
+    const kg_vd _ct26 = _ct17 - 0.32500000000000007*_ct13;
+    const kg_vd _ct27 = _ct18 - 0.32500000000000007*_ct15;
+    const kg_vd _ct28 = _ct0*c_q13 + _ct20*s_q13;
+    const kg_vd _ct29 = _ct20*c_q13 - _ct0*s_q13;
+    const kg_vd _ct30 = _ct2*c_q13 + _ct22*s_q13;
+    const kg_vd _ct31 = _ct22*c_q13 - _ct2*s_q13;
+    const kg_vd _ct32 = _ct24*s_q13 + c_q13*s_q9;
+    const kg_vd _ct33 = _ct24*c_q13 - s_q13*s_q9;
+    const kg_vd _ct34 = _ct25 - 0.10699999999999998*_ct29;
+    const kg_vd _ct35 = _ct26 - 0.10699999999999998*_ct31;
+    const kg_vd _ct36 = _ct27 - 0.10699999999999998*_ct33;
+    const kg_vd _ct58 = 0.02 + _ct34;
+    const kg_vd _ct59 = -0.085000000000000006 + _ct35;
+    const kg_vd _ct60 = 0.27105000000000001 + _ct36;
+    const kg_vd _ct61 = _ct60*s_q8;
+    const kg_vd _ct62 = -_ct60*c_q8;
+    const kg_vd _ct63 = _ct59*c_q8 - _ct58*s_q8;
+    const kg_vd _ct64 = _ct2*_ct60 - _ct59*s_q9;
+    const kg_vd _ct65 = _ct58*s_q9 - _ct0*_ct60;
+    const kg_vd _ct66 = _ct0*_ct59 - _ct2*_ct58;
+    const kg_vd _ct67 = _ct34 - _ct16;
+    const kg_vd _ct68 = _ct35 - _ct17;
+    const kg_vd _ct69 = _ct36 - _ct18;
+    const kg_vd _ct70 = _ct2*_ct69 - _ct68*s_q9;
+    const kg_vd _ct71 = _ct67*s_q9 - _ct0*_ct69;
+    const kg_vd _ct72 = _ct0*_ct68 - _ct2*_ct67;
+    const kg_vd _ct73 = _ct34 - _ct25;
+    const kg_vd _ct74 = _ct35 - _ct26;
+    const kg_vd _ct75 = _ct36 - _ct27;
+    const kg_vd _ct76 = _ct2*_ct75 - _ct74*s_q9;
+    const kg_vd _ct77 = _ct73*s_q9 - _ct0*_ct75;
+    const kg_vd _ct78 = _ct0*_ct74 - _ct2*_ct73;
+    const kg_vd _ct79 = _ct21*_ct75 - _ct23*_ct74;
+    const kg_vd _ct80 = _ct23*_ct73 - _ct19*_ct75;
+    const kg_vd _ct81 = _ct19*_ct74 - _ct21*_ct73;
+    const kg_vd _ct82 = _ct23*_ct35 - _ct21*_ct36;
+    const kg_vd _ct83 = _ct32*_ct35 - _ct30*_ct36;
+    const kg_vd _ct84 = _ct33*_ct35 - _ct31*_ct36;
+    const kg_vd _ct91 = _ct19*_ct36 - _ct23*_ct34;
+    const kg_vd _ct92 = _ct28*_ct36 - _ct32*_ct34;
+    const kg_vd _ct93 = _ct29*_ct36 - _ct33*_ct34;
+    const kg_vd _ct100 = _ct21*_ct34 - _ct19*_ct35;
+    const kg_vd _ct101 = _ct30*_ct34 - _ct28*_ct35;
+    const kg_vd _ct102 = _ct31*_ct34 - _ct29*_ct35;
+    const kg_vd _ct109 = _ct21*_ct58 - _ct19*_ct59;
+    const kg_vd _ct110 = _ct30*_ct58 - _ct28*_ct59;
+    const kg_vd _ct111 = _ct31*_ct58 - _ct29*_ct59;
+    const kg_vd _ct118 = _ct19*c_q8 + _ct21*s_q8;
+    const kg_vd _ct119 = _ct28*c_q8 + _ct30*s_q8;
+    const kg_vd _ct120 = _ct29*c_q8 + _ct31*s_q8;
+    const kg_vd _ct121 = _ct19*_ct61 + _ct21*_ct62 + _ct23*_ct63;
+    const kg_vd _ct122 = _ct28*_ct61 + _ct30*_ct62 + _ct32*_ct63;
+    const kg_vd _ct123 = _ct29*_ct61 + _ct31*_ct62 + _ct33*_ct63;
+    const kg_vd _ct133 = _ct0*_ct19 + _ct2*_ct21 + _ct23*s_q9;
+    const kg_vd _ct134 = _ct0*_ct28 + _ct2*_ct30 + _ct32*s_q9;
+    const kg_vd _ct135 = _ct0*_ct29 + _ct2*_ct31 + _ct33*s_q9;
+    const kg_vd _ct136 = _ct19*_ct64 + _ct21*_ct65 + _ct23*_ct66;
+    const kg_vd _ct137 = _ct28*_ct64 + _ct30*_ct65 + _ct32*_ct66;
+    const kg_vd _ct138 = _ct29*_ct64 + _ct31*_ct65 + _ct33*_ct66;
+    const kg_vd _ct148 = _ct19*_ct70 + _ct21*_ct71 + _ct23*_ct72;
+    const kg_vd _ct149 = _ct28*_ct70 + _ct30*_ct71 + _ct32*_ct72;
+    const kg_vd _ct150 = _ct29*_ct70 + _ct31*_ct71 + _ct33*_ct72;
+    const kg_vd _ct157 = _ct19*_ct76 + _ct21*_ct77 + _ct23*_ct78;
+    const kg_vd _ct158 = _ct28*_ct76 + _ct30*_ct77 + _ct32*_ct78;
+    const kg_vd _ct159 = _ct29*_ct76 + _ct31*_ct77 + _ct33*_ct78;
+    const kg_vd _ct166 = _ct19*_ct19 + _ct21*_ct21 + _ct23*_ct23;
+    const kg_vd _ct167 = _ct19*_ct28 + _ct21*_ct30 + _ct23*_ct32;
+    const kg_vd _ct168 = _ct19*_ct29 + _ct21*_ct31 + _ct23*_ct33;
+    const kg_vd _ct169 = _ct19*_ct79 + _ct21*_ct80 + _ct23*_ct81;
+    const kg_vd _ct170 = _ct28*_ct79 + _ct30*_ct80 + _ct32*_ct81;
+    const kg_vd _ct171 = _ct29*_ct79 + _ct31*_ct80 + _ct33*_ct81;
+    const kg_vd _ct283 = -c_q15*s_q14;
+    const kg_vd _ct284 = s_q14*s_q15;
+    const kg_vd _ct285 = c_q14*c_q15;
+    const kg_vd _ct286 = -c_q14*s_q15;
+    const kg_vd _ct287 = c_q14*c_q16 - _ct284*s_q16;
+    const kg_vd _ct288 = _ct284*c_q16 + c_q14*s_q16;
+    const kg_vd _ct289 = c_q16*s_q14 - _ct286*s_q16;
+    const kg_vd _ct290 = _ct286*c_q16 + s_q14*s_q16;
+    const kg_vd _ct291 = -c_q15*s_q16;
+    const kg_vd _ct292 = c_q15*c_q16;
+    const kg_vd _ct293 = _ct287*c_q17 - _ct288*s_q17;
+    const kg_vd _ct294 = _ct287*s_q17 + _ct288*c_q17;
+    const kg_vd _ct295 = _ct289*c_q17 - _ct290*s_q17;
+    const kg_vd _ct296 = _ct289*s_q17 + _ct290*c_q17;
+    const kg_vd _ct297 = _ct291*c_q17 - _ct292*s_q17;
+    const kg_vd _ct298 = _ct291*s_q17 + _ct292*c_q17;
+    const kg_vd _ct299 = -0.02 - 0.38*_ct288;
+    const kg_vd _ct300 = -0.085000000000000006 - 0.38*_ct290;
+    const kg_vd _ct301 = -0.27105000000000001 - 0.38*_ct292;
+    const kg_vd _ct302 = _ct293*c_q18 - _ct294*s_q18;
+    const kg_vd _ct303 = _ct293*s_q18 + _ct294*c_q18;
+    const kg_vd _ct304 = _ct295*c_q18 - _ct296*s_q18;
+    const kg_vd _ct305 = _ct295*s_q18 + _ct296*c_q18;
+    const kg_vd _ct306 = _ct297*c_q18 - _ct298*s_q18;
+    const kg_vd _ct307 = _ct297*s_q18 + _ct298*c_q18;
+    const kg_vd _ct308 = _ct299 - 0.32500000000000007*_ct294;
+    const kg_vd _ct309 = _ct300 - 0.32500000000000007*_ct296;
+    const kg_vd _ct310 = _ct301 - 0.32500000000000007*_ct298;
+    const kg_vd _ct311 = _ct283*c_q19 + _ct303*s_q19;
+    const kg_vd _ct312 = _ct303*c_q19 - _ct283*s_q19;
+    const kg_vd _ct313 = _ct285*c_q19 + _ct305*s_q19;
+    const kg_vd _ct314 = _ct305*c_q19 - _ct285*s_q19;
+    const kg_vd _ct315 = _ct307*s_q19 + c_q19*s_q15;
+    const kg_vd _ct316 = _ct307*c_q19 - s_q15*s_q19;
+    const kg_vd _ct317 = _ct308 - 0.10699999999999998*_ct312;
+    const kg_vd _ct318 = _ct309 - 0.10699999999999998*_ct314;
+    const kg_vd _ct319 = _ct310 - 0.10699999999999998*_ct316;
+    const kg_vd _ct332 = 0.02 + _ct317;
+    const kg_vd _ct333 = 0.085000000000000006 + _ct318;
+    const kg_vd _ct334 = 0.27105000000000001 + _ct319;
+    const kg_vd _ct335 = _ct334*s_q14;
+    const kg_vd _ct336 = -_ct334*c_q14;
+    const kg_vd _ct337 = _ct333*c_q14 - _ct332*s_q14;
+    const kg_vd _ct338 = _ct285*_ct334 - _ct333*s_q15;
+    const kg_vd _ct339 = _ct332*s_q15 - _ct283*_ct334;
+    const kg_vd _ct340 = _ct283*_ct333 - _ct285*_ct332;
+    const kg_vd _ct341 = _ct317 - _ct299;
+    const kg_vd _ct342 = _ct318 - _ct300;
+    const kg_vd _ct343 = _ct319 - _ct301;
+    const kg_vd _ct344 = _ct285*_ct343 - _ct342*s_q15;
+    const kg_vd _ct345 = _ct341*s_q15 - _ct283*_ct343;
+    const kg_vd _ct346 = _ct283*_ct342 - _ct285*_ct341;
+    const kg_vd _ct347 = _ct317 - _ct308;
+    const kg_vd _ct348 = _ct318 - _ct309;
+    const kg_vd _ct349 = _ct319 - _ct310;
+    const kg_vd _ct350 = _ct285*_ct349 - _ct348*s_q15;
+    const kg_vd _ct351 = _ct347*s_q15 - _ct283*_ct349;
+    const kg_vd _ct352 = _ct283*_ct348 - _ct285*_ct347;
+    const kg_vd _ct353 = _ct304*_ct349 - _ct306*_ct348;
+    const kg_vd _ct354 = _ct306*_ct347 - _ct302*_ct349;
+    const kg_vd _ct355 = _ct302*_ct348 - _ct304*_ct347;
+    const kg_vd _ct356 = _ct306*_ct318 - _ct304*_ct319;
+    const kg_vd _ct357 = _ct315*_ct318 - _ct313*_ct319;
+    const kg_vd _ct358 = _ct316*_ct318 - _ct314*_ct319;
+    const kg_vd _ct365 = _ct302*_ct319 - _ct306*_ct317;
+    const kg_vd _ct366 = _ct311*_ct319 - _ct315*_ct317;
+    const kg_vd _ct367 = _ct312*_ct319 - _ct316*_ct317;
+    const kg_vd _ct374 = _ct304*_ct317 - _ct302*_ct318;
+    const kg_vd _ct375 = _ct313*_ct317 - _ct311*_ct318;
+    const kg_vd _ct376 = _ct314*_ct317 - _ct312*_ct318;
+    const kg_vd _ct383 = _ct304*_ct332 - _ct302*_ct333;
+    const kg_vd _ct384 = _ct313*_ct332 - _ct311*_ct333;
+    const kg_vd _ct385 = _ct314*_ct332 - _ct312*_ct333;
+    const kg_vd _ct392 = _ct302*c_q14 + _ct304*s_q14;
+    const kg_vd _ct393 = _ct311*c_q14 + _ct313*s_q14;
+    const kg_vd _ct394 = _ct312*c_q14 + _ct314*s_q14;
+    const kg_vd _ct395 = _ct302*_ct335 + _ct304*_ct336 + _ct306*_ct337;
+    const kg_vd _ct396 = _ct311*_ct335 + _ct313*_ct336 + _ct315*_ct337;
+    const kg_vd _ct397 = _ct312*_ct335 + _ct314*_ct336 + _ct316*_ct337;
+    const kg_vd _ct407 = _ct283*_ct302 + _ct285*_ct304 + _ct306*s_q15;
+    const kg_vd _ct408 = _ct283*_ct311 + _ct285*_ct313 + _ct315*s_q15;
+    const kg_vd _ct409 = _ct283*_ct312 + _ct285*_ct314 + _ct316*s_q15;
+    const kg_vd _ct410 = _ct302*_ct338 + _ct304*_ct339 + _ct306*_ct340;
+    const kg_vd _ct411 = _ct311*_ct338 + _ct313*_ct339 + _ct315*_ct340;
+    const kg_vd _ct412 = _ct312*_ct338 + _ct314*_ct339 + _ct316*_ct340;
+    const kg_vd _ct422 = _ct302*_ct344 + _ct304*_ct345 + _ct306*_ct346;
+    const kg_vd _ct423 = _ct311*_ct344 + _ct313*_ct345 + _ct315*_ct346;
+    const kg_vd _ct424 = _ct312*_ct344 + _ct314*_ct345 + _ct316*_ct346;
+    const kg_vd _ct431 = _ct302*_ct350 + _ct304*_ct351 + _ct306*_ct352;
+    const kg_vd _ct432 = _ct311*_ct350 + _ct313*_ct351 + _ct315*_ct352;
+    const kg_vd _ct433 = _ct312*_ct350 + _ct314*_ct351 + _ct316*_ct352;
+    const kg_vd _ct440 = _ct302*_ct302 + _ct304*_ct304 + _ct306*_ct306;
+    const kg_vd _ct441 = _ct302*_ct311 + _ct304*_ct313 + _ct306*_ct315;
+    const kg_vd _ct442 = _ct302*_ct312 + _ct304*_ct314 + _ct306*_ct316;
+    const kg_vd _ct443 = _ct302*_ct353 + _ct304*_ct354 + _ct306*_ct355;
+    const kg_vd _ct444 = _ct311*_ct353 + _ct313*_ct354 + _ct315*_ct355;
+    const kg_vd _ct445 = _ct312*_ct353 + _ct314*_ct354 + _ct316*_ct355;
+    out[0] = kg_vset(0);
+    out[1] = kg_vset(0);
+    out[2] = kg_vset(0);
+    out[3] = _ct19;
+    out[4] = _ct21;
+    out[5] = _ct23;
+    out[6] = _ct23;
+    out[7] = _ct118;
+    out[8] = _ct133;
+    out[9] = _ct133;
+    out[10] = _ct133;
+    out[11] = _ct166;
+    out[12] = kg_vset(0);
+    out[13] = kg_vset(0);
+    out[14] = kg_vset(0);
+    out[15] = kg_vset(0);
+    out[16] = kg_vset(0);
+    out[17] = kg_vset(0);
+    out[18] = kg_vset(0);
+    out[19] = kg_vset(0);
+    out[20] = kg_vset(0);
+    out[21] = kg_vset(0);
+    out[22] = kg_vset(0);
+    out[23] = kg_vset(0);
+    out[24] = kg_vset(0);
+    out[25] = kg_vset(0);
+    out[26] = kg_vset(0);
+    out[27] = kg_vset(0);
+    out[28] = kg_vset(0);
+    out[29] = kg_vset(0);
+    out[30] = kg_vset(0);
+    out[31] = kg_vset(0);
+    out[32] = kg_vset(0);
+    out[33] = kg_vset(0);
+    out[34] = kg_vset(0);
+    out[35] = kg_vset(0);
+    out[36] = kg_vset(0);
+    out[37] = kg_vset(0);
+    out[38] = kg_vset(0);
+    out[39] = kg_vset(0);
+    out[40] = kg_vset(0);
+    out[41] = _ct28;
+    out[42] = _ct30;
+    out[43] = _ct32;
+    out[44] = _ct32;
+    out[45] = _ct119;
+    out[46] = _ct134;
+    out[47] = _ct134;
+    out[48] = _ct134;
+    out[49] = _ct167;
+    out[50] = kg_vset(0);
+    out[51] = kg_vset(0);
+    out[52] = kg_vset(0);
+    out[53] = kg_vset(0);
+    out[54] = kg_vset(0);
+    out[55] = kg_vset(0);
+    out[56] = kg_vset(0);
+    out[57] = kg_vset(0);
+    out[58] = kg_vset(0);
+    out[59] = kg_vset(0);
+    out[60] = kg_vset(0);
+    out[61] = kg_vset(0);
+    out[62] = kg_vset(0);
+    out[63] = kg_vset(0);
+    out[64] = kg_vset(0);
+    out[65] = kg_vset(0);
+    out[66] = kg_vset(0);
+    out[67] = kg_vset(0);
+    out[68] = kg_vset(0);
+    out[69] = kg_vset(0);
+    out[70] = kg_vset(0);
+    out[71] = kg_vset(0);
+    out[72] = kg_vset(0);
+    out[73] = kg_vset(0);
+    out[74] = kg_vset(0);
+    out[75] = kg_vset(0);
+    out[76] = kg_vset(0);
+    out[77] = kg_vset(0);
+    out[78] = kg_vset(0);
+    out[79] = _ct29;
+    out[80] = _ct31;
+    out[81] = _ct33;
+    out[82] = _ct33;
+    out[83] = _ct120;
+    out[84] = _ct135;
+    out[85] = _ct135;
+    out[86] = _ct135;
+    out[87] = _ct168;
+    out[88] = kg_vset(0);
+    out[89] = kg_vset(0);
+    out[90] = kg_vset(0);
+    out[91] = kg_vset(0);
+    out[92] = kg_vset(0);
+    out[93] = kg_vset(0);
+    out[94] = kg_vset(0);
+    out[95] = kg_vset(0);
+    out[96] = kg_vset(0);
+    out[97] = kg_vset(0);
+    out[98] = kg_vset(0);
+    out[99] = kg_vset(0);
+    out[100] = kg_vset(0);
+    out[101] = kg_vset(0);
+    out[102] = kg_vset(0);
+    out[103] = kg_vset(0);
+    out[104] = kg_vset(0);
+    out[105] = kg_vset(0);
+    out[106] = kg_vset(0);
+    out[107] = kg_vset(0);
+    out[108] = kg_vset(0);
+    out[109] = kg_vset(0);
+    out[110] = kg_vset(0);
+    out[111] = kg_vset(0);
+    out[112] = kg_vset(0);
+    out[113] = kg_vset(0);
+    out[114] = _ct19;
+    out[115] = _ct21;
+    out[116] = _ct23;
+    out[117] = _ct82;
+    out[118] = _ct91;
+    out[119] = _ct100;
+    out[120] = _ct109;
+    out[121] = _ct121;
+    out[122] = _ct136;
+    out[123] = _ct148;
+    out[124] = _ct157;
+    out[125] = _ct169;
+    out[126] = kg_vset(0);
+    out[127] = kg_vset(0);
+    out[128] = kg_vset(0);
+    out[129] = kg_vset(0);
+    out[130] = kg_vset(0);
+    out[131] = kg_vset(0);
+    out[132] = kg_vset(0);
+    out[133] = kg_vset(0);
+    out[134] = kg_vset(0);
+    out[135] = kg_vset(0);
+    out[136] = kg_vset(0);
+    out[137] = kg_vset(0);
+    out[138] = kg_vset(0);
+    out[139] = kg_vset(0);
+    out[140] = kg_vset(0);
+    out[141] = kg_vset(0);
+    out[142] = kg_vset(0);
+    out[143] = kg_vset(0);
+    out[144] = kg_vset(0);
+    out[145] = kg_vset(0);
+    out[146] = kg_vset(0);
+    out[147] = kg_vset(0);
+    out[148] = kg_vset(0);
+    out[149] = kg_vset(0);
+    out[150] = kg_vset(0);
+    out[151] = kg_vset(0);
+    out[152] = _ct28;
+    out[153] = _ct30;
+    out[154] = _ct32;
+    out[155] = _ct83;
+    out[156] = _ct92;
+    out[157] = _ct101;
+    out[158] = _ct110;
+    out[159] = _ct122;
+    out[160] = _ct137;
+    out[161] = _ct149;
+    out[162] = _ct158;
+    out[163] = _ct170;
+    out[164] = kg_vset(0);
+    out[165] = kg_vset(0);
+    out[166] = kg_vset(0);
+    out[167] = kg_vset(0);
+    out[168] = kg_vset(0);
+    out[169] = kg_vset(0);
+    out[170] = kg_vset(0);
+    out[171] = kg_vset(0);
+    out[172] = kg_vset(0);
+    out[173] = kg_vset(0);
+    out[174] = kg_vset(0);
+    out[175] = kg_vset(0);
+    out[176] = kg_vset(0);
+    out[177] = kg_vset(0);
+    out[178] = kg_vset(0);
+    out[179] = kg_vset(0);
+    out[180] = kg_vset(0);
+    out[181] = kg_vset(0);
+    out[182] = kg_vset(0);
+    out[183] = kg_vset(0);
+    out[184] = kg_vset(0);
+    out[185] = kg_vset(0);
+    out[186] = kg_vset(0);
+    out[187] = kg_vset(0);
+    out[188] = kg_vset(0);
+    out[189] = kg_vset(0);
+    out[190] = _ct29;
+    out[191] = _ct31;
+    out[192] = _ct33;
+    out[193] = _ct84;
+    out[194] = _ct93;
+    out[195] = _ct102;
+    out[196] = _ct111;
+    out[197] = _ct123;
+    out[198] = _ct138;
+    out[199] = _ct150;
+    out[200] = _ct159;
+    out[201] = _ct171;
+    out[202] = kg_vset(0);
+    out[203] = kg_vset(0);
+    out[204] = kg_vset(0);
+    out[205] = kg_vset(0);
+    out[206] = kg_vset(0);
+    out[207] = kg_vset(0);
+    out[208] = kg_vset(0);
+    out[209] = kg_vset(0);
+    out[210] = kg_vset(0);
+    out[211] = kg_vset(0);
+    out[212] = kg_vset(0);
+    out[213] = kg_vset(0);
+    out[214] = kg_vset(0);
+    out[215] = kg_vset(0);
+    out[216] = kg_vset(0);
+    out[217] = kg_vset(0);
+    out[218] = kg_vset(0);
+    out[219] = kg_vset(0);
+    out[220] = kg_vset(0);
+    out[221] = kg_vset(0);
+    out[222] = kg_vset(0);
+    out[223] = kg_vset(0);
+    out[224] = kg_vset(0);
+    out[225] = kg_vset(0);
+    out[226] = kg_vset(0);
+    out[227] = kg_vset(0);
+    out[228] = kg_vset(0);
+    out[229] = kg_vset(0);
+    out[230] = kg_vset(0);
+    out[231] = _ct302;
+    out[232] = _ct304;
+    out[233] = _ct306;
+    out[234] = kg_vset(0);
+    out[235] = kg_vset(0);
+    out[236] = kg_vset(0);
+    out[237] = kg_vset(0);
+    out[238] = kg_vset(0);
+    out[239] = kg_vset(0);
+    out[240] = _ct306;
+    out[241] = _ct392;
+    out[242] = _ct407;
+    out[243] = _ct407;
+    out[244] = _ct407;
+    out[245] = _ct440;
+    out[246] = kg_vset(0);
+    out[247] = kg_vset(0);
+    out[248] = kg_vset(0);
+    out[249] = kg_vset(0);
+    out[250] = kg_vset(0);
+    out[251] = kg_vset(0);
+    out[252] = kg_vset(0);
+    out[253] = kg_vset(0);
+    out[254] = kg_vset(0);
+    out[255] = kg_vset(0);
+    out[256] = kg_vset(0);
+    out[257] = kg_vset(0);
+    out[258] = kg_vset(0);
+    out[259] = kg_vset(0);
+    out[260] = kg_vset(0);
+    out[261] = kg_vset(0);
+    out[262] = kg_vset(0);
+    out[263] = kg_vset(0);
+    out[264] = kg_vset(0);
+    out[265] = kg_vset(0);
+    out[266] = kg_vset(0);
+    out[267] = kg_vset(0);
+    out[268] = kg_vset(0);
+    out[269] = _ct311;
+    out[270] = _ct313;
+    out[271] = _ct315;
+    out[272] = kg_vset(0);
+    out[273] = kg_vset(0);
+    out[274] = kg_vset(0);
+    out[275] = kg_vset(0);
+    out[276] = kg_vset(0);
+    out[277] = kg_vset(0);
+    out[278] = _ct315;
+    out[279] = _ct393;
+    out[280] = _ct408;
+    out[281] = _ct408;
+    out[282] = _ct408;
+    out[283] = _ct441;
+    out[284] = kg_vset(0);
+    out[285] = kg_vset(0);
+    out[286] = kg_vset(0);
+    out[287] = kg_vset(0);
+    out[288] = kg_vset(0);
+    out[289] = kg_vset(0);
+    out[290] = kg_vset(0);
+    out[291] = kg_vset(0);
+    out[292] = kg_vset(0);
+    out[293] = kg_vset(0);
+    out[294] = kg_vset(0);
+    out[295] = kg_vset(0);
+    out[296] = kg_vset(0);
+    out[297] = kg_vset(0);
+    out[298] = kg_vset(0);
+    out[299] = kg_vset(0);
+    out[300] = kg_vset(0);
+    out[301] = kg_vset(0);
+    out[302] = kg_vset(0);
+    out[303] = kg_vset(0);
+    out[304] = kg_vset(0);
+    out[305] = kg_vset(0);
+    out[306] = kg_vset(0);
+    out[307] = _ct312;
+    out[308] = _ct314;
+    out[309] = _ct316;
+    out[310] = kg_vset(0);
+    out[311] = kg_vset(0);
+    out[312] = kg_vset(0);
+    out[313] = kg_vset(0);
+    out[314] = kg_vset(0);
+    out[315] = kg_vset(0);
+    out[316] = _ct316;
+    out[317] = _ct394;
+    out[318] = _ct409;
+    out[319] = _ct409;
+    out[320] = _ct409;
+    out[321] = _ct442;
+    out[322] = kg_vset(0);
+    out[323] = kg_vset(0);
+    out[324] = kg_vset(0);
+    out[325] = kg_vset(0);
+    out[326] = kg_vset(0);
+    out[327] = kg_vset(0);
+    out[328] = kg_vset(0);
+    out[329] = kg_vset(0);
+    out[330] = kg_vset(0);
+    out[331] = kg_vset(0);
+    out[332] = kg_vset(0);
+    out[333] = kg_vset(0);
+    out[334] = kg_vset(0);
+    out[335] = kg_vset(0);
+    out[336] = kg_vset(0);
+    out[337] = kg_vset(0);
+    out[338] = kg_vset(0);
+    out[339] = kg_vset(0);
+    out[340] = kg_vset(0);
+    out[341] = kg_vset(0);
+    out[342] = _ct302;
+    out[343] = _ct304;
+    out[344] = _ct306;
+    out[345] = _ct356;
+    out[346] = _ct365;
+    out[347] = _ct374;
+    out[348] = kg_vset(0);
+    out[349] = kg_vset(0);
+    out[350] = kg_vset(0);
+    out[351] = kg_vset(0);
+    out[352] = kg_vset(0);
+    out[353] = kg_vset(0);
+    out[354] = _ct383;
+    out[355] = _ct395;
+    out[356] = _ct410;
+    out[357] = _ct422;
+    out[358] = _ct431;
+    out[359] = _ct443;
+    out[360] = kg_vset(0);
+    out[361] = kg_vset(0);
+    out[362] = kg_vset(0);
+    out[363] = kg_vset(0);
+    out[364] = kg_vset(0);
+    out[365] = kg_vset(0);
+    out[366] = kg_vset(0);
+    out[367] = kg_vset(0);
+    out[368] = kg_vset(0);
+    out[369] = kg_vset(0);
+    out[370] = kg_vset(0);
+    out[371] = kg_vset(0);
+    out[372] = kg_vset(0);
+    out[373] = kg_vset(0);
+    out[374] = kg_vset(0);
+    out[375] = kg_vset(0);
+    out[376] = kg_vset(0);
+    out[377] = kg_vset(0);
+    out[378] = kg_vset(0);
+    out[379] = kg_vset(0);
+    out[380] = _ct311;
+    out[381] = _ct313;
+    out[382] = _ct315;
+    out[383] = _ct357;
+    out[384] = _ct366;
+    out[385] = _ct375;
+    out[386] = kg_vset(0);
+    out[387] = kg_vset(0);
+    out[388] = kg_vset(0);
+    out[389] = kg_vset(0);
+    out[390] = kg_vset(0);
+    out[391] = kg_vset(0);
+    out[392] = _ct384;
+    out[393] = _ct396;
+    out[394] = _ct411;
+    out[395] = _ct423;
+    out[396] = _ct432;
+    out[397] = _ct444;
+    out[398] = kg_vset(0);
+    out[399] = kg_vset(0);
+    out[400] = kg_vset(0);
+    out[401] = kg_vset(0);
+    out[402] = kg_vset(0);
+    out[403] = kg_vset(0);
+    out[404] = kg_vset(0);
+    out[405] = kg_vset(0);
+    out[406] = kg_vset(0);
+    out[407] = kg_vset(0);
+    out[408] = kg_vset(0);
+    out[409] = kg_vset(0);
+    out[410] = kg_vset(0);
+    out[411] = kg_vset(0);
+    out[412] = kg_vset(0);
+    out[413] = kg_vset(0);
+    out[414] = kg_vset(0);
+    out[415] = kg_vset(0);
+    out[416] = kg_vset(0);
+    out[417] = kg_vset(0);
+    out[418] = _ct312;
+    out[419] = _ct314;
+    out[420] = _ct316;
+    out[421] = _ct358;
+    out[422] = _ct367;
+    out[423] = _ct376;
+    out[424] = kg_vset(0);
+    out[425] = kg_vset(0);
+    out[426] = kg_vset(0);
+    out[427] = kg_vset(0);
+    out[428] = kg_vset(0);
+    out[429] = kg_vset(0);
+    out[430] = _ct385;
+    out[431] = _ct397;
+    out[432] = _ct412;
+    out[433] = _ct424;
+    out[434] = _ct433;
+    out[435] = _ct445;
+    out[436] = kg_vset(0);
+    out[437] = kg_vset(0);
+    out[438] = kg_vset(0);
+    out[439] = kg_vset(0);
+    out[440] = kg_vset(0);
+    out[441] = kg_vset(0);
+    out[442] = kg_vset(0);
+    out[443] = kg_vset(0);
+    out[444] = kg_vset(0);
+    out[445] = kg_vset(0);
+    out[446] = kg_vset(0);
+    out[447] = kg_vset(0);
+    out[448] = kg_vset(0);
+    out[449] = kg_vset(0);
+    out[450] = kg_vset(0);
+    out[451] = kg_vset(0);
+    out[452] = kg_vset(0);
+    out[453] = kg_vset(0);
+    out[454] = kg_vset(0);
+    out[455] = kg_vset(0);
+}
+#endif
+
+#if KG_SIMD_DEFINES(1)
+/* Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: left_sole_link (6d), right_sole_link (6d). */
+KG_SIMD_LINK void talos_reduced_contact_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q8 = q[7];
+    const kg_vd q9 = q[8];
+    const kg_vd q10 = q[9];
+    const kg_vd q11 = q[10];
+    const kg_vd q12 = q[11];
+    const kg_vd q13 = q[12];
+    const kg_vd q14 = q[13];
+    const kg_vd q15 = q[14];
+    const kg_vd q16 = q[15];
+    const kg_vd q17 = q[16];
+    const kg_vd q18 = q[17];
+    const kg_vd q19 = q[18];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd qd8 = qd[7];
+    const kg_vd qd9 = qd[8];
+    const kg_vd qd10 = qd[9];
+    const kg_vd qd11 = qd[10];
+    const kg_vd qd12 = qd[11];
+    const kg_vd qd13 = qd[12];
+    const kg_vd qd14 = qd[13];
+    const kg_vd qd15 = qd[14];
+    const kg_vd qd16 = qd[15];
+    const kg_vd qd17 = qd[16];
+    const kg_vd qd18 = qd[17];
+    kg_vd s_q8, c_q8;
+    kg_vsincos(q8, &s_q8, &c_q8);
+    kg_vd s_q9, c_q9;
+    kg_vsincos(q9, &s_q9, &c_q9);
+    kg_vd s_q10, c_q10;
+    kg_vsincos(q10, &s_q10, &c_q10);
+    kg_vd s_q11, c_q11;
+    kg_vsincos(q11, &s_q11, &c_q11);
+    kg_vd s_q12, c_q12;
+    kg_vsincos(q12, &s_q12, &c_q12);
+    kg_vd s_q13, c_q13;
+    kg_vsincos(q13, &s_q13, &c_q13);
+    kg_vd s_q14, c_q14;
+    kg_vsincos(q14, &s_q14, &c_q14);
+    kg_vd s_q15, c_q15;
+    kg_vsincos(q15, &s_q15, &c_q15);
+    kg_vd s_q16, c_q16;
+    kg_vsincos(q16, &s_q16, &c_q16);
+    kg_vd s_q17, c_q17;
+    kg_vsincos(q17, &s_q17, &c_q17);
+    kg_vd s_q18, c_q18;
+    kg_vsincos(q18, &s_q18, &c_q18);
+    kg_vd s_q19, c_q19;
+    kg_vsincos(q19, &s_q19, &c_q19);
     const kg_vd _t0 = qd1 - 0.27105000000000001*qd5;
     const kg_vd _ct178 = _t0 - 0.085000000000000006*qd6;
     const kg_vd _ct179 = qd2 + 0.27105000000000001*qd4 - 0.02*qd6;
@@ -35492,7 +35546,6 @@ KG_SIMD_LINK void talos_reduced_centroidal_momentum_bias_simd(const kg_vd *KG_RE
     out[9] = _ct553;
     out[10] = _ct554;
     out[11] = _ct555;
->>>>>>> legged-contacts
 }
 #endif
 
@@ -64060,7 +64113,7 @@ KG_SIMD_LINK void talos_reduced_base_parameters_simd(const kg_vd *KG_RESTRICT pi
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout). */
 KG_SIMD_LINK void talos_reduced_integrate_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT v, kg_vd *KG_RESTRICT out)
 {
@@ -64390,7 +64443,7 @@ KG_SIMD_LINK void talos_reduced_difference_simd(const kg_vd *KG_RESTRICT q0, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* q with its base quaternion divided by its norm. Floating base (free flyer, pinocchio's layout). */
 KG_SIMD_LINK void talos_reduced_normalize_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
