@@ -402,12 +402,11 @@ def derive(robot: Robot) -> DynamicsModel:
 
     Returns the same container as :func:`codegen.kane.derive`, with the same input
     symbols, so backends and tests treat both alike. A floating robot's dynamics are
-    :func:`codegen.floating_base.derive`'s.
+    :func:`codegen.floating_base.derive`'s (:func:`codegen.dynamics.derive` picks).
     """
     if robot.floating:
-        from codegen import floating_base  # it builds on this module
-
-        return floating_base.derive(robot)
+        raise ValueError(f"{robot.name} has a floating base: codegen.dynamics.derive (or "
+                         "codegen.floating_base.derive) derives it")
     watch = Stopwatch()
     lap = watch.lap
     robot = robot.resolved()

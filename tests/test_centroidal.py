@@ -30,7 +30,7 @@ from random_robots import random_tree, trees
 from test_floating_dynamics import floating, random_state
 from tolerances import assert_close
 
-from codegen import recursive
+from codegen import dynamics
 from codegen.centroidal import centroidal
 from codegen.emit import function_set, generate
 from codegen.emit.program import prune
@@ -65,7 +65,7 @@ def reference(model, q, v) -> dict:
 
 def derivation(robot):
     """f(q, v) -> dict of the six, from :func:`codegen.centroidal.centroidal` (lambdified)."""
-    model = recursive.derive(robot)
+    model = dynamics.derive(robot)
     cen = centroidal(model)
     outs = [list(cen.com), list(cen.com_jacobian), list(cen.com_drift), list(cen.matrix),
             list(cen.momentum), list(cen.bias)]

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from codegen import recursive
+from codegen import dynamics
 from codegen.configuration import configuration_maps
 from codegen.emit.configuration_programs import CONFIGURATION
 from codegen.joints import free_flyer
@@ -277,7 +277,7 @@ def _evaluate(program, *inputs):
 @pytest.mark.parametrize("is_floating", [True, False])
 def test_family_programs(is_floating):
     robot = _robot(is_floating)
-    programs = {p.name: p for p in CONFIGURATION.programs(recursive.derive(robot))}
+    programs = {p.name: p for p in CONFIGURATION.programs(dynamics.derive(robot))}
     assert list(programs) == [s.name for s in CONFIGURATION.specs]
     nq, nv = robot.nq, robot.nv
     shapes = {name: [a.shape for a, _ in p.outputs] for name, p in programs.items()}

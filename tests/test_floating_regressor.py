@@ -19,7 +19,7 @@ from regressor_cases import analysed, friction_chain, shipped
 from test_floating_dynamics import floating, random_state
 from tolerances import assert_close
 
-from codegen import recursive
+from codegen import dynamics
 from codegen.emit import generate, pipeline
 from codegen.emit.worker import Pending
 from codegen.joint_terms import with_joint_terms
@@ -85,7 +85,7 @@ def test_floating_friction_and_armature():
     _, y_of, pi = analysed(robot)
     names = parameter_names(robot)
     assert len(names) == len(pi) > 10 * (robot.dof + 1)
-    tau = with_joint_terms(recursive.derive(robot)).lambdify(["tau"], ["q", "qd", "qdd"])
+    tau = with_joint_terms(dynamics.derive(robot)).lambdify(["tau"], ["q", "qd", "qdd"])
     for q, v, a in states(robot, np.random.default_rng(7)):
         expected = np.asarray(tau(q, v, a), dtype=float).ravel()
         assert_close(y_of(q, v, a) @ pi, expected, 1e-10, "Y pi = tau with drive terms")

@@ -22,9 +22,9 @@ from codegen.cli.common import (
 )
 from codegen.cli.progress import progress
 from codegen.cli.values import writable_folder
+from codegen.dynamics import derive as recursive_derive
 from codegen.emit import backends, function_set
 from codegen.kane import derive as derive_model
-from codegen.recursive import derive as recursive_derive
 
 STAGE_COLUMNS = ("derive", "cse", *dict.fromkeys(b.stage for b in backends.BACKENDS), "compile")
 #: Function -> its column in the operations table (its spec's ``symbol``).
@@ -80,8 +80,8 @@ def _print_equations(robots: tuple[str, ...], names: tuple[str, ...], latex: boo
                      form: str) -> None:
     """``derive --print``: the symbolic matrices (:mod:`codegen.equations`)."""
     from codegen import equations
+    from codegen.dynamics import derive as derive_recursive
     from codegen.joint_terms import with_joint_terms
-    from codegen.recursive import derive as derive_recursive
 
     if not robots:
         raise click.BadParameter("name the robot(s) to print, e.g. kanegen derive planar2 "

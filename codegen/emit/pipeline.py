@@ -32,6 +32,7 @@ from pathlib import Path
 import sympy as sp
 
 from codegen import manifest, sympy_speedups
+from codegen.dynamics import derive
 from codegen.emit import backends as registry
 from codegen.emit.backends.protocol import Backend
 from codegen.emit.emission import Emission
@@ -42,7 +43,6 @@ from codegen.emit.writer import atomic_folder, package_folder
 from codegen.joint_terms import with_joint_terms
 from codegen.model import DynamicsModel
 from codegen.paths import project_relative
-from codegen.recursive import derive
 from codegen.robot import Robot
 
 #: The timed stages, in order: the derivation, the CSE, then the backends' stages.
