@@ -29,7 +29,8 @@ from random_robots import random_inertia, random_tree, trees
 from test_tree_dynamics import pinocchio_derivatives
 from tolerances import assert_close
 
-from codegen import dynamics, floating_derivatives
+from codegen import dynamics as derivation
+from codegen import floating_derivatives
 from codegen.emit import generate
 from codegen.loaders import load_robot, shipped_path
 from codegen.robot import Link, Robot
@@ -75,7 +76,7 @@ def lambdified(model):
 def test_random_floating_trees_agree_with_pinocchio(tree):
     seed, dof = tree
     robot = floating(random_tree(seed, min(dof, 5)), seed)
-    model = dynamics.derive(robot)
+    model = derivation.derive(robot)
     assert model.M.shape == (robot.nv, robot.nv) and len(model.q) == robot.nq
     f, reference = lambdified(model), pinocchio_model(robot)
     rng = np.random.default_rng(seed)
@@ -90,7 +91,7 @@ def test_floating_physics():
     """C v + G = h; Ṁ − 2C skew (finite differences along v); M independent of the base
     pose; with τ = 0 the centre of mass accelerates at g (Pinocchio's COM kinematics)."""
     robot = floating(random_tree(20261224, 5), 3)
-    model = dynamics.derive(robot)
+    model = derivation.derive(robot)
     f, reference = lambdified(model), pinocchio_model(robot)
     data = reference.createData()
     rng = np.random.default_rng(5)
@@ -316,7 +317,7 @@ def test_floating_derivative_recursion_equals_forward_mode(tree):
     differentiation of the whole inverse-dynamics program, on random floating trees."""
     seed, dof = tree
     robot = floating(random_tree(seed, min(dof, 4)), seed)
-    model = dynamics.derive(robot)
+    model = derivation.derive(robot)
     q, v, a = random_state(robot, np.random.default_rng(seed))
     values = []
     for rows_of in (floating_derivatives.inverse_dynamics_rows,
