@@ -84,7 +84,8 @@ def derivative_robots(robots, descriptions, functions, backends) -> list[str]:
 @click.option("--tip", help="With --urdf: cut the chain ending at this link "
               "[default: the whole tree].")
 @click.option("--function", "functions", multiple=True, help="Function to time (repeatable; "
-              "default: all, fntsm_torque when generated).")
+              "default: every one the robot's package has: "
+              f"{', '.join(s.name for s in function_set.SPECS if s.bench)}).")
 @click.option("--backend", "backends", multiple=True, help="Backend (repeatable; default: all "
               "of jinja-c, casadi-c, casadi-vm, numpy, numeric, lambdify, pinocchio, "
               "pinocchio-cpp, trivial-ext).")

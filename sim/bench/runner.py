@@ -16,6 +16,7 @@ of its passes with a note.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import functools
 import statistics
 from collections.abc import Callable, Mapping, Sequence
@@ -460,6 +461,8 @@ def check_names(opts: Options) -> None:
         if b not in BACKENDS:
             raise ValueError(f"unknown backend {b!r}; choose from {', '.join(BACKENDS)}")
     for f in opts.functions:
-        if f not in FUNCTIONS:
-            raise ValueError(f"unknown function {f!r}; choose from {', '.join(FUNCTIONS)}")
+        if f not in FUNCTIONS:   # the list is long: the nearest names, and where all are
+            near = difflib.get_close_matches(f, FUNCTIONS, n=3) or FUNCTIONS[:3]
+            raise ValueError(f"unknown function {f!r}; did you mean {', '.join(near)}? "
+                             f"(all {len(FUNCTIONS)}: kanegen bench --help)")
 
