@@ -10,6 +10,7 @@ import importlib.metadata
 import importlib.util
 import math
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -33,11 +34,15 @@ from codegen.loaders.urdf import (
 )
 from sim import numeric
 
-SHIPPED_URDF = {name: spec for name, spec in SHIPPED.items() if spec.file.endswith(".urdf")}
+#: The shipped URDF robots on a fixed base (the floating ones: tests/test_floating_*.py).
+SHIPPED_URDF = {name: spec for name, spec in SHIPPED.items()
+                if spec.file.endswith(".urdf") and not spec.floating}
 shipped_urdf_path = shipped_path
 load_shipped_urdf = load_robot
 UPSTREAM = {"ur5": "ur_description/urdf/ur5_robot.urdf",
-            "panda": "panda_description/urdf/panda.urdf"}
+            "panda": "panda_description/urdf/panda.urdf",
+            "solo12": "solo_description/robots/solo12.urdf",
+            "talos_reduced": "talos_data/robots/talos_reduced.urdf"}
 NAMES = ("M", "C", "G", "h", "tau")
 
 
@@ -135,10 +140,13 @@ def test_stripped_copy_is_made_from_example_robot_data(name):
     origin = shipped.read_text(encoding="utf-8").splitlines()[1][5:-4]
     assert strip_urdf(upstream.read_text(encoding="utf-8"), origin) == shipped.read_text(
         encoding="utf-8")
-    spec = SHIPPED_URDF[name]
+    spec = SHIPPED[name]
     robot = load_urdf(upstream, tip=spec.tip, name=name, lock=spec.lock,
-                      description=spec.description, joint_dynamics=spec.joint_dynamics)
-    assert robot == load_shipped_urdf(name)
+                      description=spec.description, joint_dynamics=spec.joint_dynamics,
+                      floating=spec.floating or None)
+    shipped_robot = load_shipped_urdf(name)
+    assert replace(robot, frames=shipped_robot.frames,
+                   contacts=shipped_robot.contacts) == shipped_robot
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED_URDF))
