@@ -134,8 +134,12 @@ def run(robot: str, repeats: int = 5, target_ns: float = 2e7, pinocchio: bool = 
     """Time every derivative function of ``robot`` (and :data:`COMPOSED` with
     ``composed``); returns rows by function (``ns``, ``cpu_ns`` and ``error`` by backend,
     ``operations``, and ``pinocchio_ratio`` where Pinocchio's C++ loop ran). Ours and
-    Pinocchio's loop run interleaved, ``rounds`` rounds of ``repeats`` repeats."""
+    Pinocchio's loop run interleaved, ``rounds`` rounds of ``repeats`` repeats. On a
+    floating base CasADi's AD of our graph differentiates in q's coordinates (nv × nq),
+    not its tangent, and the vector-space RK4 is not composed: both are left out."""
     case = _case(robot, FUNCTIONS)
+    if case.robot.floating:
+        ad, composed = (), False
     rows: dict[str, dict] = {name: {"operations": {"jinja-c": f.operations}, "ns": {},
                                     "cpu_ns": {}, "error": {}}
                              for name, f in case.functions.items()}
@@ -147,6 +151,16 @@ def run(robot: str, repeats: int = 5, target_ns: float = 2e7, pinocchio: bool = 
     _loop_rows(rows, "jinja-c", timed["jinja-c"])
     if pinocchio:
         _pinocchio_rows(case, rows, reference, timed)
+    if ad:
+        _ad_rows(case, rows, reference, ad, repeats, target_ns)
+    _python_rows(case, rows, repeats, target_ns)
+    if composed:
+        _composed_rows(case, rows, repeats, target_ns)
+    return rows
+
+
+def _ad_rows(case, rows, reference, ad, repeats, target_ns) -> None:
+    """CasADi's AD of our graph (``ad``'s functions), compiled and timed, checked."""
     with tempfile.TemporaryDirectory(prefix="kanegen-ad-") as tmp:
         ad_package = casadi_ad_folder(case, Path(tmp), ad)
         ad_case = dataclasses.replace(case, package=ad_package, functions={
@@ -156,10 +170,6 @@ def run(robot: str, repeats: int = 5, target_ns: float = 2e7, pinocchio: bool = 
         for name, r in ad_loop.items():
             rows[name]["operations"]["casadi-ad-c"] = ad_package.operations[name]
             rows[name]["error"]["casadi-ad-c"] = _check(r.outputs, reference[name])
-    _python_rows(case, rows, repeats, target_ns)
-    if composed:
-        _composed_rows(case, rows, repeats, target_ns)
-    return rows
 
 
 def _loop_rows(rows: dict, backend: str, timed: list) -> None:
@@ -183,7 +193,7 @@ def _pinocchio_rows(case, rows, reference, timed) -> None:
     """Pinocchio's columns, checked on its first round, and the per-round ratios."""
     _loop_rows(rows, "pinocchio-cpp", timed["pinocchio-cpp"])
     for name, r in timed["pinocchio-cpp"][0].items():
-        n = case.dof
+        n = case.robot.nv
         first = reference[name].reshape(cases.CHECK, -1)[:, :n * n]
         rows[name]["error"]["pinocchio-cpp"] = _check(r.outputs, first)
         rows[name]["pinocchio_ratio"] = {
