@@ -136,7 +136,8 @@ BAD_BASES = [   # (change, key, fragments)
 
 @pytest.mark.parametrize(("change", "value", "key", "fragments"),
                          [(c, v, k, f) for c, v, k, *f in BAD_BASES],
-                         ids=[f"{c}={v!r}"[:40] for c, v, *_ in BAD_BASES])
+                         ids=[f"{c}={'(deleted)' if v is DELETE else repr(v)}"[:40]
+                              for c, v, *_ in BAD_BASES])
 def test_bad_base_tables(tmp_path, change, value, key, fragments):
     doc = set_path(floating_document(), change, value)
     expect(write_toml(tmp_path, doc), key, *fragments)
