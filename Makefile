@@ -14,7 +14,7 @@ SHELL := /bin/bash
 # numeric path (CasADi's backends: `make bench`), 3 repeats. Pinocchio's C++ loop of these
 # three alone is compiled once per machine (about 5 minutes) unless the loop of every
 # function is cached.
-SAMPLE := --robot planar2 --robot panda --robot allegro_hand --function mass_matrix \
+SAMPLE := --robot planar2 --robot panda --robot allegro_hand --robot solo12 --function mass_matrix \
 	--function inverse_dynamics --function forward_dynamics --backend jinja-c \
 	--backend pinocchio-cpp --backend pinocchio --backend numeric --repeats 3 --no-generation
 
