@@ -340,12 +340,12 @@ def _floating_frame_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequenc
             for f in FRAMES:
                 columns[f].append(zero + zero)
             continue
-        local = [defs.let(x) for x in _apply_t(rot, w) + _apply_t(rot, v)]
+        in_frame = [defs.let(x) for x in _apply_t(rot, w) + _apply_t(rot, v)]
         ww = [defs.let(x) for x in _apply(base_rot, w)]
         wv = [defs.let(x) for x in _apply(base_rot, v)]
         moment = cross(world_pos, ww)
         world = [*ww, *(defs.let(wv[k] + moment[k]) for k in range(3))]
-        columns["local"].append(local)
+        columns["local"].append(in_frame)
         columns["local_world_aligned"].append([*ww, *wv])
         columns["world"].append(world)
     nv = n + nb
