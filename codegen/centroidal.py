@@ -49,12 +49,14 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from codegen.floating_base import base_body
-from codegen.frames import cross, joint_frames
+from codegen.floating_base import base_body, base_state, base_wrench, floating_joint_frames
+from codegen.frames import cross, matvec
 from codegen.joints import free_flyer as ff
+from codegen.lie import hat
 from codegen.model import Definitions, DynamicsModel
-from codegen.recursive import _body_force, rnea_backward, rnea_forward
-from codegen.symbols import sincos
+from codegen.recursive import rnea_backward, rnea_forward
+
+Matrix = sp.ImmutableMatrix
 
 
 @dataclass(frozen=True)
@@ -89,10 +91,6 @@ class Centroidal:
     bias: tuple[sp.Expr, ...]
 
 
-def _rotate(rot, x) -> list:
-    return [sum((rot[a][k] * x[k] for k in range(3)), sp.S.Zero) for a in range(3)]
-
-
 def composite(model: DynamicsModel) -> tuple:
     """(m, h, I_o): the whole robot's composite inertia in the base frame, about the base
     origin, read from M's base block [[m 1, −ĥ], [ĥ, I_o]] (the free-flyer's [v; ω])."""
@@ -125,17 +123,16 @@ def centroidal(model: DynamicsModel) -> Centroidal:
         """(k_G, l) in world axes of a momentum (l_b = f, n_b = nm) in the base frame."""
         cf = cross(c_b, f)
         about_c = [defs.let(nm[a] - cf[a]) for a in range(3)]   # before R: not expanded
-        k = [defs.let(x) for x in _rotate(rot, about_c)]
-        return k, [defs.let(x) for x in _rotate(rot, f)]
+        k = [defs.let(x) for x in matvec(rot, about_c)]
+        return k, [defs.let(x) for x in matvec(rot, f)]
 
     # c = p + R c_b.
-    rc = _rotate(rot, c_b)
+    rc = matvec(rot, c_b)
     com = tuple(defs.let(q[a] + rc[a]) for a in range(3))
 
     # A_G and J_c column by column: the base's six, then the joints' (U's columns).
-    hat_h = [[sp.S.Zero, -h[2], h[1]], [h[2], sp.S.Zero, -h[0]], [-h[1], h[0], sp.S.Zero]]
-    hh = [[defs.let(sum((hat_h[a][k] * hat_h[k][b] for k in range(3)), sp.S.Zero) * inv_m)
-           for b in range(3)] for a in range(3)]
+    hat_hh = hat(Matrix(h)) ** 2
+    hh = [[defs.let(hat_hh[a, b] * inv_m) for b in range(3)] for a in range(3)]
     inertia_g = [[defs.let(inertia_o[a][b] + hh[a][b]) for b in range(3)] for a in range(3)]
     columns: list[tuple[list, list]] = []      # (k_G, l) of each column
     jac_columns: list[list] = []               # ċ of each column
@@ -144,8 +141,8 @@ def centroidal(model: DynamicsModel) -> Centroidal:
         columns.append((zero, [defs.let(m * rot[a][k]) for a in range(3)]))
     for k in range(3):   # ω_b: k_G = R I_G e_k, l = R (e_k × h); ċ = R (e_k × c_b)
         e = [sp.S.One if a == k else sp.S.Zero for a in range(3)]
-        lin = [defs.let(x) for x in _rotate(rot, cross(e, h))]
-        columns.append(([defs.let(x) for x in _rotate(rot, [inertia_g[a][k] for a in range(3)])],
+        lin = [defs.let(x) for x in matvec(rot, cross(e, h))]
+        columns.append(([defs.let(x) for x in matvec(rot, [inertia_g[a][k] for a in range(3)])],
                         lin))
         jac_columns.append([defs.let(x * inv_m) for x in lin])
     for j in range(nb, nv):
@@ -168,25 +165,16 @@ def centroidal(model: DynamicsModel) -> Centroidal:
     cf = cross(c_b, fj)
     ig_w = [sum((inertia_g[a][k] * wb[k] for k in range(3)), sp.S.Zero) for a in range(3)]
     k_b = [defs.let(ig_w[a] + nj[a] - cf[a]) for a in range(3)]   # about c, base axes
-    momentum = (*(defs.let(x) for x in _rotate(rot, k_b)),
-                *(defs.let(x) for x in _rotate(rot, l_b)))
+    momentum = (*(defs.let(x) for x in matvec(rot, k_b)),
+                *(defs.let(x) for x in matvec(rot, l_b)))
 
     # Ȧ_G v and J̇_c v: the base wrench of the RNEA at q̈ = 0 without gravity.
-    symbols = {i: sincos(ff.NQ + i) for i, joint in enumerate(robot.joints)
-               if joint.kind.trigonometric}
-    joints, links, centres = joint_frames(robot, q[ff.NQ:], symbols, defs)
-    base_link, base_centre = base_body(robot.base)
-    wv = cross(wb, vb)
-    acc = [defs.let(x) for x in wv]
+    joints, links, centres = floating_joint_frames(robot, q, defs)
+    state = base_state(defs, qd, [sp.S.Zero] * nb, zero)   # q̈ = 0, no gravity
     _, forces = rnea_forward(defs, robot, joints, links, centres, qdj, [sp.S.Zero] * n,
-                             base=(list(wb), zero, acc))
+                             base=state)
     _, across = rnea_backward(defs, joints, forces)
-    moment, force = _body_force(defs, base_link[0], *base_centre, list(wb), zero, acc)
-    for r, joint in enumerate(joints):
-        if joint.parent < 0:
-            pn, pf = joint.force_to_parent(defs, *across[r])
-            moment = [defs.let(moment[k] + pn[k]) for k in range(3)]
-            force = [defs.let(force[k] + pf[k]) for k in range(3)]
+    moment, force = base_wrench(defs, joints, base_body(robot.base), state, across)
     k_rate, l_rate = to_centre(force, moment)
     bias = (*k_rate, *l_rate)
     com_drift = tuple(defs.let(x * inv_m) for x in l_rate)

@@ -73,6 +73,46 @@ def _wrench(moment: Vector, force: Vector) -> list[sp.Expr]:
     return ff.generalized_force(moment, force)
 
 
+def floating_joint_frames(robot: Robot, q, defs: Definitions):
+    """:func:`codegen.frames.joint_frames` of a floating robot's joints, from q's joint
+    coordinates (their sin/cos symbols named from index 7: ``s_q8`` for the first)."""
+    symbols = {i: sincos(ff.NQ + i) for i, joint in enumerate(robot.joints)
+               if joint.kind.trigonometric}
+    return joint_frames(robot, q[ff.NQ:], symbols, defs)
+
+
+def base_gravity(defs: Definitions, robot: Robot, q) -> tuple[list, list]:
+    """(R, g_b = Rᵀ g): the base's orientation (world ← base) and gravity in its frame."""
+    rot = [[defs.let(x) for x in row] for row in ff.rotation(q[ff.QUATERNION])]
+    return rot, [defs.let(x) for x in ff.gravity_in_base(rot, list(robot.gravity))]
+
+
+def base_state(defs: Definitions, qd, accelerations, g_base) -> tuple[list, list, list]:
+    """The RNEA's start on the base, (ω_b, ω̇_b, a_b − g_b) with the classical
+    acceleration of the base origin a_b = v̇_b + ω_b × v_b (``accelerations``: v̇'s first
+    six, [v̇_b; ω̇_b])."""
+    wb, vb = ff.twist(qd[:ff.NV])
+    wv = cross(wb, vb)
+    dvb = accelerations[ff.LINEAR]
+    acc = [defs.let(dvb[k] + wv[k] - g_base[k]) for k in range(3)]
+    return list(wb), list(accelerations[ff.ANGULAR]), acc
+
+
+def base_wrench(defs: Definitions, joints, base: tuple[tuple, tuple], state, across
+                ) -> tuple[list, list]:
+    """(n, f) on the base in its frame: the base body's own Newton-Euler force at ``state``
+    (:func:`base_state`; ``base`` = :func:`base_body`) plus the forces ``across`` the
+    root joints (:func:`~codegen.recursive.rnea_backward`'s) carried to it."""
+    (m, _, _), centre = base
+    moment, force = _body_force(defs, m, *centre, *state)
+    for r, joint in enumerate(joints):
+        if joint.parent < 0:
+            pn, pf = joint.force_to_parent(defs, *across[r])
+            moment = [defs.let(moment[k] + pn[k]) for k in range(3)]
+            force = [defs.let(force[k] + pf[k]) for k in range(3)]
+    return moment, force
+
+
 def derive(robot: Robot) -> DynamicsModel:
     """M, C, G, h and τ of a floating ``robot`` (nv × nv and nv), inputs q (nq), qd, qdd
     (nv); the same container as :func:`codegen.recursive.derive`."""
@@ -81,13 +121,12 @@ def derive(robot: Robot) -> DynamicsModel:
     robot = robot.resolved()
     n, nb = robot.dof, ff.NV
     q, qd, qdd = vector("q", robot.nq), vector("qd", robot.nv), vector("qdd", robot.nv)
-    qj, qdj = q[ff.NQ:], qd[nb:]
+    qdj = qd[nb:]
     defs = Definitions(prefix="r")
-    trig = trig_definitions(robot, qj, first=ff.NQ)
-    symbols = {i: sincos(ff.NQ + i) for i, joint in enumerate(robot.joints)
-               if joint.kind.trigonometric}
-    joints, links, centres = joint_frames(robot, qj, symbols, defs)
-    base_link, base_centre = base_body(robot.base)
+    trig = trig_definitions(robot, q[ff.NQ:], first=ff.NQ)
+    joints, links, centres = floating_joint_frames(robot, q, defs)
+    base = base_body(robot.base)
+    base_link = base[0]
     roots = [i for i, joint in enumerate(joints) if joint.parent < 0]
     lap("joint frames")
 
@@ -117,8 +156,7 @@ def derive(robot: Robot) -> DynamicsModel:
     lap("mass matrix")
 
     # G: the weight of the composites, gravity carried from the base frame.
-    rot = [[defs.let(x) for x in row] for row in ff.rotation(q[ff.QUATERNION])]
-    g_base = [defs.let(x) for x in ff.gravity_in_base(rot, list(robot.gravity))]
+    _, g_base = base_gravity(defs, robot, q)
     gravity_in_frame: list = []
     for joint in joints:
         g = gravity_in_frame[joint.parent] if joint.parent >= 0 else g_base
@@ -136,19 +174,11 @@ def derive(robot: Robot) -> DynamicsModel:
     wb, vb = ff.twist(qd[:nb])
 
     def rnea(accelerations) -> list[sp.Expr]:
-        dvb, dwb = list(accelerations[ff.LINEAR]), list(accelerations[ff.ANGULAR])
-        wv = cross(wb, vb)
-        acc = [defs.let(dvb[k] + wv[k] - g_base[k]) for k in range(3)]
-        state = (list(wb), dwb, acc)
+        state = base_state(defs, qd, accelerations, g_base)
         _, forces = rnea_forward(defs, robot, joints, links, centres, qdj,
                                  list(accelerations[nb:]), base=state)
         tau, across = rnea_backward(defs, joints, forces)
-        moment, force = _body_force(defs, base_link[0], *base_centre, list(wb), dwb, acc)
-        for r in roots:
-            pn, pf = joints[r].force_to_parent(defs, *across[r])
-            moment = [defs.let(moment[k] + pn[k]) for k in range(3)]
-            force = [defs.let(force[k] + pf[k]) for k in range(3)]
-        return [*_wrench(moment, force), *tau]
+        return [*_wrench(*base_wrench(defs, joints, base, state, across)), *tau]
 
     h = rnea([sp.S.Zero] * (nb + n))
     lap("nonlinear effects")

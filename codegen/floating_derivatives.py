@@ -31,7 +31,7 @@ import sympy as sp
 
 from codegen.derivative_recursion import joint_position_rows, seeded_definitions
 from codegen.derivatives import drop_dirac, forward_tangents
-from codegen.frames import cross, joint_frames
+from codegen.floating_base import base_gravity, base_state, floating_joint_frames
 from codegen.joint_terms import friction_torque
 from codegen.joints import free_flyer as ff
 from codegen.lie import hat
@@ -43,7 +43,6 @@ from codegen.recursive import (
     rnea_backward,
     rnea_forward,
 )
-from codegen.symbols import sincos
 
 Matrix = sp.ImmutableMatrix
 
@@ -93,18 +92,14 @@ def inverse_dynamics_rows(model: DynamicsModel, prefix: str = "fdr"
     defs = seeded_definitions(model, prefix)
     n, nb, nv = robot.dof, ff.NV, robot.nv
     q, qd, qdd = model.q, model.qd, model.qdd
-    symbols = {i: sincos(ff.NQ + i) for i, joint in enumerate(robot.joints)
-               if joint.kind.trigonometric}
-    joints, links, centres = joint_frames(robot, q[ff.NQ:], symbols, defs)
+    joints, links, centres = floating_joint_frames(robot, q, defs)
     composite = composite_inertias(defs, joints, links)
-    rot = [[defs.let(x) for x in row] for row in ff.rotation(q[ff.QUATERNION])]
-    g_base = [defs.let(x) for x in ff.gravity_in_base(rot, list(robot.gravity))]
+    _, g_base = base_gravity(defs, robot, q)
     wb, vb = ff.twist(qd[:nb])
-    wv = cross(wb, vb)
-    acc = [defs.let(qdd[ff.LINEAR][k] + wv[k] - g_base[k]) for k in range(3)]
+    state = base_state(defs, qd, qdd, g_base)
     parent, vel = zip(*motions(defs, joints, qd[nb:], base=(wb, vb)), strict=True)
     accel, body = rnea_forward(defs, robot, joints, links, centres, qd[nb:], qdd[nb:],
-                               base=(list(wb), list(qdd[ff.ANGULAR]), acc))
+                               base=state)
     _, forces = rnea_backward(defs, joints, body)
     blocks = christoffel_blocks(defs, joints, links, list(vel))
     tops: dict = {}
