@@ -114,27 +114,53 @@ def contact_kinematics(robot: Robot, q: Sequence[sp.Symbol], qd: Sequence[sp.Sym
                              robot.contact_rows)
 
 
+class ContactSolver:
+    """The elimination of the module docstring for any right-hand side: (a, λ) with
+    M a = b + Jᵀ λ and J a = c, i.e. [M Jᵀ; J 0] [a; −λ] = [b; c].
+
+    Built once per program (M's factors on its tree, Z = W Jᵀ, D⁻¹ Z and the dense LDLᵀ
+    of S = J M⁻¹ Jᵀ, all definitions of ``defs``); :meth:`solve` costs two sparse sweeps,
+    two m × nv products and one m × m solve per right-hand side. ``contact_dynamics`` is
+    ``solve(τ − h, −γ)``; the derivatives solve the same system for their columns.
+    """
+
+    def __init__(self, mass: sp.Matrix, parents: Sequence[int], jacobian: Sequence[sp.Expr],
+                 rows: int, defs: Definitions):
+        nv = mass.shape[0]
+        self.nv, self.rows, self.defs = nv, rows, defs
+        self.factors = factorize(mass, parents, defs)
+        inv_d = self.factors.inv_d
+        z = [forward_sweep(self.factors, jacobian[a * nv:(a + 1) * nv], defs)
+             for a in range(rows)]
+        self.z = z
+        self.scaled = [[defs.let(z[a][i] * inv_d[i]) for i in range(nv)] for a in range(rows)]
+        schur = [[sp.S.Zero] * rows for _ in range(rows)]
+        for a in range(rows):
+            for b in range(a, rows):
+                schur[a][b] = schur[b][a] = defs.let(
+                    sum((self.scaled[a][i] * z[b][i] for i in range(nv)), sp.S.Zero))
+        self.schur = ldlt_factors(sp.Matrix(schur), defs)
+
+    def solve(self, b: Sequence[sp.Expr], c: Sequence[sp.Expr],
+              defs: Definitions | None = None) -> tuple[list[sp.Expr], list[sp.Expr]]:
+        """(a, λ): λ = S⁻¹ (c − J M⁻¹ b), a = M⁻¹ (b + Jᵀ λ) (one back sweep); defined in
+        ``defs`` (default the factors')."""
+        defs = self.defs if defs is None else defs
+        nv, m = self.nv, self.rows
+        y0 = forward_sweep(self.factors, b, defs)
+        excess = [defs.let(sum((self.scaled[a][i] * y0[i] for i in range(nv)), sp.S.Zero)
+                           - c[a]) for a in range(m)]   # J M⁻¹ b − c
+        lam = ldlt_solve(self.schur, [-e for e in excess], defs)
+        a = back_sweep(self.factors, [y0[i] + sum((self.z[k][i] * lam[k] for k in range(m)),
+                                                  sp.S.Zero) for i in range(nv)], defs)
+        return a, lam
+
+
 def contact_dynamics(mass: sp.Matrix, rhs: Sequence[sp.Expr], parents: Sequence[int],
                      contacts: ContactKinematics, defs: Definitions
                      ) -> tuple[list[sp.Expr], list[sp.Expr]]:
     """(q̈, λ) of M q̈ = b + Jᵀ λ, J q̈ + γ = 0 with b = ``rhs`` (τ − h), M = ``mass`` on
     the tree ``parents`` (``robot.velocity_parents``), J and γ from ``contacts``; the
-    elimination of the module docstring."""
-    nv, m = mass.shape[0], contacts.rows
-    factors = factorize(mass, parents, defs)
-    inv_d = factors.inv_d
-    y0 = forward_sweep(factors, rhs, defs)
-    rows = [contacts.jacobian[a * nv:(a + 1) * nv] for a in range(m)]
-    z = [forward_sweep(factors, row, defs) for row in rows]
-    scaled = [[defs.let(z[a][i] * inv_d[i]) for i in range(nv)] for a in range(m)]
-    schur = [[sp.S.Zero] * m for _ in range(m)]
-    for a in range(m):
-        for b in range(a, m):
-            schur[a][b] = schur[b][a] = defs.let(
-                sum((scaled[a][i] * z[b][i] for i in range(nv)), sp.S.Zero))
-    residual = [defs.let(sum((scaled[a][i] * y0[i] for i in range(nv)), sp.S.Zero)
-                         + contacts.drift[a]) for a in range(m)]
-    lam = ldlt_solve(ldlt_factors(sp.Matrix(schur), defs), [-r for r in residual], defs)
-    qdd = back_sweep(factors, [y0[i] + sum((z[a][i] * lam[a] for a in range(m)), sp.S.Zero)
-                               for i in range(nv)], defs)
-    return qdd, lam
+    elimination of the module docstring (:class:`ContactSolver`)."""
+    solver = ContactSolver(mass, parents, contacts.jacobian, contacts.rows, defs)
+    return solver.solve(rhs, [-g for g in contacts.drift])

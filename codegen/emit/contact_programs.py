@@ -8,7 +8,13 @@ contact_jacobian  q, p           J (m, nv)              the contacts' rows, each
 contact_drift     q, qd, p       gamma (m,)             J̇v at q̈ = 0 (point: classical;
                                                         6d: spatial acceleration, LOCAL)
 contact_dynamics  q, qd, tau, p  qdd (nv,), lam (m,)    M q̈ + h = τ + Jᵀ λ, J q̈ + J̇v = 0
+impulse_dynamics  q, qd, p       qd_plus (nv,),         a touchdown at q from v⁻ = qd:
+                                 impulse (m,)           M (v⁺ − v⁻) = Jᵀ Λ, J v⁺ = 0
 ================  =============  =====================  ===================================
+
+and, with ``--derivatives`` (the family ``contact_derivatives``),
+``contact_dynamics_derivatives(q, qd, tau, p)`` → ∂q̈/∂q, ∂q̈/∂v, ∂q̈/∂τ (nv × nv) and
+∂λ/∂q, ∂λ/∂v, ∂λ/∂τ (m × nv), ∂/∂q along q's tangent (:mod:`codegen.contact_derivatives`).
 
 Generated for a floating robot with :attr:`codegen.robot.Robot.contacts` (``[[contact]]``
 in a TOML file, ``--contact FRAME[=point|6d]`` for a URDF, ``Shipped.contacts``); m is
@@ -21,7 +27,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from codegen.contacts import contact_dynamics, contact_kinematics
+from codegen.contact_derivatives import contact_dynamics_derivatives
+from codegen.contacts import ContactSolver, contact_kinematics
 from codegen.emit.function_spec import JOINT_TERMS, Family, FunctionSpec, Output, standard_inputs
 from codegen.emit.program import Program, build_outputs, build_program, prune
 from codegen.joints import free_flyer as ff
@@ -45,6 +52,22 @@ CONTACT_DYNAMICS = FunctionSpec(
     "contact's frame (Pinocchio's data.lambda_c, 6d halves swapped). Tree LTDL sweeps of "
     "M, dense LDL^T of the m x m Schur complement J M^-1 J^T.", ("q", "qd", "tau"),
     (Output("qdd", ("n",)), Output("lam", ("m",))), symbol="q̈_c", terms=JOINT_TERMS)
+IMPULSE_DYNAMICS = FunctionSpec(
+    "impulse_dynamics", "Impulse of a touchdown (restitution 0): the velocity qd_plus just "
+    "after the contacts close at q from qd just before, J qd_plus = 0 and "
+    "M (qd_plus - qd) = J^T impulse; impulse on the robot in each contact's frame "
+    "(Pinocchio's impulseDynamics, data.impulse_c, 6d halves swapped). A restitution e: "
+    "qd + (1 + e) (qd_plus - qd), (1 + e) impulse.", ("q", "qd"),
+    (Output("qd_plus", ("n",)), Output("impulse", ("m",))), symbol="v⁺")
+_BLOCKS = (("dq", "dq_j (tangent)"), ("dqd", "dqd_j"), ("dtau", "dtau_j"))
+CONTACT_DYNAMICS_DERIVATIVES = FunctionSpec(
+    "contact_dynamics_derivatives", "Derivatives of contact_dynamics: dqdd/dq (along q's "
+    "tangent, as integrate), dqdd/dqd, dqdd/dtau, dlam/dq, dlam/dqd, dlam/dtau; from the "
+    "KKT system's derivative with the solution's factors (Pinocchio's "
+    "computeConstraintDynamicsDerivatives, LOCAL).", ("q", "qd", "tau"),
+    tuple(Output(f"d{out}_{x}", (rows, "n"), f"d{out}_i/{doc}")
+          for out, rows in (("qdd", "n"), ("lam", "m")) for x, doc in _BLOCKS),
+    symbol="∂q̈_c", terms=JOINT_TERMS)
 
 
 def contact_programs(model: DynamicsModel) -> list[Program]:
@@ -76,16 +99,58 @@ def contact_programs(model: DynamicsModel) -> list[Program]:
     defs.know(model.definitions)
     tau = inputs.arguments["tau"][1]
     joint_kin = contact_kinematics(robot, model.q, model.qd, defs)
-    qdd, lam = contact_dynamics(model.M, [t - h for t, h in zip(tau, model.h, strict=True)],
-                                robot.velocity_parents, joint_kin, defs)
+    solver = ContactSolver(model.M, robot.velocity_parents, joint_kin.jacobian, m, defs)
+    qdd, lam = solver.solve([t - h for t, h in zip(tau, model.h, strict=True)],
+                            [-g for g in joint_kin.drift])
+    solved = [*model.definitions, *defs.definitions]
     dynamics = build_outputs(
         CONTACT_DYNAMICS.name, f"{CONTACT_DYNAMICS.summary} Contacts: {where}.",
-        inputs.of(CONTACT_DYNAMICS), [*model.definitions, *defs.definitions],
+        inputs.of(CONTACT_DYNAMICS), solved,
         [(CONTACT_DYNAMICS.output(0, n=n, m=m), qdd),
          (CONTACT_DYNAMICS.output(1, n=n, m=m), lam)])
+
+    # The impulse with the same factors: (v⁺ − v⁻, Λ) = solve(0, −J v⁻).
+    jump = Definitions(prefix="im")
+    closing = [-sum((joint_kin.jacobian[a * n + j] * model.qd[j] for j in range(n)), sp.S.Zero)
+               for a in range(m)]
+    change, impulse = solver.solve([sp.S.Zero] * n, closing, jump)
+    after = [v + d for v, d in zip(model.qd, change, strict=True)]
+    jumped = [*solved, *jump.definitions]
+    used = set().union(*(e.free_symbols for e in [*after, *impulse]),
+                       *(e.free_symbols for _, e in prune(jumped, [*after, *impulse])))
+    impulse_program = build_outputs(
+        IMPULSE_DYNAMICS.name, f"{IMPULSE_DYNAMICS.summary} Contacts: {where}.",
+        inputs.of(IMPULSE_DYNAMICS, with_p=bool(used & params)), jumped,
+        [(IMPULSE_DYNAMICS.output(0, n=n, m=m), after),
+         (IMPULSE_DYNAMICS.output(1, n=n, m=m), impulse)])
     return [kinematic(CONTACT_JACOBIAN, kin.jacobian), kinematic(CONTACT_DRIFT, kin.drift),
-            dynamics]
+            dynamics, impulse_program]
 
 
-CONTACTS = Family("contacts", (CONTACT_JACOBIAN, CONTACT_DRIFT, CONTACT_DYNAMICS),
+def contact_derivative_programs(model: DynamicsModel) -> list[Program]:
+    """``contact_dynamics_derivatives`` of a robot with contacts (none without)."""
+    robot = model.robot
+    if not robot.contacts:
+        return []
+    n, m = robot.nv, robot.contact_rows
+    where = ", ".join(f"{name} ({kind})" for name, kind in robot.contacts)
+    inputs = standard_inputs(model.q, model.qd, model.qdd, model.params)
+    spec = CONTACT_DYNAMICS_DERIVATIVES
+    defs = Definitions(prefix="cd")
+    defs.know(model.definitions)
+    kin = contact_kinematics(robot, model.q, model.qd, defs)
+    result = contact_dynamics_derivatives(model, inputs.arguments["tau"][1], kin, defs)
+    blocks = [*result.dqdd, *result.dlam]
+    return [build_outputs(
+        spec.name, f"{spec.summary} Contacts: {where}.", inputs.of(spec),
+        result.definitions,
+        [(spec.output(k, n=n, m=m), [x for row in block for x in row])
+         for k, block in enumerate(blocks)], cse=False)]
+
+
+CONTACTS = Family("contacts", (CONTACT_JACOBIAN, CONTACT_DRIFT, CONTACT_DYNAMICS,
+                               IMPULSE_DYNAMICS),
                   contact_programs, floating=True, fixed=False)
+CONTACT_DERIVATIVES = Family("contact_derivatives", (CONTACT_DYNAMICS_DERIVATIVES,),
+                             contact_derivative_programs, opt_in="derivatives",
+                             floating=True, fixed=False)

@@ -3,9 +3,10 @@
 The manifest, the C header and every backend list a robot's functions in this order
 (so it is part of the output bytes): dynamics, passivity torque, control laws,
 kinematics, (floating bases) the centre of mass and centroidal momentum, (floating bases
-with contacts) the contacts, regressors, then the opt-in derivatives, then (floating bases)
-the configuration maps. Each family's specs and builder are declared in its program module
-(:mod:`codegen.emit.function_spec` says what a spec holds); the tables other modules need
+with contacts) the contacts, regressors, then the opt-in derivatives (with contacts:
+theirs), then (floating bases) the configuration maps. Each family's specs and builder
+are declared in its program module (:mod:`codegen.emit.function_spec` says what a spec
+holds); the tables other modules need
 are derived here, from :data:`FAMILIES`. A family that only one kind of base gets
 (``Family(floating=..., fixed=...)``) sits where the list above names it; the others'
 order, and so a fixed-base robot's bytes, do not change.
@@ -23,7 +24,7 @@ from __future__ import annotations
 
 from codegen.emit.centroidal_programs import CENTROIDAL
 from codegen.emit.configuration_programs import CONFIGURATION
-from codegen.emit.contact_programs import CONTACTS
+from codegen.emit.contact_programs import CONTACT_DERIVATIVES, CONTACTS
 from codegen.emit.derivative_programs import DERIVATIVES
 from codegen.emit.function_spec import Family, FunctionSpec
 from codegen.emit.functions import CONTROL, DYNAMICS
@@ -33,7 +34,8 @@ from codegen.emit.regressor_programs import REGRESSORS
 
 #: The families in output order.
 FAMILIES: tuple[Family, ...] = (DYNAMICS, PASSIVITY, CONTROL, KINEMATICS, CENTROIDAL,
-                                CONTACTS, REGRESSORS, DERIVATIVES, CONFIGURATION)
+                                CONTACTS, REGRESSORS, DERIVATIVES, CONTACT_DERIVATIVES,
+                                CONFIGURATION)
 #: Every function's spec, in output order.
 SPECS: tuple[FunctionSpec, ...] = tuple(s for family in FAMILIES for s in family.specs)
 _BY_NAME = {s.name: s for s in SPECS}

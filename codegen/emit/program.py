@@ -334,8 +334,9 @@ def build_outputs(
         whole = build_program(name, doc, inputs, definitions,
                               Argument(outputs[0][0].name, (len(flat),)), flat)
     else:
+        kept, flat = merge_repeated_trig(prune(definitions, flat), flat)
         whole = Program(name, doc, tuple((arg, tuple(symbols)) for arg, symbols in inputs),
-                        tuple(prune(definitions, flat)), (outputs[0][0], tuple(flat)))
+                        tuple(kept), (outputs[0][0], tuple(flat)))
     factors = iter(whole.output[1][size:])
     solves = tuple(replace(s, lower=tuple(next(factors) for _ in s.lower),
                            inv_d=tuple(next(factors) for _ in s.inv_d)) for s in solves)
@@ -352,6 +353,26 @@ def build_outputs(
                              "the diagonal or a target that is not n rows")
     return Program(name=name, doc=doc, inputs=whole.inputs, assignments=whole.assignments,
                    output=parts[0], more_outputs=tuple(parts[1:]), solves=solves)
+
+
+def merge_repeated_trig(definitions: Sequence[tuple[sp.Symbol, sp.Expr]],
+                        outputs: Sequence[sp.Expr]
+                        ) -> tuple[list[tuple[sp.Symbol, sp.Expr]], list[sp.Expr]]:
+    """``definitions`` and ``outputs`` with a second ``sin(a)`` or ``cos(a)`` of the same
+    argument dropped, its symbol replaced by the first's. Definitions merged from two
+    derivations without a CSE can hold both; the C printer pairs one sine and one cosine
+    per argument into a sincos call, by symbol."""
+    first: dict[sp.Expr, sp.Symbol] = {}
+    alias: dict[sp.Symbol, sp.Symbol] = {}
+    for symbol, expr in definitions:
+        if isinstance(expr, (sp.sin, sp.cos)):
+            alias_of = first.setdefault(expr, symbol)
+            if alias_of != symbol:
+                alias[symbol] = alias_of
+    if not alias:
+        return list(definitions), list(outputs)
+    return ([(symbol, expr.xreplace(alias)) for symbol, expr in definitions
+             if symbol not in alias], [e.xreplace(alias) for e in outputs])
 
 
 def count_operations(expr: sp.Expr) -> int:

@@ -284,8 +284,16 @@ void solo12_contact_drift(const double *KG_RESTRICT q, const double *KG_RESTRICT
  *   p[1]: runtime parameters (g)
  *   qdd[18]: qdd, shape 18
  *   lam[12]: lam, shape 12
- * Operations: 9672. */
+ * Operations: 9676. */
 void solo12_contact_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam);
+
+/* Impulse of a touchdown (restitution 0): the velocity qd_plus just after the contacts close at q from qd just before, J qd_plus = 0 and M (qd_plus - qd) = J^T impulse; impulse on the robot in each contact's frame (Pinocchio's impulseDynamics, data.impulse_c, 6d halves swapped). A restitution e: qd + (1 + e) (qd_plus - qd), (1 + e) impulse. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   qd_plus[18]: qd_plus, shape 18
+ *   impulse[12]: impulse, shape 12
+ * Operations: 7197. */
+void solo12_impulse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT qd_plus, double *KG_RESTRICT impulse);
 
 /* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[19]: joint positions [rad or m]
@@ -337,6 +345,20 @@ void solo12_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const doub
  *   dqdd_dtau[324]: dqdd_dtau, shape 18x18 (dqdd_i/dtau_j = (M^-1)_ij)
  * Operations: 31765. */
 void solo12_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau);
+
+/* Derivatives of contact_dynamics: dqdd/dq (along q's tangent, as integrate), dqdd/dqd, dqdd/dtau, dlam/dq, dlam/dqd, dlam/dtau; from the KKT system's derivative with the solution's factors (Pinocchio's computeConstraintDynamicsDerivatives, LOCAL). Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   tau[18]: joint torques/forces [N m or N]
+ *   p[1]: runtime parameters (g)
+ *   dqdd_dq[324]: dqdd_dq, shape 18x18 (dqdd_i/dq_j (tangent))
+ *   dqdd_dqd[324]: dqdd_dqd, shape 18x18 (dqdd_i/dqd_j)
+ *   dqdd_dtau[324]: dqdd_dtau, shape 18x18 (dqdd_i/dtau_j)
+ *   dlam_dq[216]: dlam_dq, shape 12x18 (dlam_i/dq_j (tangent))
+ *   dlam_dqd[216]: dlam_dqd, shape 12x18 (dlam_i/dqd_j)
+ *   dlam_dtau[216]: dlam_dtau, shape 12x18 (dlam_i/dtau_j)
+ * Operations: 90020. */
+void solo12_contact_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau, double *KG_RESTRICT dlam_dq, double *KG_RESTRICT dlam_dqd, double *KG_RESTRICT dlam_dtau);
 
 /* q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout).
  *   q[19]: configuration (floating base: [p; quaternion x, y, z, w; joints], nq)

@@ -89,6 +89,8 @@ void solo12_casadi_contact_drift(const double *KG_RESTRICT q, const double *KG_R
 
 void solo12_casadi_contact_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam);
 
+void solo12_casadi_impulse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT qd_plus, double *KG_RESTRICT impulse);
+
 void solo12_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 void solo12_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT out);
@@ -100,6 +102,8 @@ void solo12_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_REST
 void solo12_casadi_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT dtau_dq, double *KG_RESTRICT dtau_dqd);
 
 void solo12_casadi_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau);
+
+void solo12_casadi_contact_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau, double *KG_RESTRICT dlam_dq, double *KG_RESTRICT dlam_dqd, double *KG_RESTRICT dlam_dtau);
 
 void solo12_casadi_integrate(const double *KG_RESTRICT q, const double *KG_RESTRICT v, double *KG_RESTRICT out);
 

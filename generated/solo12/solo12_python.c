@@ -2247,6 +2247,82 @@ PyDoc_STRVAR(kg_doc_contact_dynamics,
     "    lam: batch + (12,)\n"
     "    (the arrays of ``out`` if given).\n");
 
+/* impulse_dynamics: several outputs, written by solo12_impulse_dynamics straight into the arrays of the
+   returned tuple (kg_dispatch_outputs, kg_outputs.h), one state at a time. */
+static void
+kg_state_impulse_dynamics(const double *const *x, double *const *o)
+{
+    solo12_impulse_dynamics(x[0], x[1], o[0], o[1]);
+}
+
+/* impulse_dynamics -> solo12_impulse_dynamics */
+static const char *const kg_names_impulse_dynamics[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_impulse_dynamics[] = {
+    19,
+    18,
+    0
+};
+static const npy_intp kg_oshape_impulse_dynamics[] = {
+    18,
+    0
+};
+static const kg_func kg_desc_impulse_dynamics = {
+    "impulse_dynamics",
+    2,
+    2,
+    kg_names_impulse_dynamics,
+    kg_sizes_impulse_dynamics,
+    1,
+    kg_oshape_impulse_dynamics,
+    18,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+static const int kg_ondim_impulse_dynamics[] = { 1, 1 };
+static const npy_intp kg_oshapes_impulse_dynamics[] = { 18, 12 };
+static const npy_intp kg_osizes_impulse_dynamics[] = { 18, 12 };
+static PyObject *
+kg_py_impulse_dynamics(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
+{
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_impulse_dynamics, kg_state_impulse_dynamics,
+                               2, kg_ondim_impulse_dynamics,
+                               kg_oshapes_impulse_dynamics, kg_osizes_impulse_dynamics, args, nargs,
+                               kwnames);
+}
+PyDoc_STRVAR(kg_doc_impulse_dynamics,
+    "impulse_dynamics($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Impulse of a touchdown (restitution 0): the velocity qd_plus just after the contacts close at q from qd just before, J qd_plus = 0 and M (qd_plus - qd) = J^T impulse; impulse on the robot in each contact's frame (Pinocchio's impulseDynamics, data.impulse_c, 6d halves swapped). A restitution e: qd + (1 + e) (qd_plus - qd), (1 + e) impulse. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "out : tuple of ndarray, optional\n"
+    "    float64 arrays of shapes batch + (18,), batch + (12,), filled in place.\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "tuple of ndarray\n"
+    "    qd_plus: batch + (18,)\n"
+    "    impulse: batch + (12,)\n"
+    "    (the arrays of ``out`` if given).\n");
+
 /* regressor -> solo12_regressor */
 static const char *const kg_names_regressor[] = {
     "q",
@@ -2678,6 +2754,101 @@ PyDoc_STRVAR(kg_doc_forward_dynamics_derivatives,
     "    dqdd_dtau: batch + (18, 18), dqdd_i/dtau_j = (M^-1)_ij\n"
     "    (the arrays of ``out`` if given).\n");
 
+/* contact_dynamics_derivatives: several outputs, written by solo12_contact_dynamics_derivatives straight into the arrays of the
+   returned tuple (kg_dispatch_outputs, kg_outputs.h), one state at a time. */
+static void
+kg_state_contact_dynamics_derivatives(const double *const *x, double *const *o)
+{
+    solo12_contact_dynamics_derivatives(x[0], x[1], x[2], x[3], o[0], o[1], o[2], o[3], o[4], o[5]);
+}
+
+/* contact_dynamics_derivatives -> solo12_contact_dynamics_derivatives */
+static const char *const kg_names_contact_dynamics_derivatives[] = {
+    "q",
+    "qd",
+    "tau",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_contact_dynamics_derivatives[] = {
+    19,
+    18,
+    18,
+    1,
+    0
+};
+static const npy_intp kg_oshape_contact_dynamics_derivatives[] = {
+    18,
+    18,
+    0
+};
+static const kg_func kg_desc_contact_dynamics_derivatives = {
+    "contact_dynamics_derivatives",
+    4,
+    3,
+    kg_names_contact_dynamics_derivatives,
+    kg_sizes_contact_dynamics_derivatives,
+    2,
+    kg_oshape_contact_dynamics_derivatives,
+    324,
+    3,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, tau, g, p, out, threads"
+};
+static const int kg_ondim_contact_dynamics_derivatives[] = { 2, 2, 2, 2, 2, 2 };
+static const npy_intp kg_oshapes_contact_dynamics_derivatives[] = { 18, 18, 18, 18, 18, 18, 12, 18, 12, 18, 12, 18 };
+static const npy_intp kg_osizes_contact_dynamics_derivatives[] = { 324, 324, 324, 216, 216, 216 };
+static PyObject *
+kg_py_contact_dynamics_derivatives(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
+{
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_contact_dynamics_derivatives, kg_state_contact_dynamics_derivatives,
+                               6, kg_ondim_contact_dynamics_derivatives,
+                               kg_oshapes_contact_dynamics_derivatives, kg_osizes_contact_dynamics_derivatives, args, nargs,
+                               kwnames);
+}
+PyDoc_STRVAR(kg_doc_contact_dynamics_derivatives,
+    "contact_dynamics_derivatives($module, q, qd, tau, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Derivatives of contact_dynamics: dqdd/dq (along q's tangent, as integrate), dqdd/dqd, dqdd/dtau, dlam/dq, dlam/dqd, dlam/dtau; from the KKT system's derivative with the solution's factors (Pinocchio's computeConstraintDynamicsDerivatives, LOCAL). Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (19,) or (..., 19)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (18,) or (..., 18)\n"
+    "    joint velocities\n"
+    "tau : array_like, shape (18,) or (..., 18)\n"
+    "    joint torques/forces [N m or N]\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : tuple of ndarray, optional\n"
+    "    float64 arrays of shapes batch + (18, 18), batch + (18, 18), batch + (18, 18), batch + (12, 18), batch + (12, 18), batch + (12, 18), filled in place.\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "tuple of ndarray\n"
+    "    dqdd_dq: batch + (18, 18), dqdd_i/dq_j (tangent)\n"
+    "    dqdd_dqd: batch + (18, 18), dqdd_i/dqd_j\n"
+    "    dqdd_dtau: batch + (18, 18), dqdd_i/dtau_j\n"
+    "    dlam_dq: batch + (12, 18), dlam_i/dq_j (tangent)\n"
+    "    dlam_dqd: batch + (12, 18), dlam_i/dqd_j\n"
+    "    dlam_dtau: batch + (12, 18), dlam_i/dtau_j\n"
+    "    (the arrays of ``out`` if given).\n");
+
 /* integrate -> solo12_integrate */
 static const char *const kg_names_integrate[] = {
     "q",
@@ -3044,6 +3215,8 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_drift},
     {"contact_dynamics", (PyCFunction)(void (*)(void))kg_py_contact_dynamics,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_dynamics},
+    {"impulse_dynamics", (PyCFunction)(void (*)(void))kg_py_impulse_dynamics,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_impulse_dynamics},
     {"regressor", (PyCFunction)(void (*)(void))kg_py_regressor,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_regressor},
     {"standard_parameters", (PyCFunction)(void (*)(void))kg_py_standard_parameters,
@@ -3056,6 +3229,8 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_inverse_dynamics_derivatives},
     {"forward_dynamics_derivatives", (PyCFunction)(void (*)(void))kg_py_forward_dynamics_derivatives,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_dynamics_derivatives},
+    {"contact_dynamics_derivatives", (PyCFunction)(void (*)(void))kg_py_contact_dynamics_derivatives,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_dynamics_derivatives},
     {"integrate", (PyCFunction)(void (*)(void))kg_py_integrate,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_integrate},
     {"difference", (PyCFunction)(void (*)(void))kg_py_difference,

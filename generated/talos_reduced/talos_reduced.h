@@ -284,8 +284,16 @@ void talos_reduced_contact_drift(const double *KG_RESTRICT q, const double *KG_R
  *   p[1]: runtime parameters (g)
  *   qdd[38]: qdd, shape 38
  *   lam[12]: lam, shape 12
- * Operations: 23422. */
+ * Operations: 23418. */
 void talos_reduced_contact_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam);
+
+/* Impulse of a touchdown (restitution 0): the velocity qd_plus just after the contacts close at q from qd just before, J qd_plus = 0 and M (qd_plus - qd) = J^T impulse; impulse on the robot in each contact's frame (Pinocchio's impulseDynamics, data.impulse_c, 6d halves swapped). A restitution e: qd + (1 + e) (qd_plus - qd), (1 + e) impulse. Contacts: left_sole_link (6d), right_sole_link (6d).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   qd_plus[38]: qd_plus, shape 38
+ *   impulse[12]: impulse, shape 12
+ * Operations: 16862. */
+void talos_reduced_impulse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT qd_plus, double *KG_RESTRICT impulse);
 
 /* Joint-torque regressor Y: tau = Y pi, pi the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[39]: joint positions [rad or m]

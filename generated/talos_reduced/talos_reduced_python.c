@@ -2247,6 +2247,82 @@ PyDoc_STRVAR(kg_doc_contact_dynamics,
     "    lam: batch + (12,)\n"
     "    (the arrays of ``out`` if given).\n");
 
+/* impulse_dynamics: several outputs, written by talos_reduced_impulse_dynamics straight into the arrays of the
+   returned tuple (kg_dispatch_outputs, kg_outputs.h), one state at a time. */
+static void
+kg_state_impulse_dynamics(const double *const *x, double *const *o)
+{
+    talos_reduced_impulse_dynamics(x[0], x[1], o[0], o[1]);
+}
+
+/* impulse_dynamics -> talos_reduced_impulse_dynamics */
+static const char *const kg_names_impulse_dynamics[] = {
+    "q",
+    "qd",
+    NULL
+};
+static const npy_intp kg_sizes_impulse_dynamics[] = {
+    39,
+    38,
+    0
+};
+static const npy_intp kg_oshape_impulse_dynamics[] = {
+    38,
+    0
+};
+static const kg_func kg_desc_impulse_dynamics = {
+    "impulse_dynamics",
+    2,
+    2,
+    kg_names_impulse_dynamics,
+    kg_sizes_impulse_dynamics,
+    1,
+    kg_oshape_impulse_dynamics,
+    38,
+    -1,
+    NULL,
+    0,
+    NULL,
+    "q, qd, out, threads"
+};
+static const int kg_ondim_impulse_dynamics[] = { 1, 1 };
+static const npy_intp kg_oshapes_impulse_dynamics[] = { 38, 12 };
+static const npy_intp kg_osizes_impulse_dynamics[] = { 38, 12 };
+static PyObject *
+kg_py_impulse_dynamics(PyObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
+{
+    (void)self;
+    return kg_dispatch_outputs(&kg_desc_impulse_dynamics, kg_state_impulse_dynamics,
+                               2, kg_ondim_impulse_dynamics,
+                               kg_oshapes_impulse_dynamics, kg_osizes_impulse_dynamics, args, nargs,
+                               kwnames);
+}
+PyDoc_STRVAR(kg_doc_impulse_dynamics,
+    "impulse_dynamics($module, q, qd, *, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Impulse of a touchdown (restitution 0): the velocity qd_plus just after the contacts close at q from qd just before, J qd_plus = 0 and M (qd_plus - qd) = J^T impulse; impulse on the robot in each contact's frame (Pinocchio's impulseDynamics, data.impulse_c, 6d halves swapped). A restitution e: qd + (1 + e) (qd_plus - qd), (1 + e) impulse. Contacts: left_sole_link (6d), right_sole_link (6d).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "out : tuple of ndarray, optional\n"
+    "    float64 arrays of shapes batch + (38,), batch + (12,), filled in place.\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "tuple of ndarray\n"
+    "    qd_plus: batch + (38,)\n"
+    "    impulse: batch + (12,)\n"
+    "    (the arrays of ``out`` if given).\n");
+
 /* regressor -> talos_reduced_regressor */
 static const char *const kg_names_regressor[] = {
     "q",
@@ -2861,6 +2937,8 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_drift},
     {"contact_dynamics", (PyCFunction)(void (*)(void))kg_py_contact_dynamics,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_contact_dynamics},
+    {"impulse_dynamics", (PyCFunction)(void (*)(void))kg_py_impulse_dynamics,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_impulse_dynamics},
     {"regressor", (PyCFunction)(void (*)(void))kg_py_regressor,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_regressor},
     {"standard_parameters", (PyCFunction)(void (*)(void))kg_py_standard_parameters,
