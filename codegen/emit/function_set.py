@@ -6,10 +6,9 @@ kinematics, (floating bases) the centre of mass and centroidal momentum, (floati
 with contacts) the contacts, regressors, then the opt-in derivatives (with contacts:
 theirs), then (floating bases) the configuration maps. Each family's specs and builder
 are declared in its program module (:mod:`codegen.emit.function_spec` says what a spec
-holds); the tables other modules need
-are derived here, from :data:`FAMILIES`. A family that only one kind of base gets
-(``Family(floating=..., fixed=...)``) sits where the list above names it; the others'
-order, and so a fixed-base robot's bytes, do not change.
+holds); the tables other modules need are derived here, from :data:`FAMILIES`. A family
+that only one kind of base gets (``Family(floating=..., fixed=...)``) sits where the list
+above names it; the others' order, and so a fixed-base robot's bytes, do not change.
 
 Where a function's mathematics lives (one rule, as Pinocchio's one module per algorithm
 family with its derivatives beside it): the derivation in ``codegen/<family>.py``
