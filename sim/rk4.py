@@ -29,7 +29,7 @@ import numpy as np
 
 __all__ = ["casadi_linearize", "casadi_rk4_step", "linearize", "linearize_numpy", "rk4_step",
            "rk4_step_jacobian", "rk4_step_jacobian_numpy", "rk4_step_manifold",
-           "rk4_step_numpy", "with_generated_jacobian"]
+           "rk4_step_numpy", "rkmk4_step", "with_generated_jacobian"]
 
 _C = (0.5, 0.5, 1.0)
 _W = (1.0, 2.0, 2.0, 1.0)
@@ -142,13 +142,23 @@ def rk4_step_manifold(package: ModuleType, q, v, u, dt: float, **params
     the joints: ``integrate_jacobians``' second output) and v̇ = q̈(q₀ ⊕ θ, v, u): fourth
     order on the group, where adding the stages' velocities in q₀'s tangent is second.
     """
-    q, v, u = (np.asarray(x, float) for x in (q, v, u))
+    u = np.asarray(u, float)
+    return rkmk4_step(package, q, v,
+                      lambda at, vel: package.forward_dynamics(at, vel, u, **params), dt)
+
+
+def rkmk4_step(package: ModuleType, q, v, acceleration, dt: float
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(q⁺, v⁺) of one RKMK4 step (as :func:`rk4_step_manifold`) of v̇ = ``acceleration(q,
+    v)``, any batch shape: the unconstrained q̈ of :func:`rk4_step_manifold`, or the
+    contact-constrained one of :mod:`sim.contact_simulation`. ``acceleration`` is called
+    four times, first at (q, v) itself."""
+    q, v = np.asarray(q, float), np.asarray(v, float)
 
     def rates(theta, vel):
         at = package.integrate(q, theta)
         jac = package.integrate_jacobians(q, theta)[1]
-        return (np.linalg.solve(jac, vel[..., None])[..., 0],
-                package.forward_dynamics(at, vel, u, **params))
+        return np.linalg.solve(jac, vel[..., None])[..., 0], acceleration(at, vel)
 
     theta, vel = np.zeros_like(v), v
     total_t, total_v = np.zeros_like(v), np.zeros_like(v)
