@@ -142,7 +142,10 @@ def _ptr(array: np.ndarray | None):
 
 
 class Simulator:
-    """Closed-loop simulator of one generated robot (compiled on construction).
+    """Closed-loop simulator of one generated fixed-base robot (compiled on construction).
+
+    A floating robot is refused with a ValueError naming
+    :class:`sim.contact_simulation.ContactSimulator`, its simulator on a fixed contact set.
 
     Parameters
     ----------
@@ -157,6 +160,10 @@ class Simulator:
     def __init__(self, robot: str | Path | GeneratedPackage = "planar2",
                  cache_dir: Path | None = None):
         self.folder, self.manifest = _package_folder(robot)
+        if self.manifest.floating:
+            raise ValueError(f"{self.manifest.robot} has a floating base: Simulator runs the "
+                             "fixed-base NTSM/FNTSM kernel; use sim.contact_simulation."
+                             f"ContactSimulator('{self.manifest.robot}') with a controller")
         self.robot = self.manifest.robot
         self.dof = self.manifest.dof
         self.param_names = list(self.manifest.param_names)
