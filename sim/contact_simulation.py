@@ -188,17 +188,21 @@ class ContactSimulator:
         if q.shape[-1:] != (self.nq,) or v.shape[-1:] != (self.nv,):
             raise ValueError(f"q0 must be (..., {self.nq}) and v0 (..., {self.nv}), got "
                              f"{q.shape} and {v.shape}")
-        batch = np.broadcast_shapes(q.shape[:-1], v.shape[:-1])
-        q, v = np.broadcast_to(q, (*batch, self.nq)).copy(), np.broadcast_to(
-            v, (*batch, self.nv)).copy()
-        if project_initial:
-            v = project_velocity(self.package, q, v, **params)
-        kicks = {}
+        kicks: dict[int, np.ndarray] = {}
         for push in pushes:
             k = round(push.time / dt)
             if not 0 <= k <= steps:
                 raise ValueError(f"push at t = {push.time} s is outside [0, {duration}] s")
-            kicks[k] = kicks.get(k, 0.0) + np.asarray(push.delta_v, dtype=float)
+            delta = np.asarray(push.delta_v, dtype=float)
+            if delta.shape[-1:] != (self.nv,):
+                raise ValueError(f"Push.delta_v must be (..., {self.nv}), got {delta.shape}")
+            kicks[k] = kicks.get(k, 0.0) + delta
+        batch = np.broadcast_shapes(q.shape[:-1], v.shape[:-1],
+                                    *(d.shape[:-1] for d in kicks.values()))
+        q, v = np.broadcast_to(q, (*batch, self.nq)).copy(), np.broadcast_to(
+            v, (*batch, self.nv)).copy()
+        if project_initial:
+            v = project_velocity(self.package, q, v, **params)
         t = np.arange(steps + 1) * dt
         record = _Recorder(steps + 1, batch, self.nq, self.nv, self.contacts.rows,
                            len(self.contacts.frames))
