@@ -73,6 +73,7 @@ nav:
       - Identification: guide/identification.md
       - Control laws: control.md
       - Simulation: guide/simulation.md
+      - Simulation on contacts (solo12 standing): guide/contact-simulation.md
       - Batches, SIMD lanes and threads: guide/batches.md
       - Robustness and gain studies (sweeps): guide/sweeps.md
       - Using the C from C, C++ and CMake: guide/c-and-cpp.md
@@ -98,6 +99,7 @@ nav:
       - sim.simulate and sim.metrics: api/simulate.md
       - sim.batch: api/batch.md
       - sim.rk4: api/rk4.md
+      - sim.contact_simulation and sim.standing: api/contact_simulation.md
   - Measurements:
       - Benchmarks (dated runs): benchmarks.md
       - Operation counts and generation time: operation_counts.md
