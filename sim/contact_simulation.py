@@ -176,7 +176,8 @@ class ContactSimulator:
         Raises
         ------
         SimulationDiverged
-            At the first sample whose state is not finite.
+            At the first sample whose state or q̈ is not finite; its ``trajectory`` is the
+            :class:`ContactTrajectory` of the samples before.
         """
         if not (dt > 0 and np.isfinite(dt)) or not (duration > 0 and np.isfinite(duration)):
             raise ValueError(f"need dt > 0 and duration > 0, got dt={dt}, duration={duration}")
@@ -215,24 +216,23 @@ class ContactSimulator:
             qdd, lam = self.package.contact_dynamics(q, v, tau, **params)
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))
                     and np.all(np.isfinite(qdd))):
-                raise SimulationDiverged("contact", k, float(t[k]), None)
+                partial = ContactTrajectory(t=t[:k], contacts=self.contacts, dt=dt,
+                                            **record.arrays(k))
+                raise SimulationDiverged("contact", k, float(t[k]), partial)
             record.put(k, q=q, v=v, tau=tau, lam=lam, qdd=qdd,
                        constraint_velocity=np.einsum(
                            "...ij,...j->...i", self.package.contact_jacobian(q), v),
                        contact_drift=self.contacts.positions(q) - start)
             if k < steps:
-                q, v = rkmk4_step(self.package, q, v, _held(self.package, tau, qdd, params),
-                                  dt)
-        return ContactTrajectory(t=t, contacts=self.contacts, dt=dt, **record.arrays())
+                q, v = rkmk4_step(self.package, q, v, _held(self.package, tau, params), dt,
+                                  first=qdd)
+        return ContactTrajectory(t=t, contacts=self.contacts, dt=dt,
+                                 **record.arrays(steps + 1))
 
 
-def _held(package: ModuleType, tau: np.ndarray, qdd_first: np.ndarray, params: dict):
-    """q̈(q, v) under the held τ; the first stage (at the sample) reuses ``qdd_first``."""
-    calls = iter(range(4))
-
+def _held(package: ModuleType, tau: np.ndarray, params: dict):
+    """q̈(q, v) of ``contact_dynamics`` under the held τ."""
     def acceleration(q, v):
-        if next(calls) == 0:
-            return qdd_first
         return package.contact_dynamics(q, v, tau, **params)[0]
 
     return acceleration
@@ -253,8 +253,10 @@ class _Recorder:
         for name, value in values.items():
             self.buffers[name][k] = value
 
-    def arrays(self) -> dict[str, np.ndarray]:
-        return {name: np.moveaxis(a, 0, self.batch) for name, a in self.buffers.items()}
+    def arrays(self, samples: int) -> dict[str, np.ndarray]:
+        """The first ``samples`` samples of every buffer, batch axes first."""
+        return {name: np.moveaxis(a[:samples], 0, self.batch)
+                for name, a in self.buffers.items()}
 
 
 def _package(robot: str | ModuleType) -> ModuleType:

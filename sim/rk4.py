@@ -147,15 +147,17 @@ def rk4_step_manifold(package: ModuleType, q, v, u, dt: float, **params
                       lambda at, vel: package.forward_dynamics(at, vel, u, **params), dt)
 
 
-def rkmk4_step(package: ModuleType, q, v, acceleration, dt: float
+def rkmk4_step(package: ModuleType, q, v, acceleration, dt: float, first=None
                ) -> tuple[np.ndarray, np.ndarray]:
     """(q⁺, v⁺) of one RKMK4 step (as :func:`rk4_step_manifold`) of v̇ = ``acceleration(q,
     v)``, any batch shape: the unconstrained q̈ of :func:`rk4_step_manifold`, or the
-    contact-constrained one of :mod:`sim.contact_simulation`. ``acceleration`` is called
-    four times, first at (q, v) itself."""
+    contact-constrained one of :mod:`sim.contact_simulation`. ``first``, when given, is
+    the acceleration at (q, v) itself (the first stage's; its call is saved)."""
     q, v = np.asarray(q, float), np.asarray(v, float)
 
-    def rates(theta, vel):
+    def rates(theta, vel, known=None):
+        if known is not None:      # the first stage: θ = 0, at q itself, J = 1
+            return vel, known
         at = package.integrate(q, theta)
         jac = package.integrate_jacobians(q, theta)[1]
         return np.linalg.solve(jac, vel[..., None])[..., 0], acceleration(at, vel)
@@ -163,7 +165,7 @@ def rkmk4_step(package: ModuleType, q, v, acceleration, dt: float
     theta, vel = np.zeros_like(v), v
     total_t, total_v = np.zeros_like(v), np.zeros_like(v)
     for i in range(4):
-        kt, kv = rates(theta, vel)
+        kt, kv = rates(theta, vel, first if i == 0 else None)
         total_t, total_v = total_t + _W[i] * kt, total_v + _W[i] * kv
         if i < 3:
             theta, vel = _C[i] * dt * kt, v + _C[i] * dt * kv

@@ -22,9 +22,10 @@ from test_contacts import shipped_reference
 
 from codegen.loaders import load_robot
 from sim.contact_set import ContactSet
-from sim.contact_simulation import Push, project_velocity
+from sim.contact_simulation import ContactSimulator, Push, project_velocity
 from sim.simulate import Simulator
 from sim.standing import StandingController
+from sim.trajectory import SimulationDiverged
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "solo12_standing.py"
 G = 9.81
@@ -77,6 +78,33 @@ def test_contact_set_is_the_description(solo):
 def test_simulator_refuses_a_floating_robot_naming_the_contact_simulator():
     with pytest.raises(ValueError, match=r"floating base.*ContactSimulator\('solo12'\)"):
         Simulator("solo12")
+
+
+def test_bad_inputs_are_one_line_errors(solo, standing):
+    simulator, q_bar = standing
+    with pytest.raises(ValueError, match=r"fixed base: use sim\.simulate\.Simulator"):
+        ContactSimulator("planar2")
+    with pytest.raises(ValueError, match="outside"):
+        simulator.run(_zero_torque, q_bar, np.zeros(18), duration=0.01, pushes=[
+            Push(0.5, np.zeros(18))])
+    with pytest.raises(ValueError, match=r"delta_v must be \(\.\.\., 18\)"):
+        simulator.run(_zero_torque, q_bar, np.zeros(18), duration=0.01, pushes=[
+            Push(0.0, np.zeros(12))])
+    with pytest.raises(ValueError, match=r"q0 must be \(\.\.\., 19\)"):
+        simulator.run(_zero_torque, q_bar[7:], np.zeros(18), duration=0.01)
+
+
+def test_a_non_finite_state_stops_the_run_with_the_samples_before(standing):
+    simulator, q_bar = standing
+
+    def failing(t, q, v):
+        return np.full(12, np.nan if t > 0.0045 else 0.0)
+
+    with pytest.raises(SimulationDiverged) as error:
+        simulator.run(failing, q_bar, np.zeros(18), duration=0.01)
+    assert error.value.step == 5
+    assert error.value.trajectory.q.shape == (5, 19)
+    assert np.all(np.isfinite(error.value.trajectory.lam))
 
 
 def test_standing_posture_is_the_srdf_with_the_feet_on_the_ground(solo, example, standing):
