@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from example_robot_data import upstream
-from test_contacts import shipped_reference
+from test_contacts import numpy_only, shipped_reference
 
 from codegen.loaders import load_robot
 from sim.contact_set import ContactSet
@@ -147,6 +147,26 @@ def test_static_posture_holds_with_normal_forces_summing_to_m_g(solo, standing, 
     normal = simulator.contacts.world_forces(q, lam)[..., 2].sum(axis=-1)
     assert np.abs(normal - weight).max() < 1e-9 * weight
     assert np.all(simulator.contacts.friction_ratio(q[:1], lam[:1]) < 1e-12)  # level stance
+
+
+def test_six_d_soles_hold_talos_static_with_m_g():
+    """talos_reduced's two 6d soles (its numpy module, no compile): the contact set is the
+    description's, and a static posture holds with the normal forces summing to m g."""
+    talos = numpy_only("talos_reduced")
+    robot, reference = shipped_reference("talos_reduced")
+    contacts = ContactSet.of(talos)
+    assert tuple(zip(contacts.frames, contacts.kinds, strict=True)) == robot.contacts
+    q = np.asarray(talos.neutral()).copy()
+    q[7:] += np.random.default_rng(2).uniform(-0.1, 0.1, q.size - 7)
+    v = np.zeros(robot.nv)
+    for options in ({"balance_friction": False, "redistribute": False}, {}):
+        controller = StandingController(talos, contacts, q, **options)
+        tau = np.zeros(robot.nv)
+        tau[6:] = controller(0.0, q, v)
+        qdd, lam = talos.contact_dynamics(q, v, tau)
+        assert np.abs(qdd).max() < 1e-9
+        weight = pin.computeTotalMass(reference.model) * G
+        assert abs(contacts.world_forces(q, lam)[:, 2].sum() - weight) < 1e-9 * weight
 
 
 def test_pushed_run_keeps_the_contacts_and_matches_pinocchio(solo, standing, reference):
