@@ -212,7 +212,11 @@ class ContactSimulator:
             if k in kicks:
                 v = project_velocity(self.package, q, v + kicks[k], **params)
             tau = np.zeros((*batch, self.nv))
-            tau[..., 6:] = controller(float(t[k]), q, v)
+            joints = np.asarray(controller(float(t[k]), q, v), dtype=float)
+            if joints.shape[-1:] != (self.n,):
+                raise ValueError(f"the controller must return the {self.n} joint torques "
+                                 f"(..., {self.n}), got shape {joints.shape}")
+            tau[..., 6:] = joints
             qdd, lam = self.package.contact_dynamics(q, v, tau, **params)
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))
                     and np.all(np.isfinite(qdd))):

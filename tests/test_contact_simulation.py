@@ -90,6 +90,8 @@ def test_bad_inputs_are_one_line_errors(solo, standing):
     with pytest.raises(ValueError, match=r"delta_v must be \(\.\.\., 18\)"):
         simulator.run(_zero_torque, q_bar, np.zeros(18), duration=0.01, pushes=[
             Push(0.0, np.zeros(12))])
+    with pytest.raises(ValueError, match="the controller must return the 12 joint torques"):
+        simulator.run(lambda t, q, v: np.zeros(18), q_bar, np.zeros(18), duration=0.01)
     with pytest.raises(ValueError, match=r"q0 must be \(\.\.\., 19\)"):
         simulator.run(_zero_torque, q_bar[7:], np.zeros(18), duration=0.01)
 
