@@ -37,11 +37,8 @@ import sympy as sp
 
 from codegen.contacts import ContactKinematics, ContactSolver
 from codegen.derivatives import forward_tangents
-from codegen.emit.program import prune
 from codegen.floating_derivatives import inverse_dynamics_rows, tangent_seeds
-from codegen.model import Definitions, DynamicsModel
-
-Defs = list[tuple[sp.Symbol, sp.Expr]]
+from codegen.model import Definitions, DynamicsModel, prune, split_dependent
 
 
 @dataclass(frozen=True)
@@ -67,19 +64,6 @@ class ContactDerivatives:
     dlam: tuple[tuple[tuple[sp.Expr, ...], ...], ...]
 
 
-def _split(definitions: Sequence[tuple[sp.Symbol, sp.Expr]], symbols) -> tuple[Defs, Defs]:
-    """The definitions independent of ``symbols`` and those depending on them (in order)."""
-    dependent = set(symbols)
-    before, after = [], []
-    for symbol, expr in definitions:
-        if expr.free_symbols & dependent:
-            dependent.add(symbol)
-            after.append((symbol, expr))
-        else:
-            before.append((symbol, expr))
-    return before, after
-
-
 def contact_dynamics_derivatives(model: DynamicsModel, tau: Sequence[sp.Symbol],
                                  kinematics: ContactKinematics, defs: Definitions
                                  ) -> ContactDerivatives:
@@ -92,7 +76,7 @@ def contact_dynamics_derivatives(model: DynamicsModel, tau: Sequence[sp.Symbol],
     qdd, lam = solver.solve([t - h for t, h in zip(tau, model.h, strict=True)],
                             [-g for g in kinematics.drift])
     lam = [defs.let(x) for x in lam]
-    before, after = _split(model.definitions, model.qdd)
+    before, after = split_dependent(model.definitions, model.qdd)
 
     # ∂ID/∂(q, v) at q̈ (the model's q̈ symbols defined as the solution).
     rows, row_defs = inverse_dynamics_rows(model, prefix="cdr")

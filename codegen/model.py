@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 import weakref
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
@@ -121,6 +121,37 @@ def live_definitions() -> list[tuple[tuple[sp.Symbol, sp.Expr], ...]]:
     """The ``definitions`` of every live :class:`DynamicsModel`: the blocks that
     :func:`codegen.emit.program.build_program` recognises inside a definitions list."""
     return [model.definitions for model in list(_LIVE.values())]
+
+
+def prune(
+    definitions: Sequence[tuple[sp.Symbol, sp.Expr]], outputs: Iterable[sp.Expr]
+) -> list[tuple[sp.Symbol, sp.Expr]]:
+    """The definitions the outputs depend on, in their original order."""
+    index = {symbol: k for k, (symbol, _) in enumerate(definitions)}
+    needed: set[int] = set()
+    stack = [s for e in outputs for s in e.free_symbols if s in index]
+    while stack:
+        k = index[stack.pop()]
+        if k in needed:
+            continue
+        needed.add(k)
+        stack.extend(s for s in definitions[k][1].free_symbols if s in index)
+    return [definitions[k] for k in sorted(needed)]
+
+
+def split_dependent(definitions: Sequence[tuple[sp.Symbol, sp.Expr]], symbols
+                    ) -> tuple[list[tuple[sp.Symbol, sp.Expr]], list[tuple[sp.Symbol, sp.Expr]]]:
+    """The definitions independent of ``symbols`` and those depending on them, each in
+    order (e.g. a model's before and after its q̈ symbols, to define q̈ in between)."""
+    dependent = set(symbols)
+    before, after = [], []
+    for symbol, expr in definitions:
+        if expr.free_symbols & dependent:
+            dependent.add(symbol)
+            after.append((symbol, expr))
+        else:
+            before.append((symbol, expr))
+    return before, after
 
 
 class Definitions:

@@ -141,3 +141,37 @@ def test_generated_random_floating_tree(tmp_path):
     ours = pkg.contact_dynamics_derivatives(q, v, tau)
     for name, expected, got in zip(BLOCKS, numeric, ours, strict=True):
         assert_close(np.asarray(got), expected, 1e-5, f"random tree {name} (differences)")
+
+
+def test_corrected_contact_dynamics_is_baumgarte():
+    """``contact_dynamics_corrected``: correction = 0 is ``contact_dynamics``; a random
+    correction is met exactly (J q̈ + γ = correction, M q̈ + h = τ + Jᵀ λ); the velocity
+    term −K_d J v equals Pinocchio's Baumgarte corrector with K_p = 0."""
+    import generated.solo12 as pkg
+
+    robot, reference = shipped_reference("solo12")
+    q, v, tau = states(robot, 17)
+    m = robot.contact_rows
+    zero = np.zeros((len(q), m))
+    for got, expected in zip(pkg.contact_dynamics_corrected(q, v, tau, zero),
+                             pkg.contact_dynamics(q, v, tau), strict=True):
+        assert_close(np.asarray(got), np.asarray(expected), 1e-12, "correction 0")
+    correction = np.random.default_rng(18).uniform(-2, 2, size=(len(q), m))
+    qdd, lam = pkg.contact_dynamics_corrected(q, v, tau, correction)
+    jac = np.asarray(pkg.contact_jacobian(q))
+    held = np.einsum("kij,kj->ki", jac, qdd) + np.asarray(pkg.contact_drift(q, v))
+    assert_close(held, correction, 1e-9, "J qdd + gamma = correction")
+    residual = (np.einsum("kij,kj->ki", np.asarray(pkg.mass_matrix(q)), qdd)
+                + np.asarray(pkg.nonlinear_effects(q, v)) - tau
+                - np.einsum("kji,kj->ki", jac, lam))
+    assert np.abs(residual).max() < 1e-8 * max(1.0, np.abs(tau).max())
+
+    kd = 7.0
+    for cmodel in reference.models:
+        cmodel.m_baumgarte_parameters.Kd = kd
+    for k in range(len(q)):
+        expected = reference(q[k], v[k], tau[k])
+        qdd_k, lam_k = pkg.contact_dynamics_corrected(q[k], v[k], tau[k],
+                                                      -kd * jac[k] @ v[k])
+        assert_close(np.asarray(qdd_k), expected["qdd"], 1e-9, "Baumgarte Kd: qdd")
+        assert_close(np.asarray(lam_k), expected["lam"], 1e-9, "Baumgarte Kd: lambda")

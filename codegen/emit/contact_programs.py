@@ -1,16 +1,20 @@
 """The contact functions of a robot that declares contacts, as Programs (one CSE each).
 
-================  =============  =====================  ===================================
-function          inputs         outputs                value
-================  =============  =====================  ===================================
-contact_jacobian  q, p           J (m, nv)              the contacts' rows, each in its
-                                                        frame (point: v; 6d: [ω; v])
-contact_drift     q, qd, p       gamma (m,)             J̇v at q̈ = 0 (point: classical;
-                                                        6d: spatial acceleration, LOCAL)
-contact_dynamics  q, qd, tau, p  qdd (nv,), lam (m,)    M q̈ + h = τ + Jᵀ λ, J q̈ + J̇v = 0
-impulse_dynamics  q, qd, p       qd_plus (nv,),         a touchdown at q from v⁻ = qd:
-                                 impulse (m,)           M (v⁺ − v⁻) = Jᵀ Λ, J v⁺ = 0
-================  =============  =====================  ===================================
+==========================  ===================  ========================================
+function                    inputs               outputs and value
+==========================  ===================  ========================================
+contact_jacobian            q, p                 J (m, nv): the contacts' rows, each in
+                                                 its frame (point: v; 6d: [ω; v])
+contact_drift               q, qd, p             gamma (m,): J̇v at q̈ = 0 (point:
+                                                 classical; 6d: spatial, LOCAL)
+contact_dynamics            q, qd, tau, p        qdd (nv,), lam (m,):
+                                                 M q̈ + h = τ + Jᵀ λ, J q̈ + J̇v = 0
+contact_dynamics_corrected  q, qd, tau,          the same with J q̈ + J̇v = correction
+                            correction, p        (Baumgarte: −K_d J v − K_p e)
+impulse_dynamics            q, qd, p             qd_plus (nv,), impulse (m,): a touchdown
+                                                 at q from v⁻ = qd, M (v⁺ − v⁻) = Jᵀ Λ,
+                                                 J v⁺ = 0
+==========================  ===================  ========================================
 
 and, with ``--derivatives`` (the family ``contact_derivatives``),
 ``contact_dynamics_derivatives(q, qd, tau, p)`` → ∂q̈/∂q, ∂q̈/∂v, ∂q̈/∂τ (nv × nv) and
@@ -20,7 +24,7 @@ Generated for a floating robot with :attr:`codegen.robot.Robot.contacts` (``[[co
 in a TOML file, ``--contact FRAME[=point|6d]`` for a URDF, ``Shipped.contacts``); m is
 3 per point contact and 6 per 6d one, rows in declaration order. Conventions, signs and
 the elimination: :mod:`codegen.contacts`. ``p`` is an input of ``contact_dynamics`` when
-the robot has runtime parameters (g), of the other two only when their values use one.
+the robot has runtime parameters (g), of the others only when their values use one.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from codegen.emit.function_spec import JOINT_TERMS, Family, FunctionSpec, Output
 from codegen.emit.program import Program, build_outputs, build_program, prune
 from codegen.joints import free_flyer as ff
 from codegen.model import Definitions, DynamicsModel
-from codegen.symbols import trig_definitions
+from codegen.symbols import trig_definitions, vector
 
 CONTACT_JACOBIAN = FunctionSpec(
     "contact_jacobian", "Contact Jacobian J(q), the contacts' rows stacked in declaration "
@@ -52,6 +56,13 @@ CONTACT_DYNAMICS = FunctionSpec(
     "contact's frame (Pinocchio's data.lambda_c, 6d halves swapped). Tree LTDL sweeps of "
     "M, dense LDL^T of the m x m Schur complement J M^-1 J^T.", ("q", "qd", "tau"),
     (Output("qdd", ("n",)), Output("lam", ("m",))), symbol="q̈_c", terms=JOINT_TERMS)
+CONTACT_DYNAMICS_CORRECTED = FunctionSpec(
+    "contact_dynamics_corrected", "contact_dynamics with a prescribed contact acceleration: "
+    "M qdd + h = tau + J^T lam, J qdd + gamma = correction. Baumgarte stabilisation: "
+    "correction = -Kd (J qd) - Kp e, e the contacts' position error in their frames "
+    "(Pinocchio's corrector Kp, Kd); correction = 0 is contact_dynamics.",
+    ("q", "qd", "tau", "correction"),
+    (Output("qdd", ("n",)), Output("lam", ("m",))), symbol="q̈_c,b", terms=JOINT_TERMS)
 IMPULSE_DYNAMICS = FunctionSpec(
     "impulse_dynamics", "Impulse of a touchdown (restitution 0): the velocity qd_plus just "
     "after the contacts close at q from qd just before, J qd_plus = 0 and "
@@ -109,6 +120,24 @@ def contact_programs(model: DynamicsModel) -> list[Program]:
         [(CONTACT_DYNAMICS.output(0, n=n, m=m), qdd),
          (CONTACT_DYNAMICS.output(1, n=n, m=m), lam)])
 
+    # The same with the contacts' acceleration prescribed (Baumgarte).
+    correction = vector("a_c", m)
+    corrected_inputs = inputs.plus(
+        "correction", "the contacts' prescribed acceleration J qdd + gamma (m,), rows as lam",
+        correction)
+    corrected_defs = Definitions(prefix="cb")
+    corrected_defs.know(solved)
+    qdd_b, lam_b = solver.solve([t - h for t, h in zip(tau, model.h, strict=True)],
+                                [a - g for a, g in zip(correction, joint_kin.drift,
+                                                       strict=True)], corrected_defs)
+    corrected = build_outputs(
+        CONTACT_DYNAMICS_CORRECTED.name,
+        f"{CONTACT_DYNAMICS_CORRECTED.summary} Contacts: {where}.",
+        corrected_inputs.of(CONTACT_DYNAMICS_CORRECTED),
+        [*solved, *corrected_defs.definitions],
+        [(CONTACT_DYNAMICS_CORRECTED.output(0, n=n, m=m), qdd_b),
+         (CONTACT_DYNAMICS_CORRECTED.output(1, n=n, m=m), lam_b)])
+
     # The impulse with the same factors: (v⁺ − v⁻, Λ) = solve(0, −J v⁻).
     jump = Definitions(prefix="im")
     closing = [-sum((joint_kin.jacobian[a * n + j] * model.qd[j] for j in range(n)), sp.S.Zero)
@@ -124,7 +153,7 @@ def contact_programs(model: DynamicsModel) -> list[Program]:
         [(IMPULSE_DYNAMICS.output(0, n=n, m=m), after),
          (IMPULSE_DYNAMICS.output(1, n=n, m=m), impulse)])
     return [kinematic(CONTACT_JACOBIAN, kin.jacobian), kinematic(CONTACT_DRIFT, kin.drift),
-            dynamics, impulse_program]
+            dynamics, corrected, impulse_program]
 
 
 def contact_derivative_programs(model: DynamicsModel) -> list[Program]:
@@ -149,7 +178,7 @@ def contact_derivative_programs(model: DynamicsModel) -> list[Program]:
 
 
 CONTACTS = Family("contacts", (CONTACT_JACOBIAN, CONTACT_DRIFT, CONTACT_DYNAMICS,
-                               IMPULSE_DYNAMICS),
+                               CONTACT_DYNAMICS_CORRECTED, IMPULSE_DYNAMICS),
                   contact_programs, floating=True, fixed=False)
 CONTACT_DERIVATIVES = Family("contact_derivatives", (CONTACT_DYNAMICS_DERIVATIVES,),
                              contact_derivative_programs, opt_in="derivatives",

@@ -59,7 +59,7 @@ from codegen.emit.function_spec import (
 from codegen.emit.program import Program, Solve, build_outputs
 from codegen.floating_derivatives import inverse_dynamics_rows as floating_rows
 from codegen.ldlt import TreeFactors, factorize, solve
-from codegen.model import Definitions, DynamicsModel
+from codegen.model import Definitions, DynamicsModel, split_dependent
 
 Defs = list[tuple[sp.Symbol, sp.Expr]]
 _SQUARE = ("n", "n")
@@ -84,19 +84,6 @@ FORWARD_DYNAMICS_DERIVATIVES = FunctionSpec(
 #: Up to this many joints both routes for ∂τ are built and the one with fewer
 #: operations kept (beyond it the recursion is 35-45 % lower: puma560, panda, general7).
 REVERSE_UP_TO = 4
-
-
-def _split(definitions: Sequence[tuple[sp.Symbol, sp.Expr]], symbols) -> tuple[Defs, Defs]:
-    """The definitions independent of ``symbols`` and those depending on them (in order)."""
-    dependent = set(symbols)
-    before, after = [], []
-    for symbol, expr in definitions:
-        if expr.free_symbols & dependent:
-            dependent.add(symbol)
-            after.append((symbol, expr))
-        else:
-            before.append((symbol, expr))
-    return before, after
 
 
 def _square(rows: Sequence[Sequence[sp.Expr]], cols: slice) -> list[sp.Expr]:
@@ -132,7 +119,7 @@ class ForwardDerivatives:
         fd = Definitions(prefix=prefix)
         factors = factorize(model.M, model.robot.velocity_parents, fd)   # shared with q̈'s
         qdd = solve(factors, [t - h for t, h in zip(tau, bias, strict=True)], fd)
-        before, after = _split(model.definitions, model.qdd)
+        before, after = split_dependent(model.definitions, model.qdd)
         self.definitions: Defs = [*before, *fd.definitions,
                                   *zip(model.qdd, qdd, strict=True), *after, *adjoints]
         self.qdd = list(model.qdd)

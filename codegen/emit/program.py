@@ -11,14 +11,14 @@ done once.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import sympy as sp
 
 from codegen.emit import cse_engine
 from codegen.manifest import Argument
-from codegen.model import live_definitions
+from codegen.model import live_definitions, prune
 
 #: The CSE: ``"symengine"`` (:func:`codegen.emit.cse_engine.cse`, SymEngine's C++ search;
 #: on every shipped robot no function has more operations than with SymPy's) or
@@ -109,22 +109,6 @@ class Program:
     def solve_columns(self, solve: Solve) -> int:
         """Columns m of ``solve``'s B: its targets' columns together."""
         return sum(self.outputs[t][0].size for t in solve.targets) // len(solve.inv_d)
-
-
-def prune(
-    definitions: Sequence[tuple[sp.Symbol, sp.Expr]], outputs: Iterable[sp.Expr]
-) -> list[tuple[sp.Symbol, sp.Expr]]:
-    """The definitions the outputs depend on, in their original order."""
-    index = {symbol: k for k, (symbol, _) in enumerate(definitions)}
-    needed: set[int] = set()
-    stack = [s for e in outputs for s in e.free_symbols if s in index]
-    while stack:
-        k = index[stack.pop()]
-        if k in needed:
-            continue
-        needed.add(k)
-        stack.extend(s for s in definitions[k][1].free_symbols if s in index)
-    return [definitions[k] for k in sorted(needed)]
 
 
 def build_program(

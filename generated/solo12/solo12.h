@@ -287,6 +287,17 @@ void solo12_contact_drift(const double *KG_RESTRICT q, const double *KG_RESTRICT
  * Operations: 9676. */
 void solo12_contact_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam);
 
+/* contact_dynamics with a prescribed contact acceleration: M qdd + h = tau + J^T lam, J qdd + gamma = correction. Baumgarte stabilisation: correction = -Kd (J qd) - Kp e, e the contacts' position error in their frames (Pinocchio's corrector Kp, Kd); correction = 0 is contact_dynamics. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   tau[18]: joint torques/forces [N m or N]
+ *   correction[12]: the contacts' prescribed acceleration J qdd + gamma (m,), rows as lam
+ *   p[1]: runtime parameters (g)
+ *   qdd[18]: qdd, shape 18
+ *   lam[12]: lam, shape 12
+ * Operations: 9704. */
+void solo12_contact_dynamics_corrected(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT correction, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam);
+
 /* Impulse of a touchdown (restitution 0): the velocity qd_plus just after the contacts close at q from qd just before, J qd_plus = 0 and M (qd_plus - qd) = J^T impulse; impulse on the robot in each contact's frame (Pinocchio's impulseDynamics, data.impulse_c, 6d halves swapped). A restitution e: qd + (1 + e) (qd_plus - qd), (1 + e) impulse. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).
  *   q[19]: joint positions [rad or m]
  *   qd[18]: joint velocities

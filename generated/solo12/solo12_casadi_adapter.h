@@ -89,6 +89,8 @@ void solo12_casadi_contact_drift(const double *KG_RESTRICT q, const double *KG_R
 
 void solo12_casadi_contact_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam);
 
+void solo12_casadi_contact_dynamics_corrected(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT correction, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam);
+
 void solo12_casadi_impulse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT qd_plus, double *KG_RESTRICT impulse);
 
 void solo12_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);

@@ -516,6 +516,23 @@ void talos_reduced_casadi_contact_dynamics(const double *KG_RESTRICT q, const do
     (void) talos_reduced_casadi_contact_dynamics_impl(arg, res, 0, w, 0);
 }
 
+/* contact_dynamics with a prescribed contact acceleration: M qdd + h = tau + J^T lam, J qdd + gamma = correction. Baumgarte stabilisation: correction = -Kd (J qd) - Kp e, e the contacts' position error in their frames (Pinocchio's corrector Kp, Kd); correction = 0 is contact_dynamics. Contacts: left_sole_link (6d), right_sole_link (6d).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   tau[38]: joint torques/forces [N m or N]
+ *   correction[12]: the contacts' prescribed acceleration J qdd + gamma (m,), rows as lam
+ *   p[1]: runtime parameters (g)
+ *   qdd[38]: qdd, shape 38
+ *   lam[12]: lam, shape 12
+ * CasADi: talos_reduced_casadi_contact_dynamics_corrected_impl, 18829 operations (19633 instructions). */
+void talos_reduced_casadi_contact_dynamics_corrected(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT correction, const double *KG_RESTRICT p, double *KG_RESTRICT qdd, double *KG_RESTRICT lam)
+{
+    const casadi_real *arg[5] = {q, qd, tau, correction, p};
+    casadi_real *res[2] = {qdd, lam};
+    casadi_real w[961];
+    (void) talos_reduced_casadi_contact_dynamics_corrected_impl(arg, res, 0, w, 0);
+}
+
 /* Impulse of a touchdown (restitution 0): the velocity qd_plus just after the contacts close at q from qd just before, J qd_plus = 0 and M (qd_plus - qd) = J^T impulse; impulse on the robot in each contact's frame (Pinocchio's impulseDynamics, data.impulse_c, 6d halves swapped). A restitution e: qd + (1 + e) (qd_plus - qd), (1 + e) impulse. Contacts: left_sole_link (6d), right_sole_link (6d).
  *   q[39]: joint positions [rad or m]
  *   qd[38]: joint velocities
