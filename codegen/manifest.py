@@ -168,6 +168,9 @@ class Manifest:
         :attr:`nq` = n + 7 entries, velocities :attr:`nv` = n + 6); written only when so.
     joints
         Joint names, in order.
+    contacts
+        A floating robot's rigid contacts, (frame, ``"point"`` | ``"6d"``) in the row
+        order of the contact functions; written only when there are some.
     parameters
         Runtime parameters, in the order of ``p``.
     functions
@@ -182,6 +185,7 @@ class Manifest:
     dof: int = 0
     floating: bool = False
     joints: tuple[str, ...] = ()
+    contacts: tuple[tuple[str, str], ...] = ()
     parameters: tuple[Parameter, ...] = ()
     functions: tuple[Function, ...] = field(default=())
 
@@ -289,6 +293,8 @@ class Manifest:
             "dof": self.dof,
             **({"floating": True} if self.floating else {}),
             "joints": list(self.joints),
+            **({"contacts": [{"frame": f, "type": k} for f, k in self.contacts]}
+               if self.contacts else {}),
             "parameters": [{"name": p.name, "default": p.default, "unit": p.unit,
                             "doc": p.doc} for p in self.parameters],
             "functions": [{"name": f.name, "c_name": f.c_name, "doc": f.doc,
@@ -312,6 +318,8 @@ class Manifest:
                 dof=int(data.get("dof", 0)),
                 floating=bool(data.get("floating", False)),
                 joints=tuple(str(j) for j in data.get("joints", ())),
+                contacts=tuple((str(c["frame"]), str(c["type"]))
+                               for c in data.get("contacts", ())),
                 parameters=tuple(Parameter(str(p["name"]), float(p["default"]),
                                            str(p.get("unit", "")), str(p.get("doc", "")))
                                  for p in data.get("parameters", ())),

@@ -1,13 +1,12 @@
-"""The contact set of a generated floating package, read back from its functions.
+"""The contact set of a generated floating package: its frames and types, as declared.
 
-A package generated with ``[[contact]]`` declarations has ``contact_jacobian(q)``, the
-contacts' rows stacked in declaration order (a point contact's 3 rows: the frame
-origin's velocity in the frame's axes; a 6d contact's 6: its body twist [ω; v]), and the
-kinematics of every frame on request (``forward_kinematics_<frame>``,
-``jacobian_local_<frame>``). The manifest does not list the contacts, so
-:meth:`ContactSet.of` finds them: at a fixed generic state it matches each block of
-``contact_jacobian``'s rows against ``jacobian_local_<frame>`` (all six rows: a 6d contact;
-rows 3–5: a point contact). Give the frames yourself with :meth:`ContactSet.named`.
+A package generated with ``[[contact]]`` declarations (``--contact``, ``Shipped.contacts``)
+lists them in its manifest (``contacts``: frame and type, in the row order of
+``contact_jacobian``: a point contact's 3 rows, the frame origin's velocity in the frame's
+axes; a 6d contact's 6, its body twist [ω; v]); :meth:`ContactSet.of` reads them there.
+The kinematics of every frame on request (``forward_kinematics_<frame>``) give the world
+quantities. :meth:`ContactSet.named` takes them from the caller instead, checked against
+the package.
 
 World quantities use the frames' rotations R (world ← contact) from
 ``forward_kinematics_<frame>``: a point contact's force on the robot in world axes is
@@ -18,9 +17,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from types import ModuleType
 
 import numpy as np
+
+from codegen.manifest import Manifest
 
 __all__ = ["UP", "ContactSet"]
 
@@ -50,25 +52,14 @@ class ContactSet:
 
     @classmethod
     def of(cls, package: ModuleType) -> ContactSet:
-        """The contact set of ``package``, matched from its Jacobians (see the module)."""
+        """The contact set of ``package``, from its manifest's ``contacts``."""
         name = _robot(package)
-        if not hasattr(package, "contact_jacobian"):
-            raise ValueError(f"{name} declares no contacts (no contact_jacobian); generate it "
-                             "with [[contact]] entries or --contact FRAME")
-        q = _generic_state(package)
-        rows = np.asarray(package.contact_jacobian(q))
-        local = {f: np.asarray(getattr(package, f"jacobian_local_{f}")(q))
-                 for f in _frames(package)}
-        frames, kinds, r = [], [], 0
-        while r < rows.shape[0]:
-            found = _match(rows, r, local)
-            if found is None:
-                raise ValueError(f"{name}: contact_jacobian's row {r} matches no frame's "
-                                 "jacobian_local; name the contacts with ContactSet.named")
-            frames.append(found[0])
-            kinds.append(found[1])
-            r += _ROWS[found[1]]
-        return cls(package, tuple(frames), tuple(kinds))
+        contacts = _manifest(package).contacts
+        if not hasattr(package, "contact_jacobian") or not contacts:
+            raise ValueError(f"{name} declares no contacts (no contact_jacobian in its "
+                             "manifest); generate it with [[contact]] entries or --contact "
+                             "FRAME")
+        return cls.named(package, dict(contacts))
 
     @classmethod
     def named(cls, package: ModuleType, contacts: dict[str, str] | list[str]) -> ContactSet:
@@ -127,17 +118,15 @@ class ContactSet:
             return np.where(f_n > 0, tangential / np.where(f_n > 0, f_n, 1.0), np.inf)
 
 
+def _manifest(package: ModuleType) -> Manifest:
+    """The manifest of a generated package or of one of its modules (read beside it)."""
+    manifest = getattr(getattr(package, "PACKAGE", None), "manifest", None)
+    return manifest if manifest is not None else Manifest.read(Path(package.__file__).parent)
+
+
 def _robot(package: ModuleType) -> str:
     manifest = getattr(getattr(package, "PACKAGE", None), "manifest", None)
     return manifest.robot if manifest is not None else package.__name__
-
-
-def _frames(package: ModuleType) -> list[str]:
-    """The frames on request of ``package`` (its ``forward_kinematics_<frame>``), sorted."""
-    prefix = "forward_kinematics_"
-    return sorted(name[len(prefix):] for name in dir(package)
-                  if name.startswith(prefix) and hasattr(package, f"jacobian_local_"
-                                                                  f"{name[len(prefix):]}"))
 
 
 def _generic_state(package: ModuleType) -> np.ndarray:
@@ -149,16 +138,3 @@ def _generic_state(package: ModuleType) -> np.ndarray:
     q[:3] = rng.uniform(-0.5, 0.5, 3)
     q[7:] = rng.uniform(-1.0, 1.0, q.size - 7)
     return q
-
-
-def _match(rows: np.ndarray, r: int, local: dict[str, np.ndarray]) -> tuple[str, str] | None:
-    """The (frame, type) whose Jacobian equals ``rows`` from row ``r`` on, or None."""
-    scale = max(1.0, float(np.abs(rows).max()))
-    for kind, block in (("6d", slice(0, 6)), ("point", slice(3, 6))):
-        count = _ROWS[kind]
-        if r + count > rows.shape[0]:
-            continue
-        for frame, jac in local.items():
-            if np.abs(rows[r:r + count] - jac[block]).max() <= 1e-9 * scale:
-                return frame, kind
-    return None

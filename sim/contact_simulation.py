@@ -63,13 +63,9 @@ class Push:
 def project_velocity(package: ModuleType, q: np.ndarray, v: np.ndarray, **params
                      ) -> np.ndarray:
     """v⁺ = v − M⁻¹Jᵀ (J M⁻¹Jᵀ)⁻¹ J v: the velocity after a plastic impact of the
-    package's contacts (J v⁺ = 0, and v⁺ − v ∈ M⁻¹ range(Jᵀ)); any batch shape."""
-    mass = np.asarray(package.mass_matrix(q, **params))
-    jac = np.asarray(package.contact_jacobian(q))
-    y = np.linalg.solve(mass, np.swapaxes(jac, -1, -2))                  # M⁻¹ Jᵀ
-    rate = np.einsum("...ij,...j->...i", jac, v)
-    impulse = np.linalg.solve(jac @ y, rate[..., None])[..., 0]
-    return v - np.einsum("...ij,...j->...i", y, impulse)
+    package's contacts (J v⁺ = 0, and v⁺ − v ∈ M⁻¹ range(Jᵀ)); any batch shape. The
+    generated ``impulse_dynamics`` (Pinocchio's ``impulseDynamics``, restitution 0)."""
+    return np.asarray(package.impulse_dynamics(q, v, **params)[0])
 
 
 @dataclass(frozen=True)

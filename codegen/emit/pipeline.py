@@ -93,6 +93,7 @@ def package_manifest(robot: Robot, programs: list[Program]) -> manifest.Manifest
         dof=robot.dof,
         floating=robot.floating,
         joints=tuple(j.name for j in robot.joints),
+        contacts=tuple(robot.contacts),
         parameters=tuple(manifest.Parameter(p.name, float(p.value), p.unit, p.doc)
                          for p in robot.runtime_parameters),
         functions=tuple(function_signature(robot.name, prog) for prog in programs),
