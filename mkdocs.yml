@@ -69,6 +69,7 @@ nav:
       - Derivatives and optimal control: guide/derivatives.md
       - JAX (jit, vmap, grad): guide/jax.md
       - PyTorch (autograd): guide/torch.md
+      - JAX and PyTorch against adam: guide/adam.md
       - Regressor and base parameters: guide/regressor.md
       - Identification: guide/identification.md
       - Control laws: control.md

@@ -45,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.atomic import atomic_write_text
 from sim.bench import host
 from sim.bench.adam_models import FRAMES, FUNCTIONS, INPUTS, Pair, draw_states, make_pair
 from sim.bench.c_loop import LoopResult
@@ -60,8 +61,8 @@ TARGET_MS = 20.0
 SEED = 20261224
 #: Largest relative difference of adam's outputs to kanegen's (max(1, |ours|)).
 TOLERANCE = 1e-9
-#: One thread for XLA's CPU client (set before jax is imported).
-XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+#: XLA's CPU Eigen kernels on one thread (set before jax is first imported).
+XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false"
 
 
 @dataclass(frozen=True)
@@ -243,11 +244,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     table = markdown(rows)
     print(table)
     if args.markdown:
-        args.markdown.write_text(f"{header}\n\n{table}", encoding="utf-8")
+        atomic_write_text(args.markdown, f"{header}\n\n{table}")
     if args.json:
-        args.json.write_text(json.dumps({"host": host.host().as_dict(), "versions": versions(),
-                                         "rows": [r.as_dict() for r in rows]}, indent=1),
-                             encoding="utf-8")
+        atomic_write_text(args.json, json.dumps({"host": host.host().as_dict(),
+                                                 "versions": versions(),
+                                                 "rows": [r.as_dict() for r in rows]}, indent=1))
 
 
 if __name__ == "__main__":
