@@ -28,7 +28,7 @@ per-round ratios kanegen / adam with its min–max (:func:`sim.bench.rounds.rati
 by the wall clock (JAX runs its executables on threads of its own: the calling thread's
 CPU time would miss them). :func:`main` pins one thread (``XLA_FLAGS`` before jax is
 imported, ``torch.set_num_threads(1)``). The header names the machine
-(:mod:`sim.bench.host`) and the versions.
+(:mod:`sim.bench.host`, with the load at the start and at the end) and the versions.
 """
 
 from __future__ import annotations
@@ -241,8 +241,10 @@ def main(argv: Sequence[str] | None = None) -> None:
                    args.batch or BATCHES, args.framework or FRAMEWORKS, args.rounds,
                    args.repeats, args.target_ms,
                    progress=lambda r: print(markdown([r]).splitlines()[-1], flush=True))
+    one, five, fifteen = host.load()
+    header += f"\nload at the end {one:.2f} {five:.2f} {fifteen:.2f}"
     table = markdown(rows)
-    print(table)
+    print(f"{header}\n\n{table}")
     if args.markdown:
         atomic_write_text(args.markdown, f"{header}\n\n{table}")
     if args.json:
