@@ -2,8 +2,9 @@
 
 adam (``adam-robotics`` 0.5.0) is an independent implementation: CRBA, RNEA and ABA over
 an array-API abstraction, read from the URDF. Compared, in float64, on panda (fixed
-base, fingers locked) and solo12 (floating base), at a batch of 3 random states (jax,
-eager) and at one state and that batch (torch):
+base, fingers locked) and solo12 (floating base), at one random state (jax, eager: each
+new shape costs JAX a compile of every operation) and at one state and a batch of 3
+(torch):
 
 - M, h = C v + G (adam's ``bias_force``), G (``gravity_term``);
 - the frame Jacobian in the frame's own coordinates (panda's tool ``panda_hand_tcp``,
@@ -22,8 +23,9 @@ s] is adam's base transform H = [[R(quat), p], [0, 1]] and joint positions s, v 
 velocity and kanegen's quantities are adam's joint blocks; adam's Jacobian rows are
 [v; ω], kanegen's [ω; v]. Tolerance :data:`RTOL` relative to max(1, the largest entry).
 
-Also: ``python -m sim.bench.adam`` runs on a tiny configuration and gives finite
-positive ratios (no timing asserted).
+Also: ``jax.jit(jax.vmap)`` of adam and ``jax.jit`` of kanegen on a batch equal the
+eager values (the benchmark's path); ``python -m sim.bench.adam`` runs on a tiny
+configuration and gives finite positive ratios (no timing asserted).
 
 Skipped without adam, jax or torch (``pip install -e ".[test]"`` installs them).
 """
@@ -111,7 +113,7 @@ def evaluate(pair, framework, function, states):
 @pytest.mark.parametrize("framework", ["jax", "torch"])
 def test_dynamics_and_kinematics_equal_adams(pair, framework):
     rng = np.random.default_rng(31)
-    batches = [BATCH] if framework == "jax" else [(), BATCH]   # jax: one shape (eager)
+    batches = [()] if framework == "jax" else [(), BATCH]   # jax: one shape (eager)
     for batch in batches:
         states = draw_states(rng, pair.dof, pair.floating, batch)
         outputs = {}
@@ -137,7 +139,8 @@ def test_dynamics_and_kinematics_equal_adams(pair, framework):
 @pytest.mark.parametrize("framework", ["jax", "torch"])
 def test_solo12_centre_of_mass_equals_adams(pairs, framework):
     pair = pairs("solo12")
-    states = draw_states(np.random.default_rng(32), pair.dof, pair.floating, BATCH)
+    batch = () if framework == "jax" else BATCH
+    states = draw_states(np.random.default_rng(32), pair.dof, pair.floating, batch)
     ours, theirs = evaluate(pair, framework, "center_of_mass", states)
     close(ours, theirs, f"solo12 {framework} centre of mass")
     module = pair.kanegen_jax if framework == "jax" else pair.kanegen_torch
