@@ -215,7 +215,8 @@ def versions() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m sim.bench.adam",
+                                     description=__doc__.splitlines()[0])
     parser.add_argument("--robot", action="append", choices=ROBOTS)
     parser.add_argument("--function", action="append", choices=tuple(INPUTS))
     parser.add_argument("--batch", action="append", type=int)
@@ -234,7 +235,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     import torch
 
     torch.set_num_threads(1)
-    header = f"{host.header()}\n{versions()}; float64, CPU, one thread; {args.rounds} rounds"
+    machine = host.host()
+    header = f"{machine.line()}\n{versions()}; float64, CPU, one thread; {args.rounds} rounds"
     print(header, flush=True)
     with tempfile.TemporaryDirectory(prefix="adam-bench-") as tmp:
         rows = run(args.root or Path(tmp), args.robot or ROBOTS, args.function or FUNCTIONS,
@@ -248,7 +250,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.markdown:
         atomic_write_text(args.markdown, f"{header}\n\n{table}")
     if args.json:
-        atomic_write_text(args.json, json.dumps({"host": host.host().as_dict(),
+        atomic_write_text(args.json, json.dumps({"host": machine.as_dict(),
+                                                 "load_at_the_end": [one, five, fifteen],
                                                  "versions": versions(),
                                                  "rows": [r.as_dict() for r in rows]}, indent=1))
 
