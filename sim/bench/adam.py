@@ -47,7 +47,15 @@ import numpy as np
 
 from sim.atomic import atomic_write_text
 from sim.bench import host
-from sim.bench.adam_models import FRAMES, FUNCTIONS, INPUTS, Pair, draw_states, make_pair
+from sim.bench.adam_models import (
+    FRAMES,
+    FUNCTIONS,
+    INPUTS,
+    Pair,
+    draw_states,
+    kanegen_rows,
+    make_pair,
+)
 from sim.bench.c_loop import LoopResult
 from sim.bench.rounds import RatioStat, interleave, loop_ratio, round_values
 from sim.bench.timing import time_batch
@@ -100,15 +108,17 @@ def _jax_side(f: Callable, args: Sequence[np.ndarray], vmapped: bool
 
 
 def _torch_side(f: Callable, args: Sequence[np.ndarray]) -> Callable[[], object]:
+    """A call of the eager ``f`` on ``args`` as CPU tensors (float64, as the arrays)."""
     import torch
 
     tensors = [torch.as_tensor(a) for a in args]
     return lambda: f(*tensors)
 
 
-def _check(pair: Pair, function: str, framework: str, states: int, ours, theirs) -> None:
-    from sim.bench.adam_models import kanegen_rows
-
+def _check(pair: Pair, function: str, framework: str, states: int, ours: object,
+           theirs: object) -> None:
+    """Raise unless adam's output equals kanegen's (its Jacobian's rows reordered) to
+    :data:`TOLERANCE` relative to max(1, kanegen's largest entry)."""
     ours = np.asarray(ours)
     theirs = np.asarray(theirs)
     if function == "jacobian":
@@ -122,6 +132,8 @@ def _check(pair: Pair, function: str, framework: str, states: int, ours, theirs)
 
 def _timing(call: Callable[[], object], name: str, repeats: int, target_ns: float
             ) -> Callable[[], dict[str, LoopResult]]:
+    """One round of ``call``: ``repeats`` repeats of ``target_ns`` each, as the
+    :class:`LoopResult` of ``name`` that :func:`sim.bench.rounds.interleave` collects."""
     def run() -> dict[str, LoopResult]:
         t = time_batch(call, (), 1, repeats, target_ns)
         return {name: LoopResult(t.samples, t.calls, np.zeros(0), t.cpu_samples)}
