@@ -45,9 +45,9 @@ from sim.bench import adam as adam_bench  # noqa: E402
 from sim.bench.adam_models import draw_states, kanegen_rows, make_pair  # noqa: E402
 
 #: Two float64 implementations of different algorithms (straight lines against CRBA,
-#: RNEA, ABA): relative to max(1, the largest entry). Measured worst: 1.8e-12 (solo12's
-#: q̈, whose base rows reach 1e3).
-RTOL = 1e-10
+#: RNEA, ABA): relative to max(1, the largest entry). Measured worst: 3.8e-15 (solo12's
+#: q̈ on the batch, 4.9e-11 on entries up to 1.3e4).
+RTOL = 1e-12
 BATCH = (3,)
 ROBOTS = ("panda", "solo12")
 #: Quantities compared directly (kanegen's names, :class:`sim.bench.adam_models.Pair`).
