@@ -175,6 +175,7 @@ class States:
     joint_tau: np.ndarray
 
     def kanegen(self, function: str) -> tuple[np.ndarray, ...]:
+        """kanegen's inputs of ``function`` (:data:`INPUTS`) at these states."""
         return tuple(getattr(self, name) for name in INPUTS[function])
 
 
