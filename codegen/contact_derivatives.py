@@ -17,9 +17,13 @@ and for τ, [e_j; 0]. The partials are taken with q̈ and λ held at the solutio
 ``inverse_dynamics_derivatives``), ∂(Jᵀ λ)/∂q and ∂α/∂(q, v) by forward mode
 (:func:`codegen.derivatives.forward_tangents`, seeded on q's tangent as
 :func:`~codegen.floating_derivatives.tangent_seeds`) through the contact kinematics
-only. Each column is then one :meth:`~codegen.contacts.ContactSolver.solve`: the
-factors of M and S = J M⁻¹ Jᵀ are shared with q̈'s, and a sweep of a column stays on
-the supports its right-hand side touches.
+only. The τ columns are solves (:meth:`~codegen.contacts.ContactSolver.solve`, with
+the factors of M and S = J M⁻¹ Jᵀ that q̈ computed): they give P = ∂q̈/∂τ and
+Λ = S⁻¹ J M⁻¹ = −∂λ/∂τ. A column (b, c) of q or v is then either its own solve or the
+product (P b + Λᵀ c, S⁻¹ c − Λ b), whichever has fewer operations: the product wins where
+b and c are sparse (a joint's column touches its limb, the base and its own contact:
+solo12's 24 joint columns, about 730 operations against 1300), the solve for the base's
+dense columns.
 
 Impulse (Pinocchio's ``impulseDynamics`` with ``r_coeff`` = 0): a touchdown at q with
 the velocity v⁻ gives v⁺ with J v⁺ = 0 and M (v⁺ − v⁻) = Jᵀ Λ, i.e.
@@ -38,7 +42,14 @@ import sympy as sp
 from codegen.contacts import ContactKinematics, ContactSolver
 from codegen.derivatives import forward_tangents
 from codegen.floating_derivatives import inverse_dynamics_rows, tangent_seeds
-from codegen.model import Definitions, DynamicsModel, prune, split_dependent
+from codegen.ldlt import ldlt_solve
+from codegen.model import (
+    Definitions,
+    DynamicsModel,
+    count_operations,
+    prune,
+    split_dependent,
+)
 
 
 @dataclass(frozen=True)
@@ -93,16 +104,21 @@ def contact_dynamics_derivatives(model: DynamicsModel, tau: Sequence[sp.Symbol],
     d_force, d_accel = (lambda t: (t[:nv], t[nv:]))(
         forward_tangents(kin_defs, [*force, *accel], seeds, directions, tangents))
 
+    # ∂/∂τ first: solve(e_j, 0) = (P e_j, −Λ e_j), P = ∂q̈/∂τ and Λ = S⁻¹ J M⁻¹; with
+    # S⁻¹, a column of (q, v) is also the product (P b + Λᵀ c, S⁻¹ c − Λ b), cheaper than
+    # its solve where b and c are sparse (a joint's column: its limb, the base, its foot).
     columns = Definitions(prefix="cdc")
-    blocks_q, blocks_v, blocks_tau = [], [], []
     zero_c = [sp.S.Zero] * m
+    blocks_tau = [solver.solve([sp.S.One if i == j else sp.S.Zero for i in range(nv)],
+                               zero_c, columns) for j in range(nv)]
+    inverse = _KktInverse(blocks_tau, solver, columns)
+    blocks_q, blocks_v = [], []
     for j in range(nv):
-        b = [-(rows[i][j] - d_force[i][j]) for i in range(nv)]
-        blocks_q.append(solver.solve(b, [-d_accel[a][j] for a in range(m)], columns))
-        b = [-(rows[i][nv + j] - d_force[i][nv + j]) for i in range(nv)]
-        blocks_v.append(solver.solve(b, [-d_accel[a][nv + j] for a in range(m)], columns))
-        unit = [sp.S.One if i == j else sp.S.Zero for i in range(nv)]
-        blocks_tau.append(solver.solve(unit, zero_c, columns))
+        for offset, blocks in ((0, blocks_q), (nv, blocks_v)):
+            b = [-(rows[i][offset + j] - d_force[i][offset + j]) for i in range(nv)]
+            c = [-d_accel[a][offset + j] for a in range(m)]
+            blocks.append(_cheaper_column(solver, inverse, b, c, columns,
+                                          f"cdc{offset + j}_"))
 
     def transpose(columns, part: int, size: int):
         return tuple(tuple(columns[j][part][i] for j in range(nv)) for i in range(size))
@@ -113,3 +129,60 @@ def contact_dynamics_derivatives(model: DynamicsModel, tau: Sequence[sp.Symbol],
         (*before, *defs.definitions, *zip(model.qdd, qdd, strict=True), *after, *row_defs,
          *tangents.definitions, *columns.definitions), tuple(model.qdd), tuple(lam), dqdd,
         dlam)
+
+
+class _KktInverse:
+    """The blocks of [M Jᵀ; J 0]⁻¹ that :meth:`product` needs: P = ∂q̈/∂τ (nv × nv),
+    Λ = S⁻¹ J M⁻¹ (m × nv), both read off the τ columns, and S⁻¹ (m × m, its solves)."""
+
+    def __init__(self, blocks_tau, solver: ContactSolver, defs: Definitions):
+        nv, m = solver.nv, solver.rows
+        self.p = [[blocks_tau[j][0][i] for j in range(nv)] for i in range(nv)]
+        self.lam = [[-blocks_tau[j][1][a] for j in range(nv)] for a in range(m)]
+        self._solver, self._defs, self._s_inv = solver, defs, None
+
+    @property
+    def s_inv(self) -> list[list[sp.Expr]]:
+        """S⁻¹, solved on first use (m unit right-hand sides)."""
+        if self._s_inv is None:
+            m = self._solver.rows
+            cols = [ldlt_solve(self._solver.schur, [sp.S.One if a == k else sp.S.Zero
+                                                    for a in range(m)], self._defs)
+                    for k in range(m)]
+            self._s_inv = [[cols[k][a] for k in range(m)] for a in range(m)]
+        return self._s_inv
+
+    def product(self, b: Sequence[sp.Expr], c: Sequence[sp.Expr], defs: Definitions
+                ) -> tuple[list[sp.Expr], list[sp.Expr]]:
+        """(P b + Λᵀ c, S⁻¹ c − Λ b), the zeros of b and c skipped."""
+        nv, m = len(b), len(c)
+        nb = [k for k in range(nv) if b[k] != 0]
+        nc = [a for a in range(m) if c[a] != 0]
+        s_inv = self.s_inv if nc else None
+        a = [defs.let(sum((self.p[i][k] * b[k] for k in nb), sp.S.Zero)
+                      + sum((self.lam[r][i] * c[r] for r in nc), sp.S.Zero)) for i in range(nv)]
+        lam = [defs.let(sum((s_inv[r][k] * c[k] for k in nc), sp.S.Zero)
+                        - sum((self.lam[r][k] * b[k] for k in nb), sp.S.Zero))
+               for r in range(m)]
+        return a, lam
+
+
+def _cheaper_column(solver: ContactSolver, inverse: _KktInverse, b, c, defs: Definitions,
+                    prefix: str) -> tuple[list[sp.Expr], list[sp.Expr]]:
+    """One column of the KKT system, by its solve or by :meth:`_KktInverse.product`,
+    whichever has fewer operations; its definitions added to ``defs``."""
+    if all(x == 0 for x in b) and all(x == 0 for x in c):
+        return [sp.S.Zero] * len(b), [sp.S.Zero] * len(c)
+    b, c = [defs.let(x) for x in b], [defs.let(x) for x in c]   # a sum is one symbol
+    built = []
+    for tag, make in (("s", lambda d: solver.solve(b, c, d)),
+                      ("p", lambda d: inverse.product(b, c, d))):
+        scratch = Definitions(prefix=f"{prefix}{tag}")
+        scratch.know(defs.definitions)
+        result = make(scratch)
+        built.append((sum(count_operations(e) for _, e in scratch.definitions), scratch,
+                      result))
+    _, scratch, result = min(built, key=lambda item: item[0])
+    defs.definitions.extend(scratch.definitions)
+    defs.know(scratch.definitions)
+    return result

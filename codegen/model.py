@@ -139,6 +139,30 @@ def prune(
     return [definitions[k] for k in sorted(needed)]
 
 
+def count_operations(expr: sp.Expr) -> int:
+    """Operations as the C printer writes them.
+
+    An n-ary sum or product costs n − 1; a negation or a division 1; an integer
+    power xᵏ costs k − 1 multiplications (plus one division if k < 0); sqrt, sin,
+    cos and other calls 1 each.
+    """
+    if expr.is_Atom:
+        return 0
+    own = 0
+    if expr.is_Add or expr.is_Mul:
+        own = len(expr.args) - 1
+    elif expr.is_Pow:
+        exponent = expr.exp
+        if exponent.is_Integer:
+            k = abs(int(exponent))
+            own = max(k - 1, 0) + (1 if exponent < 0 else 0)
+        else:
+            own = 1
+    elif isinstance(expr, sp.Function) or expr.is_Function:
+        own = 1
+    return own + sum(count_operations(arg) for arg in expr.args)
+
+
 def split_dependent(definitions: Sequence[tuple[sp.Symbol, sp.Expr]], symbols
                     ) -> tuple[list[tuple[sp.Symbol, sp.Expr]], list[tuple[sp.Symbol, sp.Expr]]]:
     """The definitions independent of ``symbols`` and those depending on them, each in

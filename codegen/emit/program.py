@@ -18,7 +18,7 @@ import sympy as sp
 
 from codegen.emit import cse_engine
 from codegen.manifest import Argument
-from codegen.model import live_definitions, prune
+from codegen.model import count_operations, live_definitions, prune
 
 #: The CSE: ``"symengine"`` (:func:`codegen.emit.cse_engine.cse`, SymEngine's C++ search;
 #: on every shipped robot no function has more operations than with SymPy's) or
@@ -357,27 +357,3 @@ def merge_repeated_trig(definitions: Sequence[tuple[sp.Symbol, sp.Expr]],
         return list(definitions), list(outputs)
     return ([(symbol, expr.xreplace(alias)) for symbol, expr in definitions
              if symbol not in alias], [e.xreplace(alias) for e in outputs])
-
-
-def count_operations(expr: sp.Expr) -> int:
-    """Operations as the C printer writes them.
-
-    An n-ary sum or product costs n − 1; a negation or a division 1; an integer
-    power xᵏ costs k − 1 multiplications (plus one division if k < 0); sqrt, sin,
-    cos and other calls 1 each.
-    """
-    if expr.is_Atom:
-        return 0
-    own = 0
-    if expr.is_Add or expr.is_Mul:
-        own = len(expr.args) - 1
-    elif expr.is_Pow:
-        exponent = expr.exp
-        if exponent.is_Integer:
-            k = abs(int(exponent))
-            own = max(k - 1, 0) + (1 if exponent < 0 else 0)
-        else:
-            own = 1
-    elif isinstance(expr, sp.Function) or expr.is_Function:
-        own = 1
-    return own + sum(count_operations(arg) for arg in expr.args)
