@@ -46,8 +46,7 @@ from codegen.ldlt import ldlt_solve
 from codegen.model import (
     Definitions,
     DynamicsModel,
-    count_operations,
-    prune,
+        prune,
     split_dependent,
 )
 
@@ -117,8 +116,7 @@ def contact_dynamics_derivatives(model: DynamicsModel, tau: Sequence[sp.Symbol],
         for offset, blocks in ((0, blocks_q), (nv, blocks_v)):
             b = [-(rows[i][offset + j] - d_force[i][offset + j]) for i in range(nv)]
             c = [-d_accel[a][offset + j] for a in range(m)]
-            blocks.append(_cheaper_column(solver, inverse, b, c, columns,
-                                          f"cdc{offset + j}_"))
+            blocks.append(_cheaper_column(solver, inverse, b, c, columns))
 
     def transpose(columns, part: int, size: int):
         return tuple(tuple(columns[j][part][i] for j in range(nv)) for i in range(size))
@@ -167,22 +165,17 @@ class _KktInverse:
         return a, lam
 
 
-def _cheaper_column(solver: ContactSolver, inverse: _KktInverse, b, c, defs: Definitions,
-                    prefix: str) -> tuple[list[sp.Expr], list[sp.Expr]]:
-    """One column of the KKT system, by its solve or by :meth:`_KktInverse.product`,
-    whichever has fewer operations; its definitions added to ``defs``."""
+def _cheaper_column(solver: ContactSolver, inverse: _KktInverse, b, c, defs: Definitions
+                    ) -> tuple[list[sp.Expr], list[sp.Expr]]:
+    """One column of the KKT system: by :meth:`_KktInverse.product` where b and c together
+    have fewer than (nv + m) / 2 non-zeros, else by its solve. The product costs about
+    2 (nv + m) operations a non-zero, the solve about the same whatever the sparsity once
+    S enters; on solo12 the rule picks what building and counting both picked (a joint's
+    column: the product, about 730 operations against 1300; the base's: the solve)."""
     if all(x == 0 for x in b) and all(x == 0 for x in c):
         return [sp.S.Zero] * len(b), [sp.S.Zero] * len(c)
     b, c = [defs.let(x) for x in b], [defs.let(x) for x in c]   # a sum is one symbol
-    built = []
-    for tag, make in (("s", lambda d: solver.solve(b, c, d)),
-                      ("p", lambda d: inverse.product(b, c, d))):
-        scratch = Definitions(prefix=f"{prefix}{tag}")
-        scratch.know(defs.definitions)
-        result = make(scratch)
-        built.append((sum(count_operations(e) for _, e in scratch.definitions), scratch,
-                      result))
-    _, scratch, result = min(built, key=lambda item: item[0])
-    defs.definitions.extend(scratch.definitions)
-    defs.know(scratch.definitions)
-    return result
+    nonzero = sum(x != 0 for x in b) + sum(x != 0 for x in c)
+    if 2 * nonzero < len(b) + len(c):
+        return inverse.product(b, c, defs)
+    return solver.solve(b, c, defs)
