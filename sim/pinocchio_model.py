@@ -33,13 +33,15 @@ import numpy as np
 import sympy as sp
 
 from codegen.joints import JointKind
-from codegen.robot import Robot
+from codegen.robot import CONTACT_ROWS, Robot
 
 #: Doubles per joint in :meth:`JointNumbers.flat`: the kind's ``pinocchio_code``, rotation,
 #: translation, mass, com, inertia (matrices row-major), parent (λ(i), −1: the base).
 JOINT_FIELDS = 1 + 9 + 3 + 1 + 3 + 9 + 1
 #: Doubles of a floating base in :func:`model_numbers`: mass, com, inertia (row-major).
 BASE_FIELDS = 1 + 3 + 9
+#: Doubles per contact in :func:`contact_numbers`: rows, link, rotation, translation.
+CONTACT_FIELDS = 1 + 1 + 9 + 3
 
 
 @dataclass(frozen=True)
@@ -138,11 +140,17 @@ def add_frame(model, joints: list[JointNumbers], name: str, link: int,
     import pinocchio as pin
 
     shift = model.njoints - 1 - len(joints)   # 1 with a free-flyer root, else 0
-    placement = (np.asarray(home, dtype=float) if link < 0
-                 else np.linalg.solve(home_placements(joints)[link], home))
+    placement = frame_placement(joints, link, home)
     return model.addFrame(pin.Frame(name, link + 1 + shift, pin.SE3(placement[:3, :3],
                                                             placement[:3, 3]),
                                     pin.FrameType.OP_FRAME))
+
+
+def frame_placement(joints: list[JointNumbers], link: int, home: np.ndarray) -> np.ndarray:
+    """4×4 placement in its Pinocchio joint's frame of a frame on link ``link`` (−1: the
+    base body) whose pose in the base frame at q = 0 is ``home``."""
+    home = np.asarray(home, dtype=float)
+    return home if link < 0 else np.linalg.solve(home_placements(joints)[link], home)
 
 
 def add_robot_frames(model, robot: Robot, overrides=None) -> dict[str, int]:
@@ -152,6 +160,23 @@ def add_robot_frames(model, robot: Robot, overrides=None) -> dict[str, int]:
     subs = _values(robot, overrides)
     return {f.name: add_frame(model, joints, f.name, f.link, _num(f.home, subs))
             for f in robot.frames}
+
+
+def contact_numbers(robot: Robot, overrides=None) -> np.ndarray:
+    """The C++ loop's contacts (:attr:`Robot.contacts`, declaration order) as float64:
+    ``[count, then per contact: rows (3: a point, 6: 6d), link (0-based, −1: the base
+    body), rotation (row-major), translation]`` (:data:`CONTACT_FIELDS` each), the
+    contact frame's placement in its link's Pinocchio joint frame (:func:`add_frame`'s)."""
+    joints, _ = joint_numbers(robot, overrides)
+    subs = _values(robot, overrides)
+    frames = {f.name: f for f in robot.frames}
+    numbers = [float(len(robot.contacts))]
+    for name, kind in robot.contacts:
+        frame = frames[name]
+        placement = frame_placement(joints, frame.link, _num(frame.home, subs))
+        numbers += [float(CONTACT_ROWS[kind]), float(frame.link),
+                    *placement[:3, :3].ravel(), *placement[:3, 3]]
+    return np.array(numbers)
 
 
 def model_numbers(robot: Robot, overrides=None) -> np.ndarray:

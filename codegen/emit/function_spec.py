@@ -86,6 +86,12 @@ class Pinocchio:
         value (``"acom[0]"``); a returned ``Force``/``Motion`` is read as its 6-vector.
     note
         What the bench prints for the call (default ``pin.<python>``).
+    constraints
+        Evaluated with the robot's declared contacts (:attr:`codegen.robot.Robot.contacts`)
+        as Pinocchio ``RigidConstraintModel`` objects (``CONTACT_3D`` / ``CONTACT_6D``, LOCAL):
+        the C++ statement uses the loop's ``g_contact_models`` and ``g_contact_datas``
+        (``initConstraintDynamics`` done once, outside the timed loop) and its ``out`` is in
+        kanegen's rows already; the Python call is :mod:`sim.bench.contacts`'.
     """
 
     python: str
@@ -98,6 +104,7 @@ class Pinocchio:
     zero_acceleration: bool = False
     data: str = ""
     note: str = ""
+    constraints: bool = False
 
     @property
     def label(self) -> str:

@@ -24,6 +24,13 @@ from sim.bench.cases import Case, Function, numeric_function, pinocchio_call
 LAMBDIFY_EXPANDED_MAX_DOF = 3
 
 
+def flat_outputs(value) -> np.ndarray:
+    """One output as a float array; a tuple of several as their row-major concatenation."""
+    if isinstance(value, tuple):
+        return np.concatenate([np.ravel(np.array(v, dtype=float)) for v in value])
+    return np.array(value, dtype=float)
+
+
 class Unavailable(Exception):
     """This backend cannot evaluate this function here (the message says why)."""
 
@@ -42,7 +49,9 @@ class Backend:
         raise NotImplementedError
 
     def output(self, case: Case, function: Function, value) -> np.ndarray:
-        return np.array(value, dtype=float).reshape(function.output_shape)
+        """``value`` as an array of the output's shape (several outputs: a tuple,
+        concatenated row-major)."""
+        return flat_outputs(value).reshape(function.output_shape)
 
     def note(self, case: Case, function: Function) -> str:
         return ""
@@ -229,12 +238,21 @@ class Pinocchio(Backend):
             import pinocchio as pin
         except ImportError as exc:
             raise Unavailable(f"pinocchio is not installed ({exc})") from None
+        if counterpart.constraints:
+            from sim.bench.contacts import python_call
+
+            return python_call(case.pinocchio_contacts, function.name)
         model = case.pinocchio_model
         if counterpart.zero_acceleration or counterpart.data:
             return pinocchio_call(model, model.createData(), counterpart)
         return functools.partial(getattr(pin, counterpart.python), model, model.createData())
 
     def output(self, case, function, value):
+        if function_set.spec(function.name).pinocchio.constraints:
+            from sim.bench.contacts import ours
+
+            return ours(case.pinocchio_contacts.kinds, function.name, value).reshape(
+                function.output_shape)
         value = np.array(getattr(value, "vector", value), dtype=float)   # a Force: its 6
         value = case.pinocchio_output(function.name, value).reshape(function.output_shape)
         if function_set.spec(function.name).pinocchio.convert == "linear_first":

@@ -50,9 +50,11 @@ def loop_results(data: dict) -> dict[str, LoopResult]:
             for f in data["functions"]}
 
 
-def harness_spec(case: Case, backend: str) -> Context:
+def harness_spec(case: Case, backend: str, every_output: bool = False) -> Context:
     """The one spec object of ``bench_loop.c.j2``: the manifest of ``case``'s functions
-    (C names of ``backend``) and, in ``extra``, the arrays of the states file."""
+    (C names of ``backend``) and, in ``extra``, the arrays of the states file and whether
+    a function with several outputs prints them all (``every_output``, concatenated) or
+    its first only."""
     prefix, header, _ = SOURCES[backend]
     manifest = case.package.manifest
     if prefix:
@@ -68,17 +70,19 @@ def harness_spec(case: Case, backend: str) -> Context:
     return Context(dataclasses.replace(manifest, functions=functions),
                    header=header.format(robot=case.name),
                    extra={"backend": backend, "states": POOL, "check": CHECK,
-                          "arrays": [arrays[a] for a in order]})
+                          "arrays": [arrays[a] for a in order], "every_output": every_output})
 
 
-def run_c_loop(case: Case, backend: str, repeats: int, target_ns: float, count: int = POOL
-               ) -> dict[str, LoopResult]:
+def run_c_loop(case: Case, backend: str, repeats: int, target_ns: float, count: int = POOL,
+               every_output: bool = False) -> dict[str, LoopResult]:
     """Build (or reuse) and run the harness of ``case``'s functions for ``backend``.
 
     The loop cycles over the first ``count`` states: the default pool stays in cache;
-    a batch-sized count streams its states from memory as a batched call does.
+    a batch-sized count streams its states from memory as a batched call does. The
+    outputs checked are a function's first, or with ``every_output`` all of them,
+    concatenated (``kanegen bench``'s rows of ``contact_dynamics``: q̈ and λ).
     """
-    spec = harness_spec(case, backend)
+    spec = harness_spec(case, backend, every_output)
     source = render("bench_loop.c.j2", spec, native.TEMPLATES)
     folder = Path(case.package.folder)
     sources = [folder / s.format(robot=case.name) for s in SOURCES[backend][2]]

@@ -108,7 +108,7 @@ class Function:
     name: str
     inputs: list[str]            # argument names in order, p included when present
     sizes: dict[str, int]
-    output_shape: tuple[int, ...]
+    output_shape: tuple[int, ...]    # several outputs: (their total size,), concatenated
     operations: int
 
     @property
@@ -161,6 +161,13 @@ class Case:
         return pinocchio_model(self.robot)
 
     @functools.cached_property
+    def pinocchio_contacts(self):
+        """The robot's contacts as Pinocchio constraint models (:mod:`sim.bench.contacts`)."""
+        from sim.bench.contacts import pinocchio_contacts
+
+        return pinocchio_contacts(self.robot)
+
+    @functools.cached_property
     def pinocchio_tool_model(self):
         """(model, tool frame id): the model above with the tool frame (kinematics)."""
         return kinematics.pinocchio_tool_model(self.robot)
@@ -201,8 +208,8 @@ def load_case(name: str, functions: list[str] | None, max_batch: int,
     for f in package.manifest.functions:
         if f.name in FUNCTIONS and f.name in wanted:
             sizes = {a.name: a.size for a in f.inputs}
-            table[f.name] = Function(f.name, list(f.input_names), sizes, f.output.shape,
-                                     f.operations)
+            shape = f.output.shape if not f.more_outputs else (sum(a.size for a in f.outputs),)
+            table[f.name] = Function(f.name, list(f.input_names), sizes, shape, f.operations)
     ordered = {n: table[n] for n in FUNCTIONS if n in table}
     case = Case(name, package, robot, ordered, draw_states(package.manifest, max_batch))
     if "fntsm_torque" in ordered and "gains" not in case.states:
@@ -233,6 +240,15 @@ def pinocchio_references(case: Case) -> None:
         if why:
             case.skipped[name] = f"floating base: no reference ({why})"
             del case.functions[name]
+            continue
+        if counterpart.constraints:   # on the robot's contacts: sim.bench.contacts
+            from sim.bench import contacts
+
+            call = contacts.python_call(case.pinocchio_contacts, name)
+            kinds = case.pinocchio_contacts.kinds
+            case.references[name] = np.array([
+                contacts.ours(kinds, name, call(*case.args(f, k))).reshape(f.output_shape)
+                for k in range(CHECK)])
             continue
         call = pinocchio_call(model, data, counterpart)
         swap = counterpart.convert == "linear_first"   # [v; ω] / [l; k] rows as ours

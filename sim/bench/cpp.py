@@ -32,7 +32,13 @@ from sim.bench import native
 from sim.bench.c_loop import LoopResult, loop_results
 from sim.bench.cases import CHECK, POOL, Case
 from sim.kinematics import tool_placement
-from sim.pinocchio_model import BASE_FIELDS, JOINT_FIELDS, model_numbers
+from sim.pinocchio_model import (
+    BASE_FIELDS,
+    CONTACT_FIELDS,
+    JOINT_FIELDS,
+    contact_numbers,
+    model_numbers,
+)
 
 #: -O3 -march=native as the extension, plus the interface definitions of the wheel's
 #: CMake target (pinocchioTargets.cmake): the joint variant needs MPL containers of 30.
@@ -73,12 +79,17 @@ def _identity(include: Path) -> str:
 
 
 def program(functions: Sequence[str] | None = None) -> str:
-    """The loop's C++ source with the counterparts of ``functions`` (None: every one)."""
-    spec = SimpleNamespace(joint_fields=JOINT_FIELDS, base_fields=BASE_FIELDS, functions=[
-        SimpleNamespace(name=s.name, call=s.pinocchio.cpp, value=s.pinocchio.value,
-                        out=s.pinocchio.out or s.pinocchio.value,
-                        doc=s.pinocchio.cpp.split("(")[0])
-        for s in LOOP_SPECS if functions is None or s.name in functions])
+    """The loop's C++ source with the counterparts of ``functions`` (None: every one); the
+    constraint models and their helpers only when one of them uses the robot's contacts
+    (:attr:`codegen.emit.function_spec.Pinocchio.constraints`)."""
+    chosen = [s for s in LOOP_SPECS if functions is None or s.name in functions]
+    spec = SimpleNamespace(
+        joint_fields=JOINT_FIELDS, base_fields=BASE_FIELDS, contact_fields=CONTACT_FIELDS,
+        contacts=any(s.pinocchio.constraints for s in chosen), functions=[
+            SimpleNamespace(name=s.name, call=s.pinocchio.cpp, value=s.pinocchio.value,
+                            out=s.pinocchio.out or s.pinocchio.value,
+                            doc=s.pinocchio.cpp.split("(")[0])
+            for s in chosen])
     return render("pinocchio_loop.cpp.j2", spec, native.TEMPLATES)
 
 
@@ -130,6 +141,8 @@ def run_pinocchio_loop(case: Case, exe: PinocchioLoop, repeats: int, target_ns: 
         if not case.robot.floating:   # kinematics: the tool frame's placement (fixed bases)
             tool = tool_placement(case.robot)[:3]
             numbers += [tool[:, :3].ravel(), tool[:, 3]]
+        else:                         # contacts: the constraint models' frames
+            numbers.append(contact_numbers(case.robot))
         np.concatenate(numbers).astype(np.float64).tofile(model_file)
         with open(states, "wb") as fh:
             for a in ("q", "qd", "qdd", "tau"):

@@ -170,8 +170,10 @@ def _check(backend, case: Case, f, fn, mode: str, n: int) -> tuple[float, np.nda
     if mode == "python-call":
         values = [backend.output(case, f, fn(*case.args(f, k))) for k in range(CHECK)]
         return max_error(values, case.references[f.name]), None
-    out = np.asarray(fn(*case.batch(f, n)))
-    values = [backend.output(case, f, out[k]) for k in range(CHECK)]
+    out = fn(*case.batch(f, n))
+    out = tuple(map(np.asarray, out)) if isinstance(out, tuple) else np.asarray(out)
+    values = [backend.output(case, f, tuple(o[k] for o in out) if isinstance(out, tuple)
+                             else out[k]) for k in range(CHECK)]
     return max_error(values, case.references[f.name]), out
 
 
@@ -182,9 +184,10 @@ def _time(backend, case: Case, f, fn, mode: str, n: int, out: np.ndarray | None,
         return time_call(fn, states, opts.repeats, opts.target_ns)
     # A preallocated out= where the backend takes one: the batch then measures
     # evaluation, not the page faults of a fresh 10 MB result.
-    if backend.takes_out:
-        out = np.asarray(fn(*case.batch(f, n))) if out is None else out
-        fn = functools.partial(fn, out=np.empty_like(out))
+    if backend.takes_out:   # several outputs: a tuple of arrays
+        out = fn(*case.batch(f, n)) if out is None else out
+        fn = functools.partial(fn, out=tuple(map(np.empty_like, out)) if isinstance(out, tuple)
+                               else np.empty_like(out))
     return time_batch(fn, case.batch(f, n), n, opts.repeats, max(opts.target_ns, 1.0))
 
 
@@ -273,13 +276,14 @@ def native_records(case: Case, backend: str, opts: Options, state: dict) -> list
             results = cpp.run_pinocchio_loop(case, exe, opts.repeats, opts.target_ns)
             return loop_records(case, backend, results, opts, case.pinocchio_output,
                                 "C++, header-only")
-        results = run_c_loop(case, backend, opts.repeats, opts.target_ns)
+        results = run_c_loop(case, backend, opts.repeats, opts.target_ns, every_output=True)
         records = loop_records(case, backend, results, opts)
         # The same loop over as many distinct states as the largest batch: what a batched
         # call costs once its states no longer fit in cache, without any Python.
         count = max(opts.batches)
         if count > POOL:
-            results = run_c_loop(case, backend, opts.repeats, opts.target_ns, count)
+            results = run_c_loop(case, backend, opts.repeats, opts.target_ns, count,
+                                 every_output=True)
             records += loop_records(case, backend, results, opts,
                                     note=f"{count:,} distinct states", batch=count)
         return records

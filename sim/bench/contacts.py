@@ -1,0 +1,128 @@
+"""Pinocchio's contact functions from Python: the bench's references and its ``pinocchio``
+python-call rows of ``contact_jacobian``, ``contact_drift``, ``contact_dynamics`` (and
+``contact_dynamics_derivatives`` once generated).
+
+The model is :func:`sim.pinocchio_model.pinocchio_model`'s with the robot's frames
+(:func:`sim.pinocchio_model.add_robot_frames`); each declared contact
+(:attr:`codegen.robot.Robot.contacts`) is a ``pin.RigidConstraintModel`` (``CONTACT_3D``
+for a point, ``CONTACT_6D`` for a 6d contact) at its frame's joint with the frame's
+placement, reference frame LOCAL, as ``tests/test_contacts.py`` builds them;
+``initConstraintDynamics`` runs once, when the counterparts are built (the C++ loop's
+are built the same way, :mod:`codegen.emit.contact_counterparts`).
+
+A call returns Pinocchio's outputs as they are (a tuple); :func:`ours` turns them into
+the generated function's flat output: the outputs concatenated row-major, each 6d
+contact's rows turned from Pinocchio's [v; w] ([f; n] for a force) into [w; v] ([n; f]).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from codegen.robot import CONTACT_ROWS, Robot
+
+#: Per function, whether each of Pinocchio's outputs (in order) has contact rows (their
+#: first axis runs over the stacked contacts: J, gamma, lambda_c and its derivatives).
+CONTACT_AXES: dict[str, tuple[bool, ...]] = {
+    "contact_jacobian": (True,),
+    "contact_drift": (True,),
+    "contact_dynamics": (False, True),
+    "contact_dynamics_derivatives": (False, False, False, True, True, True),
+}
+
+
+@dataclass
+class PinocchioContacts:
+    """A robot's Pinocchio model with its contact frames and constraint models."""
+
+    model: Any
+    data: Any
+    frames: tuple[int, ...]            # the contact frames' ids, declaration order
+    kinds: tuple[str, ...]             # "point" | "6d"
+    constraint_models: Any             # pin.StdVec_RigidConstraintModel
+    constraint_datas: Any
+
+
+def pinocchio_contacts(robot: Robot) -> PinocchioContacts:
+    """The constraint models of ``robot``'s contacts on its Pinocchio model (armature
+    included), ``initConstraintDynamics`` done."""
+    import pinocchio as pin
+
+    from sim.pinocchio_model import add_robot_frames, pinocchio_model
+
+    types = {"point": pin.ContactType.CONTACT_3D, "6d": pin.ContactType.CONTACT_6D}
+    model = pinocchio_model(robot)
+    ids = add_robot_frames(model, robot)
+    models, datas = pin.StdVec_RigidConstraintModel(), pin.StdVec_RigidConstraintData()
+    for name, kind in robot.contacts:
+        frame = model.frames[ids[name]]
+        constraint = pin.RigidConstraintModel(types[kind], model, frame.parentJoint,
+                                              frame.placement, pin.ReferenceFrame.LOCAL)
+        models.append(constraint)
+        datas.append(constraint.createData())
+    data = model.createData()
+    pin.initConstraintDynamics(model, data, models, datas)
+    return PinocchioContacts(model, data, tuple(ids[name] for name, _ in robot.contacts),
+                             tuple(kind for _, kind in robot.contacts), models, datas)
+
+
+def python_call(contacts: PinocchioContacts, function: str) -> Callable[..., tuple]:
+    """Pinocchio's counterpart of ``function`` as ``f(*state inputs) -> tuple`` of its
+    outputs in Pinocchio's layout (:data:`CONTACT_AXES`)."""
+    import pinocchio as pin
+
+    model, data = contacts.model, contacts.data
+    models, datas = contacts.constraint_models, contacts.constraint_datas
+    local = pin.ReferenceFrame.LOCAL
+    rows = [(f, CONTACT_ROWS[kind]) for f, kind in zip(contacts.frames, contacts.kinds,
+                                                       strict=True)]
+    zero = np.zeros(model.nv)
+
+    def jacobian(q):
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        return (np.vstack([pin.getFrameJacobian(model, data, f, local)[:m] for f, m in rows]),)
+
+    def drift(q, v):
+        pin.forwardKinematics(model, data, q, v, zero)
+        return (np.concatenate([
+            pin.getFrameClassicalAcceleration(model, data, f, local).linear if m == 3
+            else pin.getFrameAcceleration(model, data, f, local).vector for f, m in rows]),)
+
+    def dynamics(q, v, tau):
+        return pin.constraintDynamics(model, data, q, v, tau, models, datas), data.lambda_c
+
+    def derivatives(q, v, tau):
+        pin.constraintDynamics(model, data, q, v, tau, models, datas)
+        return tuple(pin.computeConstraintDynamicsDerivatives(model, data, models, datas))
+
+    calls = {"contact_jacobian": jacobian, "contact_drift": drift,
+             "contact_dynamics": dynamics, "contact_dynamics_derivatives": derivatives}
+    if function not in calls:
+        raise ValueError(f"{function} has no contact counterpart; one of {', '.join(calls)}")
+    return calls[function]
+
+
+def contact_order(kinds: Sequence[str]) -> np.ndarray:
+    """The permutation of the m stacked contact rows from Pinocchio's to kanegen's: a
+    point's 3 rows kept, a 6d contact's halves swapped."""
+    order, start = [], 0
+    for kind in kinds:
+        m = CONTACT_ROWS[kind]
+        order += list(range(start, start + m)) if m == 3 else [
+            *range(start + 3, start + 6), *range(start, start + 3)]
+        start += m
+    return np.array(order, dtype=int)
+
+
+def ours(kinds: Sequence[str], function: str, value: Sequence) -> np.ndarray:
+    """Pinocchio's outputs ``value`` of ``function`` as the generated function's flat
+    output (:data:`CONTACT_AXES`; copies, never views of Pinocchio's data)."""
+    order = contact_order(kinds)
+    parts = [np.asarray(v, dtype=float)[order] if contact else np.asarray(v, dtype=float)
+             for v, contact in zip(value, CONTACT_AXES[function], strict=True)]
+    return np.concatenate([p.ravel() for p in parts])
