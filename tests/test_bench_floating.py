@@ -1,5 +1,8 @@
 """`kanegen bench` on a floating base (solo12): states of size nq / nv, every backend
-checked against Pinocchio's Python call (no numeric path), the ratios to Pinocchio.
+checked against Pinocchio's Python call (no numeric path), the ratios to Pinocchio; the
+contact functions' counterparts (RigidConstraintModels, :mod:`sim.bench.contacts`), in
+Python and in the C++ loop, against the generated functions (solo12's point feet in C,
+talos_reduced's 6d soles in numpy).
 
 No timed assertions: the rows, their checks and that the ratios are numbers.
 """
@@ -8,15 +11,25 @@ from __future__ import annotations
 
 import json
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from generation import GENERATED
 
 from codegen.cli import main
-from sim.bench import runner
-from sim.bench.cases import CHECK, RTOL, load_case
-from sim.pinocchio_model import BASE_FIELDS, JOINT_FIELDS, model_numbers
+from codegen.loaders import load_robot
+from codegen.manifest import Manifest
+from sim.bench import cpp, runner
+from sim.bench.cases import CHECK, RTOL, load_case, max_error
+from sim.pinocchio_model import (
+    BASE_FIELDS,
+    CONTACT_FIELDS,
+    JOINT_FIELDS,
+    contact_numbers,
+    model_numbers,
+)
 
 pytest.importorskip("pinocchio")
 
@@ -27,11 +40,15 @@ DYNAMICS = ("mass_matrix", "coriolis_matrix", "gravity", "nonlinear_effects",
 #: The centre of mass and centroidal momentum (centerOfMass, ..., dhg at a = 0).
 CENTROIDAL = ("center_of_mass", "center_of_mass_jacobian", "center_of_mass_drift",
               "centroidal_momentum_matrix", "centroidal_momentum", "centroidal_momentum_bias")
+#: The contact functions (getFrameJacobian, getFrame(Classical)Acceleration,
+#: constraintDynamics on RigidConstraintModels).
+CONTACTS = ("contact_jacobian", "contact_drift", "contact_dynamics")
 
 
 def test_floating_states_and_pinocchio_references():
     case = load_case("solo12", None, 300)
-    assert tuple(case.functions) == (*DYNAMICS, *CENTROIDAL, "regressor")
+    assert tuple(case.functions) == (*DYNAMICS, *CENTROIDAL, *CONTACTS, "regressor")
+    assert case.references["contact_dynamics"].shape == (CHECK, 18 + 12)   # qdd, then lam
     assert case.references["regressor"].shape == (CHECK, 18, 130)   # through pinocchio_map
     q = case.states["q"]
     assert q.shape == (300, 19) and case.states["qd"].shape == (300, 18)
@@ -55,7 +72,7 @@ def test_quick_bench_of_solo12_checks_against_pinocchio(tmp_path):
     assert "numeric" not in {r["backend"] for r in records}
     assert not [r for r in records if r["status"] == "mismatch"]
     rows = {(r["function"], r["backend"], r["mode"], r["batch"]): r for r in records}
-    for fname in DYNAMICS:
+    for fname in (*DYNAMICS, *CONTACTS):
         for key in ((fname, "jinja-c", "c-loop", 1), (fname, "jinja-c", "python-call", 1),
                     (fname, "pinocchio", "python-call", 1)):
             rec = rows[key]
@@ -71,3 +88,61 @@ def test_quick_bench_of_solo12_checks_against_pinocchio(tmp_path):
             loop = rows[(fname, "jinja-c", "c-loop", 1)]["pinocchio_ratio"]["cpu"]
             assert math.isfinite(loop["median"]) and loop["median"] > 0
     assert set(runner.PLAN["jinja-c"]) == {m for (_, b, m, _) in rows if b == "jinja-c"}
+
+
+def test_contact_numbers_are_the_python_models_frames():
+    """The C++ loop's contact frames (contact_numbers) are those of the Python
+    counterparts' constraint models: the same joint (free-flyer shift) and placement."""
+    import pinocchio as pin
+
+    from sim.bench.contacts import pinocchio_contacts
+
+    for name, rows in (("solo12", 3), ("talos_reduced", 6)):
+        robot = load_robot(name)
+        numbers = contact_numbers(robot)
+        count = len(robot.contacts)
+        assert numbers[0] == count and numbers.size == 1 + count * CONTACT_FIELDS
+        contacts = pinocchio_contacts(robot)
+        for k, constraint in enumerate(contacts.constraint_models):
+            row = numbers[1 + k * CONTACT_FIELDS:1 + (k + 1) * CONTACT_FIELDS]
+            assert row[0] == rows == constraint.residualSize()
+            assert int(row[1]) + 2 == constraint.joint1_id     # link + universe + free-flyer
+            placement = pin.SE3(row[2:11].reshape(3, 3), row[11:14])
+            assert placement.isApprox(constraint.joint1_placement, 1e-12)
+            assert constraint.reference_frame == pin.ReferenceFrame.LOCAL
+
+
+def _loaded(name: str, functions):
+    """The bench case of ``name``'s ``functions`` and the module they are called from:
+    solo12's package (C), talos_reduced's numpy module (its C takes a minute or more to
+    compile from a cold cache; the case needs only its manifest)."""
+    if name == "solo12":
+        import generated.solo12
+
+        return load_case(name, list(functions), 300), generated.solo12
+    from test_contacts import numpy_only
+
+    package = SimpleNamespace(manifest=Manifest.read(GENERATED / name))
+    return load_case(name, list(functions), 300, package=package), numpy_only(name)
+
+
+def test_cpp_contact_counterparts_compile_and_equal_the_generated_functions():
+    """Pinocchio's C++ loop of the contact functions alone (compiled here when not cached:
+    a minute or so) against the generated functions at the checked states, every output
+    (contact_dynamics: q̈ and λ, a 6d sole's halves swapped to [n; f])."""
+    exe = cpp.pinocchio_executable(True, CONTACTS)
+    assert exe.functions == frozenset(CONTACTS)
+    for name in ("solo12", "talos_reduced"):
+        case, module = _loaded(name, CONTACTS)
+        results = cpp.run_pinocchio_loop(case, exe, repeats=1, target_ns=1e4)
+        assert set(results) == set(CONTACTS)
+        q, qd, tau = (case.states[a][:CHECK] for a in ("q", "qd", "tau"))
+        ours = {"contact_jacobian": module.contact_jacobian(q),
+                "contact_drift": module.contact_drift(q, qd),
+                "contact_dynamics": np.hstack(module.contact_dynamics(q, qd, tau))}
+        for fname, value in ours.items():
+            loop = results[fname].outputs.reshape(np.shape(value))
+            scale = max(1.0, np.abs(value).max())
+            assert np.abs(loop - value).max() <= RTOL * scale, (name, fname)
+            assert max_error(loop, case.references[fname]) <= RTOL   # Pinocchio's Python
+            assert all(t > 0 for t in results[fname].cpu_samples)
