@@ -51,7 +51,3 @@ CONTACT_DYNAMICS_DERIVATIVES = Pinocchio(
     "data.ddq_dq", "contact_ours({data.ddq_dq, data.ddq_dv, data.ddq_dtau}, "
     "{data.dlambda_dq, data.dlambda_dv, data.dlambda_dtau})", constraints=True,
     note="pin.constraintDynamics + computeConstraintDynamicsDerivatives")
-#: By function name, for :mod:`sim.bench.contacts`.
-BY_NAME = {"contact_jacobian": CONTACT_JACOBIAN, "contact_drift": CONTACT_DRIFT,
-           "contact_dynamics": CONTACT_DYNAMICS,
-           "contact_dynamics_derivatives": CONTACT_DYNAMICS_DERIVATIVES}

@@ -22,7 +22,7 @@ from __future__ import annotations
 import sympy as sp
 
 from codegen.contacts import contact_dynamics, contact_kinematics
-from codegen.emit import contact_counterparts as pinocchio
+from codegen.emit import contact_counterparts
 from codegen.emit.function_spec import JOINT_TERMS, Family, FunctionSpec, Output, standard_inputs
 from codegen.emit.program import Program, build_outputs, build_program, prune
 from codegen.joints import free_flyer as ff
@@ -34,19 +34,21 @@ CONTACT_JACOBIAN = FunctionSpec(
     "order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame "
     "origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's "
     "CONTACT_6D rows [v; w] swapped). Columns in v's order.", ("q",),
-    (Output("J", ("m", "n")),), symbol="J_c", pinocchio=pinocchio.CONTACT_JACOBIAN, bench=True)
+    (Output("J", ("m", "n")),), symbol="J_c", pinocchio=contact_counterparts.CONTACT_JACOBIAN,
+    bench=True)
 CONTACT_DRIFT = FunctionSpec(
     "contact_drift", "Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics "
     "uses it: a point contact's classical acceleration of the frame origin, a 6d "
     "contact's spatial acceleration [alpha; a] in its frame (LOCAL).", ("q", "qd"),
-    (Output("gamma", ("m",)),), symbol="γ_c", pinocchio=pinocchio.CONTACT_DRIFT, bench=True)
+    (Output("gamma", ("m",)),), symbol="γ_c", pinocchio=contact_counterparts.CONTACT_DRIFT,
+    bench=True)
 CONTACT_DYNAMICS = FunctionSpec(
     "contact_dynamics", "Constrained forward dynamics: M qdd + h = tau + J^T lam, "
     "J qdd + gamma = 0; lam the contact forces (6d: [moment; force]) on the robot in each "
     "contact's frame (Pinocchio's data.lambda_c, 6d halves swapped). Tree LTDL sweeps of "
     "M, dense LDL^T of the m x m Schur complement J M^-1 J^T.", ("q", "qd", "tau"),
     (Output("qdd", ("n",)), Output("lam", ("m",))), symbol="q̈_c", terms=JOINT_TERMS,
-    pinocchio=pinocchio.CONTACT_DYNAMICS, bench=True)
+    pinocchio=contact_counterparts.CONTACT_DYNAMICS, bench=True)
 
 
 def contact_programs(model: DynamicsModel) -> list[Program]:
