@@ -2,7 +2,8 @@
 
 Each is evaluated on the robot's declared contacts as ``RigidConstraintModel`` objects
 (``CONTACT_3D`` for a point, ``CONTACT_6D`` for a 6d contact, placed at the contact
-frame's joint with the frame's placement, reference frame LOCAL): ``constraints=True``.
+frame's joint with the frame's placement, reference frame LOCAL): ``constraint_rows``
+says which of Pinocchio's outputs have the contacts' rows.
 The C++ statements run in the bench's Pinocchio loop
 (``sim/bench/templates/pinocchio_loop.cpp.j2``), whose helpers they name:
 
@@ -34,20 +35,21 @@ _DYNAMICS = f"pinocchio::constraintDynamics(model, data, s.q[k], s.qd[k], s.tau[
 
 CONTACT_JACOBIAN = Pinocchio(
     "getFrameJacobian", "contact_jacobian(model, data, s.q[k])", "g_contact_jacobian",
-    "contact_ours({}, {g_contact_jacobian})", constraints=True,
+    "contact_ours({}, {g_contact_jacobian})", constraint_rows=(True,),
     note="pin.computeJointJacobians + getFrameJacobian(LOCAL) per contact")
 CONTACT_DRIFT = Pinocchio(
     "getFrameClassicalAcceleration", "contact_drift(model, data, s.q[k], s.qd[k])",
-    "g_contact_drift", "contact_ours({}, {g_contact_drift})", constraints=True,
+    "g_contact_drift", "contact_ours({}, {g_contact_drift})", constraint_rows=(True,),
     note="pin.forwardKinematics(q, v, 0) + getFrame(Classical)Acceleration per contact")
 CONTACT_DYNAMICS = Pinocchio(
     "constraintDynamics", _DYNAMICS, "data.ddq", "contact_ours({data.ddq}, {data.lambda_c})",
-    constraints=True, note="pin.constraintDynamics (RigidConstraintModel, LOCAL)")
+    constraint_rows=(False, True), note="pin.constraintDynamics (RigidConstraintModel, LOCAL)")
 #: For ``contact_dynamics_derivatives(q, qd, tau)`` -> (dqdd/dq, dqdd/dv, dqdd/dtau,
 #: dlam/dq, dlam/dv, dlam/dtau), derivatives with respect to q on its tangent.
 CONTACT_DYNAMICS_DERIVATIVES = Pinocchio(
     "computeConstraintDynamicsDerivatives",
     f"{_DYNAMICS}; pinocchio::computeConstraintDynamicsDerivatives(model, data, {_ARGS})",
     "data.ddq_dq", "contact_ours({data.ddq_dq, data.ddq_dv, data.ddq_dtau}, "
-    "{data.dlambda_dq, data.dlambda_dv, data.dlambda_dtau})", constraints=True,
+    "{data.dlambda_dq, data.dlambda_dv, data.dlambda_dtau})",
+    constraint_rows=(False, False, False, True, True, True),
     note="pin.constraintDynamics + computeConstraintDynamicsDerivatives")

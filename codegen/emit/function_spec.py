@@ -86,12 +86,15 @@ class Pinocchio:
         value (``"acom[0]"``); a returned ``Force``/``Motion`` is read as its 6-vector.
     note
         What the bench prints for the call (default ``pin.<python>``).
-    constraints
-        Evaluated with the robot's declared contacts (:attr:`codegen.robot.Robot.contacts`)
-        as Pinocchio ``RigidConstraintModel`` objects (``CONTACT_3D`` / ``CONTACT_6D``, LOCAL):
-        the C++ statement uses the loop's ``g_contact_models`` and ``g_contact_datas``
-        (``initConstraintDynamics`` done once, outside the timed loop) and its ``out`` is in
-        kanegen's rows already; the Python call is :mod:`sim.bench.contacts`'.
+    constraint_rows
+        Non-empty: evaluated with the robot's declared contacts
+        (:attr:`codegen.robot.Robot.contacts`) as Pinocchio ``RigidConstraintModel`` objects
+        (``CONTACT_3D`` / ``CONTACT_6D``, LOCAL), one flag per Pinocchio output (in order):
+        whether its first axis runs over the stacked contacts (J, γ, λ and its derivatives:
+        a 6d contact's halves are swapped into kanegen's order). The C++ statement uses the
+        loop's ``g_contact_models`` and ``g_contact_datas`` (``initConstraintDynamics`` done
+        once, outside the timed loop) and its ``out`` is in kanegen's rows already; the
+        Python call is :mod:`sim.bench.contacts`' (by ``python``).
     """
 
     python: str
@@ -104,11 +107,16 @@ class Pinocchio:
     zero_acceleration: bool = False
     data: str = ""
     note: str = ""
-    constraints: bool = False
+    constraint_rows: tuple[bool, ...] = ()
 
     @property
     def label(self) -> str:
         return self.note or f"pin.{self.python}"
+
+    @property
+    def constraints(self) -> bool:
+        """Whether it is evaluated on the robot's contacts (``constraint_rows``)."""
+        return bool(self.constraint_rows)
 
 
 @dataclass(frozen=True)

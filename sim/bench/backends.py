@@ -241,17 +241,18 @@ class Pinocchio(Backend):
         if counterpart.constraints:
             from sim.bench.contacts import python_call
 
-            return python_call(case.pinocchio_contacts, function.name)
+            return python_call(case.pinocchio_contacts, counterpart)
         model = case.pinocchio_model
         if counterpart.zero_acceleration or counterpart.data:
             return pinocchio_call(model, model.createData(), counterpart)
         return functools.partial(getattr(pin, counterpart.python), model, model.createData())
 
     def output(self, case, function, value):
-        if function_set.spec(function.name).pinocchio.constraints:
+        counterpart = function_set.spec(function.name).pinocchio
+        if counterpart.constraints:
             from sim.bench.contacts import ours
 
-            return ours(case.pinocchio_contacts.kinds, function.name, value).reshape(
+            return ours(case.pinocchio_contacts.kinds, counterpart, value).reshape(
                 function.output_shape)
         value = np.array(getattr(value, "vector", value), dtype=float)   # a Force: its 6
         value = case.pinocchio_output(function.name, value).reshape(function.output_shape)

@@ -244,11 +244,11 @@ def pinocchio_references(case: Case) -> None:
         if counterpart.constraints:   # on the robot's contacts: sim.bench.contacts
             from sim.bench import contacts
 
-            call = contacts.python_call(case.pinocchio_contacts, name)
+            call = contacts.python_call(case.pinocchio_contacts, counterpart)
             kinds = case.pinocchio_contacts.kinds
             case.references[name] = np.array([
-                contacts.ours(kinds, name, call(*case.args(f, k))).reshape(f.output_shape)
-                for k in range(CHECK)])
+                contacts.ours(kinds, counterpart, call(*case.args(f, k))).reshape(
+                    f.output_shape) for k in range(CHECK)])
             continue
         call = pinocchio_call(model, data, counterpart)
         swap = counterpart.convert == "linear_first"   # [v; ω] / [l; k] rows as ours

@@ -10,9 +10,11 @@ placement, reference frame LOCAL, as ``tests/test_contacts.py`` builds them;
 ``initConstraintDynamics`` runs once, when the counterparts are built (the C++ loop's
 are built the same way, :mod:`codegen.emit.contact_counterparts`).
 
-A call returns Pinocchio's outputs as they are (a tuple); :func:`ours` turns them into
-the generated function's flat output: the outputs concatenated row-major, each 6d
-contact's rows turned from Pinocchio's [v; w] ([f; n] for a force) into [w; v] ([n; f]).
+A call (by the counterpart's algorithm, ``Pinocchio.python``) returns Pinocchio's outputs
+as they are (a tuple); :func:`ours` turns them into the generated function's flat output:
+the outputs concatenated row-major, each 6d contact's rows of those with contact rows
+(``Pinocchio.constraint_rows``) turned from Pinocchio's [v; w] ([f; n] for a force) into
+[w; v] ([n; f]).
 """
 
 from __future__ import annotations
@@ -23,16 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from codegen.emit.function_spec import Pinocchio
 from codegen.robot import CONTACT_ROWS, Robot
-
-#: Per function, whether each of Pinocchio's outputs (in order) has contact rows (their
-#: first axis runs over the stacked contacts: J, gamma, lambda_c and its derivatives).
-CONTACT_AXES: dict[str, tuple[bool, ...]] = {
-    "contact_jacobian": (True,),
-    "contact_drift": (True,),
-    "contact_dynamics": (False, True),
-    "contact_dynamics_derivatives": (False, False, False, True, True, True),
-}
 
 
 @dataclass
@@ -70,9 +64,9 @@ def pinocchio_contacts(robot: Robot) -> PinocchioContacts:
                              tuple(kind for _, kind in robot.contacts), models, datas)
 
 
-def python_call(contacts: PinocchioContacts, function: str) -> Callable[..., tuple]:
-    """Pinocchio's counterpart of ``function`` as ``f(*state inputs) -> tuple`` of its
-    outputs in Pinocchio's layout (:data:`CONTACT_AXES`)."""
+def python_call(contacts: PinocchioContacts, counterpart: Pinocchio) -> Callable[..., tuple]:
+    """``counterpart`` (by its algorithm, ``counterpart.python``) as ``f(*state inputs) ->
+    tuple`` of its outputs in Pinocchio's layout."""
     import pinocchio as pin
 
     model, data = contacts.model, contacts.data
@@ -100,11 +94,12 @@ def python_call(contacts: PinocchioContacts, function: str) -> Callable[..., tup
         pin.constraintDynamics(model, data, q, v, tau, models, datas)
         return tuple(pin.computeConstraintDynamicsDerivatives(model, data, models, datas))
 
-    calls = {"contact_jacobian": jacobian, "contact_drift": drift,
-             "contact_dynamics": dynamics, "contact_dynamics_derivatives": derivatives}
-    if function not in calls:
-        raise ValueError(f"{function} has no contact counterpart; one of {', '.join(calls)}")
-    return calls[function]
+    calls = {"getFrameJacobian": jacobian, "getFrameClassicalAcceleration": drift,
+             "constraintDynamics": dynamics, "computeConstraintDynamicsDerivatives": derivatives}
+    if counterpart.python not in calls:
+        raise ValueError(f"no contact call for pin.{counterpart.python}; one of "
+                         f"{', '.join(calls)}")
+    return calls[counterpart.python]
 
 
 def contact_order(kinds: Sequence[str]) -> np.ndarray:
@@ -119,10 +114,10 @@ def contact_order(kinds: Sequence[str]) -> np.ndarray:
     return np.array(order, dtype=int)
 
 
-def ours(kinds: Sequence[str], function: str, value: Sequence) -> np.ndarray:
-    """Pinocchio's outputs ``value`` of ``function`` as the generated function's flat
-    output (:data:`CONTACT_AXES`; copies, never views of Pinocchio's data)."""
+def ours(kinds: Sequence[str], counterpart: Pinocchio, value: Sequence) -> np.ndarray:
+    """Pinocchio's outputs ``value`` of ``counterpart`` as the generated function's flat
+    output (copies, never views of Pinocchio's data)."""
     order = contact_order(kinds)
     parts = [np.asarray(v, dtype=float)[order] if contact else np.asarray(v, dtype=float)
-             for v, contact in zip(value, CONTACT_AXES[function], strict=True)]
+             for v, contact in zip(value, counterpart.constraint_rows, strict=True)]
     return np.concatenate([p.ravel() for p in parts])
