@@ -21,7 +21,8 @@ velocity index i + 6, configuration index i + 7 (:mod:`codegen.joints.free_flyer
 
 :func:`model_numbers` gives those numbers as one flat array, the input of the C++
 timing loop (``sim/bench/templates/pinocchio_loop.cpp.j2``), which builds the same model
-with the same calls, the free-flyer root included; :func:`pinocchio_model` builds it from
+with the same calls, the free-flyer root included; :func:`contact_numbers` adds a floating
+robot's contact frames (for its constraint models); :func:`pinocchio_model` builds it from
 Python.
 """
 
