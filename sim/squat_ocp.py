@@ -1,0 +1,318 @@
+"""A squat of a floating robot on its contacts as a multiple-shooting NLP for IPOPT
+(``casadi.nlpsol``).
+
+Over T seconds in N intervals (dt = T / N), knots t_k = k dt, the decision variables are
+the states x_k = (δ_k, v_k), k = 0..N (q_k = q̄ ⊕ δ_k: a tangent offset from the nominal
+standing configuration q̄, so no quaternion constraint) and the joint torques u_k,
+k = 0..N−1, held over each interval (τ = [0₆; u_k], the base unactuated). The problem:
+
+    min  Σ_{k=1..N} [ w_z (z_k − z_ref(t_k))² + w_b |δ_k,base − e_z δ_k,2|² + w_v |v_k|² ]
+         + Σ_{k=0..N−1} w_u |u_k|²
+    s.t. x_{k+1} = step(x_k, u_k)    (36 defects per interval, :mod:`sim.contact_step`),
+         x_0 = 0 (standing at rest),   |u_k| ≤ u_max,
+
+z_k the base height (``integrate(q̄, δ_k)[2]``) and z_ref(t) = z̄ − (d/2)(1 − cos(2π t/T)):
+down by the depth d at T/2, back up at T. The base's other five coordinates of δ (x, y
+and the rotation) are held near 0 by w_b. The contacts are the package's (solo12: its
+four point feet), rigid and bilateral; their forces λ are reported, not constrained.
+The feet are held at the acceleration level: they drift by the step's integration error
+(:attr:`SquatSolution.foot_drift`).
+
+IPOPT runs with a limited-memory Hessian approximation (L-BFGS) in every build, so the
+builds differ only in how the dynamics' Jacobian is formed (:data:`BUILDS`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+
+from sim.contact_set import ContactSet
+from sim.contact_step import casadi_step_ad, casadi_step_generated, step_numpy
+from sim.standing import standing_configuration
+
+__all__ = ["BUILDS", "SquatProblem", "SquatSolution", "solve_squat"]
+
+#: The builds of the step's Jacobian: the generated derivatives (through the package's
+#: serialized CasADi Functions) or CasADi's AD of the SX of ``contact_dynamics``.
+BUILDS = ("generated", "casadi-ad")
+
+#: The phases whose wall times (IPOPT's ``t_wall_nlp_*`` statistics) are the function
+#: evaluations: cost, constraints, the cost's gradient and the constraints' Jacobian.
+_EVALUATIONS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_grad")
+
+
+@dataclass(frozen=True)
+class SquatProblem:
+    """The squat's data (SI units, radians).
+
+    Attributes
+    ----------
+    joint_angles : (n,)
+        The standing posture's joint angles; q̄ puts the contact frames' mean height at 0.
+    horizon : float
+        T [s].
+    intervals : int
+        N.
+    depth : float
+        d [m], how far the base goes down at T/2.
+    torque_limit : float
+        u_max [N m] per joint (solo12's actuators: 0.025 N m/A × 9 × 12 A ≈ 2.7 N m).
+    weight_height, weight_base, weight_velocity, weight_torque : float
+        w_z [1/m²], w_b, w_v, w_u of the cost.
+    """
+
+    joint_angles: tuple[float, ...]
+    horizon: float = 1.0
+    intervals: int = 30
+    depth: float = 0.10
+    torque_limit: float = 2.7
+    weight_height: float = 1e4
+    weight_base: float = 1e2
+    weight_velocity: float = 1e-2
+    weight_torque: float = 1e-2
+
+    def __post_init__(self):
+        if not (self.horizon > 0 and np.isfinite(self.horizon)):
+            raise ValueError(f"horizon must be positive, got {self.horizon}")
+        if not (isinstance(self.intervals, int) and self.intervals >= 2):
+            raise ValueError(f"intervals must be an integer ≥ 2, got {self.intervals!r}")
+        if not self.torque_limit > 0:
+            raise ValueError(f"torque_limit must be positive, got {self.torque_limit}")
+
+    @property
+    def dt(self) -> float:
+        """The interval T / N [s]."""
+        return self.horizon / self.intervals
+
+    def times(self) -> np.ndarray:
+        """The knots t_k = k dt, (N + 1,) [s]."""
+        return np.linspace(0.0, self.horizon, self.intervals + 1)
+
+    def reference(self, z_start: float) -> np.ndarray:
+        """z_ref(t_k) (N + 1,) [m] from the standing height ``z_start``."""
+        phase = 2 * np.pi * self.times() / self.horizon
+        return z_start - 0.5 * self.depth * (1 - np.cos(phase))
+
+
+@dataclass(frozen=True)
+class SquatSolution:
+    """One IPOPT solve of the squat; per-knot arrays have the knot axis first.
+
+    Attributes
+    ----------
+    build : str
+        One of :data:`BUILDS`.
+    status : str
+        IPOPT's return status (``Solve_Succeeded`` when it converged).
+    iterations : int
+    seconds : float
+        Wall time of the solver's call [s].
+    evaluation_seconds : float
+        Of which in function evaluations (cost, constraints, their derivatives) [s].
+    setup_seconds : float
+        Wall time of building the NLP and the solver (before the solve) [s].
+    t : (N + 1,)
+    q : (N + 1, nq)
+        q_k = q̄ ⊕ δ_k.
+    v : (N + 1, nv)
+    u : (N, n)
+        The joint torques [N m].
+    lam : (N, m)
+        The contact forces at (q_k, v_k, u_k), each in its contact's frame [N].
+    normal_forces : (N, k)
+        Each contact's force along the world z axis [N].
+    z_ref : (N + 1,)
+        The base height's reference [m].
+    defect : float
+        max over k of |v_{k+1} − v⁺| and |q_{k+1} ⊖ q⁺| (q⁺, v⁺ the step from (q_k, v_k,
+        u_k), recomputed by the package's compiled functions).
+    foot_drift : float
+        max over feet and knots of |p_foot(q_k) − p_foot(q_0)| [m].
+    """
+
+    build: str
+    status: str
+    iterations: int
+    seconds: float
+    evaluation_seconds: float
+    setup_seconds: float
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    u: np.ndarray
+    lam: np.ndarray
+    normal_forces: np.ndarray
+    z_ref: np.ndarray
+    defect: float
+    foot_drift: float
+
+    @property
+    def converged(self) -> bool:
+        """IPOPT stopped at its tolerances."""
+        return self.status == "Solve_Succeeded"
+
+    @property
+    def height_error(self) -> float:
+        """max over the knots of |z_k − z_ref(t_k)| [m]."""
+        return float(np.abs(self.q[:, 2] - self.z_ref).max())
+
+
+def solve_squat(package: ModuleType, problem: SquatProblem, build: str = "generated", *,
+                tol: float = 1e-8, max_iter: int = 3000, verbose: bool = False
+                ) -> SquatSolution:
+    """Build the squat NLP with the step Jacobian of ``build`` and solve it with IPOPT.
+
+    Parameters
+    ----------
+    package : module
+        The generated floating package with contacts and derivatives (``generated.solo12``).
+    problem : SquatProblem
+    build : str
+        ``"generated"`` or ``"casadi-ad"`` (:data:`BUILDS`).
+    tol : float
+        IPOPT's ``tol``; ``constr_viol_tol`` is the same.
+    max_iter : int
+    verbose : bool
+        IPOPT's print level 5 instead of 0.
+    """
+    import casadi
+
+    if build not in BUILDS:
+        raise ValueError(f"unknown build {build!r}; known: {', '.join(BUILDS)}")
+    start = time.perf_counter()
+    functions = package.PACKAGE.casadi_functions
+    params = list(package.PACKAGE.manifest.param_defaults)
+    contacts = ContactSet.of(package)
+    q_nominal = standing_configuration(package, contacts, np.asarray(problem.joint_angles))
+    nv, n, steps = q_nominal.shape[0] - 1, q_nominal.shape[0] - 7, problem.intervals
+    make_step = casadi_step_generated if build == "generated" else casadi_step_ad
+    step = make_step(functions, q_nominal, problem.dt, params)
+    x = casadi.MX.sym("x", 2 * nv, steps)             # x_1 .. x_N; x_0 = 0 is a constant
+    u = casadi.MX.sym("u", n, steps)
+    z_ref = problem.reference(float(q_nominal[2]))
+    height = base_height_function(functions, q_nominal)
+    first = _first_step(step, nv, n)
+    cost, defects = 0, []
+    for k in range(steps):
+        x_next = first(u[:, 0]) if k == 0 else step(x[:, k - 1], u[:, k])[0]
+        defects.append(x_next - x[:, k])
+        cost += problem.weight_torque * casadi.sumsqr(u[:, k])
+        cost += _knot_cost(height, problem, x[:, k], z_ref[k + 1], nv)
+    variables = casadi.veccat(x, u)
+    solver = casadi.nlpsol("squat", "ipopt", {"x": variables, "f": cost,
+                                              "g": casadi.vertcat(*defects)},
+                           _ipopt_options(tol, max_iter, verbose))
+    lower, upper, guess = _bounds(package, q_nominal, problem, nv, n)
+    setup = time.perf_counter() - start
+    solve_start = time.perf_counter()
+    result = solver(x0=guess, lbx=lower, ubx=upper, lbg=0, ubg=0)
+    seconds = time.perf_counter() - solve_start
+    stats = solver.stats()
+    w = np.asarray(result["x"]).ravel()
+    states = np.vstack([np.zeros(2 * nv), w[: 2 * nv * steps].reshape(steps, 2 * nv)])
+    torques = w[2 * nv * steps:].reshape(steps, n)
+    evaluation = sum(stats.get(f"t_wall_{name}", 0.0) for name in _EVALUATIONS)
+    return _solution(package, contacts, problem, build, stats, seconds, float(evaluation), setup,
+                     q_nominal, states, torques, z_ref)
+
+
+def _first_step(step: "casadi.Function", nv: int, n: int):
+    """``u_0 -> x_1`` of the step from x_0 = 0. An SX step gets x_0 folded in (its
+    integrate(q̄, 0) becomes constants): CasADi's AD of ``integrate`` is NaN at a zero
+    rotation, and an SX Jacobian's NaN columns of x would spill into u's."""
+    import casadi
+
+    x_start = casadi.DM.zeros(2 * nv)
+    if not step.is_a("SXFunction"):
+        return lambda u: step(x_start, u)[0]
+    u = casadi.SX.sym("u", n)
+    return casadi.Function("first_step", [u], [step(x_start, u)[0]])
+
+
+def base_height_function(functions: dict, q_nominal: np.ndarray) -> "casadi.Function":
+    """``height(delta) -> z``, the base height of q̄ ⊕ δ, an MX Function whose Jacobian is
+    the generated ``integrate_jacobians``': dz/dδ = e_zᵀ R(q) Q_v(q̄, δ)[0:3, :] (a tangent
+    step at q moves the base by R(q) times its linear part). CasADi's AD of the SX of
+    ``integrate`` is NaN at a zero rotation, where this is not."""
+    import casadi
+
+    nv = q_nominal.shape[0] - 1
+    delta, out = casadi.MX.sym("delta", nv), casadi.MX.sym("out_z")
+    q_bar = casadi.DM(q_nominal)
+    q = functions["integrate"](q_bar, delta)
+    x, y, z, w = q[3], q[4], q[5], q[6]
+    row = casadi.horzcat(2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
+    slope = casadi.mtimes(row, functions["integrate_jacobians"](q_bar, delta)[1][0:3, :])
+    jac = casadi.Function("jac_base_height", [delta, out], [slope], ["delta", "out_z"],
+                          ["jac_z_delta"])
+    return casadi.Function("base_height", [delta], [q[2]], ["delta"], ["z"],
+                           {"custom_jacobian": jac, "jac_penalty": 0})
+
+
+def _knot_cost(height: "casadi.Function", problem: SquatProblem, x, z_ref: float, nv: int):
+    """The cost's terms at one knot after the first (see the module)."""
+    import casadi
+
+    delta = x[:nv]
+    base = casadi.vertcat(delta[0:2], delta[3:6])
+    return (problem.weight_height * (height(delta) - z_ref) ** 2
+            + problem.weight_base * casadi.sumsqr(base)
+            + problem.weight_velocity * casadi.sumsqr(x[nv:]))
+
+
+def _ipopt_options(tol: float, max_iter: int, verbose: bool) -> dict:
+    return {"print_time": False, "ipopt.print_level": 5 if verbose else 0, "ipopt.sb": "yes",
+            "ipopt.tol": tol, "ipopt.constr_viol_tol": tol,
+            "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter}
+
+
+def _bounds(package: ModuleType, q_nominal: np.ndarray, problem: SquatProblem, nv: int,
+            n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lbx, ubx, x0) in the variables' order (x_1..x_N, u_0..u_{N−1}): the torques
+    bounded; the guess: the base on its reference, nothing else moving, the standing
+    torques, and 1e-6 on the base's rotation and angular velocity (CasADi's AD of the SX
+    of ``integrate`` is NaN at a zero rotation; the same guess for every build)."""
+    steps = problem.intervals
+    limit = np.full((steps, n), problem.torque_limit)
+    states = np.zeros((steps, 2 * nv))
+    states[:, 2] = problem.reference(0.0)[1:]
+    states[:, 3:6] = states[:, nv + 3:nv + 6] = 1e-6
+    standing = _standing_torques(package, q_nominal)
+    guess = np.concatenate([states.ravel(), np.tile(standing, steps)])
+    free = np.full(states.size, np.inf)
+    return (np.concatenate([-free, -limit.ravel()]), np.concatenate([free, limit.ravel()]),
+            guess)
+
+
+def _standing_torques(package: ModuleType, q: np.ndarray) -> np.ndarray:
+    """The joint torques that hold q at rest with the least-norm contact forces:
+    J_bᵀ λ = h_b, u = h_j − J_jᵀ λ (h = G at v = 0)."""
+    jac = np.asarray(package.contact_jacobian(q))
+    h = np.asarray(package.nonlinear_effects(q, np.zeros(q.shape[0] - 1)))
+    lam = np.linalg.lstsq(jac[:, :6].T, h[:6], rcond=None)[0]
+    return h[6:] - jac[:, 6:].T @ lam
+
+
+def _solution(package: ModuleType, contacts: ContactSet, problem: SquatProblem, build: str,
+              stats: dict, seconds: float, evaluation: float, setup: float,
+              q_nominal: np.ndarray,
+              states: np.ndarray, torques: np.ndarray, z_ref: np.ndarray) -> SquatSolution:
+    """The solution with its defect recomputed by the compiled functions."""
+    nv = q_nominal.shape[0] - 1
+    q = np.asarray(package.integrate(np.broadcast_to(q_nominal, (states.shape[0], nv + 1)),
+                                     np.ascontiguousarray(states[:, :nv])))
+    v = np.ascontiguousarray(states[:, nv:])
+    q_next, v_next, lam = step_numpy(package, q[:-1], v[:-1], torques, problem.dt)
+    defect = max(np.abs(v[1:] - v_next).max(),
+                 np.abs(np.asarray(package.difference(q_next, q[1:]))).max())
+    feet = contacts.positions(q)
+    drift = float(np.linalg.norm(feet - feet[0], axis=-1).max())
+    normal = contacts.world_forces(q[:-1], lam)[..., 2]
+    return SquatSolution(build, stats["return_status"], int(stats["iter_count"]),
+                         seconds, evaluation, setup,
+                         problem.times(), q, v, torques, lam, normal, z_ref, float(defect),
+                         drift)
