@@ -28,17 +28,25 @@ import time
 from dataclasses import dataclass
 from types import ModuleType
 
+import casadi
 import numpy as np
 
 from sim.contact_set import ContactSet
-from sim.contact_step import casadi_step_ad, casadi_step_generated, step_numpy
+from sim.contact_step import (
+    casadi_step_ad,
+    casadi_step_generated,
+    casadi_steps_compiled,
+    step_numpy,
+)
 from sim.standing import standing_configuration
 
 __all__ = ["BUILDS", "SquatProblem", "SquatSolution", "solve_squat"]
 
-#: The builds of the step's Jacobian: the generated derivatives (through the package's
-#: serialized CasADi Functions) or CasADi's AD of the SX of ``contact_dynamics``.
-BUILDS = ("generated", "casadi-ad")
+#: The builds of the step and its Jacobian (:mod:`sim.contact_step`): the generated
+#: derivatives through the package's compiled C (a casadi.Callback), the same through its
+#: serialized CasADi Functions (CasADi's virtual machine), or CasADi's AD of the SX of
+#: ``contact_dynamics`` (no generated derivatives).
+BUILDS = ("generated-c", "generated-casadi", "casadi-ad")
 
 #: The phases whose wall times (IPOPT's ``t_wall_nlp_*`` statistics) are the function
 #: evaluations: cost, constraints, the cost's gradient and the constraints' Jacobian.
@@ -161,7 +169,7 @@ class SquatSolution:
         return float(np.abs(self.q[:, 2] - self.z_ref).max())
 
 
-def solve_squat(package: ModuleType, problem: SquatProblem, build: str = "generated", *,
+def solve_squat(package: ModuleType, problem: SquatProblem, build: str = "generated-c", *,
                 tol: float = 1e-8, max_iter: int = 3000, verbose: bool = False
                 ) -> SquatSolution:
     """Build the squat NLP with the step Jacobian of ``build`` and solve it with IPOPT.
@@ -172,15 +180,13 @@ def solve_squat(package: ModuleType, problem: SquatProblem, build: str = "genera
         The generated floating package with contacts and derivatives (``generated.solo12``).
     problem : SquatProblem
     build : str
-        ``"generated"`` or ``"casadi-ad"`` (:data:`BUILDS`).
+        One of :data:`BUILDS`.
     tol : float
         IPOPT's ``tol``; ``constr_viol_tol`` is the same.
     max_iter : int
     verbose : bool
         IPOPT's print level 5 instead of 0.
     """
-    import casadi
-
     if build not in BUILDS:
         raise ValueError(f"unknown build {build!r}; known: {', '.join(BUILDS)}")
     start = time.perf_counter()
@@ -189,29 +195,31 @@ def solve_squat(package: ModuleType, problem: SquatProblem, build: str = "genera
     contacts = ContactSet.of(package)
     q_nominal = standing_configuration(package, contacts, np.asarray(problem.joint_angles))
     nv, n, steps = q_nominal.shape[0] - 1, q_nominal.shape[0] - 7, problem.intervals
-    make_step = casadi_step_generated if build == "generated" else casadi_step_ad
-    step = make_step(functions, q_nominal, problem.dt, params)
     x = casadi.MX.sym("x", 2 * nv, steps)             # x_1 .. x_N; x_0 = 0 is a constant
     u = casadi.MX.sym("u", n, steps)
+    variables = casadi.veccat(x, u)
     z_ref = problem.reference(float(q_nominal[2]))
     height = base_height_function(functions, q_nominal)
-    first = _first_step(step, nv, n)
-    cost, defects = 0, []
+    cost = problem.weight_torque * casadi.sumsqr(u)
     for k in range(steps):
-        x_next = first(u[:, 0]) if k == 0 else step(x[:, k - 1], u[:, k])[0]
-        defects.append(x_next - x[:, k])
-        cost += problem.weight_torque * casadi.sumsqr(u[:, k])
         cost += _knot_cost(height, problem, x[:, k], z_ref[k + 1], nv)
-    variables = casadi.veccat(x, u)
-    solver = casadi.nlpsol("squat", "ipopt", {"x": variables, "f": cost,
-                                              "g": casadi.vertcat(*defects)},
-                           _ipopt_options(tol, max_iter, verbose))
+    options = _ipopt_options(tol, max_iter, verbose)
+    callbacks: tuple = ()                              # alive until the solve returns
+    if build == "generated-c":
+        defects, options["jac_g"], callbacks = _compiled_defects(package, q_nominal, problem.dt,
+                                                            x, u, variables)
+    else:
+        make_step = casadi_step_generated if build == "generated-casadi" else casadi_step_ad
+        defects = _defects(make_step(functions, q_nominal, problem.dt, params), x, u)
+    solver = casadi.nlpsol("squat", "ipopt", {"x": variables, "f": cost, "g": defects},
+                           options)
     lower, upper, guess = _bounds(package, q_nominal, problem, nv, n)
     setup = time.perf_counter() - start
     solve_start = time.perf_counter()
     result = solver(x0=guess, lbx=lower, ubx=upper, lbg=0, ubg=0)
     seconds = time.perf_counter() - solve_start
     stats = solver.stats()
+    del solver, callbacks
     w = np.asarray(result["x"]).ravel()
     states = np.vstack([np.zeros(2 * nv), w[: 2 * nv * steps].reshape(steps, 2 * nv)])
     torques = w[2 * nv * steps:].reshape(steps, n)
@@ -220,26 +228,57 @@ def solve_squat(package: ModuleType, problem: SquatProblem, build: str = "genera
                      q_nominal, states, torques, z_ref)
 
 
-def _first_step(step: "casadi.Function", nv: int, n: int):
-    """``u_0 -> x_1`` of the step from x_0 = 0. An SX step gets x_0 folded in (its
-    integrate(q̄, 0) becomes constants): CasADi's AD of ``integrate`` is NaN at a zero
-    rotation, and an SX Jacobian's NaN columns of x would spill into u's."""
-    import casadi
+def _defects(step: casadi.Function, x: casadi.MX, u: casadi.MX) -> casadi.MX:
+    """[step(x_k, u_k) − x_{k+1}]_k stacked, one call of ``step`` per interval (CasADi
+    differentiates the graph: the build's Jacobian of each call). The first interval's
+    step from x_0 = 0: an SX step gets x_0 folded in (its integrate(q̄, 0) becomes
+    constants), as CasADi's AD of ``integrate`` is NaN at a zero rotation and an SX
+    Jacobian's NaN columns of x would spill into u's."""
+    nv2, n = x.shape[0], u.shape[0]
+    x_start = casadi.DM.zeros(nv2)
+    if step.is_a("SXFunction"):
+        symbol = casadi.SX.sym("u", n)
+        first = casadi.Function("first_step", [symbol], [step(x_start, symbol)[0]])
+        x_1 = first(u[:, 0])
+    else:
+        x_1 = step(x_start, u[:, 0])[0]
+    defects = [x_1 - x[:, 0]]
+    defects += [step(x[:, k - 1], u[:, k])[0] - x[:, k] for k in range(1, x.shape[1])]
+    return casadi.vertcat(*defects)
 
-    x_start = casadi.DM.zeros(2 * nv)
-    if not step.is_a("SXFunction"):
-        return lambda u: step(x_start, u)[0]
-    u = casadi.SX.sym("u", n)
-    return casadi.Function("first_step", [u], [step(x_start, u)[0]])
+
+def _compiled_defects(package: ModuleType, q_nominal: np.ndarray, dt: float, x: casadi.MX,
+                      u: casadi.MX, variables: casadi.MX
+                      ) -> tuple[casadi.MX, casadi.Function, tuple]:
+    """The defects as one batched call of the compiled steps, the constraint Jacobian
+    ``jac_g(w, p) -> (g, ∂g/∂w)`` assembled from the compiled step Jacobians' blocks
+    (interval k's rows: ∂x⁺/∂x_k at x_k's columns, −1 at x_{k+1}'s, ∂x⁺/∂u_k at u_k's;
+    x_0 is a constant), and the Callbacks (to keep alive)."""
+    nv2, steps = x.shape
+    n = u.shape[0]
+    callbacks = casadi_steps_compiled(package, q_nominal, dt, steps)
+    x_prev = casadi.horzcat(casadi.DM.zeros(nv2), x[:, :-1])
+    defects = casadi.vec(callbacks[0](x_prev, u) - x)
+    d_x, d_u = callbacks[1](x_prev, u)
+    eye, rows = -casadi.DM.eye(nv2), []
+    for k in range(steps):
+        blocks = [casadi.MX(nv2, nv2 * (k - 1))] if k > 1 else []
+        if k > 0:
+            blocks.append(d_x[:, nv2 * k:nv2 * (k + 1)])
+        blocks += [eye, casadi.MX(nv2, nv2 * (steps - k - 1)), casadi.MX(nv2, n * k),
+                   d_u[:, n * k:n * (k + 1)], casadi.MX(nv2, n * (steps - k - 1))]
+        rows.append(casadi.horzcat(*blocks))
+    parameters = casadi.MX.sym("p", 0)
+    jac_g = casadi.Function("nlp_jac_g", [variables, parameters],
+                            [defects, casadi.vertcat(*rows)], ["x", "p"], ["g", "jac_g_x"])
+    return defects, jac_g, callbacks
 
 
-def base_height_function(functions: dict, q_nominal: np.ndarray) -> "casadi.Function":
+def base_height_function(functions: dict, q_nominal: np.ndarray) -> casadi.Function:
     """``height(delta) -> z``, the base height of q̄ ⊕ δ, an MX Function whose Jacobian is
     the generated ``integrate_jacobians``': dz/dδ = e_zᵀ R(q) Q_v(q̄, δ)[0:3, :] (a tangent
     step at q moves the base by R(q) times its linear part). CasADi's AD of the SX of
     ``integrate`` is NaN at a zero rotation, where this is not."""
-    import casadi
-
     nv = q_nominal.shape[0] - 1
     delta, out = casadi.MX.sym("delta", nv), casadi.MX.sym("out_z")
     q_bar = casadi.DM(q_nominal)
@@ -253,10 +292,8 @@ def base_height_function(functions: dict, q_nominal: np.ndarray) -> "casadi.Func
                            {"custom_jacobian": jac, "jac_penalty": 0})
 
 
-def _knot_cost(height: "casadi.Function", problem: SquatProblem, x, z_ref: float, nv: int):
+def _knot_cost(height: casadi.Function, problem: SquatProblem, x, z_ref: float, nv: int):
     """The cost's terms at one knot after the first (see the module)."""
-    import casadi
-
     delta = x[:nv]
     base = casadi.vertcat(delta[0:2], delta[3:6])
     return (problem.weight_height * (height(delta) - z_ref) ** 2
@@ -265,9 +302,11 @@ def _knot_cost(height: "casadi.Function", problem: SquatProblem, x, z_ref: float
 
 
 def _ipopt_options(tol: float, max_iter: int, verbose: bool) -> dict:
-    return {"print_time": False, "ipopt.print_level": 5 if verbose else 0, "ipopt.sb": "yes",
+    return {"print_time": False, "calc_lam_p": False, "ipopt.sb": "yes",
+            "ipopt.print_level": 5 if verbose else 0,
             "ipopt.tol": tol, "ipopt.constr_viol_tol": tol,
-            "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter}
+            "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
+            "ipopt.acceptable_iter": 0}
 
 
 def _bounds(package: ModuleType, q_nominal: np.ndarray, problem: SquatProblem, nv: int,
