@@ -19,9 +19,11 @@ the step's Jacobian (:data:`sim.squat_ocp.BUILDS`):
   CasADi's AD (no generated derivatives).
 
 Before solving, the three step Jacobians and central differences are compared at a
-random state. Each solve reports its status, iterations, the dynamics defect (recomputed
-by the compiled C), the base height's error, the feet's drift, the wall time and the
-time in function evaluations. Run ``python examples/solo12_squat.py [--out
+random state. Each solve reports its status, iterations, the cost, the dynamics defect
+(recomputed by the compiled C), the base height's error, the feet's drift, the wall time
+and the time in function evaluations. It exits non-zero when a build ends neither
+``Solve_Succeeded`` nor ``Solved_To_Acceptable_Level`` (L-BFGS can stall between IPOPT's
+acceptable level 1e-6 and its tol 1e-8) or its defect exceeds 1e-8. Run ``python examples/solo12_squat.py [--out
 out/solo12_squat.png] [--intervals 30] [--builds generated-c,casadi-ad]``; :func:`run` is
 what the test calls.
 """
@@ -111,21 +113,21 @@ def main() -> None:
     check = jacobian_check(package, 1.0 / args.intervals)
     print("step Jacobian vs CasADi AD: " + ", ".join(f"{k} {v:.1e}" for k, v in check.items()))
     results = run(args.intervals, builds=builds)
-    print(f"{'build':17s} {'status':18s} {'iter':>4s} {'solve':>8s} {'in f, g, ∂':>10s} "
-          f"{'defect':>8s} {'|z − z_ref|':>11s} {'foot drift':>10s}")
+    print(f"{'build':17s} {'status':26s} {'iter':>4s} {'solve':>8s} {'in f, g, ∂':>10s} "
+          f"{'cost':>10s} {'defect':>8s} {'|z − z_ref|':>11s} {'foot drift':>10s}")
     for r in results:
-        print(f"{r.build:17s} {r.status:18s} {r.iterations:4d} {r.seconds:7.2f}s "
-              f"{r.evaluation_seconds:9.2f}s {r.defect:8.1e} {r.height_error * 1e3:8.2f} mm "
-              f"{r.foot_drift * 1e3:7.2f} mm")
+        print(f"{r.build:17s} {r.status:26s} {r.iterations:4d} {r.seconds:7.2f}s "
+              f"{r.evaluation_seconds:9.2f}s {r.objective:10.6f} {r.defect:8.1e} "
+              f"{r.height_error * 1e3:8.2f} mm {r.foot_drift * 1e3:7.2f} mm")
     best = results[0]
     print(f"normal forces {best.normal_forces.min():.2f}..{best.normal_forces.max():.2f} N, "
           f"mean total {best.normal_forces.sum(axis=1).mean():.3f} N; "
           f"max |u| {np.abs(best.u).max():.2f} N m")
     plot(best, args.out)
     print(f"plot: {args.out}")
-    failed = [r.build for r in results if not r.converged or r.defect > DEFECT_BOUND]
+    failed = [r.build for r in results if not r.acceptable or r.defect > DEFECT_BOUND]
     if failed:
-        raise SystemExit(f"not converged to a defect ≤ {DEFECT_BOUND:g}: {', '.join(failed)}")
+        raise SystemExit(f"not solved to a defect ≤ {DEFECT_BOUND:g}: {', '.join(failed)}")
 
 
 if __name__ == "__main__":

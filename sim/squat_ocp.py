@@ -117,6 +117,8 @@ class SquatSolution:
     status : str
         IPOPT's return status (``Solve_Succeeded`` when it converged).
     iterations : int
+    objective : float
+        The cost at the solution.
     seconds : float
         Wall time of the solver's call [s].
     evaluation_seconds : float
@@ -145,6 +147,7 @@ class SquatSolution:
     build: str
     status: str
     iterations: int
+    objective: float
     seconds: float
     evaluation_seconds: float
     setup_seconds: float
@@ -160,8 +163,14 @@ class SquatSolution:
 
     @property
     def converged(self) -> bool:
-        """IPOPT stopped at its tolerances."""
+        """IPOPT stopped at its tolerances (``Solve_Succeeded``)."""
         return self.status == "Solve_Succeeded"
+
+    @property
+    def acceptable(self) -> bool:
+        """Converged, or stopped where progress stalled at IPOPT's acceptable level (its
+        ``acceptable_tol``, 1e-6, and the same ``constr_viol_tol``)."""
+        return self.converged or self.status == "Solved_To_Acceptable_Level"
 
     @property
     def height_error(self) -> float:
@@ -224,8 +233,8 @@ def solve_squat(package: ModuleType, problem: SquatProblem, build: str = "genera
     states = np.vstack([np.zeros(2 * nv), w[: 2 * nv * steps].reshape(steps, 2 * nv)])
     torques = w[2 * nv * steps:].reshape(steps, n)
     evaluation = sum(stats.get(f"t_wall_{name}", 0.0) for name in _EVALUATIONS)
-    return _solution(package, contacts, problem, build, stats, seconds, float(evaluation), setup,
-                     q_nominal, states, torques, z_ref)
+    return _solution(package, contacts, problem, build, stats, float(result["f"]), seconds,
+                     float(evaluation), setup, q_nominal, states, torques, z_ref)
 
 
 def _defects(step: casadi.Function, x: casadi.MX, u: casadi.MX) -> casadi.MX:
@@ -337,7 +346,7 @@ def _standing_torques(package: ModuleType, q: np.ndarray) -> np.ndarray:
 
 
 def _solution(package: ModuleType, contacts: ContactSet, problem: SquatProblem, build: str,
-              stats: dict, seconds: float, evaluation: float, setup: float,
+              stats: dict, objective: float, seconds: float, evaluation: float, setup: float,
               q_nominal: np.ndarray,
               states: np.ndarray, torques: np.ndarray, z_ref: np.ndarray) -> SquatSolution:
     """The solution with its defect recomputed by the compiled functions."""
@@ -351,7 +360,7 @@ def _solution(package: ModuleType, contacts: ContactSet, problem: SquatProblem, 
     feet = contacts.positions(q)
     drift = float(np.linalg.norm(feet - feet[0], axis=-1).max())
     normal = contacts.world_forces(q[:-1], lam)[..., 2]
-    return SquatSolution(build, stats["return_status"], int(stats["iter_count"]),
+    return SquatSolution(build, stats["return_status"], int(stats["iter_count"]), objective,
                          seconds, evaluation, setup,
                          problem.times(), q, v, torques, lam, normal, z_ref, float(defect),
                          drift)
