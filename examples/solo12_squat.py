@@ -23,9 +23,10 @@ random state. Each solve reports its status, iterations, the cost, the dynamics 
 (recomputed by the compiled C), the base height's error, the feet's drift, the wall time
 and the time in function evaluations. It exits non-zero when a build ends neither
 ``Solve_Succeeded`` nor ``Solved_To_Acceptable_Level`` (L-BFGS can stall between IPOPT's
-acceptable level 1e-6 and its tol 1e-8) or its defect exceeds 1e-8. Run ``python examples/solo12_squat.py [--out
-out/solo12_squat.png] [--intervals 30] [--builds generated-c,casadi-ad]``; :func:`run` is
-what the test calls.
+acceptable level 1e-6 and its tol 1e-8) or its defect exceeds 1e-8.
+
+Run ``python examples/solo12_squat.py [--out out/solo12_squat.png] [--intervals 30]
+[--builds generated-c,casadi-ad]``; :func:`run` is what the test calls.
 """
 
 from __future__ import annotations
