@@ -74,6 +74,7 @@ nav:
       - Control laws: control.md
       - Simulation: guide/simulation.md
       - Simulation on contacts (solo12 standing): guide/contact-simulation.md
+      - Optimal control on contacts (solo12 squat): guide/optimal-control.md
       - Batches, SIMD lanes and threads: guide/batches.md
       - Robustness and gain studies (sweeps): guide/sweeps.md
       - Using the C from C, C++ and CMake: guide/c-and-cpp.md
