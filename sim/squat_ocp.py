@@ -40,7 +40,7 @@ from sim.contact_step import (
 )
 from sim.standing import standing_configuration
 
-__all__ = ["BUILDS", "SquatProblem", "SquatSolution", "solve_squat"]
+__all__ = ["BUILDS", "SquatNLP", "SquatProblem", "SquatSolution", "build_squat_nlp", "solve_squat"]
 
 #: The builds of the step and its Jacobian (:mod:`sim.contact_step`): the generated
 #: derivatives through the package's compiled C (a casadi.Callback), the same through its
@@ -178,6 +178,76 @@ class SquatSolution:
         return float(np.abs(self.q[:, 2] - self.z_ref).max())
 
 
+@dataclass
+class SquatNLP:
+    """The squat's NLP for ``nlpsol``, before the solve.
+
+    Attributes
+    ----------
+    build : str
+    variables : casadi.MX
+        w = (x_1, …, x_N, u_0, …, u_{N−1}), states then torques, each a column.
+    cost, defects : casadi.MX
+        f(w) and g(w) (36 N: interval k's defect x⁺(x_k, u_k) − x_{k+1} at rows 36k..).
+    jac_g : casadi.Function or None
+        ``(x, p) -> (g, ∂g/∂w)`` assembled from the compiled step Jacobians (the
+        ``generated-c`` build), None where CasADi forms ∂g/∂w by AD of the graph.
+    callbacks : tuple
+        The compiled build's casadi.Callbacks (kept alive with the NLP).
+    q_nominal : (nq,)
+    contacts : ContactSet
+    z_ref : (N + 1,)
+    """
+
+    build: str
+    variables: casadi.MX
+    cost: casadi.MX
+    defects: casadi.MX
+    jac_g: casadi.Function | None
+    callbacks: tuple
+    q_nominal: np.ndarray
+    contacts: ContactSet
+    z_ref: np.ndarray
+
+    def constraint_jacobian(self) -> casadi.Function:
+        """``(w) -> ∂g/∂w`` as IPOPT gets it from this build (dense when evaluated)."""
+        if self.jac_g is not None:
+            return casadi.Function("squat_jac_g", [self.variables],
+                                   [self.jac_g(self.variables, casadi.MX(0, 1))[1]])
+        return casadi.Function("squat_jac_g", [self.variables],
+                               [casadi.jacobian(self.defects, self.variables)])
+
+
+def build_squat_nlp(package: ModuleType, problem: SquatProblem, build: str = "generated-c"
+                    ) -> SquatNLP:
+    """The squat NLP (see the module) with the step Jacobian of ``build`` (:data:`BUILDS`)
+    for ``package`` (``generated.solo12``: contacts and their derivatives)."""
+    if build not in BUILDS:
+        raise ValueError(f"unknown build {build!r}; known: {', '.join(BUILDS)}")
+    functions = package.PACKAGE.casadi_functions
+    params = list(package.PACKAGE.manifest.param_defaults)
+    contacts = ContactSet.of(package)
+    q_nominal = standing_configuration(package, contacts, np.asarray(problem.joint_angles))
+    nv, n, steps = q_nominal.shape[0] - 1, q_nominal.shape[0] - 7, problem.intervals
+    x = casadi.MX.sym("x", 2 * nv, steps)             # x_1 .. x_N; x_0 = 0 is a constant
+    u = casadi.MX.sym("u", n, steps)
+    variables = casadi.veccat(x, u)
+    z_ref = problem.reference(float(q_nominal[2]))
+    height = base_height_function(functions, q_nominal)
+    cost = problem.weight_torque * casadi.sumsqr(u)
+    for k in range(steps):
+        cost += _knot_cost(height, problem, x[:, k], z_ref[k + 1], nv)
+    jac_g, callbacks = None, ()
+    if build == "generated-c":
+        defects, jac_g, callbacks = _compiled_defects(package, q_nominal, problem.dt, x, u,
+                                                      variables)
+    else:
+        make_step = casadi_step_generated if build == "generated-casadi" else casadi_step_ad
+        defects = _defects(make_step(functions, q_nominal, problem.dt, params), x, u)
+    return SquatNLP(build, variables, cost, defects, jac_g, callbacks, q_nominal, contacts,
+                    z_ref)
+
+
 def solve_squat(package: ModuleType, problem: SquatProblem, build: str = "generated-c", *,
                 tol: float = 1e-8, max_iter: int = 3000, verbose: bool = False
                 ) -> SquatSolution:
@@ -196,45 +266,28 @@ def solve_squat(package: ModuleType, problem: SquatProblem, build: str = "genera
     verbose : bool
         IPOPT's print level 5 instead of 0.
     """
-    if build not in BUILDS:
-        raise ValueError(f"unknown build {build!r}; known: {', '.join(BUILDS)}")
     start = time.perf_counter()
-    functions = package.PACKAGE.casadi_functions
-    params = list(package.PACKAGE.manifest.param_defaults)
-    contacts = ContactSet.of(package)
-    q_nominal = standing_configuration(package, contacts, np.asarray(problem.joint_angles))
-    nv, n, steps = q_nominal.shape[0] - 1, q_nominal.shape[0] - 7, problem.intervals
-    x = casadi.MX.sym("x", 2 * nv, steps)             # x_1 .. x_N; x_0 = 0 is a constant
-    u = casadi.MX.sym("u", n, steps)
-    variables = casadi.veccat(x, u)
-    z_ref = problem.reference(float(q_nominal[2]))
-    height = base_height_function(functions, q_nominal)
-    cost = problem.weight_torque * casadi.sumsqr(u)
-    for k in range(steps):
-        cost += _knot_cost(height, problem, x[:, k], z_ref[k + 1], nv)
+    nlp = build_squat_nlp(package, problem, build)
     options = _ipopt_options(tol, max_iter, verbose)
-    callbacks: tuple = ()                              # alive until the solve returns
-    if build == "generated-c":
-        defects, options["jac_g"], callbacks = _compiled_defects(package, q_nominal, problem.dt,
-                                                            x, u, variables)
-    else:
-        make_step = casadi_step_generated if build == "generated-casadi" else casadi_step_ad
-        defects = _defects(make_step(functions, q_nominal, problem.dt, params), x, u)
-    solver = casadi.nlpsol("squat", "ipopt", {"x": variables, "f": cost, "g": defects},
-                           options)
-    lower, upper, guess = _bounds(package, q_nominal, problem, nv, n)
+    if nlp.jac_g is not None:
+        options["jac_g"] = nlp.jac_g
+    solver = casadi.nlpsol("squat", "ipopt", {"x": nlp.variables, "f": nlp.cost,
+                                              "g": nlp.defects}, options)
+    nv, n = nlp.q_nominal.shape[0] - 1, nlp.q_nominal.shape[0] - 7
+    steps = problem.intervals
+    lower, upper, guess = _bounds(package, nlp.q_nominal, problem, nv, n)
     setup = time.perf_counter() - start
     solve_start = time.perf_counter()
     result = solver(x0=guess, lbx=lower, ubx=upper, lbg=0, ubg=0)
     seconds = time.perf_counter() - solve_start
     stats = solver.stats()
-    del solver, callbacks
     w = np.asarray(result["x"]).ravel()
     states = np.vstack([np.zeros(2 * nv), w[: 2 * nv * steps].reshape(steps, 2 * nv)])
     torques = w[2 * nv * steps:].reshape(steps, n)
     evaluation = sum(stats.get(f"t_wall_{name}", 0.0) for name in _EVALUATIONS)
-    return _solution(package, contacts, problem, build, stats, float(result["f"]), seconds,
-                     float(evaluation), setup, q_nominal, states, torques, z_ref)
+    return _solution(package, nlp.contacts, problem, build, stats, float(result["f"]),
+                     seconds, float(evaluation), setup, nlp.q_nominal, states, torques,
+                     nlp.z_ref)
 
 
 def _defects(step: casadi.Function, x: casadi.MX, u: casadi.MX) -> casadi.MX:

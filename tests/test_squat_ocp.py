@@ -2,7 +2,9 @@
 examples/solo12_squat.py) on a short horizon: N = 8 intervals over T = 1 s.
 
 - The step's Jacobian of each generated-derivative build equals CasADi's AD of the SX of
-  ``contact_dynamics`` to 1e-8 at a random state, and central differences to 1e-6.
+  ``contact_dynamics`` to 1e-8 at a random state, and central differences to 1e-6; so
+  does the whole NLP's constraint Jacobian at a random point (the compiled build's
+  assembled from its blocks).
 - The example's solve with the compiled build converges; its dynamics defect, recomputed
   here with Pinocchio (``constraintDynamics``, ``integrate``, ``difference`` on the
   shipped URDF), is below 1e-8; the base follows its reference within 1 mm at the knots;
@@ -26,7 +28,7 @@ from test_contacts import shipped_reference
 
 from sim.contact_set import ContactSet
 from sim.contact_step import step_jacobians
-from sim.squat_ocp import SquatProblem, solve_squat
+from sim.squat_ocp import SquatProblem, build_squat_nlp, solve_squat
 from sim.standing import standing_configuration
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "solo12_squat.py"
@@ -75,6 +77,18 @@ def test_step_jacobians_agree_with_casadi_ad_and_differences(solo, example):
     for build in ("generated-c", "generated-casadi"):
         assert np.abs(jacobians[build] - ad).max() < 1e-8, build
     assert np.abs(jacobians["central-differences"] - ad).max() < 1e-6
+
+
+def test_constraint_jacobians_agree_with_casadi_ad(solo, example):
+    problem = SquatProblem(example.SRDF_STANDING, intervals=INTERVALS)
+    rng = np.random.default_rng(11)
+    w = np.concatenate([rng.normal(0, 0.1, 36 * INTERVALS), rng.normal(0, 0.5, 12 * INTERVALS)])
+    ad = build_squat_nlp(solo, problem, "casadi-ad").constraint_jacobian()(w).full()
+    assert ad.shape == (36 * INTERVALS, 48 * INTERVALS)
+    assert np.count_nonzero(ad) > 8 * 36 * 36          # the steps' blocks, not only −1
+    for build in ("generated-c", "generated-casadi"):
+        nlp = build_squat_nlp(solo, problem, build)
+        assert np.abs(nlp.constraint_jacobian()(w).full() - ad).max() < 1e-8, build
 
 
 def test_short_squat_converges_on_the_dynamics(solution, reference):
