@@ -1,5 +1,5 @@
 """One semi-implicit Euler step of a floating robot on its rigid contacts, for multiple
-shooting: in numpy (the generated C) and as a ``casadi.Function`` in two builds.
+shooting: in numpy (the generated C) and for CasADi in three builds.
 
 The configuration is a tangent offset δ from a fixed nominal q̄: q = q̄ ⊕ δ
 (``integrate(q̄, δ)``, nv entries, no quaternion constraint). With x = (δ, v) (2 nv),
@@ -12,21 +12,30 @@ the step returns x⁺ = (δ⁺, v⁺) and λ (m), the contact forces on the robo
 contact's frame at (q, v, τ). The contacts hold at the acceleration level (J q̈ = −J̇v):
 the feet drift by the step's integration error (no Baumgarte term).
 
-The two CasADi builds evaluate the same expressions and differ in their Jacobian:
-
-- :func:`casadi_step_generated`: an MX Function of the package's serialized Functions
-  whose ``custom_jacobian`` is composed of the generated ``contact_dynamics_derivatives``
-  (∂/∂q along q's tangent) and ``integrate_jacobians`` (Q_q, Q_v = ∂(q ⊕ w)/∂(q, w)):
+The CasADi builds evaluate the same step and differ in its Jacobian. Two compose it of
+the generated ``contact_dynamics_derivatives`` (D = ∂q̈, L = ∂λ; ∂/∂q along q's tangent)
+and ``integrate_jacobians`` (Q_q, Q_v = ∂(q ⊕ w)/∂(q, w)) by the chain rule
 
       ∂q/∂δ = A = Q_v(q̄, δ),       ∂δ⁺/∂q⁺ = B = Q_v(q̄, δ⁺)⁻¹,
       ∂v⁺/∂(δ, v, u) = dt [D_q A,  D_v,  D_τ[:, 6:]] + [0, 1, 0],
       ∂δ⁺/∂(δ, v, u) = B (Q_q(q, dt v⁺) [A, 0, 0] + dt Q_v(q, dt v⁺) ∂v⁺/∂(δ, v, u)),
-      ∂λ/∂(δ, v, u)  = [L_q A,  L_v,  L_τ[:, 6:]];
+      ∂λ/∂(δ, v, u)  = [L_q A,  L_v,  L_τ[:, 6:]]
 
-  (B: q⁺ = q̄ ⊕ δ⁺ moved along its tangent moves δ⁺ by Q_v⁻¹; CasADi's AD never
-  differentiates the dynamics);
-- :func:`casadi_step_ad`: the same step in SX on the SX of ``contact_dynamics``,
-  ``integrate`` and ``difference``, differentiated by CasADi's AD.
+(B: q⁺ = q̄ ⊕ δ⁺ moved along its tangent moves δ⁺ by Q_v⁻¹), and CasADi's AD never
+differentiates the dynamics:
+
+- :func:`casadi_steps_compiled`: K steps at once on the package's compiled C (batched
+  calls in two casadi.Callbacks, values and Jacobian blocks, the chain rule in numpy:
+  :func:`step_jacobian_numpy`), for an NLP whose constraint Jacobian is assembled from
+  the blocks;
+- :func:`casadi_step_generated`: one step, an MX Function of the package's serialized
+  CasADi Functions whose ``custom_jacobian`` is the chain rule on the serialized
+  derivative Functions (evaluated by CasADi's virtual machine).
+
+The third, :func:`casadi_step_ad`, is the same step in SX on the SX of
+``contact_dynamics``, ``integrate`` and ``difference``, differentiated by CasADi's AD (no
+generated derivatives). :func:`step_jacobians` evaluates all three and central
+differences at one point.
 """
 
 from __future__ import annotations
@@ -36,7 +45,8 @@ from types import ModuleType
 import casadi
 import numpy as np
 
-__all__ = ["casadi_step_ad", "casadi_step_generated", "step_numpy"]
+__all__ = ["casadi_step_ad", "casadi_step_generated", "casadi_steps_compiled",
+           "step_jacobian_numpy", "step_jacobians", "step_numpy", "steps_numpy"]
 
 
 def step_numpy(package: ModuleType, q: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float,

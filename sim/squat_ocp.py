@@ -2,14 +2,14 @@
 (``casadi.nlpsol``).
 
 Over T seconds in N intervals (dt = T / N), knots t_k = k dt, the decision variables are
-the states x_k = (δ_k, v_k), k = 0..N (q_k = q̄ ⊕ δ_k: a tangent offset from the nominal
+the states x_k = (δ_k, v_k), k = 1..N (q_k = q̄ ⊕ δ_k: a tangent offset from the nominal
 standing configuration q̄, so no quaternion constraint) and the joint torques u_k,
 k = 0..N−1, held over each interval (τ = [0₆; u_k], the base unactuated). The problem:
 
-    min  Σ_{k=1..N} [ w_z (z_k − z_ref(t_k))² + w_b |δ_k,base − e_z δ_k,2|² + w_v |v_k|² ]
+    min  Σ_{k=1..N} [ w_z (z_k − z_ref(t_k))² + w_b |(δ_k,0, δ_k,1, δ_k,3..5)|² + w_v |v_k|² ]
          + Σ_{k=0..N−1} w_u |u_k|²
     s.t. x_{k+1} = step(x_k, u_k)    (36 defects per interval, :mod:`sim.contact_step`),
-         x_0 = 0 (standing at rest),   |u_k| ≤ u_max,
+         x_0 = 0 (standing at rest; a constant),   |u_k| ≤ u_max,
 
 z_k the base height (``integrate(q̄, δ_k)[2]``) and z_ref(t) = z̄ − (d/2)(1 − cos(2π t/T)):
 down by the depth d at T/2, back up at T. The base's other five coordinates of δ (x, y
