@@ -122,7 +122,8 @@ def main() -> None:
               f"{r.height_error * 1e3:8.2f} mm {r.foot_drift * 1e3:7.2f} mm")
     best = results[0]
     print(f"normal forces {best.normal_forces.min():.2f}..{best.normal_forces.max():.2f} N, "
-          f"mean total {best.normal_forces.sum(axis=1).mean():.3f} N; "
+          f"mean total {best.normal_forces.sum(axis=1).mean():.3f} N; max |f_t|/f_n "
+          f"{best.friction_ratio.max():.3f}; "
           f"max |u| {np.abs(best.u).max():.2f} N m")
     plot(best, args.out)
     print(f"plot: {args.out}")

@@ -135,6 +135,8 @@ class SquatSolution:
         The contact forces at (q_k, v_k, u_k), each in its contact's frame [N].
     normal_forces : (N, k)
         Each contact's force along the world z axis [N].
+    friction_ratio : (N, k)
+        Each contact's |f_t| / f_n (world z normal; not constrained).
     z_ref : (N + 1,)
         The base height's reference [m].
     defect : float
@@ -157,6 +159,7 @@ class SquatSolution:
     u: np.ndarray
     lam: np.ndarray
     normal_forces: np.ndarray
+    friction_ratio: np.ndarray
     z_ref: np.ndarray
     defect: float
     foot_drift: float
@@ -413,7 +416,8 @@ def _solution(package: ModuleType, contacts: ContactSet, problem: SquatProblem, 
     feet = contacts.positions(q)
     drift = float(np.linalg.norm(feet - feet[0], axis=-1).max())
     normal = contacts.world_forces(q[:-1], lam)[..., 2]
+    ratio = contacts.friction_ratio(q[:-1], lam)
     return SquatSolution(build, stats["return_status"], int(stats["iter_count"]), objective,
                          seconds, evaluation, setup,
-                         problem.times(), q, v, torques, lam, normal, z_ref, float(defect),
+                         problem.times(), q, v, torques, lam, normal, ratio, z_ref, float(defect),
                          drift)
