@@ -51,10 +51,10 @@ def jacobian_check(package, dt: float, seed: int = 0) -> dict[str, float]:
     """max |J_build − J_casadi-ad| of the step's Jacobian at a random state (δ, v ~ 0.1,
     u ~ 0.5), per build and for central differences."""
     rng = np.random.default_rng(seed)
-    q_nominal = standing_configuration(package, ContactSet.of(package),
-                                       np.asarray(SRDF_STANDING))
+    contacts = ContactSet.of(package)
+    q_nominal = standing_configuration(package, contacts, np.asarray(SRDF_STANDING))
     x, u = rng.normal(0, 0.1, 36), rng.normal(0, 0.5, 12)
-    jacobians = step_jacobians(package, q_nominal, dt, x, u)
+    jacobians = step_jacobians(package, contacts.frames, q_nominal, dt, x, u)
     reference = jacobians.pop("casadi-ad")
     return {name: float(np.abs(j - reference).max()) for name, j in jacobians.items()}
 

@@ -71,6 +71,10 @@ class SquatProblem:
         u_max [N m] per joint (solo12's actuators: 0.025 N m/A × 9 × 12 A ≈ 2.7 N m).
     weight_height, weight_base, weight_velocity, weight_torque : float
         w_z [1/m²], w_b, w_v, w_u of the cost.
+    friction : float or None
+        μ of the friction cones, or None for none. The constraint is the cone's inner
+        pyramid in world axes, |f_x|, |f_y| ≤ (μ/√2) f_z per contact at every interval
+        (so |f_t| ≤ μ f_n and f_n ≥ 0).
     """
 
     joint_angles: tuple[float, ...]
@@ -82,6 +86,7 @@ class SquatProblem:
     weight_base: float = 1e2
     weight_velocity: float = 1e-2
     weight_torque: float = 1e-2
+    friction: float | None = 0.6
 
     def __post_init__(self):
         if not (self.horizon > 0 and np.isfinite(self.horizon)):
@@ -90,6 +95,18 @@ class SquatProblem:
             raise ValueError(f"intervals must be an integer ≥ 2, got {self.intervals!r}")
         if not self.torque_limit > 0:
             raise ValueError(f"torque_limit must be positive, got {self.torque_limit}")
+        if self.friction is not None and not self.friction > 0:
+            raise ValueError(f"friction must be positive or None, got {self.friction}")
+
+    def cone_rows(self, contacts: int) -> np.ndarray:
+        """P (4 contacts × 3 contacts) with P f ≥ 0 the pyramids for the world forces f
+        (3 per contact): rows c f_z ∓ f_x, c f_z ∓ f_y, c = μ/√2; (0, 3 contacts) when
+        ``friction`` is None."""
+        if self.friction is None:
+            return np.zeros((0, 3 * contacts))
+        c = self.friction / np.sqrt(2.0)
+        pyramid = np.array([[-1.0, 0, c], [1.0, 0, c], [0, -1.0, c], [0, 1.0, c]])
+        return np.kron(np.eye(contacts), pyramid)
 
     @property
     def dt(self) -> float:
@@ -190,8 +207,11 @@ class SquatNLP:
     build : str
     variables : casadi.MX
         w = (x_1, …, x_N, u_0, …, u_{N−1}), states then torques, each a column.
-    cost, defects : casadi.MX
-        f(w) and g(w) (36 N: interval k's defect x⁺(x_k, u_k) − x_{k+1} at rows 36k..).
+    cost, constraints : casadi.MX
+        f(w) and g(w): first the 36 N defects (interval k's x⁺(x_k, u_k) − x_{k+1} at rows
+        36k..), then the friction pyramids P f_k (16 per interval for four feet).
+    lower_g, upper_g : ndarray
+        g's bounds: 0 and 0 for the defects, 0 and ∞ for the pyramids.
     jac_g : casadi.Function or None
         ``(x, p) -> (g, ∂g/∂w)`` assembled from the compiled step Jacobians (the
         ``generated-c`` build), None where CasADi forms ∂g/∂w by AD of the graph.
@@ -205,7 +225,9 @@ class SquatNLP:
     build: str
     variables: casadi.MX
     cost: casadi.MX
-    defects: casadi.MX
+    constraints: casadi.MX
+    lower_g: np.ndarray
+    upper_g: np.ndarray
     jac_g: casadi.Function | None
     callbacks: tuple
     q_nominal: np.ndarray
@@ -218,7 +240,7 @@ class SquatNLP:
             return casadi.Function("squat_jac_g", [self.variables],
                                    [self.jac_g(self.variables, casadi.MX(0, 1))[1]])
         return casadi.Function("squat_jac_g", [self.variables],
-                               [casadi.jacobian(self.defects, self.variables)])
+                               [casadi.jacobian(self.constraints, self.variables)])
 
 
 def build_squat_nlp(package: ModuleType, problem: SquatProblem, build: str = "generated-c"
@@ -240,15 +262,20 @@ def build_squat_nlp(package: ModuleType, problem: SquatProblem, build: str = "ge
     cost = problem.weight_torque * casadi.sumsqr(u)
     for k in range(steps):
         cost += _knot_cost(height, problem, x[:, k], z_ref[k + 1], nv)
+    cones = casadi.DM(problem.cone_rows(len(contacts.frames)))
     jac_g, callbacks = None, ()
     if build == "generated-c":
-        defects, jac_g, callbacks = _compiled_defects(package, q_nominal, problem.dt, x, u,
-                                                      variables)
+        g, jac_g, callbacks = _compiled_constraints(package, contacts.frames, q_nominal,
+                                                    problem.dt, cones, x, u, variables)
     else:
         make_step = casadi_step_generated if build == "generated-casadi" else casadi_step_ad
-        defects = _defects(make_step(functions, q_nominal, problem.dt, params), x, u)
-    return SquatNLP(build, variables, cost, defects, jac_g, callbacks, q_nominal, contacts,
-                    z_ref)
+        step = make_step(functions, contacts.frames, q_nominal, problem.dt, params)
+        g = _constraints(step, cones, x, u)
+    n_defects, n_cones = 2 * nv * steps, cones.shape[0] * steps
+    lower = np.zeros(n_defects + n_cones)
+    upper = np.concatenate([np.zeros(n_defects), np.full(n_cones, np.inf)])
+    return SquatNLP(build, variables, cost, g, lower, upper, jac_g, callbacks, q_nominal,
+                    contacts, z_ref)
 
 
 def solve_squat(package: ModuleType, problem: SquatProblem, build: str = "generated-c", *,
@@ -275,13 +302,13 @@ def solve_squat(package: ModuleType, problem: SquatProblem, build: str = "genera
     if nlp.jac_g is not None:
         options["jac_g"] = nlp.jac_g
     solver = casadi.nlpsol("squat", "ipopt", {"x": nlp.variables, "f": nlp.cost,
-                                              "g": nlp.defects}, options)
+                                              "g": nlp.constraints}, options)
     nv, n = nlp.q_nominal.shape[0] - 1, nlp.q_nominal.shape[0] - 7
     steps = problem.intervals
     lower, upper, guess = _bounds(package, nlp.q_nominal, problem, nv, n)
     setup = time.perf_counter() - start
     solve_start = time.perf_counter()
-    result = solver(x0=guess, lbx=lower, ubx=upper, lbg=0, ubg=0)
+    result = solver(x0=guess, lbx=lower, ubx=upper, lbg=nlp.lower_g, ubg=nlp.upper_g)
     seconds = time.perf_counter() - solve_start
     stats = solver.stats()
     w = np.asarray(result["x"]).ravel()
@@ -293,50 +320,66 @@ def solve_squat(package: ModuleType, problem: SquatProblem, build: str = "genera
                      nlp.z_ref)
 
 
-def _defects(step: casadi.Function, x: casadi.MX, u: casadi.MX) -> casadi.MX:
-    """[step(x_k, u_k) − x_{k+1}]_k stacked, one call of ``step`` per interval (CasADi
-    differentiates the graph: the build's Jacobian of each call). The first interval's
-    step from x_0 = 0: an SX step gets x_0 folded in (its integrate(q̄, 0) becomes
-    constants), as CasADi's AD of ``integrate`` is NaN at a zero rotation and an SX
-    Jacobian's NaN columns of x would spill into u's."""
+def _constraints(step: casadi.Function, cones: casadi.DM, x: casadi.MX, u: casadi.MX
+                 ) -> casadi.MX:
+    """g = ([step(x_k, u_k)[0] − x_{k+1}]_k, [P step(x_k, u_k)[1]]_k), one call of ``step``
+    per interval (CasADi differentiates the graph: the build's Jacobian of each call).
+    The first interval's step from x_0 = 0: an SX step gets x_0 folded in (its
+    integrate(q̄, 0) becomes constants), as CasADi's AD of ``integrate`` is NaN at a zero
+    rotation and an SX Jacobian's NaN columns of x would spill into u's."""
     nv2, n = x.shape[0], u.shape[0]
     x_start = casadi.DM.zeros(nv2)
     if step.is_a("SXFunction"):
         symbol = casadi.SX.sym("u", n)
-        first = casadi.Function("first_step", [symbol], [step(x_start, symbol)[0]])
-        x_1 = first(u[:, 0])
+        first = casadi.Function("first_step", [symbol], step(x_start, symbol))
+        outputs = [first(u[:, 0])]
     else:
-        x_1 = step(x_start, u[:, 0])[0]
-    defects = [x_1 - x[:, 0]]
-    defects += [step(x[:, k - 1], u[:, k])[0] - x[:, k] for k in range(1, x.shape[1])]
-    return casadi.vertcat(*defects)
+        outputs = [step(x_start, u[:, 0])]
+    outputs += [step(x[:, k - 1], u[:, k]) for k in range(1, x.shape[1])]
+    defects = [out[0] - x[:, k] for k, out in enumerate(outputs)]
+    pyramids = [casadi.mtimes(cones, out[1]) for out in outputs]
+    return casadi.vertcat(*defects, *pyramids)
 
 
-def _compiled_defects(package: ModuleType, q_nominal: np.ndarray, dt: float, x: casadi.MX,
-                      u: casadi.MX, variables: casadi.MX
-                      ) -> tuple[casadi.MX, casadi.Function, tuple]:
-    """The defects as one batched call of the compiled steps, the constraint Jacobian
-    ``jac_g(w, p) -> (g, ∂g/∂w)`` assembled from the compiled step Jacobians' blocks
-    (interval k's rows: ∂x⁺/∂x_k at x_k's columns, −1 at x_{k+1}'s, ∂x⁺/∂u_k at u_k's;
-    x_0 is a constant), and the Callbacks (to keep alive)."""
+def _compiled_constraints(package: ModuleType, frames: tuple[str, ...],
+                          q_nominal: np.ndarray, dt: float, cones: casadi.DM, x: casadi.MX,
+                          u: casadi.MX, variables: casadi.MX
+                          ) -> tuple[casadi.MX, casadi.Function, tuple]:
+    """g (as :func:`_constraints`) from one batched call of the compiled steps, the
+    constraint Jacobian ``jac_g(w, p) -> (g, ∂g/∂w)`` assembled from the compiled step
+    Jacobians' blocks (interval k's defect rows: ∂x⁺/∂x_k at x_k's columns, −1 at
+    x_{k+1}'s, ∂x⁺/∂u_k at u_k's; its pyramid rows P ∂f/∂x_k and P ∂f/∂u_k; x_0 is a
+    constant), and the Callbacks (to keep alive)."""
     nv2, steps = x.shape
-    n = u.shape[0]
-    callbacks = casadi_steps_compiled(package, q_nominal, dt, steps)
+    n, rows_p = u.shape[0], cones.shape[0]
+    callbacks = casadi_steps_compiled(package, frames, q_nominal, dt, steps)
     x_prev = casadi.horzcat(casadi.DM.zeros(nv2), x[:, :-1])
-    defects = casadi.vec(callbacks[0](x_prev, u) - x)
-    d_x, d_u = callbacks[1](x_prev, u)
-    eye, rows = -casadi.DM.eye(nv2), []
-    for k in range(steps):
-        blocks = [casadi.MX(nv2, nv2 * (k - 1))] if k > 1 else []
-        if k > 0:
-            blocks.append(d_x[:, nv2 * k:nv2 * (k + 1)])
-        blocks += [eye, casadi.MX(nv2, nv2 * (steps - k - 1)), casadi.MX(nv2, n * k),
-                   d_u[:, n * k:n * (k + 1)], casadi.MX(nv2, n * (steps - k - 1))]
-        rows.append(casadi.horzcat(*blocks))
+    x_next, forces = callbacks[0](x_prev, u)
+    g = casadi.vertcat(casadi.vec(x_next - x), casadi.vec(casadi.mtimes(cones, forces)))
+    d_x, d_u, f_x, f_u = callbacks[1](x_prev, u)
+    p_x, p_u = casadi.mtimes(cones, f_x), casadi.mtimes(cones, f_u)
+    defect_rows = [_row(k, steps, nv2, n, d_x, d_u, -casadi.DM.eye(nv2))
+                   for k in range(steps)]
+    cone_rows = [_row(k, steps, nv2, n, p_x, p_u, casadi.DM(rows_p, nv2))
+                 for k in range(steps)]
     parameters = casadi.MX.sym("p", 0)
     jac_g = casadi.Function("nlp_jac_g", [variables, parameters],
-                            [defects, casadi.vertcat(*rows)], ["x", "p"], ["g", "jac_g_x"])
-    return defects, jac_g, callbacks
+                            [g, casadi.vertcat(*defect_rows, *cone_rows)], ["x", "p"],
+                            ["g", "jac_g_x"])
+    return g, jac_g, callbacks
+
+
+def _row(k: int, steps: int, nv2: int, n: int, d_x: casadi.MX, d_u: casadi.MX,
+         next_block: casadi.DM) -> casadi.MX:
+    """Interval k's rows of ∂g/∂w: block k of ``d_x`` at x_k's columns (none for k = 0,
+    x_0 being a constant), ``next_block`` at x_{k+1}'s, block k of ``d_u`` at u_k's."""
+    rows = d_x.shape[0]
+    blocks = [casadi.MX(rows, nv2 * (k - 1))] if k > 1 else []
+    if k > 0:
+        blocks.append(d_x[:, nv2 * k:nv2 * (k + 1)])
+    blocks += [next_block, casadi.MX(rows, nv2 * (steps - k - 1)), casadi.MX(rows, n * k),
+               d_u[:, n * k:n * (k + 1)], casadi.MX(rows, n * (steps - k - 1))]
+    return casadi.horzcat(*blocks)
 
 
 def base_height_function(functions: dict, q_nominal: np.ndarray) -> casadi.Function:

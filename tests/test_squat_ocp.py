@@ -68,12 +68,12 @@ def solution(example):
 
 def test_step_jacobians_agree_with_casadi_ad_and_differences(solo, example):
     rng = np.random.default_rng(7)
-    q_nominal = standing_configuration(solo, ContactSet.of(solo),
-                                       np.asarray(example.SRDF_STANDING))
+    contacts = ContactSet.of(solo)
+    q_nominal = standing_configuration(solo, contacts, np.asarray(example.SRDF_STANDING))
     x, u = rng.normal(0, 0.1, 36), rng.normal(0, 0.5, 12)
-    jacobians = step_jacobians(solo, q_nominal, 1.0 / INTERVALS, x, u)
+    jacobians = step_jacobians(solo, contacts.frames, q_nominal, 1.0 / INTERVALS, x, u)
     ad = jacobians["casadi-ad"]
-    assert ad.shape == (36, 48) and np.abs(ad).max() > 1.0
+    assert ad.shape == (48, 48) and np.abs(ad[36:]).max() > 1.0    # x⁺ and world forces
     for build in ("generated-c", "generated-casadi"):
         assert np.abs(jacobians[build] - ad).max() < 1e-8, build
     assert np.abs(jacobians["central-differences"] - ad).max() < 1e-6
@@ -84,7 +84,7 @@ def test_constraint_jacobians_agree_with_casadi_ad(solo, example):
     rng = np.random.default_rng(11)
     w = np.concatenate([rng.normal(0, 0.1, 36 * INTERVALS), rng.normal(0, 0.5, 12 * INTERVALS)])
     ad = build_squat_nlp(solo, problem, "casadi-ad").constraint_jacobian()(w).full()
-    assert ad.shape == (36 * INTERVALS, 48 * INTERVALS)
+    assert ad.shape == (52 * INTERVALS, 48 * INTERVALS)     # defects, then 16 pyramid rows
     assert np.count_nonzero(ad) > 8 * 36 * 36          # the steps' blocks, not only −1
     for build in ("generated-c", "generated-casadi"):
         nlp = build_squat_nlp(solo, problem, build)
