@@ -6,7 +6,8 @@ with q_k = q̄ ⊕ δ_k (a tangent offset from the SRDF standing posture q̄, fe
 the 12 joint torques held over each interval (|u| ≤ 2.7 N m), a semi-implicit Euler step
 of ``contact_dynamics`` on the free-flyer manifold as the 36 defects per interval, and
 the cost w_z Σ (z_k − z_ref(t_k))² + small terms on the base's other coordinates, the
-velocities and the torques, z_ref(t) = z̄ − 0.05 (1 − cos 2πt/T). IPOPT: tol and
+velocities and the torques, z_ref(t) = z̄ − 0.05 (1 − cos 2πt/T), and each foot's force
+in world axes inside the friction cone's inner pyramid (μ = 0.6). IPOPT: tol and
 constr_viol_tol 1e-8, limited-memory Hessian (L-BFGS) in every build. Three builds of
 the step's Jacobian (:data:`sim.squat_ocp.BUILDS`):
 

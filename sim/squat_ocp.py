@@ -10,13 +10,15 @@ k = 0..N−1, held over each interval (τ = [0₆; u_k], the base unactuated). T
          + Σ_{k=0..N−1} w_u |u_k|²
     s.t. x_{k+1} = step(x_k, u_k)    (36 defects per interval, :mod:`sim.contact_step`),
          x_0 = 0 (standing at rest; a constant),   |u_k| ≤ u_max,
+         |f_k,i,x|, |f_k,i,y| ≤ (μ/√2) f_k,i,z   (each contact's force in world axes),
 
 z_k the base height (``integrate(q̄, δ_k)[2]``) and z_ref(t) = z̄ − (d/2)(1 − cos(2π t/T)):
 down by the depth d at T/2, back up at T. The base's other five coordinates of δ (x, y
 and the rotation) are held near 0 by w_b. The contacts are the package's (solo12: its
-four point feet), rigid and bilateral; their forces λ are reported, not constrained.
-The feet are held at the acceleration level: they drift by the step's integration error
-(:attr:`SquatSolution.foot_drift`).
+four point feet), rigid and bilateral; their forces f_k,i = R_i λ_i at (q_k, v_k, u_k)
+(the step's second output) are held inside the friction cones' inner pyramids (μ =
+``friction``; none when it is None). The feet are held at the acceleration level: they
+drift by the step's integration error (:attr:`SquatSolution.foot_drift`).
 
 IPOPT runs with a limited-memory Hessian approximation (L-BFGS) in every build, so the
 builds differ only in how the dynamics' Jacobian is formed (:data:`BUILDS`).

@@ -9,7 +9,8 @@ examples/solo12_squat.py) on a short horizon: N = 8 intervals over T = 1 s.
   here with Pinocchio (``constraintDynamics``, ``integrate``, ``difference`` on the
   shipped URDF), is below 1e-8; the base follows its reference within 1 mm at the knots;
   the torques stay within their bound.
-- The contact forces: positive normal components, Newton's law Σ f = m (c̈ − g) at every
+- The contact forces: positive normal components inside the friction cone (μ = 0.6, the
+  constraint's), Newton's law Σ f = m (c̈ − g) at every
   knot with c̈ Pinocchio's (``centerOfMass`` with q̈) to 1e-8 relative, and the mean
   total normal force over the squat within 2 % of m g.
 - Bad input gives one-line errors.
@@ -113,6 +114,7 @@ def test_short_squat_converges_on_the_dynamics(solution, reference):
 
 def test_contact_forces_hold_the_robot(solution, reference, solo):
     assert np.all(solution.normal_forces > 0)
+    assert solution.friction_ratio.max() <= 0.6 + 1e-6      # the pyramids, inside the cone
     model, data = reference.model, reference.data
     mass = pin.computeTotalMass(model)
     contacts = ContactSet.of(solo)
