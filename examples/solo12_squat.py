@@ -46,6 +46,7 @@ from sim.standing import standing_configuration
 #: package's joint order (FL, FR, HL, HR; HAA, HFE, KFE).
 SRDF_STANDING = (0.1, 0.8, -1.6, -0.1, 0.8, -1.6, 0.1, -0.8, 1.6, -0.1, -0.8, 1.6)
 DEFECT_BOUND = 1e-8
+MU = 0.6                      # SquatProblem's friction coefficient (its default)
 
 
 def jacobian_check(package, dt: float, seed: int = 0) -> dict[str, float]:
@@ -69,13 +70,14 @@ def run(intervals: int = 30, horizon: float = 1.0, builds=BUILDS) -> list[SquatS
 
 
 def plot(solution: SquatSolution, path: Path) -> None:
-    """Base height against its reference, joint torques, the feet's normal forces."""
+    """Base height against its reference, joint torques, the feet's normal forces and
+    friction ratios."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(7, 10), sharex=True)
     t = solution.t
     axes[0].plot(t, solution.q[:, 2] * 100, "o-", label="base height")
     axes[0].plot(t, solution.z_ref * 100, "k--", label="reference")
@@ -88,9 +90,13 @@ def plot(solution: SquatSolution, path: Path) -> None:
     axes[1].legend(ncol=2, fontsize="small")
     for i, foot in enumerate(("FL", "FR", "HL", "HR")):
         axes[2].step(t[:-1], solution.normal_forces[:, i], where="post", label=foot)
+        axes[3].step(t[:-1], solution.friction_ratio[:, i], where="post", label=foot)
     axes[2].set_ylabel("normal force [N]")
-    axes[2].set_xlabel("t [s]")
     axes[2].legend(ncol=4)
+    axes[3].axhline(MU, color="k", ls="--", label="μ")
+    axes[3].set_ylabel("|f_t| / f_n")
+    axes[3].set_xlabel("t [s]")
+    axes[3].legend(ncol=5)
     fig.suptitle(f"solo12 squat, {solution.build}: {solution.status}, "
                  f"{solution.iterations} iterations")
     fig.tight_layout()
