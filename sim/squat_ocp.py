@@ -254,8 +254,13 @@ def build_squat_nlp(package: ModuleType, problem: SquatProblem, build: str = "ge
     functions = package.PACKAGE.casadi_functions
     params = list(package.PACKAGE.manifest.param_defaults)
     contacts = ContactSet.of(package)
-    q_nominal = standing_configuration(package, contacts, np.asarray(problem.joint_angles))
-    nv, n, steps = q_nominal.shape[0] - 1, q_nominal.shape[0] - 7, problem.intervals
+    joints = np.asarray(problem.joint_angles, dtype=float)
+    n = np.asarray(package.neutral()).shape[-1] - 7
+    if joints.shape != (n,):
+        raise ValueError(f"joint_angles must have {n} entries (the package's joints), got "
+                         f"{joints.size}")
+    q_nominal = standing_configuration(package, contacts, joints)
+    nv, steps = q_nominal.shape[0] - 1, problem.intervals
     x = casadi.MX.sym("x", 2 * nv, steps)             # x_1 .. x_N; x_0 = 0 is a constant
     u = casadi.MX.sym("u", n, steps)
     variables = casadi.veccat(x, u)

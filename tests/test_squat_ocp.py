@@ -138,6 +138,10 @@ def test_example_plots(solution, example, tmp_path):
 def test_bad_input_is_one_line(solo):
     with pytest.raises(ValueError, match="unknown build 'fast'; known: generated-c"):
         solve_squat(solo, SquatProblem((0.0,) * 12, intervals=4), "fast")
+    with pytest.raises(ValueError, match="joint_angles must have 12 entries"):
+        solve_squat(solo, SquatProblem((0.0,) * 11, intervals=4))
+    with pytest.raises(ValueError, match="friction must be positive or None"):
+        SquatProblem((0.0,) * 12, friction=0.0)
     with pytest.raises(ValueError, match="intervals must be an integer ≥ 2"):
         SquatProblem((0.0,) * 12, intervals=1)
     with pytest.raises(ValueError, match="horizon must be positive"):
