@@ -147,22 +147,28 @@ class JointFrame:
         return w, v
 
     def origin_acceleration(self, defs: Definitions, w: Vector, dw: Vector,
-                            acc: Vector) -> Vector:
+                            acc: Vector, w_r: Vector | None = None) -> Vector:
         """Classical acceleration of frame i's origin in frame i, joint rates excluded.
 
         From frame i−1's ω, ω̇ and origin acceleration a (frame i−1 coordinates): the
         origin is a point of body i−1 at r (frame i−1), then t (frame i), so
         a ← a + ω̇ × r + ω × (ω × r), rotated, then the same with t and ω, ω̇ rotated.
+        With a second angular velocity ``w_r`` (ω_r) the shift is the mixed one of the
+        passivity regressor's a = α_v + ω_r × v: a ← a + α_ω × r + ω_r × (ω × r), ``dw``
+        being α_ω.
         """
-        def shifted(a, w_, dw_, r):
+        def shifted(a, w_, dw_, wr_, r):
             if not any(x != 0 for x in r):
                 return a
-            dr, wr = cross(dw_, r), cross(w_, cross(w_, r))
+            dr, wr = cross(dw_, r), cross(wr_, cross(w_, r))
             return [defs.let(a[k] + dr[k] + wr[k]) for k in range(3)]
 
-        acc = self.to_child(defs, shifted(acc, w, dw, self.r))
+        w_r = w if w_r is None else w_r
+        acc = self.to_child(defs, shifted(acc, w, dw, w_r, self.r))
         if any(x != 0 for x in self.t):
-            acc = shifted(acc, self.to_child(defs, w), self.to_child(defs, dw), self.t)
+            wc = self.to_child(defs, w)
+            wrc = wc if w_r is w else self.to_child(defs, w_r)
+            acc = shifted(acc, wc, self.to_child(defs, dw), wrc, self.t)
         return acc
 
     def force_to_parent(self, defs: Definitions, n: Vector, f: Vector) -> tuple[Vector, Vector]:

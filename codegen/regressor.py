@@ -152,6 +152,8 @@ class RegressorModel:
     definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]
     Y: Matrix
     names: tuple[str, ...]
+    qd_r: tuple[sp.Symbol, ...] = ()
+    qdd_r: tuple[sp.Symbol, ...] = ()
 
 
 def _home_poses(joints, defs: Definitions, q, first: int = 0) -> list[tuple[Matrix, Matrix]]:
@@ -180,23 +182,30 @@ def _home_poses(joints, defs: Definitions, q, first: int = 0) -> list[tuple[Matr
     return poses
 
 
-def _moment_matrix(defs: Definitions, w, dw) -> list[list[sp.Expr]]:
-    """B (3 × 6) with I ω̇ + ω × (I ω) = B (I_xx, I_xy, I_xz, I_yy, I_yz, I_zz)."""
+def _moment_matrix(defs: Definitions, w, dw, wr=None) -> list[list[sp.Expr]]:
+    """B (3 × 6) with I ω̇ + ω × (I ω) = B (I_xx, I_xy, I_xz, I_yy, I_yz, I_zz); with ω_r
+    (``wr``) the passivity form I α_ω − ω × (Σ ω_r), Σ = ½ tr(I) 1 − I, ``dw`` being α_ω."""
+    mixed = wr is not None and wr is not w
+    ww = cross(w, wr) if mixed else None
     out = []
     for a, b in _INERTIA_INDEX:
         unit = sp.zeros(3, 3)
         unit[a, b] = unit[b, a] = 1
         e = Matrix(unit)
-        n = e * Matrix(dw) + Matrix(cross(w, list(e * Matrix(w))))
+        n = e * Matrix(dw) + Matrix(cross(w, list(e * Matrix(wr if mixed else w))))
+        if mixed and a == b:   # − ½ tr(E) ω × ω_r
+            n = n - Matrix(ww) / 2
         out.append(list(n))
     return [[defs.let(out[k][r]) for k in range(6)] for r in range(3)]
 
 
-def _force_matrix(defs: Definitions, w, dw) -> list[list[sp.Expr]]:
-    """N = ω ωᵀ − |ω|² 1 − [ω̇×], the transpose of ∂(ω̇ × h + ω × (ω × h))/∂h."""
-    ww = defs.let(dot(w, w))
+def _force_matrix(defs: Definitions, w, dw, wr=None) -> list[list[sp.Expr]]:
+    """N = ω ωᵀ − |ω|² 1 − [ω̇×], the transpose of ∂(ω̇ × h + ω × (ω × h))/∂h; with ω_r
+    (``wr``) N = ω_r ωᵀ − (ω·ω_r) 1 − [α_ω×], of α_ω × h + ω_r × (ω × h)."""
+    wr = w if wr is None else wr
+    ww = defs.let(dot(w, wr))
     skew = [[0, -dw[2], dw[1]], [dw[2], 0, -dw[0]], [-dw[1], dw[0], 0]]
-    return [[defs.let(w[r] * w[c] - (ww if r == c else 0) - skew[r][c]) for c in range(3)]
+    return [[defs.let(wr[r] * w[c] - (ww if r == c else 0) - skew[r][c]) for c in range(3)]
             for r in range(3)]
 
 
@@ -224,6 +233,23 @@ def _base_axes() -> list[tuple[list, list]]:
 
 def derive_regressor(robot: Robot) -> RegressorModel:
     """The regressor of ``robot`` (see the module docstring for π and the method)."""
+    return _derive(robot, passivity=False)
+
+
+def derive_passivity_regressor(robot: Robot) -> RegressorModel:
+    """The passivity regressor of a fixed-base ``robot``: Y(q, q̇, q̇_r, q̈_r) π =
+    M q̈_r + C(q, q̇) q̇_r + G + τ_f(q̇), C the Christoffel matrix, with the columns of
+    :func:`derive_regressor` (see :mod:`codegen.passivity_regressor` for the method);
+    its ``qdd`` are unused, ``qd_r`` and ``qdd_r`` the reference rates."""
+    if robot.floating:
+        raise ValueError(f"{robot.name}: the passivity regressor is a fixed base's only "
+                         "(passivity_torque has no floating-base form)")
+    return _derive(robot, passivity=True)
+
+
+def _derive(robot: Robot, passivity: bool) -> RegressorModel:
+    """Y of the joint torque, or with ``passivity`` of the Slotine–Li torque: one forward
+    pass (ω, ω̇ or α_ω, a), then each joint's axis carried down its subtree."""
     robot = robot.resolved()
     n = robot.dof
     nb, first = (ff.NV, ff.NQ) if robot.floating else (0, 0)
@@ -232,7 +258,10 @@ def derive_regressor(robot: Robot) -> RegressorModel:
     else:
         q, qd, qdd = joint_symbols(n)
     qj, qdj, qddj = q[first:], qd[nb:], qdd[nb:]
-    defs = Definitions(prefix="y")
+    qd_r, qdd_r = (vector("qd_r", n), vector("qdd_r", n)) if passivity else ((), ())
+    # the rates the accelerations carry: q̇_r and q̈_r for the passivity torque, else q̇, q̈
+    rate, accel = (qd_r, qdd_r) if passivity else (qdj, qddj)
+    defs = Definitions(prefix="yr" if passivity else "y")
     trig = trig_definitions(robot, qj, first=first)
     symbols = {i: sincos(first + i) for i, j in enumerate(robot.joints) if j.kind.trigonometric}
     joints, _, _ = joint_frames(robot, qj, symbols, defs)
@@ -255,37 +284,49 @@ def derive_regressor(robot: Robot) -> RegressorModel:
     # a₀ = −g; then a_c at the link frame's origin d: a_o + ω̇ × d + ω × (ω × d).
     # A floating base starts from its own motion in its frame: (ω_b, ω̇_b, a_b − g_b),
     # a_b = v̇_b + ω_b × v_b, g_b = Rᵀ g (:mod:`codegen.floating_base`'s RNEA).
+    # The passivity regressor carries ω_r too, α_ω for ω̇ and a = α_v + ω_r × v for a_o.
+    zero = [sp.S.Zero] * 3
     if robot.floating:
         rot_b = [[defs.let(x) for x in row] for row in ff.rotation(q[ff.QUATERNION])]
         g_base = [defs.let(x) for x in ff.gravity_in_base(rot_b, list(robot.gravity))]
         wb, vb = ff.twist(qd[:nb])
         dwb, dvb = list(qdd[ff.ANGULAR]), list(qdd[ff.LINEAR])
         wv = cross(wb, vb)
-        base = (wb, dwb, [defs.let(dvb[k] + wv[k] - g_base[k]) for k in range(3)])
-        base_kin = (base[2], _moment_matrix(defs, wb, dwb), _force_matrix(defs, wb, dwb))
+        base = (wb, wb, dwb, [defs.let(dvb[k] + wv[k] - g_base[k]) for k in range(3)])
+        base_kin = (base[3], _moment_matrix(defs, wb, dwb), _force_matrix(defs, wb, dwb))
     else:
-        base = ([sp.S.Zero] * 3, [sp.S.Zero] * 3, [-x for x in robot.gravity])
+        base = (zero, zero, zero, [-x for x in robot.gravity])
     kin, states = [], []
     for i, joint in enumerate(joints):   # from the parent (λ(i) = i − 1 on a chain)
         sw, sv = joint.S
-        w, aw, acc = states[joint.parent] if joint.parent >= 0 else base
-        acc = joint.origin_acceleration(defs, w, aw, acc)
+        w, wr, aw, acc = states[joint.parent] if joint.parent >= 0 else base
+        acc = joint.origin_acceleration(defs, w, aw, acc, wr if passivity else None)
         wp, awp = joint.to_child(defs, w), joint.to_child(defs, aw)
         w = _lets(defs, [wp[k] + sw[k] * qdj[i] for k in range(3)])
+        if passivity:
+            wrp = joint.to_child(defs, wr)
+            wr = _lets(defs, [wrp[k] + sw[k] * qd_r[i] for k in range(3)])
+        else:
+            wrp, wr = wp, w
         cw, cv = cross(wp, sw), cross(wp, sv)
-        aw = _lets(defs, [awp[k] + sw[k] * qddj[i] + cw[k] * qdj[i] for k in range(3)])
-        if any(x != 0 for x in sv):  # prismatic: a_o += d q̈ + 2 ω × d q̇
+        aw = _lets(defs, [awp[k] + sw[k] * accel[i] + cw[k] * rate[i] for k in range(3)])
+        if any(x != 0 for x in sv) and passivity:   # a += d q̈_r + ω × d q̇_r + ω_r × d q̇
+            crv = cross(wrp, sv)
+            acc = _lets(defs, [acc[k] + sv[k] * accel[i] + cv[k] * rate[i] + crv[k] * qdj[i]
+                               for k in range(3)])
+        elif any(x != 0 for x in sv):  # prismatic: a_o += d q̈ + 2 ω × d q̇
             acc = _lets(defs, [acc[k] + sv[k] * qddj[i] + 2 * cv[k] * qdj[i]
                                for k in range(3)])
-        states.append((w, aw, acc))
+        states.append((w, wr, aw, acc))
         rot, d = moves[i]
         lw, law = _lets(defs, rot * Matrix(w)), _lets(defs, rot * Matrix(aw))
+        lwr = _lets(defs, rot * Matrix(wr)) if passivity else lw
         la = list(rot * Matrix(acc))
         if any(x != 0 for x in d):
-            ad, wwd = cross(law, d), cross(lw, cross(lw, d))
+            ad, wwd = cross(law, d), cross(lwr, cross(lw, d))
             la = [la[k] + ad[k] + wwd[k] for k in range(3)]
         ac = _lets(defs, la)
-        kin.append((ac, _moment_matrix(defs, lw, law), _force_matrix(defs, lw, law)))
+        kin.append((ac, _moment_matrix(defs, lw, law, lwr), _force_matrix(defs, lw, law, lwr)))
 
     size = len(LINK_PARAMETERS)
     links = n + (1 if robot.floating else 0)   # the base link's ten first
@@ -320,15 +361,14 @@ def derive_regressor(robot: Robot) -> RegressorModel:
             value = sp.sign(qdj[i]) if f.smooth is None else sp.tanh(qdj[i] / f.smooth)
         elif term == "off":
             value = sp.S.One
-        else:
-            value = qddj[i]
+        else:   # the armature's column: q̈ (q̈_r)
+            value = accel[i]
         rows[nb + i][columns + k] = value
     return RegressorModel(
         robot=robot, q=q, qd=qd, qdd=qdd,
         params=tuple(p.symbol for p in robot.runtime_parameters),
         definitions=tuple(trig + defs.definitions), Y=Matrix(rows),
-        names=parameter_names(robot))
-
+        names=parameter_names(robot), qd_r=tuple(qd_r), qdd_r=tuple(qdd_r))
 
 #: Pinocchio's order of the ten (m, mc, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz) as indices
 #: into LINK_PARAMETERS: π_pin[k] = π[PINOCCHIO_ORDER[k]] in the same frame.
