@@ -9,6 +9,20 @@ base_regressor        q, qd, qdd, p     (n, b)  τ = Y₁ π_b (Y's independent 
 base_parameters       pi[, p]           (b,)    π_b = π₁ + K π₂ (:mod:`codegen.base_parameters`)
 ====================  ================  ======  ==========================================
 
+and on a fixed base the passivity (Slotine–Li) regressor, with the same columns:
+
+=========================  ======================  ======  ====================================
+function                   inputs                  output  equation
+=========================  ======================  ======  ====================================
+passivity_regressor        q, qd, qd_r, qdd_r, p   (n, P)  M q̈_r + C q̇_r + G + τ_f(q̇) = Y_r π
+base_passivity_regressor   q, qd, qd_r, qdd_r, p   (n, b)  the same = Y_r1 π_b (base_regressor's
+                                                           columns)
+=========================  ======================  ======  ====================================
+
+(``passivity_torque``'s terms: C the Christoffel matrix, the friction of the actual q̇, the
+armature's column q̈_r). The base parameters' relations hold for it too: τ_r depends on π
+through M(q) and G(q) only (C is M's Christoffel matrix), which π_b determines.
+
 On a floating base n is the velocity's size nv = n_joints + 6 (the free-flyer's rows
 [f; n] first) and π starts with the base link's ten, in the base frame.
 
@@ -33,7 +47,12 @@ from codegen.emit.function_spec import (
     standard_inputs,
 )
 from codegen.emit.program import Program, build_program, select_outputs
-from codegen.regressor import LINK_PARAMETERS, derive_regressor, standard_parameters
+from codegen.regressor import (
+    LINK_PARAMETERS,
+    derive_passivity_regressor,
+    derive_regressor,
+    standard_parameters,
+)
 from codegen.robot import Robot
 
 #: One line on π's layout, for the generated docs.
@@ -67,6 +86,17 @@ BASE_REGRESSOR = FunctionSpec(
     terms=JOINT_TERMS, bench=True)
 BASE_PARAMETERS = FunctionSpec(
     "base_parameters", "Base parameters pi_b = pi1 + K pi2.", ("pi",), (Output("pi_b", ("b",)),))
+PASSIVITY_REGRESSOR = FunctionSpec(
+    "passivity_regressor", "Passivity regressor Y_r: M qdd_r + C(q, qd) qd_r + G + tau_f(qd) "
+    "= Y_r(q, qd, qd_r, qdd_r) pi.", ("q", "qd", "qd_r", "qdd_r"), (Output("Y_r", ("n", "P")),),
+    symbol="Y_r", reference="sim.bench.cases:passivity_regressor_reference",
+    reference_takes_robot=True, terms=JOINT_TERMS, bench=True)
+BASE_PASSIVITY_REGRESSOR = FunctionSpec(
+    "base_passivity_regressor", "Base passivity regressor Y_r1 (base_regressor's columns): "
+    "M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.", ("q", "qd", "qd_r", "qdd_r"),
+    (Output("Y_r1", ("n", "b")),), symbol="Y_r1",
+    reference="sim.bench.cases:base_passivity_regressor_reference", reference_takes_robot=True,
+    terms=JOINT_TERMS, bench=True)
 
 
 def _named(what: str, names) -> str:
@@ -75,9 +105,11 @@ def _named(what: str, names) -> str:
 
 def regressor_programs(robot: Robot) -> list[Program]:
     """``regressor``, ``standard_parameters``, ``base_regressor`` and ``base_parameters`` of
-    ``robot`` (``base_regressor`` is ``regressor``'s program, pruned). They need the
-    robot only, not its derived model: :func:`codegen.emit.pipeline.generate` builds
-    them in a worker process while it derives the model."""
+    ``robot`` (``base_regressor`` is ``regressor``'s program, pruned), then on a fixed base
+    ``passivity_regressor`` and ``base_passivity_regressor`` (the same, of the passivity
+    torque). They need the robot only, not its derived model:
+    :func:`codegen.emit.pipeline.generate` builds them in a worker process while it
+    derives the model."""
     reg = derive_regressor(robot)
     n, size = reg.Y.shape
     inputs = standard_inputs(reg.q, reg.qd, reg.qdd, reg.params)
@@ -85,14 +117,42 @@ def regressor_programs(robot: Robot) -> list[Program]:
                               f"{layout(robot)}.", inputs.of(REGRESSOR), reg.definitions,
                               REGRESSOR.output(doc=_named("columns", reg.names), n=n, P=size),
                               list(reg.Y))
-    return [
+    base = base_parameters(reg.robot, reg)
+    programs = [
         regressor,
         build_program(STANDARD_PARAMETERS.name, f"Standard parameters pi of the description "
                       f"({size}): {layout(robot)}.", inputs.of(STANDARD_PARAMETERS), [],
                       STANDARD_PARAMETERS.output(doc=_named("entries", reg.names), P=size),
                       list(standard_parameters(robot))),
-        *base_programs(reg, regressor),
+        *base_programs(reg, regressor, base),
     ]
+    if not robot.floating:   # passivity_torque has no floating-base form
+        programs += passivity_programs(robot, base)
+    return programs
+
+
+def passivity_programs(robot: Robot, base) -> list[Program]:
+    """``passivity_regressor`` of a fixed-base ``robot`` and ``base_passivity_regressor``
+    (its program pruned to the columns ``base`` keeps: ``base_regressor``'s)."""
+    reg = derive_passivity_regressor(robot)
+    n, size = reg.Y.shape
+    inputs = (standard_inputs(reg.q, reg.qd, reg.qdd, reg.params)
+              .plus("qd_r", "reference velocities (Slotine-Li qd_r)", reg.qd_r)
+              .plus("qdd_r", "reference accelerations (Slotine-Li qdd_r)", reg.qdd_r))
+    terms = (" + tau_f(qd)" if robot.has_friction else "") + (
+        " (armature column qdd_r)" if robot.has_armature else "")
+    program = build_program(
+        PASSIVITY_REGRESSOR.name, f"Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + "
+        f"C(q, qd) qd_r + G(q){terms} = Y_r pi, C the Christoffel matrix (passivity_torque), "
+        f"pi {layout(robot)}.", inputs.of(PASSIVITY_REGRESSOR), reg.definitions,
+        PASSIVITY_REGRESSOR.output(doc=_named("columns", reg.names), n=n, P=size), list(reg.Y))
+    kept = [i * size + k for i in range(n) for k in base.independent]   # Y_r row-major
+    return [program, select_outputs(
+        program, BASE_PASSIVITY_REGRESSOR.name, f"Base passivity regressor Y_r1 ({base.rank} "
+        "columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.",
+        BASE_PASSIVITY_REGRESSOR.output(doc=_named(
+            "columns (the standard ones kept)", [reg.names[k] for k in base.independent]),
+            n=n, b=base.rank), kept)]
 
 
 def _readable(base) -> list[str]:
@@ -105,10 +165,10 @@ def _readable(base) -> list[str]:
     return [str(e.xreplace({f: sp.Float(f, 6) for f in e.atoms(sp.Float)})) for e in out]
 
 
-def base_programs(reg, regressor: Program) -> list[Program]:
+def base_programs(reg, regressor: Program, base) -> list[Program]:
     """``base_regressor`` (Y's independent columns: ``regressor``'s code, pruned) and
-    ``base_parameters`` (π → π_b)."""
-    base = base_parameters(reg.robot, reg)
+    ``base_parameters`` (π → π_b) of ``base`` (:func:`codegen.base_parameters.base_parameters`
+    of ``reg``)."""
     n = reg.Y.shape[0]
     b, size = base.rank, len(base.names)
     pi = tuple(sp.Symbol(f"pi{k + 1}", real=True) for k in range(size))
@@ -133,5 +193,7 @@ def base_programs(reg, regressor: Program) -> list[Program]:
 
 
 REGRESSORS = Family("regressors", (REGRESSOR, STANDARD_PARAMETERS, BASE_REGRESSOR,
-                                   BASE_PARAMETERS), regressor_programs, source="robot",
-                    floating=True)
+                                   BASE_PARAMETERS, PASSIVITY_REGRESSOR,
+                                   BASE_PASSIVITY_REGRESSOR), regressor_programs,
+                    source="robot", floating=True)
+"""On a floating base without the passivity regressors (:func:`regressor_programs`)."""

@@ -346,6 +346,33 @@ def regressor_reference(robot: Robot, numeric_robot, q, qd, qdd) -> np.ndarray:
     the link frame, origin on joint j, base axes at home, to the COM frame, where
     :mod:`sim.numeric` takes it: 𝓘_C = Adᵀ 𝓘 Ad); the joint terms' columns are q̇ᵢ,
     sgn(q̇ᵢ) or tanh(q̇ᵢ/ε), 1 and q̈ᵢ."""
+    return _regressor_columns(robot, numeric_robot, qd, qdd,
+                              lambda rigid: numeric.rnea(rigid, q, qd, qdd))
+
+
+def passivity_regressor_reference(robot: Robot, numeric_robot, q, qd, qd_r,
+                                  qdd_r) -> np.ndarray:
+    """Y_r (n × P) of the passivity torque, π's columns as :func:`regressor_reference`'s:
+    column (j, k) is M q̈_r + C(q, q̇) q̇_r + G of the rigid arm whose only inertia is link
+    j's π_j = e_k (the numeric path's M, Christoffel C and G); the joint terms' columns are
+    q̇ᵢ, sgn(q̇ᵢ) or tanh(q̇ᵢ/ε), 1 and q̈_{r,i}."""
+    def rigid_torque(rigid):
+        return (numeric.mass_matrix(rigid, q) @ qdd_r
+                + numeric.coriolis_matrix(rigid, q, qd) @ qd_r + numeric.gravity(rigid, q))
+    return _regressor_columns(robot, numeric_robot, qd, qdd_r, rigid_torque)
+
+
+def base_passivity_regressor_reference(robot: Robot, numeric_robot, q, qd, qd_r,
+                                       qdd_r) -> np.ndarray:
+    """Y_r1: the columns of :func:`passivity_regressor_reference` the base parameters keep."""
+    return passivity_regressor_reference(robot, numeric_robot, q, qd, qd_r,
+                                         qdd_r)[:, list(_base_columns(robot))]
+
+
+def _regressor_columns(robot: Robot, numeric_robot, qd, qdd, rigid_torque) -> np.ndarray:
+    """Columns (j, k): ``rigid_torque`` of the arm whose only inertia is link j's π_j = e_k
+    (no friction, no armature), then the joint terms' q̇ᵢ, sgn(q̇ᵢ) or tanh(q̇ᵢ/ε), 1, q̈ᵢ
+    (``qdd``: q̈ or q̈_r)."""
     from codegen.regressor import joint_term_columns, link_origins
 
     n = numeric_robot.dof
@@ -362,8 +389,9 @@ def regressor_reference(robot: Robot, numeric_robot, q, qd, qdd) -> np.ndarray:
             pi[k] = 1.0
             inertias = np.zeros_like(numeric_robot.inertias)
             inertias[j] = adj.T @ _spatial_inertia(pi) @ adj
-            rigid = dataclasses.replace(numeric_robot, inertias=inertias)
-            columns.append(numeric.rnea(rigid, q, qd, qdd))
+            rigid = dataclasses.replace(numeric_robot, inertias=inertias, friction=None,
+                                        armature=None)
+            columns.append(rigid_torque(rigid))
     eps = numeric_robot.friction[:, 2] if numeric_robot.friction is not None else np.zeros(n)
     for i, term in joint_term_columns(robot):
         column = np.zeros(n)
