@@ -39,6 +39,8 @@ Functions:
     standard_parameters() -> shape (150,): Standard parameters pi of the description (150): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
     base_regressor(q, qd, qdd) -> shape (15, 87): Base regressor Y1 (87 independent columns of Y, rank tolerance 6.7e-14): tau = Y1 pi_b.
     base_parameters(pi) -> shape (87,): Base parameters pi_b = pi1 + K pi2 (87 of 150; K least squares at the default parameters).
+    passivity_regressor(q, qd, qd_r, qdd_r) -> shape (15, 150): Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+    base_passivity_regressor(q, qd, qd_r, qdd_r) -> shape (15, 87): Base passivity regressor Y_r1 (87 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.
     inverse_dynamics_derivatives(q, qd, qdd) -> (dtau_dq (15, 15), dtau_dqd (15, 15)): dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q) (dtau/dqdd = M).
     forward_dynamics_derivatives(q, qd, tau) -> (dqdd_dq (15, 15), dqdd_dqd (15, 15), dqdd_dtau (15, 15)): dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, L^T D L (the tree's).
 """

@@ -521,6 +521,42 @@ int baxter_casadi_base_parameters_impl_work_bytes(casadi_int *sz_arg, casadi_int
 #define baxter_casadi_base_parameters_impl_SZ_RES 1
 #define baxter_casadi_base_parameters_impl_SZ_IW 0
 #define baxter_casadi_base_parameters_impl_SZ_W 0
+int baxter_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_passivity_regressor_impl_checkout(void);
+void baxter_casadi_passivity_regressor_impl_release(int mem);
+void baxter_casadi_passivity_regressor_impl_incref(void);
+void baxter_casadi_passivity_regressor_impl_decref(void);
+casadi_int baxter_casadi_passivity_regressor_impl_n_in(void);
+casadi_int baxter_casadi_passivity_regressor_impl_n_out(void);
+casadi_real baxter_casadi_passivity_regressor_impl_default_in(casadi_int i);
+const char* baxter_casadi_passivity_regressor_impl_name_in(casadi_int i);
+const char* baxter_casadi_passivity_regressor_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_passivity_regressor_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_passivity_regressor_impl_sparsity_out(casadi_int i);
+int baxter_casadi_passivity_regressor_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_passivity_regressor_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_passivity_regressor_impl_SZ_ARG 5
+#define baxter_casadi_passivity_regressor_impl_SZ_RES 1
+#define baxter_casadi_passivity_regressor_impl_SZ_IW 0
+#define baxter_casadi_passivity_regressor_impl_SZ_W 0
+int baxter_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_base_passivity_regressor_impl_checkout(void);
+void baxter_casadi_base_passivity_regressor_impl_release(int mem);
+void baxter_casadi_base_passivity_regressor_impl_incref(void);
+void baxter_casadi_base_passivity_regressor_impl_decref(void);
+casadi_int baxter_casadi_base_passivity_regressor_impl_n_in(void);
+casadi_int baxter_casadi_base_passivity_regressor_impl_n_out(void);
+casadi_real baxter_casadi_base_passivity_regressor_impl_default_in(casadi_int i);
+const char* baxter_casadi_base_passivity_regressor_impl_name_in(casadi_int i);
+const char* baxter_casadi_base_passivity_regressor_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_base_passivity_regressor_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_base_passivity_regressor_impl_sparsity_out(casadi_int i);
+int baxter_casadi_base_passivity_regressor_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_base_passivity_regressor_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_base_passivity_regressor_impl_SZ_ARG 5
+#define baxter_casadi_base_passivity_regressor_impl_SZ_RES 1
+#define baxter_casadi_base_passivity_regressor_impl_SZ_IW 0
+#define baxter_casadi_base_passivity_regressor_impl_SZ_W 0
 int baxter_casadi_inverse_dynamics_derivatives_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int baxter_casadi_inverse_dynamics_derivatives_impl_checkout(void);
 void baxter_casadi_inverse_dynamics_derivatives_impl_release(int mem);

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from codegen.emit.functions import CORIOLIS_MATRIX, GRAVITY, MASS_MATRIX
+from codegen.emit.regressor_programs import PASSIVITY_REGRESSOR, REGRESSOR
 from codegen.robot import Robot
 from sim import toolchain
 from sim.bench import host, native
@@ -416,7 +417,9 @@ def run_once(opts: Options, progress: Callable[[str, int], None] | None = None,
 def passivity_notes(records: Sequence[Record], robot: str) -> list[str]:
     """``passivity_torque`` (no Pinocchio counterpart) against our ``inverse_dynamics``
     and against M q̈_r + C q̇_r + G assembled from our M, C, G calls (the sum of their
-    times), per backend timed in the C loop at batch 1."""
+    times), and ``passivity_regressor`` (none either) against our ``regressor`` and
+    Pinocchio's ``computeJointTorqueRegressor``, per backend timed in the C loop at batch
+    1."""
     ns = {(r.function, r.backend): r.median_ns for r in records if r.robot == robot
           and r.mode == "c-loop" and r.batch == 1 and r.median_ns is not None}
     notes = []
@@ -430,6 +433,15 @@ def passivity_notes(records: Sequence[Record], robot: str) -> list[str]:
         mcg = [ns.get((s.name, backend)) for s in (MASS_MATRIX, CORIOLIS_MATRIX, GRAVITY)]
         if all(mcg):
             parts.append(f"{t / sum(mcg):.2f}x M + C + G called apart ({sum(mcg):.0f} ns)")
+        notes.append(", ".join(parts))
+    for (fname, backend), t in ns.items():
+        if fname != PASSIVITY_REGRESSOR.name:
+            continue
+        parts = [f"{robot} {fname} ({backend} C loop) {t:.0f} ns"]
+        if y := ns.get((REGRESSOR.name, backend)):
+            parts.append(f"{t / y:.2f}x regressor")
+        if pin := ns.get((REGRESSOR.name, "pinocchio-cpp")):
+            parts.append(f"{t / pin:.2f}x Pinocchio's computeJointTorqueRegressor ({pin:.0f} ns)")
         notes.append(", ".join(parts))
     return notes
 
