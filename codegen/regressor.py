@@ -51,6 +51,27 @@ classical one (ω, ω̇ and the origin's acceleration a_o, no linear velocity; 1
 operations for the panda's base regressor against the spatial form's a_v + ω × v), in the
 derivation's joint frames (:mod:`codegen.frames`), moved into the link frames by constant
 transforms.
+
+Passivity regressor (fixed base)
+--------------------------------
+:func:`derive_passivity_regressor` gives Y_r(q, q̇, q̇_r, q̈_r) π = M q̈_r + C(q, q̇) q̇_r + G
++ τ_f(q̇), C the Christoffel matrix (:mod:`codegen.passivity`'s ``passivity_torque``), with
+the same π and columns. Its body wrench is 𝓘 α + B(v) v_r, with ω_r the angular part of
+v_r and α the spatial acceleration of :mod:`codegen.passivity`; about the link frame's
+origin, with a = α_v + ω_r × v (v the origin's velocity) and Σ = ½ tr(I) 1 − I,
+
+    f = m a + α_ω × h + ω_r × (ω × h),    n = I α_ω − ω × (Σ ω_r) + h × a
+
+(at the COM, I_c and Σ_c, the terms quadratic in c cancel: Σ_o = Σ_c + m c cᵀ), which at
+ω_r = ω, α_ω = ω̇ is the body wrench above. So A_j keeps its form, a_c ← a,
+B: I α_ω + ω × (I ω_r) − ½ tr(I) ω × ω_r, N = ω_r ωᵀ − (ω·ω_r) 1 − [α_ω×], and the pairs
+(i, j) cost what Y's do. The forward pass adds ω_r (one rotation per joint) and carries
+a without v: a ← a + α_ω × r + ω_r × (ω × r) across a rigid offset r, unchanged across a
+revolute joint, a += d q̈_r + (ω × d) q̇_r + (ω_r × d) q̇ across a prismatic one, with
+α_ω += S q̈_r + (ω × S) q̇_r. The drive-term columns are the actual q̇'s friction and the
+armature's q̈_r. The base parameters of Y are Y_r's too (τ_r depends on π through M and G
+alone), so Y_r1 takes ``base_regressor``'s columns. A floating base has none (neither
+has ``passivity_torque``).
 """
 
 from __future__ import annotations
@@ -239,7 +260,7 @@ def derive_regressor(robot: Robot) -> RegressorModel:
 def derive_passivity_regressor(robot: Robot) -> RegressorModel:
     """The passivity regressor of a fixed-base ``robot``: Y(q, q̇, q̇_r, q̈_r) π =
     M q̈_r + C(q, q̇) q̇_r + G + τ_f(q̇), C the Christoffel matrix, with the columns of
-    :func:`derive_regressor` (see :mod:`codegen.passivity_regressor` for the method);
+    :func:`derive_regressor` (the module docstring's last section says how);
     its ``qdd`` are unused, ``qd_r`` and ``qdd_r`` the reference rates."""
     if robot.floating:
         raise ValueError(f"{robot.name}: the passivity regressor is a fixed base's only "

@@ -172,6 +172,26 @@ void panda_friction_base_regressor(const double *KG_RESTRICT q, const double *KG
  * Operations: 109. */
 void panda_friction_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out);
 
+/* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) + tau_f(qd) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   q[7]: joint positions [rad or m]
+ *   qd[7]: joint velocities
+ *   qd_r[7]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[7]: reference accelerations (Slotine-Li qdd_r)
+ *   p[1]: runtime parameters (g)
+ *   out[637]: Y_r, shape 7x91
+ * Operations: 2024. */
+void panda_friction_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* Base passivity regressor Y_r1 (64 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.
+ *   q[7]: joint positions [rad or m]
+ *   qd[7]: joint velocities
+ *   qd_r[7]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[7]: reference accelerations (Slotine-Li qdd_r)
+ *   p[1]: runtime parameters (g)
+ *   out[448]: Y_r1, shape 7x64
+ * Operations: 1644. */
+void panda_friction_base_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 KG_EXTERN_C_END
 
 #endif

@@ -179,6 +179,26 @@ void planar2_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRI
  * Operations: 6. */
 void planar2_base_parameters(const double *KG_RESTRICT pi, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+/* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   qd_r[2]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[2]: reference accelerations (Slotine-Li qdd_r)
+ *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
+ *   out[40]: Y_r, shape 2x20
+ * Operations: 40. */
+void planar2_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* Base passivity regressor Y_r1 (6 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   qd_r[2]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[2]: reference accelerations (Slotine-Li qdd_r)
+ *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
+ *   out[12]: Y_r1, shape 2x6
+ * Operations: 37. */
+void planar2_base_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 KG_EXTERN_C_END
 
 #endif

@@ -39,6 +39,8 @@ extern "C" {
 #define casadi_f15 CASADI_PREFIX(f15)
 #define casadi_f16 CASADI_PREFIX(f16)
 #define casadi_f17 CASADI_PREFIX(f17)
+#define casadi_f18 CASADI_PREFIX(f18)
+#define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -2640,6 +2642,319 @@ CASADI_SYMBOL_EXPORT int planar2_casadi_base_parameters_impl_work(casadi_int *sz
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_base_parameters_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* planar2_casadi_passivity_regressor_impl:(q[2],qd[2],qd_r[2],qdd_r[2],p[9])->(Y_r[40]) */
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  a01=arg[0]? arg[0][0] : 0;
+  a02=cos(a01);
+  a03=arg[4]? arg[4][8] : 0;
+  a02=(a02*a03);
+  if (res[0]!=0) res[0][2]=a02;
+  a01=sin(a01);
+  a03=(a03*a01);
+  a01=(-a03);
+  if (res[0]!=0) res[0][3]=a01;
+  a01=arg[3]? arg[3][0] : 0;
+  if (res[0]!=0) res[0][4]=a01;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a00;
+  a04=arg[0]? arg[0][1] : 0;
+  a05=cos(a04);
+  a06=arg[4]? arg[4][2] : 0;
+  a07=(a05*a06);
+  a08=(a06*a01);
+  a03=(a03+a08);
+  a08=(a03*a05);
+  a09=arg[1]? arg[1][0] : 0;
+  a10=arg[2]? arg[2][0] : 0;
+  a11=(a09*a10);
+  a11=(a11*a06);
+  a02=(a02+a11);
+  a04=sin(a04);
+  a11=(a02*a04);
+  a08=(a08+a11);
+  a11=(a07*a08);
+  a06=(a06*a04);
+  a02=(a02*a05);
+  a03=(a03*a04);
+  a02=(a02-a03);
+  a03=(a06*a02);
+  a11=(a11-a03);
+  if (res[0]!=0) res[0][10]=a11;
+  if (res[0]!=0) res[0][11]=a00;
+  a11=arg[3]? arg[3][1] : 0;
+  a01=(a01+a11);
+  a11=(a01*a06);
+  a11=(a02-a11);
+  a03=arg[1]? arg[1][1] : 0;
+  a09=(a09+a03);
+  a03=arg[2]? arg[2][1] : 0;
+  a10=(a10+a03);
+  a09=(a09*a10);
+  a10=(a09*a07);
+  a11=(a11-a10);
+  if (res[0]!=0) res[0][12]=a11;
+  a09=(a09*a06);
+  a09=(a09-a08);
+  a07=(a01*a07);
+  a09=(a09-a07);
+  if (res[0]!=0) res[0][13]=a09;
+  if (res[0]!=0) res[0][14]=a01;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a02;
+  a08=(-a08);
+  if (res[0]!=0) res[0][33]=a08;
+  if (res[0]!=0) res[0][34]=a01;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f18(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_passivity_regressor_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void planar2_casadi_passivity_regressor_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void planar2_casadi_passivity_regressor_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void planar2_casadi_passivity_regressor_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int planar2_casadi_passivity_regressor_impl_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int planar2_casadi_passivity_regressor_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real planar2_casadi_passivity_regressor_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar2_casadi_passivity_regressor_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "qd_r";
+    case 3: return "qdd_r";
+    case 4: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar2_casadi_passivity_regressor_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "Y_r";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar2_casadi_passivity_regressor_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar2_casadi_passivity_regressor_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s7;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_passivity_regressor_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_passivity_regressor_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* planar2_casadi_base_passivity_regressor_impl:(q[2],qd[2],qd_r[2],qdd_r[2],p[9])->(Y_r1[12]) */
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=cos(a00);
+  a02=arg[4]? arg[4][8] : 0;
+  a01=(a01*a02);
+  if (res[0]!=0) res[0][0]=a01;
+  a00=sin(a00);
+  a02=(a02*a00);
+  a00=(-a02);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=arg[3]? arg[3][0] : 0;
+  if (res[0]!=0) res[0][2]=a00;
+  a03=arg[1]? arg[1][0] : 0;
+  a04=arg[2]? arg[2][0] : 0;
+  a05=(a03*a04);
+  a06=arg[4]? arg[4][2] : 0;
+  a05=(a05*a06);
+  a01=(a01+a05);
+  a05=arg[0]? arg[0][1] : 0;
+  a07=cos(a05);
+  a08=(a01*a07);
+  a09=(a06*a00);
+  a02=(a02+a09);
+  a05=sin(a05);
+  a09=(a02*a05);
+  a08=(a08-a09);
+  a09=arg[3]? arg[3][1] : 0;
+  a00=(a00+a09);
+  a09=(a06*a05);
+  a10=(a00*a09);
+  a10=(a08-a10);
+  a11=arg[1]? arg[1][1] : 0;
+  a03=(a03+a11);
+  a11=arg[2]? arg[2][1] : 0;
+  a04=(a04+a11);
+  a03=(a03*a04);
+  a06=(a07*a06);
+  a04=(a03*a06);
+  a10=(a10-a04);
+  if (res[0]!=0) res[0][3]=a10;
+  a03=(a03*a09);
+  a02=(a02*a07);
+  a01=(a01*a05);
+  a02=(a02+a01);
+  a03=(a03-a02);
+  a06=(a00*a06);
+  a03=(a03-a06);
+  if (res[0]!=0) res[0][4]=a03;
+  if (res[0]!=0) res[0][5]=a00;
+  a03=0.;
+  if (res[0]!=0) res[0][6]=a03;
+  if (res[0]!=0) res[0][7]=a03;
+  if (res[0]!=0) res[0][8]=a03;
+  if (res[0]!=0) res[0][9]=a08;
+  a02=(-a02);
+  if (res[0]!=0) res[0][10]=a02;
+  if (res[0]!=0) res[0][11]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f19(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_base_passivity_regressor_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void planar2_casadi_base_passivity_regressor_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void planar2_casadi_base_passivity_regressor_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void planar2_casadi_base_passivity_regressor_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int planar2_casadi_base_passivity_regressor_impl_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int planar2_casadi_base_passivity_regressor_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real planar2_casadi_base_passivity_regressor_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar2_casadi_base_passivity_regressor_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "qd_r";
+    case 3: return "qdd_r";
+    case 4: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar2_casadi_base_passivity_regressor_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "Y_r1";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar2_casadi_base_passivity_regressor_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar2_casadi_base_passivity_regressor_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_base_passivity_regressor_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_base_passivity_regressor_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

@@ -341,6 +341,42 @@ int planar2_casadi_base_parameters_impl_work_bytes(casadi_int *sz_arg, casadi_in
 #define planar2_casadi_base_parameters_impl_SZ_RES 1
 #define planar2_casadi_base_parameters_impl_SZ_IW 0
 #define planar2_casadi_base_parameters_impl_SZ_W 0
+int planar2_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int planar2_casadi_passivity_regressor_impl_checkout(void);
+void planar2_casadi_passivity_regressor_impl_release(int mem);
+void planar2_casadi_passivity_regressor_impl_incref(void);
+void planar2_casadi_passivity_regressor_impl_decref(void);
+casadi_int planar2_casadi_passivity_regressor_impl_n_in(void);
+casadi_int planar2_casadi_passivity_regressor_impl_n_out(void);
+casadi_real planar2_casadi_passivity_regressor_impl_default_in(casadi_int i);
+const char* planar2_casadi_passivity_regressor_impl_name_in(casadi_int i);
+const char* planar2_casadi_passivity_regressor_impl_name_out(casadi_int i);
+const casadi_int* planar2_casadi_passivity_regressor_impl_sparsity_in(casadi_int i);
+const casadi_int* planar2_casadi_passivity_regressor_impl_sparsity_out(casadi_int i);
+int planar2_casadi_passivity_regressor_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int planar2_casadi_passivity_regressor_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define planar2_casadi_passivity_regressor_impl_SZ_ARG 5
+#define planar2_casadi_passivity_regressor_impl_SZ_RES 1
+#define planar2_casadi_passivity_regressor_impl_SZ_IW 0
+#define planar2_casadi_passivity_regressor_impl_SZ_W 0
+int planar2_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int planar2_casadi_base_passivity_regressor_impl_checkout(void);
+void planar2_casadi_base_passivity_regressor_impl_release(int mem);
+void planar2_casadi_base_passivity_regressor_impl_incref(void);
+void planar2_casadi_base_passivity_regressor_impl_decref(void);
+casadi_int planar2_casadi_base_passivity_regressor_impl_n_in(void);
+casadi_int planar2_casadi_base_passivity_regressor_impl_n_out(void);
+casadi_real planar2_casadi_base_passivity_regressor_impl_default_in(casadi_int i);
+const char* planar2_casadi_base_passivity_regressor_impl_name_in(casadi_int i);
+const char* planar2_casadi_base_passivity_regressor_impl_name_out(casadi_int i);
+const casadi_int* planar2_casadi_base_passivity_regressor_impl_sparsity_in(casadi_int i);
+const casadi_int* planar2_casadi_base_passivity_regressor_impl_sparsity_out(casadi_int i);
+int planar2_casadi_base_passivity_regressor_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int planar2_casadi_base_passivity_regressor_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define planar2_casadi_base_passivity_regressor_impl_SZ_ARG 5
+#define planar2_casadi_base_passivity_regressor_impl_SZ_RES 1
+#define planar2_casadi_base_passivity_regressor_impl_SZ_IW 0
+#define planar2_casadi_base_passivity_regressor_impl_SZ_W 0
 void planar2_casadi_casadi_version(int* major, int* minor, int* patch);
 int planar2_casadi_casadi_int_size(void);
 int planar2_casadi_casadi_real_size(void);

@@ -1668,6 +1668,202 @@ PyDoc_STRVAR(kg_doc_base_parameters,
     "ndarray\n"
     "    float64 array of shape batch + (6,) (``out`` if given).\n");
 
+/* passivity_regressor -> planar2_passivity_regressor */
+static const char *const kg_names_passivity_regressor[] = {
+    "q",
+    "qd",
+    "qd_r",
+    "qdd_r",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_passivity_regressor[] = {
+    2,
+    2,
+    2,
+    2,
+    9,
+    0
+};
+static const npy_intp kg_oshape_passivity_regressor[] = {
+    2,
+    20,
+    0
+};
+static const kg_func kg_desc_passivity_regressor = {
+    "passivity_regressor",
+    5,
+    4,
+    kg_names_passivity_regressor,
+    kg_sizes_passivity_regressor,
+    2,
+    kg_oshape_passivity_regressor,
+    40,
+    4,
+    kg_param_defaults,
+    9,
+    kg_param_names,
+    "q, qd, qd_r, qdd_r, m1, m2, l1, l2, r1, r2, I1, I2, g, p, out, threads"
+};
+KG_FUNCTION_SIMD(passivity_regressor, planar2_passivity_regressor, planar2_passivity_regressor_simd, 5, x[0], x[1], x[2], x[3], x[4], o)
+PyDoc_STRVAR(kg_doc_passivity_regressor,
+    "passivity_regressor($module, q, qd, qd_r, qdd_r, *, "
+    "m1=60.0, "
+    "m2=45.0, "
+    "l1=0.55, "
+    "l2=0.59, "
+    "r1=0.31, "
+    "r2=0.35, "
+    "I1=1.1, "
+    "I2=1.45, "
+    "g=9.8, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (2,) or (..., 2)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (2,) or (..., 2)\n"
+    "    joint velocities\n"
+    "qd_r : array_like, shape (2,) or (..., 2)\n"
+    "    reference velocities (Slotine-Li qd_r)\n"
+    "qdd_r : array_like, shape (2,) or (..., 2)\n"
+    "    reference accelerations (Slotine-Li qdd_r)\n"
+    "m1 : float, default 60.0\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "m2 : float, default 45.0\n"
+    "    Runtime parameter 1 (p[1]), keyword-only.\n"
+    "l1 : float, default 0.55\n"
+    "    Runtime parameter 2 (p[2]), keyword-only.\n"
+    "l2 : float, default 0.59\n"
+    "    Runtime parameter 3 (p[3]), keyword-only.\n"
+    "r1 : float, default 0.31\n"
+    "    Runtime parameter 4 (p[4]), keyword-only.\n"
+    "r2 : float, default 0.35\n"
+    "    Runtime parameter 5 (p[5]), keyword-only.\n"
+    "I1 : float, default 1.1\n"
+    "    Runtime parameter 6 (p[6]), keyword-only.\n"
+    "I2 : float, default 1.45\n"
+    "    Runtime parameter 7 (p[7]), keyword-only.\n"
+    "g : float, default 9.8\n"
+    "    Runtime parameter 8 (p[8]), keyword-only.\n"
+    "p : array_like, shape (9,) or (..., 9), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (2, 20).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (2, 20) (``out`` if given).\n");
+
+/* base_passivity_regressor -> planar2_base_passivity_regressor */
+static const char *const kg_names_base_passivity_regressor[] = {
+    "q",
+    "qd",
+    "qd_r",
+    "qdd_r",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_base_passivity_regressor[] = {
+    2,
+    2,
+    2,
+    2,
+    9,
+    0
+};
+static const npy_intp kg_oshape_base_passivity_regressor[] = {
+    2,
+    6,
+    0
+};
+static const kg_func kg_desc_base_passivity_regressor = {
+    "base_passivity_regressor",
+    5,
+    4,
+    kg_names_base_passivity_regressor,
+    kg_sizes_base_passivity_regressor,
+    2,
+    kg_oshape_base_passivity_regressor,
+    12,
+    4,
+    kg_param_defaults,
+    9,
+    kg_param_names,
+    "q, qd, qd_r, qdd_r, m1, m2, l1, l2, r1, r2, I1, I2, g, p, out, threads"
+};
+KG_FUNCTION_SIMD(base_passivity_regressor, planar2_base_passivity_regressor, planar2_base_passivity_regressor_simd, 5, x[0], x[1], x[2], x[3], x[4], o)
+PyDoc_STRVAR(kg_doc_base_passivity_regressor,
+    "base_passivity_regressor($module, q, qd, qd_r, qdd_r, *, "
+    "m1=60.0, "
+    "m2=45.0, "
+    "l1=0.55, "
+    "l2=0.59, "
+    "r1=0.31, "
+    "r2=0.35, "
+    "I1=1.1, "
+    "I2=1.45, "
+    "g=9.8, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Base passivity regressor Y_r1 (6 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (2,) or (..., 2)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (2,) or (..., 2)\n"
+    "    joint velocities\n"
+    "qd_r : array_like, shape (2,) or (..., 2)\n"
+    "    reference velocities (Slotine-Li qd_r)\n"
+    "qdd_r : array_like, shape (2,) or (..., 2)\n"
+    "    reference accelerations (Slotine-Li qdd_r)\n"
+    "m1 : float, default 60.0\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "m2 : float, default 45.0\n"
+    "    Runtime parameter 1 (p[1]), keyword-only.\n"
+    "l1 : float, default 0.55\n"
+    "    Runtime parameter 2 (p[2]), keyword-only.\n"
+    "l2 : float, default 0.59\n"
+    "    Runtime parameter 3 (p[3]), keyword-only.\n"
+    "r1 : float, default 0.31\n"
+    "    Runtime parameter 4 (p[4]), keyword-only.\n"
+    "r2 : float, default 0.35\n"
+    "    Runtime parameter 5 (p[5]), keyword-only.\n"
+    "I1 : float, default 1.1\n"
+    "    Runtime parameter 6 (p[6]), keyword-only.\n"
+    "I2 : float, default 1.45\n"
+    "    Runtime parameter 7 (p[7]), keyword-only.\n"
+    "g : float, default 9.8\n"
+    "    Runtime parameter 8 (p[8]), keyword-only.\n"
+    "p : array_like, shape (9,) or (..., 9), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (2, 6).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (2, 6) (``out`` if given).\n");
+
 static PyMethodDef kg_methods[] = {
     {"mass_matrix", (PyCFunction)(void (*)(void))kg_py_mass_matrix,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_mass_matrix},
@@ -1705,6 +1901,10 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_base_regressor},
     {"base_parameters", (PyCFunction)(void (*)(void))kg_py_base_parameters,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_base_parameters},
+    {"passivity_regressor", (PyCFunction)(void (*)(void))kg_py_passivity_regressor,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_passivity_regressor},
+    {"base_passivity_regressor", (PyCFunction)(void (*)(void))kg_py_base_passivity_regressor,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_base_passivity_regressor},
     {NULL, NULL, 0, NULL}
 };
 

@@ -280,3 +280,35 @@ void planar2_friction_casadi_base_parameters(const double *KG_RESTRICT pi, const
     casadi_real w[4];
     (void) planar2_friction_casadi_base_parameters_impl(arg, res, 0, w, 0);
 }
+
+/* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) + tau_f(qd) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   qd_r[2]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[2]: reference accelerations (Slotine-Li qdd_r)
+ *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
+ *   out[52]: Y_r, shape 2x26
+ * CasADi: planar2_friction_casadi_passivity_regressor_impl, 38 operations (102 instructions). */
+void planar2_friction_casadi_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[12];
+    (void) planar2_friction_casadi_passivity_regressor_impl(arg, res, 0, w, 0);
+}
+
+/* Base passivity regressor Y_r1 (12 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   qd_r[2]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[2]: reference accelerations (Slotine-Li qdd_r)
+ *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
+ *   out[24]: Y_r1, shape 2x12
+ * CasADi: planar2_friction_casadi_base_passivity_regressor_impl, 35 operations (71 instructions). */
+void planar2_friction_casadi_base_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[14];
+    (void) planar2_friction_casadi_base_passivity_regressor_impl(arg, res, 0, w, 0);
+}

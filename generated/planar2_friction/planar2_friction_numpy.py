@@ -1090,3 +1090,128 @@ def base_parameters(pi, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2
     out[..., 10] = pi25
     out[..., 11] = pi26
     return out
+
+
+def passivity_regressor(q, qd, qd_r, qdd_r, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
+    """Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) + tau_f(qd) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+
+    Operations: 42. Output shape: batch + (2, 26).
+    """
+    _kg.threads("passivity_regressor", threads)
+    q = _kg.array("passivity_regressor", "q", q, 2)
+    qd = _kg.array("passivity_regressor", "qd", qd, 2)
+    qd_r = _kg.array("passivity_regressor", "qd_r", qd_r, 2)
+    qdd_r = _kg.array("passivity_regressor", "qdd_r", qdd_r, 2)
+    p = _kg.params("passivity_regressor", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
+    _inputs = (q, qd, qd_r, qdd_r, p, )
+    batch = _kg.batch("passivity_regressor", ['q', 'qd', 'qd_r', 'qdd_r', 'p'], _inputs)
+    out = _kg.output("passivity_regressor", out, batch + (2, 26), ['q', 'qd', 'qd_r', 'qdd_r', 'p'], _inputs)
+    q1 = q[..., 0]
+    q2 = q[..., 1]
+    qd1 = qd[..., 0]
+    qd2 = qd[..., 1]
+    qd_r1 = qd_r[..., 0]
+    qd_r2 = qd_r[..., 1]
+    qdd_r1 = qdd_r[..., 0]
+    qdd_r2 = qdd_r[..., 1]
+    l1 = p[..., 2]
+    g = p[..., 8]
+    s_q1 = numpy.sin(q1)
+    c_q1 = numpy.cos(q1)
+    s_q2 = numpy.sin(q2)
+    c_q2 = numpy.cos(q2)
+    _yr0 = g*s_q1
+    _yr1 = c_q1*g
+    _t0 = qd1*qd_r1
+    _yr4 = _yr0 + l1*qdd_r1
+    _yr5 = _yr1 + _t0*l1
+    _yr6 = _yr4*c_q2 + _yr5*s_q2
+    _yr7 = _yr5*c_q2 - _yr4*s_q2
+    _yr8 = qd1 + qd2
+    _yr9 = qd_r1 + qd_r2
+    _yr10 = qdd_r1 + qdd_r2
+    _t1 = _yr8*_yr9
+    _yr11 = -_t1
+    _yr13 = c_q2*l1
+    _yr14 = -l1*s_q2
+    _u0 = -_yr6
+    out[...] = 0.0
+    out[..., 0, 2] = _yr1
+    out[..., 0, 3] = -_yr0
+    out[..., 0, 4] = qdd_r1
+    out[..., 0, 10] = _yr13*_yr6 + _yr14*_yr7
+    out[..., 0, 12] = _yr7 + _yr10*_yr14 + _yr11*_yr13
+    out[..., 0, 13] = _u0 + _yr11*_yr14 - _yr10*_yr13
+    out[..., 0, 14] = _yr10
+    out[..., 0, 20] = qd1
+    out[..., 0, 21] = numpy.sign(qd1)
+    out[..., 0, 22] = 1
+    out[..., 1, 12] = _yr7
+    out[..., 1, 13] = _u0
+    out[..., 1, 14] = _yr10
+    out[..., 1, 23] = qd2
+    out[..., 1, 24] = numpy.sign(qd2)
+    out[..., 1, 25] = 1
+    return out
+
+
+def base_passivity_regressor(q, qd, qd_r, qdd_r, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
+    """Base passivity regressor Y_r1 (12 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.
+
+    Operations: 39. Output shape: batch + (2, 12).
+    """
+    _kg.threads("base_passivity_regressor", threads)
+    q = _kg.array("base_passivity_regressor", "q", q, 2)
+    qd = _kg.array("base_passivity_regressor", "qd", qd, 2)
+    qd_r = _kg.array("base_passivity_regressor", "qd_r", qd_r, 2)
+    qdd_r = _kg.array("base_passivity_regressor", "qdd_r", qdd_r, 2)
+    p = _kg.params("base_passivity_regressor", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
+    _inputs = (q, qd, qd_r, qdd_r, p, )
+    batch = _kg.batch("base_passivity_regressor", ['q', 'qd', 'qd_r', 'qdd_r', 'p'], _inputs)
+    out = _kg.output("base_passivity_regressor", out, batch + (2, 12), ['q', 'qd', 'qd_r', 'qdd_r', 'p'], _inputs)
+    q1 = q[..., 0]
+    q2 = q[..., 1]
+    qd1 = qd[..., 0]
+    qd2 = qd[..., 1]
+    qd_r1 = qd_r[..., 0]
+    qd_r2 = qd_r[..., 1]
+    qdd_r1 = qdd_r[..., 0]
+    qdd_r2 = qdd_r[..., 1]
+    l1 = p[..., 2]
+    g = p[..., 8]
+    s_q1 = numpy.sin(q1)
+    c_q1 = numpy.cos(q1)
+    s_q2 = numpy.sin(q2)
+    c_q2 = numpy.cos(q2)
+    _yr0 = g*s_q1
+    _yr1 = c_q1*g
+    _t0 = qd1*qd_r1
+    _yr4 = _yr0 + l1*qdd_r1
+    _yr5 = _yr1 + _t0*l1
+    _yr6 = _yr4*c_q2 + _yr5*s_q2
+    _yr7 = _yr5*c_q2 - _yr4*s_q2
+    _yr8 = qd1 + qd2
+    _yr9 = qd_r1 + qd_r2
+    _yr10 = qdd_r1 + qdd_r2
+    _t1 = _yr8*_yr9
+    _yr11 = -_t1
+    _yr13 = c_q2*l1
+    _yr14 = -l1*s_q2
+    _u0 = -_yr6
+    out[...] = 0.0
+    out[..., 0, 0] = _yr1
+    out[..., 0, 1] = -_yr0
+    out[..., 0, 2] = qdd_r1
+    out[..., 0, 3] = _yr7 + _yr10*_yr14 + _yr11*_yr13
+    out[..., 0, 4] = _u0 + _yr11*_yr14 - _yr10*_yr13
+    out[..., 0, 5] = _yr10
+    out[..., 0, 6] = qd1
+    out[..., 0, 7] = numpy.sign(qd1)
+    out[..., 0, 8] = 1
+    out[..., 1, 3] = _yr7
+    out[..., 1, 4] = _u0
+    out[..., 1, 5] = _yr10
+    out[..., 1, 9] = qd2
+    out[..., 1, 10] = numpy.sign(qd2)
+    out[..., 1, 11] = 1
+    return out

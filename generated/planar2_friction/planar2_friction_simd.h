@@ -67,6 +67,8 @@ KG_SIMD_LINK void planar2_friction_regressor_simd(const kg_vd *KG_RESTRICT q, co
 KG_SIMD_LINK void planar2_friction_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void planar2_friction_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void planar2_friction_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 #else
 #define KG_SIMD_DEFINES(k) 1
 #define KG_SIMD_LINK static inline
@@ -103,7 +105,7 @@ KG_SIMD_LINK void planar2_friction_mass_matrix_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Christoffel Coriolis matrix C(q, qd). */
 KG_SIMD_LINK void planar2_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -142,7 +144,7 @@ KG_SIMD_LINK void planar2_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void planar2_friction_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -657,7 +659,7 @@ KG_SIMD_LINK void planar2_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void planar2_friction_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -758,7 +760,7 @@ KG_SIMD_LINK void planar2_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void planar2_friction_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -793,7 +795,7 @@ KG_SIMD_LINK void planar2_friction_jacobian_local_world_aligned_simd(const kg_vd
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void planar2_friction_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -829,7 +831,7 @@ KG_SIMD_LINK void planar2_friction_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void planar2_friction_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -914,7 +916,7 @@ KG_SIMD_LINK void planar2_friction_regressor_simd(const kg_vd *KG_RESTRICT q, co
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Standard parameters pi of the description (26): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void planar2_friction_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -959,7 +961,7 @@ KG_SIMD_LINK void planar2_friction_standard_parameters_simd(const kg_vd *KG_REST
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Base regressor Y1 (12 independent columns of Y, rank tolerance 1.2e-14): tau = Y1 pi_b. */
 KG_SIMD_LINK void planar2_friction_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1016,7 +1018,7 @@ KG_SIMD_LINK void planar2_friction_base_regressor_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Base parameters pi_b = pi1 + K pi2 (12 of 26; K exact). */
 KG_SIMD_LINK void planar2_friction_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1046,6 +1048,154 @@ KG_SIMD_LINK void planar2_friction_base_parameters_simd(const kg_vd *KG_RESTRICT
     out[9] = pi24;
     out[10] = pi25;
     out[11] = pi26;
+}
+#endif
+
+#if KG_SIMD_DEFINES(1)
+/* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) + tau_f(qd) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
+KG_SIMD_LINK void planar2_friction_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd_r1 = qd_r[0];
+    const kg_vd qd_r2 = qd_r[1];
+    const kg_vd qdd_r1 = qdd_r[0];
+    const kg_vd qdd_r2 = qdd_r[1];
+    const kg_vd l1 = p[2];
+    const kg_vd g = p[8];
+    kg_vd s_q1, c_q1;
+    kg_vsincos(q1, &s_q1, &c_q1);
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    const kg_vd _yr0 = g*s_q1;
+    const kg_vd _yr1 = c_q1*g;
+    const kg_vd _t0 = qd1*qd_r1;
+    const kg_vd _yr4 = _yr0 + l1*qdd_r1;
+    const kg_vd _yr5 = _yr1 + _t0*l1;
+    const kg_vd _yr6 = _yr4*c_q2 + _yr5*s_q2;
+    const kg_vd _yr7 = _yr5*c_q2 - _yr4*s_q2;
+    const kg_vd _yr8 = qd1 + qd2;
+    const kg_vd _yr9 = qd_r1 + qd_r2;
+    const kg_vd _yr10 = qdd_r1 + qdd_r2;
+    const kg_vd _t1 = _yr8*_yr9;
+    const kg_vd _yr11 = -_t1;
+    const kg_vd _yr13 = c_q2*l1;
+    const kg_vd _yr14 = -l1*s_q2;
+    const kg_vd _u0 = -_yr6;
+    out[0] = kg_vset(0);
+    out[1] = kg_vset(0);
+    out[2] = _yr1;
+    out[3] = -_yr0;
+    out[4] = qdd_r1;
+    out[5] = kg_vset(0);
+    out[6] = kg_vset(0);
+    out[7] = kg_vset(0);
+    out[8] = kg_vset(0);
+    out[9] = kg_vset(0);
+    out[10] = _yr13*_yr6 + _yr14*_yr7;
+    out[11] = kg_vset(0);
+    out[12] = _yr7 + _yr10*_yr14 + _yr11*_yr13;
+    out[13] = _u0 + _yr11*_yr14 - _yr10*_yr13;
+    out[14] = _yr10;
+    out[15] = kg_vset(0);
+    out[16] = kg_vset(0);
+    out[17] = kg_vset(0);
+    out[18] = kg_vset(0);
+    out[19] = kg_vset(0);
+    out[20] = qd1;
+    out[21] = kg_vsign(qd1);
+    out[22] = kg_vset(1);
+    out[23] = kg_vset(0);
+    out[24] = kg_vset(0);
+    out[25] = kg_vset(0);
+    out[26] = kg_vset(0);
+    out[27] = kg_vset(0);
+    out[28] = kg_vset(0);
+    out[29] = kg_vset(0);
+    out[30] = kg_vset(0);
+    out[31] = kg_vset(0);
+    out[32] = kg_vset(0);
+    out[33] = kg_vset(0);
+    out[34] = kg_vset(0);
+    out[35] = kg_vset(0);
+    out[36] = kg_vset(0);
+    out[37] = kg_vset(0);
+    out[38] = _yr7;
+    out[39] = _u0;
+    out[40] = _yr10;
+    out[41] = kg_vset(0);
+    out[42] = kg_vset(0);
+    out[43] = kg_vset(0);
+    out[44] = kg_vset(0);
+    out[45] = kg_vset(0);
+    out[46] = kg_vset(0);
+    out[47] = kg_vset(0);
+    out[48] = kg_vset(0);
+    out[49] = qd2;
+    out[50] = kg_vsign(qd2);
+    out[51] = kg_vset(1);
+}
+#endif
+
+#if KG_SIMD_DEFINES(0)
+/* Base passivity regressor Y_r1 (12 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b. */
+KG_SIMD_LINK void planar2_friction_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd_r1 = qd_r[0];
+    const kg_vd qd_r2 = qd_r[1];
+    const kg_vd qdd_r1 = qdd_r[0];
+    const kg_vd qdd_r2 = qdd_r[1];
+    const kg_vd l1 = p[2];
+    const kg_vd g = p[8];
+    kg_vd s_q1, c_q1;
+    kg_vsincos(q1, &s_q1, &c_q1);
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    const kg_vd _yr0 = g*s_q1;
+    const kg_vd _yr1 = c_q1*g;
+    const kg_vd _t0 = qd1*qd_r1;
+    const kg_vd _yr4 = _yr0 + l1*qdd_r1;
+    const kg_vd _yr5 = _yr1 + _t0*l1;
+    const kg_vd _yr6 = _yr4*c_q2 + _yr5*s_q2;
+    const kg_vd _yr7 = _yr5*c_q2 - _yr4*s_q2;
+    const kg_vd _yr8 = qd1 + qd2;
+    const kg_vd _yr9 = qd_r1 + qd_r2;
+    const kg_vd _yr10 = qdd_r1 + qdd_r2;
+    const kg_vd _t1 = _yr8*_yr9;
+    const kg_vd _yr11 = -_t1;
+    const kg_vd _yr13 = c_q2*l1;
+    const kg_vd _yr14 = -l1*s_q2;
+    const kg_vd _u0 = -_yr6;
+    out[0] = _yr1;
+    out[1] = -_yr0;
+    out[2] = qdd_r1;
+    out[3] = _yr7 + _yr10*_yr14 + _yr11*_yr13;
+    out[4] = _u0 + _yr11*_yr14 - _yr10*_yr13;
+    out[5] = _yr10;
+    out[6] = qd1;
+    out[7] = kg_vsign(qd1);
+    out[8] = kg_vset(1);
+    out[9] = kg_vset(0);
+    out[10] = kg_vset(0);
+    out[11] = kg_vset(0);
+    out[12] = kg_vset(0);
+    out[13] = kg_vset(0);
+    out[14] = kg_vset(0);
+    out[15] = _yr7;
+    out[16] = _u0;
+    out[17] = _yr10;
+    out[18] = kg_vset(0);
+    out[19] = kg_vset(0);
+    out[20] = kg_vset(0);
+    out[21] = qd2;
+    out[22] = kg_vsign(qd2);
+    out[23] = kg_vset(1);
 }
 #endif
 

@@ -29,6 +29,8 @@ Functions:
     standard_parameters() -> shape (60,): Standard parameters pi of the description (60): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
     base_regressor(q, qd, qdd) -> shape (6, 36): Base regressor Y1 (36 independent columns of Y, rank tolerance 2.7e-14): tau = Y1 pi_b.
     base_parameters(pi) -> shape (36,): Base parameters pi_b = pi1 + K pi2 (36 of 60; K exact).
+    passivity_regressor(q, qd, qd_r, qdd_r) -> shape (6, 60): Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+    base_passivity_regressor(q, qd, qd_r, qdd_r) -> shape (6, 36): Base passivity regressor Y_r1 (36 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.
 """
 
 from sim.loader import load_package

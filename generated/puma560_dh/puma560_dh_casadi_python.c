@@ -1157,6 +1157,154 @@ PyDoc_STRVAR(kg_doc_base_parameters,
     "ndarray\n"
     "    float64 array of shape batch + (36,) (``out`` if given).\n");
 
+/* passivity_regressor -> puma560_dh_casadi_passivity_regressor */
+static const char *const kg_names_passivity_regressor[] = {
+    "q",
+    "qd",
+    "qd_r",
+    "qdd_r",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_passivity_regressor[] = {
+    6,
+    6,
+    6,
+    6,
+    1,
+    0
+};
+static const npy_intp kg_oshape_passivity_regressor[] = {
+    6,
+    60,
+    0
+};
+static const kg_func kg_desc_passivity_regressor = {
+    "passivity_regressor",
+    5,
+    4,
+    kg_names_passivity_regressor,
+    kg_sizes_passivity_regressor,
+    2,
+    kg_oshape_passivity_regressor,
+    360,
+    4,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, qd_r, qdd_r, g, p, out, threads"
+};
+KG_FUNCTION(passivity_regressor, puma560_dh_casadi_passivity_regressor, 5, x[0], x[1], x[2], x[3], x[4], o)
+PyDoc_STRVAR(kg_doc_passivity_regressor,
+    "passivity_regressor($module, q, qd, qd_r, qdd_r, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (6,) or (..., 6)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (6,) or (..., 6)\n"
+    "    joint velocities\n"
+    "qd_r : array_like, shape (6,) or (..., 6)\n"
+    "    reference velocities (Slotine-Li qd_r)\n"
+    "qdd_r : array_like, shape (6,) or (..., 6)\n"
+    "    reference accelerations (Slotine-Li qdd_r)\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 60).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 60) (``out`` if given).\n");
+
+/* base_passivity_regressor -> puma560_dh_casadi_base_passivity_regressor */
+static const char *const kg_names_base_passivity_regressor[] = {
+    "q",
+    "qd",
+    "qd_r",
+    "qdd_r",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_base_passivity_regressor[] = {
+    6,
+    6,
+    6,
+    6,
+    1,
+    0
+};
+static const npy_intp kg_oshape_base_passivity_regressor[] = {
+    6,
+    36,
+    0
+};
+static const kg_func kg_desc_base_passivity_regressor = {
+    "base_passivity_regressor",
+    5,
+    4,
+    kg_names_base_passivity_regressor,
+    kg_sizes_base_passivity_regressor,
+    2,
+    kg_oshape_base_passivity_regressor,
+    216,
+    4,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, qd_r, qdd_r, g, p, out, threads"
+};
+KG_FUNCTION(base_passivity_regressor, puma560_dh_casadi_base_passivity_regressor, 5, x[0], x[1], x[2], x[3], x[4], o)
+PyDoc_STRVAR(kg_doc_base_passivity_regressor,
+    "base_passivity_regressor($module, q, qd, qd_r, qdd_r, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Base passivity regressor Y_r1 (36 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (6,) or (..., 6)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (6,) or (..., 6)\n"
+    "    joint velocities\n"
+    "qd_r : array_like, shape (6,) or (..., 6)\n"
+    "    reference velocities (Slotine-Li qd_r)\n"
+    "qdd_r : array_like, shape (6,) or (..., 6)\n"
+    "    reference accelerations (Slotine-Li qdd_r)\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6, 36).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6, 36) (``out`` if given).\n");
+
 static PyMethodDef kg_methods[] = {
     {"mass_matrix", (PyCFunction)(void (*)(void))kg_py_mass_matrix,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_mass_matrix},
@@ -1194,6 +1342,10 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_base_regressor},
     {"base_parameters", (PyCFunction)(void (*)(void))kg_py_base_parameters,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_base_parameters},
+    {"passivity_regressor", (PyCFunction)(void (*)(void))kg_py_passivity_regressor,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_passivity_regressor},
+    {"base_passivity_regressor", (PyCFunction)(void (*)(void))kg_py_base_passivity_regressor,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_base_passivity_regressor},
     {NULL, NULL, 0, NULL}
 };
 

@@ -172,6 +172,26 @@ void puma560_friction_base_regressor(const double *KG_RESTRICT q, const double *
  * Operations: 92. */
 void puma560_friction_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out);
 
+/* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) + tau_f(qd) (armature column qdd_r) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   q[6]: joint positions [rad or m]
+ *   qd[6]: joint velocities
+ *   qd_r[6]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[6]: reference accelerations (Slotine-Li qdd_r)
+ *   p[1]: runtime parameters (g)
+ *   out[504]: Y_r, shape 6x84
+ * Operations: 1220. */
+void puma560_friction_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* Base passivity regressor Y_r1 (58 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.
+ *   q[6]: joint positions [rad or m]
+ *   qd[6]: joint velocities
+ *   qd_r[6]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[6]: reference accelerations (Slotine-Li qdd_r)
+ *   p[1]: runtime parameters (g)
+ *   out[348]: Y_r1, shape 6x58
+ * Operations: 1009. */
+void puma560_friction_base_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 KG_EXTERN_C_END
 
 #endif

@@ -47,6 +47,10 @@ void puma560_friction_casadi_base_regressor(const double *KG_RESTRICT q, const d
 
 void puma560_friction_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out);
 
+void puma560_friction_casadi_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+void puma560_friction_casadi_base_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 KG_EXTERN_C_END
 
 #endif

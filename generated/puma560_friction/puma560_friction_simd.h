@@ -55,12 +55,14 @@ KG_SIMD_LINK void puma560_friction_regressor_simd(const kg_vd *KG_RESTRICT q, co
 KG_SIMD_LINK void puma560_friction_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void puma560_friction_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void puma560_friction_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void puma560_friction_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void puma560_friction_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 #else
 #define KG_SIMD_DEFINES(k) 1
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Joint-space mass matrix M(q) (armature on the diagonal). */
 KG_SIMD_LINK void puma560_friction_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -221,7 +223,7 @@ KG_SIMD_LINK void puma560_friction_mass_matrix_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Christoffel Coriolis matrix C(q, qd). */
 KG_SIMD_LINK void puma560_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -640,7 +642,7 @@ KG_SIMD_LINK void puma560_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void puma560_friction_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -687,7 +689,7 @@ KG_SIMD_LINK void puma560_friction_gravity_simd(const kg_vd *KG_RESTRICT q, cons
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* h = C(q, qd) qd + G(q) + tau_f(qd). */
 KG_SIMD_LINK void puma560_friction_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -939,7 +941,7 @@ KG_SIMD_LINK void puma560_friction_nonlinear_effects_simd(const kg_vd *KG_RESTRI
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* tau = M(q) qdd + C(q, qd) qd + G(q) + tau_f(qd) (armature on the diagonal). */
 KG_SIMD_LINK void puma560_friction_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1205,7 +1207,7 @@ KG_SIMD_LINK void puma560_friction_inverse_dynamics_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q) - tau_f(qd)) (armature on the diagonal), unrolled LDL^T. */
 KG_SIMD_LINK void puma560_friction_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1612,7 +1614,7 @@ KG_SIMD_LINK void puma560_friction_forward_dynamics_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Joint friction tau_f = Fv qd + Fc sgn(qd) + offset, sgn(0) = 0. */
 KG_SIMD_LINK void puma560_friction_friction_torque_simd(const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1632,7 +1634,7 @@ KG_SIMD_LINK void puma560_friction_friction_torque_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q) + tau_f(qd); M includes the armature, C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
 KG_SIMD_LINK void puma560_friction_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1874,7 +1876,7 @@ KG_SIMD_LINK void puma560_friction_passivity_torque_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction. */
 KG_SIMD_LINK void puma560_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2288,7 +2290,7 @@ KG_SIMD_LINK void puma560_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction. */
 KG_SIMD_LINK void puma560_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2722,7 +2724,7 @@ KG_SIMD_LINK void puma560_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void puma560_friction_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -2800,7 +2802,7 @@ KG_SIMD_LINK void puma560_friction_forward_kinematics_simd(const kg_vd *KG_RESTR
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void puma560_friction_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -2899,7 +2901,7 @@ KG_SIMD_LINK void puma560_friction_jacobian_world_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void puma560_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3036,7 +3038,7 @@ KG_SIMD_LINK void puma560_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void puma560_friction_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3138,7 +3140,7 @@ KG_SIMD_LINK void puma560_friction_jacobian_local_world_aligned_simd(const kg_vd
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void puma560_friction_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -3279,7 +3281,7 @@ KG_SIMD_LINK void puma560_friction_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void puma560_friction_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4104,7 +4106,7 @@ KG_SIMD_LINK void puma560_friction_regressor_simd(const kg_vd *KG_RESTRICT q, co
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Standard parameters pi of the description (84): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void puma560_friction_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4196,7 +4198,7 @@ KG_SIMD_LINK void puma560_friction_standard_parameters_simd(const kg_vd *KG_REST
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Base regressor Y1 (58 independent columns of Y, rank tolerance 3.7e-14): tau = Y1 pi_b. */
 KG_SIMD_LINK void puma560_friction_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4852,7 +4854,7 @@ KG_SIMD_LINK void puma560_friction_base_regressor_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Base parameters pi_b = pi1 + K pi2 (58 of 84; K exact). */
 KG_SIMD_LINK void puma560_friction_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {
@@ -4993,6 +4995,1624 @@ KG_SIMD_LINK void puma560_friction_base_parameters_simd(const kg_vd *KG_RESTRICT
     out[55] = pi82;
     out[56] = pi83;
     out[57] = pi84;
+}
+#endif
+
+#if KG_SIMD_DEFINES(0)
+/* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) + tau_f(qd) (armature column qdd_r) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
+KG_SIMD_LINK void puma560_friction_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd_r1 = qd_r[0];
+    const kg_vd qd_r2 = qd_r[1];
+    const kg_vd qd_r3 = qd_r[2];
+    const kg_vd qd_r4 = qd_r[3];
+    const kg_vd qd_r5 = qd_r[4];
+    const kg_vd qd_r6 = qd_r[5];
+    const kg_vd qdd_r1 = qdd_r[0];
+    const kg_vd qdd_r2 = qdd_r[1];
+    const kg_vd qdd_r3 = qdd_r[2];
+    const kg_vd qdd_r4 = qdd_r[3];
+    const kg_vd qdd_r5 = qdd_r[4];
+    const kg_vd qdd_r6 = qdd_r[5];
+    const kg_vd g = p[0];
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    const kg_vd _yr2 = g*s_q2;
+    const kg_vd _yr3 = c_q2*g;
+    const kg_vd _yr4 = qd1*s_q2;
+    const kg_vd _yr5 = c_q2*qd1;
+    const kg_vd _yr6 = qdd_r1*s_q2;
+    const kg_vd _yr7 = c_q2*qdd_r1;
+    const kg_vd _yr8 = qd_r1*s_q2;
+    const kg_vd _yr9 = c_q2*qd_r1;
+    const kg_vd _t1 = _yr5*qd_r2;
+    const kg_vd _yr10 = _t1 + _yr6;
+    const kg_vd _t2 = _yr4*qd_r2;
+    const kg_vd _yr11 = _yr7 - _t2;
+    const kg_vd _t3 = (1.0/2.0)*_t1;
+    const kg_vd _t4 = _yr9*qd2;
+    const kg_vd _t5 = (1.0/2.0)*_t4;
+    const kg_vd _yr12 = _t5 + _yr10 - _t3;
+    const kg_vd _t6 = _yr5*_yr8;
+    const kg_vd _t7 = -qdd_r2;
+    const kg_vd _yr13 = _t7 - _t6;
+    const kg_vd _t8 = _yr8*qd2;
+    const kg_vd _yr14 = _yr11 - _t8;
+    const kg_vd _yr15 = _t3 + _t5;
+    const kg_vd _t10 = qd2*qd_r2;
+    const kg_vd _t9 = _yr5*_yr9;
+    const kg_vd _yr16 = _t10 - _t9;
+    const kg_vd _t11 = (1.0/2.0)*_t6;
+    const kg_vd _t12 = _yr4*_yr9;
+    const kg_vd _t13 = (1.0/2.0)*_t12;
+    const kg_vd _yr17 = _t11 + _t13;
+    const kg_vd _yr18 = _yr10 - _t1;
+    const kg_vd _t14 = _yr4*_yr8;
+    const kg_vd _yr19 = _t9 - _t14;
+    const kg_vd _yr20 = _t13 + _t7 - _t11;
+    const kg_vd _yr21 = _t2 + _yr11;
+    const kg_vd _t15 = (1.0/2.0)*_t8;
+    const kg_vd _t16 = (1.0/2.0)*_t2;
+    const kg_vd _yr22 = _t15 + _t16;
+    const kg_vd _yr23 = _t14 - _t10;
+    const kg_vd _yr24 = _t4 + _yr10;
+    const kg_vd _yr25 = _t12 + _t7;
+    const kg_vd _yr26 = _t16 + _yr11 - _t15;
+    const kg_vd _yr31 = _yr2 - 0.43180000000000002*_t10 - 0.43180000000000002*_t9;
+    const kg_vd _yr32 = 0.43180000000000002*_yr11 - 0.43180000000000002*_t8;
+    const kg_vd _yr33 = _yr3 + 0.43180000000000002*_t6 + 0.43180000000000002*qdd_r2;
+    const kg_vd _yr34 = _yr31*c_q3 + _yr33*s_q3;
+    const kg_vd _yr35 = _yr33*c_q3 - _yr31*s_q3;
+    const kg_vd _yr36 = _yr4*c_q3 + _yr5*s_q3;
+    const kg_vd _yr37 = _yr5*c_q3 - _yr4*s_q3;
+    const kg_vd _yr38 = _yr10*c_q3 + _yr11*s_q3;
+    const kg_vd _yr39 = _yr11*c_q3 - _yr10*s_q3;
+    const kg_vd _yr40 = -qd2 - qd3;
+    const kg_vd _yr41 = _yr8*c_q3 + _yr9*s_q3;
+    const kg_vd _yr42 = _yr9*c_q3 - _yr8*s_q3;
+    const kg_vd _yr43 = -qd_r2 - qd_r3;
+    const kg_vd _yr44 = _yr38 + _yr37*qd_r3;
+    const kg_vd _yr45 = _t7 - qdd_r3;
+    const kg_vd _yr46 = _yr39 - _yr36*qd_r3;
+    const kg_vd _t18 = _yr40*_yr42;
+    const kg_vd _t19 = -(1.0/2.0)*_t18;
+    const kg_vd _t20 = _yr37*_yr43;
+    const kg_vd _t21 = (1.0/2.0)*_t20;
+    const kg_vd _yr47 = _t19 + _t21 + _yr44;
+    const kg_vd _t22 = _yr37*_yr41;
+    const kg_vd _yr48 = _yr45 - _t22;
+    const kg_vd _t23 = _yr40*_yr41;
+    const kg_vd _yr49 = _t23 + _yr46;
+    const kg_vd _yr50 = _t19 - _t21;
+    const kg_vd _t24 = _yr37*_yr42;
+    const kg_vd _t25 = _yr40*_yr43;
+    const kg_vd _yr51 = _t25 - _t24;
+    const kg_vd _t26 = (1.0/2.0)*_t22;
+    const kg_vd _t27 = _yr36*_yr42;
+    const kg_vd _t28 = (1.0/2.0)*_t27;
+    const kg_vd _yr52 = _t26 + _t28;
+    const kg_vd _yr53 = _t20 + _yr44;
+    const kg_vd _t29 = _yr36*_yr41;
+    const kg_vd _yr54 = _t24 - _t29;
+    const kg_vd _yr55 = _t28 + _yr45 - _t26;
+    const kg_vd _t30 = _yr36*_yr43;
+    const kg_vd _yr56 = _yr46 - _t30;
+    const kg_vd _t31 = (1.0/2.0)*_t23;
+    const kg_vd _t32 = -(1.0/2.0)*_t30;
+    const kg_vd _yr57 = _t32 - _t31;
+    const kg_vd _yr58 = _t29 - _t25;
+    const kg_vd _yr59 = _yr44 - _t18;
+    const kg_vd _yr60 = _t27 + _yr45;
+    const kg_vd _yr61 = _t31 + _t32 + _yr46;
+    const kg_vd _yr62 = _t24 + _t25 + _t29;
+    const kg_vd _t33 = -_yr62;
+    const kg_vd _yr63 = _t29 + _t33;
+    const kg_vd _yr64 = _t25 + _t33;
+    const kg_vd _yr65 = _t24 + _t33;
+    const kg_vd _yr66 = _yr34 + 0.15004999999999999*_yr46 - 0.020299999999999985*_t24 - 0.020299999999999985*_t25 - 0.15004999999999999*_t30;
+    const kg_vd _yr67 = _yr32 + 0.020299999999999985*_t23 + 0.020299999999999985*_yr46 + 0.15004999999999999*_t24 + 0.15004999999999999*_t29;
+    const kg_vd _yr68 = _yr35 + 0.020299999999999985*_t22 - 0.020299999999999985*_yr45 - 0.15004999999999999*_t20 - 0.15004999999999999*_yr44;
+    const kg_vd _yr69 = _yr66*c_q4 + _yr67*s_q4;
+    const kg_vd _yr70 = _yr67*c_q4 - _yr66*s_q4;
+    const kg_vd _yr71 = _yr36*c_q4 + _yr40*s_q4;
+    const kg_vd _yr72 = _yr40*c_q4 - _yr36*s_q4;
+    const kg_vd _yr73 = _yr44*c_q4 + _yr45*s_q4;
+    const kg_vd _yr74 = _yr45*c_q4 - _yr44*s_q4;
+    const kg_vd _yr75 = _yr37 + qd4;
+    const kg_vd _yr76 = _yr41*c_q4 + _yr43*s_q4;
+    const kg_vd _yr77 = _yr43*c_q4 - _yr41*s_q4;
+    const kg_vd _yr78 = _yr42 + qd_r4;
+    const kg_vd _yr79 = _yr73 + _yr72*qd_r4;
+    const kg_vd _yr80 = _yr74 - _yr71*qd_r4;
+    const kg_vd _yr81 = _yr46 + qdd_r4;
+    const kg_vd _t34 = _yr72*_yr78;
+    const kg_vd _t35 = -(1.0/2.0)*_t34;
+    const kg_vd _t36 = _yr75*_yr77;
+    const kg_vd _t37 = (1.0/2.0)*_t36;
+    const kg_vd _yr82 = _t35 + _t37 + _yr79;
+    const kg_vd _t38 = _yr75*_yr76;
+    const kg_vd _yr83 = _yr80 - _t38;
+    const kg_vd _t39 = _yr72*_yr76;
+    const kg_vd _yr84 = _t39 + _yr81;
+    const kg_vd _yr85 = _t35 - _t37;
+    const kg_vd _t40 = _yr75*_yr78;
+    const kg_vd _t41 = _yr72*_yr77;
+    const kg_vd _yr86 = _t41 - _t40;
+    const kg_vd _t42 = (1.0/2.0)*_t38;
+    const kg_vd _t43 = _yr71*_yr78;
+    const kg_vd _t44 = (1.0/2.0)*_t43;
+    const kg_vd _yr87 = _t42 + _t44;
+    const kg_vd _yr88 = _t36 + _yr79;
+    const kg_vd _t45 = _yr71*_yr76;
+    const kg_vd _yr89 = _t40 - _t45;
+    const kg_vd _yr90 = _t44 + _yr80 - _t42;
+    const kg_vd _t46 = _yr71*_yr77;
+    const kg_vd _yr91 = _yr81 - _t46;
+    const kg_vd _t47 = (1.0/2.0)*_t39;
+    const kg_vd _t48 = -(1.0/2.0)*_t46;
+    const kg_vd _yr92 = _t48 - _t47;
+    const kg_vd _yr93 = _t45 - _t41;
+    const kg_vd _yr94 = _yr79 - _t34;
+    const kg_vd _yr95 = _t43 + _yr80;
+    const kg_vd _yr96 = _t47 + _t48 + _yr81;
+    const kg_vd _yr97 = _t40 + _t41 + _t45;
+    const kg_vd _t49 = -_yr97;
+    const kg_vd _yr98 = _t45 + _t49;
+    const kg_vd _yr99 = _t41 + _t49;
+    const kg_vd _yr100 = _t40 + _t49;
+    const kg_vd _yr101 = _yr69 + 0.43180000000000002*_t43 + 0.43180000000000002*_yr80;
+    const kg_vd _yr102 = _yr70 + 0.43180000000000002*_t34 - 0.43180000000000002*_yr79;
+    const kg_vd _yr103 = _yr68 - 0.43180000000000002*_t41 - 0.43180000000000002*_t45;
+    const kg_vd _yr104 = _yr101*c_q5 + _yr103*s_q5;
+    const kg_vd _yr105 = _yr103*c_q5 - _yr101*s_q5;
+    const kg_vd _yr106 = _yr71*c_q5 + _yr75*s_q5;
+    const kg_vd _yr107 = _yr75*c_q5 - _yr71*s_q5;
+    const kg_vd _yr108 = _yr79*c_q5 + _yr81*s_q5;
+    const kg_vd _yr109 = _yr81*c_q5 - _yr79*s_q5;
+    const kg_vd _yr110 = _yr72 - qd5;
+    const kg_vd _yr111 = _yr76*c_q5 + _yr78*s_q5;
+    const kg_vd _yr112 = _yr78*c_q5 - _yr76*s_q5;
+    const kg_vd _yr113 = _yr77 - qd_r5;
+    const kg_vd _yr114 = _yr108 + _yr107*qd_r5;
+    const kg_vd _yr115 = _yr80 - qdd_r5;
+    const kg_vd _yr116 = _yr109 - _yr106*qd_r5;
+    const kg_vd _t50 = _yr110*_yr112;
+    const kg_vd _t51 = -(1.0/2.0)*_t50;
+    const kg_vd _t52 = _yr107*_yr113;
+    const kg_vd _t53 = (1.0/2.0)*_t52;
+    const kg_vd _yr117 = _t51 + _t53 + _yr114;
+    const kg_vd _t54 = _yr107*_yr111;
+    const kg_vd _yr118 = _yr115 - _t54;
+    const kg_vd _t55 = _yr110*_yr111;
+    const kg_vd _yr119 = _t55 + _yr116;
+    const kg_vd _yr120 = _t51 - _t53;
+    const kg_vd _t56 = _yr107*_yr112;
+    const kg_vd _t57 = _yr110*_yr113;
+    const kg_vd _yr121 = _t57 - _t56;
+    const kg_vd _t58 = (1.0/2.0)*_t54;
+    const kg_vd _t59 = _yr106*_yr112;
+    const kg_vd _t60 = (1.0/2.0)*_t59;
+    const kg_vd _yr122 = _t58 + _t60;
+    const kg_vd _yr123 = _t52 + _yr114;
+    const kg_vd _t61 = _yr106*_yr111;
+    const kg_vd _yr124 = _t56 - _t61;
+    const kg_vd _yr125 = _t60 + _yr115 - _t58;
+    const kg_vd _t62 = _yr106*_yr113;
+    const kg_vd _yr126 = _yr116 - _t62;
+    const kg_vd _t63 = (1.0/2.0)*_t55;
+    const kg_vd _t64 = -(1.0/2.0)*_t62;
+    const kg_vd _yr127 = _t64 - _t63;
+    const kg_vd _yr128 = _t61 - _t57;
+    const kg_vd _yr129 = _yr114 - _t50;
+    const kg_vd _yr130 = _t59 + _yr115;
+    const kg_vd _yr131 = _t63 + _t64 + _yr116;
+    const kg_vd _yr132 = _t56 + _t57 + _t61;
+    const kg_vd _t65 = -_yr132;
+    const kg_vd _yr133 = _t61 + _t65;
+    const kg_vd _yr134 = _t57 + _t65;
+    const kg_vd _yr135 = _t56 + _t65;
+    const kg_vd _yr136 = _yr102*s_q6 + _yr104*c_q6;
+    const kg_vd _yr137 = _yr102*c_q6 - _yr104*s_q6;
+    const kg_vd _yr138 = _yr106*c_q6 + _yr110*s_q6;
+    const kg_vd _yr139 = _yr110*c_q6 - _yr106*s_q6;
+    const kg_vd _yr140 = _yr114*c_q6 + _yr115*s_q6;
+    const kg_vd _yr141 = _yr115*c_q6 - _yr114*s_q6;
+    const kg_vd _yr142 = _yr107 + qd6;
+    const kg_vd _yr143 = _yr111*c_q6 + _yr113*s_q6;
+    const kg_vd _yr144 = _yr113*c_q6 - _yr111*s_q6;
+    const kg_vd _yr145 = _yr112 + qd_r6;
+    const kg_vd _yr146 = _yr140 + _yr139*qd_r6;
+    const kg_vd _yr147 = _yr141 - _yr138*qd_r6;
+    const kg_vd _yr148 = _yr116 + qdd_r6;
+    const kg_vd _t66 = _yr139*_yr145;
+    const kg_vd _t67 = -(1.0/2.0)*_t66;
+    const kg_vd _t68 = _yr142*_yr144;
+    const kg_vd _t69 = (1.0/2.0)*_t68;
+    const kg_vd _yr149 = _t67 + _t69 + _yr146;
+    const kg_vd _t70 = _yr142*_yr143;
+    const kg_vd _yr150 = _yr147 - _t70;
+    const kg_vd _t71 = _yr139*_yr143;
+    const kg_vd _yr151 = _t71 + _yr148;
+    const kg_vd _yr152 = _t67 - _t69;
+    const kg_vd _t72 = _yr142*_yr145;
+    const kg_vd _t73 = _yr139*_yr144;
+    const kg_vd _yr153 = _t73 - _t72;
+    const kg_vd _t74 = (1.0/2.0)*_t70;
+    const kg_vd _t75 = _yr138*_yr145;
+    const kg_vd _t76 = (1.0/2.0)*_t75;
+    const kg_vd _yr154 = _t74 + _t76;
+    const kg_vd _yr155 = _t68 + _yr146;
+    const kg_vd _t77 = _yr138*_yr143;
+    const kg_vd _yr156 = _t72 - _t77;
+    const kg_vd _yr157 = _t76 + _yr147 - _t74;
+    const kg_vd _t78 = _yr138*_yr144;
+    const kg_vd _yr158 = _yr148 - _t78;
+    const kg_vd _t79 = (1.0/2.0)*_t71;
+    const kg_vd _t80 = -(1.0/2.0)*_t78;
+    const kg_vd _yr159 = _t80 - _t79;
+    const kg_vd _yr160 = _t77 - _t73;
+    const kg_vd _yr161 = _yr146 - _t66;
+    const kg_vd _yr162 = _t75 + _yr147;
+    const kg_vd _yr163 = _t79 + _t80 + _yr148;
+    const kg_vd _yr164 = _t72 + _t73 + _t77;
+    const kg_vd _t81 = -_yr164;
+    const kg_vd _yr165 = _t77 + _t81;
+    const kg_vd _yr166 = _t73 + _t81;
+    const kg_vd _yr167 = _t72 + _t81;
+    const kg_vd _yr168 = 0.43180000000000002*c_q2;
+    const kg_vd _yr169 = c_q2*s_q3 + c_q3*s_q2;
+    const kg_vd _yr170 = c_q2*c_q3 - s_q2*s_q3;
+    const kg_vd _yr171 = 0.15004999999999999*_yr170;
+    const kg_vd _yr172 = _yr168 + 0.020299999999999985*_yr170;
+    const kg_vd _yr173 = -0.15004999999999999*_yr169;
+    const kg_vd _yr174 = _yr169*c_q4;
+    const kg_vd _yr175 = -_yr169*s_q4;
+    const kg_vd _yr176 = _yr171*c_q4 + _yr172*s_q4;
+    const kg_vd _yr177 = _yr172*c_q4 - _yr171*s_q4;
+    const kg_vd _yr178 = _yr176 + 0.43180000000000002*_yr175;
+    const kg_vd _yr179 = _yr177 - 0.43180000000000002*_yr174;
+    const kg_vd _yr180 = _yr170*s_q5 + _yr174*c_q5;
+    const kg_vd _yr181 = _yr170*c_q5 - _yr174*s_q5;
+    const kg_vd _yr182 = _yr173*s_q5 + _yr178*c_q5;
+    const kg_vd _yr183 = _yr173*c_q5 - _yr178*s_q5;
+    const kg_vd _yr184 = _yr175*s_q6 + _yr180*c_q6;
+    const kg_vd _yr185 = _yr175*c_q6 - _yr180*s_q6;
+    const kg_vd _yr186 = _yr179*s_q6 + _yr182*c_q6;
+    const kg_vd _yr187 = _yr179*c_q6 - _yr182*s_q6;
+    const kg_vd _yr188 = 0.43180000000000002*s_q3;
+    const kg_vd _yr189 = 0.43180000000000002*c_q3;
+    const kg_vd _yr190 = 0.020299999999999985 + _yr189;
+    const kg_vd _yr191 = _yr188*c_q4;
+    const kg_vd _yr192 = -_yr188*s_q4;
+    const kg_vd _t82 = -0.43180000000000002*c_q4;
+    const kg_vd _yr193 = _t82 + _yr191;
+    const kg_vd _t83 = 0.43180000000000002*s_q4;
+    const kg_vd _yr194 = _t83 + _yr192;
+    const kg_vd _yr195 = -c_q5*s_q4;
+    const kg_vd _yr196 = s_q4*s_q5;
+    const kg_vd _yr197 = _yr190*s_q5 + _yr193*c_q5;
+    const kg_vd _yr198 = _yr190*c_q5 - _yr193*s_q5;
+    const kg_vd _yr199 = _yr195*c_q6 - c_q4*s_q6;
+    const kg_vd _yr200 = -_yr195*s_q6 - c_q4*c_q6;
+    const kg_vd _yr201 = _yr194*s_q6 + _yr197*c_q6;
+    const kg_vd _yr202 = _yr194*c_q6 - _yr197*s_q6;
+    const kg_vd _yr203 = _t82;
+    const kg_vd _yr204 = _t83;
+    const kg_vd _yr205 = 0.020299999999999985*s_q5 + _yr203*c_q5;
+    const kg_vd _yr206 = 0.020299999999999985*c_q5 - _yr203*s_q5;
+    const kg_vd _yr207 = _yr204*s_q6 + _yr205*c_q6;
+    const kg_vd _yr208 = _yr204*c_q6 - _yr205*s_q6;
+    const kg_vd _yr209 = c_q6*s_q5;
+    const kg_vd _yr210 = -s_q5*s_q6;
+    const kg_vd _u0 = _yr22*c_q2;
+    const kg_vd _u1 = _yr15*s_q2;
+    const kg_vd _u2 = _yr170*_yr57;
+    const kg_vd _u3 = _yr169*_yr50;
+    const kg_vd _u4 = _yr175*_yr87;
+    const kg_vd _u5 = _yr170*_yr92;
+    const kg_vd _u6 = _yr174*_yr85;
+    const kg_vd _u7 = _yr105*_yr183;
+    const kg_vd _u8 = _yr127*_yr181;
+    const kg_vd _u9 = _yr122*_yr175;
+    const kg_vd _u10 = _yr120*_yr180;
+    const kg_vd _u11 = _yr159*_yr181;
+    const kg_vd _u12 = _yr154*_yr185;
+    const kg_vd _u13 = _yr152*_yr184;
+    const kg_vd _u14 = -_yr34;
+    const kg_vd _u15 = -_yr52;
+    const kg_vd _u16 = -_yr53;
+    const kg_vd _u17 = -_yr54;
+    const kg_vd _u18 = -_yr55;
+    const kg_vd _u19 = -_yr56;
+    const kg_vd _u20 = _yr68*c_q4;
+    const kg_vd _u21 = -_yr68*s_q4;
+    const kg_vd _u22 = _yr70*s_q4 - _yr69*c_q4;
+    const kg_vd _u23 = _yr87*c_q4;
+    const kg_vd _u24 = -_u23 - _yr82*s_q4;
+    const kg_vd _u25 = -_yr83*s_q4 - _yr88*c_q4;
+    const kg_vd _u26 = -_yr84*s_q4 - _yr89*c_q4;
+    const kg_vd _u27 = _yr85*s_q4;
+    const kg_vd _u28 = -_u27 - _yr90*c_q4;
+    const kg_vd _u29 = -_yr86*s_q4 - _yr91*c_q4;
+    const kg_vd _u30 = _u23 + _u27;
+    const kg_vd _u31 = _yr105*_yr198;
+    const kg_vd _u32 = _yr102*_yr196 + _yr105*c_q4;
+    const kg_vd _u33 = _yr105*_yr195 - _yr104*_yr196;
+    const kg_vd _u34 = -_yr102*_yr195 - _yr104*c_q4;
+    const kg_vd _u35 = _yr122*c_q4;
+    const kg_vd _u36 = _yr127*_yr196;
+    const kg_vd _u37 = _u36 - _u35 + _yr117*_yr195;
+    const kg_vd _u38 = _yr118*_yr195 + _yr128*_yr196 - _yr123*c_q4;
+    const kg_vd _u39 = _yr119*_yr195 + _yr129*_yr196 - _yr124*c_q4;
+    const kg_vd _u40 = _yr120*_yr195;
+    const kg_vd _u41 = _u40 - _u36 - _yr125*c_q4;
+    const kg_vd _u42 = _yr121*_yr195 + _yr130*_yr196 - _yr126*c_q4;
+    const kg_vd _u43 = _u35 - _u40 + _yr131*_yr196;
+    const kg_vd _u44 = _yr137*_yr196 - _yr105*_yr200;
+    const kg_vd _u45 = _yr105*_yr199 - _yr136*_yr196;
+    const kg_vd _u46 = _yr136*_yr200 - _yr137*_yr199;
+    const kg_vd _u47 = _yr159*_yr196;
+    const kg_vd _u48 = _yr154*_yr200;
+    const kg_vd _u49 = _u47 + _u48 + _yr149*_yr199;
+    const kg_vd _u50 = _yr150*_yr199 + _yr155*_yr200 + _yr160*_yr196;
+    const kg_vd _u51 = _yr151*_yr199 + _yr156*_yr200 + _yr161*_yr196;
+    const kg_vd _u52 = _yr152*_yr199;
+    const kg_vd _u53 = _u52 - _u47 + _yr157*_yr200;
+    const kg_vd _u54 = _yr153*_yr199 + _yr158*_yr200 + _yr162*_yr196;
+    const kg_vd _u55 = -_u48 - _u52 + _yr163*_yr196;
+    const kg_vd _u56 = _yr105*_yr206;
+    const kg_vd _u57 = _yr127*c_q5;
+    const kg_vd _u58 = _yr120*s_q5;
+    const kg_vd _u59 = _yr159*c_q5;
+    const kg_vd _u60 = _yr154*_yr210;
+    const kg_vd _u61 = _yr152*_yr209;
+    const kg_vd _u62 = _yr154*c_q6;
+    const kg_vd _u63 = _yr152*s_q6;
+    out[0] = kg_vset(0);
+    out[1] = kg_vset(0);
+    out[2] = kg_vset(0);
+    out[3] = kg_vset(0);
+    out[4] = kg_vset(0);
+    out[5] = kg_vset(0);
+    out[6] = kg_vset(0);
+    out[7] = kg_vset(0);
+    out[8] = kg_vset(0);
+    out[9] = qdd_r1;
+    out[10] = kg_vset(0);
+    out[11] = kg_vset(0);
+    out[12] = _yr3*s_q2 - _yr2*c_q2;
+    out[13] = kg_vset(0);
+    out[14] = _u0 + _yr12*s_q2;
+    out[15] = _yr13*s_q2 + _yr23*c_q2;
+    out[16] = _yr14*s_q2 + _yr24*c_q2;
+    out[17] = _u1 - _u0;
+    out[18] = _yr16*s_q2 + _yr25*c_q2;
+    out[19] = -_u1 + _yr26*c_q2;
+    out[20] = _yr168*_yr32;
+    out[21] = _yr168*_yr49 + _yr170*_yr32;
+    out[22] = _yr168*_yr64 + _yr169*_yr35 - _yr170*_yr34;
+    out[23] = -_yr168*_yr59 - _yr169*_yr32;
+    out[24] = _u2 + _yr169*_yr47;
+    out[25] = _yr169*_yr48 + _yr170*_yr58;
+    out[26] = _yr169*_yr49 + _yr170*_yr59;
+    out[27] = _u3 - _u2;
+    out[28] = _yr169*_yr51 + _yr170*_yr60;
+    out[29] = -_u3 + _yr170*_yr61;
+    out[30] = _yr173*_yr68 + _yr176*_yr69 + _yr177*_yr70;
+    out[31] = _yr170*_yr70 + _yr176*_yr98 + _yr177*_yr84 - _yr173*_yr83 - _yr175*_yr68;
+    out[32] = _yr173*_yr88 + _yr174*_yr68 + _yr177*_yr99 - _yr170*_yr69 - _yr176*_yr91;
+    out[33] = _yr100*_yr173 + _yr175*_yr69 + _yr176*_yr95 - _yr174*_yr70 - _yr177*_yr94;
+    out[34] = _u4 + _u5 + _yr174*_yr82;
+    out[35] = _yr170*_yr93 + _yr174*_yr83 + _yr175*_yr88;
+    out[36] = _yr170*_yr94 + _yr174*_yr84 + _yr175*_yr89;
+    out[37] = _u6 - _u5 + _yr175*_yr90;
+    out[38] = _yr170*_yr95 + _yr174*_yr86 + _yr175*_yr91;
+    out[39] = -_u4 - _u6 + _yr170*_yr96;
+    out[40] = _u7 + _yr102*_yr179 + _yr104*_yr182;
+    out[41] = _yr102*_yr181 + _yr119*_yr179 + _yr133*_yr182 - _yr105*_yr175 - _yr118*_yr183;
+    out[42] = _yr105*_yr180 + _yr123*_yr183 + _yr134*_yr179 - _yr104*_yr181 - _yr126*_yr182;
+    out[43] = _yr104*_yr175 + _yr130*_yr182 + _yr135*_yr183 - _yr102*_yr180 - _yr129*_yr179;
+    out[44] = _u8 + _u9 + _yr117*_yr180;
+    out[45] = _yr118*_yr180 + _yr123*_yr175 + _yr128*_yr181;
+    out[46] = _yr119*_yr180 + _yr124*_yr175 + _yr129*_yr181;
+    out[47] = _u10 - _u8 + _yr125*_yr175;
+    out[48] = _yr121*_yr180 + _yr126*_yr175 + _yr130*_yr181;
+    out[49] = -_u10 - _u9 + _yr131*_yr181;
+    out[50] = _u7 + _yr136*_yr186 + _yr137*_yr187;
+    out[51] = _yr137*_yr181 + _yr151*_yr187 + _yr165*_yr186 - _yr105*_yr185 - _yr150*_yr183;
+    out[52] = _yr105*_yr184 + _yr155*_yr183 + _yr166*_yr187 - _yr136*_yr181 - _yr158*_yr186;
+    out[53] = _yr136*_yr185 + _yr162*_yr186 + _yr167*_yr183 - _yr137*_yr184 - _yr161*_yr187;
+    out[54] = _u11 + _u12 + _yr149*_yr184;
+    out[55] = _yr150*_yr184 + _yr155*_yr185 + _yr160*_yr181;
+    out[56] = _yr151*_yr184 + _yr156*_yr185 + _yr161*_yr181;
+    out[57] = _u13 - _u11 + _yr157*_yr185;
+    out[58] = _yr153*_yr184 + _yr158*_yr185 + _yr162*_yr181;
+    out[59] = -_u12 - _u13 + _yr163*_yr181;
+    out[60] = qd1;
+    out[61] = kg_vsign(qd1);
+    out[62] = kg_vset(1);
+    out[63] = qdd_r1;
+    out[64] = kg_vset(0);
+    out[65] = kg_vset(0);
+    out[66] = kg_vset(0);
+    out[67] = kg_vset(0);
+    out[68] = kg_vset(0);
+    out[69] = kg_vset(0);
+    out[70] = kg_vset(0);
+    out[71] = kg_vset(0);
+    out[72] = kg_vset(0);
+    out[73] = kg_vset(0);
+    out[74] = kg_vset(0);
+    out[75] = kg_vset(0);
+    out[76] = kg_vset(0);
+    out[77] = kg_vset(0);
+    out[78] = kg_vset(0);
+    out[79] = kg_vset(0);
+    out[80] = kg_vset(0);
+    out[81] = kg_vset(0);
+    out[82] = kg_vset(0);
+    out[83] = kg_vset(0);
+    out[84] = kg_vset(0);
+    out[85] = kg_vset(0);
+    out[86] = kg_vset(0);
+    out[87] = kg_vset(0);
+    out[88] = kg_vset(0);
+    out[89] = kg_vset(0);
+    out[90] = kg_vset(0);
+    out[91] = kg_vset(0);
+    out[92] = kg_vset(0);
+    out[93] = kg_vset(0);
+    out[94] = kg_vset(0);
+    out[95] = _yr3;
+    out[96] = kg_vset(0);
+    out[97] = -_yr2;
+    out[98] = -_yr17;
+    out[99] = -_yr18;
+    out[100] = -_yr19;
+    out[101] = -_yr20;
+    out[102] = -_yr21;
+    out[103] = _yr17;
+    out[104] = _yr188*_yr34 + _yr189*_yr35;
+    out[105] = _yr35 + _yr188*_yr63 - _yr189*_yr48;
+    out[106] = _yr189*_yr53 - _yr188*_yr56;
+    out[107] = _u14 + _yr188*_yr60 + _yr189*_yr65;
+    out[108] = _u15;
+    out[109] = _u16;
+    out[110] = _u17;
+    out[111] = _u18;
+    out[112] = _u19;
+    out[113] = _yr52;
+    out[114] = _yr190*_yr68 + _yr191*_yr69 + _yr192*_yr70;
+    out[115] = _u20 + _yr191*_yr98 + _yr192*_yr84 - _yr190*_yr83;
+    out[116] = _u21 + _yr190*_yr88 + _yr192*_yr99 - _yr191*_yr91;
+    out[117] = _u22 + _yr100*_yr190 + _yr191*_yr95 - _yr192*_yr94;
+    out[118] = _u24;
+    out[119] = _u25;
+    out[120] = _u26;
+    out[121] = _u28;
+    out[122] = _u29;
+    out[123] = _u30;
+    out[124] = _u31 + _yr102*_yr194 + _yr104*_yr197;
+    out[125] = _u32 + _yr119*_yr194 + _yr133*_yr197 - _yr118*_yr198;
+    out[126] = _u33 + _yr123*_yr198 + _yr134*_yr194 - _yr126*_yr197;
+    out[127] = _u34 + _yr130*_yr197 + _yr135*_yr198 - _yr129*_yr194;
+    out[128] = _u37;
+    out[129] = _u38;
+    out[130] = _u39;
+    out[131] = _u41;
+    out[132] = _u42;
+    out[133] = _u43;
+    out[134] = _u31 + _yr136*_yr201 + _yr137*_yr202;
+    out[135] = _u44 + _yr151*_yr202 + _yr165*_yr201 - _yr150*_yr198;
+    out[136] = _u45 + _yr155*_yr198 + _yr166*_yr202 - _yr158*_yr201;
+    out[137] = _u46 + _yr162*_yr201 + _yr167*_yr198 - _yr161*_yr202;
+    out[138] = _u49;
+    out[139] = _u50;
+    out[140] = _u51;
+    out[141] = _u53;
+    out[142] = _u54;
+    out[143] = _u55;
+    out[144] = kg_vset(0);
+    out[145] = kg_vset(0);
+    out[146] = kg_vset(0);
+    out[147] = kg_vset(0);
+    out[148] = qd2;
+    out[149] = kg_vsign(qd2);
+    out[150] = kg_vset(1);
+    out[151] = qdd_r2;
+    out[152] = kg_vset(0);
+    out[153] = kg_vset(0);
+    out[154] = kg_vset(0);
+    out[155] = kg_vset(0);
+    out[156] = kg_vset(0);
+    out[157] = kg_vset(0);
+    out[158] = kg_vset(0);
+    out[159] = kg_vset(0);
+    out[160] = kg_vset(0);
+    out[161] = kg_vset(0);
+    out[162] = kg_vset(0);
+    out[163] = kg_vset(0);
+    out[164] = kg_vset(0);
+    out[165] = kg_vset(0);
+    out[166] = kg_vset(0);
+    out[167] = kg_vset(0);
+    out[168] = kg_vset(0);
+    out[169] = kg_vset(0);
+    out[170] = kg_vset(0);
+    out[171] = kg_vset(0);
+    out[172] = kg_vset(0);
+    out[173] = kg_vset(0);
+    out[174] = kg_vset(0);
+    out[175] = kg_vset(0);
+    out[176] = kg_vset(0);
+    out[177] = kg_vset(0);
+    out[178] = kg_vset(0);
+    out[179] = kg_vset(0);
+    out[180] = kg_vset(0);
+    out[181] = kg_vset(0);
+    out[182] = kg_vset(0);
+    out[183] = kg_vset(0);
+    out[184] = kg_vset(0);
+    out[185] = kg_vset(0);
+    out[186] = kg_vset(0);
+    out[187] = kg_vset(0);
+    out[188] = kg_vset(0);
+    out[189] = _yr35;
+    out[190] = kg_vset(0);
+    out[191] = _u14;
+    out[192] = _u15;
+    out[193] = _u16;
+    out[194] = _u17;
+    out[195] = _u18;
+    out[196] = _u19;
+    out[197] = _yr52;
+    out[198] = 0.020299999999999985*_yr68;
+    out[199] = _u20 - 0.020299999999999985*_yr83;
+    out[200] = _u21 + 0.020299999999999985*_yr88;
+    out[201] = _u22 + 0.020299999999999985*_yr100;
+    out[202] = _u24;
+    out[203] = _u25;
+    out[204] = _u26;
+    out[205] = _u28;
+    out[206] = _u29;
+    out[207] = _u30;
+    out[208] = _u56 + _yr102*_yr204 + _yr104*_yr205;
+    out[209] = _u32 + _yr119*_yr204 + _yr133*_yr205 - _yr118*_yr206;
+    out[210] = _u33 + _yr123*_yr206 + _yr134*_yr204 - _yr126*_yr205;
+    out[211] = _u34 + _yr130*_yr205 + _yr135*_yr206 - _yr129*_yr204;
+    out[212] = _u37;
+    out[213] = _u38;
+    out[214] = _u39;
+    out[215] = _u41;
+    out[216] = _u42;
+    out[217] = _u43;
+    out[218] = _u56 + _yr136*_yr207 + _yr137*_yr208;
+    out[219] = _u44 + _yr151*_yr208 + _yr165*_yr207 - _yr150*_yr206;
+    out[220] = _u45 + _yr155*_yr206 + _yr166*_yr208 - _yr158*_yr207;
+    out[221] = _u46 + _yr162*_yr207 + _yr167*_yr206 - _yr161*_yr208;
+    out[222] = _u49;
+    out[223] = _u50;
+    out[224] = _u51;
+    out[225] = _u53;
+    out[226] = _u54;
+    out[227] = _u55;
+    out[228] = kg_vset(0);
+    out[229] = kg_vset(0);
+    out[230] = kg_vset(0);
+    out[231] = kg_vset(0);
+    out[232] = kg_vset(0);
+    out[233] = kg_vset(0);
+    out[234] = kg_vset(0);
+    out[235] = kg_vset(0);
+    out[236] = qd3;
+    out[237] = kg_vsign(qd3);
+    out[238] = kg_vset(1);
+    out[239] = qdd_r3;
+    out[240] = kg_vset(0);
+    out[241] = kg_vset(0);
+    out[242] = kg_vset(0);
+    out[243] = kg_vset(0);
+    out[244] = kg_vset(0);
+    out[245] = kg_vset(0);
+    out[246] = kg_vset(0);
+    out[247] = kg_vset(0);
+    out[248] = kg_vset(0);
+    out[249] = kg_vset(0);
+    out[250] = kg_vset(0);
+    out[251] = kg_vset(0);
+    out[252] = kg_vset(0);
+    out[253] = kg_vset(0);
+    out[254] = kg_vset(0);
+    out[255] = kg_vset(0);
+    out[256] = kg_vset(0);
+    out[257] = kg_vset(0);
+    out[258] = kg_vset(0);
+    out[259] = kg_vset(0);
+    out[260] = kg_vset(0);
+    out[261] = kg_vset(0);
+    out[262] = kg_vset(0);
+    out[263] = kg_vset(0);
+    out[264] = kg_vset(0);
+    out[265] = kg_vset(0);
+    out[266] = kg_vset(0);
+    out[267] = kg_vset(0);
+    out[268] = kg_vset(0);
+    out[269] = kg_vset(0);
+    out[270] = kg_vset(0);
+    out[271] = kg_vset(0);
+    out[272] = kg_vset(0);
+    out[273] = kg_vset(0);
+    out[274] = kg_vset(0);
+    out[275] = kg_vset(0);
+    out[276] = kg_vset(0);
+    out[277] = kg_vset(0);
+    out[278] = kg_vset(0);
+    out[279] = kg_vset(0);
+    out[280] = kg_vset(0);
+    out[281] = kg_vset(0);
+    out[282] = kg_vset(0);
+    out[283] = _yr70;
+    out[284] = -_yr69;
+    out[285] = kg_vset(0);
+    out[286] = _yr92;
+    out[287] = _yr93;
+    out[288] = _yr94;
+    out[289] = -_yr92;
+    out[290] = _yr95;
+    out[291] = _yr96;
+    out[292] = kg_vset(0);
+    out[293] = _yr102*c_q5;
+    out[294] = _yr105*s_q5 - _yr104*c_q5;
+    out[295] = -_yr102*s_q5;
+    out[296] = _u57 + _yr117*s_q5;
+    out[297] = _yr118*s_q5 + _yr128*c_q5;
+    out[298] = _yr119*s_q5 + _yr129*c_q5;
+    out[299] = _u58 - _u57;
+    out[300] = _yr121*s_q5 + _yr130*c_q5;
+    out[301] = -_u58 + _yr131*c_q5;
+    out[302] = kg_vset(0);
+    out[303] = _yr137*c_q5 - _yr105*_yr210;
+    out[304] = _yr105*_yr209 - _yr136*c_q5;
+    out[305] = _yr136*_yr210 - _yr137*_yr209;
+    out[306] = _u59 + _u60 + _yr149*_yr209;
+    out[307] = _yr150*_yr209 + _yr155*_yr210 + _yr160*c_q5;
+    out[308] = _yr151*_yr209 + _yr156*_yr210 + _yr161*c_q5;
+    out[309] = _u61 - _u59 + _yr157*_yr210;
+    out[310] = _yr153*_yr209 + _yr158*_yr210 + _yr162*c_q5;
+    out[311] = -_u60 - _u61 + _yr163*c_q5;
+    out[312] = kg_vset(0);
+    out[313] = kg_vset(0);
+    out[314] = kg_vset(0);
+    out[315] = kg_vset(0);
+    out[316] = kg_vset(0);
+    out[317] = kg_vset(0);
+    out[318] = kg_vset(0);
+    out[319] = kg_vset(0);
+    out[320] = kg_vset(0);
+    out[321] = kg_vset(0);
+    out[322] = kg_vset(0);
+    out[323] = kg_vset(0);
+    out[324] = qd4;
+    out[325] = kg_vsign(qd4);
+    out[326] = kg_vset(1);
+    out[327] = qdd_r4;
+    out[328] = kg_vset(0);
+    out[329] = kg_vset(0);
+    out[330] = kg_vset(0);
+    out[331] = kg_vset(0);
+    out[332] = kg_vset(0);
+    out[333] = kg_vset(0);
+    out[334] = kg_vset(0);
+    out[335] = kg_vset(0);
+    out[336] = kg_vset(0);
+    out[337] = kg_vset(0);
+    out[338] = kg_vset(0);
+    out[339] = kg_vset(0);
+    out[340] = kg_vset(0);
+    out[341] = kg_vset(0);
+    out[342] = kg_vset(0);
+    out[343] = kg_vset(0);
+    out[344] = kg_vset(0);
+    out[345] = kg_vset(0);
+    out[346] = kg_vset(0);
+    out[347] = kg_vset(0);
+    out[348] = kg_vset(0);
+    out[349] = kg_vset(0);
+    out[350] = kg_vset(0);
+    out[351] = kg_vset(0);
+    out[352] = kg_vset(0);
+    out[353] = kg_vset(0);
+    out[354] = kg_vset(0);
+    out[355] = kg_vset(0);
+    out[356] = kg_vset(0);
+    out[357] = kg_vset(0);
+    out[358] = kg_vset(0);
+    out[359] = kg_vset(0);
+    out[360] = kg_vset(0);
+    out[361] = kg_vset(0);
+    out[362] = kg_vset(0);
+    out[363] = kg_vset(0);
+    out[364] = kg_vset(0);
+    out[365] = kg_vset(0);
+    out[366] = kg_vset(0);
+    out[367] = kg_vset(0);
+    out[368] = kg_vset(0);
+    out[369] = kg_vset(0);
+    out[370] = kg_vset(0);
+    out[371] = kg_vset(0);
+    out[372] = kg_vset(0);
+    out[373] = kg_vset(0);
+    out[374] = kg_vset(0);
+    out[375] = kg_vset(0);
+    out[376] = kg_vset(0);
+    out[377] = _yr105;
+    out[378] = kg_vset(0);
+    out[379] = -_yr104;
+    out[380] = -_yr122;
+    out[381] = -_yr123;
+    out[382] = -_yr124;
+    out[383] = -_yr125;
+    out[384] = -_yr126;
+    out[385] = _yr122;
+    out[386] = kg_vset(0);
+    out[387] = _yr105*c_q6;
+    out[388] = -_yr105*s_q6;
+    out[389] = _yr137*s_q6 - _yr136*c_q6;
+    out[390] = -_u62 - _yr149*s_q6;
+    out[391] = -_yr150*s_q6 - _yr155*c_q6;
+    out[392] = -_yr151*s_q6 - _yr156*c_q6;
+    out[393] = -_u63 - _yr157*c_q6;
+    out[394] = -_yr153*s_q6 - _yr158*c_q6;
+    out[395] = _u62 + _u63;
+    out[396] = kg_vset(0);
+    out[397] = kg_vset(0);
+    out[398] = kg_vset(0);
+    out[399] = kg_vset(0);
+    out[400] = kg_vset(0);
+    out[401] = kg_vset(0);
+    out[402] = kg_vset(0);
+    out[403] = kg_vset(0);
+    out[404] = kg_vset(0);
+    out[405] = kg_vset(0);
+    out[406] = kg_vset(0);
+    out[407] = kg_vset(0);
+    out[408] = kg_vset(0);
+    out[409] = kg_vset(0);
+    out[410] = kg_vset(0);
+    out[411] = kg_vset(0);
+    out[412] = qd5;
+    out[413] = kg_vsign(qd5);
+    out[414] = kg_vset(1);
+    out[415] = qdd_r5;
+    out[416] = kg_vset(0);
+    out[417] = kg_vset(0);
+    out[418] = kg_vset(0);
+    out[419] = kg_vset(0);
+    out[420] = kg_vset(0);
+    out[421] = kg_vset(0);
+    out[422] = kg_vset(0);
+    out[423] = kg_vset(0);
+    out[424] = kg_vset(0);
+    out[425] = kg_vset(0);
+    out[426] = kg_vset(0);
+    out[427] = kg_vset(0);
+    out[428] = kg_vset(0);
+    out[429] = kg_vset(0);
+    out[430] = kg_vset(0);
+    out[431] = kg_vset(0);
+    out[432] = kg_vset(0);
+    out[433] = kg_vset(0);
+    out[434] = kg_vset(0);
+    out[435] = kg_vset(0);
+    out[436] = kg_vset(0);
+    out[437] = kg_vset(0);
+    out[438] = kg_vset(0);
+    out[439] = kg_vset(0);
+    out[440] = kg_vset(0);
+    out[441] = kg_vset(0);
+    out[442] = kg_vset(0);
+    out[443] = kg_vset(0);
+    out[444] = kg_vset(0);
+    out[445] = kg_vset(0);
+    out[446] = kg_vset(0);
+    out[447] = kg_vset(0);
+    out[448] = kg_vset(0);
+    out[449] = kg_vset(0);
+    out[450] = kg_vset(0);
+    out[451] = kg_vset(0);
+    out[452] = kg_vset(0);
+    out[453] = kg_vset(0);
+    out[454] = kg_vset(0);
+    out[455] = kg_vset(0);
+    out[456] = kg_vset(0);
+    out[457] = kg_vset(0);
+    out[458] = kg_vset(0);
+    out[459] = kg_vset(0);
+    out[460] = kg_vset(0);
+    out[461] = kg_vset(0);
+    out[462] = kg_vset(0);
+    out[463] = kg_vset(0);
+    out[464] = kg_vset(0);
+    out[465] = kg_vset(0);
+    out[466] = kg_vset(0);
+    out[467] = kg_vset(0);
+    out[468] = kg_vset(0);
+    out[469] = kg_vset(0);
+    out[470] = kg_vset(0);
+    out[471] = _yr137;
+    out[472] = -_yr136;
+    out[473] = kg_vset(0);
+    out[474] = _yr159;
+    out[475] = _yr160;
+    out[476] = _yr161;
+    out[477] = -_yr159;
+    out[478] = _yr162;
+    out[479] = _yr163;
+    out[480] = kg_vset(0);
+    out[481] = kg_vset(0);
+    out[482] = kg_vset(0);
+    out[483] = kg_vset(0);
+    out[484] = kg_vset(0);
+    out[485] = kg_vset(0);
+    out[486] = kg_vset(0);
+    out[487] = kg_vset(0);
+    out[488] = kg_vset(0);
+    out[489] = kg_vset(0);
+    out[490] = kg_vset(0);
+    out[491] = kg_vset(0);
+    out[492] = kg_vset(0);
+    out[493] = kg_vset(0);
+    out[494] = kg_vset(0);
+    out[495] = kg_vset(0);
+    out[496] = kg_vset(0);
+    out[497] = kg_vset(0);
+    out[498] = kg_vset(0);
+    out[499] = kg_vset(0);
+    out[500] = qd6;
+    out[501] = kg_vsign(qd6);
+    out[502] = kg_vset(1);
+    out[503] = qdd_r6;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
+/* Base passivity regressor Y_r1 (58 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b. */
+KG_SIMD_LINK void puma560_friction_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd_r1 = qd_r[0];
+    const kg_vd qd_r2 = qd_r[1];
+    const kg_vd qd_r3 = qd_r[2];
+    const kg_vd qd_r4 = qd_r[3];
+    const kg_vd qd_r5 = qd_r[4];
+    const kg_vd qd_r6 = qd_r[5];
+    const kg_vd qdd_r1 = qdd_r[0];
+    const kg_vd qdd_r2 = qdd_r[1];
+    const kg_vd qdd_r3 = qdd_r[2];
+    const kg_vd qdd_r4 = qdd_r[3];
+    const kg_vd qdd_r5 = qdd_r[4];
+    const kg_vd qdd_r6 = qdd_r[5];
+    const kg_vd g = p[0];
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    const kg_vd _yr2 = g*s_q2;
+    const kg_vd _yr3 = c_q2*g;
+    const kg_vd _yr4 = qd1*s_q2;
+    const kg_vd _yr5 = c_q2*qd1;
+    const kg_vd _yr6 = qdd_r1*s_q2;
+    const kg_vd _yr7 = c_q2*qdd_r1;
+    const kg_vd _yr8 = qd_r1*s_q2;
+    const kg_vd _yr9 = c_q2*qd_r1;
+    const kg_vd _t1 = _yr5*qd_r2;
+    const kg_vd _yr10 = _t1 + _yr6;
+    const kg_vd _t2 = _yr4*qd_r2;
+    const kg_vd _yr11 = _yr7 - _t2;
+    const kg_vd _t3 = (1.0/2.0)*_t1;
+    const kg_vd _t4 = _yr9*qd2;
+    const kg_vd _t5 = (1.0/2.0)*_t4;
+    const kg_vd _yr12 = _t5 + _yr10 - _t3;
+    const kg_vd _t6 = _yr5*_yr8;
+    const kg_vd _t7 = -qdd_r2;
+    const kg_vd _yr13 = _t7 - _t6;
+    const kg_vd _t8 = _yr8*qd2;
+    const kg_vd _yr14 = _yr11 - _t8;
+    const kg_vd _yr15 = _t3 + _t5;
+    const kg_vd _t10 = qd2*qd_r2;
+    const kg_vd _t9 = _yr5*_yr9;
+    const kg_vd _yr16 = _t10 - _t9;
+    const kg_vd _t11 = (1.0/2.0)*_t6;
+    const kg_vd _t12 = _yr4*_yr9;
+    const kg_vd _t13 = (1.0/2.0)*_t12;
+    const kg_vd _yr17 = _t11 + _t13;
+    const kg_vd _yr18 = _yr10 - _t1;
+    const kg_vd _t14 = _yr4*_yr8;
+    const kg_vd _yr19 = _t9 - _t14;
+    const kg_vd _yr20 = _t13 + _t7 - _t11;
+    const kg_vd _yr21 = _t2 + _yr11;
+    const kg_vd _t15 = (1.0/2.0)*_t8;
+    const kg_vd _t16 = (1.0/2.0)*_t2;
+    const kg_vd _yr22 = _t15 + _t16;
+    const kg_vd _yr23 = _t14 - _t10;
+    const kg_vd _yr24 = _t4 + _yr10;
+    const kg_vd _yr25 = _t12 + _t7;
+    const kg_vd _yr31 = _yr2 - 0.43180000000000002*_t10 - 0.43180000000000002*_t9;
+    const kg_vd _yr32 = 0.43180000000000002*_yr11 - 0.43180000000000002*_t8;
+    const kg_vd _yr33 = _yr3 + 0.43180000000000002*_t6 + 0.43180000000000002*qdd_r2;
+    const kg_vd _yr34 = _yr31*c_q3 + _yr33*s_q3;
+    const kg_vd _yr35 = _yr33*c_q3 - _yr31*s_q3;
+    const kg_vd _yr36 = _yr4*c_q3 + _yr5*s_q3;
+    const kg_vd _yr37 = _yr5*c_q3 - _yr4*s_q3;
+    const kg_vd _yr38 = _yr10*c_q3 + _yr11*s_q3;
+    const kg_vd _yr39 = _yr11*c_q3 - _yr10*s_q3;
+    const kg_vd _yr40 = -qd2 - qd3;
+    const kg_vd _yr41 = _yr8*c_q3 + _yr9*s_q3;
+    const kg_vd _yr42 = _yr9*c_q3 - _yr8*s_q3;
+    const kg_vd _yr43 = -qd_r2 - qd_r3;
+    const kg_vd _yr44 = _yr38 + _yr37*qd_r3;
+    const kg_vd _yr45 = _t7 - qdd_r3;
+    const kg_vd _yr46 = _yr39 - _yr36*qd_r3;
+    const kg_vd _t18 = _yr40*_yr42;
+    const kg_vd _t19 = -(1.0/2.0)*_t18;
+    const kg_vd _t20 = _yr37*_yr43;
+    const kg_vd _t21 = (1.0/2.0)*_t20;
+    const kg_vd _yr47 = _t19 + _t21 + _yr44;
+    const kg_vd _t22 = _yr37*_yr41;
+    const kg_vd _yr48 = _yr45 - _t22;
+    const kg_vd _t23 = _yr40*_yr41;
+    const kg_vd _yr49 = _t23 + _yr46;
+    const kg_vd _yr50 = _t19 - _t21;
+    const kg_vd _t24 = _yr37*_yr42;
+    const kg_vd _t25 = _yr40*_yr43;
+    const kg_vd _yr51 = _t25 - _t24;
+    const kg_vd _t26 = (1.0/2.0)*_t22;
+    const kg_vd _t27 = _yr36*_yr42;
+    const kg_vd _t28 = (1.0/2.0)*_t27;
+    const kg_vd _yr52 = _t26 + _t28;
+    const kg_vd _yr53 = _t20 + _yr44;
+    const kg_vd _t29 = _yr36*_yr41;
+    const kg_vd _yr54 = _t24 - _t29;
+    const kg_vd _yr55 = _t28 + _yr45 - _t26;
+    const kg_vd _t30 = _yr36*_yr43;
+    const kg_vd _yr56 = _yr46 - _t30;
+    const kg_vd _t31 = (1.0/2.0)*_t23;
+    const kg_vd _t32 = -(1.0/2.0)*_t30;
+    const kg_vd _yr57 = _t32 - _t31;
+    const kg_vd _yr58 = _t29 - _t25;
+    const kg_vd _yr59 = _yr44 - _t18;
+    const kg_vd _yr60 = _t27 + _yr45;
+    const kg_vd _yr62 = _t24 + _t25 + _t29;
+    const kg_vd _t33 = -_yr62;
+    const kg_vd _yr63 = _t29 + _t33;
+    const kg_vd _yr65 = _t24 + _t33;
+    const kg_vd _yr66 = _yr34 + 0.15004999999999999*_yr46 - 0.020299999999999985*_t24 - 0.020299999999999985*_t25 - 0.15004999999999999*_t30;
+    const kg_vd _yr67 = _yr32 + 0.020299999999999985*_t23 + 0.020299999999999985*_yr46 + 0.15004999999999999*_t24 + 0.15004999999999999*_t29;
+    const kg_vd _yr68 = _yr35 + 0.020299999999999985*_t22 - 0.020299999999999985*_yr45 - 0.15004999999999999*_t20 - 0.15004999999999999*_yr44;
+    const kg_vd _yr69 = _yr66*c_q4 + _yr67*s_q4;
+    const kg_vd _yr70 = _yr67*c_q4 - _yr66*s_q4;
+    const kg_vd _yr71 = _yr36*c_q4 + _yr40*s_q4;
+    const kg_vd _yr72 = _yr40*c_q4 - _yr36*s_q4;
+    const kg_vd _yr73 = _yr44*c_q4 + _yr45*s_q4;
+    const kg_vd _yr74 = _yr45*c_q4 - _yr44*s_q4;
+    const kg_vd _yr75 = _yr37 + qd4;
+    const kg_vd _yr76 = _yr41*c_q4 + _yr43*s_q4;
+    const kg_vd _yr77 = _yr43*c_q4 - _yr41*s_q4;
+    const kg_vd _yr78 = _yr42 + qd_r4;
+    const kg_vd _yr79 = _yr73 + _yr72*qd_r4;
+    const kg_vd _yr80 = _yr74 - _yr71*qd_r4;
+    const kg_vd _yr81 = _yr46 + qdd_r4;
+    const kg_vd _t34 = _yr72*_yr78;
+    const kg_vd _t35 = -(1.0/2.0)*_t34;
+    const kg_vd _t36 = _yr75*_yr77;
+    const kg_vd _t37 = (1.0/2.0)*_t36;
+    const kg_vd _yr82 = _t35 + _t37 + _yr79;
+    const kg_vd _t38 = _yr75*_yr76;
+    const kg_vd _yr83 = _yr80 - _t38;
+    const kg_vd _t39 = _yr72*_yr76;
+    const kg_vd _yr84 = _t39 + _yr81;
+    const kg_vd _yr85 = _t35 - _t37;
+    const kg_vd _t40 = _yr75*_yr78;
+    const kg_vd _t41 = _yr72*_yr77;
+    const kg_vd _yr86 = _t41 - _t40;
+    const kg_vd _t42 = (1.0/2.0)*_t38;
+    const kg_vd _t43 = _yr71*_yr78;
+    const kg_vd _t44 = (1.0/2.0)*_t43;
+    const kg_vd _yr87 = _t42 + _t44;
+    const kg_vd _yr88 = _t36 + _yr79;
+    const kg_vd _t45 = _yr71*_yr76;
+    const kg_vd _yr89 = _t40 - _t45;
+    const kg_vd _t46 = _yr71*_yr77;
+    const kg_vd _yr91 = _yr81 - _t46;
+    const kg_vd _t47 = (1.0/2.0)*_t39;
+    const kg_vd _t48 = -(1.0/2.0)*_t46;
+    const kg_vd _yr92 = _t48 - _t47;
+    const kg_vd _yr93 = _t45 - _t41;
+    const kg_vd _yr94 = _yr79 - _t34;
+    const kg_vd _yr95 = _t43 + _yr80;
+    const kg_vd _yr96 = _t47 + _t48 + _yr81;
+    const kg_vd _yr97 = _t40 + _t41 + _t45;
+    const kg_vd _t49 = -_yr97;
+    const kg_vd _yr98 = _t45 + _t49;
+    const kg_vd _yr99 = _t41 + _t49;
+    const kg_vd _yr101 = _yr69 + 0.43180000000000002*_t43 + 0.43180000000000002*_yr80;
+    const kg_vd _yr102 = _yr70 + 0.43180000000000002*_t34 - 0.43180000000000002*_yr79;
+    const kg_vd _yr103 = _yr68 - 0.43180000000000002*_t41 - 0.43180000000000002*_t45;
+    const kg_vd _yr104 = _yr101*c_q5 + _yr103*s_q5;
+    const kg_vd _yr105 = _yr103*c_q5 - _yr101*s_q5;
+    const kg_vd _yr106 = _yr71*c_q5 + _yr75*s_q5;
+    const kg_vd _yr107 = _yr75*c_q5 - _yr71*s_q5;
+    const kg_vd _yr108 = _yr79*c_q5 + _yr81*s_q5;
+    const kg_vd _yr109 = _yr81*c_q5 - _yr79*s_q5;
+    const kg_vd _yr110 = _yr72 - qd5;
+    const kg_vd _yr111 = _yr76*c_q5 + _yr78*s_q5;
+    const kg_vd _yr112 = _yr78*c_q5 - _yr76*s_q5;
+    const kg_vd _yr113 = _yr77 - qd_r5;
+    const kg_vd _yr114 = _yr108 + _yr107*qd_r5;
+    const kg_vd _yr115 = _yr80 - qdd_r5;
+    const kg_vd _yr116 = _yr109 - _yr106*qd_r5;
+    const kg_vd _t50 = _yr110*_yr112;
+    const kg_vd _t51 = -(1.0/2.0)*_t50;
+    const kg_vd _t52 = _yr107*_yr113;
+    const kg_vd _t53 = (1.0/2.0)*_t52;
+    const kg_vd _yr117 = _t51 + _t53 + _yr114;
+    const kg_vd _t54 = _yr107*_yr111;
+    const kg_vd _yr118 = _yr115 - _t54;
+    const kg_vd _t55 = _yr110*_yr111;
+    const kg_vd _yr119 = _t55 + _yr116;
+    const kg_vd _yr120 = _t51 - _t53;
+    const kg_vd _t56 = _yr107*_yr112;
+    const kg_vd _t57 = _yr110*_yr113;
+    const kg_vd _yr121 = _t57 - _t56;
+    const kg_vd _t58 = (1.0/2.0)*_t54;
+    const kg_vd _t59 = _yr106*_yr112;
+    const kg_vd _t60 = (1.0/2.0)*_t59;
+    const kg_vd _yr122 = _t58 + _t60;
+    const kg_vd _yr123 = _t52 + _yr114;
+    const kg_vd _t61 = _yr106*_yr111;
+    const kg_vd _yr124 = _t56 - _t61;
+    const kg_vd _yr125 = _t60 + _yr115 - _t58;
+    const kg_vd _t62 = _yr106*_yr113;
+    const kg_vd _yr126 = _yr116 - _t62;
+    const kg_vd _t63 = (1.0/2.0)*_t55;
+    const kg_vd _t64 = -(1.0/2.0)*_t62;
+    const kg_vd _yr127 = _t64 - _t63;
+    const kg_vd _yr128 = _t61 - _t57;
+    const kg_vd _yr129 = _yr114 - _t50;
+    const kg_vd _yr130 = _t59 + _yr115;
+    const kg_vd _yr132 = _t56 + _t57 + _t61;
+    const kg_vd _t65 = -_yr132;
+    const kg_vd _yr133 = _t61 + _t65;
+    const kg_vd _yr135 = _t56 + _t65;
+    const kg_vd _yr136 = _yr102*s_q6 + _yr104*c_q6;
+    const kg_vd _yr137 = _yr102*c_q6 - _yr104*s_q6;
+    const kg_vd _yr138 = _yr106*c_q6 + _yr110*s_q6;
+    const kg_vd _yr139 = _yr110*c_q6 - _yr106*s_q6;
+    const kg_vd _yr140 = _yr114*c_q6 + _yr115*s_q6;
+    const kg_vd _yr141 = _yr115*c_q6 - _yr114*s_q6;
+    const kg_vd _yr142 = _yr107 + qd6;
+    const kg_vd _yr143 = _yr111*c_q6 + _yr113*s_q6;
+    const kg_vd _yr144 = _yr113*c_q6 - _yr111*s_q6;
+    const kg_vd _yr145 = _yr112 + qd_r6;
+    const kg_vd _yr146 = _yr140 + _yr139*qd_r6;
+    const kg_vd _yr147 = _yr141 - _yr138*qd_r6;
+    const kg_vd _yr148 = _yr116 + qdd_r6;
+    const kg_vd _t66 = _yr139*_yr145;
+    const kg_vd _t67 = -(1.0/2.0)*_t66;
+    const kg_vd _t68 = _yr142*_yr144;
+    const kg_vd _t69 = (1.0/2.0)*_t68;
+    const kg_vd _yr149 = _t67 + _t69 + _yr146;
+    const kg_vd _t70 = _yr142*_yr143;
+    const kg_vd _yr150 = _yr147 - _t70;
+    const kg_vd _t71 = _yr139*_yr143;
+    const kg_vd _yr151 = _t71 + _yr148;
+    const kg_vd _yr152 = _t67 - _t69;
+    const kg_vd _t72 = _yr142*_yr145;
+    const kg_vd _t73 = _yr139*_yr144;
+    const kg_vd _yr153 = _t73 - _t72;
+    const kg_vd _t74 = (1.0/2.0)*_t70;
+    const kg_vd _t75 = _yr138*_yr145;
+    const kg_vd _t76 = (1.0/2.0)*_t75;
+    const kg_vd _yr154 = _t74 + _t76;
+    const kg_vd _yr155 = _t68 + _yr146;
+    const kg_vd _t77 = _yr138*_yr143;
+    const kg_vd _yr156 = _t72 - _t77;
+    const kg_vd _t78 = _yr138*_yr144;
+    const kg_vd _yr158 = _yr148 - _t78;
+    const kg_vd _t79 = (1.0/2.0)*_t71;
+    const kg_vd _t80 = -(1.0/2.0)*_t78;
+    const kg_vd _yr159 = _t80 - _t79;
+    const kg_vd _yr160 = _t77 - _t73;
+    const kg_vd _yr161 = _yr146 - _t66;
+    const kg_vd _yr162 = _t75 + _yr147;
+    const kg_vd _yr163 = _t79 + _t80 + _yr148;
+    const kg_vd _yr164 = _t72 + _t73 + _t77;
+    const kg_vd _t81 = -_yr164;
+    const kg_vd _yr165 = _t77 + _t81;
+    const kg_vd _yr166 = _t73 + _t81;
+    const kg_vd _yr168 = 0.43180000000000002*c_q2;
+    const kg_vd _yr169 = c_q2*s_q3 + c_q3*s_q2;
+    const kg_vd _yr170 = c_q2*c_q3 - s_q2*s_q3;
+    const kg_vd _yr171 = 0.15004999999999999*_yr170;
+    const kg_vd _yr172 = _yr168 + 0.020299999999999985*_yr170;
+    const kg_vd _yr173 = -0.15004999999999999*_yr169;
+    const kg_vd _yr174 = _yr169*c_q4;
+    const kg_vd _yr175 = -_yr169*s_q4;
+    const kg_vd _yr176 = _yr171*c_q4 + _yr172*s_q4;
+    const kg_vd _yr177 = _yr172*c_q4 - _yr171*s_q4;
+    const kg_vd _yr178 = _yr176 + 0.43180000000000002*_yr175;
+    const kg_vd _yr179 = _yr177 - 0.43180000000000002*_yr174;
+    const kg_vd _yr180 = _yr170*s_q5 + _yr174*c_q5;
+    const kg_vd _yr181 = _yr170*c_q5 - _yr174*s_q5;
+    const kg_vd _yr182 = _yr173*s_q5 + _yr178*c_q5;
+    const kg_vd _yr183 = _yr173*c_q5 - _yr178*s_q5;
+    const kg_vd _yr184 = _yr175*s_q6 + _yr180*c_q6;
+    const kg_vd _yr185 = _yr175*c_q6 - _yr180*s_q6;
+    const kg_vd _yr186 = _yr179*s_q6 + _yr182*c_q6;
+    const kg_vd _yr187 = _yr179*c_q6 - _yr182*s_q6;
+    const kg_vd _yr188 = 0.43180000000000002*s_q3;
+    const kg_vd _yr189 = 0.43180000000000002*c_q3;
+    const kg_vd _yr190 = 0.020299999999999985 + _yr189;
+    const kg_vd _yr191 = _yr188*c_q4;
+    const kg_vd _yr192 = -_yr188*s_q4;
+    const kg_vd _t82 = -0.43180000000000002*c_q4;
+    const kg_vd _yr193 = _t82 + _yr191;
+    const kg_vd _t83 = 0.43180000000000002*s_q4;
+    const kg_vd _yr194 = _t83 + _yr192;
+    const kg_vd _yr195 = -c_q5*s_q4;
+    const kg_vd _yr196 = s_q4*s_q5;
+    const kg_vd _yr197 = _yr190*s_q5 + _yr193*c_q5;
+    const kg_vd _yr198 = _yr190*c_q5 - _yr193*s_q5;
+    const kg_vd _yr199 = _yr195*c_q6 - c_q4*s_q6;
+    const kg_vd _yr200 = -_yr195*s_q6 - c_q4*c_q6;
+    const kg_vd _yr201 = _yr194*s_q6 + _yr197*c_q6;
+    const kg_vd _yr202 = _yr194*c_q6 - _yr197*s_q6;
+    const kg_vd _yr203 = _t82;
+    const kg_vd _yr204 = _t83;
+    const kg_vd _yr205 = 0.020299999999999985*s_q5 + _yr203*c_q5;
+    const kg_vd _yr206 = 0.020299999999999985*c_q5 - _yr203*s_q5;
+    const kg_vd _yr207 = _yr204*s_q6 + _yr205*c_q6;
+    const kg_vd _yr208 = _yr204*c_q6 - _yr205*s_q6;
+    const kg_vd _yr209 = c_q6*s_q5;
+    const kg_vd _yr210 = -s_q5*s_q6;
+    const kg_vd _u0 = _yr22*c_q2;
+    const kg_vd _u1 = _yr15*s_q2;
+    const kg_vd _u2 = _yr170*_yr57;
+    const kg_vd _u3 = _yr169*_yr50;
+    const kg_vd _u4 = _yr175*_yr87;
+    const kg_vd _u5 = _yr170*_yr92;
+    const kg_vd _u6 = _yr174*_yr85;
+    const kg_vd _u8 = _yr127*_yr181;
+    const kg_vd _u9 = _yr122*_yr175;
+    const kg_vd _u10 = _yr120*_yr180;
+    const kg_vd _u11 = _yr159*_yr181;
+    const kg_vd _u12 = _yr154*_yr185;
+    const kg_vd _u13 = _yr152*_yr184;
+    const kg_vd _u14 = -_yr34;
+    const kg_vd _u15 = -_yr52;
+    const kg_vd _u16 = -_yr53;
+    const kg_vd _u17 = -_yr54;
+    const kg_vd _u18 = -_yr55;
+    const kg_vd _u19 = -_yr56;
+    const kg_vd _u20 = _yr68*c_q4;
+    const kg_vd _u21 = -_yr68*s_q4;
+    const kg_vd _u23 = _yr87*c_q4;
+    const kg_vd _u24 = -_u23 - _yr82*s_q4;
+    const kg_vd _u25 = -_yr83*s_q4 - _yr88*c_q4;
+    const kg_vd _u26 = -_yr84*s_q4 - _yr89*c_q4;
+    const kg_vd _u27 = _yr85*s_q4;
+    const kg_vd _u29 = -_yr86*s_q4 - _yr91*c_q4;
+    const kg_vd _u30 = _u23 + _u27;
+    const kg_vd _u32 = _yr102*_yr196 + _yr105*c_q4;
+    const kg_vd _u34 = -_yr102*_yr195 - _yr104*c_q4;
+    const kg_vd _u35 = _yr122*c_q4;
+    const kg_vd _u36 = _yr127*_yr196;
+    const kg_vd _u37 = _u36 - _u35 + _yr117*_yr195;
+    const kg_vd _u38 = _yr118*_yr195 + _yr128*_yr196 - _yr123*c_q4;
+    const kg_vd _u39 = _yr119*_yr195 + _yr129*_yr196 - _yr124*c_q4;
+    const kg_vd _u40 = _yr120*_yr195;
+    const kg_vd _u41 = _u40 - _u36 - _yr125*c_q4;
+    const kg_vd _u42 = _yr121*_yr195 + _yr130*_yr196 - _yr126*c_q4;
+    const kg_vd _u44 = _yr137*_yr196 - _yr105*_yr200;
+    const kg_vd _u45 = _yr105*_yr199 - _yr136*_yr196;
+    const kg_vd _u47 = _yr159*_yr196;
+    const kg_vd _u48 = _yr154*_yr200;
+    const kg_vd _u49 = _u47 + _u48 + _yr149*_yr199;
+    const kg_vd _u50 = _yr150*_yr199 + _yr155*_yr200 + _yr160*_yr196;
+    const kg_vd _u51 = _yr151*_yr199 + _yr156*_yr200 + _yr161*_yr196;
+    const kg_vd _u52 = _yr152*_yr199;
+    const kg_vd _u54 = _yr153*_yr199 + _yr158*_yr200 + _yr162*_yr196;
+    const kg_vd _u55 = -_u48 - _u52 + _yr163*_yr196;
+    const kg_vd _u57 = _yr127*c_q5;
+    const kg_vd _u58 = _yr120*s_q5;
+    const kg_vd _u59 = _yr159*c_q5;
+    const kg_vd _u60 = _yr154*_yr210;
+    const kg_vd _u61 = _yr152*_yr209;
+    const kg_vd _u62 = _yr154*c_q6;
+    const kg_vd _u63 = _yr152*s_q6;
+    out[0] = qdd_r1;
+    out[1] = kg_vset(0);
+    out[2] = kg_vset(0);
+    out[3] = _u0 + _yr12*s_q2;
+    out[4] = _yr13*s_q2 + _yr23*c_q2;
+    out[5] = _yr14*s_q2 + _yr24*c_q2;
+    out[6] = _u1 - _u0;
+    out[7] = _yr16*s_q2 + _yr25*c_q2;
+    out[8] = _yr168*_yr49 + _yr170*_yr32;
+    out[9] = -_yr168*_yr59 - _yr169*_yr32;
+    out[10] = _u2 + _yr169*_yr47;
+    out[11] = _yr169*_yr48 + _yr170*_yr58;
+    out[12] = _yr169*_yr49 + _yr170*_yr59;
+    out[13] = _u3 - _u2;
+    out[14] = _yr169*_yr51 + _yr170*_yr60;
+    out[15] = _yr170*_yr70 + _yr176*_yr98 + _yr177*_yr84 - _yr173*_yr83 - _yr175*_yr68;
+    out[16] = _yr173*_yr88 + _yr174*_yr68 + _yr177*_yr99 - _yr170*_yr69 - _yr176*_yr91;
+    out[17] = _u4 + _u5 + _yr174*_yr82;
+    out[18] = _yr170*_yr93 + _yr174*_yr83 + _yr175*_yr88;
+    out[19] = _yr170*_yr94 + _yr174*_yr84 + _yr175*_yr89;
+    out[20] = _yr170*_yr95 + _yr174*_yr86 + _yr175*_yr91;
+    out[21] = -_u4 - _u6 + _yr170*_yr96;
+    out[22] = _yr102*_yr181 + _yr119*_yr179 + _yr133*_yr182 - _yr105*_yr175 - _yr118*_yr183;
+    out[23] = _yr104*_yr175 + _yr130*_yr182 + _yr135*_yr183 - _yr102*_yr180 - _yr129*_yr179;
+    out[24] = _u8 + _u9 + _yr117*_yr180;
+    out[25] = _yr118*_yr180 + _yr123*_yr175 + _yr128*_yr181;
+    out[26] = _yr119*_yr180 + _yr124*_yr175 + _yr129*_yr181;
+    out[27] = _u10 - _u8 + _yr125*_yr175;
+    out[28] = _yr121*_yr180 + _yr126*_yr175 + _yr130*_yr181;
+    out[29] = _yr137*_yr181 + _yr151*_yr187 + _yr165*_yr186 - _yr105*_yr185 - _yr150*_yr183;
+    out[30] = _yr105*_yr184 + _yr155*_yr183 + _yr166*_yr187 - _yr136*_yr181 - _yr158*_yr186;
+    out[31] = _u11 + _u12 + _yr149*_yr184;
+    out[32] = _yr150*_yr184 + _yr155*_yr185 + _yr160*_yr181;
+    out[33] = _yr151*_yr184 + _yr156*_yr185 + _yr161*_yr181;
+    out[34] = _yr153*_yr184 + _yr158*_yr185 + _yr162*_yr181;
+    out[35] = -_u12 - _u13 + _yr163*_yr181;
+    out[36] = qd1;
+    out[37] = kg_vsign(qd1);
+    out[38] = kg_vset(1);
+    out[39] = kg_vset(0);
+    out[40] = kg_vset(0);
+    out[41] = kg_vset(0);
+    out[42] = kg_vset(0);
+    out[43] = kg_vset(0);
+    out[44] = kg_vset(0);
+    out[45] = kg_vset(0);
+    out[46] = kg_vset(0);
+    out[47] = kg_vset(0);
+    out[48] = kg_vset(0);
+    out[49] = kg_vset(0);
+    out[50] = kg_vset(0);
+    out[51] = kg_vset(0);
+    out[52] = kg_vset(0);
+    out[53] = kg_vset(0);
+    out[54] = kg_vset(0);
+    out[55] = kg_vset(0);
+    out[56] = kg_vset(0);
+    out[57] = kg_vset(0);
+    out[58] = kg_vset(0);
+    out[59] = _yr3;
+    out[60] = -_yr2;
+    out[61] = -_yr17;
+    out[62] = -_yr18;
+    out[63] = -_yr19;
+    out[64] = -_yr20;
+    out[65] = -_yr21;
+    out[66] = _yr35 + _yr188*_yr63 - _yr189*_yr48;
+    out[67] = _u14 + _yr188*_yr60 + _yr189*_yr65;
+    out[68] = _u15;
+    out[69] = _u16;
+    out[70] = _u17;
+    out[71] = _u18;
+    out[72] = _u19;
+    out[73] = _u20 + _yr191*_yr98 + _yr192*_yr84 - _yr190*_yr83;
+    out[74] = _u21 + _yr190*_yr88 + _yr192*_yr99 - _yr191*_yr91;
+    out[75] = _u24;
+    out[76] = _u25;
+    out[77] = _u26;
+    out[78] = _u29;
+    out[79] = _u30;
+    out[80] = _u32 + _yr119*_yr194 + _yr133*_yr197 - _yr118*_yr198;
+    out[81] = _u34 + _yr130*_yr197 + _yr135*_yr198 - _yr129*_yr194;
+    out[82] = _u37;
+    out[83] = _u38;
+    out[84] = _u39;
+    out[85] = _u41;
+    out[86] = _u42;
+    out[87] = _u44 + _yr151*_yr202 + _yr165*_yr201 - _yr150*_yr198;
+    out[88] = _u45 + _yr155*_yr198 + _yr166*_yr202 - _yr158*_yr201;
+    out[89] = _u49;
+    out[90] = _u50;
+    out[91] = _u51;
+    out[92] = _u54;
+    out[93] = _u55;
+    out[94] = kg_vset(0);
+    out[95] = kg_vset(0);
+    out[96] = kg_vset(0);
+    out[97] = qd2;
+    out[98] = kg_vsign(qd2);
+    out[99] = kg_vset(1);
+    out[100] = kg_vset(0);
+    out[101] = kg_vset(0);
+    out[102] = kg_vset(0);
+    out[103] = kg_vset(0);
+    out[104] = kg_vset(0);
+    out[105] = kg_vset(0);
+    out[106] = kg_vset(0);
+    out[107] = kg_vset(0);
+    out[108] = kg_vset(0);
+    out[109] = kg_vset(0);
+    out[110] = kg_vset(0);
+    out[111] = kg_vset(0);
+    out[112] = kg_vset(0);
+    out[113] = kg_vset(0);
+    out[114] = kg_vset(0);
+    out[115] = kg_vset(0);
+    out[116] = kg_vset(0);
+    out[117] = kg_vset(0);
+    out[118] = kg_vset(0);
+    out[119] = kg_vset(0);
+    out[120] = kg_vset(0);
+    out[121] = kg_vset(0);
+    out[122] = kg_vset(0);
+    out[123] = kg_vset(0);
+    out[124] = _yr35;
+    out[125] = _u14;
+    out[126] = _u15;
+    out[127] = _u16;
+    out[128] = _u17;
+    out[129] = _u18;
+    out[130] = _u19;
+    out[131] = _u20 - 0.020299999999999985*_yr83;
+    out[132] = _u21 + 0.020299999999999985*_yr88;
+    out[133] = _u24;
+    out[134] = _u25;
+    out[135] = _u26;
+    out[136] = _u29;
+    out[137] = _u30;
+    out[138] = _u32 + _yr119*_yr204 + _yr133*_yr205 - _yr118*_yr206;
+    out[139] = _u34 + _yr130*_yr205 + _yr135*_yr206 - _yr129*_yr204;
+    out[140] = _u37;
+    out[141] = _u38;
+    out[142] = _u39;
+    out[143] = _u41;
+    out[144] = _u42;
+    out[145] = _u44 + _yr151*_yr208 + _yr165*_yr207 - _yr150*_yr206;
+    out[146] = _u45 + _yr155*_yr206 + _yr166*_yr208 - _yr158*_yr207;
+    out[147] = _u49;
+    out[148] = _u50;
+    out[149] = _u51;
+    out[150] = _u54;
+    out[151] = _u55;
+    out[152] = kg_vset(0);
+    out[153] = kg_vset(0);
+    out[154] = kg_vset(0);
+    out[155] = kg_vset(0);
+    out[156] = kg_vset(0);
+    out[157] = kg_vset(0);
+    out[158] = qd3;
+    out[159] = kg_vsign(qd3);
+    out[160] = kg_vset(1);
+    out[161] = qdd_r3;
+    out[162] = kg_vset(0);
+    out[163] = kg_vset(0);
+    out[164] = kg_vset(0);
+    out[165] = kg_vset(0);
+    out[166] = kg_vset(0);
+    out[167] = kg_vset(0);
+    out[168] = kg_vset(0);
+    out[169] = kg_vset(0);
+    out[170] = kg_vset(0);
+    out[171] = kg_vset(0);
+    out[172] = kg_vset(0);
+    out[173] = kg_vset(0);
+    out[174] = kg_vset(0);
+    out[175] = kg_vset(0);
+    out[176] = kg_vset(0);
+    out[177] = kg_vset(0);
+    out[178] = kg_vset(0);
+    out[179] = kg_vset(0);
+    out[180] = kg_vset(0);
+    out[181] = kg_vset(0);
+    out[182] = kg_vset(0);
+    out[183] = kg_vset(0);
+    out[184] = kg_vset(0);
+    out[185] = kg_vset(0);
+    out[186] = kg_vset(0);
+    out[187] = kg_vset(0);
+    out[188] = kg_vset(0);
+    out[189] = _yr70;
+    out[190] = -_yr69;
+    out[191] = _yr92;
+    out[192] = _yr93;
+    out[193] = _yr94;
+    out[194] = _yr95;
+    out[195] = _yr96;
+    out[196] = _yr102*c_q5;
+    out[197] = -_yr102*s_q5;
+    out[198] = _u57 + _yr117*s_q5;
+    out[199] = _yr118*s_q5 + _yr128*c_q5;
+    out[200] = _yr119*s_q5 + _yr129*c_q5;
+    out[201] = _u58 - _u57;
+    out[202] = _yr121*s_q5 + _yr130*c_q5;
+    out[203] = _yr137*c_q5 - _yr105*_yr210;
+    out[204] = _yr105*_yr209 - _yr136*c_q5;
+    out[205] = _u59 + _u60 + _yr149*_yr209;
+    out[206] = _yr150*_yr209 + _yr155*_yr210 + _yr160*c_q5;
+    out[207] = _yr151*_yr209 + _yr156*_yr210 + _yr161*c_q5;
+    out[208] = _yr153*_yr209 + _yr158*_yr210 + _yr162*c_q5;
+    out[209] = -_u60 - _u61 + _yr163*c_q5;
+    out[210] = kg_vset(0);
+    out[211] = kg_vset(0);
+    out[212] = kg_vset(0);
+    out[213] = kg_vset(0);
+    out[214] = kg_vset(0);
+    out[215] = kg_vset(0);
+    out[216] = kg_vset(0);
+    out[217] = kg_vset(0);
+    out[218] = kg_vset(0);
+    out[219] = kg_vset(0);
+    out[220] = qd4;
+    out[221] = kg_vsign(qd4);
+    out[222] = kg_vset(1);
+    out[223] = qdd_r4;
+    out[224] = kg_vset(0);
+    out[225] = kg_vset(0);
+    out[226] = kg_vset(0);
+    out[227] = kg_vset(0);
+    out[228] = kg_vset(0);
+    out[229] = kg_vset(0);
+    out[230] = kg_vset(0);
+    out[231] = kg_vset(0);
+    out[232] = kg_vset(0);
+    out[233] = kg_vset(0);
+    out[234] = kg_vset(0);
+    out[235] = kg_vset(0);
+    out[236] = kg_vset(0);
+    out[237] = kg_vset(0);
+    out[238] = kg_vset(0);
+    out[239] = kg_vset(0);
+    out[240] = kg_vset(0);
+    out[241] = kg_vset(0);
+    out[242] = kg_vset(0);
+    out[243] = kg_vset(0);
+    out[244] = kg_vset(0);
+    out[245] = kg_vset(0);
+    out[246] = kg_vset(0);
+    out[247] = kg_vset(0);
+    out[248] = kg_vset(0);
+    out[249] = kg_vset(0);
+    out[250] = kg_vset(0);
+    out[251] = kg_vset(0);
+    out[252] = kg_vset(0);
+    out[253] = kg_vset(0);
+    out[254] = _yr105;
+    out[255] = -_yr104;
+    out[256] = -_yr122;
+    out[257] = -_yr123;
+    out[258] = -_yr124;
+    out[259] = -_yr125;
+    out[260] = -_yr126;
+    out[261] = _yr105*c_q6;
+    out[262] = -_yr105*s_q6;
+    out[263] = -_u62 - _yr149*s_q6;
+    out[264] = -_yr150*s_q6 - _yr155*c_q6;
+    out[265] = -_yr151*s_q6 - _yr156*c_q6;
+    out[266] = -_yr153*s_q6 - _yr158*c_q6;
+    out[267] = _u62 + _u63;
+    out[268] = kg_vset(0);
+    out[269] = kg_vset(0);
+    out[270] = kg_vset(0);
+    out[271] = kg_vset(0);
+    out[272] = kg_vset(0);
+    out[273] = kg_vset(0);
+    out[274] = kg_vset(0);
+    out[275] = kg_vset(0);
+    out[276] = kg_vset(0);
+    out[277] = kg_vset(0);
+    out[278] = kg_vset(0);
+    out[279] = kg_vset(0);
+    out[280] = kg_vset(0);
+    out[281] = kg_vset(0);
+    out[282] = qd5;
+    out[283] = kg_vsign(qd5);
+    out[284] = kg_vset(1);
+    out[285] = qdd_r5;
+    out[286] = kg_vset(0);
+    out[287] = kg_vset(0);
+    out[288] = kg_vset(0);
+    out[289] = kg_vset(0);
+    out[290] = kg_vset(0);
+    out[291] = kg_vset(0);
+    out[292] = kg_vset(0);
+    out[293] = kg_vset(0);
+    out[294] = kg_vset(0);
+    out[295] = kg_vset(0);
+    out[296] = kg_vset(0);
+    out[297] = kg_vset(0);
+    out[298] = kg_vset(0);
+    out[299] = kg_vset(0);
+    out[300] = kg_vset(0);
+    out[301] = kg_vset(0);
+    out[302] = kg_vset(0);
+    out[303] = kg_vset(0);
+    out[304] = kg_vset(0);
+    out[305] = kg_vset(0);
+    out[306] = kg_vset(0);
+    out[307] = kg_vset(0);
+    out[308] = kg_vset(0);
+    out[309] = kg_vset(0);
+    out[310] = kg_vset(0);
+    out[311] = kg_vset(0);
+    out[312] = kg_vset(0);
+    out[313] = kg_vset(0);
+    out[314] = kg_vset(0);
+    out[315] = kg_vset(0);
+    out[316] = kg_vset(0);
+    out[317] = kg_vset(0);
+    out[318] = kg_vset(0);
+    out[319] = _yr137;
+    out[320] = -_yr136;
+    out[321] = _yr159;
+    out[322] = _yr160;
+    out[323] = _yr161;
+    out[324] = _yr162;
+    out[325] = _yr163;
+    out[326] = kg_vset(0);
+    out[327] = kg_vset(0);
+    out[328] = kg_vset(0);
+    out[329] = kg_vset(0);
+    out[330] = kg_vset(0);
+    out[331] = kg_vset(0);
+    out[332] = kg_vset(0);
+    out[333] = kg_vset(0);
+    out[334] = kg_vset(0);
+    out[335] = kg_vset(0);
+    out[336] = kg_vset(0);
+    out[337] = kg_vset(0);
+    out[338] = kg_vset(0);
+    out[339] = kg_vset(0);
+    out[340] = kg_vset(0);
+    out[341] = kg_vset(0);
+    out[342] = kg_vset(0);
+    out[343] = kg_vset(0);
+    out[344] = qd6;
+    out[345] = kg_vsign(qd6);
+    out[346] = kg_vset(1);
+    out[347] = qdd_r6;
 }
 #endif
 

@@ -39,6 +39,8 @@ extern "C" {
 #define casadi_f15 CASADI_PREFIX(f15)
 #define casadi_f16 CASADI_PREFIX(f16)
 #define casadi_f17 CASADI_PREFIX(f17)
+#define casadi_f18 CASADI_PREFIX(f18)
+#define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -4532,6 +4534,763 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_parameters_impl_work(casadi_int 
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_parameters_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* qianjiang3_casadi_passivity_regressor_impl:(q[3],qd[3],qd_r[3],qdd_r[3],p[20])->(Y_r[90]) */
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  if (res[0]!=0) res[0][7]=a00;
+  if (res[0]!=0) res[0][8]=a00;
+  a01=arg[3]? arg[3][0] : 0;
+  if (res[0]!=0) res[0][9]=a01;
+  a02=arg[4]? arg[4][1] : 0;
+  a03=(a02*a01);
+  a04=(a03*a02);
+  if (res[0]!=0) res[0][10]=a04;
+  a04=arg[4]? arg[4][19] : 0;
+  a05=arg[0]? arg[0][1] : 0;
+  a06=sin(a05);
+  a07=(a04*a06);
+  a08=arg[1]? arg[1][0] : 0;
+  a09=arg[2]? arg[2][0] : 0;
+  a10=(a08*a09);
+  a10=(a10*a02);
+  a05=cos(a05);
+  a11=(a10*a05);
+  a07=(a07-a11);
+  a11=(a07*a05);
+  a12=arg[1]? arg[1][1] : 0;
+  a13=arg[2]? arg[2][1] : 0;
+  a14=(a12*a13);
+  a15=(a05*a09);
+  a16=(a05*a08);
+  a17=(a15*a16);
+  a18=(a14+a17);
+  a09=(a09*a06);
+  a08=(a08*a06);
+  a19=(a09*a08);
+  a18=(a18+a19);
+  a18=(a14-a18);
+  a18=(a18*a02);
+  a11=(a11-a18);
+  a04=(a05*a04);
+  a10=(a10*a06);
+  a04=(a04+a10);
+  a10=(a04*a06);
+  a11=(a11-a10);
+  if (res[0]!=0) res[0][11]=a11;
+  a11=(a05*a01);
+  a10=(a08*a13);
+  a18=(a11-a10);
+  a20=(a09*a12);
+  a21=(a18-a20);
+  a22=(a21*a02);
+  a23=(a03*a05);
+  a22=(a22+a23);
+  if (res[0]!=0) res[0][12]=a22;
+  a22=(a03*a06);
+  a23=(a15*a12);
+  a24=(a16*a13);
+  a01=(a01*a06);
+  a25=(a24+a01);
+  a26=(a23+a25);
+  a27=(a26*a02);
+  a22=(a22+a27);
+  a22=(-a22);
+  if (res[0]!=0) res[0][13]=a22;
+  a22=-5.0000000000000000e-01;
+  a20=(a22*a20);
+  a27=5.0000000000000000e-01;
+  a10=(a27*a10);
+  a28=(a20-a10);
+  a28=(a28*a05);
+  a29=(a27*a23);
+  a24=(a27*a24);
+  a30=(a29+a24);
+  a30=(a30*a06);
+  a31=(a28+a30);
+  if (res[0]!=0) res[0][14]=a31;
+  a31=(a09*a16);
+  a32=arg[3]? arg[3][1] : 0;
+  a33=(a31+a32);
+  a33=(a33*a06);
+  a34=(a14-a19);
+  a34=(a34*a05);
+  a33=(a33+a34);
+  if (res[0]!=0) res[0][15]=a33;
+  a33=(a17-a14);
+  a33=(a33*a06);
+  a34=(a15*a08);
+  a35=(a32-a34);
+  a35=(a35*a05);
+  a33=(a33+a35);
+  if (res[0]!=0) res[0][16]=a33;
+  a29=(a29+a25);
+  a29=(a29-a24);
+  a29=(a29*a06);
+  a29=(a29-a28);
+  if (res[0]!=0) res[0][17]=a29;
+  a21=(a21*a06);
+  a26=(a26*a05);
+  a21=(a21+a26);
+  if (res[0]!=0) res[0][18]=a21;
+  a10=(a10+a20);
+  a10=(a10+a18);
+  a10=(a10*a05);
+  a10=(a10-a30);
+  if (res[0]!=0) res[0][19]=a10;
+  a10=arg[4]? arg[4][2] : 0;
+  a23=(a23*a10);
+  a23=(a23-a03);
+  a03=(a25*a10);
+  a23=(a23+a03);
+  a03=(a10*a06);
+  a03=(a03-a02);
+  a02=(a23*a03);
+  if (res[0]!=0) res[0][20]=a02;
+  a02=(a34*a10);
+  a02=(a07+a02);
+  a30=(a10*a32);
+  a02=(a02-a30);
+  a30=arg[0]? arg[0][2] : 0;
+  a20=cos(a30);
+  a21=(a02*a20);
+  a14=(a14*a10);
+  a14=(a04-a14);
+  a26=(a19*a10);
+  a14=(a14-a26);
+  a30=sin(a30);
+  a26=(a14*a30);
+  a21=(a21+a26);
+  a26=(a05*a20);
+  a29=(a06*a30);
+  a26=(a26-a29);
+  a29=(a21*a26);
+  a28=(a16*a20);
+  a24=(a08*a30);
+  a28=(a28-a24);
+  a24=(a15*a20);
+  a33=(a09*a30);
+  a24=(a24-a33);
+  a33=(a28*a24);
+  a08=(a08*a20);
+  a16=(a16*a30);
+  a08=(a08+a16);
+  a09=(a09*a20);
+  a15=(a15*a30);
+  a09=(a09+a15);
+  a15=(a08*a09);
+  a16=(a33+a15);
+  a35=(a16*a03);
+  a29=(a29-a35);
+  a14=(a14*a20);
+  a02=(a02*a30);
+  a14=(a14-a02);
+  a05=(a05*a30);
+  a06=(a20*a06);
+  a05=(a05+a06);
+  a06=(a14*a05);
+  a29=(a29-a06);
+  if (res[0]!=0) res[0][21]=a29;
+  a29=(a23*a26);
+  a06=(a18*a20);
+  a02=(a25*a30);
+  a06=(a06-a02);
+  a02=arg[2]? arg[2][2] : 0;
+  a35=(a08*a02);
+  a06=(a06-a35);
+  a35=arg[1]? arg[1][2] : 0;
+  a12=(a12+a35);
+  a35=(a12*a09);
+  a36=(a06-a35);
+  a37=(a36*a03);
+  a29=(a29+a37);
+  a29=(-a29);
+  if (res[0]!=0) res[0][22]=a29;
+  a23=(a23*a05);
+  a29=(a12*a24);
+  a25=(a25*a20);
+  a18=(a18*a30);
+  a25=(a25+a18);
+  a18=(a28*a02);
+  a25=(a25+a18);
+  a18=(a29+a25);
+  a03=(a18*a03);
+  a23=(a23+a03);
+  if (res[0]!=0) res[0][23]=a23;
+  a35=(a22*a35);
+  a13=(a13+a02);
+  a02=(a08*a13);
+  a23=(a27*a02);
+  a03=(a35-a23);
+  a03=(a03*a26);
+  a29=(a27*a29);
+  a37=(a28*a13);
+  a38=(a27*a37);
+  a39=(a29+a38);
+  a39=(a39*a05);
+  a40=(a03+a39);
+  if (res[0]!=0) res[0][24]=a40;
+  a28=(a28*a09);
+  a09=arg[3]? arg[3][2] : 0;
+  a09=(a32+a09);
+  a40=(a28+a09);
+  a41=(a40*a05);
+  a12=(a12*a13);
+  a13=(a12-a15);
+  a13=(a13*a26);
+  a41=(a41+a13);
+  if (res[0]!=0) res[0][25]=a41;
+  a41=(a33-a12);
+  a41=(a41*a05);
+  a08=(a08*a24);
+  a24=(a09-a08);
+  a13=(a24*a26);
+  a41=(a41+a13);
+  if (res[0]!=0) res[0][26]=a41;
+  a29=(a29+a25);
+  a29=(a29-a38);
+  a29=(a29*a05);
+  a29=(a29-a03);
+  if (res[0]!=0) res[0][27]=a29;
+  a36=(a36*a05);
+  a18=(a18*a26);
+  a36=(a36+a18);
+  if (res[0]!=0) res[0][28]=a36;
+  a35=(a35+a23);
+  a35=(a35+a06);
+  a35=(a35*a26);
+  a35=(a35-a39);
+  if (res[0]!=0) res[0][29]=a35;
+  if (res[0]!=0) res[0][30]=a00;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=0) res[0][34]=a00;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  if (res[0]!=0) res[0][40]=a00;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a04;
+  a07=(-a07);
+  if (res[0]!=0) res[0][43]=a07;
+  a34=(a22*a34);
+  a31=(a27*a31);
+  a07=(a34+a31);
+  a07=(a07+a32);
+  if (res[0]!=0) res[0][44]=a07;
+  if (res[0]!=0) res[0][45]=a01;
+  if (res[0]!=0) res[0][46]=a11;
+  a34=(a34-a31);
+  if (res[0]!=0) res[0][47]=a34;
+  a19=(a19-a17);
+  if (res[0]!=0) res[0][48]=a19;
+  a34=(-a34);
+  if (res[0]!=0) res[0][49]=a34;
+  a30=(a10*a30);
+  a34=(a14*a30);
+  a20=(a20*a10);
+  a10=(a21*a20);
+  a34=(a34-a10);
+  if (res[0]!=0) res[0][50]=a34;
+  a02=(a02+a06);
+  a06=(a02*a20);
+  a25=(a25-a37);
+  a37=(a25*a30);
+  a06=(a06+a37);
+  a06=(-a06);
+  if (res[0]!=0) res[0][51]=a06;
+  a40=(a40*a30);
+  a40=(a14+a40);
+  a16=(a16+a12);
+  a12=(a15-a16);
+  a12=(a12*a20);
+  a40=(a40-a12);
+  if (res[0]!=0) res[0][52]=a40;
+  a16=(a33-a16);
+  a16=(a16*a30);
+  a16=(a16-a21);
+  a24=(a24*a20);
+  a16=(a16+a24);
+  if (res[0]!=0) res[0][53]=a16;
+  a22=(a22*a08);
+  a27=(a27*a28);
+  a28=(a22+a27);
+  a28=(a28+a09);
+  if (res[0]!=0) res[0][54]=a28;
+  if (res[0]!=0) res[0][55]=a25;
+  if (res[0]!=0) res[0][56]=a02;
+  a22=(a22-a27);
+  if (res[0]!=0) res[0][57]=a22;
+  a15=(a15-a33);
+  if (res[0]!=0) res[0][58]=a15;
+  a33=(-a22);
+  if (res[0]!=0) res[0][59]=a33;
+  if (res[0]!=0) res[0][60]=a00;
+  if (res[0]!=0) res[0][61]=a00;
+  if (res[0]!=0) res[0][62]=a00;
+  if (res[0]!=0) res[0][63]=a00;
+  if (res[0]!=0) res[0][64]=a00;
+  if (res[0]!=0) res[0][65]=a00;
+  if (res[0]!=0) res[0][66]=a00;
+  if (res[0]!=0) res[0][67]=a00;
+  if (res[0]!=0) res[0][68]=a00;
+  if (res[0]!=0) res[0][69]=a00;
+  if (res[0]!=0) res[0][70]=a00;
+  if (res[0]!=0) res[0][71]=a00;
+  if (res[0]!=0) res[0][72]=a00;
+  if (res[0]!=0) res[0][73]=a00;
+  if (res[0]!=0) res[0][74]=a00;
+  if (res[0]!=0) res[0][75]=a00;
+  if (res[0]!=0) res[0][76]=a00;
+  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=0) res[0][78]=a00;
+  if (res[0]!=0) res[0][79]=a00;
+  if (res[0]!=0) res[0][80]=a00;
+  if (res[0]!=0) res[0][81]=a00;
+  if (res[0]!=0) res[0][82]=a14;
+  a21=(-a21);
+  if (res[0]!=0) res[0][83]=a21;
+  if (res[0]!=0) res[0][84]=a28;
+  if (res[0]!=0) res[0][85]=a25;
+  if (res[0]!=0) res[0][86]=a02;
+  if (res[0]!=0) res[0][87]=a22;
+  if (res[0]!=0) res[0][88]=a15;
+  if (res[0]!=0) res[0][89]=a33;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f18(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_passivity_regressor_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_passivity_regressor_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_passivity_regressor_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_passivity_regressor_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int qianjiang3_casadi_passivity_regressor_impl_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int qianjiang3_casadi_passivity_regressor_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real qianjiang3_casadi_passivity_regressor_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* qianjiang3_casadi_passivity_regressor_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "qd_r";
+    case 3: return "qdd_r";
+    case 4: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* qianjiang3_casadi_passivity_regressor_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "Y_r";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_passivity_regressor_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_passivity_regressor_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s7;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_passivity_regressor_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_passivity_regressor_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* qianjiang3_casadi_base_passivity_regressor_impl:(q[3],qd[3],qd_r[3],qdd_r[3],p[20])->(Y_r1[45]) */
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38;
+  a00=arg[3]? arg[3][0] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][1] : 0;
+  a02=cos(a01);
+  a03=(a02*a00);
+  a04=arg[1]? arg[1][0] : 0;
+  a01=sin(a01);
+  a05=(a04*a01);
+  a06=arg[2]? arg[2][1] : 0;
+  a07=(a05*a06);
+  a08=(a03-a07);
+  a09=arg[2]? arg[2][0] : 0;
+  a10=(a09*a01);
+  a11=arg[1]? arg[1][1] : 0;
+  a12=(a10*a11);
+  a13=(a08-a12);
+  a14=arg[4]? arg[4][1] : 0;
+  a15=(a13*a14);
+  a16=(a14*a00);
+  a17=(a16*a02);
+  a15=(a15+a17);
+  if (res[0]!=0) res[0][1]=a15;
+  a15=(a16*a01);
+  a17=(a02*a09);
+  a18=(a17*a11);
+  a19=(a02*a04);
+  a20=(a19*a06);
+  a00=(a00*a01);
+  a21=(a20+a00);
+  a22=(a18+a21);
+  a23=(a22*a14);
+  a15=(a15+a23);
+  a15=(-a15);
+  if (res[0]!=0) res[0][2]=a15;
+  a15=-5.0000000000000000e-01;
+  a12=(a15*a12);
+  a23=5.0000000000000000e-01;
+  a07=(a23*a07);
+  a12=(a12-a07);
+  a12=(a12*a02);
+  a07=(a23*a18);
+  a20=(a23*a20);
+  a24=(a07+a20);
+  a24=(a24*a01);
+  a24=(a12+a24);
+  if (res[0]!=0) res[0][3]=a24;
+  a24=(a10*a19);
+  a25=arg[3]? arg[3][1] : 0;
+  a26=(a24+a25);
+  a26=(a26*a01);
+  a27=(a11*a06);
+  a28=(a10*a05);
+  a29=(a27-a28);
+  a29=(a29*a02);
+  a26=(a26+a29);
+  if (res[0]!=0) res[0][4]=a26;
+  a26=(a17*a19);
+  a29=(a26-a27);
+  a29=(a29*a01);
+  a30=(a17*a05);
+  a31=(a25-a30);
+  a31=(a31*a02);
+  a29=(a29+a31);
+  if (res[0]!=0) res[0][5]=a29;
+  a07=(a07+a21);
+  a07=(a07-a20);
+  a07=(a07*a01);
+  a07=(a07-a12);
+  if (res[0]!=0) res[0][6]=a07;
+  a13=(a13*a01);
+  a22=(a22*a02);
+  a13=(a13+a22);
+  if (res[0]!=0) res[0][7]=a13;
+  a13=arg[4]? arg[4][2] : 0;
+  a18=(a18*a13);
+  a18=(a18-a16);
+  a16=(a21*a13);
+  a18=(a18+a16);
+  a16=arg[0]? arg[0][2] : 0;
+  a22=cos(a16);
+  a07=(a02*a22);
+  a16=sin(a16);
+  a12=(a01*a16);
+  a07=(a07-a12);
+  a12=(a18*a07);
+  a20=(a08*a22);
+  a29=(a21*a16);
+  a20=(a20-a29);
+  a29=(a05*a22);
+  a31=(a19*a16);
+  a29=(a29+a31);
+  a31=arg[2]? arg[2][2] : 0;
+  a32=(a29*a31);
+  a20=(a20-a32);
+  a32=arg[1]? arg[1][2] : 0;
+  a11=(a11+a32);
+  a32=(a10*a22);
+  a33=(a17*a16);
+  a32=(a32+a33);
+  a33=(a11*a32);
+  a34=(a20-a33);
+  a35=(a13*a01);
+  a35=(a35-a14);
+  a36=(a34*a35);
+  a12=(a12+a36);
+  a12=(-a12);
+  if (res[0]!=0) res[0][8]=a12;
+  a12=(a02*a16);
+  a36=(a22*a01);
+  a12=(a12+a36);
+  a18=(a18*a12);
+  a17=(a17*a22);
+  a10=(a10*a16);
+  a17=(a17-a10);
+  a10=(a11*a17);
+  a21=(a21*a22);
+  a08=(a08*a16);
+  a21=(a21+a08);
+  a19=(a19*a22);
+  a05=(a05*a16);
+  a19=(a19-a05);
+  a05=(a19*a31);
+  a21=(a21+a05);
+  a05=(a10+a21);
+  a35=(a05*a35);
+  a18=(a18+a35);
+  if (res[0]!=0) res[0][9]=a18;
+  a33=(a15*a33);
+  a06=(a06+a31);
+  a31=(a29*a06);
+  a18=(a23*a31);
+  a33=(a33-a18);
+  a33=(a33*a07);
+  a10=(a23*a10);
+  a18=(a19*a06);
+  a35=(a23*a18);
+  a08=(a10+a35);
+  a08=(a08*a12);
+  a08=(a33+a08);
+  if (res[0]!=0) res[0][10]=a08;
+  a08=(a19*a32);
+  a36=arg[3]? arg[3][2] : 0;
+  a36=(a25+a36);
+  a37=(a08+a36);
+  a38=(a37*a12);
+  a11=(a11*a06);
+  a32=(a29*a32);
+  a06=(a11-a32);
+  a06=(a06*a07);
+  a38=(a38+a06);
+  if (res[0]!=0) res[0][11]=a38;
+  a19=(a19*a17);
+  a38=(a19-a11);
+  a38=(a38*a12);
+  a29=(a29*a17);
+  a17=(a36-a29);
+  a06=(a17*a07);
+  a38=(a38+a06);
+  if (res[0]!=0) res[0][12]=a38;
+  a10=(a10+a21);
+  a10=(a10-a35);
+  a10=(a10*a12);
+  a10=(a10-a33);
+  if (res[0]!=0) res[0][13]=a10;
+  a34=(a34*a12);
+  a05=(a05*a07);
+  a34=(a34+a05);
+  if (res[0]!=0) res[0][14]=a34;
+  a34=0.;
+  if (res[0]!=0) res[0][15]=a34;
+  a05=arg[4]? arg[4][19] : 0;
+  a07=(a02*a05);
+  a04=(a04*a09);
+  a04=(a04*a14);
+  a14=(a04*a01);
+  a07=(a07+a14);
+  if (res[0]!=0) res[0][16]=a07;
+  a05=(a05*a01);
+  a04=(a04*a02);
+  a05=(a05-a04);
+  a04=(-a05);
+  if (res[0]!=0) res[0][17]=a04;
+  a04=(a15*a30);
+  a24=(a23*a24);
+  a02=(a04+a24);
+  a02=(a02+a25);
+  if (res[0]!=0) res[0][18]=a02;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a03;
+  a04=(a04-a24);
+  if (res[0]!=0) res[0][21]=a04;
+  a26=(a28-a26);
+  if (res[0]!=0) res[0][22]=a26;
+  a27=(a27*a13);
+  a07=(a07-a27);
+  a28=(a28*a13);
+  a07=(a07-a28);
+  a28=(a07*a22);
+  a30=(a30*a13);
+  a05=(a05+a30);
+  a25=(a13*a25);
+  a05=(a05-a25);
+  a25=(a05*a16);
+  a28=(a28-a25);
+  a25=(a13*a16);
+  a37=(a37*a25);
+  a37=(a28+a37);
+  a30=(a19+a32);
+  a30=(a30+a11);
+  a11=(a32-a30);
+  a13=(a22*a13);
+  a11=(a11*a13);
+  a37=(a37-a11);
+  if (res[0]!=0) res[0][23]=a37;
+  a30=(a19-a30);
+  a30=(a30*a25);
+  a05=(a05*a22);
+  a07=(a07*a16);
+  a05=(a05+a07);
+  a30=(a30-a05);
+  a17=(a17*a13);
+  a30=(a30+a17);
+  if (res[0]!=0) res[0][24]=a30;
+  a15=(a15*a29);
+  a23=(a23*a08);
+  a08=(a15+a23);
+  a08=(a08+a36);
+  if (res[0]!=0) res[0][25]=a08;
+  a21=(a21-a18);
+  if (res[0]!=0) res[0][26]=a21;
+  a31=(a31+a20);
+  if (res[0]!=0) res[0][27]=a31;
+  a15=(a15-a23);
+  if (res[0]!=0) res[0][28]=a15;
+  a32=(a32-a19);
+  if (res[0]!=0) res[0][29]=a32;
+  if (res[0]!=0) res[0][30]=a34;
+  if (res[0]!=0) res[0][31]=a34;
+  if (res[0]!=0) res[0][32]=a34;
+  if (res[0]!=0) res[0][33]=a34;
+  if (res[0]!=0) res[0][34]=a34;
+  if (res[0]!=0) res[0][35]=a34;
+  if (res[0]!=0) res[0][36]=a34;
+  if (res[0]!=0) res[0][37]=a34;
+  if (res[0]!=0) res[0][38]=a28;
+  a05=(-a05);
+  if (res[0]!=0) res[0][39]=a05;
+  if (res[0]!=0) res[0][40]=a08;
+  if (res[0]!=0) res[0][41]=a21;
+  if (res[0]!=0) res[0][42]=a31;
+  if (res[0]!=0) res[0][43]=a15;
+  if (res[0]!=0) res[0][44]=a32;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f19(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_passivity_regressor_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_base_passivity_regressor_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_base_passivity_regressor_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_base_passivity_regressor_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int qianjiang3_casadi_base_passivity_regressor_impl_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int qianjiang3_casadi_base_passivity_regressor_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real qianjiang3_casadi_base_passivity_regressor_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* qianjiang3_casadi_base_passivity_regressor_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "qd_r";
+    case 3: return "qdd_r";
+    case 4: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* qianjiang3_casadi_base_passivity_regressor_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "Y_r1";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_base_passivity_regressor_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_base_passivity_regressor_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_passivity_regressor_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_passivity_regressor_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

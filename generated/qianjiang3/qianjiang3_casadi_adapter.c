@@ -267,3 +267,35 @@ void qianjiang3_casadi_base_parameters(const double *KG_RESTRICT pi, const doubl
     casadi_real w[6];
     (void) qianjiang3_casadi_base_parameters_impl(arg, res, 0, w, 0);
 }
+
+/* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   q[3]: joint positions [rad or m]
+ *   qd[3]: joint velocities
+ *   qd_r[3]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[3]: reference accelerations (Slotine-Li qdd_r)
+ *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
+ *   out[90]: Y_r, shape 3x30
+ * CasADi: qianjiang3_casadi_passivity_regressor_impl, 222 operations (329 instructions). */
+void qianjiang3_casadi_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[42];
+    (void) qianjiang3_casadi_passivity_regressor_impl(arg, res, 0, w, 0);
+}
+
+/* Base passivity regressor Y_r1 (15 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.
+ *   q[3]: joint positions [rad or m]
+ *   qd[3]: joint velocities
+ *   qd_r[3]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[3]: reference accelerations (Slotine-Li qdd_r)
+ *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
+ *   out[45]: Y_r1, shape 3x15
+ * CasADi: qianjiang3_casadi_base_passivity_regressor_impl, 190 operations (252 instructions). */
+void qianjiang3_casadi_base_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[39];
+    (void) qianjiang3_casadi_base_passivity_regressor_impl(arg, res, 0, w, 0);
+}

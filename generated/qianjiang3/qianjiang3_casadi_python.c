@@ -2281,6 +2281,268 @@ PyDoc_STRVAR(kg_doc_base_parameters,
     "ndarray\n"
     "    float64 array of shape batch + (15,) (``out`` if given).\n");
 
+/* passivity_regressor -> qianjiang3_casadi_passivity_regressor */
+static const char *const kg_names_passivity_regressor[] = {
+    "q",
+    "qd",
+    "qd_r",
+    "qdd_r",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_passivity_regressor[] = {
+    3,
+    3,
+    3,
+    3,
+    20,
+    0
+};
+static const npy_intp kg_oshape_passivity_regressor[] = {
+    3,
+    30,
+    0
+};
+static const kg_func kg_desc_passivity_regressor = {
+    "passivity_regressor",
+    5,
+    4,
+    kg_names_passivity_regressor,
+    kg_sizes_passivity_regressor,
+    2,
+    kg_oshape_passivity_regressor,
+    90,
+    4,
+    kg_param_defaults,
+    20,
+    kg_param_names,
+    "q, qd, qd_r, qdd_r, d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, p, out, threads"
+};
+KG_FUNCTION(passivity_regressor, qianjiang3_casadi_passivity_regressor, 5, x[0], x[1], x[2], x[3], x[4], o)
+PyDoc_STRVAR(kg_doc_passivity_regressor,
+    "passivity_regressor($module, q, qd, qd_r, qdd_r, *, "
+    "d1=0.45, "
+    "a1=0.15, "
+    "l1=0.55, "
+    "l2=0.6, "
+    "m1=25.0, "
+    "m2=15.0, "
+    "m3=10.0, "
+    "r1=0.25, "
+    "r2=0.275, "
+    "r3=0.3, "
+    "I1xx=0.55, "
+    "I1yy=0.55, "
+    "I1zz=0.3, "
+    "I2xx=0.4, "
+    "I2yy=0.4, "
+    "I2zz=0.05, "
+    "I3xx=0.3, "
+    "I3yy=0.3, "
+    "I3zz=0.03, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (3,) or (..., 3)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (3,) or (..., 3)\n"
+    "    joint velocities\n"
+    "qd_r : array_like, shape (3,) or (..., 3)\n"
+    "    reference velocities (Slotine-Li qd_r)\n"
+    "qdd_r : array_like, shape (3,) or (..., 3)\n"
+    "    reference accelerations (Slotine-Li qdd_r)\n"
+    "d1 : float, default 0.45\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "a1 : float, default 0.15\n"
+    "    Runtime parameter 1 (p[1]), keyword-only.\n"
+    "l1 : float, default 0.55\n"
+    "    Runtime parameter 2 (p[2]), keyword-only.\n"
+    "l2 : float, default 0.6\n"
+    "    Runtime parameter 3 (p[3]), keyword-only.\n"
+    "m1 : float, default 25.0\n"
+    "    Runtime parameter 4 (p[4]), keyword-only.\n"
+    "m2 : float, default 15.0\n"
+    "    Runtime parameter 5 (p[5]), keyword-only.\n"
+    "m3 : float, default 10.0\n"
+    "    Runtime parameter 6 (p[6]), keyword-only.\n"
+    "r1 : float, default 0.25\n"
+    "    Runtime parameter 7 (p[7]), keyword-only.\n"
+    "r2 : float, default 0.275\n"
+    "    Runtime parameter 8 (p[8]), keyword-only.\n"
+    "r3 : float, default 0.3\n"
+    "    Runtime parameter 9 (p[9]), keyword-only.\n"
+    "I1xx : float, default 0.55\n"
+    "    Runtime parameter 10 (p[10]), keyword-only.\n"
+    "I1yy : float, default 0.55\n"
+    "    Runtime parameter 11 (p[11]), keyword-only.\n"
+    "I1zz : float, default 0.3\n"
+    "    Runtime parameter 12 (p[12]), keyword-only.\n"
+    "I2xx : float, default 0.4\n"
+    "    Runtime parameter 13 (p[13]), keyword-only.\n"
+    "I2yy : float, default 0.4\n"
+    "    Runtime parameter 14 (p[14]), keyword-only.\n"
+    "I2zz : float, default 0.05\n"
+    "    Runtime parameter 15 (p[15]), keyword-only.\n"
+    "I3xx : float, default 0.3\n"
+    "    Runtime parameter 16 (p[16]), keyword-only.\n"
+    "I3yy : float, default 0.3\n"
+    "    Runtime parameter 17 (p[17]), keyword-only.\n"
+    "I3zz : float, default 0.03\n"
+    "    Runtime parameter 18 (p[18]), keyword-only.\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 19 (p[19]), keyword-only.\n"
+    "p : array_like, shape (20,) or (..., 20), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (3, 30).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (3, 30) (``out`` if given).\n");
+
+/* base_passivity_regressor -> qianjiang3_casadi_base_passivity_regressor */
+static const char *const kg_names_base_passivity_regressor[] = {
+    "q",
+    "qd",
+    "qd_r",
+    "qdd_r",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_base_passivity_regressor[] = {
+    3,
+    3,
+    3,
+    3,
+    20,
+    0
+};
+static const npy_intp kg_oshape_base_passivity_regressor[] = {
+    3,
+    15,
+    0
+};
+static const kg_func kg_desc_base_passivity_regressor = {
+    "base_passivity_regressor",
+    5,
+    4,
+    kg_names_base_passivity_regressor,
+    kg_sizes_base_passivity_regressor,
+    2,
+    kg_oshape_base_passivity_regressor,
+    45,
+    4,
+    kg_param_defaults,
+    20,
+    kg_param_names,
+    "q, qd, qd_r, qdd_r, d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, p, out, threads"
+};
+KG_FUNCTION(base_passivity_regressor, qianjiang3_casadi_base_passivity_regressor, 5, x[0], x[1], x[2], x[3], x[4], o)
+PyDoc_STRVAR(kg_doc_base_passivity_regressor,
+    "base_passivity_regressor($module, q, qd, qd_r, qdd_r, *, "
+    "d1=0.45, "
+    "a1=0.15, "
+    "l1=0.55, "
+    "l2=0.6, "
+    "m1=25.0, "
+    "m2=15.0, "
+    "m3=10.0, "
+    "r1=0.25, "
+    "r2=0.275, "
+    "r3=0.3, "
+    "I1xx=0.55, "
+    "I1yy=0.55, "
+    "I1zz=0.3, "
+    "I2xx=0.4, "
+    "I2yy=0.4, "
+    "I2zz=0.05, "
+    "I3xx=0.3, "
+    "I3yy=0.3, "
+    "I3zz=0.03, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Base passivity regressor Y_r1 (15 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (3,) or (..., 3)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (3,) or (..., 3)\n"
+    "    joint velocities\n"
+    "qd_r : array_like, shape (3,) or (..., 3)\n"
+    "    reference velocities (Slotine-Li qd_r)\n"
+    "qdd_r : array_like, shape (3,) or (..., 3)\n"
+    "    reference accelerations (Slotine-Li qdd_r)\n"
+    "d1 : float, default 0.45\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "a1 : float, default 0.15\n"
+    "    Runtime parameter 1 (p[1]), keyword-only.\n"
+    "l1 : float, default 0.55\n"
+    "    Runtime parameter 2 (p[2]), keyword-only.\n"
+    "l2 : float, default 0.6\n"
+    "    Runtime parameter 3 (p[3]), keyword-only.\n"
+    "m1 : float, default 25.0\n"
+    "    Runtime parameter 4 (p[4]), keyword-only.\n"
+    "m2 : float, default 15.0\n"
+    "    Runtime parameter 5 (p[5]), keyword-only.\n"
+    "m3 : float, default 10.0\n"
+    "    Runtime parameter 6 (p[6]), keyword-only.\n"
+    "r1 : float, default 0.25\n"
+    "    Runtime parameter 7 (p[7]), keyword-only.\n"
+    "r2 : float, default 0.275\n"
+    "    Runtime parameter 8 (p[8]), keyword-only.\n"
+    "r3 : float, default 0.3\n"
+    "    Runtime parameter 9 (p[9]), keyword-only.\n"
+    "I1xx : float, default 0.55\n"
+    "    Runtime parameter 10 (p[10]), keyword-only.\n"
+    "I1yy : float, default 0.55\n"
+    "    Runtime parameter 11 (p[11]), keyword-only.\n"
+    "I1zz : float, default 0.3\n"
+    "    Runtime parameter 12 (p[12]), keyword-only.\n"
+    "I2xx : float, default 0.4\n"
+    "    Runtime parameter 13 (p[13]), keyword-only.\n"
+    "I2yy : float, default 0.4\n"
+    "    Runtime parameter 14 (p[14]), keyword-only.\n"
+    "I2zz : float, default 0.05\n"
+    "    Runtime parameter 15 (p[15]), keyword-only.\n"
+    "I3xx : float, default 0.3\n"
+    "    Runtime parameter 16 (p[16]), keyword-only.\n"
+    "I3yy : float, default 0.3\n"
+    "    Runtime parameter 17 (p[17]), keyword-only.\n"
+    "I3zz : float, default 0.03\n"
+    "    Runtime parameter 18 (p[18]), keyword-only.\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 19 (p[19]), keyword-only.\n"
+    "p : array_like, shape (20,) or (..., 20), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (3, 15).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (3, 15) (``out`` if given).\n");
+
 static PyMethodDef kg_methods[] = {
     {"mass_matrix", (PyCFunction)(void (*)(void))kg_py_mass_matrix,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_mass_matrix},
@@ -2318,6 +2580,10 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_base_regressor},
     {"base_parameters", (PyCFunction)(void (*)(void))kg_py_base_parameters,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_base_parameters},
+    {"passivity_regressor", (PyCFunction)(void (*)(void))kg_py_passivity_regressor,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_passivity_regressor},
+    {"base_passivity_regressor", (PyCFunction)(void (*)(void))kg_py_base_passivity_regressor,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_base_passivity_regressor},
     {NULL, NULL, 0, NULL}
 };
 

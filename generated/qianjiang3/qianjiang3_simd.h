@@ -73,12 +73,14 @@ KG_SIMD_LINK void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const kg
 KG_SIMD_LINK void qianjiang3_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void qianjiang3_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 #else
 #define KG_SIMD_DEFINES(k) 1
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void qianjiang3_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -322,7 +324,7 @@ KG_SIMD_LINK void qianjiang3_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, co
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void qianjiang3_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -357,7 +359,7 @@ KG_SIMD_LINK void qianjiang3_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_v
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* h = C(q, qd) qd + G(q). */
 KG_SIMD_LINK void qianjiang3_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -473,7 +475,7 @@ KG_SIMD_LINK void qianjiang3_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void qianjiang3_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -599,7 +601,7 @@ KG_SIMD_LINK void qianjiang3_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, c
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T. */
 KG_SIMD_LINK void qianjiang3_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -770,7 +772,7 @@ KG_SIMD_LINK void qianjiang3_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, c
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
 KG_SIMD_LINK void qianjiang3_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1365,7 +1367,7 @@ KG_SIMD_LINK void qianjiang3_forward_kinematics_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void qianjiang3_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1412,7 +1414,7 @@ KG_SIMD_LINK void qianjiang3_jacobian_world_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void qianjiang3_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1492,7 +1494,7 @@ KG_SIMD_LINK void qianjiang3_jacobian_local_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void qianjiang3_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1625,7 +1627,7 @@ KG_SIMD_LINK void qianjiang3_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, co
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1820,7 +1822,7 @@ KG_SIMD_LINK void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Standard parameters pi of the description (30): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void qianjiang3_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1875,7 +1877,7 @@ KG_SIMD_LINK void qianjiang3_standard_parameters_simd(const kg_vd *KG_RESTRICT p
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Base regressor Y1 (15 independent columns of Y, rank tolerance 1.3e-14): tau = Y1 pi_b. */
 KG_SIMD_LINK void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2020,7 +2022,7 @@ KG_SIMD_LINK void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Base parameters pi_b = pi1 + K pi2 (15 of 30; K exact). */
 KG_SIMD_LINK void qianjiang3_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2063,6 +2065,400 @@ KG_SIMD_LINK void qianjiang3_base_parameters_simd(const kg_vd *KG_RESTRICT pi, c
     out[12] = pi27;
     out[13] = pi28 - pi30;
     out[14] = pi29;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
+/* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
+KG_SIMD_LINK void qianjiang3_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd_r1 = qd_r[0];
+    const kg_vd qd_r2 = qd_r[1];
+    const kg_vd qd_r3 = qd_r[2];
+    const kg_vd qdd_r1 = qdd_r[0];
+    const kg_vd qdd_r2 = qdd_r[1];
+    const kg_vd qdd_r3 = qdd_r[2];
+    const kg_vd a1 = p[1];
+    const kg_vd l1 = p[2];
+    const kg_vd g = p[19];
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    const kg_vd _t0 = qd1*qd_r1;
+    const kg_vd _yr2 = -a1*qdd_r1;
+    const kg_vd _yr3 = -_t0*a1;
+    const kg_vd _yr4 = _yr3*c_q2 + g*s_q2;
+    const kg_vd _yr5 = c_q2*g - _yr3*s_q2;
+    const kg_vd _yr6 = qd1*s_q2;
+    const kg_vd _yr7 = c_q2*qd1;
+    const kg_vd _yr8 = qdd_r1*s_q2;
+    const kg_vd _yr9 = c_q2*qdd_r1;
+    const kg_vd _yr10 = qd_r1*s_q2;
+    const kg_vd _yr11 = c_q2*qd_r1;
+    const kg_vd _t1 = _yr7*qd_r2;
+    const kg_vd _yr12 = _t1 + _yr8;
+    const kg_vd _t2 = _yr6*qd_r2;
+    const kg_vd _yr13 = _yr9 - _t2;
+    const kg_vd _t3 = _yr11*_yr6;
+    const kg_vd _t4 = -(1.0/2.0)*_t3;
+    const kg_vd _t5 = _yr10*_yr7;
+    const kg_vd _t6 = (1.0/2.0)*_t5;
+    const kg_vd _yr14 = _t4 + _t6 + qdd_r2;
+    const kg_vd _yr15 = _yr12 - _t1;
+    const kg_vd _yr16 = _t2 + _yr13;
+    const kg_vd _yr17 = _t4 - _t6;
+    const kg_vd _t7 = _yr11*_yr7;
+    const kg_vd _t8 = _yr10*_yr6;
+    const kg_vd _yr18 = _t8 - _t7;
+    const kg_vd _t10 = _yr11*qd2;
+    const kg_vd _t11 = (1.0/2.0)*_t10;
+    const kg_vd _t9 = (1.0/2.0)*_t1;
+    const kg_vd _yr19 = _t11 + _t9;
+    const kg_vd _yr20 = _t5 + qdd_r2;
+    const kg_vd _t12 = qd2*qd_r2;
+    const kg_vd _yr21 = _t7 - _t12;
+    const kg_vd _yr22 = _t11 + _yr12 - _t9;
+    const kg_vd _t13 = _yr10*qd2;
+    const kg_vd _yr23 = _yr13 - _t13;
+    const kg_vd _t14 = (1.0/2.0)*_t2;
+    const kg_vd _t15 = -(1.0/2.0)*_t13;
+    const kg_vd _yr24 = _t15 - _t14;
+    const kg_vd _yr25 = _t12 - _t8;
+    const kg_vd _yr26 = qdd_r2 - _t3;
+    const kg_vd _yr27 = _t10 + _yr12;
+    const kg_vd _yr28 = _t14 + _t15 + _yr13;
+    const kg_vd _yr29 = _t12 + _t7 + _t8;
+    const kg_vd _t16 = -_yr29;
+    const kg_vd _yr30 = _t12 + _t16;
+    const kg_vd _yr33 = _yr2 + _t10*l1 + _yr12*l1;
+    const kg_vd _yr34 = _yr4 + _t3*l1 - l1*qdd_r2;
+    const kg_vd _yr35 = _yr5 - _t12*l1 - _t8*l1;
+    const kg_vd _yr36 = _yr34*c_q3 + _yr35*s_q3;
+    const kg_vd _yr37 = _yr35*c_q3 - _yr34*s_q3;
+    const kg_vd _yr38 = _yr6*c_q3 + _yr7*s_q3;
+    const kg_vd _yr39 = _yr7*c_q3 - _yr6*s_q3;
+    const kg_vd _yr40 = _yr12*c_q3 + _yr13*s_q3;
+    const kg_vd _yr41 = _yr13*c_q3 - _yr12*s_q3;
+    const kg_vd _yr42 = qd2 + qd3;
+    const kg_vd _yr43 = _yr10*c_q3 + _yr11*s_q3;
+    const kg_vd _yr44 = _yr11*c_q3 - _yr10*s_q3;
+    const kg_vd _yr45 = qd_r2 + qd_r3;
+    const kg_vd _yr46 = qdd_r2 + qdd_r3;
+    const kg_vd _yr47 = _yr40 + _yr39*qd_r3;
+    const kg_vd _yr48 = _yr41 - _yr38*qd_r3;
+    const kg_vd _t17 = _yr38*_yr44;
+    const kg_vd _t18 = -(1.0/2.0)*_t17;
+    const kg_vd _t19 = _yr39*_yr43;
+    const kg_vd _t20 = (1.0/2.0)*_t19;
+    const kg_vd _yr49 = _t18 + _t20 + _yr46;
+    const kg_vd _t21 = _yr39*_yr45;
+    const kg_vd _yr50 = _yr47 - _t21;
+    const kg_vd _t22 = _yr38*_yr45;
+    const kg_vd _yr51 = _t22 + _yr48;
+    const kg_vd _yr52 = _t18 - _t20;
+    const kg_vd _t23 = _yr39*_yr44;
+    const kg_vd _t24 = _yr38*_yr43;
+    const kg_vd _yr53 = _t24 - _t23;
+    const kg_vd _t25 = _yr42*_yr44;
+    const kg_vd _t26 = (1.0/2.0)*_t25;
+    const kg_vd _t27 = (1.0/2.0)*_t21;
+    const kg_vd _yr54 = _t26 + _t27;
+    const kg_vd _yr55 = _t19 + _yr46;
+    const kg_vd _t28 = _yr42*_yr45;
+    const kg_vd _yr56 = _t23 - _t28;
+    const kg_vd _yr57 = _t26 + _yr47 - _t27;
+    const kg_vd _t29 = _yr42*_yr43;
+    const kg_vd _yr58 = _yr48 - _t29;
+    const kg_vd _t30 = -(1.0/2.0)*_t29;
+    const kg_vd _t31 = (1.0/2.0)*_t22;
+    const kg_vd _yr59 = _t30 - _t31;
+    const kg_vd _yr60 = _t28 - _t24;
+    const kg_vd _yr61 = _yr46 - _t17;
+    const kg_vd _yr62 = _t25 + _yr47;
+    const kg_vd _yr63 = _t30 + _t31 + _yr48;
+    const kg_vd _yr64 = _t23 + _t24 + _t28;
+    const kg_vd _t32 = -_yr64;
+    const kg_vd _yr65 = _t28 + _t32;
+    const kg_vd _yr66 = _t24 + _t32;
+    const kg_vd _yr67 = _t23 + _t32;
+    const kg_vd _yr68 = c_q2*s_q3 + c_q3*s_q2;
+    const kg_vd _yr69 = c_q2*c_q3 - s_q2*s_q3;
+    const kg_vd _yr70 = -a1 + l1*s_q2;
+    const kg_vd _yr71 = -c_q3*l1;
+    const kg_vd _yr72 = l1*s_q3;
+    const kg_vd _u0 = _yr24*c_q2;
+    const kg_vd _u1 = _yr19*s_q2;
+    const kg_vd _u2 = _yr59*_yr69;
+    const kg_vd _u3 = _yr54*_yr68;
+    const kg_vd _u4 = -_yr36;
+    const kg_vd _u5 = -_yr52;
+    out[0] = kg_vset(0);
+    out[1] = kg_vset(0);
+    out[2] = kg_vset(0);
+    out[3] = kg_vset(0);
+    out[4] = kg_vset(0);
+    out[5] = kg_vset(0);
+    out[6] = kg_vset(0);
+    out[7] = kg_vset(0);
+    out[8] = kg_vset(0);
+    out[9] = qdd_r1;
+    out[10] = -_yr2*a1;
+    out[11] = _yr4*c_q2 - _yr30*a1 - _yr5*s_q2;
+    out[12] = _yr23*a1 - _yr2*c_q2;
+    out[13] = _yr2*s_q2 - _yr27*a1;
+    out[14] = _u0 + _u1;
+    out[15] = _yr20*s_q2 + _yr25*c_q2;
+    out[16] = _yr21*s_q2 + _yr26*c_q2;
+    out[17] = -_u0 + _yr22*s_q2;
+    out[18] = _yr23*s_q2 + _yr27*c_q2;
+    out[19] = -_u1 + _yr28*c_q2;
+    out[20] = _yr33*_yr70;
+    out[21] = _yr36*_yr69 + _yr65*_yr70 - _yr37*_yr68;
+    out[22] = -_yr33*_yr69 - _yr58*_yr70;
+    out[23] = _yr33*_yr68 + _yr62*_yr70;
+    out[24] = _u2 + _u3;
+    out[25] = _yr55*_yr68 + _yr60*_yr69;
+    out[26] = _yr56*_yr68 + _yr61*_yr69;
+    out[27] = -_u2 + _yr57*_yr68;
+    out[28] = _yr58*_yr68 + _yr62*_yr69;
+    out[29] = -_u3 + _yr63*_yr69;
+    out[30] = kg_vset(0);
+    out[31] = kg_vset(0);
+    out[32] = kg_vset(0);
+    out[33] = kg_vset(0);
+    out[34] = kg_vset(0);
+    out[35] = kg_vset(0);
+    out[36] = kg_vset(0);
+    out[37] = kg_vset(0);
+    out[38] = kg_vset(0);
+    out[39] = kg_vset(0);
+    out[40] = kg_vset(0);
+    out[41] = kg_vset(0);
+    out[42] = _yr5;
+    out[43] = -_yr4;
+    out[44] = _yr14;
+    out[45] = _yr15;
+    out[46] = _yr16;
+    out[47] = _yr17;
+    out[48] = _yr18;
+    out[49] = -_yr17;
+    out[50] = _yr36*_yr71 + _yr37*_yr72;
+    out[51] = _yr51*_yr71 - _yr50*_yr72;
+    out[52] = _yr37 + _yr55*_yr72 + _yr66*_yr71;
+    out[53] = _u4 + _yr67*_yr72 - _yr61*_yr71;
+    out[54] = _yr49;
+    out[55] = _yr50;
+    out[56] = _yr51;
+    out[57] = _yr52;
+    out[58] = _yr53;
+    out[59] = _u5;
+    out[60] = kg_vset(0);
+    out[61] = kg_vset(0);
+    out[62] = kg_vset(0);
+    out[63] = kg_vset(0);
+    out[64] = kg_vset(0);
+    out[65] = kg_vset(0);
+    out[66] = kg_vset(0);
+    out[67] = kg_vset(0);
+    out[68] = kg_vset(0);
+    out[69] = kg_vset(0);
+    out[70] = kg_vset(0);
+    out[71] = kg_vset(0);
+    out[72] = kg_vset(0);
+    out[73] = kg_vset(0);
+    out[74] = kg_vset(0);
+    out[75] = kg_vset(0);
+    out[76] = kg_vset(0);
+    out[77] = kg_vset(0);
+    out[78] = kg_vset(0);
+    out[79] = kg_vset(0);
+    out[80] = kg_vset(0);
+    out[81] = kg_vset(0);
+    out[82] = _yr37;
+    out[83] = _u4;
+    out[84] = _yr49;
+    out[85] = _yr50;
+    out[86] = _yr51;
+    out[87] = _yr52;
+    out[88] = _yr53;
+    out[89] = _u5;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
+/* Base passivity regressor Y_r1 (15 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b. */
+KG_SIMD_LINK void qianjiang3_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd_r1 = qd_r[0];
+    const kg_vd qd_r2 = qd_r[1];
+    const kg_vd qd_r3 = qd_r[2];
+    const kg_vd qdd_r1 = qdd_r[0];
+    const kg_vd qdd_r2 = qdd_r[1];
+    const kg_vd qdd_r3 = qdd_r[2];
+    const kg_vd a1 = p[1];
+    const kg_vd l1 = p[2];
+    const kg_vd g = p[19];
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    const kg_vd _t0 = qd1*qd_r1;
+    const kg_vd _yr2 = -a1*qdd_r1;
+    const kg_vd _yr3 = -_t0*a1;
+    const kg_vd _yr4 = _yr3*c_q2 + g*s_q2;
+    const kg_vd _yr5 = c_q2*g - _yr3*s_q2;
+    const kg_vd _yr6 = qd1*s_q2;
+    const kg_vd _yr7 = c_q2*qd1;
+    const kg_vd _yr8 = qdd_r1*s_q2;
+    const kg_vd _yr9 = c_q2*qdd_r1;
+    const kg_vd _yr10 = qd_r1*s_q2;
+    const kg_vd _yr11 = c_q2*qd_r1;
+    const kg_vd _t1 = _yr7*qd_r2;
+    const kg_vd _yr12 = _t1 + _yr8;
+    const kg_vd _t2 = _yr6*qd_r2;
+    const kg_vd _yr13 = _yr9 - _t2;
+    const kg_vd _t3 = _yr11*_yr6;
+    const kg_vd _t4 = -(1.0/2.0)*_t3;
+    const kg_vd _t5 = _yr10*_yr7;
+    const kg_vd _t6 = (1.0/2.0)*_t5;
+    const kg_vd _yr14 = _t4 + _t6 + qdd_r2;
+    const kg_vd _yr15 = _yr12 - _t1;
+    const kg_vd _yr16 = _t2 + _yr13;
+    const kg_vd _yr17 = _t4 - _t6;
+    const kg_vd _t7 = _yr11*_yr7;
+    const kg_vd _t8 = _yr10*_yr6;
+    const kg_vd _yr18 = _t8 - _t7;
+    const kg_vd _t10 = _yr11*qd2;
+    const kg_vd _t11 = (1.0/2.0)*_t10;
+    const kg_vd _t9 = (1.0/2.0)*_t1;
+    const kg_vd _yr19 = _t11 + _t9;
+    const kg_vd _yr20 = _t5 + qdd_r2;
+    const kg_vd _t12 = qd2*qd_r2;
+    const kg_vd _yr21 = _t7 - _t12;
+    const kg_vd _yr22 = _t11 + _yr12 - _t9;
+    const kg_vd _t13 = _yr10*qd2;
+    const kg_vd _yr23 = _yr13 - _t13;
+    const kg_vd _t14 = (1.0/2.0)*_t2;
+    const kg_vd _t15 = -(1.0/2.0)*_t13;
+    const kg_vd _yr24 = _t15 - _t14;
+    const kg_vd _yr25 = _t12 - _t8;
+    const kg_vd _yr26 = qdd_r2 - _t3;
+    const kg_vd _yr27 = _t10 + _yr12;
+    const kg_vd _yr33 = _yr2 + _t10*l1 + _yr12*l1;
+    const kg_vd _yr34 = _yr4 + _t3*l1 - l1*qdd_r2;
+    const kg_vd _yr35 = _yr5 - _t12*l1 - _t8*l1;
+    const kg_vd _yr36 = _yr34*c_q3 + _yr35*s_q3;
+    const kg_vd _yr37 = _yr35*c_q3 - _yr34*s_q3;
+    const kg_vd _yr38 = _yr6*c_q3 + _yr7*s_q3;
+    const kg_vd _yr39 = _yr7*c_q3 - _yr6*s_q3;
+    const kg_vd _yr40 = _yr12*c_q3 + _yr13*s_q3;
+    const kg_vd _yr41 = _yr13*c_q3 - _yr12*s_q3;
+    const kg_vd _yr42 = qd2 + qd3;
+    const kg_vd _yr43 = _yr10*c_q3 + _yr11*s_q3;
+    const kg_vd _yr44 = _yr11*c_q3 - _yr10*s_q3;
+    const kg_vd _yr45 = qd_r2 + qd_r3;
+    const kg_vd _yr46 = qdd_r2 + qdd_r3;
+    const kg_vd _yr47 = _yr40 + _yr39*qd_r3;
+    const kg_vd _yr48 = _yr41 - _yr38*qd_r3;
+    const kg_vd _t17 = _yr38*_yr44;
+    const kg_vd _t18 = -(1.0/2.0)*_t17;
+    const kg_vd _t19 = _yr39*_yr43;
+    const kg_vd _t20 = (1.0/2.0)*_t19;
+    const kg_vd _yr49 = _t18 + _t20 + _yr46;
+    const kg_vd _t21 = _yr39*_yr45;
+    const kg_vd _yr50 = _yr47 - _t21;
+    const kg_vd _t22 = _yr38*_yr45;
+    const kg_vd _yr51 = _t22 + _yr48;
+    const kg_vd _yr52 = _t18 - _t20;
+    const kg_vd _t23 = _yr39*_yr44;
+    const kg_vd _t24 = _yr38*_yr43;
+    const kg_vd _yr53 = _t24 - _t23;
+    const kg_vd _t25 = _yr42*_yr44;
+    const kg_vd _t26 = (1.0/2.0)*_t25;
+    const kg_vd _t27 = (1.0/2.0)*_t21;
+    const kg_vd _yr54 = _t26 + _t27;
+    const kg_vd _yr55 = _t19 + _yr46;
+    const kg_vd _t28 = _yr42*_yr45;
+    const kg_vd _yr56 = _t23 - _t28;
+    const kg_vd _yr57 = _t26 + _yr47 - _t27;
+    const kg_vd _t29 = _yr42*_yr43;
+    const kg_vd _yr58 = _yr48 - _t29;
+    const kg_vd _t30 = -(1.0/2.0)*_t29;
+    const kg_vd _t31 = (1.0/2.0)*_t22;
+    const kg_vd _yr59 = _t30 - _t31;
+    const kg_vd _yr60 = _t28 - _t24;
+    const kg_vd _yr61 = _yr46 - _t17;
+    const kg_vd _yr62 = _t25 + _yr47;
+    const kg_vd _yr64 = _t23 + _t24 + _t28;
+    const kg_vd _t32 = -_yr64;
+    const kg_vd _yr66 = _t24 + _t32;
+    const kg_vd _yr67 = _t23 + _t32;
+    const kg_vd _yr68 = c_q2*s_q3 + c_q3*s_q2;
+    const kg_vd _yr69 = c_q2*c_q3 - s_q2*s_q3;
+    const kg_vd _yr70 = -a1 + l1*s_q2;
+    const kg_vd _yr71 = -c_q3*l1;
+    const kg_vd _yr72 = l1*s_q3;
+    const kg_vd _u0 = _yr24*c_q2;
+    const kg_vd _u1 = _yr19*s_q2;
+    const kg_vd _u2 = _yr59*_yr69;
+    const kg_vd _u3 = _yr54*_yr68;
+    const kg_vd _u4 = -_yr36;
+    out[0] = qdd_r1;
+    out[1] = _yr23*a1 - _yr2*c_q2;
+    out[2] = _yr2*s_q2 - _yr27*a1;
+    out[3] = _u0 + _u1;
+    out[4] = _yr20*s_q2 + _yr25*c_q2;
+    out[5] = _yr21*s_q2 + _yr26*c_q2;
+    out[6] = -_u0 + _yr22*s_q2;
+    out[7] = _yr23*s_q2 + _yr27*c_q2;
+    out[8] = -_yr33*_yr69 - _yr58*_yr70;
+    out[9] = _yr33*_yr68 + _yr62*_yr70;
+    out[10] = _u2 + _u3;
+    out[11] = _yr55*_yr68 + _yr60*_yr69;
+    out[12] = _yr56*_yr68 + _yr61*_yr69;
+    out[13] = -_u2 + _yr57*_yr68;
+    out[14] = _yr58*_yr68 + _yr62*_yr69;
+    out[15] = kg_vset(0);
+    out[16] = _yr5;
+    out[17] = -_yr4;
+    out[18] = _yr14;
+    out[19] = _yr15;
+    out[20] = _yr16;
+    out[21] = _yr17;
+    out[22] = _yr18;
+    out[23] = _yr37 + _yr55*_yr72 + _yr66*_yr71;
+    out[24] = _u4 + _yr67*_yr72 - _yr61*_yr71;
+    out[25] = _yr49;
+    out[26] = _yr50;
+    out[27] = _yr51;
+    out[28] = _yr52;
+    out[29] = _yr53;
+    out[30] = kg_vset(0);
+    out[31] = kg_vset(0);
+    out[32] = kg_vset(0);
+    out[33] = kg_vset(0);
+    out[34] = kg_vset(0);
+    out[35] = kg_vset(0);
+    out[36] = kg_vset(0);
+    out[37] = kg_vset(0);
+    out[38] = _yr37;
+    out[39] = _u4;
+    out[40] = _yr49;
+    out[41] = _yr50;
+    out[42] = _yr51;
+    out[43] = _yr52;
+    out[44] = _yr53;
 }
 #endif
 

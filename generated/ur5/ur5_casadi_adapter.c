@@ -261,3 +261,35 @@ void ur5_casadi_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRIC
     casadi_real w[13];
     (void) ur5_casadi_base_parameters_impl(arg, res, 0, w, 0);
 }
+
+/* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   q[6]: joint positions [rad or m]
+ *   qd[6]: joint velocities
+ *   qd_r[6]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[6]: reference accelerations (Slotine-Li qdd_r)
+ *   p[1]: runtime parameters (g)
+ *   out[360]: Y_r, shape 6x60
+ * CasADi: ur5_casadi_passivity_regressor_impl, 1004 operations (1402 instructions). */
+void ur5_casadi_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[106];
+    (void) ur5_casadi_passivity_regressor_impl(arg, res, 0, w, 0);
+}
+
+/* Base passivity regressor Y_r1 (36 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.
+ *   q[6]: joint positions [rad or m]
+ *   qd[6]: joint velocities
+ *   qd_r[6]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[6]: reference accelerations (Slotine-Li qdd_r)
+ *   p[1]: runtime parameters (g)
+ *   out[216]: Y_r1, shape 6x36
+ * CasADi: ur5_casadi_base_passivity_regressor_impl, 820 operations (1074 instructions). */
+void ur5_casadi_base_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[104];
+    (void) ur5_casadi_base_passivity_regressor_impl(arg, res, 0, w, 0);
+}

@@ -54,12 +54,14 @@ KG_SIMD_LINK void ur5_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG
 KG_SIMD_LINK void ur5_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void ur5_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void ur5_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void ur5_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void ur5_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 #else
 #define KG_SIMD_DEFINES(k) 1
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void ur5_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -232,7 +234,7 @@ KG_SIMD_LINK void ur5_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Christoffel Coriolis matrix C(q, qd). */
 KG_SIMD_LINK void ur5_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -715,7 +717,7 @@ KG_SIMD_LINK void ur5_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_R
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* h = C(q, qd) qd + G(q). */
 KG_SIMD_LINK void ur5_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -966,7 +968,7 @@ KG_SIMD_LINK void ur5_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const k
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void ur5_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1229,7 +1231,7 @@ KG_SIMD_LINK void ur5_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T. */
 KG_SIMD_LINK void ur5_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1650,7 +1652,7 @@ KG_SIMD_LINK void ur5_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
 KG_SIMD_LINK void ur5_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1902,7 +1904,7 @@ KG_SIMD_LINK void ur5_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. */
 KG_SIMD_LINK void ur5_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2313,7 +2315,7 @@ KG_SIMD_LINK void ur5_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. */
 KG_SIMD_LINK void ur5_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2744,7 +2746,7 @@ KG_SIMD_LINK void ur5_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void ur5_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -2829,7 +2831,7 @@ KG_SIMD_LINK void ur5_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -2935,7 +2937,7 @@ KG_SIMD_LINK void ur5_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3096,7 +3098,7 @@ KG_SIMD_LINK void ur5_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3219,7 +3221,7 @@ KG_SIMD_LINK void ur5_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -3373,7 +3375,7 @@ KG_SIMD_LINK void ur5_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void ur5_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4117,7 +4119,7 @@ KG_SIMD_LINK void ur5_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Base regressor Y1 (36 independent columns of Y, rank tolerance 2.7e-14): tau = Y1 pi_b. */
 KG_SIMD_LINK void ur5_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4733,6 +4735,1339 @@ KG_SIMD_LINK void ur5_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *K
     out[33] = pi57;
     out[34] = pi58;
     out[35] = pi59;
+}
+#endif
+
+#if KG_SIMD_DEFINES(0)
+/* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
+KG_SIMD_LINK void ur5_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd_r1 = qd_r[0];
+    const kg_vd qd_r2 = qd_r[1];
+    const kg_vd qd_r3 = qd_r[2];
+    const kg_vd qd_r4 = qd_r[3];
+    const kg_vd qd_r5 = qd_r[4];
+    const kg_vd qd_r6 = qd_r[5];
+    const kg_vd qdd_r1 = qdd_r[0];
+    const kg_vd qdd_r2 = qdd_r[1];
+    const kg_vd qdd_r3 = qdd_r[2];
+    const kg_vd qdd_r4 = qdd_r[3];
+    const kg_vd qdd_r5 = qdd_r[4];
+    const kg_vd qdd_r6 = qdd_r[5];
+    const kg_vd g = p[0];
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    const kg_vd _t0 = qd1*qd_r1;
+    const kg_vd _yr2 = -0.13585*qdd_r1;
+    const kg_vd _yr3 = -0.13585*_t0;
+    const kg_vd _yr4 = _yr2*c_q2 - g*s_q2;
+    const kg_vd _yr5 = _yr2*s_q2 + c_q2*g;
+    const kg_vd _yr6 = -qd1*s_q2;
+    const kg_vd _yr7 = c_q2*qd1;
+    const kg_vd _yr8 = -qdd_r1*s_q2;
+    const kg_vd _yr9 = c_q2*qdd_r1;
+    const kg_vd _yr10 = -qd_r1*s_q2;
+    const kg_vd _yr11 = c_q2*qd_r1;
+    const kg_vd _t1 = _yr7*qd_r2;
+    const kg_vd _yr12 = _yr8 - _t1;
+    const kg_vd _t2 = _yr6*qd_r2;
+    const kg_vd _yr13 = _t2 + _yr9;
+    const kg_vd _t3 = _yr11*qd2;
+    const kg_vd _t4 = -(1.0/2.0)*_t3;
+    const kg_vd _t5 = (1.0/2.0)*_t1;
+    const kg_vd _yr14 = _t4 + _t5 + _yr12;
+    const kg_vd _t6 = _yr10*_yr7;
+    const kg_vd _yr15 = qdd_r2 - _t6;
+    const kg_vd _t7 = _yr10*qd2;
+    const kg_vd _yr16 = _t7 + _yr13;
+    const kg_vd _yr17 = _t4 - _t5;
+    const kg_vd _t8 = _yr11*_yr7;
+    const kg_vd _t9 = qd2*qd_r2;
+    const kg_vd _yr18 = _t9 - _t8;
+    const kg_vd _t10 = _yr11*_yr6;
+    const kg_vd _t11 = (1.0/2.0)*_t10;
+    const kg_vd _t12 = (1.0/2.0)*_t6;
+    const kg_vd _yr19 = _t11 + _t12;
+    const kg_vd _yr20 = _t1 + _yr12;
+    const kg_vd _t13 = _yr10*_yr6;
+    const kg_vd _yr21 = _t8 - _t13;
+    const kg_vd _yr22 = _t11 + qdd_r2 - _t12;
+    const kg_vd _yr23 = _yr13 - _t2;
+    const kg_vd _t14 = -(1.0/2.0)*_t2;
+    const kg_vd _t15 = (1.0/2.0)*_t7;
+    const kg_vd _yr24 = _t14 - _t15;
+    const kg_vd _yr25 = _t13 - _t9;
+    const kg_vd _yr26 = _yr12 - _t3;
+    const kg_vd _yr27 = _t10 + qdd_r2;
+    const kg_vd _yr28 = _t14 + _t15 + _yr13;
+    const kg_vd _yr29 = _t13 + _t8 + _t9;
+    const kg_vd _t16 = -_yr29;
+    const kg_vd _yr30 = _t13 + _t16;
+    const kg_vd _yr32 = _t16 + _t8;
+    const kg_vd _yr33 = _yr4 + 0.1197*_yr13 - 0.1197*_t2 - 0.42499999999999999*_t8 - 0.42499999999999999*_t9;
+    const kg_vd _yr34 = _yr3 + 0.1197*_t13 + 0.1197*_t8 + 0.42499999999999999*_t7 + 0.42499999999999999*_yr13;
+    const kg_vd _yr35 = _yr5 + 0.42499999999999999*_t6 - 0.1197*_t1 - 0.1197*_yr12 - 0.42499999999999999*qdd_r2;
+    const kg_vd _yr36 = _yr33*c_q3 - _yr35*s_q3;
+    const kg_vd _yr37 = _yr33*s_q3 + _yr35*c_q3;
+    const kg_vd _yr38 = _yr6*c_q3 - _yr7*s_q3;
+    const kg_vd _yr39 = _yr6*s_q3 + _yr7*c_q3;
+    const kg_vd _yr40 = _yr12*c_q3 - _yr13*s_q3;
+    const kg_vd _yr41 = _yr12*s_q3 + _yr13*c_q3;
+    const kg_vd _yr42 = qd2 + qd3;
+    const kg_vd _yr43 = _yr10*c_q3 - _yr11*s_q3;
+    const kg_vd _yr44 = _yr10*s_q3 + _yr11*c_q3;
+    const kg_vd _yr45 = qd_r2 + qd_r3;
+    const kg_vd _yr46 = _yr40 - _yr39*qd_r3;
+    const kg_vd _yr47 = qdd_r2 + qdd_r3;
+    const kg_vd _yr48 = _yr41 + _yr38*qd_r3;
+    const kg_vd _t17 = _yr39*_yr45;
+    const kg_vd _t18 = (1.0/2.0)*_t17;
+    const kg_vd _t19 = _yr42*_yr44;
+    const kg_vd _t20 = -(1.0/2.0)*_t19;
+    const kg_vd _yr49 = _t18 + _t20 + _yr46;
+    const kg_vd _t21 = _yr39*_yr43;
+    const kg_vd _yr50 = _yr47 - _t21;
+    const kg_vd _t22 = _yr42*_yr43;
+    const kg_vd _yr51 = _t22 + _yr48;
+    const kg_vd _yr52 = _t20 - _t18;
+    const kg_vd _t23 = _yr39*_yr44;
+    const kg_vd _t24 = _yr42*_yr45;
+    const kg_vd _yr53 = _t24 - _t23;
+    const kg_vd _t25 = (1.0/2.0)*_t21;
+    const kg_vd _t26 = _yr38*_yr44;
+    const kg_vd _t27 = (1.0/2.0)*_t26;
+    const kg_vd _yr54 = _t25 + _t27;
+    const kg_vd _yr55 = _t17 + _yr46;
+    const kg_vd _t28 = _yr38*_yr43;
+    const kg_vd _yr56 = _t23 - _t28;
+    const kg_vd _yr57 = _t27 + _yr47 - _t25;
+    const kg_vd _t29 = _yr38*_yr45;
+    const kg_vd _yr58 = _yr48 - _t29;
+    const kg_vd _t30 = (1.0/2.0)*_t22;
+    const kg_vd _t31 = -(1.0/2.0)*_t29;
+    const kg_vd _yr59 = _t31 - _t30;
+    const kg_vd _yr60 = _t28 - _t24;
+    const kg_vd _yr61 = _yr46 - _t19;
+    const kg_vd _yr62 = _t26 + _yr47;
+    const kg_vd _yr63 = _t30 + _t31 + _yr48;
+    const kg_vd _yr64 = _t23 + _t24 + _t28;
+    const kg_vd _t32 = -_yr64;
+    const kg_vd _yr65 = _t28 + _t32;
+    const kg_vd _yr66 = _t24 + _t32;
+    const kg_vd _yr67 = _t23 + _t32;
+    const kg_vd _yr68 = _yr36 - 0.39225000000000004*_t23 - 0.39225000000000004*_t24;
+    const kg_vd _yr69 = _yr34 + 0.39225000000000004*_t22 + 0.39225000000000004*_yr48;
+    const kg_vd _yr70 = _yr37 + 0.39225000000000004*_t21 - 0.39225000000000004*_yr47;
+    const kg_vd _yr71 = _yr68*c_q4 - _yr70*s_q4;
+    const kg_vd _yr72 = _yr68*s_q4 + _yr70*c_q4;
+    const kg_vd _yr73 = _yr38*c_q4 - _yr39*s_q4;
+    const kg_vd _yr74 = _yr38*s_q4 + _yr39*c_q4;
+    const kg_vd _yr75 = _yr46*c_q4 - _yr48*s_q4;
+    const kg_vd _yr76 = _yr46*s_q4 + _yr48*c_q4;
+    const kg_vd _yr77 = _yr42 + qd4;
+    const kg_vd _yr78 = _yr43*c_q4 - _yr44*s_q4;
+    const kg_vd _yr79 = _yr43*s_q4 + _yr44*c_q4;
+    const kg_vd _yr80 = _yr45 + qd_r4;
+    const kg_vd _yr81 = _yr75 - _yr74*qd_r4;
+    const kg_vd _yr82 = _yr47 + qdd_r4;
+    const kg_vd _yr83 = _yr76 + _yr73*qd_r4;
+    const kg_vd _t33 = _yr77*_yr79;
+    const kg_vd _t34 = -(1.0/2.0)*_t33;
+    const kg_vd _t35 = _yr74*_yr80;
+    const kg_vd _t36 = (1.0/2.0)*_t35;
+    const kg_vd _yr84 = _t34 + _t36 + _yr81;
+    const kg_vd _t37 = _yr74*_yr78;
+    const kg_vd _yr85 = _yr82 - _t37;
+    const kg_vd _t38 = _yr77*_yr78;
+    const kg_vd _yr86 = _t38 + _yr83;
+    const kg_vd _yr87 = _t34 - _t36;
+    const kg_vd _t39 = _yr74*_yr79;
+    const kg_vd _t40 = _yr77*_yr80;
+    const kg_vd _yr88 = _t40 - _t39;
+    const kg_vd _t41 = (1.0/2.0)*_t37;
+    const kg_vd _t42 = _yr73*_yr79;
+    const kg_vd _t43 = (1.0/2.0)*_t42;
+    const kg_vd _yr89 = _t41 + _t43;
+    const kg_vd _yr90 = _t35 + _yr81;
+    const kg_vd _t44 = _yr73*_yr78;
+    const kg_vd _yr91 = _t39 - _t44;
+    const kg_vd _yr92 = _t43 + _yr82 - _t41;
+    const kg_vd _t45 = _yr73*_yr80;
+    const kg_vd _yr93 = _yr83 - _t45;
+    const kg_vd _t46 = (1.0/2.0)*_t38;
+    const kg_vd _t47 = -(1.0/2.0)*_t45;
+    const kg_vd _yr94 = _t47 - _t46;
+    const kg_vd _yr95 = _t44 - _t40;
+    const kg_vd _yr96 = _yr81 - _t33;
+    const kg_vd _yr97 = _t42 + _yr82;
+    const kg_vd _yr98 = _t46 + _t47 + _yr83;
+    const kg_vd _yr99 = _t39 + _t40 + _t44;
+    const kg_vd _t48 = -_yr99;
+    const kg_vd _yr100 = _t44 + _t48;
+    const kg_vd _yr101 = _t40 + _t48;
+    const kg_vd _yr102 = _t39 + _t48;
+    const kg_vd _yr103 = _yr71 + 0.092999999999999999*_t45 - 0.092999999999999999*_yr83;
+    const kg_vd _yr104 = _yr69 - 0.092999999999999999*_t39 - 0.092999999999999999*_t44;
+    const kg_vd _yr105 = _yr72 + 0.092999999999999999*_t35 + 0.092999999999999999*_yr81;
+    const kg_vd _yr106 = _yr103*c_q5 - _yr104*s_q5;
+    const kg_vd _yr107 = _yr103*s_q5 + _yr104*c_q5;
+    const kg_vd _yr108 = _yr73*c_q5 - _yr77*s_q5;
+    const kg_vd _yr109 = _yr73*s_q5 + _yr77*c_q5;
+    const kg_vd _yr110 = _yr81*c_q5 - _yr82*s_q5;
+    const kg_vd _yr111 = _yr81*s_q5 + _yr82*c_q5;
+    const kg_vd _yr112 = _yr74 - qd5;
+    const kg_vd _yr113 = _yr78*c_q5 - _yr80*s_q5;
+    const kg_vd _yr114 = _yr78*s_q5 + _yr80*c_q5;
+    const kg_vd _yr115 = _yr79 - qd_r5;
+    const kg_vd _yr116 = _yr110 - _yr109*qd_r5;
+    const kg_vd _yr117 = _yr111 + _yr108*qd_r5;
+    const kg_vd _yr118 = _yr83 - qdd_r5;
+    const kg_vd _t49 = _yr109*_yr115;
+    const kg_vd _t50 = -(1.0/2.0)*_t49;
+    const kg_vd _t51 = _yr112*_yr114;
+    const kg_vd _t52 = (1.0/2.0)*_t51;
+    const kg_vd _yr119 = _t50 + _t52 + _yr116;
+    const kg_vd _t53 = _yr112*_yr113;
+    const kg_vd _yr120 = _yr117 - _t53;
+    const kg_vd _t54 = _yr109*_yr113;
+    const kg_vd _yr121 = _t54 + _yr118;
+    const kg_vd _yr122 = _t50 - _t52;
+    const kg_vd _t55 = _yr112*_yr115;
+    const kg_vd _t56 = _yr109*_yr114;
+    const kg_vd _yr123 = _t56 - _t55;
+    const kg_vd _t57 = (1.0/2.0)*_t53;
+    const kg_vd _t58 = _yr108*_yr115;
+    const kg_vd _t59 = (1.0/2.0)*_t58;
+    const kg_vd _yr124 = _t57 + _t59;
+    const kg_vd _yr125 = _t51 + _yr116;
+    const kg_vd _t60 = _yr108*_yr113;
+    const kg_vd _yr126 = _t55 - _t60;
+    const kg_vd _yr127 = _t59 + _yr117 - _t57;
+    const kg_vd _t61 = _yr108*_yr114;
+    const kg_vd _yr128 = _yr118 - _t61;
+    const kg_vd _t62 = (1.0/2.0)*_t54;
+    const kg_vd _t63 = -(1.0/2.0)*_t61;
+    const kg_vd _yr129 = _t63 - _t62;
+    const kg_vd _yr130 = _t60 - _t56;
+    const kg_vd _yr131 = _yr116 - _t49;
+    const kg_vd _yr132 = _t58 + _yr117;
+    const kg_vd _yr133 = _t62 + _t63 + _yr118;
+    const kg_vd _yr134 = _t55 + _t56 + _t60;
+    const kg_vd _t64 = -_yr134;
+    const kg_vd _yr135 = _t60 + _t64;
+    const kg_vd _yr136 = _t56 + _t64;
+    const kg_vd _yr137 = _t55 + _t64;
+    const kg_vd _yr138 = _yr106 - 0.094649999999999998*_t58 - 0.094649999999999998*_yr117;
+    const kg_vd _yr139 = _yr107 + 0.094649999999999998*_yr116 - 0.094649999999999998*_t49;
+    const kg_vd _yr140 = _yr105 + 0.094649999999999998*_t56 + 0.094649999999999998*_t60;
+    const kg_vd _yr141 = _yr138*c_q6 - _yr140*s_q6;
+    const kg_vd _yr142 = _yr138*s_q6 + _yr140*c_q6;
+    const kg_vd _yr143 = _yr108*c_q6 - _yr112*s_q6;
+    const kg_vd _yr144 = _yr108*s_q6 + _yr112*c_q6;
+    const kg_vd _yr145 = _yr116*c_q6 - _yr118*s_q6;
+    const kg_vd _yr146 = _yr116*s_q6 + _yr118*c_q6;
+    const kg_vd _yr147 = _yr109 + qd6;
+    const kg_vd _yr148 = _yr113*c_q6 - _yr115*s_q6;
+    const kg_vd _yr149 = _yr113*s_q6 + _yr115*c_q6;
+    const kg_vd _yr150 = _yr114 + qd_r6;
+    const kg_vd _yr151 = _yr145 - _yr144*qd_r6;
+    const kg_vd _yr152 = _yr117 + qdd_r6;
+    const kg_vd _yr153 = _yr146 + _yr143*qd_r6;
+    const kg_vd _t65 = _yr147*_yr149;
+    const kg_vd _t66 = -(1.0/2.0)*_t65;
+    const kg_vd _t67 = _yr144*_yr150;
+    const kg_vd _t68 = (1.0/2.0)*_t67;
+    const kg_vd _yr154 = _t66 + _t68 + _yr151;
+    const kg_vd _t69 = _yr144*_yr148;
+    const kg_vd _yr155 = _yr152 - _t69;
+    const kg_vd _t70 = _yr147*_yr148;
+    const kg_vd _yr156 = _t70 + _yr153;
+    const kg_vd _yr157 = _t66 - _t68;
+    const kg_vd _t71 = _yr144*_yr149;
+    const kg_vd _t72 = _yr147*_yr150;
+    const kg_vd _yr158 = _t72 - _t71;
+    const kg_vd _t73 = (1.0/2.0)*_t69;
+    const kg_vd _t74 = _yr143*_yr149;
+    const kg_vd _t75 = (1.0/2.0)*_t74;
+    const kg_vd _yr159 = _t73 + _t75;
+    const kg_vd _yr160 = _t67 + _yr151;
+    const kg_vd _t76 = _yr143*_yr148;
+    const kg_vd _yr161 = _t71 - _t76;
+    const kg_vd _yr162 = _t75 + _yr152 - _t73;
+    const kg_vd _t77 = _yr143*_yr150;
+    const kg_vd _yr163 = _yr153 - _t77;
+    const kg_vd _t78 = (1.0/2.0)*_t70;
+    const kg_vd _t79 = -(1.0/2.0)*_t77;
+    const kg_vd _yr164 = _t79 - _t78;
+    const kg_vd _yr165 = _t76 - _t72;
+    const kg_vd _yr166 = _yr151 - _t65;
+    const kg_vd _yr167 = _t74 + _yr152;
+    const kg_vd _yr168 = _t78 + _t79 + _yr153;
+    const kg_vd _yr169 = _t71 + _t72 + _t76;
+    const kg_vd _t80 = -_yr169;
+    const kg_vd _yr170 = _t76 + _t80;
+    const kg_vd _yr171 = _t72 + _t80;
+    const kg_vd _yr172 = _t71 + _t80;
+    const kg_vd _yr173 = -0.13585*c_q2;
+    const kg_vd _yr174 = -0.13585*s_q2;
+    const kg_vd _yr175 = _yr173 + 0.1197*c_q2;
+    const kg_vd _yr176 = 0.42499999999999999*c_q2;
+    const kg_vd _yr177 = _yr174 + 0.1197*s_q2;
+    const kg_vd _yr178 = -c_q2*s_q3 - c_q3*s_q2;
+    const kg_vd _yr179 = c_q2*c_q3 - s_q2*s_q3;
+    const kg_vd _yr180 = _yr175*c_q3 - _yr177*s_q3;
+    const kg_vd _yr181 = _yr175*s_q3 + _yr177*c_q3;
+    const kg_vd _yr182 = _yr176 + 0.39225000000000004*_yr179;
+    const kg_vd _yr183 = _yr178*c_q4 - _yr179*s_q4;
+    const kg_vd _yr184 = _yr178*s_q4 + _yr179*c_q4;
+    const kg_vd _yr185 = _yr180*c_q4 - _yr181*s_q4;
+    const kg_vd _yr186 = _yr180*s_q4 + _yr181*c_q4;
+    const kg_vd _yr187 = _yr185 - 0.092999999999999999*_yr184;
+    const kg_vd _yr188 = _yr186 + 0.092999999999999999*_yr183;
+    const kg_vd _yr189 = _yr183*c_q5;
+    const kg_vd _yr190 = _yr183*s_q5;
+    const kg_vd _yr191 = _yr187*c_q5 - _yr182*s_q5;
+    const kg_vd _yr192 = _yr182*c_q5 + _yr187*s_q5;
+    const kg_vd _yr193 = _yr191 - 0.094649999999999998*_yr190;
+    const kg_vd _yr194 = _yr192 + 0.094649999999999998*_yr189;
+    const kg_vd _yr195 = _yr189*c_q6 - _yr184*s_q6;
+    const kg_vd _yr196 = _yr184*c_q6 + _yr189*s_q6;
+    const kg_vd _yr197 = _yr193*c_q6 - _yr188*s_q6;
+    const kg_vd _yr198 = _yr188*c_q6 + _yr193*s_q6;
+    const kg_vd _yr199 = 0.42499999999999999*s_q3;
+    const kg_vd _yr200 = -0.42499999999999999*c_q3;
+    const kg_vd _yr201 = -0.39225000000000004 + _yr200;
+    const kg_vd _yr202 = _yr199*c_q4 - _yr201*s_q4;
+    const kg_vd _yr203 = _yr199*s_q4 + _yr201*c_q4;
+    const kg_vd _yr204 = _yr202*c_q5;
+    const kg_vd _yr205 = _yr202*s_q5;
+    const kg_vd _t81 = -0.094649999999999998*c_q5;
+    const kg_vd _yr206 = _t81 + _yr204;
+    const kg_vd _t82 = -0.094649999999999998*s_q5;
+    const kg_vd _yr207 = _t82 + _yr205;
+    const kg_vd _yr208 = -c_q6*s_q5;
+    const kg_vd _yr209 = -s_q5*s_q6;
+    const kg_vd _yr210 = _yr206*c_q6 - _yr203*s_q6;
+    const kg_vd _yr211 = _yr203*c_q6 + _yr206*s_q6;
+    const kg_vd _yr212 = 0.39225000000000004*s_q4;
+    const kg_vd _yr213 = -0.39225000000000004*c_q4;
+    const kg_vd _yr214 = _yr212*c_q5;
+    const kg_vd _yr215 = _yr212*s_q5;
+    const kg_vd _yr216 = _t81 + _yr214;
+    const kg_vd _yr217 = _t82 + _yr215;
+    const kg_vd _yr218 = _yr216*c_q6 - _yr213*s_q6;
+    const kg_vd _yr219 = _yr213*c_q6 + _yr216*s_q6;
+    const kg_vd _yr220 = _t81;
+    const kg_vd _yr221 = _t82;
+    const kg_vd _yr222 = _yr220*c_q6;
+    const kg_vd _yr223 = _yr220*s_q6;
+    const kg_vd _u0 = _yr24*c_q2;
+    const kg_vd _u1 = _yr17*s_q2;
+    const kg_vd _u2 = _yr179*_yr59;
+    const kg_vd _u3 = _yr178*_yr52;
+    const kg_vd _u4 = _yr184*_yr94;
+    const kg_vd _u5 = _yr183*_yr87;
+    const kg_vd _u6 = _yr129*_yr184;
+    const kg_vd _u7 = _yr124*_yr190;
+    const kg_vd _u8 = _yr122*_yr189;
+    const kg_vd _u10 = _yr159*_yr190;
+    const kg_vd _u9 = _yr164*_yr196;
+    const kg_vd _u11 = _yr157*_yr195;
+    const kg_vd _u12 = -_yr37;
+    const kg_vd _u13 = -_yr54;
+    const kg_vd _u14 = -_yr72;
+    const kg_vd _u15 = -_yr89;
+    const kg_vd _u16 = -_yr105*c_q5;
+    const kg_vd _u17 = -_yr105*s_q5;
+    const kg_vd _u18 = _yr106*c_q5 + _yr107*s_q5;
+    const kg_vd _u19 = _yr124*c_q5;
+    const kg_vd _u20 = _u19 - _yr119*s_q5;
+    const kg_vd _u21 = _yr125*c_q5 - _yr120*s_q5;
+    const kg_vd _u22 = _yr126*c_q5 - _yr121*s_q5;
+    const kg_vd _u23 = _yr122*s_q5;
+    const kg_vd _u24 = -_u23 + _yr127*c_q5;
+    const kg_vd _u25 = _yr128*c_q5 - _yr123*s_q5;
+    const kg_vd _u26 = _u23 - _u19;
+    const kg_vd _u27 = _yr139*_yr209 - _yr142*c_q5;
+    const kg_vd _u28 = _yr142*_yr208 - _yr141*_yr209;
+    const kg_vd _u29 = _yr141*c_q5 - _yr139*_yr208;
+    const kg_vd _u30 = _yr164*_yr209;
+    const kg_vd _u31 = _yr159*c_q5;
+    const kg_vd _u32 = _u30 + _u31 + _yr154*_yr208;
+    const kg_vd _u33 = _yr155*_yr208 + _yr160*c_q5 + _yr165*_yr209;
+    const kg_vd _u34 = _yr156*_yr208 + _yr161*c_q5 + _yr166*_yr209;
+    const kg_vd _u35 = _yr157*_yr208;
+    const kg_vd _u36 = _u35 - _u30 + _yr162*c_q5;
+    const kg_vd _u37 = _yr158*_yr208 + _yr163*c_q5 + _yr167*_yr209;
+    const kg_vd _u38 = -_u31 - _u35 + _yr168*_yr209;
+    const kg_vd _u39 = _yr164*c_q6;
+    const kg_vd _u40 = _yr157*s_q6;
+    out[0] = kg_vset(0);
+    out[1] = kg_vset(0);
+    out[2] = kg_vset(0);
+    out[3] = kg_vset(0);
+    out[4] = kg_vset(0);
+    out[5] = kg_vset(0);
+    out[6] = kg_vset(0);
+    out[7] = kg_vset(0);
+    out[8] = kg_vset(0);
+    out[9] = qdd_r1;
+    out[10] = _yr173*_yr4 + _yr174*_yr5;
+    out[11] = _yr173*_yr30 + _yr3*c_q2 - _yr15*_yr174;
+    out[12] = _yr174*_yr20 - _yr173*_yr23 - _yr4*c_q2 - _yr5*s_q2;
+    out[13] = _yr173*_yr27 + _yr174*_yr32 + _yr3*s_q2;
+    out[14] = _u0 - _yr14*s_q2;
+    out[15] = _yr25*c_q2 - _yr15*s_q2;
+    out[16] = _yr26*c_q2 - _yr16*s_q2;
+    out[17] = -_u0 - _u1;
+    out[18] = _yr27*c_q2 - _yr18*s_q2;
+    out[19] = _u1 + _yr28*c_q2;
+    out[20] = _yr176*_yr34 + _yr180*_yr36 + _yr181*_yr37;
+    out[21] = _yr176*_yr51 + _yr179*_yr34 + _yr180*_yr65 - _yr181*_yr50;
+    out[22] = _yr176*_yr66 + _yr178*_yr37 + _yr181*_yr55 - _yr179*_yr36 - _yr180*_yr58;
+    out[23] = _yr180*_yr62 + _yr181*_yr67 - _yr176*_yr61 - _yr178*_yr34;
+    out[24] = _u2 + _yr178*_yr49;
+    out[25] = _yr178*_yr50 + _yr179*_yr60;
+    out[26] = _yr178*_yr51 + _yr179*_yr61;
+    out[27] = _u3 - _u2;
+    out[28] = _yr178*_yr53 + _yr179*_yr62;
+    out[29] = -_u3 + _yr179*_yr63;
+    out[30] = _yr182*_yr69 + _yr185*_yr71 + _yr186*_yr72;
+    out[31] = _yr100*_yr185 + _yr182*_yr86 + _yr184*_yr69 - _yr186*_yr85;
+    out[32] = _yr101*_yr182 + _yr183*_yr72 + _yr186*_yr90 - _yr184*_yr71 - _yr185*_yr93;
+    out[33] = _yr102*_yr186 + _yr185*_yr97 - _yr182*_yr96 - _yr183*_yr69;
+    out[34] = _u4 + _yr183*_yr84;
+    out[35] = _yr183*_yr85 + _yr184*_yr95;
+    out[36] = _yr183*_yr86 + _yr184*_yr96;
+    out[37] = _u5 - _u4;
+    out[38] = _yr183*_yr88 + _yr184*_yr97;
+    out[39] = -_u5 + _yr184*_yr98;
+    out[40] = _yr105*_yr188 + _yr106*_yr191 + _yr107*_yr192;
+    out[41] = _yr107*_yr184 + _yr121*_yr192 + _yr135*_yr191 - _yr105*_yr190 - _yr120*_yr188;
+    out[42] = _yr105*_yr189 + _yr125*_yr188 + _yr136*_yr192 - _yr106*_yr184 - _yr128*_yr191;
+    out[43] = _yr106*_yr190 + _yr132*_yr191 + _yr137*_yr188 - _yr107*_yr189 - _yr131*_yr192;
+    out[44] = _u6 + _u7 + _yr119*_yr189;
+    out[45] = _yr120*_yr189 + _yr125*_yr190 + _yr130*_yr184;
+    out[46] = _yr121*_yr189 + _yr126*_yr190 + _yr131*_yr184;
+    out[47] = _u8 - _u6 + _yr127*_yr190;
+    out[48] = _yr123*_yr189 + _yr128*_yr190 + _yr132*_yr184;
+    out[49] = -_u7 - _u8 + _yr133*_yr184;
+    out[50] = _yr139*_yr194 + _yr141*_yr197 + _yr142*_yr198;
+    out[51] = _yr139*_yr196 + _yr156*_yr194 + _yr170*_yr197 - _yr142*_yr190 - _yr155*_yr198;
+    out[52] = _yr142*_yr195 + _yr160*_yr198 + _yr171*_yr194 - _yr141*_yr196 - _yr163*_yr197;
+    out[53] = _yr141*_yr190 + _yr167*_yr197 + _yr172*_yr198 - _yr139*_yr195 - _yr166*_yr194;
+    out[54] = _u10 + _u9 + _yr154*_yr195;
+    out[55] = _yr155*_yr195 + _yr160*_yr190 + _yr165*_yr196;
+    out[56] = _yr156*_yr195 + _yr161*_yr190 + _yr166*_yr196;
+    out[57] = _u11 - _u9 + _yr162*_yr190;
+    out[58] = _yr158*_yr195 + _yr163*_yr190 + _yr167*_yr196;
+    out[59] = -_u10 - _u11 + _yr168*_yr196;
+    out[60] = kg_vset(0);
+    out[61] = kg_vset(0);
+    out[62] = kg_vset(0);
+    out[63] = kg_vset(0);
+    out[64] = kg_vset(0);
+    out[65] = kg_vset(0);
+    out[66] = kg_vset(0);
+    out[67] = kg_vset(0);
+    out[68] = kg_vset(0);
+    out[69] = kg_vset(0);
+    out[70] = kg_vset(0);
+    out[71] = -_yr5;
+    out[72] = kg_vset(0);
+    out[73] = _yr4;
+    out[74] = _yr19;
+    out[75] = _yr20;
+    out[76] = _yr21;
+    out[77] = _yr22;
+    out[78] = _yr23;
+    out[79] = -_yr19;
+    out[80] = _yr199*_yr36 + _yr200*_yr37;
+    out[81] = _u12 + _yr199*_yr65 - _yr200*_yr50;
+    out[82] = _yr200*_yr55 - _yr199*_yr58;
+    out[83] = _yr36 + _yr199*_yr62 + _yr200*_yr67;
+    out[84] = _yr54;
+    out[85] = _yr55;
+    out[86] = _yr56;
+    out[87] = _yr57;
+    out[88] = _yr58;
+    out[89] = _u13;
+    out[90] = _yr202*_yr71 + _yr203*_yr72;
+    out[91] = _u14 + _yr100*_yr202 - _yr203*_yr85;
+    out[92] = _yr203*_yr90 - _yr202*_yr93;
+    out[93] = _yr71 + _yr102*_yr203 + _yr202*_yr97;
+    out[94] = _yr89;
+    out[95] = _yr90;
+    out[96] = _yr91;
+    out[97] = _yr92;
+    out[98] = _yr93;
+    out[99] = _u15;
+    out[100] = _yr105*_yr203 + _yr106*_yr204 + _yr107*_yr205;
+    out[101] = _u16 + _yr121*_yr205 + _yr135*_yr204 - _yr120*_yr203;
+    out[102] = _u17 + _yr125*_yr203 + _yr136*_yr205 - _yr128*_yr204;
+    out[103] = _u18 + _yr132*_yr204 + _yr137*_yr203 - _yr131*_yr205;
+    out[104] = _u20;
+    out[105] = _u21;
+    out[106] = _u22;
+    out[107] = _u24;
+    out[108] = _u25;
+    out[109] = _u26;
+    out[110] = _yr139*_yr207 + _yr141*_yr210 + _yr142*_yr211;
+    out[111] = _u27 + _yr156*_yr207 + _yr170*_yr210 - _yr155*_yr211;
+    out[112] = _u28 + _yr160*_yr211 + _yr171*_yr207 - _yr163*_yr210;
+    out[113] = _u29 + _yr167*_yr210 + _yr172*_yr211 - _yr166*_yr207;
+    out[114] = _u32;
+    out[115] = _u33;
+    out[116] = _u34;
+    out[117] = _u36;
+    out[118] = _u37;
+    out[119] = _u38;
+    out[120] = kg_vset(0);
+    out[121] = kg_vset(0);
+    out[122] = kg_vset(0);
+    out[123] = kg_vset(0);
+    out[124] = kg_vset(0);
+    out[125] = kg_vset(0);
+    out[126] = kg_vset(0);
+    out[127] = kg_vset(0);
+    out[128] = kg_vset(0);
+    out[129] = kg_vset(0);
+    out[130] = kg_vset(0);
+    out[131] = kg_vset(0);
+    out[132] = kg_vset(0);
+    out[133] = kg_vset(0);
+    out[134] = kg_vset(0);
+    out[135] = kg_vset(0);
+    out[136] = kg_vset(0);
+    out[137] = kg_vset(0);
+    out[138] = kg_vset(0);
+    out[139] = kg_vset(0);
+    out[140] = kg_vset(0);
+    out[141] = _u12;
+    out[142] = kg_vset(0);
+    out[143] = _yr36;
+    out[144] = _yr54;
+    out[145] = _yr55;
+    out[146] = _yr56;
+    out[147] = _yr57;
+    out[148] = _yr58;
+    out[149] = _u13;
+    out[150] = _yr212*_yr71 + _yr213*_yr72;
+    out[151] = _u14 + _yr100*_yr212 - _yr213*_yr85;
+    out[152] = _yr213*_yr90 - _yr212*_yr93;
+    out[153] = _yr71 + _yr102*_yr213 + _yr212*_yr97;
+    out[154] = _yr89;
+    out[155] = _yr90;
+    out[156] = _yr91;
+    out[157] = _yr92;
+    out[158] = _yr93;
+    out[159] = _u15;
+    out[160] = _yr105*_yr213 + _yr106*_yr214 + _yr107*_yr215;
+    out[161] = _u16 + _yr121*_yr215 + _yr135*_yr214 - _yr120*_yr213;
+    out[162] = _u17 + _yr125*_yr213 + _yr136*_yr215 - _yr128*_yr214;
+    out[163] = _u18 + _yr132*_yr214 + _yr137*_yr213 - _yr131*_yr215;
+    out[164] = _u20;
+    out[165] = _u21;
+    out[166] = _u22;
+    out[167] = _u24;
+    out[168] = _u25;
+    out[169] = _u26;
+    out[170] = _yr139*_yr217 + _yr141*_yr218 + _yr142*_yr219;
+    out[171] = _u27 + _yr156*_yr217 + _yr170*_yr218 - _yr155*_yr219;
+    out[172] = _u28 + _yr160*_yr219 + _yr171*_yr217 - _yr163*_yr218;
+    out[173] = _u29 + _yr167*_yr218 + _yr172*_yr219 - _yr166*_yr217;
+    out[174] = _u32;
+    out[175] = _u33;
+    out[176] = _u34;
+    out[177] = _u36;
+    out[178] = _u37;
+    out[179] = _u38;
+    out[180] = kg_vset(0);
+    out[181] = kg_vset(0);
+    out[182] = kg_vset(0);
+    out[183] = kg_vset(0);
+    out[184] = kg_vset(0);
+    out[185] = kg_vset(0);
+    out[186] = kg_vset(0);
+    out[187] = kg_vset(0);
+    out[188] = kg_vset(0);
+    out[189] = kg_vset(0);
+    out[190] = kg_vset(0);
+    out[191] = kg_vset(0);
+    out[192] = kg_vset(0);
+    out[193] = kg_vset(0);
+    out[194] = kg_vset(0);
+    out[195] = kg_vset(0);
+    out[196] = kg_vset(0);
+    out[197] = kg_vset(0);
+    out[198] = kg_vset(0);
+    out[199] = kg_vset(0);
+    out[200] = kg_vset(0);
+    out[201] = kg_vset(0);
+    out[202] = kg_vset(0);
+    out[203] = kg_vset(0);
+    out[204] = kg_vset(0);
+    out[205] = kg_vset(0);
+    out[206] = kg_vset(0);
+    out[207] = kg_vset(0);
+    out[208] = kg_vset(0);
+    out[209] = kg_vset(0);
+    out[210] = kg_vset(0);
+    out[211] = _u14;
+    out[212] = kg_vset(0);
+    out[213] = _yr71;
+    out[214] = _yr89;
+    out[215] = _yr90;
+    out[216] = _yr91;
+    out[217] = _yr92;
+    out[218] = _yr93;
+    out[219] = _u15;
+    out[220] = kg_vset(0);
+    out[221] = _u16;
+    out[222] = _u17;
+    out[223] = _u18;
+    out[224] = _u20;
+    out[225] = _u21;
+    out[226] = _u22;
+    out[227] = _u24;
+    out[228] = _u25;
+    out[229] = _u26;
+    out[230] = _yr139*_yr221 + _yr141*_yr222 + _yr142*_yr223;
+    out[231] = _u27 + _yr156*_yr221 + _yr170*_yr222 - _yr155*_yr223;
+    out[232] = _u28 + _yr160*_yr223 + _yr171*_yr221 - _yr163*_yr222;
+    out[233] = _u29 + _yr167*_yr222 + _yr172*_yr223 - _yr166*_yr221;
+    out[234] = _u32;
+    out[235] = _u33;
+    out[236] = _u34;
+    out[237] = _u36;
+    out[238] = _u37;
+    out[239] = _u38;
+    out[240] = kg_vset(0);
+    out[241] = kg_vset(0);
+    out[242] = kg_vset(0);
+    out[243] = kg_vset(0);
+    out[244] = kg_vset(0);
+    out[245] = kg_vset(0);
+    out[246] = kg_vset(0);
+    out[247] = kg_vset(0);
+    out[248] = kg_vset(0);
+    out[249] = kg_vset(0);
+    out[250] = kg_vset(0);
+    out[251] = kg_vset(0);
+    out[252] = kg_vset(0);
+    out[253] = kg_vset(0);
+    out[254] = kg_vset(0);
+    out[255] = kg_vset(0);
+    out[256] = kg_vset(0);
+    out[257] = kg_vset(0);
+    out[258] = kg_vset(0);
+    out[259] = kg_vset(0);
+    out[260] = kg_vset(0);
+    out[261] = kg_vset(0);
+    out[262] = kg_vset(0);
+    out[263] = kg_vset(0);
+    out[264] = kg_vset(0);
+    out[265] = kg_vset(0);
+    out[266] = kg_vset(0);
+    out[267] = kg_vset(0);
+    out[268] = kg_vset(0);
+    out[269] = kg_vset(0);
+    out[270] = kg_vset(0);
+    out[271] = kg_vset(0);
+    out[272] = kg_vset(0);
+    out[273] = kg_vset(0);
+    out[274] = kg_vset(0);
+    out[275] = kg_vset(0);
+    out[276] = kg_vset(0);
+    out[277] = kg_vset(0);
+    out[278] = kg_vset(0);
+    out[279] = kg_vset(0);
+    out[280] = kg_vset(0);
+    out[281] = -_yr107;
+    out[282] = _yr106;
+    out[283] = kg_vset(0);
+    out[284] = -_yr129;
+    out[285] = -_yr130;
+    out[286] = -_yr131;
+    out[287] = _yr129;
+    out[288] = -_yr132;
+    out[289] = -_yr133;
+    out[290] = kg_vset(0);
+    out[291] = -_yr139*c_q6;
+    out[292] = _yr141*c_q6 + _yr142*s_q6;
+    out[293] = -_yr139*s_q6;
+    out[294] = -_u39 + _yr154*s_q6;
+    out[295] = _yr155*s_q6 - _yr165*c_q6;
+    out[296] = _yr156*s_q6 - _yr166*c_q6;
+    out[297] = _u39 + _u40;
+    out[298] = _yr158*s_q6 - _yr167*c_q6;
+    out[299] = -_u40 - _yr168*c_q6;
+    out[300] = kg_vset(0);
+    out[301] = kg_vset(0);
+    out[302] = kg_vset(0);
+    out[303] = kg_vset(0);
+    out[304] = kg_vset(0);
+    out[305] = kg_vset(0);
+    out[306] = kg_vset(0);
+    out[307] = kg_vset(0);
+    out[308] = kg_vset(0);
+    out[309] = kg_vset(0);
+    out[310] = kg_vset(0);
+    out[311] = kg_vset(0);
+    out[312] = kg_vset(0);
+    out[313] = kg_vset(0);
+    out[314] = kg_vset(0);
+    out[315] = kg_vset(0);
+    out[316] = kg_vset(0);
+    out[317] = kg_vset(0);
+    out[318] = kg_vset(0);
+    out[319] = kg_vset(0);
+    out[320] = kg_vset(0);
+    out[321] = kg_vset(0);
+    out[322] = kg_vset(0);
+    out[323] = kg_vset(0);
+    out[324] = kg_vset(0);
+    out[325] = kg_vset(0);
+    out[326] = kg_vset(0);
+    out[327] = kg_vset(0);
+    out[328] = kg_vset(0);
+    out[329] = kg_vset(0);
+    out[330] = kg_vset(0);
+    out[331] = kg_vset(0);
+    out[332] = kg_vset(0);
+    out[333] = kg_vset(0);
+    out[334] = kg_vset(0);
+    out[335] = kg_vset(0);
+    out[336] = kg_vset(0);
+    out[337] = kg_vset(0);
+    out[338] = kg_vset(0);
+    out[339] = kg_vset(0);
+    out[340] = kg_vset(0);
+    out[341] = kg_vset(0);
+    out[342] = kg_vset(0);
+    out[343] = kg_vset(0);
+    out[344] = kg_vset(0);
+    out[345] = kg_vset(0);
+    out[346] = kg_vset(0);
+    out[347] = kg_vset(0);
+    out[348] = kg_vset(0);
+    out[349] = kg_vset(0);
+    out[350] = kg_vset(0);
+    out[351] = -_yr142;
+    out[352] = kg_vset(0);
+    out[353] = _yr141;
+    out[354] = _yr159;
+    out[355] = _yr160;
+    out[356] = _yr161;
+    out[357] = _yr162;
+    out[358] = _yr163;
+    out[359] = -_yr159;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
+/* Base passivity regressor Y_r1 (36 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b. */
+KG_SIMD_LINK void ur5_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd_r1 = qd_r[0];
+    const kg_vd qd_r2 = qd_r[1];
+    const kg_vd qd_r3 = qd_r[2];
+    const kg_vd qd_r4 = qd_r[3];
+    const kg_vd qd_r5 = qd_r[4];
+    const kg_vd qd_r6 = qd_r[5];
+    const kg_vd qdd_r1 = qdd_r[0];
+    const kg_vd qdd_r2 = qdd_r[1];
+    const kg_vd qdd_r3 = qdd_r[2];
+    const kg_vd qdd_r4 = qdd_r[3];
+    const kg_vd qdd_r5 = qdd_r[4];
+    const kg_vd qdd_r6 = qdd_r[5];
+    const kg_vd g = p[0];
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    const kg_vd _t0 = qd1*qd_r1;
+    const kg_vd _yr2 = -0.13585*qdd_r1;
+    const kg_vd _yr3 = -0.13585*_t0;
+    const kg_vd _yr4 = _yr2*c_q2 - g*s_q2;
+    const kg_vd _yr5 = _yr2*s_q2 + c_q2*g;
+    const kg_vd _yr6 = -qd1*s_q2;
+    const kg_vd _yr7 = c_q2*qd1;
+    const kg_vd _yr8 = -qdd_r1*s_q2;
+    const kg_vd _yr9 = c_q2*qdd_r1;
+    const kg_vd _yr10 = -qd_r1*s_q2;
+    const kg_vd _yr11 = c_q2*qd_r1;
+    const kg_vd _t1 = _yr7*qd_r2;
+    const kg_vd _yr12 = _yr8 - _t1;
+    const kg_vd _t2 = _yr6*qd_r2;
+    const kg_vd _yr13 = _t2 + _yr9;
+    const kg_vd _t3 = _yr11*qd2;
+    const kg_vd _t4 = -(1.0/2.0)*_t3;
+    const kg_vd _t5 = (1.0/2.0)*_t1;
+    const kg_vd _yr14 = _t4 + _t5 + _yr12;
+    const kg_vd _t6 = _yr10*_yr7;
+    const kg_vd _yr15 = qdd_r2 - _t6;
+    const kg_vd _t7 = _yr10*qd2;
+    const kg_vd _yr16 = _t7 + _yr13;
+    const kg_vd _yr17 = _t4 - _t5;
+    const kg_vd _t8 = _yr11*_yr7;
+    const kg_vd _t9 = qd2*qd_r2;
+    const kg_vd _yr18 = _t9 - _t8;
+    const kg_vd _t10 = _yr11*_yr6;
+    const kg_vd _t11 = (1.0/2.0)*_t10;
+    const kg_vd _t12 = (1.0/2.0)*_t6;
+    const kg_vd _yr19 = _t11 + _t12;
+    const kg_vd _yr20 = _t1 + _yr12;
+    const kg_vd _t13 = _yr10*_yr6;
+    const kg_vd _yr21 = _t8 - _t13;
+    const kg_vd _yr22 = _t11 + qdd_r2 - _t12;
+    const kg_vd _yr23 = _yr13 - _t2;
+    const kg_vd _t14 = -(1.0/2.0)*_t2;
+    const kg_vd _t15 = (1.0/2.0)*_t7;
+    const kg_vd _yr24 = _t14 - _t15;
+    const kg_vd _yr25 = _t13 - _t9;
+    const kg_vd _yr26 = _yr12 - _t3;
+    const kg_vd _yr27 = _t10 + qdd_r2;
+    const kg_vd _yr29 = _t13 + _t8 + _t9;
+    const kg_vd _t16 = -_yr29;
+    const kg_vd _yr30 = _t13 + _t16;
+    const kg_vd _yr32 = _t16 + _t8;
+    const kg_vd _yr33 = _yr4 + 0.1197*_yr13 - 0.1197*_t2 - 0.42499999999999999*_t8 - 0.42499999999999999*_t9;
+    const kg_vd _yr34 = _yr3 + 0.1197*_t13 + 0.1197*_t8 + 0.42499999999999999*_t7 + 0.42499999999999999*_yr13;
+    const kg_vd _yr35 = _yr5 + 0.42499999999999999*_t6 - 0.1197*_t1 - 0.1197*_yr12 - 0.42499999999999999*qdd_r2;
+    const kg_vd _yr36 = _yr33*c_q3 - _yr35*s_q3;
+    const kg_vd _yr37 = _yr33*s_q3 + _yr35*c_q3;
+    const kg_vd _yr38 = _yr6*c_q3 - _yr7*s_q3;
+    const kg_vd _yr39 = _yr6*s_q3 + _yr7*c_q3;
+    const kg_vd _yr40 = _yr12*c_q3 - _yr13*s_q3;
+    const kg_vd _yr41 = _yr12*s_q3 + _yr13*c_q3;
+    const kg_vd _yr42 = qd2 + qd3;
+    const kg_vd _yr43 = _yr10*c_q3 - _yr11*s_q3;
+    const kg_vd _yr44 = _yr10*s_q3 + _yr11*c_q3;
+    const kg_vd _yr45 = qd_r2 + qd_r3;
+    const kg_vd _yr46 = _yr40 - _yr39*qd_r3;
+    const kg_vd _yr47 = qdd_r2 + qdd_r3;
+    const kg_vd _yr48 = _yr41 + _yr38*qd_r3;
+    const kg_vd _t17 = _yr39*_yr45;
+    const kg_vd _t18 = (1.0/2.0)*_t17;
+    const kg_vd _t19 = _yr42*_yr44;
+    const kg_vd _t20 = -(1.0/2.0)*_t19;
+    const kg_vd _yr49 = _t18 + _t20 + _yr46;
+    const kg_vd _t21 = _yr39*_yr43;
+    const kg_vd _yr50 = _yr47 - _t21;
+    const kg_vd _t22 = _yr42*_yr43;
+    const kg_vd _yr51 = _t22 + _yr48;
+    const kg_vd _yr52 = _t20 - _t18;
+    const kg_vd _t23 = _yr39*_yr44;
+    const kg_vd _t24 = _yr42*_yr45;
+    const kg_vd _yr53 = _t24 - _t23;
+    const kg_vd _t25 = (1.0/2.0)*_t21;
+    const kg_vd _t26 = _yr38*_yr44;
+    const kg_vd _t27 = (1.0/2.0)*_t26;
+    const kg_vd _yr54 = _t25 + _t27;
+    const kg_vd _yr55 = _t17 + _yr46;
+    const kg_vd _t28 = _yr38*_yr43;
+    const kg_vd _yr56 = _t23 - _t28;
+    const kg_vd _yr57 = _t27 + _yr47 - _t25;
+    const kg_vd _t29 = _yr38*_yr45;
+    const kg_vd _yr58 = _yr48 - _t29;
+    const kg_vd _t30 = (1.0/2.0)*_t22;
+    const kg_vd _t31 = -(1.0/2.0)*_t29;
+    const kg_vd _yr59 = _t31 - _t30;
+    const kg_vd _yr60 = _t28 - _t24;
+    const kg_vd _yr61 = _yr46 - _t19;
+    const kg_vd _yr62 = _t26 + _yr47;
+    const kg_vd _yr64 = _t23 + _t24 + _t28;
+    const kg_vd _t32 = -_yr64;
+    const kg_vd _yr65 = _t28 + _t32;
+    const kg_vd _yr67 = _t23 + _t32;
+    const kg_vd _yr68 = _yr36 - 0.39225000000000004*_t23 - 0.39225000000000004*_t24;
+    const kg_vd _yr69 = _yr34 + 0.39225000000000004*_t22 + 0.39225000000000004*_yr48;
+    const kg_vd _yr70 = _yr37 + 0.39225000000000004*_t21 - 0.39225000000000004*_yr47;
+    const kg_vd _yr71 = _yr68*c_q4 - _yr70*s_q4;
+    const kg_vd _yr72 = _yr68*s_q4 + _yr70*c_q4;
+    const kg_vd _yr73 = _yr38*c_q4 - _yr39*s_q4;
+    const kg_vd _yr74 = _yr38*s_q4 + _yr39*c_q4;
+    const kg_vd _yr75 = _yr46*c_q4 - _yr48*s_q4;
+    const kg_vd _yr76 = _yr46*s_q4 + _yr48*c_q4;
+    const kg_vd _yr77 = _yr42 + qd4;
+    const kg_vd _yr78 = _yr43*c_q4 - _yr44*s_q4;
+    const kg_vd _yr79 = _yr43*s_q4 + _yr44*c_q4;
+    const kg_vd _yr80 = _yr45 + qd_r4;
+    const kg_vd _yr81 = _yr75 - _yr74*qd_r4;
+    const kg_vd _yr82 = _yr47 + qdd_r4;
+    const kg_vd _yr83 = _yr76 + _yr73*qd_r4;
+    const kg_vd _t33 = _yr77*_yr79;
+    const kg_vd _t34 = -(1.0/2.0)*_t33;
+    const kg_vd _t35 = _yr74*_yr80;
+    const kg_vd _t36 = (1.0/2.0)*_t35;
+    const kg_vd _yr84 = _t34 + _t36 + _yr81;
+    const kg_vd _t37 = _yr74*_yr78;
+    const kg_vd _yr85 = _yr82 - _t37;
+    const kg_vd _t38 = _yr77*_yr78;
+    const kg_vd _yr86 = _t38 + _yr83;
+    const kg_vd _yr87 = _t34 - _t36;
+    const kg_vd _t39 = _yr74*_yr79;
+    const kg_vd _t40 = _yr77*_yr80;
+    const kg_vd _yr88 = _t40 - _t39;
+    const kg_vd _t41 = (1.0/2.0)*_t37;
+    const kg_vd _t42 = _yr73*_yr79;
+    const kg_vd _t43 = (1.0/2.0)*_t42;
+    const kg_vd _yr89 = _t41 + _t43;
+    const kg_vd _yr90 = _t35 + _yr81;
+    const kg_vd _t44 = _yr73*_yr78;
+    const kg_vd _yr91 = _t39 - _t44;
+    const kg_vd _yr92 = _t43 + _yr82 - _t41;
+    const kg_vd _t45 = _yr73*_yr80;
+    const kg_vd _yr93 = _yr83 - _t45;
+    const kg_vd _t46 = (1.0/2.0)*_t38;
+    const kg_vd _t47 = -(1.0/2.0)*_t45;
+    const kg_vd _yr94 = _t47 - _t46;
+    const kg_vd _yr95 = _t44 - _t40;
+    const kg_vd _yr96 = _yr81 - _t33;
+    const kg_vd _yr97 = _t42 + _yr82;
+    const kg_vd _yr99 = _t39 + _t40 + _t44;
+    const kg_vd _t48 = -_yr99;
+    const kg_vd _yr100 = _t44 + _t48;
+    const kg_vd _yr102 = _t39 + _t48;
+    const kg_vd _yr103 = _yr71 + 0.092999999999999999*_t45 - 0.092999999999999999*_yr83;
+    const kg_vd _yr104 = _yr69 - 0.092999999999999999*_t39 - 0.092999999999999999*_t44;
+    const kg_vd _yr105 = _yr72 + 0.092999999999999999*_t35 + 0.092999999999999999*_yr81;
+    const kg_vd _yr106 = _yr103*c_q5 - _yr104*s_q5;
+    const kg_vd _yr107 = _yr103*s_q5 + _yr104*c_q5;
+    const kg_vd _yr108 = _yr73*c_q5 - _yr77*s_q5;
+    const kg_vd _yr109 = _yr73*s_q5 + _yr77*c_q5;
+    const kg_vd _yr110 = _yr81*c_q5 - _yr82*s_q5;
+    const kg_vd _yr111 = _yr81*s_q5 + _yr82*c_q5;
+    const kg_vd _yr112 = _yr74 - qd5;
+    const kg_vd _yr113 = _yr78*c_q5 - _yr80*s_q5;
+    const kg_vd _yr114 = _yr78*s_q5 + _yr80*c_q5;
+    const kg_vd _yr115 = _yr79 - qd_r5;
+    const kg_vd _yr116 = _yr110 - _yr109*qd_r5;
+    const kg_vd _yr117 = _yr111 + _yr108*qd_r5;
+    const kg_vd _yr118 = _yr83 - qdd_r5;
+    const kg_vd _t49 = _yr109*_yr115;
+    const kg_vd _t50 = -(1.0/2.0)*_t49;
+    const kg_vd _t51 = _yr112*_yr114;
+    const kg_vd _t52 = (1.0/2.0)*_t51;
+    const kg_vd _yr119 = _t50 + _t52 + _yr116;
+    const kg_vd _t53 = _yr112*_yr113;
+    const kg_vd _yr120 = _yr117 - _t53;
+    const kg_vd _t54 = _yr109*_yr113;
+    const kg_vd _yr121 = _t54 + _yr118;
+    const kg_vd _yr122 = _t50 - _t52;
+    const kg_vd _t55 = _yr112*_yr115;
+    const kg_vd _t56 = _yr109*_yr114;
+    const kg_vd _yr123 = _t56 - _t55;
+    const kg_vd _t57 = (1.0/2.0)*_t53;
+    const kg_vd _t58 = _yr108*_yr115;
+    const kg_vd _t59 = (1.0/2.0)*_t58;
+    const kg_vd _yr124 = _t57 + _t59;
+    const kg_vd _yr125 = _t51 + _yr116;
+    const kg_vd _t60 = _yr108*_yr113;
+    const kg_vd _yr126 = _t55 - _t60;
+    const kg_vd _t61 = _yr108*_yr114;
+    const kg_vd _yr128 = _yr118 - _t61;
+    const kg_vd _t62 = (1.0/2.0)*_t54;
+    const kg_vd _t63 = -(1.0/2.0)*_t61;
+    const kg_vd _yr129 = _t63 - _t62;
+    const kg_vd _yr130 = _t60 - _t56;
+    const kg_vd _yr131 = _yr116 - _t49;
+    const kg_vd _yr132 = _t58 + _yr117;
+    const kg_vd _yr133 = _t62 + _t63 + _yr118;
+    const kg_vd _yr134 = _t55 + _t56 + _t60;
+    const kg_vd _t64 = -_yr134;
+    const kg_vd _yr135 = _t60 + _t64;
+    const kg_vd _yr136 = _t56 + _t64;
+    const kg_vd _yr138 = _yr106 - 0.094649999999999998*_t58 - 0.094649999999999998*_yr117;
+    const kg_vd _yr139 = _yr107 + 0.094649999999999998*_yr116 - 0.094649999999999998*_t49;
+    const kg_vd _yr140 = _yr105 + 0.094649999999999998*_t56 + 0.094649999999999998*_t60;
+    const kg_vd _yr141 = _yr138*c_q6 - _yr140*s_q6;
+    const kg_vd _yr142 = _yr138*s_q6 + _yr140*c_q6;
+    const kg_vd _yr143 = _yr108*c_q6 - _yr112*s_q6;
+    const kg_vd _yr144 = _yr108*s_q6 + _yr112*c_q6;
+    const kg_vd _yr145 = _yr116*c_q6 - _yr118*s_q6;
+    const kg_vd _yr146 = _yr116*s_q6 + _yr118*c_q6;
+    const kg_vd _yr147 = _yr109 + qd6;
+    const kg_vd _yr148 = _yr113*c_q6 - _yr115*s_q6;
+    const kg_vd _yr149 = _yr113*s_q6 + _yr115*c_q6;
+    const kg_vd _yr150 = _yr114 + qd_r6;
+    const kg_vd _yr151 = _yr145 - _yr144*qd_r6;
+    const kg_vd _yr152 = _yr117 + qdd_r6;
+    const kg_vd _yr153 = _yr146 + _yr143*qd_r6;
+    const kg_vd _t65 = _yr147*_yr149;
+    const kg_vd _t66 = -(1.0/2.0)*_t65;
+    const kg_vd _t67 = _yr144*_yr150;
+    const kg_vd _t68 = (1.0/2.0)*_t67;
+    const kg_vd _yr154 = _t66 + _t68 + _yr151;
+    const kg_vd _t69 = _yr144*_yr148;
+    const kg_vd _yr155 = _yr152 - _t69;
+    const kg_vd _t70 = _yr147*_yr148;
+    const kg_vd _yr156 = _t70 + _yr153;
+    const kg_vd _yr157 = _t66 - _t68;
+    const kg_vd _t71 = _yr144*_yr149;
+    const kg_vd _t72 = _yr147*_yr150;
+    const kg_vd _yr158 = _t72 - _t71;
+    const kg_vd _t73 = (1.0/2.0)*_t69;
+    const kg_vd _t74 = _yr143*_yr149;
+    const kg_vd _t75 = (1.0/2.0)*_t74;
+    const kg_vd _yr159 = _t73 + _t75;
+    const kg_vd _yr160 = _t67 + _yr151;
+    const kg_vd _t76 = _yr143*_yr148;
+    const kg_vd _yr161 = _t71 - _t76;
+    const kg_vd _yr162 = _t75 + _yr152 - _t73;
+    const kg_vd _t77 = _yr143*_yr150;
+    const kg_vd _yr163 = _yr153 - _t77;
+    const kg_vd _t78 = (1.0/2.0)*_t70;
+    const kg_vd _t79 = -(1.0/2.0)*_t77;
+    const kg_vd _yr164 = _t79 - _t78;
+    const kg_vd _yr165 = _t76 - _t72;
+    const kg_vd _yr166 = _yr151 - _t65;
+    const kg_vd _yr167 = _t74 + _yr152;
+    const kg_vd _yr169 = _t71 + _t72 + _t76;
+    const kg_vd _t80 = -_yr169;
+    const kg_vd _yr170 = _t76 + _t80;
+    const kg_vd _yr172 = _t71 + _t80;
+    const kg_vd _yr173 = -0.13585*c_q2;
+    const kg_vd _yr174 = -0.13585*s_q2;
+    const kg_vd _yr175 = _yr173 + 0.1197*c_q2;
+    const kg_vd _yr176 = 0.42499999999999999*c_q2;
+    const kg_vd _yr177 = _yr174 + 0.1197*s_q2;
+    const kg_vd _yr178 = -c_q2*s_q3 - c_q3*s_q2;
+    const kg_vd _yr179 = c_q2*c_q3 - s_q2*s_q3;
+    const kg_vd _yr180 = _yr175*c_q3 - _yr177*s_q3;
+    const kg_vd _yr181 = _yr175*s_q3 + _yr177*c_q3;
+    const kg_vd _yr182 = _yr176 + 0.39225000000000004*_yr179;
+    const kg_vd _yr183 = _yr178*c_q4 - _yr179*s_q4;
+    const kg_vd _yr184 = _yr178*s_q4 + _yr179*c_q4;
+    const kg_vd _yr185 = _yr180*c_q4 - _yr181*s_q4;
+    const kg_vd _yr186 = _yr180*s_q4 + _yr181*c_q4;
+    const kg_vd _yr187 = _yr185 - 0.092999999999999999*_yr184;
+    const kg_vd _yr188 = _yr186 + 0.092999999999999999*_yr183;
+    const kg_vd _yr189 = _yr183*c_q5;
+    const kg_vd _yr190 = _yr183*s_q5;
+    const kg_vd _yr191 = _yr187*c_q5 - _yr182*s_q5;
+    const kg_vd _yr192 = _yr182*c_q5 + _yr187*s_q5;
+    const kg_vd _yr193 = _yr191 - 0.094649999999999998*_yr190;
+    const kg_vd _yr194 = _yr192 + 0.094649999999999998*_yr189;
+    const kg_vd _yr195 = _yr189*c_q6 - _yr184*s_q6;
+    const kg_vd _yr196 = _yr184*c_q6 + _yr189*s_q6;
+    const kg_vd _yr197 = _yr193*c_q6 - _yr188*s_q6;
+    const kg_vd _yr198 = _yr188*c_q6 + _yr193*s_q6;
+    const kg_vd _yr199 = 0.42499999999999999*s_q3;
+    const kg_vd _yr200 = -0.42499999999999999*c_q3;
+    const kg_vd _yr201 = -0.39225000000000004 + _yr200;
+    const kg_vd _yr202 = _yr199*c_q4 - _yr201*s_q4;
+    const kg_vd _yr203 = _yr199*s_q4 + _yr201*c_q4;
+    const kg_vd _yr204 = _yr202*c_q5;
+    const kg_vd _yr205 = _yr202*s_q5;
+    const kg_vd _t81 = -0.094649999999999998*c_q5;
+    const kg_vd _yr206 = _t81 + _yr204;
+    const kg_vd _t82 = -0.094649999999999998*s_q5;
+    const kg_vd _yr207 = _t82 + _yr205;
+    const kg_vd _yr208 = -c_q6*s_q5;
+    const kg_vd _yr209 = -s_q5*s_q6;
+    const kg_vd _yr210 = _yr206*c_q6 - _yr203*s_q6;
+    const kg_vd _yr211 = _yr203*c_q6 + _yr206*s_q6;
+    const kg_vd _yr212 = 0.39225000000000004*s_q4;
+    const kg_vd _yr213 = -0.39225000000000004*c_q4;
+    const kg_vd _yr214 = _yr212*c_q5;
+    const kg_vd _yr215 = _yr212*s_q5;
+    const kg_vd _yr216 = _t81 + _yr214;
+    const kg_vd _yr217 = _t82 + _yr215;
+    const kg_vd _yr218 = _yr216*c_q6 - _yr213*s_q6;
+    const kg_vd _yr219 = _yr213*c_q6 + _yr216*s_q6;
+    const kg_vd _yr220 = _t81;
+    const kg_vd _yr221 = _t82;
+    const kg_vd _yr222 = _yr220*c_q6;
+    const kg_vd _yr223 = _yr220*s_q6;
+    const kg_vd _u0 = _yr24*c_q2;
+    const kg_vd _u1 = _yr17*s_q2;
+    const kg_vd _u2 = _yr179*_yr59;
+    const kg_vd _u3 = _yr178*_yr52;
+    const kg_vd _u4 = _yr184*_yr94;
+    const kg_vd _u5 = _yr183*_yr87;
+    const kg_vd _u6 = _yr129*_yr184;
+    const kg_vd _u7 = _yr124*_yr190;
+    const kg_vd _u8 = _yr122*_yr189;
+    const kg_vd _u10 = _yr159*_yr190;
+    const kg_vd _u9 = _yr164*_yr196;
+    const kg_vd _u11 = _yr157*_yr195;
+    const kg_vd _u12 = -_yr37;
+    const kg_vd _u14 = -_yr72;
+    const kg_vd _u16 = -_yr105*c_q5;
+    const kg_vd _u17 = -_yr105*s_q5;
+    const kg_vd _u19 = _yr124*c_q5;
+    const kg_vd _u20 = _u19 - _yr119*s_q5;
+    const kg_vd _u21 = _yr125*c_q5 - _yr120*s_q5;
+    const kg_vd _u22 = _yr126*c_q5 - _yr121*s_q5;
+    const kg_vd _u23 = _yr122*s_q5;
+    const kg_vd _u25 = _yr128*c_q5 - _yr123*s_q5;
+    const kg_vd _u26 = _u23 - _u19;
+    const kg_vd _u27 = _yr139*_yr209 - _yr142*c_q5;
+    const kg_vd _u29 = _yr141*c_q5 - _yr139*_yr208;
+    const kg_vd _u30 = _yr164*_yr209;
+    const kg_vd _u31 = _yr159*c_q5;
+    const kg_vd _u32 = _u30 + _u31 + _yr154*_yr208;
+    const kg_vd _u33 = _yr155*_yr208 + _yr160*c_q5 + _yr165*_yr209;
+    const kg_vd _u34 = _yr156*_yr208 + _yr161*c_q5 + _yr166*_yr209;
+    const kg_vd _u35 = _yr157*_yr208;
+    const kg_vd _u36 = _u35 - _u30 + _yr162*c_q5;
+    const kg_vd _u37 = _yr158*_yr208 + _yr163*c_q5 + _yr167*_yr209;
+    const kg_vd _u39 = _yr164*c_q6;
+    const kg_vd _u40 = _yr157*s_q6;
+    out[0] = qdd_r1;
+    out[1] = _yr173*_yr30 + _yr3*c_q2 - _yr15*_yr174;
+    out[2] = _yr173*_yr27 + _yr174*_yr32 + _yr3*s_q2;
+    out[3] = _u0 - _yr14*s_q2;
+    out[4] = _yr25*c_q2 - _yr15*s_q2;
+    out[5] = _yr26*c_q2 - _yr16*s_q2;
+    out[6] = -_u0 - _u1;
+    out[7] = _yr27*c_q2 - _yr18*s_q2;
+    out[8] = _yr176*_yr51 + _yr179*_yr34 + _yr180*_yr65 - _yr181*_yr50;
+    out[9] = _yr180*_yr62 + _yr181*_yr67 - _yr176*_yr61 - _yr178*_yr34;
+    out[10] = _u2 + _yr178*_yr49;
+    out[11] = _yr178*_yr50 + _yr179*_yr60;
+    out[12] = _yr178*_yr51 + _yr179*_yr61;
+    out[13] = _u3 - _u2;
+    out[14] = _yr178*_yr53 + _yr179*_yr62;
+    out[15] = _yr100*_yr185 + _yr182*_yr86 + _yr184*_yr69 - _yr186*_yr85;
+    out[16] = _yr102*_yr186 + _yr185*_yr97 - _yr182*_yr96 - _yr183*_yr69;
+    out[17] = _u4 + _yr183*_yr84;
+    out[18] = _yr183*_yr85 + _yr184*_yr95;
+    out[19] = _yr183*_yr86 + _yr184*_yr96;
+    out[20] = _u5 - _u4;
+    out[21] = _yr183*_yr88 + _yr184*_yr97;
+    out[22] = _yr107*_yr184 + _yr121*_yr192 + _yr135*_yr191 - _yr105*_yr190 - _yr120*_yr188;
+    out[23] = _yr105*_yr189 + _yr125*_yr188 + _yr136*_yr192 - _yr106*_yr184 - _yr128*_yr191;
+    out[24] = _u6 + _u7 + _yr119*_yr189;
+    out[25] = _yr120*_yr189 + _yr125*_yr190 + _yr130*_yr184;
+    out[26] = _yr121*_yr189 + _yr126*_yr190 + _yr131*_yr184;
+    out[27] = _yr123*_yr189 + _yr128*_yr190 + _yr132*_yr184;
+    out[28] = -_u7 - _u8 + _yr133*_yr184;
+    out[29] = _yr139*_yr196 + _yr156*_yr194 + _yr170*_yr197 - _yr142*_yr190 - _yr155*_yr198;
+    out[30] = _yr141*_yr190 + _yr167*_yr197 + _yr172*_yr198 - _yr139*_yr195 - _yr166*_yr194;
+    out[31] = _u10 + _u9 + _yr154*_yr195;
+    out[32] = _yr155*_yr195 + _yr160*_yr190 + _yr165*_yr196;
+    out[33] = _yr156*_yr195 + _yr161*_yr190 + _yr166*_yr196;
+    out[34] = _u11 - _u9 + _yr162*_yr190;
+    out[35] = _yr158*_yr195 + _yr163*_yr190 + _yr167*_yr196;
+    out[36] = kg_vset(0);
+    out[37] = -_yr5;
+    out[38] = _yr4;
+    out[39] = _yr19;
+    out[40] = _yr20;
+    out[41] = _yr21;
+    out[42] = _yr22;
+    out[43] = _yr23;
+    out[44] = _u12 + _yr199*_yr65 - _yr200*_yr50;
+    out[45] = _yr36 + _yr199*_yr62 + _yr200*_yr67;
+    out[46] = _yr54;
+    out[47] = _yr55;
+    out[48] = _yr56;
+    out[49] = _yr57;
+    out[50] = _yr58;
+    out[51] = _u14 + _yr100*_yr202 - _yr203*_yr85;
+    out[52] = _yr71 + _yr102*_yr203 + _yr202*_yr97;
+    out[53] = _yr89;
+    out[54] = _yr90;
+    out[55] = _yr91;
+    out[56] = _yr92;
+    out[57] = _yr93;
+    out[58] = _u16 + _yr121*_yr205 + _yr135*_yr204 - _yr120*_yr203;
+    out[59] = _u17 + _yr125*_yr203 + _yr136*_yr205 - _yr128*_yr204;
+    out[60] = _u20;
+    out[61] = _u21;
+    out[62] = _u22;
+    out[63] = _u25;
+    out[64] = _u26;
+    out[65] = _u27 + _yr156*_yr207 + _yr170*_yr210 - _yr155*_yr211;
+    out[66] = _u29 + _yr167*_yr210 + _yr172*_yr211 - _yr166*_yr207;
+    out[67] = _u32;
+    out[68] = _u33;
+    out[69] = _u34;
+    out[70] = _u36;
+    out[71] = _u37;
+    out[72] = kg_vset(0);
+    out[73] = kg_vset(0);
+    out[74] = kg_vset(0);
+    out[75] = kg_vset(0);
+    out[76] = kg_vset(0);
+    out[77] = kg_vset(0);
+    out[78] = kg_vset(0);
+    out[79] = kg_vset(0);
+    out[80] = _u12;
+    out[81] = _yr36;
+    out[82] = _yr54;
+    out[83] = _yr55;
+    out[84] = _yr56;
+    out[85] = _yr57;
+    out[86] = _yr58;
+    out[87] = _u14 + _yr100*_yr212 - _yr213*_yr85;
+    out[88] = _yr71 + _yr102*_yr213 + _yr212*_yr97;
+    out[89] = _yr89;
+    out[90] = _yr90;
+    out[91] = _yr91;
+    out[92] = _yr92;
+    out[93] = _yr93;
+    out[94] = _u16 + _yr121*_yr215 + _yr135*_yr214 - _yr120*_yr213;
+    out[95] = _u17 + _yr125*_yr213 + _yr136*_yr215 - _yr128*_yr214;
+    out[96] = _u20;
+    out[97] = _u21;
+    out[98] = _u22;
+    out[99] = _u25;
+    out[100] = _u26;
+    out[101] = _u27 + _yr156*_yr217 + _yr170*_yr218 - _yr155*_yr219;
+    out[102] = _u29 + _yr167*_yr218 + _yr172*_yr219 - _yr166*_yr217;
+    out[103] = _u32;
+    out[104] = _u33;
+    out[105] = _u34;
+    out[106] = _u36;
+    out[107] = _u37;
+    out[108] = kg_vset(0);
+    out[109] = kg_vset(0);
+    out[110] = kg_vset(0);
+    out[111] = kg_vset(0);
+    out[112] = kg_vset(0);
+    out[113] = kg_vset(0);
+    out[114] = kg_vset(0);
+    out[115] = kg_vset(0);
+    out[116] = kg_vset(0);
+    out[117] = kg_vset(0);
+    out[118] = kg_vset(0);
+    out[119] = kg_vset(0);
+    out[120] = kg_vset(0);
+    out[121] = kg_vset(0);
+    out[122] = kg_vset(0);
+    out[123] = _u14;
+    out[124] = _yr71;
+    out[125] = _yr89;
+    out[126] = _yr90;
+    out[127] = _yr91;
+    out[128] = _yr92;
+    out[129] = _yr93;
+    out[130] = _u16;
+    out[131] = _u17;
+    out[132] = _u20;
+    out[133] = _u21;
+    out[134] = _u22;
+    out[135] = _u25;
+    out[136] = _u26;
+    out[137] = _u27 + _yr156*_yr221 + _yr170*_yr222 - _yr155*_yr223;
+    out[138] = _u29 + _yr167*_yr222 + _yr172*_yr223 - _yr166*_yr221;
+    out[139] = _u32;
+    out[140] = _u33;
+    out[141] = _u34;
+    out[142] = _u36;
+    out[143] = _u37;
+    out[144] = kg_vset(0);
+    out[145] = kg_vset(0);
+    out[146] = kg_vset(0);
+    out[147] = kg_vset(0);
+    out[148] = kg_vset(0);
+    out[149] = kg_vset(0);
+    out[150] = kg_vset(0);
+    out[151] = kg_vset(0);
+    out[152] = kg_vset(0);
+    out[153] = kg_vset(0);
+    out[154] = kg_vset(0);
+    out[155] = kg_vset(0);
+    out[156] = kg_vset(0);
+    out[157] = kg_vset(0);
+    out[158] = kg_vset(0);
+    out[159] = kg_vset(0);
+    out[160] = kg_vset(0);
+    out[161] = kg_vset(0);
+    out[162] = kg_vset(0);
+    out[163] = kg_vset(0);
+    out[164] = kg_vset(0);
+    out[165] = kg_vset(0);
+    out[166] = -_yr107;
+    out[167] = _yr106;
+    out[168] = -_yr129;
+    out[169] = -_yr130;
+    out[170] = -_yr131;
+    out[171] = -_yr132;
+    out[172] = -_yr133;
+    out[173] = -_yr139*c_q6;
+    out[174] = -_yr139*s_q6;
+    out[175] = -_u39 + _yr154*s_q6;
+    out[176] = _yr155*s_q6 - _yr165*c_q6;
+    out[177] = _yr156*s_q6 - _yr166*c_q6;
+    out[178] = _u39 + _u40;
+    out[179] = _yr158*s_q6 - _yr167*c_q6;
+    out[180] = kg_vset(0);
+    out[181] = kg_vset(0);
+    out[182] = kg_vset(0);
+    out[183] = kg_vset(0);
+    out[184] = kg_vset(0);
+    out[185] = kg_vset(0);
+    out[186] = kg_vset(0);
+    out[187] = kg_vset(0);
+    out[188] = kg_vset(0);
+    out[189] = kg_vset(0);
+    out[190] = kg_vset(0);
+    out[191] = kg_vset(0);
+    out[192] = kg_vset(0);
+    out[193] = kg_vset(0);
+    out[194] = kg_vset(0);
+    out[195] = kg_vset(0);
+    out[196] = kg_vset(0);
+    out[197] = kg_vset(0);
+    out[198] = kg_vset(0);
+    out[199] = kg_vset(0);
+    out[200] = kg_vset(0);
+    out[201] = kg_vset(0);
+    out[202] = kg_vset(0);
+    out[203] = kg_vset(0);
+    out[204] = kg_vset(0);
+    out[205] = kg_vset(0);
+    out[206] = kg_vset(0);
+    out[207] = kg_vset(0);
+    out[208] = kg_vset(0);
+    out[209] = -_yr142;
+    out[210] = _yr141;
+    out[211] = _yr159;
+    out[212] = _yr160;
+    out[213] = _yr161;
+    out[214] = _yr162;
+    out[215] = _yr163;
 }
 #endif
 
