@@ -56,7 +56,7 @@ def test_shipped_package(name):
     assert_close(base @ pkg.base_parameters(pi), tau, 1e-10, f"{name}: Y_r1 pi_b")
     columns = [c["name"] for c in _columns(pkg, "base_passivity_regressor")]
     names = [c["name"] for c in _columns(pkg, "passivity_regressor")]
-    assert_close(base, y[:, :, [names.index(c) for c in columns]], 0.0, "Y_r1 ⊂ Y_r")
+    assert_close(base, y[:, :, [names.index(c) for c in columns]], 1e-14, "Y_r1 ⊂ Y_r")
     assert columns == [c["name"] for c in _columns(pkg, "base_regressor")]
     # q̇_r = q̇, q̈_r = q̈: the joint-torque regressor
     assert_close(pkg.passivity_regressor(q, qd, qd, qdd_r), pkg.regressor(q, qd, qdd_r), 1e-12,

@@ -354,11 +354,15 @@ def passivity_regressor_reference(robot: Robot, numeric_robot, q, qd, qd_r,
                                   qdd_r) -> np.ndarray:
     """Y_r (n × P) of the passivity torque, π's columns as :func:`regressor_reference`'s:
     column (j, k) is M q̈_r + C(q, q̇) q̇_r + G of the rigid arm whose only inertia is link
-    j's π_j = e_k (the numeric path's M, Christoffel C and G); the joint terms' columns are
-    q̇ᵢ, sgn(q̇ᵢ) or tanh(q̇ᵢ/ε), 1 and q̈_{r,i}."""
+    j's π_j = e_k (the numeric path's M and Christoffel C, and G as the RNEA at rest:
+    ``numeric.gravity`` takes the COM at the frame's origin, which e_k's 𝓘 does not have);
+    the joint terms' columns are q̇ᵢ, sgn(q̇ᵢ) or tanh(q̇ᵢ/ε), 1 and q̈_{r,i}."""
+    rest = np.zeros_like(qd)
+
     def rigid_torque(rigid):
         return (numeric.mass_matrix(rigid, q) @ qdd_r
-                + numeric.coriolis_matrix(rigid, q, qd) @ qd_r + numeric.gravity(rigid, q))
+                + numeric.coriolis_matrix(rigid, q, qd) @ qd_r
+                + numeric.rnea(rigid, q, rest, rest))
     return _regressor_columns(robot, numeric_robot, qd, qdd_r, rigid_torque)
 
 
