@@ -38,6 +38,14 @@ Generated functions ``ntsm_torque`` and ``fntsm_torque`` take
 :meth:`Gains.vector`) and ``p`` (runtime parameters, if any), and return ``tau`` (n).
 Each is one CSE over the model's definitions, so M, C q̇ + G and the law share work.
 
+Baselines (:func:`baseline_law`, gains :class:`codegen.gains.PDGains`, input ``gains`` of
+2n: ``[kp (n), kd (n)]``), with e1, e2 as above (no κ):
+
+- ``computed_torque``: τ = M (q̈_ref + K_d e2 + K_p e1) + C q̇ + G (+ τ_f, armature in M),
+  the model's inverse dynamics at q̈ = a; with the exact model ë1 + K_d ė1 + K_p e1 = 0;
+- ``pd_gravity``: τ = K_p e1 + K_d e2 + G(q), no friction compensation; a constant
+  setpoint is asymptotically stable for K_p, K_d > 0 (Takegaki & Arimoto 1981).
+
 Printing. Only +, ×, ÷, ``Abs``, ``sign`` and powers are used, so the C (``fabs``,
 ``pow``, a branch-free sign), numpy and CasADi backends all print them; max/min are
 written with ``Abs``: ``sat(z) = z / max(1, |z|)``, ``max(1, a) = (1 + a + |1 − a|)/2``,
@@ -52,7 +60,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from codegen.gains import PROGRAMS
+from codegen.gains import BASELINES, PROGRAMS
 from codegen.model import Definitions
 from codegen.symbols import vector
 
@@ -191,3 +199,59 @@ def control_law(
         ksw.append(ksw_i)
     return ControlLaw(tuple(prog.definitions), tuple(surface), tuple(switching), tuple(accel),
                       tuple((1 - m) * ksw_i for ksw_i in ksw))
+
+
+@dataclass(frozen=True)
+class PDSymbols:
+    """The symbols of a baseline's ``gains`` input, ``[kp (n), kd (n)]``."""
+
+    kp: tuple[sp.Symbol, ...]
+    kd: tuple[sp.Symbol, ...]
+
+    @classmethod
+    def make(cls, dof: int) -> PDSymbols:
+        return cls(vector("gain_kp", dof), vector("gain_kd", dof))
+
+    @property
+    def flat(self) -> tuple[sp.Symbol, ...]:
+        return (*self.kp, *self.kd)
+
+
+@dataclass(frozen=True)
+class BaselineLaw:
+    """A baseline as straight-line code.
+
+    Attributes
+    ----------
+    definitions
+        ``(symbol, expression)`` pairs in dependency order: the errors e1, e2.
+    feedback
+        K_p e1 + K_d e2 per joint.
+    acceleration
+        ``computed_torque``'s commanded acceleration q̈_ref + K_d e2 + K_p e1 (None for
+        ``pd_gravity``, which uses no M).
+    """
+
+    definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    feedback: tuple[sp.Expr, ...]
+    acceleration: tuple[sp.Expr, ...] | None
+
+
+def baseline_law(law: str, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbol],
+                 q_ref: Sequence[sp.Symbol], qd_ref: Sequence[sp.Symbol],
+                 qdd_ref: Sequence[sp.Symbol], gains: PDSymbols,
+                 prefix: str = "bl") -> BaselineLaw:
+    """``computed_torque`` or ``pd_gravity`` (see the module docstring): the feedback
+    K_p e1 + K_d e2 and, for computed torque, the acceleration the model's inverse
+    dynamics turns into τ; PD + G adds G(q) to the feedback."""
+    if law not in BASELINES:
+        raise ValueError(f"law must be one of {', '.join(BASELINES)}, got {law!r}")
+    prog = Definitions(prefix, expand=False)
+    feedback = []
+    for i in range(len(q)):
+        e1 = prog.let(q_ref[i] - q[i])
+        e2 = prog.let(qd_ref[i] - qd[i])
+        feedback.append(prog.let(gains.kp[i] * e1 + gains.kd[i] * e2))
+    accel = (tuple(prog.let(qdd_ref[i] + feedback[i]) for i in range(len(q)))
+             if law == "computed_torque" else None)
+    return BaselineLaw(tuple(prog.definitions), tuple(feedback), accel)

@@ -1,9 +1,10 @@
-"""Numeric gains of the NTSM/FNTSM laws: the contract between generator and runtime.
+"""Numeric gains of the control laws: the contract between generator and runtime.
 
 Stdlib and numpy only (no SymPy): the symbolic laws (:mod:`codegen.control`) and the
 generated function set read the layout and program names from here, and so does the
 runtime (:mod:`sim.simulate`), which builds the ``gains`` input of the generated
-``ntsm_torque``/``fntsm_torque`` with :meth:`Gains.vector`. The laws and their
+``ntsm_torque``/``fntsm_torque`` with :meth:`Gains.vector` and of the baselines
+``computed_torque``/``pd_gravity`` with :meth:`PDGains.vector`. The laws and their
 conventions are documented in :mod:`codegen.control`.
 """
 
@@ -16,8 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Law name → generated function name.
+#: Law name → generated function name: the paper's sliding-mode laws (gains: :class:`Gains`).
 PROGRAMS = {"ntsm": "ntsm_torque", "fntsm": "fntsm_torque"}
+#: The baselines (gains: :class:`PDGains`): computed torque, PD + gravity compensation.
+BASELINES = {"computed_torque": "computed_torque", "pd_gravity": "pd_gravity"}
+#: Every law the simulation kernel runs, law name → generated function name.
+LAW_FUNCTIONS = {**PROGRAMS, **BASELINES}
+PD_GAINS_LAYOUT = "[kp (n), kd (n)]"
 SWITCHING = ("sign", "sat", "mass-scaled")
 UNITS = {"rad": 1.0, "deg": 180.0 / math.pi}
 GAINS_LAYOUT = "[c (n), beta (n), k (n), phi (n), p, q, r, mass_scaled, error_scale]"
@@ -127,3 +133,71 @@ class Gains:
 #: unit of the paper's experiment (with radians the β sig(E1)^r term is negligible).
 PAPER_GAINS = Gains(c=(55.0, 58.0), beta=(22.0, 15.0), k=(10.0, 10.0), p=5, q=3, r=3.0,
                     switching="sign", units="deg")
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """Gains of the baselines ``computed_torque`` and ``pd_gravity`` (validated, flattened
+    by :meth:`vector`): with e1 = q_ref − q, e2 = q̇_ref − q̇,
+
+    - computed torque τ = M (q̈_ref + K_d e2 + K_p e1) + C q̇ + G (+ τ_f), so that
+      ë1 + K_d ė1 + K_p e1 = 0 with the exact model;
+    - PD + gravity τ = K_p e1 + K_d e2 + G (no velocity feed-forward of the model).
+
+    Attributes
+    ----------
+    kp, kd
+        Diagonals of K_p [1/s² for computed torque, N m/rad for PD + G] and K_d [1/s,
+        N m s/rad]: n floats, or one scalar broadcast to every joint; every value > 0.
+    """
+
+    kp: float | Sequence[float]
+    kd: float | Sequence[float]
+
+    def _diagonal(self, name: str, dof: int) -> np.ndarray:
+        value = getattr(self, name)
+        try:
+            array = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"PDGains.{name}: expected a number or a sequence of {dof} "
+                             f"numbers, got {value!r}") from None
+        if array.ndim == 0:
+            array = np.full(dof, float(array))
+        if array.shape != (dof,):
+            raise ValueError(f"PDGains.{name}: expected {dof} values (one per joint) or a "
+                             f"scalar, got shape {array.shape}; give one value per joint")
+        if not np.all(np.isfinite(array)) or np.any(array <= 0):
+            raise ValueError(f"PDGains.{name}: every value must be finite and > 0, got "
+                             f"{array.tolist()}")
+        return array
+
+    def validate(self, dof: int) -> None:
+        """Raise ``ValueError`` naming the first bad field and how to fix it."""
+        self._diagonal("kp", dof)
+        self._diagonal("kd", dof)
+
+    def vector(self, dof: int) -> np.ndarray:
+        """The ``gains`` input of the baselines, shape (2n,): ``[kp (n), kd (n)]``."""
+        return np.concatenate([self._diagonal("kp", dof), self._diagonal("kd", dof)])
+
+
+def gains_class(law: str) -> type:
+    """The gains a law takes: :class:`Gains` (NTSM, FNTSM) or :class:`PDGains` (baselines)."""
+    if law not in LAW_FUNCTIONS:
+        raise ValueError(f"law must be one of {', '.join(LAW_FUNCTIONS)}, got {law!r}")
+    return Gains if law in PROGRAMS else PDGains
+
+
+def law_gains_size(law: str, dof: int) -> int:
+    """Length of the ``gains`` input of ``law``: 4n + 5 (NTSM, FNTSM) or 2n (baselines)."""
+    return gains_size(dof) if gains_class(law) is Gains else 2 * dof
+
+
+def check_gains(law: str, gains) -> None:
+    """Raise ``ValueError`` (one line naming the fix) unless ``gains`` is ``law``'s kind."""
+    kind = gains_class(law)
+    if not isinstance(gains, kind):
+        example = ("PDGains(kp=..., kd=...)" if kind is PDGains
+                   else "Gains(c=..., beta=..., k=...)")
+        raise ValueError(f"law {law!r} takes {kind.__name__} gains, got "
+                         f"{type(gains).__name__}; pass {example}")

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from codegen.gains import Gains
+from codegen.gains import Gains, PDGains, check_gains, gains_class, law_gains_size
 from sim.trajectory import Trajectory
 
 __all__ = ["BatchInputs", "BatchResult", "batch_inputs", "default_threads", "run_batch"]
@@ -171,21 +171,29 @@ def _params(sim, name: str, value, found: dict[str, int]) -> np.ndarray:
 
 
 def batch_inputs(sim, gains, reference, q0, qd0, *, steps: int, dt: float, disturbance,
-                 params, plant_params, torque_limit) -> BatchInputs:
+                 params, plant_params, torque_limit, law: str = "fntsm") -> BatchInputs:
     """Check and normalise :meth:`~sim.simulate.Simulator.run_batch`'s arguments.
 
     Every per-loop input must have the same K; inputs without the loop axis are shared.
-    A ValueError names the argument, the shape it got and the shapes accepted.
+    A ValueError names the argument, the shape it got and the shapes accepted; ``law``'s
+    gains are :class:`~codegen.gains.Gains` or :class:`~codegen.gains.PDGains`
+    (:func:`codegen.gains.gains_class`).
     """
     n, rows = sim.dof, steps + 1
     found: dict[str, int] = {}
-    if isinstance(gains, Gains):
+    kind = gains_class(law)
+    if isinstance(gains, (Gains, PDGains)):
+        check_gains(law, gains)
         gain_array = np.ascontiguousarray(gains.vector(n))
-    elif isinstance(gains, Sequence) and gains and all(isinstance(g, Gains) for g in gains):
+    elif isinstance(gains, Sequence) and gains and all(isinstance(g, (Gains, PDGains))
+                                                        for g in gains):
+        for g in gains:
+            check_gains(law, g)
         gain_array = np.ascontiguousarray(np.stack([g.vector(n) for g in gains]))
         found["gains"] = len(gains)
     else:
-        gain_array = _array("gains", gains, (4 * n + 5,), found)
+        gain_array = _array(f"gains ({kind.__name__}.vector layout)", gains,
+                            (law_gains_size(law, n),), found)
     if callable(reference):
         refs = reference(np.arange(rows) * dt)
     else:
@@ -371,7 +379,7 @@ def run_batch(sim, law: str, gains, reference, q0, qd0, *, duration: float, dt: 
         raise ValueError(f"threads must be a positive int, got {threads!r}")
     inputs = batch_inputs(sim, gains, reference, q0, qd0, steps=steps, dt=dt,
                           disturbance=disturbance, params=params,
-                          plant_params=plant_params, torque_limit=torque_limit)
+                          plant_params=plant_params, torque_limit=torque_limit, law=law)
     out = BatchOutputs.empty(inputs.loops, recorded(steps, record_every), sim.dof,
                              record_every is not None)
     if law in sim._batch_entry:

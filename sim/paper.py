@@ -42,7 +42,7 @@ from sim.atomic import atomic_write_text
 from sim.limits import OptionError, check_memory, check_number
 from sim.metrics import tracking_metrics
 from sim.reference import DEG, paper_reference, sinusoidal_disturbance
-from sim.simulate import LAWS, Simulator, Trajectory
+from sim.simulate import PAPER_LAWS, Simulator, Trajectory
 
 ROBOT = "planar2"
 JOINTS = ("joint2", "joint3")
@@ -235,7 +235,7 @@ def run_scenario(scenario: PaperScenario, simulator: Simulator | None = None
     q0, qd0 = scenario.initial_state()
     gains = scenario.gains()
     trajectories, seconds = {}, {}
-    for law in LAWS:
+    for law in PAPER_LAWS:
         start = time.perf_counter()
         trajectories[law] = sim.run(law, gains, paper_reference, q0, qd0,
                                     duration=scenario.duration, dt=scenario.dt,
@@ -263,8 +263,8 @@ def settling_sweep(scenario: PaperScenario, offsets: Sequence[float] = SWEEP_OFF
     "settling": {law: {joint: [...]}}, "final_error": {law: {joint: [...]}}}``.
     """
     sim = simulator or Simulator(ROBOT)
-    settling = {law: {j: [] for j in JOINTS} for law in LAWS}
-    final = {law: {j: [] for j in JOINTS} for law in LAWS}
+    settling = {law: {j: [] for j in JOINTS} for law in PAPER_LAWS}
+    final = {law: {j: [] for j in JOINTS} for law in PAPER_LAWS}
     for offset in offsets:
         case = dataclasses.replace(scenario, initial_offset=float(offset), duration=duration)
         trajectories, _ = run_scenario(case, sim)
@@ -296,7 +296,7 @@ def table_rows(result: PaperResult) -> list[list[str]]:
     (simulated, paper)."""
     rows = []
     for joint in JOINTS:
-        for law in LAWS:
+        for law in PAPER_LAWS:
             row = [joint, law.upper()]
             for metric in METRICS:
                 row += [format_value(result.results[law][joint][metric], metric),

@@ -27,7 +27,7 @@ import numpy as np
 from sim.metrics import tracking_metrics
 from sim.paper import JOINTS, PaperScenario, format_value
 from sim.reference import paper_reference
-from sim.simulate import LAWS, Simulator
+from sim.simulate import PAPER_LAWS, Simulator
 
 ROBOT = "planar2_friction"
 #: The runtime parameters holding the friction coefficients.
@@ -68,7 +68,7 @@ def friction_study(scenario: PaperScenario, scale: float = 1.0,
     results: dict = {}
     for case, (controller, plant_p) in params.items():
         results[case] = {}
-        for law in LAWS:
+        for law in PAPER_LAWS:
             tr = sim.run(law, gains, paper_reference, q0, qd0, duration=scenario.duration,
                          dt=scenario.dt, disturbance=scenario.disturbance(), params=controller,
                          plant_params=plant_p)
@@ -93,7 +93,7 @@ def friction_rows(study: dict) -> list[list[str]]:
     """Table rows: per joint and law, the three cases."""
     rows = []
     for joint in JOINTS:
-        for law in LAWS:
+        for law in PAPER_LAWS:
             for case in CASES:
                 m = study["results"][case][law][joint]
                 rows.append([joint, law.upper(), case, format_value(m["l2"], "l2"),

@@ -1,7 +1,11 @@
-"""Closed-loop simulation of ``M(q) q̈ + C(q, q̇) q̇ + G(q) = τ + F(t)`` under NTSM/FNTSM.
+"""Closed-loop simulation of ``M(q) q̈ + C(q, q̇) q̇ + G(q) = τ + F(t)`` under NTSM/FNTSM
+or the baselines (computed torque, PD + gravity).
 
 The plant is the generated ``<robot>_forward_dynamics``, the controller the generated
-``<robot>_<law>_torque`` (:mod:`codegen.control`), both compiled C.
+law function (``<robot>_ntsm_torque``, ``<robot>_fntsm_torque``, ``<robot>_computed_torque``,
+``<robot>_pd_gravity``: :data:`codegen.gains.LAW_FUNCTIONS`, :mod:`codegen.control`), both
+compiled C. The sliding-mode laws take :class:`~codegen.gains.Gains`, the baselines
+:class:`~codegen.gains.PDGains`.
 
 Integration. Fixed-step RK4 with the controller sampled and held (zero-order hold):
 τ is computed once at the start of each step from the sampled state and reference,
@@ -38,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.gains import PROGRAMS, Gains
+from codegen.gains import LAW_FUNCTIONS, PROGRAMS, Gains, PDGains, check_gains
 from codegen.manifest import Manifest
 from codegen.paths import GENERATED
 from sim import batch, toolchain
@@ -48,6 +52,7 @@ from sim.trajectory import SimulationDiverged, Trajectory
 
 __all__ = [
     "LAWS",
+    "PAPER_LAWS",
     "BatchResult",
     "SimulationDiverged",
     "Simulator",
@@ -55,8 +60,10 @@ __all__ = [
     "simulate",
 ]
 
-#: The control laws the kernel exposes.
-LAWS = tuple(PROGRAMS)
+#: The control laws the kernel exposes: the paper's, then the baselines.
+LAWS = tuple(LAW_FUNCTIONS)
+#: The paper's sliding-mode laws (gains :class:`~codegen.gains.Gains`).
+PAPER_LAWS = tuple(PROGRAMS)
 FLAGS = (*toolchain.OPT_FLAGS, *toolchain.STRICT_FLAGS)
 
 #: ``reference(t) -> (q_ref, qd_ref, qdd_ref)``, each (len(t), n), radians.
@@ -87,7 +94,7 @@ def _package_folder(robot: str | Path | GeneratedPackage) -> tuple[Path, Manifes
 def kernel_sources(folder: Path, manifest: Manifest) -> list[Path]:
     """The package's files of the stepping kernel (rendered at generation time)."""
     names = set(manifest.function_names)
-    missing = [f for f in ("forward_dynamics", *(PROGRAMS[law] for law in LAWS))
+    missing = [f for f in ("forward_dynamics", *(LAW_FUNCTIONS[law] for law in LAWS))
                if f not in names]
     sources = [Path(folder) / name for name in manifest.simulation_sources]
     if missing or not sources[0].is_file():
@@ -216,7 +223,7 @@ class Simulator:
     def run(
         self,
         law: str,
-        gains: Gains,
+        gains: Gains | PDGains,
         reference: Reference,
         q0: Sequence[float] | np.ndarray,
         qd0: Sequence[float] | np.ndarray,
@@ -232,9 +239,10 @@ class Simulator:
 
         Parameters
         ----------
-        law : ``"ntsm"`` or ``"fntsm"``
-        gains : Gains
-            Gains of the law (:class:`codegen.gains.Gains`).
+        law : ``"ntsm"``, ``"fntsm"``, ``"computed_torque"`` or ``"pd_gravity"``
+        gains : Gains or PDGains
+            Gains of the law (:class:`codegen.gains.Gains` for NTSM and FNTSM,
+            :class:`codegen.gains.PDGains` for the baselines).
         reference : callable
             ``reference(t) -> (q_ref, qd_ref, qdd_ref)`` for an array of times, each
             (len(t), n); sampled on the grid before the run.
@@ -259,6 +267,7 @@ class Simulator:
         """
         if law not in self._entry:
             raise ValueError(f"law must be one of {', '.join(LAWS)}, got {law!r}")
+        check_gains(law, gains)
         if not (dt > 0 and math.isfinite(dt)) or not (duration > 0 and math.isfinite(duration)):
             raise ValueError(f"need dt > 0 and duration > 0, got dt={dt}, duration={duration}")
         steps = round(duration / dt)
@@ -329,9 +338,11 @@ class Simulator:
 
         Parameters
         ----------
-        law : ``"ntsm"`` or ``"fntsm"``
-        gains : Gains, sequence of K Gains, or array (4n + 5,) / (K, 4n + 5)
-            Gains; arrays are :meth:`codegen.gains.Gains.vector` layouts.
+        law : ``"ntsm"``, ``"fntsm"``, ``"computed_torque"`` or ``"pd_gravity"``
+        gains : Gains or PDGains, a sequence of K of them, or an array
+            Gains of the law's kind; arrays are :meth:`codegen.gains.Gains.vector`
+            ((4n + 5,) or (K, 4n + 5)) or :meth:`codegen.gains.PDGains.vector` ((2n,) or
+            (K, 2n)) layouts.
         reference : callable or (q_ref, qd_ref, qdd_ref)
             ``reference(t)`` as for :meth:`run` (shared), or the arrays sampled at
             t_k = k dt, each (N + 1, n) or (K, N + 1, n).
@@ -372,7 +383,7 @@ class Simulator:
 _simulators: dict[str, Simulator] = {}
 
 
-def simulate(robot: str | Path | GeneratedPackage, law: str, gains: Gains,
+def simulate(robot: str | Path | GeneratedPackage, law: str, gains: Gains | PDGains,
              reference: Reference, q0, qd0, **options) -> Trajectory:
     """One closed-loop run; see :meth:`Simulator.run` for the arguments.
 

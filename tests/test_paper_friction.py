@@ -14,7 +14,7 @@ from click.testing import CliRunner
 
 from sim.paper import JOINTS, PaperScenario, run_paper
 from sim.paper_friction import CASES, FRICTION_PARAMETERS, friction_study
-from sim.simulate import LAWS
+from sim.simulate import PAPER_LAWS
 
 ON_REFERENCE = PaperScenario(initial_offset=0.0, duration=3.0)
 
@@ -41,7 +41,7 @@ def steady(study, case, law):
 
 
 def test_modelled_friction_changes_nothing_and_unmodelled_friction_is_felt(study):
-    for law in LAWS:
+    for law in PAPER_LAWS:
         none, compensated = steady(study, "none", law), steady(study, "compensated", law)
         uncompensated = steady(study, "uncompensated", law)
         assert np.all(none < 0.01) and np.all(compensated < 0.01), (law, none, compensated)
@@ -55,13 +55,13 @@ def test_friction_below_the_switching_gain_is_rejected(friction_sim):
     """At half the friction (peak τ_f ≈ 9.4 N m < K = 10 N m on joint2) the sliding mode
     holds without compensation; the error stays below the 0.1° band."""
     half = friction_study(ON_REFERENCE, 0.5, friction_sim)
-    for law in LAWS:
+    for law in PAPER_LAWS:
         assert np.all(steady(half, "uncompensated", law) < 0.02)
 
 
 def test_no_friction_case_is_the_paper_run(friction_sim, sim, study):
     paper = run_paper(ON_REFERENCE, sim).results
-    for law in LAWS:
+    for law in PAPER_LAWS:
         for joint in JOINTS:
             ours = study["results"]["none"][law][joint]
             for metric in ("l2", "max"):

@@ -33,7 +33,7 @@ below (families :data:`DYNAMICS` and :data:`CONTROL`); the builders take its nam
 
 from __future__ import annotations
 
-from codegen.control import GainSymbols, control_law
+from codegen.control import GainSymbols, PDSymbols, baseline_law, control_law
 from codegen.emit.function_spec import (
     ARMATURE,
     FRICTION,
@@ -45,7 +45,7 @@ from codegen.emit.function_spec import (
     standard_inputs,
 )
 from codegen.emit.program import Program, build_program
-from codegen.gains import GAINS_LAYOUT, PROGRAMS
+from codegen.gains import BASELINES, GAINS_LAYOUT, PD_GAINS_LAYOUT, PROGRAMS
 from codegen.ldlt import factorize, solve
 from codegen.model import Definitions, DynamicsModel
 from codegen.symbols import vector
@@ -158,6 +158,13 @@ FNTSM_TORQUE = FunctionSpec(
     PROGRAMS["fntsm"], "FNTSM sliding-mode torque (eqs. 34-35) on the model's M and h.",
     _CONTROL_INPUTS, (Output("tau", _VECTOR),), symbol="FNTSM",
     reference="sim.bench.cases:fntsm_reference", terms=JOINT_TERMS, bench=True)
+COMPUTED_TORQUE = FunctionSpec(
+    BASELINES["computed_torque"], "Computed torque tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G "
+    "on the model's M and h.", _CONTROL_INPUTS, (Output("tau", _VECTOR),), symbol="CT",
+    terms=JOINT_TERMS)
+PD_GRAVITY = FunctionSpec(
+    BASELINES["pd_gravity"], "PD + gravity compensation tau = Kp e1 + Kd e2 + G(q).",
+    _CONTROL_INPUTS, (Output("tau", _VECTOR),), symbol="PD+G")
 #: Law (codegen.gains.PROGRAMS) -> its spec.
 _LAWS = {"ntsm": NTSM_TORQUE, "fntsm": FNTSM_TORQUE}
 
@@ -203,4 +210,45 @@ def control_programs(model: DynamicsModel) -> list[Program]:
     return programs
 
 
-CONTROL = Family("control", (NTSM_TORQUE, FNTSM_TORQUE), control_programs)
+def baseline_programs(model: DynamicsModel) -> list[Program]:
+    """``computed_torque`` (the model's inverse dynamics at q̈ = q̈_ref + K_d e2 + K_p e1,
+    its definitions after the law's, as the sliding-mode laws) and ``pd_gravity``
+    (K_p e1 + K_d e2 + G), one CSE each."""
+    n = model.robot.dof
+    refs = {name: vector(name, n) for name in ("q_ref", "qd_ref", "qdd_ref")}
+    gains = PDSymbols.make(n)
+    inputs = (standard_inputs(model.q, model.qd, model.qdd, model.params)
+              .plus("q_ref", "reference positions", refs["q_ref"])
+              .plus("qd_ref", "reference velocities", refs["qd_ref"])
+              .plus("qdd_ref", "reference accelerations", refs["qdd_ref"])
+              .plus("gains", f"gains {PD_GAINS_LAYOUT}, every value > 0", gains.flat))
+    terms = model.robot.has_friction or model.robot.has_armature
+    programs = []
+    for spec in (COMPUTED_TORQUE, PD_GRAVITY):
+        law = baseline_law(spec.name, model.q, model.qd, refs["q_ref"], refs["qd_ref"],
+                           refs["qdd_ref"], gains)
+        if law.acceleration is not None:
+            definitions = [*law.definitions, *zip(model.qdd, law.acceleration, strict=True),
+                           *model.definitions]
+            tau = list(model.tau)
+            doc = ("Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, "
+                   "e1 = q_ref - q, e2 = qd_ref - qd."
+                   + (" M and h include the joints' armature and friction." if terms else ""))
+        else:
+            definitions = [*law.definitions, *model.definitions]
+            tau = [f + g for f, g in zip(law.feedback, model.G, strict=True)]
+            doc = ("PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, "
+                   "e2 = qd_ref - qd (qdd_ref unused" + ("; no friction compensation)."
+                                                         if model.robot.has_friction else ")."))
+        programs.append(build_program(spec.name, doc, inputs.of(spec), definitions,
+                                      spec.output(n=n), tau))
+    return programs
+
+
+def control_and_baseline_programs(model: DynamicsModel) -> list[Program]:
+    """The paper's laws (:func:`control_programs`), then the baselines."""
+    return control_programs(model) + baseline_programs(model)
+
+
+CONTROL = Family("control", (NTSM_TORQUE, FNTSM_TORQUE, COMPUTED_TORQUE, PD_GRAVITY),
+                 control_and_baseline_programs)

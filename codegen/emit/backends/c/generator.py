@@ -19,6 +19,7 @@ from codegen.emit.backends.c.simd import simd_function
 from codegen.emit.context import Context
 from codegen.emit.emission import Emission, write_files
 from codegen.emit.program import Program
+from codegen.gains import LAW_FUNCTIONS
 from codegen.templating import render, runtime_files
 
 #: Its printer (the SIMD printer reuses its text).
@@ -58,24 +59,23 @@ def files(emission: Emission) -> dict[str, str]:
     }
     laws = simulation_laws(man)
     if laws:
-        gains = set(laws.values())
-        if len(gains) != 1:
-            raise ValueError(f"{name}: the control laws take gains of sizes {sorted(gains)}")
         robot = emission.robot
         out[man.simulation_sources[0]] = render("c/simulate.c.j2", Context(
             man, header=f"{name}.h", extra={"simd_header": f"{name}_simd.h",
-                "laws": list(laws), "gains_size": gains.pop(),
+                "laws": laws, "gains_size": max(size for _, size in laws.values()),
                 "joint_terms": robot.has_friction or robot.has_armature}))
     return out
 
 
-def simulation_laws(man: manifest.Manifest) -> dict[str, int]:
-    """The control laws the simulation kernel can run: law ``L`` for each generated
-    ``L_torque`` taking ``gains``, with the size of its gains (needs forward_dynamics)."""
+def simulation_laws(man: manifest.Manifest) -> dict[str, tuple[str, int]]:
+    """The control laws the simulation kernel can run: law → (generated function, size of
+    its gains) for each of :data:`codegen.gains.LAW_FUNCTIONS` the package has (needs
+    forward_dynamics)."""
     if "forward_dynamics" not in man.function_names:
         return {}
-    return {f.name.removesuffix("_torque"): f.input("gains").size for f in man.functions
-            if f.name.endswith("_torque") and "gains" in f.input_names}
+    names = set(man.function_names)
+    return {law: (fn, next(f for f in man.functions if f.name == fn).input("gains").size)
+            for law, fn in LAW_FUNCTIONS.items() if fn in names}
 
 
 def simd_parts(functions: list[tuple[manifest.Function, Program]], count: int
