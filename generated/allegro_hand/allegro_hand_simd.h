@@ -45,6 +45,8 @@ KG_SIMD_LINK void allegro_hand_forward_dynamics_simd(const kg_vd *KG_RESTRICT q,
 KG_SIMD_LINK void allegro_hand_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void allegro_hand_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void allegro_hand_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void allegro_hand_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void allegro_hand_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void allegro_hand_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void allegro_hand_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void allegro_hand_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
@@ -81,7 +83,7 @@ KG_SIMD_LINK void allegro_hand_base_passivity_regressor_simd(const kg_vd *KG_RES
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void allegro_hand_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1890,7 +1892,7 @@ KG_SIMD_LINK void allegro_hand_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void allegro_hand_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2048,7 +2050,7 @@ KG_SIMD_LINK void allegro_hand_gravity_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* h = C(q, qd) qd + G(q). */
 KG_SIMD_LINK void allegro_hand_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2631,7 +2633,7 @@ KG_SIMD_LINK void allegro_hand_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void allegro_hand_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -6865,6 +6867,1063 @@ KG_SIMD_LINK void allegro_hand_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
+#if KG_SIMD_DEFINES(0)
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. */
+KG_SIMD_LINK void allegro_hand_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd q8 = q[7];
+    const kg_vd q9 = q[8];
+    const kg_vd q10 = q[9];
+    const kg_vd q11 = q[10];
+    const kg_vd q12 = q[11];
+    const kg_vd q13 = q[12];
+    const kg_vd q14 = q[13];
+    const kg_vd q15 = q[14];
+    const kg_vd q16 = q[15];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd qd8 = qd[7];
+    const kg_vd qd9 = qd[8];
+    const kg_vd qd10 = qd[9];
+    const kg_vd qd11 = qd[10];
+    const kg_vd qd12 = qd[11];
+    const kg_vd qd13 = qd[12];
+    const kg_vd qd14 = qd[13];
+    const kg_vd qd15 = qd[14];
+    const kg_vd qd16 = qd[15];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd q_ref7 = q_ref[6];
+    const kg_vd q_ref8 = q_ref[7];
+    const kg_vd q_ref9 = q_ref[8];
+    const kg_vd q_ref10 = q_ref[9];
+    const kg_vd q_ref11 = q_ref[10];
+    const kg_vd q_ref12 = q_ref[11];
+    const kg_vd q_ref13 = q_ref[12];
+    const kg_vd q_ref14 = q_ref[13];
+    const kg_vd q_ref15 = q_ref[14];
+    const kg_vd q_ref16 = q_ref[15];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd qd_ref7 = qd_ref[6];
+    const kg_vd qd_ref8 = qd_ref[7];
+    const kg_vd qd_ref9 = qd_ref[8];
+    const kg_vd qd_ref10 = qd_ref[9];
+    const kg_vd qd_ref11 = qd_ref[10];
+    const kg_vd qd_ref12 = qd_ref[11];
+    const kg_vd qd_ref13 = qd_ref[12];
+    const kg_vd qd_ref14 = qd_ref[13];
+    const kg_vd qd_ref15 = qd_ref[14];
+    const kg_vd qd_ref16 = qd_ref[15];
+    const kg_vd qdd_ref1 = qdd_ref[0];
+    const kg_vd qdd_ref2 = qdd_ref[1];
+    const kg_vd qdd_ref3 = qdd_ref[2];
+    const kg_vd qdd_ref4 = qdd_ref[3];
+    const kg_vd qdd_ref5 = qdd_ref[4];
+    const kg_vd qdd_ref6 = qdd_ref[5];
+    const kg_vd qdd_ref7 = qdd_ref[6];
+    const kg_vd qdd_ref8 = qdd_ref[7];
+    const kg_vd qdd_ref9 = qdd_ref[8];
+    const kg_vd qdd_ref10 = qdd_ref[9];
+    const kg_vd qdd_ref11 = qdd_ref[10];
+    const kg_vd qdd_ref12 = qdd_ref[11];
+    const kg_vd qdd_ref13 = qdd_ref[12];
+    const kg_vd qdd_ref14 = qdd_ref[13];
+    const kg_vd qdd_ref15 = qdd_ref[14];
+    const kg_vd qdd_ref16 = qdd_ref[15];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kp7 = gains[6];
+    const kg_vd gain_kp8 = gains[7];
+    const kg_vd gain_kp9 = gains[8];
+    const kg_vd gain_kp10 = gains[9];
+    const kg_vd gain_kp11 = gains[10];
+    const kg_vd gain_kp12 = gains[11];
+    const kg_vd gain_kp13 = gains[12];
+    const kg_vd gain_kp14 = gains[13];
+    const kg_vd gain_kp15 = gains[14];
+    const kg_vd gain_kp16 = gains[15];
+    const kg_vd gain_kd1 = gains[16];
+    const kg_vd gain_kd2 = gains[17];
+    const kg_vd gain_kd3 = gains[18];
+    const kg_vd gain_kd4 = gains[19];
+    const kg_vd gain_kd5 = gains[20];
+    const kg_vd gain_kd6 = gains[21];
+    const kg_vd gain_kd7 = gains[22];
+    const kg_vd gain_kd8 = gains[23];
+    const kg_vd gain_kd9 = gains[24];
+    const kg_vd gain_kd10 = gains[25];
+    const kg_vd gain_kd11 = gains[26];
+    const kg_vd gain_kd12 = gains[27];
+    const kg_vd gain_kd13 = gains[28];
+    const kg_vd gain_kd14 = gains[29];
+    const kg_vd gain_kd15 = gains[30];
+    const kg_vd gain_kd16 = gains[31];
+    const kg_vd g = p[0];
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    const kg_vd _bl18 = q_ref7 - q7;
+    const kg_vd _bl19 = qd_ref7 - qd7;
+    const kg_vd _bl20 = _bl18*gain_kp7 + _bl19*gain_kd7;
+    const kg_vd _bl21 = q_ref8 - q8;
+    const kg_vd _bl22 = qd_ref8 - qd8;
+    const kg_vd _bl23 = _bl21*gain_kp8 + _bl22*gain_kd8;
+    const kg_vd _bl24 = q_ref9 - q9;
+    const kg_vd _bl25 = qd_ref9 - qd9;
+    const kg_vd _bl26 = _bl24*gain_kp9 + _bl25*gain_kd9;
+    const kg_vd _bl27 = q_ref10 - q10;
+    const kg_vd _bl28 = qd_ref10 - qd10;
+    const kg_vd _bl29 = _bl27*gain_kp10 + _bl28*gain_kd10;
+    const kg_vd _bl30 = q_ref11 - q11;
+    const kg_vd _bl31 = qd_ref11 - qd11;
+    const kg_vd _bl32 = _bl30*gain_kp11 + _bl31*gain_kd11;
+    const kg_vd _bl33 = q_ref12 - q12;
+    const kg_vd _bl34 = qd_ref12 - qd12;
+    const kg_vd _bl35 = _bl33*gain_kp12 + _bl34*gain_kd12;
+    const kg_vd _bl36 = q_ref13 - q13;
+    const kg_vd _bl37 = qd_ref13 - qd13;
+    const kg_vd _bl38 = _bl36*gain_kp13 + _bl37*gain_kd13;
+    const kg_vd _bl39 = q_ref14 - q14;
+    const kg_vd _bl40 = qd_ref14 - qd14;
+    const kg_vd _bl41 = _bl39*gain_kp14 + _bl40*gain_kd14;
+    const kg_vd _bl42 = q_ref15 - q15;
+    const kg_vd _bl43 = qd_ref15 - qd15;
+    const kg_vd _bl44 = _bl42*gain_kp15 + _bl43*gain_kd15;
+    const kg_vd _bl45 = q_ref16 - q16;
+    const kg_vd _bl46 = qd_ref16 - qd16;
+    const kg_vd _bl47 = _bl45*gain_kp16 + _bl46*gain_kd16;
+    const kg_vd _bl48 = _bl2 + qdd_ref1;
+    const kg_vd _bl49 = _bl5 + qdd_ref2;
+    const kg_vd _bl50 = _bl8 + qdd_ref3;
+    const kg_vd _bl51 = _bl11 + qdd_ref4;
+    const kg_vd _bl52 = _bl14 + qdd_ref5;
+    const kg_vd _bl53 = _bl17 + qdd_ref6;
+    const kg_vd _bl54 = _bl20 + qdd_ref7;
+    const kg_vd _bl55 = _bl23 + qdd_ref8;
+    const kg_vd _bl56 = _bl26 + qdd_ref9;
+    const kg_vd _bl57 = _bl29 + qdd_ref10;
+    const kg_vd _bl58 = _bl32 + qdd_ref11;
+    const kg_vd _bl59 = _bl35 + qdd_ref12;
+    const kg_vd _bl60 = _bl38 + qdd_ref13;
+    const kg_vd _bl61 = _bl41 + qdd_ref14;
+    const kg_vd _bl62 = _bl44 + qdd_ref15;
+    const kg_vd _bl63 = _bl47 + qdd_ref16;
+    const kg_vd qdd1 = _bl48;
+    const kg_vd qdd2 = _bl49;
+    const kg_vd qdd3 = _bl50;
+    const kg_vd qdd4 = _bl51;
+    const kg_vd qdd5 = _bl52;
+    const kg_vd qdd6 = _bl53;
+    const kg_vd qdd7 = _bl54;
+    const kg_vd qdd8 = _bl55;
+    const kg_vd qdd9 = _bl56;
+    const kg_vd qdd10 = _bl57;
+    const kg_vd qdd11 = _bl58;
+    const kg_vd qdd12 = _bl59;
+    const kg_vd qdd13 = _bl60;
+    const kg_vd qdd14 = _bl61;
+    const kg_vd qdd15 = _bl62;
+    const kg_vd qdd16 = _bl63;
+    kg_vd s_q1, c_q1;
+    kg_vsincos(q1, &s_q1, &c_q1);
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    kg_vd s_q7, c_q7;
+    kg_vsincos(q7, &s_q7, &c_q7);
+    kg_vd s_q8, c_q8;
+    kg_vsincos(q8, &s_q8, &c_q8);
+    kg_vd s_q10, c_q10;
+    kg_vsincos(q10, &s_q10, &c_q10);
+    kg_vd s_q11, c_q11;
+    kg_vsincos(q11, &s_q11, &c_q11);
+    kg_vd s_q12, c_q12;
+    kg_vsincos(q12, &s_q12, &c_q12);
+    kg_vd s_q13, c_q13;
+    kg_vsincos(q13, &s_q13, &c_q13);
+    kg_vd s_q14, c_q14;
+    kg_vsincos(q14, &s_q14, &c_q14);
+    kg_vd s_q15, c_q15;
+    kg_vsincos(q15, &s_q15, &c_q15);
+    kg_vd s_q16, c_q16;
+    kg_vsincos(q16, &s_q16, &c_q16);
+    const kg_vd _r344 = 0.087155742698130881*g;
+    const kg_vd _r345 = -0.99619469809607863*g;
+    const kg_vd _r346 = -_r344*s_q1;
+    const kg_vd _r347 = -_r344*c_q1;
+    const kg_vd _r348 = _r345*c_q2 - _r346*s_q2;
+    const kg_vd _r349 = -_r345*s_q2 - _r346*c_q2;
+    const kg_vd _r354 = -0.087155741806639903*g;
+    const kg_vd _r355 = 0.99619469817407391*g;
+    const kg_vd _r356 = _r354*s_q5;
+    const kg_vd _r357 = _r354*c_q5;
+    const kg_vd _t57 = _r355*c_q6;
+    const kg_vd _t58 = _r355*s_q6;
+    const kg_vd _r364 = g*s_q10;
+    const kg_vd _r365 = -c_q10*g;
+    const kg_vd _r370 = _r344*s_q13;
+    const kg_vd _r371 = _r344*c_q13;
+    const kg_vd _r372 = _r345*c_q14 - _r370*s_q14;
+    const kg_vd _r373 = -_r345*s_q14 - _r370*c_q14;
+    const kg_vd _r403 = c_q2*qd1;
+    const kg_vd _r404 = -qd1*s_q2;
+    const kg_vd _t59 = _r404*qd2;
+    const kg_vd _t60 = _r403*qd2;
+    const kg_vd _t61 = -_t60;
+    const kg_vd _t62 = 2.1434764601176603e-5*qd2;
+    const kg_vd _r410 = _t62 + 4.2343545689576006e-6*_r404 + 7.9664706162103113e-5*_r403;
+    const kg_vd _t63 = 4.2343545689576006e-6*_r403;
+    const kg_vd _r411 = _t63 + 8.08728875979549e-5*_r404 + 1.48386162019941e-5*qd2;
+    const kg_vd _t64 = 1.48386162019941e-5*_r404;
+    const kg_vd _r412 = _t64 + 2.1434764601176603e-5*_r403 + 2.8570049057073804e-5*qd2;
+    const kg_vd _t65 = _r404*_r412 - _r411*qd2;
+    const kg_vd _t66 = _r410*qd2 - _r403*_r412;
+    const kg_vd _t67 = _r403*_r411 - _r404*_r410;
+    const kg_vd _r416 = -_r348 - 0.054000000000000013*_r404*_r404 - 0.054000000000000013*qd2*qd2;
+    const kg_vd _t68 = -_r349 + 0.054000000000000013*_r403*_r404;
+    const kg_vd _t69 = _r347 + 0.054000000000000013*_t60;
+    const kg_vd _t70 = _r416*c_q3;
+    const kg_vd _t71 = -_r416*s_q3;
+    const kg_vd _r421 = _r403*c_q3 + _r404*s_q3;
+    const kg_vd _r422 = _r404*c_q3 - _r403*s_q3;
+    const kg_vd _r425 = qd2 + qd3;
+    const kg_vd _t72 = _r422*qd3;
+    const kg_vd _t73 = -_r421*qd3;
+    const kg_vd _t74 = 7.9365718692240714e-6*_r425;
+    const kg_vd _r431 = _t74 + 2.8507981762261504e-6*_r422 + 2.6628734707515301e-5*_r421;
+    const kg_vd _t75 = 2.8507981762261504e-6*_r421;
+    const kg_vd _r432 = _t75 + 2.7108908376807e-5*_r422 + 5.4115225794551005e-6*_r425;
+    const kg_vd _t76 = 5.4115225794551005e-6*_r422;
+    const kg_vd _r433 = _t76 + 7.9365718692240714e-6*_r421 + 1.4971629442720601e-5*_r425;
+    const kg_vd _t77 = _r422*_r433 - _r425*_r432;
+    const kg_vd _t78 = _r425*_r431 - _r421*_r433;
+    const kg_vd _t79 = _r421*_r432 - _r422*_r431;
+    const kg_vd _t80 = -0.038399999999999997*_r422*_r422 - 0.038399999999999997*_r425*_r425;
+    const kg_vd _t81 = 0.038399999999999997*_r421*_r422;
+    const kg_vd _t82 = 0.038399999999999997*_r425;
+    const kg_vd _t83 = _r421*_t82;
+    const kg_vd _r442 = _r421*c_q4 + _r422*s_q4;
+    const kg_vd _r443 = _r422*c_q4 - _r421*s_q4;
+    const kg_vd _r446 = _r425 + qd4;
+    const kg_vd _t84 = _r443*qd4;
+    const kg_vd _t85 = -_r442*qd4;
+    const kg_vd _r449 = 1.429791614965259e-18*_r443;
+    const kg_vd _r450 = 0.016990909090909089*_r446 - 1.429791614965259e-18*_r442;
+    const kg_vd _r451 = -0.016990909090909089*_r443;
+    const kg_vd _t86 = _r443*_r451 - _r446*_r450;
+    const kg_vd _t87 = _r446*_r449 - _r442*_r451;
+    const kg_vd _t88 = _r442*_r450 - _r443*_r449;
+    const kg_vd _r458 = 5.6692480000000001e-6*_r442 + 1.2936000000000001e-6*_r443 + 1.7622000000000002e-6*_r446;
+    const kg_vd _t89 = 1.2936000000000001e-6*_r442;
+    const kg_vd _r459 = _t89 + 1.0024357818181817e-5*_r443 + 1.2559680000000002e-6*_r446;
+    const kg_vd _t90 = 1.2559680000000002e-6*_r443;
+    const kg_vd _r460 = _t90 + 8.9724218181818199e-6*_r446 + 1.7622000000000002e-6*_r442;
+    const kg_vd _t91 = _r443*_r460 - _r446*_r459;
+    const kg_vd _t92 = _r446*_r458 - _r442*_r460;
+    const kg_vd _t93 = _r442*_r459 - _r443*_r458;
+    const kg_vd _t94 = -_r357;
+    const kg_vd _t97 = -_r356;
+    const kg_vd _r475 = _t97 - 0.005000000000000001*qd5*qd5;
+    const kg_vd _r476 = -_t57 - _r475*s_q6;
+    const kg_vd _r477 = _t58 - _r475*c_q6;
+    const kg_vd _r478 = c_q6*qd5;
+    const kg_vd _r479 = -qd5*s_q6;
+    const kg_vd _t98 = -0.057599999999999991*_r478*_r478 - 0.057599999999999991*_r479*_r479;
+    const kg_vd _t99 = _r479*qd6;
+    const kg_vd _t100 = -_r478*qd6;
+    const kg_vd _r483 = -0.017699999999999995*_r479;
+    const kg_vd _r484 = 8.1010231075401284e-18*qd6 + 0.017699999999999995*_r478;
+    const kg_vd _r485 = -8.1010231075401284e-18*_r479;
+    const kg_vd _t101 = _r479*_r485 - _r484*qd6;
+    const kg_vd _t102 = _r483*qd6 - _r478*_r485;
+    const kg_vd _t103 = _r478*_r484 - _r479*_r483;
+    const kg_vd _r492 = 4.3875110939419005e-6*_r478 + 7.9592950693654926e-7*_r479 - 1.3522633184458299e-6*qd6;
+    const kg_vd _t104 = 7.9592950693654926e-7*_r478;
+    const kg_vd _r493 = _t104 + 4.6542298429795799e-6*_r479 - 1.1890429169991699e-6*qd6;
+    const kg_vd _t105 = -1.1890429169991699e-6*_r479;
+    const kg_vd _r494 = _t105 + 4.3409729097786594e-6*qd6 - 1.3522633184458299e-6*_r478;
+    const kg_vd _t106 = _r479*_r494 - _r493*qd6;
+    const kg_vd _t107 = _r492*qd6 - _r478*_r494;
+    const kg_vd _t108 = _r478*_r493 - _r479*_r492;
+    const kg_vd _r500 = c_q7*qd6 - _r478*s_q7;
+    const kg_vd _r501 = -_r478*c_q7 - qd6*s_q7;
+    const kg_vd _r504 = qd7 - _r479;
+    const kg_vd _t109 = _r501*qd7;
+    const kg_vd _t110 = -_r500*qd7;
+    const kg_vd _t111 = 1.1844769255571998e-5*_r504;
+    const kg_vd _r510 = _t111 + 2.5540423475975397e-6*_r501 + 4.3132357312521799e-5*_r500;
+    const kg_vd _t112 = 2.5540423475975397e-6*_r500;
+    const kg_vd _r511 = _t112 + 4.3811817294825003e-5*_r501 + 8.1829963978578913e-6*_r504;
+    const kg_vd _t113 = 8.1829963978578913e-6*_r501;
+    const kg_vd _r512 = _t113 + 1.66059448592103e-5*_r504 + 1.1844769255571998e-5*_r500;
+    const kg_vd _t114 = _r501*_r512 - _r504*_r511;
+    const kg_vd _t115 = _r504*_r510 - _r500*_r512;
+    const kg_vd _t116 = _r500*_r511 - _r501*_r510;
+    const kg_vd _t117 = -0.051400000000000015*_r501*_r501 - 0.051400000000000015*_r504*_r504;
+    const kg_vd _t118 = 0.051400000000000015*_r500*_r501;
+    const kg_vd _t119 = 0.051400000000000015*_r504;
+    const kg_vd _t120 = _r500*_t119;
+    const kg_vd _r521 = _r500*c_q8 + _r501*s_q8;
+    const kg_vd _r522 = _r501*c_q8 - _r500*s_q8;
+    const kg_vd _r525 = _r504 + qd8;
+    const kg_vd _t121 = _r522*qd8;
+    const kg_vd _t122 = -_r521*qd8;
+    const kg_vd _r528 = 2.5986970821761934e-18*_r525;
+    const kg_vd _r529 = 0.012781294964028788*_r525;
+    const kg_vd _r530 = -2.5986970821761934e-18*_r521 - 0.012781294964028788*_r522;
+    const kg_vd _t123 = _r522*_r530 - _r525*_r529;
+    const kg_vd _t124 = _r525*_r528 - _r521*_r530;
+    const kg_vd _t125 = _r521*_r529 - _r522*_r528;
+    const kg_vd _t126 = 1.1283524999999998e-5*_r525;
+    const kg_vd _r537 = _t126 + 3.3890317333299998e-5*_r521 + 5.2282999999999964e-6*_r522;
+    const kg_vd _r538 = 8.0420760000000019e-6*_r525 + 5.2282999999999964e-6*_r521 + 5.4867489880062591e-5*_r522;
+    const kg_vd _t127 = 8.0420760000000019e-6*_r522;
+    const kg_vd _r539 = _t127 + 3.6694475213462586e-5*_r525 + 1.1283524999999998e-5*_r521;
+    const kg_vd _t128 = _r522*_r539 - _r525*_r538;
+    const kg_vd _t129 = _r525*_r537 - _r521*_r539;
+    const kg_vd _t130 = _r521*_r538 - _r522*_r537;
+    const kg_vd _r545 = -qd9*s_q10;
+    const kg_vd _r546 = c_q10*qd9;
+    const kg_vd _t131 = -_r546*qd10;
+    const kg_vd _t132 = _r545*qd10;
+    const kg_vd _t133 = 4.2343545689576004e-6*_r546;
+    const kg_vd _r551 = _t133 + 1.4838616201994099e-5*qd10 + 8.08728875979549e-5*_r545;
+    const kg_vd _t134 = 1.4838616201994099e-5*_r545;
+    const kg_vd _r552 = _t134 + 2.1434764601176601e-5*_r546 + 2.8570049057073802e-5*qd10;
+    const kg_vd _t135 = 2.1434764601176601e-5*qd10;
+    const kg_vd _r553 = _t135 + 4.2343545689576004e-6*_r545 + 7.9664706162103105e-5*_r546;
+    const kg_vd _t136 = _r553*qd10 - _r546*_r552;
+    const kg_vd _t137 = _r546*_r551 - _r545*_r553;
+    const kg_vd _t138 = _r545*_r552 - _r551*qd10;
+    const kg_vd _t139 = -_r364 + 0.053999999999999996*_r545*_r546;
+    const kg_vd _t140 = 0.053999999999999996*qd10;
+    const kg_vd _t141 = _r546*_t140;
+    const kg_vd _r559 = -_r365 - 0.053999999999999996*_r545*_r545 - 0.053999999999999996*qd10*qd10;
+    const kg_vd _t142 = -_r559*s_q11;
+    const kg_vd _t143 = _r559*c_q11;
+    const kg_vd _r562 = _r545*c_q11 - _r546*s_q11;
+    const kg_vd _r563 = _r545*s_q11 + _r546*c_q11;
+    const kg_vd _r566 = qd10 + qd11;
+    const kg_vd _t144 = -_r563*qd11;
+    const kg_vd _t145 = _r562*qd11;
+    const kg_vd _t146 = 2.8507981762261502e-6*_r563;
+    const kg_vd _r572 = _t146 + 2.7108908376807e-5*_r562 + 5.4115225794551003e-6*_r566;
+    const kg_vd _t147 = 5.4115225794551003e-6*_r562;
+    const kg_vd _r573 = _t147 + 7.9365718692240706e-6*_r563 + 1.49716294427206e-5*_r566;
+    const kg_vd _t148 = 7.9365718692240706e-6*_r566;
+    const kg_vd _r574 = _t148 + 2.8507981762261502e-6*_r562 + 2.6628734707515299e-5*_r563;
+    const kg_vd _t149 = _r566*_r574 - _r563*_r573;
+    const kg_vd _t150 = _r563*_r572 - _r562*_r574;
+    const kg_vd _t151 = _r562*_r573 - _r566*_r572;
+    const kg_vd _t152 = 0.03839999999999999*_r562*_r563;
+    const kg_vd _t153 = 0.03839999999999999*_r566;
+    const kg_vd _t154 = _r563*_t153;
+    const kg_vd _t155 = -0.03839999999999999*_r562*_r562 - 0.03839999999999999*_r566*_r566;
+    const kg_vd _r583 = _r562*c_q12 - _r563*s_q12;
+    const kg_vd _r584 = _r562*s_q12 + _r563*c_q12;
+    const kg_vd _r587 = _r566 + qd12;
+    const kg_vd _t156 = -_r584*qd12;
+    const kg_vd _t157 = _r583*qd12;
+    const kg_vd _r590 = 0.016990909090909084*_r587;
+    const kg_vd _r591 = -0.016990909090909084*_r583;
+    const kg_vd _t158 = -_r584*_r591;
+    const kg_vd _t159 = _r584*_r590;
+    const kg_vd _t160 = _r583*_r591 - _r587*_r590;
+    const kg_vd _t161 = 1.2936e-6*_r584;
+    const kg_vd _r598 = _t161 + 1.0024357818181817e-5*_r583 + 1.2559680000000001e-6*_r587;
+    const kg_vd _t162 = 1.2559680000000001e-6*_r583;
+    const kg_vd _r599 = _t162 + 8.972421818181819e-6*_r587 + 1.7622e-6*_r584;
+    const kg_vd _t163 = 1.7622e-6*_r587;
+    const kg_vd _t164 = 1.2936e-6*_r583;
+    const kg_vd _r600 = _t163 + _t164 + 5.6692479999999995e-6*_r584;
+    const kg_vd _t165 = _r587*_r600 - _r584*_r599;
+    const kg_vd _t166 = _r584*_r598 - _r583*_r600;
+    const kg_vd _t167 = _r583*_r599 - _r587*_r598;
+    const kg_vd _r613 = c_q14*qd13;
+    const kg_vd _r614 = -qd13*s_q14;
+    const kg_vd _t168 = _r614*qd14;
+    const kg_vd _t169 = _r613*qd14;
+    const kg_vd _t170 = -_t169;
+    const kg_vd _t171 = 2.1434764601176603e-5*qd14;
+    const kg_vd _r620 = _t171 + 4.2343545689576006e-6*_r614 + 7.9664706162103113e-5*_r613;
+    const kg_vd _t172 = 4.2343545689576006e-6*_r613;
+    const kg_vd _r621 = _t172 + 8.08728875979549e-5*_r614 + 1.48386162019941e-5*qd14;
+    const kg_vd _t173 = 1.48386162019941e-5*_r614;
+    const kg_vd _r622 = _t173 + 2.1434764601176603e-5*_r613 + 2.8570049057073805e-5*qd14;
+    const kg_vd _t174 = _r614*_r622 - _r621*qd14;
+    const kg_vd _t175 = _r620*qd14 - _r613*_r622;
+    const kg_vd _t176 = _r613*_r621 - _r614*_r620;
+    const kg_vd _r626 = -_r372 - 0.054000000000000013*_r614*_r614 - 0.054000000000000013*qd14*qd14;
+    const kg_vd _t177 = -_r373 + 0.054000000000000013*_r613*_r614;
+    const kg_vd _t178 = _r371 + 0.054000000000000013*_t169;
+    const kg_vd _t179 = _r626*c_q15;
+    const kg_vd _t180 = -_r626*s_q15;
+    const kg_vd _r631 = _r613*c_q15 + _r614*s_q15;
+    const kg_vd _r632 = _r614*c_q15 - _r613*s_q15;
+    const kg_vd _r635 = qd14 + qd15;
+    const kg_vd _t181 = _r632*qd15;
+    const kg_vd _t182 = -_r631*qd15;
+    const kg_vd _t183 = 7.9365718692240714e-6*_r635;
+    const kg_vd _r641 = _t183 + 2.8507981762261504e-6*_r632 + 2.6628734707515301e-5*_r631;
+    const kg_vd _t184 = 2.8507981762261504e-6*_r631;
+    const kg_vd _r642 = _t184 + 2.7108908376807e-5*_r632 + 5.4115225794551005e-6*_r635;
+    const kg_vd _t185 = 5.4115225794551005e-6*_r632;
+    const kg_vd _r643 = _t185 + 7.9365718692240714e-6*_r631 + 1.4971629442720601e-5*_r635;
+    const kg_vd _t186 = _r632*_r643 - _r635*_r642;
+    const kg_vd _t187 = _r635*_r641 - _r631*_r643;
+    const kg_vd _t188 = _r631*_r642 - _r632*_r641;
+    const kg_vd _t189 = -0.038399999999999997*_r632*_r632 - 0.038399999999999997*_r635*_r635;
+    const kg_vd _t190 = 0.038399999999999997*_r631*_r632;
+    const kg_vd _t191 = 0.038399999999999997*_r635;
+    const kg_vd _t192 = _r631*_t191;
+    const kg_vd _r652 = _r631*c_q16 + _r632*s_q16;
+    const kg_vd _r653 = _r632*c_q16 - _r631*s_q16;
+    const kg_vd _r656 = _r635 + qd16;
+    const kg_vd _t193 = _r653*qd16;
+    const kg_vd _t194 = -_r652*qd16;
+    const kg_vd _r659 = -1.429791614965259e-18*_r653;
+    const kg_vd _r660 = 1.429791614965259e-18*_r652 + 0.016990909090909089*_r656;
+    const kg_vd _r661 = -0.016990909090909089*_r653;
+    const kg_vd _t195 = _r653*_r661 - _r656*_r660;
+    const kg_vd _t196 = _r656*_r659 - _r652*_r661;
+    const kg_vd _t197 = _r652*_r660 - _r653*_r659;
+    const kg_vd _r668 = 1.7622000000000002e-6*_r656 + 1.2936000000000001e-6*_r653 + 5.6692480000000001e-6*_r652;
+    const kg_vd _t198 = 1.2936000000000001e-6*_r652;
+    const kg_vd _r669 = _t198 + 1.0024357818181817e-5*_r653 + 1.2559680000000002e-6*_r656;
+    const kg_vd _t199 = 1.2559680000000002e-6*_r653;
+    const kg_vd _r670 = _t199 + 8.9724218181818199e-6*_r656 + 1.7622000000000002e-6*_r652;
+    const kg_vd _t200 = _r653*_r670 - _r656*_r669;
+    const kg_vd _t201 = _r656*_r668 - _r652*_r670;
+    const kg_vd _t202 = _r652*_r669 - _r653*_r668;
+    const kg_vd _r808 = -_r346 + 2.4445370857759108e-18*qdd1;
+    const kg_vd _r809 = 0.011900000000000001*_r808;
+    const kg_vd _r811 = 2.4445370857759108e-18*_r809 + 1.0166665833300001e-6*qdd1;
+    const kg_vd _r812 = c_q2*qdd1;
+    const kg_vd _r813 = -qdd1*s_q2;
+    const kg_vd _r814 = _r812 + _t59;
+    const kg_vd _r815 = _r813 + _t61;
+    const kg_vd _r816 = _t65 + 2.1434764601176603e-5*qdd2 + 4.2343545689576006e-6*_r815 + 7.9664706162103113e-5*_r814;
+    const kg_vd _r817 = _t66 + 8.08728875979549e-5*_r815 + 4.2343545689576006e-6*_r814 + 1.48386162019941e-5*qdd2;
+    const kg_vd _r818 = _t67 + 2.1434764601176603e-5*_r814 + 2.8570049057073804e-5*qdd2 + 1.48386162019941e-5*_r815;
+    const kg_vd _r819 = _t68 + 0.054000000000000013*qdd2;
+    const kg_vd _r820 = _t69 - 0.054000000000000013*_r815;
+    const kg_vd _r821 = _t70 + _r819*s_q3;
+    const kg_vd _r822 = _t71 + _r819*c_q3;
+    const kg_vd _r823 = _r814*c_q3 + _r815*s_q3;
+    const kg_vd _r824 = _r815*c_q3 - _r814*s_q3;
+    const kg_vd _r825 = _r823 + _t72;
+    const kg_vd _r826 = _r824 + _t73;
+    const kg_vd _r827 = qdd2 + qdd3;
+    const kg_vd _r828 = 0.035499999999999997*_r821;
+    const kg_vd _r829 = 0.035499999999999997*_r822;
+    const kg_vd _r830 = 0.035499999999999997*_r820;
+    const kg_vd _r831 = _t77 + 7.9365718692240714e-6*_r827 + 2.8507981762261504e-6*_r826 + 2.6628734707515301e-5*_r825;
+    const kg_vd _r832 = _t78 + 2.7108908376807e-5*_r826 + 2.8507981762261504e-6*_r825 + 5.4115225794551005e-6*_r827;
+    const kg_vd _r833 = _t79 + 7.9365718692240714e-6*_r825 + 5.4115225794551005e-6*_r826 + 1.4971629442720601e-5*_r827;
+    const kg_vd _r834 = _r821 + _t80;
+    const kg_vd _r835 = _r822 + _t81 + 0.038399999999999997*_r827;
+    const kg_vd _r836 = _r820 + _t83 - 0.038399999999999997*_r826;
+    const kg_vd _r837 = _r834*c_q4 + _r835*s_q4;
+    const kg_vd _r838 = _r835*c_q4 - _r834*s_q4;
+    const kg_vd _r839 = _r825*c_q4 + _r826*s_q4;
+    const kg_vd _r840 = _r826*c_q4 - _r825*s_q4;
+    const kg_vd _r841 = _r839 + _t84;
+    const kg_vd _r842 = _r840 + _t85;
+    const kg_vd _r843 = _r827 + qdd4;
+    const kg_vd _r844 = _r837 + _t86 + 1.429791614965259e-18*_r842;
+    const kg_vd _r845 = _r838 + _t87 + 0.016990909090909089*_r843 - 1.429791614965259e-18*_r841;
+    const kg_vd _r846 = _r836 + _t88 - 0.016990909090909089*_r842;
+    const kg_vd _r847 = 0.0264*_r844;
+    const kg_vd _r848 = 0.0264*_r845;
+    const kg_vd _r849 = 0.0264*_r846;
+    const kg_vd _r850 = _t91 + 5.6692480000000001e-6*_r841 + 1.2936000000000001e-6*_r842 + 1.7622000000000002e-6*_r843 - 1.429791614965259e-18*_r848;
+    const kg_vd _r851 = _t92 + 1.429791614965259e-18*_r847 + 1.0024357818181817e-5*_r842 + 1.2559680000000002e-6*_r843 + 1.2936000000000001e-6*_r841 - 0.016990909090909089*_r849;
+    const kg_vd _r852 = _t93 + 1.2559680000000002e-6*_r842 + 0.016990909090909089*_r848 + 8.9724218181818199e-6*_r843 + 1.7622000000000002e-6*_r841;
+    const kg_vd _r853 = _t97 - 5.7327189870171047e-18*qdd5;
+    const kg_vd _r854 = 0.017600000000000001*_r853;
+    const kg_vd _r857 = 1.9673193854499802e-5*qdd5 - 5.7327189870171047e-18*_r854;
+    const kg_vd _r858 = _t94 + 0.005000000000000001*qdd5;
+    const kg_vd _r859 = c_q6*qdd5;
+    const kg_vd _r860 = -qdd5*s_q6;
+    const kg_vd _r861 = _r476 + 0.057599999999999991*_r860;
+    const kg_vd _r862 = _r477 - 0.057599999999999991*_r859;
+    const kg_vd _r863 = _t98 - _r858;
+    const kg_vd _r864 = _r859 + _t99;
+    const kg_vd _r865 = _r860 + _t100;
+    const kg_vd _r866 = _r861 + _t101 - 0.017699999999999995*_r865;
+    const kg_vd _r867 = _r862 + _t102 + 8.1010231075401284e-18*qdd6 + 0.017699999999999995*_r864;
+    const kg_vd _r868 = _r863 + _t103 - 8.1010231075401284e-18*_r865;
+    const kg_vd _r869 = 0.011900000000000001*_r866;
+    const kg_vd _r870 = 0.011900000000000001*_r867;
+    const kg_vd _r871 = 0.011900000000000001*_r868;
+    const kg_vd _r872 = _t106 + 0.017699999999999995*_r870 + 4.3875110939419005e-6*_r864 + 7.9592950693654926e-7*_r865 - 1.3522633184458299e-6*qdd6;
+    const kg_vd _r873 = _t107 + 4.6542298429795799e-6*_r865 + 7.9592950693654926e-7*_r864 - 8.1010231075401284e-18*_r871 - 0.017699999999999995*_r869 - 1.1890429169991699e-6*qdd6;
+    const kg_vd _r874 = _t108 + 8.1010231075401284e-18*_r870 + 4.3409729097786594e-6*qdd6 - 1.1890429169991699e-6*_r865 - 1.3522633184458299e-6*_r864;
+    const kg_vd _r875 = _r863*c_q7 - _r861*s_q7;
+    const kg_vd _r876 = -_r861*c_q7 - _r863*s_q7;
+    const kg_vd _r877 = c_q7*qdd6 - _r864*s_q7;
+    const kg_vd _r878 = -_r864*c_q7 - qdd6*s_q7;
+    const kg_vd _r879 = _r877 + _t109;
+    const kg_vd _r880 = _r878 + _t110;
+    const kg_vd _r881 = qdd7 - _r865;
+    const kg_vd _r882 = 0.037999999999999999*_r875;
+    const kg_vd _r883 = 0.037999999999999999*_r876;
+    const kg_vd _r884 = -0.037999999999999999*_r862;
+    const kg_vd _r885 = _t114 + 2.5540423475975397e-6*_r880 + 4.3132357312521799e-5*_r879 + 1.1844769255571998e-5*_r881;
+    const kg_vd _r886 = _t115 + 4.3811817294825003e-5*_r880 + 8.1829963978578913e-6*_r881 + 2.5540423475975397e-6*_r879;
+    const kg_vd _r887 = _t116 + 1.66059448592103e-5*_r881 + 8.1829963978578913e-6*_r880 + 1.1844769255571998e-5*_r879;
+    const kg_vd _r888 = _r875 + _t117;
+    const kg_vd _r889 = _r876 + _t118 + 0.051400000000000015*_r881;
+    const kg_vd _r890 = _t120 - _r862 - 0.051400000000000015*_r880;
+    const kg_vd _r891 = _r888*c_q8 + _r889*s_q8;
+    const kg_vd _r892 = _r889*c_q8 - _r888*s_q8;
+    const kg_vd _r893 = _r879*c_q8 + _r880*s_q8;
+    const kg_vd _r894 = _r880*c_q8 - _r879*s_q8;
+    const kg_vd _r895 = _r893 + _t121;
+    const kg_vd _r896 = _r894 + _t122;
+    const kg_vd _r897 = _r881 + qdd8;
+    const kg_vd _r898 = _r891 + _t123 + 2.5986970821761934e-18*_r897;
+    const kg_vd _r899 = _r892 + _t124 + 0.012781294964028788*_r897;
+    const kg_vd _r900 = _r890 + _t125 - 2.5986970821761934e-18*_r895 - 0.012781294964028788*_r896;
+    const kg_vd _r901 = 0.055599999999999997*_r898;
+    const kg_vd _r902 = 0.055599999999999997*_r899;
+    const kg_vd _r903 = 0.055599999999999997*_r900;
+    const kg_vd _r904 = _t128 + 3.3890317333299998e-5*_r895 + 5.2282999999999964e-6*_r896 + 1.1283524999999998e-5*_r897 - 2.5986970821761934e-18*_r903;
+    const kg_vd _r905 = _t129 + 8.0420760000000019e-6*_r897 + 5.2282999999999964e-6*_r895 + 5.4867489880062591e-5*_r896 - 0.012781294964028788*_r903;
+    const kg_vd _r906 = _t130 + 2.5986970821761934e-18*_r901 + 3.6694475213462586e-5*_r897 + 1.1283524999999998e-5*_r895 + 0.012781294964028788*_r902 + 8.0420760000000019e-6*_r896;
+    const kg_vd _r907 = 1.01666658333e-6*qdd9;
+    const kg_vd _r908 = -qdd9*s_q10;
+    const kg_vd _r909 = c_q10*qdd9;
+    const kg_vd _r910 = _r908 + _t131;
+    const kg_vd _r911 = _r909 + _t132;
+    const kg_vd _r912 = _t136 + 1.4838616201994099e-5*qdd10 + 4.2343545689576004e-6*_r911 + 8.08728875979549e-5*_r910;
+    const kg_vd _r913 = _t137 + 2.1434764601176601e-5*_r911 + 1.4838616201994099e-5*_r910 + 2.8570049057073802e-5*qdd10;
+    const kg_vd _r914 = _t138 + 2.1434764601176601e-5*qdd10 + 4.2343545689576004e-6*_r910 + 7.9664706162103105e-5*_r911;
+    const kg_vd _r915 = _t139 + 0.053999999999999996*qdd10;
+    const kg_vd _r916 = _t141 - 0.053999999999999996*_r910;
+    const kg_vd _r917 = _t142 + _r915*c_q11;
+    const kg_vd _r918 = _t143 + _r915*s_q11;
+    const kg_vd _r919 = _r910*c_q11 - _r911*s_q11;
+    const kg_vd _r920 = _r910*s_q11 + _r911*c_q11;
+    const kg_vd _r921 = _r919 + _t144;
+    const kg_vd _r922 = qdd10 + qdd11;
+    const kg_vd _r923 = _r920 + _t145;
+    const kg_vd _r924 = 0.035499999999999997*_r917;
+    const kg_vd _r925 = 0.035499999999999997*_r916;
+    const kg_vd _r926 = 0.035499999999999997*_r918;
+    const kg_vd _r927 = _t149 + 2.7108908376807e-5*_r921 + 2.8507981762261502e-6*_r923 + 5.4115225794551003e-6*_r922;
+    const kg_vd _r928 = _t150 + 7.9365718692240706e-6*_r923 + 5.4115225794551003e-6*_r921 + 1.49716294427206e-5*_r922;
+    const kg_vd _r929 = _t151 + 7.9365718692240706e-6*_r922 + 2.8507981762261502e-6*_r921 + 2.6628734707515299e-5*_r923;
+    const kg_vd _r930 = _r917 + _t152 + 0.03839999999999999*_r922;
+    const kg_vd _r931 = _r916 + _t154 - 0.03839999999999999*_r921;
+    const kg_vd _r932 = _r918 + _t155;
+    const kg_vd _r933 = _r930*c_q12 - _r932*s_q12;
+    const kg_vd _r934 = _r930*s_q12 + _r932*c_q12;
+    const kg_vd _r935 = _r921*c_q12 - _r923*s_q12;
+    const kg_vd _r936 = _r921*s_q12 + _r923*c_q12;
+    const kg_vd _r937 = _r935 + _t156;
+    const kg_vd _r938 = _r922 + qdd12;
+    const kg_vd _r939 = _r936 + _t157;
+    const kg_vd _r940 = _r933 + _t158 + 0.016990909090909084*_r938;
+    const kg_vd _r941 = _r931 + _t159 - 0.016990909090909084*_r937;
+    const kg_vd _r942 = _r934 + _t160;
+    const kg_vd _r943 = 0.0264*_r940;
+    const kg_vd _r944 = 0.0264*_r941;
+    const kg_vd _r945 = 0.0264*_r942;
+    const kg_vd _r946 = _t165 + 1.0024357818181817e-5*_r937 + 1.2559680000000001e-6*_r938 + 1.2936e-6*_r939 - 0.016990909090909084*_r944;
+    const kg_vd _r947 = _t166 + 0.016990909090909084*_r943 + 8.972421818181819e-6*_r938 + 1.2559680000000001e-6*_r937 + 1.7622e-6*_r939;
+    const kg_vd _r948 = _t167 + 5.6692479999999995e-6*_r939 + 1.2936e-6*_r937 + 1.7622e-6*_r938;
+    const kg_vd _r949 = -_r370 - 2.4445370857759108e-18*qdd13;
+    const kg_vd _r950 = 0.011900000000000001*_r949;
+    const kg_vd _r952 = 1.0166665833300001e-6*qdd13 - 2.4445370857759108e-18*_r950;
+    const kg_vd _r953 = c_q14*qdd13;
+    const kg_vd _r954 = -qdd13*s_q14;
+    const kg_vd _r955 = _r953 + _t168;
+    const kg_vd _r956 = _r954 + _t170;
+    const kg_vd _r957 = _t174 + 2.1434764601176603e-5*qdd14 + 4.2343545689576006e-6*_r956 + 7.9664706162103113e-5*_r955;
+    const kg_vd _r958 = _t175 + 8.08728875979549e-5*_r956 + 4.2343545689576006e-6*_r955 + 1.48386162019941e-5*qdd14;
+    const kg_vd _r959 = _t176 + 2.1434764601176603e-5*_r955 + 1.48386162019941e-5*_r956 + 2.8570049057073805e-5*qdd14;
+    const kg_vd _r960 = _t177 + 0.054000000000000013*qdd14;
+    const kg_vd _r961 = _t178 - 0.054000000000000013*_r956;
+    const kg_vd _r962 = _t179 + _r960*s_q15;
+    const kg_vd _r963 = _t180 + _r960*c_q15;
+    const kg_vd _r964 = _r955*c_q15 + _r956*s_q15;
+    const kg_vd _r965 = _r956*c_q15 - _r955*s_q15;
+    const kg_vd _r966 = _r964 + _t181;
+    const kg_vd _r967 = _r965 + _t182;
+    const kg_vd _r968 = qdd14 + qdd15;
+    const kg_vd _r969 = 0.035499999999999997*_r962;
+    const kg_vd _r970 = 0.035499999999999997*_r963;
+    const kg_vd _r971 = 0.035499999999999997*_r961;
+    const kg_vd _r972 = _t186 + 7.9365718692240714e-6*_r968 + 2.8507981762261504e-6*_r967 + 2.6628734707515301e-5*_r966;
+    const kg_vd _r973 = _t187 + 2.7108908376807e-5*_r967 + 2.8507981762261504e-6*_r966 + 5.4115225794551005e-6*_r968;
+    const kg_vd _r974 = _t188 + 7.9365718692240714e-6*_r966 + 5.4115225794551005e-6*_r967 + 1.4971629442720601e-5*_r968;
+    const kg_vd _r975 = _r962 + _t189;
+    const kg_vd _r976 = _r963 + _t190 + 0.038399999999999997*_r968;
+    const kg_vd _r977 = _r961 + _t192 - 0.038399999999999997*_r967;
+    const kg_vd _r978 = _r975*c_q16 + _r976*s_q16;
+    const kg_vd _r979 = _r976*c_q16 - _r975*s_q16;
+    const kg_vd _r980 = _r966*c_q16 + _r967*s_q16;
+    const kg_vd _r981 = _r967*c_q16 - _r966*s_q16;
+    const kg_vd _r982 = _r980 + _t193;
+    const kg_vd _r983 = _r981 + _t194;
+    const kg_vd _r984 = _r968 + qdd16;
+    const kg_vd _r985 = _r978 + _t195 - 1.429791614965259e-18*_r983;
+    const kg_vd _r986 = _r979 + _t196 + 1.429791614965259e-18*_r982 + 0.016990909090909089*_r984;
+    const kg_vd _r987 = _r977 + _t197 - 0.016990909090909089*_r983;
+    const kg_vd _r988 = 0.0264*_r985;
+    const kg_vd _r989 = 0.0264*_r986;
+    const kg_vd _r990 = 0.0264*_r987;
+    const kg_vd _r991 = _t200 + 1.429791614965259e-18*_r989 + 1.7622000000000002e-6*_r984 + 1.2936000000000001e-6*_r983 + 5.6692480000000001e-6*_r982;
+    const kg_vd _r992 = _t201 + 1.0024357818181817e-5*_r983 + 1.2936000000000001e-6*_r982 + 1.2559680000000002e-6*_r984 - 1.429791614965259e-18*_r988 - 0.016990909090909089*_r990;
+    const kg_vd _r993 = _t202 + 1.2559680000000002e-6*_r983 + 0.016990909090909089*_r989 + 8.9724218181818199e-6*_r984 + 1.7622000000000002e-6*_r982;
+    const kg_vd _r994 = _r988*c_q16 - _r989*s_q16;
+    const kg_vd _r995 = _r988*s_q16 + _r989*c_q16;
+    const kg_vd _r996 = _r991*c_q16 - _r992*s_q16;
+    const kg_vd _r997 = _r991*s_q16 + _r992*c_q16;
+    const kg_vd _r998 = _r997 - 0.038399999999999997*_r990;
+    const kg_vd _r999 = _r993 + 0.038399999999999997*_r995;
+    const kg_vd _r1000 = _r972 + _r996;
+    const kg_vd _r1001 = _r973 + _r998;
+    const kg_vd _r1002 = _r974 + _r999;
+    const kg_vd _r1003 = _r969 + _r994;
+    const kg_vd _r1004 = _r970 + _r995;
+    const kg_vd _r1005 = _r971 + _r990;
+    const kg_vd _r1007 = _r1003*s_q15 + _r1004*c_q15;
+    const kg_vd _r1008 = _r1000*c_q15 - _r1001*s_q15;
+    const kg_vd _r1009 = _r1000*s_q15 + _r1001*c_q15;
+    const kg_vd _r1010 = _r1009 - 0.054000000000000013*_r1005;
+    const kg_vd _r1011 = _r1002 + 0.054000000000000013*_r1007;
+    const kg_vd _r1012 = _r1008 + _r957;
+    const kg_vd _r1013 = _r1010 + _r958;
+    const kg_vd _r1014 = _r1011 + _r959;
+    const kg_vd _r1021 = _r1012*c_q14 - _r1013*s_q14;
+    const kg_vd _r1024 = _r1021 + _r952;
+    const kg_vd _r1028 = _r943*c_q12 + _r945*s_q12;
+    const kg_vd _r1029 = _r945*c_q12 - _r943*s_q12;
+    const kg_vd _r1030 = _r946*c_q12 + _r948*s_q12;
+    const kg_vd _r1031 = _r948*c_q12 - _r946*s_q12;
+    const kg_vd _r1032 = _r1030 - 0.03839999999999999*_r944;
+    const kg_vd _r1033 = _r947 + 0.03839999999999999*_r1028;
+    const kg_vd _r1034 = _r1032 + _r927;
+    const kg_vd _r1035 = _r1033 + _r928;
+    const kg_vd _r1036 = _r1031 + _r929;
+    const kg_vd _r1037 = _r1028 + _r924;
+    const kg_vd _r1038 = _r925 + _r944;
+    const kg_vd _r1039 = _r1029 + _r926;
+    const kg_vd _r1040 = _r1037*c_q11 + _r1039*s_q11;
+    const kg_vd _r1042 = _r1034*c_q11 + _r1036*s_q11;
+    const kg_vd _r1043 = _r1036*c_q11 - _r1034*s_q11;
+    const kg_vd _r1044 = _r1042 - 0.053999999999999996*_r1038;
+    const kg_vd _r1045 = _r1035 + 0.053999999999999996*_r1040;
+    const kg_vd _r1046 = _r1044 + _r912;
+    const kg_vd _r1047 = _r1045 + _r913;
+    const kg_vd _r1048 = _r1043 + _r914;
+    const kg_vd _r1054 = _r1048*c_q10 - _r1046*s_q10;
+    const kg_vd _r1057 = _r1054 + _r907;
+    const kg_vd _r1059 = _r901*c_q8 - _r902*s_q8;
+    const kg_vd _r1060 = _r901*s_q8 + _r902*c_q8;
+    const kg_vd _r1061 = _r904*c_q8 - _r905*s_q8;
+    const kg_vd _r1062 = _r904*s_q8 + _r905*c_q8;
+    const kg_vd _r1063 = _r1062 - 0.051400000000000015*_r903;
+    const kg_vd _r1064 = _r906 + 0.051400000000000015*_r1060;
+    const kg_vd _r1065 = _r1061 + _r885;
+    const kg_vd _r1066 = _r1063 + _r886;
+    const kg_vd _r1067 = _r1064 + _r887;
+    const kg_vd _r1068 = _r1059 + _r882;
+    const kg_vd _r1069 = _r1060 + _r883;
+    const kg_vd _r1070 = _r884 + _r903;
+    const kg_vd _r1071 = -_r1068*s_q7 - _r1069*c_q7;
+    const kg_vd _r1072 = _r1068*c_q7 - _r1069*s_q7;
+    const kg_vd _r1073 = -_r1065*s_q7 - _r1066*c_q7;
+    const kg_vd _r1074 = _r1065*c_q7 - _r1066*s_q7;
+    const kg_vd _r1075 = _r1073 + _r872;
+    const kg_vd _r1076 = _r873 - _r1067;
+    const kg_vd _r1077 = _r1074 + _r874;
+    const kg_vd _r1078 = _r1071 + _r869;
+    const kg_vd _r1079 = _r870 - _r1070;
+    const kg_vd _r1080 = _r1072 + _r871;
+    const kg_vd _r1081 = _r1075 - 0.057599999999999991*_r1079;
+    const kg_vd _r1082 = _r1076 + 0.057599999999999991*_r1078;
+    const kg_vd _r1086 = _r1081*c_q6 - _r1082*s_q6;
+    const kg_vd _r1088 = _r1086 - 0.005000000000000001*_r1080;
+    const kg_vd _r1091 = _r1088 + _r857;
+    const kg_vd _r1095 = _r847*c_q4 - _r848*s_q4;
+    const kg_vd _r1096 = _r847*s_q4 + _r848*c_q4;
+    const kg_vd _r1097 = _r850*c_q4 - _r851*s_q4;
+    const kg_vd _r1098 = _r850*s_q4 + _r851*c_q4;
+    const kg_vd _r1099 = _r1098 - 0.038399999999999997*_r849;
+    const kg_vd _r1100 = _r852 + 0.038399999999999997*_r1096;
+    const kg_vd _r1101 = _r1097 + _r831;
+    const kg_vd _r1102 = _r1099 + _r832;
+    const kg_vd _r1103 = _r1100 + _r833;
+    const kg_vd _r1104 = _r1095 + _r828;
+    const kg_vd _r1105 = _r1096 + _r829;
+    const kg_vd _r1106 = _r830 + _r849;
+    const kg_vd _r1108 = _r1104*s_q3 + _r1105*c_q3;
+    const kg_vd _r1109 = _r1101*c_q3 - _r1102*s_q3;
+    const kg_vd _r1110 = _r1101*s_q3 + _r1102*c_q3;
+    const kg_vd _r1111 = _r1110 - 0.054000000000000013*_r1106;
+    const kg_vd _r1112 = _r1103 + 0.054000000000000013*_r1108;
+    const kg_vd _r1113 = _r1109 + _r816;
+    const kg_vd _r1114 = _r1111 + _r817;
+    const kg_vd _r1115 = _r1112 + _r818;
+    const kg_vd _r1122 = _r1113*c_q2 - _r1114*s_q2;
+    const kg_vd _r1125 = _r1122 + _r811;
+    out[0] = _r1125;
+    out[1] = _r1115;
+    out[2] = _r1103;
+    out[3] = _r852;
+    out[4] = _r1091;
+    out[5] = _r1077;
+    out[6] = _r1067;
+    out[7] = _r906;
+    out[8] = _r1057;
+    out[9] = _r1047;
+    out[10] = _r1035;
+    out[11] = _r947;
+    out[12] = _r1024;
+    out[13] = _r1014;
+    out[14] = _r1002;
+    out[15] = _r993;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused). */
+KG_SIMD_LINK void allegro_hand_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd q8 = q[7];
+    const kg_vd q9 = q[8];
+    const kg_vd q10 = q[9];
+    const kg_vd q11 = q[10];
+    const kg_vd q12 = q[11];
+    const kg_vd q13 = q[12];
+    const kg_vd q14 = q[13];
+    const kg_vd q15 = q[14];
+    const kg_vd q16 = q[15];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd qd8 = qd[7];
+    const kg_vd qd9 = qd[8];
+    const kg_vd qd10 = qd[9];
+    const kg_vd qd11 = qd[10];
+    const kg_vd qd12 = qd[11];
+    const kg_vd qd13 = qd[12];
+    const kg_vd qd14 = qd[13];
+    const kg_vd qd15 = qd[14];
+    const kg_vd qd16 = qd[15];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd q_ref7 = q_ref[6];
+    const kg_vd q_ref8 = q_ref[7];
+    const kg_vd q_ref9 = q_ref[8];
+    const kg_vd q_ref10 = q_ref[9];
+    const kg_vd q_ref11 = q_ref[10];
+    const kg_vd q_ref12 = q_ref[11];
+    const kg_vd q_ref13 = q_ref[12];
+    const kg_vd q_ref14 = q_ref[13];
+    const kg_vd q_ref15 = q_ref[14];
+    const kg_vd q_ref16 = q_ref[15];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd qd_ref7 = qd_ref[6];
+    const kg_vd qd_ref8 = qd_ref[7];
+    const kg_vd qd_ref9 = qd_ref[8];
+    const kg_vd qd_ref10 = qd_ref[9];
+    const kg_vd qd_ref11 = qd_ref[10];
+    const kg_vd qd_ref12 = qd_ref[11];
+    const kg_vd qd_ref13 = qd_ref[12];
+    const kg_vd qd_ref14 = qd_ref[13];
+    const kg_vd qd_ref15 = qd_ref[14];
+    const kg_vd qd_ref16 = qd_ref[15];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kp7 = gains[6];
+    const kg_vd gain_kp8 = gains[7];
+    const kg_vd gain_kp9 = gains[8];
+    const kg_vd gain_kp10 = gains[9];
+    const kg_vd gain_kp11 = gains[10];
+    const kg_vd gain_kp12 = gains[11];
+    const kg_vd gain_kp13 = gains[12];
+    const kg_vd gain_kp14 = gains[13];
+    const kg_vd gain_kp15 = gains[14];
+    const kg_vd gain_kp16 = gains[15];
+    const kg_vd gain_kd1 = gains[16];
+    const kg_vd gain_kd2 = gains[17];
+    const kg_vd gain_kd3 = gains[18];
+    const kg_vd gain_kd4 = gains[19];
+    const kg_vd gain_kd5 = gains[20];
+    const kg_vd gain_kd6 = gains[21];
+    const kg_vd gain_kd7 = gains[22];
+    const kg_vd gain_kd8 = gains[23];
+    const kg_vd gain_kd9 = gains[24];
+    const kg_vd gain_kd10 = gains[25];
+    const kg_vd gain_kd11 = gains[26];
+    const kg_vd gain_kd12 = gains[27];
+    const kg_vd gain_kd13 = gains[28];
+    const kg_vd gain_kd14 = gains[29];
+    const kg_vd gain_kd15 = gains[30];
+    const kg_vd gain_kd16 = gains[31];
+    const kg_vd g = p[0];
+    (void) qdd_ref;
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    const kg_vd _bl18 = q_ref7 - q7;
+    const kg_vd _bl19 = qd_ref7 - qd7;
+    const kg_vd _bl20 = _bl18*gain_kp7 + _bl19*gain_kd7;
+    const kg_vd _bl21 = q_ref8 - q8;
+    const kg_vd _bl22 = qd_ref8 - qd8;
+    const kg_vd _bl23 = _bl21*gain_kp8 + _bl22*gain_kd8;
+    const kg_vd _bl24 = q_ref9 - q9;
+    const kg_vd _bl25 = qd_ref9 - qd9;
+    const kg_vd _bl26 = _bl24*gain_kp9 + _bl25*gain_kd9;
+    const kg_vd _bl27 = q_ref10 - q10;
+    const kg_vd _bl28 = qd_ref10 - qd10;
+    const kg_vd _bl29 = _bl27*gain_kp10 + _bl28*gain_kd10;
+    const kg_vd _bl30 = q_ref11 - q11;
+    const kg_vd _bl31 = qd_ref11 - qd11;
+    const kg_vd _bl32 = _bl30*gain_kp11 + _bl31*gain_kd11;
+    const kg_vd _bl33 = q_ref12 - q12;
+    const kg_vd _bl34 = qd_ref12 - qd12;
+    const kg_vd _bl35 = _bl33*gain_kp12 + _bl34*gain_kd12;
+    const kg_vd _bl36 = q_ref13 - q13;
+    const kg_vd _bl37 = qd_ref13 - qd13;
+    const kg_vd _bl38 = _bl36*gain_kp13 + _bl37*gain_kd13;
+    const kg_vd _bl39 = q_ref14 - q14;
+    const kg_vd _bl40 = qd_ref14 - qd14;
+    const kg_vd _bl41 = _bl39*gain_kp14 + _bl40*gain_kd14;
+    const kg_vd _bl42 = q_ref15 - q15;
+    const kg_vd _bl43 = qd_ref15 - qd15;
+    const kg_vd _bl44 = _bl42*gain_kp15 + _bl43*gain_kd15;
+    const kg_vd _bl45 = q_ref16 - q16;
+    const kg_vd _bl46 = qd_ref16 - qd16;
+    const kg_vd _bl47 = _bl45*gain_kp16 + _bl46*gain_kd16;
+    kg_vd s_q1, c_q1;
+    kg_vsincos(q1, &s_q1, &c_q1);
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    kg_vd s_q7, c_q7;
+    kg_vsincos(q7, &s_q7, &c_q7);
+    kg_vd s_q8, c_q8;
+    kg_vsincos(q8, &s_q8, &c_q8);
+    kg_vd s_q10, c_q10;
+    kg_vsincos(q10, &s_q10, &c_q10);
+    kg_vd s_q11, c_q11;
+    kg_vsincos(q11, &s_q11, &c_q11);
+    kg_vd s_q12, c_q12;
+    kg_vsincos(q12, &s_q12, &c_q12);
+    kg_vd s_q13, c_q13;
+    kg_vsincos(q13, &s_q13, &c_q13);
+    kg_vd s_q14, c_q14;
+    kg_vsincos(q14, &s_q14, &c_q14);
+    kg_vd s_q15, c_q15;
+    kg_vsincos(q15, &s_q15, &c_q15);
+    kg_vd s_q16, c_q16;
+    kg_vsincos(q16, &s_q16, &c_q16);
+    const kg_vd _r0 = 0.00044855999999999994*c_q16;
+    const kg_vd _r1 = 0.00044855999999999994*s_q16;
+    const kg_vd _r12 = 0.0010137599999999999 + _r0;
+    const kg_vd _t3 = -_r1*s_q15;
+    const kg_vd _r21 = _t3 + _r12*c_q15;
+    const kg_vd _t4 = _r1*c_q15;
+    const kg_vd _r22 = _t4 + _r12*s_q15;
+    const kg_vd _r34 = 0.0033426000000000006 + _r21;
+    const kg_vd _t10 = -_r22*c_q14;
+    const kg_vd _r43 = _t10 - _r34*s_q14;
+    const kg_vd _r64 = 0.00044855999999999982*s_q12;
+    const kg_vd _r65 = 0.00044855999999999982*c_q12;
+    const kg_vd _r76 = 0.0010137599999999997 + _r65;
+    const kg_vd _t19 = _r64*c_q11;
+    const kg_vd _r83 = _t19 + _r76*s_q11;
+    const kg_vd _t20 = -_r64*s_q11;
+    const kg_vd _r84 = _t20 + _r76*c_q11;
+    const kg_vd _r96 = 0.0033425999999999996 + _r84;
+    const kg_vd _r121 = 0.00071064000000000057*c_q8 + 1.4448755776899635e-19*s_q8;
+    const kg_vd _r122 = 0.00071064000000000057*s_q8 - 1.4448755776899635e-19*c_q8;
+    const kg_vd _r133 = 0.0028578400000000007 + _r121;
+    const kg_vd _t32 = -_r122*c_q7;
+    const kg_vd _r141 = _t32 - _r133*s_q7;
+    const kg_vd _t33 = _r122*s_q7;
+    const kg_vd _r142 = -_t33 + _r133*c_q7;
+    const kg_vd _r156 = 9.6402174979727535e-20 + _r141;
+    const kg_vd _r157 = -0.00021062999999999996 + _r142;
+    const kg_vd _r170 = 0.0060767999999999989 + _r157;
+    const kg_vd _r171 = -_r156*s_q6;
+    const kg_vd _r187 = 0.00052750000000000009 + _r171;
+    const kg_vd _r188 = 1.0089585417150105e-19 - _r170;
+    const kg_vd _r198 = 0.00044855999999999994*c_q4;
+    const kg_vd _r199 = 0.00044855999999999994*s_q4;
+    const kg_vd _r210 = 0.0010137599999999999 + _r198;
+    const kg_vd _t46 = -_r199*s_q3;
+    const kg_vd _r220 = _t46 + _r210*c_q3;
+    const kg_vd _t47 = _r199*c_q3;
+    const kg_vd _r221 = _t47 + _r210*s_q3;
+    const kg_vd _r233 = 0.0033426000000000006 + _r220;
+    const kg_vd _t50 = -_r221*c_q2;
+    const kg_vd _r241 = _t50 - _r233*s_q2;
+    const kg_vd _r344 = 0.087155742698130881*g;
+    const kg_vd _r345 = -0.99619469809607863*g;
+    const kg_vd _r346 = -_r344*s_q1;
+    const kg_vd _r347 = -_r344*c_q1;
+    const kg_vd _r348 = _r345*c_q2 - _r346*s_q2;
+    const kg_vd _r349 = -_r345*s_q2 - _r346*c_q2;
+    const kg_vd _r350 = _r348*c_q3 + _r349*s_q3;
+    const kg_vd _r351 = _r349*c_q3 - _r348*s_q3;
+    const kg_vd _r353 = _r351*c_q4 - _r350*s_q4;
+    const kg_vd _r354 = -0.087155741806639903*g;
+    const kg_vd _r355 = 0.99619469817407391*g;
+    const kg_vd _r356 = _r354*s_q5;
+    const kg_vd _r357 = _r354*c_q5;
+    const kg_vd _t57 = _r355*c_q6;
+    const kg_vd _r358 = _t57 - _r356*s_q6;
+    const kg_vd _t58 = _r355*s_q6;
+    const kg_vd _r359 = -_t58 - _r356*c_q6;
+    const kg_vd _r360 = -_r357*c_q7 - _r358*s_q7;
+    const kg_vd _r361 = _r357*s_q7 - _r358*c_q7;
+    const kg_vd _r362 = _r360*c_q8 + _r361*s_q8;
+    const kg_vd _r363 = _r361*c_q8 - _r360*s_q8;
+    const kg_vd _r364 = g*s_q10;
+    const kg_vd _r365 = -c_q10*g;
+    const kg_vd _r366 = _r364*c_q11 - _r365*s_q11;
+    const kg_vd _r367 = _r364*s_q11 + _r365*c_q11;
+    const kg_vd _r368 = _r366*c_q12 - _r367*s_q12;
+    const kg_vd _r370 = _r344*s_q13;
+    const kg_vd _r371 = _r344*c_q13;
+    const kg_vd _r372 = _r345*c_q14 - _r370*s_q14;
+    const kg_vd _r373 = -_r345*s_q14 - _r370*c_q14;
+    const kg_vd _r374 = _r372*c_q15 + _r373*s_q15;
+    const kg_vd _r375 = _r373*c_q15 - _r372*s_q15;
+    const kg_vd _r377 = _r375*c_q16 - _r374*s_q16;
+    const kg_vd _r378 = -6.6836489955816177e-20*_r346 - _r241*_r347;
+    const kg_vd _r379 = _r221*_r348 - _r233*_r349;
+    const kg_vd _r380 = _r199*_r350 - _r210*_r351;
+    const kg_vd _r381 = -0.00044855999999999994*_r353;
+    const kg_vd _r382 = _r188*_r356 - _r187*_r357;
+    const kg_vd _r383 = -_r156*_r359;
+    const kg_vd _r384 = _r122*_r360 - _r133*_r361;
+    const kg_vd _r385 = -0.00071064000000000057*_r363 - 1.4448755776899635e-19*_r362;
+    const kg_vd _r386 = _r365*_r83 - _r364*_r96;
+    const kg_vd _r387 = _r367*_r64 - _r366*_r76;
+    const kg_vd _r388 = -0.00044855999999999982*_r368;
+    const kg_vd _r389 = 6.6836489955816177e-20*_r370 - _r371*_r43;
+    const kg_vd _r390 = _r22*_r372 - _r34*_r373;
+    const kg_vd _r391 = _r1*_r374 - _r12*_r375;
+    const kg_vd _r392 = -0.00044855999999999994*_r377;
+    out[0] = _bl2 + _r378;
+    out[1] = _bl5 + _r379;
+    out[2] = _bl8 + _r380;
+    out[3] = _bl11 + _r381;
+    out[4] = _bl14 + _r382;
+    out[5] = _bl17 + _r383;
+    out[6] = _bl20 + _r384;
+    out[7] = _bl23 + _r385;
+    out[8] = _bl26;
+    out[9] = _bl29 + _r386;
+    out[10] = _bl32 + _r387;
+    out[11] = _bl35 + _r388;
+    out[12] = _bl38 + _r389;
+    out[13] = _bl41 + _r390;
+    out[14] = _bl44 + _r391;
+    out[15] = _bl47 + _r392;
+}
+#endif
+
 #if KG_SIMD_DEFINES(1)
 /* Pose g(q) of the last link's COM frame (no tool) in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void allegro_hand_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
@@ -6931,7 +7990,7 @@ KG_SIMD_LINK void allegro_hand_forward_kinematics_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7074,7 +8133,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_world_simd(const kg_vd *KG_RESTRICT q, k
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7258,7 +8317,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_local_simd(const kg_vd *KG_RESTRICT q, k
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of the last link's COM frame (no tool), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7424,7 +8483,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_local_world_aligned_simd(const kg_vd *KG
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -7729,7 +8788,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_world_index_tip_simd(const kg_vd *KG_RES
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Body Jacobian of frame index_tip (on link link_3.0): twist [w; v] in frame index_tip (on link link_3.0)'s axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_local_index_tip_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7913,7 +8972,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_local_index_tip_simd(const kg_vd *KG_RES
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jacobian of frame index_tip (on link link_3.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_local_world_aligned_index_tip_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -8079,7 +9138,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_local_world_aligned_index_tip_simd(const
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of frame index_tip (on link link_3.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_dot_qd_index_tip_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -8369,7 +9428,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_world_middle_tip_simd(const kg_vd *KG_RE
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of frame middle_tip (on link link_7.0): twist [w; v] in frame middle_tip (on link link_7.0)'s axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_local_middle_tip_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -8693,7 +9752,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_local_world_aligned_middle_tip_simd(cons
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of frame middle_tip (on link link_7.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_dot_qd_middle_tip_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -8783,7 +9842,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_dot_qd_middle_tip_simd(const kg_vd *KG_R
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Pose g(q) of frame ring_tip (on link link_11.0) in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void allegro_hand_forward_kinematics_ring_tip_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -8992,7 +10051,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_world_ring_tip_simd(const kg_vd *KG_REST
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of frame ring_tip (on link link_11.0): twist [w; v] in frame ring_tip (on link link_11.0)'s axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_local_ring_tip_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9176,7 +10235,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_local_ring_tip_simd(const kg_vd *KG_REST
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian of frame ring_tip (on link link_11.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_local_world_aligned_ring_tip_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9342,7 +10401,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_local_world_aligned_ring_tip_simd(const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jdot(q, qd) qd of frame ring_tip (on link link_11.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_dot_qd_ring_tip_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -9504,7 +10563,7 @@ KG_SIMD_LINK void allegro_hand_forward_kinematics_thumb_tip_simd(const kg_vd *KG
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Spatial (world) Jacobian of frame thumb_tip (on link link_15.0): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_world_thumb_tip_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9835,7 +10894,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_local_thumb_tip_simd(const kg_vd *KG_RES
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian of frame thumb_tip (on link link_15.0), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_local_world_aligned_thumb_tip_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -10002,7 +11061,7 @@ KG_SIMD_LINK void allegro_hand_jacobian_local_world_aligned_thumb_tip_simd(const
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jdot(q, qd) qd of frame thumb_tip (on link link_15.0) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void allegro_hand_jacobian_dot_qd_thumb_tip_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -13497,7 +14556,7 @@ KG_SIMD_LINK void allegro_hand_regressor_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Standard parameters pi of the description (160): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void allegro_hand_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -15974,7 +17033,7 @@ KG_SIMD_LINK void allegro_hand_base_regressor_simd(const kg_vd *KG_RESTRICT q, c
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Base parameters pi_b = pi1 + K pi2 (94 of 160; K least squares at the default parameters). */
 KG_SIMD_LINK void allegro_hand_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {

@@ -20,6 +20,8 @@ Functions:
     passivity_torque(q, qd, qd_r, qdd_r) -> shape (15,): Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
     ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains) -> shape (15,): NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
     fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains) -> shape (15,): FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
+    computed_torque(q, qd, q_ref, qd_ref, qdd_ref, gains) -> shape (15,): Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd.
+    pd_gravity(q, qd, q_ref, qd_ref, qdd_ref, gains) -> shape (15,): PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused).
     forward_kinematics(q) -> shape (4, 4): Pose g(q) of the last link's COM frame (no tool) in the base frame (4x4 homogeneous).
     jacobian_world(q) -> shape (6, 15): Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
     jacobian_local(q) -> shape (6, 15): Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered).

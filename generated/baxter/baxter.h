@@ -104,6 +104,30 @@ void baxter_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT q
  * Operations: 2970. */
 void baxter_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd.
+ *   q[15]: joint positions [rad or m]
+ *   qd[15]: joint velocities
+ *   q_ref[15]: reference positions
+ *   qd_ref[15]: reference velocities
+ *   qdd_ref[15]: reference accelerations
+ *   gains[30]: gains [kp (n), kd (n)], every value > 0
+ *   p[1]: runtime parameters (g)
+ *   out[15]: tau, shape 15
+ * Operations: 2195. */
+void baxter_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused).
+ *   q[15]: joint positions [rad or m]
+ *   qd[15]: joint velocities
+ *   q_ref[15]: reference positions
+ *   qd_ref[15]: reference velocities
+ *   qdd_ref[15]: reference accelerations
+ *   gains[30]: gains [kp (n), kd (n)], every value > 0
+ *   p[1]: runtime parameters (g)
+ *   out[15]: tau, shape 15
+ * Operations: 369. */
+void baxter_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 /* Pose g(q) of the last link's COM frame (no tool) in the base frame (4x4 homogeneous).
  *   q[15]: joint positions [rad or m]
  *   out[16]: pose, shape 4x4

@@ -179,6 +179,42 @@ int baxter_casadi_fntsm_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* s
 #define baxter_casadi_fntsm_torque_impl_SZ_RES 1
 #define baxter_casadi_fntsm_torque_impl_SZ_IW 0
 #define baxter_casadi_fntsm_torque_impl_SZ_W 0
+int baxter_casadi_computed_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_computed_torque_impl_checkout(void);
+void baxter_casadi_computed_torque_impl_release(int mem);
+void baxter_casadi_computed_torque_impl_incref(void);
+void baxter_casadi_computed_torque_impl_decref(void);
+casadi_int baxter_casadi_computed_torque_impl_n_in(void);
+casadi_int baxter_casadi_computed_torque_impl_n_out(void);
+casadi_real baxter_casadi_computed_torque_impl_default_in(casadi_int i);
+const char* baxter_casadi_computed_torque_impl_name_in(casadi_int i);
+const char* baxter_casadi_computed_torque_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_computed_torque_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_computed_torque_impl_sparsity_out(casadi_int i);
+int baxter_casadi_computed_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_computed_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_computed_torque_impl_SZ_ARG 7
+#define baxter_casadi_computed_torque_impl_SZ_RES 1
+#define baxter_casadi_computed_torque_impl_SZ_IW 0
+#define baxter_casadi_computed_torque_impl_SZ_W 0
+int baxter_casadi_pd_gravity_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int baxter_casadi_pd_gravity_impl_checkout(void);
+void baxter_casadi_pd_gravity_impl_release(int mem);
+void baxter_casadi_pd_gravity_impl_incref(void);
+void baxter_casadi_pd_gravity_impl_decref(void);
+casadi_int baxter_casadi_pd_gravity_impl_n_in(void);
+casadi_int baxter_casadi_pd_gravity_impl_n_out(void);
+casadi_real baxter_casadi_pd_gravity_impl_default_in(casadi_int i);
+const char* baxter_casadi_pd_gravity_impl_name_in(casadi_int i);
+const char* baxter_casadi_pd_gravity_impl_name_out(casadi_int i);
+const casadi_int* baxter_casadi_pd_gravity_impl_sparsity_in(casadi_int i);
+const casadi_int* baxter_casadi_pd_gravity_impl_sparsity_out(casadi_int i);
+int baxter_casadi_pd_gravity_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int baxter_casadi_pd_gravity_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define baxter_casadi_pd_gravity_impl_SZ_ARG 7
+#define baxter_casadi_pd_gravity_impl_SZ_RES 1
+#define baxter_casadi_pd_gravity_impl_SZ_IW 0
+#define baxter_casadi_pd_gravity_impl_SZ_W 0
 int baxter_casadi_forward_kinematics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int baxter_casadi_forward_kinematics_impl_checkout(void);
 void baxter_casadi_forward_kinematics_impl_release(int mem);

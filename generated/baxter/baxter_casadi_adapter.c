@@ -147,6 +147,42 @@ void baxter_casadi_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RE
     (void) baxter_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }
 
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd.
+ *   q[15]: joint positions [rad or m]
+ *   qd[15]: joint velocities
+ *   q_ref[15]: reference positions
+ *   qd_ref[15]: reference velocities
+ *   qdd_ref[15]: reference accelerations
+ *   gains[30]: gains [kp (n), kd (n)], every value > 0
+ *   p[1]: runtime parameters (g)
+ *   out[15]: tau, shape 15
+ * CasADi: baxter_casadi_computed_torque_impl, 1887 operations (2216 instructions). */
+void baxter_casadi_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[180];
+    (void) baxter_casadi_computed_torque_impl(arg, res, 0, w, 0);
+}
+
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused).
+ *   q[15]: joint positions [rad or m]
+ *   qd[15]: joint velocities
+ *   q_ref[15]: reference positions
+ *   qd_ref[15]: reference velocities
+ *   qdd_ref[15]: reference accelerations
+ *   gains[30]: gains [kp (n), kd (n)], every value > 0
+ *   p[1]: runtime parameters (g)
+ *   out[15]: tau, shape 15
+ * CasADi: baxter_casadi_pd_gravity_impl, 287 operations (426 instructions). */
+void baxter_casadi_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[39];
+    (void) baxter_casadi_pd_gravity_impl(arg, res, 0, w, 0);
+}
+
 /* Pose g(q) of the last link's COM frame (no tool) in the base frame (4x4 homogeneous).
  *   q[15]: joint positions [rad or m]
  *   out[16]: pose, shape 4x4

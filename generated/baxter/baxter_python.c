@@ -650,6 +650,168 @@ PyDoc_STRVAR(kg_doc_fntsm_torque,
     "ndarray\n"
     "    float64 array of shape batch + (15,) (``out`` if given).\n");
 
+/* computed_torque -> baxter_computed_torque */
+static const char *const kg_names_computed_torque[] = {
+    "q",
+    "qd",
+    "q_ref",
+    "qd_ref",
+    "qdd_ref",
+    "gains",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_computed_torque[] = {
+    15,
+    15,
+    15,
+    15,
+    15,
+    30,
+    1,
+    0
+};
+static const npy_intp kg_oshape_computed_torque[] = {
+    15,
+    0
+};
+static const kg_func kg_desc_computed_torque = {
+    "computed_torque",
+    7,
+    6,
+    kg_names_computed_torque,
+    kg_sizes_computed_torque,
+    1,
+    kg_oshape_computed_torque,
+    15,
+    6,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, q_ref, qd_ref, qdd_ref, gains, g, p, out, threads"
+};
+KG_FUNCTION_SIMD(computed_torque, baxter_computed_torque, baxter_computed_torque_simd, 7, x[0], x[1], x[2], x[3], x[4], x[5], x[6], o)
+PyDoc_STRVAR(kg_doc_computed_torque,
+    "computed_torque($module, q, qd, q_ref, qd_ref, qdd_ref, gains, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (15,) or (..., 15)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (15,) or (..., 15)\n"
+    "    joint velocities\n"
+    "q_ref : array_like, shape (15,) or (..., 15)\n"
+    "    reference positions\n"
+    "qd_ref : array_like, shape (15,) or (..., 15)\n"
+    "    reference velocities\n"
+    "qdd_ref : array_like, shape (15,) or (..., 15)\n"
+    "    reference accelerations\n"
+    "gains : array_like, shape (30,) or (..., 30)\n"
+    "    gains [kp (n), kd (n)], every value > 0\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (15,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (15,) (``out`` if given).\n");
+
+/* pd_gravity -> baxter_pd_gravity */
+static const char *const kg_names_pd_gravity[] = {
+    "q",
+    "qd",
+    "q_ref",
+    "qd_ref",
+    "qdd_ref",
+    "gains",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_pd_gravity[] = {
+    15,
+    15,
+    15,
+    15,
+    15,
+    30,
+    1,
+    0
+};
+static const npy_intp kg_oshape_pd_gravity[] = {
+    15,
+    0
+};
+static const kg_func kg_desc_pd_gravity = {
+    "pd_gravity",
+    7,
+    6,
+    kg_names_pd_gravity,
+    kg_sizes_pd_gravity,
+    1,
+    kg_oshape_pd_gravity,
+    15,
+    6,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, q_ref, qd_ref, qdd_ref, gains, g, p, out, threads"
+};
+KG_FUNCTION_SIMD(pd_gravity, baxter_pd_gravity, baxter_pd_gravity_simd, 7, x[0], x[1], x[2], x[3], x[4], x[5], x[6], o)
+PyDoc_STRVAR(kg_doc_pd_gravity,
+    "pd_gravity($module, q, qd, q_ref, qd_ref, qdd_ref, gains, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (15,) or (..., 15)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (15,) or (..., 15)\n"
+    "    joint velocities\n"
+    "q_ref : array_like, shape (15,) or (..., 15)\n"
+    "    reference positions\n"
+    "qd_ref : array_like, shape (15,) or (..., 15)\n"
+    "    reference velocities\n"
+    "qdd_ref : array_like, shape (15,) or (..., 15)\n"
+    "    reference accelerations\n"
+    "gains : array_like, shape (30,) or (..., 30)\n"
+    "    gains [kp (n), kd (n)], every value > 0\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (15,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (15,) (``out`` if given).\n");
+
 /* forward_kinematics -> baxter_forward_kinematics */
 static const char *const kg_names_forward_kinematics[] = {
     "q",
@@ -2127,6 +2289,10 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_ntsm_torque},
     {"fntsm_torque", (PyCFunction)(void (*)(void))kg_py_fntsm_torque,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_fntsm_torque},
+    {"computed_torque", (PyCFunction)(void (*)(void))kg_py_computed_torque,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_computed_torque},
+    {"pd_gravity", (PyCFunction)(void (*)(void))kg_py_pd_gravity,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_pd_gravity},
     {"forward_kinematics", (PyCFunction)(void (*)(void))kg_py_forward_kinematics,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics},
     {"jacobian_world", (PyCFunction)(void (*)(void))kg_py_jacobian_world,

@@ -45,6 +45,8 @@ KG_SIMD_LINK void baxter_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const
 KG_SIMD_LINK void baxter_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void baxter_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void baxter_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void baxter_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void baxter_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void baxter_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void baxter_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void baxter_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
@@ -71,7 +73,7 @@ KG_SIMD_LINK void baxter_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT 
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void baxter_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2589,7 +2591,7 @@ KG_SIMD_LINK void baxter_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void baxter_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2736,7 +2738,7 @@ KG_SIMD_LINK void baxter_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *K
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* h = C(q, qd) qd + G(q). */
 KG_SIMD_LINK void baxter_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -3413,7 +3415,7 @@ KG_SIMD_LINK void baxter_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, cons
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void baxter_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -8366,6 +8368,1125 @@ KG_SIMD_LINK void baxter_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_
 }
 #endif
 
+#if KG_SIMD_DEFINES(1)
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. */
+KG_SIMD_LINK void baxter_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd q8 = q[7];
+    const kg_vd q9 = q[8];
+    const kg_vd q10 = q[9];
+    const kg_vd q11 = q[10];
+    const kg_vd q12 = q[11];
+    const kg_vd q13 = q[12];
+    const kg_vd q14 = q[13];
+    const kg_vd q15 = q[14];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd qd8 = qd[7];
+    const kg_vd qd9 = qd[8];
+    const kg_vd qd10 = qd[9];
+    const kg_vd qd11 = qd[10];
+    const kg_vd qd12 = qd[11];
+    const kg_vd qd13 = qd[12];
+    const kg_vd qd14 = qd[13];
+    const kg_vd qd15 = qd[14];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd q_ref7 = q_ref[6];
+    const kg_vd q_ref8 = q_ref[7];
+    const kg_vd q_ref9 = q_ref[8];
+    const kg_vd q_ref10 = q_ref[9];
+    const kg_vd q_ref11 = q_ref[10];
+    const kg_vd q_ref12 = q_ref[11];
+    const kg_vd q_ref13 = q_ref[12];
+    const kg_vd q_ref14 = q_ref[13];
+    const kg_vd q_ref15 = q_ref[14];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd qd_ref7 = qd_ref[6];
+    const kg_vd qd_ref8 = qd_ref[7];
+    const kg_vd qd_ref9 = qd_ref[8];
+    const kg_vd qd_ref10 = qd_ref[9];
+    const kg_vd qd_ref11 = qd_ref[10];
+    const kg_vd qd_ref12 = qd_ref[11];
+    const kg_vd qd_ref13 = qd_ref[12];
+    const kg_vd qd_ref14 = qd_ref[13];
+    const kg_vd qd_ref15 = qd_ref[14];
+    const kg_vd qdd_ref1 = qdd_ref[0];
+    const kg_vd qdd_ref2 = qdd_ref[1];
+    const kg_vd qdd_ref3 = qdd_ref[2];
+    const kg_vd qdd_ref4 = qdd_ref[3];
+    const kg_vd qdd_ref5 = qdd_ref[4];
+    const kg_vd qdd_ref6 = qdd_ref[5];
+    const kg_vd qdd_ref7 = qdd_ref[6];
+    const kg_vd qdd_ref8 = qdd_ref[7];
+    const kg_vd qdd_ref9 = qdd_ref[8];
+    const kg_vd qdd_ref10 = qdd_ref[9];
+    const kg_vd qdd_ref11 = qdd_ref[10];
+    const kg_vd qdd_ref12 = qdd_ref[11];
+    const kg_vd qdd_ref13 = qdd_ref[12];
+    const kg_vd qdd_ref14 = qdd_ref[13];
+    const kg_vd qdd_ref15 = qdd_ref[14];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kp7 = gains[6];
+    const kg_vd gain_kp8 = gains[7];
+    const kg_vd gain_kp9 = gains[8];
+    const kg_vd gain_kp10 = gains[9];
+    const kg_vd gain_kp11 = gains[10];
+    const kg_vd gain_kp12 = gains[11];
+    const kg_vd gain_kp13 = gains[12];
+    const kg_vd gain_kp14 = gains[13];
+    const kg_vd gain_kp15 = gains[14];
+    const kg_vd gain_kd1 = gains[15];
+    const kg_vd gain_kd2 = gains[16];
+    const kg_vd gain_kd3 = gains[17];
+    const kg_vd gain_kd4 = gains[18];
+    const kg_vd gain_kd5 = gains[19];
+    const kg_vd gain_kd6 = gains[20];
+    const kg_vd gain_kd7 = gains[21];
+    const kg_vd gain_kd8 = gains[22];
+    const kg_vd gain_kd9 = gains[23];
+    const kg_vd gain_kd10 = gains[24];
+    const kg_vd gain_kd11 = gains[25];
+    const kg_vd gain_kd12 = gains[26];
+    const kg_vd gain_kd13 = gains[27];
+    const kg_vd gain_kd14 = gains[28];
+    const kg_vd gain_kd15 = gains[29];
+    const kg_vd g = p[0];
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    const kg_vd _bl18 = q_ref7 - q7;
+    const kg_vd _bl19 = qd_ref7 - qd7;
+    const kg_vd _bl20 = _bl18*gain_kp7 + _bl19*gain_kd7;
+    const kg_vd _bl21 = q_ref8 - q8;
+    const kg_vd _bl22 = qd_ref8 - qd8;
+    const kg_vd _bl23 = _bl21*gain_kp8 + _bl22*gain_kd8;
+    const kg_vd _bl24 = q_ref9 - q9;
+    const kg_vd _bl25 = qd_ref9 - qd9;
+    const kg_vd _bl26 = _bl24*gain_kp9 + _bl25*gain_kd9;
+    const kg_vd _bl27 = q_ref10 - q10;
+    const kg_vd _bl28 = qd_ref10 - qd10;
+    const kg_vd _bl29 = _bl27*gain_kp10 + _bl28*gain_kd10;
+    const kg_vd _bl30 = q_ref11 - q11;
+    const kg_vd _bl31 = qd_ref11 - qd11;
+    const kg_vd _bl32 = _bl30*gain_kp11 + _bl31*gain_kd11;
+    const kg_vd _bl33 = q_ref12 - q12;
+    const kg_vd _bl34 = qd_ref12 - qd12;
+    const kg_vd _bl35 = _bl33*gain_kp12 + _bl34*gain_kd12;
+    const kg_vd _bl36 = q_ref13 - q13;
+    const kg_vd _bl37 = qd_ref13 - qd13;
+    const kg_vd _bl38 = _bl36*gain_kp13 + _bl37*gain_kd13;
+    const kg_vd _bl39 = q_ref14 - q14;
+    const kg_vd _bl40 = qd_ref14 - qd14;
+    const kg_vd _bl41 = _bl39*gain_kp14 + _bl40*gain_kd14;
+    const kg_vd _bl42 = q_ref15 - q15;
+    const kg_vd _bl43 = qd_ref15 - qd15;
+    const kg_vd _bl44 = _bl42*gain_kp15 + _bl43*gain_kd15;
+    const kg_vd _bl45 = _bl2 + qdd_ref1;
+    const kg_vd _bl46 = _bl5 + qdd_ref2;
+    const kg_vd _bl47 = _bl8 + qdd_ref3;
+    const kg_vd _bl48 = _bl11 + qdd_ref4;
+    const kg_vd _bl49 = _bl14 + qdd_ref5;
+    const kg_vd _bl50 = _bl17 + qdd_ref6;
+    const kg_vd _bl51 = _bl20 + qdd_ref7;
+    const kg_vd _bl52 = _bl23 + qdd_ref8;
+    const kg_vd _bl53 = _bl26 + qdd_ref9;
+    const kg_vd _bl54 = _bl29 + qdd_ref10;
+    const kg_vd _bl55 = _bl32 + qdd_ref11;
+    const kg_vd _bl56 = _bl35 + qdd_ref12;
+    const kg_vd _bl57 = _bl38 + qdd_ref13;
+    const kg_vd _bl58 = _bl41 + qdd_ref14;
+    const kg_vd _bl59 = _bl44 + qdd_ref15;
+    const kg_vd qdd1 = _bl45;
+    const kg_vd qdd2 = _bl46;
+    const kg_vd qdd3 = _bl47;
+    const kg_vd qdd4 = _bl48;
+    const kg_vd qdd5 = _bl49;
+    const kg_vd qdd6 = _bl50;
+    const kg_vd qdd7 = _bl51;
+    const kg_vd qdd8 = _bl52;
+    const kg_vd qdd9 = _bl53;
+    const kg_vd qdd10 = _bl54;
+    const kg_vd qdd11 = _bl55;
+    const kg_vd qdd12 = _bl56;
+    const kg_vd qdd13 = _bl57;
+    const kg_vd qdd14 = _bl58;
+    const kg_vd qdd15 = _bl59;
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    kg_vd s_q7, c_q7;
+    kg_vsincos(q7, &s_q7, &c_q7);
+    kg_vd s_q8, c_q8;
+    kg_vsincos(q8, &s_q8, &c_q8);
+    kg_vd s_q10, c_q10;
+    kg_vsincos(q10, &s_q10, &c_q10);
+    kg_vd s_q11, c_q11;
+    kg_vsincos(q11, &s_q11, &c_q11);
+    kg_vd s_q12, c_q12;
+    kg_vsincos(q12, &s_q12, &c_q12);
+    kg_vd s_q13, c_q13;
+    kg_vsincos(q13, &s_q13, &c_q13);
+    kg_vd s_q14, c_q14;
+    kg_vsincos(q14, &s_q14, &c_q14);
+    kg_vd s_q15, c_q15;
+    kg_vsincos(q15, &s_q15, &c_q15);
+    const kg_vd _t52 = c_q3*g;
+    const kg_vd _t53 = g*s_q3;
+    const kg_vd _t54 = c_q10*g;
+    const kg_vd _t55 = g*s_q10;
+    const kg_vd _r652 = -0.013215847778854095*qd2;
+    const kg_vd _r653 = 0.011999577804496203*qd2;
+    const kg_vd _t58 = -_r653*qd2;
+    const kg_vd _t59 = _r652*qd2;
+    const kg_vd _t62 = qd2*qd2;
+    const kg_vd _t63 = -0.048790278293275313*_t62;
+    const kg_vd _t64 = -0.048790457510303697*_t62;
+    const kg_vd _t65 = -_t52;
+    const kg_vd _r671 = -c_q3*qd2;
+    const kg_vd _r672 = qd2*s_q3;
+    const kg_vd _t66 = _r672*qd3;
+    const kg_vd _t67 = -_r671*qd3;
+    const kg_vd _r675 = 0.068451194578380472*qd3 - 0.005289836074717677*_r672;
+    const kg_vd _r676 = 0.0026899166429094068*qd3 + 0.005289836074717677*_r671;
+    const kg_vd _r677 = -0.0026899166429094068*_r672 - 0.068451194578380472*_r671;
+    const kg_vd _t68 = _r672*_r677 - _r676*qd3;
+    const kg_vd _t69 = _r675*qd3 - _r671*_r677;
+    const kg_vd _t70 = _r671*_r676 - _r672*_r675;
+    const kg_vd _r684 = 0.027886136603968183*_r671 + 0.00030095361037134154*_r672 - 0.00018821850703409596*qd3;
+    const kg_vd _r685 = 0.011752107711910858*_r672 + 0.00030095361037134154*_r671 - 0.0020767372276819296*qd3;
+    const kg_vd _r686 = 0.020787652309232477*qd3 - 0.0020767372276819296*_r672 - 0.00018821850703409596*_r671;
+    const kg_vd _t71 = _r672*_r686 - _r685*qd3;
+    const kg_vd _t72 = _r684*qd3 - _r671*_r686;
+    const kg_vd _t73 = _r671*_r685 - _r672*_r684;
+    const kg_vd _r692 = -_r671*c_q4 - qd3*s_q4;
+    const kg_vd _r693 = _r671*s_q4 - c_q4*qd3;
+    const kg_vd _t74 = -0.36441999999999997*_r692;
+    const kg_vd _t75 = _r672*_t74;
+    const kg_vd _t76 = -0.36441999999999997*_r672*_r693;
+    const kg_vd _t77 = _r693*_r693;
+    const kg_vd _t78 = -0.36441999999999997*_t77 - 0.36441999999999997*_r692*_r692;
+    const kg_vd _r699 = qd4 - _r672;
+    const kg_vd _t79 = _r693*qd4;
+    const kg_vd _t80 = -_r692*qd4;
+    const kg_vd _r702 = 0.0013199999999999829*_r699 - 0.081560000000000001*_r693;
+    const kg_vd _r703 = 0.0027599999999999847*_r699 + 0.081560000000000001*_r692;
+    const kg_vd _r704 = -0.0027599999999999847*_r693 - 0.0013199999999999829*_r692;
+    const kg_vd _t81 = _r693*_r704 - _r699*_r703;
+    const kg_vd _t82 = _r699*_r702 - _r692*_r704;
+    const kg_vd _t83 = _r692*_r703 - _r693*_r702;
+    const kg_vd _r711 = 0.026617335570000001*_r692 + 0.00029270634000000091*_r693 - 0.0039218988699999999*_r699;
+    const kg_vd _r712 = 0.028443552069999999*_r693 + 0.00029270634000000091*_r692 - 0.0010838932999999961*_r699;
+    const kg_vd _r713 = 0.012480083219999999*_r699 - 0.0010838932999999961*_r693 - 0.0039218988699999999*_r692;
+    const kg_vd _t84 = _r693*_r713 - _r699*_r712;
+    const kg_vd _t85 = _r699*_r711 - _r692*_r713;
+    const kg_vd _t86 = _r692*_r712 - _r693*_r711;
+    const kg_vd _t87 = 0.069000000000000006*_t77 + 0.069000000000000006*_r699*_r699;
+    const kg_vd _t88 = -0.069000000000000006*_r692*_r693;
+    const kg_vd _t89 = -0.069000000000000006*_r699;
+    const kg_vd _t90 = _r692*_t89;
+    const kg_vd _r722 = -_r692*c_q5 - _r699*s_q5;
+    const kg_vd _r723 = _r692*s_q5 - _r699*c_q5;
+    const kg_vd _r726 = qd5 - _r693;
+    const kg_vd _t91 = _r723*qd5;
+    const kg_vd _t92 = -_r722*qd5;
+    const kg_vd _r729 = 0.026112986738475762*_r726 - 0.011169460948961498*_r723;
+    const kg_vd _r730 = 0.0015899232684734588*_r726 + 0.011169460948961498*_r722;
+    const kg_vd _r731 = -0.0015899232684734588*_r723 - 0.026112986738475762*_r722;
+    const kg_vd _t93 = _r723*_r731 - _r726*_r730;
+    const kg_vd _t94 = _r726*_r729 - _r722*_r731;
+    const kg_vd _t95 = _r722*_r730 - _r723*_r729;
+    const kg_vd _r738 = 0.013182684255012957*_r722 - 0.00036037157003510868*_r723 - 0.00019663240405570899*_r726;
+    const kg_vd _r739 = 0.0071158495890856785*_r723 - 0.00074588047220618625*_r726 - 0.00036037157003510868*_r722;
+    const kg_vd _r740 = 0.0092689139115228747*_r726 - 0.00074588047220618625*_r723 - 0.00019663240405570899*_r722;
+    const kg_vd _t96 = _r723*_r740 - _r726*_r739;
+    const kg_vd _t97 = _r726*_r738 - _r722*_r740;
+    const kg_vd _t98 = _r722*_r739 - _r723*_r738;
+    const kg_vd _r746 = -_r722*c_q6 - _r726*s_q6;
+    const kg_vd _r747 = _r722*s_q6 - _r726*c_q6;
+    const kg_vd _t99 = -0.37429000000000012*_r746;
+    const kg_vd _t100 = _r723*_t99;
+    const kg_vd _t101 = -0.37429000000000012*_r723*_r747;
+    const kg_vd _t102 = _r747*_r747;
+    const kg_vd _t103 = -0.37429000000000012*_t102 - 0.37429000000000012*_r746*_r746;
+    const kg_vd _r753 = qd6 - _r723;
+    const kg_vd _t104 = _r747*qd6;
+    const kg_vd _t105 = -_r746*qd6;
+    const kg_vd _r756 = 0.0045997952598195838*_r753 - 0.13118086881050415*_r747;
+    const kg_vd _r757 = 0.001682439968843874*_r753 + 0.13118086881050415*_r746;
+    const kg_vd _r758 = -0.001682439968843874*_r747 - 0.0045997952598195838*_r746;
+    const kg_vd _t106 = _r747*_r758 - _r753*_r757;
+    const kg_vd _t107 = _r753*_r756 - _r746*_r758;
+    const kg_vd _t108 = _r746*_r757 - _r747*_r756;
+    const kg_vd _r765 = 0.016677478467249904*_r746 + 0.00018401183392238573*_r747 - 0.00018646928612281914*_r753;
+    const kg_vd _r766 = 0.00064733249880035023*_r753 + 0.01675492125120817*_r747 + 0.00018401183392238573*_r746;
+    const kg_vd _r767 = 0.00064733249880035023*_r747 + 0.0037466241257699107*_r753 - 0.00018646928612281914*_r746;
+    const kg_vd _t109 = _r747*_r767 - _r753*_r766;
+    const kg_vd _t110 = _r753*_r765 - _r746*_r767;
+    const kg_vd _t111 = _r746*_r766 - _r747*_r765;
+    const kg_vd _t112 = 0.010000000000000009*_t102 + 0.010000000000000009*_r753*_r753;
+    const kg_vd _t113 = -0.010000000000000009*_r746*_r747;
+    const kg_vd _t114 = -0.010000000000000009*_r753;
+    const kg_vd _t115 = _r746*_t114;
+    const kg_vd _r776 = -_r746*c_q7 - _r753*s_q7;
+    const kg_vd _r777 = _r746*s_q7 - _r753*c_q7;
+    const kg_vd _r780 = qd7 - _r747;
+    const kg_vd _t116 = _r777*qd7;
+    const kg_vd _t117 = -_r776*qd7;
+    const kg_vd _r783 = 0.0059999999999999858*_r777 + 0.060410000000000049*_r780;
+    const kg_vd _r784 = 0.0069699999999999762*_r780 - 0.0059999999999999858*_r776;
+    const kg_vd _r785 = -0.0069699999999999762*_r777 - 0.060410000000000049*_r776;
+    const kg_vd _t118 = _r777*_r785 - _r780*_r784;
+    const kg_vd _t119 = _r780*_r783 - _r776*_r785;
+    const kg_vd _t120 = _r776*_r784 - _r777*_r783;
+    const kg_vd _r792 = 0.0070053791400000003*_r776 + 0.0001534806699999999*_r780 + 0.00044384784000000001*_r777;
+    const kg_vd _r793 = 0.00021115038000000039*_r780 + 0.00044384784000000001*_r776 + 0.0038760715200000001*_r777;
+    const kg_vd _r794 = 0.00021115038000000039*_r777 + 0.0001534806699999999*_r776 + 0.0055275523999999996*_r780;
+    const kg_vd _t121 = _r777*_r794 - _r780*_r793;
+    const kg_vd _t122 = _r780*_r792 - _r776*_r794;
+    const kg_vd _t123 = _r776*_r793 - _r777*_r792;
+    const kg_vd _r800 = _r776*c_q8 + _r780*s_q8;
+    const kg_vd _r801 = _r780*c_q8 - _r776*s_q8;
+    const kg_vd _r804 = qd8 - _r777;
+    const kg_vd _t124 = _r801*qd8;
+    const kg_vd _t125 = -_r800*qd8;
+    const kg_vd _r807 = 0.20316567111268672*_r801 - 0.00057537144946169852*_r804;
+    const kg_vd _r808 = 0.0030977222271458271*_r804 - 0.20316567111268672*_r800;
+    const kg_vd _r809 = 0.00057537144946169852*_r800 - 0.0030977222271458271*_r801;
+    const kg_vd _t126 = _r801*_r809 - _r804*_r808;
+    const kg_vd _t127 = _r804*_r807 - _r800*_r809;
+    const kg_vd _t128 = _r800*_r808 - _r801*_r807;
+    const kg_vd _r816 = 0.043787595146748293*_r800 + 7.0591771747627714e-6*_r801 + 4.689007806612521e-5*_r804;
+    const kg_vd _r817 = 2.5763463572023315e-5*_r804 + 0.043849900039620101*_r801 + 7.0591771747627714e-6*_r800;
+    const kg_vd _r818 = 2.5763463572023315e-5*_r801 + 0.040566296879075528*_r804 + 4.689007806612521e-5*_r800;
+    const kg_vd _t129 = _r801*_r818 - _r804*_r817;
+    const kg_vd _t130 = _r804*_r816 - _r800*_r818;
+    const kg_vd _t131 = _r800*_r817 - _r801*_r816;
+    const kg_vd _r822 = 0.011999626348934755*qd9;
+    const kg_vd _r823 = 0.013215803701854489*qd9;
+    const kg_vd _t132 = -_r823*qd9;
+    const kg_vd _t133 = _r822*qd9;
+    const kg_vd _t136 = qd9*qd9;
+    const kg_vd _t137 = -0.048790278293275313*_t136;
+    const kg_vd _t138 = 0.048790457510303697*_t136;
+    const kg_vd _t139 = -_t54;
+    const kg_vd _r840 = -c_q10*qd9;
+    const kg_vd _r841 = qd9*s_q10;
+    const kg_vd _t140 = _r841*qd10;
+    const kg_vd _t141 = -_r840*qd10;
+    const kg_vd _r844 = 0.068451194578380451*qd10 - 0.0052898360747177271*_r841;
+    const kg_vd _r845 = 0.0026899166429094068*qd10 + 0.0052898360747177271*_r840;
+    const kg_vd _r846 = -0.0026899166429094068*_r841 - 0.068451194578380451*_r840;
+    const kg_vd _t142 = _r841*_r846 - _r845*qd10;
+    const kg_vd _t143 = _r844*qd10 - _r840*_r846;
+    const kg_vd _t144 = _r840*_r845 - _r841*_r844;
+    const kg_vd _r853 = 0.027886136603968183*_r840 + 0.00030095361037134163*_r841 - 0.00018821850703409582*qd10;
+    const kg_vd _r854 = 0.01175210771191086*_r841 + 0.00030095361037134163*_r840 - 0.0020767372276819339*qd10;
+    const kg_vd _r855 = 0.020787652309232475*qd10 - 0.0020767372276819339*_r841 - 0.00018821850703409582*_r840;
+    const kg_vd _t145 = _r841*_r855 - _r854*qd10;
+    const kg_vd _t146 = _r853*qd10 - _r840*_r855;
+    const kg_vd _t147 = _r840*_r854 - _r841*_r853;
+    const kg_vd _r861 = -_r840*c_q11 - qd10*s_q11;
+    const kg_vd _r862 = _r840*s_q11 - c_q11*qd10;
+    const kg_vd _t148 = -0.36441999999999997*_r861;
+    const kg_vd _t149 = _r841*_t148;
+    const kg_vd _t150 = -0.36441999999999997*_r841*_r862;
+    const kg_vd _t151 = _r862*_r862;
+    const kg_vd _t152 = -0.36441999999999997*_t151 - 0.36441999999999997*_r861*_r861;
+    const kg_vd _r868 = qd11 - _r841;
+    const kg_vd _t153 = _r862*qd11;
+    const kg_vd _t154 = -_r861*qd11;
+    const kg_vd _r871 = 0.0013199999999999888*_r868 - 0.081560000000000032*_r862;
+    const kg_vd _r872 = 0.0027599999999999847*_r868 + 0.081560000000000032*_r861;
+    const kg_vd _r873 = -0.0027599999999999847*_r862 - 0.0013199999999999888*_r861;
+    const kg_vd _t155 = _r862*_r873 - _r868*_r872;
+    const kg_vd _t156 = _r868*_r871 - _r861*_r873;
+    const kg_vd _t157 = _r861*_r872 - _r862*_r871;
+    const kg_vd _r880 = 0.026617335570000001*_r861 + 0.00029270633999999907*_r862 - 0.00392189887*_r868;
+    const kg_vd _r881 = 0.028443552069999998*_r862 + 0.00029270633999999907*_r861 - 0.0010838933000000037*_r868;
+    const kg_vd _r882 = 0.01248008322*_r868 - 0.0010838933000000037*_r862 - 0.00392189887*_r861;
+    const kg_vd _t158 = _r862*_r882 - _r868*_r881;
+    const kg_vd _t159 = _r868*_r880 - _r861*_r882;
+    const kg_vd _t160 = _r861*_r881 - _r862*_r880;
+    const kg_vd _t161 = 0.069000000000000006*_t151 + 0.069000000000000006*_r868*_r868;
+    const kg_vd _t162 = -0.069000000000000006*_r861*_r862;
+    const kg_vd _t163 = -0.069000000000000006*_r868;
+    const kg_vd _t164 = _r861*_t163;
+    const kg_vd _r891 = -_r861*c_q12 - _r868*s_q12;
+    const kg_vd _r892 = _r861*s_q12 - _r868*c_q12;
+    const kg_vd _r895 = qd12 - _r862;
+    const kg_vd _t165 = _r892*qd12;
+    const kg_vd _t166 = -_r891*qd12;
+    const kg_vd _r898 = 0.026112986738475764*_r895 - 0.011169460948961444*_r892;
+    const kg_vd _r899 = 0.0015899232684734588*_r895 + 0.011169460948961444*_r891;
+    const kg_vd _r900 = -0.0015899232684734588*_r892 - 0.026112986738475764*_r891;
+    const kg_vd _t167 = _r892*_r900 - _r895*_r899;
+    const kg_vd _t168 = _r895*_r898 - _r891*_r900;
+    const kg_vd _t169 = _r891*_r899 - _r892*_r898;
+    const kg_vd _r907 = 0.013182684255012957*_r891 - 0.00019663240405570916*_r895 - 0.00036037157003510859*_r892;
+    const kg_vd _r908 = 0.0071158495890856792*_r892 - 0.00074588047220618726*_r895 - 0.00036037157003510859*_r891;
+    const kg_vd _r909 = 0.009268913911522874*_r895 - 0.00074588047220618726*_r892 - 0.00019663240405570916*_r891;
+    const kg_vd _t170 = _r892*_r909 - _r895*_r908;
+    const kg_vd _t171 = _r895*_r907 - _r891*_r909;
+    const kg_vd _t172 = _r891*_r908 - _r892*_r907;
+    const kg_vd _r915 = -_r891*c_q13 - _r895*s_q13;
+    const kg_vd _r916 = _r891*s_q13 - _r895*c_q13;
+    const kg_vd _t173 = -0.37429000000000012*_r915;
+    const kg_vd _t174 = _r892*_t173;
+    const kg_vd _t175 = -0.37429000000000012*_r892*_r916;
+    const kg_vd _t176 = _r916*_r916;
+    const kg_vd _t177 = -0.37429000000000012*_t176 - 0.37429000000000012*_r915*_r915;
+    const kg_vd _r922 = qd13 - _r892;
+    const kg_vd _t178 = _r916*qd13;
+    const kg_vd _t179 = -_r915*qd13;
+    const kg_vd _r925 = 0.0045997952598198571*_r922 - 0.13118086881050422*_r916;
+    const kg_vd _r926 = 0.001682439968843874*_r922 + 0.13118086881050422*_r915;
+    const kg_vd _r927 = -0.001682439968843874*_r916 - 0.0045997952598198571*_r915;
+    const kg_vd _t180 = _r916*_r927 - _r922*_r926;
+    const kg_vd _t181 = _r922*_r925 - _r915*_r927;
+    const kg_vd _t182 = _r915*_r926 - _r916*_r925;
+    const kg_vd _r934 = 0.016677478467249904*_r915 + 0.00018401183392238564*_r916 - 0.00018646928612281922*_r922;
+    const kg_vd _r935 = 0.0006473324988003441*_r922 + 0.00018401183392238564*_r915 + 0.016754921251208171*_r916;
+    const kg_vd _r936 = 0.0006473324988003441*_r916 + 0.0037466241257699101*_r922 - 0.00018646928612281922*_r915;
+    const kg_vd _t183 = _r916*_r936 - _r922*_r935;
+    const kg_vd _t184 = _r922*_r934 - _r915*_r936;
+    const kg_vd _t185 = _r915*_r935 - _r916*_r934;
+    const kg_vd _t186 = 0.010000000000000009*_t176 + 0.010000000000000009*_r922*_r922;
+    const kg_vd _t187 = -0.010000000000000009*_r915*_r916;
+    const kg_vd _t188 = -0.010000000000000009*_r922;
+    const kg_vd _t189 = _r915*_t188;
+    const kg_vd _r945 = -_r915*c_q14 - _r922*s_q14;
+    const kg_vd _r946 = _r915*s_q14 - _r922*c_q14;
+    const kg_vd _r949 = qd14 - _r916;
+    const kg_vd _t190 = _r946*qd14;
+    const kg_vd _t191 = -_r945*qd14;
+    const kg_vd _r952 = 0.0059999999999999564*_r946 + 0.060409999999999951*_r949;
+    const kg_vd _r953 = 0.0069699999999999762*_r949 - 0.0059999999999999564*_r945;
+    const kg_vd _r954 = -0.0069699999999999762*_r946 - 0.060409999999999951*_r945;
+    const kg_vd _t192 = _r946*_r954 - _r949*_r953;
+    const kg_vd _t193 = _r949*_r952 - _r945*_r954;
+    const kg_vd _t194 = _r945*_r953 - _r946*_r952;
+    const kg_vd _r961 = 0.0070053791400000003*_r945 + 0.00044384783999999994*_r946 + 0.00015348067000000011*_r949;
+    const kg_vd _r962 = 0.00021115037999999961*_r949 + 0.00044384783999999994*_r945 + 0.0038760715199999999*_r946;
+    const kg_vd _r963 = 0.00015348067000000011*_r945 + 0.00021115037999999961*_r946 + 0.0055275523999999998*_r949;
+    const kg_vd _t195 = _r946*_r963 - _r949*_r962;
+    const kg_vd _t196 = _r949*_r961 - _r945*_r963;
+    const kg_vd _t197 = _r945*_r962 - _r946*_r961;
+    const kg_vd _r969 = _r945*c_q15 + _r949*s_q15;
+    const kg_vd _r970 = _r949*c_q15 - _r945*s_q15;
+    const kg_vd _r973 = qd15 - _r946;
+    const kg_vd _t198 = _r970*qd15;
+    const kg_vd _t199 = -_r969*qd15;
+    const kg_vd _r976 = 0.20316567111268672*_r970 - 0.00057537144946156397*_r973;
+    const kg_vd _r977 = 0.0030977222271458271*_r973 - 0.20316567111268672*_r969;
+    const kg_vd _r978 = 0.00057537144946156397*_r969 - 0.0030977222271458271*_r970;
+    const kg_vd _t200 = _r970*_r978 - _r973*_r977;
+    const kg_vd _t201 = _r973*_r976 - _r969*_r978;
+    const kg_vd _t202 = _r969*_r977 - _r970*_r976;
+    const kg_vd _r985 = 0.043787595146748293*_r969 + 7.0591771747627493e-6*_r970 + 4.6890078066125213e-5*_r973;
+    const kg_vd _r986 = 2.5763463572024887e-5*_r973 + 0.043849900039620101*_r970 + 7.0591771747627493e-6*_r969;
+    const kg_vd _r987 = 2.576346357202486e-5*_r970 + 0.040566296879075528*_r973 + 4.6890078066125213e-5*_r969;
+    const kg_vd _t203 = _r970*_r987 - _r973*_r986;
+    const kg_vd _t204 = _r973*_r985 - _r969*_r987;
+    const kg_vd _t205 = _r969*_r986 - _r970*_r985;
+    const kg_vd _r1141 = 0.054676914477041122*qdd1;
+    const kg_vd _r1142 = 0.98823799999999995*_r1141;
+    const kg_vd _r1145 = 0.054676914477041122*_r1142 + 0.0098391354828780957*qdd1;
+    const kg_vd _r1146 = _t58 - 0.013215847778854095*qdd2;
+    const kg_vd _r1147 = _t59 + 0.011999577804496203*qdd2;
+    const kg_vd _r1148 = 5.7004400000000004*_r1146;
+    const kg_vd _r1149 = 5.7004400000000004*_r1147;
+    const kg_vd _r1152 = 0.011999577804496203*_r1149 + 0.03595988478*qdd2 - 0.013215847778854095*_r1148;
+    const kg_vd _r1153 = _t63 - 0.048790457510303697*qdd2;
+    const kg_vd _r1154 = _t64 + 0.048790278293275313*qdd2;
+    const kg_vd _r1155 = -0.7071054825112365*_r1153 - 0.70710807985947344*_r1154;
+    const kg_vd _r1156 = 0.70710807985947344*_r1153 - 0.7071054825112365*_r1154;
+    const kg_vd _r1157 = _t65 + _r1155*s_q3;
+    const kg_vd _r1158 = _t53 + _r1155*c_q3;
+    const kg_vd _r1159 = -c_q3*qdd2;
+    const kg_vd _r1160 = qdd2*s_q3;
+    const kg_vd _r1161 = _r1159 + _t66;
+    const kg_vd _r1162 = _r1160 + _t67;
+    const kg_vd _r1163 = _r1157 + _t68 + 0.068451194578380472*qdd3 - 0.005289836074717677*_r1162;
+    const kg_vd _r1164 = _r1158 + _t69 + 0.0026899166429094068*qdd3 + 0.005289836074717677*_r1161;
+    const kg_vd _r1165 = _t70 - _r1156 - 0.0026899166429094068*_r1162 - 0.068451194578380472*_r1161;
+    const kg_vd _r1166 = 3.2270800000000004*_r1163;
+    const kg_vd _r1167 = 3.2270800000000004*_r1164;
+    const kg_vd _r1168 = 3.2270800000000004*_r1165;
+    const kg_vd _r1169 = _t71 + 0.027886136603968183*_r1161 + 0.005289836074717677*_r1167 + 0.00030095361037134154*_r1162 - 0.068451194578380472*_r1168 - 0.00018821850703409596*qdd3;
+    const kg_vd _r1170 = _t72 + 0.011752107711910858*_r1162 + 0.00030095361037134154*_r1161 - 0.0026899166429094068*_r1168 - 0.005289836074717677*_r1166 - 0.0020767372276819296*qdd3;
+    const kg_vd _r1171 = _t73 + 0.0026899166429094068*_r1167 + 0.068451194578380472*_r1166 + 0.020787652309232477*qdd3 - 0.0020767372276819296*_r1162 - 0.00018821850703409596*_r1161;
+    const kg_vd _r1172 = _r1156*s_q4 - _r1157*c_q4;
+    const kg_vd _r1173 = _r1156*c_q4 + _r1157*s_q4;
+    const kg_vd _r1174 = -_r1161*c_q4 - qdd3*s_q4;
+    const kg_vd _r1175 = _r1161*s_q4 - c_q4*qdd3;
+    const kg_vd _r1176 = _r1172 + _t75 + 0.36441999999999997*_r1175;
+    const kg_vd _r1177 = _r1173 + _t76 - 0.36441999999999997*_r1174;
+    const kg_vd _r1178 = _t78 - _r1158;
+    const kg_vd _r1179 = _r1174 + _t79;
+    const kg_vd _r1180 = _r1175 + _t80;
+    const kg_vd _r1181 = qdd4 - _r1162;
+    const kg_vd _r1182 = _r1176 + _t81 + 0.0013199999999999829*_r1181 - 0.081560000000000001*_r1180;
+    const kg_vd _r1183 = _r1177 + _t82 + 0.0027599999999999847*_r1181 + 0.081560000000000001*_r1179;
+    const kg_vd _r1184 = _r1178 + _t83 - 0.0027599999999999847*_r1180 - 0.0013199999999999829*_r1179;
+    const kg_vd _r1185 = 4.3127199999999997*_r1182;
+    const kg_vd _r1186 = 4.3127199999999997*_r1183;
+    const kg_vd _r1187 = 4.3127199999999997*_r1184;
+    const kg_vd _r1188 = _t84 + 0.026617335570000001*_r1179 + 0.081560000000000001*_r1186 + 0.00029270634000000091*_r1180 - 0.0013199999999999829*_r1187 - 0.0039218988699999999*_r1181;
+    const kg_vd _r1189 = _t85 + 0.028443552069999999*_r1180 + 0.00029270634000000091*_r1179 - 0.0027599999999999847*_r1187 - 0.081560000000000001*_r1185 - 0.0010838932999999961*_r1181;
+    const kg_vd _r1190 = _t86 + 0.0027599999999999847*_r1186 + 0.0013199999999999829*_r1185 + 0.012480083219999999*_r1181 - 0.0010838932999999961*_r1180 - 0.0039218988699999999*_r1179;
+    const kg_vd _r1191 = _r1176 + _t87;
+    const kg_vd _r1192 = _r1177 + _t88 - 0.069000000000000006*_r1181;
+    const kg_vd _r1193 = _r1178 + _t90 + 0.069000000000000006*_r1180;
+    const kg_vd _r1194 = -_r1191*c_q5 - _r1193*s_q5;
+    const kg_vd _r1195 = _r1191*s_q5 - _r1193*c_q5;
+    const kg_vd _r1196 = -_r1179*c_q5 - _r1181*s_q5;
+    const kg_vd _r1197 = _r1179*s_q5 - _r1181*c_q5;
+    const kg_vd _r1198 = _r1196 + _t91;
+    const kg_vd _r1199 = _r1197 + _t92;
+    const kg_vd _r1200 = qdd5 - _r1180;
+    const kg_vd _r1201 = _r1194 + _t93 + 0.026112986738475762*_r1200 - 0.011169460948961498*_r1199;
+    const kg_vd _r1202 = _r1195 + _t94 + 0.0015899232684734588*_r1200 + 0.011169460948961498*_r1198;
+    const kg_vd _r1203 = _t95 - _r1192 - 0.0015899232684734588*_r1199 - 0.026112986738475762*_r1198;
+    const kg_vd _r1204 = 2.0721600000000002*_r1201;
+    const kg_vd _r1205 = 2.0721600000000002*_r1202;
+    const kg_vd _r1206 = 2.0721600000000002*_r1203;
+    const kg_vd _r1207 = _t96 + 0.013182684255012957*_r1198 + 0.011169460948961498*_r1205 - 0.00036037157003510868*_r1199 - 0.026112986738475762*_r1206 - 0.00019663240405570899*_r1200;
+    const kg_vd _r1208 = _t97 + 0.0071158495890856785*_r1199 - 0.0015899232684734588*_r1206 - 0.00074588047220618625*_r1200 - 0.011169460948961498*_r1204 - 0.00036037157003510868*_r1198;
+    const kg_vd _r1209 = _t98 + 0.0015899232684734588*_r1205 + 0.026112986738475762*_r1204 + 0.0092689139115228747*_r1200 - 0.00074588047220618625*_r1199 - 0.00019663240405570899*_r1198;
+    const kg_vd _r1210 = _r1192*s_q6 - _r1194*c_q6;
+    const kg_vd _r1211 = _r1192*c_q6 + _r1194*s_q6;
+    const kg_vd _r1212 = -_r1198*c_q6 - _r1200*s_q6;
+    const kg_vd _r1213 = _r1198*s_q6 - _r1200*c_q6;
+    const kg_vd _r1214 = _r1210 + _t100 + 0.37429000000000012*_r1213;
+    const kg_vd _r1215 = _r1211 + _t101 - 0.37429000000000012*_r1212;
+    const kg_vd _r1216 = _t103 - _r1195;
+    const kg_vd _r1217 = _r1212 + _t104;
+    const kg_vd _r1218 = _r1213 + _t105;
+    const kg_vd _r1219 = qdd6 - _r1199;
+    const kg_vd _r1220 = _r1214 + _t106 + 0.0045997952598195838*_r1219 - 0.13118086881050415*_r1218;
+    const kg_vd _r1221 = _r1215 + _t107 + 0.001682439968843874*_r1219 + 0.13118086881050415*_r1217;
+    const kg_vd _r1222 = _r1216 + _t108 - 0.001682439968843874*_r1218 - 0.0045997952598195838*_r1217;
+    const kg_vd _r1223 = 2.24675*_r1220;
+    const kg_vd _r1224 = 2.24675*_r1221;
+    const kg_vd _r1225 = 2.24675*_r1222;
+    const kg_vd _r1226 = _t109 + 0.016677478467249904*_r1217 + 0.00018401183392238573*_r1218 + 0.13118086881050415*_r1224 - 0.0045997952598195838*_r1225 - 0.00018646928612281914*_r1219;
+    const kg_vd _r1227 = _t110 + 0.00064733249880035023*_r1219 + 0.01675492125120817*_r1218 + 0.00018401183392238573*_r1217 - 0.001682439968843874*_r1225 - 0.13118086881050415*_r1223;
+    const kg_vd _r1228 = _t111 + 0.001682439968843874*_r1224 + 0.00064733249880035023*_r1218 + 0.0045997952598195838*_r1223 + 0.0037466241257699107*_r1219 - 0.00018646928612281914*_r1217;
+    const kg_vd _r1229 = _r1214 + _t112;
+    const kg_vd _r1230 = _r1215 + _t113 - 0.010000000000000009*_r1219;
+    const kg_vd _r1231 = _r1216 + _t115 + 0.010000000000000009*_r1218;
+    const kg_vd _r1232 = -_r1229*c_q7 - _r1231*s_q7;
+    const kg_vd _r1233 = _r1229*s_q7 - _r1231*c_q7;
+    const kg_vd _r1234 = -_r1217*c_q7 - _r1219*s_q7;
+    const kg_vd _r1235 = _r1217*s_q7 - _r1219*c_q7;
+    const kg_vd _r1236 = _r1234 + _t116;
+    const kg_vd _r1237 = _r1235 + _t117;
+    const kg_vd _r1238 = qdd7 - _r1218;
+    const kg_vd _r1239 = _r1232 + _t118 + 0.0059999999999999858*_r1237 + 0.060410000000000049*_r1238;
+    const kg_vd _r1240 = _r1233 + _t119 + 0.0069699999999999762*_r1238 - 0.0059999999999999858*_r1236;
+    const kg_vd _r1241 = _t120 - _r1230 - 0.0069699999999999762*_r1237 - 0.060410000000000049*_r1236;
+    const kg_vd _r1242 = 1.6097900000000001*_r1239;
+    const kg_vd _r1243 = 1.6097900000000001*_r1240;
+    const kg_vd _r1244 = 1.6097900000000001*_r1241;
+    const kg_vd _r1245 = _t121 + 0.0070053791400000003*_r1236 + 0.0001534806699999999*_r1238 + 0.00044384784000000001*_r1237 - 0.0059999999999999858*_r1243 - 0.060410000000000049*_r1244;
+    const kg_vd _r1246 = _t122 + 0.00021115038000000039*_r1238 + 0.00044384784000000001*_r1236 + 0.0038760715200000001*_r1237 + 0.0059999999999999858*_r1242 - 0.0069699999999999762*_r1244;
+    const kg_vd _r1247 = _t123 + 0.0069699999999999762*_r1243 + 0.00021115038000000039*_r1237 + 0.0001534806699999999*_r1236 + 0.0055275523999999996*_r1238 + 0.060410000000000049*_r1242;
+    const kg_vd _r1248 = _r1232*c_q8 - _r1230*s_q8;
+    const kg_vd _r1249 = -_r1230*c_q8 - _r1232*s_q8;
+    const kg_vd _r1250 = _r1236*c_q8 + _r1238*s_q8;
+    const kg_vd _r1251 = _r1238*c_q8 - _r1236*s_q8;
+    const kg_vd _r1252 = _r1250 + _t124;
+    const kg_vd _r1253 = _r1251 + _t125;
+    const kg_vd _r1254 = qdd8 - _r1237;
+    const kg_vd _r1255 = _r1248 + _t126 + 0.20316567111268672*_r1253 - 0.00057537144946169852*_r1254;
+    const kg_vd _r1256 = _r1249 + _t127 + 0.0030977222271458271*_r1254 - 0.20316567111268672*_r1252;
+    const kg_vd _r1257 = _t128 - _r1233 + 0.00057537144946169852*_r1252 - 0.0030977222271458271*_r1253;
+    const kg_vd _r1258 = 0.90267999999999993*_r1255;
+    const kg_vd _r1259 = 0.90267999999999993*_r1256;
+    const kg_vd _r1260 = 0.90267999999999993*_r1257;
+    const kg_vd _r1261 = _t129 + 0.043787595146748293*_r1252 + 0.00057537144946169852*_r1260 + 7.0591771747627714e-6*_r1253 + 4.689007806612521e-5*_r1254 - 0.20316567111268672*_r1259;
+    const kg_vd _r1262 = _t130 + 2.5763463572023315e-5*_r1254 + 0.043849900039620101*_r1253 + 7.0591771747627714e-6*_r1252 + 0.20316567111268672*_r1258 - 0.0030977222271458271*_r1260;
+    const kg_vd _r1263 = _t131 + 0.0030977222271458271*_r1259 + 2.5763463572023315e-5*_r1253 + 0.040566296879075528*_r1254 + 4.689007806612521e-5*_r1252 - 0.00057537144946169852*_r1258;
+    const kg_vd _r1264 = _t132 + 0.011999626348934755*qdd9;
+    const kg_vd _r1265 = _t133 + 0.013215803701854489*qdd9;
+    const kg_vd _r1266 = 5.7004400000000004*_r1264;
+    const kg_vd _r1267 = 5.7004400000000004*_r1265;
+    const kg_vd _r1270 = 0.013215803701854489*_r1267 + 0.011999626348934755*_r1266 + 0.03595988478*qdd9;
+    const kg_vd _r1271 = _t137 + 0.048790457510303697*qdd9;
+    const kg_vd _r1272 = _t138 + 0.048790278293275313*qdd9;
+    const kg_vd _r1273 = 0.70710807985947344*_r1272 - 0.7071054825112365*_r1271;
+    const kg_vd _r1274 = -0.7071054825112365*_r1272 - 0.70710807985947344*_r1271;
+    const kg_vd _r1275 = _t139 + _r1273*s_q10;
+    const kg_vd _r1276 = _t55 + _r1273*c_q10;
+    const kg_vd _r1277 = -c_q10*qdd9;
+    const kg_vd _r1278 = qdd9*s_q10;
+    const kg_vd _r1279 = _r1277 + _t140;
+    const kg_vd _r1280 = _r1278 + _t141;
+    const kg_vd _r1281 = _r1275 + _t142 + 0.068451194578380451*qdd10 - 0.0052898360747177271*_r1280;
+    const kg_vd _r1282 = _r1276 + _t143 + 0.0026899166429094068*qdd10 + 0.0052898360747177271*_r1279;
+    const kg_vd _r1283 = _t144 - _r1274 - 0.0026899166429094068*_r1280 - 0.068451194578380451*_r1279;
+    const kg_vd _r1284 = 3.2270800000000004*_r1281;
+    const kg_vd _r1285 = 3.2270800000000004*_r1282;
+    const kg_vd _r1286 = 3.2270800000000004*_r1283;
+    const kg_vd _r1287 = _t145 + 0.027886136603968183*_r1279 + 0.0052898360747177271*_r1285 + 0.00030095361037134163*_r1280 - 0.068451194578380451*_r1286 - 0.00018821850703409582*qdd10;
+    const kg_vd _r1288 = _t146 + 0.01175210771191086*_r1280 + 0.00030095361037134163*_r1279 - 0.0026899166429094068*_r1286 - 0.0052898360747177271*_r1284 - 0.0020767372276819339*qdd10;
+    const kg_vd _r1289 = _t147 + 0.0026899166429094068*_r1285 + 0.020787652309232475*qdd10 + 0.068451194578380451*_r1284 - 0.0020767372276819339*_r1280 - 0.00018821850703409582*_r1279;
+    const kg_vd _r1290 = _r1274*s_q11 - _r1275*c_q11;
+    const kg_vd _r1291 = _r1274*c_q11 + _r1275*s_q11;
+    const kg_vd _r1292 = -_r1279*c_q11 - qdd10*s_q11;
+    const kg_vd _r1293 = _r1279*s_q11 - c_q11*qdd10;
+    const kg_vd _r1294 = _r1290 + _t149 + 0.36441999999999997*_r1293;
+    const kg_vd _r1295 = _r1291 + _t150 - 0.36441999999999997*_r1292;
+    const kg_vd _r1296 = _t152 - _r1276;
+    const kg_vd _r1297 = _r1292 + _t153;
+    const kg_vd _r1298 = _r1293 + _t154;
+    const kg_vd _r1299 = qdd11 - _r1280;
+    const kg_vd _r1300 = _r1294 + _t155 + 0.0013199999999999888*_r1299 - 0.081560000000000032*_r1298;
+    const kg_vd _r1301 = _r1295 + _t156 + 0.0027599999999999847*_r1299 + 0.081560000000000032*_r1297;
+    const kg_vd _r1302 = _r1296 + _t157 - 0.0027599999999999847*_r1298 - 0.0013199999999999888*_r1297;
+    const kg_vd _r1303 = 4.3127199999999997*_r1300;
+    const kg_vd _r1304 = 4.3127199999999997*_r1301;
+    const kg_vd _r1305 = 4.3127199999999997*_r1302;
+    const kg_vd _r1306 = _t158 + 0.026617335570000001*_r1297 + 0.00029270633999999907*_r1298 + 0.081560000000000032*_r1304 - 0.0013199999999999888*_r1305 - 0.00392189887*_r1299;
+    const kg_vd _r1307 = _t159 + 0.028443552069999998*_r1298 + 0.00029270633999999907*_r1297 - 0.0027599999999999847*_r1305 - 0.0010838933000000037*_r1299 - 0.081560000000000032*_r1303;
+    const kg_vd _r1308 = _t160 + 0.0027599999999999847*_r1304 + 0.0013199999999999888*_r1303 + 0.01248008322*_r1299 - 0.0010838933000000037*_r1298 - 0.00392189887*_r1297;
+    const kg_vd _r1309 = _r1294 + _t161;
+    const kg_vd _r1310 = _r1295 + _t162 - 0.069000000000000006*_r1299;
+    const kg_vd _r1311 = _r1296 + _t164 + 0.069000000000000006*_r1298;
+    const kg_vd _r1312 = -_r1309*c_q12 - _r1311*s_q12;
+    const kg_vd _r1313 = _r1309*s_q12 - _r1311*c_q12;
+    const kg_vd _r1314 = -_r1297*c_q12 - _r1299*s_q12;
+    const kg_vd _r1315 = _r1297*s_q12 - _r1299*c_q12;
+    const kg_vd _r1316 = _r1314 + _t165;
+    const kg_vd _r1317 = _r1315 + _t166;
+    const kg_vd _r1318 = qdd12 - _r1298;
+    const kg_vd _r1319 = _r1312 + _t167 + 0.026112986738475764*_r1318 - 0.011169460948961444*_r1317;
+    const kg_vd _r1320 = _r1313 + _t168 + 0.0015899232684734588*_r1318 + 0.011169460948961444*_r1316;
+    const kg_vd _r1321 = _t169 - _r1310 - 0.0015899232684734588*_r1317 - 0.026112986738475764*_r1316;
+    const kg_vd _r1322 = 2.0721600000000002*_r1319;
+    const kg_vd _r1323 = 2.0721600000000002*_r1320;
+    const kg_vd _r1324 = 2.0721600000000002*_r1321;
+    const kg_vd _r1325 = _t170 + 0.013182684255012957*_r1316 + 0.011169460948961444*_r1323 - 0.00019663240405570916*_r1318 - 0.00036037157003510859*_r1317 - 0.026112986738475764*_r1324;
+    const kg_vd _r1326 = _t171 + 0.0071158495890856792*_r1317 - 0.0015899232684734588*_r1324 - 0.00074588047220618726*_r1318 - 0.011169460948961444*_r1322 - 0.00036037157003510859*_r1316;
+    const kg_vd _r1327 = _t172 + 0.0015899232684734588*_r1323 + 0.009268913911522874*_r1318 + 0.026112986738475764*_r1322 - 0.00074588047220618726*_r1317 - 0.00019663240405570916*_r1316;
+    const kg_vd _r1328 = _r1310*s_q13 - _r1312*c_q13;
+    const kg_vd _r1329 = _r1310*c_q13 + _r1312*s_q13;
+    const kg_vd _r1330 = -_r1316*c_q13 - _r1318*s_q13;
+    const kg_vd _r1331 = _r1316*s_q13 - _r1318*c_q13;
+    const kg_vd _r1332 = _r1328 + _t174 + 0.37429000000000012*_r1331;
+    const kg_vd _r1333 = _r1329 + _t175 - 0.37429000000000012*_r1330;
+    const kg_vd _r1334 = _t177 - _r1313;
+    const kg_vd _r1335 = _r1330 + _t178;
+    const kg_vd _r1336 = _r1331 + _t179;
+    const kg_vd _r1337 = qdd13 - _r1317;
+    const kg_vd _r1338 = _r1332 + _t180 + 0.0045997952598198571*_r1337 - 0.13118086881050422*_r1336;
+    const kg_vd _r1339 = _r1333 + _t181 + 0.001682439968843874*_r1337 + 0.13118086881050422*_r1335;
+    const kg_vd _r1340 = _r1334 + _t182 - 0.001682439968843874*_r1336 - 0.0045997952598198571*_r1335;
+    const kg_vd _r1341 = 2.24675*_r1338;
+    const kg_vd _r1342 = 2.24675*_r1339;
+    const kg_vd _r1343 = 2.24675*_r1340;
+    const kg_vd _r1344 = _t183 + 0.016677478467249904*_r1335 + 0.13118086881050422*_r1342 + 0.00018401183392238564*_r1336 - 0.0045997952598198571*_r1343 - 0.00018646928612281922*_r1337;
+    const kg_vd _r1345 = _t184 + 0.0006473324988003441*_r1337 + 0.00018401183392238564*_r1335 + 0.016754921251208171*_r1336 - 0.001682439968843874*_r1343 - 0.13118086881050422*_r1341;
+    const kg_vd _r1346 = _t185 + 0.001682439968843874*_r1342 + 0.0045997952598198571*_r1341 + 0.0006473324988003441*_r1336 + 0.0037466241257699101*_r1337 - 0.00018646928612281922*_r1335;
+    const kg_vd _r1347 = _r1332 + _t186;
+    const kg_vd _r1348 = _r1333 + _t187 - 0.010000000000000009*_r1337;
+    const kg_vd _r1349 = _r1334 + _t189 + 0.010000000000000009*_r1336;
+    const kg_vd _r1350 = -_r1347*c_q14 - _r1349*s_q14;
+    const kg_vd _r1351 = _r1347*s_q14 - _r1349*c_q14;
+    const kg_vd _r1352 = -_r1335*c_q14 - _r1337*s_q14;
+    const kg_vd _r1353 = _r1335*s_q14 - _r1337*c_q14;
+    const kg_vd _r1354 = _r1352 + _t190;
+    const kg_vd _r1355 = _r1353 + _t191;
+    const kg_vd _r1356 = qdd14 - _r1336;
+    const kg_vd _r1357 = _r1350 + _t192 + 0.0059999999999999564*_r1355 + 0.060409999999999951*_r1356;
+    const kg_vd _r1358 = _r1351 + _t193 + 0.0069699999999999762*_r1356 - 0.0059999999999999564*_r1354;
+    const kg_vd _r1359 = _t194 - _r1348 - 0.0069699999999999762*_r1355 - 0.060409999999999951*_r1354;
+    const kg_vd _r1360 = 1.6097900000000001*_r1357;
+    const kg_vd _r1361 = 1.6097900000000001*_r1358;
+    const kg_vd _r1362 = 1.6097900000000001*_r1359;
+    const kg_vd _r1363 = _t195 + 0.0070053791400000003*_r1354 + 0.00044384783999999994*_r1355 + 0.00015348067000000011*_r1356 - 0.0059999999999999564*_r1361 - 0.060409999999999951*_r1362;
+    const kg_vd _r1364 = _t196 + 0.00021115037999999961*_r1356 + 0.0059999999999999564*_r1360 + 0.00044384783999999994*_r1354 + 0.0038760715199999999*_r1355 - 0.0069699999999999762*_r1362;
+    const kg_vd _r1365 = _t197 + 0.0069699999999999762*_r1361 + 0.00015348067000000011*_r1354 + 0.00021115037999999961*_r1355 + 0.0055275523999999998*_r1356 + 0.060409999999999951*_r1360;
+    const kg_vd _r1366 = _r1350*c_q15 - _r1348*s_q15;
+    const kg_vd _r1367 = -_r1348*c_q15 - _r1350*s_q15;
+    const kg_vd _r1368 = _r1354*c_q15 + _r1356*s_q15;
+    const kg_vd _r1369 = _r1356*c_q15 - _r1354*s_q15;
+    const kg_vd _r1370 = _r1368 + _t198;
+    const kg_vd _r1371 = _r1369 + _t199;
+    const kg_vd _r1372 = qdd15 - _r1355;
+    const kg_vd _r1373 = _r1366 + _t200 + 0.20316567111268672*_r1371 - 0.00057537144946156397*_r1372;
+    const kg_vd _r1374 = _r1367 + _t201 + 0.0030977222271458271*_r1372 - 0.20316567111268672*_r1370;
+    const kg_vd _r1375 = _t202 - _r1351 + 0.00057537144946156397*_r1370 - 0.0030977222271458271*_r1371;
+    const kg_vd _r1376 = 0.90267999999999993*_r1373;
+    const kg_vd _r1377 = 0.90267999999999993*_r1374;
+    const kg_vd _r1378 = 0.90267999999999993*_r1375;
+    const kg_vd _r1379 = _t203 + 0.043787595146748293*_r1370 + 0.00057537144946156397*_r1378 + 7.0591771747627493e-6*_r1371 + 4.6890078066125213e-5*_r1372 - 0.20316567111268672*_r1377;
+    const kg_vd _r1380 = _t204 + 2.5763463572024887e-5*_r1372 + 0.043849900039620101*_r1371 + 0.20316567111268672*_r1376 + 7.0591771747627493e-6*_r1370 - 0.0030977222271458271*_r1378;
+    const kg_vd _r1381 = _t205 + 0.0030977222271458271*_r1377 + 2.576346357202486e-5*_r1371 + 0.040566296879075528*_r1372 + 4.6890078066125213e-5*_r1370 - 0.00057537144946156397*_r1376;
+    const kg_vd _r1382 = _r1376*c_q15 - _r1377*s_q15;
+    const kg_vd _r1383 = _r1376*s_q15 + _r1377*c_q15;
+    const kg_vd _r1384 = _r1379*c_q15 - _r1380*s_q15;
+    const kg_vd _r1385 = _r1379*s_q15 + _r1380*c_q15;
+    const kg_vd _r1386 = _r1363 + _r1384;
+    const kg_vd _r1387 = _r1364 - _r1381;
+    const kg_vd _r1388 = _r1365 + _r1385;
+    const kg_vd _r1389 = _r1360 + _r1382;
+    const kg_vd _r1390 = _r1361 - _r1378;
+    const kg_vd _r1391 = _r1362 + _r1383;
+    const kg_vd _r1392 = _r1390*s_q14 - _r1389*c_q14;
+    const kg_vd _r1393 = -_r1389*s_q14 - _r1390*c_q14;
+    const kg_vd _r1394 = _r1387*s_q14 - _r1386*c_q14;
+    const kg_vd _r1395 = -_r1386*s_q14 - _r1387*c_q14;
+    const kg_vd _r1396 = -_r1388 + 0.010000000000000009*_r1393;
+    const kg_vd _r1397 = _r1395 + 0.010000000000000009*_r1391;
+    const kg_vd _r1398 = _r1344 + _r1394;
+    const kg_vd _r1399 = _r1345 + _r1396;
+    const kg_vd _r1400 = _r1346 + _r1397;
+    const kg_vd _r1401 = _r1341 + _r1392;
+    const kg_vd _r1402 = _r1342 - _r1391;
+    const kg_vd _r1403 = _r1343 + _r1393;
+    const kg_vd _r1404 = _r1398 - 0.37429000000000012*_r1402;
+    const kg_vd _r1405 = _r1399 + 0.37429000000000012*_r1401;
+    const kg_vd _r1406 = _r1402*s_q13 - _r1401*c_q13;
+    const kg_vd _r1407 = -_r1401*s_q13 - _r1402*c_q13;
+    const kg_vd _r1408 = _r1405*s_q13 - _r1404*c_q13;
+    const kg_vd _r1409 = -_r1404*s_q13 - _r1405*c_q13;
+    const kg_vd _r1410 = _r1325 + _r1408;
+    const kg_vd _r1411 = _r1326 - _r1400;
+    const kg_vd _r1412 = _r1327 + _r1409;
+    const kg_vd _r1413 = _r1322 + _r1406;
+    const kg_vd _r1414 = _r1323 - _r1403;
+    const kg_vd _r1415 = _r1324 + _r1407;
+    const kg_vd _r1416 = _r1414*s_q12 - _r1413*c_q12;
+    const kg_vd _r1417 = -_r1413*s_q12 - _r1414*c_q12;
+    const kg_vd _r1418 = _r1411*s_q12 - _r1410*c_q12;
+    const kg_vd _r1419 = -_r1410*s_q12 - _r1411*c_q12;
+    const kg_vd _r1420 = -_r1412 + 0.069000000000000006*_r1417;
+    const kg_vd _r1421 = _r1419 + 0.069000000000000006*_r1415;
+    const kg_vd _r1422 = _r1306 + _r1418;
+    const kg_vd _r1423 = _r1307 + _r1420;
+    const kg_vd _r1424 = _r1308 + _r1421;
+    const kg_vd _r1425 = _r1303 + _r1416;
+    const kg_vd _r1426 = _r1304 - _r1415;
+    const kg_vd _r1427 = _r1305 + _r1417;
+    const kg_vd _r1428 = _r1422 - 0.36441999999999997*_r1426;
+    const kg_vd _r1429 = _r1423 + 0.36441999999999997*_r1425;
+    const kg_vd _r1430 = _r1426*s_q11 - _r1425*c_q11;
+    const kg_vd _r1431 = -_r1425*s_q11 - _r1426*c_q11;
+    const kg_vd _r1432 = _r1429*s_q11 - _r1428*c_q11;
+    const kg_vd _r1433 = -_r1428*s_q11 - _r1429*c_q11;
+    const kg_vd _r1434 = _r1287 + _r1432;
+    const kg_vd _r1435 = _r1288 - _r1424;
+    const kg_vd _r1436 = _r1289 + _r1433;
+    const kg_vd _r1437 = _r1284 + _r1430;
+    const kg_vd _r1438 = _r1285 - _r1427;
+    const kg_vd _r1439 = _r1286 + _r1431;
+    const kg_vd _r1440 = _r1437*s_q10 + _r1438*c_q10;
+    const kg_vd _r1442 = 0.70710807985947344*_r1439 - 0.7071054825112365*_r1440;
+    const kg_vd _r1443 = 0.7071054825112365*_r1439 + 0.70710807985947344*_r1440;
+    const kg_vd _r1445 = _r1435*s_q10 - _r1434*c_q10;
+    const kg_vd _r1450 = _r1445 + 0.048790278293275313*_r1443 + 0.048790457510303697*_r1442;
+    const kg_vd _r1453 = _r1270 + _r1450;
+    const kg_vd _r1457 = _r1258*c_q8 - _r1259*s_q8;
+    const kg_vd _r1458 = _r1258*s_q8 + _r1259*c_q8;
+    const kg_vd _r1459 = _r1261*c_q8 - _r1262*s_q8;
+    const kg_vd _r1460 = _r1261*s_q8 + _r1262*c_q8;
+    const kg_vd _r1461 = _r1245 + _r1459;
+    const kg_vd _r1462 = _r1246 - _r1263;
+    const kg_vd _r1463 = _r1247 + _r1460;
+    const kg_vd _r1464 = _r1242 + _r1457;
+    const kg_vd _r1465 = _r1243 - _r1260;
+    const kg_vd _r1466 = _r1244 + _r1458;
+    const kg_vd _r1467 = _r1465*s_q7 - _r1464*c_q7;
+    const kg_vd _r1468 = -_r1464*s_q7 - _r1465*c_q7;
+    const kg_vd _r1469 = _r1462*s_q7 - _r1461*c_q7;
+    const kg_vd _r1470 = -_r1461*s_q7 - _r1462*c_q7;
+    const kg_vd _r1471 = -_r1463 + 0.010000000000000009*_r1468;
+    const kg_vd _r1472 = _r1470 + 0.010000000000000009*_r1466;
+    const kg_vd _r1473 = _r1226 + _r1469;
+    const kg_vd _r1474 = _r1227 + _r1471;
+    const kg_vd _r1475 = _r1228 + _r1472;
+    const kg_vd _r1476 = _r1223 + _r1467;
+    const kg_vd _r1477 = _r1224 - _r1466;
+    const kg_vd _r1478 = _r1225 + _r1468;
+    const kg_vd _r1479 = _r1473 - 0.37429000000000012*_r1477;
+    const kg_vd _r1480 = _r1474 + 0.37429000000000012*_r1476;
+    const kg_vd _r1481 = _r1477*s_q6 - _r1476*c_q6;
+    const kg_vd _r1482 = -_r1476*s_q6 - _r1477*c_q6;
+    const kg_vd _r1483 = _r1480*s_q6 - _r1479*c_q6;
+    const kg_vd _r1484 = -_r1479*s_q6 - _r1480*c_q6;
+    const kg_vd _r1485 = _r1207 + _r1483;
+    const kg_vd _r1486 = _r1208 - _r1475;
+    const kg_vd _r1487 = _r1209 + _r1484;
+    const kg_vd _r1488 = _r1204 + _r1481;
+    const kg_vd _r1489 = _r1205 - _r1478;
+    const kg_vd _r1490 = _r1206 + _r1482;
+    const kg_vd _r1491 = _r1489*s_q5 - _r1488*c_q5;
+    const kg_vd _r1492 = -_r1488*s_q5 - _r1489*c_q5;
+    const kg_vd _r1493 = _r1486*s_q5 - _r1485*c_q5;
+    const kg_vd _r1494 = -_r1485*s_q5 - _r1486*c_q5;
+    const kg_vd _r1495 = -_r1487 + 0.069000000000000006*_r1492;
+    const kg_vd _r1496 = _r1494 + 0.069000000000000006*_r1490;
+    const kg_vd _r1497 = _r1188 + _r1493;
+    const kg_vd _r1498 = _r1189 + _r1495;
+    const kg_vd _r1499 = _r1190 + _r1496;
+    const kg_vd _r1500 = _r1185 + _r1491;
+    const kg_vd _r1501 = _r1186 - _r1490;
+    const kg_vd _r1502 = _r1187 + _r1492;
+    const kg_vd _r1503 = _r1497 - 0.36441999999999997*_r1501;
+    const kg_vd _r1504 = _r1498 + 0.36441999999999997*_r1500;
+    const kg_vd _r1505 = _r1501*s_q4 - _r1500*c_q4;
+    const kg_vd _r1506 = -_r1500*s_q4 - _r1501*c_q4;
+    const kg_vd _r1507 = _r1504*s_q4 - _r1503*c_q4;
+    const kg_vd _r1508 = -_r1503*s_q4 - _r1504*c_q4;
+    const kg_vd _r1509 = _r1169 + _r1507;
+    const kg_vd _r1510 = _r1170 - _r1499;
+    const kg_vd _r1511 = _r1171 + _r1508;
+    const kg_vd _r1512 = _r1166 + _r1505;
+    const kg_vd _r1513 = _r1167 - _r1502;
+    const kg_vd _r1514 = _r1168 + _r1506;
+    const kg_vd _r1515 = _r1512*s_q3 + _r1513*c_q3;
+    const kg_vd _r1517 = -0.7071054825112365*_r1515 - 0.70710807985947344*_r1514;
+    const kg_vd _r1518 = 0.7071054825112365*_r1514 - 0.70710807985947344*_r1515;
+    const kg_vd _r1520 = _r1510*s_q3 - _r1509*c_q3;
+    const kg_vd _r1525 = _r1520 + 0.048790278293275313*_r1518 - 0.048790457510303697*_r1517;
+    const kg_vd _r1528 = _r1152 + _r1525;
+    out[0] = _r1145;
+    out[1] = _r1528;
+    out[2] = _r1511;
+    out[3] = _r1499;
+    out[4] = _r1487;
+    out[5] = _r1475;
+    out[6] = _r1463;
+    out[7] = _r1263;
+    out[8] = _r1453;
+    out[9] = _r1436;
+    out[10] = _r1424;
+    out[11] = _r1412;
+    out[12] = _r1400;
+    out[13] = _r1388;
+    out[14] = _r1381;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused). */
+KG_SIMD_LINK void baxter_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd q8 = q[7];
+    const kg_vd q9 = q[8];
+    const kg_vd q10 = q[9];
+    const kg_vd q11 = q[10];
+    const kg_vd q12 = q[11];
+    const kg_vd q13 = q[12];
+    const kg_vd q14 = q[13];
+    const kg_vd q15 = q[14];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd qd8 = qd[7];
+    const kg_vd qd9 = qd[8];
+    const kg_vd qd10 = qd[9];
+    const kg_vd qd11 = qd[10];
+    const kg_vd qd12 = qd[11];
+    const kg_vd qd13 = qd[12];
+    const kg_vd qd14 = qd[13];
+    const kg_vd qd15 = qd[14];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd q_ref7 = q_ref[6];
+    const kg_vd q_ref8 = q_ref[7];
+    const kg_vd q_ref9 = q_ref[8];
+    const kg_vd q_ref10 = q_ref[9];
+    const kg_vd q_ref11 = q_ref[10];
+    const kg_vd q_ref12 = q_ref[11];
+    const kg_vd q_ref13 = q_ref[12];
+    const kg_vd q_ref14 = q_ref[13];
+    const kg_vd q_ref15 = q_ref[14];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd qd_ref7 = qd_ref[6];
+    const kg_vd qd_ref8 = qd_ref[7];
+    const kg_vd qd_ref9 = qd_ref[8];
+    const kg_vd qd_ref10 = qd_ref[9];
+    const kg_vd qd_ref11 = qd_ref[10];
+    const kg_vd qd_ref12 = qd_ref[11];
+    const kg_vd qd_ref13 = qd_ref[12];
+    const kg_vd qd_ref14 = qd_ref[13];
+    const kg_vd qd_ref15 = qd_ref[14];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kp7 = gains[6];
+    const kg_vd gain_kp8 = gains[7];
+    const kg_vd gain_kp9 = gains[8];
+    const kg_vd gain_kp10 = gains[9];
+    const kg_vd gain_kp11 = gains[10];
+    const kg_vd gain_kp12 = gains[11];
+    const kg_vd gain_kp13 = gains[12];
+    const kg_vd gain_kp14 = gains[13];
+    const kg_vd gain_kp15 = gains[14];
+    const kg_vd gain_kd1 = gains[15];
+    const kg_vd gain_kd2 = gains[16];
+    const kg_vd gain_kd3 = gains[17];
+    const kg_vd gain_kd4 = gains[18];
+    const kg_vd gain_kd5 = gains[19];
+    const kg_vd gain_kd6 = gains[20];
+    const kg_vd gain_kd7 = gains[21];
+    const kg_vd gain_kd8 = gains[22];
+    const kg_vd gain_kd9 = gains[23];
+    const kg_vd gain_kd10 = gains[24];
+    const kg_vd gain_kd11 = gains[25];
+    const kg_vd gain_kd12 = gains[26];
+    const kg_vd gain_kd13 = gains[27];
+    const kg_vd gain_kd14 = gains[28];
+    const kg_vd gain_kd15 = gains[29];
+    const kg_vd g = p[0];
+    (void) qdd_ref;
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    const kg_vd _bl18 = q_ref7 - q7;
+    const kg_vd _bl19 = qd_ref7 - qd7;
+    const kg_vd _bl20 = _bl18*gain_kp7 + _bl19*gain_kd7;
+    const kg_vd _bl21 = q_ref8 - q8;
+    const kg_vd _bl22 = qd_ref8 - qd8;
+    const kg_vd _bl23 = _bl21*gain_kp8 + _bl22*gain_kd8;
+    const kg_vd _bl24 = q_ref9 - q9;
+    const kg_vd _bl25 = qd_ref9 - qd9;
+    const kg_vd _bl26 = _bl24*gain_kp9 + _bl25*gain_kd9;
+    const kg_vd _bl27 = q_ref10 - q10;
+    const kg_vd _bl28 = qd_ref10 - qd10;
+    const kg_vd _bl29 = _bl27*gain_kp10 + _bl28*gain_kd10;
+    const kg_vd _bl30 = q_ref11 - q11;
+    const kg_vd _bl31 = qd_ref11 - qd11;
+    const kg_vd _bl32 = _bl30*gain_kp11 + _bl31*gain_kd11;
+    const kg_vd _bl33 = q_ref12 - q12;
+    const kg_vd _bl34 = qd_ref12 - qd12;
+    const kg_vd _bl35 = _bl33*gain_kp12 + _bl34*gain_kd12;
+    const kg_vd _bl36 = q_ref13 - q13;
+    const kg_vd _bl37 = qd_ref13 - qd13;
+    const kg_vd _bl38 = _bl36*gain_kp13 + _bl37*gain_kd13;
+    const kg_vd _bl39 = q_ref14 - q14;
+    const kg_vd _bl40 = qd_ref14 - qd14;
+    const kg_vd _bl41 = _bl39*gain_kp14 + _bl40*gain_kd14;
+    const kg_vd _bl42 = q_ref15 - q15;
+    const kg_vd _bl43 = qd_ref15 - qd15;
+    const kg_vd _bl44 = _bl42*gain_kp15 + _bl43*gain_kd15;
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    kg_vd s_q7, c_q7;
+    kg_vsincos(q7, &s_q7, &c_q7);
+    kg_vd s_q8, c_q8;
+    kg_vsincos(q8, &s_q8, &c_q8);
+    kg_vd s_q10, c_q10;
+    kg_vsincos(q10, &s_q10, &c_q10);
+    kg_vd s_q11, c_q11;
+    kg_vsincos(q11, &s_q11, &c_q11);
+    kg_vd s_q12, c_q12;
+    kg_vsincos(q12, &s_q12, &c_q12);
+    kg_vd s_q13, c_q13;
+    kg_vsincos(q13, &s_q13, &c_q13);
+    kg_vd s_q14, c_q14;
+    kg_vsincos(q14, &s_q14, &c_q14);
+    kg_vd s_q15, c_q15;
+    kg_vsincos(q15, &s_q15, &c_q15);
+    const kg_vd _r0 = 0.002796251899999995*c_q15 - 0.00051937629999996453*s_q15;
+    const kg_vd _r1 = 0.00051937629999996453*c_q15 + 0.002796251899999995*s_q15;
+    const kg_vd _r14 = 0.011220236299999962 + _r0;
+    const kg_vd _r15 = 0.0096587399999999301 + _r1;
+    const kg_vd _r23 = -0.28064100189999996*s_q14 - _r14*c_q14;
+    const kg_vd _r24 = 0.28064100189999996*c_q14 - _r14*s_q14;
+    const kg_vd _r39 = -0.021344678000000048 + _r23;
+    const kg_vd _r40 = -0.010334590000000264 - _r15;
+    const kg_vd _r41 = -0.29473061700000036 + _r24;
+    const kg_vd _r55 = 1.7813284538000006 + _r41;
+    const kg_vd _r56 = _r40*s_q13 - _r39*c_q13;
+    const kg_vd _r57 = -_r39*s_q13 - _r40*c_q13;
+    const kg_vd _r71 = 0.0032945753999999627 + _r56;
+    const kg_vd _r72 = -0.054110286599999946 - _r55;
+    const kg_vd _r73 = -0.023144910199999947 + _r57;
+    const kg_vd _r82 = _r72*s_q12 - _r71*c_q12;
+    const kg_vd _r83 = -_r71*s_q12 - _r72*c_q12;
+    const kg_vd _r98 = -0.45946211280000012 + _r82;
+    const kg_vd _r99 = -0.0056927903999999511 - _r73;
+    const kg_vd _r100 = -0.35174544320000011 + _r83;
+    const kg_vd _r114 = 4.0611329219999996 + _r100;
+    const kg_vd _r115 = _r99*s_q11 - _r98*c_q11;
+    const kg_vd _r130 = 0.0086805762000000895 + _r115;
+    const kg_vd _r131 = -0.22089748100000001 - _r114;
+    const kg_vd _r174 = 0.002796251899999995*c_q8 - 0.00051937630000008598*s_q8;
+    const kg_vd _r175 = 0.00051937630000008598*c_q8 + 0.002796251899999995*s_q8;
+    const kg_vd _r188 = 0.011220236299999962 + _r174;
+    const kg_vd _r189 = 0.0096587399999999775 + _r175;
+    const kg_vd _r198 = -0.28064100190000012*s_q7 - _r188*c_q7;
+    const kg_vd _r199 = 0.28064100190000012*c_q7 - _r188*s_q7;
+    const kg_vd _r214 = -0.021344678000000048 + _r198;
+    const kg_vd _r215 = -0.01033458999999965 - _r189;
+    const kg_vd _r216 = -0.29473061700000021 + _r199;
+    const kg_vd _r229 = 1.7813284538000006 + _r216;
+    const kg_vd _r230 = _r215*s_q6 - _r214*c_q6;
+    const kg_vd _r231 = -_r214*s_q6 - _r215*c_q6;
+    const kg_vd _r245 = 0.0032945753999999627 + _r230;
+    const kg_vd _r246 = -0.054110286599999942 - _r229;
+    const kg_vd _r247 = -0.023144910200000059 + _r231;
+    const kg_vd _r255 = _r246*s_q5 - _r245*c_q5;
+    const kg_vd _r256 = -_r245*s_q5 - _r246*c_q5;
+    const kg_vd _r271 = -0.45946211280000012 + _r255;
+    const kg_vd _r272 = -0.0056927903999999256 - _r247;
+    const kg_vd _r273 = -0.35174544319999997 + _r256;
+    const kg_vd _r287 = 4.0611329219999996 + _r273;
+    const kg_vd _r288 = _r272*s_q4 - _r271*c_q4;
+    const kg_vd _r303 = 0.0086805762000000895 + _r288;
+    const kg_vd _r304 = -0.22089748100000008 - _r287;
+    const kg_vd _t52 = c_q3*g;
+    const kg_vd _r607 = _t52;
+    const kg_vd _t53 = g*s_q3;
+    const kg_vd _r608 = -_t53;
+    const kg_vd _r609 = -_r607*c_q4;
+    const kg_vd _r610 = _r607*s_q4;
+    const kg_vd _r611 = _r608*s_q5 - _r609*c_q5;
+    const kg_vd _r612 = _r608*c_q5 + _r609*s_q5;
+    const kg_vd _r613 = _r610*s_q6 - _r611*c_q6;
+    const kg_vd _r614 = _r610*c_q6 + _r611*s_q6;
+    const kg_vd _r615 = _r612*s_q7 - _r613*c_q7;
+    const kg_vd _r616 = _r612*c_q7 + _r613*s_q7;
+    const kg_vd _r617 = _r615*c_q8 - _r614*s_q8;
+    const kg_vd _r618 = -_r614*c_q8 - _r615*s_q8;
+    const kg_vd _t54 = c_q10*g;
+    const kg_vd _r619 = _t54;
+    const kg_vd _t55 = g*s_q10;
+    const kg_vd _r620 = -_t55;
+    const kg_vd _r621 = -_r619*c_q11;
+    const kg_vd _r622 = _r619*s_q11;
+    const kg_vd _r623 = _r620*s_q12 - _r621*c_q12;
+    const kg_vd _r624 = _r620*c_q12 + _r621*s_q12;
+    const kg_vd _r625 = _r622*s_q13 - _r623*c_q13;
+    const kg_vd _r626 = _r622*c_q13 + _r623*s_q13;
+    const kg_vd _r627 = _r624*s_q14 - _r625*c_q14;
+    const kg_vd _r628 = _r624*c_q14 + _r625*s_q14;
+    const kg_vd _r629 = _r627*c_q15 - _r626*s_q15;
+    const kg_vd _r630 = -_r626*c_q15 - _r627*s_q15;
+    const kg_vd _r631 = _r304*_r607 - _r303*_r608;
+    const kg_vd _r632 = _r272*_r609 - _r271*_r610;
+    const kg_vd _r633 = _r246*_r611 - _r245*_r612;
+    const kg_vd _r634 = _r215*_r613 - _r214*_r614;
+    const kg_vd _r635 = -0.28064100190000012*_r615 - _r188*_r616;
+    const kg_vd _r636 = 0.00051937630000008598*_r617 - 0.002796251899999995*_r618;
+    const kg_vd _r637 = _r131*_r619 - _r130*_r620;
+    const kg_vd _r638 = _r621*_r99 - _r622*_r98;
+    const kg_vd _r639 = _r623*_r72 - _r624*_r71;
+    const kg_vd _r640 = _r40*_r625 - _r39*_r626;
+    const kg_vd _r641 = -0.28064100189999996*_r627 - _r14*_r628;
+    const kg_vd _r642 = 0.00051937629999996453*_r629 - 0.002796251899999995*_r630;
+    out[0] = _bl2;
+    out[1] = _bl5;
+    out[2] = _bl8 + _r631;
+    out[3] = _bl11 + _r632;
+    out[4] = _bl14 + _r633;
+    out[5] = _bl17 + _r634;
+    out[6] = _bl20 + _r635;
+    out[7] = _bl23 + _r636;
+    out[8] = _bl26;
+    out[9] = _bl29 + _r637;
+    out[10] = _bl32 + _r638;
+    out[11] = _bl35 + _r639;
+    out[12] = _bl38 + _r640;
+    out[13] = _bl41 + _r641;
+    out[14] = _bl44 + _r642;
+}
+#endif
+
 #if KG_SIMD_DEFINES(0)
 /* Pose g(q) of the last link's COM frame (no tool) in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void baxter_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
@@ -8637,7 +9758,7 @@ KG_SIMD_LINK void baxter_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void baxter_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9088,7 +10209,7 @@ KG_SIMD_LINK void baxter_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTR
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void baxter_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -9270,7 +10391,7 @@ KG_SIMD_LINK void baxter_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Pose g(q) of frame left_gripper (on link left_wrist) in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void baxter_forward_kinematics_left_gripper_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9367,7 +10488,7 @@ KG_SIMD_LINK void baxter_forward_kinematics_left_gripper_simd(const kg_vd *KG_RE
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of frame left_gripper (on link left_wrist): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void baxter_jacobian_world_left_gripper_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9786,7 +10907,7 @@ KG_SIMD_LINK void baxter_jacobian_local_left_gripper_simd(const kg_vd *KG_RESTRI
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of frame left_gripper (on link left_wrist), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void baxter_jacobian_local_world_aligned_left_gripper_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9980,7 +11101,7 @@ KG_SIMD_LINK void baxter_jacobian_local_world_aligned_left_gripper_simd(const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of frame left_gripper (on link left_wrist) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void baxter_jacobian_dot_qd_left_gripper_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -10161,7 +11282,7 @@ KG_SIMD_LINK void baxter_jacobian_dot_qd_left_gripper_simd(const kg_vd *KG_RESTR
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Pose g(q) of frame right_gripper (on link right_wrist) in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void baxter_forward_kinematics_right_gripper_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -10258,7 +11379,7 @@ KG_SIMD_LINK void baxter_forward_kinematics_right_gripper_simd(const kg_vd *KG_R
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Spatial (world) Jacobian of frame right_gripper (on link right_wrist): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void baxter_jacobian_world_right_gripper_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -10677,7 +11798,7 @@ KG_SIMD_LINK void baxter_jacobian_local_right_gripper_simd(const kg_vd *KG_RESTR
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jacobian of frame right_gripper (on link right_wrist), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void baxter_jacobian_local_world_aligned_right_gripper_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {

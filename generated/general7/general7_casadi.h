@@ -179,6 +179,42 @@ int general7_casadi_fntsm_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int*
 #define general7_casadi_fntsm_torque_impl_SZ_RES 1
 #define general7_casadi_fntsm_torque_impl_SZ_IW 0
 #define general7_casadi_fntsm_torque_impl_SZ_W 0
+int general7_casadi_computed_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int general7_casadi_computed_torque_impl_checkout(void);
+void general7_casadi_computed_torque_impl_release(int mem);
+void general7_casadi_computed_torque_impl_incref(void);
+void general7_casadi_computed_torque_impl_decref(void);
+casadi_int general7_casadi_computed_torque_impl_n_in(void);
+casadi_int general7_casadi_computed_torque_impl_n_out(void);
+casadi_real general7_casadi_computed_torque_impl_default_in(casadi_int i);
+const char* general7_casadi_computed_torque_impl_name_in(casadi_int i);
+const char* general7_casadi_computed_torque_impl_name_out(casadi_int i);
+const casadi_int* general7_casadi_computed_torque_impl_sparsity_in(casadi_int i);
+const casadi_int* general7_casadi_computed_torque_impl_sparsity_out(casadi_int i);
+int general7_casadi_computed_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int general7_casadi_computed_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define general7_casadi_computed_torque_impl_SZ_ARG 7
+#define general7_casadi_computed_torque_impl_SZ_RES 1
+#define general7_casadi_computed_torque_impl_SZ_IW 0
+#define general7_casadi_computed_torque_impl_SZ_W 0
+int general7_casadi_pd_gravity_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int general7_casadi_pd_gravity_impl_checkout(void);
+void general7_casadi_pd_gravity_impl_release(int mem);
+void general7_casadi_pd_gravity_impl_incref(void);
+void general7_casadi_pd_gravity_impl_decref(void);
+casadi_int general7_casadi_pd_gravity_impl_n_in(void);
+casadi_int general7_casadi_pd_gravity_impl_n_out(void);
+casadi_real general7_casadi_pd_gravity_impl_default_in(casadi_int i);
+const char* general7_casadi_pd_gravity_impl_name_in(casadi_int i);
+const char* general7_casadi_pd_gravity_impl_name_out(casadi_int i);
+const casadi_int* general7_casadi_pd_gravity_impl_sparsity_in(casadi_int i);
+const casadi_int* general7_casadi_pd_gravity_impl_sparsity_out(casadi_int i);
+int general7_casadi_pd_gravity_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int general7_casadi_pd_gravity_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define general7_casadi_pd_gravity_impl_SZ_ARG 7
+#define general7_casadi_pd_gravity_impl_SZ_RES 1
+#define general7_casadi_pd_gravity_impl_SZ_IW 0
+#define general7_casadi_pd_gravity_impl_SZ_W 0
 int general7_casadi_forward_kinematics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int general7_casadi_forward_kinematics_impl_checkout(void);
 void general7_casadi_forward_kinematics_impl_release(int mem);

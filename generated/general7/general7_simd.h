@@ -45,6 +45,8 @@ KG_SIMD_LINK void general7_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, con
 KG_SIMD_LINK void general7_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void general7_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void general7_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void general7_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void general7_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void general7_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void general7_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void general7_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
@@ -61,7 +63,7 @@ KG_SIMD_LINK void general7_base_passivity_regressor_simd(const kg_vd *KG_RESTRIC
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void general7_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1594,7 +1596,7 @@ KG_SIMD_LINK void general7_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* h = C(q, qd) qd + G(q). */
 KG_SIMD_LINK void general7_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2059,7 +2061,7 @@ KG_SIMD_LINK void general7_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, co
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void general7_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -5182,7 +5184,731 @@ KG_SIMD_LINK void general7_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const k
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. */
+KG_SIMD_LINK void general7_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd q_ref7 = q_ref[6];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd qd_ref7 = qd_ref[6];
+    const kg_vd qdd_ref1 = qdd_ref[0];
+    const kg_vd qdd_ref2 = qdd_ref[1];
+    const kg_vd qdd_ref3 = qdd_ref[2];
+    const kg_vd qdd_ref4 = qdd_ref[3];
+    const kg_vd qdd_ref5 = qdd_ref[4];
+    const kg_vd qdd_ref6 = qdd_ref[5];
+    const kg_vd qdd_ref7 = qdd_ref[6];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kp7 = gains[6];
+    const kg_vd gain_kd1 = gains[7];
+    const kg_vd gain_kd2 = gains[8];
+    const kg_vd gain_kd3 = gains[9];
+    const kg_vd gain_kd4 = gains[10];
+    const kg_vd gain_kd5 = gains[11];
+    const kg_vd gain_kd6 = gains[12];
+    const kg_vd gain_kd7 = gains[13];
+    const kg_vd g = p[0];
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    const kg_vd _bl18 = q_ref7 - q7;
+    const kg_vd _bl19 = qd_ref7 - qd7;
+    const kg_vd _bl20 = _bl18*gain_kp7 + _bl19*gain_kd7;
+    const kg_vd _bl21 = _bl2 + qdd_ref1;
+    const kg_vd _bl22 = _bl5 + qdd_ref2;
+    const kg_vd _bl23 = _bl8 + qdd_ref3;
+    const kg_vd _bl24 = _bl11 + qdd_ref4;
+    const kg_vd _bl25 = _bl14 + qdd_ref5;
+    const kg_vd _bl26 = _bl17 + qdd_ref6;
+    const kg_vd _bl27 = _bl20 + qdd_ref7;
+    const kg_vd qdd1 = _bl21;
+    const kg_vd qdd2 = _bl22;
+    const kg_vd qdd3 = _bl23;
+    const kg_vd qdd4 = _bl24;
+    const kg_vd qdd5 = _bl25;
+    const kg_vd qdd6 = _bl26;
+    const kg_vd qdd7 = _bl27;
+    kg_vd s_q7, c_q7;
+    kg_vsincos(q7, &s_q7, &c_q7);
+    const kg_vd _t0 = 0.33623084266520997 + q1;
+    kg_vd _r0, _r1;
+    kg_vsincos(_t0, &_r0, &_r1);
+    const kg_vd _t1 = -1.8587724745847409 + q2;
+    kg_vd _r2, _r3;
+    kg_vsincos(_t1, &_r2, &_r3);
+    const kg_vd _t2 = -0.90001096674918457 + q3;
+    kg_vd _r4, _r5;
+    kg_vsincos(_t2, &_r4, &_r5);
+    const kg_vd _t3 = -0.26270687773553125 + q4;
+    kg_vd _r6, _r7;
+    kg_vsincos(_t3, &_r6, &_r7);
+    const kg_vd _t4 = -2.037963510898507 + q5;
+    kg_vd _r8, _r9;
+    kg_vsincos(_t4, &_r8, &_r9);
+    const kg_vd _t5 = -1.3245395658426597 + q6;
+    kg_vd _r10, _r11;
+    kg_vsincos(_t5, &_r10, &_r11);
+    const kg_vd _r353 = -0.73680335668860897*g;
+    const kg_vd _r354 = 0.67610710214610115*g;
+    const kg_vd _r355 = _r0*_r353;
+    const kg_vd _r356 = _r1*_r353;
+    const kg_vd _r388 = -0.7573470703706141*qd1;
+    const kg_vd _r389 = 0.052426709483615084*qd1;
+    const kg_vd _t26 = -_r355;
+    const kg_vd _t27 = _t26 - _r389*qd1;
+    const kg_vd _t28 = -_r356;
+    const kg_vd _t29 = _t28 + _r388*qd1;
+    const kg_vd _r401 = _t26 + 0.023341280369286739*qd1*qd1;
+    const kg_vd _t32 = _r3*_r401;
+    const kg_vd _t33 = -_r2*_r401;
+    const kg_vd _r404 = 0.52890197360622726*qd1;
+    const kg_vd _r405 = -0.84868292213018981*qd1;
+    const kg_vd _r406 = _r2*_r404;
+    const kg_vd _r407 = _r3*_r404;
+    const kg_vd _t34 = 1.2679466533112809*_r405*_r406;
+    const kg_vd _t35 = 1.2679466533112809*_r407;
+    const kg_vd _t36 = _r405*_t35;
+    const kg_vd _t37 = _r407*_r407;
+    const kg_vd _t38 = -1.2679466533112809*_t37 - 1.2679466533112809*_r406*_r406;
+    const kg_vd _r411 = _r405 + qd2;
+    const kg_vd _t39 = _r407*qd2;
+    const kg_vd _t40 = -_r406*qd2;
+    const kg_vd _r414 = -0.037081811262787756*_r411 - 1.2045056378179666*_r407;
+    const kg_vd _r415 = 1.2045056378179666*_r406 - 0.1549590219199369*_r411;
+    const kg_vd _r416 = 0.037081811262787756*_r406 + 0.1549590219199369*_r407;
+    const kg_vd _t41 = _r407*_r416 - _r411*_r415;
+    const kg_vd _t42 = _r411*_r414 - _r406*_r416;
+    const kg_vd _t43 = _r406*_r415 - _r407*_r414;
+    const kg_vd _r423 = 0.078690912393791305*_r407 + 0.10229212689269258*_r406 - 0.014304272089714639*_r411;
+    const kg_vd _r424 = 0.24445464830689656*_r407 + 0.0083894302598471746*_r411 + 0.078690912393791305*_r406;
+    const kg_vd _r425 = 0.0083894302598471748*_r407 + 0.27892056992525018*_r411 - 0.014304272089714639*_r406;
+    const kg_vd _t44 = _r407*_r425 - _r411*_r424;
+    const kg_vd _t45 = _r411*_r423 - _r406*_r425;
+    const kg_vd _t46 = _r406*_r424 - _r407*_r423;
+    const kg_vd _t47 = -0.038750277373171424*_t37 - 0.038750277373171424*_r411*_r411;
+    const kg_vd _t48 = 0.038750277373171424*_r406;
+    const kg_vd _t49 = _r407*_t48;
+    const kg_vd _t50 = _r411*_t48;
+    const kg_vd _r436 = 0.96250526785268331*_r407 + 0.27126298928500059*_r411;
+    const kg_vd _r437 = 0.96250526785268331*_r411 - 0.27126298928500059*_r407;
+    const kg_vd _r438 = _r4*_r436 + _r406*_r5;
+    const kg_vd _r439 = _r436*_r5 - _r4*_r406;
+    const kg_vd _t51 = -0.07779661269944238*_r437*_r438;
+    const kg_vd _t52 = -0.07779661269944238*_r439;
+    const kg_vd _t53 = _r437*_t52;
+    const kg_vd _t54 = _r439*_r439;
+    const kg_vd _t55 = 0.07779661269944238*_t54 + 0.07779661269944238*_r438*_r438;
+    const kg_vd _r447 = _r437 + qd3;
+    const kg_vd _t56 = _r439*qd3;
+    const kg_vd _t57 = -_r438*qd3;
+    const kg_vd _r450 = -1.0091286664275261*_r439 - 0.57288076268437099*_r447;
+    const kg_vd _r451 = 0.81685751609696261*_r447 + 1.0091286664275261*_r438;
+    const kg_vd _r452 = 0.57288076268437099*_r438 - 0.81685751609696261*_r439;
+    const kg_vd _t58 = _r439*_r452 - _r447*_r451;
+    const kg_vd _t59 = _r447*_r450 - _r438*_r452;
+    const kg_vd _t60 = _r438*_r451 - _r439*_r450;
+    const kg_vd _r459 = 0.0028434490442664789*_r439 + 0.38236937977273649*_r438 + 0.023565623009042815*_r447;
+    const kg_vd _r460 = 0.0028434490442664786*_r438 + 0.38935355233997164*_r439 - 0.013619825344731083*_r447;
+    const kg_vd _r461 = 0.023565623009042816*_r438 + 0.093723479449755556*_r447 - 0.013619825344731083*_r439;
+    const kg_vd _t61 = _r439*_r461 - _r447*_r460;
+    const kg_vd _t62 = _r447*_r459 - _r438*_r461;
+    const kg_vd _t63 = _r438*_r460 - _r439*_r459;
+    const kg_vd _t64 = -0.63610030262446349*_t54 - 0.63610030262446349*_r447*_r447;
+    const kg_vd _t65 = 0.63610030262446349*_r438;
+    const kg_vd _t66 = _r439*_t65;
+    const kg_vd _t67 = 0.63610030262446349*_r447;
+    const kg_vd _t68 = _r438*_t67;
+    const kg_vd _r472 = 0.86958098493062574*_r439 + 0.49379035090520224*_r447;
+    const kg_vd _r473 = 0.86958098493062574*_r447 - 0.49379035090520224*_r439;
+    const kg_vd _r474 = _r438*_r7 + _r472*_r6;
+    const kg_vd _r475 = _r472*_r7 - _r438*_r6;
+    const kg_vd _t69 = -1.8583305243652655*_r473*_r474;
+    const kg_vd _t70 = -1.8583305243652655*_r475;
+    const kg_vd _t71 = _r473*_t70;
+    const kg_vd _t72 = _r475*_r475;
+    const kg_vd _t73 = 1.8583305243652655*_t72 + 1.8583305243652655*_r474*_r474;
+    const kg_vd _r483 = _r473 + qd4;
+    const kg_vd _t74 = _r475*qd4;
+    const kg_vd _t75 = -_r474*qd4;
+    const kg_vd _r486 = 0.75563787219612856*_r483 + 0.89985606694676952*_r475;
+    const kg_vd _r487 = 0.40597234819396938*_r483 - 0.89985606694676952*_r474;
+    const kg_vd _r488 = -0.75563787219612856*_r474 - 0.40597234819396938*_r475;
+    const kg_vd _t76 = _r475*_r488 - _r483*_r487;
+    const kg_vd _t77 = _r483*_r486 - _r474*_r488;
+    const kg_vd _t78 = _r474*_r487 - _r475*_r486;
+    const kg_vd _r495 = 0.15450943016238997*_r474 + 0.0067133781028070867*_r475 + 0.068934361865551908*_r483;
+    const kg_vd _r496 = 0.0067133781028070865*_r474 + 0.30009289500305802*_r475 - 0.032683843823869838*_r483;
+    const kg_vd _r497 = 0.068934361865551908*_r474 + 0.17930602849460423*_r483 - 0.032683843823869838*_r475;
+    const kg_vd _t79 = _r475*_r497 - _r483*_r496;
+    const kg_vd _t80 = _r483*_r495 - _r474*_r497;
+    const kg_vd _t81 = _r474*_r496 - _r475*_r495;
+    const kg_vd _t82 = 0.11430045774770155*_t72 + 0.11430045774770155*_r483*_r483;
+    const kg_vd _t83 = -0.11430045774770155*_r474*_r475;
+    const kg_vd _t84 = -0.11430045774770155*_r483;
+    const kg_vd _t85 = _r474*_t84;
+    const kg_vd _r508 = 0.57232648997425417*_r475 + 0.82002584646689647*_r483;
+    const kg_vd _r509 = 0.57232648997425417*_r483 - 0.82002584646689647*_r475;
+    const kg_vd _r510 = _r474*_r9 + _r508*_r8;
+    const kg_vd _r511 = _r508*_r9 - _r474*_r8;
+    const kg_vd _t86 = 1.1158914707706395*_r509*_r510;
+    const kg_vd _t87 = 1.1158914707706395*_r511;
+    const kg_vd _t88 = _r509*_t87;
+    const kg_vd _t89 = _r511*_r511;
+    const kg_vd _t90 = -1.1158914707706395*_t89 - 1.1158914707706395*_r510*_r510;
+    const kg_vd _r519 = _r509 + qd5;
+    const kg_vd _t91 = _r511*qd5;
+    const kg_vd _t92 = -_r510*qd5;
+    const kg_vd _r522 = 0.77810278721297183*_r519 - 0.61557150505041533*_r511;
+    const kg_vd _r523 = 0.61557150505041533*_r510 - 0.38709967114184234*_r519;
+    const kg_vd _r524 = 0.38709967114184234*_r511 - 0.77810278721297183*_r510;
+    const kg_vd _t93 = _r511*_r524 - _r519*_r523;
+    const kg_vd _t94 = _r519*_r522 - _r510*_r524;
+    const kg_vd _t95 = _r510*_r523 - _r511*_r522;
+    const kg_vd _r531 = 0.026862356039360052*_r511 + 0.18969842304122141*_r510 - 0.04650103793561785*_r519;
+    const kg_vd _r532 = 0.021571603031380841*_r519 + 0.20615090233013114*_r511 + 0.026862356039360052*_r510;
+    const kg_vd _r533 = 0.18427475543947061*_r519 + 0.021571603031380842*_r511 - 0.04650103793561785*_r510;
+    const kg_vd _t96 = _r511*_r533 - _r519*_r532;
+    const kg_vd _t97 = _r519*_r531 - _r510*_r533;
+    const kg_vd _t98 = _r510*_r532 - _r511*_r531;
+    const kg_vd _t99 = 0.22431154974514811*_t89 + 0.22431154974514811*_r519*_r519;
+    const kg_vd _t100 = -0.22431154974514811*_r510*_r511;
+    const kg_vd _t101 = -0.22431154974514811*_r519;
+    const kg_vd _t102 = _r510*_t101;
+    const kg_vd _r544 = 0.99999037113439182*_r519 - 0.004388352595368906*_r511;
+    const kg_vd _r545 = -0.99999037113439182*_r511 - 0.004388352595368906*_r519;
+    const kg_vd _r546 = _r10*_r544 + _r11*_r510;
+    const kg_vd _r547 = _r11*_r544 - _r10*_r510;
+    const kg_vd _t103 = -0.54687396462758397*_r545*_r546;
+    const kg_vd _t104 = -0.54687396462758397*_r547;
+    const kg_vd _t105 = _r545*_t104;
+    const kg_vd _t106 = _r547*_r547;
+    const kg_vd _t107 = 0.54687396462758397*_t106 + 0.54687396462758397*_r546*_r546;
+    const kg_vd _r555 = _r545 + qd6;
+    const kg_vd _t108 = _r547*qd6;
+    const kg_vd _t109 = -_r546*qd6;
+    const kg_vd _r558 = 0.71001230697976019*_r547 + 0.76595739571273684*_r555;
+    const kg_vd _r559 = 0.16600941065297155*_r555 - 0.71001230697976019*_r546;
+    const kg_vd _r560 = -0.16600941065297155*_r547 - 0.76595739571273684*_r546;
+    const kg_vd _t110 = _r547*_r560 - _r555*_r559;
+    const kg_vd _t111 = _r555*_r558 - _r546*_r560;
+    const kg_vd _t112 = _r546*_r559 - _r547*_r558;
+    const kg_vd _r567 = 0.0086070580824640667*_r547 + 0.24900874095718431*_r546 - 0.037411387094441923*_r555;
+    const kg_vd _r568 = 0.0086070580824640672*_r546 + 0.38842083031300803*_r547 - 0.0074756876930584132*_r555;
+    const kg_vd _r569 = 0.24576037380202093*_r555 - 0.0074756876930584127*_r547 - 0.037411387094441923*_r546;
+    const kg_vd _t113 = _r547*_r569 - _r555*_r568;
+    const kg_vd _t114 = _r555*_r567 - _r546*_r569;
+    const kg_vd _t115 = _r546*_r568 - _r547*_r567;
+    const kg_vd _t116 = -0.24107837352964795*_t106 - 0.24107837352964795*_r555*_r555;
+    const kg_vd _t117 = 0.24107837352964795*_r546*_r547;
+    const kg_vd _t118 = 0.24107837352964795*_r555;
+    const kg_vd _t119 = _r546*_t118;
+    const kg_vd _r580 = 0.8726913092388362*_r555 + 0.48827234078842319*_r547;
+    const kg_vd _r581 = 0.48827234078842319*_r555 - 0.8726913092388362*_r547;
+    const kg_vd _r582 = _r546*c_q7 + _r580*s_q7;
+    const kg_vd _r583 = _r580*c_q7 - _r546*s_q7;
+    const kg_vd _r588 = _r581 + qd7;
+    const kg_vd _t120 = _r583*qd7;
+    const kg_vd _t121 = -_r582*qd7;
+    const kg_vd _r591 = 0.41031468653081724*_r583 - 0.22230486974729991*_r588;
+    const kg_vd _r592 = -0.41031468653081724*_r582 - 0.054254283313259423*_r588;
+    const kg_vd _r593 = 0.054254283313259423*_r583 + 0.22230486974729991*_r582;
+    const kg_vd _t122 = _r583*_r593 - _r588*_r592;
+    const kg_vd _t123 = _r588*_r591 - _r582*_r593;
+    const kg_vd _t124 = _r582*_r592 - _r583*_r591;
+    const kg_vd _r600 = 0.46855126230270755*_r582 + 0.035220695589102057*_r588 - 0.071074190811774775*_r583;
+    const kg_vd _r601 = 0.067287794782831877*_r588 + 0.24753551443679528*_r583 - 0.071074190811774775*_r582;
+    const kg_vd _r602 = 0.035220695589102058*_r582 + 0.47165900675121617*_r588 + 0.067287794782831877*_r583;
+    const kg_vd _t125 = _r583*_r602 - _r588*_r601;
+    const kg_vd _t126 = _r588*_r600 - _r582*_r602;
+    const kg_vd _t127 = _r582*_r601 - _r583*_r600;
+    const kg_vd _r712 = _t27 - 0.7573470703706141*qdd1;
+    const kg_vd _r713 = _t29 + 0.052426709483615084*qdd1;
+    const kg_vd _r714 = 2.5028433764719096*_r712;
+    const kg_vd _r715 = 2.5028433764719096*_r713;
+    const kg_vd _r718 = 0.20806910442732195*qdd1 + 0.052426709483615084*_r715 - 0.7573470703706141*_r714;
+    const kg_vd _r719 = _t28 - 0.023341280369286739*qdd1;
+    const kg_vd _r720 = -0.52890197360622726*_r354 - 0.84868292213018981*_r719;
+    const kg_vd _r721 = 0.84868292213018981*_r354 - 0.52890197360622726*_r719;
+    const kg_vd _r722 = _t32 + _r2*_r720;
+    const kg_vd _r723 = _t33 + _r3*_r720;
+    const kg_vd _r724 = 0.52890197360622726*qdd1;
+    const kg_vd _r725 = -0.84868292213018981*qdd1;
+    const kg_vd _r726 = _r2*_r724;
+    const kg_vd _r727 = _r3*_r724;
+    const kg_vd _r728 = _r722 + _t34 + 1.2679466533112809*_r727;
+    const kg_vd _r729 = _r723 + _t36 - 1.2679466533112809*_r726;
+    const kg_vd _r730 = _r721 + _t38;
+    const kg_vd _r731 = _r726 + _t39;
+    const kg_vd _r732 = _r727 + _t40;
+    const kg_vd _r733 = _r725 + qdd2;
+    const kg_vd _r734 = _r728 + _t41 - 0.037081811262787756*_r733 - 1.2045056378179666*_r732;
+    const kg_vd _r735 = _r729 + _t42 + 1.2045056378179666*_r731 - 0.1549590219199369*_r733;
+    const kg_vd _r736 = _r730 + _t43 + 0.037081811262787756*_r731 + 0.1549590219199369*_r732;
+    const kg_vd _r737 = 3.6141445439682762*_r734;
+    const kg_vd _r738 = 3.6141445439682762*_r735;
+    const kg_vd _r739 = 3.6141445439682762*_r736;
+    const kg_vd _r740 = _t44 + 0.037081811262787756*_r739 + 1.2045056378179666*_r738 + 0.078690912393791305*_r732 + 0.10229212689269258*_r731 - 0.014304272089714639*_r733;
+    const kg_vd _r741 = _t45 + 0.24445464830689656*_r732 + 0.0083894302598471746*_r733 + 0.1549590219199369*_r739 + 0.078690912393791305*_r731 - 1.2045056378179666*_r737;
+    const kg_vd _r742 = _t46 + 0.0083894302598471748*_r732 + 0.27892056992525018*_r733 - 0.037081811262787756*_r737 - 0.014304272089714639*_r731 - 0.1549590219199369*_r738;
+    const kg_vd _r743 = _r728 + _t47;
+    const kg_vd _r744 = _r729 + _t49 + 0.038750277373171424*_r733;
+    const kg_vd _r745 = _r730 + _t50 - 0.038750277373171424*_r732;
+    const kg_vd _r746 = 0.96250526785268331*_r744 + 0.27126298928500059*_r745;
+    const kg_vd _r747 = 0.96250526785268331*_r745 - 0.27126298928500059*_r744;
+    const kg_vd _r748 = _r4*_r746 + _r5*_r743;
+    const kg_vd _r749 = _r5*_r746 - _r4*_r743;
+    const kg_vd _r750 = 0.96250526785268331*_r732 + 0.27126298928500059*_r733;
+    const kg_vd _r751 = 0.96250526785268331*_r733 - 0.27126298928500059*_r732;
+    const kg_vd _r752 = _r4*_r750 + _r5*_r731;
+    const kg_vd _r753 = _r5*_r750 - _r4*_r731;
+    const kg_vd _r754 = _r748 + _t51 - 0.07779661269944238*_r753;
+    const kg_vd _r755 = _r749 + _t53 + 0.07779661269944238*_r752;
+    const kg_vd _r756 = _r747 + _t55;
+    const kg_vd _r757 = _r752 + _t56;
+    const kg_vd _r758 = _r753 + _t57;
+    const kg_vd _r759 = _r751 + qdd3;
+    const kg_vd _r760 = _r754 + _t58 - 1.0091286664275261*_r758 - 0.57288076268437099*_r759;
+    const kg_vd _r761 = _r755 + _t59 + 0.81685751609696261*_r759 + 1.0091286664275261*_r757;
+    const kg_vd _r762 = _r756 + _t60 + 0.57288076268437099*_r757 - 0.81685751609696261*_r758;
+    const kg_vd _r763 = 1.1758987808170334*_r760;
+    const kg_vd _r764 = 1.1758987808170334*_r761;
+    const kg_vd _r765 = 1.1758987808170334*_r762;
+    const kg_vd _r766 = _t61 + 0.0028434490442664789*_r758 + 0.38236937977273649*_r757 + 1.0091286664275261*_r764 + 0.57288076268437099*_r765 + 0.023565623009042815*_r759;
+    const kg_vd _r767 = _t62 + 0.0028434490442664786*_r757 + 0.38935355233997164*_r758 - 0.013619825344731083*_r759 - 0.81685751609696261*_r765 - 1.0091286664275261*_r763;
+    const kg_vd _r768 = _t63 + 0.023565623009042816*_r757 + 0.81685751609696261*_r764 + 0.093723479449755556*_r759 - 0.013619825344731083*_r758 - 0.57288076268437099*_r763;
+    const kg_vd _r769 = _r754 + _t64;
+    const kg_vd _r770 = _r755 + _t66 + 0.63610030262446349*_r759;
+    const kg_vd _r771 = _r756 + _t68 - 0.63610030262446349*_r758;
+    const kg_vd _r772 = 0.86958098493062574*_r770 + 0.49379035090520224*_r771;
+    const kg_vd _r773 = 0.86958098493062574*_r771 - 0.49379035090520224*_r770;
+    const kg_vd _r774 = _r6*_r772 + _r7*_r769;
+    const kg_vd _r775 = _r7*_r772 - _r6*_r769;
+    const kg_vd _r776 = 0.86958098493062574*_r758 + 0.49379035090520224*_r759;
+    const kg_vd _r777 = 0.86958098493062574*_r759 - 0.49379035090520224*_r758;
+    const kg_vd _r778 = _r6*_r776 + _r7*_r757;
+    const kg_vd _r779 = _r7*_r776 - _r6*_r757;
+    const kg_vd _r780 = _r774 + _t69 - 1.8583305243652655*_r779;
+    const kg_vd _r781 = _r775 + _t71 + 1.8583305243652655*_r778;
+    const kg_vd _r782 = _r773 + _t73;
+    const kg_vd _r783 = _r778 + _t74;
+    const kg_vd _r784 = _r779 + _t75;
+    const kg_vd _r785 = _r777 + qdd4;
+    const kg_vd _r786 = _r780 + _t76 + 0.75563787219612856*_r785 + 0.89985606694676952*_r784;
+    const kg_vd _r787 = _r781 + _t77 + 0.40597234819396938*_r785 - 0.89985606694676952*_r783;
+    const kg_vd _r788 = _r782 + _t78 - 0.75563787219612856*_r783 - 0.40597234819396938*_r784;
+    const kg_vd _r789 = 4.7522667701524082*_r786;
+    const kg_vd _r790 = 4.7522667701524082*_r787;
+    const kg_vd _r791 = 4.7522667701524082*_r788;
+    const kg_vd _r792 = _t79 + 0.15450943016238997*_r783 + 0.0067133781028070867*_r784 + 0.068934361865551908*_r785 - 0.75563787219612856*_r791 - 0.89985606694676952*_r790;
+    const kg_vd _r793 = _t80 + 0.0067133781028070865*_r783 + 0.30009289500305802*_r784 + 0.89985606694676952*_r789 - 0.032683843823869838*_r785 - 0.40597234819396938*_r791;
+    const kg_vd _r794 = _t81 + 0.068934361865551908*_r783 + 0.75563787219612856*_r789 + 0.17930602849460423*_r785 + 0.40597234819396938*_r790 - 0.032683843823869838*_r784;
+    const kg_vd _r795 = _r780 + _t82;
+    const kg_vd _r796 = _r781 + _t83 - 0.11430045774770155*_r785;
+    const kg_vd _r797 = _r782 + _t85 + 0.11430045774770155*_r784;
+    const kg_vd _r798 = 0.57232648997425417*_r796 + 0.82002584646689647*_r797;
+    const kg_vd _r799 = 0.57232648997425417*_r797 - 0.82002584646689647*_r796;
+    const kg_vd _r800 = _r795*_r9 + _r798*_r8;
+    const kg_vd _r801 = _r798*_r9 - _r795*_r8;
+    const kg_vd _r802 = 0.57232648997425417*_r784 + 0.82002584646689647*_r785;
+    const kg_vd _r803 = 0.57232648997425417*_r785 - 0.82002584646689647*_r784;
+    const kg_vd _r804 = _r783*_r9 + _r8*_r802;
+    const kg_vd _r805 = _r802*_r9 - _r783*_r8;
+    const kg_vd _r806 = _r800 + _t86 + 1.1158914707706395*_r805;
+    const kg_vd _r807 = _r801 + _t88 - 1.1158914707706395*_r804;
+    const kg_vd _r808 = _r799 + _t90;
+    const kg_vd _r809 = _r804 + _t91;
+    const kg_vd _r810 = _r805 + _t92;
+    const kg_vd _r811 = _r803 + qdd5;
+    const kg_vd _r812 = _r806 + _t93 + 0.77810278721297183*_r811 - 0.61557150505041533*_r810;
+    const kg_vd _r813 = _r807 + _t94 + 0.61557150505041533*_r809 - 0.38709967114184234*_r811;
+    const kg_vd _r814 = _r808 + _t95 + 0.38709967114184234*_r810 - 0.77810278721297183*_r809;
+    const kg_vd _r815 = 2.1748337265434179*_r812;
+    const kg_vd _r816 = 2.1748337265434179*_r813;
+    const kg_vd _r817 = 2.1748337265434179*_r814;
+    const kg_vd _r818 = _t96 + 0.61557150505041533*_r816 + 0.026862356039360052*_r810 + 0.18969842304122141*_r809 - 0.04650103793561785*_r811 - 0.77810278721297183*_r817;
+    const kg_vd _r819 = _t97 + 0.021571603031380841*_r811 + 0.20615090233013114*_r810 + 0.026862356039360052*_r809 + 0.38709967114184234*_r817 - 0.61557150505041533*_r815;
+    const kg_vd _r820 = _t98 + 0.18427475543947061*_r811 + 0.77810278721297183*_r815 + 0.021571603031380842*_r810 - 0.04650103793561785*_r809 - 0.38709967114184234*_r816;
+    const kg_vd _r821 = _r806 + _t99;
+    const kg_vd _r822 = _r807 + _t100 - 0.22431154974514811*_r811;
+    const kg_vd _r823 = _r808 + _t102 + 0.22431154974514811*_r810;
+    const kg_vd _r824 = 0.99999037113439182*_r823 - 0.004388352595368906*_r822;
+    const kg_vd _r825 = -0.99999037113439182*_r822 - 0.004388352595368906*_r823;
+    const kg_vd _r826 = _r10*_r824 + _r11*_r821;
+    const kg_vd _r827 = _r11*_r824 - _r10*_r821;
+    const kg_vd _r828 = 0.99999037113439182*_r811 - 0.004388352595368906*_r810;
+    const kg_vd _r829 = -0.99999037113439182*_r810 - 0.004388352595368906*_r811;
+    const kg_vd _r830 = _r10*_r828 + _r11*_r809;
+    const kg_vd _r831 = _r11*_r828 - _r10*_r809;
+    const kg_vd _r832 = _r826 + _t103 - 0.54687396462758397*_r831;
+    const kg_vd _r833 = _r827 + _t105 + 0.54687396462758397*_r830;
+    const kg_vd _r834 = _r825 + _t107;
+    const kg_vd _r835 = _r830 + _t108;
+    const kg_vd _r836 = _r831 + _t109;
+    const kg_vd _r837 = _r829 + qdd6;
+    const kg_vd _r838 = _r832 + _t110 + 0.71001230697976019*_r836 + 0.76595739571273684*_r837;
+    const kg_vd _r839 = _r833 + _t111 + 0.16600941065297155*_r837 - 0.71001230697976019*_r835;
+    const kg_vd _r840 = _r834 + _t112 - 0.16600941065297155*_r836 - 0.76595739571273684*_r835;
+    const kg_vd _r841 = 2.3850664291093331*_r838;
+    const kg_vd _r842 = 2.3850664291093331*_r839;
+    const kg_vd _r843 = 2.3850664291093331*_r840;
+    const kg_vd _r844 = _t113 + 0.0086070580824640667*_r836 + 0.24900874095718431*_r835 - 0.71001230697976019*_r842 - 0.76595739571273684*_r843 - 0.037411387094441923*_r837;
+    const kg_vd _r845 = _t114 + 0.0086070580824640672*_r835 + 0.38842083031300803*_r836 + 0.71001230697976019*_r841 - 0.16600941065297155*_r843 - 0.0074756876930584132*_r837;
+    const kg_vd _r846 = _t115 + 0.16600941065297155*_r842 + 0.76595739571273684*_r841 + 0.24576037380202093*_r837 - 0.0074756876930584127*_r836 - 0.037411387094441923*_r835;
+    const kg_vd _r847 = _r832 + _t116;
+    const kg_vd _r848 = _r833 + _t117 + 0.24107837352964795*_r837;
+    const kg_vd _r849 = _r834 + _t119 - 0.24107837352964795*_r836;
+    const kg_vd _r850 = 0.8726913092388362*_r849 + 0.48827234078842319*_r848;
+    const kg_vd _r851 = 0.48827234078842319*_r849 - 0.8726913092388362*_r848;
+    const kg_vd _r852 = _r847*c_q7 + _r850*s_q7;
+    const kg_vd _r853 = _r850*c_q7 - _r847*s_q7;
+    const kg_vd _r854 = 0.8726913092388362*_r837 + 0.48827234078842319*_r836;
+    const kg_vd _r855 = 0.48827234078842319*_r837 - 0.8726913092388362*_r836;
+    const kg_vd _r856 = _r835*c_q7 + _r854*s_q7;
+    const kg_vd _r857 = _r854*c_q7 - _r835*s_q7;
+    const kg_vd _r858 = _r856 + _t120;
+    const kg_vd _r859 = _r857 + _t121;
+    const kg_vd _r860 = _r855 + qdd7;
+    const kg_vd _r861 = _r852 + _t122 + 0.41031468653081724*_r859 - 0.22230486974729991*_r860;
+    const kg_vd _r862 = _r853 + _t123 - 0.41031468653081724*_r858 - 0.054254283313259423*_r860;
+    const kg_vd _r863 = _r851 + _t124 + 0.054254283313259423*_r859 + 0.22230486974729991*_r858;
+    const kg_vd _r864 = 4.5344323567220037*_r861;
+    const kg_vd _r865 = 4.5344323567220037*_r862;
+    const kg_vd _r866 = 4.5344323567220037*_r863;
+    const kg_vd _r867 = _t125 + 0.46855126230270755*_r858 + 0.035220695589102057*_r860 + 0.22230486974729991*_r866 - 0.41031468653081724*_r865 - 0.071074190811774775*_r859;
+    const kg_vd _r868 = _t126 + 0.41031468653081724*_r864 + 0.067287794782831877*_r860 + 0.054254283313259423*_r866 + 0.24753551443679528*_r859 - 0.071074190811774775*_r858;
+    const kg_vd _r869 = _t127 + 0.035220695589102058*_r858 + 0.47165900675121617*_r860 + 0.067287794782831877*_r859 - 0.054254283313259423*_r865 - 0.22230486974729991*_r864;
+    const kg_vd _r870 = _r864*c_q7 - _r865*s_q7;
+    const kg_vd _r871 = _r864*s_q7 + _r865*c_q7;
+    const kg_vd _r872 = 0.48827234078842319*_r871 - 0.8726913092388362*_r866;
+    const kg_vd _r873 = 0.8726913092388362*_r871 + 0.48827234078842319*_r866;
+    const kg_vd _r874 = _r867*c_q7 - _r868*s_q7;
+    const kg_vd _r875 = _r867*s_q7 + _r868*c_q7;
+    const kg_vd _r876 = 0.48827234078842319*_r875 - 0.8726913092388362*_r869;
+    const kg_vd _r877 = 0.8726913092388362*_r875 + 0.48827234078842319*_r869;
+    const kg_vd _r878 = _r876 - 0.24107837352964795*_r873;
+    const kg_vd _r879 = _r877 + 0.24107837352964795*_r872;
+    const kg_vd _r880 = _r844 + _r874;
+    const kg_vd _r881 = _r845 + _r878;
+    const kg_vd _r882 = _r846 + _r879;
+    const kg_vd _r883 = _r841 + _r870;
+    const kg_vd _r884 = _r842 + _r872;
+    const kg_vd _r885 = _r843 + _r873;
+    const kg_vd _r886 = _r880 + 0.54687396462758397*_r884;
+    const kg_vd _r887 = _r881 - 0.54687396462758397*_r883;
+    const kg_vd _r888 = _r11*_r883 - _r10*_r884;
+    const kg_vd _r889 = _r10*_r883 + _r11*_r884;
+    const kg_vd _r890 = -0.99999037113439182*_r885 - 0.004388352595368906*_r889;
+    const kg_vd _r891 = 0.99999037113439182*_r889 - 0.004388352595368906*_r885;
+    const kg_vd _r892 = _r11*_r886 - _r10*_r887;
+    const kg_vd _r893 = _r10*_r886 + _r11*_r887;
+    const kg_vd _r894 = -0.99999037113439182*_r882 - 0.004388352595368906*_r893;
+    const kg_vd _r895 = 0.99999037113439182*_r893 - 0.004388352595368906*_r882;
+    const kg_vd _r896 = _r894 + 0.22431154974514811*_r891;
+    const kg_vd _r897 = _r895 - 0.22431154974514811*_r890;
+    const kg_vd _r898 = _r818 + _r892;
+    const kg_vd _r899 = _r819 + _r896;
+    const kg_vd _r900 = _r820 + _r897;
+    const kg_vd _r901 = _r815 + _r888;
+    const kg_vd _r902 = _r816 + _r890;
+    const kg_vd _r903 = _r817 + _r891;
+    const kg_vd _r904 = _r898 - 1.1158914707706395*_r902;
+    const kg_vd _r905 = _r899 + 1.1158914707706395*_r901;
+    const kg_vd _r906 = _r9*_r901 - _r8*_r902;
+    const kg_vd _r907 = _r8*_r901 + _r9*_r902;
+    const kg_vd _r908 = 0.57232648997425417*_r907 - 0.82002584646689647*_r903;
+    const kg_vd _r909 = 0.57232648997425417*_r903 + 0.82002584646689647*_r907;
+    const kg_vd _r910 = _r9*_r904 - _r8*_r905;
+    const kg_vd _r911 = _r8*_r904 + _r9*_r905;
+    const kg_vd _r912 = 0.57232648997425417*_r911 - 0.82002584646689647*_r900;
+    const kg_vd _r913 = 0.57232648997425417*_r900 + 0.82002584646689647*_r911;
+    const kg_vd _r914 = _r912 + 0.11430045774770155*_r909;
+    const kg_vd _r915 = _r913 - 0.11430045774770155*_r908;
+    const kg_vd _r916 = _r792 + _r910;
+    const kg_vd _r917 = _r793 + _r914;
+    const kg_vd _r918 = _r794 + _r915;
+    const kg_vd _r919 = _r789 + _r906;
+    const kg_vd _r920 = _r790 + _r908;
+    const kg_vd _r921 = _r791 + _r909;
+    const kg_vd _r922 = _r916 + 1.8583305243652655*_r920;
+    const kg_vd _r923 = _r917 - 1.8583305243652655*_r919;
+    const kg_vd _r924 = _r7*_r919 - _r6*_r920;
+    const kg_vd _r925 = _r6*_r919 + _r7*_r920;
+    const kg_vd _r926 = 0.86958098493062574*_r925 - 0.49379035090520224*_r921;
+    const kg_vd _r927 = 0.86958098493062574*_r921 + 0.49379035090520224*_r925;
+    const kg_vd _r928 = _r7*_r922 - _r6*_r923;
+    const kg_vd _r929 = _r6*_r922 + _r7*_r923;
+    const kg_vd _r930 = 0.86958098493062574*_r929 - 0.49379035090520224*_r918;
+    const kg_vd _r931 = 0.86958098493062574*_r918 + 0.49379035090520224*_r929;
+    const kg_vd _r932 = _r930 - 0.63610030262446349*_r927;
+    const kg_vd _r933 = _r931 + 0.63610030262446349*_r926;
+    const kg_vd _r934 = _r766 + _r928;
+    const kg_vd _r935 = _r767 + _r932;
+    const kg_vd _r936 = _r768 + _r933;
+    const kg_vd _r937 = _r763 + _r924;
+    const kg_vd _r938 = _r764 + _r926;
+    const kg_vd _r939 = _r765 + _r927;
+    const kg_vd _r940 = _r934 + 0.07779661269944238*_r938;
+    const kg_vd _r941 = _r935 - 0.07779661269944238*_r937;
+    const kg_vd _r942 = _r5*_r937 - _r4*_r938;
+    const kg_vd _r943 = _r4*_r937 + _r5*_r938;
+    const kg_vd _r944 = 0.96250526785268331*_r943 - 0.27126298928500059*_r939;
+    const kg_vd _r945 = 0.96250526785268331*_r939 + 0.27126298928500059*_r943;
+    const kg_vd _r946 = _r5*_r940 - _r4*_r941;
+    const kg_vd _r947 = _r4*_r940 + _r5*_r941;
+    const kg_vd _r948 = 0.96250526785268331*_r947 - 0.27126298928500059*_r936;
+    const kg_vd _r949 = 0.96250526785268331*_r936 + 0.27126298928500059*_r947;
+    const kg_vd _r950 = _r948 - 0.038750277373171424*_r945;
+    const kg_vd _r951 = _r949 + 0.038750277373171424*_r944;
+    const kg_vd _r952 = _r740 + _r946;
+    const kg_vd _r953 = _r741 + _r950;
+    const kg_vd _r954 = _r742 + _r951;
+    const kg_vd _r955 = _r737 + _r942;
+    const kg_vd _r956 = _r738 + _r944;
+    const kg_vd _r957 = _r739 + _r945;
+    const kg_vd _r958 = _r952 - 1.2679466533112809*_r956;
+    const kg_vd _r959 = _r953 + 1.2679466533112809*_r955;
+    const kg_vd _r961 = _r2*_r955 + _r3*_r956;
+    const kg_vd _r962 = -0.52890197360622726*_r957 - 0.84868292213018981*_r961;
+    const kg_vd _r965 = _r2*_r958 + _r3*_r959;
+    const kg_vd _r967 = 0.52890197360622726*_r965 - 0.84868292213018981*_r954;
+    const kg_vd _r969 = _r967 - 0.023341280369286739*_r962;
+    const kg_vd _r972 = _r718 + _r969;
+    out[0] = _r972;
+    out[1] = _r954;
+    out[2] = _r936;
+    out[3] = _r918;
+    out[4] = _r900;
+    out[5] = _r882;
+    out[6] = _r869;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused). */
+KG_SIMD_LINK void general7_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd q_ref7 = q_ref[6];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd qd_ref7 = qd_ref[6];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kp7 = gains[6];
+    const kg_vd gain_kd1 = gains[7];
+    const kg_vd gain_kd2 = gains[8];
+    const kg_vd gain_kd3 = gains[9];
+    const kg_vd gain_kd4 = gains[10];
+    const kg_vd gain_kd5 = gains[11];
+    const kg_vd gain_kd6 = gains[12];
+    const kg_vd gain_kd7 = gains[13];
+    const kg_vd g = p[0];
+    (void) qdd_ref;
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    const kg_vd _bl18 = q_ref7 - q7;
+    const kg_vd _bl19 = qd_ref7 - qd7;
+    const kg_vd _bl20 = _bl18*gain_kp7 + _bl19*gain_kd7;
+    kg_vd s_q7, c_q7;
+    kg_vsincos(q7, &s_q7, &c_q7);
+    const kg_vd _t0 = 0.33623084266520997 + q1;
+    kg_vd _r0, _r1;
+    kg_vsincos(_t0, &_r0, &_r1);
+    const kg_vd _t1 = -1.8587724745847409 + q2;
+    kg_vd _r2, _r3;
+    kg_vsincos(_t1, &_r2, &_r3);
+    const kg_vd _t2 = -0.90001096674918457 + q3;
+    kg_vd _r4, _r5;
+    kg_vsincos(_t2, &_r4, &_r5);
+    const kg_vd _t3 = -0.26270687773553125 + q4;
+    kg_vd _r6, _r7;
+    kg_vsincos(_t3, &_r6, &_r7);
+    const kg_vd _t4 = -2.037963510898507 + q5;
+    kg_vd _r8, _r9;
+    kg_vsincos(_t4, &_r8, &_r9);
+    const kg_vd _t5 = -1.3245395658426597 + q6;
+    kg_vd _r10, _r11;
+    kg_vsincos(_t5, &_r10, &_r11);
+    const kg_vd _r66 = -1.0080263944390272*s_q7 - 0.2460123777464062*c_q7;
+    const kg_vd _r67 = 1.0080263944390272*c_q7 - 0.2460123777464062*s_q7;
+    const kg_vd _r68 = -1.6236807459785365 + 0.48827234078842319*_r67;
+    const kg_vd _r69 = 0.90845226730115388 + 0.8726913092388362*_r67;
+    const kg_vd _r86 = 1.4890970497033768 + _r66;
+    const kg_vd _r87 = -1.8268592706424616 + _r68;
+    const kg_vd _r88 = 1.6934265176318962 + _r69;
+    const kg_vd _r101 = -3.7840937342433368 + _r88;
+    const kg_vd _r102 = _r11*_r86 - _r10*_r87;
+    const kg_vd _r103 = _r10*_r86 + _r11*_r87;
+    const kg_vd _r104 = -0.99999037113439182*_r101 - 0.004388352595368906*_r103;
+    const kg_vd _r105 = 0.99999037113439182*_r103 - 0.004388352595368906*_r101;
+    const kg_vd _r123 = -2.3940009164426424 + _r102;
+    const kg_vd _r124 = -1.6922441843482077 + _r104;
+    const kg_vd _r125 = -1.3387656702827352 + _r105;
+    const kg_vd _r139 = 10.148288082911111 + _r125;
+    const kg_vd _r140 = _r123*_r9 - _r124*_r8;
+    const kg_vd _r141 = _r123*_r8 + _r124*_r9;
+    const kg_vd _r142 = 0.57232648997425417*_r141 - 0.82002584646689647*_r139;
+    const kg_vd _r143 = 0.57232648997425417*_r139 + 0.82002584646689647*_r141;
+    const kg_vd _r161 = 0.88980253084870458 + _r140;
+    const kg_vd _r162 = -3.590992750306334 + _r142;
+    const kg_vd _r163 = 4.2763560848711736 + _r143;
+    const kg_vd _r175 = -25.731558105374411 + _r163;
+    const kg_vd _r176 = _r161*_r7 - _r162*_r6;
+    const kg_vd _r177 = _r161*_r6 + _r162*_r7;
+    const kg_vd _r178 = 0.86958098493062574*_r177 - 0.49379035090520224*_r175;
+    const kg_vd _r179 = 0.86958098493062574*_r175 + 0.49379035090520224*_r177;
+    const kg_vd _r197 = 9.7683677512148558 + _r176;
+    const kg_vd _r198 = 0.67364979039408407 + _r178;
+    const kg_vd _r199 = -1.1866331685396467 + _r179;
+    const kg_vd _r213 = -1.1686994636121117 + _r199;
+    const kg_vd _r214 = _r197*_r5 - _r198*_r4;
+    const kg_vd _r215 = _r197*_r4 + _r198*_r5;
+    const kg_vd _r216 = 0.96250526785268331*_r215 - 0.27126298928500059*_r213;
+    const kg_vd _r217 = 0.96250526785268331*_r213 + 0.27126298928500059*_r215;
+    const kg_vd _r235 = 0.022081663181917688 + _r214;
+    const kg_vd _r236 = 0.13401902585586574 + _r216;
+    const kg_vd _r237 = -4.3532574790988325 + _r217;
+    const kg_vd _r250 = 23.630268622900273 + _r237;
+    const kg_vd _r251 = _r235*_r3 - _r2*_r236;
+    const kg_vd _r252 = _r2*_r235 + _r236*_r3;
+    const kg_vd _r253 = -0.52890197360622726*_r250 - 0.84868292213018981*_r252;
+    const kg_vd _r272 = -0.30378725765819238 + _r251;
+    const kg_vd _r273 = 1.8955210987674967 + _r253;
+    const kg_vd _r353 = -0.73680335668860897*g;
+    const kg_vd _r354 = 0.67610710214610115*g;
+    const kg_vd _r355 = _r0*_r353;
+    const kg_vd _r356 = _r1*_r353;
+    const kg_vd _r357 = 0.52890197360622726*_r354 - 0.84868292213018981*_r356;
+    const kg_vd _r358 = -0.52890197360622726*_r356 - 0.84868292213018981*_r354;
+    const kg_vd _t24 = _r2*_r357;
+    const kg_vd _r359 = _t24 + _r3*_r355;
+    const kg_vd _t25 = _r3*_r357;
+    const kg_vd _r360 = _t25 - _r2*_r355;
+    const kg_vd _r361 = 0.96250526785268331*_r360 + 0.27126298928500059*_r358;
+    const kg_vd _r362 = 0.96250526785268331*_r358 - 0.27126298928500059*_r360;
+    const kg_vd _r363 = _r359*_r5 + _r361*_r4;
+    const kg_vd _r364 = _r361*_r5 - _r359*_r4;
+    const kg_vd _r365 = 0.86958098493062574*_r364 + 0.49379035090520224*_r362;
+    const kg_vd _r366 = 0.86958098493062574*_r362 - 0.49379035090520224*_r364;
+    const kg_vd _r367 = _r363*_r7 + _r365*_r6;
+    const kg_vd _r368 = _r365*_r7 - _r363*_r6;
+    const kg_vd _r369 = 0.57232648997425417*_r368 + 0.82002584646689647*_r366;
+    const kg_vd _r370 = 0.57232648997425417*_r366 - 0.82002584646689647*_r368;
+    const kg_vd _r371 = _r367*_r9 + _r369*_r8;
+    const kg_vd _r372 = _r369*_r9 - _r367*_r8;
+    const kg_vd _r373 = 0.99999037113439182*_r370 - 0.004388352595368906*_r372;
+    const kg_vd _r374 = -0.99999037113439182*_r372 - 0.004388352595368906*_r370;
+    const kg_vd _r375 = _r10*_r373 + _r11*_r371;
+    const kg_vd _r376 = _r11*_r373 - _r10*_r371;
+    const kg_vd _r377 = 0.8726913092388362*_r374 + 0.48827234078842319*_r376;
+    const kg_vd _r379 = _r375*c_q7 + _r377*s_q7;
+    const kg_vd _r380 = _r377*c_q7 - _r375*s_q7;
+    const kg_vd _r381 = _r273*_r355 - _r272*_r356;
+    const kg_vd _r382 = _r236*_r359 - _r235*_r360;
+    const kg_vd _r383 = _r198*_r363 - _r197*_r364;
+    const kg_vd _r384 = _r162*_r367 - _r161*_r368;
+    const kg_vd _r385 = _r124*_r371 - _r123*_r372;
+    const kg_vd _r386 = _r375*_r87 - _r376*_r86;
+    const kg_vd _r387 = 1.0080263944390272*_r379 + 0.2460123777464062*_r380;
+    out[0] = _bl2 + _r381;
+    out[1] = _bl5 + _r382;
+    out[2] = _bl8 + _r383;
+    out[3] = _bl11 + _r384;
+    out[4] = _bl14 + _r385;
+    out[5] = _bl17 + _r386;
+    out[6] = _bl20 + _r387;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
 /* Pose g(q) of the last link's COM frame (no tool) in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void general7_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -5340,7 +6066,7 @@ KG_SIMD_LINK void general7_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, k
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void general7_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -5518,7 +6244,7 @@ KG_SIMD_LINK void general7_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void general7_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -5786,7 +6512,7 @@ KG_SIMD_LINK void general7_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jacobian of the last link's COM frame (no tool), [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void general7_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6003,7 +6729,7 @@ KG_SIMD_LINK void general7_jacobian_local_world_aligned_simd(const kg_vd *KG_RES
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void general7_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -8809,7 +9535,7 @@ KG_SIMD_LINK void general7_base_regressor_simd(const kg_vd *KG_RESTRICT q, const
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Base parameters pi_b = pi1 + K pi2 (45 of 70; K least squares at the default parameters). */
 KG_SIMD_LINK void general7_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {

@@ -27,6 +27,10 @@ void panda_calibrated_casadi_ntsm_torque(const double *KG_RESTRICT q, const doub
 
 void panda_calibrated_casadi_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+void panda_calibrated_casadi_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+void panda_calibrated_casadi_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 void panda_calibrated_casadi_forward_kinematics(const double *KG_RESTRICT q, double *KG_RESTRICT out);
 
 void panda_calibrated_casadi_jacobian_world(const double *KG_RESTRICT q, double *KG_RESTRICT out);

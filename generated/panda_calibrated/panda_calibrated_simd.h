@@ -45,6 +45,8 @@ KG_SIMD_LINK void panda_calibrated_forward_dynamics_simd(const kg_vd *KG_RESTRIC
 KG_SIMD_LINK void panda_calibrated_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_calibrated_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_calibrated_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void panda_calibrated_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void panda_calibrated_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_calibrated_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_calibrated_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_calibrated_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
@@ -1438,7 +1440,7 @@ KG_SIMD_LINK void panda_calibrated_coriolis_matrix_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void panda_calibrated_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1559,7 +1561,7 @@ KG_SIMD_LINK void panda_calibrated_gravity_simd(const kg_vd *KG_RESTRICT q, cons
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* h = C(q, qd) qd + G(q). */
 KG_SIMD_LINK void panda_calibrated_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2002,7 +2004,7 @@ KG_SIMD_LINK void panda_calibrated_nonlinear_effects_simd(const kg_vd *KG_RESTRI
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void panda_calibrated_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -5012,6 +5014,707 @@ KG_SIMD_LINK void panda_calibrated_fntsm_torque_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
+#if KG_SIMD_DEFINES(0)
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. */
+KG_SIMD_LINK void panda_calibrated_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd q_ref7 = q_ref[6];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd qd_ref7 = qd_ref[6];
+    const kg_vd qdd_ref1 = qdd_ref[0];
+    const kg_vd qdd_ref2 = qdd_ref[1];
+    const kg_vd qdd_ref3 = qdd_ref[2];
+    const kg_vd qdd_ref4 = qdd_ref[3];
+    const kg_vd qdd_ref5 = qdd_ref[4];
+    const kg_vd qdd_ref6 = qdd_ref[5];
+    const kg_vd qdd_ref7 = qdd_ref[6];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kp7 = gains[6];
+    const kg_vd gain_kd1 = gains[7];
+    const kg_vd gain_kd2 = gains[8];
+    const kg_vd gain_kd3 = gains[9];
+    const kg_vd gain_kd4 = gains[10];
+    const kg_vd gain_kd5 = gains[11];
+    const kg_vd gain_kd6 = gains[12];
+    const kg_vd gain_kd7 = gains[13];
+    const kg_vd g = p[0];
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    const kg_vd _bl18 = q_ref7 - q7;
+    const kg_vd _bl19 = qd_ref7 - qd7;
+    const kg_vd _bl20 = _bl18*gain_kp7 + _bl19*gain_kd7;
+    const kg_vd _bl21 = _bl2 + qdd_ref1;
+    const kg_vd _bl22 = _bl5 + qdd_ref2;
+    const kg_vd _bl23 = _bl8 + qdd_ref3;
+    const kg_vd _bl24 = _bl11 + qdd_ref4;
+    const kg_vd _bl25 = _bl14 + qdd_ref5;
+    const kg_vd _bl26 = _bl17 + qdd_ref6;
+    const kg_vd _bl27 = _bl20 + qdd_ref7;
+    const kg_vd qdd1 = _bl21;
+    const kg_vd qdd2 = _bl22;
+    const kg_vd qdd3 = _bl23;
+    const kg_vd qdd4 = _bl24;
+    const kg_vd qdd5 = _bl25;
+    const kg_vd qdd6 = _bl26;
+    const kg_vd qdd7 = _bl27;
+    kg_vd s_q7, c_q7;
+    kg_vsincos(q7, &s_q7, &c_q7);
+    const kg_vd _t0 = 1.5965764737783217 + q1;
+    kg_vd _r0, _r1;
+    kg_vsincos(_t0, &_r0, &_r1);
+    const kg_vd _t1 = 3.1407622715430588 + q2;
+    kg_vd _r2, _r3;
+    kg_vsincos(_t1, &_r2, &_r3);
+    const kg_vd _t2 = 0.00077797784258059135 + q3;
+    kg_vd _r4, _r5;
+    kg_vsincos(_t2, &_r4, &_r5);
+    const kg_vd _t3 = 3.1388925057714885 + q4;
+    kg_vd _r6, _r7;
+    kg_vsincos(_t3, &_r6, &_r7);
+    const kg_vd _t4 = -3.1404440151889816 + q5;
+    kg_vd _r8, _r9;
+    kg_vsincos(_t4, &_r8, &_r9);
+    const kg_vd _t5 = 0.0036954004855498002 + q6;
+    kg_vd _r10, _r11;
+    kg_vsincos(_t5, &_r10, &_r11);
+    const kg_vd _r349 = -0.0027037094344775953*g;
+    const kg_vd _r350 = -0.99999634497096734*g;
+    const kg_vd _r351 = _r0*_r349;
+    const kg_vd _r352 = _r1*_r349;
+    const kg_vd _r353 = 0.99999637685293075*_r350 + 0.0026918917161398493*_r352;
+    const kg_vd _r354 = 0.0026918917161398493*_r350 - 0.99999637685293075*_r352;
+    const kg_vd _r355 = _r2*_r353 + _r3*_r351;
+    const kg_vd _r356 = _r3*_r353 - _r2*_r351;
+    const kg_vd _r384 = 0.0020827706658351608*qd1;
+    const kg_vd _r385 = -0.0038740485739774301*qd1;
+    const kg_vd _t20 = -_r351 - _r385*qd1;
+    const kg_vd _t21 = -_r352 + _r384*qd1;
+    const kg_vd _r397 = 0.99999637685293075*qd1;
+    const kg_vd _r398 = 0.0026918917161398493*qd1;
+    const kg_vd _r399 = _r2*_r397;
+    const kg_vd _r400 = _r3*_r397;
+    const kg_vd _t24 = -_r355 + 0.00062132479865087723*_r398*_r399;
+    const kg_vd _t25 = 0.00062132479865087723*_r400;
+    const kg_vd _t26 = -_r356 + _r398*_t25;
+    const kg_vd _t27 = _r400*_r400;
+    const kg_vd _r403 = -_r354 - 0.00062132479865087723*_t27 - 0.00062132479865087723*_r399*_r399;
+    const kg_vd _r404 = _r398 + qd2;
+    const kg_vd _t28 = _r400*qd2;
+    const kg_vd _t29 = -_r399*qd2;
+    const kg_vd _r407 = 0.0028736752013491241*_r400 + 0.028719060712067198*_r404;
+    const kg_vd _r408 = -0.0028736752013491241*_r399 - 0.0031495766091014953*_r404;
+    const kg_vd _r409 = 0.0031495766091014953*_r400 - 0.028719060712067198*_r399;
+    const kg_vd _t30 = _r400*_r409 - _r404*_r408;
+    const kg_vd _t31 = _r404*_r407 - _r399*_r409;
+    const kg_vd _t32 = _r403 + _r399*_r408 - _r400*_r407;
+    const kg_vd _r416 = 0.010254209780627031*_r404 + 0.0079596575253210032*_r399 - 0.0039189824359111282*_r400;
+    const kg_vd _r417 = 0.00070093778246929227*_r404 + 0.028112342474679003*_r400 - 0.0039189824359111282*_r399;
+    const kg_vd _r418 = 0.00070093778246929228*_r400 + 0.010254209780627031*_r399 + 0.025995000000000006*_r404;
+    const kg_vd _t33 = _r400*_r418 - _r404*_r417;
+    const kg_vd _t34 = _r404*_r416 - _r399*_r418;
+    const kg_vd _t35 = _r399*_r417 - _r400*_r416;
+    const kg_vd _t36 = 9.4368131443967244e-5*_t27 + 9.4368131443967244e-5*_r404*_r404;
+    const kg_vd _t37 = -9.4368131443967244e-5*_r399;
+    const kg_vd _t38 = _r400*_t37;
+    const kg_vd _t39 = -9.4368131443967244e-5*_r404;
+    const kg_vd _t40 = _r403 + _r399*_t39;
+    const kg_vd _r429 = 0.99999806699937654*_r404 - 0.0019662140042248331*_r400;
+    const kg_vd _r430 = -0.0019662140042248331*_r404 - 0.99999806699937654*_r400;
+    const kg_vd _r431 = _r399*_r5 + _r4*_r429;
+    const kg_vd _r432 = _r429*_r5 - _r399*_r4;
+    const kg_vd _t41 = 0.3160005422094318*_r430*_r431;
+    const kg_vd _t42 = 0.3160005422094318*_r432;
+    const kg_vd _t43 = _r430*_t42;
+    const kg_vd _t44 = _r432*_r432;
+    const kg_vd _t45 = -0.3160005422094318*_t44 - 0.3160005422094318*_r431*_r431;
+    const kg_vd _r440 = _r430 + qd3;
+    const kg_vd _t46 = _r432*qd3;
+    const kg_vd _t47 = -_r431*qd3;
+    const kg_vd _r443 = -0.039245582516711922*_r440 - 0.066501945470816062*_r432;
+    const kg_vd _r444 = 0.027527151703798867*_r440 + 0.066501945470816062*_r431;
+    const kg_vd _r445 = 0.039245582516711922*_r431 - 0.027527151703798867*_r432;
+    const kg_vd _t48 = _r432*_r445 - _r440*_r444;
+    const kg_vd _t49 = _r440*_r443 - _r431*_r445;
+    const kg_vd _t50 = _r431*_r444 - _r432*_r443;
+    const kg_vd _r452 = 0.037239779680933*_r431 - 0.0047612529398267696*_r432 - 0.011398985452614793*_r440;
+    const kg_vd _r453 = 0.03615722031906701*_r432 - 0.0047612529398267696*_r431 - 0.012802342428285395*_r440;
+    const kg_vd _r454 = 0.010829999999999999*_r440 - 0.012802342428285395*_r432 - 0.011398985452614793*_r431;
+    const kg_vd _t51 = _r432*_r454 - _r440*_r453;
+    const kg_vd _t52 = _r440*_r452 - _r431*_r454;
+    const kg_vd _t53 = _r431*_r453 - _r432*_r452;
+    const kg_vd _t54 = -0.082499997757278815*_t44 - 0.082499997757278815*_r440*_r440;
+    const kg_vd _t55 = 0.082499997757278815*_r431;
+    const kg_vd _t56 = _r432*_t55;
+    const kg_vd _t57 = _r440*_t55;
+    const kg_vd _r465 = 0.0028346382451532163*_r432 + 0.99999598240493903*_r440;
+    const kg_vd _r466 = 0.0028346382451532163*_r440 - 0.99999598240493903*_r432;
+    const kg_vd _r467 = _r431*_r7 + _r465*_r6;
+    const kg_vd _r468 = _r465*_r7 - _r431*_r6;
+    const kg_vd _t58 = 0.00041143476168346138*_r466*_r467;
+    const kg_vd _t59 = 0.00041143476168346138*_r468;
+    const kg_vd _t60 = _r466*_t59;
+    const kg_vd _t61 = _r468*_r468;
+    const kg_vd _t62 = -0.00041143476168346138*_t61 - 0.00041143476168346138*_r467*_r467;
+    const kg_vd _r476 = _r466 + qd4;
+    const kg_vd _t63 = _r468*qd4;
+    const kg_vd _t64 = -_r467*qd4;
+    const kg_vd _r479 = 0.10435623665078299*_r476 + 0.027061801973061641*_r468;
+    const kg_vd _r480 = 0.05329307959844109*_r476 - 0.027061801973061641*_r467;
+    const kg_vd _r481 = -0.10435623665078299*_r467 - 0.05329307959844109*_r468;
+    const kg_vd _t65 = _r468*_r481 - _r476*_r480;
+    const kg_vd _t66 = _r476*_r479 - _r467*_r481;
+    const kg_vd _t67 = _r467*_r480 - _r468*_r479;
+    const kg_vd _r488 = 0.025834607306301069*_r467 + 0.001342187355632707*_r476 + 0.0078034075935975214*_r468;
+    const kg_vd _r489 = 0.0078034075935975214*_r467 + 0.019570392693698933*_r468 - 0.0086394234820605782*_r476;
+    const kg_vd _r490 = 0.001342187355632707*_r467 + 0.028323000000000019*_r476 - 0.0086394234820605781*_r468;
+    const kg_vd _t68 = _r468*_r490 - _r476*_r489;
+    const kg_vd _t69 = _r476*_r488 - _r467*_r490;
+    const kg_vd _t70 = _r467*_r489 - _r468*_r488;
+    const kg_vd _t71 = -0.082952702762955341*_t61 - 0.082952702762955341*_r476*_r476;
+    const kg_vd _t72 = 0.082952702762955341*_r467*_r468;
+    const kg_vd _t73 = 0.082952702762955341*_r476;
+    const kg_vd _t74 = _r467*_t73;
+    const kg_vd _r501 = 0.99999947815841761*_r476 - 0.0010216079934998368*_r468;
+    const kg_vd _r502 = -0.99999947815841761*_r468 - 0.0010216079934998368*_r476;
+    const kg_vd _r503 = _r467*_r9 + _r501*_r8;
+    const kg_vd _r504 = _r501*_r9 - _r467*_r8;
+    const kg_vd _t75 = 0.38390266074047102*_r502*_r503;
+    const kg_vd _t76 = 0.38390266074047102*_r504;
+    const kg_vd _t77 = _r502*_t76;
+    const kg_vd _t78 = -0.38390266074047102*_r503*_r503 - 0.38390266074047102*_r504*_r504;
+    const kg_vd _r512 = _r502 + qd5;
+    const kg_vd _t79 = _r504*qd5;
+    const kg_vd _t80 = -_r503*qd5;
+    const kg_vd _r515 = -0.038437000000000033*_r504 - 0.041058037181360129*_r512;
+    const kg_vd _r516 = 0.038437000000000033*_r503 - 0.011976895124114989*_r512;
+    const kg_vd _r517 = 0.041058037181360129*_r503 + 0.011976895124114989*_r504;
+    const kg_vd _t81 = _r504*_r517 - _r512*_r516;
+    const kg_vd _t82 = _r512*_r515 - _r503*_r517;
+    const kg_vd _t83 = _r503*_r516 - _r504*_r515;
+    const kg_vd _r524 = 0.035551461853773755*_r503 - 0.0021134633135212945*_r504 - 0.0040371325794829976*_r512;
+    const kg_vd _r525 = 0.02947153814622625*_r504 + 0.00022665069088127326*_r512 - 0.0021134633135212945*_r503;
+    const kg_vd _r526 = 0.00022665069088127326*_r504 + 0.0086269999999999996*_r512 - 0.0040371325794829976*_r503;
+    const kg_vd _t84 = _r504*_r526 - _r512*_r525;
+    const kg_vd _t85 = _r512*_r524 - _r503*_r526;
+    const kg_vd _t86 = _r503*_r525 - _r504*_r524;
+    const kg_vd _r534 = 0.00027901198689204499*_r504 + 0.99999996107615485*_r512;
+    const kg_vd _r535 = 0.00027901198689204499*_r512 - 0.99999996107615485*_r504;
+    const kg_vd _r536 = _r10*_r534 + _r11*_r503;
+    const kg_vd _r537 = _r11*_r534 - _r10*_r503;
+    const kg_vd _t87 = -2.3480866027865397e-7*_r535*_r536;
+    const kg_vd _t88 = -2.3480866027865397e-7*_r537;
+    const kg_vd _t89 = _r535*_t88;
+    const kg_vd _t90 = _r537*_r537;
+    const kg_vd _t91 = 2.3480866027865397e-7*_t90 + 2.3480866027865397e-7*_r536*_r536;
+    const kg_vd _r545 = _r535 + qd6;
+    const kg_vd _t92 = _r537*qd6;
+    const kg_vd _t93 = -_r536*qd6;
+    const kg_vd _r548 = 0.01420718657491699*_r545 - 0.010516765191339729*_r537;
+    const kg_vd _r549 = 0.010516765191339729*_r536 + 0.06012776180455665*_r545;
+    const kg_vd _r550 = -0.01420718657491699*_r536 - 0.06012776180455665*_r537;
+    const kg_vd _t94 = _r537*_r550 - _r545*_r549;
+    const kg_vd _t95 = _r545*_r548 - _r536*_r550;
+    const kg_vd _t96 = _r536*_r549 - _r537*_r548;
+    const kg_vd _r557 = 0.0019643322983280067*_r536 + 0.00011258366924984069*_r537 - 0.0011574873171997922*_r545;
+    const kg_vd _r558 = 0.0043536677016719932*_r537 + 0.00034273621127862676*_r545 + 0.00011258366924984069*_r536;
+    const kg_vd _r559 = 0.00034273621127862676*_r537 + 0.0054330000000000023*_r545 - 0.0011574873171997922*_r536;
+    const kg_vd _t97 = _r537*_r559 - _r545*_r558;
+    const kg_vd _t98 = _r545*_r557 - _r536*_r559;
+    const kg_vd _t99 = _r536*_r558 - _r537*_r557;
+    const kg_vd _t100 = -0.087999901046136128*_t90 - 0.087999901046136128*_r545*_r545;
+    const kg_vd _t101 = 0.087999901046136128*_r536*_r537;
+    const kg_vd _t102 = 0.087999901046136128*_r545;
+    const kg_vd _t103 = _r536*_t102;
+    const kg_vd _r570 = 0.0017792658077897007*_r537 + 0.99999841710533988*_r545;
+    const kg_vd _r571 = 0.0017792658077897007*_r545 - 0.99999841710533988*_r537;
+    const kg_vd _r572 = _r536*c_q7 + _r570*s_q7;
+    const kg_vd _r573 = _r570*c_q7 - _r536*s_q7;
+    const kg_vd _r578 = _r571 + qd7;
+    const kg_vd _t104 = _r573*qd7;
+    const kg_vd _t105 = -_r572*qd7;
+    const kg_vd _r581 = 0.10061725055943782*_r573 - 0.0013628072100331013*_r578;
+    const kg_vd _r582 = 0.0017189325166541046*_r578 - 0.10061725055943782*_r572;
+    const kg_vd _r583 = 0.0013628072100331013*_r572 - 0.0017189325166541046*_r573;
+    const kg_vd _t106 = _r573*_r583 - _r578*_r582;
+    const kg_vd _t107 = _r578*_r581 - _r572*_r583;
+    const kg_vd _t108 = _r572*_r582 - _r573*_r581;
+    const kg_vd _r590 = 0.00039834561706104379*_r573 + 0.01652872245765671*_r572 - 0.0007051959878182469*_r578;
+    const kg_vd _r591 = 0.00039834561706104379*_r572 + 0.014108379897139767*_r573 - 0.0010521120922753198*_r578;
+    const kg_vd _r592 = 0.0066769555566409564*_r578 - 0.0007051959878182469*_r572 - 0.0010521120922753198*_r573;
+    const kg_vd _t109 = _r573*_r592 - _r578*_r591;
+    const kg_vd _t110 = _r578*_r590 - _r572*_r592;
+    const kg_vd _t111 = _r572*_r591 - _r573*_r590;
+    const kg_vd _r698 = _t20 + 0.0020827706658351608*qdd1;
+    const kg_vd _r699 = _t21 - 0.0038740485739774301*qdd1;
+    const kg_vd _r700 = 4.9706840000000003*_r698;
+    const kg_vd _r701 = 4.9706840000000003*_r699;
+    const kg_vd _r704 = 0.0020827706658351608*_r700 + 0.0091170000000000003*qdd1 - 0.0038740485739774301*_r701;
+    const kg_vd _r705 = 0.99999637685293075*qdd1;
+    const kg_vd _r706 = 0.0026918917161398493*qdd1;
+    const kg_vd _r707 = _r2*_r705;
+    const kg_vd _r708 = _r3*_r705;
+    const kg_vd _r709 = _t24 + 0.00062132479865087723*_r708;
+    const kg_vd _r710 = _t26 - 0.00062132479865087723*_r707;
+    const kg_vd _r711 = _r707 + _t28;
+    const kg_vd _r712 = _r708 + _t29;
+    const kg_vd _r713 = _r706 + qdd2;
+    const kg_vd _r714 = _r709 + _t30 + 0.0028736752013491241*_r712 + 0.028719060712067198*_r713;
+    const kg_vd _r715 = _r710 + _t31 - 0.0028736752013491241*_r711 - 0.0031495766091014953*_r713;
+    const kg_vd _r716 = _t32 + 0.0031495766091014953*_r712 - 0.028719060712067198*_r711;
+    const kg_vd _r717 = 0.646926*_r714;
+    const kg_vd _r718 = 0.646926*_r715;
+    const kg_vd _r719 = 0.646926*_r716;
+    const kg_vd _r720 = _t33 + 0.010254209780627031*_r713 + 0.0079596575253210032*_r711 - 0.0039189824359111282*_r712 - 0.0028736752013491241*_r718 - 0.028719060712067198*_r719;
+    const kg_vd _r721 = _t34 + 0.00070093778246929227*_r713 + 0.0028736752013491241*_r717 + 0.028112342474679003*_r712 + 0.0031495766091014953*_r719 - 0.0039189824359111282*_r711;
+    const kg_vd _r722 = _t35 + 0.00070093778246929228*_r712 + 0.010254209780627031*_r711 + 0.025995000000000006*_r713 + 0.028719060712067198*_r717 - 0.0031495766091014953*_r718;
+    const kg_vd _r723 = _r709 + _t36;
+    const kg_vd _r724 = _r710 + _t38 - 9.4368131443967244e-5*_r713;
+    const kg_vd _r725 = _t40 + 9.4368131443967244e-5*_r712;
+    const kg_vd _r726 = 0.99999806699937654*_r725 - 0.0019662140042248331*_r724;
+    const kg_vd _r727 = -0.0019662140042248331*_r725 - 0.99999806699937654*_r724;
+    const kg_vd _r728 = _r4*_r726 + _r5*_r723;
+    const kg_vd _r729 = _r5*_r726 - _r4*_r723;
+    const kg_vd _r730 = 0.99999806699937654*_r713 - 0.0019662140042248331*_r712;
+    const kg_vd _r731 = -0.0019662140042248331*_r713 - 0.99999806699937654*_r712;
+    const kg_vd _r732 = _r4*_r730 + _r5*_r711;
+    const kg_vd _r733 = _r5*_r730 - _r4*_r711;
+    const kg_vd _r734 = _r728 + _t41 + 0.3160005422094318*_r733;
+    const kg_vd _r735 = _r729 + _t43 - 0.3160005422094318*_r732;
+    const kg_vd _r736 = _r727 + _t45;
+    const kg_vd _r737 = _r732 + _t46;
+    const kg_vd _r738 = _r733 + _t47;
+    const kg_vd _r739 = _r731 + qdd3;
+    const kg_vd _r740 = _r734 + _t48 - 0.039245582516711922*_r739 - 0.066501945470816062*_r738;
+    const kg_vd _r741 = _r735 + _t49 + 0.027527151703798867*_r739 + 0.066501945470816062*_r737;
+    const kg_vd _r742 = _r736 + _t50 + 0.039245582516711922*_r737 - 0.027527151703798867*_r738;
+    const kg_vd _r743 = 3.2286039999999998*_r740;
+    const kg_vd _r744 = 3.2286039999999998*_r741;
+    const kg_vd _r745 = 3.2286039999999998*_r742;
+    const kg_vd _r746 = _t51 + 0.037239779680933*_r737 + 0.039245582516711922*_r745 + 0.066501945470816062*_r744 - 0.0047612529398267696*_r738 - 0.011398985452614793*_r739;
+    const kg_vd _r747 = _t52 + 0.03615722031906701*_r738 - 0.027527151703798867*_r745 - 0.066501945470816062*_r743 - 0.0047612529398267696*_r737 - 0.012802342428285395*_r739;
+    const kg_vd _r748 = _t53 + 0.027527151703798867*_r744 + 0.010829999999999999*_r739 - 0.012802342428285395*_r738 - 0.039245582516711922*_r743 - 0.011398985452614793*_r737;
+    const kg_vd _r749 = _r734 + _t54;
+    const kg_vd _r750 = _r735 + _t56 + 0.082499997757278815*_r739;
+    const kg_vd _r751 = _r736 + _t57 - 0.082499997757278815*_r738;
+    const kg_vd _r752 = 0.0028346382451532163*_r750 + 0.99999598240493903*_r751;
+    const kg_vd _r753 = 0.0028346382451532163*_r751 - 0.99999598240493903*_r750;
+    const kg_vd _r754 = _r6*_r752 + _r7*_r749;
+    const kg_vd _r755 = _r7*_r752 - _r6*_r749;
+    const kg_vd _r756 = 0.0028346382451532163*_r738 + 0.99999598240493903*_r739;
+    const kg_vd _r757 = 0.0028346382451532163*_r739 - 0.99999598240493903*_r738;
+    const kg_vd _r758 = _r6*_r756 + _r7*_r737;
+    const kg_vd _r759 = _r7*_r756 - _r6*_r737;
+    const kg_vd _r760 = _r754 + _t58 + 0.00041143476168346138*_r759;
+    const kg_vd _r761 = _r755 + _t60 - 0.00041143476168346138*_r758;
+    const kg_vd _r762 = _r753 + _t62;
+    const kg_vd _r763 = _r758 + _t63;
+    const kg_vd _r764 = _r759 + _t64;
+    const kg_vd _r765 = _r757 + qdd4;
+    const kg_vd _r766 = _r760 + _t65 + 0.10435623665078299*_r765 + 0.027061801973061641*_r764;
+    const kg_vd _r767 = _r761 + _t66 + 0.05329307959844109*_r765 - 0.027061801973061641*_r763;
+    const kg_vd _r768 = _r762 + _t67 - 0.10435623665078299*_r763 - 0.05329307959844109*_r764;
+    const kg_vd _r769 = 3.5878950000000001*_r766;
+    const kg_vd _r770 = 3.5878950000000001*_r767;
+    const kg_vd _r771 = 3.5878950000000001*_r768;
+    const kg_vd _r772 = _t68 + 0.025834607306301069*_r763 + 0.001342187355632707*_r765 + 0.0078034075935975214*_r764 - 0.10435623665078299*_r771 - 0.027061801973061641*_r770;
+    const kg_vd _r773 = _t69 + 0.0078034075935975214*_r763 + 0.019570392693698933*_r764 + 0.027061801973061641*_r769 - 0.0086394234820605782*_r765 - 0.05329307959844109*_r771;
+    const kg_vd _r774 = _t70 + 0.001342187355632707*_r763 + 0.10435623665078299*_r769 + 0.05329307959844109*_r770 + 0.028323000000000019*_r765 - 0.0086394234820605781*_r764;
+    const kg_vd _r775 = _r760 + _t71;
+    const kg_vd _r776 = _r761 + _t72 + 0.082952702762955341*_r765;
+    const kg_vd _r777 = _r762 + _t74 - 0.082952702762955341*_r764;
+    const kg_vd _r778 = 0.99999947815841761*_r777 - 0.0010216079934998368*_r776;
+    const kg_vd _r779 = -0.99999947815841761*_r776 - 0.0010216079934998368*_r777;
+    const kg_vd _r780 = _r775*_r9 + _r778*_r8;
+    const kg_vd _r781 = _r778*_r9 - _r775*_r8;
+    const kg_vd _r782 = 0.99999947815841761*_r765 - 0.0010216079934998368*_r764;
+    const kg_vd _r783 = -0.99999947815841761*_r764 - 0.0010216079934998368*_r765;
+    const kg_vd _r784 = _r763*_r9 + _r782*_r8;
+    const kg_vd _r785 = _r782*_r9 - _r763*_r8;
+    const kg_vd _r786 = _r780 + _t75 + 0.38390266074047102*_r785;
+    const kg_vd _r787 = _r781 + _t77 - 0.38390266074047102*_r784;
+    const kg_vd _r788 = _r779 + _t78;
+    const kg_vd _r789 = _r784 + _t79;
+    const kg_vd _r790 = _r785 + _t80;
+    const kg_vd _r791 = _r783 + qdd5;
+    const kg_vd _r792 = _r786 + _t81 - 0.038437000000000033*_r790 - 0.041058037181360129*_r791;
+    const kg_vd _r793 = _r787 + _t82 + 0.038437000000000033*_r789 - 0.011976895124114989*_r791;
+    const kg_vd _r794 = _r788 + _t83 + 0.041058037181360129*_r789 + 0.011976895124114989*_r790;
+    const kg_vd _r795 = 1.225946*_r792;
+    const kg_vd _r796 = 1.225946*_r793;
+    const kg_vd _r797 = 1.225946*_r794;
+    const kg_vd _r798 = _t84 + 0.035551461853773755*_r789 + 0.038437000000000033*_r796 + 0.041058037181360129*_r797 - 0.0021134633135212945*_r790 - 0.0040371325794829976*_r791;
+    const kg_vd _r799 = _t85 + 0.02947153814622625*_r790 + 0.00022665069088127326*_r791 + 0.011976895124114989*_r797 - 0.038437000000000033*_r795 - 0.0021134633135212945*_r789;
+    const kg_vd _r800 = _t86 + 0.00022665069088127326*_r790 + 0.0086269999999999996*_r791 - 0.0040371325794829976*_r789 - 0.041058037181360129*_r795 - 0.011976895124114989*_r796;
+    const kg_vd _r801 = 0.00027901198689204499*_r787 + 0.99999996107615485*_r788;
+    const kg_vd _r802 = 0.00027901198689204499*_r788 - 0.99999996107615485*_r787;
+    const kg_vd _r803 = _r10*_r801 + _r11*_r786;
+    const kg_vd _r804 = _r11*_r801 - _r10*_r786;
+    const kg_vd _r805 = 0.00027901198689204499*_r790 + 0.99999996107615485*_r791;
+    const kg_vd _r806 = 0.00027901198689204499*_r791 - 0.99999996107615485*_r790;
+    const kg_vd _r807 = _r10*_r805 + _r11*_r789;
+    const kg_vd _r808 = _r11*_r805 - _r10*_r789;
+    const kg_vd _r809 = _r803 + _t87 - 2.3480866027865397e-7*_r808;
+    const kg_vd _r810 = _r804 + _t89 + 2.3480866027865397e-7*_r807;
+    const kg_vd _r811 = _r802 + _t91;
+    const kg_vd _r812 = _r807 + _t92;
+    const kg_vd _r813 = _r808 + _t93;
+    const kg_vd _r814 = _r806 + qdd6;
+    const kg_vd _r815 = _r809 + _t94 + 0.01420718657491699*_r814 - 0.010516765191339729*_r813;
+    const kg_vd _r816 = _r810 + _t95 + 0.010516765191339729*_r812 + 0.06012776180455665*_r814;
+    const kg_vd _r817 = _r811 + _t96 - 0.01420718657491699*_r812 - 0.06012776180455665*_r813;
+    const kg_vd _r818 = 1.666555*_r815;
+    const kg_vd _r819 = 1.666555*_r816;
+    const kg_vd _r820 = 1.666555*_r817;
+    const kg_vd _r821 = _t97 + 0.010516765191339729*_r819 + 0.0019643322983280067*_r812 + 0.00011258366924984069*_r813 - 0.0011574873171997922*_r814 - 0.01420718657491699*_r820;
+    const kg_vd _r822 = _t98 + 0.0043536677016719932*_r813 + 0.00034273621127862676*_r814 + 0.00011258366924984069*_r812 - 0.010516765191339729*_r818 - 0.06012776180455665*_r820;
+    const kg_vd _r823 = _t99 + 0.00034273621127862676*_r813 + 0.0054330000000000023*_r814 + 0.01420718657491699*_r818 + 0.06012776180455665*_r819 - 0.0011574873171997922*_r812;
+    const kg_vd _r824 = _r809 + _t100;
+    const kg_vd _r825 = _r810 + _t101 + 0.087999901046136128*_r814;
+    const kg_vd _r826 = _r811 + _t103 - 0.087999901046136128*_r813;
+    const kg_vd _r827 = 0.0017792658077897007*_r825 + 0.99999841710533988*_r826;
+    const kg_vd _r828 = 0.0017792658077897007*_r826 - 0.99999841710533988*_r825;
+    const kg_vd _r829 = _r824*c_q7 + _r827*s_q7;
+    const kg_vd _r830 = _r827*c_q7 - _r824*s_q7;
+    const kg_vd _r831 = 0.0017792658077897007*_r813 + 0.99999841710533988*_r814;
+    const kg_vd _r832 = 0.0017792658077897007*_r814 - 0.99999841710533988*_r813;
+    const kg_vd _r833 = _r812*c_q7 + _r831*s_q7;
+    const kg_vd _r834 = _r831*c_q7 - _r812*s_q7;
+    const kg_vd _r835 = _r833 + _t104;
+    const kg_vd _r836 = _r834 + _t105;
+    const kg_vd _r837 = _r832 + qdd7;
+    const kg_vd _r838 = _r829 + _t106 + 0.10061725055943782*_r836 - 0.0013628072100331013*_r837;
+    const kg_vd _r839 = _r830 + _t107 + 0.0017189325166541046*_r837 - 0.10061725055943782*_r835;
+    const kg_vd _r840 = _r828 + _t108 + 0.0013628072100331013*_r835 - 0.0017189325166541046*_r836;
+    const kg_vd _r841 = 1.4955219999999998*_r838;
+    const kg_vd _r842 = 1.4955219999999998*_r839;
+    const kg_vd _r843 = 1.4955219999999998*_r840;
+    const kg_vd _r844 = _t109 + 0.00039834561706104379*_r836 + 0.01652872245765671*_r835 + 0.0013628072100331013*_r843 - 0.10061725055943782*_r842 - 0.0007051959878182469*_r837;
+    const kg_vd _r845 = _t110 + 0.10061725055943782*_r841 + 0.00039834561706104379*_r835 + 0.014108379897139767*_r836 - 0.0010521120922753198*_r837 - 0.0017189325166541046*_r843;
+    const kg_vd _r846 = _t111 + 0.0017189325166541046*_r842 + 0.0066769555566409564*_r837 - 0.0007051959878182469*_r835 - 0.0010521120922753198*_r836 - 0.0013628072100331013*_r841;
+    const kg_vd _r847 = _r841*c_q7 - _r842*s_q7;
+    const kg_vd _r848 = _r841*s_q7 + _r842*c_q7;
+    const kg_vd _r849 = 0.0017792658077897007*_r848 - 0.99999841710533988*_r843;
+    const kg_vd _r850 = 0.0017792658077897007*_r843 + 0.99999841710533988*_r848;
+    const kg_vd _r851 = _r844*c_q7 - _r845*s_q7;
+    const kg_vd _r852 = _r844*s_q7 + _r845*c_q7;
+    const kg_vd _r853 = 0.0017792658077897007*_r852 - 0.99999841710533988*_r846;
+    const kg_vd _r854 = 0.0017792658077897007*_r846 + 0.99999841710533988*_r852;
+    const kg_vd _r855 = _r853 - 0.087999901046136128*_r850;
+    const kg_vd _r856 = _r854 + 0.087999901046136128*_r849;
+    const kg_vd _r857 = _r821 + _r851;
+    const kg_vd _r858 = _r822 + _r855;
+    const kg_vd _r859 = _r823 + _r856;
+    const kg_vd _r860 = _r818 + _r847;
+    const kg_vd _r861 = _r819 + _r849;
+    const kg_vd _r862 = _r820 + _r850;
+    const kg_vd _r863 = _r857 + 2.3480866027865397e-7*_r861;
+    const kg_vd _r864 = _r858 - 2.3480866027865397e-7*_r860;
+    const kg_vd _r865 = _r11*_r860 - _r10*_r861;
+    const kg_vd _r866 = _r10*_r860 + _r11*_r861;
+    const kg_vd _r867 = 0.00027901198689204499*_r866 - 0.99999996107615485*_r862;
+    const kg_vd _r868 = 0.00027901198689204499*_r862 + 0.99999996107615485*_r866;
+    const kg_vd _r869 = _r11*_r863 - _r10*_r864;
+    const kg_vd _r870 = _r10*_r863 + _r11*_r864;
+    const kg_vd _r871 = 0.00027901198689204499*_r870 - 0.99999996107615485*_r859;
+    const kg_vd _r872 = 0.00027901198689204499*_r859 + 0.99999996107615485*_r870;
+    const kg_vd _r873 = _r798 + _r869;
+    const kg_vd _r874 = _r799 + _r871;
+    const kg_vd _r875 = _r800 + _r872;
+    const kg_vd _r876 = _r795 + _r865;
+    const kg_vd _r877 = _r796 + _r867;
+    const kg_vd _r878 = _r797 + _r868;
+    const kg_vd _r879 = _r873 - 0.38390266074047102*_r877;
+    const kg_vd _r880 = _r874 + 0.38390266074047102*_r876;
+    const kg_vd _r881 = _r876*_r9 - _r8*_r877;
+    const kg_vd _r882 = _r8*_r876 + _r877*_r9;
+    const kg_vd _r883 = -0.99999947815841761*_r878 - 0.0010216079934998368*_r882;
+    const kg_vd _r884 = 0.99999947815841761*_r882 - 0.0010216079934998368*_r878;
+    const kg_vd _r885 = _r879*_r9 - _r8*_r880;
+    const kg_vd _r886 = _r8*_r879 + _r880*_r9;
+    const kg_vd _r887 = -0.99999947815841761*_r875 - 0.0010216079934998368*_r886;
+    const kg_vd _r888 = 0.99999947815841761*_r886 - 0.0010216079934998368*_r875;
+    const kg_vd _r889 = _r887 - 0.082952702762955341*_r884;
+    const kg_vd _r890 = _r888 + 0.082952702762955341*_r883;
+    const kg_vd _r891 = _r772 + _r885;
+    const kg_vd _r892 = _r773 + _r889;
+    const kg_vd _r893 = _r774 + _r890;
+    const kg_vd _r894 = _r769 + _r881;
+    const kg_vd _r895 = _r770 + _r883;
+    const kg_vd _r896 = _r771 + _r884;
+    const kg_vd _r897 = _r891 - 0.00041143476168346138*_r895;
+    const kg_vd _r898 = _r892 + 0.00041143476168346138*_r894;
+    const kg_vd _r899 = _r7*_r894 - _r6*_r895;
+    const kg_vd _r900 = _r6*_r894 + _r7*_r895;
+    const kg_vd _r901 = 0.0028346382451532163*_r900 - 0.99999598240493903*_r896;
+    const kg_vd _r902 = 0.0028346382451532163*_r896 + 0.99999598240493903*_r900;
+    const kg_vd _r903 = _r7*_r897 - _r6*_r898;
+    const kg_vd _r904 = _r6*_r897 + _r7*_r898;
+    const kg_vd _r905 = 0.0028346382451532163*_r904 - 0.99999598240493903*_r893;
+    const kg_vd _r906 = 0.0028346382451532163*_r893 + 0.99999598240493903*_r904;
+    const kg_vd _r907 = _r905 - 0.082499997757278815*_r902;
+    const kg_vd _r908 = _r906 + 0.082499997757278815*_r901;
+    const kg_vd _r909 = _r746 + _r903;
+    const kg_vd _r910 = _r747 + _r907;
+    const kg_vd _r911 = _r748 + _r908;
+    const kg_vd _r912 = _r743 + _r899;
+    const kg_vd _r913 = _r744 + _r901;
+    const kg_vd _r914 = _r745 + _r902;
+    const kg_vd _r915 = _r909 - 0.3160005422094318*_r913;
+    const kg_vd _r916 = _r910 + 0.3160005422094318*_r912;
+    const kg_vd _r917 = _r5*_r912 - _r4*_r913;
+    const kg_vd _r918 = _r4*_r912 + _r5*_r913;
+    const kg_vd _r919 = -0.0019662140042248331*_r918 - 0.99999806699937654*_r914;
+    const kg_vd _r920 = 0.99999806699937654*_r918 - 0.0019662140042248331*_r914;
+    const kg_vd _r921 = _r5*_r915 - _r4*_r916;
+    const kg_vd _r922 = _r4*_r915 + _r5*_r916;
+    const kg_vd _r923 = -0.0019662140042248331*_r922 - 0.99999806699937654*_r911;
+    const kg_vd _r924 = 0.99999806699937654*_r922 - 0.0019662140042248331*_r911;
+    const kg_vd _r925 = _r923 + 9.4368131443967244e-5*_r920;
+    const kg_vd _r926 = _r924 - 9.4368131443967244e-5*_r919;
+    const kg_vd _r927 = _r720 + _r921;
+    const kg_vd _r928 = _r721 + _r925;
+    const kg_vd _r929 = _r722 + _r926;
+    const kg_vd _r930 = _r717 + _r917;
+    const kg_vd _r931 = _r718 + _r919;
+    const kg_vd _r933 = _r927 - 0.00062132479865087723*_r931;
+    const kg_vd _r934 = _r928 + 0.00062132479865087723*_r930;
+    const kg_vd _r940 = _r2*_r933 + _r3*_r934;
+    const kg_vd _r942 = 0.99999637685293075*_r940 + 0.0026918917161398493*_r929;
+    const kg_vd _r945 = _r704 + _r942;
+    out[0] = _r945;
+    out[1] = _r929;
+    out[2] = _r911;
+    out[3] = _r893;
+    out[4] = _r875;
+    out[5] = _r859;
+    out[6] = _r846;
+}
+#endif
+
+#if KG_SIMD_DEFINES(1)
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused). */
+KG_SIMD_LINK void panda_calibrated_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd q_ref7 = q_ref[6];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd qd_ref7 = qd_ref[6];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kp7 = gains[6];
+    const kg_vd gain_kd1 = gains[7];
+    const kg_vd gain_kd2 = gains[8];
+    const kg_vd gain_kd3 = gains[9];
+    const kg_vd gain_kd4 = gains[10];
+    const kg_vd gain_kd5 = gains[11];
+    const kg_vd gain_kd6 = gains[12];
+    const kg_vd gain_kd7 = gains[13];
+    const kg_vd g = p[0];
+    (void) qdd_ref;
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    const kg_vd _bl18 = q_ref7 - q7;
+    const kg_vd _bl19 = qd_ref7 - qd7;
+    const kg_vd _bl20 = _bl18*gain_kp7 + _bl19*gain_kd7;
+    kg_vd s_q7, c_q7;
+    kg_vsincos(q7, &s_q7, &c_q7);
+    const kg_vd _t0 = 1.5965764737783217 + q1;
+    kg_vd _r0, _r1;
+    kg_vsincos(_t0, &_r0, &_r1);
+    const kg_vd _t1 = 3.1407622715430588 + q2;
+    kg_vd _r2, _r3;
+    kg_vsincos(_t1, &_r2, &_r3);
+    const kg_vd _t2 = 0.00077797784258059135 + q3;
+    kg_vd _r4, _r5;
+    kg_vsincos(_t2, &_r4, &_r5);
+    const kg_vd _t3 = 3.1388925057714885 + q4;
+    kg_vd _r6, _r7;
+    kg_vsincos(_t3, &_r6, &_r7);
+    const kg_vd _t4 = -3.1404440151889816 + q5;
+    kg_vd _r8, _r9;
+    kg_vsincos(_t4, &_r8, &_r9);
+    const kg_vd _t5 = 0.0036954004855498002 + q6;
+    kg_vd _r10, _r11;
+    kg_vsincos(_t5, &_r10, &_r11);
+    const kg_vd _r64 = 0.0025707013951715795*c_q7 - 0.0020381081643631235*s_q7;
+    const kg_vd _r65 = 0.0020381081643631235*c_q7 + 0.0025707013951715795*s_q7;
+    const kg_vd _r66 = -0.15047507360458404 + 0.0017792658077897007*_r65;
+    const kg_vd _r67 = 0.00026773557718649035 + 0.99999841710533988*_r65;
+    const kg_vd _r84 = 0.23181201008651249 + _r64;
+    const kg_vd _r85 = -0.023677057822360784 + _r66;
+    const kg_vd _r86 = -0.017526767613453183 + _r67;
+    const kg_vd _r99 = -7.4248306406794525e-7 + _r86;
+    const kg_vd _r100 = _r11*_r84 - _r10*_r85;
+    const kg_vd _r101 = _r10*_r84 + _r11*_r85;
+    const kg_vd _r102 = 0.00027901198689204499*_r101 - 0.99999996107615485*_r99;
+    const kg_vd _r103 = 0.00027901198689204499*_r99 + 0.99999996107615485*_r101;
+    const kg_vd _r120 = -0.014683026669828274 + _r100;
+    const kg_vd _r121 = 0.050334936450339724 + _r102;
+    const kg_vd _r122 = -0.047121686402000039 + _r103;
+    const kg_vd _r137 = 1.6845737050903838 + _r122;
+    const kg_vd _r138 = _r120*_r9 - _r121*_r8;
+    const kg_vd _r139 = _r120*_r8 + _r121*_r9;
+    const kg_vd _r140 = -0.99999947815841761*_r137 - 0.0010216079934998368*_r139;
+    const kg_vd _r141 = 0.99999947815841761*_r139 - 0.0010216079934998368*_r137;
+    const kg_vd _r159 = 0.55520834146186036 + _r138;
+    const kg_vd _r160 = -0.37441921969816104 + _r140;
+    const kg_vd _r161 = 0.097094903990137997 + _r141;
+    const kg_vd _r174 = 0.0032815699215368299 + _r161;
+    const kg_vd _r175 = _r159*_r7 - _r160*_r6;
+    const kg_vd _r176 = _r159*_r6 + _r160*_r7;
+    const kg_vd _r177 = 0.0028346382451532163*_r176 - 0.99999598240493903*_r174;
+    const kg_vd _r178 = 0.0028346382451532163*_r174 + 0.99999598240493903*_r176;
+    const kg_vd _r196 = 0.74688748921173155 + _r175;
+    const kg_vd _r197 = 0.12670844469578617 + _r177;
+    const kg_vd _r198 = -0.21470844715485861 + _r178;
+    const kg_vd _r211 = 3.5406350271975071 + _r198;
+    const kg_vd _r212 = _r196*_r5 - _r197*_r4;
+    const kg_vd _r213 = _r196*_r4 + _r197*_r5;
+    const kg_vd _r214 = -0.0019662140042248331*_r213 - 0.99999806699937654*_r211;
+    const kg_vd _r215 = 0.99999806699937654*_r213 - 0.0019662140042248331*_r211;
+    const kg_vd _r233 = -0.0030948928022824166 + _r212;
+    const kg_vd _r234 = -0.018579107070214784 + _r214;
+    const kg_vd _r235 = 0.0018590552033079835 + _r215;
+    const kg_vd _r250 = 0.0073635985423213415 + _r235;
+    const kg_vd _r251 = _r233*_r3 - _r2*_r234;
+    const kg_vd _r252 = _r2*_r233 + _r234*_r3;
+    const kg_vd _r253 = 0.0026918917161398493*_r252 - 0.99999637685293075*_r250;
+    const kg_vd _r271 = -0.019256671261892429 + _r251;
+    const kg_vd _r272 = -0.010352794824336181 + _r253;
+    const kg_vd _r349 = -0.0027037094344775953*g;
+    const kg_vd _r350 = -0.99999634497096734*g;
+    const kg_vd _r351 = _r0*_r349;
+    const kg_vd _r352 = _r1*_r349;
+    const kg_vd _r353 = 0.99999637685293075*_r350 + 0.0026918917161398493*_r352;
+    const kg_vd _r354 = 0.0026918917161398493*_r350 - 0.99999637685293075*_r352;
+    const kg_vd _r355 = _r2*_r353 + _r3*_r351;
+    const kg_vd _r356 = _r3*_r353 - _r2*_r351;
+    const kg_vd _r357 = 0.99999806699937654*_r354 - 0.0019662140042248331*_r356;
+    const kg_vd _r358 = -0.0019662140042248331*_r354 - 0.99999806699937654*_r356;
+    const kg_vd _r359 = _r355*_r5 + _r357*_r4;
+    const kg_vd _r360 = _r357*_r5 - _r355*_r4;
+    const kg_vd _r361 = 0.0028346382451532163*_r360 + 0.99999598240493903*_r358;
+    const kg_vd _r362 = 0.0028346382451532163*_r358 - 0.99999598240493903*_r360;
+    const kg_vd _r363 = _r359*_r7 + _r361*_r6;
+    const kg_vd _r364 = _r361*_r7 - _r359*_r6;
+    const kg_vd _r365 = 0.99999947815841761*_r362 - 0.0010216079934998368*_r364;
+    const kg_vd _r366 = -0.99999947815841761*_r364 - 0.0010216079934998368*_r362;
+    const kg_vd _r367 = _r363*_r9 + _r365*_r8;
+    const kg_vd _r368 = _r365*_r9 - _r363*_r8;
+    const kg_vd _r369 = 0.00027901198689204499*_r368 + 0.99999996107615485*_r366;
+    const kg_vd _r370 = 0.00027901198689204499*_r366 - 0.99999996107615485*_r368;
+    const kg_vd _r371 = _r10*_r369 + _r11*_r367;
+    const kg_vd _r372 = _r11*_r369 - _r10*_r367;
+    const kg_vd _r373 = 0.0017792658077897007*_r372 + 0.99999841710533988*_r370;
+    const kg_vd _r375 = _r371*c_q7 + _r373*s_q7;
+    const kg_vd _r376 = _r373*c_q7 - _r371*s_q7;
+    const kg_vd _r377 = _r272*_r351 - _r271*_r352;
+    const kg_vd _r378 = _r234*_r355 - _r233*_r356;
+    const kg_vd _r379 = _r197*_r359 - _r196*_r360;
+    const kg_vd _r380 = _r160*_r363 - _r159*_r364;
+    const kg_vd _r381 = _r121*_r367 - _r120*_r368;
+    const kg_vd _r382 = _r371*_r85 - _r372*_r84;
+    const kg_vd _r383 = 0.0020381081643631235*_r375 - 0.0025707013951715795*_r376;
+    out[0] = _bl2 + _r377;
+    out[1] = _bl5 + _r378;
+    out[2] = _bl8 + _r379;
+    out[3] = _bl11 + _r380;
+    out[4] = _bl14 + _r381;
+    out[5] = _bl17 + _r382;
+    out[6] = _bl20 + _r383;
+}
+#endif
+
 #if KG_SIMD_DEFINES(2)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void panda_calibrated_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
@@ -5167,7 +5870,7 @@ KG_SIMD_LINK void panda_calibrated_forward_kinematics_simd(const kg_vd *KG_RESTR
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void panda_calibrated_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -5345,7 +6048,7 @@ KG_SIMD_LINK void panda_calibrated_jacobian_world_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void panda_calibrated_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -5608,7 +6311,7 @@ KG_SIMD_LINK void panda_calibrated_jacobian_local_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void panda_calibrated_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -5811,7 +6514,7 @@ KG_SIMD_LINK void panda_calibrated_jacobian_local_world_aligned_simd(const kg_vd
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void panda_calibrated_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -8550,7 +9253,7 @@ KG_SIMD_LINK void panda_calibrated_base_regressor_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Base parameters pi_b = pi1 + K pi2 (45 of 70; K least squares at the default parameters). */
 KG_SIMD_LINK void panda_calibrated_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {

@@ -18,7 +18,7 @@
 
 #define SIM_N 7
 #define SIM_NUM_PARAMS 1
-#define SIM_GAINS 33
+#define SIM_GAINS 33   /* the largest gains input of the laws */
 
 /* Status codes returned by the entry points. */
 #define SIM_OK 0
@@ -213,6 +213,160 @@ int panda_calibrated_simulate_fntsm(
     return SIM_OK;
 }
 
+/*
+ * panda_calibrated_simulate_computed_torque: `steps` steps of RK4 + zero-order hold under
+ * panda_calibrated_computed_torque.
+ *   steps                 number of steps N; samples k = 0..N at t_k = k dt
+ *   dt                    step = control period [s]
+ *   q0[n], qd0[n]         initial state
+ *   q_ref, qd_ref, qdd_ref  reference at the samples, (N + 1) x n each, row-major
+ *   force                 F at t = j dt / 2, j = 0..2N, (2N + 1) x n; or NULL (F = 0)
+ *   gains[14]           gains of the law (layout of the header)
+ *   p_ctrl, p_plant       runtime parameters of the controller's model and of the
+ *                         plant (1 each; unused when there are none)
+ *   tau_limit[n]          |tau_i| <= tau_limit[i]; or NULL (no limit)
+ *   t[N + 1], q[(N + 1) x n], qd[(N + 1) x n]   trajectory out
+ *   tau[(N + 1) x n]      out: tau[k] is held over [t_k, t_k+1); tau[N] is what the
+ *                         controller commands at the last sample (not applied)
+ *   bad                   out: on SIM_NONFINITE, the first sample k whose state is
+ *                         not finite (rows from k on are not written)
+ * Returns SIM_OK (0), or SIM_NONFINITE (1) at the first non-finite state.
+ */
+int panda_calibrated_simulate_computed_torque(
+    long steps, double dt, const double *KG_RESTRICT q0, const double *KG_RESTRICT qd0,
+    const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref,
+    const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT force,
+    const double *KG_RESTRICT gains, const double *KG_RESTRICT p_ctrl,
+    const double *KG_RESTRICT p_plant, const double *KG_RESTRICT tau_limit,
+    double *KG_RESTRICT t, double *KG_RESTRICT q, double *KG_RESTRICT qd, double *KG_RESTRICT tau,
+    long *KG_RESTRICT bad)
+{
+    double kq[4][SIM_N], kv[4][SIM_N], qs[SIM_N], vs[SIM_N];
+    const double *f0, *fh, *f1;
+    double *qk, *vk, *uk;
+    long k;
+    int i, stage;
+    const double half = 0.5 * dt, sixth = dt / 6.0;
+
+    for (i = 0; i < SIM_N; ++i) {
+        q[i] = q0[i];
+        qd[i] = qd0[i];
+    }
+    for (k = 0;; ++k) {
+        qk = q + k * SIM_N;
+        vk = qd + k * SIM_N;
+        uk = tau + k * SIM_N;
+        t[k] = (double)k * dt;
+        if (!sim_finite(qk, vk)) {
+            *bad = k;
+            return SIM_NONFINITE;
+        }
+        /* zero-order hold: one controller sample per step */
+        panda_calibrated_computed_torque(qk, vk, q_ref + k * SIM_N, qd_ref + k * SIM_N,
+            qdd_ref + k * SIM_N, gains, p_ctrl, uk);
+        sim_clip(uk, tau_limit);
+        if (k == steps)
+            break;
+        f0 = force ? force + (2 * k) * SIM_N : NULL;
+        fh = force ? force + (2 * k + 1) * SIM_N : NULL;
+        f1 = force ? force + (2 * k + 2) * SIM_N : NULL;
+        /* RK4 on x = (q, qd), x' = (qd, qdd(q, qd, tau + F(t))) */
+        for (stage = 0; stage < 4; ++stage) {
+            const double h = stage == 0 ? 0.0 : (stage == 3 ? dt : half);
+            const double *force_at = stage == 0 ? f0 : (stage == 3 ? f1 : fh);
+            for (i = 0; i < SIM_N; ++i) {
+                qs[i] = stage ? qk[i] + h * kq[stage - 1][i] : qk[i];
+                vs[i] = stage ? vk[i] + h * kv[stage - 1][i] : vk[i];
+                kq[stage][i] = vs[i];
+            }
+            sim_accel(qs, vs, uk, force_at, p_plant, kv[stage]);
+        }
+        for (i = 0; i < SIM_N; ++i) {
+            qk[SIM_N + i] = qk[i] + sixth * (kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + kq[3][i]);
+            vk[SIM_N + i] = vk[i] + sixth * (kv[0][i] + 2.0 * kv[1][i] + 2.0 * kv[2][i] + kv[3][i]);
+        }
+    }
+    *bad = -1;
+    return SIM_OK;
+}
+
+/*
+ * panda_calibrated_simulate_pd_gravity: `steps` steps of RK4 + zero-order hold under
+ * panda_calibrated_pd_gravity.
+ *   steps                 number of steps N; samples k = 0..N at t_k = k dt
+ *   dt                    step = control period [s]
+ *   q0[n], qd0[n]         initial state
+ *   q_ref, qd_ref, qdd_ref  reference at the samples, (N + 1) x n each, row-major
+ *   force                 F at t = j dt / 2, j = 0..2N, (2N + 1) x n; or NULL (F = 0)
+ *   gains[14]           gains of the law (layout of the header)
+ *   p_ctrl, p_plant       runtime parameters of the controller's model and of the
+ *                         plant (1 each; unused when there are none)
+ *   tau_limit[n]          |tau_i| <= tau_limit[i]; or NULL (no limit)
+ *   t[N + 1], q[(N + 1) x n], qd[(N + 1) x n]   trajectory out
+ *   tau[(N + 1) x n]      out: tau[k] is held over [t_k, t_k+1); tau[N] is what the
+ *                         controller commands at the last sample (not applied)
+ *   bad                   out: on SIM_NONFINITE, the first sample k whose state is
+ *                         not finite (rows from k on are not written)
+ * Returns SIM_OK (0), or SIM_NONFINITE (1) at the first non-finite state.
+ */
+int panda_calibrated_simulate_pd_gravity(
+    long steps, double dt, const double *KG_RESTRICT q0, const double *KG_RESTRICT qd0,
+    const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref,
+    const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT force,
+    const double *KG_RESTRICT gains, const double *KG_RESTRICT p_ctrl,
+    const double *KG_RESTRICT p_plant, const double *KG_RESTRICT tau_limit,
+    double *KG_RESTRICT t, double *KG_RESTRICT q, double *KG_RESTRICT qd, double *KG_RESTRICT tau,
+    long *KG_RESTRICT bad)
+{
+    double kq[4][SIM_N], kv[4][SIM_N], qs[SIM_N], vs[SIM_N];
+    const double *f0, *fh, *f1;
+    double *qk, *vk, *uk;
+    long k;
+    int i, stage;
+    const double half = 0.5 * dt, sixth = dt / 6.0;
+
+    for (i = 0; i < SIM_N; ++i) {
+        q[i] = q0[i];
+        qd[i] = qd0[i];
+    }
+    for (k = 0;; ++k) {
+        qk = q + k * SIM_N;
+        vk = qd + k * SIM_N;
+        uk = tau + k * SIM_N;
+        t[k] = (double)k * dt;
+        if (!sim_finite(qk, vk)) {
+            *bad = k;
+            return SIM_NONFINITE;
+        }
+        /* zero-order hold: one controller sample per step */
+        panda_calibrated_pd_gravity(qk, vk, q_ref + k * SIM_N, qd_ref + k * SIM_N,
+            qdd_ref + k * SIM_N, gains, p_ctrl, uk);
+        sim_clip(uk, tau_limit);
+        if (k == steps)
+            break;
+        f0 = force ? force + (2 * k) * SIM_N : NULL;
+        fh = force ? force + (2 * k + 1) * SIM_N : NULL;
+        f1 = force ? force + (2 * k + 2) * SIM_N : NULL;
+        /* RK4 on x = (q, qd), x' = (qd, qdd(q, qd, tau + F(t))) */
+        for (stage = 0; stage < 4; ++stage) {
+            const double h = stage == 0 ? 0.0 : (stage == 3 ? dt : half);
+            const double *force_at = stage == 0 ? f0 : (stage == 3 ? f1 : fh);
+            for (i = 0; i < SIM_N; ++i) {
+                qs[i] = stage ? qk[i] + h * kq[stage - 1][i] : qk[i];
+                vs[i] = stage ? vk[i] + h * kv[stage - 1][i] : vk[i];
+                kq[stage][i] = vs[i];
+            }
+            sim_accel(qs, vs, uk, force_at, p_plant, kv[stage]);
+        }
+        for (i = 0; i < SIM_N; ++i) {
+            qk[SIM_N + i] = qk[i] + sixth * (kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + kq[3][i]);
+            vk[SIM_N + i] = vk[i] + sixth * (kv[0][i] + 2.0 * kv[1][i] + 2.0 * kv[2][i] + kv[3][i]);
+        }
+    }
+    *bad = -1;
+    return SIM_OK;
+}
+
 /* ---- batched loops in SIMD lanes (kg_simulate_batch.h) ---- */
 #include "kg_simd.h"
 #include "panda_calibrated_simd.h"
@@ -259,7 +413,8 @@ int panda_calibrated_simulate_batch_ntsm(
     long record_every, double *q_out, double *qd_out, double *tau_out, double *q_final,
     double *qd_final, double *err_sq, double *err_max, double *tau_max, long *bad)
 {
-    sim_batch(sim_law_ntsm, sim_plant_simd, loops, steps, dt, in, stride, record_every,
+    sim_batch(sim_law_ntsm, sim_plant_simd, 33, loops, steps, dt, in, stride,
+              record_every,
               q_out, qd_out, tau_out, q_final, qd_final, err_sq, err_max, tau_max, bad);
     return SIM_OK;
 }
@@ -292,7 +447,76 @@ int panda_calibrated_simulate_batch_fntsm(
     long record_every, double *q_out, double *qd_out, double *tau_out, double *q_final,
     double *qd_final, double *err_sq, double *err_max, double *tau_max, long *bad)
 {
-    sim_batch(sim_law_fntsm, sim_plant_simd, loops, steps, dt, in, stride, record_every,
+    sim_batch(sim_law_fntsm, sim_plant_simd, 33, loops, steps, dt, in, stride,
+              record_every,
+              q_out, qd_out, tau_out, q_final, qd_final, err_sq, err_max, tau_max, bad);
+    return SIM_OK;
+}
+
+static void sim_law_computed_torque(const kg_vd *q, const kg_vd *qd, const kg_vd *q_ref,
+                         const kg_vd *qd_ref, const kg_vd *qdd_ref, const kg_vd *gains,
+                         const kg_vd *p, kg_vd *tau)
+{
+    panda_calibrated_computed_torque_simd(q, qd, q_ref, qd_ref, qdd_ref, gains, p, tau);
+}
+
+/*
+ * panda_calibrated_simulate_batch_computed_torque: `loops` independent runs of
+ * panda_calibrated_simulate_computed_torque, KG_SIMD_W at a time in SIMD lanes.
+ *   in[10]      q0 (n), qd0 (n), q_ref, qd_ref, qdd_ref ((N + 1) x n each), force
+ *               ((2N + 1) x n, or NULL: F = 0), gains (14), p_ctrl, p_plant
+ *               (1 each), tau_limit (n, or NULL: no limit)
+ *   stride[10]  doubles from one loop's in[i] to the next's (0: shared by all loops)
+ *   record_every  keep samples k = 0, m, 2m, ... (m = record_every); 0 keeps none
+ *   q_out, qd_out, tau_out  loops x M x n (M = N / m + 1), or NULL when m = 0; rows
+ *               at and after a loop's divergence are not written
+ *   q_final, qd_final  loops x n: state at t_N (not written for a diverged loop)
+ *   err_sq, err_max, tau_max  loops x n: sum of e1^2 over the samples, max |e1|, max
+ *               |tau| (e1 = q_ref - q), over the samples before divergence
+ *   bad[loops]  the first sample whose state is not finite, or -1
+ * Returns SIM_OK.
+ */
+int panda_calibrated_simulate_batch_computed_torque(
+    long loops, long steps, double dt, const double *const *in, const long *stride,
+    long record_every, double *q_out, double *qd_out, double *tau_out, double *q_final,
+    double *qd_final, double *err_sq, double *err_max, double *tau_max, long *bad)
+{
+    sim_batch(sim_law_computed_torque, sim_plant_simd, 14, loops, steps, dt, in, stride,
+              record_every,
+              q_out, qd_out, tau_out, q_final, qd_final, err_sq, err_max, tau_max, bad);
+    return SIM_OK;
+}
+
+static void sim_law_pd_gravity(const kg_vd *q, const kg_vd *qd, const kg_vd *q_ref,
+                         const kg_vd *qd_ref, const kg_vd *qdd_ref, const kg_vd *gains,
+                         const kg_vd *p, kg_vd *tau)
+{
+    panda_calibrated_pd_gravity_simd(q, qd, q_ref, qd_ref, qdd_ref, gains, p, tau);
+}
+
+/*
+ * panda_calibrated_simulate_batch_pd_gravity: `loops` independent runs of
+ * panda_calibrated_simulate_pd_gravity, KG_SIMD_W at a time in SIMD lanes.
+ *   in[10]      q0 (n), qd0 (n), q_ref, qd_ref, qdd_ref ((N + 1) x n each), force
+ *               ((2N + 1) x n, or NULL: F = 0), gains (14), p_ctrl, p_plant
+ *               (1 each), tau_limit (n, or NULL: no limit)
+ *   stride[10]  doubles from one loop's in[i] to the next's (0: shared by all loops)
+ *   record_every  keep samples k = 0, m, 2m, ... (m = record_every); 0 keeps none
+ *   q_out, qd_out, tau_out  loops x M x n (M = N / m + 1), or NULL when m = 0; rows
+ *               at and after a loop's divergence are not written
+ *   q_final, qd_final  loops x n: state at t_N (not written for a diverged loop)
+ *   err_sq, err_max, tau_max  loops x n: sum of e1^2 over the samples, max |e1|, max
+ *               |tau| (e1 = q_ref - q), over the samples before divergence
+ *   bad[loops]  the first sample whose state is not finite, or -1
+ * Returns SIM_OK.
+ */
+int panda_calibrated_simulate_batch_pd_gravity(
+    long loops, long steps, double dt, const double *const *in, const long *stride,
+    long record_every, double *q_out, double *qd_out, double *tau_out, double *q_final,
+    double *qd_final, double *err_sq, double *err_max, double *tau_max, long *bad)
+{
+    sim_batch(sim_law_pd_gravity, sim_plant_simd, 14, loops, steps, dt, in, stride,
+              record_every,
               q_out, qd_out, tau_out, q_final, qd_final, err_sq, err_max, tau_max, bad);
     return SIM_OK;
 }

@@ -160,6 +160,42 @@ void panda_friction_casadi_fntsm_torque(const double *KG_RESTRICT q, const doubl
     (void) panda_friction_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }
 
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. M and h include the joints' armature and friction.
+ *   q[7]: joint positions [rad or m]
+ *   qd[7]: joint velocities
+ *   q_ref[7]: reference positions
+ *   qd_ref[7]: reference velocities
+ *   qdd_ref[7]: reference accelerations
+ *   gains[14]: gains [kp (n), kd (n)], every value > 0
+ *   p[1]: runtime parameters (g)
+ *   out[7]: tau, shape 7
+ * CasADi: panda_friction_casadi_computed_torque_impl, 954 operations (1159 instructions). */
+void panda_friction_casadi_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[166];
+    (void) panda_friction_casadi_computed_torque_impl(arg, res, 0, w, 0);
+}
+
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused; no friction compensation).
+ *   q[7]: joint positions [rad or m]
+ *   qd[7]: joint velocities
+ *   q_ref[7]: reference positions
+ *   qd_ref[7]: reference velocities
+ *   qdd_ref[7]: reference accelerations
+ *   gains[14]: gains [kp (n), kd (n)], every value > 0
+ *   p[1]: runtime parameters (g)
+ *   out[7]: tau, shape 7
+ * CasADi: panda_friction_casadi_pd_gravity_impl, 139 operations (208 instructions). */
+void panda_friction_casadi_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[33];
+    (void) panda_friction_casadi_pd_gravity_impl(arg, res, 0, w, 0);
+}
+
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
  *   q[7]: joint positions [rad or m]
  *   out[16]: pose, shape 4x4

@@ -46,6 +46,8 @@ KG_SIMD_LINK void panda_friction_friction_torque_simd(const kg_vd *KG_RESTRICT q
 KG_SIMD_LINK void panda_friction_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void panda_friction_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void panda_friction_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_friction_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_friction_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
@@ -62,7 +64,7 @@ KG_SIMD_LINK void panda_friction_base_passivity_regressor_simd(const kg_vd *KG_R
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void panda_friction_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -978,7 +980,7 @@ KG_SIMD_LINK void panda_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void panda_friction_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1051,7 +1053,7 @@ KG_SIMD_LINK void panda_friction_gravity_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* h = C(q, qd) qd + G(q) + tau_f(qd). */
 KG_SIMD_LINK void panda_friction_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1379,7 +1381,7 @@ KG_SIMD_LINK void panda_friction_nonlinear_effects_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* tau = M(q) qdd + C(q, qd) qd + G(q) + tau_f(qd). */
 KG_SIMD_LINK void panda_friction_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2324,7 +2326,7 @@ KG_SIMD_LINK void panda_friction_forward_dynamics_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Joint friction tau_f = Fv qd + Fc sgn(qd) + offset, sgn(0) = 0; tanh(qd/eps) instead of sgn at panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7. */
 KG_SIMD_LINK void panda_friction_friction_torque_simd(const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -3696,6 +3698,543 @@ KG_SIMD_LINK void panda_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, c
 }
 #endif
 
+#if KG_SIMD_DEFINES(2)
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. M and h include the joints' armature and friction. */
+KG_SIMD_LINK void panda_friction_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd q_ref7 = q_ref[6];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd qd_ref7 = qd_ref[6];
+    const kg_vd qdd_ref1 = qdd_ref[0];
+    const kg_vd qdd_ref2 = qdd_ref[1];
+    const kg_vd qdd_ref3 = qdd_ref[2];
+    const kg_vd qdd_ref4 = qdd_ref[3];
+    const kg_vd qdd_ref5 = qdd_ref[4];
+    const kg_vd qdd_ref6 = qdd_ref[5];
+    const kg_vd qdd_ref7 = qdd_ref[6];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kp7 = gains[6];
+    const kg_vd gain_kd1 = gains[7];
+    const kg_vd gain_kd2 = gains[8];
+    const kg_vd gain_kd3 = gains[9];
+    const kg_vd gain_kd4 = gains[10];
+    const kg_vd gain_kd5 = gains[11];
+    const kg_vd gain_kd6 = gains[12];
+    const kg_vd gain_kd7 = gains[13];
+    const kg_vd g = p[0];
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    const kg_vd _bl18 = q_ref7 - q7;
+    const kg_vd _bl19 = qd_ref7 - qd7;
+    const kg_vd _bl20 = _bl18*gain_kp7 + _bl19*gain_kd7;
+    const kg_vd _bl21 = _bl2 + qdd_ref1;
+    const kg_vd _bl22 = _bl5 + qdd_ref2;
+    const kg_vd _bl23 = _bl8 + qdd_ref3;
+    const kg_vd _bl24 = _bl11 + qdd_ref4;
+    const kg_vd _bl25 = _bl14 + qdd_ref5;
+    const kg_vd _bl26 = _bl17 + qdd_ref6;
+    const kg_vd _bl27 = _bl20 + qdd_ref7;
+    const kg_vd qdd1 = _bl21;
+    const kg_vd qdd2 = _bl22;
+    const kg_vd qdd3 = _bl23;
+    const kg_vd qdd4 = _bl24;
+    const kg_vd qdd5 = _bl25;
+    const kg_vd qdd6 = _bl26;
+    const kg_vd qdd7 = _bl27;
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    kg_vd s_q7, c_q7;
+    kg_vsincos(q7, &s_q7, &c_q7);
+    const kg_vd _r216 = g*s_q2;
+    const kg_vd _r217 = -c_q2*g;
+    const kg_vd _r234 = -0.002081*qd1;
+    const kg_vd _r235 = 0.003875*qd1;
+    const kg_vd _t16 = -_r235*qd1;
+    const kg_vd _t17 = _r234*qd1;
+    const kg_vd _r247 = -qd1*s_q2;
+    const kg_vd _r248 = c_q2*qd1;
+    const kg_vd _t20 = _r248*qd2;
+    const kg_vd _t21 = -_t20;
+    const kg_vd _t22 = _r247*qd2;
+    const kg_vd _r251 = 0.028720000000000023*qd2 - 0.0034949999999999998*_r248;
+    const kg_vd _r252 = -0.028720000000000023*_r247 - 0.0031410000000000001*_r248;
+    const kg_vd _r253 = 0.0034949999999999998*_r247 + 0.0031410000000000001*qd2;
+    const kg_vd _t23 = -_r216;
+    const kg_vd _t24 = _t23 + _r253*qd2 - _r248*_r252;
+    const kg_vd _t25 = _r248*_r251 - _r247*_r253;
+    const kg_vd _t26 = -_r217;
+    const kg_vd _t27 = _t26 + _r247*_r252 - _r251*qd2;
+    const kg_vd _r260 = 0.010253999999999999*qd2 + 0.0039249999999999997*_r248 + 0.0079620000000000003*_r247;
+    const kg_vd _r261 = 0.010253999999999999*_r247 + 0.025995000000000001*qd2 - 0.00070399999999999998*_r248;
+    const kg_vd _r262 = 0.0039249999999999997*_r247 + 0.02811*_r248 - 0.00070399999999999998*qd2;
+    const kg_vd _t28 = _r262*qd2 - _r248*_r261;
+    const kg_vd _t29 = _r248*_r260 - _r247*_r262;
+    const kg_vd _t30 = _r247*_r261 - _r260*qd2;
+    const kg_vd _t31 = 0.316*_r248;
+    const kg_vd _t32 = _t23 + _r247*_t31;
+    const kg_vd _t33 = 0.316*_t20;
+    const kg_vd _r268 = _t26 - 0.316*_r247*_r247 - 0.316*qd2*qd2;
+    const kg_vd _r271 = _r247*c_q3 + qd2*s_q3;
+    const kg_vd _r272 = c_q3*qd2 - _r247*s_q3;
+    const kg_vd _r275 = _r248 + qd3;
+    const kg_vd _t34 = _r272*qd3;
+    const kg_vd _t35 = -_r271*qd3;
+    const kg_vd _r278 = -0.066502000000000061*_r272 - 0.039252000000000002*_r275;
+    const kg_vd _r279 = 0.066502000000000061*_r271 + 0.027518000000000001*_r275;
+    const kg_vd _r280 = 0.039252000000000002*_r271 - 0.027518000000000001*_r272;
+    const kg_vd _t36 = _r272*_r280 - _r275*_r279;
+    const kg_vd _t37 = _r275*_r278 - _r271*_r280;
+    const kg_vd _t38 = _r268 + _r271*_r279 - _r272*_r278;
+    const kg_vd _r287 = 0.037241999999999997*_r271 - 0.0047609999999999996*_r272 - 0.011396*_r275;
+    const kg_vd _r288 = 0.036155*_r272 - 0.0047609999999999996*_r271 - 0.012805*_r275;
+    const kg_vd _r289 = 0.010829999999999999*_r275 - 0.011396*_r271 - 0.012805*_r272;
+    const kg_vd _t39 = _r272*_r289 - _r275*_r288;
+    const kg_vd _t40 = _r275*_r287 - _r271*_r289;
+    const kg_vd _t41 = _r271*_r288 - _r272*_r287;
+    const kg_vd _t42 = -0.082500000000000004*_r272*_r272 - 0.082500000000000004*_r275*_r275;
+    const kg_vd _t43 = 0.082500000000000004*_r271;
+    const kg_vd _t44 = _r272*_t43;
+    const kg_vd _t45 = 0.082500000000000004*_r275;
+    const kg_vd _t46 = _r268 + _r271*_t45;
+    const kg_vd _r298 = _r271*c_q4 + _r275*s_q4;
+    const kg_vd _r299 = _r275*c_q4 - _r271*s_q4;
+    const kg_vd _r302 = _r272 - qd4;
+    const kg_vd _t47 = _r299*qd4;
+    const kg_vd _t48 = -_r298*qd4;
+    const kg_vd _r305 = 0.10441900000000004*_r302 + 0.027453999999999999*_r299;
+    const kg_vd _r306 = -0.10441900000000004*_r298 - 0.053170000000000002*_r299;
+    const kg_vd _r307 = 0.053170000000000002*_r302 - 0.027453999999999999*_r298;
+    const kg_vd _t49 = _r302*_r307 - _r299*_r306;
+    const kg_vd _t50 = _r299*_r305 - _r298*_r307;
+    const kg_vd _t51 = _r298*_r306 - _r302*_r305;
+    const kg_vd _r314 = 0.025853000000000001*_r298 + 0.0013320000000000001*_r302 + 0.007796*_r299;
+    const kg_vd _r315 = 0.028323000000000001*_r302 + 0.0013320000000000001*_r298 - 0.0086409999999999994*_r299;
+    const kg_vd _r316 = 0.019552*_r299 + 0.007796*_r298 - 0.0086409999999999994*_r302;
+    const kg_vd _t52 = _r302*_r316 - _r299*_r315;
+    const kg_vd _t53 = _r299*_r314 - _r298*_r316;
+    const kg_vd _t54 = _r298*_r315 - _r302*_r314;
+    const kg_vd _t55 = _r302*_r302;
+    const kg_vd _t56 = 0.082500000000000004*_t55 + 0.082500000000000004*_r299*_r299 + 0.3839999999999999*_r298*_r299;
+    const kg_vd _t57 = 0.3839999999999999*_r302;
+    const kg_vd _t58 = _r299*_t57 - 0.082500000000000004*_r298*_r302;
+    const kg_vd _t59 = -0.082500000000000004*_r299;
+    const kg_vd _t60 = -0.3839999999999999*_t55 - 0.3839999999999999*_r298*_r298 + _r298*_t59;
+    const kg_vd _r325 = _r298*c_q5 + _r302*s_q5;
+    const kg_vd _r326 = _r302*c_q5 - _r298*s_q5;
+    const kg_vd _r329 = _r299 + qd5;
+    const kg_vd _t61 = _r326*qd5;
+    const kg_vd _t62 = -_r325*qd5;
+    const kg_vd _r332 = -0.038437000000000054*_r326 - 0.041064999999999997*_r329;
+    const kg_vd _r333 = 0.038437000000000054*_r325 - 0.011953*_r329;
+    const kg_vd _r334 = 0.041064999999999997*_r325 + 0.011953*_r326;
+    const kg_vd _t63 = _r326*_r334 - _r329*_r333;
+    const kg_vd _t64 = _r329*_r332 - _r325*_r334;
+    const kg_vd _t65 = _r325*_r333 - _r326*_r332;
+    const kg_vd _r341 = 0.035548999999999997*_r325 - 0.002117*_r326 - 0.0040369999999999998*_r329;
+    const kg_vd _r342 = 0.029474*_r326 + 0.00022900000000000001*_r329 - 0.002117*_r325;
+    const kg_vd _r343 = 0.0086269999999999993*_r329 + 0.00022900000000000001*_r326 - 0.0040369999999999998*_r325;
+    const kg_vd _t66 = _r326*_r343 - _r329*_r342;
+    const kg_vd _t67 = _r329*_r341 - _r325*_r343;
+    const kg_vd _t68 = _r325*_r342 - _r326*_r341;
+    const kg_vd _r349 = _r325*c_q6 + _r329*s_q6;
+    const kg_vd _r350 = _r329*c_q6 - _r325*s_q6;
+    const kg_vd _r353 = _r326 - qd6;
+    const kg_vd _t69 = _r350*qd6;
+    const kg_vd _t70 = -_r349*qd6;
+    const kg_vd _r356 = -0.014116999999999935*_r353 - 0.010517*_r350;
+    const kg_vd _r357 = 0.014116999999999935*_r349 + 0.060149000000000001*_r350;
+    const kg_vd _r358 = 0.010517*_r349 - 0.060149000000000001*_r353;
+    const kg_vd _t71 = _r353*_r358 - _r350*_r357;
+    const kg_vd _t72 = _r350*_r356 - _r349*_r358;
+    const kg_vd _t73 = _r349*_r357 - _r353*_r356;
+    const kg_vd _r365 = 0.001964*_r349 + 0.001158*_r353 + 0.00010900000000000001*_r350;
+    const kg_vd _r366 = 0.0054330000000000003*_r353 + 0.001158*_r349 - 0.00034099999999999999*_r350;
+    const kg_vd _r367 = 0.0043540000000000002*_r350 + 0.00010900000000000001*_r349 - 0.00034099999999999999*_r353;
+    const kg_vd _t74 = _r353*_r367 - _r350*_r366;
+    const kg_vd _t75 = _r350*_r365 - _r349*_r367;
+    const kg_vd _t76 = _r349*_r366 - _r353*_r365;
+    const kg_vd _t77 = -0.087999999999999995*_r350*_r350 - 0.087999999999999995*_r353*_r353;
+    const kg_vd _t78 = 0.087999999999999995*_r349*_r353;
+    const kg_vd _t79 = 0.087999999999999995*_r350;
+    const kg_vd _t80 = _r349*_t79;
+    const kg_vd _r376 = _r349*c_q7 - _r353*s_q7;
+    const kg_vd _r377 = _r349*s_q7 + _r353*c_q7;
+    const kg_vd _r380 = _r350 - qd7;
+    const kg_vd _t81 = -_r377*qd7;
+    const kg_vd _t82 = _r376*qd7;
+    const kg_vd _r383 = 0.0013603544171612299*_r380 - 0.10048528114865585*_r377;
+    const kg_vd _r384 = 0.0017208742976286551*_r380 + 0.10048528114865585*_r376;
+    const kg_vd _r385 = -0.0017208742976286551*_r377 - 0.0013603544171612299*_r376;
+    const kg_vd _t83 = _r377*_r385 - _r380*_r384;
+    const kg_vd _t84 = _r380*_r383 - _r376*_r385;
+    const kg_vd _t85 = _r376*_r384 - _r377*_r383;
+    const kg_vd _r392 = 0.016529853712634629*_r376 + 0.00070669571061450173*_r380 - 0.00039489229711917783*_r377;
+    const kg_vd _r393 = 0.014107248642161837*_r377 - 0.0010511053270467077*_r380 - 0.00039489229711917783*_r376;
+    const kg_vd _r394 = 0.00070669571061450173*_r376 + 0.0066769555566409556*_r380 - 0.0010511053270467077*_r377;
+    const kg_vd _t86 = _r377*_r394 - _r380*_r393;
+    const kg_vd _t87 = _r380*_r392 - _r376*_r394;
+    const kg_vd _t88 = _r376*_r393 - _r377*_r392;
+    const kg_vd _r467 = _t16 - 0.002081*qdd1;
+    const kg_vd _r468 = _t17 + 0.003875*qdd1;
+    const kg_vd _r469 = 4.9706840000000003*_r467;
+    const kg_vd _r470 = 4.9706840000000003*_r468;
+    const kg_vd _r473 = 0.0091170000000000001*qdd1 + 0.003875*_r470 - 0.002081*_r469;
+    const kg_vd _r474 = -qdd1*s_q2;
+    const kg_vd _r475 = c_q2*qdd1;
+    const kg_vd _r476 = _r474 + _t21;
+    const kg_vd _r477 = _r475 + _t22;
+    const kg_vd _r478 = _t24 + 0.028720000000000023*qdd2 - 0.0034949999999999998*_r477;
+    const kg_vd _r479 = _t25 - 0.028720000000000023*_r476 - 0.0031410000000000001*_r477;
+    const kg_vd _r480 = _t27 + 0.0034949999999999998*_r476 + 0.0031410000000000001*qdd2;
+    const kg_vd _r481 = 0.646926*_r478;
+    const kg_vd _r482 = 0.646926*_r479;
+    const kg_vd _r483 = 0.646926*_r480;
+    const kg_vd _r484 = _t28 + 0.010253999999999999*qdd2 + 0.0034949999999999998*_r483 + 0.0039249999999999997*_r477 + 0.0079620000000000003*_r476 - 0.028720000000000023*_r482;
+    const kg_vd _r485 = _t29 + 0.028720000000000023*_r481 + 0.010253999999999999*_r476 + 0.0031410000000000001*_r483 + 0.025995000000000001*qdd2 - 0.00070399999999999998*_r477;
+    const kg_vd _r486 = _t30 + 0.0039249999999999997*_r476 + 0.02811*_r477 - 0.0034949999999999998*_r481 - 0.00070399999999999998*qdd2 - 0.0031410000000000001*_r482;
+    const kg_vd _r487 = _t32 + 0.316*qdd2;
+    const kg_vd _r488 = _t33 - 0.316*_r476;
+    const kg_vd _r489 = _r487*c_q3 + _r488*s_q3;
+    const kg_vd _r490 = _r488*c_q3 - _r487*s_q3;
+    const kg_vd _r491 = _r476*c_q3 + qdd2*s_q3;
+    const kg_vd _r492 = c_q3*qdd2 - _r476*s_q3;
+    const kg_vd _r493 = _r491 + _t34;
+    const kg_vd _r494 = _r492 + _t35;
+    const kg_vd _r495 = _r477 + qdd3;
+    const kg_vd _r496 = _r489 + _t36 - 0.066502000000000061*_r494 - 0.039252000000000002*_r495;
+    const kg_vd _r497 = _r490 + _t37 + 0.066502000000000061*_r493 + 0.027518000000000001*_r495;
+    const kg_vd _r498 = _t38 + 0.039252000000000002*_r493 - 0.027518000000000001*_r494;
+    const kg_vd _r499 = 3.2286039999999998*_r496;
+    const kg_vd _r500 = 3.2286039999999998*_r497;
+    const kg_vd _r501 = 3.2286039999999998*_r498;
+    const kg_vd _r502 = _t39 + 0.037241999999999997*_r493 + 0.066502000000000061*_r500 + 0.039252000000000002*_r501 - 0.0047609999999999996*_r494 - 0.011396*_r495;
+    const kg_vd _r503 = _t40 + 0.036155*_r494 - 0.066502000000000061*_r499 - 0.027518000000000001*_r501 - 0.0047609999999999996*_r493 - 0.012805*_r495;
+    const kg_vd _r504 = _t41 + 0.010829999999999999*_r495 + 0.027518000000000001*_r500 - 0.011396*_r493 - 0.012805*_r494 - 0.039252000000000002*_r499;
+    const kg_vd _r505 = _r489 + _t42;
+    const kg_vd _r506 = _r490 + _t44 + 0.082500000000000004*_r495;
+    const kg_vd _r507 = _t46 - 0.082500000000000004*_r494;
+    const kg_vd _r508 = _r505*c_q4 + _r507*s_q4;
+    const kg_vd _r509 = _r507*c_q4 - _r505*s_q4;
+    const kg_vd _r510 = _r493*c_q4 + _r495*s_q4;
+    const kg_vd _r511 = _r495*c_q4 - _r493*s_q4;
+    const kg_vd _r512 = _r510 + _t47;
+    const kg_vd _r513 = _r494 - qdd4;
+    const kg_vd _r514 = _r511 + _t48;
+    const kg_vd _r515 = _r508 + _t49 + 0.10441900000000004*_r513 + 0.027453999999999999*_r514;
+    const kg_vd _r516 = _r506 + _t50 - 0.10441900000000004*_r512 - 0.053170000000000002*_r514;
+    const kg_vd _r517 = _r509 + _t51 + 0.053170000000000002*_r513 - 0.027453999999999999*_r512;
+    const kg_vd _r518 = 3.5878950000000001*_r515;
+    const kg_vd _r519 = 3.5878950000000001*_r516;
+    const kg_vd _r520 = 3.5878950000000001*_r517;
+    const kg_vd _r521 = _t52 + 0.025853000000000001*_r512 + 0.0013320000000000001*_r513 + 0.007796*_r514 - 0.10441900000000004*_r519 - 0.027453999999999999*_r520;
+    const kg_vd _r522 = _t53 + 0.10441900000000004*_r518 + 0.028323000000000001*_r513 + 0.0013320000000000001*_r512 + 0.053170000000000002*_r520 - 0.0086409999999999994*_r514;
+    const kg_vd _r523 = _t54 + 0.019552*_r514 + 0.027453999999999999*_r518 + 0.007796*_r512 - 0.0086409999999999994*_r513 - 0.053170000000000002*_r519;
+    const kg_vd _r524 = _r508 + _t56 + 0.3839999999999999*_r513;
+    const kg_vd _r525 = _r506 + _t58 - 0.3839999999999999*_r512 - 0.082500000000000004*_r514;
+    const kg_vd _r526 = _r509 + _t60 + 0.082500000000000004*_r513;
+    const kg_vd _r527 = _r524*c_q5 + _r525*s_q5;
+    const kg_vd _r528 = _r525*c_q5 - _r524*s_q5;
+    const kg_vd _r529 = _r512*c_q5 + _r513*s_q5;
+    const kg_vd _r530 = _r513*c_q5 - _r512*s_q5;
+    const kg_vd _r531 = _r529 + _t61;
+    const kg_vd _r532 = _r530 + _t62;
+    const kg_vd _r533 = _r514 + qdd5;
+    const kg_vd _r534 = _r527 + _t63 - 0.038437000000000054*_r532 - 0.041064999999999997*_r533;
+    const kg_vd _r535 = _r528 + _t64 + 0.038437000000000054*_r531 - 0.011953*_r533;
+    const kg_vd _r536 = _r526 + _t65 + 0.041064999999999997*_r531 + 0.011953*_r532;
+    const kg_vd _r537 = 1.225946*_r534;
+    const kg_vd _r538 = 1.225946*_r535;
+    const kg_vd _r539 = 1.225946*_r536;
+    const kg_vd _r540 = _t66 + 0.038437000000000054*_r538 + 0.035548999999999997*_r531 + 0.041064999999999997*_r539 - 0.002117*_r532 - 0.0040369999999999998*_r533;
+    const kg_vd _r541 = _t67 + 0.029474*_r532 + 0.011953*_r539 + 0.00022900000000000001*_r533 - 0.038437000000000054*_r537 - 0.002117*_r531;
+    const kg_vd _r542 = _t68 + 0.0086269999999999993*_r533 + 0.00022900000000000001*_r532 - 0.0040369999999999998*_r531 - 0.041064999999999997*_r537 - 0.011953*_r538;
+    const kg_vd _r543 = _r526*s_q6 + _r527*c_q6;
+    const kg_vd _r544 = _r526*c_q6 - _r527*s_q6;
+    const kg_vd _r545 = _r531*c_q6 + _r533*s_q6;
+    const kg_vd _r546 = _r533*c_q6 - _r531*s_q6;
+    const kg_vd _r547 = _r545 + _t69;
+    const kg_vd _r548 = _r532 - qdd6;
+    const kg_vd _r549 = _r546 + _t70;
+    const kg_vd _r550 = _r543 + _t71 - 0.014116999999999935*_r548 - 0.010517*_r549;
+    const kg_vd _r551 = _r528 + _t72 + 0.014116999999999935*_r547 + 0.060149000000000001*_r549;
+    const kg_vd _r552 = _r544 + _t73 + 0.010517*_r547 - 0.060149000000000001*_r548;
+    const kg_vd _r553 = 1.666555*_r550;
+    const kg_vd _r554 = 1.666555*_r551;
+    const kg_vd _r555 = 1.666555*_r552;
+    const kg_vd _r556 = _t74 + 0.014116999999999935*_r554 + 0.001964*_r547 + 0.001158*_r548 + 0.010517*_r555 + 0.00010900000000000001*_r549;
+    const kg_vd _r557 = _t75 + 0.0054330000000000003*_r548 + 0.001158*_r547 - 0.014116999999999935*_r553 - 0.00034099999999999999*_r549 - 0.060149000000000001*_r555;
+    const kg_vd _r558 = _t76 + 0.0043540000000000002*_r549 + 0.00010900000000000001*_r547 + 0.060149000000000001*_r554 - 0.010517*_r553 - 0.00034099999999999999*_r548;
+    const kg_vd _r559 = _r543 + _t77;
+    const kg_vd _r560 = _r528 + _t78 + 0.087999999999999995*_r549;
+    const kg_vd _r561 = _r544 + _t80 - 0.087999999999999995*_r548;
+    const kg_vd _r562 = _r559*c_q7 - _r560*s_q7;
+    const kg_vd _r563 = _r559*s_q7 + _r560*c_q7;
+    const kg_vd _r564 = _r547*c_q7 - _r548*s_q7;
+    const kg_vd _r565 = _r547*s_q7 + _r548*c_q7;
+    const kg_vd _r566 = _r564 + _t81;
+    const kg_vd _r567 = _r565 + _t82;
+    const kg_vd _r568 = _r549 - qdd7;
+    const kg_vd _r569 = _r562 + _t83 + 0.0013603544171612299*_r568 - 0.10048528114865585*_r567;
+    const kg_vd _r570 = _r563 + _t84 + 0.0017208742976286551*_r568 + 0.10048528114865585*_r566;
+    const kg_vd _r571 = _r561 + _t85 - 0.0017208742976286551*_r567 - 0.0013603544171612299*_r566;
+    const kg_vd _r572 = 1.4955219999999998*_r569;
+    const kg_vd _r573 = 1.4955219999999998*_r570;
+    const kg_vd _r574 = 1.4955219999999998*_r571;
+    const kg_vd _r575 = _t86 + 0.10048528114865585*_r573 + 0.016529853712634629*_r566 + 0.00070669571061450173*_r568 - 0.0013603544171612299*_r574 - 0.00039489229711917783*_r567;
+    const kg_vd _r576 = _t87 + 0.014107248642161837*_r567 - 0.0017208742976286551*_r574 - 0.10048528114865585*_r572 - 0.0010511053270467077*_r568 - 0.00039489229711917783*_r566;
+    const kg_vd _r577 = _t88 + 0.0017208742976286551*_r573 + 0.0013603544171612299*_r572 + 0.00070669571061450173*_r566 + 0.0066769555566409556*_r568 - 0.0010511053270467077*_r567;
+    const kg_vd _r578 = _r572*c_q7 + _r573*s_q7;
+    const kg_vd _r579 = _r573*c_q7 - _r572*s_q7;
+    const kg_vd _r580 = _r575*c_q7 + _r576*s_q7;
+    const kg_vd _r581 = _r576*c_q7 - _r575*s_q7;
+    const kg_vd _r582 = _r581 - 0.087999999999999995*_r574;
+    const kg_vd _r583 = _r577 + 0.087999999999999995*_r579;
+    const kg_vd _r584 = _r556 + _r580;
+    const kg_vd _r585 = _r557 + _r582;
+    const kg_vd _r586 = _r558 + _r583;
+    const kg_vd _r587 = _r553 + _r578;
+    const kg_vd _r588 = _r554 + _r579;
+    const kg_vd _r589 = _r555 + _r574;
+    const kg_vd _r590 = _r587*c_q6 - _r589*s_q6;
+    const kg_vd _r591 = _r587*s_q6 + _r589*c_q6;
+    const kg_vd _r592 = _r584*c_q6 - _r586*s_q6;
+    const kg_vd _r593 = _r584*s_q6 + _r586*c_q6;
+    const kg_vd _r594 = _r540 + _r592;
+    const kg_vd _r595 = _r541 + _r585;
+    const kg_vd _r596 = _r542 + _r593;
+    const kg_vd _r597 = _r537 + _r590;
+    const kg_vd _r598 = _r538 + _r588;
+    const kg_vd _r599 = _r539 + _r591;
+    const kg_vd _r600 = _r597*c_q5 - _r598*s_q5;
+    const kg_vd _r601 = _r597*s_q5 + _r598*c_q5;
+    const kg_vd _r602 = _r594*c_q5 - _r595*s_q5;
+    const kg_vd _r603 = _r594*s_q5 + _r595*c_q5;
+    const kg_vd _r604 = _r602 - 0.3839999999999999*_r601;
+    const kg_vd _r605 = _r603 + 0.3839999999999999*_r600 + 0.082500000000000004*_r599;
+    const kg_vd _r606 = _r596 - 0.082500000000000004*_r601;
+    const kg_vd _r607 = _r521 + _r604;
+    const kg_vd _r608 = _r522 + _r605;
+    const kg_vd _r609 = _r523 + _r606;
+    const kg_vd _r610 = _r518 + _r600;
+    const kg_vd _r611 = _r519 + _r601;
+    const kg_vd _r612 = _r520 + _r599;
+    const kg_vd _r613 = _r610*c_q4 - _r612*s_q4;
+    const kg_vd _r614 = _r610*s_q4 + _r612*c_q4;
+    const kg_vd _r615 = _r607*c_q4 - _r609*s_q4;
+    const kg_vd _r616 = _r607*s_q4 + _r609*c_q4;
+    const kg_vd _r617 = _r608 - 0.082500000000000004*_r614;
+    const kg_vd _r618 = _r616 + 0.082500000000000004*_r611;
+    const kg_vd _r619 = _r502 + _r615;
+    const kg_vd _r620 = _r503 + _r617;
+    const kg_vd _r621 = _r504 + _r618;
+    const kg_vd _r622 = _r499 + _r613;
+    const kg_vd _r623 = _r500 + _r611;
+    const kg_vd _r625 = _r622*c_q3 - _r623*s_q3;
+    const kg_vd _r626 = _r622*s_q3 + _r623*c_q3;
+    const kg_vd _r627 = _r619*c_q3 - _r620*s_q3;
+    const kg_vd _r628 = _r619*s_q3 + _r620*c_q3;
+    const kg_vd _r629 = _r627 - 0.316*_r626;
+    const kg_vd _r630 = _r628 + 0.316*_r625;
+    const kg_vd _r631 = _r484 + _r629;
+    const kg_vd _r632 = _r485 + _r630;
+    const kg_vd _r633 = _r486 + _r621;
+    const kg_vd _r640 = _r633*c_q2 - _r631*s_q2;
+    const kg_vd _r643 = _r473 + _r640;
+    out[0] = -0.027532299999999999 + _r643 + 0.27307500000000001*kg_vtanh(2.5590500806100775*qd1);
+    out[1] = -0.050931799999999999 + _r632 + 0.43612000000000001*kg_vtanh(4.5328449948325567*qd2);
+    out[2] = 0.073463799999999996 + _r621 + 0.32034000000000001*kg_vtanh(5.0680127308479801*qd3);
+    out[3] = -0.064497100000000002 - _r608 + 0.63970000000000005*kg_vtanh(2.7951465076041961*qd4);
+    out[4] = -0.045735199999999997 + _r596 + 0.41952*kg_vtanh(4.1734485205124997*qd5);
+    out[5] = 0.027023999999999999 - _r585 + 0.151505*kg_vtanh(8.5664844860965954*qd6);
+    out[6] = -0.00518506 - _r577 + 0.282445*kg_vtanh(5.1680120724762012*qd7);
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused; no friction compensation). */
+KG_SIMD_LINK void panda_friction_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd q_ref7 = q_ref[6];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd qd_ref7 = qd_ref[6];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kp7 = gains[6];
+    const kg_vd gain_kd1 = gains[7];
+    const kg_vd gain_kd2 = gains[8];
+    const kg_vd gain_kd3 = gains[9];
+    const kg_vd gain_kd4 = gains[10];
+    const kg_vd gain_kd5 = gains[11];
+    const kg_vd gain_kd6 = gains[12];
+    const kg_vd gain_kd7 = gains[13];
+    const kg_vd g = p[0];
+    (void) qdd_ref;
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    const kg_vd _bl18 = q_ref7 - q7;
+    const kg_vd _bl19 = qd_ref7 - qd7;
+    const kg_vd _bl20 = _bl18*gain_kp7 + _bl19*gain_kd7;
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    kg_vd s_q7, c_q7;
+    kg_vsincos(q7, &s_q7, &c_q7);
+    const kg_vd _r0 = 0.0025736053713382011*c_q7 - 0.0020344399586617965*s_q7;
+    const kg_vd _r1 = -0.0025736053713382011*s_q7 - 0.0020344399586617965*c_q7;
+    const kg_vd _r12 = 0.23184755269499998 + _r0;
+    const kg_vd _r13 = 0.017527158935000001 + _r1;
+    const kg_vd _r20 = 0.17380470556899996*s_q6 + _r12*c_q6;
+    const kg_vd _r21 = -0.17380470556899996*c_q6 + _r12*s_q6;
+    const kg_vd _r32 = -0.014653732538 + _r20;
+    const kg_vd _r33 = 0.050343472489999996 + _r13;
+    const kg_vd _r34 = -0.047121686402000066 + _r21;
+    const kg_vd _r41 = _r32*c_q5 - _r33*s_q5;
+    const kg_vd _r42 = _r32*s_q5 + _r33*c_q5;
+    const kg_vd _r55 = -0.55278027465000001 + _r41;
+    const kg_vd _r56 = -0.098502069329999999 + _r42;
+    const kg_vd _r57 = 2.0596452400049996 + _r34;
+    const kg_vd _r64 = _r55*c_q4 - _r57*s_q4;
+    const kg_vd _r65 = _r55*s_q4 + _r57*c_q4;
+    const kg_vd _r77 = 0.74685795987200001 + _r64;
+    const kg_vd _r78 = 0.126729164208 + _r56;
+    const kg_vd _r79 = -0.21470862320800018 + _r65;
+    const kg_vd _r86 = _r77*c_q3 - _r78*s_q3;
+    const kg_vd _r99 = -0.0020319945660000001 + _r86;
+    const kg_vd _r101 = 3.5592086667199999 + _r79;
+    const kg_vd _r216 = g*s_q2;
+    const kg_vd _r217 = -c_q2*g;
+    const kg_vd _r218 = _r216*c_q3;
+    const kg_vd _r219 = -_r216*s_q3;
+    const kg_vd _r220 = _r217*s_q4 + _r218*c_q4;
+    const kg_vd _r221 = _r217*c_q4 - _r218*s_q4;
+    const kg_vd _r222 = _r219*s_q5 + _r220*c_q5;
+    const kg_vd _r223 = _r219*c_q5 - _r220*s_q5;
+    const kg_vd _r224 = _r221*s_q6 + _r222*c_q6;
+    const kg_vd _r225 = _r221*c_q6 - _r222*s_q6;
+    const kg_vd _r226 = _r224*c_q7 - _r223*s_q7;
+    const kg_vd _r227 = _r223*c_q7 + _r224*s_q7;
+    const kg_vd _r228 = _r217*_r99 - _r101*_r216;
+    const kg_vd _r229 = _r218*_r78 - _r219*_r77;
+    const kg_vd _r230 = _r220*_r57 - _r221*_r55;
+    const kg_vd _r231 = _r222*_r33 - _r223*_r32;
+    const kg_vd _r232 = -0.17380470556899996*_r224 - _r12*_r225;
+    const kg_vd _r233 = 0.0025736053713382011*_r227 + 0.0020344399586617965*_r226;
+    out[0] = _bl2;
+    out[1] = _bl5 + _r228;
+    out[2] = _bl8 + _r229;
+    out[3] = _bl11 + _r230;
+    out[4] = _bl14 + _r231;
+    out[5] = _bl17 + _r232;
+    out[6] = _bl20 + _r233;
+}
+#endif
+
 #if KG_SIMD_DEFINES(0)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void panda_friction_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
@@ -3795,7 +4334,7 @@ KG_SIMD_LINK void panda_friction_forward_kinematics_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void panda_friction_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3919,7 +4458,7 @@ KG_SIMD_LINK void panda_friction_jacobian_world_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void panda_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -4114,7 +4653,7 @@ KG_SIMD_LINK void panda_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void panda_friction_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -4255,7 +4794,7 @@ KG_SIMD_LINK void panda_friction_jacobian_local_world_aligned_simd(const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void panda_friction_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -6401,7 +6940,7 @@ KG_SIMD_LINK void panda_friction_base_regressor_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Base parameters pi_b = pi1 + K pi2 (64 of 91; K exact). */
 KG_SIMD_LINK void panda_friction_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {

@@ -571,6 +571,128 @@ void planar2_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT
     out[1] = _r59 + _ctl32*_u9;
 }
 
+void planar2_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const double q1 = q[0];
+    const double q2 = q[1];
+    const double qd1 = qd[0];
+    const double qd2 = qd[1];
+    const double q_ref1 = q_ref[0];
+    const double q_ref2 = q_ref[1];
+    const double qd_ref1 = qd_ref[0];
+    const double qd_ref2 = qd_ref[1];
+    const double qdd_ref1 = qdd_ref[0];
+    const double qdd_ref2 = qdd_ref[1];
+    const double gain_kp1 = gains[0];
+    const double gain_kp2 = gains[1];
+    const double gain_kd1 = gains[2];
+    const double gain_kd2 = gains[3];
+    const double m1 = p[0];
+    const double m2 = p[1];
+    const double l1 = p[2];
+    const double r1 = p[4];
+    const double r2 = p[5];
+    const double I1 = p[6];
+    const double I2 = p[7];
+    const double g = p[8];
+    const double _bl0 = q_ref1 - q1;
+    const double _bl1 = qd_ref1 - qd1;
+    const double _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const double _bl3 = q_ref2 - q2;
+    const double _bl4 = qd_ref2 - qd2;
+    const double _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const double _bl6 = _bl2 + qdd_ref1;
+    const double _bl7 = _bl5 + qdd_ref2;
+    const double qdd1 = _bl6;
+    const double qdd2 = _bl7;
+    double kg_trig_x[2], kg_trig_s[2], kg_trig_c[2];
+    kg_trig_x[0] = q1;
+    kg_trig_x[1] = q2;
+    kg_sincos_n(2, kg_trig_x, kg_trig_s, kg_trig_c);
+    const double s_q1 = kg_trig_s[0];
+    const double c_q1 = kg_trig_c[0];
+    const double s_q2 = kg_trig_s[1];
+    const double c_q2 = kg_trig_c[1];
+    const double _r20 = -g*s_q1;
+    const double _r21 = -c_q1*g;
+    const double _t10 = -_r21;
+    const double _r32 = _t10 + l1*qd1*qd1;
+    const double _t12 = _r32*s_q2;
+    const double _t13 = _r32*c_q2;
+    const double _r35 = qd1 + qd2;
+    const double _t14 = _r35*r2;
+    const double _r36 = _t14;
+    const double _t15 = _r35*_r36;
+    const double _t17 = -_r20;
+    const double _r48 = _t17 + qdd1*r1;
+    const double _r49 = _r48*m1;
+    const double _r50 = I1*qdd1 + _r49*r1;
+    const double _r51 = _t17 + l1*qdd1;
+    const double _r52 = _t12 + _r51*c_q2;
+    const double _r53 = _t13 - _r51*s_q2;
+    const double _r54 = qdd1 + qdd2;
+    const double _r55 = _r52 + _r54*r2;
+    const double _r56 = _r53 + _t15;
+    const double _r57 = _r55*m2;
+    const double _r58 = _r56*m2;
+    const double _r59 = I2*_r54 + _r57*r2;
+    const double _r60 = _r57*c_q2 - _r58*s_q2;
+    const double _r62 = _r59 + _r60*l1;
+    const double _r63 = _r50 + _r62;
+    out[0] = _r63;
+    out[1] = _r59;
+}
+
+void planar2_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const double q1 = q[0];
+    const double q2 = q[1];
+    const double qd1 = qd[0];
+    const double qd2 = qd[1];
+    const double q_ref1 = q_ref[0];
+    const double q_ref2 = q_ref[1];
+    const double qd_ref1 = qd_ref[0];
+    const double qd_ref2 = qd_ref[1];
+    const double gain_kp1 = gains[0];
+    const double gain_kp2 = gains[1];
+    const double gain_kd1 = gains[2];
+    const double gain_kd2 = gains[3];
+    const double m1 = p[0];
+    const double m2 = p[1];
+    const double l1 = p[2];
+    const double r1 = p[4];
+    const double r2 = p[5];
+    const double g = p[8];
+    (void) qdd_ref;
+    const double _bl0 = q_ref1 - q1;
+    const double _bl1 = qd_ref1 - qd1;
+    const double _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const double _bl3 = q_ref2 - q2;
+    const double _bl4 = qd_ref2 - qd2;
+    const double _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const double _t0 = m2*r2;
+    const double _r0 = -_t0;
+    double kg_trig_x[2], kg_trig_s[2], kg_trig_c[2];
+    kg_trig_x[0] = q1;
+    kg_trig_x[1] = q2;
+    kg_sincos_n(2, kg_trig_x, kg_trig_s, kg_trig_c);
+    const double s_q1 = kg_trig_s[0];
+    const double c_q1 = kg_trig_c[0];
+    const double s_q2 = kg_trig_s[1];
+    const double c_q2 = kg_trig_c[1];
+    const double _r2 = -_r0*s_q2;
+    const double _r3 = _r0*c_q2;
+    const double _r14 = _r3 - l1*m2 - m1*r1;
+    const double _r20 = -g*s_q1;
+    const double _r21 = -c_q1*g;
+    const double _t7 = _r20*c_q2;
+    const double _r22 = _t7 + _r21*s_q2;
+    const double _r24 = _r14*_r20 - _r2*_r21;
+    const double _r25 = _r0*_r22;
+    out[0] = _bl2 + _r24;
+    out[1] = _bl5 + _r25;
+}
+
 void planar2_forward_kinematics(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)
 {
     const double q1 = q[0];

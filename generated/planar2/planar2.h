@@ -112,6 +112,30 @@ void planar2_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT 
  * Operations: 175. */
 void planar2_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd.
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   q_ref[2]: reference positions
+ *   qd_ref[2]: reference velocities
+ *   qdd_ref[2]: reference accelerations
+ *   gains[4]: gains [kp (n), kd (n)], every value > 0
+ *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
+ *   out[2]: tau, shape 2
+ * Operations: 63. */
+void planar2_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused).
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   q_ref[2]: reference positions
+ *   qd_ref[2]: reference velocities
+ *   qdd_ref[2]: reference accelerations
+ *   gains[4]: gains [kp (n), kd (n)], every value > 0
+ *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
+ *   out[2]: tau, shape 2
+ * Operations: 43. */
+void planar2_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
  *   q[2]: joint positions [rad or m]
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)

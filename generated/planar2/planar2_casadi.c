@@ -42,6 +42,8 @@ extern "C" {
 #define casadi_f18 CASADI_PREFIX(f18)
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -1553,8 +1555,316 @@ CASADI_SYMBOL_EXPORT int planar2_casadi_fntsm_torque_impl_work_bytes(casadi_int 
   return 0;
 }
 
-/* planar2_casadi_forward_kinematics_impl:(q[2],p[9])->(pose[16]) */
+/* planar2_casadi_computed_torque_impl:(q[2],qd[2],q_ref[2],qd_ref[2],qdd_ref[2],gains[4],p[9])->(tau[2]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12;
+  a00=arg[6]? arg[6][6] : 0;
+  a01=arg[2]? arg[2][0] : 0;
+  a02=arg[0]? arg[0][0] : 0;
+  a01=(a01-a02);
+  a03=arg[5]? arg[5][0] : 0;
+  a01=(a01*a03);
+  a03=arg[3]? arg[3][0] : 0;
+  a04=arg[1]? arg[1][0] : 0;
+  a03=(a03-a04);
+  a05=arg[5]? arg[5][2] : 0;
+  a03=(a03*a05);
+  a01=(a01+a03);
+  a03=arg[4]? arg[4][0] : 0;
+  a01=(a01+a03);
+  a00=(a00*a01);
+  a03=arg[6]? arg[6][8] : 0;
+  a05=sin(a02);
+  a05=(a03*a05);
+  a06=arg[6]? arg[6][4] : 0;
+  a07=(a01*a06);
+  a07=(a05+a07);
+  a08=arg[6]? arg[6][0] : 0;
+  a07=(a07*a08);
+  a07=(a07*a06);
+  a00=(a00+a07);
+  a07=arg[6]? arg[6][7] : 0;
+  a06=arg[2]? arg[2][1] : 0;
+  a08=arg[0]? arg[0][1] : 0;
+  a06=(a06-a08);
+  a09=arg[5]? arg[5][1] : 0;
+  a06=(a06*a09);
+  a09=arg[3]? arg[3][1] : 0;
+  a10=arg[1]? arg[1][1] : 0;
+  a09=(a09-a10);
+  a11=arg[5]? arg[5][3] : 0;
+  a09=(a09*a11);
+  a06=(a06+a09);
+  a09=arg[4]? arg[4][1] : 0;
+  a06=(a06+a09);
+  a06=(a01+a06);
+  a07=(a07*a06);
+  a02=cos(a02);
+  a02=(a02*a03);
+  a03=arg[6]? arg[6][2] : 0;
+  a09=casadi_sq(a04);
+  a09=(a03*a09);
+  a02=(a02+a09);
+  a09=sin(a08);
+  a11=(a02*a09);
+  a01=(a03*a01);
+  a05=(a05+a01);
+  a08=cos(a08);
+  a01=(a05*a08);
+  a11=(a11+a01);
+  a01=arg[6]? arg[6][5] : 0;
+  a06=(a06*a01);
+  a11=(a11+a06);
+  a06=arg[6]? arg[6][1] : 0;
+  a11=(a11*a06);
+  a12=(a11*a01);
+  a07=(a07+a12);
+  a11=(a11*a08);
+  a02=(a02*a08);
+  a05=(a05*a09);
+  a02=(a02-a05);
+  a04=(a04+a10);
+  a01=(a04*a01);
+  a04=(a04*a01);
+  a02=(a02+a04);
+  a02=(a02*a06);
+  a02=(a02*a09);
+  a11=(a11-a02);
+  a11=(a11*a03);
+  a11=(a07+a11);
+  a00=(a00+a11);
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a07;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_computed_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_computed_torque_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void planar2_casadi_computed_torque_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void planar2_casadi_computed_torque_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void planar2_casadi_computed_torque_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int planar2_casadi_computed_torque_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int planar2_casadi_computed_torque_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real planar2_casadi_computed_torque_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar2_casadi_computed_torque_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar2_casadi_computed_torque_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar2_casadi_computed_torque_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s2;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar2_casadi_computed_torque_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_computed_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_computed_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* planar2_casadi_pd_gravity_impl:(q[2],qd[2],q_ref[2],qd_ref[2],qdd_ref[2],gains[4],p[9])->(tau[2]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
+  a0=arg[2]? arg[2][0] : 0;
+  a1=arg[0]? arg[0][0] : 0;
+  a0=(a0-a1);
+  a2=arg[5]? arg[5][0] : 0;
+  a0=(a0*a2);
+  a2=arg[3]? arg[3][0] : 0;
+  a3=arg[1]? arg[1][0] : 0;
+  a2=(a2-a3);
+  a3=arg[5]? arg[5][2] : 0;
+  a2=(a2*a3);
+  a0=(a0+a2);
+  a2=arg[6]? arg[6][1] : 0;
+  a3=arg[6]? arg[6][5] : 0;
+  a3=(a2*a3);
+  a4=arg[0]? arg[0][1] : 0;
+  a5=cos(a4);
+  a6=(a3*a5);
+  a7=arg[6]? arg[6][2] : 0;
+  a7=(a7*a2);
+  a6=(a6+a7);
+  a7=arg[6]? arg[6][0] : 0;
+  a2=arg[6]? arg[6][4] : 0;
+  a7=(a7*a2);
+  a6=(a6+a7);
+  a7=arg[6]? arg[6][8] : 0;
+  a2=sin(a1);
+  a2=(a7*a2);
+  a6=(a6*a2);
+  a8=sin(a4);
+  a9=(a3*a8);
+  a1=cos(a1);
+  a1=(a1*a7);
+  a9=(a9*a1);
+  a6=(a6+a9);
+  a0=(a0+a6);
+  if (res[0]!=0) res[0][0]=a0;
+  a0=arg[2]? arg[2][1] : 0;
+  a0=(a0-a4);
+  a4=arg[5]? arg[5][1] : 0;
+  a0=(a0*a4);
+  a4=arg[3]? arg[3][1] : 0;
+  a6=arg[1]? arg[1][1] : 0;
+  a4=(a4-a6);
+  a6=arg[5]? arg[5][3] : 0;
+  a4=(a4*a6);
+  a0=(a0+a4);
+  a2=(a2*a5);
+  a1=(a1*a8);
+  a2=(a2+a1);
+  a3=(a3*a2);
+  a0=(a0+a3);
+  if (res[0]!=0) res[0][1]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_pd_gravity_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f10(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_pd_gravity_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void planar2_casadi_pd_gravity_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void planar2_casadi_pd_gravity_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void planar2_casadi_pd_gravity_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int planar2_casadi_pd_gravity_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int planar2_casadi_pd_gravity_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real planar2_casadi_pd_gravity_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar2_casadi_pd_gravity_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar2_casadi_pd_gravity_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar2_casadi_pd_gravity_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s2;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar2_casadi_pd_gravity_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_pd_gravity_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar2_casadi_pd_gravity_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* planar2_casadi_forward_kinematics_impl:(q[2],p[9])->(pose[16]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -1600,7 +1910,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_forward_kinematics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_forward_kinematics_impl_checkout(void) {
@@ -1673,7 +1983,7 @@ CASADI_SYMBOL_EXPORT int planar2_casadi_forward_kinematics_impl_work_bytes(casad
 }
 
 /* planar2_casadi_jacobian_world_impl:(q[2],p[9])->(J[12]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -1701,7 +2011,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_jacobian_world_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_jacobian_world_impl_checkout(void) {
@@ -1774,7 +2084,7 @@ CASADI_SYMBOL_EXPORT int planar2_casadi_jacobian_world_impl_work_bytes(casadi_in
 }
 
 /* planar2_casadi_jacobian_local_impl:(q[2],p[9])->(J[12]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -1826,7 +2136,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_jacobian_local_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_jacobian_local_impl_checkout(void) {
@@ -1899,7 +2209,7 @@ CASADI_SYMBOL_EXPORT int planar2_casadi_jacobian_local_impl_work_bytes(casadi_in
 }
 
 /* planar2_casadi_jacobian_local_world_aligned_impl:(q[2],p[9])->(J[12]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -1939,7 +2249,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_jacobian_local_world_aligned_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_jacobian_local_world_aligned_impl_checkout(void) {
@@ -2012,7 +2322,7 @@ CASADI_SYMBOL_EXPORT int planar2_casadi_jacobian_local_world_aligned_impl_work_b
 }
 
 /* planar2_casadi_jacobian_dot_qd_impl:(q[2],qd[2],p[9])->(a[6]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=0.;
   if (res[0]!=0) res[0][0]=a0;
@@ -2059,7 +2369,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_jacobian_dot_qd_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_jacobian_dot_qd_impl_checkout(void) {
@@ -2134,7 +2444,7 @@ CASADI_SYMBOL_EXPORT int planar2_casadi_jacobian_dot_qd_impl_work_bytes(casadi_i
 }
 
 /* planar2_casadi_regressor_impl:(q[2],qd[2],qdd[2],p[9])->(Y[40]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=0.;
   if (res[0]!=0) res[0][0]=a00;
@@ -2224,7 +2534,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_regressor_impl_checkout(void) {
@@ -2301,7 +2611,7 @@ CASADI_SYMBOL_EXPORT int planar2_casadi_regressor_impl_work_bytes(casadi_int *sz
 }
 
 /* planar2_casadi_standard_parameters_impl:(p[9])->(pi[20]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=arg[0]? arg[0][0] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -2344,7 +2654,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_standard_parameters_impl_checkout(void) {
@@ -2415,7 +2725,7 @@ CASADI_SYMBOL_EXPORT int planar2_casadi_standard_parameters_impl_work_bytes(casa
 }
 
 /* planar2_casadi_base_regressor_impl:(q[2],qd[2],qdd[2],p[9])->(Y1[12]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=arg[0]? arg[0][0] : 0;
   a01=cos(a00);
@@ -2474,7 +2784,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_base_regressor_impl_checkout(void) {
@@ -2551,7 +2861,7 @@ CASADI_SYMBOL_EXPORT int planar2_casadi_base_regressor_impl_work_bytes(casadi_in
 }
 
 /* planar2_casadi_base_parameters_impl:(pi[20],p[9])->(pi_b[6]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=arg[0]? arg[0][2] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -2576,7 +2886,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_base_parameters_impl_checkout(void) {
@@ -2649,7 +2959,7 @@ CASADI_SYMBOL_EXPORT int planar2_casadi_base_parameters_impl_work_bytes(casadi_i
 }
 
 /* planar2_casadi_passivity_regressor_impl:(q[2],qd[2],qd_r[2],qdd_r[2],p[9])->(Y_r[40]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=0.;
   if (res[0]!=0) res[0][0]=a00;
@@ -2742,7 +3052,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_passivity_regressor_impl_checkout(void) {
@@ -2821,7 +3131,7 @@ CASADI_SYMBOL_EXPORT int planar2_casadi_passivity_regressor_impl_work_bytes(casa
 }
 
 /* planar2_casadi_base_passivity_regressor_impl:(q[2],qd[2],qd_r[2],qdd_r[2],p[9])->(Y_r1[12]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=arg[0]? arg[0][0] : 0;
   a01=cos(a00);
@@ -2883,7 +3193,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_casadi_base_passivity_regressor_impl_checkout(void) {

@@ -147,6 +147,42 @@ void planar2_casadi_fntsm_torque(const double *KG_RESTRICT q, const double *KG_R
     (void) planar2_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }
 
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd.
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   q_ref[2]: reference positions
+ *   qd_ref[2]: reference velocities
+ *   qdd_ref[2]: reference accelerations
+ *   gains[4]: gains [kp (n), kd (n)], every value > 0
+ *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
+ *   out[2]: tau, shape 2
+ * CasADi: planar2_casadi_computed_torque_impl, 53 operations (77 instructions). */
+void planar2_casadi_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[13];
+    (void) planar2_casadi_computed_torque_impl(arg, res, 0, w, 0);
+}
+
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused).
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   q_ref[2]: reference positions
+ *   qd_ref[2]: reference velocities
+ *   qdd_ref[2]: reference accelerations
+ *   gains[4]: gains [kp (n), kd (n)], every value > 0
+ *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)
+ *   out[2]: tau, shape 2
+ * CasADi: planar2_casadi_pd_gravity_impl, 32 operations (52 instructions). */
+void planar2_casadi_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[10];
+    (void) planar2_casadi_pd_gravity_impl(arg, res, 0, w, 0);
+}
+
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
  *   q[2]: joint positions [rad or m]
  *   p[9]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g)

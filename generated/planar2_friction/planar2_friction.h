@@ -123,6 +123,30 @@ void planar2_friction_ntsm_torque(const double *KG_RESTRICT q, const double *KG_
  * Operations: 185. */
 void planar2_friction_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. M and h include the joints' armature and friction.
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   q_ref[2]: reference positions
+ *   qd_ref[2]: reference velocities
+ *   qdd_ref[2]: reference accelerations
+ *   gains[4]: gains [kp (n), kd (n)], every value > 0
+ *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
+ *   out[2]: tau, shape 2
+ * Operations: 73. */
+void planar2_friction_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused; no friction compensation).
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   q_ref[2]: reference positions
+ *   qd_ref[2]: reference velocities
+ *   qdd_ref[2]: reference accelerations
+ *   gains[4]: gains [kp (n), kd (n)], every value > 0
+ *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
+ *   out[2]: tau, shape 2
+ * Operations: 43. */
+void planar2_friction_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
  *   q[2]: joint positions [rad or m]
  *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)

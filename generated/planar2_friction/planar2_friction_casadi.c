@@ -43,6 +43,8 @@ extern "C" {
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
+#define casadi_f22 CASADI_PREFIX(f22)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -1733,8 +1735,330 @@ CASADI_SYMBOL_EXPORT int planar2_friction_casadi_fntsm_torque_impl_work_bytes(ca
   return 0;
 }
 
-/* planar2_friction_casadi_forward_kinematics_impl:(q[2],p[13])->(pose[16]) */
+/* planar2_friction_casadi_computed_torque_impl:(q[2],qd[2],q_ref[2],qd_ref[2],qdd_ref[2],gains[4],p[13])->(tau[2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12;
+  a00=arg[6]? arg[6][6] : 0;
+  a01=arg[2]? arg[2][0] : 0;
+  a02=arg[0]? arg[0][0] : 0;
+  a01=(a01-a02);
+  a03=arg[5]? arg[5][0] : 0;
+  a01=(a01*a03);
+  a03=arg[3]? arg[3][0] : 0;
+  a04=arg[1]? arg[1][0] : 0;
+  a03=(a03-a04);
+  a05=arg[5]? arg[5][2] : 0;
+  a03=(a03*a05);
+  a01=(a01+a03);
+  a03=arg[4]? arg[4][0] : 0;
+  a01=(a01+a03);
+  a00=(a00*a01);
+  a03=arg[6]? arg[6][8] : 0;
+  a05=sin(a02);
+  a05=(a03*a05);
+  a06=arg[6]? arg[6][4] : 0;
+  a07=(a01*a06);
+  a07=(a05+a07);
+  a08=arg[6]? arg[6][0] : 0;
+  a07=(a07*a08);
+  a07=(a07*a06);
+  a00=(a00+a07);
+  a07=arg[6]? arg[6][7] : 0;
+  a06=arg[2]? arg[2][1] : 0;
+  a08=arg[0]? arg[0][1] : 0;
+  a06=(a06-a08);
+  a09=arg[5]? arg[5][1] : 0;
+  a06=(a06*a09);
+  a09=arg[3]? arg[3][1] : 0;
+  a10=arg[1]? arg[1][1] : 0;
+  a09=(a09-a10);
+  a11=arg[5]? arg[5][3] : 0;
+  a09=(a09*a11);
+  a06=(a06+a09);
+  a09=arg[4]? arg[4][1] : 0;
+  a06=(a06+a09);
+  a06=(a01+a06);
+  a07=(a07*a06);
+  a02=cos(a02);
+  a02=(a02*a03);
+  a03=arg[6]? arg[6][2] : 0;
+  a09=casadi_sq(a04);
+  a09=(a03*a09);
+  a02=(a02+a09);
+  a09=sin(a08);
+  a11=(a02*a09);
+  a01=(a03*a01);
+  a05=(a05+a01);
+  a08=cos(a08);
+  a01=(a05*a08);
+  a11=(a11+a01);
+  a01=arg[6]? arg[6][5] : 0;
+  a06=(a06*a01);
+  a11=(a11+a06);
+  a06=arg[6]? arg[6][1] : 0;
+  a11=(a11*a06);
+  a12=(a11*a01);
+  a07=(a07+a12);
+  a11=(a11*a08);
+  a02=(a02*a08);
+  a05=(a05*a09);
+  a02=(a02-a05);
+  a05=(a04+a10);
+  a01=(a05*a01);
+  a05=(a05*a01);
+  a02=(a02+a05);
+  a02=(a02*a06);
+  a02=(a02*a09);
+  a11=(a11-a02);
+  a11=(a11*a03);
+  a11=(a07+a11);
+  a00=(a00+a11);
+  a11=arg[6]? arg[6][10] : 0;
+  a03=casadi_sign(a04);
+  a11=(a11*a03);
+  a00=(a00+a11);
+  a11=arg[6]? arg[6][9] : 0;
+  a11=(a11*a04);
+  a00=(a00+a11);
+  if (res[0]!=0) res[0][0]=a00;
+  a00=arg[6]? arg[6][12] : 0;
+  a11=casadi_sign(a10);
+  a00=(a00*a11);
+  a07=(a07+a00);
+  a00=arg[6]? arg[6][11] : 0;
+  a00=(a00*a10);
+  a07=(a07+a00);
+  if (res[0]!=0) res[0][1]=a07;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar2_friction_casadi_computed_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f10(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int planar2_friction_casadi_computed_torque_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void planar2_friction_casadi_computed_torque_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void planar2_friction_casadi_computed_torque_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void planar2_friction_casadi_computed_torque_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int planar2_friction_casadi_computed_torque_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int planar2_friction_casadi_computed_torque_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real planar2_friction_casadi_computed_torque_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar2_friction_casadi_computed_torque_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar2_friction_casadi_computed_torque_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar2_friction_casadi_computed_torque_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s2;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar2_friction_casadi_computed_torque_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int planar2_friction_casadi_computed_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar2_friction_casadi_computed_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* planar2_friction_casadi_pd_gravity_impl:(q[2],qd[2],q_ref[2],qd_ref[2],qdd_ref[2],gains[4],p[13])->(tau[2]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
+  a0=arg[2]? arg[2][0] : 0;
+  a1=arg[0]? arg[0][0] : 0;
+  a0=(a0-a1);
+  a2=arg[5]? arg[5][0] : 0;
+  a0=(a0*a2);
+  a2=arg[3]? arg[3][0] : 0;
+  a3=arg[1]? arg[1][0] : 0;
+  a2=(a2-a3);
+  a3=arg[5]? arg[5][2] : 0;
+  a2=(a2*a3);
+  a0=(a0+a2);
+  a2=arg[6]? arg[6][1] : 0;
+  a3=arg[6]? arg[6][5] : 0;
+  a3=(a2*a3);
+  a4=arg[0]? arg[0][1] : 0;
+  a5=cos(a4);
+  a6=(a3*a5);
+  a7=arg[6]? arg[6][2] : 0;
+  a7=(a7*a2);
+  a6=(a6+a7);
+  a7=arg[6]? arg[6][0] : 0;
+  a2=arg[6]? arg[6][4] : 0;
+  a7=(a7*a2);
+  a6=(a6+a7);
+  a7=arg[6]? arg[6][8] : 0;
+  a2=sin(a1);
+  a2=(a7*a2);
+  a6=(a6*a2);
+  a8=sin(a4);
+  a9=(a3*a8);
+  a1=cos(a1);
+  a1=(a1*a7);
+  a9=(a9*a1);
+  a6=(a6+a9);
+  a0=(a0+a6);
+  if (res[0]!=0) res[0][0]=a0;
+  a0=arg[2]? arg[2][1] : 0;
+  a0=(a0-a4);
+  a4=arg[5]? arg[5][1] : 0;
+  a0=(a0*a4);
+  a4=arg[3]? arg[3][1] : 0;
+  a6=arg[1]? arg[1][1] : 0;
+  a4=(a4-a6);
+  a6=arg[5]? arg[5][3] : 0;
+  a4=(a4*a6);
+  a0=(a0+a4);
+  a2=(a2*a5);
+  a1=(a1*a8);
+  a2=(a2+a1);
+  a3=(a3*a2);
+  a0=(a0+a3);
+  if (res[0]!=0) res[0][1]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar2_friction_casadi_pd_gravity_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f11(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int planar2_friction_casadi_pd_gravity_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void planar2_friction_casadi_pd_gravity_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void planar2_friction_casadi_pd_gravity_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void planar2_friction_casadi_pd_gravity_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int planar2_friction_casadi_pd_gravity_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int planar2_friction_casadi_pd_gravity_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real planar2_friction_casadi_pd_gravity_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar2_friction_casadi_pd_gravity_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* planar2_friction_casadi_pd_gravity_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar2_friction_casadi_pd_gravity_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s2;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* planar2_friction_casadi_pd_gravity_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int planar2_friction_casadi_pd_gravity_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int planar2_friction_casadi_pd_gravity_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* planar2_friction_casadi_forward_kinematics_impl:(q[2],p[13])->(pose[16]) */
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -1780,7 +2104,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_forward_kinematics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_forward_kinematics_impl_checkout(void) {
@@ -1853,7 +2177,7 @@ CASADI_SYMBOL_EXPORT int planar2_friction_casadi_forward_kinematics_impl_work_by
 }
 
 /* planar2_friction_casadi_jacobian_world_impl:(q[2],p[13])->(J[12]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -1881,7 +2205,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_jacobian_world_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_jacobian_world_impl_checkout(void) {
@@ -1954,7 +2278,7 @@ CASADI_SYMBOL_EXPORT int planar2_friction_casadi_jacobian_world_impl_work_bytes(
 }
 
 /* planar2_friction_casadi_jacobian_local_impl:(q[2],p[13])->(J[12]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -2006,7 +2330,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_jacobian_local_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_jacobian_local_impl_checkout(void) {
@@ -2079,7 +2403,7 @@ CASADI_SYMBOL_EXPORT int planar2_friction_casadi_jacobian_local_impl_work_bytes(
 }
 
 /* planar2_friction_casadi_jacobian_local_world_aligned_impl:(q[2],p[13])->(J[12]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -2119,7 +2443,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_jacobian_local_world_aligned_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_jacobian_local_world_aligned_impl_checkout(void) {
@@ -2192,7 +2516,7 @@ CASADI_SYMBOL_EXPORT int planar2_friction_casadi_jacobian_local_world_aligned_im
 }
 
 /* planar2_friction_casadi_jacobian_dot_qd_impl:(q[2],qd[2],p[13])->(a[6]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=0.;
   if (res[0]!=0) res[0][0]=a0;
@@ -2239,7 +2563,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_jacobian_dot_qd_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_jacobian_dot_qd_impl_checkout(void) {
@@ -2314,7 +2638,7 @@ CASADI_SYMBOL_EXPORT int planar2_friction_casadi_jacobian_dot_qd_impl_work_bytes
 }
 
 /* planar2_friction_casadi_regressor_impl:(q[2],qd[2],qdd[2],p[13])->(Y[52]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=0.;
   if (res[0]!=0) res[0][0]=a00;
@@ -2419,7 +2743,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_regressor_impl_checkout(void) {
@@ -2496,7 +2820,7 @@ CASADI_SYMBOL_EXPORT int planar2_friction_casadi_regressor_impl_work_bytes(casad
 }
 
 /* planar2_friction_casadi_standard_parameters_impl:(p[13])->(pi[26]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=arg[0]? arg[0][0] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -2549,7 +2873,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_standard_parameters_impl_checkout(void) {
@@ -2620,7 +2944,7 @@ CASADI_SYMBOL_EXPORT int planar2_friction_casadi_standard_parameters_impl_work_b
 }
 
 /* planar2_friction_casadi_base_regressor_impl:(q[2],qd[2],qdd[2],p[13])->(Y1[24]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12;
   a00=arg[0]? arg[0][0] : 0;
@@ -2695,7 +3019,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_base_regressor_impl_checkout(void) {
@@ -2772,7 +3096,7 @@ CASADI_SYMBOL_EXPORT int planar2_friction_casadi_base_regressor_impl_work_bytes(
 }
 
 /* planar2_friction_casadi_base_parameters_impl:(pi[26],p[13])->(pi_b[12]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=arg[0]? arg[0][2] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -2809,7 +3133,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_base_parameters_impl_checkout(void) {
@@ -2882,7 +3206,7 @@ CASADI_SYMBOL_EXPORT int planar2_friction_casadi_base_parameters_impl_work_bytes
 }
 
 /* planar2_friction_casadi_passivity_regressor_impl:(q[2],qd[2],qd_r[2],qdd_r[2],p[13])->(Y_r[52]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=0.;
   if (res[0]!=0) res[0][0]=a00;
@@ -2990,7 +3314,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_passivity_regressor_impl_checkout(void) {
@@ -3069,7 +3393,7 @@ CASADI_SYMBOL_EXPORT int planar2_friction_casadi_passivity_regressor_impl_work_b
 }
 
 /* planar2_friction_casadi_base_passivity_regressor_impl:(q[2],qd[2],qd_r[2],qdd_r[2],p[13])->(Y_r1[24]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13;
   a00=arg[0]? arg[0][0] : 0;
@@ -3147,7 +3471,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f22(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int planar2_friction_casadi_base_passivity_regressor_impl_checkout(void) {

@@ -1091,6 +1091,240 @@ PyDoc_STRVAR(kg_doc_fntsm_torque,
     "ndarray\n"
     "    float64 array of shape batch + (2,) (``out`` if given).\n");
 
+/* computed_torque -> planar2_friction_casadi_computed_torque */
+static const char *const kg_names_computed_torque[] = {
+    "q",
+    "qd",
+    "q_ref",
+    "qd_ref",
+    "qdd_ref",
+    "gains",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_computed_torque[] = {
+    2,
+    2,
+    2,
+    2,
+    2,
+    4,
+    13,
+    0
+};
+static const npy_intp kg_oshape_computed_torque[] = {
+    2,
+    0
+};
+static const kg_func kg_desc_computed_torque = {
+    "computed_torque",
+    7,
+    6,
+    kg_names_computed_torque,
+    kg_sizes_computed_torque,
+    1,
+    kg_oshape_computed_torque,
+    2,
+    6,
+    kg_param_defaults,
+    13,
+    kg_param_names,
+    "q, qd, q_ref, qd_ref, qdd_ref, gains, m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, p, out, threads"
+};
+KG_FUNCTION(computed_torque, planar2_friction_casadi_computed_torque, 7, x[0], x[1], x[2], x[3], x[4], x[5], x[6], o)
+PyDoc_STRVAR(kg_doc_computed_torque,
+    "computed_torque($module, q, qd, q_ref, qd_ref, qdd_ref, gains, *, "
+    "m1=60.0, "
+    "m2=45.0, "
+    "l1=0.55, "
+    "l2=0.59, "
+    "r1=0.31, "
+    "r2=0.35, "
+    "I1=1.1, "
+    "I2=1.45, "
+    "g=9.8, "
+    "Fv1=9.5, "
+    "Fc1=10.62, "
+    "Fv2=3.98, "
+    "Fc2=6.36, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. M and h include the joints' armature and friction.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (2,) or (..., 2)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (2,) or (..., 2)\n"
+    "    joint velocities\n"
+    "q_ref : array_like, shape (2,) or (..., 2)\n"
+    "    reference positions\n"
+    "qd_ref : array_like, shape (2,) or (..., 2)\n"
+    "    reference velocities\n"
+    "qdd_ref : array_like, shape (2,) or (..., 2)\n"
+    "    reference accelerations\n"
+    "gains : array_like, shape (4,) or (..., 4)\n"
+    "    gains [kp (n), kd (n)], every value > 0\n"
+    "m1 : float, default 60.0\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "m2 : float, default 45.0\n"
+    "    Runtime parameter 1 (p[1]), keyword-only.\n"
+    "l1 : float, default 0.55\n"
+    "    Runtime parameter 2 (p[2]), keyword-only.\n"
+    "l2 : float, default 0.59\n"
+    "    Runtime parameter 3 (p[3]), keyword-only.\n"
+    "r1 : float, default 0.31\n"
+    "    Runtime parameter 4 (p[4]), keyword-only.\n"
+    "r2 : float, default 0.35\n"
+    "    Runtime parameter 5 (p[5]), keyword-only.\n"
+    "I1 : float, default 1.1\n"
+    "    Runtime parameter 6 (p[6]), keyword-only.\n"
+    "I2 : float, default 1.45\n"
+    "    Runtime parameter 7 (p[7]), keyword-only.\n"
+    "g : float, default 9.8\n"
+    "    Runtime parameter 8 (p[8]), keyword-only.\n"
+    "Fv1 : float, default 9.5\n"
+    "    Runtime parameter 9 (p[9]), keyword-only.\n"
+    "Fc1 : float, default 10.62\n"
+    "    Runtime parameter 10 (p[10]), keyword-only.\n"
+    "Fv2 : float, default 3.98\n"
+    "    Runtime parameter 11 (p[11]), keyword-only.\n"
+    "Fc2 : float, default 6.36\n"
+    "    Runtime parameter 12 (p[12]), keyword-only.\n"
+    "p : array_like, shape (13,) or (..., 13), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (2,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (2,) (``out`` if given).\n");
+
+/* pd_gravity -> planar2_friction_casadi_pd_gravity */
+static const char *const kg_names_pd_gravity[] = {
+    "q",
+    "qd",
+    "q_ref",
+    "qd_ref",
+    "qdd_ref",
+    "gains",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_pd_gravity[] = {
+    2,
+    2,
+    2,
+    2,
+    2,
+    4,
+    13,
+    0
+};
+static const npy_intp kg_oshape_pd_gravity[] = {
+    2,
+    0
+};
+static const kg_func kg_desc_pd_gravity = {
+    "pd_gravity",
+    7,
+    6,
+    kg_names_pd_gravity,
+    kg_sizes_pd_gravity,
+    1,
+    kg_oshape_pd_gravity,
+    2,
+    6,
+    kg_param_defaults,
+    13,
+    kg_param_names,
+    "q, qd, q_ref, qd_ref, qdd_ref, gains, m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, p, out, threads"
+};
+KG_FUNCTION(pd_gravity, planar2_friction_casadi_pd_gravity, 7, x[0], x[1], x[2], x[3], x[4], x[5], x[6], o)
+PyDoc_STRVAR(kg_doc_pd_gravity,
+    "pd_gravity($module, q, qd, q_ref, qd_ref, qdd_ref, gains, *, "
+    "m1=60.0, "
+    "m2=45.0, "
+    "l1=0.55, "
+    "l2=0.59, "
+    "r1=0.31, "
+    "r2=0.35, "
+    "I1=1.1, "
+    "I2=1.45, "
+    "g=9.8, "
+    "Fv1=9.5, "
+    "Fc1=10.62, "
+    "Fv2=3.98, "
+    "Fc2=6.36, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused; no friction compensation).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (2,) or (..., 2)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (2,) or (..., 2)\n"
+    "    joint velocities\n"
+    "q_ref : array_like, shape (2,) or (..., 2)\n"
+    "    reference positions\n"
+    "qd_ref : array_like, shape (2,) or (..., 2)\n"
+    "    reference velocities\n"
+    "qdd_ref : array_like, shape (2,) or (..., 2)\n"
+    "    reference accelerations\n"
+    "gains : array_like, shape (4,) or (..., 4)\n"
+    "    gains [kp (n), kd (n)], every value > 0\n"
+    "m1 : float, default 60.0\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "m2 : float, default 45.0\n"
+    "    Runtime parameter 1 (p[1]), keyword-only.\n"
+    "l1 : float, default 0.55\n"
+    "    Runtime parameter 2 (p[2]), keyword-only.\n"
+    "l2 : float, default 0.59\n"
+    "    Runtime parameter 3 (p[3]), keyword-only.\n"
+    "r1 : float, default 0.31\n"
+    "    Runtime parameter 4 (p[4]), keyword-only.\n"
+    "r2 : float, default 0.35\n"
+    "    Runtime parameter 5 (p[5]), keyword-only.\n"
+    "I1 : float, default 1.1\n"
+    "    Runtime parameter 6 (p[6]), keyword-only.\n"
+    "I2 : float, default 1.45\n"
+    "    Runtime parameter 7 (p[7]), keyword-only.\n"
+    "g : float, default 9.8\n"
+    "    Runtime parameter 8 (p[8]), keyword-only.\n"
+    "Fv1 : float, default 9.5\n"
+    "    Runtime parameter 9 (p[9]), keyword-only.\n"
+    "Fc1 : float, default 10.62\n"
+    "    Runtime parameter 10 (p[10]), keyword-only.\n"
+    "Fv2 : float, default 3.98\n"
+    "    Runtime parameter 11 (p[11]), keyword-only.\n"
+    "Fc2 : float, default 6.36\n"
+    "    Runtime parameter 12 (p[12]), keyword-only.\n"
+    "p : array_like, shape (13,) or (..., 13), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (2,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (2,) (``out`` if given).\n");
+
 /* forward_kinematics -> planar2_friction_casadi_forward_kinematics */
 static const char *const kg_names_forward_kinematics[] = {
     "q",
@@ -2227,6 +2461,10 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_ntsm_torque},
     {"fntsm_torque", (PyCFunction)(void (*)(void))kg_py_fntsm_torque,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_fntsm_torque},
+    {"computed_torque", (PyCFunction)(void (*)(void))kg_py_computed_torque,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_computed_torque},
+    {"pd_gravity", (PyCFunction)(void (*)(void))kg_py_pd_gravity,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_pd_gravity},
     {"forward_kinematics", (PyCFunction)(void (*)(void))kg_py_forward_kinematics,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics},
     {"jacobian_world", (PyCFunction)(void (*)(void))kg_py_jacobian_world,

@@ -713,6 +713,155 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_D
     return out
 
 
+def computed_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
+    """Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. M and h include the joints' armature and friction.
+
+    Operations: 73. Output shape: batch + (2,).
+    """
+    _kg.threads("computed_torque", threads)
+    q = _kg.array("computed_torque", "q", q, 2)
+    qd = _kg.array("computed_torque", "qd", qd, 2)
+    q_ref = _kg.array("computed_torque", "q_ref", q_ref, 2)
+    qd_ref = _kg.array("computed_torque", "qd_ref", qd_ref, 2)
+    qdd_ref = _kg.array("computed_torque", "qdd_ref", qdd_ref, 2)
+    gains = _kg.array("computed_torque", "gains", gains, 4)
+    p = _kg.params("computed_torque", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
+    _inputs = (q, qd, q_ref, qd_ref, qdd_ref, gains, p, )
+    batch = _kg.batch("computed_torque", ['q', 'qd', 'q_ref', 'qd_ref', 'qdd_ref', 'gains', 'p'], _inputs)
+    out = _kg.output("computed_torque", out, batch + (2,), ['q', 'qd', 'q_ref', 'qd_ref', 'qdd_ref', 'gains', 'p'], _inputs)
+    q1 = q[..., 0]
+    q2 = q[..., 1]
+    qd1 = qd[..., 0]
+    qd2 = qd[..., 1]
+    q_ref1 = q_ref[..., 0]
+    q_ref2 = q_ref[..., 1]
+    qd_ref1 = qd_ref[..., 0]
+    qd_ref2 = qd_ref[..., 1]
+    qdd_ref1 = qdd_ref[..., 0]
+    qdd_ref2 = qdd_ref[..., 1]
+    gain_kp1 = gains[..., 0]
+    gain_kp2 = gains[..., 1]
+    gain_kd1 = gains[..., 2]
+    gain_kd2 = gains[..., 3]
+    m1 = p[..., 0]
+    m2 = p[..., 1]
+    l1 = p[..., 2]
+    r1 = p[..., 4]
+    r2 = p[..., 5]
+    I1 = p[..., 6]
+    I2 = p[..., 7]
+    g = p[..., 8]
+    Fv1 = p[..., 9]
+    Fc1 = p[..., 10]
+    Fv2 = p[..., 11]
+    Fc2 = p[..., 12]
+    _bl0 = q_ref1 - q1
+    _bl1 = qd_ref1 - qd1
+    _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1
+    _bl3 = q_ref2 - q2
+    _bl4 = qd_ref2 - qd2
+    _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2
+    _bl6 = _bl2 + qdd_ref1
+    _bl7 = _bl5 + qdd_ref2
+    qdd1 = _bl6
+    qdd2 = _bl7
+    s_q1 = numpy.sin(q1)
+    c_q1 = numpy.cos(q1)
+    s_q2 = numpy.sin(q2)
+    c_q2 = numpy.cos(q2)
+    _r20 = -g*s_q1
+    _r21 = -c_q1*g
+    _t10 = -_r21
+    _r32 = _t10 + l1*qd1*qd1
+    _t12 = _r32*s_q2
+    _t13 = _r32*c_q2
+    _r35 = qd1 + qd2
+    _t14 = _r35*r2
+    _r36 = _t14
+    _t15 = _r35*_r36
+    _t17 = -_r20
+    _r48 = _t17 + qdd1*r1
+    _r49 = _r48*m1
+    _r50 = I1*qdd1 + _r49*r1
+    _r51 = _t17 + l1*qdd1
+    _r52 = _t12 + _r51*c_q2
+    _r53 = _t13 - _r51*s_q2
+    _r54 = qdd1 + qdd2
+    _r55 = _r52 + _r54*r2
+    _r56 = _r53 + _t15
+    _r57 = _r55*m2
+    _r58 = _r56*m2
+    _r59 = I2*_r54 + _r57*r2
+    _r60 = _r57*c_q2 - _r58*s_q2
+    _r62 = _r59 + _r60*l1
+    _r63 = _r50 + _r62
+    out[...] = 0.0
+    out[..., 0] = _r63 + Fc1*numpy.sign(qd1) + Fv1*qd1
+    out[..., 1] = _r59 + Fc2*numpy.sign(qd2) + Fv2*qd2
+    return out
+
+
+def pd_gravity(q, qd, q_ref, qd_ref, qdd_ref, gains, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
+    """PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused; no friction compensation).
+
+    Operations: 43. Output shape: batch + (2,).
+    """
+    _kg.threads("pd_gravity", threads)
+    q = _kg.array("pd_gravity", "q", q, 2)
+    qd = _kg.array("pd_gravity", "qd", qd, 2)
+    q_ref = _kg.array("pd_gravity", "q_ref", q_ref, 2)
+    qd_ref = _kg.array("pd_gravity", "qd_ref", qd_ref, 2)
+    qdd_ref = _kg.array("pd_gravity", "qdd_ref", qdd_ref, 2)
+    gains = _kg.array("pd_gravity", "gains", gains, 4)
+    p = _kg.params("pd_gravity", p, PARAMETERS, (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2, ), _DEFAULTS)
+    _inputs = (q, qd, q_ref, qd_ref, qdd_ref, gains, p, )
+    batch = _kg.batch("pd_gravity", ['q', 'qd', 'q_ref', 'qd_ref', 'qdd_ref', 'gains', 'p'], _inputs)
+    out = _kg.output("pd_gravity", out, batch + (2,), ['q', 'qd', 'q_ref', 'qd_ref', 'qdd_ref', 'gains', 'p'], _inputs)
+    q1 = q[..., 0]
+    q2 = q[..., 1]
+    qd1 = qd[..., 0]
+    qd2 = qd[..., 1]
+    q_ref1 = q_ref[..., 0]
+    q_ref2 = q_ref[..., 1]
+    qd_ref1 = qd_ref[..., 0]
+    qd_ref2 = qd_ref[..., 1]
+    gain_kp1 = gains[..., 0]
+    gain_kp2 = gains[..., 1]
+    gain_kd1 = gains[..., 2]
+    gain_kd2 = gains[..., 3]
+    m1 = p[..., 0]
+    m2 = p[..., 1]
+    l1 = p[..., 2]
+    r1 = p[..., 4]
+    r2 = p[..., 5]
+    g = p[..., 8]
+    _bl0 = q_ref1 - q1
+    _bl1 = qd_ref1 - qd1
+    _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1
+    _bl3 = q_ref2 - q2
+    _bl4 = qd_ref2 - qd2
+    _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2
+    s_q1 = numpy.sin(q1)
+    c_q1 = numpy.cos(q1)
+    s_q2 = numpy.sin(q2)
+    c_q2 = numpy.cos(q2)
+    _t0 = m2*r2
+    _r0 = -_t0
+    _r2 = -_r0*s_q2
+    _r3 = _r0*c_q2
+    _r14 = _r3 - l1*m2 - m1*r1
+    _r20 = -g*s_q1
+    _r21 = -c_q1*g
+    _t7 = _r20*c_q2
+    _r22 = _t7 + _r21*s_q2
+    _r24 = _r14*_r20 - _r2*_r21
+    _r25 = _r0*_r22
+    out[...] = 0.0
+    out[..., 0] = _bl2 + _r24
+    out[..., 1] = _bl5 + _r25
+    return out
+
+
 def forward_kinematics(q, *, m1=_DEFAULTS[0], m2=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], r1=_DEFAULTS[4], r2=_DEFAULTS[5], I1=_DEFAULTS[6], I2=_DEFAULTS[7], g=_DEFAULTS[8], Fv1=_DEFAULTS[9], Fc1=_DEFAULTS[10], Fv2=_DEFAULTS[11], Fc2=_DEFAULTS[12], p=None, out=None, threads=None):
     """Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
 

@@ -58,6 +58,8 @@ KG_SIMD_LINK void planar2_friction_friction_torque_simd(const kg_vd *KG_RESTRICT
 KG_SIMD_LINK void planar2_friction_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void planar2_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void planar2_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void planar2_friction_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void planar2_friction_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void planar2_friction_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void planar2_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
@@ -74,7 +76,7 @@ KG_SIMD_LINK void planar2_friction_base_passivity_regressor_simd(const kg_vd *KG
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void planar2_friction_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -105,7 +107,7 @@ KG_SIMD_LINK void planar2_friction_mass_matrix_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Christoffel Coriolis matrix C(q, qd). */
 KG_SIMD_LINK void planar2_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -144,7 +146,7 @@ KG_SIMD_LINK void planar2_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void planar2_friction_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -176,7 +178,7 @@ KG_SIMD_LINK void planar2_friction_gravity_simd(const kg_vd *KG_RESTRICT q, cons
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* h = C(q, qd) qd + G(q) + tau_f(qd). */
 KG_SIMD_LINK void planar2_friction_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -226,7 +228,7 @@ KG_SIMD_LINK void planar2_friction_nonlinear_effects_simd(const kg_vd *KG_RESTRI
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* tau = M(q) qdd + C(q, qd) qd + G(q) + tau_f(qd). */
 KG_SIMD_LINK void planar2_friction_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -356,7 +358,7 @@ KG_SIMD_LINK void planar2_friction_forward_dynamics_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Joint friction tau_f = Fv qd + Fc sgn(qd) + offset, sgn(0) = 0. */
 KG_SIMD_LINK void planar2_friction_friction_torque_simd(const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -659,7 +661,131 @@ KG_SIMD_LINK void planar2_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
+#if KG_SIMD_DEFINES(2)
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. M and h include the joints' armature and friction. */
+KG_SIMD_LINK void planar2_friction_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qdd_ref1 = qdd_ref[0];
+    const kg_vd qdd_ref2 = qdd_ref[1];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kd1 = gains[2];
+    const kg_vd gain_kd2 = gains[3];
+    const kg_vd m1 = p[0];
+    const kg_vd m2 = p[1];
+    const kg_vd l1 = p[2];
+    const kg_vd r1 = p[4];
+    const kg_vd r2 = p[5];
+    const kg_vd I1 = p[6];
+    const kg_vd I2 = p[7];
+    const kg_vd g = p[8];
+    const kg_vd Fv1 = p[9];
+    const kg_vd Fc1 = p[10];
+    const kg_vd Fv2 = p[11];
+    const kg_vd Fc2 = p[12];
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = _bl2 + qdd_ref1;
+    const kg_vd _bl7 = _bl5 + qdd_ref2;
+    const kg_vd qdd1 = _bl6;
+    const kg_vd qdd2 = _bl7;
+    kg_vd s_q1, c_q1;
+    kg_vsincos(q1, &s_q1, &c_q1);
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    const kg_vd _r20 = -g*s_q1;
+    const kg_vd _r21 = -c_q1*g;
+    const kg_vd _t10 = -_r21;
+    const kg_vd _r32 = _t10 + l1*qd1*qd1;
+    const kg_vd _t12 = _r32*s_q2;
+    const kg_vd _t13 = _r32*c_q2;
+    const kg_vd _r35 = qd1 + qd2;
+    const kg_vd _t14 = _r35*r2;
+    const kg_vd _r36 = _t14;
+    const kg_vd _t15 = _r35*_r36;
+    const kg_vd _t17 = -_r20;
+    const kg_vd _r48 = _t17 + qdd1*r1;
+    const kg_vd _r49 = _r48*m1;
+    const kg_vd _r50 = I1*qdd1 + _r49*r1;
+    const kg_vd _r51 = _t17 + l1*qdd1;
+    const kg_vd _r52 = _t12 + _r51*c_q2;
+    const kg_vd _r53 = _t13 - _r51*s_q2;
+    const kg_vd _r54 = qdd1 + qdd2;
+    const kg_vd _r55 = _r52 + _r54*r2;
+    const kg_vd _r56 = _r53 + _t15;
+    const kg_vd _r57 = _r55*m2;
+    const kg_vd _r58 = _r56*m2;
+    const kg_vd _r59 = I2*_r54 + _r57*r2;
+    const kg_vd _r60 = _r57*c_q2 - _r58*s_q2;
+    const kg_vd _r62 = _r59 + _r60*l1;
+    const kg_vd _r63 = _r50 + _r62;
+    out[0] = _r63 + Fc1*kg_vsign(qd1) + Fv1*qd1;
+    out[1] = _r59 + Fc2*kg_vsign(qd2) + Fv2*qd2;
+}
+#endif
+
 #if KG_SIMD_DEFINES(0)
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused; no friction compensation). */
+KG_SIMD_LINK void planar2_friction_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kd1 = gains[2];
+    const kg_vd gain_kd2 = gains[3];
+    const kg_vd m1 = p[0];
+    const kg_vd m2 = p[1];
+    const kg_vd l1 = p[2];
+    const kg_vd r1 = p[4];
+    const kg_vd r2 = p[5];
+    const kg_vd g = p[8];
+    (void) qdd_ref;
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    kg_vd s_q1, c_q1;
+    kg_vsincos(q1, &s_q1, &c_q1);
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    const kg_vd _t0 = m2*r2;
+    const kg_vd _r0 = -_t0;
+    const kg_vd _r2 = -_r0*s_q2;
+    const kg_vd _r3 = _r0*c_q2;
+    const kg_vd _r14 = _r3 - l1*m2 - m1*r1;
+    const kg_vd _r20 = -g*s_q1;
+    const kg_vd _r21 = -c_q1*g;
+    const kg_vd _t7 = _r20*c_q2;
+    const kg_vd _r22 = _t7 + _r21*s_q2;
+    const kg_vd _r24 = _r14*_r20 - _r2*_r21;
+    const kg_vd _r25 = _r0*_r22;
+    out[0] = _bl2 + _r24;
+    out[1] = _bl5 + _r25;
+}
+#endif
+
+#if KG_SIMD_DEFINES(1)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void planar2_friction_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -721,7 +847,7 @@ KG_SIMD_LINK void planar2_friction_jacobian_world_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void planar2_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -831,7 +957,7 @@ KG_SIMD_LINK void planar2_friction_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void planar2_friction_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -916,7 +1042,7 @@ KG_SIMD_LINK void planar2_friction_regressor_simd(const kg_vd *KG_RESTRICT q, co
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Standard parameters pi of the description (26): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void planar2_friction_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -961,7 +1087,7 @@ KG_SIMD_LINK void planar2_friction_standard_parameters_simd(const kg_vd *KG_REST
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Base regressor Y1 (12 independent columns of Y, rank tolerance 1.2e-14): tau = Y1 pi_b. */
 KG_SIMD_LINK void planar2_friction_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1018,7 +1144,7 @@ KG_SIMD_LINK void planar2_friction_base_regressor_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Base parameters pi_b = pi1 + K pi2 (12 of 26; K exact). */
 KG_SIMD_LINK void planar2_friction_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1051,7 +1177,7 @@ KG_SIMD_LINK void planar2_friction_base_parameters_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) + tau_f(qd) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void planar2_friction_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1139,7 +1265,7 @@ KG_SIMD_LINK void planar2_friction_passivity_regressor_simd(const kg_vd *KG_REST
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Base passivity regressor Y_r1 (12 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b. */
 KG_SIMD_LINK void planar2_friction_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {

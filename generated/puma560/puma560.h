@@ -104,6 +104,30 @@ void puma560_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT 
  * Operations: 908. */
 void puma560_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd.
+ *   q[6]: joint positions [rad or m]
+ *   qd[6]: joint velocities
+ *   q_ref[6]: reference positions
+ *   qd_ref[6]: reference velocities
+ *   qdd_ref[6]: reference accelerations
+ *   gains[12]: gains [kp (n), kd (n)], every value > 0
+ *   p[1]: runtime parameters (g)
+ *   out[6]: tau, shape 6
+ * Operations: 592. */
+void puma560_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused).
+ *   q[6]: joint positions [rad or m]
+ *   qd[6]: joint velocities
+ *   q_ref[6]: reference positions
+ *   qd_ref[6]: reference velocities
+ *   qdd_ref[6]: reference accelerations
+ *   gains[12]: gains [kp (n), kd (n)], every value > 0
+ *   p[1]: runtime parameters (g)
+ *   out[6]: tau, shape 6
+ * Operations: 97. */
+void puma560_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
  *   q[6]: joint positions [rad or m]
  *   out[16]: pose, shape 4x4

@@ -42,6 +42,8 @@ extern "C" {
 #define casadi_f18 CASADI_PREFIX(f18)
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -58,6 +60,7 @@ extern "C" {
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_s7 CASADI_PREFIX(s7)
+#define casadi_s8 CASADI_PREFIX(s8)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 
@@ -102,10 +105,11 @@ static const casadi_int casadi_s0[3] = {6, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
 static const casadi_int casadi_s2[3] = {36, 1, 1};
 static const casadi_int casadi_s3[3] = {29, 1, 1};
-static const casadi_int casadi_s4[3] = {16, 1, 1};
-static const casadi_int casadi_s5[3] = {360, 1, 1};
-static const casadi_int casadi_s6[3] = {60, 1, 1};
-static const casadi_int casadi_s7[3] = {216, 1, 1};
+static const casadi_int casadi_s4[3] = {12, 1, 1};
+static const casadi_int casadi_s5[3] = {16, 1, 1};
+static const casadi_int casadi_s6[3] = {360, 1, 1};
+static const casadi_int casadi_s7[3] = {60, 1, 1};
+static const casadi_int casadi_s8[3] = {216, 1, 1};
 
 /* puma560_casadi_mass_matrix_impl:(q[6],p)->(M[36]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -6619,8 +6623,937 @@ CASADI_SYMBOL_EXPORT int puma560_casadi_fntsm_torque_impl_work_bytes(casadi_int 
   return 0;
 }
 
-/* puma560_casadi_forward_kinematics_impl:(q[6])->(pose[16]) */
+/* puma560_casadi_computed_torque_impl:(q[6],qd[6],q_ref[6],qd_ref[6],qdd_ref[6],gains[12],p)->(tau[6]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102;
+  a000=3.4999999999999998e-01;
+  a001=arg[2]? arg[2][0] : 0;
+  a002=arg[0]? arg[0][0] : 0;
+  a001=(a001-a002);
+  a002=arg[5]? arg[5][0] : 0;
+  a001=(a001*a002);
+  a002=arg[3]? arg[3][0] : 0;
+  a003=arg[1]? arg[1][0] : 0;
+  a002=(a002-a003);
+  a004=arg[5]? arg[5][6] : 0;
+  a002=(a002*a004);
+  a001=(a001+a002);
+  a002=arg[4]? arg[4][0] : 0;
+  a001=(a001+a002);
+  a000=(a000*a001);
+  a002=1.3000000000000000e-01;
+  a004=arg[0]? arg[0][1] : 0;
+  a005=sin(a004);
+  a006=(a001*a005);
+  a007=cos(a004);
+  a008=(a007*a003);
+  a009=arg[1]? arg[1][1] : 0;
+  a010=(a008*a009);
+  a006=(a006+a010);
+  a010=(a002*a006);
+  a011=-5.3900000000000003e-01;
+  a012=(a011*a009);
+  a013=(a008*a012);
+  a014=5.2400000000000002e-01;
+  a015=(a014*a008);
+  a016=(a015*a009);
+  a013=(a013+a016);
+  a010=(a010-a013);
+  a013=-1.0439999999999999e-01;
+  a016=2.2750000000000001e-01;
+  a017=(a016*a008);
+  a018=-6.0000000000000001e-03;
+  a019=(a018*a009);
+  a017=(a017+a019);
+  a019=(a008*a017);
+  a003=(a003*a005);
+  a020=6.8000000000000005e-02;
+  a021=(a020*a009);
+  a022=-2.2750000000000001e-01;
+  a023=(a022*a003);
+  a021=(a021+a023);
+  a023=(a003*a021);
+  a019=(a019-a023);
+  a001=(a007*a001);
+  a023=(a003*a009);
+  a001=(a001-a023);
+  a024=(a020*a001);
+  a019=(a019+a024);
+  a024=(a018*a006);
+  a019=(a019+a024);
+  a013=(a013*a019);
+  a010=(a010+a013);
+  a013=-3.9584999999999999e+00;
+  a024=arg[6]? arg[6][0] : 0;
+  a025=(a007*a024);
+  a026=(a020*a008);
+  a027=(a018*a003);
+  a026=(a026+a027);
+  a027=(a003*a026);
+  a027=(a025+a027);
+  a017=(a017*a009);
+  a027=(a027+a017);
+  a017=arg[2]? arg[2][1] : 0;
+  a017=(a017-a004);
+  a004=arg[5]? arg[5][1] : 0;
+  a017=(a017*a004);
+  a004=arg[3]? arg[3][1] : 0;
+  a004=(a004-a009);
+  a028=arg[5]? arg[5][7] : 0;
+  a004=(a004*a028);
+  a017=(a017+a004);
+  a004=arg[4]? arg[4][1] : 0;
+  a017=(a017+a004);
+  a020=(a020*a017);
+  a027=(a027+a020);
+  a022=(a022*a006);
+  a027=(a027+a022);
+  a013=(a013*a027);
+  a010=(a010+a013);
+  a013=arg[0]? arg[0][2] : 0;
+  a022=cos(a013);
+  a020=(a008*a022);
+  a004=sin(a013);
+  a028=(a003*a004);
+  a020=(a020-a028);
+  a028=6.6000000000000003e-02;
+  a029=arg[1]? arg[1][2] : 0;
+  a030=(a009+a029);
+  a031=(a028*a030);
+  a032=(a020*a031);
+  a033=1.2500000000000001e-02;
+  a034=(a033*a020);
+  a035=(a030*a034);
+  a032=(a032-a035);
+  a035=(a006*a022);
+  a036=(a001*a004);
+  a035=(a035+a036);
+  a036=(a020*a029);
+  a035=(a035+a036);
+  a036=(a028*a035);
+  a032=(a032+a036);
+  a036=-3.3600000000000002e-01;
+  a037=-4.3180000000000002e-01;
+  a023=(a037*a023);
+  a038=4.3180000000000002e-01;
+  a039=(a038*a001);
+  a023=(a023+a039);
+  a039=1.6414999999999999e-01;
+  a040=(a039*a020);
+  a041=7.0000000000000007e-02;
+  a042=(a041*a030);
+  a040=(a040-a042);
+  a042=(a020*a040);
+  a043=(a003*a022);
+  a044=(a008*a004);
+  a043=(a043+a044);
+  a044=-1.6414999999999999e-01;
+  a045=(a044*a043);
+  a046=(a043*a045);
+  a042=(a042-a046);
+  a042=(a023+a042);
+  a046=-7.0000000000000007e-02;
+  a047=(a046*a035);
+  a042=(a042+a047);
+  a036=(a036*a042);
+  a032=(a032+a036);
+  a036=-7.8791999999999995e-01;
+  a047=(a038*a008);
+  a047=(a003*a047);
+  a025=(a025+a047);
+  a047=(a038*a017);
+  a025=(a025+a047);
+  a047=(a025*a022);
+  a024=(a024*a005);
+  a048=casadi_sq(a008);
+  a048=(a037*a048);
+  a048=(a024+a048);
+  a049=casadi_sq(a009);
+  a049=(a037*a049);
+  a048=(a048+a049);
+  a049=(a048*a004);
+  a047=(a047-a049);
+  a046=(a046*a043);
+  a049=(a043*a046);
+  a040=(a030*a040);
+  a049=(a049+a040);
+  a049=(a047+a049);
+  a044=(a044*a035);
+  a049=(a049+a044);
+  a036=(a036*a049);
+  a032=(a032+a036);
+  a036=arg[1]? arg[1][3] : 0;
+  a044=(a020+a036);
+  a040=1.8000000000000000e-03;
+  a050=arg[0]? arg[0][3] : 0;
+  a051=cos(a050);
+  a052=(a030*a051);
+  a053=sin(a050);
+  a054=(a043*a053);
+  a052=(a052+a054);
+  a054=(a040*a052);
+  a055=(a044*a054);
+  a056=1.2999999999999999e-03;
+  a057=(a056*a044);
+  a058=(a052*a057);
+  a055=(a055-a058);
+  a058=(a035*a051);
+  a059=arg[2]? arg[2][2] : 0;
+  a059=(a059-a013);
+  a013=arg[5]? arg[5][2] : 0;
+  a059=(a059*a013);
+  a013=arg[3]? arg[3][2] : 0;
+  a013=(a013-a029);
+  a060=arg[5]? arg[5][8] : 0;
+  a013=(a013*a060);
+  a059=(a059+a013);
+  a013=arg[4]? arg[4][2] : 0;
+  a059=(a059+a013);
+  a059=(a017+a059);
+  a013=(a059*a053);
+  a058=(a058-a013);
+  a013=(a052*a036);
+  a058=(a058-a013);
+  a013=(a040*a058);
+  a055=(a055+a013);
+  a013=-3.6965599999999998e-01;
+  a060=1.5004999999999999e-01;
+  a061=casadi_sq(a020);
+  a062=(a060*a061);
+  a063=casadi_sq(a043);
+  a063=(a060*a063);
+  a062=(a062+a063);
+  a063=2.0299999999999985e-02;
+  a064=(a063*a043);
+  a064=(a064*a030);
+  a062=(a062-a064);
+  a023=(a023+a062);
+  a062=(a001*a022);
+  a006=(a006*a004);
+  a062=(a062-a006);
+  a029=(a043*a029);
+  a062=(a062-a029);
+  a029=(a063*a062);
+  a023=(a023+a029);
+  a029=(a023*a051);
+  a048=(a048*a022);
+  a025=(a025*a004);
+  a048=(a048+a025);
+  a025=-2.0299999999999985e-02;
+  a061=(a025*a061);
+  a006=casadi_sq(a030);
+  a006=(a025*a006);
+  a061=(a061+a006);
+  a006=-1.5004999999999999e-01;
+  a064=(a006*a043);
+  a064=(a030*a064);
+  a061=(a061-a064);
+  a061=(a048+a061);
+  a064=(a060*a062);
+  a061=(a061+a064);
+  a064=(a061*a053);
+  a029=(a029-a064);
+  a064=4.5079999999999998e-01;
+  a065=(a064*a052);
+  a066=(a044*a065);
+  a066=(a029-a066);
+  a067=-4.5079999999999998e-01;
+  a068=(a067*a058);
+  a066=(a066+a068);
+  a013=(a013*a066);
+  a055=(a055+a013);
+  a013=arg[0]? arg[0][4] : 0;
+  a068=cos(a013);
+  a069=(a044*a068);
+  a070=(a043*a051);
+  a071=(a030*a053);
+  a070=(a070-a071);
+  a071=sin(a013);
+  a072=(a070*a071);
+  a069=(a069-a072);
+  a072=4.0000000000000002e-04;
+  a073=arg[1]? arg[1][4] : 0;
+  a074=(a052+a073);
+  a075=(a072*a074);
+  a076=(a069*a075);
+  a077=2.9999999999999997e-04;
+  a078=(a077*a069);
+  a079=(a074*a078);
+  a076=(a076-a079);
+  a079=(a058*a068);
+  a080=arg[3]? arg[3][3] : 0;
+  a080=(a080-a036);
+  a081=arg[5]? arg[5][9] : 0;
+  a080=(a080*a081);
+  a081=arg[2]? arg[2][3] : 0;
+  a081=(a081-a050);
+  a050=arg[5]? arg[5][3] : 0;
+  a081=(a081*a050);
+  a080=(a080+a081);
+  a081=arg[4]? arg[4][3] : 0;
+  a080=(a080+a081);
+  a080=(a062+a080);
+  a081=(a080*a071);
+  a079=(a079+a081);
+  a081=(a069*a073);
+  a079=(a079+a081);
+  a081=(a077*a079);
+  a076=(a076+a081);
+  a081=arg[1]? arg[1][5] : 0;
+  a050=(a069+a081);
+  a082=1.4999999999999999e-04;
+  a083=arg[0]? arg[0][5] : 0;
+  a084=cos(a083);
+  a085=(a074*a084);
+  a086=(a070*a068);
+  a087=(a044*a071);
+  a086=(a086+a087);
+  a087=sin(a083);
+  a088=(a086*a087);
+  a085=(a085+a088);
+  a088=(a082*a085);
+  a089=(a050*a088);
+  a090=4.0000000000000003e-05;
+  a091=(a090*a050);
+  a092=(a085*a091);
+  a089=(a089-a092);
+  a092=(a079*a084);
+  a093=(a059*a051);
+  a094=(a035*a053);
+  a093=(a093+a094);
+  a036=(a070*a036);
+  a093=(a093+a036);
+  a036=arg[2]? arg[2][4] : 0;
+  a036=(a036-a013);
+  a013=arg[5]? arg[5][4] : 0;
+  a036=(a036*a013);
+  a013=arg[3]? arg[3][4] : 0;
+  a013=(a013-a073);
+  a094=arg[5]? arg[5][10] : 0;
+  a013=(a013*a094);
+  a036=(a036+a013);
+  a013=arg[4]? arg[4][4] : 0;
+  a036=(a036+a013);
+  a036=(a093+a036);
+  a013=(a036*a087);
+  a092=(a092-a013);
+  a013=(a085*a081);
+  a092=(a092-a013);
+  a013=(a082*a092);
+  a089=(a089+a013);
+  a013=-2.8799999999999976e-03;
+  a094=(a038*a052);
+  a094=(a044*a094);
+  a029=(a029-a094);
+  a094=(a037*a058);
+  a029=(a029+a094);
+  a094=(a029*a084);
+  a061=(a061*a051);
+  a023=(a023*a053);
+  a061=(a061+a023);
+  a023=(a038*a070);
+  a023=(a023*a044);
+  a023=(a061+a023);
+  a095=(a038*a093);
+  a023=(a023-a095);
+  a095=(a023*a068);
+  a096=(a063*a020);
+  a096=(a043*a096);
+  a097=(a006*a020);
+  a097=(a097*a030);
+  a096=(a096-a097);
+  a047=(a047+a096);
+  a096=(a025*a059);
+  a047=(a047-a096);
+  a035=(a006*a035);
+  a047=(a047+a035);
+  a035=casadi_sq(a070);
+  a035=(a037*a035);
+  a096=casadi_sq(a052);
+  a096=(a037*a096);
+  a035=(a035+a096);
+  a035=(a047+a035);
+  a096=(a035*a071);
+  a095=(a095+a096);
+  a096=(a095*a087);
+  a094=(a094-a096);
+  a096=3.1999999999999973e-02;
+  a097=(a096*a085);
+  a098=(a050*a097);
+  a094=(a094-a098);
+  a098=-3.1999999999999973e-02;
+  a092=(a098*a092);
+  a094=(a094+a092);
+  a013=(a013*a094);
+  a089=(a089+a013);
+  a013=(a089*a084);
+  a092=(a086*a084);
+  a099=(a074*a087);
+  a092=(a092-a099);
+  a099=(a082*a092);
+  a100=(a050*a099);
+  a091=(a092*a091);
+  a100=(a100-a091);
+  a091=2.8799999999999976e-03;
+  a101=(a029*a087);
+  a102=(a095*a084);
+  a101=(a101+a102);
+  a098=(a098*a092);
+  a050=(a050*a098);
+  a101=(a101-a050);
+  a050=(a036*a084);
+  a079=(a079*a087);
+  a050=(a050+a079);
+  a079=(a092*a081);
+  a050=(a050+a079);
+  a096=(a096*a050);
+  a101=(a101-a096);
+  a091=(a091*a101);
+  a100=(a100+a091);
+  a082=(a082*a050);
+  a100=(a100-a082);
+  a082=(a100*a087);
+  a013=(a013-a082);
+  a076=(a076+a013);
+  a013=(a076*a068);
+  a082=(a077*a086);
+  a074=(a074*a082);
+  a075=(a086*a075);
+  a074=(a074-a075);
+  a075=(a080*a068);
+  a058=(a058*a071);
+  a075=(a075-a058);
+  a073=(a086*a073);
+  a075=(a075-a073);
+  a077=(a077*a075);
+  a074=(a074+a077);
+  a099=(a085*a099);
+  a088=(a092*a088);
+  a099=(a099-a088);
+  a088=arg[2]? arg[2][5] : 0;
+  a088=(a088-a083);
+  a083=arg[5]? arg[5][5] : 0;
+  a088=(a088*a083);
+  a083=arg[3]? arg[3][5] : 0;
+  a083=(a083-a081);
+  a081=arg[5]? arg[5][11] : 0;
+  a083=(a083*a081);
+  a088=(a088+a083);
+  a083=arg[4]? arg[4][5] : 0;
+  a088=(a088+a083);
+  a075=(a075+a088);
+  a090=(a090*a075);
+  a099=(a099+a090);
+  a074=(a074+a099);
+  a090=(a074*a071);
+  a013=(a013-a090);
+  a090=3.4000000000000002e-01;
+  a029=(a090*a029);
+  a075=8.9999999999999997e-02;
+  a101=(a075*a101);
+  a088=(a101*a087);
+  a094=(a075*a094);
+  a083=(a094*a084);
+  a088=(a088+a083);
+  a029=(a029+a088);
+  a088=(a037*a029);
+  a013=(a013+a088);
+  a055=(a055+a013);
+  a013=(a055*a051);
+  a088=(a040*a070);
+  a083=(a044*a088);
+  a057=(a070*a057);
+  a083=(a083-a057);
+  a057=3.6965599999999998e-01;
+  a067=(a067*a070);
+  a044=(a044*a067);
+  a061=(a061-a044);
+  a064=(a064*a093);
+  a061=(a061-a064);
+  a057=(a057*a061);
+  a083=(a083+a057);
+  a040=(a040*a093);
+  a083=(a083-a040);
+  a069=(a069*a082);
+  a086=(a086*a078);
+  a069=(a069-a086);
+  a072=(a072*a036);
+  a069=(a069-a072);
+  a089=(a089*a087);
+  a100=(a100*a084);
+  a089=(a089+a100);
+  a069=(a069+a089);
+  a095=(a090*a095);
+  a101=(a101*a084);
+  a094=(a094*a087);
+  a101=(a101-a094);
+  a095=(a095+a101);
+  a101=(a095*a068);
+  a035=(a035*a068);
+  a023=(a023*a071);
+  a035=(a035-a023);
+  a090=(a090*a035);
+  a092=(a092*a098);
+  a085=(a085*a097);
+  a092=(a092-a085);
+  a035=(a035+a092);
+  a075=(a075*a035);
+  a090=(a090+a075);
+  a075=(a090*a071);
+  a101=(a101-a075);
+  a075=(a038*a101);
+  a075=(a069+a075);
+  a083=(a083+a075);
+  a075=(a083*a053);
+  a013=(a013-a075);
+  a075=8.1999999999999995e-01;
+  a067=(a070*a067);
+  a065=(a052*a065);
+  a067=(a067-a065);
+  a047=(a047+a067);
+  a047=(a075*a047);
+  a095=(a095*a071);
+  a090=(a090*a068);
+  a095=(a095+a090);
+  a047=(a047+a095);
+  a006=(a006*a047);
+  a013=(a013+a006);
+  a032=(a032+a013);
+  a013=(a032*a022);
+  a006=(a028*a043);
+  a095=(a030*a006);
+  a031=(a043*a031);
+  a095=(a095-a031);
+  a033=(a033*a062);
+  a095=(a095+a033);
+  a033=7.8791999999999995e-01;
+  a030=(a030*a045);
+  a046=(a020*a046);
+  a030=(a030+a046);
+  a048=(a048-a030);
+  a041=(a041*a059);
+  a048=(a048-a041);
+  a039=(a039*a062);
+  a048=(a048+a039);
+  a033=(a033*a048);
+  a095=(a095+a033);
+  a052=(a052*a088);
+  a070=(a070*a054);
+  a052=(a052-a070);
+  a056=(a056*a080);
+  a052=(a052+a056);
+  a076=(a076*a071);
+  a074=(a074*a068);
+  a076=(a076+a074);
+  a052=(a052+a076);
+  a061=(a075*a061);
+  a061=(a061+a101);
+  a101=(a061*a053);
+  a075=(a075*a066);
+  a075=(a075+a029);
+  a029=(a075*a051);
+  a101=(a101+a029);
+  a063=(a063*a101);
+  a063=(a052+a063);
+  a061=(a061*a051);
+  a075=(a075*a053);
+  a061=(a061-a075);
+  a060=(a060*a061);
+  a063=(a063+a060);
+  a095=(a095+a063);
+  a063=(a095*a004);
+  a013=(a013-a063);
+  a010=(a010+a013);
+  a010=(a010*a005);
+  a012=(a003*a012);
+  a002=(a002*a003);
+  a005=(a002*a009);
+  a012=(a012+a005);
+  a014=(a014*a001);
+  a012=(a012+a014);
+  a014=1.1832000000000000e+00;
+  a014=(a014*a019);
+  a012=(a012+a014);
+  a014=3.9584999999999999e+00;
+  a026=(a008*a026);
+  a024=(a024-a026);
+  a021=(a021*a009);
+  a024=(a024-a021);
+  a016=(a016*a001);
+  a024=(a024+a016);
+  a018=(a018*a017);
+  a024=(a024+a018);
+  a014=(a014*a024);
+  a012=(a012+a014);
+  a032=(a032*a004);
+  a095=(a095*a022);
+  a032=(a032+a095);
+  a095=4.7999999999999998e+00;
+  a042=(a095*a042);
+  a042=(a042+a101);
+  a038=(a038*a042);
+  a032=(a032+a038);
+  a012=(a012+a032);
+  a012=(a012*a007);
+  a010=(a010+a012);
+  a000=(a000+a010);
+  if (res[0]!=0) res[0][0]=a000;
+  a008=(a008*a002);
+  a003=(a003*a015);
+  a008=(a008-a003);
+  a003=1.0439999999999999e-01;
+  a003=(a003*a024);
+  a008=(a008+a003);
+  a003=-1.1832000000000000e+00;
+  a003=(a003*a027);
+  a008=(a008+a003);
+  a011=(a011*a017);
+  a008=(a008+a011);
+  a020=(a020*a006);
+  a043=(a043*a034);
+  a020=(a020-a043);
+  a028=(a028*a059);
+  a020=(a020-a028);
+  a028=3.3600000000000002e-01;
+  a028=(a028*a048);
+  a020=(a020+a028);
+  a055=(a055*a053);
+  a083=(a083*a051);
+  a055=(a055+a083);
+  a025=(a025*a047);
+  a055=(a055+a025);
+  a020=(a020+a055);
+  a048=(a095*a048);
+  a048=(a048+a061);
+  a048=(a048*a004);
+  a095=(a095*a049);
+  a095=(a095+a047);
+  a095=(a095*a022);
+  a048=(a048+a095);
+  a037=(a037*a048);
+  a037=(a020+a037);
+  a008=(a008+a037);
+  a008=(-a008);
+  if (res[0]!=0) res[0][1]=a008;
+  a020=(-a020);
+  if (res[0]!=0) res[0][2]=a020;
+  if (res[0]!=0) res[0][3]=a052;
+  a069=(-a069);
+  if (res[0]!=0) res[0][4]=a069;
+  if (res[0]!=0) res[0][5]=a099;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_casadi_computed_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int puma560_casadi_computed_torque_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void puma560_casadi_computed_torque_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_casadi_computed_torque_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_casadi_computed_torque_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_casadi_computed_torque_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_casadi_computed_torque_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real puma560_casadi_computed_torque_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_casadi_computed_torque_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_casadi_computed_torque_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_computed_torque_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s4;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_computed_torque_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int puma560_casadi_computed_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_casadi_computed_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* puma560_casadi_pd_gravity_impl:(q[6],qd[6],q_ref[6],qd_ref[6],qdd_ref[6],gains[12],p)->(tau[6]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18;
+  a00=arg[2]? arg[2][0] : 0;
+  a01=arg[0]? arg[0][0] : 0;
+  a00=(a00-a01);
+  a01=arg[5]? arg[5][0] : 0;
+  a00=(a00*a01);
+  a01=arg[3]? arg[3][0] : 0;
+  a02=arg[1]? arg[1][0] : 0;
+  a01=(a01-a02);
+  a02=arg[5]? arg[5][6] : 0;
+  a01=(a01*a02);
+  a00=(a00+a01);
+  if (res[0]!=0) res[0][0]=a00;
+  a00=arg[2]? arg[2][1] : 0;
+  a01=arg[0]? arg[0][1] : 0;
+  a00=(a00-a01);
+  a02=arg[5]? arg[5][1] : 0;
+  a00=(a00*a02);
+  a02=arg[3]? arg[3][1] : 0;
+  a03=arg[1]? arg[1][1] : 0;
+  a02=(a02-a03);
+  a03=arg[5]? arg[5][7] : 0;
+  a02=(a02*a03);
+  a00=(a00+a02);
+  a02=cos(a01);
+  a03=arg[6]? arg[6][0] : 0;
+  a02=(a02*a03);
+  a04=3.7955899999999998e+00;
+  a05=2.5374999999999981e-02;
+  a06=-2.8799999999999976e-03;
+  a07=arg[0]? arg[0][4] : 0;
+  a08=sin(a07);
+  a06=(a06*a08);
+  a09=arg[0]? arg[0][3] : 0;
+  a10=cos(a09);
+  a11=(a06*a10);
+  a05=(a05+a11);
+  a11=arg[0]? arg[0][2] : 0;
+  a12=cos(a11);
+  a13=(a05*a12);
+  a14=3.3600000000000002e-01;
+  a15=5.5532999999999999e-01;
+  a16=2.8799999999999976e-03;
+  a17=cos(a07);
+  a18=(a16*a17);
+  a15=(a15+a18);
+  a14=(a14+a15);
+  a15=sin(a11);
+  a18=(a14*a15);
+  a13=(a13-a18);
+  a04=(a04+a13);
+  a04=(a02*a04);
+  a01=sin(a01);
+  a03=(a03*a01);
+  a01=1.0439999999999999e-01;
+  a13=(a05*a15);
+  a18=(a14*a12);
+  a13=(a13+a18);
+  a01=(a01+a13);
+  a01=(a03*a01);
+  a04=(a04-a01);
+  a00=(a00+a04);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=arg[2]? arg[2][2] : 0;
+  a00=(a00-a11);
+  a11=arg[5]? arg[5][2] : 0;
+  a00=(a00*a11);
+  a11=arg[3]? arg[3][2] : 0;
+  a04=arg[1]? arg[1][2] : 0;
+  a11=(a11-a04);
+  a04=arg[5]? arg[5][8] : 0;
+  a11=(a11*a04);
+  a00=(a00+a11);
+  a11=(a03*a12);
+  a04=(a02*a15);
+  a11=(a11+a04);
+  a14=(a11*a14);
+  a03=(a03*a15);
+  a02=(a02*a12);
+  a03=(a03-a02);
+  a05=(a03*a05);
+  a14=(a14+a05);
+  a00=(a00-a14);
+  if (res[0]!=0) res[0][2]=a00;
+  a00=arg[3]? arg[3][3] : 0;
+  a14=arg[1]? arg[1][3] : 0;
+  a00=(a00-a14);
+  a14=arg[5]? arg[5][9] : 0;
+  a00=(a00*a14);
+  a14=arg[2]? arg[2][3] : 0;
+  a14=(a14-a09);
+  a05=arg[5]? arg[5][3] : 0;
+  a14=(a14*a05);
+  a00=(a00+a14);
+  a09=sin(a09);
+  a09=(a11*a09);
+  a09=(a09*a06);
+  a00=(a00-a09);
+  if (res[0]!=0) res[0][3]=a00;
+  a00=arg[2]? arg[2][4] : 0;
+  a00=(a00-a07);
+  a07=arg[5]? arg[5][4] : 0;
+  a00=(a00*a07);
+  a07=arg[3]? arg[3][4] : 0;
+  a09=arg[1]? arg[1][4] : 0;
+  a07=(a07-a09);
+  a09=arg[5]? arg[5][10] : 0;
+  a07=(a07*a09);
+  a00=(a00+a07);
+  a03=(a03*a08);
+  a11=(a11*a10);
+  a11=(a11*a17);
+  a03=(a03-a11);
+  a16=(a16*a03);
+  a00=(a00+a16);
+  if (res[0]!=0) res[0][4]=a00;
+  a00=arg[2]? arg[2][5] : 0;
+  a16=arg[0]? arg[0][5] : 0;
+  a00=(a00-a16);
+  a16=arg[5]? arg[5][5] : 0;
+  a00=(a00*a16);
+  a16=arg[3]? arg[3][5] : 0;
+  a03=arg[1]? arg[1][5] : 0;
+  a16=(a16-a03);
+  a03=arg[5]? arg[5][11] : 0;
+  a16=(a16*a03);
+  a00=(a00+a16);
+  if (res[0]!=0) res[0][5]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_casadi_pd_gravity_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f10(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int puma560_casadi_pd_gravity_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void puma560_casadi_pd_gravity_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_casadi_pd_gravity_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_casadi_pd_gravity_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_casadi_pd_gravity_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_casadi_pd_gravity_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real puma560_casadi_pd_gravity_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_casadi_pd_gravity_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_casadi_pd_gravity_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_pd_gravity_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s4;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_pd_gravity_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int puma560_casadi_pd_gravity_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_casadi_pd_gravity_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* puma560_casadi_forward_kinematics_impl:(q[6])->(pose[16]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
   a00=arg[0]? arg[0][0] : 0;
@@ -6762,7 +7695,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_forward_kinematics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_forward_kinematics_impl_checkout(void) {
@@ -6811,7 +7744,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_forward_kinematics_impl_sp
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_forward_kinematics_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s5;
     default: return 0;
   }
 }
@@ -6833,7 +7766,7 @@ CASADI_SYMBOL_EXPORT int puma560_casadi_forward_kinematics_impl_work_bytes(casad
 }
 
 /* puma560_casadi_jacobian_world_impl:(q[6])->(J[36]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   a00=0.;
@@ -7003,7 +7936,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_jacobian_world_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_jacobian_world_impl_checkout(void) {
@@ -7074,7 +8007,7 @@ CASADI_SYMBOL_EXPORT int puma560_casadi_jacobian_world_impl_work_bytes(casadi_in
 }
 
 /* puma560_casadi_jacobian_local_impl:(q[6])->(J[36]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29;
@@ -7367,7 +8300,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_jacobian_local_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_jacobian_local_impl_checkout(void) {
@@ -7438,7 +8371,7 @@ CASADI_SYMBOL_EXPORT int puma560_casadi_jacobian_local_impl_work_bytes(casadi_in
 }
 
 /* puma560_casadi_jacobian_local_world_aligned_impl:(q[6])->(J[36]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
   a00=0.;
@@ -7602,7 +8535,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_jacobian_local_world_aligned_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_jacobian_local_world_aligned_impl_checkout(void) {
@@ -7673,7 +8606,7 @@ CASADI_SYMBOL_EXPORT int puma560_casadi_jacobian_local_world_aligned_impl_work_b
 }
 
 /* puma560_casadi_jacobian_dot_qd_impl:(q[6],qd[6])->(a[6]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -7977,7 +8910,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_jacobian_dot_qd_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_jacobian_dot_qd_impl_checkout(void) {
@@ -8050,7 +8983,7 @@ CASADI_SYMBOL_EXPORT int puma560_casadi_jacobian_dot_qd_impl_work_bytes(casadi_i
 }
 
 /* puma560_casadi_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y[360]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -9347,7 +10280,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_regressor_impl_checkout(void) {
@@ -9402,7 +10335,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_regressor_impl_sparsity_in
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -9424,7 +10357,7 @@ CASADI_SYMBOL_EXPORT int puma560_casadi_regressor_impl_work_bytes(casadi_int *sz
 }
 
 /* puma560_casadi_standard_parameters_impl:(p)->(pi[60]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -9521,7 +10454,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_standard_parameters_impl_checkout(void) {
@@ -9570,7 +10503,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_standard_parameters_impl_s
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_standard_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -9592,7 +10525,7 @@ CASADI_SYMBOL_EXPORT int puma560_casadi_standard_parameters_impl_work_bytes(casa
 }
 
 /* puma560_casadi_base_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y1[216]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -10579,7 +11512,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_base_regressor_impl_checkout(void) {
@@ -10634,7 +11567,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_base_regressor_impl_sparsi
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_base_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -10656,7 +11589,7 @@ CASADI_SYMBOL_EXPORT int puma560_casadi_base_regressor_impl_work_bytes(casadi_in
 }
 
 /* puma560_casadi_base_parameters_impl:(pi[60])->(pi_b[36]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=1.8645123999999999e-01;
   a01=arg[0]? arg[0][20] : 0;
@@ -10843,7 +11776,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_base_parameters_impl_checkout(void) {
@@ -10885,7 +11818,7 @@ CASADI_SYMBOL_EXPORT const char* puma560_casadi_base_parameters_impl_name_out(ca
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_base_parameters_impl_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -10914,7 +11847,7 @@ CASADI_SYMBOL_EXPORT int puma560_casadi_base_parameters_impl_work_bytes(casadi_i
 }
 
 /* puma560_casadi_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r[360]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -12345,7 +13278,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_passivity_regressor_impl_checkout(void) {
@@ -12402,7 +13335,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_passivity_regressor_impl_s
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_passivity_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -12424,7 +13357,7 @@ CASADI_SYMBOL_EXPORT int puma560_casadi_passivity_regressor_impl_work_bytes(casa
 }
 
 /* puma560_casadi_base_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r1[216]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -13533,7 +14466,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_casadi_base_passivity_regressor_impl_checkout(void) {
@@ -13590,7 +14523,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_base_passivity_regressor_i
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_casadi_base_passivity_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }

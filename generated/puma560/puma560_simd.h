@@ -45,6 +45,8 @@ KG_SIMD_LINK void puma560_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, cons
 KG_SIMD_LINK void puma560_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void puma560_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void puma560_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void puma560_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void puma560_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void puma560_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void puma560_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void puma560_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
@@ -61,7 +63,7 @@ KG_SIMD_LINK void puma560_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void puma560_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -641,7 +643,7 @@ KG_SIMD_LINK void puma560_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void puma560_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -688,7 +690,7 @@ KG_SIMD_LINK void puma560_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* h = C(q, qd) qd + G(q). */
 KG_SIMD_LINK void puma560_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -940,7 +942,7 @@ KG_SIMD_LINK void puma560_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void puma560_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2702,7 +2704,426 @@ KG_SIMD_LINK void puma560_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
+#if KG_SIMD_DEFINES(0)
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. */
+KG_SIMD_LINK void puma560_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd qdd_ref1 = qdd_ref[0];
+    const kg_vd qdd_ref2 = qdd_ref[1];
+    const kg_vd qdd_ref3 = qdd_ref[2];
+    const kg_vd qdd_ref4 = qdd_ref[3];
+    const kg_vd qdd_ref5 = qdd_ref[4];
+    const kg_vd qdd_ref6 = qdd_ref[5];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kd1 = gains[6];
+    const kg_vd gain_kd2 = gains[7];
+    const kg_vd gain_kd3 = gains[8];
+    const kg_vd gain_kd4 = gains[9];
+    const kg_vd gain_kd5 = gains[10];
+    const kg_vd gain_kd6 = gains[11];
+    const kg_vd g = p[0];
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    const kg_vd _bl18 = _bl2 + qdd_ref1;
+    const kg_vd _bl19 = _bl5 + qdd_ref2;
+    const kg_vd _bl20 = _bl8 + qdd_ref3;
+    const kg_vd _bl21 = _bl11 + qdd_ref4;
+    const kg_vd _bl22 = _bl14 + qdd_ref5;
+    const kg_vd _bl23 = _bl17 + qdd_ref6;
+    const kg_vd qdd1 = _bl18;
+    const kg_vd qdd2 = _bl19;
+    const kg_vd qdd3 = _bl20;
+    const kg_vd qdd4 = _bl21;
+    const kg_vd qdd5 = _bl22;
+    const kg_vd qdd6 = _bl23;
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    const kg_vd _r121 = -g*s_q2;
+    const kg_vd _r122 = -c_q2*g;
+    const kg_vd _r136 = qd1*s_q2;
+    const kg_vd _r137 = c_q2*qd1;
+    const kg_vd _t9 = _r137*qd2;
+    const kg_vd _t10 = _r136*qd2;
+    const kg_vd _t11 = -_t10;
+    const kg_vd _r140 = 0.22750000000000001*_r137 - 0.0060000000000000001*qd2;
+    const kg_vd _r141 = 0.068000000000000005*_r137 - 0.0060000000000000001*_r136;
+    const kg_vd _r142 = 0.068000000000000005*qd2 - 0.22750000000000001*_r136;
+    const kg_vd _t12 = -_r121;
+    const kg_vd _t13 = _t12 - _r137*_r141 - _r142*qd2;
+    const kg_vd _t14 = _r137*_r140 - _r136*_r142;
+    const kg_vd _t15 = -_r122;
+    const kg_vd _t16 = _t15 + _r136*_r141 + _r140*qd2;
+    const kg_vd _r149 = 0.13*_r136;
+    const kg_vd _r150 = -0.53900000000000003*qd2;
+    const kg_vd _r151 = 0.52400000000000002*_r137;
+    const kg_vd _t17 = -_r137*_r150 - _r151*qd2;
+    const kg_vd _t18 = _r137*_r149 - _r136*_r151;
+    const kg_vd _t19 = _r136*_r150 + _r149*qd2;
+    const kg_vd _r155 = _t12 - 0.43180000000000002*_r137*_r137 - 0.43180000000000002*qd2*qd2;
+    const kg_vd _t20 = -0.43180000000000002*_t10;
+    const kg_vd _t21 = 0.43180000000000002*_r137;
+    const kg_vd _t22 = _t15 + _r136*_t21;
+    const kg_vd _t23 = _r155*c_q3;
+    const kg_vd _t24 = -_r155*s_q3;
+    const kg_vd _r160 = _r136*c_q3 + _r137*s_q3;
+    const kg_vd _r161 = _r137*c_q3 - _r136*s_q3;
+    const kg_vd _r164 = -qd2 - qd3;
+    const kg_vd _t25 = _r161*qd3;
+    const kg_vd _t26 = -_r160*qd3;
+    const kg_vd _r167 = 0.070000000000000007*_r164 + 0.16414999999999999*_r161;
+    const kg_vd _r168 = -0.070000000000000007*_r160;
+    const kg_vd _r169 = -0.16414999999999999*_r160;
+    const kg_vd _t27 = _r164*_r169 - _r161*_r168;
+    const kg_vd _t28 = _r161*_r167 - _r160*_r169;
+    const kg_vd _t29 = _r160*_r168 - _r164*_r167;
+    const kg_vd _r176 = 0.066000000000000003*_r160;
+    const kg_vd _r177 = 0.066000000000000003*_r164;
+    const kg_vd _r178 = 0.012500000000000001*_r161;
+    const kg_vd _t30 = _r164*_r178 - _r161*_r177;
+    const kg_vd _t31 = _r161*_r176 - _r160*_r178;
+    const kg_vd _t32 = _r160*_r177 - _r164*_r176;
+    const kg_vd _t33 = -0.15004999999999999*_r160;
+    const kg_vd _t34 = _r161*_r161;
+    const kg_vd _t35 = -0.020299999999999985*_t34 - 0.020299999999999985*_r164*_r164 + _r164*_t33;
+    const kg_vd _t36 = 0.15004999999999999*_t34 + 0.15004999999999999*_r160*_r160 + 0.020299999999999985*_r160*_r164;
+    const kg_vd _t37 = 0.020299999999999985*_r161;
+    const kg_vd _t38 = _r160*_t37 - 0.15004999999999999*_r161*_r164;
+    const kg_vd _r187 = _r160*c_q4 + _r164*s_q4;
+    const kg_vd _r188 = _r164*c_q4 - _r160*s_q4;
+    const kg_vd _r191 = _r161 + qd4;
+    const kg_vd _t39 = _r188*qd4;
+    const kg_vd _t40 = -_r187*qd4;
+    const kg_vd _r194 = 0.45079999999999998*_r188;
+    const kg_vd _r195 = -0.45079999999999998*_r187;
+    const kg_vd _t41 = -_r191*_r195;
+    const kg_vd _t42 = _r191*_r194;
+    const kg_vd _t43 = _r187*_r195 - _r188*_r194;
+    const kg_vd _r202 = 0.0018*_r187;
+    const kg_vd _r203 = 0.0018*_r188;
+    const kg_vd _r204 = 0.0012999999999999999*_r191;
+    const kg_vd _t44 = _r188*_r204 - _r191*_r203;
+    const kg_vd _t45 = _r191*_r202 - _r187*_r204;
+    const kg_vd _t46 = _r187*_r203 - _r188*_r202;
+    const kg_vd _t47 = 0.43180000000000002*_r187*_r191;
+    const kg_vd _t48 = 0.43180000000000002*_r188;
+    const kg_vd _t49 = _r191*_t48;
+    const kg_vd _t50 = -0.43180000000000002*_r187*_r187 - 0.43180000000000002*_r188*_r188;
+    const kg_vd _r213 = _r187*c_q5 + _r191*s_q5;
+    const kg_vd _r214 = _r191*c_q5 - _r187*s_q5;
+    const kg_vd _r217 = _r188 - qd5;
+    const kg_vd _t51 = _r214*qd5;
+    const kg_vd _t52 = -_r213*qd5;
+    const kg_vd _r223 = 0.00029999999999999997*_r213;
+    const kg_vd _r224 = 0.00040000000000000002*_r217;
+    const kg_vd _r225 = 0.00029999999999999997*_r214;
+    const kg_vd _t53 = _r217*_r225 - _r214*_r224;
+    const kg_vd _t54 = _r214*_r223 - _r213*_r225;
+    const kg_vd _t55 = _r213*_r224 - _r217*_r223;
+    const kg_vd _r231 = _r213*c_q6 + _r217*s_q6;
+    const kg_vd _r232 = _r217*c_q6 - _r213*s_q6;
+    const kg_vd _r235 = _r214 + qd6;
+    const kg_vd _t56 = _r232*qd6;
+    const kg_vd _t57 = -_r231*qd6;
+    const kg_vd _r238 = 0.031999999999999973*_r232;
+    const kg_vd _r239 = -0.031999999999999973*_r231;
+    const kg_vd _t58 = -_r235*_r239;
+    const kg_vd _t59 = _r235*_r238;
+    const kg_vd _t60 = _r231*_r239 - _r232*_r238;
+    const kg_vd _r246 = 0.00014999999999999999*_r231;
+    const kg_vd _r247 = 0.00014999999999999999*_r232;
+    const kg_vd _r248 = 4.0000000000000003e-5*_r235;
+    const kg_vd _t61 = _r232*_r248 - _r235*_r247;
+    const kg_vd _t62 = _r235*_r246 - _r231*_r248;
+    const kg_vd _t63 = _r231*_r247 - _r232*_r246;
+    const kg_vd _r304 = 0.34999999999999998*qdd1;
+    const kg_vd _r305 = qdd1*s_q2;
+    const kg_vd _r306 = c_q2*qdd1;
+    const kg_vd _r307 = _r305 + _t9;
+    const kg_vd _r308 = _r306 + _t11;
+    const kg_vd _r309 = _t13 + 0.22750000000000001*_r308 - 0.0060000000000000001*qdd2;
+    const kg_vd _r310 = _t14 + 0.068000000000000005*_r308 - 0.0060000000000000001*_r307;
+    const kg_vd _r311 = _t16 + 0.068000000000000005*qdd2 - 0.22750000000000001*_r307;
+    const kg_vd _r312 = 17.399999999999999*_r309;
+    const kg_vd _r313 = 17.399999999999999*_r310;
+    const kg_vd _r314 = 17.399999999999999*_r311;
+    const kg_vd _r315 = _t17 + 0.13*_r307 - 0.0060000000000000001*_r313 - 0.22750000000000001*_r314;
+    const kg_vd _r316 = _t18 + 0.0060000000000000001*_r312 - 0.068000000000000005*_r314 - 0.53900000000000003*qdd2;
+    const kg_vd _r317 = _t19 + 0.52400000000000002*_r308 + 0.068000000000000005*_r313 + 0.22750000000000001*_r312;
+    const kg_vd _r318 = _t20 + 0.43180000000000002*_r308;
+    const kg_vd _r319 = _t22 + 0.43180000000000002*qdd2;
+    const kg_vd _r320 = _t23 + _r319*s_q3;
+    const kg_vd _r321 = _t24 + _r319*c_q3;
+    const kg_vd _r322 = _r307*c_q3 + _r308*s_q3;
+    const kg_vd _r323 = _r308*c_q3 - _r307*s_q3;
+    const kg_vd _r324 = _r322 + _t25;
+    const kg_vd _r325 = -qdd2 - qdd3;
+    const kg_vd _r326 = _r323 + _t26;
+    const kg_vd _r327 = _r320 + _t27 + 0.070000000000000007*_r325 + 0.16414999999999999*_r326;
+    const kg_vd _r328 = _r318 + _t28 - 0.070000000000000007*_r324;
+    const kg_vd _r329 = _r321 + _t29 - 0.16414999999999999*_r324;
+    const kg_vd _r330 = 4.7999999999999998*_r327;
+    const kg_vd _r331 = 4.7999999999999998*_r328;
+    const kg_vd _r332 = 4.7999999999999998*_r329;
+    const kg_vd _r333 = _t30 + 0.066000000000000003*_r324 - 0.070000000000000007*_r331 - 0.16414999999999999*_r332;
+    const kg_vd _r334 = _t31 + 0.066000000000000003*_r325 + 0.070000000000000007*_r330;
+    const kg_vd _r335 = _t32 + 0.012500000000000001*_r326 + 0.16414999999999999*_r330;
+    const kg_vd _r336 = _r320 + _t35 + 0.15004999999999999*_r326;
+    const kg_vd _r337 = _r318 + _t36 + 0.020299999999999985*_r326;
+    const kg_vd _r338 = _r321 + _t38 - 0.020299999999999985*_r325 - 0.15004999999999999*_r324;
+    const kg_vd _r339 = _r336*c_q4 + _r337*s_q4;
+    const kg_vd _r340 = _r337*c_q4 - _r336*s_q4;
+    const kg_vd _r341 = _r324*c_q4 + _r325*s_q4;
+    const kg_vd _r342 = _r325*c_q4 - _r324*s_q4;
+    const kg_vd _r343 = _r341 + _t39;
+    const kg_vd _r344 = _r342 + _t40;
+    const kg_vd _r345 = _r326 + qdd4;
+    const kg_vd _r346 = _r339 + _t41 + 0.45079999999999998*_r344;
+    const kg_vd _r347 = _r340 + _t42 - 0.45079999999999998*_r343;
+    const kg_vd _r348 = _r338 + _t43;
+    const kg_vd _r349 = 0.81999999999999995*_r346;
+    const kg_vd _r350 = 0.81999999999999995*_r347;
+    const kg_vd _r351 = 0.81999999999999995*_r348;
+    const kg_vd _r352 = _t44 + 0.0018*_r343 - 0.45079999999999998*_r350;
+    const kg_vd _r353 = _t45 + 0.45079999999999998*_r349 + 0.0018*_r344;
+    const kg_vd _r354 = _t46 + 0.0012999999999999999*_r345;
+    const kg_vd _r355 = _r339 + _t47 + 0.43180000000000002*_r344;
+    const kg_vd _r356 = _r340 + _t49 - 0.43180000000000002*_r343;
+    const kg_vd _r357 = _r338 + _t50;
+    const kg_vd _r358 = _r355*c_q5 + _r357*s_q5;
+    const kg_vd _r359 = _r357*c_q5 - _r355*s_q5;
+    const kg_vd _r360 = _r343*c_q5 + _r345*s_q5;
+    const kg_vd _r361 = _r345*c_q5 - _r343*s_q5;
+    const kg_vd _r362 = _r360 + _t51;
+    const kg_vd _r363 = _r344 - qdd5;
+    const kg_vd _r364 = _r361 + _t52;
+    const kg_vd _r365 = 0.34000000000000002*_r358;
+    const kg_vd _r366 = 0.34000000000000002*_r356;
+    const kg_vd _r367 = 0.34000000000000002*_r359;
+    const kg_vd _r368 = _t53 + 0.00029999999999999997*_r362;
+    const kg_vd _r369 = _t54 + 0.00040000000000000002*_r363;
+    const kg_vd _r370 = _t55 + 0.00029999999999999997*_r364;
+    const kg_vd _r371 = _r356*s_q6 + _r358*c_q6;
+    const kg_vd _r372 = _r356*c_q6 - _r358*s_q6;
+    const kg_vd _r373 = _r362*c_q6 + _r363*s_q6;
+    const kg_vd _r374 = _r363*c_q6 - _r362*s_q6;
+    const kg_vd _r375 = _r373 + _t56;
+    const kg_vd _r376 = _r374 + _t57;
+    const kg_vd _r377 = _r364 + qdd6;
+    const kg_vd _r378 = _r371 + _t58 + 0.031999999999999973*_r376;
+    const kg_vd _r379 = _r372 + _t59 - 0.031999999999999973*_r375;
+    const kg_vd _r380 = _r359 + _t60;
+    const kg_vd _r381 = 0.089999999999999997*_r378;
+    const kg_vd _r382 = 0.089999999999999997*_r379;
+    const kg_vd _r383 = 0.089999999999999997*_r380;
+    const kg_vd _r384 = _t61 + 0.00014999999999999999*_r375 - 0.031999999999999973*_r382;
+    const kg_vd _r385 = _t62 + 0.031999999999999973*_r381 + 0.00014999999999999999*_r376;
+    const kg_vd _r386 = _t63 + 4.0000000000000003e-5*_r377;
+    const kg_vd _r387 = _r381*c_q6 - _r382*s_q6;
+    const kg_vd _r388 = _r381*s_q6 + _r382*c_q6;
+    const kg_vd _r389 = _r384*c_q6 - _r385*s_q6;
+    const kg_vd _r390 = _r384*s_q6 + _r385*c_q6;
+    const kg_vd _r391 = _r368 + _r389;
+    const kg_vd _r392 = _r369 + _r390;
+    const kg_vd _r393 = _r370 + _r386;
+    const kg_vd _r394 = _r365 + _r387;
+    const kg_vd _r395 = _r366 + _r388;
+    const kg_vd _r396 = _r367 + _r383;
+    const kg_vd _r397 = _r394*c_q5 - _r396*s_q5;
+    const kg_vd _r398 = _r394*s_q5 + _r396*c_q5;
+    const kg_vd _r399 = _r391*c_q5 - _r393*s_q5;
+    const kg_vd _r400 = _r391*s_q5 + _r393*c_q5;
+    const kg_vd _r401 = _r399 - 0.43180000000000002*_r395;
+    const kg_vd _r402 = _r392 + 0.43180000000000002*_r397;
+    const kg_vd _r403 = _r352 + _r401;
+    const kg_vd _r404 = _r353 + _r402;
+    const kg_vd _r405 = _r354 + _r400;
+    const kg_vd _r406 = _r349 + _r397;
+    const kg_vd _r407 = _r350 + _r395;
+    const kg_vd _r408 = _r351 + _r398;
+    const kg_vd _r409 = _r406*c_q4 - _r407*s_q4;
+    const kg_vd _r410 = _r406*s_q4 + _r407*c_q4;
+    const kg_vd _r411 = _r403*c_q4 - _r404*s_q4;
+    const kg_vd _r412 = _r403*s_q4 + _r404*c_q4;
+    const kg_vd _r413 = _r411 - 0.15004999999999999*_r408;
+    const kg_vd _r414 = _r412 - 0.020299999999999985*_r408;
+    const kg_vd _r415 = _r405 + 0.020299999999999985*_r410 + 0.15004999999999999*_r409;
+    const kg_vd _r416 = _r333 + _r413;
+    const kg_vd _r417 = _r334 + _r414;
+    const kg_vd _r418 = _r335 + _r415;
+    const kg_vd _r419 = _r330 + _r409;
+    const kg_vd _r420 = _r331 + _r410;
+    const kg_vd _r421 = _r332 + _r408;
+    const kg_vd _r423 = _r419*s_q3 + _r421*c_q3;
+    const kg_vd _r424 = _r416*c_q3 - _r418*s_q3;
+    const kg_vd _r425 = _r416*s_q3 + _r418*c_q3;
+    const kg_vd _r426 = _r417 - 0.43180000000000002*_r423;
+    const kg_vd _r427 = _r425 + 0.43180000000000002*_r420;
+    const kg_vd _r428 = _r315 + _r424;
+    const kg_vd _r429 = _r316 + _r426;
+    const kg_vd _r430 = _r317 + _r427;
+    const kg_vd _r437 = _r428*s_q2 + _r430*c_q2;
+    const kg_vd _r438 = _r304 + _r437;
+    out[0] = _r438;
+    out[1] = -_r429;
+    out[2] = -_r417;
+    out[3] = _r405;
+    out[4] = -_r392;
+    out[5] = _r386;
+}
+#endif
+
 #if KG_SIMD_DEFINES(2)
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused). */
+KG_SIMD_LINK void puma560_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kd1 = gains[6];
+    const kg_vd gain_kd2 = gains[7];
+    const kg_vd gain_kd3 = gains[8];
+    const kg_vd gain_kd4 = gains[9];
+    const kg_vd gain_kd5 = gains[10];
+    const kg_vd gain_kd6 = gains[11];
+    const kg_vd g = p[0];
+    (void) qdd_ref;
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    const kg_vd _r4 = -0.0028799999999999975*s_q5;
+    const kg_vd _r5 = 0.0028799999999999975*c_q5;
+    const kg_vd _r14 = 0.55532999999999998 + _r5;
+    const kg_vd _r19 = _r4*c_q4;
+    const kg_vd _r33 = 0.02537499999999998 + _r19;
+    const kg_vd _r35 = 0.33600000000000002 + _r14;
+    const kg_vd _r42 = _r33*c_q3 - _r35*s_q3;
+    const kg_vd _r43 = _r33*s_q3 + _r35*c_q3;
+    const kg_vd _r55 = 3.79559 + _r42;
+    const kg_vd _r57 = 0.10439999999999999 + _r43;
+    const kg_vd _r121 = -g*s_q2;
+    const kg_vd _r122 = -c_q2*g;
+    const kg_vd _r123 = _r121*c_q3 + _r122*s_q3;
+    const kg_vd _r124 = _r122*c_q3 - _r121*s_q3;
+    const kg_vd _r125 = _r123*c_q4;
+    const kg_vd _r126 = -_r123*s_q4;
+    const kg_vd _r127 = _r124*s_q5 + _r125*c_q5;
+    const kg_vd _r131 = _r121*_r57 - _r122*_r55;
+    const kg_vd _r132 = _r123*_r35 - _r124*_r33;
+    const kg_vd _r133 = -_r126*_r4;
+    const kg_vd _r134 = 0.0028799999999999975*_r127;
+    out[0] = _bl2;
+    out[1] = _bl5 + _r131;
+    out[2] = _bl8 + _r132;
+    out[3] = _bl11 + _r133;
+    out[4] = _bl14 + _r134;
+    out[5] = _bl17;
+}
+#endif
+
+#if KG_SIMD_DEFINES(0)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void puma560_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3118,7 +3539,7 @@ KG_SIMD_LINK void puma560_jacobian_local_world_aligned_simd(const kg_vd *KG_REST
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void puma560_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -4532,7 +4953,7 @@ KG_SIMD_LINK void puma560_base_regressor_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Base parameters pi_b = pi1 + K pi2 (36 of 60; K exact). */
 KG_SIMD_LINK void puma560_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {

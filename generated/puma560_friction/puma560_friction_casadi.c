@@ -43,6 +43,8 @@ extern "C" {
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
+#define casadi_f22 CASADI_PREFIX(f22)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -60,6 +62,7 @@ extern "C" {
 #define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_s7 CASADI_PREFIX(s7)
 #define casadi_s8 CASADI_PREFIX(s8)
+#define casadi_s9 CASADI_PREFIX(s9)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 
@@ -104,11 +107,12 @@ static const casadi_int casadi_s0[3] = {6, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
 static const casadi_int casadi_s2[3] = {36, 1, 1};
 static const casadi_int casadi_s3[3] = {29, 1, 1};
-static const casadi_int casadi_s4[3] = {16, 1, 1};
-static const casadi_int casadi_s5[3] = {504, 1, 1};
-static const casadi_int casadi_s6[3] = {84, 1, 1};
-static const casadi_int casadi_s7[3] = {348, 1, 1};
-static const casadi_int casadi_s8[3] = {58, 1, 1};
+static const casadi_int casadi_s4[3] = {12, 1, 1};
+static const casadi_int casadi_s5[3] = {16, 1, 1};
+static const casadi_int casadi_s6[3] = {504, 1, 1};
+static const casadi_int casadi_s7[3] = {84, 1, 1};
+static const casadi_int casadi_s8[3] = {348, 1, 1};
+static const casadi_int casadi_s9[3] = {58, 1, 1};
 
 /* puma560_friction_casadi_mass_matrix_impl:(q[6],p)->(M[36]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -7173,8 +7177,1007 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_fntsm_torque_impl_work_bytes(ca
   return 0;
 }
 
-/* puma560_friction_casadi_forward_kinematics_impl:(q[6])->(pose[16]) */
+/* puma560_friction_casadi_computed_torque_impl:(q[6],qd[6],q_ref[6],qd_ref[6],qdd_ref[6],gains[12],p)->(tau[6]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
+  casadi_real a108, a109, a110;
+  a000=1.2522219999999993e+00;
+  a001=3.4999999999999998e-01;
+  a002=arg[2]? arg[2][0] : 0;
+  a003=arg[0]? arg[0][0] : 0;
+  a002=(a002-a003);
+  a003=arg[5]? arg[5][0] : 0;
+  a002=(a002*a003);
+  a003=arg[3]? arg[3][0] : 0;
+  a004=arg[1]? arg[1][0] : 0;
+  a003=(a003-a004);
+  a005=arg[5]? arg[5][6] : 0;
+  a003=(a003*a005);
+  a002=(a002+a003);
+  a003=arg[4]? arg[4][0] : 0;
+  a002=(a002+a003);
+  a001=(a001*a002);
+  a003=1.3000000000000000e-01;
+  a005=arg[0]? arg[0][1] : 0;
+  a006=sin(a005);
+  a007=(a002*a006);
+  a008=cos(a005);
+  a009=(a008*a004);
+  a010=arg[1]? arg[1][1] : 0;
+  a011=(a009*a010);
+  a007=(a007+a011);
+  a011=(a003*a007);
+  a012=-5.3900000000000003e-01;
+  a013=(a012*a010);
+  a014=(a009*a013);
+  a015=5.2400000000000002e-01;
+  a016=(a015*a009);
+  a017=(a016*a010);
+  a014=(a014+a017);
+  a011=(a011-a014);
+  a014=-1.0439999999999999e-01;
+  a017=2.2750000000000001e-01;
+  a018=(a017*a009);
+  a019=-6.0000000000000001e-03;
+  a020=(a019*a010);
+  a018=(a018+a020);
+  a020=(a009*a018);
+  a021=(a004*a006);
+  a022=6.8000000000000005e-02;
+  a023=(a022*a010);
+  a024=-2.2750000000000001e-01;
+  a025=(a024*a021);
+  a023=(a023+a025);
+  a025=(a021*a023);
+  a020=(a020-a025);
+  a025=(a008*a002);
+  a026=(a021*a010);
+  a025=(a025-a026);
+  a027=(a022*a025);
+  a020=(a020+a027);
+  a027=(a019*a007);
+  a020=(a020+a027);
+  a014=(a014*a020);
+  a011=(a011+a014);
+  a014=-3.9584999999999999e+00;
+  a027=arg[6]? arg[6][0] : 0;
+  a028=(a008*a027);
+  a029=(a022*a009);
+  a030=(a019*a021);
+  a029=(a029+a030);
+  a030=(a021*a029);
+  a030=(a028+a030);
+  a018=(a018*a010);
+  a030=(a030+a018);
+  a018=arg[2]? arg[2][1] : 0;
+  a018=(a018-a005);
+  a005=arg[5]? arg[5][1] : 0;
+  a018=(a018*a005);
+  a005=arg[3]? arg[3][1] : 0;
+  a005=(a005-a010);
+  a031=arg[5]? arg[5][7] : 0;
+  a005=(a005*a031);
+  a018=(a018+a005);
+  a005=arg[4]? arg[4][1] : 0;
+  a018=(a018+a005);
+  a022=(a022*a018);
+  a030=(a030+a022);
+  a024=(a024*a007);
+  a030=(a030+a024);
+  a014=(a014*a030);
+  a011=(a011+a014);
+  a014=arg[0]? arg[0][2] : 0;
+  a024=cos(a014);
+  a022=(a009*a024);
+  a005=sin(a014);
+  a031=(a021*a005);
+  a022=(a022-a031);
+  a031=6.6000000000000003e-02;
+  a032=arg[1]? arg[1][2] : 0;
+  a033=(a010+a032);
+  a034=(a031*a033);
+  a035=(a022*a034);
+  a036=1.2500000000000001e-02;
+  a037=(a036*a022);
+  a038=(a033*a037);
+  a035=(a035-a038);
+  a038=(a007*a024);
+  a039=(a025*a005);
+  a038=(a038+a039);
+  a039=(a022*a032);
+  a038=(a038+a039);
+  a039=(a031*a038);
+  a035=(a035+a039);
+  a039=-3.3600000000000002e-01;
+  a040=-4.3180000000000002e-01;
+  a026=(a040*a026);
+  a041=4.3180000000000002e-01;
+  a042=(a041*a025);
+  a026=(a026+a042);
+  a042=1.6414999999999999e-01;
+  a043=(a042*a022);
+  a044=7.0000000000000007e-02;
+  a045=(a044*a033);
+  a043=(a043-a045);
+  a045=(a022*a043);
+  a046=(a021*a024);
+  a047=(a009*a005);
+  a046=(a046+a047);
+  a047=-1.6414999999999999e-01;
+  a048=(a047*a046);
+  a049=(a046*a048);
+  a045=(a045-a049);
+  a045=(a026+a045);
+  a049=-7.0000000000000007e-02;
+  a050=(a049*a038);
+  a045=(a045+a050);
+  a039=(a039*a045);
+  a035=(a035+a039);
+  a039=-7.8791999999999995e-01;
+  a050=(a041*a009);
+  a050=(a021*a050);
+  a028=(a028+a050);
+  a050=(a041*a018);
+  a028=(a028+a050);
+  a050=(a028*a024);
+  a027=(a027*a006);
+  a051=casadi_sq(a009);
+  a051=(a040*a051);
+  a051=(a027+a051);
+  a052=casadi_sq(a010);
+  a052=(a040*a052);
+  a051=(a051+a052);
+  a052=(a051*a005);
+  a050=(a050-a052);
+  a049=(a049*a046);
+  a052=(a046*a049);
+  a043=(a033*a043);
+  a052=(a052+a043);
+  a052=(a050+a052);
+  a047=(a047*a038);
+  a052=(a052+a047);
+  a039=(a039*a052);
+  a035=(a035+a039);
+  a039=arg[1]? arg[1][3] : 0;
+  a047=(a022+a039);
+  a043=1.8000000000000000e-03;
+  a053=arg[0]? arg[0][3] : 0;
+  a054=cos(a053);
+  a055=(a033*a054);
+  a056=sin(a053);
+  a057=(a046*a056);
+  a055=(a055+a057);
+  a057=(a043*a055);
+  a058=(a047*a057);
+  a059=1.2999999999999999e-03;
+  a060=(a059*a047);
+  a061=(a055*a060);
+  a058=(a058-a061);
+  a061=(a038*a054);
+  a062=arg[2]? arg[2][2] : 0;
+  a062=(a062-a014);
+  a014=arg[5]? arg[5][2] : 0;
+  a062=(a062*a014);
+  a014=arg[3]? arg[3][2] : 0;
+  a014=(a014-a032);
+  a063=arg[5]? arg[5][8] : 0;
+  a014=(a014*a063);
+  a062=(a062+a014);
+  a014=arg[4]? arg[4][2] : 0;
+  a062=(a062+a014);
+  a014=(a018+a062);
+  a063=(a014*a056);
+  a061=(a061-a063);
+  a063=(a055*a039);
+  a061=(a061-a063);
+  a063=(a043*a061);
+  a058=(a058+a063);
+  a063=-3.6965599999999998e-01;
+  a064=1.5004999999999999e-01;
+  a065=casadi_sq(a022);
+  a066=(a064*a065);
+  a067=casadi_sq(a046);
+  a067=(a064*a067);
+  a066=(a066+a067);
+  a067=2.0299999999999985e-02;
+  a068=(a067*a046);
+  a068=(a068*a033);
+  a066=(a066-a068);
+  a026=(a026+a066);
+  a066=(a025*a024);
+  a007=(a007*a005);
+  a066=(a066-a007);
+  a007=(a046*a032);
+  a066=(a066-a007);
+  a007=(a067*a066);
+  a026=(a026+a007);
+  a007=(a026*a054);
+  a051=(a051*a024);
+  a028=(a028*a005);
+  a051=(a051+a028);
+  a028=-2.0299999999999985e-02;
+  a065=(a028*a065);
+  a068=casadi_sq(a033);
+  a068=(a028*a068);
+  a065=(a065+a068);
+  a068=-1.5004999999999999e-01;
+  a069=(a068*a046);
+  a069=(a033*a069);
+  a065=(a065-a069);
+  a065=(a051+a065);
+  a069=(a064*a066);
+  a065=(a065+a069);
+  a069=(a065*a056);
+  a007=(a007-a069);
+  a069=4.5079999999999998e-01;
+  a070=(a069*a055);
+  a071=(a047*a070);
+  a071=(a007-a071);
+  a072=-4.5079999999999998e-01;
+  a073=(a072*a061);
+  a071=(a071+a073);
+  a063=(a063*a071);
+  a058=(a058+a063);
+  a063=arg[0]? arg[0][4] : 0;
+  a073=cos(a063);
+  a074=(a047*a073);
+  a075=(a046*a054);
+  a076=(a033*a056);
+  a075=(a075-a076);
+  a076=sin(a063);
+  a077=(a075*a076);
+  a074=(a074-a077);
+  a077=4.0000000000000002e-04;
+  a078=arg[1]? arg[1][4] : 0;
+  a079=(a055+a078);
+  a080=(a077*a079);
+  a081=(a074*a080);
+  a082=2.9999999999999997e-04;
+  a083=(a082*a074);
+  a084=(a079*a083);
+  a081=(a081-a084);
+  a084=(a061*a073);
+  a085=arg[3]? arg[3][3] : 0;
+  a085=(a085-a039);
+  a086=arg[5]? arg[5][9] : 0;
+  a085=(a085*a086);
+  a086=arg[2]? arg[2][3] : 0;
+  a086=(a086-a053);
+  a053=arg[5]? arg[5][3] : 0;
+  a086=(a086*a053);
+  a085=(a085+a086);
+  a086=arg[4]? arg[4][3] : 0;
+  a085=(a085+a086);
+  a086=(a066+a085);
+  a053=(a086*a076);
+  a084=(a084+a053);
+  a053=(a074*a078);
+  a084=(a084+a053);
+  a053=(a082*a084);
+  a081=(a081+a053);
+  a053=arg[1]? arg[1][5] : 0;
+  a087=(a074+a053);
+  a088=1.4999999999999999e-04;
+  a089=arg[0]? arg[0][5] : 0;
+  a090=cos(a089);
+  a091=(a079*a090);
+  a092=(a075*a073);
+  a093=(a047*a076);
+  a092=(a092+a093);
+  a093=sin(a089);
+  a094=(a092*a093);
+  a091=(a091+a094);
+  a094=(a088*a091);
+  a095=(a087*a094);
+  a096=4.0000000000000003e-05;
+  a097=(a096*a087);
+  a098=(a091*a097);
+  a095=(a095-a098);
+  a098=(a084*a090);
+  a099=(a014*a054);
+  a100=(a038*a056);
+  a099=(a099+a100);
+  a100=(a075*a039);
+  a099=(a099+a100);
+  a100=arg[2]? arg[2][4] : 0;
+  a100=(a100-a063);
+  a063=arg[5]? arg[5][4] : 0;
+  a100=(a100*a063);
+  a063=arg[3]? arg[3][4] : 0;
+  a063=(a063-a078);
+  a101=arg[5]? arg[5][10] : 0;
+  a063=(a063*a101);
+  a100=(a100+a063);
+  a063=arg[4]? arg[4][4] : 0;
+  a100=(a100+a063);
+  a063=(a099+a100);
+  a101=(a063*a093);
+  a098=(a098-a101);
+  a101=(a091*a053);
+  a098=(a098-a101);
+  a101=(a088*a098);
+  a095=(a095+a101);
+  a101=-2.8799999999999976e-03;
+  a102=(a041*a055);
+  a102=(a047*a102);
+  a007=(a007-a102);
+  a102=(a040*a061);
+  a007=(a007+a102);
+  a102=(a007*a090);
+  a065=(a065*a054);
+  a026=(a026*a056);
+  a065=(a065+a026);
+  a026=(a041*a075);
+  a026=(a026*a047);
+  a026=(a065+a026);
+  a103=(a041*a099);
+  a026=(a026-a103);
+  a103=(a026*a073);
+  a104=(a067*a022);
+  a104=(a046*a104);
+  a105=(a068*a022);
+  a105=(a105*a033);
+  a104=(a104-a105);
+  a050=(a050+a104);
+  a104=(a028*a014);
+  a050=(a050-a104);
+  a038=(a068*a038);
+  a050=(a050+a038);
+  a038=casadi_sq(a075);
+  a038=(a040*a038);
+  a104=casadi_sq(a055);
+  a104=(a040*a104);
+  a038=(a038+a104);
+  a038=(a050+a038);
+  a104=(a038*a076);
+  a103=(a103+a104);
+  a104=(a103*a093);
+  a102=(a102-a104);
+  a104=3.1999999999999973e-02;
+  a105=(a104*a091);
+  a106=(a087*a105);
+  a102=(a102-a106);
+  a106=-3.1999999999999973e-02;
+  a098=(a106*a098);
+  a102=(a102+a098);
+  a101=(a101*a102);
+  a095=(a095+a101);
+  a101=(a095*a090);
+  a098=(a092*a090);
+  a107=(a079*a093);
+  a098=(a098-a107);
+  a107=(a088*a098);
+  a108=(a087*a107);
+  a097=(a098*a097);
+  a108=(a108-a097);
+  a097=2.8799999999999976e-03;
+  a109=(a007*a093);
+  a110=(a103*a090);
+  a109=(a109+a110);
+  a106=(a106*a098);
+  a087=(a087*a106);
+  a109=(a109-a087);
+  a087=(a063*a090);
+  a084=(a084*a093);
+  a087=(a087+a084);
+  a084=(a098*a053);
+  a087=(a087+a084);
+  a104=(a104*a087);
+  a109=(a109-a104);
+  a097=(a097*a109);
+  a108=(a108+a097);
+  a088=(a088*a087);
+  a108=(a108-a088);
+  a088=(a108*a093);
+  a101=(a101-a088);
+  a081=(a081+a101);
+  a101=(a081*a073);
+  a088=(a082*a092);
+  a079=(a079*a088);
+  a080=(a092*a080);
+  a079=(a079-a080);
+  a080=(a086*a073);
+  a061=(a061*a076);
+  a080=(a080-a061);
+  a061=(a092*a078);
+  a080=(a080-a061);
+  a082=(a082*a080);
+  a079=(a079+a082);
+  a107=(a091*a107);
+  a094=(a098*a094);
+  a107=(a107-a094);
+  a094=arg[2]? arg[2][5] : 0;
+  a094=(a094-a089);
+  a089=arg[5]? arg[5][5] : 0;
+  a094=(a094*a089);
+  a089=arg[3]? arg[3][5] : 0;
+  a089=(a089-a053);
+  a082=arg[5]? arg[5][11] : 0;
+  a089=(a089*a082);
+  a094=(a094+a089);
+  a089=arg[4]? arg[4][5] : 0;
+  a094=(a094+a089);
+  a080=(a080+a094);
+  a096=(a096*a080);
+  a107=(a107+a096);
+  a079=(a079+a107);
+  a096=(a079*a076);
+  a101=(a101-a096);
+  a096=3.4000000000000002e-01;
+  a007=(a096*a007);
+  a080=8.9999999999999997e-02;
+  a109=(a080*a109);
+  a089=(a109*a093);
+  a102=(a080*a102);
+  a082=(a102*a090);
+  a089=(a089+a082);
+  a007=(a007+a089);
+  a089=(a040*a007);
+  a101=(a101+a089);
+  a058=(a058+a101);
+  a101=(a058*a054);
+  a089=(a043*a075);
+  a082=(a047*a089);
+  a060=(a075*a060);
+  a082=(a082-a060);
+  a060=3.6965599999999998e-01;
+  a072=(a072*a075);
+  a047=(a047*a072);
+  a065=(a065-a047);
+  a069=(a069*a099);
+  a065=(a065-a069);
+  a060=(a060*a065);
+  a082=(a082+a060);
+  a043=(a043*a099);
+  a082=(a082-a043);
+  a074=(a074*a088);
+  a092=(a092*a083);
+  a074=(a074-a092);
+  a077=(a077*a063);
+  a074=(a074-a077);
+  a095=(a095*a093);
+  a108=(a108*a090);
+  a095=(a095+a108);
+  a074=(a074+a095);
+  a103=(a096*a103);
+  a109=(a109*a090);
+  a102=(a102*a093);
+  a109=(a109-a102);
+  a103=(a103+a109);
+  a109=(a103*a073);
+  a038=(a038*a073);
+  a026=(a026*a076);
+  a038=(a038-a026);
+  a096=(a096*a038);
+  a098=(a098*a106);
+  a091=(a091*a105);
+  a098=(a098-a091);
+  a038=(a038+a098);
+  a080=(a080*a038);
+  a096=(a096+a080);
+  a080=(a096*a076);
+  a109=(a109-a080);
+  a080=(a041*a109);
+  a080=(a074+a080);
+  a082=(a082+a080);
+  a080=(a082*a056);
+  a101=(a101-a080);
+  a080=8.1999999999999995e-01;
+  a072=(a075*a072);
+  a070=(a055*a070);
+  a072=(a072-a070);
+  a050=(a050+a072);
+  a050=(a080*a050);
+  a103=(a103*a076);
+  a096=(a096*a073);
+  a103=(a103+a096);
+  a050=(a050+a103);
+  a068=(a068*a050);
+  a101=(a101+a068);
+  a035=(a035+a101);
+  a101=(a035*a024);
+  a068=(a031*a046);
+  a103=(a033*a068);
+  a034=(a046*a034);
+  a103=(a103-a034);
+  a036=(a036*a066);
+  a103=(a103+a036);
+  a036=7.8791999999999995e-01;
+  a033=(a033*a048);
+  a049=(a022*a049);
+  a033=(a033+a049);
+  a051=(a051-a033);
+  a044=(a044*a014);
+  a051=(a051-a044);
+  a042=(a042*a066);
+  a051=(a051+a042);
+  a036=(a036*a051);
+  a103=(a103+a036);
+  a055=(a055*a089);
+  a075=(a075*a057);
+  a055=(a055-a075);
+  a059=(a059*a086);
+  a055=(a055+a059);
+  a081=(a081*a076);
+  a079=(a079*a073);
+  a081=(a081+a079);
+  a055=(a055+a081);
+  a065=(a080*a065);
+  a065=(a065+a109);
+  a109=(a065*a056);
+  a080=(a080*a071);
+  a080=(a080+a007);
+  a007=(a080*a054);
+  a109=(a109+a007);
+  a067=(a067*a109);
+  a067=(a055+a067);
+  a065=(a065*a054);
+  a080=(a080*a056);
+  a065=(a065-a080);
+  a064=(a064*a065);
+  a067=(a067+a064);
+  a103=(a103+a067);
+  a067=(a103*a005);
+  a101=(a101-a067);
+  a011=(a011+a101);
+  a011=(a011*a006);
+  a013=(a021*a013);
+  a003=(a003*a021);
+  a006=(a003*a010);
+  a013=(a013+a006);
+  a015=(a015*a025);
+  a013=(a013+a015);
+  a015=1.1832000000000000e+00;
+  a015=(a015*a020);
+  a013=(a013+a015);
+  a015=3.9584999999999999e+00;
+  a029=(a009*a029);
+  a027=(a027-a029);
+  a023=(a023*a010);
+  a027=(a027-a023);
+  a017=(a017*a025);
+  a027=(a027+a017);
+  a019=(a019*a018);
+  a027=(a027+a019);
+  a015=(a015*a027);
+  a013=(a013+a015);
+  a035=(a035*a005);
+  a103=(a103*a024);
+  a035=(a035+a103);
+  a103=4.7999999999999998e+00;
+  a045=(a103*a045);
+  a045=(a045+a109);
+  a041=(a041*a045);
+  a035=(a035+a041);
+  a013=(a013+a035);
+  a013=(a013*a008);
+  a011=(a011+a013);
+  a001=(a001+a011);
+  a000=(a000+a001);
+  a001=5.8018217679508002e+00;
+  a001=(a001*a004);
+  a000=(a000+a001);
+  a001=2.5983606500000000e+01;
+  a004=casadi_sign(a004);
+  a001=(a001*a004);
+  a000=(a000+a001);
+  a001=7.8402996864200003e-01;
+  a001=(a001*a002);
+  a000=(a000+a001);
+  if (res[0]!=0) res[0][0]=a000;
+  a000=2.9649125000000005e+00;
+  a009=(a009*a003);
+  a021=(a021*a016);
+  a009=(a009-a021);
+  a021=1.0439999999999999e-01;
+  a021=(a021*a027);
+  a009=(a009+a021);
+  a021=-1.1832000000000000e+00;
+  a021=(a021*a030);
+  a009=(a009+a021);
+  a012=(a012*a018);
+  a009=(a009+a012);
+  a022=(a022*a068);
+  a046=(a046*a037);
+  a022=(a022-a046);
+  a031=(a031*a014);
+  a022=(a022-a031);
+  a031=3.3600000000000002e-01;
+  a031=(a031*a051);
+  a022=(a022+a031);
+  a058=(a058*a056);
+  a082=(a082*a054);
+  a058=(a058+a082);
+  a028=(a028*a050);
+  a058=(a058+a028);
+  a022=(a022+a058);
+  a051=(a103*a051);
+  a051=(a051+a065);
+  a051=(a051*a005);
+  a103=(a103*a052);
+  a103=(a103+a050);
+  a103=(a103*a024);
+  a051=(a051+a103);
+  a040=(a040*a051);
+  a040=(a022+a040);
+  a009=(a009+a040);
+  a000=(a000-a009);
+  a009=1.0619777500000000e+01;
+  a040=casadi_sign(a010);
+  a009=(a009*a040);
+  a000=(a000+a009);
+  a009=9.4968686418249995e+00;
+  a009=(a009*a010);
+  a000=(a000+a009);
+  a009=2.3248148450000001e+00;
+  a009=(a009*a018);
+  a000=(a000+a009);
+  if (res[0]!=0) res[0][1]=a000;
+  a000=-7.2503505000000024e-01;
+  a000=(a000-a022);
+  a022=6.3641965500000000e+00;
+  a009=casadi_sign(a032);
+  a022=(a022*a009);
+  a000=(a000+a022);
+  a022=5.7687333193800006e-01;
+  a022=(a022*a062);
+  a000=(a000+a022);
+  a022=3.9804259903721997e+00;
+  a022=(a022*a032);
+  a000=(a000+a022);
+  if (res[0]!=0) res[0][2]=a000;
+  a000=-2.1670373999999995e-01;
+  a000=(a000+a055);
+  a055=1.0683114199999999e+00;
+  a022=casadi_sign(a039);
+  a055=(a055*a022);
+  a000=(a000+a055);
+  a055=1.9079062612368003e-01;
+  a055=(a055*a085);
+  a000=(a000+a055);
+  a055=4.1164522969715200e-01;
+  a055=(a055*a039);
+  a000=(a000+a055);
+  if (res[0]!=0) res[0][3]=a000;
+  a000=-1.8843826000000005e-01;
+  a000=(a000-a074);
+  a074=8.5444523999999999e-01;
+  a055=casadi_sign(a078);
+  a074=(a074*a055);
+  a000=(a000+a074);
+  a074=4.2728302093540005e-01;
+  a074=(a074*a078);
+  a000=(a000+a074);
+  a074=1.7070629165700002e-01;
+  a074=(a074*a100);
+  a000=(a000+a074);
+  if (res[0]!=0) res[0][4]=a000;
+  a000=-2.5076322000000006e-01;
+  a000=(a000+a107);
+  a107=5.5443978000000005e-01;
+  a074=casadi_sign(a053);
+  a107=(a107*a074);
+  a000=(a000+a107);
+  a107=1.9406450566800004e-01;
+  a107=(a107*a094);
+  a000=(a000+a107);
+  a107=2.1582325327320004e-01;
+  a107=(a107*a053);
+  a000=(a000+a107);
+  if (res[0]!=0) res[0][5]=a000;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_friction_casadi_computed_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f10(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int puma560_friction_casadi_computed_torque_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void puma560_friction_casadi_computed_torque_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_friction_casadi_computed_torque_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_friction_casadi_computed_torque_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_friction_casadi_computed_torque_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_friction_casadi_computed_torque_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real puma560_friction_casadi_computed_torque_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_friction_casadi_computed_torque_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_friction_casadi_computed_torque_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_computed_torque_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s4;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_computed_torque_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int puma560_friction_casadi_computed_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_friction_casadi_computed_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* puma560_friction_casadi_pd_gravity_impl:(q[6],qd[6],q_ref[6],qd_ref[6],qdd_ref[6],gains[12],p)->(tau[6]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18;
+  a00=arg[2]? arg[2][0] : 0;
+  a01=arg[0]? arg[0][0] : 0;
+  a00=(a00-a01);
+  a01=arg[5]? arg[5][0] : 0;
+  a00=(a00*a01);
+  a01=arg[3]? arg[3][0] : 0;
+  a02=arg[1]? arg[1][0] : 0;
+  a01=(a01-a02);
+  a02=arg[5]? arg[5][6] : 0;
+  a01=(a01*a02);
+  a00=(a00+a01);
+  if (res[0]!=0) res[0][0]=a00;
+  a00=arg[2]? arg[2][1] : 0;
+  a01=arg[0]? arg[0][1] : 0;
+  a00=(a00-a01);
+  a02=arg[5]? arg[5][1] : 0;
+  a00=(a00*a02);
+  a02=arg[3]? arg[3][1] : 0;
+  a03=arg[1]? arg[1][1] : 0;
+  a02=(a02-a03);
+  a03=arg[5]? arg[5][7] : 0;
+  a02=(a02*a03);
+  a00=(a00+a02);
+  a02=cos(a01);
+  a03=arg[6]? arg[6][0] : 0;
+  a02=(a02*a03);
+  a04=3.7955899999999998e+00;
+  a05=2.5374999999999981e-02;
+  a06=-2.8799999999999976e-03;
+  a07=arg[0]? arg[0][4] : 0;
+  a08=sin(a07);
+  a06=(a06*a08);
+  a09=arg[0]? arg[0][3] : 0;
+  a10=cos(a09);
+  a11=(a06*a10);
+  a05=(a05+a11);
+  a11=arg[0]? arg[0][2] : 0;
+  a12=cos(a11);
+  a13=(a05*a12);
+  a14=3.3600000000000002e-01;
+  a15=5.5532999999999999e-01;
+  a16=2.8799999999999976e-03;
+  a17=cos(a07);
+  a18=(a16*a17);
+  a15=(a15+a18);
+  a14=(a14+a15);
+  a15=sin(a11);
+  a18=(a14*a15);
+  a13=(a13-a18);
+  a04=(a04+a13);
+  a04=(a02*a04);
+  a01=sin(a01);
+  a03=(a03*a01);
+  a01=1.0439999999999999e-01;
+  a13=(a05*a15);
+  a18=(a14*a12);
+  a13=(a13+a18);
+  a01=(a01+a13);
+  a01=(a03*a01);
+  a04=(a04-a01);
+  a00=(a00+a04);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=arg[2]? arg[2][2] : 0;
+  a00=(a00-a11);
+  a11=arg[5]? arg[5][2] : 0;
+  a00=(a00*a11);
+  a11=arg[3]? arg[3][2] : 0;
+  a04=arg[1]? arg[1][2] : 0;
+  a11=(a11-a04);
+  a04=arg[5]? arg[5][8] : 0;
+  a11=(a11*a04);
+  a00=(a00+a11);
+  a11=(a03*a12);
+  a04=(a02*a15);
+  a11=(a11+a04);
+  a14=(a11*a14);
+  a03=(a03*a15);
+  a02=(a02*a12);
+  a03=(a03-a02);
+  a05=(a03*a05);
+  a14=(a14+a05);
+  a00=(a00-a14);
+  if (res[0]!=0) res[0][2]=a00;
+  a00=arg[3]? arg[3][3] : 0;
+  a14=arg[1]? arg[1][3] : 0;
+  a00=(a00-a14);
+  a14=arg[5]? arg[5][9] : 0;
+  a00=(a00*a14);
+  a14=arg[2]? arg[2][3] : 0;
+  a14=(a14-a09);
+  a05=arg[5]? arg[5][3] : 0;
+  a14=(a14*a05);
+  a00=(a00+a14);
+  a09=sin(a09);
+  a09=(a11*a09);
+  a09=(a09*a06);
+  a00=(a00-a09);
+  if (res[0]!=0) res[0][3]=a00;
+  a00=arg[2]? arg[2][4] : 0;
+  a00=(a00-a07);
+  a07=arg[5]? arg[5][4] : 0;
+  a00=(a00*a07);
+  a07=arg[3]? arg[3][4] : 0;
+  a09=arg[1]? arg[1][4] : 0;
+  a07=(a07-a09);
+  a09=arg[5]? arg[5][10] : 0;
+  a07=(a07*a09);
+  a00=(a00+a07);
+  a03=(a03*a08);
+  a11=(a11*a10);
+  a11=(a11*a17);
+  a03=(a03-a11);
+  a16=(a16*a03);
+  a00=(a00+a16);
+  if (res[0]!=0) res[0][4]=a00;
+  a00=arg[2]? arg[2][5] : 0;
+  a16=arg[0]? arg[0][5] : 0;
+  a00=(a00-a16);
+  a16=arg[5]? arg[5][5] : 0;
+  a00=(a00*a16);
+  a16=arg[3]? arg[3][5] : 0;
+  a03=arg[1]? arg[1][5] : 0;
+  a16=(a16-a03);
+  a03=arg[5]? arg[5][11] : 0;
+  a16=(a16*a03);
+  a00=(a00+a16);
+  if (res[0]!=0) res[0][5]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_friction_casadi_pd_gravity_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f11(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int puma560_friction_casadi_pd_gravity_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void puma560_friction_casadi_pd_gravity_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_friction_casadi_pd_gravity_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_friction_casadi_pd_gravity_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_friction_casadi_pd_gravity_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_friction_casadi_pd_gravity_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real puma560_friction_casadi_pd_gravity_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_friction_casadi_pd_gravity_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_friction_casadi_pd_gravity_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_pd_gravity_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s4;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_pd_gravity_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int puma560_friction_casadi_pd_gravity_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_friction_casadi_pd_gravity_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* puma560_friction_casadi_forward_kinematics_impl:(q[6])->(pose[16]) */
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
   a00=arg[0]? arg[0][0] : 0;
@@ -7316,7 +8319,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_forward_kinematics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_forward_kinematics_impl_checkout(void) {
@@ -7365,7 +8368,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_forward_kinematic
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_forward_kinematics_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s5;
     default: return 0;
   }
 }
@@ -7387,7 +8390,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_forward_kinematics_impl_work_by
 }
 
 /* puma560_friction_casadi_jacobian_world_impl:(q[6])->(J[36]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   a00=0.;
@@ -7557,7 +8560,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_jacobian_world_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_jacobian_world_impl_checkout(void) {
@@ -7628,7 +8631,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_jacobian_world_impl_work_bytes(
 }
 
 /* puma560_friction_casadi_jacobian_local_impl:(q[6])->(J[36]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29;
@@ -7921,7 +8924,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_jacobian_local_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_jacobian_local_impl_checkout(void) {
@@ -7992,7 +8995,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_jacobian_local_impl_work_bytes(
 }
 
 /* puma560_friction_casadi_jacobian_local_world_aligned_impl:(q[6])->(J[36]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
   a00=0.;
@@ -8156,7 +9159,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_jacobian_local_world_aligned_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_jacobian_local_world_aligned_impl_checkout(void) {
@@ -8227,7 +9230,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_jacobian_local_world_aligned_im
 }
 
 /* puma560_friction_casadi_jacobian_dot_qd_impl:(q[6],qd[6])->(a[6]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -8531,7 +9534,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_jacobian_dot_qd_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_jacobian_dot_qd_impl_checkout(void) {
@@ -8604,7 +9607,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_jacobian_dot_qd_impl_work_bytes
 }
 
 /* puma560_friction_casadi_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y[504]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -10053,7 +11056,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_regressor_impl_checkout(void) {
@@ -10108,7 +11111,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_regressor_impl_sp
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -10130,7 +11133,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_regressor_impl_work_bytes(casad
 }
 
 /* puma560_friction_casadi_standard_parameters_impl:(p)->(pi[84]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -10275,7 +11278,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_standard_parameters_impl_checkout(void) {
@@ -10324,7 +11327,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_standard_paramete
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_standard_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -10346,7 +11349,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_standard_parameters_impl_work_b
 }
 
 /* puma560_friction_casadi_base_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y1[348]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -11472,7 +12475,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_regressor_impl_checkout(void) {
@@ -11527,7 +12530,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_base_regressor_im
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_base_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -11549,7 +12552,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_regressor_impl_work_bytes(
 }
 
 /* puma560_friction_casadi_base_parameters_impl:(pi[84])->(pi_b[58]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=1.8645123999999999e-01;
   a01=arg[0]? arg[0][20] : 0;
@@ -11784,7 +12787,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_parameters_impl_checkout(void) {
@@ -11826,14 +12829,14 @@ CASADI_SYMBOL_EXPORT const char* puma560_friction_casadi_base_parameters_impl_na
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_base_parameters_impl_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_base_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s8;
+    case 0: return casadi_s9;
     default: return 0;
   }
 }
@@ -11855,7 +12858,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_parameters_impl_work_bytes
 }
 
 /* puma560_friction_casadi_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r[504]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -13438,7 +14441,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_passivity_regressor_impl_checkout(void) {
@@ -13495,7 +14498,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_passivity_regress
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_passivity_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -13517,7 +14520,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_passivity_regressor_impl_work_b
 }
 
 /* puma560_friction_casadi_base_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r1[348]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -14766,7 +15769,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f22(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_passivity_regressor_impl_checkout(void) {
@@ -14823,7 +15826,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_base_passivity_re
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_base_passivity_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }

@@ -123,6 +123,30 @@ void qianjiang3_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRI
  * Operations: 374. */
 void qianjiang3_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd.
+ *   q[3]: joint positions [rad or m]
+ *   qd[3]: joint velocities
+ *   q_ref[3]: reference positions
+ *   qd_ref[3]: reference velocities
+ *   qdd_ref[3]: reference accelerations
+ *   gains[6]: gains [kp (n), kd (n)], every value > 0
+ *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
+ *   out[3]: tau, shape 3
+ * Operations: 211. */
+void qianjiang3_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused).
+ *   q[3]: joint positions [rad or m]
+ *   qd[3]: joint velocities
+ *   q_ref[3]: reference positions
+ *   qd_ref[3]: reference velocities
+ *   qdd_ref[3]: reference accelerations
+ *   gains[6]: gains [kp (n), kd (n)], every value > 0
+ *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
+ *   out[3]: tau, shape 3
+ * Operations: 47. */
+void qianjiang3_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
  *   q[3]: joint positions [rad or m]
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)

@@ -42,6 +42,8 @@ extern "C" {
 #define casadi_f18 CASADI_PREFIX(f18)
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -105,9 +107,9 @@ static const casadi_int casadi_s0[3] = {3, 1, 1};
 static const casadi_int casadi_s1[3] = {20, 1, 1};
 static const casadi_int casadi_s2[3] = {9, 1, 1};
 static const casadi_int casadi_s3[3] = {17, 1, 1};
-static const casadi_int casadi_s4[3] = {16, 1, 1};
-static const casadi_int casadi_s5[3] = {18, 1, 1};
-static const casadi_int casadi_s6[3] = {6, 1, 1};
+static const casadi_int casadi_s4[3] = {6, 1, 1};
+static const casadi_int casadi_s5[3] = {16, 1, 1};
+static const casadi_int casadi_s6[3] = {18, 1, 1};
 static const casadi_int casadi_s7[3] = {90, 1, 1};
 static const casadi_int casadi_s8[3] = {30, 1, 1};
 static const casadi_int casadi_s9[3] = {45, 1, 1};
@@ -2779,8 +2781,466 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_fntsm_torque_impl_work_bytes(casadi_i
   return 0;
 }
 
-/* qianjiang3_casadi_forward_kinematics_impl:(q[3],p[20])->(pose[16]) */
+/* qianjiang3_casadi_computed_torque_impl:(q[3],qd[3],q_ref[3],qd_ref[3],qdd_ref[3],gains[6],p[20])->(tau[3]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39;
+  a00=arg[6]? arg[6][12] : 0;
+  a01=arg[2]? arg[2][0] : 0;
+  a02=arg[0]? arg[0][0] : 0;
+  a01=(a01-a02);
+  a02=arg[5]? arg[5][0] : 0;
+  a01=(a01*a02);
+  a02=arg[3]? arg[3][0] : 0;
+  a03=arg[1]? arg[1][0] : 0;
+  a02=(a02-a03);
+  a04=arg[5]? arg[5][3] : 0;
+  a02=(a02*a04);
+  a01=(a01+a02);
+  a02=arg[4]? arg[4][0] : 0;
+  a01=(a01+a02);
+  a00=(a00*a01);
+  a02=arg[0]? arg[0][1] : 0;
+  a04=cos(a02);
+  a05=(a04*a03);
+  a06=arg[6]? arg[6][13] : 0;
+  a07=arg[1]? arg[1][1] : 0;
+  a08=(a06*a07);
+  a09=(a05*a08);
+  a10=arg[6]? arg[6][15] : 0;
+  a11=(a10*a05);
+  a12=(a11*a07);
+  a09=(a09-a12);
+  a12=arg[6]? arg[6][14] : 0;
+  a13=sin(a02);
+  a14=(a01*a13);
+  a15=(a05*a07);
+  a14=(a14+a15);
+  a16=(a12*a14);
+  a09=(a09+a16);
+  a16=arg[6]? arg[6][8] : 0;
+  a17=(a07*a16);
+  a17=(a05*a17);
+  a18=arg[6]? arg[6][1] : 0;
+  a19=(a18*a01);
+  a17=(a17-a19);
+  a20=(a14*a16);
+  a17=(a17+a20);
+  a20=arg[6]? arg[6][5] : 0;
+  a17=(a17*a20);
+  a21=(a17*a16);
+  a09=(a09+a21);
+  a21=arg[0]? arg[0][2] : 0;
+  a22=cos(a21);
+  a23=(a05*a22);
+  a24=(a03*a13);
+  a25=sin(a21);
+  a26=(a24*a25);
+  a23=(a23-a26);
+  a26=arg[6]? arg[6][16] : 0;
+  a27=arg[1]? arg[1][2] : 0;
+  a28=(a07+a27);
+  a29=(a26*a28);
+  a30=(a23*a29);
+  a31=arg[6]? arg[6][18] : 0;
+  a32=(a31*a23);
+  a33=(a28*a32);
+  a30=(a30-a33);
+  a33=arg[6]? arg[6][17] : 0;
+  a34=(a14*a22);
+  a01=(a04*a01);
+  a35=(a24*a07);
+  a01=(a01-a35);
+  a35=(a01*a25);
+  a34=(a34+a35);
+  a35=(a23*a27);
+  a34=(a34+a35);
+  a35=(a33*a34);
+  a30=(a30+a35);
+  a35=arg[6]? arg[6][2] : 0;
+  a15=(a15*a35);
+  a15=(a15-a19);
+  a19=(a14*a35);
+  a15=(a15+a19);
+  a19=arg[6]? arg[6][9] : 0;
+  a36=(a28*a19);
+  a37=(a23*a36);
+  a15=(a15+a37);
+  a34=(a34*a19);
+  a15=(a15+a34);
+  a34=arg[6]? arg[6][6] : 0;
+  a15=(a15*a34);
+  a37=(a15*a19);
+  a30=(a30+a37);
+  a37=(a30*a22);
+  a38=(a24*a22);
+  a39=(a05*a25);
+  a38=(a38+a39);
+  a33=(a33*a38);
+  a39=(a28*a33);
+  a29=(a38*a29);
+  a39=(a39-a29);
+  a29=(a01*a22);
+  a14=(a14*a25);
+  a29=(a29-a14);
+  a14=(a38*a27);
+  a29=(a29-a14);
+  a31=(a31*a29);
+  a39=(a39+a31);
+  a31=(a39*a25);
+  a37=(a37-a31);
+  a31=(a15*a35);
+  a37=(a37+a31);
+  a09=(a09+a37);
+  a09=(a09*a13);
+  a12=(a12*a24);
+  a37=(a12*a07);
+  a08=(a24*a08);
+  a37=(a37-a08);
+  a10=(a10*a01);
+  a37=(a37+a10);
+  a30=(a30*a25);
+  a39=(a39*a22);
+  a30=(a30+a39);
+  a37=(a37+a30);
+  a37=(a37*a04);
+  a09=(a09+a37);
+  a17=(a17+a15);
+  a17=(a17*a18);
+  a09=(a09-a17);
+  a00=(a00+a09);
+  if (res[0]!=0) res[0][0]=a00;
+  a11=(a24*a11);
+  a12=(a05*a12);
+  a11=(a11-a12);
+  a12=arg[2]? arg[2][1] : 0;
+  a12=(a12-a02);
+  a02=arg[5]? arg[5][1] : 0;
+  a12=(a12*a02);
+  a02=arg[3]? arg[3][1] : 0;
+  a02=(a02-a07);
+  a00=arg[5]? arg[5][4] : 0;
+  a02=(a02*a00);
+  a12=(a12+a02);
+  a02=arg[4]? arg[4][1] : 0;
+  a12=(a12+a02);
+  a06=(a06*a12);
+  a11=(a11+a06);
+  a06=arg[6]? arg[6][19] : 0;
+  a02=(a06*a13);
+  a03=casadi_sq(a03);
+  a18=(a18*a03);
+  a03=(a18*a04);
+  a02=(a02-a03);
+  a03=(a24*a16);
+  a03=(a05*a03);
+  a03=(a02+a03);
+  a00=(a12*a16);
+  a03=(a03-a00);
+  a03=(a03*a20);
+  a03=(a03*a16);
+  a11=(a11-a03);
+  a32=(a38*a32);
+  a33=(a23*a33);
+  a32=(a32-a33);
+  a33=arg[2]? arg[2][2] : 0;
+  a33=(a33-a21);
+  a21=arg[5]? arg[5][2] : 0;
+  a33=(a33*a21);
+  a21=arg[3]? arg[3][2] : 0;
+  a21=(a21-a27);
+  a27=arg[5]? arg[5][5] : 0;
+  a21=(a21*a27);
+  a33=(a33+a21);
+  a21=arg[4]? arg[4][2] : 0;
+  a33=(a33+a21);
+  a33=(a12+a33);
+  a26=(a26*a33);
+  a32=(a32+a26);
+  a04=(a04*a06);
+  a18=(a18*a13);
+  a04=(a04+a18);
+  a18=casadi_sq(a24);
+  a18=(a35*a18);
+  a04=(a04-a18);
+  a07=casadi_sq(a07);
+  a07=(a35*a07);
+  a04=(a04-a07);
+  a07=(a04*a25);
+  a24=(a24*a35);
+  a05=(a05*a24);
+  a02=(a02+a05);
+  a12=(a35*a12);
+  a02=(a02-a12);
+  a12=(a02*a22);
+  a07=(a07+a12);
+  a12=(a38*a19);
+  a23=(a23*a12);
+  a07=(a07+a23);
+  a33=(a33*a19);
+  a07=(a07-a33);
+  a07=(a07*a34);
+  a19=(a07*a19);
+  a32=(a32-a19);
+  a07=(a07*a22);
+  a04=(a04*a22);
+  a02=(a02*a25);
+  a04=(a04-a02);
+  a28=(a28*a36);
+  a38=(a38*a12);
+  a28=(a28+a38);
+  a04=(a04-a28);
+  a04=(a04*a34);
+  a04=(a04*a25);
+  a07=(a07-a04);
+  a07=(a07*a35);
+  a07=(a32-a07);
+  a11=(a11+a07);
+  if (res[0]!=0) res[0][1]=a11;
+  if (res[0]!=0) res[0][2]=a32;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_computed_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_computed_torque_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_computed_torque_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_computed_torque_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_computed_torque_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int qianjiang3_casadi_computed_torque_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int qianjiang3_casadi_computed_torque_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real qianjiang3_casadi_computed_torque_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* qianjiang3_casadi_computed_torque_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* qianjiang3_casadi_computed_torque_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_computed_torque_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s4;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_computed_torque_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_computed_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_computed_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* qianjiang3_casadi_pd_gravity_impl:(q[3],qd[3],q_ref[3],qd_ref[3],qdd_ref[3],gains[6],p[20])->(tau[3]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
+  a0=arg[2]? arg[2][0] : 0;
+  a1=arg[0]? arg[0][0] : 0;
+  a0=(a0-a1);
+  a1=arg[5]? arg[5][0] : 0;
+  a0=(a0*a1);
+  a1=arg[3]? arg[3][0] : 0;
+  a2=arg[1]? arg[1][0] : 0;
+  a1=(a1-a2);
+  a2=arg[5]? arg[5][3] : 0;
+  a1=(a1*a2);
+  a0=(a0+a1);
+  if (res[0]!=0) res[0][0]=a0;
+  a0=arg[2]? arg[2][1] : 0;
+  a1=arg[0]? arg[0][1] : 0;
+  a0=(a0-a1);
+  a2=arg[5]? arg[5][1] : 0;
+  a0=(a0*a2);
+  a2=arg[3]? arg[3][1] : 0;
+  a3=arg[1]? arg[1][1] : 0;
+  a2=(a2-a3);
+  a3=arg[5]? arg[5][4] : 0;
+  a2=(a2*a3);
+  a0=(a0+a2);
+  a2=arg[6]? arg[6][6] : 0;
+  a3=arg[6]? arg[6][9] : 0;
+  a3=(a2*a3);
+  a4=arg[0]? arg[0][2] : 0;
+  a5=cos(a4);
+  a6=(a3*a5);
+  a7=arg[6]? arg[6][5] : 0;
+  a8=arg[6]? arg[6][8] : 0;
+  a7=(a7*a8);
+  a6=(a6+a7);
+  a7=arg[6]? arg[6][2] : 0;
+  a7=(a7*a2);
+  a6=(a6+a7);
+  a7=arg[6]? arg[6][19] : 0;
+  a2=sin(a1);
+  a2=(a7*a2);
+  a6=(a6*a2);
+  a8=sin(a4);
+  a9=(a3*a8);
+  a1=cos(a1);
+  a1=(a1*a7);
+  a9=(a9*a1);
+  a6=(a6+a9);
+  a0=(a0-a6);
+  if (res[0]!=0) res[0][1]=a0;
+  a0=arg[2]? arg[2][2] : 0;
+  a0=(a0-a4);
+  a4=arg[5]? arg[5][2] : 0;
+  a0=(a0*a4);
+  a4=arg[3]? arg[3][2] : 0;
+  a6=arg[1]? arg[1][2] : 0;
+  a4=(a4-a6);
+  a6=arg[5]? arg[5][5] : 0;
+  a4=(a4*a6);
+  a0=(a0+a4);
+  a2=(a2*a5);
+  a1=(a1*a8);
+  a2=(a2+a1);
+  a3=(a3*a2);
+  a0=(a0-a3);
+  if (res[0]!=0) res[0][2]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_pd_gravity_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f10(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_pd_gravity_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_pd_gravity_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_pd_gravity_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_pd_gravity_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int qianjiang3_casadi_pd_gravity_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int qianjiang3_casadi_pd_gravity_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real qianjiang3_casadi_pd_gravity_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* qianjiang3_casadi_pd_gravity_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* qianjiang3_casadi_pd_gravity_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_pd_gravity_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s4;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_pd_gravity_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_pd_gravity_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_pd_gravity_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* qianjiang3_casadi_forward_kinematics_impl:(q[3],p[20])->(pose[16]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=arg[0]? arg[0][0] : 0;
   a01=cos(a00);
@@ -2854,7 +3314,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_forward_kinematics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_forward_kinematics_impl_checkout(void) {
@@ -2905,7 +3365,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_forward_kinematics_impl
 
 CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_forward_kinematics_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s5;
     default: return 0;
   }
 }
@@ -2927,7 +3387,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_forward_kinematics_impl_work_bytes(ca
 }
 
 /* qianjiang3_casadi_jacobian_world_impl:(q[3],p[20])->(J[18]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
   a0=0.;
   if (res[0]!=0) res[0][0]=a0;
@@ -2985,7 +3445,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_jacobian_world_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_jacobian_world_impl_checkout(void) {
@@ -3036,7 +3496,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_jacobian_world_impl_spa
 
 CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_jacobian_world_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -3058,7 +3518,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_jacobian_world_impl_work_bytes(casadi
 }
 
 /* qianjiang3_casadi_jacobian_local_impl:(q[3],p[20])->(J[18]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
   a00=0.;
@@ -3190,7 +3650,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_jacobian_local_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_jacobian_local_impl_checkout(void) {
@@ -3241,7 +3701,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_jacobian_local_impl_spa
 
 CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_jacobian_local_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -3263,7 +3723,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_jacobian_local_impl_work_bytes(casadi
 }
 
 /* qianjiang3_casadi_jacobian_local_world_aligned_impl:(q[3],p[20])->(J[18]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16;
   a00=0.;
@@ -3347,7 +3807,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_jacobian_local_world_aligned_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_jacobian_local_world_aligned_impl_checkout(void) {
@@ -3398,7 +3858,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_jacobian_local_world_al
 
 CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_jacobian_local_world_aligned_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -3420,7 +3880,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_jacobian_local_world_aligned_impl_wor
 }
 
 /* qianjiang3_casadi_jacobian_dot_qd_impl:(q[3],qd[3],p[20])->(a[6]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
   a00=arg[0]? arg[0][0] : 0;
@@ -3540,7 +4000,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_jacobian_dot_qd_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_jacobian_dot_qd_impl_checkout(void) {
@@ -3593,7 +4053,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_jacobian_dot_qd_impl_sp
 
 CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_jacobian_dot_qd_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s4;
     default: return 0;
   }
 }
@@ -3615,7 +4075,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_jacobian_dot_qd_impl_work_bytes(casad
 }
 
 /* qianjiang3_casadi_regressor_impl:(q[3],qd[3],qdd[3],p[20])->(Y[90]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33;
@@ -3900,7 +4360,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_regressor_impl_checkout(void) {
@@ -3977,7 +4437,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_regressor_impl_work_bytes(casadi_int 
 }
 
 /* qianjiang3_casadi_standard_parameters_impl:(p[20])->(pi[30]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=arg[0]? arg[0][4] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -4044,7 +4504,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_standard_parameters_impl_checkout(void) {
@@ -4115,7 +4575,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_standard_parameters_impl_work_bytes(c
 }
 
 /* qianjiang3_casadi_base_regressor_impl:(q[3],qd[3],qdd[3],p[20])->(Y1[45]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
@@ -4331,7 +4791,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_regressor_impl_checkout(void) {
@@ -4408,7 +4868,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_regressor_impl_work_bytes(casadi
 }
 
 /* qianjiang3_casadi_base_parameters_impl:(pi[30],p[20])->(pi_b[15]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=arg[0]? arg[0][9] : 0;
   a1=arg[0]? arg[0][19] : 0;
@@ -4468,7 +4928,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_parameters_impl_checkout(void) {
@@ -4541,7 +5001,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_parameters_impl_work_bytes(casad
 }
 
 /* qianjiang3_casadi_passivity_regressor_impl:(q[3],qd[3],qd_r[3],qdd_r[3],p[20])->(Y_r[90]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -4879,7 +5339,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_passivity_regressor_impl_checkout(void) {
@@ -4958,7 +5418,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_passivity_regressor_impl_work_bytes(c
 }
 
 /* qianjiang3_casadi_base_passivity_regressor_impl:(q[3],qd[3],qd_r[3],qdd_r[3],p[20])->(Y_r1[45]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -5219,7 +5679,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_passivity_regressor_impl_checkout(void) {

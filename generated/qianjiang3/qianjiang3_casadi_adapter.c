@@ -147,6 +147,42 @@ void qianjiang3_casadi_fntsm_torque(const double *KG_RESTRICT q, const double *K
     (void) qianjiang3_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }
 
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd.
+ *   q[3]: joint positions [rad or m]
+ *   qd[3]: joint velocities
+ *   q_ref[3]: reference positions
+ *   qd_ref[3]: reference velocities
+ *   qdd_ref[3]: reference accelerations
+ *   gains[6]: gains [kp (n), kd (n)], every value > 0
+ *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
+ *   out[3]: tau, shape 3
+ * CasADi: qianjiang3_casadi_computed_torque_impl, 175 operations (213 instructions). */
+void qianjiang3_casadi_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[40];
+    (void) qianjiang3_casadi_computed_torque_impl(arg, res, 0, w, 0);
+}
+
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused).
+ *   q[3]: joint positions [rad or m]
+ *   qd[3]: joint velocities
+ *   q_ref[3]: reference positions
+ *   qd_ref[3]: reference velocities
+ *   qdd_ref[3]: reference accelerations
+ *   gains[6]: gains [kp (n), kd (n)], every value > 0
+ *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)
+ *   out[3]: tau, shape 3
+ * CasADi: qianjiang3_casadi_pd_gravity_impl, 37 operations (64 instructions). */
+void qianjiang3_casadi_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[10];
+    (void) qianjiang3_casadi_pd_gravity_impl(arg, res, 0, w, 0);
+}
+
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
  *   q[3]: joint positions [rad or m]
  *   p[20]: runtime parameters (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g)

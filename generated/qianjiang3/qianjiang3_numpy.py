@@ -1348,6 +1348,246 @@ def fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=_DEFAULTS[0], a1=_D
     return out
 
 
+def computed_torque(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
+    """Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd.
+
+    Operations: 211. Output shape: batch + (3,).
+    """
+    _kg.threads("computed_torque", threads)
+    q = _kg.array("computed_torque", "q", q, 3)
+    qd = _kg.array("computed_torque", "qd", qd, 3)
+    q_ref = _kg.array("computed_torque", "q_ref", q_ref, 3)
+    qd_ref = _kg.array("computed_torque", "qd_ref", qd_ref, 3)
+    qdd_ref = _kg.array("computed_torque", "qdd_ref", qdd_ref, 3)
+    gains = _kg.array("computed_torque", "gains", gains, 6)
+    p = _kg.params("computed_torque", p, PARAMETERS, (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, ), _DEFAULTS)
+    _inputs = (q, qd, q_ref, qd_ref, qdd_ref, gains, p, )
+    batch = _kg.batch("computed_torque", ['q', 'qd', 'q_ref', 'qd_ref', 'qdd_ref', 'gains', 'p'], _inputs)
+    out = _kg.output("computed_torque", out, batch + (3,), ['q', 'qd', 'q_ref', 'qd_ref', 'qdd_ref', 'gains', 'p'], _inputs)
+    q1 = q[..., 0]
+    q2 = q[..., 1]
+    q3 = q[..., 2]
+    qd1 = qd[..., 0]
+    qd2 = qd[..., 1]
+    qd3 = qd[..., 2]
+    q_ref1 = q_ref[..., 0]
+    q_ref2 = q_ref[..., 1]
+    q_ref3 = q_ref[..., 2]
+    qd_ref1 = qd_ref[..., 0]
+    qd_ref2 = qd_ref[..., 1]
+    qd_ref3 = qd_ref[..., 2]
+    qdd_ref1 = qdd_ref[..., 0]
+    qdd_ref2 = qdd_ref[..., 1]
+    qdd_ref3 = qdd_ref[..., 2]
+    gain_kp1 = gains[..., 0]
+    gain_kp2 = gains[..., 1]
+    gain_kp3 = gains[..., 2]
+    gain_kd1 = gains[..., 3]
+    gain_kd2 = gains[..., 4]
+    gain_kd3 = gains[..., 5]
+    a1 = p[..., 1]
+    l1 = p[..., 2]
+    m2 = p[..., 5]
+    m3 = p[..., 6]
+    r2 = p[..., 8]
+    r3 = p[..., 9]
+    I1zz = p[..., 12]
+    I2xx = p[..., 13]
+    I2yy = p[..., 14]
+    I2zz = p[..., 15]
+    I3xx = p[..., 16]
+    I3yy = p[..., 17]
+    I3zz = p[..., 18]
+    g = p[..., 19]
+    _bl0 = q_ref1 - q1
+    _bl1 = qd_ref1 - qd1
+    _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1
+    _bl3 = q_ref2 - q2
+    _bl4 = qd_ref2 - qd2
+    _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2
+    _bl6 = q_ref3 - q3
+    _bl7 = qd_ref3 - qd3
+    _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3
+    _bl9 = _bl2 + qdd_ref1
+    _bl10 = _bl5 + qdd_ref2
+    _bl11 = _bl8 + qdd_ref3
+    qdd1 = _bl9
+    qdd2 = _bl10
+    qdd3 = _bl11
+    s_q2 = numpy.sin(q2)
+    c_q2 = numpy.cos(q2)
+    s_q3 = numpy.sin(q3)
+    c_q3 = numpy.cos(q3)
+    _t16 = g*s_q2
+    _t17 = c_q2*g
+    _r52 = -a1*qd1*qd1
+    _r53 = _t16 + _r52*c_q2
+    _r54 = _t17 - _r52*s_q2
+    _r55 = qd1*s_q2
+    _r56 = c_q2*qd1
+    _t19 = _r56*qd2
+    _t20 = -_r55*qd2
+    _r59 = _r55*r2
+    _r60 = -qd2*r2
+    _t21 = -_r56*_r60
+    _t22 = _r53 + _r56*_r59
+    _t23 = I2xx*qd2
+    _r67 = _t23
+    _t24 = I2yy*_r55
+    _r68 = _t24
+    _t25 = I2zz*_r56
+    _r69 = _t25
+    _t26 = _r55*_r69 - _r56*_r68
+    _t27 = _r56*_r67 - _r69*qd2
+    _t28 = _r68*qd2 - _r55*_r67
+    _t29 = _t19*l1
+    _t30 = _r55*l1
+    _t31 = _r53 + _r56*_t30
+    _r75 = _r54 - l1*_r55*_r55 - l1*qd2*qd2
+    _t32 = _r75*s_q3
+    _t33 = _r75*c_q3
+    _r78 = _r55*c_q3 + _r56*s_q3
+    _r79 = _r56*c_q3 - _r55*s_q3
+    _r82 = qd2 + qd3
+    _t34 = _r79*qd3
+    _t35 = -_r78*qd3
+    _r85 = _r78*r3
+    _r86 = -_r82*r3
+    _t36 = -_r79*_r86
+    _t37 = _r79*_r85
+    _t38 = _r82*_r86 - _r78*_r85
+    _t39 = I3xx*_r82
+    _r93 = _t39
+    _t40 = I3yy*_r78
+    _r94 = _t40
+    _t41 = I3zz*_r79
+    _r95 = _t41
+    _t42 = _r78*_r95 - _r79*_r94
+    _t43 = _r79*_r93 - _r82*_r95
+    _t44 = _r82*_r94 - _r78*_r93
+    _r119 = I1zz*qdd1
+    _r120 = -a1*qdd1
+    _r121 = qdd1*s_q2
+    _r122 = c_q2*qdd1
+    _r123 = _r121 + _t19
+    _r124 = _r122 + _t20
+    _r125 = _r120 + _t21 + _r123*r2
+    _r126 = _t22 - qdd2*r2
+    _r127 = _r125*m2
+    _r128 = _r126*m2
+    _r129 = _t26 + I2xx*qdd2 - _r128*r2
+    _r130 = _t27 + I2yy*_r123 + _r127*r2
+    _r131 = _t28 + I2zz*_r124
+    _r132 = _r120 + _t29 + _r123*l1
+    _r133 = _t31 - l1*qdd2
+    _r134 = _t32 + _r133*c_q3
+    _r135 = _t33 - _r133*s_q3
+    _r136 = _r123*c_q3 + _r124*s_q3
+    _r137 = _r124*c_q3 - _r123*s_q3
+    _r138 = qdd2 + qdd3
+    _r139 = _r136 + _t34
+    _r140 = _r137 + _t35
+    _r141 = _r132 + _t36 + _r139*r3
+    _r142 = _r134 + _t37 - _r138*r3
+    _r143 = _r135 + _t38
+    _r144 = _r141*m3
+    _r145 = _r142*m3
+    _r146 = _r143*m3
+    _r147 = _t42 + I3xx*_r138 - _r145*r3
+    _r148 = _t43 + I3yy*_r139 + _r144*r3
+    _r149 = _t44 + I3zz*_r140
+    _r150 = _r145*c_q3 - _r146*s_q3
+    _r152 = _r148*c_q3 - _r149*s_q3
+    _r153 = _r148*s_q3 + _r149*c_q3
+    _r154 = _r147 - _r150*l1
+    _r155 = _r152 + _r144*l1
+    _r156 = _r129 + _r154
+    _r157 = _r130 + _r155
+    _r158 = _r131 + _r153
+    _r159 = _r127 + _r144
+    _r165 = _r157*s_q2 + _r158*c_q2
+    _r168 = _r165 - _r159*a1
+    _r169 = _r119 + _r168
+    out[...] = 0.0
+    out[..., 0] = _r169
+    out[..., 1] = _r156
+    out[..., 2] = _r147
+    return out
+
+
+def pd_gravity(q, qd, q_ref, qd_ref, qdd_ref, gains, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
+    """PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused).
+
+    Operations: 47. Output shape: batch + (3,).
+    """
+    _kg.threads("pd_gravity", threads)
+    q = _kg.array("pd_gravity", "q", q, 3)
+    qd = _kg.array("pd_gravity", "qd", qd, 3)
+    q_ref = _kg.array("pd_gravity", "q_ref", q_ref, 3)
+    qd_ref = _kg.array("pd_gravity", "qd_ref", qd_ref, 3)
+    qdd_ref = _kg.array("pd_gravity", "qdd_ref", qdd_ref, 3)
+    gains = _kg.array("pd_gravity", "gains", gains, 6)
+    p = _kg.params("pd_gravity", p, PARAMETERS, (d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, ), _DEFAULTS)
+    _inputs = (q, qd, q_ref, qd_ref, qdd_ref, gains, p, )
+    batch = _kg.batch("pd_gravity", ['q', 'qd', 'q_ref', 'qd_ref', 'qdd_ref', 'gains', 'p'], _inputs)
+    out = _kg.output("pd_gravity", out, batch + (3,), ['q', 'qd', 'q_ref', 'qd_ref', 'qdd_ref', 'gains', 'p'], _inputs)
+    q1 = q[..., 0]
+    q2 = q[..., 1]
+    q3 = q[..., 2]
+    qd1 = qd[..., 0]
+    qd2 = qd[..., 1]
+    qd3 = qd[..., 2]
+    q_ref1 = q_ref[..., 0]
+    q_ref2 = q_ref[..., 1]
+    q_ref3 = q_ref[..., 2]
+    qd_ref1 = qd_ref[..., 0]
+    qd_ref2 = qd_ref[..., 1]
+    qd_ref3 = qd_ref[..., 2]
+    gain_kp1 = gains[..., 0]
+    gain_kp2 = gains[..., 1]
+    gain_kp3 = gains[..., 2]
+    gain_kd1 = gains[..., 3]
+    gain_kd2 = gains[..., 4]
+    gain_kd3 = gains[..., 5]
+    l1 = p[..., 2]
+    m2 = p[..., 5]
+    m3 = p[..., 6]
+    r2 = p[..., 8]
+    r3 = p[..., 9]
+    g = p[..., 19]
+    _bl0 = q_ref1 - q1
+    _bl1 = qd_ref1 - qd1
+    _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1
+    _bl3 = q_ref2 - q2
+    _bl4 = qd_ref2 - qd2
+    _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2
+    _bl6 = q_ref3 - q3
+    _bl7 = qd_ref3 - qd3
+    _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3
+    s_q2 = numpy.sin(q2)
+    c_q2 = numpy.cos(q2)
+    s_q3 = numpy.sin(q3)
+    c_q3 = numpy.cos(q3)
+    _t0 = m3*r3
+    _r0 = _t0
+    _r3 = -_r0*s_q3
+    _r4 = _r0*c_q3
+    _t5 = m2*r2
+    _r15 = _r4 + _t5 + l1*m3
+    _t16 = g*s_q2
+    _r44 = -_t16
+    _t17 = c_q2*g
+    _r45 = -_t17
+    _r46 = _r44*c_q3 + _r45*s_q3
+    _r48 = _r15*_r44 - _r3*_r45
+    _r49 = _r0*_r46
+    out[...] = 0.0
+    out[..., 0] = _bl2
+    out[..., 1] = _bl5 + _r48
+    out[..., 2] = _bl8 + _r49
+    return out
+
+
 def forward_kinematics(q, *, d1=_DEFAULTS[0], a1=_DEFAULTS[1], l1=_DEFAULTS[2], l2=_DEFAULTS[3], m1=_DEFAULTS[4], m2=_DEFAULTS[5], m3=_DEFAULTS[6], r1=_DEFAULTS[7], r2=_DEFAULTS[8], r3=_DEFAULTS[9], I1xx=_DEFAULTS[10], I1yy=_DEFAULTS[11], I1zz=_DEFAULTS[12], I2xx=_DEFAULTS[13], I2yy=_DEFAULTS[14], I2zz=_DEFAULTS[15], I3xx=_DEFAULTS[16], I3yy=_DEFAULTS[17], I3zz=_DEFAULTS[18], g=_DEFAULTS[19], p=None, out=None, threads=None):
     """Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
 

@@ -64,6 +64,8 @@ KG_SIMD_LINK void qianjiang3_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, c
 KG_SIMD_LINK void qianjiang3_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void qianjiang3_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void qianjiang3_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void qianjiang3_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void qianjiang3_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void qianjiang3_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
@@ -80,7 +82,7 @@ KG_SIMD_LINK void qianjiang3_base_passivity_regressor_simd(const kg_vd *KG_RESTR
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void qianjiang3_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -324,7 +326,7 @@ KG_SIMD_LINK void qianjiang3_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, co
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void qianjiang3_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -475,7 +477,7 @@ KG_SIMD_LINK void qianjiang3_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void qianjiang3_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1314,6 +1316,221 @@ KG_SIMD_LINK void qianjiang3_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const
 #endif
 
 #if KG_SIMD_DEFINES(0)
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. */
+KG_SIMD_LINK void qianjiang3_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qdd_ref1 = qdd_ref[0];
+    const kg_vd qdd_ref2 = qdd_ref[1];
+    const kg_vd qdd_ref3 = qdd_ref[2];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kd1 = gains[3];
+    const kg_vd gain_kd2 = gains[4];
+    const kg_vd gain_kd3 = gains[5];
+    const kg_vd a1 = p[1];
+    const kg_vd l1 = p[2];
+    const kg_vd m2 = p[5];
+    const kg_vd m3 = p[6];
+    const kg_vd r2 = p[8];
+    const kg_vd r3 = p[9];
+    const kg_vd I1zz = p[12];
+    const kg_vd I2xx = p[13];
+    const kg_vd I2yy = p[14];
+    const kg_vd I2zz = p[15];
+    const kg_vd I3xx = p[16];
+    const kg_vd I3yy = p[17];
+    const kg_vd I3zz = p[18];
+    const kg_vd g = p[19];
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = _bl2 + qdd_ref1;
+    const kg_vd _bl10 = _bl5 + qdd_ref2;
+    const kg_vd _bl11 = _bl8 + qdd_ref3;
+    const kg_vd qdd1 = _bl9;
+    const kg_vd qdd2 = _bl10;
+    const kg_vd qdd3 = _bl11;
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    const kg_vd _t16 = g*s_q2;
+    const kg_vd _t17 = c_q2*g;
+    const kg_vd _r52 = -a1*qd1*qd1;
+    const kg_vd _r53 = _t16 + _r52*c_q2;
+    const kg_vd _r54 = _t17 - _r52*s_q2;
+    const kg_vd _r55 = qd1*s_q2;
+    const kg_vd _r56 = c_q2*qd1;
+    const kg_vd _t19 = _r56*qd2;
+    const kg_vd _t20 = -_r55*qd2;
+    const kg_vd _r59 = _r55*r2;
+    const kg_vd _r60 = -qd2*r2;
+    const kg_vd _t21 = -_r56*_r60;
+    const kg_vd _t22 = _r53 + _r56*_r59;
+    const kg_vd _t23 = I2xx*qd2;
+    const kg_vd _r67 = _t23;
+    const kg_vd _t24 = I2yy*_r55;
+    const kg_vd _r68 = _t24;
+    const kg_vd _t25 = I2zz*_r56;
+    const kg_vd _r69 = _t25;
+    const kg_vd _t26 = _r55*_r69 - _r56*_r68;
+    const kg_vd _t27 = _r56*_r67 - _r69*qd2;
+    const kg_vd _t28 = _r68*qd2 - _r55*_r67;
+    const kg_vd _t29 = _t19*l1;
+    const kg_vd _t30 = _r55*l1;
+    const kg_vd _t31 = _r53 + _r56*_t30;
+    const kg_vd _r75 = _r54 - l1*_r55*_r55 - l1*qd2*qd2;
+    const kg_vd _t32 = _r75*s_q3;
+    const kg_vd _t33 = _r75*c_q3;
+    const kg_vd _r78 = _r55*c_q3 + _r56*s_q3;
+    const kg_vd _r79 = _r56*c_q3 - _r55*s_q3;
+    const kg_vd _r82 = qd2 + qd3;
+    const kg_vd _t34 = _r79*qd3;
+    const kg_vd _t35 = -_r78*qd3;
+    const kg_vd _r85 = _r78*r3;
+    const kg_vd _r86 = -_r82*r3;
+    const kg_vd _t36 = -_r79*_r86;
+    const kg_vd _t37 = _r79*_r85;
+    const kg_vd _t38 = _r82*_r86 - _r78*_r85;
+    const kg_vd _t39 = I3xx*_r82;
+    const kg_vd _r93 = _t39;
+    const kg_vd _t40 = I3yy*_r78;
+    const kg_vd _r94 = _t40;
+    const kg_vd _t41 = I3zz*_r79;
+    const kg_vd _r95 = _t41;
+    const kg_vd _t42 = _r78*_r95 - _r79*_r94;
+    const kg_vd _t43 = _r79*_r93 - _r82*_r95;
+    const kg_vd _t44 = _r82*_r94 - _r78*_r93;
+    const kg_vd _r119 = I1zz*qdd1;
+    const kg_vd _r120 = -a1*qdd1;
+    const kg_vd _r121 = qdd1*s_q2;
+    const kg_vd _r122 = c_q2*qdd1;
+    const kg_vd _r123 = _r121 + _t19;
+    const kg_vd _r124 = _r122 + _t20;
+    const kg_vd _r125 = _r120 + _t21 + _r123*r2;
+    const kg_vd _r126 = _t22 - qdd2*r2;
+    const kg_vd _r127 = _r125*m2;
+    const kg_vd _r128 = _r126*m2;
+    const kg_vd _r129 = _t26 + I2xx*qdd2 - _r128*r2;
+    const kg_vd _r130 = _t27 + I2yy*_r123 + _r127*r2;
+    const kg_vd _r131 = _t28 + I2zz*_r124;
+    const kg_vd _r132 = _r120 + _t29 + _r123*l1;
+    const kg_vd _r133 = _t31 - l1*qdd2;
+    const kg_vd _r134 = _t32 + _r133*c_q3;
+    const kg_vd _r135 = _t33 - _r133*s_q3;
+    const kg_vd _r136 = _r123*c_q3 + _r124*s_q3;
+    const kg_vd _r137 = _r124*c_q3 - _r123*s_q3;
+    const kg_vd _r138 = qdd2 + qdd3;
+    const kg_vd _r139 = _r136 + _t34;
+    const kg_vd _r140 = _r137 + _t35;
+    const kg_vd _r141 = _r132 + _t36 + _r139*r3;
+    const kg_vd _r142 = _r134 + _t37 - _r138*r3;
+    const kg_vd _r143 = _r135 + _t38;
+    const kg_vd _r144 = _r141*m3;
+    const kg_vd _r145 = _r142*m3;
+    const kg_vd _r146 = _r143*m3;
+    const kg_vd _r147 = _t42 + I3xx*_r138 - _r145*r3;
+    const kg_vd _r148 = _t43 + I3yy*_r139 + _r144*r3;
+    const kg_vd _r149 = _t44 + I3zz*_r140;
+    const kg_vd _r150 = _r145*c_q3 - _r146*s_q3;
+    const kg_vd _r152 = _r148*c_q3 - _r149*s_q3;
+    const kg_vd _r153 = _r148*s_q3 + _r149*c_q3;
+    const kg_vd _r154 = _r147 - _r150*l1;
+    const kg_vd _r155 = _r152 + _r144*l1;
+    const kg_vd _r156 = _r129 + _r154;
+    const kg_vd _r157 = _r130 + _r155;
+    const kg_vd _r158 = _r131 + _r153;
+    const kg_vd _r159 = _r127 + _r144;
+    const kg_vd _r165 = _r157*s_q2 + _r158*c_q2;
+    const kg_vd _r168 = _r165 - _r159*a1;
+    const kg_vd _r169 = _r119 + _r168;
+    out[0] = _r169;
+    out[1] = _r156;
+    out[2] = _r147;
+}
+#endif
+
+#if KG_SIMD_DEFINES(0)
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused). */
+KG_SIMD_LINK void qianjiang3_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kd1 = gains[3];
+    const kg_vd gain_kd2 = gains[4];
+    const kg_vd gain_kd3 = gains[5];
+    const kg_vd l1 = p[2];
+    const kg_vd m2 = p[5];
+    const kg_vd m3 = p[6];
+    const kg_vd r2 = p[8];
+    const kg_vd r3 = p[9];
+    const kg_vd g = p[19];
+    (void) qdd_ref;
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    const kg_vd _t0 = m3*r3;
+    const kg_vd _r0 = _t0;
+    const kg_vd _r3 = -_r0*s_q3;
+    const kg_vd _r4 = _r0*c_q3;
+    const kg_vd _t5 = m2*r2;
+    const kg_vd _r15 = _r4 + _t5 + l1*m3;
+    const kg_vd _t16 = g*s_q2;
+    const kg_vd _r44 = -_t16;
+    const kg_vd _t17 = c_q2*g;
+    const kg_vd _r45 = -_t17;
+    const kg_vd _r46 = _r44*c_q3 + _r45*s_q3;
+    const kg_vd _r48 = _r15*_r44 - _r3*_r45;
+    const kg_vd _r49 = _r0*_r46;
+    out[0] = _bl2;
+    out[1] = _bl5 + _r48;
+    out[2] = _bl8 + _r49;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void qianjiang3_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1367,7 +1584,7 @@ KG_SIMD_LINK void qianjiang3_forward_kinematics_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void qianjiang3_jacobian_world_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1414,7 +1631,7 @@ KG_SIMD_LINK void qianjiang3_jacobian_world_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void qianjiang3_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1494,7 +1711,7 @@ KG_SIMD_LINK void qianjiang3_jacobian_local_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void qianjiang3_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1559,7 +1776,7 @@ KG_SIMD_LINK void qianjiang3_jacobian_local_world_aligned_simd(const kg_vd *KG_R
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void qianjiang3_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1822,7 +2039,7 @@ KG_SIMD_LINK void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Standard parameters pi of the description (30): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void qianjiang3_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1877,7 +2094,7 @@ KG_SIMD_LINK void qianjiang3_standard_parameters_simd(const kg_vd *KG_RESTRICT p
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Base regressor Y1 (15 independent columns of Y, rank tolerance 1.3e-14): tau = Y1 pi_b. */
 KG_SIMD_LINK void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2022,7 +2239,7 @@ KG_SIMD_LINK void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Base parameters pi_b = pi1 + K pi2 (15 of 30; K exact). */
 KG_SIMD_LINK void qianjiang3_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {

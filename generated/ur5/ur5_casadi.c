@@ -42,6 +42,8 @@ extern "C" {
 #define casadi_f18 CASADI_PREFIX(f18)
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -58,6 +60,7 @@ extern "C" {
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_s7 CASADI_PREFIX(s7)
+#define casadi_s8 CASADI_PREFIX(s8)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 
@@ -102,10 +105,11 @@ static const casadi_int casadi_s0[3] = {6, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
 static const casadi_int casadi_s2[3] = {36, 1, 1};
 static const casadi_int casadi_s3[3] = {29, 1, 1};
-static const casadi_int casadi_s4[3] = {16, 1, 1};
-static const casadi_int casadi_s5[3] = {360, 1, 1};
-static const casadi_int casadi_s6[3] = {60, 1, 1};
-static const casadi_int casadi_s7[3] = {216, 1, 1};
+static const casadi_int casadi_s4[3] = {12, 1, 1};
+static const casadi_int casadi_s5[3] = {16, 1, 1};
+static const casadi_int casadi_s6[3] = {360, 1, 1};
+static const casadi_int casadi_s7[3] = {60, 1, 1};
+static const casadi_int casadi_s8[3] = {216, 1, 1};
 
 /* ur5_casadi_mass_matrix_impl:(q[6],p)->(M[36]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -6258,8 +6262,868 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_fntsm_torque_impl_work_bytes(casadi_int *sz_
   return 0;
 }
 
-/* ur5_casadi_forward_kinematics_impl:(q[6])->(pose[16]) */
+/* ur5_casadi_computed_torque_impl:(q[6],qd[6],q_ref[6],qd_ref[6],qdd_ref[6],gains[12],p)->(tau[6]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83;
+  casadi_real a84, a85, a86, a87, a88, a89, a90, a91, a92, a93;
+  a00=6.6600000000000001e-03;
+  a01=arg[2]? arg[2][0] : 0;
+  a02=arg[0]? arg[0][0] : 0;
+  a01=(a01-a02);
+  a02=arg[5]? arg[5][0] : 0;
+  a01=(a01*a02);
+  a02=arg[3]? arg[3][0] : 0;
+  a03=arg[1]? arg[1][0] : 0;
+  a02=(a02-a03);
+  a04=arg[5]? arg[5][6] : 0;
+  a02=(a02*a04);
+  a01=(a01+a02);
+  a02=arg[4]? arg[4][0] : 0;
+  a01=(a01+a02);
+  a00=(a00*a01);
+  a02=1.5107400000000000e-02;
+  a04=arg[0]? arg[0][1] : 0;
+  a05=sin(a04);
+  a06=(a03*a05);
+  a07=(a02*a06);
+  a08=arg[1]? arg[1][1] : 0;
+  a09=(a07*a08);
+  a10=2.2689067591000001e-01;
+  a11=(a10*a08);
+  a12=(a06*a11);
+  a09=(a09-a12);
+  a12=cos(a04);
+  a13=(a12*a01);
+  a14=(a06*a08);
+  a13=(a13-a14);
+  a14=(a10*a13);
+  a09=(a09+a14);
+  a14=2.3500400000000004e+00;
+  a15=-1.3585000000000000e-01;
+  a16=casadi_sq(a03);
+  a16=(a15*a16);
+  a17=-2.8000000000000003e-01;
+  a18=(a17*a08);
+  a19=(a06*a18);
+  a19=(a16+a19);
+  a20=2.8000000000000003e-01;
+  a21=(a20*a13);
+  a19=(a19+a21);
+  a14=(a14*a19);
+  a09=(a09+a14);
+  a14=arg[1]? arg[1][2] : 0;
+  a19=(a08+a14);
+  a21=4.0949999999999997e-03;
+  a22=arg[0]? arg[0][2] : 0;
+  a23=cos(a22);
+  a24=(a06*a23);
+  a03=(a12*a03);
+  a25=sin(a22);
+  a26=(a03*a25);
+  a24=(a24+a26);
+  a26=(a21*a24);
+  a27=(a19*a26);
+  a28=4.9443313555999999e-02;
+  a29=(a28*a19);
+  a30=(a24*a29);
+  a27=(a27-a30);
+  a30=(a13*a23);
+  a31=(a01*a05);
+  a32=(a03*a08);
+  a31=(a31+a32);
+  a33=(a31*a25);
+  a30=(a30-a33);
+  a33=(a24*a14);
+  a30=(a30-a33);
+  a33=(a28*a30);
+  a27=(a27+a33);
+  a33=5.6875000000000009e-01;
+  a34=1.1970000000000000e-01;
+  a35=casadi_sq(a03);
+  a36=(a34*a35);
+  a16=(a16+a36);
+  a36=casadi_sq(a06);
+  a36=(a34*a36);
+  a16=(a16+a36);
+  a36=4.2499999999999999e-01;
+  a37=(a36*a06);
+  a38=(a37*a08);
+  a16=(a16-a38);
+  a38=(a36*a13);
+  a16=(a16+a38);
+  a38=-2.5000000000000006e-01;
+  a39=(a38*a19);
+  a40=(a24*a39);
+  a40=(a16+a40);
+  a41=2.5000000000000006e-01;
+  a42=(a41*a30);
+  a40=(a40+a42);
+  a33=(a33*a40);
+  a27=(a27+a33);
+  a33=arg[1]? arg[1][3] : 0;
+  a42=(a19+a33);
+  a43=1.1117275553100001e-01;
+  a44=arg[0]? arg[0][3] : 0;
+  a45=cos(a44);
+  a46=(a24*a45);
+  a47=(a03*a23);
+  a48=(a06*a25);
+  a47=(a47-a48);
+  a48=sin(a44);
+  a49=(a47*a48);
+  a46=(a46+a49);
+  a49=(a43*a46);
+  a50=(a42*a49);
+  a51=(a43*a42);
+  a52=(a46*a51);
+  a50=(a50-a52);
+  a52=2.1942000000000000e-01;
+  a53=(a30*a45);
+  a54=(a31*a23);
+  a55=(a13*a25);
+  a54=(a54+a55);
+  a55=(a47*a14);
+  a54=(a54+a55);
+  a55=(a54*a48);
+  a53=(a53-a55);
+  a55=(a46*a33);
+  a53=(a53-a55);
+  a55=(a52*a53);
+  a50=(a50+a55);
+  a55=arg[0]? arg[0][4] : 0;
+  a56=cos(a55);
+  a57=(a42*a56);
+  a58=sin(a55);
+  a59=(a46*a58);
+  a57=(a57-a59);
+  a59=(a46*a56);
+  a60=(a42*a58);
+  a59=(a59+a60);
+  a60=(a43*a59);
+  a61=(a57*a60);
+  a62=(a43*a57);
+  a63=(a59*a62);
+  a61=(a61-a63);
+  a63=arg[2]? arg[2][4] : 0;
+  a63=(a63-a55);
+  a55=arg[5]? arg[5][4] : 0;
+  a63=(a63*a55);
+  a55=arg[3]? arg[3][4] : 0;
+  a64=arg[1]? arg[1][4] : 0;
+  a55=(a55-a64);
+  a65=arg[5]? arg[5][10] : 0;
+  a55=(a55*a65);
+  a63=(a63+a55);
+  a55=arg[4]? arg[4][4] : 0;
+  a63=(a63+a55);
+  a63=(a53-a63);
+  a55=(a52*a63);
+  a61=(a61+a55);
+  a55=arg[1]? arg[1][5] : 0;
+  a65=(a57+a55);
+  a66=1.7136473145400000e-02;
+  a67=arg[0]? arg[0][5] : 0;
+  a68=cos(a67);
+  a69=(a59*a68);
+  a70=(a47*a45);
+  a71=(a24*a48);
+  a70=(a70-a71);
+  a71=(a70-a64);
+  a72=sin(a67);
+  a73=(a71*a72);
+  a69=(a69+a73);
+  a73=(a66*a69);
+  a74=(a65*a73);
+  a75=(a66*a65);
+  a76=(a69*a75);
+  a74=(a74-a76);
+  a76=3.3821999999999998e-02;
+  a77=(a63*a68);
+  a78=(a54*a45);
+  a79=(a30*a48);
+  a78=(a78+a79);
+  a79=(a70*a33);
+  a78=(a78+a79);
+  a79=(a78*a56);
+  a80=arg[2]? arg[2][1] : 0;
+  a80=(a80-a04);
+  a04=arg[5]? arg[5][1] : 0;
+  a80=(a80*a04);
+  a04=arg[3]? arg[3][1] : 0;
+  a04=(a04-a08);
+  a81=arg[5]? arg[5][7] : 0;
+  a04=(a04*a81);
+  a80=(a80+a04);
+  a04=arg[4]? arg[4][1] : 0;
+  a80=(a80+a04);
+  a04=arg[2]? arg[2][2] : 0;
+  a04=(a04-a22);
+  a22=arg[5]? arg[5][2] : 0;
+  a04=(a04*a22);
+  a22=arg[3]? arg[3][2] : 0;
+  a22=(a22-a14);
+  a14=arg[5]? arg[5][8] : 0;
+  a22=(a22*a14);
+  a04=(a04+a22);
+  a22=arg[4]? arg[4][2] : 0;
+  a04=(a04+a22);
+  a04=(a80+a04);
+  a22=arg[3]? arg[3][3] : 0;
+  a22=(a22-a33);
+  a33=arg[5]? arg[5][9] : 0;
+  a22=(a22*a33);
+  a33=arg[2]? arg[2][3] : 0;
+  a33=(a33-a44);
+  a44=arg[5]? arg[5][3] : 0;
+  a33=(a33*a44);
+  a22=(a22+a33);
+  a33=arg[4]? arg[4][3] : 0;
+  a22=(a22+a33);
+  a22=(a04+a22);
+  a33=(a22*a58);
+  a79=(a79+a33);
+  a33=(a57*a64);
+  a79=(a79+a33);
+  a33=(a79*a72);
+  a77=(a77-a33);
+  a33=(a69*a55);
+  a77=(a77-a33);
+  a77=(a76*a77);
+  a74=(a74+a77);
+  a77=(a74*a68);
+  a33=(a71*a68);
+  a44=(a59*a72);
+  a33=(a33-a44);
+  a76=(a76*a33);
+  a65=(a65*a76);
+  a75=(a33*a75);
+  a65=(a65-a75);
+  a75=(a79*a68);
+  a63=(a63*a72);
+  a75=(a75+a63);
+  a63=(a33*a55);
+  a75=(a75+a63);
+  a75=(a66*a75);
+  a65=(a65-a75);
+  a75=(a65*a72);
+  a77=(a77-a75);
+  a61=(a61+a77);
+  a77=-9.2999999999999999e-02;
+  a75=1.2190000000000001e+00;
+  a01=(a15*a01);
+  a63=(a01*a12);
+  a44=arg[6]? arg[6][0] : 0;
+  a14=(a44*a05);
+  a63=(a63-a14);
+  a14=-4.2499999999999999e-01;
+  a35=(a14*a35);
+  a81=casadi_sq(a08);
+  a81=(a14*a81);
+  a35=(a35+a81);
+  a81=-1.1970000000000000e-01;
+  a82=(a81*a06);
+  a82=(a82*a08);
+  a35=(a35-a82);
+  a35=(a63+a35);
+  a13=(a34*a13);
+  a35=(a35+a13);
+  a13=(a35*a23);
+  a44=(a12*a44);
+  a01=(a01*a05);
+  a44=(a44+a01);
+  a32=(a81*a32);
+  a37=(a03*a37);
+  a32=(a32-a37);
+  a32=(a44+a32);
+  a37=(a81*a31);
+  a32=(a32-a37);
+  a37=(a14*a80);
+  a32=(a32+a37);
+  a37=(a32*a25);
+  a13=(a13-a37);
+  a37=-3.9225000000000004e-01;
+  a01=casadi_sq(a47);
+  a01=(a37*a01);
+  a82=casadi_sq(a19);
+  a82=(a37*a82);
+  a01=(a01+a82);
+  a01=(a13+a01);
+  a82=(a01*a45);
+  a35=(a35*a25);
+  a32=(a32*a23);
+  a35=(a35+a32);
+  a32=3.9225000000000004e-01;
+  a83=(a32*a47);
+  a83=(a24*a83);
+  a83=(a35-a83);
+  a84=(a37*a04);
+  a83=(a83+a84);
+  a84=(a83*a48);
+  a82=(a82-a84);
+  a84=9.2999999999999999e-02;
+  a85=(a84*a46);
+  a85=(a42*a85);
+  a85=(a82-a85);
+  a53=(a77*a53);
+  a85=(a85+a53);
+  a53=(a85*a56);
+  a86=(a32*a24);
+  a86=(a86*a19);
+  a16=(a16-a86);
+  a30=(a32*a30);
+  a16=(a16+a30);
+  a30=casadi_sq(a46);
+  a30=(a77*a30);
+  a86=casadi_sq(a70);
+  a86=(a77*a86);
+  a30=(a30+a86);
+  a30=(a16+a30);
+  a86=(a30*a58);
+  a53=(a53-a86);
+  a86=(a75*a53);
+  a87=1.8790000000000001e-01;
+  a88=-9.4649999999999998e-02;
+  a89=(a88*a59);
+  a89=(a89*a71);
+  a53=(a53-a89);
+  a89=(a22*a56);
+  a90=(a78*a58);
+  a89=(a89-a90);
+  a64=(a59*a64);
+  a89=(a89-a64);
+  a64=(a88*a89);
+  a53=(a53+a64);
+  a64=(a53*a68);
+  a01=(a01*a48);
+  a83=(a83*a45);
+  a01=(a01+a83);
+  a83=(a84*a70);
+  a83=(a83*a42);
+  a83=(a01+a83);
+  a90=(a84*a78);
+  a83=(a83-a90);
+  a90=9.4649999999999998e-02;
+  a91=casadi_sq(a59);
+  a91=(a90*a91);
+  a92=casadi_sq(a57);
+  a92=(a90*a92);
+  a91=(a91+a92);
+  a91=(a83+a91);
+  a92=(a91*a72);
+  a64=(a64-a92);
+  a64=(a87*a64);
+  a92=(a64*a68);
+  a53=(a53*a72);
+  a91=(a91*a68);
+  a53=(a53+a91);
+  a53=(a87*a53);
+  a91=(a53*a72);
+  a92=(a92+a91);
+  a86=(a86+a92);
+  a91=(a86*a56);
+  a85=(a85*a58);
+  a30=(a30*a56);
+  a85=(a85+a30);
+  a30=(a75*a85);
+  a93=(a88*a57);
+  a93=(a71*a93);
+  a85=(a85+a93);
+  a90=(a90*a79);
+  a85=(a85-a90);
+  a87=(a87*a85);
+  a30=(a30+a87);
+  a87=(a30*a58);
+  a91=(a91+a87);
+  a77=(a77*a91);
+  a77=(a61+a77);
+  a50=(a50+a77);
+  a77=(a50*a45);
+  a87=(a52*a70);
+  a42=(a42*a87);
+  a51=(a70*a51);
+  a42=(a42-a51);
+  a78=(a43*a78);
+  a42=(a42-a78);
+  a52=(a52*a71);
+  a57=(a57*a52);
+  a62=(a71*a62);
+  a57=(a57-a62);
+  a79=(a43*a79);
+  a57=(a57-a79);
+  a65=(a65*a68);
+  a74=(a74*a72);
+  a65=(a65+a74);
+  a74=1.7784734999999999e-02;
+  a74=(a74*a85);
+  a65=(a65+a74);
+  a57=(a57+a65);
+  a65=(a57*a56);
+  a59=(a59*a52);
+  a71=(a71*a60);
+  a59=(a59-a71);
+  a71=(a43*a89);
+  a59=(a59+a71);
+  a69=(a69*a76);
+  a33=(a33*a73);
+  a69=(a69-a33);
+  a33=arg[2]? arg[2][5] : 0;
+  a33=(a33-a67);
+  a67=arg[5]? arg[5][5] : 0;
+  a33=(a33*a67);
+  a67=arg[3]? arg[3][5] : 0;
+  a67=(a67-a55);
+  a55=arg[5]? arg[5][11] : 0;
+  a67=(a67*a55);
+  a33=(a33+a67);
+  a67=arg[4]? arg[4][5] : 0;
+  a33=(a33+a67);
+  a89=(a89+a33);
+  a66=(a66*a89);
+  a69=(a69+a66);
+  a88=(a88*a92);
+  a88=(a69+a88);
+  a59=(a59+a88);
+  a88=(a59*a58);
+  a65=(a65+a88);
+  a83=(a75*a83);
+  a53=(a53*a68);
+  a64=(a64*a72);
+  a53=(a53-a64);
+  a83=(a83+a53);
+  a84=(a84*a83);
+  a65=(a65+a84);
+  a42=(a42+a65);
+  a65=(a42*a48);
+  a77=(a77-a65);
+  a16=(a75*a16);
+  a30=(a30*a56);
+  a86=(a86*a58);
+  a30=(a30-a86);
+  a16=(a16+a30);
+  a32=(a32*a16);
+  a77=(a77+a32);
+  a27=(a27+a77);
+  a77=(a27*a23);
+  a32=(a28*a47);
+  a30=(a19*a32);
+  a29=(a47*a29);
+  a30=(a30-a29);
+  a21=(a21*a54);
+  a30=(a30-a21);
+  a42=(a42*a45);
+  a50=(a50*a48);
+  a42=(a42+a50);
+  a30=(a30+a42);
+  a42=(a30*a25);
+  a77=(a77-a42);
+  a42=2.2749999999999999e+00;
+  a19=(a19*a39);
+  a41=(a41*a47);
+  a39=(a47*a41);
+  a19=(a19-a39);
+  a13=(a13+a19);
+  a13=(a42*a13);
+  a82=(a75*a82);
+  a82=(a82+a91);
+  a91=(a82*a45);
+  a75=(a75*a01);
+  a75=(a75+a83);
+  a83=(a75*a48);
+  a91=(a91+a83);
+  a13=(a13+a91);
+  a91=(a13*a23);
+  a41=(a24*a41);
+  a35=(a35-a41);
+  a38=(a38*a04);
+  a35=(a35+a38);
+  a38=(a42*a35);
+  a75=(a75*a45);
+  a82=(a82*a48);
+  a75=(a75-a82);
+  a38=(a38+a75);
+  a82=(a38*a25);
+  a91=(a91+a82);
+  a34=(a34*a91);
+  a77=(a77+a34);
+  a42=(a42*a40);
+  a42=(a42+a16);
+  a36=(a36*a42);
+  a77=(a77+a36);
+  a09=(a09+a77);
+  a09=(a09*a12);
+  a77=(a10*a03);
+  a36=(a77*a08);
+  a11=(a03*a11);
+  a36=(a36-a11);
+  a02=(a02*a31);
+  a36=(a36-a02);
+  a30=(a30*a23);
+  a27=(a27*a25);
+  a30=(a30+a27);
+  a38=(a38*a23);
+  a13=(a13*a25);
+  a38=(a38-a13);
+  a81=(a81*a38);
+  a30=(a30+a81);
+  a36=(a36+a30);
+  a36=(a36*a05);
+  a09=(a09-a36);
+  a36=8.3930000000000007e+00;
+  a18=(a18*a08);
+  a20=(a20*a03);
+  a08=(a03*a20);
+  a18=(a18-a08);
+  a63=(a63+a18);
+  a63=(a36*a63);
+  a63=(a63+a91);
+  a63=(a63*a12);
+  a20=(a06*a20);
+  a44=(a44-a20);
+  a17=(a17*a80);
+  a44=(a44+a17);
+  a36=(a36*a44);
+  a36=(a36+a38);
+  a36=(a36*a05);
+  a63=(a63+a36);
+  a15=(a15*a63);
+  a09=(a09+a15);
+  a00=(a00+a09);
+  if (res[0]!=0) res[0][0]=a00;
+  a06=(a06*a77);
+  a03=(a03*a07);
+  a06=(a06-a03);
+  a10=(a10*a80);
+  a06=(a06+a10);
+  a10=-2.3500400000000004e+00;
+  a10=(a10*a44);
+  a06=(a06+a10);
+  a24=(a24*a32);
+  a47=(a47*a26);
+  a24=(a24-a47);
+  a28=(a28*a04);
+  a24=(a24+a28);
+  a28=-5.6875000000000009e-01;
+  a28=(a28*a35);
+  a24=(a24+a28);
+  a46=(a46*a87);
+  a70=(a70*a49);
+  a46=(a46-a70);
+  a43=(a43*a22);
+  a46=(a46+a43);
+  a59=(a59*a56);
+  a57=(a57*a58);
+  a59=(a59-a57);
+  a46=(a46+a59);
+  a37=(a37*a75);
+  a37=(a46+a37);
+  a24=(a24+a37);
+  a14=(a14*a38);
+  a14=(a24+a14);
+  a06=(a06+a14);
+  if (res[0]!=0) res[0][1]=a06;
+  if (res[0]!=0) res[0][2]=a24;
+  if (res[0]!=0) res[0][3]=a46;
+  a61=(-a61);
+  if (res[0]!=0) res[0][4]=a61;
+  if (res[0]!=0) res[0][5]=a69;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_computed_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_computed_torque_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_computed_torque_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_computed_torque_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_computed_torque_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_computed_torque_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_computed_torque_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real ur5_casadi_computed_torque_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_computed_torque_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_computed_torque_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_computed_torque_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s4;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_computed_torque_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_computed_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_computed_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* ur5_casadi_pd_gravity_impl:(q[6],qd[6],q_ref[6],qd_ref[6],qdd_ref[6],gains[12],p)->(tau[6]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14;
+  a00=arg[2]? arg[2][0] : 0;
+  a01=arg[0]? arg[0][0] : 0;
+  a00=(a00-a01);
+  a01=arg[5]? arg[5][0] : 0;
+  a00=(a00*a01);
+  a01=arg[3]? arg[3][0] : 0;
+  a02=arg[1]? arg[1][0] : 0;
+  a01=(a01-a02);
+  a02=arg[5]? arg[5][6] : 0;
+  a01=(a01*a02);
+  a00=(a00+a01);
+  if (res[0]!=0) res[0][0]=a00;
+  a00=arg[2]? arg[2][1] : 0;
+  a01=arg[0]? arg[0][1] : 0;
+  a00=(a00-a01);
+  a02=arg[5]? arg[5][1] : 0;
+  a00=(a00*a02);
+  a02=arg[3]? arg[3][1] : 0;
+  a03=arg[1]? arg[1][1] : 0;
+  a02=(a02-a03);
+  a03=arg[5]? arg[5][7] : 0;
+  a02=(a02*a03);
+  a00=(a00+a02);
+  a02=cos(a01);
+  a03=arg[6]? arg[6][0] : 0;
+  a02=(a02*a03);
+  a04=4.4329225000000001e+00;
+  a05=-1.7784734999999999e-02;
+  a06=arg[0]? arg[0][3] : 0;
+  a07=cos(a06);
+  a08=(a05*a07);
+  a09=arg[0]? arg[0][2] : 0;
+  a10=sin(a09);
+  a11=(a08*a10);
+  a12=1.5987592750000004e+00;
+  a13=sin(a06);
+  a05=(a05*a13);
+  a12=(a12+a05);
+  a05=cos(a09);
+  a14=(a12*a05);
+  a11=(a11+a14);
+  a04=(a04+a11);
+  a04=(a02*a04);
+  a01=sin(a01);
+  a03=(a03*a01);
+  a01=(a08*a05);
+  a11=(a12*a10);
+  a01=(a01-a11);
+  a01=(a03*a01);
+  a04=(a04+a01);
+  a00=(a00-a04);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=arg[2]? arg[2][2] : 0;
+  a00=(a00-a09);
+  a09=arg[5]? arg[5][2] : 0;
+  a00=(a00*a09);
+  a09=arg[3]? arg[3][2] : 0;
+  a04=arg[1]? arg[1][2] : 0;
+  a09=(a09-a04);
+  a04=arg[5]? arg[5][8] : 0;
+  a09=(a09*a04);
+  a00=(a00+a09);
+  a09=(a03*a10);
+  a04=(a02*a05);
+  a09=(a09-a04);
+  a12=(a09*a12);
+  a03=(a03*a05);
+  a02=(a02*a10);
+  a03=(a03+a02);
+  a08=(a03*a08);
+  a12=(a12-a08);
+  a00=(a00+a12);
+  if (res[0]!=0) res[0][2]=a00;
+  a00=arg[3]? arg[3][3] : 0;
+  a12=arg[1]? arg[1][3] : 0;
+  a00=(a00-a12);
+  a12=arg[5]? arg[5][9] : 0;
+  a00=(a00*a12);
+  a12=arg[2]? arg[2][3] : 0;
+  a12=(a12-a06);
+  a06=arg[5]? arg[5][3] : 0;
+  a12=(a12*a06);
+  a00=(a00+a12);
+  a12=1.7784734999999999e-02;
+  a03=(a03*a07);
+  a09=(a09*a13);
+  a03=(a03-a09);
+  a12=(a12*a03);
+  a00=(a00+a12);
+  if (res[0]!=0) res[0][3]=a00;
+  a00=arg[2]? arg[2][4] : 0;
+  a12=arg[0]? arg[0][4] : 0;
+  a00=(a00-a12);
+  a12=arg[5]? arg[5][4] : 0;
+  a00=(a00*a12);
+  a12=arg[3]? arg[3][4] : 0;
+  a03=arg[1]? arg[1][4] : 0;
+  a12=(a12-a03);
+  a03=arg[5]? arg[5][10] : 0;
+  a12=(a12*a03);
+  a00=(a00+a12);
+  if (res[0]!=0) res[0][4]=a00;
+  a00=arg[2]? arg[2][5] : 0;
+  a12=arg[0]? arg[0][5] : 0;
+  a00=(a00-a12);
+  a12=arg[5]? arg[5][5] : 0;
+  a00=(a00*a12);
+  a12=arg[3]? arg[3][5] : 0;
+  a03=arg[1]? arg[1][5] : 0;
+  a12=(a12-a03);
+  a03=arg[5]? arg[5][11] : 0;
+  a12=(a12*a03);
+  a00=(a00+a12);
+  if (res[0]!=0) res[0][5]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_pd_gravity_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f10(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_pd_gravity_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_pd_gravity_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_pd_gravity_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_pd_gravity_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_pd_gravity_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_pd_gravity_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real ur5_casadi_pd_gravity_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_pd_gravity_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_pd_gravity_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_pd_gravity_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s4;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_pd_gravity_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_pd_gravity_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_pd_gravity_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* ur5_casadi_forward_kinematics_impl:(q[6])->(pose[16]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
   a00=arg[0]? arg[0][0] : 0;
@@ -6423,7 +7287,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_forward_kinematics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_forward_kinematics_impl_checkout(void) {
@@ -6472,7 +7336,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_forward_kinematics_impl_sparsi
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_forward_kinematics_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s5;
     default: return 0;
   }
 }
@@ -6494,7 +7358,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_forward_kinematics_impl_work_bytes(casadi_in
 }
 
 /* ur5_casadi_jacobian_world_impl:(q[6])->(J[36]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24;
@@ -6685,7 +7549,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_world_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_world_impl_checkout(void) {
@@ -6756,7 +7620,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_world_impl_work_bytes(casadi_int *s
 }
 
 /* ur5_casadi_jacobian_local_impl:(q[6])->(J[36]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34;
@@ -7111,7 +7975,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_local_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_local_impl_checkout(void) {
@@ -7182,7 +8046,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_local_impl_work_bytes(casadi_int *s
 }
 
 /* ur5_casadi_jacobian_local_world_aligned_impl:(q[6])->(J[36]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27;
@@ -7392,7 +8256,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_local_world_aligned_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_local_world_aligned_impl_checkout(void) {
@@ -7463,7 +8327,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_local_world_aligned_impl_work_bytes
 }
 
 /* ur5_casadi_jacobian_dot_qd_impl:(q[6],qd[6])->(a[6]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -7809,7 +8673,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_dot_qd_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_dot_qd_impl_checkout(void) {
@@ -7882,7 +8746,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_dot_qd_impl_work_bytes(casadi_int *
 }
 
 /* ur5_casadi_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y[360]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -9162,7 +10026,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_regressor_impl_checkout(void) {
@@ -9217,7 +10081,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_regressor_impl_sparsity_in(cas
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -9239,7 +10103,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_regressor_impl_work_bytes(casadi_int *sz_arg
 }
 
 /* ur5_casadi_standard_parameters_impl:(p)->(pi[60]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=3.7000000000000002e+00;
   if (res[0]!=0) res[0][0]=a0;
@@ -9323,7 +10187,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_standard_parameters_impl_checkout(void) {
@@ -9372,7 +10236,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_standard_parameters_impl_spars
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_standard_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -9394,7 +10258,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_standard_parameters_impl_work_bytes(casadi_i
 }
 
 /* ur5_casadi_base_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y1[216]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -10357,7 +11221,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_regressor_impl_checkout(void) {
@@ -10412,7 +11276,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_regressor_impl_sparsity_i
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -10434,7 +11298,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_base_regressor_impl_work_bytes(casadi_int *s
 }
 
 /* ur5_casadi_base_parameters_impl:(pi[60])->(pi_b[36]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12;
   a00=arg[0]? arg[0][9] : 0;
@@ -10636,7 +11500,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_parameters_impl_checkout(void) {
@@ -10678,7 +11542,7 @@ CASADI_SYMBOL_EXPORT const char* ur5_casadi_base_parameters_impl_name_out(casadi
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_parameters_impl_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -10707,7 +11571,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_base_parameters_impl_work_bytes(casadi_int *
 }
 
 /* ur5_casadi_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r[360]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -12123,7 +12987,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_passivity_regressor_impl_checkout(void) {
@@ -12180,7 +13044,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_passivity_regressor_impl_spars
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_passivity_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -12202,7 +13066,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_passivity_regressor_impl_work_bytes(casadi_i
 }
 
 /* ur5_casadi_base_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r1[216]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -13290,7 +14154,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_passivity_regressor_impl_checkout(void) {
@@ -13347,7 +14211,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_passivity_regressor_impl_
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_passivity_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }

@@ -147,6 +147,42 @@ void ur5_casadi_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTR
     (void) ur5_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }
 
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd.
+ *   q[6]: joint positions [rad or m]
+ *   qd[6]: joint velocities
+ *   q_ref[6]: reference positions
+ *   qd_ref[6]: reference velocities
+ *   qdd_ref[6]: reference accelerations
+ *   gains[12]: gains [kp (n), kd (n)], every value > 0
+ *   p[1]: runtime parameters (g)
+ *   out[6]: tau, shape 6
+ * CasADi: ur5_casadi_computed_torque_impl, 478 operations (560 instructions). */
+void ur5_casadi_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[94];
+    (void) ur5_casadi_computed_torque_impl(arg, res, 0, w, 0);
+}
+
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused).
+ *   q[6]: joint positions [rad or m]
+ *   qd[6]: joint velocities
+ *   q_ref[6]: reference positions
+ *   qd_ref[6]: reference velocities
+ *   qdd_ref[6]: reference accelerations
+ *   gains[12]: gains [kp (n), kd (n)], every value > 0
+ *   p[1]: runtime parameters (g)
+ *   out[6]: tau, shape 6
+ * CasADi: ur5_casadi_pd_gravity_impl, 67 operations (114 instructions). */
+void ur5_casadi_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[15];
+    (void) ur5_casadi_pd_gravity_impl(arg, res, 0, w, 0);
+}
+
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
  *   q[6]: joint positions [rad or m]
  *   out[16]: pose, shape 4x4

@@ -45,6 +45,8 @@ KG_SIMD_LINK void ur5_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg
 KG_SIMD_LINK void ur5_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void ur5_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void ur5_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void ur5_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void ur5_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void ur5_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void ur5_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void ur5_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
@@ -61,7 +63,7 @@ KG_SIMD_LINK void ur5_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, 
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void ur5_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -717,7 +719,7 @@ KG_SIMD_LINK void ur5_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_R
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* h = C(q, qd) qd + G(q). */
 KG_SIMD_LINK void ur5_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -968,7 +970,7 @@ KG_SIMD_LINK void ur5_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const k
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void ur5_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2747,6 +2749,417 @@ KG_SIMD_LINK void ur5_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd 
 #endif
 
 #if KG_SIMD_DEFINES(0)
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. */
+KG_SIMD_LINK void ur5_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd qdd_ref1 = qdd_ref[0];
+    const kg_vd qdd_ref2 = qdd_ref[1];
+    const kg_vd qdd_ref3 = qdd_ref[2];
+    const kg_vd qdd_ref4 = qdd_ref[3];
+    const kg_vd qdd_ref5 = qdd_ref[4];
+    const kg_vd qdd_ref6 = qdd_ref[5];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kd1 = gains[6];
+    const kg_vd gain_kd2 = gains[7];
+    const kg_vd gain_kd3 = gains[8];
+    const kg_vd gain_kd4 = gains[9];
+    const kg_vd gain_kd5 = gains[10];
+    const kg_vd gain_kd6 = gains[11];
+    const kg_vd g = p[0];
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    const kg_vd _bl18 = _bl2 + qdd_ref1;
+    const kg_vd _bl19 = _bl5 + qdd_ref2;
+    const kg_vd _bl20 = _bl8 + qdd_ref3;
+    const kg_vd _bl21 = _bl11 + qdd_ref4;
+    const kg_vd _bl22 = _bl14 + qdd_ref5;
+    const kg_vd _bl23 = _bl17 + qdd_ref6;
+    const kg_vd qdd1 = _bl18;
+    const kg_vd qdd2 = _bl19;
+    const kg_vd qdd3 = _bl20;
+    const kg_vd qdd4 = _bl21;
+    const kg_vd qdd5 = _bl22;
+    const kg_vd qdd6 = _bl23;
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    const kg_vd _t20 = g*s_q2;
+    const kg_vd _t21 = c_q2*g;
+    const kg_vd _r130 = -0.13585*qd1*qd1;
+    const kg_vd _r131 = -qd1*s_q2;
+    const kg_vd _r132 = c_q2*qd1;
+    const kg_vd _t22 = _r132*qd2;
+    const kg_vd _t23 = -_t22;
+    const kg_vd _t24 = _r131*qd2;
+    const kg_vd _r135 = 0.28000000000000003*_r132;
+    const kg_vd _r136 = -0.28000000000000003*qd2;
+    const kg_vd _t26 = _r136*qd2 - _r132*_r135;
+    const kg_vd _t27 = _r130 - _r131*_r136;
+    const kg_vd _t28 = _r131*_r135;
+    const kg_vd _r143 = 0.0151074*_r131;
+    const kg_vd _r144 = 0.22689067591000001*qd2;
+    const kg_vd _r145 = 0.22689067591000001*_r132;
+    const kg_vd _t30 = _r145*qd2 - _r132*_r144;
+    const kg_vd _t31 = _r132*_r143 - _r131*_r145;
+    const kg_vd _t32 = _r131*_r144 - _r143*qd2;
+    const kg_vd _t33 = -0.1197*_r131;
+    const kg_vd _t34 = _r132*_r132;
+    const kg_vd _t35 = -0.42499999999999999*_t34 - 0.42499999999999999*qd2*qd2 + _t33*qd2;
+    const kg_vd _t36 = 0.42499999999999999*_r131;
+    const kg_vd _t37 = _r130 + 0.1197*_t34 + 0.1197*_r131*_r131 + _t36*qd2;
+    const kg_vd _t38 = -0.1197*_t22 + _r132*_t36;
+    const kg_vd _r154 = _r131*c_q3 - _r132*s_q3;
+    const kg_vd _r155 = _r131*s_q3 + _r132*c_q3;
+    const kg_vd _r158 = qd2 + qd3;
+    const kg_vd _t39 = -_r155*qd3;
+    const kg_vd _t40 = _r154*qd3;
+    const kg_vd _r161 = 0.25000000000000006*_r155;
+    const kg_vd _r162 = -0.25000000000000006*_r158;
+    const kg_vd _t41 = _r158*_r162 - _r155*_r161;
+    const kg_vd _t42 = -_r154*_r162;
+    const kg_vd _t43 = _r154*_r161;
+    const kg_vd _r169 = 0.0040949999999999997*_r154;
+    const kg_vd _r170 = 0.049443313555999999*_r158;
+    const kg_vd _r171 = 0.049443313555999999*_r155;
+    const kg_vd _t44 = _r158*_r171 - _r155*_r170;
+    const kg_vd _t45 = _r155*_r169 - _r154*_r171;
+    const kg_vd _t46 = _r154*_r170 - _r158*_r169;
+    const kg_vd _t47 = -0.39225000000000004*_r155*_r155 - 0.39225000000000004*_r158*_r158;
+    const kg_vd _t48 = 0.39225000000000004*_r154*_r158;
+    const kg_vd _t49 = 0.39225000000000004*_r155;
+    const kg_vd _t50 = _r154*_t49;
+    const kg_vd _r180 = _r154*c_q4 - _r155*s_q4;
+    const kg_vd _r181 = _r154*s_q4 + _r155*c_q4;
+    const kg_vd _r184 = _r158 + qd4;
+    const kg_vd _t51 = -_r181*qd4;
+    const kg_vd _t52 = _r180*qd4;
+    const kg_vd _r190 = 0.11117275553100001*_r180;
+    const kg_vd _r191 = 0.11117275553100001*_r184;
+    const kg_vd _r192 = 0.21942*_r181;
+    const kg_vd _t53 = _r184*_r192 - _r181*_r191;
+    const kg_vd _t54 = _r181*_r190 - _r180*_r192;
+    const kg_vd _t56 = _r180*_r191 - _r184*_r190;
+    const kg_vd _t57 = 0.092999999999999999*_r180;
+    const kg_vd _t58 = _r184*_t57;
+    const kg_vd _t59 = -0.092999999999999999*_r180*_r180 - 0.092999999999999999*_r181*_r181;
+    const kg_vd _t60 = 0.092999999999999999*_r181*_r184;
+    const kg_vd _r201 = _r180*c_q5 - _r184*s_q5;
+    const kg_vd _r202 = _r180*s_q5 + _r184*c_q5;
+    const kg_vd _r205 = _r181 - qd5;
+    const kg_vd _t61 = -_r202*qd5;
+    const kg_vd _t62 = _r201*qd5;
+    const kg_vd _r211 = 0.11117275553100001*_r201;
+    const kg_vd _r212 = 0.11117275553100001*_r202;
+    const kg_vd _r213 = 0.21942*_r205;
+    const kg_vd _t63 = _r202*_r213 - _r205*_r212;
+    const kg_vd _t64 = _r205*_r211 - _r201*_r213;
+    const kg_vd _t65 = _r201*_r212 - _r202*_r211;
+    const kg_vd _t66 = -0.094649999999999998*_r201*_r205;
+    const kg_vd _t67 = -0.094649999999999998*_r202;
+    const kg_vd _t68 = _r205*_t67;
+    const kg_vd _t69 = 0.094649999999999998*_r201*_r201 + 0.094649999999999998*_r202*_r202;
+    const kg_vd _r222 = _r201*c_q6 - _r205*s_q6;
+    const kg_vd _r223 = _r201*s_q6 + _r205*c_q6;
+    const kg_vd _r226 = _r202 + qd6;
+    const kg_vd _t70 = -_r223*qd6;
+    const kg_vd _t71 = _r222*qd6;
+    const kg_vd _r232 = 0.0171364731454*_r222;
+    const kg_vd _r233 = 0.0171364731454*_r226;
+    const kg_vd _r234 = 0.033821999999999998*_r223;
+    const kg_vd _t72 = _r226*_r234 - _r223*_r233;
+    const kg_vd _t73 = _r223*_r232 - _r222*_r234;
+    const kg_vd _t74 = _r222*_r233 - _r226*_r232;
+    const kg_vd _r294 = 0.0066600000000000001*qdd1;
+    const kg_vd _r295 = -0.13585*qdd1;
+    const kg_vd _r296 = -_t20 + _r295*c_q2;
+    const kg_vd _r297 = _t21 + _r295*s_q2;
+    const kg_vd _r298 = -qdd1*s_q2;
+    const kg_vd _r299 = c_q2*qdd1;
+    const kg_vd _r300 = _r298 + _t23;
+    const kg_vd _r301 = _r299 + _t24;
+    const kg_vd _r302 = _r296 + _t26;
+    const kg_vd _r303 = _t27 + 0.28000000000000003*_r301;
+    const kg_vd _r304 = _r297 + _t28 - 0.28000000000000003*qdd2;
+    const kg_vd _r305 = 8.3930000000000007*_r302;
+    const kg_vd _r306 = 8.3930000000000007*_r303;
+    const kg_vd _r307 = 8.3930000000000007*_r304;
+    const kg_vd _r308 = _t30 + 0.0151074*_r300;
+    const kg_vd _r309 = _t31 + 0.22689067591000001*qdd2 - 0.28000000000000003*_r307;
+    const kg_vd _r310 = _t32 + 0.22689067591000001*_r301 + 0.28000000000000003*_r306;
+    const kg_vd _r311 = _r296 + _t35 + 0.1197*_r301;
+    const kg_vd _r312 = _t37 + 0.42499999999999999*_r301;
+    const kg_vd _r313 = _r297 + _t38 - 0.1197*_r300 - 0.42499999999999999*qdd2;
+    const kg_vd _r314 = _r311*c_q3 - _r313*s_q3;
+    const kg_vd _r315 = _r311*s_q3 + _r313*c_q3;
+    const kg_vd _r316 = _r300*c_q3 - _r301*s_q3;
+    const kg_vd _r317 = _r300*s_q3 + _r301*c_q3;
+    const kg_vd _r318 = _r316 + _t39;
+    const kg_vd _r319 = qdd2 + qdd3;
+    const kg_vd _r320 = _r317 + _t40;
+    const kg_vd _r321 = _r314 + _t41;
+    const kg_vd _r322 = _r312 + _t42 + 0.25000000000000006*_r320;
+    const kg_vd _r323 = _r315 + _t43 - 0.25000000000000006*_r319;
+    const kg_vd _r324 = 2.2749999999999999*_r321;
+    const kg_vd _r325 = 2.2749999999999999*_r322;
+    const kg_vd _r326 = 2.2749999999999999*_r323;
+    const kg_vd _r327 = _t44 + 0.0040949999999999997*_r318;
+    const kg_vd _r328 = _t45 + 0.049443313555999999*_r319 - 0.25000000000000006*_r326;
+    const kg_vd _r329 = _t46 + 0.049443313555999999*_r320 + 0.25000000000000006*_r325;
+    const kg_vd _r330 = _r314 + _t47;
+    const kg_vd _r331 = _r312 + _t48 + 0.39225000000000004*_r320;
+    const kg_vd _r332 = _r315 + _t50 - 0.39225000000000004*_r319;
+    const kg_vd _r333 = _r330*c_q4 - _r332*s_q4;
+    const kg_vd _r334 = _r330*s_q4 + _r332*c_q4;
+    const kg_vd _r335 = _r318*c_q4 - _r320*s_q4;
+    const kg_vd _r336 = _r318*s_q4 + _r320*c_q4;
+    const kg_vd _r337 = _r335 + _t51;
+    const kg_vd _r338 = _r319 + qdd4;
+    const kg_vd _r339 = _r336 + _t52;
+    const kg_vd _r340 = 1.2190000000000001*_r333;
+    const kg_vd _r341 = 1.2190000000000001*_r331;
+    const kg_vd _r342 = 1.2190000000000001*_r334;
+    const kg_vd _r343 = _t53 + 0.11117275553100001*_r337;
+    const kg_vd _r344 = _t54 + 0.11117275553100001*_r338;
+    const kg_vd _r345 = _t56 + 0.21942*_r339;
+    const kg_vd _r346 = _r333 + _t58 - 0.092999999999999999*_r339;
+    const kg_vd _r347 = _r331 + _t59;
+    const kg_vd _r348 = _r334 + _t60 + 0.092999999999999999*_r337;
+    const kg_vd _r349 = _r346*c_q5 - _r347*s_q5;
+    const kg_vd _r350 = _r346*s_q5 + _r347*c_q5;
+    const kg_vd _r351 = _r337*c_q5 - _r338*s_q5;
+    const kg_vd _r352 = _r337*s_q5 + _r338*c_q5;
+    const kg_vd _r353 = _r351 + _t61;
+    const kg_vd _r354 = _r352 + _t62;
+    const kg_vd _r355 = _r339 - qdd5;
+    const kg_vd _r356 = 1.2190000000000001*_r349;
+    const kg_vd _r357 = 1.2190000000000001*_r350;
+    const kg_vd _r358 = 1.2190000000000001*_r348;
+    const kg_vd _r359 = _t63 + 0.11117275553100001*_r353;
+    const kg_vd _r360 = _t64 + 0.11117275553100001*_r354;
+    const kg_vd _r361 = _t65 + 0.21942*_r355;
+    const kg_vd _r362 = _r349 + _t66 - 0.094649999999999998*_r354;
+    const kg_vd _r363 = _r350 + _t68 + 0.094649999999999998*_r353;
+    const kg_vd _r364 = _r348 + _t69;
+    const kg_vd _r365 = _r362*c_q6 - _r364*s_q6;
+    const kg_vd _r366 = _r362*s_q6 + _r364*c_q6;
+    const kg_vd _r367 = _r353*c_q6 - _r355*s_q6;
+    const kg_vd _r368 = _r353*s_q6 + _r355*c_q6;
+    const kg_vd _r369 = _r367 + _t70;
+    const kg_vd _r370 = _r354 + qdd6;
+    const kg_vd _r371 = _r368 + _t71;
+    const kg_vd _r372 = 0.18790000000000001*_r365;
+    const kg_vd _r373 = 0.18790000000000001*_r363;
+    const kg_vd _r374 = 0.18790000000000001*_r366;
+    const kg_vd _r375 = _t72 + 0.0171364731454*_r369;
+    const kg_vd _r376 = _t73 + 0.0171364731454*_r370;
+    const kg_vd _r377 = _t74 + 0.033821999999999998*_r371;
+    const kg_vd _r378 = _r372*c_q6 + _r374*s_q6;
+    const kg_vd _r379 = _r374*c_q6 - _r372*s_q6;
+    const kg_vd _r380 = _r375*c_q6 + _r377*s_q6;
+    const kg_vd _r381 = _r377*c_q6 - _r375*s_q6;
+    const kg_vd _r382 = _r380 + 0.094649999999999998*_r373;
+    const kg_vd _r383 = _r376 - 0.094649999999999998*_r378;
+    const kg_vd _r384 = _r359 + _r382;
+    const kg_vd _r385 = _r360 + _r383;
+    const kg_vd _r386 = _r361 + _r381;
+    const kg_vd _r387 = _r356 + _r378;
+    const kg_vd _r388 = _r357 + _r373;
+    const kg_vd _r389 = _r358 + _r379;
+    const kg_vd _r390 = _r387*c_q5 + _r388*s_q5;
+    const kg_vd _r391 = _r388*c_q5 - _r387*s_q5;
+    const kg_vd _r392 = _r384*c_q5 + _r385*s_q5;
+    const kg_vd _r393 = _r385*c_q5 - _r384*s_q5;
+    const kg_vd _r394 = _r392 + 0.092999999999999999*_r389;
+    const kg_vd _r395 = _r386 - 0.092999999999999999*_r390;
+    const kg_vd _r396 = _r343 + _r394;
+    const kg_vd _r397 = _r344 + _r393;
+    const kg_vd _r398 = _r345 + _r395;
+    const kg_vd _r399 = _r340 + _r390;
+    const kg_vd _r400 = _r341 + _r391;
+    const kg_vd _r401 = _r342 + _r389;
+    const kg_vd _r402 = _r399*c_q4 + _r401*s_q4;
+    const kg_vd _r403 = _r401*c_q4 - _r399*s_q4;
+    const kg_vd _r404 = _r396*c_q4 + _r398*s_q4;
+    const kg_vd _r405 = _r398*c_q4 - _r396*s_q4;
+    const kg_vd _r406 = _r397 - 0.39225000000000004*_r403;
+    const kg_vd _r407 = _r405 + 0.39225000000000004*_r400;
+    const kg_vd _r408 = _r327 + _r404;
+    const kg_vd _r409 = _r328 + _r406;
+    const kg_vd _r410 = _r329 + _r407;
+    const kg_vd _r411 = _r324 + _r402;
+    const kg_vd _r412 = _r325 + _r400;
+    const kg_vd _r413 = _r326 + _r403;
+    const kg_vd _r414 = _r411*c_q3 + _r413*s_q3;
+    const kg_vd _r415 = _r413*c_q3 - _r411*s_q3;
+    const kg_vd _r416 = _r408*c_q3 + _r410*s_q3;
+    const kg_vd _r417 = _r410*c_q3 - _r408*s_q3;
+    const kg_vd _r418 = _r416 - 0.1197*_r415;
+    const kg_vd _r419 = _r409 - 0.42499999999999999*_r415;
+    const kg_vd _r420 = _r417 + 0.1197*_r414 + 0.42499999999999999*_r412;
+    const kg_vd _r421 = _r308 + _r418;
+    const kg_vd _r422 = _r309 + _r419;
+    const kg_vd _r423 = _r310 + _r420;
+    const kg_vd _r424 = _r305 + _r414;
+    const kg_vd _r426 = _r307 + _r415;
+    const kg_vd _r427 = _r424*c_q2 + _r426*s_q2;
+    const kg_vd _r430 = _r423*c_q2 - _r421*s_q2;
+    const kg_vd _r432 = _r430 - 0.13585*_r427;
+    const kg_vd _r433 = _r294 + _r432;
+    out[0] = _r433;
+    out[1] = _r422;
+    out[2] = _r409;
+    out[3] = _r397;
+    out[4] = -_r386;
+    out[5] = _r376;
+}
+#endif
+
+#if KG_SIMD_DEFINES(0)
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused). */
+KG_SIMD_LINK void ur5_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd q_ref1 = q_ref[0];
+    const kg_vd q_ref2 = q_ref[1];
+    const kg_vd q_ref3 = q_ref[2];
+    const kg_vd q_ref4 = q_ref[3];
+    const kg_vd q_ref5 = q_ref[4];
+    const kg_vd q_ref6 = q_ref[5];
+    const kg_vd qd_ref1 = qd_ref[0];
+    const kg_vd qd_ref2 = qd_ref[1];
+    const kg_vd qd_ref3 = qd_ref[2];
+    const kg_vd qd_ref4 = qd_ref[3];
+    const kg_vd qd_ref5 = qd_ref[4];
+    const kg_vd qd_ref6 = qd_ref[5];
+    const kg_vd gain_kp1 = gains[0];
+    const kg_vd gain_kp2 = gains[1];
+    const kg_vd gain_kp3 = gains[2];
+    const kg_vd gain_kp4 = gains[3];
+    const kg_vd gain_kp5 = gains[4];
+    const kg_vd gain_kp6 = gains[5];
+    const kg_vd gain_kd1 = gains[6];
+    const kg_vd gain_kd2 = gains[7];
+    const kg_vd gain_kd3 = gains[8];
+    const kg_vd gain_kd4 = gains[9];
+    const kg_vd gain_kd5 = gains[10];
+    const kg_vd gain_kd6 = gains[11];
+    const kg_vd g = p[0];
+    (void) qdd_ref;
+    const kg_vd _bl0 = q_ref1 - q1;
+    const kg_vd _bl1 = qd_ref1 - qd1;
+    const kg_vd _bl2 = _bl0*gain_kp1 + _bl1*gain_kd1;
+    const kg_vd _bl3 = q_ref2 - q2;
+    const kg_vd _bl4 = qd_ref2 - qd2;
+    const kg_vd _bl5 = _bl3*gain_kp2 + _bl4*gain_kd2;
+    const kg_vd _bl6 = q_ref3 - q3;
+    const kg_vd _bl7 = qd_ref3 - qd3;
+    const kg_vd _bl8 = _bl6*gain_kp3 + _bl7*gain_kd3;
+    const kg_vd _bl9 = q_ref4 - q4;
+    const kg_vd _bl10 = qd_ref4 - qd4;
+    const kg_vd _bl11 = _bl10*gain_kd4 + _bl9*gain_kp4;
+    const kg_vd _bl12 = q_ref5 - q5;
+    const kg_vd _bl13 = qd_ref5 - qd5;
+    const kg_vd _bl14 = _bl12*gain_kp5 + _bl13*gain_kd5;
+    const kg_vd _bl15 = q_ref6 - q6;
+    const kg_vd _bl16 = qd_ref6 - qd6;
+    const kg_vd _bl17 = _bl15*gain_kp6 + _bl16*gain_kd6;
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    const kg_vd _r23 = -0.017784735000000001*s_q4;
+    const kg_vd _r24 = -0.017784735000000001*c_q4;
+    const kg_vd _r36 = 1.5987592750000003 + _r23;
+    const kg_vd _t7 = _r24*s_q3;
+    const kg_vd _r42 = _t7 + _r36*c_q3;
+    const kg_vd _t8 = _r24*c_q3;
+    const kg_vd _r43 = _t8 - _r36*s_q3;
+    const kg_vd _r55 = 4.4329225000000004 + _r42;
+    const kg_vd _t20 = g*s_q2;
+    const kg_vd _r115 = _t20;
+    const kg_vd _t21 = c_q2*g;
+    const kg_vd _r116 = -_t21;
+    const kg_vd _r117 = _r115*c_q3 - _r116*s_q3;
+    const kg_vd _r118 = _r115*s_q3 + _r116*c_q3;
+    const kg_vd _r119 = _r117*c_q4 - _r118*s_q4;
+    const kg_vd _r125 = _r116*_r55 - _r115*_r43;
+    const kg_vd _r126 = _r118*_r36 - _r117*_r24;
+    const kg_vd _r127 = 0.017784735000000001*_r119;
+    out[0] = _bl2;
+    out[1] = _bl5 + _r125;
+    out[2] = _bl8 + _r126;
+    out[3] = _bl11 + _r127;
+    out[4] = _bl14;
+    out[5] = _bl17;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void ur5_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -2831,7 +3244,7 @@ KG_SIMD_LINK void ur5_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -2937,7 +3350,7 @@ KG_SIMD_LINK void ur5_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3098,7 +3511,7 @@ KG_SIMD_LINK void ur5_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3221,7 +3634,7 @@ KG_SIMD_LINK void ur5_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -4051,7 +4464,7 @@ KG_SIMD_LINK void ur5_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Standard parameters pi of the description (60): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void ur5_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
