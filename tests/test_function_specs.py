@@ -41,6 +41,8 @@ ALLOWED = {
     # The runtime's contract (stdlib only, read by sim.simulate): law -> function name. The
     # control laws' specs take their names from it, so the names are declared there once.
     ("codegen/gains.py", "PROGRAMS"),
+    # The same contract for the baselines (computed torque, PD + gravity).
+    ("codegen/gains.py", "BASELINES"),
     # An A/B experiment's choice of the two functions its C harness times (tanh friction
     # in τ and q̈), not a table of the function set.
     ("sim/bench/ab_tanh.py", "FUNCTIONS"),
