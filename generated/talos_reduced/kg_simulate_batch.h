@@ -3,7 +3,7 @@
  * kernels (<robot>_simulate.c includes it). Plain C99 with the vector types of
  * kg_simd.h, copied unchanged into each generated package; static functions only.
  *
- * Define before including: SIM_N (joints), SIM_GAINS (size of the gains),
+ * Define before including: SIM_N (joints), SIM_GAINS (the largest gains input),
  * SIM_NUM_PARAMS (size of p, may be 0), and include kg_simd.h. Compiles to nothing
  * when KG_SIMD_W is 1.
  *
@@ -46,7 +46,8 @@ static void sim_gather(kg_vd *dst, const double *src, long stride, long size, in
 }
 
 /* Loops [0, count) of a block; pointers already offset to the block's first loop. */
-static void sim_block(sim_law_fn law, sim_plant_fn plant, int count, long steps, double dt,
+static void sim_block(sim_law_fn law, sim_plant_fn plant, long gains_size, int count,
+                      long steps, double dt,
                       const double *const *in, const long *stride, long record_every,
                       double *q_out, double *qd_out, double *tau_out, double *q_final,
                       double *qd_final, double *err_sq, double *err_max, double *tau_max,
@@ -64,7 +65,7 @@ static void sim_block(sim_law_fn law, sim_plant_fn plant, int count, long steps,
 
     sim_gather(q, in[SIM_Q0], stride[SIM_Q0], SIM_N, count);
     sim_gather(v, in[SIM_QD0], stride[SIM_QD0], SIM_N, count);
-    sim_gather(gains, in[SIM_GAIN], stride[SIM_GAIN], SIM_GAINS, count);
+    sim_gather(gains, in[SIM_GAIN], stride[SIM_GAIN], gains_size, count);
     sim_gather(p_ctrl, in[SIM_PCTRL], stride[SIM_PCTRL], SIM_NUM_PARAMS, count);
     sim_gather(p_plant, in[SIM_PPLANT], stride[SIM_PPLANT], SIM_NUM_PARAMS, count);
     for (i = 0; i < SIM_N; ++i) {
@@ -155,8 +156,10 @@ static void sim_block(sim_law_fn law, sim_plant_fn plant, int count, long steps,
     }
 }
 
-/* Every block of KG_SIMD_W loops of [0, loops); see the entry points' comment. */
-static void sim_batch(sim_law_fn law, sim_plant_fn plant, long loops, long steps, double dt,
+/* Every block of KG_SIMD_W loops of [0, loops); see the entry points' comment. The law
+ * takes gains_size (<= SIM_GAINS) gains. */
+static void sim_batch(sim_law_fn law, sim_plant_fn plant, long gains_size, long loops,
+                      long steps, double dt,
                       const double *const *in, const long *stride, long record_every,
                       double *q_out, double *qd_out, double *tau_out, double *q_final,
                       double *qd_final, double *err_sq, double *err_max, double *tau_max,
@@ -171,7 +174,7 @@ static void sim_batch(sim_law_fn law, sim_plant_fn plant, long loops, long steps
         for (i = 0; i < SIM_INPUTS; ++i)
             at[i] = in[i] ? in[i] + b * stride[i] : NULL;
         row = b * samples * SIM_N;
-        sim_block(law, plant, count, steps, dt, at, stride, record_every,
+        sim_block(law, plant, gains_size, count, steps, dt, at, stride, record_every,
                   q_out ? q_out + row : NULL, qd_out ? qd_out + row : NULL,
                   tau_out ? tau_out + row : NULL, q_final + b * SIM_N, qd_final + b * SIM_N,
                   err_sq + b * SIM_N, err_max + b * SIM_N, tau_max + b * SIM_N, bad + b);
