@@ -85,7 +85,10 @@ def panda(root):
 
 
 def random_input(rng, arg, batch=()):
-    """A valid random value of input ``arg``: joint values, or gains (positive, φ > 0)."""
+    """A valid random value of input ``arg``: joint values, or gains (positive, φ > 0;
+    the baselines' [kp, kd], 2n, positive)."""
+    if arg.name == "gains" and arg.size % 2 == 0:   # PDGains: 2n (the paper's 4n + 5 is odd)
+        return rng.uniform(1.0, 5.0, (*batch, arg.size))
     if arg.name == "gains":
         n = (arg.size - 5) // 4
         one = np.concatenate([rng.uniform(1.0, 5.0, 3 * n), rng.uniform(0.5, 1.0, n),

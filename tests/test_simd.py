@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from conftest import SHIPPED
 
+from codegen.gains import BASELINES
 from sim import toolchain
 from sim.loader import build_extension, imported_extension, read_manifest
 from sim.toolchain.key import cpuinfo
@@ -58,7 +59,9 @@ def random_inputs(manifest, f, n: int, rng: np.random.Generator) -> list[np.ndar
     for a in f.inputs:
         if a.name == "p" and manifest.parameters:
             continue
-        if a.name == "gains":
+        if a.name == "gains" and f.name in BASELINES.values():   # PDGains: [kp, kd]
+            args.append(rng.uniform(1, 20, (n, a.size)))
+        elif a.name == "gains":
             g = np.concatenate([rng.uniform(1, 20, (n, 3 * dof)), rng.uniform(0, 0.2, (n, dof)),
                                 np.tile([5.0, 3.0, 3.0, 0.0, 1.0], (n, 1))], axis=1)
             g[: n // 2, 3 * dof: 4 * dof] = 0.0           # sgn(s) for half of them
