@@ -171,7 +171,7 @@ def _params(sim, name: str, value, found: dict[str, int]) -> np.ndarray:
 
 
 def batch_inputs(sim, gains, reference, q0, qd0, *, steps: int, dt: float, disturbance,
-                 params, plant_params, torque_limit, law: str = "fntsm") -> BatchInputs:
+                 params, plant_params, torque_limit, law: str) -> BatchInputs:
     """Check and normalise :meth:`~sim.simulate.Simulator.run_batch`'s arguments.
 
     Every per-loop input must have the same K; inputs without the loop axis are shared.
