@@ -98,6 +98,7 @@ nav:
       - sim.simulate and sim.metrics: api/simulate.md
       - sim.batch: api/batch.md
       - sim.rk4: api/rk4.md
+      - sim.adaptive: api/adaptive.md
   - Measurements:
       - Benchmarks (dated runs): benchmarks.md
       - Operation counts and generation time: operation_counts.md
