@@ -102,6 +102,7 @@ nav:
       - sim.batch: api/batch.md
       - sim.rk4: api/rk4.md
       - sim.contact_simulation and sim.standing: api/contact_simulation.md
+      - sim.adaptive: api/adaptive.md
   - Measurements:
       - Benchmarks (dated runs): benchmarks.md
       - Operation counts and generation time: operation_counts.md

@@ -20,6 +20,8 @@ Functions:
     passivity_torque(q, qd, qd_r, qdd_r) -> shape (16,): Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
     ntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains) -> shape (16,): NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e.
     fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains) -> shape (16,): FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e.
+    computed_torque(q, qd, q_ref, qd_ref, qdd_ref, gains) -> shape (16,): Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd.
+    pd_gravity(q, qd, q_ref, qd_ref, qdd_ref, gains) -> shape (16,): PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused).
     forward_kinematics(q) -> shape (4, 4): Pose g(q) of the last link's COM frame (no tool) in the base frame (4x4 homogeneous).
     jacobian_world(q) -> shape (6, 16): Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered).
     jacobian_local(q) -> shape (6, 16): Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered).
@@ -49,6 +51,8 @@ Functions:
     standard_parameters() -> shape (160,): Standard parameters pi of the description (160): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
     base_regressor(q, qd, qdd) -> shape (16, 94): Base regressor Y1 (94 independent columns of Y, rank tolerance 7.1e-14): tau = Y1 pi_b.
     base_parameters(pi) -> shape (94,): Base parameters pi_b = pi1 + K pi2 (94 of 160; K least squares at the default parameters).
+    passivity_regressor(q, qd, qd_r, qdd_r) -> shape (16, 160): Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+    base_passivity_regressor(q, qd, qd_r, qdd_r) -> shape (16, 94): Base passivity regressor Y_r1 (94 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.
     inverse_dynamics_derivatives(q, qd, qdd) -> (dtau_dq (16, 16), dtau_dqd (16, 16)): dtau/dq, dtau/dqd of tau = M(q) qdd + C(q, qd) qd + G(q) (dtau/dqdd = M).
     forward_dynamics_derivatives(q, qd, tau) -> (dqdd_dq (16, 16), dqdd_dqd (16, 16), dqdd_dtau (16, 16)): dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)): -M^-1 dtau/dx at qdd, L^T D L (the tree's).
 """

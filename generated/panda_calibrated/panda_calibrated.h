@@ -104,6 +104,30 @@ void panda_calibrated_ntsm_torque(const double *KG_RESTRICT q, const double *KG_
  * Operations: 1645. */
 void panda_calibrated_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd.
+ *   q[7]: joint positions [rad or m]
+ *   qd[7]: joint velocities
+ *   q_ref[7]: reference positions
+ *   qd_ref[7]: reference velocities
+ *   qdd_ref[7]: reference accelerations
+ *   gains[14]: gains [kp (n), kd (n)], every value > 0
+ *   p[1]: runtime parameters (g)
+ *   out[7]: tau, shape 7
+ * Operations: 1278. */
+void panda_calibrated_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused).
+ *   q[7]: joint positions [rad or m]
+ *   qd[7]: joint velocities
+ *   q_ref[7]: reference positions
+ *   qd_ref[7]: reference velocities
+ *   qdd_ref[7]: reference accelerations
+ *   gains[14]: gains [kp (n), kd (n)], every value > 0
+ *   p[1]: runtime parameters (g)
+ *   out[7]: tau, shape 7
+ * Operations: 276. */
+void panda_calibrated_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
  *   q[7]: joint positions [rad or m]
  *   out[16]: pose, shape 4x4
@@ -164,6 +188,26 @@ void panda_calibrated_base_regressor(const double *KG_RESTRICT q, const double *
  *   out[45]: pi_b, shape 45
  * Operations: 1232. */
 void panda_calibrated_base_parameters(const double *KG_RESTRICT pi, double *KG_RESTRICT out);
+
+/* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   q[7]: joint positions [rad or m]
+ *   qd[7]: joint velocities
+ *   qd_r[7]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[7]: reference accelerations (Slotine-Li qdd_r)
+ *   p[1]: runtime parameters (g)
+ *   out[490]: Y_r, shape 7x70
+ * Operations: 4589. */
+void panda_calibrated_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+/* Base passivity regressor Y_r1 (45 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.
+ *   q[7]: joint positions [rad or m]
+ *   qd[7]: joint velocities
+ *   qd_r[7]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[7]: reference accelerations (Slotine-Li qdd_r)
+ *   p[1]: runtime parameters (g)
+ *   out[315]: Y_r1, shape 7x45
+ * Operations: 4011. */
+void panda_calibrated_base_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 KG_EXTERN_C_END
 

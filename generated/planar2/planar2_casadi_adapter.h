@@ -27,6 +27,10 @@ void planar2_casadi_ntsm_torque(const double *KG_RESTRICT q, const double *KG_RE
 
 void planar2_casadi_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+void planar2_casadi_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+void planar2_casadi_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 void planar2_casadi_forward_kinematics(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 void planar2_casadi_jacobian_world(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out);
@@ -44,6 +48,10 @@ void planar2_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_
 void planar2_casadi_base_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 void planar2_casadi_base_parameters(const double *KG_RESTRICT pi, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+void planar2_casadi_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
+void planar2_casadi_base_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 KG_EXTERN_C_END
 

@@ -160,6 +160,42 @@ void planar2_friction_casadi_fntsm_torque(const double *KG_RESTRICT q, const dou
     (void) planar2_friction_casadi_fntsm_torque_impl(arg, res, 0, w, 0);
 }
 
+/* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. M and h include the joints' armature and friction.
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   q_ref[2]: reference positions
+ *   qd_ref[2]: reference velocities
+ *   qdd_ref[2]: reference accelerations
+ *   gains[4]: gains [kp (n), kd (n)], every value > 0
+ *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
+ *   out[2]: tau, shape 2
+ * CasADi: planar2_friction_casadi_computed_torque_impl, 63 operations (91 instructions). */
+void planar2_friction_casadi_computed_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[13];
+    (void) planar2_friction_casadi_computed_torque_impl(arg, res, 0, w, 0);
+}
+
+/* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused; no friction compensation).
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   q_ref[2]: reference positions
+ *   qd_ref[2]: reference velocities
+ *   qdd_ref[2]: reference accelerations
+ *   gains[4]: gains [kp (n), kd (n)], every value > 0
+ *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
+ *   out[2]: tau, shape 2
+ * CasADi: planar2_friction_casadi_pd_gravity_impl, 32 operations (52 instructions). */
+void planar2_friction_casadi_pd_gravity(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref, const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[7] = {q, qd, q_ref, qd_ref, qdd_ref, gains, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[10];
+    (void) planar2_friction_casadi_pd_gravity_impl(arg, res, 0, w, 0);
+}
+
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous).
  *   q[2]: joint positions [rad or m]
  *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
@@ -279,4 +315,36 @@ void planar2_friction_casadi_base_parameters(const double *KG_RESTRICT pi, const
     casadi_real *res[1] = {out};
     casadi_real w[4];
     (void) planar2_friction_casadi_base_parameters_impl(arg, res, 0, w, 0);
+}
+
+/* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) + tau_f(qd) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   qd_r[2]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[2]: reference accelerations (Slotine-Li qdd_r)
+ *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
+ *   out[52]: Y_r, shape 2x26
+ * CasADi: planar2_friction_casadi_passivity_regressor_impl, 38 operations (102 instructions). */
+void planar2_friction_casadi_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[12];
+    (void) planar2_friction_casadi_passivity_regressor_impl(arg, res, 0, w, 0);
+}
+
+/* Base passivity regressor Y_r1 (12 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b.
+ *   q[2]: joint positions [rad or m]
+ *   qd[2]: joint velocities
+ *   qd_r[2]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[2]: reference accelerations (Slotine-Li qdd_r)
+ *   p[13]: runtime parameters (m1, m2, l1, l2, r1, r2, I1, I2, g, Fv1, Fc1, Fv2, Fc2)
+ *   out[24]: Y_r1, shape 2x12
+ * CasADi: planar2_friction_casadi_base_passivity_regressor_impl, 35 operations (71 instructions). */
+void planar2_friction_casadi_base_passivity_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[14];
+    (void) planar2_friction_casadi_base_passivity_regressor_impl(arg, res, 0, w, 0);
 }

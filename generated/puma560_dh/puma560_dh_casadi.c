@@ -39,7 +39,11 @@ extern "C" {
 #define casadi_f15 CASADI_PREFIX(f15)
 #define casadi_f16 CASADI_PREFIX(f16)
 #define casadi_f17 CASADI_PREFIX(f17)
+#define casadi_f18 CASADI_PREFIX(f18)
+#define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -56,6 +60,7 @@ extern "C" {
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_s7 CASADI_PREFIX(s7)
+#define casadi_s8 CASADI_PREFIX(s8)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 
@@ -100,10 +105,11 @@ static const casadi_int casadi_s0[3] = {6, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
 static const casadi_int casadi_s2[3] = {36, 1, 1};
 static const casadi_int casadi_s3[3] = {29, 1, 1};
-static const casadi_int casadi_s4[3] = {16, 1, 1};
-static const casadi_int casadi_s5[3] = {360, 1, 1};
-static const casadi_int casadi_s6[3] = {60, 1, 1};
-static const casadi_int casadi_s7[3] = {216, 1, 1};
+static const casadi_int casadi_s4[3] = {12, 1, 1};
+static const casadi_int casadi_s5[3] = {16, 1, 1};
+static const casadi_int casadi_s6[3] = {360, 1, 1};
+static const casadi_int casadi_s7[3] = {60, 1, 1};
+static const casadi_int casadi_s8[3] = {216, 1, 1};
 
 /* puma560_dh_casadi_mass_matrix_impl:(q[6],p)->(M[36]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -6617,8 +6623,937 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_fntsm_torque_impl_work_bytes(casadi_i
   return 0;
 }
 
-/* puma560_dh_casadi_forward_kinematics_impl:(q[6])->(pose[16]) */
+/* puma560_dh_casadi_computed_torque_impl:(q[6],qd[6],q_ref[6],qd_ref[6],qdd_ref[6],gains[12],p)->(tau[6]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102;
+  a000=3.4999999999999998e-01;
+  a001=arg[2]? arg[2][0] : 0;
+  a002=arg[0]? arg[0][0] : 0;
+  a001=(a001-a002);
+  a002=arg[5]? arg[5][0] : 0;
+  a001=(a001*a002);
+  a002=arg[3]? arg[3][0] : 0;
+  a003=arg[1]? arg[1][0] : 0;
+  a002=(a002-a003);
+  a004=arg[5]? arg[5][6] : 0;
+  a002=(a002*a004);
+  a001=(a001+a002);
+  a002=arg[4]? arg[4][0] : 0;
+  a001=(a001+a002);
+  a000=(a000*a001);
+  a002=1.3000000000000000e-01;
+  a004=arg[0]? arg[0][1] : 0;
+  a005=sin(a004);
+  a006=(a001*a005);
+  a007=cos(a004);
+  a008=(a007*a003);
+  a009=arg[1]? arg[1][1] : 0;
+  a010=(a008*a009);
+  a006=(a006+a010);
+  a010=(a002*a006);
+  a011=-5.3900000000000003e-01;
+  a012=(a011*a009);
+  a013=(a008*a012);
+  a014=5.2400000000000002e-01;
+  a015=(a014*a008);
+  a016=(a015*a009);
+  a013=(a013+a016);
+  a010=(a010-a013);
+  a013=-1.0439999999999999e-01;
+  a016=2.2750000000000001e-01;
+  a017=(a016*a008);
+  a018=-6.0000000000000001e-03;
+  a019=(a018*a009);
+  a017=(a017+a019);
+  a019=(a008*a017);
+  a003=(a003*a005);
+  a020=6.8000000000000005e-02;
+  a021=(a020*a009);
+  a022=-2.2750000000000001e-01;
+  a023=(a022*a003);
+  a021=(a021+a023);
+  a023=(a003*a021);
+  a019=(a019-a023);
+  a001=(a007*a001);
+  a023=(a003*a009);
+  a001=(a001-a023);
+  a024=(a020*a001);
+  a019=(a019+a024);
+  a024=(a018*a006);
+  a019=(a019+a024);
+  a013=(a013*a019);
+  a010=(a010+a013);
+  a013=-3.9584999999999999e+00;
+  a024=arg[6]? arg[6][0] : 0;
+  a025=(a007*a024);
+  a026=(a020*a008);
+  a027=(a018*a003);
+  a026=(a026+a027);
+  a027=(a003*a026);
+  a027=(a025+a027);
+  a017=(a017*a009);
+  a027=(a027+a017);
+  a017=arg[2]? arg[2][1] : 0;
+  a017=(a017-a004);
+  a004=arg[5]? arg[5][1] : 0;
+  a017=(a017*a004);
+  a004=arg[3]? arg[3][1] : 0;
+  a004=(a004-a009);
+  a028=arg[5]? arg[5][7] : 0;
+  a004=(a004*a028);
+  a017=(a017+a004);
+  a004=arg[4]? arg[4][1] : 0;
+  a017=(a017+a004);
+  a020=(a020*a017);
+  a027=(a027+a020);
+  a022=(a022*a006);
+  a027=(a027+a022);
+  a013=(a013*a027);
+  a010=(a010+a013);
+  a013=arg[0]? arg[0][2] : 0;
+  a022=cos(a013);
+  a020=(a008*a022);
+  a004=sin(a013);
+  a028=(a003*a004);
+  a020=(a020-a028);
+  a028=6.6000000000000003e-02;
+  a029=arg[1]? arg[1][2] : 0;
+  a030=(a009+a029);
+  a031=(a028*a030);
+  a032=(a020*a031);
+  a033=1.2500000000000001e-02;
+  a034=(a033*a020);
+  a035=(a030*a034);
+  a032=(a032-a035);
+  a035=(a006*a022);
+  a036=(a001*a004);
+  a035=(a035+a036);
+  a036=(a020*a029);
+  a035=(a035+a036);
+  a036=(a028*a035);
+  a032=(a032+a036);
+  a036=-3.3600000000000002e-01;
+  a037=-4.3180000000000002e-01;
+  a023=(a037*a023);
+  a038=4.3180000000000002e-01;
+  a039=(a038*a001);
+  a023=(a023+a039);
+  a039=1.6414999999999999e-01;
+  a040=(a039*a020);
+  a041=7.0000000000000007e-02;
+  a042=(a041*a030);
+  a040=(a040-a042);
+  a042=(a020*a040);
+  a043=(a003*a022);
+  a044=(a008*a004);
+  a043=(a043+a044);
+  a044=-1.6414999999999999e-01;
+  a045=(a044*a043);
+  a046=(a043*a045);
+  a042=(a042-a046);
+  a042=(a023+a042);
+  a046=-7.0000000000000007e-02;
+  a047=(a046*a035);
+  a042=(a042+a047);
+  a036=(a036*a042);
+  a032=(a032+a036);
+  a036=-7.8791999999999995e-01;
+  a047=(a038*a008);
+  a047=(a003*a047);
+  a025=(a025+a047);
+  a047=(a038*a017);
+  a025=(a025+a047);
+  a047=(a025*a022);
+  a024=(a024*a005);
+  a048=casadi_sq(a008);
+  a048=(a037*a048);
+  a048=(a024+a048);
+  a049=casadi_sq(a009);
+  a049=(a037*a049);
+  a048=(a048+a049);
+  a049=(a048*a004);
+  a047=(a047-a049);
+  a046=(a046*a043);
+  a049=(a043*a046);
+  a040=(a030*a040);
+  a049=(a049+a040);
+  a049=(a047+a049);
+  a044=(a044*a035);
+  a049=(a049+a044);
+  a036=(a036*a049);
+  a032=(a032+a036);
+  a036=arg[1]? arg[1][3] : 0;
+  a044=(a020+a036);
+  a040=1.8000000000000000e-03;
+  a050=arg[0]? arg[0][3] : 0;
+  a051=cos(a050);
+  a052=(a030*a051);
+  a053=sin(a050);
+  a054=(a043*a053);
+  a052=(a052+a054);
+  a054=(a040*a052);
+  a055=(a044*a054);
+  a056=1.2999999999999999e-03;
+  a057=(a056*a044);
+  a058=(a052*a057);
+  a055=(a055-a058);
+  a058=(a035*a051);
+  a059=arg[2]? arg[2][2] : 0;
+  a059=(a059-a013);
+  a013=arg[5]? arg[5][2] : 0;
+  a059=(a059*a013);
+  a013=arg[3]? arg[3][2] : 0;
+  a013=(a013-a029);
+  a060=arg[5]? arg[5][8] : 0;
+  a013=(a013*a060);
+  a059=(a059+a013);
+  a013=arg[4]? arg[4][2] : 0;
+  a059=(a059+a013);
+  a059=(a017+a059);
+  a013=(a059*a053);
+  a058=(a058-a013);
+  a013=(a052*a036);
+  a058=(a058-a013);
+  a013=(a040*a058);
+  a055=(a055+a013);
+  a013=-3.6965599999999998e-01;
+  a060=1.5004999999999999e-01;
+  a061=casadi_sq(a020);
+  a062=(a060*a061);
+  a063=casadi_sq(a043);
+  a063=(a060*a063);
+  a062=(a062+a063);
+  a063=2.0299999999999999e-02;
+  a064=(a063*a043);
+  a064=(a064*a030);
+  a062=(a062-a064);
+  a023=(a023+a062);
+  a062=(a001*a022);
+  a006=(a006*a004);
+  a062=(a062-a006);
+  a029=(a043*a029);
+  a062=(a062-a029);
+  a029=(a063*a062);
+  a023=(a023+a029);
+  a029=(a023*a051);
+  a048=(a048*a022);
+  a025=(a025*a004);
+  a048=(a048+a025);
+  a025=-2.0299999999999999e-02;
+  a061=(a025*a061);
+  a006=casadi_sq(a030);
+  a006=(a025*a006);
+  a061=(a061+a006);
+  a006=-1.5004999999999999e-01;
+  a064=(a006*a043);
+  a064=(a030*a064);
+  a061=(a061-a064);
+  a061=(a048+a061);
+  a064=(a060*a062);
+  a061=(a061+a064);
+  a064=(a061*a053);
+  a029=(a029-a064);
+  a064=4.5080000000000003e-01;
+  a065=(a064*a052);
+  a066=(a044*a065);
+  a066=(a029-a066);
+  a067=-4.5080000000000003e-01;
+  a068=(a067*a058);
+  a066=(a066+a068);
+  a013=(a013*a066);
+  a055=(a055+a013);
+  a013=arg[0]? arg[0][4] : 0;
+  a068=cos(a013);
+  a069=(a044*a068);
+  a070=(a043*a051);
+  a071=(a030*a053);
+  a070=(a070-a071);
+  a071=sin(a013);
+  a072=(a070*a071);
+  a069=(a069-a072);
+  a072=4.0000000000000002e-04;
+  a073=arg[1]? arg[1][4] : 0;
+  a074=(a052+a073);
+  a075=(a072*a074);
+  a076=(a069*a075);
+  a077=2.9999999999999997e-04;
+  a078=(a077*a069);
+  a079=(a074*a078);
+  a076=(a076-a079);
+  a079=(a058*a068);
+  a080=arg[3]? arg[3][3] : 0;
+  a080=(a080-a036);
+  a081=arg[5]? arg[5][9] : 0;
+  a080=(a080*a081);
+  a081=arg[2]? arg[2][3] : 0;
+  a081=(a081-a050);
+  a050=arg[5]? arg[5][3] : 0;
+  a081=(a081*a050);
+  a080=(a080+a081);
+  a081=arg[4]? arg[4][3] : 0;
+  a080=(a080+a081);
+  a080=(a062+a080);
+  a081=(a080*a071);
+  a079=(a079+a081);
+  a081=(a069*a073);
+  a079=(a079+a081);
+  a081=(a077*a079);
+  a076=(a076+a081);
+  a081=arg[1]? arg[1][5] : 0;
+  a050=(a069+a081);
+  a082=1.4999999999999999e-04;
+  a083=arg[0]? arg[0][5] : 0;
+  a084=cos(a083);
+  a085=(a074*a084);
+  a086=(a070*a068);
+  a087=(a044*a071);
+  a086=(a086+a087);
+  a087=sin(a083);
+  a088=(a086*a087);
+  a085=(a085+a088);
+  a088=(a082*a085);
+  a089=(a050*a088);
+  a090=4.0000000000000003e-05;
+  a091=(a090*a050);
+  a092=(a085*a091);
+  a089=(a089-a092);
+  a092=(a079*a084);
+  a093=(a059*a051);
+  a094=(a035*a053);
+  a093=(a093+a094);
+  a036=(a070*a036);
+  a093=(a093+a036);
+  a036=arg[2]? arg[2][4] : 0;
+  a036=(a036-a013);
+  a013=arg[5]? arg[5][4] : 0;
+  a036=(a036*a013);
+  a013=arg[3]? arg[3][4] : 0;
+  a013=(a013-a073);
+  a094=arg[5]? arg[5][10] : 0;
+  a013=(a013*a094);
+  a036=(a036+a013);
+  a013=arg[4]? arg[4][4] : 0;
+  a036=(a036+a013);
+  a036=(a093+a036);
+  a013=(a036*a087);
+  a092=(a092-a013);
+  a013=(a085*a081);
+  a092=(a092-a013);
+  a013=(a082*a092);
+  a089=(a089+a013);
+  a013=-2.8799999999999997e-03;
+  a094=(a038*a052);
+  a094=(a044*a094);
+  a029=(a029-a094);
+  a094=(a037*a058);
+  a029=(a029+a094);
+  a094=(a029*a084);
+  a061=(a061*a051);
+  a023=(a023*a053);
+  a061=(a061+a023);
+  a023=(a038*a070);
+  a023=(a023*a044);
+  a023=(a061+a023);
+  a095=(a038*a093);
+  a023=(a023-a095);
+  a095=(a023*a068);
+  a096=(a063*a020);
+  a096=(a043*a096);
+  a097=(a006*a020);
+  a097=(a097*a030);
+  a096=(a096-a097);
+  a047=(a047+a096);
+  a096=(a025*a059);
+  a047=(a047-a096);
+  a035=(a006*a035);
+  a047=(a047+a035);
+  a035=casadi_sq(a070);
+  a035=(a037*a035);
+  a096=casadi_sq(a052);
+  a096=(a037*a096);
+  a035=(a035+a096);
+  a035=(a047+a035);
+  a096=(a035*a071);
+  a095=(a095+a096);
+  a096=(a095*a087);
+  a094=(a094-a096);
+  a096=3.2000000000000001e-02;
+  a097=(a096*a085);
+  a098=(a050*a097);
+  a094=(a094-a098);
+  a098=-3.2000000000000001e-02;
+  a092=(a098*a092);
+  a094=(a094+a092);
+  a013=(a013*a094);
+  a089=(a089+a013);
+  a013=(a089*a084);
+  a092=(a086*a084);
+  a099=(a074*a087);
+  a092=(a092-a099);
+  a099=(a082*a092);
+  a100=(a050*a099);
+  a091=(a092*a091);
+  a100=(a100-a091);
+  a091=2.8799999999999997e-03;
+  a101=(a029*a087);
+  a102=(a095*a084);
+  a101=(a101+a102);
+  a098=(a098*a092);
+  a050=(a050*a098);
+  a101=(a101-a050);
+  a050=(a036*a084);
+  a079=(a079*a087);
+  a050=(a050+a079);
+  a079=(a092*a081);
+  a050=(a050+a079);
+  a096=(a096*a050);
+  a101=(a101-a096);
+  a091=(a091*a101);
+  a100=(a100+a091);
+  a082=(a082*a050);
+  a100=(a100-a082);
+  a082=(a100*a087);
+  a013=(a013-a082);
+  a076=(a076+a013);
+  a013=(a076*a068);
+  a082=(a077*a086);
+  a074=(a074*a082);
+  a075=(a086*a075);
+  a074=(a074-a075);
+  a075=(a080*a068);
+  a058=(a058*a071);
+  a075=(a075-a058);
+  a073=(a086*a073);
+  a075=(a075-a073);
+  a077=(a077*a075);
+  a074=(a074+a077);
+  a099=(a085*a099);
+  a088=(a092*a088);
+  a099=(a099-a088);
+  a088=arg[2]? arg[2][5] : 0;
+  a088=(a088-a083);
+  a083=arg[5]? arg[5][5] : 0;
+  a088=(a088*a083);
+  a083=arg[3]? arg[3][5] : 0;
+  a083=(a083-a081);
+  a081=arg[5]? arg[5][11] : 0;
+  a083=(a083*a081);
+  a088=(a088+a083);
+  a083=arg[4]? arg[4][5] : 0;
+  a088=(a088+a083);
+  a075=(a075+a088);
+  a090=(a090*a075);
+  a099=(a099+a090);
+  a074=(a074+a099);
+  a090=(a074*a071);
+  a013=(a013-a090);
+  a090=3.4000000000000002e-01;
+  a029=(a090*a029);
+  a075=8.9999999999999997e-02;
+  a101=(a075*a101);
+  a088=(a101*a087);
+  a094=(a075*a094);
+  a083=(a094*a084);
+  a088=(a088+a083);
+  a029=(a029+a088);
+  a088=(a037*a029);
+  a013=(a013+a088);
+  a055=(a055+a013);
+  a013=(a055*a051);
+  a088=(a040*a070);
+  a083=(a044*a088);
+  a057=(a070*a057);
+  a083=(a083-a057);
+  a040=(a040*a093);
+  a083=(a083-a040);
+  a040=3.6965599999999998e-01;
+  a067=(a067*a070);
+  a044=(a044*a067);
+  a061=(a061-a044);
+  a064=(a064*a093);
+  a061=(a061-a064);
+  a040=(a040*a061);
+  a083=(a083+a040);
+  a069=(a069*a082);
+  a086=(a086*a078);
+  a069=(a069-a086);
+  a072=(a072*a036);
+  a069=(a069-a072);
+  a089=(a089*a087);
+  a100=(a100*a084);
+  a089=(a089+a100);
+  a069=(a069+a089);
+  a095=(a090*a095);
+  a101=(a101*a084);
+  a094=(a094*a087);
+  a101=(a101-a094);
+  a095=(a095+a101);
+  a101=(a095*a068);
+  a035=(a035*a068);
+  a023=(a023*a071);
+  a035=(a035-a023);
+  a090=(a090*a035);
+  a092=(a092*a098);
+  a085=(a085*a097);
+  a092=(a092-a085);
+  a035=(a035+a092);
+  a075=(a075*a035);
+  a090=(a090+a075);
+  a075=(a090*a071);
+  a101=(a101-a075);
+  a075=(a038*a101);
+  a075=(a069+a075);
+  a083=(a083+a075);
+  a075=(a083*a053);
+  a013=(a013-a075);
+  a075=8.1999999999999995e-01;
+  a067=(a070*a067);
+  a065=(a052*a065);
+  a067=(a067-a065);
+  a047=(a047+a067);
+  a047=(a075*a047);
+  a095=(a095*a071);
+  a090=(a090*a068);
+  a095=(a095+a090);
+  a047=(a047+a095);
+  a006=(a006*a047);
+  a013=(a013+a006);
+  a032=(a032+a013);
+  a013=(a032*a022);
+  a006=(a028*a043);
+  a095=(a030*a006);
+  a031=(a043*a031);
+  a095=(a095-a031);
+  a033=(a033*a062);
+  a095=(a095+a033);
+  a033=7.8791999999999995e-01;
+  a030=(a030*a045);
+  a046=(a020*a046);
+  a030=(a030+a046);
+  a048=(a048-a030);
+  a041=(a041*a059);
+  a048=(a048-a041);
+  a039=(a039*a062);
+  a048=(a048+a039);
+  a033=(a033*a048);
+  a095=(a095+a033);
+  a052=(a052*a088);
+  a070=(a070*a054);
+  a052=(a052-a070);
+  a056=(a056*a080);
+  a052=(a052+a056);
+  a076=(a076*a071);
+  a074=(a074*a068);
+  a076=(a076+a074);
+  a052=(a052+a076);
+  a061=(a075*a061);
+  a061=(a061+a101);
+  a101=(a061*a053);
+  a075=(a075*a066);
+  a075=(a075+a029);
+  a029=(a075*a051);
+  a101=(a101+a029);
+  a063=(a063*a101);
+  a063=(a052+a063);
+  a061=(a061*a051);
+  a075=(a075*a053);
+  a061=(a061-a075);
+  a060=(a060*a061);
+  a063=(a063+a060);
+  a095=(a095+a063);
+  a063=(a095*a004);
+  a013=(a013-a063);
+  a010=(a010+a013);
+  a010=(a010*a005);
+  a012=(a003*a012);
+  a002=(a002*a003);
+  a005=(a002*a009);
+  a012=(a012+a005);
+  a014=(a014*a001);
+  a012=(a012+a014);
+  a014=1.1832000000000000e+00;
+  a014=(a014*a019);
+  a012=(a012+a014);
+  a014=3.9584999999999999e+00;
+  a026=(a008*a026);
+  a024=(a024-a026);
+  a021=(a021*a009);
+  a024=(a024-a021);
+  a016=(a016*a001);
+  a024=(a024+a016);
+  a018=(a018*a017);
+  a024=(a024+a018);
+  a014=(a014*a024);
+  a012=(a012+a014);
+  a032=(a032*a004);
+  a095=(a095*a022);
+  a032=(a032+a095);
+  a095=4.7999999999999998e+00;
+  a042=(a095*a042);
+  a042=(a042+a101);
+  a038=(a038*a042);
+  a032=(a032+a038);
+  a012=(a012+a032);
+  a012=(a012*a007);
+  a010=(a010+a012);
+  a000=(a000+a010);
+  if (res[0]!=0) res[0][0]=a000;
+  a008=(a008*a002);
+  a003=(a003*a015);
+  a008=(a008-a003);
+  a003=1.0439999999999999e-01;
+  a003=(a003*a024);
+  a008=(a008+a003);
+  a003=-1.1832000000000000e+00;
+  a003=(a003*a027);
+  a008=(a008+a003);
+  a011=(a011*a017);
+  a008=(a008+a011);
+  a020=(a020*a006);
+  a043=(a043*a034);
+  a020=(a020-a043);
+  a028=(a028*a059);
+  a020=(a020-a028);
+  a028=3.3600000000000002e-01;
+  a028=(a028*a048);
+  a020=(a020+a028);
+  a055=(a055*a053);
+  a083=(a083*a051);
+  a055=(a055+a083);
+  a025=(a025*a047);
+  a055=(a055+a025);
+  a020=(a020+a055);
+  a048=(a095*a048);
+  a048=(a048+a061);
+  a048=(a048*a004);
+  a095=(a095*a049);
+  a095=(a095+a047);
+  a095=(a095*a022);
+  a048=(a048+a095);
+  a037=(a037*a048);
+  a037=(a020+a037);
+  a008=(a008+a037);
+  a008=(-a008);
+  if (res[0]!=0) res[0][1]=a008;
+  a020=(-a020);
+  if (res[0]!=0) res[0][2]=a020;
+  if (res[0]!=0) res[0][3]=a052;
+  a069=(-a069);
+  if (res[0]!=0) res[0][4]=a069;
+  if (res[0]!=0) res[0][5]=a099;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_computed_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_computed_torque_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_computed_torque_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_computed_torque_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_computed_torque_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_dh_casadi_computed_torque_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_dh_casadi_computed_torque_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real puma560_dh_casadi_computed_torque_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_dh_casadi_computed_torque_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_dh_casadi_computed_torque_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_computed_torque_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s4;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_computed_torque_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_computed_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_computed_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* puma560_dh_casadi_pd_gravity_impl:(q[6],qd[6],q_ref[6],qd_ref[6],qdd_ref[6],gains[12],p)->(tau[6]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18;
+  a00=arg[2]? arg[2][0] : 0;
+  a01=arg[0]? arg[0][0] : 0;
+  a00=(a00-a01);
+  a01=arg[5]? arg[5][0] : 0;
+  a00=(a00*a01);
+  a01=arg[3]? arg[3][0] : 0;
+  a02=arg[1]? arg[1][0] : 0;
+  a01=(a01-a02);
+  a02=arg[5]? arg[5][6] : 0;
+  a01=(a01*a02);
+  a00=(a00+a01);
+  if (res[0]!=0) res[0][0]=a00;
+  a00=arg[2]? arg[2][1] : 0;
+  a01=arg[0]? arg[0][1] : 0;
+  a00=(a00-a01);
+  a02=arg[5]? arg[5][1] : 0;
+  a00=(a00*a02);
+  a02=arg[3]? arg[3][1] : 0;
+  a03=arg[1]? arg[1][1] : 0;
+  a02=(a02-a03);
+  a03=arg[5]? arg[5][7] : 0;
+  a02=(a02*a03);
+  a00=(a00+a02);
+  a02=cos(a01);
+  a03=arg[6]? arg[6][0] : 0;
+  a02=(a02*a03);
+  a04=3.7955899999999998e+00;
+  a05=2.5374999999999998e-02;
+  a06=-2.8799999999999997e-03;
+  a07=arg[0]? arg[0][4] : 0;
+  a08=sin(a07);
+  a06=(a06*a08);
+  a09=arg[0]? arg[0][3] : 0;
+  a10=cos(a09);
+  a11=(a06*a10);
+  a05=(a05+a11);
+  a11=arg[0]? arg[0][2] : 0;
+  a12=cos(a11);
+  a13=(a05*a12);
+  a14=3.3600000000000002e-01;
+  a15=5.5532999999999999e-01;
+  a16=2.8799999999999997e-03;
+  a17=cos(a07);
+  a18=(a16*a17);
+  a15=(a15+a18);
+  a14=(a14+a15);
+  a15=sin(a11);
+  a18=(a14*a15);
+  a13=(a13-a18);
+  a04=(a04+a13);
+  a04=(a02*a04);
+  a01=sin(a01);
+  a03=(a03*a01);
+  a01=1.0439999999999999e-01;
+  a13=(a05*a15);
+  a18=(a14*a12);
+  a13=(a13+a18);
+  a01=(a01+a13);
+  a01=(a03*a01);
+  a04=(a04-a01);
+  a00=(a00+a04);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=arg[2]? arg[2][2] : 0;
+  a00=(a00-a11);
+  a11=arg[5]? arg[5][2] : 0;
+  a00=(a00*a11);
+  a11=arg[3]? arg[3][2] : 0;
+  a04=arg[1]? arg[1][2] : 0;
+  a11=(a11-a04);
+  a04=arg[5]? arg[5][8] : 0;
+  a11=(a11*a04);
+  a00=(a00+a11);
+  a11=(a03*a12);
+  a04=(a02*a15);
+  a11=(a11+a04);
+  a14=(a11*a14);
+  a03=(a03*a15);
+  a02=(a02*a12);
+  a03=(a03-a02);
+  a05=(a03*a05);
+  a14=(a14+a05);
+  a00=(a00-a14);
+  if (res[0]!=0) res[0][2]=a00;
+  a00=arg[3]? arg[3][3] : 0;
+  a14=arg[1]? arg[1][3] : 0;
+  a00=(a00-a14);
+  a14=arg[5]? arg[5][9] : 0;
+  a00=(a00*a14);
+  a14=arg[2]? arg[2][3] : 0;
+  a14=(a14-a09);
+  a05=arg[5]? arg[5][3] : 0;
+  a14=(a14*a05);
+  a00=(a00+a14);
+  a09=sin(a09);
+  a09=(a11*a09);
+  a09=(a09*a06);
+  a00=(a00-a09);
+  if (res[0]!=0) res[0][3]=a00;
+  a00=arg[2]? arg[2][4] : 0;
+  a00=(a00-a07);
+  a07=arg[5]? arg[5][4] : 0;
+  a00=(a00*a07);
+  a07=arg[3]? arg[3][4] : 0;
+  a09=arg[1]? arg[1][4] : 0;
+  a07=(a07-a09);
+  a09=arg[5]? arg[5][10] : 0;
+  a07=(a07*a09);
+  a00=(a00+a07);
+  a03=(a03*a08);
+  a11=(a11*a10);
+  a11=(a11*a17);
+  a03=(a03-a11);
+  a16=(a16*a03);
+  a00=(a00+a16);
+  if (res[0]!=0) res[0][4]=a00;
+  a00=arg[2]? arg[2][5] : 0;
+  a16=arg[0]? arg[0][5] : 0;
+  a00=(a00-a16);
+  a16=arg[5]? arg[5][5] : 0;
+  a00=(a00*a16);
+  a16=arg[3]? arg[3][5] : 0;
+  a03=arg[1]? arg[1][5] : 0;
+  a16=(a16-a03);
+  a03=arg[5]? arg[5][11] : 0;
+  a16=(a16*a03);
+  a00=(a00+a16);
+  if (res[0]!=0) res[0][5]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_pd_gravity_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f10(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_pd_gravity_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_pd_gravity_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_pd_gravity_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_pd_gravity_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_dh_casadi_pd_gravity_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_dh_casadi_pd_gravity_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real puma560_dh_casadi_pd_gravity_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_dh_casadi_pd_gravity_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_dh_casadi_pd_gravity_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_pd_gravity_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s4;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_pd_gravity_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_pd_gravity_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_pd_gravity_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* puma560_dh_casadi_forward_kinematics_impl:(q[6])->(pose[16]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
   a00=arg[0]? arg[0][0] : 0;
@@ -6760,7 +7695,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_forward_kinematics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_forward_kinematics_impl_checkout(void) {
@@ -6809,7 +7744,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_forward_kinematics_impl
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_forward_kinematics_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s5;
     default: return 0;
   }
 }
@@ -6831,7 +7766,7 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_forward_kinematics_impl_work_bytes(ca
 }
 
 /* puma560_dh_casadi_jacobian_world_impl:(q[6])->(J[36]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   a00=0.;
@@ -7001,7 +7936,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_jacobian_world_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_jacobian_world_impl_checkout(void) {
@@ -7072,7 +8007,7 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_jacobian_world_impl_work_bytes(casadi
 }
 
 /* puma560_dh_casadi_jacobian_local_impl:(q[6])->(J[36]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29;
@@ -7365,7 +8300,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_jacobian_local_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_jacobian_local_impl_checkout(void) {
@@ -7436,7 +8371,7 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_jacobian_local_impl_work_bytes(casadi
 }
 
 /* puma560_dh_casadi_jacobian_local_world_aligned_impl:(q[6])->(J[36]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
   a00=0.;
@@ -7600,7 +8535,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_jacobian_local_world_aligned_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_jacobian_local_world_aligned_impl_checkout(void) {
@@ -7671,7 +8606,7 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_jacobian_local_world_aligned_impl_wor
 }
 
 /* puma560_dh_casadi_jacobian_dot_qd_impl:(q[6],qd[6])->(a[6]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -7975,7 +8910,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_jacobian_dot_qd_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_jacobian_dot_qd_impl_checkout(void) {
@@ -8048,7 +8983,7 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_jacobian_dot_qd_impl_work_bytes(casad
 }
 
 /* puma560_dh_casadi_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y[360]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -9345,7 +10280,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_regressor_impl_checkout(void) {
@@ -9400,7 +10335,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_regressor_impl_sparsity
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -9422,7 +10357,7 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_regressor_impl_work_bytes(casadi_int 
 }
 
 /* puma560_dh_casadi_standard_parameters_impl:(p)->(pi[60]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -9519,7 +10454,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_standard_parameters_impl_checkout(void) {
@@ -9568,7 +10503,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_standard_parameters_imp
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_standard_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -9590,7 +10525,7 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_standard_parameters_impl_work_bytes(c
 }
 
 /* puma560_dh_casadi_base_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y1[216]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -10577,7 +11512,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_regressor_impl_checkout(void) {
@@ -10632,7 +11567,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_base_regressor_impl_spa
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_base_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -10654,7 +11589,7 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_regressor_impl_work_bytes(casadi
 }
 
 /* puma560_dh_casadi_base_parameters_impl:(pi[60])->(pi_b[36]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=1.8645123999999999e-01;
   a01=arg[0]? arg[0][20] : 0;
@@ -10841,7 +11776,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_parameters_impl_checkout(void) {
@@ -10883,7 +11818,7 @@ CASADI_SYMBOL_EXPORT const char* puma560_dh_casadi_base_parameters_impl_name_out
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_base_parameters_impl_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -10905,6 +11840,2704 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_parameters_impl_work(casadi_int 
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_parameters_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* puma560_dh_casadi_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r[360]) */
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
+  casadi_real a108, a109, a110, a111, a112, a113;
+  a000=0.;
+  if (res[0]!=0) res[0][0]=a000;
+  if (res[0]!=0) res[0][1]=a000;
+  if (res[0]!=0) res[0][2]=a000;
+  if (res[0]!=0) res[0][3]=a000;
+  if (res[0]!=0) res[0][4]=a000;
+  if (res[0]!=0) res[0][5]=a000;
+  if (res[0]!=0) res[0][6]=a000;
+  if (res[0]!=0) res[0][7]=a000;
+  if (res[0]!=0) res[0][8]=a000;
+  a001=arg[3]? arg[3][0] : 0;
+  if (res[0]!=0) res[0][9]=a001;
+  if (res[0]!=0) res[0][10]=a000;
+  if (res[0]!=0) res[0][11]=a000;
+  a002=arg[0]? arg[0][1] : 0;
+  a003=cos(a002);
+  a004=arg[4]? arg[4][0] : 0;
+  a005=(a003*a004);
+  a002=sin(a002);
+  a006=(a005*a002);
+  a004=(a004*a002);
+  a007=(a004*a003);
+  a006=(a006-a007);
+  if (res[0]!=0) res[0][12]=a006;
+  if (res[0]!=0) res[0][13]=a000;
+  a006=5.0000000000000000e-01;
+  a007=arg[2]? arg[2][0] : 0;
+  a008=(a007*a002);
+  a009=arg[1]? arg[1][1] : 0;
+  a010=(a008*a009);
+  a011=(a006*a010);
+  a012=arg[1]? arg[1][0] : 0;
+  a013=(a012*a002);
+  a014=arg[2]? arg[2][1] : 0;
+  a015=(a013*a014);
+  a016=(a006*a015);
+  a017=(a011+a016);
+  a017=(a017*a003);
+  a007=(a003*a007);
+  a018=(a007*a009);
+  a019=(a006*a018);
+  a012=(a003*a012);
+  a020=(a012*a014);
+  a021=(a001*a002);
+  a022=(a020+a021);
+  a023=(a019+a022);
+  a020=(a006*a020);
+  a023=(a023-a020);
+  a023=(a023*a002);
+  a023=(a017+a023);
+  if (res[0]!=0) res[0][14]=a023;
+  a023=(a013*a008);
+  a024=(a009*a014);
+  a025=(a023-a024);
+  a025=(a025*a003);
+  a026=arg[3]? arg[3][1] : 0;
+  a027=(a012*a008);
+  a028=(a026+a027);
+  a028=(a028*a002);
+  a025=(a025-a028);
+  if (res[0]!=0) res[0][15]=a025;
+  a001=(a003*a001);
+  a015=(a001-a015);
+  a025=(a015-a010);
+  a025=(a025*a002);
+  a018=(a018+a022);
+  a018=(a018*a003);
+  a025=(a025+a018);
+  if (res[0]!=0) res[0][16]=a025;
+  a020=(a020+a019);
+  a020=(a020*a002);
+  a017=(a020-a017);
+  if (res[0]!=0) res[0][17]=a017;
+  a017=(a012*a007);
+  a019=(a024-a017);
+  a019=(a019*a002);
+  a025=(a013*a007);
+  a018=(a025-a026);
+  a018=(a018*a003);
+  a019=(a019+a018);
+  if (res[0]!=0) res[0][18]=a019;
+  a016=(a016+a015);
+  a016=(a016-a011);
+  a016=(a016*a003);
+  a016=(a016-a020);
+  if (res[0]!=0) res[0][19]=a016;
+  a016=4.3180000000000002e-01;
+  a020=(a016*a003);
+  a011=(a016*a015);
+  a019=-4.3180000000000002e-01;
+  a010=(a019*a010);
+  a011=(a011+a010);
+  a010=(a020*a011);
+  if (res[0]!=0) res[0][20]=a010;
+  a010=arg[0]? arg[0][2] : 0;
+  a018=cos(a010);
+  a028=(a015*a018);
+  a010=sin(a010);
+  a029=(a022*a010);
+  a028=(a028-a029);
+  a029=(a013*a018);
+  a030=(a012*a010);
+  a029=(a029+a030);
+  a030=arg[2]? arg[2][2] : 0;
+  a031=(a029*a030);
+  a028=(a028-a031);
+  a031=arg[1]? arg[1][2] : 0;
+  a009=(a009+a031);
+  a031=(a008*a018);
+  a032=(a007*a010);
+  a031=(a031+a032);
+  a032=(a009*a031);
+  a033=(a028-a032);
+  a034=(a020*a033);
+  a035=(a003*a018);
+  a036=(a002*a010);
+  a035=(a035-a036);
+  a036=(a035*a011);
+  a034=(a034+a036);
+  if (res[0]!=0) res[0][21]=a034;
+  a014=(a014+a030);
+  a034=(a009*a014);
+  a012=(a012*a018);
+  a013=(a013*a010);
+  a012=(a012-a013);
+  a007=(a007*a018);
+  a008=(a008*a010);
+  a007=(a007-a008);
+  a008=(a012*a007);
+  a013=(a008+a034);
+  a036=(a029*a031);
+  a037=(a013+a036);
+  a038=(a034-a037);
+  a038=(a020*a038);
+  a003=(a003*a010);
+  a002=(a018*a002);
+  a003=(a003+a002);
+  a002=(a016*a027);
+  a002=(a005+a002);
+  a039=(a016*a026);
+  a002=(a002+a039);
+  a039=(a002*a018);
+  a024=(a019*a024);
+  a024=(a004+a024);
+  a040=(a019*a017);
+  a024=(a024+a040);
+  a040=(a024*a010);
+  a039=(a039-a040);
+  a040=(a003*a039);
+  a038=(a038+a040);
+  a024=(a024*a018);
+  a002=(a002*a010);
+  a024=(a024+a002);
+  a002=(a035*a024);
+  a038=(a038-a002);
+  if (res[0]!=0) res[0][22]=a038;
+  a022=(a022*a018);
+  a015=(a015*a010);
+  a022=(a022+a015);
+  a030=(a012*a030);
+  a022=(a022+a030);
+  a030=(a009*a007);
+  a015=(a022+a030);
+  a038=(a020*a015);
+  a002=(a003*a011);
+  a038=(a038+a002);
+  a038=(-a038);
+  if (res[0]!=0) res[0][23]=a038;
+  a038=(a006*a032);
+  a002=-5.0000000000000000e-01;
+  a040=(a029*a014);
+  a041=(a002*a040);
+  a042=(a038-a041);
+  a042=(a035*a042);
+  a030=(a002*a030);
+  a043=(a012*a014);
+  a044=(a006*a043);
+  a045=(a030+a044);
+  a045=(a022-a045);
+  a045=(a003*a045);
+  a045=(a042+a045);
+  if (res[0]!=0) res[0][24]=a045;
+  a045=(a036-a034);
+  a045=(a035*a045);
+  a046=arg[3]? arg[3][2] : 0;
+  a046=(a026+a046);
+  a047=(a012*a031);
+  a048=(a046+a047);
+  a049=(a003*a048);
+  a045=(a045-a049);
+  if (res[0]!=0) res[0][25]=a045;
+  a033=(a003*a033);
+  a015=(a035*a015);
+  a033=(a033+a015);
+  if (res[0]!=0) res[0][26]=a033;
+  a044=(a044-a030);
+  a044=(a003*a044);
+  a042=(a044-a042);
+  if (res[0]!=0) res[0][27]=a042;
+  a042=(a034-a008);
+  a042=(a003*a042);
+  a030=(a029*a007);
+  a033=(a030-a046);
+  a015=(a035*a033);
+  a042=(a042+a015);
+  if (res[0]!=0) res[0][28]=a042;
+  a038=(a038+a041);
+  a038=(a028-a038);
+  a038=(a035*a038);
+  a038=(a038-a044);
+  if (res[0]!=0) res[0][29]=a038;
+  a038=-1.5004999999999999e-01;
+  a044=(a038*a003);
+  a041=2.0299999999999999e-02;
+  a042=(a041*a047);
+  a042=(a039+a042);
+  a015=-2.0299999999999999e-02;
+  a045=(a015*a046);
+  a042=(a042-a045);
+  a045=(a038*a043);
+  a042=(a042-a045);
+  a045=(a038*a022);
+  a042=(a042+a045);
+  a045=(a044*a042);
+  a049=1.5004999999999999e-01;
+  a050=(a049*a035);
+  a051=arg[0]? arg[0][3] : 0;
+  a052=cos(a051);
+  a053=(a050*a052);
+  a054=(a041*a035);
+  a020=(a020+a054);
+  a051=sin(a051);
+  a054=(a020*a051);
+  a053=(a053+a054);
+  a054=(a049*a028);
+  a054=(a024+a054);
+  a055=(a015*a008);
+  a054=(a054+a055);
+  a034=(a015*a034);
+  a054=(a054+a034);
+  a038=(a038*a040);
+  a054=(a054-a038);
+  a038=(a054*a052);
+  a032=(a041*a032);
+  a011=(a011-a032);
+  a032=(a041*a028);
+  a011=(a011+a032);
+  a032=(a049*a008);
+  a011=(a011+a032);
+  a049=(a049*a036);
+  a011=(a011+a049);
+  a049=(a011*a051);
+  a038=(a038+a049);
+  a049=(a053*a038);
+  a045=(a045+a049);
+  a020=(a020*a052);
+  a050=(a050*a051);
+  a020=(a020-a050);
+  a011=(a011*a052);
+  a054=(a054*a051);
+  a011=(a011-a054);
+  a054=(a020*a011);
+  a045=(a045+a054);
+  if (res[0]!=0) res[0][30]=a045;
+  a045=(a035*a011);
+  a054=arg[1]? arg[1][3] : 0;
+  a012=(a012+a054);
+  a054=arg[2]? arg[2][3] : 0;
+  a007=(a007+a054);
+  a050=(a012*a007);
+  a049=(a009*a052);
+  a032=(a029*a051);
+  a049=(a049+a032);
+  a032=(a014*a052);
+  a034=(a031*a051);
+  a032=(a032+a034);
+  a034=(a049*a032);
+  a055=(a050+a034);
+  a056=(a053*a055);
+  a045=(a045-a056);
+  a056=arg[3]? arg[3][3] : 0;
+  a056=(a028+a056);
+  a031=(a031*a052);
+  a014=(a014*a051);
+  a031=(a031-a014);
+  a014=(a049*a031);
+  a057=(a056-a014);
+  a058=(a020*a057);
+  a045=(a045+a058);
+  a058=(a046*a052);
+  a059=(a022*a051);
+  a058=(a058+a059);
+  a029=(a029*a052);
+  a009=(a009*a051);
+  a029=(a029-a009);
+  a009=(a029*a054);
+  a058=(a058+a009);
+  a009=(a012*a031);
+  a059=(a058+a009);
+  a060=(a044*a059);
+  a045=(a045+a060);
+  a060=(a003*a051);
+  a061=(a060*a042);
+  a045=(a045+a061);
+  if (res[0]!=0) res[0][31]=a045;
+  a045=(a022*a052);
+  a061=(a046*a051);
+  a045=(a045-a061);
+  a054=(a049*a054);
+  a045=(a045-a054);
+  a054=(a012*a032);
+  a061=(a045-a054);
+  a062=(a044*a061);
+  a003=(a003*a052);
+  a063=(a003*a042);
+  a062=(a062+a063);
+  a063=(a029*a031);
+  a064=(a055+a063);
+  a065=(a034-a064);
+  a066=(a020*a065);
+  a062=(a062+a066);
+  a066=(a035*a038);
+  a062=(a062-a066);
+  a066=(a029*a032);
+  a067=(a056+a066);
+  a068=(a053*a067);
+  a062=(a062-a068);
+  if (res[0]!=0) res[0][32]=a062;
+  a064=(a050-a064);
+  a062=(a064*a044);
+  a068=(a060*a038);
+  a062=(a062-a068);
+  a068=(a029*a007);
+  a069=(a068-a058);
+  a070=(a053*a069);
+  a062=(a062+a070);
+  a070=(a003*a011);
+  a062=(a062-a070);
+  a070=(a049*a007);
+  a071=(a045+a070);
+  a072=(a020*a071);
+  a062=(a062-a072);
+  if (res[0]!=0) res[0][33]=a062;
+  a014=(a006*a014);
+  a066=(a002*a066);
+  a062=(a014-a066);
+  a072=(a035*a062);
+  a009=(a006*a009);
+  a073=(a006*a068);
+  a074=(a009+a073);
+  a075=(a060*a074);
+  a076=(a072-a075);
+  a077=(a002*a070);
+  a054=(a006*a054);
+  a078=(a077+a054);
+  a078=(a045-a078);
+  a079=(a003*a078);
+  a076=(a076+a079);
+  if (res[0]!=0) res[0][34]=a076;
+  a076=(a063-a034);
+  a079=(a035*a076);
+  a080=(a003*a059);
+  a079=(a079-a080);
+  a080=(a060*a061);
+  a079=(a079-a080);
+  if (res[0]!=0) res[0][35]=a079;
+  a079=(a035*a071);
+  a080=(a003*a057);
+  a079=(a079+a080);
+  a080=(a050-a063);
+  a081=(a060*a080);
+  a079=(a079-a081);
+  if (res[0]!=0) res[0][36]=a079;
+  a054=(a054-a077);
+  a077=(a003*a054);
+  a072=(a077-a072);
+  a073=(a073-a058);
+  a073=(a073-a009);
+  a009=(a060*a073);
+  a072=(a072-a009);
+  if (res[0]!=0) res[0][37]=a072;
+  a072=(a035*a069);
+  a050=(a034-a050);
+  a009=(a003*a050);
+  a072=(a072+a009);
+  a009=(a060*a067);
+  a072=(a072-a009);
+  if (res[0]!=0) res[0][38]=a072;
+  a075=(a075-a077);
+  a014=(a014+a066);
+  a014=(a056-a014);
+  a066=(a035*a014);
+  a075=(a075+a066);
+  if (res[0]!=0) res[0][39]=a075;
+  a034=(a019*a034);
+  a034=(a042+a034);
+  a063=(a019*a063);
+  a034=(a034+a063);
+  a063=arg[0]? arg[0][4] : 0;
+  a075=cos(a063);
+  a066=(a034*a075);
+  a068=(a016*a068);
+  a068=(a038+a068);
+  a077=(a016*a058);
+  a068=(a068-a077);
+  a063=sin(a063);
+  a077=(a068*a063);
+  a066=(a066-a077);
+  a077=(a044*a075);
+  a072=(a016*a060);
+  a053=(a053-a072);
+  a072=(a053*a063);
+  a077=(a077-a072);
+  a072=(a066*a077);
+  a070=(a016*a070);
+  a070=(a011-a070);
+  a009=(a019*a045);
+  a070=(a070+a009);
+  a009=(a019*a003);
+  a020=(a020+a009);
+  a009=(a070*a020);
+  a009=(a072+a009);
+  a068=(a068*a075);
+  a034=(a034*a063);
+  a068=(a068+a034);
+  a044=(a044*a063);
+  a053=(a053*a075);
+  a044=(a044+a053);
+  a053=(a068*a044);
+  a009=(a009+a053);
+  if (res[0]!=0) res[0][40]=a009;
+  a009=(a035*a075);
+  a053=(a003*a063);
+  a009=(a009-a053);
+  a053=(a070*a009);
+  a034=(a056*a075);
+  a079=(a045*a063);
+  a034=(a034-a079);
+  a079=(a029*a075);
+  a081=(a012*a063);
+  a079=(a079+a081);
+  a081=arg[2]? arg[2][4] : 0;
+  a082=(a079*a081);
+  a034=(a034-a082);
+  a082=arg[1]? arg[1][4] : 0;
+  a049=(a049+a082);
+  a082=(a031*a075);
+  a083=(a007*a063);
+  a082=(a082+a083);
+  a083=(a049*a082);
+  a084=(a034-a083);
+  a085=(a084*a020);
+  a053=(a053+a085);
+  a012=(a012*a075);
+  a029=(a029*a063);
+  a012=(a012-a029);
+  a007=(a007*a075);
+  a031=(a031*a063);
+  a007=(a007-a031);
+  a031=(a012*a007);
+  a032=(a032+a081);
+  a029=(a049*a032);
+  a085=(a031+a029);
+  a086=(a085*a044);
+  a053=(a053-a086);
+  a086=(a066*a060);
+  a053=(a053+a086);
+  a086=arg[3]? arg[3][4] : 0;
+  a058=(a058+a086);
+  a086=(a012*a082);
+  a087=(a058+a086);
+  a088=(a087*a077);
+  a053=(a053+a088);
+  if (res[0]!=0) res[0][41]=a053;
+  a035=(a035*a063);
+  a003=(a003*a075);
+  a035=(a035+a003);
+  a003=(a066*a035);
+  a045=(a045*a075);
+  a056=(a056*a063);
+  a045=(a045+a056);
+  a081=(a012*a081);
+  a045=(a045+a081);
+  a081=(a012*a032);
+  a056=(a045-a081);
+  a053=(a056*a077);
+  a003=(a003+a053);
+  a053=(a079*a082);
+  a088=(a085+a053);
+  a089=(a029-a088);
+  a090=(a089*a020);
+  a003=(a003+a090);
+  a090=(a068*a009);
+  a003=(a003-a090);
+  a090=(a079*a032);
+  a091=(a034+a090);
+  a092=(a091*a044);
+  a003=(a003-a092);
+  if (res[0]!=0) res[0][42]=a003;
+  a003=(a079*a007);
+  a092=(a003-a058);
+  a093=(a092*a044);
+  a094=(a068*a060);
+  a093=(a093-a094);
+  a088=(a031-a088);
+  a094=(a088*a077);
+  a093=(a093+a094);
+  a094=(a070*a035);
+  a093=(a093-a094);
+  a094=(a049*a007);
+  a095=(a045+a094);
+  a096=(a095*a020);
+  a093=(a093-a096);
+  if (res[0]!=0) res[0][43]=a093;
+  a083=(a006*a083);
+  a090=(a002*a090);
+  a093=(a083-a090);
+  a096=(a093*a009);
+  a086=(a006*a086);
+  a003=(a006*a003);
+  a097=(a086+a003);
+  a098=(a097*a060);
+  a099=(a096-a098);
+  a094=(a002*a094);
+  a081=(a006*a081);
+  a100=(a094+a081);
+  a100=(a045-a100);
+  a101=(a100*a035);
+  a099=(a099+a101);
+  if (res[0]!=0) res[0][44]=a099;
+  a099=(a053-a029);
+  a101=(a099*a009);
+  a102=(a087*a035);
+  a103=(a056*a060);
+  a102=(a102+a103);
+  a101=(a101-a102);
+  if (res[0]!=0) res[0][45]=a101;
+  a101=(a084*a035);
+  a053=(a031-a053);
+  a102=(a053*a060);
+  a101=(a101-a102);
+  a102=(a095*a009);
+  a101=(a101+a102);
+  if (res[0]!=0) res[0][46]=a101;
+  a081=(a081-a094);
+  a094=(a081*a035);
+  a096=(a094-a096);
+  a003=(a003-a058);
+  a003=(a003-a086);
+  a086=(a003*a060);
+  a096=(a096-a086);
+  if (res[0]!=0) res[0][47]=a096;
+  a029=(a029-a031);
+  a031=(a029*a035);
+  a096=(a091*a060);
+  a031=(a031-a096);
+  a096=(a092*a009);
+  a031=(a031+a096);
+  if (res[0]!=0) res[0][48]=a031;
+  a098=(a098-a094);
+  a083=(a083+a090);
+  a083=(a034-a083);
+  a090=(a083*a009);
+  a098=(a098+a090);
+  if (res[0]!=0) res[0][49]=a098;
+  a098=arg[0]? arg[0][5] : 0;
+  a090=sin(a098);
+  a094=(a070*a090);
+  a098=cos(a098);
+  a031=(a068*a098);
+  a094=(a094+a031);
+  a031=(a020*a090);
+  a096=(a044*a098);
+  a031=(a031+a096);
+  a096=(a094*a031);
+  a072=(a072+a096);
+  a096=(a070*a098);
+  a086=(a068*a090);
+  a096=(a096-a086);
+  a020=(a020*a098);
+  a044=(a044*a090);
+  a020=(a020-a044);
+  a044=(a096*a020);
+  a072=(a072+a044);
+  if (res[0]!=0) res[0][50]=a072;
+  a072=(a096*a009);
+  a044=arg[3]? arg[3][5] : 0;
+  a034=(a034+a044);
+  a044=(a049*a098);
+  a086=(a079*a090);
+  a044=(a044+a086);
+  a086=(a082*a098);
+  a101=(a032*a090);
+  a086=(a086-a101);
+  a101=(a044*a086);
+  a102=(a034-a101);
+  a103=(a102*a020);
+  a072=(a072+a103);
+  a103=arg[1]? arg[1][5] : 0;
+  a012=(a012+a103);
+  a103=arg[2]? arg[2][5] : 0;
+  a007=(a007+a103);
+  a104=(a012*a007);
+  a032=(a032*a098);
+  a082=(a082*a090);
+  a032=(a032+a082);
+  a082=(a044*a032);
+  a105=(a104+a082);
+  a106=(a105*a031);
+  a072=(a072-a106);
+  a106=(a060*a098);
+  a107=(a035*a090);
+  a106=(a106+a107);
+  a107=(a066*a106);
+  a072=(a072+a107);
+  a107=(a058*a098);
+  a108=(a045*a090);
+  a107=(a107+a108);
+  a079=(a079*a098);
+  a049=(a049*a090);
+  a079=(a079-a049);
+  a049=(a079*a103);
+  a107=(a107+a049);
+  a049=(a012*a086);
+  a108=(a107+a049);
+  a109=(a108*a077);
+  a072=(a072+a109);
+  if (res[0]!=0) res[0][51]=a072;
+  a035=(a035*a098);
+  a060=(a060*a090);
+  a035=(a035-a060);
+  a060=(a066*a035);
+  a045=(a045*a098);
+  a058=(a058*a090);
+  a045=(a045-a058);
+  a103=(a044*a103);
+  a045=(a045-a103);
+  a012=(a012*a032);
+  a103=(a045-a012);
+  a058=(a103*a077);
+  a060=(a060+a058);
+  a086=(a079*a086);
+  a058=(a105+a086);
+  a072=(a082-a058);
+  a109=(a072*a020);
+  a060=(a060+a109);
+  a109=(a094*a009);
+  a060=(a060-a109);
+  a032=(a079*a032);
+  a109=(a034+a032);
+  a110=(a109*a031);
+  a060=(a060-a110);
+  if (res[0]!=0) res[0][52]=a060;
+  a079=(a079*a007);
+  a060=(a079-a107);
+  a031=(a060*a031);
+  a110=(a094*a106);
+  a031=(a031-a110);
+  a058=(a104-a058);
+  a077=(a058*a077);
+  a031=(a031+a077);
+  a077=(a096*a035);
+  a031=(a031-a077);
+  a044=(a044*a007);
+  a007=(a045+a044);
+  a020=(a007*a020);
+  a031=(a031-a020);
+  if (res[0]!=0) res[0][53]=a031;
+  a101=(a006*a101);
+  a032=(a002*a032);
+  a031=(a101-a032);
+  a020=(a031*a009);
+  a049=(a006*a049);
+  a079=(a006*a079);
+  a077=(a049+a079);
+  a110=(a077*a106);
+  a111=(a020-a110);
+  a002=(a002*a044);
+  a012=(a006*a012);
+  a044=(a002+a012);
+  a045=(a045-a044);
+  a044=(a045*a035);
+  a111=(a111+a044);
+  if (res[0]!=0) res[0][54]=a111;
+  a111=(a086-a082);
+  a044=(a111*a009);
+  a112=(a108*a035);
+  a113=(a103*a106);
+  a112=(a112+a113);
+  a044=(a044-a112);
+  if (res[0]!=0) res[0][55]=a044;
+  a044=(a102*a035);
+  a086=(a104-a086);
+  a112=(a086*a106);
+  a044=(a044-a112);
+  a112=(a007*a009);
+  a044=(a044+a112);
+  if (res[0]!=0) res[0][56]=a044;
+  a012=(a012-a002);
+  a002=(a012*a035);
+  a020=(a002-a020);
+  a079=(a079-a107);
+  a079=(a079-a049);
+  a049=(a079*a106);
+  a020=(a020-a049);
+  if (res[0]!=0) res[0][57]=a020;
+  a082=(a082-a104);
+  a035=(a082*a035);
+  a106=(a109*a106);
+  a035=(a035-a106);
+  a106=(a060*a009);
+  a035=(a035+a106);
+  if (res[0]!=0) res[0][58]=a035;
+  a110=(a110-a002);
+  a101=(a101+a032);
+  a034=(a034-a101);
+  a009=(a034*a009);
+  a110=(a110+a009);
+  if (res[0]!=0) res[0][59]=a110;
+  if (res[0]!=0) res[0][60]=a000;
+  if (res[0]!=0) res[0][61]=a000;
+  if (res[0]!=0) res[0][62]=a000;
+  if (res[0]!=0) res[0][63]=a000;
+  if (res[0]!=0) res[0][64]=a000;
+  if (res[0]!=0) res[0][65]=a000;
+  if (res[0]!=0) res[0][66]=a000;
+  if (res[0]!=0) res[0][67]=a000;
+  if (res[0]!=0) res[0][68]=a000;
+  if (res[0]!=0) res[0][69]=a000;
+  if (res[0]!=0) res[0][70]=a000;
+  if (res[0]!=0) res[0][71]=a005;
+  if (res[0]!=0) res[0][72]=a000;
+  a004=(-a004);
+  if (res[0]!=0) res[0][73]=a004;
+  a027=(a006*a027);
+  a025=(a006*a025);
+  a004=(a027+a025);
+  a005=(-a004);
+  if (res[0]!=0) res[0][74]=a005;
+  a021=(-a021);
+  if (res[0]!=0) res[0][75]=a021;
+  a017=(a017-a023);
+  a017=(-a017);
+  if (res[0]!=0) res[0][76]=a017;
+  a025=(a025-a026);
+  a025=(a025-a027);
+  a025=(-a025);
+  if (res[0]!=0) res[0][77]=a025;
+  a001=(-a001);
+  if (res[0]!=0) res[0][78]=a001;
+  if (res[0]!=0) res[0][79]=a004;
+  a010=(a016*a010);
+  a004=(a010*a024);
+  a018=(a016*a018);
+  a001=(a018*a039);
+  a004=(a004+a001);
+  if (res[0]!=0) res[0][80]=a004;
+  a013=(a010*a013);
+  a013=(a039-a013);
+  a048=(a018*a048);
+  a013=(a013+a048);
+  if (res[0]!=0) res[0][81]=a013;
+  a022=(a022-a043);
+  a043=(a018*a022);
+  a028=(a028+a040);
+  a040=(a010*a028);
+  a043=(a043-a040);
+  if (res[0]!=0) res[0][82]=a043;
+  a033=(a010*a033);
+  a033=(a033-a024);
+  a037=(a008-a037);
+  a037=(a018*a037);
+  a033=(a033+a037);
+  if (res[0]!=0) res[0][83]=a033;
+  a047=(a006*a047);
+  a006=(a006*a030);
+  a030=(a047+a006);
+  a033=(-a030);
+  if (res[0]!=0) res[0][84]=a033;
+  a022=(-a022);
+  if (res[0]!=0) res[0][85]=a022;
+  a008=(a008-a036);
+  a008=(-a008);
+  if (res[0]!=0) res[0][86]=a008;
+  a006=(a006-a046);
+  a006=(a006-a047);
+  a006=(-a006);
+  if (res[0]!=0) res[0][87]=a006;
+  a028=(-a028);
+  if (res[0]!=0) res[0][88]=a028;
+  if (res[0]!=0) res[0][89]=a030;
+  a018=(a041+a018);
+  a047=(a018*a042);
+  a046=(a010*a052);
+  a036=(a046*a038);
+  a047=(a047+a036);
+  a010=(a010*a051);
+  a036=(a010*a011);
+  a047=(a047-a036);
+  if (res[0]!=0) res[0][90]=a047;
+  a047=(a042*a052);
+  a055=(a046*a055);
+  a055=(a047-a055);
+  a036=(a010*a057);
+  a055=(a055-a036);
+  a036=(a018*a059);
+  a055=(a055+a036);
+  if (res[0]!=0) res[0][91]=a055;
+  a055=(a018*a061);
+  a036=(a042*a051);
+  a055=(a055-a036);
+  a065=(a010*a065);
+  a055=(a055-a065);
+  a065=(a046*a067);
+  a055=(a055-a065);
+  if (res[0]!=0) res[0][92]=a055;
+  a055=(a011*a051);
+  a065=(a038*a052);
+  a055=(a055-a065);
+  a065=(a064*a018);
+  a065=(a055+a065);
+  a037=(a046*a069);
+  a065=(a065+a037);
+  a037=(a010*a071);
+  a065=(a065+a037);
+  if (res[0]!=0) res[0][93]=a065;
+  a074=(a074*a052);
+  a078=(a078*a051);
+  a078=(a074+a078);
+  a078=(-a078);
+  if (res[0]!=0) res[0][94]=a078;
+  a065=(a059*a051);
+  a037=(a061*a052);
+  a065=(a065-a037);
+  if (res[0]!=0) res[0][95]=a065;
+  a057=(a057*a051);
+  a080=(a080*a052);
+  a057=(a057+a080);
+  a057=(-a057);
+  if (res[0]!=0) res[0][96]=a057;
+  a054=(a054*a051);
+  a073=(a073*a052);
+  a073=(a054+a073);
+  a073=(-a073);
+  if (res[0]!=0) res[0][97]=a073;
+  a050=(a050*a051);
+  a067=(a067*a052);
+  a050=(a050+a067);
+  a050=(-a050);
+  if (res[0]!=0) res[0][98]=a050;
+  a074=(a074+a054);
+  if (res[0]!=0) res[0][99]=a074;
+  a054=(a018*a075);
+  a019=(a019*a052);
+  a046=(a019+a046);
+  a067=(a046*a063);
+  a054=(a054-a067);
+  a067=(a066*a054);
+  a016=(a016*a051);
+  a010=(a016-a010);
+  a080=(a070*a010);
+  a080=(a067+a080);
+  a018=(a018*a063);
+  a046=(a046*a075);
+  a018=(a018+a046);
+  a046=(a068*a018);
+  a080=(a080+a046);
+  if (res[0]!=0) res[0][100]=a080;
+  a080=(a051*a063);
+  a046=(a070*a080);
+  a037=(a066*a052);
+  a046=(a046+a037);
+  a037=(a084*a010);
+  a037=(a046+a037);
+  a043=(a085*a018);
+  a037=(a037-a043);
+  a043=(a087*a054);
+  a037=(a037+a043);
+  if (res[0]!=0) res[0][101]=a037;
+  a037=(a056*a054);
+  a051=(a075*a051);
+  a043=(a066*a051);
+  a040=(a068*a080);
+  a043=(a043+a040);
+  a037=(a037-a043);
+  a040=(a089*a010);
+  a037=(a037+a040);
+  a040=(a091*a018);
+  a037=(a037-a040);
+  if (res[0]!=0) res[0][102]=a037;
+  a037=(a070*a051);
+  a040=(a068*a052);
+  a037=(a037-a040);
+  a040=(a092*a018);
+  a040=(a037+a040);
+  a013=(a088*a054);
+  a040=(a040+a013);
+  a013=(a095*a010);
+  a040=(a040-a013);
+  if (res[0]!=0) res[0][103]=a040;
+  a040=(a093*a080);
+  a013=(a097*a052);
+  a048=(a040-a013);
+  a004=(a100*a051);
+  a048=(a048-a004);
+  if (res[0]!=0) res[0][104]=a048;
+  a004=(a087*a051);
+  a001=(a099*a080);
+  a004=(a004+a001);
+  a001=(a056*a052);
+  a004=(a004-a001);
+  if (res[0]!=0) res[0][105]=a004;
+  a001=(a095*a080);
+  a025=(a084*a051);
+  a001=(a001-a025);
+  a025=(a053*a052);
+  a001=(a001-a025);
+  if (res[0]!=0) res[0][106]=a001;
+  a025=(a081*a051);
+  a040=(a025+a040);
+  a027=(a003*a052);
+  a040=(a040+a027);
+  a040=(-a040);
+  if (res[0]!=0) res[0][107]=a040;
+  a027=(a092*a080);
+  a026=(a029*a051);
+  a027=(a027-a026);
+  a026=(a091*a052);
+  a027=(a027-a026);
+  if (res[0]!=0) res[0][108]=a027;
+  a013=(a013+a025);
+  a025=(a083*a080);
+  a013=(a013+a025);
+  if (res[0]!=0) res[0][109]=a013;
+  a025=(a010*a090);
+  a026=(a018*a098);
+  a025=(a025+a026);
+  a026=(a094*a025);
+  a067=(a067+a026);
+  a010=(a010*a098);
+  a018=(a018*a090);
+  a010=(a010-a018);
+  a018=(a096*a010);
+  a067=(a067+a018);
+  if (res[0]!=0) res[0][110]=a067;
+  a067=(a096*a080);
+  a018=(a051*a090);
+  a026=(a052*a098);
+  a018=(a018-a026);
+  a026=(a066*a018);
+  a067=(a067-a026);
+  a026=(a102*a010);
+  a026=(a067+a026);
+  a017=(a105*a025);
+  a026=(a026-a017);
+  a017=(a108*a054);
+  a026=(a026+a017);
+  if (res[0]!=0) res[0][111]=a026;
+  a026=(a103*a054);
+  a051=(a051*a098);
+  a052=(a052*a090);
+  a051=(a051+a052);
+  a052=(a066*a051);
+  a017=(a094*a080);
+  a052=(a052+a017);
+  a026=(a026-a052);
+  a017=(a072*a010);
+  a026=(a026+a017);
+  a017=(a109*a025);
+  a026=(a026-a017);
+  if (res[0]!=0) res[0][112]=a026;
+  a026=(a094*a018);
+  a017=(a096*a051);
+  a026=(a026+a017);
+  a025=(a060*a025);
+  a025=(a026+a025);
+  a054=(a058*a054);
+  a025=(a025+a054);
+  a010=(a007*a010);
+  a025=(a025-a010);
+  if (res[0]!=0) res[0][113]=a025;
+  a025=(a031*a080);
+  a010=(a077*a018);
+  a054=(a025+a010);
+  a017=(a045*a051);
+  a054=(a054-a017);
+  if (res[0]!=0) res[0][114]=a054;
+  a017=(a108*a051);
+  a023=(a103*a018);
+  a017=(a017+a023);
+  a023=(a111*a080);
+  a017=(a017+a023);
+  if (res[0]!=0) res[0][115]=a017;
+  a023=(a086*a018);
+  a021=(a102*a051);
+  a023=(a023-a021);
+  a021=(a007*a080);
+  a023=(a023+a021);
+  if (res[0]!=0) res[0][116]=a023;
+  a021=(a079*a018);
+  a005=(a012*a051);
+  a025=(a005+a025);
+  a021=(a021-a025);
+  if (res[0]!=0) res[0][117]=a021;
+  a018=(a109*a018);
+  a051=(a082*a051);
+  a018=(a018-a051);
+  a051=(a060*a080);
+  a018=(a018+a051);
+  if (res[0]!=0) res[0][118]=a018;
+  a005=(a005-a010);
+  a080=(a034*a080);
+  a005=(a005+a080);
+  if (res[0]!=0) res[0][119]=a005;
+  if (res[0]!=0) res[0][120]=a000;
+  if (res[0]!=0) res[0][121]=a000;
+  if (res[0]!=0) res[0][122]=a000;
+  if (res[0]!=0) res[0][123]=a000;
+  if (res[0]!=0) res[0][124]=a000;
+  if (res[0]!=0) res[0][125]=a000;
+  if (res[0]!=0) res[0][126]=a000;
+  if (res[0]!=0) res[0][127]=a000;
+  if (res[0]!=0) res[0][128]=a000;
+  if (res[0]!=0) res[0][129]=a000;
+  if (res[0]!=0) res[0][130]=a000;
+  if (res[0]!=0) res[0][131]=a000;
+  if (res[0]!=0) res[0][132]=a000;
+  if (res[0]!=0) res[0][133]=a000;
+  if (res[0]!=0) res[0][134]=a000;
+  if (res[0]!=0) res[0][135]=a000;
+  if (res[0]!=0) res[0][136]=a000;
+  if (res[0]!=0) res[0][137]=a000;
+  if (res[0]!=0) res[0][138]=a000;
+  if (res[0]!=0) res[0][139]=a000;
+  if (res[0]!=0) res[0][140]=a000;
+  if (res[0]!=0) res[0][141]=a039;
+  if (res[0]!=0) res[0][142]=a000;
+  a024=(-a024);
+  if (res[0]!=0) res[0][143]=a024;
+  if (res[0]!=0) res[0][144]=a033;
+  if (res[0]!=0) res[0][145]=a022;
+  if (res[0]!=0) res[0][146]=a008;
+  if (res[0]!=0) res[0][147]=a006;
+  if (res[0]!=0) res[0][148]=a028;
+  if (res[0]!=0) res[0][149]=a030;
+  a042=(a041*a042);
+  if (res[0]!=0) res[0][150]=a042;
+  a015=(a015*a059);
+  a047=(a047-a015);
+  if (res[0]!=0) res[0][151]=a047;
+  a061=(a041*a061);
+  a061=(a061-a036);
+  if (res[0]!=0) res[0][152]=a061;
+  a064=(a041*a064);
+  a055=(a055+a064);
+  if (res[0]!=0) res[0][153]=a055;
+  if (res[0]!=0) res[0][154]=a078;
+  if (res[0]!=0) res[0][155]=a065;
+  if (res[0]!=0) res[0][156]=a057;
+  if (res[0]!=0) res[0][157]=a073;
+  if (res[0]!=0) res[0][158]=a050;
+  if (res[0]!=0) res[0][159]=a074;
+  a074=(a041*a075);
+  a050=(a019*a063);
+  a074=(a074-a050);
+  a050=(a066*a074);
+  a073=(a070*a016);
+  a073=(a050+a073);
+  a041=(a041*a063);
+  a019=(a019*a075);
+  a041=(a041+a019);
+  a019=(a068*a041);
+  a073=(a073+a019);
+  if (res[0]!=0) res[0][160]=a073;
+  a073=(a084*a016);
+  a046=(a046+a073);
+  a085=(a085*a041);
+  a046=(a046-a085);
+  a085=(a087*a074);
+  a046=(a046+a085);
+  if (res[0]!=0) res[0][161]=a046;
+  a046=(a056*a074);
+  a046=(a046-a043);
+  a089=(a089*a016);
+  a046=(a046+a089);
+  a089=(a091*a041);
+  a046=(a046-a089);
+  if (res[0]!=0) res[0][162]=a046;
+  a046=(a092*a041);
+  a037=(a037+a046);
+  a088=(a088*a074);
+  a037=(a037+a088);
+  a088=(a095*a016);
+  a037=(a037-a088);
+  if (res[0]!=0) res[0][163]=a037;
+  if (res[0]!=0) res[0][164]=a048;
+  if (res[0]!=0) res[0][165]=a004;
+  if (res[0]!=0) res[0][166]=a001;
+  if (res[0]!=0) res[0][167]=a040;
+  if (res[0]!=0) res[0][168]=a027;
+  if (res[0]!=0) res[0][169]=a013;
+  a013=(a016*a090);
+  a027=(a041*a098);
+  a013=(a013+a027);
+  a027=(a094*a013);
+  a050=(a050+a027);
+  a016=(a016*a098);
+  a041=(a041*a090);
+  a016=(a016-a041);
+  a041=(a096*a016);
+  a050=(a050+a041);
+  if (res[0]!=0) res[0][170]=a050;
+  a050=(a102*a016);
+  a067=(a067+a050);
+  a105=(a105*a013);
+  a067=(a067-a105);
+  a105=(a108*a074);
+  a067=(a067+a105);
+  if (res[0]!=0) res[0][171]=a067;
+  a067=(a103*a074);
+  a067=(a067-a052);
+  a072=(a072*a016);
+  a067=(a067+a072);
+  a072=(a109*a013);
+  a067=(a067-a072);
+  if (res[0]!=0) res[0][172]=a067;
+  a013=(a060*a013);
+  a026=(a026+a013);
+  a058=(a058*a074);
+  a026=(a026+a058);
+  a016=(a007*a016);
+  a026=(a026-a016);
+  if (res[0]!=0) res[0][173]=a026;
+  if (res[0]!=0) res[0][174]=a054;
+  if (res[0]!=0) res[0][175]=a017;
+  if (res[0]!=0) res[0][176]=a023;
+  if (res[0]!=0) res[0][177]=a021;
+  if (res[0]!=0) res[0][178]=a018;
+  if (res[0]!=0) res[0][179]=a005;
+  if (res[0]!=0) res[0][180]=a000;
+  if (res[0]!=0) res[0][181]=a000;
+  if (res[0]!=0) res[0][182]=a000;
+  if (res[0]!=0) res[0][183]=a000;
+  if (res[0]!=0) res[0][184]=a000;
+  if (res[0]!=0) res[0][185]=a000;
+  if (res[0]!=0) res[0][186]=a000;
+  if (res[0]!=0) res[0][187]=a000;
+  if (res[0]!=0) res[0][188]=a000;
+  if (res[0]!=0) res[0][189]=a000;
+  if (res[0]!=0) res[0][190]=a000;
+  if (res[0]!=0) res[0][191]=a000;
+  if (res[0]!=0) res[0][192]=a000;
+  if (res[0]!=0) res[0][193]=a000;
+  if (res[0]!=0) res[0][194]=a000;
+  if (res[0]!=0) res[0][195]=a000;
+  if (res[0]!=0) res[0][196]=a000;
+  if (res[0]!=0) res[0][197]=a000;
+  if (res[0]!=0) res[0][198]=a000;
+  if (res[0]!=0) res[0][199]=a000;
+  if (res[0]!=0) res[0][200]=a000;
+  if (res[0]!=0) res[0][201]=a000;
+  if (res[0]!=0) res[0][202]=a000;
+  if (res[0]!=0) res[0][203]=a000;
+  if (res[0]!=0) res[0][204]=a000;
+  if (res[0]!=0) res[0][205]=a000;
+  if (res[0]!=0) res[0][206]=a000;
+  if (res[0]!=0) res[0][207]=a000;
+  if (res[0]!=0) res[0][208]=a000;
+  if (res[0]!=0) res[0][209]=a000;
+  if (res[0]!=0) res[0][210]=a000;
+  if (res[0]!=0) res[0][211]=a011;
+  a038=(-a038);
+  if (res[0]!=0) res[0][212]=a038;
+  if (res[0]!=0) res[0][213]=a000;
+  if (res[0]!=0) res[0][214]=a062;
+  if (res[0]!=0) res[0][215]=a076;
+  if (res[0]!=0) res[0][216]=a071;
+  a062=(-a062);
+  if (res[0]!=0) res[0][217]=a062;
+  if (res[0]!=0) res[0][218]=a069;
+  if (res[0]!=0) res[0][219]=a014;
+  if (res[0]!=0) res[0][220]=a000;
+  a014=(a070*a075);
+  if (res[0]!=0) res[0][221]=a014;
+  a014=(a066*a063);
+  a069=(a068*a075);
+  a014=(a014-a069);
+  if (res[0]!=0) res[0][222]=a014;
+  a070=(a070*a063);
+  a070=(-a070);
+  if (res[0]!=0) res[0][223]=a070;
+  a093=(a093*a075);
+  a100=(a100*a063);
+  a100=(a093+a100);
+  if (res[0]!=0) res[0][224]=a100;
+  a099=(a099*a075);
+  a087=(a087*a063);
+  a099=(a099-a087);
+  if (res[0]!=0) res[0][225]=a099;
+  a084=(a084*a063);
+  a095=(a095*a075);
+  a084=(a084+a095);
+  if (res[0]!=0) res[0][226]=a084;
+  a081=(a081*a063);
+  a093=(a081-a093);
+  if (res[0]!=0) res[0][227]=a093;
+  a029=(a029*a063);
+  a092=(a092*a075);
+  a029=(a029+a092);
+  if (res[0]!=0) res[0][228]=a029;
+  a083=(a083*a075);
+  a083=(a083-a081);
+  if (res[0]!=0) res[0][229]=a083;
+  if (res[0]!=0) res[0][230]=a000;
+  a083=(a096*a075);
+  a081=(a063*a090);
+  a029=(a066*a081);
+  a083=(a083+a029);
+  if (res[0]!=0) res[0][231]=a083;
+  a063=(a098*a063);
+  a083=(a066*a063);
+  a029=(a094*a075);
+  a083=(a083-a029);
+  if (res[0]!=0) res[0][232]=a083;
+  a083=(a094*a081);
+  a029=(a096*a063);
+  a083=(a083+a029);
+  a083=(-a083);
+  if (res[0]!=0) res[0][233]=a083;
+  a083=(a031*a075);
+  a029=(a077*a081);
+  a092=(a083-a029);
+  a093=(a045*a063);
+  a092=(a092+a093);
+  if (res[0]!=0) res[0][234]=a092;
+  a092=(a111*a075);
+  a093=(a108*a063);
+  a084=(a103*a081);
+  a093=(a093+a084);
+  a092=(a092-a093);
+  if (res[0]!=0) res[0][235]=a092;
+  a092=(a102*a063);
+  a093=(a086*a081);
+  a092=(a092-a093);
+  a093=(a007*a075);
+  a092=(a092+a093);
+  if (res[0]!=0) res[0][236]=a092;
+  a092=(a012*a063);
+  a083=(a092-a083);
+  a093=(a079*a081);
+  a083=(a083-a093);
+  if (res[0]!=0) res[0][237]=a083;
+  a063=(a082*a063);
+  a081=(a109*a081);
+  a063=(a063-a081);
+  a081=(a060*a075);
+  a063=(a063+a081);
+  if (res[0]!=0) res[0][238]=a063;
+  a029=(a029-a092);
+  a075=(a034*a075);
+  a029=(a029+a075);
+  if (res[0]!=0) res[0][239]=a029;
+  if (res[0]!=0) res[0][240]=a000;
+  if (res[0]!=0) res[0][241]=a000;
+  if (res[0]!=0) res[0][242]=a000;
+  if (res[0]!=0) res[0][243]=a000;
+  if (res[0]!=0) res[0][244]=a000;
+  if (res[0]!=0) res[0][245]=a000;
+  if (res[0]!=0) res[0][246]=a000;
+  if (res[0]!=0) res[0][247]=a000;
+  if (res[0]!=0) res[0][248]=a000;
+  if (res[0]!=0) res[0][249]=a000;
+  if (res[0]!=0) res[0][250]=a000;
+  if (res[0]!=0) res[0][251]=a000;
+  if (res[0]!=0) res[0][252]=a000;
+  if (res[0]!=0) res[0][253]=a000;
+  if (res[0]!=0) res[0][254]=a000;
+  if (res[0]!=0) res[0][255]=a000;
+  if (res[0]!=0) res[0][256]=a000;
+  if (res[0]!=0) res[0][257]=a000;
+  if (res[0]!=0) res[0][258]=a000;
+  if (res[0]!=0) res[0][259]=a000;
+  if (res[0]!=0) res[0][260]=a000;
+  if (res[0]!=0) res[0][261]=a000;
+  if (res[0]!=0) res[0][262]=a000;
+  if (res[0]!=0) res[0][263]=a000;
+  if (res[0]!=0) res[0][264]=a000;
+  if (res[0]!=0) res[0][265]=a000;
+  if (res[0]!=0) res[0][266]=a000;
+  if (res[0]!=0) res[0][267]=a000;
+  if (res[0]!=0) res[0][268]=a000;
+  if (res[0]!=0) res[0][269]=a000;
+  if (res[0]!=0) res[0][270]=a000;
+  if (res[0]!=0) res[0][271]=a000;
+  if (res[0]!=0) res[0][272]=a000;
+  if (res[0]!=0) res[0][273]=a000;
+  if (res[0]!=0) res[0][274]=a000;
+  if (res[0]!=0) res[0][275]=a000;
+  if (res[0]!=0) res[0][276]=a000;
+  if (res[0]!=0) res[0][277]=a000;
+  if (res[0]!=0) res[0][278]=a000;
+  if (res[0]!=0) res[0][279]=a000;
+  if (res[0]!=0) res[0][280]=a000;
+  if (res[0]!=0) res[0][281]=a066;
+  if (res[0]!=0) res[0][282]=a000;
+  a068=(-a068);
+  if (res[0]!=0) res[0][283]=a068;
+  a068=(-a097);
+  if (res[0]!=0) res[0][284]=a068;
+  a056=(-a056);
+  if (res[0]!=0) res[0][285]=a056;
+  a053=(-a053);
+  if (res[0]!=0) res[0][286]=a053;
+  a003=(-a003);
+  if (res[0]!=0) res[0][287]=a003;
+  a091=(-a091);
+  if (res[0]!=0) res[0][288]=a091;
+  if (res[0]!=0) res[0][289]=a097;
+  if (res[0]!=0) res[0][290]=a000;
+  a097=(a066*a098);
+  if (res[0]!=0) res[0][291]=a097;
+  a066=(a066*a090);
+  a066=(-a066);
+  if (res[0]!=0) res[0][292]=a066;
+  a066=(a096*a090);
+  a097=(a094*a098);
+  a066=(a066-a097);
+  if (res[0]!=0) res[0][293]=a066;
+  a077=(a077*a098);
+  a045=(a045*a090);
+  a045=(a077+a045);
+  a045=(-a045);
+  if (res[0]!=0) res[0][294]=a045;
+  a108=(a108*a090);
+  a103=(a103*a098);
+  a108=(a108-a103);
+  if (res[0]!=0) res[0][295]=a108;
+  a102=(a102*a090);
+  a086=(a086*a098);
+  a102=(a102+a086);
+  a102=(-a102);
+  if (res[0]!=0) res[0][296]=a102;
+  a012=(a012*a090);
+  a079=(a079*a098);
+  a079=(a012+a079);
+  a079=(-a079);
+  if (res[0]!=0) res[0][297]=a079;
+  a082=(a082*a090);
+  a109=(a109*a098);
+  a082=(a082+a109);
+  a082=(-a082);
+  if (res[0]!=0) res[0][298]=a082;
+  a077=(a077+a012);
+  if (res[0]!=0) res[0][299]=a077;
+  if (res[0]!=0) res[0][300]=a000;
+  if (res[0]!=0) res[0][301]=a000;
+  if (res[0]!=0) res[0][302]=a000;
+  if (res[0]!=0) res[0][303]=a000;
+  if (res[0]!=0) res[0][304]=a000;
+  if (res[0]!=0) res[0][305]=a000;
+  if (res[0]!=0) res[0][306]=a000;
+  if (res[0]!=0) res[0][307]=a000;
+  if (res[0]!=0) res[0][308]=a000;
+  if (res[0]!=0) res[0][309]=a000;
+  if (res[0]!=0) res[0][310]=a000;
+  if (res[0]!=0) res[0][311]=a000;
+  if (res[0]!=0) res[0][312]=a000;
+  if (res[0]!=0) res[0][313]=a000;
+  if (res[0]!=0) res[0][314]=a000;
+  if (res[0]!=0) res[0][315]=a000;
+  if (res[0]!=0) res[0][316]=a000;
+  if (res[0]!=0) res[0][317]=a000;
+  if (res[0]!=0) res[0][318]=a000;
+  if (res[0]!=0) res[0][319]=a000;
+  if (res[0]!=0) res[0][320]=a000;
+  if (res[0]!=0) res[0][321]=a000;
+  if (res[0]!=0) res[0][322]=a000;
+  if (res[0]!=0) res[0][323]=a000;
+  if (res[0]!=0) res[0][324]=a000;
+  if (res[0]!=0) res[0][325]=a000;
+  if (res[0]!=0) res[0][326]=a000;
+  if (res[0]!=0) res[0][327]=a000;
+  if (res[0]!=0) res[0][328]=a000;
+  if (res[0]!=0) res[0][329]=a000;
+  if (res[0]!=0) res[0][330]=a000;
+  if (res[0]!=0) res[0][331]=a000;
+  if (res[0]!=0) res[0][332]=a000;
+  if (res[0]!=0) res[0][333]=a000;
+  if (res[0]!=0) res[0][334]=a000;
+  if (res[0]!=0) res[0][335]=a000;
+  if (res[0]!=0) res[0][336]=a000;
+  if (res[0]!=0) res[0][337]=a000;
+  if (res[0]!=0) res[0][338]=a000;
+  if (res[0]!=0) res[0][339]=a000;
+  if (res[0]!=0) res[0][340]=a000;
+  if (res[0]!=0) res[0][341]=a000;
+  if (res[0]!=0) res[0][342]=a000;
+  if (res[0]!=0) res[0][343]=a000;
+  if (res[0]!=0) res[0][344]=a000;
+  if (res[0]!=0) res[0][345]=a000;
+  if (res[0]!=0) res[0][346]=a000;
+  if (res[0]!=0) res[0][347]=a000;
+  if (res[0]!=0) res[0][348]=a000;
+  if (res[0]!=0) res[0][349]=a000;
+  if (res[0]!=0) res[0][350]=a000;
+  if (res[0]!=0) res[0][351]=a096;
+  a094=(-a094);
+  if (res[0]!=0) res[0][352]=a094;
+  if (res[0]!=0) res[0][353]=a000;
+  if (res[0]!=0) res[0][354]=a031;
+  if (res[0]!=0) res[0][355]=a111;
+  if (res[0]!=0) res[0][356]=a007;
+  a031=(-a031);
+  if (res[0]!=0) res[0][357]=a031;
+  if (res[0]!=0) res[0][358]=a060;
+  if (res[0]!=0) res[0][359]=a034;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f20(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_passivity_regressor_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_passivity_regressor_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_passivity_regressor_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_passivity_regressor_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_dh_casadi_passivity_regressor_impl_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_dh_casadi_passivity_regressor_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real puma560_dh_casadi_passivity_regressor_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_dh_casadi_passivity_regressor_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "qd_r";
+    case 3: return "qdd_r";
+    case 4: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_dh_casadi_passivity_regressor_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "Y_r";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_passivity_regressor_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_passivity_regressor_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_passivity_regressor_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_passivity_regressor_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* puma560_dh_casadi_base_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r1[216]) */
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105;
+  a000=arg[3]? arg[3][0] : 0;
+  if (res[0]!=0) res[0][0]=a000;
+  a001=0.;
+  if (res[0]!=0) res[0][1]=a001;
+  if (res[0]!=0) res[0][2]=a001;
+  a002=5.0000000000000000e-01;
+  a003=arg[2]? arg[2][0] : 0;
+  a004=arg[0]? arg[0][1] : 0;
+  a005=sin(a004);
+  a006=(a003*a005);
+  a007=arg[1]? arg[1][1] : 0;
+  a008=(a006*a007);
+  a009=(a002*a008);
+  a010=arg[1]? arg[1][0] : 0;
+  a011=(a010*a005);
+  a012=arg[2]? arg[2][1] : 0;
+  a013=(a011*a012);
+  a014=(a002*a013);
+  a009=(a009+a014);
+  a004=cos(a004);
+  a009=(a009*a004);
+  a003=(a004*a003);
+  a014=(a003*a007);
+  a015=(a002*a014);
+  a010=(a004*a010);
+  a016=(a010*a012);
+  a017=(a000*a005);
+  a018=(a016+a017);
+  a019=(a015+a018);
+  a016=(a002*a016);
+  a019=(a019-a016);
+  a019=(a019*a005);
+  a019=(a009+a019);
+  if (res[0]!=0) res[0][3]=a019;
+  a019=(a011*a006);
+  a020=(a007*a012);
+  a021=(a019-a020);
+  a021=(a021*a004);
+  a022=arg[3]? arg[3][1] : 0;
+  a023=(a010*a006);
+  a024=(a022+a023);
+  a024=(a024*a005);
+  a021=(a021-a024);
+  if (res[0]!=0) res[0][4]=a021;
+  a000=(a004*a000);
+  a013=(a000-a013);
+  a021=(a013-a008);
+  a021=(a021*a005);
+  a014=(a014+a018);
+  a014=(a014*a004);
+  a021=(a021+a014);
+  if (res[0]!=0) res[0][5]=a021;
+  a016=(a016+a015);
+  a016=(a016*a005);
+  a016=(a016-a009);
+  if (res[0]!=0) res[0][6]=a016;
+  a016=(a010*a003);
+  a009=(a020-a016);
+  a009=(a009*a005);
+  a015=(a011*a003);
+  a021=(a015-a022);
+  a021=(a021*a004);
+  a009=(a009+a021);
+  if (res[0]!=0) res[0][7]=a009;
+  a009=4.3180000000000002e-01;
+  a021=(a009*a004);
+  a014=arg[0]? arg[0][2] : 0;
+  a024=cos(a014);
+  a025=(a013*a024);
+  a014=sin(a014);
+  a026=(a018*a014);
+  a025=(a025-a026);
+  a026=(a011*a024);
+  a027=(a010*a014);
+  a026=(a026+a027);
+  a027=arg[2]? arg[2][2] : 0;
+  a028=(a026*a027);
+  a025=(a025-a028);
+  a028=arg[1]? arg[1][2] : 0;
+  a007=(a007+a028);
+  a028=(a006*a024);
+  a029=(a003*a014);
+  a028=(a028+a029);
+  a029=(a007*a028);
+  a030=(a025-a029);
+  a031=(a021*a030);
+  a032=(a004*a024);
+  a033=(a005*a014);
+  a032=(a032-a033);
+  a033=(a009*a013);
+  a034=-4.3180000000000002e-01;
+  a008=(a034*a008);
+  a033=(a033+a008);
+  a008=(a032*a033);
+  a031=(a031+a008);
+  if (res[0]!=0) res[0][8]=a031;
+  a018=(a018*a024);
+  a013=(a013*a014);
+  a018=(a018+a013);
+  a010=(a010*a024);
+  a011=(a011*a014);
+  a010=(a010-a011);
+  a011=(a010*a027);
+  a018=(a018+a011);
+  a003=(a003*a024);
+  a006=(a006*a014);
+  a003=(a003-a006);
+  a006=(a007*a003);
+  a011=(a018+a006);
+  a013=(a021*a011);
+  a031=(a004*a014);
+  a008=(a024*a005);
+  a031=(a031+a008);
+  a008=(a031*a033);
+  a013=(a013+a008);
+  a013=(-a013);
+  if (res[0]!=0) res[0][9]=a013;
+  a013=(a002*a029);
+  a008=-5.0000000000000000e-01;
+  a012=(a012+a027);
+  a027=(a026*a012);
+  a035=(a008*a027);
+  a013=(a013-a035);
+  a013=(a032*a013);
+  a006=(a008*a006);
+  a035=(a010*a012);
+  a036=(a002*a035);
+  a037=(a006+a036);
+  a037=(a018-a037);
+  a037=(a031*a037);
+  a037=(a013+a037);
+  if (res[0]!=0) res[0][10]=a037;
+  a037=(a026*a028);
+  a038=(a007*a012);
+  a039=(a037-a038);
+  a039=(a032*a039);
+  a040=arg[3]? arg[3][2] : 0;
+  a040=(a022+a040);
+  a041=(a010*a028);
+  a042=(a040+a041);
+  a043=(a031*a042);
+  a039=(a039-a043);
+  if (res[0]!=0) res[0][11]=a039;
+  a030=(a031*a030);
+  a011=(a032*a011);
+  a030=(a030+a011);
+  if (res[0]!=0) res[0][12]=a030;
+  a036=(a036-a006);
+  a036=(a031*a036);
+  a036=(a036-a013);
+  if (res[0]!=0) res[0][13]=a036;
+  a036=(a010*a003);
+  a013=(a038-a036);
+  a013=(a031*a013);
+  a006=(a026*a003);
+  a030=(a006-a040);
+  a011=(a032*a030);
+  a013=(a013+a011);
+  if (res[0]!=0) res[0][14]=a013;
+  a013=2.0299999999999999e-02;
+  a029=(a013*a029);
+  a033=(a033-a029);
+  a029=(a013*a025);
+  a033=(a033+a029);
+  a029=1.5004999999999999e-01;
+  a011=(a029*a036);
+  a033=(a033+a011);
+  a011=(a029*a037);
+  a033=(a033+a011);
+  a011=arg[0]? arg[0][3] : 0;
+  a039=cos(a011);
+  a043=(a033*a039);
+  a044=arg[4]? arg[4][0] : 0;
+  a005=(a044*a005);
+  a020=(a034*a020);
+  a020=(a005+a020);
+  a045=(a034*a016);
+  a020=(a020+a045);
+  a045=(a020*a024);
+  a004=(a004*a044);
+  a044=(a009*a023);
+  a044=(a004+a044);
+  a046=(a009*a022);
+  a044=(a044+a046);
+  a046=(a044*a014);
+  a045=(a045+a046);
+  a046=(a029*a025);
+  a046=(a045+a046);
+  a047=-2.0299999999999999e-02;
+  a048=(a047*a036);
+  a046=(a046+a048);
+  a048=(a047*a038);
+  a046=(a046+a048);
+  a048=-1.5004999999999999e-01;
+  a049=(a048*a027);
+  a046=(a046-a049);
+  a011=sin(a011);
+  a049=(a046*a011);
+  a043=(a043-a049);
+  a049=(a032*a043);
+  a029=(a029*a032);
+  a050=(a029*a039);
+  a051=(a013*a032);
+  a021=(a021+a051);
+  a051=(a021*a011);
+  a050=(a050+a051);
+  a051=arg[1]? arg[1][3] : 0;
+  a010=(a010+a051);
+  a051=arg[2]? arg[2][3] : 0;
+  a003=(a003+a051);
+  a052=(a010*a003);
+  a053=(a007*a039);
+  a054=(a026*a011);
+  a053=(a053+a054);
+  a054=(a012*a039);
+  a055=(a028*a011);
+  a054=(a054+a055);
+  a055=(a053*a054);
+  a056=(a052+a055);
+  a057=(a050*a056);
+  a049=(a049-a057);
+  a021=(a021*a039);
+  a029=(a029*a011);
+  a021=(a021-a029);
+  a029=arg[3]? arg[3][3] : 0;
+  a029=(a025+a029);
+  a028=(a028*a039);
+  a012=(a012*a011);
+  a028=(a028-a012);
+  a012=(a053*a028);
+  a057=(a029-a012);
+  a058=(a021*a057);
+  a049=(a049+a058);
+  a058=(a048*a031);
+  a059=(a040*a039);
+  a060=(a018*a011);
+  a059=(a059+a060);
+  a026=(a026*a039);
+  a007=(a007*a011);
+  a026=(a026-a007);
+  a007=(a026*a051);
+  a059=(a059+a007);
+  a007=(a010*a028);
+  a060=(a059+a007);
+  a061=(a058*a060);
+  a049=(a049+a061);
+  a061=(a031*a011);
+  a044=(a044*a024);
+  a020=(a020*a014);
+  a044=(a044-a020);
+  a020=(a013*a041);
+  a020=(a044+a020);
+  a062=(a047*a040);
+  a020=(a020-a062);
+  a062=(a048*a035);
+  a020=(a020-a062);
+  a048=(a048*a018);
+  a020=(a020+a048);
+  a048=(a061*a020);
+  a049=(a049+a048);
+  if (res[0]!=0) res[0][15]=a049;
+  a049=(a018*a039);
+  a048=(a040*a011);
+  a049=(a049-a048);
+  a051=(a053*a051);
+  a049=(a049-a051);
+  a051=(a010*a054);
+  a048=(a049-a051);
+  a062=(a058*a048);
+  a031=(a031*a039);
+  a063=(a031*a020);
+  a062=(a062+a063);
+  a063=(a026*a028);
+  a064=(a056+a063);
+  a064=(a055-a064);
+  a065=(a021*a064);
+  a062=(a062+a065);
+  a046=(a046*a039);
+  a033=(a033*a011);
+  a046=(a046+a033);
+  a033=(a032*a046);
+  a062=(a062-a033);
+  a033=(a026*a054);
+  a065=(a029+a033);
+  a066=(a050*a065);
+  a062=(a062-a066);
+  if (res[0]!=0) res[0][16]=a062;
+  a012=(a002*a012);
+  a033=(a008*a033);
+  a062=(a012-a033);
+  a066=(a032*a062);
+  a007=(a002*a007);
+  a067=(a026*a003);
+  a068=(a002*a067);
+  a007=(a007+a068);
+  a068=(a061*a007);
+  a066=(a066-a068);
+  a069=(a053*a003);
+  a070=(a008*a069);
+  a051=(a002*a051);
+  a071=(a070+a051);
+  a071=(a049-a071);
+  a072=(a031*a071);
+  a066=(a066+a072);
+  if (res[0]!=0) res[0][17]=a066;
+  a066=(a063-a055);
+  a072=(a032*a066);
+  a073=(a031*a060);
+  a072=(a072-a073);
+  a073=(a061*a048);
+  a072=(a072-a073);
+  if (res[0]!=0) res[0][18]=a072;
+  a072=(a049+a069);
+  a073=(a032*a072);
+  a074=(a031*a057);
+  a073=(a073+a074);
+  a074=(a052-a063);
+  a075=(a061*a074);
+  a073=(a073-a075);
+  if (res[0]!=0) res[0][19]=a073;
+  a073=(a067-a059);
+  a075=(a032*a073);
+  a052=(a055-a052);
+  a076=(a031*a052);
+  a075=(a075+a076);
+  a076=(a061*a065);
+  a075=(a075-a076);
+  if (res[0]!=0) res[0][20]=a075;
+  a051=(a051-a070);
+  a070=(a031*a051);
+  a068=(a068-a070);
+  a012=(a012+a033);
+  a012=(a029-a012);
+  a033=(a032*a012);
+  a068=(a068+a033);
+  if (res[0]!=0) res[0][21]=a068;
+  a069=(a009*a069);
+  a069=(a043-a069);
+  a068=(a034*a049);
+  a069=(a069+a068);
+  a068=arg[0]? arg[0][4] : 0;
+  a033=cos(a068);
+  a070=(a032*a033);
+  a068=sin(a068);
+  a075=(a031*a068);
+  a070=(a070-a075);
+  a075=(a069*a070);
+  a076=(a029*a033);
+  a077=(a049*a068);
+  a076=(a076-a077);
+  a077=(a026*a033);
+  a078=(a010*a068);
+  a077=(a077+a078);
+  a078=arg[2]? arg[2][4] : 0;
+  a079=(a077*a078);
+  a076=(a076-a079);
+  a079=arg[1]? arg[1][4] : 0;
+  a053=(a053+a079);
+  a079=(a028*a033);
+  a080=(a003*a068);
+  a079=(a079+a080);
+  a080=(a053*a079);
+  a081=(a076-a080);
+  a082=(a034*a031);
+  a021=(a021+a082);
+  a082=(a081*a021);
+  a075=(a075+a082);
+  a010=(a010*a033);
+  a026=(a026*a068);
+  a010=(a010-a026);
+  a003=(a003*a033);
+  a028=(a028*a068);
+  a003=(a003-a028);
+  a028=(a010*a003);
+  a054=(a054+a078);
+  a026=(a053*a054);
+  a082=(a028+a026);
+  a083=(a058*a068);
+  a084=(a009*a061);
+  a050=(a050-a084);
+  a084=(a050*a033);
+  a083=(a083+a084);
+  a084=(a082*a083);
+  a075=(a075-a084);
+  a055=(a034*a055);
+  a055=(a020+a055);
+  a063=(a034*a063);
+  a055=(a055+a063);
+  a063=(a055*a033);
+  a067=(a009*a067);
+  a067=(a046+a067);
+  a084=(a009*a059);
+  a067=(a067-a084);
+  a084=(a067*a068);
+  a063=(a063-a084);
+  a084=(a063*a061);
+  a075=(a075+a084);
+  a084=arg[3]? arg[3][4] : 0;
+  a059=(a059+a084);
+  a084=(a010*a079);
+  a085=(a059+a084);
+  a058=(a058*a033);
+  a050=(a050*a068);
+  a058=(a058-a050);
+  a050=(a085*a058);
+  a075=(a075+a050);
+  if (res[0]!=0) res[0][22]=a075;
+  a075=(a077*a003);
+  a050=(a075-a059);
+  a086=(a050*a083);
+  a067=(a067*a033);
+  a055=(a055*a068);
+  a067=(a067+a055);
+  a055=(a067*a061);
+  a086=(a086-a055);
+  a055=(a077*a079);
+  a087=(a082+a055);
+  a087=(a028-a087);
+  a088=(a087*a058);
+  a086=(a086+a088);
+  a032=(a032*a068);
+  a031=(a031*a033);
+  a032=(a032+a031);
+  a031=(a069*a032);
+  a086=(a086-a031);
+  a049=(a049*a033);
+  a029=(a029*a068);
+  a049=(a049+a029);
+  a078=(a010*a078);
+  a049=(a049+a078);
+  a078=(a053*a003);
+  a029=(a049+a078);
+  a031=(a029*a021);
+  a086=(a086-a031);
+  if (res[0]!=0) res[0][23]=a086;
+  a080=(a002*a080);
+  a086=(a077*a054);
+  a031=(a008*a086);
+  a080=(a080-a031);
+  a031=(a080*a070);
+  a084=(a002*a084);
+  a075=(a002*a075);
+  a088=(a084+a075);
+  a089=(a088*a061);
+  a089=(a031-a089);
+  a078=(a008*a078);
+  a090=(a010*a054);
+  a091=(a002*a090);
+  a092=(a078+a091);
+  a092=(a049-a092);
+  a093=(a092*a032);
+  a089=(a089+a093);
+  if (res[0]!=0) res[0][24]=a089;
+  a089=(a055-a026);
+  a093=(a089*a070);
+  a094=(a085*a032);
+  a090=(a049-a090);
+  a095=(a090*a061);
+  a094=(a094+a095);
+  a093=(a093-a094);
+  if (res[0]!=0) res[0][25]=a093;
+  a093=(a081*a032);
+  a055=(a028-a055);
+  a094=(a055*a061);
+  a093=(a093-a094);
+  a094=(a029*a070);
+  a093=(a093+a094);
+  if (res[0]!=0) res[0][26]=a093;
+  a091=(a091-a078);
+  a078=(a091*a032);
+  a078=(a078-a031);
+  a075=(a075-a059);
+  a075=(a075-a084);
+  a084=(a075*a061);
+  a078=(a078-a084);
+  if (res[0]!=0) res[0][27]=a078;
+  a026=(a026-a028);
+  a028=(a026*a032);
+  a086=(a076+a086);
+  a078=(a086*a061);
+  a028=(a028-a078);
+  a078=(a050*a070);
+  a028=(a028+a078);
+  if (res[0]!=0) res[0][28]=a028;
+  a028=arg[0]? arg[0][5] : 0;
+  a078=cos(a028);
+  a084=(a069*a078);
+  a028=sin(a028);
+  a031=(a067*a028);
+  a084=(a084-a031);
+  a031=(a084*a070);
+  a093=arg[3]? arg[3][5] : 0;
+  a076=(a076+a093);
+  a093=(a053*a078);
+  a094=(a077*a028);
+  a093=(a093+a094);
+  a094=(a079*a078);
+  a095=(a054*a028);
+  a094=(a094-a095);
+  a095=(a093*a094);
+  a096=(a076-a095);
+  a097=(a021*a078);
+  a098=(a083*a028);
+  a097=(a097-a098);
+  a098=(a096*a097);
+  a031=(a031+a098);
+  a098=arg[1]? arg[1][5] : 0;
+  a010=(a010+a098);
+  a098=arg[2]? arg[2][5] : 0;
+  a003=(a003+a098);
+  a099=(a010*a003);
+  a054=(a054*a078);
+  a079=(a079*a028);
+  a054=(a054+a079);
+  a079=(a093*a054);
+  a100=(a099+a079);
+  a021=(a021*a028);
+  a083=(a083*a078);
+  a021=(a021+a083);
+  a083=(a100*a021);
+  a031=(a031-a083);
+  a083=(a061*a078);
+  a101=(a032*a028);
+  a083=(a083+a101);
+  a101=(a063*a083);
+  a031=(a031+a101);
+  a101=(a059*a078);
+  a102=(a049*a028);
+  a101=(a101+a102);
+  a077=(a077*a078);
+  a053=(a053*a028);
+  a077=(a077-a053);
+  a053=(a077*a098);
+  a101=(a101+a053);
+  a053=(a010*a094);
+  a102=(a101+a053);
+  a103=(a102*a058);
+  a031=(a031+a103);
+  if (res[0]!=0) res[0][29]=a031;
+  a032=(a032*a078);
+  a061=(a061*a028);
+  a032=(a032-a061);
+  a061=(a063*a032);
+  a049=(a049*a078);
+  a059=(a059*a028);
+  a049=(a049-a059);
+  a098=(a093*a098);
+  a049=(a049-a098);
+  a010=(a010*a054);
+  a098=(a049-a010);
+  a058=(a098*a058);
+  a061=(a061+a058);
+  a094=(a077*a094);
+  a058=(a100+a094);
+  a058=(a079-a058);
+  a097=(a058*a097);
+  a061=(a061+a097);
+  a097=(a069*a028);
+  a059=(a067*a078);
+  a097=(a097+a059);
+  a059=(a097*a070);
+  a061=(a061-a059);
+  a054=(a077*a054);
+  a059=(a076+a054);
+  a021=(a059*a021);
+  a061=(a061-a021);
+  if (res[0]!=0) res[0][30]=a061;
+  a095=(a002*a095);
+  a054=(a008*a054);
+  a061=(a095-a054);
+  a021=(a061*a070);
+  a053=(a002*a053);
+  a077=(a077*a003);
+  a031=(a002*a077);
+  a053=(a053+a031);
+  a031=(a053*a083);
+  a021=(a021-a031);
+  a093=(a093*a003);
+  a008=(a008*a093);
+  a010=(a002*a010);
+  a003=(a008+a010);
+  a003=(a049-a003);
+  a103=(a003*a032);
+  a021=(a021+a103);
+  if (res[0]!=0) res[0][31]=a021;
+  a021=(a094-a079);
+  a103=(a021*a070);
+  a104=(a102*a032);
+  a105=(a098*a083);
+  a104=(a104+a105);
+  a103=(a103-a104);
+  if (res[0]!=0) res[0][32]=a103;
+  a103=(a096*a032);
+  a094=(a099-a094);
+  a104=(a094*a083);
+  a103=(a103-a104);
+  a049=(a049+a093);
+  a093=(a049*a070);
+  a103=(a103+a093);
+  if (res[0]!=0) res[0][33]=a103;
+  a079=(a079-a099);
+  a099=(a079*a032);
+  a083=(a059*a083);
+  a099=(a099-a083);
+  a077=(a077-a101);
+  a101=(a077*a070);
+  a099=(a099+a101);
+  if (res[0]!=0) res[0][34]=a099;
+  a010=(a010-a008);
+  a032=(a010*a032);
+  a031=(a031-a032);
+  a095=(a095+a054);
+  a076=(a076-a095);
+  a070=(a076*a070);
+  a031=(a031+a070);
+  if (res[0]!=0) res[0][35]=a031;
+  if (res[0]!=0) res[0][36]=a001;
+  if (res[0]!=0) res[0][37]=a004;
+  a005=(-a005);
+  if (res[0]!=0) res[0][38]=a005;
+  a023=(a002*a023);
+  a015=(a002*a015);
+  a005=(a023+a015);
+  a005=(-a005);
+  if (res[0]!=0) res[0][39]=a005;
+  a017=(-a017);
+  if (res[0]!=0) res[0][40]=a017;
+  a016=(a016-a019);
+  a016=(-a016);
+  if (res[0]!=0) res[0][41]=a016;
+  a015=(a015-a022);
+  a015=(a015-a023);
+  a015=(-a015);
+  if (res[0]!=0) res[0][42]=a015;
+  a000=(-a000);
+  if (res[0]!=0) res[0][43]=a000;
+  a014=(a009*a014);
+  a038=(a036+a038);
+  a000=(a014*a038);
+  a000=(a044-a000);
+  a024=(a009*a024);
+  a042=(a024*a042);
+  a000=(a000+a042);
+  if (res[0]!=0) res[0][44]=a000;
+  a030=(a014*a030);
+  a030=(a030-a045);
+  a038=(a038+a037);
+  a038=(a036-a038);
+  a038=(a024*a038);
+  a030=(a030+a038);
+  if (res[0]!=0) res[0][45]=a030;
+  a041=(a002*a041);
+  a002=(a002*a006);
+  a006=(a041+a002);
+  a006=(-a006);
+  if (res[0]!=0) res[0][46]=a006;
+  a018=(a018-a035);
+  a018=(-a018);
+  if (res[0]!=0) res[0][47]=a018;
+  a036=(a036-a037);
+  a036=(-a036);
+  if (res[0]!=0) res[0][48]=a036;
+  a002=(a002-a040);
+  a002=(a002-a041);
+  a002=(-a002);
+  if (res[0]!=0) res[0][49]=a002;
+  a025=(a025+a027);
+  a025=(-a025);
+  if (res[0]!=0) res[0][50]=a025;
+  a027=(a020*a039);
+  a041=(a014*a039);
+  a056=(a041*a056);
+  a056=(a027-a056);
+  a014=(a014*a011);
+  a040=(a014*a057);
+  a056=(a056-a040);
+  a024=(a013+a024);
+  a040=(a024*a060);
+  a056=(a056+a040);
+  if (res[0]!=0) res[0][51]=a056;
+  a056=(a024*a048);
+  a020=(a020*a011);
+  a056=(a056-a020);
+  a064=(a014*a064);
+  a056=(a056-a064);
+  a064=(a041*a065);
+  a056=(a056-a064);
+  if (res[0]!=0) res[0][52]=a056;
+  a007=(a007*a039);
+  a071=(a071*a011);
+  a071=(a007+a071);
+  a071=(-a071);
+  if (res[0]!=0) res[0][53]=a071;
+  a056=(a060*a011);
+  a064=(a048*a039);
+  a056=(a056-a064);
+  if (res[0]!=0) res[0][54]=a056;
+  a057=(a057*a011);
+  a074=(a074*a039);
+  a057=(a057+a074);
+  a057=(-a057);
+  if (res[0]!=0) res[0][55]=a057;
+  a052=(a052*a011);
+  a065=(a065*a039);
+  a052=(a052+a065);
+  a052=(-a052);
+  if (res[0]!=0) res[0][56]=a052;
+  a051=(a051*a011);
+  a007=(a007+a051);
+  if (res[0]!=0) res[0][57]=a007;
+  a051=(a011*a068);
+  a065=(a069*a051);
+  a074=(a063*a039);
+  a065=(a065+a074);
+  a009=(a009*a011);
+  a014=(a009-a014);
+  a074=(a081*a014);
+  a074=(a065+a074);
+  a064=(a024*a068);
+  a034=(a034*a039);
+  a041=(a034+a041);
+  a040=(a041*a033);
+  a064=(a064+a040);
+  a040=(a082*a064);
+  a074=(a074-a040);
+  a024=(a024*a033);
+  a041=(a041*a068);
+  a024=(a024-a041);
+  a041=(a085*a024);
+  a074=(a074+a041);
+  if (res[0]!=0) res[0][58]=a074;
+  a011=(a033*a011);
+  a074=(a069*a011);
+  a041=(a067*a039);
+  a074=(a074-a041);
+  a041=(a050*a064);
+  a041=(a074+a041);
+  a040=(a087*a024);
+  a041=(a041+a040);
+  a040=(a029*a014);
+  a041=(a041-a040);
+  if (res[0]!=0) res[0][59]=a041;
+  a041=(a080*a051);
+  a040=(a088*a039);
+  a040=(a041-a040);
+  a037=(a092*a011);
+  a040=(a040-a037);
+  if (res[0]!=0) res[0][60]=a040;
+  a037=(a085*a011);
+  a035=(a089*a051);
+  a037=(a037+a035);
+  a035=(a090*a039);
+  a037=(a037-a035);
+  if (res[0]!=0) res[0][61]=a037;
+  a035=(a029*a051);
+  a030=(a081*a011);
+  a035=(a035-a030);
+  a030=(a055*a039);
+  a035=(a035-a030);
+  if (res[0]!=0) res[0][62]=a035;
+  a030=(a091*a011);
+  a030=(a030+a041);
+  a041=(a075*a039);
+  a030=(a030+a041);
+  a030=(-a030);
+  if (res[0]!=0) res[0][63]=a030;
+  a041=(a050*a051);
+  a038=(a026*a011);
+  a041=(a041-a038);
+  a038=(a086*a039);
+  a041=(a041-a038);
+  if (res[0]!=0) res[0][64]=a041;
+  a038=(a084*a051);
+  a000=(a011*a028);
+  a042=(a039*a078);
+  a000=(a000-a042);
+  a042=(a063*a000);
+  a038=(a038-a042);
+  a042=(a014*a078);
+  a015=(a064*a028);
+  a042=(a042-a015);
+  a015=(a096*a042);
+  a015=(a038+a015);
+  a014=(a014*a028);
+  a064=(a064*a078);
+  a014=(a014+a064);
+  a064=(a100*a014);
+  a015=(a015-a064);
+  a064=(a102*a024);
+  a015=(a015+a064);
+  if (res[0]!=0) res[0][65]=a015;
+  a024=(a098*a024);
+  a011=(a011*a078);
+  a039=(a039*a028);
+  a011=(a011+a039);
+  a039=(a063*a011);
+  a015=(a097*a051);
+  a039=(a039+a015);
+  a024=(a024-a039);
+  a042=(a058*a042);
+  a024=(a024+a042);
+  a014=(a059*a014);
+  a024=(a024-a014);
+  if (res[0]!=0) res[0][66]=a024;
+  a024=(a061*a051);
+  a014=(a053*a000);
+  a024=(a024+a014);
+  a042=(a003*a011);
+  a024=(a024-a042);
+  if (res[0]!=0) res[0][67]=a024;
+  a042=(a102*a011);
+  a015=(a098*a000);
+  a042=(a042+a015);
+  a015=(a021*a051);
+  a042=(a042+a015);
+  if (res[0]!=0) res[0][68]=a042;
+  a015=(a094*a000);
+  a064=(a096*a011);
+  a015=(a015-a064);
+  a064=(a049*a051);
+  a015=(a015+a064);
+  if (res[0]!=0) res[0][69]=a015;
+  a000=(a059*a000);
+  a064=(a079*a011);
+  a000=(a000-a064);
+  a064=(a077*a051);
+  a000=(a000+a064);
+  if (res[0]!=0) res[0][70]=a000;
+  a011=(a010*a011);
+  a011=(a011-a014);
+  a051=(a076*a051);
+  a011=(a011+a051);
+  if (res[0]!=0) res[0][71]=a011;
+  if (res[0]!=0) res[0][72]=a001;
+  if (res[0]!=0) res[0][73]=a001;
+  if (res[0]!=0) res[0][74]=a001;
+  if (res[0]!=0) res[0][75]=a001;
+  if (res[0]!=0) res[0][76]=a001;
+  if (res[0]!=0) res[0][77]=a001;
+  if (res[0]!=0) res[0][78]=a001;
+  if (res[0]!=0) res[0][79]=a001;
+  if (res[0]!=0) res[0][80]=a044;
+  a045=(-a045);
+  if (res[0]!=0) res[0][81]=a045;
+  if (res[0]!=0) res[0][82]=a006;
+  if (res[0]!=0) res[0][83]=a018;
+  if (res[0]!=0) res[0][84]=a036;
+  if (res[0]!=0) res[0][85]=a002;
+  if (res[0]!=0) res[0][86]=a025;
+  a047=(a047*a060);
+  a027=(a027-a047);
+  if (res[0]!=0) res[0][87]=a027;
+  a048=(a013*a048);
+  a048=(a048-a020);
+  if (res[0]!=0) res[0][88]=a048;
+  if (res[0]!=0) res[0][89]=a071;
+  if (res[0]!=0) res[0][90]=a056;
+  if (res[0]!=0) res[0][91]=a057;
+  if (res[0]!=0) res[0][92]=a052;
+  if (res[0]!=0) res[0][93]=a007;
+  a007=(a081*a009);
+  a065=(a065+a007);
+  a007=(a013*a068);
+  a052=(a034*a033);
+  a007=(a007+a052);
+  a082=(a082*a007);
+  a065=(a065-a082);
+  a013=(a013*a033);
+  a034=(a034*a068);
+  a013=(a013-a034);
+  a034=(a085*a013);
+  a065=(a065+a034);
+  if (res[0]!=0) res[0][94]=a065;
+  a065=(a050*a007);
+  a074=(a074+a065);
+  a087=(a087*a013);
+  a074=(a074+a087);
+  a087=(a029*a009);
+  a074=(a074-a087);
+  if (res[0]!=0) res[0][95]=a074;
+  if (res[0]!=0) res[0][96]=a040;
+  if (res[0]!=0) res[0][97]=a037;
+  if (res[0]!=0) res[0][98]=a035;
+  if (res[0]!=0) res[0][99]=a030;
+  if (res[0]!=0) res[0][100]=a041;
+  a041=(a009*a078);
+  a030=(a007*a028);
+  a041=(a041-a030);
+  a030=(a096*a041);
+  a038=(a038+a030);
+  a009=(a009*a028);
+  a007=(a007*a078);
+  a009=(a009+a007);
+  a100=(a100*a009);
+  a038=(a038-a100);
+  a100=(a102*a013);
+  a038=(a038+a100);
+  if (res[0]!=0) res[0][101]=a038;
+  a013=(a098*a013);
+  a013=(a013-a039);
+  a058=(a058*a041);
+  a013=(a013+a058);
+  a009=(a059*a009);
+  a013=(a013-a009);
+  if (res[0]!=0) res[0][102]=a013;
+  if (res[0]!=0) res[0][103]=a024;
+  if (res[0]!=0) res[0][104]=a042;
+  if (res[0]!=0) res[0][105]=a015;
+  if (res[0]!=0) res[0][106]=a000;
+  if (res[0]!=0) res[0][107]=a011;
+  if (res[0]!=0) res[0][108]=a001;
+  if (res[0]!=0) res[0][109]=a001;
+  if (res[0]!=0) res[0][110]=a001;
+  if (res[0]!=0) res[0][111]=a001;
+  if (res[0]!=0) res[0][112]=a001;
+  if (res[0]!=0) res[0][113]=a001;
+  if (res[0]!=0) res[0][114]=a001;
+  if (res[0]!=0) res[0][115]=a001;
+  if (res[0]!=0) res[0][116]=a001;
+  if (res[0]!=0) res[0][117]=a001;
+  if (res[0]!=0) res[0][118]=a001;
+  if (res[0]!=0) res[0][119]=a001;
+  if (res[0]!=0) res[0][120]=a001;
+  if (res[0]!=0) res[0][121]=a001;
+  if (res[0]!=0) res[0][122]=a001;
+  if (res[0]!=0) res[0][123]=a043;
+  a046=(-a046);
+  if (res[0]!=0) res[0][124]=a046;
+  if (res[0]!=0) res[0][125]=a062;
+  if (res[0]!=0) res[0][126]=a066;
+  if (res[0]!=0) res[0][127]=a072;
+  if (res[0]!=0) res[0][128]=a073;
+  if (res[0]!=0) res[0][129]=a012;
+  a012=(a069*a033);
+  if (res[0]!=0) res[0][130]=a012;
+  a069=(a069*a068);
+  a069=(-a069);
+  if (res[0]!=0) res[0][131]=a069;
+  a080=(a080*a033);
+  a092=(a092*a068);
+  a092=(a080+a092);
+  if (res[0]!=0) res[0][132]=a092;
+  a089=(a089*a033);
+  a085=(a085*a068);
+  a089=(a089-a085);
+  if (res[0]!=0) res[0][133]=a089;
+  a081=(a081*a068);
+  a029=(a029*a033);
+  a081=(a081+a029);
+  if (res[0]!=0) res[0][134]=a081;
+  a091=(a091*a068);
+  a091=(a091-a080);
+  if (res[0]!=0) res[0][135]=a091;
+  a026=(a026*a068);
+  a050=(a050*a033);
+  a026=(a026+a050);
+  if (res[0]!=0) res[0][136]=a026;
+  a026=(a084*a033);
+  a050=(a068*a028);
+  a091=(a063*a050);
+  a026=(a026+a091);
+  if (res[0]!=0) res[0][137]=a026;
+  a068=(a078*a068);
+  a026=(a063*a068);
+  a091=(a097*a033);
+  a026=(a026-a091);
+  if (res[0]!=0) res[0][138]=a026;
+  a026=(a061*a033);
+  a091=(a053*a050);
+  a026=(a026-a091);
+  a080=(a003*a068);
+  a026=(a026+a080);
+  if (res[0]!=0) res[0][139]=a026;
+  a026=(a021*a033);
+  a080=(a102*a068);
+  a081=(a098*a050);
+  a080=(a080+a081);
+  a026=(a026-a080);
+  if (res[0]!=0) res[0][140]=a026;
+  a026=(a096*a068);
+  a080=(a094*a050);
+  a026=(a026-a080);
+  a080=(a049*a033);
+  a026=(a026+a080);
+  if (res[0]!=0) res[0][141]=a026;
+  a026=(a079*a068);
+  a050=(a059*a050);
+  a026=(a026-a050);
+  a050=(a077*a033);
+  a026=(a026+a050);
+  if (res[0]!=0) res[0][142]=a026;
+  a068=(a010*a068);
+  a091=(a091-a068);
+  a033=(a076*a033);
+  a091=(a091+a033);
+  if (res[0]!=0) res[0][143]=a091;
+  if (res[0]!=0) res[0][144]=a001;
+  if (res[0]!=0) res[0][145]=a001;
+  if (res[0]!=0) res[0][146]=a001;
+  if (res[0]!=0) res[0][147]=a001;
+  if (res[0]!=0) res[0][148]=a001;
+  if (res[0]!=0) res[0][149]=a001;
+  if (res[0]!=0) res[0][150]=a001;
+  if (res[0]!=0) res[0][151]=a001;
+  if (res[0]!=0) res[0][152]=a001;
+  if (res[0]!=0) res[0][153]=a001;
+  if (res[0]!=0) res[0][154]=a001;
+  if (res[0]!=0) res[0][155]=a001;
+  if (res[0]!=0) res[0][156]=a001;
+  if (res[0]!=0) res[0][157]=a001;
+  if (res[0]!=0) res[0][158]=a001;
+  if (res[0]!=0) res[0][159]=a001;
+  if (res[0]!=0) res[0][160]=a001;
+  if (res[0]!=0) res[0][161]=a001;
+  if (res[0]!=0) res[0][162]=a001;
+  if (res[0]!=0) res[0][163]=a001;
+  if (res[0]!=0) res[0][164]=a001;
+  if (res[0]!=0) res[0][165]=a001;
+  if (res[0]!=0) res[0][166]=a063;
+  a067=(-a067);
+  if (res[0]!=0) res[0][167]=a067;
+  a088=(-a088);
+  if (res[0]!=0) res[0][168]=a088;
+  a090=(-a090);
+  if (res[0]!=0) res[0][169]=a090;
+  a055=(-a055);
+  if (res[0]!=0) res[0][170]=a055;
+  a075=(-a075);
+  if (res[0]!=0) res[0][171]=a075;
+  a086=(-a086);
+  if (res[0]!=0) res[0][172]=a086;
+  a086=(a063*a078);
+  if (res[0]!=0) res[0][173]=a086;
+  a063=(a063*a028);
+  a063=(-a063);
+  if (res[0]!=0) res[0][174]=a063;
+  a053=(a053*a078);
+  a003=(a003*a028);
+  a003=(a053+a003);
+  a003=(-a003);
+  if (res[0]!=0) res[0][175]=a003;
+  a102=(a102*a028);
+  a098=(a098*a078);
+  a102=(a102-a098);
+  if (res[0]!=0) res[0][176]=a102;
+  a096=(a096*a028);
+  a094=(a094*a078);
+  a096=(a096+a094);
+  a096=(-a096);
+  if (res[0]!=0) res[0][177]=a096;
+  a079=(a079*a028);
+  a059=(a059*a078);
+  a079=(a079+a059);
+  a079=(-a079);
+  if (res[0]!=0) res[0][178]=a079;
+  a010=(a010*a028);
+  a053=(a053+a010);
+  if (res[0]!=0) res[0][179]=a053;
+  if (res[0]!=0) res[0][180]=a001;
+  if (res[0]!=0) res[0][181]=a001;
+  if (res[0]!=0) res[0][182]=a001;
+  if (res[0]!=0) res[0][183]=a001;
+  if (res[0]!=0) res[0][184]=a001;
+  if (res[0]!=0) res[0][185]=a001;
+  if (res[0]!=0) res[0][186]=a001;
+  if (res[0]!=0) res[0][187]=a001;
+  if (res[0]!=0) res[0][188]=a001;
+  if (res[0]!=0) res[0][189]=a001;
+  if (res[0]!=0) res[0][190]=a001;
+  if (res[0]!=0) res[0][191]=a001;
+  if (res[0]!=0) res[0][192]=a001;
+  if (res[0]!=0) res[0][193]=a001;
+  if (res[0]!=0) res[0][194]=a001;
+  if (res[0]!=0) res[0][195]=a001;
+  if (res[0]!=0) res[0][196]=a001;
+  if (res[0]!=0) res[0][197]=a001;
+  if (res[0]!=0) res[0][198]=a001;
+  if (res[0]!=0) res[0][199]=a001;
+  if (res[0]!=0) res[0][200]=a001;
+  if (res[0]!=0) res[0][201]=a001;
+  if (res[0]!=0) res[0][202]=a001;
+  if (res[0]!=0) res[0][203]=a001;
+  if (res[0]!=0) res[0][204]=a001;
+  if (res[0]!=0) res[0][205]=a001;
+  if (res[0]!=0) res[0][206]=a001;
+  if (res[0]!=0) res[0][207]=a001;
+  if (res[0]!=0) res[0][208]=a001;
+  if (res[0]!=0) res[0][209]=a084;
+  a097=(-a097);
+  if (res[0]!=0) res[0][210]=a097;
+  if (res[0]!=0) res[0][211]=a061;
+  if (res[0]!=0) res[0][212]=a021;
+  if (res[0]!=0) res[0][213]=a049;
+  if (res[0]!=0) res[0][214]=a077;
+  if (res[0]!=0) res[0][215]=a076;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f21(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_passivity_regressor_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_base_passivity_regressor_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_base_passivity_regressor_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_base_passivity_regressor_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_dh_casadi_base_passivity_regressor_impl_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_dh_casadi_base_passivity_regressor_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real puma560_dh_casadi_base_passivity_regressor_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_dh_casadi_base_passivity_regressor_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "qd_r";
+    case 3: return "qdd_r";
+    case 4: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_dh_casadi_base_passivity_regressor_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "Y_r1";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_base_passivity_regressor_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_base_passivity_regressor_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s8;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_passivity_regressor_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_passivity_regressor_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

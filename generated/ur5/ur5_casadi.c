@@ -39,7 +39,11 @@ extern "C" {
 #define casadi_f15 CASADI_PREFIX(f15)
 #define casadi_f16 CASADI_PREFIX(f16)
 #define casadi_f17 CASADI_PREFIX(f17)
+#define casadi_f18 CASADI_PREFIX(f18)
+#define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -56,6 +60,7 @@ extern "C" {
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_s7 CASADI_PREFIX(s7)
+#define casadi_s8 CASADI_PREFIX(s8)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 
@@ -100,10 +105,11 @@ static const casadi_int casadi_s0[3] = {6, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
 static const casadi_int casadi_s2[3] = {36, 1, 1};
 static const casadi_int casadi_s3[3] = {29, 1, 1};
-static const casadi_int casadi_s4[3] = {16, 1, 1};
-static const casadi_int casadi_s5[3] = {360, 1, 1};
-static const casadi_int casadi_s6[3] = {60, 1, 1};
-static const casadi_int casadi_s7[3] = {216, 1, 1};
+static const casadi_int casadi_s4[3] = {12, 1, 1};
+static const casadi_int casadi_s5[3] = {16, 1, 1};
+static const casadi_int casadi_s6[3] = {360, 1, 1};
+static const casadi_int casadi_s7[3] = {60, 1, 1};
+static const casadi_int casadi_s8[3] = {216, 1, 1};
 
 /* ur5_casadi_mass_matrix_impl:(q[6],p)->(M[36]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -6256,8 +6262,868 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_fntsm_torque_impl_work_bytes(casadi_int *sz_
   return 0;
 }
 
-/* ur5_casadi_forward_kinematics_impl:(q[6])->(pose[16]) */
+/* ur5_casadi_computed_torque_impl:(q[6],qd[6],q_ref[6],qd_ref[6],qdd_ref[6],gains[12],p)->(tau[6]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83;
+  casadi_real a84, a85, a86, a87, a88, a89, a90, a91, a92, a93;
+  a00=6.6600000000000001e-03;
+  a01=arg[2]? arg[2][0] : 0;
+  a02=arg[0]? arg[0][0] : 0;
+  a01=(a01-a02);
+  a02=arg[5]? arg[5][0] : 0;
+  a01=(a01*a02);
+  a02=arg[3]? arg[3][0] : 0;
+  a03=arg[1]? arg[1][0] : 0;
+  a02=(a02-a03);
+  a04=arg[5]? arg[5][6] : 0;
+  a02=(a02*a04);
+  a01=(a01+a02);
+  a02=arg[4]? arg[4][0] : 0;
+  a01=(a01+a02);
+  a00=(a00*a01);
+  a02=1.5107400000000000e-02;
+  a04=arg[0]? arg[0][1] : 0;
+  a05=sin(a04);
+  a06=(a03*a05);
+  a07=(a02*a06);
+  a08=arg[1]? arg[1][1] : 0;
+  a09=(a07*a08);
+  a10=2.2689067591000001e-01;
+  a11=(a10*a08);
+  a12=(a06*a11);
+  a09=(a09-a12);
+  a12=cos(a04);
+  a13=(a12*a01);
+  a14=(a06*a08);
+  a13=(a13-a14);
+  a14=(a10*a13);
+  a09=(a09+a14);
+  a14=2.3500400000000004e+00;
+  a15=-1.3585000000000000e-01;
+  a16=casadi_sq(a03);
+  a16=(a15*a16);
+  a17=-2.8000000000000003e-01;
+  a18=(a17*a08);
+  a19=(a06*a18);
+  a19=(a16+a19);
+  a20=2.8000000000000003e-01;
+  a21=(a20*a13);
+  a19=(a19+a21);
+  a14=(a14*a19);
+  a09=(a09+a14);
+  a14=arg[1]? arg[1][2] : 0;
+  a19=(a08+a14);
+  a21=4.0949999999999997e-03;
+  a22=arg[0]? arg[0][2] : 0;
+  a23=cos(a22);
+  a24=(a06*a23);
+  a03=(a12*a03);
+  a25=sin(a22);
+  a26=(a03*a25);
+  a24=(a24+a26);
+  a26=(a21*a24);
+  a27=(a19*a26);
+  a28=4.9443313555999999e-02;
+  a29=(a28*a19);
+  a30=(a24*a29);
+  a27=(a27-a30);
+  a30=(a13*a23);
+  a31=(a01*a05);
+  a32=(a03*a08);
+  a31=(a31+a32);
+  a33=(a31*a25);
+  a30=(a30-a33);
+  a33=(a24*a14);
+  a30=(a30-a33);
+  a33=(a28*a30);
+  a27=(a27+a33);
+  a33=5.6875000000000009e-01;
+  a34=1.1970000000000000e-01;
+  a35=casadi_sq(a03);
+  a36=(a34*a35);
+  a16=(a16+a36);
+  a36=casadi_sq(a06);
+  a36=(a34*a36);
+  a16=(a16+a36);
+  a36=4.2499999999999999e-01;
+  a37=(a36*a06);
+  a38=(a37*a08);
+  a16=(a16-a38);
+  a38=(a36*a13);
+  a16=(a16+a38);
+  a38=-2.5000000000000006e-01;
+  a39=(a38*a19);
+  a40=(a24*a39);
+  a40=(a16+a40);
+  a41=2.5000000000000006e-01;
+  a42=(a41*a30);
+  a40=(a40+a42);
+  a33=(a33*a40);
+  a27=(a27+a33);
+  a33=arg[1]? arg[1][3] : 0;
+  a42=(a19+a33);
+  a43=1.1117275553100001e-01;
+  a44=arg[0]? arg[0][3] : 0;
+  a45=cos(a44);
+  a46=(a24*a45);
+  a47=(a03*a23);
+  a48=(a06*a25);
+  a47=(a47-a48);
+  a48=sin(a44);
+  a49=(a47*a48);
+  a46=(a46+a49);
+  a49=(a43*a46);
+  a50=(a42*a49);
+  a51=(a43*a42);
+  a52=(a46*a51);
+  a50=(a50-a52);
+  a52=2.1942000000000000e-01;
+  a53=(a30*a45);
+  a54=(a31*a23);
+  a55=(a13*a25);
+  a54=(a54+a55);
+  a55=(a47*a14);
+  a54=(a54+a55);
+  a55=(a54*a48);
+  a53=(a53-a55);
+  a55=(a46*a33);
+  a53=(a53-a55);
+  a55=(a52*a53);
+  a50=(a50+a55);
+  a55=arg[0]? arg[0][4] : 0;
+  a56=cos(a55);
+  a57=(a42*a56);
+  a58=sin(a55);
+  a59=(a46*a58);
+  a57=(a57-a59);
+  a59=(a46*a56);
+  a60=(a42*a58);
+  a59=(a59+a60);
+  a60=(a43*a59);
+  a61=(a57*a60);
+  a62=(a43*a57);
+  a63=(a59*a62);
+  a61=(a61-a63);
+  a63=arg[2]? arg[2][4] : 0;
+  a63=(a63-a55);
+  a55=arg[5]? arg[5][4] : 0;
+  a63=(a63*a55);
+  a55=arg[3]? arg[3][4] : 0;
+  a64=arg[1]? arg[1][4] : 0;
+  a55=(a55-a64);
+  a65=arg[5]? arg[5][10] : 0;
+  a55=(a55*a65);
+  a63=(a63+a55);
+  a55=arg[4]? arg[4][4] : 0;
+  a63=(a63+a55);
+  a63=(a53-a63);
+  a55=(a52*a63);
+  a61=(a61+a55);
+  a55=arg[1]? arg[1][5] : 0;
+  a65=(a57+a55);
+  a66=1.7136473145400000e-02;
+  a67=arg[0]? arg[0][5] : 0;
+  a68=cos(a67);
+  a69=(a59*a68);
+  a70=(a47*a45);
+  a71=(a24*a48);
+  a70=(a70-a71);
+  a71=(a70-a64);
+  a72=sin(a67);
+  a73=(a71*a72);
+  a69=(a69+a73);
+  a73=(a66*a69);
+  a74=(a65*a73);
+  a75=(a66*a65);
+  a76=(a69*a75);
+  a74=(a74-a76);
+  a76=3.3821999999999998e-02;
+  a77=(a63*a68);
+  a78=(a54*a45);
+  a79=(a30*a48);
+  a78=(a78+a79);
+  a79=(a70*a33);
+  a78=(a78+a79);
+  a79=(a78*a56);
+  a80=arg[2]? arg[2][1] : 0;
+  a80=(a80-a04);
+  a04=arg[5]? arg[5][1] : 0;
+  a80=(a80*a04);
+  a04=arg[3]? arg[3][1] : 0;
+  a04=(a04-a08);
+  a81=arg[5]? arg[5][7] : 0;
+  a04=(a04*a81);
+  a80=(a80+a04);
+  a04=arg[4]? arg[4][1] : 0;
+  a80=(a80+a04);
+  a04=arg[2]? arg[2][2] : 0;
+  a04=(a04-a22);
+  a22=arg[5]? arg[5][2] : 0;
+  a04=(a04*a22);
+  a22=arg[3]? arg[3][2] : 0;
+  a22=(a22-a14);
+  a14=arg[5]? arg[5][8] : 0;
+  a22=(a22*a14);
+  a04=(a04+a22);
+  a22=arg[4]? arg[4][2] : 0;
+  a04=(a04+a22);
+  a04=(a80+a04);
+  a22=arg[3]? arg[3][3] : 0;
+  a22=(a22-a33);
+  a33=arg[5]? arg[5][9] : 0;
+  a22=(a22*a33);
+  a33=arg[2]? arg[2][3] : 0;
+  a33=(a33-a44);
+  a44=arg[5]? arg[5][3] : 0;
+  a33=(a33*a44);
+  a22=(a22+a33);
+  a33=arg[4]? arg[4][3] : 0;
+  a22=(a22+a33);
+  a22=(a04+a22);
+  a33=(a22*a58);
+  a79=(a79+a33);
+  a33=(a57*a64);
+  a79=(a79+a33);
+  a33=(a79*a72);
+  a77=(a77-a33);
+  a33=(a69*a55);
+  a77=(a77-a33);
+  a77=(a76*a77);
+  a74=(a74+a77);
+  a77=(a74*a68);
+  a33=(a71*a68);
+  a44=(a59*a72);
+  a33=(a33-a44);
+  a76=(a76*a33);
+  a65=(a65*a76);
+  a75=(a33*a75);
+  a65=(a65-a75);
+  a75=(a79*a68);
+  a63=(a63*a72);
+  a75=(a75+a63);
+  a63=(a33*a55);
+  a75=(a75+a63);
+  a75=(a66*a75);
+  a65=(a65-a75);
+  a75=(a65*a72);
+  a77=(a77-a75);
+  a61=(a61+a77);
+  a77=-9.2999999999999999e-02;
+  a75=1.2190000000000001e+00;
+  a01=(a15*a01);
+  a63=(a01*a12);
+  a44=arg[6]? arg[6][0] : 0;
+  a14=(a44*a05);
+  a63=(a63-a14);
+  a14=-4.2499999999999999e-01;
+  a35=(a14*a35);
+  a81=casadi_sq(a08);
+  a81=(a14*a81);
+  a35=(a35+a81);
+  a81=-1.1970000000000000e-01;
+  a82=(a81*a06);
+  a82=(a82*a08);
+  a35=(a35-a82);
+  a35=(a63+a35);
+  a13=(a34*a13);
+  a35=(a35+a13);
+  a13=(a35*a23);
+  a44=(a12*a44);
+  a01=(a01*a05);
+  a44=(a44+a01);
+  a32=(a81*a32);
+  a37=(a03*a37);
+  a32=(a32-a37);
+  a32=(a44+a32);
+  a37=(a81*a31);
+  a32=(a32-a37);
+  a37=(a14*a80);
+  a32=(a32+a37);
+  a37=(a32*a25);
+  a13=(a13-a37);
+  a37=-3.9225000000000004e-01;
+  a01=casadi_sq(a47);
+  a01=(a37*a01);
+  a82=casadi_sq(a19);
+  a82=(a37*a82);
+  a01=(a01+a82);
+  a01=(a13+a01);
+  a82=(a01*a45);
+  a35=(a35*a25);
+  a32=(a32*a23);
+  a35=(a35+a32);
+  a32=3.9225000000000004e-01;
+  a83=(a32*a47);
+  a83=(a24*a83);
+  a83=(a35-a83);
+  a84=(a37*a04);
+  a83=(a83+a84);
+  a84=(a83*a48);
+  a82=(a82-a84);
+  a84=9.2999999999999999e-02;
+  a85=(a84*a46);
+  a85=(a42*a85);
+  a85=(a82-a85);
+  a53=(a77*a53);
+  a85=(a85+a53);
+  a53=(a85*a56);
+  a86=(a32*a24);
+  a86=(a86*a19);
+  a16=(a16-a86);
+  a30=(a32*a30);
+  a16=(a16+a30);
+  a30=casadi_sq(a46);
+  a30=(a77*a30);
+  a86=casadi_sq(a70);
+  a86=(a77*a86);
+  a30=(a30+a86);
+  a30=(a16+a30);
+  a86=(a30*a58);
+  a53=(a53-a86);
+  a86=(a75*a53);
+  a87=1.8790000000000001e-01;
+  a88=-9.4649999999999998e-02;
+  a89=(a88*a59);
+  a89=(a89*a71);
+  a53=(a53-a89);
+  a89=(a22*a56);
+  a90=(a78*a58);
+  a89=(a89-a90);
+  a64=(a59*a64);
+  a89=(a89-a64);
+  a64=(a88*a89);
+  a53=(a53+a64);
+  a64=(a53*a68);
+  a01=(a01*a48);
+  a83=(a83*a45);
+  a01=(a01+a83);
+  a83=(a84*a70);
+  a83=(a83*a42);
+  a83=(a01+a83);
+  a90=(a84*a78);
+  a83=(a83-a90);
+  a90=9.4649999999999998e-02;
+  a91=casadi_sq(a59);
+  a91=(a90*a91);
+  a92=casadi_sq(a57);
+  a92=(a90*a92);
+  a91=(a91+a92);
+  a91=(a83+a91);
+  a92=(a91*a72);
+  a64=(a64-a92);
+  a64=(a87*a64);
+  a92=(a64*a68);
+  a53=(a53*a72);
+  a91=(a91*a68);
+  a53=(a53+a91);
+  a53=(a87*a53);
+  a91=(a53*a72);
+  a92=(a92+a91);
+  a86=(a86+a92);
+  a91=(a86*a56);
+  a85=(a85*a58);
+  a30=(a30*a56);
+  a85=(a85+a30);
+  a30=(a75*a85);
+  a93=(a88*a57);
+  a93=(a71*a93);
+  a85=(a85+a93);
+  a90=(a90*a79);
+  a85=(a85-a90);
+  a87=(a87*a85);
+  a30=(a30+a87);
+  a87=(a30*a58);
+  a91=(a91+a87);
+  a77=(a77*a91);
+  a77=(a61+a77);
+  a50=(a50+a77);
+  a77=(a50*a45);
+  a87=(a52*a70);
+  a42=(a42*a87);
+  a51=(a70*a51);
+  a42=(a42-a51);
+  a78=(a43*a78);
+  a42=(a42-a78);
+  a52=(a52*a71);
+  a57=(a57*a52);
+  a62=(a71*a62);
+  a57=(a57-a62);
+  a79=(a43*a79);
+  a57=(a57-a79);
+  a65=(a65*a68);
+  a74=(a74*a72);
+  a65=(a65+a74);
+  a74=1.7784734999999999e-02;
+  a74=(a74*a85);
+  a65=(a65+a74);
+  a57=(a57+a65);
+  a65=(a57*a56);
+  a59=(a59*a52);
+  a71=(a71*a60);
+  a59=(a59-a71);
+  a71=(a43*a89);
+  a59=(a59+a71);
+  a69=(a69*a76);
+  a33=(a33*a73);
+  a69=(a69-a33);
+  a33=arg[2]? arg[2][5] : 0;
+  a33=(a33-a67);
+  a67=arg[5]? arg[5][5] : 0;
+  a33=(a33*a67);
+  a67=arg[3]? arg[3][5] : 0;
+  a67=(a67-a55);
+  a55=arg[5]? arg[5][11] : 0;
+  a67=(a67*a55);
+  a33=(a33+a67);
+  a67=arg[4]? arg[4][5] : 0;
+  a33=(a33+a67);
+  a89=(a89+a33);
+  a66=(a66*a89);
+  a69=(a69+a66);
+  a88=(a88*a92);
+  a88=(a69+a88);
+  a59=(a59+a88);
+  a88=(a59*a58);
+  a65=(a65+a88);
+  a83=(a75*a83);
+  a53=(a53*a68);
+  a64=(a64*a72);
+  a53=(a53-a64);
+  a83=(a83+a53);
+  a84=(a84*a83);
+  a65=(a65+a84);
+  a42=(a42+a65);
+  a65=(a42*a48);
+  a77=(a77-a65);
+  a16=(a75*a16);
+  a30=(a30*a56);
+  a86=(a86*a58);
+  a30=(a30-a86);
+  a16=(a16+a30);
+  a32=(a32*a16);
+  a77=(a77+a32);
+  a27=(a27+a77);
+  a77=(a27*a23);
+  a32=(a28*a47);
+  a30=(a19*a32);
+  a29=(a47*a29);
+  a30=(a30-a29);
+  a21=(a21*a54);
+  a30=(a30-a21);
+  a42=(a42*a45);
+  a50=(a50*a48);
+  a42=(a42+a50);
+  a30=(a30+a42);
+  a42=(a30*a25);
+  a77=(a77-a42);
+  a42=2.2749999999999999e+00;
+  a19=(a19*a39);
+  a41=(a41*a47);
+  a39=(a47*a41);
+  a19=(a19-a39);
+  a13=(a13+a19);
+  a13=(a42*a13);
+  a82=(a75*a82);
+  a82=(a82+a91);
+  a91=(a82*a45);
+  a75=(a75*a01);
+  a75=(a75+a83);
+  a83=(a75*a48);
+  a91=(a91+a83);
+  a13=(a13+a91);
+  a91=(a13*a23);
+  a41=(a24*a41);
+  a35=(a35-a41);
+  a38=(a38*a04);
+  a35=(a35+a38);
+  a38=(a42*a35);
+  a75=(a75*a45);
+  a82=(a82*a48);
+  a75=(a75-a82);
+  a38=(a38+a75);
+  a82=(a38*a25);
+  a91=(a91+a82);
+  a34=(a34*a91);
+  a77=(a77+a34);
+  a42=(a42*a40);
+  a42=(a42+a16);
+  a36=(a36*a42);
+  a77=(a77+a36);
+  a09=(a09+a77);
+  a09=(a09*a12);
+  a77=(a10*a03);
+  a36=(a77*a08);
+  a11=(a03*a11);
+  a36=(a36-a11);
+  a02=(a02*a31);
+  a36=(a36-a02);
+  a30=(a30*a23);
+  a27=(a27*a25);
+  a30=(a30+a27);
+  a38=(a38*a23);
+  a13=(a13*a25);
+  a38=(a38-a13);
+  a81=(a81*a38);
+  a30=(a30+a81);
+  a36=(a36+a30);
+  a36=(a36*a05);
+  a09=(a09-a36);
+  a36=8.3930000000000007e+00;
+  a18=(a18*a08);
+  a20=(a20*a03);
+  a08=(a03*a20);
+  a18=(a18-a08);
+  a63=(a63+a18);
+  a63=(a36*a63);
+  a63=(a63+a91);
+  a63=(a63*a12);
+  a20=(a06*a20);
+  a44=(a44-a20);
+  a17=(a17*a80);
+  a44=(a44+a17);
+  a36=(a36*a44);
+  a36=(a36+a38);
+  a36=(a36*a05);
+  a63=(a63+a36);
+  a15=(a15*a63);
+  a09=(a09+a15);
+  a00=(a00+a09);
+  if (res[0]!=0) res[0][0]=a00;
+  a06=(a06*a77);
+  a03=(a03*a07);
+  a06=(a06-a03);
+  a10=(a10*a80);
+  a06=(a06+a10);
+  a10=-2.3500400000000004e+00;
+  a10=(a10*a44);
+  a06=(a06+a10);
+  a24=(a24*a32);
+  a47=(a47*a26);
+  a24=(a24-a47);
+  a28=(a28*a04);
+  a24=(a24+a28);
+  a28=-5.6875000000000009e-01;
+  a28=(a28*a35);
+  a24=(a24+a28);
+  a46=(a46*a87);
+  a70=(a70*a49);
+  a46=(a46-a70);
+  a43=(a43*a22);
+  a46=(a46+a43);
+  a59=(a59*a56);
+  a57=(a57*a58);
+  a59=(a59-a57);
+  a46=(a46+a59);
+  a37=(a37*a75);
+  a37=(a46+a37);
+  a24=(a24+a37);
+  a14=(a14*a38);
+  a14=(a24+a14);
+  a06=(a06+a14);
+  if (res[0]!=0) res[0][1]=a06;
+  if (res[0]!=0) res[0][2]=a24;
+  if (res[0]!=0) res[0][3]=a46;
+  a61=(-a61);
+  if (res[0]!=0) res[0][4]=a61;
+  if (res[0]!=0) res[0][5]=a69;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_computed_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_computed_torque_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_computed_torque_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_computed_torque_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_computed_torque_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_computed_torque_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_computed_torque_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real ur5_casadi_computed_torque_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_computed_torque_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_computed_torque_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_computed_torque_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s4;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_computed_torque_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_computed_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_computed_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* ur5_casadi_pd_gravity_impl:(q[6],qd[6],q_ref[6],qd_ref[6],qdd_ref[6],gains[12],p)->(tau[6]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14;
+  a00=arg[2]? arg[2][0] : 0;
+  a01=arg[0]? arg[0][0] : 0;
+  a00=(a00-a01);
+  a01=arg[5]? arg[5][0] : 0;
+  a00=(a00*a01);
+  a01=arg[3]? arg[3][0] : 0;
+  a02=arg[1]? arg[1][0] : 0;
+  a01=(a01-a02);
+  a02=arg[5]? arg[5][6] : 0;
+  a01=(a01*a02);
+  a00=(a00+a01);
+  if (res[0]!=0) res[0][0]=a00;
+  a00=arg[2]? arg[2][1] : 0;
+  a01=arg[0]? arg[0][1] : 0;
+  a00=(a00-a01);
+  a02=arg[5]? arg[5][1] : 0;
+  a00=(a00*a02);
+  a02=arg[3]? arg[3][1] : 0;
+  a03=arg[1]? arg[1][1] : 0;
+  a02=(a02-a03);
+  a03=arg[5]? arg[5][7] : 0;
+  a02=(a02*a03);
+  a00=(a00+a02);
+  a02=cos(a01);
+  a03=arg[6]? arg[6][0] : 0;
+  a02=(a02*a03);
+  a04=4.4329225000000001e+00;
+  a05=-1.7784734999999999e-02;
+  a06=arg[0]? arg[0][3] : 0;
+  a07=cos(a06);
+  a08=(a05*a07);
+  a09=arg[0]? arg[0][2] : 0;
+  a10=sin(a09);
+  a11=(a08*a10);
+  a12=1.5987592750000004e+00;
+  a13=sin(a06);
+  a05=(a05*a13);
+  a12=(a12+a05);
+  a05=cos(a09);
+  a14=(a12*a05);
+  a11=(a11+a14);
+  a04=(a04+a11);
+  a04=(a02*a04);
+  a01=sin(a01);
+  a03=(a03*a01);
+  a01=(a08*a05);
+  a11=(a12*a10);
+  a01=(a01-a11);
+  a01=(a03*a01);
+  a04=(a04+a01);
+  a00=(a00-a04);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=arg[2]? arg[2][2] : 0;
+  a00=(a00-a09);
+  a09=arg[5]? arg[5][2] : 0;
+  a00=(a00*a09);
+  a09=arg[3]? arg[3][2] : 0;
+  a04=arg[1]? arg[1][2] : 0;
+  a09=(a09-a04);
+  a04=arg[5]? arg[5][8] : 0;
+  a09=(a09*a04);
+  a00=(a00+a09);
+  a09=(a03*a10);
+  a04=(a02*a05);
+  a09=(a09-a04);
+  a12=(a09*a12);
+  a03=(a03*a05);
+  a02=(a02*a10);
+  a03=(a03+a02);
+  a08=(a03*a08);
+  a12=(a12-a08);
+  a00=(a00+a12);
+  if (res[0]!=0) res[0][2]=a00;
+  a00=arg[3]? arg[3][3] : 0;
+  a12=arg[1]? arg[1][3] : 0;
+  a00=(a00-a12);
+  a12=arg[5]? arg[5][9] : 0;
+  a00=(a00*a12);
+  a12=arg[2]? arg[2][3] : 0;
+  a12=(a12-a06);
+  a06=arg[5]? arg[5][3] : 0;
+  a12=(a12*a06);
+  a00=(a00+a12);
+  a12=1.7784734999999999e-02;
+  a03=(a03*a07);
+  a09=(a09*a13);
+  a03=(a03-a09);
+  a12=(a12*a03);
+  a00=(a00+a12);
+  if (res[0]!=0) res[0][3]=a00;
+  a00=arg[2]? arg[2][4] : 0;
+  a12=arg[0]? arg[0][4] : 0;
+  a00=(a00-a12);
+  a12=arg[5]? arg[5][4] : 0;
+  a00=(a00*a12);
+  a12=arg[3]? arg[3][4] : 0;
+  a03=arg[1]? arg[1][4] : 0;
+  a12=(a12-a03);
+  a03=arg[5]? arg[5][10] : 0;
+  a12=(a12*a03);
+  a00=(a00+a12);
+  if (res[0]!=0) res[0][4]=a00;
+  a00=arg[2]? arg[2][5] : 0;
+  a12=arg[0]? arg[0][5] : 0;
+  a00=(a00-a12);
+  a12=arg[5]? arg[5][5] : 0;
+  a00=(a00*a12);
+  a12=arg[3]? arg[3][5] : 0;
+  a03=arg[1]? arg[1][5] : 0;
+  a12=(a12-a03);
+  a03=arg[5]? arg[5][11] : 0;
+  a12=(a12*a03);
+  a00=(a00+a12);
+  if (res[0]!=0) res[0][5]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_pd_gravity_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f10(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_pd_gravity_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_pd_gravity_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_pd_gravity_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_pd_gravity_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_pd_gravity_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_pd_gravity_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real ur5_casadi_pd_gravity_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_pd_gravity_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "q_ref";
+    case 3: return "qd_ref";
+    case 4: return "qdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_pd_gravity_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_pd_gravity_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s4;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_pd_gravity_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_pd_gravity_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_pd_gravity_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* ur5_casadi_forward_kinematics_impl:(q[6])->(pose[16]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
   a00=arg[0]? arg[0][0] : 0;
@@ -6421,7 +7287,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_forward_kinematics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_forward_kinematics_impl_checkout(void) {
@@ -6470,7 +7336,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_forward_kinematics_impl_sparsi
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_forward_kinematics_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s5;
     default: return 0;
   }
 }
@@ -6492,7 +7358,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_forward_kinematics_impl_work_bytes(casadi_in
 }
 
 /* ur5_casadi_jacobian_world_impl:(q[6])->(J[36]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24;
@@ -6683,7 +7549,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_world_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_world_impl_checkout(void) {
@@ -6754,7 +7620,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_world_impl_work_bytes(casadi_int *s
 }
 
 /* ur5_casadi_jacobian_local_impl:(q[6])->(J[36]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34;
@@ -7109,7 +7975,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_local_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_local_impl_checkout(void) {
@@ -7180,7 +8046,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_local_impl_work_bytes(casadi_int *s
 }
 
 /* ur5_casadi_jacobian_local_world_aligned_impl:(q[6])->(J[36]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27;
@@ -7390,7 +8256,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_local_world_aligned_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_local_world_aligned_impl_checkout(void) {
@@ -7461,7 +8327,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_local_world_aligned_impl_work_bytes
 }
 
 /* ur5_casadi_jacobian_dot_qd_impl:(q[6],qd[6])->(a[6]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -7807,7 +8673,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_dot_qd_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_dot_qd_impl_checkout(void) {
@@ -7880,7 +8746,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_dot_qd_impl_work_bytes(casadi_int *
 }
 
 /* ur5_casadi_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y[360]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -9160,7 +10026,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_regressor_impl_checkout(void) {
@@ -9215,7 +10081,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_regressor_impl_sparsity_in(cas
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -9237,7 +10103,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_regressor_impl_work_bytes(casadi_int *sz_arg
 }
 
 /* ur5_casadi_standard_parameters_impl:(p)->(pi[60]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=3.7000000000000002e+00;
   if (res[0]!=0) res[0][0]=a0;
@@ -9321,7 +10187,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_standard_parameters_impl_checkout(void) {
@@ -9370,7 +10236,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_standard_parameters_impl_spars
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_standard_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -9392,7 +10258,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_standard_parameters_impl_work_bytes(casadi_i
 }
 
 /* ur5_casadi_base_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y1[216]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -10355,7 +11221,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_regressor_impl_checkout(void) {
@@ -10410,7 +11276,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_regressor_impl_sparsity_i
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -10432,7 +11298,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_base_regressor_impl_work_bytes(casadi_int *s
 }
 
 /* ur5_casadi_base_parameters_impl:(pi[60])->(pi_b[36]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12;
   a00=arg[0]? arg[0][9] : 0;
@@ -10634,7 +11500,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_parameters_impl_checkout(void) {
@@ -10676,7 +11542,7 @@ CASADI_SYMBOL_EXPORT const char* ur5_casadi_base_parameters_impl_name_out(casadi
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_parameters_impl_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -10698,6 +11564,2668 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_base_parameters_impl_work(casadi_int *sz_arg
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_parameters_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* ur5_casadi_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r[360]) */
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105;
+  a000=0.;
+  if (res[0]!=0) res[0][0]=a000;
+  if (res[0]!=0) res[0][1]=a000;
+  if (res[0]!=0) res[0][2]=a000;
+  if (res[0]!=0) res[0][3]=a000;
+  if (res[0]!=0) res[0][4]=a000;
+  if (res[0]!=0) res[0][5]=a000;
+  if (res[0]!=0) res[0][6]=a000;
+  if (res[0]!=0) res[0][7]=a000;
+  if (res[0]!=0) res[0][8]=a000;
+  a001=arg[3]? arg[3][0] : 0;
+  if (res[0]!=0) res[0][9]=a001;
+  a002=-1.3585000000000000e-01;
+  a003=arg[0]? arg[0][1] : 0;
+  a004=cos(a003);
+  a005=(a002*a004);
+  a006=(a002*a001);
+  a007=(a006*a004);
+  a008=arg[4]? arg[4][0] : 0;
+  a003=sin(a003);
+  a009=(a008*a003);
+  a007=(a007-a009);
+  a009=(a005*a007);
+  a010=(a002*a003);
+  a006=(a006*a003);
+  a008=(a004*a008);
+  a006=(a006+a008);
+  a008=(a010*a006);
+  a009=(a009+a008);
+  if (res[0]!=0) res[0][10]=a009;
+  a009=arg[2]? arg[2][0] : 0;
+  a008=(a009*a003);
+  a011=arg[1]? arg[1][0] : 0;
+  a012=(a011*a003);
+  a013=(a008*a012);
+  a014=(a004*a009);
+  a015=(a004*a011);
+  a016=(a014*a015);
+  a017=(a013+a016);
+  a018=arg[1]? arg[1][1] : 0;
+  a019=arg[2]? arg[2][1] : 0;
+  a020=(a018*a019);
+  a017=(a017+a020);
+  a021=(a013-a017);
+  a021=(a005*a021);
+  a011=(a011*a009);
+  a002=(a002*a011);
+  a011=(a002*a004);
+  a021=(a021+a011);
+  a011=arg[3]? arg[3][1] : 0;
+  a009=(a008*a015);
+  a022=(a011+a009);
+  a023=(a022*a010);
+  a021=(a021-a023);
+  if (res[0]!=0) res[0][11]=a021;
+  a021=(a001*a003);
+  a023=(a010*a021);
+  a001=(a004*a001);
+  a024=(a005*a001);
+  a023=(a023+a024);
+  a024=(a007*a004);
+  a023=(a023+a024);
+  a024=(a006*a003);
+  a023=(a023+a024);
+  a023=(-a023);
+  if (res[0]!=0) res[0][12]=a023;
+  a023=(a014*a012);
+  a024=(a011-a023);
+  a025=(a005*a024);
+  a017=(a016-a017);
+  a017=(a010*a017);
+  a025=(a025+a017);
+  a017=(a002*a003);
+  a025=(a025+a017);
+  if (res[0]!=0) res[0][13]=a025;
+  a025=5.0000000000000000e-01;
+  a017=(a008*a018);
+  a026=(a025*a017);
+  a027=-5.0000000000000000e-01;
+  a028=(a012*a019);
+  a029=(a027*a028);
+  a030=(a026-a029);
+  a030=(a030*a004);
+  a031=(a014*a018);
+  a032=(a027*a031);
+  a033=(a015*a019);
+  a034=(a025*a033);
+  a035=(a032+a034);
+  a036=(a021+a033);
+  a035=(a035-a036);
+  a035=(a035*a003);
+  a035=(a030-a035);
+  if (res[0]!=0) res[0][14]=a035;
+  a035=(a013-a020);
+  a035=(a035*a004);
+  a022=(a022*a003);
+  a035=(a035-a022);
+  if (res[0]!=0) res[0][15]=a035;
+  a031=(a036+a031);
+  a031=(a031*a004);
+  a035=(a001-a028);
+  a022=(a035-a017);
+  a022=(a022*a003);
+  a031=(a031+a022);
+  a031=(-a031);
+  if (res[0]!=0) res[0][16]=a031;
+  a032=(a032-a034);
+  a032=(a032*a003);
+  a030=(a030+a032);
+  a030=(-a030);
+  if (res[0]!=0) res[0][17]=a030;
+  a024=(a024*a004);
+  a030=(a020-a016);
+  a030=(a030*a003);
+  a024=(a024-a030);
+  if (res[0]!=0) res[0][18]=a024;
+  a029=(a029+a026);
+  a029=(a035-a029);
+  a029=(a029*a004);
+  a032=(a032+a029);
+  if (res[0]!=0) res[0][19]=a032;
+  a032=4.2499999999999999e-01;
+  a029=(a032*a004);
+  a026=1.1970000000000000e-01;
+  a024=(a026*a013);
+  a002=(a002+a024);
+  a024=(a026*a016);
+  a002=(a002+a024);
+  a017=(a032*a017);
+  a002=(a002-a017);
+  a017=(a032*a035);
+  a002=(a002+a017);
+  a017=(a029*a002);
+  a024=(a026*a004);
+  a005=(a005+a024);
+  a024=arg[0]? arg[0][2] : 0;
+  a030=cos(a024);
+  a034=(a005*a030);
+  a031=(a026*a003);
+  a010=(a010+a031);
+  a024=sin(a024);
+  a031=(a010*a024);
+  a034=(a034-a031);
+  a026=(a026*a035);
+  a026=(a007+a026);
+  a031=-1.1970000000000000e-01;
+  a028=(a031*a028);
+  a026=(a026-a028);
+  a028=-4.2499999999999999e-01;
+  a022=(a028*a016);
+  a026=(a026+a022);
+  a020=(a028*a020);
+  a026=(a026+a020);
+  a020=(a026*a030);
+  a022=(a032*a009);
+  a022=(a006-a022);
+  a033=(a031*a033);
+  a022=(a022+a033);
+  a031=(a031*a036);
+  a022=(a022-a031);
+  a031=(a028*a011);
+  a022=(a022+a031);
+  a031=(a022*a024);
+  a020=(a020-a031);
+  a031=(a034*a020);
+  a017=(a017+a031);
+  a005=(a005*a024);
+  a010=(a010*a030);
+  a005=(a005+a010);
+  a026=(a026*a024);
+  a022=(a022*a030);
+  a026=(a026+a022);
+  a022=(a005*a026);
+  a017=(a017+a022);
+  if (res[0]!=0) res[0][20]=a017;
+  a017=(a035*a030);
+  a022=(a036*a024);
+  a017=(a017-a022);
+  a022=(a012*a030);
+  a010=(a015*a024);
+  a022=(a022+a010);
+  a010=arg[2]? arg[2][2] : 0;
+  a031=(a022*a010);
+  a017=(a017-a031);
+  a031=arg[1]? arg[1][2] : 0;
+  a018=(a018+a031);
+  a031=(a008*a030);
+  a033=(a014*a024);
+  a031=(a031+a033);
+  a033=(a018*a031);
+  a037=(a017-a033);
+  a038=(a029*a037);
+  a039=(a004*a030);
+  a040=(a003*a024);
+  a039=(a039-a040);
+  a040=(a039*a002);
+  a038=(a038+a040);
+  a015=(a015*a030);
+  a012=(a012*a024);
+  a015=(a015-a012);
+  a014=(a014*a030);
+  a008=(a008*a024);
+  a014=(a014-a008);
+  a008=(a015*a014);
+  a019=(a019+a010);
+  a012=(a018*a019);
+  a040=(a008+a012);
+  a041=(a034*a040);
+  a038=(a038-a041);
+  a041=arg[3]? arg[3][2] : 0;
+  a041=(a011+a041);
+  a042=(a015*a031);
+  a043=(a041+a042);
+  a044=(a005*a043);
+  a038=(a038-a044);
+  if (res[0]!=0) res[0][21]=a038;
+  a038=(a022*a031);
+  a044=(a040+a038);
+  a045=(a012-a044);
+  a045=(a029*a045);
+  a004=(a004*a024);
+  a003=(a030*a003);
+  a004=(a004+a003);
+  a003=(a004*a026);
+  a045=(a045-a003);
+  a003=(a015*a019);
+  a036=(a036*a030);
+  a035=(a035*a024);
+  a036=(a036+a035);
+  a010=(a015*a010);
+  a036=(a036+a010);
+  a010=(a003-a036);
+  a035=(a005*a010);
+  a045=(a045+a035);
+  a035=(a039*a020);
+  a045=(a045-a035);
+  a035=(a022*a019);
+  a046=(a017+a035);
+  a047=(a034*a046);
+  a045=(a045-a047);
+  if (res[0]!=0) res[0][22]=a045;
+  a045=(a022*a014);
+  a047=(a041-a045);
+  a048=(a034*a047);
+  a044=(a008-a044);
+  a049=(a005*a044);
+  a048=(a048+a049);
+  a049=(a018*a014);
+  a050=(a036+a049);
+  a051=(a029*a050);
+  a048=(a048+a051);
+  a051=(a004*a002);
+  a048=(a048+a051);
+  if (res[0]!=0) res[0][23]=a048;
+  a048=(a025*a033);
+  a035=(a027*a035);
+  a051=(a048-a035);
+  a051=(a039*a051);
+  a003=(a025*a003);
+  a049=(a027*a049);
+  a052=(a003+a049);
+  a052=(a052-a036);
+  a052=(a004*a052);
+  a052=(a051-a052);
+  if (res[0]!=0) res[0][24]=a052;
+  a052=(a038-a012);
+  a052=(a039*a052);
+  a053=(a004*a043);
+  a052=(a052-a053);
+  if (res[0]!=0) res[0][25]=a052;
+  a037=(a004*a037);
+  a050=(a039*a050);
+  a037=(a037+a050);
+  a037=(-a037);
+  if (res[0]!=0) res[0][26]=a037;
+  a049=(a049-a003);
+  a049=(a004*a049);
+  a051=(a049+a051);
+  a051=(-a051);
+  if (res[0]!=0) res[0][27]=a051;
+  a051=(a039*a047);
+  a003=(a012-a008);
+  a003=(a004*a003);
+  a051=(a051-a003);
+  if (res[0]!=0) res[0][28]=a051;
+  a048=(a048+a035);
+  a048=(a017-a048);
+  a048=(a039*a048);
+  a049=(a049+a048);
+  if (res[0]!=0) res[0][29]=a049;
+  a049=3.9225000000000004e-01;
+  a048=(a049*a039);
+  a029=(a029+a048);
+  a033=(a049*a033);
+  a002=(a002-a033);
+  a033=(a049*a017);
+  a002=(a002+a033);
+  a033=(a029*a002);
+  a048=arg[0]? arg[0][3] : 0;
+  a035=cos(a048);
+  a051=(a034*a035);
+  a048=sin(a048);
+  a003=(a005*a048);
+  a051=(a051-a003);
+  a003=-3.9225000000000004e-01;
+  a037=(a003*a008);
+  a037=(a020+a037);
+  a012=(a003*a012);
+  a037=(a037+a012);
+  a012=(a037*a035);
+  a050=(a049*a042);
+  a050=(a026-a050);
+  a052=(a003*a041);
+  a050=(a050+a052);
+  a052=(a050*a048);
+  a012=(a012-a052);
+  a052=(a051*a012);
+  a033=(a033+a052);
+  a034=(a034*a048);
+  a005=(a005*a035);
+  a034=(a034+a005);
+  a037=(a037*a048);
+  a050=(a050*a035);
+  a037=(a037+a050);
+  a050=(a034*a037);
+  a033=(a033+a050);
+  if (res[0]!=0) res[0][30]=a033;
+  a033=(a017*a035);
+  a050=(a036*a048);
+  a033=(a033-a050);
+  a050=(a022*a035);
+  a005=(a015*a048);
+  a050=(a050+a005);
+  a005=arg[2]? arg[2][3] : 0;
+  a052=(a050*a005);
+  a033=(a033-a052);
+  a052=arg[1]? arg[1][3] : 0;
+  a018=(a018+a052);
+  a052=(a031*a035);
+  a053=(a014*a048);
+  a052=(a052+a053);
+  a053=(a018*a052);
+  a054=(a033-a053);
+  a055=(a029*a054);
+  a015=(a015*a035);
+  a022=(a022*a048);
+  a015=(a015-a022);
+  a014=(a014*a035);
+  a031=(a031*a048);
+  a014=(a014-a031);
+  a031=(a015*a014);
+  a019=(a019+a005);
+  a022=(a018*a019);
+  a056=(a031+a022);
+  a057=(a056*a051);
+  a055=(a055-a057);
+  a057=(a039*a035);
+  a058=(a004*a048);
+  a057=(a057-a058);
+  a058=(a057*a002);
+  a055=(a055+a058);
+  a058=arg[3]? arg[3][3] : 0;
+  a058=(a041+a058);
+  a059=(a015*a052);
+  a060=(a058+a059);
+  a061=(a034*a060);
+  a055=(a055-a061);
+  if (res[0]!=0) res[0][31]=a055;
+  a055=(a050*a052);
+  a061=(a056+a055);
+  a062=(a022-a061);
+  a062=(a062*a029);
+  a004=(a004*a035);
+  a039=(a039*a048);
+  a004=(a004+a039);
+  a039=(a004*a037);
+  a062=(a062-a039);
+  a039=(a015*a019);
+  a036=(a036*a035);
+  a017=(a017*a048);
+  a036=(a036+a017);
+  a005=(a015*a005);
+  a036=(a036+a005);
+  a005=(a039-a036);
+  a017=(a034*a005);
+  a062=(a062+a017);
+  a017=(a057*a012);
+  a062=(a062-a017);
+  a017=(a050*a019);
+  a063=(a033+a017);
+  a064=(a051*a063);
+  a062=(a062-a064);
+  if (res[0]!=0) res[0][32]=a062;
+  a061=(a031-a061);
+  a062=(a061*a034);
+  a064=(a050*a014);
+  a065=(a058-a064);
+  a066=(a051*a065);
+  a062=(a062+a066);
+  a066=(a018*a014);
+  a067=(a036+a066);
+  a068=(a029*a067);
+  a062=(a062+a068);
+  a068=(a004*a002);
+  a062=(a062+a068);
+  if (res[0]!=0) res[0][33]=a062;
+  a053=(a025*a053);
+  a062=(a027*a017);
+  a068=(a053-a062);
+  a068=(a057*a068);
+  a066=(a027*a066);
+  a069=(a025*a039);
+  a070=(a066+a069);
+  a070=(a070-a036);
+  a070=(a004*a070);
+  a070=(a068-a070);
+  if (res[0]!=0) res[0][34]=a070;
+  a070=(a055-a022);
+  a070=(a057*a070);
+  a071=(a004*a060);
+  a070=(a070-a071);
+  if (res[0]!=0) res[0][35]=a070;
+  a054=(a004*a054);
+  a067=(a057*a067);
+  a054=(a054+a067);
+  a054=(-a054);
+  if (res[0]!=0) res[0][36]=a054;
+  a066=(a066-a069);
+  a066=(a004*a066);
+  a068=(a066+a068);
+  a068=(-a068);
+  if (res[0]!=0) res[0][37]=a068;
+  a068=(a057*a065);
+  a022=(a022-a031);
+  a022=(a004*a022);
+  a068=(a068-a022);
+  if (res[0]!=0) res[0][38]=a068;
+  a053=(a053+a062);
+  a053=(a033-a053);
+  a053=(a057*a053);
+  a066=(a066+a053);
+  if (res[0]!=0) res[0][39]=a066;
+  a066=9.2999999999999999e-02;
+  a039=(a066*a039);
+  a039=(a037+a039);
+  a053=(a066*a036);
+  a039=(a039-a053);
+  a053=(a066*a004);
+  a034=(a034-a053);
+  a053=(a039*a034);
+  a066=(a066*a017);
+  a066=(a012-a066);
+  a017=-9.2999999999999999e-02;
+  a062=(a017*a033);
+  a066=(a066+a062);
+  a062=arg[0]? arg[0][4] : 0;
+  a068=cos(a062);
+  a022=(a066*a068);
+  a069=(a017*a031);
+  a002=(a002+a069);
+  a069=(a017*a055);
+  a002=(a002+a069);
+  a062=sin(a062);
+  a069=(a002*a062);
+  a022=(a022-a069);
+  a017=(a017*a057);
+  a051=(a051+a017);
+  a017=(a051*a068);
+  a069=(a029*a062);
+  a017=(a017-a069);
+  a069=(a022*a017);
+  a053=(a053+a069);
+  a066=(a066*a062);
+  a002=(a002*a068);
+  a066=(a066+a002);
+  a029=(a029*a068);
+  a051=(a051*a062);
+  a029=(a029+a051);
+  a051=(a066*a029);
+  a053=(a053+a051);
+  if (res[0]!=0) res[0][40]=a053;
+  a053=(a066*a057);
+  a051=arg[3]? arg[3][4] : 0;
+  a033=(a033-a051);
+  a051=(a018*a068);
+  a002=(a050*a062);
+  a051=(a051-a002);
+  a002=(a052*a068);
+  a069=(a019*a062);
+  a002=(a002+a069);
+  a069=(a051*a002);
+  a054=(a033-a069);
+  a067=(a054*a029);
+  a053=(a053+a067);
+  a067=arg[1]? arg[1][4] : 0;
+  a015=(a015-a067);
+  a067=arg[2]? arg[2][4] : 0;
+  a014=(a014-a067);
+  a070=(a015*a014);
+  a019=(a019*a068);
+  a052=(a052*a062);
+  a019=(a019-a052);
+  a052=(a051*a019);
+  a071=(a070+a052);
+  a072=(a071*a017);
+  a053=(a053-a072);
+  a072=(a004*a062);
+  a073=(a039*a072);
+  a053=(a053+a073);
+  a073=(a058*a068);
+  a074=(a036*a062);
+  a073=(a073-a074);
+  a050=(a050*a068);
+  a018=(a018*a062);
+  a050=(a050+a018);
+  a018=(a050*a067);
+  a073=(a073-a018);
+  a018=(a015*a002);
+  a074=(a073+a018);
+  a075=(a074*a034);
+  a053=(a053-a075);
+  if (res[0]!=0) res[0][41]=a053;
+  a053=(a015*a019);
+  a036=(a036*a068);
+  a075=(a058*a062);
+  a036=(a036+a075);
+  a067=(a051*a067);
+  a036=(a036+a067);
+  a067=(a053-a036);
+  a075=(a067*a034);
+  a004=(a004*a068);
+  a076=(a039*a004);
+  a075=(a075-a076);
+  a076=(a050*a002);
+  a077=(a071+a076);
+  a078=(a052-a077);
+  a079=(a078*a029);
+  a075=(a075+a079);
+  a079=(a022*a057);
+  a075=(a075-a079);
+  a079=(a050*a019);
+  a080=(a033+a079);
+  a081=(a080*a017);
+  a075=(a075-a081);
+  if (res[0]!=0) res[0][42]=a075;
+  a075=(a050*a014);
+  a081=(a073-a075);
+  a082=(a081*a017);
+  a083=(a022*a072);
+  a082=(a082-a083);
+  a077=(a070-a077);
+  a083=(a077*a034);
+  a082=(a082+a083);
+  a083=(a066*a004);
+  a082=(a082+a083);
+  a083=(a051*a014);
+  a084=(a036+a083);
+  a085=(a084*a029);
+  a082=(a082+a085);
+  if (res[0]!=0) res[0][43]=a082;
+  a069=(a025*a069);
+  a079=(a027*a079);
+  a082=(a069-a079);
+  a085=(a082*a057);
+  a018=(a025*a018);
+  a086=(a025*a075);
+  a087=(a018+a086);
+  a088=(a087*a072);
+  a089=(a085+a088);
+  a090=(a027*a083);
+  a053=(a025*a053);
+  a091=(a090+a053);
+  a091=(a091-a036);
+  a092=(a091*a004);
+  a089=(a089-a092);
+  if (res[0]!=0) res[0][44]=a089;
+  a089=(a076-a052);
+  a092=(a089*a057);
+  a093=(a074*a004);
+  a094=(a067*a072);
+  a093=(a093+a094);
+  a092=(a092-a093);
+  if (res[0]!=0) res[0][45]=a092;
+  a092=(a054*a004);
+  a093=(a070-a076);
+  a094=(a093*a072);
+  a092=(a092+a094);
+  a094=(a084*a057);
+  a092=(a092+a094);
+  a092=(-a092);
+  if (res[0]!=0) res[0][46]=a092;
+  a090=(a090-a053);
+  a053=(a090*a004);
+  a085=(a053+a085);
+  a086=(a073-a086);
+  a086=(a086+a018);
+  a018=(a086*a072);
+  a085=(a085+a018);
+  a085=(-a085);
+  if (res[0]!=0) res[0][47]=a085;
+  a085=(a081*a057);
+  a070=(a052-a070);
+  a018=(a070*a004);
+  a092=(a080*a072);
+  a018=(a018+a092);
+  a085=(a085-a018);
+  if (res[0]!=0) res[0][48]=a085;
+  a053=(a053-a088);
+  a069=(a069+a079);
+  a069=(a033-a069);
+  a079=(a069*a057);
+  a053=(a053+a079);
+  if (res[0]!=0) res[0][49]=a053;
+  a053=9.4649999999999998e-02;
+  a079=(a053*a036);
+  a079=(a066-a079);
+  a088=-9.4649999999999998e-02;
+  a083=(a088*a083);
+  a079=(a079+a083);
+  a083=(a053*a004);
+  a029=(a029-a083);
+  a083=(a079*a029);
+  a075=(a088*a075);
+  a075=(a022-a075);
+  a085=(a088*a073);
+  a075=(a075+a085);
+  a085=arg[0]? arg[0][5] : 0;
+  a018=cos(a085);
+  a092=(a075*a018);
+  a052=(a053*a052);
+  a052=(a039+a052);
+  a053=(a053*a076);
+  a052=(a052+a053);
+  a085=sin(a085);
+  a053=(a052*a085);
+  a092=(a092-a053);
+  a053=(a088*a072);
+  a017=(a017-a053);
+  a053=(a017*a018);
+  a076=(a034*a085);
+  a053=(a053-a076);
+  a076=(a092*a053);
+  a083=(a083+a076);
+  a075=(a075*a085);
+  a052=(a052*a018);
+  a075=(a075+a052);
+  a034=(a034*a018);
+  a017=(a017*a085);
+  a034=(a034+a017);
+  a017=(a075*a034);
+  a083=(a083+a017);
+  if (res[0]!=0) res[0][50]=a083;
+  a083=(a057*a018);
+  a017=(a004*a085);
+  a083=(a083-a017);
+  a017=(a079*a083);
+  a052=(a033*a018);
+  a076=(a036*a085);
+  a052=(a052-a076);
+  a076=(a050*a018);
+  a094=(a015*a085);
+  a076=(a076+a094);
+  a094=arg[2]? arg[2][5] : 0;
+  a095=(a076*a094);
+  a052=(a052-a095);
+  a095=arg[1]? arg[1][5] : 0;
+  a051=(a051+a095);
+  a095=(a002*a018);
+  a096=(a014*a085);
+  a095=(a095+a096);
+  a096=(a051*a095);
+  a097=(a052-a096);
+  a098=(a097*a029);
+  a017=(a017+a098);
+  a015=(a015*a018);
+  a050=(a050*a085);
+  a015=(a015-a050);
+  a014=(a014*a018);
+  a002=(a002*a085);
+  a014=(a014-a002);
+  a002=(a015*a014);
+  a019=(a019+a094);
+  a050=(a051*a019);
+  a098=(a002+a050);
+  a099=(a098*a053);
+  a017=(a017-a099);
+  a099=(a075*a072);
+  a017=(a017+a099);
+  a099=arg[3]? arg[3][5] : 0;
+  a073=(a073+a099);
+  a099=(a015*a095);
+  a100=(a073+a099);
+  a101=(a100*a034);
+  a017=(a017-a101);
+  if (res[0]!=0) res[0][51]=a017;
+  a017=(a015*a019);
+  a036=(a036*a018);
+  a033=(a033*a085);
+  a036=(a036+a033);
+  a015=(a015*a094);
+  a036=(a036+a015);
+  a015=(a017-a036);
+  a094=(a015*a034);
+  a004=(a004*a018);
+  a057=(a057*a085);
+  a004=(a004+a057);
+  a057=(a075*a004);
+  a094=(a094-a057);
+  a095=(a076*a095);
+  a057=(a098+a095);
+  a033=(a050-a057);
+  a101=(a033*a029);
+  a094=(a094+a101);
+  a101=(a092*a083);
+  a094=(a094-a101);
+  a019=(a076*a019);
+  a101=(a052+a019);
+  a102=(a101*a053);
+  a094=(a094-a102);
+  if (res[0]!=0) res[0][52]=a094;
+  a076=(a076*a014);
+  a094=(a073-a076);
+  a053=(a094*a053);
+  a102=(a092*a072);
+  a053=(a053-a102);
+  a057=(a002-a057);
+  a034=(a057*a034);
+  a053=(a053+a034);
+  a034=(a079*a004);
+  a053=(a053+a034);
+  a051=(a051*a014);
+  a014=(a036+a051);
+  a029=(a014*a029);
+  a053=(a053+a029);
+  if (res[0]!=0) res[0][53]=a053;
+  a099=(a025*a099);
+  a076=(a025*a076);
+  a053=(a099+a076);
+  a029=(a053*a072);
+  a096=(a025*a096);
+  a019=(a027*a019);
+  a034=(a096-a019);
+  a102=(a034*a083);
+  a103=(a029+a102);
+  a027=(a027*a051);
+  a017=(a025*a017);
+  a051=(a027+a017);
+  a051=(a051-a036);
+  a036=(a051*a004);
+  a103=(a103-a036);
+  if (res[0]!=0) res[0][54]=a103;
+  a103=(a095-a050);
+  a036=(a103*a083);
+  a104=(a100*a004);
+  a105=(a015*a072);
+  a104=(a104+a105);
+  a036=(a036-a104);
+  if (res[0]!=0) res[0][55]=a036;
+  a036=(a097*a004);
+  a095=(a002-a095);
+  a104=(a095*a072);
+  a036=(a036+a104);
+  a104=(a014*a083);
+  a036=(a036+a104);
+  a036=(-a036);
+  if (res[0]!=0) res[0][56]=a036;
+  a027=(a027-a017);
+  a017=(a027*a004);
+  a102=(a017+a102);
+  a073=(a073-a076);
+  a073=(a073+a099);
+  a099=(a073*a072);
+  a102=(a102+a099);
+  a102=(-a102);
+  if (res[0]!=0) res[0][57]=a102;
+  a102=(a094*a083);
+  a050=(a050-a002);
+  a004=(a050*a004);
+  a072=(a101*a072);
+  a004=(a004+a072);
+  a102=(a102-a004);
+  if (res[0]!=0) res[0][58]=a102;
+  a017=(a017-a029);
+  a096=(a096+a019);
+  a052=(a052-a096);
+  a083=(a052*a083);
+  a017=(a017+a083);
+  if (res[0]!=0) res[0][59]=a017;
+  if (res[0]!=0) res[0][60]=a000;
+  if (res[0]!=0) res[0][61]=a000;
+  if (res[0]!=0) res[0][62]=a000;
+  if (res[0]!=0) res[0][63]=a000;
+  if (res[0]!=0) res[0][64]=a000;
+  if (res[0]!=0) res[0][65]=a000;
+  if (res[0]!=0) res[0][66]=a000;
+  if (res[0]!=0) res[0][67]=a000;
+  if (res[0]!=0) res[0][68]=a000;
+  if (res[0]!=0) res[0][69]=a000;
+  if (res[0]!=0) res[0][70]=a000;
+  a006=(-a006);
+  if (res[0]!=0) res[0][71]=a006;
+  if (res[0]!=0) res[0][72]=a000;
+  if (res[0]!=0) res[0][73]=a007;
+  a023=(a025*a023);
+  a009=(a025*a009);
+  a007=(a023+a009);
+  a006=(-a007);
+  if (res[0]!=0) res[0][74]=a006;
+  a021=(-a021);
+  if (res[0]!=0) res[0][75]=a021;
+  a016=(a016-a013);
+  if (res[0]!=0) res[0][76]=a016;
+  a011=(a011-a023);
+  a011=(a011+a009);
+  if (res[0]!=0) res[0][77]=a011;
+  if (res[0]!=0) res[0][78]=a001;
+  if (res[0]!=0) res[0][79]=a007;
+  a032=(a032*a024);
+  a024=(a032*a020);
+  a028=(a028*a030);
+  a030=(a028*a026);
+  a024=(a024+a030);
+  if (res[0]!=0) res[0][80]=a024;
+  a040=(a032*a040);
+  a040=(a026+a040);
+  a043=(a028*a043);
+  a040=(a040+a043);
+  a040=(-a040);
+  if (res[0]!=0) res[0][81]=a040;
+  a040=(a028*a010);
+  a043=(a032*a046);
+  a040=(a040-a043);
+  if (res[0]!=0) res[0][82]=a040;
+  a047=(a032*a047);
+  a047=(a020+a047);
+  a044=(a028*a044);
+  a047=(a047+a044);
+  if (res[0]!=0) res[0][83]=a047;
+  a042=(a025*a042);
+  a045=(a025*a045);
+  a047=(a042+a045);
+  a044=(-a047);
+  if (res[0]!=0) res[0][84]=a044;
+  if (res[0]!=0) res[0][85]=a010;
+  a008=(a008-a038);
+  if (res[0]!=0) res[0][86]=a008;
+  a041=(a041-a045);
+  a041=(a041+a042);
+  if (res[0]!=0) res[0][87]=a041;
+  if (res[0]!=0) res[0][88]=a046;
+  if (res[0]!=0) res[0][89]=a047;
+  a042=(a032*a035);
+  a028=(a003+a028);
+  a045=(a028*a048);
+  a042=(a042-a045);
+  a045=(a042*a012);
+  a032=(a032*a048);
+  a028=(a028*a035);
+  a032=(a032+a028);
+  a028=(a032*a037);
+  a045=(a045+a028);
+  if (res[0]!=0) res[0][90]=a045;
+  a045=(a056*a042);
+  a045=(a037+a045);
+  a028=(a032*a060);
+  a045=(a045+a028);
+  a045=(-a045);
+  if (res[0]!=0) res[0][91]=a045;
+  a045=(a032*a005);
+  a028=(a042*a063);
+  a045=(a045-a028);
+  if (res[0]!=0) res[0][92]=a045;
+  a045=(a061*a032);
+  a045=(a012+a045);
+  a028=(a042*a065);
+  a045=(a045+a028);
+  if (res[0]!=0) res[0][93]=a045;
+  a059=(a025*a059);
+  a025=(a025*a064);
+  a064=(a059+a025);
+  a045=(-a064);
+  if (res[0]!=0) res[0][94]=a045;
+  if (res[0]!=0) res[0][95]=a005;
+  a031=(a031-a055);
+  if (res[0]!=0) res[0][96]=a031;
+  a058=(a058-a025);
+  a058=(a058+a059);
+  if (res[0]!=0) res[0][97]=a058;
+  if (res[0]!=0) res[0][98]=a063;
+  if (res[0]!=0) res[0][99]=a064;
+  a059=(a039*a032);
+  a025=(a042*a068);
+  a055=(a022*a025);
+  a059=(a059+a055);
+  a042=(a042*a062);
+  a055=(a066*a042);
+  a059=(a059+a055);
+  if (res[0]!=0) res[0][100]=a059;
+  a059=(a054*a042);
+  a055=(a039*a068);
+  a059=(a059-a055);
+  a028=(a071*a025);
+  a059=(a059-a028);
+  a028=(a074*a032);
+  a059=(a059-a028);
+  if (res[0]!=0) res[0][101]=a059;
+  a059=(a067*a032);
+  a028=(a039*a062);
+  a059=(a059-a028);
+  a038=(a078*a042);
+  a059=(a059+a038);
+  a038=(a080*a025);
+  a059=(a059-a038);
+  if (res[0]!=0) res[0][102]=a059;
+  a059=(a022*a068);
+  a038=(a066*a062);
+  a059=(a059+a038);
+  a038=(a081*a025);
+  a038=(a059+a038);
+  a040=(a077*a032);
+  a038=(a038+a040);
+  a040=(a084*a042);
+  a038=(a038+a040);
+  if (res[0]!=0) res[0][103]=a038;
+  a087=(a087*a068);
+  a091=(a091*a062);
+  a091=(a087+a091);
+  a091=(-a091);
+  if (res[0]!=0) res[0][104]=a091;
+  a038=(a067*a068);
+  a040=(a074*a062);
+  a038=(a038-a040);
+  if (res[0]!=0) res[0][105]=a038;
+  a093=(a093*a068);
+  a040=(a054*a062);
+  a093=(a093-a040);
+  if (res[0]!=0) res[0][106]=a093;
+  a086=(a086*a068);
+  a090=(a090*a062);
+  a086=(a086-a090);
+  if (res[0]!=0) res[0][107]=a086;
+  a040=(a080*a068);
+  a070=(a070*a062);
+  a040=(a040-a070);
+  if (res[0]!=0) res[0][108]=a040;
+  a090=(a090+a087);
+  if (res[0]!=0) res[0][109]=a090;
+  a087=(a088*a062);
+  a042=(a087+a042);
+  a070=(a079*a042);
+  a088=(a088*a068);
+  a025=(a088+a025);
+  a043=(a025*a018);
+  a024=(a032*a085);
+  a043=(a043-a024);
+  a024=(a092*a043);
+  a070=(a070+a024);
+  a032=(a032*a018);
+  a025=(a025*a085);
+  a032=(a032+a025);
+  a025=(a075*a032);
+  a070=(a070+a025);
+  if (res[0]!=0) res[0][110]=a070;
+  a070=(a097*a042);
+  a025=(a062*a085);
+  a024=(a079*a025);
+  a030=(a075*a068);
+  a024=(a024+a030);
+  a070=(a070-a024);
+  a030=(a098*a043);
+  a070=(a070-a030);
+  a030=(a100*a032);
+  a070=(a070-a030);
+  if (res[0]!=0) res[0][111]=a070;
+  a070=(a092*a025);
+  a030=(a018*a062);
+  a007=(a075*a030);
+  a070=(a070-a007);
+  a007=(a015*a032);
+  a007=(a070+a007);
+  a001=(a033*a042);
+  a007=(a007+a001);
+  a001=(a101*a043);
+  a007=(a007-a001);
+  if (res[0]!=0) res[0][112]=a007;
+  a007=(a092*a068);
+  a001=(a079*a030);
+  a007=(a007+a001);
+  a043=(a094*a043);
+  a043=(a007+a043);
+  a032=(a057*a032);
+  a043=(a043+a032);
+  a042=(a014*a042);
+  a043=(a043+a042);
+  if (res[0]!=0) res[0][113]=a043;
+  a043=(a034*a025);
+  a042=(a053*a068);
+  a032=(a043+a042);
+  a001=(a051*a030);
+  a032=(a032+a001);
+  a032=(-a032);
+  if (res[0]!=0) res[0][114]=a032;
+  a001=(a015*a068);
+  a011=(a100*a030);
+  a001=(a001-a011);
+  a011=(a103*a025);
+  a001=(a001-a011);
+  if (res[0]!=0) res[0][115]=a001;
+  a011=(a095*a068);
+  a009=(a097*a030);
+  a011=(a011-a009);
+  a009=(a014*a025);
+  a011=(a011+a009);
+  if (res[0]!=0) res[0][116]=a011;
+  a009=(a027*a030);
+  a043=(a043-a009);
+  a023=(a073*a068);
+  a043=(a043+a023);
+  if (res[0]!=0) res[0][117]=a043;
+  a023=(a101*a068);
+  a030=(a050*a030);
+  a023=(a023-a030);
+  a030=(a094*a025);
+  a023=(a023-a030);
+  if (res[0]!=0) res[0][118]=a023;
+  a042=(a042+a009);
+  a025=(a052*a025);
+  a042=(a042-a025);
+  if (res[0]!=0) res[0][119]=a042;
+  if (res[0]!=0) res[0][120]=a000;
+  if (res[0]!=0) res[0][121]=a000;
+  if (res[0]!=0) res[0][122]=a000;
+  if (res[0]!=0) res[0][123]=a000;
+  if (res[0]!=0) res[0][124]=a000;
+  if (res[0]!=0) res[0][125]=a000;
+  if (res[0]!=0) res[0][126]=a000;
+  if (res[0]!=0) res[0][127]=a000;
+  if (res[0]!=0) res[0][128]=a000;
+  if (res[0]!=0) res[0][129]=a000;
+  if (res[0]!=0) res[0][130]=a000;
+  if (res[0]!=0) res[0][131]=a000;
+  if (res[0]!=0) res[0][132]=a000;
+  if (res[0]!=0) res[0][133]=a000;
+  if (res[0]!=0) res[0][134]=a000;
+  if (res[0]!=0) res[0][135]=a000;
+  if (res[0]!=0) res[0][136]=a000;
+  if (res[0]!=0) res[0][137]=a000;
+  if (res[0]!=0) res[0][138]=a000;
+  if (res[0]!=0) res[0][139]=a000;
+  if (res[0]!=0) res[0][140]=a000;
+  a026=(-a026);
+  if (res[0]!=0) res[0][141]=a026;
+  if (res[0]!=0) res[0][142]=a000;
+  if (res[0]!=0) res[0][143]=a020;
+  if (res[0]!=0) res[0][144]=a044;
+  if (res[0]!=0) res[0][145]=a010;
+  if (res[0]!=0) res[0][146]=a008;
+  if (res[0]!=0) res[0][147]=a041;
+  if (res[0]!=0) res[0][148]=a046;
+  if (res[0]!=0) res[0][149]=a047;
+  a049=(a049*a048);
+  a048=(a049*a012);
+  a003=(a003*a035);
+  a035=(a003*a037);
+  a048=(a048+a035);
+  if (res[0]!=0) res[0][150]=a048;
+  a056=(a056*a049);
+  a056=(a037+a056);
+  a060=(a003*a060);
+  a056=(a056+a060);
+  a056=(-a056);
+  if (res[0]!=0) res[0][151]=a056;
+  a056=(a003*a005);
+  a060=(a049*a063);
+  a056=(a056-a060);
+  if (res[0]!=0) res[0][152]=a056;
+  a061=(a061*a003);
+  a061=(a012+a061);
+  a065=(a049*a065);
+  a061=(a061+a065);
+  if (res[0]!=0) res[0][153]=a061;
+  if (res[0]!=0) res[0][154]=a045;
+  if (res[0]!=0) res[0][155]=a005;
+  if (res[0]!=0) res[0][156]=a031;
+  if (res[0]!=0) res[0][157]=a058;
+  if (res[0]!=0) res[0][158]=a063;
+  if (res[0]!=0) res[0][159]=a064;
+  a039=(a039*a003);
+  a068=(a049*a068);
+  a061=(a022*a068);
+  a039=(a039+a061);
+  a049=(a049*a062);
+  a062=(a066*a049);
+  a039=(a039+a062);
+  if (res[0]!=0) res[0][160]=a039;
+  a054=(a054*a049);
+  a054=(a054-a055);
+  a071=(a071*a068);
+  a054=(a054-a071);
+  a074=(a074*a003);
+  a054=(a054-a074);
+  if (res[0]!=0) res[0][161]=a054;
+  a067=(a067*a003);
+  a067=(a067-a028);
+  a078=(a078*a049);
+  a067=(a067+a078);
+  a080=(a080*a068);
+  a067=(a067-a080);
+  if (res[0]!=0) res[0][162]=a067;
+  a067=(a081*a068);
+  a067=(a059+a067);
+  a077=(a077*a003);
+  a067=(a067+a077);
+  a077=(a084*a049);
+  a067=(a067+a077);
+  if (res[0]!=0) res[0][163]=a067;
+  if (res[0]!=0) res[0][164]=a091;
+  if (res[0]!=0) res[0][165]=a038;
+  if (res[0]!=0) res[0][166]=a093;
+  if (res[0]!=0) res[0][167]=a086;
+  if (res[0]!=0) res[0][168]=a040;
+  if (res[0]!=0) res[0][169]=a090;
+  a049=(a087+a049);
+  a067=(a079*a049);
+  a068=(a088+a068);
+  a077=(a068*a018);
+  a080=(a003*a085);
+  a077=(a077-a080);
+  a080=(a092*a077);
+  a067=(a067+a080);
+  a003=(a003*a018);
+  a068=(a068*a085);
+  a003=(a003+a068);
+  a068=(a075*a003);
+  a067=(a067+a068);
+  if (res[0]!=0) res[0][170]=a067;
+  a067=(a097*a049);
+  a067=(a067-a024);
+  a068=(a098*a077);
+  a067=(a067-a068);
+  a068=(a100*a003);
+  a067=(a067-a068);
+  if (res[0]!=0) res[0][171]=a067;
+  a067=(a015*a003);
+  a067=(a070+a067);
+  a068=(a033*a049);
+  a067=(a067+a068);
+  a068=(a101*a077);
+  a067=(a067-a068);
+  if (res[0]!=0) res[0][172]=a067;
+  a077=(a094*a077);
+  a077=(a007+a077);
+  a003=(a057*a003);
+  a077=(a077+a003);
+  a049=(a014*a049);
+  a077=(a077+a049);
+  if (res[0]!=0) res[0][173]=a077;
+  if (res[0]!=0) res[0][174]=a032;
+  if (res[0]!=0) res[0][175]=a001;
+  if (res[0]!=0) res[0][176]=a011;
+  if (res[0]!=0) res[0][177]=a043;
+  if (res[0]!=0) res[0][178]=a023;
+  if (res[0]!=0) res[0][179]=a042;
+  if (res[0]!=0) res[0][180]=a000;
+  if (res[0]!=0) res[0][181]=a000;
+  if (res[0]!=0) res[0][182]=a000;
+  if (res[0]!=0) res[0][183]=a000;
+  if (res[0]!=0) res[0][184]=a000;
+  if (res[0]!=0) res[0][185]=a000;
+  if (res[0]!=0) res[0][186]=a000;
+  if (res[0]!=0) res[0][187]=a000;
+  if (res[0]!=0) res[0][188]=a000;
+  if (res[0]!=0) res[0][189]=a000;
+  if (res[0]!=0) res[0][190]=a000;
+  if (res[0]!=0) res[0][191]=a000;
+  if (res[0]!=0) res[0][192]=a000;
+  if (res[0]!=0) res[0][193]=a000;
+  if (res[0]!=0) res[0][194]=a000;
+  if (res[0]!=0) res[0][195]=a000;
+  if (res[0]!=0) res[0][196]=a000;
+  if (res[0]!=0) res[0][197]=a000;
+  if (res[0]!=0) res[0][198]=a000;
+  if (res[0]!=0) res[0][199]=a000;
+  if (res[0]!=0) res[0][200]=a000;
+  if (res[0]!=0) res[0][201]=a000;
+  if (res[0]!=0) res[0][202]=a000;
+  if (res[0]!=0) res[0][203]=a000;
+  if (res[0]!=0) res[0][204]=a000;
+  if (res[0]!=0) res[0][205]=a000;
+  if (res[0]!=0) res[0][206]=a000;
+  if (res[0]!=0) res[0][207]=a000;
+  if (res[0]!=0) res[0][208]=a000;
+  if (res[0]!=0) res[0][209]=a000;
+  if (res[0]!=0) res[0][210]=a000;
+  a037=(-a037);
+  if (res[0]!=0) res[0][211]=a037;
+  if (res[0]!=0) res[0][212]=a000;
+  if (res[0]!=0) res[0][213]=a012;
+  if (res[0]!=0) res[0][214]=a045;
+  if (res[0]!=0) res[0][215]=a005;
+  if (res[0]!=0) res[0][216]=a031;
+  if (res[0]!=0) res[0][217]=a058;
+  if (res[0]!=0) res[0][218]=a063;
+  if (res[0]!=0) res[0][219]=a064;
+  if (res[0]!=0) res[0][220]=a000;
+  a055=(-a055);
+  if (res[0]!=0) res[0][221]=a055;
+  a028=(-a028);
+  if (res[0]!=0) res[0][222]=a028;
+  if (res[0]!=0) res[0][223]=a059;
+  if (res[0]!=0) res[0][224]=a091;
+  if (res[0]!=0) res[0][225]=a038;
+  if (res[0]!=0) res[0][226]=a093;
+  if (res[0]!=0) res[0][227]=a086;
+  if (res[0]!=0) res[0][228]=a040;
+  if (res[0]!=0) res[0][229]=a090;
+  a090=(a079*a087);
+  a040=(a088*a018);
+  a086=(a092*a040);
+  a090=(a090+a086);
+  a088=(a088*a085);
+  a086=(a075*a088);
+  a090=(a090+a086);
+  if (res[0]!=0) res[0][230]=a090;
+  a090=(a097*a087);
+  a090=(a090-a024);
+  a098=(a098*a040);
+  a090=(a090-a098);
+  a098=(a100*a088);
+  a090=(a090-a098);
+  if (res[0]!=0) res[0][231]=a090;
+  a090=(a015*a088);
+  a070=(a070+a090);
+  a033=(a033*a087);
+  a070=(a070+a033);
+  a033=(a101*a040);
+  a070=(a070-a033);
+  if (res[0]!=0) res[0][232]=a070;
+  a040=(a094*a040);
+  a007=(a007+a040);
+  a057=(a057*a088);
+  a007=(a007+a057);
+  a087=(a014*a087);
+  a007=(a007+a087);
+  if (res[0]!=0) res[0][233]=a007;
+  if (res[0]!=0) res[0][234]=a032;
+  if (res[0]!=0) res[0][235]=a001;
+  if (res[0]!=0) res[0][236]=a011;
+  if (res[0]!=0) res[0][237]=a043;
+  if (res[0]!=0) res[0][238]=a023;
+  if (res[0]!=0) res[0][239]=a042;
+  if (res[0]!=0) res[0][240]=a000;
+  if (res[0]!=0) res[0][241]=a000;
+  if (res[0]!=0) res[0][242]=a000;
+  if (res[0]!=0) res[0][243]=a000;
+  if (res[0]!=0) res[0][244]=a000;
+  if (res[0]!=0) res[0][245]=a000;
+  if (res[0]!=0) res[0][246]=a000;
+  if (res[0]!=0) res[0][247]=a000;
+  if (res[0]!=0) res[0][248]=a000;
+  if (res[0]!=0) res[0][249]=a000;
+  if (res[0]!=0) res[0][250]=a000;
+  if (res[0]!=0) res[0][251]=a000;
+  if (res[0]!=0) res[0][252]=a000;
+  if (res[0]!=0) res[0][253]=a000;
+  if (res[0]!=0) res[0][254]=a000;
+  if (res[0]!=0) res[0][255]=a000;
+  if (res[0]!=0) res[0][256]=a000;
+  if (res[0]!=0) res[0][257]=a000;
+  if (res[0]!=0) res[0][258]=a000;
+  if (res[0]!=0) res[0][259]=a000;
+  if (res[0]!=0) res[0][260]=a000;
+  if (res[0]!=0) res[0][261]=a000;
+  if (res[0]!=0) res[0][262]=a000;
+  if (res[0]!=0) res[0][263]=a000;
+  if (res[0]!=0) res[0][264]=a000;
+  if (res[0]!=0) res[0][265]=a000;
+  if (res[0]!=0) res[0][266]=a000;
+  if (res[0]!=0) res[0][267]=a000;
+  if (res[0]!=0) res[0][268]=a000;
+  if (res[0]!=0) res[0][269]=a000;
+  if (res[0]!=0) res[0][270]=a000;
+  if (res[0]!=0) res[0][271]=a000;
+  if (res[0]!=0) res[0][272]=a000;
+  if (res[0]!=0) res[0][273]=a000;
+  if (res[0]!=0) res[0][274]=a000;
+  if (res[0]!=0) res[0][275]=a000;
+  if (res[0]!=0) res[0][276]=a000;
+  if (res[0]!=0) res[0][277]=a000;
+  if (res[0]!=0) res[0][278]=a000;
+  if (res[0]!=0) res[0][279]=a000;
+  if (res[0]!=0) res[0][280]=a000;
+  a066=(-a066);
+  if (res[0]!=0) res[0][281]=a066;
+  if (res[0]!=0) res[0][282]=a022;
+  if (res[0]!=0) res[0][283]=a000;
+  a022=(-a082);
+  if (res[0]!=0) res[0][284]=a022;
+  a089=(-a089);
+  if (res[0]!=0) res[0][285]=a089;
+  if (res[0]!=0) res[0][286]=a084;
+  if (res[0]!=0) res[0][287]=a082;
+  a081=(-a081);
+  if (res[0]!=0) res[0][288]=a081;
+  a069=(-a069);
+  if (res[0]!=0) res[0][289]=a069;
+  if (res[0]!=0) res[0][290]=a000;
+  a069=(a079*a018);
+  a069=(-a069);
+  if (res[0]!=0) res[0][291]=a069;
+  a069=(a092*a018);
+  a081=(a075*a085);
+  a069=(a069+a081);
+  if (res[0]!=0) res[0][292]=a069;
+  a079=(a079*a085);
+  a079=(-a079);
+  if (res[0]!=0) res[0][293]=a079;
+  a051=(a051*a085);
+  a034=(a034*a018);
+  a051=(a051-a034);
+  if (res[0]!=0) res[0][294]=a051;
+  a100=(a100*a085);
+  a103=(a103*a018);
+  a100=(a100-a103);
+  if (res[0]!=0) res[0][295]=a100;
+  a097=(a097*a085);
+  a014=(a014*a018);
+  a097=(a097+a014);
+  if (res[0]!=0) res[0][296]=a097;
+  a027=(a027*a085);
+  a034=(a034+a027);
+  if (res[0]!=0) res[0][297]=a034;
+  a050=(a050*a085);
+  a094=(a094*a018);
+  a050=(a050-a094);
+  if (res[0]!=0) res[0][298]=a050;
+  a052=(a052*a018);
+  a027=(a027+a052);
+  a027=(-a027);
+  if (res[0]!=0) res[0][299]=a027;
+  if (res[0]!=0) res[0][300]=a000;
+  if (res[0]!=0) res[0][301]=a000;
+  if (res[0]!=0) res[0][302]=a000;
+  if (res[0]!=0) res[0][303]=a000;
+  if (res[0]!=0) res[0][304]=a000;
+  if (res[0]!=0) res[0][305]=a000;
+  if (res[0]!=0) res[0][306]=a000;
+  if (res[0]!=0) res[0][307]=a000;
+  if (res[0]!=0) res[0][308]=a000;
+  if (res[0]!=0) res[0][309]=a000;
+  if (res[0]!=0) res[0][310]=a000;
+  if (res[0]!=0) res[0][311]=a000;
+  if (res[0]!=0) res[0][312]=a000;
+  if (res[0]!=0) res[0][313]=a000;
+  if (res[0]!=0) res[0][314]=a000;
+  if (res[0]!=0) res[0][315]=a000;
+  if (res[0]!=0) res[0][316]=a000;
+  if (res[0]!=0) res[0][317]=a000;
+  if (res[0]!=0) res[0][318]=a000;
+  if (res[0]!=0) res[0][319]=a000;
+  if (res[0]!=0) res[0][320]=a000;
+  if (res[0]!=0) res[0][321]=a000;
+  if (res[0]!=0) res[0][322]=a000;
+  if (res[0]!=0) res[0][323]=a000;
+  if (res[0]!=0) res[0][324]=a000;
+  if (res[0]!=0) res[0][325]=a000;
+  if (res[0]!=0) res[0][326]=a000;
+  if (res[0]!=0) res[0][327]=a000;
+  if (res[0]!=0) res[0][328]=a000;
+  if (res[0]!=0) res[0][329]=a000;
+  if (res[0]!=0) res[0][330]=a000;
+  if (res[0]!=0) res[0][331]=a000;
+  if (res[0]!=0) res[0][332]=a000;
+  if (res[0]!=0) res[0][333]=a000;
+  if (res[0]!=0) res[0][334]=a000;
+  if (res[0]!=0) res[0][335]=a000;
+  if (res[0]!=0) res[0][336]=a000;
+  if (res[0]!=0) res[0][337]=a000;
+  if (res[0]!=0) res[0][338]=a000;
+  if (res[0]!=0) res[0][339]=a000;
+  if (res[0]!=0) res[0][340]=a000;
+  if (res[0]!=0) res[0][341]=a000;
+  if (res[0]!=0) res[0][342]=a000;
+  if (res[0]!=0) res[0][343]=a000;
+  if (res[0]!=0) res[0][344]=a000;
+  if (res[0]!=0) res[0][345]=a000;
+  if (res[0]!=0) res[0][346]=a000;
+  if (res[0]!=0) res[0][347]=a000;
+  if (res[0]!=0) res[0][348]=a000;
+  if (res[0]!=0) res[0][349]=a000;
+  if (res[0]!=0) res[0][350]=a000;
+  a075=(-a075);
+  if (res[0]!=0) res[0][351]=a075;
+  if (res[0]!=0) res[0][352]=a000;
+  if (res[0]!=0) res[0][353]=a092;
+  a092=(-a053);
+  if (res[0]!=0) res[0][354]=a092;
+  if (res[0]!=0) res[0][355]=a015;
+  if (res[0]!=0) res[0][356]=a095;
+  if (res[0]!=0) res[0][357]=a073;
+  if (res[0]!=0) res[0][358]=a101;
+  if (res[0]!=0) res[0][359]=a053;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f20(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_passivity_regressor_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_passivity_regressor_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_passivity_regressor_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_passivity_regressor_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_passivity_regressor_impl_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_passivity_regressor_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real ur5_casadi_passivity_regressor_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_passivity_regressor_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "qd_r";
+    case 3: return "qdd_r";
+    case 4: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_passivity_regressor_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "Y_r";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_passivity_regressor_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_passivity_regressor_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_passivity_regressor_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_passivity_regressor_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* ur5_casadi_base_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r1[216]) */
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103;
+  a000=arg[3]? arg[3][0] : 0;
+  if (res[0]!=0) res[0][0]=a000;
+  a001=-1.3585000000000000e-01;
+  a002=arg[0]? arg[0][1] : 0;
+  a003=cos(a002);
+  a004=(a001*a003);
+  a005=arg[2]? arg[2][0] : 0;
+  a002=sin(a002);
+  a006=(a005*a002);
+  a007=arg[1]? arg[1][0] : 0;
+  a008=(a007*a002);
+  a009=(a006*a008);
+  a010=(a003*a005);
+  a011=(a003*a007);
+  a012=(a010*a011);
+  a013=(a009+a012);
+  a014=arg[1]? arg[1][1] : 0;
+  a015=arg[2]? arg[2][1] : 0;
+  a016=(a014*a015);
+  a013=(a013+a016);
+  a017=(a009-a013);
+  a017=(a004*a017);
+  a007=(a007*a005);
+  a007=(a001*a007);
+  a005=(a007*a003);
+  a017=(a017+a005);
+  a005=arg[3]? arg[3][1] : 0;
+  a018=(a006*a011);
+  a019=(a005+a018);
+  a020=(a001*a002);
+  a021=(a019*a020);
+  a017=(a017-a021);
+  if (res[0]!=0) res[0][1]=a017;
+  a017=(a010*a008);
+  a021=(a005-a017);
+  a022=(a004*a021);
+  a013=(a012-a013);
+  a013=(a020*a013);
+  a022=(a022+a013);
+  a013=(a007*a002);
+  a022=(a022+a013);
+  if (res[0]!=0) res[0][2]=a022;
+  a022=5.0000000000000000e-01;
+  a013=(a006*a014);
+  a023=(a022*a013);
+  a024=-5.0000000000000000e-01;
+  a025=(a008*a015);
+  a026=(a024*a025);
+  a023=(a023-a026);
+  a023=(a023*a003);
+  a026=(a010*a014);
+  a027=(a024*a026);
+  a028=(a011*a015);
+  a029=(a022*a028);
+  a030=(a027+a029);
+  a031=(a000*a002);
+  a032=(a031+a028);
+  a030=(a030-a032);
+  a030=(a030*a002);
+  a030=(a023-a030);
+  if (res[0]!=0) res[0][3]=a030;
+  a030=(a009-a016);
+  a030=(a030*a003);
+  a019=(a019*a002);
+  a030=(a030-a019);
+  if (res[0]!=0) res[0][4]=a030;
+  a026=(a032+a026);
+  a026=(a026*a003);
+  a030=(a003*a000);
+  a019=(a030-a025);
+  a033=(a019-a013);
+  a033=(a033*a002);
+  a026=(a026+a033);
+  a026=(-a026);
+  if (res[0]!=0) res[0][5]=a026;
+  a027=(a027-a029);
+  a027=(a027*a002);
+  a023=(a023+a027);
+  a023=(-a023);
+  if (res[0]!=0) res[0][6]=a023;
+  a021=(a021*a003);
+  a023=(a016-a012);
+  a023=(a023*a002);
+  a021=(a021-a023);
+  if (res[0]!=0) res[0][7]=a021;
+  a021=4.2499999999999999e-01;
+  a023=(a021*a003);
+  a027=arg[0]? arg[0][2] : 0;
+  a029=cos(a027);
+  a026=(a019*a029);
+  a027=sin(a027);
+  a033=(a032*a027);
+  a026=(a026-a033);
+  a033=(a008*a029);
+  a034=(a011*a027);
+  a033=(a033+a034);
+  a034=arg[2]? arg[2][2] : 0;
+  a035=(a033*a034);
+  a026=(a026-a035);
+  a035=arg[1]? arg[1][2] : 0;
+  a014=(a014+a035);
+  a035=(a006*a029);
+  a036=(a010*a027);
+  a035=(a035+a036);
+  a036=(a014*a035);
+  a037=(a026-a036);
+  a038=(a023*a037);
+  a039=(a003*a029);
+  a040=(a002*a027);
+  a039=(a039-a040);
+  a040=1.1970000000000000e-01;
+  a041=(a040*a009);
+  a007=(a007+a041);
+  a041=(a040*a012);
+  a007=(a007+a041);
+  a013=(a021*a013);
+  a007=(a007-a013);
+  a013=(a021*a019);
+  a007=(a007+a013);
+  a013=(a039*a007);
+  a038=(a038+a013);
+  a013=(a040*a003);
+  a004=(a004+a013);
+  a013=(a004*a029);
+  a041=(a040*a002);
+  a020=(a020+a041);
+  a041=(a020*a027);
+  a013=(a013-a041);
+  a011=(a011*a029);
+  a008=(a008*a027);
+  a011=(a011-a008);
+  a010=(a010*a029);
+  a006=(a006*a027);
+  a010=(a010-a006);
+  a006=(a011*a010);
+  a015=(a015+a034);
+  a008=(a014*a015);
+  a041=(a006+a008);
+  a042=(a013*a041);
+  a038=(a038-a042);
+  a004=(a004*a027);
+  a020=(a020*a029);
+  a004=(a004+a020);
+  a020=arg[3]? arg[3][2] : 0;
+  a020=(a005+a020);
+  a042=(a011*a035);
+  a043=(a020+a042);
+  a044=(a004*a043);
+  a038=(a038-a044);
+  if (res[0]!=0) res[0][8]=a038;
+  a038=(a033*a010);
+  a044=(a020-a038);
+  a045=(a013*a044);
+  a046=(a033*a035);
+  a047=(a041+a046);
+  a047=(a006-a047);
+  a048=(a004*a047);
+  a045=(a045+a048);
+  a048=(a032*a029);
+  a049=(a019*a027);
+  a048=(a048+a049);
+  a034=(a011*a034);
+  a048=(a048+a034);
+  a034=(a014*a010);
+  a049=(a048+a034);
+  a050=(a023*a049);
+  a045=(a045+a050);
+  a050=(a003*a027);
+  a051=(a029*a002);
+  a050=(a050+a051);
+  a051=(a050*a007);
+  a045=(a045+a051);
+  if (res[0]!=0) res[0][9]=a045;
+  a045=(a022*a036);
+  a051=(a033*a015);
+  a052=(a024*a051);
+  a045=(a045-a052);
+  a045=(a039*a045);
+  a052=(a011*a015);
+  a053=(a022*a052);
+  a034=(a024*a034);
+  a054=(a053+a034);
+  a054=(a054-a048);
+  a054=(a050*a054);
+  a054=(a045-a054);
+  if (res[0]!=0) res[0][10]=a054;
+  a054=(a046-a008);
+  a054=(a039*a054);
+  a055=(a050*a043);
+  a054=(a054-a055);
+  if (res[0]!=0) res[0][11]=a054;
+  a037=(a050*a037);
+  a049=(a039*a049);
+  a037=(a037+a049);
+  a037=(-a037);
+  if (res[0]!=0) res[0][12]=a037;
+  a034=(a034-a053);
+  a034=(a050*a034);
+  a034=(a034+a045);
+  a034=(-a034);
+  if (res[0]!=0) res[0][13]=a034;
+  a034=(a039*a044);
+  a045=(a008-a006);
+  a045=(a050*a045);
+  a034=(a034-a045);
+  if (res[0]!=0) res[0][14]=a034;
+  a034=3.9225000000000004e-01;
+  a045=(a034*a039);
+  a023=(a023+a045);
+  a045=arg[0]? arg[0][3] : 0;
+  a053=cos(a045);
+  a037=(a026*a053);
+  a045=sin(a045);
+  a049=(a048*a045);
+  a037=(a037-a049);
+  a049=(a033*a053);
+  a054=(a011*a045);
+  a049=(a049+a054);
+  a054=arg[2]? arg[2][3] : 0;
+  a055=(a049*a054);
+  a037=(a037-a055);
+  a055=arg[1]? arg[1][3] : 0;
+  a014=(a014+a055);
+  a055=(a035*a053);
+  a056=(a010*a045);
+  a055=(a055+a056);
+  a056=(a014*a055);
+  a057=(a037-a056);
+  a058=(a023*a057);
+  a011=(a011*a053);
+  a033=(a033*a045);
+  a011=(a011-a033);
+  a010=(a010*a053);
+  a035=(a035*a045);
+  a010=(a010-a035);
+  a035=(a011*a010);
+  a015=(a015+a054);
+  a033=(a014*a015);
+  a059=(a035+a033);
+  a060=(a013*a053);
+  a061=(a004*a045);
+  a060=(a060-a061);
+  a061=(a059*a060);
+  a058=(a058-a061);
+  a061=(a039*a053);
+  a062=(a050*a045);
+  a061=(a061-a062);
+  a036=(a034*a036);
+  a007=(a007-a036);
+  a036=(a034*a026);
+  a007=(a007+a036);
+  a036=(a061*a007);
+  a058=(a058+a036);
+  a013=(a013*a045);
+  a004=(a004*a053);
+  a013=(a013+a004);
+  a004=arg[3]? arg[3][3] : 0;
+  a004=(a020+a004);
+  a036=(a011*a055);
+  a062=(a004+a036);
+  a063=(a013*a062);
+  a058=(a058-a063);
+  if (res[0]!=0) res[0][15]=a058;
+  a058=(a049*a055);
+  a063=(a059+a058);
+  a063=(a035-a063);
+  a064=(a063*a013);
+  a065=(a049*a010);
+  a066=(a004-a065);
+  a067=(a060*a066);
+  a064=(a064+a067);
+  a067=(a048*a053);
+  a068=(a026*a045);
+  a067=(a067+a068);
+  a054=(a011*a054);
+  a067=(a067+a054);
+  a054=(a014*a010);
+  a068=(a067+a054);
+  a069=(a023*a068);
+  a064=(a064+a069);
+  a050=(a050*a053);
+  a039=(a039*a045);
+  a050=(a050+a039);
+  a039=(a050*a007);
+  a064=(a064+a039);
+  if (res[0]!=0) res[0][16]=a064;
+  a056=(a022*a056);
+  a064=(a049*a015);
+  a039=(a024*a064);
+  a056=(a056-a039);
+  a056=(a061*a056);
+  a054=(a024*a054);
+  a039=(a011*a015);
+  a069=(a022*a039);
+  a070=(a054+a069);
+  a070=(a070-a067);
+  a070=(a050*a070);
+  a070=(a056-a070);
+  if (res[0]!=0) res[0][17]=a070;
+  a070=(a058-a033);
+  a070=(a061*a070);
+  a071=(a050*a062);
+  a070=(a070-a071);
+  if (res[0]!=0) res[0][18]=a070;
+  a057=(a050*a057);
+  a068=(a061*a068);
+  a057=(a057+a068);
+  a057=(-a057);
+  if (res[0]!=0) res[0][19]=a057;
+  a054=(a054-a069);
+  a054=(a050*a054);
+  a054=(a054+a056);
+  a054=(-a054);
+  if (res[0]!=0) res[0][20]=a054;
+  a054=(a061*a066);
+  a033=(a033-a035);
+  a033=(a050*a033);
+  a054=(a054-a033);
+  if (res[0]!=0) res[0][21]=a054;
+  a001=(a001*a000);
+  a000=(a001*a003);
+  a054=arg[4]? arg[4][0] : 0;
+  a033=(a054*a002);
+  a000=(a000-a033);
+  a040=(a040*a019);
+  a040=(a000+a040);
+  a019=-1.1970000000000000e-01;
+  a025=(a019*a025);
+  a040=(a040-a025);
+  a025=-4.2499999999999999e-01;
+  a033=(a025*a012);
+  a040=(a040+a033);
+  a016=(a025*a016);
+  a040=(a040+a016);
+  a016=(a040*a029);
+  a001=(a001*a002);
+  a003=(a003*a054);
+  a001=(a001+a003);
+  a003=(a021*a018);
+  a003=(a001-a003);
+  a028=(a019*a028);
+  a003=(a003+a028);
+  a019=(a019*a032);
+  a003=(a003-a019);
+  a019=(a025*a005);
+  a003=(a003+a019);
+  a019=(a003*a027);
+  a016=(a016-a019);
+  a019=-3.9225000000000004e-01;
+  a032=(a019*a006);
+  a032=(a016+a032);
+  a008=(a019*a008);
+  a032=(a032+a008);
+  a008=(a032*a053);
+  a040=(a040*a027);
+  a003=(a003*a029);
+  a040=(a040+a003);
+  a003=(a034*a042);
+  a003=(a040-a003);
+  a028=(a019*a020);
+  a003=(a003+a028);
+  a028=(a003*a045);
+  a008=(a008-a028);
+  a028=9.2999999999999999e-02;
+  a054=(a028*a064);
+  a054=(a008-a054);
+  a002=-9.2999999999999999e-02;
+  a033=(a002*a037);
+  a054=(a054+a033);
+  a033=arg[0]? arg[0][4] : 0;
+  a056=sin(a033);
+  a069=(a054*a056);
+  a057=(a002*a035);
+  a007=(a007+a057);
+  a057=(a002*a058);
+  a007=(a007+a057);
+  a033=cos(a033);
+  a057=(a007*a033);
+  a069=(a069+a057);
+  a057=(a069*a061);
+  a068=arg[3]? arg[3][4] : 0;
+  a068=(a037-a068);
+  a070=(a014*a033);
+  a071=(a049*a056);
+  a070=(a070-a071);
+  a071=(a055*a033);
+  a072=(a015*a056);
+  a071=(a071+a072);
+  a072=(a070*a071);
+  a073=(a068-a072);
+  a074=(a023*a033);
+  a002=(a002*a061);
+  a060=(a060+a002);
+  a002=(a060*a056);
+  a074=(a074+a002);
+  a002=(a073*a074);
+  a057=(a057+a002);
+  a002=arg[1]? arg[1][4] : 0;
+  a011=(a011-a002);
+  a002=arg[2]? arg[2][4] : 0;
+  a010=(a010-a002);
+  a075=(a011*a010);
+  a015=(a015*a033);
+  a055=(a055*a056);
+  a015=(a015-a055);
+  a055=(a070*a015);
+  a076=(a075+a055);
+  a060=(a060*a033);
+  a023=(a023*a056);
+  a060=(a060-a023);
+  a023=(a076*a060);
+  a057=(a057-a023);
+  a032=(a032*a045);
+  a003=(a003*a053);
+  a032=(a032+a003);
+  a003=(a028*a039);
+  a003=(a032+a003);
+  a023=(a028*a067);
+  a003=(a003-a023);
+  a023=(a050*a056);
+  a077=(a003*a023);
+  a057=(a057+a077);
+  a077=(a004*a033);
+  a078=(a067*a056);
+  a077=(a077-a078);
+  a049=(a049*a033);
+  a014=(a014*a056);
+  a049=(a049+a014);
+  a014=(a049*a002);
+  a077=(a077-a014);
+  a014=(a011*a071);
+  a078=(a077+a014);
+  a028=(a028*a050);
+  a013=(a013-a028);
+  a028=(a078*a013);
+  a057=(a057-a028);
+  if (res[0]!=0) res[0][22]=a057;
+  a057=(a011*a015);
+  a028=(a067*a033);
+  a079=(a004*a056);
+  a028=(a028+a079);
+  a002=(a070*a002);
+  a028=(a028+a002);
+  a002=(a057-a028);
+  a079=(a002*a013);
+  a050=(a050*a033);
+  a080=(a003*a050);
+  a079=(a079-a080);
+  a080=(a049*a071);
+  a081=(a076+a080);
+  a081=(a055-a081);
+  a082=(a081*a074);
+  a079=(a079+a082);
+  a054=(a054*a033);
+  a007=(a007*a056);
+  a054=(a054-a007);
+  a007=(a054*a061);
+  a079=(a079-a007);
+  a007=(a049*a015);
+  a082=(a068+a007);
+  a083=(a082*a060);
+  a079=(a079-a083);
+  if (res[0]!=0) res[0][23]=a079;
+  a072=(a022*a072);
+  a007=(a024*a007);
+  a079=(a072-a007);
+  a083=(a079*a061);
+  a014=(a022*a014);
+  a084=(a049*a010);
+  a085=(a022*a084);
+  a014=(a014+a085);
+  a085=(a014*a023);
+  a083=(a083+a085);
+  a086=(a070*a010);
+  a087=(a024*a086);
+  a057=(a022*a057);
+  a088=(a087+a057);
+  a088=(a088-a028);
+  a089=(a088*a050);
+  a083=(a083-a089);
+  if (res[0]!=0) res[0][24]=a083;
+  a083=(a080-a055);
+  a089=(a083*a061);
+  a090=(a078*a050);
+  a091=(a002*a023);
+  a090=(a090+a091);
+  a089=(a089-a090);
+  if (res[0]!=0) res[0][25]=a089;
+  a089=(a073*a050);
+  a090=(a075-a080);
+  a091=(a090*a023);
+  a089=(a089+a091);
+  a091=(a028+a086);
+  a092=(a091*a061);
+  a089=(a089+a092);
+  a089=(-a089);
+  if (res[0]!=0) res[0][26]=a089;
+  a089=(a077-a084);
+  a092=(a089*a061);
+  a075=(a055-a075);
+  a093=(a075*a050);
+  a094=(a082*a023);
+  a093=(a093+a094);
+  a092=(a092-a093);
+  if (res[0]!=0) res[0][27]=a092;
+  a087=(a087-a057);
+  a057=(a087*a050);
+  a057=(a057-a085);
+  a072=(a072+a007);
+  a072=(a068-a072);
+  a007=(a072*a061);
+  a057=(a057+a007);
+  if (res[0]!=0) res[0][28]=a057;
+  a057=9.4649999999999998e-02;
+  a007=(a057*a028);
+  a007=(a069-a007);
+  a085=-9.4649999999999998e-02;
+  a086=(a085*a086);
+  a007=(a007+a086);
+  a086=arg[0]? arg[0][5] : 0;
+  a092=cos(a086);
+  a093=(a061*a092);
+  a086=sin(a086);
+  a094=(a050*a086);
+  a093=(a093-a094);
+  a094=(a007*a093);
+  a095=(a068*a092);
+  a096=(a028*a086);
+  a095=(a095-a096);
+  a096=(a049*a092);
+  a097=(a011*a086);
+  a096=(a096+a097);
+  a097=arg[2]? arg[2][5] : 0;
+  a098=(a096*a097);
+  a095=(a095-a098);
+  a098=arg[1]? arg[1][5] : 0;
+  a070=(a070+a098);
+  a098=(a071*a092);
+  a099=(a010*a086);
+  a098=(a098+a099);
+  a099=(a070*a098);
+  a100=(a095-a099);
+  a101=(a057*a050);
+  a074=(a074-a101);
+  a101=(a100*a074);
+  a094=(a094+a101);
+  a011=(a011*a092);
+  a049=(a049*a086);
+  a011=(a011-a049);
+  a010=(a010*a092);
+  a071=(a071*a086);
+  a010=(a010-a071);
+  a071=(a011*a010);
+  a015=(a015+a097);
+  a049=(a070*a015);
+  a101=(a071+a049);
+  a102=(a085*a023);
+  a060=(a060-a102);
+  a102=(a060*a092);
+  a103=(a013*a086);
+  a102=(a102-a103);
+  a103=(a101*a102);
+  a094=(a094-a103);
+  a084=(a085*a084);
+  a084=(a054-a084);
+  a103=(a085*a077);
+  a084=(a084+a103);
+  a103=(a084*a086);
+  a055=(a057*a055);
+  a055=(a003+a055);
+  a057=(a057*a080);
+  a055=(a055+a057);
+  a057=(a055*a092);
+  a103=(a103+a057);
+  a057=(a103*a023);
+  a094=(a094+a057);
+  a057=arg[3]? arg[3][5] : 0;
+  a077=(a077+a057);
+  a057=(a011*a098);
+  a080=(a077+a057);
+  a013=(a013*a092);
+  a060=(a060*a086);
+  a013=(a013+a060);
+  a060=(a080*a013);
+  a094=(a094-a060);
+  if (res[0]!=0) res[0][29]=a094;
+  a094=(a096*a010);
+  a060=(a077-a094);
+  a102=(a060*a102);
+  a084=(a084*a092);
+  a055=(a055*a086);
+  a084=(a084-a055);
+  a055=(a084*a023);
+  a102=(a102-a055);
+  a098=(a096*a098);
+  a055=(a101+a098);
+  a055=(a071-a055);
+  a013=(a055*a013);
+  a102=(a102+a013);
+  a050=(a050*a092);
+  a061=(a061*a086);
+  a050=(a050+a061);
+  a061=(a007*a050);
+  a102=(a102+a061);
+  a028=(a028*a092);
+  a068=(a068*a086);
+  a028=(a028+a068);
+  a097=(a011*a097);
+  a028=(a028+a097);
+  a070=(a070*a010);
+  a010=(a028+a070);
+  a074=(a010*a074);
+  a102=(a102+a074);
+  if (res[0]!=0) res[0][30]=a102;
+  a057=(a022*a057);
+  a094=(a022*a094);
+  a102=(a057+a094);
+  a074=(a102*a023);
+  a099=(a022*a099);
+  a096=(a096*a015);
+  a097=(a024*a096);
+  a099=(a099-a097);
+  a097=(a099*a093);
+  a074=(a074+a097);
+  a024=(a024*a070);
+  a011=(a011*a015);
+  a015=(a022*a011);
+  a070=(a024+a015);
+  a070=(a070-a028);
+  a068=(a070*a050);
+  a074=(a074-a068);
+  if (res[0]!=0) res[0][31]=a074;
+  a074=(a098-a049);
+  a068=(a074*a093);
+  a061=(a080*a050);
+  a011=(a011-a028);
+  a028=(a011*a023);
+  a061=(a061+a028);
+  a068=(a068-a061);
+  if (res[0]!=0) res[0][32]=a068;
+  a068=(a100*a050);
+  a098=(a071-a098);
+  a061=(a098*a023);
+  a068=(a068+a061);
+  a061=(a010*a093);
+  a068=(a068+a061);
+  a068=(-a068);
+  if (res[0]!=0) res[0][33]=a068;
+  a024=(a024-a015);
+  a015=(a024*a050);
+  a015=(a015+a097);
+  a077=(a077-a094);
+  a077=(a077+a057);
+  a057=(a077*a023);
+  a015=(a015+a057);
+  a015=(-a015);
+  if (res[0]!=0) res[0][34]=a015;
+  a093=(a060*a093);
+  a049=(a049-a071);
+  a050=(a049*a050);
+  a095=(a095+a096);
+  a023=(a095*a023);
+  a050=(a050+a023);
+  a093=(a093-a050);
+  if (res[0]!=0) res[0][35]=a093;
+  a093=0.;
+  if (res[0]!=0) res[0][36]=a093;
+  a001=(-a001);
+  if (res[0]!=0) res[0][37]=a001;
+  if (res[0]!=0) res[0][38]=a000;
+  a017=(a022*a017);
+  a018=(a022*a018);
+  a000=(a017+a018);
+  a000=(-a000);
+  if (res[0]!=0) res[0][39]=a000;
+  a031=(-a031);
+  if (res[0]!=0) res[0][40]=a031;
+  a012=(a012-a009);
+  if (res[0]!=0) res[0][41]=a012;
+  a005=(a005-a017);
+  a005=(a005+a018);
+  if (res[0]!=0) res[0][42]=a005;
+  if (res[0]!=0) res[0][43]=a030;
+  a021=(a021*a027);
+  a041=(a021*a041);
+  a041=(a040+a041);
+  a025=(a025*a029);
+  a043=(a025*a043);
+  a041=(a041+a043);
+  a041=(-a041);
+  if (res[0]!=0) res[0][44]=a041;
+  a044=(a021*a044);
+  a044=(a016+a044);
+  a047=(a025*a047);
+  a044=(a044+a047);
+  if (res[0]!=0) res[0][45]=a044;
+  a042=(a022*a042);
+  a038=(a022*a038);
+  a044=(a042+a038);
+  a044=(-a044);
+  if (res[0]!=0) res[0][46]=a044;
+  a052=(a052-a048);
+  if (res[0]!=0) res[0][47]=a052;
+  a006=(a006-a046);
+  if (res[0]!=0) res[0][48]=a006;
+  a020=(a020-a038);
+  a020=(a020+a042);
+  if (res[0]!=0) res[0][49]=a020;
+  a026=(a026+a051);
+  if (res[0]!=0) res[0][50]=a026;
+  a051=(a021*a053);
+  a025=(a019+a025);
+  a042=(a025*a045);
+  a051=(a051-a042);
+  a042=(a059*a051);
+  a042=(a032+a042);
+  a021=(a021*a045);
+  a025=(a025*a053);
+  a021=(a021+a025);
+  a025=(a021*a062);
+  a042=(a042+a025);
+  a042=(-a042);
+  if (res[0]!=0) res[0][51]=a042;
+  a042=(a063*a021);
+  a042=(a008+a042);
+  a025=(a051*a066);
+  a042=(a042+a025);
+  if (res[0]!=0) res[0][52]=a042;
+  a036=(a022*a036);
+  a022=(a022*a065);
+  a065=(a036+a022);
+  a065=(-a065);
+  if (res[0]!=0) res[0][53]=a065;
+  a039=(a039-a067);
+  if (res[0]!=0) res[0][54]=a039;
+  a035=(a035-a058);
+  if (res[0]!=0) res[0][55]=a035;
+  a004=(a004-a022);
+  a004=(a004+a036);
+  if (res[0]!=0) res[0][56]=a004;
+  a037=(a037+a064);
+  if (res[0]!=0) res[0][57]=a037;
+  a064=(a051*a056);
+  a036=(a073*a064);
+  a022=(a003*a033);
+  a036=(a036-a022);
+  a051=(a051*a033);
+  a058=(a076*a051);
+  a036=(a036-a058);
+  a058=(a078*a021);
+  a036=(a036-a058);
+  if (res[0]!=0) res[0][58]=a036;
+  a036=(a002*a021);
+  a003=(a003*a056);
+  a036=(a036-a003);
+  a058=(a081*a064);
+  a036=(a036+a058);
+  a058=(a082*a051);
+  a036=(a036-a058);
+  if (res[0]!=0) res[0][59]=a036;
+  a014=(a014*a033);
+  a088=(a088*a056);
+  a088=(a014+a088);
+  a088=(-a088);
+  if (res[0]!=0) res[0][60]=a088;
+  a036=(a002*a033);
+  a058=(a078*a056);
+  a036=(a036-a058);
+  if (res[0]!=0) res[0][61]=a036;
+  a090=(a090*a033);
+  a058=(a073*a056);
+  a090=(a090-a058);
+  if (res[0]!=0) res[0][62]=a090;
+  a058=(a082*a033);
+  a075=(a075*a056);
+  a058=(a058-a075);
+  if (res[0]!=0) res[0][63]=a058;
+  a087=(a087*a056);
+  a087=(a087+a014);
+  if (res[0]!=0) res[0][64]=a087;
+  a014=(a085*a056);
+  a064=(a014+a064);
+  a075=(a100*a064);
+  a067=(a056*a086);
+  a042=(a007*a067);
+  a025=(a103*a033);
+  a042=(a042+a025);
+  a075=(a075-a042);
+  a085=(a085*a033);
+  a051=(a085+a051);
+  a025=(a051*a092);
+  a038=(a021*a086);
+  a025=(a025-a038);
+  a038=(a101*a025);
+  a075=(a075-a038);
+  a021=(a021*a092);
+  a051=(a051*a086);
+  a021=(a021+a051);
+  a051=(a080*a021);
+  a075=(a075-a051);
+  if (res[0]!=0) res[0][65]=a075;
+  a075=(a084*a033);
+  a051=(a092*a056);
+  a038=(a007*a051);
+  a075=(a075+a038);
+  a025=(a060*a025);
+  a025=(a075+a025);
+  a021=(a055*a021);
+  a025=(a025+a021);
+  a064=(a010*a064);
+  a025=(a025+a064);
+  if (res[0]!=0) res[0][66]=a025;
+  a025=(a099*a067);
+  a064=(a102*a033);
+  a064=(a025+a064);
+  a021=(a070*a051);
+  a064=(a064+a021);
+  a064=(-a064);
+  if (res[0]!=0) res[0][67]=a064;
+  a021=(a011*a033);
+  a038=(a080*a051);
+  a021=(a021-a038);
+  a038=(a074*a067);
+  a021=(a021-a038);
+  if (res[0]!=0) res[0][68]=a021;
+  a038=(a098*a033);
+  a046=(a100*a051);
+  a038=(a038-a046);
+  a046=(a010*a067);
+  a038=(a038+a046);
+  if (res[0]!=0) res[0][69]=a038;
+  a046=(a024*a051);
+  a025=(a025-a046);
+  a046=(a077*a033);
+  a025=(a025+a046);
+  if (res[0]!=0) res[0][70]=a025;
+  a046=(a095*a033);
+  a051=(a049*a051);
+  a046=(a046-a051);
+  a067=(a060*a067);
+  a046=(a046-a067);
+  if (res[0]!=0) res[0][71]=a046;
+  if (res[0]!=0) res[0][72]=a093;
+  if (res[0]!=0) res[0][73]=a093;
+  if (res[0]!=0) res[0][74]=a093;
+  if (res[0]!=0) res[0][75]=a093;
+  if (res[0]!=0) res[0][76]=a093;
+  if (res[0]!=0) res[0][77]=a093;
+  if (res[0]!=0) res[0][78]=a093;
+  if (res[0]!=0) res[0][79]=a093;
+  a040=(-a040);
+  if (res[0]!=0) res[0][80]=a040;
+  if (res[0]!=0) res[0][81]=a016;
+  if (res[0]!=0) res[0][82]=a044;
+  if (res[0]!=0) res[0][83]=a052;
+  if (res[0]!=0) res[0][84]=a006;
+  if (res[0]!=0) res[0][85]=a020;
+  if (res[0]!=0) res[0][86]=a026;
+  a034=(a034*a045);
+  a059=(a059*a034);
+  a059=(a032+a059);
+  a019=(a019*a053);
+  a062=(a019*a062);
+  a059=(a059+a062);
+  a059=(-a059);
+  if (res[0]!=0) res[0][87]=a059;
+  a063=(a063*a019);
+  a063=(a008+a063);
+  a066=(a034*a066);
+  a063=(a063+a066);
+  if (res[0]!=0) res[0][88]=a063;
+  if (res[0]!=0) res[0][89]=a065;
+  if (res[0]!=0) res[0][90]=a039;
+  if (res[0]!=0) res[0][91]=a035;
+  if (res[0]!=0) res[0][92]=a004;
+  if (res[0]!=0) res[0][93]=a037;
+  a056=(a034*a056);
+  a073=(a073*a056);
+  a073=(a073-a022);
+  a034=(a034*a033);
+  a076=(a076*a034);
+  a073=(a073-a076);
+  a078=(a078*a019);
+  a073=(a073-a078);
+  if (res[0]!=0) res[0][94]=a073;
+  a002=(a002*a019);
+  a002=(a002-a003);
+  a081=(a081*a056);
+  a002=(a002+a081);
+  a082=(a082*a034);
+  a002=(a002-a082);
+  if (res[0]!=0) res[0][95]=a002;
+  if (res[0]!=0) res[0][96]=a088;
+  if (res[0]!=0) res[0][97]=a036;
+  if (res[0]!=0) res[0][98]=a090;
+  if (res[0]!=0) res[0][99]=a058;
+  if (res[0]!=0) res[0][100]=a087;
+  a056=(a014+a056);
+  a002=(a100*a056);
+  a002=(a002-a042);
+  a034=(a085+a034);
+  a082=(a034*a092);
+  a081=(a019*a086);
+  a082=(a082-a081);
+  a081=(a101*a082);
+  a002=(a002-a081);
+  a019=(a019*a092);
+  a034=(a034*a086);
+  a019=(a019+a034);
+  a034=(a080*a019);
+  a002=(a002-a034);
+  if (res[0]!=0) res[0][101]=a002;
+  a082=(a060*a082);
+  a082=(a075+a082);
+  a019=(a055*a019);
+  a082=(a082+a019);
+  a056=(a010*a056);
+  a082=(a082+a056);
+  if (res[0]!=0) res[0][102]=a082;
+  if (res[0]!=0) res[0][103]=a064;
+  if (res[0]!=0) res[0][104]=a021;
+  if (res[0]!=0) res[0][105]=a038;
+  if (res[0]!=0) res[0][106]=a025;
+  if (res[0]!=0) res[0][107]=a046;
+  if (res[0]!=0) res[0][108]=a093;
+  if (res[0]!=0) res[0][109]=a093;
+  if (res[0]!=0) res[0][110]=a093;
+  if (res[0]!=0) res[0][111]=a093;
+  if (res[0]!=0) res[0][112]=a093;
+  if (res[0]!=0) res[0][113]=a093;
+  if (res[0]!=0) res[0][114]=a093;
+  if (res[0]!=0) res[0][115]=a093;
+  if (res[0]!=0) res[0][116]=a093;
+  if (res[0]!=0) res[0][117]=a093;
+  if (res[0]!=0) res[0][118]=a093;
+  if (res[0]!=0) res[0][119]=a093;
+  if (res[0]!=0) res[0][120]=a093;
+  if (res[0]!=0) res[0][121]=a093;
+  if (res[0]!=0) res[0][122]=a093;
+  a032=(-a032);
+  if (res[0]!=0) res[0][123]=a032;
+  if (res[0]!=0) res[0][124]=a008;
+  if (res[0]!=0) res[0][125]=a065;
+  if (res[0]!=0) res[0][126]=a039;
+  if (res[0]!=0) res[0][127]=a035;
+  if (res[0]!=0) res[0][128]=a004;
+  if (res[0]!=0) res[0][129]=a037;
+  a022=(-a022);
+  if (res[0]!=0) res[0][130]=a022;
+  a003=(-a003);
+  if (res[0]!=0) res[0][131]=a003;
+  if (res[0]!=0) res[0][132]=a088;
+  if (res[0]!=0) res[0][133]=a036;
+  if (res[0]!=0) res[0][134]=a090;
+  if (res[0]!=0) res[0][135]=a058;
+  if (res[0]!=0) res[0][136]=a087;
+  a087=(a100*a014);
+  a087=(a087-a042);
+  a042=(a085*a092);
+  a101=(a101*a042);
+  a087=(a087-a101);
+  a085=(a085*a086);
+  a101=(a080*a085);
+  a087=(a087-a101);
+  if (res[0]!=0) res[0][137]=a087;
+  a042=(a060*a042);
+  a075=(a075+a042);
+  a055=(a055*a085);
+  a075=(a075+a055);
+  a014=(a010*a014);
+  a075=(a075+a014);
+  if (res[0]!=0) res[0][138]=a075;
+  if (res[0]!=0) res[0][139]=a064;
+  if (res[0]!=0) res[0][140]=a021;
+  if (res[0]!=0) res[0][141]=a038;
+  if (res[0]!=0) res[0][142]=a025;
+  if (res[0]!=0) res[0][143]=a046;
+  if (res[0]!=0) res[0][144]=a093;
+  if (res[0]!=0) res[0][145]=a093;
+  if (res[0]!=0) res[0][146]=a093;
+  if (res[0]!=0) res[0][147]=a093;
+  if (res[0]!=0) res[0][148]=a093;
+  if (res[0]!=0) res[0][149]=a093;
+  if (res[0]!=0) res[0][150]=a093;
+  if (res[0]!=0) res[0][151]=a093;
+  if (res[0]!=0) res[0][152]=a093;
+  if (res[0]!=0) res[0][153]=a093;
+  if (res[0]!=0) res[0][154]=a093;
+  if (res[0]!=0) res[0][155]=a093;
+  if (res[0]!=0) res[0][156]=a093;
+  if (res[0]!=0) res[0][157]=a093;
+  if (res[0]!=0) res[0][158]=a093;
+  if (res[0]!=0) res[0][159]=a093;
+  if (res[0]!=0) res[0][160]=a093;
+  if (res[0]!=0) res[0][161]=a093;
+  if (res[0]!=0) res[0][162]=a093;
+  if (res[0]!=0) res[0][163]=a093;
+  if (res[0]!=0) res[0][164]=a093;
+  if (res[0]!=0) res[0][165]=a093;
+  a069=(-a069);
+  if (res[0]!=0) res[0][166]=a069;
+  if (res[0]!=0) res[0][167]=a054;
+  a079=(-a079);
+  if (res[0]!=0) res[0][168]=a079;
+  a083=(-a083);
+  if (res[0]!=0) res[0][169]=a083;
+  if (res[0]!=0) res[0][170]=a091;
+  a089=(-a089);
+  if (res[0]!=0) res[0][171]=a089;
+  a072=(-a072);
+  if (res[0]!=0) res[0][172]=a072;
+  a072=(a007*a092);
+  a072=(-a072);
+  if (res[0]!=0) res[0][173]=a072;
+  a007=(a007*a086);
+  a007=(-a007);
+  if (res[0]!=0) res[0][174]=a007;
+  a070=(a070*a086);
+  a099=(a099*a092);
+  a070=(a070-a099);
+  if (res[0]!=0) res[0][175]=a070;
+  a080=(a080*a086);
+  a074=(a074*a092);
+  a080=(a080-a074);
+  if (res[0]!=0) res[0][176]=a080;
+  a100=(a100*a086);
+  a010=(a010*a092);
+  a100=(a100+a010);
+  if (res[0]!=0) res[0][177]=a100;
+  a024=(a024*a086);
+  a099=(a099+a024);
+  if (res[0]!=0) res[0][178]=a099;
+  a049=(a049*a086);
+  a060=(a060*a092);
+  a049=(a049-a060);
+  if (res[0]!=0) res[0][179]=a049;
+  if (res[0]!=0) res[0][180]=a093;
+  if (res[0]!=0) res[0][181]=a093;
+  if (res[0]!=0) res[0][182]=a093;
+  if (res[0]!=0) res[0][183]=a093;
+  if (res[0]!=0) res[0][184]=a093;
+  if (res[0]!=0) res[0][185]=a093;
+  if (res[0]!=0) res[0][186]=a093;
+  if (res[0]!=0) res[0][187]=a093;
+  if (res[0]!=0) res[0][188]=a093;
+  if (res[0]!=0) res[0][189]=a093;
+  if (res[0]!=0) res[0][190]=a093;
+  if (res[0]!=0) res[0][191]=a093;
+  if (res[0]!=0) res[0][192]=a093;
+  if (res[0]!=0) res[0][193]=a093;
+  if (res[0]!=0) res[0][194]=a093;
+  if (res[0]!=0) res[0][195]=a093;
+  if (res[0]!=0) res[0][196]=a093;
+  if (res[0]!=0) res[0][197]=a093;
+  if (res[0]!=0) res[0][198]=a093;
+  if (res[0]!=0) res[0][199]=a093;
+  if (res[0]!=0) res[0][200]=a093;
+  if (res[0]!=0) res[0][201]=a093;
+  if (res[0]!=0) res[0][202]=a093;
+  if (res[0]!=0) res[0][203]=a093;
+  if (res[0]!=0) res[0][204]=a093;
+  if (res[0]!=0) res[0][205]=a093;
+  if (res[0]!=0) res[0][206]=a093;
+  if (res[0]!=0) res[0][207]=a093;
+  if (res[0]!=0) res[0][208]=a093;
+  a103=(-a103);
+  if (res[0]!=0) res[0][209]=a103;
+  if (res[0]!=0) res[0][210]=a084;
+  a102=(-a102);
+  if (res[0]!=0) res[0][211]=a102;
+  if (res[0]!=0) res[0][212]=a011;
+  if (res[0]!=0) res[0][213]=a098;
+  if (res[0]!=0) res[0][214]=a077;
+  if (res[0]!=0) res[0][215]=a095;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f21(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_base_passivity_regressor_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_base_passivity_regressor_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_base_passivity_regressor_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_base_passivity_regressor_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_base_passivity_regressor_impl_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_base_passivity_regressor_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real ur5_casadi_base_passivity_regressor_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_base_passivity_regressor_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "qd_r";
+    case 3: return "qdd_r";
+    case 4: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_base_passivity_regressor_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "Y_r1";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_passivity_regressor_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_passivity_regressor_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s8;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_base_passivity_regressor_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_base_passivity_regressor_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
