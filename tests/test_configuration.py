@@ -295,3 +295,33 @@ def test_family_programs(is_floating):
     dq, dv = _evaluate(programs["integrate_jacobians"], q, v)
     np.testing.assert_allclose(dq, pin.dIntegrate(model, q, v, pin.ARG0), atol=TOL)
     np.testing.assert_allclose(dv, pin.dIntegrate(model, q, v, pin.ARG1), atol=TOL)
+
+
+def test_casadi_differentiates_integrate_at_zero_rotation():
+    """CasADi's AD of the checked-in solo12 ``integrate`` at v = 0 (and a rotation of
+    1e-120) is finite and equals central differences of the numpy ``integrate`` (∂/∂v in
+    q's coordinates). With θ_s² = φ·φ + 1e-200 the ratios' derivatives overflowed
+    (inf · 0 = NaN in the position rows' angular columns below |φ| ~ 1e-90)."""
+    from pathlib import Path
+
+    import casadi as ca
+
+    folder = Path(__file__).resolve().parents[1] / "generated" / "solo12"
+    integrate = ca.Function.load(str(folder / "solo12_integrate.casadi"))
+    q_sym, v_sym = ca.SX.sym("q", 19), ca.SX.sym("v", 18)
+    jac = ca.Function("integrate_dv", [q_sym, v_sym], [ca.jacobian(integrate(q_sym, v_sym), v_sym)])
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-1, 1, 19)
+    q[3:7] /= np.linalg.norm(q[3:7])
+    from generated.solo12 import solo12_numpy
+
+    for tiny in (0.0, 1e-120):
+        v = np.zeros(18)
+        v[3] = tiny
+        ad = np.array(jac(q, v))
+        assert np.all(np.isfinite(ad)), f"rotation {tiny}"
+        # q ⊕ v moves the position by R ρ and the quaternion by ½ quat ⊗ [φ; 0] at v = 0
+        numeric = np.array([(np.asarray(solo12_numpy.integrate(q, v + 1e-7 * e))
+                             - np.asarray(solo12_numpy.integrate(q, v - 1e-7 * e))) / 2e-7
+                            for e in np.eye(18)]).T
+        np.testing.assert_allclose(ad, numeric, rtol=0, atol=1e-7)

@@ -67,7 +67,11 @@ def gravity_in_base(rot: Sequence[Sequence[sp.Expr]], gravity: Sequence[sp.Expr]
 # Notation: v = [ρ; φ] is a free-flyer velocity (linear first, base frame), θ = |φ|,
 # x = θ/2, φ̂ the skew matrix of φ (φ̂ a = φ × a). The ratios that are exact at φ = 0
 # once θ is regularised (sin x / θ, sin² x / θ², ...) use θ_s = sqrt(φ·φ + TINY)
-# (:func:`angle`); no effect above |φ| ~ 1e-90, and at φ = 0 every one is exact.
+# (:func:`angle`). Each is an even function of θ, so θ_s² − θ² = TINY moves it by about
+# TINY (nothing in a double) at every φ, and at φ = 0 every one is exact. TINY = 1e-60
+# keeps θ_s ≥ 1e-30, so an AD tool's derivatives of these ratios (θ_s⁻⁴ and beyond:
+# CasADi's jacobian of integrate) stay finite at φ = 0; with 1e-200 they overflowed to
+# inf · 0 = NaN below |φ| ~ 1e-90.
 # 1 − cos θ is written 2 sin² x (no cancellation). The coefficients whose closed form
 # cancels at small θ ((θ − sin θ)/θ³ and the like: relative error ~ε/θ² or worse) are a
 # Taylor polynomial below a threshold and the closed form above it, selected
@@ -75,7 +79,7 @@ def gravity_in_base(rot: Sequence[Sequence[sp.Expr]], gravity: Sequence[sp.Expr]
 # accurate to a few ulps at every θ (:func:`coefficients`).
 
 #: The regularisation of θ² (θ_s² = φ·φ + TINY).
-TINY = sp.Float("1e-200")
+TINY = sp.Float("1e-60")
 #: Terms of each coefficient's Taylor polynomial (in θ²).
 _TERMS = 12
 

@@ -46022,7 +46022,7 @@ void solo12_integrate(const double *KG_RESTRICT q, const double *KG_RESTRICT v, 
     const double _t19 = _t17 + _t18;
     const double _t20 = _t16 + _t19 + q7*q7;
     const double _t21 = 2/_t20;
-    const double _t3 = 9.9999999999999998e-201 + v4*v4 + v5*v5 + v6*v6;
+    const double _t3 = 9.9999999999999997e-61 + v4*v4 + v5*v5 + v6*v6;
     const double _t4 = sqrt(_t3);
     const double _t10 = (1.0/2.0)*((((((_t4 - 2) > 0) - ((_t4 - 2) < 0)) + 1.0/2.0) > 0) - (((((_t4 - 2) > 0) - ((_t4 - 2) < 0)) + 1.0/2.0) < 0));
     const double _t11 = 1.0/2.0 - _t10;
@@ -46130,7 +46130,7 @@ void solo12_difference(const double *KG_RESTRICT q0, const double *KG_RESTRICT q
     const double _t15 = qa4*qb6 + qa7*qb5 - qa5*qb7 - qa6*qb4;
     const double _t16 = qa6*qb5 + qa7*qb4 - qa4*qb7 - qa5*qb6;
     const double _t17 = qa5*qb4 + qa7*qb6 - qa4*qb5 - qa6*qb7;
-    const double _t18 = sqrt(_t15*_t15 + _t16*_t16 + _t17*_t17 + 9.9999999999999998e-201);
+    const double _t18 = sqrt(_t15*_t15 + _t16*_t16 + _t17*_t17 + 9.9999999999999997e-61);
     const double _t19 = qa4*qb4 + qa5*qb5 + qa6*qb6 + qa7*qb7;
     const double _t20 = ((((((_t19) > 0) - ((_t19) < 0)) + 1.0/2.0) > 0) - (((((_t19) > 0) - ((_t19) < 0)) + 1.0/2.0) < 0));
     const double _t21 = atan2(_t18, _t19*_t20);
@@ -46257,7 +46257,7 @@ void solo12_integrate_jacobians(const double *KG_RESTRICT q, const double *KG_RE
     const double _t0 = v6*v6;
     const double _t2 = v5*v5;
     const double _t5 = v4*v4;
-    const double _t6 = 9.9999999999999998e-201 + _t0 + _t2 + _t5;
+    const double _t6 = 9.9999999999999997e-61 + _t0 + _t2 + _t5;
     const double _t7 = sqrt(_t6);
     const double _t8 = (1.0/2.0)*_t7;
     const double _t9 = kg_sin(_t8);

@@ -163977,7 +163977,7 @@ static int casadi_f49(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a01=arg[1]? arg[1][2] : 0;
   a02=5.0000000000000000e-01;
   a03=-2.;
-  a04=9.9999999999999998e-201;
+  a04=9.9999999999999997e-61;
   a05=arg[1]? arg[1][3] : 0;
   a06=casadi_sq(a05);
   a04=(a04+a06);
@@ -164368,7 +164368,7 @@ static int casadi_f50(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a21=arg[1]? arg[1][6] : 0;
   a22=(a02*a21);
   a17=(a17-a22);
-  a22=9.9999999999999998e-201;
+  a22=9.9999999999999997e-61;
   a23=(a08*a19);
   a24=(a11*a20);
   a23=(a23+a24);
@@ -164885,7 +164885,7 @@ static int casadi_f53(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_real a72;
   a00=1.;
   a01=2.;
-  a02=9.9999999999999998e-201;
+  a02=9.9999999999999997e-61;
   a03=arg[1]? arg[1][5] : 0;
   a04=casadi_sq(a03);
   a02=(a02+a04);

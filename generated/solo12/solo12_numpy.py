@@ -41631,7 +41631,7 @@ def integrate(q, v, *, out=None, threads=None):
     _t19 = _t17 + _t18
     _t20 = _t16 + _t19 + q7*q7
     _t21 = 2/_t20
-    _t3 = 1.00000000000000e-200 + v4*v4 + v5*v5 + v6*v6
+    _t3 = 1.00000000000000e-60 + v4*v4 + v5*v5 + v6*v6
     _t4 = numpy.sqrt(_t3)
     _t10 = (1/2)*numpy.sign(numpy.sign(_t4 - 2) + 1/2)
     _t11 = 1/2 - _t10
@@ -41750,7 +41750,7 @@ def difference(q0, q1, *, out=None, threads=None):
     _t15 = qa4*qb6 + qa7*qb5 - qa5*qb7 - qa6*qb4
     _t16 = qa6*qb5 + qa7*qb4 - qa4*qb7 - qa5*qb6
     _t17 = qa5*qb4 + qa7*qb6 - qa4*qb5 - qa6*qb7
-    _t18 = numpy.sqrt(_t15*_t15 + _t16*_t16 + _t17*_t17 + 1.0e-200)
+    _t18 = numpy.sqrt(_t15*_t15 + _t16*_t16 + _t17*_t17 + 1.0e-60)
     _t19 = qa4*qb4 + qa5*qb5 + qa6*qb6 + qa7*qb7
     _t20 = numpy.sign(numpy.sign(_t19) + 1/2)
     _t21 = numpy.arctan2(_t18, _t19*_t20)
@@ -41888,7 +41888,7 @@ def integrate_jacobians(q, v, *, out=None, threads=None):
     _t0 = v6*v6
     _t2 = v5*v5
     _t5 = v4*v4
-    _t6 = 1.00000000000000e-200 + _t0 + _t2 + _t5
+    _t6 = 1.00000000000000e-60 + _t0 + _t2 + _t5
     _t7 = numpy.sqrt(_t6)
     _t8 = (1/2)*_t7
     _t9 = numpy.sin(_t8)

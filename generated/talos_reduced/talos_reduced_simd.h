@@ -64202,7 +64202,7 @@ KG_SIMD_LINK void talos_reduced_integrate_simd(const kg_vd *KG_RESTRICT q, const
     const kg_vd _t19 = _t17 + _t18;
     const kg_vd _t20 = _t16 + _t19 + q7*q7;
     const kg_vd _t21 = 2/_t20;
-    const kg_vd _t3 = 9.9999999999999998e-201 + v4*v4 + v5*v5 + v6*v6;
+    const kg_vd _t3 = 9.9999999999999997e-61 + v4*v4 + v5*v5 + v6*v6;
     const kg_vd _t4 = kg_vsqrt(_t3);
     const kg_vd _t10 = (1.0/2.0)*kg_vsign(kg_vsign(_t4 - 2) + 1.0/2.0);
     const kg_vd _t11 = 1.0/2.0 - _t10;
@@ -64373,7 +64373,7 @@ KG_SIMD_LINK void talos_reduced_difference_simd(const kg_vd *KG_RESTRICT q0, con
     const kg_vd _t15 = qa4*qb6 + qa7*qb5 - qa5*qb7 - qa6*qb4;
     const kg_vd _t16 = qa6*qb5 + qa7*qb4 - qa4*qb7 - qa5*qb6;
     const kg_vd _t17 = qa5*qb4 + qa7*qb6 - qa4*qb5 - qa6*qb7;
-    const kg_vd _t18 = kg_vsqrt(_t15*_t15 + _t16*_t16 + _t17*_t17 + 9.9999999999999998e-201);
+    const kg_vd _t18 = kg_vsqrt(_t15*_t15 + _t16*_t16 + _t17*_t17 + 9.9999999999999997e-61);
     const kg_vd _t19 = qa4*qb4 + qa5*qb5 + qa6*qb6 + qa7*qb7;
     const kg_vd _t20 = kg_vsign(kg_vsign(_t19) + 1.0/2.0);
     const kg_vd _t21 = kg_vatan2(_t18, _t19*_t20);
