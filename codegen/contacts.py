@@ -35,10 +35,10 @@ Conventions
   in the contact frame: Pinocchio's ``data.lambda_c`` (6d: halves swapped). q̈ does not
   depend on the frame λ is expressed in; λ does.
 
-Elimination (:func:`contact_dynamics`), with the model's factors of M on its tree
-(:func:`codegen.ldlt.factorize` on ``robot.velocity_parents``: M = Lᵀ D L, or L D Lᵀ on
-a chain) and the sweeps of :func:`codegen.ldlt.forward_sweep` (W = L⁻ᵀ, or L⁻¹) and
-:func:`codegen.ldlt.back_sweep`:
+Elimination (:class:`ContactSolver`; the dynamics' right-hand side is (τ − h, −γ)),
+with the model's factors of M on its tree (:func:`codegen.ldlt.factorize` on
+``robot.velocity_parents``: M = Lᵀ D L, or L D Lᵀ on a chain) and the sweeps of
+:func:`codegen.ldlt.forward_sweep` (W = L⁻ᵀ, or L⁻¹) and :func:`codegen.ldlt.back_sweep`:
 
     y₀ = W (τ − h),   Z = W Jᵀ  (one sparse sweep per row of J),
     S = Zᵀ D⁻¹ Z = J M⁻¹ Jᵀ   (m × m),   r = Zᵀ D⁻¹ y₀ + γ = J q̈₀ + γ,
@@ -154,13 +154,3 @@ class ContactSolver:
         a = back_sweep(self.factors, [y0[i] + sum((self.z[k][i] * lam[k] for k in range(m)),
                                                   sp.S.Zero) for i in range(nv)], defs)
         return a, lam
-
-
-def contact_dynamics(mass: sp.Matrix, rhs: Sequence[sp.Expr], parents: Sequence[int],
-                     contacts: ContactKinematics, defs: Definitions
-                     ) -> tuple[list[sp.Expr], list[sp.Expr]]:
-    """(q̈, λ) of M q̈ = b + Jᵀ λ, J q̈ + γ = 0 with b = ``rhs`` (τ − h), M = ``mass`` on
-    the tree ``parents`` (``robot.velocity_parents``), J and γ from ``contacts``; the
-    elimination of the module docstring (:class:`ContactSolver`)."""
-    solver = ContactSolver(mass, parents, contacts.jacobian, contacts.rows, defs)
-    return solver.solve(rhs, [-g for g in contacts.drift])
