@@ -109,7 +109,7 @@ CALL_KEYWORDS = frozenset(("threads", "out", "p", "package", "params"))
 #: so named would shadow them.
 IMPORTED_MODULES = frozenset("""
 numpy scipy sympy mpmath symengine casadi jax torch jinja2 click rich pyarrow matplotlib pinocchio
-cvxpy clarabel scs ray threadpoolctl hypothesis pytest codegen sim generated
+cvxpy clarabel scs ray threadpoolctl hypothesis pytest adam urdf_parser_py codegen sim generated
 """.split())
 #: The expression language's words (:mod:`codegen.expressions`).
 EXPRESSION_WORDS = frozenset(("pi", "sqrt", "sin", "cos"))

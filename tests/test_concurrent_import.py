@@ -23,6 +23,7 @@ from pathlib import Path
 import pytest
 
 from codegen.emit.writer import atomic_folder
+from codegen.manifest import Manifest
 from tests.generation import GENERATED, REPO, generate_into
 
 CHECK = r"""
@@ -92,7 +93,8 @@ def test_importers_see_one_generation_while_it_is_swapped(variants, tmp_path):
         stop.set()
         writer.join(30)
     assert not failures, f"{len(failures)} imports failed: {failures[:3]}"
-    assert seen == {"18", "20"}, seen   # both generations were imported
+    counts = {str(len(Manifest.read(v).functions)) for v in variants}
+    assert len(counts) == 2 and seen == counts, seen   # both generations were imported
 
 
 def test_a_view_loaded_after_a_regeneration_is_refused(variants, tmp_path):

@@ -49,6 +49,13 @@ ALLOWED = {
     # The runtime's hint for a package generated without derivatives names them (stdlib
     # only: the runtime cannot import the specs); checked against the specs below.
     ("sim/package_hints.py", "DERIVATIVE_FUNCTIONS"),
+    # The adam comparison's map of kanegen's functions to adam's KinDynComputations
+    # methods and their inputs (a third party's API, like the Pinocchio counterparts; the
+    # compared subset is the bench's choice, not the function set).
+    ("sim/bench/adam_models.py", "FUNCTIONS"),
+    ("sim/bench/adam_models.py", "INPUTS"),
+    ("sim/bench/adam_models.py", "whole"),
+    ("sim/bench/adam_models.py", ""),
 }
 
 
@@ -107,8 +114,8 @@ def test_the_runtimes_derivative_names_are_the_derivative_family():
     from codegen.emit import function_set
     from sim.package_hints import DERIVATIVE_FUNCTIONS
 
-    opt_in = [s.name for fam in function_set.FAMILIES if fam.opt_in == "derivatives"
-              for s in fam.specs]
+    opt_in = [s.name for s in function_set.family("derivatives").specs]   # not the
+    # contacts' (a package without contacts has derivatives without them)
     assert list(DERIVATIVE_FUNCTIONS) == opt_in
 
 
