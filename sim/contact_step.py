@@ -45,6 +45,8 @@ from types import ModuleType
 import casadi
 import numpy as np
 
+from sim.contact_set import ContactSet
+
 __all__ = ["casadi_step_ad", "casadi_step_generated", "casadi_steps_compiled",
            "step_jacobian_numpy", "step_jacobians", "step_numpy", "steps_numpy"]
 
@@ -249,11 +251,8 @@ def steps_numpy(package: ModuleType, frames: tuple[str, ...], q_nominal: np.ndar
     q_next, v_next, lam = step_numpy(package, q, np.ascontiguousarray(x[..., nv:]), u, dt,
                                      **params)
     delta_next = np.asarray(package.difference(nominal, q_next))
-    forces = np.empty_like(lam)
-    for i, frame in enumerate(frames):
-        rotation = np.asarray(getattr(package, f"forward_kinematics_{frame}")(q))[..., :3, :3]
-        forces[..., 3 * i:3 * i + 3] = np.einsum("...ij,...j->...i", rotation,
-                                                  lam[..., 3 * i:3 * i + 3])
+    feet = ContactSet(package, tuple(frames), ("point",) * len(frames))
+    forces = feet.world_forces(q, lam).reshape(np.shape(lam))
     return np.concatenate([delta_next, v_next], axis=-1), forces
 
 
