@@ -116,13 +116,15 @@ def reference_rates(gains: AdaptiveGains, e1, e2, qd_ref, qdd_ref):
 
 
 def adaptive_torque(package: ModuleType, gains: AdaptiveGains, q, qd, q_ref, qd_ref, qdd_ref,
-                    pi_hat, p=None):
-    """(τ, s, Y_r) of the law at one state; ``p`` the controller's runtime parameters."""
+                    pi_hat, p=None, regressor: str = "passivity_regressor"):
+    """(τ, s, Y_r) of the law at one state; ``p`` the controller's runtime parameters;
+    ``regressor`` the generated function giving Y_r: ``"passivity_regressor"`` (π̂ the
+    standard parameters) or ``"base_passivity_regressor"`` (π̂ the base parameters)."""
     n = len(q)
     qd_r, qdd_r = reference_rates(gains, q_ref - q, qd_ref - qd, qd_ref, qdd_ref)
     s = qd - qd_r
     kw = {} if p is None else {"p": p}
-    y = package.passivity_regressor(q, qd, qd_r, qdd_r, **kw)
+    y = getattr(package, regressor)(q, qd, qd_r, qdd_r, **kw)
     sat = np.clip(s / gains.diagonal("phi", n), -1.0, 1.0)
     tau = y @ pi_hat - gains.diagonal("kd", n) * s - gains.diagonal("k", n) * sat
     return tau, s, y
@@ -130,10 +132,12 @@ def adaptive_torque(package: ModuleType, gains: AdaptiveGains, q, qd, q_ref, qd_
 
 def simulate_adaptive(package: ModuleType, gains: AdaptiveGains, reference: Reference, q0, qd0,
                       pi0, *, duration: float, dt: float, params=None, plant_params=None,
-                      bounds: tuple[np.ndarray, np.ndarray] | None = None) -> AdaptiveRun:
+                      bounds: tuple[np.ndarray, np.ndarray] | None = None,
+                      regressor: str = "passivity_regressor") -> AdaptiveRun:
     """RK4 (the law at every stage) of the adaptive loop on ``package``'s plant
     (``forward_dynamics`` at ``plant_params``, default ``params``, default the package's);
-    ``pi0`` the initial estimate (P,), ``bounds`` optional (lower, upper) of π̂."""
+    ``pi0`` the initial estimate (P,), ``bounds`` optional (lower, upper) of π̂,
+    ``regressor`` as for :func:`adaptive_torque`."""
     n = package.DOF
     pi0 = np.asarray(pi0, dtype=float)
     gains.validate(n, len(pi0))
@@ -149,7 +153,7 @@ def simulate_adaptive(package: ModuleType, gains: AdaptiveGains, reference: Refe
         q, qd, pi_hat = x[:n], x[n:2 * n], x[2 * n:]
         q_ref, qd_ref, qdd_ref = reference(t)
         tau, s, y = adaptive_torque(package, gains, q, qd, q_ref, qd_ref, qdd_ref, pi_hat,
-                                    params)
+                                    params, regressor)
         dpi = -gamma * (y.T @ s)
         if lower is not None:   # a component at a bound stops there
             dpi = np.where((pi_hat <= lower) & (dpi < 0) | (pi_hat >= upper) & (dpi > 0),

@@ -19,6 +19,12 @@ Beside them: ``run``, ``controller``, ``gain_point``, ``sample``, the varied gai
 ``gain_<name>`` (``gain_<name>_<joint>`` for per-joint ranges), the plant's drawn
 parameters ``param_<name>`` (absolute) and ``delta_<name>`` (relative), ``offset_j`` [°],
 ``disturbance`` [N m] and ``payload`` [kg].
+
+A ranking study (:attr:`sim.sweep.study.Study.ranking`: one with a baseline or the adaptive
+law) adds ``l2_late_j`` [°], the L2 over the last half of the run (t ≥ T/2), and with the
+adaptive law and a payload the payload terms' final estimates ``pi_hat_<term>`` and true
+values ``pi_true_<term>`` (:func:`ranking_columns`). The adaptive law's e_max and max |τ|
+are taken over the samples (the kernel's are its running maxima, also at the samples).
 """
 
 from __future__ import annotations
@@ -32,11 +38,14 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
+from codegen.gains import PROGRAMS
 from sim.metrics import measure_batch
 from sim.reference import DEG, paper_reference
 from sim.simulate import Simulator
+from sim.sweep import adaptive_runs
 from sim.sweep.sampling import Run, gain_points, run_of
 from sim.sweep.study import Study
+from sim.sweep.study_laws import ADAPTIVE, law_gains
 
 _simulators: dict[str, Simulator] = {}
 _lock = threading.Lock()
@@ -62,7 +71,9 @@ def reference_of(study: Study, dof: int):
         return paper_reference
     home = np.broadcast_to(np.asarray(ref.home or (0.0,)), (dof,))
     amp = np.broadcast_to(np.asarray(ref.amplitude or (0.0,)), (dof,))
-    w, phase = 2 * math.pi * ref.frequency, np.arange(dof) * (math.pi / 2)
+    w = 2 * math.pi * (np.asarray(ref.frequency) if isinstance(ref.frequency, tuple)
+                       else ref.frequency)
+    phase = np.arange(dof) * (math.pi / 2)
 
     def reference(t: np.ndarray):
         arg = w * np.asarray(t, dtype=float)[:, None] + phase
@@ -97,14 +108,24 @@ def batch_size(sim: Simulator, steps: int) -> int:
     return width * max(1, BATCH_BYTES // (per_loop * width))
 
 
+def _late_l2(t: np.ndarray, error_deg: np.ndarray, band: float) -> np.ndarray:
+    """L2 over the last half, t ≥ t[N // 2] (K, n) [°]."""
+    half = (len(t) - 1) // 2
+    return measure_batch(t[half:], error_deg[:, half:], band)[0]
+
+
 def simulate_runs(study: Study, sim: Simulator, runs: Sequence[Run]) -> list[tuple]:
-    """Per run ``(l2, e_max, settling, tau_max, diverged)``, arrays over the joints.
+    """Per run ``(l2, e_max, settling, tau_max, diverged, l2_late, pi_hat)``: arrays over
+    the joints, ``l2_late`` the L2 over the last half (t ≥ T/2), ``pi_hat`` the adaptive
+    law's final estimate of the payload terms (:mod:`sim.sweep.adaptive_runs`) or None.
 
     The one place that calls the kernel: the runs of each controller go through
     :meth:`~sim.simulate.Simulator.run_batch` (the SIMD kernel where the package has one,
     on one thread: the engine supplies the parallelism) in batches of
-    :func:`batch_size`, measured by :func:`measure_batch`. Every loop's arithmetic is
-    the same whatever its batch, so the table does not depend on the chunking.
+    :func:`batch_size`, measured by :func:`measure_batch`; the adaptive law's through
+    :func:`sim.sweep.adaptive_runs.simulate_adaptive_group` (numpy over the batch). Every
+    loop's arithmetic is the same whatever its batch, so the table does not depend on
+    the chunking.
     """
     reference = reference_of(study, sim.dof)
     base = study.base_gains()
@@ -118,6 +139,7 @@ def simulate_runs(study: Study, sim: Simulator, runs: Sequence[Run]) -> list[tup
     unit = disturbance_of(study, 1.0, sim.dof)(np.arange(2 * steps + 1) * (study.dt / 2))
     size = batch_size(sim, steps)
     out: dict[int, tuple] = {}
+    nan = np.full(sim.dof, math.nan)
     for law in study.controllers:
         mine = [r for r in runs if r.controller == law]
         for first in range(0, len(mine), size):
@@ -125,18 +147,39 @@ def simulate_runs(study: Study, sim: Simulator, runs: Sequence[Run]) -> list[tup
             force = None
             if any(r.disturbance != 0.0 for r in group):
                 force = np.array([r.disturbance for r in group])[:, None, None] * unit
-            result = sim.run_batch(
-                law, [dataclasses.replace(base, **r.gains) for r in group], refs,
-                np.stack([q_ref[0] - r.offset * DEG for r in group]),
-                np.repeat(qd_ref[:1], len(group), axis=0), duration=study.duration,
-                dt=study.dt, disturbance=force, plant_params=np.stack([r.plant for r in group]),
-                torque_limit=limit, record_every=1, threads=1)
-            l2, settling = measure_batch(t, (q_ref - result.q) / DEG, study.band)
-            metrics = (l2, result.error_max / DEG, settling, result.torque_max)
-            nan = np.full(sim.dof, math.nan)
+            q0 = np.stack([q_ref[0] - r.offset * DEG for r in group])
+            qd0 = np.repeat(qd_ref[:1], len(group), axis=0)
+            plants = np.stack([r.plant for r in group])
+            pi_final = [None] * len(group)
+            if law == ADAPTIVE:
+                package = adaptive_runs.package_of(sim.folder)
+                result = adaptive_runs.simulate_adaptive_group(
+                    study, package, sim.default_params, reference, q0, qd0, plants, force,
+                    limit)
+                q, diverged = result.q, result.diverged
+                error = (q_ref - q) / DEG
+                e_max = np.nanmax(np.abs(error), axis=1)
+                tau_max = np.nanmax(np.abs(result.tau), axis=1)
+                keep = adaptive_runs.payload_columns(study, package, sim.param_names,
+                                                     sim.default_params)
+                pi_final = list(result.pi_hat[:, -1, keep])
+            else:
+                gains = ([dataclasses.replace(base, **r.gains) for r in group]
+                         if law in PROGRAMS else law_gains(study.laws, law))
+                result = sim.run_batch(
+                    law, gains, refs, q0, qd0, duration=study.duration, dt=study.dt,
+                    disturbance=force, plant_params=plants, torque_limit=limit,
+                    record_every=1, threads=1)
+                error, diverged = (q_ref - result.q) / DEG, result.diverged
+                e_max, tau_max = result.error_max / DEG, result.torque_max
+            l2, settling = measure_batch(t, error, study.band)
+            late = _late_l2(t, error, study.band) if study.ranking else None
+            metrics = (l2, e_max, settling, tau_max)
             for k, run in enumerate(group):
-                out[run.index] = ((nan, nan, nan, nan, True) if result.diverged[k] else
-                                  (*(m[k] for m in metrics), False))
+                late_k = None if late is None else (nan if diverged[k] else late[k])
+                out[run.index] = ((nan, nan, nan, nan, True, late_k, pi_final[k])
+                                  if diverged[k] else
+                                  (*(m[k] for m in metrics), False, late_k, pi_final[k]))
     return [out[r.index] for r in runs]
 
 
@@ -183,4 +226,27 @@ def run_chunk(study: Study, folder: str | Path, start: int, stop: int) -> pa.Tab
     columns["settling"] = pa.array(np.where(settled, np.max(settling, axis=1, initial=-np.inf),
                                             math.nan), pa.float64())
     columns["tau_peak"] = pa.array(np.max(tau, axis=1, initial=-np.inf), pa.float64())
+    if study.ranking:
+        columns.update(ranking_columns(study, sim, joints, runs, results))
     return pa.table(columns)
+
+
+def ranking_columns(study: Study, sim: Simulator, joints: list[str], runs: Sequence[Run],
+                    results: list[tuple]) -> dict[str, pa.Array]:
+    """A ranking study's extra columns: ``l2_late_<joint>`` [°] and, with a payload and the
+    adaptive law, ``pi_hat_<term>`` (the final estimate, NaN for the other controllers)
+    and ``pi_true_<term>`` (the plant's) of each payload term."""
+    columns = {f"l2_late_{joint}": pa.array([res[5][j] for res in results], pa.float64())
+               for j, joint in enumerate(joints)}
+    if ADAPTIVE not in study.controllers or study.payload_parameter is None:
+        return columns
+    package = adaptive_runs.package_of(sim.folder)
+    keep = adaptive_runs.payload_columns(study, package, sim.param_names, sim.default_params)
+    labels = adaptive_runs.column_labels(package)
+    truth = adaptive_runs.base_parameters(package, np.stack([r.plant for r in runs]))
+    nan = np.full(len(keep), math.nan)
+    for i, c in enumerate(keep):
+        columns[f"pi_hat_{labels[c]}"] = pa.array(
+            [(nan if res[6] is None else res[6])[i] for res in results], pa.float64())
+        columns[f"pi_true_{labels[c]}"] = pa.array(truth[:, c], pa.float64())
+    return columns

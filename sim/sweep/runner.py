@@ -65,6 +65,13 @@ def resolve_package(study: Study, out: Path) -> Path:
     return folder
 
 
+def base_columns(manifest) -> int | None:
+    """The width of the package's ``base_passivity_regressor`` (None without one)."""
+    if "base_passivity_regressor" not in manifest.function_names:
+        return None
+    return int(manifest.function("base_passivity_regressor").outputs[0].shape[-1])
+
+
 def auto_chunk(study: Study, dof: int) -> int:
     """Runs per chunk: the study's ``chunk``, else about :data:`CHUNK_WORK` of work, at
     least :data:`MIN_CHUNKS` chunks of at least :data:`MIN_RUNS` runs where the runs
@@ -80,7 +87,8 @@ def prepare(study: Study, out: Path) -> tuple[Path, Store]:
     out = Path(out)
     folder = resolve_package(study, out)
     manifest = read_manifest(folder)
-    check_against_robot(study, manifest.dof, list(manifest.param_names))
+    check_against_robot(study, manifest.dof, list(manifest.param_names),
+                        base_columns(manifest))
     return folder, Store.open(out, study, auto_chunk(study, manifest.dof))
 
 

@@ -6,7 +6,9 @@ Every problem is one line ``FILE: KEY: problem; fix`` (the style of
     name = "planar2_robustness"       # [a-z][a-z0-9_]*: names the output folder
     robot = "planar2"                 # a generated robot, or a description file (relative
                                       # to this file; generated on first use)
-    controllers = ["ntsm", "fntsm"]   # every run is repeated with each, on the same draw
+    controllers = ["ntsm", "fntsm"]   # every run is repeated with each, on the same draw;
+                                      # also "computed_torque", "pd_gravity", "adaptive",
+                                      # each with its gains table (sim/sweep/study_laws.py)
     seed = 2026
     samples = 200                     # draws (plant, initial state, disturbance) per gain point
     duration = 2.0                    # [s] per run
@@ -19,7 +21,7 @@ Every problem is one line ``FILE: KEY: problem; fix`` (the style of
     kind = "sine"                     # q_d = home + amplitude sin(2π frequency t + j π/2)
     home = [0.0, -0.5, 0.0, -2.0, 0.0, 1.5, 0.8]   # [rad]
     amplitude = 0.2                   # [rad], scalar or per joint
-    frequency = 0.5                   # [Hz]
+    frequency = 0.5                   # [Hz], scalar or per joint
 
     [gains]                           # codegen.gains.Gains fields
     c = 55.0                          # scalar or per joint
@@ -82,10 +84,11 @@ from sim.sweep.study_checks import (  # noqa: F401  (StudyError, Spread: this mo
     _spread,
     _table,
 )
+from sim.sweep.study_laws import CONTROLLERS, TABLES, check_laws, parse_laws
 
 KEYS = {"name", "robot", "controllers", "seed", "samples", "duration", "dt", "band",
         "torque_limit", "chunk", "reference", "gains", "parameters", "initial", "disturbance",
-        "payload"}
+        "payload", *TABLES}
 REQUIRED = ("name", "robot", "seed", "samples", "duration", "dt")
 METHODS = ("grid", "random", "lhs")
 VARIED_GAINS = ("c", "beta", "k", "phi", "r")
@@ -126,7 +129,7 @@ class Reference:
     kind: str = "paper"
     home: tuple[float, ...] = ()
     amplitude: tuple[float, ...] = ()
-    frequency: float = 0.5
+    frequency: float | tuple[float, ...] = 0.5
 
 
 @dataclass(frozen=True)
@@ -154,6 +157,15 @@ class Study:
     torque_limit: tuple[float, ...] | None = None
     chunk: int | None = None
     folder: str = field(default="", compare=False)
+    #: The baselines' and the adaptive law's gains tables (:mod:`sim.sweep.study_laws`).
+    laws: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    @property
+    def ranking(self) -> bool:
+        """A study with a baseline or the adaptive law: it records ``l2_late_<joint>``
+        (and π̂'s payload terms) and the sweep ranks the controllers
+        (:mod:`sim.sweep.ranking`). An NTSM/FNTSM-only study keeps its earlier table."""
+        return any(law not in PROGRAMS for law in self.controllers)
 
     @property
     def steps(self) -> int:
@@ -180,6 +192,8 @@ class Study:
         data = asdict(self)
         for key in ("source", "folder", "chunk"):
             data.pop(key)
+        if not data["laws"]:   # the fingerprints of studies without baselines stay as before
+            data.pop("laws")
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
@@ -260,11 +274,12 @@ def _reference(source: str, data: Any) -> Reference:
         return Reference("paper")
     if kind != "sine":
         raise _error(source, "reference.kind", f"{v.quote(kind)} is not 'paper' or 'sine'")
+    frequency = _numbers(source, "reference.frequency", spec.get("frequency", 0.5),
+                         nonnegative=True, limit=1e4)
     return Reference(
         "sine", _numbers(source, "reference.home", spec.get("home", 0.0), limit=100.0),
         _numbers(source, "reference.amplitude", spec.get("amplitude", 0.0), limit=100.0),
-        _number(source, "reference.frequency", spec.get("frequency", 0.5), nonnegative=True,
-                limit=1e4))
+        frequency[0] if len(frequency) == 1 else frequency)
 
 
 def parse_study(data: Mapping[str, Any], source: str) -> Study:
@@ -280,10 +295,11 @@ def parse_study(data: Mapping[str, Any], source: str) -> Study:
                                       f"{v.quote(robot)}")
     controllers = top.get("controllers", list(PROGRAMS))
     if (not isinstance(controllers, list) or not controllers
-            or any(c not in PROGRAMS for c in controllers) or len(set(controllers)) != len(
-                controllers)):
+            or any(not isinstance(c, str) or c not in CONTROLLERS for c in controllers)
+            or len(set(controllers)) != len(controllers)):
         raise _error(source, "controllers", f"{v.quote(controllers)}: expected distinct "
-                                            f"names of {', '.join(PROGRAMS)}")
+                                            f"names of {', '.join(CONTROLLERS)}")
+    laws = parse_laws(source, top, tuple(controllers))
     seed = _integer(source, "seed", top["seed"], 0, 2**63 - 1)
     samples = _integer(source, "samples", top["samples"], 1, MAX_RUNS)
     duration = _number(source, "duration", top["duration"], positive=True, limit=1e6)
@@ -333,7 +349,7 @@ def parse_study(data: Mapping[str, Any], source: str) -> Study:
                                         "or gain points")
     return Study(source, name, robot, tuple(controllers), seed, samples, duration, dt, band,
                  reference, gains, vary, parameters, offset, disturbance, frequency,
-                 payload_parameter, payload_mass, limit, chunk, str(Path(source).parent))
+                 payload_parameter, payload_mass, limit, chunk, str(Path(source).parent), laws)
 
 
 def load_study(path: str | Path) -> Study:
@@ -350,9 +366,12 @@ def load_study(path: str | Path) -> Study:
     return parse_study(data, source)
 
 
-def check_against_robot(study: Study, dof: int, param_names: list[str]) -> None:
-    """The checks that need the robot: joint counts of vectors, parameter names."""
+def check_against_robot(study: Study, dof: int, param_names: list[str],
+                        base_columns: int | None = None) -> None:
+    """The checks that need the robot: joint counts of vectors, parameter names;
+    ``base_columns`` the base regressor's width (the adaptive law's Γ)."""
     source = study.source
+    check_laws(source, study.laws, dof, base_columns)
 
     def per_joint(key: str, values: tuple[float, ...] | None) -> None:
         if values is not None and len(values) not in (1, dof):
@@ -373,6 +392,8 @@ def check_against_robot(study: Study, dof: int, param_names: list[str]) -> None:
                          f"[low, high] for every joint, or [low, high] for all")
     per_joint("reference.home", study.reference.home or None)
     per_joint("reference.amplitude", study.reference.amplitude or None)
+    frequency = study.reference.frequency
+    per_joint("reference.frequency", frequency if isinstance(frequency, tuple) else None)
     for name in study.parameters:
         if name not in param_names:
             raise _error(source, f"parameters{v.key_part(name)}",
