@@ -134,8 +134,43 @@ def sweep(study_file, engine, address, out_dir, workers, bench) -> None:
                        f"{s['diverged_rate']:.1%}", *fmt, "-" if tau is None else f"{tau:.1f}",
                        str(len(s["pareto"])))
     out.print(result)
+    if study.ranking:
+        paths += _print_ranking(study, prepared[0], table, out_dir)
     for p in [path, out_dir / "summary.json", *paths]:
         out.print(f"wrote {p}")
+
+
+def _print_ranking(study, folder, table, out_dir: Path) -> list[Path]:
+    """A ranking study's table of medians and p90s (sim.sweep.ranking); the files written."""
+    from sim.sweep.ranking_report import write_ranking
+
+    ranking, paths = write_ranking(study, folder, table, out_dir)
+    result = Table(title=f"{study.name}: ranking (p50 / p90 over the runs; by median L2)")
+    for column in ("controller", "L2 (°)", "L2 last half (°)", "e_max (°)", "settling (s)",
+                   "|τ| peak (N m)", "settled"):
+        result.add_column(column, justify="right")
+
+    def cell(entry, name, digits="{:.3g}"):
+        if name not in entry:
+            return "-"
+        return " / ".join("∞" if v == float("inf") else digits.format(v)
+                          for v in entry[name].values())
+
+    for entry in ranking["controllers"]:
+        result.add_row(entry["controller"], cell(entry, "l2"), cell(entry, "l2_late"),
+                       cell(entry, "e_max"), cell(entry, "settling", "{:.3f}"),
+                       cell(entry, "tau_peak", "{:.1f}"), f"{entry['settled_rate']:.0%}")
+    console.print(result)
+    ratio = ranking.get("adaptive_vs_fntsm")
+    if ratio:
+        console.print(f"adaptive / FNTSM, L2 over the last half, paired by draw: median "
+                      f"{ratio['p50']:.3g}, p90 {ratio['p90']:.3g} ({ratio['samples']} draws)")
+    check = ranking.get("payload_run")
+    if check and "late_l2_ratio" in check:
+        console.print(f"at {check['payload']:g} kg (sample 0's plant): adaptive / FNTSM late "
+                      f"L2 {check['late_l2_ratio']:.3g}; payload terms' error "
+                      f"{check.get('relative_error_norm', float('nan')):.3g} of the start")
+    return paths
 
 
 def _sweep_bench(study, address) -> None:

@@ -1,0 +1,93 @@
+"""PNG figures of a ranking study (matplotlib, Agg canvas, no pyplot state).
+
+- ``ranking_distribution.png``: per controller, the distribution over the runs of the
+  L2 error (whole run and last half), e_max and the peak torque (box plots: median,
+  quartiles, whiskers at the 5th and 95th percentiles, log scale);
+- ``ranking_median_error.png``: the error |e|(t) = sqrt(1/n Σ_j e_j²) [°] of each
+  controller's median run (by L2), simulated again (:mod:`sim.sweep.replay`);
+- ``ranking_convergence.png``: the adaptive law's payload terms over one run with the
+  payload fixed (e.g. 3 kg), as (π̂ − π) / (π̂(0) − π): 1 at the start, 0 at the truth.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+from matplotlib.figure import Figure
+
+from sim.figures import envelope
+from sim.sweep.figures import _save
+from sim.sweep.ranking import run_metrics
+from sim.sweep.replay import Replay
+
+LABELS = {"ntsm": "NTSM", "fntsm": "FNTSM", "adaptive": "adaptive", "computed_torque":
+          "computed torque", "pd_gravity": "PD + G"}
+COLORS = {"ntsm": "tab:blue", "fntsm": "tab:red", "adaptive": "tab:green",
+          "computed_torque": "tab:purple", "pd_gravity": "tab:gray"}
+PANELS = (("l2", "L2 error, whole run [°]"), ("l2_late", "L2 error, last half [°]"),
+          ("e_max", "max error [°]"), ("tau_peak", "peak |τ| [N m]"))
+
+
+def distribution_figure(table: pa.Table, title: str, path: Path) -> Path:
+    metrics = run_metrics(table)
+    controller = table.column("controller").to_numpy(zero_copy_only=False).astype(str)
+    laws = list(dict.fromkeys(controller))
+    panels = [p for p in PANELS if p[0] in metrics]
+    fig = Figure(figsize=(3.3 * len(panels), 3.8))
+    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    for ax, (name, label) in zip(axes, panels, strict=True):
+        data = [metrics[name][(controller == law) & np.isfinite(metrics[name])] for law in laws]
+        box = ax.boxplot(data, whis=(5, 95), showfliers=False, patch_artist=True)
+        for patch, law in zip(box["boxes"], laws, strict=True):
+            patch.set_facecolor(COLORS.get(law, "white"))
+            patch.set_alpha(0.5)
+        ax.set_xticks(range(1, len(laws) + 1), [LABELS.get(law, law) for law in laws],
+                      rotation=30, fontsize=7)
+        ax.set_yscale("log")
+        ax.set_title(label, fontsize=9)
+        ax.grid(alpha=0.3, axis="y")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def error_figure(replays: dict[str, Replay], title: str, path: Path) -> Path:
+    fig = Figure(figsize=(7.0, 4.0))
+    ax = fig.add_subplot()
+    for law, run in replays.items():
+        norm = np.sqrt(np.mean(run.error ** 2, axis=1))
+        t, y = envelope(run.t, norm)
+        ax.plot(t, y, color=COLORS.get(law), lw=0.8, label=LABELS.get(law, law))
+    ax.set_yscale("log")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("|e| = sqrt(mean_j e_j²) [°]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def convergence_figure(run: Replay, report: dict, title: str, path: Path) -> Path | None:
+    terms = report.get("terms")
+    if not terms or run.pi_hat is None:
+        return None
+    fig = Figure(figsize=(7.0, 4.0))
+    ax = fig.add_subplot()
+    labels = list(terms)
+    for i, (label, term) in enumerate(terms.items()):
+        column = report["columns"][i]
+        start = term["start"] - term["true"]
+        ax.plot(run.pi_t, (run.pi_hat[:, column] - term["true"]) / start, lw=1.0,
+                label=f"{label}: {term['start']:.3g} → {term['final']:.3g} "
+                      f"(true {term['true']:.3g})")
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("(π̂ − π) / (π̂(0) − π)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=6, ncol=2 if len(labels) > 8 else 1)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    return _save(fig, path)
