@@ -7,10 +7,10 @@ the nominal runtime parameters (the kinematics are known; only the inertial para
 are adapted). The plant is the run's draw.
 
 *Payload terms*: the base parameters that the payload changes, i.e. the components of
-β(π(p)) that move when the payload's mass parameter grows by 1 kg (by more than 1e-9 of
-their size). Their final estimates (``pi_hat_<name>``) and the plant's values
-(``pi_true_<name>``) are a ranking study's columns, named by the base regressor's column
-labels (``link3.my`` → ``link3_my``).
+β(π(p)) that move when the payload's mass parameter grows by 1 kg (by more than
+:data:`PAYLOAD_TOLERANCE` of 1 + their size). Their final estimates
+(``pi_hat_<name>``) and the plant's values (``pi_true_<name>``) are a ranking study's
+columns, named by the base regressor's column labels (``link3.my`` → ``link3_my``).
 """
 
 from __future__ import annotations
@@ -28,6 +28,9 @@ from sim.adaptive_batch import AdaptiveBatch, simulate_adaptive_batch
 from sim.sweep.study import Study
 from sim.sweep.study_laws import ADAPTIVE, REGRESSOR, law_gains
 
+#: A payload term moves by more than this (relative to 1 + its size) per kg of payload: a
+#: COM a millimetre off an axis moves an inertia by 1e-6 kg m² per kg, not a payload term.
+PAYLOAD_TOLERANCE = 1e-4
 _packages: dict[str, types.SimpleNamespace | types.ModuleType] = {}
 _lock = threading.Lock()
 
@@ -72,7 +75,8 @@ def payload_columns(study: Study, package, names: list[str], nominal: np.ndarray
     heavier = np.array(nominal, dtype=float)
     heavier[names.index(study.payload_parameter)] += 1.0
     a, b = base_parameters(package, nominal), base_parameters(package, heavier)
-    return [int(i) for i in np.flatnonzero(np.abs(b - a) > 1e-9 * (1.0 + np.abs(a)))]
+    moved = np.abs(b - a) > PAYLOAD_TOLERANCE * (1.0 + np.abs(a))
+    return [int(i) for i in np.flatnonzero(moved)]
 
 
 def simulate_adaptive_group(study: Study, package, nominal: np.ndarray, reference, q0, qd0,

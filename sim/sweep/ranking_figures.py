@@ -6,7 +6,8 @@
 - ``ranking_median_error.png``: the error |e|(t) = sqrt(1/n Σ_j e_j²) [°] of each
   controller's median run (by L2), simulated again (:mod:`sim.sweep.replay`);
 - ``ranking_convergence.png``: the adaptive law's payload terms over one run with the
-  payload fixed (e.g. 3 kg), as (π̂ − π) / (π̂(0) − π): 1 at the start, 0 at the truth.
+  payload fixed (e.g. 3 kg): ‖π̂ − π‖ / ‖π̂(0) − π‖ over all of them (1 at the start, 0
+  at the truth), and π̂ − π of the :data:`SHOWN` farthest from the truth at the start.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ LABELS = {"ntsm": "NTSM", "fntsm": "FNTSM", "adaptive": "adaptive", "computed_to
           "computed torque", "pd_gravity": "PD + G"}
 COLORS = {"ntsm": "tab:blue", "fntsm": "tab:red", "adaptive": "tab:green",
           "computed_torque": "tab:purple", "pd_gravity": "tab:gray"}
+#: Payload terms drawn one by one in the convergence figure (the largest initial errors).
+SHOWN = 6
 PANELS = (("l2", "L2 error, whole run [°]"), ("l2_late", "L2 error, last half [°]"),
           ("e_max", "max error [°]"), ("tau_peak", "peak |τ| [N m]"))
 
@@ -70,24 +73,33 @@ def error_figure(replays: dict[str, Replay], title: str, path: Path) -> Path:
     return _save(fig, path)
 
 
-def convergence_figure(run: Replay, report: dict, title: str, path: Path) -> Path | None:
+def convergence_figure(run: Replay, report: dict, title: str, path: Path,
+                       shown: int = SHOWN) -> Path | None:
     terms = report.get("terms")
     if not terms or run.pi_hat is None:
         return None
-    fig = Figure(figsize=(7.0, 4.0))
-    ax = fig.add_subplot()
+    columns = report["columns"]
     labels = list(terms)
-    for i, (label, term) in enumerate(terms.items()):
-        column = report["columns"][i]
-        start = term["start"] - term["true"]
-        ax.plot(run.pi_t, (run.pi_hat[:, column] - term["true"]) / start, lw=1.0,
-                label=f"{label}: {term['start']:.3g} → {term['final']:.3g} "
-                      f"(true {term['true']:.3g})")
-    ax.axhline(0.0, color="k", lw=0.6)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("(π̂ − π) / (π̂(0) − π)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=6, ncol=2 if len(labels) > 8 else 1)
-    ax.set_title(title, fontsize=9)
+    true = np.array([terms[x]["true"] for x in labels])
+    error = run.pi_hat[:, columns] - true
+    fig = Figure(figsize=(11.0, 4.0))
+    left, right = fig.subplots(1, 2)
+    left.plot(run.pi_t, np.linalg.norm(error, axis=1) / np.linalg.norm(error[0]), color="k")
+    left.set_ylabel("‖π̂ − π‖ / ‖π̂(0) − π‖ (payload terms)")
+    left.set_title(f"all {len(labels)} payload terms", fontsize=9)
+    for i in np.argsort(-np.abs(error[0]), kind="stable")[:shown]:
+        term = terms[labels[i]]
+        right.plot(run.pi_t, error[:, i], lw=1.0,
+                   label=f"{labels[i]}: {term['start']:.3g} → {term['final']:.3g} "
+                         f"(true {term['true']:.3g})")
+    right.axhline(0.0, color="k", lw=0.6)
+    right.set_ylabel("π̂ − π [kg, kg m, kg m²]")
+    right.set_title(f"the {min(shown, len(labels))} terms farthest from the truth at t = 0",
+                    fontsize=9)
+    right.legend(fontsize=6)
+    for ax in (left, right):
+        ax.set_xlabel("t [s]")
+        ax.grid(alpha=0.3)
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
