@@ -222,6 +222,10 @@ def test_the_adaptive_payload_terms_move_toward_the_truth(ranked):
         assert np.linalg.norm(hat - true) < 0.95 * np.linalg.norm(start - true), (hat, true)
     others = [r for r in table.to_pylist() if r["controller"] != "adaptive"]
     assert all(math.isnan(r[f"pi_hat_{labels[0]}"]) for r in others)
+    from sim.sweep.ranking import payload_terms
+
+    summary = payload_terms(table, dict(zip(labels, start, strict=True)))
+    assert summary["runs"] == study.samples and summary["relative_error_norm"]["p90"] < 0.95
 
 
 def test_the_ranking_orders_by_the_medians_of_the_table(ranked):

@@ -170,6 +170,11 @@ def _print_ranking(study, folder, table, out_dir: Path) -> list[Path]:
         console.print(f"at {check['payload']:g} kg (sample 0's plant): adaptive / FNTSM late "
                       f"L2 {check['late_l2_ratio']:.3g}; payload terms' error "
                       f"{check.get('relative_error_norm', float('nan')):.3g} of the start")
+    terms = ranking.get("payload_terms")
+    if terms and terms["relative_error_norm"]:
+        spread = terms["relative_error_norm"]
+        console.print(f"adaptive runs: payload terms' error at the end / at the start, median "
+                      f"{spread['p50']:.3g}, p90 {spread['p90']:.3g} ({terms['runs']} runs)")
     return paths
 
 

@@ -14,8 +14,9 @@ Per controller: the median (p50) and p90 of each over its runs (a diverged run c
 median; the controllers are listed by the median L2. Where the study has ``fntsm`` and
 ``adaptive``, the paired late-L2 ratio adaptive / FNTSM (same sample, same plant) is
 summarised: median and p90 over the samples, and over the samples with a payload of at
-least :data:`HEAVY` of the study's largest; with the adaptive law's payload terms, the
-relative error |π̂ − π| / |π − π̂(0)| of the final estimates (0: converged, 1: no progress).
+least :data:`HEAVY` of the study's largest; with the adaptive law's payload terms,
+:func:`payload_terms` gives the relative error ‖π̂ − π‖ / ‖π̂(0) − π‖ of the final
+estimates (0: converged, 1: no progress).
 """
 
 from __future__ import annotations
@@ -85,23 +86,24 @@ def paired_ratio(table: pa.Table, metrics: dict[str, np.ndarray], law: str = "ad
     return out
 
 
-def payload_terms(table: pa.Table, nominal: dict[str, float] | None = None) -> dict | None:
-    """The adaptive runs' final payload terms against the plant's: per term the median of
-    |π̂ − π| and of the relative error |π̂ − π| / |π − π̂(0)| (``nominal``: π̂(0) per term)."""
-    hats = [n for n in table.column_names if n.startswith("pi_hat_")]
+def payload_terms(table: pa.Table, start: dict[str, float]) -> dict | None:
+    """The adaptive runs' final payload terms against the plant's: per run the relative
+    error ‖π̂ − π‖ / ‖π̂(0) − π‖ over the terms (p50, p90), and per term the median of
+    |π̂ − π| / |π̂(0) − π|; ``start`` is π̂(0) per term."""
+    hats = [n.removeprefix("pi_hat_") for n in table.column_names if n.startswith("pi_hat_")]
     if not hats:
         return None
     rows = _col(table, "controller").astype(str) == "adaptive"
-    out = {}
-    for name in hats:
-        term = name.removeprefix("pi_hat_")
-        hat, true = _col(table, name)[rows], _col(table, f"pi_true_{term}")[rows]
-        entry = {"abs_error_p50": float(np.nanmedian(np.abs(hat - true)))}
-        if nominal is not None and term in nominal:
-            start = np.abs(true - nominal[term])
-            entry["relative_error_p50"] = float(np.nanmedian(np.abs(hat - true) / start))
-        out[term] = entry
-    return out
+    hat = np.stack([_col(table, f"pi_hat_{x}")[rows] for x in hats], axis=1)
+    true = np.stack([_col(table, f"pi_true_{x}")[rows] for x in hats], axis=1)
+    begin = np.array([start[x] for x in hats])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        norm = np.linalg.norm(hat - true, axis=1) / np.linalg.norm(begin - true, axis=1)
+        each = np.abs(hat - true) / np.abs(begin - true)
+    ok = np.isfinite(norm)
+    return {"relative_error_norm": _stats(norm[ok]) if ok.any() else None,
+            "runs": int(ok.sum()),
+            "terms": {x: float(np.nanmedian(each[:, i])) for i, x in enumerate(hats)}}
 
 
 def rank(table: pa.Table) -> dict:

@@ -4,8 +4,10 @@
 controller's median run (by L2) and one run at the study's largest payload (sample 0's
 draw with the payload replaced by that mass, under FNTSM and the adaptive law:
 :func:`sim.sweep.replay.payload_run`), and writes ``ranking.json`` (the ranking, the
-median runs' indices, and ``payload_run``: the late-L2 ratio adaptive / FNTSM there and
-the payload terms' convergence) and the figures (:mod:`sim.sweep.ranking_figures`).
+median runs' indices, ``payload_terms`` (the adaptive runs' final payload terms against
+the truth: :func:`sim.sweep.ranking.payload_terms`) and ``payload_run``: the late-L2
+ratio adaptive / FNTSM there and the payload terms' convergence) and the figures
+(:mod:`sim.sweep.ranking_figures`).
 """
 
 from __future__ import annotations
@@ -15,9 +17,10 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
+from sim.sweep import adaptive_runs
 from sim.sweep import ranking_figures as figures
 from sim.sweep.chunks import simulator
-from sim.sweep.ranking import rank, run_metrics
+from sim.sweep.ranking import payload_terms, rank, run_metrics
 from sim.sweep.replay import payload_report, payload_run, replay
 from sim.sweep.study import Study
 from sim.sweep.summary import write_summary
@@ -59,6 +62,14 @@ def write_ranking(study: Study, folder: Path, table: pa.Table, out: Path) -> tup
     replays = {law: replay(study, sim, index) for law, index in medians.items()}
     paths.append(figures.error_figure(replays, f"{study.name}: each controller's median run "
                                                "(by L2)", out / "ranking_median_error.png"))
+    if "adaptive" in study.controllers and study.payload_parameter is not None:
+        package = adaptive_runs.package_of(folder)
+        keep = adaptive_runs.payload_columns(study, package, sim.param_names,
+                                             sim.default_params)
+        labels = adaptive_runs.column_labels(package)
+        begin = adaptive_runs.base_parameters(package, sim.default_params)
+        ranking["payload_terms"] = payload_terms(table, {labels[c]: float(begin[c])
+                                                         for c in keep})
     mass = largest_payload(study)
     if mass is not None and ("fntsm" in study.controllers or "adaptive" in study.controllers):
         runs = payload_run(study, sim, mass)
