@@ -26,7 +26,9 @@ required when the controller is listed and refused when it is not::
 (:class:`codegen.gains.PDGains`, :class:`sim.adaptive.AdaptiveGains`; hatted terms are the
 controller's nominal model.) The adaptive law runs on the generated
 ``base_passivity_regressor``: π̂ holds the base parameters, π̂(0) those of the nominal
-model. Every problem is one line ``FILE: KEY: problem; fix`` (:class:`StudyError`).
+model. ``[gains.vary]`` varies the sliding-mode laws' gains only: the baselines and the
+adaptive law run with their own gains at every gain point (the same runs, repeated).
+Every problem is one line ``FILE: KEY: problem; fix`` (:class:`StudyError`).
 """
 
 from __future__ import annotations
