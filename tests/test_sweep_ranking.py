@@ -273,3 +273,11 @@ FINGERPRINTS = {   # written by the code before ranking studies existed (commit 
 def test_the_earlier_studies_keep_their_fingerprints(name):
     study = load_study(ROOT / "sim" / "sweep" / "studies" / f"{name}.toml")
     assert not study.ranking and study.fingerprint() == FINGERPRINTS[name]
+
+
+def test_an_ntsm_fntsm_study_keeps_its_columns():
+    study = parse_study({"name": "old", "robot": "planar2", "seed": 1, "samples": 1,
+                         "duration": 0.05, "dt": 1e-4}, "old.toml")
+    columns = run_chunk(study, str(ROOT / "generated" / "planar2"), 0, study.runs).column_names
+    assert not study.ranking
+    assert not [c for c in columns if c.startswith(("l2_late_", "pi_hat_", "pi_true_"))]
