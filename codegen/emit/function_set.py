@@ -2,7 +2,8 @@
 
 The manifest, the C header and every backend list a robot's functions in this order
 (so it is part of the output bytes): dynamics, passivity torque, control laws,
-kinematics, (floating bases) the centre of mass and centroidal momentum, (floating bases
+kinematics, (fixed-base serial arms of 3 joints or more with a tool) the task-space law,
+(floating bases) the centre of mass and centroidal momentum, (floating bases
 with contacts) the contacts, regressors, then the opt-in derivatives (with contacts:
 theirs), then (floating bases) the configuration maps. Each family's specs and builder
 are declared in its program module (:mod:`codegen.emit.function_spec` says what a spec
@@ -13,10 +14,11 @@ above names it; the others' order, and so a fixed-base robot's bytes, do not cha
 Where a function's mathematics lives (one rule, as Pinocchio's one module per algorithm
 family with its derivatives beside it): the derivation in ``codegen/<family>.py``
 (SymPy only, no Program: :mod:`codegen.recursive`, :mod:`codegen.passivity`,
-:mod:`codegen.control`, :mod:`codegen.kinematics`, :mod:`codegen.centroidal`,
-:mod:`codegen.contacts`, :mod:`codegen.regressor`, :mod:`codegen.derivative_recursion`,
-:mod:`codegen.ldlt`), its specs and program builder in ``codegen/emit/<family>_programs.py``
-(the dynamics and control laws: in :mod:`codegen.emit.functions`).
+:mod:`codegen.control`, :mod:`codegen.task_control`, :mod:`codegen.kinematics`,
+:mod:`codegen.centroidal`, :mod:`codegen.contacts`, :mod:`codegen.regressor`,
+:mod:`codegen.derivative_recursion`, :mod:`codegen.ldlt`), its specs and program builder
+in ``codegen/emit/<family>_programs.py`` (the dynamics and control laws: in
+:mod:`codegen.emit.functions`).
 """
 
 from __future__ import annotations
@@ -30,9 +32,11 @@ from codegen.emit.functions import CONTROL, DYNAMICS
 from codegen.emit.kinematics_programs import KINEMATICS
 from codegen.emit.passivity_programs import PASSIVITY
 from codegen.emit.regressor_programs import REGRESSORS
+from codegen.emit.task_control_programs import TASK_CONTROL
 
 #: The families in output order.
-FAMILIES: tuple[Family, ...] = (DYNAMICS, PASSIVITY, CONTROL, KINEMATICS, CENTROIDAL,
+FAMILIES: tuple[Family, ...] = (DYNAMICS, PASSIVITY, CONTROL, KINEMATICS, TASK_CONTROL,
+                                CENTROIDAL,
                                 CONTACTS, REGRESSORS, DERIVATIVES, CONTACT_DERIVATIVES,
                                 CONFIGURATION)
 #: Every function's spec, in output order.

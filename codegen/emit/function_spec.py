@@ -236,6 +236,9 @@ class Family:
         ``""`` (always generated) or the option that asks for it (``"derivatives"``).
     floating, fixed
         Whether it is generated for a robot on a floating base, on a fixed one.
+    when
+        A further condition on the robot (``when(robot) -> bool``), or None: e.g. the
+        task-space law asks for a serial arm of 3 joints or more with a tool frame.
     """
 
     name: str
@@ -245,10 +248,13 @@ class Family:
     opt_in: str = ""
     floating: bool = False
     fixed: bool = True
+    when: Callable[[Any], bool] | None = field(default=None, compare=False)
 
     def applies(self, robot) -> bool:
-        """Whether ``robot`` gets this family (not every one has a floating base's form)."""
-        return self.floating if robot.floating else self.fixed
+        """Whether ``robot`` gets this family (not every one has a floating base's form,
+        and ``when`` may ask more of it)."""
+        kind = self.floating if robot.floating else self.fixed
+        return kind and (self.when is None or self.when(robot))
 
     def programs(self, source) -> list:
         """``build(source)``, checked against the specs (:func:`check_program`)."""
