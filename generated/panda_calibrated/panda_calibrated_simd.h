@@ -52,6 +52,7 @@ KG_SIMD_LINK void panda_calibrated_jacobian_world_simd(const kg_vd *KG_RESTRICT 
 KG_SIMD_LINK void panda_calibrated_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_calibrated_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_calibrated_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void panda_calibrated_task_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT x_ref, const kg_vd *KG_RESTRICT xd_ref, const kg_vd *KG_RESTRICT xdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_calibrated_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_calibrated_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_calibrated_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
@@ -1440,7 +1441,7 @@ KG_SIMD_LINK void panda_calibrated_coriolis_matrix_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void panda_calibrated_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1561,7 +1562,7 @@ KG_SIMD_LINK void panda_calibrated_gravity_simd(const kg_vd *KG_RESTRICT q, cons
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* h = C(q, qd) qd + G(q). */
 KG_SIMD_LINK void panda_calibrated_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2004,7 +2005,7 @@ KG_SIMD_LINK void panda_calibrated_nonlinear_effects_simd(const kg_vd *KG_RESTRI
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void panda_calibrated_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -3303,7 +3304,7 @@ KG_SIMD_LINK void panda_calibrated_forward_dynamics_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
 KG_SIMD_LINK void panda_calibrated_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -3731,7 +3732,7 @@ KG_SIMD_LINK void panda_calibrated_passivity_torque_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. */
 KG_SIMD_LINK void panda_calibrated_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4361,7 +4362,7 @@ KG_SIMD_LINK void panda_calibrated_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. */
 KG_SIMD_LINK void panda_calibrated_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -5014,7 +5015,7 @@ KG_SIMD_LINK void panda_calibrated_fntsm_torque_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. */
 KG_SIMD_LINK void panda_calibrated_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -5537,7 +5538,7 @@ KG_SIMD_LINK void panda_calibrated_computed_torque_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused). */
 KG_SIMD_LINK void panda_calibrated_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -6514,7 +6515,7 @@ KG_SIMD_LINK void panda_calibrated_jacobian_local_world_aligned_simd(const kg_vd
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void panda_calibrated_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -6794,6 +6795,816 @@ KG_SIMD_LINK void panda_calibrated_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT
     out[3] = _k372;
     out[4] = _k373;
     out[5] = _k374;
+}
+#endif
+
+#if KG_SIMD_DEFINES(0)
+/* Task-space FNTSM torque on the tool origin x (world frame): tau = M qdd_cmd + C qd + G, qdd_cmd = J+ (a - Jdot qd) - (I - J+ J) k_n qd, J+ = J^T (J J^T + lambda^2 I)^-1, a = xdd_ref + u + K sw(s), s = e1 + beta sig(e1)^r + c sig(e2)^(p/q), u = (q/p) c^-1 (1 + r beta |e1|^(r-1)) sig(e2)^(2-p/q), e1 = x_ref - x, e2 = xd_ref - J qd. */
+KG_SIMD_LINK void panda_calibrated_task_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT x_ref, const kg_vd *KG_RESTRICT xd_ref, const kg_vd *KG_RESTRICT xdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd x_ref1 = x_ref[0];
+    const kg_vd x_ref2 = x_ref[1];
+    const kg_vd x_ref3 = x_ref[2];
+    const kg_vd xd_ref1 = xd_ref[0];
+    const kg_vd xd_ref2 = xd_ref[1];
+    const kg_vd xd_ref3 = xd_ref[2];
+    const kg_vd xdd_ref1 = xdd_ref[0];
+    const kg_vd xdd_ref2 = xdd_ref[1];
+    const kg_vd xdd_ref3 = xdd_ref[2];
+    const kg_vd tgain_c1 = gains[0];
+    const kg_vd tgain_c2 = gains[1];
+    const kg_vd tgain_c3 = gains[2];
+    const kg_vd tgain_beta1 = gains[3];
+    const kg_vd tgain_beta2 = gains[4];
+    const kg_vd tgain_beta3 = gains[5];
+    const kg_vd tgain_k1 = gains[6];
+    const kg_vd tgain_k2 = gains[7];
+    const kg_vd tgain_k3 = gains[8];
+    const kg_vd tgain_phi1 = gains[9];
+    const kg_vd tgain_phi2 = gains[10];
+    const kg_vd tgain_phi3 = gains[11];
+    const kg_vd tgain_p = gains[12];
+    const kg_vd tgain_q = gains[13];
+    const kg_vd tgain_r = gains[14];
+    const kg_vd tgain_damping = gains[15];
+    const kg_vd tgain_null_damping = gains[16];
+    const kg_vd g = p[0];
+    kg_vd s_q7, c_q7;
+    kg_vsincos(q7, &s_q7, &c_q7);
+    const kg_vd _t0 = 1.5965764737783217 + q1;
+    kg_vd _t1, _t2;
+    kg_vsincos(_t0, &_t1, &_t2);
+    const kg_vd _tk0 = _t1;
+    const kg_vd _tk1 = _t2;
+    const kg_vd _t3 = 3.1407622715430588 + q2;
+    kg_vd _t4, _t5;
+    kg_vsincos(_t3, &_t4, &_t5);
+    const kg_vd _tk2 = _t4;
+    const kg_vd _tk3 = _t5;
+    const kg_vd _t6 = 0.00077797784258059135 + q3;
+    kg_vd _t7, _t8;
+    kg_vsincos(_t6, &_t7, &_t8);
+    const kg_vd _tk4 = _t7;
+    const kg_vd _tk5 = _t8;
+    const kg_vd _t9 = 3.1388925057714885 + q4;
+    kg_vd _t10, _t11;
+    kg_vsincos(_t9, &_t10, &_t11);
+    const kg_vd _tk6 = _t10;
+    const kg_vd _tk7 = _t11;
+    const kg_vd _t12 = -3.1404440151889816 + q5;
+    kg_vd _t13, _t14;
+    kg_vsincos(_t12, &_t13, &_t14);
+    const kg_vd _tk8 = _t13;
+    const kg_vd _tk9 = _t14;
+    const kg_vd _t15 = 0.0036954004855498002 + q6;
+    kg_vd _t16, _t17;
+    kg_vsincos(_t15, &_t16, &_t17);
+    const kg_vd _tk10 = _t16;
+    const kg_vd _tk11 = _t17;
+    const kg_vd _tk12 = 0.028368480879682783*_tk1 - 0.99959388009870429*_tk0;
+    const kg_vd _tk13 = -0.028368480879682783*_tk0 - 0.99959388009870429*_tk1;
+    const kg_vd _tk14 = 0.99959753365671078*_tk1 + 0.028368377192061555*_tk0;
+    const kg_vd _tk15 = 0.028368377192061555*_tk1 - 0.99959753365671078*_tk0;
+    const kg_vd _tk16 = 0.0027037094344775953*_tk0;
+    const kg_vd _tk17 = 0.0027037094344775953*_tk1;
+    const kg_vd _tk18 = 0.0027026114904338058 + 0.0026918917161398493*_tk13;
+    const kg_vd _tk19 = 7.275163842031686e-6 - 0.99999637685293075*_tk13;
+    const kg_vd _tk20 = -7.6699851500346579e-5 + 0.0026918917161398493*_tk15;
+    const kg_vd _tk21 = -2.0646844294847351e-7 - 0.99999637685293075*_tk15;
+    const kg_vd _tk22 = 0.9999927218371408 + 0.0026918917161398493*_tk17;
+    const kg_vd _tk23 = 0.0026918818771974741 - 0.99999637685293075*_tk17;
+    const kg_vd _tk24 = _tk12*_tk3 + _tk18*_tk2;
+    const kg_vd _tk25 = _tk18*_tk3 - _tk12*_tk2;
+    const kg_vd _tk26 = _tk14*_tk3 + _tk2*_tk20;
+    const kg_vd _tk27 = _tk20*_tk3 - _tk14*_tk2;
+    const kg_vd _tk28 = _tk16*_tk3 + _tk2*_tk22;
+    const kg_vd _tk29 = _tk22*_tk3 - _tk16*_tk2;
+    const kg_vd _tk30 = 0.00062132479865087723*_tk19;
+    const kg_vd _tk31 = 0.00062132479865087723*_tk21;
+    const kg_vd _tk32 = 0.33300000000000002 + 0.00062132479865087723*_tk23;
+    const kg_vd _tk33 = 0.99999806699937654*_tk19 - 0.0019662140042248331*_tk25;
+    const kg_vd _tk34 = -0.0019662140042248331*_tk19 - 0.99999806699937654*_tk25;
+    const kg_vd _tk35 = 0.99999806699937654*_tk21 - 0.0019662140042248331*_tk27;
+    const kg_vd _tk36 = -0.0019662140042248331*_tk21 - 0.99999806699937654*_tk27;
+    const kg_vd _tk37 = 0.99999806699937654*_tk23 - 0.0019662140042248331*_tk29;
+    const kg_vd _tk38 = -0.0019662140042248331*_tk23 - 0.99999806699937654*_tk29;
+    const kg_vd _tk39 = _tk24*_tk5 + _tk33*_tk4;
+    const kg_vd _tk40 = _tk33*_tk5 - _tk24*_tk4;
+    const kg_vd _tk41 = _tk26*_tk5 + _tk35*_tk4;
+    const kg_vd _tk42 = _tk35*_tk5 - _tk26*_tk4;
+    const kg_vd _tk43 = _tk28*_tk5 + _tk37*_tk4;
+    const kg_vd _tk44 = _tk37*_tk5 - _tk28*_tk4;
+    const kg_vd _tk45 = _tk30 + 0.3160005422094318*_tk34 - 9.4368131443967244e-5*_tk24;
+    const kg_vd _tk46 = _tk31 + 0.3160005422094318*_tk36 - 9.4368131443967244e-5*_tk26;
+    const kg_vd _tk47 = _tk32 + 0.3160005422094318*_tk38 - 9.4368131443967244e-5*_tk28;
+    const kg_vd _tk48 = 0.0028346382451532163*_tk40 + 0.99999598240493903*_tk34;
+    const kg_vd _tk49 = 0.0028346382451532163*_tk34 - 0.99999598240493903*_tk40;
+    const kg_vd _tk50 = 0.0028346382451532163*_tk42 + 0.99999598240493903*_tk36;
+    const kg_vd _tk51 = 0.0028346382451532163*_tk36 - 0.99999598240493903*_tk42;
+    const kg_vd _tk52 = 0.0028346382451532163*_tk44 + 0.99999598240493903*_tk38;
+    const kg_vd _tk53 = 0.0028346382451532163*_tk38 - 0.99999598240493903*_tk44;
+    const kg_vd _tk54 = _tk39*_tk7 + _tk48*_tk6;
+    const kg_vd _tk55 = _tk48*_tk7 - _tk39*_tk6;
+    const kg_vd _tk56 = _tk41*_tk7 + _tk50*_tk6;
+    const kg_vd _tk57 = _tk50*_tk7 - _tk41*_tk6;
+    const kg_vd _tk58 = _tk43*_tk7 + _tk52*_tk6;
+    const kg_vd _tk59 = _tk52*_tk7 - _tk43*_tk6;
+    const kg_vd _tk60 = _tk45 + 0.082499997757278815*_tk39 + 0.00041143476168346138*_tk49;
+    const kg_vd _tk61 = _tk46 + 0.082499997757278815*_tk41 + 0.00041143476168346138*_tk51;
+    const kg_vd _tk62 = _tk47 + 0.082499997757278815*_tk43 + 0.00041143476168346138*_tk53;
+    const kg_vd _tk63 = 0.99999947815841761*_tk49 - 0.0010216079934998368*_tk55;
+    const kg_vd _tk64 = -0.99999947815841761*_tk55 - 0.0010216079934998368*_tk49;
+    const kg_vd _tk65 = 0.99999947815841761*_tk51 - 0.0010216079934998368*_tk57;
+    const kg_vd _tk66 = -0.99999947815841761*_tk57 - 0.0010216079934998368*_tk51;
+    const kg_vd _tk67 = 0.99999947815841761*_tk53 - 0.0010216079934998368*_tk59;
+    const kg_vd _tk68 = -0.99999947815841761*_tk59 - 0.0010216079934998368*_tk53;
+    const kg_vd _tk69 = _tk54*_tk9 + _tk63*_tk8;
+    const kg_vd _tk70 = _tk63*_tk9 - _tk54*_tk8;
+    const kg_vd _tk71 = _tk56*_tk9 + _tk65*_tk8;
+    const kg_vd _tk72 = _tk65*_tk9 - _tk56*_tk8;
+    const kg_vd _tk73 = _tk58*_tk9 + _tk67*_tk8;
+    const kg_vd _tk74 = _tk67*_tk9 - _tk58*_tk8;
+    const kg_vd _tk75 = _tk60 + 0.082952702762955341*_tk54 + 0.38390266074047102*_tk64;
+    const kg_vd _tk76 = _tk61 + 0.082952702762955341*_tk56 + 0.38390266074047102*_tk66;
+    const kg_vd _tk77 = _tk62 + 0.082952702762955341*_tk58 + 0.38390266074047102*_tk68;
+    const kg_vd _tk78 = 0.00027901198689204499*_tk70 + 0.99999996107615485*_tk64;
+    const kg_vd _tk79 = 0.00027901198689204499*_tk64 - 0.99999996107615485*_tk70;
+    const kg_vd _tk80 = 0.00027901198689204499*_tk72 + 0.99999996107615485*_tk66;
+    const kg_vd _tk81 = 0.00027901198689204499*_tk66 - 0.99999996107615485*_tk72;
+    const kg_vd _tk82 = 0.00027901198689204499*_tk74 + 0.99999996107615485*_tk68;
+    const kg_vd _tk83 = 0.00027901198689204499*_tk68 - 0.99999996107615485*_tk74;
+    const kg_vd _tk84 = _tk10*_tk78 + _tk11*_tk69;
+    const kg_vd _tk85 = _tk11*_tk78 - _tk10*_tk69;
+    const kg_vd _tk86 = _tk10*_tk80 + _tk11*_tk71;
+    const kg_vd _tk87 = _tk11*_tk80 - _tk10*_tk71;
+    const kg_vd _tk88 = _tk10*_tk82 + _tk11*_tk73;
+    const kg_vd _tk89 = _tk11*_tk82 - _tk10*_tk73;
+    const kg_vd _tk90 = _tk75 - 2.3480866027865397e-7*_tk79;
+    const kg_vd _tk91 = _tk76 - 2.3480866027865397e-7*_tk81;
+    const kg_vd _tk92 = _tk77 - 2.3480866027865397e-7*_tk83;
+    const kg_vd _tk93 = 0.0017792658077897007*_tk85 + 0.99999841710533988*_tk79;
+    const kg_vd _tk94 = 0.0017792658077897007*_tk79 - 0.99999841710533988*_tk85;
+    const kg_vd _tk95 = 0.0017792658077897007*_tk87 + 0.99999841710533988*_tk81;
+    const kg_vd _tk96 = 0.0017792658077897007*_tk81 - 0.99999841710533988*_tk87;
+    const kg_vd _tk97 = 0.0017792658077897007*_tk89 + 0.99999841710533988*_tk83;
+    const kg_vd _tk98 = 0.0017792658077897007*_tk83 - 0.99999841710533988*_tk89;
+    const kg_vd _tk99 = _tk84*c_q7 + _tk93*s_q7;
+    const kg_vd _tk100 = _tk93*c_q7 - _tk84*s_q7;
+    const kg_vd _tk101 = _tk86*c_q7 + _tk95*s_q7;
+    const kg_vd _tk102 = _tk95*c_q7 - _tk86*s_q7;
+    const kg_vd _tk103 = _tk88*c_q7 + _tk97*s_q7;
+    const kg_vd _tk104 = _tk97*c_q7 - _tk88*s_q7;
+    const kg_vd _tk105 = _tk90 + 0.087999901046136128*_tk84;
+    const kg_vd _tk106 = _tk91 + 0.087999901046136128*_tk86;
+    const kg_vd _tk107 = _tk92 + 0.087999901046136128*_tk88;
+    const kg_vd _tk114 = _tk105 + 0.21053196941078214*_tk94;
+    const kg_vd _tk115 = _tk106 + 0.21053196941078214*_tk96;
+    const kg_vd _tk116 = _tk107 + 0.21053196941078214*_tk98;
+    const kg_vd _tk117 = -0.33300000000000002 + _tk116;
+    const kg_vd _tk118 = -0.99999634497096734*_tk115 - 7.6700129396195612e-5*_tk117;
+    const kg_vd _tk119 = 0.99999634497096734*_tk114 - 0.0027026212824281845*_tk117;
+    const kg_vd _tk120 = 7.6700129396195612e-5*_tk114 + 0.0027026212824281845*_tk115;
+    const kg_vd _tk127 = _tk114 - _tk30;
+    const kg_vd _tk128 = _tk115 - _tk31;
+    const kg_vd _tk129 = _tk116 - _tk32;
+    const kg_vd _tk130 = _tk129*_tk21 - _tk128*_tk23;
+    const kg_vd _tk131 = _tk127*_tk23 - _tk129*_tk19;
+    const kg_vd _tk132 = _tk128*_tk19 - _tk127*_tk21;
+    const kg_vd _tk142 = _tk114 - _tk45;
+    const kg_vd _tk143 = _tk115 - _tk46;
+    const kg_vd _tk144 = _tk116 - _tk47;
+    const kg_vd _tk145 = _tk144*_tk36 - _tk143*_tk38;
+    const kg_vd _tk146 = _tk142*_tk38 - _tk144*_tk34;
+    const kg_vd _tk147 = _tk143*_tk34 - _tk142*_tk36;
+    const kg_vd _tk157 = _tk114 - _tk60;
+    const kg_vd _tk158 = _tk115 - _tk61;
+    const kg_vd _tk159 = _tk116 - _tk62;
+    const kg_vd _tk160 = _tk159*_tk51 - _tk158*_tk53;
+    const kg_vd _tk161 = _tk157*_tk53 - _tk159*_tk49;
+    const kg_vd _tk162 = _tk158*_tk49 - _tk157*_tk51;
+    const kg_vd _tk172 = _tk114 - _tk75;
+    const kg_vd _tk173 = _tk115 - _tk76;
+    const kg_vd _tk174 = _tk116 - _tk77;
+    const kg_vd _tk175 = _tk174*_tk66 - _tk173*_tk68;
+    const kg_vd _tk176 = _tk172*_tk68 - _tk174*_tk64;
+    const kg_vd _tk177 = _tk173*_tk64 - _tk172*_tk66;
+    const kg_vd _tk187 = _tk114 - _tk90;
+    const kg_vd _tk188 = _tk115 - _tk91;
+    const kg_vd _tk189 = _tk116 - _tk92;
+    const kg_vd _tk190 = _tk189*_tk81 - _tk188*_tk83;
+    const kg_vd _tk191 = _tk187*_tk83 - _tk189*_tk79;
+    const kg_vd _tk192 = _tk188*_tk79 - _tk187*_tk81;
+    const kg_vd _tk202 = _tk114 - _tk105;
+    const kg_vd _tk203 = _tk115 - _tk106;
+    const kg_vd _tk204 = _tk116 - _tk107;
+    const kg_vd _tk205 = _tk204*_tk96 - _tk203*_tk98;
+    const kg_vd _tk206 = _tk202*_tk98 - _tk204*_tk94;
+    const kg_vd _tk207 = _tk203*_tk94 - _tk202*_tk96;
+    const kg_vd _t18 = 0.99999637685293075*qd1;
+    const kg_vd _tk217 = _t18;
+    const kg_vd _t19 = 0.0026918917161398493*qd1;
+    const kg_vd _tk218 = _t19;
+    const kg_vd _tk219 = _tk2*_tk217;
+    const kg_vd _tk220 = _tk217*_tk3;
+    const kg_vd _tk221 = 0.00062132479865087723*_tk220;
+    const kg_vd _tk222 = -0.00062132479865087723*_tk219;
+    const kg_vd _tk223 = _tk218 + qd2;
+    const kg_vd _tk224 = _tk220*qd2;
+    const kg_vd _tk225 = -_tk219*qd2;
+    const kg_vd _tk226 = _tk222*qd2;
+    const kg_vd _tk227 = -_tk221*qd2;
+    const kg_vd _tk228 = _tk222 - 9.4368131443967244e-5*_tk223;
+    const kg_vd _tk229 = 9.4368131443967244e-5*_tk220;
+    const kg_vd _tk230 = 0.99999806699937654*_tk223 - 0.0019662140042248331*_tk220;
+    const kg_vd _tk231 = -0.0019662140042248331*_tk223 - 0.99999806699937654*_tk220;
+    const kg_vd _tk232 = _tk219*_tk5 + _tk230*_tk4;
+    const kg_vd _tk233 = _tk230*_tk5 - _tk219*_tk4;
+    const kg_vd _tk234 = 0.99999806699937654*_tk229 - 0.0019662140042248331*_tk228;
+    const kg_vd _tk235 = -0.0019662140042248331*_tk229 - 0.99999806699937654*_tk228;
+    const kg_vd _tk236 = _tk221*_tk5 + _tk234*_tk4;
+    const kg_vd _tk237 = _tk234*_tk5 - _tk221*_tk4;
+    const kg_vd _tk238 = _tk236 + 0.3160005422094318*_tk233;
+    const kg_vd _tk239 = _tk237 - 0.3160005422094318*_tk232;
+    const kg_vd _tk240 = 9.4368131443967244e-5*_tk225;
+    const kg_vd _tk241 = -0.0019662140042248331*_tk225;
+    const kg_vd _tk242 = -0.99999806699937654*_tk225;
+    const kg_vd _tk243 = _tk224*_tk5 + _tk241*_tk4;
+    const kg_vd _tk244 = _tk241*_tk5 - _tk224*_tk4;
+    const kg_vd _tk245 = 0.99999806699937654*_tk240 - 0.0019662140042248331*_tk227;
+    const kg_vd _tk246 = -0.0019662140042248331*_tk240 - 0.99999806699937654*_tk227;
+    const kg_vd _tk247 = _tk226*_tk5 + _tk245*_tk4;
+    const kg_vd _tk248 = _tk245*_tk5 - _tk226*_tk4;
+    const kg_vd _tk249 = _tk247 + 0.3160005422094318*_tk244;
+    const kg_vd _tk250 = _tk248 - 0.3160005422094318*_tk243;
+    const kg_vd _tk251 = _tk231 + qd3;
+    const kg_vd _tk252 = _tk243 + _tk233*qd3;
+    const kg_vd _tk253 = _tk244 - _tk232*qd3;
+    const kg_vd _tk254 = _tk249 + _tk239*qd3;
+    const kg_vd _tk255 = _tk250 - _tk238*qd3;
+    const kg_vd _tk256 = _tk239 + 0.082499997757278815*_tk251;
+    const kg_vd _tk257 = _tk235 - 0.082499997757278815*_tk233;
+    const kg_vd _tk258 = 0.0028346382451532163*_tk233 + 0.99999598240493903*_tk251;
+    const kg_vd _tk259 = 0.0028346382451532163*_tk251 - 0.99999598240493903*_tk233;
+    const kg_vd _tk260 = _tk232*_tk7 + _tk258*_tk6;
+    const kg_vd _tk261 = _tk258*_tk7 - _tk232*_tk6;
+    const kg_vd _tk262 = 0.0028346382451532163*_tk256 + 0.99999598240493903*_tk257;
+    const kg_vd _tk263 = 0.0028346382451532163*_tk257 - 0.99999598240493903*_tk256;
+    const kg_vd _tk264 = _tk238*_tk7 + _tk262*_tk6;
+    const kg_vd _tk265 = _tk262*_tk7 - _tk238*_tk6;
+    const kg_vd _tk266 = _tk264 + 0.00041143476168346138*_tk261;
+    const kg_vd _tk267 = _tk265 - 0.00041143476168346138*_tk260;
+    const kg_vd _tk268 = _tk255 + 0.082499997757278815*_tk242;
+    const kg_vd _tk269 = _tk246 - 0.082499997757278815*_tk253;
+    const kg_vd _tk270 = 0.0028346382451532163*_tk253 + 0.99999598240493903*_tk242;
+    const kg_vd _tk271 = 0.0028346382451532163*_tk242 - 0.99999598240493903*_tk253;
+    const kg_vd _tk272 = _tk252*_tk7 + _tk270*_tk6;
+    const kg_vd _tk273 = _tk270*_tk7 - _tk252*_tk6;
+    const kg_vd _tk274 = 0.0028346382451532163*_tk268 + 0.99999598240493903*_tk269;
+    const kg_vd _tk275 = 0.0028346382451532163*_tk269 - 0.99999598240493903*_tk268;
+    const kg_vd _tk276 = _tk254*_tk7 + _tk274*_tk6;
+    const kg_vd _tk277 = _tk274*_tk7 - _tk254*_tk6;
+    const kg_vd _tk278 = _tk276 + 0.00041143476168346138*_tk273;
+    const kg_vd _tk279 = _tk277 - 0.00041143476168346138*_tk272;
+    const kg_vd _tk280 = _tk259 + qd4;
+    const kg_vd _tk281 = _tk272 + _tk261*qd4;
+    const kg_vd _tk282 = _tk273 - _tk260*qd4;
+    const kg_vd _tk283 = _tk278 + _tk267*qd4;
+    const kg_vd _tk284 = _tk279 - _tk266*qd4;
+    const kg_vd _tk285 = _tk267 + 0.082952702762955341*_tk280;
+    const kg_vd _tk286 = _tk263 - 0.082952702762955341*_tk261;
+    const kg_vd _tk287 = 0.99999947815841761*_tk280 - 0.0010216079934998368*_tk261;
+    const kg_vd _tk288 = -0.99999947815841761*_tk261 - 0.0010216079934998368*_tk280;
+    const kg_vd _tk289 = _tk260*_tk9 + _tk287*_tk8;
+    const kg_vd _tk290 = _tk287*_tk9 - _tk260*_tk8;
+    const kg_vd _tk291 = 0.99999947815841761*_tk286 - 0.0010216079934998368*_tk285;
+    const kg_vd _tk292 = -0.99999947815841761*_tk285 - 0.0010216079934998368*_tk286;
+    const kg_vd _tk293 = _tk266*_tk9 + _tk291*_tk8;
+    const kg_vd _tk294 = _tk291*_tk9 - _tk266*_tk8;
+    const kg_vd _tk295 = _tk293 + 0.38390266074047102*_tk290;
+    const kg_vd _tk296 = _tk294 - 0.38390266074047102*_tk289;
+    const kg_vd _tk297 = _tk284 + 0.082952702762955341*_tk271;
+    const kg_vd _tk298 = _tk275 - 0.082952702762955341*_tk282;
+    const kg_vd _tk299 = 0.99999947815841761*_tk271 - 0.0010216079934998368*_tk282;
+    const kg_vd _tk300 = -0.99999947815841761*_tk282 - 0.0010216079934998368*_tk271;
+    const kg_vd _tk301 = _tk281*_tk9 + _tk299*_tk8;
+    const kg_vd _tk302 = _tk299*_tk9 - _tk281*_tk8;
+    const kg_vd _tk303 = 0.99999947815841761*_tk298 - 0.0010216079934998368*_tk297;
+    const kg_vd _tk304 = -0.99999947815841761*_tk297 - 0.0010216079934998368*_tk298;
+    const kg_vd _tk305 = _tk283*_tk9 + _tk303*_tk8;
+    const kg_vd _tk306 = _tk303*_tk9 - _tk283*_tk8;
+    const kg_vd _tk307 = _tk305 + 0.38390266074047102*_tk302;
+    const kg_vd _tk308 = _tk306 - 0.38390266074047102*_tk301;
+    const kg_vd _tk309 = _tk288 + qd5;
+    const kg_vd _tk310 = _tk301 + _tk290*qd5;
+    const kg_vd _tk311 = _tk302 - _tk289*qd5;
+    const kg_vd _tk312 = _tk307 + _tk296*qd5;
+    const kg_vd _tk313 = _tk308 - _tk295*qd5;
+    const kg_vd _tk314 = 0.00027901198689204499*_tk290 + 0.99999996107615485*_tk309;
+    const kg_vd _tk315 = 0.00027901198689204499*_tk309 - 0.99999996107615485*_tk290;
+    const kg_vd _tk316 = _tk10*_tk314 + _tk11*_tk289;
+    const kg_vd _tk317 = _tk11*_tk314 - _tk10*_tk289;
+    const kg_vd _tk318 = 0.00027901198689204499*_tk296 + 0.99999996107615485*_tk292;
+    const kg_vd _tk319 = 0.00027901198689204499*_tk292 - 0.99999996107615485*_tk296;
+    const kg_vd _tk320 = _tk10*_tk318 + _tk11*_tk295;
+    const kg_vd _tk321 = _tk11*_tk318 - _tk10*_tk295;
+    const kg_vd _tk322 = _tk320 - 2.3480866027865397e-7*_tk317;
+    const kg_vd _tk323 = _tk321 + 2.3480866027865397e-7*_tk316;
+    const kg_vd _tk324 = 0.00027901198689204499*_tk311 + 0.99999996107615485*_tk300;
+    const kg_vd _tk325 = 0.00027901198689204499*_tk300 - 0.99999996107615485*_tk311;
+    const kg_vd _tk326 = _tk10*_tk324 + _tk11*_tk310;
+    const kg_vd _tk327 = _tk11*_tk324 - _tk10*_tk310;
+    const kg_vd _tk328 = 0.00027901198689204499*_tk313 + 0.99999996107615485*_tk304;
+    const kg_vd _tk329 = 0.00027901198689204499*_tk304 - 0.99999996107615485*_tk313;
+    const kg_vd _tk330 = _tk10*_tk328 + _tk11*_tk312;
+    const kg_vd _tk331 = _tk11*_tk328 - _tk10*_tk312;
+    const kg_vd _tk332 = _tk330 - 2.3480866027865397e-7*_tk327;
+    const kg_vd _tk333 = _tk331 + 2.3480866027865397e-7*_tk326;
+    const kg_vd _tk334 = _tk315 + qd6;
+    const kg_vd _tk335 = _tk326 + _tk317*qd6;
+    const kg_vd _tk336 = _tk327 - _tk316*qd6;
+    const kg_vd _tk337 = _tk332 + _tk323*qd6;
+    const kg_vd _tk338 = _tk333 - _tk322*qd6;
+    const kg_vd _tk339 = _tk323 + 0.087999901046136128*_tk334;
+    const kg_vd _tk340 = _tk319 - 0.087999901046136128*_tk317;
+    const kg_vd _tk341 = 0.0017792658077897007*_tk317 + 0.99999841710533988*_tk334;
+    const kg_vd _tk342 = 0.0017792658077897007*_tk334 - 0.99999841710533988*_tk317;
+    const kg_vd _tk343 = _tk316*c_q7 + _tk341*s_q7;
+    const kg_vd _tk344 = _tk341*c_q7 - _tk316*s_q7;
+    const kg_vd _tk345 = 0.0017792658077897007*_tk339 + 0.99999841710533988*_tk340;
+    const kg_vd _tk346 = 0.0017792658077897007*_tk340 - 0.99999841710533988*_tk339;
+    const kg_vd _tk347 = _tk322*c_q7 + _tk345*s_q7;
+    const kg_vd _tk348 = _tk345*c_q7 - _tk322*s_q7;
+    const kg_vd _tk349 = _tk338 + 0.087999901046136128*_tk325;
+    const kg_vd _tk350 = _tk329 - 0.087999901046136128*_tk336;
+    const kg_vd _tk351 = 0.0017792658077897007*_tk336 + 0.99999841710533988*_tk325;
+    const kg_vd _tk353 = _tk335*c_q7 + _tk351*s_q7;
+    const kg_vd _tk354 = _tk351*c_q7 - _tk335*s_q7;
+    const kg_vd _tk355 = 0.0017792658077897007*_tk349 + 0.99999841710533988*_tk350;
+    const kg_vd _tk356 = 0.0017792658077897007*_tk350 - 0.99999841710533988*_tk349;
+    const kg_vd _tk357 = _tk337*c_q7 + _tk355*s_q7;
+    const kg_vd _tk358 = _tk355*c_q7 - _tk337*s_q7;
+    const kg_vd _tk359 = _tk342 + qd7;
+    const kg_vd _tk360 = _tk353 + _tk344*qd7;
+    const kg_vd _tk361 = _tk354 - _tk343*qd7;
+    const kg_vd _tk362 = _tk357 + _tk348*qd7;
+    const kg_vd _tk363 = _tk358 - _tk347*qd7;
+    const kg_vd _tk364 = _tk347 + 0.21053196941078214*_tk344;
+    const kg_vd _tk365 = _tk348 - 0.21053196941078214*_tk343;
+    const kg_vd _tk366 = _tk362 + 0.21053196941078214*_tk361 + _tk344*_tk346 - _tk359*_tk365;
+    const kg_vd _tk367 = _tk363 - 0.21053196941078214*_tk360 + _tk359*_tk364 - _tk343*_tk346;
+    const kg_vd _tk368 = _tk356 + _tk343*_tk365 - _tk344*_tk364;
+    const kg_vd _tk372 = _tk100*_tk367 + _tk366*_tk99 + _tk368*_tk94;
+    const kg_vd _tk373 = _tk101*_tk366 + _tk102*_tk367 + _tk368*_tk96;
+    const kg_vd _tk374 = _tk103*_tk366 + _tk104*_tk367 + _tk368*_tk98;
+    const kg_vd _tc0 = tgain_p/tgain_q;
+    const kg_vd _tc1 = tgain_q/tgain_p;
+    const kg_vd _tc2 = -1 + _tc0;
+    const kg_vd _tc3 = -1 + tgain_r;
+    const kg_vd _tc4 = _tk118*qd1 + _tk130*qd2 + _tk145*qd3 + _tk160*qd4 + _tk175*qd5 + _tk190*qd6 + _tk205*qd7;
+    const kg_vd _tc5 = x_ref1 - _tk114;
+    const kg_vd _tc6 = xd_ref1 - _tc4;
+    const kg_vd _tc7 = kg_vfabs(_tc6);
+    const kg_vd _tc8 = kg_vpow(_tc7, _tc2);
+    const kg_vd _tc9 = kg_vpow(kg_vfabs(_tc5), _tc3);
+    const kg_vd _t20 = _tc9*tgain_beta1;
+    const kg_vd _tc10 = _tc5 + _t20*_tc5 + _tc6*_tc8*tgain_c1;
+    const kg_vd _t21 = kg_vsign(tgain_phi1);
+    const kg_vd _tc11 = (1.0/2.0)*_t21 + (1.0/2.0)*_t21*_t21;
+    const kg_vd _tc12 = 1 - _tc11;
+    const kg_vd _tc13 = _tc12 + _tc11*tgain_phi1;
+    const kg_vd _t22 = _tc10/_tc13;
+    const kg_vd _t23 = kg_vfabs(_t22);
+    const kg_vd _tc14 = _tc12*kg_vsign(_tc10) + 2*_t22*_tc11/(1 + _t23 + kg_vfabs(_t23 - 1));
+    const kg_vd _tc15 = xdd_ref1 + _tc14*tgain_k1 + _tc1*_tc7*(1 + _t20*tgain_r)*kg_vsign(_tc6)/(tgain_c1*(1 + _tc8 - kg_vsign(_tc7)));
+    const kg_vd _tc16 = _tc15 - _tk372 + _tc4*tgain_null_damping;
+    const kg_vd _tc17 = _tk119*qd1 + _tk131*qd2 + _tk146*qd3 + _tk161*qd4 + _tk176*qd5 + _tk191*qd6 + _tk206*qd7;
+    const kg_vd _tc18 = x_ref2 - _tk115;
+    const kg_vd _tc19 = xd_ref2 - _tc17;
+    const kg_vd _tc20 = kg_vfabs(_tc19);
+    const kg_vd _tc21 = kg_vpow(_tc20, _tc2);
+    const kg_vd _tc22 = kg_vpow(kg_vfabs(_tc18), _tc3);
+    const kg_vd _t24 = _tc22*tgain_beta2;
+    const kg_vd _tc23 = _tc18 + _t24*_tc18 + _tc19*_tc21*tgain_c2;
+    const kg_vd _t25 = kg_vsign(tgain_phi2);
+    const kg_vd _tc24 = (1.0/2.0)*_t25 + (1.0/2.0)*_t25*_t25;
+    const kg_vd _tc25 = 1 - _tc24;
+    const kg_vd _tc26 = _tc25 + _tc24*tgain_phi2;
+    const kg_vd _t26 = _tc23/_tc26;
+    const kg_vd _t27 = kg_vfabs(_t26);
+    const kg_vd _tc27 = _tc25*kg_vsign(_tc23) + 2*_t26*_tc24/(1 + _t27 + kg_vfabs(_t27 - 1));
+    const kg_vd _tc28 = xdd_ref2 + _tc27*tgain_k2 + _tc1*_tc20*(1 + _t24*tgain_r)*kg_vsign(_tc19)/(tgain_c2*(1 + _tc21 - kg_vsign(_tc20)));
+    const kg_vd _tc29 = _tc28 - _tk373 + _tc17*tgain_null_damping;
+    const kg_vd _tc30 = _tk120*qd1 + _tk132*qd2 + _tk147*qd3 + _tk162*qd4 + _tk177*qd5 + _tk192*qd6 + _tk207*qd7;
+    const kg_vd _tc31 = x_ref3 - _tk116;
+    const kg_vd _tc32 = xd_ref3 - _tc30;
+    const kg_vd _tc33 = kg_vfabs(_tc32);
+    const kg_vd _tc34 = kg_vpow(_tc33, _tc2);
+    const kg_vd _tc35 = kg_vpow(kg_vfabs(_tc31), _tc3);
+    const kg_vd _t28 = _tc35*tgain_beta3;
+    const kg_vd _tc36 = _tc31 + _t28*_tc31 + _tc32*_tc34*tgain_c3;
+    const kg_vd _t29 = kg_vsign(tgain_phi3);
+    const kg_vd _tc37 = (1.0/2.0)*_t29 + (1.0/2.0)*_t29*_t29;
+    const kg_vd _tc38 = 1 - _tc37;
+    const kg_vd _tc39 = _tc38 + _tc37*tgain_phi3;
+    const kg_vd _t30 = _tc36/_tc39;
+    const kg_vd _t31 = kg_vfabs(_t30);
+    const kg_vd _tc40 = _tc38*kg_vsign(_tc36) + 2*_t30*_tc37/(1 + _t31 + kg_vfabs(_t31 - 1));
+    const kg_vd _tc41 = xdd_ref3 + _tc40*tgain_k3 + _tc1*_tc33*(1 + _t28*tgain_r)*kg_vsign(_tc32)/(tgain_c3*(1 + _tc34 - kg_vsign(_tc33)));
+    const kg_vd _tc42 = _tc41 - _tk374 + _tc30*tgain_null_damping;
+    const kg_vd _tc43 = tgain_damping*tgain_damping;
+    const kg_vd _tc44 = _tc43 + _tk118*_tk118 + _tk130*_tk130 + _tk145*_tk145 + _tk160*_tk160 + _tk175*_tk175 + _tk190*_tk190 + _tk205*_tk205;
+    const kg_vd _tc45 = _tk118*_tk119 + _tk130*_tk131 + _tk145*_tk146 + _tk160*_tk161 + _tk175*_tk176 + _tk190*_tk191 + _tk205*_tk206;
+    const kg_vd _tc46 = _tk118*_tk120 + _tk130*_tk132 + _tk145*_tk147 + _tk160*_tk162 + _tk175*_tk177 + _tk190*_tk192 + _tk205*_tk207;
+    const kg_vd _tc47 = _tc43 + _tk119*_tk119 + _tk131*_tk131 + _tk146*_tk146 + _tk161*_tk161 + _tk176*_tk176 + _tk191*_tk191 + _tk206*_tk206;
+    const kg_vd _tc48 = _tk119*_tk120 + _tk131*_tk132 + _tk146*_tk147 + _tk161*_tk162 + _tk176*_tk177 + _tk191*_tk192 + _tk206*_tk207;
+    const kg_vd _tc49 = _tc43 + _tk120*_tk120 + _tk132*_tk132 + _tk147*_tk147 + _tk162*_tk162 + _tk177*_tk177 + _tk192*_tk192 + _tk207*_tk207;
+    const kg_vd _tc50 = 1.0/_tc44;
+    const kg_vd _tc51 = _tc45*_tc50;
+    const kg_vd _tc52 = _tc46*_tc50;
+    const kg_vd _tc53 = _tc47 - _tc44*_tc51*_tc51;
+    const kg_vd _tc54 = 1.0/_tc53;
+    const kg_vd _tc55 = _tc54*(_tc48 - _tc44*_tc51*_tc52);
+    const kg_vd _tc56 = _tc49 - _tc44*_tc52*_tc52 - _tc53*_tc55*_tc55;
+    const kg_vd _tc57 = 1.0/_tc56;
+    const kg_vd _tc58 = _tc29 - _tc16*_tc51;
+    const kg_vd _tc59 = _tc42 - _tc16*_tc52 - _tc55*_tc58;
+    const kg_vd _tc60 = _tc57*_tc59;
+    const kg_vd _tc61 = _tc54*_tc58 - _tc55*_tc60;
+    const kg_vd _tc62 = _tc16*_tc50 - _tc51*_tc61 - _tc52*_tc60;
+    const kg_vd _tc63 = _tc60*_tk120 + _tc61*_tk119 + _tc62*_tk118 - qd1*tgain_null_damping;
+    const kg_vd _tc64 = _tc60*_tk132 + _tc61*_tk131 + _tc62*_tk130 - qd2*tgain_null_damping;
+    const kg_vd _tc65 = _tc60*_tk147 + _tc61*_tk146 + _tc62*_tk145 - qd3*tgain_null_damping;
+    const kg_vd _tc66 = _tc60*_tk162 + _tc61*_tk161 + _tc62*_tk160 - qd4*tgain_null_damping;
+    const kg_vd _tc67 = _tc60*_tk177 + _tc61*_tk176 + _tc62*_tk175 - qd5*tgain_null_damping;
+    const kg_vd _tc68 = _tc60*_tk192 + _tc61*_tk191 + _tc62*_tk190 - qd6*tgain_null_damping;
+    const kg_vd _tc69 = _tc60*_tk207 + _tc61*_tk206 + _tc62*_tk205 - qd7*tgain_null_damping;
+    const kg_vd qdd1 = _tc63;
+    const kg_vd qdd2 = _tc64;
+    const kg_vd qdd3 = _tc65;
+    const kg_vd qdd4 = _tc66;
+    const kg_vd qdd5 = _tc67;
+    const kg_vd qdd6 = _tc68;
+    const kg_vd qdd7 = _tc69;
+    const kg_vd _r0 = _t1;
+    const kg_vd _r1 = _t2;
+    const kg_vd _r2 = _t4;
+    const kg_vd _r3 = _t5;
+    const kg_vd _r4 = _t7;
+    const kg_vd _r5 = _t8;
+    const kg_vd _r6 = _t10;
+    const kg_vd _r7 = _t11;
+    const kg_vd _r8 = _t13;
+    const kg_vd _r9 = _t14;
+    const kg_vd _r10 = _t16;
+    const kg_vd _r11 = _t17;
+    const kg_vd _r349 = -0.0027037094344775953*g;
+    const kg_vd _r350 = -0.99999634497096734*g;
+    const kg_vd _r351 = _r0*_r349;
+    const kg_vd _r352 = _r1*_r349;
+    const kg_vd _r353 = 0.99999637685293075*_r350 + 0.0026918917161398493*_r352;
+    const kg_vd _r354 = 0.0026918917161398493*_r350 - 0.99999637685293075*_r352;
+    const kg_vd _r355 = _r2*_r353 + _r3*_r351;
+    const kg_vd _r356 = _r3*_r353 - _r2*_r351;
+    const kg_vd _r384 = 0.0020827706658351608*qd1;
+    const kg_vd _r385 = -0.0038740485739774301*qd1;
+    const kg_vd _r397 = _t18;
+    const kg_vd _r398 = _t19;
+    const kg_vd _r399 = _r2*_r397;
+    const kg_vd _r400 = _r3*_r397;
+    const kg_vd _t32 = _r400*_r400;
+    const kg_vd _r403 = -_r354 - 0.00062132479865087723*_t32 - 0.00062132479865087723*_r399*_r399;
+    const kg_vd _r404 = _r398 + qd2;
+    const kg_vd _r407 = 0.0028736752013491241*_r400 + 0.028719060712067198*_r404;
+    const kg_vd _r408 = -0.0028736752013491241*_r399 - 0.0031495766091014953*_r404;
+    const kg_vd _r409 = 0.0031495766091014953*_r400 - 0.028719060712067198*_r399;
+    const kg_vd _r416 = 0.010254209780627031*_r404 + 0.0079596575253210032*_r399 - 0.0039189824359111282*_r400;
+    const kg_vd _r417 = 0.00070093778246929227*_r404 + 0.028112342474679003*_r400 - 0.0039189824359111282*_r399;
+    const kg_vd _r418 = 0.00070093778246929228*_r400 + 0.010254209780627031*_r399 + 0.025995000000000006*_r404;
+    const kg_vd _r429 = 0.99999806699937654*_r404 - 0.0019662140042248331*_r400;
+    const kg_vd _r430 = -0.0019662140042248331*_r404 - 0.99999806699937654*_r400;
+    const kg_vd _r431 = _r399*_r5 + _r4*_r429;
+    const kg_vd _r432 = _r429*_r5 - _r399*_r4;
+    const kg_vd _r440 = _r430 + qd3;
+    const kg_vd _r443 = -0.039245582516711922*_r440 - 0.066501945470816062*_r432;
+    const kg_vd _r444 = 0.027527151703798867*_r440 + 0.066501945470816062*_r431;
+    const kg_vd _r445 = 0.039245582516711922*_r431 - 0.027527151703798867*_r432;
+    const kg_vd _r452 = 0.037239779680933*_r431 - 0.0047612529398267696*_r432 - 0.011398985452614793*_r440;
+    const kg_vd _r453 = 0.03615722031906701*_r432 - 0.0047612529398267696*_r431 - 0.012802342428285395*_r440;
+    const kg_vd _r454 = 0.010829999999999999*_r440 - 0.012802342428285395*_r432 - 0.011398985452614793*_r431;
+    const kg_vd _r465 = 0.0028346382451532163*_r432 + 0.99999598240493903*_r440;
+    const kg_vd _r466 = 0.0028346382451532163*_r440 - 0.99999598240493903*_r432;
+    const kg_vd _r467 = _r431*_r7 + _r465*_r6;
+    const kg_vd _r468 = _r465*_r7 - _r431*_r6;
+    const kg_vd _r476 = _r466 + qd4;
+    const kg_vd _r479 = 0.10435623665078299*_r476 + 0.027061801973061641*_r468;
+    const kg_vd _r480 = 0.05329307959844109*_r476 - 0.027061801973061641*_r467;
+    const kg_vd _r481 = -0.10435623665078299*_r467 - 0.05329307959844109*_r468;
+    const kg_vd _r488 = 0.025834607306301069*_r467 + 0.001342187355632707*_r476 + 0.0078034075935975214*_r468;
+    const kg_vd _r489 = 0.0078034075935975214*_r467 + 0.019570392693698933*_r468 - 0.0086394234820605782*_r476;
+    const kg_vd _r490 = 0.001342187355632707*_r467 + 0.028323000000000019*_r476 - 0.0086394234820605781*_r468;
+    const kg_vd _r501 = 0.99999947815841761*_r476 - 0.0010216079934998368*_r468;
+    const kg_vd _r502 = -0.99999947815841761*_r468 - 0.0010216079934998368*_r476;
+    const kg_vd _r503 = _r467*_r9 + _r501*_r8;
+    const kg_vd _r504 = _r501*_r9 - _r467*_r8;
+    const kg_vd _r512 = _r502 + qd5;
+    const kg_vd _r515 = -0.038437000000000033*_r504 - 0.041058037181360129*_r512;
+    const kg_vd _r516 = 0.038437000000000033*_r503 - 0.011976895124114989*_r512;
+    const kg_vd _r517 = 0.041058037181360129*_r503 + 0.011976895124114989*_r504;
+    const kg_vd _r524 = 0.035551461853773755*_r503 - 0.0021134633135212945*_r504 - 0.0040371325794829976*_r512;
+    const kg_vd _r525 = 0.02947153814622625*_r504 + 0.00022665069088127326*_r512 - 0.0021134633135212945*_r503;
+    const kg_vd _r526 = 0.00022665069088127326*_r504 + 0.0086269999999999996*_r512 - 0.0040371325794829976*_r503;
+    const kg_vd _r534 = 0.00027901198689204499*_r504 + 0.99999996107615485*_r512;
+    const kg_vd _r535 = 0.00027901198689204499*_r512 - 0.99999996107615485*_r504;
+    const kg_vd _r536 = _r10*_r534 + _r11*_r503;
+    const kg_vd _r537 = _r11*_r534 - _r10*_r503;
+    const kg_vd _r545 = _r535 + qd6;
+    const kg_vd _r548 = 0.01420718657491699*_r545 - 0.010516765191339729*_r537;
+    const kg_vd _r549 = 0.010516765191339729*_r536 + 0.06012776180455665*_r545;
+    const kg_vd _r550 = -0.01420718657491699*_r536 - 0.06012776180455665*_r537;
+    const kg_vd _r557 = 0.0019643322983280067*_r536 + 0.00011258366924984069*_r537 - 0.0011574873171997922*_r545;
+    const kg_vd _r558 = 0.0043536677016719932*_r537 + 0.00034273621127862676*_r545 + 0.00011258366924984069*_r536;
+    const kg_vd _r559 = 0.00034273621127862676*_r537 + 0.0054330000000000023*_r545 - 0.0011574873171997922*_r536;
+    const kg_vd _r570 = 0.0017792658077897007*_r537 + 0.99999841710533988*_r545;
+    const kg_vd _r571 = 0.0017792658077897007*_r545 - 0.99999841710533988*_r537;
+    const kg_vd _r572 = _r536*c_q7 + _r570*s_q7;
+    const kg_vd _r573 = _r570*c_q7 - _r536*s_q7;
+    const kg_vd _r578 = _r571 + qd7;
+    const kg_vd _r581 = 0.10061725055943782*_r573 - 0.0013628072100331013*_r578;
+    const kg_vd _r582 = 0.0017189325166541046*_r578 - 0.10061725055943782*_r572;
+    const kg_vd _r583 = 0.0013628072100331013*_r572 - 0.0017189325166541046*_r573;
+    const kg_vd _r590 = 0.00039834561706104379*_r573 + 0.01652872245765671*_r572 - 0.0007051959878182469*_r578;
+    const kg_vd _r591 = 0.00039834561706104379*_r572 + 0.014108379897139767*_r573 - 0.0010521120922753198*_r578;
+    const kg_vd _r592 = 0.0066769555566409564*_r578 - 0.0007051959878182469*_r572 - 0.0010521120922753198*_r573;
+    const kg_vd _r698 = -_r351 + 0.0020827706658351608*qdd1 - _r385*qd1;
+    const kg_vd _r699 = -_r352 - 0.0038740485739774301*qdd1 + _r384*qd1;
+    const kg_vd _r700 = 4.9706840000000003*_r698;
+    const kg_vd _r701 = 4.9706840000000003*_r699;
+    const kg_vd _r704 = 0.0020827706658351608*_r700 + 0.0091170000000000003*qdd1 - 0.0038740485739774301*_r701;
+    const kg_vd _r705 = 0.99999637685293075*qdd1;
+    const kg_vd _r706 = 0.0026918917161398493*qdd1;
+    const kg_vd _r707 = _r2*_r705;
+    const kg_vd _r708 = _r3*_r705;
+    const kg_vd _t33 = 0.00062132479865087723*_r398;
+    const kg_vd _r709 = -_r355 + 0.00062132479865087723*_r708 + _r399*_t33;
+    const kg_vd _r710 = -_r356 - 0.00062132479865087723*_r707 + _r400*_t33;
+    const kg_vd _r711 = _r707 + _r400*qd2;
+    const kg_vd _r712 = _r708 - _r399*qd2;
+    const kg_vd _r713 = _r706 + qdd2;
+    const kg_vd _r714 = _r709 + 0.0028736752013491241*_r712 + 0.028719060712067198*_r713 + _r400*_r409 - _r404*_r408;
+    const kg_vd _r715 = _r710 - 0.0028736752013491241*_r711 - 0.0031495766091014953*_r713 + _r404*_r407 - _r399*_r409;
+    const kg_vd _r716 = _r403 + 0.0031495766091014953*_r712 - 0.028719060712067198*_r711 + _r399*_r408 - _r400*_r407;
+    const kg_vd _r717 = 0.646926*_r714;
+    const kg_vd _r718 = 0.646926*_r715;
+    const kg_vd _r719 = 0.646926*_r716;
+    const kg_vd _r720 = 0.010254209780627031*_r713 + 0.0079596575253210032*_r711 - 0.0039189824359111282*_r712 - 0.0028736752013491241*_r718 - 0.028719060712067198*_r719 + _r400*_r418 - _r404*_r417;
+    const kg_vd _r721 = 0.00070093778246929227*_r713 + 0.0028736752013491241*_r717 + 0.028112342474679003*_r712 + 0.0031495766091014953*_r719 - 0.0039189824359111282*_r711 + _r404*_r416 - _r399*_r418;
+    const kg_vd _r722 = 0.00070093778246929228*_r712 + 0.010254209780627031*_r711 + 0.025995000000000006*_r713 + 0.028719060712067198*_r717 - 0.0031495766091014953*_r718 + _r399*_r417 - _r400*_r416;
+    const kg_vd _r723 = _r709 + 9.4368131443967244e-5*_t32 + 9.4368131443967244e-5*_r404*_r404;
+    const kg_vd _t34 = -9.4368131443967244e-5*_r399;
+    const kg_vd _r724 = _r710 - 9.4368131443967244e-5*_r713 + _r400*_t34;
+    const kg_vd _r725 = _r403 + 9.4368131443967244e-5*_r712 + _r404*_t34;
+    const kg_vd _r726 = 0.99999806699937654*_r725 - 0.0019662140042248331*_r724;
+    const kg_vd _r727 = -0.0019662140042248331*_r725 - 0.99999806699937654*_r724;
+    const kg_vd _r728 = _r4*_r726 + _r5*_r723;
+    const kg_vd _r729 = _r5*_r726 - _r4*_r723;
+    const kg_vd _r730 = 0.99999806699937654*_r713 - 0.0019662140042248331*_r712;
+    const kg_vd _r731 = -0.0019662140042248331*_r713 - 0.99999806699937654*_r712;
+    const kg_vd _r732 = _r4*_r730 + _r5*_r711;
+    const kg_vd _r733 = _r5*_r730 - _r4*_r711;
+    const kg_vd _t35 = 0.3160005422094318*_r430;
+    const kg_vd _r734 = _r728 + 0.3160005422094318*_r733 + _r431*_t35;
+    const kg_vd _r735 = _r729 - 0.3160005422094318*_r732 + _r432*_t35;
+    const kg_vd _t36 = _r432*_r432;
+    const kg_vd _r736 = _r727 - 0.3160005422094318*_t36 - 0.3160005422094318*_r431*_r431;
+    const kg_vd _r737 = _r732 + _r432*qd3;
+    const kg_vd _r738 = _r733 - _r431*qd3;
+    const kg_vd _r739 = _r731 + qdd3;
+    const kg_vd _r740 = _r734 - 0.039245582516711922*_r739 - 0.066501945470816062*_r738 + _r432*_r445 - _r440*_r444;
+    const kg_vd _r741 = _r735 + 0.027527151703798867*_r739 + 0.066501945470816062*_r737 + _r440*_r443 - _r431*_r445;
+    const kg_vd _r742 = _r736 + 0.039245582516711922*_r737 - 0.027527151703798867*_r738 + _r431*_r444 - _r432*_r443;
+    const kg_vd _r743 = 3.2286039999999998*_r740;
+    const kg_vd _r744 = 3.2286039999999998*_r741;
+    const kg_vd _r745 = 3.2286039999999998*_r742;
+    const kg_vd _r746 = 0.037239779680933*_r737 + 0.039245582516711922*_r745 + 0.066501945470816062*_r744 - 0.0047612529398267696*_r738 - 0.011398985452614793*_r739 + _r432*_r454 - _r440*_r453;
+    const kg_vd _r747 = 0.03615722031906701*_r738 - 0.027527151703798867*_r745 - 0.066501945470816062*_r743 - 0.0047612529398267696*_r737 - 0.012802342428285395*_r739 + _r440*_r452 - _r431*_r454;
+    const kg_vd _r748 = 0.027527151703798867*_r744 + 0.010829999999999999*_r739 - 0.012802342428285395*_r738 - 0.039245582516711922*_r743 - 0.011398985452614793*_r737 + _r431*_r453 - _r432*_r452;
+    const kg_vd _r749 = _r734 - 0.082499997757278815*_t36 - 0.082499997757278815*_r440*_r440;
+    const kg_vd _t37 = 0.082499997757278815*_r431;
+    const kg_vd _r750 = _r735 + 0.082499997757278815*_r739 + _r432*_t37;
+    const kg_vd _r751 = _r736 - 0.082499997757278815*_r738 + _r440*_t37;
+    const kg_vd _r752 = 0.0028346382451532163*_r750 + 0.99999598240493903*_r751;
+    const kg_vd _r753 = 0.0028346382451532163*_r751 - 0.99999598240493903*_r750;
+    const kg_vd _r754 = _r6*_r752 + _r7*_r749;
+    const kg_vd _r755 = _r7*_r752 - _r6*_r749;
+    const kg_vd _r756 = 0.0028346382451532163*_r738 + 0.99999598240493903*_r739;
+    const kg_vd _r757 = 0.0028346382451532163*_r739 - 0.99999598240493903*_r738;
+    const kg_vd _r758 = _r6*_r756 + _r7*_r737;
+    const kg_vd _r759 = _r7*_r756 - _r6*_r737;
+    const kg_vd _t38 = 0.00041143476168346138*_r466;
+    const kg_vd _r760 = _r754 + 0.00041143476168346138*_r759 + _r467*_t38;
+    const kg_vd _r761 = _r755 - 0.00041143476168346138*_r758 + _r468*_t38;
+    const kg_vd _t39 = _r468*_r468;
+    const kg_vd _r762 = _r753 - 0.00041143476168346138*_t39 - 0.00041143476168346138*_r467*_r467;
+    const kg_vd _r763 = _r758 + _r468*qd4;
+    const kg_vd _r764 = _r759 - _r467*qd4;
+    const kg_vd _r765 = _r757 + qdd4;
+    const kg_vd _r766 = _r760 + 0.10435623665078299*_r765 + 0.027061801973061641*_r764 + _r468*_r481 - _r476*_r480;
+    const kg_vd _r767 = _r761 + 0.05329307959844109*_r765 - 0.027061801973061641*_r763 + _r476*_r479 - _r467*_r481;
+    const kg_vd _r768 = _r762 - 0.10435623665078299*_r763 - 0.05329307959844109*_r764 + _r467*_r480 - _r468*_r479;
+    const kg_vd _r769 = 3.5878950000000001*_r766;
+    const kg_vd _r770 = 3.5878950000000001*_r767;
+    const kg_vd _r771 = 3.5878950000000001*_r768;
+    const kg_vd _r772 = 0.025834607306301069*_r763 + 0.001342187355632707*_r765 + 0.0078034075935975214*_r764 - 0.10435623665078299*_r771 - 0.027061801973061641*_r770 + _r468*_r490 - _r476*_r489;
+    const kg_vd _r773 = 0.0078034075935975214*_r763 + 0.019570392693698933*_r764 + 0.027061801973061641*_r769 - 0.0086394234820605782*_r765 - 0.05329307959844109*_r771 + _r476*_r488 - _r467*_r490;
+    const kg_vd _r774 = 0.001342187355632707*_r763 + 0.10435623665078299*_r769 + 0.05329307959844109*_r770 + 0.028323000000000019*_r765 - 0.0086394234820605781*_r764 + _r467*_r489 - _r468*_r488;
+    const kg_vd _r775 = _r760 - 0.082952702762955341*_t39 - 0.082952702762955341*_r476*_r476;
+    const kg_vd _t40 = 0.082952702762955341*_r467;
+    const kg_vd _r776 = _r761 + 0.082952702762955341*_r765 + _r468*_t40;
+    const kg_vd _r777 = _r762 - 0.082952702762955341*_r764 + _r476*_t40;
+    const kg_vd _r778 = 0.99999947815841761*_r777 - 0.0010216079934998368*_r776;
+    const kg_vd _r779 = -0.99999947815841761*_r776 - 0.0010216079934998368*_r777;
+    const kg_vd _r780 = _r775*_r9 + _r778*_r8;
+    const kg_vd _r781 = _r778*_r9 - _r775*_r8;
+    const kg_vd _r782 = 0.99999947815841761*_r765 - 0.0010216079934998368*_r764;
+    const kg_vd _r783 = -0.99999947815841761*_r764 - 0.0010216079934998368*_r765;
+    const kg_vd _r784 = _r763*_r9 + _r782*_r8;
+    const kg_vd _r785 = _r782*_r9 - _r763*_r8;
+    const kg_vd _t41 = 0.38390266074047102*_r502;
+    const kg_vd _r786 = _r780 + 0.38390266074047102*_r785 + _r503*_t41;
+    const kg_vd _r787 = _r781 - 0.38390266074047102*_r784 + _r504*_t41;
+    const kg_vd _r788 = _r779 - 0.38390266074047102*_r503*_r503 - 0.38390266074047102*_r504*_r504;
+    const kg_vd _r789 = _r784 + _r504*qd5;
+    const kg_vd _r790 = _r785 - _r503*qd5;
+    const kg_vd _r791 = _r783 + qdd5;
+    const kg_vd _r792 = _r786 - 0.038437000000000033*_r790 - 0.041058037181360129*_r791 + _r504*_r517 - _r512*_r516;
+    const kg_vd _r793 = _r787 + 0.038437000000000033*_r789 - 0.011976895124114989*_r791 + _r512*_r515 - _r503*_r517;
+    const kg_vd _r794 = _r788 + 0.041058037181360129*_r789 + 0.011976895124114989*_r790 + _r503*_r516 - _r504*_r515;
+    const kg_vd _r795 = 1.225946*_r792;
+    const kg_vd _r796 = 1.225946*_r793;
+    const kg_vd _r797 = 1.225946*_r794;
+    const kg_vd _r798 = 0.035551461853773755*_r789 + 0.038437000000000033*_r796 + 0.041058037181360129*_r797 - 0.0021134633135212945*_r790 - 0.0040371325794829976*_r791 + _r504*_r526 - _r512*_r525;
+    const kg_vd _r799 = 0.02947153814622625*_r790 + 0.00022665069088127326*_r791 + 0.011976895124114989*_r797 - 0.038437000000000033*_r795 - 0.0021134633135212945*_r789 + _r512*_r524 - _r503*_r526;
+    const kg_vd _r800 = 0.00022665069088127326*_r790 + 0.0086269999999999996*_r791 - 0.0040371325794829976*_r789 - 0.041058037181360129*_r795 - 0.011976895124114989*_r796 + _r503*_r525 - _r504*_r524;
+    const kg_vd _r801 = 0.00027901198689204499*_r787 + 0.99999996107615485*_r788;
+    const kg_vd _r802 = 0.00027901198689204499*_r788 - 0.99999996107615485*_r787;
+    const kg_vd _r803 = _r10*_r801 + _r11*_r786;
+    const kg_vd _r804 = _r11*_r801 - _r10*_r786;
+    const kg_vd _r805 = 0.00027901198689204499*_r790 + 0.99999996107615485*_r791;
+    const kg_vd _r806 = 0.00027901198689204499*_r791 - 0.99999996107615485*_r790;
+    const kg_vd _r807 = _r10*_r805 + _r11*_r789;
+    const kg_vd _r808 = _r11*_r805 - _r10*_r789;
+    const kg_vd _t42 = -2.3480866027865397e-7*_r535;
+    const kg_vd _r809 = _r803 - 2.3480866027865397e-7*_r808 + _r536*_t42;
+    const kg_vd _r810 = _r804 + 2.3480866027865397e-7*_r807 + _r537*_t42;
+    const kg_vd _t43 = _r537*_r537;
+    const kg_vd _r811 = _r802 + 2.3480866027865397e-7*_t43 + 2.3480866027865397e-7*_r536*_r536;
+    const kg_vd _r812 = _r807 + _r537*qd6;
+    const kg_vd _r813 = _r808 - _r536*qd6;
+    const kg_vd _r814 = _r806 + qdd6;
+    const kg_vd _r815 = _r809 + 0.01420718657491699*_r814 - 0.010516765191339729*_r813 + _r537*_r550 - _r545*_r549;
+    const kg_vd _r816 = _r810 + 0.010516765191339729*_r812 + 0.06012776180455665*_r814 + _r545*_r548 - _r536*_r550;
+    const kg_vd _r817 = _r811 - 0.01420718657491699*_r812 - 0.06012776180455665*_r813 + _r536*_r549 - _r537*_r548;
+    const kg_vd _r818 = 1.666555*_r815;
+    const kg_vd _r819 = 1.666555*_r816;
+    const kg_vd _r820 = 1.666555*_r817;
+    const kg_vd _r821 = 0.010516765191339729*_r819 + 0.0019643322983280067*_r812 + 0.00011258366924984069*_r813 - 0.0011574873171997922*_r814 - 0.01420718657491699*_r820 + _r537*_r559 - _r545*_r558;
+    const kg_vd _r822 = 0.0043536677016719932*_r813 + 0.00034273621127862676*_r814 + 0.00011258366924984069*_r812 - 0.010516765191339729*_r818 - 0.06012776180455665*_r820 + _r545*_r557 - _r536*_r559;
+    const kg_vd _r823 = 0.00034273621127862676*_r813 + 0.0054330000000000023*_r814 + 0.01420718657491699*_r818 + 0.06012776180455665*_r819 - 0.0011574873171997922*_r812 + _r536*_r558 - _r537*_r557;
+    const kg_vd _r824 = _r809 - 0.087999901046136128*_t43 - 0.087999901046136128*_r545*_r545;
+    const kg_vd _t44 = 0.087999901046136128*_r536;
+    const kg_vd _r825 = _r810 + 0.087999901046136128*_r814 + _r537*_t44;
+    const kg_vd _r826 = _r811 - 0.087999901046136128*_r813 + _r545*_t44;
+    const kg_vd _r827 = 0.0017792658077897007*_r825 + 0.99999841710533988*_r826;
+    const kg_vd _r828 = 0.0017792658077897007*_r826 - 0.99999841710533988*_r825;
+    const kg_vd _r829 = _r824*c_q7 + _r827*s_q7;
+    const kg_vd _r830 = _r827*c_q7 - _r824*s_q7;
+    const kg_vd _r831 = 0.0017792658077897007*_r813 + 0.99999841710533988*_r814;
+    const kg_vd _r832 = 0.0017792658077897007*_r814 - 0.99999841710533988*_r813;
+    const kg_vd _r833 = _r812*c_q7 + _r831*s_q7;
+    const kg_vd _r834 = _r831*c_q7 - _r812*s_q7;
+    const kg_vd _r835 = _r833 + _r573*qd7;
+    const kg_vd _r836 = _r834 - _r572*qd7;
+    const kg_vd _r837 = _r832 + qdd7;
+    const kg_vd _r838 = _r829 + 0.10061725055943782*_r836 - 0.0013628072100331013*_r837 + _r573*_r583 - _r578*_r582;
+    const kg_vd _r839 = _r830 + 0.0017189325166541046*_r837 - 0.10061725055943782*_r835 + _r578*_r581 - _r572*_r583;
+    const kg_vd _r840 = _r828 + 0.0013628072100331013*_r835 - 0.0017189325166541046*_r836 + _r572*_r582 - _r573*_r581;
+    const kg_vd _r841 = 1.4955219999999998*_r838;
+    const kg_vd _r842 = 1.4955219999999998*_r839;
+    const kg_vd _r843 = 1.4955219999999998*_r840;
+    const kg_vd _r844 = 0.00039834561706104379*_r836 + 0.01652872245765671*_r835 + 0.0013628072100331013*_r843 - 0.10061725055943782*_r842 - 0.0007051959878182469*_r837 + _r573*_r592 - _r578*_r591;
+    const kg_vd _r845 = 0.10061725055943782*_r841 + 0.00039834561706104379*_r835 + 0.014108379897139767*_r836 - 0.0010521120922753198*_r837 - 0.0017189325166541046*_r843 + _r578*_r590 - _r572*_r592;
+    const kg_vd _r846 = 0.0017189325166541046*_r842 + 0.0066769555566409564*_r837 - 0.0007051959878182469*_r835 - 0.0010521120922753198*_r836 - 0.0013628072100331013*_r841 + _r572*_r591 - _r573*_r590;
+    const kg_vd _r847 = _r841*c_q7 - _r842*s_q7;
+    const kg_vd _r848 = _r841*s_q7 + _r842*c_q7;
+    const kg_vd _r849 = 0.0017792658077897007*_r848 - 0.99999841710533988*_r843;
+    const kg_vd _r850 = 0.0017792658077897007*_r843 + 0.99999841710533988*_r848;
+    const kg_vd _r851 = _r844*c_q7 - _r845*s_q7;
+    const kg_vd _r852 = _r844*s_q7 + _r845*c_q7;
+    const kg_vd _r853 = 0.0017792658077897007*_r852 - 0.99999841710533988*_r846;
+    const kg_vd _r854 = 0.0017792658077897007*_r846 + 0.99999841710533988*_r852;
+    const kg_vd _r855 = _r853 - 0.087999901046136128*_r850;
+    const kg_vd _r856 = _r854 + 0.087999901046136128*_r849;
+    const kg_vd _r857 = _r821 + _r851;
+    const kg_vd _r858 = _r822 + _r855;
+    const kg_vd _r859 = _r823 + _r856;
+    const kg_vd _r860 = _r818 + _r847;
+    const kg_vd _r861 = _r819 + _r849;
+    const kg_vd _r862 = _r820 + _r850;
+    const kg_vd _r863 = _r857 + 2.3480866027865397e-7*_r861;
+    const kg_vd _r864 = _r858 - 2.3480866027865397e-7*_r860;
+    const kg_vd _r865 = _r11*_r860 - _r10*_r861;
+    const kg_vd _r866 = _r10*_r860 + _r11*_r861;
+    const kg_vd _r867 = 0.00027901198689204499*_r866 - 0.99999996107615485*_r862;
+    const kg_vd _r868 = 0.00027901198689204499*_r862 + 0.99999996107615485*_r866;
+    const kg_vd _r869 = _r11*_r863 - _r10*_r864;
+    const kg_vd _r870 = _r10*_r863 + _r11*_r864;
+    const kg_vd _r871 = 0.00027901198689204499*_r870 - 0.99999996107615485*_r859;
+    const kg_vd _r872 = 0.00027901198689204499*_r859 + 0.99999996107615485*_r870;
+    const kg_vd _r873 = _r798 + _r869;
+    const kg_vd _r874 = _r799 + _r871;
+    const kg_vd _r875 = _r800 + _r872;
+    const kg_vd _r876 = _r795 + _r865;
+    const kg_vd _r877 = _r796 + _r867;
+    const kg_vd _r878 = _r797 + _r868;
+    const kg_vd _r879 = _r873 - 0.38390266074047102*_r877;
+    const kg_vd _r880 = _r874 + 0.38390266074047102*_r876;
+    const kg_vd _r881 = _r876*_r9 - _r8*_r877;
+    const kg_vd _r882 = _r8*_r876 + _r877*_r9;
+    const kg_vd _r883 = -0.99999947815841761*_r878 - 0.0010216079934998368*_r882;
+    const kg_vd _r884 = 0.99999947815841761*_r882 - 0.0010216079934998368*_r878;
+    const kg_vd _r885 = _r879*_r9 - _r8*_r880;
+    const kg_vd _r886 = _r8*_r879 + _r880*_r9;
+    const kg_vd _r887 = -0.99999947815841761*_r875 - 0.0010216079934998368*_r886;
+    const kg_vd _r888 = 0.99999947815841761*_r886 - 0.0010216079934998368*_r875;
+    const kg_vd _r889 = _r887 - 0.082952702762955341*_r884;
+    const kg_vd _r890 = _r888 + 0.082952702762955341*_r883;
+    const kg_vd _r891 = _r772 + _r885;
+    const kg_vd _r892 = _r773 + _r889;
+    const kg_vd _r893 = _r774 + _r890;
+    const kg_vd _r894 = _r769 + _r881;
+    const kg_vd _r895 = _r770 + _r883;
+    const kg_vd _r896 = _r771 + _r884;
+    const kg_vd _r897 = _r891 - 0.00041143476168346138*_r895;
+    const kg_vd _r898 = _r892 + 0.00041143476168346138*_r894;
+    const kg_vd _r899 = _r7*_r894 - _r6*_r895;
+    const kg_vd _r900 = _r6*_r894 + _r7*_r895;
+    const kg_vd _r901 = 0.0028346382451532163*_r900 - 0.99999598240493903*_r896;
+    const kg_vd _r902 = 0.0028346382451532163*_r896 + 0.99999598240493903*_r900;
+    const kg_vd _r903 = _r7*_r897 - _r6*_r898;
+    const kg_vd _r904 = _r6*_r897 + _r7*_r898;
+    const kg_vd _r905 = 0.0028346382451532163*_r904 - 0.99999598240493903*_r893;
+    const kg_vd _r906 = 0.0028346382451532163*_r893 + 0.99999598240493903*_r904;
+    const kg_vd _r907 = _r905 - 0.082499997757278815*_r902;
+    const kg_vd _r908 = _r906 + 0.082499997757278815*_r901;
+    const kg_vd _r909 = _r746 + _r903;
+    const kg_vd _r910 = _r747 + _r907;
+    const kg_vd _r911 = _r748 + _r908;
+    const kg_vd _r912 = _r743 + _r899;
+    const kg_vd _r913 = _r744 + _r901;
+    const kg_vd _r914 = _r745 + _r902;
+    const kg_vd _r915 = _r909 - 0.3160005422094318*_r913;
+    const kg_vd _r916 = _r910 + 0.3160005422094318*_r912;
+    const kg_vd _r917 = _r5*_r912 - _r4*_r913;
+    const kg_vd _r918 = _r4*_r912 + _r5*_r913;
+    const kg_vd _r919 = -0.0019662140042248331*_r918 - 0.99999806699937654*_r914;
+    const kg_vd _r920 = 0.99999806699937654*_r918 - 0.0019662140042248331*_r914;
+    const kg_vd _r921 = _r5*_r915 - _r4*_r916;
+    const kg_vd _r922 = _r4*_r915 + _r5*_r916;
+    const kg_vd _r923 = -0.0019662140042248331*_r922 - 0.99999806699937654*_r911;
+    const kg_vd _r924 = 0.99999806699937654*_r922 - 0.0019662140042248331*_r911;
+    const kg_vd _r925 = _r923 + 9.4368131443967244e-5*_r920;
+    const kg_vd _r926 = _r924 - 9.4368131443967244e-5*_r919;
+    const kg_vd _r927 = _r720 + _r921;
+    const kg_vd _r928 = _r721 + _r925;
+    const kg_vd _r929 = _r722 + _r926;
+    const kg_vd _r930 = _r717 + _r917;
+    const kg_vd _r931 = _r718 + _r919;
+    const kg_vd _r933 = _r927 - 0.00062132479865087723*_r931;
+    const kg_vd _r934 = _r928 + 0.00062132479865087723*_r930;
+    const kg_vd _r940 = _r2*_r933 + _r3*_r934;
+    const kg_vd _r942 = 0.99999637685293075*_r940 + 0.0026918917161398493*_r929;
+    const kg_vd _r945 = _r704 + _r942;
+    out[0] = _r945;
+    out[1] = _r929;
+    out[2] = _r911;
+    out[3] = _r893;
+    out[4] = _r875;
+    out[5] = _r859;
+    out[6] = _r846;
 }
 #endif
 
@@ -9253,7 +10064,7 @@ KG_SIMD_LINK void panda_calibrated_base_regressor_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Base parameters pi_b = pi1 + K pi2 (45 of 70; K least squares at the default parameters). */
 KG_SIMD_LINK void panda_calibrated_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {

@@ -53,6 +53,7 @@ KG_SIMD_LINK void panda_friction_jacobian_world_simd(const kg_vd *KG_RESTRICT q,
 KG_SIMD_LINK void panda_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_friction_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_friction_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void panda_friction_task_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT x_ref, const kg_vd *KG_RESTRICT xd_ref, const kg_vd *KG_RESTRICT xdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_friction_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_friction_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void panda_friction_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
@@ -64,7 +65,7 @@ KG_SIMD_LINK void panda_friction_base_passivity_regressor_simd(const kg_vd *KG_R
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void panda_friction_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -344,7 +345,7 @@ KG_SIMD_LINK void panda_friction_mass_matrix_simd(const kg_vd *KG_RESTRICT q, co
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Christoffel Coriolis matrix C(q, qd). */
 KG_SIMD_LINK void panda_friction_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1053,7 +1054,7 @@ KG_SIMD_LINK void panda_friction_gravity_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* h = C(q, qd) qd + G(q) + tau_f(qd). */
 KG_SIMD_LINK void panda_friction_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1723,7 +1724,7 @@ KG_SIMD_LINK void panda_friction_inverse_dynamics_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q) - tau_f(qd)), unrolled LDL^T. */
 KG_SIMD_LINK void panda_friction_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2326,7 +2327,7 @@ KG_SIMD_LINK void panda_friction_forward_dynamics_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Joint friction tau_f = Fv qd + Fc sgn(qd) + offset, sgn(0) = 0; tanh(qd/eps) instead of sgn at panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7. */
 KG_SIMD_LINK void panda_friction_friction_torque_simd(const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2649,7 +2650,7 @@ KG_SIMD_LINK void panda_friction_passivity_torque_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. The model terms M and h include the joints' armature and friction. */
 KG_SIMD_LINK void panda_friction_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -3698,7 +3699,7 @@ KG_SIMD_LINK void panda_friction_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, c
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. M and h include the joints' armature and friction. */
 KG_SIMD_LINK void panda_friction_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4235,7 +4236,7 @@ KG_SIMD_LINK void panda_friction_pd_gravity_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void panda_friction_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -4653,7 +4654,7 @@ KG_SIMD_LINK void panda_friction_jacobian_local_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void panda_friction_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -4963,6 +4964,577 @@ KG_SIMD_LINK void panda_friction_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q
     out[3] = _k236;
     out[4] = _k237;
     out[5] = _k238;
+}
+#endif
+
+#if KG_SIMD_DEFINES(1)
+/* Task-space FNTSM torque on the tool origin x (world frame): tau = M qdd_cmd + C qd + G, qdd_cmd = J+ (a - Jdot qd) - (I - J+ J) k_n qd, J+ = J^T (J J^T + lambda^2 I)^-1, a = xdd_ref + u + K sw(s), s = e1 + beta sig(e1)^r + c sig(e2)^(p/q), u = (q/p) c^-1 (1 + r beta |e1|^(r-1)) sig(e2)^(2-p/q), e1 = x_ref - x, e2 = xd_ref - J qd. The model terms M and h include the joints' armature and friction. */
+KG_SIMD_LINK void panda_friction_task_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT x_ref, const kg_vd *KG_RESTRICT xd_ref, const kg_vd *KG_RESTRICT xdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd x_ref1 = x_ref[0];
+    const kg_vd x_ref2 = x_ref[1];
+    const kg_vd x_ref3 = x_ref[2];
+    const kg_vd xd_ref1 = xd_ref[0];
+    const kg_vd xd_ref2 = xd_ref[1];
+    const kg_vd xd_ref3 = xd_ref[2];
+    const kg_vd xdd_ref1 = xdd_ref[0];
+    const kg_vd xdd_ref2 = xdd_ref[1];
+    const kg_vd xdd_ref3 = xdd_ref[2];
+    const kg_vd tgain_c1 = gains[0];
+    const kg_vd tgain_c2 = gains[1];
+    const kg_vd tgain_c3 = gains[2];
+    const kg_vd tgain_beta1 = gains[3];
+    const kg_vd tgain_beta2 = gains[4];
+    const kg_vd tgain_beta3 = gains[5];
+    const kg_vd tgain_k1 = gains[6];
+    const kg_vd tgain_k2 = gains[7];
+    const kg_vd tgain_k3 = gains[8];
+    const kg_vd tgain_phi1 = gains[9];
+    const kg_vd tgain_phi2 = gains[10];
+    const kg_vd tgain_phi3 = gains[11];
+    const kg_vd tgain_p = gains[12];
+    const kg_vd tgain_q = gains[13];
+    const kg_vd tgain_r = gains[14];
+    const kg_vd tgain_damping = gains[15];
+    const kg_vd tgain_null_damping = gains[16];
+    const kg_vd g = p[0];
+    kg_vd s_q1, c_q1;
+    kg_vsincos(q1, &s_q1, &c_q1);
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    kg_vd s_q7, c_q7;
+    kg_vsincos(q7, &s_q7, &c_q7);
+    const kg_vd _tk0 = c_q1*c_q2;
+    const kg_vd _tk1 = c_q1*s_q2;
+    const kg_vd _tk2 = c_q2*s_q1;
+    const kg_vd _tk3 = s_q1*s_q2;
+    const kg_vd _tk4 = _tk0*c_q3 - s_q1*s_q3;
+    const kg_vd _tk5 = -_tk0*s_q3 - c_q3*s_q1;
+    const kg_vd _tk6 = _tk2*c_q3 + c_q1*s_q3;
+    const kg_vd _tk7 = c_q1*c_q3 - _tk2*s_q3;
+    const kg_vd _tk8 = -c_q3*s_q2;
+    const kg_vd _tk9 = s_q2*s_q3;
+    const kg_vd _tk10 = 0.316*_tk1;
+    const kg_vd _tk11 = 0.316*_tk3;
+    const kg_vd _tk12 = 0.33300000000000002 + 0.316*c_q2;
+    const kg_vd _tk13 = _tk1*s_q4 + _tk4*c_q4;
+    const kg_vd _tk14 = _tk1*c_q4 - _tk4*s_q4;
+    const kg_vd _tk15 = _tk3*s_q4 + _tk6*c_q4;
+    const kg_vd _tk16 = _tk3*c_q4 - _tk6*s_q4;
+    const kg_vd _tk17 = _tk8*c_q4 + c_q2*s_q4;
+    const kg_vd _tk18 = c_q2*c_q4 - _tk8*s_q4;
+    const kg_vd _tk19 = _tk10 + 0.082500000000000004*_tk4;
+    const kg_vd _tk20 = _tk11 + 0.082500000000000004*_tk6;
+    const kg_vd _tk21 = _tk12 + 0.082500000000000004*_tk8;
+    const kg_vd _tk22 = _tk13*c_q5 + _tk5*s_q5;
+    const kg_vd _tk23 = _tk5*c_q5 - _tk13*s_q5;
+    const kg_vd _tk24 = _tk15*c_q5 + _tk7*s_q5;
+    const kg_vd _tk25 = _tk7*c_q5 - _tk15*s_q5;
+    const kg_vd _tk26 = _tk17*c_q5 + _tk9*s_q5;
+    const kg_vd _tk27 = _tk9*c_q5 - _tk17*s_q5;
+    const kg_vd _tk28 = _tk19 + 0.3839999999999999*_tk14 - 0.082500000000000004*_tk13;
+    const kg_vd _tk29 = _tk20 + 0.3839999999999999*_tk16 - 0.082500000000000004*_tk15;
+    const kg_vd _tk30 = _tk21 + 0.3839999999999999*_tk18 - 0.082500000000000004*_tk17;
+    const kg_vd _tk31 = _tk14*s_q6 + _tk22*c_q6;
+    const kg_vd _tk32 = _tk14*c_q6 - _tk22*s_q6;
+    const kg_vd _tk33 = _tk16*s_q6 + _tk24*c_q6;
+    const kg_vd _tk34 = _tk16*c_q6 - _tk24*s_q6;
+    const kg_vd _tk35 = _tk18*s_q6 + _tk26*c_q6;
+    const kg_vd _tk36 = _tk18*c_q6 - _tk26*s_q6;
+    const kg_vd _tk37 = _tk31*c_q7 - _tk23*s_q7;
+    const kg_vd _tk38 = _tk23*c_q7 + _tk31*s_q7;
+    const kg_vd _tk39 = _tk33*c_q7 - _tk25*s_q7;
+    const kg_vd _tk40 = _tk25*c_q7 + _tk33*s_q7;
+    const kg_vd _tk41 = _tk35*c_q7 - _tk27*s_q7;
+    const kg_vd _tk42 = _tk27*c_q7 + _tk35*s_q7;
+    const kg_vd _tk43 = _tk28 + 0.087999999999999995*_tk31;
+    const kg_vd _tk44 = _tk29 + 0.087999999999999995*_tk33;
+    const kg_vd _tk45 = _tk30 + 0.087999999999999995*_tk35;
+    const kg_vd _tk52 = _tk43 - 0.21040000000000003*_tk32;
+    const kg_vd _tk53 = _tk44 - 0.21040000000000003*_tk34;
+    const kg_vd _tk54 = _tk45 - 0.21040000000000003*_tk36;
+    const kg_vd _tk55 = -0.33300000000000002 + _tk54;
+    const kg_vd _tk59 = _tk55*c_q1;
+    const kg_vd _tk60 = _tk55*s_q1;
+    const kg_vd _tk61 = -_tk52*c_q1 - _tk53*s_q1;
+    const kg_vd _tk70 = _tk52 - _tk10;
+    const kg_vd _tk71 = _tk53 - _tk11;
+    const kg_vd _tk72 = _tk54 - _tk12;
+    const kg_vd _tk73 = _tk3*_tk72 - _tk71*c_q2;
+    const kg_vd _tk74 = _tk70*c_q2 - _tk1*_tk72;
+    const kg_vd _tk75 = _tk1*_tk71 - _tk3*_tk70;
+    const kg_vd _tk85 = _tk52 - _tk19;
+    const kg_vd _tk86 = _tk53 - _tk20;
+    const kg_vd _tk87 = _tk54 - _tk21;
+    const kg_vd _tk88 = _tk86*_tk9 - _tk7*_tk87;
+    const kg_vd _tk89 = _tk5*_tk87 - _tk85*_tk9;
+    const kg_vd _tk90 = _tk7*_tk85 - _tk5*_tk86;
+    const kg_vd _tk100 = _tk52 - _tk28;
+    const kg_vd _tk101 = _tk53 - _tk29;
+    const kg_vd _tk102 = _tk54 - _tk30;
+    const kg_vd _tk103 = _tk102*_tk16 - _tk101*_tk18;
+    const kg_vd _tk104 = _tk100*_tk18 - _tk102*_tk14;
+    const kg_vd _tk105 = _tk101*_tk14 - _tk100*_tk16;
+    const kg_vd _tk115 = _tk101*_tk27 - _tk102*_tk25;
+    const kg_vd _tk116 = _tk102*_tk23 - _tk100*_tk27;
+    const kg_vd _tk117 = _tk100*_tk25 - _tk101*_tk23;
+    const kg_vd _tk127 = _tk52 - _tk43;
+    const kg_vd _tk128 = _tk53 - _tk44;
+    const kg_vd _tk129 = _tk54 - _tk45;
+    const kg_vd _tk130 = _tk128*_tk36 - _tk129*_tk34;
+    const kg_vd _tk131 = _tk129*_tk32 - _tk127*_tk36;
+    const kg_vd _tk132 = _tk127*_tk34 - _tk128*_tk32;
+    const kg_vd _t0 = -qd1*s_q2;
+    const kg_vd _tk142 = _t0;
+    const kg_vd _t1 = c_q2*qd1;
+    const kg_vd _tk143 = _t1;
+    const kg_vd _tk144 = -_tk143*qd2;
+    const kg_vd _tk145 = _tk142*qd2;
+    const kg_vd _t2 = 0.316*qd2;
+    const kg_vd _tk146 = _t2;
+    const kg_vd _tk147 = -0.316*_tk142;
+    const kg_vd _t3 = qd2*s_q3;
+    const kg_vd _tk148 = _t3 + _tk142*c_q3;
+    const kg_vd _t4 = c_q3*qd2;
+    const kg_vd _tk149 = _t4 - _tk142*s_q3;
+    const kg_vd _tk150 = _tk146*c_q3 + _tk147*s_q3;
+    const kg_vd _tk151 = _tk147*c_q3 - _tk146*s_q3;
+    const kg_vd _tk152 = -0.316*_tk144;
+    const kg_vd _tk153 = _tk144*c_q3;
+    const kg_vd _tk154 = -_tk144*s_q3;
+    const kg_vd _tk155 = _tk152*s_q3;
+    const kg_vd _tk156 = _tk152*c_q3;
+    const kg_vd _tk157 = _tk143 + qd3;
+    const kg_vd _tk158 = _tk153 + _tk149*qd3;
+    const kg_vd _tk159 = _tk154 - _tk148*qd3;
+    const kg_vd _tk160 = _tk155 + _tk151*qd3;
+    const kg_vd _tk161 = _tk156 - _tk150*qd3;
+    const kg_vd _tk162 = _tk151 + 0.082500000000000004*_tk157;
+    const kg_vd _tk163 = -0.082500000000000004*_tk149;
+    const kg_vd _tk164 = _tk148*c_q4 + _tk157*s_q4;
+    const kg_vd _tk165 = _tk157*c_q4 - _tk148*s_q4;
+    const kg_vd _tk166 = _tk150*c_q4 + _tk163*s_q4;
+    const kg_vd _tk167 = _tk163*c_q4 - _tk150*s_q4;
+    const kg_vd _tk168 = _tk161 + 0.082500000000000004*_tk145;
+    const kg_vd _tk169 = -0.082500000000000004*_tk159;
+    const kg_vd _tk170 = _tk145*s_q4 + _tk158*c_q4;
+    const kg_vd _tk171 = _tk145*c_q4 - _tk158*s_q4;
+    const kg_vd _tk172 = _tk160*c_q4 + _tk169*s_q4;
+    const kg_vd _tk173 = _tk169*c_q4 - _tk160*s_q4;
+    const kg_vd _t5 = -qd4;
+    const kg_vd _tk174 = _t5 + _tk149;
+    const kg_vd _tk175 = _tk170 + _tk165*qd4;
+    const kg_vd _tk176 = _tk171 - _tk164*qd4;
+    const kg_vd _tk177 = _tk172 + _tk167*qd4;
+    const kg_vd _tk178 = _tk173 - _tk166*qd4;
+    const kg_vd _tk179 = _tk166 + 0.3839999999999999*_tk174;
+    const kg_vd _tk180 = _tk162 - 0.3839999999999999*_tk164 - 0.082500000000000004*_tk165;
+    const kg_vd _tk181 = _tk167 + 0.082500000000000004*_tk174;
+    const kg_vd _tk182 = _tk164*c_q5 + _tk174*s_q5;
+    const kg_vd _tk183 = _tk174*c_q5 - _tk164*s_q5;
+    const kg_vd _tk184 = _tk179*c_q5 + _tk180*s_q5;
+    const kg_vd _tk185 = _tk180*c_q5 - _tk179*s_q5;
+    const kg_vd _tk186 = _tk177 + 0.3839999999999999*_tk159;
+    const kg_vd _tk187 = _tk168 - 0.3839999999999999*_tk175 - 0.082500000000000004*_tk176;
+    const kg_vd _tk188 = _tk178 + 0.082500000000000004*_tk159;
+    const kg_vd _tk189 = _tk159*s_q5 + _tk175*c_q5;
+    const kg_vd _tk190 = _tk159*c_q5 - _tk175*s_q5;
+    const kg_vd _tk191 = _tk186*c_q5 + _tk187*s_q5;
+    const kg_vd _tk192 = _tk187*c_q5 - _tk186*s_q5;
+    const kg_vd _tk193 = _tk165 + qd5;
+    const kg_vd _tk194 = _tk189 + _tk183*qd5;
+    const kg_vd _tk195 = _tk190 - _tk182*qd5;
+    const kg_vd _tk196 = _tk191 + _tk185*qd5;
+    const kg_vd _tk197 = _tk192 - _tk184*qd5;
+    const kg_vd _tk198 = _tk182*c_q6 + _tk193*s_q6;
+    const kg_vd _tk199 = _tk193*c_q6 - _tk182*s_q6;
+    const kg_vd _tk200 = _tk181*s_q6 + _tk184*c_q6;
+    const kg_vd _tk201 = _tk181*c_q6 - _tk184*s_q6;
+    const kg_vd _tk202 = _tk176*s_q6 + _tk194*c_q6;
+    const kg_vd _tk203 = _tk176*c_q6 - _tk194*s_q6;
+    const kg_vd _tk204 = _tk188*s_q6 + _tk196*c_q6;
+    const kg_vd _tk205 = _tk188*c_q6 - _tk196*s_q6;
+    const kg_vd _t6 = -qd6;
+    const kg_vd _tk206 = _t6 + _tk183;
+    const kg_vd _tk207 = _tk202 + _tk199*qd6;
+    const kg_vd _tk208 = _tk203 - _tk198*qd6;
+    const kg_vd _tk209 = _tk204 + _tk201*qd6;
+    const kg_vd _tk210 = _tk205 - _tk200*qd6;
+    const kg_vd _tk211 = _tk185 + 0.087999999999999995*_tk199;
+    const kg_vd _tk212 = _tk201 - 0.087999999999999995*_tk206;
+    const kg_vd _tk213 = _tk198*c_q7 - _tk206*s_q7;
+    const kg_vd _tk214 = _tk198*s_q7 + _tk206*c_q7;
+    const kg_vd _tk215 = _tk200*c_q7 - _tk211*s_q7;
+    const kg_vd _tk216 = _tk200*s_q7 + _tk211*c_q7;
+    const kg_vd _tk217 = _tk197 + 0.087999999999999995*_tk208;
+    const kg_vd _tk218 = _tk210 - 0.087999999999999995*_tk195;
+    const kg_vd _tk219 = _tk207*c_q7 - _tk195*s_q7;
+    const kg_vd _tk220 = _tk195*c_q7 + _tk207*s_q7;
+    const kg_vd _tk221 = _tk209*c_q7 - _tk217*s_q7;
+    const kg_vd _tk222 = _tk209*s_q7 + _tk217*c_q7;
+    const kg_vd _t7 = -qd7;
+    const kg_vd _tk223 = _t7 + _tk199;
+    const kg_vd _tk224 = _tk219 - _tk214*qd7;
+    const kg_vd _tk225 = _tk220 + _tk213*qd7;
+    const kg_vd _tk226 = _tk221 - _tk216*qd7;
+    const kg_vd _tk227 = _tk222 + _tk215*qd7;
+    const kg_vd _tk228 = _tk215 - 0.21040000000000003*_tk214;
+    const kg_vd _tk229 = _tk216 + 0.21040000000000003*_tk213;
+    const kg_vd _tk230 = _tk226 - 0.21040000000000003*_tk225 + _tk212*_tk214 - _tk223*_tk229;
+    const kg_vd _tk231 = _tk227 + 0.21040000000000003*_tk224 + _tk223*_tk228 - _tk212*_tk213;
+    const kg_vd _tk232 = _tk218 + _tk213*_tk229 - _tk214*_tk228;
+    const kg_vd _tk236 = _tk230*_tk37 + _tk231*_tk38 + _tk232*_tk32;
+    const kg_vd _tk237 = _tk230*_tk39 + _tk231*_tk40 + _tk232*_tk34;
+    const kg_vd _tk238 = _tk230*_tk41 + _tk231*_tk42 + _tk232*_tk36;
+    const kg_vd _tc0 = tgain_p/tgain_q;
+    const kg_vd _tc1 = tgain_q/tgain_p;
+    const kg_vd _tc2 = -1 + _tc0;
+    const kg_vd _tc3 = -1 + tgain_r;
+    const kg_vd _tc4 = _tk103*qd5 + _tk115*qd6 + _tk130*qd7 + _tk59*qd2 + _tk73*qd3 + _tk88*qd4 - _tk53*qd1;
+    const kg_vd _tc5 = x_ref1 - _tk52;
+    const kg_vd _tc6 = xd_ref1 - _tc4;
+    const kg_vd _tc7 = kg_vfabs(_tc6);
+    const kg_vd _tc8 = kg_vpow(_tc7, _tc2);
+    const kg_vd _tc9 = kg_vpow(kg_vfabs(_tc5), _tc3);
+    const kg_vd _t8 = _tc9*tgain_beta1;
+    const kg_vd _tc10 = _tc5 + _t8*_tc5 + _tc6*_tc8*tgain_c1;
+    const kg_vd _t9 = kg_vsign(tgain_phi1);
+    const kg_vd _tc11 = (1.0/2.0)*_t9 + (1.0/2.0)*_t9*_t9;
+    const kg_vd _tc12 = 1 - _tc11;
+    const kg_vd _tc13 = _tc12 + _tc11*tgain_phi1;
+    const kg_vd _t10 = _tc10/_tc13;
+    const kg_vd _t11 = kg_vfabs(_t10);
+    const kg_vd _tc14 = _tc12*kg_vsign(_tc10) + 2*_t10*_tc11/(1 + _t11 + kg_vfabs(_t11 - 1));
+    const kg_vd _tc15 = xdd_ref1 + _tc14*tgain_k1 + _tc1*_tc7*(1 + _t8*tgain_r)*kg_vsign(_tc6)/(tgain_c1*(1 + _tc8 - kg_vsign(_tc7)));
+    const kg_vd _tc16 = _tc15 - _tk236 + _tc4*tgain_null_damping;
+    const kg_vd _tc17 = _tk104*qd5 + _tk116*qd6 + _tk131*qd7 + _tk52*qd1 + _tk60*qd2 + _tk74*qd3 + _tk89*qd4;
+    const kg_vd _tc18 = x_ref2 - _tk53;
+    const kg_vd _tc19 = xd_ref2 - _tc17;
+    const kg_vd _tc20 = kg_vfabs(_tc19);
+    const kg_vd _tc21 = kg_vpow(_tc20, _tc2);
+    const kg_vd _tc22 = kg_vpow(kg_vfabs(_tc18), _tc3);
+    const kg_vd _t12 = _tc22*tgain_beta2;
+    const kg_vd _tc23 = _tc18 + _t12*_tc18 + _tc19*_tc21*tgain_c2;
+    const kg_vd _t13 = kg_vsign(tgain_phi2);
+    const kg_vd _tc24 = (1.0/2.0)*_t13 + (1.0/2.0)*_t13*_t13;
+    const kg_vd _tc25 = 1 - _tc24;
+    const kg_vd _tc26 = _tc25 + _tc24*tgain_phi2;
+    const kg_vd _t14 = _tc23/_tc26;
+    const kg_vd _t15 = kg_vfabs(_t14);
+    const kg_vd _tc27 = _tc25*kg_vsign(_tc23) + 2*_t14*_tc24/(1 + _t15 + kg_vfabs(_t15 - 1));
+    const kg_vd _tc28 = xdd_ref2 + _tc27*tgain_k2 + _tc1*_tc20*(1 + _t12*tgain_r)*kg_vsign(_tc19)/(tgain_c2*(1 + _tc21 - kg_vsign(_tc20)));
+    const kg_vd _tc29 = _tc28 - _tk237 + _tc17*tgain_null_damping;
+    const kg_vd _tc30 = _tk105*qd5 + _tk117*qd6 + _tk132*qd7 + _tk61*qd2 + _tk75*qd3 + _tk90*qd4;
+    const kg_vd _tc31 = x_ref3 - _tk54;
+    const kg_vd _tc32 = xd_ref3 - _tc30;
+    const kg_vd _tc33 = kg_vfabs(_tc32);
+    const kg_vd _tc34 = kg_vpow(_tc33, _tc2);
+    const kg_vd _tc35 = kg_vpow(kg_vfabs(_tc31), _tc3);
+    const kg_vd _t16 = _tc35*tgain_beta3;
+    const kg_vd _tc36 = _tc31 + _t16*_tc31 + _tc32*_tc34*tgain_c3;
+    const kg_vd _t17 = kg_vsign(tgain_phi3);
+    const kg_vd _tc37 = (1.0/2.0)*_t17 + (1.0/2.0)*_t17*_t17;
+    const kg_vd _tc38 = 1 - _tc37;
+    const kg_vd _tc39 = _tc38 + _tc37*tgain_phi3;
+    const kg_vd _t18 = _tc36/_tc39;
+    const kg_vd _t19 = kg_vfabs(_t18);
+    const kg_vd _tc40 = _tc38*kg_vsign(_tc36) + 2*_t18*_tc37/(1 + _t19 + kg_vfabs(_t19 - 1));
+    const kg_vd _tc41 = xdd_ref3 + _tc40*tgain_k3 + _tc1*_tc33*(1 + _t16*tgain_r)*kg_vsign(_tc32)/(tgain_c3*(1 + _tc34 - kg_vsign(_tc33)));
+    const kg_vd _tc42 = _tc41 - _tk238 + _tc30*tgain_null_damping;
+    const kg_vd _tc43 = tgain_damping*tgain_damping;
+    const kg_vd _tc44 = _tc43 + _tk103*_tk103 + _tk115*_tk115 + _tk130*_tk130 + _tk53*_tk53 + _tk59*_tk59 + _tk73*_tk73 + _tk88*_tk88;
+    const kg_vd _tc45 = _tk103*_tk104 + _tk115*_tk116 + _tk130*_tk131 + _tk59*_tk60 + _tk73*_tk74 + _tk88*_tk89 - _tk52*_tk53;
+    const kg_vd _tc46 = _tk103*_tk105 + _tk115*_tk117 + _tk130*_tk132 + _tk59*_tk61 + _tk73*_tk75 + _tk88*_tk90;
+    const kg_vd _tc47 = _tc43 + _tk104*_tk104 + _tk116*_tk116 + _tk131*_tk131 + _tk52*_tk52 + _tk60*_tk60 + _tk74*_tk74 + _tk89*_tk89;
+    const kg_vd _tc48 = _tk104*_tk105 + _tk116*_tk117 + _tk131*_tk132 + _tk60*_tk61 + _tk74*_tk75 + _tk89*_tk90;
+    const kg_vd _tc49 = _tc43 + _tk105*_tk105 + _tk117*_tk117 + _tk132*_tk132 + _tk61*_tk61 + _tk75*_tk75 + _tk90*_tk90;
+    const kg_vd _tc50 = 1.0/_tc44;
+    const kg_vd _tc51 = _tc45*_tc50;
+    const kg_vd _tc52 = _tc46*_tc50;
+    const kg_vd _tc53 = _tc47 - _tc44*_tc51*_tc51;
+    const kg_vd _tc54 = 1.0/_tc53;
+    const kg_vd _tc55 = _tc54*(_tc48 - _tc44*_tc51*_tc52);
+    const kg_vd _tc56 = _tc49 - _tc44*_tc52*_tc52 - _tc53*_tc55*_tc55;
+    const kg_vd _tc57 = 1.0/_tc56;
+    const kg_vd _tc58 = _tc29 - _tc16*_tc51;
+    const kg_vd _tc59 = _tc42 - _tc16*_tc52 - _tc55*_tc58;
+    const kg_vd _tc60 = _tc57*_tc59;
+    const kg_vd _tc61 = _tc54*_tc58 - _tc55*_tc60;
+    const kg_vd _tc62 = _tc16*_tc50 - _tc51*_tc61 - _tc52*_tc60;
+    const kg_vd _tc63 = _tc61*_tk52 - _tc62*_tk53 - qd1*tgain_null_damping;
+    const kg_vd _tc64 = _tc60*_tk61 + _tc61*_tk60 + _tc62*_tk59 - qd2*tgain_null_damping;
+    const kg_vd _tc65 = _tc60*_tk75 + _tc61*_tk74 + _tc62*_tk73 - qd3*tgain_null_damping;
+    const kg_vd _tc66 = _tc60*_tk90 + _tc61*_tk89 + _tc62*_tk88 - qd4*tgain_null_damping;
+    const kg_vd _tc67 = _tc60*_tk105 + _tc61*_tk104 + _tc62*_tk103 - qd5*tgain_null_damping;
+    const kg_vd _tc68 = _tc60*_tk117 + _tc61*_tk116 + _tc62*_tk115 - qd6*tgain_null_damping;
+    const kg_vd _tc69 = _tc60*_tk132 + _tc61*_tk131 + _tc62*_tk130 - qd7*tgain_null_damping;
+    const kg_vd qdd1 = _tc63;
+    const kg_vd qdd2 = _tc64;
+    const kg_vd qdd3 = _tc65;
+    const kg_vd qdd4 = _tc66;
+    const kg_vd qdd5 = _tc67;
+    const kg_vd qdd6 = _tc68;
+    const kg_vd qdd7 = _tc69;
+    const kg_vd _r216 = g*s_q2;
+    const kg_vd _r217 = -c_q2*g;
+    const kg_vd _r234 = -0.002081*qd1;
+    const kg_vd _r235 = 0.003875*qd1;
+    const kg_vd _r247 = _t0;
+    const kg_vd _r248 = _t1;
+    const kg_vd _r251 = 0.028720000000000023*qd2 - 0.0034949999999999998*_r248;
+    const kg_vd _r252 = -0.028720000000000023*_r247 - 0.0031410000000000001*_r248;
+    const kg_vd _r253 = 0.0034949999999999998*_r247 + 0.0031410000000000001*qd2;
+    const kg_vd _r260 = 0.010253999999999999*qd2 + 0.0039249999999999997*_r248 + 0.0079620000000000003*_r247;
+    const kg_vd _r261 = 0.010253999999999999*_r247 + 0.025995000000000001*qd2 - 0.00070399999999999998*_r248;
+    const kg_vd _r262 = 0.0039249999999999997*_r247 + 0.02811*_r248 - 0.00070399999999999998*qd2;
+    const kg_vd _t20 = -_r217;
+    const kg_vd _r268 = _t20 - 0.316*_r247*_r247 - 0.316*qd2*qd2;
+    const kg_vd _r271 = _t3 + _r247*c_q3;
+    const kg_vd _r272 = _t4 - _r247*s_q3;
+    const kg_vd _r275 = _r248 + qd3;
+    const kg_vd _r278 = -0.066502000000000061*_r272 - 0.039252000000000002*_r275;
+    const kg_vd _r279 = 0.066502000000000061*_r271 + 0.027518000000000001*_r275;
+    const kg_vd _r280 = 0.039252000000000002*_r271 - 0.027518000000000001*_r272;
+    const kg_vd _r287 = 0.037241999999999997*_r271 - 0.0047609999999999996*_r272 - 0.011396*_r275;
+    const kg_vd _r288 = 0.036155*_r272 - 0.0047609999999999996*_r271 - 0.012805*_r275;
+    const kg_vd _r289 = 0.010829999999999999*_r275 - 0.011396*_r271 - 0.012805*_r272;
+    const kg_vd _r298 = _r271*c_q4 + _r275*s_q4;
+    const kg_vd _r299 = _r275*c_q4 - _r271*s_q4;
+    const kg_vd _r302 = _r272 + _t5;
+    const kg_vd _r305 = 0.10441900000000004*_r302 + 0.027453999999999999*_r299;
+    const kg_vd _r306 = -0.10441900000000004*_r298 - 0.053170000000000002*_r299;
+    const kg_vd _r307 = 0.053170000000000002*_r302 - 0.027453999999999999*_r298;
+    const kg_vd _r314 = 0.025853000000000001*_r298 + 0.0013320000000000001*_r302 + 0.007796*_r299;
+    const kg_vd _r315 = 0.028323000000000001*_r302 + 0.0013320000000000001*_r298 - 0.0086409999999999994*_r299;
+    const kg_vd _r316 = 0.019552*_r299 + 0.007796*_r298 - 0.0086409999999999994*_r302;
+    const kg_vd _r325 = _r298*c_q5 + _r302*s_q5;
+    const kg_vd _r326 = _r302*c_q5 - _r298*s_q5;
+    const kg_vd _r329 = _r299 + qd5;
+    const kg_vd _r332 = -0.038437000000000054*_r326 - 0.041064999999999997*_r329;
+    const kg_vd _r333 = 0.038437000000000054*_r325 - 0.011953*_r329;
+    const kg_vd _r334 = 0.041064999999999997*_r325 + 0.011953*_r326;
+    const kg_vd _r341 = 0.035548999999999997*_r325 - 0.002117*_r326 - 0.0040369999999999998*_r329;
+    const kg_vd _r342 = 0.029474*_r326 + 0.00022900000000000001*_r329 - 0.002117*_r325;
+    const kg_vd _r343 = 0.0086269999999999993*_r329 + 0.00022900000000000001*_r326 - 0.0040369999999999998*_r325;
+    const kg_vd _r349 = _r325*c_q6 + _r329*s_q6;
+    const kg_vd _r350 = _r329*c_q6 - _r325*s_q6;
+    const kg_vd _r353 = _r326 + _t6;
+    const kg_vd _r356 = -0.014116999999999935*_r353 - 0.010517*_r350;
+    const kg_vd _r357 = 0.014116999999999935*_r349 + 0.060149000000000001*_r350;
+    const kg_vd _r358 = 0.010517*_r349 - 0.060149000000000001*_r353;
+    const kg_vd _r365 = 0.001964*_r349 + 0.001158*_r353 + 0.00010900000000000001*_r350;
+    const kg_vd _r366 = 0.0054330000000000003*_r353 + 0.001158*_r349 - 0.00034099999999999999*_r350;
+    const kg_vd _r367 = 0.0043540000000000002*_r350 + 0.00010900000000000001*_r349 - 0.00034099999999999999*_r353;
+    const kg_vd _r376 = _r349*c_q7 - _r353*s_q7;
+    const kg_vd _r377 = _r349*s_q7 + _r353*c_q7;
+    const kg_vd _r380 = _r350 + _t7;
+    const kg_vd _r383 = 0.0013603544171612299*_r380 - 0.10048528114865585*_r377;
+    const kg_vd _r384 = 0.0017208742976286551*_r380 + 0.10048528114865585*_r376;
+    const kg_vd _r385 = -0.0017208742976286551*_r377 - 0.0013603544171612299*_r376;
+    const kg_vd _r392 = 0.016529853712634629*_r376 + 0.00070669571061450173*_r380 - 0.00039489229711917783*_r377;
+    const kg_vd _r393 = 0.014107248642161837*_r377 - 0.0010511053270467077*_r380 - 0.00039489229711917783*_r376;
+    const kg_vd _r394 = 0.00070669571061450173*_r376 + 0.0066769555566409556*_r380 - 0.0010511053270467077*_r377;
+    const kg_vd _r467 = -0.002081*qdd1 - _r235*qd1;
+    const kg_vd _r468 = 0.003875*qdd1 + _r234*qd1;
+    const kg_vd _r469 = 4.9706840000000003*_r467;
+    const kg_vd _r470 = 4.9706840000000003*_r468;
+    const kg_vd _r473 = 0.0091170000000000001*qdd1 + 0.003875*_r470 - 0.002081*_r469;
+    const kg_vd _r474 = -qdd1*s_q2;
+    const kg_vd _r475 = c_q2*qdd1;
+    const kg_vd _r476 = _r474 - _r248*qd2;
+    const kg_vd _r477 = _r475 + _r247*qd2;
+    const kg_vd _t21 = -_r216;
+    const kg_vd _r478 = _t21 + 0.028720000000000023*qdd2 - 0.0034949999999999998*_r477 + _r253*qd2 - _r248*_r252;
+    const kg_vd _r479 = -0.028720000000000023*_r476 - 0.0031410000000000001*_r477 + _r248*_r251 - _r247*_r253;
+    const kg_vd _r480 = _t20 + 0.0034949999999999998*_r476 + 0.0031410000000000001*qdd2 + _r247*_r252 - _r251*qd2;
+    const kg_vd _r481 = 0.646926*_r478;
+    const kg_vd _r482 = 0.646926*_r479;
+    const kg_vd _r483 = 0.646926*_r480;
+    const kg_vd _r484 = 0.010253999999999999*qdd2 + 0.0034949999999999998*_r483 + 0.0039249999999999997*_r477 + 0.0079620000000000003*_r476 - 0.028720000000000023*_r482 + _r262*qd2 - _r248*_r261;
+    const kg_vd _r485 = 0.028720000000000023*_r481 + 0.010253999999999999*_r476 + 0.0031410000000000001*_r483 + 0.025995000000000001*qdd2 - 0.00070399999999999998*_r477 + _r248*_r260 - _r247*_r262;
+    const kg_vd _r486 = 0.0039249999999999997*_r476 + 0.02811*_r477 - 0.0034949999999999998*_r481 - 0.00070399999999999998*qdd2 - 0.0031410000000000001*_r482 + _r247*_r261 - _r260*qd2;
+    const kg_vd _r487 = _t21 + 0.316*qdd2 + 0.316*_r247*_r248;
+    const kg_vd _r488 = -0.316*_r476 + _r248*_t2;
+    const kg_vd _r489 = _r487*c_q3 + _r488*s_q3;
+    const kg_vd _r490 = _r488*c_q3 - _r487*s_q3;
+    const kg_vd _r491 = _r476*c_q3 + qdd2*s_q3;
+    const kg_vd _r492 = c_q3*qdd2 - _r476*s_q3;
+    const kg_vd _r493 = _r491 + _r272*qd3;
+    const kg_vd _r494 = _r492 - _r271*qd3;
+    const kg_vd _r495 = _r477 + qdd3;
+    const kg_vd _r496 = _r489 - 0.066502000000000061*_r494 - 0.039252000000000002*_r495 + _r272*_r280 - _r275*_r279;
+    const kg_vd _r497 = _r490 + 0.066502000000000061*_r493 + 0.027518000000000001*_r495 + _r275*_r278 - _r271*_r280;
+    const kg_vd _r498 = _r268 + 0.039252000000000002*_r493 - 0.027518000000000001*_r494 + _r271*_r279 - _r272*_r278;
+    const kg_vd _r499 = 3.2286039999999998*_r496;
+    const kg_vd _r500 = 3.2286039999999998*_r497;
+    const kg_vd _r501 = 3.2286039999999998*_r498;
+    const kg_vd _r502 = 0.037241999999999997*_r493 + 0.066502000000000061*_r500 + 0.039252000000000002*_r501 - 0.0047609999999999996*_r494 - 0.011396*_r495 + _r272*_r289 - _r275*_r288;
+    const kg_vd _r503 = 0.036155*_r494 - 0.066502000000000061*_r499 - 0.027518000000000001*_r501 - 0.0047609999999999996*_r493 - 0.012805*_r495 + _r275*_r287 - _r271*_r289;
+    const kg_vd _r504 = 0.010829999999999999*_r495 + 0.027518000000000001*_r500 - 0.011396*_r493 - 0.012805*_r494 - 0.039252000000000002*_r499 + _r271*_r288 - _r272*_r287;
+    const kg_vd _r505 = _r489 - 0.082500000000000004*_r272*_r272 - 0.082500000000000004*_r275*_r275;
+    const kg_vd _t22 = 0.082500000000000004*_r271;
+    const kg_vd _r506 = _r490 + 0.082500000000000004*_r495 + _r272*_t22;
+    const kg_vd _r507 = _r268 - 0.082500000000000004*_r494 + _r275*_t22;
+    const kg_vd _r508 = _r505*c_q4 + _r507*s_q4;
+    const kg_vd _r509 = _r507*c_q4 - _r505*s_q4;
+    const kg_vd _r510 = _r493*c_q4 + _r495*s_q4;
+    const kg_vd _r511 = _r495*c_q4 - _r493*s_q4;
+    const kg_vd _r512 = _r510 + _r299*qd4;
+    const kg_vd _r513 = _r494 - qdd4;
+    const kg_vd _r514 = _r511 - _r298*qd4;
+    const kg_vd _r515 = _r508 + 0.10441900000000004*_r513 + 0.027453999999999999*_r514 + _r302*_r307 - _r299*_r306;
+    const kg_vd _r516 = _r506 - 0.10441900000000004*_r512 - 0.053170000000000002*_r514 + _r299*_r305 - _r298*_r307;
+    const kg_vd _r517 = _r509 + 0.053170000000000002*_r513 - 0.027453999999999999*_r512 + _r298*_r306 - _r302*_r305;
+    const kg_vd _r518 = 3.5878950000000001*_r515;
+    const kg_vd _r519 = 3.5878950000000001*_r516;
+    const kg_vd _r520 = 3.5878950000000001*_r517;
+    const kg_vd _r521 = 0.025853000000000001*_r512 + 0.0013320000000000001*_r513 + 0.007796*_r514 - 0.10441900000000004*_r519 - 0.027453999999999999*_r520 + _r302*_r316 - _r299*_r315;
+    const kg_vd _r522 = 0.10441900000000004*_r518 + 0.028323000000000001*_r513 + 0.0013320000000000001*_r512 + 0.053170000000000002*_r520 - 0.0086409999999999994*_r514 + _r299*_r314 - _r298*_r316;
+    const kg_vd _r523 = 0.019552*_r514 + 0.027453999999999999*_r518 + 0.007796*_r512 - 0.0086409999999999994*_r513 - 0.053170000000000002*_r519 + _r298*_r315 - _r302*_r314;
+    const kg_vd _t23 = 0.3839999999999999*_r299;
+    const kg_vd _t24 = _r302*_r302;
+    const kg_vd _r524 = _r508 + 0.3839999999999999*_r513 + 0.082500000000000004*_t24 + 0.082500000000000004*_r299*_r299 + _r298*_t23;
+    const kg_vd _t25 = -0.082500000000000004*_r298;
+    const kg_vd _r525 = _r506 - 0.3839999999999999*_r512 - 0.082500000000000004*_r514 + _r302*_t23 + _r302*_t25;
+    const kg_vd _r526 = _r509 + 0.082500000000000004*_r513 - 0.3839999999999999*_t24 - 0.3839999999999999*_r298*_r298 + _r299*_t25;
+    const kg_vd _r527 = _r524*c_q5 + _r525*s_q5;
+    const kg_vd _r528 = _r525*c_q5 - _r524*s_q5;
+    const kg_vd _r529 = _r512*c_q5 + _r513*s_q5;
+    const kg_vd _r530 = _r513*c_q5 - _r512*s_q5;
+    const kg_vd _r531 = _r529 + _r326*qd5;
+    const kg_vd _r532 = _r530 - _r325*qd5;
+    const kg_vd _r533 = _r514 + qdd5;
+    const kg_vd _r534 = _r527 - 0.038437000000000054*_r532 - 0.041064999999999997*_r533 + _r326*_r334 - _r329*_r333;
+    const kg_vd _r535 = _r528 + 0.038437000000000054*_r531 - 0.011953*_r533 + _r329*_r332 - _r325*_r334;
+    const kg_vd _r536 = _r526 + 0.041064999999999997*_r531 + 0.011953*_r532 + _r325*_r333 - _r326*_r332;
+    const kg_vd _r537 = 1.225946*_r534;
+    const kg_vd _r538 = 1.225946*_r535;
+    const kg_vd _r539 = 1.225946*_r536;
+    const kg_vd _r540 = 0.038437000000000054*_r538 + 0.035548999999999997*_r531 + 0.041064999999999997*_r539 - 0.002117*_r532 - 0.0040369999999999998*_r533 + _r326*_r343 - _r329*_r342;
+    const kg_vd _r541 = 0.029474*_r532 + 0.011953*_r539 + 0.00022900000000000001*_r533 - 0.038437000000000054*_r537 - 0.002117*_r531 + _r329*_r341 - _r325*_r343;
+    const kg_vd _r542 = 0.0086269999999999993*_r533 + 0.00022900000000000001*_r532 - 0.0040369999999999998*_r531 - 0.041064999999999997*_r537 - 0.011953*_r538 + _r325*_r342 - _r326*_r341;
+    const kg_vd _r543 = _r526*s_q6 + _r527*c_q6;
+    const kg_vd _r544 = _r526*c_q6 - _r527*s_q6;
+    const kg_vd _r545 = _r531*c_q6 + _r533*s_q6;
+    const kg_vd _r546 = _r533*c_q6 - _r531*s_q6;
+    const kg_vd _r547 = _r545 + _r350*qd6;
+    const kg_vd _r548 = _r532 - qdd6;
+    const kg_vd _r549 = _r546 - _r349*qd6;
+    const kg_vd _r550 = _r543 - 0.014116999999999935*_r548 - 0.010517*_r549 + _r353*_r358 - _r350*_r357;
+    const kg_vd _r551 = _r528 + 0.014116999999999935*_r547 + 0.060149000000000001*_r549 + _r350*_r356 - _r349*_r358;
+    const kg_vd _r552 = _r544 + 0.010517*_r547 - 0.060149000000000001*_r548 + _r349*_r357 - _r353*_r356;
+    const kg_vd _r553 = 1.666555*_r550;
+    const kg_vd _r554 = 1.666555*_r551;
+    const kg_vd _r555 = 1.666555*_r552;
+    const kg_vd _r556 = 0.014116999999999935*_r554 + 0.001964*_r547 + 0.001158*_r548 + 0.010517*_r555 + 0.00010900000000000001*_r549 + _r353*_r367 - _r350*_r366;
+    const kg_vd _r557 = 0.0054330000000000003*_r548 + 0.001158*_r547 - 0.014116999999999935*_r553 - 0.00034099999999999999*_r549 - 0.060149000000000001*_r555 + _r350*_r365 - _r349*_r367;
+    const kg_vd _r558 = 0.0043540000000000002*_r549 + 0.00010900000000000001*_r547 + 0.060149000000000001*_r554 - 0.010517*_r553 - 0.00034099999999999999*_r548 + _r349*_r366 - _r353*_r365;
+    const kg_vd _r559 = _r543 - 0.087999999999999995*_r350*_r350 - 0.087999999999999995*_r353*_r353;
+    const kg_vd _t26 = 0.087999999999999995*_r349;
+    const kg_vd _r560 = _r528 + 0.087999999999999995*_r549 + _r353*_t26;
+    const kg_vd _r561 = _r544 - 0.087999999999999995*_r548 + _r350*_t26;
+    const kg_vd _r562 = _r559*c_q7 - _r560*s_q7;
+    const kg_vd _r563 = _r559*s_q7 + _r560*c_q7;
+    const kg_vd _r564 = _r547*c_q7 - _r548*s_q7;
+    const kg_vd _r565 = _r547*s_q7 + _r548*c_q7;
+    const kg_vd _r566 = _r564 - _r377*qd7;
+    const kg_vd _r567 = _r565 + _r376*qd7;
+    const kg_vd _r568 = _r549 - qdd7;
+    const kg_vd _r569 = _r562 + 0.0013603544171612299*_r568 - 0.10048528114865585*_r567 + _r377*_r385 - _r380*_r384;
+    const kg_vd _r570 = _r563 + 0.0017208742976286551*_r568 + 0.10048528114865585*_r566 + _r380*_r383 - _r376*_r385;
+    const kg_vd _r571 = _r561 - 0.0017208742976286551*_r567 - 0.0013603544171612299*_r566 + _r376*_r384 - _r377*_r383;
+    const kg_vd _r572 = 1.4955219999999998*_r569;
+    const kg_vd _r573 = 1.4955219999999998*_r570;
+    const kg_vd _r574 = 1.4955219999999998*_r571;
+    const kg_vd _r575 = 0.10048528114865585*_r573 + 0.016529853712634629*_r566 + 0.00070669571061450173*_r568 - 0.0013603544171612299*_r574 - 0.00039489229711917783*_r567 + _r377*_r394 - _r380*_r393;
+    const kg_vd _r576 = 0.014107248642161837*_r567 - 0.0017208742976286551*_r574 - 0.10048528114865585*_r572 - 0.0010511053270467077*_r568 - 0.00039489229711917783*_r566 + _r380*_r392 - _r376*_r394;
+    const kg_vd _r577 = 0.0017208742976286551*_r573 + 0.0013603544171612299*_r572 + 0.00070669571061450173*_r566 + 0.0066769555566409556*_r568 - 0.0010511053270467077*_r567 + _r376*_r393 - _r377*_r392;
+    const kg_vd _r578 = _r572*c_q7 + _r573*s_q7;
+    const kg_vd _r579 = _r573*c_q7 - _r572*s_q7;
+    const kg_vd _r580 = _r575*c_q7 + _r576*s_q7;
+    const kg_vd _r581 = _r576*c_q7 - _r575*s_q7;
+    const kg_vd _r582 = _r581 - 0.087999999999999995*_r574;
+    const kg_vd _r583 = _r577 + 0.087999999999999995*_r579;
+    const kg_vd _r584 = _r556 + _r580;
+    const kg_vd _r585 = _r557 + _r582;
+    const kg_vd _r586 = _r558 + _r583;
+    const kg_vd _r587 = _r553 + _r578;
+    const kg_vd _r588 = _r554 + _r579;
+    const kg_vd _r589 = _r555 + _r574;
+    const kg_vd _r590 = _r587*c_q6 - _r589*s_q6;
+    const kg_vd _r591 = _r587*s_q6 + _r589*c_q6;
+    const kg_vd _r592 = _r584*c_q6 - _r586*s_q6;
+    const kg_vd _r593 = _r584*s_q6 + _r586*c_q6;
+    const kg_vd _r594 = _r540 + _r592;
+    const kg_vd _r595 = _r541 + _r585;
+    const kg_vd _r596 = _r542 + _r593;
+    const kg_vd _r597 = _r537 + _r590;
+    const kg_vd _r598 = _r538 + _r588;
+    const kg_vd _r599 = _r539 + _r591;
+    const kg_vd _r600 = _r597*c_q5 - _r598*s_q5;
+    const kg_vd _r601 = _r597*s_q5 + _r598*c_q5;
+    const kg_vd _r602 = _r594*c_q5 - _r595*s_q5;
+    const kg_vd _r603 = _r594*s_q5 + _r595*c_q5;
+    const kg_vd _r604 = _r602 - 0.3839999999999999*_r601;
+    const kg_vd _r605 = _r603 + 0.3839999999999999*_r600 + 0.082500000000000004*_r599;
+    const kg_vd _r606 = _r596 - 0.082500000000000004*_r601;
+    const kg_vd _r607 = _r521 + _r604;
+    const kg_vd _r608 = _r522 + _r605;
+    const kg_vd _r609 = _r523 + _r606;
+    const kg_vd _r610 = _r518 + _r600;
+    const kg_vd _r611 = _r519 + _r601;
+    const kg_vd _r612 = _r520 + _r599;
+    const kg_vd _r613 = _r610*c_q4 - _r612*s_q4;
+    const kg_vd _r614 = _r610*s_q4 + _r612*c_q4;
+    const kg_vd _r615 = _r607*c_q4 - _r609*s_q4;
+    const kg_vd _r616 = _r607*s_q4 + _r609*c_q4;
+    const kg_vd _r617 = _r608 - 0.082500000000000004*_r614;
+    const kg_vd _r618 = _r616 + 0.082500000000000004*_r611;
+    const kg_vd _r619 = _r502 + _r615;
+    const kg_vd _r620 = _r503 + _r617;
+    const kg_vd _r621 = _r504 + _r618;
+    const kg_vd _r622 = _r499 + _r613;
+    const kg_vd _r623 = _r500 + _r611;
+    const kg_vd _r625 = _r622*c_q3 - _r623*s_q3;
+    const kg_vd _r626 = _r622*s_q3 + _r623*c_q3;
+    const kg_vd _r627 = _r619*c_q3 - _r620*s_q3;
+    const kg_vd _r628 = _r619*s_q3 + _r620*c_q3;
+    const kg_vd _r629 = _r627 - 0.316*_r626;
+    const kg_vd _r630 = _r628 + 0.316*_r625;
+    const kg_vd _r631 = _r484 + _r629;
+    const kg_vd _r632 = _r485 + _r630;
+    const kg_vd _r633 = _r486 + _r621;
+    const kg_vd _r640 = _r633*c_q2 - _r631*s_q2;
+    const kg_vd _r643 = _r473 + _r640;
+    out[0] = -0.027532299999999999 + _r643 + 0.27307500000000001*kg_vtanh(2.5590500806100775*qd1);
+    out[1] = -0.050931799999999999 + _r632 + 0.43612000000000001*kg_vtanh(4.5328449948325567*qd2);
+    out[2] = 0.073463799999999996 + _r621 + 0.32034000000000001*kg_vtanh(5.0680127308479801*qd3);
+    out[3] = -0.064497100000000002 - _r608 + 0.63970000000000005*kg_vtanh(2.7951465076041961*qd4);
+    out[4] = -0.045735199999999997 + _r596 + 0.41952*kg_vtanh(4.1734485205124997*qd5);
+    out[5] = 0.027023999999999999 - _r585 + 0.151505*kg_vtanh(8.5664844860965954*qd6);
+    out[6] = -0.00518506 - _r577 + 0.282445*kg_vtanh(5.1680120724762012*qd7);
 }
 #endif
 
@@ -6940,7 +7512,7 @@ KG_SIMD_LINK void panda_friction_base_regressor_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Base parameters pi_b = pi1 + K pi2 (64 of 91; K exact). */
 KG_SIMD_LINK void panda_friction_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {
@@ -8217,7 +8789,7 @@ KG_SIMD_LINK void panda_friction_passivity_regressor_simd(const kg_vd *KG_RESTRI
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Base passivity regressor Y_r1 (64 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b. */
 KG_SIMD_LINK void panda_friction_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {

@@ -44,6 +44,7 @@ extern "C" {
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f20 CASADI_PREFIX(f20)
 #define casadi_f21 CASADI_PREFIX(f21)
+#define casadi_f22 CASADI_PREFIX(f22)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -54,6 +55,7 @@ extern "C" {
 #define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s10 CASADI_PREFIX(s10)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -61,6 +63,7 @@ extern "C" {
 #define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_s7 CASADI_PREFIX(s7)
 #define casadi_s8 CASADI_PREFIX(s8)
+#define casadi_s9 CASADI_PREFIX(s9)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 
@@ -107,9 +110,11 @@ static const casadi_int casadi_s2[3] = {36, 1, 1};
 static const casadi_int casadi_s3[3] = {29, 1, 1};
 static const casadi_int casadi_s4[3] = {12, 1, 1};
 static const casadi_int casadi_s5[3] = {16, 1, 1};
-static const casadi_int casadi_s6[3] = {360, 1, 1};
-static const casadi_int casadi_s7[3] = {60, 1, 1};
-static const casadi_int casadi_s8[3] = {216, 1, 1};
+static const casadi_int casadi_s6[3] = {3, 1, 1};
+static const casadi_int casadi_s7[3] = {17, 1, 1};
+static const casadi_int casadi_s8[3] = {360, 1, 1};
+static const casadi_int casadi_s9[3] = {60, 1, 1};
+static const casadi_int casadi_s10[3] = {216, 1, 1};
 
 /* puma560_dh_casadi_mass_matrix_impl:(q[6],p)->(M[36]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -8982,8 +8987,1213 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_jacobian_dot_qd_impl_work_bytes(casad
   return 0;
 }
 
-/* puma560_dh_casadi_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y[360]) */
+/* puma560_dh_casadi_task_fntsm_torque_impl:(q[6],qd[6],x_ref[3],xd_ref[3],xdd_ref[3],gains[17],p)->(tau[6]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101;
+  a000=3.4999999999999998e-01;
+  a001=arg[4]? arg[4][1] : 0;
+  a002=1.;
+  a003=5.0000000000000000e-01;
+  a004=arg[5]? arg[5][10] : 0;
+  a005=casadi_sign(a004);
+  a006=(a003*a005);
+  a005=casadi_sq(a005);
+  a005=(a003*a005);
+  a006=(a006+a005);
+  a005=(a002-a006);
+  a007=arg[2]? arg[2][1] : 0;
+  a008=4.3180000000000002e-01;
+  a009=arg[0]? arg[0][1] : 0;
+  a010=cos(a009);
+  a011=arg[0]? arg[0][0] : 0;
+  a012=sin(a011);
+  a013=(a010*a012);
+  a014=(a008*a013);
+  a015=2.0299999999999999e-02;
+  a016=arg[0]? arg[0][2] : 0;
+  a017=cos(a016);
+  a018=(a013*a017);
+  a009=sin(a009);
+  a019=(a012*a009);
+  a016=sin(a016);
+  a020=(a019*a016);
+  a018=(a018-a020);
+  a020=(a015*a018);
+  a020=(a014+a020);
+  a021=-1.5004999999999999e-01;
+  a011=cos(a011);
+  a022=(a021*a011);
+  a020=(a020+a022);
+  a019=(a019*a017);
+  a013=(a013*a016);
+  a019=(a019+a013);
+  a013=(a008*a019);
+  a013=(a020-a013);
+  a007=(a007-a013);
+  a022=casadi_fabs(a007);
+  a023=-1.;
+  a024=arg[5]? arg[5][14] : 0;
+  a025=(a023+a024);
+  a022=pow(a022,a025);
+  a026=arg[5]? arg[5][4] : 0;
+  a022=(a022*a026);
+  a026=(a022*a007);
+  a007=(a007+a026);
+  a026=arg[3]? arg[3][1] : 0;
+  a027=(a011*a010);
+  a028=(a008*a027);
+  a029=(a027*a017);
+  a030=(a011*a009);
+  a031=(a030*a016);
+  a029=(a029-a031);
+  a031=(a015*a029);
+  a031=(a028+a031);
+  a032=1.5004999999999999e-01;
+  a033=(a032*a012);
+  a031=(a031+a033);
+  a030=(a030*a017);
+  a027=(a027*a016);
+  a030=(a030+a027);
+  a027=(a008*a030);
+  a027=(a031-a027);
+  a033=arg[1]? arg[1][0] : 0;
+  a034=(a027*a033);
+  a035=(a008*a009);
+  a036=(a010*a016);
+  a037=(a017*a009);
+  a036=(a036+a037);
+  a037=(a015*a036);
+  a037=(a035+a037);
+  a038=(a010*a017);
+  a039=(a009*a016);
+  a038=(a038-a039);
+  a039=(a008*a038);
+  a037=(a037+a039);
+  a040=(a037*a012);
+  a041=arg[1]? arg[1][1] : 0;
+  a042=(a040*a041);
+  a034=(a034-a042);
+  a035=(a037-a035);
+  a042=(a035*a012);
+  a043=arg[1]? arg[1][2] : 0;
+  a044=(a042*a043);
+  a034=(a034-a044);
+  a031=(a027-a031);
+  a044=(a031*a038);
+  a045=(a030*a039);
+  a044=(a044+a045);
+  a045=arg[1]? arg[1][3] : 0;
+  a046=(a044*a045);
+  a034=(a034+a046);
+  a026=(a026-a034);
+  a046=casadi_fabs(a026);
+  a047=arg[5]? arg[5][12] : 0;
+  a048=arg[5]? arg[5][13] : 0;
+  a049=(a047/a048);
+  a049=(a023+a049);
+  a050=pow(a046,a049);
+  a051=(a026*a050);
+  a052=arg[5]? arg[5][1] : 0;
+  a051=(a051*a052);
+  a007=(a007+a051);
+  a051=casadi_sign(a007);
+  a051=(a005*a051);
+  a004=(a006*a004);
+  a005=(a005+a004);
+  a007=(a007/a005);
+  a005=(2.*a007);
+  a005=(a005*a006);
+  a007=casadi_fabs(a007);
+  a006=(a002+a007);
+  a007=(a023+a007);
+  a007=casadi_fabs(a007);
+  a006=(a006+a007);
+  a005=(a005/a006);
+  a051=(a051+a005);
+  a005=arg[5]? arg[5][7] : 0;
+  a051=(a051*a005);
+  a001=(a001+a051);
+  a048=(a048/a047);
+  a047=(a048*a046);
+  a047=(a047/a052);
+  a050=(a002+a050);
+  a046=casadi_sign(a046);
+  a050=(a050-a046);
+  a047=(a047/a050);
+  a022=(a022*a024);
+  a022=(a002+a022);
+  a047=(a047*a022);
+  a026=casadi_sign(a026);
+  a047=(a047*a026);
+  a001=(a001+a047);
+  a047=-4.3180000000000002e-01;
+  a026=(a010*a033);
+  a022=(a026*a041);
+  a050=(a022*a017);
+  a046=(a033*a009);
+  a052=(a046*a041);
+  a051=(a052*a016);
+  a050=(a050-a051);
+  a051=(a026*a017);
+  a005=(a046*a016);
+  a051=(a051-a005);
+  a005=(a051*a043);
+  a050=(a050+a005);
+  a005=arg[0]? arg[0][3] : 0;
+  a006=cos(a005);
+  a007=(a050*a006);
+  a004=(a041+a043);
+  a053=(a004*a006);
+  a054=(a046*a017);
+  a055=(a026*a016);
+  a054=(a054+a055);
+  a005=sin(a005);
+  a055=(a054*a005);
+  a053=(a053+a055);
+  a055=(a053*a045);
+  a007=(a007-a055);
+  a007=(a047*a007);
+  a055=(a008*a052);
+  a052=(a052*a017);
+  a022=(a022*a016);
+  a052=(a052+a022);
+  a022=(a054*a043);
+  a052=(a052+a022);
+  a022=(a015*a052);
+  a055=(a055+a022);
+  a022=(a055*a006);
+  a056=(a008*a041);
+  a057=(a056*a017);
+  a058=(a057*a043);
+  a052=(a032*a052);
+  a058=(a058-a052);
+  a052=(a058*a005);
+  a022=(a022+a052);
+  a056=(a056*a016);
+  a052=(a032*a051);
+  a052=(a056+a052);
+  a059=(a052*a006);
+  a060=(a008*a026);
+  a061=(a015*a051);
+  a060=(a060+a061);
+  a061=(a060*a005);
+  a059=(a059+a061);
+  a061=(a059*a045);
+  a022=(a022+a061);
+  a007=(a007-a022);
+  a022=arg[0]? arg[0][5] : 0;
+  a061=sin(a022);
+  a062=(a007*a061);
+  a063=(a021*a050);
+  a056=(a056*a043);
+  a063=(a063-a056);
+  a056=arg[0]? arg[0][4] : 0;
+  a064=sin(a056);
+  a065=(a063*a064);
+  a058=(a058*a006);
+  a055=(a055*a005);
+  a058=(a058-a055);
+  a060=(a060*a006);
+  a052=(a052*a005);
+  a060=(a060-a052);
+  a052=(a060*a045);
+  a058=(a058+a052);
+  a050=(a050*a005);
+  a052=(a054*a006);
+  a055=(a004*a005);
+  a052=(a052-a055);
+  a055=(a052*a045);
+  a050=(a050+a055);
+  a050=(a008*a050);
+  a058=(a058-a050);
+  a056=cos(a056);
+  a050=(a058*a056);
+  a065=(a065+a050);
+  a050=-2.0299999999999999e-02;
+  a055=(a050*a004);
+  a057=(a057-a055);
+  a054=(a021*a054);
+  a057=(a057+a054);
+  a054=(a057*a056);
+  a055=(a008*a053);
+  a059=(a059-a055);
+  a055=(a059*a064);
+  a054=(a054-a055);
+  a055=arg[1]? arg[1][4] : 0;
+  a066=(a054*a055);
+  a065=(a065+a066);
+  a022=cos(a022);
+  a066=(a065*a022);
+  a062=(a062+a066);
+  a066=(a047*a052);
+  a060=(a060+a066);
+  a066=(a060*a022);
+  a057=(a057*a064);
+  a059=(a059*a056);
+  a057=(a057+a059);
+  a059=(a057*a061);
+  a066=(a066-a059);
+  a059=arg[1]? arg[1][5] : 0;
+  a067=(a066*a059);
+  a062=(a062+a067);
+  a053=(a055+a053);
+  a067=(a053*a022);
+  a068=(a052*a056);
+  a051=(a051+a045);
+  a069=(a051*a064);
+  a068=(a068+a069);
+  a069=(a068*a061);
+  a067=(a067+a069);
+  a069=(a054*a067);
+  a062=(a062-a069);
+  a051=(a051*a056);
+  a052=(a052*a064);
+  a051=(a051-a052);
+  a051=(a051+a059);
+  a052=(a066*a051);
+  a062=(a062-a052);
+  a052=(a011*a006);
+  a069=(a018*a005);
+  a052=(a052-a069);
+  a069=(a052*a061);
+  a018=(a018*a006);
+  a070=(a011*a005);
+  a018=(a018+a070);
+  a070=(a018*a056);
+  a071=(a019*a064);
+  a070=(a070-a071);
+  a071=(a070*a022);
+  a069=(a069+a071);
+  a069=(a062*a069);
+  a007=(a007*a022);
+  a065=(a065*a061);
+  a007=(a007-a065);
+  a060=(a060*a061);
+  a065=(a057*a022);
+  a060=(a060+a065);
+  a065=(a060*a059);
+  a007=(a007-a065);
+  a051=(a060*a051);
+  a007=(a007+a051);
+  a068=(a068*a022);
+  a053=(a053*a061);
+  a068=(a068-a053);
+  a054=(a054*a068);
+  a007=(a007-a054);
+  a052=(a052*a022);
+  a070=(a070*a061);
+  a052=(a052-a070);
+  a052=(a007*a052);
+  a069=(a069+a052);
+  a063=(a063*a056);
+  a058=(a058*a064);
+  a063=(a063-a058);
+  a057=(a057*a055);
+  a063=(a063-a057);
+  a068=(a068*a066);
+  a063=(a063+a068);
+  a067=(a067*a060);
+  a063=(a063+a067);
+  a067=(a019*a056);
+  a018=(a018*a064);
+  a067=(a067+a018);
+  a067=(a063*a067);
+  a069=(a069-a067);
+  a001=(a001-a069);
+  a069=arg[5]? arg[5][16] : 0;
+  a034=(a034*a069);
+  a001=(a001+a034);
+  a034=arg[4]? arg[4][0] : 0;
+  a067=arg[5]? arg[5][9] : 0;
+  a018=casadi_sign(a067);
+  a060=(a003*a018);
+  a018=casadi_sq(a018);
+  a018=(a003*a018);
+  a060=(a060+a018);
+  a018=(a002-a060);
+  a068=arg[2]? arg[2][0] : 0;
+  a068=(a068-a027);
+  a066=casadi_fabs(a068);
+  a066=pow(a066,a025);
+  a057=arg[5]? arg[5][3] : 0;
+  a066=(a066*a057);
+  a057=(a066*a068);
+  a068=(a068+a057);
+  a057=arg[3]? arg[3][0] : 0;
+  a058=(a037*a011);
+  a052=(a058*a041);
+  a035=(a035*a011);
+  a070=(a035*a043);
+  a052=(a052+a070);
+  a039=(a039*a019);
+  a020=(a013-a020);
+  a070=(a020*a038);
+  a039=(a039+a070);
+  a070=(a039*a045);
+  a052=(a052+a070);
+  a070=(a013*a033);
+  a052=(a052+a070);
+  a057=(a057+a052);
+  a070=casadi_fabs(a057);
+  a054=pow(a070,a049);
+  a053=(a057*a054);
+  a051=arg[5]? arg[5][0] : 0;
+  a053=(a053*a051);
+  a068=(a068+a053);
+  a053=casadi_sign(a068);
+  a053=(a018*a053);
+  a067=(a060*a067);
+  a018=(a018+a067);
+  a068=(a068/a018);
+  a018=(2.*a068);
+  a018=(a018*a060);
+  a068=casadi_fabs(a068);
+  a060=(a002+a068);
+  a068=(a023+a068);
+  a068=casadi_fabs(a068);
+  a060=(a060+a068);
+  a018=(a018/a060);
+  a053=(a053+a018);
+  a018=arg[5]? arg[5][6] : 0;
+  a053=(a053*a018);
+  a034=(a034+a053);
+  a053=(a048*a070);
+  a053=(a053/a051);
+  a054=(a002+a054);
+  a070=casadi_sign(a070);
+  a054=(a054-a070);
+  a053=(a053/a054);
+  a066=(a066*a024);
+  a066=(a002+a066);
+  a053=(a053*a066);
+  a057=casadi_sign(a057);
+  a053=(a053*a057);
+  a034=(a034+a053);
+  a053=(a029*a006);
+  a057=(a012*a005);
+  a053=(a053-a057);
+  a057=(a053*a056);
+  a066=(a030*a064);
+  a057=(a057-a066);
+  a066=(a057*a022);
+  a029=(a029*a005);
+  a054=(a006*a012);
+  a029=(a029+a054);
+  a054=(a029*a061);
+  a066=(a066-a054);
+  a066=(a062*a066);
+  a029=(a029*a022);
+  a057=(a057*a061);
+  a029=(a029+a057);
+  a029=(a007*a029);
+  a066=(a066-a029);
+  a029=(a030*a056);
+  a053=(a053*a064);
+  a029=(a029+a053);
+  a029=(a063*a029);
+  a066=(a066-a029);
+  a034=(a034-a066);
+  a052=(a052*a069);
+  a034=(a034-a052);
+  a052=(a058*a040);
+  a066=(a035*a042);
+  a052=(a052+a066);
+  a066=(a039*a044);
+  a052=(a052-a066);
+  a066=(a027*a013);
+  a052=(a052-a066);
+  a066=arg[5]? arg[5][15] : 0;
+  a066=casadi_sq(a066);
+  a029=casadi_sq(a013);
+  a029=(a066+a029);
+  a053=casadi_sq(a058);
+  a029=(a029+a053);
+  a053=casadi_sq(a035);
+  a029=(a029+a053);
+  a053=casadi_sq(a039);
+  a029=(a029+a053);
+  a053=(a052/a029);
+  a057=(a034*a053);
+  a001=(a001-a057);
+  a057=casadi_sq(a027);
+  a057=(a066+a057);
+  a054=casadi_sq(a040);
+  a057=(a057+a054);
+  a054=casadi_sq(a042);
+  a057=(a057+a054);
+  a054=casadi_sq(a044);
+  a057=(a057+a054);
+  a054=casadi_sq(a053);
+  a054=(a029*a054);
+  a057=(a057-a054);
+  a054=(a001/a057);
+  a031=(a031*a019);
+  a030=(a030*a020);
+  a031=(a031-a030);
+  a030=(a044*a031);
+  a020=(a027*a011);
+  a019=(a013*a012);
+  a020=(a020+a019);
+  a019=(a040*a020);
+  a028=(a027-a028);
+  a028=(a028*a011);
+  a014=(a013-a014);
+  a014=(a014*a012);
+  a028=(a028+a014);
+  a014=(a042*a028);
+  a019=(a019+a014);
+  a030=(a030-a019);
+  a019=(a058*a020);
+  a014=(a035*a028);
+  a019=(a019+a014);
+  a014=(a039*a031);
+  a019=(a019+a014);
+  a019=(a019/a029);
+  a052=(a052*a019);
+  a030=(a030+a052);
+  a030=(a030/a057);
+  a052=arg[4]? arg[4][2] : 0;
+  a014=arg[5]? arg[5][11] : 0;
+  a012=casadi_sign(a014);
+  a011=(a003*a012);
+  a012=casadi_sq(a012);
+  a003=(a003*a012);
+  a011=(a011+a003);
+  a003=(a002-a011);
+  a012=arg[2]? arg[2][2] : 0;
+  a012=(a012-a037);
+  a037=casadi_fabs(a012);
+  a037=pow(a037,a025);
+  a025=arg[5]? arg[5][5] : 0;
+  a037=(a037*a025);
+  a025=(a037*a012);
+  a012=(a012+a025);
+  a025=arg[3]? arg[3][2] : 0;
+  a070=(a020*a041);
+  a051=(a028*a043);
+  a070=(a070+a051);
+  a051=(a031*a045);
+  a070=(a070+a051);
+  a025=(a025-a070);
+  a051=casadi_fabs(a025);
+  a049=pow(a051,a049);
+  a018=(a025*a049);
+  a060=arg[5]? arg[5][2] : 0;
+  a018=(a018*a060);
+  a012=(a012+a018);
+  a018=casadi_sign(a012);
+  a018=(a003*a018);
+  a014=(a011*a014);
+  a003=(a003+a014);
+  a012=(a012/a003);
+  a003=(2.*a012);
+  a003=(a003*a011);
+  a012=casadi_fabs(a012);
+  a011=(a002+a012);
+  a023=(a023+a012);
+  a023=casadi_fabs(a023);
+  a011=(a011+a023);
+  a003=(a003/a011);
+  a018=(a018+a003);
+  a003=arg[5]? arg[5][8] : 0;
+  a018=(a018*a003);
+  a052=(a052+a018);
+  a048=(a048*a051);
+  a048=(a048/a060);
+  a049=(a002+a049);
+  a051=casadi_sign(a051);
+  a049=(a049-a051);
+  a048=(a048/a049);
+  a037=(a037*a024);
+  a002=(a002+a037);
+  a048=(a048*a002);
+  a025=casadi_sign(a025);
+  a048=(a048*a025);
+  a052=(a052+a048);
+  a048=(a036*a006);
+  a025=(a048*a056);
+  a002=(a038*a064);
+  a025=(a025+a002);
+  a002=(a025*a022);
+  a036=(a036*a005);
+  a037=(a036*a061);
+  a002=(a002-a037);
+  a062=(a062*a002);
+  a036=(a036*a022);
+  a025=(a025*a061);
+  a036=(a036+a025);
+  a007=(a007*a036);
+  a062=(a062-a007);
+  a038=(a038*a056);
+  a048=(a048*a064);
+  a038=(a038-a048);
+  a063=(a063*a038);
+  a062=(a062+a063);
+  a052=(a052-a062);
+  a070=(a070*a069);
+  a052=(a052+a070);
+  a070=(a034*a019);
+  a052=(a052+a070);
+  a001=(a030*a001);
+  a052=(a052-a001);
+  a001=casadi_sq(a020);
+  a066=(a066+a001);
+  a001=casadi_sq(a028);
+  a066=(a066+a001);
+  a001=casadi_sq(a031);
+  a066=(a066+a001);
+  a001=casadi_sq(a019);
+  a001=(a029*a001);
+  a066=(a066-a001);
+  a001=casadi_sq(a030);
+  a057=(a057*a001);
+  a066=(a066-a057);
+  a052=(a052/a066);
+  a030=(a030*a052);
+  a054=(a054-a030);
+  a027=(a054*a027);
+  a034=(a034/a029);
+  a053=(a053*a054);
+  a034=(a034-a053);
+  a019=(a019*a052);
+  a034=(a034+a019);
+  a013=(a034*a013);
+  a027=(a027-a013);
+  a033=(a033*a069);
+  a027=(a027-a033);
+  a000=(a000*a027);
+  a033=1.3000000000000000e-01;
+  a013=(a027*a009);
+  a019=(a026*a041);
+  a013=(a013+a019);
+  a019=(a033*a013);
+  a053=-1.0439999999999999e-01;
+  a029=6.8000000000000005e-02;
+  a027=(a010*a027);
+  a030=(a046*a041);
+  a027=(a027-a030);
+  a066=(a029*a027);
+  a057=-6.0000000000000001e-03;
+  a001=(a057*a013);
+  a066=(a066+a001);
+  a001=2.2750000000000001e-01;
+  a070=(a001*a026);
+  a062=(a057*a041);
+  a070=(a070+a062);
+  a062=(a026*a070);
+  a066=(a066+a062);
+  a062=(a029*a041);
+  a063=-2.2750000000000001e-01;
+  a038=(a063*a046);
+  a062=(a062+a038);
+  a038=(a046*a062);
+  a066=(a066-a038);
+  a053=(a053*a066);
+  a019=(a019+a053);
+  a053=-3.9584999999999999e+00;
+  a038=arg[6]? arg[6][0] : 0;
+  a048=(a010*a038);
+  a020=(a052*a020);
+  a040=(a054*a040);
+  a020=(a020-a040);
+  a058=(a034*a058);
+  a020=(a020-a058);
+  a058=(a041*a069);
+  a020=(a020-a058);
+  a058=(a029*a020);
+  a058=(a048+a058);
+  a063=(a063*a013);
+  a058=(a058+a063);
+  a029=(a029*a026);
+  a063=(a057*a046);
+  a029=(a029+a063);
+  a063=(a046*a029);
+  a058=(a058+a063);
+  a070=(a070*a041);
+  a058=(a058+a070);
+  a053=(a053*a058);
+  a019=(a019+a053);
+  a053=-5.3900000000000003e-01;
+  a070=(a053*a041);
+  a063=(a026*a070);
+  a019=(a019-a063);
+  a063=5.2400000000000002e-01;
+  a040=(a063*a026);
+  a007=(a040*a041);
+  a019=(a019-a007);
+  a007=6.6000000000000003e-02;
+  a036=(a013*a017);
+  a025=(a027*a016);
+  a036=(a036+a025);
+  a025=(a026*a017);
+  a002=(a046*a016);
+  a025=(a025-a002);
+  a002=(a025*a043);
+  a036=(a036+a002);
+  a002=(a007*a036);
+  a037=-3.3600000000000002e-01;
+  a024=(a008*a027);
+  a030=(a047*a030);
+  a024=(a024+a030);
+  a030=-7.0000000000000007e-02;
+  a049=(a030*a036);
+  a049=(a024+a049);
+  a051=1.6414999999999999e-01;
+  a060=(a051*a025);
+  a018=7.0000000000000007e-02;
+  a003=(a018*a004);
+  a060=(a060-a003);
+  a003=(a025*a060);
+  a049=(a049+a003);
+  a003=(a046*a017);
+  a011=(a026*a016);
+  a003=(a003+a011);
+  a011=-1.6414999999999999e-01;
+  a023=(a011*a003);
+  a012=(a003*a023);
+  a049=(a049-a012);
+  a037=(a037*a049);
+  a002=(a002+a037);
+  a037=-7.8791999999999995e-01;
+  a012=(a008*a020);
+  a048=(a048+a012);
+  a012=(a008*a046);
+  a012=(a012*a026);
+  a048=(a048+a012);
+  a012=(a048*a017);
+  a038=(a038*a009);
+  a014=casadi_sq(a026);
+  a014=(a047*a014);
+  a014=(a038+a014);
+  a068=casadi_sq(a041);
+  a068=(a047*a068);
+  a014=(a014+a068);
+  a068=(a014*a016);
+  a012=(a012-a068);
+  a011=(a011*a036);
+  a011=(a012+a011);
+  a030=(a030*a003);
+  a068=(a003*a030);
+  a011=(a011+a068);
+  a060=(a004*a060);
+  a011=(a011+a060);
+  a037=(a037*a011);
+  a002=(a002+a037);
+  a037=1.2500000000000001e-02;
+  a060=(a037*a025);
+  a068=(a004*a060);
+  a002=(a002-a068);
+  a068=(a007*a004);
+  a067=(a025*a068);
+  a002=(a002+a067);
+  a067=1.8000000000000000e-03;
+  a065=(a036*a006);
+  a028=(a052*a028);
+  a042=(a054*a042);
+  a028=(a028-a042);
+  a035=(a034*a035);
+  a028=(a028-a035);
+  a035=(a043*a069);
+  a028=(a028-a035);
+  a028=(a020+a028);
+  a035=(a028*a005);
+  a065=(a065-a035);
+  a035=(a004*a006);
+  a042=(a003*a005);
+  a035=(a035+a042);
+  a042=(a035*a045);
+  a065=(a065-a042);
+  a042=(a067*a065);
+  a071=-3.6965599999999998e-01;
+  a072=(a027*a017);
+  a013=(a013*a016);
+  a072=(a072-a013);
+  a043=(a003*a043);
+  a072=(a072-a043);
+  a043=(a015*a072);
+  a024=(a024+a043);
+  a043=casadi_sq(a025);
+  a013=(a032*a043);
+  a024=(a024+a013);
+  a013=casadi_sq(a003);
+  a013=(a032*a013);
+  a024=(a024+a013);
+  a013=(a015*a003);
+  a073=(a004*a013);
+  a024=(a024-a073);
+  a073=(a024*a006);
+  a014=(a014*a017);
+  a048=(a048*a016);
+  a014=(a014+a048);
+  a048=(a032*a072);
+  a048=(a014+a048);
+  a043=(a050*a043);
+  a048=(a048+a043);
+  a043=casadi_sq(a004);
+  a043=(a050*a043);
+  a048=(a048+a043);
+  a043=(a021*a004);
+  a074=(a003*a043);
+  a048=(a048-a074);
+  a074=(a048*a005);
+  a073=(a073-a074);
+  a074=-4.5080000000000003e-01;
+  a075=(a074*a065);
+  a075=(a073+a075);
+  a076=(a025+a045);
+  a077=4.5080000000000003e-01;
+  a078=(a077*a035);
+  a079=(a076*a078);
+  a075=(a075-a079);
+  a071=(a071*a075);
+  a042=(a042+a071);
+  a071=1.2999999999999999e-03;
+  a079=(a071*a076);
+  a080=(a035*a079);
+  a042=(a042-a080);
+  a080=(a067*a035);
+  a081=(a076*a080);
+  a042=(a042+a081);
+  a081=2.9999999999999997e-04;
+  a082=(a065*a056);
+  a052=(a052*a031);
+  a054=(a054*a044);
+  a052=(a052+a054);
+  a034=(a034*a039);
+  a052=(a052-a034);
+  a034=(a045*a069);
+  a052=(a052-a034);
+  a052=(a072+a052);
+  a034=(a052*a064);
+  a082=(a082+a034);
+  a034=(a076*a056);
+  a039=(a003*a006);
+  a054=(a004*a005);
+  a039=(a039-a054);
+  a054=(a039*a064);
+  a034=(a034-a054);
+  a054=(a034*a055);
+  a082=(a082+a054);
+  a054=(a081*a082);
+  a044=(a035+a055);
+  a031=(a081*a034);
+  a083=(a044*a031);
+  a054=(a054-a083);
+  a083=4.0000000000000002e-04;
+  a084=(a083*a044);
+  a085=(a034*a084);
+  a054=(a054+a085);
+  a085=1.4999999999999999e-04;
+  a086=(a082*a022);
+  a087=(a055*a069);
+  a088=(a028*a006);
+  a089=(a036*a005);
+  a088=(a088+a089);
+  a045=(a039*a045);
+  a088=(a088+a045);
+  a087=(a087-a088);
+  a045=(a087*a061);
+  a086=(a086+a045);
+  a045=(a044*a022);
+  a089=(a039*a056);
+  a090=(a076*a064);
+  a089=(a089+a090);
+  a090=(a089*a061);
+  a045=(a045+a090);
+  a090=(a045*a059);
+  a086=(a086-a090);
+  a090=(a085*a086);
+  a091=-2.8799999999999997e-03;
+  a092=(a047*a065);
+  a073=(a073+a092);
+  a092=(a008*a076);
+  a093=(a035*a092);
+  a073=(a073-a093);
+  a093=(a073*a022);
+  a048=(a048*a006);
+  a024=(a024*a005);
+  a048=(a048+a024);
+  a024=(a008*a088);
+  a024=(a048-a024);
+  a092=(a039*a092);
+  a024=(a024+a092);
+  a092=(a024*a056);
+  a094=(a050*a028);
+  a012=(a012-a094);
+  a036=(a021*a036);
+  a012=(a012+a036);
+  a043=(a025*a043);
+  a012=(a012-a043);
+  a013=(a025*a013);
+  a012=(a012+a013);
+  a013=casadi_sq(a039);
+  a013=(a047*a013);
+  a013=(a012+a013);
+  a043=casadi_sq(a035);
+  a043=(a047*a043);
+  a013=(a013+a043);
+  a043=(a013*a064);
+  a092=(a092+a043);
+  a043=(a092*a061);
+  a093=(a093-a043);
+  a043=-3.2000000000000001e-02;
+  a086=(a043*a086);
+  a093=(a093+a086);
+  a086=(a034+a059);
+  a036=3.2000000000000001e-02;
+  a094=(a036*a045);
+  a095=(a086*a094);
+  a093=(a093-a095);
+  a091=(a091*a093);
+  a090=(a090+a091);
+  a091=4.0000000000000003e-05;
+  a095=(a091*a086);
+  a096=(a045*a095);
+  a090=(a090-a096);
+  a096=(a085*a045);
+  a097=(a086*a096);
+  a090=(a090+a097);
+  a097=(a090*a022);
+  a098=2.8799999999999997e-03;
+  a099=(a073*a061);
+  a100=(a092*a022);
+  a099=(a099+a100);
+  a100=(a087*a022);
+  a082=(a082*a061);
+  a100=(a100-a082);
+  a082=(a089*a022);
+  a101=(a044*a061);
+  a082=(a082-a101);
+  a101=(a082*a059);
+  a100=(a100-a101);
+  a036=(a036*a100);
+  a099=(a099+a036);
+  a043=(a043*a082);
+  a036=(a086*a043);
+  a099=(a099-a036);
+  a098=(a098*a099);
+  a100=(a085*a100);
+  a098=(a098+a100);
+  a085=(a085*a082);
+  a086=(a086*a085);
+  a098=(a098+a086);
+  a095=(a082*a095);
+  a098=(a098-a095);
+  a095=(a098*a061);
+  a097=(a097-a095);
+  a054=(a054+a097);
+  a097=(a054*a056);
+  a095=(a052*a056);
+  a065=(a065*a064);
+  a095=(a095-a065);
+  a055=(a089*a055);
+  a095=(a095-a055);
+  a055=(a081*a095);
+  a084=(a089*a084);
+  a055=(a055-a084);
+  a081=(a081*a089);
+  a044=(a044*a081);
+  a055=(a055+a044);
+  a059=(a059*a069);
+  a095=(a095-a059);
+  a091=(a091*a095);
+  a096=(a082*a096);
+  a091=(a091-a096);
+  a085=(a045*a085);
+  a091=(a091+a085);
+  a055=(a055+a091);
+  a085=(a055*a064);
+  a097=(a097-a085);
+  a085=3.4000000000000002e-01;
+  a073=(a085*a073);
+  a096=8.9999999999999997e-02;
+  a099=(a096*a099);
+  a095=(a099*a061);
+  a093=(a096*a093);
+  a059=(a093*a022);
+  a095=(a095+a059);
+  a073=(a073+a095);
+  a095=(a047*a073);
+  a097=(a097+a095);
+  a042=(a042+a097);
+  a097=(a042*a006);
+  a095=3.6965599999999998e-01;
+  a077=(a077*a088);
+  a048=(a048-a077);
+  a074=(a074*a039);
+  a077=(a076*a074);
+  a048=(a048-a077);
+  a095=(a095*a048);
+  a088=(a067*a088);
+  a095=(a095-a088);
+  a067=(a067*a039);
+  a076=(a076*a067);
+  a095=(a095+a076);
+  a079=(a039*a079);
+  a095=(a095-a079);
+  a083=(a083*a087);
+  a034=(a034*a081);
+  a083=(a083+a034);
+  a089=(a089*a031);
+  a083=(a083-a089);
+  a090=(a090*a061);
+  a098=(a098*a022);
+  a090=(a090+a098);
+  a083=(a083+a090);
+  a092=(a085*a092);
+  a099=(a099*a022);
+  a093=(a093*a061);
+  a099=(a099-a093);
+  a092=(a092+a099);
+  a099=(a092*a056);
+  a013=(a013*a056);
+  a024=(a024*a064);
+  a013=(a013-a024);
+  a085=(a085*a013);
+  a082=(a082*a043);
+  a013=(a013+a082);
+  a045=(a045*a094);
+  a013=(a013-a045);
+  a096=(a096*a013);
+  a085=(a085+a096);
+  a096=(a085*a064);
+  a099=(a099-a096);
+  a096=(a008*a099);
+  a096=(a083+a096);
+  a095=(a095+a096);
+  a096=(a095*a005);
+  a097=(a097-a096);
+  a096=8.1999999999999995e-01;
+  a074=(a039*a074);
+  a012=(a012+a074);
+  a078=(a035*a078);
+  a012=(a012-a078);
+  a012=(a096*a012);
+  a092=(a092*a064);
+  a085=(a085*a056);
+  a092=(a092+a085);
+  a012=(a012+a092);
+  a021=(a021*a012);
+  a097=(a097+a021);
+  a002=(a002+a097);
+  a097=(a002*a017);
+  a037=(a037*a072);
+  a021=7.8791999999999995e-01;
+  a018=(a018*a028);
+  a014=(a014-a018);
+  a051=(a051*a072);
+  a014=(a014+a051);
+  a023=(a004*a023);
+  a014=(a014-a023);
+  a030=(a025*a030);
+  a014=(a014-a030);
+  a021=(a021*a014);
+  a037=(a037+a021);
+  a068=(a003*a068);
+  a037=(a037-a068);
+  a068=(a007*a003);
+  a004=(a004*a068);
+  a037=(a037+a004);
+  a071=(a071*a052);
+  a039=(a039*a080);
+  a071=(a071-a039);
+  a035=(a035*a067);
+  a071=(a071+a035);
+  a054=(a054*a064);
+  a055=(a055*a056);
+  a054=(a054+a055);
+  a071=(a071+a054);
+  a048=(a096*a048);
+  a048=(a048+a099);
+  a099=(a048*a005);
+  a096=(a096*a075);
+  a096=(a096+a073);
+  a073=(a096*a006);
+  a099=(a099+a073);
+  a015=(a015*a099);
+  a015=(a071+a015);
+  a048=(a048*a006);
+  a096=(a096*a005);
+  a048=(a048-a096);
+  a032=(a032*a048);
+  a015=(a015+a032);
+  a037=(a037+a015);
+  a015=(a037*a016);
+  a097=(a097-a015);
+  a019=(a019+a097);
+  a019=(a019*a009);
+  a063=(a063*a027);
+  a009=1.1832000000000000e+00;
+  a009=(a009*a066);
+  a063=(a063+a009);
+  a009=3.9584999999999999e+00;
+  a001=(a001*a027);
+  a038=(a038+a001);
+  a057=(a057*a020);
+  a038=(a038+a057);
+  a029=(a026*a029);
+  a038=(a038-a029);
+  a062=(a062*a041);
+  a038=(a038-a062);
+  a009=(a009*a038);
+  a063=(a063+a009);
+  a070=(a046*a070);
+  a063=(a063+a070);
+  a033=(a033*a046);
+  a041=(a033*a041);
+  a063=(a063+a041);
+  a002=(a002*a016);
+  a037=(a037*a017);
+  a002=(a002+a037);
+  a037=4.7999999999999998e+00;
+  a049=(a037*a049);
+  a049=(a049+a099);
+  a008=(a008*a049);
+  a002=(a002+a008);
+  a063=(a063+a002);
+  a063=(a063*a010);
+  a019=(a019+a063);
+  a000=(a000+a019);
+  if (res[0]!=0) res[0][0]=a000;
+  a000=1.0439999999999999e-01;
+  a000=(a000*a038);
+  a038=-1.1832000000000000e+00;
+  a038=(a038*a058);
+  a000=(a000+a038);
+  a053=(a053*a020);
+  a000=(a000+a053);
+  a026=(a026*a033);
+  a000=(a000+a026);
+  a046=(a046*a040);
+  a000=(a000-a046);
+  a046=3.3600000000000002e-01;
+  a046=(a046*a014);
+  a007=(a007*a028);
+  a046=(a046-a007);
+  a025=(a025*a068);
+  a046=(a046+a025);
+  a003=(a003*a060);
+  a046=(a046-a003);
+  a042=(a042*a005);
+  a095=(a095*a006);
+  a042=(a042+a095);
+  a050=(a050*a012);
+  a042=(a042+a050);
+  a046=(a046+a042);
+  a014=(a037*a014);
+  a014=(a014+a048);
+  a014=(a014*a016);
+  a037=(a037*a011);
+  a037=(a037+a012);
+  a037=(a037*a017);
+  a014=(a014+a037);
+  a047=(a047*a014);
+  a047=(a046+a047);
+  a000=(a000+a047);
+  a000=(-a000);
+  if (res[0]!=0) res[0][1]=a000;
+  a046=(-a046);
+  if (res[0]!=0) res[0][2]=a046;
+  if (res[0]!=0) res[0][3]=a071;
+  a083=(-a083);
+  if (res[0]!=0) res[0][4]=a083;
+  if (res[0]!=0) res[0][5]=a091;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_task_fntsm_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f16(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_task_fntsm_torque_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_task_fntsm_torque_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_task_fntsm_torque_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_dh_casadi_task_fntsm_torque_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_dh_casadi_task_fntsm_torque_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_dh_casadi_task_fntsm_torque_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real puma560_dh_casadi_task_fntsm_torque_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_dh_casadi_task_fntsm_torque_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "x_ref";
+    case 3: return "xd_ref";
+    case 4: return "xdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_dh_casadi_task_fntsm_torque_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_task_fntsm_torque_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s6;
+    case 3: return casadi_s6;
+    case 4: return casadi_s6;
+    case 5: return casadi_s7;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_task_fntsm_torque_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_task_fntsm_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_dh_casadi_task_fntsm_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* puma560_dh_casadi_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y[360]) */
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -10280,7 +11490,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_regressor_impl_checkout(void) {
@@ -10335,7 +11545,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_regressor_impl_sparsity
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -10357,7 +11567,7 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_regressor_impl_work_bytes(casadi_int 
 }
 
 /* puma560_dh_casadi_standard_parameters_impl:(p)->(pi[60]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -10454,7 +11664,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_standard_parameters_impl_checkout(void) {
@@ -10503,7 +11713,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_standard_parameters_imp
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_standard_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s9;
     default: return 0;
   }
 }
@@ -10525,7 +11735,7 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_standard_parameters_impl_work_bytes(c
 }
 
 /* puma560_dh_casadi_base_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y1[216]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -11512,7 +12722,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_regressor_impl_checkout(void) {
@@ -11567,7 +12777,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_base_regressor_impl_spa
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_base_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s8;
+    case 0: return casadi_s10;
     default: return 0;
   }
 }
@@ -11589,7 +12799,7 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_regressor_impl_work_bytes(casadi
 }
 
 /* puma560_dh_casadi_base_parameters_impl:(pi[60])->(pi_b[36]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
   a00=1.8645123999999999e-01;
   a01=arg[0]? arg[0][20] : 0;
@@ -11776,7 +12986,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_parameters_impl_checkout(void) {
@@ -11818,7 +13028,7 @@ CASADI_SYMBOL_EXPORT const char* puma560_dh_casadi_base_parameters_impl_name_out
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_base_parameters_impl_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s9;
     default: return 0;
   }
 }
@@ -11847,7 +13057,7 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_parameters_impl_work_bytes(casad
 }
 
 /* puma560_dh_casadi_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r[360]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -13278,7 +14488,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_passivity_regressor_impl_checkout(void) {
@@ -13335,7 +14545,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_passivity_regressor_imp
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_passivity_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -13357,7 +14567,7 @@ CASADI_SYMBOL_EXPORT int puma560_dh_casadi_passivity_regressor_impl_work_bytes(c
 }
 
 /* puma560_dh_casadi_base_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r1[216]) */
-static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -14466,7 +15676,7 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f21(arg, res, iw, w, mem);
+  return casadi_f22(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_dh_casadi_base_passivity_regressor_impl_checkout(void) {
@@ -14523,7 +15733,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_base_passivity_regresso
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_dh_casadi_base_passivity_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s8;
+    case 0: return casadi_s10;
     default: return 0;
   }
 }

@@ -52,6 +52,7 @@ KG_SIMD_LINK void puma560_dh_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_
 KG_SIMD_LINK void puma560_dh_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void puma560_dh_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void puma560_dh_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void puma560_dh_task_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT x_ref, const kg_vd *KG_RESTRICT xd_ref, const kg_vd *KG_RESTRICT xdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void puma560_dh_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void puma560_dh_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void puma560_dh_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
@@ -224,7 +225,7 @@ KG_SIMD_LINK void puma560_dh_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Christoffel Coriolis matrix C(q, qd). */
 KG_SIMD_LINK void puma560_dh_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -643,7 +644,7 @@ KG_SIMD_LINK void puma560_dh_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, co
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void puma560_dh_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -942,7 +943,7 @@ KG_SIMD_LINK void puma560_dh_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void puma560_dh_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1208,7 +1209,7 @@ KG_SIMD_LINK void puma560_dh_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, c
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T. */
 KG_SIMD_LINK void puma560_dh_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1614,7 +1615,7 @@ KG_SIMD_LINK void puma560_dh_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, c
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
 KG_SIMD_LINK void puma560_dh_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2270,7 +2271,7 @@ KG_SIMD_LINK void puma560_dh_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. */
 KG_SIMD_LINK void puma560_dh_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -3123,7 +3124,7 @@ KG_SIMD_LINK void puma560_dh_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const k
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void puma560_dh_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3201,7 +3202,7 @@ KG_SIMD_LINK void puma560_dh_forward_kinematics_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void puma560_dh_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3300,7 +3301,7 @@ KG_SIMD_LINK void puma560_dh_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void puma560_dh_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3437,7 +3438,7 @@ KG_SIMD_LINK void puma560_dh_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void puma560_dh_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3681,6 +3682,455 @@ KG_SIMD_LINK void puma560_dh_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, co
 #endif
 
 #if KG_SIMD_DEFINES(1)
+/* Task-space FNTSM torque on the tool origin x (world frame): tau = M qdd_cmd + C qd + G, qdd_cmd = J+ (a - Jdot qd) - (I - J+ J) k_n qd, J+ = J^T (J J^T + lambda^2 I)^-1, a = xdd_ref + u + K sw(s), s = e1 + beta sig(e1)^r + c sig(e2)^(p/q), u = (q/p) c^-1 (1 + r beta |e1|^(r-1)) sig(e2)^(2-p/q), e1 = x_ref - x, e2 = xd_ref - J qd. */
+KG_SIMD_LINK void puma560_dh_task_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT x_ref, const kg_vd *KG_RESTRICT xd_ref, const kg_vd *KG_RESTRICT xdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd x_ref1 = x_ref[0];
+    const kg_vd x_ref2 = x_ref[1];
+    const kg_vd x_ref3 = x_ref[2];
+    const kg_vd xd_ref1 = xd_ref[0];
+    const kg_vd xd_ref2 = xd_ref[1];
+    const kg_vd xd_ref3 = xd_ref[2];
+    const kg_vd xdd_ref1 = xdd_ref[0];
+    const kg_vd xdd_ref2 = xdd_ref[1];
+    const kg_vd xdd_ref3 = xdd_ref[2];
+    const kg_vd tgain_c1 = gains[0];
+    const kg_vd tgain_c2 = gains[1];
+    const kg_vd tgain_c3 = gains[2];
+    const kg_vd tgain_beta1 = gains[3];
+    const kg_vd tgain_beta2 = gains[4];
+    const kg_vd tgain_beta3 = gains[5];
+    const kg_vd tgain_k1 = gains[6];
+    const kg_vd tgain_k2 = gains[7];
+    const kg_vd tgain_k3 = gains[8];
+    const kg_vd tgain_phi1 = gains[9];
+    const kg_vd tgain_phi2 = gains[10];
+    const kg_vd tgain_phi3 = gains[11];
+    const kg_vd tgain_p = gains[12];
+    const kg_vd tgain_q = gains[13];
+    const kg_vd tgain_r = gains[14];
+    const kg_vd tgain_damping = gains[15];
+    const kg_vd tgain_null_damping = gains[16];
+    const kg_vd g = p[0];
+    kg_vd s_q1, c_q1;
+    kg_vsincos(q1, &s_q1, &c_q1);
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    const kg_vd _tk0 = c_q1*c_q2;
+    const kg_vd _tk1 = -c_q1*s_q2;
+    const kg_vd _tk2 = c_q2*s_q1;
+    const kg_vd _tk3 = -s_q1*s_q2;
+    const kg_vd _tk4 = _tk0*c_q3 + _tk1*s_q3;
+    const kg_vd _tk5 = _tk1*c_q3 - _tk0*s_q3;
+    const kg_vd _tk6 = _tk2*c_q3 + _tk3*s_q3;
+    const kg_vd _tk7 = _tk3*c_q3 - _tk2*s_q3;
+    const kg_vd _tk8 = c_q2*s_q3 + c_q3*s_q2;
+    const kg_vd _tk9 = c_q2*c_q3 - s_q2*s_q3;
+    const kg_vd _tk10 = 0.43180000000000002*_tk0;
+    const kg_vd _tk11 = 0.43180000000000002*_tk2;
+    const kg_vd _tk12 = 0.43180000000000002*s_q2;
+    const kg_vd _tk13 = _tk4*c_q4 - s_q1*s_q4;
+    const kg_vd _tk14 = -_tk4*s_q4 - c_q4*s_q1;
+    const kg_vd _tk15 = _tk6*c_q4 + c_q1*s_q4;
+    const kg_vd _tk16 = c_q1*c_q4 - _tk6*s_q4;
+    const kg_vd _tk17 = _tk8*c_q4;
+    const kg_vd _tk18 = -_tk8*s_q4;
+    const kg_vd _tk19 = _tk10 + 0.020299999999999999*_tk4 + 0.15004999999999999*s_q1;
+    const kg_vd _tk20 = _tk11 + 0.020299999999999999*_tk6 - 0.15004999999999999*c_q1;
+    const kg_vd _tk21 = _tk12 + 0.020299999999999999*_tk8;
+    const kg_vd _tk22 = _tk13*c_q5 + _tk5*s_q5;
+    const kg_vd _tk23 = _tk5*c_q5 - _tk13*s_q5;
+    const kg_vd _tk24 = _tk15*c_q5 + _tk7*s_q5;
+    const kg_vd _tk25 = _tk7*c_q5 - _tk15*s_q5;
+    const kg_vd _tk26 = _tk17*c_q5 + _tk9*s_q5;
+    const kg_vd _tk27 = _tk9*c_q5 - _tk17*s_q5;
+    const kg_vd _tk28 = _tk19 + 0.43180000000000002*_tk5;
+    const kg_vd _tk29 = _tk20 + 0.43180000000000002*_tk7;
+    const kg_vd _tk30 = _tk21 + 0.43180000000000002*_tk9;
+    const kg_vd _tk31 = _tk14*s_q6 + _tk22*c_q6;
+    const kg_vd _tk32 = _tk14*c_q6 - _tk22*s_q6;
+    const kg_vd _tk33 = _tk16*s_q6 + _tk24*c_q6;
+    const kg_vd _tk34 = _tk16*c_q6 - _tk24*s_q6;
+    const kg_vd _tk35 = _tk18*s_q6 + _tk26*c_q6;
+    const kg_vd _tk36 = _tk18*c_q6 - _tk26*s_q6;
+    const kg_vd _tk40 = -_tk30*c_q1;
+    const kg_vd _tk41 = -_tk30*s_q1;
+    const kg_vd _tk42 = _tk28*c_q1 + _tk29*s_q1;
+    const kg_vd _tk49 = _tk28 - _tk10;
+    const kg_vd _tk50 = _tk29 - _tk11;
+    const kg_vd _tk51 = _tk30 - _tk12;
+    const kg_vd _tk52 = -_tk51*c_q1;
+    const kg_vd _tk53 = -_tk51*s_q1;
+    const kg_vd _tk54 = _tk49*c_q1 + _tk50*s_q1;
+    const kg_vd _tk61 = _tk28 - _tk19;
+    const kg_vd _tk62 = _tk29 - _tk20;
+    const kg_vd _tk63 = _tk30 - _tk21;
+    const kg_vd _tk64 = _tk63*_tk7 - _tk62*_tk9;
+    const kg_vd _tk65 = _tk61*_tk9 - _tk5*_tk63;
+    const kg_vd _tk66 = _tk5*_tk62 - _tk61*_tk7;
+    const kg_vd _t0 = qd1*s_q2;
+    const kg_vd _tk87 = _t0;
+    const kg_vd _t1 = c_q2*qd1;
+    const kg_vd _tk88 = _t1;
+    const kg_vd _tk89 = _tk88*qd2;
+    const kg_vd _tk90 = -_tk87*qd2;
+    const kg_vd _tk91 = 0.43180000000000002*_tk88;
+    const kg_vd _tk92 = 0.43180000000000002*qd2;
+    const kg_vd _tk93 = _tk87*c_q3 + _tk88*s_q3;
+    const kg_vd _tk94 = _tk88*c_q3 - _tk87*s_q3;
+    const kg_vd _tk95 = _tk92*s_q3;
+    const kg_vd _tk96 = _tk92*c_q3;
+    const kg_vd _tk97 = 0.43180000000000002*_tk90;
+    const kg_vd _tk98 = _tk89*c_q3 + _tk90*s_q3;
+    const kg_vd _tk99 = _tk90*c_q3 - _tk89*s_q3;
+    const kg_vd _t2 = -qd2 - qd3;
+    const kg_vd _tk100 = _t2;
+    const kg_vd _tk101 = _tk98 + _tk94*qd3;
+    const kg_vd _tk102 = _tk99 - _tk93*qd3;
+    const kg_vd _tk103 = _tk96*qd3;
+    const kg_vd _tk104 = -_tk95*qd3;
+    const kg_vd _tk105 = _tk95 + 0.15004999999999999*_tk94;
+    const kg_vd _tk106 = _tk91 + 0.020299999999999999*_tk94;
+    const kg_vd _tk107 = _tk96 - 0.020299999999999999*_tk100 - 0.15004999999999999*_tk93;
+    const kg_vd _tk108 = _tk100*s_q4 + _tk93*c_q4;
+    const kg_vd _tk109 = _tk100*c_q4 - _tk93*s_q4;
+    const kg_vd _tk110 = _tk105*c_q4 + _tk106*s_q4;
+    const kg_vd _tk111 = _tk106*c_q4 - _tk105*s_q4;
+    const kg_vd _tk112 = _tk103 + 0.15004999999999999*_tk102;
+    const kg_vd _tk113 = _tk97 + 0.020299999999999999*_tk102;
+    const kg_vd _tk114 = _tk104 - 0.15004999999999999*_tk101;
+    const kg_vd _tk115 = _tk101*c_q4;
+    const kg_vd _tk116 = -_tk101*s_q4;
+    const kg_vd _tk117 = _tk112*c_q4 + _tk113*s_q4;
+    const kg_vd _tk118 = _tk113*c_q4 - _tk112*s_q4;
+    const kg_vd _tk119 = _tk94 + qd4;
+    const kg_vd _tk120 = _tk115 + _tk109*qd4;
+    const kg_vd _tk121 = _tk116 - _tk108*qd4;
+    const kg_vd _tk122 = _tk117 + _tk111*qd4;
+    const kg_vd _tk123 = _tk118 - _tk110*qd4;
+    const kg_vd _tk124 = _tk110 + 0.43180000000000002*_tk109;
+    const kg_vd _tk125 = _tk111 - 0.43180000000000002*_tk108;
+    const kg_vd _tk126 = _tk108*c_q5 + _tk119*s_q5;
+    const kg_vd _tk127 = _tk119*c_q5 - _tk108*s_q5;
+    const kg_vd _tk128 = _tk107*s_q5 + _tk124*c_q5;
+    const kg_vd _tk129 = _tk107*c_q5 - _tk124*s_q5;
+    const kg_vd _tk130 = _tk122 + 0.43180000000000002*_tk121;
+    const kg_vd _tk131 = _tk123 - 0.43180000000000002*_tk120;
+    const kg_vd _tk134 = _tk114*s_q5 + _tk130*c_q5;
+    const kg_vd _tk135 = _tk114*c_q5 - _tk130*s_q5;
+    const kg_vd _t3 = -qd5;
+    const kg_vd _tk136 = _t3 + _tk109;
+    const kg_vd _tk139 = _tk134 + _tk129*qd5;
+    const kg_vd _tk140 = _tk135 - _tk128*qd5;
+    const kg_vd _tk141 = _tk126*c_q6 + _tk136*s_q6;
+    const kg_vd _tk142 = _tk136*c_q6 - _tk126*s_q6;
+    const kg_vd _tk143 = _tk125*s_q6 + _tk128*c_q6;
+    const kg_vd _tk144 = _tk125*c_q6 - _tk128*s_q6;
+    const kg_vd _tk147 = _tk131*s_q6 + _tk139*c_q6;
+    const kg_vd _tk148 = _tk131*c_q6 - _tk139*s_q6;
+    const kg_vd _tk149 = _tk127 + qd6;
+    const kg_vd _tk152 = _tk147 + _tk144*qd6;
+    const kg_vd _tk153 = _tk148 - _tk143*qd6;
+    const kg_vd _tk154 = _tk152 + _tk129*_tk142 - _tk144*_tk149;
+    const kg_vd _tk155 = _tk153 + _tk143*_tk149 - _tk129*_tk141;
+    const kg_vd _tk156 = _tk140 + _tk141*_tk144 - _tk142*_tk143;
+    const kg_vd _tk160 = _tk154*_tk31 + _tk155*_tk32 + _tk156*_tk23;
+    const kg_vd _tk161 = _tk154*_tk33 + _tk155*_tk34 + _tk156*_tk25;
+    const kg_vd _tk162 = _tk154*_tk35 + _tk155*_tk36 + _tk156*_tk27;
+    const kg_vd _tc0 = tgain_p/tgain_q;
+    const kg_vd _tc1 = tgain_q/tgain_p;
+    const kg_vd _tc2 = -1 + _tc0;
+    const kg_vd _tc3 = -1 + tgain_r;
+    const kg_vd _tc4 = _tk40*qd2 + _tk52*qd3 + _tk64*qd4 - _tk29*qd1;
+    const kg_vd _tc5 = x_ref1 - _tk28;
+    const kg_vd _tc6 = xd_ref1 - _tc4;
+    const kg_vd _tc7 = kg_vfabs(_tc6);
+    const kg_vd _tc8 = kg_vpow(_tc7, _tc2);
+    const kg_vd _tc9 = kg_vpow(kg_vfabs(_tc5), _tc3);
+    const kg_vd _t4 = _tc9*tgain_beta1;
+    const kg_vd _tc10 = _tc5 + _t4*_tc5 + _tc6*_tc8*tgain_c1;
+    const kg_vd _t5 = kg_vsign(tgain_phi1);
+    const kg_vd _tc11 = (1.0/2.0)*_t5 + (1.0/2.0)*_t5*_t5;
+    const kg_vd _tc12 = 1 - _tc11;
+    const kg_vd _tc13 = _tc12 + _tc11*tgain_phi1;
+    const kg_vd _t6 = _tc10/_tc13;
+    const kg_vd _t7 = kg_vfabs(_t6);
+    const kg_vd _tc14 = _tc12*kg_vsign(_tc10) + 2*_t6*_tc11/(1 + _t7 + kg_vfabs(_t7 - 1));
+    const kg_vd _tc15 = xdd_ref1 + _tc14*tgain_k1 + _tc1*_tc7*(1 + _t4*tgain_r)*kg_vsign(_tc6)/(tgain_c1*(1 + _tc8 - kg_vsign(_tc7)));
+    const kg_vd _tc16 = _tc15 - _tk160 + _tc4*tgain_null_damping;
+    const kg_vd _tc17 = _tk28*qd1 + _tk41*qd2 + _tk53*qd3 + _tk65*qd4;
+    const kg_vd _tc18 = x_ref2 - _tk29;
+    const kg_vd _tc19 = xd_ref2 - _tc17;
+    const kg_vd _tc20 = kg_vfabs(_tc19);
+    const kg_vd _tc21 = kg_vpow(_tc20, _tc2);
+    const kg_vd _tc22 = kg_vpow(kg_vfabs(_tc18), _tc3);
+    const kg_vd _t8 = _tc22*tgain_beta2;
+    const kg_vd _tc23 = _tc18 + _t8*_tc18 + _tc19*_tc21*tgain_c2;
+    const kg_vd _t9 = kg_vsign(tgain_phi2);
+    const kg_vd _tc24 = (1.0/2.0)*_t9 + (1.0/2.0)*_t9*_t9;
+    const kg_vd _tc25 = 1 - _tc24;
+    const kg_vd _tc26 = _tc25 + _tc24*tgain_phi2;
+    const kg_vd _t10 = _tc23/_tc26;
+    const kg_vd _t11 = kg_vfabs(_t10);
+    const kg_vd _tc27 = _tc25*kg_vsign(_tc23) + 2*_t10*_tc24/(1 + _t11 + kg_vfabs(_t11 - 1));
+    const kg_vd _tc28 = xdd_ref2 + _tc27*tgain_k2 + _tc1*_tc20*(1 + _t8*tgain_r)*kg_vsign(_tc19)/(tgain_c2*(1 + _tc21 - kg_vsign(_tc20)));
+    const kg_vd _tc29 = _tc28 - _tk161 + _tc17*tgain_null_damping;
+    const kg_vd _tc30 = _tk42*qd2 + _tk54*qd3 + _tk66*qd4;
+    const kg_vd _tc31 = x_ref3 - _tk30;
+    const kg_vd _tc32 = xd_ref3 - _tc30;
+    const kg_vd _tc33 = kg_vfabs(_tc32);
+    const kg_vd _tc34 = kg_vpow(_tc33, _tc2);
+    const kg_vd _tc35 = kg_vpow(kg_vfabs(_tc31), _tc3);
+    const kg_vd _t12 = _tc35*tgain_beta3;
+    const kg_vd _tc36 = _tc31 + _t12*_tc31 + _tc32*_tc34*tgain_c3;
+    const kg_vd _t13 = kg_vsign(tgain_phi3);
+    const kg_vd _tc37 = (1.0/2.0)*_t13 + (1.0/2.0)*_t13*_t13;
+    const kg_vd _tc38 = 1 - _tc37;
+    const kg_vd _tc39 = _tc38 + _tc37*tgain_phi3;
+    const kg_vd _t14 = _tc36/_tc39;
+    const kg_vd _t15 = kg_vfabs(_t14);
+    const kg_vd _tc40 = _tc38*kg_vsign(_tc36) + 2*_t14*_tc37/(1 + _t15 + kg_vfabs(_t15 - 1));
+    const kg_vd _tc41 = xdd_ref3 + _tc40*tgain_k3 + _tc1*_tc33*(1 + _t12*tgain_r)*kg_vsign(_tc32)/(tgain_c3*(1 + _tc34 - kg_vsign(_tc33)));
+    const kg_vd _tc42 = _tc41 - _tk162 + _tc30*tgain_null_damping;
+    const kg_vd _tc43 = tgain_damping*tgain_damping;
+    const kg_vd _tc44 = _tc43 + _tk29*_tk29 + _tk40*_tk40 + _tk52*_tk52 + _tk64*_tk64;
+    const kg_vd _tc45 = _tk40*_tk41 + _tk52*_tk53 + _tk64*_tk65 - _tk28*_tk29;
+    const kg_vd _tc46 = _tk40*_tk42 + _tk52*_tk54 + _tk64*_tk66;
+    const kg_vd _tc47 = _tc43 + _tk28*_tk28 + _tk41*_tk41 + _tk53*_tk53 + _tk65*_tk65;
+    const kg_vd _tc48 = _tk41*_tk42 + _tk53*_tk54 + _tk65*_tk66;
+    const kg_vd _tc49 = _tc43 + _tk42*_tk42 + _tk54*_tk54 + _tk66*_tk66;
+    const kg_vd _tc50 = 1.0/_tc44;
+    const kg_vd _tc51 = _tc45*_tc50;
+    const kg_vd _tc52 = _tc46*_tc50;
+    const kg_vd _tc53 = _tc47 - _tc44*_tc51*_tc51;
+    const kg_vd _tc54 = 1.0/_tc53;
+    const kg_vd _tc55 = _tc54*(_tc48 - _tc44*_tc51*_tc52);
+    const kg_vd _tc56 = _tc49 - _tc44*_tc52*_tc52 - _tc53*_tc55*_tc55;
+    const kg_vd _tc57 = 1.0/_tc56;
+    const kg_vd _tc58 = _tc29 - _tc16*_tc51;
+    const kg_vd _tc59 = _tc42 - _tc16*_tc52 - _tc55*_tc58;
+    const kg_vd _tc60 = _tc57*_tc59;
+    const kg_vd _tc61 = _tc54*_tc58 - _tc55*_tc60;
+    const kg_vd _tc62 = _tc16*_tc50 - _tc51*_tc61 - _tc52*_tc60;
+    const kg_vd _tc63 = _tc61*_tk28 - _tc62*_tk29 - qd1*tgain_null_damping;
+    const kg_vd _tc64 = _tc60*_tk42 + _tc61*_tk41 + _tc62*_tk40 - qd2*tgain_null_damping;
+    const kg_vd _tc65 = _tc60*_tk54 + _tc61*_tk53 + _tc62*_tk52 - qd3*tgain_null_damping;
+    const kg_vd _tc66 = _tc60*_tk66 + _tc61*_tk65 + _tc62*_tk64 - qd4*tgain_null_damping;
+    const kg_vd _tc67 = -qd5*tgain_null_damping;
+    const kg_vd _tc68 = -qd6*tgain_null_damping;
+    const kg_vd qdd1 = _tc63;
+    const kg_vd qdd2 = _tc64;
+    const kg_vd qdd3 = _tc65;
+    const kg_vd qdd4 = _tc66;
+    const kg_vd qdd5 = _tc67;
+    const kg_vd qdd6 = _tc68;
+    const kg_vd _r121 = -g*s_q2;
+    const kg_vd _r122 = -c_q2*g;
+    const kg_vd _r136 = _t0;
+    const kg_vd _r137 = _t1;
+    const kg_vd _r140 = 0.22750000000000001*_r137 - 0.0060000000000000001*qd2;
+    const kg_vd _r141 = 0.068000000000000005*_r137 - 0.0060000000000000001*_r136;
+    const kg_vd _r142 = 0.068000000000000005*qd2 - 0.22750000000000001*_r136;
+    const kg_vd _r149 = 0.13*_r136;
+    const kg_vd _r150 = -0.53900000000000003*qd2;
+    const kg_vd _r151 = 0.52400000000000002*_r137;
+    const kg_vd _t16 = -_r121;
+    const kg_vd _r155 = _t16 - 0.43180000000000002*_r137*_r137 - 0.43180000000000002*qd2*qd2;
+    const kg_vd _r160 = _r136*c_q3 + _r137*s_q3;
+    const kg_vd _r161 = _r137*c_q3 - _r136*s_q3;
+    const kg_vd _r164 = _t2;
+    const kg_vd _r167 = 0.070000000000000007*_r164 + 0.16414999999999999*_r161;
+    const kg_vd _r168 = -0.070000000000000007*_r160;
+    const kg_vd _r169 = -0.16414999999999999*_r160;
+    const kg_vd _r176 = 0.066000000000000003*_r160;
+    const kg_vd _r177 = 0.066000000000000003*_r164;
+    const kg_vd _r178 = 0.012500000000000001*_r161;
+    const kg_vd _r187 = _r160*c_q4 + _r164*s_q4;
+    const kg_vd _r188 = _r164*c_q4 - _r160*s_q4;
+    const kg_vd _r191 = _r161 + qd4;
+    const kg_vd _r194 = 0.45080000000000002*_r188;
+    const kg_vd _r195 = -0.45080000000000002*_r187;
+    const kg_vd _r202 = 0.0018*_r187;
+    const kg_vd _r203 = 0.0018*_r188;
+    const kg_vd _r204 = 0.0012999999999999999*_r191;
+    const kg_vd _r213 = _r187*c_q5 + _r191*s_q5;
+    const kg_vd _r214 = _r191*c_q5 - _r187*s_q5;
+    const kg_vd _r217 = _r188 + _t3;
+    const kg_vd _r223 = 0.00029999999999999997*_r213;
+    const kg_vd _r224 = 0.00040000000000000002*_r217;
+    const kg_vd _r225 = 0.00029999999999999997*_r214;
+    const kg_vd _r231 = _r213*c_q6 + _r217*s_q6;
+    const kg_vd _r232 = _r217*c_q6 - _r213*s_q6;
+    const kg_vd _r235 = _r214 + qd6;
+    const kg_vd _r238 = 0.032000000000000001*_r232;
+    const kg_vd _r239 = -0.032000000000000001*_r231;
+    const kg_vd _r246 = 0.00014999999999999999*_r231;
+    const kg_vd _r247 = 0.00014999999999999999*_r232;
+    const kg_vd _r248 = 4.0000000000000003e-5*_r235;
+    const kg_vd _r304 = 0.34999999999999998*qdd1;
+    const kg_vd _r305 = qdd1*s_q2;
+    const kg_vd _r306 = c_q2*qdd1;
+    const kg_vd _r307 = _r305 + _r137*qd2;
+    const kg_vd _t17 = _r136*qd2;
+    const kg_vd _r308 = _r306 - _t17;
+    const kg_vd _r309 = _t16 + 0.22750000000000001*_r308 - 0.0060000000000000001*qdd2 - _r137*_r141 - _r142*qd2;
+    const kg_vd _r310 = 0.068000000000000005*_r308 - 0.0060000000000000001*_r307 + _r137*_r140 - _r136*_r142;
+    const kg_vd _t18 = -_r122;
+    const kg_vd _r311 = _t18 + 0.068000000000000005*qdd2 - 0.22750000000000001*_r307 + _r136*_r141 + _r140*qd2;
+    const kg_vd _r312 = 17.399999999999999*_r309;
+    const kg_vd _r313 = 17.399999999999999*_r310;
+    const kg_vd _r314 = 17.399999999999999*_r311;
+    const kg_vd _r315 = 0.13*_r307 - 0.0060000000000000001*_r313 - 0.22750000000000001*_r314 - _r137*_r150 - _r151*qd2;
+    const kg_vd _r316 = 0.0060000000000000001*_r312 - 0.068000000000000005*_r314 - 0.53900000000000003*qdd2 + _r137*_r149 - _r136*_r151;
+    const kg_vd _r317 = 0.52400000000000002*_r308 + 0.068000000000000005*_r313 + 0.22750000000000001*_r312 + _r136*_r150 + _r149*qd2;
+    const kg_vd _r318 = 0.43180000000000002*_r308 - 0.43180000000000002*_t17;
+    const kg_vd _r319 = _t18 + 0.43180000000000002*qdd2 + 0.43180000000000002*_r136*_r137;
+    const kg_vd _r320 = _r155*c_q3 + _r319*s_q3;
+    const kg_vd _r321 = _r319*c_q3 - _r155*s_q3;
+    const kg_vd _r322 = _r307*c_q3 + _r308*s_q3;
+    const kg_vd _r323 = _r308*c_q3 - _r307*s_q3;
+    const kg_vd _r324 = _r322 + _r161*qd3;
+    const kg_vd _r325 = -qdd2 - qdd3;
+    const kg_vd _r326 = _r323 - _r160*qd3;
+    const kg_vd _r327 = _r320 + 0.070000000000000007*_r325 + 0.16414999999999999*_r326 + _r164*_r169 - _r161*_r168;
+    const kg_vd _r328 = _r318 - 0.070000000000000007*_r324 + _r161*_r167 - _r160*_r169;
+    const kg_vd _r329 = _r321 - 0.16414999999999999*_r324 + _r160*_r168 - _r164*_r167;
+    const kg_vd _r330 = 4.7999999999999998*_r327;
+    const kg_vd _r331 = 4.7999999999999998*_r328;
+    const kg_vd _r332 = 4.7999999999999998*_r329;
+    const kg_vd _r333 = 0.066000000000000003*_r324 - 0.070000000000000007*_r331 - 0.16414999999999999*_r332 + _r164*_r178 - _r161*_r177;
+    const kg_vd _r334 = 0.066000000000000003*_r325 + 0.070000000000000007*_r330 + _r161*_r176 - _r160*_r178;
+    const kg_vd _r335 = 0.012500000000000001*_r326 + 0.16414999999999999*_r330 + _r160*_r177 - _r164*_r176;
+    const kg_vd _t19 = -0.15004999999999999*_r164;
+    const kg_vd _t20 = _r161*_r161;
+    const kg_vd _r336 = _r320 + 0.15004999999999999*_r326 - 0.020299999999999999*_t20 - 0.020299999999999999*_r164*_r164 + _r160*_t19;
+    const kg_vd _t21 = 0.020299999999999999*_r160;
+    const kg_vd _r337 = _r318 + 0.020299999999999999*_r326 + 0.15004999999999999*_t20 + 0.15004999999999999*_r160*_r160 + _r164*_t21;
+    const kg_vd _r338 = _r321 - 0.020299999999999999*_r325 - 0.15004999999999999*_r324 + _r161*_t19 + _r161*_t21;
+    const kg_vd _r339 = _r336*c_q4 + _r337*s_q4;
+    const kg_vd _r340 = _r337*c_q4 - _r336*s_q4;
+    const kg_vd _r341 = _r324*c_q4 + _r325*s_q4;
+    const kg_vd _r342 = _r325*c_q4 - _r324*s_q4;
+    const kg_vd _r343 = _r341 + _r188*qd4;
+    const kg_vd _r344 = _r342 - _r187*qd4;
+    const kg_vd _r345 = _r326 + qdd4;
+    const kg_vd _r346 = _r339 + 0.45080000000000002*_r344 - _r191*_r195;
+    const kg_vd _r347 = _r340 - 0.45080000000000002*_r343 + _r191*_r194;
+    const kg_vd _r348 = _r338 + _r187*_r195 - _r188*_r194;
+    const kg_vd _r349 = 0.81999999999999995*_r346;
+    const kg_vd _r350 = 0.81999999999999995*_r347;
+    const kg_vd _r351 = 0.81999999999999995*_r348;
+    const kg_vd _r352 = 0.0018*_r343 - 0.45080000000000002*_r350 + _r188*_r204 - _r191*_r203;
+    const kg_vd _r353 = 0.0018*_r344 + 0.45080000000000002*_r349 + _r191*_r202 - _r187*_r204;
+    const kg_vd _r354 = 0.0012999999999999999*_r345 + _r187*_r203 - _r188*_r202;
+    const kg_vd _t22 = 0.43180000000000002*_r191;
+    const kg_vd _r355 = _r339 + 0.43180000000000002*_r344 + _r187*_t22;
+    const kg_vd _r356 = _r340 - 0.43180000000000002*_r343 + _r188*_t22;
+    const kg_vd _r357 = _r338 - 0.43180000000000002*_r187*_r187 - 0.43180000000000002*_r188*_r188;
+    const kg_vd _r358 = _r355*c_q5 + _r357*s_q5;
+    const kg_vd _r359 = _r357*c_q5 - _r355*s_q5;
+    const kg_vd _r360 = _r343*c_q5 + _r345*s_q5;
+    const kg_vd _r361 = _r345*c_q5 - _r343*s_q5;
+    const kg_vd _r362 = _r360 + _r214*qd5;
+    const kg_vd _r363 = _r344 - qdd5;
+    const kg_vd _r364 = _r361 - _r213*qd5;
+    const kg_vd _r365 = 0.34000000000000002*_r358;
+    const kg_vd _r366 = 0.34000000000000002*_r356;
+    const kg_vd _r367 = 0.34000000000000002*_r359;
+    const kg_vd _r368 = 0.00029999999999999997*_r362 + _r217*_r225 - _r214*_r224;
+    const kg_vd _r369 = 0.00040000000000000002*_r363 + _r214*_r223 - _r213*_r225;
+    const kg_vd _r370 = 0.00029999999999999997*_r364 + _r213*_r224 - _r217*_r223;
+    const kg_vd _r371 = _r356*s_q6 + _r358*c_q6;
+    const kg_vd _r372 = _r356*c_q6 - _r358*s_q6;
+    const kg_vd _r373 = _r362*c_q6 + _r363*s_q6;
+    const kg_vd _r374 = _r363*c_q6 - _r362*s_q6;
+    const kg_vd _r375 = _r373 + _r232*qd6;
+    const kg_vd _r376 = _r374 - _r231*qd6;
+    const kg_vd _r377 = _r364 + qdd6;
+    const kg_vd _r378 = _r371 + 0.032000000000000001*_r376 - _r235*_r239;
+    const kg_vd _r379 = _r372 - 0.032000000000000001*_r375 + _r235*_r238;
+    const kg_vd _r380 = _r359 + _r231*_r239 - _r232*_r238;
+    const kg_vd _r381 = 0.089999999999999997*_r378;
+    const kg_vd _r382 = 0.089999999999999997*_r379;
+    const kg_vd _r383 = 0.089999999999999997*_r380;
+    const kg_vd _r384 = 0.00014999999999999999*_r375 - 0.032000000000000001*_r382 + _r232*_r248 - _r235*_r247;
+    const kg_vd _r385 = 0.032000000000000001*_r381 + 0.00014999999999999999*_r376 + _r235*_r246 - _r231*_r248;
+    const kg_vd _r386 = 4.0000000000000003e-5*_r377 + _r231*_r247 - _r232*_r246;
+    const kg_vd _r387 = _r381*c_q6 - _r382*s_q6;
+    const kg_vd _r388 = _r381*s_q6 + _r382*c_q6;
+    const kg_vd _r389 = _r384*c_q6 - _r385*s_q6;
+    const kg_vd _r390 = _r384*s_q6 + _r385*c_q6;
+    const kg_vd _r391 = _r368 + _r389;
+    const kg_vd _r392 = _r369 + _r390;
+    const kg_vd _r393 = _r370 + _r386;
+    const kg_vd _r394 = _r365 + _r387;
+    const kg_vd _r395 = _r366 + _r388;
+    const kg_vd _r396 = _r367 + _r383;
+    const kg_vd _r397 = _r394*c_q5 - _r396*s_q5;
+    const kg_vd _r398 = _r394*s_q5 + _r396*c_q5;
+    const kg_vd _r399 = _r391*c_q5 - _r393*s_q5;
+    const kg_vd _r400 = _r391*s_q5 + _r393*c_q5;
+    const kg_vd _r401 = _r399 - 0.43180000000000002*_r395;
+    const kg_vd _r402 = _r392 + 0.43180000000000002*_r397;
+    const kg_vd _r403 = _r352 + _r401;
+    const kg_vd _r404 = _r353 + _r402;
+    const kg_vd _r405 = _r354 + _r400;
+    const kg_vd _r406 = _r349 + _r397;
+    const kg_vd _r407 = _r350 + _r395;
+    const kg_vd _r408 = _r351 + _r398;
+    const kg_vd _r409 = _r406*c_q4 - _r407*s_q4;
+    const kg_vd _r410 = _r406*s_q4 + _r407*c_q4;
+    const kg_vd _r411 = _r403*c_q4 - _r404*s_q4;
+    const kg_vd _r412 = _r403*s_q4 + _r404*c_q4;
+    const kg_vd _r413 = _r411 - 0.15004999999999999*_r408;
+    const kg_vd _r414 = _r412 - 0.020299999999999999*_r408;
+    const kg_vd _r415 = _r405 + 0.020299999999999999*_r410 + 0.15004999999999999*_r409;
+    const kg_vd _r416 = _r333 + _r413;
+    const kg_vd _r417 = _r334 + _r414;
+    const kg_vd _r418 = _r335 + _r415;
+    const kg_vd _r419 = _r330 + _r409;
+    const kg_vd _r420 = _r331 + _r410;
+    const kg_vd _r421 = _r332 + _r408;
+    const kg_vd _r423 = _r419*s_q3 + _r421*c_q3;
+    const kg_vd _r424 = _r416*c_q3 - _r418*s_q3;
+    const kg_vd _r425 = _r416*s_q3 + _r418*c_q3;
+    const kg_vd _r426 = _r417 - 0.43180000000000002*_r423;
+    const kg_vd _r427 = _r425 + 0.43180000000000002*_r420;
+    const kg_vd _r428 = _r315 + _r424;
+    const kg_vd _r429 = _r316 + _r426;
+    const kg_vd _r430 = _r317 + _r427;
+    const kg_vd _r437 = _r428*s_q2 + _r430*c_q2;
+    const kg_vd _r438 = _r304 + _r437;
+    out[0] = _r438;
+    out[1] = -_r429;
+    out[2] = -_r417;
+    out[3] = _r405;
+    out[4] = -_r392;
+    out[5] = _r386;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void puma560_dh_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4361,7 +4811,7 @@ KG_SIMD_LINK void puma560_dh_regressor_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Standard parameters pi of the description (60): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void puma560_dh_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4429,7 +4879,7 @@ KG_SIMD_LINK void puma560_dh_standard_parameters_simd(const kg_vd *KG_RESTRICT p
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Base regressor Y1 (36 independent columns of Y, rank tolerance 2.7e-14): tau = Y1 pi_b. */
 KG_SIMD_LINK void puma560_dh_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4953,7 +5403,7 @@ KG_SIMD_LINK void puma560_dh_base_regressor_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Base parameters pi_b = pi1 + K pi2 (36 of 60; K exact). */
 KG_SIMD_LINK void puma560_dh_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {

@@ -45,6 +45,7 @@ extern "C" {
 #define casadi_f20 CASADI_PREFIX(f20)
 #define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f22 CASADI_PREFIX(f22)
+#define casadi_f23 CASADI_PREFIX(f23)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -55,6 +56,8 @@ extern "C" {
 #define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s10 CASADI_PREFIX(s10)
+#define casadi_s11 CASADI_PREFIX(s11)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -109,10 +112,12 @@ static const casadi_int casadi_s2[3] = {36, 1, 1};
 static const casadi_int casadi_s3[3] = {29, 1, 1};
 static const casadi_int casadi_s4[3] = {12, 1, 1};
 static const casadi_int casadi_s5[3] = {16, 1, 1};
-static const casadi_int casadi_s6[3] = {504, 1, 1};
-static const casadi_int casadi_s7[3] = {84, 1, 1};
-static const casadi_int casadi_s8[3] = {348, 1, 1};
-static const casadi_int casadi_s9[3] = {58, 1, 1};
+static const casadi_int casadi_s6[3] = {3, 1, 1};
+static const casadi_int casadi_s7[3] = {17, 1, 1};
+static const casadi_int casadi_s8[3] = {504, 1, 1};
+static const casadi_int casadi_s9[3] = {84, 1, 1};
+static const casadi_int casadi_s10[3] = {348, 1, 1};
+static const casadi_int casadi_s11[3] = {58, 1, 1};
 
 /* puma560_friction_casadi_mass_matrix_impl:(q[6],p)->(M[36]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -9606,8 +9611,1283 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_jacobian_dot_qd_impl_work_bytes
   return 0;
 }
 
-/* puma560_friction_casadi_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y[504]) */
+/* puma560_friction_casadi_task_fntsm_torque_impl:(q[6],qd[6],x_ref[3],xd_ref[3],xdd_ref[3],gains[17],p)->(tau[6]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
+  casadi_real a108, a109;
+  a000=1.2522219999999993e+00;
+  a001=3.4999999999999998e-01;
+  a002=arg[4]? arg[4][1] : 0;
+  a003=1.;
+  a004=5.0000000000000000e-01;
+  a005=arg[5]? arg[5][10] : 0;
+  a006=casadi_sign(a005);
+  a007=(a004*a006);
+  a006=casadi_sq(a006);
+  a006=(a004*a006);
+  a007=(a007+a006);
+  a006=(a003-a007);
+  a008=arg[2]? arg[2][1] : 0;
+  a009=4.3180000000000002e-01;
+  a010=arg[0]? arg[0][1] : 0;
+  a011=cos(a010);
+  a012=arg[0]? arg[0][0] : 0;
+  a013=sin(a012);
+  a014=(a011*a013);
+  a015=(a009*a014);
+  a016=2.0299999999999985e-02;
+  a017=arg[0]? arg[0][2] : 0;
+  a018=cos(a017);
+  a019=(a014*a018);
+  a010=sin(a010);
+  a020=(a013*a010);
+  a017=sin(a017);
+  a021=(a020*a017);
+  a019=(a019-a021);
+  a021=(a016*a019);
+  a021=(a015+a021);
+  a022=-1.5004999999999999e-01;
+  a012=cos(a012);
+  a023=(a022*a012);
+  a021=(a021+a023);
+  a020=(a020*a018);
+  a014=(a014*a017);
+  a020=(a020+a014);
+  a014=(a009*a020);
+  a014=(a021-a014);
+  a008=(a008-a014);
+  a023=casadi_fabs(a008);
+  a024=-1.;
+  a025=arg[5]? arg[5][14] : 0;
+  a026=(a024+a025);
+  a023=pow(a023,a026);
+  a027=arg[5]? arg[5][4] : 0;
+  a023=(a023*a027);
+  a027=(a023*a008);
+  a008=(a008+a027);
+  a027=arg[3]? arg[3][1] : 0;
+  a028=(a012*a011);
+  a029=(a009*a028);
+  a030=(a028*a018);
+  a031=(a012*a010);
+  a032=(a031*a017);
+  a030=(a030-a032);
+  a032=(a016*a030);
+  a032=(a029+a032);
+  a033=1.5004999999999999e-01;
+  a034=(a033*a013);
+  a032=(a032+a034);
+  a031=(a031*a018);
+  a028=(a028*a017);
+  a031=(a031+a028);
+  a028=(a009*a031);
+  a028=(a032-a028);
+  a034=arg[1]? arg[1][0] : 0;
+  a035=(a028*a034);
+  a036=(a009*a010);
+  a037=(a011*a017);
+  a038=(a018*a010);
+  a037=(a037+a038);
+  a038=(a016*a037);
+  a038=(a036+a038);
+  a039=(a011*a018);
+  a040=(a010*a017);
+  a039=(a039-a040);
+  a040=(a009*a039);
+  a038=(a038+a040);
+  a041=(a038*a013);
+  a042=arg[1]? arg[1][1] : 0;
+  a043=(a041*a042);
+  a035=(a035-a043);
+  a036=(a038-a036);
+  a043=(a036*a013);
+  a044=arg[1]? arg[1][2] : 0;
+  a045=(a043*a044);
+  a035=(a035-a045);
+  a032=(a028-a032);
+  a045=(a032*a039);
+  a046=(a031*a040);
+  a045=(a045+a046);
+  a046=arg[1]? arg[1][3] : 0;
+  a047=(a045*a046);
+  a035=(a035+a047);
+  a027=(a027-a035);
+  a047=casadi_fabs(a027);
+  a048=arg[5]? arg[5][12] : 0;
+  a049=arg[5]? arg[5][13] : 0;
+  a050=(a048/a049);
+  a050=(a024+a050);
+  a051=pow(a047,a050);
+  a052=(a027*a051);
+  a053=arg[5]? arg[5][1] : 0;
+  a052=(a052*a053);
+  a008=(a008+a052);
+  a052=casadi_sign(a008);
+  a052=(a006*a052);
+  a005=(a007*a005);
+  a006=(a006+a005);
+  a008=(a008/a006);
+  a006=(2.*a008);
+  a006=(a006*a007);
+  a008=casadi_fabs(a008);
+  a007=(a003+a008);
+  a008=(a024+a008);
+  a008=casadi_fabs(a008);
+  a007=(a007+a008);
+  a006=(a006/a007);
+  a052=(a052+a006);
+  a006=arg[5]? arg[5][7] : 0;
+  a052=(a052*a006);
+  a002=(a002+a052);
+  a049=(a049/a048);
+  a048=(a049*a047);
+  a048=(a048/a053);
+  a051=(a003+a051);
+  a047=casadi_sign(a047);
+  a051=(a051-a047);
+  a048=(a048/a051);
+  a023=(a023*a025);
+  a023=(a003+a023);
+  a048=(a048*a023);
+  a027=casadi_sign(a027);
+  a048=(a048*a027);
+  a002=(a002+a048);
+  a048=-4.3180000000000002e-01;
+  a027=(a011*a034);
+  a023=(a027*a042);
+  a051=(a023*a018);
+  a047=(a034*a010);
+  a053=(a047*a042);
+  a052=(a053*a017);
+  a051=(a051-a052);
+  a052=(a027*a018);
+  a006=(a047*a017);
+  a052=(a052-a006);
+  a006=(a052*a044);
+  a051=(a051+a006);
+  a006=arg[0]? arg[0][3] : 0;
+  a007=cos(a006);
+  a008=(a051*a007);
+  a005=(a042+a044);
+  a054=(a005*a007);
+  a055=(a047*a018);
+  a056=(a027*a017);
+  a055=(a055+a056);
+  a006=sin(a006);
+  a056=(a055*a006);
+  a054=(a054+a056);
+  a056=(a054*a046);
+  a008=(a008-a056);
+  a008=(a048*a008);
+  a056=(a009*a053);
+  a053=(a053*a018);
+  a023=(a023*a017);
+  a053=(a053+a023);
+  a023=(a055*a044);
+  a053=(a053+a023);
+  a023=(a016*a053);
+  a056=(a056+a023);
+  a023=(a056*a007);
+  a057=(a009*a042);
+  a058=(a057*a018);
+  a059=(a058*a044);
+  a053=(a033*a053);
+  a059=(a059-a053);
+  a053=(a059*a006);
+  a023=(a023+a053);
+  a057=(a057*a017);
+  a053=(a033*a052);
+  a053=(a057+a053);
+  a060=(a053*a007);
+  a061=(a009*a027);
+  a062=(a016*a052);
+  a061=(a061+a062);
+  a062=(a061*a006);
+  a060=(a060+a062);
+  a062=(a060*a046);
+  a023=(a023+a062);
+  a008=(a008-a023);
+  a023=arg[0]? arg[0][5] : 0;
+  a062=sin(a023);
+  a063=(a008*a062);
+  a064=(a022*a051);
+  a057=(a057*a044);
+  a064=(a064-a057);
+  a057=arg[0]? arg[0][4] : 0;
+  a065=sin(a057);
+  a066=(a064*a065);
+  a059=(a059*a007);
+  a056=(a056*a006);
+  a059=(a059-a056);
+  a061=(a061*a007);
+  a053=(a053*a006);
+  a061=(a061-a053);
+  a053=(a061*a046);
+  a059=(a059+a053);
+  a051=(a051*a006);
+  a053=(a055*a007);
+  a056=(a005*a006);
+  a053=(a053-a056);
+  a056=(a053*a046);
+  a051=(a051+a056);
+  a051=(a009*a051);
+  a059=(a059-a051);
+  a057=cos(a057);
+  a051=(a059*a057);
+  a066=(a066+a051);
+  a051=-2.0299999999999985e-02;
+  a056=(a051*a005);
+  a058=(a058-a056);
+  a055=(a022*a055);
+  a058=(a058+a055);
+  a055=(a058*a057);
+  a056=(a009*a054);
+  a060=(a060-a056);
+  a056=(a060*a065);
+  a055=(a055-a056);
+  a056=arg[1]? arg[1][4] : 0;
+  a067=(a055*a056);
+  a066=(a066+a067);
+  a023=cos(a023);
+  a067=(a066*a023);
+  a063=(a063+a067);
+  a067=(a048*a053);
+  a061=(a061+a067);
+  a067=(a061*a023);
+  a058=(a058*a065);
+  a060=(a060*a057);
+  a058=(a058+a060);
+  a060=(a058*a062);
+  a067=(a067-a060);
+  a060=arg[1]? arg[1][5] : 0;
+  a068=(a067*a060);
+  a063=(a063+a068);
+  a054=(a056+a054);
+  a068=(a054*a023);
+  a069=(a053*a057);
+  a052=(a052+a046);
+  a070=(a052*a065);
+  a069=(a069+a070);
+  a070=(a069*a062);
+  a068=(a068+a070);
+  a070=(a055*a068);
+  a063=(a063-a070);
+  a052=(a052*a057);
+  a053=(a053*a065);
+  a052=(a052-a053);
+  a052=(a052+a060);
+  a053=(a067*a052);
+  a063=(a063-a053);
+  a053=(a012*a007);
+  a070=(a019*a006);
+  a053=(a053-a070);
+  a070=(a053*a062);
+  a019=(a019*a007);
+  a071=(a012*a006);
+  a019=(a019+a071);
+  a071=(a019*a057);
+  a072=(a020*a065);
+  a071=(a071-a072);
+  a072=(a071*a023);
+  a070=(a070+a072);
+  a070=(a063*a070);
+  a008=(a008*a023);
+  a066=(a066*a062);
+  a008=(a008-a066);
+  a061=(a061*a062);
+  a066=(a058*a023);
+  a061=(a061+a066);
+  a066=(a061*a060);
+  a008=(a008-a066);
+  a052=(a061*a052);
+  a008=(a008+a052);
+  a069=(a069*a023);
+  a054=(a054*a062);
+  a069=(a069-a054);
+  a055=(a055*a069);
+  a008=(a008-a055);
+  a053=(a053*a023);
+  a071=(a071*a062);
+  a053=(a053-a071);
+  a053=(a008*a053);
+  a070=(a070+a053);
+  a064=(a064*a057);
+  a059=(a059*a065);
+  a064=(a064-a059);
+  a058=(a058*a056);
+  a064=(a064-a058);
+  a069=(a069*a067);
+  a064=(a064+a069);
+  a068=(a068*a061);
+  a064=(a064+a068);
+  a068=(a020*a057);
+  a019=(a019*a065);
+  a068=(a068+a019);
+  a068=(a064*a068);
+  a070=(a070-a068);
+  a002=(a002-a070);
+  a070=arg[5]? arg[5][16] : 0;
+  a035=(a035*a070);
+  a002=(a002+a035);
+  a035=arg[4]? arg[4][0] : 0;
+  a068=arg[5]? arg[5][9] : 0;
+  a019=casadi_sign(a068);
+  a061=(a004*a019);
+  a019=casadi_sq(a019);
+  a019=(a004*a019);
+  a061=(a061+a019);
+  a019=(a003-a061);
+  a069=arg[2]? arg[2][0] : 0;
+  a069=(a069-a028);
+  a067=casadi_fabs(a069);
+  a067=pow(a067,a026);
+  a058=arg[5]? arg[5][3] : 0;
+  a067=(a067*a058);
+  a058=(a067*a069);
+  a069=(a069+a058);
+  a058=arg[3]? arg[3][0] : 0;
+  a059=(a038*a012);
+  a053=(a059*a042);
+  a036=(a036*a012);
+  a071=(a036*a044);
+  a053=(a053+a071);
+  a040=(a040*a020);
+  a021=(a014-a021);
+  a071=(a021*a039);
+  a040=(a040+a071);
+  a071=(a040*a046);
+  a053=(a053+a071);
+  a071=(a014*a034);
+  a053=(a053+a071);
+  a058=(a058+a053);
+  a071=casadi_fabs(a058);
+  a055=pow(a071,a050);
+  a054=(a058*a055);
+  a052=arg[5]? arg[5][0] : 0;
+  a054=(a054*a052);
+  a069=(a069+a054);
+  a054=casadi_sign(a069);
+  a054=(a019*a054);
+  a068=(a061*a068);
+  a019=(a019+a068);
+  a069=(a069/a019);
+  a019=(2.*a069);
+  a019=(a019*a061);
+  a069=casadi_fabs(a069);
+  a061=(a003+a069);
+  a069=(a024+a069);
+  a069=casadi_fabs(a069);
+  a061=(a061+a069);
+  a019=(a019/a061);
+  a054=(a054+a019);
+  a019=arg[5]? arg[5][6] : 0;
+  a054=(a054*a019);
+  a035=(a035+a054);
+  a054=(a049*a071);
+  a054=(a054/a052);
+  a055=(a003+a055);
+  a071=casadi_sign(a071);
+  a055=(a055-a071);
+  a054=(a054/a055);
+  a067=(a067*a025);
+  a067=(a003+a067);
+  a054=(a054*a067);
+  a058=casadi_sign(a058);
+  a054=(a054*a058);
+  a035=(a035+a054);
+  a054=(a030*a007);
+  a058=(a013*a006);
+  a054=(a054-a058);
+  a058=(a054*a057);
+  a067=(a031*a065);
+  a058=(a058-a067);
+  a067=(a058*a023);
+  a030=(a030*a006);
+  a055=(a007*a013);
+  a030=(a030+a055);
+  a055=(a030*a062);
+  a067=(a067-a055);
+  a067=(a063*a067);
+  a030=(a030*a023);
+  a058=(a058*a062);
+  a030=(a030+a058);
+  a030=(a008*a030);
+  a067=(a067-a030);
+  a030=(a031*a057);
+  a054=(a054*a065);
+  a030=(a030+a054);
+  a030=(a064*a030);
+  a067=(a067-a030);
+  a035=(a035-a067);
+  a053=(a053*a070);
+  a035=(a035-a053);
+  a053=(a059*a041);
+  a067=(a036*a043);
+  a053=(a053+a067);
+  a067=(a040*a045);
+  a053=(a053-a067);
+  a067=(a028*a014);
+  a053=(a053-a067);
+  a067=arg[5]? arg[5][15] : 0;
+  a067=casadi_sq(a067);
+  a030=casadi_sq(a014);
+  a030=(a067+a030);
+  a054=casadi_sq(a059);
+  a030=(a030+a054);
+  a054=casadi_sq(a036);
+  a030=(a030+a054);
+  a054=casadi_sq(a040);
+  a030=(a030+a054);
+  a054=(a053/a030);
+  a058=(a035*a054);
+  a002=(a002-a058);
+  a058=casadi_sq(a028);
+  a058=(a067+a058);
+  a055=casadi_sq(a041);
+  a058=(a058+a055);
+  a055=casadi_sq(a043);
+  a058=(a058+a055);
+  a055=casadi_sq(a045);
+  a058=(a058+a055);
+  a055=casadi_sq(a054);
+  a055=(a030*a055);
+  a058=(a058-a055);
+  a055=(a002/a058);
+  a032=(a032*a020);
+  a031=(a031*a021);
+  a032=(a032-a031);
+  a031=(a045*a032);
+  a021=(a028*a012);
+  a020=(a014*a013);
+  a021=(a021+a020);
+  a020=(a041*a021);
+  a029=(a028-a029);
+  a029=(a029*a012);
+  a015=(a014-a015);
+  a015=(a015*a013);
+  a029=(a029+a015);
+  a015=(a043*a029);
+  a020=(a020+a015);
+  a031=(a031-a020);
+  a020=(a059*a021);
+  a015=(a036*a029);
+  a020=(a020+a015);
+  a015=(a040*a032);
+  a020=(a020+a015);
+  a020=(a020/a030);
+  a053=(a053*a020);
+  a031=(a031+a053);
+  a031=(a031/a058);
+  a053=arg[4]? arg[4][2] : 0;
+  a015=arg[5]? arg[5][11] : 0;
+  a013=casadi_sign(a015);
+  a012=(a004*a013);
+  a013=casadi_sq(a013);
+  a004=(a004*a013);
+  a012=(a012+a004);
+  a004=(a003-a012);
+  a013=arg[2]? arg[2][2] : 0;
+  a013=(a013-a038);
+  a038=casadi_fabs(a013);
+  a038=pow(a038,a026);
+  a026=arg[5]? arg[5][5] : 0;
+  a038=(a038*a026);
+  a026=(a038*a013);
+  a013=(a013+a026);
+  a026=arg[3]? arg[3][2] : 0;
+  a071=(a021*a042);
+  a052=(a029*a044);
+  a071=(a071+a052);
+  a052=(a032*a046);
+  a071=(a071+a052);
+  a026=(a026-a071);
+  a052=casadi_fabs(a026);
+  a050=pow(a052,a050);
+  a019=(a026*a050);
+  a061=arg[5]? arg[5][2] : 0;
+  a019=(a019*a061);
+  a013=(a013+a019);
+  a019=casadi_sign(a013);
+  a019=(a004*a019);
+  a015=(a012*a015);
+  a004=(a004+a015);
+  a013=(a013/a004);
+  a004=(2.*a013);
+  a004=(a004*a012);
+  a013=casadi_fabs(a013);
+  a012=(a003+a013);
+  a024=(a024+a013);
+  a024=casadi_fabs(a024);
+  a012=(a012+a024);
+  a004=(a004/a012);
+  a019=(a019+a004);
+  a004=arg[5]? arg[5][8] : 0;
+  a019=(a019*a004);
+  a053=(a053+a019);
+  a049=(a049*a052);
+  a049=(a049/a061);
+  a050=(a003+a050);
+  a052=casadi_sign(a052);
+  a050=(a050-a052);
+  a049=(a049/a050);
+  a038=(a038*a025);
+  a003=(a003+a038);
+  a049=(a049*a003);
+  a026=casadi_sign(a026);
+  a049=(a049*a026);
+  a053=(a053+a049);
+  a049=(a037*a007);
+  a026=(a049*a057);
+  a003=(a039*a065);
+  a026=(a026+a003);
+  a003=(a026*a023);
+  a037=(a037*a006);
+  a038=(a037*a062);
+  a003=(a003-a038);
+  a063=(a063*a003);
+  a037=(a037*a023);
+  a026=(a026*a062);
+  a037=(a037+a026);
+  a008=(a008*a037);
+  a063=(a063-a008);
+  a039=(a039*a057);
+  a049=(a049*a065);
+  a039=(a039-a049);
+  a064=(a064*a039);
+  a063=(a063+a064);
+  a053=(a053-a063);
+  a071=(a071*a070);
+  a053=(a053+a071);
+  a071=(a035*a020);
+  a053=(a053+a071);
+  a002=(a031*a002);
+  a053=(a053-a002);
+  a002=casadi_sq(a021);
+  a067=(a067+a002);
+  a002=casadi_sq(a029);
+  a067=(a067+a002);
+  a002=casadi_sq(a032);
+  a067=(a067+a002);
+  a002=casadi_sq(a020);
+  a002=(a030*a002);
+  a067=(a067-a002);
+  a002=casadi_sq(a031);
+  a058=(a058*a002);
+  a067=(a067-a058);
+  a053=(a053/a067);
+  a031=(a031*a053);
+  a055=(a055-a031);
+  a028=(a055*a028);
+  a035=(a035/a030);
+  a054=(a054*a055);
+  a035=(a035-a054);
+  a020=(a020*a053);
+  a035=(a035+a020);
+  a014=(a035*a014);
+  a028=(a028-a014);
+  a014=(a034*a070);
+  a028=(a028-a014);
+  a001=(a001*a028);
+  a014=1.3000000000000000e-01;
+  a020=(a028*a010);
+  a054=(a027*a042);
+  a020=(a020+a054);
+  a054=(a014*a020);
+  a030=-1.0439999999999999e-01;
+  a031=6.8000000000000005e-02;
+  a067=(a011*a028);
+  a058=(a047*a042);
+  a067=(a067-a058);
+  a002=(a031*a067);
+  a071=-6.0000000000000001e-03;
+  a063=(a071*a020);
+  a002=(a002+a063);
+  a063=2.2750000000000001e-01;
+  a064=(a063*a027);
+  a039=(a071*a042);
+  a064=(a064+a039);
+  a039=(a027*a064);
+  a002=(a002+a039);
+  a039=(a031*a042);
+  a049=-2.2750000000000001e-01;
+  a008=(a049*a047);
+  a039=(a039+a008);
+  a008=(a047*a039);
+  a002=(a002-a008);
+  a030=(a030*a002);
+  a054=(a054+a030);
+  a030=-3.9584999999999999e+00;
+  a008=arg[6]? arg[6][0] : 0;
+  a037=(a011*a008);
+  a021=(a053*a021);
+  a041=(a055*a041);
+  a021=(a021-a041);
+  a059=(a035*a059);
+  a021=(a021-a059);
+  a059=(a042*a070);
+  a021=(a021-a059);
+  a059=(a031*a021);
+  a059=(a037+a059);
+  a049=(a049*a020);
+  a059=(a059+a049);
+  a031=(a031*a027);
+  a049=(a071*a047);
+  a031=(a031+a049);
+  a049=(a047*a031);
+  a059=(a059+a049);
+  a064=(a064*a042);
+  a059=(a059+a064);
+  a030=(a030*a059);
+  a054=(a054+a030);
+  a030=-5.3900000000000003e-01;
+  a064=(a030*a042);
+  a049=(a027*a064);
+  a054=(a054-a049);
+  a049=5.2400000000000002e-01;
+  a041=(a049*a027);
+  a026=(a041*a042);
+  a054=(a054-a026);
+  a026=6.6000000000000003e-02;
+  a003=(a020*a018);
+  a038=(a067*a017);
+  a003=(a003+a038);
+  a038=(a027*a018);
+  a025=(a047*a017);
+  a038=(a038-a025);
+  a025=(a038*a044);
+  a003=(a003+a025);
+  a025=(a026*a003);
+  a050=-3.3600000000000002e-01;
+  a052=(a009*a067);
+  a058=(a048*a058);
+  a052=(a052+a058);
+  a058=-7.0000000000000007e-02;
+  a061=(a058*a003);
+  a061=(a052+a061);
+  a019=1.6414999999999999e-01;
+  a004=(a019*a038);
+  a012=7.0000000000000007e-02;
+  a024=(a012*a005);
+  a004=(a004-a024);
+  a024=(a038*a004);
+  a061=(a061+a024);
+  a024=(a047*a018);
+  a013=(a027*a017);
+  a024=(a024+a013);
+  a013=-1.6414999999999999e-01;
+  a015=(a013*a024);
+  a069=(a024*a015);
+  a061=(a061-a069);
+  a050=(a050*a061);
+  a025=(a025+a050);
+  a050=-7.8791999999999995e-01;
+  a069=(a009*a021);
+  a037=(a037+a069);
+  a069=(a009*a047);
+  a069=(a069*a027);
+  a037=(a037+a069);
+  a069=(a037*a018);
+  a008=(a008*a010);
+  a068=casadi_sq(a027);
+  a068=(a048*a068);
+  a068=(a008+a068);
+  a066=casadi_sq(a042);
+  a066=(a048*a066);
+  a068=(a068+a066);
+  a066=(a068*a017);
+  a069=(a069-a066);
+  a013=(a013*a003);
+  a013=(a069+a013);
+  a058=(a058*a024);
+  a066=(a024*a058);
+  a013=(a013+a066);
+  a004=(a005*a004);
+  a013=(a013+a004);
+  a050=(a050*a013);
+  a025=(a025+a050);
+  a050=1.2500000000000001e-02;
+  a004=(a050*a038);
+  a066=(a005*a004);
+  a025=(a025-a066);
+  a066=(a026*a005);
+  a072=(a038*a066);
+  a025=(a025+a072);
+  a072=1.8000000000000000e-03;
+  a073=(a003*a007);
+  a029=(a053*a029);
+  a043=(a055*a043);
+  a029=(a029-a043);
+  a036=(a035*a036);
+  a029=(a029-a036);
+  a036=(a044*a070);
+  a029=(a029-a036);
+  a036=(a021+a029);
+  a043=(a036*a006);
+  a073=(a073-a043);
+  a043=(a005*a007);
+  a074=(a024*a006);
+  a043=(a043+a074);
+  a074=(a043*a046);
+  a073=(a073-a074);
+  a074=(a072*a073);
+  a075=-3.6965599999999998e-01;
+  a076=(a067*a018);
+  a020=(a020*a017);
+  a076=(a076-a020);
+  a020=(a024*a044);
+  a076=(a076-a020);
+  a020=(a016*a076);
+  a052=(a052+a020);
+  a020=casadi_sq(a038);
+  a077=(a033*a020);
+  a052=(a052+a077);
+  a077=casadi_sq(a024);
+  a077=(a033*a077);
+  a052=(a052+a077);
+  a077=(a016*a024);
+  a078=(a005*a077);
+  a052=(a052-a078);
+  a078=(a052*a007);
+  a068=(a068*a018);
+  a037=(a037*a017);
+  a068=(a068+a037);
+  a037=(a033*a076);
+  a037=(a068+a037);
+  a020=(a051*a020);
+  a037=(a037+a020);
+  a020=casadi_sq(a005);
+  a020=(a051*a020);
+  a037=(a037+a020);
+  a020=(a022*a005);
+  a079=(a024*a020);
+  a037=(a037-a079);
+  a079=(a037*a006);
+  a078=(a078-a079);
+  a079=-4.5079999999999998e-01;
+  a080=(a079*a073);
+  a080=(a078+a080);
+  a081=(a038+a046);
+  a082=4.5079999999999998e-01;
+  a083=(a082*a043);
+  a084=(a081*a083);
+  a080=(a080-a084);
+  a075=(a075*a080);
+  a074=(a074+a075);
+  a075=1.2999999999999999e-03;
+  a084=(a075*a081);
+  a085=(a043*a084);
+  a074=(a074-a085);
+  a085=(a072*a043);
+  a086=(a081*a085);
+  a074=(a074+a086);
+  a086=2.9999999999999997e-04;
+  a087=(a073*a057);
+  a053=(a053*a032);
+  a055=(a055*a045);
+  a053=(a053+a055);
+  a035=(a035*a040);
+  a053=(a053-a035);
+  a035=(a046*a070);
+  a053=(a053-a035);
+  a035=(a076+a053);
+  a040=(a035*a065);
+  a087=(a087+a040);
+  a040=(a081*a057);
+  a055=(a024*a007);
+  a045=(a005*a006);
+  a055=(a055-a045);
+  a045=(a055*a065);
+  a040=(a040-a045);
+  a045=(a040*a056);
+  a087=(a087+a045);
+  a045=(a086*a087);
+  a032=(a043+a056);
+  a088=(a086*a040);
+  a089=(a032*a088);
+  a045=(a045-a089);
+  a089=4.0000000000000002e-04;
+  a090=(a089*a032);
+  a091=(a040*a090);
+  a045=(a045+a091);
+  a091=1.4999999999999999e-04;
+  a092=(a087*a023);
+  a093=(a056*a070);
+  a094=(a036*a007);
+  a095=(a003*a006);
+  a094=(a094+a095);
+  a095=(a055*a046);
+  a094=(a094+a095);
+  a095=(a093-a094);
+  a096=(a095*a062);
+  a092=(a092+a096);
+  a096=(a032*a023);
+  a097=(a055*a057);
+  a098=(a081*a065);
+  a097=(a097+a098);
+  a098=(a097*a062);
+  a096=(a096+a098);
+  a098=(a096*a060);
+  a092=(a092-a098);
+  a098=(a091*a092);
+  a099=-2.8799999999999976e-03;
+  a100=(a048*a073);
+  a078=(a078+a100);
+  a100=(a009*a081);
+  a101=(a043*a100);
+  a078=(a078-a101);
+  a101=(a078*a023);
+  a037=(a037*a007);
+  a052=(a052*a006);
+  a037=(a037+a052);
+  a052=(a009*a094);
+  a052=(a037-a052);
+  a100=(a055*a100);
+  a052=(a052+a100);
+  a100=(a052*a057);
+  a102=(a051*a036);
+  a069=(a069-a102);
+  a003=(a022*a003);
+  a069=(a069+a003);
+  a020=(a038*a020);
+  a069=(a069-a020);
+  a077=(a038*a077);
+  a069=(a069+a077);
+  a077=casadi_sq(a055);
+  a077=(a048*a077);
+  a077=(a069+a077);
+  a020=casadi_sq(a043);
+  a020=(a048*a020);
+  a077=(a077+a020);
+  a020=(a077*a065);
+  a100=(a100+a020);
+  a020=(a100*a062);
+  a101=(a101-a020);
+  a020=-3.1999999999999973e-02;
+  a092=(a020*a092);
+  a101=(a101+a092);
+  a092=(a040+a060);
+  a003=3.1999999999999973e-02;
+  a102=(a003*a096);
+  a103=(a092*a102);
+  a101=(a101-a103);
+  a099=(a099*a101);
+  a098=(a098+a099);
+  a099=4.0000000000000003e-05;
+  a103=(a099*a092);
+  a104=(a096*a103);
+  a098=(a098-a104);
+  a104=(a091*a096);
+  a105=(a092*a104);
+  a098=(a098+a105);
+  a105=(a098*a023);
+  a106=2.8799999999999976e-03;
+  a107=(a078*a062);
+  a108=(a100*a023);
+  a107=(a107+a108);
+  a108=(a095*a023);
+  a087=(a087*a062);
+  a108=(a108-a087);
+  a087=(a097*a023);
+  a109=(a032*a062);
+  a087=(a087-a109);
+  a109=(a087*a060);
+  a108=(a108-a109);
+  a003=(a003*a108);
+  a107=(a107+a003);
+  a020=(a020*a087);
+  a003=(a092*a020);
+  a107=(a107-a003);
+  a106=(a106*a107);
+  a108=(a091*a108);
+  a106=(a106+a108);
+  a091=(a091*a087);
+  a092=(a092*a091);
+  a106=(a106+a092);
+  a103=(a087*a103);
+  a106=(a106-a103);
+  a103=(a106*a062);
+  a105=(a105-a103);
+  a045=(a045+a105);
+  a105=(a045*a057);
+  a103=(a035*a057);
+  a073=(a073*a065);
+  a103=(a103-a073);
+  a073=(a097*a056);
+  a103=(a103-a073);
+  a073=(a086*a103);
+  a090=(a097*a090);
+  a073=(a073-a090);
+  a086=(a086*a097);
+  a032=(a032*a086);
+  a073=(a073+a032);
+  a070=(a060*a070);
+  a103=(a103-a070);
+  a099=(a099*a103);
+  a104=(a087*a104);
+  a099=(a099-a104);
+  a091=(a096*a091);
+  a099=(a099+a091);
+  a073=(a073+a099);
+  a091=(a073*a065);
+  a105=(a105-a091);
+  a091=3.4000000000000002e-01;
+  a078=(a091*a078);
+  a104=8.9999999999999997e-02;
+  a107=(a104*a107);
+  a103=(a107*a062);
+  a101=(a104*a101);
+  a032=(a101*a023);
+  a103=(a103+a032);
+  a078=(a078+a103);
+  a103=(a048*a078);
+  a105=(a105+a103);
+  a074=(a074+a105);
+  a105=(a074*a007);
+  a103=3.6965599999999998e-01;
+  a082=(a082*a094);
+  a037=(a037-a082);
+  a079=(a079*a055);
+  a082=(a081*a079);
+  a037=(a037-a082);
+  a103=(a103*a037);
+  a094=(a072*a094);
+  a103=(a103-a094);
+  a072=(a072*a055);
+  a081=(a081*a072);
+  a103=(a103+a081);
+  a084=(a055*a084);
+  a103=(a103-a084);
+  a089=(a089*a095);
+  a040=(a040*a086);
+  a089=(a089+a040);
+  a097=(a097*a088);
+  a089=(a089-a097);
+  a098=(a098*a062);
+  a106=(a106*a023);
+  a098=(a098+a106);
+  a089=(a089+a098);
+  a100=(a091*a100);
+  a107=(a107*a023);
+  a101=(a101*a062);
+  a107=(a107-a101);
+  a100=(a100+a107);
+  a107=(a100*a057);
+  a077=(a077*a057);
+  a052=(a052*a065);
+  a077=(a077-a052);
+  a091=(a091*a077);
+  a087=(a087*a020);
+  a077=(a077+a087);
+  a096=(a096*a102);
+  a077=(a077-a096);
+  a104=(a104*a077);
+  a091=(a091+a104);
+  a104=(a091*a065);
+  a107=(a107-a104);
+  a104=(a009*a107);
+  a104=(a089+a104);
+  a103=(a103+a104);
+  a104=(a103*a006);
+  a105=(a105-a104);
+  a104=8.1999999999999995e-01;
+  a079=(a055*a079);
+  a069=(a069+a079);
+  a083=(a043*a083);
+  a069=(a069-a083);
+  a069=(a104*a069);
+  a100=(a100*a065);
+  a091=(a091*a057);
+  a100=(a100+a091);
+  a069=(a069+a100);
+  a022=(a022*a069);
+  a105=(a105+a022);
+  a025=(a025+a105);
+  a105=(a025*a018);
+  a050=(a050*a076);
+  a022=7.8791999999999995e-01;
+  a012=(a012*a036);
+  a068=(a068-a012);
+  a019=(a019*a076);
+  a068=(a068+a019);
+  a015=(a005*a015);
+  a068=(a068-a015);
+  a058=(a038*a058);
+  a068=(a068-a058);
+  a022=(a022*a068);
+  a050=(a050+a022);
+  a066=(a024*a066);
+  a050=(a050-a066);
+  a066=(a026*a024);
+  a005=(a005*a066);
+  a050=(a050+a005);
+  a075=(a075*a035);
+  a055=(a055*a085);
+  a075=(a075-a055);
+  a043=(a043*a072);
+  a075=(a075+a043);
+  a045=(a045*a065);
+  a073=(a073*a057);
+  a045=(a045+a073);
+  a075=(a075+a045);
+  a037=(a104*a037);
+  a037=(a037+a107);
+  a107=(a037*a006);
+  a104=(a104*a080);
+  a104=(a104+a078);
+  a078=(a104*a007);
+  a107=(a107+a078);
+  a016=(a016*a107);
+  a016=(a075+a016);
+  a037=(a037*a007);
+  a104=(a104*a006);
+  a037=(a037-a104);
+  a033=(a033*a037);
+  a016=(a016+a033);
+  a050=(a050+a016);
+  a016=(a050*a017);
+  a105=(a105-a016);
+  a054=(a054+a105);
+  a054=(a054*a010);
+  a049=(a049*a067);
+  a010=1.1832000000000000e+00;
+  a010=(a010*a002);
+  a049=(a049+a010);
+  a010=3.9584999999999999e+00;
+  a063=(a063*a067);
+  a008=(a008+a063);
+  a071=(a071*a021);
+  a008=(a008+a071);
+  a031=(a027*a031);
+  a008=(a008-a031);
+  a039=(a039*a042);
+  a008=(a008-a039);
+  a010=(a010*a008);
+  a049=(a049+a010);
+  a064=(a047*a064);
+  a049=(a049+a064);
+  a014=(a014*a047);
+  a064=(a014*a042);
+  a049=(a049+a064);
+  a025=(a025*a017);
+  a050=(a050*a018);
+  a025=(a025+a050);
+  a050=4.7999999999999998e+00;
+  a061=(a050*a061);
+  a061=(a061+a107);
+  a009=(a009*a061);
+  a025=(a025+a009);
+  a049=(a049+a025);
+  a049=(a049*a011);
+  a054=(a054+a049);
+  a001=(a001+a054);
+  a000=(a000+a001);
+  a001=5.8018217679508002e+00;
+  a001=(a001*a034);
+  a000=(a000+a001);
+  a001=2.5983606500000000e+01;
+  a034=casadi_sign(a034);
+  a001=(a001*a034);
+  a000=(a000+a001);
+  a001=7.8402996864200003e-01;
+  a001=(a001*a028);
+  a000=(a000+a001);
+  if (res[0]!=0) res[0][0]=a000;
+  a000=2.9649125000000005e+00;
+  a001=1.0439999999999999e-01;
+  a001=(a001*a008);
+  a008=-1.1832000000000000e+00;
+  a008=(a008*a059);
+  a001=(a001+a008);
+  a030=(a030*a021);
+  a001=(a001+a030);
+  a027=(a027*a014);
+  a001=(a001+a027);
+  a047=(a047*a041);
+  a001=(a001-a047);
+  a047=3.3600000000000002e-01;
+  a047=(a047*a068);
+  a026=(a026*a036);
+  a047=(a047-a026);
+  a038=(a038*a066);
+  a047=(a047+a038);
+  a024=(a024*a004);
+  a047=(a047-a024);
+  a074=(a074*a006);
+  a103=(a103*a007);
+  a074=(a074+a103);
+  a051=(a051*a069);
+  a074=(a074+a051);
+  a047=(a047+a074);
+  a068=(a050*a068);
+  a068=(a068+a037);
+  a068=(a068*a017);
+  a050=(a050*a013);
+  a050=(a050+a069);
+  a050=(a050*a018);
+  a068=(a068+a050);
+  a048=(a048*a068);
+  a048=(a047+a048);
+  a001=(a001+a048);
+  a000=(a000-a001);
+  a001=1.0619777500000000e+01;
+  a048=casadi_sign(a042);
+  a001=(a001*a048);
+  a000=(a000+a001);
+  a001=9.4968686418249995e+00;
+  a001=(a001*a042);
+  a000=(a000+a001);
+  a001=2.3248148450000001e+00;
+  a001=(a001*a021);
+  a000=(a000+a001);
+  if (res[0]!=0) res[0][1]=a000;
+  a000=-7.2503505000000024e-01;
+  a000=(a000-a047);
+  a047=6.3641965500000000e+00;
+  a001=casadi_sign(a044);
+  a047=(a047*a001);
+  a000=(a000+a047);
+  a047=5.7687333193800006e-01;
+  a047=(a047*a029);
+  a000=(a000+a047);
+  a047=3.9804259903721997e+00;
+  a047=(a047*a044);
+  a000=(a000+a047);
+  if (res[0]!=0) res[0][2]=a000;
+  a000=-2.1670373999999995e-01;
+  a000=(a000+a075);
+  a075=1.0683114199999999e+00;
+  a047=casadi_sign(a046);
+  a075=(a075*a047);
+  a000=(a000+a075);
+  a075=1.9079062612368003e-01;
+  a075=(a075*a053);
+  a000=(a000+a075);
+  a075=4.1164522969715200e-01;
+  a075=(a075*a046);
+  a000=(a000+a075);
+  if (res[0]!=0) res[0][3]=a000;
+  a000=-1.8843826000000005e-01;
+  a000=(a000-a089);
+  a089=8.5444523999999999e-01;
+  a075=casadi_sign(a056);
+  a089=(a089*a075);
+  a000=(a000+a089);
+  a089=4.2728302093540005e-01;
+  a089=(a089*a056);
+  a000=(a000+a089);
+  a089=1.7070629165700002e-01;
+  a089=(a089*a093);
+  a000=(a000-a089);
+  if (res[0]!=0) res[0][4]=a000;
+  a000=-2.5076322000000006e-01;
+  a000=(a000+a099);
+  a099=5.5443978000000005e-01;
+  a089=casadi_sign(a060);
+  a099=(a099*a089);
+  a000=(a000+a099);
+  a099=1.9406450566800004e-01;
+  a099=(a099*a070);
+  a000=(a000-a099);
+  a099=2.1582325327320004e-01;
+  a099=(a099*a060);
+  a000=(a000+a099);
+  if (res[0]!=0) res[0][5]=a000;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_friction_casadi_task_fntsm_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f17(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int puma560_friction_casadi_task_fntsm_torque_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void puma560_friction_casadi_task_fntsm_torque_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_friction_casadi_task_fntsm_torque_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void puma560_friction_casadi_task_fntsm_torque_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_friction_casadi_task_fntsm_torque_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int puma560_friction_casadi_task_fntsm_torque_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real puma560_friction_casadi_task_fntsm_torque_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_friction_casadi_task_fntsm_torque_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "x_ref";
+    case 3: return "xd_ref";
+    case 4: return "xdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* puma560_friction_casadi_task_fntsm_torque_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_task_fntsm_torque_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s6;
+    case 3: return casadi_s6;
+    case 4: return casadi_s6;
+    case 5: return casadi_s7;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_task_fntsm_torque_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int puma560_friction_casadi_task_fntsm_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int puma560_friction_casadi_task_fntsm_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* puma560_friction_casadi_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y[504]) */
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -11056,7 +12336,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_regressor_impl_checkout(void) {
@@ -11111,7 +12391,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_regressor_impl_sp
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -11133,7 +12413,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_regressor_impl_work_bytes(casad
 }
 
 /* puma560_friction_casadi_standard_parameters_impl:(p)->(pi[84]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2;
   a0=1.;
   if (res[0]!=0) res[0][0]=a0;
@@ -11278,7 +12558,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_standard_parameters_impl_checkout(void) {
@@ -11327,7 +12607,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_standard_paramete
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_standard_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s9;
     default: return 0;
   }
 }
@@ -11349,7 +12629,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_standard_parameters_impl_work_b
 }
 
 /* puma560_friction_casadi_base_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y1[348]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -12475,7 +13755,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_regressor_impl_checkout(void) {
@@ -12530,7 +13810,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_base_regressor_im
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_base_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s8;
+    case 0: return casadi_s10;
     default: return 0;
   }
 }
@@ -12552,7 +13832,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_regressor_impl_work_bytes(
 }
 
 /* puma560_friction_casadi_base_parameters_impl:(pi[84])->(pi_b[58]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=1.8645123999999999e-01;
   a01=arg[0]? arg[0][20] : 0;
@@ -12787,7 +14067,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_parameters_impl_checkout(void) {
@@ -12829,14 +14109,14 @@ CASADI_SYMBOL_EXPORT const char* puma560_friction_casadi_base_parameters_impl_na
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_base_parameters_impl_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s9;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_base_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s9;
+    case 0: return casadi_s11;
     default: return 0;
   }
 }
@@ -12858,7 +14138,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_parameters_impl_work_bytes
 }
 
 /* puma560_friction_casadi_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r[504]) */
-static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -14441,7 +15721,7 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f21(arg, res, iw, w, mem);
+  return casadi_f22(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_passivity_regressor_impl_checkout(void) {
@@ -14498,7 +15778,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_passivity_regress
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_passivity_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -14520,7 +15800,7 @@ CASADI_SYMBOL_EXPORT int puma560_friction_casadi_passivity_regressor_impl_work_b
 }
 
 /* puma560_friction_casadi_base_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r1[348]) */
-static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -15769,7 +17049,7 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f22(arg, res, iw, w, mem);
+  return casadi_f23(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int puma560_friction_casadi_base_passivity_regressor_impl_checkout(void) {
@@ -15826,7 +17106,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_base_passivity_re
 
 CASADI_SYMBOL_EXPORT const casadi_int* puma560_friction_casadi_base_passivity_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s8;
+    case 0: return casadi_s10;
     default: return 0;
   }
 }

@@ -323,6 +323,24 @@ int puma560_friction_casadi_jacobian_dot_qd_impl_work_bytes(casadi_int *sz_arg, 
 #define puma560_friction_casadi_jacobian_dot_qd_impl_SZ_RES 1
 #define puma560_friction_casadi_jacobian_dot_qd_impl_SZ_IW 0
 #define puma560_friction_casadi_jacobian_dot_qd_impl_SZ_W 0
+int puma560_friction_casadi_task_fntsm_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int puma560_friction_casadi_task_fntsm_torque_impl_checkout(void);
+void puma560_friction_casadi_task_fntsm_torque_impl_release(int mem);
+void puma560_friction_casadi_task_fntsm_torque_impl_incref(void);
+void puma560_friction_casadi_task_fntsm_torque_impl_decref(void);
+casadi_int puma560_friction_casadi_task_fntsm_torque_impl_n_in(void);
+casadi_int puma560_friction_casadi_task_fntsm_torque_impl_n_out(void);
+casadi_real puma560_friction_casadi_task_fntsm_torque_impl_default_in(casadi_int i);
+const char* puma560_friction_casadi_task_fntsm_torque_impl_name_in(casadi_int i);
+const char* puma560_friction_casadi_task_fntsm_torque_impl_name_out(casadi_int i);
+const casadi_int* puma560_friction_casadi_task_fntsm_torque_impl_sparsity_in(casadi_int i);
+const casadi_int* puma560_friction_casadi_task_fntsm_torque_impl_sparsity_out(casadi_int i);
+int puma560_friction_casadi_task_fntsm_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int puma560_friction_casadi_task_fntsm_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define puma560_friction_casadi_task_fntsm_torque_impl_SZ_ARG 7
+#define puma560_friction_casadi_task_fntsm_torque_impl_SZ_RES 1
+#define puma560_friction_casadi_task_fntsm_torque_impl_SZ_IW 0
+#define puma560_friction_casadi_task_fntsm_torque_impl_SZ_W 0
 int puma560_friction_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int puma560_friction_casadi_regressor_impl_checkout(void);
 void puma560_friction_casadi_regressor_impl_release(int mem);

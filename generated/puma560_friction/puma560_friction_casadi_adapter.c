@@ -257,6 +257,24 @@ void puma560_friction_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const 
     (void) puma560_friction_casadi_jacobian_dot_qd_impl(arg, res, 0, w, 0);
 }
 
+/* Task-space FNTSM torque on the tool origin x (world frame): tau = M qdd_cmd + C qd + G, qdd_cmd = J+ (a - Jdot qd) - (I - J+ J) k_n qd, J+ = J^T (J J^T + lambda^2 I)^-1, a = xdd_ref + u + K sw(s), s = e1 + beta sig(e1)^r + c sig(e2)^(p/q), u = (q/p) c^-1 (1 + r beta |e1|^(r-1)) sig(e2)^(2-p/q), e1 = x_ref - x, e2 = xd_ref - J qd. The model terms M and h include the joints' armature and friction.
+ *   q[6]: joint positions [rad or m]
+ *   qd[6]: joint velocities
+ *   x_ref[3]: reference tool position, world frame [m]
+ *   xd_ref[3]: reference tool velocity [m/s]
+ *   xdd_ref[3]: reference tool acceleration [m/s^2]
+ *   gains[17]: gains [c (3), beta (3), k (3), phi (3), p, q, r, damping, null_damping]; phi <= 0: sgn(s), phi > 0: sat(s/phi); damping lambda >= 0 [m], null_damping k_n >= 0 [1/s]
+ *   p[1]: runtime parameters (g)
+ *   out[6]: tau, shape 6
+ * CasADi: puma560_friction_casadi_task_fntsm_torque_impl, 1057 operations (1177 instructions). */
+void puma560_friction_casadi_task_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT x_ref, const double *KG_RESTRICT xd_ref, const double *KG_RESTRICT xdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[7] = {q, qd, x_ref, xd_ref, xdd_ref, gains, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[110];
+    (void) puma560_friction_casadi_task_fntsm_torque_impl(arg, res, 0, w, 0);
+}
+
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[6]: joint positions [rad or m]
  *   qd[6]: joint velocities

@@ -1135,6 +1135,87 @@ PyDoc_STRVAR(kg_doc_jacobian_dot_qd,
     "ndarray\n"
     "    float64 array of shape batch + (6,) (``out`` if given).\n");
 
+/* task_fntsm_torque -> puma560_friction_task_fntsm_torque */
+static const char *const kg_names_task_fntsm_torque[] = {
+    "q",
+    "qd",
+    "x_ref",
+    "xd_ref",
+    "xdd_ref",
+    "gains",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_task_fntsm_torque[] = {
+    6,
+    6,
+    3,
+    3,
+    3,
+    17,
+    1,
+    0
+};
+static const npy_intp kg_oshape_task_fntsm_torque[] = {
+    6,
+    0
+};
+static const kg_func kg_desc_task_fntsm_torque = {
+    "task_fntsm_torque",
+    7,
+    6,
+    kg_names_task_fntsm_torque,
+    kg_sizes_task_fntsm_torque,
+    1,
+    kg_oshape_task_fntsm_torque,
+    6,
+    6,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, x_ref, xd_ref, xdd_ref, gains, g, p, out, threads"
+};
+KG_FUNCTION_SIMD(task_fntsm_torque, puma560_friction_task_fntsm_torque, puma560_friction_task_fntsm_torque_simd, 7, x[0], x[1], x[2], x[3], x[4], x[5], x[6], o)
+PyDoc_STRVAR(kg_doc_task_fntsm_torque,
+    "task_fntsm_torque($module, q, qd, x_ref, xd_ref, xdd_ref, gains, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Task-space FNTSM torque on the tool origin x (world frame): tau = M qdd_cmd + C qd + G, qdd_cmd = J+ (a - Jdot qd) - (I - J+ J) k_n qd, J+ = J^T (J J^T + lambda^2 I)^-1, a = xdd_ref + u + K sw(s), s = e1 + beta sig(e1)^r + c sig(e2)^(p/q), u = (q/p) c^-1 (1 + r beta |e1|^(r-1)) sig(e2)^(2-p/q), e1 = x_ref - x, e2 = xd_ref - J qd. The model terms M and h include the joints' armature and friction.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (6,) or (..., 6)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (6,) or (..., 6)\n"
+    "    joint velocities\n"
+    "x_ref : array_like, shape (3,) or (..., 3)\n"
+    "    reference tool position, world frame [m]\n"
+    "xd_ref : array_like, shape (3,) or (..., 3)\n"
+    "    reference tool velocity [m/s]\n"
+    "xdd_ref : array_like, shape (3,) or (..., 3)\n"
+    "    reference tool acceleration [m/s^2]\n"
+    "gains : array_like, shape (17,) or (..., 17)\n"
+    "    gains [c (3), beta (3), k (3), phi (3), p, q, r, damping, null_damping]; phi <= 0: sgn(s), phi > 0: sat(s/phi); damping lambda >= 0 [m], null_damping k_n >= 0 [1/s]\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (6,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (6,) (``out`` if given).\n");
+
 /* regressor -> puma560_friction_regressor */
 static const char *const kg_names_regressor[] = {
     "q",
@@ -1566,6 +1647,8 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned},
     {"jacobian_dot_qd", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd},
+    {"task_fntsm_torque", (PyCFunction)(void (*)(void))kg_py_task_fntsm_torque,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_task_fntsm_torque},
     {"regressor", (PyCFunction)(void (*)(void))kg_py_regressor,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_regressor},
     {"standard_parameters", (PyCFunction)(void (*)(void))kg_py_standard_parameters,

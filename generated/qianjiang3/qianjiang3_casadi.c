@@ -44,6 +44,7 @@ extern "C" {
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f20 CASADI_PREFIX(f20)
 #define casadi_f21 CASADI_PREFIX(f21)
+#define casadi_f22 CASADI_PREFIX(f22)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -4074,8 +4075,657 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_jacobian_dot_qd_impl_work_bytes(casad
   return 0;
 }
 
-/* qianjiang3_casadi_regressor_impl:(q[3],qd[3],qdd[3],p[20])->(Y[90]) */
+/* qianjiang3_casadi_task_fntsm_torque_impl:(q[3],qd[3],x_ref[3],xd_ref[3],xdd_ref[3],gains[17],p[20])->(tau[3]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53;
+  a00=arg[6]? arg[6][12] : 0;
+  a01=arg[4]? arg[4][1] : 0;
+  a02=1.;
+  a03=5.0000000000000000e-01;
+  a04=arg[5]? arg[5][10] : 0;
+  a05=casadi_sign(a04);
+  a06=(a03*a05);
+  a05=casadi_sq(a05);
+  a05=(a03*a05);
+  a06=(a06+a05);
+  a05=(a02-a06);
+  a07=arg[2]? arg[2][1] : 0;
+  a08=arg[6]? arg[6][1] : 0;
+  a09=arg[0]? arg[0][0] : 0;
+  a10=cos(a09);
+  a11=(a08*a10);
+  a12=arg[0]? arg[0][1] : 0;
+  a13=sin(a12);
+  a14=(a10*a13);
+  a15=arg[6]? arg[6][2] : 0;
+  a16=(a14*a15);
+  a16=(a11-a16);
+  a17=arg[0]? arg[0][2] : 0;
+  a18=cos(a17);
+  a19=(a14*a18);
+  a12=cos(a12);
+  a20=(a10*a12);
+  a17=sin(a17);
+  a21=(a20*a17);
+  a19=(a19+a21);
+  a21=arg[6]? arg[6][3] : 0;
+  a22=(a19*a21);
+  a22=(a16-a22);
+  a07=(a07-a22);
+  a23=casadi_fabs(a07);
+  a24=-1.;
+  a25=arg[5]? arg[5][14] : 0;
+  a26=(a24+a25);
+  a23=pow(a23,a26);
+  a27=arg[5]? arg[5][4] : 0;
+  a23=(a23*a27);
+  a27=(a23*a07);
+  a07=(a07+a27);
+  a27=arg[3]? arg[3][1] : 0;
+  a09=sin(a09);
+  a28=(a09*a13);
+  a29=(a28*a15);
+  a30=(a08*a09);
+  a29=(a29-a30);
+  a31=(a28*a18);
+  a32=(a12*a09);
+  a33=(a32*a17);
+  a31=(a31+a33);
+  a33=(a31*a21);
+  a29=(a29+a33);
+  a34=arg[1]? arg[1][0] : 0;
+  a35=(a29*a34);
+  a36=arg[6]? arg[6][0] : 0;
+  a37=(a12*a15);
+  a37=(a36+a37);
+  a38=(a12*a18);
+  a39=(a13*a17);
+  a38=(a38-a39);
+  a39=(a38*a21);
+  a37=(a37+a39);
+  a36=(a37-a36);
+  a40=(a36*a10);
+  a41=arg[1]? arg[1][1] : 0;
+  a42=(a40*a41);
+  a35=(a35-a42);
+  a42=(a39*a10);
+  a43=arg[1]? arg[1][2] : 0;
+  a44=(a42*a43);
+  a35=(a35-a44);
+  a27=(a27-a35);
+  a44=casadi_fabs(a27);
+  a45=arg[5]? arg[5][12] : 0;
+  a46=arg[5]? arg[5][13] : 0;
+  a47=(a45/a46);
+  a47=(a24+a47);
+  a48=pow(a44,a47);
+  a49=(a27*a48);
+  a50=arg[5]? arg[5][1] : 0;
+  a49=(a49*a50);
+  a07=(a07+a49);
+  a49=casadi_sign(a07);
+  a49=(a05*a49);
+  a04=(a06*a04);
+  a05=(a05+a04);
+  a07=(a07/a05);
+  a05=(2.*a07);
+  a05=(a05*a06);
+  a07=casadi_fabs(a07);
+  a06=(a02+a07);
+  a07=(a24+a07);
+  a07=casadi_fabs(a07);
+  a06=(a06+a07);
+  a05=(a05/a06);
+  a49=(a49+a05);
+  a05=arg[5]? arg[5][7] : 0;
+  a49=(a49*a05);
+  a01=(a01+a49);
+  a46=(a46/a45);
+  a45=(a46*a44);
+  a45=(a45/a50);
+  a48=(a02+a48);
+  a44=casadi_sign(a44);
+  a48=(a48-a44);
+  a45=(a45/a48);
+  a23=(a23*a25);
+  a23=(a02+a23);
+  a45=(a45*a23);
+  a27=casadi_sign(a27);
+  a45=(a45*a27);
+  a01=(a01+a45);
+  a45=(a12*a34);
+  a27=(a45*a41);
+  a23=(a27*a15);
+  a48=(a34*a13);
+  a44=(a48*a18);
+  a50=(a45*a17);
+  a44=(a44+a50);
+  a50=(a15*a41);
+  a49=(a50*a17);
+  a05=(a44*a49);
+  a23=(a23+a05);
+  a27=(a27*a18);
+  a05=(a48*a41);
+  a05=(a05*a17);
+  a27=(a27-a05);
+  a05=(a45*a18);
+  a06=(a48*a17);
+  a05=(a05-a06);
+  a06=(a05*a43);
+  a27=(a27+a06);
+  a27=(a27*a21);
+  a23=(a23+a27);
+  a50=(a50*a18);
+  a27=(a41+a43);
+  a06=(a27*a21);
+  a06=(a50+a06);
+  a07=(a05*a06);
+  a23=(a23+a07);
+  a07=(a23*a09);
+  a04=(a49*a43);
+  a51=(a48*a15);
+  a52=(a08*a34);
+  a51=(a51-a52);
+  a21=(a44*a21);
+  a51=(a51+a21);
+  a05=(a05*a51);
+  a04=(a04+a05);
+  a49=(a49*a27);
+  a04=(a04-a49);
+  a20=(a20*a18);
+  a14=(a14*a17);
+  a20=(a20-a14);
+  a20=(a04*a20);
+  a07=(a07+a20);
+  a50=(a50*a43);
+  a06=(a27*a06);
+  a50=(a50-a06);
+  a44=(a44*a51);
+  a50=(a50-a44);
+  a19=(a50*a19);
+  a07=(a07-a19);
+  a01=(a01-a07);
+  a07=arg[5]? arg[5][16] : 0;
+  a35=(a35*a07);
+  a01=(a01+a35);
+  a35=arg[4]? arg[4][0] : 0;
+  a19=arg[5]? arg[5][9] : 0;
+  a44=casadi_sign(a19);
+  a51=(a03*a44);
+  a44=casadi_sq(a44);
+  a44=(a03*a44);
+  a51=(a51+a44);
+  a44=(a02-a51);
+  a06=arg[2]? arg[2][0] : 0;
+  a06=(a06-a29);
+  a20=casadi_fabs(a06);
+  a20=pow(a20,a26);
+  a14=arg[5]? arg[5][3] : 0;
+  a20=(a20*a14);
+  a14=(a20*a06);
+  a06=(a06+a14);
+  a14=arg[3]? arg[3][0] : 0;
+  a36=(a36*a09);
+  a49=(a36*a41);
+  a39=(a39*a09);
+  a05=(a39*a43);
+  a49=(a49+a05);
+  a05=(a22*a34);
+  a49=(a49-a05);
+  a14=(a14-a49);
+  a05=casadi_fabs(a14);
+  a21=pow(a05,a47);
+  a52=(a14*a21);
+  a53=arg[5]? arg[5][0] : 0;
+  a52=(a52*a53);
+  a06=(a06+a52);
+  a52=casadi_sign(a06);
+  a52=(a44*a52);
+  a19=(a51*a19);
+  a44=(a44+a19);
+  a06=(a06/a44);
+  a44=(2.*a06);
+  a44=(a44*a51);
+  a06=casadi_fabs(a06);
+  a51=(a02+a06);
+  a06=(a24+a06);
+  a06=casadi_fabs(a06);
+  a51=(a51+a06);
+  a44=(a44/a51);
+  a52=(a52+a44);
+  a44=arg[5]? arg[5][6] : 0;
+  a52=(a52*a44);
+  a35=(a35+a52);
+  a52=(a46*a05);
+  a52=(a52/a53);
+  a21=(a02+a21);
+  a05=casadi_sign(a05);
+  a21=(a21-a05);
+  a52=(a52/a21);
+  a20=(a20*a25);
+  a20=(a02+a20);
+  a52=(a52*a20);
+  a14=casadi_sign(a14);
+  a52=(a52*a14);
+  a35=(a35+a52);
+  a28=(a28*a17);
+  a32=(a32*a18);
+  a28=(a28-a32);
+  a28=(a28*a04);
+  a23=(a23*a10);
+  a28=(a28+a23);
+  a31=(a31*a50);
+  a28=(a28+a31);
+  a35=(a35-a28);
+  a49=(a49*a07);
+  a35=(a35+a49);
+  a49=(a36*a40);
+  a28=(a39*a42);
+  a49=(a49+a28);
+  a28=(a29*a22);
+  a49=(a49+a28);
+  a28=arg[5]? arg[5][15] : 0;
+  a28=casadi_sq(a28);
+  a31=casadi_sq(a22);
+  a31=(a28+a31);
+  a23=casadi_sq(a36);
+  a31=(a31+a23);
+  a23=casadi_sq(a39);
+  a31=(a31+a23);
+  a23=(a49/a31);
+  a32=(a35*a23);
+  a01=(a01+a32);
+  a32=casadi_sq(a29);
+  a32=(a28+a32);
+  a52=casadi_sq(a40);
+  a32=(a32+a52);
+  a52=casadi_sq(a42);
+  a32=(a32+a52);
+  a52=casadi_sq(a23);
+  a52=(a31*a52);
+  a32=(a32-a52);
+  a52=(a01/a32);
+  a11=(a22-a11);
+  a11=(a11*a10);
+  a30=(a29+a30);
+  a30=(a30*a09);
+  a11=(a11-a30);
+  a30=(a36*a11);
+  a16=(a22-a16);
+  a16=(a16*a10);
+  a33=(a33*a09);
+  a16=(a16-a33);
+  a33=(a39*a16);
+  a30=(a30+a33);
+  a30=(a30/a31);
+  a49=(a49*a30);
+  a33=(a40*a11);
+  a09=(a42*a16);
+  a33=(a33+a09);
+  a49=(a49-a33);
+  a49=(a49/a32);
+  a33=arg[4]? arg[4][2] : 0;
+  a09=arg[5]? arg[5][11] : 0;
+  a10=casadi_sign(a09);
+  a14=(a03*a10);
+  a10=casadi_sq(a10);
+  a03=(a03*a10);
+  a14=(a14+a03);
+  a03=(a02-a14);
+  a10=arg[2]? arg[2][2] : 0;
+  a10=(a10-a37);
+  a37=casadi_fabs(a10);
+  a37=pow(a37,a26);
+  a26=arg[5]? arg[5][5] : 0;
+  a37=(a37*a26);
+  a26=(a37*a10);
+  a10=(a10+a26);
+  a26=arg[3]? arg[3][2] : 0;
+  a20=(a11*a41);
+  a21=(a16*a43);
+  a20=(a20+a21);
+  a26=(a26-a20);
+  a21=casadi_fabs(a26);
+  a47=pow(a21,a47);
+  a05=(a26*a47);
+  a53=arg[5]? arg[5][2] : 0;
+  a05=(a05*a53);
+  a10=(a10+a05);
+  a05=casadi_sign(a10);
+  a05=(a03*a05);
+  a09=(a14*a09);
+  a03=(a03+a09);
+  a10=(a10/a03);
+  a03=(2.*a10);
+  a03=(a03*a14);
+  a10=casadi_fabs(a10);
+  a14=(a02+a10);
+  a24=(a24+a10);
+  a24=casadi_fabs(a24);
+  a14=(a14+a24);
+  a03=(a03/a14);
+  a05=(a05+a03);
+  a03=arg[5]? arg[5][8] : 0;
+  a05=(a05*a03);
+  a33=(a33+a05);
+  a46=(a46*a21);
+  a46=(a46/a53);
+  a47=(a02+a47);
+  a21=casadi_sign(a21);
+  a47=(a47-a21);
+  a46=(a46/a47);
+  a37=(a37*a25);
+  a02=(a02+a37);
+  a46=(a46*a02);
+  a26=casadi_sign(a26);
+  a46=(a46*a26);
+  a33=(a33+a46);
+  a46=(a12*a17);
+  a26=(a18*a13);
+  a46=(a46+a26);
+  a46=(a46*a04);
+  a38=(a38*a50);
+  a46=(a46+a38);
+  a33=(a33-a46);
+  a20=(a20*a07);
+  a33=(a33+a20);
+  a20=(a35*a30);
+  a33=(a33-a20);
+  a01=(a49*a01);
+  a33=(a33-a01);
+  a01=casadi_sq(a11);
+  a28=(a28+a01);
+  a01=casadi_sq(a16);
+  a28=(a28+a01);
+  a01=casadi_sq(a30);
+  a01=(a31*a01);
+  a28=(a28-a01);
+  a01=casadi_sq(a49);
+  a32=(a32*a01);
+  a28=(a28-a32);
+  a33=(a33/a28);
+  a49=(a49*a33);
+  a52=(a52-a49);
+  a29=(a52*a29);
+  a35=(a35/a31);
+  a23=(a23*a52);
+  a35=(a35+a23);
+  a30=(a30*a33);
+  a35=(a35-a30);
+  a22=(a35*a22);
+  a29=(a29-a22);
+  a22=(a34*a07);
+  a29=(a29-a22);
+  a00=(a00*a29);
+  a22=arg[6]? arg[6][14] : 0;
+  a30=(a29*a13);
+  a23=(a45*a41);
+  a30=(a30+a23);
+  a31=(a22*a30);
+  a49=arg[6]? arg[6][8] : 0;
+  a28=(a30*a49);
+  a32=(a08*a29);
+  a28=(a28-a32);
+  a01=(a41*a49);
+  a01=(a45*a01);
+  a28=(a28+a01);
+  a01=arg[6]? arg[6][5] : 0;
+  a28=(a28*a01);
+  a20=(a28*a49);
+  a31=(a31+a20);
+  a20=arg[6]? arg[6][13] : 0;
+  a46=(a20*a41);
+  a38=(a45*a46);
+  a31=(a31+a38);
+  a38=arg[6]? arg[6][15] : 0;
+  a50=(a38*a45);
+  a04=(a50*a41);
+  a31=(a31-a04);
+  a04=arg[6]? arg[6][17] : 0;
+  a26=(a30*a18);
+  a29=(a12*a29);
+  a02=(a48*a41);
+  a29=(a29-a02);
+  a02=(a29*a17);
+  a26=(a26+a02);
+  a02=(a45*a18);
+  a37=(a48*a17);
+  a02=(a02-a37);
+  a37=(a02*a43);
+  a26=(a26+a37);
+  a37=(a04*a26);
+  a25=(a30*a15);
+  a25=(a25-a32);
+  a23=(a23*a15);
+  a25=(a25+a23);
+  a23=arg[6]? arg[6][9] : 0;
+  a26=(a26*a23);
+  a25=(a25+a26);
+  a26=(a27*a23);
+  a32=(a02*a26);
+  a25=(a25+a32);
+  a32=arg[6]? arg[6][6] : 0;
+  a25=(a25*a32);
+  a47=(a25*a23);
+  a37=(a37+a47);
+  a47=arg[6]? arg[6][16] : 0;
+  a21=(a47*a27);
+  a53=(a02*a21);
+  a37=(a37+a53);
+  a53=arg[6]? arg[6][18] : 0;
+  a05=(a53*a02);
+  a03=(a27*a05);
+  a37=(a37-a03);
+  a03=(a37*a18);
+  a14=(a29*a18);
+  a30=(a30*a17);
+  a14=(a14-a30);
+  a30=(a48*a18);
+  a24=(a45*a17);
+  a30=(a30+a24);
+  a24=(a30*a43);
+  a14=(a14-a24);
+  a53=(a53*a14);
+  a04=(a04*a30);
+  a14=(a27*a04);
+  a53=(a53+a14);
+  a21=(a30*a21);
+  a53=(a53-a21);
+  a21=(a53*a17);
+  a03=(a03-a21);
+  a21=(a25*a15);
+  a03=(a03+a21);
+  a31=(a31+a03);
+  a31=(a31*a13);
+  a38=(a38*a29);
+  a22=(a22*a48);
+  a29=(a22*a41);
+  a38=(a38+a29);
+  a46=(a48*a46);
+  a38=(a38-a46);
+  a37=(a37*a17);
+  a53=(a53*a18);
+  a37=(a37+a53);
+  a38=(a38+a37);
+  a38=(a38*a12);
+  a31=(a31+a38);
+  a28=(a28+a25);
+  a28=(a28*a08);
+  a31=(a31-a28);
+  a00=(a00+a31);
+  if (res[0]!=0) res[0][0]=a00;
+  a11=(a33*a11);
+  a40=(a52*a40);
+  a11=(a11-a40);
+  a36=(a35*a36);
+  a11=(a11+a36);
+  a36=(a41*a07);
+  a11=(a11-a36);
+  a20=(a20*a11);
+  a50=(a48*a50);
+  a20=(a20+a50);
+  a50=arg[6]? arg[6][19] : 0;
+  a36=(a50*a13);
+  a34=casadi_sq(a34);
+  a08=(a08*a34);
+  a34=(a08*a12);
+  a36=(a36-a34);
+  a34=(a48*a49);
+  a34=(a45*a34);
+  a34=(a36+a34);
+  a40=(a11*a49);
+  a34=(a34-a40);
+  a34=(a34*a01);
+  a34=(a34*a49);
+  a20=(a20-a34);
+  a22=(a45*a22);
+  a20=(a20-a22);
+  a33=(a33*a16);
+  a52=(a52*a42);
+  a33=(a33-a52);
+  a35=(a35*a39);
+  a33=(a33+a35);
+  a43=(a43*a07);
+  a33=(a33-a43);
+  a33=(a11+a33);
+  a47=(a47*a33);
+  a05=(a30*a05);
+  a47=(a47+a05);
+  a11=(a15*a11);
+  a36=(a36-a11);
+  a45=(a48*a45);
+  a45=(a45*a15);
+  a36=(a36+a45);
+  a45=(a36*a18);
+  a12=(a12*a50);
+  a08=(a08*a13);
+  a12=(a12+a08);
+  a48=casadi_sq(a48);
+  a48=(a15*a48);
+  a12=(a12-a48);
+  a41=casadi_sq(a41);
+  a41=(a15*a41);
+  a12=(a12-a41);
+  a41=(a12*a17);
+  a45=(a45+a41);
+  a41=(a30*a23);
+  a48=(a02*a41);
+  a45=(a45+a48);
+  a33=(a33*a23);
+  a45=(a45-a33);
+  a45=(a45*a32);
+  a23=(a45*a23);
+  a47=(a47-a23);
+  a02=(a02*a04);
+  a47=(a47-a02);
+  a45=(a45*a18);
+  a12=(a12*a18);
+  a36=(a36*a17);
+  a12=(a12-a36);
+  a27=(a27*a26);
+  a12=(a12-a27);
+  a30=(a30*a41);
+  a12=(a12-a30);
+  a12=(a12*a32);
+  a12=(a12*a17);
+  a45=(a45-a12);
+  a45=(a45*a15);
+  a45=(a47-a45);
+  a20=(a20+a45);
+  if (res[0]!=0) res[0][1]=a20;
+  if (res[0]!=0) res[0][2]=a47;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_task_fntsm_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f16(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_task_fntsm_torque_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_task_fntsm_torque_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_task_fntsm_torque_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void qianjiang3_casadi_task_fntsm_torque_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int qianjiang3_casadi_task_fntsm_torque_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int qianjiang3_casadi_task_fntsm_torque_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real qianjiang3_casadi_task_fntsm_torque_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* qianjiang3_casadi_task_fntsm_torque_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "x_ref";
+    case 3: return "xd_ref";
+    case 4: return "xdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* qianjiang3_casadi_task_fntsm_torque_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_task_fntsm_torque_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s0;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    case 5: return casadi_s3;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* qianjiang3_casadi_task_fntsm_torque_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_task_fntsm_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int qianjiang3_casadi_task_fntsm_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* qianjiang3_casadi_regressor_impl:(q[3],qd[3],qdd[3],p[20])->(Y[90]) */
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33;
@@ -4360,7 +5010,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_regressor_impl_checkout(void) {
@@ -4437,7 +5087,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_regressor_impl_work_bytes(casadi_int 
 }
 
 /* qianjiang3_casadi_standard_parameters_impl:(p[20])->(pi[30]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=arg[0]? arg[0][4] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -4504,7 +5154,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_standard_parameters_impl_checkout(void) {
@@ -4575,7 +5225,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_standard_parameters_impl_work_bytes(c
 }
 
 /* qianjiang3_casadi_base_regressor_impl:(q[3],qd[3],qdd[3],p[20])->(Y1[45]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
@@ -4791,7 +5441,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_regressor_impl_checkout(void) {
@@ -4868,7 +5518,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_regressor_impl_work_bytes(casadi
 }
 
 /* qianjiang3_casadi_base_parameters_impl:(pi[30],p[20])->(pi_b[15]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=arg[0]? arg[0][9] : 0;
   a1=arg[0]? arg[0][19] : 0;
@@ -4928,7 +5578,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_parameters_impl_checkout(void) {
@@ -5001,7 +5651,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_parameters_impl_work_bytes(casad
 }
 
 /* qianjiang3_casadi_passivity_regressor_impl:(q[3],qd[3],qd_r[3],qdd_r[3],p[20])->(Y_r[90]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -5339,7 +5989,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_passivity_regressor_impl_checkout(void) {
@@ -5418,7 +6068,7 @@ CASADI_SYMBOL_EXPORT int qianjiang3_casadi_passivity_regressor_impl_work_bytes(c
 }
 
 /* qianjiang3_casadi_base_passivity_regressor_impl:(q[3],qd[3],qd_r[3],qdd_r[3],p[20])->(Y_r1[45]) */
-static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -5679,7 +6329,7 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f21(arg, res, iw, w, mem);
+  return casadi_f22(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int qianjiang3_casadi_base_passivity_regressor_impl_checkout(void) {

@@ -2074,6 +2074,144 @@ PyDoc_STRVAR(kg_doc_jacobian_dot_qd,
     "ndarray\n"
     "    float64 array of shape batch + (6,) (``out`` if given).\n");
 
+/* task_fntsm_torque -> qianjiang3_task_fntsm_torque */
+static const char *const kg_names_task_fntsm_torque[] = {
+    "q",
+    "qd",
+    "x_ref",
+    "xd_ref",
+    "xdd_ref",
+    "gains",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_task_fntsm_torque[] = {
+    3,
+    3,
+    3,
+    3,
+    3,
+    17,
+    20,
+    0
+};
+static const npy_intp kg_oshape_task_fntsm_torque[] = {
+    3,
+    0
+};
+static const kg_func kg_desc_task_fntsm_torque = {
+    "task_fntsm_torque",
+    7,
+    6,
+    kg_names_task_fntsm_torque,
+    kg_sizes_task_fntsm_torque,
+    1,
+    kg_oshape_task_fntsm_torque,
+    3,
+    6,
+    kg_param_defaults,
+    20,
+    kg_param_names,
+    "q, qd, x_ref, xd_ref, xdd_ref, gains, d1, a1, l1, l2, m1, m2, m3, r1, r2, r3, I1xx, I1yy, I1zz, I2xx, I2yy, I2zz, I3xx, I3yy, I3zz, g, p, out, threads"
+};
+KG_FUNCTION_SIMD(task_fntsm_torque, qianjiang3_task_fntsm_torque, qianjiang3_task_fntsm_torque_simd, 7, x[0], x[1], x[2], x[3], x[4], x[5], x[6], o)
+PyDoc_STRVAR(kg_doc_task_fntsm_torque,
+    "task_fntsm_torque($module, q, qd, x_ref, xd_ref, xdd_ref, gains, *, "
+    "d1=0.45, "
+    "a1=0.15, "
+    "l1=0.55, "
+    "l2=0.6, "
+    "m1=25.0, "
+    "m2=15.0, "
+    "m3=10.0, "
+    "r1=0.25, "
+    "r2=0.275, "
+    "r3=0.3, "
+    "I1xx=0.55, "
+    "I1yy=0.55, "
+    "I1zz=0.3, "
+    "I2xx=0.4, "
+    "I2yy=0.4, "
+    "I2zz=0.05, "
+    "I3xx=0.3, "
+    "I3yy=0.3, "
+    "I3zz=0.03, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Task-space FNTSM torque on the tool origin x (world frame): tau = M qdd_cmd + C qd + G, qdd_cmd = J+ (a - Jdot qd) - (I - J+ J) k_n qd, J+ = J^T (J J^T + lambda^2 I)^-1, a = xdd_ref + u + K sw(s), s = e1 + beta sig(e1)^r + c sig(e2)^(p/q), u = (q/p) c^-1 (1 + r beta |e1|^(r-1)) sig(e2)^(2-p/q), e1 = x_ref - x, e2 = xd_ref - J qd.\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (3,) or (..., 3)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (3,) or (..., 3)\n"
+    "    joint velocities\n"
+    "x_ref : array_like, shape (3,) or (..., 3)\n"
+    "    reference tool position, world frame [m]\n"
+    "xd_ref : array_like, shape (3,) or (..., 3)\n"
+    "    reference tool velocity [m/s]\n"
+    "xdd_ref : array_like, shape (3,) or (..., 3)\n"
+    "    reference tool acceleration [m/s^2]\n"
+    "gains : array_like, shape (17,) or (..., 17)\n"
+    "    gains [c (3), beta (3), k (3), phi (3), p, q, r, damping, null_damping]; phi <= 0: sgn(s), phi > 0: sat(s/phi); damping lambda >= 0 [m], null_damping k_n >= 0 [1/s]\n"
+    "d1 : float, default 0.45\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "a1 : float, default 0.15\n"
+    "    Runtime parameter 1 (p[1]), keyword-only.\n"
+    "l1 : float, default 0.55\n"
+    "    Runtime parameter 2 (p[2]), keyword-only.\n"
+    "l2 : float, default 0.6\n"
+    "    Runtime parameter 3 (p[3]), keyword-only.\n"
+    "m1 : float, default 25.0\n"
+    "    Runtime parameter 4 (p[4]), keyword-only.\n"
+    "m2 : float, default 15.0\n"
+    "    Runtime parameter 5 (p[5]), keyword-only.\n"
+    "m3 : float, default 10.0\n"
+    "    Runtime parameter 6 (p[6]), keyword-only.\n"
+    "r1 : float, default 0.25\n"
+    "    Runtime parameter 7 (p[7]), keyword-only.\n"
+    "r2 : float, default 0.275\n"
+    "    Runtime parameter 8 (p[8]), keyword-only.\n"
+    "r3 : float, default 0.3\n"
+    "    Runtime parameter 9 (p[9]), keyword-only.\n"
+    "I1xx : float, default 0.55\n"
+    "    Runtime parameter 10 (p[10]), keyword-only.\n"
+    "I1yy : float, default 0.55\n"
+    "    Runtime parameter 11 (p[11]), keyword-only.\n"
+    "I1zz : float, default 0.3\n"
+    "    Runtime parameter 12 (p[12]), keyword-only.\n"
+    "I2xx : float, default 0.4\n"
+    "    Runtime parameter 13 (p[13]), keyword-only.\n"
+    "I2yy : float, default 0.4\n"
+    "    Runtime parameter 14 (p[14]), keyword-only.\n"
+    "I2zz : float, default 0.05\n"
+    "    Runtime parameter 15 (p[15]), keyword-only.\n"
+    "I3xx : float, default 0.3\n"
+    "    Runtime parameter 16 (p[16]), keyword-only.\n"
+    "I3yy : float, default 0.3\n"
+    "    Runtime parameter 17 (p[17]), keyword-only.\n"
+    "I3zz : float, default 0.03\n"
+    "    Runtime parameter 18 (p[18]), keyword-only.\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 19 (p[19]), keyword-only.\n"
+    "p : array_like, shape (20,) or (..., 20), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (3,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (3,) (``out`` if given).\n");
+
 /* regressor -> qianjiang3_regressor */
 static const char *const kg_names_regressor[] = {
     "q",
@@ -2855,6 +2993,8 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_local_world_aligned},
     {"jacobian_dot_qd", (PyCFunction)(void (*)(void))kg_py_jacobian_dot_qd,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_jacobian_dot_qd},
+    {"task_fntsm_torque", (PyCFunction)(void (*)(void))kg_py_task_fntsm_torque,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_task_fntsm_torque},
     {"regressor", (PyCFunction)(void (*)(void))kg_py_regressor,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_regressor},
     {"standard_parameters", (PyCFunction)(void (*)(void))kg_py_standard_parameters,

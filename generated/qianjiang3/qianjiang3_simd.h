@@ -71,6 +71,7 @@ KG_SIMD_LINK void qianjiang3_jacobian_world_simd(const kg_vd *KG_RESTRICT q, con
 KG_SIMD_LINK void qianjiang3_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void qianjiang3_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void qianjiang3_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void qianjiang3_task_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT x_ref, const kg_vd *KG_RESTRICT xd_ref, const kg_vd *KG_RESTRICT xdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void qianjiang3_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
@@ -82,7 +83,7 @@ KG_SIMD_LINK void qianjiang3_base_passivity_regressor_simd(const kg_vd *KG_RESTR
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void qianjiang3_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -326,7 +327,7 @@ KG_SIMD_LINK void qianjiang3_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, co
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void qianjiang3_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -603,7 +604,7 @@ KG_SIMD_LINK void qianjiang3_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, c
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T. */
 KG_SIMD_LINK void qianjiang3_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -774,7 +775,7 @@ KG_SIMD_LINK void qianjiang3_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, c
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
 KG_SIMD_LINK void qianjiang3_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -894,7 +895,7 @@ KG_SIMD_LINK void qianjiang3_passivity_torque_simd(const kg_vd *KG_RESTRICT q, c
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. */
 KG_SIMD_LINK void qianjiang3_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1099,7 +1100,7 @@ KG_SIMD_LINK void qianjiang3_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. */
 KG_SIMD_LINK void qianjiang3_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1315,7 +1316,7 @@ KG_SIMD_LINK void qianjiang3_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. */
 KG_SIMD_LINK void qianjiang3_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1469,7 +1470,7 @@ KG_SIMD_LINK void qianjiang3_computed_torque_simd(const kg_vd *KG_RESTRICT q, co
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused). */
 KG_SIMD_LINK void qianjiang3_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1530,7 +1531,7 @@ KG_SIMD_LINK void qianjiang3_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const k
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void qianjiang3_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1631,7 +1632,7 @@ KG_SIMD_LINK void qianjiang3_jacobian_world_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void qianjiang3_jacobian_local_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1711,7 +1712,7 @@ KG_SIMD_LINK void qianjiang3_jacobian_local_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void qianjiang3_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1776,7 +1777,7 @@ KG_SIMD_LINK void qianjiang3_jacobian_local_world_aligned_simd(const kg_vd *KG_R
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void qianjiang3_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1844,7 +1845,273 @@ KG_SIMD_LINK void qianjiang3_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, co
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
+/* Task-space FNTSM torque on the tool origin x (world frame): tau = M qdd_cmd + C qd + G, qdd_cmd = J+ (a - Jdot qd) - (I - J+ J) k_n qd, J+ = J^T (J J^T + lambda^2 I)^-1, a = xdd_ref + u + K sw(s), s = e1 + beta sig(e1)^r + c sig(e2)^(p/q), u = (q/p) c^-1 (1 + r beta |e1|^(r-1)) sig(e2)^(2-p/q), e1 = x_ref - x, e2 = xd_ref - J qd. */
+KG_SIMD_LINK void qianjiang3_task_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT x_ref, const kg_vd *KG_RESTRICT xd_ref, const kg_vd *KG_RESTRICT xdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd x_ref1 = x_ref[0];
+    const kg_vd x_ref2 = x_ref[1];
+    const kg_vd x_ref3 = x_ref[2];
+    const kg_vd xd_ref1 = xd_ref[0];
+    const kg_vd xd_ref2 = xd_ref[1];
+    const kg_vd xd_ref3 = xd_ref[2];
+    const kg_vd xdd_ref1 = xdd_ref[0];
+    const kg_vd xdd_ref2 = xdd_ref[1];
+    const kg_vd xdd_ref3 = xdd_ref[2];
+    const kg_vd tgain_c1 = gains[0];
+    const kg_vd tgain_c2 = gains[1];
+    const kg_vd tgain_c3 = gains[2];
+    const kg_vd tgain_beta1 = gains[3];
+    const kg_vd tgain_beta2 = gains[4];
+    const kg_vd tgain_beta3 = gains[5];
+    const kg_vd tgain_k1 = gains[6];
+    const kg_vd tgain_k2 = gains[7];
+    const kg_vd tgain_k3 = gains[8];
+    const kg_vd tgain_phi1 = gains[9];
+    const kg_vd tgain_phi2 = gains[10];
+    const kg_vd tgain_phi3 = gains[11];
+    const kg_vd tgain_p = gains[12];
+    const kg_vd tgain_q = gains[13];
+    const kg_vd tgain_r = gains[14];
+    const kg_vd tgain_damping = gains[15];
+    const kg_vd tgain_null_damping = gains[16];
+    const kg_vd d1 = p[0];
+    const kg_vd a1 = p[1];
+    const kg_vd l1 = p[2];
+    const kg_vd l2 = p[3];
+    const kg_vd m2 = p[5];
+    const kg_vd m3 = p[6];
+    const kg_vd r2 = p[8];
+    const kg_vd r3 = p[9];
+    const kg_vd I1zz = p[12];
+    const kg_vd I2xx = p[13];
+    const kg_vd I2yy = p[14];
+    const kg_vd I2zz = p[15];
+    const kg_vd I3xx = p[16];
+    const kg_vd I3yy = p[17];
+    const kg_vd I3zz = p[18];
+    const kg_vd g = p[19];
+    kg_vd s_q1, c_q1;
+    kg_vsincos(q1, &s_q1, &c_q1);
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    const kg_vd _tk0 = -c_q2*s_q1;
+    const kg_vd _tk1 = s_q1*s_q2;
+    const kg_vd _tk2 = c_q1*c_q2;
+    const kg_vd _tk3 = -c_q1*s_q2;
+    const kg_vd _tk4 = -a1*s_q1;
+    const kg_vd _tk5 = a1*c_q1;
+    const kg_vd _tk6 = _tk0*c_q3 + _tk1*s_q3;
+    const kg_vd _tk7 = _tk1*c_q3 - _tk0*s_q3;
+    const kg_vd _tk8 = _tk2*c_q3 + _tk3*s_q3;
+    const kg_vd _tk9 = _tk3*c_q3 - _tk2*s_q3;
+    const kg_vd _tk10 = c_q2*s_q3 + c_q3*s_q2;
+    const kg_vd _tk11 = c_q2*c_q3 - s_q2*s_q3;
+    const kg_vd _tk12 = _tk4 + _tk1*l1;
+    const kg_vd _tk13 = _tk5 + _tk3*l1;
+    const kg_vd _tk14 = d1 + c_q2*l1;
+    const kg_vd _tk15 = _tk12 + _tk7*l2;
+    const kg_vd _tk16 = _tk13 + _tk9*l2;
+    const kg_vd _tk17 = _tk14 + _tk11*l2;
+    const kg_vd _tk21 = _tk15 - _tk4;
+    const kg_vd _tk22 = _tk16 - _tk5;
+    const kg_vd _tk23 = _tk17 - d1;
+    const kg_vd _tk24 = _tk23*s_q1;
+    const kg_vd _tk25 = -_tk23*c_q1;
+    const kg_vd _tk26 = _tk22*c_q1 - _tk21*s_q1;
+    const kg_vd _tk36 = _tk15 - _tk12;
+    const kg_vd _tk37 = _tk16 - _tk13;
+    const kg_vd _tk38 = _tk17 - _tk14;
+    const kg_vd _tk39 = _tk38*s_q1;
+    const kg_vd _tk40 = -_tk38*c_q1;
+    const kg_vd _tk41 = _tk37*c_q1 - _tk36*s_q1;
+    const kg_vd _t0 = qd1*s_q2;
+    const kg_vd _tk48 = _t0;
+    const kg_vd _t1 = c_q2*qd1;
+    const kg_vd _tk49 = _t1;
+    const kg_vd _tk50 = -a1*qd1;
+    const kg_vd _tk51 = _tk49*qd2;
+    const kg_vd _tk52 = -_tk48*qd2;
+    const kg_vd _tk53 = _tk48*c_q3 + _tk49*s_q3;
+    const kg_vd _tk54 = _tk49*c_q3 - _tk48*s_q3;
+    const kg_vd _tk55 = _tk50 + _tk48*l1;
+    const kg_vd _t2 = l1*qd2;
+    const kg_vd _tk56 = -_t2*c_q3;
+    const kg_vd _tk57 = _t2*s_q3;
+    const kg_vd _tk58 = _tk51*c_q3 + _tk52*s_q3;
+    const kg_vd _tk60 = _tk51*l1;
+    const kg_vd _t3 = qd2 + qd3;
+    const kg_vd _tk61 = _t3;
+    const kg_vd _tk62 = _tk58 + _tk54*qd3;
+    const kg_vd _tk64 = _tk57*qd3;
+    const kg_vd _tk65 = -_tk56*qd3;
+    const kg_vd _tk66 = _tk55 + _tk53*l2;
+    const kg_vd _tk67 = _tk56 - _tk61*l2;
+    const kg_vd _tk68 = _tk60 + _tk53*_tk57 + _tk62*l2 - _tk54*_tk67;
+    const kg_vd _tk69 = _tk64 + _tk54*_tk66 - _tk57*_tk61;
+    const kg_vd _tk70 = _tk65 + _tk61*_tk67 - _tk53*_tk66;
+    const kg_vd _tk74 = _tk6*_tk69 + _tk68*c_q1 + _tk7*_tk70;
+    const kg_vd _tk75 = _tk68*s_q1 + _tk69*_tk8 + _tk70*_tk9;
+    const kg_vd _tk76 = _tk10*_tk69 + _tk11*_tk70;
+    const kg_vd _tc0 = tgain_p/tgain_q;
+    const kg_vd _tc1 = tgain_q/tgain_p;
+    const kg_vd _tc2 = -1 + _tc0;
+    const kg_vd _tc3 = -1 + tgain_r;
+    const kg_vd _tc4 = _tk24*qd2 + _tk39*qd3 - _tk16*qd1;
+    const kg_vd _tc5 = x_ref1 - _tk15;
+    const kg_vd _tc6 = xd_ref1 - _tc4;
+    const kg_vd _tc7 = kg_vfabs(_tc6);
+    const kg_vd _tc8 = kg_vpow(_tc7, _tc2);
+    const kg_vd _tc9 = kg_vpow(kg_vfabs(_tc5), _tc3);
+    const kg_vd _t4 = _tc9*tgain_beta1;
+    const kg_vd _tc10 = _tc5 + _t4*_tc5 + _tc6*_tc8*tgain_c1;
+    const kg_vd _t5 = kg_vsign(tgain_phi1);
+    const kg_vd _tc11 = (1.0/2.0)*_t5 + (1.0/2.0)*_t5*_t5;
+    const kg_vd _tc12 = 1 - _tc11;
+    const kg_vd _tc13 = _tc12 + _tc11*tgain_phi1;
+    const kg_vd _t6 = _tc10/_tc13;
+    const kg_vd _t7 = kg_vfabs(_t6);
+    const kg_vd _tc14 = _tc12*kg_vsign(_tc10) + 2*_t6*_tc11/(1 + _t7 + kg_vfabs(_t7 - 1));
+    const kg_vd _tc15 = xdd_ref1 + _tc14*tgain_k1 + _tc1*_tc7*(1 + _t4*tgain_r)*kg_vsign(_tc6)/(tgain_c1*(1 + _tc8 - kg_vsign(_tc7)));
+    const kg_vd _tc16 = _tc15 - _tk74 + _tc4*tgain_null_damping;
+    const kg_vd _tc17 = _tk15*qd1 + _tk25*qd2 + _tk40*qd3;
+    const kg_vd _tc18 = x_ref2 - _tk16;
+    const kg_vd _tc19 = xd_ref2 - _tc17;
+    const kg_vd _tc20 = kg_vfabs(_tc19);
+    const kg_vd _tc21 = kg_vpow(_tc20, _tc2);
+    const kg_vd _tc22 = kg_vpow(kg_vfabs(_tc18), _tc3);
+    const kg_vd _t8 = _tc22*tgain_beta2;
+    const kg_vd _tc23 = _tc18 + _t8*_tc18 + _tc19*_tc21*tgain_c2;
+    const kg_vd _t9 = kg_vsign(tgain_phi2);
+    const kg_vd _tc24 = (1.0/2.0)*_t9 + (1.0/2.0)*_t9*_t9;
+    const kg_vd _tc25 = 1 - _tc24;
+    const kg_vd _tc26 = _tc25 + _tc24*tgain_phi2;
+    const kg_vd _t10 = _tc23/_tc26;
+    const kg_vd _t11 = kg_vfabs(_t10);
+    const kg_vd _tc27 = _tc25*kg_vsign(_tc23) + 2*_t10*_tc24/(1 + _t11 + kg_vfabs(_t11 - 1));
+    const kg_vd _tc28 = xdd_ref2 + _tc27*tgain_k2 + _tc1*_tc20*(1 + _t8*tgain_r)*kg_vsign(_tc19)/(tgain_c2*(1 + _tc21 - kg_vsign(_tc20)));
+    const kg_vd _tc29 = _tc28 - _tk75 + _tc17*tgain_null_damping;
+    const kg_vd _tc30 = _tk26*qd2 + _tk41*qd3;
+    const kg_vd _tc31 = x_ref3 - _tk17;
+    const kg_vd _tc32 = xd_ref3 - _tc30;
+    const kg_vd _tc33 = kg_vfabs(_tc32);
+    const kg_vd _tc34 = kg_vpow(_tc33, _tc2);
+    const kg_vd _tc35 = kg_vpow(kg_vfabs(_tc31), _tc3);
+    const kg_vd _t12 = _tc35*tgain_beta3;
+    const kg_vd _tc36 = _tc31 + _t12*_tc31 + _tc32*_tc34*tgain_c3;
+    const kg_vd _t13 = kg_vsign(tgain_phi3);
+    const kg_vd _tc37 = (1.0/2.0)*_t13 + (1.0/2.0)*_t13*_t13;
+    const kg_vd _tc38 = 1 - _tc37;
+    const kg_vd _tc39 = _tc38 + _tc37*tgain_phi3;
+    const kg_vd _t14 = _tc36/_tc39;
+    const kg_vd _t15 = kg_vfabs(_t14);
+    const kg_vd _tc40 = _tc38*kg_vsign(_tc36) + 2*_t14*_tc37/(1 + _t15 + kg_vfabs(_t15 - 1));
+    const kg_vd _tc41 = xdd_ref3 + _tc40*tgain_k3 + _tc1*_tc33*(1 + _t12*tgain_r)*kg_vsign(_tc32)/(tgain_c3*(1 + _tc34 - kg_vsign(_tc33)));
+    const kg_vd _tc42 = _tc41 - _tk76 + _tc30*tgain_null_damping;
+    const kg_vd _tc43 = tgain_damping*tgain_damping;
+    const kg_vd _tc44 = _tc43 + _tk16*_tk16 + _tk24*_tk24 + _tk39*_tk39;
+    const kg_vd _tc45 = _tk24*_tk25 + _tk39*_tk40 - _tk15*_tk16;
+    const kg_vd _tc46 = _tk24*_tk26 + _tk39*_tk41;
+    const kg_vd _tc47 = _tc43 + _tk15*_tk15 + _tk25*_tk25 + _tk40*_tk40;
+    const kg_vd _tc48 = _tk25*_tk26 + _tk40*_tk41;
+    const kg_vd _tc49 = _tc43 + _tk26*_tk26 + _tk41*_tk41;
+    const kg_vd _tc50 = 1.0/_tc44;
+    const kg_vd _tc51 = _tc45*_tc50;
+    const kg_vd _tc52 = _tc46*_tc50;
+    const kg_vd _tc53 = _tc47 - _tc44*_tc51*_tc51;
+    const kg_vd _tc54 = 1.0/_tc53;
+    const kg_vd _tc55 = _tc54*(_tc48 - _tc44*_tc51*_tc52);
+    const kg_vd _tc56 = _tc49 - _tc44*_tc52*_tc52 - _tc53*_tc55*_tc55;
+    const kg_vd _tc57 = 1.0/_tc56;
+    const kg_vd _tc58 = _tc29 - _tc16*_tc51;
+    const kg_vd _tc59 = _tc42 - _tc16*_tc52 - _tc55*_tc58;
+    const kg_vd _tc60 = _tc57*_tc59;
+    const kg_vd _tc61 = _tc54*_tc58 - _tc55*_tc60;
+    const kg_vd _tc62 = _tc16*_tc50 - _tc51*_tc61 - _tc52*_tc60;
+    const kg_vd _tc63 = _tc61*_tk15 - _tc62*_tk16 - qd1*tgain_null_damping;
+    const kg_vd _tc64 = _tc60*_tk26 + _tc61*_tk25 + _tc62*_tk24 - qd2*tgain_null_damping;
+    const kg_vd _tc65 = _tc60*_tk41 + _tc61*_tk40 + _tc62*_tk39 - qd3*tgain_null_damping;
+    const kg_vd qdd1 = _tc63;
+    const kg_vd qdd2 = _tc64;
+    const kg_vd qdd3 = _tc65;
+    const kg_vd _r52 = -a1*qd1*qd1;
+    const kg_vd _r53 = _r52*c_q2 + g*s_q2;
+    const kg_vd _r54 = c_q2*g - _r52*s_q2;
+    const kg_vd _r55 = _t0;
+    const kg_vd _r56 = _t1;
+    const kg_vd _r59 = _r55*r2;
+    const kg_vd _r60 = -qd2*r2;
+    const kg_vd _r67 = I2xx*qd2;
+    const kg_vd _r68 = I2yy*_r55;
+    const kg_vd _r69 = I2zz*_r56;
+    const kg_vd _r75 = _r54 - l1*_r55*_r55 - l1*qd2*qd2;
+    const kg_vd _r78 = _r55*c_q3 + _r56*s_q3;
+    const kg_vd _r79 = _r56*c_q3 - _r55*s_q3;
+    const kg_vd _r82 = _t3;
+    const kg_vd _r85 = _r78*r3;
+    const kg_vd _r86 = -_r82*r3;
+    const kg_vd _r93 = I3xx*_r82;
+    const kg_vd _r94 = I3yy*_r78;
+    const kg_vd _r95 = I3zz*_r79;
+    const kg_vd _r119 = I1zz*qdd1;
+    const kg_vd _r120 = -a1*qdd1;
+    const kg_vd _r121 = qdd1*s_q2;
+    const kg_vd _r122 = c_q2*qdd1;
+    const kg_vd _t16 = _r56*qd2;
+    const kg_vd _r123 = _r121 + _t16;
+    const kg_vd _r124 = _r122 - _r55*qd2;
+    const kg_vd _r125 = _r120 + _r123*r2 - _r56*_r60;
+    const kg_vd _r126 = _r53 + _r56*_r59 - qdd2*r2;
+    const kg_vd _r127 = _r125*m2;
+    const kg_vd _r128 = _r126*m2;
+    const kg_vd _r129 = I2xx*qdd2 + _r55*_r69 - _r128*r2 - _r56*_r68;
+    const kg_vd _r130 = I2yy*_r123 + _r127*r2 + _r56*_r67 - _r69*qd2;
+    const kg_vd _r131 = I2zz*_r124 + _r68*qd2 - _r55*_r67;
+    const kg_vd _r132 = _r120 + _r123*l1 + _t16*l1;
+    const kg_vd _r133 = _r53 - l1*qdd2 + _r55*_r56*l1;
+    const kg_vd _r134 = _r133*c_q3 + _r75*s_q3;
+    const kg_vd _r135 = _r75*c_q3 - _r133*s_q3;
+    const kg_vd _r136 = _r123*c_q3 + _r124*s_q3;
+    const kg_vd _r137 = _r124*c_q3 - _r123*s_q3;
+    const kg_vd _r138 = qdd2 + qdd3;
+    const kg_vd _r139 = _r136 + _r79*qd3;
+    const kg_vd _r140 = _r137 - _r78*qd3;
+    const kg_vd _r141 = _r132 + _r139*r3 - _r79*_r86;
+    const kg_vd _r142 = _r134 + _r79*_r85 - _r138*r3;
+    const kg_vd _r143 = _r135 + _r82*_r86 - _r78*_r85;
+    const kg_vd _r144 = _r141*m3;
+    const kg_vd _r145 = _r142*m3;
+    const kg_vd _r146 = _r143*m3;
+    const kg_vd _r147 = I3xx*_r138 + _r78*_r95 - _r145*r3 - _r79*_r94;
+    const kg_vd _r148 = I3yy*_r139 + _r144*r3 + _r79*_r93 - _r82*_r95;
+    const kg_vd _r149 = I3zz*_r140 + _r82*_r94 - _r78*_r93;
+    const kg_vd _r150 = _r145*c_q3 - _r146*s_q3;
+    const kg_vd _r152 = _r148*c_q3 - _r149*s_q3;
+    const kg_vd _r153 = _r148*s_q3 + _r149*c_q3;
+    const kg_vd _r154 = _r147 - _r150*l1;
+    const kg_vd _r155 = _r152 + _r144*l1;
+    const kg_vd _r156 = _r129 + _r154;
+    const kg_vd _r157 = _r130 + _r155;
+    const kg_vd _r158 = _r131 + _r153;
+    const kg_vd _r159 = _r127 + _r144;
+    const kg_vd _r165 = _r157*s_q2 + _r158*c_q2;
+    const kg_vd _r168 = _r165 - _r159*a1;
+    const kg_vd _r169 = _r119 + _r168;
+    out[0] = _r169;
+    out[1] = _r156;
+    out[2] = _r147;
+}
+#endif
+
+#if KG_SIMD_DEFINES(0)
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2039,7 +2306,7 @@ KG_SIMD_LINK void qianjiang3_regressor_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Standard parameters pi of the description (30): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void qianjiang3_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2094,7 +2361,7 @@ KG_SIMD_LINK void qianjiang3_standard_parameters_simd(const kg_vd *KG_RESTRICT p
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Base regressor Y1 (15 independent columns of Y, rank tolerance 1.3e-14): tau = Y1 pi_b. */
 KG_SIMD_LINK void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2239,7 +2506,7 @@ KG_SIMD_LINK void qianjiang3_base_regressor_simd(const kg_vd *KG_RESTRICT q, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Base parameters pi_b = pi1 + K pi2 (15 of 30; K exact). */
 KG_SIMD_LINK void qianjiang3_base_parameters_simd(const kg_vd *KG_RESTRICT pi, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2285,7 +2552,7 @@ KG_SIMD_LINK void qianjiang3_base_parameters_simd(const kg_vd *KG_RESTRICT pi, c
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void qianjiang3_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2508,7 +2775,7 @@ KG_SIMD_LINK void qianjiang3_passivity_regressor_simd(const kg_vd *KG_RESTRICT q
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Base passivity regressor Y_r1 (15 columns of Y_r, base_regressor's): M qdd_r + C qd_r + G + tau_f = Y_r1 pi_b. */
 KG_SIMD_LINK void qianjiang3_base_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {

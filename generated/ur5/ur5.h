@@ -159,6 +159,18 @@ void ur5_jacobian_local_world_aligned(const double *KG_RESTRICT q, double *KG_RE
  * Operations: 348. */
 void ur5_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
+/* Task-space FNTSM torque on the tool origin x (world frame): tau = M qdd_cmd + C qd + G, qdd_cmd = J+ (a - Jdot qd) - (I - J+ J) k_n qd, J+ = J^T (J J^T + lambda^2 I)^-1, a = xdd_ref + u + K sw(s), s = e1 + beta sig(e1)^r + c sig(e2)^(p/q), u = (q/p) c^-1 (1 + r beta |e1|^(r-1)) sig(e2)^(2-p/q), e1 = x_ref - x, e2 = xd_ref - J qd.
+ *   q[6]: joint positions [rad or m]
+ *   qd[6]: joint velocities
+ *   x_ref[3]: reference tool position, world frame [m]
+ *   xd_ref[3]: reference tool velocity [m/s]
+ *   xdd_ref[3]: reference tool acceleration [m/s^2]
+ *   gains[17]: gains [c (3), beta (3), k (3), phi (3), p, q, r, damping, null_damping]; phi <= 0: sgn(s), phi > 0: sat(s/phi); damping lambda >= 0 [m], null_damping k_n >= 0 [1/s]
+ *   p[1]: runtime parameters (g)
+ *   out[6]: tau, shape 6
+ * Operations: 1280. */
+void ur5_task_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT x_ref, const double *KG_RESTRICT xd_ref, const double *KG_RESTRICT xdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them.
  *   q[6]: joint positions [rad or m]
  *   qd[6]: joint velocities

@@ -44,6 +44,7 @@ extern "C" {
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f20 CASADI_PREFIX(f20)
 #define casadi_f21 CASADI_PREFIX(f21)
+#define casadi_f22 CASADI_PREFIX(f22)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -54,6 +55,7 @@ extern "C" {
 #define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s10 CASADI_PREFIX(s10)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -61,6 +63,7 @@ extern "C" {
 #define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_s7 CASADI_PREFIX(s7)
 #define casadi_s8 CASADI_PREFIX(s8)
+#define casadi_s9 CASADI_PREFIX(s9)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 
@@ -107,9 +110,11 @@ static const casadi_int casadi_s2[3] = {36, 1, 1};
 static const casadi_int casadi_s3[3] = {29, 1, 1};
 static const casadi_int casadi_s4[3] = {12, 1, 1};
 static const casadi_int casadi_s5[3] = {16, 1, 1};
-static const casadi_int casadi_s6[3] = {360, 1, 1};
-static const casadi_int casadi_s7[3] = {60, 1, 1};
-static const casadi_int casadi_s8[3] = {216, 1, 1};
+static const casadi_int casadi_s6[3] = {3, 1, 1};
+static const casadi_int casadi_s7[3] = {17, 1, 1};
+static const casadi_int casadi_s8[3] = {360, 1, 1};
+static const casadi_int casadi_s9[3] = {60, 1, 1};
+static const casadi_int casadi_s10[3] = {216, 1, 1};
 
 /* ur5_casadi_mass_matrix_impl:(q[6],p)->(M[36]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -8745,8 +8750,1300 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_jacobian_dot_qd_impl_work_bytes(casadi_int *
   return 0;
 }
 
-/* ur5_casadi_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y[360]) */
+/* ur5_casadi_task_fntsm_torque_impl:(q[6],qd[6],x_ref[3],xd_ref[3],xdd_ref[3],gains[17],p)->(tau[6]) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83;
+  casadi_real a84, a85, a86, a87, a88, a89, a90, a91, a92, a93, a94, a95;
+  casadi_real a96, a97, a98, a99;
+  a00=6.6600000000000001e-03;
+  a01=arg[4]? arg[4][1] : 0;
+  a02=1.;
+  a03=5.0000000000000000e-01;
+  a04=arg[5]? arg[5][10] : 0;
+  a05=casadi_sign(a04);
+  a06=(a03*a05);
+  a05=casadi_sq(a05);
+  a05=(a03*a05);
+  a06=(a06+a05);
+  a05=(a02-a06);
+  a07=arg[2]? arg[2][1] : 0;
+  a08=1.3585000000000000e-01;
+  a09=arg[0]? arg[0][0] : 0;
+  a10=cos(a09);
+  a08=(a08*a10);
+  a11=4.2499999999999999e-01;
+  a12=arg[0]? arg[0][1] : 0;
+  a13=cos(a12);
+  a09=sin(a09);
+  a14=(a13*a09);
+  a15=(a11*a14);
+  a15=(a08+a15);
+  a16=-1.1970000000000000e-01;
+  a17=(a16*a10);
+  a15=(a15+a17);
+  a17=3.9225000000000004e-01;
+  a18=arg[0]? arg[0][2] : 0;
+  a19=cos(a18);
+  a20=(a14*a19);
+  a12=sin(a12);
+  a21=(a09*a12);
+  a18=sin(a18);
+  a22=(a21*a18);
+  a20=(a20-a22);
+  a22=(a17*a20);
+  a22=(a15+a22);
+  a23=9.2999999999999999e-02;
+  a24=(a23*a10);
+  a24=(a22+a24);
+  a25=-9.4649999999999998e-02;
+  a26=arg[0]? arg[0][3] : 0;
+  a27=sin(a26);
+  a28=(a20*a27);
+  a14=(a14*a18);
+  a21=(a21*a19);
+  a14=(a14+a21);
+  a26=cos(a26);
+  a21=(a14*a26);
+  a28=(a28+a21);
+  a21=(a25*a28);
+  a21=(a24+a21);
+  a29=8.2300000000000012e-02;
+  a20=(a20*a26);
+  a14=(a14*a27);
+  a20=(a20-a14);
+  a14=arg[0]? arg[0][4] : 0;
+  a30=sin(a14);
+  a31=(a20*a30);
+  a14=cos(a14);
+  a32=(a10*a14);
+  a31=(a31+a32);
+  a32=(a29*a31);
+  a21=(a21+a32);
+  a07=(a07-a21);
+  a33=casadi_fabs(a07);
+  a34=-1.;
+  a35=arg[5]? arg[5][14] : 0;
+  a36=(a34+a35);
+  a33=pow(a33,a36);
+  a37=arg[5]? arg[5][4] : 0;
+  a33=(a33*a37);
+  a37=(a33*a07);
+  a07=(a07+a37);
+  a37=arg[3]? arg[3][1] : 0;
+  a38=-1.3585000000000000e-01;
+  a39=(a38*a09);
+  a40=1.1970000000000000e-01;
+  a41=(a40*a09);
+  a41=(a39+a41);
+  a42=(a10*a13);
+  a43=(a11*a42);
+  a41=(a41+a43);
+  a43=(a42*a19);
+  a44=(a10*a12);
+  a45=(a44*a18);
+  a43=(a43-a45);
+  a45=(a17*a43);
+  a45=(a41+a45);
+  a46=-9.2999999999999999e-02;
+  a47=(a46*a09);
+  a47=(a45+a47);
+  a48=(a43*a27);
+  a42=(a42*a18);
+  a44=(a44*a19);
+  a42=(a42+a44);
+  a44=(a42*a26);
+  a48=(a48+a44);
+  a44=(a25*a48);
+  a44=(a47+a44);
+  a43=(a43*a26);
+  a42=(a42*a27);
+  a43=(a43-a42);
+  a42=(a43*a30);
+  a49=(a14*a09);
+  a42=(a42-a49);
+  a49=(a29*a42);
+  a44=(a44+a49);
+  a50=arg[1]? arg[1][0] : 0;
+  a51=(a44*a50);
+  a52=(a13*a18);
+  a53=(a19*a12);
+  a52=(a52+a53);
+  a53=(a52*a26);
+  a54=(a13*a19);
+  a55=(a12*a18);
+  a54=(a54-a55);
+  a55=(a54*a27);
+  a53=(a53+a55);
+  a55=(a53*a30);
+  a56=(a49*a55);
+  a57=8.9159000000000002e-02;
+  a58=-4.2499999999999999e-01;
+  a59=(a58*a12);
+  a57=(a57+a59);
+  a59=(a17*a52);
+  a59=(a57-a59);
+  a54=(a54*a26);
+  a52=(a52*a27);
+  a54=(a54-a52);
+  a52=(a25*a54);
+  a52=(a59+a52);
+  a60=(a29*a55);
+  a60=(a52-a60);
+  a52=(a60-a52);
+  a61=(a52*a42);
+  a56=(a56+a61);
+  a61=arg[1]? arg[1][5] : 0;
+  a62=(a56*a61);
+  a51=(a51-a62);
+  a62=-8.9159000000000002e-02;
+  a62=(a62+a60);
+  a63=(a62*a09);
+  a64=arg[1]? arg[1][1] : 0;
+  a65=(a63*a64);
+  a51=(a51+a65);
+  a57=(a60-a57);
+  a65=(a57*a09);
+  a66=arg[1]? arg[1][2] : 0;
+  a67=(a65*a66);
+  a51=(a51+a67);
+  a59=(a60-a59);
+  a67=(a59*a09);
+  a68=arg[1]? arg[1][3] : 0;
+  a69=(a67*a68);
+  a51=(a51+a69);
+  a69=(a48*a59);
+  a47=(a44-a47);
+  a70=(a54*a47);
+  a69=(a69-a70);
+  a70=arg[1]? arg[1][4] : 0;
+  a71=(a69*a70);
+  a51=(a51+a71);
+  a37=(a37-a51);
+  a71=casadi_fabs(a37);
+  a72=arg[5]? arg[5][12] : 0;
+  a73=arg[5]? arg[5][13] : 0;
+  a74=(a72/a73);
+  a74=(a34+a74);
+  a75=pow(a71,a74);
+  a76=(a37*a75);
+  a77=arg[5]? arg[5][1] : 0;
+  a76=(a76*a77);
+  a07=(a07+a76);
+  a76=casadi_sign(a07);
+  a76=(a05*a76);
+  a04=(a06*a04);
+  a05=(a05+a04);
+  a07=(a07/a05);
+  a05=(2.*a07);
+  a05=(a05*a06);
+  a07=casadi_fabs(a07);
+  a06=(a02+a07);
+  a07=(a34+a07);
+  a07=casadi_fabs(a07);
+  a06=(a06+a07);
+  a05=(a05/a06);
+  a76=(a76+a05);
+  a05=arg[5]? arg[5][7] : 0;
+  a76=(a76*a05);
+  a01=(a01+a76);
+  a73=(a73/a72);
+  a72=(a73*a71);
+  a72=(a72/a77);
+  a75=(a02+a75);
+  a71=casadi_sign(a71);
+  a75=(a75-a71);
+  a72=(a72/a75);
+  a33=(a33*a35);
+  a33=(a02+a33);
+  a72=(a72*a33);
+  a37=casadi_sign(a37);
+  a72=(a72*a37);
+  a01=(a01+a72);
+  a72=(a50*a12);
+  a37=(a72*a64);
+  a33=(a37*a18);
+  a75=(a13*a50);
+  a71=(a75*a64);
+  a77=(a71*a19);
+  a33=(a33-a77);
+  a77=(a75*a19);
+  a76=(a72*a18);
+  a77=(a77-a76);
+  a76=(a77*a66);
+  a33=(a33-a76);
+  a76=(a33*a27);
+  a05=(a71*a18);
+  a06=(a37*a19);
+  a05=(a05+a06);
+  a06=(a72*a19);
+  a07=(a75*a18);
+  a06=(a06+a07);
+  a07=(a06*a66);
+  a05=(a05+a07);
+  a07=(a05*a26);
+  a76=(a76-a07);
+  a07=(a06*a26);
+  a04=(a77*a27);
+  a07=(a07+a04);
+  a04=(a07*a68);
+  a76=(a76-a04);
+  a04=(a46*a76);
+  a78=(a38*a50);
+  a79=(a78*a12);
+  a80=(a79*a64);
+  a81=(a40*a37);
+  a80=(a80+a81);
+  a81=(a80*a19);
+  a78=(a78*a13);
+  a82=(a78*a64);
+  a71=(a16*a71);
+  a82=(a82-a71);
+  a71=(a82*a18);
+  a81=(a81+a71);
+  a71=(a40*a75);
+  a78=(a78+a71);
+  a71=(a78*a18);
+  a83=(a16*a72);
+  a79=(a79-a83);
+  a83=(a58*a64);
+  a79=(a79+a83);
+  a83=(a79*a19);
+  a71=(a71+a83);
+  a83=(a71*a66);
+  a81=(a81+a83);
+  a83=(a81*a26);
+  a82=(a82*a19);
+  a80=(a80*a18);
+  a82=(a82-a80);
+  a78=(a78*a19);
+  a79=(a79*a18);
+  a78=(a78-a79);
+  a79=(a78*a66);
+  a82=(a82+a79);
+  a79=(a82*a27);
+  a83=(a83+a79);
+  a79=(a78*a27);
+  a80=-3.9225000000000004e-01;
+  a84=(a64+a66);
+  a85=(a80*a84);
+  a71=(a71+a85);
+  a85=(a71*a26);
+  a79=(a79+a85);
+  a85=(a79*a68);
+  a83=(a83+a85);
+  a04=(a04-a83);
+  a83=(a04*a14);
+  a37=(a11*a37);
+  a85=(a17*a05);
+  a37=(a37+a85);
+  a85=(a37*a30);
+  a83=(a83+a85);
+  a85=(a11*a75);
+  a86=(a17*a77);
+  a85=(a85+a86);
+  a86=(a85*a14);
+  a78=(a78*a26);
+  a71=(a71*a27);
+  a78=(a78-a71);
+  a77=(a77*a26);
+  a06=(a06*a27);
+  a77=(a77-a06);
+  a06=(a46*a77);
+  a06=(a78+a06);
+  a71=(a06*a30);
+  a86=(a86+a71);
+  a71=(a86*a70);
+  a83=(a83-a71);
+  a33=(a33*a26);
+  a05=(a05*a27);
+  a33=(a33+a05);
+  a05=(a77*a68);
+  a33=(a33-a05);
+  a05=(a33*a30);
+  a71=(a07*a14);
+  a87=(a84+a68);
+  a88=(a87*a30);
+  a71=(a71+a88);
+  a88=(a71*a70);
+  a05=(a05-a88);
+  a05=(a25*a05);
+  a83=(a83+a05);
+  a05=arg[0]? arg[0][5] : 0;
+  a88=cos(a05);
+  a89=(a83*a88);
+  a82=(a82*a26);
+  a81=(a81*a27);
+  a82=(a82-a81);
+  a78=(a78*a68);
+  a82=(a82+a78);
+  a78=(a23*a33);
+  a82=(a82+a78);
+  a05=sin(a05);
+  a78=(a82*a05);
+  a89=(a89-a78);
+  a78=(a23*a07);
+  a79=(a79-a78);
+  a78=(a79*a88);
+  a06=(a06*a14);
+  a85=(a85*a30);
+  a06=(a06-a85);
+  a87=(a87*a14);
+  a07=(a07*a30);
+  a87=(a87-a07);
+  a07=(a25*a87);
+  a07=(a06+a07);
+  a85=(a07*a05);
+  a78=(a78+a85);
+  a85=(a78*a61);
+  a89=(a89-a85);
+  a85=-8.2300000000000012e-02;
+  a81=(a76*a88);
+  a33=(a33*a14);
+  a90=(a87*a70);
+  a33=(a33-a90);
+  a90=(a33*a05);
+  a81=(a81+a90);
+  a90=(a71*a88);
+  a77=(a77-a70);
+  a91=(a77*a05);
+  a90=(a90+a91);
+  a91=(a90*a61);
+  a81=(a81-a91);
+  a81=(a85*a81);
+  a89=(a89+a81);
+  a87=(a87+a61);
+  a81=(a29*a90);
+  a78=(a78-a81);
+  a81=(a87*a78);
+  a89=(a89+a81);
+  a81=9.4649999999999998e-02;
+  a91=(a81*a71);
+  a86=(a86-a91);
+  a77=(a77*a88);
+  a71=(a71*a05);
+  a77=(a77-a71);
+  a71=(a86*a77);
+  a89=(a89-a71);
+  a20=(a20*a14);
+  a71=(a10*a30);
+  a20=(a20-a71);
+  a71=(a20*a88);
+  a91=(a28*a05);
+  a71=(a71-a91);
+  a71=(a89*a71);
+  a04=(a04*a30);
+  a37=(a37*a14);
+  a04=(a04-a37);
+  a06=(a06*a70);
+  a04=(a04+a06);
+  a06=(a81*a33);
+  a04=(a04+a06);
+  a07=(a07*a88);
+  a79=(a79*a05);
+  a07=(a07-a79);
+  a85=(a85*a77);
+  a85=(a07+a85);
+  a79=(a77*a85);
+  a04=(a04+a79);
+  a78=(a90*a78);
+  a04=(a04+a78);
+  a78=(a04*a31);
+  a71=(a71+a78);
+  a82=(a82*a88);
+  a83=(a83*a05);
+  a82=(a82+a83);
+  a07=(a07*a61);
+  a82=(a82+a07);
+  a33=(a33*a88);
+  a76=(a76*a05);
+  a33=(a33-a76);
+  a77=(a77*a61);
+  a33=(a33-a77);
+  a29=(a29*a33);
+  a82=(a82+a29);
+  a86=(a86*a90);
+  a82=(a82-a86);
+  a87=(a87*a85);
+  a82=(a82-a87);
+  a87=(a28*a88);
+  a20=(a20*a05);
+  a87=(a87+a20);
+  a87=(a82*a87);
+  a71=(a71+a87);
+  a01=(a01-a71);
+  a71=arg[5]? arg[5][16] : 0;
+  a51=(a51*a71);
+  a01=(a01+a51);
+  a51=arg[4]? arg[4][0] : 0;
+  a87=arg[5]? arg[5][9] : 0;
+  a20=casadi_sign(a87);
+  a85=(a03*a20);
+  a20=casadi_sq(a20);
+  a20=(a03*a20);
+  a85=(a85+a20);
+  a20=(a02-a85);
+  a86=arg[2]? arg[2][0] : 0;
+  a86=(a86-a44);
+  a90=casadi_fabs(a86);
+  a90=pow(a90,a36);
+  a29=arg[5]? arg[5][3] : 0;
+  a90=(a90*a29);
+  a29=(a90*a86);
+  a86=(a86+a29);
+  a29=arg[3]? arg[3][0] : 0;
+  a52=(a52*a31);
+  a33=(a32*a55);
+  a52=(a52+a33);
+  a33=(a52*a61);
+  a62=(a62*a10);
+  a77=(a62*a64);
+  a33=(a33+a77);
+  a57=(a57*a10);
+  a77=(a57*a66);
+  a33=(a33+a77);
+  a77=(a59*a10);
+  a76=(a77*a68);
+  a33=(a33+a76);
+  a24=(a21-a24);
+  a76=(a54*a24);
+  a59=(a28*a59);
+  a76=(a76-a59);
+  a59=(a76*a70);
+  a33=(a33+a59);
+  a59=(a21*a50);
+  a33=(a33-a59);
+  a29=(a29-a33);
+  a59=casadi_fabs(a29);
+  a07=pow(a59,a74);
+  a83=(a29*a07);
+  a78=arg[5]? arg[5][0] : 0;
+  a83=(a83*a78);
+  a86=(a86+a83);
+  a83=casadi_sign(a86);
+  a83=(a20*a83);
+  a87=(a85*a87);
+  a20=(a20+a87);
+  a86=(a86/a20);
+  a20=(2.*a86);
+  a20=(a20*a85);
+  a86=casadi_fabs(a86);
+  a85=(a02+a86);
+  a86=(a34+a86);
+  a86=casadi_fabs(a86);
+  a85=(a85+a86);
+  a20=(a20/a85);
+  a83=(a83+a20);
+  a20=arg[5]? arg[5][6] : 0;
+  a83=(a83*a20);
+  a51=(a51+a83);
+  a83=(a73*a59);
+  a83=(a83/a78);
+  a07=(a02+a07);
+  a59=casadi_sign(a59);
+  a07=(a07-a59);
+  a83=(a83/a07);
+  a90=(a90*a35);
+  a90=(a02+a90);
+  a83=(a83*a90);
+  a29=casadi_sign(a29);
+  a83=(a83*a29);
+  a51=(a51+a83);
+  a43=(a43*a14);
+  a83=(a09*a30);
+  a43=(a43+a83);
+  a83=(a43*a88);
+  a29=(a48*a05);
+  a83=(a83-a29);
+  a83=(a89*a83);
+  a29=(a04*a42);
+  a83=(a83+a29);
+  a29=(a48*a88);
+  a43=(a43*a05);
+  a29=(a29+a43);
+  a29=(a82*a29);
+  a83=(a83+a29);
+  a51=(a51-a83);
+  a33=(a33*a71);
+  a51=(a51+a33);
+  a33=(a62*a63);
+  a83=(a52*a56);
+  a33=(a33-a83);
+  a83=(a57*a65);
+  a33=(a33+a83);
+  a83=(a77*a67);
+  a33=(a33+a83);
+  a83=(a76*a69);
+  a33=(a33+a83);
+  a83=(a44*a21);
+  a33=(a33-a83);
+  a83=arg[5]? arg[5][15] : 0;
+  a83=casadi_sq(a83);
+  a29=casadi_sq(a52);
+  a29=(a83+a29);
+  a43=casadi_sq(a21);
+  a29=(a29+a43);
+  a43=casadi_sq(a62);
+  a29=(a29+a43);
+  a43=casadi_sq(a57);
+  a29=(a29+a43);
+  a43=casadi_sq(a77);
+  a29=(a29+a43);
+  a43=casadi_sq(a76);
+  a29=(a29+a43);
+  a43=(a33/a29);
+  a90=(a51*a43);
+  a01=(a01-a90);
+  a90=casadi_sq(a56);
+  a90=(a83+a90);
+  a07=casadi_sq(a44);
+  a90=(a90+a07);
+  a07=casadi_sq(a63);
+  a90=(a90+a07);
+  a07=casadi_sq(a65);
+  a90=(a90+a07);
+  a07=casadi_sq(a67);
+  a90=(a90+a07);
+  a07=casadi_sq(a69);
+  a90=(a90+a07);
+  a07=casadi_sq(a43);
+  a07=(a29*a07);
+  a90=(a90-a07);
+  a07=(a01/a90);
+  a28=(a28*a47);
+  a48=(a48*a24);
+  a28=(a28-a48);
+  a48=(a69*a28);
+  a32=(a32*a42);
+  a49=(a49*a31);
+  a32=(a32-a49);
+  a49=(a56*a32);
+  a39=(a44-a39);
+  a39=(a39*a10);
+  a08=(a21-a08);
+  a08=(a08*a09);
+  a39=(a39+a08);
+  a08=(a63*a39);
+  a49=(a49+a08);
+  a41=(a44-a41);
+  a41=(a41*a10);
+  a15=(a21-a15);
+  a15=(a15*a09);
+  a41=(a41+a15);
+  a15=(a65*a41);
+  a49=(a49+a15);
+  a45=(a44-a45);
+  a45=(a45*a10);
+  a22=(a21-a22);
+  a22=(a22*a09);
+  a45=(a45+a22);
+  a22=(a67*a45);
+  a49=(a49+a22);
+  a48=(a48-a49);
+  a49=(a52*a32);
+  a22=(a62*a39);
+  a49=(a49-a22);
+  a22=(a57*a41);
+  a49=(a49-a22);
+  a22=(a77*a45);
+  a49=(a49-a22);
+  a22=(a76*a28);
+  a49=(a49+a22);
+  a49=(a49/a29);
+  a33=(a33*a49);
+  a48=(a48-a33);
+  a48=(a48/a90);
+  a33=arg[4]? arg[4][2] : 0;
+  a22=arg[5]? arg[5][11] : 0;
+  a09=casadi_sign(a22);
+  a10=(a03*a09);
+  a09=casadi_sq(a09);
+  a03=(a03*a09);
+  a10=(a10+a03);
+  a03=(a02-a10);
+  a09=arg[2]? arg[2][2] : 0;
+  a09=(a09-a60);
+  a60=casadi_fabs(a09);
+  a60=pow(a60,a36);
+  a36=arg[5]? arg[5][5] : 0;
+  a60=(a60*a36);
+  a36=(a60*a09);
+  a09=(a09+a36);
+  a36=arg[3]? arg[3][2] : 0;
+  a15=(a32*a61);
+  a08=(a39*a64);
+  a15=(a15-a08);
+  a08=(a41*a66);
+  a15=(a15-a08);
+  a08=(a45*a68);
+  a15=(a15-a08);
+  a08=(a28*a70);
+  a15=(a15+a08);
+  a36=(a36-a15);
+  a08=casadi_fabs(a36);
+  a74=pow(a08,a74);
+  a31=(a36*a74);
+  a42=arg[5]? arg[5][2] : 0;
+  a31=(a31*a42);
+  a09=(a09+a31);
+  a31=casadi_sign(a09);
+  a31=(a03*a31);
+  a22=(a10*a22);
+  a03=(a03+a22);
+  a09=(a09/a03);
+  a03=(2.*a09);
+  a03=(a03*a10);
+  a09=casadi_fabs(a09);
+  a10=(a02+a09);
+  a34=(a34+a09);
+  a34=casadi_fabs(a34);
+  a10=(a10+a34);
+  a03=(a03/a10);
+  a31=(a31+a03);
+  a03=arg[5]? arg[5][8] : 0;
+  a31=(a31*a03);
+  a33=(a33+a31);
+  a73=(a73*a08);
+  a73=(a73/a42);
+  a74=(a02+a74);
+  a08=casadi_sign(a08);
+  a74=(a74-a08);
+  a73=(a73/a74);
+  a60=(a60*a35);
+  a02=(a02+a60);
+  a73=(a73*a02);
+  a36=casadi_sign(a36);
+  a73=(a73*a36);
+  a33=(a33+a73);
+  a73=(a54*a88);
+  a53=(a53*a14);
+  a36=(a53*a05);
+  a73=(a73-a36);
+  a82=(a82*a73);
+  a53=(a53*a88);
+  a54=(a54*a05);
+  a53=(a53+a54);
+  a89=(a89*a53);
+  a04=(a04*a55);
+  a89=(a89+a04);
+  a82=(a82-a89);
+  a33=(a33-a82);
+  a15=(a15*a71);
+  a33=(a33+a15);
+  a15=(a51*a49);
+  a33=(a33-a15);
+  a01=(a48*a01);
+  a33=(a33-a01);
+  a01=casadi_sq(a32);
+  a83=(a83+a01);
+  a01=casadi_sq(a39);
+  a83=(a83+a01);
+  a01=casadi_sq(a41);
+  a83=(a83+a01);
+  a01=casadi_sq(a45);
+  a83=(a83+a01);
+  a01=casadi_sq(a28);
+  a83=(a83+a01);
+  a01=casadi_sq(a49);
+  a01=(a29*a01);
+  a83=(a83-a01);
+  a01=casadi_sq(a48);
+  a90=(a90*a01);
+  a83=(a83-a90);
+  a33=(a33/a83);
+  a48=(a48*a33);
+  a07=(a07-a48);
+  a44=(a07*a44);
+  a51=(a51/a29);
+  a43=(a43*a07);
+  a51=(a51-a43);
+  a49=(a49*a33);
+  a51=(a51-a49);
+  a21=(a51*a21);
+  a44=(a44-a21);
+  a21=(a50*a71);
+  a44=(a44-a21);
+  a00=(a00*a44);
+  a21=2.2689067591000001e-01;
+  a49=(a13*a44);
+  a43=(a72*a64);
+  a49=(a49-a43);
+  a29=(a21*a49);
+  a48=2.3500400000000004e+00;
+  a50=casadi_sq(a50);
+  a50=(a38*a50);
+  a83=2.8000000000000003e-01;
+  a90=(a83*a49);
+  a90=(a50+a90);
+  a01=-2.8000000000000003e-01;
+  a15=(a01*a64);
+  a82=(a72*a15);
+  a90=(a90+a82);
+  a48=(a48*a90);
+  a29=(a29+a48);
+  a48=(a21*a64);
+  a90=(a72*a48);
+  a29=(a29-a90);
+  a90=1.5107400000000000e-02;
+  a82=(a90*a72);
+  a89=(a82*a64);
+  a29=(a29+a89);
+  a89=4.9443313555999999e-02;
+  a04=(a49*a19);
+  a55=(a44*a12);
+  a53=(a75*a64);
+  a55=(a55+a53);
+  a54=(a55*a18);
+  a04=(a04-a54);
+  a54=(a72*a19);
+  a73=(a75*a18);
+  a54=(a54+a73);
+  a73=(a54*a66);
+  a04=(a04-a73);
+  a73=(a89*a04);
+  a36=5.6875000000000009e-01;
+  a02=casadi_sq(a75);
+  a60=(a40*a02);
+  a50=(a50+a60);
+  a60=casadi_sq(a72);
+  a60=(a40*a60);
+  a50=(a50+a60);
+  a60=(a11*a49);
+  a50=(a50+a60);
+  a60=(a11*a43);
+  a50=(a50-a60);
+  a60=2.5000000000000006e-01;
+  a35=(a60*a04);
+  a35=(a50+a35);
+  a74=-2.5000000000000006e-01;
+  a08=(a74*a84);
+  a42=(a54*a08);
+  a35=(a35+a42);
+  a36=(a36*a35);
+  a73=(a73+a36);
+  a36=(a89*a84);
+  a42=(a54*a36);
+  a73=(a73-a42);
+  a42=4.0949999999999997e-03;
+  a31=(a42*a54);
+  a03=(a84*a31);
+  a73=(a73+a03);
+  a03=2.1942000000000000e-01;
+  a10=(a04*a26);
+  a34=(a55*a19);
+  a09=(a49*a18);
+  a34=(a34+a09);
+  a09=(a75*a19);
+  a22=(a72*a18);
+  a09=(a09-a22);
+  a22=(a09*a66);
+  a34=(a34+a22);
+  a22=(a34*a27);
+  a10=(a10-a22);
+  a22=(a54*a26);
+  a24=(a09*a27);
+  a22=(a22+a24);
+  a24=(a22*a68);
+  a10=(a10-a24);
+  a24=(a03*a10);
+  a47=1.1117275553100001e-01;
+  a59=(a84+a68);
+  a78=(a47*a59);
+  a20=(a22*a78);
+  a24=(a24-a20);
+  a20=(a47*a22);
+  a85=(a59*a20);
+  a24=(a24+a85);
+  a28=(a33*a28);
+  a69=(a07*a69);
+  a28=(a28+a69);
+  a76=(a51*a76);
+  a28=(a28+a76);
+  a76=(a70*a71);
+  a28=(a28-a76);
+  a28=(a10-a28);
+  a76=(a03*a28);
+  a69=(a22*a14);
+  a85=(a59*a30);
+  a69=(a69+a85);
+  a85=(a59*a14);
+  a86=(a22*a30);
+  a85=(a85-a86);
+  a86=(a47*a85);
+  a87=(a69*a86);
+  a76=(a76-a87);
+  a87=(a47*a69);
+  a79=(a85*a87);
+  a76=(a76+a79);
+  a79=3.3821999999999998e-02;
+  a06=(a28*a88);
+  a37=(a34*a26);
+  a91=(a04*a27);
+  a37=(a37+a91);
+  a91=(a09*a26);
+  a92=(a54*a27);
+  a91=(a91-a92);
+  a92=(a91*a68);
+  a37=(a37+a92);
+  a92=(a37*a14);
+  a63=(a07*a63);
+  a39=(a33*a39);
+  a63=(a63-a39);
+  a62=(a51*a62);
+  a63=(a63+a62);
+  a62=(a64*a71);
+  a63=(a63-a62);
+  a65=(a07*a65);
+  a41=(a33*a41);
+  a65=(a65-a41);
+  a57=(a51*a57);
+  a65=(a65+a57);
+  a66=(a66*a71);
+  a65=(a65-a66);
+  a65=(a63+a65);
+  a67=(a07*a67);
+  a45=(a33*a45);
+  a67=(a67-a45);
+  a77=(a51*a77);
+  a67=(a67+a77);
+  a68=(a68*a71);
+  a67=(a67-a68);
+  a67=(a65+a67);
+  a68=(a67*a30);
+  a92=(a92+a68);
+  a68=(a85*a70);
+  a92=(a92+a68);
+  a68=(a92*a05);
+  a06=(a06-a68);
+  a68=(a69*a88);
+  a77=(a91-a70);
+  a45=(a77*a05);
+  a68=(a68+a45);
+  a45=(a68*a61);
+  a06=(a06-a45);
+  a06=(a79*a06);
+  a45=1.7136473145400000e-02;
+  a66=(a85+a61);
+  a57=(a45*a66);
+  a41=(a68*a57);
+  a06=(a06-a41);
+  a41=(a45*a68);
+  a62=(a66*a41);
+  a06=(a06+a62);
+  a62=(a06*a88);
+  a39=(a77*a88);
+  a93=(a69*a05);
+  a39=(a39-a93);
+  a79=(a79*a39);
+  a66=(a66*a79);
+  a93=(a92*a88);
+  a28=(a28*a05);
+  a93=(a93+a28);
+  a28=(a39*a61);
+  a93=(a93+a28);
+  a93=(a45*a93);
+  a66=(a66-a93);
+  a57=(a39*a57);
+  a66=(a66-a57);
+  a57=(a66*a05);
+  a62=(a62-a57);
+  a76=(a76+a62);
+  a62=1.2190000000000001e+00;
+  a44=(a38*a44);
+  a57=(a44*a13);
+  a93=arg[6]? arg[6][0] : 0;
+  a28=(a93*a12);
+  a57=(a57-a28);
+  a49=(a40*a49);
+  a49=(a57+a49);
+  a43=(a16*a43);
+  a49=(a49-a43);
+  a02=(a58*a02);
+  a49=(a49+a02);
+  a02=casadi_sq(a64);
+  a02=(a58*a02);
+  a49=(a49+a02);
+  a02=(a49*a19);
+  a44=(a44*a12);
+  a93=(a13*a93);
+  a44=(a44+a93);
+  a93=(a16*a55);
+  a93=(a44-a93);
+  a53=(a16*a53);
+  a93=(a93+a53);
+  a53=(a58*a63);
+  a93=(a93+a53);
+  a53=(a11*a72);
+  a53=(a53*a75);
+  a93=(a93-a53);
+  a53=(a93*a18);
+  a02=(a02-a53);
+  a53=casadi_sq(a09);
+  a53=(a80*a53);
+  a53=(a02+a53);
+  a43=casadi_sq(a84);
+  a43=(a80*a43);
+  a53=(a53+a43);
+  a43=(a53*a26);
+  a49=(a49*a18);
+  a93=(a93*a19);
+  a49=(a49+a93);
+  a93=(a80*a65);
+  a93=(a49+a93);
+  a28=(a17*a54);
+  a94=(a09*a28);
+  a93=(a93-a94);
+  a94=(a93*a27);
+  a43=(a43-a94);
+  a10=(a46*a10);
+  a10=(a43+a10);
+  a94=(a23*a59);
+  a95=(a22*a94);
+  a10=(a10-a95);
+  a95=(a10*a14);
+  a04=(a17*a04);
+  a50=(a50+a04);
+  a28=(a84*a28);
+  a50=(a50-a28);
+  a28=casadi_sq(a22);
+  a28=(a46*a28);
+  a28=(a50+a28);
+  a04=casadi_sq(a91);
+  a04=(a46*a04);
+  a28=(a28+a04);
+  a04=(a28*a30);
+  a95=(a95-a04);
+  a04=(a62*a95);
+  a96=1.8790000000000001e-01;
+  a97=(a67*a14);
+  a98=(a37*a30);
+  a97=(a97-a98);
+  a70=(a69*a70);
+  a97=(a97-a70);
+  a70=(a25*a97);
+  a95=(a95+a70);
+  a70=(a25*a77);
+  a98=(a69*a70);
+  a95=(a95-a98);
+  a98=(a95*a88);
+  a53=(a53*a27);
+  a93=(a93*a26);
+  a53=(a53+a93);
+  a93=(a23*a37);
+  a93=(a53-a93);
+  a94=(a91*a94);
+  a93=(a93+a94);
+  a94=casadi_sq(a69);
+  a94=(a81*a94);
+  a94=(a93+a94);
+  a99=casadi_sq(a85);
+  a99=(a81*a99);
+  a94=(a94+a99);
+  a99=(a94*a05);
+  a98=(a98-a99);
+  a98=(a96*a98);
+  a99=(a98*a88);
+  a95=(a95*a05);
+  a94=(a94*a88);
+  a95=(a95+a94);
+  a95=(a96*a95);
+  a94=(a95*a05);
+  a99=(a99+a94);
+  a04=(a04+a99);
+  a94=(a04*a14);
+  a10=(a10*a30);
+  a28=(a28*a14);
+  a10=(a10+a28);
+  a28=(a62*a10);
+  a81=(a81*a92);
+  a10=(a10-a81);
+  a70=(a85*a70);
+  a10=(a10+a70);
+  a96=(a96*a10);
+  a28=(a28+a96);
+  a96=(a28*a30);
+  a94=(a94+a96);
+  a46=(a46*a94);
+  a46=(a76+a46);
+  a24=(a24+a46);
+  a46=(a24*a26);
+  a96=(a03*a91);
+  a59=(a59*a96);
+  a37=(a47*a37);
+  a59=(a59-a37);
+  a78=(a91*a78);
+  a59=(a59-a78);
+  a03=(a03*a77);
+  a85=(a85*a03);
+  a92=(a47*a92);
+  a85=(a85-a92);
+  a86=(a77*a86);
+  a85=(a85-a86);
+  a66=(a66*a88);
+  a06=(a06*a05);
+  a66=(a66+a06);
+  a06=1.7784734999999999e-02;
+  a06=(a06*a10);
+  a66=(a66+a06);
+  a85=(a85+a66);
+  a66=(a85*a14);
+  a06=(a47*a97);
+  a77=(a77*a87);
+  a06=(a06-a77);
+  a69=(a69*a03);
+  a06=(a06+a69);
+  a33=(a33*a32);
+  a07=(a07*a56);
+  a33=(a33-a07);
+  a51=(a51*a52);
+  a33=(a33+a51);
+  a61=(a61*a71);
+  a33=(a33-a61);
+  a97=(a97+a33);
+  a45=(a45*a97);
+  a39=(a39*a41);
+  a45=(a45-a39);
+  a68=(a68*a79);
+  a45=(a45+a68);
+  a25=(a25*a99);
+  a25=(a45+a25);
+  a06=(a06+a25);
+  a25=(a06*a30);
+  a66=(a66+a25);
+  a93=(a62*a93);
+  a95=(a95*a88);
+  a98=(a98*a05);
+  a95=(a95-a98);
+  a93=(a93+a95);
+  a23=(a23*a93);
+  a66=(a66+a23);
+  a59=(a59+a66);
+  a66=(a59*a27);
+  a46=(a46-a66);
+  a50=(a62*a50);
+  a28=(a28*a14);
+  a04=(a04*a30);
+  a28=(a28-a04);
+  a50=(a50+a28);
+  a17=(a17*a50);
+  a46=(a46+a17);
+  a73=(a73+a46);
+  a46=(a73*a19);
+  a17=(a89*a09);
+  a28=(a84*a17);
+  a42=(a42*a34);
+  a28=(a28-a42);
+  a36=(a09*a36);
+  a28=(a28-a36);
+  a59=(a59*a26);
+  a24=(a24*a27);
+  a59=(a59+a24);
+  a28=(a28+a59);
+  a59=(a28*a18);
+  a46=(a46-a59);
+  a59=2.2749999999999999e+00;
+  a84=(a84*a08);
+  a02=(a02+a84);
+  a60=(a60*a09);
+  a84=(a09*a60);
+  a02=(a02-a84);
+  a02=(a59*a02);
+  a43=(a62*a43);
+  a43=(a43+a94);
+  a94=(a43*a26);
+  a62=(a62*a53);
+  a62=(a62+a93);
+  a93=(a62*a27);
+  a94=(a94+a93);
+  a02=(a02+a94);
+  a94=(a02*a19);
+  a74=(a74*a65);
+  a49=(a49+a74);
+  a60=(a54*a60);
+  a49=(a49-a60);
+  a60=(a59*a49);
+  a62=(a62*a26);
+  a43=(a43*a27);
+  a62=(a62-a43);
+  a60=(a60+a62);
+  a43=(a60*a18);
+  a94=(a94+a43);
+  a40=(a40*a94);
+  a46=(a46+a40);
+  a59=(a59*a35);
+  a59=(a59+a50);
+  a11=(a11*a59);
+  a46=(a46+a11);
+  a29=(a29+a46);
+  a29=(a29*a13);
+  a46=(a21*a75);
+  a11=(a46*a64);
+  a90=(a90*a55);
+  a11=(a11-a90);
+  a48=(a75*a48);
+  a11=(a11-a48);
+  a28=(a28*a19);
+  a73=(a73*a18);
+  a28=(a28+a73);
+  a60=(a60*a19);
+  a02=(a02*a18);
+  a60=(a60-a02);
+  a16=(a16*a60);
+  a28=(a28+a16);
+  a11=(a11+a28);
+  a11=(a11*a12);
+  a29=(a29-a11);
+  a11=8.3930000000000007e+00;
+  a15=(a15*a64);
+  a57=(a57+a15);
+  a83=(a83*a75);
+  a15=(a75*a83);
+  a57=(a57-a15);
+  a57=(a11*a57);
+  a57=(a57+a94);
+  a57=(a57*a13);
+  a01=(a01*a63);
+  a44=(a44+a01);
+  a83=(a72*a83);
+  a44=(a44-a83);
+  a11=(a11*a44);
+  a11=(a11+a60);
+  a11=(a11*a12);
+  a57=(a57+a11);
+  a38=(a38*a57);
+  a29=(a29+a38);
+  a00=(a00+a29);
+  if (res[0]!=0) res[0][0]=a00;
+  a21=(a21*a63);
+  a63=-2.3500400000000004e+00;
+  a63=(a63*a44);
+  a21=(a21+a63);
+  a75=(a75*a82);
+  a21=(a21-a75);
+  a72=(a72*a46);
+  a21=(a21+a72);
+  a89=(a89*a65);
+  a65=-5.6875000000000009e-01;
+  a65=(a65*a49);
+  a89=(a89+a65);
+  a09=(a09*a31);
+  a89=(a89-a09);
+  a54=(a54*a17);
+  a89=(a89+a54);
+  a47=(a47*a67);
+  a91=(a91*a20);
+  a47=(a47-a91);
+  a22=(a22*a96);
+  a47=(a47+a22);
+  a06=(a06*a14);
+  a85=(a85*a30);
+  a06=(a06-a85);
+  a47=(a47+a06);
+  a80=(a80*a62);
+  a80=(a47+a80);
+  a89=(a89+a80);
+  a58=(a58*a60);
+  a58=(a89+a58);
+  a21=(a21+a58);
+  if (res[0]!=0) res[0][1]=a21;
+  if (res[0]!=0) res[0][2]=a89;
+  if (res[0]!=0) res[0][3]=a47;
+  a76=(-a76);
+  if (res[0]!=0) res[0][4]=a76;
+  if (res[0]!=0) res[0][5]=a45;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_task_fntsm_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f16(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_task_fntsm_torque_impl_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_task_fntsm_torque_impl_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_task_fntsm_torque_impl_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void ur5_casadi_task_fntsm_torque_impl_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_task_fntsm_torque_impl_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int ur5_casadi_task_fntsm_torque_impl_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real ur5_casadi_task_fntsm_torque_impl_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_task_fntsm_torque_impl_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "x_ref";
+    case 3: return "xd_ref";
+    case 4: return "xdd_ref";
+    case 5: return "gains";
+    case 6: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* ur5_casadi_task_fntsm_torque_impl_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "tau";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_task_fntsm_torque_impl_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s6;
+    case 3: return casadi_s6;
+    case 4: return casadi_s6;
+    case 5: return casadi_s7;
+    case 6: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_task_fntsm_torque_impl_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_task_fntsm_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int ur5_casadi_task_fntsm_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* ur5_casadi_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y[360]) */
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -10026,7 +11323,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_regressor_impl_checkout(void) {
@@ -10081,7 +11378,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_regressor_impl_sparsity_in(cas
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -10103,7 +11400,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_regressor_impl_work_bytes(casadi_int *sz_arg
 }
 
 /* ur5_casadi_standard_parameters_impl:(p)->(pi[60]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=3.7000000000000002e+00;
   if (res[0]!=0) res[0][0]=a0;
@@ -10187,7 +11484,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_standard_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_standard_parameters_impl_checkout(void) {
@@ -10236,7 +11533,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_standard_parameters_impl_spars
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_standard_parameters_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s9;
     default: return 0;
   }
 }
@@ -10258,7 +11555,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_standard_parameters_impl_work_bytes(casadi_i
 }
 
 /* ur5_casadi_base_regressor_impl:(q[6],qd[6],qdd[6],p)->(Y1[216]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -11221,7 +12518,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_regressor_impl_checkout(void) {
@@ -11276,7 +12573,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_regressor_impl_sparsity_i
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s8;
+    case 0: return casadi_s10;
     default: return 0;
   }
 }
@@ -11298,7 +12595,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_base_regressor_impl_work_bytes(casadi_int *s
 }
 
 /* ur5_casadi_base_parameters_impl:(pi[60])->(pi_b[36]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12;
   a00=arg[0]? arg[0][9] : 0;
@@ -11500,7 +12797,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_parameters_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_parameters_impl_checkout(void) {
@@ -11542,7 +12839,7 @@ CASADI_SYMBOL_EXPORT const char* ur5_casadi_base_parameters_impl_name_out(casadi
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_parameters_impl_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
+    case 0: return casadi_s9;
     default: return 0;
   }
 }
@@ -11571,7 +12868,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_base_parameters_impl_work_bytes(casadi_int *
 }
 
 /* ur5_casadi_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r[360]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -12987,7 +14284,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_passivity_regressor_impl_checkout(void) {
@@ -13044,7 +14341,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_passivity_regressor_impl_spars
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_passivity_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s8;
     default: return 0;
   }
 }
@@ -13066,7 +14363,7 @@ CASADI_SYMBOL_EXPORT int ur5_casadi_passivity_regressor_impl_work_bytes(casadi_i
 }
 
 /* ur5_casadi_base_passivity_regressor_impl:(q[6],qd[6],qd_r[6],qdd_r[6],p)->(Y_r1[216]) */
-static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -14154,7 +15451,7 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_passivity_regressor_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f21(arg, res, iw, w, mem);
+  return casadi_f22(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int ur5_casadi_base_passivity_regressor_impl_checkout(void) {
@@ -14211,7 +15508,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_passivity_regressor_impl_
 
 CASADI_SYMBOL_EXPORT const casadi_int* ur5_casadi_base_passivity_regressor_impl_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s8;
+    case 0: return casadi_s10;
     default: return 0;
   }
 }

@@ -41,6 +41,8 @@ void ur5_casadi_jacobian_local_world_aligned(const double *KG_RESTRICT q, double
 
 void ur5_casadi_jacobian_dot_qd(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, double *KG_RESTRICT out);
 
+void ur5_casadi_task_fntsm_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT x_ref, const double *KG_RESTRICT xd_ref, const double *KG_RESTRICT xdd_ref, const double *KG_RESTRICT gains, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 void ur5_casadi_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qdd, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
 void ur5_casadi_standard_parameters(const double *KG_RESTRICT p, double *KG_RESTRICT out);

@@ -52,6 +52,7 @@ KG_SIMD_LINK void ur5_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_
 KG_SIMD_LINK void ur5_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void ur5_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void ur5_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void ur5_task_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT x_ref, const kg_vd *KG_RESTRICT xd_ref, const kg_vd *KG_RESTRICT xdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void ur5_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void ur5_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void ur5_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
@@ -236,7 +237,7 @@ KG_SIMD_LINK void ur5_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Christoffel Coriolis matrix C(q, qd). */
 KG_SIMD_LINK void ur5_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -719,7 +720,7 @@ KG_SIMD_LINK void ur5_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_R
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* h = C(q, qd) qd + G(q). */
 KG_SIMD_LINK void ur5_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -970,7 +971,7 @@ KG_SIMD_LINK void ur5_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const k
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void ur5_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1233,7 +1234,7 @@ KG_SIMD_LINK void ur5_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T. */
 KG_SIMD_LINK void ur5_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1654,7 +1655,7 @@ KG_SIMD_LINK void ur5_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
 KG_SIMD_LINK void ur5_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -1906,7 +1907,7 @@ KG_SIMD_LINK void ur5_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* NTSM torque (eq. 31 surface): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + c sig(E2)^(p/q), u = (q/p) c^-1 sig(E2)^(2-p/q) / kappa, E = kappa e. */
 KG_SIMD_LINK void ur5_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2317,7 +2318,7 @@ KG_SIMD_LINK void ur5_ntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* FNTSM torque (eqs. 34-35): tau = M (qdd_ref + u + m K sw(s)) + C qd + G + (1 - m) K sw(s), s = E1 + beta sig(E1)^r + c sig(E2)^(p/q), u = (q/p) c^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2-p/q) / kappa, E = kappa e. */
 KG_SIMD_LINK void ur5_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2748,7 +2749,7 @@ KG_SIMD_LINK void ur5_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Computed torque: tau = M (qdd_ref + Kd e2 + Kp e1) + C qd + G, e1 = q_ref - q, e2 = qd_ref - qd. */
 KG_SIMD_LINK void ur5_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -3066,7 +3067,7 @@ KG_SIMD_LINK void ur5_computed_torque_simd(const kg_vd *KG_RESTRICT q, const kg_
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* PD + gravity compensation: tau = Kp e1 + Kd e2 + G(q), e1 = q_ref - q, e2 = qd_ref - qd (qdd_ref unused). */
 KG_SIMD_LINK void ur5_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT q_ref, const kg_vd *KG_RESTRICT qd_ref, const kg_vd *KG_RESTRICT qdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -3159,7 +3160,7 @@ KG_SIMD_LINK void ur5_pd_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *K
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Pose g(q) of the tool frame in the base frame (4x4 homogeneous). */
 KG_SIMD_LINK void ur5_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3244,7 +3245,7 @@ KG_SIMD_LINK void ur5_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of the tool frame: twist [w; v] in base axes, v of the body point at the base origin (Pinocchio WORLD, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3350,7 +3351,7 @@ KG_SIMD_LINK void ur5_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of the tool frame: twist [w; v] in the tool frame's axes at its origin (Pinocchio LOCAL, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3511,7 +3512,7 @@ KG_SIMD_LINK void ur5_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian of the tool frame, [w; v] in base axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -3634,7 +3635,7 @@ KG_SIMD_LINK void ur5_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jdot(q, qd) qd of the tool frame at qdd = 0: [angular acc; classical acc of the origin] in base axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void ur5_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -3788,7 +3789,497 @@ KG_SIMD_LINK void ur5_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
+/* Task-space FNTSM torque on the tool origin x (world frame): tau = M qdd_cmd + C qd + G, qdd_cmd = J+ (a - Jdot qd) - (I - J+ J) k_n qd, J+ = J^T (J J^T + lambda^2 I)^-1, a = xdd_ref + u + K sw(s), s = e1 + beta sig(e1)^r + c sig(e2)^(p/q), u = (q/p) c^-1 (1 + r beta |e1|^(r-1)) sig(e2)^(2-p/q), e1 = x_ref - x, e2 = xd_ref - J qd. */
+KG_SIMD_LINK void ur5_task_fntsm_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT x_ref, const kg_vd *KG_RESTRICT xd_ref, const kg_vd *KG_RESTRICT xdd_ref, const kg_vd *KG_RESTRICT gains, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q1 = q[0];
+    const kg_vd q2 = q[1];
+    const kg_vd q3 = q[2];
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd x_ref1 = x_ref[0];
+    const kg_vd x_ref2 = x_ref[1];
+    const kg_vd x_ref3 = x_ref[2];
+    const kg_vd xd_ref1 = xd_ref[0];
+    const kg_vd xd_ref2 = xd_ref[1];
+    const kg_vd xd_ref3 = xd_ref[2];
+    const kg_vd xdd_ref1 = xdd_ref[0];
+    const kg_vd xdd_ref2 = xdd_ref[1];
+    const kg_vd xdd_ref3 = xdd_ref[2];
+    const kg_vd tgain_c1 = gains[0];
+    const kg_vd tgain_c2 = gains[1];
+    const kg_vd tgain_c3 = gains[2];
+    const kg_vd tgain_beta1 = gains[3];
+    const kg_vd tgain_beta2 = gains[4];
+    const kg_vd tgain_beta3 = gains[5];
+    const kg_vd tgain_k1 = gains[6];
+    const kg_vd tgain_k2 = gains[7];
+    const kg_vd tgain_k3 = gains[8];
+    const kg_vd tgain_phi1 = gains[9];
+    const kg_vd tgain_phi2 = gains[10];
+    const kg_vd tgain_phi3 = gains[11];
+    const kg_vd tgain_p = gains[12];
+    const kg_vd tgain_q = gains[13];
+    const kg_vd tgain_r = gains[14];
+    const kg_vd tgain_damping = gains[15];
+    const kg_vd tgain_null_damping = gains[16];
+    const kg_vd g = p[0];
+    kg_vd s_q1, c_q1;
+    kg_vsincos(q1, &s_q1, &c_q1);
+    kg_vd s_q2, c_q2;
+    kg_vsincos(q2, &s_q2, &c_q2);
+    kg_vd s_q3, c_q3;
+    kg_vsincos(q3, &s_q3, &c_q3);
+    kg_vd s_q4, c_q4;
+    kg_vsincos(q4, &s_q4, &c_q4);
+    kg_vd s_q5, c_q5;
+    kg_vsincos(q5, &s_q5, &c_q5);
+    kg_vd s_q6, c_q6;
+    kg_vsincos(q6, &s_q6, &c_q6);
+    const kg_vd _tk0 = c_q1*c_q2;
+    const kg_vd _tk1 = c_q1*s_q2;
+    const kg_vd _tk2 = c_q2*s_q1;
+    const kg_vd _tk3 = s_q1*s_q2;
+    const kg_vd _tk4 = -0.13585*s_q1;
+    const kg_vd _tk5 = 0.13585*c_q1;
+    const kg_vd _tk6 = _tk0*c_q3 - _tk1*s_q3;
+    const kg_vd _tk7 = _tk0*s_q3 + _tk1*c_q3;
+    const kg_vd _tk8 = _tk2*c_q3 - _tk3*s_q3;
+    const kg_vd _tk9 = _tk2*s_q3 + _tk3*c_q3;
+    const kg_vd _tk10 = -c_q2*s_q3 - c_q3*s_q2;
+    const kg_vd _tk11 = c_q2*c_q3 - s_q2*s_q3;
+    const kg_vd _tk12 = _tk4 + 0.1197*s_q1 + 0.42499999999999999*_tk0;
+    const kg_vd _tk13 = _tk5 + 0.42499999999999999*_tk2 - 0.1197*c_q1;
+    const kg_vd _tk14 = 0.089159000000000002 - 0.42499999999999999*s_q2;
+    const kg_vd _tk15 = _tk6*c_q4 - _tk7*s_q4;
+    const kg_vd _tk16 = _tk6*s_q4 + _tk7*c_q4;
+    const kg_vd _tk17 = _tk8*c_q4 - _tk9*s_q4;
+    const kg_vd _tk18 = _tk8*s_q4 + _tk9*c_q4;
+    const kg_vd _tk19 = _tk10*c_q4 - _tk11*s_q4;
+    const kg_vd _tk20 = _tk10*s_q4 + _tk11*c_q4;
+    const kg_vd _tk21 = _tk12 + 0.39225000000000004*_tk6;
+    const kg_vd _tk22 = _tk13 + 0.39225000000000004*_tk8;
+    const kg_vd _tk23 = _tk14 + 0.39225000000000004*_tk10;
+    const kg_vd _tk24 = _tk15*c_q5 + s_q1*s_q5;
+    const kg_vd _tk25 = _tk15*s_q5 - c_q5*s_q1;
+    const kg_vd _tk26 = _tk17*c_q5 - c_q1*s_q5;
+    const kg_vd _tk27 = _tk17*s_q5 + c_q1*c_q5;
+    const kg_vd _tk28 = _tk19*c_q5;
+    const kg_vd _tk29 = _tk19*s_q5;
+    const kg_vd _tk30 = _tk21 - 0.092999999999999999*s_q1;
+    const kg_vd _tk31 = _tk22 + 0.092999999999999999*c_q1;
+    const kg_vd _tk32 = _tk24*c_q6 - _tk16*s_q6;
+    const kg_vd _tk33 = _tk16*c_q6 + _tk24*s_q6;
+    const kg_vd _tk34 = _tk26*c_q6 - _tk18*s_q6;
+    const kg_vd _tk35 = _tk18*c_q6 + _tk26*s_q6;
+    const kg_vd _tk36 = _tk28*c_q6 - _tk20*s_q6;
+    const kg_vd _tk37 = _tk20*c_q6 + _tk28*s_q6;
+    const kg_vd _tk38 = _tk30 - 0.094649999999999998*_tk16;
+    const kg_vd _tk39 = _tk31 - 0.094649999999999998*_tk18;
+    const kg_vd _tk40 = _tk23 - 0.094649999999999998*_tk20;
+    const kg_vd _tk41 = _tk38 + 0.082300000000000012*_tk25;
+    const kg_vd _tk42 = _tk39 + 0.082300000000000012*_tk27;
+    const kg_vd _tk43 = _tk40 + 0.082300000000000012*_tk29;
+    const kg_vd _tk44 = -0.089159000000000002 + _tk43;
+    const kg_vd _tk48 = _tk41 - _tk4;
+    const kg_vd _tk49 = _tk42 - _tk5;
+    const kg_vd _tk50 = _tk44*c_q1;
+    const kg_vd _tk51 = _tk44*s_q1;
+    const kg_vd _tk52 = -_tk48*c_q1 - _tk49*s_q1;
+    const kg_vd _tk62 = _tk41 - _tk12;
+    const kg_vd _tk63 = _tk42 - _tk13;
+    const kg_vd _tk64 = _tk43 - _tk14;
+    const kg_vd _tk65 = _tk64*c_q1;
+    const kg_vd _tk66 = _tk64*s_q1;
+    const kg_vd _tk67 = -_tk62*c_q1 - _tk63*s_q1;
+    const kg_vd _tk74 = _tk41 - _tk21;
+    const kg_vd _tk75 = _tk42 - _tk22;
+    const kg_vd _tk76 = _tk43 - _tk23;
+    const kg_vd _tk77 = _tk76*c_q1;
+    const kg_vd _tk78 = _tk76*s_q1;
+    const kg_vd _tk79 = -_tk74*c_q1 - _tk75*s_q1;
+    const kg_vd _tk86 = _tk41 - _tk30;
+    const kg_vd _tk87 = _tk42 - _tk31;
+    const kg_vd _tk88 = _tk20*_tk87 - _tk18*_tk76;
+    const kg_vd _tk89 = _tk16*_tk76 - _tk20*_tk86;
+    const kg_vd _tk90 = _tk18*_tk86 - _tk16*_tk87;
+    const kg_vd _tk100 = _tk41 - _tk38;
+    const kg_vd _tk101 = _tk42 - _tk39;
+    const kg_vd _tk102 = _tk43 - _tk40;
+    const kg_vd _tk103 = _tk102*_tk27 - _tk101*_tk29;
+    const kg_vd _tk104 = _tk100*_tk29 - _tk102*_tk25;
+    const kg_vd _tk105 = _tk101*_tk25 - _tk100*_tk27;
+    const kg_vd _tk115 = -0.13585*qd1;
+    const kg_vd _t0 = -qd1*s_q2;
+    const kg_vd _tk116 = _t0;
+    const kg_vd _t1 = c_q2*qd1;
+    const kg_vd _tk117 = _t1;
+    const kg_vd _tk118 = _tk115*c_q2;
+    const kg_vd _tk119 = _tk115*s_q2;
+    const kg_vd _tk120 = -_tk117*qd2;
+    const kg_vd _tk121 = _tk116*qd2;
+    const kg_vd _tk122 = -_tk119*qd2;
+    const kg_vd _tk123 = _tk118*qd2;
+    const kg_vd _tk124 = _tk118 + 0.1197*_tk117;
+    const kg_vd _tk125 = 0.42499999999999999*_tk117;
+    const kg_vd _tk126 = _tk119 - 0.1197*_tk116 - 0.42499999999999999*qd2;
+    const kg_vd _tk127 = _tk116*c_q3 - _tk117*s_q3;
+    const kg_vd _tk128 = _tk116*s_q3 + _tk117*c_q3;
+    const kg_vd _tk129 = _tk124*c_q3 - _tk126*s_q3;
+    const kg_vd _tk130 = _tk124*s_q3 + _tk126*c_q3;
+    const kg_vd _tk131 = _tk122 + 0.1197*_tk121;
+    const kg_vd _tk132 = 0.42499999999999999*_tk121;
+    const kg_vd _tk133 = _tk123 - 0.1197*_tk120;
+    const kg_vd _tk134 = _tk120*c_q3 - _tk121*s_q3;
+    const kg_vd _tk135 = _tk120*s_q3 + _tk121*c_q3;
+    const kg_vd _tk136 = _tk131*c_q3 - _tk133*s_q3;
+    const kg_vd _tk137 = _tk131*s_q3 + _tk133*c_q3;
+    const kg_vd _t2 = qd2 + qd3;
+    const kg_vd _tk138 = _t2;
+    const kg_vd _tk139 = _tk134 - _tk128*qd3;
+    const kg_vd _tk140 = _tk135 + _tk127*qd3;
+    const kg_vd _tk141 = _tk136 - _tk130*qd3;
+    const kg_vd _tk142 = _tk137 + _tk129*qd3;
+    const kg_vd _tk143 = _tk125 + 0.39225000000000004*_tk128;
+    const kg_vd _tk144 = _tk130 - 0.39225000000000004*_tk138;
+    const kg_vd _tk145 = _tk127*c_q4 - _tk128*s_q4;
+    const kg_vd _tk146 = _tk127*s_q4 + _tk128*c_q4;
+    const kg_vd _tk147 = _tk129*c_q4 - _tk144*s_q4;
+    const kg_vd _tk148 = _tk129*s_q4 + _tk144*c_q4;
+    const kg_vd _tk149 = _tk132 + 0.39225000000000004*_tk140;
+    const kg_vd _tk150 = _tk139*c_q4 - _tk140*s_q4;
+    const kg_vd _tk151 = _tk139*s_q4 + _tk140*c_q4;
+    const kg_vd _tk152 = _tk141*c_q4 - _tk142*s_q4;
+    const kg_vd _tk153 = _tk141*s_q4 + _tk142*c_q4;
+    const kg_vd _tk154 = _tk138 + qd4;
+    const kg_vd _tk155 = _tk150 - _tk146*qd4;
+    const kg_vd _tk156 = _tk151 + _tk145*qd4;
+    const kg_vd _tk157 = _tk152 - _tk148*qd4;
+    const kg_vd _tk158 = _tk153 + _tk147*qd4;
+    const kg_vd _tk159 = _tk147 - 0.092999999999999999*_tk146;
+    const kg_vd _tk160 = _tk148 + 0.092999999999999999*_tk145;
+    const kg_vd _tk161 = _tk145*c_q5 - _tk154*s_q5;
+    const kg_vd _tk162 = _tk145*s_q5 + _tk154*c_q5;
+    const kg_vd _tk163 = _tk159*c_q5 - _tk143*s_q5;
+    const kg_vd _tk164 = _tk143*c_q5 + _tk159*s_q5;
+    const kg_vd _tk165 = _tk157 - 0.092999999999999999*_tk156;
+    const kg_vd _tk166 = _tk158 + 0.092999999999999999*_tk155;
+    const kg_vd _tk167 = _tk155*c_q5;
+    const kg_vd _tk168 = _tk155*s_q5;
+    const kg_vd _tk169 = _tk165*c_q5 - _tk149*s_q5;
+    const kg_vd _tk170 = _tk149*c_q5 + _tk165*s_q5;
+    const kg_vd _t3 = -qd5;
+    const kg_vd _tk171 = _t3 + _tk146;
+    const kg_vd _tk172 = _tk167 - _tk162*qd5;
+    const kg_vd _tk173 = _tk168 + _tk161*qd5;
+    const kg_vd _tk174 = _tk169 - _tk164*qd5;
+    const kg_vd _tk175 = _tk170 + _tk163*qd5;
+    const kg_vd _tk176 = _tk163 - 0.094649999999999998*_tk162;
+    const kg_vd _tk177 = _tk164 + 0.094649999999999998*_tk161;
+    const kg_vd _tk178 = _tk161*c_q6 - _tk171*s_q6;
+    const kg_vd _tk179 = _tk161*s_q6 + _tk171*c_q6;
+    const kg_vd _tk180 = _tk176*c_q6 - _tk160*s_q6;
+    const kg_vd _tk181 = _tk160*c_q6 + _tk176*s_q6;
+    const kg_vd _tk182 = _tk174 - 0.094649999999999998*_tk173;
+    const kg_vd _tk183 = _tk175 + 0.094649999999999998*_tk172;
+    const kg_vd _tk184 = _tk172*c_q6 - _tk156*s_q6;
+    const kg_vd _tk185 = _tk156*c_q6 + _tk172*s_q6;
+    const kg_vd _tk186 = _tk182*c_q6 - _tk166*s_q6;
+    const kg_vd _tk187 = _tk166*c_q6 + _tk182*s_q6;
+    const kg_vd _tk188 = _tk162 + qd6;
+    const kg_vd _tk189 = _tk184 - _tk179*qd6;
+    const kg_vd _tk190 = _tk185 + _tk178*qd6;
+    const kg_vd _tk191 = _tk186 - _tk181*qd6;
+    const kg_vd _tk192 = _tk187 + _tk180*qd6;
+    const kg_vd _tk193 = _tk180 - 0.082300000000000012*_tk179;
+    const kg_vd _tk194 = _tk181 + 0.082300000000000012*_tk178;
+    const kg_vd _tk195 = _tk191 - 0.082300000000000012*_tk190 + _tk188*_tk194 - _tk177*_tk179;
+    const kg_vd _tk196 = _tk183 + _tk179*_tk193 - _tk178*_tk194;
+    const kg_vd _tk197 = _tk192 + 0.082300000000000012*_tk189 + _tk177*_tk178 - _tk188*_tk193;
+    const kg_vd _tk201 = _tk195*_tk32 + _tk196*_tk25 + _tk197*_tk33;
+    const kg_vd _tk202 = _tk195*_tk34 + _tk196*_tk27 + _tk197*_tk35;
+    const kg_vd _tk203 = _tk195*_tk36 + _tk196*_tk29 + _tk197*_tk37;
+    const kg_vd _tc0 = tgain_p/tgain_q;
+    const kg_vd _tc1 = tgain_q/tgain_p;
+    const kg_vd _tc2 = -1 + _tc0;
+    const kg_vd _tc3 = -1 + tgain_r;
+    const kg_vd _tc4 = _tk103*qd6 + _tk50*qd2 + _tk65*qd3 + _tk77*qd4 + _tk88*qd5 - _tk42*qd1;
+    const kg_vd _tc5 = x_ref1 - _tk41;
+    const kg_vd _tc6 = xd_ref1 - _tc4;
+    const kg_vd _tc7 = kg_vfabs(_tc6);
+    const kg_vd _tc8 = kg_vpow(_tc7, _tc2);
+    const kg_vd _tc9 = kg_vpow(kg_vfabs(_tc5), _tc3);
+    const kg_vd _t4 = _tc9*tgain_beta1;
+    const kg_vd _tc10 = _tc5 + _t4*_tc5 + _tc6*_tc8*tgain_c1;
+    const kg_vd _t5 = kg_vsign(tgain_phi1);
+    const kg_vd _tc11 = (1.0/2.0)*_t5 + (1.0/2.0)*_t5*_t5;
+    const kg_vd _tc12 = 1 - _tc11;
+    const kg_vd _tc13 = _tc12 + _tc11*tgain_phi1;
+    const kg_vd _t6 = _tc10/_tc13;
+    const kg_vd _t7 = kg_vfabs(_t6);
+    const kg_vd _tc14 = _tc12*kg_vsign(_tc10) + 2*_t6*_tc11/(1 + _t7 + kg_vfabs(_t7 - 1));
+    const kg_vd _tc15 = xdd_ref1 + _tc14*tgain_k1 + _tc1*_tc7*(1 + _t4*tgain_r)*kg_vsign(_tc6)/(tgain_c1*(1 + _tc8 - kg_vsign(_tc7)));
+    const kg_vd _tc16 = _tc15 - _tk201 + _tc4*tgain_null_damping;
+    const kg_vd _tc17 = _tk104*qd6 + _tk41*qd1 + _tk51*qd2 + _tk66*qd3 + _tk78*qd4 + _tk89*qd5;
+    const kg_vd _tc18 = x_ref2 - _tk42;
+    const kg_vd _tc19 = xd_ref2 - _tc17;
+    const kg_vd _tc20 = kg_vfabs(_tc19);
+    const kg_vd _tc21 = kg_vpow(_tc20, _tc2);
+    const kg_vd _tc22 = kg_vpow(kg_vfabs(_tc18), _tc3);
+    const kg_vd _t8 = _tc22*tgain_beta2;
+    const kg_vd _tc23 = _tc18 + _t8*_tc18 + _tc19*_tc21*tgain_c2;
+    const kg_vd _t9 = kg_vsign(tgain_phi2);
+    const kg_vd _tc24 = (1.0/2.0)*_t9 + (1.0/2.0)*_t9*_t9;
+    const kg_vd _tc25 = 1 - _tc24;
+    const kg_vd _tc26 = _tc25 + _tc24*tgain_phi2;
+    const kg_vd _t10 = _tc23/_tc26;
+    const kg_vd _t11 = kg_vfabs(_t10);
+    const kg_vd _tc27 = _tc25*kg_vsign(_tc23) + 2*_t10*_tc24/(1 + _t11 + kg_vfabs(_t11 - 1));
+    const kg_vd _tc28 = xdd_ref2 + _tc27*tgain_k2 + _tc1*_tc20*(1 + _t8*tgain_r)*kg_vsign(_tc19)/(tgain_c2*(1 + _tc21 - kg_vsign(_tc20)));
+    const kg_vd _tc29 = _tc28 - _tk202 + _tc17*tgain_null_damping;
+    const kg_vd _tc30 = _tk105*qd6 + _tk52*qd2 + _tk67*qd3 + _tk79*qd4 + _tk90*qd5;
+    const kg_vd _tc31 = x_ref3 - _tk43;
+    const kg_vd _tc32 = xd_ref3 - _tc30;
+    const kg_vd _tc33 = kg_vfabs(_tc32);
+    const kg_vd _tc34 = kg_vpow(_tc33, _tc2);
+    const kg_vd _tc35 = kg_vpow(kg_vfabs(_tc31), _tc3);
+    const kg_vd _t12 = _tc35*tgain_beta3;
+    const kg_vd _tc36 = _tc31 + _t12*_tc31 + _tc32*_tc34*tgain_c3;
+    const kg_vd _t13 = kg_vsign(tgain_phi3);
+    const kg_vd _tc37 = (1.0/2.0)*_t13 + (1.0/2.0)*_t13*_t13;
+    const kg_vd _tc38 = 1 - _tc37;
+    const kg_vd _tc39 = _tc38 + _tc37*tgain_phi3;
+    const kg_vd _t14 = _tc36/_tc39;
+    const kg_vd _t15 = kg_vfabs(_t14);
+    const kg_vd _tc40 = _tc38*kg_vsign(_tc36) + 2*_t14*_tc37/(1 + _t15 + kg_vfabs(_t15 - 1));
+    const kg_vd _tc41 = xdd_ref3 + _tc40*tgain_k3 + _tc1*_tc33*(1 + _t12*tgain_r)*kg_vsign(_tc32)/(tgain_c3*(1 + _tc34 - kg_vsign(_tc33)));
+    const kg_vd _tc42 = _tc41 - _tk203 + _tc30*tgain_null_damping;
+    const kg_vd _tc43 = tgain_damping*tgain_damping;
+    const kg_vd _tc44 = _tc43 + _tk103*_tk103 + _tk42*_tk42 + _tk50*_tk50 + _tk65*_tk65 + _tk77*_tk77 + _tk88*_tk88;
+    const kg_vd _tc45 = _tk103*_tk104 + _tk50*_tk51 + _tk65*_tk66 + _tk77*_tk78 + _tk88*_tk89 - _tk41*_tk42;
+    const kg_vd _tc46 = _tk103*_tk105 + _tk50*_tk52 + _tk65*_tk67 + _tk77*_tk79 + _tk88*_tk90;
+    const kg_vd _tc47 = _tc43 + _tk104*_tk104 + _tk41*_tk41 + _tk51*_tk51 + _tk66*_tk66 + _tk78*_tk78 + _tk89*_tk89;
+    const kg_vd _tc48 = _tk104*_tk105 + _tk51*_tk52 + _tk66*_tk67 + _tk78*_tk79 + _tk89*_tk90;
+    const kg_vd _tc49 = _tc43 + _tk105*_tk105 + _tk52*_tk52 + _tk67*_tk67 + _tk79*_tk79 + _tk90*_tk90;
+    const kg_vd _tc50 = 1.0/_tc44;
+    const kg_vd _tc51 = _tc45*_tc50;
+    const kg_vd _tc52 = _tc46*_tc50;
+    const kg_vd _tc53 = _tc47 - _tc44*_tc51*_tc51;
+    const kg_vd _tc54 = 1.0/_tc53;
+    const kg_vd _tc55 = _tc54*(_tc48 - _tc44*_tc51*_tc52);
+    const kg_vd _tc56 = _tc49 - _tc44*_tc52*_tc52 - _tc53*_tc55*_tc55;
+    const kg_vd _tc57 = 1.0/_tc56;
+    const kg_vd _tc58 = _tc29 - _tc16*_tc51;
+    const kg_vd _tc59 = _tc42 - _tc16*_tc52 - _tc55*_tc58;
+    const kg_vd _tc60 = _tc57*_tc59;
+    const kg_vd _tc61 = _tc54*_tc58 - _tc55*_tc60;
+    const kg_vd _tc62 = _tc16*_tc50 - _tc51*_tc61 - _tc52*_tc60;
+    const kg_vd _tc63 = _tc61*_tk41 - _tc62*_tk42 - qd1*tgain_null_damping;
+    const kg_vd _tc64 = _tc60*_tk52 + _tc61*_tk51 + _tc62*_tk50 - qd2*tgain_null_damping;
+    const kg_vd _tc65 = _tc60*_tk67 + _tc61*_tk66 + _tc62*_tk65 - qd3*tgain_null_damping;
+    const kg_vd _tc66 = _tc60*_tk79 + _tc61*_tk78 + _tc62*_tk77 - qd4*tgain_null_damping;
+    const kg_vd _tc67 = _tc60*_tk90 + _tc61*_tk89 + _tc62*_tk88 - qd5*tgain_null_damping;
+    const kg_vd _tc68 = _tc60*_tk105 + _tc61*_tk104 + _tc62*_tk103 - qd6*tgain_null_damping;
+    const kg_vd qdd1 = _tc63;
+    const kg_vd qdd2 = _tc64;
+    const kg_vd qdd3 = _tc65;
+    const kg_vd qdd4 = _tc66;
+    const kg_vd qdd5 = _tc67;
+    const kg_vd qdd6 = _tc68;
+    const kg_vd _r130 = -0.13585*qd1*qd1;
+    const kg_vd _r131 = _t0;
+    const kg_vd _r132 = _t1;
+    const kg_vd _r135 = 0.28000000000000003*_r132;
+    const kg_vd _r136 = -0.28000000000000003*qd2;
+    const kg_vd _r143 = 0.0151074*_r131;
+    const kg_vd _r144 = 0.22689067591000001*qd2;
+    const kg_vd _r145 = 0.22689067591000001*_r132;
+    const kg_vd _r154 = _r131*c_q3 - _r132*s_q3;
+    const kg_vd _r155 = _r131*s_q3 + _r132*c_q3;
+    const kg_vd _r158 = _t2;
+    const kg_vd _r161 = 0.25000000000000006*_r155;
+    const kg_vd _r162 = -0.25000000000000006*_r158;
+    const kg_vd _r169 = 0.0040949999999999997*_r154;
+    const kg_vd _r170 = 0.049443313555999999*_r158;
+    const kg_vd _r171 = 0.049443313555999999*_r155;
+    const kg_vd _r180 = _r154*c_q4 - _r155*s_q4;
+    const kg_vd _r181 = _r154*s_q4 + _r155*c_q4;
+    const kg_vd _r184 = _r158 + qd4;
+    const kg_vd _r190 = 0.11117275553100001*_r180;
+    const kg_vd _r191 = 0.11117275553100001*_r184;
+    const kg_vd _r192 = 0.21942*_r181;
+    const kg_vd _r201 = _r180*c_q5 - _r184*s_q5;
+    const kg_vd _r202 = _r180*s_q5 + _r184*c_q5;
+    const kg_vd _r205 = _r181 + _t3;
+    const kg_vd _r211 = 0.11117275553100001*_r201;
+    const kg_vd _r212 = 0.11117275553100001*_r202;
+    const kg_vd _r213 = 0.21942*_r205;
+    const kg_vd _r222 = _r201*c_q6 - _r205*s_q6;
+    const kg_vd _r223 = _r201*s_q6 + _r205*c_q6;
+    const kg_vd _r226 = _r202 + qd6;
+    const kg_vd _r232 = 0.0171364731454*_r222;
+    const kg_vd _r233 = 0.0171364731454*_r226;
+    const kg_vd _r234 = 0.033821999999999998*_r223;
+    const kg_vd _r294 = 0.0066600000000000001*qdd1;
+    const kg_vd _r295 = -0.13585*qdd1;
+    const kg_vd _r296 = _r295*c_q2 - g*s_q2;
+    const kg_vd _r297 = _r295*s_q2 + c_q2*g;
+    const kg_vd _r298 = -qdd1*s_q2;
+    const kg_vd _r299 = c_q2*qdd1;
+    const kg_vd _t16 = _r132*qd2;
+    const kg_vd _r300 = _r298 - _t16;
+    const kg_vd _t17 = _r131*qd2;
+    const kg_vd _r301 = _r299 + _t17;
+    const kg_vd _r302 = _r296 + _r136*qd2 - _r132*_r135;
+    const kg_vd _r303 = _r130 + 0.28000000000000003*_r301 - _r131*_r136;
+    const kg_vd _r304 = _r297 - 0.28000000000000003*qdd2 + _r131*_r135;
+    const kg_vd _r305 = 8.3930000000000007*_r302;
+    const kg_vd _r306 = 8.3930000000000007*_r303;
+    const kg_vd _r307 = 8.3930000000000007*_r304;
+    const kg_vd _r308 = 0.0151074*_r300 + _r145*qd2 - _r132*_r144;
+    const kg_vd _r309 = 0.22689067591000001*qdd2 - 0.28000000000000003*_r307 + _r132*_r143 - _r131*_r145;
+    const kg_vd _r310 = 0.22689067591000001*_r301 + 0.28000000000000003*_r306 + _r131*_r144 - _r143*qd2;
+    const kg_vd _t18 = _r132*_r132;
+    const kg_vd _r311 = _r296 + 0.1197*_r301 - 0.1197*_t17 - 0.42499999999999999*_t18 - 0.42499999999999999*qd2*qd2;
+    const kg_vd _r312 = _r130 + 0.1197*_t18 + 0.1197*_r131*_r131 + 0.42499999999999999*_r301 + 0.42499999999999999*_t17;
+    const kg_vd _r313 = _r297 - 0.1197*_r300 - 0.1197*_t16 - 0.42499999999999999*qdd2 + 0.42499999999999999*_r131*_r132;
+    const kg_vd _r314 = _r311*c_q3 - _r313*s_q3;
+    const kg_vd _r315 = _r311*s_q3 + _r313*c_q3;
+    const kg_vd _r316 = _r300*c_q3 - _r301*s_q3;
+    const kg_vd _r317 = _r300*s_q3 + _r301*c_q3;
+    const kg_vd _r318 = _r316 - _r155*qd3;
+    const kg_vd _r319 = qdd2 + qdd3;
+    const kg_vd _r320 = _r317 + _r154*qd3;
+    const kg_vd _r321 = _r314 + _r158*_r162 - _r155*_r161;
+    const kg_vd _r322 = _r312 + 0.25000000000000006*_r320 - _r154*_r162;
+    const kg_vd _r323 = _r315 - 0.25000000000000006*_r319 + _r154*_r161;
+    const kg_vd _r324 = 2.2749999999999999*_r321;
+    const kg_vd _r325 = 2.2749999999999999*_r322;
+    const kg_vd _r326 = 2.2749999999999999*_r323;
+    const kg_vd _r327 = 0.0040949999999999997*_r318 + _r158*_r171 - _r155*_r170;
+    const kg_vd _r328 = 0.049443313555999999*_r319 - 0.25000000000000006*_r326 + _r155*_r169 - _r154*_r171;
+    const kg_vd _r329 = 0.049443313555999999*_r320 + 0.25000000000000006*_r325 + _r154*_r170 - _r158*_r169;
+    const kg_vd _r330 = _r314 - 0.39225000000000004*_r155*_r155 - 0.39225000000000004*_r158*_r158;
+    const kg_vd _t19 = 0.39225000000000004*_r154;
+    const kg_vd _r331 = _r312 + 0.39225000000000004*_r320 + _r158*_t19;
+    const kg_vd _r332 = _r315 - 0.39225000000000004*_r319 + _r155*_t19;
+    const kg_vd _r333 = _r330*c_q4 - _r332*s_q4;
+    const kg_vd _r334 = _r330*s_q4 + _r332*c_q4;
+    const kg_vd _r335 = _r318*c_q4 - _r320*s_q4;
+    const kg_vd _r336 = _r318*s_q4 + _r320*c_q4;
+    const kg_vd _r337 = _r335 - _r181*qd4;
+    const kg_vd _r338 = _r319 + qdd4;
+    const kg_vd _r339 = _r336 + _r180*qd4;
+    const kg_vd _r340 = 1.2190000000000001*_r333;
+    const kg_vd _r341 = 1.2190000000000001*_r331;
+    const kg_vd _r342 = 1.2190000000000001*_r334;
+    const kg_vd _r343 = 0.11117275553100001*_r337 + _r184*_r192 - _r181*_r191;
+    const kg_vd _r344 = 0.11117275553100001*_r338 + _r181*_r190 - _r180*_r192;
+    const kg_vd _r345 = 0.21942*_r339 + _r180*_r191 - _r184*_r190;
+    const kg_vd _t20 = 0.092999999999999999*_r184;
+    const kg_vd _r346 = _r333 - 0.092999999999999999*_r339 + _r180*_t20;
+    const kg_vd _r347 = _r331 - 0.092999999999999999*_r180*_r180 - 0.092999999999999999*_r181*_r181;
+    const kg_vd _r348 = _r334 + 0.092999999999999999*_r337 + _r181*_t20;
+    const kg_vd _r349 = _r346*c_q5 - _r347*s_q5;
+    const kg_vd _r350 = _r346*s_q5 + _r347*c_q5;
+    const kg_vd _r351 = _r337*c_q5 - _r338*s_q5;
+    const kg_vd _r352 = _r337*s_q5 + _r338*c_q5;
+    const kg_vd _r353 = _r351 - _r202*qd5;
+    const kg_vd _r354 = _r352 + _r201*qd5;
+    const kg_vd _r355 = _r339 - qdd5;
+    const kg_vd _r356 = 1.2190000000000001*_r349;
+    const kg_vd _r357 = 1.2190000000000001*_r350;
+    const kg_vd _r358 = 1.2190000000000001*_r348;
+    const kg_vd _r359 = 0.11117275553100001*_r353 + _r202*_r213 - _r205*_r212;
+    const kg_vd _r360 = 0.11117275553100001*_r354 + _r205*_r211 - _r201*_r213;
+    const kg_vd _r361 = 0.21942*_r355 + _r201*_r212 - _r202*_r211;
+    const kg_vd _t21 = -0.094649999999999998*_r205;
+    const kg_vd _r362 = _r349 - 0.094649999999999998*_r354 + _r201*_t21;
+    const kg_vd _r363 = _r350 + 0.094649999999999998*_r353 + _r202*_t21;
+    const kg_vd _r364 = _r348 + 0.094649999999999998*_r201*_r201 + 0.094649999999999998*_r202*_r202;
+    const kg_vd _r365 = _r362*c_q6 - _r364*s_q6;
+    const kg_vd _r366 = _r362*s_q6 + _r364*c_q6;
+    const kg_vd _r367 = _r353*c_q6 - _r355*s_q6;
+    const kg_vd _r368 = _r353*s_q6 + _r355*c_q6;
+    const kg_vd _r369 = _r367 - _r223*qd6;
+    const kg_vd _r370 = _r354 + qdd6;
+    const kg_vd _r371 = _r368 + _r222*qd6;
+    const kg_vd _r372 = 0.18790000000000001*_r365;
+    const kg_vd _r373 = 0.18790000000000001*_r363;
+    const kg_vd _r374 = 0.18790000000000001*_r366;
+    const kg_vd _r375 = 0.0171364731454*_r369 + _r226*_r234 - _r223*_r233;
+    const kg_vd _r376 = 0.0171364731454*_r370 + _r223*_r232 - _r222*_r234;
+    const kg_vd _r377 = 0.033821999999999998*_r371 + _r222*_r233 - _r226*_r232;
+    const kg_vd _r378 = _r372*c_q6 + _r374*s_q6;
+    const kg_vd _r379 = _r374*c_q6 - _r372*s_q6;
+    const kg_vd _r380 = _r375*c_q6 + _r377*s_q6;
+    const kg_vd _r381 = _r377*c_q6 - _r375*s_q6;
+    const kg_vd _r382 = _r380 + 0.094649999999999998*_r373;
+    const kg_vd _r383 = _r376 - 0.094649999999999998*_r378;
+    const kg_vd _r384 = _r359 + _r382;
+    const kg_vd _r385 = _r360 + _r383;
+    const kg_vd _r386 = _r361 + _r381;
+    const kg_vd _r387 = _r356 + _r378;
+    const kg_vd _r388 = _r357 + _r373;
+    const kg_vd _r389 = _r358 + _r379;
+    const kg_vd _r390 = _r387*c_q5 + _r388*s_q5;
+    const kg_vd _r391 = _r388*c_q5 - _r387*s_q5;
+    const kg_vd _r392 = _r384*c_q5 + _r385*s_q5;
+    const kg_vd _r393 = _r385*c_q5 - _r384*s_q5;
+    const kg_vd _r394 = _r392 + 0.092999999999999999*_r389;
+    const kg_vd _r395 = _r386 - 0.092999999999999999*_r390;
+    const kg_vd _r396 = _r343 + _r394;
+    const kg_vd _r397 = _r344 + _r393;
+    const kg_vd _r398 = _r345 + _r395;
+    const kg_vd _r399 = _r340 + _r390;
+    const kg_vd _r400 = _r341 + _r391;
+    const kg_vd _r401 = _r342 + _r389;
+    const kg_vd _r402 = _r399*c_q4 + _r401*s_q4;
+    const kg_vd _r403 = _r401*c_q4 - _r399*s_q4;
+    const kg_vd _r404 = _r396*c_q4 + _r398*s_q4;
+    const kg_vd _r405 = _r398*c_q4 - _r396*s_q4;
+    const kg_vd _r406 = _r397 - 0.39225000000000004*_r403;
+    const kg_vd _r407 = _r405 + 0.39225000000000004*_r400;
+    const kg_vd _r408 = _r327 + _r404;
+    const kg_vd _r409 = _r328 + _r406;
+    const kg_vd _r410 = _r329 + _r407;
+    const kg_vd _r411 = _r324 + _r402;
+    const kg_vd _r412 = _r325 + _r400;
+    const kg_vd _r413 = _r326 + _r403;
+    const kg_vd _r414 = _r411*c_q3 + _r413*s_q3;
+    const kg_vd _r415 = _r413*c_q3 - _r411*s_q3;
+    const kg_vd _r416 = _r408*c_q3 + _r410*s_q3;
+    const kg_vd _r417 = _r410*c_q3 - _r408*s_q3;
+    const kg_vd _r418 = _r416 - 0.1197*_r415;
+    const kg_vd _r419 = _r409 - 0.42499999999999999*_r415;
+    const kg_vd _r420 = _r417 + 0.1197*_r414 + 0.42499999999999999*_r412;
+    const kg_vd _r421 = _r308 + _r418;
+    const kg_vd _r422 = _r309 + _r419;
+    const kg_vd _r423 = _r310 + _r420;
+    const kg_vd _r424 = _r305 + _r414;
+    const kg_vd _r426 = _r307 + _r415;
+    const kg_vd _r427 = _r424*c_q2 + _r426*s_q2;
+    const kg_vd _r430 = _r423*c_q2 - _r421*s_q2;
+    const kg_vd _r432 = _r430 - 0.13585*_r427;
+    const kg_vd _r433 = _r294 + _r432;
+    out[0] = _r433;
+    out[1] = _r422;
+    out[2] = _r409;
+    out[3] = _r397;
+    out[4] = -_r386;
+    out[5] = _r376;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
 /* Joint-torque regressor Y: tau = Y pi, pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void ur5_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4464,7 +4955,7 @@ KG_SIMD_LINK void ur5_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Standard parameters pi of the description (60): per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void ur5_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -4532,7 +5023,7 @@ KG_SIMD_LINK void ur5_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Base regressor Y1 (36 independent columns of Y, rank tolerance 2.7e-14): tau = Y1 pi_b. */
 KG_SIMD_LINK void ur5_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -5054,7 +5545,7 @@ KG_SIMD_LINK void ur5_base_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_v
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Base parameters pi_b = pi1 + K pi2 (36 of 60; K exact). */
 KG_SIMD_LINK void ur5_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {
@@ -5151,7 +5642,7 @@ KG_SIMD_LINK void ur5_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *K
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Passivity (Slotine-Li) regressor Y_r: M(q) qdd_r + C(q, qd) qd_r + G(q) = Y_r pi, C the Christoffel matrix (passivity_torque), pi per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void ur5_passivity_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
