@@ -164,6 +164,7 @@ def _package(robot: str | ModuleType) -> ModuleType:
 def simulate_task(robot: str | ModuleType, q0, qd0, reference: TaskReference,
                   gains: TaskGains, dt: float, duration: float,
                   tau_limit: float | Sequence[float] | None = None,
+                  plant_params: dict[str, float] | None = None,
                   **params: float) -> TaskTrajectory:
     """Run ``task_fntsm_torque`` in closed loop on the package's forward dynamics.
 
@@ -181,8 +182,12 @@ def simulate_task(robot: str | ModuleType, q0, qd0, reference: TaskReference,
         The step (= control period) and the simulated time [s]; N = round(duration/dt).
     tau_limit
         |τ| clip per joint (a scalar or n values), or None.
+    plant_params
+        The plant's runtime parameters where they differ from the controller's (model
+        error, e.g. ``{"g": 10.3}``); None: the plant is the model.
     params
-        The package's runtime parameters, by name.
+        The controller's runtime parameters, by name (and the plant's, unless
+        ``plant_params``).
 
     Raises
     ------
@@ -207,6 +212,7 @@ def simulate_task(robot: str | ModuleType, q0, qd0, reference: TaskReference,
     t = dt * np.arange(steps + 1)
     x_ref, xd_ref, xdd_ref = (np.asarray(a, dtype=float) for a in reference(t))
     gain_vector = np.ascontiguousarray(np.broadcast_to(gains.vector(), (*batch, task_gains_size())))
+    plant = {**params, **(plant_params or {})}
     limit = None if tau_limit is None else np.broadcast_to(np.asarray(tau_limit, float), (n,))
 
     def at(array: np.ndarray, k: int) -> np.ndarray:
@@ -224,12 +230,12 @@ def simulate_task(robot: str | ModuleType, q0, qd0, reference: TaskReference,
                                         gain_vector, **params)
         if limit is not None:
             tau = np.clip(tau, -limit, limit)
-        state = rk4_step(package, state, np.ascontiguousarray(tau), dt, **params)
+        state = rk4_step(package, state, np.ascontiguousarray(tau), dt, **plant)
         if not np.all(np.isfinite(state)):
             raise TaskDiverged(k + 1, float(t[k + 1]))
         taus[k] = tau
         qs[k + 1], qds[k + 1] = state[..., :n], state[..., n:]
-    pose = package.forward_kinematics(np.ascontiguousarray(qs), **_kinematic(package, params))
+    pose = package.forward_kinematics(np.ascontiguousarray(qs), **_kinematic(package, plant))
     x = pose[..., :3, 3]
     refs = np.broadcast_to(x_ref.reshape((steps + 1,) + (1,) * len(batch) + (3,)), x.shape)
     return TaskTrajectory(t, qs, qds, taus, x, np.array(refs))

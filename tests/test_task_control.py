@@ -131,7 +131,8 @@ def test_bounded_at_the_stretched_singularity():
 
 def test_panda_tracks_a_tool_circle():
     """5 cm circle in the y-z plane at 0.5 Hz from the ready pose, started at rest (the
-    reference starts at 0.157 m/s): after 0.5 s the tool stays within 0.05 mm of it."""
+    reference starts at 0.157 m/s): after 0.5 s the tool stays within 0.05 mm of it (3.4 µm
+    measured), and after 1 s with a plant whose g is 10 % larger (5.3 µm measured)."""
     package = importlib.import_module("generated.panda")
     x0 = package.forward_kinematics(READY)[:3, 3]
     circle = ToolCircle.starting_at(x0, 0.05, 0.5, "yz")
@@ -140,6 +141,10 @@ def test_panda_tracks_a_tool_circle():
     assert run.max_error(0.0) > 1e-3                     # the start-up transient
     assert run.max_error(0.5) < 5e-5
     assert np.all(np.abs(run.tau) < 100.0)
+    # the switching absorbs a plant 10 % heavier in gravity than the model
+    heavier = simulate_task(package, READY, np.zeros(7), circle, gains, dt=1e-3, duration=2.0,
+                            plant_params={"g": 9.81 * 1.1})
+    assert heavier.max_error(1.0) < 5e-5
     # a batch of two loops in the same calls: the same numbers as one by one
     both = simulate_task(package, np.stack([READY, READY + 0.05]), np.zeros(7), circle, gains,
                          dt=1e-3, duration=0.2)
