@@ -103,6 +103,7 @@ nav:
       - sim.rk4: api/rk4.md
       - sim.contact_simulation and sim.standing: api/contact_simulation.md
       - sim.adaptive: api/adaptive.md
+      - sim.task_space and codegen.task_gains: api/task_space.md
   - Measurements:
       - Benchmarks (dated runs): benchmarks.md
       - Operation counts and generation time: operation_counts.md
