@@ -18,6 +18,8 @@ import numpy as np
 
 #: The generated function's name.
 TASK_FUNCTION = "task_fntsm_torque"
+#: Task-space law name → generated function (the C kernel's ``<robot>_simulate_<law>``).
+TASK_LAWS = {"task_fntsm": TASK_FUNCTION}
 #: Rows of the task: the tool origin's position in the world (base) frame.
 TASK_ROWS = 3
 #: The smallest arm the law is generated for (3 rows need 3 joints).

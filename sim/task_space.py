@@ -7,29 +7,46 @@ pseudo-inverse); its gains are :class:`~codegen.task_gains.TaskGains`.
 Integration, as :class:`sim.simulate.Simulator`: fixed-step RK4 with the controller
 sampled and held (zero-order hold): τ is computed once at the start of each step from the
 sampled state and reference, clipped to the torque limits when given, and held over the
-four RK4 stages (:func:`sim.rk4.rk4_step`); the step is the control period. The loop over
-steps runs in Python, each step calling the package's compiled functions once for τ and
-once for the RK4 step; a leading batch axis of ``q0`` runs many loops in the same calls
-(the generated functions take batches). It is not the C stepping kernel
-(``<robot>_simulate.c`` runs the joint-space laws only).
+four RK4 stages; the step is the control period. Two kernels:
+
+- ``"c"``: the generated stepping kernel ``<robot>_simulate_task_fntsm`` of
+  ``<robot>_simulate.c`` (``templates/c/simulate.c.j2``, the joint-space laws' kernel with
+  the tool position's references), compiled into the kanegen cache
+  (:func:`sim.simulate.build_kernel`) and called once per run through ctypes; one loop;
+- ``"python"``: a loop over steps in Python, each step calling the package's compiled
+  functions once for τ and once for the RK4 step (:func:`sim.rk4.rk4_step`); a leading
+  batch axis of ``q0`` runs many loops in the same calls (the generated functions take
+  batches).
+
+``"auto"`` (the default) takes the C kernel for one loop and the Python loop for a batch.
+The batched SIMD kernel and ``kanegen sweep`` run the joint-space laws only.
 
 Everything is in SI units, positions in the world (base) frame.
 """
 
 from __future__ import annotations
 
+import ctypes
 import importlib
 import math
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 
-from codegen.task_gains import TASK_FUNCTION, TaskGains, task_gains_size
+from codegen.task_gains import TASK_FUNCTION, TASK_LAWS, TaskGains, task_gains_size
 from sim.rk4 import rk4_step
+from sim.simulate import build_kernel
 
-__all__ = ["PLANES", "TaskDiverged", "TaskTrajectory", "ToolCircle", "simulate_task"]
+__all__ = ["KERNELS", "PLANES", "TaskDiverged", "TaskTrajectory", "ToolCircle",
+           "simulate_task"]
+
+#: The stepping kernels :func:`simulate_task` can use.
+KERNELS = ("auto", "c", "python")
+(_LAW,) = TASK_LAWS
 
 #: Plane name → the two world axes (indices) spanning it, in the circle's order.
 PLANES = {"xy": (0, 1), "yz": (1, 2), "xz": (0, 2)}
@@ -164,7 +181,7 @@ def _package(robot: str | ModuleType) -> ModuleType:
 def simulate_task(robot: str | ModuleType, q0, qd0, reference: TaskReference,
                   gains: TaskGains, dt: float, duration: float,
                   tau_limit: float | Sequence[float] | None = None,
-                  plant_params: dict[str, float] | None = None,
+                  plant_params: dict[str, float] | None = None, kernel: str = "auto",
                   **params: float) -> TaskTrajectory:
     """Run ``task_fntsm_torque`` in closed loop on the package's forward dynamics.
 
@@ -185,6 +202,9 @@ def simulate_task(robot: str | ModuleType, q0, qd0, reference: TaskReference,
     plant_params
         The plant's runtime parameters where they differ from the controller's (model
         error, e.g. ``{"g": 10.3}``); None: the plant is the model.
+    kernel
+        ``"c"`` (one loop), ``"python"`` or ``"auto"`` (C for one loop, Python for a
+        batch): see the module docstring.
     params
         The controller's runtime parameters, by name (and the plant's, unless
         ``plant_params``).
@@ -215,6 +235,30 @@ def simulate_task(robot: str | ModuleType, q0, qd0, reference: TaskReference,
     plant = {**params, **(plant_params or {})}
     limit = None if tau_limit is None else np.broadcast_to(np.asarray(tau_limit, float), (n,))
 
+    if kernel not in KERNELS:
+        raise ValueError(f"simulate_task: kernel must be one of {', '.join(KERNELS)}, got "
+                         f"{kernel!r}")
+    if kernel == "c" and batch:
+        raise ValueError("simulate_task: the C kernel runs one loop; give q0 of shape (n,) or "
+                         "kernel='python' for a batch")
+    if kernel == "c" or (kernel == "auto" and not batch):
+        qs, qds, taus = _run_c(package, q, qd, (x_ref, xd_ref, xdd_ref), gain_vector, steps,
+                               dt, limit, params, plant)
+    else:
+        qs, qds, taus = _run_python(package, q, qd, (x_ref, xd_ref, xdd_ref), gain_vector,
+                                    steps, dt, limit, params, plant)
+    pose = package.forward_kinematics(np.ascontiguousarray(qs), **_kinematic(package, plant))
+    x = pose[..., :3, 3]
+    refs = np.broadcast_to(x_ref.reshape((steps + 1,) + (1,) * len(batch) + (3,)), x.shape)
+    return TaskTrajectory(t, qs, qds, taus, x, np.array(refs))
+
+
+def _run_python(package: ModuleType, q: np.ndarray, qd: np.ndarray, refs, gain_vector,
+                steps: int, dt: float, limit, params: dict, plant: dict):
+    """The Python loop over steps (batched over q's leading axes): (q, q̇, τ) samples."""
+    n, batch = q.shape[-1], q.shape[:-1]
+    x_ref, xd_ref, xdd_ref = refs
+
     def at(array: np.ndarray, k: int) -> np.ndarray:
         return np.ascontiguousarray(np.broadcast_to(array[k], (*batch, array.shape[-1])))
 
@@ -232,13 +276,66 @@ def simulate_task(robot: str | ModuleType, q0, qd0, reference: TaskReference,
             tau = np.clip(tau, -limit, limit)
         state = rk4_step(package, state, np.ascontiguousarray(tau), dt, **plant)
         if not np.all(np.isfinite(state)):
-            raise TaskDiverged(k + 1, float(t[k + 1]))
+            raise TaskDiverged(k + 1, (k + 1) * dt)
         taus[k] = tau
         qs[k + 1], qds[k + 1] = state[..., :n], state[..., n:]
-    pose = package.forward_kinematics(np.ascontiguousarray(qs), **_kinematic(package, plant))
-    x = pose[..., :3, 3]
-    refs = np.broadcast_to(x_ref.reshape((steps + 1,) + (1,) * len(batch) + (3,)), x.shape)
-    return TaskTrajectory(t, qs, qds, taus, x, np.array(refs))
+    return qs, qds, taus
+
+
+_entries: dict[Path, Callable[..., int]] = {}
+_lock = threading.Lock()
+_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+
+
+def _entry(package: ModuleType):
+    """``<robot>_simulate_task_fntsm`` of the package's compiled kernel (built once)."""
+    folder, manifest = Path(package.PACKAGE.folder), package.PACKAGE.manifest
+    with _lock:
+        fn = _entries.get(folder)
+        if fn is None:
+            library = ctypes.CDLL(str(build_kernel(folder, manifest)))
+            fn = getattr(library, f"{manifest.robot}_simulate_{_LAW}")
+            fn.argtypes = [ctypes.c_long, ctypes.c_double, *[_DOUBLE_P] * 14,
+                           ctypes.POINTER(ctypes.c_long)]
+            fn.restype = ctypes.c_int
+            _entries[folder] = fn
+        return fn
+
+
+def _parameters(package: ModuleType, values: dict[str, float]) -> np.ndarray:
+    """The runtime parameter vector: the defaults, updated by name."""
+    manifest = package.PACKAGE.manifest
+    names = list(manifest.param_names)
+    p = np.array(manifest.param_defaults, dtype=float)
+    for name, value in values.items():
+        if name not in names:
+            raise ValueError(f"simulate_task: {manifest.robot} has no runtime parameter "
+                             f"{name!r}; its parameters are {', '.join(names) or 'none'}")
+        p[names.index(name)] = float(value)
+    return p if p.size else np.zeros(1)
+
+
+def _run_c(package: ModuleType, q: np.ndarray, qd: np.ndarray, refs, gain_vector,
+           steps: int, dt: float, limit, params: dict, plant: dict):
+    """One loop in the generated C kernel: (q, q̇, τ) samples."""
+    fn = _entry(package)
+    n = q.shape[-1]
+
+    def ptr(array):
+        return None if array is None else array.ctypes.data_as(_DOUBLE_P)
+
+    inputs = [np.ascontiguousarray(a, dtype=float) for a in (q, qd, *refs, gain_vector)]
+    p_ctrl, p_plant = _parameters(package, params), _parameters(package, plant)
+    limit = None if limit is None else np.ascontiguousarray(limit, dtype=float)
+    t = np.empty(steps + 1)
+    qs, qds, taus = (np.empty((steps + 1, n)) for _ in range(3))
+    bad = ctypes.c_long(-1)
+    status = fn(steps, dt, *map(ptr, inputs[:5]), None, ptr(inputs[5]), ptr(p_ctrl),
+                ptr(p_plant), ptr(limit), ptr(t), ptr(qs), ptr(qds), ptr(taus),
+                ctypes.byref(bad))
+    if status != 0:
+        raise TaskDiverged(int(bad.value), bad.value * dt)
+    return qs, qds, taus[:steps]
 
 
 def _kinematic(package: ModuleType, params: dict[str, float]) -> dict[str, float]:

@@ -145,12 +145,31 @@ def test_panda_tracks_a_tool_circle():
     heavier = simulate_task(package, READY, np.zeros(7), circle, gains, dt=1e-3, duration=2.0,
                             plant_params={"g": 9.81 * 1.1})
     assert heavier.max_error(1.0) < 5e-5
-    # a batch of two loops in the same calls: the same numbers as one by one
-    both = simulate_task(package, np.stack([READY, READY + 0.05]), np.zeros(7), circle, gains,
-                         dt=1e-3, duration=0.2)
-    one = simulate_task(package, READY + 0.05, np.zeros(7), circle, gains, dt=1e-3,
-                        duration=0.2)
-    np.testing.assert_allclose(both.q[:, 1], one.q, rtol=0, atol=1e-12)
+
+
+
+def test_c_kernel_equals_the_python_loop():
+    """The generated C stepping kernel and the Python loop over compiled calls (with model
+    error and a torque limit that bites), and a batch of two loops against one of them."""
+    package = importlib.import_module("generated.panda")
+    x0 = package.forward_kinematics(READY)[:3, 3]
+    circle = ToolCircle.starting_at(x0, 0.05, 0.5, "xy")
+    gains = TaskGains(c=0.2, beta=1.0, k=3.0, phi=0.002, switching="sat")
+    options = {"dt": 2e-3, "duration": 0.3, "plant_params": {"g": 10.5}, "tau_limit": 20.0}
+    c = simulate_task(package, READY, np.zeros(7), circle, gains, kernel="c", **options)
+    py = simulate_task(package, READY, np.zeros(7), circle, gains, kernel="python", **options)
+    assert np.abs(c.tau).max() == 20.0                    # the limit is reached
+    np.testing.assert_allclose(c.q, py.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(c.tau, py.tau, rtol=0, atol=1e-9)
+    both = simulate_task(package, np.stack([READY + 0.05, READY]), np.zeros(7), circle, gains,
+                         **options)
+    np.testing.assert_allclose(both.q[:, 1], c.q, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match=r"^simulate_task: the C kernel runs one loop"):
+        simulate_task(package, np.stack([READY, READY]), np.zeros(7), circle, gains,
+                      kernel="c", **options)
+    with pytest.raises(ValueError, match=r"^simulate_task: panda has no runtime parameter 'm'"):
+        simulate_task(package, READY, np.zeros(7), circle, gains, kernel="c", dt=1e-3,
+                      duration=0.01, m=1.0)
 
 
 def test_generated_for_serial_arms_with_a_tool():

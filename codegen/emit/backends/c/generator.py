@@ -20,6 +20,7 @@ from codegen.emit.context import Context
 from codegen.emit.emission import Emission, write_files
 from codegen.emit.program import Program
 from codegen.gains import LAW_FUNCTIONS
+from codegen.task_gains import TASK_LAWS
 from codegen.templating import render, runtime_files
 
 #: Its printer (the SIMD printer reuses its text).
@@ -63,19 +64,22 @@ def files(emission: Emission) -> dict[str, str]:
         out[man.simulation_sources[0]] = render("c/simulate.c.j2", Context(
             man, header=f"{name}.h", extra={"simd_header": f"{name}_simd.h",
                 "laws": laws, "gains_size": max(size for _, size in laws.values()),
+                "task_laws": simulation_laws(man, TASK_LAWS),
                 "joint_terms": robot.has_friction or robot.has_armature}))
     return out
 
 
-def simulation_laws(man: manifest.Manifest) -> dict[str, tuple[str, int]]:
+def simulation_laws(man: manifest.Manifest, functions: dict[str, str] = LAW_FUNCTIONS
+                    ) -> dict[str, tuple[str, int]]:
     """The control laws the simulation kernel can run: law → (generated function, size of
-    its gains) for each of :data:`codegen.gains.LAW_FUNCTIONS` the package has (needs
-    forward_dynamics)."""
+    its gains) for each of ``functions`` (law → function: the joint-space
+    :data:`codegen.gains.LAW_FUNCTIONS`, or the task-space
+    :data:`codegen.task_gains.TASK_LAWS`) the package has (needs forward_dynamics)."""
     if "forward_dynamics" not in man.function_names:
         return {}
     names = set(man.function_names)
     return {law: (fn, next(f for f in man.functions if f.name == fn).input("gains").size)
-            for law, fn in LAW_FUNCTIONS.items() if fn in names}
+            for law, fn in functions.items() if fn in names}
 
 
 def simd_parts(functions: list[tuple[manifest.Function, Program]], count: int
