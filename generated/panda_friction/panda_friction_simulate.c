@@ -368,6 +368,83 @@ int panda_friction_simulate_pd_gravity(
     return SIM_OK;
 }
 
+/*
+ * panda_friction_simulate_task_fntsm: `steps` steps of RK4 + zero-order hold under
+ * panda_friction_task_fntsm_torque.
+ *   steps                 number of steps N; samples k = 0..N at t_k = k dt
+ *   dt                    step = control period [s]
+ *   q0[n], qd0[n]         initial state
+ *   x_ref, xd_ref, xdd_ref  reference at the samples, (N + 1) x 3 each, row-major
+ *   force                 F at t = j dt / 2, j = 0..2N, (2N + 1) x n; or NULL (F = 0)
+ *   gains[17]           gains of the law (layout of the header)
+ *   p_ctrl, p_plant       runtime parameters of the controller's model and of the
+ *                         plant (1 each; unused when there are none)
+ *   tau_limit[n]          |tau_i| <= tau_limit[i]; or NULL (no limit)
+ *   t[N + 1], q[(N + 1) x n], qd[(N + 1) x n]   trajectory out
+ *   tau[(N + 1) x n]      out: tau[k] is held over [t_k, t_k+1); tau[N] is what the
+ *                         controller commands at the last sample (not applied)
+ *   bad                   out: on SIM_NONFINITE, the first sample k whose state is
+ *                         not finite (rows from k on are not written)
+ * Returns SIM_OK (0), or SIM_NONFINITE (1) at the first non-finite state.
+ */
+int panda_friction_simulate_task_fntsm(
+    long steps, double dt, const double *KG_RESTRICT q0, const double *KG_RESTRICT qd0,
+    const double *KG_RESTRICT x_ref, const double *KG_RESTRICT xd_ref,
+    const double *KG_RESTRICT xdd_ref, const double *KG_RESTRICT force,
+    const double *KG_RESTRICT gains, const double *KG_RESTRICT p_ctrl,
+    const double *KG_RESTRICT p_plant, const double *KG_RESTRICT tau_limit,
+    double *KG_RESTRICT t, double *KG_RESTRICT q, double *KG_RESTRICT qd, double *KG_RESTRICT tau,
+    long *KG_RESTRICT bad)
+{
+    double kq[4][SIM_N], kv[4][SIM_N], qs[SIM_N], vs[SIM_N];
+    const double *f0, *fh, *f1;
+    double *qk, *vk, *uk;
+    long k;
+    int i, stage;
+    const double half = 0.5 * dt, sixth = dt / 6.0;
+
+    for (i = 0; i < SIM_N; ++i) {
+        q[i] = q0[i];
+        qd[i] = qd0[i];
+    }
+    for (k = 0;; ++k) {
+        qk = q + k * SIM_N;
+        vk = qd + k * SIM_N;
+        uk = tau + k * SIM_N;
+        t[k] = (double)k * dt;
+        if (!sim_finite(qk, vk)) {
+            *bad = k;
+            return SIM_NONFINITE;
+        }
+        /* zero-order hold: one controller sample per step */
+        panda_friction_task_fntsm_torque(qk, vk, x_ref + k * 3, xd_ref + k * 3,
+            xdd_ref + k * 3, gains, p_ctrl, uk);
+        sim_clip(uk, tau_limit);
+        if (k == steps)
+            break;
+        f0 = force ? force + (2 * k) * SIM_N : NULL;
+        fh = force ? force + (2 * k + 1) * SIM_N : NULL;
+        f1 = force ? force + (2 * k + 2) * SIM_N : NULL;
+        /* RK4 on x = (q, qd), x' = (qd, qdd(q, qd, tau + F(t))) */
+        for (stage = 0; stage < 4; ++stage) {
+            const double h = stage == 0 ? 0.0 : (stage == 3 ? dt : half);
+            const double *force_at = stage == 0 ? f0 : (stage == 3 ? f1 : fh);
+            for (i = 0; i < SIM_N; ++i) {
+                qs[i] = stage ? qk[i] + h * kq[stage - 1][i] : qk[i];
+                vs[i] = stage ? vk[i] + h * kv[stage - 1][i] : vk[i];
+                kq[stage][i] = vs[i];
+            }
+            sim_accel(qs, vs, uk, force_at, p_plant, kv[stage]);
+        }
+        for (i = 0; i < SIM_N; ++i) {
+            qk[SIM_N + i] = qk[i] + sixth * (kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + kq[3][i]);
+            vk[SIM_N + i] = vk[i] + sixth * (kv[0][i] + 2.0 * kv[1][i] + 2.0 * kv[2][i] + kv[3][i]);
+        }
+    }
+    *bad = -1;
+    return SIM_OK;
+}
+
 /* ---- batched loops in SIMD lanes (kg_simulate_batch.h) ---- */
 #include "kg_simd.h"
 #include "panda_friction_simd.h"
