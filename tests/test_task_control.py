@@ -81,6 +81,30 @@ def test_generated_law_equals_numpy_on_pinocchio(name):
             np.testing.assert_allclose(got[i], want, rtol=1e-9, atol=1e-9 * (1 + abs(want).max()))
 
 
+def test_friction_is_compensated():
+    """panda_friction: τ is the model's inverse dynamics (friction included) at q̈_cmd, the
+    law written out in numpy on the package's own kinematics functions."""
+    package = importlib.import_module("generated.panda_friction")
+    q, qd, (x_ref, xd_ref, xdd_ref) = states("panda", np.random.default_rng(7), count=3)
+    v = MIXED
+    c, beta, k, phi, (p, qq, r, lam, kn) = v[0:3], v[3:6], v[6:9], v[9:12], v[12:]
+    got = package.task_fntsm_torque(q, qd, x_ref, xd_ref, xdd_ref, v)
+    for i in range(len(q)):
+        jac = package.jacobian_local_world_aligned(q[i])[3:]
+        x = package.forward_kinematics(q[i])[:3, 3]
+        bias = package.jacobian_dot_qd(q[i], qd[i])[3:]
+        e1, e2 = x_ref[i] - x, xd_ref[i] - jac @ qd[i]
+        s = e1 + beta * sig(e1, r) + c * sig(e2, p / qq)
+        sw = np.where(phi > 0, np.clip(s / np.where(phi > 0, phi, 1.0), -1, 1), np.sign(s))
+        u = qq / p / c * (1 + r * beta * np.abs(e1) ** (r - 1)) * sig(e2, 2 - p / qq)
+        a = xdd_ref[i] + u + k * sw
+        pinv = jac.T @ np.linalg.inv(jac @ jac.T + lam**2 * np.eye(3))
+        qdd = pinv @ (a - bias) - (np.eye(7) - pinv @ jac) @ (kn * qd[i])
+        want = package.inverse_dynamics(q[i], qd[i], qdd)
+        assert np.abs(package.friction_torque(qd[i])).max() > 0.1   # friction matters here
+        np.testing.assert_allclose(got[i], want, rtol=0, atol=1e-9 * (1 + abs(want).max()))
+
+
 @pytest.mark.parametrize("name", ROBOTS)
 def test_backends_agree(name):
     package = importlib.import_module(f"generated.{name}")
