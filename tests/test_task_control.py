@@ -196,6 +196,24 @@ def test_c_kernel_equals_the_python_loop():
                       duration=0.01, m=1.0)
 
 
+def test_null_space_damping_decays_the_self_motion():
+    """panda (n = 7) holding its tool still, started with a joint velocity in J's null
+    space: the self-motion decays as e^(−k_n t) (J q̇ = 0 makes q̈_cmd's null part −k_n q̇),
+    and is left alone with k_n = 0; the tool stays within a micrometre throughout."""
+    package = importlib.import_module("generated.panda")
+    x0 = package.forward_kinematics(READY)[:3, 3]
+    hold = ToolCircle(tuple(x0), 1e-9, 0.0)            # frequency 0: a fixed point
+    jac = package.jacobian_local_world_aligned(READY)[3:]
+    qd0 = 0.2 * np.linalg.svd(jac)[2][3]                # a unit null direction, 0.2 rad/s
+    t = np.array([100, 250, 500])                       # samples at dt = 1 ms
+    for kn in (10.0, 0.0):
+        gains = TaskGains(c=0.2, beta=1.0, k=2.0, phi=0.001, switching="sat", null_damping=kn)
+        run = simulate_task(package, READY, qd0, hold, gains, dt=1e-3, duration=0.5)
+        speed = np.linalg.norm(run.qd[t], axis=1)
+        np.testing.assert_allclose(speed, 0.2 * np.exp(-kn * run.t[t]), rtol=0.03)
+        assert run.max_error() < 1e-6
+
+
 def test_generated_for_serial_arms_with_a_tool():
     assert has_task_law(load_robot("panda")) and has_task_law(load_robot("qianjiang3"))
     assert not has_task_law(load_robot("planar2"))       # n = 2
