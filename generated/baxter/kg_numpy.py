@@ -89,7 +89,7 @@ def array(function, name, value, size):
 def batch(function, names, arrays):
     """The common batch shape of the inputs (``()`` when none is batched)."""
     shape, source = (), None
-    for name, value in zip(names, arrays):
+    for name, value in zip(names, arrays, strict=True):
         if value.ndim == 1:
             continue
         if source is None:
@@ -129,7 +129,8 @@ def param(function, name, value):
 
 def params(function, p, names, values, default_values):
     """The runtime-parameter vector: ``p``, or the defaults updated by the named values."""
-    given = [(k, v) for k, (v, d) in enumerate(zip(values, default_values)) if v is not d]
+    pairs = enumerate(zip(values, default_values, strict=True))
+    given = [(k, v) for k, (v, d) in pairs if v is not d]
     if not given:
         if p is None:
             return numpy.array(default_values, dtype=FLOAT64)
@@ -156,7 +157,7 @@ def output(function, out, shape, names, arrays):
         raise ValueError(f"{function}: out must be a C-contiguous, aligned array")
     if not out.flags.writeable:
         raise ValueError(f"{function}: out must be writable")
-    for name, value in zip(names, arrays):
+    for name, value in zip(names, arrays, strict=True):
         if out.size and value.size and numpy.may_share_memory(out, value):
             raise ValueError(f"{function}: out must not share memory with input {name}")
     return out
