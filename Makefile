@@ -65,7 +65,7 @@ paper: $(STAMP)
 	$(BIN)/kanegen paper --out out/paper 2>&1 | tee -a $(LOG)
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --durations=25
 
 lint: $(STAMP)
 	$(BIN)/ruff check codegen sim tests

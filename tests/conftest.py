@@ -27,6 +27,21 @@ FLOATING_SHIPPED = [name for name in ALL_SHIPPED if SHIPPED_SPECS[name].floating
 sympy_speedups.install()   # the suite derives models directly, outside generate
 
 
+#: Modules whose module-scoped fixtures generate packages (seconds to a minute each): with
+#: ``make test``'s ``--dist loadgroup`` each runs on one xdist worker, so that its fixtures
+#: run once rather than once per worker; every other test goes to whichever worker is free.
+ONE_WORKER_MODULES = frozenset({"test_concurrent_import", "test_derivatives",
+                                "test_jax_backend", "test_torch_backend"})
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Put the tests of :data:`ONE_WORKER_MODULES` in one xdist group per module."""
+    for item in items:
+        module = item.module.__name__.rsplit(".", 1)[-1] if item.module else ""
+        if module in ONE_WORKER_MODULES:
+            item.add_marker(pytest.mark.xdist_group(module))
+
+
 @functools.cache
 def model_of(name: str) -> DynamicsModel:
     """The (Kane) model of a shipped robot with its joints' friction and armature."""

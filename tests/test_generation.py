@@ -25,26 +25,28 @@ from codegen.emit import generate as generate_module
 from codegen.loaders import load_robot
 from sim.loader import StaleGenerationError
 
-
-@pytest.fixture(scope="module")
-def fresh(tmp_path_factory):
-    """Every shipped robot generated anew into one temporary folder."""
-    root = tmp_path_factory.mktemp("fresh")
-    for name in SHIPPED:
-        generate_into(root, name)
-    return root
+#: One shipped robot per code path of the generator (a chain with friction, a DH table, a
+#: chain with derivatives, a tree, a floating base with contacts and their derivatives):
+#: the robots regenerated under other CPU kernels. Every shipped robot is regenerated once
+#: by the up-to-date check; a second time for each under other kernels would double the
+#: suite's longest work for no new code path.
+CPU_KERNEL_ROBOTS = ("planar2_friction", "puma560_dh", "panda", "allegro_hand", "solo12")
 
 
 @pytest.mark.parametrize("name", SHIPPED)
-def test_checked_in_generated_code_is_up_to_date(fresh, name):
+def test_checked_in_generated_code_is_up_to_date(name, tmp_path):
+    """Each robot generated anew (one test each, so that the workers share them) gives the
+    checked-in bytes."""
     checked_in = GENERATED / name
     assert checked_in.is_dir(), f"generated/{name} is missing: run `make generate`"
-    diff = diff_folders(folder_bytes(checked_in), folder_bytes(fresh / name))
+    generate_into(tmp_path, name)
+    diff = diff_folders(folder_bytes(checked_in), folder_bytes(tmp_path / name))
     assert not diff, f"generated/{name} is out of date; run `make generate`.\n{diff}"
 
 
-def test_output_is_identical_whatever_the_hash_seed(fresh, tmp_path):
-    """Two other PYTHONHASHSEED values give the same bytes as this process."""
+def test_output_is_identical_whatever_the_hash_seed(tmp_path):
+    """Two other PYTHONHASHSEED values give the checked-in bytes (which the up-to-date
+    check proves are this process's)."""
     script = ("import sys; from pathlib import Path; from codegen.emit import generate; "
               "from codegen.loaders import load_robot; "
               "generate(load_robot(sys.argv[1]), Path(sys.argv[2]))")
@@ -53,7 +55,7 @@ def test_output_is_identical_whatever_the_hash_seed(fresh, tmp_path):
         env = dict(os.environ, PYTHONHASHSEED=seed)
         subprocess.run([sys.executable, "-c", script, name, str(out)], check=True, env=env,
                        cwd=REPO)
-        assert diff_folders(folder_bytes(fresh / name), folder_bytes(out / name)) == ""
+        assert diff_folders(folder_bytes(GENERATED / name), folder_bytes(out / name)) == ""
 
 
 def _other_cpu_kernels() -> dict[str, str]:
@@ -69,18 +71,18 @@ def _other_cpu_kernels() -> dict[str, str]:
                 OMP_NUM_THREADS="1")
 
 
-def test_output_is_identical_whatever_the_cpu_kernels(fresh, tmp_path):
-    """Every shipped robot generated with other numpy SIMD and OpenBLAS kernels (and
-    threads) gives the same bytes: no number of the generated code depends on the CPU
+@pytest.mark.parametrize("name", CPU_KERNEL_ROBOTS)
+def test_output_is_identical_whatever_the_cpu_kernels(name, tmp_path):
+    """A robot generated with other numpy SIMD and OpenBLAS kernels (and threads) gives the
+    checked-in bytes: no number of the generated code depends on the CPU
     (codegen.portable)."""
     script = ("import sys; from pathlib import Path; sys.path.insert(0, 'tests'); "
               "from generation import generate_into; "
-              "[generate_into(Path(sys.argv[1]), name) for name in sys.argv[2:]]")
-    subprocess.run([sys.executable, "-c", script, str(tmp_path), *SHIPPED], check=True,
+              "generate_into(Path(sys.argv[1]), sys.argv[2])")
+    subprocess.run([sys.executable, "-c", script, str(tmp_path), name], check=True,
                    env=_other_cpu_kernels(), cwd=REPO)
-    for name in SHIPPED:
-        diff = diff_folders(folder_bytes(fresh / name), folder_bytes(tmp_path / name))
-        assert not diff, f"{name} depends on the CPU's kernels:\n{diff}"
+    diff = diff_folders(folder_bytes(GENERATED / name), folder_bytes(tmp_path / name))
+    assert not diff, f"{name} depends on the CPU's kernels:\n{diff}"
 
 
 def test_interrupted_generation_leaves_previous_folder_intact(tmp_path, monkeypatch):
@@ -153,17 +155,27 @@ def test_the_build_runs_while_casadi_prints_and_is_found_after_the_swap(tmp_path
     assert not artefact.compiled   # the build of the staging folder, from the cache
 
 
+#: Robots whose C is also compiled strictly at -O1, for the warnings that need the
+#: optimiser's data flow (-Wmaybe-uninitialized and the like): every package is printed by
+#: the same printer and templates, and -O1 costs gcc 5-30 times -O0 on the large ones.
+STRICT_O1 = ("planar2", "qianjiang3", "panda_friction")
+
+
 @pytest.mark.parametrize("name", SHIPPED)
 def test_generated_c_compiles_strictly(name, tmp_path):
+    """C99, -Wall -Wextra -pedantic -Werror: at -O0 for every robot (the front end's
+    warnings), at -O1 too for :data:`STRICT_O1`."""
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler")
+    levels = ("-O0", "-O1") if name in STRICT_O1 else ("-O0",)
     for source in (f"{name}.c", f"{name}_simulate.c", f"{name}_casadi_adapter.c"):
         if not (GENERATED / name / source).exists():   # no control laws: no kernel
             continue
-        subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O1", "-c",
-                        str(GENERATED / name / source), "-o", str(tmp_path / "out.o")],
-                       check=True)
+        for level in levels:
+            subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", level,
+                            "-c", str(GENERATED / name / source), "-o",
+                            str(tmp_path / "out.o")], check=True)
 
 
 def test_generated_c_has_no_mutable_static_state():
