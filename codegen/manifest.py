@@ -42,6 +42,12 @@ class ManifestError(ValueError):
 #: balanced by operations): compiled in parallel with ``<robot>.c`` and the wrappers. The
 #: files and extensions of each backend: :mod:`codegen.emit.backends`.
 SIMD_PARTS = 3
+#: The scalar C is split into translation units of about this many arithmetic operations
+#: (``<robot>.c`` and ``<robot>_part_<k>.c``, k ≥ 1, balanced by operations; at most
+#: :data:`MAX_C_PARTS`), so that a large package's C compiles on several cores at once:
+#: gcc's time grows faster than the size of a unit.
+C_PART_OPERATIONS = 50_000
+MAX_C_PARTS = 4
 
 
 @dataclass(frozen=True)
@@ -229,9 +235,22 @@ class Manifest:
                        f"known: {', '.join(self.function_names)}")
 
     @property
+    def c_parts(self) -> int:
+        """Translation units of the scalar C: one per :data:`C_PART_OPERATIONS` of the
+        functions' operations (rounded, at least 1, at most :data:`MAX_C_PARTS`)."""
+        total = sum(f.operations for f in self.functions)
+        return max(1, min(MAX_C_PARTS, round(total / C_PART_OPERATIONS)))
+
+    @property
+    def c_sources(self) -> tuple[str, ...]:
+        """The scalar C's files: ``<robot>.c``, then ``<robot>_part_<k>.c`` for k ≥ 1."""
+        return (f"{self.robot}.c",
+                *(f"{self.robot}_part_{k}.c" for k in range(1, self.c_parts)))
+
+    @property
     def simulation_sources(self) -> tuple[str, ...]:
         """The files of the closed-loop simulation kernel (``<robot>_simulate.c`` first)."""
-        return (f"{self.robot}_simulate.c", f"{self.robot}.c")
+        return (f"{self.robot}_simulate.c", *self.c_sources)
 
     def with_c_prefix(self, prefix: str) -> Manifest:
         """A copy whose C symbols are ``<robot>_<prefix><name>`` (e.g. CasADi's adapter)."""

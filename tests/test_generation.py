@@ -23,7 +23,7 @@ from generation import (
 
 from codegen.emit import generate as generate_module
 from codegen.loaders import load_robot
-from sim.loader import StaleGenerationError
+from sim.loader import StaleGenerationError, read_manifest
 
 #: One shipped robot per code path of the generator (a chain with friction, a DH table, a
 #: chain with derivatives, a tree, a floating base with contacts and their derivatives):
@@ -169,7 +169,8 @@ def test_generated_c_compiles_strictly(name, tmp_path):
     if cc is None:
         pytest.skip("no C compiler")
     levels = ("-O0", "-O1") if name in STRICT_O1 else ("-O0",)
-    for source in (f"{name}.c", f"{name}_simulate.c", f"{name}_casadi_adapter.c"):
+    sources = read_manifest(GENERATED / name).c_sources
+    for source in (*sources, f"{name}_simulate.c", f"{name}_casadi_adapter.c"):
         if not (GENERATED / name / source).exists():   # no control laws: no kernel
             continue
         for level in levels:

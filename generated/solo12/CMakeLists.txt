@@ -8,7 +8,7 @@
 cmake_minimum_required(VERSION 3.10)
 project(solo12 LANGUAGES C)
 
-add_library(solo12 STATIC solo12.c)
+add_library(solo12 STATIC solo12.c solo12_part_1.c solo12_part_2.c solo12_part_3.c)
 target_include_directories(solo12 PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 set_target_properties(solo12 PROPERTIES
     C_STANDARD 99

@@ -61,6 +61,7 @@ def units(rounds: int, folders: list[str]) -> None:
         for folder in folders:
             name = json.loads((Path(folder) / "manifest.json").read_text())["robot"]
             for unit in [f"{name}_python.c", f"{name}.c",
+                         *sorted(p.name for p in Path(folder).glob(f"{name}_part_*.c")),
                          *sorted(p.name for p in Path(folder).glob(f"{name}_simd_*.c"))]:
                 before = _children_cpu()
                 subprocess.run(["gcc", *FLAGS, f"-I{folder}", *includes, "-c",

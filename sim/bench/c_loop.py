@@ -23,9 +23,10 @@ from sim import toolchain
 from sim.bench import native
 from sim.bench.cases import CHECK, POOL, Case
 
-#: backend -> (C name prefix, header, sources) of a generated folder.
+#: backend -> (C name prefix, header, sources) of a generated folder (``{c_sources}``: the
+#: manifest's scalar C parts).
 SOURCES = {
-    "jinja-c": ("", "{robot}.h", ("{robot}.c",)),
+    "jinja-c": ("", "{robot}.h", ("{c_sources}",)),
     "casadi-c": ("casadi_", "{robot}_casadi_adapter.h",
                  ("{robot}_casadi_adapter.c", "{robot}_casadi.c")),
 }
@@ -85,7 +86,9 @@ def run_c_loop(case: Case, backend: str, repeats: int, target_ns: float, count: 
     spec = harness_spec(case, backend, every_output)
     source = render("bench_loop.c.j2", spec, native.TEMPLATES)
     folder = Path(case.package.folder)
-    sources = [folder / s.format(robot=case.name) for s in SOURCES[backend][2]]
+    sources = [folder / name for s in SOURCES[backend][2]
+               for name in (case.package.manifest.c_sources if s == "{c_sources}"
+                            else (s.format(robot=case.name),))]
     exe = native.executable(f"{case.name}_{backend.replace('-', '_')}_loop", source, ".c",
                             FLAGS, inputs=sources, include_dirs=[folder], libs=["-lm"])
     with tempfile.TemporaryDirectory(prefix="kanegen-bench-") as tmp:

@@ -40,14 +40,20 @@ def files(emission: Emission) -> dict[str, str]:
     man, programs = emission.manifest, emission.programs
     name = man.robot
     pairs = list(zip(man.functions, programs, strict=True))
+    solve = max(solve_size(p) for p in programs)
+    c_parts = balanced_parts(pairs, man.c_parts)
     c_spec = Context(man, tuple(c_function(sig, prog) for sig, prog in pairs),
-                     extra={"solve": max(solve_size(p) for p in programs)})
+                     extra={"solve": solve})
     extension = BACKEND.views(man)["c"]
     simd = [(sig, prog) for sig, prog in pairs if not prog.more_outputs]  # several: scalar
-    parts = simd_parts(simd, manifest.SIMD_PARTS)
+    parts = balanced_parts(simd, manifest.SIMD_PARTS)
     out = {
         f"{name}.h": render("c/dynamics.h.j2", c_spec),
-        f"{name}.c": render("c/dynamics.c.j2", c_spec),
+        **{source: render("c/dynamics.c.j2", Context(
+            man, tuple(c_function(sig, prog) for sig, prog in pairs
+                       if c_parts[sig.c_name] == k),
+            extra={"solve": solve, "part": k, "parts": man.c_parts}))
+           for k, source in enumerate(man.c_sources)},
         f"{name}_simd.h": render("c/simd.h.j2", Context(
             man, tuple(simd_function(sig, prog) for sig, prog in simd),
             extra={"parts": parts})),
@@ -82,11 +88,12 @@ def simulation_laws(man: manifest.Manifest, functions: dict[str, str] = LAW_FUNC
             for law, fn in functions.items() if fn in names}
 
 
-def simd_parts(functions: list[tuple[manifest.Function, Program]], count: int
-               ) -> dict[str, int]:
-    """The part (``<robot>_simd_<k>.c``) defining each SIMD variant, by C name: longest
-    first, each to the part with the fewest operations so far (ties: the lowest k), so
-    the parts compile in about equal times. Deterministic (operations, then order)."""
+def balanced_parts(functions: list[tuple[manifest.Function, Program]], count: int
+                   ) -> dict[str, int]:
+    """The part (``<robot>_simd_<k>.c``, or the scalar C's k-th source) defining each
+    function, by C name: longest first, each to the part with the fewest operations so far
+    (ties: the lowest k), so the parts compile in about equal times. Deterministic
+    (operations, then order)."""
     load = [0] * count
     parts: dict[str, int] = {}
     for sig, prog in sorted(functions, key=lambda f: -f[1].operations):
