@@ -9,6 +9,11 @@ last axis, reshaped to batch + its shape; the template says why two), and return
 epilogue is the numpy module's row sweeps written functionally: each row of B is a
 variable, each sweep step a new value of it, the rows stacked again at the end (no
 in-place update, so ``jax.jit``, ``jax.vmap`` and ``jax.grad`` go through it).
+
+Every :data:`~codegen.emit.backends.jax.fusion.EVERY` assignments, the values still
+needed later pass through the module's ``_kg_barrier`` (:mod:`.fusion`: XLA's CPU
+compiler would otherwise evaluate each shared subexpression once per kernel that
+reads it).
 """
 
 from __future__ import annotations
@@ -16,12 +21,13 @@ from __future__ import annotations
 from sympy.printing.numpy import JaxPrinter as _SympyJaxPrinter
 
 from codegen.emit.array_programs import functional_store, unpack_and_body
+from codegen.emit.backends.jax.fusion import cuts
 from codegen.emit.context import Printed
 from codegen.emit.program import Program
 from codegen.manifest import Function
 from codegen.printers import ArrayRules, StraightLinePrinter
 
-__all__ = ["PRINTER", "JaxPrinter", "jax_function"]
+__all__ = ["PRINTER", "JaxPrinter", "jax_function", "with_barriers"]
 
 
 class JaxPrinter(ArrayRules, _SympyJaxPrinter):
@@ -42,6 +48,7 @@ def jax_function(signature: Function, program: Program) -> Printed:
     template."""
     printer = PRINTER
     unpack, body = unpack_and_body(program, printer.doprint)
+    body = with_barriers(program, body)
     store = functional_store(
         program, printer.doprint,
         # see the template for the two helpers
@@ -50,4 +57,17 @@ def jax_function(signature: Function, program: Program) -> Printed:
         column=lambda e: f"jax.numpy.asarray({e})[..., None]",
         concatenate="jax.numpy.concatenate", stack="jax.numpy.stack")
     return Printed(signature, unpack, body, store)
+
+
+def with_barriers(program: Program, body: tuple[str, ...]) -> tuple[str, ...]:
+    """``body`` (one line per assignment of ``program``) with the line
+    ``a, b, = _kg_barrier(a, b, )`` after each cut of :func:`.fusion.cuts`."""
+    found = cuts(program)
+    lines = []
+    for k, line in enumerate(body):
+        lines.append(line)
+        if k in found:
+            names = "".join(f"{s.name}, " for s in found[k])
+            lines.append(f"{names}= _kg_barrier({names})")
+    return tuple(lines)
 
