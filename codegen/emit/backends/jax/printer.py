@@ -21,7 +21,7 @@ from __future__ import annotations
 from sympy.printing.numpy import JaxPrinter as _SympyJaxPrinter
 
 from codegen.emit.array_programs import functional_store, unpack_and_body
-from codegen.emit.backends.jax.fusion import cuts
+from codegen.emit.backends.jax.fusion import EVERY, cuts
 from codegen.emit.context import Printed
 from codegen.emit.program import Program
 from codegen.manifest import Function
@@ -59,10 +59,12 @@ def jax_function(signature: Function, program: Program) -> Printed:
     return Printed(signature, unpack, body, store)
 
 
-def with_barriers(program: Program, body: tuple[str, ...]) -> tuple[str, ...]:
+def with_barriers(program: Program, body: tuple[str, ...], every: int = EVERY
+                  ) -> tuple[str, ...]:
     """``body`` (one line per assignment of ``program``) with the line
-    ``a, b, = _kg_barrier(a, b, )`` after each cut of :func:`.fusion.cuts`."""
-    found = cuts(program)
+    ``a, b, = _kg_barrier(a, b, )`` after each cut of :func:`.fusion.cuts` (one every
+    ``every`` assignments)."""
+    found = cuts(program, every)
     lines = []
     for k, line in enumerate(body):
         lines.append(line)
