@@ -1,13 +1,14 @@
 """The JAX backend's fusion barriers (issue 31, :mod:`codegen.emit.backends.jax.fusion`).
 
-- :func:`cuts` passes through each cut exactly the non-constant values assigned before
-  it that something after it reads (checked against a straight line whose live sets are
+- :func:`cuts` cuts after the last sine or cosine and every ``every`` assignments, and
+  passes through each cut exactly the non-constant values assigned before it that
+  something after it reads (checked against a straight line whose live sets are
   known by construction), and rejects a step below 1;
 - the generated module's ``_kg_barrier`` returns its operands bit for bit (NaN, -0.0,
   float32 kept) under jit, vmap and grad, and stops XLA's CPU compiler from evaluating a
   value shared by many outputs once per kernel: a sin read by 24 outputs is computed
-  once in the compiled HLO behind a barrier (and once for the predicate's one element) (its count without one is printed, not
-  asserted: that is XLA's choice).
+  once in the compiled HLO behind a barrier (and once more for the predicate's one
+  element; its count without one is printed, not asserted: that is XLA's choice).
 
 The values of the generated functions with their barriers are
 ``tests/test_jax_backend.py``'s (every function of planar2 and panda against the C).
@@ -50,14 +51,16 @@ def test_cuts_pass_the_live_values_and_no_constant():
     program, xs = chain_program(30)
     found = cuts(program, every=10)
     # assignment k is x0, c, x1, x2, ...: index k >= 2 holds x_{k-1}
-    assert sorted(found) == [9, 19, 29]
+    assert sorted(found) == [0, 9, 19, 29]      # after the sine, then every 10
+    assert found.pop(0) == (xs[0],)
     for k, live in found.items():
         assert live == (xs[0], xs[k - 1])
     body = tuple(f"line {k}" for k in range(len(program.assignments)))
     lines = with_barriers(program, body, every=10)
-    assert lines[10] == "x0, x8, = _kg_barrier(x0, x8, )"
-    assert len(lines) == len(program.assignments) + len(found)
-    assert cuts(program, every=100) == {}
+    assert lines[1] == "x0, = _kg_barrier(x0, )"
+    assert lines[11] == "x0, x8, = _kg_barrier(x0, x8, )"
+    assert len(lines) == len(program.assignments) + len(found) + 1
+    assert cuts(program, every=100) == {0: (xs[0],)}
     with pytest.raises(ValueError, match="every must be at least 1"):
         cuts(program, every=0)
 

@@ -8,7 +8,8 @@ multiplications in the jitted program's StableHLO, became 1148 in the compiled H
 each sin/cos of a joint angle was evaluated 16 times (issue 31). XLA does not fuse
 across a ``lax.cond``, so the generated function passes the values live at a cut
 through ``_kg_barrier`` (the module's helper: a ``lax.cond`` whose two branches return
-its operands unchanged, ``x`` and ``x * 1.0``, exact) every :data:`EVERY` assignments:
+its operands unchanged, ``x`` and ``x * 1.0``, exact) after the sines and cosines and
+every :data:`EVERY` assignments:
 each piece is then compiled on its own, its inputs read from memory. The cut changes no
 value and no derivative (``cond`` is differentiable and ``jax.vmap`` makes it a select
 of two equal values).
@@ -32,9 +33,10 @@ def cuts(program: Program, every: int = EVERY) -> dict[int, tuple[sp.Symbol, ...
     """The cuts of ``program``'s straight line: index k of an assignment -> the symbols
     to pass through the barrier after it, those assigned at or before k that a later
     assignment, an output or a solve reads (in assignment order), constants left out
-    (they are Python floats in the printed code, not arrays). Cuts come after
-    assignments ``every - 1``, ``2 every - 1``, ... before the last; one with nothing
-    live is left out."""
+    (they are Python floats in the printed code, not arrays). Cuts come after the last
+    sin/cos assignment (the joints' sines and cosines, the costliest values to
+    duplicate) and after assignments ``every - 1``, ``2 every - 1``, ... before the
+    last; one with nothing live is left out."""
     if every < 1:
         raise ValueError(f"cuts: every must be at least 1, got {every}")
     assignments = program.assignments
@@ -52,7 +54,8 @@ def cuts(program: Program, every: int = EVERY) -> dict[int, tuple[sp.Symbol, ...
             if s in assigned:
                 last_use[s] = end
     found: dict[int, tuple[sp.Symbol, ...]] = {}
-    for k in range(every - 1, end - 1, every):
+    trig = [k for k, (_, expr) in enumerate(assignments) if isinstance(expr, (sp.sin, sp.cos))]
+    for k in sorted({*trig[-1:], *range(every - 1, end - 1, every)} - {end - 1}):
         live = tuple(symbol for symbol, expr in assignments[:k + 1]
                      if expr.free_symbols and last_use.get(symbol, -1) > k)
         if live:
