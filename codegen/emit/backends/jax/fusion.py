@@ -23,9 +23,9 @@ from codegen.emit.program import Program
 
 __all__ = ["EVERY", "cuts"]
 
-#: Assignments between two cuts. Measured on panda (1000 states, AMD EPYC, float64):
-#: every 40 or 100 both beat no cut by 4-25x; 100 was the faster of the two on the mass
-#: matrix, forward dynamics and Jacobian (docs/guide/adam.md).
+#: Assignments between two cuts. Measured on 1000 states (busy AMD EPYC, float64): every
+#: 40 or 100 beat no cut by 4-25x on panda, 100 the faster of the two; of 50, 100 and 200
+#: none was best for every function (solo12's q̈: 200, panda's: 50; docs/benchmarks.md).
 EVERY = 100
 
 
