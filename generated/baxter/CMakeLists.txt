@@ -8,7 +8,7 @@
 cmake_minimum_required(VERSION 3.10)
 project(baxter LANGUAGES C)
 
-add_library(baxter STATIC baxter.c)
+add_library(baxter STATIC baxter.c baxter_part_1.c)
 target_include_directories(baxter PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 set_target_properties(baxter PROPERTIES
     C_STANDARD 99

@@ -8,7 +8,7 @@
 cmake_minimum_required(VERSION 3.10)
 project(talos_reduced LANGUAGES C)
 
-add_library(talos_reduced STATIC talos_reduced.c)
+add_library(talos_reduced STATIC talos_reduced.c talos_reduced_part_1.c talos_reduced_part_2.c talos_reduced_part_3.c)
 target_include_directories(talos_reduced PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 set_target_properties(talos_reduced PROPERTIES
     C_STANDARD 99
