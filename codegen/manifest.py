@@ -50,6 +50,19 @@ C_PART_OPERATIONS = 50_000
 MAX_C_PARTS = 4
 
 
+def balanced_parts(functions: Sequence[tuple[str, int]], count: int) -> dict[str, int]:
+    """The part (0 ≤ k < ``count``) of each of ``functions`` (C name, operations): longest
+    first, each to the part with the fewest operations so far (ties: the lowest k), so that
+    the parts compile in about equal times. Deterministic (operations, then order)."""
+    load = [0] * count
+    parts: dict[str, int] = {}
+    for name, operations in sorted(functions, key=lambda f: -f[1]):
+        k = load.index(min(load))
+        parts[name] = k
+        load[k] += operations
+    return parts
+
+
 @dataclass(frozen=True)
 class Argument:
     """An input or output array of a generated function.
@@ -246,6 +259,22 @@ class Manifest:
         """The scalar C's files: ``<robot>.c``, then ``<robot>_part_<k>.c`` for k ≥ 1."""
         return (f"{self.robot}.c",
                 *(f"{self.robot}_part_{k}.c" for k in range(1, self.c_parts)))
+
+    @property
+    def c_part_of(self) -> dict[str, int]:
+        """The part of the scalar C (index into :attr:`c_sources`) defining each function,
+        by C name (:func:`balanced_parts`); the compositions of :attr:`has_rk4` are in part 0."""
+        return balanced_parts([(f.c_name, f.operations) for f in self.functions], self.c_parts)
+
+    def c_sources_of(self, names: Sequence[str]) -> tuple[str, ...]:
+        """The scalar C's files that define the functions ``names`` (C names of this
+        manifest); all of them if one is not a generated function (a composition, which
+        calls into other parts)."""
+        part = self.c_part_of
+        if any(name not in part for name in names):
+            return self.c_sources
+        return tuple(src for k, src in enumerate(self.c_sources)
+                     if any(part[name] == k for name in names))
 
     @property
     def simulation_sources(self) -> tuple[str, ...]:

@@ -24,7 +24,7 @@ from sim.bench import native
 from sim.bench.cases import CHECK, POOL, Case
 
 #: backend -> (C name prefix, header, sources) of a generated folder (``{c_sources}``: the
-#: manifest's scalar C parts).
+#: parts of the scalar C that define the timed functions).
 SOURCES = {
     "jinja-c": ("", "{robot}.h", ("{c_sources}",)),
     "casadi-c": ("casadi_", "{robot}_casadi_adapter.h",
@@ -86,9 +86,9 @@ def run_c_loop(case: Case, backend: str, repeats: int, target_ns: float, count: 
     spec = harness_spec(case, backend, every_output)
     source = render("bench_loop.c.j2", spec, native.TEMPLATES)
     folder = Path(case.package.folder)
+    needed = case.package.manifest.c_sources_of([f.c_name for f in spec.manifest.functions])
     sources = [folder / name for s in SOURCES[backend][2]
-               for name in (case.package.manifest.c_sources if s == "{c_sources}"
-                            else (s.format(robot=case.name),))]
+               for name in (needed if s == "{c_sources}" else (s.format(robot=case.name),))]
     exe = native.executable(f"{case.name}_{backend.replace('-', '_')}_loop", source, ".c",
                             FLAGS, inputs=sources, include_dirs=[folder], libs=["-lm"])
     with tempfile.TemporaryDirectory(prefix="kanegen-bench-") as tmp:

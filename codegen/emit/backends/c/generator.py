@@ -18,7 +18,6 @@ from codegen.emit.backends.c.printer import C_PRINTER, c_function, solve_size
 from codegen.emit.backends.c.simd import simd_function
 from codegen.emit.context import Context
 from codegen.emit.emission import Emission, write_files
-from codegen.emit.program import Program
 from codegen.gains import LAW_FUNCTIONS
 from codegen.task_gains import TASK_LAWS
 from codegen.templating import render, runtime_files
@@ -41,12 +40,13 @@ def files(emission: Emission) -> dict[str, str]:
     name = man.robot
     pairs = list(zip(man.functions, programs, strict=True))
     solve = max(solve_size(p) for p in programs)
-    c_parts = balanced_parts(pairs, man.c_parts)
+    c_parts = man.c_part_of
     c_spec = Context(man, tuple(c_function(sig, prog) for sig, prog in pairs),
                      extra={"solve": solve})
     extension = BACKEND.views(man)["c"]
     simd = [(sig, prog) for sig, prog in pairs if not prog.more_outputs]  # several: scalar
-    parts = balanced_parts(simd, manifest.SIMD_PARTS)
+    parts = manifest.balanced_parts([(sig.c_name, prog.operations) for sig, prog in simd],
+                                    manifest.SIMD_PARTS)
     out = {
         f"{name}.h": render("c/dynamics.h.j2", c_spec),
         **{source: render("c/dynamics.c.j2", Context(
@@ -86,21 +86,6 @@ def simulation_laws(man: manifest.Manifest, functions: dict[str, str] = LAW_FUNC
     names = set(man.function_names)
     return {law: (fn, next(f for f in man.functions if f.name == fn).input("gains").size)
             for law, fn in functions.items() if fn in names}
-
-
-def balanced_parts(functions: list[tuple[manifest.Function, Program]], count: int
-                   ) -> dict[str, int]:
-    """The part (``<robot>_simd_<k>.c``, or the scalar C's k-th source) defining each
-    function, by C name: longest first, each to the part with the fewest operations so far
-    (ties: the lowest k), so the parts compile in about equal times. Deterministic
-    (operations, then order)."""
-    load = [0] * count
-    parts: dict[str, int] = {}
-    for sig, prog in sorted(functions, key=lambda f: -f[1].operations):
-        k = load.index(min(load))
-        parts[sig.c_name] = k
-        load[k] += prog.operations
-    return parts
 
 
 def simd_part_source(robot: str, k: int) -> str:
