@@ -44,8 +44,12 @@ def _f(package: ModuleType, x: np.ndarray, u: np.ndarray, n: int, **params) -> n
 def linearize(package: ModuleType, q, qd, tau, **params):
     """A = ∂f/∂x (2n × 2n), B = ∂f/∂u (2n × n) of ẋ = f(x, u) = (q̇, q̈(q, q̇, τ)):
     A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]], B = [[0], [∂q̈/∂τ]] (compiled if it can); ``params``
-    are the runtime parameters and ``out=(A, B)``."""
-    _vector_space(package)
+    are the runtime parameters and ``out=(A, B)``. A floating base's package gets
+    :func:`sim.rk4_manifold.linearize_manifold` (q's perturbation in its tangent)."""
+    if _floating(package):
+        from sim.rk4_manifold import linearize_manifold
+
+        return linearize_manifold(package, q, qd, tau, **params)
     fn = _compiled(package, "linearize")
     if fn is not None:
         return fn(q, qd, tau, **params)
@@ -86,13 +90,21 @@ def _dt(dt: float) -> np.ndarray:
     return a
 
 
+def _floating(package: ModuleType) -> bool:
+    """Whether ``package`` is a floating base's (its manifest says so)."""
+    manifest = getattr(getattr(package, "PACKAGE", None), "manifest", None)
+    return manifest is not None and bool(manifest.floating)
+
+
 def _vector_space(package: ModuleType) -> None:
     """Raise ValueError for a floating robot's package: x = (q, q̇) + dt ẋ is the vector
-    space's step, and its RK4 on the configuration manifold is not composed yet."""
-    manifest = getattr(getattr(package, "PACKAGE", None), "manifest", None)
-    if manifest is not None and manifest.floating:
-        raise ValueError(f"{manifest.robot} has a floating base: linearize and rk4_step add "
-                         "in q's vector space; step its q with the package's integrate(q, v)")
+    space's step; the configuration manifold's are :func:`rk4_step_manifold` and
+    :mod:`sim.rk4_manifold`."""
+    if _floating(package):
+        robot = package.PACKAGE.manifest.robot
+        raise ValueError(f"{robot} has a floating base: linearize_numpy and rk4_step add in "
+                         "q's vector space; use sim.rk4.rk4_step_manifold and "
+                         "sim.rk4_manifold.rk4_step_manifold_jacobian / linearize_manifold")
 
 
 def _compiled(package: ModuleType, name: str):
