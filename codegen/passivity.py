@@ -39,6 +39,13 @@ At q̇_r = q̇, q̈_r = q̈ this is the RNEA's body force and τ = ``inverse_dyn
 joints' armature a adds aᵢ q̈_{r,i} (a constant inertia has no Christoffel terms) and their
 friction τ_f(q̇) of the actual velocity.
 
+A floating base (:mod:`codegen.joints.free_flyer`: q̇ = [v_b; ω_b; q̇ⱼ], its first six the
+base's body twist) is the root joint with S = 1₆ in the base frame and Ṡₘ = ξ_b × eₘ, the
+quasi-velocities of :mod:`codegen.floating_base`, whose C (Pinocchio's
+``computeCoriolisMatrix``) this pass's then is: the base starts the recursion from
+α_b = q̈_{r,b} + ξ_b × ξ_{r,b} − [0; Rᵀg], its link adds its own force, the root joints'
+forces are carried to it, and its six rows are that wrench as [f; n].
+
 The generated function ``passivity_torque`` is built from :func:`passivity_terms` by
 :mod:`codegen.emit.passivity_programs`.
 """
@@ -47,8 +54,10 @@ from __future__ import annotations
 
 import sympy as sp
 
+from codegen.floating_base import base_body, base_gravity, floating_joint_frames
 from codegen.frames import cross, joint_frames
 from codegen.joint_terms import armature, friction_torque
+from codegen.joints import free_flyer as ff
 from codegen.model import Definitions
 from codegen.robot import Robot
 from codegen.symbols import sincos, trig_definitions
@@ -65,16 +74,26 @@ def passivity_terms(robot: Robot, q, qd, qd_r, qdd_r) -> tuple[list, list[sp.Exp
     """(definitions, τ) of τ = M q̈_r + C(q, q̇) q̇_r + G + τ_f(q̇) for ``robot``.
 
     The definitions are the sines and cosines of q, then this pass's own (``_pt*``); τ
-    uses the symbols ``q``, ``qd``, ``qd_r``, ``qdd_r`` and the runtime parameters.
+    uses the symbols ``q``, ``qd``, ``qd_r``, ``qdd_r`` and the runtime parameters. A
+    floating ``robot`` (q of nq = n + 7, the others and τ of nv = n + 6) starts from its
+    base (:func:`_floating_base`).
     """
     robot = robot.resolved()
     n = robot.dof
     defs = Definitions(prefix="pt")
-    trig = {i: sincos(i) for i, joint in enumerate(robot.joints) if joint.kind.trigonometric}
-    joints, links, centres = joint_frames(robot, q, trig, defs)
-
     zero = [sp.S.Zero] * 3
-    base = (zero, zero, zero, zero, [-x for x in robot.gravity])
+    if robot.floating:
+        trig_defs = trig_definitions(robot, q[ff.NQ:], first=ff.NQ)
+        joints, links, centres = floating_joint_frames(robot, q, defs)
+        base, base_force = _floating_base(defs, robot, q, qd, qd_r, qdd_r)
+        qd, qd_r, qdd_r = qd[ff.NV:], qd_r[ff.NV:], qdd_r[ff.NV:]
+    else:
+        trig_defs = trig_definitions(robot, q)
+        trig = {i: sincos(i) for i, joint in enumerate(robot.joints)
+                if joint.kind.trigonometric}
+        joints, links, centres = joint_frames(robot, q, trig, defs)
+        base, base_force = (zero, zero, zero, zero, [-x for x in robot.gravity]), None
+
     forces, states = [], []
     for i, joint in enumerate(joints):   # from the parent (λ(i) = i − 1 on a chain)
         sw, sv = joint.S
@@ -95,19 +114,51 @@ def passivity_terms(robot: Robot, q, qd, qd_r, qdd_r) -> tuple[list, list[sp.Exp
 
     tau = [sp.S.Zero] * n
     for i in reversed(range(n)):
-        fn, ff = forces[i]
+        fn, fl = forces[i]
         sw, sv = joints[i].S
-        tau[i] = sum((a * b for a, b in zip(sw + sv, fn + ff, strict=True)), sp.S.Zero)
+        tau[i] = sum((a * b for a, b in zip(sw + sv, fn + fl, strict=True)), sp.S.Zero)
         if (parent := joints[i].parent) >= 0:
             tau[i] = defs.let(tau[i])
-            pn, pf = joints[i].force_to_parent(defs, fn, ff)
+            pn, pf = joints[i].force_to_parent(defs, fn, fl)
             on, of = forces[parent]
             forces[parent] = ([defs.let(on[k] + pn[k]) for k in range(3)],
                              [defs.let(of[k] + pf[k]) for k in range(3)])
+        elif base_force is not None:   # a root joint's force on the floating base
+            pn, pf = joints[i].force_to_parent(defs, fn, fl)
+            on, of = base_force
+            base_force = ([defs.let(on[k] + pn[k]) for k in range(3)],
+                          [defs.let(of[k] + pf[k]) for k in range(3)])
     friction = friction_torque(robot, qd)
     arm = armature(robot)
     tau = [tau[i] + arm[i] * qdd_r[i] + friction[i] for i in range(n)]
-    return trig_definitions(robot, q) + defs.definitions, tau
+    if base_force is not None:
+        tau = [*ff.generalized_force(*base_force), *tau]
+    return trig_defs + defs.definitions, tau
+
+
+def _floating_base(defs: Definitions, robot: Robot, q, qd, qd_r, qdd_r):
+    """The floating base's state (ω, v, ω_r, α_ω, α_v) in its frame and its own force.
+
+    The free flyer is a joint with S = 1₆ in the base frame and Ṡₘ = ξ_b × eₘ (the
+    quasi-velocities of :mod:`codegen.floating_base`, whose C this pass's is), so with
+    ξ_b = [ω_b; v_b], ξ_r = [ω_r; v_r] the base's first six of q̇, q̇_r ([v; ω] order,
+    :mod:`codegen.joints.free_flyer`) and g_b = Rᵀ g,
+
+        α_b = q̈_{r,b} + ξ_b × ξ_r − [0; g_b] = [ω̇_r + ω_b × ω_r; v̇_r + ω_b × v_r + v_b × ω_r − g_b],
+
+    and the base link's force 𝓘_b α_b + B_b(ξ_b) ξ_r (:func:`_body_force`).
+    """
+    _, g_base = base_gravity(defs, robot, q)
+    wb, vb = ff.twist(qd[:ff.NV])
+    wr, vr = ff.twist(qd_r[:ff.NV])
+    dwr, dvr = ff.twist(qdd_r[:ff.NV])
+    ww, wv, vw = cross(wb, wr), cross(wb, vr), cross(vb, wr)
+    aw = [defs.let(dwr[k] + ww[k]) for k in range(3)]
+    av = [defs.let(dvr[k] + wv[k] + vw[k] - g_base[k]) for k in range(3)]
+    wb, vb, wr = ([defs.let(x) for x in part] for part in (wb, vb, wr))
+    (m, _, _), centre = base_body(robot.base)
+    force = _body_force(defs, m, *centre, wb, vb, wr, aw, av)
+    return (wb, vb, wr, aw, av), force
 
 
 def _body_force(defs: Definitions, m, c, inertia_c, w, v, wr, aw, av):

@@ -8,7 +8,9 @@ first import compiles.
   functions the attributes ``linearize(q, qd, tau)``, ``rk4_step(x, u, dt)`` and
   ``rk4_step_jacobian(x, u, dt)`` (:mod:`sim.rk4` bound to the package: the compiled
   ones where the extension has them, ``dt`` a float), through the module's
-  ``__getattr__`` (PEP 562), so ``from generated.panda import rk4_step`` works. On a
+  ``__getattr__`` (PEP 562), so ``from generated.panda import rk4_step`` works; a floating
+  base's package also ``rk4_step_manifold(q, v, tau, dt)`` and
+  ``rk4_step_manifold_jacobian(q, v, tau, dt)`` (its ``linearize`` is the manifold's). On a
   package without derivatives, asking for them or for ``*_derivatives`` raises an
   AttributeError naming ``kanegen generate ROBOT --derivatives``.
 - :func:`build_with_notice` prints one line on stderr when the extension is actually
@@ -28,6 +30,8 @@ from codegen.manifest import Manifest
 DERIVATIVE_FUNCTIONS = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
 #: The :mod:`sim.rk4` compositions a package with derivatives has as attributes.
 COMPOSITIONS = ("linearize", "rk4_step", "rk4_step_jacobian")
+#: Those a floating base's package with derivatives has too (on the manifold).
+MANIFOLD_COMPOSITIONS = ("rk4_step_manifold", "rk4_step_manifold_jacobian")
 
 
 def has_derivatives(manifest: Manifest) -> bool:
@@ -53,18 +57,19 @@ def install_attributes(module_name: str, manifest: Manifest,
     if module is None:   # loaded by path, not imported (no module to extend)
         return
     with_derivatives = has_derivatives(manifest)
+    composed = COMPOSITIONS + (MANIFOLD_COMPOSITIONS if manifest.floating else ())
 
     def __getattr__(name: str) -> Any:
         if name in view_names and views is not None:
             return views(name)
-        if name in COMPOSITIONS and with_derivatives:
+        if name in composed and with_derivatives:
             from sim import rk4
 
             value = functools.partial(getattr(rk4, name), module)
             functools.update_wrapper(value, getattr(rk4, name))
             setattr(module, name, value)   # found directly from now on
             return value
-        if name in COMPOSITIONS or name in DERIVATIVE_FUNCTIONS:
+        if name in composed or name in DERIVATIVE_FUNCTIONS:
             raise AttributeError(missing_derivatives(module_name, manifest.robot, name))
         raise AttributeError(f"module {module_name!r} has no attribute {name!r}")
 

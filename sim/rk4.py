@@ -17,7 +17,10 @@ shape (numpy broadcasting), ``dt`` a float.
 compiled ``linearize`` and ``rk4_step(_jacobian)`` (``kg_rk4.h``, the same composition in
 C: panda's step Jacobian from Python 73 µs in numpy, 10 µs in C, 2026-12-15) when its
 extension has them, the numpy composition (:func:`linearize_numpy`, :func:`rk4_step_numpy`,
-:func:`rk4_step_jacobian_numpy`) otherwise.
+:func:`rk4_step_jacobian_numpy`) otherwise. On a floating base, :func:`rk4_step_manifold`
+steps on the configuration manifold, and :mod:`sim.rk4_manifold` (re-exported here) gives
+its Jacobian and the linearization in q's tangent (:func:`linearize` of a floating
+package is :func:`linearize_manifold`).
 """
 
 from __future__ import annotations
@@ -27,9 +30,12 @@ from types import ModuleType
 
 import numpy as np
 
-__all__ = ["casadi_linearize", "casadi_rk4_step", "linearize", "linearize_numpy", "rk4_step",
-           "rk4_step_jacobian", "rk4_step_jacobian_numpy", "rk4_step_manifold",
-           "rk4_step_numpy", "rkmk4_step", "with_generated_jacobian"]
+from sim.rk4_manifold import linearize_manifold, rk4_step_manifold_jacobian
+
+__all__ = ["casadi_linearize", "casadi_rk4_step", "linearize", "linearize_manifold",
+           "linearize_numpy", "rk4_step", "rk4_step_jacobian", "rk4_step_jacobian_numpy",
+           "rk4_step_manifold", "rk4_step_manifold_jacobian", "rk4_step_numpy", "rkmk4_step",
+           "with_generated_jacobian"]
 
 _C = (0.5, 0.5, 1.0)
 _W = (1.0, 2.0, 2.0, 1.0)
@@ -47,8 +53,6 @@ def linearize(package: ModuleType, q, qd, tau, **params):
     are the runtime parameters and ``out=(A, B)``. A floating base's package gets
     :func:`sim.rk4_manifold.linearize_manifold` (q's perturbation in its tangent)."""
     if _floating(package):
-        from sim.rk4_manifold import linearize_manifold
-
         return linearize_manifold(package, q, qd, tau, **params)
     fn = _compiled(package, "linearize")
     if fn is not None:

@@ -3,8 +3,10 @@
 
 Its recursion (one Newton–Euler pass with two velocities, C the Christoffel matrix) and
 its conventions are :mod:`codegen.passivity`'s; this module declares the function and
-builds its program. No Pinocchio counterpart: the bench compares it with M q̈_r +
-C q̇_r + G + τ_f assembled from the numeric path.
+builds its program, for fixed and floating bases (C the Christoffel matrix of
+``coriolis_matrix``, Pinocchio's ``computeCoriolisMatrix`` on a free flyer). No Pinocchio
+counterpart: the bench compares it with M q̈_r + C q̇_r + G + τ_f assembled from the
+numeric path (fixed bases; a floating one has no numeric path).
 """
 
 from __future__ import annotations
@@ -29,8 +31,9 @@ PASSIVITY_TORQUE = FunctionSpec(
 
 
 def passivity_programs(model: DynamicsModel) -> list[Program]:
-    """``passivity_torque`` of ``model``, one CSE."""
-    n = model.robot.dof
+    """``passivity_torque`` of ``model``, one CSE (a floating base's: nv rows, q̇_r and
+    q̈_r of nv in the velocity's order, [v; ω] of the base in its frame first)."""
+    n = model.robot.nv
     qd_r, qdd_r = vector("qd_r", n), vector("qdd_r", n)
     inputs = (standard_inputs(model.q, model.qd, model.qdd, model.params)
               .plus("qd_r", "reference velocities (Slotine-Li qd_r)", qd_r)
@@ -45,4 +48,4 @@ def passivity_programs(model: DynamicsModel) -> list[Program]:
                           PASSIVITY_TORQUE.output(n=n), tau)]
 
 
-PASSIVITY = Family("passivity", (PASSIVITY_TORQUE,), passivity_programs)
+PASSIVITY = Family("passivity", (PASSIVITY_TORQUE,), passivity_programs, floating=True)
