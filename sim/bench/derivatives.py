@@ -136,8 +136,10 @@ def run(robot: str, repeats: int = 5, target_ns: float = 2e7, pinocchio: bool = 
     ``operations``, and ``pinocchio_ratio`` where Pinocchio's C++ loop ran). Ours and
     Pinocchio's loop run interleaved, ``rounds`` rounds of ``repeats`` repeats. On a
     floating base CasADi's AD of our graph differentiates in q's coordinates (nv × nq),
-    not its tangent, and the vector-space RK4 is not composed: both are left out."""
+    not its tangent, and is left out; its compositions are the manifold's
+    (:func:`_manifold_rows`: from Python only, no C)."""
     case = _case(robot, FUNCTIONS)
+    manifold = case.robot.floating and composed
     if case.robot.floating:
         ad, composed = (), False
     rows: dict[str, dict] = {name: {"operations": {"jinja-c": f.operations}, "ns": {},
@@ -156,7 +158,51 @@ def run(robot: str, repeats: int = 5, target_ns: float = 2e7, pinocchio: bool = 
     _python_rows(case, rows, repeats, target_ns)
     if composed:
         _composed_rows(case, rows, repeats, target_ns)
+    if manifold:
+        _manifold_rows(case, rows, repeats, target_ns)
     return rows
+
+
+#: The compositions on a floating base's manifold (:mod:`sim.rk4_manifold`).
+MANIFOLD_COMPOSED = ("linearize", "rk4_step_manifold_jacobian")
+
+
+def _manifold_rows(case: cases.Case, rows: dict, repeats: int, target_ns: float) -> None:
+    """The rows of :data:`MANIFOLD_COMPOSED`, one state per call from Python (the numpy
+    compositions over the compiled functions; no C loop). Their operations are the
+    generated calls' alone (linearize: one forward_dynamics_derivatives; the step: four
+    forward_dynamics and forward_dynamics_derivatives, four integrate and
+    integrate_jacobians), not numpy's chain rule. The step's v⁺ is checked against
+    :func:`sim.rk4.rk4_step_manifold`'s, linearize's q̈ rows against the generated
+    derivative."""
+    from sim import rk4
+
+    man = case.package.manifest
+    module = importlib.import_module(f"generated.{case.name}")
+    ops = {name: man.function(name).operations for name in
+           ("forward_dynamics", "forward_dynamics_derivatives", "integrate",
+            "integrate_jacobians")}
+    counts = {"linearize": ops["forward_dynamics_derivatives"],
+              "rk4_step_manifold_jacobian": 4 * sum(ops.values())}
+    q, v, tau = (case.states[a][:cases.CHECK] for a in ("q", "qd", "tau"))
+    n = v.shape[-1]
+    errors = {
+        "linearize": _check(rk4.linearize(module, q, v, tau)[0][..., n:, :n],
+                            module.forward_dynamics_derivatives(q, v, tau)[0]),
+        "rk4_step_manifold_jacobian": _check(
+            rk4.rk4_step_manifold_jacobian(module, q, v, tau, DT)[1],
+            rk4.rk4_step_manifold(module, q, v, tau, DT)[1])}
+    calls = {"linearize": lambda q, v, tau: rk4.linearize(module, q, v, tau),
+             "rk4_step_manifold_jacobian": lambda q, v, tau: rk4.rk4_step_manifold_jacobian(
+                 module, q, v, tau, DT)}
+    for name, fn in calls.items():
+        args = [tuple(case.states[a][k] for a in ("q", "qd", "tau"))
+                for k in range(cases.POOL)]
+        timing = time_call(fn, args, repeats, target_ns / 4)
+        rows[name] = {"operations": {"jinja-c": counts[name]},
+                      "ns": {"python-call": STAT(timing.samples)},
+                      "cpu_ns": {"python-call": STAT(timing.cpu_samples)},
+                      "error": {"python-call": errors[name]}}
 
 
 def _ad_rows(case, rows, reference, ad, repeats, target_ns) -> None:
