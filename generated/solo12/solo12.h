@@ -70,6 +70,16 @@ void solo12_inverse_dynamics(const double *KG_RESTRICT q, const double *KG_RESTR
  * Operations: 4364. */
 void solo12_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+/* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
+ *   q[19]: joint positions [rad or m]
+ *   qd[18]: joint velocities
+ *   qd_r[18]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[18]: reference accelerations (Slotine-Li qdd_r)
+ *   p[1]: runtime parameters (g)
+ *   out[18]: tau, shape 18
+ * Operations: 2099. */
+void solo12_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 /* Pose g(q) of the last link's COM frame (no tool) in the world frame (4x4 homogeneous).
  *   q[19]: joint positions [rad or m]
  *   out[16]: pose, shape 4x4

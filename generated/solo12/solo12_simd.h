@@ -42,6 +42,7 @@ KG_SIMD_LINK void solo12_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *K
 KG_SIMD_LINK void solo12_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void solo12_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void solo12_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
@@ -88,7 +89,7 @@ KG_SIMD_LINK void solo12_neutral_simd(kg_vd *KG_RESTRICT out);
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void solo12_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -2602,7 +2603,7 @@ KG_SIMD_LINK void solo12_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void solo12_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -3526,7 +3527,7 @@ KG_SIMD_LINK void solo12_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, cons
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void solo12_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -5991,7 +5992,729 @@ KG_SIMD_LINK void solo12_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
+/* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
+KG_SIMD_LINK void solo12_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd q8 = q[7];
+    const kg_vd q9 = q[8];
+    const kg_vd q10 = q[9];
+    const kg_vd q11 = q[10];
+    const kg_vd q12 = q[11];
+    const kg_vd q13 = q[12];
+    const kg_vd q14 = q[13];
+    const kg_vd q15 = q[14];
+    const kg_vd q16 = q[15];
+    const kg_vd q17 = q[16];
+    const kg_vd q18 = q[17];
+    const kg_vd q19 = q[18];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd qd8 = qd[7];
+    const kg_vd qd9 = qd[8];
+    const kg_vd qd10 = qd[9];
+    const kg_vd qd11 = qd[10];
+    const kg_vd qd12 = qd[11];
+    const kg_vd qd13 = qd[12];
+    const kg_vd qd14 = qd[13];
+    const kg_vd qd15 = qd[14];
+    const kg_vd qd16 = qd[15];
+    const kg_vd qd17 = qd[16];
+    const kg_vd qd18 = qd[17];
+    const kg_vd qd_r1 = qd_r[0];
+    const kg_vd qd_r2 = qd_r[1];
+    const kg_vd qd_r3 = qd_r[2];
+    const kg_vd qd_r4 = qd_r[3];
+    const kg_vd qd_r5 = qd_r[4];
+    const kg_vd qd_r6 = qd_r[5];
+    const kg_vd qd_r7 = qd_r[6];
+    const kg_vd qd_r8 = qd_r[7];
+    const kg_vd qd_r9 = qd_r[8];
+    const kg_vd qd_r10 = qd_r[9];
+    const kg_vd qd_r11 = qd_r[10];
+    const kg_vd qd_r12 = qd_r[11];
+    const kg_vd qd_r13 = qd_r[12];
+    const kg_vd qd_r14 = qd_r[13];
+    const kg_vd qd_r15 = qd_r[14];
+    const kg_vd qd_r16 = qd_r[15];
+    const kg_vd qd_r17 = qd_r[16];
+    const kg_vd qd_r18 = qd_r[17];
+    const kg_vd qdd_r1 = qdd_r[0];
+    const kg_vd qdd_r2 = qdd_r[1];
+    const kg_vd qdd_r3 = qdd_r[2];
+    const kg_vd qdd_r4 = qdd_r[3];
+    const kg_vd qdd_r5 = qdd_r[4];
+    const kg_vd qdd_r6 = qdd_r[5];
+    const kg_vd qdd_r7 = qdd_r[6];
+    const kg_vd qdd_r8 = qdd_r[7];
+    const kg_vd qdd_r9 = qdd_r[8];
+    const kg_vd qdd_r10 = qdd_r[9];
+    const kg_vd qdd_r11 = qdd_r[10];
+    const kg_vd qdd_r12 = qdd_r[11];
+    const kg_vd qdd_r13 = qdd_r[12];
+    const kg_vd qdd_r14 = qdd_r[13];
+    const kg_vd qdd_r15 = qdd_r[14];
+    const kg_vd qdd_r16 = qdd_r[15];
+    const kg_vd qdd_r17 = qdd_r[16];
+    const kg_vd qdd_r18 = qdd_r[17];
+    const kg_vd g = p[0];
+    kg_vd s_q8, c_q8;
+    kg_vsincos(q8, &s_q8, &c_q8);
+    kg_vd s_q9, c_q9;
+    kg_vsincos(q9, &s_q9, &c_q9);
+    kg_vd s_q10, c_q10;
+    kg_vsincos(q10, &s_q10, &c_q10);
+    kg_vd s_q11, c_q11;
+    kg_vsincos(q11, &s_q11, &c_q11);
+    kg_vd s_q12, c_q12;
+    kg_vsincos(q12, &s_q12, &c_q12);
+    kg_vd s_q13, c_q13;
+    kg_vsincos(q13, &s_q13, &c_q13);
+    kg_vd s_q14, c_q14;
+    kg_vsincos(q14, &s_q14, &c_q14);
+    kg_vd s_q15, c_q15;
+    kg_vsincos(q15, &s_q15, &c_q15);
+    kg_vd s_q16, c_q16;
+    kg_vsincos(q16, &s_q16, &c_q16);
+    kg_vd s_q17, c_q17;
+    kg_vsincos(q17, &s_q17, &c_q17);
+    kg_vd s_q18, c_q18;
+    kg_vsincos(q18, &s_q18, &c_q18);
+    kg_vd s_q19, c_q19;
+    kg_vsincos(q19, &s_q19, &c_q19);
+    const kg_vd _t0 = q5*q5;
+    const kg_vd _t1 = q4*q4;
+    const kg_vd _t2 = 2/(_t0 + _t1 + q6*q6 + q7*q7);
+    const kg_vd _t3 = _t2*q4;
+    const kg_vd _t4 = _t2*q5;
+    const kg_vd _pt6 = _t3*q6 - _t4*q7;
+    const kg_vd _pt7 = _t3*q7 + _t4*q6;
+    const kg_vd _pt8 = 1 - _t0*_t2 - _t1*_t2;
+    const kg_vd _pt9 = -_pt6*g;
+    const kg_vd _pt10 = -_pt7*g;
+    const kg_vd _pt11 = -_pt8*g;
+    const kg_vd _pt12 = qdd_r4 + qd5*qd_r6 - qd6*qd_r5;
+    const kg_vd _pt13 = qdd_r5 + qd6*qd_r4 - qd4*qd_r6;
+    const kg_vd _pt14 = qdd_r6 + qd4*qd_r5 - qd5*qd_r4;
+    const kg_vd _t5 = qd3*qd_r5;
+    const kg_vd _t6 = qd2*qd_r6;
+    const kg_vd _pt15 = _t6 + qdd_r1 - _pt9 - _t5 + qd5*qd_r3 - qd6*qd_r2;
+    const kg_vd _t7 = qd1*qd_r6;
+    const kg_vd _t8 = qd3*qd_r4;
+    const kg_vd _pt16 = _t8 + qdd_r2 - _pt10 - _t7 + qd6*qd_r1 - qd4*qd_r3;
+    const kg_vd _t10 = qd1*qd_r5;
+    const kg_vd _t9 = qd2*qd_r4;
+    const kg_vd _pt17 = _t10 + qdd_r3 - _pt11 - _t9 + qd4*qd_r2 - qd5*qd_r1;
+    const kg_vd _pt18 = 1.1611509099999999*_pt15 + 1.1611509099999999*_t5 - 1.1611509099999999*_t6;
+    const kg_vd _pt19 = 1.1611509099999999*_pt16 + 1.1611509099999999*_t7 - 1.1611509099999999*_t8;
+    const kg_vd _pt20 = 1.1611509099999999*_pt17 + 1.1611509099999999*_t9 - 1.1611509099999999*_t10;
+    const kg_vd _pt21 = 0.019178289999999999*qd_r4;
+    const kg_vd _pt22 = 0.005582950000000001*qd_r5;
+    const kg_vd _pt23 = 0.00020278999999999913*qd_r6;
+    const kg_vd _pt24 = 0.0057857400000000002*_pt12 + _pt22*qd6 - _pt23*qd5;
+    const kg_vd _pt25 = 0.019381079999999998*_pt13 + _pt23*qd4 - _pt21*qd6;
+    const kg_vd _pt26 = 0.02476124*_pt14 + _pt21*qd5 - _pt22*qd4;
+    const kg_vd _pt27 = qd1 - 0.087499999999999994*qd6;
+    const kg_vd _pt28 = qd2 + 0.1946*qd6;
+    const kg_vd _t11 = -0.1946*qd5;
+    const kg_vd _t12 = qd3 + 0.087499999999999994*qd4;
+    const kg_vd _pt29 = _t11 + _t12;
+    const kg_vd _pt30 = c_q8*qd5 + qd6*s_q8;
+    const kg_vd _pt31 = c_q8*qd6 - qd5*s_q8;
+    const kg_vd _pt32 = _pt28*c_q8 + _pt29*s_q8;
+    const kg_vd _pt33 = _pt29*c_q8 - _pt28*s_q8;
+    const kg_vd _pt34 = _pt15 - 0.087499999999999994*_pt14;
+    const kg_vd _pt35 = _pt16 + 0.1946*_pt14;
+    const kg_vd _t13 = -0.1946*_pt13;
+    const kg_vd _t14 = _pt17 + 0.087499999999999994*_pt12;
+    const kg_vd _pt36 = _t13 + _t14;
+    const kg_vd _pt37 = _pt13*c_q8 + _pt14*s_q8;
+    const kg_vd _pt38 = _pt14*c_q8 - _pt13*s_q8;
+    const kg_vd _pt39 = _pt35*c_q8 + _pt36*s_q8;
+    const kg_vd _pt40 = _pt36*c_q8 - _pt35*s_q8;
+    const kg_vd _pt41 = c_q8*qd_r5 + qd_r6*s_q8;
+    const kg_vd _pt42 = c_q8*qd_r6 - qd_r5*s_q8;
+    const kg_vd _pt43 = qd4 + qd7;
+    const kg_vd _pt44 = qd_r4 + qd_r7;
+    const kg_vd _pt45 = _pt12 + qdd_r7;
+    const kg_vd _pt46 = _pt37 + _pt31*qd_r7;
+    const kg_vd _pt47 = _pt38 - _pt30*qd_r7;
+    const kg_vd _pt48 = _pt39 + _pt33*qd_r7;
+    const kg_vd _pt49 = _pt40 - _pt32*qd_r7;
+    const kg_vd _pt50 = _pt27 - 0.009999999999999995*_pt31;
+    const kg_vd _pt51 = _pt32 - 0.078706999999999999*_pt31;
+    const kg_vd _pt52 = _pt33 + 0.009999999999999995*_pt43 + 0.078706999999999999*_pt30;
+    const kg_vd _t15 = 0.14853844999999999*_pt34;
+    const kg_vd _pt53 = _t15 - 0.0014853844999999991*_pt47 + 0.14853844999999999*_pt41*_pt52 - 0.14853844999999999*_pt42*_pt51;
+    const kg_vd _t16 = 0.14853844999999999*_pt48;
+    const kg_vd _pt54 = _t16 - 0.011691015784149999*_pt47 + 0.14853844999999999*_pt42*_pt50 - 0.14853844999999999*_pt44*_pt52;
+    const kg_vd _pt55 = 0.14853844999999999*_pt49 + 0.011691015784149999*_pt46 + 0.0014853844999999991*_pt45 + 0.14853844999999999*_pt44*_pt51 - 0.14853844999999999*_pt41*_pt50;
+    const kg_vd _pt56 = 0.00039638*_pt44 - 4.6709999999999998e-5*_pt41;
+    const kg_vd _pt57 = 1.4689999999999978e-5*_pt41 - 4.6709999999999998e-5*_pt44;
+    const kg_vd _pt58 = 1.5550000000000021e-5*_pt42;
+    const kg_vd _pt59 = 0.009999999999999995*_pt55 + 4.6709999999999998e-5*_pt46 + 3.0239999999999998e-5*_pt45 + _pt31*_pt57 - _pt30*_pt58;
+    const kg_vd _pt60 = 0.00041193000000000002*_pt46 + 0.078706999999999999*_pt55 + 4.6709999999999998e-5*_pt45 + _pt43*_pt58 - _pt31*_pt56;
+    const kg_vd _pt61 = 0.00041106999999999998*_pt47 - 0.009999999999999995*_pt53 - 0.078706999999999999*_pt54 + _pt30*_pt56 - _pt43*_pt57;
+    const kg_vd _pt62 = _pt27 - 0.013999999999999999*_pt31;
+    const kg_vd _pt63 = _pt33 + 0.013999999999999999*_pt43;
+    const kg_vd _pt64 = _pt43*c_q9 - _pt31*s_q9;
+    const kg_vd _pt65 = _pt31*c_q9 + _pt43*s_q9;
+    const kg_vd _pt66 = _pt62*c_q9 - _pt63*s_q9;
+    const kg_vd _pt67 = _pt62*s_q9 + _pt63*c_q9;
+    const kg_vd _pt68 = _pt34 - 0.013999999999999999*_pt47;
+    const kg_vd _pt69 = _pt49 + 0.013999999999999999*_pt45;
+    const kg_vd _pt70 = _pt45*c_q9 - _pt47*s_q9;
+    const kg_vd _pt71 = _pt45*s_q9 + _pt47*c_q9;
+    const kg_vd _pt72 = _pt68*c_q9 - _pt69*s_q9;
+    const kg_vd _pt73 = _pt68*s_q9 + _pt69*c_q9;
+    const kg_vd _pt74 = _pt44*c_q9 - _pt42*s_q9;
+    const kg_vd _pt75 = _pt42*c_q9 + _pt44*s_q9;
+    const kg_vd _pt76 = _pt30 + qd8;
+    const kg_vd _pt77 = _pt41 + qd_r8;
+    const kg_vd _pt78 = _pt70 - _pt65*qd_r8;
+    const kg_vd _pt79 = _pt46 + qdd_r8;
+    const kg_vd _pt80 = _pt71 + _pt64*qd_r8;
+    const kg_vd _pt81 = _pt72 - _pt67*qd_r8;
+    const kg_vd _pt82 = _pt73 + _pt66*qd_r8;
+    const kg_vd _pt83 = _pt66 - 0.019358529999999999*_pt65 - 0.078706999999999999*_pt76;
+    const kg_vd _pt84 = _pt32 + 1.3769999999996285e-5*_pt65 + 0.078706999999999999*_pt64;
+    const kg_vd _pt85 = _pt67 + 0.019358529999999999*_pt64 - 1.3769999999996285e-5*_pt76;
+    const kg_vd _pt86 = 0.14853844999999999*_pt81 - 0.0028754860404784996*_pt80 - 0.011691015784149999*_pt79 + 0.14853844999999999*_pt77*_pt85 - 0.14853844999999999*_pt75*_pt84;
+    const kg_vd _pt87 = _t16 + 2.0453744564994481e-6*_pt80 + 0.011691015784149999*_pt78 + 0.14853844999999999*_pt75*_pt83 - 0.14853844999999999*_pt74*_pt85;
+    const kg_vd _pt88 = 0.14853844999999999*_pt82 + 0.0028754860404784996*_pt78 - 2.0453744564994481e-6*_pt79 + 0.14853844999999999*_pt74*_pt84 - 0.14853844999999999*_pt77*_pt83;
+    const kg_vd _pt89 = 1.5550000000000021e-5*_pt74;
+    const kg_vd _pt90 = 1.4689999999999978e-5*_pt77 - 4.6709999999999998e-5*_pt75;
+    const kg_vd _pt91 = 0.00039638*_pt75 - 4.6709999999999998e-5*_pt77;
+    const kg_vd _pt92 = 0.019358529999999999*_pt88 + 0.078706999999999999*_pt87 + 0.00041106999999999998*_pt78 + _pt65*_pt90 - _pt76*_pt91;
+    const kg_vd _pt93 = 0.00041193000000000002*_pt79 + 4.6709999999999998e-5*_pt80 - 1.3769999999996285e-5*_pt88 - 0.078706999999999999*_pt86 + _pt64*_pt91 - _pt65*_pt89;
+    const kg_vd _pt94 = 1.3769999999996285e-5*_pt87 + 4.6709999999999998e-5*_pt79 + 3.0239999999999998e-5*_pt80 - 0.019358529999999999*_pt86 + _pt76*_pt89 - _pt64*_pt90;
+    const kg_vd _pt95 = _pt66 - 0.037449999999999997*_pt65 - 0.16*_pt76;
+    const kg_vd _pt96 = _pt32 + 0.16*_pt64;
+    const kg_vd _pt97 = _pt67 + 0.037449999999999997*_pt64;
+    const kg_vd _pt98 = _pt64*c_q10 - _pt65*s_q10;
+    const kg_vd _pt99 = _pt64*s_q10 + _pt65*c_q10;
+    const kg_vd _pt100 = _pt95*c_q10 - _pt97*s_q10;
+    const kg_vd _pt101 = _pt95*s_q10 + _pt97*c_q10;
+    const kg_vd _pt102 = _pt81 - 0.037449999999999997*_pt80 - 0.16*_pt79;
+    const kg_vd _pt103 = _pt48 + 0.16*_pt78;
+    const kg_vd _pt104 = _pt82 + 0.037449999999999997*_pt78;
+    const kg_vd _pt105 = _pt78*c_q10 - _pt80*s_q10;
+    const kg_vd _pt106 = _pt78*s_q10 + _pt80*c_q10;
+    const kg_vd _pt107 = _pt102*c_q10 - _pt104*s_q10;
+    const kg_vd _pt108 = _pt102*s_q10 + _pt104*c_q10;
+    const kg_vd _pt109 = _pt74*c_q10 - _pt75*s_q10;
+    const kg_vd _pt110 = _pt74*s_q10 + _pt75*c_q10;
+    const kg_vd _pt111 = _pt76 + qd9;
+    const kg_vd _pt112 = _pt77 + qd_r9;
+    const kg_vd _pt113 = _pt105 - _pt99*qd_r9;
+    const kg_vd _pt114 = _pt79 + qdd_r9;
+    const kg_vd _pt115 = _pt106 + _pt98*qd_r9;
+    const kg_vd _pt116 = _pt107 - _pt101*qd_r9;
+    const kg_vd _pt117 = _pt108 + _pt100*qd_r9;
+    const kg_vd _pt118 = _pt100 - 0.0078992112291320637*_pt99 - 0.10224903071020167*_pt111;
+    const kg_vd _pt119 = _pt96 + 0.10224903071020167*_pt98;
+    const kg_vd _pt120 = _pt101 + 0.0078992112291320637*_pt98;
+    const kg_vd _pt121 = 0.037636070000000001*_pt116 - 0.0002972952667644004*_pt115 - 0.0038482516772412997*_pt114 + 0.037636070000000001*_pt112*_pt120 - 0.037636070000000001*_pt110*_pt119;
+    const kg_vd _pt122 = 0.037636070000000001*_pt103 + 0.0038482516772412997*_pt113 + 0.037636070000000001*_pt110*_pt118 - 0.037636070000000001*_pt109*_pt120;
+    const kg_vd _pt123 = 0.037636070000000001*_pt117 + 0.0002972952667644004*_pt113 + 0.037636070000000001*_pt109*_pt119 - 0.037636070000000001*_pt112*_pt118;
+    const kg_vd _pt124 = 1.5050000000000074e-6*_pt109;
+    const kg_vd _pt125 = 1.1850863779494271e-6*_pt112 - 3.0991871808848403e-6*_pt110;
+    const kg_vd _pt126 = 0.00014763421739033596*_pt110 - 3.0991871808848403e-6*_pt112;
+    const kg_vd _pt127 = 0.0078992112291320637*_pt123 + 0.00014881930376828539*_pt113 + 0.10224903071020167*_pt122 + _pt125*_pt99 - _pt111*_pt126;
+    const kg_vd _pt128 = 0.00014913921739033597*_pt114 + 3.0991871808848403e-6*_pt115 - 0.10224903071020167*_pt121 + _pt126*_pt98 - _pt124*_pt99;
+    const kg_vd _pt129 = 2.6900863779494345e-6*_pt115 + 3.0991871808848403e-6*_pt114 - 0.0078992112291320637*_pt121 + _pt111*_pt124 - _pt125*_pt98;
+    const kg_vd _pt130 = qd1 + 0.087499999999999994*qd6;
+    const kg_vd _t17 = qd3 - 0.087499999999999994*qd4;
+    const kg_vd _pt131 = _t11 + _t17;
+    const kg_vd _pt132 = c_q11*qd5 + qd6*s_q11;
+    const kg_vd _pt133 = c_q11*qd6 - qd5*s_q11;
+    const kg_vd _pt134 = _pt131*s_q11 + _pt28*c_q11;
+    const kg_vd _pt135 = _pt131*c_q11 - _pt28*s_q11;
+    const kg_vd _pt136 = _pt15 + 0.087499999999999994*_pt14;
+    const kg_vd _t18 = _pt17 - 0.087499999999999994*_pt12;
+    const kg_vd _pt137 = _t13 + _t18;
+    const kg_vd _pt138 = _pt13*c_q11 + _pt14*s_q11;
+    const kg_vd _pt139 = _pt14*c_q11 - _pt13*s_q11;
+    const kg_vd _pt140 = _pt137*s_q11 + _pt35*c_q11;
+    const kg_vd _pt141 = _pt137*c_q11 - _pt35*s_q11;
+    const kg_vd _pt142 = c_q11*qd_r5 + qd_r6*s_q11;
+    const kg_vd _pt143 = c_q11*qd_r6 - qd_r5*s_q11;
+    const kg_vd _pt144 = qd10 + qd4;
+    const kg_vd _pt145 = qd_r10 + qd_r4;
+    const kg_vd _pt146 = _pt12 + qdd_r10;
+    const kg_vd _pt147 = _pt138 + _pt133*qd_r10;
+    const kg_vd _pt148 = _pt139 - _pt132*qd_r10;
+    const kg_vd _pt149 = _pt140 + _pt135*qd_r10;
+    const kg_vd _pt150 = _pt141 - _pt134*qd_r10;
+    const kg_vd _pt151 = _pt130 + 0.009999999999999995*_pt133;
+    const kg_vd _pt152 = _pt134 - 0.078706999999999999*_pt133;
+    const kg_vd _pt153 = _pt135 + 0.078706999999999999*_pt132 - 0.009999999999999995*_pt144;
+    const kg_vd _t19 = 0.14853844999999999*_pt136;
+    const kg_vd _pt154 = _t19 + 0.0014853844999999991*_pt148 + 0.14853844999999999*_pt142*_pt153 - 0.14853844999999999*_pt143*_pt152;
+    const kg_vd _t20 = 0.14853844999999999*_pt149;
+    const kg_vd _pt155 = _t20 - 0.011691015784149999*_pt148 + 0.14853844999999999*_pt143*_pt151 - 0.14853844999999999*_pt145*_pt153;
+    const kg_vd _pt156 = 0.14853844999999999*_pt150 + 0.011691015784149999*_pt147 - 0.0014853844999999991*_pt146 + 0.14853844999999999*_pt145*_pt152 - 0.14853844999999999*_pt142*_pt151;
+    const kg_vd _pt157 = 4.6709999999999998e-5*_pt142 + 0.00039638*_pt145;
+    const kg_vd _pt158 = 4.6709999999999998e-5*_pt145 + 1.4689999999999978e-5*_pt142;
+    const kg_vd _pt159 = 1.5550000000000021e-5*_pt143;
+    const kg_vd _pt160 = 3.0239999999999998e-5*_pt146 - 0.009999999999999995*_pt156 - 4.6709999999999998e-5*_pt147 + _pt133*_pt158 - _pt132*_pt159;
+    const kg_vd _pt161 = 0.00041193000000000002*_pt147 + 0.078706999999999999*_pt156 - 4.6709999999999998e-5*_pt146 + _pt144*_pt159 - _pt133*_pt157;
+    const kg_vd _pt162 = 0.009999999999999995*_pt154 + 0.00041106999999999998*_pt148 - 0.078706999999999999*_pt155 + _pt132*_pt157 - _pt144*_pt158;
+    const kg_vd _pt163 = _pt130 + 0.013999999999999999*_pt133;
+    const kg_vd _pt164 = _pt135 - 0.013999999999999999*_pt144;
+    const kg_vd _pt165 = _pt144*c_q12 - _pt133*s_q12;
+    const kg_vd _pt166 = _pt133*c_q12 + _pt144*s_q12;
+    const kg_vd _pt167 = _pt163*c_q12 - _pt164*s_q12;
+    const kg_vd _pt168 = _pt163*s_q12 + _pt164*c_q12;
+    const kg_vd _pt169 = _pt136 + 0.013999999999999999*_pt148;
+    const kg_vd _pt170 = _pt150 - 0.013999999999999999*_pt146;
+    const kg_vd _pt171 = _pt146*c_q12 - _pt148*s_q12;
+    const kg_vd _pt172 = _pt146*s_q12 + _pt148*c_q12;
+    const kg_vd _pt173 = _pt169*c_q12 - _pt170*s_q12;
+    const kg_vd _pt174 = _pt169*s_q12 + _pt170*c_q12;
+    const kg_vd _pt175 = _pt145*c_q12 - _pt143*s_q12;
+    const kg_vd _pt176 = _pt143*c_q12 + _pt145*s_q12;
+    const kg_vd _pt177 = _pt132 + qd11;
+    const kg_vd _pt178 = _pt142 + qd_r11;
+    const kg_vd _pt179 = _pt171 - _pt166*qd_r11;
+    const kg_vd _pt180 = _pt147 + qdd_r11;
+    const kg_vd _pt181 = _pt172 + _pt165*qd_r11;
+    const kg_vd _pt182 = _pt173 - _pt168*qd_r11;
+    const kg_vd _pt183 = _pt174 + _pt167*qd_r11;
+    const kg_vd _pt184 = _pt167 + 0.019358529999999999*_pt166 - 0.078706999999999999*_pt177;
+    const kg_vd _pt185 = _pt134 + 0.078706999999999999*_pt165 - 1.3769999999996285e-5*_pt166;
+    const kg_vd _pt186 = _pt168 + 1.3769999999996285e-5*_pt177 - 0.019358529999999999*_pt165;
+    const kg_vd _pt187 = 0.14853844999999999*_pt182 + 0.0028754860404784996*_pt181 - 0.011691015784149999*_pt180 + 0.14853844999999999*_pt178*_pt186 - 0.14853844999999999*_pt176*_pt185;
+    const kg_vd _pt188 = _t20 + 0.011691015784149999*_pt179 - 2.0453744564994481e-6*_pt181 + 0.14853844999999999*_pt176*_pt184 - 0.14853844999999999*_pt175*_pt186;
+    const kg_vd _pt189 = 0.14853844999999999*_pt183 + 2.0453744564994481e-6*_pt180 - 0.0028754860404784996*_pt179 + 0.14853844999999999*_pt175*_pt185 - 0.14853844999999999*_pt178*_pt184;
+    const kg_vd _pt190 = 1.5550000000000021e-5*_pt175;
+    const kg_vd _pt191 = 4.6709999999999998e-5*_pt176 + 1.4689999999999978e-5*_pt178;
+    const kg_vd _pt192 = 4.6709999999999998e-5*_pt178 + 0.00039638*_pt176;
+    const kg_vd _pt193 = 0.078706999999999999*_pt188 + 0.00041106999999999998*_pt179 - 0.019358529999999999*_pt189 + _pt166*_pt191 - _pt177*_pt192;
+    const kg_vd _pt194 = 1.3769999999996285e-5*_pt189 + 0.00041193000000000002*_pt180 - 0.078706999999999999*_pt187 - 4.6709999999999998e-5*_pt181 + _pt165*_pt192 - _pt166*_pt190;
+    const kg_vd _pt195 = 0.019358529999999999*_pt187 + 3.0239999999999998e-5*_pt181 - 1.3769999999996285e-5*_pt188 - 4.6709999999999998e-5*_pt180 + _pt177*_pt190 - _pt165*_pt191;
+    const kg_vd _pt196 = _pt167 + 0.037449999999999997*_pt166 - 0.16*_pt177;
+    const kg_vd _pt197 = _pt134 + 0.16*_pt165;
+    const kg_vd _pt198 = _pt168 - 0.037449999999999997*_pt165;
+    const kg_vd _pt199 = _pt165*c_q13 - _pt166*s_q13;
+    const kg_vd _pt200 = _pt165*s_q13 + _pt166*c_q13;
+    const kg_vd _pt201 = _pt196*c_q13 - _pt198*s_q13;
+    const kg_vd _pt202 = _pt196*s_q13 + _pt198*c_q13;
+    const kg_vd _pt203 = _pt182 + 0.037449999999999997*_pt181 - 0.16*_pt180;
+    const kg_vd _pt204 = _pt149 + 0.16*_pt179;
+    const kg_vd _pt205 = _pt183 - 0.037449999999999997*_pt179;
+    const kg_vd _pt206 = _pt179*c_q13 - _pt181*s_q13;
+    const kg_vd _pt207 = _pt179*s_q13 + _pt181*c_q13;
+    const kg_vd _pt208 = _pt203*c_q13 - _pt205*s_q13;
+    const kg_vd _pt209 = _pt203*s_q13 + _pt205*c_q13;
+    const kg_vd _pt210 = _pt175*c_q13 - _pt176*s_q13;
+    const kg_vd _pt211 = _pt175*s_q13 + _pt176*c_q13;
+    const kg_vd _pt212 = _pt177 + qd12;
+    const kg_vd _pt213 = _pt178 + qd_r12;
+    const kg_vd _pt214 = _pt206 - _pt200*qd_r12;
+    const kg_vd _pt215 = _pt180 + qdd_r12;
+    const kg_vd _pt216 = _pt207 + _pt199*qd_r12;
+    const kg_vd _pt217 = _pt208 - _pt202*qd_r12;
+    const kg_vd _pt218 = _pt209 + _pt201*qd_r12;
+    const kg_vd _pt219 = _pt201 + 0.0078992112291320637*_pt200 - 0.10224903071020167*_pt212;
+    const kg_vd _pt220 = _pt197 + 0.10224903071020167*_pt199;
+    const kg_vd _pt221 = _pt202 - 0.0078992112291320637*_pt199;
+    const kg_vd _pt222 = 0.037636070000000001*_pt217 + 0.0002972952667644004*_pt216 - 0.0038482516772412997*_pt215 + 0.037636070000000001*_pt213*_pt221 - 0.037636070000000001*_pt211*_pt220;
+    const kg_vd _pt223 = 0.037636070000000001*_pt204 + 0.0038482516772412997*_pt214 + 0.037636070000000001*_pt211*_pt219 - 0.037636070000000001*_pt210*_pt221;
+    const kg_vd _pt224 = 0.037636070000000001*_pt218 - 0.0002972952667644004*_pt214 + 0.037636070000000001*_pt210*_pt220 - 0.037636070000000001*_pt213*_pt219;
+    const kg_vd _pt225 = 1.5050000000000074e-6*_pt210;
+    const kg_vd _pt226 = 1.1850863779494271e-6*_pt213 + 3.0991871808848403e-6*_pt211;
+    const kg_vd _pt227 = 3.0991871808848403e-6*_pt213 + 0.00014763421739033596*_pt211;
+    const kg_vd _pt228 = 0.00014881930376828539*_pt214 + 0.10224903071020167*_pt223 - 0.0078992112291320637*_pt224 + _pt200*_pt226 - _pt212*_pt227;
+    const kg_vd _pt229 = 0.00014913921739033597*_pt215 - 0.10224903071020167*_pt222 - 3.0991871808848403e-6*_pt216 + _pt199*_pt227 - _pt200*_pt225;
+    const kg_vd _pt230 = 0.0078992112291320637*_pt222 + 2.6900863779494345e-6*_pt216 - 3.0991871808848403e-6*_pt215 + _pt212*_pt225 - _pt199*_pt226;
+    const kg_vd _pt231 = qd2 - 0.1946*qd6;
+    const kg_vd _t21 = 0.1946*qd5;
+    const kg_vd _pt232 = _t12 + _t21;
+    const kg_vd _pt233 = c_q14*qd5 + qd6*s_q14;
+    const kg_vd _pt234 = c_q14*qd6 - qd5*s_q14;
+    const kg_vd _pt235 = _pt231*c_q14 + _pt232*s_q14;
+    const kg_vd _pt236 = _pt232*c_q14 - _pt231*s_q14;
+    const kg_vd _pt237 = _pt16 - 0.1946*_pt14;
+    const kg_vd _t22 = 0.1946*_pt13;
+    const kg_vd _pt238 = _t14 + _t22;
+    const kg_vd _pt239 = _pt13*c_q14 + _pt14*s_q14;
+    const kg_vd _pt240 = _pt14*c_q14 - _pt13*s_q14;
+    const kg_vd _pt241 = _pt237*c_q14 + _pt238*s_q14;
+    const kg_vd _pt242 = _pt238*c_q14 - _pt237*s_q14;
+    const kg_vd _pt243 = c_q14*qd_r5 + qd_r6*s_q14;
+    const kg_vd _pt244 = c_q14*qd_r6 - qd_r5*s_q14;
+    const kg_vd _pt245 = qd13 + qd4;
+    const kg_vd _pt246 = qd_r13 + qd_r4;
+    const kg_vd _pt247 = _pt12 + qdd_r13;
+    const kg_vd _pt248 = _pt239 + _pt234*qd_r13;
+    const kg_vd _pt249 = _pt240 - _pt233*qd_r13;
+    const kg_vd _pt250 = _pt241 + _pt236*qd_r13;
+    const kg_vd _pt251 = _pt242 - _pt235*qd_r13;
+    const kg_vd _pt252 = _pt27 - 0.009999999999999995*_pt234;
+    const kg_vd _pt253 = _pt235 + 0.078706999999999999*_pt234;
+    const kg_vd _pt254 = _pt236 + 0.009999999999999995*_pt245 - 0.078706999999999999*_pt233;
+    const kg_vd _pt255 = _t15 - 0.0014853844999999991*_pt249 + 0.14853844999999999*_pt243*_pt254 - 0.14853844999999999*_pt244*_pt253;
+    const kg_vd _t23 = 0.14853844999999999*_pt250;
+    const kg_vd _pt256 = _t23 + 0.011691015784149999*_pt249 + 0.14853844999999999*_pt244*_pt252 - 0.14853844999999999*_pt246*_pt254;
+    const kg_vd _pt257 = 0.14853844999999999*_pt251 + 0.0014853844999999991*_pt247 - 0.011691015784149999*_pt248 + 0.14853844999999999*_pt246*_pt253 - 0.14853844999999999*_pt243*_pt252;
+    const kg_vd _pt258 = 0.00039638*_pt246 - 4.6709999999999998e-5*_pt243;
+    const kg_vd _pt259 = 1.4689999999999978e-5*_pt243 - 4.6709999999999998e-5*_pt246;
+    const kg_vd _pt260 = 1.5550000000000021e-5*_pt244;
+    const kg_vd _pt261 = 0.009999999999999995*_pt257 + 4.6709999999999998e-5*_pt248 + 3.0239999999999998e-5*_pt247 + _pt234*_pt259 - _pt233*_pt260;
+    const kg_vd _pt262 = 0.00041193000000000002*_pt248 + 4.6709999999999998e-5*_pt247 - 0.078706999999999999*_pt257 + _pt245*_pt260 - _pt234*_pt258;
+    const kg_vd _pt263 = 0.078706999999999999*_pt256 + 0.00041106999999999998*_pt249 - 0.009999999999999995*_pt255 + _pt233*_pt258 - _pt245*_pt259;
+    const kg_vd _pt264 = _pt27 - 0.013999999999999999*_pt234;
+    const kg_vd _pt265 = _pt236 + 0.013999999999999999*_pt245;
+    const kg_vd _pt266 = _pt245*c_q15 - _pt234*s_q15;
+    const kg_vd _pt267 = _pt234*c_q15 + _pt245*s_q15;
+    const kg_vd _pt268 = _pt264*c_q15 - _pt265*s_q15;
+    const kg_vd _pt269 = _pt264*s_q15 + _pt265*c_q15;
+    const kg_vd _pt270 = _pt34 - 0.013999999999999999*_pt249;
+    const kg_vd _pt271 = _pt251 + 0.013999999999999999*_pt247;
+    const kg_vd _pt272 = _pt247*c_q15 - _pt249*s_q15;
+    const kg_vd _pt273 = _pt247*s_q15 + _pt249*c_q15;
+    const kg_vd _pt274 = _pt270*c_q15 - _pt271*s_q15;
+    const kg_vd _pt275 = _pt270*s_q15 + _pt271*c_q15;
+    const kg_vd _pt276 = _pt246*c_q15 - _pt244*s_q15;
+    const kg_vd _pt277 = _pt244*c_q15 + _pt246*s_q15;
+    const kg_vd _pt278 = _pt233 + qd14;
+    const kg_vd _pt279 = _pt243 + qd_r14;
+    const kg_vd _pt280 = _pt272 - _pt267*qd_r14;
+    const kg_vd _pt281 = _pt248 + qdd_r14;
+    const kg_vd _pt282 = _pt273 + _pt266*qd_r14;
+    const kg_vd _pt283 = _pt274 - _pt269*qd_r14;
+    const kg_vd _pt284 = _pt275 + _pt268*qd_r14;
+    const kg_vd _pt285 = _pt268 - 0.019358529999999999*_pt267 - 0.078706999999999999*_pt278;
+    const kg_vd _pt286 = _pt235 + 1.3769999999996285e-5*_pt267 + 0.078706999999999999*_pt266;
+    const kg_vd _pt287 = _pt269 + 0.019358529999999999*_pt266 - 1.3769999999996285e-5*_pt278;
+    const kg_vd _pt288 = 0.14853844999999999*_pt283 - 0.0028754860404784996*_pt282 - 0.011691015784149999*_pt281 + 0.14853844999999999*_pt279*_pt287 - 0.14853844999999999*_pt277*_pt286;
+    const kg_vd _pt289 = _t23 + 2.0453744564994481e-6*_pt282 + 0.011691015784149999*_pt280 + 0.14853844999999999*_pt277*_pt285 - 0.14853844999999999*_pt276*_pt287;
+    const kg_vd _pt290 = 0.14853844999999999*_pt284 + 0.0028754860404784996*_pt280 - 2.0453744564994481e-6*_pt281 + 0.14853844999999999*_pt276*_pt286 - 0.14853844999999999*_pt279*_pt285;
+    const kg_vd _pt291 = 1.5550000000000021e-5*_pt276;
+    const kg_vd _pt292 = 1.4689999999999978e-5*_pt279 - 4.6709999999999998e-5*_pt277;
+    const kg_vd _pt293 = 0.00039638*_pt277 - 4.6709999999999998e-5*_pt279;
+    const kg_vd _pt294 = 0.019358529999999999*_pt290 + 0.078706999999999999*_pt289 + 0.00041106999999999998*_pt280 + _pt267*_pt292 - _pt278*_pt293;
+    const kg_vd _pt295 = 0.00041193000000000002*_pt281 + 4.6709999999999998e-5*_pt282 - 1.3769999999996285e-5*_pt290 - 0.078706999999999999*_pt288 + _pt266*_pt293 - _pt267*_pt291;
+    const kg_vd _pt296 = 1.3769999999996285e-5*_pt289 + 4.6709999999999998e-5*_pt281 + 3.0239999999999998e-5*_pt282 - 0.019358529999999999*_pt288 + _pt278*_pt291 - _pt266*_pt292;
+    const kg_vd _pt297 = _pt268 - 0.037449999999999997*_pt267 - 0.16*_pt278;
+    const kg_vd _pt298 = _pt235 + 0.16*_pt266;
+    const kg_vd _pt299 = _pt269 + 0.037449999999999997*_pt266;
+    const kg_vd _pt300 = _pt266*c_q16 - _pt267*s_q16;
+    const kg_vd _pt301 = _pt266*s_q16 + _pt267*c_q16;
+    const kg_vd _pt302 = _pt297*c_q16 - _pt299*s_q16;
+    const kg_vd _pt303 = _pt297*s_q16 + _pt299*c_q16;
+    const kg_vd _pt304 = _pt283 - 0.037449999999999997*_pt282 - 0.16*_pt281;
+    const kg_vd _pt305 = _pt250 + 0.16*_pt280;
+    const kg_vd _pt306 = _pt284 + 0.037449999999999997*_pt280;
+    const kg_vd _pt307 = _pt280*c_q16 - _pt282*s_q16;
+    const kg_vd _pt308 = _pt280*s_q16 + _pt282*c_q16;
+    const kg_vd _pt309 = _pt304*c_q16 - _pt306*s_q16;
+    const kg_vd _pt310 = _pt304*s_q16 + _pt306*c_q16;
+    const kg_vd _pt311 = _pt276*c_q16 - _pt277*s_q16;
+    const kg_vd _pt312 = _pt276*s_q16 + _pt277*c_q16;
+    const kg_vd _pt313 = _pt278 + qd15;
+    const kg_vd _pt314 = _pt279 + qd_r15;
+    const kg_vd _pt315 = _pt307 - _pt301*qd_r15;
+    const kg_vd _pt316 = _pt281 + qdd_r15;
+    const kg_vd _pt317 = _pt308 + _pt300*qd_r15;
+    const kg_vd _pt318 = _pt309 - _pt303*qd_r15;
+    const kg_vd _pt319 = _pt310 + _pt302*qd_r15;
+    const kg_vd _pt320 = _pt302 - 0.0078992112291320637*_pt301 - 0.10224903071020167*_pt313;
+    const kg_vd _pt321 = _pt298 + 0.10224903071020167*_pt300;
+    const kg_vd _pt322 = _pt303 + 0.0078992112291320637*_pt300;
+    const kg_vd _pt323 = 0.037636070000000001*_pt318 - 0.0002972952667644004*_pt317 - 0.0038482516772412997*_pt316 + 0.037636070000000001*_pt314*_pt322 - 0.037636070000000001*_pt312*_pt321;
+    const kg_vd _pt324 = 0.037636070000000001*_pt305 + 0.0038482516772412997*_pt315 + 0.037636070000000001*_pt312*_pt320 - 0.037636070000000001*_pt311*_pt322;
+    const kg_vd _pt325 = 0.037636070000000001*_pt319 + 0.0002972952667644004*_pt315 + 0.037636070000000001*_pt311*_pt321 - 0.037636070000000001*_pt314*_pt320;
+    const kg_vd _pt326 = 1.5050000000000074e-6*_pt311;
+    const kg_vd _pt327 = 1.1850863779494271e-6*_pt314 - 3.0991871808848403e-6*_pt312;
+    const kg_vd _pt328 = 0.00014763421739033596*_pt312 - 3.0991871808848403e-6*_pt314;
+    const kg_vd _pt329 = 0.0078992112291320637*_pt325 + 0.00014881930376828539*_pt315 + 0.10224903071020167*_pt324 + _pt301*_pt327 - _pt313*_pt328;
+    const kg_vd _pt330 = 0.00014913921739033597*_pt316 + 3.0991871808848403e-6*_pt317 - 0.10224903071020167*_pt323 + _pt300*_pt328 - _pt301*_pt326;
+    const kg_vd _pt331 = 2.6900863779494345e-6*_pt317 + 3.0991871808848403e-6*_pt316 - 0.0078992112291320637*_pt323 + _pt313*_pt326 - _pt300*_pt327;
+    const kg_vd _pt332 = _t17 + _t21;
+    const kg_vd _pt333 = c_q17*qd5 + qd6*s_q17;
+    const kg_vd _pt334 = c_q17*qd6 - qd5*s_q17;
+    const kg_vd _pt335 = _pt231*c_q17 + _pt332*s_q17;
+    const kg_vd _pt336 = _pt332*c_q17 - _pt231*s_q17;
+    const kg_vd _pt337 = _t18 + _t22;
+    const kg_vd _pt338 = _pt13*c_q17 + _pt14*s_q17;
+    const kg_vd _pt339 = _pt14*c_q17 - _pt13*s_q17;
+    const kg_vd _pt340 = _pt237*c_q17 + _pt337*s_q17;
+    const kg_vd _pt341 = _pt337*c_q17 - _pt237*s_q17;
+    const kg_vd _pt342 = c_q17*qd_r5 + qd_r6*s_q17;
+    const kg_vd _pt343 = c_q17*qd_r6 - qd_r5*s_q17;
+    const kg_vd _pt344 = qd16 + qd4;
+    const kg_vd _pt345 = qd_r16 + qd_r4;
+    const kg_vd _pt346 = _pt12 + qdd_r16;
+    const kg_vd _pt347 = _pt338 + _pt334*qd_r16;
+    const kg_vd _pt348 = _pt339 - _pt333*qd_r16;
+    const kg_vd _pt349 = _pt340 + _pt336*qd_r16;
+    const kg_vd _pt350 = _pt341 - _pt335*qd_r16;
+    const kg_vd _pt351 = _pt130 + 0.009999999999999995*_pt334;
+    const kg_vd _pt352 = _pt335 + 0.078706999999999999*_pt334;
+    const kg_vd _pt353 = _pt336 - 0.009999999999999995*_pt344 - 0.078706999999999999*_pt333;
+    const kg_vd _pt354 = _t19 + 0.0014853844999999991*_pt348 + 0.14853844999999999*_pt342*_pt353 - 0.14853844999999999*_pt343*_pt352;
+    const kg_vd _t24 = 0.14853844999999999*_pt349;
+    const kg_vd _pt355 = _t24 + 0.011691015784149999*_pt348 + 0.14853844999999999*_pt343*_pt351 - 0.14853844999999999*_pt345*_pt353;
+    const kg_vd _pt356 = 0.14853844999999999*_pt350 - 0.011691015784149999*_pt347 - 0.0014853844999999991*_pt346 + 0.14853844999999999*_pt345*_pt352 - 0.14853844999999999*_pt342*_pt351;
+    const kg_vd _pt357 = 4.6709999999999998e-5*_pt342 + 0.00039638*_pt345;
+    const kg_vd _pt358 = 4.6709999999999998e-5*_pt345 + 1.4689999999999978e-5*_pt342;
+    const kg_vd _pt359 = 1.5550000000000021e-5*_pt343;
+    const kg_vd _pt360 = 3.0239999999999998e-5*_pt346 - 0.009999999999999995*_pt356 - 4.6709999999999998e-5*_pt347 + _pt334*_pt358 - _pt333*_pt359;
+    const kg_vd _pt361 = 0.00041193000000000002*_pt347 - 0.078706999999999999*_pt356 - 4.6709999999999998e-5*_pt346 + _pt344*_pt359 - _pt334*_pt357;
+    const kg_vd _pt362 = 0.009999999999999995*_pt354 + 0.078706999999999999*_pt355 + 0.00041106999999999998*_pt348 + _pt333*_pt357 - _pt344*_pt358;
+    const kg_vd _pt363 = _pt130 + 0.013999999999999999*_pt334;
+    const kg_vd _pt364 = _pt336 - 0.013999999999999999*_pt344;
+    const kg_vd _pt365 = _pt344*c_q18 - _pt334*s_q18;
+    const kg_vd _pt366 = _pt334*c_q18 + _pt344*s_q18;
+    const kg_vd _pt367 = _pt363*c_q18 - _pt364*s_q18;
+    const kg_vd _pt368 = _pt363*s_q18 + _pt364*c_q18;
+    const kg_vd _pt369 = _pt136 + 0.013999999999999999*_pt348;
+    const kg_vd _pt370 = _pt350 - 0.013999999999999999*_pt346;
+    const kg_vd _pt371 = _pt346*c_q18 - _pt348*s_q18;
+    const kg_vd _pt372 = _pt346*s_q18 + _pt348*c_q18;
+    const kg_vd _pt373 = _pt369*c_q18 - _pt370*s_q18;
+    const kg_vd _pt374 = _pt369*s_q18 + _pt370*c_q18;
+    const kg_vd _pt375 = _pt345*c_q18 - _pt343*s_q18;
+    const kg_vd _pt376 = _pt343*c_q18 + _pt345*s_q18;
+    const kg_vd _pt377 = _pt333 + qd17;
+    const kg_vd _pt378 = _pt342 + qd_r17;
+    const kg_vd _pt379 = _pt371 - _pt366*qd_r17;
+    const kg_vd _pt380 = _pt347 + qdd_r17;
+    const kg_vd _pt381 = _pt372 + _pt365*qd_r17;
+    const kg_vd _pt382 = _pt373 - _pt368*qd_r17;
+    const kg_vd _pt383 = _pt374 + _pt367*qd_r17;
+    const kg_vd _pt384 = _pt367 + 0.019358529999999999*_pt366 - 0.078706999999999999*_pt377;
+    const kg_vd _pt385 = _pt335 + 0.078706999999999999*_pt365 - 1.3769999999996285e-5*_pt366;
+    const kg_vd _pt386 = _pt368 + 1.3769999999996285e-5*_pt377 - 0.019358529999999999*_pt365;
+    const kg_vd _pt387 = 0.14853844999999999*_pt382 + 0.0028754860404784996*_pt381 - 0.011691015784149999*_pt380 + 0.14853844999999999*_pt378*_pt386 - 0.14853844999999999*_pt376*_pt385;
+    const kg_vd _pt388 = _t24 + 0.011691015784149999*_pt379 - 2.0453744564994481e-6*_pt381 + 0.14853844999999999*_pt376*_pt384 - 0.14853844999999999*_pt375*_pt386;
+    const kg_vd _pt389 = 0.14853844999999999*_pt383 + 2.0453744564994481e-6*_pt380 - 0.0028754860404784996*_pt379 + 0.14853844999999999*_pt375*_pt385 - 0.14853844999999999*_pt378*_pt384;
+    const kg_vd _pt390 = 1.5550000000000021e-5*_pt375;
+    const kg_vd _pt391 = 4.6709999999999998e-5*_pt376 + 1.4689999999999978e-5*_pt378;
+    const kg_vd _pt392 = 4.6709999999999998e-5*_pt378 + 0.00039638*_pt376;
+    const kg_vd _pt393 = 0.078706999999999999*_pt388 + 0.00041106999999999998*_pt379 - 0.019358529999999999*_pt389 + _pt366*_pt391 - _pt377*_pt392;
+    const kg_vd _pt394 = 1.3769999999996285e-5*_pt389 + 0.00041193000000000002*_pt380 - 0.078706999999999999*_pt387 - 4.6709999999999998e-5*_pt381 + _pt365*_pt392 - _pt366*_pt390;
+    const kg_vd _pt395 = 0.019358529999999999*_pt387 + 3.0239999999999998e-5*_pt381 - 1.3769999999996285e-5*_pt388 - 4.6709999999999998e-5*_pt380 + _pt377*_pt390 - _pt365*_pt391;
+    const kg_vd _pt396 = _pt367 + 0.037449999999999997*_pt366 - 0.16*_pt377;
+    const kg_vd _pt397 = _pt335 + 0.16*_pt365;
+    const kg_vd _pt398 = _pt368 - 0.037449999999999997*_pt365;
+    const kg_vd _pt399 = _pt365*c_q19 - _pt366*s_q19;
+    const kg_vd _pt400 = _pt365*s_q19 + _pt366*c_q19;
+    const kg_vd _pt401 = _pt396*c_q19 - _pt398*s_q19;
+    const kg_vd _pt402 = _pt396*s_q19 + _pt398*c_q19;
+    const kg_vd _pt403 = _pt382 + 0.037449999999999997*_pt381 - 0.16*_pt380;
+    const kg_vd _pt404 = _pt349 + 0.16*_pt379;
+    const kg_vd _pt405 = _pt383 - 0.037449999999999997*_pt379;
+    const kg_vd _pt406 = _pt379*c_q19 - _pt381*s_q19;
+    const kg_vd _pt407 = _pt379*s_q19 + _pt381*c_q19;
+    const kg_vd _pt408 = _pt403*c_q19 - _pt405*s_q19;
+    const kg_vd _pt409 = _pt403*s_q19 + _pt405*c_q19;
+    const kg_vd _pt410 = _pt375*c_q19 - _pt376*s_q19;
+    const kg_vd _pt411 = _pt375*s_q19 + _pt376*c_q19;
+    const kg_vd _pt412 = _pt377 + qd18;
+    const kg_vd _pt413 = _pt378 + qd_r18;
+    const kg_vd _pt414 = _pt406 - _pt400*qd_r18;
+    const kg_vd _pt415 = _pt380 + qdd_r18;
+    const kg_vd _pt416 = _pt407 + _pt399*qd_r18;
+    const kg_vd _pt417 = _pt408 - _pt402*qd_r18;
+    const kg_vd _pt418 = _pt409 + _pt401*qd_r18;
+    const kg_vd _pt419 = _pt401 + 0.0078992112291320637*_pt400 - 0.10224903071020167*_pt412;
+    const kg_vd _pt420 = _pt397 + 0.10224903071020167*_pt399;
+    const kg_vd _pt421 = _pt402 - 0.0078992112291320637*_pt399;
+    const kg_vd _pt422 = 0.037636070000000001*_pt417 + 0.0002972952667644004*_pt416 - 0.0038482516772412997*_pt415 + 0.037636070000000001*_pt413*_pt421 - 0.037636070000000001*_pt411*_pt420;
+    const kg_vd _pt423 = 0.037636070000000001*_pt404 + 0.0038482516772412997*_pt414 + 0.037636070000000001*_pt411*_pt419 - 0.037636070000000001*_pt410*_pt421;
+    const kg_vd _pt424 = 0.037636070000000001*_pt418 - 0.0002972952667644004*_pt414 + 0.037636070000000001*_pt410*_pt420 - 0.037636070000000001*_pt413*_pt419;
+    const kg_vd _pt425 = 1.5050000000000074e-6*_pt410;
+    const kg_vd _pt426 = 1.1850863779494271e-6*_pt413 + 3.0991871808848403e-6*_pt411;
+    const kg_vd _pt427 = 3.0991871808848403e-6*_pt413 + 0.00014763421739033596*_pt411;
+    const kg_vd _pt428 = 0.00014881930376828539*_pt414 + 0.10224903071020167*_pt423 - 0.0078992112291320637*_pt424 + _pt400*_pt426 - _pt412*_pt427;
+    const kg_vd _pt429 = 0.00014913921739033597*_pt415 - 0.10224903071020167*_pt422 - 3.0991871808848403e-6*_pt416 + _pt399*_pt427 - _pt400*_pt425;
+    const kg_vd _pt430 = 0.0078992112291320637*_pt422 + 2.6900863779494345e-6*_pt416 - 3.0991871808848403e-6*_pt415 + _pt412*_pt425 - _pt399*_pt426;
+    const kg_vd _pt431 = _pt422*c_q19 + _pt424*s_q19;
+    const kg_vd _pt432 = _pt424*c_q19 - _pt422*s_q19;
+    const kg_vd _pt433 = _pt428*c_q19 + _pt430*s_q19;
+    const kg_vd _pt434 = _pt430*c_q19 - _pt428*s_q19;
+    const kg_vd _pt435 = _pt433 + 0.16*_pt423 - 0.037449999999999997*_pt432;
+    const kg_vd _pt436 = _pt429 - 0.16*_pt431;
+    const kg_vd _pt437 = _pt434 + 0.037449999999999997*_pt431;
+    const kg_vd _pt438 = _pt393 + _pt435;
+    const kg_vd _pt439 = _pt394 + _pt436;
+    const kg_vd _pt440 = _pt395 + _pt437;
+    const kg_vd _pt441 = _pt387 + _pt431;
+    const kg_vd _pt442 = _pt388 + _pt423;
+    const kg_vd _pt443 = _pt389 + _pt432;
+    const kg_vd _pt444 = _pt441*c_q18 + _pt443*s_q18;
+    const kg_vd _pt445 = _pt443*c_q18 - _pt441*s_q18;
+    const kg_vd _pt446 = _pt438*c_q18 + _pt440*s_q18;
+    const kg_vd _pt447 = _pt440*c_q18 - _pt438*s_q18;
+    const kg_vd _pt448 = _pt446 - 0.013999999999999999*_pt445;
+    const kg_vd _pt449 = _pt447 + 0.013999999999999999*_pt444;
+    const kg_vd _pt450 = _pt360 + _pt448;
+    const kg_vd _pt451 = _pt361 + _pt439;
+    const kg_vd _pt452 = _pt362 + _pt449;
+    const kg_vd _pt453 = _pt354 + _pt444;
+    const kg_vd _pt454 = _pt355 + _pt442;
+    const kg_vd _pt455 = _pt356 + _pt445;
+    const kg_vd _pt456 = _pt454*c_q17 - _pt455*s_q17;
+    const kg_vd _pt457 = _pt454*s_q17 + _pt455*c_q17;
+    const kg_vd _pt458 = _pt451*c_q17 - _pt452*s_q17;
+    const kg_vd _pt459 = _pt451*s_q17 + _pt452*c_q17;
+    const kg_vd _pt460 = _pt450 - 0.087499999999999994*_pt457;
+    const kg_vd _pt461 = _pt458 + 0.1946*_pt457;
+    const kg_vd _pt462 = _pt459 + 0.087499999999999994*_pt453 - 0.1946*_pt456;
+    const kg_vd _pt463 = _pt24 + _pt460;
+    const kg_vd _pt464 = _pt25 + _pt461;
+    const kg_vd _pt465 = _pt26 + _pt462;
+    const kg_vd _pt466 = _pt18 + _pt453;
+    const kg_vd _pt467 = _pt19 + _pt456;
+    const kg_vd _pt468 = _pt20 + _pt457;
+    const kg_vd _pt469 = _pt323*c_q16 + _pt325*s_q16;
+    const kg_vd _pt470 = _pt325*c_q16 - _pt323*s_q16;
+    const kg_vd _pt471 = _pt329*c_q16 + _pt331*s_q16;
+    const kg_vd _pt472 = _pt331*c_q16 - _pt329*s_q16;
+    const kg_vd _pt473 = _pt471 + 0.037449999999999997*_pt470 + 0.16*_pt324;
+    const kg_vd _pt474 = _pt330 - 0.16*_pt469;
+    const kg_vd _pt475 = _pt472 - 0.037449999999999997*_pt469;
+    const kg_vd _pt476 = _pt294 + _pt473;
+    const kg_vd _pt477 = _pt295 + _pt474;
+    const kg_vd _pt478 = _pt296 + _pt475;
+    const kg_vd _pt479 = _pt288 + _pt469;
+    const kg_vd _pt480 = _pt289 + _pt324;
+    const kg_vd _pt481 = _pt290 + _pt470;
+    const kg_vd _pt482 = _pt479*c_q15 + _pt481*s_q15;
+    const kg_vd _pt483 = _pt481*c_q15 - _pt479*s_q15;
+    const kg_vd _pt484 = _pt476*c_q15 + _pt478*s_q15;
+    const kg_vd _pt485 = _pt478*c_q15 - _pt476*s_q15;
+    const kg_vd _pt486 = _pt484 + 0.013999999999999999*_pt483;
+    const kg_vd _pt487 = _pt485 - 0.013999999999999999*_pt482;
+    const kg_vd _pt488 = _pt261 + _pt486;
+    const kg_vd _pt489 = _pt262 + _pt477;
+    const kg_vd _pt490 = _pt263 + _pt487;
+    const kg_vd _pt491 = _pt255 + _pt482;
+    const kg_vd _pt492 = _pt256 + _pt480;
+    const kg_vd _pt493 = _pt257 + _pt483;
+    const kg_vd _pt494 = _pt492*c_q14 - _pt493*s_q14;
+    const kg_vd _pt495 = _pt492*s_q14 + _pt493*c_q14;
+    const kg_vd _pt496 = _pt489*c_q14 - _pt490*s_q14;
+    const kg_vd _pt497 = _pt489*s_q14 + _pt490*c_q14;
+    const kg_vd _pt498 = _pt488 + 0.087499999999999994*_pt495;
+    const kg_vd _pt499 = _pt496 + 0.1946*_pt495;
+    const kg_vd _pt500 = _pt497 - 0.1946*_pt494 - 0.087499999999999994*_pt491;
+    const kg_vd _pt501 = _pt463 + _pt498;
+    const kg_vd _pt502 = _pt464 + _pt499;
+    const kg_vd _pt503 = _pt465 + _pt500;
+    const kg_vd _pt504 = _pt466 + _pt491;
+    const kg_vd _pt505 = _pt467 + _pt494;
+    const kg_vd _pt506 = _pt468 + _pt495;
+    const kg_vd _pt507 = _pt222*c_q13 + _pt224*s_q13;
+    const kg_vd _pt508 = _pt224*c_q13 - _pt222*s_q13;
+    const kg_vd _pt509 = _pt228*c_q13 + _pt230*s_q13;
+    const kg_vd _pt510 = _pt230*c_q13 - _pt228*s_q13;
+    const kg_vd _pt511 = _pt509 + 0.16*_pt223 - 0.037449999999999997*_pt508;
+    const kg_vd _pt512 = _pt229 - 0.16*_pt507;
+    const kg_vd _pt513 = _pt510 + 0.037449999999999997*_pt507;
+    const kg_vd _pt514 = _pt193 + _pt511;
+    const kg_vd _pt515 = _pt194 + _pt512;
+    const kg_vd _pt516 = _pt195 + _pt513;
+    const kg_vd _pt517 = _pt187 + _pt507;
+    const kg_vd _pt518 = _pt188 + _pt223;
+    const kg_vd _pt519 = _pt189 + _pt508;
+    const kg_vd _pt520 = _pt517*c_q12 + _pt519*s_q12;
+    const kg_vd _pt521 = _pt519*c_q12 - _pt517*s_q12;
+    const kg_vd _pt522 = _pt514*c_q12 + _pt516*s_q12;
+    const kg_vd _pt523 = _pt516*c_q12 - _pt514*s_q12;
+    const kg_vd _pt524 = _pt522 - 0.013999999999999999*_pt521;
+    const kg_vd _pt525 = _pt523 + 0.013999999999999999*_pt520;
+    const kg_vd _pt526 = _pt160 + _pt524;
+    const kg_vd _pt527 = _pt161 + _pt515;
+    const kg_vd _pt528 = _pt162 + _pt525;
+    const kg_vd _pt529 = _pt154 + _pt520;
+    const kg_vd _pt530 = _pt155 + _pt518;
+    const kg_vd _pt531 = _pt156 + _pt521;
+    const kg_vd _pt532 = _pt530*c_q11 - _pt531*s_q11;
+    const kg_vd _pt533 = _pt530*s_q11 + _pt531*c_q11;
+    const kg_vd _pt534 = _pt527*c_q11 - _pt528*s_q11;
+    const kg_vd _pt535 = _pt527*s_q11 + _pt528*c_q11;
+    const kg_vd _pt536 = _pt526 - 0.087499999999999994*_pt533;
+    const kg_vd _pt537 = _pt534 - 0.1946*_pt533;
+    const kg_vd _pt538 = _pt535 + 0.1946*_pt532 + 0.087499999999999994*_pt529;
+    const kg_vd _pt539 = _pt501 + _pt536;
+    const kg_vd _pt540 = _pt502 + _pt537;
+    const kg_vd _pt541 = _pt503 + _pt538;
+    const kg_vd _pt542 = _pt504 + _pt529;
+    const kg_vd _pt543 = _pt505 + _pt532;
+    const kg_vd _pt544 = _pt506 + _pt533;
+    const kg_vd _pt545 = _pt121*c_q10 + _pt123*s_q10;
+    const kg_vd _pt546 = _pt123*c_q10 - _pt121*s_q10;
+    const kg_vd _pt547 = _pt127*c_q10 + _pt129*s_q10;
+    const kg_vd _pt548 = _pt129*c_q10 - _pt127*s_q10;
+    const kg_vd _pt549 = _pt547 + 0.037449999999999997*_pt546 + 0.16*_pt122;
+    const kg_vd _pt550 = _pt128 - 0.16*_pt545;
+    const kg_vd _pt551 = _pt548 - 0.037449999999999997*_pt545;
+    const kg_vd _pt552 = _pt549 + _pt92;
+    const kg_vd _pt553 = _pt550 + _pt93;
+    const kg_vd _pt554 = _pt551 + _pt94;
+    const kg_vd _pt555 = _pt545 + _pt86;
+    const kg_vd _pt556 = _pt122 + _pt87;
+    const kg_vd _pt557 = _pt546 + _pt88;
+    const kg_vd _pt558 = _pt555*c_q9 + _pt557*s_q9;
+    const kg_vd _pt559 = _pt557*c_q9 - _pt555*s_q9;
+    const kg_vd _pt560 = _pt552*c_q9 + _pt554*s_q9;
+    const kg_vd _pt561 = _pt554*c_q9 - _pt552*s_q9;
+    const kg_vd _pt562 = _pt560 + 0.013999999999999999*_pt559;
+    const kg_vd _pt563 = _pt561 - 0.013999999999999999*_pt558;
+    const kg_vd _pt564 = _pt562 + _pt59;
+    const kg_vd _pt565 = _pt553 + _pt60;
+    const kg_vd _pt566 = _pt563 + _pt61;
+    const kg_vd _pt567 = _pt53 + _pt558;
+    const kg_vd _pt568 = _pt54 + _pt556;
+    const kg_vd _pt569 = _pt55 + _pt559;
+    const kg_vd _pt570 = _pt568*c_q8 - _pt569*s_q8;
+    const kg_vd _pt571 = _pt568*s_q8 + _pt569*c_q8;
+    const kg_vd _pt572 = _pt565*c_q8 - _pt566*s_q8;
+    const kg_vd _pt573 = _pt565*s_q8 + _pt566*c_q8;
+    const kg_vd _pt574 = _pt564 + 0.087499999999999994*_pt571;
+    const kg_vd _pt575 = _pt572 - 0.1946*_pt571;
+    const kg_vd _pt576 = _pt573 + 0.1946*_pt570 - 0.087499999999999994*_pt567;
+    const kg_vd _pt577 = _pt539 + _pt574;
+    const kg_vd _pt578 = _pt540 + _pt575;
+    const kg_vd _pt579 = _pt541 + _pt576;
+    const kg_vd _pt580 = _pt542 + _pt567;
+    const kg_vd _pt581 = _pt543 + _pt570;
+    const kg_vd _pt582 = _pt544 + _pt571;
+    out[0] = _pt580;
+    out[1] = _pt581;
+    out[2] = _pt582;
+    out[3] = _pt577;
+    out[4] = _pt578;
+    out[5] = _pt579;
+    out[6] = _pt564;
+    out[7] = _pt553;
+    out[8] = _pt128;
+    out[9] = _pt526;
+    out[10] = _pt515;
+    out[11] = _pt229;
+    out[12] = _pt488;
+    out[13] = _pt477;
+    out[14] = _pt330;
+    out[15] = _pt450;
+    out[16] = _pt439;
+    out[17] = _pt429;
+}
+#endif
+
+#if KG_SIMD_DEFINES(2)
 /* Pose g(q) of the last link's COM frame (no tool) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void solo12_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6084,7 +6807,7 @@ KG_SIMD_LINK void solo12_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6318,7 +7041,7 @@ KG_SIMD_LINK void solo12_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6497,7 +7220,7 @@ KG_SIMD_LINK void solo12_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of the last link's COM frame (no tool), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -6701,7 +7424,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTR
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -6835,7 +7558,7 @@ KG_SIMD_LINK void solo12_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Pose g(q) of frame FL_FOOT (on link FL_LOWER_LEG) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void solo12_forward_kinematics_FL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7162,7 +7885,7 @@ KG_SIMD_LINK void solo12_jacobian_world_FL_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of frame FL_FOOT (on link FL_LOWER_LEG): twist [w; v] in frame FL_FOOT (on link FL_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_FL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7341,7 +8064,7 @@ KG_SIMD_LINK void solo12_jacobian_local_FL_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian of frame FL_FOOT (on link FL_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_FL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -7545,7 +8268,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_FL_FOOT_simd(const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of frame FL_FOOT (on link FL_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_FL_FOOT_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -7773,7 +8496,7 @@ KG_SIMD_LINK void solo12_forward_kinematics_FR_FOOT_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of frame FR_FOOT (on link FR_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_world_FR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -8007,7 +8730,7 @@ KG_SIMD_LINK void solo12_jacobian_world_FR_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of frame FR_FOOT (on link FR_LOWER_LEG): twist [w; v] in frame FR_FOOT (on link FR_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_FR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -8390,7 +9113,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_FR_FOOT_simd(const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of frame FR_FOOT (on link FR_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_FR_FOOT_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -8618,7 +9341,7 @@ KG_SIMD_LINK void solo12_forward_kinematics_HL_FOOT_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Spatial (world) Jacobian of frame HL_FOOT (on link HL_LOWER_LEG): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_world_HL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -8852,7 +9575,7 @@ KG_SIMD_LINK void solo12_jacobian_world_HL_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Body Jacobian of frame HL_FOOT (on link HL_LOWER_LEG): twist [w; v] in frame HL_FOOT (on link HL_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_HL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9031,7 +9754,7 @@ KG_SIMD_LINK void solo12_jacobian_local_HL_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of frame HL_FOOT (on link HL_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_HL_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9697,7 +10420,7 @@ KG_SIMD_LINK void solo12_jacobian_world_HR_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of frame HR_FOOT (on link HR_LOWER_LEG): twist [w; v] in frame HR_FOOT (on link HR_LOWER_LEG)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -9876,7 +10599,7 @@ KG_SIMD_LINK void solo12_jacobian_local_HR_FOOT_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian of frame HR_FOOT (on link HR_LOWER_LEG), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void solo12_jacobian_local_world_aligned_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -10080,7 +10803,7 @@ KG_SIMD_LINK void solo12_jacobian_local_world_aligned_HR_FOOT_simd(const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jdot(q, qd) qd of frame HR_FOOT (on link HR_LOWER_LEG) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void solo12_jacobian_dot_qd_HR_FOOT_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -10337,7 +11060,7 @@ KG_SIMD_LINK void solo12_center_of_mass_simd(const kg_vd *KG_RESTRICT q, kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian J_c(q) of the centre of mass, world axes: cdot = J_c v, columns in v's order (the free-flyer's six (v_b, w_b) first). */
 KG_SIMD_LINK void solo12_center_of_mass_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -10615,7 +11338,7 @@ KG_SIMD_LINK void solo12_center_of_mass_jacobian_simd(const kg_vd *KG_RESTRICT q
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jdot_c(q, v) v: the centre of mass's acceleration at qdd = 0, world axes (cddot = J_c qdd + Jdot_c v). */
 KG_SIMD_LINK void solo12_center_of_mass_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -11083,7 +11806,7 @@ KG_SIMD_LINK void solo12_center_of_mass_drift_simd(const kg_vd *KG_RESTRICT q, c
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Centroidal momentum matrix A_G(q): h_G = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped); columns in v's order. */
 KG_SIMD_LINK void solo12_centroidal_momentum_matrix_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -12973,7 +13696,7 @@ KG_SIMD_LINK void solo12_centroidal_momentum_bias_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point). */
 KG_SIMD_LINK void solo12_contact_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -13440,7 +14163,7 @@ KG_SIMD_LINK void solo12_contact_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point). */
 KG_SIMD_LINK void solo12_contact_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -17071,7 +17794,7 @@ KG_SIMD_LINK void solo12_regressor_simd(const kg_vd *KG_RESTRICT q, const kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Standard parameters pi of the description (130): the floating base link's ten in the base frame (origin and axes, I about the origin) first, then per link (m, mx, my, mz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz) in its link frame (base axes at home, origin on the joint, I about the origin), then per joint its Fv, Fc, off (friction law) and Ia (armature) where the description has them. */
 KG_SIMD_LINK void solo12_standard_parameters_simd(const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -19855,7 +20578,7 @@ KG_SIMD_LINK void solo12_base_regressor_simd(const kg_vd *KG_RESTRICT q, const k
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Base parameters pi_b = pi1 + K pi2 (94 of 130; K exact). */
 KG_SIMD_LINK void solo12_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {
@@ -20099,7 +20822,7 @@ KG_SIMD_LINK void solo12_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout). */
 KG_SIMD_LINK void solo12_integrate_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT v, kg_vd *KG_RESTRICT out)
 {
@@ -20199,7 +20922,7 @@ KG_SIMD_LINK void solo12_integrate_simd(const kg_vd *KG_RESTRICT q, const kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* q1 ⊖ q0: the tangent vector v with q0 ⊕ v = q1 (base: log6(M0^-1 M1), joints: q1 - q0). Floating base (free flyer, pinocchio's layout). */
 KG_SIMD_LINK void solo12_difference_simd(const kg_vd *KG_RESTRICT q0, const kg_vd *KG_RESTRICT q1, kg_vd *KG_RESTRICT out)
 {
@@ -20355,7 +21078,7 @@ KG_SIMD_LINK void solo12_normalize_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RE
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* The neutral configuration: base at the origin, not turned; joints 0. Floating base (free flyer, pinocchio's layout). */
 KG_SIMD_LINK void solo12_neutral_simd(kg_vd *KG_RESTRICT out)
 {
