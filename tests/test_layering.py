@@ -41,9 +41,10 @@ RUNTIME = ("sim.loader", "sim.package_hints", "sim.toolchain", "sim.toolchain.*"
 #: option check); the same rules as :data:`RUNTIME`.
 ON_CALL = ("sim.limits",)
 #: Tools that run on the runtime alone, with the numeric gains (numpy) besides; the
-#: runtime may call them (a package's RK4 attributes are sim.rk4's).
+#: runtime may call them (a package's RK4 attributes are sim.rk4's, a floating base's
+#: manifold compositions sim.rk4_manifold's, numpy alone).
 LIGHT_TOOLS = {"sim.simulate": ("codegen.gains", "sim.batch", "sim.trajectory"),
-               "sim.rk4": ()}
+               "sim.rk4": ("sim.rk4_manifold",)}
 #: Heavy generator-side dependencies the runtime must not load.
 FORBIDDEN = ("sympy", "jinja2", "casadi")
 #: The package whose import is the runtime's, and its parents.

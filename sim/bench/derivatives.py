@@ -179,11 +179,11 @@ def _manifold_rows(case: cases.Case, rows: dict, repeats: int, target_ns: float)
 
     man = case.package.manifest
     module = importlib.import_module(f"generated.{case.name}")
-    ops = {name: man.function(name).operations for name in
-           ("forward_dynamics", "forward_dynamics_derivatives", "integrate",
-            "integrate_jacobians")}
-    counts = {"linearize": ops["forward_dynamics_derivatives"],
-              "rk4_step_manifold_jacobian": 4 * sum(ops.values())}
+    fdd = man.function("forward_dynamics_derivatives").operations
+    calls_per_stage = (man.function("forward_dynamics").operations + fdd
+                       + man.function("integrate").operations
+                       + man.function("integrate_jacobians").operations)
+    counts = {"linearize": fdd, "rk4_step_manifold_jacobian": 4 * calls_per_stage}
     q, v, tau = (case.states[a][:cases.CHECK] for a in ("q", "qd", "tau"))
     n = v.shape[-1]
     errors = {
