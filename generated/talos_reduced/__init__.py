@@ -17,6 +17,7 @@ Functions:
     nonlinear_effects(q, qd) -> shape (38,): h = C(q, qd) qd + G(q).
     inverse_dynamics(q, qd, qdd) -> shape (38,): tau = M(q) qdd + C(q, qd) qd + G(q).
     forward_dynamics(q, qd, tau) -> shape (38,): qdd = M(q)^-1 (tau - C(q, qd) qd - G(q)), unrolled LDL^T.
+    passivity_torque(q, qd, qd_r, qdd_r) -> shape (38,): Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
     forward_kinematics(q) -> shape (4, 4): Pose g(q) of the last link's COM frame (no tool) in the world frame (4x4 homogeneous).
     jacobian_world(q) -> shape (6, 38): Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.
     jacobian_local(q) -> shape (6, 38): Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first.

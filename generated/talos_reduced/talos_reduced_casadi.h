@@ -125,6 +125,24 @@ int talos_reduced_casadi_forward_dynamics_impl_work_bytes(casadi_int *sz_arg, ca
 #define talos_reduced_casadi_forward_dynamics_impl_SZ_RES 1
 #define talos_reduced_casadi_forward_dynamics_impl_SZ_IW 0
 #define talos_reduced_casadi_forward_dynamics_impl_SZ_W 0
+int talos_reduced_casadi_passivity_torque_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int talos_reduced_casadi_passivity_torque_impl_checkout(void);
+void talos_reduced_casadi_passivity_torque_impl_release(int mem);
+void talos_reduced_casadi_passivity_torque_impl_incref(void);
+void talos_reduced_casadi_passivity_torque_impl_decref(void);
+casadi_int talos_reduced_casadi_passivity_torque_impl_n_in(void);
+casadi_int talos_reduced_casadi_passivity_torque_impl_n_out(void);
+casadi_real talos_reduced_casadi_passivity_torque_impl_default_in(casadi_int i);
+const char* talos_reduced_casadi_passivity_torque_impl_name_in(casadi_int i);
+const char* talos_reduced_casadi_passivity_torque_impl_name_out(casadi_int i);
+const casadi_int* talos_reduced_casadi_passivity_torque_impl_sparsity_in(casadi_int i);
+const casadi_int* talos_reduced_casadi_passivity_torque_impl_sparsity_out(casadi_int i);
+int talos_reduced_casadi_passivity_torque_impl_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int talos_reduced_casadi_passivity_torque_impl_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define talos_reduced_casadi_passivity_torque_impl_SZ_ARG 5
+#define talos_reduced_casadi_passivity_torque_impl_SZ_RES 1
+#define talos_reduced_casadi_passivity_torque_impl_SZ_IW 0
+#define talos_reduced_casadi_passivity_torque_impl_SZ_W 0
 int talos_reduced_casadi_forward_kinematics_impl(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int talos_reduced_casadi_forward_kinematics_impl_checkout(void);
 void talos_reduced_casadi_forward_kinematics_impl_release(int mem);

@@ -95,6 +95,22 @@ void talos_reduced_casadi_forward_dynamics(const double *KG_RESTRICT q, const do
     (void) talos_reduced_casadi_forward_dynamics_impl(arg, res, 0, w, 0);
 }
 
+/* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).
+ *   q[39]: joint positions [rad or m]
+ *   qd[38]: joint velocities
+ *   qd_r[38]: reference velocities (Slotine-Li qd_r)
+ *   qdd_r[38]: reference accelerations (Slotine-Li qdd_r)
+ *   p[1]: runtime parameters (g)
+ *   out[38]: tau, shape 38
+ * CasADi: talos_reduced_casadi_passivity_torque_impl, 5618 operations (6340 instructions). */
+void talos_reduced_casadi_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out)
+{
+    const casadi_real *arg[5] = {q, qd, qd_r, qdd_r, p};
+    casadi_real *res[1] = {out};
+    casadi_real w[721];
+    (void) talos_reduced_casadi_passivity_torque_impl(arg, res, 0, w, 0);
+}
+
 /* Pose g(q) of the last link's COM frame (no tool) in the world frame (4x4 homogeneous).
  *   q[39]: joint positions [rad or m]
  *   out[16]: pose, shape 4x4

@@ -21,6 +21,8 @@ void talos_reduced_casadi_inverse_dynamics(const double *KG_RESTRICT q, const do
 
 void talos_reduced_casadi_forward_dynamics(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT out);
 
+void talos_reduced_casadi_passivity_torque(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT qd_r, const double *KG_RESTRICT qdd_r, const double *KG_RESTRICT p, double *KG_RESTRICT out);
+
 void talos_reduced_casadi_forward_kinematics(const double *KG_RESTRICT q, double *KG_RESTRICT out);
 
 void talos_reduced_casadi_jacobian_world(const double *KG_RESTRICT q, double *KG_RESTRICT out);

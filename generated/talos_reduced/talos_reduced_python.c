@@ -415,6 +415,79 @@ PyDoc_STRVAR(kg_doc_forward_dynamics,
     "ndarray\n"
     "    float64 array of shape batch + (38,) (``out`` if given).\n");
 
+/* passivity_torque -> talos_reduced_passivity_torque */
+static const char *const kg_names_passivity_torque[] = {
+    "q",
+    "qd",
+    "qd_r",
+    "qdd_r",
+    "p",
+    NULL
+};
+static const npy_intp kg_sizes_passivity_torque[] = {
+    39,
+    38,
+    38,
+    38,
+    1,
+    0
+};
+static const npy_intp kg_oshape_passivity_torque[] = {
+    38,
+    0
+};
+static const kg_func kg_desc_passivity_torque = {
+    "passivity_torque",
+    5,
+    4,
+    kg_names_passivity_torque,
+    kg_sizes_passivity_torque,
+    1,
+    kg_oshape_passivity_torque,
+    38,
+    4,
+    kg_param_defaults,
+    1,
+    kg_param_names,
+    "q, qd, qd_r, qdd_r, g, p, out, threads"
+};
+KG_FUNCTION_SIMD(passivity_torque, talos_reduced_passivity_torque, talos_reduced_passivity_torque_simd, 5, x[0], x[1], x[2], x[3], x[4], o)
+PyDoc_STRVAR(kg_doc_passivity_torque,
+    "passivity_torque($module, q, qd, qd_r, qdd_r, *, "
+    "g=9.81, "
+    "p=None, "
+    "out=None, threads=None)\n"
+    "--\n"
+    "\n"
+    "Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities).\n"
+    "\n"
+    "Parameters\n"
+    "----------\n"
+    "q : array_like, shape (39,) or (..., 39)\n"
+    "    joint positions [rad or m]\n"
+    "qd : array_like, shape (38,) or (..., 38)\n"
+    "    joint velocities\n"
+    "qd_r : array_like, shape (38,) or (..., 38)\n"
+    "    reference velocities (Slotine-Li qd_r)\n"
+    "qdd_r : array_like, shape (38,) or (..., 38)\n"
+    "    reference accelerations (Slotine-Li qdd_r)\n"
+    "g : float, default 9.81\n"
+    "    Runtime parameter 0 (p[0]), keyword-only.\n"
+    "p : array_like, shape (1,) or (..., 1), optional\n"
+    "    All runtime parameters at once, in the order above; keyword-only and\n"
+    "    not together with parameters given by name. Defaults to\n"
+    "    PARAM_DEFAULTS when omitted or None.\n"
+    "out : ndarray, optional\n"
+    "    C-contiguous writable float64 array of shape batch + (38,).\n"
+    "threads : int, optional\n"
+    "    Threads a large batch is split across; default the CPUs available to\n"
+    "    the process. Results do not depend on it.\n"
+    "\n"
+    "Returns\n"
+    "-------\n"
+    "ndarray\n"
+    "    float64 array of shape batch + (38,) (``out`` if given).\n");
+
 /* forward_kinematics -> talos_reduced_forward_kinematics */
 static const char *const kg_names_forward_kinematics[] = {
     "q",
@@ -2963,6 +3036,8 @@ static PyMethodDef kg_methods[] = {
      METH_FASTCALL | METH_KEYWORDS, kg_doc_inverse_dynamics},
     {"forward_dynamics", (PyCFunction)(void (*)(void))kg_py_forward_dynamics,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_dynamics},
+    {"passivity_torque", (PyCFunction)(void (*)(void))kg_py_passivity_torque,
+     METH_FASTCALL | METH_KEYWORDS, kg_doc_passivity_torque},
     {"forward_kinematics", (PyCFunction)(void (*)(void))kg_py_forward_kinematics,
      METH_FASTCALL | METH_KEYWORDS, kg_doc_forward_kinematics},
     {"jacobian_world", (PyCFunction)(void (*)(void))kg_py_jacobian_world,

@@ -42,6 +42,7 @@ KG_SIMD_LINK void talos_reduced_gravity_simd(const kg_vd *KG_RESTRICT q, const k
 KG_SIMD_LINK void talos_reduced_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_forward_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT tau, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
+KG_SIMD_LINK void talos_reduced_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
 KG_SIMD_LINK void talos_reduced_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out);
@@ -88,7 +89,7 @@ KG_SIMD_LINK void talos_reduced_neutral_simd(kg_vd *KG_RESTRICT out);
 #define KG_SIMD_LINK static inline
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Joint-space mass matrix M(q). */
 KG_SIMD_LINK void talos_reduced_mass_matrix_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -9475,7 +9476,7 @@ KG_SIMD_LINK void talos_reduced_coriolis_matrix_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Gravity torques G(q). */
 KG_SIMD_LINK void talos_reduced_gravity_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -9884,7 +9885,7 @@ KG_SIMD_LINK void talos_reduced_gravity_simd(const kg_vd *KG_RESTRICT q, const k
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* h = C(q, qd) qd + G(q). */
 KG_SIMD_LINK void talos_reduced_nonlinear_effects_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -11678,7 +11679,7 @@ KG_SIMD_LINK void talos_reduced_nonlinear_effects_simd(const kg_vd *KG_RESTRICT 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* tau = M(q) qdd + C(q, qd) qd + G(q). */
 KG_SIMD_LINK void talos_reduced_inverse_dynamics_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qdd, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
 {
@@ -19114,6 +19115,1689 @@ KG_SIMD_LINK void talos_reduced_forward_dynamics_simd(const kg_vd *KG_RESTRICT q
 #endif
 
 #if KG_SIMD_DEFINES(1)
+/* Passivity (Slotine-Li) torque tau = M(q) qdd_r + C(q, qd) qd_r + G(q), C the Christoffel matrix; one recursive pass (Newton-Euler with two velocities). */
+KG_SIMD_LINK void talos_reduced_passivity_torque_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, const kg_vd *KG_RESTRICT qd_r, const kg_vd *KG_RESTRICT qdd_r, const kg_vd *KG_RESTRICT p, kg_vd *KG_RESTRICT out)
+{
+    const kg_vd q4 = q[3];
+    const kg_vd q5 = q[4];
+    const kg_vd q6 = q[5];
+    const kg_vd q7 = q[6];
+    const kg_vd q8 = q[7];
+    const kg_vd q9 = q[8];
+    const kg_vd q10 = q[9];
+    const kg_vd q11 = q[10];
+    const kg_vd q12 = q[11];
+    const kg_vd q13 = q[12];
+    const kg_vd q14 = q[13];
+    const kg_vd q15 = q[14];
+    const kg_vd q16 = q[15];
+    const kg_vd q17 = q[16];
+    const kg_vd q18 = q[17];
+    const kg_vd q19 = q[18];
+    const kg_vd q20 = q[19];
+    const kg_vd q21 = q[20];
+    const kg_vd q22 = q[21];
+    const kg_vd q23 = q[22];
+    const kg_vd q24 = q[23];
+    const kg_vd q25 = q[24];
+    const kg_vd q26 = q[25];
+    const kg_vd q27 = q[26];
+    const kg_vd q28 = q[27];
+    const kg_vd q29 = q[28];
+    const kg_vd q30 = q[29];
+    const kg_vd q31 = q[30];
+    const kg_vd q32 = q[31];
+    const kg_vd q33 = q[32];
+    const kg_vd q34 = q[33];
+    const kg_vd q35 = q[34];
+    const kg_vd q36 = q[35];
+    const kg_vd q37 = q[36];
+    const kg_vd q38 = q[37];
+    const kg_vd q39 = q[38];
+    const kg_vd qd1 = qd[0];
+    const kg_vd qd2 = qd[1];
+    const kg_vd qd3 = qd[2];
+    const kg_vd qd4 = qd[3];
+    const kg_vd qd5 = qd[4];
+    const kg_vd qd6 = qd[5];
+    const kg_vd qd7 = qd[6];
+    const kg_vd qd8 = qd[7];
+    const kg_vd qd9 = qd[8];
+    const kg_vd qd10 = qd[9];
+    const kg_vd qd11 = qd[10];
+    const kg_vd qd12 = qd[11];
+    const kg_vd qd13 = qd[12];
+    const kg_vd qd14 = qd[13];
+    const kg_vd qd15 = qd[14];
+    const kg_vd qd16 = qd[15];
+    const kg_vd qd17 = qd[16];
+    const kg_vd qd18 = qd[17];
+    const kg_vd qd19 = qd[18];
+    const kg_vd qd20 = qd[19];
+    const kg_vd qd21 = qd[20];
+    const kg_vd qd22 = qd[21];
+    const kg_vd qd23 = qd[22];
+    const kg_vd qd24 = qd[23];
+    const kg_vd qd25 = qd[24];
+    const kg_vd qd26 = qd[25];
+    const kg_vd qd27 = qd[26];
+    const kg_vd qd28 = qd[27];
+    const kg_vd qd29 = qd[28];
+    const kg_vd qd30 = qd[29];
+    const kg_vd qd31 = qd[30];
+    const kg_vd qd32 = qd[31];
+    const kg_vd qd33 = qd[32];
+    const kg_vd qd34 = qd[33];
+    const kg_vd qd35 = qd[34];
+    const kg_vd qd36 = qd[35];
+    const kg_vd qd37 = qd[36];
+    const kg_vd qd38 = qd[37];
+    const kg_vd qd_r1 = qd_r[0];
+    const kg_vd qd_r2 = qd_r[1];
+    const kg_vd qd_r3 = qd_r[2];
+    const kg_vd qd_r4 = qd_r[3];
+    const kg_vd qd_r5 = qd_r[4];
+    const kg_vd qd_r6 = qd_r[5];
+    const kg_vd qd_r7 = qd_r[6];
+    const kg_vd qd_r8 = qd_r[7];
+    const kg_vd qd_r9 = qd_r[8];
+    const kg_vd qd_r10 = qd_r[9];
+    const kg_vd qd_r11 = qd_r[10];
+    const kg_vd qd_r12 = qd_r[11];
+    const kg_vd qd_r13 = qd_r[12];
+    const kg_vd qd_r14 = qd_r[13];
+    const kg_vd qd_r15 = qd_r[14];
+    const kg_vd qd_r16 = qd_r[15];
+    const kg_vd qd_r17 = qd_r[16];
+    const kg_vd qd_r18 = qd_r[17];
+    const kg_vd qd_r19 = qd_r[18];
+    const kg_vd qd_r20 = qd_r[19];
+    const kg_vd qd_r21 = qd_r[20];
+    const kg_vd qd_r22 = qd_r[21];
+    const kg_vd qd_r23 = qd_r[22];
+    const kg_vd qd_r24 = qd_r[23];
+    const kg_vd qd_r25 = qd_r[24];
+    const kg_vd qd_r26 = qd_r[25];
+    const kg_vd qd_r27 = qd_r[26];
+    const kg_vd qd_r28 = qd_r[27];
+    const kg_vd qd_r29 = qd_r[28];
+    const kg_vd qd_r30 = qd_r[29];
+    const kg_vd qd_r31 = qd_r[30];
+    const kg_vd qd_r32 = qd_r[31];
+    const kg_vd qd_r33 = qd_r[32];
+    const kg_vd qd_r34 = qd_r[33];
+    const kg_vd qd_r35 = qd_r[34];
+    const kg_vd qd_r36 = qd_r[35];
+    const kg_vd qd_r37 = qd_r[36];
+    const kg_vd qd_r38 = qd_r[37];
+    const kg_vd qdd_r1 = qdd_r[0];
+    const kg_vd qdd_r2 = qdd_r[1];
+    const kg_vd qdd_r3 = qdd_r[2];
+    const kg_vd qdd_r4 = qdd_r[3];
+    const kg_vd qdd_r5 = qdd_r[4];
+    const kg_vd qdd_r6 = qdd_r[5];
+    const kg_vd qdd_r7 = qdd_r[6];
+    const kg_vd qdd_r8 = qdd_r[7];
+    const kg_vd qdd_r9 = qdd_r[8];
+    const kg_vd qdd_r10 = qdd_r[9];
+    const kg_vd qdd_r11 = qdd_r[10];
+    const kg_vd qdd_r12 = qdd_r[11];
+    const kg_vd qdd_r13 = qdd_r[12];
+    const kg_vd qdd_r14 = qdd_r[13];
+    const kg_vd qdd_r15 = qdd_r[14];
+    const kg_vd qdd_r16 = qdd_r[15];
+    const kg_vd qdd_r17 = qdd_r[16];
+    const kg_vd qdd_r18 = qdd_r[17];
+    const kg_vd qdd_r19 = qdd_r[18];
+    const kg_vd qdd_r20 = qdd_r[19];
+    const kg_vd qdd_r21 = qdd_r[20];
+    const kg_vd qdd_r22 = qdd_r[21];
+    const kg_vd qdd_r23 = qdd_r[22];
+    const kg_vd qdd_r24 = qdd_r[23];
+    const kg_vd qdd_r25 = qdd_r[24];
+    const kg_vd qdd_r26 = qdd_r[25];
+    const kg_vd qdd_r27 = qdd_r[26];
+    const kg_vd qdd_r28 = qdd_r[27];
+    const kg_vd qdd_r29 = qdd_r[28];
+    const kg_vd qdd_r30 = qdd_r[29];
+    const kg_vd qdd_r31 = qdd_r[30];
+    const kg_vd qdd_r32 = qdd_r[31];
+    const kg_vd qdd_r33 = qdd_r[32];
+    const kg_vd qdd_r34 = qdd_r[33];
+    const kg_vd qdd_r35 = qdd_r[34];
+    const kg_vd qdd_r36 = qdd_r[35];
+    const kg_vd qdd_r37 = qdd_r[36];
+    const kg_vd qdd_r38 = qdd_r[37];
+    const kg_vd g = p[0];
+    kg_vd s_q8, c_q8;
+    kg_vsincos(q8, &s_q8, &c_q8);
+    kg_vd s_q9, c_q9;
+    kg_vsincos(q9, &s_q9, &c_q9);
+    kg_vd s_q10, c_q10;
+    kg_vsincos(q10, &s_q10, &c_q10);
+    kg_vd s_q11, c_q11;
+    kg_vsincos(q11, &s_q11, &c_q11);
+    kg_vd s_q12, c_q12;
+    kg_vsincos(q12, &s_q12, &c_q12);
+    kg_vd s_q13, c_q13;
+    kg_vsincos(q13, &s_q13, &c_q13);
+    kg_vd s_q14, c_q14;
+    kg_vsincos(q14, &s_q14, &c_q14);
+    kg_vd s_q15, c_q15;
+    kg_vsincos(q15, &s_q15, &c_q15);
+    kg_vd s_q16, c_q16;
+    kg_vsincos(q16, &s_q16, &c_q16);
+    kg_vd s_q17, c_q17;
+    kg_vsincos(q17, &s_q17, &c_q17);
+    kg_vd s_q18, c_q18;
+    kg_vsincos(q18, &s_q18, &c_q18);
+    kg_vd s_q19, c_q19;
+    kg_vsincos(q19, &s_q19, &c_q19);
+    kg_vd s_q20, c_q20;
+    kg_vsincos(q20, &s_q20, &c_q20);
+    kg_vd s_q21, c_q21;
+    kg_vsincos(q21, &s_q21, &c_q21);
+    kg_vd s_q22, c_q22;
+    kg_vsincos(q22, &s_q22, &c_q22);
+    kg_vd s_q23, c_q23;
+    kg_vsincos(q23, &s_q23, &c_q23);
+    kg_vd s_q24, c_q24;
+    kg_vsincos(q24, &s_q24, &c_q24);
+    kg_vd s_q25, c_q25;
+    kg_vsincos(q25, &s_q25, &c_q25);
+    kg_vd s_q26, c_q26;
+    kg_vsincos(q26, &s_q26, &c_q26);
+    kg_vd s_q27, c_q27;
+    kg_vsincos(q27, &s_q27, &c_q27);
+    kg_vd s_q28, c_q28;
+    kg_vsincos(q28, &s_q28, &c_q28);
+    kg_vd s_q29, c_q29;
+    kg_vsincos(q29, &s_q29, &c_q29);
+    kg_vd s_q30, c_q30;
+    kg_vsincos(q30, &s_q30, &c_q30);
+    kg_vd s_q31, c_q31;
+    kg_vsincos(q31, &s_q31, &c_q31);
+    kg_vd s_q32, c_q32;
+    kg_vsincos(q32, &s_q32, &c_q32);
+    kg_vd s_q33, c_q33;
+    kg_vsincos(q33, &s_q33, &c_q33);
+    kg_vd s_q34, c_q34;
+    kg_vsincos(q34, &s_q34, &c_q34);
+    kg_vd s_q35, c_q35;
+    kg_vsincos(q35, &s_q35, &c_q35);
+    kg_vd s_q36, c_q36;
+    kg_vsincos(q36, &s_q36, &c_q36);
+    kg_vd s_q37, c_q37;
+    kg_vsincos(q37, &s_q37, &c_q37);
+    kg_vd s_q38, c_q38;
+    kg_vsincos(q38, &s_q38, &c_q38);
+    kg_vd s_q39, c_q39;
+    kg_vsincos(q39, &s_q39, &c_q39);
+    const kg_vd _t0 = q5*q5;
+    const kg_vd _t1 = q4*q4;
+    const kg_vd _t2 = 2/(_t0 + _t1 + q6*q6 + q7*q7);
+    const kg_vd _t3 = _t2*q4;
+    const kg_vd _t4 = _t2*q5;
+    const kg_vd _pt6 = _t3*q6 - _t4*q7;
+    const kg_vd _pt7 = _t3*q7 + _t4*q6;
+    const kg_vd _pt8 = 1 - _t0*_t2 - _t1*_t2;
+    const kg_vd _pt9 = -_pt6*g;
+    const kg_vd _pt10 = -_pt7*g;
+    const kg_vd _pt11 = -_pt8*g;
+    const kg_vd _pt12 = qdd_r4 + qd5*qd_r6 - qd6*qd_r5;
+    const kg_vd _pt13 = qdd_r5 + qd6*qd_r4 - qd4*qd_r6;
+    const kg_vd _pt14 = qdd_r6 + qd4*qd_r5 - qd5*qd_r4;
+    const kg_vd _pt15 = qdd_r1 - _pt9 + qd2*qd_r6 + qd5*qd_r3 - qd3*qd_r5 - qd6*qd_r2;
+    const kg_vd _pt16 = qdd_r2 - _pt10 + qd3*qd_r4 + qd6*qd_r1 - qd1*qd_r6 - qd4*qd_r3;
+    const kg_vd _pt17 = qdd_r3 - _pt11 + qd1*qd_r5 + qd4*qd_r2 - qd2*qd_r4 - qd5*qd_r1;
+    const kg_vd _pt18 = qd1 - 0.0083800000000000003*qd6 - 0.072609999999999994*qd5;
+    const kg_vd _pt19 = qd2 + 0.072609999999999994*qd4 - 0.082220000000000001*qd6;
+    const kg_vd _pt20 = qd3 + 0.0083800000000000003*qd4 + 0.082220000000000001*qd5;
+    const kg_vd _pt21 = 13.5381*_pt15 - 0.98300144099999992*_pt13 - 0.113449278*_pt14 + 13.5381*_pt20*qd_r5 - 13.5381*_pt19*qd_r6;
+    const kg_vd _pt22 = 13.5381*_pt16 + 0.98300144099999992*_pt12 - 1.113102582*_pt14 + 13.5381*_pt18*qd_r6 - 13.5381*_pt20*qd_r4;
+    const kg_vd _pt23 = 13.5381*_pt17 + 1.113102582*_pt13 + 0.113449278*_pt12 + 13.5381*_pt19*qd_r4 - 13.5381*_pt18*qd_r5;
+    const kg_vd _pt24 = 0.000117*qd_r5 + 0.026218500000000002*qd_r4 - 0.00023000000000000001*qd_r6;
+    const kg_vd _pt25 = 0.000117*qd_r4 + 0.001325*qd_r6 + 0.056126499999999999*qd_r5;
+    const kg_vd _pt26 = 0.013763499999999994*qd_r6 + 0.001325*qd_r5 - 0.00023000000000000001*qd_r4;
+    const kg_vd _pt27 = 0.00023000000000000001*_pt14 + 0.0083800000000000003*_pt23 + 0.069889999999999994*_pt12 + 0.072609999999999994*_pt22 - 0.000117*_pt13 + _pt25*qd6 - _pt26*qd5;
+    const kg_vd _pt28 = 0.039981999999999997*_pt13 + 0.082220000000000001*_pt23 - 0.000117*_pt12 - 0.072609999999999994*_pt21 - 0.001325*_pt14 + _pt26*qd4 - _pt24*qd6;
+    const kg_vd _pt29 = 0.082345000000000002*_pt14 + 0.00023000000000000001*_pt12 - 0.0083800000000000003*_pt21 - 0.082220000000000001*_pt22 - 0.001325*_pt13 + _pt24*qd5 - _pt25*qd4;
+    const kg_vd _t5 = qd1 - 0.27105000000000001*qd5;
+    const kg_vd _pt30 = _t5 - 0.085000000000000006*qd6;
+    const kg_vd _pt31 = qd2 + 0.27105000000000001*qd4 - 0.02*qd6;
+    const kg_vd _t6 = qd3 + 0.02*qd5;
+    const kg_vd _pt32 = _t6 + 0.085000000000000006*qd4;
+    const kg_vd _pt33 = c_q8*qd4 + qd5*s_q8;
+    const kg_vd _pt34 = c_q8*qd5 - qd4*s_q8;
+    const kg_vd _pt35 = _pt30*c_q8 + _pt31*s_q8;
+    const kg_vd _pt36 = _pt31*c_q8 - _pt30*s_q8;
+    const kg_vd _t7 = _pt15 - 0.27105000000000001*_pt13;
+    const kg_vd _pt37 = _t7 - 0.085000000000000006*_pt14;
+    const kg_vd _pt38 = _pt16 + 0.27105000000000001*_pt12 - 0.02*_pt14;
+    const kg_vd _t8 = _pt17 + 0.02*_pt13;
+    const kg_vd _pt39 = _t8 + 0.085000000000000006*_pt12;
+    const kg_vd _pt40 = _pt12*c_q8 + _pt13*s_q8;
+    const kg_vd _pt41 = _pt13*c_q8 - _pt12*s_q8;
+    const kg_vd _pt42 = _pt37*c_q8 + _pt38*s_q8;
+    const kg_vd _pt43 = _pt38*c_q8 - _pt37*s_q8;
+    const kg_vd _pt44 = c_q8*qd_r4 + qd_r5*s_q8;
+    const kg_vd _pt45 = c_q8*qd_r5 - qd_r4*s_q8;
+    const kg_vd _pt46 = qd6 + qd7;
+    const kg_vd _pt47 = qd_r6 + qd_r7;
+    const kg_vd _pt48 = _pt40 + _pt34*qd_r7;
+    const kg_vd _pt49 = _pt41 - _pt33*qd_r7;
+    const kg_vd _pt50 = _pt14 + qdd_r7;
+    const kg_vd _pt51 = _pt42 + _pt36*qd_r7;
+    const kg_vd _pt52 = _pt43 - _pt35*qd_r7;
+    const kg_vd _pt53 = _pt35 + 9.0000000000006741e-5*_pt46 + 0.049490000000000006*_pt34;
+    const kg_vd _pt54 = _pt36 + 0.023199999999999998*_pt46 - 0.049490000000000006*_pt33;
+    const kg_vd _pt55 = _pt32 - 9.0000000000006741e-5*_pt33 - 0.023199999999999998*_pt34;
+    const kg_vd _pt56 = 1.8856900000000001*_pt51 + 0.00016971210000001272*_pt50 + 0.093322798100000016*_pt49 + 1.8856900000000001*_pt45*_pt55 - 1.8856900000000001*_pt47*_pt54;
+    const kg_vd _pt57 = 1.8856900000000001*_pt52 + 0.043748007999999999*_pt50 - 0.093322798100000016*_pt48 + 1.8856900000000001*_pt47*_pt53 - 1.8856900000000001*_pt44*_pt55;
+    const kg_vd _pt58 = 1.8856900000000001*_pt39 - 0.00016971210000001272*_pt48 - 0.043748007999999999*_pt49 + 1.8856900000000001*_pt44*_pt54 - 1.8856900000000001*_pt45*_pt53;
+    const kg_vd _pt59 = 0.0026840000000000002*_pt44 + 0.00082600000000000002*_pt47 - 3.1999999999999999e-5*_pt45;
+    const kg_vd _pt60 = 0.00053799999999999985*_pt45 - 7.7999999999999999e-5*_pt47 - 3.1999999999999999e-5*_pt44;
+    const kg_vd _pt61 = 0.00082600000000000002*_pt44 + 0.00331*_pt47 - 7.7999999999999999e-5*_pt45;
+    const kg_vd _pt62 = 0.0038479999999999999*_pt48 + 3.1999999999999999e-5*_pt49 - 9.0000000000006741e-5*_pt58 - 0.049490000000000006*_pt57 - 0.00082600000000000002*_pt50 + _pt46*_pt60 - _pt34*_pt61;
+    const kg_vd _pt63 = 7.7999999999999999e-5*_pt50 + 0.049490000000000006*_pt56 + 3.1999999999999999e-5*_pt48 + 0.0059940000000000002*_pt49 - 0.023199999999999998*_pt58 + _pt33*_pt61 - _pt46*_pt59;
+    const kg_vd _pt64 = 9.0000000000006741e-5*_pt56 + 0.023199999999999998*_pt57 + 7.7999999999999999e-5*_pt49 + 0.003222*_pt50 - 0.00082600000000000002*_pt48 + _pt34*_pt59 - _pt33*_pt60;
+    const kg_vd _pt65 = _pt34*c_q9 + _pt46*s_q9;
+    const kg_vd _pt66 = _pt46*c_q9 - _pt34*s_q9;
+    const kg_vd _pt67 = _pt32*s_q9 + _pt36*c_q9;
+    const kg_vd _pt68 = _pt32*c_q9 - _pt36*s_q9;
+    const kg_vd _pt69 = _pt49*c_q9 + _pt50*s_q9;
+    const kg_vd _pt70 = _pt50*c_q9 - _pt49*s_q9;
+    const kg_vd _pt71 = _pt39*s_q9 + _pt52*c_q9;
+    const kg_vd _pt72 = _pt39*c_q9 - _pt52*s_q9;
+    const kg_vd _pt73 = _pt45*c_q9 + _pt47*s_q9;
+    const kg_vd _pt74 = _pt47*c_q9 - _pt45*s_q9;
+    const kg_vd _pt75 = _pt33 + qd8;
+    const kg_vd _pt76 = _pt44 + qd_r8;
+    const kg_vd _pt77 = _pt48 + qdd_r8;
+    const kg_vd _pt78 = _pt69 + _pt66*qd_r8;
+    const kg_vd _pt79 = _pt70 - _pt65*qd_r8;
+    const kg_vd _pt80 = _pt71 + _pt68*qd_r8;
+    const kg_vd _pt81 = _pt72 - _pt67*qd_r8;
+    const kg_vd _pt82 = _pt35 + 0.00021000000000000185*_pt66 + 0.0061899999999999733*_pt65;
+    const kg_vd _pt83 = _pt67 + 0.01583*_pt66 - 0.0061899999999999733*_pt75;
+    const kg_vd _pt84 = _pt68 - 0.00021000000000000185*_pt75 - 0.01583*_pt65;
+    const kg_vd _pt85 = 2.3760699999999999*_pt51 + 0.014707873299999936*_pt78 + 0.00049897470000000438*_pt79 + 2.3760699999999999*_pt73*_pt84 - 2.3760699999999999*_pt74*_pt83;
+    const kg_vd _pt86 = 2.3760699999999999*_pt80 + 0.037613188099999999*_pt79 - 0.014707873299999936*_pt77 + 2.3760699999999999*_pt74*_pt82 - 2.3760699999999999*_pt76*_pt84;
+    const kg_vd _pt87 = 2.3760699999999999*_pt81 - 0.037613188099999999*_pt78 - 0.00049897470000000438*_pt77 + 2.3760699999999999*_pt76*_pt83 - 2.3760699999999999*_pt73*_pt82;
+    const kg_vd _pt88 = 0.00022499999999999999*_pt74 + 0.000113*_pt73 + 0.0023835*_pt76;
+    const kg_vd _pt89 = 3.1000000000000001e-5*_pt74 + 0.0017805000000000002*_pt73 + 0.000113*_pt76;
+    const kg_vd _pt90 = 0.00022499999999999999*_pt76 + 3.1000000000000001e-5*_pt73 + 0.0016404999999999998*_pt74;
+    const kg_vd _pt91 = 0.003421*_pt77 - 0.00021000000000000185*_pt87 - 0.0061899999999999733*_pt86 - 0.00022499999999999999*_pt79 - 0.000113*_pt78 + _pt66*_pt89 - _pt65*_pt90;
+    const kg_vd _pt92 = 0.0061899999999999733*_pt85 + 0.0040239999999999998*_pt78 - 0.01583*_pt87 - 3.1000000000000001e-5*_pt79 - 0.000113*_pt77 + _pt75*_pt90 - _pt66*_pt88;
+    const kg_vd _pt93 = 0.00021000000000000185*_pt85 + 0.01583*_pt86 + 0.0041640000000000002*_pt79 - 0.00022499999999999999*_pt77 - 3.1000000000000001e-5*_pt78 + _pt65*_pt88 - _pt75*_pt89;
+    const kg_vd _pt94 = _pt75*c_q10 - _pt66*s_q10;
+    const kg_vd _pt95 = _pt66*c_q10 + _pt75*s_q10;
+    const kg_vd _pt96 = _pt35*c_q10 - _pt68*s_q10;
+    const kg_vd _pt97 = _pt35*s_q10 + _pt68*c_q10;
+    const kg_vd _pt98 = _pt77*c_q10 - _pt79*s_q10;
+    const kg_vd _pt99 = _pt77*s_q10 + _pt79*c_q10;
+    const kg_vd _pt100 = _pt51*c_q10 - _pt81*s_q10;
+    const kg_vd _pt101 = _pt51*s_q10 + _pt81*c_q10;
+    const kg_vd _pt102 = _pt76*c_q10 - _pt74*s_q10;
+    const kg_vd _pt103 = _pt74*c_q10 + _pt76*s_q10;
+    const kg_vd _pt104 = _pt65 + qd9;
+    const kg_vd _pt105 = _pt73 + qd_r9;
+    const kg_vd _pt106 = _pt98 - _pt95*qd_r9;
+    const kg_vd _pt107 = _pt78 + qdd_r9;
+    const kg_vd _pt108 = _pt99 + _pt94*qd_r9;
+    const kg_vd _pt109 = _pt100 - _pt97*qd_r9;
+    const kg_vd _pt110 = _pt101 + _pt96*qd_r9;
+    const kg_vd _pt111 = _pt96 - 0.17277999999999999*_pt104 - 0.06562999999999998*_pt95;
+    const kg_vd _pt112 = _pt67 + 0.006579999999999999*_pt95 + 0.17277999999999999*_pt94;
+    const kg_vd _pt113 = _pt97 + 0.06562999999999998*_pt94 - 0.006579999999999999*_pt104;
+    const kg_vd _pt114 = 6.8273400000000004*_pt109 - 1.1796278052*_pt107 - 0.44807832419999989*_pt108 + 6.8273400000000004*_pt105*_pt113 - 6.8273400000000004*_pt103*_pt112;
+    const kg_vd _pt115 = 6.8273400000000004*_pt80 + 1.1796278052*_pt106 + 0.044923897199999996*_pt108 + 6.8273400000000004*_pt103*_pt111 - 6.8273400000000004*_pt102*_pt113;
+    const kg_vd _pt116 = 6.8273400000000004*_pt110 + 0.44807832419999989*_pt106 - 0.044923897199999996*_pt107 + 6.8273400000000004*_pt102*_pt112 - 6.8273400000000004*_pt105*_pt111;
+    const kg_vd _pt117 = 0.0020590000000000001*_pt103 + 0.0061764999999999997*_pt102 + 0.00041199999999999999*_pt105;
+    const kg_vd _pt118 = 0.00041199999999999999*_pt102 + 0.0216355*_pt105 - 0.016725*_pt103;
+    const kg_vd _pt119 = 0.0020590000000000001*_pt102 + 0.1022705*_pt103 - 0.016725*_pt105;
+    const kg_vd _pt120 = 0.17277999999999999*_pt115 + 0.06562999999999998*_pt116 + 0.123906*_pt106 - 0.0020590000000000001*_pt108 - 0.00041199999999999999*_pt107 + _pt118*_pt95 - _pt104*_pt119;
+    const kg_vd _pt121 = 0.016725*_pt108 + 0.108447*_pt107 - 0.006579999999999999*_pt116 - 0.17277999999999999*_pt114 - 0.00041199999999999999*_pt106 + _pt119*_pt94 - _pt117*_pt95;
+    const kg_vd _pt122 = 0.006579999999999999*_pt115 + 0.016725*_pt107 + 0.027812*_pt108 - 0.0020590000000000001*_pt106 - 0.06562999999999998*_pt114 + _pt104*_pt117 - _pt118*_pt94;
+    const kg_vd _pt123 = _pt96 - 0.38*_pt104;
+    const kg_vd _pt124 = _pt67 + 0.38*_pt94;
+    const kg_vd _pt125 = _pt94*c_q11 - _pt95*s_q11;
+    const kg_vd _pt126 = _pt94*s_q11 + _pt95*c_q11;
+    const kg_vd _pt127 = _pt123*c_q11 - _pt97*s_q11;
+    const kg_vd _pt128 = _pt123*s_q11 + _pt97*c_q11;
+    const kg_vd _pt129 = _pt109 - 0.38*_pt107;
+    const kg_vd _pt130 = _pt80 + 0.38*_pt106;
+    const kg_vd _pt131 = _pt106*c_q11 - _pt108*s_q11;
+    const kg_vd _pt132 = _pt106*s_q11 + _pt108*c_q11;
+    const kg_vd _pt133 = _pt129*c_q11 - _pt110*s_q11;
+    const kg_vd _pt134 = _pt110*c_q11 + _pt129*s_q11;
+    const kg_vd _pt135 = _pt102*c_q11 - _pt103*s_q11;
+    const kg_vd _pt136 = _pt102*s_q11 + _pt103*c_q11;
+    const kg_vd _pt137 = _pt104 + qd10;
+    const kg_vd _pt138 = _pt105 + qd_r10;
+    const kg_vd _pt139 = _pt131 - _pt126*qd_r10;
+    const kg_vd _pt140 = _pt107 + qdd_r10;
+    const kg_vd _pt141 = _pt132 + _pt125*qd_r10;
+    const kg_vd _pt142 = _pt133 - _pt128*qd_r10;
+    const kg_vd _pt143 = _pt134 + _pt127*qd_r10;
+    const kg_vd _pt144 = _pt127 - 0.023309999999999997*_pt126 - 0.12063000000000001*_pt137;
+    const kg_vd _pt145 = _pt124 + 0.12063000000000001*_pt125 + 0.0152*_pt126;
+    const kg_vd _pt146 = _pt128 + 0.023309999999999997*_pt125 - 0.0152*_pt137;
+    const kg_vd _pt147 = 3.6366800000000001*_pt142 - 0.084771010799999994*_pt141 - 0.43869270840000007*_pt140 + 3.6366800000000001*_pt138*_pt146 - 3.6366800000000001*_pt136*_pt145;
+    const kg_vd _pt148 = 3.6366800000000001*_pt130 + 0.43869270840000007*_pt139 + 0.055277536000000002*_pt141 + 3.6366800000000001*_pt136*_pt144 - 3.6366800000000001*_pt135*_pt146;
+    const kg_vd _pt149 = 3.6366800000000001*_pt143 + 0.084771010799999994*_pt139 - 0.055277536000000002*_pt140 + 3.6366800000000001*_pt135*_pt145 - 3.6366800000000001*_pt138*_pt144;
+    const kg_vd _pt150 = 0.0028805000000000011*_pt135 + 0.000166*_pt136 - 2.9e-5*_pt138;
+    const kg_vd _pt151 = 0.0088594999999999993*_pt138 + 0.001305*_pt136 - 2.9e-5*_pt135;
+    const kg_vd _pt152 = 0.0264555*_pt136 + 0.001305*_pt138 + 0.000166*_pt135;
+    const kg_vd _pt153 = 0.023309999999999997*_pt149 + 2.9e-5*_pt140 + 0.12063000000000001*_pt148 + 0.035314999999999999*_pt139 - 0.000166*_pt141 + _pt126*_pt151 - _pt137*_pt152;
+    const kg_vd _pt154 = 2.9e-5*_pt139 + 0.029336000000000001*_pt140 - 0.12063000000000001*_pt147 - 0.001305*_pt141 - 0.0152*_pt149 + _pt125*_pt152 - _pt126*_pt150;
+    const kg_vd _pt155 = 0.01174*_pt141 + 0.0152*_pt148 - 0.023309999999999997*_pt147 - 0.001305*_pt140 - 0.000166*_pt139 + _pt137*_pt150 - _pt125*_pt151;
+    const kg_vd _pt156 = _pt127 - 0.32500000000000007*_pt137;
+    const kg_vd _pt157 = _pt124 + 0.32500000000000007*_pt125;
+    const kg_vd _pt158 = _pt125*c_q12 - _pt126*s_q12;
+    const kg_vd _pt159 = _pt125*s_q12 + _pt126*c_q12;
+    const kg_vd _pt160 = _pt156*c_q12 - _pt128*s_q12;
+    const kg_vd _pt161 = _pt128*c_q12 + _pt156*s_q12;
+    const kg_vd _pt162 = _pt142 - 0.32500000000000007*_pt140;
+    const kg_vd _pt163 = _pt130 + 0.32500000000000007*_pt139;
+    const kg_vd _pt164 = _pt139*c_q12 - _pt141*s_q12;
+    const kg_vd _pt165 = _pt139*s_q12 + _pt141*c_q12;
+    const kg_vd _pt166 = _pt162*c_q12 - _pt143*s_q12;
+    const kg_vd _pt167 = _pt143*c_q12 + _pt162*s_q12;
+    const kg_vd _pt168 = _pt135*c_q12 - _pt136*s_q12;
+    const kg_vd _pt169 = _pt135*s_q12 + _pt136*c_q12;
+    const kg_vd _pt170 = _pt137 + qd11;
+    const kg_vd _pt171 = _pt138 + qd_r11;
+    const kg_vd _pt172 = _pt164 - _pt159*qd_r11;
+    const kg_vd _pt173 = _pt140 + qdd_r11;
+    const kg_vd _pt174 = _pt165 + _pt158*qd_r11;
+    const kg_vd _pt175 = _pt166 - _pt161*qd_r11;
+    const kg_vd _pt176 = _pt167 + _pt160*qd_r11;
+    const kg_vd _pt177 = _pt160 + 0.052710000000000035*_pt170 - 0.047079999999999997*_pt159;
+    const kg_vd _pt178 = _pt157 - 0.052710000000000035*_pt158 - 0.01106*_pt159;
+    const kg_vd _pt179 = _pt161 + 0.01106*_pt170 + 0.047079999999999997*_pt158;
+    const kg_vd _pt180 = 1.2443299999999999*_pt175 + 0.06558863430000004*_pt173 - 0.058583056399999993*_pt174 + 1.2443299999999999*_pt171*_pt179 - 1.2443299999999999*_pt169*_pt178;
+    const kg_vd _pt181 = 1.2443299999999999*_pt163 - 0.06558863430000004*_pt172 - 0.0137622898*_pt174 + 1.2443299999999999*_pt169*_pt177 - 1.2443299999999999*_pt168*_pt179;
+    const kg_vd _pt182 = 1.2443299999999999*_pt176 + 0.058583056399999993*_pt172 + 0.0137622898*_pt173 + 1.2443299999999999*_pt168*_pt178 - 1.2443299999999999*_pt171*_pt177;
+    const kg_vd _pt183 = 0.00068599999999999998*_pt171 + 0.00097349999999999954*_pt168 + 0.00052599999999999999*_pt169;
+    const kg_vd _pt184 = 0.00068599999999999998*_pt168 + 0.0029345000000000005*_pt171 - 0.0026329999999999999*_pt169;
+    const kg_vd _pt185 = 0.00052599999999999999*_pt168 + 0.0085525000000000002*_pt169 - 0.0026329999999999999*_pt171;
+    const kg_vd _pt186 = 0.011487000000000001*_pt172 + 0.047079999999999997*_pt182 - 0.052710000000000035*_pt181 - 0.00068599999999999998*_pt173 - 0.00052599999999999999*_pt174 + _pt159*_pt184 - _pt170*_pt185;
+    const kg_vd _pt187 = 0.052710000000000035*_pt180 + 0.0026329999999999999*_pt174 + 0.01106*_pt182 + 0.0095259999999999997*_pt173 - 0.00068599999999999998*_pt172 + _pt158*_pt185 - _pt159*_pt183;
+    const kg_vd _pt188 = 0.0026329999999999999*_pt173 + 0.003908*_pt174 - 0.01106*_pt181 - 0.00052599999999999999*_pt172 - 0.047079999999999997*_pt180 + _pt170*_pt183 - _pt158*_pt184;
+    const kg_vd _pt189 = _pt159*s_q13 + _pt170*c_q13;
+    const kg_vd _pt190 = _pt159*c_q13 - _pt170*s_q13;
+    const kg_vd _pt191 = _pt157*c_q13 + _pt161*s_q13;
+    const kg_vd _pt192 = _pt161*c_q13 - _pt157*s_q13;
+    const kg_vd _pt193 = _pt173*c_q13 + _pt174*s_q13;
+    const kg_vd _pt194 = _pt174*c_q13 - _pt173*s_q13;
+    const kg_vd _pt195 = _pt163*c_q13 + _pt176*s_q13;
+    const kg_vd _pt196 = _pt176*c_q13 - _pt163*s_q13;
+    const kg_vd _pt197 = _pt169*s_q13 + _pt171*c_q13;
+    const kg_vd _pt198 = _pt169*c_q13 - _pt171*s_q13;
+    const kg_vd _pt199 = _pt158 + qd12;
+    const kg_vd _pt200 = _pt168 + qd_r12;
+    const kg_vd _pt201 = _pt172 + qdd_r12;
+    const kg_vd _pt202 = _pt193 + _pt190*qd_r12;
+    const kg_vd _pt203 = _pt194 - _pt189*qd_r12;
+    const kg_vd _pt204 = _pt195 + _pt192*qd_r12;
+    const kg_vd _pt205 = _pt196 - _pt191*qd_r12;
+    const kg_vd _pt206 = _pt160 + 0.00018881588213665035*_pt190 - 0.060879236368622136*_pt189;
+    const kg_vd _pt207 = _pt191 + 0.060879236368622136*_pt199 - 0.020739934001009614*_pt190;
+    const kg_vd _pt208 = _pt192 + 0.020739934001009614*_pt189 - 0.00018881588213665035*_pt199;
+    const kg_vd _pt209 = 1.6045700000000001*_pt175 + 0.00030296830000000506*_pt203 - 0.097684996300000024*_pt202 + 1.6045700000000001*_pt197*_pt208 - 1.6045700000000001*_pt198*_pt207;
+    const kg_vd _pt210 = 1.6045700000000001*_pt204 + 0.097684996300000024*_pt201 - 0.033278675899999998*_pt203 + 1.6045700000000001*_pt198*_pt206 - 1.6045700000000001*_pt200*_pt208;
+    const kg_vd _pt211 = 1.6045700000000001*_pt205 + 0.033278675899999998*_pt202 - 0.00030296830000000506*_pt201 + 1.6045700000000001*_pt200*_pt207 - 1.6045700000000001*_pt197*_pt206;
+    const kg_vd _pt212 = 0.0039433284242260105*_pt200 + 0.0010313745966301316*_pt198 - 1.5960594125398079e-5*_pt197;
+    const kg_vd _pt213 = 0.0012050003587501757*_pt197 + 1.6912370549100379e-5*_pt198 - 1.5960594125398079e-5*_pt200;
+    const kg_vd _pt214 = 1.6912370549100379e-5*_pt197 + 0.0027544046464013225*_pt198 + 0.0010313745966301316*_pt200;
+    const kg_vd _pt215 = 0.060879236368622136*_pt210 + 1.5960594125398079e-5*_pt202 + 0.0039594050051514982*_pt201 - 0.00018881588213665035*_pt211 - 0.0010313745966301316*_pt203 + _pt190*_pt213 - _pt189*_pt214;
+    const kg_vd _pt216 = 1.5960594125398079e-5*_pt201 + 0.006697733070627333*_pt202 + 0.020739934001009614*_pt211 - 0.060879236368622136*_pt209 - 1.6912370549100379e-5*_pt203 + _pt199*_pt214 - _pt190*_pt212;
+    const kg_vd _pt217 = 0.00018881588213665035*_pt209 + 0.0051483287829761862*_pt203 - 1.6912370549100379e-5*_pt202 - 0.0010313745966301316*_pt201 - 0.020739934001009614*_pt210 + _pt189*_pt212 - _pt199*_pt213;
+    const kg_vd _pt218 = _t5 + 0.085000000000000006*qd6;
+    const kg_vd _pt219 = _t6 - 0.085000000000000006*qd4;
+    const kg_vd _pt220 = c_q14*qd4 + qd5*s_q14;
+    const kg_vd _pt221 = c_q14*qd5 - qd4*s_q14;
+    const kg_vd _pt222 = _pt218*c_q14 + _pt31*s_q14;
+    const kg_vd _pt223 = _pt31*c_q14 - _pt218*s_q14;
+    const kg_vd _pt224 = _t7 + 0.085000000000000006*_pt14;
+    const kg_vd _pt225 = _t8 - 0.085000000000000006*_pt12;
+    const kg_vd _pt226 = _pt12*c_q14 + _pt13*s_q14;
+    const kg_vd _pt227 = _pt13*c_q14 - _pt12*s_q14;
+    const kg_vd _pt228 = _pt224*c_q14 + _pt38*s_q14;
+    const kg_vd _pt229 = _pt38*c_q14 - _pt224*s_q14;
+    const kg_vd _pt230 = c_q14*qd_r4 + qd_r5*s_q14;
+    const kg_vd _pt231 = c_q14*qd_r5 - qd_r4*s_q14;
+    const kg_vd _pt232 = qd13 + qd6;
+    const kg_vd _pt233 = qd_r13 + qd_r6;
+    const kg_vd _pt234 = _pt226 + _pt221*qd_r13;
+    const kg_vd _pt235 = _pt227 - _pt220*qd_r13;
+    const kg_vd _pt236 = _pt14 + qdd_r13;
+    const kg_vd _pt237 = _pt228 + _pt223*qd_r13;
+    const kg_vd _pt238 = _pt229 - _pt222*qd_r13;
+    const kg_vd _pt239 = _pt222 + 9.0000000000006741e-5*_pt232 + 0.049490000000000006*_pt221;
+    const kg_vd _pt240 = _pt223 + 0.023199999999999998*_pt232 - 0.049490000000000006*_pt220;
+    const kg_vd _pt241 = _pt219 - 9.0000000000006741e-5*_pt220 - 0.023199999999999998*_pt221;
+    const kg_vd _pt242 = 1.8856900000000001*_pt237 + 0.00016971210000001272*_pt236 + 0.093322798100000016*_pt235 + 1.8856900000000001*_pt231*_pt241 - 1.8856900000000001*_pt233*_pt240;
+    const kg_vd _pt243 = 1.8856900000000001*_pt238 + 0.043748007999999999*_pt236 - 0.093322798100000016*_pt234 + 1.8856900000000001*_pt233*_pt239 - 1.8856900000000001*_pt230*_pt241;
+    const kg_vd _pt244 = 1.8856900000000001*_pt225 - 0.00016971210000001272*_pt234 - 0.043748007999999999*_pt235 + 1.8856900000000001*_pt230*_pt240 - 1.8856900000000001*_pt231*_pt239;
+    const kg_vd _pt245 = 0.0026840000000000002*_pt230 + 0.00082600000000000002*_pt233 - 3.1999999999999999e-5*_pt231;
+    const kg_vd _pt246 = 0.00053799999999999985*_pt231 - 7.7999999999999999e-5*_pt233 - 3.1999999999999999e-5*_pt230;
+    const kg_vd _pt247 = 0.00082600000000000002*_pt230 + 0.00331*_pt233 - 7.7999999999999999e-5*_pt231;
+    const kg_vd _pt248 = 0.0038479999999999999*_pt234 + 3.1999999999999999e-5*_pt235 - 9.0000000000006741e-5*_pt244 - 0.049490000000000006*_pt243 - 0.00082600000000000002*_pt236 + _pt232*_pt246 - _pt221*_pt247;
+    const kg_vd _pt249 = 7.7999999999999999e-5*_pt236 + 0.049490000000000006*_pt242 + 3.1999999999999999e-5*_pt234 + 0.0059940000000000002*_pt235 - 0.023199999999999998*_pt244 + _pt220*_pt247 - _pt232*_pt245;
+    const kg_vd _pt250 = 9.0000000000006741e-5*_pt242 + 0.023199999999999998*_pt243 + 7.7999999999999999e-5*_pt235 + 0.003222*_pt236 - 0.00082600000000000002*_pt234 + _pt221*_pt245 - _pt220*_pt246;
+    const kg_vd _pt251 = _pt221*c_q15 + _pt232*s_q15;
+    const kg_vd _pt252 = _pt232*c_q15 - _pt221*s_q15;
+    const kg_vd _pt253 = _pt219*s_q15 + _pt223*c_q15;
+    const kg_vd _pt254 = _pt219*c_q15 - _pt223*s_q15;
+    const kg_vd _pt255 = _pt235*c_q15 + _pt236*s_q15;
+    const kg_vd _pt256 = _pt236*c_q15 - _pt235*s_q15;
+    const kg_vd _pt257 = _pt225*s_q15 + _pt238*c_q15;
+    const kg_vd _pt258 = _pt225*c_q15 - _pt238*s_q15;
+    const kg_vd _pt259 = _pt231*c_q15 + _pt233*s_q15;
+    const kg_vd _pt260 = _pt233*c_q15 - _pt231*s_q15;
+    const kg_vd _pt261 = _pt220 + qd14;
+    const kg_vd _pt262 = _pt230 + qd_r14;
+    const kg_vd _pt263 = _pt234 + qdd_r14;
+    const kg_vd _pt264 = _pt255 + _pt252*qd_r14;
+    const kg_vd _pt265 = _pt256 - _pt251*qd_r14;
+    const kg_vd _pt266 = _pt257 + _pt254*qd_r14;
+    const kg_vd _pt267 = _pt258 - _pt253*qd_r14;
+    const kg_vd _pt268 = _pt222 + 0.00021000000000000185*_pt252 + 0.0061899999999999733*_pt251;
+    const kg_vd _pt269 = _pt253 + 0.01583*_pt252 - 0.0061899999999999733*_pt261;
+    const kg_vd _pt270 = _pt254 - 0.00021000000000000185*_pt261 - 0.01583*_pt251;
+    const kg_vd _pt271 = 2.3760699999999999*_pt237 + 0.014707873299999936*_pt264 + 0.00049897470000000438*_pt265 + 2.3760699999999999*_pt259*_pt270 - 2.3760699999999999*_pt260*_pt269;
+    const kg_vd _pt272 = 2.3760699999999999*_pt266 + 0.037613188099999999*_pt265 - 0.014707873299999936*_pt263 + 2.3760699999999999*_pt260*_pt268 - 2.3760699999999999*_pt262*_pt270;
+    const kg_vd _pt273 = 2.3760699999999999*_pt267 - 0.037613188099999999*_pt264 - 0.00049897470000000438*_pt263 + 2.3760699999999999*_pt262*_pt269 - 2.3760699999999999*_pt259*_pt268;
+    const kg_vd _pt274 = 0.00022499999999999999*_pt260 + 0.000113*_pt259 + 0.0023835*_pt262;
+    const kg_vd _pt275 = 3.1000000000000001e-5*_pt260 + 0.0017805000000000002*_pt259 + 0.000113*_pt262;
+    const kg_vd _pt276 = 0.00022499999999999999*_pt262 + 3.1000000000000001e-5*_pt259 + 0.0016404999999999998*_pt260;
+    const kg_vd _pt277 = 0.003421*_pt263 - 0.00021000000000000185*_pt273 - 0.0061899999999999733*_pt272 - 0.00022499999999999999*_pt265 - 0.000113*_pt264 + _pt252*_pt275 - _pt251*_pt276;
+    const kg_vd _pt278 = 0.0061899999999999733*_pt271 + 0.0040239999999999998*_pt264 - 0.01583*_pt273 - 3.1000000000000001e-5*_pt265 - 0.000113*_pt263 + _pt261*_pt276 - _pt252*_pt274;
+    const kg_vd _pt279 = 0.00021000000000000185*_pt271 + 0.01583*_pt272 + 0.0041640000000000002*_pt265 - 0.00022499999999999999*_pt263 - 3.1000000000000001e-5*_pt264 + _pt251*_pt274 - _pt261*_pt275;
+    const kg_vd _pt280 = _pt261*c_q16 - _pt252*s_q16;
+    const kg_vd _pt281 = _pt252*c_q16 + _pt261*s_q16;
+    const kg_vd _pt282 = _pt222*c_q16 - _pt254*s_q16;
+    const kg_vd _pt283 = _pt222*s_q16 + _pt254*c_q16;
+    const kg_vd _pt284 = _pt263*c_q16 - _pt265*s_q16;
+    const kg_vd _pt285 = _pt263*s_q16 + _pt265*c_q16;
+    const kg_vd _pt286 = _pt237*c_q16 - _pt267*s_q16;
+    const kg_vd _pt287 = _pt237*s_q16 + _pt267*c_q16;
+    const kg_vd _pt288 = _pt262*c_q16 - _pt260*s_q16;
+    const kg_vd _pt289 = _pt260*c_q16 + _pt262*s_q16;
+    const kg_vd _pt290 = _pt251 + qd15;
+    const kg_vd _pt291 = _pt259 + qd_r15;
+    const kg_vd _pt292 = _pt284 - _pt281*qd_r15;
+    const kg_vd _pt293 = _pt264 + qdd_r15;
+    const kg_vd _pt294 = _pt285 + _pt280*qd_r15;
+    const kg_vd _pt295 = _pt286 - _pt283*qd_r15;
+    const kg_vd _pt296 = _pt287 + _pt282*qd_r15;
+    const kg_vd _pt297 = _pt282 + 0.06562999999999998*_pt281 - 0.17277999999999999*_pt290;
+    const kg_vd _pt298 = _pt253 + 0.006579999999999999*_pt281 + 0.17277999999999999*_pt280;
+    const kg_vd _pt299 = _pt283 - 0.006579999999999999*_pt290 - 0.06562999999999998*_pt280;
+    const kg_vd _pt300 = 6.8273400000000004*_pt295 + 0.44807832419999989*_pt294 - 1.1796278052*_pt293 + 6.8273400000000004*_pt291*_pt299 - 6.8273400000000004*_pt289*_pt298;
+    const kg_vd _pt301 = 6.8273400000000004*_pt266 + 1.1796278052*_pt292 + 0.044923897199999996*_pt294 + 6.8273400000000004*_pt289*_pt297 - 6.8273400000000004*_pt288*_pt299;
+    const kg_vd _pt302 = 6.8273400000000004*_pt296 - 0.044923897199999996*_pt293 - 0.44807832419999989*_pt292 + 6.8273400000000004*_pt288*_pt298 - 6.8273400000000004*_pt291*_pt297;
+    const kg_vd _pt303 = 0.0020590000000000001*_pt289 + 0.0061764999999999997*_pt288 - 0.00041199999999999999*_pt291;
+    const kg_vd _pt304 = 0.016725*_pt289 + 0.0216355*_pt291 - 0.00041199999999999999*_pt288;
+    const kg_vd _pt305 = 0.0020590000000000001*_pt288 + 0.016725*_pt291 + 0.1022705*_pt289;
+    const kg_vd _pt306 = 0.17277999999999999*_pt301 + 0.00041199999999999999*_pt293 + 0.123906*_pt292 - 0.0020590000000000001*_pt294 - 0.06562999999999998*_pt302 + _pt281*_pt304 - _pt290*_pt305;
+    const kg_vd _pt307 = 0.00041199999999999999*_pt292 + 0.108447*_pt293 - 0.006579999999999999*_pt302 - 0.17277999999999999*_pt300 - 0.016725*_pt294 + _pt280*_pt305 - _pt281*_pt303;
+    const kg_vd _pt308 = 0.006579999999999999*_pt301 + 0.06562999999999998*_pt300 + 0.027812*_pt294 - 0.0020590000000000001*_pt292 - 0.016725*_pt293 + _pt290*_pt303 - _pt280*_pt304;
+    const kg_vd _pt309 = _pt282 - 0.38*_pt290;
+    const kg_vd _pt310 = _pt253 + 0.38*_pt280;
+    const kg_vd _pt311 = _pt280*c_q17 - _pt281*s_q17;
+    const kg_vd _pt312 = _pt280*s_q17 + _pt281*c_q17;
+    const kg_vd _pt313 = _pt309*c_q17 - _pt283*s_q17;
+    const kg_vd _pt314 = _pt283*c_q17 + _pt309*s_q17;
+    const kg_vd _pt315 = _pt295 - 0.38*_pt293;
+    const kg_vd _pt316 = _pt266 + 0.38*_pt292;
+    const kg_vd _pt317 = _pt292*c_q17 - _pt294*s_q17;
+    const kg_vd _pt318 = _pt292*s_q17 + _pt294*c_q17;
+    const kg_vd _pt319 = _pt315*c_q17 - _pt296*s_q17;
+    const kg_vd _pt320 = _pt296*c_q17 + _pt315*s_q17;
+    const kg_vd _pt321 = _pt288*c_q17 - _pt289*s_q17;
+    const kg_vd _pt322 = _pt288*s_q17 + _pt289*c_q17;
+    const kg_vd _pt323 = _pt290 + qd16;
+    const kg_vd _pt324 = _pt291 + qd_r16;
+    const kg_vd _pt325 = _pt317 - _pt312*qd_r16;
+    const kg_vd _pt326 = _pt293 + qdd_r16;
+    const kg_vd _pt327 = _pt318 + _pt311*qd_r16;
+    const kg_vd _pt328 = _pt319 - _pt314*qd_r16;
+    const kg_vd _pt329 = _pt320 + _pt313*qd_r16;
+    const kg_vd _pt330 = _pt313 + 0.023309999999999997*_pt312 - 0.12063000000000001*_pt323;
+    const kg_vd _pt331 = _pt310 + 0.12063000000000001*_pt311 + 0.0152*_pt312;
+    const kg_vd _pt332 = _pt314 - 0.023309999999999997*_pt311 - 0.0152*_pt323;
+    const kg_vd _pt333 = 3.6366800000000001*_pt328 + 0.084771010799999994*_pt327 - 0.43869270840000007*_pt326 + 3.6366800000000001*_pt324*_pt332 - 3.6366800000000001*_pt322*_pt331;
+    const kg_vd _pt334 = 3.6366800000000001*_pt316 + 0.43869270840000007*_pt325 + 0.055277536000000002*_pt327 + 3.6366800000000001*_pt322*_pt330 - 3.6366800000000001*_pt321*_pt332;
+    const kg_vd _pt335 = 3.6366800000000001*_pt329 - 0.084771010799999994*_pt325 - 0.055277536000000002*_pt326 + 3.6366800000000001*_pt321*_pt331 - 3.6366800000000001*_pt324*_pt330;
+    const kg_vd _pt336 = 0.0028805000000000011*_pt321 + 2.9e-5*_pt324 + 0.000166*_pt322;
+    const kg_vd _pt337 = 2.9e-5*_pt321 + 0.0088594999999999993*_pt324 - 0.001305*_pt322;
+    const kg_vd _pt338 = 0.0264555*_pt322 + 0.000166*_pt321 - 0.001305*_pt324;
+    const kg_vd _pt339 = 0.12063000000000001*_pt334 + 0.035314999999999999*_pt325 - 0.023309999999999997*_pt335 - 2.9e-5*_pt326 - 0.000166*_pt327 + _pt312*_pt337 - _pt323*_pt338;
+    const kg_vd _pt340 = 0.029336000000000001*_pt326 + 0.001305*_pt327 - 2.9e-5*_pt325 - 0.12063000000000001*_pt333 - 0.0152*_pt335 + _pt311*_pt338 - _pt312*_pt336;
+    const kg_vd _pt341 = 0.023309999999999997*_pt333 + 0.01174*_pt327 + 0.001305*_pt326 + 0.0152*_pt334 - 0.000166*_pt325 + _pt323*_pt336 - _pt311*_pt337;
+    const kg_vd _pt342 = _pt313 - 0.32500000000000007*_pt323;
+    const kg_vd _pt343 = _pt310 + 0.32500000000000007*_pt311;
+    const kg_vd _pt344 = _pt311*c_q18 - _pt312*s_q18;
+    const kg_vd _pt345 = _pt311*s_q18 + _pt312*c_q18;
+    const kg_vd _pt346 = _pt342*c_q18 - _pt314*s_q18;
+    const kg_vd _pt347 = _pt314*c_q18 + _pt342*s_q18;
+    const kg_vd _pt348 = _pt328 - 0.32500000000000007*_pt326;
+    const kg_vd _pt349 = _pt316 + 0.32500000000000007*_pt325;
+    const kg_vd _pt350 = _pt325*c_q18 - _pt327*s_q18;
+    const kg_vd _pt351 = _pt325*s_q18 + _pt327*c_q18;
+    const kg_vd _pt352 = _pt348*c_q18 - _pt329*s_q18;
+    const kg_vd _pt353 = _pt329*c_q18 + _pt348*s_q18;
+    const kg_vd _pt354 = _pt321*c_q18 - _pt322*s_q18;
+    const kg_vd _pt355 = _pt321*s_q18 + _pt322*c_q18;
+    const kg_vd _pt356 = _pt323 + qd17;
+    const kg_vd _pt357 = _pt324 + qd_r17;
+    const kg_vd _pt358 = _pt350 - _pt345*qd_r17;
+    const kg_vd _pt359 = _pt326 + qdd_r17;
+    const kg_vd _pt360 = _pt351 + _pt344*qd_r17;
+    const kg_vd _pt361 = _pt352 - _pt347*qd_r17;
+    const kg_vd _pt362 = _pt353 + _pt346*qd_r17;
+    const kg_vd _pt363 = _pt346 + 0.052710000000000035*_pt356 + 0.047079999999999997*_pt345;
+    const kg_vd _pt364 = _pt343 - 0.052710000000000035*_pt344 - 0.01106*_pt345;
+    const kg_vd _pt365 = _pt347 + 0.01106*_pt356 - 0.047079999999999997*_pt344;
+    const kg_vd _pt366 = 1.2443299999999999*_pt361 + 0.058583056399999993*_pt360 + 0.06558863430000004*_pt359 + 1.2443299999999999*_pt357*_pt365 - 1.2443299999999999*_pt355*_pt364;
+    const kg_vd _pt367 = 1.2443299999999999*_pt349 - 0.06558863430000004*_pt358 - 0.0137622898*_pt360 + 1.2443299999999999*_pt355*_pt363 - 1.2443299999999999*_pt354*_pt365;
+    const kg_vd _pt368 = 1.2443299999999999*_pt362 + 0.0137622898*_pt359 - 0.058583056399999993*_pt358 + 1.2443299999999999*_pt354*_pt364 - 1.2443299999999999*_pt357*_pt363;
+    const kg_vd _pt369 = 0.00097349999999999954*_pt354 + 0.00052599999999999999*_pt355 - 0.00068599999999999998*_pt357;
+    const kg_vd _pt370 = 0.0026329999999999999*_pt355 + 0.0029345000000000005*_pt357 - 0.00068599999999999998*_pt354;
+    const kg_vd _pt371 = 0.0026329999999999999*_pt357 + 0.00052599999999999999*_pt354 + 0.0085525000000000002*_pt355;
+    const kg_vd _pt372 = 0.00068599999999999998*_pt359 + 0.011487000000000001*_pt358 - 0.052710000000000035*_pt367 - 0.00052599999999999999*_pt360 - 0.047079999999999997*_pt368 + _pt345*_pt370 - _pt356*_pt371;
+    const kg_vd _pt373 = 0.052710000000000035*_pt366 + 0.00068599999999999998*_pt358 + 0.01106*_pt368 + 0.0095259999999999997*_pt359 - 0.0026329999999999999*_pt360 + _pt344*_pt371 - _pt345*_pt369;
+    const kg_vd _pt374 = 0.003908*_pt360 + 0.047079999999999997*_pt366 - 0.0026329999999999999*_pt359 - 0.01106*_pt367 - 0.00052599999999999999*_pt358 + _pt356*_pt369 - _pt344*_pt370;
+    const kg_vd _pt375 = _pt345*s_q19 + _pt356*c_q19;
+    const kg_vd _pt376 = _pt345*c_q19 - _pt356*s_q19;
+    const kg_vd _pt377 = _pt343*c_q19 + _pt347*s_q19;
+    const kg_vd _pt378 = _pt347*c_q19 - _pt343*s_q19;
+    const kg_vd _pt379 = _pt359*c_q19 + _pt360*s_q19;
+    const kg_vd _pt380 = _pt360*c_q19 - _pt359*s_q19;
+    const kg_vd _pt381 = _pt349*c_q19 + _pt362*s_q19;
+    const kg_vd _pt382 = _pt362*c_q19 - _pt349*s_q19;
+    const kg_vd _pt383 = _pt355*s_q19 + _pt357*c_q19;
+    const kg_vd _pt384 = _pt355*c_q19 - _pt357*s_q19;
+    const kg_vd _pt385 = _pt344 + qd18;
+    const kg_vd _pt386 = _pt354 + qd_r18;
+    const kg_vd _pt387 = _pt358 + qdd_r18;
+    const kg_vd _pt388 = _pt379 + _pt376*qd_r18;
+    const kg_vd _pt389 = _pt380 - _pt375*qd_r18;
+    const kg_vd _pt390 = _pt381 + _pt378*qd_r18;
+    const kg_vd _pt391 = _pt382 - _pt377*qd_r18;
+    const kg_vd _pt392 = _pt346 + 0.00018881588213665035*_pt376 - 0.060879236368622136*_pt375;
+    const kg_vd _pt393 = _pt377 + 0.060879236368622136*_pt385 - 0.020739934001009614*_pt376;
+    const kg_vd _pt394 = _pt378 + 0.020739934001009614*_pt375 - 0.00018881588213665035*_pt385;
+    const kg_vd _pt395 = 1.6045700000000001*_pt361 + 0.00030296830000000506*_pt389 - 0.097684996300000024*_pt388 + 1.6045700000000001*_pt383*_pt394 - 1.6045700000000001*_pt384*_pt393;
+    const kg_vd _pt396 = 1.6045700000000001*_pt390 + 0.097684996300000024*_pt387 - 0.033278675899999998*_pt389 + 1.6045700000000001*_pt384*_pt392 - 1.6045700000000001*_pt386*_pt394;
+    const kg_vd _pt397 = 1.6045700000000001*_pt391 + 0.033278675899999998*_pt388 - 0.00030296830000000506*_pt387 + 1.6045700000000001*_pt386*_pt393 - 1.6045700000000001*_pt383*_pt392;
+    const kg_vd _pt398 = 0.0039433284242260105*_pt386 + 0.0010313745966301316*_pt384 - 1.5960594125398079e-5*_pt383;
+    const kg_vd _pt399 = 0.0012050003587501757*_pt383 + 1.6912370549100379e-5*_pt384 - 1.5960594125398079e-5*_pt386;
+    const kg_vd _pt400 = 1.6912370549100379e-5*_pt383 + 0.0027544046464013225*_pt384 + 0.0010313745966301316*_pt386;
+    const kg_vd _pt401 = 0.060879236368622136*_pt396 + 1.5960594125398079e-5*_pt388 + 0.0039594050051514982*_pt387 - 0.00018881588213665035*_pt397 - 0.0010313745966301316*_pt389 + _pt376*_pt399 - _pt375*_pt400;
+    const kg_vd _pt402 = 1.5960594125398079e-5*_pt387 + 0.006697733070627333*_pt388 + 0.020739934001009614*_pt397 - 0.060879236368622136*_pt395 - 1.6912370549100379e-5*_pt389 + _pt385*_pt400 - _pt376*_pt398;
+    const kg_vd _pt403 = 0.00018881588213665035*_pt395 + 0.0051483287829761862*_pt389 - 1.6912370549100379e-5*_pt388 - 0.0010313745966301316*_pt387 - 0.020739934001009614*_pt396 + _pt375*_pt398 - _pt385*_pt399;
+    const kg_vd _pt404 = qd1 + 0.0722*qd5;
+    const kg_vd _pt405 = qd2 - 0.0722*qd4;
+    const kg_vd _pt406 = c_q20*qd4 + qd5*s_q20;
+    const kg_vd _pt407 = c_q20*qd5 - qd4*s_q20;
+    const kg_vd _pt408 = _pt404*c_q20 + _pt405*s_q20;
+    const kg_vd _pt409 = _pt405*c_q20 - _pt404*s_q20;
+    const kg_vd _pt410 = _pt15 + 0.0722*_pt13;
+    const kg_vd _pt411 = _pt16 - 0.0722*_pt12;
+    const kg_vd _pt412 = _pt12*c_q20 + _pt13*s_q20;
+    const kg_vd _pt413 = _pt13*c_q20 - _pt12*s_q20;
+    const kg_vd _pt414 = _pt410*c_q20 + _pt411*s_q20;
+    const kg_vd _pt415 = _pt411*c_q20 - _pt410*s_q20;
+    const kg_vd _pt416 = c_q20*qd_r4 + qd_r5*s_q20;
+    const kg_vd _pt417 = c_q20*qd_r5 - qd_r4*s_q20;
+    const kg_vd _pt418 = qd19 + qd6;
+    const kg_vd _pt419 = qd_r19 + qd_r6;
+    const kg_vd _pt420 = _pt412 + _pt407*qd_r19;
+    const kg_vd _pt421 = _pt413 - _pt406*qd_r19;
+    const kg_vd _pt422 = _pt14 + qdd_r19;
+    const kg_vd _pt423 = _pt414 + _pt409*qd_r19;
+    const kg_vd _pt424 = _pt415 - _pt408*qd_r19;
+    const kg_vd _pt425 = _pt408 + 1.0000000000000001e-5*_pt418 - 0.013060000000000002*_pt407;
+    const kg_vd _pt426 = _pt409 + 0.013060000000000002*_pt406 + 0.00012999999999999999*_pt418;
+    const kg_vd _pt427 = qd3 - 0.00012999999999999999*_pt407 - 1.0000000000000001e-5*_pt406;
+    const kg_vd _pt428 = 3.02433*_pt423 + 3.0243300000000002e-5*_pt422 - 0.039497749800000006*_pt421 + 3.02433*_pt417*_pt427 - 3.02433*_pt419*_pt426;
+    const kg_vd _pt429 = 3.02433*_pt424 + 0.00039316289999999996*_pt422 + 0.039497749800000006*_pt420 + 3.02433*_pt419*_pt425 - 3.02433*_pt416*_pt427;
+    const kg_vd _pt430 = 3.02433*_pt17 - 3.0243300000000002e-5*_pt420 - 0.00039316289999999996*_pt421 + 3.02433*_pt416*_pt426 - 3.02433*_pt417*_pt425;
+    const kg_vd _pt431 = 4.8000000000000001e-5*_pt419 + 0.0020975*_pt416 - 9.9999999999999995e-7*_pt417;
+    const kg_vd _pt432 = 9.9999999999999995e-7*_pt419 + 0.0053995000000000002*_pt417 - 9.9999999999999995e-7*_pt416;
+    const kg_vd _pt433 = 4.8000000000000001e-5*_pt416 + 9.9999999999999995e-7*_pt417 + 0.0021944999999999998*_pt419;
+    const kg_vd _pt434 = 0.013060000000000002*_pt429 + 0.0075940000000000001*_pt420 + 9.9999999999999995e-7*_pt421 - 4.8000000000000001e-5*_pt422 - 1.0000000000000001e-5*_pt430 + _pt418*_pt432 - _pt407*_pt433;
+    const kg_vd _pt435 = 9.9999999999999995e-7*_pt420 + 0.0042919999999999998*_pt421 - 0.013060000000000002*_pt428 - 9.9999999999999995e-7*_pt422 - 0.00012999999999999999*_pt430 + _pt406*_pt433 - _pt418*_pt431;
+    const kg_vd _pt436 = 0.0074970000000000002*_pt422 + 0.00012999999999999999*_pt429 + 1.0000000000000001e-5*_pt428 - 4.8000000000000001e-5*_pt420 - 9.9999999999999995e-7*_pt421 + _pt407*_pt431 - _pt406*_pt432;
+    const kg_vd _pt437 = _pt406*c_q21 - _pt418*s_q21;
+    const kg_vd _pt438 = _pt406*s_q21 + _pt418*c_q21;
+    const kg_vd _pt439 = _pt408*c_q21 - qd3*s_q21;
+    const kg_vd _pt440 = _pt408*s_q21 + c_q21*qd3;
+    const kg_vd _pt441 = _pt420*c_q21 - _pt422*s_q21;
+    const kg_vd _pt442 = _pt420*s_q21 + _pt422*c_q21;
+    const kg_vd _pt443 = _pt423*c_q21 - _pt17*s_q21;
+    const kg_vd _pt444 = _pt17*c_q21 + _pt423*s_q21;
+    const kg_vd _pt445 = _pt416*c_q21 - _pt419*s_q21;
+    const kg_vd _pt446 = _pt416*s_q21 + _pt419*c_q21;
+    const kg_vd _pt447 = _pt407 + qd20;
+    const kg_vd _pt448 = _pt417 + qd_r20;
+    const kg_vd _pt449 = _pt441 - _pt438*qd_r20;
+    const kg_vd _pt450 = _pt421 + qdd_r20;
+    const kg_vd _pt451 = _pt442 + _pt437*qd_r20;
+    const kg_vd _pt452 = _pt443 - _pt440*qd_r20;
+    const kg_vd _pt453 = _pt444 + _pt439*qd_r20;
+    const kg_vd _pt454 = _pt439 + 0.00052969817956721222*_pt438 + 0.16381110508988837*_pt447;
+    const kg_vd _pt455 = _pt409 - 0.04545603678450761*_pt438 - 0.16381110508988837*_pt437;
+    const kg_vd _pt456 = _pt440 + 0.04545603678450761*_pt447 - 0.00052969817956721222*_pt437;
+    const kg_vd _pt457 = 17.560110000000002*_pt452 + 2.8765410246*_pt450 + 0.0093015582999999999*_pt451 + 17.560110000000002*_pt448*_pt456 - 17.560110000000002*_pt446*_pt455;
+    const kg_vd _pt458 = 17.560110000000002*_pt424 - 2.8765410246*_pt449 - 0.7982130061*_pt451 + 17.560110000000002*_pt446*_pt454 - 17.560110000000002*_pt445*_pt456;
+    const kg_vd _pt459 = 17.560110000000002*_pt453 + 0.7982130061*_pt450 - 0.0093015582999999999*_pt449 + 17.560110000000002*_pt445*_pt455 - 17.560110000000002*_pt448*_pt454;
+    const kg_vd _pt460 = 0.077858743440456971*_pt445 - 0.00063849805800504211*_pt448 - 0.012277314603183178*_pt446;
+    const kg_vd _pt461 = 0.20363600280740034*_pt448 - 0.00063849805800504211*_pt445 - 7.4547988569764082e-6*_pt446;
+    const kg_vd _pt462 = 0.17020767741483024*_pt446 - 0.012277314603183178*_pt445 - 7.4547988569764082e-6*_pt448;
+    const kg_vd _pt463 = 0.00063849805800504211*_pt450 + 0.37384368022223058*_pt449 + 0.012277314603183178*_pt451 - 0.00052969817956721222*_pt459 - 0.16381110508988837*_pt458 + _pt438*_pt461 - _pt447*_pt462;
+    const kg_vd _pt464 = 0.00063849805800504211*_pt449 + 0.04545603678450761*_pt459 + 7.4547988569764082e-6*_pt451 + 0.24806642085528721*_pt450 + 0.16381110508988837*_pt457 + _pt437*_pt462 - _pt438*_pt460;
+    const kg_vd _pt465 = 0.28149474624785731*_pt451 + 0.012277314603183178*_pt449 + 0.00052969817956721222*_pt457 + 7.4547988569764082e-6*_pt450 - 0.04545603678450761*_pt458 + _pt447*_pt460 - _pt437*_pt461;
+    const kg_vd _t9 = _pt439 + 0.23200000000000003*_pt447;
+    const kg_vd _pt466 = _t9 - 0.1575*_pt438;
+    const kg_vd _pt467 = _pt409 - 0.23200000000000003*_pt437;
+    const kg_vd _pt468 = _pt440 + 0.1575*_pt437;
+    const kg_vd _pt469 = _pt437*c_q22 + _pt447*s_q22;
+    const kg_vd _pt470 = _pt447*c_q22 - _pt437*s_q22;
+    const kg_vd _pt471 = _pt466*c_q22 + _pt467*s_q22;
+    const kg_vd _pt472 = _pt467*c_q22 - _pt466*s_q22;
+    const kg_vd _t10 = _pt452 + 0.23200000000000003*_pt450;
+    const kg_vd _pt473 = _t10 - 0.1575*_pt451;
+    const kg_vd _pt474 = _pt424 - 0.23200000000000003*_pt449;
+    const kg_vd _pt475 = _pt453 + 0.1575*_pt449;
+    const kg_vd _pt476 = _pt449*c_q22 + _pt450*s_q22;
+    const kg_vd _pt477 = _pt450*c_q22 - _pt449*s_q22;
+    const kg_vd _pt478 = _pt473*c_q22 + _pt474*s_q22;
+    const kg_vd _pt479 = _pt474*c_q22 - _pt473*s_q22;
+    const kg_vd _pt480 = _pt445*c_q22 + _pt448*s_q22;
+    const kg_vd _pt481 = _pt448*c_q22 - _pt445*s_q22;
+    const kg_vd _pt482 = _pt438 + qd21;
+    const kg_vd _pt483 = _pt446 + qd_r21;
+    const kg_vd _pt484 = _pt476 + _pt470*qd_r21;
+    const kg_vd _pt485 = _pt477 - _pt469*qd_r21;
+    const kg_vd _pt486 = _pt451 + qdd_r21;
+    const kg_vd _pt487 = _pt478 + _pt472*qd_r21;
+    const kg_vd _pt488 = _pt479 - _pt471*qd_r21;
+    const kg_vd _pt489 = _pt471 + 0.048119999999999996*_pt470 - 0.09130000000000002*_pt482;
+    const kg_vd _pt490 = _pt472 - 0.01346*_pt482 - 0.048119999999999996*_pt469;
+    const kg_vd _pt491 = _pt468 + 0.01346*_pt470 + 0.09130000000000002*_pt469;
+    const kg_vd _pt492 = 1.42896*_pt487 + 0.068761555199999995*_pt485 - 0.13046404800000003*_pt486 + 1.42896*_pt481*_pt491 - 1.42896*_pt483*_pt490;
+    const kg_vd _pt493 = 1.42896*_pt488 - 0.0192338016*_pt486 - 0.068761555199999995*_pt484 + 1.42896*_pt483*_pt489 - 1.42896*_pt480*_pt491;
+    const kg_vd _pt494 = 1.42896*_pt475 + 0.0192338016*_pt485 + 0.13046404800000003*_pt484 + 1.42896*_pt480*_pt490 - 1.42896*_pt481*_pt489;
+    const kg_vd _pt495 = 0.00097199999999999977*_pt480 + 0.00073099999999999999*_pt481 - 7.9999999999999996e-6*_pt483;
+    const kg_vd _pt496 = 0.0048500000000000001*_pt481 + 0.00073099999999999999*_pt480 + 6.0000000000000002e-5*_pt483;
+    const kg_vd _pt497 = 0.00070100000000000023*_pt483 + 6.0000000000000002e-5*_pt481 - 7.9999999999999996e-6*_pt480;
+    const kg_vd _pt498 = 0.0055510000000000004*_pt484 + 0.09130000000000002*_pt494 + 7.9999999999999996e-6*_pt486 - 0.048119999999999996*_pt493 - 0.00073099999999999999*_pt485 + _pt482*_pt496 - _pt470*_pt497;
+    const kg_vd _pt499 = 0.01346*_pt494 + 0.048119999999999996*_pt492 + 0.001673*_pt485 - 0.00073099999999999999*_pt484 - 6.0000000000000002e-5*_pt486 + _pt469*_pt497 - _pt482*_pt495;
+    const kg_vd _pt500 = 7.9999999999999996e-6*_pt484 + 0.0058219999999999999*_pt486 - 0.01346*_pt493 - 0.09130000000000002*_pt492 - 6.0000000000000002e-5*_pt485 + _pt470*_pt495 - _pt469*_pt496;
+    const kg_vd _pt501 = _pt471 + 0.046729999999999994*_pt470 - 0.13650000000000004*_pt482;
+    const kg_vd _pt502 = _pt472 + 0.0049300000000000004*_pt482 - 0.046729999999999994*_pt469;
+    const kg_vd _pt503 = _pt468 + 0.13650000000000004*_pt469 - 0.0049300000000000004*_pt470;
+    const kg_vd _pt504 = _pt470*c_q23 + _pt482*s_q23;
+    const kg_vd _pt505 = _pt482*c_q23 - _pt470*s_q23;
+    const kg_vd _pt506 = _pt502*c_q23 + _pt503*s_q23;
+    const kg_vd _pt507 = _pt503*c_q23 - _pt502*s_q23;
+    const kg_vd _pt508 = _pt487 + 0.046729999999999994*_pt485 - 0.13650000000000004*_pt486;
+    const kg_vd _pt509 = _pt488 + 0.0049300000000000004*_pt486 - 0.046729999999999994*_pt484;
+    const kg_vd _pt510 = _pt475 + 0.13650000000000004*_pt484 - 0.0049300000000000004*_pt485;
+    const kg_vd _pt511 = _pt485*c_q23 + _pt486*s_q23;
+    const kg_vd _pt512 = _pt486*c_q23 - _pt485*s_q23;
+    const kg_vd _pt513 = _pt509*c_q23 + _pt510*s_q23;
+    const kg_vd _pt514 = _pt510*c_q23 - _pt509*s_q23;
+    const kg_vd _pt515 = _pt481*c_q23 + _pt483*s_q23;
+    const kg_vd _pt516 = _pt483*c_q23 - _pt481*s_q23;
+    const kg_vd _pt517 = _pt469 + qd22;
+    const kg_vd _pt518 = _pt480 + qd_r22;
+    const kg_vd _pt519 = _pt484 + qdd_r22;
+    const kg_vd _pt520 = _pt511 + _pt505*qd_r22;
+    const kg_vd _pt521 = _pt512 - _pt504*qd_r22;
+    const kg_vd _pt522 = _pt513 + _pt507*qd_r22;
+    const kg_vd _pt523 = _pt514 - _pt506*qd_r22;
+    const kg_vd _pt524 = _pt501 - 0.00048999999999999044*_pt505 - 0.052090000000000025*_pt504;
+    const kg_vd _pt525 = _pt506 + 0.052090000000000025*_pt517 + 0.026069999999999999*_pt505;
+    const kg_vd _pt526 = _pt507 + 0.00048999999999999044*_pt517 - 0.026069999999999999*_pt504;
+    const kg_vd _pt527 = 1.6772899999999999*_pt508 - 0.00082187209999998394*_pt521 - 0.087370036100000039*_pt520 + 1.6772899999999999*_pt515*_pt526 - 1.6772899999999999*_pt516*_pt525;
+    const kg_vd _pt528 = 1.6772899999999999*_pt522 + 0.087370036100000039*_pt519 + 0.043726950299999998*_pt521 + 1.6772899999999999*_pt516*_pt524 - 1.6772899999999999*_pt518*_pt526;
+    const kg_vd _pt529 = 1.6772899999999999*_pt523 + 0.00082187209999998394*_pt519 - 0.043726950299999998*_pt520 + 1.6772899999999999*_pt518*_pt525 - 1.6772899999999999*_pt515*_pt524;
+    const kg_vd _pt530 = 1.4e-5*_pt515 + 0.0023185*_pt518 - 0.0021419999999999998*_pt516;
+    const kg_vd _pt531 = 0.0014695000000000001*_pt515 + 1.4e-5*_pt518 - 3.0000000000000001e-5*_pt516;
+    const kg_vd _pt532 = 0.0056175000000000003*_pt516 - 0.0021419999999999998*_pt518 - 3.0000000000000001e-5*_pt515;
+    const kg_vd _pt533 = 0.00048999999999999044*_pt529 + 0.052090000000000025*_pt528 + 0.0021419999999999998*_pt521 + 0.0070870000000000004*_pt519 - 1.4e-5*_pt520 + _pt505*_pt531 - _pt504*_pt532;
+    const kg_vd _pt534 = 0.0079360000000000003*_pt520 + 3.0000000000000001e-5*_pt521 - 0.052090000000000025*_pt527 - 0.026069999999999999*_pt529 - 1.4e-5*_pt519 + _pt517*_pt532 - _pt505*_pt530;
+    const kg_vd _pt535 = 0.0021419999999999998*_pt519 + 0.026069999999999999*_pt528 + 0.0037880000000000001*_pt521 + 3.0000000000000001e-5*_pt520 - 0.00048999999999999044*_pt527 + _pt504*_pt530 - _pt517*_pt531;
+    const kg_vd _pt536 = _pt504*s_q24 + _pt517*c_q24;
+    const kg_vd _pt537 = _pt504*c_q24 - _pt517*s_q24;
+    const kg_vd _pt538 = _pt501*c_q24 + _pt506*s_q24;
+    const kg_vd _pt539 = _pt506*c_q24 - _pt501*s_q24;
+    const kg_vd _pt540 = _pt519*c_q24 + _pt520*s_q24;
+    const kg_vd _pt541 = _pt520*c_q24 - _pt519*s_q24;
+    const kg_vd _pt542 = _pt508*c_q24 + _pt522*s_q24;
+    const kg_vd _pt543 = _pt522*c_q24 - _pt508*s_q24;
+    const kg_vd _pt544 = _pt515*s_q24 + _pt518*c_q24;
+    const kg_vd _pt545 = _pt515*c_q24 - _pt518*s_q24;
+    const kg_vd _pt546 = _pt505 + qd23;
+    const kg_vd _pt547 = _pt516 + qd_r23;
+    const kg_vd _pt548 = _pt540 + _pt537*qd_r23;
+    const kg_vd _pt549 = _pt541 - _pt536*qd_r23;
+    const kg_vd _pt550 = _pt521 + qdd_r23;
+    const kg_vd _pt551 = _pt542 + _pt539*qd_r23;
+    const kg_vd _pt552 = _pt543 - _pt538*qd_r23;
+    const kg_vd _pt553 = _pt538 - 0.014280000000000015*_pt546 - 0.22291*_pt537;
+    const kg_vd _pt554 = _pt539 + 0.0084100000000000008*_pt546 + 0.22291*_pt536;
+    const kg_vd _pt555 = _pt507 + 0.014280000000000015*_pt536 - 0.0084100000000000008*_pt537;
+    const kg_vd _pt556 = 1.4702900000000001*_pt551 - 0.32774234390000002*_pt549 - 0.020995741200000023*_pt550 + 1.4702900000000001*_pt545*_pt555 - 1.4702900000000001*_pt547*_pt554;
+    const kg_vd _pt557 = 1.4702900000000001*_pt552 + 0.32774234390000002*_pt548 + 0.012365138900000002*_pt550 + 1.4702900000000001*_pt547*_pt553 - 1.4702900000000001*_pt544*_pt555;
+    const kg_vd _pt558 = 1.4702900000000001*_pt523 + 0.020995741200000023*_pt548 - 0.012365138900000002*_pt549 + 1.4702900000000001*_pt544*_pt554 - 1.4702900000000001*_pt545*_pt553;
+    const kg_vd _pt559 = 0.0012755000000000002*_pt544 + 0.00049600000000000002*_pt547 - 0.00015300000000000001*_pt545;
+    const kg_vd _pt560 = 0.00060899999999999995*_pt547 + 0.0012675*_pt545 - 0.00015300000000000001*_pt544;
+    const kg_vd _pt561 = 0.00060899999999999995*_pt545 + 0.00049600000000000002*_pt544 + 0.0030644999999999999*_pt547;
+    const kg_vd _pt562 = 0.014280000000000015*_pt558 + 0.22291*_pt557 + 0.0043319999999999999*_pt548 + 0.00015300000000000001*_pt549 - 0.00049600000000000002*_pt550 + _pt546*_pt560 - _pt537*_pt561;
+    const kg_vd _pt563 = 0.0043400000000000001*_pt549 + 0.00015300000000000001*_pt548 - 0.0084100000000000008*_pt558 - 0.00060899999999999995*_pt550 - 0.22291*_pt556 + _pt536*_pt561 - _pt546*_pt559;
+    const kg_vd _pt564 = 0.0084100000000000008*_pt557 + 0.0025430000000000001*_pt550 - 0.014280000000000015*_pt556 - 0.00060899999999999995*_pt549 - 0.00049600000000000002*_pt548 + _pt537*_pt559 - _pt536*_pt560;
+    const kg_vd _pt565 = _pt538 - 0.27300000000000002*_pt537;
+    const kg_vd _pt566 = _pt539 + 0.27300000000000002*_pt536 + 0.02*_pt546;
+    const kg_vd _pt567 = _pt507 - 0.02*_pt537;
+    const kg_vd _pt568 = _pt536*c_q25 - _pt546*s_q25;
+    const kg_vd _pt569 = _pt536*s_q25 + _pt546*c_q25;
+    const kg_vd _pt570 = _pt565*c_q25 - _pt567*s_q25;
+    const kg_vd _pt571 = _pt565*s_q25 + _pt567*c_q25;
+    const kg_vd _pt572 = _pt551 - 0.27300000000000002*_pt549;
+    const kg_vd _pt573 = _pt552 + 0.27300000000000002*_pt548 + 0.02*_pt550;
+    const kg_vd _pt574 = _pt523 - 0.02*_pt549;
+    const kg_vd _pt575 = _pt548*c_q25 - _pt550*s_q25;
+    const kg_vd _pt576 = _pt548*s_q25 + _pt550*c_q25;
+    const kg_vd _pt577 = _pt572*c_q25 - _pt574*s_q25;
+    const kg_vd _pt578 = _pt572*s_q25 + _pt574*c_q25;
+    const kg_vd _pt579 = _pt544*c_q25 - _pt547*s_q25;
+    const kg_vd _pt580 = _pt544*s_q25 + _pt547*c_q25;
+    const kg_vd _pt581 = _pt537 + qd24;
+    const kg_vd _pt582 = _pt545 + qd_r24;
+    const kg_vd _pt583 = _pt575 - _pt569*qd_r24;
+    const kg_vd _pt584 = _pt549 + qdd_r24;
+    const kg_vd _pt585 = _pt576 + _pt568*qd_r24;
+    const kg_vd _pt586 = _pt577 - _pt571*qd_r24;
+    const kg_vd _pt587 = _pt578 + _pt570*qd_r24;
+    const kg_vd _pt588 = _pt570 + 0.021069999999999978*_pt569 - 0.026120000000000004*_pt581;
+    const kg_vd _pt589 = _pt566 + 0.026120000000000004*_pt568 - 0.0065500000000000003*_pt569;
+    const kg_vd _pt590 = _pt571 + 0.0065500000000000003*_pt581 - 0.021069999999999978*_pt568;
+    const kg_vd _pt591 = 1.10216*_pt586 + 0.023222511199999976*_pt585 - 0.028788419200000006*_pt584 + 1.10216*_pt582*_pt590 - 1.10216*_pt580*_pt589;
+    const kg_vd _pt592 = 1.10216*_pt573 + 0.028788419200000006*_pt583 - 0.0072191480000000005*_pt585 + 1.10216*_pt580*_pt588 - 1.10216*_pt579*_pt590;
+    const kg_vd _pt593 = 1.10216*_pt587 + 0.0072191480000000005*_pt584 - 0.023222511199999976*_pt583 + 1.10216*_pt579*_pt589 - 1.10216*_pt582*_pt588;
+    const kg_vd _pt594 = 0.00065800000000000016*_pt579 + 0.000101*_pt582 - 0.00028800000000000001*_pt580;
+    const kg_vd _pt595 = 0.00045699999999999994*_pt582 + 0.00039300000000000001*_pt580 + 0.000101*_pt579;
+    const kg_vd _pt596 = 0.00039300000000000001*_pt582 + 0.0017599999999999998*_pt580 - 0.00028800000000000001*_pt579;
+    const kg_vd _pt597 = 0.026120000000000004*_pt592 + 0.0022169999999999998*_pt583 + 0.00028800000000000001*_pt585 - 0.021069999999999978*_pt593 - 0.000101*_pt584 + _pt569*_pt595 - _pt581*_pt596;
+    const kg_vd _pt598 = 0.0065500000000000003*_pt593 + 0.002418*_pt584 - 0.026120000000000004*_pt591 - 0.00039300000000000001*_pt585 - 0.000101*_pt583 + _pt568*_pt596 - _pt569*_pt594;
+    const kg_vd _pt599 = 0.021069999999999978*_pt591 + 0.0011150000000000001*_pt585 + 0.00028800000000000001*_pt583 - 0.0065500000000000003*_pt592 - 0.00039300000000000001*_pt584 + _pt581*_pt594 - _pt568*_pt595;
+    const kg_vd _pt600 = _pt570 - 0.26429999999999998*_pt581;
+    const kg_vd _pt601 = _pt566 + 0.26429999999999998*_pt568 - 0.02*_pt569;
+    const kg_vd _pt602 = _pt571 + 0.02*_pt581;
+    const kg_vd _pt603 = _pt568*c_q26 + _pt581*s_q26;
+    const kg_vd _pt604 = _pt581*c_q26 - _pt568*s_q26;
+    const kg_vd _pt605 = _pt600*c_q26 + _pt601*s_q26;
+    const kg_vd _pt606 = _pt601*c_q26 - _pt600*s_q26;
+    const kg_vd _pt607 = _pt586 - 0.26429999999999998*_pt584;
+    const kg_vd _pt608 = _pt573 + 0.26429999999999998*_pt583 - 0.02*_pt585;
+    const kg_vd _pt609 = _pt587 + 0.02*_pt584;
+    const kg_vd _pt610 = _pt583*c_q26 + _pt584*s_q26;
+    const kg_vd _pt611 = _pt584*c_q26 - _pt583*s_q26;
+    const kg_vd _pt612 = _pt607*c_q26 + _pt608*s_q26;
+    const kg_vd _pt613 = _pt608*c_q26 - _pt607*s_q26;
+    const kg_vd _pt614 = _pt579*c_q26 + _pt582*s_q26;
+    const kg_vd _pt615 = _pt582*c_q26 - _pt579*s_q26;
+    const kg_vd _pt616 = _pt569 + qd25;
+    const kg_vd _pt617 = _pt580 + qd_r25;
+    const kg_vd _pt618 = _pt610 + _pt604*qd_r25;
+    const kg_vd _pt619 = _pt611 - _pt603*qd_r25;
+    const kg_vd _pt620 = _pt585 + qdd_r25;
+    const kg_vd _pt621 = _pt612 + _pt606*qd_r25;
+    const kg_vd _pt622 = _pt613 - _pt605*qd_r25;
+    const kg_vd _pt623 = _pt605 + 0.079630000000000006*_pt604 - 0.0032599999999999851*_pt616;
+    const kg_vd _pt624 = _pt606 - 6.0000000000000157e-5*_pt616 - 0.079630000000000006*_pt603;
+    const kg_vd _pt625 = _pt602 + 0.0032599999999999851*_pt603 + 6.0000000000000157e-5*_pt604;
+    const kg_vd _pt626 = 1.7779199999999999*_pt621 + 0.14157576960000001*_pt619 - 0.0057960191999999734*_pt620 + 1.7779199999999999*_pt615*_pt625 - 1.7779199999999999*_pt617*_pt624;
+    const kg_vd _pt627 = 1.7779199999999999*_pt622 - 0.14157576960000001*_pt618 - 0.00010667520000000028*_pt620 + 1.7779199999999999*_pt617*_pt623 - 1.7779199999999999*_pt614*_pt625;
+    const kg_vd _pt628 = 1.7779199999999999*_pt609 + 0.0057960191999999734*_pt618 + 0.00010667520000000028*_pt619 + 1.7779199999999999*_pt614*_pt624 - 1.7779199999999999*_pt615*_pt623;
+    const kg_vd _pt629 = 1.0000000000000001e-5*_pt617 + 0.0015780000000000002*_pt614 + 1.2999999999999999e-5*_pt615;
+    const kg_vd _pt630 = 0.00070499999999999968*_pt615 + 1.2999999999999999e-5*_pt614 - 9.7e-5*_pt617;
+    const kg_vd _pt631 = 1.0000000000000001e-5*_pt614 + 0.0027900000000000002*_pt617 - 9.7e-5*_pt615;
+    const kg_vd _pt632 = 0.0032599999999999851*_pt628 + 0.0034949999999999998*_pt618 - 0.079630000000000006*_pt627 - 1.0000000000000001e-5*_pt620 - 1.2999999999999999e-5*_pt619 + _pt616*_pt630 - _pt604*_pt631;
+    const kg_vd _pt633 = 6.0000000000000157e-5*_pt628 + 0.0043680000000000004*_pt619 + 0.079630000000000006*_pt626 + 9.7e-5*_pt620 - 1.2999999999999999e-5*_pt618 + _pt603*_pt631 - _pt616*_pt629;
+    const kg_vd _pt634 = 9.7e-5*_pt619 + 0.0022829999999999999*_pt620 - 0.0032599999999999851*_pt626 - 6.0000000000000157e-5*_pt627 - 1.0000000000000001e-5*_pt618 + _pt604*_pt629 - _pt603*_pt630;
+    const kg_vd _pt635 = _pt604*c_q27 + _pt616*s_q27;
+    const kg_vd _pt636 = _pt616*c_q27 - _pt604*s_q27;
+    const kg_vd _pt637 = _pt602*s_q27 + _pt606*c_q27;
+    const kg_vd _pt638 = _pt602*c_q27 - _pt606*s_q27;
+    const kg_vd _pt639 = _pt619*c_q27 + _pt620*s_q27;
+    const kg_vd _pt640 = _pt620*c_q27 - _pt619*s_q27;
+    const kg_vd _pt641 = _pt609*s_q27 + _pt622*c_q27;
+    const kg_vd _pt642 = _pt609*c_q27 - _pt622*s_q27;
+    const kg_vd _pt643 = _pt615*c_q27 + _pt617*s_q27;
+    const kg_vd _pt644 = _pt617*c_q27 - _pt615*s_q27;
+    const kg_vd _pt645 = _pt603 + qd26;
+    const kg_vd _pt646 = _pt614 + qd_r26;
+    const kg_vd _pt647 = _pt618 + qdd_r26;
+    const kg_vd _pt648 = _pt639 + _pt636*qd_r26;
+    const kg_vd _pt649 = _pt640 - _pt635*qd_r26;
+    const kg_vd _pt650 = _pt641 + _pt638*qd_r26;
+    const kg_vd _pt651 = _pt642 - _pt637*qd_r26;
+    const kg_vd _pt652 = _pt605 + 0.0019700000000000273*_pt636 - 0.00059000000000000719*_pt635;
+    const kg_vd _pt653 = _pt637 + 0.00059000000000000719*_pt645 + 2.0000000000000052e-5*_pt636;
+    const kg_vd _pt654 = _pt638 - 0.0019700000000000273*_pt645 - 2.0000000000000052e-5*_pt635;
+    const kg_vd _pt655 = 0.30930999999999997*_pt621 + 0.00060934070000000839*_pt649 - 0.00018249290000000221*_pt648 + 0.30930999999999997*_pt643*_pt654 - 0.30930999999999997*_pt644*_pt653;
+    const kg_vd _pt656 = 0.30930999999999997*_pt650 + 0.00018249290000000221*_pt647 + 6.1862000000000157e-6*_pt649 + 0.30930999999999997*_pt644*_pt652 - 0.30930999999999997*_pt646*_pt654;
+    const kg_vd _pt657 = 0.30930999999999997*_pt651 - 6.1862000000000157e-6*_pt648 - 0.00060934070000000839*_pt647 + 0.30930999999999997*_pt646*_pt653 - 0.30930999999999997*_pt643*_pt652;
+    const kg_vd _pt658 = 9.4000000000000008e-5*_pt646;
+    const kg_vd _pt659 = 5.9999999999999995e-5*_pt643;
+    const kg_vd _pt660 = 4.7000000000000004e-5*_pt644;
+    const kg_vd _pt661 = 0.00059000000000000719*_pt656 + 0.000107*_pt647 - 0.0019700000000000273*_pt657 + _pt636*_pt659 - _pt635*_pt660;
+    const kg_vd _pt662 = 0.00014100000000000001*_pt648 - 0.00059000000000000719*_pt655 - 2.0000000000000052e-5*_pt657 + _pt645*_pt660 - _pt636*_pt658;
+    const kg_vd _pt663 = 0.0019700000000000273*_pt655 + 2.0000000000000052e-5*_pt656 + 0.000154*_pt649 + _pt635*_pt658 - _pt645*_pt659;
+    const kg_vd _pt664 = _pt645*c_q28 - _pt636*s_q28;
+    const kg_vd _pt665 = _pt636*c_q28 + _pt645*s_q28;
+    const kg_vd _pt666 = _pt605*c_q28 - _pt638*s_q28;
+    const kg_vd _pt667 = _pt605*s_q28 + _pt638*c_q28;
+    const kg_vd _pt668 = _pt647*c_q28 - _pt649*s_q28;
+    const kg_vd _pt669 = _pt647*s_q28 + _pt649*c_q28;
+    const kg_vd _pt670 = _pt621*c_q28 - _pt651*s_q28;
+    const kg_vd _pt671 = _pt621*s_q28 + _pt651*c_q28;
+    const kg_vd _pt672 = _pt646*c_q28 - _pt644*s_q28;
+    const kg_vd _pt673 = _pt644*c_q28 + _pt646*s_q28;
+    const kg_vd _pt674 = _pt635 + qd27;
+    const kg_vd _pt675 = _pt643 + qd_r27;
+    const kg_vd _pt676 = _pt668 - _pt665*qd_r27;
+    const kg_vd _pt677 = _pt648 + qdd_r27;
+    const kg_vd _pt678 = _pt669 + _pt664*qd_r27;
+    const kg_vd _pt679 = _pt670 - _pt667*qd_r27;
+    const kg_vd _pt680 = _pt671 + _pt666*qd_r27;
+    const kg_vd _pt681 = _pt666 - 0.0012079434439404291*_pt665 - 0.10198214728597205*_pt674;
+    const kg_vd _pt682 = _pt637 + 0.0018300317631484465*_pt665 + 0.10198214728597205*_pt664;
+    const kg_vd _pt683 = _pt667 + 0.0012079434439404291*_pt664 - 0.0018300317631484465*_pt674;
+    const kg_vd _pt684 = 1.5236210000000001*_pt679 - 0.15538214123000003*_pt677 - 0.0018404479979999606*_pt678 + 1.5236210000000001*_pt675*_pt683 - 1.5236210000000001*_pt673*_pt682;
+    const kg_vd _pt685 = 1.5236210000000001*_pt650 + 0.0027882748249999995*_pt678 + 0.15538214123000003*_pt676 + 1.5236210000000001*_pt673*_pt681 - 1.5236210000000001*_pt672*_pt683;
+    const kg_vd _pt686 = 1.5236210000000001*_pt680 + 0.0018404479979999606*_pt676 - 0.0027882748249999995*_pt677 + 1.5236210000000001*_pt672*_pt682 - 1.5236210000000001*_pt675*_pt681;
+    const kg_vd _pt687 = 7.0246244341667957e-5*_pt673 + 0.00081529278112348817*_pt672 - 0.00016115877276831299*_pt675;
+    const kg_vd _pt688 = 0.001248944051293746*_pt675 - 0.00016115877276831299*_pt672 - 0.0002305918909560316*_pt673;
+    const kg_vd _pt689 = 7.0246244341667957e-5*_pt672 + 0.0047089846936808329*_pt673 - 0.0002305918909560316*_pt675;
+    const kg_vd _pt690 = 0.0012079434439404291*_pt686 + 0.00016115877276831299*_pt677 + 0.10198214728597205*_pt685 + 0.0059579287449745789*_pt676 - 7.0246244341667957e-5*_pt678 + _pt665*_pt688 - _pt674*_pt689;
+    const kg_vd _pt691 = 0.00016115877276831299*_pt676 + 0.0002305918909560316*_pt678 + 0.005524277474804321*_pt677 - 0.0018300317631484465*_pt686 - 0.10198214728597205*_pt684 + _pt664*_pt689 - _pt665*_pt687;
+    const kg_vd _pt692 = 0.0018300317631484465*_pt685 + 0.0002305918909560316*_pt677 + 0.0020642368324172342*_pt678 - 0.0012079434439404291*_pt684 - 7.0246244341667957e-5*_pt676 + _pt674*_pt687 - _pt664*_pt688;
+    const kg_vd _pt693 = _pt666 - 0.02024999999999999*_pt665 - 0.12247500000000006*_pt674;
+    const kg_vd _pt694 = _pt637 + 0.12247500000000006*_pt664;
+    const kg_vd _pt695 = _pt667 + 0.02024999999999999*_pt664;
+    const kg_vd _pt696 = _pt665*s_q29 + _pt674*c_q29;
+    const kg_vd _pt697 = _pt665*c_q29 - _pt674*s_q29;
+    const kg_vd _pt698 = _pt694*c_q29 + _pt695*s_q29;
+    const kg_vd _pt699 = _pt695*c_q29 - _pt694*s_q29;
+    const kg_vd _pt700 = _pt679 - 0.02024999999999999*_pt678 - 0.12247500000000006*_pt677;
+    const kg_vd _pt701 = _pt650 + 0.12247500000000006*_pt676;
+    const kg_vd _pt702 = _pt680 + 0.02024999999999999*_pt676;
+    const kg_vd _pt703 = _pt677*c_q29 + _pt678*s_q29;
+    const kg_vd _pt704 = _pt678*c_q29 - _pt677*s_q29;
+    const kg_vd _pt705 = _pt701*c_q29 + _pt702*s_q29;
+    const kg_vd _pt706 = _pt702*c_q29 - _pt701*s_q29;
+    const kg_vd _pt707 = _pt673*s_q29 + _pt675*c_q29;
+    const kg_vd _pt708 = _pt673*c_q29 - _pt675*s_q29;
+    const kg_vd _pt709 = _pt664 + qd28;
+    const kg_vd _pt710 = _pt672 + qd_r28;
+    const kg_vd _pt711 = _pt676 + qdd_r28;
+    const kg_vd _pt712 = _pt703 + _pt697*qd_r28;
+    const kg_vd _pt713 = _pt704 - _pt696*qd_r28;
+    const kg_vd _pt714 = _pt705 + _pt699*qd_r28;
+    const kg_vd _pt715 = _pt706 - _pt698*qd_r28;
+    const kg_vd _pt716 = _pt693 - 0.017809999999999993*_pt697 - 0.0097700000000000009*_pt696;
+    const kg_vd _pt717 = _pt698 + 0.0097700000000000009*_pt709 + 0.022700000000000001*_pt697;
+    const kg_vd _pt718 = _pt699 + 0.017809999999999993*_pt709 - 0.022700000000000001*_pt696;
+    const kg_vd _pt719 = 0.16889000000000001*_pt700 - 0.003007930899999999*_pt713 - 0.0016500553000000003*_pt712 + 0.16889000000000001*_pt707*_pt718 - 0.16889000000000001*_pt708*_pt717;
+    const kg_vd _pt720 = 0.16889000000000001*_pt714 + 0.0038338030000000005*_pt713 + 0.0016500553000000003*_pt711 + 0.16889000000000001*_pt708*_pt716 - 0.16889000000000001*_pt710*_pt718;
+    const kg_vd _pt721 = 0.16889000000000001*_pt715 + 0.003007930899999999*_pt711 - 0.0038338030000000005*_pt712 + 0.16889000000000001*_pt710*_pt717 - 0.16889000000000001*_pt707*_pt716;
+    const kg_vd _pt722 = 6.9999999999999994e-5*_pt707 + 0.00066500000000000001*_pt710 - 3.8000000000000002e-5*_pt708;
+    const kg_vd _pt723 = 6.9999999999999994e-5*_pt710 + 0.00060300000000000002*_pt707 + 5.3000000000000001e-5*_pt708;
+    const kg_vd _pt724 = 0.00055600000000000007*_pt708 + 5.3000000000000001e-5*_pt707 - 3.8000000000000002e-5*_pt710;
+    const kg_vd _pt725 = 0.017809999999999993*_pt721 + 0.0097700000000000009*_pt720 + 3.8000000000000002e-5*_pt713 + 0.0011590000000000001*_pt711 - 6.9999999999999994e-5*_pt712 + _pt697*_pt723 - _pt696*_pt724;
+    const kg_vd _pt726 = 0.0012210000000000001*_pt712 - 0.0097700000000000009*_pt719 - 6.9999999999999994e-5*_pt711 - 5.3000000000000001e-5*_pt713 - 0.022700000000000001*_pt721 + _pt709*_pt724 - _pt697*_pt722;
+    const kg_vd _pt727 = 3.8000000000000002e-5*_pt711 + 0.001268*_pt713 + 0.022700000000000001*_pt720 - 0.017809999999999993*_pt719 - 5.3000000000000001e-5*_pt712 + _pt696*_pt722 - _pt709*_pt723;
+    const kg_vd _pt728 = _t9 + 0.1575*_pt438;
+    const kg_vd _pt729 = _pt440 - 0.1575*_pt437;
+    const kg_vd _pt730 = _pt437*c_q30 + _pt447*s_q30;
+    const kg_vd _pt731 = _pt447*c_q30 - _pt437*s_q30;
+    const kg_vd _pt732 = _pt467*s_q30 + _pt728*c_q30;
+    const kg_vd _pt733 = _pt467*c_q30 - _pt728*s_q30;
+    const kg_vd _pt734 = _t10 + 0.1575*_pt451;
+    const kg_vd _pt735 = _pt453 - 0.1575*_pt449;
+    const kg_vd _pt736 = _pt449*c_q30 + _pt450*s_q30;
+    const kg_vd _pt737 = _pt450*c_q30 - _pt449*s_q30;
+    const kg_vd _pt738 = _pt474*s_q30 + _pt734*c_q30;
+    const kg_vd _pt739 = _pt474*c_q30 - _pt734*s_q30;
+    const kg_vd _pt740 = _pt445*c_q30 + _pt448*s_q30;
+    const kg_vd _pt741 = _pt448*c_q30 - _pt445*s_q30;
+    const kg_vd _pt742 = _pt438 + qd29;
+    const kg_vd _pt743 = _pt446 + qd_r29;
+    const kg_vd _pt744 = _pt736 + _pt731*qd_r29;
+    const kg_vd _pt745 = _pt737 - _pt730*qd_r29;
+    const kg_vd _pt746 = _pt451 + qdd_r29;
+    const kg_vd _pt747 = _pt738 + _pt733*qd_r29;
+    const kg_vd _pt748 = _pt739 - _pt732*qd_r29;
+    const kg_vd _pt749 = _pt732 + 0.048119999999999996*_pt731 + 0.09130000000000002*_pt742;
+    const kg_vd _pt750 = _pt733 - 0.01346*_pt742 - 0.048119999999999996*_pt730;
+    const kg_vd _pt751 = _pt729 + 0.01346*_pt731 - 0.09130000000000002*_pt730;
+    const kg_vd _pt752 = 1.42896*_pt747 + 0.13046404800000003*_pt746 + 0.068761555199999995*_pt745 + 1.42896*_pt741*_pt751 - 1.42896*_pt743*_pt750;
+    const kg_vd _pt753 = 1.42896*_pt748 - 0.0192338016*_pt746 - 0.068761555199999995*_pt744 + 1.42896*_pt743*_pt749 - 1.42896*_pt740*_pt751;
+    const kg_vd _pt754 = 1.42896*_pt735 + 0.0192338016*_pt745 - 0.13046404800000003*_pt744 + 1.42896*_pt740*_pt750 - 1.42896*_pt741*_pt749;
+    const kg_vd _pt755 = 0.00097199999999999977*_pt740 + 0.00073099999999999999*_pt741 - 7.9999999999999996e-6*_pt743;
+    const kg_vd _pt756 = 0.0048500000000000001*_pt741 + 0.00073099999999999999*_pt740 + 6.0000000000000002e-5*_pt743;
+    const kg_vd _pt757 = 0.00070100000000000023*_pt743 + 6.0000000000000002e-5*_pt741 - 7.9999999999999996e-6*_pt740;
+    const kg_vd _pt758 = 0.0055510000000000004*_pt744 + 7.9999999999999996e-6*_pt746 - 0.048119999999999996*_pt753 - 0.09130000000000002*_pt754 - 0.00073099999999999999*_pt745 + _pt742*_pt756 - _pt731*_pt757;
+    const kg_vd _pt759 = 0.01346*_pt754 + 0.048119999999999996*_pt752 + 0.001673*_pt745 - 0.00073099999999999999*_pt744 - 6.0000000000000002e-5*_pt746 + _pt730*_pt757 - _pt742*_pt755;
+    const kg_vd _pt760 = 0.09130000000000002*_pt752 + 7.9999999999999996e-6*_pt744 + 0.0058219999999999999*_pt746 - 0.01346*_pt753 - 6.0000000000000002e-5*_pt745 + _pt731*_pt755 - _pt730*_pt756;
+    const kg_vd _pt761 = _pt732 + 0.046729999999999994*_pt731 + 0.13650000000000004*_pt742;
+    const kg_vd _pt762 = _pt733 + 0.0049300000000000004*_pt742 - 0.046729999999999994*_pt730;
+    const kg_vd _pt763 = _pt729 - 0.0049300000000000004*_pt731 - 0.13650000000000004*_pt730;
+    const kg_vd _pt764 = _pt731*c_q31 + _pt742*s_q31;
+    const kg_vd _pt765 = _pt742*c_q31 - _pt731*s_q31;
+    const kg_vd _pt766 = _pt762*c_q31 + _pt763*s_q31;
+    const kg_vd _pt767 = _pt763*c_q31 - _pt762*s_q31;
+    const kg_vd _pt768 = _pt747 + 0.046729999999999994*_pt745 + 0.13650000000000004*_pt746;
+    const kg_vd _pt769 = _pt748 + 0.0049300000000000004*_pt746 - 0.046729999999999994*_pt744;
+    const kg_vd _pt770 = _pt735 - 0.0049300000000000004*_pt745 - 0.13650000000000004*_pt744;
+    const kg_vd _pt771 = _pt745*c_q31 + _pt746*s_q31;
+    const kg_vd _pt772 = _pt746*c_q31 - _pt745*s_q31;
+    const kg_vd _pt773 = _pt769*c_q31 + _pt770*s_q31;
+    const kg_vd _pt774 = _pt770*c_q31 - _pt769*s_q31;
+    const kg_vd _pt775 = _pt741*c_q31 + _pt743*s_q31;
+    const kg_vd _pt776 = _pt743*c_q31 - _pt741*s_q31;
+    const kg_vd _pt777 = _pt730 + qd30;
+    const kg_vd _pt778 = _pt740 + qd_r30;
+    const kg_vd _pt779 = _pt744 + qdd_r30;
+    const kg_vd _pt780 = _pt771 + _pt765*qd_r30;
+    const kg_vd _pt781 = _pt772 - _pt764*qd_r30;
+    const kg_vd _pt782 = _pt773 + _pt767*qd_r30;
+    const kg_vd _pt783 = _pt774 - _pt766*qd_r30;
+    const kg_vd _pt784 = _pt761 - 0.00048999999999999044*_pt765 - 0.052090000000000025*_pt764;
+    const kg_vd _pt785 = _pt766 + 0.052090000000000025*_pt777 + 0.026069999999999999*_pt765;
+    const kg_vd _pt786 = _pt767 + 0.00048999999999999044*_pt777 - 0.026069999999999999*_pt764;
+    const kg_vd _pt787 = 1.6772899999999999*_pt768 - 0.00082187209999998394*_pt781 - 0.087370036100000039*_pt780 + 1.6772899999999999*_pt775*_pt786 - 1.6772899999999999*_pt776*_pt785;
+    const kg_vd _pt788 = 1.6772899999999999*_pt782 + 0.087370036100000039*_pt779 + 0.043726950299999998*_pt781 + 1.6772899999999999*_pt776*_pt784 - 1.6772899999999999*_pt778*_pt786;
+    const kg_vd _pt789 = 1.6772899999999999*_pt783 + 0.00082187209999998394*_pt779 - 0.043726950299999998*_pt780 + 1.6772899999999999*_pt778*_pt785 - 1.6772899999999999*_pt775*_pt784;
+    const kg_vd _pt790 = 1.4e-5*_pt775 + 0.0023185*_pt778 - 0.0021419999999999998*_pt776;
+    const kg_vd _pt791 = 0.0014695000000000001*_pt775 + 1.4e-5*_pt778 - 3.0000000000000001e-5*_pt776;
+    const kg_vd _pt792 = 0.0056175000000000003*_pt776 - 0.0021419999999999998*_pt778 - 3.0000000000000001e-5*_pt775;
+    const kg_vd _pt793 = 0.00048999999999999044*_pt789 + 0.052090000000000025*_pt788 + 0.0021419999999999998*_pt781 + 0.0070870000000000004*_pt779 - 1.4e-5*_pt780 + _pt765*_pt791 - _pt764*_pt792;
+    const kg_vd _pt794 = 0.0079360000000000003*_pt780 + 3.0000000000000001e-5*_pt781 - 0.052090000000000025*_pt787 - 0.026069999999999999*_pt789 - 1.4e-5*_pt779 + _pt777*_pt792 - _pt765*_pt790;
+    const kg_vd _pt795 = 0.0021419999999999998*_pt779 + 0.026069999999999999*_pt788 + 0.0037880000000000001*_pt781 + 3.0000000000000001e-5*_pt780 - 0.00048999999999999044*_pt787 + _pt764*_pt790 - _pt777*_pt791;
+    const kg_vd _pt796 = _pt764*s_q32 + _pt777*c_q32;
+    const kg_vd _pt797 = _pt764*c_q32 - _pt777*s_q32;
+    const kg_vd _pt798 = _pt761*c_q32 + _pt766*s_q32;
+    const kg_vd _pt799 = _pt766*c_q32 - _pt761*s_q32;
+    const kg_vd _pt800 = _pt779*c_q32 + _pt780*s_q32;
+    const kg_vd _pt801 = _pt780*c_q32 - _pt779*s_q32;
+    const kg_vd _pt802 = _pt768*c_q32 + _pt782*s_q32;
+    const kg_vd _pt803 = _pt782*c_q32 - _pt768*s_q32;
+    const kg_vd _pt804 = _pt775*s_q32 + _pt778*c_q32;
+    const kg_vd _pt805 = _pt775*c_q32 - _pt778*s_q32;
+    const kg_vd _pt806 = _pt765 + qd31;
+    const kg_vd _pt807 = _pt776 + qd_r31;
+    const kg_vd _pt808 = _pt800 + _pt797*qd_r31;
+    const kg_vd _pt809 = _pt801 - _pt796*qd_r31;
+    const kg_vd _pt810 = _pt781 + qdd_r31;
+    const kg_vd _pt811 = _pt802 + _pt799*qd_r31;
+    const kg_vd _pt812 = _pt803 - _pt798*qd_r31;
+    const kg_vd _pt813 = _pt798 - 0.014280000000000015*_pt806 - 0.22291*_pt797;
+    const kg_vd _pt814 = _pt799 + 0.0084100000000000008*_pt806 + 0.22291*_pt796;
+    const kg_vd _pt815 = _pt767 + 0.014280000000000015*_pt796 - 0.0084100000000000008*_pt797;
+    const kg_vd _pt816 = 1.4702900000000001*_pt811 - 0.32774234390000002*_pt809 - 0.020995741200000023*_pt810 + 1.4702900000000001*_pt805*_pt815 - 1.4702900000000001*_pt807*_pt814;
+    const kg_vd _pt817 = 1.4702900000000001*_pt812 + 0.32774234390000002*_pt808 + 0.012365138900000002*_pt810 + 1.4702900000000001*_pt807*_pt813 - 1.4702900000000001*_pt804*_pt815;
+    const kg_vd _pt818 = 1.4702900000000001*_pt783 + 0.020995741200000023*_pt808 - 0.012365138900000002*_pt809 + 1.4702900000000001*_pt804*_pt814 - 1.4702900000000001*_pt805*_pt813;
+    const kg_vd _pt819 = 0.0012755000000000002*_pt804 + 0.00049600000000000002*_pt807 - 0.00015300000000000001*_pt805;
+    const kg_vd _pt820 = 0.00060899999999999995*_pt807 + 0.0012675*_pt805 - 0.00015300000000000001*_pt804;
+    const kg_vd _pt821 = 0.00060899999999999995*_pt805 + 0.00049600000000000002*_pt804 + 0.0030644999999999999*_pt807;
+    const kg_vd _pt822 = 0.014280000000000015*_pt818 + 0.22291*_pt817 + 0.0043319999999999999*_pt808 + 0.00015300000000000001*_pt809 - 0.00049600000000000002*_pt810 + _pt806*_pt820 - _pt797*_pt821;
+    const kg_vd _pt823 = 0.0043400000000000001*_pt809 + 0.00015300000000000001*_pt808 - 0.0084100000000000008*_pt818 - 0.00060899999999999995*_pt810 - 0.22291*_pt816 + _pt796*_pt821 - _pt806*_pt819;
+    const kg_vd _pt824 = 0.0084100000000000008*_pt817 + 0.0025430000000000001*_pt810 - 0.014280000000000015*_pt816 - 0.00060899999999999995*_pt809 - 0.00049600000000000002*_pt808 + _pt797*_pt819 - _pt796*_pt820;
+    const kg_vd _pt825 = _pt798 - 0.27300000000000002*_pt797;
+    const kg_vd _pt826 = _pt799 + 0.27300000000000002*_pt796 + 0.02*_pt806;
+    const kg_vd _pt827 = _pt767 - 0.02*_pt797;
+    const kg_vd _pt828 = _pt796*c_q33 - _pt806*s_q33;
+    const kg_vd _pt829 = _pt796*s_q33 + _pt806*c_q33;
+    const kg_vd _pt830 = _pt825*c_q33 - _pt827*s_q33;
+    const kg_vd _pt831 = _pt825*s_q33 + _pt827*c_q33;
+    const kg_vd _pt832 = _pt811 - 0.27300000000000002*_pt809;
+    const kg_vd _pt833 = _pt812 + 0.27300000000000002*_pt808 + 0.02*_pt810;
+    const kg_vd _pt834 = _pt783 - 0.02*_pt809;
+    const kg_vd _pt835 = _pt808*c_q33 - _pt810*s_q33;
+    const kg_vd _pt836 = _pt808*s_q33 + _pt810*c_q33;
+    const kg_vd _pt837 = _pt832*c_q33 - _pt834*s_q33;
+    const kg_vd _pt838 = _pt832*s_q33 + _pt834*c_q33;
+    const kg_vd _pt839 = _pt804*c_q33 - _pt807*s_q33;
+    const kg_vd _pt840 = _pt804*s_q33 + _pt807*c_q33;
+    const kg_vd _pt841 = _pt797 + qd32;
+    const kg_vd _pt842 = _pt805 + qd_r32;
+    const kg_vd _pt843 = _pt835 - _pt829*qd_r32;
+    const kg_vd _pt844 = _pt809 + qdd_r32;
+    const kg_vd _pt845 = _pt836 + _pt828*qd_r32;
+    const kg_vd _pt846 = _pt837 - _pt831*qd_r32;
+    const kg_vd _pt847 = _pt838 + _pt830*qd_r32;
+    const kg_vd _pt848 = _pt830 + 0.021069999999999978*_pt829 - 0.026120000000000004*_pt841;
+    const kg_vd _pt849 = _pt826 + 0.026120000000000004*_pt828 - 0.0065500000000000003*_pt829;
+    const kg_vd _pt850 = _pt831 + 0.0065500000000000003*_pt841 - 0.021069999999999978*_pt828;
+    const kg_vd _pt851 = 1.10216*_pt846 + 0.023222511199999976*_pt845 - 0.028788419200000006*_pt844 + 1.10216*_pt842*_pt850 - 1.10216*_pt840*_pt849;
+    const kg_vd _pt852 = 1.10216*_pt833 + 0.028788419200000006*_pt843 - 0.0072191480000000005*_pt845 + 1.10216*_pt840*_pt848 - 1.10216*_pt839*_pt850;
+    const kg_vd _pt853 = 1.10216*_pt847 + 0.0072191480000000005*_pt844 - 0.023222511199999976*_pt843 + 1.10216*_pt839*_pt849 - 1.10216*_pt842*_pt848;
+    const kg_vd _pt854 = 0.00065800000000000016*_pt839 + 0.000101*_pt842 - 0.00028800000000000001*_pt840;
+    const kg_vd _pt855 = 0.00045699999999999994*_pt842 + 0.00039300000000000001*_pt840 + 0.000101*_pt839;
+    const kg_vd _pt856 = 0.00039300000000000001*_pt842 + 0.0017599999999999998*_pt840 - 0.00028800000000000001*_pt839;
+    const kg_vd _pt857 = 0.026120000000000004*_pt852 + 0.0022169999999999998*_pt843 + 0.00028800000000000001*_pt845 - 0.021069999999999978*_pt853 - 0.000101*_pt844 + _pt829*_pt855 - _pt841*_pt856;
+    const kg_vd _pt858 = 0.0065500000000000003*_pt853 + 0.002418*_pt844 - 0.026120000000000004*_pt851 - 0.00039300000000000001*_pt845 - 0.000101*_pt843 + _pt828*_pt856 - _pt829*_pt854;
+    const kg_vd _pt859 = 0.021069999999999978*_pt851 + 0.0011150000000000001*_pt845 + 0.00028800000000000001*_pt843 - 0.0065500000000000003*_pt852 - 0.00039300000000000001*_pt844 + _pt841*_pt854 - _pt828*_pt855;
+    const kg_vd _pt860 = _pt830 - 0.26429999999999998*_pt841;
+    const kg_vd _pt861 = _pt826 + 0.26429999999999998*_pt828 - 0.02*_pt829;
+    const kg_vd _pt862 = _pt831 + 0.02*_pt841;
+    const kg_vd _pt863 = _pt828*c_q34 + _pt841*s_q34;
+    const kg_vd _pt864 = _pt841*c_q34 - _pt828*s_q34;
+    const kg_vd _pt865 = _pt860*c_q34 + _pt861*s_q34;
+    const kg_vd _pt866 = _pt861*c_q34 - _pt860*s_q34;
+    const kg_vd _pt867 = _pt846 - 0.26429999999999998*_pt844;
+    const kg_vd _pt868 = _pt833 + 0.26429999999999998*_pt843 - 0.02*_pt845;
+    const kg_vd _pt869 = _pt847 + 0.02*_pt844;
+    const kg_vd _pt870 = _pt843*c_q34 + _pt844*s_q34;
+    const kg_vd _pt871 = _pt844*c_q34 - _pt843*s_q34;
+    const kg_vd _pt872 = _pt867*c_q34 + _pt868*s_q34;
+    const kg_vd _pt873 = _pt868*c_q34 - _pt867*s_q34;
+    const kg_vd _pt874 = _pt839*c_q34 + _pt842*s_q34;
+    const kg_vd _pt875 = _pt842*c_q34 - _pt839*s_q34;
+    const kg_vd _pt876 = _pt829 + qd33;
+    const kg_vd _pt877 = _pt840 + qd_r33;
+    const kg_vd _pt878 = _pt870 + _pt864*qd_r33;
+    const kg_vd _pt879 = _pt871 - _pt863*qd_r33;
+    const kg_vd _pt880 = _pt845 + qdd_r33;
+    const kg_vd _pt881 = _pt872 + _pt866*qd_r33;
+    const kg_vd _pt882 = _pt873 - _pt865*qd_r33;
+    const kg_vd _pt883 = _pt865 + 0.079630000000000006*_pt864 - 0.0032599999999999851*_pt876;
+    const kg_vd _pt884 = _pt866 - 6.0000000000000157e-5*_pt876 - 0.079630000000000006*_pt863;
+    const kg_vd _pt885 = _pt862 + 0.0032599999999999851*_pt863 + 6.0000000000000157e-5*_pt864;
+    const kg_vd _pt886 = 1.7779199999999999*_pt881 + 0.14157576960000001*_pt879 - 0.0057960191999999734*_pt880 + 1.7779199999999999*_pt875*_pt885 - 1.7779199999999999*_pt877*_pt884;
+    const kg_vd _pt887 = 1.7779199999999999*_pt882 - 0.14157576960000001*_pt878 - 0.00010667520000000028*_pt880 + 1.7779199999999999*_pt877*_pt883 - 1.7779199999999999*_pt874*_pt885;
+    const kg_vd _pt888 = 1.7779199999999999*_pt869 + 0.0057960191999999734*_pt878 + 0.00010667520000000028*_pt879 + 1.7779199999999999*_pt874*_pt884 - 1.7779199999999999*_pt875*_pt883;
+    const kg_vd _pt889 = 1.0000000000000001e-5*_pt877 + 0.0015780000000000002*_pt874 + 1.2999999999999999e-5*_pt875;
+    const kg_vd _pt890 = 0.00070499999999999968*_pt875 + 1.2999999999999999e-5*_pt874 - 9.7e-5*_pt877;
+    const kg_vd _pt891 = 1.0000000000000001e-5*_pt874 + 0.0027900000000000002*_pt877 - 9.7e-5*_pt875;
+    const kg_vd _pt892 = 0.0032599999999999851*_pt888 + 0.0034949999999999998*_pt878 - 0.079630000000000006*_pt887 - 1.0000000000000001e-5*_pt880 - 1.2999999999999999e-5*_pt879 + _pt876*_pt890 - _pt864*_pt891;
+    const kg_vd _pt893 = 6.0000000000000157e-5*_pt888 + 0.0043680000000000004*_pt879 + 0.079630000000000006*_pt886 + 9.7e-5*_pt880 - 1.2999999999999999e-5*_pt878 + _pt863*_pt891 - _pt876*_pt889;
+    const kg_vd _pt894 = 9.7e-5*_pt879 + 0.0022829999999999999*_pt880 - 0.0032599999999999851*_pt886 - 6.0000000000000157e-5*_pt887 - 1.0000000000000001e-5*_pt878 + _pt864*_pt889 - _pt863*_pt890;
+    const kg_vd _pt895 = _pt864*c_q35 + _pt876*s_q35;
+    const kg_vd _pt896 = _pt876*c_q35 - _pt864*s_q35;
+    const kg_vd _pt897 = _pt862*s_q35 + _pt866*c_q35;
+    const kg_vd _pt898 = _pt862*c_q35 - _pt866*s_q35;
+    const kg_vd _pt899 = _pt879*c_q35 + _pt880*s_q35;
+    const kg_vd _pt900 = _pt880*c_q35 - _pt879*s_q35;
+    const kg_vd _pt901 = _pt869*s_q35 + _pt882*c_q35;
+    const kg_vd _pt902 = _pt869*c_q35 - _pt882*s_q35;
+    const kg_vd _pt903 = _pt875*c_q35 + _pt877*s_q35;
+    const kg_vd _pt904 = _pt877*c_q35 - _pt875*s_q35;
+    const kg_vd _pt905 = _pt863 + qd34;
+    const kg_vd _pt906 = _pt874 + qd_r34;
+    const kg_vd _pt907 = _pt878 + qdd_r34;
+    const kg_vd _pt908 = _pt899 + _pt896*qd_r34;
+    const kg_vd _pt909 = _pt900 - _pt895*qd_r34;
+    const kg_vd _pt910 = _pt901 + _pt898*qd_r34;
+    const kg_vd _pt911 = _pt902 - _pt897*qd_r34;
+    const kg_vd _pt912 = _pt865 + 0.0019700000000000273*_pt896 - 0.00059000000000000719*_pt895;
+    const kg_vd _pt913 = _pt897 + 0.00059000000000000719*_pt905 + 2.0000000000000052e-5*_pt896;
+    const kg_vd _pt914 = _pt898 - 0.0019700000000000273*_pt905 - 2.0000000000000052e-5*_pt895;
+    const kg_vd _pt915 = 0.30930999999999997*_pt881 + 0.00060934070000000839*_pt909 - 0.00018249290000000221*_pt908 + 0.30930999999999997*_pt903*_pt914 - 0.30930999999999997*_pt904*_pt913;
+    const kg_vd _pt916 = 0.30930999999999997*_pt910 + 0.00018249290000000221*_pt907 + 6.1862000000000157e-6*_pt909 + 0.30930999999999997*_pt904*_pt912 - 0.30930999999999997*_pt906*_pt914;
+    const kg_vd _pt917 = 0.30930999999999997*_pt911 - 6.1862000000000157e-6*_pt908 - 0.00060934070000000839*_pt907 + 0.30930999999999997*_pt906*_pt913 - 0.30930999999999997*_pt903*_pt912;
+    const kg_vd _pt918 = 9.4000000000000008e-5*_pt906;
+    const kg_vd _pt919 = 5.9999999999999995e-5*_pt903;
+    const kg_vd _pt920 = 4.7000000000000004e-5*_pt904;
+    const kg_vd _pt921 = 0.00059000000000000719*_pt916 + 0.000107*_pt907 - 0.0019700000000000273*_pt917 + _pt896*_pt919 - _pt895*_pt920;
+    const kg_vd _pt922 = 0.00014100000000000001*_pt908 - 0.00059000000000000719*_pt915 - 2.0000000000000052e-5*_pt917 + _pt905*_pt920 - _pt896*_pt918;
+    const kg_vd _pt923 = 0.0019700000000000273*_pt915 + 2.0000000000000052e-5*_pt916 + 0.000154*_pt909 + _pt895*_pt918 - _pt905*_pt919;
+    const kg_vd _pt924 = _pt905*c_q36 - _pt896*s_q36;
+    const kg_vd _pt925 = _pt896*c_q36 + _pt905*s_q36;
+    const kg_vd _pt926 = _pt865*c_q36 - _pt898*s_q36;
+    const kg_vd _pt927 = _pt865*s_q36 + _pt898*c_q36;
+    const kg_vd _pt928 = _pt907*c_q36 - _pt909*s_q36;
+    const kg_vd _pt929 = _pt907*s_q36 + _pt909*c_q36;
+    const kg_vd _pt930 = _pt881*c_q36 - _pt911*s_q36;
+    const kg_vd _pt931 = _pt881*s_q36 + _pt911*c_q36;
+    const kg_vd _pt932 = _pt906*c_q36 - _pt904*s_q36;
+    const kg_vd _pt933 = _pt904*c_q36 + _pt906*s_q36;
+    const kg_vd _pt934 = _pt895 + qd35;
+    const kg_vd _pt935 = _pt903 + qd_r35;
+    const kg_vd _pt936 = _pt928 - _pt925*qd_r35;
+    const kg_vd _pt937 = _pt908 + qdd_r35;
+    const kg_vd _pt938 = _pt929 + _pt924*qd_r35;
+    const kg_vd _pt939 = _pt930 - _pt927*qd_r35;
+    const kg_vd _pt940 = _pt931 + _pt926*qd_r35;
+    const kg_vd _pt941 = _pt926 + 0.00065002031476329991*_pt925 - 0.10198214728597205*_pt934;
+    const kg_vd _pt942 = _pt897 + 0.001216681986530771*_pt925 + 0.10198214728597205*_pt924;
+    const kg_vd _pt943 = _pt927 - 0.00065002031476329991*_pt924 - 0.001216681986530771*_pt934;
+    const kg_vd _pt944 = 1.5236210000000001*_pt939 + 0.00099038460199997385*_pt938 - 0.15538214123000003*_pt937 + 1.5236210000000001*_pt935*_pt943 - 1.5236210000000001*_pt933*_pt942;
+    const kg_vd _pt945 = 1.5236210000000001*_pt910 + 0.0018537622249999999*_pt938 + 0.15538214123000003*_pt936 + 1.5236210000000001*_pt933*_pt941 - 1.5236210000000001*_pt932*_pt943;
+    const kg_vd _pt946 = 1.5236210000000001*_pt940 - 0.0018537622249999999*_pt937 - 0.00099038460199997385*_pt936 + 1.5236210000000001*_pt932*_pt942 - 1.5236210000000001*_pt935*_pt941;
+    const kg_vd _pt947 = 0.0002928252892568712*_pt933 + 0.00081813997351115673*_pt932 - 0.00015658571136855916*_pt935;
+    const kg_vd _pt948 = 0.00027234611996583731*_pt933 + 0.0012505234382761147*_pt935 - 0.00015658571136855916*_pt932;
+    const kg_vd _pt949 = 0.00027234611996583731*_pt935 + 0.0002928252892568712*_pt932 + 0.004708984693680832*_pt933;
+    const kg_vd _pt950 = 0.10198214728597205*_pt945 + 0.00015658571136855916*_pt937 + 0.0059595081319569468*_pt936 - 0.00065002031476329991*_pt946 - 0.0002928252892568712*_pt938 + _pt925*_pt948 - _pt934*_pt949;
+    const kg_vd _pt951 = 0.00015658571136855916*_pt936 + 0.0055271246671919887*_pt937 - 0.001216681986530771*_pt946 - 0.00027234611996583731*_pt938 - 0.10198214728597205*_pt944 + _pt924*_pt949 - _pt925*_pt947;
+    const kg_vd _pt952 = 0.00065002031476329991*_pt944 + 0.001216681986530771*_pt945 + 0.0020686634117872715*_pt938 - 0.00027234611996583731*_pt937 - 0.0002928252892568712*_pt936 + _pt934*_pt947 - _pt924*_pt948;
+    const kg_vd _pt953 = _pt926 + 0.02024999999999999*_pt925 - 0.12247500000000006*_pt934;
+    const kg_vd _pt954 = _pt897 + 0.12247500000000006*_pt924;
+    const kg_vd _pt955 = _pt927 - 0.02024999999999999*_pt924;
+    const kg_vd _pt956 = _pt934*c_q37 - _pt925*s_q37;
+    const kg_vd _pt957 = _pt925*c_q37 + _pt934*s_q37;
+    const kg_vd _pt958 = _pt954*c_q37 - _pt955*s_q37;
+    const kg_vd _pt959 = _pt954*s_q37 + _pt955*c_q37;
+    const kg_vd _pt960 = _pt939 + 0.02024999999999999*_pt938 - 0.12247500000000006*_pt937;
+    const kg_vd _pt961 = _pt910 + 0.12247500000000006*_pt936;
+    const kg_vd _pt962 = _pt940 - 0.02024999999999999*_pt936;
+    const kg_vd _pt963 = _pt937*c_q37 - _pt938*s_q37;
+    const kg_vd _pt964 = _pt937*s_q37 + _pt938*c_q37;
+    const kg_vd _pt965 = _pt961*c_q37 - _pt962*s_q37;
+    const kg_vd _pt966 = _pt961*s_q37 + _pt962*c_q37;
+    const kg_vd _pt967 = _pt935*c_q37 - _pt933*s_q37;
+    const kg_vd _pt968 = _pt933*c_q37 + _pt935*s_q37;
+    const kg_vd _pt969 = _pt924 - qd36;
+    const kg_vd _pt970 = _pt932 - qd_r36;
+    const kg_vd _pt971 = _pt936 - qdd_r36;
+    const kg_vd _pt972 = _pt963 - _pt957*qd_r36;
+    const kg_vd _pt973 = _pt964 + _pt956*qd_r36;
+    const kg_vd _pt974 = _pt965 - _pt959*qd_r36;
+    const kg_vd _pt975 = _pt966 + _pt958*qd_r36;
+    const kg_vd _pt976 = _pt953 + 0.017809999999999993*_pt957 - 0.0097700000000000009*_pt956;
+    const kg_vd _pt977 = _pt958 + 0.0097700000000000009*_pt969 - 0.022700000000000001*_pt957;
+    const kg_vd _pt978 = _pt959 + 0.022700000000000001*_pt956 - 0.017809999999999993*_pt969;
+    const kg_vd _pt979 = 0.16889000000000001*_pt960 + 0.003007930899999999*_pt973 - 0.0016500553000000003*_pt972 + 0.16889000000000001*_pt967*_pt978 - 0.16889000000000001*_pt968*_pt977;
+    const kg_vd _pt980 = 0.16889000000000001*_pt974 + 0.0016500553000000003*_pt971 - 0.0038338030000000005*_pt973 + 0.16889000000000001*_pt968*_pt976 - 0.16889000000000001*_pt970*_pt978;
+    const kg_vd _pt981 = 0.16889000000000001*_pt975 + 0.0038338030000000005*_pt972 - 0.003007930899999999*_pt971 + 0.16889000000000001*_pt970*_pt977 - 0.16889000000000001*_pt967*_pt976;
+    const kg_vd _pt982 = 3.8000000000000002e-5*_pt968 + 6.9999999999999994e-5*_pt967 + 0.00066500000000000001*_pt970;
+    const kg_vd _pt983 = 6.9999999999999994e-5*_pt970 + 0.00060300000000000002*_pt967 - 5.3000000000000001e-5*_pt968;
+    const kg_vd _pt984 = 0.00055600000000000007*_pt968 + 3.8000000000000002e-5*_pt970 - 5.3000000000000001e-5*_pt967;
+    const kg_vd _pt985 = 0.0097700000000000009*_pt980 + 0.0011590000000000001*_pt971 - 0.017809999999999993*_pt981 - 3.8000000000000002e-5*_pt973 - 6.9999999999999994e-5*_pt972 + _pt957*_pt983 - _pt956*_pt984;
+    const kg_vd _pt986 = 5.3000000000000001e-5*_pt973 + 0.0012210000000000001*_pt972 + 0.022700000000000001*_pt981 - 0.0097700000000000009*_pt979 - 6.9999999999999994e-5*_pt971 + _pt969*_pt984 - _pt957*_pt982;
+    const kg_vd _pt987 = 0.017809999999999993*_pt979 + 0.001268*_pt973 + 5.3000000000000001e-5*_pt972 - 3.8000000000000002e-5*_pt971 - 0.022700000000000001*_pt980 + _pt956*_pt982 - _pt969*_pt983;
+    const kg_vd _pt988 = _pt439 + 0.31599999999999999*_pt447;
+    const kg_vd _pt989 = _pt409 - 0.31599999999999999*_pt437;
+    const kg_vd _pt990 = _pt437*c_q38 - _pt438*s_q38;
+    const kg_vd _pt991 = _pt437*s_q38 + _pt438*c_q38;
+    const kg_vd _pt992 = _pt988*c_q38 - _pt440*s_q38;
+    const kg_vd _pt993 = _pt440*c_q38 + _pt988*s_q38;
+    const kg_vd _pt994 = _pt452 + 0.31599999999999999*_pt450;
+    const kg_vd _pt995 = _pt424 - 0.31599999999999999*_pt449;
+    const kg_vd _pt996 = _pt449*c_q38 - _pt451*s_q38;
+    const kg_vd _pt997 = _pt449*s_q38 + _pt451*c_q38;
+    const kg_vd _pt998 = _pt994*c_q38 - _pt453*s_q38;
+    const kg_vd _pt999 = _pt453*c_q38 + _pt994*s_q38;
+    const kg_vd _pt1000 = _pt445*c_q38 - _pt446*s_q38;
+    const kg_vd _pt1001 = _pt445*s_q38 + _pt446*c_q38;
+    const kg_vd _pt1002 = _pt447 + qd37;
+    const kg_vd _pt1003 = _pt448 + qd_r37;
+    const kg_vd _pt1004 = _pt996 - _pt991*qd_r37;
+    const kg_vd _pt1005 = _pt450 + qdd_r37;
+    const kg_vd _pt1006 = _pt997 + _pt990*qd_r37;
+    const kg_vd _pt1007 = _pt998 - _pt993*qd_r37;
+    const kg_vd _pt1008 = _pt999 + _pt992*qd_r37;
+    const kg_vd _pt1009 = _pt992 + 0.021650000000000003*_pt1002 - 0.0014499999999999999*_pt991;
+    const kg_vd _pt1010 = _pt989 + 0.0011999999999999999*_pt991 - 0.021650000000000003*_pt990;
+    const kg_vd _pt1011 = _pt993 + 0.0014499999999999999*_pt990 - 0.0011999999999999999*_pt1002;
+    const kg_vd _pt1012 = 0.65988000000000002*_pt1007 + 0.014286402000000002*_pt1005 - 0.00095682599999999997*_pt1006 + 0.65988000000000002*_pt1003*_pt1011 - 0.65988000000000002*_pt1001*_pt1010;
+    const kg_vd _pt1013 = 0.65988000000000002*_pt995 + 0.00079185599999999996*_pt1006 - 0.014286402000000002*_pt1004 + 0.65988000000000002*_pt1001*_pt1009 - 0.65988000000000002*_pt1000*_pt1011;
+    const kg_vd _pt1014 = 0.65988000000000002*_pt1008 + 0.00095682599999999997*_pt1004 - 0.00079185599999999996*_pt1005 + 0.65988000000000002*_pt1000*_pt1010 - 0.65988000000000002*_pt1003*_pt1009;
+    const kg_vd _pt1015 = 3.9999999999999998e-6*_pt1003 + 0.000368*_pt1000 - 6.9999999999999994e-5*_pt1001;
+    const kg_vd _pt1016 = 3.9999999999999998e-6*_pt1000 + 4.1e-5*_pt1001 + 0.00066500000000000006*_pt1003;
+    const kg_vd _pt1017 = 4.1e-5*_pt1003 + 0.00055600000000000002*_pt1001 - 6.9999999999999994e-5*_pt1000;
+    const kg_vd _pt1018 = 0.0014499999999999999*_pt1014 + 6.9999999999999994e-5*_pt1006 + 0.0012210000000000001*_pt1004 - 0.021650000000000003*_pt1013 - 3.9999999999999998e-6*_pt1005 + _pt1016*_pt991 - _pt1002*_pt1017;
+    const kg_vd _pt1019 = 0.021650000000000003*_pt1012 + 0.00092400000000000002*_pt1005 - 3.9999999999999998e-6*_pt1004 - 0.0011999999999999999*_pt1014 - 4.1e-5*_pt1006 + _pt1017*_pt990 - _pt1015*_pt991;
+    const kg_vd _pt1020 = 0.0010330000000000001*_pt1006 + 6.9999999999999994e-5*_pt1004 + 0.0011999999999999999*_pt1013 - 0.0014499999999999999*_pt1012 - 4.1e-5*_pt1005 + _pt1002*_pt1015 - _pt1016*_pt990;
+    const kg_vd _pt1021 = _pt1002*s_q39 + _pt990*c_q39;
+    const kg_vd _pt1022 = _pt1002*c_q39 - _pt990*s_q39;
+    const kg_vd _pt1023 = _pt989*s_q39 + _pt992*c_q39;
+    const kg_vd _pt1024 = _pt989*c_q39 - _pt992*s_q39;
+    const kg_vd _pt1025 = _pt1004*c_q39 + _pt1005*s_q39;
+    const kg_vd _pt1026 = _pt1005*c_q39 - _pt1004*s_q39;
+    const kg_vd _pt1027 = _pt1007*c_q39 + _pt995*s_q39;
+    const kg_vd _pt1028 = _pt995*c_q39 - _pt1007*s_q39;
+    const kg_vd _pt1029 = _pt1000*c_q39 + _pt1003*s_q39;
+    const kg_vd _pt1030 = _pt1003*c_q39 - _pt1000*s_q39;
+    const kg_vd _pt1031 = _pt991 + qd38;
+    const kg_vd _pt1032 = _pt1001 + qd_r38;
+    const kg_vd _pt1033 = _pt1025 + _pt1022*qd_r38;
+    const kg_vd _pt1034 = _pt1026 - _pt1021*qd_r38;
+    const kg_vd _pt1035 = _pt1006 + qdd_r38;
+    const kg_vd _pt1036 = _pt1027 + _pt1024*qd_r38;
+    const kg_vd _pt1037 = _pt1028 - _pt1023*qd_r38;
+    const kg_vd _pt1038 = _pt1023 + 0.13862887568228277*_pt1022 + 0.00036480165504063842*_pt1031;
+    const kg_vd _pt1039 = _pt1024 - 0.13862887568228277*_pt1021 - 0.0092871739970355367*_pt1031;
+    const kg_vd _pt1040 = _pt993 + 0.0092871739970355367*_pt1022 - 0.00036480165504063842*_pt1021;
+    const kg_vd _pt1041 = 1.42353*_pt1036 + 0.0005193061*_pt1035 + 0.19734236339999999*_pt1034 + 1.42353*_pt1030*_pt1040 - 1.42353*_pt1032*_pt1039;
+    const kg_vd _pt1042 = 1.42353*_pt1037 - 0.013220570799999997*_pt1035 - 0.19734236339999999*_pt1033 + 1.42353*_pt1032*_pt1038 - 1.42353*_pt1029*_pt1040;
+    const kg_vd _pt1043 = 1.42353*_pt1008 + 0.013220570799999997*_pt1034 - 0.0005193061*_pt1033 + 1.42353*_pt1029*_pt1039 - 1.42353*_pt1030*_pt1038;
+    const kg_vd _pt1044 = 0.0021264785721282738*_pt1029 + 2.5557125087578065e-5*_pt1030 - 0.00023802297894198228*_pt1032;
+    const kg_vd _pt1045 = 0.0023635026995322472*_pt1030 + 2.5557125087578065e-5*_pt1029 - 4.3559173680048893e-5*_pt1032;
+    const kg_vd _pt1046 = 0.0049634857466255289*_pt1032 - 4.3559173680048893e-5*_pt1030 - 0.00023802297894198228*_pt1029;
+    const kg_vd _pt1047 = 0.00023802297894198228*_pt1035 + 0.0073269884461577761*_pt1033 - 0.13862887568228277*_pt1042 - 2.5557125087578065e-5*_pt1034 - 0.00036480165504063842*_pt1043 + _pt1031*_pt1045 - _pt1022*_pt1046;
+    const kg_vd _pt1048 = 4.3559173680048893e-5*_pt1035 + 0.13862887568228277*_pt1041 + 0.0092871739970355367*_pt1043 + 0.0070899643187538027*_pt1034 - 2.5557125087578065e-5*_pt1033 + _pt1021*_pt1046 - _pt1031*_pt1044;
+    const kg_vd _pt1049 = 4.3559173680048893e-5*_pt1034 + 0.004489981271660521*_pt1035 + 0.00023802297894198228*_pt1033 + 0.00036480165504063842*_pt1041 - 0.0092871739970355367*_pt1042 + _pt1022*_pt1044 - _pt1021*_pt1045;
+    const kg_vd _pt1050 = _pt1041*c_q39 - _pt1042*s_q39;
+    const kg_vd _pt1051 = _pt1041*s_q39 + _pt1042*c_q39;
+    const kg_vd _pt1052 = _pt1047*c_q39 - _pt1048*s_q39;
+    const kg_vd _pt1053 = _pt1047*s_q39 + _pt1048*c_q39;
+    const kg_vd _pt1054 = _pt1018 + _pt1052;
+    const kg_vd _pt1055 = _pt1019 + _pt1053;
+    const kg_vd _pt1056 = _pt1020 + _pt1049;
+    const kg_vd _pt1057 = _pt1012 + _pt1050;
+    const kg_vd _pt1058 = _pt1013 + _pt1051;
+    const kg_vd _pt1059 = _pt1014 + _pt1043;
+    const kg_vd _pt1060 = _pt1057*c_q38 + _pt1059*s_q38;
+    const kg_vd _pt1061 = _pt1059*c_q38 - _pt1057*s_q38;
+    const kg_vd _pt1062 = _pt1054*c_q38 + _pt1056*s_q38;
+    const kg_vd _pt1063 = _pt1056*c_q38 - _pt1054*s_q38;
+    const kg_vd _pt1064 = _pt1062 - 0.31599999999999999*_pt1058;
+    const kg_vd _pt1065 = _pt1055 + 0.31599999999999999*_pt1060;
+    const kg_vd _pt1066 = _pt1064 + _pt463;
+    const kg_vd _pt1067 = _pt1065 + _pt464;
+    const kg_vd _pt1068 = _pt1063 + _pt465;
+    const kg_vd _pt1069 = _pt1060 + _pt457;
+    const kg_vd _pt1070 = _pt1058 + _pt458;
+    const kg_vd _pt1071 = _pt1061 + _pt459;
+    const kg_vd _pt1072 = _pt980*c_q37 + _pt981*s_q37;
+    const kg_vd _pt1073 = _pt981*c_q37 - _pt980*s_q37;
+    const kg_vd _pt1074 = _pt986*c_q37 + _pt987*s_q37;
+    const kg_vd _pt1075 = _pt987*c_q37 - _pt986*s_q37;
+    const kg_vd _pt1076 = _pt985 + 0.12247500000000006*_pt1072 - 0.02024999999999999*_pt1073;
+    const kg_vd _pt1077 = _pt1074 - 0.12247500000000006*_pt979;
+    const kg_vd _pt1078 = _pt1075 + 0.02024999999999999*_pt979;
+    const kg_vd _pt1079 = _pt1076 + _pt950;
+    const kg_vd _pt1080 = _pt1077 + _pt951;
+    const kg_vd _pt1081 = _pt1078 + _pt952;
+    const kg_vd _pt1082 = _pt944 + _pt979;
+    const kg_vd _pt1083 = _pt1072 + _pt945;
+    const kg_vd _pt1084 = _pt1073 + _pt946;
+    const kg_vd _pt1085 = _pt1082*c_q36 + _pt1084*s_q36;
+    const kg_vd _pt1086 = _pt1084*c_q36 - _pt1082*s_q36;
+    const kg_vd _pt1087 = _pt1079*c_q36 + _pt1081*s_q36;
+    const kg_vd _pt1088 = _pt1081*c_q36 - _pt1079*s_q36;
+    const kg_vd _pt1089 = _pt1087 + _pt921;
+    const kg_vd _pt1090 = _pt1080 + _pt922;
+    const kg_vd _pt1091 = _pt1088 + _pt923;
+    const kg_vd _pt1092 = _pt1085 + _pt915;
+    const kg_vd _pt1093 = _pt1083 + _pt916;
+    const kg_vd _pt1094 = _pt1086 + _pt917;
+    const kg_vd _pt1095 = _pt1093*c_q35 - _pt1094*s_q35;
+    const kg_vd _pt1096 = _pt1093*s_q35 + _pt1094*c_q35;
+    const kg_vd _pt1097 = _pt1090*c_q35 - _pt1091*s_q35;
+    const kg_vd _pt1098 = _pt1090*s_q35 + _pt1091*c_q35;
+    const kg_vd _pt1099 = _pt1089 + _pt892;
+    const kg_vd _pt1100 = _pt1097 + _pt893;
+    const kg_vd _pt1101 = _pt1098 + _pt894;
+    const kg_vd _pt1102 = _pt1092 + _pt886;
+    const kg_vd _pt1103 = _pt1095 + _pt887;
+    const kg_vd _pt1104 = _pt1096 + _pt888;
+    const kg_vd _pt1105 = _pt1102*c_q34 - _pt1103*s_q34;
+    const kg_vd _pt1106 = _pt1102*s_q34 + _pt1103*c_q34;
+    const kg_vd _pt1107 = _pt1099*c_q34 - _pt1100*s_q34;
+    const kg_vd _pt1108 = _pt1099*s_q34 + _pt1100*c_q34;
+    const kg_vd _pt1109 = _pt1107 + 0.26429999999999998*_pt1106;
+    const kg_vd _pt1110 = _pt1108 + 0.02*_pt1104 - 0.26429999999999998*_pt1105;
+    const kg_vd _pt1111 = _pt1101 - 0.02*_pt1106;
+    const kg_vd _pt1112 = _pt1109 + _pt857;
+    const kg_vd _pt1113 = _pt1110 + _pt858;
+    const kg_vd _pt1114 = _pt1111 + _pt859;
+    const kg_vd _pt1115 = _pt1105 + _pt851;
+    const kg_vd _pt1116 = _pt1106 + _pt852;
+    const kg_vd _pt1117 = _pt1104 + _pt853;
+    const kg_vd _pt1118 = _pt1115*c_q33 + _pt1117*s_q33;
+    const kg_vd _pt1119 = _pt1117*c_q33 - _pt1115*s_q33;
+    const kg_vd _pt1120 = _pt1112*c_q33 + _pt1114*s_q33;
+    const kg_vd _pt1121 = _pt1114*c_q33 - _pt1112*s_q33;
+    const kg_vd _pt1122 = _pt1120 + 0.27300000000000002*_pt1116;
+    const kg_vd _pt1123 = _pt1113 - 0.27300000000000002*_pt1118 - 0.02*_pt1119;
+    const kg_vd _pt1124 = _pt1121 + 0.02*_pt1116;
+    const kg_vd _pt1125 = _pt1122 + _pt822;
+    const kg_vd _pt1126 = _pt1123 + _pt823;
+    const kg_vd _pt1127 = _pt1124 + _pt824;
+    const kg_vd _pt1128 = _pt1118 + _pt816;
+    const kg_vd _pt1129 = _pt1116 + _pt817;
+    const kg_vd _pt1130 = _pt1119 + _pt818;
+    const kg_vd _pt1131 = _pt1128*c_q32 - _pt1129*s_q32;
+    const kg_vd _pt1132 = _pt1128*s_q32 + _pt1129*c_q32;
+    const kg_vd _pt1133 = _pt1125*c_q32 - _pt1126*s_q32;
+    const kg_vd _pt1134 = _pt1125*s_q32 + _pt1126*c_q32;
+    const kg_vd _pt1135 = _pt1133 + _pt793;
+    const kg_vd _pt1136 = _pt1134 + _pt794;
+    const kg_vd _pt1137 = _pt1127 + _pt795;
+    const kg_vd _pt1138 = _pt1131 + _pt787;
+    const kg_vd _pt1139 = _pt1132 + _pt788;
+    const kg_vd _pt1140 = _pt1130 + _pt789;
+    const kg_vd _pt1141 = _pt1139*c_q31 - _pt1140*s_q31;
+    const kg_vd _pt1142 = _pt1139*s_q31 + _pt1140*c_q31;
+    const kg_vd _pt1143 = _pt1136*c_q31 - _pt1137*s_q31;
+    const kg_vd _pt1144 = _pt1136*s_q31 + _pt1137*c_q31;
+    const kg_vd _pt1145 = _pt1135 - 0.046729999999999994*_pt1141 - 0.13650000000000004*_pt1142;
+    const kg_vd _pt1146 = _pt1143 + 0.046729999999999994*_pt1138 - 0.0049300000000000004*_pt1142;
+    const kg_vd _pt1147 = _pt1144 + 0.0049300000000000004*_pt1141 + 0.13650000000000004*_pt1138;
+    const kg_vd _pt1148 = _pt1145 + _pt758;
+    const kg_vd _pt1149 = _pt1146 + _pt759;
+    const kg_vd _pt1150 = _pt1147 + _pt760;
+    const kg_vd _pt1151 = _pt1138 + _pt752;
+    const kg_vd _pt1152 = _pt1141 + _pt753;
+    const kg_vd _pt1153 = _pt1142 + _pt754;
+    const kg_vd _pt1154 = _pt1151*c_q30 - _pt1152*s_q30;
+    const kg_vd _pt1155 = _pt1151*s_q30 + _pt1152*c_q30;
+    const kg_vd _pt1156 = _pt1148*c_q30 - _pt1149*s_q30;
+    const kg_vd _pt1157 = _pt1148*s_q30 + _pt1149*c_q30;
+    const kg_vd _pt1158 = _pt1156 - 0.1575*_pt1153 - 0.23200000000000003*_pt1155;
+    const kg_vd _pt1159 = _pt1157 + 0.23200000000000003*_pt1154;
+    const kg_vd _pt1160 = _pt1150 + 0.1575*_pt1154;
+    const kg_vd _pt1161 = _pt1066 + _pt1158;
+    const kg_vd _pt1162 = _pt1067 + _pt1159;
+    const kg_vd _pt1163 = _pt1068 + _pt1160;
+    const kg_vd _pt1164 = _pt1069 + _pt1154;
+    const kg_vd _pt1165 = _pt1070 + _pt1155;
+    const kg_vd _pt1166 = _pt1071 + _pt1153;
+    const kg_vd _pt1167 = _pt720*c_q29 - _pt721*s_q29;
+    const kg_vd _pt1168 = _pt720*s_q29 + _pt721*c_q29;
+    const kg_vd _pt1169 = _pt726*c_q29 - _pt727*s_q29;
+    const kg_vd _pt1170 = _pt726*s_q29 + _pt727*c_q29;
+    const kg_vd _pt1171 = _pt725 + 0.02024999999999999*_pt1168 + 0.12247500000000006*_pt1167;
+    const kg_vd _pt1172 = _pt1169 - 0.12247500000000006*_pt719;
+    const kg_vd _pt1173 = _pt1170 - 0.02024999999999999*_pt719;
+    const kg_vd _pt1174 = _pt1171 + _pt690;
+    const kg_vd _pt1175 = _pt1172 + _pt691;
+    const kg_vd _pt1176 = _pt1173 + _pt692;
+    const kg_vd _pt1177 = _pt684 + _pt719;
+    const kg_vd _pt1178 = _pt1167 + _pt685;
+    const kg_vd _pt1179 = _pt1168 + _pt686;
+    const kg_vd _pt1180 = _pt1177*c_q28 + _pt1179*s_q28;
+    const kg_vd _pt1181 = _pt1179*c_q28 - _pt1177*s_q28;
+    const kg_vd _pt1182 = _pt1174*c_q28 + _pt1176*s_q28;
+    const kg_vd _pt1183 = _pt1176*c_q28 - _pt1174*s_q28;
+    const kg_vd _pt1184 = _pt1182 + _pt661;
+    const kg_vd _pt1185 = _pt1175 + _pt662;
+    const kg_vd _pt1186 = _pt1183 + _pt663;
+    const kg_vd _pt1187 = _pt1180 + _pt655;
+    const kg_vd _pt1188 = _pt1178 + _pt656;
+    const kg_vd _pt1189 = _pt1181 + _pt657;
+    const kg_vd _pt1190 = _pt1188*c_q27 - _pt1189*s_q27;
+    const kg_vd _pt1191 = _pt1188*s_q27 + _pt1189*c_q27;
+    const kg_vd _pt1192 = _pt1185*c_q27 - _pt1186*s_q27;
+    const kg_vd _pt1193 = _pt1185*s_q27 + _pt1186*c_q27;
+    const kg_vd _pt1194 = _pt1184 + _pt632;
+    const kg_vd _pt1195 = _pt1192 + _pt633;
+    const kg_vd _pt1196 = _pt1193 + _pt634;
+    const kg_vd _pt1197 = _pt1187 + _pt626;
+    const kg_vd _pt1198 = _pt1190 + _pt627;
+    const kg_vd _pt1199 = _pt1191 + _pt628;
+    const kg_vd _pt1200 = _pt1197*c_q26 - _pt1198*s_q26;
+    const kg_vd _pt1201 = _pt1197*s_q26 + _pt1198*c_q26;
+    const kg_vd _pt1202 = _pt1194*c_q26 - _pt1195*s_q26;
+    const kg_vd _pt1203 = _pt1194*s_q26 + _pt1195*c_q26;
+    const kg_vd _pt1204 = _pt1202 + 0.26429999999999998*_pt1201;
+    const kg_vd _pt1205 = _pt1203 + 0.02*_pt1199 - 0.26429999999999998*_pt1200;
+    const kg_vd _pt1206 = _pt1196 - 0.02*_pt1201;
+    const kg_vd _pt1207 = _pt1204 + _pt597;
+    const kg_vd _pt1208 = _pt1205 + _pt598;
+    const kg_vd _pt1209 = _pt1206 + _pt599;
+    const kg_vd _pt1210 = _pt1200 + _pt591;
+    const kg_vd _pt1211 = _pt1201 + _pt592;
+    const kg_vd _pt1212 = _pt1199 + _pt593;
+    const kg_vd _pt1213 = _pt1210*c_q25 + _pt1212*s_q25;
+    const kg_vd _pt1214 = _pt1212*c_q25 - _pt1210*s_q25;
+    const kg_vd _pt1215 = _pt1207*c_q25 + _pt1209*s_q25;
+    const kg_vd _pt1216 = _pt1209*c_q25 - _pt1207*s_q25;
+    const kg_vd _pt1217 = _pt1215 + 0.27300000000000002*_pt1211;
+    const kg_vd _pt1218 = _pt1208 - 0.27300000000000002*_pt1213 - 0.02*_pt1214;
+    const kg_vd _pt1219 = _pt1216 + 0.02*_pt1211;
+    const kg_vd _pt1220 = _pt1217 + _pt562;
+    const kg_vd _pt1221 = _pt1218 + _pt563;
+    const kg_vd _pt1222 = _pt1219 + _pt564;
+    const kg_vd _pt1223 = _pt1213 + _pt556;
+    const kg_vd _pt1224 = _pt1211 + _pt557;
+    const kg_vd _pt1225 = _pt1214 + _pt558;
+    const kg_vd _pt1226 = _pt1223*c_q24 - _pt1224*s_q24;
+    const kg_vd _pt1227 = _pt1223*s_q24 + _pt1224*c_q24;
+    const kg_vd _pt1228 = _pt1220*c_q24 - _pt1221*s_q24;
+    const kg_vd _pt1229 = _pt1220*s_q24 + _pt1221*c_q24;
+    const kg_vd _pt1230 = _pt1228 + _pt533;
+    const kg_vd _pt1231 = _pt1229 + _pt534;
+    const kg_vd _pt1232 = _pt1222 + _pt535;
+    const kg_vd _pt1233 = _pt1226 + _pt527;
+    const kg_vd _pt1234 = _pt1227 + _pt528;
+    const kg_vd _pt1235 = _pt1225 + _pt529;
+    const kg_vd _pt1236 = _pt1234*c_q23 - _pt1235*s_q23;
+    const kg_vd _pt1237 = _pt1234*s_q23 + _pt1235*c_q23;
+    const kg_vd _pt1238 = _pt1231*c_q23 - _pt1232*s_q23;
+    const kg_vd _pt1239 = _pt1231*s_q23 + _pt1232*c_q23;
+    const kg_vd _pt1240 = _pt1230 + 0.13650000000000004*_pt1237 - 0.046729999999999994*_pt1236;
+    const kg_vd _pt1241 = _pt1238 + 0.046729999999999994*_pt1233 - 0.0049300000000000004*_pt1237;
+    const kg_vd _pt1242 = _pt1239 + 0.0049300000000000004*_pt1236 - 0.13650000000000004*_pt1233;
+    const kg_vd _pt1243 = _pt1240 + _pt498;
+    const kg_vd _pt1244 = _pt1241 + _pt499;
+    const kg_vd _pt1245 = _pt1242 + _pt500;
+    const kg_vd _pt1246 = _pt1233 + _pt492;
+    const kg_vd _pt1247 = _pt1236 + _pt493;
+    const kg_vd _pt1248 = _pt1237 + _pt494;
+    const kg_vd _pt1249 = _pt1246*c_q22 - _pt1247*s_q22;
+    const kg_vd _pt1250 = _pt1246*s_q22 + _pt1247*c_q22;
+    const kg_vd _pt1251 = _pt1243*c_q22 - _pt1244*s_q22;
+    const kg_vd _pt1252 = _pt1243*s_q22 + _pt1244*c_q22;
+    const kg_vd _pt1253 = _pt1251 + 0.1575*_pt1248 - 0.23200000000000003*_pt1250;
+    const kg_vd _pt1254 = _pt1252 + 0.23200000000000003*_pt1249;
+    const kg_vd _pt1255 = _pt1245 - 0.1575*_pt1249;
+    const kg_vd _pt1256 = _pt1161 + _pt1253;
+    const kg_vd _pt1257 = _pt1162 + _pt1254;
+    const kg_vd _pt1258 = _pt1163 + _pt1255;
+    const kg_vd _pt1259 = _pt1164 + _pt1249;
+    const kg_vd _pt1260 = _pt1165 + _pt1250;
+    const kg_vd _pt1261 = _pt1166 + _pt1248;
+    const kg_vd _pt1262 = _pt1259*c_q21 + _pt1261*s_q21;
+    const kg_vd _pt1263 = _pt1261*c_q21 - _pt1259*s_q21;
+    const kg_vd _pt1264 = _pt1256*c_q21 + _pt1258*s_q21;
+    const kg_vd _pt1265 = _pt1258*c_q21 - _pt1256*s_q21;
+    const kg_vd _pt1266 = _pt1264 + _pt434;
+    const kg_vd _pt1267 = _pt1257 + _pt435;
+    const kg_vd _pt1268 = _pt1265 + _pt436;
+    const kg_vd _pt1269 = _pt1262 + _pt428;
+    const kg_vd _pt1270 = _pt1260 + _pt429;
+    const kg_vd _pt1271 = _pt1263 + _pt430;
+    const kg_vd _pt1272 = _pt1269*c_q20 - _pt1270*s_q20;
+    const kg_vd _pt1273 = _pt1269*s_q20 + _pt1270*c_q20;
+    const kg_vd _pt1274 = _pt1266*c_q20 - _pt1267*s_q20;
+    const kg_vd _pt1275 = _pt1266*s_q20 + _pt1267*c_q20;
+    const kg_vd _pt1276 = _pt1274 - 0.0722*_pt1273;
+    const kg_vd _pt1277 = _pt1275 + 0.0722*_pt1272;
+    const kg_vd _pt1278 = _pt1276 + _pt27;
+    const kg_vd _pt1279 = _pt1277 + _pt28;
+    const kg_vd _pt1280 = _pt1268 + _pt29;
+    const kg_vd _pt1281 = _pt1272 + _pt21;
+    const kg_vd _pt1282 = _pt1273 + _pt22;
+    const kg_vd _pt1283 = _pt1271 + _pt23;
+    const kg_vd _pt1284 = _pt396*c_q19 - _pt397*s_q19;
+    const kg_vd _pt1285 = _pt396*s_q19 + _pt397*c_q19;
+    const kg_vd _pt1286 = _pt402*c_q19 - _pt403*s_q19;
+    const kg_vd _pt1287 = _pt402*s_q19 + _pt403*c_q19;
+    const kg_vd _pt1288 = _pt372 + _pt401;
+    const kg_vd _pt1289 = _pt1286 + _pt373;
+    const kg_vd _pt1290 = _pt1287 + _pt374;
+    const kg_vd _pt1291 = _pt366 + _pt395;
+    const kg_vd _pt1292 = _pt1284 + _pt367;
+    const kg_vd _pt1293 = _pt1285 + _pt368;
+    const kg_vd _pt1294 = _pt1291*c_q18 + _pt1293*s_q18;
+    const kg_vd _pt1295 = _pt1293*c_q18 - _pt1291*s_q18;
+    const kg_vd _pt1296 = _pt1288*c_q18 + _pt1290*s_q18;
+    const kg_vd _pt1297 = _pt1290*c_q18 - _pt1288*s_q18;
+    const kg_vd _pt1298 = _pt1296 + 0.32500000000000007*_pt1292;
+    const kg_vd _pt1299 = _pt1289 - 0.32500000000000007*_pt1294;
+    const kg_vd _pt1300 = _pt1298 + _pt339;
+    const kg_vd _pt1301 = _pt1299 + _pt340;
+    const kg_vd _pt1302 = _pt1297 + _pt341;
+    const kg_vd _pt1303 = _pt1294 + _pt333;
+    const kg_vd _pt1304 = _pt1292 + _pt334;
+    const kg_vd _pt1305 = _pt1295 + _pt335;
+    const kg_vd _pt1306 = _pt1303*c_q17 + _pt1305*s_q17;
+    const kg_vd _pt1307 = _pt1305*c_q17 - _pt1303*s_q17;
+    const kg_vd _pt1308 = _pt1300*c_q17 + _pt1302*s_q17;
+    const kg_vd _pt1309 = _pt1302*c_q17 - _pt1300*s_q17;
+    const kg_vd _pt1310 = _pt1308 + 0.38*_pt1304;
+    const kg_vd _pt1311 = _pt1301 - 0.38*_pt1306;
+    const kg_vd _pt1312 = _pt1310 + _pt306;
+    const kg_vd _pt1313 = _pt1311 + _pt307;
+    const kg_vd _pt1314 = _pt1309 + _pt308;
+    const kg_vd _pt1315 = _pt1306 + _pt300;
+    const kg_vd _pt1316 = _pt1304 + _pt301;
+    const kg_vd _pt1317 = _pt1307 + _pt302;
+    const kg_vd _pt1318 = _pt1315*c_q16 + _pt1317*s_q16;
+    const kg_vd _pt1319 = _pt1317*c_q16 - _pt1315*s_q16;
+    const kg_vd _pt1320 = _pt1312*c_q16 + _pt1314*s_q16;
+    const kg_vd _pt1321 = _pt1314*c_q16 - _pt1312*s_q16;
+    const kg_vd _pt1322 = _pt1320 + _pt277;
+    const kg_vd _pt1323 = _pt1313 + _pt278;
+    const kg_vd _pt1324 = _pt1321 + _pt279;
+    const kg_vd _pt1325 = _pt1318 + _pt271;
+    const kg_vd _pt1326 = _pt1316 + _pt272;
+    const kg_vd _pt1327 = _pt1319 + _pt273;
+    const kg_vd _pt1328 = _pt1326*c_q15 - _pt1327*s_q15;
+    const kg_vd _pt1329 = _pt1326*s_q15 + _pt1327*c_q15;
+    const kg_vd _pt1330 = _pt1323*c_q15 - _pt1324*s_q15;
+    const kg_vd _pt1331 = _pt1323*s_q15 + _pt1324*c_q15;
+    const kg_vd _pt1332 = _pt1322 + _pt248;
+    const kg_vd _pt1333 = _pt1330 + _pt249;
+    const kg_vd _pt1334 = _pt1331 + _pt250;
+    const kg_vd _pt1335 = _pt1325 + _pt242;
+    const kg_vd _pt1336 = _pt1328 + _pt243;
+    const kg_vd _pt1337 = _pt1329 + _pt244;
+    const kg_vd _pt1338 = _pt1335*c_q14 - _pt1336*s_q14;
+    const kg_vd _pt1339 = _pt1335*s_q14 + _pt1336*c_q14;
+    const kg_vd _pt1340 = _pt1332*c_q14 - _pt1333*s_q14;
+    const kg_vd _pt1341 = _pt1332*s_q14 + _pt1333*c_q14;
+    const kg_vd _pt1342 = _pt1340 + 0.27105000000000001*_pt1339 - 0.085000000000000006*_pt1337;
+    const kg_vd _pt1343 = _pt1341 + 0.02*_pt1337 - 0.27105000000000001*_pt1338;
+    const kg_vd _pt1344 = _pt1334 + 0.085000000000000006*_pt1338 - 0.02*_pt1339;
+    const kg_vd _pt1345 = _pt1278 + _pt1342;
+    const kg_vd _pt1346 = _pt1279 + _pt1343;
+    const kg_vd _pt1347 = _pt1280 + _pt1344;
+    const kg_vd _pt1348 = _pt1281 + _pt1338;
+    const kg_vd _pt1349 = _pt1282 + _pt1339;
+    const kg_vd _pt1350 = _pt1283 + _pt1337;
+    const kg_vd _pt1351 = _pt210*c_q13 - _pt211*s_q13;
+    const kg_vd _pt1352 = _pt210*s_q13 + _pt211*c_q13;
+    const kg_vd _pt1353 = _pt216*c_q13 - _pt217*s_q13;
+    const kg_vd _pt1354 = _pt216*s_q13 + _pt217*c_q13;
+    const kg_vd _pt1355 = _pt186 + _pt215;
+    const kg_vd _pt1356 = _pt1353 + _pt187;
+    const kg_vd _pt1357 = _pt1354 + _pt188;
+    const kg_vd _pt1358 = _pt180 + _pt209;
+    const kg_vd _pt1359 = _pt1351 + _pt181;
+    const kg_vd _pt1360 = _pt1352 + _pt182;
+    const kg_vd _pt1361 = _pt1358*c_q12 + _pt1360*s_q12;
+    const kg_vd _pt1362 = _pt1360*c_q12 - _pt1358*s_q12;
+    const kg_vd _pt1363 = _pt1355*c_q12 + _pt1357*s_q12;
+    const kg_vd _pt1364 = _pt1357*c_q12 - _pt1355*s_q12;
+    const kg_vd _pt1365 = _pt1363 + 0.32500000000000007*_pt1359;
+    const kg_vd _pt1366 = _pt1356 - 0.32500000000000007*_pt1361;
+    const kg_vd _pt1367 = _pt1365 + _pt153;
+    const kg_vd _pt1368 = _pt1366 + _pt154;
+    const kg_vd _pt1369 = _pt1364 + _pt155;
+    const kg_vd _pt1370 = _pt1361 + _pt147;
+    const kg_vd _pt1371 = _pt1359 + _pt148;
+    const kg_vd _pt1372 = _pt1362 + _pt149;
+    const kg_vd _pt1373 = _pt1370*c_q11 + _pt1372*s_q11;
+    const kg_vd _pt1374 = _pt1372*c_q11 - _pt1370*s_q11;
+    const kg_vd _pt1375 = _pt1367*c_q11 + _pt1369*s_q11;
+    const kg_vd _pt1376 = _pt1369*c_q11 - _pt1367*s_q11;
+    const kg_vd _pt1377 = _pt1375 + 0.38*_pt1371;
+    const kg_vd _pt1378 = _pt1368 - 0.38*_pt1373;
+    const kg_vd _pt1379 = _pt120 + _pt1377;
+    const kg_vd _pt1380 = _pt121 + _pt1378;
+    const kg_vd _pt1381 = _pt122 + _pt1376;
+    const kg_vd _pt1382 = _pt114 + _pt1373;
+    const kg_vd _pt1383 = _pt115 + _pt1371;
+    const kg_vd _pt1384 = _pt116 + _pt1374;
+    const kg_vd _pt1385 = _pt1382*c_q10 + _pt1384*s_q10;
+    const kg_vd _pt1386 = _pt1384*c_q10 - _pt1382*s_q10;
+    const kg_vd _pt1387 = _pt1379*c_q10 + _pt1381*s_q10;
+    const kg_vd _pt1388 = _pt1381*c_q10 - _pt1379*s_q10;
+    const kg_vd _pt1389 = _pt1387 + _pt91;
+    const kg_vd _pt1390 = _pt1380 + _pt92;
+    const kg_vd _pt1391 = _pt1388 + _pt93;
+    const kg_vd _pt1392 = _pt1385 + _pt85;
+    const kg_vd _pt1393 = _pt1383 + _pt86;
+    const kg_vd _pt1394 = _pt1386 + _pt87;
+    const kg_vd _pt1395 = _pt1393*c_q9 - _pt1394*s_q9;
+    const kg_vd _pt1396 = _pt1393*s_q9 + _pt1394*c_q9;
+    const kg_vd _pt1397 = _pt1390*c_q9 - _pt1391*s_q9;
+    const kg_vd _pt1398 = _pt1390*s_q9 + _pt1391*c_q9;
+    const kg_vd _pt1399 = _pt1389 + _pt62;
+    const kg_vd _pt1400 = _pt1397 + _pt63;
+    const kg_vd _pt1401 = _pt1398 + _pt64;
+    const kg_vd _pt1402 = _pt1392 + _pt56;
+    const kg_vd _pt1403 = _pt1395 + _pt57;
+    const kg_vd _pt1404 = _pt1396 + _pt58;
+    const kg_vd _pt1405 = _pt1402*c_q8 - _pt1403*s_q8;
+    const kg_vd _pt1406 = _pt1402*s_q8 + _pt1403*c_q8;
+    const kg_vd _pt1407 = _pt1399*c_q8 - _pt1400*s_q8;
+    const kg_vd _pt1408 = _pt1399*s_q8 + _pt1400*c_q8;
+    const kg_vd _pt1409 = _pt1407 + 0.27105000000000001*_pt1406 + 0.085000000000000006*_pt1404;
+    const kg_vd _pt1410 = _pt1408 + 0.02*_pt1404 - 0.27105000000000001*_pt1405;
+    const kg_vd _pt1411 = _pt1401 - 0.02*_pt1406 - 0.085000000000000006*_pt1405;
+    const kg_vd _pt1412 = _pt1345 + _pt1409;
+    const kg_vd _pt1413 = _pt1346 + _pt1410;
+    const kg_vd _pt1414 = _pt1347 + _pt1411;
+    const kg_vd _pt1415 = _pt1348 + _pt1405;
+    const kg_vd _pt1416 = _pt1349 + _pt1406;
+    const kg_vd _pt1417 = _pt1350 + _pt1404;
+    out[0] = _pt1415;
+    out[1] = _pt1416;
+    out[2] = _pt1417;
+    out[3] = _pt1412;
+    out[4] = _pt1413;
+    out[5] = _pt1414;
+    out[6] = _pt1401;
+    out[7] = _pt1389;
+    out[8] = _pt1380;
+    out[9] = _pt1368;
+    out[10] = _pt1356;
+    out[11] = _pt215;
+    out[12] = _pt1334;
+    out[13] = _pt1322;
+    out[14] = _pt1313;
+    out[15] = _pt1301;
+    out[16] = _pt1289;
+    out[17] = _pt401;
+    out[18] = _pt1268;
+    out[19] = _pt1257;
+    out[20] = _pt1245;
+    out[21] = _pt1230;
+    out[22] = _pt1222;
+    out[23] = _pt1208;
+    out[24] = _pt1196;
+    out[25] = _pt1184;
+    out[26] = _pt1175;
+    out[27] = _pt725;
+    out[28] = _pt1150;
+    out[29] = _pt1135;
+    out[30] = _pt1127;
+    out[31] = _pt1113;
+    out[32] = _pt1101;
+    out[33] = _pt1089;
+    out[34] = _pt1080;
+    out[35] = -_pt985;
+    out[36] = _pt1055;
+    out[37] = _pt1049;
+}
+#endif
+
+#if KG_SIMD_DEFINES(0)
 /* Pose g(q) of the last link's COM frame (no tool) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void talos_reduced_forward_kinematics_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -19213,7 +20897,7 @@ KG_SIMD_LINK void talos_reduced_forward_kinematics_simd(const kg_vd *KG_RESTRICT
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of the last link's COM frame (no tool): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_world_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -19574,7 +21258,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_world_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Body Jacobian of the last link's COM frame (no tool): twist [w; v] in the last link's COM frame (no tool)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -19880,7 +21564,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jacobian of the last link's COM frame (no tool), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -20214,7 +21898,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_simd(const kg_vd *K
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of the last link's COM frame (no tool) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -20365,7 +22049,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_simd(const kg_vd *KG_RESTRICT q,
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Pose g(q) of frame left_sole_link (on link leg_left_6_link) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void talos_reduced_forward_kinematics_left_sole_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -20486,7 +22170,7 @@ KG_SIMD_LINK void talos_reduced_forward_kinematics_left_sole_link_simd(const kg_
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Spatial (world) Jacobian of frame left_sole_link (on link leg_left_6_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_world_left_sole_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -20900,7 +22584,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_world_left_sole_link_simd(const kg_vd *
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of frame left_sole_link (on link leg_left_6_link): twist [w; v] in frame left_sole_link (on link leg_left_6_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_left_sole_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -21625,7 +23309,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_left_sole_link_simd
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of frame left_sole_link (on link leg_left_6_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_left_sole_link_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -21826,7 +23510,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_left_sole_link_simd(const kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Pose g(q) of frame right_sole_link (on link leg_right_6_link) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void talos_reduced_forward_kinematics_right_sole_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -21947,7 +23631,7 @@ KG_SIMD_LINK void talos_reduced_forward_kinematics_right_sole_link_simd(const kg
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of frame right_sole_link (on link leg_right_6_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_world_right_sole_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -22361,7 +24045,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_world_right_sole_link_simd(const kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Body Jacobian of frame right_sole_link (on link leg_right_6_link): twist [w; v] in frame right_sole_link (on link leg_right_6_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_right_sole_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -22711,7 +24395,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_right_sole_link_simd(const kg_vd 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian of frame right_sole_link (on link leg_right_6_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_right_sole_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -23086,7 +24770,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_right_sole_link_sim
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Jdot(q, qd) qd of frame right_sole_link (on link leg_right_6_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_right_sole_link_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -23287,7 +24971,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_right_sole_link_simd(const kg_vd
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Pose g(q) of frame gripper_left_base_link (on link arm_left_7_link) in the world frame (4x4 homogeneous). */
 KG_SIMD_LINK void talos_reduced_forward_kinematics_gripper_left_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -23441,7 +25125,7 @@ KG_SIMD_LINK void talos_reduced_forward_kinematics_gripper_left_base_link_simd(c
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Spatial (world) Jacobian of frame gripper_left_base_link (on link arm_left_7_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_world_gripper_left_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -23922,7 +25606,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_world_gripper_left_base_link_simd(const
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of frame gripper_left_base_link (on link arm_left_7_link): twist [w; v] in frame gripper_left_base_link (on link arm_left_7_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_gripper_left_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -24339,7 +26023,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_gripper_left_base_link_simd(const
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian of frame gripper_left_base_link (on link arm_left_7_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_gripper_left_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -24781,7 +26465,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_gripper_left_base_l
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Jdot(q, qd) qd of frame gripper_left_base_link (on link arm_left_7_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_gripper_left_base_link_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -25220,7 +26904,7 @@ KG_SIMD_LINK void talos_reduced_forward_kinematics_gripper_right_base_link_simd(
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(0)
 /* Spatial (world) Jacobian of frame gripper_right_base_link (on link arm_right_7_link): twist [w; v] in world axes, v of the body point at the world origin (Pinocchio WORLD, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_world_gripper_right_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -25701,7 +27385,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_world_gripper_right_base_link_simd(cons
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Body Jacobian of frame gripper_right_base_link (on link arm_right_7_link): twist [w; v] in frame gripper_right_base_link (on link arm_right_7_link)'s axes at its origin (Pinocchio LOCAL, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_gripper_right_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -26124,7 +27808,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_gripper_right_base_link_simd(cons
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Jacobian of frame gripper_right_base_link (on link arm_right_7_link), [w; v] in world axes, v the velocity of the tool origin (Pinocchio LOCAL_WORLD_ALIGNED, rows reordered). Columns in v's order: the free-flyer's six (v_b, w_b) first. */
 KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_gripper_right_base_link_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -26566,7 +28250,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_local_world_aligned_gripper_right_base_
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Jdot(q, qd) qd of frame gripper_right_base_link (on link arm_right_7_link) at qdd = 0: [angular acc; classical acc of the origin] in world axes (Pinocchio getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED, rows reordered). */
 KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_gripper_right_base_link_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -26851,7 +28535,7 @@ KG_SIMD_LINK void talos_reduced_jacobian_dot_qd_gripper_right_base_link_simd(con
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Centre of mass c(q) of the whole robot in the world frame. */
 KG_SIMD_LINK void talos_reduced_center_of_mass_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -27137,7 +28821,7 @@ KG_SIMD_LINK void talos_reduced_center_of_mass_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Jacobian J_c(q) of the centre of mass, world axes: cdot = J_c v, columns in v's order (the free-flyer's six (v_b, w_b) first). */
 KG_SIMD_LINK void talos_reduced_center_of_mass_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -27983,7 +29667,7 @@ KG_SIMD_LINK void talos_reduced_center_of_mass_jacobian_simd(const kg_vd *KG_RES
 }
 #endif
 
-#if KG_SIMD_DEFINES(2)
+#if KG_SIMD_DEFINES(1)
 /* Jdot_c(q, v) v: the centre of mass's acceleration at qdd = 0, world axes (cddot = J_c qdd + Jdot_c v). */
 KG_SIMD_LINK void talos_reduced_center_of_mass_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -29075,7 +30759,7 @@ KG_SIMD_LINK void talos_reduced_center_of_mass_drift_simd(const kg_vd *KG_RESTRI
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(1)
 /* Centroidal momentum matrix A_G(q): h_G = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped); columns in v's order. */
 KG_SIMD_LINK void talos_reduced_centroidal_momentum_matrix_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -31244,7 +32928,7 @@ KG_SIMD_LINK void talos_reduced_centroidal_momentum_matrix_simd(const kg_vd *KG_
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Centroidal momentum h_G(q, v) = A_G v, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped). */
 KG_SIMD_LINK void talos_reduced_centroidal_momentum_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -32932,7 +34616,7 @@ KG_SIMD_LINK void talos_reduced_centroidal_momentum_simd(const kg_vd *KG_RESTRIC
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(0)
 /* Adot_G(q, v) v: the rate of h_G at qdd = 0, rows [k_G; l]: angular momentum about the CoM, then linear momentum, world axes (Pinocchio's [l; k_G] swapped) (hdot_G = A_G qdd + Adot_G v; no gravity). */
 KG_SIMD_LINK void talos_reduced_centroidal_momentum_bias_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -34584,7 +36268,7 @@ KG_SIMD_LINK void talos_reduced_centroidal_momentum_bias_simd(const kg_vd *KG_RE
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Contact Jacobian J(q), the contacts' rows stacked in declaration order, each in its own frame (Pinocchio LOCAL): a point contact's 3 rows the frame origin's linear velocity, a 6d contact's 6 rows its twist [w; v] (Pinocchio's CONTACT_6D rows [v; w] swapped). Columns in v's order. Contacts: left_sole_link (6d), right_sole_link (6d). */
 KG_SIMD_LINK void talos_reduced_contact_jacobian_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
@@ -35277,7 +36961,7 @@ KG_SIMD_LINK void talos_reduced_contact_jacobian_simd(const kg_vd *KG_RESTRICT q
 }
 #endif
 
-#if KG_SIMD_DEFINES(1)
+#if KG_SIMD_DEFINES(2)
 /* Contact drift gamma = Jdot(q, v) v at qdd = 0, as pin.constraintDynamics uses it: a point contact's classical acceleration of the frame origin, a 6d contact's spatial acceleration [alpha; a] in its frame (LOCAL). Contacts: left_sole_link (6d), right_sole_link (6d). */
 KG_SIMD_LINK void talos_reduced_contact_drift_simd(const kg_vd *KG_RESTRICT q, const kg_vd *KG_RESTRICT qd, kg_vd *KG_RESTRICT out)
 {
@@ -63517,7 +65201,7 @@ KG_SIMD_LINK void talos_reduced_base_regressor_simd(const kg_vd *KG_RESTRICT q, 
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* Base parameters pi_b = pi1 + K pi2 (234 of 330; K least squares at the default parameters). */
 KG_SIMD_LINK void talos_reduced_base_parameters_simd(const kg_vd *KG_RESTRICT pi, kg_vd *KG_RESTRICT out)
 {
@@ -64443,7 +66127,7 @@ KG_SIMD_LINK void talos_reduced_difference_simd(const kg_vd *KG_RESTRICT q0, con
 }
 #endif
 
-#if KG_SIMD_DEFINES(0)
+#if KG_SIMD_DEFINES(2)
 /* q with its base quaternion divided by its norm. Floating base (free flyer, pinocchio's layout). */
 KG_SIMD_LINK void talos_reduced_normalize_simd(const kg_vd *KG_RESTRICT q, kg_vd *KG_RESTRICT out)
 {
