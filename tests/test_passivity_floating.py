@@ -1,8 +1,8 @@
 """``passivity_torque`` on a floating base: τ = M q̈_r + C(q, v) v_r + G (+ the joints'
 friction) by one recursive pass from the free flyer, C the Christoffel matrix, against
 Pinocchio (``crba``, ``computeCoriolisMatrix``, ``computeGeneralizedGravity``) to 1e-9 on
-random floating trees and on the generated solo12 (C and numpy); at v_r = v, q̈_r = a it
-is inverse dynamics (``rnea``)."""
+random floating trees and on the generated floating packages (solo12, talos_reduced; C and
+numpy); at v_r = v, q̈_r = a it is inverse dynamics (``rnea``)."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import sympy as sp
+from conftest import FLOATING_SHIPPED
 from random_robots import random_tree
 from test_floating_dynamics import floating, random_state
 from tolerances import assert_close
@@ -60,11 +61,12 @@ def test_random_floating_trees_match_pinocchio(seed):
 
 
 @pytest.mark.parametrize("backend", ["c", "numpy"])
-def test_generated_solo12_matches_pinocchio(backend):
-    pkg = importlib.import_module("generated.solo12")
+@pytest.mark.parametrize("name", FLOATING_SHIPPED)
+def test_generated_floating_packages_match_pinocchio(name, backend):
+    pkg = importlib.import_module(f"generated.{name}")
     module = pkg if backend == "c" else pkg.PACKAGE.numpy
-    robot = load_robot("solo12")
-    reference = pin.buildModelFromUrdf(str(shipped_path("solo12")), pin.JointModelFreeFlyer())
+    robot = load_robot(name)
+    reference = pin.buildModelFromUrdf(str(shipped_path(name)), pin.JointModelFreeFlyer())
     rng = np.random.default_rng(29)
     states = [random_state(robot, rng) for _ in range(3)]
     q, v, a = (np.array(x) for x in zip(*states, strict=True))
@@ -72,8 +74,8 @@ def test_generated_solo12_matches_pinocchio(backend):
     batch = np.asarray(module.passivity_torque(q, v, v_r, a_r))
     for k in range(len(q)):
         expected = pinocchio_passivity(reference, q[k], v[k], v_r[k], a_r[k])
-        assert_close(batch[k], expected, 1e-9, f"solo12 {backend}")
+        assert_close(batch[k], expected, 1e-9, f"{name} {backend}")
         data = reference.createData()
         assert_close(np.asarray(module.passivity_torque(q[k], v[k], v[k], a[k])),
                      pin.rnea(reference, data, q[k], v[k], a[k]), 1e-9,
-                     f"solo12 {backend} inverse dynamics")
+                     f"{name} {backend} inverse dynamics")
