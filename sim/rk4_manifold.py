@@ -35,9 +35,11 @@ perturbations are, for the tuple δ = (δq, δv, δτ),
 J is the right Jacobian of exp on SE(3) for the base ([v; ω] rows and columns) and 1 on
 the joints, so J⁻¹ = x/(1 − e⁻ˣ) of x = ad_θ = Σₖ cₖ ad_θᵏ (c₀ = 1, c₁ = ½, c₂ₘ = B₂ₘ/(2m)!,
 Bernoulli numbers) and Hᵢ comes from that series: pₖ = ad_θ pₖ₋₁, p₀ = w, ∂pₖ/∂θ =
-ad_θ ∂pₖ₋₁/∂θ − ad_{pₖ₋₁}. The series converges for |θ_ω| < 2π; summed to
-:data:`SERIES_TERMS` terms its error is below (|θ_ω|/2π)^SERIES_TERMS, far below rounding
-for a step's stages (|θ_ω| = c dt |ω| ≪ 1); a larger one raises ValueError.
+ad_θ ∂pₖ₋₁/∂θ − ad_{pₖ₋₁}. The series converges for |θ_ω| < 2π. It stops once the next
+term's bound |cₖ| k ‖ad_θ‖_F^{k−1} falls below 1e-17 (relative to |w|: four to eight
+terms at a step's stages, θ = c dt ẋ small) and after :data:`SERIES_TERMS` terms at most,
+whose remainder is of order (|θ_ω|/2π)^SERIES_TERMS; a stage that turns the base by more
+than 1 rad raises ValueError.
 """
 
 from __future__ import annotations
@@ -51,8 +53,10 @@ __all__ = ["SERIES_TERMS", "linearize_manifold", "rk4_step_manifold_jacobian"]
 
 _C = (0.5, 0.5, 1.0)
 _W = (1.0, 2.0, 2.0, 1.0)
-#: Terms of the dexp⁻¹ series summed for ∂(J⁻¹ w)/∂θ.
+#: Most terms of the dexp⁻¹ series summed for ∂(J⁻¹ w)/∂θ.
 SERIES_TERMS = 24
+#: The series stops once the next term's bound |cₖ| k ‖ad_θ‖ᵏ⁻¹ (relative to |w|) is below.
+_STOP = 1e-17
 _BERNOULLI_EVEN = (Fraction(1, 6), Fraction(-1, 30), Fraction(1, 42), Fraction(-1, 30),
                    Fraction(5, 66), Fraction(-691, 2730), Fraction(7, 6), Fraction(-3617, 510),
                    Fraction(43867, 798), Fraction(-174611, 330), Fraction(854513, 138),
@@ -108,6 +112,14 @@ def _ad(xi: np.ndarray) -> np.ndarray:
     return out
 
 
+_GENERATORS = _ad(np.eye(6)).reshape(6, 36)   # ad_ξ = Σⱼ ξⱼ ad_{eⱼ}
+
+
+def _ad_linear(xi: np.ndarray) -> np.ndarray:
+    """:func:`_ad` by its linearity in ξ (one product: the series' inner loop)."""
+    return (xi @ _GENERATORS).reshape(*xi.shape[:-1], 6, 6)
+
+
 def _inverse_jacobian_derivative(theta: np.ndarray, w: np.ndarray) -> np.ndarray:
     """H = ∂(J(θ)⁻¹ w)/∂θ (batch + (nv, nv)): the base's 6 × 6 block by the dexp⁻¹ series
     (module docstring), zero on the joints (J = 1 there)."""
@@ -116,14 +128,18 @@ def _inverse_jacobian_derivative(theta: np.ndarray, w: np.ndarray) -> np.ndarray
     if np.any(np.linalg.norm(base[..., 3:], axis=-1) > 1.0):
         raise ValueError("rk4_step_manifold_jacobian: a stage rotates the base by more than "
                          "1 rad (|dt ω| too large); take a smaller dt")
-    ad = _ad(base)
+    ad = _ad_linear(base)
     p, dp = wb, np.zeros((*wb.shape, 6))
     h = np.zeros_like(dp)
-    for c in _COEFFICIENTS[1:]:
-        dp = ad @ dp - _ad(p)
+    size = float(np.sqrt((ad ** 2).sum(axis=(-2, -1))).max(initial=0.0))   # ≥ ‖ad_θ‖₂
+    for k, c in enumerate(_COEFFICIENTS[1:], start=1):
+        dp = ad @ dp - _ad_linear(p)
         p = (ad @ p[..., None])[..., 0]
         if c:
             h = h + c * dp
+        if k % 2 == 0 and k + 2 < len(_COEFFICIENTS) and (
+                abs(_COEFFICIENTS[k + 2]) * (k + 2) * size ** (k + 1) < _STOP):
+            break   # the next term's bound, relative to |w|, is below rounding
     out = np.zeros((*theta.shape, n))
     out[..., :6, :6] = h
     return out

@@ -105,3 +105,25 @@ def test_batches_and_a_fixed_base_is_refused(pkg):
     fixed = importlib.import_module("generated.planar2")
     with pytest.raises(ValueError, match="floating base"):
         linearize_manifold(fixed, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
+
+
+@pytest.mark.parametrize("size", [1e-3, 0.9])
+def test_inverse_jacobian_derivative_against_differences(pkg, size):
+    """∂(J(θ)⁻¹ w)/∂θ of the dexp⁻¹ series against central differences of the generated
+    J = ``integrate_jacobians``' second output, small and large θ; past 1 rad, refused."""
+    from sim.rk4_manifold import _inverse_jacobian_derivative
+
+    rng = np.random.default_rng(4)
+    q, _, _ = _state(pkg, rng)
+    theta = rng.normal(size=18)
+    theta[:6] *= size / np.linalg.norm(theta[3:6])
+    w = rng.normal(size=18)
+
+    def rate(t):
+        return np.linalg.solve(pkg.integrate_jacobians(q, t)[1], w)
+
+    assert_close(_inverse_jacobian_derivative(theta, w), _central(rate, theta), 1e-8,
+                 f"H at |θ_ω| = {size}")
+    theta[3:6] *= 1.5 / size
+    with pytest.raises(ValueError, match="smaller dt"):
+        _inverse_jacobian_derivative(theta, w)
