@@ -121,9 +121,8 @@ def _ad_linear(xi: np.ndarray) -> np.ndarray:
 
 
 def _inverse_jacobian_derivative(theta: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """H = ∂(J(θ)⁻¹ w)/∂θ (batch + (nv, nv)): the base's 6 × 6 block by the dexp⁻¹ series
-    (module docstring), zero on the joints (J = 1 there)."""
-    n = theta.shape[-1]
+    """The base's 6 × 6 block (batch + (6, 6)) of H = ∂(J(θ)⁻¹ w)/∂θ by the dexp⁻¹ series
+    (module docstring); H is zero elsewhere (J = 1 on the joints)."""
     base, wb = theta[..., :6], w[..., :6]
     if np.any(np.linalg.norm(base[..., 3:], axis=-1) > 1.0):
         raise ValueError("rk4_step_manifold_jacobian: a stage rotates the base by more than "
@@ -140,9 +139,7 @@ def _inverse_jacobian_derivative(theta: np.ndarray, w: np.ndarray) -> np.ndarray
         if k % 2 == 0 and k + 2 < len(_COEFFICIENTS) and (
                 abs(_COEFFICIENTS[k + 2]) * (k + 2) * size ** (k + 1) < _STOP):
             break   # the next term's bound, relative to |w|, is below rounding
-    out = np.zeros((*theta.shape, n))
-    out[..., :6, :6] = h
-    return out
+    return h
 
 
 def rk4_step_manifold_jacobian(package: ModuleType, q, v, u, dt: float, **params):
@@ -157,8 +154,6 @@ def rk4_step_manifold_jacobian(package: ModuleType, q, v, u, dt: float, **params
     width = 3 * n
     select_q, select_v = np.zeros((n, width)), np.zeros((n, width))
     select_q[:, :n], select_v[:, n:2 * n] = np.eye(n), np.eye(n)
-    select_u = np.zeros((n, width))
-    select_u[:, 2 * n:] = np.eye(n)
 
     theta, vel = np.zeros_like(v), v
     d_theta = np.zeros((*batch, n, width))
@@ -172,12 +167,14 @@ def rk4_step_manifold_jacobian(package: ModuleType, q, v, u, dt: float, **params
             d0, d1 = package.integrate_jacobians(q, theta)
             at = package.integrate(q, theta)
             kt = np.linalg.solve(d1, vel[..., None])[..., 0]
-            d_kt = (np.linalg.solve(d1, d_vel)
-                    + _inverse_jacobian_derivative(theta, vel) @ d_theta)
-            d_at = d0 @ select_q + d1 @ d_theta
+            d_kt = np.linalg.solve(d1, d_vel)
+            d_kt[..., :6, :] += _inverse_jacobian_derivative(theta, vel) @ d_theta[..., :6, :]
+            d_at = d1 @ d_theta
+            d_at[..., :n] += d0
         kv = package.forward_dynamics(at, vel, u, **params)
         aq, av, minv = package.forward_dynamics_derivatives(at, vel, u, **params)
-        d_kv = aq @ d_at + av @ d_vel + minv @ select_u
+        d_kv = aq @ d_at + av @ d_vel
+        d_kv[..., 2 * n:] += minv
         total_t, total_v = total_t + _W[i] * kt, total_v + _W[i] * kv
         d_total_t, d_total_v = d_total_t + _W[i] * d_kt, d_total_v + _W[i] * d_kv
         if i < 3:
@@ -185,7 +182,8 @@ def rk4_step_manifold_jacobian(package: ModuleType, q, v, u, dt: float, **params
             d_theta, d_vel = _C[i] * dt * d_kt, select_v + _C[i] * dt * d_kv
     step = dt / 6 * total_t
     d0, d1 = package.integrate_jacobians(q, step)
-    d_q = d0 @ select_q + d1 @ (dt / 6 * d_total_t)
+    d_q = d1 @ (dt / 6 * d_total_t)
+    d_q[..., :n] += d0
     d_v = select_v + dt / 6 * d_total_v
     jac = np.concatenate([d_q, d_v], axis=-2)
     return (package.integrate(q, step), v + dt / 6 * total_v, jac[..., :2 * n],

@@ -122,8 +122,11 @@ def test_inverse_jacobian_derivative_against_differences(pkg, size):
     def rate(t):
         return np.linalg.solve(pkg.integrate_jacobians(q, t)[1], w)
 
-    assert_close(_inverse_jacobian_derivative(theta, w), _central(rate, theta), 1e-8,
+    numeric = _central(rate, theta)
+    assert_close(_inverse_jacobian_derivative(theta, w), numeric[:6, :6], 1e-8,
                  f"H at |θ_ω| = {size}")
+    assert_close(numeric[:, 6:], np.zeros((18, 12)), 1e-8, "H zero on the joints")
+    assert_close(numeric[6:], np.zeros((12, 18)), 1e-8, "H zero on the joints")
     theta[3:6] *= 1.5 / size
     with pytest.raises(ValueError, match="smaller dt"):
         _inverse_jacobian_derivative(theta, w)
