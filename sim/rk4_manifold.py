@@ -142,6 +142,15 @@ def _inverse_jacobian_derivative(theta: np.ndarray, w: np.ndarray) -> np.ndarray
     return h
 
 
+def _base_solve(jac: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """J⁻¹ rhs (rhs a vector or a matrix) for J = ``integrate_jacobians``' second output:
+    the base's 6 × 6 block solved, the joints' rows (J = 1 there) copied."""
+    vector = rhs.ndim == jac.ndim - 1
+    out = np.array(rhs[..., None] if vector else rhs, dtype=float)
+    out[..., :6, :] = np.linalg.solve(jac[..., :6, :6], out[..., :6, :])
+    return out[..., 0] if vector else out
+
+
 def rk4_step_manifold_jacobian(package: ModuleType, q, v, u, dt: float, **params):
     """(q⁺, v⁺, ∂(δq⁺, v⁺)/∂(δq, v) (2 nv × 2 nv), ∂(δq⁺, v⁺)/∂τ (2 nv × nv)) of one
     :func:`sim.rk4.rk4_step_manifold` step (the module docstring's chain rule), any batch
@@ -166,8 +175,7 @@ def rk4_step_manifold_jacobian(package: ModuleType, q, v, u, dt: float, **params
         else:
             d0, d1 = package.integrate_jacobians(q, theta)
             at = package.integrate(q, theta)
-            kt = np.linalg.solve(d1, vel[..., None])[..., 0]
-            d_kt = np.linalg.solve(d1, d_vel)
+            kt, d_kt = _base_solve(d1, vel), _base_solve(d1, d_vel)
             d_kt[..., :6, :] += _inverse_jacobian_derivative(theta, vel) @ d_theta[..., :6, :]
             d_at = d1 @ d_theta
             d_at[..., :n] += d0
