@@ -264,7 +264,7 @@ def derive_passivity_regressor(robot: Robot) -> RegressorModel:
     its ``qdd`` are unused, ``qd_r`` and ``qdd_r`` the reference rates."""
     if robot.floating:
         raise ValueError(f"{robot.name}: the passivity regressor is a fixed base's only "
-                         "(passivity_torque has no floating-base form)")
+                         "(a floating base has passivity_torque, not its regressor yet)")
     return _derive(robot, passivity=True)
 
 

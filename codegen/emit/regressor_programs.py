@@ -126,7 +126,7 @@ def regressor_programs(robot: Robot) -> list[Program]:
                       list(standard_parameters(robot))),
         *base_programs(reg, regressor, base),
     ]
-    if not robot.floating:   # passivity_torque has no floating-base form
+    if not robot.floating:   # the passivity regressor is a fixed base's only (not yet floating)
         programs += passivity_programs(robot, base)
     return programs
 
