@@ -102,6 +102,13 @@ def test_batches_and_a_fixed_base_is_refused(pkg):
         for batched, single in zip(out, one, strict=True):
             assert_close(batched[k, 0], single, 1e-14, "batch row")
         assert_close(a[k, 0], linearize_manifold(pkg, *s)[0], 1e-14, "batched A")
+    # the package's attributes (sim.package_hints): the same compositions bound to it
+    q0, v0, u0 = states[0]
+    for got, want in zip(pkg.rk4_step_manifold_jacobian(q0, v0, u0, 1e-2),
+                         rk4_step_manifold_jacobian(pkg, q0, v0, u0, 1e-2), strict=True):
+        assert_close(got, want, 0.0, "package attribute")
+    assert_close(pkg.linearize(q0, v0, u0)[0], linearize_manifold(pkg, q0, v0, u0)[0], 0.0,
+                 "package linearize")
     fixed = importlib.import_module("generated.planar2")
     with pytest.raises(ValueError, match="floating base"):
         linearize_manifold(fixed, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
