@@ -33,7 +33,7 @@ perturbations are, for the tuple δ = (δq, δv, δτ),
     δq⁺ = D₀(q, Θ) δq + D₁(q, Θ) dt/6 Σ wᵢ δktᵢ,   δv⁺ = δv + dt/6 Σ wᵢ δkvᵢ.
 
 J is the right Jacobian of exp on SE(3) for the base ([v; ω] rows and columns) and 1 on
-the joints, so J⁻¹ = x/(1 − e⁻ˣ) of x = ad_θ = Σₖ cₖ ad_θᵏ (c₀ = 1, c₁ = ½, c₂ₘ = B₂ₘ/(2m)!,
+the joints, so J⁻¹ = x/(1 − e⁻ˣ) at x = ad_θ, = Σₖ cₖ ad_θᵏ (c₀ = 1, c₁ = ½, c₂ₘ = B₂ₘ/(2m)!,
 Bernoulli numbers) and Hᵢ comes from that series: pₖ = ad_θ pₖ₋₁, p₀ = w, ∂pₖ/∂θ =
 ad_θ ∂pₖ₋₁/∂θ − ad_{pₖ₋₁}. The series converges for |θ_ω| < 2π. It stops once the next
 term's bound |cₖ| k ‖ad_θ‖_F^{k−1} falls below 1e-17 (relative to |w|: four to eight
