@@ -17,7 +17,10 @@ shape (numpy broadcasting), ``dt`` a float.
 compiled ``linearize`` and ``rk4_step(_jacobian)`` (``kg_rk4.h``, the same composition in
 C: panda's step Jacobian from Python 73 µs in numpy, 10 µs in C, 2026-12-15) when its
 extension has them, the numpy composition (:func:`linearize_numpy`, :func:`rk4_step_numpy`,
-:func:`rk4_step_jacobian_numpy`) otherwise.
+:func:`rk4_step_jacobian_numpy`) otherwise. On a floating base, :func:`rk4_step_manifold`
+steps on the configuration manifold, and :mod:`sim.rk4_manifold` (re-exported here) gives
+its Jacobian and the linearization in q's tangent (:func:`linearize` of a floating
+package is :func:`linearize_manifold`).
 """
 
 from __future__ import annotations
@@ -27,9 +30,12 @@ from types import ModuleType
 
 import numpy as np
 
-__all__ = ["casadi_linearize", "casadi_rk4_step", "linearize", "linearize_numpy", "rk4_step",
-           "rk4_step_jacobian", "rk4_step_jacobian_numpy", "rk4_step_manifold",
-           "rk4_step_numpy", "rkmk4_step", "with_generated_jacobian"]
+from sim.rk4_manifold import linearize_manifold, rk4_step_manifold_jacobian
+
+__all__ = ["casadi_linearize", "casadi_rk4_step", "linearize", "linearize_manifold",
+           "linearize_numpy", "rk4_step", "rk4_step_jacobian", "rk4_step_jacobian_numpy",
+           "rk4_step_manifold", "rk4_step_manifold_jacobian", "rk4_step_numpy", "rkmk4_step",
+           "with_generated_jacobian"]
 
 _C = (0.5, 0.5, 1.0)
 _W = (1.0, 2.0, 2.0, 1.0)
@@ -44,8 +50,10 @@ def _f(package: ModuleType, x: np.ndarray, u: np.ndarray, n: int, **params) -> n
 def linearize(package: ModuleType, q, qd, tau, **params):
     """A = ∂f/∂x (2n × 2n), B = ∂f/∂u (2n × n) of ẋ = f(x, u) = (q̇, q̈(q, q̇, τ)):
     A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]], B = [[0], [∂q̈/∂τ]] (compiled if it can); ``params``
-    are the runtime parameters and ``out=(A, B)``."""
-    _vector_space(package)
+    are the runtime parameters and ``out=(A, B)``. A floating base's package gets
+    :func:`sim.rk4_manifold.linearize_manifold` (q's perturbation in its tangent)."""
+    if _floating(package):
+        return linearize_manifold(package, q, qd, tau, **params)
     fn = _compiled(package, "linearize")
     if fn is not None:
         return fn(q, qd, tau, **params)
@@ -86,13 +94,21 @@ def _dt(dt: float) -> np.ndarray:
     return a
 
 
+def _floating(package: ModuleType) -> bool:
+    """Whether ``package`` is a floating base's (its manifest says so)."""
+    manifest = getattr(getattr(package, "PACKAGE", None), "manifest", None)
+    return manifest is not None and bool(manifest.floating)
+
+
 def _vector_space(package: ModuleType) -> None:
     """Raise ValueError for a floating robot's package: x = (q, q̇) + dt ẋ is the vector
-    space's step, and its RK4 on the configuration manifold is not composed yet."""
-    manifest = getattr(getattr(package, "PACKAGE", None), "manifest", None)
-    if manifest is not None and manifest.floating:
-        raise ValueError(f"{manifest.robot} has a floating base: linearize and rk4_step add "
-                         "in q's vector space; step its q with the package's integrate(q, v)")
+    space's step; the configuration manifold's are :func:`rk4_step_manifold` and
+    :mod:`sim.rk4_manifold`."""
+    if _floating(package):
+        robot = package.PACKAGE.manifest.robot
+        raise ValueError(f"{robot} has a floating base: linearize_numpy and rk4_step add in "
+                         "q's vector space; use sim.rk4.rk4_step_manifold and "
+                         "sim.rk4_manifold.rk4_step_manifold_jacobian / linearize_manifold")
 
 
 def _compiled(package: ModuleType, name: str):
