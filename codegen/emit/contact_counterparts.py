@@ -16,6 +16,13 @@ The C++ statements run in the bench's Pinocchio loop
 - ``constraintDynamics`` (after ``initConstraintDynamics``, done once outside the timed
   loop; default ``ProximalSettings``: mu = 0, one iteration, as Pinocchio's Python
   binding) into ``data.ddq`` and ``data.lambda_c``;
+- ``constraintDynamics`` on ``g_corrected_models`` (the same contacts with a Baumgarte
+  corrector, Kp = 0, Kd = :data:`BAUMGARTE_KD`): ``contact_dynamics_corrected``'s
+  counterpart, whose ``correction`` input the bench sets to what that corrector
+  prescribes, −Kd J v (Pinocchio's −Kd times the contact velocity error; with Kp = 0 the
+  placement error, measured from the world origin, drops out);
+- ``impulseDynamics`` (restitution 0, the default ``ProximalSettings``) into
+  ``data.dq_after`` and ``data.impulse_c``;
 - ``computeConstraintDynamicsDerivatives`` after ``constraintDynamics`` into
   ``data.ddq_dq``, ``ddq_dv``, ``ddq_dtau``, ``dlambda_dq``, ``dlambda_dv``,
   ``dlambda_dtau``.
@@ -32,6 +39,8 @@ from codegen.emit.function_spec import Pinocchio
 
 _ARGS = "g_contact_models, g_contact_datas"
 _DYNAMICS = f"pinocchio::constraintDynamics(model, data, s.q[k], s.qd[k], s.tau[k], {_ARGS})"
+#: The Baumgarte Kd (1/s) of the corrected counterpart's constraint models (Kp = 0).
+BAUMGARTE_KD = 10.0
 
 CONTACT_JACOBIAN = Pinocchio(
     "getFrameJacobian", "contact_jacobian(model, data, s.q[k])", "g_contact_jacobian",
@@ -44,6 +53,16 @@ CONTACT_DRIFT = Pinocchio(
 CONTACT_DYNAMICS = Pinocchio(
     "constraintDynamics", _DYNAMICS, "data.ddq", "contact_ours({data.ddq}, {data.lambda_c})",
     constraint_rows=(False, True), note="pin.constraintDynamics (RigidConstraintModel, LOCAL)")
+CONTACT_DYNAMICS_CORRECTED = Pinocchio(
+    "constraintDynamics", "pinocchio::constraintDynamics(model, data, s.q[k], s.qd[k], "
+    "s.tau[k], g_corrected_models, g_corrected_datas)", "data.ddq",
+    "contact_ours({data.ddq}, {data.lambda_c})", constraint_rows=(False, True),
+    note=f"pin.constraintDynamics, Baumgarte Kp = 0, Kd = {BAUMGARTE_KD:g}",
+    baumgarte_kd=BAUMGARTE_KD)
+IMPULSE_DYNAMICS = Pinocchio(
+    "impulseDynamics", f"pinocchio::impulseDynamics(model, data, s.q[k], s.qd[k], {_ARGS}, "
+    "0.0, g_proximal)", "data.dq_after", "contact_ours({data.dq_after}, {data.impulse_c})",
+    constraint_rows=(False, True), note="pin.impulseDynamics (restitution 0)")
 #: For ``contact_dynamics_derivatives(q, qd, tau)`` -> (dqdd/dq, dqdd/dv, dqdd/dtau,
 #: dlam/dq, dlam/dv, dlam/dtau), derivatives with respect to q on its tangent.
 CONTACT_DYNAMICS_DERIVATIVES = Pinocchio(

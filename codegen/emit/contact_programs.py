@@ -66,14 +66,16 @@ CONTACT_DYNAMICS_CORRECTED = FunctionSpec(
     "correction = -Kd (J qd) - Kp e, e the contacts' position error in their frames "
     "(Pinocchio's corrector Kp, Kd); correction = 0 is contact_dynamics.",
     ("q", "qd", "tau", "correction"),
-    (Output("qdd", ("n",)), Output("lam", ("m",))), symbol="q̈_c,b", terms=JOINT_TERMS)
+    (Output("qdd", ("n",)), Output("lam", ("m",))), symbol="q̈_c,b", terms=JOINT_TERMS,
+    pinocchio=contact_counterparts.CONTACT_DYNAMICS_CORRECTED, bench=True)
 IMPULSE_DYNAMICS = FunctionSpec(
     "impulse_dynamics", "Impulse of a touchdown (restitution 0): the velocity qd_plus just "
     "after the contacts close at q from qd just before, J qd_plus = 0 and "
     "M (qd_plus - qd) = J^T impulse; impulse on the robot in each contact's frame "
     "(Pinocchio's impulseDynamics, data.impulse_c, 6d halves swapped). A restitution e: "
     "qd + (1 + e) (qd_plus - qd), (1 + e) impulse.", ("q", "qd"),
-    (Output("qd_plus", ("n",)), Output("impulse", ("m",))), symbol="v⁺")
+    (Output("qd_plus", ("n",)), Output("impulse", ("m",))), symbol="v⁺",
+    pinocchio=contact_counterparts.IMPULSE_DYNAMICS, bench=True)
 _BLOCKS = (("dq", "dq_j (tangent)"), ("dqd", "dqd_j"), ("dtau", "dtau_j"))
 CONTACT_DYNAMICS_DERIVATIVES = FunctionSpec(
     "contact_dynamics_derivatives", "Derivatives of contact_dynamics: dqdd/dq (along q's "

@@ -95,6 +95,10 @@ class Pinocchio:
         loop's ``g_contact_models`` and ``g_contact_datas`` (``initConstraintDynamics`` done
         once, outside the timed loop) and its ``out`` is in kanegen's rows already; the
         Python call is :mod:`sim.bench.contacts`' (by ``python``).
+    baumgarte_kd
+        Non-zero: the constraint models carry Pinocchio's Baumgarte corrector with this
+        Kd and Kp = 0 (the C++ loop's ``g_corrected_models``), and the bench's
+        ``correction`` input is what that corrector prescribes, −Kd J v.
     """
 
     python: str
@@ -108,6 +112,7 @@ class Pinocchio:
     data: str = ""
     note: str = ""
     constraint_rows: tuple[bool, ...] = ()
+    baumgarte_kd: float = 0.0
 
     @property
     def label(self) -> str:

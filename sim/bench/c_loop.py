@@ -65,7 +65,7 @@ def harness_spec(case: Case, backend: str, every_output: bool = False) -> Contex
         for a in f.inputs:
             arrays.setdefault(a.name, a)
     order = [a for a in ("q", "qd", "qdd", "tau", "q_ref", "qd_ref", "qdd_ref", "qd_r", "qdd_r",
-                         "gains", "x", "u", "dt", "p")
+                         "gains", "correction", "x", "u", "dt", "p")
              if a in arrays]
     return Context(dataclasses.replace(manifest, functions=functions),
                    header=header.format(robot=case.name),

@@ -244,6 +244,9 @@ def pinocchio_references(case: Case) -> None:
         if counterpart.constraints:   # on the robot's contacts: sim.bench.contacts
             from sim.bench import contacts
 
+            if counterpart.baumgarte_kd and "correction" not in case.states:
+                case.states["correction"] = contacts.baumgarte_correction(
+                    case.pinocchio_contacts, case.states["q"], case.states["qd"])
             call = contacts.python_call(case.pinocchio_contacts, counterpart)
             kinds = case.pinocchio_contacts.kinds
             case.references[name] = np.array([

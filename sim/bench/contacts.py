@@ -1,6 +1,7 @@
 """Pinocchio's contact functions from Python: the bench's references and its ``pinocchio``
-python-call rows of ``contact_jacobian``, ``contact_drift``, ``contact_dynamics`` (and
-``contact_dynamics_derivatives`` once generated).
+python-call rows of ``contact_jacobian``, ``contact_drift``, ``contact_dynamics``,
+``contact_dynamics_corrected``, ``impulse_dynamics`` (and ``contact_dynamics_derivatives``
+once generated).
 
 The model is :func:`sim.pinocchio_model.pinocchio_model`'s with the robot's frames
 (:func:`sim.pinocchio_model.add_robot_frames`); each declared contact
@@ -8,7 +9,10 @@ The model is :func:`sim.pinocchio_model.pinocchio_model`'s with the robot's fram
 for a point, ``CONTACT_6D`` for a 6d contact) at its frame's joint with the frame's
 placement, reference frame LOCAL, as ``tests/test_contacts.py`` builds them;
 ``initConstraintDynamics`` runs once, when the counterparts are built (the C++ loop's
-are built the same way, :mod:`codegen.emit.contact_counterparts`).
+are built the same way, :mod:`codegen.emit.contact_counterparts`). A counterpart with a
+Baumgarte corrector (``Pinocchio.baumgarte_kd``) runs on copies of those models with
+Kp = 0 and that Kd; :func:`baumgarte_correction` is the ``correction`` input that makes
+``contact_dynamics_corrected`` its equal, −Kd J v.
 
 A call (by the counterpart's algorithm, ``Pinocchio.python``) returns Pinocchio's outputs
 as they are (a tuple); :func:`ours` turns them into the generated function's flat output:
@@ -25,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from codegen.emit.contact_counterparts import BAUMGARTE_KD, CONTACT_JACOBIAN
 from codegen.emit.function_spec import Pinocchio
 from codegen.robot import CONTACT_ROWS, Robot
 
@@ -39,6 +44,8 @@ class PinocchioContacts:
     kinds: tuple[str, ...]             # "point" | "6d"
     constraint_models: Any             # pin.StdVec_RigidConstraintModel
     constraint_datas: Any
+    corrected_models: Any              # the same with Kp = 0, Kd = BAUMGARTE_KD
+    corrected_datas: Any
 
 
 def pinocchio_contacts(robot: Robot) -> PinocchioContacts:
@@ -52,16 +59,34 @@ def pinocchio_contacts(robot: Robot) -> PinocchioContacts:
     model = pinocchio_model(robot)
     ids = add_robot_frames(model, robot)
     models, datas = pin.StdVec_RigidConstraintModel(), pin.StdVec_RigidConstraintData()
+    corrected, corrected_datas = (pin.StdVec_RigidConstraintModel(),
+                                  pin.StdVec_RigidConstraintData())
     for name, kind in robot.contacts:
         frame = model.frames[ids[name]]
-        constraint = pin.RigidConstraintModel(types[kind], model, frame.parentJoint,
-                                              frame.placement, pin.ReferenceFrame.LOCAL)
-        models.append(constraint)
-        datas.append(constraint.createData())
+        for into, into_datas, kd in ((models, datas, 0.0),
+                                     (corrected, corrected_datas, BAUMGARTE_KD)):
+            constraint = pin.RigidConstraintModel(types[kind], model, frame.parentJoint,
+                                                  frame.placement, pin.ReferenceFrame.LOCAL)
+            constraint.m_baumgarte_parameters.Kp = 0.0
+            constraint.m_baumgarte_parameters.Kd = kd
+            into.append(constraint)
+            into_datas.append(constraint.createData())
     data = model.createData()
     pin.initConstraintDynamics(model, data, models, datas)
     return PinocchioContacts(model, data, tuple(ids[name] for name, _ in robot.contacts),
-                             tuple(kind for _, kind in robot.contacts), models, datas)
+                             tuple(kind for _, kind in robot.contacts), models, datas,
+                             corrected, corrected_datas)
+
+
+def baumgarte_correction(contacts: PinocchioContacts, q: np.ndarray,
+                         v: np.ndarray) -> np.ndarray:
+    """The ``correction`` input (states × m, kanegen's rows) equal to what Pinocchio's
+    corrector with Kp = 0 and Kd = ``BAUMGARTE_KD`` prescribes: −Kd J(q) v, J the contacts'
+    LOCAL rows (``getFrameJacobian``; a 6d contact's [w; v])."""
+    jacobian = python_call(contacts, CONTACT_JACOBIAN)
+    order = contact_order(contacts.kinds)
+    return np.array([-BAUMGARTE_KD * (jacobian(qk)[0] @ vk)[order]
+                     for qk, vk in zip(q, v, strict=True)])
 
 
 def python_call(contacts: PinocchioContacts, counterpart: Pinocchio) -> Callable[..., tuple]:
@@ -90,12 +115,25 @@ def python_call(contacts: PinocchioContacts, counterpart: Pinocchio) -> Callable
     def dynamics(q, v, tau):
         return pin.constraintDynamics(model, data, q, v, tau, models, datas), data.lambda_c
 
+    def corrected(q, v, tau, correction):   # Pinocchio's corrector computes `correction`
+        qdd = pin.constraintDynamics(model, data, q, v, tau, contacts.corrected_models,
+                                     contacts.corrected_datas)
+        return qdd, data.lambda_c
+
+    def impulse(q, v):
+        return pin.impulseDynamics(model, data, q, v, models, datas, 0.0), data.impulse_c
+
     def derivatives(q, v, tau):
         pin.constraintDynamics(model, data, q, v, tau, models, datas)
         return tuple(pin.computeConstraintDynamicsDerivatives(model, data, models, datas))
 
     calls = {"getFrameJacobian": jacobian, "getFrameClassicalAcceleration": drift,
-             "constraintDynamics": dynamics, "computeConstraintDynamicsDerivatives": derivatives}
+             "constraintDynamics": corrected if counterpart.baumgarte_kd else dynamics,
+             "impulseDynamics": impulse,
+             "computeConstraintDynamicsDerivatives": derivatives}
+    if counterpart.baumgarte_kd and counterpart.baumgarte_kd != BAUMGARTE_KD:
+        raise ValueError(f"Pinocchio.baumgarte_kd = {counterpart.baumgarte_kd}: the bench's "
+                         f"corrected models have Kd = {BAUMGARTE_KD}; use that")
     if counterpart.python not in calls:
         raise ValueError(f"no contact call for pin.{counterpart.python}; one of "
                          f"{', '.join(calls)}")

@@ -26,6 +26,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from codegen.emit import function_set
+from codegen.emit.contact_counterparts import BAUMGARTE_KD
 from codegen.templating import render
 from sim import toolchain
 from sim.bench import native
@@ -85,6 +86,7 @@ def program(functions: Sequence[str] | None = None) -> str:
     chosen = [s for s in LOOP_SPECS if functions is None or s.name in functions]
     spec = SimpleNamespace(
         joint_fields=JOINT_FIELDS, base_fields=BASE_FIELDS, contact_fields=CONTACT_FIELDS,
+        baumgarte_kd=f"{BAUMGARTE_KD!r}",
         contacts=any(s.pinocchio.constraints for s in chosen), functions=[
             SimpleNamespace(name=s.name, call=s.pinocchio.cpp, value=s.pinocchio.value,
                             out=s.pinocchio.out or s.pinocchio.value,
