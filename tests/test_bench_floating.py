@@ -19,6 +19,7 @@ from click.testing import CliRunner
 from generation import GENERATED
 
 from codegen.cli import main
+from codegen.emit.contact_counterparts import BAUMGARTE_KD
 from codegen.loaders import load_robot
 from codegen.manifest import Manifest
 from sim.bench import cpp, runner
@@ -42,7 +43,8 @@ CENTROIDAL = ("center_of_mass", "center_of_mass_jacobian", "center_of_mass_drift
               "centroidal_momentum_matrix", "centroidal_momentum", "centroidal_momentum_bias")
 #: The contact functions (getFrameJacobian, getFrame(Classical)Acceleration,
 #: constraintDynamics on RigidConstraintModels).
-CONTACTS = ("contact_jacobian", "contact_drift", "contact_dynamics")
+CONTACTS = ("contact_jacobian", "contact_drift", "contact_dynamics",
+            "contact_dynamics_corrected", "impulse_dynamics")
 
 
 def test_floating_states_and_pinocchio_references():
@@ -130,17 +132,33 @@ def _loaded(name: str, functions):
 def test_cpp_contact_counterparts_compile_and_equal_the_generated_functions():
     """Pinocchio's C++ loop of the contact functions alone (compiled here when not cached:
     a minute or so) against the generated functions at the checked states, every output
-    (contact_dynamics: q̈ and λ, a 6d sole's halves swapped to [n; f])."""
+    (contact_dynamics: q̈ and λ, a 6d sole's halves swapped to [n; f]; the corrected one
+    against Pinocchio's Baumgarte corrector, Kp = 0, Kd = BAUMGARTE_KD, its correction
+    input −Kd J v; impulse_dynamics: v⁺ and the impulse)."""
     exe = cpp.pinocchio_executable(True, CONTACTS)
     assert exe.functions == frozenset(CONTACTS)
     for name in ("solo12", "talos_reduced"):
         case, module = _loaded(name, CONTACTS)
         results = cpp.run_pinocchio_loop(case, exe, repeats=1, target_ns=1e4)
         assert set(results) == set(CONTACTS)
-        q, qd, tau = (case.states[a][:CHECK] for a in ("q", "qd", "tau"))
-        ours = {"contact_jacobian": module.contact_jacobian(q),
+        q, qd, tau, correction = (case.states[a][:CHECK]
+                                  for a in ("q", "qd", "tau", "correction"))
+        jacobian = module.contact_jacobian(q)
+        # the correction is the corrector's −Kd J v, and it is not nothing
+        expected = -BAUMGARTE_KD * np.einsum("kij,kj->ki", jacobian, qd)
+        assert np.abs(correction - expected).max() <= RTOL * np.abs(expected).max()
+        assert np.abs(correction).max() > 1.0
+        ours = {"contact_jacobian": jacobian,
                 "contact_drift": module.contact_drift(q, qd),
-                "contact_dynamics": np.hstack(module.contact_dynamics(q, qd, tau))}
+                "contact_dynamics": np.hstack(module.contact_dynamics(q, qd, tau)),
+                "contact_dynamics_corrected": np.hstack(
+                    module.contact_dynamics_corrected(q, qd, tau, correction)),
+                "impulse_dynamics": np.hstack(module.impulse_dynamics(q, qd))}
+        # the corrector changes the solution; the impulse closes the contacts (J v⁺ = 0)
+        assert np.abs(ours["contact_dynamics_corrected"] - ours["contact_dynamics"]).max() > 1e-3
+        v_plus = ours["impulse_dynamics"][:, :qd.shape[1]]
+        assert np.abs(np.einsum("kij,kj->ki", jacobian, v_plus)).max() <= 1e-9 * np.abs(
+            np.einsum("kij,kj->ki", jacobian, qd)).max()
         for fname, value in ours.items():
             loop = results[fname].outputs.reshape(np.shape(value))
             scale = max(1.0, np.abs(value).max())

@@ -49,8 +49,11 @@ FLAGS = ("-O3", "-march=native", "-DNDEBUG", "-std=c++17", "-w",
 #: The functions with a C++ counterpart (their specs' ``pinocchio``), those on the model
 #: itself first, then the tool frame's kinematics (frame g_tool of the loop's model). The
 #: loop's states are q, qd, qdd and tau: the configuration maps (on v, q0, q1) are not in it.
+#: A Baumgarte counterpart's ``correction`` is its corrector's, computed inside Pinocchio.
 LOOP_SPECS = tuple(sorted((s for s in function_set.SPECS if s.pinocchio is not None
-                           and set(s.inputs) <= {"q", "qd", "qdd", "tau"}
+                           and set(s.inputs) <= {"q", "qd", "qdd", "tau",
+                                                 *(("correction",) if s.pinocchio.baumgarte_kd
+                                                   else ())}
                            and "g_q" not in s.pinocchio.cpp),
                           key=lambda s: s.pinocchio.tool_frame))
 
