@@ -26,6 +26,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from codegen.emit import function_set
+from codegen.emit.contact_counterparts import BAUMGARTE_KD
 from codegen.templating import render
 from sim import toolchain
 from sim.bench import native
@@ -48,8 +49,11 @@ FLAGS = ("-O3", "-march=native", "-DNDEBUG", "-std=c++17", "-w",
 #: The functions with a C++ counterpart (their specs' ``pinocchio``), those on the model
 #: itself first, then the tool frame's kinematics (frame g_tool of the loop's model). The
 #: loop's states are q, qd, qdd and tau: the configuration maps (on v, q0, q1) are not in it.
+#: A Baumgarte counterpart's ``correction`` is its corrector's, computed inside Pinocchio.
 LOOP_SPECS = tuple(sorted((s for s in function_set.SPECS if s.pinocchio is not None
-                           and set(s.inputs) <= {"q", "qd", "qdd", "tau"}
+                           and set(s.inputs) <= {"q", "qd", "qdd", "tau",
+                                                 *(("correction",) if s.pinocchio.baumgarte_kd
+                                                   else ())}
                            and "g_q" not in s.pinocchio.cpp),
                           key=lambda s: s.pinocchio.tool_frame))
 
@@ -85,6 +89,7 @@ def program(functions: Sequence[str] | None = None) -> str:
     chosen = [s for s in LOOP_SPECS if functions is None or s.name in functions]
     spec = SimpleNamespace(
         joint_fields=JOINT_FIELDS, base_fields=BASE_FIELDS, contact_fields=CONTACT_FIELDS,
+        baumgarte_kd=f"{BAUMGARTE_KD!r}",
         contacts=any(s.pinocchio.constraints for s in chosen), functions=[
             SimpleNamespace(name=s.name, call=s.pinocchio.cpp, value=s.pinocchio.value,
                             out=s.pinocchio.out or s.pinocchio.value,
