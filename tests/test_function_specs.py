@@ -56,6 +56,10 @@ ALLOWED = {
     ("sim/bench/adam_models.py", "INPUTS"),
     ("sim/bench/adam_models.py", "whole"),
     ("sim/bench/adam_models.py", ""),
+    # The ranking figures' display names and colours of a study's controllers: keyed by
+    # law (the baselines' laws are named as their functions), not a table of functions.
+    ("sim/sweep/ranking_figures.py", "LABELS"),
+    ("sim/sweep/ranking_figures.py", "COLORS"),
 }
 
 

@@ -19,6 +19,7 @@ import pytest
 from conftest import SHIPPED
 
 from codegen.gains import BASELINES
+from codegen.task_gains import TASK_LAWS
 from sim import toolchain
 from sim.loader import build_extension, imported_extension, read_manifest
 from sim.toolchain.key import cpuinfo
@@ -61,6 +62,12 @@ def random_inputs(manifest, f, n: int, rng: np.random.Generator) -> list[np.ndar
             continue
         if a.name == "gains" and f.name in BASELINES.values():   # PDGains: [kp, kd]
             args.append(rng.uniform(1, 20, (n, a.size)))
+        elif a.name == "gains" and f.name in TASK_LAWS.values():
+            # TaskGains: [c (3), beta (3), k (3), phi (3), p, q, r, damping, null_damping]
+            g = np.concatenate([rng.uniform(1, 20, (n, 9)), rng.uniform(0, 0.2, (n, 3)),
+                                np.tile([5.0, 3.0, 3.0, 0.05, 1.0], (n, 1))], axis=1)
+            g[: n // 2, 9:12] = 0.0                        # sgn(s) for half of them
+            args.append(g)
         elif a.name == "gains":
             g = np.concatenate([rng.uniform(1, 20, (n, 3 * dof)), rng.uniform(0, 0.2, (n, dof)),
                                 np.tile([5.0, 3.0, 3.0, 0.0, 1.0], (n, 1))], axis=1)

@@ -48,7 +48,7 @@ TABLES = (*BASELINES, ADAPTIVE)
 #: The adaptive law's regressor: π̂ are the base parameters.
 REGRESSOR = "base_passivity_regressor"
 #: Per-joint fields of each table (scalar or one per joint).
-PER_JOINT = {"computed_torque": ("kp", "kd"), "pd_gravity": ("kp", "kd"),
+PER_JOINT = {**{law: ("kp", "kd") for law in BASELINES},
              ADAPTIVE: ("lam", "beta", "kd", "k", "phi")}
 _ADAPTIVE_FIELDS = {"lam": "positive", "kd": "positive", "gamma": "nonnegative",
                     "beta": "nonnegative", "k": "nonnegative", "phi": "positive"}
