@@ -138,6 +138,37 @@ def saturation(z: sp.Expr) -> sp.Expr:
     return 2 * z / (1 + a + sp.Abs(1 - a))
 
 
+def sliding_axis(let, big1: sp.Expr, big2: sp.Expr, c: sp.Expr, beta: sp.Expr | None,
+                 r: sp.Expr, phi: sp.Expr, surface_exp: sp.Expr, fast_exp: sp.Expr | None,
+                 inv_ratio: sp.Expr, kappa: sp.Expr = sp.S.One
+                 ) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+    """One axis of the (F)NTSM law of the module docstring, its definitions bound by
+    ``let``: (s, sw(s), u) for the scaled errors E1 = ``big1``, E2 = ``big2`` (κ = ``kappa``),
+    with the fast term β sig(E1)^r when ``beta`` is given (NTSM when None). Shared by the
+    joint-space laws and :mod:`codegen.task_control`."""
+    abs2 = let(sp.Abs(big2))
+    surface_pow = let(abs2 ** surface_exp)                          # |E2|^{p/q−1}
+    s_i = big1 + c * big2 * surface_pow                             # c sig(E2)^{p/q}
+    gain_1 = sp.S.One
+    if beta is not None:
+        fast_pow = let(sp.Abs(big1) ** fast_exp)                    # |E1|^{r−1}
+        s_i += beta * big1 * fast_pow                               # β sig(E1)^r
+        gain_1 = 1 + r * beta * fast_pow
+    s_i = let(s_i)
+    sgn = let(sp.sign(s_i))
+    sign_phi = sp.sign(phi)
+    # Blends with exact 0/1 weights, so sat and sgn come out unrounded.
+    use_sat = let((sign_phi + sign_phi**2) / 2)                     # 1 if φ > 0 else 0
+    use_sgn = let(1 - use_sat)
+    width = let(use_sat * phi + use_sgn)                            # φ, or 1 when unused
+    sw = let(use_sat * saturation(s_i / width) + use_sgn * sgn)
+    # |E2|^{2−p/q} = |E2| / |E2|^{p/q−1}: one pow per axis, not two; at E2 = 0 the
+    # denominator is 1 and the power 0, as 2 − p/q > 0 makes it
+    law_pow = abs2 / (surface_pow + 1 - sp.sign(abs2))
+    u = inv_ratio / (c * kappa) * gain_1 * sp.sign(big2) * law_pow
+    return s_i, sw, u
+
+
 def control_law(
     law: str,
     q: Sequence[sp.Symbol],
@@ -172,26 +203,8 @@ def control_law(
         e2 = let(qd_ref[i] - qd[i])
         big1 = let(kappa * e1)
         big2 = let(kappa * e2)
-        abs2 = let(sp.Abs(big2))
-        surface_pow = let(abs2 ** surface_exp)                      # |E2|^{p/q−1}
-        s_i = big1 + g.c[i] * big2 * surface_pow                    # c sig(E2)^{p/q}
-        gain_1 = sp.S.One
-        if fast:
-            fast_pow = let(sp.Abs(big1) ** fast_exp)                # |E1|^{r−1}
-            s_i += g.beta[i] * big1 * fast_pow                      # β sig(E1)^r
-            gain_1 = 1 + g.r * g.beta[i] * fast_pow
-        s_i = let(s_i)
-        sgn = let(sp.sign(s_i))
-        sign_phi = sp.sign(g.phi[i])
-        # Blends with exact 0/1 weights, so sat and sgn come out unrounded.
-        use_sat = let((sign_phi + sign_phi**2) / 2)                 # 1 if φ > 0 else 0
-        use_sgn = let(1 - use_sat)
-        width = let(use_sat * g.phi[i] + use_sgn)                   # φ, or 1 when unused
-        sw = let(use_sat * saturation(s_i / width) + use_sgn * sgn)
-        # |E2|^{2−p/q} = |E2| / |E2|^{p/q−1}: one pow per joint, not two; at E2 = 0 the
-        # denominator is 1 and the power 0, as 2 − p/q > 0 makes it
-        law_pow = abs2 / (surface_pow + 1 - sp.sign(abs2))
-        u = inv_ratio / (g.c[i] * kappa) * gain_1 * sp.sign(big2) * law_pow
+        s_i, sw, u = sliding_axis(let, big1, big2, g.c[i], g.beta[i] if fast else None, g.r,
+                                  g.phi[i], surface_exp, fast_exp, inv_ratio, kappa)
         ksw_i = let(g.k[i] * sw)
         accel.append(let(qdd_ref[i] + u + m * ksw_i))
         surface.append(s_i)

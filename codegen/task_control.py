@@ -63,7 +63,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from codegen.control import saturation
+from codegen.control import sliding_axis
 from codegen.ldlt import ldlt_factors, ldlt_solve
 from codegen.model import Definitions
 from codegen.symbols import vector
@@ -166,19 +166,8 @@ def task_law(
         xd_i = let(sum((jacobian[i][j] * qd[j] for j in range(n)), sp.S.Zero))
         e1 = let(x_ref[i] - position[i])
         e2 = let(xd_ref[i] - xd_i)
-        abs2 = let(sp.Abs(e2))
-        surface_pow = let(abs2 ** surface_exp)                      # |e2|^{p/q−1}
-        fast_pow = let(sp.Abs(e1) ** fast_exp)                      # |e1|^{r−1}
-        s_i = let(e1 + g.beta[i] * e1 * fast_pow + g.c[i] * e2 * surface_pow)
-        sign_phi = sp.sign(g.phi[i])
-        use_sat = let((sign_phi + sign_phi**2) / 2)                 # 1 if φ > 0 else 0
-        use_sgn = let(1 - use_sat)
-        width = let(use_sat * g.phi[i] + use_sgn)                   # φ, or 1 when unused
-        sw = let(use_sat * saturation(s_i / width) + use_sgn * sp.sign(s_i))
-        # |e2|^{2−p/q} = |e2| / |e2|^{p/q−1}, 1 − sign|e2| keeping e2 = 0 finite (as in
-        # codegen.control)
-        law_pow = abs2 / (surface_pow + 1 - sp.sign(abs2))
-        u = inv_ratio / g.c[i] * (1 + g.r * g.beta[i] * fast_pow) * sp.sign(e2) * law_pow
+        s_i, sw, u = sliding_axis(let, e1, e2, g.c[i], g.beta[i], g.r, g.phi[i], surface_exp,
+                                  fast_exp, inv_ratio)
         a_i = let(xdd_ref[i] + u + g.k[i] * sw)
         rhs.append(let(a_i - bias[i] + kn * xd_i))
         surface.append(s_i)
