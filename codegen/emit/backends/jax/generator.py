@@ -6,7 +6,8 @@ outputs are named ``d<output>_d<input>``: ``inverse_dynamics_derivatives``,
 ``forward_dynamics_derivatives``), the function is a ``jax.custom_jvp`` whose tangents
 in those inputs are the generated derivatives (:func:`jvp_lines`); inverse dynamics'
 tangent in qdd is the mass matrix
-(:data:`codegen.emit.array_programs.MORE`).
+(:data:`codegen.emit.array_programs.MORE`). Each function also has its levelled form
+(:mod:`.levels`), which the module evaluates on few states.
 """
 
 from __future__ import annotations
@@ -15,13 +16,15 @@ from dataclasses import replace
 from pathlib import Path
 
 from codegen.emit.array_programs import arguments, jacobian_sources
+from codegen.emit.backends.jax.levels import levels
 from codegen.emit.backends.jax.printer import PRINTER, jax_function
 from codegen.emit.context import Context
 from codegen.emit.emission import Emission, write_files
+from codegen.emit.program import Program
 from codegen.manifest import Function, Manifest
 from codegen.templating import render
 
-__all__ = ["FOLDER", "PRINTER", "TEMPLATES", "files", "jvp_lines", "write"]
+__all__ = ["FOLDER", "PRINTER", "TEMPLATES", "files", "jvp_lines", "levelled", "write"]
 
 #: The templates it renders, in :data:`FOLDER`.
 TEMPLATES = ("jax_module.py.j2",)
@@ -37,18 +40,38 @@ def files(emission: Emission) -> dict[str, str]:
     """The JAX backend's files, by name."""
     man, programs = emission.manifest, emission.programs
     printed = []
+    operations: dict[str, int] = {}
     for sig, prog in zip(man.functions, programs, strict=True):
-        jvp, covered = jvp_lines(man, sig)
+        args = arguments(man, sig)
+        form = levelled(prog, args, operations)
+        jvp, covered = jvp_lines(man, sig, levelled=form is not None)
         p = jax_function(sig, prog)
-        printed.append(replace(p, extra={"args": arguments(man, sig), "jvp": jvp,
-                                         "covered": covered}))
-    spec = Context(man, tuple(printed))
+        printed.append(replace(p, extra={"args": args, "jvp": jvp, "covered": covered,
+                                         "levels": form}))
+    spec = Context(man, tuple(printed), extra={"operations": tuple(operations)})
     return {f"{man.robot}_jax.py": render(TEMPLATES[0], spec, FOLDER)}
 
 
-def jvp_lines(man: Manifest, f: Function) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """The lines that make ``_<f>`` a ``jax.custom_jvp`` with the package's derivatives,
-    and the inputs whose tangents they give; ``((), ())`` when the package has none."""
+def levelled(program: Program, args: tuple[str, ...], operations: dict[str, int]
+             ) -> str | None:
+    """The arguments of ``_KgLevels`` for ``program``'s levelled form (:mod:`.levels`),
+    its operations numbered in ``operations`` (the module's table, extended); None
+    when it has none, or reads an input the function does not take."""
+    form = levels(program, PRINTER.doprint)
+    if form is None or any(name not in args for name in form.inputs):
+        return None
+    steps = tuple(tuple((operations.setdefault(op, len(operations)), operands)
+                        for op, operands in step) for step in form.steps)
+    inputs = tuple(args.index(name) for name in form.inputs)
+    return (f"{inputs!r}, {form.constants!r}, {steps!r}, {form.outputs!r}, "
+            f"{form.shapes!r}")
+
+
+def jvp_lines(man: Manifest, f: Function, levelled: bool = False
+              ) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The lines that make ``_<f>`` a ``jax.custom_jvp`` with the package's derivatives
+    (its primal the levelled dispatch ``_kg_few`` when ``levelled``), and the inputs
+    whose tangents they give; ``((), ())`` when the package has none."""
     by_name = {g.name: g for g in man.functions}
     args = arguments(man, f)
     sources = jacobian_sources(man, f)
@@ -57,8 +80,9 @@ def jvp_lines(man: Manifest, f: Function) -> tuple[tuple[str, ...], tuple[str, .
     name = f"_{f.name}"
     tangents = {x: f"_kg_d{x}" for x in args}
     rest = ", ".join("None" if x in sources else tangents[x] for x in args)
+    primal = f"_kg_few({name}_plain, {name}_LEVELS)" if levelled else f"{name}_plain"
     lines = [f"{name}_plain = {name}",
-             f"{name} = jax.custom_jvp({name}_plain)",
+             f"{name} = jax.custom_jvp({primal})",
              "", "",
              f"def {name}_jvp(primals, tangents):",
              f'    """The tangent of {f.name}: the generated derivatives in '
