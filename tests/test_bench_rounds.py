@@ -28,6 +28,8 @@ def test_the_ratio_is_the_median_of_the_per_round_ratios_with_min_max_and_quarti
     assert stat.q1 == pytest.approx(0.3) and stat.q3 == pytest.approx(0.8)
     assert stat.spread() == pytest.approx((1.0 - 0.2) / 0.5)
     assert stat.format() == "0.50 (0.20–1.00)"
+    small = rounds.ratio_stat([0.0031, 0.0042, 0.12])
+    assert small.format() == "0.0042 (0.0031–0.12)"
     even = rounds.ratio_stat([0.1, 0.4, 0.2, 0.3])
     assert even.median == pytest.approx(0.25) and even.q1 == pytest.approx(0.175)
 

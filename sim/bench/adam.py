@@ -1,7 +1,8 @@
 """kanegen's jax and torch modules against adam's KinDynComputations: call and compile times.
 
 usage: python -m sim.bench.adam [--robot panda --robot solo12] [--function NAME ...]
-       [--batch 1 --batch 1000] [--framework jax --framework torch] [--rounds R]
+       [--batch 1 --batch 1000] [--framework jax --framework torch
+       --framework torch-compile] [--rounds R]
        [--root DIR] [--markdown FILE] [--json FILE]
 
 For each robot (panda: fixed base; solo12: floating), function (M, h = C v + G, G, the
@@ -13,7 +14,10 @@ states (one, or a batch of 1000), in float64 on the CPU:
   (adam's documented idiom); each compiled ahead, ``jax.jit(f).lower(*args).compile()``
   after ``jax.clear_caches()``, and that trace + compile time reported;
 - torch: kanegen's eager functions against adam's pytorch ``KinDynComputations`` (which
-  takes a batch too), eager.
+  takes a batch too), eager;
+- torch-compile: the same two, each under ``torch.compile`` (Inductor, shapes static,
+  after ``torch._dynamo.reset()``); the first call's time is reported as the compile
+  time.
 
 The two sides take their own inputs (:class:`sim.bench.adam_models.States`: kanegen's
 q, v, τ; adam's base transform, joint positions and velocities), converted once before
@@ -34,8 +38,10 @@ imported, ``torch.set_num_threads(1)``). The header names the machine
 from __future__ import annotations
 
 import argparse
+import atexit
 import json
 import os
+import shutil
 import statistics
 import tempfile
 import time
@@ -61,7 +67,7 @@ from sim.bench.rounds import RatioStat, interleave, loop_ratio, round_values
 from sim.bench.timing import time_batch
 
 ROBOTS = tuple(FRAMES)
-FRAMEWORKS = ("jax", "torch")
+FRAMEWORKS = ("jax", "torch", "torch-compile")
 BATCHES = (1, 1000)
 ROUNDS = 7
 REPEATS = 3
@@ -69,6 +75,8 @@ TARGET_MS = 20.0
 SEED = 20261224
 #: Largest relative difference of adam's outputs to kanegen's (max(1, |ours|)).
 TOLERANCE = 1e-9
+#: Recompilations torch.compile allows a function (its default: 8).
+RECOMPILES = 64
 #: XLA's CPU Eigen kernels on one thread (set before jax is first imported).
 XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false"
 
@@ -77,7 +85,7 @@ XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false"
 class Row:
     """One (robot, function, framework, states) comparison: medians over the rounds of
     ns per call (the whole batch), the per-round ratio's statistic and, for jax, the
-    trace + compile time of each side [s]."""
+    trace + compile time of each side [s] (torch-compile: the first call's)."""
 
     robot: str
     function: str
@@ -113,6 +121,29 @@ def _torch_side(f: Callable, args: Sequence[np.ndarray]) -> Callable[[], object]
 
     tensors = [torch.as_tensor(a) for a in args]
     return lambda: f(*tensors)
+
+
+def _torch_compiled_side(f: Callable, args: Sequence[np.ndarray]
+                         ) -> tuple[Callable[[], object], float]:
+    """(a call of ``torch.compile(f)`` on ``args`` as CPU tensors, its first call's
+    time [s]: Dynamo's trace and Inductor's code generation and C++ build, in an empty
+    cache folder of its own). Dynamo may
+    recompile a function :data:`RECOMPILES` times (adam's spatial algebra calls one
+    ``matmul`` on several ranks: at the default 8 the rest of it runs eager)."""
+    import torch
+
+    torch._dynamo.reset()
+    cache = tempfile.mkdtemp(prefix="kanegen-inductor-")     # a cold compile every time
+    atexit.register(shutil.rmtree, cache, ignore_errors=True)
+    os.environ["TORCHINDUCTOR_CACHE_DIR"] = cache
+    torch._dynamo.config.recompile_limit = RECOMPILES
+    torch._dynamo.config.accumulated_recompile_limit = max(
+        torch._dynamo.config.accumulated_recompile_limit, 8 * RECOMPILES)
+    compiled = torch.compile(f, dynamic=False)
+    call = _torch_side(compiled, args)
+    start = time.perf_counter()
+    call()
+    return call, time.perf_counter() - start
 
 
 def _check(pair: Pair, function: str, framework: str, states: int, ours: object,
@@ -153,6 +184,9 @@ def compare(pair: Pair, function: str, framework: str, states: int, rng: np.rand
     if framework == "jax":
         ours, compile_ours = _jax_side(ours_f, ours_in, vmapped=False)
         theirs, compile_theirs = _jax_side(theirs_f, theirs_in, vmapped=bool(batch))
+    elif framework == "torch-compile":
+        ours, compile_ours = _torch_compiled_side(ours_f, ours_in)
+        theirs, compile_theirs = _torch_compiled_side(theirs_f, theirs_in)
     else:
         ours, theirs = _torch_side(ours_f, ours_in), _torch_side(theirs_f, theirs_in)
     _check(pair, function, framework, states, ours(), theirs())

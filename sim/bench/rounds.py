@@ -45,8 +45,13 @@ class RatioStat:
         return (self.high - self.low) / self.median
 
     def format(self) -> str:
-        """``0.42 (0.40–0.45)``: the median and the min–max of the rounds."""
-        return f"{self.median:.2f} ({self.low:.2f}–{self.high:.2f})"
+        """``0.42 (0.40–0.45)``: the median and the min–max of the rounds (two
+        decimals; two significant digits below 0.1: ``0.0031``)."""
+        return f"{_figure(self.median)} ({_figure(self.low)}–{_figure(self.high)})"
+
+
+def _figure(x: float) -> str:
+    return f"{x:.2f}" if abs(x) >= 0.095 or x == 0 else f"{x:.2g}"
 
 
 def ratio_stat(ratios: Sequence[float]) -> RatioStat:
