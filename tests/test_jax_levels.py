@@ -5,6 +5,8 @@
   plain numpy loop (independent of JAX) equals the program's expressions evaluated by
   SymPy; a solve epilogue's row sweeps give L D Lᵀ x = b; a construct it does not
   evaluate (``jax.numpy.select`` of a Piecewise) gives None;
+- :func:`pays`: the form is emitted where its outputs have more entries than twice its
+  vector operations (planar2's are too narrow: the fixture lowers the rule to get them);
 - the generated module takes the levelled form on ``FEW`` states or fewer and the
   straight line on more (read from the jaxprs: the straight line's barriers are
   ``cond``\\ s); on planar2 the two forms agree to 1e-13 (XLA contracts multiply-adds
@@ -13,8 +15,8 @@
   ``jax.jit``, ``jax.grad`` and ``jax.jacfwd`` of one state the values and derivatives
   are the straight line's (to 1e-13: XLA contracts each compiled graph its own way).
 
-Every function of planar2 and panda on one state (the levelled form) against the C is
-``tests/test_jax_backend.py``'s.
+solo12's mass matrix (levelled) on one state against adam and the C:
+``tests/test_adam_parity.py``.
 """
 
 from __future__ import annotations
@@ -26,7 +28,8 @@ import pytest
 import sympy as sp
 from generation import generate_into
 
-from codegen.emit.backends.jax.levels import levels
+from codegen.emit.backends.jax import levels as levels_module
+from codegen.emit.backends.jax.levels import levels, pays
 from codegen.emit.backends.jax.printer import PRINTER
 from codegen.emit.program import Program, Solve
 from codegen.manifest import Argument
@@ -93,13 +96,33 @@ def test_a_construct_it_does_not_evaluate_gives_none():
     assert levels(program, PRINTER.doprint) is None
 
 
+def test_the_form_pays_for_wide_outputs_only():
+    """Four entries of one product each (one vector operation) pay; the small program of
+    the first test (four entries, six vector operations) does not."""
+    q = sp.symbols("q0:4", real=True)
+    wide = Program("f", "", ((Argument("q", (4,)), q),), (),
+                   (Argument("out", (4,)), tuple(2 * x for x in q)))
+    form = levels(wide, PRINTER.doprint)
+    assert (form.output_entries, form.vector_operations) == (4, 1) and pays(form)
+    assert not pays(form, outputs_per_operation=4)
+    x = sp.symbols("x0:3", real=True)
+    narrow = Program("f", "", ((Argument("q", (2,)), q[:2]),),
+                     ((x[0], sp.sin(q[0])), (x[1], x[0] * q[1] + 1)),
+                     (Argument("out", (2,)), (x[1], x[0] + 2 * q[1])))
+    form = levels(narrow, PRINTER.doprint)
+    assert form.vector_operations > 1 and not pays(form)
+
+
 @pytest.fixture(scope="module")
 def planar2(tmp_path_factory):
-    """planar2's jax module (x64 on for this module)."""
+    """planar2's jax module with every function's levelled form (the rule lowered to
+    0; x64 on for this module)."""
     before = jax.config.jax_enable_x64
     jax.config.update("jax_enable_x64", True)
     root = tmp_path_factory.mktemp("jax_levels")
-    generate_into(root, "planar2", backends=("jax",))
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(levels_module, "OUTPUTS_PER_OPERATION", 0)
+        generate_into(root, "planar2", backends=("jax",))
     path = root / "planar2" / "planar2_jax.py"
     spec = importlib.util.spec_from_file_location("planar2_jax_levels", path)
     module = importlib.util.module_from_spec(spec)

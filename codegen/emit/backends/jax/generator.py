@@ -6,8 +6,9 @@ outputs are named ``d<output>_d<input>``: ``inverse_dynamics_derivatives``,
 ``forward_dynamics_derivatives``), the function is a ``jax.custom_jvp`` whose tangents
 in those inputs are the generated derivatives (:func:`jvp_lines`); inverse dynamics'
 tangent in qdd is the mass matrix
-(:data:`codegen.emit.array_programs.MORE`). Each function also has its levelled form
-(:mod:`.levels`), which the module evaluates on few states.
+(:data:`codegen.emit.array_programs.MORE`). A function whose levelled form pays
+(:func:`.levels.pays`: wide outputs, a floating base's mass matrix) has it too, and the
+module evaluates it on few states.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from codegen.emit.array_programs import arguments, jacobian_sources
-from codegen.emit.backends.jax.levels import levels
+from codegen.emit.backends.jax import levels as _levels
 from codegen.emit.backends.jax.printer import PRINTER, jax_function
 from codegen.emit.context import Context
 from codegen.emit.emission import Emission, write_files
@@ -56,9 +57,12 @@ def levelled(program: Program, args: tuple[str, ...], operations: dict[str, int]
              ) -> str | None:
     """The arguments of ``_KgLevels`` for ``program``'s levelled form (:mod:`.levels`),
     its operations numbered in ``operations`` (the module's table, extended); None
-    when it has none, or reads an input the function does not take."""
-    form = levels(program, PRINTER.doprint)
+    when it has none, reads an input the function does not take, or does not pay
+    (:func:`.levels.pays`)."""
+    form = _levels.levels(program, PRINTER.doprint)
     if form is None or any(name not in args for name in form.inputs):
+        return None
+    if not _levels.pays(form):
         return None
     steps = tuple(tuple((operations.setdefault(op, len(operations)), operands)
                         for op, operands in step) for step in form.steps)

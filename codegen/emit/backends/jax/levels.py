@@ -20,7 +20,12 @@ nodes (the same operation on the same operands) are evaluated once. A solve epil
 
 On many states the gathers cost more than the kernels they save (the straight line was
 the faster from about 8 states up on solo12), and the module takes this form only for
-few states (:data:`FEW` in the generated module).
+few states (:data:`FEW` in the generated module), and only where it pays
+(:func:`pays`): XLA fuses a straight line of scalars into about one kernel per output
+entry, the levelled form costs one or two per vector operation. On one state (AMD EPYC,
+AVX2, 2026-12-24) solo12's mass matrix (324 entries, 55 vector operations) took 33 µs
+levelled against 57-72 µs straight; panda's (49 entries, 96 operations) 47 µs against
+13 µs, and every h and q̈ was 3 to 8 times slower levelled.
 """
 
 from __future__ import annotations
@@ -31,7 +36,10 @@ from dataclasses import dataclass
 
 from codegen.emit.program import Program
 
-__all__ = ["Levels", "levels"]
+__all__ = ["OUTPUTS_PER_OPERATION", "Levels", "levels", "pays"]
+
+#: The output entries per vector operation above which the levelled form is emitted.
+OUTPUTS_PER_OPERATION = 2
 
 _BINARY = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
 
@@ -67,6 +75,24 @@ class Levels:
     def operations(self) -> int:
         """The scalar operations it evaluates."""
         return sum(len(operands[0]) for step in self.steps for _, operands in step)
+
+    @property
+    def vector_operations(self) -> int:
+        """Its vector operations: one per level and kind."""
+        return sum(len(step) for step in self.steps)
+
+    @property
+    def output_entries(self) -> int:
+        """The entries of its outputs."""
+        return sum(len(out) for out in self.outputs)
+
+
+def pays(form: Levels, outputs_per_operation: float | None = None) -> bool:
+    """Whether ``form`` is expected faster than the straight line on one state: more
+    than ``outputs_per_operation`` (default :data:`OUTPUTS_PER_OPERATION`) output
+    entries per vector operation."""
+    rule = OUTPUTS_PER_OPERATION if outputs_per_operation is None else outputs_per_operation
+    return form.output_entries > rule * form.vector_operations
 
 
 class _Graph:
