@@ -171,7 +171,8 @@ def test_bench_runs_on_a_tiny_configuration(root, pairs):
     them (no timing is asserted)."""
     pairs("panda")   # the modules generated into root: the bench reuses them
     rows = adam_bench.run(root, robots=("panda",), functions=("forward_kinematics",),
-                          batches=(1, 4), rounds=2, repeats=1, target_ms=1.0)
+                          batches=(1, 4), frameworks=("jax", "torch"), rounds=2, repeats=1,
+                          target_ms=1.0)
     assert {(r.framework, r.states) for r in rows} == {("jax", 1), ("jax", 4), ("torch", 1),
                                                        ("torch", 4)}
     for row in rows:
@@ -182,3 +183,14 @@ def test_bench_runs_on_a_tiny_configuration(root, pairs):
     table = adam_bench.markdown(rows)
     assert table.count("\n| panda | forward_kinematics |") == 4
     assert "kanegen / adam" in table
+
+
+def test_the_bench_compiles_a_torch_side_cold():
+    """The torch-compile side: torch.compile of the function (Inductor, in a fresh
+    cache), its value that of the function, and the first call's time reported."""
+    torch = pytest.importorskip("torch")
+    call, seconds = adam_bench._torch_compiled_side(lambda x: torch.sin(x) * 2.0,
+                                                    [np.linspace(0.0, 1.0, 5)])
+    np.testing.assert_allclose(call().numpy(), 2.0 * np.sin(np.linspace(0.0, 1.0, 5)),
+                               rtol=1e-13)
+    assert seconds > 0

@@ -229,15 +229,12 @@ def test_panda_dynamics_differentiate_by_the_generated_derivatives(rng, panda):
 
 
 def test_planar2_differentiates_its_own_program(rng, planar2):
-    """Without generated derivatives, autodiff of the straight line: the custom_jvp's
-    tangent (the levelled form of few states has none of its own) is its jvp."""
+    """Without generated derivatives (and no levelled form: planar2's q̈ is too narrow
+    for it to pay), autodiff of the straight line, no custom_jvp."""
     j = planar2.jax
     q, qd, tau = (rng.uniform(-1.5, 1.5, 2) for _ in range(3))
-    zero = np.zeros(2)
-    tangent = jax.jvp(j.forward_dynamics, (q, qd, tau), (np.ones(2), zero, zero))[1]
-    plain = jax.jvp(j._forward_dynamics_plain, (q, qd, tau, jnp.asarray(j.DEFAULTS)),
-                    (np.ones(2), zero, zero, np.zeros(len(j.DEFAULTS))))[1]
-    close(tangent, plain, 1e-15, "jvp")
+    assert not hasattr(j, "_forward_dynamics_LEVELS")
+    assert "custom_jvp_call" not in str(jax.make_jaxpr(j.forward_dynamics)(q, qd, tau))
     ours = jax.jacfwd(j.forward_dynamics)(q, qd, tau)
     close(ours, central(lambda x: planar2.c.forward_dynamics(x, qd, tau), q), 1e-8, "dqdd/dq")
 

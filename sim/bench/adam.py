@@ -16,8 +16,8 @@ states (one, or a batch of 1000), in float64 on the CPU:
 - torch: kanegen's eager functions against adam's pytorch ``KinDynComputations`` (which
   takes a batch too), eager;
 - torch-compile: the same two, each under ``torch.compile`` (Inductor, shapes static,
-  after ``torch._dynamo.reset()``); the first call's time is reported as the compile
-  time.
+  after ``torch._dynamo.reset()``, in a fresh Inductor cache); the first call's time is
+  reported as the compile time.
 
 The two sides take their own inputs (:class:`sim.bench.adam_models.States`: kanegen's
 q, v, τ; adam's base transform, joint positions and velocities), converted once before
@@ -38,10 +38,8 @@ imported, ``torch.set_num_threads(1)``). The header names the machine
 from __future__ import annotations
 
 import argparse
-import atexit
 import json
 import os
-import shutil
 import statistics
 import tempfile
 import time
@@ -126,24 +124,23 @@ def _torch_side(f: Callable, args: Sequence[np.ndarray]) -> Callable[[], object]
 def _torch_compiled_side(f: Callable, args: Sequence[np.ndarray]
                          ) -> tuple[Callable[[], object], float]:
     """(a call of ``torch.compile(f)`` on ``args`` as CPU tensors, its first call's
-    time [s]: Dynamo's trace and Inductor's code generation and C++ build, in an empty
-    cache folder of its own). Dynamo may
-    recompile a function :data:`RECOMPILES` times (adam's spatial algebra calls one
-    ``matmul`` on several ranks: at the default 8 the rest of it runs eager)."""
+    time [s]: Dynamo's trace and Inductor's code generation and C++ build, in a fresh
+    cache, ``torch._inductor.utils.fresh_cache``). Dynamo may recompile a function
+    :data:`RECOMPILES` times (adam's spatial algebra calls one ``matmul`` on several
+    ranks: at the default 8 the rest of it runs eager)."""
     import torch
+    from torch._inductor.utils import fresh_cache
 
     torch._dynamo.reset()
-    cache = tempfile.mkdtemp(prefix="kanegen-inductor-")     # a cold compile every time
-    atexit.register(shutil.rmtree, cache, ignore_errors=True)
-    os.environ["TORCHINDUCTOR_CACHE_DIR"] = cache
     torch._dynamo.config.recompile_limit = RECOMPILES
     torch._dynamo.config.accumulated_recompile_limit = max(
         torch._dynamo.config.accumulated_recompile_limit, 8 * RECOMPILES)
-    compiled = torch.compile(f, dynamic=False)
-    call = _torch_side(compiled, args)
-    start = time.perf_counter()
-    call()
-    return call, time.perf_counter() - start
+    call = _torch_side(torch.compile(f, dynamic=False), args)
+    with fresh_cache():
+        start = time.perf_counter()
+        call()
+        seconds = time.perf_counter() - start
+    return call, seconds
 
 
 def _check(pair: Pair, function: str, framework: str, states: int, ours: object,
