@@ -159,3 +159,22 @@ def test_ray_workers_use_the_package_shipped_in_the_runtime_env(ray_engine, stud
     where = ray.get(ray.remote(_shipped_folder).remote("planar2", "planar2", str(folder)))
     assert Path(where).resolve() != Path(folder).resolve()
     assert (Path(where) / "manifest.json").is_file() and "runtime_resources" in where
+
+
+def test_workers_are_spawned_ignoring_interrupts():
+    """A process started while the local engine spawns its workers ignores SIGINT from its
+    start (Python keeps an inherited SIG_IGN), so a Ctrl-C while a worker still imports
+    prints no traceback from it; outside the block, a new interpreter handles SIGINT, and
+    the driver's own handler is back."""
+    import sys
+
+    from sim.sweep.engines import _spawned_ignoring_interrupts
+
+    probe = [sys.executable, "-c", "import signal; h = signal.getsignal(signal.SIGINT); "
+             "print('ignored' if h == signal.SIG_IGN else h.__name__)"]
+    before = signal.getsignal(signal.SIGINT)
+    with _spawned_ignoring_interrupts():
+        inside = subprocess.run(probe, capture_output=True, text=True, check=True).stdout
+    outside = subprocess.run(probe, capture_output=True, text=True, check=True).stdout
+    assert inside.strip() == "ignored" and outside.strip() == "default_int_handler"
+    assert signal.getsignal(signal.SIGINT) is before

@@ -210,18 +210,19 @@ static inline void kg_vload_rows(kg_vd *dst, const double *src, long stride, lon
             dst[k + j] = (kg_vd)r[j];
     }
 #elif defined(__AVX__) && KG_SIMD_W == 4
+    const long whole = size & ~3L;   /* the 4 x 4 tiles; then size % 4 entries */
     __m256d r[4];
-    long k, j;
-    int l;
-    for (k = 0; k + 4 <= size; k += 4) {
+    long k;
+    int l, j;
+    for (k = 0; k < whole; k += 4) {
         kg_vtranspose4_from(src + k, src + stride + k, src + 2 * stride + k,
                             src + 3 * stride + k, r);
         for (l = 0; l < 4; ++l)
             dst[k + l] = (kg_vd)r[l];
     }
-    for (j = k; j < size; ++j)
+    for (j = 0; j < (int)(size & 3); ++j)   /* a bound gcc sees is below 4 */
         for (l = 0; l < 4; ++l)
-            dst[j][l] = src[l * stride + j];
+            dst[whole + j][l] = src[l * stride + whole + j];
 #else
     long k;
     int l;
@@ -284,18 +285,19 @@ static inline void kg_vstore_rows(double *dst, long stride, const kg_vd *src, lo
     }
 #elif defined(__AVX__) && KG_SIMD_W == 4
     const double *lanes = (const double *)src;   /* src[k][l] at lanes[4 * k + l] */
+    const long whole = size & ~3L;
     __m256d r[4];
-    long k, j;
-    int l;
-    for (k = 0; k + 4 <= size; k += 4) {
+    long k;
+    int l, j;
+    for (k = 0; k < whole; k += 4) {
         kg_vtranspose4_from(lanes + 4 * k, lanes + 4 * k + 4, lanes + 4 * k + 8,
                             lanes + 4 * k + 12, r);
         for (l = 0; l < 4; ++l)
             _mm256_storeu_pd(dst + l * stride + k, r[l]);
     }
     for (l = 0; l < 4; ++l)
-        for (j = k; j < size; ++j)
-            dst[l * stride + j] = src[j][l];
+        for (j = 0; j < (int)(size & 3); ++j)
+            dst[l * stride + whole + j] = src[whole + j][l];
 #else
     long k;
     int l;

@@ -76,6 +76,26 @@ def _ignore_interrupt() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+@contextlib.contextmanager
+def _spawned_ignoring_interrupts():
+    """Processes started in this block ignore SIGINT from their first instruction: the
+    driver ignores it while they are spawned (an ignored signal stays ignored across
+    ``exec``, and Python then installs no handler of its own). :func:`_ignore_interrupt`
+    alone acts only once a worker has imported its modules: a Ctrl-C while one was still
+    starting printed its KeyboardInterrupt traceback. A Ctrl-C within the block itself
+    is not seen; outside the main thread (no signal handlers there) nothing changes."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 class LocalEngine:
     """Chunks on ``workers`` local processes (default: every available CPU)."""
 
@@ -92,7 +112,8 @@ class LocalEngine:
         context = multiprocessing.get_context("spawn")
         with futures.ProcessPoolExecutor(min(self.workers, len(chunks)), mp_context=context,
                                          initializer=_ignore_interrupt) as pool:
-            with _bare_main():   # the workers start on the first submissions
+            # the workers start on the first submissions
+            with _bare_main(), _spawned_ignoring_interrupts():
                 pending = {pool.submit(run_chunk, study, str(folder), start, stop): k
                            for k, start, stop in chunks}
             try:
