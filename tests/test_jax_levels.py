@@ -15,7 +15,7 @@
   ``jax.jit``, ``jax.grad`` and ``jax.jacfwd`` of one state the values and derivatives
   are the straight line's (to 1e-13: XLA contracts each compiled graph its own way).
 
-solo12's mass matrix (levelled) on one state against adam and the C:
+solo12's mass matrix (levelled) on one state against adam:
 ``tests/test_adam_parity.py``.
 """
 

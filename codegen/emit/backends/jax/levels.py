@@ -9,8 +9,8 @@ whose exponent is a node or a number) is a node; a node's *level* is one more th
 operands' highest (inputs and constants: level 0); the nodes of one level and one
 operation are one vector operation on gathered operands. The values live in one array
 ``V`` (inputs, constants, then level by level), so a level is a few gathers
-``V[..., idx]``, one elementwise operation each and one concatenation: solo12's mass
-matrix has 21 levels, and its call took 18 µs.
+``V[..., idx]``, one elementwise operation each, and its results written into ``V`` in
+place: solo12's mass matrix has 21 levels.
 
 The operations and their order are those of the printed straight line (the text of
 :func:`codegen.emit.backends.jax.printer.jax_function`, parsed), so the results are
@@ -25,7 +25,7 @@ few states (:data:`FEW` in the generated module), and only where it pays
 entry, the levelled form costs one or two per vector operation. On one state (AMD EPYC,
 AVX2, 2026-12-24) solo12's mass matrix (324 entries, 55 vector operations) took 33 µs
 levelled against 57-72 µs straight; panda's (49 entries, 96 operations) 47 µs against
-13 µs, and every h and q̈ was 3 to 8 times slower levelled.
+13 µs, and every h and q̈ was 1.1 to 8 times slower levelled.
 """
 
 from __future__ import annotations
