@@ -161,20 +161,29 @@ def _print_ranking(study, folder, table, out_dir: Path) -> list[Path]:
                        cell(entry, "e_max"), cell(entry, "settling", "{:.3f}"),
                        cell(entry, "tau_peak", "{:.1f}"), f"{entry['settled_rate']:.0%}")
     console.print(result)
-    ratio = ranking.get("adaptive_vs_fntsm")
-    if ratio:
-        console.print(f"adaptive / FNTSM, L2 over the last half, paired by draw: median "
-                      f"{ratio['p50']:.3g}, p90 {ratio['p90']:.3g} ({ratio['samples']} draws)")
+    for key, label in (("adaptive_vs_fntsm", "adaptive"),
+                       ("adaptive_fntsm_vs_fntsm", "adaptive FNTSM")):
+        ratio = ranking.get(key)
+        if ratio:
+            console.print(f"{label} / FNTSM, L2 over the last half, paired by draw: median "
+                          f"{ratio['p50']:.3g}, p90 {ratio['p90']:.3g} ({ratio['samples']} "
+                          "draws)")
     check = ranking.get("payload_run")
     if check and "late_l2_ratio" in check:
         console.print(f"at {check['payload']:g} kg (sample 0's plant): adaptive / FNTSM late "
                       f"L2 {check['late_l2_ratio']:.3g}; payload terms' error "
                       f"{check.get('relative_error_norm', float('nan')):.3g} of the start")
-    terms = ranking.get("payload_terms")
-    if terms and terms["relative_error_norm"]:
-        spread = terms["relative_error_norm"]
-        console.print(f"adaptive runs: payload terms' error at the end / at the start, median "
-                      f"{spread['p50']:.3g}, p90 {spread['p90']:.3g} ({terms['runs']} runs)")
+    if check and "late_l2_ratio_adaptive_fntsm" in check:
+        console.print(f"at {check['payload']:g} kg (sample 0's plant): adaptive FNTSM / FNTSM "
+                      f"late L2 {check['late_l2_ratio_adaptive_fntsm']:.3g}")
+    for key, label in (("payload_terms", "adaptive"),
+                       ("payload_terms_adaptive_fntsm", "adaptive FNTSM")):
+        terms = ranking.get(key)
+        if terms and terms["relative_error_norm"]:
+            spread = terms["relative_error_norm"]
+            console.print(f"{label} runs: payload terms' error at the end / at the start, "
+                          f"median {spread['p50']:.3g}, p90 {spread['p90']:.3g} "
+                          f"({terms['runs']} runs)")
     return paths
 
 

@@ -1,5 +1,6 @@
-"""A study's adaptive runs: :func:`sim.adaptive_batch.simulate_adaptive_batch` on a
-chunk's draws, and what they record about π̂.
+"""A study's adaptive runs: :func:`sim.adaptive_batch.simulate_adaptive_batch` (the
+Slotine–Li law) and :func:`sim.adaptive_fntsm.simulate_adaptive_fntsm` on a chunk's draws,
+and what they record about π̂.
 
 The controller keeps the nominal model: π̂(0) = the base parameters of the nominal
 parameters (``base_parameters(standard_parameters(p))``), the regressor is evaluated at
@@ -23,10 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen.gains import Gains
 from codegen.paths import GENERATED
 from sim.adaptive_batch import AdaptiveBatch, simulate_adaptive_batch
+from sim.adaptive_fntsm import AdaptiveFNTSMBatch, simulate_adaptive_fntsm
 from sim.sweep.study import Study
-from sim.sweep.study_laws import ADAPTIVE, REGRESSOR, law_gains
+from sim.sweep.study_laws import ADAPTIVE, ADAPTIVE_FNTSM, REGRESSOR, law_gains
 
 #: A payload term moves by more than this (relative to 1 + its size) per kg of payload: a
 #: COM a millimetre off an axis moves an inertia by 1e-6 kg m² per kg, not a payload term.
@@ -88,3 +91,14 @@ def simulate_adaptive_group(study: Study, package, nominal: np.ndarray, referenc
         base_parameters(package, nominal), duration=study.duration, dt=study.dt,
         params=nominal, plant_params=plants, disturbance=disturbance,
         torque_limit=torque_limit, regressor=REGRESSOR, pi_every=pi_every)
+
+
+def simulate_adaptive_fntsm_group(study: Study, package, nominal: np.ndarray, gains: Gains,
+                                  reference, q0, qd0, plants: np.ndarray, disturbance,
+                                  torque_limit, pi_every: int = 0) -> AdaptiveFNTSMBatch:
+    """Adaptive FNTSM (FNTSM ``gains``, the study's estimation table) on K plants."""
+    return simulate_adaptive_fntsm(
+        package, gains, law_gains(study.laws, ADAPTIVE_FNTSM), reference, q0, qd0,
+        base_parameters(package, nominal), duration=study.duration, dt=study.dt,
+        params=nominal, plant_params=plants, disturbance=disturbance,
+        torque_limit=torque_limit, pi_every=pi_every)

@@ -45,7 +45,7 @@ from sim.simulate import Simulator
 from sim.sweep import adaptive_runs
 from sim.sweep.sampling import Run, gain_points, run_of
 from sim.sweep.study import Study
-from sim.sweep.study_laws import ADAPTIVE, law_gains
+from sim.sweep.study_laws import ADAPTIVE, ADAPTIVE_FNTSM, law_gains
 
 _simulators: dict[str, Simulator] = {}
 _lock = threading.Lock()
@@ -163,6 +163,16 @@ def simulate_runs(study: Study, sim: Simulator, runs: Sequence[Run]) -> list[tup
                 keep = adaptive_runs.payload_columns(study, package, sim.param_names,
                                                      sim.default_params)
                 pi_final = list(result.pi_hat[:, -1, keep])
+            elif law == ADAPTIVE_FNTSM:
+                q, tau_max, diverged, pi_hat = _adaptive_fntsm(study, sim, base, reference,
+                                                               group, q0, qd0, plants, force,
+                                                               limit)
+                error = (q_ref - q) / DEG
+                e_max = np.nanmax(np.abs(error), axis=1)
+                package = adaptive_runs.package_of(sim.folder)
+                keep = adaptive_runs.payload_columns(study, package, sim.param_names,
+                                                     sim.default_params)
+                pi_final = list(pi_hat[:, keep])
             else:
                 gains = ([dataclasses.replace(base, **r.gains) for r in group]
                          if law in PROGRAMS else law_gains(study.laws, law))
@@ -181,6 +191,30 @@ def simulate_runs(study: Study, sim: Simulator, runs: Sequence[Run]) -> list[tup
                                   if diverged[k] else
                                   (*(m[k] for m in metrics), False, late_k, pi_final[k]))
     return [out[r.index] for r in runs]
+
+
+def _adaptive_fntsm(study: Study, sim: Simulator, base, reference, group: Sequence[Run],
+                    q0: np.ndarray, qd0: np.ndarray, plants: np.ndarray, force, limit):
+    """(q (K, N + 1, n), max |τ| (K, n), diverged (K,), final π̂ (K, P)) of the adaptive
+    FNTSM runs ``group``, one batch per FNTSM gain point among them."""
+    package = adaptive_runs.package_of(sim.folder)
+    q = np.full((len(group), study.steps + 1, sim.dof), math.nan)
+    tau_max = np.full((len(group), sim.dof), math.nan)
+    diverged = np.zeros(len(group), dtype=bool)
+    width = adaptive_runs.base_parameters(package, sim.default_params).size
+    pi_hat = np.full((len(group), width), math.nan)
+    points: dict[str, list[int]] = {}
+    for k, run in enumerate(group):
+        points.setdefault(repr(sorted(run.gains.items())), []).append(k)
+    for rows in points.values():
+        out = adaptive_runs.simulate_adaptive_fntsm_group(
+            study, package, sim.default_params,
+            dataclasses.replace(base, **group[rows[0]].gains), reference, q0[rows], qd0[rows],
+            plants[rows], None if force is None else force[rows], limit)
+        q[rows], diverged[rows] = out.q, out.diverged
+        tau_max[rows] = np.nanmax(np.abs(out.tau[:, :-1]), axis=1)
+        pi_hat[rows] = out.pi_hat[:, -1]
+    return q, tau_max, diverged, pi_hat
 
 
 def run_chunk(study: Study, folder: str | Path, start: int, stop: int) -> pa.Table:
@@ -234,11 +268,11 @@ def run_chunk(study: Study, folder: str | Path, start: int, stop: int) -> pa.Tab
 def ranking_columns(study: Study, sim: Simulator, joints: list[str], runs: Sequence[Run],
                     results: list[tuple]) -> dict[str, pa.Array]:
     """A ranking study's extra columns: ``l2_late_<joint>`` [°] and, with a payload and the
-    adaptive law, ``pi_hat_<term>`` (the final estimate, NaN for the other controllers)
-    and ``pi_true_<term>`` (the plant's) of each payload term."""
+    adaptive laws, ``pi_hat_<term>`` (the run's own final estimate, NaN for the other
+    controllers) and ``pi_true_<term>`` (the plant's) of each payload term."""
     columns = {f"l2_late_{joint}": pa.array([res[5][j] for res in results], pa.float64())
                for j, joint in enumerate(joints)}
-    if ADAPTIVE not in study.controllers or study.payload_parameter is None:
+    if not {ADAPTIVE, ADAPTIVE_FNTSM} & set(study.controllers) or study.payload_parameter is None:
         return columns
     package = adaptive_runs.package_of(sim.folder)
     keep = adaptive_runs.payload_columns(study, package, sim.param_names, sim.default_params)

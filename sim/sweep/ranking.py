@@ -12,7 +12,8 @@ Per run, over the joints j = 1..n (errors in degrees):
 Per controller: the median (p50) and p90 of each over its runs (a diverged run counts as
 +∞), the settled and diverged rates, and its rank (1 = best) in each metric by the
 median; the controllers are listed by the median L2. Where the study has ``fntsm`` and
-``adaptive``, the paired late-L2 ratio adaptive / FNTSM (same sample, same plant) is
+``adaptive`` (or ``adaptive_fntsm``), the paired late-L2 ratio adaptive / FNTSM (same
+sample, same plant; ``adaptive_fntsm_vs_fntsm`` for the latter) is
 summarised: median and p90 over the samples, and over the samples with a payload of at
 least :data:`HEAVY` of the study's largest; with the adaptive law's payload terms,
 :func:`payload_terms` gives the relative error ‖π̂ − π‖ / ‖π̂(0) − π‖ of the final
@@ -86,14 +87,15 @@ def paired_ratio(table: pa.Table, metrics: dict[str, np.ndarray], law: str = "ad
     return out
 
 
-def payload_terms(table: pa.Table, start: dict[str, float]) -> dict | None:
-    """The adaptive runs' final payload terms against the plant's: per run the relative
+def payload_terms(table: pa.Table, start: dict[str, float], law: str = "adaptive"
+                  ) -> dict | None:
+    """``law``'s runs' final payload terms against the plant's: per run the relative
     error ‖π̂ − π‖ / ‖π̂(0) − π‖ over the terms (p50, p90), and per term the median of
     |π̂ − π| / |π̂(0) − π|; ``start`` is π̂(0) per term."""
     hats = [n.removeprefix("pi_hat_") for n in table.column_names if n.startswith("pi_hat_")]
-    if not hats:
+    rows = _col(table, "controller").astype(str) == law
+    if not hats or not rows.any():
         return None
-    rows = _col(table, "controller").astype(str) == "adaptive"
     hat = np.stack([_col(table, f"pi_hat_{x}")[rows] for x in hats], axis=1)
     true = np.stack([_col(table, f"pi_true_{x}")[rows] for x in hats], axis=1)
     begin = np.array([start[x] for x in hats])
@@ -125,4 +127,7 @@ def rank(table: pa.Table) -> dict:
         for k, entry in enumerate(order):
             entry.setdefault("rank", {})[name] = k + 1
     entries.sort(key=lambda e: (e["l2"]["p50"], e["controller"]))
-    return {"controllers": entries, "adaptive_vs_fntsm": paired_ratio(table, metrics)}
+    out = {"controllers": entries, "adaptive_vs_fntsm": paired_ratio(table, metrics)}
+    if "adaptive_fntsm" in controller:
+        out["adaptive_fntsm_vs_fntsm"] = paired_ratio(table, metrics, law="adaptive_fntsm")
+    return out

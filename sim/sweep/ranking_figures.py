@@ -23,10 +23,12 @@ from sim.sweep.figures import _save
 from sim.sweep.ranking import run_metrics
 from sim.sweep.replay import Replay
 
-LABELS = {"ntsm": "NTSM", "fntsm": "FNTSM", "adaptive": "adaptive", "computed_torque":
-          "computed torque", "pd_gravity": "PD + G"}
+LABELS = {"ntsm": "NTSM", "fntsm": "FNTSM", "adaptive": "adaptive",
+          "adaptive_fntsm": "adaptive FNTSM", "computed_torque": "computed torque",
+          "pd_gravity": "PD + G"}
 COLORS = {"ntsm": "tab:blue", "fntsm": "tab:red", "adaptive": "tab:green",
-          "computed_torque": "tab:purple", "pd_gravity": "tab:gray"}
+          "adaptive_fntsm": "tab:orange", "computed_torque": "tab:purple",
+          "pd_gravity": "tab:gray"}
 #: Payload terms drawn one by one in the convergence figure (the largest initial errors).
 SHOWN = 6
 PANELS = (("l2", "L2 error, whole run [°]"), ("l2_late", "L2 error, last half [°]"),

@@ -5,7 +5,8 @@ controller's median run (by L2) and one run at the study's largest payload (samp
 draw with the payload replaced by that mass, under FNTSM and the adaptive law:
 :func:`sim.sweep.replay.payload_run`), and writes ``ranking.json`` (the ranking, the
 median runs' indices, ``payload_terms`` (the adaptive runs' final payload terms against
-the truth: :func:`sim.sweep.ranking.payload_terms`) and ``payload_run``: the late-L2
+the truth: :func:`sim.sweep.ranking.payload_terms`; ``payload_terms_adaptive_fntsm`` the
+adaptive FNTSM runs') and ``payload_run``: the late-L2
 ratio adaptive / FNTSM there and the payload terms' convergence) and the figures
 (:mod:`sim.sweep.ranking_figures`).
 """
@@ -62,16 +63,19 @@ def write_ranking(study: Study, folder: Path, table: pa.Table, out: Path) -> tup
     replays = {law: replay(study, sim, index) for law, index in medians.items()}
     paths.append(figures.error_figure(replays, f"{study.name}: each controller's median run "
                                                "(by L2)", out / "ranking_median_error.png"))
-    if "adaptive" in study.controllers and study.payload_parameter is not None:
+    adaptive = [law for law in ("adaptive", "adaptive_fntsm") if law in study.controllers]
+    if adaptive and study.payload_parameter is not None:
         package = adaptive_runs.package_of(folder)
         keep = adaptive_runs.payload_columns(study, package, sim.param_names,
                                              sim.default_params)
         labels = adaptive_runs.column_labels(package)
         begin = adaptive_runs.base_parameters(package, sim.default_params)
-        ranking["payload_terms"] = payload_terms(table, {labels[c]: float(begin[c])
-                                                         for c in keep})
+        start = {labels[c]: float(begin[c]) for c in keep}
+        for law in adaptive:
+            key = "payload_terms" if law == "adaptive" else f"payload_terms_{law}"
+            ranking[key] = payload_terms(table, start, law)
     mass = largest_payload(study)
-    if mass is not None and ("fntsm" in study.controllers or "adaptive" in study.controllers):
+    if mass is not None and {"fntsm", "adaptive", "adaptive_fntsm"} & set(study.controllers):
         runs = payload_run(study, sim, mass)
         report = payload_report(study, sim, runs, mass)
         ranking["payload_run"] = report

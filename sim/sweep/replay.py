@@ -3,7 +3,7 @@
 A sweep's table keeps metrics only; :func:`replay` runs one run index again (the same
 draw, gains and integration as its chunk: :mod:`sim.sweep.chunks`) and returns the error
 over time, and :func:`payload_run` runs sample s's plant with its payload replaced by a
-given mass (e.g. 3 kg) under FNTSM and the adaptive law, with π̂'s history.
+given mass (e.g. 3 kg) under FNTSM and the adaptive laws, with π̂'s history.
 """
 
 from __future__ import annotations
@@ -21,13 +21,13 @@ from sim.sweep import adaptive_runs
 from sim.sweep.chunks import disturbance_of, reference_of
 from sim.sweep.sampling import Run, run_of
 from sim.sweep.study import Study
-from sim.sweep.study_laws import ADAPTIVE, law_gains
+from sim.sweep.study_laws import ADAPTIVE, ADAPTIVE_FNTSM, law_gains
 
 
 @dataclass(frozen=True)
 class Replay:
     """One run's samples: ``t`` (N + 1,), ``error`` (N + 1, n) [°], ``tau`` (N + 1, n)
-    [N m]; for the adaptive law ``pi_t`` (M,) and ``pi_hat`` (M, P) (base parameters)."""
+    [N m]; for the adaptive laws ``pi_t`` (M,) and ``pi_hat`` (M, P) (base parameters)."""
 
     law: str
     t: np.ndarray
@@ -45,16 +45,23 @@ def simulate(study: Study, sim: Simulator, run: Run, pi_every: int = 100) -> Rep
     q0, qd0 = q_ref[0] - run.offset * DEG, qd_ref[0]
     limit = None if study.torque_limit is None else np.array(np.broadcast_to(
         np.asarray(study.torque_limit), (sim.dof,)))
-    if run.controller == ADAPTIVE:
+    if run.controller in (ADAPTIVE, ADAPTIVE_FNTSM):
         force = None
         if run.disturbance != 0.0:
             half = np.arange(2 * study.steps + 1) * (study.dt / 2)
             force = disturbance_of(study, run.disturbance, sim.dof)(half)[None]
-        out = adaptive_runs.simulate_adaptive_group(
-            study, adaptive_runs.package_of(sim.folder), sim.default_params, reference,
-            q0[None], qd0[None], run.plant[None], force, limit, pi_every=pi_every)
-        return Replay(ADAPTIVE, out.t, (out.q_ref - out.q[0]) / DEG, out.tau[0], out.pi_t,
-                      out.pi_hat[0])
+        package = adaptive_runs.package_of(sim.folder)
+        if run.controller == ADAPTIVE:
+            out = adaptive_runs.simulate_adaptive_group(
+                study, package, sim.default_params, reference, q0[None], qd0[None],
+                run.plant[None], force, limit, pi_every=pi_every)
+        else:
+            out = adaptive_runs.simulate_adaptive_fntsm_group(
+                study, package, sim.default_params,
+                dataclasses.replace(study.base_gains(), **run.gains), reference, q0[None],
+                qd0[None], run.plant[None], force, limit, pi_every=pi_every)
+        return Replay(run.controller, out.t, (out.q_ref - out.q[0]) / DEG, out.tau[0],
+                      out.pi_t, out.pi_hat[0])
     gains = (dataclasses.replace(study.base_gains(), **run.gains)
              if run.controller in PROGRAMS else law_gains(study.laws, run.controller))
     trajectory = sim.run(run.controller, gains, reference, q0, qd0, duration=study.duration,
@@ -80,10 +87,10 @@ def late_l2(replay_: Replay) -> float:
 def payload_run(study: Study, sim: Simulator, mass: float, sample: int = 0,
                 pi_every: int = 100) -> dict[str, Replay]:
     """Sample ``sample``'s plant with the payload ``mass`` [kg] instead of its draw, under
-    each of FNTSM and the adaptive law that the study has (same initial state)."""
+    each of FNTSM and the adaptive laws that the study has (same initial state)."""
     out = {}
     for c, law in enumerate(study.controllers):
-        if law not in ("fntsm", ADAPTIVE):
+        if law not in ("fntsm", ADAPTIVE, ADAPTIVE_FNTSM):
             continue
         run = run_of(study, sample * len(study.controllers) + c, sim.param_names,
                      sim.default_params, sim.dof)
@@ -105,6 +112,9 @@ def payload_report(study: Study, sim: Simulator, runs: dict[str, Replay], mass: 
                     "late_l2": {law: late_l2(r) for law, r in runs.items()}}
     if "fntsm" in runs and ADAPTIVE in runs:
         report["late_l2_ratio"] = report["late_l2"][ADAPTIVE] / report["late_l2"]["fntsm"]
+    if "fntsm" in runs and ADAPTIVE_FNTSM in runs:
+        report["late_l2_ratio_adaptive_fntsm"] = (report["late_l2"][ADAPTIVE_FNTSM]
+                                                  / report["late_l2"]["fntsm"])
     if ADAPTIVE in runs and keep:
         run = run_of(study, sample * len(study.controllers)
                      + study.controllers.index(ADAPTIVE), sim.param_names,

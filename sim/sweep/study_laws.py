@@ -23,6 +23,11 @@ required when the controller is listed and refused when it is not::
     k = 0.0                      # optional: K ≥ 0 [N m], per joint
     phi = 0.05                   # optional: φ > 0 [rad/s], per joint
 
+    [adaptive_fntsm]             # sim.adaptive_fntsm: FNTSM ([gains]) with Y π̂, π̂ by RLS
+    filter = 50.0                # λ_f > 0 [1/s]: the prediction error's low-pass
+    gain = 1.0                   # P(0) = gain I, >= 0 (0: plain FNTSM)
+    start = 0.05                 # >= 0 [s]: estimation starts
+
 (:class:`codegen.gains.PDGains`, :class:`sim.adaptive.AdaptiveGains`; hatted terms are the
 controller's nominal model.) The adaptive law runs on the generated
 ``base_passivity_regressor``: π̂ holds the base parameters, π̂(0) those of the nominal
@@ -38,18 +43,21 @@ from typing import Any
 
 from codegen.gains import BASELINES, PROGRAMS, PDGains
 from sim.adaptive import AdaptiveGains
+from sim.adaptive_fntsm import Estimation
 from sim.sweep.study_checks import StudyError, _error, _number, _numbers, _table
 
 ADAPTIVE = "adaptive"
-#: Every controller a study may list: the paper's laws, the baselines, the adaptive law.
-CONTROLLERS = (*PROGRAMS, *BASELINES, ADAPTIVE)
+#: The FNTSM law with its model terms estimated online (:mod:`sim.adaptive_fntsm`).
+ADAPTIVE_FNTSM = "adaptive_fntsm"
+#: Every controller a study may list: the paper's laws, the baselines, the adaptive laws.
+CONTROLLERS = (*PROGRAMS, *BASELINES, ADAPTIVE, ADAPTIVE_FNTSM)
 #: The controllers with a gains table of their own.
-TABLES = (*BASELINES, ADAPTIVE)
+TABLES = (*BASELINES, ADAPTIVE, ADAPTIVE_FNTSM)
 #: The adaptive law's regressor: π̂ are the base parameters.
 REGRESSOR = "base_passivity_regressor"
 #: Per-joint fields of each table (scalar or one per joint).
 PER_JOINT = {**{law: ("kp", "kd") for law in BASELINES},
-             ADAPTIVE: ("lam", "beta", "kd", "k", "phi")}
+             ADAPTIVE: ("lam", "beta", "kd", "k", "phi"), ADAPTIVE_FNTSM: ()}
 _ADAPTIVE_FIELDS = {"lam": "positive", "kd": "positive", "gamma": "nonnegative",
                     "beta": "nonnegative", "k": "nonnegative", "phi": "positive"}
 
@@ -77,6 +85,17 @@ def _adaptive(source: str, data: Any) -> dict[str, Any]:
     return out
 
 
+def _adaptive_fntsm(source: str, data: Any) -> dict[str, float]:
+    spec = _table(source, ADAPTIVE_FNTSM, data, {"filter", "gain", "start"}, ())
+    out = {}
+    for name in ("filter", "gain", "start"):
+        if name in spec:
+            out[name] = _number(source, f"{ADAPTIVE_FNTSM}.{name}", spec[name],
+                                **({"positive": True} if name == "filter"
+                                   else {"nonnegative": True}))
+    return out
+
+
 def parse_laws(source: str, top: Mapping[str, Any],
                controllers: tuple[str, ...]) -> dict[str, dict[str, Any]]:
     """The gains table of each listed baseline / adaptive law (``{law: fields}``)."""
@@ -90,15 +109,18 @@ def parse_laws(source: str, top: Mapping[str, Any],
         if law not in top:
             raise _error(source, law, f"missing; {law!r} is in controllers and needs its "
                                       f"gains table [{law}] (see sim/sweep/study_laws.py)")
-        laws[law] = _adaptive(source, top[law]) if law == ADAPTIVE else _pd(source, law,
-                                                                            top[law])
+        parse = {ADAPTIVE: _adaptive, ADAPTIVE_FNTSM: _adaptive_fntsm}.get(law)
+        laws[law] = parse(source, top[law]) if parse else _pd(source, law, top[law])
     return laws
 
 
-def law_gains(laws: Mapping[str, Mapping[str, Any]], law: str) -> PDGains | AdaptiveGains:
-    """The gains object of a baseline or of the adaptive law."""
+def law_gains(laws: Mapping[str, Mapping[str, Any]], law: str
+              ) -> PDGains | AdaptiveGains | Estimation:
+    """The gains object of a baseline or of an adaptive law."""
     if law == ADAPTIVE:
         return AdaptiveGains(**laws[law])
+    if law == ADAPTIVE_FNTSM:
+        return Estimation(**laws[law])
     return PDGains(**laws[law])
 
 
@@ -107,6 +129,10 @@ def check_laws(source: str, laws: Mapping[str, Mapping[str, Any]], dof: int,
     """Joint counts of the tables' vectors; ``gamma``'s length against the base regressor's
     ``columns`` (None: the robot has no base regressor, refused for the adaptive law)."""
     for law, fields in laws.items():
+        if law == ADAPTIVE_FNTSM and columns is None:
+            raise _error(source, "controllers", f"{ADAPTIVE_FNTSM!r} needs the generated "
+                                                f"{REGRESSOR}, which this robot's package "
+                                                "lacks; regenerate it")
         for name in (*PER_JOINT[law], "gamma"):
             value = fields.get(name)
             if name == "gamma":
@@ -124,5 +150,5 @@ def check_laws(source: str, laws: Mapping[str, Mapping[str, Any]], dof: int,
                                                       f"one number or {count}")
 
 
-__all__ = ["ADAPTIVE", "CONTROLLERS", "REGRESSOR", "StudyError", "check_laws", "law_gains",
-           "parse_laws"]
+__all__ = ["ADAPTIVE", "ADAPTIVE_FNTSM", "CONTROLLERS", "REGRESSOR", "StudyError",
+           "check_laws", "law_gains", "parse_laws"]

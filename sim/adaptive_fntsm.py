@@ -1,0 +1,237 @@
+"""Adaptive FNTSM: the paper's FNTSM law with its model terms Y π̂ and π̂ estimated online
+by composite least squares on the filtered torque prediction error (issue 32, item 2).
+K loops in lockstep, numpy over the batch.
+
+Law. With e1 = q_ref − q, e2 = q̇_ref − q̇, E = κ e and the FNTSM gains
+(:class:`codegen.gains.Gains`, :mod:`codegen.control` has the derivation)::
+
+    s  = E1 + β sig(E1)^r + c sig(E2)^{p/q},
+    u  = (q/p) c⁻¹ κ⁻¹ (1 + rβ|E1|^{r−1}) sig(E2)^{2−p/q},
+    τ  = Y(q, q̇, q̇, q̈_ref + u) π̂ + [m M₀(q) + (1 − m) I] K sw(s),
+
+Y the generated ``base_passivity_regressor`` (Y(q, q̇, q̇, a) π = M a + C q̇ + G (+ τ_f)),
+π̂ the base parameters, M₀ the controller's nominal mass matrix and m = 1 for mass-scaled
+switching. The model terms take the estimate; the switching keeps the nominal model, so
+that an estimate that is poor in a direction the reference does not excite (on the Panda,
+M(π̂) came out indefinite in the first 0.1 s) cannot weaken or reverse it. With π̂ the
+nominal model's base parameters this is the generated ``fntsm_torque`` (to rounding), so
+a loop with ``gain = 0`` is the kernel's FNTSM.
+
+Estimate. The sampled plant gives one linear equation per sample: with q̈_k the mean
+acceleration over the last control period, (q̇_k − q̇_{k−1}) / dt, and τ_{k−1} the torque
+held over it, τ_{k−1} ≈ Y(q_k, q̇_k, q̇_k, q̈_k) π. Both sides pass a first-order low-pass
+of bandwidth λ_f (Euler, the same on both sides, so the filtered equation Y_f π = τ_f keeps
+holding) and π̂ follows recursive least squares with weight dt per sample::
+
+    P⁺ = P − P Y_fᵀ (I/dt + Y_f P Y_fᵀ)⁻¹ Y_f P,    π̂⁺ = π̂ + dt P⁺ Y_fᵀ (τ_f − Y_f π̂),
+
+from P(0) = ``gain`` · I, from t = ``start`` on (the filter's transient first). This is
+the continuous P' = −P Y_fᵀ Y_f P, π̂' = P Y_fᵀ (τ_f − Y_f π̂) in the form that keeps P
+positive for any dt. Unlike the Slotine–Li update of :mod:`sim.adaptive` (driven by the
+sliding variable, a velocity error FNTSM's surface is not), it is driven by what the
+model mispredicts, so it does not depend on the surface; an external disturbance is
+mispredicted torque too and biases π̂ (none in the payload studies).
+
+Why a boundary layer. Under sgn(s) switching and a held torque the late tracking error
+is at the switching's chattering level and is not monotone in the model's error: on
+qianjiang3 with a 3 kg payload, the model error scaled by ε from the truth (ε = 0) to the
+nominal model (ε = 1) gave late L2 2.6e-5° (ε = 0), 1.3e-3° (0.01), 1.8e-3° (0.1),
+9.6e-4° (0.5) and 5.3e-4° (1): a better but inexact model tracks worse. With
+sw = sat(s/φ) it is proportional to the model error (φ = 0.1: 2.5e-5°, 2.7e-4°,
+1.5e-3°, 3.2e-3° for ε = 0.01, 0.1, 0.5, 1), which is where an estimate pays.
+
+Integration as the kernel (:mod:`sim.simulate`): RK4 with τ held over each step (ZOH),
+the disturbance sampled at t = j dt/2, τ clipped to the torque limit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+
+from codegen.gains import UNITS, Gains
+
+#: ``reference(t) -> (q_ref, qd_ref, qdd_ref)`` for an array of times, each (len(t), n).
+Reference = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+#: The regressor of the model terms (π̂ the base parameters).
+REGRESSOR = "base_passivity_regressor"
+
+
+@dataclass(frozen=True)
+class Estimation:
+    """The estimator of the module docstring: ``filter`` λ_f > 0 [1/s], ``gain`` P(0) = gain·I
+    (≥ 0; 0 freezes π̂: plain FNTSM), ``start`` ≥ 0 [s]."""
+
+    filter: float = 50.0
+    gain: float = 1.0
+    start: float = 0.05
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the first bad field."""
+        for name, positive in (("filter", True), ("gain", False), ("start", False)):
+            value = getattr(self, name)
+            ok = (isinstance(value, (int, float)) and not isinstance(value, bool)
+                  and math.isfinite(value) and (value > 0 if positive else value >= 0))
+            if not ok:
+                bound = "> 0" if positive else ">= 0"
+                raise ValueError(f"Estimation.{name}: must be a finite number {bound}, "
+                                 f"got {value!r}")
+
+
+@dataclass(frozen=True)
+class AdaptiveFNTSMBatch:
+    """K loops on the grid t_k = k dt, k = 0..N.
+
+    Attributes
+    ----------
+    t : (N + 1,)
+    q, tau : (K, N + 1, n)
+        Joint positions [rad] and the held torque (after the limit) [N m]; NaN from a
+        loop's divergence on (τ at the last sample: the law there, never applied).
+    q_ref : (N + 1, n)
+    pi_hat : (K, M, P)
+        π̂ at the samples 0, m, 2m, ... (m = ``pi_every``) and the last one.
+    pi_t : (M,)
+    diverged : (K,) bool
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    tau: np.ndarray
+    q_ref: np.ndarray
+    pi_hat: np.ndarray
+    pi_t: np.ndarray
+    diverged: np.ndarray
+
+
+def _sig(x: np.ndarray, power: float) -> np.ndarray:
+    return np.sign(x) * np.abs(x) ** power
+
+
+def fntsm_terms(gains: Gains, e1: np.ndarray, e2: np.ndarray, qdd_ref: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """(a = q̈_ref + u, K sw(s)) of the module docstring."""
+    n = e1.shape[-1]
+    c, beta, k = (gains._diagonal(name, n) for name in ("c", "beta", "k"))
+    phi = gains._diagonal("phi", n) if gains.switching != "sign" else np.zeros(n)
+    kappa, r, pq = UNITS[gains.units], float(gains.r), gains.p / gains.q
+    big1, big2 = kappa * e1, kappa * e2
+    s = big1 + beta * _sig(big1, r) + c * _sig(big2, pq)
+    u = (1.0 + r * beta * np.abs(big1) ** (r - 1)) * _sig(big2, 2 - pq) / (pq * c * kappa)
+    sw = np.where(phi > 0, np.clip(s / np.where(phi > 0, phi, 1.0), -1.0, 1.0), np.sign(s))
+    return qdd_ref + u, k * sw
+
+
+def adaptive_fntsm_torque(package: ModuleType, gains: Gains, q, qd, q_ref, qd_ref, qdd_ref,
+                          pi_hat, params) -> np.ndarray:
+    """τ of the module docstring at states (K, n), estimates ``pi_hat`` (K, P) or (P,)."""
+    a, k_sw = fntsm_terms(gains, q_ref - q, qd_ref - qd, qdd_ref)
+    model = np.einsum("...ip,...p->...i", getattr(package, REGRESSOR)(q, qd, qd, a, p=params),
+                      pi_hat)
+    if gains.switching == "mass-scaled":
+        return model + np.einsum("...ij,...j->...i", package.mass_matrix(q, p=params), k_sw)
+    return model + k_sw
+
+def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estimation,
+                            reference: Reference, q0: np.ndarray, qd0: np.ndarray,
+                            pi0: np.ndarray, *, duration: float, dt: float,
+                            params: np.ndarray, plant_params: np.ndarray,
+                            disturbance: np.ndarray | None = None,
+                            torque_limit: np.ndarray | None = None,
+                            pi_every: int = 0) -> AdaptiveFNTSMBatch:
+    """Simulate K adaptive FNTSM loops (module docstring).
+
+    Parameters
+    ----------
+    package : module
+        The generated package (``forward_dynamics``, ``base_passivity_regressor``).
+    gains : Gains
+        The FNTSM gains, shared.
+    estimation : Estimation
+    reference : callable
+        Sampled at t = k dt (shared).
+    q0, qd0 : (K, n)
+    pi0 : (P,) or (K, P)
+        Initial estimates (base parameters of the controller's model).
+    duration, dt : float
+        N = round(duration / dt) steps.
+    params : (Pp,)
+        The controller's runtime parameters (the kinematics it knows).
+    plant_params : (K, Pp)
+    disturbance : (K, 2N + 1, n), optional
+        F at t = j dt / 2 [N m].
+    torque_limit : (n,), optional
+    pi_every : int
+        Record π̂ every ``pi_every`` steps (0: the first and last sample only).
+    """
+    q0 = np.atleast_2d(np.asarray(q0, dtype=float))
+    qd0 = np.atleast_2d(np.asarray(qd0, dtype=float))
+    loops, n = q0.shape
+    gains.validate(n)
+    estimation.validate()
+    if not (dt > 0 and duration > 0):
+        raise ValueError(f"need dt > 0 and duration > 0, got dt={dt}, duration={duration}")
+    pi = np.broadcast_to(np.asarray(pi0, dtype=float), (loops, np.shape(pi0)[-1])).copy()
+    width = pi.shape[1]
+    steps = round(duration / dt)
+    t = np.arange(steps + 1) * dt
+    q_ref, qd_ref, qdd_ref = (np.asarray(x, dtype=float) for x in reference(t))
+    plant = np.asarray(plant_params, dtype=float)
+    y_of, forward = getattr(package, REGRESSOR), package.forward_dynamics
+    cov = np.broadcast_to(estimation.gain * np.eye(width), (loops, width, width)).copy()
+    eye = np.eye(n)
+
+    def plant_rates(x: np.ndarray, force: np.ndarray) -> np.ndarray:
+        return np.concatenate([x[:, n:], forward(x[:, :n], x[:, n:], force, p=plant)], axis=1)
+
+    x = np.concatenate([q0, qd0], axis=1)
+    q_out = np.full((loops, steps + 1, n), np.nan)
+    tau_out = np.full((loops, steps + 1, n), np.nan)
+    every = pi_every if pi_every > 0 else steps
+    pi_steps = sorted({*range(0, steps + 1, every), steps})
+    pi_out = np.full((loops, len(pi_steps), width), np.nan)
+    alive = np.ones(loops, dtype=bool)
+    y_f = tau_f = tau = qd_last = None
+    slot = 0
+    with np.errstate(all="ignore"):
+        for k in range(steps + 1):
+            q, qd = x[:, :n], x[:, n:]
+            if k > 0 and estimation.gain > 0:   # the last period's equation, filtered
+                y = y_of(q, qd, qd, (qd - qd_last) / dt, p=params)
+                if y_f is None:
+                    y_f, tau_f = y, tau
+                else:
+                    y_f = y_f + (dt * estimation.filter) * (y - y_f)
+                    tau_f = tau_f + (dt * estimation.filter) * (tau - tau_f)
+                if t[k] >= estimation.start:
+                    gain_y = np.einsum("kpq,kiq->kpi", cov, y_f)              # P Y_fᵀ
+                    inner = eye / dt + np.einsum("kip,kpj->kij", y_f, gain_y)
+                    cov = cov - np.einsum("kpi,kiq->kpq", gain_y,
+                                          np.linalg.solve(inner, np.swapaxes(gain_y, 1, 2)))
+                    miss = tau_f - np.einsum("kip,kp->ki", y_f, pi)
+                    pi = pi + dt * np.einsum("kpq,kiq,ki->kp", cov, y_f, miss)
+            tau = adaptive_fntsm_torque(package, gains, q, qd, q_ref[k], qd_ref[k], qdd_ref[k],
+                                        pi, params)
+            if torque_limit is not None:
+                tau = np.clip(tau, -torque_limit, torque_limit)
+            alive &= np.all(np.isfinite(x), axis=1) & np.all(np.isfinite(pi), axis=1)
+            q_out[alive, k] = q[alive]
+            tau_out[alive, k] = tau[alive]
+            if k == pi_steps[slot]:
+                pi_out[alive, slot] = pi[alive]
+                slot += 1
+            if k == steps:
+                break
+            forces = [tau if disturbance is None else tau + disturbance[:, 2 * k + j]
+                      for j in range(3)]
+            k1 = plant_rates(x, forces[0])
+            k2 = plant_rates(x + dt / 2 * k1, forces[1])
+            k3 = plant_rates(x + dt / 2 * k2, forces[1])
+            k4 = plant_rates(x + dt * k3, forces[2])
+            qd_last = qd.copy()
+            x = np.where(alive[:, None], x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), x)
+    return AdaptiveFNTSMBatch(t, q_out, tau_out, q_ref, pi_out, t[pi_steps], ~alive)

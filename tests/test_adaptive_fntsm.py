@@ -1,0 +1,209 @@
+"""Adaptive FNTSM (:mod:`sim.adaptive_fntsm`, issue 32, item 2).
+
+- with the model's parameters its torque is the generated ``fntsm_torque`` (every
+  switching kind, both error units), and without estimation a loop is the C kernel's FNTSM;
+- with a 3 kg payload unknown to it, the estimate's torque prediction along the reference
+  improves by an order of magnitude and the late tracking error is at most half FNTSM's
+  (boundary-layer switching, where FNTSM's error follows the model's);
+- in a ranking study it runs on the same draws and is compared with FNTSM per sample;
+- bad estimation settings are one-line errors.
+
+Problems are small: qianjiang3 (3 joints), 2 loops, at most 2 s.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codegen.gains import Gains
+from sim.adaptive_fntsm import Estimation, adaptive_fntsm_torque, simulate_adaptive_fntsm
+from sim.sweep.adaptive_runs import base_parameters
+from sim.sweep.chunks import run_chunk, simulator
+from sim.sweep.study import StudyError, load_study
+
+ROOT = Path(__file__).resolve().parents[1]
+FOLDER = str(ROOT / "generated" / "qianjiang3")
+LAYER = Gains(c=0.05, beta=0.2, k=100.0, phi=0.1, p=5, q=3, r=3.0, units="deg",
+              switching="mass-scaled")
+HOME, AMPLITUDE = np.array([0.0, 0.5, 0.8]), 0.3
+OMEGA = 2 * math.pi * np.array([0.5, 0.685, 0.855])
+
+
+@pytest.fixture(scope="module")
+def qianjiang3():
+    return importlib.import_module("generated.qianjiang3")
+
+
+def reference(t):
+    arg = OMEGA * np.asarray(t, dtype=float)[:, None] + np.arange(3) * (math.pi / 2)
+    return (HOME + AMPLITUDE * np.sin(arg), AMPLITUDE * OMEGA * np.cos(arg),
+            -AMPLITUDE * OMEGA ** 2 * np.sin(arg))
+
+
+def plants(sim) -> np.ndarray:
+    """A 3 kg payload on link 3 with links 1 and 2 20 % heavier, and the nominal arm."""
+    names, nominal = sim.param_names, np.array(sim.default_params)
+    heavy = nominal.copy()
+    heavy[names.index("m1")] *= 1.2
+    heavy[names.index("m2")] *= 1.2
+    heavy[names.index("m3")] += 3.0
+    return np.stack([heavy, nominal])
+
+
+def start(duration):
+    t = np.arange(round(duration / 1e-4) + 1) * 1e-4
+    refs = reference(t)
+    offset = np.array([0.5, -0.5, 0.5]) * (math.pi / 180)
+    return t, refs, np.stack([refs[0][0] - offset] * 2), np.stack([refs[1][0]] * 2)
+
+
+@pytest.mark.parametrize("gains", [
+    LAYER,
+    Gains(c=0.05, beta=0.2, k=100.0, p=5, q=3, units="deg", switching="mass-scaled"),
+    Gains(c=(2.0, 3.0, 4.0), beta=(1.0, 0.5, 2.0), k=30.0, phi=0.2, p=7, q=5, r=2.5,
+          switching="sat"),
+    Gains(c=2.0, beta=1.0, k=50.0, switching="sign"),
+], ids=["mass-scaled sat", "mass-scaled sgn", "sat rad", "sgn rad"])
+def test_with_the_models_parameters_the_law_is_the_generated_fntsm(qianjiang3, gains):
+    sim = simulator(FOLDER)
+    p = np.array(sim.default_params)
+    rng = np.random.default_rng(3)
+    q, qd = rng.normal(size=(5, 3)), rng.normal(size=(5, 3))
+    q_ref, qd_ref, qdd_ref = rng.normal(size=(3, 5, 3)) * 0.1 + np.stack([q, qd, 0 * q])
+    ours = adaptive_fntsm_torque(qianjiang3, gains, q, qd, q_ref, qd_ref, qdd_ref,
+                                 base_parameters(qianjiang3, p), p)
+    theirs = qianjiang3.fntsm_torque(q, qd, q_ref, qd_ref, qdd_ref, gains.vector(3), p=p)
+    np.testing.assert_allclose(ours, theirs, rtol=1e-12, atol=1e-10)
+
+
+def test_without_estimation_a_loop_is_the_kernels_fntsm(qianjiang3):
+    sim = simulator(FOLDER)
+    _, refs, q0, qd0 = start(0.3)
+    kernel = sim.run_batch("fntsm", LAYER, refs, q0, qd0, duration=0.3, dt=1e-4,
+                           plant_params=plants(sim), record_every=1, threads=1)
+    ours = simulate_adaptive_fntsm(
+        qianjiang3, LAYER, Estimation(gain=0.0), reference, q0, qd0,
+        base_parameters(qianjiang3, sim.default_params), duration=0.3, dt=1e-4,
+        params=np.array(sim.default_params), plant_params=plants(sim))
+    np.testing.assert_allclose(ours.q, kernel.q, rtol=0, atol=1e-12)
+    assert not ours.diverged.any()
+
+
+def test_the_estimate_learns_the_payload_and_halves_the_late_error(qianjiang3):
+    sim = simulator(FOLDER)
+    duration = 2.0
+    t, refs, q0, qd0 = start(duration)
+    nominal, plant = np.array(sim.default_params), plants(sim)
+    pi0 = base_parameters(qianjiang3, nominal)
+    fntsm = sim.run_batch("fntsm", LAYER, refs, q0, qd0, duration=duration, dt=1e-4,
+                          plant_params=plant, record_every=1, threads=1)
+    ours = simulate_adaptive_fntsm(qianjiang3, LAYER, Estimation(), reference, q0, qd0, pi0,
+                                   duration=duration, dt=1e-4, params=nominal,
+                                   plant_params=plant)
+    half = len(t) // 2
+
+    def late(q):
+        return np.sqrt(np.mean((refs[0][half:] - q[:, half:]) ** 2, axis=(1, 2)))
+
+    assert late(ours.q)[0] <= 0.5 * late(fntsm.q)[0], (late(ours.q), late(fntsm.q))
+    # the torque the model predicts along the reference's last half
+    y = qianjiang3.base_passivity_regressor(*(refs[i][half:] for i in (0, 1, 1, 2)),
+                                            p=nominal)
+    truth = base_parameters(qianjiang3, plant[0])
+
+    def miss(pi):
+        return np.sqrt(np.mean((y @ (pi - truth)) ** 2))
+
+    assert miss(ours.pi_hat[0, -1]) < 0.1 * miss(pi0)
+    # the nominal plant: the estimate stays near the truth it starts from
+    assert miss(ours.pi_hat[1, -1] - pi0 + truth) < 0.05 * miss(pi0)
+
+
+STUDY = """\
+name = "afntsm"
+robot = "qianjiang3"
+controllers = ["fntsm", "adaptive_fntsm"]
+seed = 5
+samples = 2
+duration = 0.3
+dt = 1e-4
+band = 0.1
+[reference]
+kind = "sine"
+home = [0.0, 0.5, 0.8]
+amplitude = 0.3
+frequency = [0.5, 0.685, 0.855]
+[gains]
+c = 0.05
+beta = 0.2
+k = 100.0
+phi = 0.1
+units = "deg"
+switching = "mass-scaled"
+[adaptive_fntsm]
+filter = 50.0
+gain = 0.0
+[payload]
+parameter = "m3"
+mass = { values = [3.0] }
+"""
+
+
+def test_in_a_study_it_is_ranked_against_fntsm_on_the_same_draws(tmp_path):
+    from sim.sweep.ranking import rank
+
+    path = tmp_path / "afntsm.toml"
+    path.write_text(STUDY, encoding="utf-8")
+    study = load_study(path)
+    assert study.ranking and study.laws["adaptive_fntsm"] == {"filter": 50.0, "gain": 0.0}
+    table = run_chunk(study, FOLDER, 0, study.runs)
+    rows = table.to_pylist()
+    by = {(r["controller"], r["sample"]): r for r in rows}
+    for s in range(study.samples):   # no estimation: the same loop as FNTSM's
+        assert by[("adaptive_fntsm", s)]["l2_late_joint2"] == pytest.approx(
+            by[("fntsm", s)]["l2_late_joint2"], rel=1e-9)
+    ratio = rank(table)["adaptive_fntsm_vs_fntsm"]
+    assert ratio["samples"] == study.samples and ratio["p50"] == pytest.approx(1.0, rel=1e-6)
+    # its final estimates are recorded (here, without estimation, the nominal model's)
+    from sim.sweep import adaptive_runs
+
+    sim = simulator(FOLDER)
+    package = adaptive_runs.package_of(FOLDER)
+    keep = adaptive_runs.payload_columns(study, package, sim.param_names, sim.default_params)
+    labels = [adaptive_runs.column_labels(package)[c] for c in keep]
+    nominal = adaptive_runs.base_parameters(package, sim.default_params)[keep]
+    for row in rows:
+        hat = np.array([row[f"pi_hat_{x}"] for x in labels])
+        if row["controller"] == "adaptive_fntsm":
+            np.testing.assert_array_equal(hat, nominal)
+        else:
+            assert np.isnan(hat).all()
+
+
+@pytest.mark.parametrize(("text", "key", "problem"), [
+    (STUDY.replace("gain = 0.0", "gain = -1.0"), "adaptive_fntsm.gain", "must be >= 0"),
+    (STUDY.replace("filter = 50.0", "filter = 0.0"), "adaptive_fntsm.filter", "must be > 0"),
+    (STUDY.replace("gain = 0.0", "gamma = 1.0"), "adaptive_fntsm.gamma", "unknown key"),
+    (STUDY.replace("[adaptive_fntsm]\nfilter = 50.0\ngain = 0.0\n", ""), "adaptive_fntsm",
+     "needs its gains table"),
+])
+def test_bad_estimation_settings_are_one_line_errors(tmp_path, text, key, problem):
+    path = tmp_path / "afntsm.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(StudyError) as info:
+        load_study(path)
+    message = str(info.value)
+    assert "\n" not in message and message.startswith(f"{path}: {key}:"), message
+    assert problem in message
+
+
+@pytest.mark.parametrize(("field", "value"), [("filter", 0.0), ("gain", -1.0),
+                                              ("start", math.nan), ("gain", True)])
+def test_bad_estimation_objects_name_the_field(field, value):
+    with pytest.raises(ValueError, match=f"^Estimation.{field}: must be a finite number"):
+        Estimation(**{field: value}).validate()
