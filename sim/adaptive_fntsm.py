@@ -1,5 +1,5 @@
 """Adaptive FNTSM: the paper's FNTSM law with its model terms Y π̂ and π̂ estimated online
-by composite least squares on the filtered torque prediction error (issue 32, item 2).
+by recursive least squares on the filtered torque prediction error (issue 32, item 2).
 K loops in lockstep, numpy over the batch.
 
 Law. With e1 = q_ref − q, e2 = q̇_ref − q̇, E = κ e and the FNTSM gains
@@ -53,7 +53,7 @@ from types import ModuleType
 
 import numpy as np
 
-from codegen.gains import UNITS, Gains
+from codegen.gains import Gains
 
 #: ``reference(t) -> (q_ref, qd_ref, qdd_ref)`` for an array of times, each (len(t), n).
 Reference = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -116,9 +116,9 @@ def fntsm_terms(gains: Gains, e1: np.ndarray, e2: np.ndarray, qdd_ref: np.ndarra
                 ) -> tuple[np.ndarray, np.ndarray]:
     """(a = q̈_ref + u, K sw(s)) of the module docstring."""
     n = e1.shape[-1]
-    c, beta, k = (gains._diagonal(name, n) for name in ("c", "beta", "k"))
-    phi = gains._diagonal("phi", n) if gains.switching != "sign" else np.zeros(n)
-    kappa, r, pq = UNITS[gains.units], float(gains.r), gains.p / gains.q
+    c, beta, k, phi, rest = np.split(gains.vector(n), [n, 2 * n, 3 * n, 4 * n])
+    p, q, r, _, kappa = rest    # the generated law's gains layout (Gains.vector)
+    pq = p / q
     big1, big2 = kappa * e1, kappa * e2
     s = big1 + beta * _sig(big1, r) + c * _sig(big2, pq)
     u = (1.0 + r * beta * np.abs(big1) ** (r - 1)) * _sig(big2, 2 - pq) / (pq * c * kappa)
