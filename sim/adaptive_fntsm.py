@@ -142,6 +142,7 @@ def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estim
                             params: np.ndarray, plant_params: np.ndarray,
                             disturbance: np.ndarray | None = None,
                             torque_limit: np.ndarray | None = None,
+                            bounds: tuple[np.ndarray, np.ndarray] | None = None,
                             pi_every: int = 0) -> AdaptiveFNTSMBatch:
     """Simulate K adaptive FNTSM loops (module docstring).
 
@@ -165,6 +166,8 @@ def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estim
     disturbance : (K, 2N + 1, n), optional
         F at t = j dt / 2 [N m].
     torque_limit : (n,), optional
+    bounds : (lower, upper), each (P,), optional
+        π̂ is projected onto the box after every update (clipped componentwise).
     pi_every : int
         Record π̂ every ``pi_every`` steps (0: the first and last sample only).
     """
@@ -214,6 +217,8 @@ def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estim
                                           np.linalg.solve(inner, np.swapaxes(gain_y, 1, 2)))
                     miss = tau_f - np.einsum("kip,kp->ki", y_f, pi)
                     pi = pi + dt * np.einsum("kpq,kiq,ki->kp", cov, y_f, miss)
+                    if bounds is not None:
+                        pi = np.clip(pi, bounds[0], bounds[1])
             tau = adaptive_fntsm_torque(package, gains, q, qd, q_ref[k], qd_ref[k], qdd_ref[k],
                                         pi, params)
             if torque_limit is not None:

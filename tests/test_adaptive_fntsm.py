@@ -124,6 +124,27 @@ def test_the_estimate_learns_the_payload_and_halves_the_late_error(qianjiang3):
     assert miss(ours.pi_hat[1, -1] - pi0 + truth) < 0.05 * miss(pi0)
 
 
+def test_bounds_hold_the_estimate_in_its_box(qianjiang3):
+    sim = simulator(FOLDER)
+    _, _, q0, qd0 = start(0.5)
+    nominal = np.array(sim.default_params)
+    pi0 = base_parameters(qianjiang3, nominal)
+    free = simulate_adaptive_fntsm(qianjiang3, LAYER, Estimation(), reference, q0, qd0, pi0,
+                                   duration=0.5, dt=1e-4, params=nominal,
+                                   plant_params=plants(sim), pi_every=100)
+    moved = np.abs(free.pi_hat[0, -1] - pi0)
+    width = 0.25 * moved                       # a box each estimate leaves without bounds
+    lower, upper = pi0 - width, pi0 + width
+    boxed = simulate_adaptive_fntsm(qianjiang3, LAYER, Estimation(), reference, q0, qd0, pi0,
+                                    duration=0.5, dt=1e-4, params=nominal,
+                                    plant_params=plants(sim), bounds=(lower, upper),
+                                    pi_every=100)
+    assert np.all((boxed.pi_hat >= lower) & (boxed.pi_hat <= upper))
+    final = boxed.pi_hat[0, -1]
+    assert np.any((final == lower) | (final == upper)) and (moved > 0).any()   # active
+    assert not boxed.diverged.any()
+
+
 STUDY = """\
 name = "afntsm"
 robot = "qianjiang3"
