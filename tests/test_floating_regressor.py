@@ -136,14 +136,18 @@ def test_generated_solo12_regressor():
     b = check_package(pkg, solo12_numpy, model, robot, np.random.default_rng(3), "solo12")
     assert len(pkg.standard_parameters()) == 130
     q, v, a = (np.array(x) for x in zip(*states(robot, np.random.default_rng(5)), strict=True))
-    assert_close(pkg.PACKAGE.casadi_c.regressor(q, v, a), pkg.regressor(q, v, a), 1e-12,
-                 "solo12 CasADi's C = C")
+    # CasADi's SX through its VM (its C is checked on the random floating tree below: the
+    # 3.9 MB of solo12's CasADi C take gcc -O3 78 s, the suite's largest single build)
+    function = pkg.PACKAGE.casadi_functions["regressor"]
+    p = np.array(pkg.PACKAGE.manifest.param_defaults)
+    vm = np.stack([np.array(function(q[k], v[k], a[k], p)) for k in range(len(q))])
+    assert_close(vm, pkg.regressor(q, v, a), 1e-12, "solo12 CasADi = C")
     assert b == pinocchio_rank(model, np.random.default_rng(4)) == 94
 
 
 def test_generated_floating_tree_regressor(tmp_path, monkeypatch):
-    """A random floating tree's generated package (compiled C and numpy), its regressor
-    family built in the pipeline's worker process (as `kanegen generate` does;
+    """A random floating tree's generated package (compiled C, numpy and CasADi's C), its
+    regressor family built in the pipeline's worker process (as `kanegen generate` does;
     generated/solo12 was made so, and the up-to-date test makes it in-process)."""
     workers = []
 
@@ -154,10 +158,14 @@ def test_generated_floating_tree_regressor(tmp_path, monkeypatch):
 
     monkeypatch.setattr(pipeline, "usable_cpus", lambda: 2)
     monkeypatch.setattr(pipeline, "Pending", Spy)
-    generate(TREE, tmp_path, backends=(), parallel=True)   # C and numpy
+    generate(TREE, tmp_path, backends=("casadi",), parallel=True)   # C, numpy, CasADi
     assert workers == [True]
     pkg = import_generated(tmp_path, TREE.name)
     numpy_module = import_generated(tmp_path, f"{TREE.name}.{TREE.name}_numpy")
     model = pinocchio_model(TREE)
     b = check_package(pkg, numpy_module, model, TREE, np.random.default_rng(5), "tree")
     assert b == pinocchio_rank(model, np.random.default_rng(6))
+    q, v, a = (np.array(x) for x in zip(*states(TREE, np.random.default_rng(7)), strict=True))
+    for fname in ("regressor", "base_regressor"):   # CasADi's C on a floating base
+        assert_close(getattr(pkg.PACKAGE.casadi_c, fname)(q, v, a),
+                     getattr(pkg, fname)(q, v, a), 1e-12, f"tree CasADi's C {fname} = C")
