@@ -204,6 +204,14 @@ def test_in_a_study_it_is_ranked_against_fntsm_on_the_same_draws(tmp_path):
             np.testing.assert_array_equal(hat, nominal)
         else:
             assert np.isnan(hat).all()
+    # the ranking's outputs: median runs replayed, the payload run under both laws
+    from sim.sweep.ranking_report import write_ranking
+
+    ranking, paths = write_ranking(study, Path(FOLDER), table, tmp_path)
+    assert all(p.exists() for p in paths)
+    assert ranking["payload_run"]["late_l2_ratio_adaptive_fntsm"] == pytest.approx(1.0,
+                                                                                 rel=1e-9)
+    assert ranking["payload_terms_adaptive_fntsm"]["relative_error_norm"]["p50"] == 1.0
 
 
 @pytest.mark.parametrize(("text", "key", "problem"), [
