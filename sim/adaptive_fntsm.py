@@ -136,6 +136,20 @@ def adaptive_fntsm_torque(package: ModuleType, gains: Gains, q, qd, q_ref, qd_re
         return model + np.einsum("...ij,...j->...i", package.mass_matrix(q, p=params), k_sw)
     return model + k_sw
 
+def least_squares_step(cov: np.ndarray, pi: np.ndarray, y: np.ndarray, tau: np.ndarray,
+                       weight: float) -> tuple[np.ndarray, np.ndarray]:
+    """One recursive least-squares step on the equations y π = τ, weight ``weight`` (dt):
+    (P⁺, π̂⁺) of the module docstring, for K estimates at once (P (K, P, P), π̂ (K, P),
+    y (K, n, P), τ (K, n)). With exact equations, π̃ᵀ P⁻¹ π̃ (π̃ = π − π̂) does not
+    increase: P⁺⁻¹ = P⁻¹ + w yᵀ y and P⁺⁻¹ π̃⁺ = P⁻¹ π̃."""
+    gain_y = np.einsum("kpq,kiq->kpi", cov, y)                                # P yᵀ
+    inner = np.eye(y.shape[1]) / weight + np.einsum("kip,kpj->kij", y, gain_y)
+    cov = cov - np.einsum("kpi,kiq->kpq", gain_y,
+                          np.linalg.solve(inner, np.swapaxes(gain_y, 1, 2)))
+    miss = tau - np.einsum("kip,kp->ki", y, pi)
+    return cov, pi + weight * np.einsum("kpq,kiq,ki->kp", cov, y, miss)
+
+
 def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estimation,
                             reference: Reference, q0: np.ndarray, qd0: np.ndarray,
                             pi0: np.ndarray, *, duration: float, dt: float,
@@ -186,7 +200,6 @@ def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estim
     plant = np.asarray(plant_params, dtype=float)
     y_of, forward = getattr(package, REGRESSOR), package.forward_dynamics
     cov = np.broadcast_to(estimation.gain * np.eye(width), (loops, width, width)).copy()
-    eye = np.eye(n)
 
     def plant_rates(x: np.ndarray, force: np.ndarray) -> np.ndarray:
         return np.concatenate([x[:, n:], forward(x[:, :n], x[:, n:], force, p=plant)], axis=1)
@@ -211,12 +224,7 @@ def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estim
                     y_f = y_f + (dt * estimation.filter) * (y - y_f)
                     tau_f = tau_f + (dt * estimation.filter) * (tau - tau_f)
                 if t[k] >= estimation.start:
-                    gain_y = np.einsum("kpq,kiq->kpi", cov, y_f)              # P Y_fᵀ
-                    inner = eye / dt + np.einsum("kip,kpj->kij", y_f, gain_y)
-                    cov = cov - np.einsum("kpi,kiq->kpq", gain_y,
-                                          np.linalg.solve(inner, np.swapaxes(gain_y, 1, 2)))
-                    miss = tau_f - np.einsum("kip,kp->ki", y_f, pi)
-                    pi = pi + dt * np.einsum("kpq,kiq,ki->kp", cov, y_f, miss)
+                    cov, pi = least_squares_step(cov, pi, y_f, tau_f, dt)
                     if bounds is not None:
                         pi = np.clip(pi, bounds[0], bounds[1])
             tau = adaptive_fntsm_torque(package, gains, q, qd, q_ref[k], qd_ref[k], qdd_ref[k],

@@ -21,7 +21,12 @@ import numpy as np
 import pytest
 
 from codegen.gains import Gains
-from sim.adaptive_fntsm import Estimation, adaptive_fntsm_torque, simulate_adaptive_fntsm
+from sim.adaptive_fntsm import (
+    Estimation,
+    adaptive_fntsm_torque,
+    least_squares_step,
+    simulate_adaptive_fntsm,
+)
 from sim.sweep.adaptive_runs import base_parameters
 from sim.sweep.chunks import run_chunk, simulator
 from sim.sweep.study import StudyError, load_study
@@ -122,6 +127,25 @@ def test_the_estimate_learns_the_payload_and_halves_the_late_error(qianjiang3):
     assert miss(ours.pi_hat[0, -1]) < 0.1 * miss(pi0)
     # the nominal plant: the estimate stays near the truth it starts from
     assert miss(ours.pi_hat[1, -1] - pi0 + truth) < 0.05 * miss(pi0)
+
+
+def test_the_estimators_lyapunov_function_does_not_increase_on_exact_equations():
+    """V = π̃ᵀ P⁻¹ π̃ along 400 least-squares steps on exact equations y π = τ (4 estimates,
+    3 equations a step, 15 unknowns of scales 0.01-10): never up, and down by 10⁴."""
+    rng = np.random.default_rng(11)
+    truth = rng.normal(size=(4, 15)) * np.logspace(-2, 1, 15)
+    cov, pi = np.broadcast_to(np.eye(15), (4, 15, 15)).copy(), np.zeros((4, 15))
+    values = []
+    for _ in range(400):
+        y = rng.normal(size=(4, 3, 15)) * 30.0
+        error = truth - pi
+        values.append(np.einsum("kp,kp->k", error,
+                                np.linalg.solve(cov, error[..., None])[..., 0]))
+        cov, pi = least_squares_step(cov, pi, y, np.einsum("kip,kp->ki", y, truth), 1.0)
+    values = np.array(values)
+    assert np.all(np.diff(values, axis=0) <= 1e-9 * values[:-1])
+    assert np.all(values[-1] < 1e-4 * values[0])
+    assert np.abs(pi - truth).max() < 1e-2 * np.abs(truth).max()
 
 
 def test_bounds_hold_the_estimate_in_its_box(qianjiang3):
