@@ -1,10 +1,12 @@
 """The ``c-loop`` mode: generated C timed by a C harness (``sim/bench/templates/bench_loop.c.j2``).
 
 The harness is compiled with the generated sources and the extension's flags
-(-O3 -march=native -ffp-contract=fast), cached by content (:mod:`sim.bench.native`), fed the
-benchmark's states through a binary file, and prints, per function, ns per call
-over the repeats (wall clock and the thread's CPU time) and its outputs at the first
-states, which are checked against the numeric path like every other backend.
+(-O3 -march=native -ffp-contract=fast -fvisibility=hidden: the generated parts' objects
+are the extension's, shared through :mod:`sim.toolchain.objects`), cached by content
+(:mod:`sim.bench.native`), fed the benchmark's states through a binary file, and prints,
+per function, ns per call over the repeats (wall clock and the thread's CPU time) and its
+outputs at the first states, which are checked against the numeric path like every other
+backend.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ SOURCES = {
     "casadi-c": ("casadi_", "{robot}_casadi_adapter.h",
                  ("{robot}_casadi_adapter.c", "{robot}_casadi.c")),
 }
-FLAGS = (*toolchain.OPT_FLAGS, *toolchain.STD_FLAGS)
+FLAGS = (*toolchain.OPT_FLAGS, *toolchain.STD_FLAGS, "-fvisibility=hidden")
 
 
 @dataclass(frozen=True)

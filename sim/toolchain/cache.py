@@ -33,6 +33,7 @@ from pathlib import Path
 
 from codegen import paths
 from sim.atomic import atomic_write_bytes
+from sim.toolchain import objects
 from sim.toolchain.compiler import (
     COMPILE_TIMEOUT,
     Kind,
@@ -155,6 +156,19 @@ def _make_safe_dirs(root: Path, entry: Path) -> None:
 
 def _existing_dirs(root: Path, entry: Path) -> list[Path]:
     return [p for p in (root, entry.parent, entry) if p.is_dir()]
+
+
+def _object_compiler(root: Path, cmd: list[str]) -> Callable[[list[str], str, float], None]:
+    """A multi-unit build's unit compiler that shares objects in ``root``
+    (:mod:`sim.toolchain.objects`), under the cache's safety checks."""
+    def existing(entry: Path) -> None:
+        for folder in _existing_dirs(root, entry):
+            check_safe(folder)
+
+    def compile_one(argv: list[str], what: str, timeout: float) -> None:
+        objects.compile_unit(root, cmd, argv, what, timeout, existing=existing,
+                             make=lambda entry: _make_safe_dirs(root, entry))
+    return compile_one
 
 
 # ---------------------------------------------------------------------------
@@ -322,7 +336,8 @@ def cached_build(name: str, sources: Sequence[Path | SourceText], *, kind: Kind,
             start = time.perf_counter()
             build(cmd, kind, [*(entry / t.name for t in texts), *files], tmp, flags=flags,
                   include_dirs=[*hashed_dirs, *system_include_dirs], libs=libs,
-                  what=f"{kind.value} {name}", unit_flags=unit_flags, timeout=timeout)
+                  what=f"{kind.value} {name}", unit_flags=unit_flags, timeout=timeout,
+                  compile_unit=_object_compiler(root, list(cmd)))
             seconds = time.perf_counter() - start
             os.chmod(tmp, 0o755)
             record = {"key": key, "size": os.stat(tmp).st_size, "sha256": _sha256(Path(tmp))}

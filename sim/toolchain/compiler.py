@@ -20,7 +20,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 
 from sim.toolchain.errors import CompilationFailed, CompilerUnavailable, ConfigurationError
@@ -286,7 +286,8 @@ def build(cmd: Sequence[str], kind: Kind, sources: Sequence[Path | str], output:
           *, flags: Sequence[str] = (), include_dirs: Iterable[Path | str] = (),
           libs: Sequence[str] = (), what: str = "build",
           unit_flags: Mapping[str, Sequence[str]] | None = None,
-          timeout: float = COMPILE_TIMEOUT) -> None:
+          timeout: float = COMPILE_TIMEOUT,
+          compile_unit: Callable[[list[str], str, float], None] | None = None) -> None:
     """Build ``output`` from ``sources``: one compiler run for one source; for several
     (or with ``unit_flags``), each translation unit compiled to an object file (``-c``)
     by :func:`build_jobs` compilers at once (the largest files first, so that a long unit
@@ -295,7 +296,9 @@ def build(cmd: Sequence[str], kind: Kind, sources: Sequence[Path | str], output:
     ``unit_flags[file name]`` are added after ``flags`` for that source only (a later
     ``-O`` wins). The objects are written beside ``output`` as
     ``.<output name>.<k>.o.tmp`` and removed afterwards; the link adds nothing but the
-    kind's flags (``-shared``).
+    kind's flags (``-shared``). ``compile_unit(argv, what, timeout)`` runs each unit's
+    ``-c`` command (default :func:`run_compiler`; the cache's shares objects between
+    builds: :mod:`sim.toolchain.objects`).
 
     Raises
     ------
@@ -309,7 +312,8 @@ def build(cmd: Sequence[str], kind: Kind, sources: Sequence[Path | str], output:
         return
     output = Path(output)
     objects = [output.with_name(f".{output.name}.{k}.o.tmp") for k in range(len(sources))]
-    code = [*flags, *(["-fPIC"] if kind is not Kind.EXECUTABLE else [])]
+    code = [*flags, *(["-fPIC"] if kind is not Kind.EXECUTABLE and "-fPIC" not in flags
+                      else [])]
     includes = [f"-I{d}" for d in include_dirs]
     runs = [[*cmd, *code, *unit_flags.get(Path(src).name, ()), *includes, "-c", str(src),
              "-o", str(obj)]
@@ -317,7 +321,8 @@ def build(cmd: Sequence[str], kind: Kind, sources: Sequence[Path | str], output:
     order = sorted(range(len(runs)), key=lambda k: -_size(sources[k]))   # longest first
     try:
         with concurrent.futures.ThreadPoolExecutor(min(build_jobs(), len(runs))) as pool:
-            for done in [pool.submit(run_compiler, runs[k], what, timeout) for k in order]:
+            unit = compile_unit or run_compiler
+            for done in [pool.submit(unit, runs[k], what, timeout) for k in order]:
                 done.result()
         run_compiler([*cmd, *flags, *kind.flags(), *(str(o) for o in objects), "-o",
                       str(output), *kind.link_flags(), *libs], what, timeout)
