@@ -136,6 +136,7 @@ def adaptive_fntsm_torque(package: ModuleType, gains: Gains, q, qd, q_ref, qd_re
         return model + np.einsum("...ij,...j->...i", package.mass_matrix(q, p=params), k_sw)
     return model + k_sw
 
+
 def least_squares_step(cov: np.ndarray, pi: np.ndarray, y: np.ndarray, tau: np.ndarray,
                        weight: float) -> tuple[np.ndarray, np.ndarray]:
     """One recursive least-squares step on the equations y π = τ, weight ``weight`` (dt):

@@ -121,12 +121,12 @@ def test_the_estimate_learns_the_payload_and_halves_the_late_error(qianjiang3):
                                             p=nominal)
     truth = base_parameters(qianjiang3, plant[0])
 
-    def miss(pi):
-        return np.sqrt(np.mean((y @ (pi - truth)) ** 2))
+    def miss(pi, true=truth):
+        return np.sqrt(np.mean((y @ (pi - true)) ** 2))
 
     assert miss(ours.pi_hat[0, -1]) < 0.1 * miss(pi0)
-    # the nominal plant: the estimate stays near the truth it starts from
-    assert miss(ours.pi_hat[1, -1] - pi0 + truth) < 0.05 * miss(pi0)
+    # the nominal plant: the estimate stays near the truth it starts from (pi0)
+    assert miss(ours.pi_hat[1, -1], pi0) < 0.05 * miss(pi0)
 
 
 def test_the_estimators_lyapunov_function_does_not_increase_on_exact_equations():

@@ -160,19 +160,14 @@ def simulate_runs(study: Study, sim: Simulator, runs: Sequence[Run]) -> list[tup
                 error = (q_ref - q) / DEG
                 e_max = np.nanmax(np.abs(error), axis=1)
                 tau_max = np.nanmax(np.abs(result.tau), axis=1)
-                keep = adaptive_runs.payload_columns(study, package, sim.param_names,
-                                                     sim.default_params)
-                pi_final = list(result.pi_hat[:, -1, keep])
+                pi_final = _payload_estimates(study, sim, result.pi_hat[:, -1])
             elif law == ADAPTIVE_FNTSM:
                 q, tau_max, diverged, pi_hat = _adaptive_fntsm(study, sim, base, reference,
                                                                group, q0, qd0, plants, force,
                                                                limit)
                 error = (q_ref - q) / DEG
                 e_max = np.nanmax(np.abs(error), axis=1)
-                package = adaptive_runs.package_of(sim.folder)
-                keep = adaptive_runs.payload_columns(study, package, sim.param_names,
-                                                     sim.default_params)
-                pi_final = list(pi_hat[:, keep])
+                pi_final = _payload_estimates(study, sim, pi_hat)
             else:
                 gains = ([dataclasses.replace(base, **r.gains) for r in group]
                          if law in PROGRAMS else law_gains(study.laws, law))
@@ -191,6 +186,13 @@ def simulate_runs(study: Study, sim: Simulator, runs: Sequence[Run]) -> list[tup
                                   if diverged[k] else
                                   (*(m[k] for m in metrics), False, late_k, pi_final[k]))
     return [out[r.index] for r in runs]
+
+
+def _payload_estimates(study: Study, sim: Simulator, pi_hat: np.ndarray) -> list:
+    """The payload terms of each run's final estimate ``pi_hat`` (K, P)."""
+    package = adaptive_runs.package_of(sim.folder)
+    keep = adaptive_runs.payload_columns(study, package, sim.param_names, sim.default_params)
+    return list(pi_hat[:, keep])
 
 
 def _adaptive_fntsm(study: Study, sim: Simulator, base, reference, group: Sequence[Run],
