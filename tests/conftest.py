@@ -34,12 +34,28 @@ ONE_WORKER_MODULES = frozenset({"test_concurrent_import", "test_derivatives",
                                 "test_jax_backend", "test_torch_backend"})
 
 
+#: Tests that import the C extension of a package whose cold build takes minutes
+#: (talos_reduced: about two): one group, so that the second such test waits on one worker
+#: instead of holding the other worker on the build's lock (both waited 135 s in one run).
+ONE_BUILD_TESTS = {
+    "talos_reduced": ("test_floating_dynamics.py::test_shipped_floating_robots_agree_with_"
+                      "pinocchios_urdf_parser[talos_reduced]",
+                      "test_passivity_floating.py::test_generated_floating_packages_match_"
+                      "pinocchio[talos_reduced-c]"),
+}
+
+
 def pytest_collection_modifyitems(config, items) -> None:
-    """Put the tests of :data:`ONE_WORKER_MODULES` in one xdist group per module."""
+    """Put the tests of :data:`ONE_WORKER_MODULES` in one xdist group per module, and those
+    of :data:`ONE_BUILD_TESTS` in one group per package."""
+    build_group = {test: f"build_{robot}" for robot, tests in ONE_BUILD_TESTS.items()
+                   for test in tests}
     for item in items:
         module = item.module.__name__.rsplit(".", 1)[-1] if item.module else ""
         if module in ONE_WORKER_MODULES:
             item.add_marker(pytest.mark.xdist_group(module))
+        elif (group := build_group.get(item.nodeid.rsplit("/", 1)[-1])) is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
 
 
 @functools.cache
