@@ -13,10 +13,11 @@ SHELL := /bin/bash
 # and forward dynamics; the generated C against Pinocchio (C++ and Python) and the
 # numeric path (CasADi's backends: `make bench`), 3 repeats. Pinocchio's C++ loop of these
 # three alone is compiled once per machine (about 5 minutes) unless the loop of every
-# function is cached.
+# function is cached. `--controllers`: the closed-loop cost of each control law (C kernel).
 SAMPLE := --robot planar2 --robot panda --robot allegro_hand --robot solo12 --function mass_matrix \
 	--function inverse_dynamics --function forward_dynamics --backend jinja-c \
-	--backend pinocchio-cpp --backend pinocchio --backend numeric --repeats 3 --no-generation
+	--backend pinocchio-cpp --backend pinocchio --backend numeric --repeats 3 --no-generation \
+	--controllers
 
 .PHONY: run test derive generate generate-sources bench bench-sample paper lint docs clean log
 

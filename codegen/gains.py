@@ -23,6 +23,9 @@ PROGRAMS = {"ntsm": "ntsm_torque", "fntsm": "fntsm_torque"}
 BASELINES = {"computed_torque": "computed_torque", "pd_gravity": "pd_gravity"}
 #: Every law the simulation kernel runs, law name → generated function name.
 LAW_FUNCTIONS = {**PROGRAMS, **BASELINES}
+#: The generated functions the kernel's adaptive FNTSM calls (``sim/adaptive_fntsm.py``):
+#: a package with all of them (and ``forward_dynamics``) gets ``<robot>_simulate_adaptive_fntsm``.
+ADAPTIVE_FUNCTIONS = ("fntsm_torque", "base_passivity_regressor", "mass_matrix")
 PD_GAINS_LAYOUT = "[kp (n), kd (n)]"
 SWITCHING = ("sign", "sat", "mass-scaled")
 UNITS = {"rad": 1.0, "deg": 180.0 / math.pi}

@@ -21,8 +21,16 @@ from typing import Any
 import jinja2
 
 from codegen.escape import FILTERS
+from codegen.gains import ADAPTIVE_FUNCTIONS
 from codegen.manifest import Function, Manifest
 from codegen.paths import TEMPLATES
+
+
+def adaptive_kernel(man: Manifest) -> bool:
+    """Whether the package's simulation kernel has adaptive FNTSM (it has
+    :data:`codegen.gains.ADAPTIVE_FUNCTIONS` and ``forward_dynamics``)."""
+    return {"forward_dynamics", *ADAPTIVE_FUNCTIONS} <= set(man.function_names)
+
 
 #: The folder of the plain runtime files (C headers, Python) that packages carry.
 RUNTIME_FOLDER = TEMPLATES / "runtime"
@@ -65,6 +73,8 @@ RUNTIME: tuple[RuntimeFile, ...] = (
                 lambda man, programs: any(p.solves for p in programs)),
     RuntimeFile("kg_rk4.h", ("c",), "the RK4 composition of forward_dynamics_derivatives",
                 lambda man, programs: "forward_dynamics_derivatives" in man.function_names),
+    RuntimeFile("kg_rls.h", ("c",), "the recursive least squares of adaptive FNTSM's kernel",
+                lambda man, programs: adaptive_kernel(man)),
     RuntimeFile("kg_numpy.py", ("numpy",), "the numpy module's argument checks"),
 )
 

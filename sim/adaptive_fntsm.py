@@ -42,10 +42,17 @@ sw = sat(s/φ) it is proportional to the model error (φ = 0.1: 2.5e-5°, 2.7e-4
 
 Integration as the kernel (:mod:`sim.simulate`): RK4 with τ held over each step (ZOH),
 the disturbance sampled at t = j dt/2, τ clipped to the torque limit.
+
+Engines. ``"c"`` (the default) runs each loop in the generated kernel's
+``<robot>_simulate_adaptive_fntsm`` (``templates/c/simulate.c.j2``; the estimator in
+``kg_rls.h``), the loops spread over threads; ``"numpy"`` runs the K loops in lockstep
+here, the twin the C is tested against (the same equations in the same order, equal to
+rounding).
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -54,11 +61,14 @@ from types import ModuleType
 import numpy as np
 
 from codegen.gains import Gains
+from sim import batch, simulate
 
 #: ``reference(t) -> (q_ref, qd_ref, qdd_ref)`` for an array of times, each (len(t), n).
 Reference = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 #: The regressor of the model terms (π̂ the base parameters).
 REGRESSOR = "base_passivity_regressor"
+#: Where the loops run (module docstring).
+ENGINES = ("c", "numpy")
 
 
 @dataclass(frozen=True)
@@ -158,7 +168,8 @@ def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estim
                             disturbance: np.ndarray | None = None,
                             torque_limit: np.ndarray | None = None,
                             bounds: tuple[np.ndarray, np.ndarray] | None = None,
-                            pi_every: int = 0) -> AdaptiveFNTSMBatch:
+                            pi_every: int = 0, engine: str = "c",
+                            threads: int | None = None) -> AdaptiveFNTSMBatch:
     """Simulate K adaptive FNTSM loops (module docstring).
 
     Parameters
@@ -185,12 +196,18 @@ def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estim
         π̂ is projected onto the box after every update (clipped componentwise).
     pi_every : int
         Record π̂ every ``pi_every`` steps (0: the first and last sample only).
+    engine : ``"c"`` or ``"numpy"``
+        The generated kernel (a C compiler needed) or the numpy twin.
+    threads : int, optional
+        Threads for the C loops; default the CPUs available (results do not depend on it).
     """
     q0 = np.atleast_2d(np.asarray(q0, dtype=float))
     qd0 = np.atleast_2d(np.asarray(qd0, dtype=float))
     loops, n = q0.shape
     gains.validate(n)
     estimation.validate()
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if not (dt > 0 and duration > 0):
         raise ValueError(f"need dt > 0 and duration > 0, got dt={dt}, duration={duration}")
     pi = np.broadcast_to(np.asarray(pi0, dtype=float), (loops, np.shape(pi0)[-1])).copy()
@@ -199,6 +216,13 @@ def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estim
     t = np.arange(steps + 1) * dt
     q_ref, qd_ref, qdd_ref = (np.asarray(x, dtype=float) for x in reference(t))
     plant = np.asarray(plant_params, dtype=float)
+    every = pi_every if pi_every > 0 else steps
+    pi_steps = sorted({*range(0, steps + 1, every), steps})
+    if engine == "c":
+        return _simulate_c(package, gains, estimation, (q_ref, qd_ref, qdd_ref), q0, qd0, pi,
+                           t, pi_steps, dt=dt, params=params, plant_params=plant,
+                           disturbance=disturbance, torque_limit=torque_limit, bounds=bounds,
+                           pi_every=pi_every, threads=threads)
     y_of, forward = getattr(package, REGRESSOR), package.forward_dynamics
     cov = np.broadcast_to(estimation.gain * np.eye(width), (loops, width, width)).copy()
 
@@ -208,8 +232,6 @@ def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estim
     x = np.concatenate([q0, qd0], axis=1)
     q_out = np.full((loops, steps + 1, n), np.nan)
     tau_out = np.full((loops, steps + 1, n), np.nan)
-    every = pi_every if pi_every > 0 else steps
-    pi_steps = sorted({*range(0, steps + 1, every), steps})
     pi_out = np.full((loops, len(pi_steps), width), np.nan)
     alive = np.ones(loops, dtype=bool)
     y_f = tau_f = tau = qd_last = None
@@ -249,3 +271,74 @@ def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estim
             qd_last = qd.copy()
             x = np.where(alive[:, None], x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), x)
     return AdaptiveFNTSMBatch(t, q_out, tau_out, q_ref, pi_out, t[pi_steps], ~alive)
+
+
+_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+_ARGTYPES = [ctypes.c_long, ctypes.c_double, *[_DOUBLE_P] * 15, ctypes.c_long,
+             *[_DOUBLE_P] * 5, ctypes.POINTER(ctypes.c_long)]
+
+
+def kernel_entry(sim: simulate.Simulator):
+    """``<robot>_simulate_adaptive_fntsm`` of a simulator's kernel (ctypes, argtypes set)."""
+    lib = simulate.load_library(sim.library)
+    entry = getattr(lib, f"{sim.robot}_simulate_adaptive_fntsm", None)
+    if entry is None:
+        raise ValueError(f"{sim.robot}: the simulation kernel has no adaptive FNTSM (it needs "
+                         "fntsm_torque, base_passivity_regressor and mass_matrix); regenerate "
+                         f"it with `kanegen generate {sim.robot}`")
+    entry.argtypes = _ARGTYPES
+    entry.restype = ctypes.c_int
+    return entry
+
+
+def _simulate_c(package: ModuleType, gains: Gains, estimation: Estimation, reference,
+                q0: np.ndarray, qd0: np.ndarray, pi: np.ndarray, t: np.ndarray,
+                pi_steps: list[int], *, dt: float, params, plant_params: np.ndarray,
+                disturbance, torque_limit, bounds, pi_every: int,
+                threads: int | None) -> AdaptiveFNTSMBatch:
+    """The loops of :func:`simulate_adaptive_fntsm` in the generated kernel, one call each."""
+    sim = simulate.simulator_of(package.PACKAGE)
+    entry = kernel_entry(sim)
+    loops, n = q0.shape
+    steps, width = t.size - 1, pi.shape[1]
+
+    def contiguous(x, shape=None):
+        if x is None:
+            return None
+        x = np.asarray(x, dtype=float)
+        return np.ascontiguousarray(x if shape is None else np.broadcast_to(x, shape))
+
+    q_ref, qd_ref, qdd_ref = (contiguous(x, (steps + 1, n)) for x in reference)
+    gain_vector = contiguous(gains.vector(n))
+    settings = contiguous([estimation.filter, estimation.start])
+    p_ctrl = contiguous(params)
+    plants = contiguous(plant_params, (loops, p_ctrl.size))
+    force = contiguous(disturbance, (loops, 2 * steps + 1, n))
+    limit = contiguous(torque_limit, (n,))
+    lower, upper = (None, None) if bounds is None else (contiguous(b, (width,)) for b in bounds)
+    q = np.full((loops, steps + 1, n), np.nan)
+    tau = np.full((loops, steps + 1, n), np.nan)
+    pi_out = np.full((loops, len(pi_steps), width), np.nan)
+    diverged = np.zeros(loops, dtype=bool)
+    ptr = simulate.pointer
+
+    def run(k: int) -> None:
+        qd = np.empty((steps + 1, n))
+        estimate = np.ascontiguousarray(pi[k])
+        cov = estimation.gain * np.eye(width) if estimation.gain > 0 else None
+        recorded = np.full((len(pi_steps), width), np.nan)
+        bad = ctypes.c_long(-1)
+        status = entry(steps, dt, ptr(q0[k].copy()), ptr(qd0[k].copy()), ptr(q_ref),
+                       ptr(qd_ref), ptr(qdd_ref), None if force is None else ptr(force[k]),
+                       ptr(gain_vector), ptr(settings), ptr(estimate), ptr(cov), ptr(lower),
+                       ptr(upper), ptr(p_ctrl), ptr(plants[k]), ptr(limit), pi_every,
+                       ptr(t.copy()), ptr(q[k]), ptr(qd), ptr(tau[k]), ptr(recorded),
+                       ctypes.byref(bad))
+        if status != 0:   # the rows from the first bad sample on are not the run's
+            diverged[k] = True
+            q[k, bad.value:] = tau[k, bad.value:] = np.nan
+            recorded[np.searchsorted(pi_steps, bad.value):] = np.nan
+        pi_out[k] = recorded
+
+    batch.parallel(loops, threads or batch.default_threads(), run)
+    return AdaptiveFNTSMBatch(t, q, tau, q_ref, pi_out, t[pi_steps], diverged)

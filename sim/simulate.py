@@ -58,6 +58,7 @@ __all__ = [
     "Simulator",
     "Trajectory",
     "simulate",
+    "simulator_of",
 ]
 
 #: The control laws the kernel exposes: the paper's, then the baselines.
@@ -130,7 +131,8 @@ def build_kernel(folder: Path, manifest: Manifest, cache_dir: Path | None = None
     return artefact.path
 
 
-def _load(library: Path) -> ctypes.CDLL:
+def load_library(library: Path) -> ctypes.CDLL:
+    """The kernel library at ``library``, loaded once per process."""
     with _lock:
         lib = _libraries.get(library)
         if lib is None:
@@ -139,7 +141,8 @@ def _load(library: Path) -> ctypes.CDLL:
         return lib
 
 
-def _ptr(array: np.ndarray | None):
+def pointer(array: np.ndarray | None):
+    """A C-contiguous float64 array as ``double *`` (None: NULL)."""
     return None if array is None else array.ctypes.data_as(_DOUBLE_P)
 
 
@@ -176,7 +179,7 @@ class Simulator:
         self.param_names = list(self.manifest.param_names)
         self.default_params = np.array(self.manifest.param_defaults, dtype=float)
         self.library = build_kernel(self.folder, self.manifest, cache_dir)
-        lib = _load(self.library)
+        lib = load_library(self.library)
         self._entry = {}
         for law in LAWS:
             fn = getattr(lib, f"{self.robot}_simulate_{law}")
@@ -315,8 +318,8 @@ class Simulator:
         out_t = np.empty(steps + 1)
         out = [np.full((steps + 1, n), np.nan) for _ in range(3)]
         bad = ctypes.c_long(-1)
-        status = self._entry[law](steps, dt, *(_ptr(a) for a in inputs), _ptr(out_t),
-                                  *(_ptr(a) for a in out), ctypes.byref(bad))
+        status = self._entry[law](steps, dt, *(pointer(a) for a in inputs), pointer(out_t),
+                                  *(pointer(a) for a in out), ctypes.byref(bad))
         return status, int(bad.value), out_t, *out
 
     def run_batch(
@@ -390,18 +393,24 @@ class Simulator:
 _simulators: dict[str, Simulator] = {}
 
 
-def simulate(robot: str | Path | GeneratedPackage, law: str, gains: Gains | PDGains,
-             reference: Reference, q0, qd0, **options) -> Trajectory:
-    """One closed-loop run; see :meth:`Simulator.run` for the arguments.
-
-    The :class:`Simulator` of ``robot`` (and its compiled kernel) is kept for the
-    next call.
-    """
-    key = str(robot.folder if isinstance(robot, GeneratedPackage) else robot)
+def simulator_of(robot: str | Path | GeneratedPackage) -> Simulator:
+    """The process's :class:`Simulator` of ``robot`` (its kernel compiled once)."""
+    key = str(Path(robot.folder).resolve() if isinstance(robot, GeneratedPackage) else
+              Path(robot).resolve() if Path(str(robot)).is_dir() else robot)
     with _lock:
         sim = _simulators.get(key)
     if sim is None:
         sim = Simulator(robot)
         with _lock:
-            _simulators[key] = sim
-    return sim.run(law, gains, reference, q0, qd0, **options)
+            sim = _simulators.setdefault(key, sim)
+    return sim
+
+
+def simulate(robot: str | Path | GeneratedPackage, law: str, gains: Gains | PDGains,
+             reference: Reference, q0, qd0, **options) -> Trajectory:
+    """One closed-loop run; see :meth:`Simulator.run` for the arguments.
+
+    The :class:`Simulator` of ``robot`` (and its compiled kernel) is kept for the
+    next call (:func:`simulator_of`).
+    """
+    return simulator_of(robot).run(law, gains, reference, q0, qd0, **options)

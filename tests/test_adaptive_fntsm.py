@@ -22,6 +22,7 @@ import pytest
 
 from codegen.gains import Gains
 from sim.adaptive_fntsm import (
+    ENGINES,
     Estimation,
     adaptive_fntsm_torque,
     least_squares_step,
@@ -86,7 +87,8 @@ def test_with_the_models_parameters_the_law_is_the_generated_fntsm(qianjiang3, g
     np.testing.assert_allclose(ours, theirs, rtol=1e-12, atol=1e-10)
 
 
-def test_without_estimation_a_loop_is_the_kernels_fntsm(qianjiang3):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_without_estimation_a_loop_is_the_kernels_fntsm(qianjiang3, engine):
     sim = simulator(FOLDER)
     _, refs, q0, qd0 = start(0.3)
     kernel = sim.run_batch("fntsm", LAYER, refs, q0, qd0, duration=0.3, dt=1e-4,
@@ -94,9 +96,87 @@ def test_without_estimation_a_loop_is_the_kernels_fntsm(qianjiang3):
     ours = simulate_adaptive_fntsm(
         qianjiang3, LAYER, Estimation(gain=0.0), reference, q0, qd0,
         base_parameters(qianjiang3, sim.default_params), duration=0.3, dt=1e-4,
-        params=np.array(sim.default_params), plant_params=plants(sim))
+        params=np.array(sim.default_params), plant_params=plants(sim), engine=engine)
     np.testing.assert_allclose(ours.q, kernel.q, rtol=0, atol=1e-12)
     assert not ours.diverged.any()
+
+
+def twin_runs(package, gains, duration, **options):
+    """The C kernel's loops and the numpy twin's on the same inputs."""
+    sim = simulator(Path(package.__file__).parent)
+    n = sim.dof
+    t = np.arange(round(duration / 1e-4) + 1) * 1e-4
+    omega = 2 * math.pi * np.linspace(0.5, 0.9, n)
+    refs = (0.3 * np.sin(omega * t[:, None]), 0.3 * omega * np.cos(omega * t[:, None]),
+            -0.3 * omega ** 2 * np.sin(omega * t[:, None]))
+    nominal = np.array(sim.default_params)
+    plant = np.stack([nominal, nominal])
+    if "m3" in sim.param_names:                        # qianjiang3: a 3 kg payload
+        plant[0, sim.param_names.index("m3")] += 3.0
+    else:                                              # panda's only parameter: g
+        plant[0, sim.param_names.index("g")] *= 1.1
+    q0 = np.stack([refs[0][0] + 0.01, refs[0][0] - 0.01])
+    return [simulate_adaptive_fntsm(
+        package, gains, Estimation(start=0.01), lambda _t: refs, q0, np.stack([refs[1][0]] * 2),
+        base_parameters(package, nominal), duration=duration, dt=1e-4, params=nominal,
+        plant_params=plant, pi_every=50, engine=engine, **options) for engine in ENGINES]
+
+
+@pytest.mark.parametrize(("robot", "gains", "duration", "extra"), [
+    ("qianjiang3", LAYER, 0.5, {}),
+    ("qianjiang3", Gains(c=2.0, beta=1.0, k=50.0, switching="sign"), 0.3,
+     {"disturbance": "sine", "torque_limit": 60.0, "bounds": 0.5}),
+    ("panda", LAYER, 0.1, {}),
+], ids=["qianjiang3 sat", "qianjiang3 sgn, F, limit, bounds", "panda"])
+def test_the_kernel_is_its_numpy_twin(robot, gains, duration, extra):
+    """The generated kernel's loop and the numpy loop: the same trajectory and estimate, to
+    rounding amplified by the law. (The τ of a sample can differ more: FNTSM's u has
+    sig(E2)^(2 − p/q), whose slope is unbounded at E2 = 0.)"""
+    package = importlib.import_module(f"generated.{robot}")
+    options = {}
+    if "disturbance" in extra:
+        steps = round(duration / 1e-4)
+        half_t = np.arange(2 * steps + 1) * 0.5e-4
+        force = 5.0 * np.sin(2 * math.pi * 3 * half_t)[:, None] * np.ones(3)
+        options["disturbance"] = np.stack([force, -force])
+    if "torque_limit" in extra:
+        options["torque_limit"] = np.full(3, extra["torque_limit"])
+    if "bounds" in extra:
+        pi0 = base_parameters(package, simulator(Path(package.__file__).parent).default_params)
+        width = extra["bounds"] * (1.0 + np.abs(pi0))
+        options["bounds"] = (pi0 - width, pi0 + width)
+    c, twin = twin_runs(package, gains, duration, **options)
+    assert not c.diverged.any() and not twin.diverged.any()
+    np.testing.assert_allclose(c.q, twin.q, rtol=0, atol=1e-8)
+    scale = np.abs(twin.pi_hat).max()
+    np.testing.assert_allclose(c.pi_hat, twin.pi_hat, rtol=0, atol=1e-8 * scale)
+    assert np.abs(twin.pi_hat[:, -1] - twin.pi_hat[:, 0]).max() > 1e-3 * scale   # it moved
+    miss = np.abs(c.tau - twin.tau) / (1.0 + np.abs(twin.tau))
+    assert np.quantile(miss, 0.9) < 1e-8 and miss.max() < 1e-3, np.quantile(miss, [0.9, 1])
+    if "torque_limit" in extra:
+        assert np.abs(twin.tau).max() == extra["torque_limit"]          # the limit acted
+    if "bounds" in extra:
+        lower, upper = options["bounds"]
+        assert np.all((c.pi_hat >= lower) & (c.pi_hat <= upper))
+        assert np.any((c.pi_hat[:, -1] == lower) | (c.pi_hat[:, -1] == upper))
+
+
+def test_a_diverging_loop_is_flagged_by_both_engines_at_the_same_sample(qianjiang3):
+    runs = twin_runs(qianjiang3, Gains(c=0.05, beta=0.2, k=1e200, p=5, q=3, units="deg",
+                                       switching="mass-scaled"), 0.05)
+    for out in runs:
+        assert out.diverged.all()
+    first = [np.argmax(np.isnan(out.q[:, :, 0]), axis=1) for out in runs]
+    assert (first[0] > 0).all() and np.array_equal(first[0], first[1]), first
+    assert np.isnan(runs[0].q[0, first[0][0]:]).all()
+
+
+def test_an_unknown_engine_is_a_one_line_error(qianjiang3):
+    with pytest.raises(ValueError, match=r"^engine must be one of c, numpy, got 'fortran'$"):
+        simulate_adaptive_fntsm(qianjiang3, LAYER, Estimation(), reference, np.zeros((1, 3)),
+                                np.zeros((1, 3)), np.zeros(15), duration=0.01, dt=1e-4,
+                                params=np.zeros(20), plant_params=np.zeros((1, 20)),
+                                engine="fortran")
 
 
 def test_the_estimate_learns_the_payload_and_halves_the_late_error(qianjiang3):

@@ -54,6 +54,18 @@ def bench_robots(robots, urdf: Path | None, tip: str | None):
     return names, descriptions
 
 
+def control_robots(robots, descriptions) -> list[str]:
+    """The shipped robots among ``robots`` whose simulation kernel has every law, adaptive
+    FNTSM's too (their closed-loop cost table, :mod:`sim.bench.control_cost`)."""
+    from codegen.manifest import Manifest
+    from codegen.paths import GENERATED
+    from codegen.templating import adaptive_kernel
+
+    return [r for r in robots if r not in descriptions
+            and (GENERATED / r / "manifest.json").is_file()
+            and adaptive_kernel(Manifest.read(GENERATED / r))]
+
+
 def derivative_robots(robots, descriptions, functions, backends) -> list[str]:
     """The shipped robots whose generated package has the derivative functions, when
     they are asked for (no ``--function``, or one of :data:`DERIVATIVES`) and jinja-c is
@@ -96,6 +108,10 @@ def derivative_robots(robots, descriptions, functions, backends) -> list[str]:
               "generation cost, pinocchio-cpp only if its binary is cached.")
 @click.option("--generation/--no-generation", default=None,
               help="Also time code generation per robot [default: on, off with --quick].")
+@click.option("--controllers/--no-controllers", default=None,
+              help="Also time one closed loop of each control law in the C kernel, adaptive "
+              "FNTSM's beside FNTSM's, on the fixed-base robots [default: on without "
+              "--function].")
 @click.option("--rounds", type=click.IntRange(1, 1000), default=1, show_default=True,
               help="Run the whole benchmark this many times and report, per record, the "
               "median of the rounds' medians (robust to a shared machine's slow phases).")
@@ -103,8 +119,8 @@ def derivative_robots(robots, descriptions, functions, backends) -> list[str]:
               callback=writable_file, help="Write the records as JSON.")
 @click.option("--markdown", "markdown_path", type=click.Path(dir_okay=False, path_type=Path),
               callback=writable_file, help="Write the tables as Markdown.")
-def bench(robots, urdf, tip, functions, backends, repeats, quick, generation, rounds, json_path,
-          markdown_path) -> None:
+def bench(robots, urdf, tip, functions, backends, repeats, quick, generation, controllers,
+          rounds, json_path, markdown_path) -> None:
     """Time every backend of the generated code against the numeric path and Pinocchio;
     each backend is checked equal to the numeric path (rtol 1e-9) before it is timed (on a
     floating base: to Pinocchio's Python call, numeric left out)."""
@@ -178,6 +194,17 @@ def bench(robots, urdf, tip, functions, backends, repeats, quick, generation, ro
                                pinocchio="pinocchio-cpp" in opts.backends and not quick,
                                composed=not quick)
         derivative_tables.append(f"### {robot}: derivatives\n\n{derivatives.table(robot, rows)}")
+    control_tables = []
+    timed_loops = not functions if controllers is None else controllers
+    for robot in control_robots(opts.robots, descriptions) if timed_loops else ():
+        from sim.bench import control_cost
+
+        console.print(f"{robot}: closed-loop cost of each control law (C kernel)")
+        rows = control_cost.measure(robot, steps=2000 if quick else 5000,
+                                    rounds=opts.repeats)
+        control_tables.append(f"### {robot}: closed-loop controllers\n\n"
+                              f"{control_cost.table(robot, rows)}")
+    derivative_tables += control_tables
     if opts.robots:
         for table in report.rich_tables(result):
             console.print(table)

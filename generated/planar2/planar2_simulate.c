@@ -23,6 +23,7 @@
 /* Status codes returned by the entry points. */
 #define SIM_OK 0
 #define SIM_NONFINITE 1
+#define SIM_NOT_PSD 2
 
 static int sim_finite(const double *KG_RESTRICT q, const double *KG_RESTRICT qd)
 {
@@ -43,6 +44,32 @@ static void sim_accel(const double *KG_RESTRICT q, const double *KG_RESTRICT qd,
     for (i = 0; i < SIM_N; ++i)
         total[i] = tau[i] + (force ? force[i] : 0.0);
     planar2_forward_dynamics(q, qd, total, p_plant, qdd);
+}
+
+/* One RK4 step of x = (q, qd), x' = (qd, qdd(q, qd, tau + F(t))), from sample k
+   (q, qd at row k) to row k + 1, tau held; F at t = j dt / 2 (rows 2k..2k+2 of force,
+   or NULL: F = 0). */
+static void sim_step(long k, double dt, double *KG_RESTRICT q, double *KG_RESTRICT qd,
+                     const double *KG_RESTRICT tau, const double *KG_RESTRICT force,
+                     const double *KG_RESTRICT p_plant)
+{
+    double kq[4][SIM_N], kv[4][SIM_N], qs[SIM_N], vs[SIM_N];
+    const double half = 0.5 * dt, sixth = dt / 6.0;
+    int i, stage;
+    for (stage = 0; stage < 4; ++stage) {
+        const double h = stage == 0 ? 0.0 : (stage == 3 ? dt : half);
+        const long row = 2 * k + (stage == 0 ? 0 : (stage == 3 ? 2 : 1));
+        for (i = 0; i < SIM_N; ++i) {
+            qs[i] = stage ? q[i] + h * kq[stage - 1][i] : q[i];
+            vs[i] = stage ? qd[i] + h * kv[stage - 1][i] : qd[i];
+            kq[stage][i] = vs[i];
+        }
+        sim_accel(qs, vs, tau, force ? force + row * SIM_N : NULL, p_plant, kv[stage]);
+    }
+    for (i = 0; i < SIM_N; ++i) {
+        q[SIM_N + i] = q[i] + sixth * (kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + kq[3][i]);
+        qd[SIM_N + i] = qd[i] + sixth * (kv[0][i] + 2.0 * kv[1][i] + 2.0 * kv[2][i] + kv[3][i]);
+    }
 }
 
 /* |tau_i| <= limit_i; written with comparisons so that a NaN stays NaN. */
@@ -87,12 +114,9 @@ int planar2_simulate_ntsm(
     double *KG_RESTRICT t, double *KG_RESTRICT q, double *KG_RESTRICT qd, double *KG_RESTRICT tau,
     long *KG_RESTRICT bad)
 {
-    double kq[4][SIM_N], kv[4][SIM_N], qs[SIM_N], vs[SIM_N];
-    const double *f0, *fh, *f1;
     double *qk, *vk, *uk;
     long k;
-    int i, stage;
-    const double half = 0.5 * dt, sixth = dt / 6.0;
+    int i;
 
     for (i = 0; i < SIM_N; ++i) {
         q[i] = q0[i];
@@ -113,24 +137,7 @@ int planar2_simulate_ntsm(
         sim_clip(uk, tau_limit);
         if (k == steps)
             break;
-        f0 = force ? force + (2 * k) * SIM_N : NULL;
-        fh = force ? force + (2 * k + 1) * SIM_N : NULL;
-        f1 = force ? force + (2 * k + 2) * SIM_N : NULL;
-        /* RK4 on x = (q, qd), x' = (qd, qdd(q, qd, tau + F(t))) */
-        for (stage = 0; stage < 4; ++stage) {
-            const double h = stage == 0 ? 0.0 : (stage == 3 ? dt : half);
-            const double *force_at = stage == 0 ? f0 : (stage == 3 ? f1 : fh);
-            for (i = 0; i < SIM_N; ++i) {
-                qs[i] = stage ? qk[i] + h * kq[stage - 1][i] : qk[i];
-                vs[i] = stage ? vk[i] + h * kv[stage - 1][i] : vk[i];
-                kq[stage][i] = vs[i];
-            }
-            sim_accel(qs, vs, uk, force_at, p_plant, kv[stage]);
-        }
-        for (i = 0; i < SIM_N; ++i) {
-            qk[SIM_N + i] = qk[i] + sixth * (kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + kq[3][i]);
-            vk[SIM_N + i] = vk[i] + sixth * (kv[0][i] + 2.0 * kv[1][i] + 2.0 * kv[2][i] + kv[3][i]);
-        }
+        sim_step(k, dt, qk, vk, uk, force, p_plant);
     }
     *bad = -1;
     return SIM_OK;
@@ -164,12 +171,9 @@ int planar2_simulate_fntsm(
     double *KG_RESTRICT t, double *KG_RESTRICT q, double *KG_RESTRICT qd, double *KG_RESTRICT tau,
     long *KG_RESTRICT bad)
 {
-    double kq[4][SIM_N], kv[4][SIM_N], qs[SIM_N], vs[SIM_N];
-    const double *f0, *fh, *f1;
     double *qk, *vk, *uk;
     long k;
-    int i, stage;
-    const double half = 0.5 * dt, sixth = dt / 6.0;
+    int i;
 
     for (i = 0; i < SIM_N; ++i) {
         q[i] = q0[i];
@@ -190,24 +194,7 @@ int planar2_simulate_fntsm(
         sim_clip(uk, tau_limit);
         if (k == steps)
             break;
-        f0 = force ? force + (2 * k) * SIM_N : NULL;
-        fh = force ? force + (2 * k + 1) * SIM_N : NULL;
-        f1 = force ? force + (2 * k + 2) * SIM_N : NULL;
-        /* RK4 on x = (q, qd), x' = (qd, qdd(q, qd, tau + F(t))) */
-        for (stage = 0; stage < 4; ++stage) {
-            const double h = stage == 0 ? 0.0 : (stage == 3 ? dt : half);
-            const double *force_at = stage == 0 ? f0 : (stage == 3 ? f1 : fh);
-            for (i = 0; i < SIM_N; ++i) {
-                qs[i] = stage ? qk[i] + h * kq[stage - 1][i] : qk[i];
-                vs[i] = stage ? vk[i] + h * kv[stage - 1][i] : vk[i];
-                kq[stage][i] = vs[i];
-            }
-            sim_accel(qs, vs, uk, force_at, p_plant, kv[stage]);
-        }
-        for (i = 0; i < SIM_N; ++i) {
-            qk[SIM_N + i] = qk[i] + sixth * (kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + kq[3][i]);
-            vk[SIM_N + i] = vk[i] + sixth * (kv[0][i] + 2.0 * kv[1][i] + 2.0 * kv[2][i] + kv[3][i]);
-        }
+        sim_step(k, dt, qk, vk, uk, force, p_plant);
     }
     *bad = -1;
     return SIM_OK;
@@ -241,12 +228,9 @@ int planar2_simulate_computed_torque(
     double *KG_RESTRICT t, double *KG_RESTRICT q, double *KG_RESTRICT qd, double *KG_RESTRICT tau,
     long *KG_RESTRICT bad)
 {
-    double kq[4][SIM_N], kv[4][SIM_N], qs[SIM_N], vs[SIM_N];
-    const double *f0, *fh, *f1;
     double *qk, *vk, *uk;
     long k;
-    int i, stage;
-    const double half = 0.5 * dt, sixth = dt / 6.0;
+    int i;
 
     for (i = 0; i < SIM_N; ++i) {
         q[i] = q0[i];
@@ -267,24 +251,7 @@ int planar2_simulate_computed_torque(
         sim_clip(uk, tau_limit);
         if (k == steps)
             break;
-        f0 = force ? force + (2 * k) * SIM_N : NULL;
-        fh = force ? force + (2 * k + 1) * SIM_N : NULL;
-        f1 = force ? force + (2 * k + 2) * SIM_N : NULL;
-        /* RK4 on x = (q, qd), x' = (qd, qdd(q, qd, tau + F(t))) */
-        for (stage = 0; stage < 4; ++stage) {
-            const double h = stage == 0 ? 0.0 : (stage == 3 ? dt : half);
-            const double *force_at = stage == 0 ? f0 : (stage == 3 ? f1 : fh);
-            for (i = 0; i < SIM_N; ++i) {
-                qs[i] = stage ? qk[i] + h * kq[stage - 1][i] : qk[i];
-                vs[i] = stage ? vk[i] + h * kv[stage - 1][i] : vk[i];
-                kq[stage][i] = vs[i];
-            }
-            sim_accel(qs, vs, uk, force_at, p_plant, kv[stage]);
-        }
-        for (i = 0; i < SIM_N; ++i) {
-            qk[SIM_N + i] = qk[i] + sixth * (kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + kq[3][i]);
-            vk[SIM_N + i] = vk[i] + sixth * (kv[0][i] + 2.0 * kv[1][i] + 2.0 * kv[2][i] + kv[3][i]);
-        }
+        sim_step(k, dt, qk, vk, uk, force, p_plant);
     }
     *bad = -1;
     return SIM_OK;
@@ -318,12 +285,9 @@ int planar2_simulate_pd_gravity(
     double *KG_RESTRICT t, double *KG_RESTRICT q, double *KG_RESTRICT qd, double *KG_RESTRICT tau,
     long *KG_RESTRICT bad)
 {
-    double kq[4][SIM_N], kv[4][SIM_N], qs[SIM_N], vs[SIM_N];
-    const double *f0, *fh, *f1;
     double *qk, *vk, *uk;
     long k;
-    int i, stage;
-    const double half = 0.5 * dt, sixth = dt / 6.0;
+    int i;
 
     for (i = 0; i < SIM_N; ++i) {
         q[i] = q0[i];
@@ -344,24 +308,164 @@ int planar2_simulate_pd_gravity(
         sim_clip(uk, tau_limit);
         if (k == steps)
             break;
-        f0 = force ? force + (2 * k) * SIM_N : NULL;
-        fh = force ? force + (2 * k + 1) * SIM_N : NULL;
-        f1 = force ? force + (2 * k + 2) * SIM_N : NULL;
-        /* RK4 on x = (q, qd), x' = (qd, qdd(q, qd, tau + F(t))) */
-        for (stage = 0; stage < 4; ++stage) {
-            const double h = stage == 0 ? 0.0 : (stage == 3 ? dt : half);
-            const double *force_at = stage == 0 ? f0 : (stage == 3 ? f1 : fh);
-            for (i = 0; i < SIM_N; ++i) {
-                qs[i] = stage ? qk[i] + h * kq[stage - 1][i] : qk[i];
-                vs[i] = stage ? vk[i] + h * kv[stage - 1][i] : vk[i];
-                kq[stage][i] = vs[i];
+        sim_step(k, dt, qk, vk, uk, force, p_plant);
+    }
+    *bad = -1;
+    return SIM_OK;
+}
+
+/* ---- adaptive FNTSM (sim/adaptive_fntsm.py: the law, the estimator, the numpy twin) ---- */
+#include "kg_rls.h"
+
+#define SIM_COLS 6   /* base parameters: the columns of the base passivity regressor */
+
+/* sig(x)^r = sign(x) |x|^r */
+static int sim_finite_cols(const double *KG_RESTRICT pi)
+{
+    int j;
+    for (j = 0; j < SIM_COLS; ++j)
+        if (!isfinite(pi[j]))
+            return 0;
+    return 1;
+}
+
+static double sim_sig(double x, double r)
+{
+    return (double)((x > 0) - (x < 0)) * pow(fabs(x), r);
+}
+
+/* FNTSM's reference acceleration a = qdd_ref + u and switching K sw(s) (gains in
+   Gains.vector's layout [c, beta, k, phi (n each), p, q, r, mass_scaled, error scale]):
+   E = kappa e, s = E1 + beta sig(E1)^r + c sig(E2)^(p/q),
+   u = (q/p) c^-1 kappa^-1 (1 + r beta |E1|^(r-1)) sig(E2)^(2 - p/q),
+   sw = sat(s / phi) for phi > 0, sgn(s) for phi = 0. */
+static void sim_fntsm_terms(const double *KG_RESTRICT q, const double *KG_RESTRICT qd,
+                            const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref,
+                            const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT gains,
+                            double *KG_RESTRICT a, double *KG_RESTRICT k_sw)
+{
+    const double *c = gains, *beta = gains + SIM_N, *k = gains + 2 * SIM_N;
+    const double *phi = gains + 3 * SIM_N;
+    const double pq = gains[4 * SIM_N] / gains[4 * SIM_N + 1], r = gains[4 * SIM_N + 2];
+    const double kappa = gains[4 * SIM_N + 4];
+    int i;
+    for (i = 0; i < SIM_N; ++i) {
+        const double e1 = kappa * (q_ref[i] - q[i]), e2 = kappa * (qd_ref[i] - qd[i]);
+        const double s = e1 + beta[i] * sim_sig(e1, r) + c[i] * sim_sig(e2, pq);
+        double sw;
+        a[i] = qdd_ref[i] + (1.0 + r * beta[i] * pow(fabs(e1), r - 1.0)) * sim_sig(e2, 2.0 - pq)
+               / (pq * c[i] * kappa);
+        if (phi[i] > 0) {
+            sw = s / phi[i];
+            sw = sw > 1.0 ? 1.0 : (sw < -1.0 ? -1.0 : sw);
+        } else {
+            sw = (double)((s > 0) - (s < 0));
+        }
+        k_sw[i] = k[i] * sw;
+    }
+}
+
+/*
+ * planar2_simulate_adaptive_fntsm: `steps` steps of RK4 + zero-order hold under
+ * adaptive FNTSM, tau = Y(q, qd, qd, qdd_ref + u) pi + [m M0(q) + (1 - m) I] K sw(s)
+ * (Y planar2_base_passivity_regressor, M0 planar2_mass_matrix, both at p_ctrl),
+ * pi updated once per sample by kg_rls_step on the low-passed equation
+ * Y(q_k, qd_k, qd_k, (qd_k - qd_k-1) / dt) pi = tau_k-1.
+ *   steps, dt, q0, qd0, q_ref, qd_ref, qdd_ref, force, p_ctrl, p_plant, tau_limit
+ *                         as planar2_simulate_fntsm
+ *   gains[13]             FNTSM's gains
+ *   estimation[2]         the low-pass bandwidth lambda_f [1/s] and the time from which
+ *                         pi is updated [s]
+ *   pi[6]               in: pi(0), base parameters; out: pi at t_N
+ *   cov[6 x 6]        in: P(0), symmetric positive semi-definite; out: P at t_N;
+ *                         or NULL: pi is held (FNTSM with the model Y pi)
+ *   lower, upper[6]     pi is clipped into [lower, upper] after each update; or NULL
+ *   pi_every              record pi at the samples 0, m, 2m, ... and N (m = pi_every; 0:
+ *                         0 and N only)
+ *   t, q, qd, tau         trajectory out, as planar2_simulate_fntsm
+ *   pi_out                out: the recorded pi, one row of 6 per recorded sample
+ *   bad                   out: on SIM_NONFINITE, the first sample whose state or pi is
+ *                         not finite (its rows and the later ones are not all written)
+ * Returns SIM_OK, SIM_NONFINITE, or SIM_NOT_PSD (2) when cov is not positive
+ * semi-definite (bad: the sample).
+ */
+int planar2_simulate_adaptive_fntsm(
+    long steps, double dt, const double *KG_RESTRICT q0, const double *KG_RESTRICT qd0,
+    const double *KG_RESTRICT q_ref, const double *KG_RESTRICT qd_ref,
+    const double *KG_RESTRICT qdd_ref, const double *KG_RESTRICT force,
+    const double *KG_RESTRICT gains, const double *KG_RESTRICT estimation,
+    double *KG_RESTRICT pi, double *KG_RESTRICT cov, const double *KG_RESTRICT lower,
+    const double *KG_RESTRICT upper, const double *KG_RESTRICT p_ctrl,
+    const double *KG_RESTRICT p_plant, const double *KG_RESTRICT tau_limit, long pi_every,
+    double *KG_RESTRICT t, double *KG_RESTRICT q, double *KG_RESTRICT qd,
+    double *KG_RESTRICT tau, double *KG_RESTRICT pi_out, long *KG_RESTRICT bad)
+{
+    double a[SIM_N], k_sw[SIM_N], y[SIM_N * SIM_COLS], acc[SIM_N];
+    double y_f[SIM_N * SIM_COLS] = {0.0}, tau_f[SIM_N] = {0.0};   /* set at k = 1 */
+    double mass[SIM_N * SIM_N];
+    double work[2 * SIM_N * SIM_COLS + SIM_N * SIM_N + SIM_N + 2 * SIM_COLS];
+    double *qk, *vk, *uk;
+    const double blend = dt * estimation[0], start = estimation[1];
+    const long every = pi_every > 0 ? pi_every : steps;
+    const int mass_scaled = gains[4 * SIM_N + 3] != 0.0;
+    long k, row = 0;
+    int i, j;
+
+    for (i = 0; i < SIM_N; ++i) {
+        q[i] = q0[i];
+        qd[i] = qd0[i];
+    }
+    for (k = 0;; ++k) {
+        qk = q + k * SIM_N;
+        vk = qd + k * SIM_N;
+        uk = tau + k * SIM_N;
+        t[k] = (double)k * dt;
+        if (k > 0 && cov) {   /* the last period's equation, low-passed (Euler) */
+            for (i = 0; i < SIM_N; ++i)
+                acc[i] = (vk[i] - vk[i - SIM_N]) / dt;
+            planar2_base_passivity_regressor(qk, vk, vk, acc, p_ctrl, y);
+            for (j = 0; j < SIM_N * SIM_COLS; ++j)
+                y_f[j] = k == 1 ? y[j] : y_f[j] + blend * (y[j] - y_f[j]);
+            for (i = 0; i < SIM_N; ++i)
+                tau_f[i] = k == 1 ? uk[i - SIM_N] : tau_f[i] + blend * (uk[i - SIM_N] - tau_f[i]);
+            if (t[k] >= start) {
+                if (kg_rls_step(SIM_N, SIM_COLS, dt, cov, pi, y_f, tau_f, work)) {
+                    *bad = k;
+                    return SIM_NOT_PSD;
+                }
+                for (j = 0; lower && j < SIM_COLS; ++j)
+                    pi[j] = pi[j] < lower[j] ? lower[j] : pi[j];
+                for (j = 0; upper && j < SIM_COLS; ++j)
+                    pi[j] = pi[j] > upper[j] ? upper[j] : pi[j];
             }
-            sim_accel(qs, vs, uk, force_at, p_plant, kv[stage]);
         }
+        if (!sim_finite(qk, vk) || !sim_finite_cols(pi)) {
+            *bad = k;
+            return SIM_NONFINITE;
+        }
+        if (k % every == 0 || k == steps) {
+            for (j = 0; j < SIM_COLS; ++j)
+                pi_out[row * SIM_COLS + j] = pi[j];
+            ++row;
+        }
+        /* zero-order hold: one controller sample per step */
+        sim_fntsm_terms(qk, vk, q_ref + k * SIM_N, qd_ref + k * SIM_N, qdd_ref + k * SIM_N,
+                        gains, a, k_sw);
+        planar2_base_passivity_regressor(qk, vk, vk, a, p_ctrl, y);
+        if (mass_scaled)
+            planar2_mass_matrix(qk, p_ctrl, mass);
         for (i = 0; i < SIM_N; ++i) {
-            qk[SIM_N + i] = qk[i] + sixth * (kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + kq[3][i]);
-            vk[SIM_N + i] = vk[i] + sixth * (kv[0][i] + 2.0 * kv[1][i] + 2.0 * kv[2][i] + kv[3][i]);
+            double sum = mass_scaled ? 0.0 : k_sw[i];
+            for (j = 0; j < SIM_COLS; ++j)
+                sum += y[i * SIM_COLS + j] * pi[j];
+            for (j = 0; mass_scaled && j < SIM_N; ++j)
+                sum += mass[i * SIM_N + j] * k_sw[j];
+            uk[i] = sum;
         }
+        sim_clip(uk, tau_limit);
+        if (k == steps)
+            break;
+        sim_step(k, dt, qk, vk, uk, force, p_plant);
     }
     *bad = -1;
     return SIM_OK;

@@ -101,4 +101,4 @@ def simulate_adaptive_fntsm_group(study: Study, package, nominal: np.ndarray, ga
         package, gains, law_gains(study.laws, ADAPTIVE_FNTSM), reference, q0, qd0,
         base_parameters(package, nominal), duration=study.duration, dt=study.dt,
         params=nominal, plant_params=plants, disturbance=disturbance,
-        torque_limit=torque_limit, pi_every=pi_every)
+        torque_limit=torque_limit, pi_every=pi_every, threads=1)   # a chunk: one core

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import threading
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -41,23 +40,16 @@ import pyarrow as pa
 from codegen.gains import PROGRAMS
 from sim.metrics import measure_batch
 from sim.reference import DEG, paper_reference
-from sim.simulate import Simulator
+from sim.simulate import Simulator, simulator_of
 from sim.sweep import adaptive_runs
 from sim.sweep.sampling import Run, gain_points, run_of
 from sim.sweep.study import Study
 from sim.sweep.study_laws import ADAPTIVE, ADAPTIVE_FNTSM, law_gains
 
-_simulators: dict[str, Simulator] = {}
-_lock = threading.Lock()
-
 
 def simulator(folder: str | Path) -> Simulator:
     """The process's :class:`Simulator` of a generated folder (compiled once)."""
-    key = str(folder)
-    with _lock:
-        if key not in _simulators:
-            _simulators[key] = Simulator(Path(folder))
-        return _simulators[key]
+    return simulator_of(Path(folder))
 
 
 def joint_names(sim: Simulator) -> list[str]:

@@ -20,7 +20,7 @@ from codegen.emit.context import Context
 from codegen.emit.emission import Emission, write_files
 from codegen.gains import LAW_FUNCTIONS
 from codegen.task_gains import TASK_LAWS
-from codegen.templating import render, runtime_files
+from codegen.templating import adaptive_kernel, render, runtime_files
 
 #: Its printer (the SIMD printer reuses its text).
 PRINTER = C_PRINTER
@@ -71,6 +71,7 @@ def files(emission: Emission) -> dict[str, str]:
             man, header=f"{name}.h", extra={"simd_header": f"{name}_simd.h",
                 "laws": laws, "gains_size": max(size for _, size in laws.values()),
                 "task_laws": simulation_laws(man, TASK_LAWS),
+                "adaptive": adaptive_sizes(man),
                 "joint_terms": robot.has_friction or robot.has_armature}))
     return out
 
@@ -86,6 +87,16 @@ def simulation_laws(man: manifest.Manifest, functions: dict[str, str] = LAW_FUNC
     names = set(man.function_names)
     return {law: (fn, next(f for f in man.functions if f.name == fn).input("gains").size)
             for law, fn in functions.items() if fn in names}
+
+
+def adaptive_sizes(man: manifest.Manifest) -> dict[str, int] | None:
+    """The adaptive FNTSM kernel's sizes (``columns``: the base parameters, ``gains``:
+    FNTSM's), or None where the package lacks its functions."""
+    if not adaptive_kernel(man):
+        return None
+    functions = {f.name: f for f in man.functions}
+    return {"columns": functions["base_passivity_regressor"].output.shape[1],
+            "gains": functions["fntsm_torque"].input("gains").size}
 
 
 def simd_part_source(robot: str, k: int) -> str:
