@@ -137,13 +137,14 @@ def test_each_file_is_one_backends_but_the_shared_runtime_files(planar2_files):
 
 
 def test_the_files_are_the_backends_of_before(planar2_files):
-    """The file set of each entry, as the pipeline hard-coded it before the registry."""
+    """The file set of each entry, as the pipeline hard-coded it before the registry (and
+    kg_rls.h since the kernel has adaptive FNTSM)."""
     man = Manifest.read(REPO / "generated" / "planar2")
     c_files = {"planar2.h", "planar2.c", "planar2_simd.h", "planar2_python.c",
                "planar2_simulate.c", "CMakeLists.txt",
                *(f"planar2_simd_{k}.c" for k in range(3)),
                "kg_common.h", "kg_sincos.h", "kg_tanh.h", "kg_extension.h", "kg_simd.h",
-               "kg_simulate_batch.h"}
+               "kg_simulate_batch.h", "kg_rls.h"}
     assert set(planar2_files["c"]) == c_files
     assert set(planar2_files["numpy"]) == {"planar2_numpy.py", "__init__.py", "kg_numpy.py"}
     assert set(planar2_files["casadi"]) == {
