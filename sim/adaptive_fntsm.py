@@ -74,10 +74,12 @@ ENGINES = ("c", "numpy")
 @dataclass(frozen=True)
 class Estimation:
     """The estimator of the module docstring: ``filter`` λ_f > 0 [1/s], ``gain`` P(0) = gain·I
-    (≥ 0; 0 freezes π̂: plain FNTSM), ``start`` ≥ 0 [s]."""
+    (≥ 0; 0 freezes π̂: plain FNTSM), ``start`` ≥ 0 [s]. The default gain, 1000, was chosen
+    on the payload studies (docs/sweep.md): with P(0) = I the estimate converged 10-100 ×
+    slower."""
 
     filter: float = 50.0
-    gain: float = 1.0
+    gain: float = 1000.0
     start: float = 0.05
 
     def validate(self) -> None:

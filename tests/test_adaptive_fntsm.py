@@ -102,7 +102,10 @@ def test_without_estimation_a_loop_is_the_kernels_fntsm(qianjiang3, engine):
 
 
 def twin_runs(package, gains, duration, **options):
-    """The C kernel's loops and the numpy twin's on the same inputs."""
+    """The C kernel's loops and the numpy twin's on the same inputs. P(0) = I: the
+    equations are those of any gain, and a slower estimate amplifies rounding less (at
+    the default P(0) = 1000 I, with sgn switching, a disturbance, the limit and the
+    bounds, π̂ differed by 2e-8 of its scale after 0.3 s, q by 1.9e-10 rad)."""
     sim = simulator(Path(package.__file__).parent)
     n = sim.dof
     t = np.arange(round(duration / 1e-4) + 1) * 1e-4
@@ -116,8 +119,9 @@ def twin_runs(package, gains, duration, **options):
     else:                                              # panda's only parameter: g
         plant[0, sim.param_names.index("g")] *= 1.1
     q0 = np.stack([refs[0][0] + 0.01, refs[0][0] - 0.01])
+    qd0 = np.stack([refs[1][0]] * 2)
     return [simulate_adaptive_fntsm(
-        package, gains, Estimation(start=0.01), lambda _t: refs, q0, np.stack([refs[1][0]] * 2),
+        package, gains, Estimation(gain=1.0, start=0.01), lambda _t: refs, q0, qd0,
         base_parameters(package, nominal), duration=duration, dt=1e-4, params=nominal,
         plant_params=plant, pi_every=50, engine=engine, **options) for engine in ENGINES]
 
@@ -207,6 +211,34 @@ def test_the_estimate_learns_the_payload_and_halves_the_late_error(qianjiang3):
     assert miss(ours.pi_hat[0, -1]) < 0.1 * miss(pi0)
     # the nominal plant: the estimate stays near the truth it starts from (pi0)
     assert miss(ours.pi_hat[1, -1], pi0) < 0.05 * miss(pi0)
+
+
+def test_under_a_persistently_exciting_reference_the_payload_terms_converge(qianjiang3):
+    """Three sines per joint (0.5-3.3 Hz), a 3 kg payload and +20 % on links 1 and 2: the
+    base parameters the payload moves end within 1 % of the truth (from their nominal
+    values) after 2 s; measured 0.4 %."""
+    sim = simulator(FOLDER)
+    nominal, plant = np.array(sim.default_params), plants(sim)[:1]
+    pi0, truth = base_parameters(qianjiang3, nominal), base_parameters(qianjiang3, plant[0])
+    heavier = nominal.copy()
+    heavier[sim.param_names.index("m3")] += 1.0
+    payload = np.flatnonzero(np.abs(base_parameters(qianjiang3, heavier) - pi0) > 1e-9)
+    assert payload.size >= 3
+    freqs = np.linspace(0.5, 0.9, 3)[:, None] * np.array([1.0, 2.3, 3.7])
+    phases = np.random.default_rng(1).uniform(0, 2 * math.pi, freqs.shape)
+
+    def exciting(t):
+        arg = 2 * math.pi * freqs * np.asarray(t, dtype=float)[:, None, None] + phases
+        w = 2 * math.pi * freqs
+        return (HOME + 0.15 * np.sin(arg).sum(-1), 0.15 * (w * np.cos(arg)).sum(-1),
+                -0.15 * (w ** 2 * np.sin(arg)).sum(-1))
+
+    q0, qd0, _ = exciting(np.zeros(1))
+    out = simulate_adaptive_fntsm(qianjiang3, LAYER, Estimation(), exciting, q0, qd0, pi0,
+                                  duration=2.0, dt=1e-4, params=nominal, plant_params=plant)
+    error = (np.linalg.norm(out.pi_hat[0, -1, payload] - truth[payload])
+             / np.linalg.norm(pi0[payload] - truth[payload]))
+    assert error < 0.01, error
 
 
 def test_the_estimators_lyapunov_function_does_not_increase_on_exact_equations():

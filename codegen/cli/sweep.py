@@ -175,7 +175,9 @@ def _print_ranking(study, folder, table, out_dir: Path) -> list[Path]:
                       f"{check.get('relative_error_norm', float('nan')):.3g} of the start")
     if check and "late_l2_ratio_adaptive_fntsm" in check:
         console.print(f"at {check['payload']:g} kg (sample 0's plant): adaptive FNTSM / FNTSM "
-                      f"late L2 {check['late_l2_ratio_adaptive_fntsm']:.3g}")
+                      f"late L2 {check['late_l2_ratio_adaptive_fntsm']:.3g}; payload terms' "
+                      f"error {check.get('relative_error_norm_adaptive_fntsm', float('nan')):.3g}"
+                      " of the start")
     for key, label in (("payload_terms", "adaptive"),
                        ("payload_terms_adaptive_fntsm", "adaptive FNTSM")):
         terms = ranking.get(key)

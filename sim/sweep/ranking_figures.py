@@ -5,9 +5,10 @@
   quartiles, whiskers at the 5th and 95th percentiles, log scale);
 - ``ranking_median_error.png``: the error |e|(t) = sqrt(1/n Σ_j e_j²) [°] of each
   controller's median run (by L2), simulated again (:mod:`sim.sweep.replay`);
-- ``ranking_convergence.png``: the adaptive law's payload terms over one run with the
-  payload fixed (e.g. 3 kg): ‖π̂ − π‖ / ‖π̂(0) − π‖ over all of them (1 at the start, 0
-  at the truth), and π̂ − π of the :data:`SHOWN` farthest from the truth at the start.
+- ``ranking_convergence.png`` (``ranking_convergence_adaptive_fntsm.png``): the adaptive
+  law's (adaptive FNTSM's) payload terms over one run with the payload fixed (e.g. 3 kg):
+  ‖π̂ − π‖ / ‖π̂(0) − π‖ over all of them (1 at the start, 0 at the truth), and π̂ − π of
+  the :data:`SHOWN` farthest from the truth at the start.
 """
 
 from __future__ import annotations
@@ -76,8 +77,10 @@ def error_figure(replays: dict[str, Replay], title: str, path: Path) -> Path:
 
 
 def convergence_figure(run: Replay, report: dict, title: str, path: Path,
-                       shown: int = SHOWN) -> Path | None:
-    terms = report.get("terms")
+                       shown: int = SHOWN, terms: dict | None = None) -> Path | None:
+    """The convergence figure of one adaptive law's run (``terms``: its payload terms in
+    the report; default the Slotine–Li law's, ``report["terms"]``)."""
+    terms = report.get("terms") if terms is None else terms
     if not terms or run.pi_hat is None:
         return None
     columns = report["columns"]

@@ -79,10 +79,14 @@ def write_ranking(study: Study, folder: Path, table: pa.Table, out: Path) -> tup
         runs = payload_run(study, sim, mass)
         report = payload_report(study, sim, runs, mass)
         ranking["payload_run"] = report
-        if "adaptive" in runs:
+        for law, suffix, what in (("adaptive", "", "adaptive law"),
+                                  ("adaptive_fntsm", "_adaptive_fntsm", "adaptive FNTSM")):
+            if law not in runs:
+                continue
             path = figures.convergence_figure(
-                runs["adaptive"], report, f"{study.name}: adaptive law's payload terms, "
-                f"{mass:g} kg payload (sample 0's plant)", out / "ranking_convergence.png")
+                runs[law], report, f"{study.name}: {what}'s payload terms, {mass:g} kg "
+                f"payload (sample 0's plant)", out / f"ranking_convergence{suffix}.png",
+                terms=report.get("terms" + suffix))
             if path is not None:
                 paths.append(path)
     write_summary(ranking, out / "ranking.json")

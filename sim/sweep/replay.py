@@ -104,7 +104,8 @@ def payload_run(study: Study, sim: Simulator, mass: float, sample: int = 0,
 def payload_report(study: Study, sim: Simulator, runs: dict[str, Replay], mass: float,
                    sample: int = 0) -> dict:
     """The payload run's late-L2 ratio adaptive / FNTSM and its payload terms: truth,
-    π̂(0) and final π̂, and the relative error |π̂ − π| / |π̂(0) − π| per term."""
+    π̂(0) and final π̂, and the relative error |π̂ − π| / |π̂(0) − π| per term, for each
+    adaptive law the study has (``terms``: Slotine–Li's, ``terms_adaptive_fntsm``)."""
     package = adaptive_runs.package_of(sim.folder)
     keep = adaptive_runs.payload_columns(study, package, sim.param_names, sim.default_params)
     labels = adaptive_runs.column_labels(package)
@@ -115,20 +116,21 @@ def payload_report(study: Study, sim: Simulator, runs: dict[str, Replay], mass: 
     if "fntsm" in runs and ADAPTIVE_FNTSM in runs:
         report["late_l2_ratio_adaptive_fntsm"] = (report["late_l2"][ADAPTIVE_FNTSM]
                                                   / report["late_l2"]["fntsm"])
-    if ADAPTIVE in runs and keep:
-        run = run_of(study, sample * len(study.controllers)
-                     + study.controllers.index(ADAPTIVE), sim.param_names,
-                     sim.default_params, sim.dof)
+    for law, suffix in ((ADAPTIVE, ""), (ADAPTIVE_FNTSM, f"_{ADAPTIVE_FNTSM}")):
+        if law not in runs or not keep:
+            continue
+        run = run_of(study, sample * len(study.controllers) + study.controllers.index(law),
+                     sim.param_names, sim.default_params, sim.dof)
         plant = run.plant.copy()
         plant[sim.param_names.index(study.payload_parameter)] += mass - run.payload
         truth = adaptive_runs.base_parameters(package, plant)
-        hat = runs[ADAPTIVE].pi_hat
-        report["terms"] = {labels[c]: {
+        hat = runs[law].pi_hat
+        report["terms" + suffix] = {labels[c]: {
             "true": float(truth[c]), "start": float(hat[0, c]), "final": float(hat[-1, c]),
             "relative_error": float(abs(hat[-1, c] - truth[c]) / abs(hat[0, c] - truth[c]))
             if hat[0, c] != truth[c] else math.nan} for c in keep}
         start = np.linalg.norm(hat[0, keep] - truth[keep])
-        report["relative_error_norm"] = float(np.linalg.norm(hat[-1, keep] - truth[keep])
-                                              / start)
+        report["relative_error_norm" + suffix] = float(
+            np.linalg.norm(hat[-1, keep] - truth[keep]) / start)
         report["columns"] = keep
     return report

@@ -25,7 +25,7 @@ required when the controller is listed and refused when it is not::
 
     [adaptive_fntsm]             # sim.adaptive_fntsm: FNTSM ([gains]) with Y π̂, π̂ by RLS
     filter = 50.0                # λ_f > 0 [1/s]: the prediction error's low-pass
-    gain = 1.0                   # P(0) = gain I, >= 0 (0: plain FNTSM)
+    gain = 1000.0                # P(0) = gain I, >= 0 (0: plain FNTSM)
     start = 0.05                 # >= 0 [s]: estimation starts
 
 (:class:`codegen.gains.PDGains`, :class:`sim.adaptive.AdaptiveGains`; hatted terms are the
