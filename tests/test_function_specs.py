@@ -43,6 +43,9 @@ ALLOWED = {
     ("codegen/gains.py", "PROGRAMS"),
     # The same contract for the baselines (computed torque, PD + gravity).
     ("codegen/gains.py", "BASELINES"),
+    # ... and for the kernel's adaptive FNTSM: the functions it calls (the C backend
+    # renders it where a package has them).
+    ("codegen/gains.py", "ADAPTIVE_FUNCTIONS"),
     # An A/B experiment's choice of the two functions its C harness times (tanh friction
     # in τ and q̈), not a table of the function set.
     ("sim/bench/ab_tanh.py", "FUNCTIONS"),

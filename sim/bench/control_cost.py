@@ -35,7 +35,7 @@ from codegen.gains import Gains, PDGains
 from sim.adaptive_fntsm import Estimation, simulate_adaptive_fntsm
 from sim.bench.host import header
 from sim.bench.rounds import per_round_ratios, ratio_stat
-from sim.simulate import Simulator, simulator_of
+from sim.simulate import LAWS, PAPER_LAWS, Simulator, simulator_of
 from sim.sweep.adaptive_runs import base_parameters
 
 #: Gains of the sliding-mode laws (errors in degrees, the paper's unit; boundary layer).
@@ -86,9 +86,12 @@ def runners(sim: Simulator, steps: int, dt: float) -> dict[str, Callable[[], Non
             dt=dt, params=nominal, plant_params=nominal[None], threads=1)
 
     inertia = np.diag(package.mass_matrix(q0, p=nominal))
-    return {"ntsm": law("ntsm", GAINS), "fntsm": law("fntsm", GAINS),
-            "computed_torque": law("computed_torque", PDGains(kp=KP, kd=KD)),
-            "pd_gravity": law("pd_gravity", PDGains(kp=KP * inertia, kd=KD * inertia)),
+
+    def gains_of(name: str):   # computed torque's gains are per unit inertia already
+        scale = 1.0 if name == "computed_torque" else inertia
+        return GAINS if name in PAPER_LAWS else PDGains(kp=KP * scale, kd=KD * scale)
+
+    return {**{name: law(name, gains_of(name)) for name in LAWS},
             "adaptive_fntsm (π̂ held)": adaptive(Estimation(gain=0.0)),
             "adaptive_fntsm": adaptive(Estimation())}
 
