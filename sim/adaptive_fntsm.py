@@ -124,6 +124,18 @@ def _sig(x: np.ndarray, power: float) -> np.ndarray:
     return np.sign(x) * np.abs(x) ** power
 
 
+def _shaped(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as float64 broadcast to ``shape`` (a copy), or a one-line ValueError naming
+    ``name`` and the shape expected."""
+    array = np.asarray(value, dtype=float)
+    try:
+        return np.broadcast_to(array, shape).copy()
+    except ValueError:
+        want = ", ".join(map(str, shape))
+        raise ValueError(f"{name}: expected shape ({want}) or one that broadcasts to it, got "
+                         f"{array.shape}") from None
+
+
 def fntsm_terms(gains: Gains, e1: np.ndarray, e2: np.ndarray, qdd_ref: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
     """(a = q̈_ref + u, K sw(s)) of the module docstring."""
@@ -204,20 +216,47 @@ def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estim
         Threads for the C loops; default the CPUs available (results do not depend on it).
     """
     q0 = np.atleast_2d(np.asarray(q0, dtype=float))
-    qd0 = np.atleast_2d(np.asarray(qd0, dtype=float))
     loops, n = q0.shape
+    manifest = getattr(getattr(package, "PACKAGE", None), "manifest", None)
+    if manifest is not None and n != manifest.dof:
+        raise ValueError(f"q0: expected shape (K, {manifest.dof}) ({manifest.robot}'s joints), "
+                         f"got {q0.shape}")
+    qd0 = _shaped("qd0", qd0, (loops, n))
     gains.validate(n)
     estimation.validate()
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
-    if not (dt > 0 and duration > 0):
-        raise ValueError(f"need dt > 0 and duration > 0, got dt={dt}, duration={duration}")
-    pi = np.broadcast_to(np.asarray(pi0, dtype=float), (loops, np.shape(pi0)[-1])).copy()
-    width = pi.shape[1]
+    if not (dt > 0 and duration > 0 and math.isfinite(dt) and math.isfinite(duration)):
+        raise ValueError(f"need finite dt > 0 and duration > 0, got dt={dt}, "
+                         f"duration={duration}")
+    if isinstance(pi_every, bool) or not isinstance(pi_every, int) or pi_every < 0:
+        raise ValueError(f"pi_every: expected an int >= 0, got {pi_every!r}")
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
+                                or threads < 1):
+        raise ValueError(f"threads: expected an int >= 1 or None, got {threads!r}")
+    width = (manifest.function(REGRESSOR).outputs[0].shape[-1] if manifest is not None
+             else np.shape(pi0)[-1])
+    pi = _shaped("pi0", pi0, (loops, width))
+    count = len(manifest.param_names) if manifest is not None else np.size(params)
+    params = _shaped("params", params, (count,))
+    plant = _shaped("plant_params", plant_params, (loops, count))
     steps = round(duration / dt)
     t = np.arange(steps + 1) * dt
-    q_ref, qd_ref, qdd_ref = (np.asarray(x, dtype=float) for x in reference(t))
-    plant = np.asarray(plant_params, dtype=float)
+    q_ref, qd_ref, qdd_ref = (_shaped(name, x, (steps + 1, n)) for name, x in
+                              zip(("q_ref", "qd_ref", "qdd_ref"), reference(t), strict=True))
+    if disturbance is not None:
+        disturbance = _shaped("disturbance", disturbance, (loops, 2 * steps + 1, n))
+    if torque_limit is not None:
+        torque_limit = _shaped("torque_limit", torque_limit, (n,))
+        if not np.all(torque_limit >= 0):
+            raise ValueError(f"torque_limit: must be >= 0, got {torque_limit.tolist()}")
+    if bounds is not None:
+        if len(bounds) != 2:
+            raise ValueError("bounds: expected (lower, upper)")
+        bounds = tuple(_shaped(name, b, (width,)) for name, b in
+                       zip(("bounds[0] (lower)", "bounds[1] (upper)"), bounds, strict=True))
+        if np.any(bounds[0] > bounds[1]):
+            raise ValueError("bounds: lower must be <= upper componentwise")
     every = pi_every if pi_every > 0 else steps
     pi_steps = sorted({*range(0, steps + 1, every), steps})
     if engine == "c":

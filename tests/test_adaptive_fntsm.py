@@ -175,6 +175,37 @@ def test_a_diverging_loop_is_flagged_by_both_engines_at_the_same_sample(qianjian
     assert np.isnan(runs[0].q[0, first[0][0]:]).all()
 
 
+@pytest.mark.parametrize(("change", "message"), [
+    ({"pi0": np.zeros(14)}, r"^pi0: expected shape \(1, 15\) or one that broadcasts to it, "
+                            r"got \(14,\)$"),
+    ({"params": np.zeros(3)}, r"^params: expected shape \(20\) .*got \(3,\)$"),
+    ({"plant_params": np.zeros((2, 20))}, r"^plant_params: expected shape \(1, 20\)"),
+    ({"q0": np.zeros((1, 4))}, r"^q0: expected shape \(K, 3\) \(qianjiang3's joints\), "
+                               r"got \(1, 4\)$"),
+    ({"torque_limit": np.ones(2)}, r"^torque_limit: expected shape \(3\)"),
+    ({"torque_limit": -1.0}, r"^torque_limit: must be >= 0"),
+    ({"bounds": (np.ones(15), np.zeros(15))}, r"^bounds: lower must be <= upper"),
+    ({"bounds": (np.zeros(15), np.ones(16))}, r"^bounds\[1\] \(upper\): expected shape"),
+    ({"disturbance": np.zeros((1, 5, 3))}, r"^disturbance: expected shape \(1, 201, 3\)"),
+    ({"pi_every": -1}, r"^pi_every: expected an int >= 0, got -1$"),
+    ({"threads": 0}, r"^threads: expected an int >= 1 or None, got 0$"),
+    ({"dt": float("nan")}, r"^need finite dt > 0"),
+], ids=lambda x: next(iter(x)) if isinstance(x, dict) else "")
+def test_bad_inputs_are_one_line_errors_before_the_kernel_reads_them(qianjiang3, change,
+                                                                     message):
+    """Every array the C kernel reads is checked against the package's sizes first (the
+    kernel trusts them)."""
+    sim = simulator(FOLDER)
+    nominal = np.array(sim.default_params)
+    args = {"q0": HOME[None], "qd0": np.zeros((1, 3)), "pi0": base_parameters(qianjiang3, nominal),
+            "params": nominal, "plant_params": nominal[None], "dt": 1e-4}
+    args.update(change)
+    options = {k: args.pop(k) for k in list(args) if k not in ("q0", "qd0", "pi0")}
+    with pytest.raises(ValueError, match=message):
+        simulate_adaptive_fntsm(qianjiang3, LAYER, Estimation(), reference, args["q0"],
+                                args["qd0"], args["pi0"], duration=0.01, **options)
+
+
 def test_an_unknown_engine_is_a_one_line_error(qianjiang3):
     with pytest.raises(ValueError, match=r"^engine must be one of c, numpy, got 'fortran'$"):
         simulate_adaptive_fntsm(qianjiang3, LAYER, Estimation(), reference, np.zeros((1, 3)),
