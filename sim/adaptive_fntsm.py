@@ -241,6 +241,8 @@ def simulate_adaptive_fntsm(package: ModuleType, gains: Gains, estimation: Estim
     params = _shaped("params", params, (count,))
     plant = _shaped("plant_params", plant_params, (loops, count))
     steps = round(duration / dt)
+    if steps < 1:
+        raise ValueError(f"duration {duration} s is shorter than one step dt = {dt} s")
     t = np.arange(steps + 1) * dt
     q_ref, qd_ref, qdd_ref = (_shaped(name, x, (steps + 1, n)) for name, x in
                               zip(("q_ref", "qd_ref", "qdd_ref"), reference(t), strict=True))

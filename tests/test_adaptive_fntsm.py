@@ -190,6 +190,7 @@ def test_a_diverging_loop_is_flagged_by_both_engines_at_the_same_sample(qianjian
     ({"pi_every": -1}, r"^pi_every: expected an int >= 0, got -1$"),
     ({"threads": 0}, r"^threads: expected an int >= 1 or None, got 0$"),
     ({"dt": float("nan")}, r"^need finite dt > 0"),
+    ({"dt": 1.0}, r"^duration 0.01 s is shorter than one step dt = 1.0 s$"),
 ], ids=lambda x: next(iter(x)) if isinstance(x, dict) else "")
 def test_bad_inputs_are_one_line_errors_before_the_kernel_reads_them(qianjiang3, change,
                                                                      message):

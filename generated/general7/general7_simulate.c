@@ -406,7 +406,7 @@ int general7_simulate_adaptive_fntsm(
     double work[2 * SIM_N * SIM_COLS + SIM_N * SIM_N + SIM_N + 2 * SIM_COLS];
     double *qk, *vk, *uk;
     const double blend = dt * estimation[0], start = estimation[1];
-    const long every = pi_every > 0 ? pi_every : steps;
+    const long every = pi_every > 0 ? pi_every : (steps > 0 ? steps : 1);
     const int mass_scaled = gains[4 * SIM_N + 3] != 0.0;
     long k, row = 0;
     int i, j;
