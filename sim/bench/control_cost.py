@@ -13,7 +13,9 @@ row; FNTSM's row is the floor a law adds to. The laws:
 - ``adaptive_fntsm (π̂ held)``: the adaptive law without its estimator (two generated
   calls a sample: the base passivity regressor and the mass matrix);
 - ``adaptive_fntsm``: with the estimator (a second regressor call and one recursive
-  least-squares step on the P base parameters, O(n P²): ``kg_rls.h``).
+  least-squares step on the P base parameters, O(n P²): ``kg_rls.h``);
+- ``task_fntsm``: FNTSM on the tool position (``task_fntsm_torque``, on arms with a tool),
+  tracking a 5 cm circle through the start point (its own kernel entry, the same RK4).
 
 The reference is a sine per joint around the origin, the plant the nominal model, the
 loop starting on the reference. The ``kanegen bench`` tables include it for each
@@ -32,11 +34,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from codegen.gains import Gains, PDGains
+from codegen.task_gains import TaskGains
 from sim.adaptive_fntsm import Estimation, simulate_adaptive_fntsm
 from sim.bench.host import header
 from sim.bench.rounds import per_round_ratios, ratio_stat
 from sim.simulate import LAWS, PAPER_LAWS, Simulator, simulator_of
 from sim.sweep.adaptive_runs import base_parameters
+from sim.task_space import ToolCircle, simulate_task
 
 #: Gains of the sliding-mode laws (errors in degrees, the paper's unit; boundary layer).
 GAINS = Gains(c=0.05, beta=0.2, k=100.0, phi=0.1, p=5, q=3, r=3.0, units="deg",
@@ -91,9 +95,18 @@ def runners(sim: Simulator, steps: int, dt: float) -> dict[str, Callable[[], Non
         scale = 1.0 if name == "computed_torque" else inertia
         return GAINS if name in PAPER_LAWS else PDGains(kp=KP * scale, kd=KD * scale)
 
-    return {**{name: law(name, gains_of(name)) for name in LAWS},
-            "adaptive_fntsm (π̂ held)": adaptive(Estimation(gain=0.0)),
-            "adaptive_fntsm": adaptive(Estimation())}
+    out = {**{name: law(name, gains_of(name)) for name in LAWS},
+           "adaptive_fntsm (π̂ held)": adaptive(Estimation(gain=0.0)),
+           "adaptive_fntsm": adaptive(Estimation())}
+    if "task_fntsm_torque" in sim.manifest.function_names:   # arms with a tool, n >= 3
+        kinematic = "p" in sim.manifest.function("forward_kinematics").input_names
+        x0 = package.forward_kinematics(q0, **({"p": nominal} if kinematic else {}))[:3, 3]
+        circle = ToolCircle.starting_at(x0, 0.05, 0.5, "yz")
+        task = TaskGains(c=0.2, beta=1.0, k=2.0, switching="sign", damping=0.02)
+        out["task_fntsm"] = lambda: simulate_task(
+            package, q0, qd0, circle, task, dt=dt, duration=duration, kernel="c",
+            **dict(zip(sim.param_names, nominal, strict=True)))
+    return out
 
 
 def measure(robot: str, steps: int = 5000, dt: float = 1e-4, rounds: int = 5
