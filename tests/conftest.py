@@ -34,14 +34,18 @@ ONE_WORKER_MODULES = frozenset({"test_concurrent_import", "test_derivatives",
                                 "test_jax_backend", "test_torch_backend"})
 
 
-#: Tests that import the C extension of a package whose cold build takes minutes
-#: (talos_reduced: about two): one group, so that the second such test waits on one worker
-#: instead of holding the other worker on the build's lock (both waited 135 s in one run).
+#: Tests that import the C extension of a package whose cold build is slow (talos_reduced:
+#: about two minutes; baxter, allegro_hand: half a minute): one group per package, so that
+#: the second such test waits on one worker instead of holding the other worker on the
+#: build's lock (both waited 135 s on talos_reduced's in one run, 33 s on baxter's).
 ONE_BUILD_TESTS = {
     "talos_reduced": ("test_floating_dynamics.py::test_shipped_floating_robots_agree_with_"
                       "pinocchios_urdf_parser[talos_reduced]",
                       "test_passivity_floating.py::test_generated_floating_packages_match_"
                       "pinocchio[talos_reduced-c]"),
+    **{robot: (f"test_backends.py::test_compiled_c_is_the_default_backend[{robot}]",
+               f"test_backends.py::test_backend_equals_symbolic_model[c-{robot}]")
+       for robot in ("baxter", "allegro_hand")},
 }
 
 
