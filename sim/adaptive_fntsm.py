@@ -345,20 +345,11 @@ def _simulate_c(package: ModuleType, gains: Gains, estimation: Estimation, refer
     loops, n = q0.shape
     steps, width = t.size - 1, pi.shape[1]
 
-    def contiguous(x, shape=None):
-        if x is None:
-            return None
-        x = np.asarray(x, dtype=float)
-        return np.ascontiguousarray(x if shape is None else np.broadcast_to(x, shape))
-
-    q_ref, qd_ref, qdd_ref = (contiguous(x, (steps + 1, n)) for x in reference)
-    gain_vector = contiguous(gains.vector(n))
-    settings = contiguous([estimation.filter, estimation.start])
-    p_ctrl = contiguous(params)
-    plants = contiguous(plant_params, (loops, p_ctrl.size))
-    force = contiguous(disturbance, (loops, 2 * steps + 1, n))
-    limit = contiguous(torque_limit, (n,))
-    lower, upper = (None, None) if bounds is None else (contiguous(b, (width,)) for b in bounds)
+    # every array arrives checked and C-contiguous at its full shape (_shaped's copies)
+    q_ref, qd_ref, qdd_ref = reference
+    gain_vector = np.ascontiguousarray(gains.vector(n))
+    settings = np.array([estimation.filter, estimation.start])
+    lower, upper = (None, None) if bounds is None else bounds
     q = np.full((loops, steps + 1, n), np.nan)
     tau = np.full((loops, steps + 1, n), np.nan)
     pi_out = np.full((loops, len(pi_steps), width), np.nan)
@@ -372,9 +363,11 @@ def _simulate_c(package: ModuleType, gains: Gains, estimation: Estimation, refer
         recorded = np.full((len(pi_steps), width), np.nan)
         bad = ctypes.c_long(-1)
         status = entry(steps, dt, ptr(q0[k].copy()), ptr(qd0[k].copy()), ptr(q_ref),
-                       ptr(qd_ref), ptr(qdd_ref), None if force is None else ptr(force[k]),
+                       ptr(qd_ref), ptr(qdd_ref),
+                       None if disturbance is None else ptr(disturbance[k]),
                        ptr(gain_vector), ptr(settings), ptr(estimate), ptr(cov), ptr(lower),
-                       ptr(upper), ptr(p_ctrl), ptr(plants[k]), ptr(limit), pi_every,
+                       ptr(upper), ptr(params), ptr(plant_params[k]), ptr(torque_limit),
+                       pi_every,
                        ptr(t.copy()), ptr(q[k]), ptr(qd), ptr(tau[k]), ptr(recorded),
                        ctypes.byref(bad))
         if status != 0:   # the rows from the first bad sample on are not the run's

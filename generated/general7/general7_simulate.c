@@ -319,7 +319,7 @@ int general7_simulate_pd_gravity(
 
 #define SIM_COLS 45   /* base parameters: the columns of the base passivity regressor */
 
-/* sig(x)^r = sign(x) |x|^r */
+/* Whether every entry of pi (SIM_COLS) is finite. */
 static int sim_finite_cols(const double *KG_RESTRICT pi)
 {
     int j;
@@ -329,6 +329,7 @@ static int sim_finite_cols(const double *KG_RESTRICT pi)
     return 1;
 }
 
+/* sig(x)^r = sign(x) |x|^r */
 static double sim_sig(double x, double r)
 {
     return (double)((x > 0) - (x < 0)) * pow(fabs(x), r);

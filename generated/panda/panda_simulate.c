@@ -376,7 +376,7 @@ int panda_simulate_task_fntsm(
 
 #define SIM_COLS 43   /* base parameters: the columns of the base passivity regressor */
 
-/* sig(x)^r = sign(x) |x|^r */
+/* Whether every entry of pi (SIM_COLS) is finite. */
 static int sim_finite_cols(const double *KG_RESTRICT pi)
 {
     int j;
@@ -386,6 +386,7 @@ static int sim_finite_cols(const double *KG_RESTRICT pi)
     return 1;
 }
 
+/* sig(x)^r = sign(x) |x|^r */
 static double sim_sig(double x, double r)
 {
     return (double)((x > 0) - (x < 0)) * pow(fabs(x), r);
