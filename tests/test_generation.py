@@ -186,9 +186,11 @@ def test_generated_c_has_no_mutable_static_state():
                 continue
             text = (GENERATED / name / file).read_text()
             statics = [line for line in text.splitlines() if line.startswith("static")]
-            # the only statics are the inline trig kernels and the kernel's helpers
-            assert all(re.fullmatch(r"static (inline )?(int|void|double) (kg|sim)_\w+\(.*", line)
-                       for line in statics), f"{name}/{file} declares static data: {statics}"
+            # the only statics: the inline trig kernels, the kernel's helpers, the pieces
+            # of a large function (codegen/emit/backends/c/chunks.py)
+            pattern = r"static (inline |KG_PIECE )?(int|void|double) (kg|sim)_\w+\(.*"
+            assert all(re.fullmatch(pattern, line) for line in statics), \
+                f"{name}/{file} declares static data: {statics}"
             assert "malloc" not in text
 
 

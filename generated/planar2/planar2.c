@@ -20,6 +20,7 @@
  *   p[7] I2 = 1.45 kg m^2 (inertia of link 2 about its COM)
  *   p[8] g = 9.8 m/s^2 (gravity acceleration)
  */
+#include <string.h>
 #include "planar2.h"
 #include "kg_sincos.h"
 #include "kg_tanh.h"
@@ -913,23 +914,7 @@ void planar2_regressor(const double *KG_RESTRICT q, const double *KG_RESTRICT qd
     out[12] = _y7 + _y10*_y12 + _y13*_y9;
     out[13] = _u0 + _y10*_y13 - _y12*_y9;
     out[14] = _y9;
-    out[15] = 0;
-    out[16] = 0;
-    out[17] = 0;
-    out[18] = 0;
-    out[19] = 0;
-    out[20] = 0;
-    out[21] = 0;
-    out[22] = 0;
-    out[23] = 0;
-    out[24] = 0;
-    out[25] = 0;
-    out[26] = 0;
-    out[27] = 0;
-    out[28] = 0;
-    out[29] = 0;
-    out[30] = 0;
-    out[31] = 0;
+    memset(out + 15, 0, 17 * sizeof *out);
     out[32] = _y7;
     out[33] = _u0;
     out[34] = _y9;
@@ -1086,23 +1071,7 @@ void planar2_passivity_regressor(const double *KG_RESTRICT q, const double *KG_R
     out[12] = _yr7 + _yr10*_yr14 + _yr11*_yr13;
     out[13] = _u0 + _yr11*_yr14 - _yr10*_yr13;
     out[14] = _yr10;
-    out[15] = 0;
-    out[16] = 0;
-    out[17] = 0;
-    out[18] = 0;
-    out[19] = 0;
-    out[20] = 0;
-    out[21] = 0;
-    out[22] = 0;
-    out[23] = 0;
-    out[24] = 0;
-    out[25] = 0;
-    out[26] = 0;
-    out[27] = 0;
-    out[28] = 0;
-    out[29] = 0;
-    out[30] = 0;
-    out[31] = 0;
+    memset(out + 15, 0, 17 * sizeof *out);
     out[32] = _yr7;
     out[33] = _u0;
     out[34] = _yr10;

@@ -24,6 +24,7 @@
  *   p[11] Fv2 = 3.98 N m s/rad (viscous friction of joint3)
  *   p[12] Fc2 = 6.36 N m (Coulomb friction of joint3)
  */
+#include <string.h>
 #include "planar2_friction.h"
 #include "kg_sincos.h"
 #include "kg_tanh.h"
@@ -965,32 +966,11 @@ void planar2_friction_regressor(const double *KG_RESTRICT q, const double *KG_RE
     out[20] = qd1;
     out[21] = (((qd1) > 0) - ((qd1) < 0));
     out[22] = 1;
-    out[23] = 0;
-    out[24] = 0;
-    out[25] = 0;
-    out[26] = 0;
-    out[27] = 0;
-    out[28] = 0;
-    out[29] = 0;
-    out[30] = 0;
-    out[31] = 0;
-    out[32] = 0;
-    out[33] = 0;
-    out[34] = 0;
-    out[35] = 0;
-    out[36] = 0;
-    out[37] = 0;
+    memset(out + 23, 0, 15 * sizeof *out);
     out[38] = _y7;
     out[39] = _u0;
     out[40] = _y9;
-    out[41] = 0;
-    out[42] = 0;
-    out[43] = 0;
-    out[44] = 0;
-    out[45] = 0;
-    out[46] = 0;
-    out[47] = 0;
-    out[48] = 0;
+    memset(out + 41, 0, 8 * sizeof *out);
     out[49] = qd2;
     out[50] = (((qd2) > 0) - ((qd2) < 0));
     out[51] = 1;
@@ -1184,32 +1164,11 @@ void planar2_friction_passivity_regressor(const double *KG_RESTRICT q, const dou
     out[20] = qd1;
     out[21] = (((qd1) > 0) - ((qd1) < 0));
     out[22] = 1;
-    out[23] = 0;
-    out[24] = 0;
-    out[25] = 0;
-    out[26] = 0;
-    out[27] = 0;
-    out[28] = 0;
-    out[29] = 0;
-    out[30] = 0;
-    out[31] = 0;
-    out[32] = 0;
-    out[33] = 0;
-    out[34] = 0;
-    out[35] = 0;
-    out[36] = 0;
-    out[37] = 0;
+    memset(out + 23, 0, 15 * sizeof *out);
     out[38] = _yr7;
     out[39] = _u0;
     out[40] = _yr10;
-    out[41] = 0;
-    out[42] = 0;
-    out[43] = 0;
-    out[44] = 0;
-    out[45] = 0;
-    out[46] = 0;
-    out[47] = 0;
-    out[48] = 0;
+    memset(out + 41, 0, 8 * sizeof *out);
     out[49] = qd2;
     out[50] = (((qd2) > 0) - ((qd2) < 0));
     out[51] = 1;

@@ -6,6 +6,11 @@
  *   KG_RESTRICT        `restrict` in C99, the compiler's extension in C++ (which has
  *                      no restrict keyword), nothing elsewhere.
  *   KG_EXTERN_C_BEGIN  `extern "C" {` in C++, nothing in C; KG_EXTERN_C_END closes it.
+ *   KG_PIECE           a piece of a large generated function
+ *                      (codegen/emit/backends/c/chunks.py): kept out of its caller
+ *                      where the compiler has a way to say so, and with GCC without
+ *                      the straight-line (SLP) vectorizer, which took two thirds of
+ *                      gcc -O3's time on solo12's pieces and did not make them faster.
  */
 #ifndef KG_COMMON_H
 #define KG_COMMON_H
@@ -32,6 +37,18 @@
 #else
 #define KG_EXTERN_C_BEGIN
 #define KG_EXTERN_C_END
+#endif
+
+#ifndef KG_PIECE
+#if defined(__GNUC__) && !defined(__clang__)
+#define KG_PIECE __attribute__((noinline, optimize("no-tree-slp-vectorize")))
+#elif defined(__clang__)
+#define KG_PIECE __attribute__((noinline))
+#elif defined(_MSC_VER)
+#define KG_PIECE __declspec(noinline)
+#else
+#define KG_PIECE
+#endif
 #endif
 
 #endif /* KG_COMMON_H */

@@ -18,6 +18,7 @@ from collections.abc import Callable
 
 import sympy as sp
 
+from codegen.emit.backends.c.chunks import chunked
 from codegen.emit.backends.c.tanh_batch import batch_tanh, interleave
 from codegen.emit.context import Printed
 from codegen.emit.program import Program, Solve
@@ -113,10 +114,9 @@ def c_function(signature: Function, program: Program) -> Printed:
     body = interleave(tanh_stages, statements(program.assignments, printer.doprint))
     targets = [arg.name for arg, _ in program.outputs] if program.more_outputs else ["out"]
     solved = {t for s in program.solves for t in s.targets}
-    store = tuple(f"{target}[{k}] = {printer.doprint(expr)};"  # as Function.output_names
-                  for j, (target, (_, exprs)) in enumerate(zip(targets, program.outputs,
-                                                               strict=True))
-                  if j not in solved for k, expr in enumerate(exprs))
+    store = tuple(line for j, (target, (_, exprs)) in enumerate(zip(targets, program.outputs,
+                                                                    strict=True))
+                  if j not in solved for line in _stores(target, exprs, printer.doprint))
     declarations, early = [], []
     for number, solve in enumerate(program.solves):
         lines = _solve_lines(program, solve, targets, printer.doprint, f"kg_{number}")
@@ -127,7 +127,29 @@ def c_function(signature: Function, program: Program) -> Printed:
         early += [(ready, line) for line in lines[2]]
     if early:
         body = (*declarations, *_early(body, early))
-    return Printed(signature, unpack, body, store)
+    return chunked(Printed(signature, unpack, body, store))
+
+
+#: Runs of at least this many zeros in an output are one ``memset``: a tree's regressor
+#: (talos_reduced: 9685 of its 12 540 entries) took gcc 31 s as single stores.
+ZERO_RUN = 8
+
+
+def _stores(target: str, exprs, value: Callable[[sp.Expr], str]) -> list[str]:
+    """``target[k] = expr;`` per entry, a run of :data:`ZERO_RUN` or more zeros as one
+    ``memset``."""
+    lines, k = [], 0
+    while k < len(exprs):
+        end = k
+        while end < len(exprs) and exprs[end] == 0:
+            end += 1
+        if end - k >= ZERO_RUN:
+            lines.append(f"memset({target} + {k}, 0, {end - k} * sizeof *{target});")
+            k = end
+        else:
+            lines.append(f"{target}[{k}] = {value(exprs[k])};")
+            k += 1
+    return lines
 
 
 def _layout(program: Program, solve: Solve) -> tuple[int, int, int]:

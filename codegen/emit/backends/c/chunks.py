@@ -1,0 +1,213 @@
+"""A large C function as a chain of smaller ones, so that gcc compiles it in linear time.
+
+gcc's time on one straight-line function grows about with the square of its length
+(register allocation and scheduling over one huge block): solo12's
+``contact_dynamics_derivatives`` (82 825 operations) took 84 s of ``gcc -O3`` alone, a
+26 000-operation function about 2.3 × the time of the same operations in small
+functions. :func:`chunked` cuts the printed statements of a function of more than
+:data:`SPLIT_OPERATIONS` into pieces of about :data:`CHUNK_OPERATIONS` operations, each a
+``static`` non-inlined function of the same arguments plus a workspace: the values one
+piece defines and a later one reads pass through the workspace's slots (a slot is reused
+once its last reader has run), and the local arrays (the ``kg_sincos_n`` batch, a solve's
+factors) live in it. solo12's function compiles in 14.5 s and runs as fast (17.9 against
+17.3 µs; the compiler spills most of such a function's values to the stack anyway).
+Values are the same to rounding: a multiply-add no longer fuses across a cut.
+
+Cuts fall only between complete statements: never inside a ``{ ... }`` block, between a
+``double s, c;`` and the ``kg_sincos`` that defines them, or inside the staged tanh
+(``KG_TANH4_*``, whose vector locals the macros declare). Every generated name this
+reads is one the C printer wrote (:mod:`codegen.emit.backends.c.printer`).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import replace
+
+from codegen.emit.context import Printed
+from codegen.templating import c_signature
+
+#: Functions of more operations than this are cut (the manifest's count).
+SPLIT_OPERATIONS = 8000
+#: Operations per piece (counted on the printed text: one per arithmetic operator).
+CHUNK_OPERATIONS = 1500
+
+_NAME = re.compile(r"(?<![\w.])[A-Za-z_]\w*")
+_CONST = re.compile(r"^const double (\w+) = ")
+_PAIR = re.compile(r"^double (\w+), (\w+);$")
+_ARRAYS = re.compile(r"^(KG_SOLVE_ALIGNED )?double (\w+\[\d+\](?:, \w+\[\d+\])*);$")
+_ARRAY = re.compile(r"(\w+)\[(\d+)\]")
+_UNPACK = re.compile(r"^const double (\w+) = (\w+)\[\d+\];$")
+_OPERATOR = re.compile(r"[-+*/](?!=)")
+
+
+def chunked(printed: Printed) -> Printed:
+    """``printed`` as pieces when its function has more than :data:`SPLIT_OPERATIONS`
+    operations, else unchanged. The pieces, the workspace's type and its use are lines of
+    ``extra["pieces"]`` (printed before the function); the function declares the
+    workspace, stores the values of its input reads that the pieces need, and calls them."""
+    if printed.sig.operations <= SPLIT_OPERATIONS:
+        return printed
+    groups = _cut(_early_stores(_statements(printed.body), printed.store))
+    if len(groups) < 2:
+        return printed
+    return _assemble(printed, groups)
+
+
+class _Statement:
+    """Lines that go together, the scalars they define and the names they read."""
+
+    def __init__(self, lines: list[str]) -> None:
+        self.lines = lines
+        self.defines: list[str] = []
+        for line in lines:
+            match = _CONST.match(line) or _PAIR.match(line)
+            if match:
+                self.defines.extend(match.groups())
+        self.arrays: list[tuple[str, str]] = []   # declarations: (qualifier, "name[n]")
+        if len(lines) == 1 and (match := _ARRAYS.match(lines[0])):
+            self.arrays = [(match.group(1) or "", a) for a in match.group(2).split(", ")]
+        text = " ".join(lines)
+        self.reads = set(_NAME.findall(text)) - set(self.defines)
+        self.operations = len(_OPERATOR.findall(text))
+
+
+def _statements(lines: tuple[str, ...]) -> list[_Statement]:
+    """``lines`` grouped so that no cut falls inside a group (see the module's text)."""
+    tanh = [k for k, line in enumerate(lines) if "KG_TANH4_" in line]
+    groups: list[list[str]] = []
+    current: list[str] = []
+    depth = 0
+    for k, line in enumerate(lines):
+        current.append(line)
+        depth += line.count("{") - line.count("}")
+        inside_tanh = bool(tanh) and tanh[0] <= k < tanh[-1]
+        if depth == 0 and not _PAIR.match(line) and not inside_tanh:
+            groups.append(current)
+            current = []
+    if current:
+        groups.append(current)
+    return [_Statement(g) for g in groups]
+
+
+def _early_stores(body: list[_Statement], store: tuple[str, ...]) -> list[_Statement]:
+    """``body`` with each output store right after the statement that defines the last
+    value it reads (first, if none), so that no value passes through the workspace only
+    to be stored at the end."""
+    defined_at = {d: k for k, s in enumerate(body) for d in s.defines}
+    after: dict[int, list[_Statement]] = {}
+    for line in store:
+        statement = _Statement([line])
+        at = max((defined_at.get(r, -1) for r in statement.reads), default=-1)
+        after.setdefault(at, []).append(statement)
+    out = list(after.get(-1, ()))
+    for k, statement in enumerate(body):
+        out.append(statement)
+        out += after.get(k, ())
+    return out
+
+
+def _cut(statements: list[_Statement]) -> list[list[_Statement]]:
+    """Consecutive pieces of about :data:`CHUNK_OPERATIONS` operations; the array
+    declarations are left out (they become the workspace's)."""
+    groups: list[list[_Statement]] = [[]]
+    load = 0
+    for statement in statements:
+        if statement.arrays:
+            continue
+        if load >= CHUNK_OPERATIONS:
+            groups.append([])
+            load = 0
+        groups[-1].append(statement)
+        load += statement.operations
+    return [g for g in groups if g]
+
+
+def _assemble(printed: Printed, groups: list[list[_Statement]]) -> Printed:
+    """The pieces, their workspace and the function that calls them."""
+    sig = printed.sig
+    name = sig.c_name
+    inputs = {}   # input scalar -> its read line
+    for line in printed.unpack:
+        match = _UNPACK.match(line)
+        if match:
+            inputs[match.group(1)] = line
+    arrays = [a for s in _statements(printed.body) for a in s.arrays]
+    array_names = {_ARRAY.match(a).group(1) for _, a in arrays}
+    defined_in: dict[str, int] = {}
+    for k, group in enumerate(groups):
+        for statement in group:
+            defined_in.update((d, k) for d in statement.defines)
+    last_read: dict[str, int] = {}
+    for k, group in enumerate(groups):
+        for statement in group:
+            for r in statement.reads:
+                if r in defined_in and defined_in[r] < k:
+                    last_read[r] = k
+    slots = _slots(last_read, defined_in, groups)
+    workspace = f"kg_{name}_ws"
+    params = _parameters(sig)
+    lines = [f"/* {name} in {len(groups)} pieces (codegen/emit/backends/c/chunks.py). */",
+             f"struct {workspace} {{",
+             f"    double v[{max(1, max(slots.values(), default=0) + 1)}];",
+             *(f"    {qualifier}double {a};" for qualifier, a in arrays),
+             "};"]
+    for k, group in enumerate(groups):
+        reads = set().union(*(s.reads for s in group))
+        body = [inputs[r] for r in inputs if r in reads]
+        body += [f"double *const {a} = kg_w->{a};" for a in sorted(array_names & reads)]
+        body += [f"const double {r} = kg_w->v[{slots[r]}];"
+                 for r in sorted((r for r in reads if r in slots and defined_in[r] < k),
+                                 key=slots.__getitem__)]
+        for statement in group:
+            body += statement.lines
+            body += [f"kg_w->v[{slots[d]}] = {d};" for d in statement.defines
+                     if d in slots and defined_in[d] == k]
+        used = set(_NAME.findall(" ".join(body)))
+        body = [f"(void) {p};" for p in params if p not in used] + body
+        lines += ["", f"static KG_PIECE void kg_{name}_{k}({_signature(sig)}, "
+                      f"struct {workspace} *KG_RESTRICT kg_w)", "{",
+                  *(f"    {line}" for line in body), "}"]
+    arguments = ", ".join((*params, "&kg_w"))
+    calls = tuple(f"kg_{name}_{k}({arguments});" for k in range(len(groups)))
+    return replace(printed, unpack=(), body=(f"struct {workspace} kg_w;", *calls), store=(),
+                   extra={**printed.extra, "pieces": tuple(lines)})
+
+
+def _slots(last_read: dict[str, int], defined_in: dict[str, int],
+           groups: list[list[_Statement]]) -> dict[str, int]:
+    """A workspace slot for each value read by a later piece; a slot is free again for a
+    value defined in a piece after its last reader (deterministic: definition order)."""
+    order = [d for group in groups for s in group for d in s.defines if d in last_read]
+    slots: dict[str, int] = {}
+    free: list[int] = []
+    live: list[tuple[int, int]] = []   # (last reader, slot)
+    count = 0
+    for value in order:
+        k = defined_in[value]
+        still = []
+        for reader, slot in live:
+            if reader < k:
+                free.append(slot)
+            else:
+                still.append((reader, slot))
+        live = still
+        free.sort()
+        if free:
+            slot = free.pop(0)
+        else:
+            slot, count = count, count + 1
+        slots[value] = slot
+        live.append((last_read[value], slot))
+    return slots
+
+
+def _parameters(sig) -> list[str]:
+    """The C parameter names of ``sig``, in order (inputs, then outputs)."""
+    return [*(a.name for a in sig.inputs), *sig.output_names]
+
+
+def _signature(sig) -> str:
+    """The parameter list of ``sig``'s C function (as :func:`codegen.templating.c_signature`)."""
+    text = c_signature(sig)
+    return text[text.index("(") + 1:text.rindex(")")]
