@@ -93,8 +93,8 @@ def contact_dynamics_derivatives(model: DynamicsModel, tau: Sequence[sp.Symbol],
 
     # ∂(Jᵀ λ)/∂q and ∂α/∂(q, v), λ and q̈ held: forward mode through J and γ only.
     jac = kinematics.jacobian
-    force = [sum((lam[a] * jac[a * nv + i] for a in range(m)), sp.S.Zero) for i in range(nv)]
-    accel = [sum((jac[a * nv + j] * model.qdd[j] for j in range(nv)), sp.S.Zero)
+    force = [sp.Add(*(lam[a] * jac[a * nv + i] for a in range(m))) for i in range(nv)]
+    accel = [sp.Add(*(jac[a * nv + j] * model.qdd[j] for j in range(nv)))
              + kinematics.drift[a] for a in range(m)]
     seeds, directions = tangent_seeds(model)
     kin_defs = prune([*before, *kinematics.definitions], [*jac, *kinematics.drift])
@@ -157,10 +157,10 @@ class _KktInverse:
         nb = [k for k in range(nv) if b[k] != 0]
         nc = [a for a in range(m) if c[a] != 0]
         s_inv = self.s_inv if nc else None
-        a = [defs.let(sum((self.p[i][k] * b[k] for k in nb), sp.S.Zero)
-                      + sum((self.lam[r][i] * c[r] for r in nc), sp.S.Zero)) for i in range(nv)]
-        lam = [defs.let(sum((s_inv[r][k] * c[k] for k in nc), sp.S.Zero)
-                        - sum((self.lam[r][k] * b[k] for k in nb), sp.S.Zero))
+        a = [defs.let(sp.Add(*(self.p[i][k] * b[k] for k in nb))
+                      + sp.Add(*(self.lam[r][i] * c[r] for r in nc))) for i in range(nv)]
+        lam = [defs.let(sp.Add(*(s_inv[r][k] * c[k] for k in nc))
+                        - sp.Add(*(self.lam[r][k] * b[k] for k in nb)))
                for r in range(m)]
         return a, lam
 

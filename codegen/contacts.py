@@ -138,7 +138,7 @@ class ContactSolver:
         for a in range(rows):
             for b in range(a, rows):
                 schur[a][b] = schur[b][a] = defs.let(
-                    sum((self.scaled[a][i] * z[b][i] for i in range(nv)), sp.S.Zero))
+                    sp.Add(*(self.scaled[a][i] * z[b][i] for i in range(nv))))
         self.schur = ldlt_factors(sp.Matrix(schur), defs)
 
     def solve(self, b: Sequence[sp.Expr], c: Sequence[sp.Expr],
@@ -148,9 +148,9 @@ class ContactSolver:
         defs = self.defs if defs is None else defs
         nv, m = self.nv, self.rows
         y0 = forward_sweep(self.factors, b, defs)
-        excess = [defs.let(sum((self.scaled[a][i] * y0[i] for i in range(nv)), sp.S.Zero)
+        excess = [defs.let(sp.Add(*(self.scaled[a][i] * y0[i] for i in range(nv)))
                            - c[a]) for a in range(m)]   # J M⁻¹ b − c
         lam = ldlt_solve(self.schur, [-e for e in excess], defs)
-        a = back_sweep(self.factors, [y0[i] + sum((self.z[k][i] * lam[k] for k in range(m)),
-                                                  sp.S.Zero) for i in range(nv)], defs)
+        a = back_sweep(self.factors, [y0[i] + sp.Add(*(self.z[k][i] * lam[k] for k in range(m)))
+                                     for i in range(nv)], defs)
         return a, lam

@@ -52,12 +52,12 @@ def ldlt_factors(mass: sp.Matrix, defs: Definitions) -> Factors:
     d: list[sp.Expr] = []
     inv_d: list[sp.Expr] = []
     for j in range(n):
-        d_j = defs.let(mass[j, j] - sum((lower[j][k] ** 2 * d[k] for k in range(j)), sp.S.Zero))
+        d_j = defs.let(mass[j, j] - sp.Add(*(lower[j][k] ** 2 * d[k] for k in range(j))))
         d.append(d_j)
         inv_d.append(defs.let(1 / d_j))
         for i in range(j + 1, n):
-            lower[i][j] = defs.let((mass[i, j] - sum(
-                (lower[i][k] * lower[j][k] * d[k] for k in range(j)), sp.S.Zero)) * inv_d[j])
+            lower[i][j] = defs.let((mass[i, j] - sp.Add(
+                *(lower[i][k] * lower[j][k] * d[k] for k in range(j)))) * inv_d[j])
     return Factors(tuple(map(tuple, lower)), tuple(inv_d))
 
 
@@ -67,7 +67,7 @@ def ldlt_solve(factors: Factors, rhs: Sequence[sp.Expr], defs: Definitions) -> l
     n = len(inv_d)
     y: list[sp.Expr] = []
     for i in range(n):
-        y.append(defs.let(rhs[i] - sum((lower[i][k] * y[k] for k in range(i)), sp.S.Zero)))
+        y.append(defs.let(rhs[i] - sp.Add(*(lower[i][k] * y[k] for k in range(i)))))
     x: list[sp.Expr] = [sp.S.Zero] * n
     for i in reversed(range(n)):
         x[i] = defs.let(y[i] * inv_d[i] - sum(
@@ -160,7 +160,7 @@ def forward_sweep(factors: Factors | TreeFactors, rhs: Sequence[sp.Expr], defs: 
         return y
     out: list[sp.Expr] = []
     for i in range(n):
-        out.append(defs.let(rhs[i] - sum((lower[i][k] * out[k] for k in range(i)), sp.S.Zero)))
+        out.append(defs.let(rhs[i] - sp.Add(*(lower[i][k] * out[k] for k in range(i)))))
     return out
 
 

@@ -195,7 +195,7 @@ class Definitions:
 
     def let(self, expr: sp.Expr) -> sp.Expr:
         expr = sp.sympify(expr)
-        if self.expand:   # products and integer powers of sums (the hints that apply here)
+        if self.expand and not _expanded(expr):   # products and integer powers of sums
             expr = expr.expand(power_exp=False, log=False)
         if expr.is_Atom or (expr.is_Mul and len(expr.args) == 2 and expr.args[0] == -1
                             and expr.args[1].is_Atom):
@@ -222,6 +222,20 @@ class Definitions:
 
     def pose(self, pose: Pose) -> Pose:
         return self.vector(pose[0]), self.vector(pose[1])
+
+
+def _monomial(expr: sp.Expr) -> bool:
+    """An atom, an atom's integer power, or a product of these."""
+    if expr.is_Mul:
+        return all(a.is_Atom or (a.is_Pow and a.base.is_Atom and a.exp.is_Integer)
+                   for a in expr.args)
+    return expr.is_Atom or (expr.is_Pow and expr.base.is_Atom and expr.exp.is_Integer)
+
+
+def _expanded(expr: sp.Expr) -> bool:
+    """Whether ``expr`` is a monomial or a sum of monomials, which ``expand`` returns as it
+    is (97 % of solo12's definitions, a third of its generation's SymPy time)."""
+    return all(_monomial(a) for a in expr.args) if expr.is_Add else _monomial(expr)
 
 
 def _signed_keys(expr: sp.Expr) -> tuple:

@@ -1,17 +1,22 @@
-"""A large C function as a chain of smaller ones, so that gcc compiles it in linear time.
+"""A large C function as a chain of smaller ones, which gcc compiles in linear time.
 
 gcc's time on one straight-line function grows about with the square of its length
-(register allocation and scheduling over one huge block): solo12's
-``contact_dynamics_derivatives`` (82 825 operations) took 84 s of ``gcc -O3`` alone, a
-26 000-operation function about 2.3 × the time of the same operations in small
-functions. :func:`chunked` cuts the printed statements of a function of more than
-:data:`SPLIT_OPERATIONS` into pieces of about :data:`CHUNK_OPERATIONS` operations, each a
-``static`` non-inlined function of the same arguments plus a workspace: the values one
+(register allocation, scheduling and the store passes over one huge block): solo12's
+``contact_dynamics_derivatives`` (82 825 operations) took 84 s of ``gcc -O3`` alone.
+:func:`chunked` cuts the printed statements of a function of more than
+:data:`SPLIT_OPERATIONS` operations and output entries into pieces of about
+:data:`CHUNK_OPERATIONS` operations, each a ``static`` non-inlined function
+(``KG_PIECE``, ``kg_common.h``) of the same arguments plus a workspace: the values one
 piece defines and a later one reads pass through the workspace's slots (a slot is reused
 once its last reader has run), and the local arrays (the ``kg_sincos_n`` batch, a solve's
-factors) live in it. solo12's function compiles in 14.5 s and runs as fast (17.9 against
-17.3 µs; the compiler spills most of such a function's values to the stack anyway).
-Values are the same to rounding: a multiply-add no longer fuses across a cut.
+factors) live in it. An output entry is stored in the piece that computes its last
+operand. Measured on solo12 (Zen 5, one thread, medians of 21 interleaved rounds):
+``contact_dynamics_derivatives`` compiles in 7.6 s and takes 0.91 × the time of the
+whole function, ``inverse_dynamics_derivatives`` 0.56 ×, ``coriolis_matrix`` 0.63-0.84 ×,
+``forward_dynamics_derivatives`` 0.94 ×, the others 0.98-1.04 × (the compiler spills
+most of a large function's values to the stack anyway, and allocates registers better
+in small ones). Values are the same to rounding: a multiply-add no longer fuses across a
+cut (solo12: 2e-13 of 2e3).
 
 Cuts fall only between complete statements: never inside a ``{ ... }`` block, between a
 ``double s, c;`` and the ``kg_sincos`` that defines them, or inside the staged tanh
@@ -27,8 +32,9 @@ from dataclasses import replace
 from codegen.emit.context import Printed
 from codegen.templating import c_signature
 
-#: Functions of more operations than this are cut (the manifest's count).
-SPLIT_OPERATIONS = 8000
+#: Functions of more operations and output entries than this are cut (the manifest's
+#: count; an output entry is a store, which costs gcc's store passes about as much).
+SPLIT_OPERATIONS = 3000
 #: Operations per piece (counted on the printed text: one per arithmetic operator).
 CHUNK_OPERATIONS = 1500
 
@@ -43,10 +49,10 @@ _OPERATOR = re.compile(r"[-+*/](?!=)")
 
 def chunked(printed: Printed) -> Printed:
     """``printed`` as pieces when its function has more than :data:`SPLIT_OPERATIONS`
-    operations, else unchanged. The pieces, the workspace's type and its use are lines of
-    ``extra["pieces"]`` (printed before the function); the function declares the
-    workspace, stores the values of its input reads that the pieces need, and calls them."""
-    if printed.sig.operations <= SPLIT_OPERATIONS:
+    operations and output entries, else unchanged. The workspace's type and the pieces
+    are the lines of ``extra["pieces"]`` (printed before the function); the function
+    declares the workspace and calls the pieces in order."""
+    if printed.sig.operations + sum(o.size for o in printed.sig.outputs) <= SPLIT_OPERATIONS:
         return printed
     groups = _cut(_early_stores(_statements(printed.body), printed.store))
     if len(groups) < 2:

@@ -41,8 +41,8 @@ def files(emission: Emission) -> dict[str, str]:
     pairs = list(zip(man.functions, programs, strict=True))
     solve = max(solve_size(p) for p in programs)
     c_parts = man.c_part_of
-    c_spec = Context(man, tuple(c_function(sig, prog) for sig, prog in pairs),
-                     extra={"solve": solve})
+    printed = tuple(c_function(sig, prog) for sig, prog in pairs)
+    c_spec = Context(man, printed, extra={"solve": solve})
     extension = BACKEND.views(man)["c"]
     simd = [(sig, prog) for sig, prog in pairs if not prog.more_outputs]  # several: scalar
     parts = manifest.balanced_parts([(sig.c_name, prog.operations) for sig, prog in simd],
@@ -50,8 +50,7 @@ def files(emission: Emission) -> dict[str, str]:
     out = {
         f"{name}.h": render("c/dynamics.h.j2", c_spec),
         **{source: render("c/dynamics.c.j2", Context(
-            man, tuple(c_function(sig, prog) for sig, prog in pairs
-                       if c_parts[sig.c_name] == k),
+            man, tuple(f for f in printed if c_parts[f.sig.c_name] == k),
             extra={"solve": solve, "part": k, "parts": man.c_parts}))
            for k, source in enumerate(man.c_sources)},
         f"{name}_simd.h": render("c/simd.h.j2", Context(
