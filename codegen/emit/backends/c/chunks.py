@@ -47,12 +47,12 @@ _UNPACK = re.compile(r"^const double (\w+) = (\w+)\[\d+\];$")
 _OPERATOR = re.compile(r"[-+*/](?!=)")
 
 
-def chunked(printed: Printed) -> Printed:
-    """``printed`` as pieces when its function has more than :data:`SPLIT_OPERATIONS`
-    operations and output entries, else unchanged. The workspace's type and the pieces
+def chunked(printed: Printed, size: int) -> Printed:
+    """``printed`` as pieces when its function's ``size`` (operations and output entries)
+    is more than :data:`SPLIT_OPERATIONS`, else unchanged. The workspace's type and the pieces
     are the lines of ``extra["pieces"]`` (printed before the function); the function
     declares the workspace and calls the pieces in order."""
-    if printed.sig.operations + sum(o.size for o in printed.sig.outputs) <= SPLIT_OPERATIONS:
+    if size <= SPLIT_OPERATIONS:
         return printed
     groups = _cut(_early_stores(_statements(printed.body), printed.store))
     if len(groups) < 2:

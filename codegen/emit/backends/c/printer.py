@@ -127,7 +127,8 @@ def c_function(signature: Function, program: Program) -> Printed:
         early += [(ready, line) for line in lines[2]]
     if early:
         body = (*declarations, *_early(body, early))
-    return chunked(Printed(signature, unpack, body, store))
+    size = program.operations + sum(len(exprs) for _, exprs in program.outputs)
+    return chunked(Printed(signature, unpack, body, store), size)
 
 
 #: Runs of at least this many zeros in an output are one ``memset``: a tree's regressor
