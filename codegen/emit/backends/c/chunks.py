@@ -27,7 +27,7 @@ reads is one the C printer wrote (:mod:`codegen.emit.backends.c.printer`).
 from __future__ import annotations
 
 import re
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 from codegen.emit.context import Printed
 from codegen.templating import c_signature
@@ -39,35 +39,70 @@ SPLIT_OPERATIONS = 3000
 CHUNK_OPERATIONS = 1500
 
 _NAME = re.compile(r"(?<![\w.])[A-Za-z_]\w*")
-_CONST = re.compile(r"^const double (\w+) = ")
-_PAIR = re.compile(r"^double (\w+), (\w+);$")
 _ARRAYS = re.compile(r"^(KG_SOLVE_ALIGNED )?double (\w+\[\d+\](?:, \w+\[\d+\])*);$")
 _ARRAY = re.compile(r"(\w+)\[(\d+)\]")
-_UNPACK = re.compile(r"^const double (\w+) = (\w+)\[\d+\];$")
 _OPERATOR = re.compile(r"[-+*/](?!=)")
 
 
-def chunked(printed: Printed, size: int) -> Printed:
+@dataclass(frozen=True)
+class Flavour:
+    """What the pieces of one kind of function look like.
+
+    Attributes
+    ----------
+    real
+        The type of a value: ``double`` (the scalar C) or ``kg_vd`` (the SIMD variants).
+    name
+        The function's name; the pieces are ``kg_<name>_<k>``, the workspace
+        ``struct kg_<name>_ws``.
+    parameters
+        The function's parameter list (C text), the pieces' first parameters.
+    arguments
+        The parameters' names, in order.
+    """
+
+    real: str
+    name: str
+    parameters: str
+    arguments: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        real = re.escape(self.real)
+        object.__setattr__(self, "const", re.compile(rf"^const {real} (\w+) = "))
+        object.__setattr__(self, "pair", re.compile(rf"^{real} (\w+), (\w+);$"))
+        object.__setattr__(self, "unpack", re.compile(rf"^const {real} (\w+) = \w+\[\d+\];$"))
+
+
+def scalar_flavour(sig) -> Flavour:
+    """The scalar C's pieces of ``sig`` (its signature: :func:`codegen.templating.c_signature`)."""
+    text = c_signature(sig)
+    return Flavour("double", sig.c_name, text[text.index("(") + 1:text.rindex(")")],
+                   (*(a.name for a in sig.inputs), *sig.output_names))
+
+
+def chunked(printed: Printed, size: int, flavour: Flavour | None = None) -> Printed:
     """``printed`` as pieces when its function's ``size`` (operations and output entries)
-    is more than :data:`SPLIT_OPERATIONS`, else unchanged. The workspace's type and the pieces
-    are the lines of ``extra["pieces"]`` (printed before the function); the function
-    declares the workspace and calls the pieces in order."""
+    is more than :data:`SPLIT_OPERATIONS`, else unchanged. The workspace's type and the
+    pieces are the lines of ``extra["pieces"]`` (printed before the function); the
+    function declares the workspace and calls the pieces in order. ``flavour``: the
+    scalar C's (default) or the SIMD variants'."""
     if size <= SPLIT_OPERATIONS:
         return printed
-    groups = _cut(_early_stores(_statements(printed.body), printed.store))
+    flavour = scalar_flavour(printed.sig) if flavour is None else flavour
+    groups = _cut(_early_stores(_statements(printed.body, flavour), printed.store, flavour))
     if len(groups) < 2:
         return printed
-    return _assemble(printed, groups)
+    return _assemble(printed, groups, flavour)
 
 
 class _Statement:
     """Lines that go together, the scalars they define and the names they read."""
 
-    def __init__(self, lines: list[str]) -> None:
+    def __init__(self, lines: list[str], flavour: Flavour) -> None:
         self.lines = lines
         self.defines: list[str] = []
         for line in lines:
-            match = _CONST.match(line) or _PAIR.match(line)
+            match = flavour.const.match(line) or flavour.pair.match(line)
             if match:
                 self.defines.extend(match.groups())
         self.arrays: list[tuple[str, str]] = []   # declarations: (qualifier, "name[n]")
@@ -78,7 +113,7 @@ class _Statement:
         self.operations = len(_OPERATOR.findall(text))
 
 
-def _statements(lines: tuple[str, ...]) -> list[_Statement]:
+def _statements(lines: tuple[str, ...], flavour: Flavour) -> list[_Statement]:
     """``lines`` grouped so that no cut falls inside a group (see the module's text)."""
     tanh = [k for k, line in enumerate(lines) if "KG_TANH4_" in line]
     groups: list[list[str]] = []
@@ -88,22 +123,23 @@ def _statements(lines: tuple[str, ...]) -> list[_Statement]:
         current.append(line)
         depth += line.count("{") - line.count("}")
         inside_tanh = bool(tanh) and tanh[0] <= k < tanh[-1]
-        if depth == 0 and not _PAIR.match(line) and not inside_tanh:
+        if depth == 0 and not flavour.pair.match(line) and not inside_tanh:
             groups.append(current)
             current = []
     if current:
         groups.append(current)
-    return [_Statement(g) for g in groups]
+    return [_Statement(g, flavour) for g in groups]
 
 
-def _early_stores(body: list[_Statement], store: tuple[str, ...]) -> list[_Statement]:
+def _early_stores(body: list[_Statement], store: tuple[str, ...], flavour: Flavour
+                  ) -> list[_Statement]:
     """``body`` with each output store right after the statement that defines the last
     value it reads (first, if none), so that no value passes through the workspace only
     to be stored at the end."""
     defined_at = {d: k for k, s in enumerate(body) for d in s.defines}
     after: dict[int, list[_Statement]] = {}
     for line in store:
-        statement = _Statement([line])
+        statement = _Statement([line], flavour)
         at = max((defined_at.get(r, -1) for r in statement.reads), default=-1)
         after.setdefault(at, []).append(statement)
     out = list(after.get(-1, ()))
@@ -129,16 +165,16 @@ def _cut(statements: list[_Statement]) -> list[list[_Statement]]:
     return [g for g in groups if g]
 
 
-def _assemble(printed: Printed, groups: list[list[_Statement]]) -> Printed:
+def _assemble(printed: Printed, groups: list[list[_Statement]], flavour: Flavour
+              ) -> Printed:
     """The pieces, their workspace and the function that calls them."""
-    sig = printed.sig
-    name = sig.c_name
-    inputs = {}   # input scalar -> its read line
+    name, real = flavour.name, flavour.real
+    inputs = {}   # input value -> its read line
     for line in printed.unpack:
-        match = _UNPACK.match(line)
+        match = flavour.unpack.match(line)
         if match:
             inputs[match.group(1)] = line
-    arrays = [a for s in _statements(printed.body) for a in s.arrays]
+    arrays = [a for s in _statements(printed.body, flavour) for a in s.arrays]
     array_names = {_ARRAY.match(a).group(1) for _, a in arrays}
     defined_in: dict[str, int] = {}
     for k, group in enumerate(groups):
@@ -152,17 +188,16 @@ def _assemble(printed: Printed, groups: list[list[_Statement]]) -> Printed:
                     last_read[r] = k
     slots = _slots(last_read, defined_in, groups)
     workspace = f"kg_{name}_ws"
-    params = _parameters(sig)
     lines = [f"/* {name} in {len(groups)} pieces (codegen/emit/backends/c/chunks.py). */",
              f"struct {workspace} {{",
-             f"    double v[{max(1, max(slots.values(), default=0) + 1)}];",
+             f"    {real} v[{max(1, max(slots.values(), default=0) + 1)}];",
              *(f"    {qualifier}double {a};" for qualifier, a in arrays),
              "};"]
     for k, group in enumerate(groups):
         reads = set().union(*(s.reads for s in group))
         body = [inputs[r] for r in inputs if r in reads]
         body += [f"double *const {a} = kg_w->{a};" for a in sorted(array_names & reads)]
-        body += [f"const double {r} = kg_w->v[{slots[r]}];"
+        body += [f"const {real} {r} = kg_w->v[{slots[r]}];"
                  for r in sorted((r for r in reads if r in slots and defined_in[r] < k),
                                  key=slots.__getitem__)]
         for statement in group:
@@ -170,11 +205,11 @@ def _assemble(printed: Printed, groups: list[list[_Statement]]) -> Printed:
             body += [f"kg_w->v[{slots[d]}] = {d};" for d in statement.defines
                      if d in slots and defined_in[d] == k]
         used = set(_NAME.findall(" ".join(body)))
-        body = [f"(void) {p};" for p in params if p not in used] + body
-        lines += ["", f"static KG_PIECE void kg_{name}_{k}({_signature(sig)}, "
+        body = [f"(void) {p};" for p in flavour.arguments if p not in used] + body
+        lines += ["", f"static KG_PIECE void kg_{name}_{k}({flavour.parameters}, "
                       f"struct {workspace} *KG_RESTRICT kg_w)", "{",
                   *(f"    {line}" for line in body), "}"]
-    arguments = ", ".join((*params, "&kg_w"))
+    arguments = ", ".join((*flavour.arguments, "&kg_w"))
     calls = tuple(f"kg_{name}_{k}({arguments});" for k in range(len(groups)))
     return replace(printed, unpack=(), body=(f"struct {workspace} kg_w;", *calls), store=(),
                    extra={**printed.extra, "pieces": tuple(lines)})
@@ -206,14 +241,3 @@ def _slots(last_read: dict[str, int], defined_in: dict[str, int],
         slots[value] = slot
         live.append((last_read[value], slot))
     return slots
-
-
-def _parameters(sig) -> list[str]:
-    """The C parameter names of ``sig``, in order (inputs, then outputs)."""
-    return [*(a.name for a in sig.inputs), *sig.output_names]
-
-
-def _signature(sig) -> str:
-    """The parameter list of ``sig``'s C function (as :func:`codegen.templating.c_signature`)."""
-    text = c_signature(sig)
-    return text[text.index("(") + 1:text.rindex(")")]

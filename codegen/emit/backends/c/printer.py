@@ -116,7 +116,7 @@ def c_function(signature: Function, program: Program) -> Printed:
     solved = {t for s in program.solves for t in s.targets}
     store = tuple(line for j, (target, (_, exprs)) in enumerate(zip(targets, program.outputs,
                                                                     strict=True))
-                  if j not in solved for line in _stores(target, exprs, printer.doprint))
+                  if j not in solved for line in zero_runs(target, exprs, printer.doprint))
     declarations, early = [], []
     for number, solve in enumerate(program.solves):
         lines = _solve_lines(program, solve, targets, printer.doprint, f"kg_{number}")
@@ -136,7 +136,7 @@ def c_function(signature: Function, program: Program) -> Printed:
 ZERO_RUN = 8
 
 
-def _stores(target: str, exprs, value: Callable[[sp.Expr], str]) -> list[str]:
+def zero_runs(target: str, exprs, value: Callable[[sp.Expr], str]) -> list[str]:
     """``target[k] = expr;`` per entry, a run of :data:`ZERO_RUN` or more zeros as one
     ``memset``."""
     lines, k = [], 0

@@ -28,7 +28,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from codegen.emit.backends.c.printer import C_PRINTER, statements
+from codegen.emit.backends.c.chunks import Flavour, chunked
+from codegen.emit.backends.c.printer import C_PRINTER, statements, zero_runs
 from codegen.emit.context import Printed
 from codegen.emit.program import Program
 from codegen.manifest import Function
@@ -124,6 +125,10 @@ def simd_function(signature: Function, program: Program) -> Printed:
               if not used.intersection(symbols))
     body = statements(program.assignments, _value, VECTOR,
                       "kg_vsincos")
-    store = tuple(f"out[{k}] = {_value(expr)};"
-                  for k, expr in enumerate(program.output[1]))
-    return Printed(signature, unpack, body, store, extra={"signature": simd_signature(signature)})
+    store = tuple(zero_runs("out", program.output[1], _value))
+    size = program.operations + len(program.output[1])
+    sig = simd_signature(signature)
+    flavour = Flavour(VECTOR, f"{signature.c_name}_simd", sig[sig.index("(") + 1:-1],
+                      (*(a.name for a, _ in program.inputs), "out"))
+    return chunked(Printed(signature, unpack, body, store, extra={"signature": sig}), size,
+                   flavour)
