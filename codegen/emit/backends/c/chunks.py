@@ -28,8 +28,10 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 from codegen.emit.context import Printed
+from codegen.manifest import Function
 from codegen.templating import c_signature
 
 #: Functions of more operations and output entries than this are cut (the manifest's
@@ -66,14 +68,23 @@ class Flavour:
     parameters: str
     arguments: tuple[str, ...]
 
-    def __post_init__(self) -> None:
-        real = re.escape(self.real)
-        object.__setattr__(self, "const", re.compile(rf"^const {real} (\w+) = "))
-        object.__setattr__(self, "pair", re.compile(rf"^{real} (\w+), (\w+);$"))
-        object.__setattr__(self, "unpack", re.compile(rf"^const {real} (\w+) = \w+\[\d+\];$"))
+    @cached_property
+    def const(self) -> re.Pattern[str]:
+        """``const <real> x = ...``: defines x."""
+        return re.compile(rf"^const {re.escape(self.real)} (\w+) = ")
+
+    @cached_property
+    def pair(self) -> re.Pattern[str]:
+        """``<real> s, c;``: declares the two values the next statement defines."""
+        return re.compile(rf"^{re.escape(self.real)} (\w+), (\w+);$")
+
+    @cached_property
+    def unpack(self) -> re.Pattern[str]:
+        """``const <real> x = in[k];``: reads an input."""
+        return re.compile(rf"^const {re.escape(self.real)} (\w+) = \w+\[\d+\];$")
 
 
-def scalar_flavour(sig) -> Flavour:
+def scalar_flavour(sig: Function) -> Flavour:
     """The scalar C's pieces of ``sig`` (its signature: :func:`codegen.templating.c_signature`)."""
     text = c_signature(sig)
     return Flavour("double", sig.c_name, text[text.index("(") + 1:text.rindex(")")],
@@ -205,7 +216,7 @@ def _assemble(printed: Printed, groups: list[list[_Statement]], flavour: Flavour
             body += [f"kg_w->v[{slots[d]}] = {d};" for d in statement.defines
                      if d in slots and defined_in[d] == k]
         used = set(_NAME.findall(" ".join(body)))
-        body = [f"(void) {p};" for p in flavour.arguments if p not in used] + body
+        body = [f"(void) {p};" for p in (*flavour.arguments, "kg_w") if p not in used] + body
         lines += ["", f"static KG_PIECE void kg_{name}_{k}({flavour.parameters}, "
                       f"struct {workspace} *KG_RESTRICT kg_w)", "{",
                   *(f"    {line}" for line in body), "}"]
