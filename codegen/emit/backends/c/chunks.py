@@ -26,6 +26,7 @@ reads is one the C printer wrote (:mod:`codegen.emit.backends.c.printer`).
 
 from __future__ import annotations
 
+import heapq
 import re
 from dataclasses import dataclass, replace
 from functools import cached_property
@@ -84,10 +85,14 @@ class Flavour:
         return re.compile(rf"^const {re.escape(self.real)} (\w+) = \w+\[\d+\];$")
 
 
+def parameter_list(signature: str) -> str:
+    """The parameter list of a C function's signature: the text between its parentheses."""
+    return signature[signature.index("(") + 1:signature.rindex(")")]
+
+
 def scalar_flavour(sig: Function) -> Flavour:
     """The scalar C's pieces of ``sig`` (its signature: :func:`codegen.templating.c_signature`)."""
-    text = c_signature(sig)
-    return Flavour("double", sig.c_name, text[text.index("(") + 1:text.rindex(")")],
+    return Flavour("double", sig.c_name, parameter_list(c_signature(sig)),
                    (*(a.name for a in sig.inputs), *sig.output_names))
 
 
@@ -100,10 +105,11 @@ def chunked(printed: Printed, size: int, flavour: Flavour | None = None) -> Prin
     if size <= SPLIT_OPERATIONS:
         return printed
     flavour = scalar_flavour(printed.sig) if flavour is None else flavour
-    groups = _cut(_early_stores(_statements(printed.body, flavour), printed.store, flavour))
+    statements = _statements(printed.body, flavour)
+    groups = _cut(_early_stores(statements, printed.store, flavour))
     if len(groups) < 2:
         return printed
-    return _assemble(printed, groups, flavour)
+    return _assemble(printed, groups, [a for s in statements for a in s.arrays], flavour)
 
 
 class _Statement:
@@ -176,16 +182,16 @@ def _cut(statements: list[_Statement]) -> list[list[_Statement]]:
     return [g for g in groups if g]
 
 
-def _assemble(printed: Printed, groups: list[list[_Statement]], flavour: Flavour
-              ) -> Printed:
-    """The pieces, their workspace and the function that calls them."""
+def _assemble(printed: Printed, groups: list[list[_Statement]],
+              arrays: list[tuple[str, str]], flavour: Flavour) -> Printed:
+    """The pieces, their workspace (its slots, and ``arrays``, the body's local arrays as
+    (qualifier, declarator)) and the function that calls them."""
     name, real = flavour.name, flavour.real
     inputs = {}   # input value -> its read line
     for line in printed.unpack:
         match = flavour.unpack.match(line)
         if match:
             inputs[match.group(1)] = line
-    arrays = [a for s in _statements(printed.body, flavour) for a in s.arrays]
     array_names = {_ARRAY.match(a).group(1) for _, a in arrays}
     defined_in: dict[str, int] = {}
     for k, group in enumerate(groups):
@@ -232,23 +238,17 @@ def _slots(last_read: dict[str, int], defined_in: dict[str, int],
     value defined in a piece after its last reader (deterministic: definition order)."""
     order = [d for group in groups for s in group for d in s.defines if d in last_read]
     slots: dict[str, int] = {}
-    free: list[int] = []
-    live: list[tuple[int, int]] = []   # (last reader, slot)
-    count = 0
+    free: list[int] = []                # heap: the lowest free slot first
+    live: list[tuple[int, int]] = []    # heap of (last reader, slot)
+    count = 0                           # slots so far
     for value in order:
         k = defined_in[value]
-        still = []
-        for reader, slot in live:
-            if reader < k:
-                free.append(slot)
-            else:
-                still.append((reader, slot))
-        live = still
-        free.sort()
+        while live and live[0][0] < k:
+            heapq.heappush(free, heapq.heappop(live)[1])
         if free:
-            slot = free.pop(0)
+            slot = heapq.heappop(free)
         else:
             slot, count = count, count + 1
         slots[value] = slot
-        live.append((last_read[value], slot))
+        heapq.heappush(live, (last_read[value], slot))
     return slots

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from codegen.emit.backends.c.chunks import Flavour, chunked
+from codegen.emit.backends.c.chunks import Flavour, chunked, parameter_list
 from codegen.emit.backends.c.printer import C_PRINTER, statements, zero_runs
 from codegen.emit.context import Printed
 from codegen.emit.program import Program
@@ -128,7 +128,7 @@ def simd_function(signature: Function, program: Program) -> Printed:
     store = tuple(zero_runs("out", program.output[1], _value))
     size = program.operations + len(program.output[1])
     sig = simd_signature(signature)
-    flavour = Flavour(VECTOR, f"{signature.c_name}_simd", sig[sig.index("(") + 1:-1],
+    flavour = Flavour(VECTOR, f"{signature.c_name}_simd", parameter_list(sig),
                       (*(a.name for a, _ in program.inputs), "out"))
     return chunked(Printed(signature, unpack, body, store, extra={"signature": sig}), size,
                    flavour)
