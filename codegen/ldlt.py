@@ -83,6 +83,11 @@ class TreeFactors:
     inv_d: tuple[sp.Expr, ...]
     parents: tuple[int, ...]
 
+    @property
+    def below_diagonal(self) -> tuple[sp.Expr, ...]:
+        """L's entries below the diagonal, row by row (:class:`Factors`' packed order)."""
+        return tuple(self.lower[i][k] for i in range(len(self.inv_d)) for k in range(i))
+
     def ancestors(self, i: int) -> list[int]:
         out, j = [], self.parents[i]
         while j >= 0:

@@ -5,6 +5,11 @@ at and above a vector (1, 5, 7, 9) and one or three targets, compiled strict C99
 vector lanes of the build machine, 4 and 2 lanes, and the scalar fallback (KG_SIMD=0);
 the header also compiles as C++11. Padding lanes are filled with 1000: the
 targets must not see them and nothing outside the targets may be written.
+
+The tree's kernel ``kg_ltdl_solve``, X_t = scale · (Lᵀ D L)⁻¹ B_t with L's entries at
+the ancestors only (the others NaN: not read), on a depth-first tree (solo12's parent
+array, its subtrees' ends given: the left-looking sweep), a small one, and one whose
+subtrees are not contiguous (no ends: the right-looking sweep), in every variant.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import subprocess
 import numpy as np
 import pytest
 
+from codegen.emit.backends.c.printer import subtree_ends
 from codegen.templating import RUNTIME_FOLDER
 
 CASES = [(1, 1, 1), (3, 3, 3), (7, 7, 3), (7, 5, 1), (8, 8, 2), (9, 9, 3), (9, 1, 2),
@@ -25,6 +31,11 @@ VARIANTS = {"native": [], "w4": ["-DKG_SIMD_W=4"], "w2": ["-DKG_SIMD_W=2"],
 #: The narrower widths on the smaller cases only (their full unrolling compiles slowly).
 NARROW = {(1, 1, 1), (3, 3, 3), (7, 7, 3), (7, 5, 1), (9, 1, 2)}
 PAD = 8
+#: (name, parent array, subtree ends or None, m, targets)
+TREES = [("solo12", [-1, 0, 1, 2, 3, 4, 5, 6, 7, 5, 9, 10, 5, 12, 13, 5, 15, 16],
+          [18, 18, 18, 18, 18, 18, 9, 9, 9, 12, 12, 12, 15, 15, 15, 18, 18, 18], 18, 3),
+         ("fork", [-1, 0, 0, 2], [4, 2, 4, 4], 5, 1),
+         ("scattered", [-1, -1, 0, 1, 2, 0], None, 9, 2)]
 
 
 def _ld(m: int, targets: int) -> int:
@@ -36,7 +47,8 @@ def _cases(variant: str) -> list[tuple[int, int, int]]:
 
 
 def _source(cases=CASES) -> str:
-    size = max(n * _ld(m, t) for n, m, t in cases)
+    size = max([n * _ld(m, t) for n, m, t in cases]
+               + [len(p) * _ld(m, t) for _, p, _, m, t in TREES])
     lines = [f"#define KG_SOLVE_MAX {size}", '#include "kg_solve.h"']
     for n, m, t in cases:
         outs = ", ".join(f"o[{k}]" for k in range(t))
@@ -44,6 +56,17 @@ def _source(cases=CASES) -> str:
             f"void solve_{n}_{m}_{t}(const double *l, const double *d, double *b, "
             f"double *const *o) {{ double *const out[{t}] = {{{outs}}}; "
             f"kg_ldlt_solve({n}, {m}, {_ld(m, t)}, -1.0, l, d, b, out); }}")
+    for name, parents, ends, m, t in TREES:
+        n = len(parents)
+        outs = ", ".join(f"o[{k}]" for k in range(t))
+        arrays = f"static const int parent[{n}] = {{{', '.join(map(str, parents))}}};"
+        if ends is not None:
+            arrays += f" static const int end[{n}] = {{{', '.join(map(str, ends))}}};"
+        lines.append(
+            f"void tree_{name}(const double *l, const double *d, double *b, "
+            f"double *const *o) {{ double *const out[{t}] = {{{outs}}}; {arrays} "
+            f"kg_ltdl_solve({n}, {m}, {_ld(m, t)}, -1.0, parent, "
+            f"{'end' if ends is not None else 'NULL'}, l, d, b, out); }}")
     lines.append("void row8(double *p, const double *a) { KG_SOLVE_ROW8(p, a[0], a[1], a[2], "
                  "a[3], a[4], a[5], a[6], a[7]); }")
     return "\n".join(lines) + "\n"
@@ -94,6 +117,42 @@ def test_solve_matches_numpy(library, n, m, t):
                                            pointers)
     unit = lower + np.eye(n)
     mass = unit @ np.diag(d) @ unit.T
+    for r, o in zip(rhs, outs, strict=True):
+        np.testing.assert_allclose(o[:n * m].reshape(n, m), -np.linalg.solve(mass, r),
+                                   rtol=1e-11, atol=1e-11 * np.abs(r).max())
+        assert (o[n * m:] == 7.0).all(), "written past a target"
+
+
+def _ancestors(parents: list[int], i: int) -> list[int]:
+    out, j = [], parents[i]
+    while j >= 0:
+        out.append(j)
+        j = parents[j]
+    return out
+
+
+@pytest.mark.parametrize("tree", TREES, ids=[t[0] for t in TREES])
+def test_tree_solve_matches_numpy(library, tree):
+    _, library = library
+    name, parents, ends, m, t = tree
+    n = len(parents)
+    assert subtree_ends(parents) == ends
+    rng = np.random.default_rng(n + m)
+    unit = np.eye(n)
+    l_arg = np.full((n, n), np.nan)   # read at the ancestors only
+    for i in range(n):
+        for j in _ancestors(parents, i):
+            unit[i, j] = l_arg[i, j] = rng.uniform(-1, 1)
+    d = rng.uniform(0.5, 2.0, n)
+    rhs = [rng.uniform(-1, 1, (n, m)) for _ in range(t)]
+    span = _ld(m, 1)
+    b = np.full((n, span * t), 1e3)
+    for k, r in enumerate(rhs):
+        b[:, k * span:k * span + m] = r
+    outs = [np.full(n * m + 4, 7.0) for _ in range(t)]
+    pointers = (ctypes.POINTER(ctypes.c_double) * t)(*(_pointer(o) for o in outs))
+    getattr(library, f"tree_{name}")(_pointer(l_arg), _pointer(1 / d), _pointer(b), pointers)
+    mass = unit.T @ np.diag(d) @ unit
     for r, o in zip(rhs, outs, strict=True):
         np.testing.assert_allclose(o[:n * m].reshape(n, m), -np.linalg.solve(mass, r),
                                    rtol=1e-11, atol=1e-11 * np.abs(r).max())

@@ -11,8 +11,8 @@
 - :func:`functional_solve`: a :class:`~codegen.emit.program.Solve` epilogue without an
   in-place update (JAX's arrays are immutable, PyTorch's autograd refuses in-place
   updates of what it differentiates): B (the targets side by side, n rows) as n row
-  variables, L y = B, z = D⁻¹ y, Lᵀ x = z by reassigning them, then each target
-  ``scale · x``'s columns, a new array. The backend names its array calls.
+  variables, swept by :meth:`~codegen.emit.program.Solve.steps` by reassigning them,
+  then each target ``scale · x``'s columns, a new array. The backend names its array calls.
 """
 
 from __future__ import annotations
@@ -73,19 +73,14 @@ def functional_solve(program: Program, solve: Solve, value: Callable[[object], s
     ``concatenate`` and ``stack`` are the backend's calls, each taking the axis as its
     second argument (``jax.numpy.concatenate``, ``torch.cat``)."""
     n = len(solve.inv_d)
-    lower = iter(solve.lower)
-    factor = {(i, k): value(next(lower)) for i in range(n) for k in range(i)}
     widths = [program.outputs[t][0].size // n for t in solve.targets]
     parts = "".join(f"_kg_o{t}.reshape(_kg_batch + ({n}, {w})), "
                     for t, w in zip(solve.targets, widths, strict=True))
     lines = [f"_kg_b = {concatenate}(({parts}), -1)"]
     lines += [f"_kg_r{i} = _kg_b[..., {i}, :]" for i in range(n)]
-    lines += [f"_kg_r{i} = _kg_r{i} - {column(factor[i, k])} * _kg_r{k}"
-              for i in range(n) for k in range(i)]
-    for i in reversed(range(n)):
-        lines.append(f"_kg_r{i} = _kg_r{i} * {column(value(solve.inv_d[i]))}")
-        lines += [f"_kg_r{i} = _kg_r{i} - {column(factor[k, i])} * _kg_r{k}"
-                  for k in range(i + 1, n)]
+    lines += [f"_kg_r{i} = _kg_r{i} * {column(value(f))}" if k is None
+              else f"_kg_r{i} = _kg_r{i} - {column(value(f))} * _kg_r{k}"
+              for i, k, f in solve.steps()]
     rows = "".join(f"_kg_r{i}, " for i in range(n))
     lines.append(f"_kg_x = {stack}(({rows}), -2)")
     start = 0

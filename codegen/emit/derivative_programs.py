@@ -103,14 +103,12 @@ class ForwardDerivatives:
         q̈ (n).
     rhs_q, rhs_qd, minus_identity
         B = [∂τ/∂q | ∂τ/∂q̇ | −I] at q̈ = FD(q, q̇, τ) (n lists of n each), and
-    lower, inv_d
-        M's LDLᵀ factors (L below the diagonal row by row, D⁻¹), shared with q̈'s solve:
+    lower, inv_d, parents
+        M's factors (L below the diagonal row by row, D⁻¹), shared with q̈'s solve, and
+        the tree's parent array (None on a chain: LDLᵀ; on a branching tree LTDL):
         [∂q̈/∂q | ∂q̈/∂q̇ | ∂q̈/∂τ] = −M⁻¹ B is the program's :class:`Solve` epilogue (the
-        3n right-hand sides swept on SIMD lanes in C; no scalar M⁻¹). None on a
-        branching tree, where ``solved`` holds the three.
-    solved
-        On a branching tree: −M⁻¹ B (n lists of 3n) solved in the straight line by the
-        LTDL factors; None on a chain.
+        3n right-hand sides swept on SIMD lanes in C along the tree's paths; no scalar
+        M⁻¹).
     """
 
     def __init__(self, model: DynamicsModel, tau: Sequence[sp.Symbol], rows, adjoints: Defs,
@@ -127,16 +125,8 @@ class ForwardDerivatives:
         self.rhs_qd = [list(rows[i][n:2 * n]) for i in range(n)]
         self.minus_identity = [[-sp.S.One if i == j else sp.S.Zero for j in range(n)]
                                for i in range(n)]
-        self.lower = self.inv_d = self.solved = None
-        if not isinstance(factors, TreeFactors):
-            self.lower, self.inv_d = factors.below_diagonal, factors.inv_d
-            return
-        sweeps = Definitions(prefix=f"{prefix}s")
-        blocks = (self.rhs_q, self.rhs_qd, self.minus_identity)
-        columns = [solve(factors, [-block[i][c] for i in range(n)], sweeps)
-                   for block in blocks for c in range(n)]
-        self.definitions += sweeps.definitions
-        self.solved = [[columns[c][i] for c in range(3 * n)] for i in range(n)]
+        self.lower, self.inv_d = factors.below_diagonal, factors.inv_d
+        self.parents = factors.parents if isinstance(factors, TreeFactors) else None
 
 
 def derivative_programs(model: DynamicsModel) -> list[Program]:
@@ -178,18 +168,13 @@ def derivative_programs(model: DynamicsModel) -> list[Program]:
         fd = ForwardDerivatives(model, tau, rows, extra, bias)
         doc = (f"dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)){terms}: "
                "-M^-1 dtau/dx at qdd, ")
-        if fd.solved is not None:
-            return build_outputs(
-                forward_spec.name, doc + "L^T D L (the tree's).", inputs.of(forward_spec),
-                fd.definitions,
-                [(forward_spec.output(k, n=n), _square(fd.solved, slice(k * n, (k + 1) * n)))
-                 for k in range(3)])
+        form = "L^T D L (the tree's)." if fd.parents is not None else "LDL^T."
         return build_outputs(
-            forward_spec.name, doc + "LDL^T.",
+            forward_spec.name, doc + form,
             inputs.of(forward_spec), fd.definitions,
             [(forward_spec.output(k, n=n), _square(part, slice(None)))
              for k, part in enumerate((fd.rhs_q, fd.rhs_qd, fd.minus_identity))],
-            solves=(Solve((0, 1, 2), tuple(fd.lower), tuple(fd.inv_d), -1),))
+            solves=(Solve((0, 1, 2), tuple(fd.lower), tuple(fd.inv_d), -1, fd.parents),))
 
     # q̈'s bias h = C q̇ + G + τ_f from the C that ∂τ/∂q̇ = 2C has in the straight line,
     # rather than a Newton-Euler pass at q̈ = 0 (panda 6997 → 6681 operations, 0.78× the

@@ -37,31 +37,68 @@ __all__ = ["Argument", "Program", "Solve", "build_outputs", "build_program",
 
 @dataclass(frozen=True)
 class Solve:
-    """Outputs solved after the straight line (an epilogue): X = scale · (L D Lᵀ)⁻¹ B.
+    """Outputs solved after the straight line (an epilogue): X = scale · M⁻¹ B.
 
     B (n × m) is the ``targets``' own expressions side by side (each target n × mₜ,
-    row-major), L unit lower triangular and D diagonal, given by ``lower`` (L's entries
-    below the diagonal, row by row: L₁₀, L₂₀, L₂₁, …; n(n − 1)/2) and ``inv_d`` (D⁻¹,
-    n). Every backend honours it: numpy and CasADi by the same row sweeps, C by the
-    vector kernel ``kg_ldlt_solve`` of ``templates/runtime/kg_solve.h``, where one row of B
-    is a few SIMD vectors and each sweep step one broadcast multiply-add per vector:
-    L y = B, z = D⁻¹ y, Lᵀ x = z.
+    row-major), given with M's factors: ``lower`` (L's entries below the diagonal, row by
+    row: L₁₀, L₂₀, L₂₁, …; n(n − 1)/2) and ``inv_d`` (D⁻¹, n), L unit lower triangular.
+    Without ``parents`` (a chain) M = L D Lᵀ: L y = B, z = D⁻¹ y, Lᵀ x = z. With the
+    parent array λ of a branching tree (:class:`codegen.ldlt.TreeFactors`) M = Lᵀ D L,
+    L_ij ≠ 0 only for j an ancestor of i: Lᵀ y = B from the leaves, then L x = D⁻¹ y from
+    the base, Σ depth multiply-adds a column and sweep instead of n(n − 1)/2.
+    :meth:`steps` is that sweep as row operations; every backend honours it: numpy,
+    CasADi, JAX and PyTorch by the same row operations, C by the vector kernels
+    ``kg_ldlt_solve`` and ``kg_ltdl_solve`` of ``templates/runtime/kg_solve.h``, where one
+    row of B is a few SIMD vectors and each step one broadcast multiply-add per vector.
     """
 
     targets: tuple[int, ...]
     lower: tuple[sp.Expr, ...]
     inv_d: tuple[sp.Expr, ...]
     scale: int = 1
+    parents: tuple[int, ...] | None = None
 
     @property
     def exprs(self) -> tuple[sp.Expr, ...]:
         return (*self.lower, *self.inv_d)
 
-    def operations(self, m: int) -> int:
-        """Two sweeps of n(n − 1)/2 multiply-adds and n scalings per column, and the
-        final scaling unless ``scale`` is 1 (n = len(inv_d), m columns)."""
+    def ancestors(self, i: int) -> list[int]:
+        """Row i's ancestors on the tree, nearest first (a chain: every k < i)."""
+        if self.parents is None:
+            return list(reversed(range(i)))
+        out, j = [], self.parents[i]
+        while j >= 0:
+            out.append(j)
+            j = self.parents[j]
+        return out
+
+    def steps(self) -> list[tuple[int, int | None, sp.Expr]]:
+        """The sweeps as row operations in order: (i, k, f) is rowᵢ −= f · rowₖ, (i, None,
+        f) is rowᵢ *= f (f = D⁻¹ᵢ), on the rows of B, which end as M⁻¹ B (before the
+        scale)."""
         n = len(self.inv_d)
-        return m * (2 * n * (n - 1) + n + n * (self.scale != 1))
+        packed = iter(self.lower)
+        factor = {(i, k): next(packed) for i in range(n) for k in range(i)}
+        if self.parents is None:
+            out: list[tuple[int, int | None, sp.Expr]] = [
+                (i, k, factor[i, k]) for i in range(n) for k in range(i)]
+            for i in reversed(range(n)):
+                out.append((i, None, self.inv_d[i]))
+                out += [(i, k, factor[k, i]) for k in range(i + 1, n)]
+            return out
+        out = [(j, i, factor[i, j]) for i in reversed(range(n)) for j in self.ancestors(i)]
+        for i in range(n):
+            out.append((i, None, self.inv_d[i]))
+            out += [(i, j, factor[i, j]) for j in self.ancestors(i)]
+        return out
+
+    def operations(self, m: int) -> int:
+        """Two sweeps of Σᵢ |ancestors(i)| multiply-adds and n scalings per column (a
+        chain: n(n − 1)/2), and the final scaling unless ``scale`` is 1 (n =
+        len(inv_d), m columns)."""
+        n = len(self.inv_d)
+        below = sum(len(self.ancestors(i)) for i in range(n))
+        return m * (4 * below + n + n * (self.scale != 1))
 
 
 @dataclass(frozen=True)

@@ -289,7 +289,7 @@ void baxter_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const doub
  *   dqdd_dq[225]: dqdd_dq, shape 15x15 (dqdd_i/dq_j)
  *   dqdd_dqd[225]: dqdd_dqd, shape 15x15 (dqdd_i/dqd_j)
  *   dqdd_dtau[225]: dqdd_dtau, shape 15x15 (dqdd_i/dtau_j = (M^-1)_ij)
- * Operations: 15134. */
+ * Operations: 19494. */
 void baxter_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau);
 
 /* A = [[0, I], [dqdd/dq, dqdd/dqd]] (2n x 2n) and B = [[0], [dqdd/dtau]] (2n x n),

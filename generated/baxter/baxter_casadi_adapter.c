@@ -476,11 +476,11 @@ void baxter_casadi_inverse_dynamics_derivatives(const double *KG_RESTRICT q, con
  *   dqdd_dq[225]: dqdd_dq, shape 15x15
  *   dqdd_dqd[225]: dqdd_dqd, shape 15x15
  *   dqdd_dtau[225]: dqdd_dtau, shape 15x15
- * CasADi: baxter_casadi_forward_dynamics_derivatives_impl, 11740 operations (12882 instructions). */
+ * CasADi: baxter_casadi_forward_dynamics_derivatives_impl, 11930 operations (13072 instructions). */
 void baxter_casadi_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[3] = {dqdd_dq, dqdd_dqd, dqdd_dtau};
-    casadi_real w[596];
+    casadi_real w[595];
     (void) baxter_casadi_forward_dynamics_derivatives_impl(arg, res, 0, w, 0);
 }

@@ -24,6 +24,12 @@
  *   every target is stored as soon as x_i is known (a masked vector store at a row's
  *   end). The call sites pass n, m and ld as constants, so the loops unroll.
  *
+ *   kg_ltdl_solve(n, m, ld, scale, parent, end, l, inv_d, b, out)
+ *       the same for a kinematic tree, M = L^T D L (L_ij != 0 only for j an ancestor of
+ *       i, parent[i] < i the parent of row i, -1 the base; end[j] one past j's last
+ *       descendant, or NULL): the sweeps along the tree's paths, leaves first then
+ *       from the base.
+ *
  *   KG_SOLVE_ROW8(p, a0, ..., a7) writes 8 entries of b as whole vectors.
  * Results agree with the scalar sweeps up to the compiler's multiply-add contraction.
  */
@@ -91,8 +97,10 @@
    ~100 ns slower (2026-12-15). */
 #if defined(__GNUC__) || defined(__clang__)
 #define KG_SOLVE_NOINLINE __attribute__((noinline))
+#define KG_SOLVE_UNUSED __attribute__((unused))   /* a chain's package has no tree call */
 #else
 #define KG_SOLVE_NOINLINE
+#define KG_SOLVE_UNUSED
 #endif
 
 #if KG_SIMD_W > 1
@@ -184,6 +192,112 @@ KG_SOLVE_NOINLINE static void kg_ldlt_solve(int n, int m, int ld, double scale,
             double v = inv_d[i] * b[i * ld + c];
             for (k = n - 1; k > i; --k) {
                 v -= l[k * n + i] * b[k * ld + c];
+            }
+            b[i * ld + c] = v;
+            if (c % width < m) {
+                out[c / width][i * m + c % width] = scale * v;
+            }
+        }
+    }
+#endif
+}
+
+/* The largest ld / KG_SIMD_W of the tree calls: a row's vectors held in registers. */
+#define KG_SOLVE_ROW_MAX (KG_SOLVE_MAX / KG_SIMD_W)
+
+/* The tree's form, M = L^T D L (codegen.ldlt.TreeFactors): parent[i] < i the parent of
+   row i (-1 the base), l[i*n + j] read for j an ancestor of i only; end[j] one past the
+   last descendant of j when every subtree is a contiguous range of rows (depth-first
+   order; else end is NULL). Each sweep follows the tree's paths (sum of depths
+   multiply-adds a vector instead of n(n - 1)/2), every row summed in registers:
+       L^T y = b, leaves first:  y_j = b_j - sum_{i descendant of j} L_ij y_i,
+       x_i = y_i / D_i - sum_{j ancestor of i} L_ij x_j,  from the base;
+   row i of every target stored as soon as x_i is known. Without end, the first sweep
+   is right-looking (y_i, once known, updates its ancestors in memory). */
+KG_SOLVE_NOINLINE KG_SOLVE_UNUSED static void kg_ltdl_solve(
+    int n, int m, int ld, double scale, const int *KG_RESTRICT parent,
+    const int *KG_RESTRICT end, const double *KG_RESTRICT l, const double *KG_RESTRICT inv_d,
+    double *KG_RESTRICT b, double *const *out)
+{
+    const int width = (m + KG_SOLVE_PAD - 1) / KG_SOLVE_PAD * KG_SOLVE_PAD;   /* a target's */
+    int i, j, c;
+#if KG_SIMD_W > 1
+    kg_vd x[KG_SOLVE_MAX / KG_SIMD_W];   /* the rows, vector g of row i at i * g_n + g */
+    const int g_n = ld / KG_SIMD_W;
+    KG_SOLVE_UNROLL
+    for (i = 0; i < n; ++i) {
+        KG_SOLVE_UNROLL
+        for (c = 0; c < g_n; ++c) {
+            x[i * g_n + c] = kg_solve_load_(b + i * ld + c * KG_SIMD_W);
+        }
+    }
+    if (end) {                             /* L^T y = b: leaves first, left-looking */
+        for (j = n - 2; j >= 0; --j) {
+            kg_vd acc[KG_SOLVE_ROW_MAX];
+            KG_SOLVE_UNROLL
+            for (c = 0; c < g_n; ++c) {
+                acc[c] = x[j * g_n + c];
+            }
+            for (i = j + 1; i < end[j]; ++i) {
+                const double f = l[i * n + j];
+                KG_SOLVE_UNROLL
+                for (c = 0; c < g_n; ++c) {
+                    acc[c] -= f * x[i * g_n + c];
+                }
+            }
+            KG_SOLVE_UNROLL
+            for (c = 0; c < g_n; ++c) {
+                x[j * g_n + c] = acc[c];
+            }
+        }
+    } else {                               /* right-looking: into the ancestors */
+        for (i = n - 1; i > 0; --i) {
+            for (j = parent[i]; j >= 0; j = parent[j]) {
+                const double f = l[i * n + j];
+                KG_SOLVE_UNROLL
+                for (c = 0; c < g_n; ++c) {
+                    x[j * g_n + c] -= f * x[i * g_n + c];
+                }
+            }
+        }
+    }
+    for (i = 0; i < n; ++i) {              /* x = D^-1 y - L x's ancestors; row i out */
+        kg_vd acc[KG_SOLVE_ROW_MAX];
+        KG_SOLVE_UNROLL
+        for (c = 0; c < g_n; ++c) {
+            acc[c] = inv_d[i] * x[i * g_n + c];
+        }
+        for (j = parent[i]; j >= 0; j = parent[j]) {
+            const double f = l[i * n + j];
+            KG_SOLVE_UNROLL
+            for (c = 0; c < g_n; ++c) {
+                acc[c] -= f * x[j * g_n + c];
+            }
+        }
+        KG_SOLVE_UNROLL
+        for (c = 0; c < g_n; ++c) {
+            x[i * g_n + c] = acc[c];
+            if ((c * KG_SIMD_W) % width < m) {
+                kg_solve_store_(out[c * KG_SIMD_W / width] + i * m + (c * KG_SIMD_W) % width,
+                                scale * acc[c], m - (c * KG_SIMD_W) % width < KG_SIMD_W
+                                ? m - (c * KG_SIMD_W) % width : KG_SIMD_W);
+            }
+        }
+    }
+#else   /* the scalar fallback */
+    (void) end;
+    for (i = n - 1; i > 0; --i) {
+        for (j = parent[i]; j >= 0; j = parent[j]) {
+            for (c = 0; c < ld; ++c) {
+                b[j * ld + c] -= l[i * n + j] * b[i * ld + c];
+            }
+        }
+    }
+    for (i = 0; i < n; ++i) {
+        for (c = 0; c < ld; ++c) {
+            double v = inv_d[i] * b[i * ld + c];
+            for (j = parent[i]; j >= 0; j = parent[j]) {
+                v -= l[i * n + j] * b[j * ld + c];
             }
             b[i * ld + c] = v;
             if (c % width < m) {

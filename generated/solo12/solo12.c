@@ -17,6 +17,8 @@
 #include "solo12.h"
 #include "kg_sincos.h"
 #include "kg_tanh.h"
+#define KG_SOLVE_MAX 1296
+#include "kg_solve.h"
 
 /* solo12_contact_dynamics_derivatives in 46 pieces (codegen/emit/backends/c/chunks.py). */
 struct kg_solo12_contact_dynamics_derivatives_ws {

@@ -364,7 +364,7 @@ void solo12_inverse_dynamics_derivatives(const double *KG_RESTRICT q, const doub
  *   dqdd_dq[324]: dqdd_dq, shape 18x18 (dqdd_i/dq_j)
  *   dqdd_dqd[324]: dqdd_dqd, shape 18x18 (dqdd_i/dqd_j)
  *   dqdd_dtau[324]: dqdd_dtau, shape 18x18 (dqdd_i/dtau_j = (M^-1)_ij)
- * Operations: 31765. */
+ * Operations: 33976. */
 void solo12_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau);
 
 /* Derivatives of contact_dynamics: dqdd/dq (along q's tangent, as integrate), dqdd/dqd, dqdd/dtau, dlam/dq, dlam/dqd, dlam/dtau; from the KKT system's derivative with the solution's factors (Pinocchio's computeConstraintDynamicsDerivatives, LOCAL). Contacts: FL_FOOT (point), FR_FOOT (point), HL_FOOT (point), HR_FOOT (point).

@@ -641,12 +641,12 @@ void solo12_casadi_inverse_dynamics_derivatives(const double *KG_RESTRICT q, con
  *   dqdd_dq[324]: dqdd_dq, shape 18x18
  *   dqdd_dqd[324]: dqdd_dqd, shape 18x18
  *   dqdd_dtau[324]: dqdd_dtau, shape 18x18
- * CasADi: solo12_casadi_forward_dynamics_derivatives_impl, 23211 operations (24369 instructions). */
+ * CasADi: solo12_casadi_forward_dynamics_derivatives_impl, 23796 operations (24954 instructions). */
 void solo12_casadi_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[3] = {dqdd_dq, dqdd_dqd, dqdd_dtau};
-    casadi_real w[1078];
+    casadi_real w[1077];
     (void) solo12_casadi_forward_dynamics_derivatives_impl(arg, res, 0, w, 0);
 }
 

@@ -14,7 +14,7 @@ vectors of 8 as soon as they are known (:func:`_early`).
 from __future__ import annotations
 
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import sympy as sp
 
@@ -177,16 +177,18 @@ def _solve_lines(program: Program, solve: Solve, targets, value, name: str):
     """A :class:`Solve` epilogue (``kg_solve.h``): (declarations, stores, tail). The
     stores (each with the expression it writes) put the factors and B into local arrays,
     each target's columns from a multiple of ``KG_SOLVE_PAD`` (8) on and the padding
-    zero, B by vectors of 8 (``KG_SOLVE_ROW8``); the tail is ``kg_ldlt_solve``, which
-    writes the targets, scaled. Targets of one shape (n × m)."""
+    zero, B by vectors of 8 (``KG_SOLVE_ROW8``); the tail is ``kg_ldlt_solve`` (a chain)
+    or ``kg_ltdl_solve`` (a tree: with the parent array, and L's entries stored at the
+    ancestors only), which writes the targets, scaled. Targets of one shape (n × m)."""
     n, m, span = _layout(program, solve)
     starts = [k * span for k in range(len(solve.targets))]
     ld = span * len(solve.targets)
-    lower = iter(solve.lower)
+    packed = iter(solve.lower)
+    lower = {(i, k): next(packed) for i in range(n) for k in range(i)}
     declarations = (f"double {name}_l[{n * n}], {name}_d[{n}];",
                     f"KG_SOLVE_ALIGNED double {name}_b[{n * ld}];")
-    stores = [(e, f"{name}_l[{i * n + k}] = {value(e)};")
-              for i in range(n) for k in range(i) for e in [next(lower)]]
+    stores = [(lower[i, k], f"{name}_l[{i * n + k}] = {value(lower[i, k])};")
+              for i in range(n) for k in sorted(solve.ancestors(i))]
     stores += [(e, f"{name}_d[{i}] = {value(e)};") for i, e in enumerate(solve.inv_d)]
     for i in range(n):   # the padding too
         row: list[sp.Expr] = [sp.S.Zero] * ld
@@ -197,10 +199,39 @@ def _solve_lines(program: Program, solve: Solve, targets, value, name: str):
             stores.append((sp.Add(*group, evaluate=False), f"KG_SOLVE_ROW8({name}_b + "
                            f"{i * ld + j}, {', '.join(value(e) for e in group)});"))
     outs = ", ".join(targets[t] for t in solve.targets)
-    tail = (f"{{ double *const {name}_out[{len(solve.targets)}] = {{{outs}}};",
-            f"  kg_ldlt_solve({n}, {m}, {ld}, {float(solve.scale)!r}, {name}_l, {name}_d, "
-            f"{name}_b, {name}_out); }}")
+    arguments = f"{n}, {m}, {ld}, {float(solve.scale)!r}, "
+    if solve.parents is None:
+        call = f"kg_ldlt_solve({arguments}{name}_l, {name}_d, {name}_b, {name}_out);"
+        tree = ()
+    else:
+        ends = subtree_ends(solve.parents)
+        end = f"{name}_end" if ends is not None else "NULL"
+        call = (f"kg_ltdl_solve({arguments}{name}_parent, {end}, {name}_l, {name}_d, "
+                f"{name}_b, {name}_out);")
+        tree = (f"  static const int {name}_parent[{n}] = "
+                f"{{{', '.join(map(str, solve.parents))}}};",)
+        if ends is not None:
+            tree += (f"  static const int {name}_end[{n}] = {{{', '.join(map(str, ends))}}};",)
+    tail = (f"{{ double *const {name}_out[{len(solve.targets)}] = {{{outs}}};", *tree,
+            f"  {call} }}")
     return declarations, stores, tail
+
+
+def subtree_ends(parents: Sequence[int]) -> list[int] | None:
+    """One past the last row of each row's subtree, when every subtree is a contiguous
+    range of rows (a depth-first order); else None."""
+    n = len(parents)
+    ends = list(range(1, n + 1))
+    for i in reversed(range(n)):   # children after parents: a subtree's end is its max
+        if parents[i] >= 0:
+            ends[parents[i]] = max(ends[parents[i]], ends[i])
+    size = [1] * n
+    for i in reversed(range(n)):
+        if parents[i] >= 0:
+            size[parents[i]] += size[i]
+    if any(ends[i] - i != size[i] for i in range(n)):
+        return None
+    return ends
 
 
 _DEFINES = re.compile(r"^const double (\w+) =|^kg_sincos\(.*, &(\w+), &(\w+)\);$")

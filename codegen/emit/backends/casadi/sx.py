@@ -191,22 +191,17 @@ def program_sx(program: Program) -> tuple[list[casadi.SX], casadi.SX]:
 
 def _solve_sx(program: Program, solve: Solve, outputs: list, memo) -> None:
     """``outputs``' targets of ``solve`` (holding B, flat row-major) replaced by
-    ``scale · (L D Lᵀ)⁻¹ B``: L y = B, z = D⁻¹ y, Lᵀ x = z on rows of SX."""
+    ``scale · M⁻¹ B``: :meth:`Solve.steps` on rows of SX."""
     n = len(solve.inv_d)
     widths = [program.outputs[t][0].size // n for t in solve.targets]
     b = casadi.horzcat(*(casadi.reshape(outputs[t], w, n).T
                          for t, w in zip(solve.targets, widths, strict=True)))
-    lower = iter(solve.lower)
-    factor = {(i, k): sympy_to_sx(sp.sympify(next(lower)), memo)
-              for i in range(n) for k in range(i)}
+    for e in solve.exprs:   # converted in one order (the SX graph's), then looked up
+        sympy_to_sx(sp.sympify(e), memo)
     rows = [b[i, :] for i in range(n)]
-    for i in range(n):
-        for k in range(i):
-            rows[i] = rows[i] - factor[i, k] * rows[k]
-    for i in reversed(range(n)):
-        rows[i] = sympy_to_sx(sp.sympify(solve.inv_d[i]), memo) * rows[i]
-        for k in range(i + 1, n):
-            rows[i] = rows[i] - factor[k, i] * rows[k]
+    for i, k, f in solve.steps():
+        factor = sympy_to_sx(sp.sympify(f), memo)
+        rows[i] = factor * rows[i] if k is None else rows[i] - factor * rows[k]
     x = solve.scale * casadi.vertcat(*rows)
     start = 0
     for t, w in zip(solve.targets, widths, strict=True):

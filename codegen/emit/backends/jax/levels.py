@@ -180,26 +180,18 @@ def _solve(program: Program, solve, value, graph: _Graph, names: dict[str, int],
     """The nodes of ``solve``'s row sweeps (those of
     :func:`codegen.emit.array_programs.functional_solve`), written into ``outputs``."""
     n = len(solve.inv_d)
-    lower = iter(solve.lower)
-    factor = {(i, k): _parse(value(next(lower)), graph, names)
-              for i in range(n) for k in range(i)}
-    inv_d = [_parse(value(e), graph, names) for e in solve.inv_d]
     widths = [program.outputs[t][0].size // n for t in solve.targets]
     rows = [[outputs[t][i * w + c] for t, w in zip(solve.targets, widths, strict=True)
              for c in range(w)] for i in range(n)]
     mul, sub = "lambda a, b: a * b", "lambda a, b: a - b"
-
-    def axpy(i: int, f: int, k: int) -> None:
-        rows[i] = [graph.node(sub, (r, graph.node(mul, (f, s)))) for r, s in
-                   zip(rows[i], rows[k], strict=True)]
-
-    for i in range(n):
-        for k in range(i):
-            axpy(i, factor[i, k], k)
-    for i in reversed(range(n)):
-        rows[i] = [graph.node(mul, (r, inv_d[i])) for r in rows[i]]
-        for k in range(i + 1, n):
-            axpy(i, factor[k, i], k)
+    parsed = {text: _parse(text, graph, names) for text in map(value, solve.exprs)}
+    for i, k, f in solve.steps():
+        factor = parsed[value(f)]
+        if k is None:
+            rows[i] = [graph.node(mul, (r, factor)) for r in rows[i]]
+        else:
+            rows[i] = [graph.node(sub, (r, graph.node(mul, (factor, s)))) for r, s in
+                       zip(rows[i], rows[k], strict=True)]
     start = 0
     for t, w in zip(solve.targets, widths, strict=True):
         entries = [rows[i][start + c] for i in range(n) for c in range(w)]

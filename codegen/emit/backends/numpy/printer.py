@@ -39,22 +39,17 @@ def py_function(signature: Function, program: Program) -> Printed:
 
 def _solve_lines(program: Program, solve: Solve, value) -> tuple[str, ...]:
     """A :class:`Solve` epilogue: B (the targets, side by side) swept row by row on the
-    batch, L y = B, z = D⁻¹ y, Lᵀ x = z, then each target ``scale · x``'s columns."""
+    batch (:meth:`Solve.steps`), then each target ``scale · x``'s columns."""
     n = len(solve.inv_d)
-    lower = iter(solve.lower)
-    factor = {(i, k): value(next(lower)) for i in range(n) for k in range(i)}
 
-    def column(expr: str) -> str:
-        return f"numpy.asarray({expr})[..., None]"
+    def column(expr) -> str:
+        return f"numpy.asarray({value(expr)})[..., None]"
 
     lines = [f"_kg_b = numpy.concatenate(({''.join(f'out[{t}], ' for t in solve.targets)}),"
              " axis=-1)"]
-    lines += [f"_kg_b[..., {i}, :] -= {column(factor[i, k])} * _kg_b[..., {k}, :]"
-              for i in range(n) for k in range(i)]
-    for i in reversed(range(n)):
-        lines.append(f"_kg_b[..., {i}, :] *= {column(value(solve.inv_d[i]))}")
-        lines += [f"_kg_b[..., {i}, :] -= {column(factor[k, i])} * _kg_b[..., {k}, :]"
-                  for k in range(i + 1, n)]
+    lines += [f"_kg_b[..., {i}, :] *= {column(f)}" if k is None
+              else f"_kg_b[..., {i}, :] -= {column(f)} * _kg_b[..., {k}, :]"
+              for i, k, f in solve.steps()]
     start = 0
     for t in solve.targets:
         width = program.outputs[t][0].size // n
