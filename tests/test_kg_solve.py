@@ -7,9 +7,10 @@ the header also compiles as C++11. Padding lanes are filled with 1000: the
 targets must not see them and nothing outside the targets may be written.
 
 The tree's kernel ``kg_ltdl_solve``, X_t = scale · (Lᵀ D L)⁻¹ B_t with L's entries at
-the ancestors only (the others NaN: not read), on a depth-first tree (solo12's parent
-array, its subtrees' ends given: the left-looking sweep), a small one, and one whose
-subtrees are not contiguous (no ends: the right-looking sweep), in every variant.
+the ancestors only (the others NaN: not read) and the targets side by side in B, on a
+depth-first tree (solo12's parent array, its subtrees' ends given: the left-looking
+sweep), a small one, and one whose subtrees are not contiguous (no ends: the
+right-looking sweep), in every variant.
 """
 
 from __future__ import annotations
@@ -42,13 +43,18 @@ def _ld(m: int, targets: int) -> int:
     return -(-m // PAD) * PAD * targets
 
 
+def _packed(m: int, targets: int) -> int:
+    """A tree's row stride: the targets side by side, then the padding."""
+    return -(-m * targets // PAD) * PAD
+
+
 def _cases(variant: str) -> list[tuple[int, int, int]]:
     return [c for c in CASES if variant in ("native", "scalar") or c in NARROW]
 
 
 def _source(cases=CASES) -> str:
     size = max([n * _ld(m, t) for n, m, t in cases]
-               + [len(p) * _ld(m, t) for _, p, _, m, t in TREES])
+               + [len(p) * _packed(m, t) for _, p, _, m, t in TREES])
     lines = [f"#define KG_SOLVE_MAX {size}", '#include "kg_solve.h"']
     for n, m, t in cases:
         outs = ", ".join(f"o[{k}]" for k in range(t))
@@ -65,7 +71,7 @@ def _source(cases=CASES) -> str:
         lines.append(
             f"void tree_{name}(const double *l, const double *d, double *b, "
             f"double *const *o) {{ double *const out[{t}] = {{{outs}}}; {arrays} "
-            f"kg_ltdl_solve({n}, {m}, {_ld(m, t)}, -1.0, parent, "
+            f"kg_ltdl_solve({n}, {m}, {_packed(m, t)}, -1.0, {t}, parent, "
             f"{'end' if ends is not None else 'NULL'}, l, d, b, out); }}")
     lines.append("void row8(double *p, const double *a) { KG_SOLVE_ROW8(p, a[0], a[1], a[2], "
                  "a[3], a[4], a[5], a[6], a[7]); }")
@@ -145,10 +151,9 @@ def test_tree_solve_matches_numpy(library, tree):
             unit[i, j] = l_arg[i, j] = rng.uniform(-1, 1)
     d = rng.uniform(0.5, 2.0, n)
     rhs = [rng.uniform(-1, 1, (n, m)) for _ in range(t)]
-    span = _ld(m, 1)
-    b = np.full((n, span * t), 1e3)
+    b = np.full((n, _packed(m, t)), 1e3)
     for k, r in enumerate(rhs):
-        b[:, k * span:k * span + m] = r
+        b[:, k * m:(k + 1) * m] = r
     outs = [np.full(n * m + 4, 7.0) for _ in range(t)]
     pointers = (ctypes.POINTER(ctypes.c_double) * t)(*(_pointer(o) for o in outs))
     getattr(library, f"tree_{name}")(_pointer(l_arg), _pointer(1 / d), _pointer(b), pointers)

@@ -26,9 +26,10 @@ forward dynamics' LDLᵀ factors and B = [∂τ/∂q | ∂τ/∂q̇ | −I], and
 :class:`~codegen.emit.program.Solve` epilogue gives all three, −(L D Lᵀ)⁻¹ B, swept on
 SIMD lanes in C (``kg_solve.h``: panda's 3n right-hand sides are 3 vectors of 8 per row;
 2026-12-15 about 10 % faster than 2n scalar solves and a scalar M⁻¹, see
-docs/derivatives.md). On a branching tree the three are solved in the straight line
-instead, column by column with the LTDL factors (each sweep along the tree's paths,
-Σ depth multiply-adds, fewer than the dense epilogue's n(n − 1)/2). Not generated, to
+docs/derivatives.md). On a branching tree the epilogue has the LTDL factors and the
+parent array (``kg_ltdl_solve``: each sweep along the tree's paths, Σ depth
+multiply-adds a vector of columns instead of n(n − 1)/2; solo12's function 0.59× the
+time of the same solves in the straight line, 2026-12-25). Not generated, to
 keep the package small (they are compositions of these): the linearization
 A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]], B = [[0], ∂q̈/∂τ] (the same operations as
 forward_dynamics_derivatives), an RK4 step and its Jacobian (60767 operations for panda

@@ -24823,7 +24823,7 @@ static KG_PIECE void kg_allegro_hand_forward_dynamics_derivatives_3(const double
     { double *const kg_0_out[3] = {dqdd_dq, dqdd_dqd, dqdd_dtau};
       static const int kg_0_parent[16] = {-1, 0, 1, 2, -1, 4, 5, 6, -1, 8, 9, 10, -1, 12, 13, 14};
       static const int kg_0_end[16] = {4, 4, 4, 4, 8, 8, 8, 8, 12, 12, 12, 12, 16, 16, 16, 16};
-      kg_ltdl_solve(16, 16, 48, -1.0, kg_0_parent, kg_0_end, kg_0_l, kg_0_d, kg_0_b, kg_0_out); }
+      kg_ltdl_solve(16, 16, 48, -1.0, 3, kg_0_parent, kg_0_end, kg_0_l, kg_0_d, kg_0_b, kg_0_out); }
 }
 
 void allegro_hand_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau)

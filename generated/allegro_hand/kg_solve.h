@@ -24,11 +24,12 @@
  *   every target is stored as soon as x_i is known (a masked vector store at a row's
  *   end). The call sites pass n, m and ld as constants, so the loops unroll.
  *
- *   kg_ltdl_solve(n, m, ld, scale, parent, end, l, inv_d, b, out)
+ *   kg_ltdl_solve(n, m, ld, scale, targets, parent, end, l, inv_d, b, out)
  *       the same for a kinematic tree, M = L^T D L (L_ij != 0 only for j an ancestor of
  *       i, parent[i] < i the parent of row i, -1 the base; end[j] one past j's last
  *       descendant, or NULL): the sweeps along the tree's paths, leaves first then
- *       from the base.
+ *       from the base; b's targets follow each other (target t's columns from t * m
+ *       on, ld >= targets * m), so that fewer vectors hold them.
  *
  *   KG_SOLVE_ROW8(p, a0, ..., a7) writes 8 entries of b as whole vectors.
  * Results agree with the scalar sweeps up to the compiler's multiply-add contraction.
@@ -97,7 +98,7 @@
    ~100 ns slower (2026-12-15). */
 #if defined(__GNUC__) || defined(__clang__)
 #define KG_SOLVE_NOINLINE __attribute__((noinline))
-#define KG_SOLVE_UNUSED __attribute__((unused))   /* a chain's package has no tree call */
+#define KG_SOLVE_UNUSED __attribute__((unused))   /* a package calls one of the two */
 #else
 #define KG_SOLVE_NOINLINE
 #define KG_SOLVE_UNUSED
@@ -133,12 +134,34 @@ static inline void kg_solve_store_(double *out, kg_vd v, int left)
     }
 #endif
 }
+
+/* Lanes first .. first + count - 1 of v to out[0 .. count - 1] (a tree's packed targets:
+   a vector may end one target and start the next). */
+static inline void kg_solve_store_from_(double *out, kg_vd v, int first, int count)
+{
+    if (first == 0) {
+        kg_solve_store_(out, v, count);
+        return;
+    }
+#if KG_SIMD_W == 8 && defined(__AVX512F__)
+    kg_solve_store_(out, (kg_vd)_mm512_maskz_compress_pd((__mmask8)(0xffu << first),
+                                                         (__m512d)v), count);
+#else
+    {
+        double lanes[KG_SIMD_W];
+        int k;
+        memcpy(lanes, &v, sizeof v);
+        for (k = 0; k < count; ++k) {
+            out[k] = lanes[first + k];
+        }
+    }
+#endif
+}
 #endif
 
-KG_SOLVE_NOINLINE static void kg_ldlt_solve(int n, int m, int ld, double scale,
-                                            const double *KG_RESTRICT l,
-                                            const double *KG_RESTRICT inv_d,
-                                            double *KG_RESTRICT b, double *const *out)
+KG_SOLVE_NOINLINE KG_SOLVE_UNUSED static void kg_ldlt_solve(
+    int n, int m, int ld, double scale, const double *KG_RESTRICT l,
+    const double *KG_RESTRICT inv_d, double *KG_RESTRICT b, double *const *out)
 {
     const int width = (m + KG_SOLVE_PAD - 1) / KG_SOLVE_PAD * KG_SOLVE_PAD;   /* a target's */
     int i, k, c;
@@ -215,11 +238,11 @@ KG_SOLVE_NOINLINE static void kg_ldlt_solve(int n, int m, int ld, double scale,
    row i of every target stored as soon as x_i is known. Without end, the first sweep
    is right-looking (y_i, once known, updates its ancestors in memory). */
 KG_SOLVE_NOINLINE KG_SOLVE_UNUSED static void kg_ltdl_solve(
-    int n, int m, int ld, double scale, const int *KG_RESTRICT parent,
+    int n, int m, int ld, double scale, int targets, const int *KG_RESTRICT parent,
     const int *KG_RESTRICT end, const double *KG_RESTRICT l, const double *KG_RESTRICT inv_d,
     double *KG_RESTRICT b, double *const *out)
 {
-    const int width = (m + KG_SOLVE_PAD - 1) / KG_SOLVE_PAD * KG_SOLVE_PAD;   /* a target's */
+    const int columns = m * targets;
     int i, j, c;
 #if KG_SIMD_W > 1
     kg_vd x[KG_SOLVE_MAX / KG_SIMD_W];   /* the rows, vector g of row i at i * g_n + g */
@@ -234,53 +257,64 @@ KG_SOLVE_NOINLINE KG_SOLVE_UNUSED static void kg_ltdl_solve(
     if (end) {                             /* L^T y = b: leaves first, left-looking */
         for (j = n - 2; j >= 0; --j) {
             kg_vd acc[KG_SOLVE_ROW_MAX];
+            kg_vd *const row = x + j * g_n;
+            const kg_vd *from = row + g_n;
+            const double *f = l + (j + 1) * n + j;
             KG_SOLVE_UNROLL
             for (c = 0; c < g_n; ++c) {
-                acc[c] = x[j * g_n + c];
+                acc[c] = row[c];
             }
-            for (i = j + 1; i < end[j]; ++i) {
-                const double f = l[i * n + j];
+            for (i = j + 1; i < end[j]; ++i, from += g_n, f += n) {
                 KG_SOLVE_UNROLL
                 for (c = 0; c < g_n; ++c) {
-                    acc[c] -= f * x[i * g_n + c];
+                    acc[c] -= *f * from[c];
                 }
             }
             KG_SOLVE_UNROLL
             for (c = 0; c < g_n; ++c) {
-                x[j * g_n + c] = acc[c];
+                row[c] = acc[c];
             }
         }
     } else {                               /* right-looking: into the ancestors */
         for (i = n - 1; i > 0; --i) {
+            const kg_vd *const from = x + i * g_n;
             for (j = parent[i]; j >= 0; j = parent[j]) {
+                kg_vd *const row = x + j * g_n;
                 const double f = l[i * n + j];
                 KG_SOLVE_UNROLL
                 for (c = 0; c < g_n; ++c) {
-                    x[j * g_n + c] -= f * x[i * g_n + c];
+                    row[c] -= f * from[c];
                 }
             }
         }
     }
     for (i = 0; i < n; ++i) {              /* x = D^-1 y - L x's ancestors; row i out */
         kg_vd acc[KG_SOLVE_ROW_MAX];
+        kg_vd *const row = x + i * g_n;
+        const double *const f = l + i * n;
         KG_SOLVE_UNROLL
         for (c = 0; c < g_n; ++c) {
-            acc[c] = inv_d[i] * x[i * g_n + c];
+            acc[c] = inv_d[i] * row[c];
         }
         for (j = parent[i]; j >= 0; j = parent[j]) {
-            const double f = l[i * n + j];
+            const kg_vd *const from = x + j * g_n;
             KG_SOLVE_UNROLL
             for (c = 0; c < g_n; ++c) {
-                acc[c] -= f * x[j * g_n + c];
+                acc[c] -= f[j] * from[c];
             }
         }
         KG_SOLVE_UNROLL
         for (c = 0; c < g_n; ++c) {
-            x[i * g_n + c] = acc[c];
-            if ((c * KG_SIMD_W) % width < m) {
-                kg_solve_store_(out[c * KG_SIMD_W / width] + i * m + (c * KG_SIMD_W) % width,
-                                scale * acc[c], m - (c * KG_SIMD_W) % width < KG_SIMD_W
-                                ? m - (c * KG_SIMD_W) % width : KG_SIMD_W);
+            int col = c * KG_SIMD_W;
+            const int stop = col + KG_SIMD_W < columns ? col + KG_SIMD_W : columns;
+            const kg_vd v = scale * acc[c];
+            row[c] = acc[c];
+            while (col < stop) {               /* the targets' pieces of this vector */
+                const int t = col / m;
+                const int hi = (t + 1) * m < stop ? (t + 1) * m : stop;
+                kg_solve_store_from_(out[t] + i * m + col - t * m, v, col - c * KG_SIMD_W,
+                                     hi - col);
+                col = hi;
             }
         }
     }
@@ -300,8 +334,8 @@ KG_SOLVE_NOINLINE KG_SOLVE_UNUSED static void kg_ltdl_solve(
                 v -= l[i * n + j] * b[j * ld + c];
             }
             b[i * ld + c] = v;
-            if (c % width < m) {
-                out[c / width][i * m + c % width] = scale * v;
+            if (c < columns) {
+                out[c / m][i * m + c % m] = scale * v;
             }
         }
     }

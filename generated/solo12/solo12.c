@@ -17,7 +17,7 @@
 #include "solo12.h"
 #include "kg_sincos.h"
 #include "kg_tanh.h"
-#define KG_SOLVE_MAX 1296
+#define KG_SOLVE_MAX 1008
 #include "kg_solve.h"
 
 /* solo12_contact_dynamics_derivatives in 46 pieces (codegen/emit/backends/c/chunks.py). */

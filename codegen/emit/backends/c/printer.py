@@ -153,14 +153,18 @@ def zero_runs(target: str, exprs, value: Callable[[sp.Expr], str]) -> list[str]:
     return lines
 
 
-def _layout(program: Program, solve: Solve) -> tuple[int, int, int]:
-    """(n, m, span) of ``solve``'s B in ``kg_solve.h``: n rows, each target's m columns
-    from a multiple of ``span`` (m rounded up to ``PAD``) on; targets of one shape."""
+def _layout(program: Program, solve: Solve) -> tuple[int, int, list[int], int]:
+    """(n, m, starts, ld) of ``solve``'s B in ``kg_solve.h``: n rows ld apart (a multiple
+    of ``PAD``), target t's m columns from ``starts[t]`` on; targets of one shape. A
+    chain's targets each start at a multiple of ``PAD`` (m rounded up), a tree's follow
+    each other (one vector may hold the end of one and the start of the next)."""
     n = len(solve.inv_d)
     m = program.outputs[solve.targets[0]][0].size // n
     if any(program.outputs[t][0].size != n * m for t in solve.targets):
         raise ValueError(f"{program.name}: the targets of a solve must have one shape")
-    return n, m, -(-m // PAD) * PAD
+    count = len(solve.targets)
+    span = m if solve.parents is not None else -(-m // PAD) * PAD
+    return n, m, [k * span for k in range(count)], -(-span * count // PAD) * PAD
 
 
 def solve_size(program: Program) -> int:
@@ -168,21 +172,19 @@ def solve_size(program: Program) -> int:
     solves; 0 without."""
     sizes = [0]
     for solve in program.solves:
-        n, _, span = _layout(program, solve)
-        sizes.append(n * span * len(solve.targets))
+        n, _, _, ld = _layout(program, solve)
+        sizes.append(n * ld)
     return max(sizes)
 
 
 def _solve_lines(program: Program, solve: Solve, targets, value, name: str):
     """A :class:`Solve` epilogue (``kg_solve.h``): (declarations, stores, tail). The
-    stores (each with the expression it writes) put the factors and B into local arrays,
-    each target's columns from a multiple of ``KG_SOLVE_PAD`` (8) on and the padding
-    zero, B by vectors of 8 (``KG_SOLVE_ROW8``); the tail is ``kg_ldlt_solve`` (a chain)
-    or ``kg_ltdl_solve`` (a tree: with the parent array, and L's entries stored at the
-    ancestors only), which writes the targets, scaled. Targets of one shape (n × m)."""
-    n, m, span = _layout(program, solve)
-    starts = [k * span for k in range(len(solve.targets))]
-    ld = span * len(solve.targets)
+    stores (each with the expression it writes) put the factors and B into local arrays
+    (:func:`_layout`, the padding zero), B by vectors of 8 (``KG_SOLVE_ROW8``); the tail
+    is ``kg_ldlt_solve`` (a chain) or ``kg_ltdl_solve`` (a tree: with the parent array,
+    and L's entries stored at the ancestors only), which writes the targets, scaled.
+    Targets of one shape (n × m)."""
+    n, m, starts, ld = _layout(program, solve)
     packed = iter(solve.lower)
     lower = {(i, k): next(packed) for i in range(n) for k in range(i)}
     declarations = (f"double {name}_l[{n * n}], {name}_d[{n}];",
@@ -196,6 +198,13 @@ def _solve_lines(program: Program, solve: Solve, targets, value, name: str):
             row[start:start + m] = program.outputs[t][1][i * m:(i + 1) * m]
         for j in range(0, ld, PAD):   # vectors of 8 (KG_SOLVE_ROW8)
             group = row[j:j + PAD]
+            owners = {t for k in range(j, j + PAD) for t, start in enumerate(starts)
+                      if start <= k < start + m}
+            if len(owners) > 1:
+                # two targets' entries (a tree's): each entry as soon as it is known
+                stores += [(e, f"{name}_b[{i * ld + j + k}] = {value(e)};")
+                           for k, e in enumerate(group)]
+                continue
             stores.append((sp.Add(*group, evaluate=False), f"KG_SOLVE_ROW8({name}_b + "
                            f"{i * ld + j}, {', '.join(value(e) for e in group)});"))
     outs = ", ".join(targets[t] for t in solve.targets)
@@ -206,8 +215,8 @@ def _solve_lines(program: Program, solve: Solve, targets, value, name: str):
     else:
         ends = subtree_ends(solve.parents)
         end = f"{name}_end" if ends is not None else "NULL"
-        call = (f"kg_ltdl_solve({arguments}{name}_parent, {end}, {name}_l, {name}_d, "
-                f"{name}_b, {name}_out);")
+        call = (f"kg_ltdl_solve({arguments}{len(solve.targets)}, {name}_parent, {end}, "
+                f"{name}_l, {name}_d, {name}_b, {name}_out);")
         tree = (f"  static const int {name}_parent[{n}] = "
                 f"{{{', '.join(map(str, solve.parents))}}};",)
         if ends is not None:
