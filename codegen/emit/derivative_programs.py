@@ -29,7 +29,8 @@ SIMD lanes in C (``kg_solve.h``: panda's 3n right-hand sides are 3 vectors of 8 
 docs/derivatives.md). On a branching tree the epilogue has the LTDL factors and the
 parent array (``kg_ltdl_solve``: each sweep along the tree's paths, Σ depth
 multiply-adds a vector of columns instead of n(n − 1)/2; solo12's function 0.59× the
-time of the same solves in the straight line, 2026-12-25). Not generated, to
+time of the same solves in the straight line, 2026-12-25); a shallow tree
+(:data:`EPILOGUE_DEPTH`) solves the columns in the straight line. Not generated, to
 keep the package small (they are compositions of these): the linearization
 A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]], B = [[0], ∂q̈/∂τ] (the same operations as
 forward_dynamics_derivatives), an RK4 step and its Jacobian (60767 operations for panda
@@ -82,6 +83,13 @@ FORWARD_DYNAMICS_DERIVATIVES = FunctionSpec(
                         "data, s.q[k], s.qd[k], s.tau[k])", "data.ddq_dq"),
     terms=JOINT_TERMS, differentiates=("forward_dynamics", ("q", "qd", "tau")))
 
+#: A tree whose rows have at least this many ancestors on average gets ∂q̈'s solve as the
+#: vector epilogue; a shallower one in the straight line, where the zeros of the columns
+#: (a finger's joint touches its finger only) leave less work than the epilogue's vectors.
+#: 2026-12-25, AMD EPYC (Zen 5), the epilogue / the straight line: allegro_hand (1.5
+#: ancestors a row) 1.06, baxter (2.8) 0.94, solo12 (5.5, a floating base) 0.59.
+EPILOGUE_DEPTH = 2.5
+
 #: Up to this many joints both routes for ∂τ are built and the one with fewer
 #: operations kept (beyond it the recursion is 35-45 % lower: puma560, panda, general7).
 REVERSE_UP_TO = 4
@@ -110,6 +118,10 @@ class ForwardDerivatives:
         [∂q̈/∂q | ∂q̈/∂q̇ | ∂q̈/∂τ] = −M⁻¹ B is the program's :class:`Solve` epilogue (the
         3n right-hand sides swept on SIMD lanes in C along the tree's paths; no scalar
         M⁻¹).
+    solved
+        On a tree of fewer than :data:`EPILOGUE_DEPTH` ancestors a row on average: −M⁻¹ B
+        (n lists of 3n) solved in the straight line instead, where the columns' zeros
+        make it cheaper; else None.
     """
 
     def __init__(self, model: DynamicsModel, tau: Sequence[sp.Symbol], rows, adjoints: Defs,
@@ -127,7 +139,19 @@ class ForwardDerivatives:
         self.minus_identity = [[-sp.S.One if i == j else sp.S.Zero for j in range(n)]
                                for i in range(n)]
         self.lower, self.inv_d = factors.below_diagonal, factors.inv_d
-        self.parents = factors.parents if isinstance(factors, TreeFactors) else None
+        self.parents = self.solved = None
+        if not isinstance(factors, TreeFactors):
+            return
+        depth = sum(len(factors.ancestors(i)) for i in range(n)) / n
+        if depth >= EPILOGUE_DEPTH:
+            self.parents = factors.parents
+            return
+        sweeps = Definitions(prefix=f"{prefix}s")   # a shallow tree: in the straight line
+        blocks = (self.rhs_q, self.rhs_qd, self.minus_identity)
+        columns = [solve(factors, [-block[i][c] for i in range(n)], sweeps)
+                   for block in blocks for c in range(n)]
+        self.definitions += sweeps.definitions
+        self.solved = [[columns[c][i] for c in range(3 * n)] for i in range(n)]
 
 
 def derivative_programs(model: DynamicsModel) -> list[Program]:
@@ -169,6 +193,12 @@ def derivative_programs(model: DynamicsModel) -> list[Program]:
         fd = ForwardDerivatives(model, tau, rows, extra, bias)
         doc = (f"dqdd/dq, dqdd/dqd, dqdd/dtau = M^-1 of qdd = M(q)^-1 (tau - h(q, qd)){terms}: "
                "-M^-1 dtau/dx at qdd, ")
+        if fd.solved is not None:
+            return build_outputs(
+                forward_spec.name, doc + "L^T D L (the tree's).", inputs.of(forward_spec),
+                fd.definitions,
+                [(forward_spec.output(k, n=n), _square(fd.solved, slice(k * n, (k + 1) * n)))
+                 for k in range(3)])
         form = "L^T D L (the tree's)." if fd.parents is not None else "LDL^T."
         return build_outputs(
             forward_spec.name, doc + form,

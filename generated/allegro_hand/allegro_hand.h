@@ -351,7 +351,7 @@ void allegro_hand_inverse_dynamics_derivatives(const double *KG_RESTRICT q, cons
  *   dqdd_dq[256]: dqdd_dq, shape 16x16 (dqdd_i/dq_j)
  *   dqdd_dqd[256]: dqdd_dqd, shape 16x16 (dqdd_i/dqd_j)
  *   dqdd_dtau[256]: dqdd_dtau, shape 16x16 (dqdd_i/dtau_j = (M^-1)_ij)
- * Operations: 11925. */
+ * Operations: 7359. */
 void allegro_hand_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau);
 
 /* A = [[0, I], [dqdd/dq, dqdd/dqd]] (2n x 2n) and B = [[0], [dqdd/dtau]] (2n x n),

@@ -598,11 +598,11 @@ void allegro_hand_casadi_inverse_dynamics_derivatives(const double *KG_RESTRICT 
  *   dqdd_dq[256]: dqdd_dq, shape 16x16
  *   dqdd_dqd[256]: dqdd_dqd, shape 16x16
  *   dqdd_dtau[256]: dqdd_dtau, shape 16x16
- * CasADi: allegro_hand_casadi_forward_dynamics_derivatives_impl, 6203 operations (7285 instructions). */
+ * CasADi: allegro_hand_casadi_forward_dynamics_derivatives_impl, 6049 operations (7131 instructions). */
 void allegro_hand_casadi_forward_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[3] = {dqdd_dq, dqdd_dqd, dqdd_dtau};
-    casadi_real w[311];
+    casadi_real w[312];
     (void) allegro_hand_casadi_forward_dynamics_derivatives_impl(arg, res, 0, w, 0);
 }
