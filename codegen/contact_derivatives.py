@@ -41,6 +41,7 @@ import sympy as sp
 
 from codegen.contacts import ContactKinematics, ContactSolver
 from codegen.derivatives import forward_tangents
+from codegen.emit.program import RowSolve, Solve
 from codegen.floating_derivatives import inverse_dynamics_rows, tangent_seeds
 from codegen.ldlt import ldlt_solve
 from codegen.model import (
@@ -64,7 +65,12 @@ class ContactDerivatives:
         The solution (nv and m symbols or expressions).
     dqdd, dlam
         Three blocks each, ∂/∂q (tangent), ∂/∂v, ∂/∂τ: nv rows of nv (q̈) and m rows of nv
-        (λ), row i the derivative of output i.
+        (λ), row i the derivative of output i; with ``solve``, the right-hand sides
+        (b; c) of those columns instead.
+    solve
+        The KKT solve of every column as an epilogue (:func:`kkt_row_solve`), the six
+        blocks its targets and the outputs below them; None where the columns are solved
+        in the straight line.
     """
 
     definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]
@@ -72,14 +78,16 @@ class ContactDerivatives:
     lam: tuple[sp.Expr, ...]
     dqdd: tuple[tuple[tuple[sp.Expr, ...], ...], ...]
     dlam: tuple[tuple[tuple[sp.Expr, ...], ...], ...]
+    solve: RowSolve | None = None
 
 
 def contact_dynamics_derivatives(model: DynamicsModel, tau: Sequence[sp.Symbol],
-                                 kinematics: ContactKinematics, defs: Definitions
-                                 ) -> ContactDerivatives:
+                                 kinematics: ContactKinematics, defs: Definitions,
+                                 epilogue: bool = True) -> ContactDerivatives:
     """The derivatives of the module docstring. ``kinematics``: the contacts' J and γ
     defined in ``defs`` on top of the model's definitions (``defs.know``); the
-    elimination and the columns are defined there too."""
+    elimination and the columns are defined there too. ``epilogue``: the columns'
+    solve as :func:`kkt_row_solve` (the default), else in the straight line."""
     robot = model.robot
     nv, m = robot.nv, kinematics.rows
     solver = ContactSolver(model.M, robot.velocity_parents, kinematics.jacobian, m, defs)
@@ -103,20 +111,27 @@ def contact_dynamics_derivatives(model: DynamicsModel, tau: Sequence[sp.Symbol],
     d_force, d_accel = (lambda t: (t[:nv], t[nv:]))(
         forward_tangents(kin_defs, [*force, *accel], seeds, directions, tangents))
 
-    # ∂/∂τ first: solve(e_j, 0) = (P e_j, −Λ e_j), P = ∂q̈/∂τ and Λ = S⁻¹ J M⁻¹; with
-    # S⁻¹, a column of (q, v) is also the product (P b + Λᵀ c, S⁻¹ c − Λ b), cheaper than
-    # its solve where b and c are sparse (a joint's column: its limb, the base, its foot).
-    columns = Definitions(prefix="cdc")
     zero_c = [sp.S.Zero] * m
-    blocks_tau = [solver.solve([sp.S.One if i == j else sp.S.Zero for i in range(nv)],
-                               zero_c, columns) for j in range(nv)]
-    inverse = _KktInverse(blocks_tau, solver, columns)
-    blocks_q, blocks_v = [], []
+    rhs_q, rhs_v = [], []
     for j in range(nv):
-        for offset, blocks in ((0, blocks_q), (nv, blocks_v)):
-            b = [-(rows[i][offset + j] - d_force[i][offset + j]) for i in range(nv)]
-            c = [-d_accel[a][offset + j] for a in range(m)]
-            blocks.append(_cheaper_column(solver, inverse, b, c, columns))
+        for offset, rhs in ((0, rhs_q), (nv, rhs_v)):
+            rhs.append(([-(rows[i][offset + j] - d_force[i][offset + j]) for i in range(nv)],
+                        [-d_accel[a][offset + j] for a in range(m)]))
+    rhs_tau = [([sp.S.One if i == j else sp.S.Zero for i in range(nv)], zero_c)
+               for j in range(nv)]
+    columns = Definitions(prefix="cdc")
+    solve = None
+    if epilogue:
+        blocks_q, blocks_v, blocks_tau = rhs_q, rhs_v, rhs_tau
+        solve = kkt_row_solve(solver)
+    else:
+        # ∂/∂τ first: solve(e_j, 0) = (P e_j, −Λ e_j), P = ∂q̈/∂τ and Λ = S⁻¹ J M⁻¹;
+        # with S⁻¹, a column of (q, v) is also the product (P b + Λᵀ c, S⁻¹ c − Λ b),
+        # cheaper than its solve where b and c are sparse (a joint's column).
+        blocks_tau = [solver.solve(b, c, columns) for b, c in rhs_tau]
+        inverse = _KktInverse(blocks_tau, solver, columns)
+        blocks_q = [_cheaper_column(solver, inverse, b, c, columns) for b, c in rhs_q]
+        blocks_v = [_cheaper_column(solver, inverse, b, c, columns) for b, c in rhs_v]
 
     def transpose(columns, part: int, size: int):
         return tuple(tuple(columns[j][part][i] for j in range(nv)) for i in range(size))
@@ -126,7 +141,32 @@ def contact_dynamics_derivatives(model: DynamicsModel, tau: Sequence[sp.Symbol],
     return ContactDerivatives(
         (*before, *defs.definitions, *zip(model.qdd, qdd, strict=True), *after, *row_defs,
          *tangents.definitions, *columns.definitions), tuple(model.qdd), tuple(lam), dqdd,
-        dlam)
+        dlam, solve)
+
+
+def kkt_row_solve(solver: ContactSolver) -> RowSolve:
+    """The KKT system's solve for every column (b; c) at once, as a row program on the
+    rows (a; λ) of [M Jᵀ; J 0] [a; −λ] = [b; c] (:meth:`ContactSolver.solve`'s steps):
+    y = (M's first sweep) b; λ = S⁻¹ (c − D⁻¹Z ᵀ y); a = (M's second sweep)(y + Z λ).
+    Its targets are the program's first three outputs (∂q̈), the ones below them the next
+    three (∂λ); zero factors are left out."""
+    nv, m = solver.nv, solver.rows
+    tree = solver.factors
+    mass = Solve((), tree.below_diagonal, tree.inv_d,
+                 parents=getattr(tree, "parents", None)).steps()
+    first = next(k for k, (_, src, _) in enumerate(mass) if src is None)
+    schur = Solve((), solver.schur.below_diagonal, solver.schur.inv_d).steps()
+    steps: list[tuple[int, int | None, sp.Expr]] = list(mass[:first])
+    steps += [(nv + a, i, solver.scaled[a][i]) for a in range(m) for i in range(nv)]
+    steps += [(nv + i, None if k is None else nv + k, f) for i, k, f in schur]
+    for i, k, f in mass[first:]:
+        if k is None:   # y + Z λ before the row's scaling
+            steps += [(i, nv + a, -solver.z[a][i]) for a in range(m)]
+        steps.append((i, k, f))
+    index: dict[sp.Expr, int] = {}
+    program = tuple((i, k, index.setdefault(f, len(index))) for i, k, f in steps if f != 0)
+    return RowSolve(targets=(0, 1, 2), below=(3, 4, 5), rows=nv + m, split=nv,
+                    factors=tuple(index), program=program)
 
 
 class _KktInverse:

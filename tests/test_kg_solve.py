@@ -11,6 +11,10 @@ the ancestors only (the others NaN: not read) and the targets side by side in B,
 depth-first tree (solo12's parent array, its subtrees' ends given: the left-looking
 sweep), a small one, and one whose subtrees are not contiguous (no ends: the
 right-looking sweep), in every variant.
+
+The row program's kernel ``kg_rows_solve`` (a KKT system's): random operations on the
+rows of B, runs of one row among them, with outputs below the targets (rows from
+``split`` on), against the same operations in numpy, in every variant.
 """
 
 from __future__ import annotations
@@ -37,6 +41,24 @@ TREES = [("solo12", [-1, 0, 1, 2, 3, 4, 5, 6, 7, 5, 9, 10, 5, 12, 13, 5, 15, 16]
           [18, 18, 18, 18, 18, 18, 9, 9, 9, 12, 12, 12, 15, 15, 15, 18, 18, 18], 18, 3),
          ("fork", [-1, 0, 0, 2], [4, 2, 4, 4], 5, 1),
          ("scattered", [-1, -1, 0, 1, 2, 0], None, 9, 2)]
+#: (name, rows, split, m, targets, operations)
+PROGRAMS = [("kkt", 30, 18, 18, 3, 400), ("small", 5, 3, 3, 2, 17), ("one", 4, 4, 9, 1, 9)]
+
+
+def _program(rows: int, count: int, seed: int) -> tuple[list[int], list[int], list[float]]:
+    """Random operations, in runs of one row (the kernel's registers), a scaling among
+    them."""
+    rng = np.random.default_rng(seed)
+    dst, src, f = [], [], []
+    while len(dst) < count:
+        row = int(rng.integers(rows))
+        for _ in range(int(rng.integers(1, 6))):
+            scale = rng.uniform() < 0.2
+            other = int(rng.integers(rows - 1))
+            dst.append(row)
+            src.append(-1 if scale else other + (other >= row))
+            f.append(float(rng.uniform(0.5, 1.5) if scale else rng.uniform(-0.3, 0.3)))
+    return dst[:count], src[:count], f[:count]
 
 
 def _ld(m: int, targets: int) -> int:
@@ -54,7 +76,8 @@ def _cases(variant: str) -> list[tuple[int, int, int]]:
 
 def _source(cases=CASES) -> str:
     size = max([n * _ld(m, t) for n, m, t in cases]
-               + [len(p) * _packed(m, t) for _, p, _, m, t in TREES])
+               + [len(p) * _packed(m, t) for _, p, _, m, t in TREES]
+               + [r * _packed(m, t) for _, r, _, m, t, _ in PROGRAMS])
     lines = [f"#define KG_SOLVE_MAX {size}", '#include "kg_solve.h"']
     for n, m, t in cases:
         outs = ", ".join(f"o[{k}]" for k in range(t))
@@ -73,6 +96,16 @@ def _source(cases=CASES) -> str:
             f"double *const *o) {{ double *const out[{t}] = {{{outs}}}; {arrays} "
             f"kg_ltdl_solve({n}, {m}, {_packed(m, t)}, -1.0, {t}, parent, "
             f"{'end' if ends is not None else 'NULL'}, l, d, b, out); }}")
+    for name, rows, split, m, t, count in PROGRAMS:
+        dst, src, _ = _program(rows, count, rows)
+        outs = ", ".join(f"o[{k}]" for k in range(2 * t))
+        arrays = (f"static const int dst[{count}] = {{{', '.join(map(str, dst))}}}; "
+                  f"static const int src[{count}] = {{{', '.join(map(str, src))}}};")
+        lines.append(
+            f"void rows_{name}(const double *f, double *b, double *const *o) {{ "
+            f"double *const out[{2 * t}] = {{{outs}}}; {arrays} "
+            f"kg_rows_solve({rows}, {split}, {m}, {_packed(m, t)}, -1.0, {t}, {count}, dst, "
+            f"src, f, b, out); }}")
     lines.append("void row8(double *p, const double *a) { KG_SOLVE_ROW8(p, a[0], a[1], a[2], "
                  "a[3], a[4], a[5], a[6], a[7]); }")
     return "\n".join(lines) + "\n"
@@ -162,6 +195,30 @@ def test_tree_solve_matches_numpy(library, tree):
         np.testing.assert_allclose(o[:n * m].reshape(n, m), -np.linalg.solve(mass, r),
                                    rtol=1e-11, atol=1e-11 * np.abs(r).max())
         assert (o[n * m:] == 7.0).all(), "written past a target"
+
+
+@pytest.mark.parametrize("case", PROGRAMS, ids=[p[0] for p in PROGRAMS])
+def test_row_program_matches_numpy(library, case):
+    _, library = library
+    name, rows, split, m, t, count = case
+    dst, src, f = _program(rows, count, rows)
+    rng = np.random.default_rng(count)
+    rhs = rng.uniform(-1, 1, (rows, m * t))
+    b = np.full((rows, _packed(m, t)), 1e3)
+    b[:, :m * t] = rhs
+    expected = rhs.copy()
+    for i, k, factor in zip(dst, src, f, strict=True):
+        expected[i] = expected[i] * factor if k < 0 else expected[i] - factor * expected[k]
+    heights = [split] * t + [rows - split] * t
+    outs = [np.full(h * m + 4, 7.0) for h in heights]
+    pointers = (ctypes.POINTER(ctypes.c_double) * (2 * t))(*(_pointer(o) for o in outs))
+    getattr(library, f"rows_{name}")(_pointer(np.array(f)), _pointer(b), pointers)
+    for k, (o, h) in enumerate(zip(outs, heights, strict=True)):
+        top = k < t
+        part = expected[:split] if top else expected[split:]
+        want = -part[:, (k % t) * m:(k % t + 1) * m]
+        np.testing.assert_allclose(o[:h * m].reshape(h, m), want, rtol=1e-12, atol=1e-12)
+        assert (o[h * m:] == 7.0).all(), "written past an output"
 
 
 def test_row8_writes_eight_entries(library):

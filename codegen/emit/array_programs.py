@@ -20,7 +20,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from codegen.emit.program import Program, Solve
+from codegen.emit.program import Program, RowSolve, Solve
 from codegen.manifest import Function, Manifest
 
 __all__ = ["MORE", "arguments", "functional_solve", "functional_store", "jacobian_sources",
@@ -66,16 +66,23 @@ def functional_store(program: Program, value: Callable[[object], str],
     return tuple(store)
 
 
-def functional_solve(program: Program, solve: Solve, value: Callable[[object], str], *,
-                     column: Callable[[str], str], concatenate: str, stack: str) -> list[str]:
+def functional_solve(program: Program, solve: Solve | RowSolve,
+                     value: Callable[[object], str], *, column: Callable[[str], str],
+                     concatenate: str, stack: str) -> list[str]:
     """The lines of ``solve`` on the outputs ``_kg_o<t>`` (see the module docstring).
     ``column(text)`` makes a scalar expression a (..., 1) array of the function's kind;
     ``concatenate`` and ``stack`` are the backend's calls, each taking the axis as its
     second argument (``jax.numpy.concatenate``, ``torch.cat``)."""
-    n = len(solve.inv_d)
-    widths = [program.outputs[t][0].size // n for t in solve.targets]
-    parts = "".join(f"_kg_o{t}.reshape(_kg_batch + ({n}, {w})), "
-                    for t, w in zip(solve.targets, widths, strict=True))
+    n, split = solve.rows, solve.split
+    blocks = program.solve_blocks(solve)
+
+    def block(t: int, b: int | None, w: int) -> str:
+        top = f"_kg_o{t}.reshape(_kg_batch + ({split}, {w}))"
+        if b is None:
+            return top
+        return f"{concatenate}(({top}, _kg_o{b}.reshape(_kg_batch + ({n - split}, {w}))), -2)"
+
+    parts = "".join(f"{block(t, b, w)}, " for t, b, w in blocks)
     lines = [f"_kg_b = {concatenate}(({parts}), -1)"]
     lines += [f"_kg_r{i} = _kg_b[..., {i}, :]" for i in range(n)]
     lines += [f"_kg_r{i} = _kg_r{i} * {column(value(f))}" if k is None
@@ -84,10 +91,17 @@ def functional_solve(program: Program, solve: Solve, value: Callable[[object], s
     rows = "".join(f"_kg_r{i}, " for i in range(n))
     lines.append(f"_kg_x = {stack}(({rows}), -2)")
     start = 0
-    for t, w in zip(solve.targets, widths, strict=True):
+    scale = float(solve.scale)
+    for t, b, w in blocks:
         shape = tuple(program.outputs[t][0].shape)
-        lines.append(f"_kg_o{t} = ({float(solve.scale)!r} * _kg_x[..., {start}:{start + w}])"
-                     f".reshape(_kg_batch + {shape!r})")
+        if b is None:
+            lines.append(f"_kg_o{t} = ({scale!r} * _kg_x[..., {start}:{start + w}])"
+                         f".reshape(_kg_batch + {shape!r})")
+        else:
+            lines += [f"_kg_o{t} = ({scale!r} * _kg_x[..., :{split}, {start}:{start + w}])"
+                      f".reshape(_kg_batch + {shape!r})",
+                      f"_kg_o{b} = ({scale!r} * _kg_x[..., {split}:, {start}:{start + w}])"
+                      f".reshape(_kg_batch + {tuple(program.outputs[b][0].shape)!r})"]
         start += w
     return lines
 

@@ -181,7 +181,8 @@ def contact_derivative_programs(model: DynamicsModel) -> list[Program]:
         spec.name, f"{spec.summary} Contacts: {where}.", inputs.of(spec),
         result.definitions,
         [(spec.output(k, n=n, m=m), [x for row in block for x in row])
-         for k, block in enumerate(blocks)], cse=False)]
+         for k, block in enumerate(blocks)], cse=False,
+        solves=() if result.solve is None else (result.solve,))]
 
 
 CONTACTS = Family("contacts", (CONTACT_JACOBIAN, CONTACT_DRIFT, CONTACT_DYNAMICS,

@@ -31,7 +31,7 @@ CSE_ENGINE = "symengine"
 #: ones (its CSE of general7's inputs of 800-2000 cost 0.9 of its 1.4 CPU s).
 BOTH_BELOW = 800
 
-__all__ = ["Argument", "Program", "Solve", "build_outputs", "build_program",
+__all__ = ["Argument", "Program", "RowSolve", "Solve", "build_outputs", "build_program",
            "count_operations", "prune", "select_outputs"]
 
 
@@ -58,9 +58,27 @@ class Solve:
     scale: int = 1
     parents: tuple[int, ...] | None = None
 
+    #: Outputs stacked under the targets (a :class:`RowSolve`'s); none here.
+    below: tuple[int, ...] = ()
+
+    @property
+    def rows(self) -> int:
+        """Rows of B (n)."""
+        return len(self.inv_d)
+
+    @property
+    def split(self) -> int:
+        """Rows of B that are the targets' (the rest are the outputs ``below``)."""
+        return self.rows
+
     @property
     def exprs(self) -> tuple[sp.Expr, ...]:
         return (*self.lower, *self.inv_d)
+
+    def with_exprs(self, exprs: Sequence[sp.Expr]) -> Solve:
+        """This solve with :attr:`exprs` replaced, in order (after the CSE)."""
+        k = len(self.lower)
+        return replace(self, lower=tuple(exprs[:k]), inv_d=tuple(exprs[k:]))
 
     def ancestors(self, i: int) -> list[int]:
         """Row i's ancestors on the tree, nearest first (a chain: every k < i)."""
@@ -86,7 +104,10 @@ class Solve:
                 out.append((i, None, self.inv_d[i]))
                 out += [(i, k, factor[k, i]) for k in range(i + 1, n)]
             return out
-        out = [(j, i, factor[i, j]) for i in reversed(range(n)) for j in self.ancestors(i)]
+        # Lᵀ y = b from the leaves, left-looking: yⱼ less each descendant's term, the
+        # descendants (rows after j) done first
+        out = [(j, i, factor[i, j]) for j in reversed(range(n)) for i in range(j + 1, n)
+               if j in self.ancestors(i)]
         for i in range(n):
             out.append((i, None, self.inv_d[i]))
             out += [(i, j, factor[i, j]) for j in self.ancestors(i)]
@@ -99,6 +120,47 @@ class Solve:
         n = len(self.inv_d)
         below = sum(len(self.ancestors(i)) for i in range(n))
         return m * (4 * below + n + n * (self.scale != 1))
+
+
+@dataclass(frozen=True)
+class RowSolve:
+    """A general epilogue: X = scale · B after row operations (:meth:`steps`), for a
+    solve whose right-hand sides are not all the same rows of one factorisation (a KKT
+    system's: [M Jᵀ; J 0] by M's tree factors and the Schur complement's LDLᵀ).
+
+    B has ``rows`` rows: its first ``split`` are the ``targets`` (side by side, each
+    split × m), the others the outputs ``below`` them (one per target, each
+    (rows − split) × m). ``operations`` is the row program: (i, k, f) is rowᵢ −= f · rowₖ,
+    (i, None, f) is rowᵢ *= f, f an index into ``factors``. Every backend runs it as
+    :class:`Solve`'s steps; C by ``kg_rows_solve`` of ``templates/runtime/kg_solve.h``,
+    which keeps a row in registers across the consecutive operations on it.
+    """
+
+    targets: tuple[int, ...]
+    below: tuple[int, ...]
+    rows: int
+    split: int
+    factors: tuple[sp.Expr, ...]
+    program: tuple[tuple[int, int | None, int], ...]
+    scale: int = 1
+
+    @property
+    def exprs(self) -> tuple[sp.Expr, ...]:
+        return self.factors
+
+    def with_exprs(self, exprs: Sequence[sp.Expr]) -> RowSolve:
+        """This solve with :attr:`exprs` replaced, in order (after the CSE)."""
+        return replace(self, factors=tuple(exprs))
+
+    def steps(self) -> list[tuple[int, int | None, sp.Expr]]:
+        """The row operations with their factors' expressions (:meth:`Solve.steps`)."""
+        return [(i, k, self.factors[f]) for i, k, f in self.program]
+
+    def operations(self, m: int) -> int:
+        """A multiply-add per subtraction and column, a product per scaling and column,
+        and the final scaling unless ``scale`` is 1 (m columns)."""
+        per_column = sum(1 if k is None else 2 for _, k, _ in self.program)
+        return m * (per_column + self.rows * (self.scale != 1))
 
 
 @dataclass(frozen=True)
@@ -128,7 +190,7 @@ class Program:
     assignments: tuple[tuple[sp.Symbol, sp.Expr], ...]
     output: tuple[Argument, tuple[sp.Expr, ...]]
     more_outputs: tuple[tuple[Argument, tuple[sp.Expr, ...]], ...] = ()
-    solves: tuple[Solve, ...] = ()
+    solves: tuple[Solve | RowSolve, ...] = ()
 
     @property
     def outputs(self) -> tuple[tuple[Argument, tuple[sp.Expr, ...]], ...]:
@@ -143,9 +205,16 @@ class Program:
         return (sum(count_operations(e) for e in exprs)
                 + sum(s.operations(self.solve_columns(s)) for s in self.solves))
 
-    def solve_columns(self, solve: Solve) -> int:
+    def solve_blocks(self, solve: Solve | RowSolve) -> list[tuple[int, int | None, int]]:
+        """``solve``'s B by column blocks, left to right: (target, the output below it or
+        None, its columns)."""
+        below = solve.below or (None,) * len(solve.targets)
+        return [(t, b, self.outputs[t][0].size // solve.split)
+                for t, b in zip(solve.targets, below, strict=True)]
+
+    def solve_columns(self, solve: Solve | RowSolve) -> int:
         """Columns m of ``solve``'s B: its targets' columns together."""
-        return sum(self.outputs[t][0].size for t in solve.targets) // len(solve.inv_d)
+        return sum(self.outputs[t][0].size for t in solve.targets) // solve.split
 
 
 def build_program(
@@ -337,7 +406,7 @@ def build_outputs(
     definitions: Sequence[tuple[sp.Symbol, sp.Expr]],
     outputs: Sequence[tuple[Argument, Sequence[sp.Expr]]],
     cse: bool = True,
-    solves: Sequence[Solve] = (),
+    solves: Sequence[Solve | RowSolve] = (),
 ) -> Program:
     """:func:`build_program` of several outputs: one prune and one CSE over all of them
     (work shared between outputs is done once), then split back into the outputs.
@@ -359,8 +428,7 @@ def build_outputs(
         whole = Program(name, doc, tuple((arg, tuple(symbols)) for arg, symbols in inputs),
                         tuple(kept), (outputs[0][0], tuple(flat)))
     factors = iter(whole.output[1][size:])
-    solves = tuple(replace(s, lower=tuple(next(factors) for _ in s.lower),
-                           inv_d=tuple(next(factors) for _ in s.inv_d)) for s in solves)
+    solves = tuple(s.with_exprs([next(factors) for _ in s.exprs]) for s in solves)
     parts, start = [], 0
     for arg, exprs in outputs:
         if len(exprs) != arg.size:
@@ -368,10 +436,15 @@ def build_outputs(
         parts.append((arg, tuple(whole.output[1][start:start + arg.size])))
         start += arg.size
     for s in solves:
-        n = len(s.inv_d)
-        if len(s.lower) != n * (n - 1) // 2 or any(outputs[t][0].size % n for t in s.targets):
+        n = s.rows
+        if isinstance(s, Solve) and len(s.lower) != n * (n - 1) // 2:
             raise ValueError(f"{name}: a solve of {n} rows has {len(s.lower)} factors below "
-                             "the diagonal or a target that is not n rows")
+                             "the diagonal")
+        heights = [s.split] * len(s.targets) + [n - s.split] * len(s.below)
+        if any(outputs[t][0].size % h for t, h in zip((*s.targets, *s.below), heights,
+                                                      strict=True)):
+            raise ValueError(f"{name}: a solve's target is not {s.split} (or below it "
+                             f"{n - s.split}) rows")
     return Program(name=name, doc=doc, inputs=whole.inputs, assignments=whole.assignments,
                    output=parts[0], more_outputs=tuple(parts[1:]), solves=solves)
 

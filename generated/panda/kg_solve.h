@@ -31,6 +31,11 @@
  *       from the base; b's targets follow each other (target t's columns from t * m
  *       on, ld >= targets * m), so that fewer vectors hold them.
  *
+ *   kg_rows_solve(rows, split, m, ld, scale, targets, count, dst, src, f, b, out)
+ *       a row program on b's rows (a KKT system's), count operations: row dst[s] -=
+ *       f[s] * row src[s], or *= f[s] where src[s] < 0; the rows below split are the
+ *       targets', the others those of the outputs out[targets + t] below them.
+ *
  *   KG_SOLVE_ROW8(p, a0, ..., a7) writes 8 entries of b as whole vectors.
  * Results agree with the scalar sweeps up to the compiler's multiply-add contraction.
  */
@@ -337,6 +342,92 @@ KG_SOLVE_NOINLINE KG_SOLVE_UNUSED static void kg_ltdl_solve(
             if (c < columns) {
                 out[c / m][i * m + c % m] = scale * v;
             }
+        }
+    }
+#endif
+}
+
+/* A row program (codegen.emit.program.RowSolve): operation s is
+       row_dst[s] -= f[s] * row_src[s]   (src[s] >= 0),   row_dst[s] *= f[s]   (src[s] < 0),
+   on the rows of b (rows x ld, the targets side by side as for kg_ltdl_solve); the
+   consecutive operations on one row are summed in registers. Then row i of every
+   target is stored, scaled: rows below `split` to out[t], the others to out[targets + t]
+   (the outputs below the targets). */
+KG_SOLVE_NOINLINE KG_SOLVE_UNUSED static void kg_rows_solve(
+    int rows, int split, int m, int ld, double scale, int targets, int count,
+    const int *KG_RESTRICT dst, const int *KG_RESTRICT src, const double *KG_RESTRICT f,
+    double *KG_RESTRICT b, double *const *out)
+{
+    const int columns = m * targets;
+    int i, s, c;
+#if KG_SIMD_W > 1
+    kg_vd x[KG_SOLVE_MAX / KG_SIMD_W];   /* the rows, vector g of row i at i * g_n + g */
+    const int g_n = ld / KG_SIMD_W;
+    KG_SOLVE_UNROLL
+    for (i = 0; i < rows; ++i) {
+        KG_SOLVE_UNROLL
+        for (c = 0; c < g_n; ++c) {
+            x[i * g_n + c] = kg_solve_load_(b + i * ld + c * KG_SIMD_W);
+        }
+    }
+    for (s = 0; s < count;) {
+        kg_vd acc[KG_SOLVE_ROW_MAX];
+        kg_vd *const row = x + dst[s] * g_n;
+        const int here = dst[s];
+        KG_SOLVE_UNROLL
+        for (c = 0; c < g_n; ++c) {
+            acc[c] = row[c];
+        }
+        for (; s < count && dst[s] == here; ++s) {
+            if (src[s] < 0) {
+                KG_SOLVE_UNROLL
+                for (c = 0; c < g_n; ++c) {
+                    acc[c] *= f[s];
+                }
+            } else {
+                const kg_vd *const from = x + src[s] * g_n;
+                KG_SOLVE_UNROLL
+                for (c = 0; c < g_n; ++c) {
+                    acc[c] -= f[s] * from[c];
+                }
+            }
+        }
+        KG_SOLVE_UNROLL
+        for (c = 0; c < g_n; ++c) {
+            row[c] = acc[c];
+        }
+    }
+    for (i = 0; i < rows; ++i) {
+        double *const *const to = i < split ? out : out + targets;
+        const int r = i < split ? i : i - split;
+        KG_SOLVE_UNROLL
+        for (c = 0; c < g_n; ++c) {
+            int col = c * KG_SIMD_W;
+            const int stop = col + KG_SIMD_W < columns ? col + KG_SIMD_W : columns;
+            const kg_vd v = scale * x[i * g_n + c];
+            while (col < stop) {
+                const int t = col / m;
+                const int hi = (t + 1) * m < stop ? (t + 1) * m : stop;
+                kg_solve_store_from_(to[t] + r * m + col - t * m, v, col - c * KG_SIMD_W,
+                                     hi - col);
+                col = hi;
+            }
+        }
+    }
+#else   /* the scalar fallback */
+    for (s = 0; s < count; ++s) {
+        for (c = 0; c < ld; ++c) {
+            if (src[s] < 0) {
+                b[dst[s] * ld + c] *= f[s];
+            } else {
+                b[dst[s] * ld + c] -= f[s] * b[src[s] * ld + c];
+            }
+        }
+    }
+    for (i = 0; i < rows; ++i) {
+        for (c = 0; c < columns; ++c) {
+            (i < split ? out[c / m] + i * m : out[targets + c / m] + (i - split) * m)[c % m]
+                = scale * b[i * ld + c];
         }
     }
 #endif

@@ -378,7 +378,7 @@ void solo12_forward_dynamics_derivatives(const double *KG_RESTRICT q, const doub
  *   dlam_dq[216]: dlam_dq, shape 12x18 (dlam_i/dq_j (tangent))
  *   dlam_dqd[216]: dlam_dqd, shape 12x18 (dlam_i/dqd_j)
  *   dlam_dtau[216]: dlam_dtau, shape 12x18 (dlam_i/dtau_j)
- * Operations: 82825. */
+ * Operations: 84696. */
 void solo12_contact_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau, double *KG_RESTRICT dlam_dq, double *KG_RESTRICT dlam_dqd, double *KG_RESTRICT dlam_dtau);
 
 /* q ⊕ v: the configuration reached from q along v in unit time (base: M0 exp6(v), joints: q + v). Floating base (free flyer, pinocchio's layout).

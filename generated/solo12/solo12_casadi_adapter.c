@@ -646,7 +646,7 @@ void solo12_casadi_forward_dynamics_derivatives(const double *KG_RESTRICT q, con
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[3] = {dqdd_dq, dqdd_dqd, dqdd_dtau};
-    casadi_real w[1077];
+    casadi_real w[1084];
     (void) solo12_casadi_forward_dynamics_derivatives_impl(arg, res, 0, w, 0);
 }
 
@@ -661,12 +661,12 @@ void solo12_casadi_forward_dynamics_derivatives(const double *KG_RESTRICT q, con
  *   dlam_dq[216]: dlam_dq, shape 12x18
  *   dlam_dqd[216]: dlam_dqd, shape 12x18
  *   dlam_dtau[216]: dlam_dtau, shape 12x18
- * CasADi: solo12_casadi_contact_dynamics_derivatives_impl, 65227 operations (67034 instructions). */
+ * CasADi: solo12_casadi_contact_dynamics_derivatives_impl, 65995 operations (67801 instructions). */
 void solo12_casadi_contact_dynamics_derivatives(const double *KG_RESTRICT q, const double *KG_RESTRICT qd, const double *KG_RESTRICT tau, const double *KG_RESTRICT p, double *KG_RESTRICT dqdd_dq, double *KG_RESTRICT dqdd_dqd, double *KG_RESTRICT dqdd_dtau, double *KG_RESTRICT dlam_dq, double *KG_RESTRICT dlam_dqd, double *KG_RESTRICT dlam_dtau)
 {
     const casadi_real *arg[4] = {q, qd, tau, p};
     casadi_real *res[6] = {dqdd_dq, dqdd_dqd, dqdd_dtau, dlam_dq, dlam_dqd, dlam_dtau};
-    casadi_real w[1895];
+    casadi_real w[1495];
     (void) solo12_casadi_contact_dynamics_derivatives_impl(arg, res, 0, w, 0);
 }
 

@@ -17,7 +17,7 @@
 #include "solo12.h"
 #include "kg_sincos.h"
 #include "kg_tanh.h"
-#define KG_SOLVE_MAX 1008
+#define KG_SOLVE_MAX 1680
 #include "kg_solve.h"
 
 void solo12_jacobian_local_world_aligned(const double *KG_RESTRICT q, double *KG_RESTRICT out)

@@ -17,7 +17,7 @@
 #include "solo12.h"
 #include "kg_sincos.h"
 #include "kg_tanh.h"
-#define KG_SOLVE_MAX 1008
+#define KG_SOLVE_MAX 1680
 #include "kg_solve.h"
 
 void solo12_mass_matrix(const double *KG_RESTRICT q, const double *KG_RESTRICT p, double *KG_RESTRICT out)

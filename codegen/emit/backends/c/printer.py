@@ -21,7 +21,7 @@ import sympy as sp
 from codegen.emit.backends.c.chunks import chunked
 from codegen.emit.backends.c.tanh_batch import batch_tanh, interleave
 from codegen.emit.context import Printed
-from codegen.emit.program import Program, Solve
+from codegen.emit.program import Program, RowSolve, Solve
 from codegen.manifest import Function
 from codegen.printers import CPrinter, StraightLinePrinter
 
@@ -153,18 +153,20 @@ def zero_runs(target: str, exprs, value: Callable[[sp.Expr], str]) -> list[str]:
     return lines
 
 
-def _layout(program: Program, solve: Solve) -> tuple[int, int, list[int], int]:
+def _layout(program: Program, solve: Solve | RowSolve) -> tuple[int, int, list[int], int]:
     """(n, m, starts, ld) of ``solve``'s B in ``kg_solve.h``: n rows ld apart (a multiple
     of ``PAD``), target t's m columns from ``starts[t]`` on; targets of one shape. A
-    chain's targets each start at a multiple of ``PAD`` (m rounded up), a tree's follow
-    each other (one vector may hold the end of one and the start of the next)."""
-    n = len(solve.inv_d)
-    m = program.outputs[solve.targets[0]][0].size // n
-    if any(program.outputs[t][0].size != n * m for t in solve.targets):
+    chain's targets each start at a multiple of ``PAD`` (m rounded up), a tree's and a
+    :class:`RowSolve`'s follow each other (one vector may hold the end of one and the
+    start of the next)."""
+    blocks = program.solve_blocks(solve)
+    m = blocks[0][2]
+    if any(w != m for _, _, w in blocks):
         raise ValueError(f"{program.name}: the targets of a solve must have one shape")
-    count = len(solve.targets)
-    span = m if solve.parents is not None else -(-m // PAD) * PAD
-    return n, m, [k * span for k in range(count)], -(-span * count // PAD) * PAD
+    packed = isinstance(solve, RowSolve) or solve.parents is not None
+    span = m if packed else -(-m // PAD) * PAD
+    count = len(blocks)
+    return solve.rows, m, [k * span for k in range(count)], -(-span * count // PAD) * PAD
 
 
 def solve_size(program: Program) -> int:
@@ -177,14 +179,59 @@ def solve_size(program: Program) -> int:
     return max(sizes)
 
 
-def _solve_lines(program: Program, solve: Solve, targets, value, name: str):
-    """A :class:`Solve` epilogue (``kg_solve.h``): (declarations, stores, tail). The
-    stores (each with the expression it writes) put the factors and B into local arrays
-    (:func:`_layout`, the padding zero), B by vectors of 8 (``KG_SOLVE_ROW8``); the tail
-    is ``kg_ldlt_solve`` (a chain) or ``kg_ltdl_solve`` (a tree: with the parent array,
-    and L's entries stored at the ancestors only), which writes the targets, scaled.
-    Targets of one shape (n × m)."""
+def _rhs_stores(program: Program, solve: Solve | RowSolve, value, name: str):
+    """The stores of B (:func:`_layout`, the padding zero): by vectors of 8
+    (``KG_SOLVE_ROW8``), a vector that holds two targets' entries entry by entry, each as
+    soon as it is known."""
     n, m, starts, ld = _layout(program, solve)
+    blocks = program.solve_blocks(solve)
+    stores = []
+    for i in range(n):
+        row: list[sp.Expr] = [sp.S.Zero] * ld
+        for (t, b, _), start in zip(blocks, starts, strict=True):
+            source, r = (t, i) if i < solve.split else (b, i - solve.split)
+            row[start:start + m] = program.outputs[source][1][r * m:(r + 1) * m]
+        for j in range(0, ld, PAD):
+            group = row[j:j + PAD]
+            owners = {t for k in range(j, j + PAD) for t, start in enumerate(starts)
+                      if start <= k < start + m}
+            if len(owners) > 1:
+                stores += [(e, f"{name}_b[{i * ld + j + k}] = {value(e)};")
+                           for k, e in enumerate(group)]
+                continue
+            stores.append((sp.Add(*group, evaluate=False), f"KG_SOLVE_ROW8({name}_b + "
+                           f"{i * ld + j}, {', '.join(value(e) for e in group)});"))
+    return stores
+
+
+def _int_array(name: str, values: Sequence[int]) -> str:
+    return f"  static const int {name}[{len(values)}] = {{{', '.join(map(str, values))}}};"
+
+
+def _solve_lines(program: Program, solve: Solve | RowSolve, targets, value, name: str):
+    """A :class:`Solve` or :class:`RowSolve` epilogue (``kg_solve.h``): (declarations,
+    stores, tail). The stores (each with the expression it writes) put the factors and B
+    (:func:`_rhs_stores`) into local arrays; the tail is ``kg_ldlt_solve`` (a chain),
+    ``kg_ltdl_solve`` (a tree: with the parent array, and L's entries stored at the
+    ancestors only) or ``kg_rows_solve`` (a row program: its tables of rows and one
+    factor per operation), which writes the targets, scaled. Targets of one shape."""
+    n, m, _, ld = _layout(program, solve)
+    count = len(solve.targets)
+    outs = ", ".join(targets[t] for t in (*solve.targets, *solve.below))
+    head = f"{{ double *const {name}_out[{count + len(solve.below)}] = {{{outs}}};"
+    if isinstance(solve, RowSolve):
+        steps = solve.program
+        declarations = (f"double {name}_f[{len(steps)}];",
+                        f"KG_SOLVE_ALIGNED double {name}_b[{n * ld}];")
+        stores = [(solve.factors[f], f"{name}_f[{s}] = {value(solve.factors[f])};")
+                  for s, (_, _, f) in enumerate(steps)]
+        stores += _rhs_stores(program, solve, value, name)
+        tail = (head, _int_array(f"{name}_dst", [i for i, _, _ in steps]),
+                _int_array(f"{name}_src", [-1 if k is None else k for _, k, _ in steps]),
+                f"  kg_rows_solve({n}, {solve.split}, {m}, {ld}, {float(solve.scale)!r}, "
+                f"{count}, {len(steps)}, {name}_dst, {name}_src, {name}_f, {name}_b, "
+                f"{name}_out); }}")
+        return declarations, stores, tail
     packed = iter(solve.lower)
     lower = {(i, k): next(packed) for i in range(n) for k in range(i)}
     declarations = (f"double {name}_l[{n * n}], {name}_d[{n}];",
@@ -192,22 +239,7 @@ def _solve_lines(program: Program, solve: Solve, targets, value, name: str):
     stores = [(lower[i, k], f"{name}_l[{i * n + k}] = {value(lower[i, k])};")
               for i in range(n) for k in sorted(solve.ancestors(i))]
     stores += [(e, f"{name}_d[{i}] = {value(e)};") for i, e in enumerate(solve.inv_d)]
-    for i in range(n):   # the padding too
-        row: list[sp.Expr] = [sp.S.Zero] * ld
-        for t, start in zip(solve.targets, starts, strict=True):
-            row[start:start + m] = program.outputs[t][1][i * m:(i + 1) * m]
-        for j in range(0, ld, PAD):   # vectors of 8 (KG_SOLVE_ROW8)
-            group = row[j:j + PAD]
-            owners = {t for k in range(j, j + PAD) for t, start in enumerate(starts)
-                      if start <= k < start + m}
-            if len(owners) > 1:
-                # two targets' entries (a tree's): each entry as soon as it is known
-                stores += [(e, f"{name}_b[{i * ld + j + k}] = {value(e)};")
-                           for k, e in enumerate(group)]
-                continue
-            stores.append((sp.Add(*group, evaluate=False), f"KG_SOLVE_ROW8({name}_b + "
-                           f"{i * ld + j}, {', '.join(value(e) for e in group)});"))
-    outs = ", ".join(targets[t] for t in solve.targets)
+    stores += _rhs_stores(program, solve, value, name)
     arguments = f"{n}, {m}, {ld}, {float(solve.scale)!r}, "
     if solve.parents is None:
         call = f"kg_ldlt_solve({arguments}{name}_l, {name}_d, {name}_b, {name}_out);"
@@ -215,15 +247,12 @@ def _solve_lines(program: Program, solve: Solve, targets, value, name: str):
     else:
         ends = subtree_ends(solve.parents)
         end = f"{name}_end" if ends is not None else "NULL"
-        call = (f"kg_ltdl_solve({arguments}{len(solve.targets)}, {name}_parent, {end}, "
+        call = (f"kg_ltdl_solve({arguments}{count}, {name}_parent, {end}, "
                 f"{name}_l, {name}_d, {name}_b, {name}_out);")
-        tree = (f"  static const int {name}_parent[{n}] = "
-                f"{{{', '.join(map(str, solve.parents))}}};",)
+        tree = (_int_array(f"{name}_parent", solve.parents),)
         if ends is not None:
-            tree += (f"  static const int {name}_end[{n}] = {{{', '.join(map(str, ends))}}};",)
-    tail = (f"{{ double *const {name}_out[{len(solve.targets)}] = {{{outs}}};", *tree,
-            f"  {call} }}")
-    return declarations, stores, tail
+            tree += (_int_array(f"{name}_end", ends),)
+    return declarations, stores, (head, *tree, f"  {call} }}")
 
 
 def subtree_ends(parents: Sequence[int]) -> list[int] | None:

@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 import casadi
 import sympy as sp
 
-from codegen.emit.program import Program, Solve
+from codegen.emit.program import Program, RowSolve, Solve
 
 _UNARY: dict[type, Callable[[casadi.SX], casadi.SX]] = {
     sp.sin: casadi.sin,
@@ -189,13 +189,18 @@ def program_sx(program: Program) -> tuple[list[casadi.SX], casadi.SX]:
     return inputs, outputs[0]
 
 
-def _solve_sx(program: Program, solve: Solve, outputs: list, memo) -> None:
-    """``outputs``' targets of ``solve`` (holding B, flat row-major) replaced by
-    ``scale · M⁻¹ B``: :meth:`Solve.steps` on rows of SX."""
-    n = len(solve.inv_d)
-    widths = [program.outputs[t][0].size // n for t in solve.targets]
-    b = casadi.horzcat(*(casadi.reshape(outputs[t], w, n).T
-                         for t, w in zip(solve.targets, widths, strict=True)))
+def _solve_sx(program: Program, solve: Solve | RowSolve, outputs: list, memo) -> None:
+    """``outputs``' targets of ``solve`` (holding B, flat row-major; with the outputs
+    below them) replaced by ``scale · x``: ``solve.steps()`` on rows of SX."""
+    n, split = solve.rows, solve.split
+    blocks = program.solve_blocks(solve)
+
+    def block(t: int, b: int | None, w: int):
+        top = casadi.reshape(outputs[t], w, split).T
+        return top if b is None else casadi.vertcat(top, casadi.reshape(outputs[b], w,
+                                                                        n - split).T)
+
+    b = casadi.horzcat(*(block(t, under, w) for t, under, w in blocks))
     for e in solve.exprs:   # converted in one order (the SX graph's), then looked up
         sympy_to_sx(sp.sympify(e), memo)
     rows = [b[i, :] for i in range(n)]
@@ -204,8 +209,10 @@ def _solve_sx(program: Program, solve: Solve, outputs: list, memo) -> None:
         rows[i] = factor * rows[i] if k is None else rows[i] - factor * rows[k]
     x = solve.scale * casadi.vertcat(*rows)
     start = 0
-    for t, w in zip(solve.targets, widths, strict=True):
-        outputs[t] = casadi.reshape(x[:, start:start + w].T, n * w, 1)
+    for t, under, w in blocks:
+        outputs[t] = casadi.reshape(x[:split, start:start + w].T, split * w, 1)
+        if under is not None:
+            outputs[under] = casadi.reshape(x[split:, start:start + w].T, (n - split) * w, 1)
         start += w
 
 

@@ -179,10 +179,13 @@ def _solve(program: Program, solve, value, graph: _Graph, names: dict[str, int],
            outputs: list[list[int]]) -> None:
     """The nodes of ``solve``'s row sweeps (those of
     :func:`codegen.emit.array_programs.functional_solve`), written into ``outputs``."""
-    n = len(solve.inv_d)
-    widths = [program.outputs[t][0].size // n for t in solve.targets]
-    rows = [[outputs[t][i * w + c] for t, w in zip(solve.targets, widths, strict=True)
-             for c in range(w)] for i in range(n)]
+    n, split = solve.rows, solve.split
+    blocks = program.solve_blocks(solve)
+
+    def entry(t: int, b: int | None, w: int, i: int, c: int) -> int:
+        return outputs[t][i * w + c] if i < split else outputs[b][(i - split) * w + c]
+
+    rows = [[entry(t, b, w, i, c) for t, b, w in blocks for c in range(w)] for i in range(n)]
     mul, sub = "lambda a, b: a * b", "lambda a, b: a - b"
     parsed = {text: _parse(text, graph, names) for text in map(value, solve.exprs)}
     for i, k, f in solve.steps():
@@ -193,12 +196,15 @@ def _solve(program: Program, solve, value, graph: _Graph, names: dict[str, int],
             rows[i] = [graph.node(sub, (r, graph.node(mul, (factor, s)))) for r, s in
                        zip(rows[i], rows[k], strict=True)]
     start = 0
-    for t, w in zip(solve.targets, widths, strict=True):
-        entries = [rows[i][start + c] for i in range(n) for c in range(w)]
-        if solve.scale != 1:
-            scale = graph.constant(solve.scale)
-            entries = [graph.node(mul, (scale, x)) for x in entries]
-        outputs[t] = entries
+    for t, b, w in blocks:
+        for target, lo, hi in ((t, 0, split), (b, split, n)):
+            if target is None:
+                continue
+            entries = [rows[i][start + c] for i in range(lo, hi) for c in range(w)]
+            if solve.scale != 1:
+                scale = graph.constant(solve.scale)
+                entries = [graph.node(mul, (scale, x)) for x in entries]
+            outputs[target] = entries
         start += w
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from codegen.emit.array_programs import unpack_and_body
 from codegen.emit.context import Printed
-from codegen.emit.program import Program, Solve
+from codegen.emit.program import Program, RowSolve, Solve
 from codegen.manifest import Function
 from codegen.printers import NumpyPrinter, StraightLinePrinter
 
@@ -37,23 +37,31 @@ def py_function(signature: Function, program: Program) -> Printed:
     return Printed(signature, unpack, body, store)
 
 
-def _solve_lines(program: Program, solve: Solve, value) -> tuple[str, ...]:
-    """A :class:`Solve` epilogue: B (the targets, side by side) swept row by row on the
-    batch (:meth:`Solve.steps`), then each target ``scale · x``'s columns."""
-    n = len(solve.inv_d)
+def _solve_lines(program: Program, solve: Solve | RowSolve, value) -> tuple[str, ...]:
+    """A :class:`Solve` (or :class:`RowSolve`) epilogue: B (the targets side by side,
+    each with the output below it) swept row by row on the batch (``solve.steps()``),
+    then each target's (and the one below's) ``scale · x`` columns."""
+    split = solve.split
 
     def column(expr) -> str:
         return f"numpy.asarray({value(expr)})[..., None]"
 
-    lines = [f"_kg_b = numpy.concatenate(({''.join(f'out[{t}], ' for t in solve.targets)}),"
+    def block(t: int, b: int | None) -> str:
+        return f"out[{t}]" if b is None else f"numpy.concatenate((out[{t}], out[{b}]), axis=-2)"
+
+    blocks = program.solve_blocks(solve)
+    lines = [f"_kg_b = numpy.concatenate(({''.join(f'{block(t, b)}, ' for t, b, _ in blocks)}),"
              " axis=-1)"]
     lines += [f"_kg_b[..., {i}, :] *= {column(f)}" if k is None
               else f"_kg_b[..., {i}, :] -= {column(f)} * _kg_b[..., {k}, :]"
               for i, k, f in solve.steps()]
     start = 0
-    for t in solve.targets:
-        width = program.outputs[t][0].size // n
-        lines.append(f"out[{t}][...] = {float(solve.scale)!r} * "
-                     f"_kg_b[..., {start}:{start + width}]")
+    for t, b, width in blocks:
+        columns = f"{start}:{start + width}"
+        if b is None:
+            lines.append(f"out[{t}][...] = {float(solve.scale)!r} * _kg_b[..., {columns}]")
+        else:
+            lines += [f"out[{t}][...] = {float(solve.scale)!r} * _kg_b[..., :{split}, {columns}]",
+                      f"out[{b}][...] = {float(solve.scale)!r} * _kg_b[..., {split}:, {columns}]"]
         start += width
     return tuple(lines)
