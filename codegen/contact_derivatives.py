@@ -1,5 +1,5 @@
 """Derivatives of the contact-constrained dynamics and the impulse of a touchdown, as
-straight-line SymPy on :class:`codegen.contacts.ContactSolver`.
+SymPy on :class:`codegen.contacts.ContactSolver` (a straight line and a row program).
 
 Derivatives (Pinocchio's ``computeConstraintDynamicsDerivatives``, LOCAL contacts).
 The solution (q̈, λ) of M q̈ + h = τ + Jᵀ λ, J q̈ + γ = 0 satisfies, for every x,
@@ -17,13 +17,13 @@ and for τ, [e_j; 0]. The partials are taken with q̈ and λ held at the solutio
 ``inverse_dynamics_derivatives``), ∂(Jᵀ λ)/∂q and ∂α/∂(q, v) by forward mode
 (:func:`codegen.derivatives.forward_tangents`, seeded on q's tangent as
 :func:`~codegen.floating_derivatives.tangent_seeds`) through the contact kinematics
-only. The τ columns are solves (:meth:`~codegen.contacts.ContactSolver.solve`, with
-the factors of M and S = J M⁻¹ Jᵀ that q̈ computed): they give P = ∂q̈/∂τ and
-Λ = S⁻¹ J M⁻¹ = −∂λ/∂τ. A column (b, c) of q or v is then either its own solve or the
-product (P b + Λᵀ c, S⁻¹ c − Λ b), whichever has fewer operations: the product wins where
-b and c are sparse (a joint's column touches its limb, the base and its own contact:
-solo12's 24 joint columns, about 730 operations against 1300), the solve for the base's
-dense columns.
+only. Every column's solve is one epilogue after the straight line (:func:`kkt_row_solve`):
+the straight line writes the right-hand sides (b; c) of the 54 columns (solo12: q's
+tangent, v, τ), the factors of M and S = J M⁻¹ Jᵀ that q̈ computed, and a row program on
+the rows (q̈; λ) of all columns at once does M's first sweep, the contacts' rows, S⁻¹ and
+M's second sweep (:meth:`~codegen.contacts.ContactSolver.solve`'s steps, in C 7 vectors
+of 8 lanes a row; until 2026-12-25 the columns were solved one by one in the straight
+line, 2.3× the time).
 
 Impulse (Pinocchio's ``impulseDynamics`` with ``r_coeff`` = 0): a touchdown at q with
 the velocity v⁻ gives v⁺ with J v⁺ = 0 and M (v⁺ − v⁻) = Jᵀ Λ, i.e.
@@ -43,7 +43,6 @@ from codegen.contacts import ContactKinematics, ContactSolver
 from codegen.derivatives import forward_tangents
 from codegen.emit.program import RowSolve, Solve
 from codegen.floating_derivatives import inverse_dynamics_rows, tangent_seeds
-from codegen.ldlt import ldlt_solve
 from codegen.model import (
     Definitions,
     DynamicsModel,
@@ -64,13 +63,12 @@ class ContactDerivatives:
     qdd, lam
         The solution (nv and m symbols or expressions).
     dqdd, dlam
-        Three blocks each, ∂/∂q (tangent), ∂/∂v, ∂/∂τ: nv rows of nv (q̈) and m rows of nv
-        (λ), row i the derivative of output i; with ``solve``, the right-hand sides
-        (b; c) of those columns instead.
+        The right-hand sides (b; c) of the columns, three blocks each, ∂/∂q (tangent),
+        ∂/∂v, ∂/∂τ: nv rows of nv (b) and m rows of nv (c); ``solve`` makes them ∂q̈ and
+        ∂λ, row i the derivative of output i.
     solve
-        The KKT solve of every column as an epilogue (:func:`kkt_row_solve`), the six
-        blocks its targets and the outputs below them; None where the columns are solved
-        in the straight line.
+        The KKT solve of every column as an epilogue (:func:`kkt_row_solve`): the six
+        blocks are its targets and the outputs below them.
     """
 
     definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]
@@ -78,16 +76,15 @@ class ContactDerivatives:
     lam: tuple[sp.Expr, ...]
     dqdd: tuple[tuple[tuple[sp.Expr, ...], ...], ...]
     dlam: tuple[tuple[tuple[sp.Expr, ...], ...], ...]
-    solve: RowSolve | None = None
+    solve: RowSolve
 
 
 def contact_dynamics_derivatives(model: DynamicsModel, tau: Sequence[sp.Symbol],
-                                 kinematics: ContactKinematics, defs: Definitions,
-                                 epilogue: bool = True) -> ContactDerivatives:
+                                 kinematics: ContactKinematics, defs: Definitions
+                                 ) -> ContactDerivatives:
     """The derivatives of the module docstring. ``kinematics``: the contacts' J and γ
     defined in ``defs`` on top of the model's definitions (``defs.know``); the
-    elimination and the columns are defined there too. ``epilogue``: the columns'
-    solve as :func:`kkt_row_solve` (the default), else in the straight line."""
+    elimination and the right-hand sides are defined there too."""
     robot = model.robot
     nv, m = robot.nv, kinematics.rows
     solver = ContactSolver(model.M, robot.velocity_parents, kinematics.jacobian, m, defs)
@@ -119,29 +116,16 @@ def contact_dynamics_derivatives(model: DynamicsModel, tau: Sequence[sp.Symbol],
                         [-d_accel[a][offset + j] for a in range(m)]))
     rhs_tau = [([sp.S.One if i == j else sp.S.Zero for i in range(nv)], zero_c)
                for j in range(nv)]
-    columns = Definitions(prefix="cdc")
-    solve = None
-    if epilogue:
-        blocks_q, blocks_v, blocks_tau = rhs_q, rhs_v, rhs_tau
-        solve = kkt_row_solve(solver)
-    else:
-        # ∂/∂τ first: solve(e_j, 0) = (P e_j, −Λ e_j), P = ∂q̈/∂τ and Λ = S⁻¹ J M⁻¹;
-        # with S⁻¹, a column of (q, v) is also the product (P b + Λᵀ c, S⁻¹ c − Λ b),
-        # cheaper than its solve where b and c are sparse (a joint's column).
-        blocks_tau = [solver.solve(b, c, columns) for b, c in rhs_tau]
-        inverse = _KktInverse(blocks_tau, solver, columns)
-        blocks_q = [_cheaper_column(solver, inverse, b, c, columns) for b, c in rhs_q]
-        blocks_v = [_cheaper_column(solver, inverse, b, c, columns) for b, c in rhs_v]
 
     def transpose(columns, part: int, size: int):
         return tuple(tuple(columns[j][part][i] for j in range(nv)) for i in range(size))
 
-    dqdd = tuple(transpose(cols, 0, nv) for cols in (blocks_q, blocks_v, blocks_tau))
-    dlam = tuple(transpose(cols, 1, m) for cols in (blocks_q, blocks_v, blocks_tau))
+    dqdd = tuple(transpose(cols, 0, nv) for cols in (rhs_q, rhs_v, rhs_tau))
+    dlam = tuple(transpose(cols, 1, m) for cols in (rhs_q, rhs_v, rhs_tau))
     return ContactDerivatives(
         (*before, *defs.definitions, *zip(model.qdd, qdd, strict=True), *after, *row_defs,
-         *tangents.definitions, *columns.definitions), tuple(model.qdd), tuple(lam), dqdd,
-        dlam, solve)
+         *tangents.definitions), tuple(model.qdd), tuple(lam), dqdd, dlam,
+        kkt_row_solve(solver))
 
 
 def kkt_row_solve(solver: ContactSolver) -> RowSolve:
@@ -167,55 +151,3 @@ def kkt_row_solve(solver: ContactSolver) -> RowSolve:
     program = tuple((i, k, index.setdefault(f, len(index))) for i, k, f in steps if f != 0)
     return RowSolve(targets=(0, 1, 2), below=(3, 4, 5), rows=nv + m, split=nv,
                     factors=tuple(index), program=program)
-
-
-class _KktInverse:
-    """The blocks of [M Jᵀ; J 0]⁻¹ that :meth:`product` needs: P = ∂q̈/∂τ (nv × nv),
-    Λ = S⁻¹ J M⁻¹ (m × nv), both read off the τ columns, and S⁻¹ (m × m, its solves)."""
-
-    def __init__(self, blocks_tau, solver: ContactSolver, defs: Definitions):
-        nv, m = solver.nv, solver.rows
-        self.p = [[blocks_tau[j][0][i] for j in range(nv)] for i in range(nv)]
-        self.lam = [[-blocks_tau[j][1][a] for j in range(nv)] for a in range(m)]
-        self._solver, self._defs, self._s_inv = solver, defs, None
-
-    @property
-    def s_inv(self) -> list[list[sp.Expr]]:
-        """S⁻¹, solved on first use (m unit right-hand sides)."""
-        if self._s_inv is None:
-            m = self._solver.rows
-            cols = [ldlt_solve(self._solver.schur, [sp.S.One if a == k else sp.S.Zero
-                                                    for a in range(m)], self._defs)
-                    for k in range(m)]
-            self._s_inv = [[cols[k][a] for k in range(m)] for a in range(m)]
-        return self._s_inv
-
-    def product(self, b: Sequence[sp.Expr], c: Sequence[sp.Expr], defs: Definitions
-                ) -> tuple[list[sp.Expr], list[sp.Expr]]:
-        """(P b + Λᵀ c, S⁻¹ c − Λ b), the zeros of b and c skipped."""
-        nv, m = len(b), len(c)
-        nb = [k for k in range(nv) if b[k] != 0]
-        nc = [a for a in range(m) if c[a] != 0]
-        s_inv = self.s_inv if nc else None
-        a = [defs.let(sp.Add(*(self.p[i][k] * b[k] for k in nb))
-                      + sp.Add(*(self.lam[r][i] * c[r] for r in nc))) for i in range(nv)]
-        lam = [defs.let(sp.Add(*(s_inv[r][k] * c[k] for k in nc))
-                        - sp.Add(*(self.lam[r][k] * b[k] for k in nb)))
-               for r in range(m)]
-        return a, lam
-
-
-def _cheaper_column(solver: ContactSolver, inverse: _KktInverse, b, c, defs: Definitions
-                    ) -> tuple[list[sp.Expr], list[sp.Expr]]:
-    """One column of the KKT system: by :meth:`_KktInverse.product` where b and c together
-    have fewer than (nv + m) / 2 non-zeros, else by its solve. The product costs about
-    2 (nv + m) operations a non-zero, the solve about the same whatever the sparsity once
-    S enters; on solo12 the rule picks what building and counting both picked (a joint's
-    column: the product, about 730 operations against 1300; the base's: the solve)."""
-    if all(x == 0 for x in b) and all(x == 0 for x in c):
-        return [sp.S.Zero] * len(b), [sp.S.Zero] * len(c)
-    b, c = [defs.let(x) for x in b], [defs.let(x) for x in c]   # a sum is one symbol
-    nonzero = sum(x != 0 for x in b) + sum(x != 0 for x in c)
-    if 2 * nonzero < len(b) + len(c):
-        return inverse.product(b, c, defs)
-    return solver.solve(b, c, defs)
