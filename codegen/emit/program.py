@@ -130,7 +130,7 @@ class RowSolve:
 
     B has ``rows`` rows: its first ``split`` are the ``targets`` (side by side, each
     split × m), the others the outputs ``below`` them (one per target, each
-    (rows − split) × m). ``operations`` is the row program: (i, k, f) is rowᵢ −= f · rowₖ,
+    (rows − split) × m). ``program`` is the row program: (i, k, f) is rowᵢ −= f · rowₖ,
     (i, None, f) is rowᵢ *= f, f an index into ``factors``. Every backend runs it as
     :class:`Solve`'s steps; C by ``kg_rows_solve`` of ``templates/runtime/kg_solve.h``,
     which keeps a row in registers across the consecutive operations on it.

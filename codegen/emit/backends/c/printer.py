@@ -6,9 +6,10 @@ the header also compiles as C++11..20 (``KG_RESTRICT``, ``extern "C"``, from the
 ``kg_common.h``). The sine and cosine of one argument are computed together by the
 branch-free ``kg_sincos`` of the plain ``templates/runtime/kg_sincos.h``; the tanh of the
 inputs (smooth friction) together on vectors, in stages spread among the statements
-(:mod:`.tanh_batch`). A :class:`~codegen.emit.program.Solve` epilogue is the
-vector kernel of the plain ``templates/runtime/kg_solve.h``, its right-hand sides written as
-vectors of 8 as soon as they are known (:func:`_early`).
+(:mod:`.tanh_batch`). A :class:`~codegen.emit.program.Solve` or
+:class:`~codegen.emit.program.RowSolve` epilogue is a vector kernel of the plain
+``templates/runtime/kg_solve.h`` (``kg_ldlt_solve``, ``kg_ltdl_solve``, ``kg_rows_solve``),
+its right-hand sides written as vectors of 8 as soon as they are known (:func:`_early`).
 """
 
 from __future__ import annotations
