@@ -17,7 +17,7 @@ and for τ, [e_j; 0]. The partials are taken with q̈ and λ held at the solutio
 ``inverse_dynamics_derivatives``), ∂(Jᵀ λ)/∂q and ∂α/∂(q, v) by forward mode
 (:func:`codegen.derivatives.forward_tangents`, seeded on q's tangent as
 :func:`~codegen.floating_derivatives.tangent_seeds`) through the contact kinematics
-only. Every column's solve is one epilogue after the straight line (:func:`kkt_row_solve`):
+only. Every column's solve is one epilogue after the straight line (:func:`kkt_steps`):
 the straight line writes the right-hand sides (b; c) of the 54 columns (solo12: q's
 tangent, v, τ), the factors of M and S = J M⁻¹ Jᵀ that q̈ computed, and a row program on
 the rows (q̈; λ) of all columns at once does M's first sweep, the contacts' rows, S⁻¹ and
@@ -41,8 +41,8 @@ import sympy as sp
 
 from codegen.contacts import ContactKinematics, ContactSolver
 from codegen.derivatives import forward_tangents
-from codegen.emit.program import RowSolve, Solve
 from codegen.floating_derivatives import inverse_dynamics_rows, tangent_seeds
+from codegen.ldlt import sweep_steps
 from codegen.model import (
     Definitions,
     DynamicsModel,
@@ -64,11 +64,11 @@ class ContactDerivatives:
         The solution (nv and m symbols or expressions).
     dqdd, dlam
         The right-hand sides (b; c) of the columns, three blocks each, ∂/∂q (tangent),
-        ∂/∂v, ∂/∂τ: nv rows of nv (b) and m rows of nv (c); ``solve`` makes them ∂q̈ and
+        ∂/∂v, ∂/∂τ: nv rows of nv (b) and m rows of nv (c); ``steps`` make them ∂q̈ and
         ∂λ, row i the derivative of output i.
-    solve
-        The KKT solve of every column as an epilogue (:func:`kkt_row_solve`): the six
-        blocks are its targets and the outputs below them.
+    steps
+        The KKT solve of every column as row operations on the rows (b; c)
+        (:func:`kkt_steps`): an epilogue after the straight line.
     """
 
     definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]
@@ -76,7 +76,7 @@ class ContactDerivatives:
     lam: tuple[sp.Expr, ...]
     dqdd: tuple[tuple[tuple[sp.Expr, ...], ...], ...]
     dlam: tuple[tuple[tuple[sp.Expr, ...], ...], ...]
-    solve: RowSolve
+    steps: tuple[tuple[int, int | None, sp.Expr], ...]
 
 
 def contact_dynamics_derivatives(model: DynamicsModel, tau: Sequence[sp.Symbol],
@@ -125,21 +125,19 @@ def contact_dynamics_derivatives(model: DynamicsModel, tau: Sequence[sp.Symbol],
     return ContactDerivatives(
         (*before, *defs.definitions, *zip(model.qdd, qdd, strict=True), *after, *row_defs,
          *tangents.definitions), tuple(model.qdd), tuple(lam), dqdd, dlam,
-        kkt_row_solve(solver))
+        tuple(kkt_steps(solver)))
 
 
-def kkt_row_solve(solver: ContactSolver) -> RowSolve:
-    """The KKT system's solve for every column (b; c) at once, as a row program on the
-    rows (a; λ) of [M Jᵀ; J 0] [a; −λ] = [b; c] (:meth:`ContactSolver.solve`'s steps):
-    y = (M's first sweep) b; λ = S⁻¹ (c − D⁻¹Z ᵀ y); a = (M's second sweep)(y + Z λ).
-    Its targets are the program's first three outputs (∂q̈), the ones below them the next
-    three (∂λ); zero factors are left out."""
+def kkt_steps(solver: ContactSolver) -> list[tuple[int, int | None, sp.Expr]]:
+    """The KKT system's solve for every column (b; c) at once, as row operations on the
+    rows (a; λ) of [M Jᵀ; J 0] [a; −λ] = [b; c] (:meth:`ContactSolver.solve`'s steps;
+    (i, k, f) is rowᵢ −= f · rowₖ, (i, None, f) is rowᵢ *= f): y = (M's first sweep) b;
+    λ = S⁻¹ (c − (D⁻¹Z)ᵀ y); a = (M's second sweep)(y + Z λ)."""
     nv, m = solver.nv, solver.rows
     tree = solver.factors
-    mass = Solve((), tree.below_diagonal, tree.inv_d,
-                 parents=getattr(tree, "parents", None)).steps()
+    mass = sweep_steps(tree.below_diagonal, tree.inv_d, getattr(tree, "parents", None))
     first = next(k for k, (_, src, _) in enumerate(mass) if src is None)
-    schur = Solve((), solver.schur.below_diagonal, solver.schur.inv_d).steps()
+    schur = sweep_steps(solver.schur.below_diagonal, solver.schur.inv_d)
     steps: list[tuple[int, int | None, sp.Expr]] = list(mass[:first])
     steps += [(nv + a, i, solver.scaled[a][i]) for a in range(m) for i in range(nv)]
     steps += [(nv + i, None if k is None else nv + k, f) for i, k, f in schur]
@@ -147,7 +145,4 @@ def kkt_row_solve(solver: ContactSolver) -> RowSolve:
         if k is None:   # y + Z λ before the row's scaling
             steps += [(i, nv + a, -solver.z[a][i]) for a in range(m)]
         steps.append((i, k, f))
-    index: dict[sp.Expr, int] = {}
-    program = tuple((i, k, index.setdefault(f, len(index))) for i, k, f in steps if f != 0)
-    return RowSolve(targets=(0, 1, 2), below=(3, 4, 5), rows=nv + m, split=nv,
-                    factors=tuple(index), program=program)
+    return steps

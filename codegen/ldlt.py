@@ -185,3 +185,31 @@ def back_sweep(factors: Factors | TreeFactors, y: Sequence[sp.Expr], defs: Defin
         x[i] = defs.let(y[i] * inv_d[i] - sum(
             (lower[k][i] * x[k] for k in range(i + 1, n)), sp.S.Zero))
     return x
+
+
+def sweep_steps(lower: Sequence[sp.Expr], inv_d: Sequence[sp.Expr],
+                parents: Sequence[int] | None = None) -> list[tuple[int, int | None, sp.Expr]]:
+    """x = M⁻¹ b as row operations on b's rows, in order: (i, k, f) is rowᵢ −= f · rowₖ,
+    (i, None, f) is rowᵢ *= f (f = D⁻¹ᵢ). ``lower``: L's entries below the diagonal, row
+    by row (``below_diagonal``); without ``parents`` M = L D Lᵀ (a chain), with them
+    M = Lᵀ D L on the tree (:class:`TreeFactors`): Lᵀ y = b from the leaves, left-looking
+    (yⱼ less each descendant's term, the descendants done first), then L x = D⁻¹ y from
+    the base."""
+    n = len(inv_d)
+    packed = iter(lower)
+    factor = {(i, k): next(packed) for i in range(n) for k in range(i)}
+    if parents is None:
+        out: list[tuple[int, int | None, sp.Expr]] = [
+            (i, k, factor[i, k]) for i in range(n) for k in range(i)]
+        for i in reversed(range(n)):
+            out.append((i, None, inv_d[i]))
+            out += [(i, k, factor[k, i]) for k in range(i + 1, n)]
+        return out
+    tree = TreeFactors((), tuple(inv_d), tuple(parents))
+    ancestors = [tree.ancestors(i) for i in range(n)]
+    out = [(j, i, factor[i, j]) for j in reversed(range(n)) for i in range(j + 1, n)
+           if j in ancestors[i]]
+    for i in range(n):
+        out.append((i, None, inv_d[i]))
+        out += [(i, j, factor[i, j]) for j in ancestors[i]]
+    return out

@@ -35,7 +35,7 @@ from codegen.contact_derivatives import contact_dynamics_derivatives
 from codegen.contacts import ContactSolver, contact_kinematics
 from codegen.emit import contact_counterparts
 from codegen.emit.function_spec import JOINT_TERMS, Family, FunctionSpec, Output, standard_inputs
-from codegen.emit.program import Program, build_outputs, build_program, prune
+from codegen.emit.program import Program, RowSolve, build_outputs, build_program, prune
 from codegen.joints import free_flyer as ff
 from codegen.model import Definitions, DynamicsModel
 from codegen.symbols import trig_definitions, vector
@@ -182,7 +182,7 @@ def contact_derivative_programs(model: DynamicsModel) -> list[Program]:
         result.definitions,
         [(spec.output(k, n=n, m=m), [x for row in block for x in row])
          for k, block in enumerate(blocks)], cse=False,
-        solves=() if result.solve is None else (result.solve,))]
+        solves=(RowSolve.of_steps((0, 1, 2), (3, 4, 5), n + m, n, result.steps),))]
 
 
 CONTACTS = Family("contacts", (CONTACT_JACOBIAN, CONTACT_DRIFT, CONTACT_DYNAMICS,

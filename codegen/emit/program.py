@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 import sympy as sp
 
 from codegen.emit import cse_engine
+from codegen.ldlt import sweep_steps
 from codegen.manifest import Argument
 from codegen.model import count_operations, live_definitions, prune
 
@@ -91,27 +92,10 @@ class Solve:
         return out
 
     def steps(self) -> list[tuple[int, int | None, sp.Expr]]:
-        """The sweeps as row operations in order: (i, k, f) is rowᵢ −= f · rowₖ, (i, None,
-        f) is rowᵢ *= f (f = D⁻¹ᵢ), on the rows of B, which end as M⁻¹ B (before the
-        scale)."""
-        n = len(self.inv_d)
-        packed = iter(self.lower)
-        factor = {(i, k): next(packed) for i in range(n) for k in range(i)}
-        if self.parents is None:
-            out: list[tuple[int, int | None, sp.Expr]] = [
-                (i, k, factor[i, k]) for i in range(n) for k in range(i)]
-            for i in reversed(range(n)):
-                out.append((i, None, self.inv_d[i]))
-                out += [(i, k, factor[k, i]) for k in range(i + 1, n)]
-            return out
-        # Lᵀ y = b from the leaves, left-looking: yⱼ less each descendant's term, the
-        # descendants (rows after j) done first
-        out = [(j, i, factor[i, j]) for j in reversed(range(n)) for i in range(j + 1, n)
-               if j in self.ancestors(i)]
-        for i in range(n):
-            out.append((i, None, self.inv_d[i]))
-            out += [(i, j, factor[i, j]) for j in self.ancestors(i)]
-        return out
+        """The sweeps as row operations in order (:func:`codegen.ldlt.sweep_steps`):
+        (i, k, f) is rowᵢ −= f · rowₖ, (i, None, f) is rowᵢ *= f, on the rows of B, which
+        end as M⁻¹ B (before the scale)."""
+        return sweep_steps(self.lower, self.inv_d, self.parents)
 
     def operations(self, m: int) -> int:
         """Two sweeps of Σᵢ |ancestors(i)| multiply-adds and n scalings per column (a
@@ -151,6 +135,16 @@ class RowSolve:
     def with_exprs(self, exprs: Sequence[sp.Expr]) -> RowSolve:
         """This solve with :attr:`exprs` replaced, in order (after the CSE)."""
         return replace(self, factors=tuple(exprs))
+
+    @classmethod
+    def of_steps(cls, targets: tuple[int, ...], below: tuple[int, ...], rows: int,
+                 split: int, steps: Sequence[tuple[int, int | None, sp.Expr]]) -> RowSolve:
+        """The row program of ``steps`` ((i, k, expression) as :meth:`steps` gives them),
+        each distinct factor once, the operations by a zero factor left out."""
+        index: dict[sp.Expr, int] = {}
+        program = tuple((i, k, index.setdefault(f, len(index))) for i, k, f in steps
+                        if f != 0)
+        return cls(targets, below, rows, split, tuple(index), program)
 
     def steps(self) -> list[tuple[int, int | None, sp.Expr]]:
         """The row operations with their factors' expressions (:meth:`Solve.steps`)."""
