@@ -42,7 +42,7 @@ import sympy as sp
 from codegen.contacts import ContactKinematics, ContactSolver
 from codegen.derivatives import forward_tangents
 from codegen.floating_derivatives import inverse_dynamics_rows, tangent_seeds
-from codegen.ldlt import sweep_steps
+from codegen.ldlt import TreeFactors, sweep_steps
 from codegen.model import (
     Definitions,
     DynamicsModel,
@@ -135,7 +135,8 @@ def kkt_steps(solver: ContactSolver) -> list[tuple[int, int | None, sp.Expr]]:
     λ = S⁻¹ (c − (D⁻¹Z)ᵀ y); a = (M's second sweep)(y + Z λ)."""
     nv, m = solver.nv, solver.rows
     tree = solver.factors
-    mass = sweep_steps(tree.below_diagonal, tree.inv_d, getattr(tree, "parents", None))
+    mass = sweep_steps(tree.below_diagonal, tree.inv_d,
+                       tree.parents if isinstance(tree, TreeFactors) else None)
     first = next(k for k, (_, src, _) in enumerate(mass) if src is None)
     schur = sweep_steps(solver.schur.below_diagonal, solver.schur.inv_d)
     steps: list[tuple[int, int | None, sp.Expr]] = list(mass[:first])

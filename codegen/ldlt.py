@@ -75,6 +75,15 @@ def ldlt_solve(factors: Factors, rhs: Sequence[sp.Expr], defs: Definitions) -> l
     return x
 
 
+def ancestors(parents: Sequence[int], i: int) -> list[int]:
+    """Joint i's ancestors on the tree of parent array ``parents``, nearest first."""
+    out, j = [], parents[i]
+    while j >= 0:
+        out.append(j)
+        j = parents[j]
+    return out
+
+
 @dataclass(frozen=True)
 class TreeFactors:
     """M = Lᵀ D L on a tree: ``lower[k][i]`` for i an ancestor of k (else 0), D⁻¹, λ."""
@@ -89,11 +98,7 @@ class TreeFactors:
         return tuple(self.lower[i][k] for i in range(len(self.inv_d)) for k in range(i))
 
     def ancestors(self, i: int) -> list[int]:
-        out, j = [], self.parents[i]
-        while j >= 0:
-            out.append(j)
-            j = self.parents[j]
-        return out
+        return ancestors(self.parents, i)
 
 
 def ltdl_factors(mass: sp.Matrix, parents: Sequence[int], defs: Definitions) -> TreeFactors:
@@ -205,11 +210,10 @@ def sweep_steps(lower: Sequence[sp.Expr], inv_d: Sequence[sp.Expr],
             out.append((i, None, inv_d[i]))
             out += [(i, k, factor[k, i]) for k in range(i + 1, n)]
         return out
-    tree = TreeFactors((), tuple(inv_d), tuple(parents))
-    ancestors = [tree.ancestors(i) for i in range(n)]
+    paths = [ancestors(parents, i) for i in range(n)]
     out = [(j, i, factor[i, j]) for j in reversed(range(n)) for i in range(j + 1, n)
-           if j in ancestors[i]]
+           if j in paths[i]]
     for i in range(n):
         out.append((i, None, inv_d[i]))
-        out += [(i, j, factor[i, j]) for j in ancestors[i]]
+        out += [(i, j, factor[i, j]) for j in paths[i]]
     return out

@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 import sympy as sp
 
 from codegen.emit import cse_engine
-from codegen.ldlt import sweep_steps
+from codegen.ldlt import ancestors, sweep_steps
 from codegen.manifest import Argument
 from codegen.model import count_operations, live_definitions, prune
 
@@ -85,11 +85,7 @@ class Solve:
         """Row i's ancestors on the tree, nearest first (a chain: every k < i)."""
         if self.parents is None:
             return list(reversed(range(i)))
-        out, j = [], self.parents[i]
-        while j >= 0:
-            out.append(j)
-            j = self.parents[j]
-        return out
+        return ancestors(self.parents, i)
 
     def steps(self) -> list[tuple[int, int | None, sp.Expr]]:
         """The sweeps as row operations in order (:func:`codegen.ldlt.sweep_steps`):

@@ -162,6 +162,21 @@ static inline void kg_solve_store_from_(double *out, kg_vd v, int first, int cou
     }
 #endif
 }
+
+/* Vector c of row r of packed targets (target t's m columns from t * m on, `columns` in
+   all) to the targets' row r: the pieces of it each target holds. */
+static inline void kg_solve_store_packed_(double *const *to, int r, int m, int columns,
+                                          int c, kg_vd v)
+{
+    int col = c * KG_SIMD_W;
+    const int stop = col + KG_SIMD_W < columns ? col + KG_SIMD_W : columns;
+    while (col < stop) {
+        const int t = col / m;
+        const int hi = (t + 1) * m < stop ? (t + 1) * m : stop;
+        kg_solve_store_from_(to[t] + r * m + col - t * m, v, col - c * KG_SIMD_W, hi - col);
+        col = hi;
+    }
+}
 #endif
 
 KG_SOLVE_NOINLINE KG_SOLVE_UNUSED static void kg_ldlt_solve(
@@ -310,17 +325,8 @@ KG_SOLVE_NOINLINE KG_SOLVE_UNUSED static void kg_ltdl_solve(
         }
         KG_SOLVE_UNROLL
         for (c = 0; c < g_n; ++c) {
-            int col = c * KG_SIMD_W;
-            const int stop = col + KG_SIMD_W < columns ? col + KG_SIMD_W : columns;
-            const kg_vd v = scale * acc[c];
             row[c] = acc[c];
-            while (col < stop) {               /* the targets' pieces of this vector */
-                const int t = col / m;
-                const int hi = (t + 1) * m < stop ? (t + 1) * m : stop;
-                kg_solve_store_from_(out[t] + i * m + col - t * m, v, col - c * KG_SIMD_W,
-                                     hi - col);
-                col = hi;
-            }
+            kg_solve_store_packed_(out, i, m, columns, c, scale * acc[c]);
         }
     }
 #else   /* the scalar fallback */
@@ -402,16 +408,7 @@ KG_SOLVE_NOINLINE KG_SOLVE_UNUSED static void kg_rows_solve(
         const int r = i < split ? i : i - split;
         KG_SOLVE_UNROLL
         for (c = 0; c < g_n; ++c) {
-            int col = c * KG_SIMD_W;
-            const int stop = col + KG_SIMD_W < columns ? col + KG_SIMD_W : columns;
-            const kg_vd v = scale * x[i * g_n + c];
-            while (col < stop) {
-                const int t = col / m;
-                const int hi = (t + 1) * m < stop ? (t + 1) * m : stop;
-                kg_solve_store_from_(to[t] + r * m + col - t * m, v, col - c * KG_SIMD_W,
-                                     hi - col);
-                col = hi;
-            }
+            kg_solve_store_packed_(to, r, m, columns, c, scale * x[i * g_n + c]);
         }
     }
 #else   /* the scalar fallback */
